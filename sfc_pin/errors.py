@@ -1,0 +1,117 @@
+"""Exception hierarchy of sfc_pin.
+
+Every error the package raises derives from :class:`SfcPinError` and from the builtin
+exception that matches it, so that ``except ValueError`` keeps working for callers that do
+not know the package.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class SfcPinError(Exception):
+    """Base class of every sfc_pin error."""
+
+
+class RobotFileNotFoundError(SfcPinError, FileNotFoundError):
+    """A robot description (URDF) or a configuration file does not exist."""
+
+    def __init__(self, path: str, what: str = "file") -> None:
+        super().__init__(f"{what} not found: {path}")
+        self.path = path
+
+
+class UrdfError(SfcPinError, ValueError):
+    """A URDF that cannot be parsed or whose structure is inconsistent."""
+
+
+class UnknownRobotError(SfcPinError, LookupError):
+    """A robot name that is neither a file nor an example-robot-data robot."""
+
+    def __init__(self, name: str, close: list[str], known: list[str]) -> None:
+        hint = f"; did you mean: {', '.join(close)}?" if close else ""
+        super().__init__(
+            f"unknown robot {name!r}: not a file and not an example-robot-data name{hint} "
+            f"({len(known)} names known; `sfc-pin robots` lists them)"
+        )
+        self.name = name
+        self.close = close
+        self.known = known
+
+    def __str__(self) -> str:  # LookupError would quote the message
+        return str(self.args[0])
+
+
+class FloatingBaseError(SfcPinError, ValueError):
+    """A robot with a floating root joint, which a fixed-base controller cannot drive."""
+
+
+class UnsupportedJointError(SfcPinError, ValueError):
+    """A joint type the controller does not handle (e.g. spherical or planar)."""
+
+
+class UnknownJointError(SfcPinError, LookupError):
+    """A joint name that the robot does not have."""
+
+    def __init__(self, name: str, known: list[str], context: str = "") -> None:
+        where = f" ({context})" if context else ""
+        super().__init__(f"joint {name!r} not found{where}; joints are: {', '.join(known)}")
+        self.name = name
+        self.known = known
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+class PartitionError(SfcPinError, ValueError):
+    """An invalid fuzzy partition (breakpoints or output singletons)."""
+
+    def __init__(self, message: str, joint: str | None = None, field: str | None = None,
+                 value: Any = None) -> None:
+        prefix = f"joint {joint!r}: " if joint is not None else ""
+        super().__init__(prefix + message)
+        self.joint = joint
+        self.field = field
+        self.value = value
+
+
+class RuleTableError(PartitionError):
+    """An invalid rule table (not odd-sized, or levels beyond the output singletons)."""
+
+
+class ConfigError(SfcPinError, ValueError):
+    """A configuration file (TOML) that cannot be read or has wrong fields."""
+
+
+class TrajectoryError(SfcPinError, ValueError):
+    """An invalid desired trajectory (non-finite values, time not increasing, ...)."""
+
+
+class SettingsError(SfcPinError, ValueError):
+    """An invalid setting of a controller or a simulation (gains, durations, periods)."""
+
+
+class SimulationError(SfcPinError, RuntimeError):
+    """A simulation stopped because its state became non-finite or diverged.
+
+    ``result`` holds the run up to the last good sample, so that it can be inspected and saved.
+    """
+
+    def __init__(self, message: str, time: float, joint: str, result: Any = None) -> None:
+        super().__init__(message)
+        self.time = time
+        self.joint = joint
+        self.result = result
+
+
+class MissingDependencyError(SfcPinError, ImportError):
+    """An optional dependency is not installed; the message names the extra to install."""
+
+    def __init__(self, package: str, extra: str) -> None:
+        super().__init__(
+            f"{package} is required for this feature; install it with "
+            f"`pip install 'sfc_pin[{extra}]'`"
+        )
+        self.package = package
+        self.extra = extra

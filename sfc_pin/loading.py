@@ -1,0 +1,278 @@
+"""Load a robot from a URDF file or an example-robot-data name into a :class:`Robot`.
+
+The file is parsed and its structure checked (links and joints that exist, one tree, known
+joint types) before Pinocchio sees it, so that a bad file gets a clear error. Mesh files that
+cannot be found are left out of the visual and collision models with a warning.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+import warnings
+import xml.etree.ElementTree as ET
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import (
+    FloatingBaseError,
+    RobotFileNotFoundError,
+    UnknownJointError,
+    UnknownRobotError,
+    UnsupportedJointError,
+    UrdfError,
+)
+from .robot import JointInfo, JointKind, Robot
+
+#: The paper's CICESE two-link arm, in the repository's urdf/ folder; name "cicese_arm2".
+ARM_URDF = Path(__file__).resolve().parents[1] / "urdf" / "cicese_arm2.urdf"
+BUILTIN_ROBOTS = {"cicese_arm2": ARM_URDF}
+
+URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+
+_KINDS: dict[str, JointKind] = {
+    "RX": "revolute", "RY": "revolute", "RZ": "revolute", "RevoluteUnaligned": "revolute",
+    "RUBX": "continuous", "RUBY": "continuous", "RUBZ": "continuous",
+    "RevoluteUnboundedUnaligned": "continuous",
+    "PX": "prismatic", "PY": "prismatic", "PZ": "prismatic", "PrismaticUnaligned": "prismatic",
+}
+_FLOATING = ("FreeFlyer", "Planar")
+
+
+class MissingMeshWarning(UserWarning):
+    """A mesh file named by a URDF was not found; that geometry is left out."""
+
+
+def example_robot_names() -> list[str]:
+    """Names of the robots that example-robot-data ships, sorted."""
+    import example_robot_data
+
+    return sorted(example_robot_data.ROBOTS)
+
+
+def robot_names() -> list[str]:
+    """Every name :func:`load_robot` accepts besides a path: built-in and example robots."""
+    return sorted(BUILTIN_ROBOTS) + example_robot_names()
+
+
+def load_robot(source: str | os.PathLike[str], *,
+               lock_joints: Iterable[str] | Mapping[str, float] = (),
+               fixed_base: bool = False) -> Robot:
+    """Load a fixed-base robot.
+
+    Args:
+        source: A URDF path, ``"cicese_arm2"`` (the paper's arm), or an example-robot-data
+            name such as ``"panda"`` or ``"ur5"``.
+        lock_joints: Joints held fixed (removed from the model); a mapping gives the position
+            [rad] or [m] at which each is held, otherwise at zero.
+        fixed_base: Weld a floating root (a free-flyer the loader adds, or a URDF floating
+            joint) to the world instead of refusing the robot.
+
+    Returns:
+        The robot, with one degree of freedom per remaining joint.
+
+    Raises:
+        RobotFileNotFoundError, UrdfError, UnknownRobotError, FloatingBaseError,
+        UnknownJointError, UnsupportedJointError.
+    """
+    text = os.fspath(source)
+    floating_root = False
+    if text in BUILTIN_ROBOTS:
+        text = str(BUILTIN_ROBOTS[text])
+    if os.path.exists(text) or text.lower().endswith((".urdf", ".xml")) or os.sep in text:
+        if not os.path.isfile(text):
+            raise RobotFileNotFoundError(text, "URDF file")
+        path = Path(text).resolve()
+        package_dirs = [str(path.parent), str(path.parent.parent)]
+        name = None
+    else:
+        path, package_dirs, floating_root = _example_robot(text)
+        name = text
+    xml = _prepared_urdf(path, package_dirs)
+    try:
+        model = pin.buildModelFromXML(xml)
+        visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL,
+                                             package_dirs=package_dirs)
+        collision = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.COLLISION,
+                                                package_dirs=package_dirs)
+    except (RuntimeError, ValueError) as exc:
+        raise UrdfError(f"{path}: Pinocchio cannot build the model: "
+                        f"{str(exc).strip().splitlines()[0]}") from exc
+    robot_name = name or ET.fromstring(xml).get("name") or path.stem
+    if floating_root and not fixed_base:
+        raise FloatingBaseError(
+            f"robot {robot_name!r} has a floating base (example-robot-data loads it with a "
+            "free-flyer root joint); the controller needs a fixed base: pass fixed_base=True "
+            "(command line: --fixed-base) to weld its root to the world")
+    return _reduced(robot_name, str(path), model, visual, collision, lock_joints, fixed_base)
+
+
+def _example_robot(name: str) -> tuple[Path, list[str], bool]:
+    """URDF path, package folders and whether the loader adds a free-flyer root."""
+    import example_robot_data
+    from example_robot_data.utils import getModelPath
+
+    robots = example_robot_data.ROBOTS
+    if name not in robots:
+        known = robot_names()
+        close = difflib.get_close_matches(name, known, n=5, cutoff=0.5)
+        raise UnknownRobotError(name, close, known)
+    loader = robots[name]
+    if not getattr(loader, "urdf_filename", ""):
+        raise UrdfError(f"example-robot-data robot {name!r} has no URDF file")
+    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    try:
+        root = loader.model_path or getModelPath(sub)
+    except OSError as exc:
+        raise RobotFileNotFoundError(sub, f"URDF of robot {name!r}") from exc
+    path = Path(root, sub).resolve()
+    if not path.is_file():
+        raise RobotFileNotFoundError(str(path), f"URDF of robot {name!r}")
+    share = str(Path(root, "..", "..").resolve())
+    return path, [str(Path(root).resolve()), share], bool(loader.free_flyer)
+
+
+def _prepared_urdf(path: Path, package_dirs: list[str]) -> str:
+    """The URDF text, checked, with mesh paths made absolute and missing meshes removed."""
+    try:
+        tree = ET.parse(path)
+    except ET.ParseError as exc:
+        raise UrdfError(f"{path}: malformed XML: {exc}") from exc
+    root = tree.getroot()
+    if root.tag != "robot":
+        raise UrdfError(f"{path}: the root element is <{root.tag}>, expected <robot>")
+    _check_structure(path, root)
+    for link in root.iter("link"):
+        for tag in ("visual", "collision"):
+            for element in list(link.findall(tag)):
+                mesh = element.find("geometry/mesh")
+                if mesh is None:
+                    continue
+                filename = mesh.get("filename", "")
+                found = _resolve_mesh(filename, path.parent, package_dirs)
+                if found is None:
+                    warnings.warn(f"{path.name}: mesh {filename!r} of link "
+                                  f"{link.get('name')!r} not found; its {tag} is left out",
+                                  MissingMeshWarning, stacklevel=4)
+                    link.remove(element)
+                else:
+                    mesh.set("filename", found)
+    return ET.tostring(root, encoding="unicode")
+
+
+def _check_structure(path: Path, root: ET.Element) -> None:
+    """Check the URDF's structure with yourdfpy and the kinematic tree by hand."""
+    import yourdfpy
+
+    try:
+        urdf = yourdfpy.URDF(robot=yourdfpy.URDF._parse_robot(root), build_scene_graph=False,
+                             load_meshes=False, load_collision_meshes=False)
+    except Exception as exc:  # yourdfpy raises bare KeyError/ValueError on bad fields
+        raise UrdfError(f"{path}: invalid URDF structure: {exc!r}") from exc
+    links = [link.name for link in urdf.robot.links]
+    if not links:
+        raise UrdfError(f"{path}: the robot has no <link>")
+    if len(set(links)) != len(links):
+        dup = sorted({n for n in links if links.count(n) > 1})
+        raise UrdfError(f"{path}: duplicate link names: {', '.join(dup)}")
+    children: dict[str, str] = {}
+    for joint in urdf.robot.joints:
+        if joint.type not in URDF_JOINT_TYPES:
+            raise UrdfError(f"{path}: joint {joint.name!r} has unknown type {joint.type!r}; "
+                            f"types are: {', '.join(URDF_JOINT_TYPES)}")
+        for role, link in (("parent", joint.parent), ("child", joint.child)):
+            if link not in links:
+                raise UrdfError(f"{path}: joint {joint.name!r} names {role} link {link!r}, "
+                                "which does not exist")
+        if joint.child in children:
+            raise UrdfError(f"{path}: link {joint.child!r} is the child of two joints, "
+                            f"{children[joint.child]!r} and {joint.name!r}")
+        children[joint.child] = joint.name
+    roots = [n for n in links if n not in children]
+    if len(roots) != 1:
+        raise UrdfError(f"{path}: expected one root link, found {len(roots)}"
+                        + (f": {', '.join(roots)}" if roots else " (the joints form a cycle)"))
+
+
+def _resolve_mesh(filename: str, base: Path, package_dirs: list[str]) -> str | None:
+    """Absolute path of a mesh file, or None when it cannot be found."""
+    if filename.startswith("package://"):
+        rest = filename[len("package://"):]
+        candidates = [Path(d, rest) for d in package_dirs]
+        # package://NAME/... where NAME is the folder holding the URDF's package
+        parts = rest.split("/", 1)
+        if len(parts) == 2:
+            candidates += [Path(d, parts[1]) for d in package_dirs]
+    elif filename.startswith("file://"):
+        candidates = [Path(filename[len("file://"):])]
+    else:
+        candidates = [base / filename]
+    for c in candidates:
+        if c.is_file():
+            return str(c.resolve())
+    return None
+
+
+def _reduced(name: str, source: str, model: pin.Model, visual: pin.GeometryModel,
+             collision: pin.GeometryModel, lock_joints: Iterable[str] | Mapping[str, float],
+             fixed_base: bool) -> Robot:
+    """Lock the requested joints (and a floating root when ``fixed_base``); build the Robot."""
+    names = list(model.names)[1:]
+    locked = dict(lock_joints) if isinstance(lock_joints, Mapping) else dict.fromkeys(
+        lock_joints, 0.0)
+    for joint in locked:
+        if joint not in names:
+            raise UnknownJointError(joint, names, "lock_joints")
+    ids: list[int] = []
+    q_ref = pin.neutral(model)
+    for jid in range(1, model.njoints):
+        jmodel = model.joints[jid]
+        short = jmodel.shortname().removeprefix("JointModel")
+        jname = model.names[jid]
+        if short in _FLOATING:
+            if not fixed_base:
+                raise FloatingBaseError(
+                    f"joint {jname!r} of robot {name!r} is a floating joint; the controller "
+                    "needs a fixed base: pass fixed_base=True (command line: --fixed-base)")
+            ids.append(jid)
+        elif jname in locked:
+            if jmodel.nq != 1:
+                raise UnsupportedJointError(f"joint {jname!r} ({short}) cannot be locked at a "
+                                            "scalar position")
+            q_ref[jmodel.idx_q] = locked[jname]
+            ids.append(jid)
+        elif short not in _KINDS:
+            raise UnsupportedJointError(
+                f"joint {jname!r} of robot {name!r} has type {short}; supported: revolute, "
+                "continuous, prismatic (lock it with lock_joints / --lock)")
+    if ids:
+        model, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids,
+                                                           q_ref)
+    if model.nv == 0:
+        raise UnsupportedJointError(f"robot {name!r} has no actuated joint left")
+    return Robot(name=name, model=model, visual_model=visual, collision_model=collision,
+                 joints=_joint_infos(model), source=source)
+
+
+def _joint_infos(model: pin.Model) -> tuple[JointInfo, ...]:
+    """Joint information read from the model's limits, damping and friction."""
+    infos = []
+    for jid in range(1, model.njoints):
+        jmodel = model.joints[jid]
+        kind = _KINDS[jmodel.shortname().removeprefix("JointModel")]
+        iq, iv = jmodel.idx_q, jmodel.idx_v
+        effort = float(model.effortLimit[iv])
+        vel = float(model.velocityLimit[iv])
+        lower, upper = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
+        limited = kind != "continuous" and np.isfinite(lower) and np.isfinite(upper) \
+            and upper > lower
+        infos.append(JointInfo(
+            name=model.names[jid], kind=kind, idx_q=iq, idx_v=iv,
+            effort_limit=effort if np.isfinite(effort) and effort > 0 else None,
+            lower=lower if limited else None, upper=upper if limited else None,
+            velocity_limit=vel if np.isfinite(vel) and vel > 0 else None,
+            damping=float(model.damping[iv]), friction=float(model.friction[iv])))
+    return tuple(infos)

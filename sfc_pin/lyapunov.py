@@ -1,0 +1,63 @@
+"""The Lyapunov function of the closed loop, eq. (5) of the paper.
+
+``V(e, e') = 1/2 e'^T e' + sum_i int_0^{e_i} phi_i(xi, 0) d xi``. With triangular
+memberships ``phi_i(., 0)`` is piecewise linear between the error breakpoints and constant
+beyond them, so the integral is evaluated exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from .bank import SectorialFuzzyBank
+
+
+class LyapunovFunction:
+    """V of eq. (5) for a fuzzy bank; units [rad^2/s^2] for rotational joints."""
+
+    def __init__(self, bank: SectorialFuzzyBank) -> None:
+        self.bank = bank
+        self._nodes: list[np.ndarray] = []
+        self._values: list[np.ndarray] = []
+        self._cumulative: list[np.ndarray] = []
+        for ctrl, part in zip(bank.controllers, bank.partitions):
+            p = np.asarray(part.error, dtype=float)
+            nodes = np.concatenate([-p[::-1], [0.0], p])
+            values = np.asarray(ctrl(nodes, np.zeros_like(nodes)), dtype=float)
+            # integral from 0 to each node of the piecewise-linear phi(., 0)
+            seg = 0.5 * (values[1:] + values[:-1]) * np.diff(nodes)
+            cum = np.concatenate([[0.0], np.cumsum(seg)])
+            cum -= cum[p.size]
+            self._nodes.append(nodes)
+            self._values.append(values)
+            self._cumulative.append(cum)
+
+    def potential(self, e: npt.ArrayLike) -> np.ndarray:
+        """``sum_i int_0^{e_i} phi_i(xi, 0) d xi`` per row of ``e`` ((n,) or (T, n))."""
+        ea = np.asarray(e, dtype=float)
+        return self.joint_potential(ea).sum(axis=-1)
+
+    def joint_potential(self, e: npt.ArrayLike) -> np.ndarray:
+        """Each joint's ``int_0^{e_i} phi_i(xi, 0) d xi``, same shape as ``e``."""
+        ea = np.asarray(e, dtype=float)
+        out = np.empty_like(ea)
+        for i, (x, y, c) in enumerate(zip(self._nodes, self._values, self._cumulative)):
+            ei = ea[..., i]
+            k = np.clip(np.searchsorted(x, ei) - 1, 0, x.size - 2)
+            inside_lo = np.maximum(ei, x[0])
+            xe = np.minimum(inside_lo, x[-1])
+            x0 = x[k]
+            slope = (y[k + 1] - y[k]) / (x[k + 1] - x[k])
+            yx = y[k] + slope * (xe - x0)
+            val = c[k] + 0.5 * (y[k] + yx) * (xe - x0)
+            # beyond the outer breakpoints phi(., 0) is constant
+            val = val + np.where(ei > x[-1], y[-1] * (ei - x[-1]), 0.0)
+            val = val + np.where(ei < x[0], y[0] * (ei - x[0]), 0.0)
+            out[..., i] = val
+        return out
+
+    def __call__(self, e: npt.ArrayLike, de: npt.ArrayLike) -> np.ndarray:
+        """V(e, e') per row; e [rad] or [m], e' [rad/s] or [m/s]."""
+        dea = np.asarray(de, dtype=float)
+        return 0.5 * np.sum(dea**2, axis=-1) + self.potential(e)

@@ -1,0 +1,168 @@
+"""The record of a closed-loop run, its tracking metrics and its export (NPZ, CSV, JSON)."""
+
+from __future__ import annotations
+
+import csv
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import outputs
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A closed-loop run sampled at the control period.
+
+    Row k holds the state measured at ``t[k]`` and the torque held over
+    ``[t[k], t[k] + dt)``. Arrays are read-only.
+
+    Attributes:
+        t: Sample times [s], shape (T,).
+        q: True configurations, shape (T, nq).
+        positions: True joint positions [rad] or [m], shape (T, nv).
+        v: True joint velocities [rad/s] or [m/s], shape (T, nv).
+        q_d: Desired joint positions [rad] or [m], shape (T, nv).
+        v_d: Desired joint velocities [rad/s] or [m/s], shape (T, nv).
+        error: Position error q_d - q through ``pin.difference`` [rad] or [m], (T, nv).
+        tau_cmd: Torques the controller asked for [N m] or [N], shape (T, nv).
+        tau: Torques applied after saturation [N m] or [N], shape (T, nv).
+        joint_names: Joint names, in column order.
+        units: Each joint's position unit, "rad" or "m".
+        torque_limit: Effort limits [N m] or [N]; inf where none.
+        dt: Control period [s].
+        controller: Name of the control law.
+        robot: Name of the robot.
+        completed: False when the run stopped early (divergence).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    positions: np.ndarray
+    v: np.ndarray
+    q_d: np.ndarray
+    v_d: np.ndarray
+    error: np.ndarray
+    tau_cmd: np.ndarray
+    tau: np.ndarray
+    joint_names: tuple[str, ...]
+    units: tuple[str, ...]
+    torque_limit: np.ndarray
+    dt: float
+    controller: str
+    robot: str
+    completed: bool = True
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    _ARRAYS = ("t", "q", "positions", "v", "q_d", "v_d", "error", "tau_cmd", "tau",
+               "torque_limit")
+
+    def __post_init__(self) -> None:
+        for name in self._ARRAYS:
+            arr = np.array(getattr(self, name), dtype=float)
+            arr.flags.writeable = False
+            object.__setattr__(self, name, arr)
+
+    @property
+    def error_rate(self) -> np.ndarray:
+        """Velocity error v_d - v [rad/s] or [m/s], shape (T, nv)."""
+        return self.v_d - self.v
+
+    def metrics(self, transient: float | None = None) -> TrackingMetrics:
+        """Per-joint metrics over ``t >= transient`` [s] (default: the second half)."""
+        return tracking_metrics(self, transient)
+
+    def save_npz(self, path: str | os.PathLike[str]) -> None:
+        """All arrays and names in a NumPy ``.npz`` file, written atomically."""
+        arrays = {name: getattr(self, name) for name in self._ARRAYS}
+
+        def write(tmp: Any) -> None:
+            with open(tmp, "wb") as f:
+                np.savez(f, **arrays, joint_names=np.array(self.joint_names),
+                         units=np.array(self.units), dt=self.dt,
+                         controller=self.controller, robot=self.robot,
+                         completed=self.completed)
+
+        outputs.write_with(path, write)
+
+    def save_csv(self, path: str | os.PathLike[str]) -> None:
+        """One row per sample: t, then per joint q, q_d, error, v, v_d, tau_cmd, tau."""
+        cols = ("positions", "q_d", "error", "v", "v_d", "tau_cmd", "tau")
+        header = ["t"] + [f"{c}_{j}" for j in self.joint_names for c in cols]
+        stacked = np.column_stack([self.t] + [getattr(self, c)[:, i] for i in
+                                              range(len(self.joint_names)) for c in cols])
+
+        def write(tmp: Any) -> None:
+            with open(tmp, "w", newline="") as f:
+                w = csv.writer(f)
+                w.writerow(header)
+                w.writerows(stacked.tolist())
+
+        outputs.write_with(path, write)
+
+
+@dataclass(frozen=True)
+class TrackingMetrics:
+    """Tracking quality per joint, in each joint's unit.
+
+    Attributes:
+        transient: Start of the evaluation window [s].
+        rms_error: RMS position error over the window [rad] or [m].
+        max_error: Largest |error| over the window [rad] or [m].
+        relative_rms_error: rms_error over the RMS of q_d about its mean in the window.
+        peak_torque: Largest |applied torque| over the whole run [N m] or [N].
+        torque_limit: Effort limits [N m] or [N]; inf where none.
+        saturated_fraction: Share of samples whose commanded torque exceeded the limit.
+    """
+
+    transient: float
+    rms_error: np.ndarray
+    max_error: np.ndarray
+    relative_rms_error: np.ndarray
+    peak_torque: np.ndarray
+    torque_limit: np.ndarray
+    saturated_fraction: np.ndarray
+
+    def to_dict(self, degrees: np.ndarray | None = None) -> dict[str, Any]:
+        """Plain lists; a joint without a limit has ``None``; ``degrees`` masks joints whose
+        errors are converted to degrees (keys then end in ``_deg``)."""
+        def listed(x: np.ndarray) -> list[float | None]:
+            return [float(v) if np.isfinite(v) else None for v in x]
+
+        out: dict[str, Any] = {}
+        if degrees is None:
+            out["rms_error"] = listed(self.rms_error)
+            out["max_error"] = listed(self.max_error)
+        else:
+            scale = np.where(degrees, 180.0 / np.pi, 1.0)
+            out["rms_error_deg"] = listed(self.rms_error * scale)
+            out["max_error_deg"] = listed(self.max_error * scale)
+        out["relative_rms_error"] = listed(self.relative_rms_error)
+        out["peak_torque"] = listed(self.peak_torque)
+        out["torque_limit"] = listed(self.torque_limit)
+        out["saturated_fraction"] = listed(self.saturated_fraction)
+        out["transient_s"] = self.transient
+        return out
+
+
+def tracking_metrics(result: SimulationResult, transient: float | None = None) -> TrackingMetrics:
+    """Metrics of a run over ``t >= transient`` [s]; default the second half of the run."""
+    t = result.t
+    start = 0.5 * (t[0] + t[-1]) if transient is None else float(transient)
+    window = t >= start
+    if not window.any():
+        window = np.ones_like(t, dtype=bool)
+    e = result.error[window]
+    qd = result.q_d[window]
+    rms = np.sqrt(np.mean(e**2, axis=0))
+    spread = np.sqrt(np.mean((qd - qd.mean(axis=0)) ** 2, axis=0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        relative = np.where(spread > 0, rms / spread, np.inf)
+    limit = result.torque_limit
+    saturated = np.mean(np.abs(result.tau_cmd) > limit, axis=0)
+    return TrackingMetrics(transient=start, rms_error=rms, max_error=np.abs(e).max(axis=0),
+                           relative_rms_error=relative,
+                           peak_torque=np.abs(result.tau).max(axis=0), torque_limit=limit,
+                           saturated_fraction=saturated)

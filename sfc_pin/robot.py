@@ -1,0 +1,170 @@
+"""A fixed-base robot model on Pinocchio: joint information and the rigid-body terms.
+
+:class:`Robot` wraps a Pinocchio model whose every joint has one degree of freedom
+(revolute, prismatic or continuous). Configurations ``q`` have size ``nq`` (a continuous
+joint takes two entries, cos and sin), velocities and accelerations have size ``nv`` (one per
+joint). Joint positions in a joint's own unit, [rad] or [m], have size ``nv`` too; convert
+with :meth:`Robot.configuration` and :meth:`Robot.joint_positions`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+JointKind = Literal["revolute", "prismatic", "continuous"]
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    """One actuated joint of a robot.
+
+    Attributes:
+        name: Joint name, as in the URDF.
+        kind: ``"revolute"``, ``"prismatic"`` or ``"continuous"``.
+        idx_q: First index of the joint in the configuration vector.
+        idx_v: Index of the joint in velocity vectors.
+        effort_limit: Actuator limit [N m] or [N]; None when the URDF gives none (0 or inf).
+        lower: Lower position limit [rad] or [m]; None for a continuous or unlimited joint.
+        upper: Upper position limit [rad] or [m]; None for a continuous or unlimited joint.
+        velocity_limit: [rad/s] or [m/s]; None when the URDF gives none.
+        damping: Viscous friction coefficient [N m s/rad] or [N s/m].
+        friction: Coulomb friction [N m] or [N].
+    """
+
+    name: str
+    kind: JointKind
+    idx_q: int
+    idx_v: int
+    effort_limit: float | None
+    lower: float | None
+    upper: float | None
+    velocity_limit: float | None
+    damping: float
+    friction: float
+
+    @property
+    def unit(self) -> str:
+        """Unit of the joint's position: ``"rad"`` or ``"m"``."""
+        return "m" if self.kind == "prismatic" else "rad"
+
+    @property
+    def is_rotational(self) -> bool:
+        """Whether the joint's position is an angle."""
+        return self.kind != "prismatic"
+
+
+@dataclass(eq=False)
+class Robot:
+    """A fixed-base robot: Pinocchio model, geometry models and joint information.
+
+    Attributes:
+        name: Robot name (URDF ``<robot name>`` or the example-robot-data name).
+        model: Pinocchio model (fixed base, one degree of freedom per joint).
+        visual_model: Visual geometry, or None.
+        collision_model: Collision geometry, or None.
+        joints: Actuated joints in velocity order.
+        source: Where the model came from (a URDF path).
+    """
+
+    name: str
+    model: pin.Model
+    visual_model: pin.GeometryModel | None
+    collision_model: pin.GeometryModel | None
+    joints: tuple[JointInfo, ...]
+    source: str = ""
+    data: pin.Data = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.data = self.model.createData()
+        self._continuous = np.array([j.kind == "continuous" for j in self.joints], dtype=bool)
+        self._idx_q = np.array([j.idx_q for j in self.joints], dtype=int)
+
+    @property
+    def nq(self) -> int:
+        """Size of a configuration vector."""
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        """Number of actuated joints (size of velocity vectors)."""
+        return int(self.model.nv)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names in velocity order."""
+        return tuple(j.name for j in self.joints)
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """Actuator limits [N m] or [N]; inf where the URDF gives none."""
+        return np.array([np.inf if j.effort_limit is None else j.effort_limit
+                         for j in self.joints])
+
+    @property
+    def rotational(self) -> np.ndarray:
+        """Boolean mask of the joints whose position is an angle."""
+        return np.array([j.is_rotational for j in self.joints], dtype=bool)
+
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration (all joint positions zero)."""
+        return np.asarray(pin.neutral(self.model)).copy()
+
+    def configuration(self, positions: npt.ArrayLike) -> np.ndarray:
+        """Configuration(s) ``q`` [..., nq] from joint positions [..., nv] in [rad] or [m]."""
+        theta = np.asarray(positions, dtype=float)
+        if theta.shape[-1] != self.nv:
+            raise ValueError(f"expected {self.nv} joint positions, got shape {theta.shape}")
+        if not self._continuous.any():
+            return theta.copy()
+        q = np.zeros((*theta.shape[:-1], self.nq))
+        for j, info in enumerate(self.joints):
+            if info.kind == "continuous":
+                q[..., info.idx_q] = np.cos(theta[..., j])
+                q[..., info.idx_q + 1] = np.sin(theta[..., j])
+            else:
+                q[..., info.idx_q] = theta[..., j]
+        return q
+
+    def joint_positions(self, q: npt.ArrayLike) -> np.ndarray:
+        """Joint positions [..., nv] in [rad] or [m] from configuration(s) ``q`` [..., nq]."""
+        qa = np.asarray(q, dtype=float)
+        if not self._continuous.any():
+            return qa.copy()
+        out = qa[..., self._idx_q].copy()
+        for j, info in enumerate(self.joints):
+            if info.kind == "continuous":
+                out[..., j] = np.arctan2(qa[..., info.idx_q + 1], qa[..., info.idx_q])
+        return out
+
+    def difference(self, q: npt.ArrayLike, q_d: npt.ArrayLike) -> np.ndarray:
+        """Configuration error ``q_d - q`` [nv] in [rad] or [m], through ``pin.difference``."""
+        return np.asarray(pin.difference(self.model, np.asarray(q, float),
+                                         np.asarray(q_d, float)))
+
+    def mass_matrix(self, q: npt.ArrayLike) -> np.ndarray:
+        """Inertia matrix M(q) [kg m^2] (CRBA), symmetric, shape (nv, nv).
+
+        Pinocchio's Python binding fills both triangles (the C++ call fills the upper one).
+        """
+        return np.array(pin.crba(self.model, self.data, np.asarray(q, float)))
+
+    def coriolis_matrix(self, q: npt.ArrayLike, v: npt.ArrayLike) -> np.ndarray:
+        """Coriolis matrix C(q, v) [kg m^2 / s], the factorisation with M' - 2C skew."""
+        return np.array(pin.computeCoriolisMatrix(self.model, self.data,
+                                                  np.asarray(q, float), np.asarray(v, float)))
+
+    def gravity(self, q: npt.ArrayLike) -> np.ndarray:
+        """Generalised gravity g(q) [N m] or [N]."""
+        return np.array(pin.computeGeneralizedGravity(self.model, self.data,
+                                                      np.asarray(q, float)))
+
+    def inverse_dynamics(self, q: npt.ArrayLike, v: npt.ArrayLike,
+                         a: npt.ArrayLike) -> np.ndarray:
+        """Joint torques M(q) a + C(q, v) v + g(q) [N m] by RNEA (no friction)."""
+        return np.array(pin.rnea(self.model, self.data, np.asarray(q, float),
+                                 np.asarray(v, float), np.asarray(a, float)))

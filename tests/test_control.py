@@ -1,0 +1,95 @@
+"""The tracking laws: eq. (2) and computed torque against the closed form and M, C, g."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import sfc_pin
+
+from . import two_link_model as ref
+
+
+def _states(robot, n=20, seed=7):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        yield (robot.configuration(rng.uniform(-2, 2, robot.nv)), rng.uniform(-3, 3, robot.nv),
+               robot.configuration(rng.uniform(-2, 2, robot.nv)), rng.uniform(-3, 3, robot.nv),
+               rng.uniform(-20, 20, robot.nv))
+
+
+def test_sfc_law_matches_closed_form(arm):
+    """SFC torque = M(q)(a_d + Phi(q_d - q, v_d - v)) + C v + g with the analytic M, C, g."""
+    bank = sfc_pin.SectorialFuzzyBank.paper()
+    ctrl = sfc_pin.SFCTrackingController(arm, bank)
+    for q, v, q_d, v_d, a_d in _states(arm):
+        phi = bank(q_d - q, v_d - v)
+        expected = ref.inverse_dynamics(q, v, a_d + phi)
+        assert np.abs(ctrl.torque(q, v, q_d, v_d, a_d) - expected).max() < 1e-10
+
+
+def test_ctc_law_matches_closed_form(arm):
+    """Computed torque = M(q)(a_d + Kp e + Kv e') + C v + g with the analytic model."""
+    kp, kv = np.array([400.0, 900.0]), np.array([40.0, 60.0])
+    ctrl = sfc_pin.ComputedTorqueController(arm, kp, kv)
+    for q, v, q_d, v_d, a_d in _states(arm):
+        expected = ref.inverse_dynamics(q, v, a_d + kp * (q_d - q) + kv * (v_d - v))
+        assert np.abs(ctrl.torque(q, v, q_d, v_d, a_d) - expected).max() < 1e-10
+
+
+def test_zero_error_is_pure_feedforward(arm):
+    """With q = q_d and v = v_d, Phi(0, 0) = 0 and the SFC torque is the inverse dynamics."""
+    ctrl = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
+    q, v, a = np.array([0.5, -0.2]), np.array([1.0, 2.0]), np.array([3.0, -4.0])
+    assert np.allclose(ctrl.torque(q, v, q, v, a), ref.inverse_dynamics(q, v, a), atol=1e-12)
+
+
+@pytest.mark.parametrize("name,lock", [
+    ("ur5", ()),
+    ("double_pendulum_continuous", ()),
+    ("panda", ()),
+    ("allegro_right_hand", ()),
+])
+def test_rnea_law_equals_explicit_terms(name, lock):
+    """On chains, trees and continuous joints, eq. (2) by one RNEA equals M a + C v + g."""
+    robot = sfc_pin.load_robot(name, lock_joints=lock)
+    n = robot.nv
+    part = sfc_pin.JointPartition(error=(0.1, 1.0), error_rate=(0.5, 2.0), output=(5.0, 20.0))
+    bank = sfc_pin.SectorialFuzzyBank([
+        sfc_pin.JointPartition(error=part.error, error_rate=part.error_rate,
+                               output=part.output, name=j) for j in robot.joint_names])
+    ctrl = sfc_pin.SFCTrackingController(robot, bank)
+    for q, v, q_d, v_d, a_d in _states(robot, n=5):
+        e = pin.difference(robot.model, q, q_d)
+        a = a_d + bank(e, v_d - v)
+        explicit = (robot.mass_matrix(q) @ a + robot.coriolis_matrix(q, v) @ v
+                    + robot.gravity(q))
+        tau = ctrl.torque(q, v, q_d, v_d, a_d)
+        assert tau.shape == (n,)
+        assert np.abs(tau - explicit).max() < 1e-8 * max(1.0, np.abs(explicit).max())
+
+
+def test_controller_does_not_alias_robot_data(arm):
+    """The controller keeps its own Pinocchio data: the robot's data is untouched."""
+    ctrl = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
+    assert ctrl.data is not arm.data
+    tau = ctrl.torque(np.zeros(2), np.zeros(2), np.ones(2), np.zeros(2), np.zeros(2))
+    tau2 = ctrl.torque(np.zeros(2), np.zeros(2), np.ones(2), np.zeros(2), np.zeros(2))
+    tau[:] = 0.0
+    assert np.any(tau2 != 0.0)
+
+
+def test_bank_size_must_match_robot():
+    """A bank of 2 joints on a 6-joint robot is refused, naming the joints."""
+    ur5 = sfc_pin.load_robot("ur5")
+    with pytest.raises(sfc_pin.SettingsError, match="bank has 2 joints.*has 6"):
+        sfc_pin.SFCTrackingController(ur5, sfc_pin.SectorialFuzzyBank.paper())
+
+
+@pytest.mark.parametrize("kp,msg", [(-1.0, "positive"), ([1.0, 2.0, 3.0], "shape"),
+                                    (np.nan, "positive")])
+def test_ctc_gains_validated(arm, kp, msg):
+    """Computed-torque gains must be positive, finite, one per joint."""
+    with pytest.raises(sfc_pin.SettingsError, match=f"kp: .*{msg}"):
+        sfc_pin.ComputedTorqueController(arm, kp, 10.0)

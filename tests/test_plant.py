@@ -1,0 +1,126 @@
+"""The plant: RK4 against scipy's solve_ivp, and stick/slip friction on a single joint."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.integrate import solve_ivp
+
+import sfc_pin
+from sfc_pin.friction import Friction
+from sfc_pin.plant import Plant
+
+TURNTABLE = """<robot name="turntable">
+  <link name="base"/>
+  <link name="disc"><inertial><origin xyz="0.1 0 0"/><mass value="2.0"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.05" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="spin" type="revolute"><parent link="base"/><child link="disc"/>
+    <axis xyz="0 0 1"/><limit lower="-100" upper="100" effort="10" velocity="50"/>
+    <dynamics damping="0.2" friction="0.5"/></joint>
+</robot>"""
+
+
+@pytest.fixture(scope="module")
+def turntable(tmp_path_factory):
+    """A single joint about the vertical: gravity exerts no torque on it."""
+    path = tmp_path_factory.mktemp("urdf") / "turntable.urdf"
+    path.write_text(TURNTABLE)
+    return sfc_pin.load_robot(path)
+
+
+def _inertia(robot):
+    return float(robot.mass_matrix(np.zeros(1))[0, 0])
+
+
+def test_rk4_matches_solve_ivp_on_held_torques(arm):
+    """Friction-free: 0.5 s of RK4 at 1 ms under held torques agrees with solve_ivp (DOP853,
+    rtol 1e-12) over the same intervals to 1e-9 rad and 1e-8 rad/s."""
+    plant = Plant(arm, None)
+    rng = np.random.default_rng(11)
+    taus = rng.uniform(-1, 1, (500, 2)) * np.array([60.0, 6.0])
+    dt = 1e-3
+    q, v = np.array([0.3, -0.4]), np.zeros(2)
+    x = np.concatenate([q, v])
+
+    def rhs(_t, s, tau):
+        return np.concatenate([s[2:], pin.aba(arm.model, arm.model.createData(), s[:2], s[2:],
+                                              tau)])
+
+    for tau in taus:
+        q, v = plant.step(q, v, tau, dt)
+        x = solve_ivp(rhs, (0.0, dt), x, method="DOP853", rtol=1e-12, atol=1e-12,
+                      args=(tau,)).y[:, -1]
+    assert np.abs(q - x[:2]).max() < 1e-9
+    assert np.abs(v - x[2:]).max() < 1e-8
+
+
+def test_static_friction_holds_below_break_away(turntable):
+    """A torque below the break-away value leaves the joint exactly at rest (stick)."""
+    fr = Friction(viscous=(0.2,), coulomb=(0.5,), static_pos=(0.8,), static_neg=(1.2,))
+    plant = Plant(turntable, fr)
+    q, v = np.zeros(1), np.zeros(1)
+    for tau in (0.79, -1.19):
+        for _ in range(500):
+            q, v = plant.step(q, v, np.array([tau]), 1e-3)
+        assert v[0] == 0.0 and q[0] == 0.0
+
+
+def test_break_away_is_direction_dependent(turntable):
+    """1.0 N m exceeds the + break-away (0.8) but not the - one (1.2)."""
+    fr = Friction(viscous=(0.2,), coulomb=(0.5,), static_pos=(0.8,), static_neg=(1.2,))
+    plant = Plant(turntable, fr)
+    qp, vp = np.zeros(1), np.zeros(1)
+    qn, vn = np.zeros(1), np.zeros(1)
+    for _ in range(300):
+        qp, vp = plant.step(qp, vp, np.array([1.0]), 1e-3)
+        qn, vn = plant.step(qn, vn, np.array([-1.0]), 1e-3)
+    assert vp[0] > 0.01 and vn[0] == 0.0
+
+
+def test_sliding_steady_state_velocity(turntable):
+    """Under a constant torque the sliding speed tends to (tau - fc) / fv (to the first-order
+    splitting error of the friction step, 0.07 % at 1 ms)."""
+    fr = Friction.from_robot(turntable)
+    assert (fr.viscous, fr.coulomb) == ((0.2,), (0.5,))
+    plant = Plant(turntable, fr)
+    q, v = np.zeros(1), np.zeros(1)
+    for _ in range(20000):  # 20 s, time constant J / fv = 0.07 / 0.2 s
+        q, v = plant.step(q, v, np.array([1.5]), 1e-3)
+    assert v[0] == pytest.approx((1.5 - 0.5) / 0.2, rel=1e-3)
+
+
+def test_sliding_deceleration_matches_coulomb(turntable):
+    """A spinning joint with no torque and Coulomb friction only stops at t = J v0 / fc,
+    then stays at rest."""
+    fr = Friction(viscous=(0.0,), coulomb=(0.5,), static_pos=(0.5,), static_neg=(0.5,),
+                  stribeck_velocity=1e-6)
+    plant = Plant(turntable, fr)
+    inertia = _inertia(turntable)
+    q, v = np.zeros(1), np.array([2.0])
+    t, dt = 0.0, 1e-3
+    while v[0] > 0:
+        q, v = plant.step(q, v, np.zeros(1), dt)
+        t += dt
+    assert t == pytest.approx(inertia * 2.0 / 0.5, abs=2 * dt)
+    for _ in range(100):
+        q, v = plant.step(q, v, np.zeros(1), dt)
+    assert v[0] == 0.0
+
+
+def test_coupled_joints_stick_together(arm):
+    """Hanging at rest with small torques below break-away, both arm joints stay still."""
+    plant = Plant(arm, Friction.cicese_arm())
+    q, v = np.zeros(2), np.zeros(2)
+    for _ in range(200):
+        q, v = plant.step(q, v, np.array([5.0, 0.8]), 1e-3)
+    assert np.all(v == 0.0) and np.all(q == 0.0)
+
+
+def test_friction_validation():
+    """Friction values must be finite and non-negative, one per joint."""
+    with pytest.raises(sfc_pin.SettingsError, match="friction coulomb: expected finite"):
+        Friction(viscous=(0.1,), coulomb=(-1.0,), static_pos=(1.0,), static_neg=(1.0,))
+    with pytest.raises(sfc_pin.SettingsError, match="friction static_pos: expected 2 values"):
+        Friction(viscous=(0.1, 0.1), coulomb=(1.0, 1.0), static_pos=(1.0,),
+                 static_neg=(1.0, 1.0))
