@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from .errors import SfcPinError
 
@@ -97,11 +98,99 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+EPILOG_TRACK = """examples:
+  sfc-pin track panda --html /tmp/panda.html         replay page of the Panda (fingers locked)
+  sfc-pin track urdf/cicese_arm2.urdf --meshcat      watch it live in the browser
+  sfc-pin track ur5 --controller ctc --duration 5 --json ur5.json
+  sfc-pin track cicese_arm2 --trajectory paper --sfc paper --plot arm.png
+  sfc-pin track go1 --fixed-base --no-friction
+  sfc-pin track my_robot.urdf --trajectory motion.csv --sfc my_bank.toml --npz run.npz
+
+The Panda's finger joints are locked unless --lock is given. ROBOT is a URDF path,
+cicese_arm2, or an example-robot-data name (sfc-pin robots lists them).
+"""
+
+#: Joints locked by default, per example-robot-data robot (grippers).
+DEFAULT_LOCKS = {"panda": ("panda_finger_joint1", "panda_finger_joint2")}
+
+
+def _cmd_track(args: argparse.Namespace) -> int:
+    from . import outputs
+    from .track import prepare_run, run_tracking, summary_table, track_summary
+
+    viewer: Any = None
+    if args.meshcat or args.html:
+        from . import viewer as viewer_module  # fail early when meshcat is missing
+
+        viewer = viewer_module
+    if args.plot:
+        from .plots import _pyplot
+
+        _pyplot()
+    lock = args.lock if args.lock is not None else DEFAULT_LOCKS.get(args.robot, ())
+    setup = prepare_run(args.robot, lock=lock, fixed_base=args.fixed_base,
+                        trajectory=args.trajectory, controller=args.controller,
+                        sfc_config=args.sfc, kp=args.kp, kv=args.kv, duration=args.duration,
+                        dt=args.dt, friction=not args.no_friction, progress=not args.quiet)
+    if not args.quiet:
+        for note in setup.notes:
+            print(f"note: {note}")
+    result = run_tracking(setup)
+    summary = track_summary(result)
+    if not args.quiet:
+        print(summary_table(result))
+    q_ghost = setup.robot.configuration(result.q_d)
+    if args.json:
+        outputs.write_json(args.json, summary)
+    if args.npz:
+        result.save_npz(args.npz)
+    if args.plot:
+        from .plots import plot_tracking
+
+        plot_tracking(result, args.plot)
+    if args.html:
+        assert viewer is not None
+        viewer.write_replay_html(args.html, setup.robot, result.t, result.q, q_ghost)
+        if not args.quiet:
+            print(f"wrote {args.html}")
+    if args.meshcat:
+        assert viewer is not None
+        with viewer.start_meshcat() as server:
+            print(f"meshcat: {server.url}", flush=True)
+            viewer.show_motion(server, setup.robot, result.t, result.q, q_ghost,
+                               speed=args.speed)
+            if not args.no_wait:
+                try:
+                    input("press Enter to stop the viewer ")
+                except EOFError:
+                    pass
+    return 0
+
+
+def _positive(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
+    return value
+
+
 def _cmd_robots(args: argparse.Namespace) -> int:
     from .loading import robot_names
 
     print("\n".join(robot_names()))
     return 0
+
+
+def _add_timing(parser: argparse.ArgumentParser) -> None:
+    """--duration and --dt, validated by the simulation settings."""
+    parser.add_argument("--duration", type=float, default=10.0, metavar="S",
+                        help="length of the run [s] (default 10)")
+    parser.add_argument("--dt", type=float, default=1e-3, metavar="S",
+                        help="control sample period [s] (default 0.001)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -135,18 +224,54 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG_REPRODUCE, formatter_class=argparse.RawDescriptionHelpFormatter)
     rep.add_argument("--out", default="out/paper", metavar="DIR",
                      help="folder of the figures and summary.json (default: out/paper)")
-    rep.add_argument("--duration", type=float, default=10.0, metavar="S",
-                     help="length of the run [s] (default 10)")
-    rep.add_argument("--dt", type=float, default=1e-3, metavar="S",
-                     help="control sample period [s] (default 0.001)")
+    _add_timing(rep)
     rep.add_argument("--json", metavar="PATH", help="also write the summary JSON here")
     rep.add_argument("--no-plots", action="store_true", help="write no figures")
     rep.add_argument("--quiet", action="store_true", help="no progress and file list")
     rep.set_defaults(func=_cmd_reproduce)
 
-    robots = sub.add_parser("robots", help="list the robot names ROBOT accepts",
-                            description="List the robot names that ROBOT arguments accept: the paper's arm "
-                            "and the example-robot-data robots.")
+    tr = sub.add_parser(
+        "track", help="track a trajectory on any fixed-base robot and show it",
+        description="Load a robot, track a desired trajectory with the sectorial fuzzy "
+                    "controller (or computed torque) in a simulation with friction, "
+                    "saturation and sampled control, print per-joint metrics, and show the "
+                    "motion in meshcat or write a replay page, a plot, JSON or NPZ.",
+        epilog=EPILOG_TRACK, formatter_class=argparse.RawDescriptionHelpFormatter)
+    tr.add_argument("robot", metavar="ROBOT", help="URDF path or robot name")
+    tr.add_argument("--lock", nargs="+", metavar="JOINT", help="joints held fixed")
+    tr.add_argument("--fixed-base", action="store_true",
+                    help="weld a floating root to the world")
+    tr.add_argument("--trajectory", default="default", metavar="default|paper|FILE.csv",
+                    help="desired motion: the default step plus sinusoid inside the joint "
+                         "limits, the paper's eq. (9), or a CSV t,<joint>,... (default: "
+                         "default)")
+    tr.add_argument("--controller", choices=("sfc", "ctc"), default="sfc",
+                    help="sectorial fuzzy (default) or fixed-gain computed torque")
+    tr.add_argument("--sfc", metavar="CONFIG.toml|paper",
+                    help="fuzzy partitions from a TOML file (joints left out take the default "
+                         "design), or 'paper' for the paper's bank")
+    tr.add_argument("--kp", type=_positive, help="computed-torque kp [1/s^2]")
+    tr.add_argument("--kv", type=_positive, help="computed-torque kv [1/s]")
+    _add_timing(tr)
+    tr.add_argument("--no-friction", action="store_true", help="a friction-free plant")
+    tr.add_argument("--meshcat", action="store_true",
+                    help="play the motion in meshcat (prints the URL; desired motion as a "
+                         "translucent ghost)")
+    tr.add_argument("--speed", type=_positive, default=1.0,
+                    help="playback speed for --meshcat (default 1 = real time)")
+    tr.add_argument("--no-wait", action="store_true",
+                    help="with --meshcat, stop the viewer right after playing")
+    tr.add_argument("--html", metavar="FILE", help="write a self-contained replay page")
+    tr.add_argument("--plot", metavar="FILE.png", help="plot errors and torques")
+    tr.add_argument("--json", metavar="PATH", help="write the summary JSON")
+    tr.add_argument("--npz", metavar="PATH", help="write the whole run as NPZ")
+    tr.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    tr.set_defaults(func=_cmd_track)
+
+    robots = sub.add_parser(
+        "robots", help="list the robot names ROBOT accepts",
+        description="List the robot names that ROBOT arguments accept: the paper's arm and "
+                    "the example-robot-data robots.")
     robots.set_defaults(func=_cmd_robots)
     return parser
 

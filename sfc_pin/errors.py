@@ -92,6 +92,14 @@ class SettingsError(SfcPinError, ValueError):
     """An invalid setting of a controller or a simulation (gains, durations, periods)."""
 
 
+class SingularInertiaError(SettingsError):
+    """The inertia matrix is singular: some joints move no mass (``joints`` names them)."""
+
+    def __init__(self, message: str, joints: list[str]) -> None:
+        super().__init__(message)
+        self.joints = joints
+
+
 class SimulationError(SfcPinError, RuntimeError):
     """A simulation stopped because its state became non-finite or diverged.
 

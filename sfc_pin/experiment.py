@@ -153,7 +153,7 @@ def comparison_table(outcome: ExperimentOutcome) -> str:
     rows.append(line("saturated samples [%]", 100 * sfc.saturated_fraction,
                      100 * ctc.saturated_fraction, ".2f"))
     gains = ", ".join(f"{j}: kp = {p:.1f} 1/s^2, kv = {v:.2f} 1/s"
-                      for j, p, v in zip(names, outcome.kp, outcome.kv))
+                      for j, p, v in zip(names, outcome.kp, outcome.kv, strict=True))
     rows.append(f"computed-torque gains (largest inside the limits): {gains}")
     rows.append(f"wall time {outcome.wall_time:.2f} s, {outcome.search_runs} gain-search runs")
     return "\n".join(rows)

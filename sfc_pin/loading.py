@@ -80,6 +80,7 @@ def load_robot(source: str | os.PathLike[str], *,
     """
     text = os.fspath(source)
     floating_root = False
+    srdf = None
     if text in BUILTIN_ROBOTS:
         text = str(BUILTIN_ROBOTS[text])
     if os.path.exists(text) or text.lower().endswith((".urdf", ".xml")) or os.sep in text:
@@ -89,7 +90,7 @@ def load_robot(source: str | os.PathLike[str], *,
         package_dirs = [str(path.parent), str(path.parent.parent)]
         name = None
     else:
-        path, package_dirs, floating_root = _example_robot(text)
+        path, package_dirs, floating_root, srdf = _example_robot(text)
         name = text
     xml = _prepared_urdf(path, package_dirs)
     try:
@@ -107,11 +108,27 @@ def load_robot(source: str | os.PathLike[str], *,
             f"robot {robot_name!r} has a floating base (example-robot-data loads it with a "
             "free-flyer root joint); the controller needs a fixed base: pass fixed_base=True "
             "(command line: --fixed-base) to weld its root to the world")
-    return _reduced(robot_name, str(path), model, visual, collision, lock_joints, fixed_base)
+    reference = _reference_posture(model, srdf)
+    return _reduced(robot_name, str(path), model, visual, collision, lock_joints, fixed_base,
+                    reference)
 
 
-def _example_robot(name: str) -> tuple[Path, list[str], bool]:
-    """URDF path, package folders and whether the loader adds a free-flyer root."""
+def _reference_posture(model: pin.Model, srdf: tuple[Path, str] | None) -> np.ndarray | None:
+    """The SRDF's named reference configuration of the full model, if there is one."""
+    if srdf is None:
+        return None
+    path, posture = srdf
+    try:
+        pin.loadReferenceConfigurations(model, str(path), False)
+    except (RuntimeError, ValueError):
+        return None
+    configs = model.referenceConfigurations
+    return np.array(configs[posture]) if posture in configs else None
+
+
+def _example_robot(name: str) -> tuple[Path, list[str], bool, tuple[Path, str] | None]:
+    """URDF path, package folders, whether the loader adds a free-flyer root, and the SRDF
+    with the name of its reference posture (or None)."""
     import example_robot_data
     from example_robot_data.utils import getModelPath
 
@@ -132,7 +149,12 @@ def _example_robot(name: str) -> tuple[Path, list[str], bool]:
     if not path.is_file():
         raise RobotFileNotFoundError(str(path), f"URDF of robot {name!r}")
     share = str(Path(root, "..", "..").resolve())
-    return path, [str(Path(root).resolve()), share], bool(loader.free_flyer)
+    srdf = None
+    if getattr(loader, "srdf_filename", ""):
+        srdf_path = Path(root, loader.path, loader.srdf_subpath, loader.srdf_filename)
+        if srdf_path.is_file():
+            srdf = (srdf_path, str(loader.ref_posture))
+    return path, [str(Path(root).resolve()), share], bool(loader.free_flyer), srdf
 
 
 def _prepared_urdf(path: Path, package_dirs: list[str]) -> str:
@@ -218,7 +240,7 @@ def _resolve_mesh(filename: str, base: Path, package_dirs: list[str]) -> str | N
 
 def _reduced(name: str, source: str, model: pin.Model, visual: pin.GeometryModel,
              collision: pin.GeometryModel, lock_joints: Iterable[str] | Mapping[str, float],
-             fixed_base: bool) -> Robot:
+             fixed_base: bool, reference: np.ndarray | None = None) -> Robot:
     """Lock the requested joints (and a floating root when ``fixed_base``); build the Robot."""
     names = list(model.names)[1:]
     locked = dict(lock_joints) if isinstance(lock_joints, Mapping) else dict.fromkeys(
@@ -248,13 +270,22 @@ def _reduced(name: str, source: str, model: pin.Model, visual: pin.GeometryModel
             raise UnsupportedJointError(
                 f"joint {jname!r} of robot {name!r} has type {short}; supported: revolute, "
                 "continuous, prismatic (lock it with lock_joints / --lock)")
+    full = model
     if ids:
         model, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids,
                                                            q_ref)
     if model.nv == 0:
         raise UnsupportedJointError(f"robot {name!r} has no actuated joint left")
-    return Robot(name=name, model=model, visual_model=visual, collision_model=collision,
-                 joints=_joint_infos(model), source=source)
+    robot = Robot(name=name, model=model, visual_model=visual, collision_model=collision,
+                  joints=_joint_infos(model), source=source)
+    if reference is not None:
+        q = np.empty(model.nq)
+        for jid in range(1, model.njoints):
+            src = full.joints[full.getJointId(model.names[jid])]
+            dst = model.joints[jid]
+            q[dst.idx_q:dst.idx_q + dst.nq] = reference[src.idx_q:src.idx_q + src.nq]
+        robot.reference = robot.joint_positions(q)
+    return robot
 
 
 def _joint_infos(model: pin.Model) -> tuple[JointInfo, ...]:

@@ -21,7 +21,7 @@ class LyapunovFunction:
         self._nodes: list[np.ndarray] = []
         self._values: list[np.ndarray] = []
         self._cumulative: list[np.ndarray] = []
-        for ctrl, part in zip(bank.controllers, bank.partitions):
+        for ctrl, part in zip(bank.controllers, bank.partitions, strict=True):
             p = np.asarray(part.error, dtype=float)
             nodes = np.concatenate([-p[::-1], [0.0], p])
             values = np.asarray(ctrl(nodes, np.zeros_like(nodes)), dtype=float)
@@ -42,7 +42,8 @@ class LyapunovFunction:
         """Each joint's ``int_0^{e_i} phi_i(xi, 0) d xi``, same shape as ``e``."""
         ea = np.asarray(e, dtype=float)
         out = np.empty_like(ea)
-        for i, (x, y, c) in enumerate(zip(self._nodes, self._values, self._cumulative)):
+        tables = zip(self._nodes, self._values, self._cumulative, strict=True)
+        for i, (x, y, c) in enumerate(tables):
             ei = ea[..., i]
             k = np.clip(np.searchsorted(x, ei) - 1, 0, x.size - 2)
             inside_lo = np.maximum(ei, x[0])

@@ -69,6 +69,8 @@ class Robot:
         collision_model: Collision geometry, or None.
         joints: Actuated joints in velocity order.
         source: Where the model came from (a URDF path).
+        reference: A reference posture, joint positions [rad] or [m] (an example robot's
+            SRDF posture), or None.
     """
 
     name: str
@@ -77,6 +79,7 @@ class Robot:
     collision_model: pin.GeometryModel | None
     joints: tuple[JointInfo, ...]
     source: str = ""
+    reference: np.ndarray | None = field(default=None, repr=False)
     data: pin.Data = field(init=False, repr=False)
 
     def __post_init__(self) -> None:

@@ -16,7 +16,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from .control import TrackingController
-from .errors import SettingsError, SimulationError
+from .errors import SettingsError, SimulationError, SingularInertiaError
 from .friction import Friction
 from .plant import Plant
 from .result import SimulationResult
@@ -65,7 +65,7 @@ class SimulationSettings:
     @property
     def samples(self) -> int:
         """Number of control samples."""
-        return int(round(self.duration / self.dt))
+        return round(self.duration / self.dt)
 
 
 def simulate(plant: Robot, controller: TrackingController, trajectory: Trajectory,
@@ -106,6 +106,7 @@ def simulate(plant: Robot, controller: TrackingController, trajectory: Trajector
     if q.shape != (plant.nq,) or v.shape != (n,):
         raise SettingsError(f"q0, v0: expected {n} values each, got {positions0.shape}, "
                             f"{v.shape}")
+    check_inertia(plant, q)
 
     rec_q = np.empty((steps, plant.nq))
     rec_v = np.empty((steps, n))
@@ -162,6 +163,24 @@ def simulate(plant: Robot, controller: TrackingController, trajectory: Trajector
     return result
 
 
+#: Smallest eigenvalue of M(q) relative to its largest below which M counts as singular.
+SINGULAR_INERTIA = 1e-12
+
+
+def check_inertia(robot: Robot, q: np.ndarray) -> None:
+    """Raise SingularInertiaError when M(q) is (numerically) singular: some joints move no mass,
+    and forward dynamics is undefined. The message names them and the remedy."""
+    w, vec = np.linalg.eigh(robot.mass_matrix(q))
+    if w[0] > SINGULAR_INERTIA * max(w[-1], 1e-300):
+        return
+    weak = np.abs(vec[:, w <= SINGULAR_INERTIA * max(w[-1], 1e-300)]).max(axis=1)
+    names = [robot.joint_names[i] for i in np.flatnonzero(weak > 0.1)]
+    raise SingularInertiaError(
+        f"the inertia matrix of robot {robot.name!r} is singular (smallest eigenvalue "
+        f"{w[0]:.3g} kg m^2): joints {', '.join(names)} move (almost) no mass; lock them "
+        "(lock_joints / --lock)", names)
+
+
 def _record(plant: Robot, controller: TrackingController, label: str | None, dt: float,
             t: np.ndarray, q: np.ndarray, v: np.ndarray, desired, qd_conf: np.ndarray,
             cmd: np.ndarray, tau: np.ndarray, completed: bool) -> SimulationResult:
@@ -169,7 +188,8 @@ def _record(plant: Robot, controller: TrackingController, label: str | None, dt:
     if plant.nq == plant.nv:
         error = qd_conf - q
     else:
-        error = np.array([pin.difference(plant.model, a, b) for a, b in zip(q, qd_conf)])
+        error = np.array([pin.difference(plant.model, a, b)
+                          for a, b in zip(q, qd_conf, strict=True)])
         error = error.reshape(k, plant.nv)
     return SimulationResult(
         t=t, q=q, positions=plant.joint_positions(q), v=v, q_d=desired.q[:k],

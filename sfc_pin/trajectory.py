@@ -17,7 +17,6 @@ import csv
 import math
 import os
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,7 +70,8 @@ class StepSineTrajectory(Trajectory):
                                        for x in (center, step, amplitude, omega, alpha)))
         self.center, self.step, self.amplitude, self.omega, self.alpha = (
             a.copy() for a in arrays)
-        for name, value in zip(("center", "step", "amplitude", "omega", "alpha"), arrays):
+        names = ("center", "step", "amplitude", "omega", "alpha")
+        for name, value in zip(names, arrays, strict=True):
             if not np.all(np.isfinite(value)):
                 raise TrajectoryError(f"{name}: expected finite values, got {value.tolist()}")
         if np.any(self.alpha <= 0):
@@ -110,27 +110,53 @@ STEP_RATE = 3.0 * (2.0 / 3.0) ** (2.0 / 3.0) * np.exp(-2.0 / 3.0)
 DEFAULT_VELOCITY_LIMIT = {"rad": 2.0, "m": 0.5}
 
 
+def position_range(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper joint positions [rad] or [m] the default family stays in: the URDF
+    limits, or +/- UNLIMITED_RANGE for a joint without them."""
+    lo = np.array([-UNLIMITED_RANGE[j.unit] if j.lower is None else j.lower
+                   for j in robot.joints])
+    hi = np.array([UNLIMITED_RANGE[j.unit] if j.upper is None else j.upper
+                   for j in robot.joints])
+    return lo, hi
+
+
+def default_start(robot: Robot) -> np.ndarray:
+    """Start of the default trajectory [rad] or [m]: the robot's reference posture when it
+    has one inside its limits, else zero moved inside the limits (by 10 % of the range)."""
+    if robot.reference is not None and _inside(robot, robot.reference):
+        return robot.reference.copy()
+    q0 = np.zeros(robot.nv)
+    for i, j in enumerate(robot.joints):
+        if j.lower is not None and j.upper is not None:
+            pad = 0.1 * (j.upper - j.lower)
+            q0[i] = min(max(0.0, j.lower + pad), j.upper - pad)
+    return q0
+
+
+def _inside(robot: Robot, q: np.ndarray) -> bool:
+    return all(j.lower is None or j.upper is None or j.lower <= x <= j.upper
+               for j, x in zip(robot.joints, q, strict=True))
+
+
 def default_trajectory(robot: Robot, start: npt.ArrayLike | None = None, *,
-                       period: float = 4.0, alpha: float = 2.0) -> StepSineTrajectory:
+                       period: float = 4.0, alpha: float = 2.0,
+                       scale: float = 1.0) -> StepSineTrajectory:
     """A step plus a sinusoid per joint, inside the robot's position and velocity limits.
 
-    From ``start`` (joint positions [rad] or [m]; default: mid-range, or zero without
-    limits) each joint steps by a quarter of its range towards the side with more room, then
-    oscillates with an amplitude of an eighth of the range at a frequency [rad/s] near
+    From ``start`` (joint positions [rad] or [m]; default :func:`default_start`) each joint
+    steps by ``scale`` times a quarter of its range towards the side with more room, then
+    oscillates with ``scale`` times an eighth of the range at a frequency [rad/s] near
     ``2 pi / period`` [s], lowered where the sinusoid's peak velocity would exceed half the
     limit; the step's rise rate ``alpha`` [1/s^3] is lowered so that the step and the
     sinusoid together stay within 90 % of the velocity limit.
     Joints get slightly different frequencies so that the motion is not periodic in phase.
     """
     n = robot.nv
-    lo = np.empty(n)
-    hi = np.empty(n)
-    vmax = np.empty(n)
-    for i, j in enumerate(robot.joints):
-        r = UNLIMITED_RANGE[j.unit]
-        lo[i], hi[i] = (j.lower, j.upper) if j.lower is not None else (-r, r)
-        vmax[i] = j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit]
-    q0 = (lo + hi) / 2 if start is None else np.asarray(start, dtype=float)
+    lo, hi = position_range(robot)
+    vmax = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit] for j in robot.joints])
+    if not 0 < scale <= 1:
+        raise TrajectoryError(f"scale: expected 0 < scale <= 1, got {scale}")
+    q0 = default_start(robot) if start is None else np.asarray(start, dtype=float)
     if q0.shape != (n,):
         raise TrajectoryError(f"start: expected {n} joint positions, got shape {q0.shape}")
     if np.any(q0 < lo) or np.any(q0 > hi):
@@ -138,9 +164,10 @@ def default_trajectory(robot: Robot, start: npt.ArrayLike | None = None, *,
         raise TrajectoryError(f"start: outside the position limits of {', '.join(bad)}")
     span = hi - lo
     room_up, room_down = hi - q0, q0 - lo
-    step = np.where(room_up >= room_down, 1.0, -1.0) * 0.25 * span
+    step = np.where(room_up >= room_down, 1.0, -1.0) * 0.25 * scale * span
     step = np.clip(step, -0.45 * room_down, 0.45 * room_up)
-    amplitude = np.minimum(span / 8.0, 0.9 * np.minimum(hi - (q0 + step), (q0 + step) - lo))
+    amplitude = np.minimum(scale * span / 8.0,
+                           0.9 * np.minimum(hi - (q0 + step), (q0 + step) - lo))
     amplitude = np.maximum(amplitude, 0.0)
     omega = 2.0 * np.pi / period * (1.0 + 0.1 * np.arange(n) / max(n, 1))
     with np.errstate(divide="ignore"):
@@ -247,11 +274,3 @@ def _check_limits(path: str, q: np.ndarray, robot: Robot) -> None:
             raise TrajectoryError(f"{path}: joint {j.name!r} at line {k + 2} is at "
                                   f"{q[k, i]:.6g} {j.unit}, outside its limits "
                                   f"[{j.lower:.6g}, {j.upper:.6g}]")
-
-
-def validate_positions(name: str, q: Sequence[float] | np.ndarray) -> np.ndarray:
-    """Finite joint positions as a float array, or TrajectoryError naming ``name``."""
-    arr = np.asarray(q, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise TrajectoryError(f"{name}: expected finite values, got {arr.tolist()}")
-    return arr

@@ -83,7 +83,7 @@ def test_controller_does_not_alias_robot_data(arm):
 def test_bank_size_must_match_robot():
     """A bank of 2 joints on a 6-joint robot is refused, naming the joints."""
     ur5 = sfc_pin.load_robot("ur5")
-    with pytest.raises(sfc_pin.SettingsError, match="bank has 2 joints.*has 6"):
+    with pytest.raises(sfc_pin.SettingsError, match=r"bank has 2 joints.*has 6"):
         sfc_pin.SFCTrackingController(ur5, sfc_pin.SectorialFuzzyBank.paper())
 
 

@@ -39,7 +39,7 @@ def test_loads_the_paper_arm_with_visuals():
 
 def test_missing_file():
     """A URDF path that does not exist raises RobotFileNotFoundError (a FileNotFoundError)."""
-    with pytest.raises(FileNotFoundError, match="URDF file not found: .*nope.urdf"):
+    with pytest.raises(FileNotFoundError, match=r"URDF file not found: .*nope.urdf"):
         sfc_pin.load_robot("/tmp/does/not/exist/nope.urdf")
 
 
@@ -47,7 +47,7 @@ def test_malformed_xml(tmp_path):
     """Malformed XML raises UrdfError with the parser's position."""
     bad = tmp_path / "bad.urdf"
     bad.write_text('<robot name="x"><link name="a"></robot')
-    with pytest.raises(sfc_pin.UrdfError, match="malformed XML: .*line 1"):
+    with pytest.raises(sfc_pin.UrdfError, match=r"malformed XML: .*line 1"):
         sfc_pin.load_robot(bad)
 
 
@@ -61,13 +61,13 @@ def test_joint_with_missing_link(tmp_path):
 
 def test_unknown_robot_lists_close_matches():
     """An unknown name is a LookupError that suggests close example-robot-data names."""
-    with pytest.raises(sfc_pin.UnknownRobotError, match="unknown robot 'pandda'.*panda"):
+    with pytest.raises(sfc_pin.UnknownRobotError, match=r"unknown robot 'pandda'.*panda"):
         sfc_pin.load_robot("pandda")
 
 
 def test_floating_base_refused_then_welded():
     """A floating-base robot is refused with the remedy; fixed_base=True welds the root."""
-    with pytest.raises(sfc_pin.FloatingBaseError, match="floating base.*fixed_base=True"):
+    with pytest.raises(sfc_pin.FloatingBaseError, match=r"floating base.*fixed_base=True"):
         sfc_pin.load_robot("solo8")
     robot = sfc_pin.load_robot("solo8", fixed_base=True)
     assert robot.nv == 8 and robot.nq == 8
@@ -79,7 +79,7 @@ def test_urdf_floating_joint_welded(tmp_path):
               '<joint name="j" type="revolute"><parent link="b"/><child link="c"/>'
               '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="3" velocity="2"/></joint>')
     path = _urdf(tmp_path, joints, links=("a", "b", "c"))
-    with pytest.raises(sfc_pin.FloatingBaseError, match="'root'.*floating"):
+    with pytest.raises(sfc_pin.FloatingBaseError, match=r"'root'.*floating"):
         sfc_pin.load_robot(path)
     assert sfc_pin.load_robot(path, fixed_base=True).joint_names == ("j",)
 
@@ -103,7 +103,7 @@ def test_lock_joints_at_a_position_changes_gravity():
 def test_lock_unknown_joint_lists_joints():
     """Locking a joint the robot lacks names the valid joints."""
     with pytest.raises(sfc_pin.UnknownJointError,
-                       match="joint 'wrist' not found.*joints are: shoulder, elbow"):
+                       match=r"joint 'wrist' not found.*joints are: shoulder, elbow"):
         sfc_pin.load_robot(ARM_URDF, lock_joints=["wrist"])
 
 

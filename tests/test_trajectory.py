@@ -69,7 +69,7 @@ def test_csv_trajectory_interpolates_and_differentiates(arm, tmp_path):
     """A CSV of samples of a smooth motion gives positions and derivatives of that motion."""
     t = np.linspace(0, 2, 201)
     q1, q2 = 0.5 * np.sin(2 * t), 0.3 * np.cos(t)
-    rows = "\n".join(f"{a},{c},{b}" for a, b, c in zip(t, q1, q2))
+    rows = "\n".join(f"{a},{c},{b}" for a, b, c in zip(t, q1, q2, strict=True))
     path = _write(tmp_path, "t,elbow,shoulder\n" + rows + "\n")  # columns in any order
     traj = CsvTrajectory(path, arm)
     tt = np.linspace(0.2, 1.8, 50)

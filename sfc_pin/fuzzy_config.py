@@ -1,0 +1,197 @@
+"""Fuzzy banks from TOML files, and back.
+
+The file holds one table per joint, named as the robot names its joints::
+
+    [joints.shoulder]
+    error = [0.1222, 3.1416]        # p1, p2 [rad] (or [m])
+    error_rate = [0.7854, 3.1416]   # [rad/s] (or [m/s])
+    output = [48.87, 122.17]        # y1, y2 [rad/s^2] (or [m/s^2])
+    # rules = [[-2, -2, -1, 0, 0], ...]   # optional; Table 1 when absent
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from sfc_pin.bank import SectorialFuzzyBank
+from sfc_pin.errors import (
+    ConfigError,
+    PartitionError,
+    RobotFileNotFoundError,
+    RuleTableError,
+    UnknownJointError,
+)
+from sfc_pin.rules import TABLE_1, JointPartition
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+__all__ = ["bank_to_toml", "load_bank_toml", "toml_joint_names"]
+
+_NUMBER_FIELDS = ("error", "error_rate", "output")
+_FIELDS = (*_NUMBER_FIELDS, "rules")
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _read(path: str | Path) -> tuple[str, dict[str, Any]]:
+    """Parsed TOML document of ``path``; checks the top level holds only ``joints``."""
+    where = str(path)
+    file = Path(path)
+    if not file.is_file():
+        raise RobotFileNotFoundError(where, "configuration file")
+    try:
+        with file.open("rb") as handle:
+            document = tomllib.load(handle)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{where}: invalid TOML: {exc}") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{where}: cannot read the file: {exc}") from exc
+    unknown = sorted(set(document) - {"joints"})
+    if unknown:
+        raise ConfigError(
+            f"{where}: unknown top-level key(s) {', '.join(map(repr, unknown))}; "
+            f"expected only 'joints' (tables [joints.<name>])"
+        )
+    joints = document.get("joints", {})
+    if not isinstance(joints, dict):
+        raise ConfigError(
+            f"{where}: 'joints' must be a table of [joints.<name>] tables, "
+            f"received {type(joints).__name__}"
+        )
+    return where, joints
+
+
+def toml_joint_names(path: str | Path) -> list[str]:
+    """Joint names of a bank file, in the order they appear in it."""
+    _, joints = _read(path)
+    return list(joints)
+
+
+def _numbers(where: str, joint: str, field: str, value: Any) -> tuple[float, ...]:
+    if not isinstance(value, list) or len(value) == 0:
+        raise ConfigError(
+            f"{where}: joint {joint!r}: field {field!r} must be a non-empty list of numbers, "
+            f"received {value!r}"
+        )
+    for item in value:
+        if isinstance(item, bool) or not isinstance(item, (int, float)):
+            raise ConfigError(
+                f"{where}: joint {joint!r}: field {field!r} must be a list of numbers, "
+                f"received {value!r}"
+            )
+    return tuple(float(item) for item in value)
+
+
+def _rules(where: str, joint: str, value: Any) -> tuple[tuple[int, ...], ...]:
+    if not isinstance(value, list) or not all(isinstance(row, list) for row in value):
+        raise RuleTableError(
+            f"field 'rules': expected a list of rows (lists of integer levels), "
+            f"received {value!r} (in {where})",
+            joint=joint, field="rules", value=value,
+        )
+    for row in value:
+        for level in row:
+            if isinstance(level, bool) or not isinstance(level, int):
+                raise RuleTableError(
+                    f"field 'rules': expected integer levels, received {level!r} "
+                    f"in row {row!r} (in {where})",
+                    joint=joint, field="rules", value=value,
+                )
+    return tuple(tuple(row) for row in value)
+
+
+def _partition(where: str, name: str, table: Any) -> JointPartition:
+    if not isinstance(table, dict):
+        raise ConfigError(
+            f"{where}: joint {name!r} must be a table [joints.{name}], "
+            f"received {type(table).__name__}"
+        )
+    unknown = sorted(set(table) - set(_FIELDS))
+    if unknown:
+        raise ConfigError(
+            f"{where}: joint {name!r}: unknown key(s) {', '.join(map(repr, unknown))}; "
+            f"valid keys are: {', '.join(_FIELDS)}"
+        )
+    missing = [field for field in _NUMBER_FIELDS if field not in table]
+    if missing:
+        raise ConfigError(
+            f"{where}: joint {name!r}: missing field(s) {', '.join(map(repr, missing))}; "
+            f"required are: {', '.join(_NUMBER_FIELDS)}"
+        )
+    values = {field: _numbers(where, name, field, table[field]) for field in _NUMBER_FIELDS}
+    rules = _rules(where, name, table["rules"]) if "rules" in table else TABLE_1
+    try:
+        return JointPartition(
+            error=values["error"], error_rate=values["error_rate"], output=values["output"],
+            rules=rules, name=name,
+        )
+    except PartitionError as exc:  # same error, told where it comes from
+        message = str(exc.args[0]).removeprefix(f"joint {name!r}: ")
+        raise type(exc)(
+            f"{message} (in {where})", joint=exc.joint, field=exc.field, value=exc.value
+        ) from None
+
+
+def load_bank_toml(
+    path: str | Path,
+    joint_names: Sequence[str],
+    defaults: Mapping[str, JointPartition] | None = None,
+) -> SectorialFuzzyBank:
+    """A bank for the joints ``joint_names`` (robot order) read from the TOML file ``path``.
+
+    A joint absent from the file takes ``defaults[name]`` (renamed to ``name``); without a
+    default it is an error, as is a joint in the file that ``joint_names`` does not list.
+    """
+    where, joints = _read(path)
+    names = list(joint_names)
+    for name in joints:
+        if name not in names:
+            raise UnknownJointError(name, names, context=f"in {where}")
+    defaults = dict(defaults or {})
+    missing = [name for name in names if name not in joints and name not in defaults]
+    if missing:
+        raise ConfigError(
+            f"{where}: no partition for joint(s) {', '.join(missing)} and no default; "
+            f"add a [joints.<name>] table for each"
+        )
+    partitions = []
+    for name in names:
+        if name in joints:
+            partitions.append(_partition(where, name, joints[name]))
+        else:
+            d = defaults[name]
+            partitions.append(JointPartition(d.error, d.error_rate, d.output, d.rules, name))
+    return SectorialFuzzyBank(partitions)
+
+
+def _key(name: str) -> str:
+    return name if _BARE_KEY.match(name) else json.dumps(name)
+
+
+def _float(value: float) -> str:
+    if not math.isfinite(value):  # pragma: no cover - partitions are validated finite
+        raise ConfigError(f"cannot write the non-finite value {value!r} to TOML")
+    return repr(float(value))
+
+
+def bank_to_toml(bank: SectorialFuzzyBank) -> str:
+    """The bank in the format of :func:`load_bank_toml` (floats written to full precision)."""
+    lines: list[str] = []
+    for part in bank.partitions:
+        if lines:
+            lines.append("")
+        lines.append(f"[joints.{_key(part.name)}]")
+        for field in _NUMBER_FIELDS:
+            values = ", ".join(_float(v) for v in getattr(part, field))
+            lines.append(f"{field} = [{values}]")
+        rows = ",\n".join(f"    [{', '.join(str(level) for level in row)}]" for row in part.rules)
+        lines.append(f"rules = [\n{rows},\n]")
+    return "\n".join(lines) + "\n"

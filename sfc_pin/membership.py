@@ -1,0 +1,142 @@
+"""Triangular membership functions over a symmetric partition (paper Sec. 5.1).
+
+A partition of one input with K breakpoints ``0 < p1 < ... < pK`` has N = 2K + 1 fuzzy sets
+centred at the nodes ``[-pK, ..., -p1, 0, p1, ..., pK]``. Each set is a triangle that peaks
+at its node and reaches zero at the neighbouring nodes, so that two adjacent memberships sum
+to one; the two outer sets are shoulders, held at one beyond ``-pK`` and ``+pK``.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from sfc_pin.errors import PartitionError
+
+__all__ = [
+    "Cell",
+    "cell",
+    "cell_scalar",
+    "memberships",
+    "symmetric_nodes",
+    "validate_breakpoints",
+]
+
+
+class Cell(NamedTuple):
+    """Position of inputs on a node grid: ``value = (1 - weight) v[idx] + weight v[idx + 1]``."""
+
+    idx: np.ndarray
+    """Index of the left node of the cell holding each input, in ``[0, N - 2]``."""
+    weight: np.ndarray
+    """Weight of the right node, in ``[0, 1]``; 0 or 1 outside the outer nodes (clamping)."""
+
+
+def validate_breakpoints(
+    values: Sequence[float] | ArrayLike,
+    *,
+    joint: str | None = None,
+    field: str = "breakpoints",
+    symbol: str = "p",
+) -> tuple[float, ...]:
+    """Return ``values`` as a tuple of floats, checked to be finite, > 0, strictly increasing.
+
+    ``symbol`` names the values in messages (``p`` for breakpoints, ``y`` for singletons).
+    """
+    try:
+        array = np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PartitionError(
+            f"field {field!r}: expected a sequence of numbers, received {values!r}",
+            joint=joint, field=field, value=values,
+        ) from exc
+    if array.ndim != 1 or array.size == 0:
+        raise PartitionError(
+            f"field {field!r}: expected a non-empty 1-D sequence ({symbol}1, {symbol}2, ...), "
+            f"received {values!r}",
+            joint=joint, field=field, value=values,
+        )
+    if not np.all(np.isfinite(array)):
+        raise PartitionError(
+            f"field {field!r}: expected finite values, received {tuple(array.tolist())}",
+            joint=joint, field=field, value=values,
+        )
+    if array[0] <= 0.0 or np.any(np.diff(array) <= 0.0):
+        raise PartitionError(
+            f"field {field!r}: expected 0 < {symbol}1 < {symbol}2 < ... (strictly increasing, "
+            "positive), "
+            f"received {tuple(array.tolist())}",
+            joint=joint, field=field, value=values,
+        )
+    return tuple(float(v) for v in array)
+
+
+def symmetric_nodes(breakpoints: Sequence[float] | ArrayLike) -> np.ndarray:
+    """Nodes ``[-pK, ..., -p1, 0, p1, ..., pK]`` of the partition with breakpoints ``p``.
+
+    Units are those of the breakpoints ([rad] or [m] for the error, per second for its rate).
+    """
+    p = np.asarray(validate_breakpoints(breakpoints), dtype=float)
+    return np.concatenate((-p[::-1], [0.0], p))
+
+
+def _check_nodes(nodes: ArrayLike) -> np.ndarray:
+    n = np.asarray(nodes, dtype=float)
+    if n.ndim != 1 or n.size < 2 or not np.all(np.diff(n) > 0.0):
+        raise PartitionError(
+            f"nodes: expected at least two strictly increasing values, received {n.tolist()}",
+            field="nodes", value=n.tolist(),
+        )
+    return n
+
+
+def memberships(x: ArrayLike, nodes: ArrayLike) -> np.ndarray:
+    """Membership degrees of ``x`` in each triangular set centred at ``nodes``.
+
+    ``x`` has any shape (same units as ``nodes``); the result has shape ``x.shape + (N,)``.
+    The triangles are evaluated literally, ``max(0, min(rise, fall))``, with the outer sets
+    held at one beyond the outer nodes.
+    """
+    n = _check_nodes(nodes)
+    xa = np.asarray(x, dtype=float)[..., np.newaxis]
+    width = np.diff(n)
+    rise = np.ones(xa.shape[:-1] + n.shape)
+    fall = np.ones(xa.shape[:-1] + n.shape)
+    rise[..., 1:] = (xa - n[:-1]) / width
+    fall[..., :-1] = (n[1:] - xa) / width
+    return np.clip(np.minimum(rise, fall), 0.0, 1.0)
+
+
+def cell(x: ArrayLike, nodes: ArrayLike) -> Cell:
+    """Cell index and weight of ``x`` on ``nodes``, clamped to the outer nodes.
+
+    Piecewise-linear interpolation of node values ``v`` is then
+    ``(1 - weight) * v[idx] + weight * v[idx + 1]``; with ``memberships`` it holds that
+    ``memberships(x)[idx] == 1 - weight`` and ``memberships(x)[idx + 1] == weight``.
+    """
+    n = _check_nodes(nodes)
+    xc = np.clip(np.asarray(x, dtype=float), n[0], n[-1])
+    index = np.minimum(np.searchsorted(n, xc, side="right") - 1, n.size - 2)
+    index = np.maximum(index, 0)
+    left = n[index]
+    weight = (xc - left) / (n[index + 1] - left)
+    return Cell(idx=index, weight=weight)
+
+
+def cell_scalar(x: float, nodes: Sequence[float]) -> tuple[int, float]:
+    """Scalar version of :func:`cell` on a Python sequence of nodes (no NumPy overhead)."""
+    if x <= nodes[0]:
+        return 0, 0.0
+    last = len(nodes) - 1
+    if x >= nodes[last]:
+        return last - 1, 1.0
+    if math.isnan(x):
+        return last - 1, math.nan
+    lo = bisect.bisect_right(nodes, x) - 1
+    left = nodes[lo]
+    return lo, (x - left) / (nodes[lo + 1] - left)

@@ -1,0 +1,244 @@
+"""Rule base and fuzzy inference of one joint: the two-input map phi(x1, x2) of paper eq. (8).
+
+Rule ``R^{l1 l2}`` reads "IF x1 is A1^{l1} AND x2 is A2^{l2} THEN y is B^{l1 l2}" (eq. (7)),
+with x1 the position error and x2 its rate. The rule table holds integer levels: level k
+selects the output singleton ``sign(k) * y_|k|`` (level 0 gives 0).
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, overload
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from sfc_pin.errors import PartitionError, RuleTableError
+from sfc_pin.membership import cell_scalar, memberships, validate_breakpoints
+
+__all__ = ["TABLE_1", "JointPartition", "SectorialFuzzyController"]
+
+TABLE_1: tuple[tuple[int, ...], ...] = (
+    (-2, -2, -1, 0, 0),
+    (-2, -2, -1, 0, 1),
+    (-1, -1, 0, 1, 1),
+    (-1, 0, 1, 2, 2),
+    (0, 0, 1, 2, 2),
+)
+"""Paper Table 1 as levels: rows l1 = -2..2 (position error), columns l2 = -2..2 (its rate)."""
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array
+
+
+def _validate_rules(
+    rules: Any, n_rows: int, n_cols: int, n_levels: int, joint: str | None
+) -> tuple[tuple[int, ...], ...]:
+    def fail(message: str) -> RuleTableError:
+        return RuleTableError(f"field 'rules': {message}", joint=joint, field="rules", value=rules)
+
+    if isinstance(rules, (str, bytes)) or not isinstance(rules, (Sequence, np.ndarray)):
+        raise fail(f"expected a table (sequence of rows) of integer levels, received {rules!r}")
+    rows = list(rules)
+    table: list[tuple[int, ...]] = []
+    for r, row in enumerate(rows):
+        if isinstance(row, (str, bytes)) or not isinstance(row, (Sequence, np.ndarray)):
+            raise fail(f"row {r}: expected a sequence of integer levels, received {row!r}")
+        levels: list[int] = []
+        for c, level in enumerate(row):
+            if isinstance(level, (bool, np.bool_)) or not isinstance(level, numbers.Integral):
+                raise fail(f"row {r}, column {c}: expected an integer level, received {level!r}")
+            levels.append(int(level))
+        table.append(tuple(levels))
+    if len(table) == 0 or len(table) % 2 == 0:
+        raise fail(f"expected an odd number of rows, received {len(table)}")
+    widths = sorted({len(row) for row in table})
+    if len(widths) != 1:
+        raise fail(f"expected a rectangular table, received rows of lengths {widths}")
+    if widths[0] % 2 == 0:
+        raise fail(f"expected an odd number of columns, received {widths[0]}")
+    if len(table) != n_rows:
+        raise fail(
+            f"expected {n_rows} rows (2 * len(error) + 1), received {len(table)}"
+        )
+    if widths[0] != n_cols:
+        raise fail(
+            f"expected {n_cols} columns (2 * len(error_rate) + 1), received {widths[0]}"
+        )
+    for r, row in enumerate(table):
+        for c, level in enumerate(row):
+            if abs(level) > n_levels:
+                raise fail(
+                    f"row {r}, column {c}: expected a level in [-{n_levels}, {n_levels}] "
+                    f"(len(output) = {n_levels}), received {level}"
+                )
+    return tuple(table)
+
+
+@dataclass(frozen=True)
+class JointPartition:
+    """Fuzzy partitions and rule table of one joint's controller phi (paper Sec. 5).
+
+    ``error`` are the breakpoints ``(p1, p2, ...)`` of the position error [rad] (or [m] for a
+    prismatic joint), ``error_rate`` those of its rate [rad/s] (or [m/s]), ``output`` the
+    positive output singletons ``(y1, y2, ...)`` [rad/s^2] (or [m/s^2]). ``rules`` is the
+    table of levels, rows for the error sets ``-K1..K1``, columns for the rate sets
+    ``-K2..K2``; level k means the singleton ``sign(k) * y_|k|``.
+    """
+
+    error: tuple[float, ...]
+    error_rate: tuple[float, ...]
+    output: tuple[float, ...]
+    rules: tuple[tuple[int, ...], ...] = TABLE_1
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise PartitionError(
+                f"field 'name': expected a string, received {self.name!r}",
+                field="name", value=self.name,
+            )
+        joint = self.name or None
+        error = validate_breakpoints(self.error, joint=joint, field="error")
+        error_rate = validate_breakpoints(self.error_rate, joint=joint, field="error_rate")
+        output = validate_breakpoints(self.output, joint=joint, field="output", symbol="y")
+        rules = _validate_rules(
+            self.rules, 2 * len(error) + 1, 2 * len(error_rate) + 1, len(output), joint
+        )
+        object.__setattr__(self, "error", error)
+        object.__setattr__(self, "error_rate", error_rate)
+        object.__setattr__(self, "output", output)
+        object.__setattr__(self, "rules", rules)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Number of fuzzy sets ``(N1, N2)`` of the error and of its rate."""
+        return 2 * len(self.error) + 1, 2 * len(self.error_rate) + 1
+
+    @property
+    def error_nodes(self) -> np.ndarray:
+        """Nodes ``[-pK, ..., 0, ..., pK]`` of the error sets [rad] or [m]."""
+        p = np.asarray(self.error)
+        return np.concatenate((-p[::-1], [0.0], p))
+
+    @property
+    def error_rate_nodes(self) -> np.ndarray:
+        """Nodes of the error-rate sets [rad/s] or [m/s]."""
+        p = np.asarray(self.error_rate)
+        return np.concatenate((-p[::-1], [0.0], p))
+
+    @property
+    def singletons(self) -> np.ndarray:
+        """Output singletons ``[-yK, ..., -y1, 0, y1, ..., yK]`` [rad/s^2] or [m/s^2]."""
+        y = np.asarray(self.output)
+        return np.concatenate((-y[::-1], [0.0], y))
+
+    @property
+    def table(self) -> np.ndarray:
+        """Rule consequents as values, shape ``(N1, N2)`` [rad/s^2] or [m/s^2]."""
+        levels = np.asarray(self.rules, dtype=int)
+        return self.singletons[levels + len(self.output)]
+
+
+class SectorialFuzzyController:
+    """The map phi(x1, x2) of one joint, paper eq. (8).
+
+    Singleton fuzzification, product premise connective and inference, centre-average
+    defuzzifier. Because each input's memberships sum to one the denominator of eq. (8) is 1
+    and phi is the bilinear interpolation of the singleton table on the node grid, constant
+    beyond the outer nodes; ``__call__`` evaluates it so, :meth:`evaluate_eq8` literally.
+    """
+
+    __slots__ = ("_nodes1", "_nodes2", "_partition", "_rows", "_table", "_tnodes1", "_tnodes2")
+
+    def __init__(self, partition: JointPartition) -> None:
+        if not isinstance(partition, JointPartition):
+            raise PartitionError(
+                f"expected a JointPartition, received {type(partition).__name__}",
+                field="partition", value=partition,
+            )
+        self._partition = partition
+        self._nodes1 = _readonly(partition.error_nodes)
+        self._nodes2 = _readonly(partition.error_rate_nodes)
+        self._table = _readonly(partition.table)
+        self._tnodes1 = tuple(self._nodes1.tolist())
+        self._tnodes2 = tuple(self._nodes2.tolist())
+        self._rows = tuple(tuple(row) for row in self._table.tolist())
+
+    @property
+    def partition(self) -> JointPartition:
+        """The partition this controller was built from."""
+        return self._partition
+
+    @property
+    def name(self) -> str:
+        """Joint name."""
+        return self._partition.name
+
+    @property
+    def error_nodes(self) -> np.ndarray:
+        """Error nodes [rad] or [m] (read-only)."""
+        return self._nodes1
+
+    @property
+    def error_rate_nodes(self) -> np.ndarray:
+        """Error-rate nodes [rad/s] or [m/s] (read-only)."""
+        return self._nodes2
+
+    @property
+    def table(self) -> np.ndarray:
+        """Singleton table, shape ``(N1, N2)`` [rad/s^2] or [m/s^2] (read-only)."""
+        return self._table
+
+    def __repr__(self) -> str:
+        return f"SectorialFuzzyController({self._partition!r})"
+
+    @overload
+    def __call__(self, e: float, de: float) -> float: ...
+
+    @overload
+    def __call__(self, e: ArrayLike, de: ArrayLike) -> np.ndarray: ...
+
+    def __call__(self, e: ArrayLike, de: ArrayLike) -> np.ndarray | float:
+        """phi(e, de) [rad/s^2] for error e [rad] and rate de [rad/s]; arrays broadcast.
+
+        Two Python (or NumPy) scalars give a float; anything else an array of the broadcast
+        shape.
+        """
+        if isinstance(e, (float, int)) and isinstance(de, (float, int)):
+            i, u = cell_scalar(float(e), self._tnodes1)
+            j, v = cell_scalar(float(de), self._tnodes2)
+            r0 = self._rows[i]
+            r1 = self._rows[i + 1]
+            return (1.0 - u) * ((1.0 - v) * r0[j] + v * r0[j + 1]) + u * (
+                (1.0 - v) * r1[j] + v * r1[j + 1]
+            )
+        x, y = np.broadcast_arrays(np.asarray(e, dtype=float), np.asarray(de, dtype=float))
+        i, u = _cell(x, self._nodes1)
+        j, v = _cell(y, self._nodes2)
+        t = self._table
+        r0 = (1.0 - v) * t[i, j] + v * t[i, j + 1]
+        r1 = (1.0 - v) * t[i + 1, j] + v * t[i + 1, j + 1]
+        return np.asarray((1.0 - u) * r0 + u * r1)
+
+    def evaluate_eq8(self, e: ArrayLike, de: ArrayLike) -> np.ndarray:
+        """phi(e, de) [rad/s^2] by eq. (8) literally: sum of y * mu1 * mu2 over sum of mu1 * mu2."""
+        x, y = np.broadcast_arrays(np.asarray(e, dtype=float), np.asarray(de, dtype=float))
+        mu1 = memberships(x, self._nodes1)
+        mu2 = memberships(y, self._nodes2)
+        firing = mu1[..., :, np.newaxis] * mu2[..., np.newaxis, :]  # product premise, eq. (8)
+        numerator = (firing * self._table).sum(axis=(-2, -1))
+        denominator = firing.sum(axis=(-2, -1))
+        return np.asarray(numerator / denominator)
+
+
+def _cell(x: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cell index and right-node weight of x on nodes, clamped (see membership.cell)."""
+    xc = np.clip(x, nodes[0], nodes[-1])
+    index = np.minimum(np.searchsorted(nodes, xc, side="right") - 1, nodes.size - 2)
+    left = nodes[index]
+    return index, (xc - left) / (nodes[index + 1] - left)

@@ -1,0 +1,237 @@
+"""The command line: every subcommand, its help, its outputs, and every kind of bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from .conftest import ARM_URDF, ROOT
+
+
+def run(*args: str, cwd: Path | None = None, timeout: float = 600,
+        stdin: str | None = None) -> subprocess.CompletedProcess[str]:
+    """``python -m sfc_pin ARGS`` in a subprocess."""
+    return subprocess.run([sys.executable, "-m", "sfc_pin", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=timeout, input=stdin)
+
+
+def assert_bad_input(proc: subprocess.CompletedProcess[str], pattern: str) -> None:
+    """Exit status 2, one line on stderr starting with 'error:', no traceback."""
+    assert proc.returncode == 2, (proc.stdout, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:"), proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert re.search(pattern, lines[0]), lines[0]
+
+
+@pytest.mark.parametrize("command", ["check", "reproduce", "track", "robots"])
+def test_help_of_every_subcommand(command):
+    """--help works for each subcommand, and those that take options show examples."""
+    proc = run(command, "--help")
+    assert proc.returncode == 0
+    assert f"usage: sfc-pin {command}" in proc.stdout
+    if command != "robots":
+        assert "examples:" in proc.stdout
+
+
+def test_check_paper_bank_report_and_json(tmp_path):
+    """`check` prints the report; its JSON has the documented layout and finds that P3a
+    fails while the stability conditions hold (as derived by hand in test_sectorial)."""
+    out = tmp_path / "check.json"
+    proc = run("check", "--json", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert "shoulder" in proc.stdout and "elbow" in proc.stdout
+    data = json.loads(out.read_text())
+    assert [j["name"] for j in data["joints"]] == ["shoulder", "elbow"]
+    for joint in data["joints"]:
+        props = joint["properties"]
+        assert set(props) >= {"P1", "P2", "P3a", "P3b", "P4"}
+        assert props["P1"]["holds"] and props["P2"]["holds"] and props["P4"]["holds"]
+        assert not props["P3a"]["holds"] and props["P3a"]["violations"]
+        assert joint["stability_conditions_hold"] is True
+
+
+def test_check_a_toml_bank(tmp_path):
+    """`check FILE.toml` checks the file's bank, joints named as in the file."""
+    cfg = tmp_path / "bank.toml"
+    cfg.write_text("[joints.a]\nerror = [0.1, 1.0]\nerror_rate = [0.5, 2.0]\n"
+                   "output = [5.0, 10.0]\n")
+    proc = run("check", str(cfg), "--json", str(tmp_path / "r.json"))
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "r.json").read_text())["joints"][0]["name"] == "a"
+
+
+def test_robots_lists_the_arm_and_example_robots():
+    """`robots` lists cicese_arm2, panda, ur5 among others."""
+    names = run("robots").stdout.split()
+    assert {"cicese_arm2", "panda", "ur5"} <= set(names)
+
+
+def test_reproduce_short_run(tmp_path):
+    """A 3 s `reproduce` writes the JSON summary with both controllers and the CTC gains."""
+    out = tmp_path / "paper"
+    summary = tmp_path / "s.json"
+    proc = run("reproduce", "--duration", "3", "--out", str(out), "--json", str(summary),
+               "--no-plots", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(summary.read_text())
+    assert set(data) >= {"sfc", "ctc", "transient_s"} and data["transient_s"] == 2.0
+    for key in ("rms_error_deg", "max_error_deg", "peak_torque", "torque_limit"):
+        assert len(data["sfc"][key]) == 2 and len(data["ctc"][key]) == 2
+    assert len(data["ctc"]["kp"]) == 2 and len(data["ctc"]["kv"]) == 2
+    assert data == json.loads((out / "summary.json").read_text())
+    assert "RMS error" in proc.stdout
+
+
+def test_track_writes_json_npz_plot(tmp_path):
+    """`track` on the Panda writes the documented JSON, an NPZ and a PNG plot."""
+    files = {k: tmp_path / f"run.{k}" for k in ("json", "npz", "png")}
+    proc = run("track", "panda", "--duration", "1.5", "--json", str(files["json"]),
+               "--npz", str(files["npz"]), "--plot", str(files["png"]), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(files["json"].read_text())
+    for key in ("robot", "joints", "controller", "rms_error", "relative_rms_error",
+                "max_error", "peak_torque", "torque_limit", "saturated_fraction"):
+        assert key in data
+    assert data["robot"] == "panda" and len(data["joints"]) == 7  # fingers locked
+    assert files["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert files["npz"].stat().st_size > 0
+
+
+def test_track_joint_without_limit_has_null(tmp_path):
+    """A joint without an effort limit has null in the JSON's torque_limit."""
+    out = tmp_path / "p.json"
+    proc = run("track", "double_pendulum", "--duration", "1", "--json", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(out.read_text())["torque_limit"] == [None, None]
+
+
+def test_track_ctc_and_paper_options(tmp_path):
+    """--controller ctc with gains, and --trajectory paper --sfc paper, both run."""
+    out = tmp_path / "c.json"
+    proc = run("track", str(ARM_URDF), "--controller", "ctc", "--kp", "100", "--kv", "20",
+               "--duration", "1", "--json", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(out.read_text())["controller"] == "computed torque"
+    proc = run("track", "cicese_arm2", "--trajectory", "paper", "--sfc", "paper",
+               "--duration", "1", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_meshcat_no_wait_leaves_no_server():
+    """--meshcat --no-wait prints the viewer URL, plays, and stops its server."""
+    before = _meshcat_pids()
+    proc = run("track", "cicese_arm2", "--duration", "0.5", "--meshcat", "--no-wait",
+               "--speed", "5", timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert re.search(r"meshcat: http://127\.0\.0\.1:\d+/static/", proc.stdout)
+    assert _meshcat_pids() <= before
+
+
+def test_meshcat_waits_for_enter():
+    """Without --no-wait the viewer keeps serving until Enter (here from stdin)."""
+    before = _meshcat_pids()
+    proc = run("track", "cicese_arm2", "--duration", "0.3", "--meshcat", "--speed", "5",
+               stdin="\n", timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "press Enter" in proc.stdout
+    assert _meshcat_pids() <= before
+
+
+def _meshcat_pids() -> set[int]:
+    found = set()
+    for pid in os.listdir("/proc"):
+        if pid.isdigit():
+            try:
+                cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
+            except OSError:
+                continue
+            if b"meshcat.servers.zmqserver" in cmd:
+                found.add(int(pid))
+    return found
+
+
+def _bad_files(tmp: Path) -> dict[str, Path]:
+    tmp.mkdir(parents=True, exist_ok=True)
+    files = {
+        "malformed.urdf": '<robot name="x"><link name="a"></robot',
+        "nolink.urdf": ('<robot name="x"><link name="a"/><joint name="j" type="revolute">'
+                        '<parent link="a"/><child link="zz"/><axis xyz="0 0 1"/>'
+                        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'),
+        "nan.csv": "t,shoulder,elbow\n0,0,0\n1,nan,0\n",
+        "time.csv": "t,shoulder,elbow\n0,0,0\n1,0,0\n0.5,0,0\n",
+        "columns.csv": "t,shoulder,wrist\n0,0,0\n1,0,0\n",
+        "unknown_joint.toml": ("[joints.wrist]\nerror = [0.1, 1.0]\nerror_rate = [0.5, 2.0]\n"
+                               "output = [5.0, 10.0]\n"),
+        "partition.toml": ("[joints.shoulder]\nerror = [1.0, 0.1]\nerror_rate = [0.5, 2.0]\n"
+                           "output = [5.0, 10.0]\n"),
+    }
+    for name, text in files.items():
+        (tmp / name).write_text(text)
+    return {name: tmp / name for name in files}
+
+
+BAD_TRACK = [
+    (["/nonexistent/robot.urdf"], "URDF file not found"),
+    (["{malformed.urdf}"], "malformed XML"),
+    (["{nolink.urdf}"], "names child link 'zz'"),
+    (["pandaa"], "unknown robot 'pandaa'.*panda"),
+    (["cicese_arm2", "--trajectory", "{nan.csv}"], "non-finite"),
+    (["cicese_arm2", "--trajectory", "{time.csv}"], "time must increase strictly"),
+    (["cicese_arm2", "--trajectory", "{columns.csv}"], "unknown columns wrist"),
+    (["cicese_arm2", "--lock", "wrist"], "joint 'wrist' not found.*shoulder, elbow"),
+    (["cicese_arm2", "--sfc", "{unknown_joint.toml}"], "wrist"),
+    (["cicese_arm2", "--sfc", "{partition.toml}"], "shoulder.*error"),
+    (["cicese_arm2", "--duration", "-1"], "duration: expected a positive"),
+    (["go1"], "floating base.*--fixed-base"),
+    (["ur5", "--trajectory", "paper"], "eq. \\(9\\), is for 2 joints"),
+]
+
+
+@pytest.mark.parametrize("args,pattern", BAD_TRACK)
+def test_track_bad_input(tmp_path, args, pattern):
+    """Bad input: exit 2, a one-line error, no traceback, and no output file written."""
+    files = _bad_files(tmp_path / "in")
+    argv = [str(files[a[1:-1]]) if a.startswith("{") else a for a in args]
+    if "--duration" not in argv:
+        argv += ["--duration", "1"]
+    out = tmp_path / "out"
+    proc = run("track", *argv, "--quiet", "--json", str(out / "r.json"),
+               "--npz", str(out / "r.npz"), "--html", str(out / "r.html"))
+    assert_bad_input(proc, pattern)
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_check_bad_toml(tmp_path):
+    """`check` on a file with an invalid partition fails cleanly and writes no JSON."""
+    files = _bad_files(tmp_path)
+    proc = run("check", str(files["partition.toml"]), "--json", str(tmp_path / "x.json"))
+    assert_bad_input(proc, "shoulder")
+    assert not (tmp_path / "x.json").exists()
+
+
+def test_reproduce_bad_duration(tmp_path):
+    """`reproduce --duration 0` is refused before any work."""
+    proc = run("reproduce", "--duration", "0", "--out", str(tmp_path / "o"))
+    assert_bad_input(proc, "duration")
+    assert not (tmp_path / "o").exists()
+
+
+def test_scripts_run_as_they_are(tmp_path):
+    """scripts/reproduce_paper.py and scripts/track.py run with short-run flags."""
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "reproduce_paper.py"),
+                           "--duration", "2.2", "--no-plots", "--quiet", "--out",
+                           str(tmp_path / "p")], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "p" / "summary.json").is_file()
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "track.py"), "ur5",
+                           "--duration", "0.5", "--json", str(tmp_path / "t.json"),
+                           "--quiet"], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "t.json").read_text())["robot"] == "ur5"

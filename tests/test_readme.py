@@ -1,0 +1,44 @@
+"""The README's quick start: two commands, the second being exactly what CI runs, and the
+first's sfc-pin part runs (shortened)."""
+
+from __future__ import annotations
+
+import json
+import re
+import shlex
+import subprocess
+import sys
+
+from .conftest import ROOT
+
+
+def quick_start() -> list[str]:
+    """The commands of the README's Quick start section."""
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## Quick start", 1)[1].split("\n## ", 1)[0]
+    return [b.strip() for b in re.findall(r"```bash\n(.*?)```", section, re.S)]
+
+
+def test_quick_start_has_exactly_two_commands():
+    """Two one-line commands: the experiment, then the tests."""
+    cmds = quick_start()
+    assert len(cmds) == 2 and all("\n" not in c for c in cmds)
+    assert "sfc-pin reproduce" in cmds[0] and "pytest" in cmds[1]
+
+
+def test_ci_runs_the_readme_test_command():
+    """.ci/run contains the README's test command word for word."""
+    assert quick_start()[1] in (ROOT / ".ci" / "run").read_text()
+
+
+def test_first_command_runs(tmp_path):
+    """The first command's sfc-pin part runs from the repository (a 2.5 s run)."""
+    last = quick_start()[0].split("&&")[-1].strip()
+    argv = shlex.split(last)
+    assert argv[0].endswith("sfc-pin") and argv[1] == "reproduce"
+    proc = subprocess.run([sys.executable, "-m", "sfc_pin", *argv[1:], "--duration", "2.5",
+                           "--out", str(tmp_path / "paper"), "--quiet"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "paper" / "fig7_sfc_errors.png").is_file()
+    assert "sfc" in json.loads((tmp_path / "paper" / "summary.json").read_text())
