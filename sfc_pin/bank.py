@@ -1,11 +1,14 @@
 """The decoupled bank Phi(e, de) = [phi_1(e_1, de_1), ..., phi_n(e_n, de_n)] of paper eq. (3).
 
-All joints are evaluated together with a few NumPy operations. Each input is expanded on the
-clamped ramp basis ``r_0 = 1``, ``r_a(x) = clip((x - x_{a-1}) / (x_a - x_{a-1}), 0, 1)``, in
-which a piecewise-linear function with node values f is ``f_0 + sum_a (f_a - f_{a-1}) r_a``;
-the bilinear phi of a joint is then ``r(e)^T D r(de)`` with D the two-way differences of its
-singleton table. Joints with fewer fuzzy sets are padded with zero ramps, so one stacked
-evaluation serves any mix of table shapes.
+A single (n,) evaluation, the controller's hot path, runs in the compiled kernel
+(``sfc_pin.kernels``) when it is built; the NumPy evaluation below is its reference and
+serves batches: all joints are evaluated together with a few NumPy operations. Each input
+is expanded on the clamped ramp basis ``r_0 = 1``,
+``r_a(x) = clip((x - x_{a-1}) / (x_a - x_{a-1}), 0, 1)``, in which a piecewise-linear
+function with node values f is ``f_0 + sum_a (f_a - f_{a-1}) r_a``; the bilinear phi of a
+joint is then ``r(e)^T D r(de)`` with D the two-way differences of its singleton table.
+Joints with fewer fuzzy sets are padded with zero ramps, so one stacked evaluation serves
+any mix of table shapes.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from sfc_pin.errors import PartitionError
+from sfc_pin.kernels import native, pack_tables
 from sfc_pin.rules import TABLE_1, JointPartition, SectorialFuzzyController
 
 __all__ = ["PAPER_PARTITIONS_DEG", "SectorialFuzzyBank"]
@@ -53,6 +57,7 @@ class SectorialFuzzyBank:
         "_controllers",
         "_names",
         "_ones",
+        "_packed",
         "_partitions",
         "_ramps",
         "_shape",
@@ -121,6 +126,8 @@ class SectorialFuzzyBank:
         for constant in (ramps, blocks, self._sums, self._ones, self._zeros, self._tiny):
             constant.setflags(write=False)
         self._shape = (n,)
+        self._packed = pack_tables([(c.error_nodes, c.error_rate_nodes, c.table)
+                                    for c in self._controllers])
 
     @classmethod
     def paper(cls, names: Sequence[str] = ("shoulder", "elbow")) -> SectorialFuzzyBank:
@@ -193,6 +200,11 @@ class SectorialFuzzyBank:
         x = np.asarray(e, dtype=float)
         y = np.asarray(de, dtype=float)
         n = len(self._partitions)
+        if native is not None and x.shape == self._shape and y.shape == self._shape:
+            out = np.empty(n)
+            native.bank_eval(self._packed, np.ascontiguousarray(x), np.ascontiguousarray(y),
+                             out)
+            return out
         if x.shape == self._shape and y.shape == self._shape:
             z_in = np.empty(2 * n + 1)
             z_in[:n] = x
@@ -218,6 +230,11 @@ class SectorialFuzzyBank:
         np.clip(z, 0.0, 1.0, out=z)
         split = n * self._size
         return (z[..., :split] * (z[..., split:] @ self._blocks.T)) @ self._sums.T
+
+    @property
+    def packed(self) -> np.ndarray:
+        """The bank's tables packed for the compiled kernels (read-only)."""
+        return self._packed
 
     def _loop(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Joint-by-joint evaluation; exact for non-finite inputs (which mix in the fast path)."""

@@ -19,6 +19,7 @@ import pinocchio as pin
 
 from .bank import SectorialFuzzyBank
 from .errors import SettingsError
+from .kernels import native
 from .robot import Robot
 
 
@@ -41,8 +42,16 @@ class TrackingController(ABC):
     def acceleration(self, q: npt.ArrayLike, v: npt.ArrayLike, q_d: npt.ArrayLike,
                      v_d: npt.ArrayLike, a_d: npt.ArrayLike) -> np.ndarray:
         """Commanded acceleration ``a_d + u(e, e')`` [rad/s^2] (size nv)."""
-        e = pin.difference(self.model, q, q_d)
-        return a_d + self.feedback(e, np.subtract(v_d, v))
+        e = pin.difference(self.model, np.asarray(q, dtype=float), np.asarray(q_d, dtype=float))
+        return np.asarray(a_d, dtype=float) + self.feedback(e, np.subtract(v_d, v))
+
+    #: Whether :meth:`_fast_acceleration` has a compiled kernel (subclasses that set it).
+    _compiled = False
+
+    def _fast_acceleration(self, e: np.ndarray, v: npt.ArrayLike, v_d: npt.ArrayLike,
+                           a_d: npt.ArrayLike) -> np.ndarray:
+        """``a_d + u(e, v_d - v)`` by a compiled kernel into a buffer."""
+        raise NotImplementedError
 
     def torque(self, q: npt.ArrayLike, v: npt.ArrayLike, q_d: npt.ArrayLike,
                v_d: npt.ArrayLike, a_d: npt.ArrayLike) -> np.ndarray:
@@ -55,8 +64,15 @@ class TrackingController(ABC):
             v_d: Desired velocity [rad/s] (size nv).
             a_d: Desired acceleration [rad/s^2] (size nv).
         """
+        if self._compiled and native is not None:
+            try:  # float64 C-contiguous arrays of the right size; otherwise the NumPy path
+                a = self._fast_acceleration(pin.difference(self.model, q, q_d), v, v_d, a_d)
+                return pin.rnea(self.model, self.data, q, v, a)  # a new array
+            except (TypeError, ValueError):
+                pass
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         a = self.acceleration(q, v, q_d, v_d, a_d)
-        return pin.rnea(self.model, self.data, q, v, a).copy()
+        return pin.rnea(self.model, self.data, q, v, a)
 
 
 class SFCTrackingController(TrackingController):
@@ -73,10 +89,18 @@ class SFCTrackingController(TrackingController):
                                 f"has {robot.nv}: {', '.join(robot.joint_names)}")
         super().__init__(robot)
         self.bank = bank
+        self._a = np.empty(robot.nv)
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """Phi(e, e') of eq. (3) [rad/s^2]."""
         return self.bank(e, de)
+
+    _compiled = True
+
+    def _fast_acceleration(self, e: np.ndarray, v: npt.ArrayLike, v_d: npt.ArrayLike,
+                           a_d: npt.ArrayLike) -> np.ndarray:
+        assert native is not None
+        return native.sfc_accel(self.bank.packed, e, v, v_d, a_d, self._a)
 
 
 class ComputedTorqueController(TrackingController):
@@ -92,10 +116,18 @@ class ComputedTorqueController(TrackingController):
         super().__init__(robot)
         self.kp = _gains("kp", kp, robot)
         self.kv = _gains("kv", kv, robot)
+        self._a = np.empty(robot.nv)
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """Kp e + Kv e' [rad/s^2]."""
         return self.kp * e + self.kv * de
+
+    _compiled = True
+
+    def _fast_acceleration(self, e: np.ndarray, v: npt.ArrayLike, v_d: npt.ArrayLike,
+                           a_d: npt.ArrayLike) -> np.ndarray:
+        assert native is not None
+        return native.pd_accel(self.kp, self.kv, e, v, v_d, a_d, self._a)
 
 
 def _gains(name: str, value: npt.ArrayLike, robot: Robot) -> np.ndarray:

@@ -1,23 +1,35 @@
 """The simulated robot: rigid-body dynamics by ABA plus friction, one step at a time.
 
-A step of length ``h`` [s] under a held torque integrates the smooth dynamics
-``M(q) q'' + C q' + g = tau - fv q'`` with classical Runge-Kutta 4 (configurations advanced
-with ``pin.integrate``, so continuous joints work), then applies the dry friction as an
-impulse over the step: for each joint the friction is the value in
-``[-fs_neg, fs_pos]`` that stops the joint if one exists (stick), otherwise the sliding
-bound (slip), solved jointly for coupled joints by projected Gauss-Seidel on ``M^-1``
-(a time-stepping scheme for set-valued friction, first order in ``h``: a joint sliding
-under a constant torque settles 0.07 % below its exact speed at ``h`` = 1 ms). Without dry
-friction the step is plain RK4.
-"""
+A step of length ``h`` [s] under a held torque integrates
+``M(q) q'' + C q' + g = tau - fv q' - f_dry`` with classical Runge-Kutta 4 (configurations
+advanced with ``pin.integrate``, so continuous joints work). The dry friction is set-valued
+at rest, so a step is taken in one of two ways:
 
+- every joint sliding: the sliding friction (Coulomb with the Stribeck rise, at the start
+  velocity) is a constant torque within RK4; the step is kept if no joint's velocity changes
+  sign during it;
+- otherwise (a joint at rest, stopping or reversing): RK4 without dry friction, then the
+  dry friction as an impulse over the step: for each joint the value in
+  ``[-fs_neg, fs_pos]`` that stops it if one exists (stick), else the sliding bound (slip),
+  solved jointly for coupled joints by projected Gauss-Seidel on ``M^-1`` (a time-stepping
+  scheme for set-valued friction, first order in ``h``).
+
+Without dry friction the step is plain RK4. With the compiled kernels (``sfc_pin.kernels``)
+and no continuous joint, the same step runs with its vector arithmetic in C.
+"""
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from .friction import Friction
+from .kernels import native
 from .robot import Robot
+
+# Rows of the compiled step's workspace (the layout of _kernels.c).
+(_Q, _V, _TAU, _FV, _Q2, _V2, _T2, _Q3, _V3, _T3, _Q4, _V4, _T4, _A1, _A2, _A3, _A4, _DQ, _QN,
+ _VN, _T1, _TAU0) = range(22)
 
 PGS_ITERATIONS = 30
 PGS_TOLERANCE = 1e-12  # [N m]
@@ -44,6 +56,17 @@ class Plant:
         self._fv = np.asarray(self.friction.viscous)
         self._dry = self.friction.has_dry
         self._euclidean = robot.nq == robot.nv
+        #: Largest |v| [rad/s] after the last step; inf when the state is not finite.
+        self.speed = 0.0
+        self._work: np.ndarray | None = None
+        if native is not None and self._euclidean:
+            self._work = np.zeros((native.ROWS, robot.nv))
+            self._work[_FV] = self._fv
+            self._rows = list(self._work)  # row views, made once
+            fr = self.friction
+            self._slide_args = (np.array(fr.coulomb), np.array(fr.static_pos),
+                                np.array(fr.static_neg), fr.stribeck_velocity)
+            self._impulse_args = (*self._slide_args, PGS_ITERATIONS, PGS_TOLERANCE)
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations [rad/s^2] under torque ``tau`` and viscous friction (ABA)."""
@@ -52,9 +75,76 @@ class Plant:
     def _advance(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         return q + dq if self._euclidean else pin.integrate(self.model, q, dq)
 
-    def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+    def step(self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike,
              h: float) -> tuple[np.ndarray, np.ndarray]:
-        """State (q, v) after ``h`` [s] under the held torque ``tau`` [N m]."""
+        """State (q, v) after ``h`` [s] under the held torque ``tau`` [N m] (new arrays)."""
+        qa, va, ta = (np.ascontiguousarray(x, dtype=float) for x in (q, v, tau))
+        if self._work is not None and qa.shape == va.shape == ta.shape == (self.robot.nv,):
+            q_new, v_new = self._compiled_step(qa, va, ta, h)
+            return q_new.copy(), v_new.copy()
+        return self.reference_step(qa, va, ta, h)
+
+    def advance(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                h: float) -> tuple[np.ndarray, np.ndarray]:
+        """Like :meth:`step` for float64 vectors of the right sizes, but the arrays returned
+        may be the plant's own buffers, valid until its next step (the simulator's loop
+        copies what it keeps)."""
+        if self._work is None:
+            return self.reference_step(q, v, tau, h)
+        return self._compiled_step(q, v, tau, h)
+
+    def _compiled_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                       h: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`reference_step` with its vector arithmetic in the compiled kernels."""
+        assert native is not None and self._work is not None
+        w, r = self._work, self._rows
+        native.rk4_begin(w, q, v, tau)
+        sliding = self._dry and native.slide_friction(w, *self._slide_args)
+        self._compiled_rk4(h)
+        if self._dry and not (sliding and native.kept_direction(w)):
+            if sliding:  # a joint reversed or stopped: redo the step with the impulse
+                native.rk4_restart(w)
+                self._compiled_rk4(h)
+            minv = pin.computeMinverse(self.model, self.data, r[_Q])
+            native.dry_friction(w, minv, h, *self._impulse_args)
+        return r[_QN], r[_VN]
+
+    def _compiled_rk4(self, h: float) -> None:
+        assert native is not None
+        w, r, m, d = self._work, self._rows, self.model, self.data
+        native.rk4_stage(w, pin.aba(m, d, r[_Q], r[_V], r[_T1]), 1, h)
+        native.rk4_stage(w, pin.aba(m, d, r[_Q2], r[_V2], r[_T2]), 2, h)
+        native.rk4_stage(w, pin.aba(m, d, r[_Q3], r[_V3], r[_T3]), 3, h)
+        self.speed = native.rk4_end(w, pin.aba(m, d, r[_Q4], r[_V4], r[_T4]), h)
+
+    def reference_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                       h: float) -> tuple[np.ndarray, np.ndarray]:
+        """One step in NumPy: the reference of the compiled step, and the path for
+        configurations with continuous joints (``pin.integrate``)."""
+        done = None
+        if self._dry and np.all(v != 0):
+            pos, neg = self.friction.sliding_bound(v)
+            dq, v_new = self._rk4(q, v, tau - np.where(v > 0, pos, -neg), h)
+            if np.all(v_new * v > 0):
+                done = dq, v_new  # every joint slid the same way all through the step
+        if done is None:
+            dq, v_new = self._rk4(q, v, tau, h)
+            if self._dry:
+                dv, stuck = self._dry_friction_impulse(q, v, v_new, h)
+                v_new = v_new + dv
+                dq = dq + 0.5 * h * dv
+                if stuck is not None:
+                    dq[stuck] = 0.5 * h * v[stuck]  # decelerates to rest within the step
+        else:
+            dq, v_new = done
+        q_new = self._advance(q, dq)
+        finite = np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_new))
+        self.speed = float(np.abs(v_new).max()) if finite else np.inf
+        return q_new, v_new
+
+    def _rk4(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+             h: float) -> tuple[np.ndarray, np.ndarray]:
+        """RK4 of the smooth dynamics under a constant torque: (dq, v_new)."""
         a1 = self.acceleration(q, v, tau)
         v2 = v + 0.5 * h * a1
         a2 = self.acceleration(self._advance(q, 0.5 * h * v), v2, tau)
@@ -64,13 +154,7 @@ class Plant:
         a4 = self.acceleration(self._advance(q, h * v3), v4, tau)
         v_new = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         dq = (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
-        if self._dry:
-            dv, stuck = self._dry_friction_impulse(q, v, v_new, h)
-            v_new = v_new + dv
-            dq = dq + 0.5 * h * dv
-            if stuck is not None:
-                dq[stuck] = 0.5 * h * v[stuck]  # decelerates to rest within the step
-        return self._advance(q, dq), v_new
+        return dq, v_new
 
     def _dry_friction_impulse(self, q: np.ndarray, v_start: np.ndarray, v_free: np.ndarray,
                               h: float) -> tuple[np.ndarray, np.ndarray | None]:

@@ -18,6 +18,7 @@ import pinocchio as pin
 from .control import TrackingController
 from .errors import SettingsError, SimulationError, SingularInertiaError
 from .friction import Friction
+from .kernels import native
 from .plant import Plant
 from .result import SimulationResult
 from .robot import Robot
@@ -116,30 +117,35 @@ def simulate(plant: Robot, controller: TrackingController, trajectory: Trajector
     sensor.reset(positions0, v)
     euclidean = plant.nq == n
     h = s.dt / s.substeps
-    lo, hi = -limit, limit
+    clip_limit = limit if s.saturate else np.full(n, np.inf)
+    clip = native.clip if native is not None else _clip
+    ideal = sensor.ideal
+    torque = controller.torque
+    advance = sim.advance
+    stop_on_saturation = s.stop_on_saturation
+    substeps = range(s.substeps)
+    rows = zip(qd_conf, desired.v, desired.a, rec_tau, strict=True)  # row views
     progress = _Progress(steps) if s.progress else None
     failure: tuple[float, str, str] | None = None
     stopped = False
     k = 0
-    for k in range(steps):
+    for k, (qd_k, vd_k, ad_k, tau) in enumerate(rows):
         rec_q[k] = q
         rec_v[k] = v
-        if sensor.ideal:
+        if ideal:
             qm, vm = q, v
         else:
             pm, vm = sensor.measure(q if euclidean else plant.joint_positions(q), v)
             qm = pm if euclidean else plant.configuration(pm)
-        tau_cmd = controller.torque(qm, vm, qd_conf[k], desired.v[k], desired.a[k])
-        tau = np.clip(tau_cmd, lo, hi) if s.saturate else tau_cmd
+        tau_cmd = torque(qm, vm, qd_k, vd_k, ad_k)
         rec_cmd[k] = tau_cmd
-        rec_tau[k] = tau
-        if s.stop_on_saturation and np.any(np.abs(tau_cmd) > limit):
+        if clip(tau, tau_cmd, clip_limit) and stop_on_saturation:
             k += 1
             stopped = True
             break
-        for _ in range(s.substeps):
-            q, v = sim.step(q, v, tau, h)
-        if not np.abs(v).max() < DIVERGENCE_SPEED or not np.all(np.isfinite(q)):
+        for _ in substeps:
+            q, v = advance(q, v, tau, h)
+        if not sim.speed < DIVERGENCE_SPEED:
             bad = ~(np.abs(v) < DIVERGENCE_SPEED)
             j = int(np.flatnonzero(bad)[0]) if bad.any() else 0
             failure = (float(t[k] + s.dt), plant.joint_names[j],
@@ -161,6 +167,12 @@ def simulate(plant: Robot, controller: TrackingController, trajectory: Trajector
         raise SimulationError(f"simulation diverged at t = {when:.4g} s: joint {joint!r} "
                               f"velocity {value}", time=when, joint=joint, result=result)
     return result
+
+
+def _clip(out: np.ndarray, x: np.ndarray, limit: np.ndarray) -> bool:
+    """out = clip(x, -limit, limit); whether a value was clipped (NumPy fallback)."""
+    np.clip(x, -limit, limit, out=out)
+    return bool(np.any(np.abs(x) > limit))
 
 
 #: Smallest eigenvalue of M(q) relative to its largest below which M counts as singular.

@@ -79,15 +79,15 @@ def test_break_away_is_direction_dependent(turntable):
 
 
 def test_sliding_steady_state_velocity(turntable):
-    """Under a constant torque the sliding speed tends to (tau - fc) / fv (to the first-order
-    splitting error of the friction step, 0.07 % at 1 ms)."""
+    """Under a constant torque the sliding speed tends to (tau - fc) / fv: while a joint
+    slides, its friction is integrated within RK4, with no splitting error."""
     fr = Friction.from_robot(turntable)
     assert (fr.viscous, fr.coulomb) == ((0.2,), (0.5,))
     plant = Plant(turntable, fr)
     q, v = np.zeros(1), np.zeros(1)
     for _ in range(20000):  # 20 s, time constant J / fv = 0.07 / 0.2 s
         q, v = plant.step(q, v, np.array([1.5]), 1e-3)
-    assert v[0] == pytest.approx((1.5 - 0.5) / 0.2, rel=1e-3)
+    assert v[0] == pytest.approx((1.5 - 0.5) / 0.2, rel=1e-9)
 
 
 def test_sliding_deceleration_matches_coulomb(turntable):
