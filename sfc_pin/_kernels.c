@@ -136,60 +136,78 @@ static PyObject *py_bank_eval(PyObject *Py_UNUSED(self), PyObject *const *args, 
     return args[3];
 }
 
-/* sfc_accel(params, e, v, v_d, a_d, out): out = a_d + Phi(e, v_d - v) */
-static PyObject *py_sfc_accel(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
-    static const char *const names[] = {"params", "e", "v", "v_d", "a_d", "out"};
+/* phi(params, e, de) -> float: the first joint of a packed bank at scalar inputs */
+static PyObject *py_phi(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
+    static const char *const names[] = {"params"};
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "phi(params, e, de)");
+        return NULL;
+    }
+    double e = PyFloat_AsDouble(args[1]), de = PyFloat_AsDouble(args[2]), out = 0.0;
+    if (PyErr_Occurred()) return NULL;
+    vec v;
+    if (get_vecs(args, &v, 1, 0, names) < 0) return NULL;
+    int rc = bank_eval(&v, &e, &de, &out, 1);
+    release(&v, 1);
+    if (rc < 0) return NULL;
+    return PyFloat_FromDouble(out);
+}
+
+/* sfc_accel(params, out, e, v, v_d, a_d) -> out = a_d + Phi(e, v_d - v) */
+static PyObject *py_sfc_accel(PyObject *Py_UNUSED(self), PyObject *const *args,
+                              Py_ssize_t nargs) {
+    static const char *const names[] = {"params", "out", "e", "v", "v_d", "a_d"};
     if (nargs != 6) {
-        PyErr_SetString(PyExc_TypeError, "sfc_accel(params, e, v, v_d, a_d, out)");
+        PyErr_SetString(PyExc_TypeError, "sfc_accel(params, out, e, v, v_d, a_d)");
         return NULL;
     }
     vec b[6];
-    if (get_vecs(args, b, 6, 1u << 5, names) < 0) return NULL;
-    Py_ssize_t n = b[5].n;
-    int rc = check_len(b + 1, 4, n, names + 1);
+    if (get_vecs(args, b, 6, 1u << 1, names) < 0) return NULL;
+    Py_ssize_t n = b[1].n;
+    int rc = check_len(b + 2, 4, n, names + 2);
     if (rc == 0) {
-        double *out = b[5].data;
-        const double *v = b[2].data, *vd = b[3].data;
-        /* the rate error goes through out, then out is overwritten joint by joint */
-        double de[64];
+        double *out = b[1].data, de[64];
+        const double *v = b[3].data, *vd = b[4].data;
         double *rate = n <= 64 ? de : (double *)PyMem_Malloc(sizeof(double) * n);
         if (rate == NULL) {
             PyErr_NoMemory();
             rc = -1;
         } else {
             for (Py_ssize_t i = 0; i < n; i++) rate[i] = vd[i] - v[i];
-            rc = bank_eval(&b[0], b[1].data, rate, out, n);
+            rc = bank_eval(&b[0], b[2].data, rate, out, n);
             if (rc == 0)
-                for (Py_ssize_t i = 0; i < n; i++) out[i] += b[4].data[i];
+                for (Py_ssize_t i = 0; i < n; i++) out[i] += b[5].data[i];
             if (rate != de) PyMem_Free(rate);
         }
     }
     release(b, 6);
     if (rc < 0) return NULL;
-    Py_INCREF(args[5]);
-    return args[5];
+    Py_INCREF(args[1]);
+    return args[1];
 }
 
-/* pd_accel(kp, kv, e, v, v_d, a_d, out): out = a_d + kp e + kv (v_d - v) */
-static PyObject *py_pd_accel(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
-    static const char *const names[] = {"kp", "kv", "e", "v", "v_d", "a_d", "out"};
+/* pd_accel(kp, kv, out, e, v, v_d, a_d) -> out = a_d + kp e + kv (v_d - v) */
+static PyObject *py_pd_accel(PyObject *Py_UNUSED(self), PyObject *const *args,
+                             Py_ssize_t nargs) {
+    static const char *const names[] = {"kp", "kv", "out", "e", "v", "v_d", "a_d"};
     if (nargs != 7) {
-        PyErr_SetString(PyExc_TypeError, "pd_accel(kp, kv, e, v, v_d, a_d, out)");
+        PyErr_SetString(PyExc_TypeError, "pd_accel(kp, kv, out, e, v, v_d, a_d)");
         return NULL;
     }
     vec b[7];
-    if (get_vecs(args, b, 7, 1u << 6, names) < 0) return NULL;
-    Py_ssize_t n = b[6].n;
-    int rc = check_len(b, 6, n, names);
+    if (get_vecs(args, b, 7, 1u << 2, names) < 0) return NULL;
+    Py_ssize_t n = b[2].n;
+    int rc = check_len(b, 7, n, names);
     if (rc == 0) {
+        const double *kp = b[0].data, *kv = b[1].data, *e = b[3].data, *v = b[4].data,
+                     *vd = b[5].data, *ad = b[6].data;
         for (Py_ssize_t i = 0; i < n; i++)
-            b[6].data[i] = b[5].data[i] + b[0].data[i] * b[2].data[i] +
-                           b[1].data[i] * (b[4].data[i] - b[3].data[i]);
+            b[2].data[i] = ad[i] + kp[i] * e[i] + kv[i] * (vd[i] - v[i]);
     }
     release(b, 7);
     if (rc < 0) return NULL;
-    Py_INCREF(args[6]);
-    return args[6];
+    Py_INCREF(args[2]);
+    return args[2];
 }
 
 /* ------------------------------------------------------------------------ RK4 step */
@@ -215,32 +233,62 @@ static int workspace(PyObject *obj, vec *w, Py_ssize_t *n) {
 
 #define ROW(W, r, n) ((W) + (Py_ssize_t)(r) * (n))
 
-/* rk4_begin(W, q, v, tau): copy the state and torque in; t1 = tau - fv v */
-static PyObject *py_rk4_begin(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
-    static const char *const names[] = {"q", "v", "tau"};
-    if (nargs != 4) {
-        PyErr_SetString(PyExc_TypeError, "rk4_begin(W, q, v, tau)");
+/* Stribeck bounds of the dry friction against + and - motion at speed v. */
+static inline void stribeck(double v, double fc, double fsp, double fsn, double vs,
+                            double *pos, double *neg) {
+    double r = v / vs, decay = exp(-r * r);
+    *pos = fc + (fsp - fc) * decay;
+    *neg = fc + (fsn - fc) * decay;
+}
+
+
+/*
+ * rk4_begin(W, q, v, tau[, fc, fs_pos, fs_neg, vs]) -> bool: copy the state and torque in,
+ * t1 = tau - fv v. With the friction arguments, and every joint moving (v != 0), the
+ * stages' torque becomes tau - f_slide(v) (Stribeck bound at the start velocity, against the
+ * motion) and the result is True (a sliding step); otherwise False.
+ */
+static PyObject *py_rk4_begin(PyObject *Py_UNUSED(self), PyObject *const *args,
+                              Py_ssize_t nargs) {
+    static const char *const names[] = {"q", "v", "tau", "fc", "fs_pos", "fs_neg"};
+    if (nargs != 4 && nargs != 8) {
+        PyErr_SetString(PyExc_TypeError, "rk4_begin(W, q, v, tau[, fc, fs_pos, fs_neg, vs])");
         return NULL;
     }
-    vec w, b[3];
+    int count = nargs == 8 ? 6 : 3;
+    double vs = nargs == 8 ? PyFloat_AsDouble(args[7]) : 1.0;
+    if (PyErr_Occurred()) return NULL;
+    vec w, b[6];
     Py_ssize_t n;
     if (workspace(args[0], &w, &n) < 0) return NULL;
-    if (get_vecs(args + 1, b, 3, 0, names) < 0) { release(&w, 1); return NULL; }
-    int rc = check_len(b, 3, n, names);
+    if (get_vecs(args + 1, b, count, 0, names) < 0) { release(&w, 1); return NULL; }
+    int rc = check_len(b, count, n, names), sliding = 0;
     if (rc == 0) {
         double *W = w.data;
+        const double *v = b[1].data, *fv = ROW(W, RFV, n);
+        double *tau = ROW(W, RTAU, n), *t1 = ROW(W, RT1, n);
         memcpy(ROW(W, RQ, n), b[0].data, sizeof(double) * n);
-        memcpy(ROW(W, RV, n), b[1].data, sizeof(double) * n);
-        memcpy(ROW(W, RTAU, n), b[2].data, sizeof(double) * n);
+        memcpy(ROW(W, RV, n), v, sizeof(double) * n);
+        memcpy(tau, b[2].data, sizeof(double) * n);
         memcpy(ROW(W, RTAU0, n), b[2].data, sizeof(double) * n);
-        const double *fv = ROW(W, RFV, n), *v = b[1].data, *tau = b[2].data;
-        double *t1 = ROW(W, RT1, n);
-        for (Py_ssize_t i = 0; i < n; i++) t1[i] = tau[i] - fv[i] * v[i];
+        if (count == 6) {
+            sliding = 1;
+            for (Py_ssize_t i = 0; i < n; i++)
+                if (v[i] == 0.0) sliding = 0;
+        }
+        for (Py_ssize_t i = 0; i < n; i++) {
+            if (sliding) {
+                double pos, neg;
+                stribeck(v[i], b[3].data[i], b[4].data[i], b[5].data[i], vs, &pos, &neg);
+                tau[i] -= v[i] > 0 ? pos : -neg;
+            }
+            t1[i] = tau[i] - fv[i] * v[i];
+        }
     }
-    release(b, 3);
+    release(b, count);
     release(&w, 1);
     if (rc < 0) return NULL;
-    Py_RETURN_NONE;
+    return PyBool_FromLong(sliding);
 }
 
 /*
@@ -288,8 +336,9 @@ static PyObject *py_rk4_stage(PyObject *Py_UNUSED(self), PyObject *const *args, 
 }
 
 /*
- * rk4_end(W, a4, h) -> max |v_new|: v_new = v + h/6 (a1 + 2 a2 + 2 a3 + a4),
- * dq = h/6 (v + 2 v2 + 2 v3 + v4), q_new = q + dq. Returns inf when a value is not finite.
+ * rk4_end(W, a4, h) -> (max |v_new|, kept): v_new = v + h/6 (a1 + 2 a2 + 2 a3 + a4),
+ * dq = h/6 (v + 2 v2 + 2 v3 + v4), q_new = q + dq. The speed is inf when a value is not
+ * finite; kept tells whether every joint's velocity kept the sign it started with.
  */
 static PyObject *py_rk4_end(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
     static const char *const names[] = {"a4"};
@@ -303,7 +352,7 @@ static PyObject *py_rk4_end(PyObject *Py_UNUSED(self), PyObject *const *args, Py
     Py_ssize_t n;
     if (workspace(args[0], &w, &n) < 0) return NULL;
     if (get_vecs(args + 1, &a, 1, 0, names) < 0) { release(&w, 1); return NULL; }
-    int rc = check_len(&a, 1, n, names);
+    int rc = check_len(&a, 1, n, names), kept = 1;
     double top = 0.0;
     if (rc == 0) {
         double *W = w.data, k = h / 6.0;
@@ -319,20 +368,13 @@ static PyObject *py_rk4_end(PyObject *Py_UNUSED(self), PyObject *const *args, Py
             double m = fabs(vn[i]);
             if (!isfinite(m) || !isfinite(qn[i])) top = INFINITY;
             else if (m > top) top = m;
+            if (!(vn[i] * v[i] > 0)) kept = 0;
         }
     }
     release(&a, 1);
     release(&w, 1);
     if (rc < 0) return NULL;
-    return PyFloat_FromDouble(top);
-}
-
-/* Stribeck bounds of the dry friction against + and - motion at speed v. */
-static inline void stribeck(double v, double fc, double fsp, double fsn, double vs,
-                            double *pos, double *neg) {
-    double r = v / vs, decay = exp(-r * r);
-    *pos = fc + (fsp - fc) * decay;
-    *neg = fc + (fsn - fc) * decay;
+    return Py_BuildValue("(dO)", top, kept ? Py_True : Py_False);
 }
 
 /*
@@ -433,46 +475,6 @@ static PyObject *py_dry_friction(PyObject *Py_UNUSED(self), PyObject *const *arg
     return PyLong_FromLong(stuck_count);
 }
 
-/*
- * slide_friction(W, fc, fs_pos, fs_neg, vs) -> bool: when every joint moves (v != 0), make
- * the stages' torque tau - f_slide(v) (Stribeck bound at the start velocity, against the
- * motion) and return True; else leave the workspace as it is and return False.
- */
-static PyObject *py_slide_friction(PyObject *Py_UNUSED(self), PyObject *const *args,
-                                   Py_ssize_t nargs) {
-    static const char *const names[] = {"fc", "fs_pos", "fs_neg"};
-    if (nargs != 5) {
-        PyErr_SetString(PyExc_TypeError, "slide_friction(W, fc, fs_pos, fs_neg, vs)");
-        return NULL;
-    }
-    double vs = PyFloat_AsDouble(args[4]);
-    if (PyErr_Occurred()) return NULL;
-    vec w, b[3];
-    Py_ssize_t n;
-    if (workspace(args[0], &w, &n) < 0) return NULL;
-    if (get_vecs(args + 1, b, 3, 0, names) < 0) { release(&w, 1); return NULL; }
-    int rc = check_len(b, 3, n, names), moving = 1;
-    if (rc == 0) {
-        double *W = w.data;
-        const double *v = ROW(W, RV, n), *tau0 = ROW(W, RTAU0, n), *fv = ROW(W, RFV, n);
-        for (Py_ssize_t i = 0; i < n; i++)
-            if (v[i] == 0.0) moving = 0;
-        if (moving) {
-            double *tau = ROW(W, RTAU, n), *t1 = ROW(W, RT1, n);
-            for (Py_ssize_t i = 0; i < n; i++) {
-                double pos, neg;
-                stribeck(v[i], b[0].data[i], b[1].data[i], b[2].data[i], vs, &pos, &neg);
-                tau[i] = tau0[i] - (v[i] > 0 ? pos : -neg);
-                t1[i] = tau[i] - fv[i] * v[i];
-            }
-        }
-    }
-    release(b, 3);
-    release(&w, 1);
-    if (rc < 0) return NULL;
-    return PyBool_FromLong(moving);
-}
-
 /* rk4_restart(W): the stages' torque back to the applied torque (t1 = tau - fv v). */
 static PyObject *py_rk4_restart(PyObject *Py_UNUSED(self), PyObject *const *args,
                                 Py_ssize_t nargs) {
@@ -493,45 +495,31 @@ static PyObject *py_rk4_restart(PyObject *Py_UNUSED(self), PyObject *const *args
     Py_RETURN_NONE;
 }
 
-/* kept_direction(W) -> bool: every joint's new velocity has the sign of its start velocity */
-static PyObject *py_kept_direction(PyObject *Py_UNUSED(self), PyObject *const *args,
-                                   Py_ssize_t nargs) {
-    if (nargs != 1) {
-        PyErr_SetString(PyExc_TypeError, "kept_direction(W)");
-        return NULL;
-    }
-    vec w;
-    Py_ssize_t n;
-    if (workspace(args[0], &w, &n) < 0) return NULL;
-    const double *v = ROW(w.data, RV, n), *vn = ROW(w.data, RVN, n);
-    int kept = 1;
-    for (Py_ssize_t i = 0; i < n; i++)
-        if (!(vn[i] * v[i] > 0)) kept = 0;
-    release(&w, 1);
-    return PyBool_FromLong(kept);
-}
-
-/* clip(out, x, limit) -> True when a value was clipped: out = clip(x, -limit, limit) */
+/*
+ * clip(out, cmd, x, limit) -> True when a value was clipped: cmd = x and
+ * out = clip(x, -limit, limit) (the commanded and the applied torque of a sample).
+ */
 static PyObject *py_clip(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
-    static const char *const names[] = {"out", "x", "limit"};
-    if (nargs != 3) {
-        PyErr_SetString(PyExc_TypeError, "clip(out, x, limit)");
+    static const char *const names[] = {"out", "cmd", "x", "limit"};
+    if (nargs != 4) {
+        PyErr_SetString(PyExc_TypeError, "clip(out, cmd, x, limit)");
         return NULL;
     }
-    vec b[3];
-    if (get_vecs(args, b, 3, 1u, names) < 0) return NULL;
+    vec b[4];
+    if (get_vecs(args, b, 4, 3u, names) < 0) return NULL;
     Py_ssize_t n = b[0].n;
-    int rc = check_len(b + 1, 2, n, names + 1);
+    int rc = check_len(b + 1, 3, n, names + 1);
     int clipped = 0;
     if (rc == 0) {
         for (Py_ssize_t i = 0; i < n; i++) {
-            double x = b[1].data[i], lim = b[2].data[i];
+            double x = b[2].data[i], lim = b[3].data[i];
+            b[1].data[i] = x;
             if (x > lim) { x = lim; clipped = 1; }
             else if (x < -lim) { x = -lim; clipped = 1; }
             b[0].data[i] = x;
         }
     }
-    release(b, 3);
+    release(b, 4);
     if (rc < 0) return NULL;
     return PyBool_FromLong(clipped);
 }
@@ -539,26 +527,24 @@ static PyObject *py_clip(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ss
 static PyMethodDef methods[] = {
     {"bank_eval", (PyCFunction)(void (*)(void))py_bank_eval, METH_FASTCALL,
      "bank_eval(params, e, de, out): Phi(e, de) of a packed bank into out."},
+    {"phi", (PyCFunction)(void (*)(void))py_phi, METH_FASTCALL,
+     "phi(params, e, de) -> float: one joint of a packed bank (n = 1) at scalar inputs."},
     {"sfc_accel", (PyCFunction)(void (*)(void))py_sfc_accel, METH_FASTCALL,
-     "sfc_accel(params, e, v, v_d, a_d, out): out = a_d + Phi(e, v_d - v)."},
+     "sfc_accel(params, out, e, v, v_d, a_d): out = a_d + Phi(e, v_d - v)."},
     {"pd_accel", (PyCFunction)(void (*)(void))py_pd_accel, METH_FASTCALL,
-     "pd_accel(kp, kv, e, v, v_d, a_d, out): out = a_d + kp e + kv (v_d - v)."},
+     "pd_accel(kp, kv, out, e, v, v_d, a_d): out = a_d + kp e + kv (v_d - v)."},
     {"rk4_begin", (PyCFunction)(void (*)(void))py_rk4_begin, METH_FASTCALL,
-     "rk4_begin(W, q, v, tau): start an RK4 step in workspace W."},
+     "rk4_begin(W, q, v, tau[, fc, fs_pos, fs_neg, vs]) -> sliding: start an RK4 step."},
     {"rk4_stage", (PyCFunction)(void (*)(void))py_rk4_stage, METH_FASTCALL,
      "rk4_stage(W, a, stage, h): store stage acceleration, form the next stage."},
     {"rk4_end", (PyCFunction)(void (*)(void))py_rk4_end, METH_FASTCALL,
-     "rk4_end(W, a4, h) -> max |v_new|: finish the RK4 step."},
+     "rk4_end(W, a4, h) -> (max |v_new|, kept): finish the RK4 step."},
     {"dry_friction", (PyCFunction)(void (*)(void))py_dry_friction, METH_FASTCALL,
      "dry_friction(W, minv, h, fc, fs_pos, fs_neg, vs, iterations, tol) -> stuck joints."},
-    {"slide_friction", (PyCFunction)(void (*)(void))py_slide_friction, METH_FASTCALL,
-     "slide_friction(W, fc, fs_pos, fs_neg, vs) -> bool: sliding friction into the stages."},
     {"rk4_restart", (PyCFunction)(void (*)(void))py_rk4_restart, METH_FASTCALL,
      "rk4_restart(W): the stages' torque back to the applied torque."},
-    {"kept_direction", (PyCFunction)(void (*)(void))py_kept_direction, METH_FASTCALL,
-     "kept_direction(W) -> bool: no joint's velocity changed sign over the step."},
     {"clip", (PyCFunction)(void (*)(void))py_clip, METH_FASTCALL,
-     "clip(out, x, limit) -> clipped: out = clip(x, -limit, limit)."},
+     "clip(out, cmd, x, limit) -> clipped: cmd = x, out = clip(x, -limit, limit)."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -178,6 +178,17 @@ def _positive(text: str) -> float:
     return value
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from . import outputs
+    from .bench import format_table, run_benchmarks
+
+    results = run_benchmarks(quick=args.quick)
+    print(format_table(results))
+    if args.json:
+        outputs.write_json(args.json, results)
+    return 0
+
+
 def _cmd_robots(args: argparse.Namespace) -> int:
     from .loading import robot_names
 
@@ -267,6 +278,19 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--npz", metavar="PATH", help="write the whole run as NPZ")
     tr.add_argument("--quiet", action="store_true", help="print nothing but errors")
     tr.set_defaults(func=_cmd_track)
+
+    bench = sub.add_parser(
+        "bench", help="measure the controller step and the simulator",
+        description="Time the fuzzy evaluation against simpful, the controller step against "
+                    "a bare RNEA, the reference simulation against a bare loop of the same "
+                    "Pinocchio calls, and the step on chains of 2 to 64 joints; all as ratios "
+                    "to baselines measured in the same run.",
+        epilog="examples:\n  sfc-pin bench --json bench.json\n  sfc-pin bench --quick",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    bench.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    bench.add_argument("--quick", action="store_true",
+                       help="fewer repeats and a 2 s simulation (a few seconds)")
+    bench.set_defaults(func=_cmd_bench)
 
     robots = sub.add_parser(
         "robots", help="list the robot names ROBOT accepts",

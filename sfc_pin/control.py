@@ -12,6 +12,8 @@ the acceleration ``a_d + u``:
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 import numpy.typing as npt
@@ -45,13 +47,9 @@ class TrackingController(ABC):
         e = pin.difference(self.model, np.asarray(q, dtype=float), np.asarray(q_d, dtype=float))
         return np.asarray(a_d, dtype=float) + self.feedback(e, np.subtract(v_d, v))
 
-    #: Whether :meth:`_fast_acceleration` has a compiled kernel (subclasses that set it).
-    _compiled = False
-
-    def _fast_acceleration(self, e: np.ndarray, v: npt.ArrayLike, v_d: npt.ArrayLike,
-                           a_d: npt.ArrayLike) -> np.ndarray:
-        """``a_d + u(e, v_d - v)`` by a compiled kernel into a buffer."""
-        raise NotImplementedError
+    #: ``a_d + u(e, v_d - v)`` by a compiled kernel, called as ``f(e, v, v_d, a_d)``; set by
+    #: subclasses whose law has one (None: the NumPy path).
+    _kernel: Callable[..., np.ndarray] | None = None
 
     def torque(self, q: npt.ArrayLike, v: npt.ArrayLike, q_d: npt.ArrayLike,
                v_d: npt.ArrayLike, a_d: npt.ArrayLike) -> np.ndarray:
@@ -64,9 +62,10 @@ class TrackingController(ABC):
             v_d: Desired velocity [rad/s] (size nv).
             a_d: Desired acceleration [rad/s^2] (size nv).
         """
-        if self._compiled and native is not None:
+        kernel = self._kernel
+        if kernel is not None:
             try:  # float64 C-contiguous arrays of the right size; otherwise the NumPy path
-                a = self._fast_acceleration(pin.difference(self.model, q, q_d), v, v_d, a_d)
+                a = kernel(pin.difference(self.model, q, q_d), v, v_d, a_d)
                 return pin.rnea(self.model, self.data, q, v, a)  # a new array
             except (TypeError, ValueError):
                 pass
@@ -89,18 +88,13 @@ class SFCTrackingController(TrackingController):
                                 f"has {robot.nv}: {', '.join(robot.joint_names)}")
         super().__init__(robot)
         self.bank = bank
-        self._a = np.empty(robot.nv)
+        if native is not None:
+            self._kernel = partial(native.sfc_accel, bank.packed, np.empty(robot.nv))
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """Phi(e, e') of eq. (3) [rad/s^2]."""
         return self.bank(e, de)
 
-    _compiled = True
-
-    def _fast_acceleration(self, e: np.ndarray, v: npt.ArrayLike, v_d: npt.ArrayLike,
-                           a_d: npt.ArrayLike) -> np.ndarray:
-        assert native is not None
-        return native.sfc_accel(self.bank.packed, e, v, v_d, a_d, self._a)
 
 
 class ComputedTorqueController(TrackingController):
@@ -116,18 +110,13 @@ class ComputedTorqueController(TrackingController):
         super().__init__(robot)
         self.kp = _gains("kp", kp, robot)
         self.kv = _gains("kv", kv, robot)
-        self._a = np.empty(robot.nv)
+        if native is not None:
+            self._kernel = partial(native.pd_accel, self.kp, self.kv, np.empty(robot.nv))
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """Kp e + Kv e' [rad/s^2]."""
         return self.kp * e + self.kv * de
 
-    _compiled = True
-
-    def _fast_acceleration(self, e: np.ndarray, v: npt.ArrayLike, v_d: npt.ArrayLike,
-                           a_d: npt.ArrayLike) -> np.ndarray:
-        assert native is not None
-        return native.pd_accel(self.kp, self.kv, e, v, v_d, a_d, self._a)
 
 
 def _gains(name: str, value: npt.ArrayLike, robot: Robot) -> np.ndarray:

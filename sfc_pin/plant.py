@@ -58,6 +58,10 @@ class Plant:
         self._euclidean = robot.nq == robot.nv
         #: Largest |v| [rad/s] after the last step; inf when the state is not finite.
         self.speed = 0.0
+        #: Steps that took the friction impulse (an M^-1), and those that first tried
+        #: sliding RK4 and redid it (four more ABA calls).
+        self.impulse_steps = 0
+        self.redone_steps = 0
         self._work: np.ndarray | None = None
         if native is not None and self._euclidean:
             self._work = np.zeros((native.ROWS, robot.nv))
@@ -98,24 +102,30 @@ class Plant:
         """:meth:`reference_step` with its vector arithmetic in the compiled kernels."""
         assert native is not None and self._work is not None
         w, r = self._work, self._rows
-        native.rk4_begin(w, q, v, tau)
-        sliding = self._dry and native.slide_friction(w, *self._slide_args)
-        self._compiled_rk4(h)
-        if self._dry and not (sliding and native.kept_direction(w)):
-            if sliding:  # a joint reversed or stopped: redo the step with the impulse
-                native.rk4_restart(w)
-                self._compiled_rk4(h)
-            minv = pin.computeMinverse(self.model, self.data, r[_Q])
-            native.dry_friction(w, minv, h, *self._impulse_args)
+        if self._dry:
+            sliding = native.rk4_begin(w, q, v, tau, *self._slide_args)
+            if not (self._compiled_rk4(h) and sliding):
+                if sliding:  # a joint reversed or stopped: redo the step with the impulse
+                    native.rk4_restart(w)
+                    self._compiled_rk4(h)
+                    self.redone_steps += 1
+                self.impulse_steps += 1
+                minv = pin.computeMinverse(self.model, self.data, r[_Q])
+                native.dry_friction(w, minv, h, *self._impulse_args)
+        else:
+            native.rk4_begin(w, q, v, tau)
+            self._compiled_rk4(h)
         return r[_QN], r[_VN]
 
-    def _compiled_rk4(self, h: float) -> None:
-        assert native is not None
+    def _compiled_rk4(self, h: float) -> bool:
+        """The four compiled RK4 stages; whether no joint's velocity changed sign."""
+        assert native is not None and self._work is not None
         w, r, m, d = self._work, self._rows, self.model, self.data
         native.rk4_stage(w, pin.aba(m, d, r[_Q], r[_V], r[_T1]), 1, h)
         native.rk4_stage(w, pin.aba(m, d, r[_Q2], r[_V2], r[_T2]), 2, h)
         native.rk4_stage(w, pin.aba(m, d, r[_Q3], r[_V3], r[_T3]), 3, h)
-        self.speed = native.rk4_end(w, pin.aba(m, d, r[_Q4], r[_V4], r[_T4]), h)
+        self.speed, kept = native.rk4_end(w, pin.aba(m, d, r[_Q4], r[_V4], r[_T4]), h)
+        return bool(kept)
 
     def reference_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                        h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -128,8 +138,11 @@ class Plant:
             if np.all(v_new * v > 0):
                 done = dq, v_new  # every joint slid the same way all through the step
         if done is None:
+            if self._dry and np.all(v != 0):
+                self.redone_steps += 1
             dq, v_new = self._rk4(q, v, tau, h)
             if self._dry:
+                self.impulse_steps += 1
                 dv, stuck = self._dry_friction_impulse(q, v, v_new, h)
                 v_new = v_new + dv
                 dq = dq + 0.5 * h * dv

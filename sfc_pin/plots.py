@@ -82,7 +82,8 @@ def plot_torque(result: SimulationResult, joint: int, path: str | os.PathLike[st
 
 def plot_phase(result: SimulationResult, lyapunov: LyapunovFunction,
                path: str | os.PathLike[str], title: str = "") -> None:
-    """Per joint, e against e' over level sets of that joint's part of V, eq. (5)."""
+    """Per joint, e against e' over level sets of that joint's part of V, eq. (5): the
+    level sets through the state at log-spaced times of the run."""
     plt = _pyplot()
     scale, units = _scale(result)
     n = len(result.joint_names)
@@ -97,9 +98,13 @@ def plot_phase(result: SimulationResult, lyapunov: LyapunovFunction,
         grid_e = np.zeros((*ge.shape, n))
         grid_e[..., i] = ge
         v = 0.5 * gd**2 + lyapunov.joint_potential(grid_e)[..., i]
-        levels = np.quantile(v, np.linspace(0.02, 0.9, 12))
-        ax.contour(ge * scale[i], gd * scale[i], v, levels=np.unique(levels),
-                   cmap="Greys", linewidths=0.6)
+        # the level sets through the run's state at a few times, log-spaced
+        along = 0.5 * de[:, i] ** 2 + lyapunov.joint_potential(e)[:, i]
+        picks = np.unique(np.geomspace(1, len(along), 10).astype(int) - 1)
+        levels = np.unique(along[picks][along[picks] > 0])
+        if levels.size:
+            ax.contour(ge * scale[i], gd * scale[i], v, levels=levels, colors="0.55",
+                       linewidths=0.8)
         ax.plot(e[:, i] * scale[i], de[:, i] * scale[i], lw=0.7, color="C0")
         ax.plot(e[0, i] * scale[i], de[0, i] * scale[i], "o", color="C3", label="start")
         ax.set_xlabel(f"e [{units[i]}]")

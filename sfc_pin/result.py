@@ -36,6 +36,8 @@ class SimulationResult:
         controller: Name of the control law.
         robot: Name of the robot.
         completed: False when the run stopped early (divergence).
+        extra: Counters of the run (``impulse_steps``: plant steps that resolved stick/slip
+            with an M^-1; ``redone_steps``: sliding steps redone; ``substeps``).
     """
 
     t: np.ndarray

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from sfc_pin.errors import PartitionError, RuleTableError
+from sfc_pin.kernels import native, pack_tables
 from sfc_pin.membership import cell_scalar, memberships, validate_breakpoints
 
 __all__ = ["TABLE_1", "JointPartition", "SectorialFuzzyController"]
@@ -153,7 +154,8 @@ class SectorialFuzzyController:
     beyond the outer nodes; ``__call__`` evaluates it so, :meth:`evaluate_eq8` literally.
     """
 
-    __slots__ = ("_nodes1", "_nodes2", "_partition", "_rows", "_table", "_tnodes1", "_tnodes2")
+    __slots__ = ("_nodes1", "_nodes2", "_packed", "_partition", "_rows", "_table", "_tnodes1",
+                 "_tnodes2")
 
     def __init__(self, partition: JointPartition) -> None:
         if not isinstance(partition, JointPartition):
@@ -168,6 +170,7 @@ class SectorialFuzzyController:
         self._tnodes1 = tuple(self._nodes1.tolist())
         self._tnodes2 = tuple(self._nodes2.tolist())
         self._rows = tuple(tuple(row) for row in self._table.tolist())
+        self._packed = pack_tables([(self._nodes1, self._nodes2, self._table)])
 
     @property
     def partition(self) -> JointPartition:
@@ -210,6 +213,8 @@ class SectorialFuzzyController:
         shape.
         """
         if isinstance(e, (float, int)) and isinstance(de, (float, int)):
+            if native is not None:
+                return native.phi(self._packed, e, de)
             i, u = cell_scalar(float(e), self._tnodes1)
             j, v = cell_scalar(float(de), self._tnodes2)
             r0 = self._rows[i]

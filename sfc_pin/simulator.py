@@ -23,7 +23,7 @@ from .plant import Plant
 from .result import SimulationResult
 from .robot import Robot
 from .sensing import IdealSensor, Sensor
-from .trajectory import Trajectory
+from .trajectory import DesiredMotion, Trajectory
 
 #: A speed above which the state is taken to have diverged [rad/s] or [m/s].
 DIVERGENCE_SPEED = 1e4
@@ -124,12 +124,12 @@ def simulate(plant: Robot, controller: TrackingController, trajectory: Trajector
     advance = sim.advance
     stop_on_saturation = s.stop_on_saturation
     substeps = range(s.substeps)
-    rows = zip(qd_conf, desired.v, desired.a, rec_tau, strict=True)  # row views
+    rows = zip(qd_conf, desired.v, desired.a, rec_tau, rec_cmd, strict=True)  # row views
     progress = _Progress(steps) if s.progress else None
     failure: tuple[float, str, str] | None = None
     stopped = False
     k = 0
-    for k, (qd_k, vd_k, ad_k, tau) in enumerate(rows):
+    for k, (qd_k, vd_k, ad_k, tau, cmd) in enumerate(rows):
         rec_q[k] = q
         rec_v[k] = v
         if ideal:
@@ -137,9 +137,7 @@ def simulate(plant: Robot, controller: TrackingController, trajectory: Trajector
         else:
             pm, vm = sensor.measure(q if euclidean else plant.joint_positions(q), v)
             qm = pm if euclidean else plant.configuration(pm)
-        tau_cmd = torque(qm, vm, qd_k, vd_k, ad_k)
-        rec_cmd[k] = tau_cmd
-        if clip(tau, tau_cmd, clip_limit) and stop_on_saturation:
+        if clip(tau, cmd, torque(qm, vm, qd_k, vd_k, ad_k), clip_limit) and stop_on_saturation:
             k += 1
             stopped = True
             break
@@ -161,7 +159,9 @@ def simulate(plant: Robot, controller: TrackingController, trajectory: Trajector
 
     result = _record(plant, controller, label, s.dt, t[:k], rec_q[:k], rec_v[:k], desired,
                      qd_conf[:k], rec_cmd[:k], rec_tau[:k],
-                     completed=failure is None and not stopped)
+                     completed=failure is None and not stopped,
+                     extra={"impulse_steps": sim.impulse_steps,
+                            "redone_steps": sim.redone_steps, "substeps": s.substeps})
     if failure is not None:
         when, joint, value = failure
         raise SimulationError(f"simulation diverged at t = {when:.4g} s: joint {joint!r} "
@@ -169,8 +169,9 @@ def simulate(plant: Robot, controller: TrackingController, trajectory: Trajector
     return result
 
 
-def _clip(out: np.ndarray, x: np.ndarray, limit: np.ndarray) -> bool:
-    """out = clip(x, -limit, limit); whether a value was clipped (NumPy fallback)."""
+def _clip(out: np.ndarray, cmd: np.ndarray, x: np.ndarray, limit: np.ndarray) -> bool:
+    """cmd = x, out = clip(x, -limit, limit); whether a value was clipped (NumPy fallback)."""
+    cmd[:] = x
     np.clip(x, -limit, limit, out=out)
     return bool(np.any(np.abs(x) > limit))
 
@@ -194,8 +195,10 @@ def check_inertia(robot: Robot, q: np.ndarray) -> None:
 
 
 def _record(plant: Robot, controller: TrackingController, label: str | None, dt: float,
-            t: np.ndarray, q: np.ndarray, v: np.ndarray, desired, qd_conf: np.ndarray,
-            cmd: np.ndarray, tau: np.ndarray, completed: bool) -> SimulationResult:
+            t: np.ndarray, q: np.ndarray, v: np.ndarray, desired: DesiredMotion,
+            qd_conf: np.ndarray,
+            cmd: np.ndarray, tau: np.ndarray, completed: bool,
+            extra: dict[str, int]) -> SimulationResult:
     k = t.size
     if plant.nq == plant.nv:
         error = qd_conf - q
@@ -207,7 +210,8 @@ def _record(plant: Robot, controller: TrackingController, label: str | None, dt:
         t=t, q=q, positions=plant.joint_positions(q), v=v, q_d=desired.q[:k],
         v_d=desired.v[:k], error=error, tau_cmd=cmd, tau=tau, joint_names=plant.joint_names,
         units=tuple(j.unit for j in plant.joints), torque_limit=plant.effort_limit, dt=dt,
-        controller=label or type(controller).__name__, robot=plant.name, completed=completed)
+        controller=label or type(controller).__name__, robot=plant.name, completed=completed,
+        extra=extra)
 
 
 class _Progress:

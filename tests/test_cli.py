@@ -30,7 +30,7 @@ def assert_bad_input(proc: subprocess.CompletedProcess[str], pattern: str) -> No
     assert re.search(pattern, lines[0]), lines[0]
 
 
-@pytest.mark.parametrize("command", ["check", "reproduce", "track", "robots"])
+@pytest.mark.parametrize("command", ["check", "reproduce", "track", "bench", "robots"])
 def test_help_of_every_subcommand(command):
     """--help works for each subcommand, and those that take options show examples."""
     proc = run(command, "--help")
@@ -224,7 +224,8 @@ def test_reproduce_bad_duration(tmp_path):
 
 
 def test_scripts_run_as_they_are(tmp_path):
-    """scripts/reproduce_paper.py and scripts/track.py run with short-run flags."""
+    """scripts/reproduce_paper.py and scripts/track.py run with short-run flags;
+    scripts/bench.py answers --help (its work is timed in test_bench)."""
     proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "reproduce_paper.py"),
                            "--duration", "2.2", "--no-plots", "--quiet", "--out",
                            str(tmp_path / "p")], capture_output=True, text=True, timeout=600)
@@ -235,3 +236,6 @@ def test_scripts_run_as_they_are(tmp_path):
                            "--quiet"], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert json.loads((tmp_path / "t.json").read_text())["robot"] == "ur5"
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench.py"), "--help"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0 and "usage: sfc-pin bench" in proc.stdout

@@ -9,6 +9,7 @@ import pytest
 
 from sfc_pin.errors import PartitionError, RuleTableError
 from sfc_pin.rules import TABLE_1, JointPartition, SectorialFuzzyController
+from sfc_pin.simpful_reference import simpful_phi, simpful_system
 
 # Paper Table 1, transcribed as printed (rows: position error NB..PB, columns: rate NB..PB).
 PRINTED_TABLE_1 = """
@@ -19,8 +20,6 @@ NS Z  PS PB PB
 Z  Z  PS PB PB
 """
 LEVEL = {"NB": -2, "NS": -1, "Z": 0, "PS": 1, "PB": 2}
-TERMS = ("NB", "NS", "Z", "PS", "PB")
-
 SHOULDER_SI = JointPartition(
     error=tuple(np.deg2rad([7.0, 180.0])), error_rate=tuple(np.deg2rad([45.0, 180.0])),
     output=tuple(np.deg2rad([2800.0, 7000.0])), name="shoulder",
@@ -205,48 +204,18 @@ def test_broadcasting_and_non_finite_inputs() -> None:
     assert np.isnan(ctrl(np.array([np.nan]), np.array([0.0]))[0])
 
 
-def _simpful_system(part: JointPartition) -> Any:
-    """Zero-order Sugeno system of simpful: triangles and shoulders from the nodes, product AND
-    (operators=["AND_PRODUCT"]), one crisp output per rule of the table."""
-    simpful = pytest.importorskip("simpful")
-    fs = simpful.FuzzySystem(operators=["AND_PRODUCT"], show_banner=False, verbose=False)
-    for var, nodes in (("err", part.error_nodes), ("rate", part.error_rate_nodes)):
-        n = nodes.tolist()
-        sets = []
-        for k, term in enumerate(TERMS):
-            if k == 0:  # left shoulder: 1 up to -p2, then down to 0 at -p1
-                points = [[n[0], 1.0], [n[1], 0.0]]
-            elif k == len(n) - 1:  # right shoulder
-                points = [[n[-2], 0.0], [n[-1], 1.0]]
-            else:
-                points = [[n[k - 1], 0.0], [n[k], 1.0], [n[k + 1], 0.0]]
-            sets.append(simpful.FuzzySet(points=points, term=term))
-        fs.add_linguistic_variable(
-            var, simpful.LinguisticVariable(sets, universe_of_discourse=[n[0] * 5, n[-1] * 5])
-        )
-    rules = []
-    for i, row in enumerate(part.rules):
-        for j in range(len(row)):
-            name = f"y{i}{j}"
-            fs.set_crisp_output_value(name, float(part.table[i, j]))
-            rules.append(f"IF (err IS {TERMS[i]}) AND (rate IS {TERMS[j]}) THEN (phi IS {name})")
-    fs.add_rules(rules)
-    return fs
-
-
 @pytest.mark.parametrize("part", [SHOULDER_SI, ELBOW_SI, SIMPLE], ids=lambda p: p.name)
 def test_agrees_with_simpful(part: JointPartition) -> None:
     """phi agrees with the independent library simpful (Sugeno inference, product AND, the 25
     rules of Table 1) on seeded random inputs, including beyond the outer breakpoints."""
-    fs = _simpful_system(part)
+    pytest.importorskip("simpful")
+    fs = simpful_system(part)
     ctrl = SectorialFuzzyController(part)
     rng = np.random.default_rng(7)
     e, de = _samples(part, rng, 70)
     ours = ctrl(e, de)
     theirs = np.empty_like(ours)
     for k in range(e.size):
-        fs.set_variable("err", float(e[k]))
-        fs.set_variable("rate", float(de[k]))
-        theirs[k] = fs.Sugeno_inference(["phi"])["phi"]
+        theirs[k] = simpful_phi(fs, e[k], de[k])
     assert np.any(np.abs(e) > part.error[-1]) and np.any(np.abs(de) > part.error_rate[-1])
     np.testing.assert_allclose(ours, theirs, rtol=1e-9, atol=1e-9)

@@ -1,0 +1,226 @@
+"""Benchmarks behind ``sfc-pin bench``: ratios to baselines measured in the same run.
+
+- ``speedup_vs_simpful``: one joint's fuzzy evaluation against simpful's Sugeno inference on
+  the same rule base and inputs;
+- ``*_step_us`` and ``*_step_ratio_vs_rnea``: the controller step ``torque(q, v, q_d, v_d,
+  a_d)`` against one bare ``pin.rnea`` on the same model;
+- ``sim_realtime_factor`` and ``sim_floor_ratio``: the paper's reference run against a bare
+  loop making the same Pinocchio calls (``difference``, ``rnea``, ``aba``, and
+  ``computeMinverse`` for the steps that resolved stick/slip) on the same model;
+- ``scaling``: the controller step on generated serial chains of 2 to 64 joints.
+
+Each timing is repeated; the median and the minimum are reported (times in [us] or [s]).
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .bank import SectorialFuzzyBank
+from .control import SFCTrackingController
+from .friction import Friction
+from .kernels import native
+from .loading import load_robot
+from .robot import Robot
+from .rules import JointPartition
+from .simulator import SimulationSettings, simulate
+from .trajectory import paper_trajectory
+
+#: Chain sizes of the scaling benchmark.
+CHAIN_SIZES = (2, 4, 8, 16, 32, 64)
+#: The goals of the performance issue, printed beside the measurements.
+GOALS = {"speedup_vs_simpful": ">= 1000", "cicese_step_ratio_vs_rnea": "<= 3",
+         "panda_step_ratio_vs_rnea": "<= 2.5", "sim_realtime_factor": ">= 50",
+         "sim_floor_ratio": "<= 3"}
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Repeated measurement of one call: median and minimum [s] per call."""
+
+    median: float
+    minimum: float
+
+
+def time_call(fn: Callable[[], Any], number: int, repeat: int) -> Timing:
+    """Per-call wall time of ``fn`` over ``repeat`` batches of ``number`` calls [s]."""
+    samples = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        for _ in range(number):
+            fn()
+        samples.append((time.perf_counter() - start) / number)
+    return Timing(statistics.median(samples), min(samples))
+
+
+def _state(robot: Robot, seed: int) -> tuple[np.ndarray, ...]:
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(-1, 1, (2, robot.nv))
+    return (robot.configuration(pos[0]), rng.uniform(-1, 1, robot.nv),
+            robot.configuration(pos[1]), rng.uniform(-1, 1, robot.nv),
+            rng.uniform(-5, 5, robot.nv))
+
+
+def _uniform_bank(robot: Robot) -> SectorialFuzzyBank:
+    return SectorialFuzzyBank([JointPartition(error=(0.05, 1.0), error_rate=(0.5, 3.0),
+                                              output=(20.0, 50.0), name=j)
+                               for j in robot.joint_names])
+
+
+def controller_step(robot: Robot, bank: SectorialFuzzyBank, number: int,
+                    repeat: int) -> dict[str, float]:
+    """The SFC step and a bare RNEA on ``robot`` [us], and their ratio (medians)."""
+    ctrl = SFCTrackingController(robot, bank)
+    q, v, q_d, v_d, a_d = _state(robot, 1)
+    data = robot.model.createData()
+    rnea = time_call(lambda: pin.rnea(robot.model, data, q, v, a_d), number, repeat)
+    step = time_call(lambda: ctrl.torque(q, v, q_d, v_d, a_d), number, repeat)
+    return {"step_us": step.median * 1e6, "step_min_us": step.minimum * 1e6,
+            "rnea_us": rnea.median * 1e6, "ratio": step.median / rnea.median}
+
+
+def simpful_speedup(number: int, repeat: int) -> dict[str, float]:
+    """One joint's phi (the paper's shoulder) against simpful on the same 64 inputs."""
+    from .simpful_reference import simpful_phi, simpful_system
+
+    part = SectorialFuzzyBank.paper().partitions[0]
+    ctrl = SectorialFuzzyBank([part]).controllers[0]
+    fs = simpful_system(part)
+    rng = np.random.default_rng(3)
+    inputs = [(float(a), float(b)) for a, b in zip(rng.uniform(-4, 4, 64),
+                                                   rng.uniform(-4, 4, 64), strict=True)]
+
+    def ours() -> None:
+        for e, de in inputs:
+            ctrl(e, de)
+
+    def theirs() -> None:
+        for e, de in inputs:
+            simpful_phi(fs, e, de)
+
+    mine = time_call(ours, number, repeat)
+    ref = time_call(theirs, max(1, number // 100), repeat)
+    return {"ours_us": mine.median / 64 * 1e6, "simpful_us": ref.median / 64 * 1e6,
+            "speedup": ref.median / mine.median}
+
+
+def simulation(duration: float, repeat: int) -> dict[str, float]:
+    """The reference run's realtime factor and its ratio to the bare Pinocchio loop."""
+    robot = load_robot("cicese_arm2")
+    bank = SectorialFuzzyBank.paper(names=robot.joint_names)
+    settings = SimulationSettings(duration=duration)
+    walls, floors = [], []
+    for _ in range(repeat):
+        ctrl = SFCTrackingController(robot, bank)
+        start = time.perf_counter()
+        result = simulate(robot, ctrl, paper_trajectory(), settings,
+                          friction=Friction.cicese_arm())
+        walls.append(time.perf_counter() - start)
+        floors.append(_floor_loop(robot, settings.samples, result.extra))
+    wall, floor = statistics.median(walls), statistics.median(floors)
+    return {"wall_s": wall, "wall_min_s": min(walls), "floor_s": floor,
+            "realtime_factor": duration / wall, "floor_ratio": wall / floor,
+            "impulse_steps": float(result.extra["impulse_steps"]),
+            "redone_steps": float(result.extra["redone_steps"])}
+
+
+def _floor_loop(robot: Robot, steps: int, counts: dict[str, int]) -> float:
+    """Wall time [s] of a bare loop making the run's Pinocchio calls."""
+    m, d = robot.model, robot.model.createData()
+    q, v, q_d, _, a = _state(robot, 2)
+    impulse, redone = counts["impulse_steps"], counts["redone_steps"]
+    start = time.perf_counter()
+    for k in range(steps):
+        pin.difference(m, q, q_d)
+        pin.rnea(m, d, q, v, a)
+        for _ in range(8 if k < redone else 4):
+            pin.aba(m, d, q, v, a)
+        if k < impulse:
+            pin.computeMinverse(m, d, q)
+    return time.perf_counter() - start
+
+
+def chain_urdf(n: int) -> str:
+    """A serial chain of ``n`` revolute joints alternating y and z axes, 0.1 m links."""
+    links = "".join(
+        f'<link name="l{i}"><inertial><origin xyz="0 0 0.05"/><mass value="1"/>'
+        f'<inertia ixx="0.01" iyy="0.01" izz="0.002" ixy="0" ixz="0" iyz="0"/></inertial>'
+        f"</link>" for i in range(n + 1))
+    joints = "".join(
+        f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
+        f'<origin xyz="0 0 {0.1 if i else 0}"/><axis xyz="0 {1 - i % 2} {i % 2}"/>'
+        f'<limit lower="-3" upper="3" effort="100" velocity="5"/></joint>' for i in range(n))
+    return f'<robot name="chain{n}">{links}{joints}</robot>'
+
+
+def scaling(number: int, repeat: int) -> list[dict[str, float]]:
+    """Controller step [us] on chains of CHAIN_SIZES joints, with RNEA for reference."""
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in CHAIN_SIZES:
+            path = os.path.join(tmp, f"chain{n}.urdf")
+            with open(path, "w") as f:
+                f.write(chain_urdf(n))
+            robot = load_robot(path)
+            r = controller_step(robot, _uniform_bank(robot), number, repeat)
+            rows.append({"dof": n, "step_us": r["step_us"], "rnea_us": r["rnea_us"]})
+    return rows
+
+
+def run_benchmarks(quick: bool = False) -> dict[str, Any]:
+    """All benchmarks; ``quick`` uses fewer repeats and a 2 s simulation."""
+    number, repeat = (2000, 3) if quick else (20000, 7)
+    cicese = load_robot("cicese_arm2")
+    panda = load_robot("panda", lock_joints=["panda_finger_joint1", "panda_finger_joint2"])
+    c = controller_step(cicese, SectorialFuzzyBank.paper(names=cicese.joint_names), number,
+                        repeat)
+    p = controller_step(panda, _uniform_bank(panda), number, repeat)
+    sim = simulation(2.0 if quick else 10.0, 1 if quick else 3)
+    out: dict[str, Any] = {
+        "compiled_kernels": native is not None,
+        "cicese_step_us": c["step_us"], "cicese_rnea_us": c["rnea_us"],
+        "cicese_step_ratio_vs_rnea": c["ratio"],
+        "panda_step_us": p["step_us"], "panda_rnea_us": p["rnea_us"],
+        "panda_step_ratio_vs_rnea": p["ratio"],
+        "sim_realtime_factor": sim["realtime_factor"], "sim_floor_ratio": sim["floor_ratio"],
+        "sim_wall_s": sim["wall_s"], "sim_floor_s": sim["floor_s"],
+        "sim_impulse_steps": sim["impulse_steps"], "sim_redone_steps": sim["redone_steps"],
+    }
+    try:
+        s = simpful_speedup(max(20, number // 100), repeat)
+        out.update(speedup_vs_simpful=s["speedup"], phi_us=s["ours_us"],
+                   simpful_us=s["simpful_us"])
+    except ImportError:
+        out["speedup_vs_simpful"] = None
+    rows = scaling(number // 4, repeat)
+    out["scaling"] = rows
+    dof = np.log([r["dof"] for r in rows])
+    step = np.log([r["step_us"] for r in rows])
+    out["scaling_exponent"] = float(np.polyfit(dof, step, 1)[0])
+    return out
+
+
+def format_table(results: dict[str, Any]) -> str:
+    """The benchmark results as a terminal table with the goals."""
+    keys = ["speedup_vs_simpful", "cicese_step_us", "cicese_step_ratio_vs_rnea",
+            "panda_step_us", "panda_step_ratio_vs_rnea", "sim_realtime_factor",
+            "sim_floor_ratio"]
+    lines = [f"{'measure':30s}{'value':>12s}   goal"]
+    for k in keys:
+        value = results.get(k)
+        shown = "n/a" if value is None else f"{value:12.2f}"
+        lines.append(f"{k:30s}{shown:>12s}   {GOALS.get(k, '-')}")
+    lines.append("scaling (dof: step us / rnea us): " + ", ".join(
+        f"{r['dof']}: {r['step_us']:.1f}/{r['rnea_us']:.1f}" for r in results["scaling"]))
+    lines.append(f"scaling exponent (log step / log dof): {results['scaling_exponent']:.2f}")
+    lines.append(f"compiled kernels: {'yes' if results['compiled_kernels'] else 'no'}")
+    return "\n".join(lines)
