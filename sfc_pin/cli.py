@@ -160,11 +160,24 @@ def _cmd_track(args: argparse.Namespace) -> int:
             viewer.show_motion(server, setup.robot, result.t, result.q, q_ghost,
                                speed=args.speed)
             if not args.no_wait:
-                try:
-                    input("press Enter to stop the viewer ")
-                except EOFError:
-                    pass
+                _wait_for_enter("press Enter to stop the viewer ")
     return 0
+
+
+def _wait_for_enter(prompt: str) -> None:
+    """Wait for a line (or end of input) on stdin, polling so that signals (Ctrl-C,
+    SIGTERM) are handled at once even when the kernel delivers them to another thread."""
+    import select
+
+    print(prompt, end="", flush=True)
+    stream = sys.stdin
+    if stream is None or stream.closed:
+        return
+    while True:
+        ready, _, _ = select.select([stream], [], [], 0.2)
+        if ready:
+            stream.readline()
+            return
 
 
 def _positive(text: str) -> float:

@@ -144,6 +144,34 @@ def test_meshcat_waits_for_enter():
     assert _meshcat_pids() <= before
 
 
+def test_meshcat_ctrl_c_stops_the_server():
+    """Ctrl-C while the viewer waits for Enter: exit status 130, and no server left."""
+    import signal
+    import time
+
+    before = _meshcat_pids()
+    proc = subprocess.Popen([sys.executable, "-m", "sfc_pin", "track", "cicese_arm2",
+                             "--duration", "0.3", "--meshcat", "--speed", "5"],
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        seen = ""
+        while "press Enter" not in seen and time.monotonic() < deadline:
+            seen += proc.stdout.read(1)
+        assert "press Enter" in seen
+        assert _meshcat_pids() - before  # serving
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 130
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for pipe in (proc.stdin, proc.stdout, proc.stderr):
+            pipe.close()
+    assert _meshcat_pids() <= before
+
+
 def _meshcat_pids() -> set[int]:
     found = set()
     for pid in os.listdir("/proc"):

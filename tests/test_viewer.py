@@ -141,7 +141,9 @@ def test_exception_inside_the_context_still_stops_the_server(error):
 
 def test_unresponsive_server_is_killed(monkeypatch):
     """A server that does not exit on SIGTERM within STOP_TIMEOUT is killed."""
-    monkeypatch.setattr(viewer, "STOP_TIMEOUT", 0.5)
+    from sfc_pin import meshcat_server
+
+    monkeypatch.setattr(meshcat_server, "STOP_TIMEOUT", 0.5)
     srv = viewer.start_meshcat()
     proc = srv.proc
     os.kill(proc.pid, signal.SIGSTOP)  # a stopped process leaves SIGTERM pending
@@ -162,7 +164,10 @@ _PROGRAM = textwrap.dedent("""
     srv = viewer.start_meshcat()
     print(srv.pid, flush=True)
     if sys.argv[1] == "wait":
-        time.sleep(60)
+        # short sleeps: a signal the kernel hands to another thread (numpy's, zmq's) is run
+        # by Python in the main thread at its next bytecode, not inside one long C call
+        for _ in range(1200):
+            time.sleep(0.05)
 """)
 
 

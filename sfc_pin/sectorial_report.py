@@ -1,0 +1,265 @@
+"""Report of the sectorial check (paper Sec. 3 and 4): frozen results and their output.
+
+Regions are closed rectangles ``e in [lo, hi]``, ``de in [lo, hi]`` in the joint's units
+([rad] and [rad/s], or [m] and [m/s]), with ``+-inf`` for unbounded sides; a region with
+``lo == hi`` is a segment or a point. For P3a, P4 and the sector condition the axis e = 0,
+for P3b the axis de = 0, is outside what the inequality asserts and is excluded from every
+region. ``everywhere`` says the property fails at every point of the region (off that
+axis); otherwise it fails on a part of it with non-empty interior. In ``to_dict`` unbounded
+sides are the strings ``"-inf"`` and ``"inf"`` (strict JSON has no infinities).
+"""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from collections.abc import Collection, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from sfc_pin.errors import UnknownJointError
+
+__all__ = [
+    "JointReport",
+    "PropertyCheck",
+    "Region",
+    "SectorialReport",
+    "StabilityCondition",
+]
+
+
+def _json_float(value: float) -> float | str:
+    if math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Region:
+    """Closed rectangle ``e in [e[0], e[1]]``, ``de in [de[0], de[1]]`` of a joint's plane.
+
+    Units: [rad] and [rad/s] (or [m] and [m/s]); sides may be infinite.
+    """
+
+    e: tuple[float, float]
+    de: tuple[float, float]
+    everywhere: bool
+    """True: the property fails at every point of the region; False: on a part of it."""
+
+    @property
+    def kind(self) -> str:
+        """``"area"``, ``"segment"`` or ``"point"``."""
+        flat = (self.e[0] == self.e[1]) + (self.de[0] == self.de[1])
+        return ("area", "segment", "point")[flat]
+
+    def contains(self, e: ArrayLike, de: ArrayLike) -> np.ndarray:
+        """Whether the points (e, de) lie in the closed region."""
+        x = np.asarray(e, dtype=float)
+        y = np.asarray(de, dtype=float)
+        return np.asarray(
+            (x >= self.e[0]) & (x <= self.e[1]) & (y >= self.de[0]) & (y <= self.de[1])
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form; infinite bounds as ``"-inf"`` / ``"inf"``."""
+        return {
+            "e": [_json_float(self.e[0]), _json_float(self.e[1])],
+            "de": [_json_float(self.de[0]), _json_float(self.de[1])],
+            "everywhere": self.everywhere,
+            "kind": self.kind,
+        }
+
+
+@dataclass(frozen=True)
+class PropertyCheck:
+    """Outcome of one property for one joint."""
+
+    name: str
+    statement: str
+    holds: bool
+    violations: tuple[Region, ...] = ()
+    excluded_axis: str | None = None
+    """``"e"`` or ``"de"``: the axis (e = 0 or de = 0) that the property does not assert."""
+    bound: float | None = None
+    """P3a: lambda [1/s^2], P3b: gamma [1/s], as the largest |slope| of phi over the cells."""
+    smallest_bound: float | None = None
+    """P3a/P3b: the smallest constant for which the upper inequality holds."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        out: dict[str, Any] = {
+            "holds": self.holds,
+            "violations": [r.to_dict() for r in self.violations],
+            "statement": self.statement,
+        }
+        if self.excluded_axis is not None:
+            out["excluded"] = f"{self.excluded_axis} = 0"
+        if self.bound is not None:
+            out["bound"] = self.bound
+            out["smallest_bound"] = self.smallest_bound
+        return out
+
+
+@dataclass(frozen=True)
+class StabilityCondition:
+    """A condition that the stability proof of paper Sec. 4 uses, and its outcome."""
+
+    name: str
+    statement: str
+    used_for: str
+    holds: bool
+    violations: tuple[Region, ...] = ()
+    required: bool = True
+    """False for conditions reported for information, not needed by the proof's conclusion."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        return {
+            "name": self.name,
+            "statement": self.statement,
+            "used_for": self.used_for,
+            "holds": self.holds,
+            "required": self.required,
+            "violations": [r.to_dict() for r in self.violations],
+        }
+
+
+@dataclass(frozen=True)
+class JointReport:
+    """Properties 1-4 and the stability conditions of one joint."""
+
+    name: str
+    properties: Mapping[str, PropertyCheck]
+    conditions: tuple[StabilityCondition, ...]
+    lam: float = field(default=math.nan)
+    """lambda of Property 3 [1/s^2] (largest |d phi / d e| over the cells)."""
+    gamma: float = field(default=math.nan)
+    """gamma of Property 3 [1/s] (largest |d phi / d de| over the cells)."""
+
+    @property
+    def stability_conditions_hold(self) -> bool:
+        """Whether every condition the Sec. 4 proof needs holds for this joint."""
+        return all(c.holds for c in self.conditions if c.required)
+
+    @property
+    def all_properties_hold(self) -> bool:
+        """Whether Properties 1, 2, 3 (both inequalities) and 4 all hold."""
+        return all(p.holds for p in self.properties.values())
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        return {
+            "name": self.name,
+            "properties": {key: p.to_dict() for key, p in self.properties.items()},
+            "stability_conditions_hold": self.stability_conditions_hold,
+            "stability_conditions": [c.to_dict() for c in self.conditions],
+            "all_properties_hold": self.all_properties_hold,
+            "lambda": self.lam,
+            "gamma": self.gamma,
+        }
+
+
+@dataclass(frozen=True)
+class SectorialReport:
+    """The sectorial check of every joint of a bank."""
+
+    joints: tuple[JointReport, ...]
+
+    @property
+    def stability_conditions_hold(self) -> bool:
+        """Whether the Sec. 4 proof's conditions hold for every joint."""
+        return all(j.stability_conditions_hold for j in self.joints)
+
+    @property
+    def all_properties_hold(self) -> bool:
+        """Whether Properties 1-4 hold for every joint."""
+        return all(j.all_properties_hold for j in self.joints)
+
+    def __getitem__(self, name: str) -> JointReport:
+        for joint in self.joints:
+            if joint.name == name:
+                return joint
+        raise UnknownJointError(name, [j.name for j in self.joints], context="sectorial report")
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"joints": [{"name", "properties": {"P1": {"holds", "violations"}, ...}, ...}]}``."""
+        return {
+            "joints": [j.to_dict() for j in self.joints],
+            "stability_conditions_hold": self.stability_conditions_hold,
+            "all_properties_hold": self.all_properties_hold,
+            "units": "joint units: rad, rad/s (m, m/s for prismatic joints); "
+                     "infinite bounds as '-inf'/'inf'",
+        }
+
+    def format(self, degrees: bool = True, prismatic: Collection[str] = ()) -> str:
+        """A readable report; e and de in [deg] and [deg/s] when ``degrees`` (except the
+        joints named in ``prismatic``, always in [m] and [m/s])."""
+        lines: list[str] = ["Sectorial properties of the fuzzy bank (paper Sec. 3 and 4)"]
+        for joint in self.joints:
+            scale = 180.0 / math.pi if degrees and joint.name not in prismatic else 1.0
+            if joint.name in prismatic:
+                units = "e in m, de in m/s"
+            else:
+                units = "e in deg, de in deg/s" if degrees else "e in rad, de in rad/s"
+            lines.append("")
+            lines.append(f"joint {joint.name!r} ({units})")
+            for key, prop in joint.properties.items():
+                verdict = "holds" if prop.holds else "FAILS"
+                line = f"  {key:<4} {prop.statement:<52} {verdict}"
+                if prop.bound is not None:
+                    symbol = "lambda" if key == "P3a" else "gamma"
+                    unit = "1/s^2" if key == "P3a" else "1/s"
+                    line += (f"   {symbol} = {prop.bound:.6g} {unit} "
+                             f"(smallest: {prop.smallest_bound:.6g})")
+                lines.append(line)
+                for region in prop.violations:
+                    lines.append("         " + _describe(region, scale, prop.excluded_axis))
+            verdict = "HOLD" if joint.stability_conditions_hold else "DO NOT HOLD"
+            lines.append(f"  conditions used by the stability proof (Sec. 4): {verdict}")
+            for cond in joint.conditions:
+                mark = "ok  " if cond.holds else "FAIL"
+                note = "" if cond.required else "  [not required]"
+                lines.append(f"    {mark} {cond.name:<10} {cond.statement}{note}")
+                lines.extend(textwrap.wrap(f"({cond.used_for})", width=96,
+                                           initial_indent=" " * 20, subsequent_indent=" " * 21))
+                axis = "e" if cond.name in ("sector", "P4") else "de"
+                for region in cond.violations:
+                    lines.append(f"{'':<20}" + _describe(region, scale, axis))
+        lines.append("")
+        if self.stability_conditions_hold:
+            lines.append("the conditions of the Sec. 4 stability proof hold for every joint")
+        else:
+            failing = [j.name for j in self.joints if not j.stability_conditions_hold]
+            lines.append("the conditions of the Sec. 4 stability proof do NOT hold for: "
+                         + ", ".join(failing))
+        return "\n".join(lines)
+
+
+def _interval(name: str, lo: float, hi: float, scale: float, exclude_zero: bool) -> str:
+    def num(v: float) -> str:
+        return f"{v * scale:.6g}"
+
+    if lo == hi:
+        return f"{name} = {num(lo)}"
+    left = "<" if exclude_zero and lo == 0.0 else "<="
+    right = "<" if exclude_zero and hi == 0.0 else "<="
+    if math.isinf(lo) and math.isinf(hi):
+        return f"any {name}" + (" != 0" if exclude_zero else "")
+    if math.isinf(lo):
+        return f"{name} {right} {num(hi)}"
+    if math.isinf(hi):
+        return f"{name} {'>' if left == '<' else '>='} {num(lo)}"
+    text = f"{num(lo)} {left} {name} {right} {num(hi)}"
+    if exclude_zero and lo < 0.0 < hi:
+        text += f", {name} != 0"
+    return text
+
+
+def _describe(region: Region, scale: float, axis: str | None) -> str:
+    how = "everywhere on" if region.everywhere else "in part of"
+    e = _interval("e", region.e[0], region.e[1], scale, axis == "e")
+    de = _interval("de", region.de[0], region.de[1], scale, axis == "de")
+    return f"fails {how} {e}, {de}"
