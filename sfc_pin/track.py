@@ -68,9 +68,10 @@ def fitted_default(robot: Robot, duration: float) -> tuple[Trajectory, BankDesig
     """The largest default trajectory (scale from DEFAULT_SCALES) whose default design meets
     the a-priori torque bound with y2 >= MIN_OUTPUT; when none does from the robot's default
     start, the same from a low-gravity posture; else the smallest trajectory."""
-    starts = [default_start(robot)]
-    starts.append(low_gravity_posture(robot, starts[0]))
-    for start in starts:
+    first = default_start(robot)
+    for start in (first, None):
+        if start is None:  # computed only when the robot's own start does not fit
+            start = low_gravity_posture(robot, first)
         for scale in DEFAULT_SCALES:
             traj = default_trajectory(robot, start, scale=scale)
             design = design_bank(robot, traj, duration)
