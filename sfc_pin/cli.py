@@ -63,9 +63,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     SimulationSettings(duration=args.duration, dt=args.dt)  # validate before any work
     if not args.no_plots:
-        from .plots import _pyplot
+        from .plots import pyplot
 
-        _pyplot()  # fail early when matplotlib is missing
+        pyplot()  # fail early when matplotlib is missing
     outcome = run_paper_experiment(args.duration, args.dt, progress=not args.quiet)
     summary = outcome.to_dict()
     print(comparison_table(outcome))
@@ -124,9 +124,9 @@ def _cmd_track(args: argparse.Namespace) -> int:
 
         viewer = viewer_module
     if args.plot:
-        from .plots import _pyplot
+        from .plots import pyplot
 
-        _pyplot()
+        pyplot()
     lock = args.lock if args.lock is not None else DEFAULT_LOCKS.get(args.robot, ())
     setup = prepare_run(args.robot, lock=lock, fixed_base=args.fixed_base,
                         trajectory=args.trajectory, controller=args.controller,

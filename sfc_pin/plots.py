@@ -17,7 +17,8 @@ from .lyapunov import LyapunovFunction
 from .result import SimulationResult
 
 
-def _pyplot() -> Any:
+def pyplot() -> Any:
+    """matplotlib.pyplot on the Agg backend, or MissingDependencyError naming the extra."""
     try:
         import matplotlib
     except ImportError as exc:
@@ -39,13 +40,13 @@ def _save(fig: Any, path: str | os.PathLike[str]) -> None:
         fig.savefig(tmp, dpi=110, format="png")
 
     outputs.write_with(path, write)
-    _pyplot().close(fig)
+    pyplot().close(fig)
 
 
 def plot_errors(result: SimulationResult, path: str | os.PathLike[str],
                 title: str = "") -> None:
     """All joints' position errors against time (the paper's Figs. 4 and 7)."""
-    plt = _pyplot()
+    plt = pyplot()
     scale, units = _scale(result)
     fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
     for i, name in enumerate(result.joint_names):
@@ -63,7 +64,7 @@ def plot_errors(result: SimulationResult, path: str | os.PathLike[str],
 def plot_torque(result: SimulationResult, joint: int, path: str | os.PathLike[str],
                 title: str = "") -> None:
     """One joint's applied torque against time with its limit (Figs. 5, 6, 8, 9)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.2), layout="constrained")
     ax.plot(result.t, result.tau[:, joint], lw=0.8, label="applied")
     limit = result.torque_limit[joint]
@@ -84,7 +85,7 @@ def plot_phase(result: SimulationResult, lyapunov: LyapunovFunction,
                path: str | os.PathLike[str], title: str = "") -> None:
     """Per joint, e against e' over level sets of that joint's part of V, eq. (5): the
     level sets through the state at log-spaced times of the run."""
-    plt = _pyplot()
+    plt = pyplot()
     scale, units = _scale(result)
     n = len(result.joint_names)
     fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 4.4), layout="constrained",
@@ -119,7 +120,7 @@ def plot_phase(result: SimulationResult, lyapunov: LyapunovFunction,
 def plot_tracking(result: SimulationResult, path: str | os.PathLike[str],
                   joints: Sequence[int] | None = None) -> None:
     """Per joint, position error and torque with its limit, one row per joint."""
-    plt = _pyplot()
+    plt = pyplot()
     scale, units = _scale(result)
     idx = list(range(len(result.joint_names))) if joints is None else list(joints)
     fig, axes = plt.subplots(len(idx), 2, figsize=(11, 2.0 * len(idx) + 0.8),

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 
 from sfc_pin.errors import PartitionError, RuleTableError
 from sfc_pin.kernels import native, pack_tables
-from sfc_pin.membership import cell_scalar, memberships, validate_breakpoints
+from sfc_pin.membership import cell, cell_scalar, memberships, validate_breakpoints
 
 __all__ = ["TABLE_1", "JointPartition", "SectorialFuzzyController"]
 
@@ -223,8 +223,8 @@ class SectorialFuzzyController:
                 (1.0 - v) * r1[j] + v * r1[j + 1]
             )
         x, y = np.broadcast_arrays(np.asarray(e, dtype=float), np.asarray(de, dtype=float))
-        i, u = _cell(x, self._nodes1)
-        j, v = _cell(y, self._nodes2)
+        i, u = cell(x, self._nodes1)
+        j, v = cell(y, self._nodes2)
         t = self._table
         r0 = (1.0 - v) * t[i, j] + v * t[i, j + 1]
         r1 = (1.0 - v) * t[i + 1, j] + v * t[i + 1, j + 1]
@@ -240,10 +240,3 @@ class SectorialFuzzyController:
         denominator = firing.sum(axis=(-2, -1))
         return np.asarray(numerator / denominator)
 
-
-def _cell(x: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Cell index and right-node weight of x on nodes, clamped (see membership.cell)."""
-    xc = np.clip(x, nodes[0], nodes[-1])
-    index = np.minimum(np.searchsorted(nodes, xc, side="right") - 1, nodes.size - 2)
-    left = nodes[index]
-    return index, (xc - left) / (nodes[index + 1] - left)
