@@ -184,4 +184,8 @@ def summary_table(result: SimulationResult) -> str:
                      f"{shown:3s}{m.peak_torque[i]:>11.3f}"
                      f"{(f'{lim:.1f}' if np.isfinite(lim) else 'none'):>9s}"
                      f"{100 * m.saturated_fraction[i]:>7.2f}")
+    saturated = [f"{n} ({100 * f:.1f} % of samples)" for n, f in
+                 zip(result.joint_names, m.saturated_fraction, strict=True) if f > 0]
+    if saturated:
+        lines.append("torque limits reached by: " + ", ".join(saturated))
     return "\n".join(lines)

@@ -124,6 +124,15 @@ def test_track_ctc_and_paper_options(tmp_path):
     assert proc.returncode == 0, proc.stderr
 
 
+def test_track_reports_saturated_joints():
+    """Gains far too high for the limits: the output names the joints that saturated."""
+    proc = run("track", "cicese_arm2", "--controller", "ctc", "--kp", "1e5", "--kv", "600",
+               "--trajectory", "paper", "--duration", "0.5", "--no-friction")
+    assert proc.returncode == 0, proc.stderr
+    assert re.search(r"torque limits reached by: shoulder \([\d.]+ % of samples\), elbow",
+                     proc.stdout)
+
+
 def test_meshcat_no_wait_leaves_no_server():
     """--meshcat --no-wait prints the viewer URL, plays, and stops its server."""
     before = _meshcat_pids()
