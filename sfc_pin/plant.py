@@ -131,14 +131,12 @@ class Plant:
                        h: float) -> tuple[np.ndarray, np.ndarray]:
         """One step in NumPy: the reference of the compiled step, and the path for
         configurations with continuous joints (``pin.integrate``)."""
-        done = None
-        if self._dry and np.all(v != 0):
+        sliding = self._dry and bool(np.all(v != 0))
+        if sliding:
             pos, neg = self.friction.sliding_bound(v)
             dq, v_new = self._rk4(q, v, tau - np.where(v > 0, pos, -neg), h)
-            if np.all(v_new * v > 0):
-                done = dq, v_new  # every joint slid the same way all through the step
-        if done is None:
-            if self._dry and np.all(v != 0):
+        if not sliding or not np.all(v_new * v > 0):
+            if sliding:  # a joint reversed or stopped: redo the step with the impulse
                 self.redone_steps += 1
             dq, v_new = self._rk4(q, v, tau, h)
             if self._dry:
@@ -148,8 +146,6 @@ class Plant:
                 dq = dq + 0.5 * h * dv
                 if stuck is not None:
                     dq[stuck] = 0.5 * h * v[stuck]  # decelerates to rest within the step
-        else:
-            dq, v_new = done
         q_new = self._advance(q, dq)
         finite = np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_new))
         self.speed = float(np.abs(v_new).max()) if finite else np.inf
