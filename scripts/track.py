@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
-from sfc_pin.cli import main as cli_main
+from sfc_pin.app.cli import main as cli_main
 
 
 def main(argv: Sequence[str] | None = None) -> int:

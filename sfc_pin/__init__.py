@@ -7,9 +7,8 @@ for any fixed-base robot a URDF describes. SI units throughout: [rad], [m], [rad
 
 from __future__ import annotations
 
-from .bank import SectorialFuzzyBank
-from .control import ComputedTorqueController, SFCTrackingController, TrackingController
-from .errors import (
+from sfc_pin.control.laws import ComputedTorqueController, SFCTrackingController, TrackingController
+from sfc_pin.errors import (
     ConfigError,
     FloatingBaseError,
     MissingDependencyError,
@@ -26,10 +25,11 @@ from .errors import (
     UnsupportedJointError,
     UrdfError,
 )
-from .loading import MissingMeshWarning, example_robot_names, load_robot, robot_names
-from .robot import JointInfo, Robot
-from .rules import TABLE_1, JointPartition, SectorialFuzzyController
-from .sectorial import check_bank
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.fuzzy.rules import TABLE_1, JointPartition, SectorialFuzzyController
+from sfc_pin.fuzzy.sectorial import check_bank
+from sfc_pin.model.loading import MissingMeshWarning, example_robot_names, load_robot, robot_names
+from sfc_pin.model.robot import JointInfo, Robot
 
 __version__ = "0.1.0"
 

@@ -89,10 +89,75 @@ class TrajectoryError(SfcPinError, ValueError):
 
 
 class SettingsError(SfcPinError, ValueError):
-    """An invalid setting of a controller or a simulation (gains, durations, periods)."""
+    """An invalid setting: ``field`` names it, ``value`` holds what was received.
+
+    The specific subclasses below say which kind of setting it was.
+    """
+
+    def __init__(self, message: str, field: str | None = None, value: Any = None) -> None:
+        super().__init__(message)
+        self.field = field
+        self.value = value
 
 
-class SingularInertiaError(SettingsError):
+class SimulationSettingsError(SettingsError):
+    """Invalid simulation settings (duration, sample period, substeps, initial state)."""
+
+
+class GainError(SettingsError):
+    """Invalid controller gains (not finite, not positive, wrong size)."""
+
+
+class BankSizeError(SettingsError):
+    """A fuzzy bank whose joints do not match the robot's."""
+
+
+class UnknownControllerError(SettingsError, LookupError):
+    """A controller name that is not one of the known laws (``known`` lists them)."""
+
+    def __init__(self, name: str, known: list[str]) -> None:
+        super().__init__(f"unknown controller {name!r}; controllers are: {', '.join(known)}",
+                         field="controller", value=name)
+        self.known = known
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+class FrictionError(SettingsError):
+    """Invalid friction parameters (negative, not finite, wrong number of joints)."""
+
+
+class PerturbationError(SettingsError):
+    """An invalid plant perturbation (payload mass, mass scale, unknown frame)."""
+
+
+class SensorError(SettingsError):
+    """Invalid sensor parameters (encoder resolution, filter cut-off, delay)."""
+
+
+class InputError(SfcPinError, ValueError):
+    """A call argument of the wrong shape, type or value (``argument`` names it)."""
+
+    def __init__(self, message: str, argument: str | None = None, value: Any = None) -> None:
+        super().__init__(message)
+        self.argument = argument
+        self.value = value
+
+
+class KernelError(InputError):
+    """An argument the compiled kernels refuse (shape, dtype, size, non-finite values)."""
+
+
+class ViewerError(SfcPinError, RuntimeError):
+    """The viewer cannot do what was asked (closed server, missing geometry, bad motion)."""
+
+
+class MeshcatError(ViewerError):
+    """The meshcat server could not be started or stopped."""
+
+
+class SingularInertiaError(SfcPinError, ValueError):
     """The inertia matrix is singular: some joints move no mass (``joints`` names them)."""
 
     def __init__(self, message: str, joints: list[str]) -> None:

@@ -17,7 +17,7 @@ def _load() -> ModuleType | None:
     if os.environ.get("SFC_PIN_PURE", "") not in ("", "0"):
         return None
     try:
-        from . import _kernels  # type: ignore[attr-defined]
+        from sfc_pin import _kernels  # type: ignore[attr-defined]
     except ImportError:
         return None
     return _kernels

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import sfc_pin
-from sfc_pin.track import prepare_run, run_tracking
+from sfc_pin.app.track import prepare_run, run_tracking
 
 DURATION = 2.0  # [s]
 MAX_RELATIVE_RMS = 0.05

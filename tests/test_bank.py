@@ -7,9 +7,9 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from sfc_pin.bank import PAPER_PARTITIONS_DEG, SectorialFuzzyBank
 from sfc_pin.errors import PartitionError
-from sfc_pin.rules import TABLE_1, JointPartition, SectorialFuzzyController
+from sfc_pin.fuzzy.bank import PAPER_PARTITIONS_DEG, SectorialFuzzyBank
+from sfc_pin.fuzzy.rules import TABLE_1, JointPartition, SectorialFuzzyController
 
 
 def _random_partitions(rng: np.random.Generator, n: int, mixed: bool) -> list[JointPartition]:

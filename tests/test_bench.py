@@ -6,7 +6,7 @@ import json
 import subprocess
 import sys
 
-from sfc_pin.bench import CHAIN_SIZES, chain_urdf
+from sfc_pin.app.bench import CHAIN_SIZES, chain_urdf
 
 
 def test_bench_quick_reports_every_key(tmp_path):

@@ -20,7 +20,7 @@ import sfc_pin
 from .test_viewer import PANDA_FINGERS, arm_motion, without_robots
 
 pytestmark = pytest.mark.browser
-viewer = pytest.importorskip("sfc_pin.viewer")
+viewer = pytest.importorskip("sfc_pin.viz.viewer")
 Image = pytest.importorskip("PIL.Image")
 
 WIDTH, HEIGHT = 1024, 768  # window [px]

@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sfc_pin.bank import SectorialFuzzyBank
 from sfc_pin.errors import (
     ConfigError,
     PartitionError,
@@ -15,8 +14,9 @@ from sfc_pin.errors import (
     RuleTableError,
     UnknownJointError,
 )
-from sfc_pin.fuzzy_config import bank_to_toml, load_bank_toml, toml_joint_names
-from sfc_pin.rules import TABLE_1, JointPartition
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.fuzzy.config import bank_to_toml, load_bank_toml, toml_joint_names
+from sfc_pin.fuzzy.rules import TABLE_1, JointPartition
 
 EXAMPLE = """
 [joints.shoulder]

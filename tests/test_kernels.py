@@ -12,8 +12,8 @@ import pytest
 
 import sfc_pin
 from sfc_pin import kernels
-from sfc_pin.friction import Friction
-from sfc_pin.plant import Plant
+from sfc_pin.model.friction import Friction
+from sfc_pin.simulation.native_plant import PinocchioPlant
 
 from .conftest import ROOT
 
@@ -76,8 +76,8 @@ def test_controller_accepts_lists_through_the_numpy_path(arm):
 def test_compiled_step_matches_reference_step(arm, friction):
     """The plant's compiled step equals its NumPy reference step: sliding, sticking,
     reversing and breaking-away states (velocities exactly zero included)."""
-    fr = None if friction == "none" else Friction.cicese_arm()
-    plant = Plant(arm, fr)
+    fr = None if friction == "none" else Friction.of(arm)
+    plant = PinocchioPlant(arm, fr)
     rng = np.random.default_rng(9)
     worst = 0.0
     for k in range(400):
@@ -97,12 +97,15 @@ def test_simulation_is_the_same_without_kernels(tmp_path):
     """A run with SFC_PIN_PURE=1 (NumPy only) gives the compiled run's result."""
     script = (
         "import json, sys, sfc_pin\n"
-        "from sfc_pin.simulator import simulate, SimulationSettings\n"
-        "from sfc_pin.trajectory import paper_trajectory\n"
+        "from sfc_pin.simulation.simulator import simulate, SimulationSettings\n"
+        "from sfc_pin.model.trajectory import paper_trajectory\n"
         "from sfc_pin.kernels import native\n"
         "arm = sfc_pin.load_robot('cicese_arm2')\n"
         "c = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())\n"
-        "r = simulate(arm, c, paper_trajectory(), SimulationSettings(duration=3.0))\n"
+        "from sfc_pin.simulation.native_plant import PinocchioPlant\n"
+        "from sfc_pin.model.friction import Friction\n"
+        "r = simulate(PinocchioPlant(arm, Friction.of(arm)), c, paper_trajectory(),"
+        " SimulationSettings(duration=3.0))\n"
         "json.dump({'native': native is not None, 'q': r.q.tolist(), 'tau': r.tau.tolist()},"
         " sys.stdout)\n")
     runs = {}

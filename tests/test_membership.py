@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sfc_pin.errors import PartitionError
-from sfc_pin.membership import cell, cell_scalar, memberships, symmetric_nodes
+from sfc_pin.fuzzy.membership import cell, cell_scalar, memberships, symmetric_nodes
 
 NODES = symmetric_nodes((0.5, 2.0))
 

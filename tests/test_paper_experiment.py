@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sfc_pin.experiment import TRANSIENT, _ctc_run, run_paper_experiment
-from sfc_pin.friction import Friction
-from sfc_pin.simulator import SimulationSettings
-from sfc_pin.trajectory import paper_trajectory
+from sfc_pin.app.experiment import TRANSIENT, _ctc_run, run_paper_experiment
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.trajectory import paper_trajectory
+from sfc_pin.simulation.native_plant import PinocchioPlant
+from sfc_pin.simulation.simulator import SimulationSettings, stop_on_saturation
 
 
 @pytest.fixture(scope="module")
@@ -31,11 +32,12 @@ def test_ctc_gains_are_the_largest_inside_the_limits(outcome, arm):
     assert np.all(ctc.saturated_fraction == 0.0)
     omega = np.sqrt(outcome.kp)
     assert np.allclose(outcome.kv, 2 * omega)
-    probe = SimulationSettings(stop_on_saturation=True)
+    plant = PinocchioPlant(arm, Friction.of(arm))
+    stop = stop_on_saturation(arm.effort_limit)
     for j in range(2):
         more = omega.copy()
         more[j] *= 1.05
-        run = _ctc_run(arm, paper_trajectory(), probe, Friction.cicese_arm(), more)
+        run = _ctc_run(arm, plant, paper_trajectory(), SimulationSettings(), more, stop)
         assert not run.completed
 
 

@@ -8,8 +8,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import sfc_pin
-from sfc_pin.friction import Friction
-from sfc_pin.plant import Plant
+from sfc_pin.model.friction import Friction
+from sfc_pin.simulation.native_plant import PinocchioPlant
 
 TURNTABLE = """<robot name="turntable">
   <link name="base"/>
@@ -36,7 +36,7 @@ def _inertia(robot):
 def test_rk4_matches_solve_ivp_on_held_torques(arm):
     """Friction-free: 0.5 s of RK4 at 1 ms under held torques agrees with solve_ivp (DOP853,
     rtol 1e-12) over the same intervals to 1e-9 rad and 1e-8 rad/s."""
-    plant = Plant(arm, None)
+    plant = PinocchioPlant(arm, None)
     rng = np.random.default_rng(11)
     taus = rng.uniform(-1, 1, (500, 2)) * np.array([60.0, 6.0])
     dt = 1e-3
@@ -58,7 +58,7 @@ def test_rk4_matches_solve_ivp_on_held_torques(arm):
 def test_static_friction_holds_below_break_away(turntable):
     """A torque below the break-away value leaves the joint exactly at rest (stick)."""
     fr = Friction(viscous=(0.2,), coulomb=(0.5,), static_pos=(0.8,), static_neg=(1.2,))
-    plant = Plant(turntable, fr)
+    plant = PinocchioPlant(turntable, fr)
     q, v = np.zeros(1), np.zeros(1)
     for tau in (0.79, -1.19):
         for _ in range(500):
@@ -69,7 +69,7 @@ def test_static_friction_holds_below_break_away(turntable):
 def test_break_away_is_direction_dependent(turntable):
     """1.0 N m exceeds the + break-away (0.8) but not the - one (1.2)."""
     fr = Friction(viscous=(0.2,), coulomb=(0.5,), static_pos=(0.8,), static_neg=(1.2,))
-    plant = Plant(turntable, fr)
+    plant = PinocchioPlant(turntable, fr)
     qp, vp = np.zeros(1), np.zeros(1)
     qn, vn = np.zeros(1), np.zeros(1)
     for _ in range(300):
@@ -81,9 +81,9 @@ def test_break_away_is_direction_dependent(turntable):
 def test_sliding_steady_state_velocity(turntable):
     """Under a constant torque the sliding speed tends to (tau - fc) / fv: while a joint
     slides, its friction is integrated within RK4, with no splitting error."""
-    fr = Friction.from_robot(turntable)
+    fr = Friction.of(turntable)
     assert (fr.viscous, fr.coulomb) == ((0.2,), (0.5,))
-    plant = Plant(turntable, fr)
+    plant = PinocchioPlant(turntable, fr)
     q, v = np.zeros(1), np.zeros(1)
     for _ in range(20000):  # 20 s, time constant J / fv = 0.07 / 0.2 s
         q, v = plant.step(q, v, np.array([1.5]), 1e-3)
@@ -95,7 +95,7 @@ def test_sliding_deceleration_matches_coulomb(turntable):
     then stays at rest."""
     fr = Friction(viscous=(0.0,), coulomb=(0.5,), static_pos=(0.5,), static_neg=(0.5,),
                   stribeck_velocity=1e-6)
-    plant = Plant(turntable, fr)
+    plant = PinocchioPlant(turntable, fr)
     inertia = _inertia(turntable)
     q, v = np.zeros(1), np.array([2.0])
     t, dt = 0.0, 1e-3
@@ -110,7 +110,7 @@ def test_sliding_deceleration_matches_coulomb(turntable):
 
 def test_coupled_joints_stick_together(arm):
     """Hanging at rest with small torques below break-away, both arm joints stay still."""
-    plant = Plant(arm, Friction.cicese_arm())
+    plant = PinocchioPlant(arm, Friction.of(arm))
     q, v = np.zeros(2), np.zeros(2)
     for _ in range(200):
         q, v = plant.step(q, v, np.array([5.0, 0.8]), 1e-3)

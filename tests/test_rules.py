@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from sfc_pin.errors import PartitionError, RuleTableError
-from sfc_pin.rules import TABLE_1, JointPartition, SectorialFuzzyController
-from sfc_pin.simpful_reference import simpful_phi, simpful_system
+from sfc_pin.fuzzy.rules import TABLE_1, JointPartition, SectorialFuzzyController
+from sfc_pin.fuzzy.simpful_reference import simpful_phi, simpful_system
 
 # Paper Table 1, transcribed as printed (rows: position error NB..PB, columns: rate NB..PB).
 PRINTED_TABLE_1 = """

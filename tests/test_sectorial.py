@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from sfc_pin.bank import SectorialFuzzyBank
 from sfc_pin.errors import UnknownJointError
-from sfc_pin.rules import TABLE_1, JointPartition, SectorialFuzzyController
-from sfc_pin.sectorial import (
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.fuzzy.rules import TABLE_1, JointPartition, SectorialFuzzyController
+from sfc_pin.fuzzy.sectorial import (
     JointReport,
     Region,
     StabilityCondition,

@@ -8,14 +8,20 @@ import numpy as np
 import pytest
 
 import sfc_pin
-from sfc_pin.friction import Friction
-from sfc_pin.lyapunov import LyapunovFunction
-from sfc_pin.mismatch import with_payload, with_scaled_masses
-from sfc_pin.sensing import EncoderSensor
-from sfc_pin.simulator import SimulationSettings, simulate
-from sfc_pin.trajectory import StepSineTrajectory, paper_trajectory
+from sfc_pin.fuzzy.lyapunov import LyapunovFunction
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.mismatch import with_payload, with_scaled_masses
+from sfc_pin.model.trajectory import StepSineTrajectory, paper_trajectory
+from sfc_pin.simulation.native_plant import PinocchioPlant
+from sfc_pin.simulation.sensing import EncoderSensor
+from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
-IDEAL = dict(friction=False, saturate=False)
+IDEAL = dict(saturate=False)
+
+
+def _plant(robot, friction=True):
+    """The native plant of ``robot``, with its own friction unless told otherwise."""
+    return PinocchioPlant(robot, Friction.of(robot) if friction else None)
 
 
 def _hold(q):
@@ -33,7 +39,7 @@ def test_global_asymptotic_stability_and_lyapunov_decrease(arm, seed):
     bank = sfc_pin.SectorialFuzzyBank.paper()
     q0 = rng.uniform(-np.pi, np.pi, 2) * (1 + 2 * (seed == 3))  # up to 3 pi for seed 3
     v0 = rng.uniform(-6, 6, 2)
-    res = simulate(arm, sfc_pin.SFCTrackingController(arm, bank), paper_trajectory(),
+    res = simulate(_plant(arm, False), sfc_pin.SFCTrackingController(arm, bank), paper_trajectory(),
                    SimulationSettings(duration=6.0, dt=2e-4, **IDEAL), q0=q0, v0=v0)
     v = LyapunovFunction(bank)(res.error, res.error_rate)
     assert v[0] > 1.0
@@ -44,7 +50,7 @@ def test_global_asymptotic_stability_and_lyapunov_decrease(arm, seed):
 def test_error_dynamics_are_the_autonomous_system(arm):
     """With perfect compensation the error obeys e'' = -Phi(e, e') (eq. 4), whatever q_d."""
     bank = sfc_pin.SectorialFuzzyBank.paper()
-    res = simulate(arm, sfc_pin.SFCTrackingController(arm, bank), paper_trajectory(),
+    res = simulate(_plant(arm, False), sfc_pin.SFCTrackingController(arm, bank), paper_trajectory(),
                    SimulationSettings(duration=0.5, dt=1e-4, **IDEAL))
     de = res.error_rate
     dde = np.gradient(de, res.dt, axis=0)[5:-5]
@@ -55,7 +61,7 @@ def test_error_dynamics_are_the_autonomous_system(arm):
 def test_saturation_clips_and_is_reported(arm):
     """Huge gains saturate: applied torque stays at the limit and the fraction is counted."""
     ctc = sfc_pin.ComputedTorqueController(arm, 4000.0, 120.0)
-    res = simulate(arm, ctc, paper_trajectory(), SimulationSettings(duration=1.0))
+    res = simulate(_plant(arm), ctc, paper_trajectory(), SimulationSettings(duration=1.0))
     assert np.all(np.abs(res.tau) <= res.torque_limit + 1e-12)
     m = res.metrics()
     assert np.all(m.saturated_fraction > 0)
@@ -68,7 +74,8 @@ def test_diverging_run_is_stopped_with_partial_result(arm):
     naming time and joint; the partial result is kept and can be saved."""
     ctc = sfc_pin.ComputedTorqueController(arm, 4e6, 1e4)
     with pytest.raises(sfc_pin.SimulationError, match=r"diverged at t = .* s: joint") as info:
-        simulate(arm, ctc, paper_trajectory(), SimulationSettings(duration=5.0, **IDEAL))
+        simulate(_plant(arm, False), ctc, paper_trajectory(),
+                 SimulationSettings(duration=5.0, **IDEAL))
     err = info.value
     assert 0 < err.time < 5.0 and err.joint in arm.joint_names
     assert err.result is not None and not err.result.completed
@@ -81,9 +88,9 @@ def test_encoder_quantisation_and_filtered_velocity(arm):
     p, _ = sensor.quantise(np.array([0.1234567])), None
     assert np.allclose(p / sensor.resolution, np.round(p / sensor.resolution))
     bank = sfc_pin.SectorialFuzzyBank.paper()
-    res = simulate(arm, sfc_pin.SFCTrackingController(arm, bank), paper_trajectory(),
-                   SimulationSettings(duration=4.0, sensor=sensor))
-    ideal = simulate(arm, sfc_pin.SFCTrackingController(arm, bank), paper_trajectory(),
+    res = simulate(_plant(arm), sfc_pin.SFCTrackingController(arm, bank), paper_trajectory(),
+                   SimulationSettings(duration=4.0), sensor=sensor)
+    ideal = simulate(_plant(arm), sfc_pin.SFCTrackingController(arm, bank), paper_trajectory(),
                      SimulationSettings(duration=4.0))
     m, mi = res.metrics(2.0), ideal.metrics(2.0)
     assert np.all(m.rms_error < 3 * mi.rms_error + np.deg2rad(0.05))
@@ -96,10 +103,10 @@ def test_model_mismatch_payload_costs_accuracy(arm):
     1 % of the samples: the paper's bank nearly uses up its 15 N m.)"""
     bank = sfc_pin.SectorialFuzzyBank.paper()
     ctrl = sfc_pin.SFCTrackingController(arm, bank)
-    s = SimulationSettings(duration=6.0, friction=False)
-    nominal = simulate(arm, ctrl, paper_trajectory(), s).metrics(3.0)
-    heavy = simulate(with_payload(arm, 0.2, (0.0, 0.0, -0.45)), ctrl, paper_trajectory(),
-                     s).metrics(3.0)
+    s = SimulationSettings(duration=6.0)
+    nominal = simulate(_plant(arm, False), ctrl, paper_trajectory(), s).metrics(3.0)
+    heavy = simulate(_plant(with_payload(arm, 0.2, (0.0, 0.0, -0.45)), False), ctrl,
+                     paper_trajectory(), s).metrics(3.0)
     assert heavy.rms_error[1] > 10 * nominal.rms_error[1]
     assert np.all(heavy.rms_error < np.deg2rad(2.0))
 
@@ -117,10 +124,10 @@ def test_friction_degrades_but_sfc_keeps_errors_small(arm):
     """With the arm's friction the SFC errors grow but stay below 1 degree RMS."""
     bank = sfc_pin.SectorialFuzzyBank.paper()
     ctrl = sfc_pin.SFCTrackingController(arm, bank)
-    fr = simulate(arm, ctrl, paper_trajectory(), SimulationSettings(duration=4.0),
-                  friction=Friction.cicese_arm()).metrics(2.0)
-    free = simulate(arm, ctrl, paper_trajectory(), SimulationSettings(duration=4.0,
-                                                                      friction=False))
+    fr = simulate(_plant(arm), ctrl, paper_trajectory(),
+                  SimulationSettings(duration=4.0)).metrics(2.0)
+    free = simulate(_plant(arm, False), ctrl, paper_trajectory(),
+                    SimulationSettings(duration=4.0))
     assert np.all(fr.rms_error > free.metrics(2.0).rms_error)
     assert np.all(np.rad2deg(fr.rms_error) < 1.0)
 
@@ -128,7 +135,7 @@ def test_friction_degrades_but_sfc_keeps_errors_small(arm):
 def test_metrics_against_hand_computation(arm):
     """RMS, max and relative errors equal their definitions over the window."""
     ctc = sfc_pin.ComputedTorqueController(arm, 30.0, 11.0)
-    res = simulate(arm, ctc, paper_trajectory(), SimulationSettings(duration=3.0))
+    res = simulate(_plant(arm), ctc, paper_trajectory(), SimulationSettings(duration=3.0))
     m = res.metrics(2.0)
     w = res.t >= 2.0
     e = res.q_d[w] - res.positions[w]
@@ -140,7 +147,8 @@ def test_metrics_against_hand_computation(arm):
 
 def test_exports_round_trip(arm, tmp_path):
     """NPZ and CSV hold the run's arrays; the JSON summary has None for a missing limit."""
-    res = simulate(arm, sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper()),
+    ctrl = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
+    res = simulate(_plant(arm), ctrl,
                    paper_trajectory(), SimulationSettings(duration=0.2))
     res.save_npz(tmp_path / "run.npz")
     res.save_csv(tmp_path / "run.csv")
@@ -159,7 +167,7 @@ def test_exports_round_trip(arm, tmp_path):
     (dict(duration=-1.0), "duration: expected a positive"),
     (dict(duration=float("nan")), "duration: expected a positive"),
     (dict(dt=0.0), "dt: expected"),
-    (dict(substeps=0), "substeps"),
+    (dict(duration="1"), "duration: expected a number"),
 ])
 def test_settings_validation(kwargs, match):
     """Settings validate themselves and name the field."""
@@ -170,5 +178,5 @@ def test_settings_validation(kwargs, match):
 def test_holding_still_at_the_start_needs_no_motion(arm):
     """Hold at q = 0 (hanging): zero error, zero torque, all the way."""
     ctrl = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
-    res = simulate(arm, ctrl, _hold([0.0, 0.0]), SimulationSettings(duration=0.3))
+    res = simulate(_plant(arm), ctrl, _hold([0.0, 0.0]), SimulationSettings(duration=0.3))
     assert np.abs(res.error).max() == 0.0 and np.abs(res.tau).max() < 1e-12

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import sfc_pin
-from sfc_pin.trajectory import CsvTrajectory, default_trajectory, paper_trajectory
+from sfc_pin.model.trajectory import CsvTrajectory, default_trajectory, paper_trajectory
 
 
 def _fd_check(traj, t, h=1e-5):

@@ -25,7 +25,7 @@ import sfc_pin
 
 umsgpack = pytest.importorskip("umsgpack")
 pytest.importorskip("meshcat")
-viewer = pytest.importorskip("sfc_pin.viewer")
+viewer = pytest.importorskip("sfc_pin.viz.viewer")
 
 PACKAGE_ROOT = Path(sfc_pin.__file__).parent.parent
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
@@ -141,7 +141,7 @@ def test_exception_inside_the_context_still_stops_the_server(error):
 
 def test_unresponsive_server_is_killed(monkeypatch):
     """A server that does not exit on SIGTERM within STOP_TIMEOUT is killed."""
-    from sfc_pin import meshcat_server
+    from sfc_pin.viz import meshcat_server
 
     monkeypatch.setattr(meshcat_server, "STOP_TIMEOUT", 0.5)
     srv = viewer.start_meshcat()
@@ -158,7 +158,7 @@ def test_unresponsive_server_is_killed(monkeypatch):
 
 _PROGRAM = textwrap.dedent("""
     import signal, sys, time
-    from sfc_pin import viewer
+    from sfc_pin.viz import viewer
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, signal.SIG_DFL)
     srv = viewer.start_meshcat()
@@ -200,7 +200,7 @@ def test_no_server_outlives_its_program(ending):
 
 def test_importing_the_package_does_not_import_meshcat():
     """meshcat is imported only when a viewer function runs (``import sfc_pin`` stays light)."""
-    code = "import sys, sfc_pin, sfc_pin.viewer; print('meshcat' in sys.modules)"
+    code = "import sys, sfc_pin, sfc_pin.viz.viewer; print('meshcat' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env={**os.environ, "PYTHONPATH": str(PACKAGE_ROOT)}, check=True)
     assert out.stdout.strip() == "False"

@@ -11,10 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from . import outputs
-from .errors import MissingDependencyError
-from .lyapunov import LyapunovFunction
-from .result import SimulationResult
+from sfc_pin import outputs
+from sfc_pin.errors import MissingDependencyError
+from sfc_pin.fuzzy.lyapunov import LyapunovFunction
+from sfc_pin.simulation.result import SimulationResult
 
 
 def pyplot() -> Any:

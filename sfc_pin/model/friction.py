@@ -4,7 +4,8 @@ Per joint ``i`` the friction torque opposing the motion is ``fv_i v_i`` (smooth,
 with the rigid body) plus a dry part: while the joint slides it is
 ``fc + (fs - fc) exp(-(v / vs)^2)`` (Coulomb with a Stribeck rise to the break-away value
 ``fs`` at low speed); while it sticks it takes any value up to ``fs`` needed to hold the joint
-at rest (stick/slip, resolved by :mod:`sfc_pin.plant`). The break-away value may differ with
+at rest (stick/slip, resolved by
+:mod:`sfc_pin.simulation.native_plant`). The break-away value may differ with
 the direction of motion, and it may be below the Coulomb value (the CICESE arm's elbow was
 identified so); the formula holds either way.
 """
@@ -16,8 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .errors import SettingsError
-from .robot import Robot
+from sfc_pin.errors import FrictionError
+from sfc_pin.model.robot import Robot
+
+__all__ = ["Friction"]
 
 
 @dataclass(frozen=True)
@@ -43,15 +46,16 @@ class Friction:
         for name in ("viscous", "coulomb", "static_pos", "static_neg"):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (n,):
-                raise SettingsError(f"friction {name}: expected {n} values, got "
-                                    f"{value.tolist()}")
+                raise FrictionError(f"friction {name}: expected {n} values, got "
+                                    f"{value.tolist()}", field=name, value=value.tolist())
             if not np.all(np.isfinite(value)) or np.any(value < 0):
-                raise SettingsError(f"friction {name}: expected finite values >= 0, got "
-                                    f"{value.tolist()}")
+                raise FrictionError(f"friction {name}: expected finite values >= 0, got "
+                                    f"{value.tolist()}", field=name, value=value.tolist())
             object.__setattr__(self, name, tuple(float(x) for x in value))
         if not self.stribeck_velocity > 0:
-            raise SettingsError(f"friction stribeck_velocity: expected > 0, got "
-                                f"{self.stribeck_velocity}")
+            raise FrictionError(f"friction stribeck_velocity: expected > 0, got "
+                                f"{self.stribeck_velocity}", field="stribeck_velocity",
+                                value=self.stribeck_velocity)
 
     @property
     def n(self) -> int:
@@ -70,24 +74,27 @@ class Friction:
         return cls(zero, zero, zero, zero)
 
     @classmethod
-    def from_robot(cls, robot: Robot) -> Friction:
-        """The URDF's ``<dynamics damping= friction=>``: viscous and Coulomb, fs = fc."""
-        fv = tuple(j.damping for j in robot.joints)
+    def of(cls, robot: Robot) -> Friction:
+        """The robot's own friction: the URDF's ``<dynamics damping= friction=>`` (viscous and
+        Coulomb) and the break-away values of its friction sidecar file (Coulomb where it
+        gives none)."""
         fc = tuple(j.friction for j in robot.joints)
-        return cls(fv, fc, fc, fc)
+        return cls(viscous=tuple(j.damping for j in robot.joints), coulomb=fc,
+                   static_pos=tuple(c if j.static_pos is None else j.static_pos
+                                    for c, j in zip(fc, robot.joints, strict=True)),
+                   static_neg=tuple(c if j.static_neg is None else j.static_neg
+                                    for c, j in zip(fc, robot.joints, strict=True)),
+                   stribeck_velocity=robot.stribeck_velocity)
 
-    @classmethod
-    def cicese_arm(cls) -> Friction:
-        """The CICESE arm's identified friction (design reference setup), joints 1 and 2."""
-        return cls(viscous=(2.288, 0.175), coulomb=(7.17, 1.734), static_pos=(10.75, 1.49),
-                   static_neg=(12.00, 1.45))
-
-    @classmethod
-    def for_robot(cls, robot: Robot) -> Friction:
-        """The reference values for the paper's arm, the URDF's values for any other robot."""
-        if robot.name == "cicese_arm2" and robot.nv == 2:
-            return cls.cicese_arm()
-        return cls.from_robot(robot)
+    def scaled(self, factor: float) -> Friction:
+        """Every coefficient times ``factor`` (>= 0, finite); the Stribeck speed unchanged."""
+        if isinstance(factor, bool) or not (np.isfinite(factor) and factor >= 0):
+            raise FrictionError(f"friction scale: expected a finite number >= 0, got {factor}",
+                                field="friction_scale", value=factor)
+        def times(values: tuple[float, ...]) -> tuple[float, ...]:
+            return tuple(factor * x for x in values)
+        return Friction(times(self.viscous), times(self.coulomb), times(self.static_pos),
+                        times(self.static_neg), self.stribeck_velocity)
 
     def sliding_bound(self, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Largest dry friction against + and - motion at speed ``v`` [N m] (Stribeck)."""

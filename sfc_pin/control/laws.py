@@ -19,10 +19,10 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from .bank import SectorialFuzzyBank
-from .errors import SettingsError
-from .kernels import native
-from .robot import Robot
+from sfc_pin.errors import SettingsError
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.kernels import native
+from sfc_pin.model.robot import Robot
 
 
 class TrackingController(ABC):

@@ -23,9 +23,13 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from .friction import Friction
-from .kernels import native
-from .robot import Robot
+from sfc_pin.errors import FrictionError, SimulationSettingsError
+from sfc_pin.kernels import native
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.robot import Robot
+from sfc_pin.simulation.plant import Plant
+
+__all__ = ["PGS_ITERATIONS", "PGS_TOLERANCE", "PinocchioPlant"]
 
 # Rows of the compiled step's workspace (the layout of _kernels.c).
 (_Q, _V, _TAU, _FV, _Q2, _V2, _T2, _Q3, _V3, _T3, _Q4, _V4, _T4, _A1, _A2, _A3, _A4, _DQ, _QN,
@@ -35,33 +39,44 @@ PGS_ITERATIONS = 30
 PGS_TOLERANCE = 1e-12  # [N m]
 
 
-class Plant:
-    """Forward dynamics of a robot with friction.
+class PinocchioPlant(Plant):
+    """The native plant: Pinocchio's forward dynamics (ABA), RK4 and stick/slip friction.
 
     Args:
         robot: The plant's own model (it may differ from the controller's).
-        friction: Friction of its joints; None for none.
+        friction: Friction of its joints; None for none (``Friction.of(robot)`` gives the
+            robot's own).
+        substeps: RK4 steps per control sample, >= 1.
     """
 
-    def __init__(self, robot: Robot, friction: Friction | None = None) -> None:
-        self.robot = robot
+    name = "native"
+
+    def __init__(self, robot: Robot, friction: Friction | None = None, *,
+                 substeps: int = 1) -> None:
+        super().__init__(robot)
+        if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
+            raise SimulationSettingsError(f"substeps: expected an integer >= 1, got {substeps}",
+                                          field="substeps", value=substeps)
+        self.substeps = int(substeps)
         self.model = robot.model
         self.data = robot.model.createData()
         self.friction = friction if friction is not None else Friction.none(robot.nv)
         if self.friction.n != robot.nv:
-            from .errors import SettingsError
-
-            raise SettingsError(f"friction has {self.friction.n} joints, the robot "
-                                f"{robot.name!r} has {robot.nv}")
+            raise FrictionError(f"friction has {self.friction.n} joints, the robot "
+                                f"{robot.name!r} has {robot.nv}", field="friction",
+                                value=self.friction.n)
+        self._q = robot.neutral()
+        self._v = np.zeros(robot.nv)
         self._fv = np.asarray(self.friction.viscous)
         self._dry = self.friction.has_dry
         self._euclidean = robot.nq == robot.nv
         #: Largest |v| [rad/s] after the last step; inf when the state is not finite.
-        self.speed = 0.0
+        self._speed = 0.0
         #: Steps that took the friction impulse (an M^-1), and those that first tried
         #: sliding RK4 and redid it (four more ABA calls).
         self.impulse_steps = 0
         self.redone_steps = 0
+        self._steps = 0
         self._work: np.ndarray | None = None
         if native is not None and self._euclidean:
             self._work = np.zeros((native.ROWS, robot.nv))
@@ -71,6 +86,61 @@ class Plant:
             self._slide_args = (np.array(fr.coulomb), np.array(fr.static_pos),
                                 np.array(fr.static_neg), fr.stribeck_velocity)
             self._impulse_args = (*self._slide_args, PGS_ITERATIONS, PGS_TOLERANCE)
+
+    @property
+    def description(self) -> str:
+        """What the plant models."""
+        dry = "stick/slip dry friction (break-away, Stribeck)" if self._dry else "no dry friction"
+        return (f"Pinocchio ABA, RK4 with {self.substeps} step(s) per sample, viscous friction, "
+                f"{dry}")
+
+    def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
+        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv)."""
+        qa = np.array(q, dtype=float)
+        va = np.array(v, dtype=float)
+        if qa.shape != (self.robot.nq,) or va.shape != (self.robot.nv,):
+            raise SimulationSettingsError(
+                f"initial state: expected q of {self.robot.nq} and v of {self.robot.nv} "
+                f"values, got shapes {qa.shape} and {va.shape}", field="state",
+                value=(qa.shape, va.shape))
+        self._q, self._v = qa, va
+        finite = np.all(np.isfinite(qa)) and np.all(np.isfinite(va))
+        self._speed = float(np.abs(va).max(initial=0.0)) if finite else np.inf
+        self.impulse_steps = 0
+        self.redone_steps = 0
+        self._steps = 0
+
+    def advance(self, tau: np.ndarray, dt: float) -> None:
+        """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (float64, size nv)."""
+        h = dt / self.substeps
+        q, v = self._q, self._v
+        for _ in range(self.substeps):
+            q, v = self._advance_step(q, v, tau, h)
+        self._q, self._v = q, v
+
+    @property
+    def q(self) -> np.ndarray:
+        """Current configuration (the plant's buffer, valid until the next advance)."""
+        return self._q
+
+    @property
+    def v(self) -> np.ndarray:
+        """Current velocity [rad/s] (the plant's buffer, valid until the next advance)."""
+        return self._v
+
+    @property
+    def speed(self) -> float:
+        """Largest |v| [rad/s] after the last step; inf when the state is not finite."""
+        return self._speed
+
+    def stats(self) -> dict[str, int]:
+        """Steps that resolved stick/slip with an M^-1 (``impulse_steps``), sliding steps
+        redone (``redone_steps``), and the Pinocchio calls made (``aba``,
+        ``computeMinverse``) since the last reset."""
+        steps = self._steps
+        return {"impulse_steps": self.impulse_steps, "redone_steps": self.redone_steps,
+                "aba": 4 * (steps + self.redone_steps), "computeMinverse": self.impulse_steps,
+                "steps": steps}
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations [rad/s^2] under torque ``tau`` and viscous friction (ABA)."""
@@ -88,11 +158,11 @@ class Plant:
             return q_new.copy(), v_new.copy()
         return self.reference_step(qa, va, ta, h)
 
-    def advance(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                h: float) -> tuple[np.ndarray, np.ndarray]:
-        """Like :meth:`step` for float64 vectors of the right sizes, but the arrays returned
-        may be the plant's own buffers, valid until its next step (the simulator's loop
-        copies what it keeps)."""
+    def _advance_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                      h: float) -> tuple[np.ndarray, np.ndarray]:
+        """One step for float64 vectors of the right sizes; the arrays returned may be the
+        plant's own buffers, valid until its next step."""
+        self._steps += 1
         if self._work is None:
             return self.reference_step(q, v, tau, h)
         return self._compiled_step(q, v, tau, h)
@@ -124,7 +194,7 @@ class Plant:
         native.rk4_stage(w, pin.aba(m, d, r[_Q], r[_V], r[_T1]), 1, h)
         native.rk4_stage(w, pin.aba(m, d, r[_Q2], r[_V2], r[_T2]), 2, h)
         native.rk4_stage(w, pin.aba(m, d, r[_Q3], r[_V3], r[_T3]), 3, h)
-        self.speed, kept = native.rk4_end(w, pin.aba(m, d, r[_Q4], r[_V4], r[_T4]), h)
+        self._speed, kept = native.rk4_end(w, pin.aba(m, d, r[_Q4], r[_V4], r[_T4]), h)
         return bool(kept)
 
     def reference_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
@@ -148,7 +218,7 @@ class Plant:
                     dq[stuck] = 0.5 * h * v[stuck]  # decelerates to rest within the step
         q_new = self._advance(q, dq)
         finite = np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_new))
-        self.speed = float(np.abs(v_new).max()) if finite else np.inf
+        self._speed = float(np.abs(v_new).max()) if finite else np.inf
         return q_new, v_new
 
     def _rk4(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,

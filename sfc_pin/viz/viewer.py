@@ -1,16 +1,16 @@
 """Show a robot's motion in meshcat: live in a browser, or as a self-contained HTML replay.
 
 The robot is drawn under the scene node ``/meshcat/robot``; a desired motion, when given, is
-drawn as a translucent green "ghost" copy under ``/meshcat/ghost`` (:mod:`sfc_pin.scene`).
+drawn as a translucent green "ghost" copy under ``/meshcat/ghost`` (:mod:`sfc_pin.viz.scene`).
 meshcat (the ``viz`` extra) is imported only when a function of this module,
-:mod:`sfc_pin.scene` or :mod:`sfc_pin.meshcat_server` runs.
+:mod:`sfc_pin.viz.scene` or :mod:`sfc_pin.viz.meshcat_server` runs.
 
 A meshcat server is a separate process. :func:`start_meshcat` returns a :class:`MeshcatServer`
 that stops it on ``close()`` or at the end of a ``with`` block, and at interpreter exit or on
-SIGTERM / SIGHUP for servers still running (:mod:`sfc_pin.meshcat_server`).
+SIGTERM / SIGHUP for servers still running (:mod:`sfc_pin.viz.meshcat_server`).
 
 The constants of the server and the scene are importable from here; they are read by (and
-set in) :mod:`sfc_pin.meshcat_server` and :mod:`sfc_pin.scene`.
+set in) :mod:`sfc_pin.viz.meshcat_server` and :mod:`sfc_pin.viz.scene`.
 """
 
 from __future__ import annotations
@@ -27,10 +27,10 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from .errors import SettingsError
-from .meshcat_server import STOP_TIMEOUT, MeshcatServer, meshcat_modules, start_meshcat
-from .robot import Robot
-from .scene import (
+from sfc_pin.errors import SettingsError
+from sfc_pin.model.robot import Robot
+from sfc_pin.viz.meshcat_server import STOP_TIMEOUT, MeshcatServer, meshcat_modules, start_meshcat
+from sfc_pin.viz.scene import (
     BACKGROUND_RGB,
     GHOST_GROWTH,
     GHOST_RGBA,

@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .errors import SettingsError
-from .meshcat_server import meshcat_modules
-from .robot import Robot
+from sfc_pin.errors import SettingsError
+from sfc_pin.model.robot import Robot
+from sfc_pin.viz.meshcat_server import meshcat_modules
 
 ROBOT_ROOT = "robot"
 """Scene node (under ``/meshcat``) of the robot."""

@@ -19,7 +19,6 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.bank import SectorialFuzzyBank
 from sfc_pin.errors import (
     ConfigError,
     PartitionError,
@@ -27,7 +26,8 @@ from sfc_pin.errors import (
     RuleTableError,
     UnknownJointError,
 )
-from sfc_pin.rules import TABLE_1, JointPartition
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.fuzzy.rules import TABLE_1, JointPartition
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -20,8 +20,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from sfc_pin.errors import PartitionError
+from sfc_pin.fuzzy.rules import TABLE_1, JointPartition, SectorialFuzzyController
 from sfc_pin.kernels import native, pack_tables
-from sfc_pin.rules import TABLE_1, JointPartition, SectorialFuzzyController
 
 __all__ = ["PAPER_PARTITIONS_DEG", "SectorialFuzzyBank"]
 

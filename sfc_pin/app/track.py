@@ -14,22 +14,24 @@ from typing import Any
 
 import numpy as np
 
-from .bank import SectorialFuzzyBank
-from .control import ComputedTorqueController, SFCTrackingController, TrackingController
-from .design import DEFAULT_OMEGA, BankDesign, design_bank, low_gravity_posture
-from .errors import SettingsError, TrajectoryError
-from .friction import Friction
-from .loading import load_robot
-from .result import SimulationResult
-from .robot import Robot
-from .simulator import SimulationSettings, check_inertia, simulate
-from .trajectory import (
+from sfc_pin.control.design import DEFAULT_OMEGA, BankDesign, design_bank, low_gravity_posture
+from sfc_pin.control.laws import ComputedTorqueController, SFCTrackingController, TrackingController
+from sfc_pin.errors import SettingsError, TrajectoryError
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.loading import load_robot
+from sfc_pin.model.robot import Robot
+from sfc_pin.model.trajectory import (
     CsvTrajectory,
     Trajectory,
     default_start,
     default_trajectory,
     paper_trajectory,
 )
+from sfc_pin.simulation.native_plant import PinocchioPlant
+from sfc_pin.simulation.plant import Plant
+from sfc_pin.simulation.result import SimulationResult
+from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
 
 @dataclass(frozen=True)
@@ -42,17 +44,17 @@ class TrackingSetup:
         controller: The control law.
         start: Initial joint positions [rad] or [m].
         settings: Simulation settings.
-        friction: The plant's friction, or None without.
+        plant: The simulated robot.
         design: The default fuzzy design when one was made, else None.
         notes: Remarks to show the user.
     """
 
     robot: Robot
+    plant: Plant
     trajectory: Trajectory
     controller: TrackingController
     start: np.ndarray
     settings: SimulationSettings
-    friction: Friction | None
     design: BankDesign | None
     notes: tuple[str, ...]
 
@@ -111,10 +113,9 @@ def prepare_run(robot_spec: str, *, lock: Sequence[str] = (), fixed_base: bool =
     are the computed-torque gains, by default ``omega^2`` and ``2 omega`` of the default
     design's near-origin frequency.
     """
-    settings = SimulationSettings(duration=duration, dt=dt, friction=friction,
-                                  progress=progress)
+    settings = SimulationSettings(duration=duration, dt=dt)
     robot = load_robot(robot_spec, lock_joints=lock, fixed_base=fixed_base)
-    check_inertia(robot, robot.neutral())
+    robot.check_inertia()
     notes: list[str] = []
     design = None
     if trajectory == "default":
@@ -137,7 +138,7 @@ def prepare_run(robot_spec: str, *, lock: Sequence[str] = (), fixed_base: bool =
             notes.extend(design.notes)
             bank = design.bank
             if sfc_config is not None:
-                from .fuzzy_config import load_bank_toml
+                from sfc_pin.fuzzy.config import load_bank_toml
 
                 defaults = dict(zip(robot.joint_names, bank.partitions, strict=True))
                 bank = load_bank_toml(sfc_config, robot.joint_names, defaults)
@@ -148,17 +149,17 @@ def prepare_run(robot_spec: str, *, lock: Sequence[str] = (), fixed_base: bool =
         ctrl = ComputedTorqueController(robot, kp_, kv_)
     else:
         raise SettingsError(f"unknown controller {controller!r}; controllers are: sfc, ctc")
-    fr = Friction.for_robot(robot) if friction else None
-    return TrackingSetup(robot=robot, trajectory=traj, controller=ctrl, start=start,
-                         settings=settings, friction=fr, design=design, notes=tuple(notes))
+    plant = PinocchioPlant(robot, Friction.of(robot) if friction else None)
+    return TrackingSetup(robot=robot, plant=plant, trajectory=traj, controller=ctrl,
+                         start=start, settings=settings, design=design, notes=tuple(notes))
 
 
-def run_tracking(setup: TrackingSetup) -> SimulationResult:
+def run_tracking(setup: TrackingSetup, progress: bool = False) -> SimulationResult:
     """Simulate the prepared run."""
     label = "sectorial fuzzy" if isinstance(setup.controller, SFCTrackingController) \
         else "computed torque"
-    return simulate(setup.robot, setup.controller, setup.trajectory, setup.settings,
-                    q0=setup.start, friction=setup.friction, label=label)
+    return simulate(setup.plant, setup.controller, setup.trajectory, setup.settings,
+                    q0=setup.start, label=label, progress=progress)
 
 
 def track_summary(result: SimulationResult) -> dict[str, Any]:

@@ -18,23 +18,26 @@ import os
 import statistics
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from .bank import SectorialFuzzyBank
-from .control import SFCTrackingController
-from .friction import Friction
-from .kernels import native
-from .loading import load_robot
-from .robot import Robot
-from .rules import JointPartition
-from .simulator import SimulationSettings, simulate
-from .trajectory import paper_trajectory
+from sfc_pin.control.laws import SFCTrackingController
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.fuzzy.rules import JointPartition
+from sfc_pin.kernels import native
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.loading import load_robot
+from sfc_pin.model.robot import Robot
+from sfc_pin.model.trajectory import paper_trajectory
+from sfc_pin.simulation.native_plant import PinocchioPlant
+from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
+#: The Pinocchio functions whose calls the native plant counts in its stats.
+PLANT_CALLS = ("aba", "computeMinverse")
 #: Chain sizes of the scaling benchmark.
 CHAIN_SIZES = (2, 4, 8, 16, 32, 64)
 #: The goals of the performance issue, printed beside the measurements.
@@ -90,7 +93,7 @@ def controller_step(robot: Robot, bank: SectorialFuzzyBank, number: int,
 
 def simpful_speedup(number: int, repeat: int) -> dict[str, float]:
     """One joint's phi (the paper's shoulder) against simpful on the same 64 inputs."""
-    from .simpful_reference import simpful_phi, simpful_system
+    from sfc_pin.fuzzy.simpful_reference import simpful_phi, simpful_system
 
     part = SectorialFuzzyBank.paper().partitions[0]
     ctrl = SectorialFuzzyBank([part]).controllers[0]
@@ -121,31 +124,34 @@ def simulation(duration: float, repeat: int) -> dict[str, float]:
     walls, floors = [], []
     for _ in range(repeat):
         ctrl = SFCTrackingController(robot, bank)
+        plant = PinocchioPlant(robot, Friction.of(robot))
         start = time.perf_counter()
-        result = simulate(robot, ctrl, paper_trajectory(), settings,
-                          friction=Friction.cicese_arm())
+        result = simulate(plant, ctrl, paper_trajectory(), settings)
         walls.append(time.perf_counter() - start)
-        floors.append(_floor_loop(robot, settings.samples, result.extra))
+        floors.append(_floor_loop(robot, settings.samples, result.plant_stats))
     wall, floor = statistics.median(walls), statistics.median(floors)
     return {"wall_s": wall, "wall_min_s": min(walls), "floor_s": floor,
             "realtime_factor": duration / wall, "floor_ratio": wall / floor,
-            "impulse_steps": float(result.extra["impulse_steps"]),
-            "redone_steps": float(result.extra["redone_steps"])}
+            "impulse_steps": float(result.plant_stats["impulse_steps"]),
+            "redone_steps": float(result.plant_stats["redone_steps"])}
 
 
-def _floor_loop(robot: Robot, steps: int, counts: dict[str, int]) -> float:
-    """Wall time [s] of a bare loop making the run's Pinocchio calls."""
+def _floor_loop(robot: Robot, samples: int, calls: Mapping[str, int]) -> float:
+    """Wall time [s] of a bare loop making the run's Pinocchio calls: per sample the
+    controller's ``difference`` and ``rnea``, and the plant's own calls as its counters
+    report them (``aba``, ``computeMinverse``), spread over the samples."""
     m, d = robot.model, robot.model.createData()
     q, v, q_d, _, a = _state(robot, 2)
-    impulse, redone = counts["impulse_steps"], counts["redone_steps"]
+    plant_calls = [(getattr(pin, name), count) for name, count in calls.items()
+                   if name in PLANT_CALLS]
     start = time.perf_counter()
-    for k in range(steps):
+    for _ in range(samples):
         pin.difference(m, q, q_d)
         pin.rnea(m, d, q, v, a)
-        for _ in range(8 if k < redone else 4):
-            pin.aba(m, d, q, v, a)
-        if k < impulse:
-            pin.computeMinverse(m, d, q)
+    for fn, count in plant_calls:
+        args = (m, d, q, v, a) if fn is pin.aba else (m, d, q)
+        for _ in range(count):
+            fn(*args)
     return time.perf_counter() - start
 
 

@@ -22,11 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .bank import SectorialFuzzyBank
-from .errors import SettingsError
-from .robot import Robot
-from .rules import JointPartition
-from .trajectory import Trajectory, position_range
+from sfc_pin.errors import SettingsError
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.fuzzy.rules import JointPartition
+from sfc_pin.model.robot import Robot
+from sfc_pin.model.trajectory import Trajectory, position_range
 
 #: Near-origin natural frequency of the default design [rad/s].
 DEFAULT_OMEGA = 30.0

@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from .errors import SfcPinError
+from sfc_pin.errors import SfcPinError
 
 EPILOG_CHECK = """examples:
   sfc-pin check                       the paper's bank (Sec. 6 partitions, Table 1)
@@ -20,10 +20,10 @@ EPILOG_CHECK = """examples:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from . import outputs
-    from .bank import SectorialFuzzyBank
-    from .fuzzy_config import load_bank_toml, toml_joint_names
-    from .sectorial import check_bank
+    from sfc_pin import outputs
+    from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+    from sfc_pin.fuzzy.config import load_bank_toml, toml_joint_names
+    from sfc_pin.fuzzy.sectorial import check_bank
 
     if args.config is None:
         bank = SectorialFuzzyBank.paper()
@@ -57,13 +57,13 @@ PAPER_FIGURES = {
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from . import outputs
-    from .experiment import comparison_table, run_paper_experiment
-    from .simulator import SimulationSettings
+    from sfc_pin import outputs
+    from sfc_pin.app.experiment import comparison_table, run_paper_experiment
+    from sfc_pin.simulation.simulator import SimulationSettings
 
     SimulationSettings(duration=args.duration, dt=args.dt)  # validate before any work
     if not args.no_plots:
-        from .plots import pyplot
+        from sfc_pin.viz.plots import pyplot
 
         pyplot()  # fail early when matplotlib is missing
     outcome = run_paper_experiment(args.duration, args.dt, progress=not args.quiet)
@@ -72,8 +72,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     out = Path(args.out)
     written = []
     if not args.no_plots:
-        from .lyapunov import LyapunovFunction
-        from .plots import plot_errors, plot_phase, plot_torque
+        from sfc_pin.fuzzy.lyapunov import LyapunovFunction
+        from sfc_pin.viz.plots import plot_errors, plot_phase, plot_torque
 
         lyap = LyapunovFunction(outcome.bank)
         runs = {"sfc": outcome.sfc, "ctc": outcome.ctc}
@@ -115,37 +115,37 @@ DEFAULT_LOCKS = {"panda": ("panda_finger_joint1", "panda_finger_joint2")}
 
 
 def _cmd_track(args: argparse.Namespace) -> int:
-    from . import outputs
-    from .track import prepare_run, run_tracking, summary_table, track_summary
+    from sfc_pin import outputs
+    from sfc_pin.app.track import prepare_run, run_tracking, summary_table, track_summary
 
     viewer: Any = None
     if args.meshcat or args.html:
-        from . import viewer as viewer_module  # fail early when meshcat is missing
+        from sfc_pin.viz import viewer as viewer_module  # fail early when meshcat is missing
 
         viewer = viewer_module
     if args.plot:
-        from .plots import pyplot
+        from sfc_pin.viz.plots import pyplot
 
         pyplot()
     lock = args.lock if args.lock is not None else DEFAULT_LOCKS.get(args.robot, ())
     setup = prepare_run(args.robot, lock=lock, fixed_base=args.fixed_base,
                         trajectory=args.trajectory, controller=args.controller,
                         sfc_config=args.sfc, kp=args.kp, kv=args.kv, duration=args.duration,
-                        dt=args.dt, friction=not args.no_friction, progress=not args.quiet)
+                        dt=args.dt, friction=not args.no_friction)
     if not args.quiet:
         for note in setup.notes:
             print(f"note: {note}")
-    result = run_tracking(setup)
+    result = run_tracking(setup, progress=not args.quiet)
     summary = track_summary(result)
     if not args.quiet:
         print(summary_table(result))
-    q_ghost = setup.robot.configuration(result.q_d)
+    q_ghost = result.q_d_config
     if args.json:
         outputs.write_json(args.json, summary)
     if args.npz:
         result.save_npz(args.npz)
     if args.plot:
-        from .plots import plot_tracking
+        from sfc_pin.viz.plots import plot_tracking
 
         plot_tracking(result, args.plot)
     if args.html:
@@ -192,8 +192,8 @@ def _positive(text: str) -> float:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from . import outputs
-    from .bench import format_table, run_benchmarks
+    from sfc_pin import outputs
+    from sfc_pin.app.bench import format_table, run_benchmarks
 
     results = run_benchmarks(quick=args.quick)
     print(format_table(results))
@@ -203,7 +203,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
-    from .loading import robot_names
+    from sfc_pin.model.loading import robot_names
 
     print("\n".join(robot_names()))
     return 0
@@ -223,7 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="sfc-pin",
         description="Sectorial fuzzy motion-tracking control (Santibanez, Kelly & Llama) for "
                     "any fixed-base robot, on Pinocchio.")
-    from . import __version__
+    from sfc_pin import __version__
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 

@@ -12,8 +12,8 @@ import contextlib
 import io
 from typing import Any
 
-from .errors import MissingDependencyError
-from .rules import JointPartition
+from sfc_pin.errors import MissingDependencyError
+from sfc_pin.fuzzy.rules import JointPartition
 
 
 def _terms(count: int) -> list[str]:

@@ -10,8 +10,8 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from .errors import SettingsError
-from .robot import Robot
+from sfc_pin.errors import SettingsError
+from sfc_pin.model.robot import Robot
 
 
 def _copy(robot: Robot, model: pin.Model, suffix: str) -> Robot:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SettingsError
+from sfc_pin.errors import SettingsError
 
 
 class Sensor(ABC):

@@ -15,7 +15,7 @@ properties are decided exactly by cell corners:
 * the grid is symmetric, so Property 2 holds iff the node table is odd-symmetric;
 * ``phi(., 0)`` is piecewise linear and its zeros are found exactly.
 
-The results are the report objects of :mod:`sfc_pin.sectorial_report`, re-exported here;
+The results are the report objects of :mod:`sfc_pin.fuzzy.sectorial_report`, re-exported here;
 its docstring defines the regions and which axis each property excludes.
 """
 
@@ -29,9 +29,9 @@ from typing import Literal
 
 import numpy as np
 
-from sfc_pin.bank import SectorialFuzzyBank
-from sfc_pin.rules import JointPartition
-from sfc_pin.sectorial_report import (
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.fuzzy.rules import JointPartition
+from sfc_pin.fuzzy.sectorial_report import (
     JointReport,
     PropertyCheck,
     Region,

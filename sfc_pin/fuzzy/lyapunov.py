@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from .bank import SectorialFuzzyBank
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 
 
 class LyapunovFunction:

@@ -9,20 +9,28 @@ with the arm's friction in the plant (never compensated).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .bank import SectorialFuzzyBank
-from .control import ComputedTorqueController, SFCTrackingController
-from .friction import Friction
-from .loading import ARM_URDF, load_robot
-from .result import SimulationResult, TrackingMetrics
-from .robot import Robot
-from .simulator import SimulationSettings, simulate
-from .trajectory import Trajectory, paper_trajectory
+from sfc_pin.control.laws import ComputedTorqueController, SFCTrackingController
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.loading import ARM_URDF, load_robot
+from sfc_pin.model.robot import Robot
+from sfc_pin.model.trajectory import Trajectory, paper_trajectory
+from sfc_pin.simulation.native_plant import PinocchioPlant
+from sfc_pin.simulation.plant import Plant
+from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
+from sfc_pin.simulation.simulator import (
+    SimulationSettings,
+    StopCondition,
+    simulate,
+    stop_on_saturation,
+)
 
 #: Errors are evaluated after this initial transient [s] (reference setup).
 TRANSIENT = 2.0
@@ -73,27 +81,24 @@ class ExperimentOutcome:
                 "wall_time_s": self.wall_time, "gain_search_runs": self.search_runs}
 
 
-def _ctc_run(robot: Robot, trajectory: Trajectory, settings: SimulationSettings,
-             friction: Friction, omega: np.ndarray) -> SimulationResult:
+def _ctc_run(robot: Robot, plant: Plant, trajectory: Trajectory, settings: SimulationSettings,
+             omega: np.ndarray, stop: StopCondition | None = None) -> SimulationResult:
     ctrl = ComputedTorqueController(robot, omega**2, 2.0 * omega)
-    return simulate(robot, ctrl, trajectory, settings, friction=friction,
-                    label="computed torque")
+    return simulate(plant, ctrl, trajectory, settings, stop=stop, label="computed torque")
 
 
-def search_ctc_gains(robot: Robot, trajectory: Trajectory, settings: SimulationSettings,
-                     friction: Friction) -> tuple[np.ndarray, int]:
+def search_ctc_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
+                     settings: SimulationSettings) -> tuple[np.ndarray, int]:
     """Largest natural frequencies w [rad/s] per joint keeping every commanded torque
     inside its limit over the run; returns (w, number of runs)."""
-    probe = SimulationSettings(duration=settings.duration, dt=settings.dt,
-                               substeps=settings.substeps, saturate=True,
-                               friction=settings.friction, stop_on_saturation=True,
-                               sensor=settings.sensor)
+    probe = dataclasses.replace(settings, saturate=True)
+    stop = stop_on_saturation(plant.effort_limit)
     runs = 0
 
     def feasible(omega: np.ndarray) -> bool:
         nonlocal runs
         runs += 1
-        return _ctc_run(robot, trajectory, probe, friction, omega).completed
+        return _ctc_run(robot, plant, trajectory, probe, omega, stop).completed
 
     def bisect(make: Any, lo: float, hi: float) -> float:
         if not feasible(make(lo)):
@@ -121,14 +126,14 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
     """Run the reference experiment (durations [s]) and return both runs."""
     start = time.perf_counter()
     robot = load_robot(ARM_URDF)
-    settings = SimulationSettings(duration=duration, dt=dt, progress=progress)
-    friction = Friction.cicese_arm()
+    settings = SimulationSettings(duration=duration, dt=dt)
+    plant = PinocchioPlant(robot, Friction.of(robot))
     trajectory = paper_trajectory()
     bank = SectorialFuzzyBank.paper(names=robot.joint_names)
-    sfc = simulate(robot, SFCTrackingController(robot, bank), trajectory, settings,
-                   friction=friction, label="sectorial fuzzy")
-    omega, runs = search_ctc_gains(robot, trajectory, settings, friction)
-    ctc = _ctc_run(robot, trajectory, settings, friction, omega)
+    sfc = simulate(plant, SFCTrackingController(robot, bank), trajectory, settings,
+                   label="sectorial fuzzy", progress=progress)
+    omega, runs = search_ctc_gains(robot, plant, trajectory, settings)
+    ctc = _ctc_run(robot, plant, trajectory, settings, omega)
     return ExperimentOutcome(sfc=sfc, ctc=ctc, kp=omega**2, kv=2.0 * omega, bank=bank,
                              wall_time=time.perf_counter() - start, search_runs=runs)
 

@@ -16,8 +16,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from sfc_pin.errors import PartitionError, RuleTableError
+from sfc_pin.fuzzy.membership import cell, cell_scalar, memberships, validate_breakpoints
 from sfc_pin.kernels import native, pack_tables
-from sfc_pin.membership import cell, cell_scalar, memberships, validate_breakpoints
 
 __all__ = ["TABLE_1", "JointPartition", "SectorialFuzzyController"]
 

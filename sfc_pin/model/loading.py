@@ -7,6 +7,7 @@ cannot be found are left out of the visual and collision models with a warning.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import os
 import warnings
@@ -17,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import (
+from sfc_pin.errors import (
     FloatingBaseError,
     RobotFileNotFoundError,
     UnknownJointError,
@@ -25,10 +26,11 @@ from .errors import (
     UnsupportedJointError,
     UrdfError,
 )
-from .robot import JointInfo, JointKind, Robot
+from sfc_pin.model.friction_file import StaticFriction, read_static_friction, sidecar_path
+from sfc_pin.model.robot import JointInfo, JointKind, Robot
 
 #: The paper's CICESE two-link arm, in the repository's urdf/ folder; name "cicese_arm2".
-ARM_URDF = Path(__file__).resolve().parents[1] / "urdf" / "cicese_arm2.urdf"
+ARM_URDF = Path(__file__).resolve().parents[2] / "urdf" / "cicese_arm2.urdf"
 BUILTIN_ROBOTS = {"cicese_arm2": ARM_URDF}
 
 URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
@@ -109,8 +111,23 @@ def load_robot(source: str | os.PathLike[str], *,
             "free-flyer root joint); the controller needs a fixed base: pass fixed_base=True "
             "(command line: --fixed-base) to weld its root to the world")
     reference = _reference_posture(model, srdf)
-    return _reduced(robot_name, str(path), model, visual, collision, lock_joints, fixed_base,
-                    reference)
+    robot = _reduced(robot_name, str(path), model, visual, collision, lock_joints, fixed_base,
+                     reference)
+    sidecar = sidecar_path(path)
+    if sidecar.is_file():
+        _apply_static_friction(robot, read_static_friction(sidecar, list(model.names)[1:]))
+    return robot
+
+
+def _apply_static_friction(robot: Robot, static: StaticFriction) -> None:
+    """Put the sidecar's break-away friction into the robot's joint information."""
+    joints = []
+    for joint in robot.joints:
+        values = static.of(joint.name)
+        joints.append(joint if values is None else
+                      dataclasses.replace(joint, static_pos=values[0], static_neg=values[1]))
+    robot.joints = tuple(joints)
+    robot.stribeck_velocity = static.stribeck_velocity
 
 
 def _reference_posture(model: pin.Model, srdf: tuple[Path, str] | None) -> np.ndarray | None:

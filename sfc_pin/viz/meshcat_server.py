@@ -19,7 +19,7 @@ import types
 import weakref
 from typing import Any
 
-from .errors import MissingDependencyError
+from sfc_pin.errors import MissingDependencyError
 
 STOP_TIMEOUT = 5.0
 """How long a server may take to exit after SIGTERM before it is killed [s]."""

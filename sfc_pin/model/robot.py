@@ -16,6 +16,13 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from sfc_pin.errors import InputError, SingularInertiaError
+
+__all__ = ["SINGULAR_INERTIA", "JointInfo", "JointKind", "Robot"]
+
+#: Smallest eigenvalue of M(q) relative to its largest below which M counts as singular.
+SINGULAR_INERTIA = 1e-12
+
 JointKind = Literal["revolute", "prismatic", "continuous"]
 
 
@@ -34,6 +41,9 @@ class JointInfo:
         velocity_limit: [rad/s] or [m/s]; None when the URDF gives none.
         damping: Viscous friction coefficient [N m s/rad] or [N s/m].
         friction: Coulomb friction [N m] or [N].
+        static_pos: Break-away friction against + motion [N m] or [N]; None: the Coulomb
+            value (the robot's friction sidecar file gives it, see ``friction_file``).
+        static_neg: Break-away friction against - motion [N m] or [N]; None: Coulomb.
     """
 
     name: str
@@ -46,6 +56,8 @@ class JointInfo:
     velocity_limit: float | None
     damping: float
     friction: float
+    static_pos: float | None = None
+    static_neg: float | None = None
 
     @property
     def unit(self) -> str:
@@ -71,6 +83,8 @@ class Robot:
         source: Where the model came from (a URDF path).
         reference: A reference posture, joint positions [rad] or [m] (an example robot's
             SRDF posture), or None.
+        stribeck_velocity: Speed over which dry friction falls from break-away to Coulomb
+            [rad/s] or [m/s].
     """
 
     name: str
@@ -80,6 +94,7 @@ class Robot:
     joints: tuple[JointInfo, ...]
     source: str = ""
     reference: np.ndarray | None = field(default=None, repr=False)
+    stribeck_velocity: float = 0.05
     data: pin.Data = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -121,7 +136,8 @@ class Robot:
         """Configuration(s) ``q`` [..., nq] from joint positions [..., nv] in [rad] or [m]."""
         theta = np.asarray(positions, dtype=float)
         if theta.shape[-1] != self.nv:
-            raise ValueError(f"expected {self.nv} joint positions, got shape {theta.shape}")
+            raise InputError(f"positions: expected {self.nv} joint positions, got shape "
+                             f"{theta.shape}", argument="positions", value=theta.shape)
         if not self._continuous.any():
             return theta.copy()
         q = np.zeros((*theta.shape[:-1], self.nq))
@@ -171,3 +187,19 @@ class Robot:
         """Joint torques M(q) a + C(q, v) v + g(q) [N m] by RNEA (no friction)."""
         return np.array(pin.rnea(self.model, self.data, np.asarray(q, float),
                                  np.asarray(v, float), np.asarray(a, float)))
+
+    def check_inertia(self, q: npt.ArrayLike | None = None) -> None:
+        """Raise SingularInertiaError when M(q) is (numerically) singular at configuration
+        ``q`` (default neutral): some joints move no mass and forward dynamics is undefined.
+        The message names them and the remedy."""
+        qa = self.neutral() if q is None else np.asarray(q, dtype=float)
+        w, vec = np.linalg.eigh(self.mass_matrix(qa))
+        tiny = SINGULAR_INERTIA * max(w[-1], 1e-300)
+        if w[0] > tiny:
+            return
+        weak = np.abs(vec[:, w <= tiny]).max(axis=1)
+        names = [self.joint_names[i] for i in np.flatnonzero(weak > 0.1)]
+        raise SingularInertiaError(
+            f"the inertia matrix of robot {self.name!r} is singular (smallest eigenvalue "
+            f"{w[0]:.3g} kg m^2): joints {', '.join(names)} move (almost) no mass; lock them "
+            "(lock_joints / --lock)", names)

@@ -4,12 +4,17 @@ from __future__ import annotations
 
 import csv
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
-from . import outputs
+from sfc_pin import outputs
+from sfc_pin.errors import InputError
+
+__all__ = ["SimulationResult", "TrackingMetrics", "tracking_metrics"]
 
 
 @dataclass(frozen=True)
@@ -25,6 +30,7 @@ class SimulationResult:
         positions: True joint positions [rad] or [m], shape (T, nv).
         v: True joint velocities [rad/s] or [m/s], shape (T, nv).
         q_d: Desired joint positions [rad] or [m], shape (T, nv).
+        q_d_config: Desired configurations, shape (T, nq) (what a viewer's ghost shows).
         v_d: Desired joint velocities [rad/s] or [m/s], shape (T, nv).
         error: Position error q_d - q through ``pin.difference`` [rad] or [m], (T, nv).
         tau_cmd: Torques the controller asked for [N m] or [N], shape (T, nv).
@@ -35,9 +41,12 @@ class SimulationResult:
         dt: Control period [s].
         controller: Name of the control law.
         robot: Name of the robot.
-        completed: False when the run stopped early (divergence).
-        extra: Counters of the run (``impulse_steps``: plant steps that resolved stick/slip
-            with an M^-1; ``redone_steps``: sliding steps redone; ``substeps``).
+        plant: Name of the plant that simulated the run ("native", "mujoco").
+        completed: False when the run stopped early (a stop condition or divergence).
+        plant_stats: The plant's counters over the run (read-only mapping; for the native
+            plant ``impulse_steps``: steps that resolved stick/slip with an M^-1,
+            ``redone_steps``: sliding steps redone, ``aba`` and ``computeMinverse``: the
+            Pinocchio calls made).
     """
 
     t: np.ndarray
@@ -45,6 +54,7 @@ class SimulationResult:
     positions: np.ndarray
     v: np.ndarray
     q_d: np.ndarray
+    q_d_config: np.ndarray
     v_d: np.ndarray
     error: np.ndarray
     tau_cmd: np.ndarray
@@ -55,17 +65,36 @@ class SimulationResult:
     dt: float
     controller: str
     robot: str
+    plant: str = "native"
     completed: bool = True
-    extra: dict[str, Any] = field(default_factory=dict)
+    plant_stats: Mapping[str, int] = field(default_factory=dict)
 
-    _ARRAYS = ("t", "q", "positions", "v", "q_d", "v_d", "error", "tau_cmd", "tau",
-               "torque_limit")
+    _ARRAYS = ("t", "q", "positions", "v", "q_d", "q_d_config", "v_d", "error", "tau_cmd",
+               "tau", "torque_limit")
 
     def __post_init__(self) -> None:
         for name in self._ARRAYS:
             arr = np.array(getattr(self, name), dtype=float)
             arr.flags.writeable = False
             object.__setattr__(self, name, arr)
+        samples, nv = self.positions.shape if self.positions.ndim == 2 else (-1, -1)
+        for name in ("v", "q_d", "v_d", "error", "tau_cmd", "tau"):
+            if getattr(self, name).shape != (samples, nv):
+                raise InputError(f"{name}: expected shape ({samples}, {nv}), got "
+                                 f"{getattr(self, name).shape}", argument=name)
+        if self.t.shape != (samples,):
+            raise InputError(f"t: expected shape ({samples},), got {self.t.shape}",
+                             argument="t")
+        if self.q.shape[0] != samples or self.q_d_config.shape != self.q.shape:
+            raise InputError(f"q, q_d_config: expected ({samples}, nq) each, got "
+                             f"{self.q.shape} and {self.q_d_config.shape}", argument="q")
+        if len(self.joint_names) != nv or len(self.units) != nv or \
+                self.torque_limit.shape != (nv,):
+            raise InputError(f"joint_names, units, torque_limit: expected {nv} each",
+                             argument="joint_names")
+        object.__setattr__(self, "joint_names", tuple(self.joint_names))
+        object.__setattr__(self, "units", tuple(self.units))
+        object.__setattr__(self, "plant_stats", MappingProxyType(dict(self.plant_stats)))
 
     @property
     def error_rate(self) -> np.ndarray:
@@ -84,7 +113,7 @@ class SimulationResult:
             with open(tmp, "wb") as f:
                 np.savez(f, **arrays, joint_names=np.array(self.joint_names),
                          units=np.array(self.units), dt=self.dt,
-                         controller=self.controller, robot=self.robot,
+                         controller=self.controller, robot=self.robot, plant=self.plant,
                          completed=self.completed)
 
         outputs.write_with(path, write)

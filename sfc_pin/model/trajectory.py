@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .errors import RobotFileNotFoundError, TrajectoryError
-from .robot import Robot
+from sfc_pin.errors import RobotFileNotFoundError, TrajectoryError
+from sfc_pin.model.robot import Robot
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,100 @@
+"""The break-away part of a robot's joint friction, read from a sidecar TOML beside its URDF.
+
+URDF's ``<dynamics damping= friction=>`` gives viscous and Coulomb friction only. A robot
+whose joints also have a static (break-away) friction above or below Coulomb, possibly
+different per direction, carries it in ``NAME.friction.toml`` next to ``NAME.urdf``::
+
+    stribeck_velocity = 0.05     # [rad/s] or [m/s], optional (default 0.05)
+
+    [joints.shoulder]
+    static_pos = 10.75           # break-away friction against + motion [N m] or [N]
+    static_neg = 12.00           # against - motion [N m] or [N]
+
+:func:`sfc_pin.load_robot` reads it when it exists; joints it leaves out break away at
+their Coulomb value.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sfc_pin.errors import ConfigError, UnknownJointError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+__all__ = ["DEFAULT_STRIBECK_VELOCITY", "StaticFriction", "read_static_friction",
+           "sidecar_path"]
+
+#: Speed over which dry friction falls from its break-away to its Coulomb value [rad/s].
+DEFAULT_STRIBECK_VELOCITY = 0.05
+_JOINT_KEYS = ("static_pos", "static_neg")
+
+
+@dataclass(frozen=True)
+class StaticFriction:
+    """Break-away friction of some joints.
+
+    Attributes:
+        joints: Joint name -> (static_pos, static_neg) [N m] or [N].
+        stribeck_velocity: Stribeck speed [rad/s] or [m/s], > 0.
+    """
+
+    joints: tuple[tuple[str, tuple[float, float]], ...]
+    stribeck_velocity: float = DEFAULT_STRIBECK_VELOCITY
+
+    def of(self, name: str) -> tuple[float, float] | None:
+        """(static_pos, static_neg) of joint ``name``, or None when the file leaves it out."""
+        return dict(self.joints).get(name)
+
+
+def sidecar_path(urdf: str | Path) -> Path:
+    """Where the friction sidecar of a URDF lives: ``NAME.friction.toml`` beside it."""
+    path = Path(urdf)
+    return path.with_name(f"{path.stem}.friction.toml")
+
+
+def _number(where: str, key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+            not math.isfinite(value) or value < 0:
+        raise ConfigError(f"{where}: {key}: expected a finite number >= 0, got {value!r}")
+    return float(value)
+
+
+def read_static_friction(path: str | Path, joint_names: list[str]) -> StaticFriction:
+    """Parse and check a friction sidecar; ``joint_names`` are every joint of the URDF."""
+    where = str(path)
+    try:
+        with open(path, "rb") as handle:
+            document = tomllib.load(handle)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{where}: invalid TOML: {exc}") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{where}: cannot read the file: {exc}") from exc
+    unknown = sorted(set(document) - {"joints", "stribeck_velocity"})
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; "
+                          "expected stribeck_velocity and [joints.NAME] tables")
+    vs = document.get("stribeck_velocity", DEFAULT_STRIBECK_VELOCITY)
+    if _number(where, "stribeck_velocity", vs) <= 0:
+        raise ConfigError(f"{where}: stribeck_velocity: expected > 0, got {vs!r}")
+    tables = document.get("joints", {})
+    if not isinstance(tables, dict):
+        raise ConfigError(f"{where}: joints: expected tables [joints.NAME]")
+    joints = []
+    for name, table in tables.items():
+        if name not in joint_names:
+            raise UnknownJointError(name, joint_names, where)
+        if not isinstance(table, dict) or set(table) != set(_JOINT_KEYS):
+            raise ConfigError(f"{where}: joints.{name}: expected exactly the keys "
+                              f"{', '.join(_JOINT_KEYS)}")
+        joints.append((name, (_number(where, f"joints.{name}.static_pos", table["static_pos"]),
+                               _number(where, f"joints.{name}.static_neg",
+                                       table["static_neg"]))))
+    return StaticFriction(joints=tuple(joints), stribeck_velocity=float(vs))

@@ -1,0 +1,264 @@
+"""Closed-loop simulation: sampled control, zero-order hold, saturation, any plant.
+
+At each sample ``t_k = k dt`` the sensor measures the plant, the controller computes a
+torque from the measurement and the desired motion, the torque is clipped to the effort
+limits and held while the plant integrates over ``[t_k, t_k + dt)``. The plant is anything
+implementing :class:`sfc_pin.simulation.plant.Plant`.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from sfc_pin.control.laws import TrackingController
+from sfc_pin.errors import SimulationError, SimulationSettingsError
+from sfc_pin.kernels import native
+from sfc_pin.model.trajectory import DesiredMotion, Trajectory
+from sfc_pin.simulation.plant import Plant
+from sfc_pin.simulation.result import SimulationResult
+from sfc_pin.simulation.sensing import IdealSensor, Sensor
+
+__all__ = ["DIVERGENCE_SPEED", "SimulationSettings", "StopCondition", "simulate",
+           "stop_on_saturation"]
+
+#: A speed above which the state is taken to have diverged [rad/s] or [m/s].
+DIVERGENCE_SPEED = 1e4
+
+#: ``stop(k, tau_cmd)``: whether to end the run after sample ``k``, given the torque the
+#: controller asked for [N m] (before clipping).
+StopCondition = Callable[[int, np.ndarray], bool]
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """How a run is sampled: plain values, validated on construction.
+
+    Attributes:
+        duration: Length of the run [s], > 0.
+        dt: Control sample period [s], 0 < dt <= duration; the torque is held between samples.
+        saturate: Clip torques to the effort limits.
+    """
+
+    duration: float = 10.0
+    dt: float = 1e-3
+    saturate: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("duration", "dt"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
+                raise SimulationSettingsError(f"{name}: expected a number of seconds, got "
+                                              f"{value!r}", field=name, value=value)
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise SimulationSettingsError(f"duration: expected a positive number of seconds, "
+                                          f"got {self.duration}", field="duration",
+                                          value=self.duration)
+        if not (np.isfinite(self.dt) and 0 < self.dt <= self.duration):
+            raise SimulationSettingsError(f"dt: expected 0 < dt <= duration [s], got {self.dt}",
+                                          field="dt", value=self.dt)
+
+    @property
+    def samples(self) -> int:
+        """Number of control samples."""
+        return round(self.duration / self.dt)
+
+
+def stop_on_saturation(limit: npt.ArrayLike) -> StopCondition:
+    """A stop condition: end the run at the first sample whose commanded torque exceeds
+    ``limit`` [N m] on any joint (used by gain searches)."""
+    lim = np.array(limit, dtype=float)
+
+    def stop(k: int, tau_cmd: np.ndarray) -> bool:
+        return bool(np.any(np.abs(tau_cmd) > lim))
+
+    return stop
+
+
+def _clip_numpy(out: np.ndarray, cmd: np.ndarray, x: np.ndarray, limit: np.ndarray) -> int:
+    """cmd = x, out = clip(x, -limit, limit); 1 when a value was clipped, -1 when one is NaN
+    (the contract of the compiled ``clip``)."""
+    cmd[:] = x
+    if np.isnan(x).any():
+        out[:] = x
+        return -1
+    np.clip(x, -limit, limit, out=out)
+    return int(bool(np.any(np.abs(x) > limit)))
+
+
+_clip = native.clip if native is not None else _clip_numpy
+
+
+@dataclass
+class _Run:
+    """The arrays and pieces of one run, set up before its loop."""
+
+    plant: Plant
+    controller: TrackingController
+    sensor: Sensor
+    settings: SimulationSettings
+    t: np.ndarray
+    desired: DesiredMotion
+    qd_config: np.ndarray
+    rec_q: np.ndarray
+    rec_v: np.ndarray
+    rec_cmd: np.ndarray
+    rec_tau: np.ndarray
+    limit: np.ndarray
+
+
+def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
+           settings: SimulationSettings, q0: npt.ArrayLike | None, v0: npt.ArrayLike | None,
+           sensor: Sensor | None) -> _Run:
+    robot = plant.robot
+    n = robot.nv
+    if controller.robot.nv != n or trajectory.nv != n:
+        raise SimulationSettingsError(
+            f"plant has {n} joints, controller {controller.robot.nv}, trajectory "
+            f"{trajectory.nv}", field="joints", value=(n, controller.robot.nv, trajectory.nv))
+    positions0 = np.zeros(n) if q0 is None else np.array(q0, dtype=float)
+    v = np.zeros(n) if v0 is None else np.array(v0, dtype=float)
+    if positions0.shape != (n,) or v.shape != (n,):
+        raise SimulationSettingsError(f"q0, v0: expected {n} values each, got shapes "
+                                      f"{positions0.shape}, {v.shape}", field="q0",
+                                      value=(positions0.shape, v.shape))
+    if not (np.all(np.isfinite(positions0)) and np.all(np.isfinite(v))):
+        raise SimulationSettingsError(f"q0, v0: expected finite values, got "
+                                      f"{positions0.tolist()}, {v.tolist()}", field="q0",
+                                      value=(positions0.tolist(), v.tolist()))
+    q = robot.configuration(positions0)
+    robot.check_inertia(q)
+    plant.reset(q, v)
+    sensor = sensor if sensor is not None else IdealSensor()
+    sensor.reset(positions0, v)
+    steps = settings.samples
+    t = np.arange(steps) * settings.dt
+    desired = trajectory(t)
+    limit = plant.effort_limit if settings.saturate else np.full(n, np.inf)
+    return _Run(plant=plant, controller=controller, sensor=sensor, settings=settings, t=t,
+                desired=desired, qd_config=robot.configuration(desired.q),
+                rec_q=np.empty((steps, robot.nq)), rec_v=np.empty((steps, n)),
+                rec_cmd=np.empty((steps, n)), rec_tau=np.empty((steps, n)), limit=limit)
+
+
+def _loop(run: _Run, stop: StopCondition | None,
+          progress: _Progress | None) -> tuple[int, str | None]:
+    """Run the samples; returns (samples recorded, why the run ended early or None)."""
+    plant, sensor, robot = run.plant, run.sensor, run.plant.robot
+    euclidean = robot.nq == robot.nv
+    torque, advance, dt, limit = run.controller.torque, plant.advance, run.settings.dt, run.limit
+    rows = zip(run.qd_config, run.desired.v, run.desired.a, run.rec_tau, run.rec_cmd,
+               strict=True)  # row views
+    for k, (qd_k, vd_k, ad_k, tau, cmd) in enumerate(rows):
+        q, v = plant.q, plant.v
+        run.rec_q[k] = q
+        run.rec_v[k] = v
+        if not sensor.ideal:
+            pm, v = sensor.measure(q if euclidean else robot.joint_positions(q), v)
+            q = pm if euclidean else robot.configuration(pm)
+        if _clip(tau, cmd, torque(q, v, qd_k, vd_k, ad_k), limit) < 0:
+            return k + 1, f"the commanded torque is not a number at t = {run.t[k]:.4g} s"
+        if stop is not None and stop(k, cmd):
+            return k + 1, None
+        advance(tau, dt)
+        if not plant.speed < DIVERGENCE_SPEED:
+            return k + 1, _divergence(robot.joint_names, plant.v, float(run.t[k] + dt))
+        if progress is not None:
+            progress.update(k)
+    return len(run.t), None
+
+
+def _divergence(names: tuple[str, ...], v: np.ndarray, when: float) -> str:
+    bad = ~(np.abs(v) < DIVERGENCE_SPEED)
+    j = int(np.flatnonzero(bad)[0]) if bad.any() else 0
+    value = "non-finite" if not np.isfinite(v[j]) else f"{v[j]:.3g}"
+    return f"simulation diverged at t = {when:.4g} s: joint {names[j]!r} velocity {value}"
+
+
+def simulate(plant: Plant, controller: TrackingController, trajectory: Trajectory,
+             settings: SimulationSettings | None = None, *,
+             q0: npt.ArrayLike | None = None, v0: npt.ArrayLike | None = None,
+             sensor: Sensor | None = None, stop: StopCondition | None = None,
+             label: str | None = None, progress: bool = False) -> SimulationResult:
+    """Run the closed loop and return its record.
+
+    Args:
+        plant: The simulated robot (its model may differ from the controller's).
+        controller: The control law, built on its own model of the robot.
+        trajectory: Desired joint motion.
+        settings: Sampling (defaults: 10 s at 1 ms with saturation).
+        q0: Initial joint positions [rad] or [m] (size nv); default zero.
+        v0: Initial joint velocities [rad/s] (size nv); default zero.
+        sensor: What the controller measures (default: the true state). It is reset here.
+        stop: Ends the run early (``completed`` False, no error) when it returns True.
+        label: Name of the controller in the result; default its class name.
+        progress: Print progress on stderr for runs longer than about a second.
+
+    Raises:
+        SimulationError: The state became non-finite or diverged; ``.result`` holds the run
+            up to that sample.
+    """
+    s = settings if settings is not None else SimulationSettings()
+    run = _setup(plant, controller, trajectory, s, q0, v0, sensor)
+    bar = _Progress(len(run.t)) if progress else None
+    k, failure = _loop(run, stop, bar)
+    if bar is not None:
+        bar.done()
+    result = _record(run, k, label, completed=k == len(run.t) and failure is None)
+    if failure is not None:
+        raise SimulationError(failure, time=float(run.t[k - 1] + s.dt),
+                              joint=_failing_joint(plant), result=result)
+    return result
+
+
+def _failing_joint(plant: Plant) -> str:
+    bad = ~(np.abs(plant.v) < DIVERGENCE_SPEED)
+    return plant.joint_names[int(np.flatnonzero(bad)[0]) if bad.any() else 0]
+
+
+def _record(run: _Run, k: int, label: str | None, completed: bool) -> SimulationResult:
+    robot = run.plant.robot
+    q, qd = run.rec_q[:k], run.qd_config[:k]
+    if robot.nq == robot.nv:
+        error = qd - q
+    else:
+        error = np.array([robot.difference(a, b) for a, b in zip(q, qd, strict=True)])
+        error = error.reshape(k, robot.nv)
+    return SimulationResult(
+        t=run.t[:k], q=q, positions=robot.joint_positions(q), v=run.rec_v[:k],
+        q_d=run.desired.q[:k], q_d_config=qd, v_d=run.desired.v[:k], error=error,
+        tau_cmd=run.rec_cmd[:k], tau=run.rec_tau[:k], joint_names=robot.joint_names,
+        units=tuple(j.unit for j in robot.joints), torque_limit=robot.effort_limit,
+        dt=run.settings.dt, controller=label or type(run.controller).__name__,
+        robot=robot.name, plant=run.plant.name, completed=completed,
+        plant_stats=dict(run.plant.stats()))
+
+
+class _Progress:
+    """Percentage on stderr, only once a run has lasted more than a second."""
+
+    def __init__(self, steps: int) -> None:
+        self.steps = steps
+        self.start = time.perf_counter()
+        self.shown = False
+        self.last = self.start
+
+    def update(self, k: int) -> None:
+        if k % 256:
+            return
+        now = time.perf_counter()
+        if now - self.start > 1.0 and now - self.last > 0.5:
+            self.last = now
+            self.shown = True
+            print(f"\r  simulating {100.0 * k / self.steps:5.1f} %", end="", file=sys.stderr,
+                  flush=True)
+
+    def done(self) -> None:
+        if self.shown:
+            print(f"\r  simulated in {time.perf_counter() - self.start:.1f} s   ",
+                  file=sys.stderr, flush=True)
