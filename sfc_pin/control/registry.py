@@ -1,0 +1,74 @@
+"""The tracking laws by name: what ``--controller`` and campaign files accept.
+
+Every law is built from the robot model it compensates and the fuzzy bank in use: the SFC
+runs the bank, the computed-torque baselines take their default gains from it or from the
+default design's near-origin frequency.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy.typing as npt
+
+from sfc_pin.control.design import DEFAULT_OMEGA
+from sfc_pin.control.laws import (
+    ComputedTorqueController,
+    SFCTrackingController,
+    TrackingController,
+)
+from sfc_pin.errors import GainError, UnknownControllerError
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.model.robot import Robot
+
+__all__ = ["ControllerFactory", "controller_names", "make_controller"]
+
+#: ``factory(robot, bank, kp, kv)``: kp [1/s^2] and kv [1/s] are None for the law's default.
+ControllerFactory = Callable[
+    [Robot, SectorialFuzzyBank, "npt.ArrayLike | None", "npt.ArrayLike | None"],
+    TrackingController]
+
+
+def _sfc(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
+         kv: npt.ArrayLike | None) -> TrackingController:
+    if kp is not None or kv is not None:
+        raise GainError("kp, kv: the sectorial fuzzy controller has no gains (its bank sets "
+                        "the law); give them only to a computed-torque controller",
+                        field="kp", value=(kp, kv))
+    return SFCTrackingController(robot, bank)
+
+
+def _ctc(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
+         kv: npt.ArrayLike | None) -> TrackingController:
+    return ComputedTorqueController(robot, DEFAULT_OMEGA**2 if kp is None else kp,
+                                    2.0 * DEFAULT_OMEGA if kv is None else kv)
+
+
+_FACTORIES: dict[str, ControllerFactory] = {"sfc": _sfc, "ctc": _ctc}
+
+
+def controller_names() -> tuple[str, ...]:
+    """The names :func:`make_controller` accepts."""
+    return tuple(_FACTORIES)
+
+
+def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
+                    kp: npt.ArrayLike | None = None,
+                    kv: npt.ArrayLike | None = None) -> TrackingController:
+    """The law called ``name`` on ``robot`` with the fuzzy ``bank`` in use.
+
+    Args:
+        name: One of :func:`controller_names`.
+        robot: The controller's model of the robot.
+        bank: The fuzzy bank (one partition per joint).
+        kp: Position gains [1/s^2] of a computed-torque law; None for its default.
+        kv: Velocity gains [1/s] of a computed-torque law; None for its default.
+
+    Raises:
+        UnknownControllerError: ``name`` is not a known law.
+        GainError: gains given to a law that has none, or invalid gains.
+    """
+    factory = _FACTORIES.get(name)
+    if factory is None:
+        raise UnknownControllerError(name, list(_FACTORIES))
+    return factory(robot, bank, kp, kv)

@@ -1,0 +1,53 @@
+"""The plants by name: what ``--plant`` and campaign files accept.
+
+``native`` is the package's own Pinocchio plant. Engines that are optional extras are
+imported only when asked for, so ``import sfc_pin`` stays light.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from sfc_pin.errors import SettingsError
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.robot import Robot
+from sfc_pin.simulation.plant import Plant
+
+__all__ = ["PlantFactory", "make_plant", "plant_names"]
+
+#: ``factory(robot, friction, substeps)``; friction None for a friction-free plant.
+PlantFactory = Callable[[Robot, "Friction | None", int], Plant]
+
+
+def _native(robot: Robot, friction: Friction | None, substeps: int) -> Plant:
+    from sfc_pin.simulation.native_plant import PinocchioPlant
+
+    return PinocchioPlant(robot, friction, substeps=substeps)
+
+
+_FACTORIES: dict[str, PlantFactory] = {"native": _native}
+
+
+def plant_names() -> tuple[str, ...]:
+    """The names :func:`make_plant` accepts."""
+    return tuple(_FACTORIES)
+
+
+def make_plant(name: str, robot: Robot, friction: Friction | None = None, *,
+               substeps: int = 1) -> Plant:
+    """The plant called ``name`` simulating ``robot`` (its own model, possibly perturbed).
+
+    Args:
+        name: One of :func:`plant_names`.
+        robot: The plant's model of the robot.
+        friction: Joint friction; None for none.
+        substeps: Integration steps per control sample, >= 1.
+
+    Raises:
+        SettingsError: ``name`` is not a known plant.
+    """
+    factory = _FACTORIES.get(name)
+    if factory is None:
+        raise SettingsError(f"unknown plant {name!r}; plants are: {', '.join(_FACTORIES)}",
+                            field="plant", value=name)
+    return factory(robot, friction, substeps)
