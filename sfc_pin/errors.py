@@ -188,3 +188,27 @@ class MissingDependencyError(SfcPinError, ImportError):
         )
         self.package = package
         self.extra = extra
+
+
+class OutputError(SfcPinError, OSError):
+    """An output file that cannot be written where asked (a folder, a missing parent folder,
+    a block device, a read-only place); ``field`` names the option, ``value`` holds the
+    path."""
+
+    def __init__(self, message: str, field: str | None = None, value: Any = None) -> None:
+        super().__init__(message)
+        self.field = field
+        self.value = value
+
+    def __str__(self) -> str:  # OSError would format (errno, strerror)
+        return str(self.args[0])
+
+
+class ResourceError(SfcPinError, MemoryError):
+    """A run or an input larger than the package accepts (samples, bytes, file size);
+    ``field`` names the setting, ``value`` holds what was asked."""
+
+    def __init__(self, message: str, field: str | None = None, value: Any = None) -> None:
+        super().__init__(message)
+        self.field = field
+        self.value = value

@@ -1,44 +1,324 @@
-"""Writing output files atomically: a command that fails leaves no half-written file."""
+"""Output files written as one transaction: all of a command's files, or none of them.
+
+An :class:`OutputSet` checks every target before any work is done, stages each file under a
+temporary name and moves them all into place together at the end (:meth:`OutputSet.commit`);
+when anything fails or is interrupted first, the staged files are removed
+(:meth:`OutputSet.discard`) and no target is touched. What a target may be:
+
+- a regular file, or a new name in an existing folder: replaced atomically (a temporary file
+  in the same folder, then ``os.replace``);
+- a symbolic link: followed, and the file it points to is replaced (the link stays a link);
+- a character device or a FIFO (``/dev/null``, a named pipe): written in place at commit;
+- a folder, a block device, a socket, a path whose parent folder is missing or is not a
+  folder, or a folder where files cannot be created: refused with :class:`OutputError`.
+
+JSON is written without NaN or Infinity: a non-finite number becomes ``null``.
+Library code installs no signal handler; a program that wants SIGTERM to clean up as
+Ctrl-C does turns it into an exception (the ``sfc-pin`` command line does).
+"""
 
 from __future__ import annotations
 
 import json
+import math
 import os
+import shutil
+import stat
 import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from sfc_pin.errors import OutputError
+
+__all__ = ["OutputSet", "atomic_path", "check_target", "dumps_json", "json_safe", "write_json",
+           "write_text", "write_with"]
+
+PathLike = str | os.PathLike[str]
+
+
+@dataclass(frozen=True)
+class _Target:
+    """Where a staged file goes: ``path`` as given, ``real`` with links followed, and
+    whether it is written in place (a character device or a FIFO)."""
+
+    path: Path
+    real: Path
+    in_place: bool
+
+
+def check_target(path: PathLike, *, field: str = "output", make_parents: bool = False
+                 ) -> _Target:
+    """Check that ``path`` can receive an output file; raise :class:`OutputError` if not.
+
+    ``make_parents`` accepts missing parent folders (created at commit) as long as the
+    nearest existing ancestor is a folder.
+    """
+    text = os.fspath(path)
+    if not text:
+        raise OutputError(f"{field}: empty path", field=field, value=text)
+    given = Path(text)
+    real = Path(os.path.realpath(given))
+    try:
+        mode = os.stat(real).st_mode
+    except FileNotFoundError:
+        mode = None
+    except OSError as exc:
+        raise OutputError(f"{field}: cannot write {text}: {exc.strerror or exc}",
+                          field=field, value=text) from exc
+    if mode is not None:
+        if stat.S_ISDIR(mode):
+            raise OutputError(f"{field}: {text} is a folder, expected a file name",
+                              field=field, value=text)
+        if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
+            return _Target(given, real, in_place=True)
+        if not stat.S_ISREG(mode):
+            raise OutputError(f"{field}: {text} is neither a regular file, a character device "
+                              "nor a FIFO", field=field, value=text)
+    folder = real.parent
+    if not folder.is_dir():
+        ancestor = folder
+        while not ancestor.exists() and ancestor != ancestor.parent:
+            ancestor = ancestor.parent
+        if ancestor.is_dir() and make_parents:
+            _probe(ancestor, text, field)
+            return _Target(given, real, in_place=False)
+        what = "does not exist" if not folder.exists() and ancestor.is_dir() else \
+            "is not a folder" if folder.exists() else f"is under {ancestor}, which is not a folder"
+        raise OutputError(f"{field}: cannot write {text}: the folder {folder} {what}",
+                          field=field, value=text)
+    _probe(folder, text, field)
+    return _Target(given, real, in_place=False)
+
+
+def _probe(folder: Path, text: str, field: str) -> None:
+    """Create and remove a temporary file in ``folder``: proves files can be made there."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".sfc-pin-probe.", dir=folder)
+    except OSError as exc:
+        raise OutputError(f"{field}: cannot write {text}: {exc.strerror or exc}",
+                          field=field, value=text) from exc
+    os.close(fd)
+    os.unlink(tmp)
+
+
+class OutputSet:
+    """A set of output files written together; a context manager.
+
+    ``add`` every target first (it is checked at once), then write each file to the path
+    that :meth:`path` returns (or with :meth:`write_text`, :meth:`write_json`,
+    :meth:`write_with`); leaving the ``with`` block normally commits, an exception
+    (KeyboardInterrupt included) discards.
+    """
+
+    def __init__(self) -> None:
+        self._targets: dict[Path, _Target] = {}
+        self._staged: dict[Path, Path] = {}
+        self._scratch: Path | None = None
+        self._created: list[Path] = []
+        self._done = False
+
+    def add(self, path: PathLike, *, field: str = "output", make_parents: bool = False
+            ) -> Path:
+        """Check ``path`` and add it to the set; returns it as a Path. The same file added
+        twice (by two names, or through a link) is one target."""
+        target = check_target(path, field=field, make_parents=make_parents)
+        self._targets.setdefault(target.real, target)
+        return target.path
+
+    def __contains__(self, path: object) -> bool:
+        return isinstance(path, (str, os.PathLike)) and self._key(path) in self._targets
+
+    def _key(self, path: PathLike) -> Path:
+        return Path(os.path.realpath(os.fspath(path)))
+
+    def path(self, path: PathLike) -> Path:
+        """A temporary path to write the file for target ``path`` (added before); the same
+        name is returned each time. Its suffix is the target's, for writers that read it."""
+        key = self._key(path)
+        target = self._targets.get(key)
+        if target is None:
+            raise OutputError(f"{os.fspath(path)} was not added to the output set",
+                              field="output", value=os.fspath(path))
+        if key in self._staged:
+            return self._staged[key]
+        folder = self._scratch_folder() if target.in_place else key.parent
+        if not target.in_place and not folder.is_dir():
+            self._make_folder(folder, target)
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{key.name}.", suffix=key.suffix, dir=folder)
+        except OSError as exc:
+            raise OutputError(f"cannot write {target.path}: {exc.strerror or exc}",
+                              field="output", value=str(target.path)) from exc
+        os.close(fd)
+        self._staged[key] = Path(tmp)
+        return Path(tmp)
+
+    def _make_folder(self, folder: Path, target: _Target) -> None:
+        """Create ``folder`` and its missing parents; remembered so that discard removes
+        them again (when still empty)."""
+        missing = []
+        probe = folder
+        while not probe.exists():
+            missing.append(probe)
+            probe = probe.parent
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"cannot create the folder {folder} for {target.path}: "
+                              f"{exc.strerror or exc}", field="output",
+                              value=str(target.path)) from exc
+        self._created.extend(missing)
+
+    def _scratch_folder(self) -> Path:
+        if self._scratch is None:
+            self._scratch = Path(tempfile.mkdtemp(prefix="sfc-pin-out."))
+        return self._scratch
+
+    def write_text(self, path: PathLike, text: str) -> None:
+        """Stage ``text`` (UTF-8) for target ``path``."""
+        self.path(path).write_text(text, encoding="utf-8")
+
+    def write_json(self, path: PathLike, data: Any) -> None:
+        """Stage ``data`` as indented JSON (non-finite numbers as null) for ``path``."""
+        self.write_text(path, dumps_json(data))
+
+    def write_with(self, path: PathLike, writer: Callable[[Path], None]) -> None:
+        """Call ``writer(tmp)`` to stage the file for target ``path``."""
+        writer(self.path(path))
+
+    def commit(self) -> list[Path]:
+        """Move every staged file into place; returns the targets written, as given.
+
+        Targets written in place (devices, FIFOs) go first, as they are the ones that can
+        fail; the renames follow. An interrupt during the renames is held until they are
+        done, so that the set is complete.
+        """
+        if self._done:
+            raise OutputError("the output set was already committed or discarded")
+        missing = [str(t.path) for k, t in self._targets.items() if k not in self._staged]
+        if missing:
+            self.discard()
+            raise OutputError(f"no file was written for {', '.join(missing)}",
+                              field="output", value=missing)
+        try:
+            for key, tmp in self._staged.items():
+                if self._targets[key].in_place:
+                    with open(tmp, "rb") as src, open(key, "wb") as dst:
+                        shutil.copyfileobj(src, dst)
+        except OSError as exc:
+            self.discard()
+            raise OutputError(f"cannot write {exc.filename or 'an output'}: "
+                              f"{exc.strerror or exc}", field="output",
+                              value=exc.filename) from exc
+        pending: BaseException | None = None
+        written = []
+        for key, tmp in self._staged.items():
+            while not self._targets[key].in_place and tmp.exists():
+                try:
+                    _replace(tmp, key)
+                except (KeyboardInterrupt, SystemExit) as exc:
+                    pending = exc
+                except OSError as exc:
+                    self.discard()
+                    raise OutputError(f"cannot write {self._targets[key].path}: "
+                                      f"{exc.strerror or exc}", field="output",
+                                      value=str(self._targets[key].path)) from exc
+            written.append(self._targets[key].path)
+        self._created.clear()  # they now hold the outputs
+        self.discard()
+        if pending is not None:
+            raise pending
+        return written
+
+    def discard(self) -> None:
+        """Remove every staged file; the targets are left as they were. Idempotent."""
+        self._done = True
+        for tmp in self._staged.values():
+            try:
+                os.unlink(tmp)
+            except FileNotFoundError:
+                pass
+        self._staged.clear()
+        if self._scratch is not None:
+            shutil.rmtree(self._scratch, ignore_errors=True)
+            self._scratch = None
+        for folder in self._created:  # deepest first
+            try:
+                folder.rmdir()
+            except OSError:
+                pass
+        self._created.clear()
+
+    def __enter__(self) -> OutputSet:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, *rest: object) -> None:
+        if kind is None and not self._done:
+            self.commit()
+        else:
+            self.discard()
+
+
+def _replace(tmp: Path, key: Path) -> None:
+    """Rename ``tmp`` onto ``key``, keeping the mode of a file it replaces."""
+    try:
+        os.chmod(tmp, stat.S_IMODE(os.stat(key).st_mode))
+    except FileNotFoundError:
+        os.chmod(tmp, 0o666 & ~_umask())
+    os.replace(tmp, key)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
 
 @contextmanager
-def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; rename it to ``path`` only on success."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix,
-                               dir=target.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.replace(tmp, target)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+def atomic_path(path: PathLike) -> Iterator[Path]:
+    """Yield a temporary path for ``path``; put it in place only on success (one file)."""
+    with OutputSet() as out:
+        out.add(path)
+        yield out.path(path)
 
 
-def write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` atomically."""
+def write_text(path: PathLike, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
     with atomic_path(path) as tmp:
-        tmp.write_text(text)
+        tmp.write_text(text, encoding="utf-8")
 
 
-def write_json(path: str | os.PathLike[str], data: Any) -> None:
-    """Write ``data`` as indented JSON to ``path`` atomically."""
-    write_text(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
+def write_json(path: PathLike, data: Any) -> None:
+    """Write ``data`` as indented JSON to ``path`` atomically; non-finite numbers as null."""
+    write_text(path, dumps_json(data))
 
 
-def write_with(path: str | os.PathLike[str], writer: Callable[[Path], None]) -> None:
+def write_with(path: PathLike, writer: Callable[[Path], None]) -> None:
     """Call ``writer(tmp_path)`` and move the file it wrote to ``path`` atomically."""
     with atomic_path(path) as tmp:
         writer(tmp)
+
+
+def json_safe(data: Any) -> Any:
+    """``data`` with NumPy values made plain and every NaN or infinity replaced by None."""
+    if isinstance(data, dict):
+        return {str(k): json_safe(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [json_safe(v) for v in data]
+    if isinstance(data, np.ndarray):
+        return json_safe(data.tolist())
+    if isinstance(data, np.generic):
+        return json_safe(data.item())
+    if isinstance(data, float) and not math.isfinite(data):
+        return None
+    return data
+
+
+def dumps_json(data: Any) -> str:
+    """Indented JSON text of ``data`` with a final newline; never NaN or Infinity."""
+    return json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n"
