@@ -60,8 +60,20 @@ def robot_names() -> list[str]:
     return sorted(BUILTIN_ROBOTS) + example_robot_names()
 
 
+#: Joints locked by default, per robot name (grippers): what ``load_robot(name)`` and the
+#: command line lock unless told otherwise.
+DEFAULT_LOCKS: dict[str, tuple[str, ...]] = {
+    "panda": ("panda_finger_joint1", "panda_finger_joint2"),
+}
+
+
+def default_locks(source: str | os.PathLike[str]) -> tuple[str, ...]:
+    """The joints :func:`load_robot` locks for ``source`` when ``lock_joints`` is None."""
+    return DEFAULT_LOCKS.get(os.fspath(source), ())
+
+
 def load_robot(source: str | os.PathLike[str], *,
-               lock_joints: Iterable[str] | Mapping[str, float] = (),
+               lock_joints: Iterable[str] | Mapping[str, float] | None = None,
                fixed_base: bool = False) -> Robot:
     """Load a fixed-base robot.
 
@@ -69,7 +81,8 @@ def load_robot(source: str | os.PathLike[str], *,
         source: A URDF path, ``"cicese_arm2"`` (the paper's arm), or an example-robot-data
             name such as ``"panda"`` or ``"ur5"``.
         lock_joints: Joints held fixed (removed from the model); a mapping gives the position
-            [rad] or [m] at which each is held, otherwise at zero.
+            [rad] or [m] at which each is held, otherwise at zero. None (the default) locks
+            the robot's :data:`DEFAULT_LOCKS` (the Panda's fingers), ``()`` locks nothing.
         fixed_base: Weld a floating root (a free-flyer the loader adds, or a URDF floating
             joint) to the world instead of refusing the robot.
 
@@ -81,6 +94,8 @@ def load_robot(source: str | os.PathLike[str], *,
         UnknownJointError, UnsupportedJointError.
     """
     text = os.fspath(source)
+    if lock_joints is None:
+        lock_joints = default_locks(text)
     floating_root = False
     srdf = None
     if text in BUILTIN_ROBOTS:

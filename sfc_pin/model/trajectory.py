@@ -42,6 +42,23 @@ class DesiredMotion:
     v: np.ndarray
     a: np.ndarray
 
+    def __post_init__(self) -> None:
+        t = np.array(self.t, dtype=float).reshape(-1)
+        arrays = {name: np.array(getattr(self, name), dtype=float) for name in "qva"}
+        shape = arrays["q"].shape
+        if len(shape) != 2 or shape[0] != t.size:
+            raise TrajectoryError(f"desired motion: expected q of shape ({t.size}, nv), got "
+                                  f"{shape}")
+        for name, value in arrays.items():
+            if value.shape != shape:
+                raise TrajectoryError(f"desired motion: {name} has shape {value.shape}, q "
+                                      f"{shape}")
+            if not np.all(np.isfinite(value)):
+                raise TrajectoryError(f"desired motion: {name} has non-finite values")
+        for name, value in (("t", t), *arrays.items()):
+            value.flags.writeable = False
+            object.__setattr__(self, name, value)
+
 
 class Trajectory(ABC):
     """A desired joint trajectory of ``nv`` joints."""
