@@ -1,9 +1,13 @@
 """A meshcat server process and the client connected to it, stopped however the program ends.
 
 A meshcat server is a separate process. :func:`start_meshcat` returns a :class:`MeshcatServer`
-that stops it on ``close()`` or at the end of a ``with`` block, and at interpreter exit or on
-SIGTERM / SIGHUP for servers still running. meshcat (the ``viz`` extra) is imported only when
-:func:`meshcat_modules` runs.
+that stops it on ``close()`` or at the end of a ``with`` block, and at interpreter exit for
+servers still running. On Linux the server is also tied to the life of the thread that
+started it (``PR_SET_PDEATHSIG``): a parent killed by SIGKILL takes its server with it.
+This module installs no signal handler: a program that wants SIGTERM to stop its servers
+turns it into an exception (the ``sfc-pin`` command line does), so that ``with`` blocks and
+``close()`` run. meshcat (the ``viz`` extra) is imported only when :func:`meshcat_modules`
+runs.
 """
 
 from __future__ import annotations
@@ -14,12 +18,15 @@ import io
 import os
 import signal
 import subprocess
+import sys
 import threading
 import types
 import weakref
 from typing import Any
 
-from sfc_pin.errors import MissingDependencyError
+from sfc_pin.errors import MeshcatError, MissingDependencyError
+
+__all__ = ["STOP_TIMEOUT", "MeshcatServer", "meshcat_modules", "start_meshcat"]
 
 STOP_TIMEOUT = 5.0
 """How long a server may take to exit after SIGTERM before it is killed [s]."""
@@ -42,9 +49,9 @@ def meshcat_modules() -> types.SimpleNamespace:
 
 
 _SERVERS: weakref.WeakSet[MeshcatServer] = weakref.WeakSet()
-_SIGNALS = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n))
-_lock = threading.RLock()  # re-entrant: __del__ or a signal may close a server inside
+_lock = threading.RLock()  # re-entrant: __del__ may close a server inside
 _atexit_registered = False
+_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
 
 
 def _stop_process(proc: subprocess.Popen[bytes] | None, timeout: float = STOP_TIMEOUT) -> None:
@@ -76,33 +83,58 @@ def _stop_all_servers() -> None:
         server.close()
 
 
-def _on_signal(signum: int, frame: types.FrameType | None) -> None:
-    """Stop the servers, then die of the signal as the default action would."""
-    _stop_all_servers()
-    signal.signal(signum, signal.SIG_DFL)
-    os.kill(os.getpid(), signum)
-
-
 def _watch_exit() -> None:
-    """Stop servers at interpreter exit and on SIGTERM / SIGHUP (when left at the default)."""
+    """Stop the servers still running at interpreter exit."""
     global _atexit_registered
     if not _atexit_registered:
         atexit.register(_stop_all_servers)
         _atexit_registered = True
-    if threading.current_thread() is not threading.main_thread():
-        return
-    for sig in _SIGNALS:
-        if signal.getsignal(sig) == signal.SIG_DFL:
-            signal.signal(sig, _on_signal)
 
 
-def _unwatch_signals() -> None:
-    """Restore the default signal actions once no server is left."""
-    if _SERVERS or threading.current_thread() is not threading.main_thread():
-        return
-    for sig in _SIGNALS:
-        if signal.getsignal(sig) is _on_signal:
-            signal.signal(sig, signal.SIG_DFL)
+def _die_with_parent(parent: int) -> Any:
+    """A ``preexec_fn`` for the server: on Linux, ask the kernel to send SIGTERM to the
+    child when the thread that started it dies, and exit at once if the parent is already
+    gone. None elsewhere (the server then relies on ``close()`` and ``atexit``)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+
+    def preexec() -> None:
+        libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        if os.getppid() != parent:
+            os._exit(1)
+
+    return preexec
+
+
+def _spawn_server() -> tuple[subprocess.Popen[bytes], str]:
+    """Start ``meshcat.servers.zmqserver`` as meshcat does, tied to this process's life;
+    returns the process and its zmq address."""
+    from meshcat.servers.zmqserver import match_zmq_url
+
+    env = dict(os.environ)
+    proc = subprocess.Popen([sys.executable, "-u", "-m", "meshcat.servers.zmqserver"],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env=env, start_new_session=True,
+                            preexec_fn=_die_with_parent(os.getpid()))
+    assert proc.stdout is not None
+    try:
+        line = ""
+        while "zmq_url" not in line:
+            raw = proc.stdout.readline()
+            if not raw and proc.poll() is not None:
+                _, err = proc.communicate()
+                last = (err.decode("utf-8", "replace").strip().splitlines() or [""])[-1]
+                raise MeshcatError(f"the meshcat server exited with status {proc.returncode}"
+                                   + (f": {last}" if last else ""))
+            line = raw.decode("utf-8", "replace").strip()
+        proc.stdout.readline()  # the web URL, asked again through zmq by the client
+        return proc, str(match_zmq_url(line))
+    except BaseException:
+        _stop_process(proc)
+        raise
 
 
 class MeshcatServer:
@@ -148,7 +180,6 @@ class MeshcatServer:
         finally:
             with _lock:
                 _SERVERS.discard(self)
-                _unwatch_signals()
 
     def __enter__(self) -> MeshcatServer:
         return self
@@ -171,12 +202,17 @@ def start_meshcat() -> MeshcatServer:
     Use it as a context manager, or call ``close()``: the server is a separate process.
     """
     mods = meshcat_modules()
+    proc, zmq_url = _spawn_server()
     output = io.StringIO()
     try:
         with contextlib.redirect_stdout(output):
-            vis = mods.meshcat.Visualizer()
-    except RuntimeError as exc:
-        raise RuntimeError(f"{exc}\n{output.getvalue()}".strip()) from exc
+            vis = mods.meshcat.Visualizer(zmq_url=zmq_url)
+        vis.window.server_proc = proc
+    except BaseException as exc:
+        _stop_process(proc)
+        if isinstance(exc, Exception):
+            raise MeshcatError(f"cannot connect to the meshcat server: {exc}") from exc
+        raise
     server = MeshcatServer(vis)
     with _lock:
         _SERVERS.add(server)

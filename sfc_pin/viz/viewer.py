@@ -6,8 +6,9 @@ meshcat (the ``viz`` extra) is imported only when a function of this module,
 :mod:`sfc_pin.viz.scene` or :mod:`sfc_pin.viz.meshcat_server` runs.
 
 A meshcat server is a separate process. :func:`start_meshcat` returns a :class:`MeshcatServer`
-that stops it on ``close()`` or at the end of a ``with`` block, and at interpreter exit or on
-SIGTERM / SIGHUP for servers still running (:mod:`sfc_pin.viz.meshcat_server`).
+that stops it on ``close()`` or at the end of a ``with`` block, and at interpreter exit for
+servers still running; on Linux a server also dies with its parent
+(:mod:`sfc_pin.viz.meshcat_server`).
 
 The constants of the server and the scene are importable from here; they are read by (and
 set in) :mod:`sfc_pin.viz.meshcat_server` and :mod:`sfc_pin.viz.scene`.
