@@ -29,8 +29,9 @@ from sfc_pin.errors import (
 from sfc_pin.model.friction_file import StaticFriction, read_static_friction, sidecar_path
 from sfc_pin.model.robot import JointInfo, JointKind, Robot
 
-#: The paper's CICESE two-link arm, in the repository's urdf/ folder; name "cicese_arm2".
-ARM_URDF = Path(__file__).resolve().parents[2] / "urdf" / "cicese_arm2.urdf"
+#: The paper's CICESE two-link arm, name "cicese_arm2": package data (``sfc_pin/data/urdf``
+#: links to the repository's ``urdf/`` folder and is copied into wheels).
+ARM_URDF = Path(__file__).resolve().parents[1] / "data" / "urdf" / "cicese_arm2.urdf"
 BUILTIN_ROBOTS = {"cicese_arm2": ARM_URDF}
 
 URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")

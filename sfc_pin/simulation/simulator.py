@@ -20,6 +20,7 @@ from sfc_pin.control.laws import TrackingController
 from sfc_pin.errors import SimulationError, SimulationSettingsError
 from sfc_pin.kernels import native
 from sfc_pin.model.trajectory import DesiredMotion, Trajectory
+from sfc_pin.simulation.budget import check_run_size
 from sfc_pin.simulation.plant import Plant
 from sfc_pin.simulation.result import SimulationResult
 from sfc_pin.simulation.sensing import IdealSensor, Sensor
@@ -137,6 +138,7 @@ def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
     sensor = sensor if sensor is not None else IdealSensor()
     sensor.reset(positions0, v)
     steps = settings.samples
+    check_run_size(steps, robot.nq, n, duration=settings.duration, dt=settings.dt)
     t = np.arange(steps) * settings.dt
     desired = trajectory(t)
     limit = plant.effort_limit if settings.saturate else np.full(n, np.inf)

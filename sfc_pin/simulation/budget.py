@@ -1,0 +1,75 @@
+"""How much memory a run needs, checked before anything is allocated.
+
+A run records its state at every control sample and evaluates the desired motion for all
+samples at once, so its memory grows with ``duration / dt`` and the number of joints.
+:func:`check_run_size` refuses a run above :data:`MAX_SAMPLES` samples, or one whose
+estimate exceeds the memory the system has available, with a one-line message saying how
+much it would need.
+"""
+
+from __future__ import annotations
+
+from sfc_pin.errors import ResourceError
+
+__all__ = ["BYTES_PER_VALUE", "MAX_SAMPLES", "available_memory", "check_run_size",
+           "run_bytes"]
+
+#: Most control samples one run may have (a 5.5 h run at the default 1 ms period).
+MAX_SAMPLES = 20_000_000
+#: Size of one recorded value [bytes] (float64).
+BYTES_PER_VALUE = 8
+# Values held per sample: time; configurations (recorded, desired, metrics' copy: 3 nq);
+# per joint the recorded velocity, commanded and applied torque, desired q, v, a, and the
+# temporaries of evaluating a step-sine trajectory at all samples (about 24 nv in all).
+_PER_CONFIG, _PER_JOINT = 3, 24
+
+
+def run_bytes(samples: int, nq: int, nv: int) -> int:
+    """Estimated peak memory of a run of ``samples`` control samples [bytes], for a robot
+    with ``nq`` configuration and ``nv`` velocity coordinates."""
+    return BYTES_PER_VALUE * samples * (1 + _PER_CONFIG * nq + _PER_JOINT * nv)
+
+
+def available_memory() -> int | None:
+    """Memory the system can give without swapping [bytes] (Linux ``MemAvailable``), or
+    None where it is not known."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
+def _size(n: float) -> str:
+    """``n`` bytes in binary units, e.g. '7.28 TiB'."""
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}" if unit != "B" else f"{int(n)} B"
+        n /= 1024
+    raise AssertionError("unreachable")
+
+
+def check_run_size(samples: int, nq: int, nv: int, *, available: int | None = None,
+                   duration: float | None = None, dt: float | None = None) -> int:
+    """The estimated bytes of a run (:func:`run_bytes`); raise :class:`ResourceError` when
+    it has more than :data:`MAX_SAMPLES` samples or needs more than ``available`` bytes
+    (default: :func:`available_memory`). ``duration`` and ``dt`` [s], when given, are named
+    in the message."""
+    need = run_bytes(samples, nq, nv)
+    what = (f"a run of {duration:g} s at dt = {dt:g} s" if duration is not None and
+            dt is not None else "a run")
+    if samples > MAX_SAMPLES:
+        raise ResourceError(
+            f"{what} has {samples:.4g} samples and would need about {_size(need)}; at most "
+            f"{MAX_SAMPLES:,} samples are allowed (shorten the run or raise dt)",
+            field="samples", value=samples)
+    free = available_memory() if available is None else available
+    if free is not None and need > free:
+        raise ResourceError(
+            f"{what} ({samples:,} samples) would need about {_size(need)}, but only "
+            f"{_size(free)} of memory is available (shorten the run or raise dt)",
+            field="samples", value=samples)
+    return need

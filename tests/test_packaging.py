@@ -1,0 +1,84 @@
+"""The package as a user installs it: a wheel built from the repository, installed into a
+fresh virtual environment, runs the paper's experiment and tracks the arm from any folder
+(the arm's URDF and friction file travel inside the package)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import venv
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A wheel of the repository, built by pip as ``pip wheel .`` does."""
+    out = tmp_path_factory.mktemp("wheel")
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(out),
+                    str(ROOT)], check=True, capture_output=True)
+    (found,) = out.glob("sfc_pin-*.whl")
+    return found
+
+
+def test_wheel_holds_the_arm(wheel: Path) -> None:
+    """The wheel carries the arm's URDF and friction sidecar, byte for byte the top-level
+    urdf/ files, and not a link."""
+    with zipfile.ZipFile(wheel) as zf:
+        names = set(zf.namelist())
+        for name in ("cicese_arm2.urdf", "cicese_arm2.friction.toml"):
+            member = f"sfc_pin/data/urdf/{name}"
+            assert member in names
+            assert zf.read(member) == (ROOT / "urdf" / name).read_bytes()
+
+
+@pytest.fixture(scope="module")
+def installed(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A fresh virtual environment with the wheel (and its dependencies) installed."""
+    env_dir = tmp_path_factory.mktemp("venv")
+    venv.create(env_dir, with_pip=True)
+    python = env_dir / "bin" / "python"
+    subprocess.run([str(python), "-m", "pip", "install", "-q", str(wheel)], check=True,
+                   capture_output=True)
+    return env_dir
+
+
+def _run(env_dir: Path, cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env["MPLBACKEND"] = "Agg"
+    return subprocess.run([str(env_dir / "bin" / "sfc-pin"), *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_installed_package_is_the_wheel(installed: Path, tmp_path: Path) -> None:
+    """The fresh environment imports sfc_pin from its own site-packages, and the arm's
+    URDF path lies inside the installed package."""
+    code = ("import sfc_pin, sfc_pin.model.loading as L; print(sfc_pin.__file__); "
+            "print(L.ARM_URDF); print(L.ARM_URDF.is_file())")
+    out = subprocess.run([str(installed / "bin" / "python"), "-c", code], cwd=tmp_path,
+                         capture_output=True, text=True, check=True).stdout.split("\n")
+    assert Path(out[0]).is_relative_to(installed)
+    assert Path(out[1]).is_relative_to(installed)
+    assert out[2] == "True"
+
+
+def test_installed_reproduce_and_track_from_any_folder(installed: Path,
+                                                       tmp_path: Path) -> None:
+    """``sfc-pin reproduce`` and ``sfc-pin track cicese_arm2`` run from a folder that is
+    not the repository; the JSON is the two controllers' summary."""
+    proc = _run(installed, tmp_path, "reproduce", "--duration", "1", "--no-plots",
+                "--json", "x.json", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "x.json").read_text())
+    assert {"sfc", "ctc"} <= set(summary)
+    proc = _run(installed, tmp_path, "track", "cicese_arm2", "--duration", "0.5")
+    assert proc.returncode == 0, proc.stderr
+    assert "shoulder" in proc.stdout and "elbow" in proc.stdout
