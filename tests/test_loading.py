@@ -9,8 +9,10 @@ import pinocchio as pin
 import pytest
 
 import sfc_pin
+from sfc_pin.model.loading import ARM_URDF as PACKAGED_ARM
+from sfc_pin.model.loading import NoEffortLimitWarning, NonPhysicalInertiaWarning
 
-from .conftest import ARM_URDF
+from .conftest import ARM_URDF, ROOT
 
 _LINK = ('<link name="{n}"><inertial><mass value="1"/><inertia ixx="0.1" iyy="0.1" '
          'izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial>{extra}</link>')
@@ -108,8 +110,10 @@ def test_lock_unknown_joint_lists_joints():
 
 
 def test_effort_zero_means_not_given(tmp_path):
-    """A URDF effort of 0 is exposed as no limit (None), not as a limit of zero."""
-    robot = sfc_pin.load_robot(_urdf(tmp_path, _REVOLUTE.format(effort=0)))
+    """A URDF effort of 0 is exposed as no limit (None), not as a limit of zero, and a
+    warning names the joint whose torque will never be clipped."""
+    with pytest.warns(NoEffortLimitWarning, match=r"joint\(s\) j have no effort limit"):
+        robot = sfc_pin.load_robot(_urdf(tmp_path, _REVOLUTE.format(effort=0)))
     assert robot.joints[0].effort_limit is None
     assert np.isinf(robot.effort_limit[0])
 
@@ -118,13 +122,16 @@ def test_no_limit_element_means_not_given(tmp_path):
     """A continuous joint without <limit> has no effort, velocity or position limit."""
     joint = ('<joint name="j" type="continuous"><parent link="a"/><child link="b"/>'
              '<axis xyz="0 1 0"/></joint>')
-    info = sfc_pin.load_robot(_urdf(tmp_path, joint)).joints[0]
+    with pytest.warns(NoEffortLimitWarning, match="never clipped"):
+        info = sfc_pin.load_robot(_urdf(tmp_path, joint)).joints[0]
     assert (info.effort_limit, info.velocity_limit, info.lower, info.upper) == (None,) * 4
 
 
 def test_invalid_limit_is_a_urdf_error(tmp_path):
-    """A limit Pinocchio cannot parse (effort="inf") is a UrdfError, not a crash."""
-    with pytest.raises(sfc_pin.UrdfError, match="Pinocchio cannot build the model"):
+    """A limit that is not a finite number (effort="inf") is a UrdfError naming the joint,
+    the element and the attribute."""
+    with pytest.raises(sfc_pin.UrdfError,
+                       match=r"joint 'j' <limit> effort='inf': expected 1 finite number"):
         sfc_pin.load_robot(_urdf(tmp_path, _REVOLUTE.format(effort="inf")))
 
 
@@ -173,3 +180,110 @@ def test_no_warnings_loading_example_robot():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         sfc_pin.load_robot("ur5")
+
+
+def test_packaged_arm_is_the_repository_arm():
+    """The arm the package ships (package data) is the top-level urdf/ file, with its
+    friction sidecar beside it."""
+    assert PACKAGED_ARM.read_bytes() == (ROOT / "urdf" / "cicese_arm2.urdf").read_bytes()
+    sidecar = PACKAGED_ARM.with_name("cicese_arm2.friction.toml")
+    assert sidecar.read_bytes() == (ROOT / "urdf" / "cicese_arm2.friction.toml").read_bytes()
+
+
+def _arm_text() -> str:
+    return ARM_URDF.read_text()
+
+
+@pytest.mark.parametrize(("old", "new", "message"), [
+    ('value="23.902"', 'value="nan"', r"link 'link1' <mass> value='nan': expected 1 finite"),
+    ('value="23.902"', 'value="-1"', r"link 'link1' <mass> value='-1': expected a mass >= 0"),
+    ('ixx="1.266"', 'ixx="-1.266"', r"link 'link1' <inertia> has a negative principal moment"),
+    ('lower="-3.1416" upper="3.1416"', 'lower="2" upper="1"',
+     r"joint 'shoulder' <limit> lower='2' is above upper='1'"),
+    ('effort="150"', 'effort="-3"', r"joint 'shoulder' <limit> effort='-3': expected a value"),
+    ('<limit lower="-3.1416" upper="3.1416" effort="150" velocity="6.2832"/>', '',
+     r"joint 'shoulder' of type revolute has no <limit>"),
+])
+def test_non_physical_urdf_values_refused(tmp_path, old, new, message):
+    """Each non-physical or malformed number is refused before Pinocchio sees it, naming
+    the link or joint, the element and the attribute."""
+    text = _arm_text()
+    assert old in text
+    path = tmp_path / "arm.urdf"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(sfc_pin.UrdfError, match=message) as info:
+        sfc_pin.load_robot(path)
+    assert "\n" not in str(info.value)
+
+
+def test_triangle_inequality_warns(tmp_path):
+    """An inertia breaking the triangle inequality (as some shipped CAD exports do) loads
+    with a warning naming the link."""
+    path = tmp_path / "arm.urdf"
+    path.write_text(_arm_text().replace('izz="0.1266"', 'izz="5"', 1))
+    with pytest.warns(NonPhysicalInertiaWarning, match=r"link\(s\) link1 have an inertia"):
+        sfc_pin.load_robot(path)
+
+
+def test_deep_nesting_refused_without_recursion(tmp_path):
+    """A small file with 1000 nested elements is a UrdfError, not a RecursionError."""
+    path = tmp_path / "deep.urdf"
+    path.write_text('<robot name="x"><link name="a">' + "<visual>" * 1000 + "</visual>" * 1000
+                    + "</link></robot>")
+    assert path.stat().st_size < 20_000
+    with pytest.raises(sfc_pin.UrdfError, match="nested more than"):
+        sfc_pin.load_robot(path)
+
+
+def test_native_stderr_captured(capfd):
+    """What C++ code (urdfdom inside Pinocchio) writes to file descriptor 2 while a model
+    is built is captured, not shown: the context hands the lines back instead."""
+    import ctypes
+
+    from sfc_pin.model.loading import _captured_stderr
+
+    libc = ctypes.CDLL(None)
+    capfd.readouterr()
+    with _captured_stderr() as lines:
+        libc.write(2, b"Error:   limit has no velocity\n         at line 9 in x.cpp\n", 58)
+    assert lines == ["Error:   limit has no velocity", "         at line 9 in x.cpp"]
+    assert capfd.readouterr().err == ""
+
+
+@pytest.mark.parametrize("attribute", ["velocity", "effort"])
+def test_limit_without_effort_or_velocity(tmp_path, capfd, attribute):
+    """A <limit> without effort or velocity is one clear UrdfError; nothing else on
+    stderr."""
+    path = tmp_path / "arm.urdf"
+    text = _arm_text()
+    path.write_text(text.replace({"velocity": 'velocity="6.2832"',
+                                  "effort": 'effort="150"'}[attribute], "", 1))
+    capfd.readouterr()
+    with pytest.raises(sfc_pin.UrdfError,
+                       match=rf"joint 'shoulder' <limit> has no {attribute} attribute"):
+        sfc_pin.load_robot(path)
+    assert capfd.readouterr().err == ""
+
+
+def test_mimic_joint_refused_unless_locked():
+    """The Panda's second finger mimics the first: left free it is refused (it would be
+    actuated on its own); locked, as by default, the robot loads."""
+    with pytest.raises(sfc_pin.UnsupportedJointError,
+                       match=r"mimic joint\(s\) 'panda_finger_joint2' \(follows "
+                             r"'panda_finger_joint1'\)"):
+        sfc_pin.load_robot("panda", lock_joints=["panda_finger_joint1"])
+    assert sfc_pin.load_robot("panda").nv == 7
+
+
+@pytest.mark.parametrize("kind", ["floating", "planar"])
+def test_only_the_root_may_be_welded(tmp_path, kind):
+    """A floating or planar joint inside the chain is refused even with fixed_base, and
+    named by its own type."""
+    joints = ('<joint name="j" type="revolute"><parent link="a"/><child link="b"/>'
+              '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="3" velocity="2"/>'
+              f'</joint><joint name="mid" type="{kind}"><parent link="b"/><child link="c"/>'
+              '</joint>')
+    path = _urdf(tmp_path, joints, links=("a", "b", "c"))
+    with pytest.raises(sfc_pin.UnsupportedJointError,
+                       match=rf"'mid' .* is a {kind} joint inside the chain"):
+        sfc_pin.load_robot(path, fixed_base=True)

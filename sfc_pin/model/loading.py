@@ -7,12 +7,15 @@ cannot be found are left out of the visual and collision models with a warning.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import difflib
 import os
+import sys
+import tempfile
 import warnings
 import xml.etree.ElementTree as ET
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +31,11 @@ from sfc_pin.errors import (
 )
 from sfc_pin.model.friction_file import StaticFriction, read_static_friction, sidecar_path
 from sfc_pin.model.robot import JointInfo, JointKind, Robot
+
+__all__ = ["ARM_URDF", "BUILTIN_ROBOTS", "DEFAULT_LOCKS", "INERTIA_TOLERANCE",
+           "MAX_URDF_BYTES", "MAX_URDF_DEPTH", "URDF_JOINT_TYPES", "MissingMeshWarning",
+           "NoEffortLimitWarning", "NonPhysicalInertiaWarning", "default_locks",
+           "example_robot_names", "load_robot", "robot_names"]
 
 #: The paper's CICESE two-link arm, name "cicese_arm2": package data (``sfc_pin/data/urdf``
 #: links to the repository's ``urdf/`` folder and is copied into wheels).
@@ -45,8 +53,26 @@ _KINDS: dict[str, JointKind] = {
 _FLOATING = ("FreeFlyer", "Planar")
 
 
+#: Largest URDF file read [bytes].
+MAX_URDF_BYTES = 64 * 1024 * 1024
+#: Deepest element nesting accepted in a URDF (real files nest about 5 deep).
+MAX_URDF_DEPTH = 32
+#: Most negative principal moment of inertia accepted, with a warning, as rounding in a
+#: URDF [kg m^2] (and relative to the largest moment); beyond it the file is refused.
+INERTIA_TOLERANCE = 1e-6
+
+
 class MissingMeshWarning(UserWarning):
     """A mesh file named by a URDF was not found; that geometry is left out."""
+
+
+class NonPhysicalInertiaWarning(UserWarning):
+    """A link inertia that no body can have (triangle inequality, a tiny negative moment),
+    kept because the mass matrix stays positive definite."""
+
+
+class NoEffortLimitWarning(UserWarning):
+    """A URDF joint with ``effort="0"`` (or none): its torque is never clipped."""
 
 
 def example_robot_names() -> list[str]:
@@ -110,16 +136,23 @@ def load_robot(source: str | os.PathLike[str], *,
     else:
         path, package_dirs, floating_root, srdf = _example_robot(text)
         name = text
-    xml = _prepared_urdf(path, package_dirs)
-    try:
-        model = pin.buildModelFromXML(xml)
-        visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL,
-                                             package_dirs=package_dirs)
-        collision = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.COLLISION,
-                                                package_dirs=package_dirs)
-    except (RuntimeError, ValueError) as exc:
-        raise UrdfError(f"{path}: Pinocchio cannot build the model: "
-                        f"{str(exc).strip().splitlines()[0]}") from exc
+    xml, mimics = _prepared_urdf(path, package_dirs)
+    with _captured_stderr() as messages:
+        try:
+            model = pin.buildModelFromXML(xml)
+            visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL,
+                                                 package_dirs=package_dirs)
+            collision = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.COLLISION,
+                                                    package_dirs=package_dirs)
+        except (RuntimeError, ValueError) as exc:
+            failure: Exception | None = exc
+        else:
+            failure = None
+    if failure is not None:
+        said = [line.strip().removeprefix("Error:").strip() for line in messages
+                if line.strip().startswith("Error:")]
+        detail = said[0] if said else str(failure).strip().splitlines()[0]
+        raise UrdfError(f"{path}: Pinocchio cannot build the model: {detail}") from failure
     robot_name = name or ET.fromstring(xml).get("name") or path.stem
     if floating_root and not fixed_base:
         raise FloatingBaseError(
@@ -127,12 +160,26 @@ def load_robot(source: str | os.PathLike[str], *,
             "free-flyer root joint); the controller needs a fixed base: pass fixed_base=True "
             "(command line: --fixed-base) to weld its root to the world")
     reference = _reference_posture(model, srdf)
+    _check_mimics(robot_name, mimics, lock_joints)
     robot = _reduced(robot_name, str(path), model, visual, collision, lock_joints, fixed_base,
                      reference)
     sidecar = sidecar_path(path)
     if sidecar.is_file():
         _apply_static_friction(robot, read_static_friction(sidecar, list(model.names)[1:]))
     return robot
+
+
+def _check_mimics(name: str, mimics: Mapping[str, str],
+                  lock_joints: Iterable[str] | Mapping[str, float]) -> None:
+    """Refuse a mimic joint left free: it would be actuated independently of the joint it
+    follows. Locked, it is removed with the others."""
+    locked = set(lock_joints)
+    free = [j for j in mimics if j not in locked]
+    if free:
+        pairs = ", ".join(f"{j!r} (follows {mimics[j]!r})" for j in free)
+        raise UnsupportedJointError(
+            f"robot {name!r}: mimic joint(s) {pairs} are not supported; lock them with "
+            "lock_joints / --lock")
 
 
 def _apply_static_friction(robot: Robot, static: StaticFriction) -> None:
@@ -190,15 +237,51 @@ def _example_robot(name: str) -> tuple[Path, list[str], bool, tuple[Path, str] |
     return path, [str(Path(root).resolve()), share], bool(loader.free_flyer), srdf
 
 
-def _prepared_urdf(path: Path, package_dirs: list[str]) -> str:
-    """The URDF text, checked, with mesh paths made absolute and missing meshes removed."""
+@contextlib.contextmanager
+def _captured_stderr() -> Iterator[list[str]]:
+    """Send file descriptor 2 to a temporary file while the block runs (urdfdom, inside
+    Pinocchio, prints its parse errors there); yields the list its lines are put in."""
+    lines: list[str] = []
+    sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:  # no stderr at all: nothing to capture
+        yield lines
+        return
+    try:
+        with tempfile.TemporaryFile(mode="w+b") as tmp:
+            os.dup2(tmp.fileno(), 2)
+            try:
+                yield lines
+            finally:
+                os.dup2(saved, 2)
+                tmp.seek(0)
+                lines.extend(tmp.read(65536).decode("utf-8", "replace").splitlines())
+    finally:
+        os.close(saved)
+
+
+def _prepared_urdf(path: Path, package_dirs: list[str]) -> tuple[str, dict[str, str]]:
+    """The URDF text, checked, with mesh paths made absolute and missing meshes removed;
+    and its mimic joints, each with the joint it follows."""
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise UrdfError(f"{path}: cannot read the file: {exc.strerror or exc}") from exc
+    if size > MAX_URDF_BYTES:
+        raise UrdfError(f"{path}: the file has {size:,} bytes; at most {MAX_URDF_BYTES:,} "
+                        "are read")
     try:
         tree = ET.parse(path)
     except ET.ParseError as exc:
         raise UrdfError(f"{path}: malformed XML: {exc}") from exc
+    except (OSError, UnicodeError) as exc:
+        raise UrdfError(f"{path}: cannot read the file: {exc}") from exc
     root = tree.getroot()
     if root.tag != "robot":
         raise UrdfError(f"{path}: the root element is <{root.tag}>, expected <robot>")
+    _check_depth(path, root)
+    mimics = _check_values(path, root)
     _check_structure(path, root)
     for link in root.iter("link"):
         for tag in ("visual", "collision"):
@@ -215,7 +298,139 @@ def _prepared_urdf(path: Path, package_dirs: list[str]) -> str:
                     link.remove(element)
                 else:
                     mesh.set("filename", found)
-    return ET.tostring(root, encoding="unicode")
+    return ET.tostring(root, encoding="unicode"), mimics
+
+
+def _check_depth(path: Path, root: ET.Element) -> None:
+    """Refuse elements nested deeper than MAX_URDF_DEPTH (walked without recursion)."""
+    stack = [(root, 1)]
+    while stack:
+        element, depth = stack.pop()
+        if depth > MAX_URDF_DEPTH:
+            raise UrdfError(f"{path}: elements nested more than {MAX_URDF_DEPTH} deep (at "
+                            f"<{element.tag}>); a URDF nests about 5 deep")
+        stack.extend((child, depth + 1) for child in element)
+
+
+def _numbers(path: Path, where: str, element: ET.Element, attribute: str, count: int,
+             default: str | None = None) -> np.ndarray | None:
+    """The ``count`` finite numbers of an attribute, or None when it is absent and has no
+    ``default``; UrdfError naming the element and attribute otherwise."""
+    text = element.get(attribute, default)
+    if text is None:
+        return None
+    try:
+        values = np.array([float(x) for x in text.split()])
+    except ValueError:
+        values = np.array([])
+    if values.size != count or not np.all(np.isfinite(values)):
+        raise UrdfError(f"{path}: {where} <{element.tag}> {attribute}={text!r}: expected "
+                        f"{count} finite number{'s' if count > 1 else ''}")
+    return values
+
+
+def _check_values(path: Path, root: ET.Element) -> dict[str, str]:
+    """Check the numbers of every link and joint: finite, physical inertias, ordered
+    limits; warn about joints without an effort limit. Returns the mimic joints, each with
+    the joint it follows."""
+    mimics: dict[str, str] = {}
+    odd: list[str] = []
+    for link in root.iter("link"):
+        where = f"link {link.get('name')!r}"
+        for origin in link.iter("origin"):
+            _numbers(path, where, origin, "xyz", 3, "0 0 0")
+            _numbers(path, where, origin, "rpy", 3, "0 0 0")
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        mass = inertial.find("mass")
+        if mass is not None:
+            m = _numbers(path, where, mass, "value", 1, "0")
+            assert m is not None
+            if m[0] < 0:
+                raise UrdfError(f"{path}: {where} <mass> value={mass.get('value')!r}: "
+                                "expected a mass >= 0 [kg]")
+        inertia = inertial.find("inertia")
+        if inertia is not None and not _check_inertia(path, where, inertia):
+            odd.append(str(link.get("name")))
+    unlimited = []
+    for joint in root.iter("joint"):
+        where = f"joint {joint.get('name')!r}"
+        mimic = joint.find("mimic")
+        if mimic is not None:
+            mimics[str(joint.get("name"))] = str(mimic.get("joint"))
+        for origin in joint.findall("origin"):
+            _numbers(path, where, origin, "xyz", 3, "0 0 0")
+            _numbers(path, where, origin, "rpy", 3, "0 0 0")
+        axis = joint.find("axis")
+        moving = joint.get("type") in ("revolute", "continuous", "prismatic")
+        if axis is not None and moving:
+            xyz = _numbers(path, where, axis, "xyz", 3, "1 0 0")
+            if xyz is not None and not np.any(xyz):
+                raise UrdfError(f"{path}: {where} <axis> xyz={axis.get('xyz')!r}: expected "
+                                "a non-zero axis")
+        dynamics = joint.find("dynamics")
+        if dynamics is not None:
+            for attribute in ("damping", "friction"):
+                value = _numbers(path, where, dynamics, attribute, 1)
+                if value is not None and value[0] < 0:
+                    raise UrdfError(f"{path}: {where} <dynamics> {attribute}="
+                                    f"{dynamics.get(attribute)!r}: expected a value >= 0")
+        limit = joint.find("limit")
+        if limit is None:
+            if joint.get("type") in ("revolute", "prismatic"):
+                raise UrdfError(f"{path}: {where} of type {joint.get('type')} has no <limit>; "
+                                "URDF requires one (lower, upper, effort, velocity)")
+            if moving:
+                unlimited.append(str(joint.get("name")))
+            continue
+        values = {a: _numbers(path, where, limit, a, 1) for a in
+                  ("lower", "upper", "effort", "velocity")}
+        absent = [a for a in ("effort", "velocity") if values[a] is None]
+        if moving and absent:
+            raise UrdfError(f"{path}: {where} <limit> has no {' and no '.join(absent)} "
+                            "attribute; URDF requires effort and velocity")
+        for attribute in ("effort", "velocity"):
+            value = values[attribute]
+            if value is not None and value[0] < 0:
+                raise UrdfError(f"{path}: {where} <limit> {attribute}="
+                                f"{limit.get(attribute)!r}: expected a value >= 0")
+        lower, upper = values["lower"], values["upper"]
+        if (joint.get("type") != "continuous" and lower is not None and upper is not None
+                and lower[0] > upper[0]):
+            raise UrdfError(f"{path}: {where} <limit> lower={limit.get('lower')!r} is above "
+                            f"upper={limit.get('upper')!r}")
+        effort = values["effort"]
+        if moving and (effort is None or effort[0] == 0):
+            unlimited.append(str(joint.get("name")))
+    if unlimited:
+        warnings.warn(f"{path.name}: joint(s) {', '.join(unlimited)} have no effort limit "
+                      "(effort=\"0\" or no <limit>): their torques are never clipped",
+                      NoEffortLimitWarning, stacklevel=5)
+    if odd:
+        warnings.warn(f"{path.name}: link(s) {', '.join(odd)} have an inertia no body can "
+                      "have (a principal moment above the sum of the other two, or slightly "
+                      "negative); loaded as given", NonPhysicalInertiaWarning, stacklevel=5)
+    return mimics
+
+
+def _check_inertia(path: Path, where: str, inertia: ET.Element) -> bool:
+    """Refuse a rotational inertia with a clearly negative principal moment (below
+    ``-INERTIA_TOLERANCE`` relative and absolute); returns False for one that is not physical
+    only within that margin or that breaks the triangle inequality (one principal moment
+    above the sum of the other two), which CAD exports often do and which keeps the mass
+    matrix positive definite."""
+    names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    v = [_numbers(path, where, inertia, n, 1, "0") for n in names]
+    ixx, ixy, ixz, iyy, iyz, izz = (float(x[0]) for x in v if x is not None)
+    tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    principal = np.linalg.eigvalsh(tensor)
+    tol = INERTIA_TOLERANCE * (1.0 + float(np.abs(principal).max()))
+    if principal.min() < -tol:
+        raise UrdfError(f"{path}: {where} <inertia> has a negative principal moment "
+                        f"{principal.min():.6g} kg m^2: not a physical inertia")
+    a, b, c = principal
+    return bool(a >= -tol * 1e-6 and c <= a + b + tol * 1e-6)
 
 
 def _check_structure(path: Path, root: ET.Element) -> None:
@@ -226,7 +441,11 @@ def _check_structure(path: Path, root: ET.Element) -> None:
         urdf = yourdfpy.URDF(robot=yourdfpy.URDF._parse_robot(root), build_scene_graph=False,
                              load_meshes=False, load_collision_meshes=False)
     except Exception as exc:  # yourdfpy raises bare KeyError/ValueError on bad fields
-        raise UrdfError(f"{path}: invalid URDF structure: {exc!r}") from exc
+        detail = (f"a required attribute {exc.args[0]!r} is missing"
+                  if isinstance(exc, KeyError) and exc.args else repr(exc))
+        raise UrdfError(f"{path}: invalid URDF structure: {detail}") from exc
+    except RecursionError as exc:  # pragma: no cover - depth is checked before
+        raise UrdfError(f"{path}: elements nested too deep") from exc
     links = [link.name for link in urdf.robot.links]
     if not links:
         raise UrdfError(f"{path}: the robot has no <link>")
@@ -288,10 +507,17 @@ def _reduced(name: str, source: str, model: pin.Model, visual: pin.GeometryModel
         short = jmodel.shortname().removeprefix("JointModel")
         jname = model.names[jid]
         if short in _FLOATING:
+            kind = "floating" if short == "FreeFlyer" else "planar"
+            if model.parents[jid] != 0:
+                raise UnsupportedJointError(
+                    f"joint {jname!r} of robot {name!r} is a {kind} joint inside the chain "
+                    f"(its parent is joint {model.names[model.parents[jid]]!r}); only the "
+                    "root joint may be welded to the world (fixed_base / --fixed-base)")
             if not fixed_base:
                 raise FloatingBaseError(
-                    f"joint {jname!r} of robot {name!r} is a floating joint; the controller "
-                    "needs a fixed base: pass fixed_base=True (command line: --fixed-base)")
+                    f"joint {jname!r} of robot {name!r} is a {kind} root joint; the "
+                    "controller needs a fixed base: pass fixed_base=True (command line: "
+                    "--fixed-base)")
             ids.append(jid)
         elif jname in locked:
             if jmodel.nq != 1:
