@@ -100,3 +100,46 @@ def test_csv_missing_file(arm, tmp_path):
     """A missing CSV is a FileNotFoundError naming the file."""
     with pytest.raises(FileNotFoundError, match="trajectory file not found"):
         CsvTrajectory(tmp_path / "none.csv", arm)
+
+
+def _csv(tmp_path, body: bytes, name: str = "traj.csv"):
+    path = tmp_path / name
+    path.write_bytes(body)
+    return path
+
+
+def test_csv_with_byte_order_mark_accepted(arm, tmp_path):
+    """A CSV starting with a UTF-8 byte-order mark (as spreadsheets write) reads as without;
+    the spline passes through the given positions."""
+    body = b"t,shoulder,elbow\n0,0.1,0.2\n1,0.3,0.4\n2,0.5,0.1\n"
+    plain = CsvTrajectory(_csv(tmp_path, body, "plain.csv"), arm)
+    bom = CsvTrajectory(_csv(tmp_path, b"\xef\xbb\xbf" + body, "bom.csv"), arm)
+    t = np.array([0.0, 1.0, 2.0])
+    assert np.allclose(bom(t).q, [[0.1, 0.2], [0.3, 0.4], [0.5, 0.1]])
+    assert np.array_equal(bom(np.linspace(0, 2, 9)).q, plain(np.linspace(0, 2, 9)).q)
+
+
+def test_csv_with_a_byte_that_is_not_utf8(arm, tmp_path):
+    """A byte that is not UTF-8 is a TrajectoryError naming its line, not a decode error."""
+    path = _csv(tmp_path, b"t,shoulder,elbow\n0,0.1,0.2\n1,0.3\xff,0.4\n")
+    with pytest.raises(sfc_pin.TrajectoryError, match=r"line 3: byte 0xff is not UTF-8"):
+        CsvTrajectory(path, arm)
+
+
+def test_csv_rows_too_close_in_time(arm, tmp_path):
+    """t = 0, 1e-300, 1 is refused by the reader (minimum spacing), before any spline."""
+    import warnings
+
+    path = _csv(tmp_path, b"t,shoulder,elbow\n0,0,0\n1e-300,0.1,0.1\n1,0.2,0.2\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow warning on the way
+        with pytest.raises(sfc_pin.TrajectoryError,
+                           match=r"line 3 has t = 1e-300 s .* at least 1e-06 s apart"):
+            CsvTrajectory(path, arm)
+
+
+def test_csv_time_beyond_range(arm, tmp_path):
+    """Times far beyond any run are refused with the line."""
+    path = _csv(tmp_path, b"t,shoulder,elbow\n0,0,0\n1e300,0.1,0.1\n")
+    with pytest.raises(sfc_pin.TrajectoryError, match=r"line 3 has t = 1e\+300 s"):
+        CsvTrajectory(path, arm)

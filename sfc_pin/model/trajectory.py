@@ -14,6 +14,7 @@ them into configurations with :meth:`sfc_pin.Robot.configuration`.
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 from abc import ABC, abstractmethod
@@ -24,6 +25,11 @@ import numpy.typing as npt
 
 from sfc_pin.errors import RobotFileNotFoundError, TrajectoryError
 from sfc_pin.model.robot import Robot
+
+__all__ = ["DEFAULT_VELOCITY_LIMIT", "MAX_CSV_BYTES", "MAX_TIME", "MIN_TIME_STEP",
+           "STEP_RATE", "STEP_SHARE", "UNLIMITED_RANGE", "VELOCITY_SHARE", "CsvTrajectory",
+           "DesiredMotion", "StepSineTrajectory", "Trajectory", "default_start",
+           "default_trajectory", "paper_trajectory", "position_range"]
 
 
 @dataclass(frozen=True)
@@ -229,12 +235,36 @@ class CsvTrajectory(Trajectory):
         return DesiredMotion(t=tt, q=q, v=v, a=a)
 
 
+#: Smallest time between two rows of a trajectory CSV [s] (closer rows make the spline's
+#: derivatives overflow).
+MIN_TIME_STEP = 1e-6
+#: Largest time a trajectory CSV may give [s] (about 30 years).
+MAX_TIME = 1e9
+#: Largest trajectory CSV read [bytes].
+MAX_CSV_BYTES = 512 * 1024 * 1024
+
+
 def _read_csv(path: str, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """Validated (t, q) from a trajectory CSV, columns in the robot's joint order."""
     if not os.path.isfile(path):
         raise RobotFileNotFoundError(path, "trajectory file")
-    with open(path, newline="") as f:
-        rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
+    size = os.path.getsize(path)
+    if size > MAX_CSV_BYTES:
+        raise TrajectoryError(f"{path}: the file has {size:,} bytes; at most "
+                              f"{MAX_CSV_BYTES:,} are read")
+    try:
+        with open(path, "rb") as f:
+            raw = f.read()
+        # utf-8-sig: a byte-order mark, as spreadsheets write, is accepted and dropped
+        text = raw.decode("utf-8-sig")
+        rows = [r for r in csv.reader(io.StringIO(text, newline=""))
+                if r and any(c.strip() for c in r)]
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise TrajectoryError(f"{path}: line {line}: byte 0x{raw[exc.start]:02x} is not "
+                              "UTF-8 text") from exc
+    except (OSError, csv.Error) as exc:
+        raise TrajectoryError(f"{path}: cannot read the file: {exc}") from exc
     if not rows:
         raise TrajectoryError(f"{path}: empty file; expected a header t,<joint>,...")
     header = [h.strip() for h in rows[0]]
@@ -275,6 +305,15 @@ def _read_csv(path: str, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
         k = int(np.flatnonzero(dt <= 0)[0])
         raise TrajectoryError(f"{path}: time must increase strictly; line {k + 3} has t = "
                               f"{t[k + 1]} after {t[k]}")
+    if np.any(dt < MIN_TIME_STEP):
+        k = int(np.flatnonzero(dt < MIN_TIME_STEP)[0])
+        raise TrajectoryError(f"{path}: line {k + 3} has t = {t[k + 1]:.6g} s only "
+                              f"{dt[k]:.3g} s after {t[k]:.6g} s; rows must be at least "
+                              f"{MIN_TIME_STEP:g} s apart")
+    if np.abs(t).max() > MAX_TIME:
+        k = int(np.argmax(np.abs(t)))
+        raise TrajectoryError(f"{path}: line {k + 2} has t = {t[k]:.6g} s; times must lie "
+                              f"within +/- {MAX_TIME:g} s")
     q = data[:, [1 + cols.index(n) for n in names]]
     _check_limits(path, q, robot)
     return t, q
