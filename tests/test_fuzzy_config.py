@@ -174,3 +174,53 @@ def test_loaded_bank_evaluates(tmp_path: Path) -> None:
     """A loaded bank is a working bank (its output at a node is the table singleton)."""
     bank = load_bank_toml(_write(tmp_path, EXAMPLE), ["shoulder"])
     np.testing.assert_allclose(bank([0.1222], [0.0]), [48.87])
+
+
+@pytest.mark.parametrize("value", ["1e300", "1e308", "nan", "inf", "-inf", "10000000000000"])
+def test_huge_or_non_finite_numbers_refused(tmp_path, value):
+    """Breakpoints or singletons beyond MAX_MAGNITUDE (or NaN, inf) are refused with the
+    joint and field, before any check could overflow."""
+    path = tmp_path / "bank.toml"
+    path.write_text(EXAMPLE.replace("[48.87, 122.17]", f"[48.87, {value}]"))
+    with pytest.raises(ConfigError, match=r"joint 'shoulder': field 'output': .* magnitude"):
+        load_bank_toml(path, ["shoulder"])
+
+
+def test_too_many_joints_refused_before_building(tmp_path):
+    """A file with more than MAX_JOINTS joint tables is refused when read, by its count."""
+    from sfc_pin.fuzzy.config import MAX_JOINTS
+
+    path = tmp_path / "many.toml"
+    path.write_text("".join(f"[joints.j{i}]\nerror = [1, 2]\nerror_rate = [1, 2]\n"
+                            f"output = [1, 2]\n" for i in range(MAX_JOINTS + 1)))
+    with pytest.raises(ConfigError, match=rf"{MAX_JOINTS + 1:,} joints; .* at most"):
+        toml_joint_names(path)
+
+
+def test_large_file_refused_unread(tmp_path):
+    """A file above MAX_TOML_BYTES is refused by its size (a comment padding it out)."""
+    from sfc_pin.fuzzy.config import MAX_TOML_BYTES
+
+    path = tmp_path / "big.toml"
+    path.write_text(EXAMPLE + "#" * MAX_TOML_BYTES + "\n")
+    with pytest.raises(ConfigError, match="larger than"):
+        load_bank_toml(path, ["shoulder"])
+
+
+def test_deeply_nested_toml_refused(tmp_path):
+    """Arrays nested thousands deep are an invalid-TOML ConfigError, not a RecursionError."""
+    path = tmp_path / "deep.toml"
+    path.write_text("x = " + "[" * 5000 + "]" * 5000 + "\n")
+    with pytest.raises(ConfigError, match="invalid TOML"):
+        toml_joint_names(path)
+
+
+def test_long_fields_refused(tmp_path):
+    """A field with more than MAX_FIELD_LENGTH numbers is refused, naming it."""
+    from sfc_pin.fuzzy.config import MAX_FIELD_LENGTH
+
+    path = tmp_path / "long.toml"
+    numbers = ", ".join(str(i + 1) for i in range(MAX_FIELD_LENGTH + 1))
+    path.write_text(EXAMPLE.replace("[0.1222, 3.1416]", f"[{numbers}]"))
+    with pytest.raises(ConfigError, match=rf"field 'error' has {MAX_FIELD_LENGTH + 1} numbers"):
+        load_bank_toml(path, ["shoulder"])

@@ -34,7 +34,18 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["bank_to_toml", "load_bank_toml", "toml_joint_names"]
+__all__ = ["MAX_FIELD_LENGTH", "MAX_JOINTS", "MAX_MAGNITUDE", "MAX_TOML_BYTES", "bank_to_toml",
+           "load_bank_toml", "toml_joint_names"]
+
+#: Largest bank file read [bytes].
+MAX_TOML_BYTES = 1024 * 1024
+#: Most joints one bank file may hold.
+MAX_JOINTS = 1024
+#: Most numbers in one field (breakpoints or output singletons) and rows in a rule table.
+MAX_FIELD_LENGTH = 64
+#: Largest magnitude of a breakpoint or singleton, in its unit ([rad], [rad/s],
+#: [rad/s^2] or the [m] ones): beyond it the sectorial check would overflow.
+MAX_MAGNITUDE = 1e12
 
 _NUMBER_FIELDS = ("error", "error_rate", "output")
 _FIELDS = (*_NUMBER_FIELDS, "rules")
@@ -49,11 +60,17 @@ def _read(path: str | Path) -> tuple[str, dict[str, Any]]:
         raise RobotFileNotFoundError(where, "configuration file")
     try:
         with file.open("rb") as handle:
-            document = tomllib.load(handle)
+            data = handle.read(MAX_TOML_BYTES + 1)
+        if len(data) > MAX_TOML_BYTES:
+            raise ConfigError(f"{where}: the file is larger than {MAX_TOML_BYTES:,} bytes; a "
+                              f"bank file holds at most {MAX_JOINTS} joints")
+        document = tomllib.loads(data.decode("utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{where}: invalid TOML: {exc}") from exc
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{where}: cannot read the file: {exc}") from exc
+    except RecursionError as exc:
+        raise ConfigError(f"{where}: invalid TOML: values nested too deep") from exc
     unknown = sorted(set(document) - {"joints"})
     if unknown:
         raise ConfigError(
@@ -66,6 +83,9 @@ def _read(path: str | Path) -> tuple[str, dict[str, Any]]:
             f"{where}: 'joints' must be a table of [joints.<name>] tables, "
             f"received {type(joints).__name__}"
         )
+    if len(joints) > MAX_JOINTS:
+        raise ConfigError(f"{where}: {len(joints):,} joints; a bank file holds at most "
+                          f"{MAX_JOINTS}")
     return where, joints
 
 
@@ -81,16 +101,30 @@ def _numbers(where: str, joint: str, field: str, value: Any) -> tuple[float, ...
             f"{where}: joint {joint!r}: field {field!r} must be a non-empty list of numbers, "
             f"received {value!r}"
         )
+    if len(value) > MAX_FIELD_LENGTH:
+        raise ConfigError(f"{where}: joint {joint!r}: field {field!r} has {len(value)} "
+                          f"numbers; at most {MAX_FIELD_LENGTH}")
     for item in value:
         if isinstance(item, bool) or not isinstance(item, (int, float)):
             raise ConfigError(
                 f"{where}: joint {joint!r}: field {field!r} must be a list of numbers, "
                 f"received {value!r}"
             )
+        if not (isinstance(item, int) or math.isfinite(item)) or abs(item) > MAX_MAGNITUDE:
+            raise ConfigError(
+                f"{where}: joint {joint!r}: field {field!r}: {item!r} is not a finite number "
+                f"of magnitude at most {MAX_MAGNITUDE:g}"
+            )
     return tuple(float(item) for item in value)
 
 
 def _rules(where: str, joint: str, value: Any) -> tuple[tuple[int, ...], ...]:
+    if isinstance(value, list) and (len(value) > MAX_FIELD_LENGTH or any(
+            isinstance(row, list) and len(row) > MAX_FIELD_LENGTH for row in value)):
+        raise RuleTableError(
+            f"field 'rules': more than {MAX_FIELD_LENGTH} rows or columns (in {where})",
+            joint=joint, field="rules", value=len(value),
+        )
     if not isinstance(value, list) or not all(isinstance(row, list) for row in value):
         raise RuleTableError(
             f"field 'rules': expected a list of rows (lists of integer levels), "
