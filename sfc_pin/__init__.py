@@ -7,61 +7,137 @@ for any fixed-base robot a URDF describes. SI units throughout: [rad], [m], [rad
 
 from __future__ import annotations
 
+from sfc_pin.control.design import BankDesign, DefaultMotion, default_motion, design_bank
 from sfc_pin.control.laws import ComputedTorqueController, SFCTrackingController, TrackingController
+from sfc_pin.control.registry import controller_names, make_controller
 from sfc_pin.errors import (
+    BankSizeError,
     ConfigError,
     FloatingBaseError,
+    FrictionError,
+    GainError,
+    InputError,
+    KernelError,
+    MeshcatError,
     MissingDependencyError,
     PartitionError,
+    PerturbationError,
     RobotFileNotFoundError,
     RuleTableError,
+    SensorError,
     SettingsError,
     SfcPinError,
     SimulationError,
+    SimulationSettingsError,
     SingularInertiaError,
     TrajectoryError,
+    UnknownControllerError,
     UnknownJointError,
     UnknownRobotError,
     UnsupportedJointError,
     UrdfError,
+    ViewerError,
 )
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.fuzzy.lyapunov import LyapunovFunction
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition, SectorialFuzzyController
 from sfc_pin.fuzzy.sectorial import check_bank
-from sfc_pin.model.loading import MissingMeshWarning, example_robot_names, load_robot, robot_names
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.loading import (
+    DEFAULT_LOCKS,
+    MissingMeshWarning,
+    example_robot_names,
+    load_robot,
+    robot_names,
+)
+from sfc_pin.model.mismatch import with_payload, with_scaled_masses
 from sfc_pin.model.robot import JointInfo, Robot
+from sfc_pin.model.trajectory import (
+    CsvTrajectory,
+    DesiredMotion,
+    StepSineTrajectory,
+    Trajectory,
+    default_trajectory,
+    paper_trajectory,
+)
+from sfc_pin.simulation.native_plant import PinocchioPlant
+from sfc_pin.simulation.plant import Plant
+from sfc_pin.simulation.plants import make_plant, plant_names
+from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
+from sfc_pin.simulation.sensing import EncoderSensor, IdealSensor, Sensor
+from sfc_pin.simulation.simulator import SimulationSettings, simulate, stop_on_saturation
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "DEFAULT_LOCKS",
     "TABLE_1",
+    "BankDesign",
+    "BankSizeError",
     "ComputedTorqueController",
     "ConfigError",
+    "CsvTrajectory",
+    "DefaultMotion",
+    "DesiredMotion",
+    "EncoderSensor",
     "FloatingBaseError",
+    "Friction",
+    "FrictionError",
+    "GainError",
+    "IdealSensor",
+    "InputError",
     "JointInfo",
     "JointPartition",
+    "KernelError",
+    "LyapunovFunction",
+    "MeshcatError",
     "MissingDependencyError",
     "MissingMeshWarning",
     "PartitionError",
+    "PerturbationError",
+    "PinocchioPlant",
+    "Plant",
     "Robot",
     "RobotFileNotFoundError",
     "RuleTableError",
     "SFCTrackingController",
     "SectorialFuzzyBank",
     "SectorialFuzzyController",
+    "Sensor",
+    "SensorError",
     "SettingsError",
     "SfcPinError",
     "SimulationError",
+    "SimulationResult",
+    "SimulationSettings",
+    "SimulationSettingsError",
     "SingularInertiaError",
+    "StepSineTrajectory",
     "TrackingController",
+    "TrackingMetrics",
+    "Trajectory",
     "TrajectoryError",
+    "UnknownControllerError",
     "UnknownJointError",
     "UnknownRobotError",
     "UnsupportedJointError",
     "UrdfError",
+    "ViewerError",
     "__version__",
     "check_bank",
+    "controller_names",
+    "default_motion",
+    "default_trajectory",
+    "design_bank",
     "example_robot_names",
     "load_robot",
+    "make_controller",
+    "make_plant",
+    "paper_trajectory",
+    "plant_names",
     "robot_names",
+    "simulate",
+    "stop_on_saturation",
+    "with_payload",
+    "with_scaled_masses",
 ]

@@ -2,8 +2,8 @@
 
 Fixed-base robots are tracked as they are, floating-base ones welded with fixed_base=True.
 A robot whose model the controller cannot drive is not skipped: the test asserts the
-documented reason. The table printed at the end (pytest -s) lists each robot's relative RMS
-error and peak torque over its limit.
+documented reason. Each run prints (pytest -s) the robot's relative RMS error and peak
+torque over its limit.
 """
 
 from __future__ import annotations
@@ -12,7 +12,11 @@ import numpy as np
 import pytest
 
 import sfc_pin
-from sfc_pin.app.track import prepare_run, run_tracking
+from sfc_pin.control.design import default_motion
+from sfc_pin.control.registry import make_controller
+from sfc_pin.model.loading import default_locks
+from sfc_pin.simulation.native_plant import PinocchioPlant
+from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
 DURATION = 2.0  # [s]
 MAX_RELATIVE_RMS = 0.05
@@ -29,15 +33,18 @@ MASSLESS = {"bravo7_gripper", "bluevolta_bravo7_gripper", "falcon_bravo7_gripper
 #: Robots whose actuators cannot hold any default posture against gravity.
 GRAVITY_BOUND = {"tiago_dual"}
 
-_TABLE: dict[str, str] = {}
 
 
-def _setup(name: str, lock=()):
+def load_for_tracking(name: str, lock: tuple[str, ...] = ()) -> tuple[sfc_pin.Robot, bool]:
+    """The robot as the sweep tracks it (its default locks plus ``lock``; a floating root
+    welded) and whether it was welded; raises the loader's error for the others."""
+    locks = (*default_locks(name), *lock)
     try:
-        return prepare_run(name, duration=DURATION, friction=False, lock=lock), False
+        robot, welded = sfc_pin.load_robot(name, lock_joints=locks), False
     except sfc_pin.FloatingBaseError:
-        return prepare_run(name, duration=DURATION, friction=False, lock=lock,
-                           fixed_base=True), True
+        robot, welded = sfc_pin.load_robot(name, lock_joints=locks, fixed_base=True), True
+    robot.check_inertia()
+    return robot, welded
 
 
 @pytest.mark.slow
@@ -48,22 +55,23 @@ def test_default_design_tracks_every_robot(name):
     if name in UNTRACKABLE:
         kind, reason = UNTRACKABLE[name]
         with pytest.raises(kind, match=reason):
-            _setup(name)
-        _TABLE[name] = f"not tracked: {reason}"
+            load_for_tracking(name)
         return
     lock: tuple[str, ...] = ()
     if name in MASSLESS:
         with pytest.raises(sfc_pin.SingularInertiaError) as info:
-            _setup(name)
+            load_for_tracking(name)
         lock = tuple(info.value.joints)
-    setup, welded = _setup(name, lock)
+    robot, welded = load_for_tracking(name, lock)
+    motion = default_motion(robot, DURATION)
     if name in GRAVITY_BOUND:
-        assert setup.design is not None and not setup.design.bound_met
-        assert any("cannot be met" in n for n in setup.notes)
-        _TABLE[name] = f"not tracked: gravity exceeds the limits of {setup.design.unmet_joints}"
+        assert not motion.design.bound_met
+        assert any("cannot be met" in n for n in motion.notes)
         return
-    assert setup.design is not None and setup.design.bound_met, setup.notes
-    result = run_tracking(setup)
+    assert motion.design.bound_met, motion.notes
+    controller = make_controller("sfc", robot, motion.design.bank)
+    result = simulate(PinocchioPlant(robot), controller, motion.trajectory,
+                      SimulationSettings(duration=DURATION), q0=motion.start)
     m = result.metrics()
     finite = np.isfinite(m.torque_limit)
     assert np.all(m.relative_rms_error < MAX_RELATIVE_RMS), dict(
@@ -71,15 +79,16 @@ def test_default_design_tracks_every_robot(name):
     assert np.all(m.saturated_fraction == 0.0)
     assert np.all(m.peak_torque[finite] <= m.torque_limit[finite])
     ratio = np.max(m.peak_torque[finite] / m.torque_limit[finite]) if finite.any() else np.nan
-    _TABLE[name] = (f"nv={setup.robot.nv:3d} rel. RMS {m.relative_rms_error.max():.2e} "
-                    f"peak/limit {ratio:.3f}" + (" (welded)" if welded else "")
-                    + (f" (locked {', '.join(lock)})" if lock else ""))
+    print(f"{name:34s} nv={robot.nv:3d} rel. RMS {m.relative_rms_error.max():.2e} "
+          f"peak/limit {ratio:.3f}" + (" (welded)" if welded else "")
+          + (f" (locked {', '.join(lock)})" if lock else ""))
 
 
-@pytest.mark.slow
-def test_every_robot_was_covered():
-    """The parametrised sweep above left out no robot (runs last in this file)."""
-    missing = [n for n in sfc_pin.example_robot_names() if n not in _TABLE]
-    print("\n" + "\n".join(f"{n:34s} {_TABLE.get(n, 'not run')}"
-                           for n in sfc_pin.example_robot_names()))
-    assert not missing, missing
+def test_the_lists_of_exceptions_name_real_robots():
+    """Every robot the sweep expects to fail or to need locks is an example-robot-data
+    robot, and no robot is in two of those lists (a stale list fails here)."""
+    names = set(sfc_pin.example_robot_names())
+    lists = [set(UNTRACKABLE), MASSLESS, GRAVITY_BOUND]
+    for listed in lists:
+        assert listed <= names, listed - names
+    assert sum(len(x) for x in lists) == len(set().union(*lists))

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from sfc_pin.app.experiment import run_paper_experiment
+
 from .conftest import ARM_URDF, ROOT
 
 
@@ -74,7 +76,9 @@ def test_robots_lists_the_arm_and_example_robots():
 
 
 def test_reproduce_short_run(tmp_path):
-    """A 3 s `reproduce` writes the JSON summary with both controllers and the CTC gains."""
+    """A 3 s `reproduce` writes the JSON summary with both controllers and the CTC gains,
+    the same numbers as the library's experiment run in this process (the command runs the
+    documented experiment with its options), in both JSON files."""
     out = tmp_path / "paper"
     summary = tmp_path / "s.json"
     proc = run("reproduce", "--duration", "3", "--out", str(out), "--json", str(summary),
@@ -85,8 +89,13 @@ def test_reproduce_short_run(tmp_path):
     for key in ("rms_error_deg", "max_error_deg", "peak_torque", "torque_limit"):
         assert len(data["sfc"][key]) == 2 and len(data["ctc"][key]) == 2
     assert len(data["ctc"]["kp"]) == 2 and len(data["ctc"]["kv"]) == 2
-    assert data == json.loads((out / "summary.json").read_text())
-    assert "RMS error" in proc.stdout
+    library = run_paper_experiment(3.0).to_dict()
+    for d in (data, json.loads((out / "summary.json").read_text())):
+        assert d.pop("wall_time_s") > 0
+        assert d == {k: v for k, v in library.items() if k != "wall_time_s"}
+    elbow = f"{data['sfc']['rms_error_deg'][1]:.4f} deg"
+    assert any(line.startswith("sectorial fuzzy") and "elbow" in line and elbow in line
+               for line in proc.stdout.splitlines()), proc.stdout
 
 
 def test_track_writes_json_npz_plot(tmp_path):
@@ -129,7 +138,8 @@ def test_track_reports_saturated_joints():
     proc = run("track", "cicese_arm2", "--controller", "ctc", "--kp", "1e5", "--kv", "600",
                "--trajectory", "paper", "--duration", "0.5", "--no-friction")
     assert proc.returncode == 0, proc.stderr
-    assert re.search(r"torque limits reached by: shoulder \([\d.]+ % of samples\), elbow",
+    assert re.search(r"torque limits reached by: computed torque shoulder \([\d.]+ % of "
+                     r"samples\), computed torque elbow",
                      proc.stdout)
 
 
@@ -260,19 +270,25 @@ def test_reproduce_bad_duration(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
-def test_scripts_run_as_they_are(tmp_path):
-    """scripts/reproduce_paper.py and scripts/track.py run with short-run flags;
-    scripts/bench.py answers --help (its work is timed in test_bench)."""
-    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "reproduce_paper.py"),
-                           "--duration", "2.2", "--no-plots", "--quiet", "--out",
-                           str(tmp_path / "p")], capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    assert (tmp_path / "p" / "summary.json").is_file()
-    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "track.py"), "ur5",
-                           "--duration", "0.5", "--json", str(tmp_path / "t.json"),
-                           "--quiet"], capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    assert json.loads((tmp_path / "t.json").read_text())["robot"] == "ur5"
-    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench.py"), "--help"],
+def _script(name: str, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, str(ROOT / "scripts" / name), *args],
                           capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0 and "usage: sfc-pin bench" in proc.stdout
+
+
+def test_scripts_run_as_they_are():
+    """The example scripts run with their short-run flags and print what they promise: the
+    paper's comparison (SFC elbow error far below computed torque's, as in the paper) and
+    one line per joint of the tracked robot; --help shows the module docstring."""
+    proc = _script("reproduce_paper.py", "--duration", "3")
+    assert proc.returncode == 0, proc.stderr
+    rms = {line.split("  ")[0]: [float(x) for x in
+                                  line.split("RMS error [deg]:")[1].split("peak")[0].split(",")]
+           for line in proc.stdout.splitlines()}
+    assert rms["sectorial fuzzy"][1] * 10 < rms["computed torque"][1]
+    proc = _script("track.py", "ur5", "--duration", "0.6", "--payload", "0.2")
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.strip().splitlines()
+    assert len(lines) == 6 and all("RMS error" in line for line in lines)
+    for name in ("reproduce_paper.py", "track.py"):
+        proc = _script(name, "--help")
+        assert proc.returncode == 0 and "through the Python API" in proc.stdout

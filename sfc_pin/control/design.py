@@ -26,7 +26,15 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import JointPartition
 from sfc_pin.model.robot import Robot
-from sfc_pin.model.trajectory import Trajectory, position_range
+from sfc_pin.model.trajectory import (
+    Trajectory,
+    default_start,
+    default_trajectory,
+    position_range,
+)
+
+__all__ = ["DEFAULT_MARGIN", "DEFAULT_OMEGA", "DEFAULT_SCALES", "MIN_OUTPUT", "BankDesign",
+           "DefaultMotion", "default_motion", "design_bank", "low_gravity_posture"]
 
 #: Near-origin natural frequency of the default design [rad/s].
 DEFAULT_OMEGA = 30.0
@@ -93,14 +101,32 @@ class BankDesign:
     unmet_joints: tuple[str, ...]
     notes: tuple[str, ...]
 
+    def __post_init__(self) -> None:
+        n = self.bank.n
+        for name in ("output_bound", "predicted_peak"):
+            value = np.array(getattr(self, name), dtype=float)
+            if value.shape != (n,):
+                raise SettingsError(f"{name}: expected {n} values, got shape {value.shape}",
+                                    field=name, value=value.shape)
+            value.flags.writeable = False
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "unmet_joints", tuple(self.unmet_joints))
+        object.__setattr__(self, "notes", tuple(self.notes))
+        unknown = set(self.unmet_joints) - set(self.bank.names)
+        if unknown:
+            raise SettingsError(f"unmet_joints: {sorted(unknown)} are not joints of the bank",
+                                field="unmet_joints", value=self.unmet_joints)
+
 
 def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                 omega: float = DEFAULT_OMEGA, margin: float = DEFAULT_MARGIN) -> BankDesign:
     """Default partitions for ``robot`` tracking ``trajectory`` over ``duration`` [s]."""
     if not (np.isfinite(omega) and omega > 0):
-        raise SettingsError(f"omega: expected > 0 [rad/s], got {omega}")
+        raise SettingsError(f"omega: expected > 0 [rad/s], got {omega}", field="omega",
+                            value=omega)
     if not 0 < margin <= 1:
-        raise SettingsError(f"margin: expected 0 < margin <= 1, got {margin}")
+        raise SettingsError(f"margin: expected 0 < margin <= 1, got {margin}", field="margin",
+                            value=margin)
     n = robot.nv
     t = np.linspace(0.0, duration, BOUND_SAMPLES)
     desired = trajectory(t)
@@ -156,3 +182,61 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
              for j in range(n)]
     return BankDesign(bank=SectorialFuzzyBank(parts), output_bound=y2, predicted_peak=peak,
                       bound_met=bound_met, unmet_joints=unmet, notes=tuple(notes))
+
+
+#: Successive shrink factors tried for the default trajectory until the torque bound fits.
+DEFAULT_SCALES = (1.0, 0.5, 0.25, 0.125, 0.0625)
+#: Smallest output bound y2 a fitted default design may have [rad/s^2] or [m/s^2]: the
+#: authority left beyond the nominal motion, against sampling and model errors.
+MIN_OUTPUT = 10.0
+
+
+@dataclass(frozen=True)
+class DefaultMotion:
+    """The default trajectory of a robot and the default design that fits it.
+
+    Attributes:
+        trajectory: The default step-plus-sinusoid trajectory.
+        start: Its start, joint positions [rad] or [m] (read-only).
+        design: The default fuzzy design for it.
+        scale: The shrink factor of the trajectory (1 = full size).
+        notes: What was assumed or changed, one sentence each.
+    """
+
+    trajectory: Trajectory
+    start: np.ndarray
+    design: BankDesign
+    scale: float
+    notes: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        start = np.array(self.start, dtype=float)
+        if start.shape != (self.trajectory.nv,) or not np.all(np.isfinite(start)):
+            raise SettingsError(f"start: expected {self.trajectory.nv} finite positions, got "
+                                f"{start.tolist()}", field="start", value=start.tolist())
+        start.flags.writeable = False
+        object.__setattr__(self, "start", start)
+        object.__setattr__(self, "notes", tuple(self.notes))
+
+
+def default_motion(robot: Robot, duration: float) -> DefaultMotion:
+    """The largest default trajectory (scale from DEFAULT_SCALES) over ``duration`` [s] whose
+    default design meets the a-priori torque bound with y2 >= MIN_OUTPUT; when none does from
+    the robot's default start, the same from a low-gravity posture; else the smallest one."""
+    first = default_start(robot)
+    for start in (first, None):
+        if start is None:  # computed only when the robot's own start does not fit
+            start = low_gravity_posture(robot, first)
+        for scale in DEFAULT_SCALES:
+            traj = default_trajectory(robot, start, scale=scale)
+            design = design_bank(robot, traj, duration)
+            if design.bound_met and design.output_bound.min() >= MIN_OUTPUT:
+                break
+        else:
+            continue
+        break
+    notes = list(design.notes)
+    if scale < 1.0:
+        notes.insert(0, f"default trajectory scaled by {scale:g} to fit the torque limits")
+    return DefaultMotion(trajectory=traj, start=traj(0.0).q[0], design=design, scale=scale,
+                         notes=tuple(notes))

@@ -1,0 +1,9 @@
+"""The ``sfc-pin`` subcommands, one module each: ``add_parser(subparsers)`` declares it,
+``run(args) -> int`` runs it."""
+
+from sfc_pin.app.commands import bench, check, reproduce, robots, track
+
+__all__ = ["COMMANDS", "bench", "check", "reproduce", "robots", "track"]
+
+#: The subcommand modules, in the order ``sfc-pin --help`` lists them.
+COMMANDS = (check, reproduce, track, bench, robots)

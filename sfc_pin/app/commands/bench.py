@@ -1,0 +1,36 @@
+"""``sfc-pin bench``: the benchmarks, as ratios to baselines timed in the same run."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub: Any) -> None:
+    """Declare ``bench`` on the subparsers ``sub``."""
+    bench = sub.add_parser(
+        "bench", help="measure the controller step and the simulator",
+        description="Time the fuzzy evaluation against simpful, the controller step against "
+                    "a bare RNEA, the reference simulation against a bare loop of the same "
+                    "Pinocchio calls, and the step on chains of 2 to 64 joints; all as ratios "
+                    "to baselines measured in the same run.",
+        epilog="examples:\n  sfc-pin bench --json bench.json\n  sfc-pin bench --quick",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    bench.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    bench.add_argument("--quick", action="store_true",
+                       help="fewer repeats and a 2 s simulation (a few seconds)")
+    bench.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the benchmarks, print the table, write the JSON."""
+    from sfc_pin import outputs
+    from sfc_pin.app.bench import format_table, run_benchmarks
+
+    results = run_benchmarks(quick=args.quick)
+    print(format_table(results))
+    if args.json:
+        outputs.write_json(args.json, results)
+    return 0

@@ -1,0 +1,46 @@
+"""``sfc-pin check``: the sectorial properties of a fuzzy bank."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+__all__ = ["add_parser", "run"]
+
+EPILOG = """examples:
+  sfc-pin check                       the paper's bank (Sec. 6 partitions, Table 1)
+  sfc-pin check my_bank.toml --json report.json
+"""
+
+
+def add_parser(sub: Any) -> None:
+    """Declare ``check`` on the subparsers ``sub``."""
+    check = sub.add_parser(
+        "check", help="check the sectorial properties of a fuzzy bank",
+        description="Decide exactly, over the whole plane, whether each joint's fuzzy "
+                    "controller has Properties 1-4 of the paper, where each fails, and "
+                    "whether the conditions its stability proof uses hold.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    check.add_argument("config", nargs="?", help="TOML file of partitions (default: the "
+                       "paper's bank)")
+    check.add_argument("--json", metavar="PATH", help="write the report as JSON")
+    check.add_argument("--si", action="store_true", help="print rad-based units, not degrees")
+    check.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Check the bank and print (and write) the report."""
+    from sfc_pin import outputs
+    from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+    from sfc_pin.fuzzy.config import load_bank_toml, toml_joint_names
+    from sfc_pin.fuzzy.sectorial import check_bank
+
+    if args.config is None:
+        bank = SectorialFuzzyBank.paper()
+    else:
+        bank = load_bank_toml(args.config, toml_joint_names(args.config))
+    report = check_bank(bank)
+    if args.json:
+        outputs.write_json(args.json, report.to_dict())
+    print(report.format(degrees=not args.si))
+    return 0
