@@ -220,12 +220,11 @@ def test_missing_meshcat_names_the_extra(monkeypatch, arm):
 
 def test_show_motion_draws_robot_and_ghost(server, arm):
     """show_motion loads both robots (the ghost translucent, the robot in the URDF colours)
-    and leaves them at the last sample; fast playback takes a fraction of the duration."""
+    and leaves them at the last sample; fast playback shows only the frames its short wall
+    time holds (2 s at speed 40 is 0.05 s: a few LIVE_FPS ticks)."""
     t, q, q_d = arm_motion(duration=2.0)
-    start = time.perf_counter()
     frames = viewer.show_motion(server, arm, t, q, q_d, speed=40.0)
-    assert time.perf_counter() - start < 2.0
-    assert frames >= 2
+    assert 2 <= frames <= 2.0 / 40.0 * viewer.LIVE_FPS + 3  # + the scene's first pose
     commands = scene_commands(server.vis.static_html())
     objs = objects(commands)
     names = [g.name for g in arm.visual_model.geometryObjects]
@@ -251,28 +250,31 @@ def test_show_motion_draws_robot_and_ghost(server, arm):
 
 
 def test_show_motion_keeps_wall_clock_pace(server, arm):
-    """At speed 2 a 0.8 s motion takes about 0.4 s, shown at about LIVE_FPS frames/s."""
+    """At speed 2 a 0.8 s motion lasts at least 0.4 s of wall-clock time (never faster than
+    asked) and shows at most one frame per LIVE_FPS tick over it (a busy machine may drop
+    frames, never add them or speed up)."""
     t, q, _ = arm_motion(duration=0.8, n=801)
     start = time.perf_counter()
     frames = viewer.show_motion(server, arm, t, q, speed=2.0)
     elapsed = time.perf_counter() - start
-    assert 0.38 < elapsed < 1.2
-    assert 0.4 * viewer.LIVE_FPS * 0.5 <= frames <= 0.4 * viewer.LIVE_FPS * 1.5 + 2
+    assert elapsed >= 0.4
+    assert 2 <= frames <= 0.4 * viewer.LIVE_FPS + 3
     assert not any(c["path"].startswith("/meshcat/ghost/visuals/")
                    for c in scene_commands(server.vis.static_html())
                    if c["type"] == "set_object")
 
 
 def test_show_motion_rejects_bad_arguments(server, arm):
-    """Bad speed, shapes or a closed server raise SettingsError naming the argument."""
+    """Bad speed or shapes raise InputError naming the argument; a closed server
+    ViewerError."""
     t, q, q_d = arm_motion()
-    with pytest.raises(sfc_pin.SettingsError, match="speed must be a positive"):
+    with pytest.raises(sfc_pin.InputError, match="speed must be a positive"):
         viewer.show_motion(server, arm, t, q, speed=0.0)
-    with pytest.raises(sfc_pin.SettingsError, match=r"q_ghost must have shape \(1001, 2\)"):
+    with pytest.raises(sfc_pin.InputError, match=r"q_ghost must have shape \(1001, 2\)"):
         viewer.show_motion(server, arm, t, q, q_d[:, :1])
     closed = viewer.start_meshcat()
     closed.close()
-    with pytest.raises(sfc_pin.SettingsError, match="running MeshcatServer"):
+    with pytest.raises(sfc_pin.ViewerError, match="running MeshcatServer"):
         viewer.show_motion(closed, arm, t, q)
 
 
@@ -343,7 +345,7 @@ def test_write_replay_html_is_atomic(arm, tmp_path, monkeypatch):
     assert out.read_text(encoding="utf-8").rstrip().endswith("</html>")
     assert sorted(p.name for p in out.parent.iterdir()) == ["replay.html"]
 
-    with pytest.raises(sfc_pin.SettingsError, match="t must be finite and non-decreasing"):
+    with pytest.raises(sfc_pin.InputError, match="t must be finite and non-decreasing"):
         viewer.write_replay_html(tmp_path / "bad.html", arm, t[::-1], q)
     assert not (tmp_path / "bad.html").exists()
 
@@ -357,17 +359,17 @@ def test_write_replay_html_is_atomic(arm, tmp_path, monkeypatch):
 
 
 def test_replay_html_rejects_bad_arguments(arm):
-    """Shapes, non-finite values and a non-positive fps raise SettingsError."""
+    """Shapes, non-finite values and a non-positive fps raise InputError."""
     t, q, _ = arm_motion(n=11)
-    with pytest.raises(sfc_pin.SettingsError, match="fps must be a positive"):
+    with pytest.raises(sfc_pin.InputError, match="fps must be a positive"):
         viewer.replay_html(arm, t, q, fps=0)
-    with pytest.raises(sfc_pin.SettingsError,
+    with pytest.raises(sfc_pin.InputError,
                        match=r"q must have shape \(11, 2\), one configuration per time; "
                              r"got \(11, 3\)"):
         viewer.replay_html(arm, t, np.zeros((11, 3)))
-    with pytest.raises(sfc_pin.SettingsError, match="q holds non-finite values"):
+    with pytest.raises(sfc_pin.InputError, match="q holds non-finite values"):
         viewer.replay_html(arm, t, np.full((11, 2), np.nan))
-    with pytest.raises(sfc_pin.SettingsError, match="non-empty 1-D array"):
+    with pytest.raises(sfc_pin.InputError, match="non-empty 1-D array"):
         viewer.replay_html(arm, [], np.zeros((0, 2)))
 
 

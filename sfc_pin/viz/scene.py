@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from sfc_pin.errors import SettingsError
+from sfc_pin.errors import ViewerError
 from sfc_pin.model.robot import Robot
 from sfc_pin.viz.meshcat_server import meshcat_modules
 
@@ -95,7 +95,7 @@ class Scene:
 
     def __init__(self, vis: Any, robot: Robot, ghost: bool) -> None:
         if robot.visual_model is None or robot.visual_model.ngeoms == 0:
-            raise SettingsError(f"robot {robot.name!r} has no visual geometry to show")
+            raise ViewerError(f"robot {robot.name!r} has no visual geometry to show")
         mods = meshcat_modules()
         self.vis = vis
         self.model = robot.model

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from sfc_pin.errors import SettingsError
+from sfc_pin.errors import InputError, ViewerError
 from sfc_pin.model.robot import Robot
 from sfc_pin.viz.meshcat_server import STOP_TIMEOUT, MeshcatServer, meshcat_modules, start_meshcat
 from sfc_pin.viz.scene import (
@@ -65,18 +65,18 @@ def _motion(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
     """Checked copies of the times [s] and configurations (T, nq)."""
     ta = np.array(t, dtype=float)
     if ta.ndim != 1 or ta.size == 0:
-        raise SettingsError(f"t must be a non-empty 1-D array of times [s]; got shape "
-                            f"{ta.shape}")
+        raise InputError(f"t must be a non-empty 1-D array of times [s]; got shape "
+                         f"{ta.shape}", argument="t")
     if not np.all(np.isfinite(ta)) or np.any(np.diff(ta) < 0.0):
-        raise SettingsError("t must be finite and non-decreasing")
+        raise InputError("t must be finite and non-decreasing", argument="t")
 
     def configurations(name: str, value: npt.ArrayLike) -> np.ndarray:
         arr = np.array(value, dtype=float)
         if arr.shape != (ta.size, robot.nq):
-            raise SettingsError(f"{name} must have shape ({ta.size}, {robot.nq}), one "
-                                f"configuration per time; got {arr.shape}")
+            raise InputError(f"{name} must have shape ({ta.size}, {robot.nq}), one "
+                             f"configuration per time; got {arr.shape}", argument=name)
         if not np.all(np.isfinite(arr)):
-            raise SettingsError(f"{name} holds non-finite values")
+            raise InputError(f"{name} holds non-finite values", argument=name)
         return arr
 
     qa = configurations("q", q)
@@ -116,9 +116,10 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
         The number of frames shown (about ``LIVE_FPS`` per second of wall-clock time).
     """
     if not isinstance(server, MeshcatServer) or server.closed:
-        raise SettingsError(f"server must be a running MeshcatServer; got {server!r}")
+        raise ViewerError(f"server must be a running MeshcatServer; got {server!r}")
     if not (np.isfinite(speed) and speed > 0.0):
-        raise SettingsError(f"speed must be a positive number; got {speed!r}")
+        raise InputError(f"speed must be a positive number; got {speed!r}",
+                         argument="speed", value=speed)
     ta, qa, qg = _motion(robot, t, q, q_ghost)
     scene = prepare_scene(server.vis, robot, ta, qa, qg)
     period = 1.0 / LIVE_FPS
@@ -155,7 +156,8 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
         starts playing once its scene is loaded.
     """
     if not (np.isfinite(fps) and fps > 0.0):
-        raise SettingsError(f"fps must be a positive number [1/s]; got {fps!r}")
+        raise InputError(f"fps must be a positive number [1/s]; got {fps!r}", argument="fps",
+                         value=fps)
     ta, qa, qg = _motion(robot, t, q, q_ghost)
     mods = meshcat_modules()
     with start_meshcat() as server:
