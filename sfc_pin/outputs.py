@@ -67,6 +67,11 @@ def check_target(path: PathLike, *, field: str = "output", make_parents: bool = 
         mode = os.stat(real).st_mode
     except FileNotFoundError:
         mode = None
+    except NotADirectoryError as exc:
+        blocker = next((p for p in reversed(real.parents) if p.exists() and not p.is_dir()),
+                       real.parent)
+        raise OutputError(f"{field}: cannot write {text}: {blocker} is not a folder",
+                          field=field, value=text) from exc
     except OSError as exc:
         raise OutputError(f"{field}: cannot write {text}: {exc.strerror or exc}",
                           field=field, value=text) from exc
@@ -100,8 +105,8 @@ def _probe(folder: Path, text: str, field: str) -> None:
     try:
         fd, tmp = tempfile.mkstemp(prefix=".sfc-pin-probe.", dir=folder)
     except OSError as exc:
-        raise OutputError(f"{field}: cannot write {text}: {exc.strerror or exc}",
-                          field=field, value=text) from exc
+        raise OutputError(f"{field}: cannot write {text}: no file can be created in {folder} "
+                          f"({exc.strerror or exc})", field=field, value=text) from exc
     os.close(fd)
     os.unlink(tmp)
 

@@ -5,12 +5,15 @@ from __future__ import annotations
 import json
 import os
 import re
+import signal
+import stat
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from sfc_pin.app.commands.reproduce import PAPER_FIGURES
 from sfc_pin.app.experiment import run_paper_experiment
 
 from .conftest import ARM_URDF, ROOT
@@ -249,10 +252,11 @@ def test_track_bad_input(tmp_path, args, pattern):
     if "--duration" not in argv:
         argv += ["--duration", "1"]
     out = tmp_path / "out"
+    out.mkdir()
     proc = run("track", *argv, "--quiet", "--json", str(out / "r.json"),
                "--npz", str(out / "r.npz"), "--html", str(out / "r.html"))
     assert_bad_input(proc, pattern)
-    assert not out.exists() or not any(out.iterdir())
+    assert not any(out.iterdir())
 
 
 def test_check_bad_toml(tmp_path):
@@ -292,3 +296,183 @@ def test_scripts_run_as_they_are():
     for name in ("reproduce_paper.py", "track.py"):
         proc = _script(name, "--help")
         assert proc.returncode == 0 and "through the Python API" in proc.stdout
+
+
+# --- outputs, signals, pipes ------------------------------------------------------------
+
+def _no_temp_files(folder: Path) -> None:
+    leftovers = [p for p in folder.rglob(".*")]
+    assert leftovers == [], leftovers
+
+
+BAD_OUTPUTS = [
+    (["track", "cicese_arm2", "--json", "{dir}"], r"--json: .* is a folder"),
+    (["track", "cicese_arm2", "--json", "{file}/x.json"], r"--json: .* is not a folder"),
+    (["track", "cicese_arm2", "--json", "{missing}/x.json"], r"--json: .* does not exist"),
+    (["track", "cicese_arm2", "--json", "/proc/sfc-pin-x.json"],
+     r"--json: .* no file can be created in /proc"),
+    (["track", "cicese_arm2", "--json", ""], r"--json: empty path"),
+    (["track", "cicese_arm2", "--json", "{tmp}/a.json", "--plot", "{dir}"],
+     r"--plot: .* is a folder"),
+    (["track", "cicese_arm2", "--html", "{dir}"], r"--html: .* is a folder"),
+    (["track", "cicese_arm2", "--npz", "{file}/r.npz"], r"--npz: .* is not a folder"),
+    (["reproduce", "--out", "{file}", "--no-plots"], r"--out: .* is not a folder"),
+    (["reproduce", "--json", ""], r"--json: empty path"),
+    (["check", "--json", "{dir}"], r"--json: .* is a folder"),
+    (["check", "--json", ""], r"--json: empty path"),
+    (["bench", "--quick", "--json", "{dir}"], r"--json: .* is a folder"),
+]
+
+
+@pytest.mark.parametrize("args,pattern", BAD_OUTPUTS)
+def test_bad_output_refused_before_the_run(tmp_path, args, pattern):
+    """Every bad output path is a one-line error with exit 2, found before the run (no
+    table printed, nothing else written, no temporary file left)."""
+    (tmp_path / "dir").mkdir()
+    (tmp_path / "file").write_text("keep")
+    names = {"dir": tmp_path / "dir", "file": tmp_path / "file",
+             "missing": tmp_path / "missing", "tmp": tmp_path}
+    argv = [a.format(**names) for a in args]
+    if args[0] in ("track", "reproduce"):
+        argv += ["--duration", "0.5"]
+    before = sorted(str(p) for p in tmp_path.rglob("*"))
+    proc = run(*argv, cwd=tmp_path)
+    assert_bad_input(proc, pattern)
+    assert proc.stdout == ""
+    assert sorted(str(p) for p in tmp_path.rglob("*")) == before
+    assert (tmp_path / "file").read_text() == "keep"
+
+
+def test_outputs_through_a_device_and_a_symlink(tmp_path):
+    """A character device (made here, numbers of /dev/null) stays a device; a symlink is
+    followed: the file it names gets the JSON, the link stays a link."""
+    dev = tmp_path / "null"
+    os.mknod(dev, stat.S_IFCHR | 0o666, os.stat("/dev/null").st_rdev)
+    real = tmp_path / "real.json"
+    real.write_text("stale")
+    link = tmp_path / "link.json"
+    link.symlink_to(real)
+    proc = run("track", "cicese_arm2", "--duration", "0.5", "--quiet", "--json", str(dev),
+               "--npz", str(link))
+    assert proc.returncode == 0, proc.stderr
+    assert stat.S_ISCHR(os.stat(dev).st_mode)
+    assert link.is_symlink() and os.readlink(link) == str(real)
+    import numpy as np
+
+    with np.load(real) as data:
+        assert list(data["joint_names"]) == ["shoulder", "elbow"]
+    _no_temp_files(tmp_path)
+
+
+def _signal_when(args: list[str], cwd: Path, stream: str, marker: str,
+                 sig: int) -> subprocess.CompletedProcess[str]:
+    """Run the command, send ``sig`` once ``marker`` appears on ``stream``; its result."""
+    proc = subprocess.Popen([sys.executable, "-m", "sfc_pin", *args], cwd=cwd,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    pipe = proc.stdout if stream == "stdout" else proc.stderr
+    seen = ""
+    try:
+        while marker not in seen:
+            chunk = pipe.read(1)
+            if not chunk:
+                break
+            seen += chunk
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=600)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    text = (seen + out, err) if stream == "stdout" else (out, seen + err)
+    return subprocess.CompletedProcess(args, proc.returncode, *text)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
+def test_signal_during_the_run_writes_nothing(tmp_path, sig):
+    """SIGTERM, Ctrl-C or SIGHUP while simulating: exit 128 + N, no file of the set, no
+    temporary file."""
+    proc = _signal_when(["track", "cicese_arm2", "--duration", "600", "--json", "a.json",
+                         "--plot", "a.png", "--npz", "a.npz"], tmp_path, "stderr",
+                        "simulating", sig)
+    assert proc.returncode == 128 + sig, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert sorted(os.listdir(tmp_path)) == []
+
+
+def test_sigterm_while_writing_figures_leaves_all_or_nothing(tmp_path):
+    """SIGTERM once the comparison is printed (figures being written): either the whole
+    set of 8 figures and 2 summaries is there, or none of it, and no temporary file."""
+    proc = _signal_when(["reproduce", "--duration", "2", "--out", "paper", "--json",
+                         "s.json"], tmp_path, "stdout", "wall time", signal.SIGTERM)
+    assert proc.returncode in (0, 128 + signal.SIGTERM), proc.stderr
+    assert "Traceback" not in proc.stderr
+    names = sorted(p.name for p in tmp_path.rglob("*") if p.is_file())
+    full = sorted([*PAPER_FIGURES, "summary.json", "s.json"])
+    assert names in ([], full), names
+    assert (names == full) == (proc.returncode == 0)
+    _no_temp_files(tmp_path)
+
+
+def test_closed_output_pipe_is_quiet():
+    """`sfc-pin robots` into a pipe nobody reads: exit 141 (as SIGPIPE), nothing on stderr."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # no reader: the first write fails with EPIPE
+    try:
+        proc = subprocess.run([sys.executable, "-m", "sfc_pin", "robots"], stdout=write_end,
+                              stderr=subprocess.PIPE, text=True, timeout=600)
+    finally:
+        os.close(write_end)
+    assert proc.returncode == 141
+    assert proc.stderr == ""
+
+
+def test_kp_kv_refused_with_the_sfc():
+    """--kp / --kv with the sectorial fuzzy controller are refused, not ignored."""
+    for option in ("--kp", "--kv"):
+        proc = run("track", "cicese_arm2", "--duration", "0.5", option, "10")
+        assert_bad_input(proc, r"kp, kv: the sectorial fuzzy controller has no gains")
+
+
+def test_unstable_bank_refused_unless_allowed(tmp_path):
+    """A --sfc bank failing the stability conditions (Table 1 with mirrored columns) is
+    refused; with --allow-unstable it runs with one warning line."""
+    from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+    from sfc_pin.fuzzy.config import bank_to_toml
+    from sfc_pin.fuzzy.rules import JointPartition
+
+    paper = SectorialFuzzyBank.paper()
+    mirrored = SectorialFuzzyBank([
+        JointPartition(p.error, p.error_rate, p.output,
+                       tuple(tuple(row[::-1]) for row in p.rules), p.name)
+        for p in paper.partitions])
+    bank = tmp_path / "mirrored.toml"
+    bank.write_text(bank_to_toml(mirrored))
+    args = ("track", "cicese_arm2", "--sfc", str(bank), "--duration", "0.5", "--quiet")
+    assert_bad_input(run(*args, "--json", str(tmp_path / "x.json")),
+                     r"fails the conditions of the stability proof for joint\(s\) "
+                     r"shoulder, elbow.*--allow-unstable")
+    assert not (tmp_path / "x.json").exists()
+    proc = run(*args, "--allow-unstable")
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("warning: the bank in"), proc.stderr
+
+
+def test_huge_runs_refused_with_the_memory_they_need():
+    """--duration 1e9, 1e5 and --dt 1e-12: one-line errors saying how much memory the run
+    would need, before allocating it."""
+    for duration, dt, need in (("1e9", "1e-3", "TiB"), ("1e5", "1e-3", "GiB"),
+                               ("10", "1e-12", "PiB")):
+        proc = run("track", "cicese_arm2", "--duration", duration, "--dt", dt, "--quiet")
+        assert_bad_input(proc, rf"would need about [0-9.]+ {need}")
+
+
+def test_urdf_warnings_are_one_line(tmp_path):
+    """A URDF warning (effort="0") is one `warning:` line on stderr, naming the joint."""
+    path = tmp_path / "arm.urdf"
+    path.write_text(ARM_URDF.read_text().replace('effort="150"', 'effort="0"'))
+    proc = run("track", str(path), "--duration", "0.5", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.strip().splitlines() == [
+        "warning: arm.urdf: joint(s) shoulder have no effort limit (effort=\"0\" or no "
+        "<limit>): their torques are never clipped"]

@@ -1,19 +1,91 @@
 """The ``sfc-pin`` command line.
 
 Every subcommand prints a one-line ``error: ...`` and exits with status 2 on bad input, and
-writes its output files only when it succeeds. Each subcommand lives in its own module of
-:mod:`sfc_pin.app.commands`; this module assembles the parser and runs the chosen one.
+writes its output files only when it succeeds: all of them, checked before the run and moved
+into place together at its end (:class:`sfc_pin.outputs.OutputSet`). Each subcommand lives in
+its own module of :mod:`sfc_pin.app.commands`; this module assembles the parser and runs the
+chosen one.
+
+While a command runs, SIGTERM and SIGHUP are handled like Ctrl-C (:class:`Terminated`, a
+KeyboardInterrupt): staged files are removed, a meshcat server is stopped, and the exit
+status is 128 + the signal number (130 for Ctrl-C). Output into a closed pipe
+(``sfc-pin robots | head -3``) ends the command quietly with status 141, as SIGPIPE would.
+Warnings are printed as one ``warning: ...`` line each.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import signal
 import sys
-from collections.abc import Sequence
+import types
+import warnings
+from collections.abc import Iterator, Sequence
+from typing import Any, TextIO
 
 from sfc_pin.errors import SfcPinError
 
-__all__ = ["build_parser", "main", "version_text"]
+__all__ = ["EXIT_BAD_INPUT", "EXIT_BROKEN_PIPE", "Terminated", "build_parser", "main",
+           "version_text"]
+
+#: Exit status of a command refused for bad input (argparse's own).
+EXIT_BAD_INPUT = 2
+#: Exit status when standard output was closed by its reader: 128 + SIGPIPE.
+EXIT_BROKEN_PIPE = 128 + 13
+#: Signals handled like Ctrl-C while a command runs.
+_STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP received: unwinds like Ctrl-C; ``signum`` says which."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _raise_terminated(signum: int, frame: types.FrameType | None) -> None:
+    raise Terminated(signum)
+
+
+@contextlib.contextmanager
+def _stop_signals_raise() -> Iterator[None]:
+    """SIGTERM and SIGHUP raise :class:`Terminated` inside the block (main thread only, and
+    only where they still have their default action); the old handlers come back after."""
+    import threading
+
+    saved: dict[int, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in _STOP_SIGNALS:
+            if signal.getsignal(sig) is signal.SIG_DFL:
+                saved[sig] = signal.signal(sig, _raise_terminated)
+    try:
+        yield
+    finally:
+        for sig, old in saved.items():
+            signal.signal(sig, old)
+
+
+def _one_line(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+              file: TextIO | None = None, line: str | None = None) -> None:
+    """``warnings.showwarning`` for the command line: ``warning: <message>``."""
+    print(f"warning: {_flat(str(message))}", file=sys.stderr if file is None else file)
+
+
+def _flat(text: str) -> str:
+    """``text`` on one line."""
+    return "; ".join(part.strip() for part in text.strip().splitlines() if part.strip())
+
+
+def _silence_stdout() -> None:
+    """Point standard output at /dev/null, so that the final flush of a closed pipe does
+    not fail again at exit."""
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
 
 
 def version_text() -> str:
@@ -41,17 +113,29 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``sfc-pin``; returns the exit status (0 success, 2 bad input)."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Run ``sfc-pin``; returns the exit status (0 success, 2 bad input, 128 + N for
+    signal N, 141 for a closed output pipe)."""
     try:
-        return int(args.func(args))
-    except SfcPinError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        with _stop_signals_raise(), warnings.catch_warnings():
+            warnings.showwarning = _one_line
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            status = int(args.func(args))
+            sys.stdout.flush()
+            return status
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+    except (SfcPinError, OSError, MemoryError) as exc:
+        # OSError: a file the command reads or writes; MemoryError: more than the machine has
+        print(f"error: {_flat(str(exc)) or type(exc).__name__}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Terminated as exc:
+        print(f"terminated ({signal.Signals(exc.signum).name})", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
-        return 130
+        return 128 + signal.SIGINT
 
 
 if __name__ == "__main__":

@@ -136,7 +136,7 @@ def load_robot(source: str | os.PathLike[str], *,
     else:
         path, package_dirs, floating_root, srdf = _example_robot(text)
         name = text
-    xml, mimics = _prepared_urdf(path, package_dirs)
+    xml, mimics = _prepared_urdf(path, package_dirs, warn_inertia=name is None)
     with _captured_stderr() as messages:
         try:
             model = pin.buildModelFromXML(xml)
@@ -261,9 +261,12 @@ def _captured_stderr() -> Iterator[list[str]]:
         os.close(saved)
 
 
-def _prepared_urdf(path: Path, package_dirs: list[str]) -> tuple[str, dict[str, str]]:
+def _prepared_urdf(path: Path, package_dirs: list[str], warn_inertia: bool = True
+                   ) -> tuple[str, dict[str, str]]:
     """The URDF text, checked, with mesh paths made absolute and missing meshes removed;
-    and its mimic joints, each with the joint it follows."""
+    and its mimic joints, each with the joint it follows. ``warn_inertia``: warn about
+    inertias that break the triangle inequality (not for example-robot-data robots, which
+    ship some and which their user cannot edit)."""
     try:
         size = path.stat().st_size
     except OSError as exc:
@@ -281,7 +284,7 @@ def _prepared_urdf(path: Path, package_dirs: list[str]) -> tuple[str, dict[str, 
     if root.tag != "robot":
         raise UrdfError(f"{path}: the root element is <{root.tag}>, expected <robot>")
     _check_depth(path, root)
-    mimics = _check_values(path, root)
+    mimics = _check_values(path, root, warn_inertia)
     _check_structure(path, root)
     for link in root.iter("link"):
         for tag in ("visual", "collision"):
@@ -329,7 +332,8 @@ def _numbers(path: Path, where: str, element: ET.Element, attribute: str, count:
     return values
 
 
-def _check_values(path: Path, root: ET.Element) -> dict[str, str]:
+def _check_values(path: Path, root: ET.Element, warn_inertia: bool = True
+                  ) -> dict[str, str]:
     """Check the numbers of every link and joint: finite, physical inertias, ordered
     limits; warn about joints without an effort limit. Returns the mimic joints, each with
     the joint it follows."""
@@ -407,7 +411,7 @@ def _check_values(path: Path, root: ET.Element) -> dict[str, str]:
         warnings.warn(f"{path.name}: joint(s) {', '.join(unlimited)} have no effort limit "
                       "(effort=\"0\" or no <limit>): their torques are never clipped",
                       NoEffortLimitWarning, stacklevel=5)
-    if odd:
+    if odd and warn_inertia:
         warnings.warn(f"{path.name}: link(s) {', '.join(odd)} have an inertia no body can "
                       "have (a principal moment above the sum of the other two, or slightly "
                       "negative); loaded as given", NonPhysicalInertiaWarning, stacklevel=5)

@@ -29,8 +29,12 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin import outputs
     from sfc_pin.app.bench import format_table, run_benchmarks
 
+    out = outputs.OutputSet()
+    if args.json is not None:
+        out.add(args.json, field="--json")
     results = run_benchmarks(quick=args.quick)
     print(format_table(results))
-    if args.json:
-        outputs.write_json(args.json, results)
+    with out:
+        if args.json is not None:
+            out.write_json(args.json, results)
     return 0

@@ -35,12 +35,16 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin.fuzzy.config import load_bank_toml, toml_joint_names
     from sfc_pin.fuzzy.sectorial import check_bank
 
+    out = outputs.OutputSet()
+    if args.json is not None:
+        out.add(args.json, field="--json")
     if args.config is None:
         bank = SectorialFuzzyBank.paper()
     else:
         bank = load_bank_toml(args.config, toml_joint_names(args.config))
     report = check_bank(bank)
-    if args.json:
-        outputs.write_json(args.json, report.to_dict())
+    with out:
+        if args.json is not None:
+            out.write_json(args.json, report.to_dict())
     print(report.format(degrees=not args.si))
     return 0

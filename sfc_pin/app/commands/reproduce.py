@@ -54,6 +54,14 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin.simulation.simulator import SimulationSettings
 
     SimulationSettings(duration=args.duration, dt=args.dt)  # validate before any work
+    out_dir = Path(args.out)
+    files = outputs.OutputSet()
+    figures = {} if args.no_plots else {name: files.add(out_dir / name, field="--out",
+                                                       make_parents=True)
+                                        for name in PAPER_FIGURES}
+    summary_path = files.add(out_dir / "summary.json", field="--out", make_parents=True)
+    if args.json is not None:
+        files.add(args.json, field="--json")
     if not args.no_plots:
         from sfc_pin.viz.plots import pyplot
 
@@ -65,30 +73,27 @@ def run(args: argparse.Namespace) -> int:
                       zip(outcome.sfc.joint_names, outcome.kp, outcome.kv, strict=True))
     print(f"computed-torque gains (largest inside the limits): {gains}")
     print(f"wall time {outcome.wall_time:.2f} s, {outcome.search_runs} gain-search runs")
-    out = Path(args.out)
-    written = []
-    if not args.no_plots:
-        from sfc_pin.fuzzy.lyapunov import LyapunovFunction
-        from sfc_pin.viz.plots import plot_errors, plot_phase, plot_torque
+    with files:
+        if figures:
+            from sfc_pin.fuzzy.lyapunov import LyapunovFunction
+            from sfc_pin.viz.plots import plot_errors, plot_phase, plot_torque
 
-        lyap = LyapunovFunction(outcome.bank)
-        runs = {"sfc": outcome.sfc, "ctc": outcome.ctc}
-        for name, (which, what, joint) in PAPER_FIGURES.items():
-            res = runs[which]
-            path = out / name
-            if what == "errors":
-                plot_errors(res, path)
-            elif what == "torque":
-                assert joint is not None
-                plot_torque(res, joint, path)
-            else:
-                plot_phase(res, lyap, path)
-            written.append(path)
-    outputs.write_json(out / "summary.json", summary)
-    written.append(out / "summary.json")
-    if args.json:
-        outputs.write_json(args.json, summary)
-        written.append(Path(args.json))
+            lyap = LyapunovFunction(outcome.bank)
+            runs = {"sfc": outcome.sfc, "ctc": outcome.ctc}
+            for name, (which, what, joint) in PAPER_FIGURES.items():
+                res, path = runs[which], files.path(figures[name])
+                if what == "errors":
+                    plot_errors(res, path)
+                elif what == "torque":
+                    assert joint is not None
+                    plot_torque(res, joint, path)
+                else:
+                    plot_phase(res, lyap, path)
+        files.write_json(summary_path, summary)
+        if args.json is not None:
+            files.write_json(args.json, summary)
+    written = [*figures.values(), summary_path] + ([] if args.json is None else
+                                                   [Path(args.json)])
     if not args.quiet:
         print("wrote " + ", ".join(str(p) for p in written))
     return 0

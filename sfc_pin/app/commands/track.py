@@ -9,7 +9,7 @@ from sfc_pin.app.arguments import add_timing, positive, wait_for_enter
 from sfc_pin.control.registry import controller_names
 from sfc_pin.simulation.plants import plant_names
 
-__all__ = ["CONTROLLER_LABELS", "add_parser", "run"]
+__all__ = ["CONTROLLER_LABELS", "OUTPUT_OPTIONS", "add_parser", "run"]
 
 EPILOG = """examples:
   sfc-pin track panda --html /tmp/panda.html         replay page of the Panda (fingers locked)
@@ -22,6 +22,9 @@ EPILOG = """examples:
 The Panda's finger joints are locked unless --lock is given. ROBOT is a URDF path,
 cicese_arm2, or an example-robot-data name (sfc-pin robots lists them).
 """
+
+#: The options that name output files, all written together at the end of a run.
+OUTPUT_OPTIONS = ("json", "npz", "plot", "html")
 
 #: How each controller name is shown in tables and results.
 CONTROLLER_LABELS = {"sfc": "sectorial fuzzy", "ctc": "computed torque"}
@@ -50,6 +53,9 @@ def add_parser(sub: Any) -> None:
     tr.add_argument("--sfc", metavar="CONFIG.toml|paper",
                     help="fuzzy partitions from a TOML file (joints left out take the default "
                          "design), or 'paper' for the paper's bank")
+    tr.add_argument("--allow-unstable", action="store_true",
+                    help="run a --sfc bank that fails the conditions of the stability proof "
+                         "(sfc-pin check shows where); it is refused otherwise")
     tr.add_argument("--kp", type=positive, help="computed-torque kp [1/s^2]")
     tr.add_argument("--kv", type=positive, help="computed-torque kv [1/s]")
     tr.add_argument("--plant", choices=plant_names(), default="native",
@@ -82,6 +88,10 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin.simulation.plants import make_plant
     from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
+    out = outputs.OutputSet()
+    for option in OUTPUT_OPTIONS:
+        if getattr(args, option) is not None:
+            out.add(getattr(args, option), field=f"--{option}")
     viewer: Any = None
     if args.meshcat or args.html:
         from sfc_pin.viz import viewer  # fail early when meshcat is missing
@@ -94,6 +104,8 @@ def run(args: argparse.Namespace) -> int:
     robot.check_inertia()
     motion = motion_from_spec(robot, args.trajectory, args.duration)
     bank, notes = bank_from_spec(robot, args.sfc, motion, args.duration)
+    if args.controller == "sfc" and args.sfc not in (None, "paper"):
+        _check_stability(bank, args.sfc, args.allow_unstable)
     controller = make_controller(args.controller, robot, bank, kp=args.kp, kv=args.kv)
     plant = make_plant(args.plant, robot, None if args.no_friction else Friction.of(robot))
     if not args.quiet:
@@ -104,18 +116,20 @@ def run(args: argparse.Namespace) -> int:
                       progress=not args.quiet)
     if not args.quiet:
         print(metrics_table([result]))
-    if args.json:
-        outputs.write_json(args.json, run_summary(result))
-    if args.npz:
-        result.save_npz(args.npz)
-    if args.plot:
-        from sfc_pin.viz.plots import plot_tracking
+    with out:
+        if args.json is not None:
+            out.write_json(args.json, run_summary(result))
+        if args.npz is not None:
+            result.save_npz(out.path(args.npz))
+        if args.plot is not None:
+            from sfc_pin.viz.plots import plot_tracking
 
-        plot_tracking(result, args.plot)
-    if args.html:
-        viewer.write_replay_html(args.html, robot, result.t, result.q, result.q_d_config)
-        if not args.quiet:
-            print(f"wrote {args.html}")
+            plot_tracking(result, out.path(args.plot))
+        if args.html is not None:
+            viewer.write_replay_html(out.path(args.html), robot, result.t, result.q,
+                                     result.q_d_config)
+    if args.html is not None and not args.quiet:
+        print(f"wrote {args.html}")
     if args.meshcat:
         with viewer.start_meshcat() as server:
             print(f"meshcat: {server.url}", flush=True)
@@ -124,3 +138,22 @@ def run(args: argparse.Namespace) -> int:
             if not args.no_wait:
                 wait_for_enter("press Enter to stop the viewer ")
     return 0
+
+
+def _check_stability(bank: Any, source: str, allow: bool) -> None:
+    """Refuse a bank from ``source`` that fails the Sec. 4 conditions, unless ``allow``; then
+    warn instead."""
+    import warnings
+
+    from sfc_pin.errors import ConfigError
+    from sfc_pin.fuzzy.sectorial import check_bank
+
+    report = check_bank(bank)
+    if report.stability_conditions_hold:
+        return
+    failing = ", ".join(j.name for j in report.joints if not j.stability_conditions_hold)
+    message = (f"the bank in {source} fails the conditions of the stability proof for "
+               f"joint(s) {failing} (sfc-pin check {source} shows where)")
+    if not allow:
+        raise ConfigError(f"{message}; pass --allow-unstable to run it anyway")
+    warnings.warn(message, UserWarning, stacklevel=2)
