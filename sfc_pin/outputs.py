@@ -220,6 +220,9 @@ class OutputSet:
             raise OutputError(f"cannot write {exc.filename or 'an output'}: "
                               f"{exc.strerror or exc}", field="output",
                               value=exc.filename) from exc
+        except BaseException:  # an interrupt while a FIFO waits for its reader
+            self.discard()
+            raise
         pending: BaseException | None = None
         written = []
         for key, tmp in self._staged.items():

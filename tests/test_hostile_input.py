@@ -1,0 +1,103 @@
+"""Hostile input from the command line, one probe per class: every one answers with a single
+``error: ...`` line and exit status 2, no traceback, and writes no file."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from .conftest import ARM_URDF
+
+ARM = ARM_URDF.read_text()
+HEADER = "t,shoulder,elbow\n"
+
+
+def _files(folder: Path) -> dict[str, Path]:
+    """The hostile input files, written into ``folder``."""
+    folder.mkdir()
+    texts: dict[str, str | bytes] = {
+        "nested.urdf": ('<robot name="x"><link name="a">' + "<visual>" * 1000
+                        + "</visual>" * 1000 + "</link></robot>"),
+        "mass_nan.urdf": ARM.replace('value="23.902"', 'value="nan"'),
+        "lower_upper.urdf": ARM.replace('lower="-3.1416" upper="3.1416"',
+                                        'lower="2" upper="1"'),
+        "inertia.urdf": ARM.replace('ixx="1.266"', 'ixx="-1.266"'),
+        "no_velocity.urdf": ARM.replace('velocity="6.2832"', "", 1),
+        "mimic.urdf": ARM.replace('<limit lower="-6.2832"',
+                                  '<mimic joint="shoulder"/><limit lower="-6.2832"'),
+        "planar_mid.urdf": ARM.replace('<joint name="elbow" type="revolute">',
+                                       '<joint name="elbow" type="planar">'),
+        "latin1.csv": (HEADER + "0,0,0\n1,0.1\xe9,0.1\n").encode("latin-1"),
+        "close.csv": HEADER + "0,0,0\n1e-300,0.1,0.1\n1,0.2,0.2\n",
+        "huge.toml": ("[joints.shoulder]\nerror = [0.1, 3.0]\nerror_rate = [0.7, 3.0]\n"
+                      "output = [48.0, 1e300]\n"),
+        "max.toml": ("[joints.shoulder]\nerror = [0.1, 3.0]\nerror_rate = [0.7, 3.0]\n"
+                     "output = [48.0, 1e308]\n"),
+        "many.toml": "".join(f"[joints.j{i}]\nerror = [1, 2]\nerror_rate = [1, 2]\n"
+                             f"output = [1, 2]\n" for i in range(5000)),
+    }
+    paths = {}
+    for name, text in texts.items():
+        path = folder / name
+        if isinstance(text, bytes):
+            path.write_bytes(text)
+        else:
+            path.write_text(text)
+        paths[name] = path
+    return paths
+
+
+PROBES = [
+    (["track", "{nested.urdf}"], r"nested more than 32 deep"),
+    (["track", "{mass_nan.urdf}"], r"link 'link1' <mass> value='nan'"),
+    (["track", "{lower_upper.urdf}"], r"joint 'shoulder' <limit> lower='2' is above"),
+    (["track", "{inertia.urdf}"], r"link 'link1' <inertia> has a negative principal moment"),
+    (["track", "{no_velocity.urdf}"], r"joint 'shoulder' <limit> has no velocity"),
+    (["track", "{mimic.urdf}"], r"mimic joint\(s\) 'elbow' \(follows 'shoulder'\)"),
+    (["track", "{planar_mid.urdf}", "--fixed-base"], r"planar joint inside the chain"),
+    (["track", "cicese_arm2", "--trajectory", "{latin1.csv}"], r"line 3: byte 0xe9 is not"),
+    (["track", "cicese_arm2", "--trajectory", "{close.csv}"], r"at least 1e-06 s apart"),
+    (["check", "{huge.toml}"], r"'output': 1e\+300 is not a finite number of magnitude"),
+    (["check", "{max.toml}"], r"'output': 1e\+308 is not a finite number of magnitude"),
+    (["check", "{many.toml}"], r"larger than|5,000 joints"),
+    (["track", "cicese_arm2", "--sfc", "{many.toml}"], r"larger than|5,000 joints"),
+    (["track", "cicese_arm2", "--duration", "1e9"], r"would need about .* TiB"),
+    (["track", "cicese_arm2", "--duration", "1e5"], r"would need about .* GiB"),
+    (["track", "cicese_arm2", "--duration", "10", "--dt", "1e-12"],
+     r"would need about .* PiB"),
+]
+
+
+@pytest.mark.parametrize("args,pattern", PROBES)
+def test_hostile_input_is_one_line_exit_2(tmp_path, args, pattern):
+    """The probe is refused with one ``error:`` line matching ``pattern``, exit 2, no
+    traceback, and the output files asked for are not written."""
+    files = _files(tmp_path / "in")
+    argv = [str(files[a[1:-1]]) if a.startswith("{") else a for a in args]
+    if argv[0] == "track" and "--duration" not in argv:
+        argv += ["--duration", "0.5"]
+    out = tmp_path / "out"
+    out.mkdir()
+    argv += ["--json", str(out / "r.json")]
+    proc = subprocess.run([sys.executable, "-m", "sfc_pin", *argv], capture_output=True,
+                          text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 2, (proc.stdout, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert re.search(pattern, lines[0]), lines[0]
+    assert list(out.iterdir()) == []
+
+
+def test_byte_order_mark_csv_is_accepted(tmp_path):
+    """A CSV saved by a spreadsheet (UTF-8 with a byte-order mark) runs."""
+    path = tmp_path / "bom.csv"
+    path.write_bytes(b"\xef\xbb\xbf" + (HEADER + "0,1.57,1.57\n1,1.6,1.5\n").encode())
+    proc = subprocess.run([sys.executable, "-m", "sfc_pin", "track", "cicese_arm2",
+                           "--trajectory", str(path), "--duration", "0.5", "--quiet"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
