@@ -12,6 +12,10 @@ from types import ModuleType
 
 import numpy as np
 
+__all__ = [
+    "pack_tables"
+]
+
 
 def _load() -> ModuleType | None:
     if os.environ.get("SFC_PIN_PURE", "") not in ("", "0"):

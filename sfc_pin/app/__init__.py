@@ -1,0 +1,7 @@
+"""The command line and the runs it makes: subcommands, the paper's experiment,
+reports and benchmarks. The top of the data flow; nothing imports it but ``__main__``.
+"""
+
+__all__ = [
+    "arguments", "bench", "cli", "commands", "experiment", "report", "specs"
+]

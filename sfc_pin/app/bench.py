@@ -36,6 +36,11 @@ from sfc_pin.model.trajectory import paper_trajectory
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
+__all__ = [
+    "CHAIN_SIZES", "GOALS", "PLANT_CALLS", "Timing", "chain_urdf", "controller_step",
+    "format_table", "run_benchmarks", "scaling", "simpful_speedup", "simulation", "time_call"
+]
+
 #: The Pinocchio functions whose calls the native plant counts in its stats.
 PLANT_CALLS = ("aba", "computeMinverse")
 #: Chain sizes of the scaling benchmark.

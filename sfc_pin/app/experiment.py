@@ -32,6 +32,16 @@ from sfc_pin.simulation.simulator import (
     stop_on_saturation,
 )
 
+__all__ = [
+    "GAIN_SEARCH_RANGE",
+    "GAIN_SEARCH_TOLERANCE",
+    "TRANSIENT",
+    "ExperimentOutcome",
+    "comparison_table",
+    "run_paper_experiment",
+    "search_ctc_gains"
+]
+
 #: Errors are evaluated after this initial transient [s] (reference setup).
 TRANSIENT = 2.0
 #: Search interval of the computed-torque natural frequency w [rad/s].

@@ -1,0 +1,7 @@
+"""The tracking laws (eq. (2) and the computed-torque baselines), the default fuzzy
+design for any robot, and the laws by name. Reads fuzzy and model, never simulation.
+"""
+
+__all__ = [
+    "design", "laws", "registry"
+]

@@ -24,6 +24,10 @@ from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.kernels import native
 from sfc_pin.model.robot import Robot
 
+__all__ = [
+    "ComputedTorqueController", "SFCTrackingController", "TrackingController"
+]
+
 
 class TrackingController(ABC):
     """Feedback linearising tracking law; subclasses give the outer-loop term ``u(e, e')``.

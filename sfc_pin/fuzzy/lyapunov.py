@@ -12,6 +12,8 @@ import numpy.typing as npt
 
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 
+__all__ = ["LyapunovFunction"]
+
 
 class LyapunovFunction:
     """V of eq. (5) for a fuzzy bank; units [rad^2/s^2] for rotational joints."""

@@ -15,6 +15,8 @@ from typing import Any
 from sfc_pin.errors import MissingDependencyError
 from sfc_pin.fuzzy.rules import JointPartition
 
+__all__ = ["simpful_phi", "simpful_system"]
+
 
 def _terms(count: int) -> list[str]:
     """Set names: NB NS Z PS PB for five sets, N3..N1 Z P1..P3 for seven, and so on."""

@@ -1,0 +1,7 @@
+"""What the user describes: robots (URDF loading, joints, dynamics terms), their
+friction, perturbed copies of them, and desired trajectories.
+"""
+
+__all__ = [
+    "friction", "friction_file", "loading", "mismatch", "robot", "trajectory"
+]

@@ -29,6 +29,18 @@ from sfc_pin.errors import (
 from sfc_pin.model.friction_file import StaticFriction, read_static_friction, sidecar_path
 from sfc_pin.model.robot import JointInfo, JointKind, Robot
 
+__all__ = [
+    "ARM_URDF",
+    "BUILTIN_ROBOTS",
+    "DEFAULT_LOCKS",
+    "URDF_JOINT_TYPES",
+    "MissingMeshWarning",
+    "default_locks",
+    "example_robot_names",
+    "load_robot",
+    "robot_names"
+]
+
 #: The paper's CICESE two-link arm, in the repository's urdf/ folder; name "cicese_arm2".
 ARM_URDF = Path(__file__).resolve().parents[2] / "urdf" / "cicese_arm2.urdf"
 BUILTIN_ROBOTS = {"cicese_arm2": ARM_URDF}

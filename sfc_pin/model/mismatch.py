@@ -13,6 +13,10 @@ import pinocchio as pin
 from sfc_pin.errors import SettingsError
 from sfc_pin.model.robot import Robot
 
+__all__ = [
+    "with_payload", "with_scaled_masses"
+]
+
 
 def _copy(robot: Robot, model: pin.Model, suffix: str) -> Robot:
     return Robot(name=robot.name, model=model, visual_model=robot.visual_model,

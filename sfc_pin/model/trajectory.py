@@ -25,6 +25,22 @@ import numpy.typing as npt
 from sfc_pin.errors import RobotFileNotFoundError, TrajectoryError
 from sfc_pin.model.robot import Robot
 
+__all__ = [
+    "DEFAULT_VELOCITY_LIMIT",
+    "STEP_RATE",
+    "STEP_SHARE",
+    "UNLIMITED_RANGE",
+    "VELOCITY_SHARE",
+    "CsvTrajectory",
+    "DesiredMotion",
+    "StepSineTrajectory",
+    "Trajectory",
+    "default_start",
+    "default_trajectory",
+    "paper_trajectory",
+    "position_range"
+]
+
 
 @dataclass(frozen=True)
 class DesiredMotion:

@@ -13,6 +13,10 @@ import numpy as np
 
 from sfc_pin.errors import SettingsError
 
+__all__ = [
+    "EncoderSensor", "IdealSensor", "Sensor"
+]
+
 
 class Sensor(ABC):
     """A measurement model, stateful across the samples of one run."""

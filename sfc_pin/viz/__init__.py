@@ -1,0 +1,7 @@
+"""What a person looks at: matplotlib figures and the meshcat views, reading results
+and robots (imported only when used; extra ``viz``).
+"""
+
+__all__ = [
+    "meshcat_server", "plots", "scene", "viewer"
+]

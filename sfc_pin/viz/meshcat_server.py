@@ -21,6 +21,13 @@ from typing import Any
 
 from sfc_pin.errors import MissingDependencyError
 
+__all__ = [
+    "STOP_TIMEOUT",
+    "MeshcatServer",
+    "meshcat_modules",
+    "start_meshcat"
+]
+
 STOP_TIMEOUT = 5.0
 """How long a server may take to exit after SIGTERM before it is killed [s]."""
 

@@ -16,6 +16,10 @@ from sfc_pin.errors import MissingDependencyError
 from sfc_pin.fuzzy.lyapunov import LyapunovFunction
 from sfc_pin.simulation.result import SimulationResult
 
+__all__ = [
+    "plot_errors", "plot_phase", "plot_torque", "plot_tracking", "pyplot"
+]
+
 
 def pyplot() -> Any:
     """matplotlib.pyplot on the Agg backend, or MissingDependencyError naming the extra."""

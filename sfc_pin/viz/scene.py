@@ -18,6 +18,11 @@ from sfc_pin.errors import ViewerError
 from sfc_pin.model.robot import Robot
 from sfc_pin.viz.meshcat_server import meshcat_modules
 
+__all__ = [
+    "BACKGROUND_RGB", "GHOST_GROWTH", "GHOST_RGBA", "GHOST_ROOT", "ROBOT_ROOT", "Scene",
+    "configurations_at", "prepare_scene"
+]
+
 ROBOT_ROOT = "robot"
 """Scene node (under ``/meshcat``) of the robot."""
 GHOST_ROOT = "ghost"
