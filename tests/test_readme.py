@@ -42,3 +42,18 @@ def test_first_command_runs(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "paper" / "fig7_sfc_errors.png").is_file()
     assert "sfc" in json.loads((tmp_path / "paper" / "summary.json").read_text())
+
+
+def test_python_example_runs_and_prints_what_it_says():
+    """The README's Python example runs as printed: it prints the SFC's RMS errors after
+    the transient (below a degree on both joints, as the experiment reports) and the
+    sectorial report."""
+    text = (ROOT / "README.md").read_text()
+    code = re.findall(r"## Example\n.*?```python\n(.*?)```", text, re.S)[0]
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    first = proc.stdout.splitlines()[0].strip("[] ")
+    rms = [float(x) for x in first.split()]
+    assert len(rms) == 2 and all(0 < x < 1.0 for x in rms)
+    assert "P3b" in proc.stdout
