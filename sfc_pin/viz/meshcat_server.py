@@ -26,7 +26,12 @@ from typing import Any
 
 from sfc_pin.errors import MeshcatError, MissingDependencyError
 
-__all__ = ["STOP_TIMEOUT", "MeshcatServer", "meshcat_modules", "start_meshcat"]
+__all__ = [
+    "STOP_TIMEOUT",
+    "MeshcatServer",
+    "meshcat_modules",
+    "start_meshcat"
+]
 
 STOP_TIMEOUT = 5.0
 """How long a server may take to exit after SIGTERM before it is killed [s]."""
