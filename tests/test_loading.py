@@ -10,7 +10,11 @@ import pytest
 
 import sfc_pin
 from sfc_pin.model.loading import ARM_URDF as PACKAGED_ARM
-from sfc_pin.model.loading import NoEffortLimitWarning, NonPhysicalInertiaWarning
+from sfc_pin.model.loading import (
+    MimicJointWarning,
+    NoEffortLimitWarning,
+    NonPhysicalInertiaWarning,
+)
 
 from .conftest import ARM_URDF, ROOT
 
@@ -265,14 +269,26 @@ def test_limit_without_effort_or_velocity(tmp_path, capfd, attribute):
     assert capfd.readouterr().err == ""
 
 
-def test_mimic_joint_refused_unless_locked():
-    """The Panda's second finger mimics the first: left free it is refused (it would be
-    actuated on its own); locked, as by default, the robot loads."""
-    with pytest.raises(sfc_pin.UnsupportedJointError,
-                       match=r"mimic joint\(s\) 'panda_finger_joint2' \(follows "
-                             r"'panda_finger_joint1'\)"):
-        sfc_pin.load_robot("panda", lock_joints=["panda_finger_joint1"])
-    assert sfc_pin.load_robot("panda").nv == 7
+def test_mimic_joints_locked_with_a_warning():
+    """The Panda's second finger mimics the first: left free it is locked (it would be
+    actuated on its own) with a warning naming it; locked by the caller, no warning."""
+    with pytest.warns(MimicJointWarning, match=r"mimic joint\(s\) panda_finger_joint2 "
+                                               r"\(follows panda_finger_joint1\) locked"):
+        robot = sfc_pin.load_robot("panda", lock_joints=["panda_finger_joint1"])
+    assert robot.joint_names == tuple(f"panda_joint{i}" for i in range(1, 8))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MimicJointWarning)
+        assert sfc_pin.load_robot("panda").nv == 7
+
+
+def test_mimic_joint_in_a_urdf_file_is_not_actuated(tmp_path):
+    """The arm with its elbow made a mimic of the shoulder loads with one actuated joint."""
+    path = tmp_path / "arm.urdf"
+    path.write_text(_arm_text().replace('<limit lower="-6.2832"',
+                                        '<mimic joint="shoulder"/><limit lower="-6.2832"'))
+    with pytest.warns(MimicJointWarning, match=r"elbow \(follows shoulder\)"):
+        robot = sfc_pin.load_robot(path)
+    assert robot.joint_names == ("shoulder",)
 
 
 @pytest.mark.parametrize("kind", ["floating", "planar"])

@@ -33,7 +33,8 @@ from sfc_pin.model.friction_file import StaticFriction, read_static_friction, si
 from sfc_pin.model.robot import JointInfo, JointKind, Robot
 
 __all__ = ["ARM_URDF", "BUILTIN_ROBOTS", "DEFAULT_LOCKS", "INERTIA_TOLERANCE",
-           "MAX_URDF_BYTES", "MAX_URDF_DEPTH", "URDF_JOINT_TYPES", "MissingMeshWarning",
+           "MAX_URDF_BYTES", "MAX_URDF_DEPTH", "URDF_JOINT_TYPES", "MimicJointWarning",
+           "MissingMeshWarning",
            "NoEffortLimitWarning", "NonPhysicalInertiaWarning", "default_locks",
            "example_robot_names", "load_robot", "robot_names"]
 
@@ -69,6 +70,10 @@ class MissingMeshWarning(UserWarning):
 class NonPhysicalInertiaWarning(UserWarning):
     """A link inertia that no body can have (triangle inequality, a tiny negative moment),
     kept because the mass matrix stays positive definite."""
+
+
+class MimicJointWarning(UserWarning):
+    """A URDF ``<mimic>`` joint, locked because mimic coupling is not modelled."""
 
 
 class NoEffortLimitWarning(UserWarning):
@@ -160,7 +165,7 @@ def load_robot(source: str | os.PathLike[str], *,
             "free-flyer root joint); the controller needs a fixed base: pass fixed_base=True "
             "(command line: --fixed-base) to weld its root to the world")
     reference = _reference_posture(model, srdf)
-    _check_mimics(robot_name, mimics, lock_joints)
+    lock_joints = _lock_mimics(robot_name, mimics, lock_joints)
     robot = _reduced(robot_name, str(path), model, visual, collision, lock_joints, fixed_base,
                      reference)
     sidecar = sidecar_path(path)
@@ -169,17 +174,21 @@ def load_robot(source: str | os.PathLike[str], *,
     return robot
 
 
-def _check_mimics(name: str, mimics: Mapping[str, str],
-                  lock_joints: Iterable[str] | Mapping[str, float]) -> None:
-    """Refuse a mimic joint left free: it would be actuated independently of the joint it
-    follows. Locked, it is removed with the others."""
-    locked = set(lock_joints)
+def _lock_mimics(name: str, mimics: Mapping[str, str],
+                 lock_joints: Iterable[str] | Mapping[str, float]
+                 ) -> Iterable[str] | Mapping[str, float]:
+    """``lock_joints`` with every mimic joint left free added (held at zero), with a
+    warning: mimic coupling is not modelled, and a free mimic joint would be actuated on its
+    own."""
+    locked = dict(lock_joints) if isinstance(lock_joints, Mapping) else dict.fromkeys(
+        lock_joints, 0.0)
     free = [j for j in mimics if j not in locked]
-    if free:
-        pairs = ", ".join(f"{j!r} (follows {mimics[j]!r})" for j in free)
-        raise UnsupportedJointError(
-            f"robot {name!r}: mimic joint(s) {pairs} are not supported; lock them with "
-            "lock_joints / --lock")
+    if not free:
+        return lock_joints
+    pairs = ", ".join(f"{j} (follows {mimics[j]})" for j in free)
+    warnings.warn(f"robot {name!r}: mimic joint(s) {pairs} locked at 0: mimic coupling is not "
+                  "modelled", MimicJointWarning, stacklevel=3)
+    return {**locked, **dict.fromkeys(free, 0.0)}
 
 
 def _apply_static_friction(robot: Robot, static: StaticFriction) -> None:
