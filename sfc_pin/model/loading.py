@@ -165,7 +165,8 @@ def load_robot(source: str | os.PathLike[str], *,
             "free-flyer root joint); the controller needs a fixed base: pass fixed_base=True "
             "(command line: --fixed-base) to weld its root to the world")
     reference = _reference_posture(model, srdf)
-    lock_joints = _lock_mimics(robot_name, mimics, lock_joints)
+    lock_joints = _lock_mimics(robot_name, {j: f for j, f in mimics.items()
+                                            if j in model.names}, lock_joints)
     robot = _reduced(robot_name, str(path), model, visual, collision, lock_joints, fixed_base,
                      reference)
     sidecar = sidecar_path(path)
@@ -177,9 +178,9 @@ def load_robot(source: str | os.PathLike[str], *,
 def _lock_mimics(name: str, mimics: Mapping[str, str],
                  lock_joints: Iterable[str] | Mapping[str, float]
                  ) -> Iterable[str] | Mapping[str, float]:
-    """``lock_joints`` with every mimic joint left free added (held at zero), with a
-    warning: mimic coupling is not modelled, and a free mimic joint would be actuated on its
-    own."""
+    """``lock_joints`` with every mimic joint of the model left free added (held at zero),
+    with a warning: mimic coupling is not modelled, and a free mimic joint would be actuated
+    on its own."""
     locked = dict(lock_joints) if isinstance(lock_joints, Mapping) else dict.fromkeys(
         lock_joints, 0.0)
     free = [j for j in mimics if j not in locked]
