@@ -1,8 +1,9 @@
 """The tracking laws by name: what ``--controller`` and campaign files accept.
 
 Every law is built from the robot model it compensates and the fuzzy bank in use: the SFC
-runs the bank, the computed-torque baselines take their default gains from it or from the
-default design's near-origin frequency.
+runs the bank; ``ctc`` takes its gains from the caller or from the default design's
+near-origin frequency; ``ctc-bounded`` and ``ctc-matched`` take the bank's near-origin gains
+(and ``ctc-bounded`` its outer bound), see :mod:`sfc_pin.control.baselines`.
 """
 
 from __future__ import annotations
@@ -11,6 +12,10 @@ from collections.abc import Callable
 
 import numpy.typing as npt
 
+from sfc_pin.control.baselines import (
+    BoundedComputedTorqueController,
+    MatchedComputedTorqueController,
+)
 from sfc_pin.control.design import DEFAULT_OMEGA
 from sfc_pin.control.laws import (
     ComputedTorqueController,
@@ -29,13 +34,29 @@ ControllerFactory = Callable[
     TrackingController]
 
 
+def _no_gains(law: str, kp: npt.ArrayLike | None, kv: npt.ArrayLike | None) -> None:
+    if kp is not None or kv is not None:
+        raise GainError(f"kp, kv: {law} takes its gains from the fuzzy bank; give them only "
+                        "to the fixed-gain computed-torque controller (ctc)",
+                        field="kp", value=(kp, kv))
+
+
 def _sfc(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
          kv: npt.ArrayLike | None) -> TrackingController:
-    if kp is not None or kv is not None:
-        raise GainError("kp, kv: the sectorial fuzzy controller has no gains (its bank sets "
-                        "the law); give them only to a computed-torque controller",
-                        field="kp", value=(kp, kv))
+    _no_gains("the sectorial fuzzy controller", kp, kv)
     return SFCTrackingController(robot, bank)
+
+
+def _ctc_bounded(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
+                 kv: npt.ArrayLike | None) -> TrackingController:
+    _no_gains("ctc-bounded", kp, kv)
+    return BoundedComputedTorqueController.from_bank(robot, bank)
+
+
+def _ctc_matched(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
+                 kv: npt.ArrayLike | None) -> TrackingController:
+    _no_gains("ctc-matched", kp, kv)
+    return MatchedComputedTorqueController.from_bank(robot, bank)
 
 
 def _ctc(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
@@ -44,7 +65,9 @@ def _ctc(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
                                     2.0 * DEFAULT_OMEGA if kv is None else kv)
 
 
-_FACTORIES: dict[str, ControllerFactory] = {"sfc": _sfc, "ctc": _ctc}
+_FACTORIES: dict[str, ControllerFactory] = {"sfc": _sfc, "ctc": _ctc,
+                                            "ctc-bounded": _ctc_bounded,
+                                            "ctc-matched": _ctc_matched}
 
 
 def controller_names() -> tuple[str, ...]:

@@ -1,0 +1,87 @@
+"""Computed-torque baselines built from the fuzzy bank in use, for a like-for-like comparison.
+
+Both take their gains from the bank's near-origin slopes, per joint ``j``:
+``Kp_j = y1_j / p1_j`` of the error [1/s^2] and ``Kv_j = y1_j / p1_j`` of the error rate
+[1/s], which is the slope of phi_j at the origin along each axis under Table 1. For the
+paper's bank (Sec. 6) that is 400 and 6000 1/s^2, 62.2 and 33.3 1/s.
+
+- :class:`BoundedComputedTorqueController` (``ctc-bounded``): the PD outer loop clipped to
+  the bank's outer bound ``y2_j``, so the law asks for no more acceleration than the SFC can;
+- :class:`MatchedComputedTorqueController` (``ctc-matched``): the same gains with no outer
+  bound; only the actuators clip.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from sfc_pin.control.laws import ComputedTorqueController, TrackingController, _gains
+from sfc_pin.errors import BankSizeError
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.model.robot import Robot
+
+__all__ = ["BoundedComputedTorqueController", "MatchedComputedTorqueController",
+           "bank_gains"]
+
+
+def bank_gains(bank: SectorialFuzzyBank) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The bank's near-origin gains and outer bound per joint:
+    ``(Kp [1/s^2], Kv [1/s], y2 [rad/s^2])`` with ``Kp = y1 / p1`` of the error,
+    ``Kv = y1 / p1`` of the rate and ``y2`` the largest output singleton."""
+    parts = bank.partitions
+    kp = np.array([p.output[0] / p.error[0] for p in parts])
+    kv = np.array([p.output[0] / p.error_rate[0] for p in parts])
+    bound = np.array([p.output[-1] for p in parts])
+    return kp, kv, bound
+
+
+def _check_size(robot: Robot, bank: SectorialFuzzyBank) -> None:
+    if bank.n != robot.nv:
+        raise BankSizeError(f"the fuzzy bank has {bank.n} joints, the robot {robot.name!r} "
+                            f"has {robot.nv}: {', '.join(robot.joint_names)}",
+                            field="bank", value=bank.n)
+
+
+class BoundedComputedTorqueController(TrackingController):
+    """Computed torque with a clipped outer loop, ``u = clip(Kp e + Kv e', -y2, y2)`` per
+    joint: ``tau = M(q) [a_d + u] + C(q, v) v + g(q)``.
+
+    Args:
+        robot: The robot model the law compensates.
+        kp: Position gains [1/s^2], a scalar or one per joint, positive.
+        kv: Velocity gains [1/s], a scalar or one per joint, positive.
+        bound: Outer-loop bound y2 [rad/s^2] (or [m/s^2]), a scalar or one per joint,
+            positive.
+    """
+
+    def __init__(self, robot: Robot, kp: npt.ArrayLike, kv: npt.ArrayLike,
+                 bound: npt.ArrayLike) -> None:
+        super().__init__(robot)
+        self.kp = _gains("kp", kp, robot)
+        self.kv = _gains("kv", kv, robot)
+        self.bound = _gains("bound", bound, robot)
+
+    @classmethod
+    def from_bank(cls, robot: Robot, bank: SectorialFuzzyBank) -> BoundedComputedTorqueController:
+        """The law with the bank's near-origin gains and its outer bound y2
+        (:func:`bank_gains`)."""
+        _check_size(robot, bank)
+        return cls(robot, *bank_gains(bank))
+
+    def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
+        """clip(Kp e + Kv e', -y2, y2) [rad/s^2]."""
+        return np.clip(self.kp * e + self.kv * de, -self.bound, self.bound)
+
+
+class MatchedComputedTorqueController(ComputedTorqueController):
+    """Computed torque ``u = Kp e + Kv e'`` with the bank's near-origin gains and no outer
+    bound: ``tau = M(q) [a_d + Kp e + Kv e'] + C(q, v) v + g(q)``; only the actuators clip.
+    """
+
+    @classmethod
+    def from_bank(cls, robot: Robot, bank: SectorialFuzzyBank) -> MatchedComputedTorqueController:
+        """The law with the bank's near-origin gains (:func:`bank_gains`)."""
+        _check_size(robot, bank)
+        kp, kv, _ = bank_gains(bank)
+        return cls(robot, kp, kv)
