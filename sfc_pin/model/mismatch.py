@@ -1,7 +1,8 @@
 """Model mismatch: robots whose inertial parameters differ from a nominal one.
 
-The tracking laws assume perfect knowledge of M, C and g. A plant built with these
-functions lets a simulation show how much error that assumption costs.
+The tracking laws assume perfect knowledge of M, C and g. A plant built from a robot these
+functions return (any plant built from a :class:`Robot`) lets a simulation show how much
+error that assumption costs; the controller keeps the nominal robot.
 """
 
 from __future__ import annotations
@@ -10,41 +11,84 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import SettingsError
+from sfc_pin.errors import PerturbationError
 from sfc_pin.model.robot import Robot
+
+__all__ = ["frame_names", "tip_frame", "with_payload", "with_scaled_masses"]
 
 
 def _copy(robot: Robot, model: pin.Model, suffix: str) -> Robot:
     return Robot(name=robot.name, model=model, visual_model=robot.visual_model,
                  collision_model=robot.collision_model, joints=robot.joints,
-                 source=f"{robot.source} ({suffix})")
+                 source=f"{robot.source} ({suffix})", reference=robot.reference,
+                 stribeck_velocity=robot.stribeck_velocity)
 
 
-def with_payload(robot: Robot, mass: float, com: npt.ArrayLike = (0.0, 0.0, 0.0),
-                 body: int | None = None) -> Robot:
-    """The robot carrying a point mass [kg] at ``com`` [m] in the frame of a body.
+def frame_names(robot: Robot) -> tuple[str, ...]:
+    """Names of the robot's frames carried by a moving joint (where a payload can sit)."""
+    return tuple(f.name for f in robot.model.frames if f.parentJoint > 0)
+
+
+def tip_frame(robot: Robot) -> str:
+    """The robot's tip: the last frame of its longest kinematic chain.
+
+    The longest chain ends at the joint with the most joints between it and the base; among
+    the frames that joint carries, the tip is the one farthest from the joint's origin, a
+    body frame before a fixed-joint frame at the same place (e.g. the arm's ``tool`` frame
+    0.45 m beyond the elbow, the Panda's ``panda_hand_tcp`` when its fingers are locked).
+    """
+    model = robot.model
+    if model.njoints < 2:
+        raise PerturbationError(f"robot {robot.name!r} has no moving joint to carry a payload",
+                                field="payload_frame", value=None)
+    deepest = max(range(1, model.njoints), key=lambda j: (len(model.supports[j]), -j))
+    carried = [fid for fid, f in enumerate(model.frames) if f.parentJoint == deepest]
+    best = max(carried, key=lambda fid: (
+        round(float(np.linalg.norm(model.frames[fid].placement.translation)), 9),
+        model.frames[fid].type == pin.FrameType.BODY, fid))
+    return str(model.frames[best].name)
+
+
+def with_payload(robot: Robot, mass: float, frame: str | None = None,
+                 offset: npt.ArrayLike = (0.0, 0.0, 0.0)) -> Robot:
+    """The robot carrying a point mass [kg] at a frame.
 
     Args:
         robot: The nominal robot.
-        mass: Payload mass [kg], >= 0.
-        com: Payload position in the body's joint frame [m].
-        body: Joint index (1..njoints-1) of the carrying body; default the last one.
+        mass: Payload mass [kg], finite and >= 0.
+        frame: Name of the frame the mass sits at; default :func:`tip_frame`.
+        offset: Position of the mass in that frame [m] (default its origin).
+
+    Raises:
+        PerturbationError: a negative or non-finite mass, an unknown frame (the message
+            lists the frames), a bad offset.
     """
-    if not (np.isfinite(mass) and mass >= 0):
-        raise SettingsError(f"payload mass: expected >= 0 [kg], got {mass}")
+    if isinstance(mass, bool) or not (np.isfinite(mass) and mass >= 0):
+        raise PerturbationError(f"payload mass: expected a finite number >= 0 [kg], got "
+                                f"{mass}", field="payload", value=mass)
+    name = tip_frame(robot) if frame is None else frame
     model = pin.Model(robot.model)
-    jid = model.njoints - 1 if body is None else int(body)
-    if not 1 <= jid < model.njoints:
-        raise SettingsError(f"payload body: expected 1..{model.njoints - 1}, got {body}")
-    c = np.asarray(com, dtype=float)
-    model.inertias[jid] = model.inertias[jid] + pin.Inertia(mass, c, np.zeros((3, 3)))
-    return _copy(robot, model, f"+{mass:g} kg payload")
+    known = frame_names(robot)
+    if name not in known or not model.existFrame(name):
+        raise PerturbationError(f"payload frame {name!r} not found; frames are: "
+                                f"{', '.join(known)}", field="payload_frame", value=name)
+    c = np.asarray(offset, dtype=float)
+    if c.shape != (3,) or not np.all(np.isfinite(c)):
+        raise PerturbationError(f"payload offset: expected 3 finite values [m], got {offset}",
+                                field="payload_offset", value=offset)
+    f = model.frames[model.getFrameId(name)]
+    where = f.placement.act(c)  # in the carrying joint's frame
+    model.inertias[f.parentJoint] = model.inertias[f.parentJoint] + pin.Inertia(
+        mass, where, np.zeros((3, 3)))
+    return _copy(robot, model, f"+{mass:g} kg at {name}")
 
 
 def with_scaled_masses(robot: Robot, factor: float) -> Robot:
-    """The robot with every body's mass and rotational inertia scaled by ``factor`` (> 0)."""
-    if not (np.isfinite(factor) and factor > 0):
-        raise SettingsError(f"mass scale: expected > 0, got {factor}")
+    """The robot with every body's mass and rotational inertia times ``factor`` (finite,
+    > 0); centres of mass unchanged."""
+    if isinstance(factor, bool) or not (np.isfinite(factor) and factor > 0):
+        raise PerturbationError(f"mass scale: expected a finite number > 0, got {factor}",
+                                field="mass_scale", value=factor)
     model = pin.Model(robot.model)
     for jid in range(1, model.njoints):
         inertia = model.inertias[jid]

@@ -1,0 +1,148 @@
+"""The imperfections of a real robot, as one value applied to the plant side of a run.
+
+:class:`Imperfections` gathers a payload at a frame, a mass and inertia error, a friction
+error, encoder quantisation with a filtered velocity, and a measurement delay. It perturbs
+only what the plant simulates and what the controller measures: the controller is always
+built on the nominal robot. Every plant built from the perturbed :class:`Robot` (the native
+one, or any other engine that reads the robot's model) sees the same perturbation.
+"""
+
+from __future__ import annotations
+
+import numbers
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sfc_pin.errors import PerturbationError, SensorError
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.mismatch import tip_frame, with_payload, with_scaled_masses
+from sfc_pin.model.robot import Robot
+from sfc_pin.simulation.sensing import (
+    DEFAULT_VELOCITY_CUTOFF,
+    DelayedSensor,
+    EncoderSensor,
+    IdealSensor,
+    Sensor,
+)
+
+__all__ = ["Imperfections"]
+
+
+def _number(name: str, field: str, value: Any, *, positive: bool,
+            error: type[PerturbationError] | type[SensorError] = PerturbationError) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise error(f"{name}: expected a number, got {value!r}", field=field, value=value)
+    x = float(value)
+    if not np.isfinite(x) or (x <= 0 if positive else x < 0):
+        raise error(f"{name}: expected a finite number {'> 0' if positive else '>= 0'}, got "
+                    f"{value!r}", field=field, value=value)
+    return x
+
+
+@dataclass(frozen=True)
+class Imperfections:
+    """What differs between the real robot and the controller's model.
+
+    Attributes:
+        payload: Point mass [kg] carried at ``payload_frame``, >= 0.
+        payload_frame: Frame the payload sits at; None for the robot's tip frame (the end
+            of its longest chain, :func:`sfc_pin.model.mismatch.tip_frame`).
+        mass_scale: Every link's mass and rotational inertia times this, > 0.
+        friction_scale: Every friction coefficient times this, >= 0.
+        encoder: Encoder counts per revolution (an integer >= 2), or None for exact positions
+            and velocities.
+        velocity_cutoff: Cut-off of the encoder's velocity filter [Hz], > 0; None for the
+            default (:data:`sfc_pin.simulation.sensing.DEFAULT_VELOCITY_CUTOFF`). Only with
+            an encoder.
+        delay: The controller sees each measurement this many samples late, an integer >= 0.
+    """
+
+    payload: float = 0.0
+    payload_frame: str | None = None
+    mass_scale: float = 1.0
+    friction_scale: float = 1.0
+    encoder: int | None = None
+    velocity_cutoff: float | None = None
+    delay: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "payload", _number("payload mass [kg]", "payload",
+                                                    self.payload, positive=False))
+        object.__setattr__(self, "mass_scale", _number("mass scale", "mass_scale",
+                                                       self.mass_scale, positive=True))
+        object.__setattr__(self, "friction_scale", _number(
+            "friction scale", "friction_scale", self.friction_scale, positive=False))
+        if self.payload_frame is not None and not isinstance(self.payload_frame, str):
+            raise PerturbationError(f"payload frame: expected a frame name, got "
+                                    f"{self.payload_frame!r}", field="payload_frame",
+                                    value=self.payload_frame)
+        cpr = self.encoder
+        if cpr is not None and (isinstance(cpr, bool) or not isinstance(cpr, numbers.Integral)
+                                or cpr < 2):
+            raise SensorError(f"encoder counts per revolution: expected an integer >= 2, got "
+                              f"{cpr!r}", field="encoder", value=cpr)
+        if self.velocity_cutoff is not None:
+            if cpr is None:
+                raise SensorError("velocity cut-off: only with an encoder (the ideal sensor "
+                                  "measures the true velocity)", field="velocity_cutoff",
+                                  value=self.velocity_cutoff)
+            object.__setattr__(self, "velocity_cutoff", _number(
+                "velocity cut-off [Hz]", "velocity_cutoff", self.velocity_cutoff,
+                positive=True, error=SensorError))
+        d = self.delay
+        if isinstance(d, bool) or not isinstance(d, numbers.Integral) or d < 0:
+            raise SensorError(f"delay: expected a whole number of samples >= 0, got {d!r}",
+                              field="delay", value=d)
+        object.__setattr__(self, "delay", int(d))
+
+    @property
+    def perturbs_model(self) -> bool:
+        """Whether the plant's inertial model differs from the nominal one."""
+        return self.payload > 0 or self.mass_scale != 1.0
+
+    @property
+    def ideal_sensor(self) -> bool:
+        """Whether the controller measures the true state at once."""
+        return self.encoder is None and self.delay == 0
+
+    def apply_to_robot(self, robot: Robot) -> Robot:
+        """The plant's robot: ``robot`` with the masses scaled, then the payload added (the
+        same object when neither applies). An unknown payload frame is refused even for a
+        zero payload."""
+        out = robot
+        if self.mass_scale != 1.0:
+            out = with_scaled_masses(out, self.mass_scale)
+        if self.payload > 0 or self.payload_frame is not None:
+            out = with_payload(out, self.payload, self.payload_frame)
+        return out
+
+    def friction(self, robot: Robot, base: Friction | None = None) -> Friction:
+        """The plant's friction: ``base`` (default the robot's own, ``Friction.of``) with
+        every coefficient times ``friction_scale``."""
+        nominal = Friction.of(robot) if base is None else base
+        return nominal if self.friction_scale == 1.0 else nominal.scaled(self.friction_scale)
+
+    def sensor(self, dt: float) -> Sensor:
+        """What the controller measures at sample period ``dt`` [s]: the true state, or the
+        encoder, each ``delay`` samples late."""
+        inner: Sensor = IdealSensor() if self.encoder is None else EncoderSensor(
+            counts_per_rev=self.encoder, dt=dt,
+            cutoff_hz=self.velocity_cutoff if self.velocity_cutoff is not None else
+            DEFAULT_VELOCITY_CUTOFF)
+        return inner if self.delay == 0 else DelayedSensor(inner, self.delay)
+
+    def to_dict(self, robot: Robot | None = None) -> dict[str, Any]:
+        """JSON form, every imperfection named with its unit; given the robot, the payload
+        frame is resolved (the tip frame when none was chosen)."""
+        frame = self.payload_frame
+        if frame is None and robot is not None and self.payload > 0:
+            frame = tip_frame(robot)
+        cutoff = self.velocity_cutoff
+        if cutoff is None and self.encoder is not None:
+            cutoff = DEFAULT_VELOCITY_CUTOFF
+        return {"payload_kg": self.payload, "payload_frame": frame,
+                "mass_scale": self.mass_scale, "friction_scale": self.friction_scale,
+                "encoder_cpr": self.encoder, "velocity_cutoff_hz": cutoff,
+                "delay_samples": self.delay}
