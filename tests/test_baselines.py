@@ -99,5 +99,5 @@ def test_bank_of_the_wrong_size_is_refused(arm):
     bank3 = sfc_pin.SectorialFuzzyBank([
         sfc_pin.JointPartition(error=(0.1, 1.0), error_rate=(0.5, 2.0), output=(5.0, 20.0),
                                name=name) for name in ("a", "b", "c")])
-    with pytest.raises(BankSizeError, match="3 joints.*shoulder, elbow"):
+    with pytest.raises(BankSizeError, match=r"3 joints.*shoulder, elbow"):
         BoundedComputedTorqueController.from_bank(arm, bank3)
