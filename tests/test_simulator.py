@@ -99,8 +99,9 @@ def test_encoder_quantisation_and_filtered_velocity(arm):
 
 def test_model_mismatch_payload_costs_accuracy(arm):
     """A 0.2 kg payload at the tip frame (0.45 m beyond the elbow), unknown to the
-    controller, raises the elbow's tracking error tenfold or more; it still tracks within 2 degrees. (The elbow then saturates in about
-    1 % of the samples: the paper's bank nearly uses up its 15 N m.)"""
+    controller, raises the elbow's tracking error tenfold or more; it still tracks within
+    2 degrees. (The elbow then saturates in about 1 % of the samples: the paper's bank
+    nearly uses up its 15 N m.)"""
     bank = sfc_pin.SectorialFuzzyBank.paper()
     ctrl = sfc_pin.SFCTrackingController(arm, bank)
     s = SimulationSettings(duration=6.0)
