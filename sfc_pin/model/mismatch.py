@@ -74,7 +74,7 @@ def with_payload(robot: Robot, mass: float, frame: str | None = None,
                                 f"{', '.join(known)}", field="payload_frame", value=name)
     c = np.asarray(offset, dtype=float)
     if c.shape != (3,) or not np.all(np.isfinite(c)):
-        raise PerturbationError(f"payload offset: expected 3 finite values [m], got {offset}",
+        raise PerturbationError(f"payload offset: expected 3 finite values [m], got {offset!r}",
                                 field="payload_offset", value=offset)
     f = model.frames[model.getFrameId(name)]
     where = f.placement.act(c)  # in the carrying joint's frame

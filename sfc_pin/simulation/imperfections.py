@@ -9,7 +9,6 @@ one, or any other engine that reads the robot's model) sees the same perturbatio
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,7 +31,7 @@ __all__ = ["Imperfections"]
 
 def _number(name: str, field: str, value: Any, *, positive: bool,
             error: type[PerturbationError] | type[SensorError] = PerturbationError) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise error(f"{name}: expected a number, got {value!r}", field=field, value=value)
     x = float(value)
     if not np.isfinite(x) or (x <= 0 if positive else x < 0):
@@ -79,7 +78,7 @@ class Imperfections:
                                     f"{self.payload_frame!r}", field="payload_frame",
                                     value=self.payload_frame)
         cpr = self.encoder
-        if cpr is not None and (isinstance(cpr, bool) or not isinstance(cpr, numbers.Integral)
+        if cpr is not None and (isinstance(cpr, bool) or not isinstance(cpr, (int, np.integer))
                                 or cpr < 2):
             raise SensorError(f"encoder counts per revolution: expected an integer >= 2, got "
                               f"{cpr!r}", field="encoder", value=cpr)
@@ -92,7 +91,7 @@ class Imperfections:
                 "velocity cut-off [Hz]", "velocity_cutoff", self.velocity_cutoff,
                 positive=True, error=SensorError))
         d = self.delay
-        if isinstance(d, bool) or not isinstance(d, numbers.Integral) or d < 0:
+        if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 0:
             raise SensorError(f"delay: expected a whole number of samples >= 0, got {d!r}",
                               field="delay", value=d)
         object.__setattr__(self, "delay", int(d))

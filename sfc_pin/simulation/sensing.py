@@ -7,7 +7,6 @@ any sensor so that the controller sees its measurement a whole number of samples
 
 from __future__ import annotations
 
-import numbers
 from abc import ABC, abstractmethod
 from collections import deque
 from dataclasses import dataclass
@@ -75,7 +74,7 @@ class EncoderSensor(Sensor):
 
     def __post_init__(self) -> None:
         cpr = self.counts_per_rev
-        if isinstance(cpr, bool) or not isinstance(cpr, numbers.Integral) or cpr < 2:
+        if isinstance(cpr, bool) or not isinstance(cpr, (int, np.integer)) or cpr < 2:
             raise SensorError(f"encoder counts per revolution: expected an integer >= 2, got "
                               f"{cpr!r}", field="encoder", value=cpr)
         if not (np.isfinite(self.dt) and self.dt > 0):
@@ -123,7 +122,7 @@ class DelayedSensor(Sensor):
     """
 
     def __init__(self, inner: Sensor, samples: int) -> None:
-        if isinstance(samples, bool) or not isinstance(samples, numbers.Integral) or \
+        if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or \
                 samples < 0:
             raise SensorError(f"delay: expected a whole number of samples >= 0, got "
                               f"{samples!r}", field="delay", value=samples)
