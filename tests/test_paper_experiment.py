@@ -1,62 +1,108 @@
-"""The paper's experimental claims (Sec. 6) on the simulated reference run."""
+"""The paper's experimental claims (Sec. 6) on the simulated reference run, and the
+comparison with the computed-torque baselines."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from sfc_pin.app.experiment import TRANSIENT, _ctc_run, run_paper_experiment
+from sfc_pin.app.experiment import CONTROLLERS, TRANSIENT, run_paper_experiment
+from sfc_pin.app.gain_search import ctc_run
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.trajectory import paper_trajectory
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.simulator import SimulationSettings, stop_on_saturation
 
+METRIC_KEYS = {"rms_error_deg", "max_error_deg", "peak_torque", "torque_limit",
+               "saturated_fraction"}
+
 
 @pytest.fixture(scope="module")
 def outcome():
-    """The 10 s reference run of both controllers (gain search included)."""
+    """The 10 s reference run of every law (gain search included)."""
     return run_paper_experiment()
 
 
 def test_sfc_torques_stay_inside_the_limits(outcome):
     """SFC torques never reach 150 / 15 N m: no sample is clipped (paper Figs. 8, 9)."""
-    sfc, _ = outcome.metrics()
+    sfc = outcome.metrics("sfc")
     assert np.all(sfc.peak_torque < np.array([150.0, 15.0]))
     assert np.all(sfc.saturated_fraction == 0.0)
 
 
-def test_ctc_gains_are_the_largest_inside_the_limits(outcome, arm):
-    """At the gains found no torque exceeds the limits; 5 % more on either joint's
-    natural frequency makes a commanded torque exceed a limit."""
-    _, ctc = outcome.metrics()
-    assert np.all(ctc.saturated_fraction == 0.0)
-    omega = np.sqrt(outcome.kp)
-    assert np.allclose(outcome.kv, 2 * omega)
+def test_critical_gains_are_the_largest_inside_the_limits(outcome, arm):
+    """At the critically damped gains no torque exceeds the limits; 5 % more on either
+    joint's natural frequency makes a commanded torque exceed a limit."""
+    assert np.all(outcome.metrics("ctc_critical").saturated_fraction == 0.0)
+    omega = np.sqrt(outcome.search.critical_kp)
+    assert np.allclose(outcome.search.critical_kv, 2 * omega)
     plant = PinocchioPlant(arm, Friction.of(arm))
     stop = stop_on_saturation(arm.effort_limit)
     for j in range(2):
         more = omega.copy()
         more[j] *= 1.05
-        run = _ctc_run(arm, plant, paper_trajectory(), SimulationSettings(), more, stop)
+        run = ctc_run(arm, plant, paper_trajectory(), SimulationSettings(), more**2,
+                      2 * more, stop=stop)
         assert not run.completed
 
 
+def test_searched_gains_obey_the_rule_and_beat_critical_damping(outcome):
+    """The searched gains saturate no sample and lower the summed RMS error after 2 s
+    below the critically damped gains' (the elbow's error at least halves)."""
+    ctc, crit = outcome.metrics("ctc"), outcome.metrics("ctc_critical")
+    assert np.all(np.abs(outcome.ctc.tau_cmd) <= outcome.ctc.torque_limit)
+    assert ctc.rms_error.sum() < crit.rms_error.sum()
+    assert ctc.rms_error[1] < 0.5 * crit.rms_error[1]
+
+
 def test_sfc_errors_far_smaller_than_computed_torque(outcome):
-    """After the transient the SFC's RMS errors are several times smaller on both joints,
-    and the computed-torque errors oscillate with a large amplitude (paper Figs. 4, 7)."""
-    sfc, ctc = outcome.metrics()
+    """After the transient the SFC's RMS errors are smaller than the searched computed
+    torque's on both joints, many times on the elbow (paper Figs. 4, 7)."""
+    sfc, ctc = outcome.metrics("sfc"), outcome.metrics("ctc")
     assert sfc.transient == TRANSIENT
-    assert np.all(sfc.rms_error * 2 < ctc.rms_error)
+    assert np.all(sfc.rms_error < ctc.rms_error)
     assert ctc.rms_error[1] > 10 * sfc.rms_error[1]
-    assert np.rad2deg(ctc.max_error[1]) > 10.0  # large oscillation of the elbow
     assert np.all(np.rad2deg(sfc.rms_error) < 1.0)
 
 
+def test_bounded_baseline_tracks_as_well_but_saturates(outcome):
+    """What the SFC does not win: computed torque with the bank's own near-origin gains and
+    bound tracks at least as well after 2 s (within 5 %), but asks more than the limits on
+    some samples, all during the initial step; the SFC saturates none."""
+    sfc, bounded = outcome.metrics("sfc"), outcome.metrics("ctc_bounded")
+    assert np.all(bounded.rms_error <= 1.05 * sfc.rms_error)
+    assert np.all(bounded.saturated_fraction > 0)
+    res = outcome.runs["ctc_bounded"]
+    over = np.any(np.abs(res.tau_cmd) > res.torque_limit, axis=1)
+    assert res.t[over].max() < TRANSIENT
+    matched = outcome.metrics("ctc_matched")
+    assert np.all(matched.saturated_fraction >= bounded.saturated_fraction)
+
+
+def test_settled_window_is_reported_too(outcome):
+    """The settled window (second half) has the SFC's largest shoulder error well below the
+    t >= 2 s one, which sits at the start of the window (the tail of the initial step)."""
+    early, late = outcome.metrics("sfc"), outcome.metrics("sfc", settled=True)
+    assert late.transient == pytest.approx(5.0)
+    assert late.max_error[0] < 0.5 * early.max_error[0]
+    e = outcome.sfc.error[:, 0]
+    window = outcome.sfc.t >= TRANSIENT
+    assert outcome.sfc.t[window][np.argmax(np.abs(e[window]))] < TRANSIENT + 0.1
+
+
 def test_summary_json_layout(outcome):
-    """The JSON summary has the documented keys, errors in degrees."""
+    """The JSON summary: one entry per law with the documented metrics in degrees, gains
+    where the law has gains, both windows, the search and the imperfections."""
     d = outcome.to_dict()
-    sfc, ctc = outcome.metrics()
+    assert {"sfc", "ctc", "ctc_bounded", "ctc_matched", "ctc_critical"} <= set(d)
+    for key in CONTROLLERS:
+        assert METRIC_KEYS <= set(d[key])
+        assert ("kp" in d[key]) == (key != "sfc")
+    sfc = outcome.metrics("sfc")
     assert np.allclose(d["sfc"]["rms_error_deg"], np.rad2deg(sfc.rms_error))
-    assert np.allclose(d["ctc"]["max_error_deg"], np.rad2deg(ctc.max_error))
-    assert d["sfc"]["torque_limit"] == [150.0, 15.0]
-    assert d["ctc"]["kp"] == outcome.kp.tolist() and d["transient_s"] == 2.0
+    assert d["sfc"]["torque_limit"] == [150.0, 15.0] and d["transient_s"] == 2.0
+    assert d["ctc"]["kp"] == outcome.kp.tolist()
+    assert d["ctc_matched"]["kp"] == pytest.approx([400.0, 6000.0])
+    assert d["sfc"]["settled"]["from_s"] == 5.0
+    assert d["imperfections"]["delay_samples"] == 0
+    assert d["gain_search"]["runs"] == d["gain_search_runs"] > 0

@@ -1,164 +1,240 @@
-"""The paper's experiment: the reference run for both controllers on the CICESE arm.
+"""The paper's experiment: the reference run on the CICESE arm, every law side by side.
 
-Computed torque gets the largest fixed gains whose commanded torques stay inside the limits
-on this run (critically damped, ``kp = w^2``, ``kv = 2 w`` per joint, found by bisection on
-a common ``w`` and then on each joint's ``w``); the sectorial fuzzy controller uses the
-paper's Sec. 6 partitions. Both start at rest hanging down, ``q(0) = 0``, against eq. (9),
-with the arm's friction in the plant (never compensated).
+All laws start at rest hanging down, ``q(0) = 0``, against eq. (9), with the arm's friction
+in the plant (never compensated), 1 ms sampling and the 150 / 15 N m limits:
+
+- ``sfc``: the sectorial fuzzy controller with the paper's Sec. 6 partitions;
+- ``ctc``: fixed-gain computed torque at the per-joint kp, kv of the compass search of
+  :mod:`sfc_pin.app.gain_search` (smallest RMS error after the transient, no sample
+  saturating);
+- ``ctc_critical``: the largest critically damped gains under the same rule (the bisection);
+- ``ctc_bounded``: computed torque with the bank's near-origin gains, outer loop clipped to
+  the bank's bound y2 (:mod:`sfc_pin.control.baselines`);
+- ``ctc_matched``: the same gains, unbounded (only the actuators clip).
+
+Two error windows are reported. ``t >= TRANSIENT`` (2 s, the reference setup): the start-up
+envelopes of eq. (9), ``exp(-2 t^3)`` and ``exp(-1.8 t^3)``, are below 1e-6 from there on,
+so the desired motion is the steady sinusoid. ``t >= duration / 2`` (the *settled* window,
+the one ``track`` uses): the closed loops' own recovery from the 90 deg initial step is over
+too (the SFC's largest error in the first window sits at t = 2 s, on the tail of that
+recovery).
+
+:class:`sfc_pin.simulation.imperfections.Imperfections` perturb the plant and the measurement
+of every run, the gain search's included; the controllers keep the nominal model.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
-from sfc_pin.control.laws import ComputedTorqueController, SFCTrackingController
-from sfc_pin.fuzzy.bank import SectorialFuzzyBank
-from sfc_pin.model.friction import Friction
-from sfc_pin.model.loading import ARM_URDF, load_robot
-from sfc_pin.model.robot import Robot
-from sfc_pin.model.trajectory import Trajectory, paper_trajectory
-from sfc_pin.simulation.native_plant import PinocchioPlant
-from sfc_pin.simulation.plant import Plant
-from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
-from sfc_pin.simulation.simulator import (
-    SimulationSettings,
-    StopCondition,
-    simulate,
-    stop_on_saturation,
+from sfc_pin.app.gain_search import DEFAULT_BUDGET, GainSearch, ctc_run, search_ctc_gains
+from sfc_pin.control.baselines import (
+    BoundedComputedTorqueController,
+    MatchedComputedTorqueController,
 )
+from sfc_pin.control.laws import SFCTrackingController
+from sfc_pin.errors import SimulationSettingsError
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.model.loading import ARM_URDF, load_robot
+from sfc_pin.model.trajectory import paper_trajectory
+from sfc_pin.simulation.imperfections import Imperfections
+from sfc_pin.simulation.native_plant import PinocchioPlant
+from sfc_pin.simulation.plants import make_plant
+from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
+from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
-#: Errors are evaluated after this initial transient [s] (reference setup).
+__all__ = ["CONTROLLERS", "TRANSIENT", "ExperimentOutcome", "comparison_table",
+           "run_paper_experiment"]
+
+#: Errors are evaluated after this initial transient [s] (reference setup; see above).
 TRANSIENT = 2.0
-#: Search interval of the computed-torque natural frequency w [rad/s].
-GAIN_SEARCH_RANGE = (0.5, 400.0)
-#: Relative width at which the bisection on w stops.
-GAIN_SEARCH_TOLERANCE = 0.01
+
+#: The laws of the comparison: JSON key -> label in tables and figures.
+CONTROLLERS: Mapping[str, str] = MappingProxyType({
+    "sfc": "SFC (paper)",
+    "ctc": "CTC searched",
+    "ctc_critical": "CTC crit. damped",
+    "ctc_bounded": "CTC bounded",
+    "ctc_matched": "CTC matched",
+})
 
 
 @dataclass(frozen=True)
 class ExperimentOutcome:
-    """Both controllers' runs of the reference experiment.
+    """Every law's run of the reference experiment.
 
     Attributes:
-        sfc: The sectorial fuzzy controller's run.
-        ctc: The computed-torque run at the gains found.
-        kp: Computed-torque position gains [1/s^2].
-        kv: Computed-torque velocity gains [1/s].
+        runs: Run per law, keyed as :data:`CONTROLLERS`.
+        gains: Gains per computed-torque law: ``(kp [1/s^2], kv [1/s])``.
+        search: The computed-torque gain search.
         bank: The fuzzy bank used.
+        imperfections: What the plant and the measurement differed by.
+        imperfections_record: Their JSON record, the payload frame resolved on the arm.
+        ideal_sfc: The SFC on the ideal closed loop (nominal plant without friction, no
+            torque clipping, exact measurement): where V of eq. (5) applies.
         wall_time: Wall-clock time of the whole experiment, search included [s].
-        search_runs: Number of simulations the gain search made.
     """
 
-    sfc: SimulationResult
-    ctc: SimulationResult
-    kp: np.ndarray
-    kv: np.ndarray
+    runs: Mapping[str, SimulationResult]
+    gains: Mapping[str, tuple[np.ndarray, np.ndarray]]
+    search: GainSearch
     bank: SectorialFuzzyBank
+    imperfections: Imperfections
+    imperfections_record: Mapping[str, Any]
+    ideal_sfc: SimulationResult
     wall_time: float
-    search_runs: int
 
-    def metrics(self) -> tuple[TrackingMetrics, TrackingMetrics]:
-        """(SFC, CTC) metrics over t >= TRANSIENT."""
-        return self.sfc.metrics(TRANSIENT), self.ctc.metrics(TRANSIENT)
+    @property
+    def sfc(self) -> SimulationResult:
+        """The sectorial fuzzy controller's run."""
+        return self.runs["sfc"]
+
+    @property
+    def ctc(self) -> SimulationResult:
+        """The computed-torque run at the searched gains."""
+        return self.runs["ctc"]
+
+    @property
+    def kp(self) -> np.ndarray:
+        """Searched computed-torque position gains [1/s^2]."""
+        return self.search.kp
+
+    @property
+    def kv(self) -> np.ndarray:
+        """Searched computed-torque velocity gains [1/s]."""
+        return self.search.kv
+
+    @property
+    def settled_from(self) -> float:
+        """Start of the settled window, half the run [s]."""
+        return 0.5 * self.duration
+
+    @property
+    def duration(self) -> float:
+        """Length of the runs [s]."""
+        return float(self.sfc.t[-1] + self.sfc.dt)
+
+    def metrics(self, name: str, settled: bool = False) -> TrackingMetrics:
+        """Metrics of law ``name`` over ``t >= TRANSIENT`` (or the settled window)."""
+        return self.runs[name].metrics(self.settled_from if settled else TRANSIENT)
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON summary: errors in degrees over t >= 2 s, torques [N m], gains."""
-        sfc, ctc = self.metrics()
-        deg = np.ones(2, dtype=bool)
-        out_sfc = sfc.to_dict(degrees=deg)
-        out_ctc = ctc.to_dict(degrees=deg)
-        for d in (out_sfc, out_ctc):
+        """The JSON summary: per law errors in degrees over t >= 2 s, and over the settled
+        window under ``settled``, torques [N m], gains [1/s^2] and [1/s] where there are."""
+        deg = np.ones(self.sfc.error.shape[1], dtype=bool)
+        out: dict[str, Any] = {}
+        for name in CONTROLLERS:
+            d = self.metrics(name).to_dict(degrees=deg)
             d.pop("transient_s")
-        out_ctc["kp"] = self.kp.tolist()
-        out_ctc["kv"] = self.kv.tolist()
-        return {"sfc": out_sfc, "ctc": out_ctc, "transient_s": TRANSIENT,
-                "duration_s": float(self.sfc.t[-1] + self.sfc.dt), "dt_s": self.sfc.dt,
-                "wall_time_s": self.wall_time, "gain_search_runs": self.search_runs}
-
-
-def _ctc_run(robot: Robot, plant: Plant, trajectory: Trajectory, settings: SimulationSettings,
-             omega: np.ndarray, stop: StopCondition | None = None) -> SimulationResult:
-    ctrl = ComputedTorqueController(robot, omega**2, 2.0 * omega)
-    return simulate(plant, ctrl, trajectory, settings, stop=stop, label="computed torque")
-
-
-def search_ctc_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
-                     settings: SimulationSettings) -> tuple[np.ndarray, int]:
-    """Largest natural frequencies w [rad/s] per joint keeping every commanded torque
-    inside its limit over the run; returns (w, number of runs)."""
-    probe = dataclasses.replace(settings, saturate=True)
-    stop = stop_on_saturation(plant.effort_limit)
-    runs = 0
-
-    def feasible(omega: np.ndarray) -> bool:
-        nonlocal runs
-        runs += 1
-        return _ctc_run(robot, plant, trajectory, probe, omega, stop).completed
-
-    def bisect(make: Any, lo: float, hi: float) -> float:
-        if not feasible(make(lo)):
-            return lo
-        while hi / lo > 1.0 + GAIN_SEARCH_TOLERANCE:
-            mid = float(np.sqrt(lo * hi))
-            lo, hi = (mid, hi) if feasible(make(mid)) else (lo, mid)
-        return lo
-
-    n = robot.nv
-    lo, hi = GAIN_SEARCH_RANGE
-    common = bisect(lambda w: np.full(n, w), lo, hi)
-    omega = np.full(n, common)
-    for j in range(n):
-        def make(w: float, j: int = j) -> np.ndarray:
-            trial = omega.copy()
-            trial[j] = w
-            return trial
-        omega[j] = bisect(make, common, hi)
-    return omega, runs
+            late = self.metrics(name, settled=True).to_dict(degrees=deg)
+            d["settled"] = {"from_s": late["transient_s"],
+                            "rms_error_deg": late["rms_error_deg"],
+                            "max_error_deg": late["max_error_deg"]}
+            if name in self.gains:
+                kp, kv = self.gains[name]
+                d["kp"] = kp.tolist()
+                d["kv"] = kv.tolist()
+            out[name] = d
+        out["ctc_bounded"]["bound_rad_per_s2"] = [p.output[-1] for p in self.bank.partitions]
+        out.update({
+            "transient_s": TRANSIENT, "settled_from_s": self.settled_from,
+            "duration_s": self.duration, "dt_s": self.sfc.dt, "wall_time_s": self.wall_time,
+            "gain_search": self.search.to_dict(), "gain_search_runs": self.search.runs,
+            "imperfections": dict(self.imperfections_record),
+        })
+        return out
 
 
 def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
+                         imperfections: Imperfections | None = None, plant: str = "native",
+                         budget: int = DEFAULT_BUDGET,
                          progress: bool = False) -> ExperimentOutcome:
-    """Run the reference experiment (durations [s]) and return both runs."""
+    """Run the reference experiment for every law (durations [s]).
+
+    Args:
+        duration: Length of each run [s].
+        dt: Control sample period [s].
+        imperfections: Plant and measurement perturbations (default none).
+        plant: Name of the plant (:func:`sfc_pin.simulation.plants.plant_names`).
+        budget: Runs the computed-torque compass search may make.
+        progress: Print progress of the SFC run on stderr.
+    """
     start = time.perf_counter()
+    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
+        raise SimulationSettingsError(f"gain search budget: expected a whole number of runs "
+                                      f">= 0, got {budget!r}", field="budget", value=budget)
+    imp = imperfections if imperfections is not None else Imperfections()
     robot = load_robot(ARM_URDF)
     settings = SimulationSettings(duration=duration, dt=dt)
-    plant = PinocchioPlant(robot, Friction.of(robot))
+    plant_robot = imp.apply_to_robot(robot)
+    the_plant = make_plant(plant, plant_robot, imp.friction(robot))
+    sensor = imp.sensor(dt)
     trajectory = paper_trajectory()
     bank = SectorialFuzzyBank.paper(names=robot.joint_names)
-    sfc = simulate(plant, SFCTrackingController(robot, bank), trajectory, settings,
-                   label="sectorial fuzzy", progress=progress)
-    omega, runs = search_ctc_gains(robot, plant, trajectory, settings)
-    ctc = _ctc_run(robot, plant, trajectory, settings, omega)
-    return ExperimentOutcome(sfc=sfc, ctc=ctc, kp=omega**2, kv=2.0 * omega, bank=bank,
-                             wall_time=time.perf_counter() - start, search_runs=runs)
+    runs: dict[str, SimulationResult] = {}
+    runs["sfc"] = simulate(the_plant, SFCTrackingController(robot, bank), trajectory, settings,
+                           sensor=sensor, label=CONTROLLERS["sfc"], progress=progress)
+    search = search_ctc_gains(robot, the_plant, trajectory, settings, transient=TRANSIENT,
+                              budget=budget, sensor=sensor)
+    runs["ctc"] = ctc_run(robot, the_plant, trajectory, settings, search.kp, search.kv,
+                          sensor=sensor, label=CONTROLLERS["ctc"])
+    runs["ctc_critical"] = ctc_run(robot, the_plant, trajectory, settings, search.critical_kp,
+                                   search.critical_kv, sensor=sensor,
+                                   label=CONTROLLERS["ctc_critical"])
+    bounded = BoundedComputedTorqueController.from_bank(robot, bank)
+    matched = MatchedComputedTorqueController.from_bank(robot, bank)
+    for name, ctrl in (("ctc_bounded", bounded), ("ctc_matched", matched)):
+        runs[name] = simulate(the_plant, ctrl, trajectory, settings, sensor=sensor,
+                              label=CONTROLLERS[name])
+    ideal = simulate(PinocchioPlant(robot), SFCTrackingController(robot, bank), trajectory,
+                     SimulationSettings(duration=duration, dt=dt, saturate=False),
+                     label="SFC, ideal loop")
+    gains = {"ctc": (search.kp, search.kv), "ctc_critical": (search.critical_kp,
+                                                             search.critical_kv),
+             "ctc_bounded": (bounded.kp, bounded.kv), "ctc_matched": (matched.kp, matched.kv)}
+    return ExperimentOutcome(runs=MappingProxyType(runs), gains=MappingProxyType(gains),
+                             search=search, bank=bank, imperfections=imp,
+                             imperfections_record=MappingProxyType(imp.to_dict(robot)),
+                             ideal_sfc=ideal, wall_time=time.perf_counter() - start)
 
 
 def comparison_table(outcome: ExperimentOutcome) -> str:
-    """A terminal table comparing both controllers (errors in degrees, torques [N m])."""
-    sfc, ctc = outcome.metrics()
+    """A terminal table of every law, one row per law and joint (errors [deg], torques
+    [N m]), then the gains and the search."""
     names = outcome.sfc.joint_names
-    rows = [f"{'':28s}" + "".join(f"{c + ' ' + j:>22s}" for c in ("SFC", "CTC")
-                                  for j in names)]
-
-    def line(label: str, a: np.ndarray, b: np.ndarray, fmt: str) -> str:
-        return f"{label:28s}" + "".join(f"{x:>22{fmt}}" for x in (*a, *b))
-
+    late = outcome.settled_from
+    head = (f"{'law':18s}{'joint':10s}{'RMS':>9s}{'max':>9s}{'RMS':>9s}{'max':>9s}"
+            f"{'peak':>9s}{'limit':>7s}{'sat.':>8s}")
+    sub = (f"{'':28s}{f't >= {TRANSIENT:g} s [deg]':>18s}{f't >= {late:g} s [deg]':>18s}"
+           f"{'[N m]':>9s}{'[N m]':>7s}{'[%]':>8s}")
+    rows = [sub, head]
     deg = 180.0 / np.pi
-    rows.append(line(f"RMS error t>={TRANSIENT:g}s [deg]", sfc.rms_error * deg,
-                     ctc.rms_error * deg, ".3f"))
-    rows.append(line(f"max error t>={TRANSIENT:g}s [deg]", sfc.max_error * deg,
-                     ctc.max_error * deg, ".3f"))
-    rows.append(line("peak torque [N m]", sfc.peak_torque, ctc.peak_torque, ".2f"))
-    rows.append(line("torque limit [N m]", sfc.torque_limit, ctc.torque_limit, ".0f"))
-    rows.append(line("saturated samples [%]", 100 * sfc.saturated_fraction,
-                     100 * ctc.saturated_fraction, ".2f"))
-    gains = ", ".join(f"{j}: kp = {p:.1f} 1/s^2, kv = {v:.2f} 1/s"
-                      for j, p, v in zip(names, outcome.kp, outcome.kv, strict=True))
-    rows.append(f"computed-torque gains (largest inside the limits): {gains}")
-    rows.append(f"wall time {outcome.wall_time:.2f} s, {outcome.search_runs} gain-search runs")
+    for key, label in CONTROLLERS.items():
+        m, s = outcome.metrics(key), outcome.metrics(key, settled=True)
+        for j, joint in enumerate(names):
+            rows.append(f"{label if j == 0 else '':18s}{joint:10s}"
+                        f"{m.rms_error[j] * deg:>9.3f}{m.max_error[j] * deg:>9.3f}"
+                        f"{s.rms_error[j] * deg:>9.3f}{s.max_error[j] * deg:>9.3f}"
+                        f"{m.peak_torque[j]:>9.2f}{m.torque_limit[j]:>7.0f}"
+                        f"{100 * m.saturated_fraction[j]:>8.2f}")
+    for key, (kp, kv) in outcome.gains.items():
+        gains = ", ".join(f"{j}: kp = {p:.1f} 1/s^2, kv = {v:.2f} 1/s"
+                          for j, p, v in zip(names, kp, kv, strict=True))
+        rows.append(f"{CONTROLLERS[key]} gains: {gains}")
+    rows.append("bound of CTC bounded (the bank's y2): " + ", ".join(
+        f"{j}: {np.rad2deg(p.output[-1]):.0f} deg/s^2"
+        for j, p in zip(names, outcome.bank.partitions, strict=True)))
+    rows.append(f"gain search: {outcome.search.runs} runs (budget {outcome.search.budget} "
+                f"beyond the bisection), no sample saturating; wall time "
+                f"{outcome.wall_time:.1f} s")
+    default = Imperfections().to_dict()
+    changed = {k: v for k, v in outcome.imperfections_record.items() if v != default[k]}
+    if changed:
+        rows.append("imperfections: " + ", ".join(f"{k} = {v}" for k, v in changed.items()))
     return "\n".join(rows)
