@@ -1,0 +1,122 @@
+"""The picture of a fuzzy bank: each joint's phi(e, e') over the plane (``check --plot``).
+
+Per joint a heat map of phi [deg/s^2] (or [m/s^2]) over the error and its rate, on
+symmetric-log axes that are linear inside the first breakpoints (so the cells near the
+origin, where the closed loop spends its time, are as visible as the outer ones), with
+the breakpoints as dashed lines and, hatched, the regions where a property of paper Sec. 3
+or a condition of the Sec. 4 proof fails, as :func:`sfc_pin.fuzzy.sectorial.check_bank`
+decides them exactly.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Collection
+from typing import Any
+
+import numpy as np
+
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.fuzzy.sectorial import check_bank
+from sfc_pin.fuzzy.sectorial_report import Region
+from sfc_pin.viz.plots import OUTSIDE, pyplot, save_figure
+
+__all__ = ["plot_bank"]
+
+#: Plot range beyond the outer breakpoints (factor).
+MARGIN = 1.4
+_HATCHES = ("////", "\\\\\\\\", "xx", "..", "++", "oo")
+
+
+def _axis(p: tuple[float, ...]) -> np.ndarray:
+    """Sample points of one axis [rad] or [rad/s]: linear inside p1, geometric beyond."""
+    outer = MARGIN * p[-1]
+    inner = np.linspace(-p[0], p[0], 41)
+    far = np.geomspace(p[0], outer, 120)
+    return np.unique(np.concatenate([-far[::-1], inner, far]))
+
+
+def _draw(ax: Any, region: Region, scale_e: float, scale_d: float, lim_e: float,
+          lim_d: float, style: dict[str, Any]) -> None:
+    from matplotlib.patches import Rectangle
+
+    def clip(v: float, lim: float, s: float) -> float:
+        return max(-lim, min(lim, v * s)) if math.isfinite(v) else (lim if v > 0 else -lim)
+
+    e0, e1 = (clip(v, lim_e, scale_e) for v in region.e)
+    d0, d1 = (clip(v, lim_d, scale_d) for v in region.de)
+    if region.kind == "area":
+        ax.add_patch(Rectangle((e0, d0), e1 - e0, d1 - d0, fill=False, lw=1.2,
+                               hatch=style["hatch"], edgecolor=style["color"]))
+    elif region.kind == "segment":
+        ax.plot([e0, e1], [d0, d1], color=style["color"], lw=2.5)
+    else:
+        ax.plot([e0], [d0], "o", color=style["color"], ms=6)
+
+
+def plot_bank(bank: SectorialFuzzyBank, path: str | os.PathLike[str], *,
+              degrees: bool = True, prismatic: Collection[str] = ()) -> Any:
+    """Write the heat maps of every joint's phi with breakpoints and failure regions.
+
+    Args:
+        bank: The fuzzy bank.
+        path: PNG file to write.
+        degrees: Show angles in [deg], [deg/s], [deg/s^2] (otherwise [rad], ...); joints
+            named in ``prismatic`` are always in [m], [m/s], [m/s^2].
+        prismatic: Names of prismatic joints.
+
+    Returns:
+        The closed matplotlib figure.
+    """
+    plt = pyplot()
+    report = check_bank(bank)
+    n = bank.n
+    fig, axes = plt.subplots(1, n, figsize=(5.6 * n + 2.2, 4.8), layout="constrained",
+                             squeeze=False)
+    for ax, ctrl, part, joint in zip(axes[0], bank.controllers, bank.partitions,
+                                     report.joints, strict=True):
+        deg = degrees and part.name not in prismatic
+        s = 180.0 / math.pi if deg else 1.0
+        unit = "deg" if deg else ("m" if part.name in prismatic else "rad")
+        e, d = _axis(part.error), _axis(part.error_rate)
+        ge, gd = np.meshgrid(e, d)
+        phi = np.asarray(ctrl(ge, gd)) * s
+        bound = float(part.output[-1]) * s
+        mesh = ax.pcolormesh(ge * s, gd * s, phi, shading="auto", cmap="RdBu_r",
+                             vmin=-bound, vmax=bound, rasterized=True)
+        ax.set_xscale("symlog", linthresh=part.error[0] * s, linscale=1.0)
+        ax.set_yscale("symlog", linthresh=part.error_rate[0] * s, linscale=1.0)
+        lim_e, lim_d = e[-1] * s, d[-1] * s
+        ax.set_xlim(-lim_e, lim_e)
+        ax.set_ylim(-lim_d, lim_d)
+        for x in part.error_nodes:
+            ax.axvline(x * s, color="k", ls="--", lw=0.6, alpha=0.7)
+        for y in part.error_rate_nodes:
+            ax.axhline(y * s, color="k", ls="--", lw=0.6, alpha=0.7)
+        ax.set_xticks(part.error_nodes * s, [f"{v:.3g}" for v in part.error_nodes * s],
+                      fontsize=8)
+        ax.set_yticks(part.error_rate_nodes * s,
+                      [f"{v:.3g}" for v in part.error_rate_nodes * s], fontsize=8)
+        ax.minorticks_off()
+        ax.plot([], [], color="k", ls="--", lw=0.6, label="breakpoints")
+        failing = [(k, p.violations) for k, p in joint.properties.items() if not p.holds]
+        failing += [(c.name, c.violations) for c in joint.conditions
+                    if not c.holds and c.name not in joint.properties]
+        for k, (name, regions) in enumerate(failing):
+            style = {"hatch": _HATCHES[k % len(_HATCHES)], "color": f"C{(k + 2) % 10}"}
+            for region in regions:
+                _draw(ax, region, s, s, lim_e, lim_d, style)
+            ax.plot([], [], color=style["color"], lw=2.5, label=f"{name} fails")
+        ax.set_xlabel(f"error e [{unit}] (ticks at the breakpoints; linear inside p1, "
+                      "log beyond)", fontsize=8)
+        ax.set_ylabel(f"error rate e' [{unit}/s] (ticks at the breakpoints)", fontsize=8)
+        verdict = "all properties hold" if joint.all_properties_hold else \
+            f"fails: {', '.join(k for k, _ in failing)}"
+        ax.set_title(f"{part.name}: phi(e, e')  ({verdict})", fontsize=9)
+        fig.colorbar(mesh, ax=ax, label=f"phi [{unit}/s^2]", shrink=0.9)
+        ax.legend(**OUTSIDE)
+    proof = "hold" if report.stability_conditions_hold else "do NOT hold"
+    fig.suptitle(f"The fuzzy bank's phi per joint; the conditions of the Sec. 4 stability "
+                 f"proof {proof}", fontsize=10)
+    return save_figure(fig, path)
