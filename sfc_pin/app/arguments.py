@@ -5,8 +5,15 @@ from __future__ import annotations
 import argparse
 import select
 import sys
+from typing import TYPE_CHECKING, Any
 
-__all__ = ["add_timing", "positive", "wait_for_enter"]
+from sfc_pin.errors import PerturbationError, SensorError
+
+if TYPE_CHECKING:
+    from sfc_pin.simulation.imperfections import Imperfections
+
+__all__ = ["add_imperfections", "add_timing", "imperfections_from_args", "positive",
+           "wait_for_enter"]
 
 
 def positive(text: str) -> float:
@@ -40,3 +47,52 @@ def wait_for_enter(prompt: str) -> None:
         if ready:
             stream.readline()
             return
+
+
+def add_imperfections(parser: argparse.ArgumentParser) -> None:
+    """The imperfection options (plant and measurement only; the controller keeps the
+    nominal model). Values are checked by :func:`imperfections_from_args`, so that a bad
+    one gets the usual one-line error."""
+    group = parser.add_argument_group(
+        "imperfections", "what the real robot has and the controller's model does not")
+    group.add_argument("--payload", metavar="KG", help="point mass [kg] at the tip frame (the "
+                       "end of the longest chain) or at --payload-frame")
+    group.add_argument("--payload-frame", metavar="NAME",
+                       help="frame that carries the payload (default: the tip frame)")
+    group.add_argument("--mass-scale", metavar="X",
+                       help="every link's mass and rotational inertia times X (> 0)")
+    group.add_argument("--friction-scale", metavar="X",
+                       help="every friction coefficient times X (>= 0)")
+    group.add_argument("--encoder", metavar="CPR", help="quantised positions, CPR counts per "
+                       "revolution (>= 2), and a filtered backward-difference velocity")
+    group.add_argument("--velocity-cutoff", metavar="HZ",
+                       help="cut-off of the encoder's velocity filter [Hz] (default 200)")
+    group.add_argument("--delay", metavar="N",
+                       help="the controller sees each measurement N samples late (>= 0)")
+
+
+def _parsed(text: str | None, kind: type, field: str, what: str, default: Any) -> Any:
+    if text is None:
+        return default
+    try:
+        return kind(text)
+    except ValueError:
+        error = SensorError if field in ("encoder", "velocity_cutoff", "delay") else \
+            PerturbationError
+        raise error(f"--{field.replace('_', '-')}: expected {what}, got {text!r}",
+                    field=field, value=text) from None
+
+
+def imperfections_from_args(args: argparse.Namespace) -> Imperfections:
+    """The :class:`Imperfections` the options of :func:`add_imperfections` name."""
+    from sfc_pin.simulation.imperfections import Imperfections
+
+    return Imperfections(
+        payload=_parsed(args.payload, float, "payload", "a mass in kg", 0.0),
+        payload_frame=args.payload_frame,
+        mass_scale=_parsed(args.mass_scale, float, "mass_scale", "a number", 1.0),
+        friction_scale=_parsed(args.friction_scale, float, "friction_scale", "a number", 1.0),
+        encoder=_parsed(args.encoder, int, "encoder", "a whole number of counts", None),
+        velocity_cutoff=_parsed(args.velocity_cutoff, float, "velocity_cutoff",
+                                "a frequency in Hz", None),
+        delay=_parsed(args.delay, int, "delay", "a whole number of samples", 0))

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from sfc_pin.app.gain_search import DEFAULT_BUDGET, GainSearch, ctc_run, search_ctc_gains
+from sfc_pin.app.report import metrics_table
 from sfc_pin.control.baselines import (
     BoundedComputedTorqueController,
     MatchedComputedTorqueController,
@@ -205,24 +206,11 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
 
 
 def comparison_table(outcome: ExperimentOutcome) -> str:
-    """A terminal table of every law, one row per law and joint (errors [deg], torques
-    [N m]), then the gains and the search."""
+    """The terminal report: every law's metrics over ``t >= TRANSIENT`` and over the settled
+    window (the shared run table), then the gains, the bound and the search."""
+    runs = list(outcome.runs.values())
+    rows = [metrics_table(runs, TRANSIENT), "", metrics_table(runs, outcome.settled_from), ""]
     names = outcome.sfc.joint_names
-    late = outcome.settled_from
-    head = (f"{'law':18s}{'joint':10s}{'RMS':>9s}{'max':>9s}{'RMS':>9s}{'max':>9s}"
-            f"{'peak':>9s}{'limit':>7s}{'sat.':>8s}")
-    sub = (f"{'':28s}{f't >= {TRANSIENT:g} s [deg]':>18s}{f't >= {late:g} s [deg]':>18s}"
-           f"{'[N m]':>9s}{'[N m]':>7s}{'[%]':>8s}")
-    rows = [sub, head]
-    deg = 180.0 / np.pi
-    for key, label in CONTROLLERS.items():
-        m, s = outcome.metrics(key), outcome.metrics(key, settled=True)
-        for j, joint in enumerate(names):
-            rows.append(f"{label if j == 0 else '':18s}{joint:10s}"
-                        f"{m.rms_error[j] * deg:>9.3f}{m.max_error[j] * deg:>9.3f}"
-                        f"{s.rms_error[j] * deg:>9.3f}{s.max_error[j] * deg:>9.3f}"
-                        f"{m.peak_torque[j]:>9.2f}{m.torque_limit[j]:>7.0f}"
-                        f"{100 * m.saturated_fraction[j]:>8.2f}")
     for key, (kp, kv) in outcome.gains.items():
         gains = ", ".join(f"{j}: kp = {p:.1f} 1/s^2, kv = {v:.2f} 1/s"
                           for j, p, v in zip(names, kp, kv, strict=True))

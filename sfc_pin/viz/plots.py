@@ -196,6 +196,7 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: str | os.PathLik
         ax.bar(x - width / 2, rms, width, color="C0", label="RMS")
         ax.bar(x + width / 2, peak, width, color="C1", label="max")
         ax.set_yscale("log")
+        _plain_log(ax.yaxis)
         ax.set_ylabel(f"error, t >= {transient:g} s [{units[i]}]")
         ax.set_title(joint)
         ax.grid(alpha=0.3, axis="y", which="both")
@@ -206,7 +207,7 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: str | os.PathLik
         sat.bar(x, shares, 0.6, color="C3")
         for xi, s in zip(x, shares, strict=True):
             sat.annotate(f"{s:.2f}", (xi, s), ha="center", va="bottom", fontsize=7)
-        sat.set_ylabel("samples over the torque limit [%]")
+        sat.set_ylabel("samples over the torque limit,\nwhole run [%]")
         sat.set_ylim(0, max(max(shares) * 1.25, 1.0))
         sat.set_xticks(x, [runs[k].controller for k in labels], rotation=30, ha="right",
                        fontsize=8)
@@ -214,6 +215,15 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: str | os.PathLik
     axes[0][-1].legend(**OUTSIDE)
     fig.suptitle(title or "Tracking error after the transient, and torque saturation")
     return save_figure(fig, path)
+
+
+def _plain_log(axis: Any) -> None:
+    """Ticks at 1, 2, 5 per decade of a log axis, written as plain numbers (0.2, 5, 10)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    axis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
 
 
 def plot_tracking(result: SimulationResult, path: str | os.PathLike[str],

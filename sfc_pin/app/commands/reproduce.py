@@ -6,16 +6,17 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.app.arguments import add_timing
+from sfc_pin.app.arguments import add_imperfections, add_timing, imperfections_from_args
 
 __all__ = ["PAPER_FIGURES", "add_parser", "run"]
 
 EPILOG = """examples:
   sfc-pin reproduce                          10 s reference run, figures in out/paper
   sfc-pin reproduce --duration 4 --no-plots --json summary.json
+  sfc-pin reproduce --payload 0.5 --encoder 4096 --delay 2    the same on an imperfect arm
 """
 
-#: Figures of ``reproduce``: file name -> (controller, what, joint).
+#: Figures of ``reproduce``: file name -> (law, what, joint).
 PAPER_FIGURES = {
     "fig4_ctc_errors.png": ("ctc", "errors", None),
     "fig5_ctc_torque_shoulder.png": ("ctc", "torque", 0),
@@ -25,17 +26,40 @@ PAPER_FIGURES = {
     "fig9_sfc_torque_elbow.png": ("sfc", "torque", 1),
     "phase_sfc.png": ("sfc", "phase", None),
     "phase_ctc.png": ("ctc", "phase", None),
+    "phase_sfc_ideal.png": ("ideal", "phase", None),
+    "lyapunov.png": ("sfc", "lyapunov", None),
+    "comparison.png": ("all", "comparison", None),
 }
+
+PHASE_CAPTION = {
+    "sfc": ("Error against error rate along the run. The plant has friction and the torques "
+            "are clipped, so V of eq. (5) is not a Lyapunov function here and its level sets "
+            "are not drawn; see phase_sfc_ideal.png and lyapunov.png."),
+    "ctc": ("Error against error rate along the run. V of eq. (5) belongs to the sectorial "
+            "fuzzy controller's closed loop and says nothing about this one, so it is not "
+            "drawn."),
+}
+IDEAL_CAPTION = ("The SFC on the ideal closed loop (no friction, no torque clipping, exact "
+                 "measurement), where V of eq. (5) is a Lyapunov function: the path crosses "
+                 "the grey level sets of each joint's part of V inwards.")
+LYAPUNOV_CAPTION = ("V of eq. (5) along the SFC's runs. On the ideal closed loop (no friction, "
+                    "no clipping; only the 1 ms sample-and-hold differs from eq. (4)) it "
+                    "falls by several decades to the floor the sampling leaves, and "
+                    "oscillates there. On the reference plant, with friction (never "
+                    "compensated) and torque clipping, the proof does not apply: V settles "
+                    "at a level the friction sustains, rising and falling with it.")
 
 
 def add_parser(sub: Any) -> None:
     """Declare ``reproduce`` on the subparsers ``sub``."""
     rep = sub.add_parser(
-        "reproduce", help="reproduce the paper's experiment (both controllers, figures)",
+        "reproduce", help="reproduce the paper's experiment (every law, figures)",
         description="Simulate the paper's reference run on the CICESE arm: sectorial fuzzy "
-                    "control against fixed-gain computed torque at the largest gains that "
-                    "stay inside the torque limits, with friction, saturation and 1 ms "
-                    "sampling; print the comparison, write figures and a JSON summary.",
+                    "control against computed torque at gains searched under the rule that "
+                    "no sample saturates (and at the largest critically damped ones), and "
+                    "against computed torque with the fuzzy bank's own gains, bounded and "
+                    "unbounded; friction, saturation and 1 ms sampling; print the "
+                    "comparison, write figures and a JSON summary.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     rep.add_argument("--out", default="out/paper", metavar="DIR",
                      help="folder of the figures and summary.json (default: out/paper)")
@@ -43,47 +67,65 @@ def add_parser(sub: Any) -> None:
     rep.add_argument("--json", metavar="PATH", help="also write the summary JSON here")
     rep.add_argument("--no-plots", action="store_true", help="write no figures")
     rep.add_argument("--quiet", action="store_true", help="no progress and file list")
+    add_imperfections(rep)
     rep.set_defaults(func=run)
+
+
+def _figures(outcome: Any, out: Path) -> list[Path]:
+    from sfc_pin.app.experiment import TRANSIENT
+    from sfc_pin.fuzzy.lyapunov import LyapunovFunction
+    from sfc_pin.viz.plots import (
+        plot_comparison,
+        plot_errors,
+        plot_lyapunov,
+        plot_phase,
+        plot_torque,
+    )
+
+    lyap = LyapunovFunction(outcome.bank)
+    written = []
+    for name, (which, what, joint) in PAPER_FIGURES.items():
+        path = out / name
+        res = outcome.ideal_sfc if which == "ideal" else outcome.runs.get(which)
+        if what == "errors":
+            plot_errors(res, path, transient=TRANSIENT)
+        elif what == "torque":
+            assert joint is not None
+            plot_torque(res, joint, path)
+        elif what == "phase" and which == "ideal":
+            plot_phase(res, path, lyapunov=lyap, caption=IDEAL_CAPTION)
+        elif what == "phase":
+            plot_phase(res, path, caption=PHASE_CAPTION[which])
+        elif what == "lyapunov":
+            plot_lyapunov([outcome.ideal_sfc, res], lyap, path, caption=LYAPUNOV_CAPTION)
+        else:
+            plot_comparison(outcome.runs, path, TRANSIENT)
+        written.append(path)
+    return written
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the experiment, print the comparison, write figures and summaries."""
     from sfc_pin import outputs
-    from sfc_pin.app.experiment import TRANSIENT, run_paper_experiment
-    from sfc_pin.app.report import metrics_table
+    from sfc_pin.app.experiment import comparison_table, run_paper_experiment
     from sfc_pin.simulation.simulator import SimulationSettings
 
     SimulationSettings(duration=args.duration, dt=args.dt)  # validate before any work
+    imperfections = imperfections_from_args(args)
+    if imperfections.payload_frame is not None:  # an unknown frame, before any work
+        from sfc_pin.model.loading import ARM_URDF, load_robot
+
+        imperfections.apply_to_robot(load_robot(ARM_URDF))
     if not args.no_plots:
         from sfc_pin.viz.plots import pyplot
 
         pyplot()  # fail early when matplotlib is missing
-    outcome = run_paper_experiment(args.duration, args.dt, progress=not args.quiet)
+    outcome = run_paper_experiment(args.duration, args.dt, imperfections=imperfections,
+                                   progress=not args.quiet)
     summary = outcome.to_dict()
-    print(metrics_table([outcome.sfc, outcome.ctc], TRANSIENT))
-    gains = ", ".join(f"{j}: kp = {p:.1f} 1/s^2, kv = {v:.2f} 1/s" for j, p, v in
-                      zip(outcome.sfc.joint_names, outcome.kp, outcome.kv, strict=True))
-    print(f"computed-torque gains (largest inside the limits): {gains}")
-    print(f"wall time {outcome.wall_time:.2f} s, {outcome.search_runs} gain-search runs")
+    print(comparison_table(outcome))
     out = Path(args.out)
-    written = []
-    if not args.no_plots:
-        from sfc_pin.fuzzy.lyapunov import LyapunovFunction
-        from sfc_pin.viz.plots import plot_errors, plot_phase, plot_torque
-
-        lyap = LyapunovFunction(outcome.bank)
-        runs = {"sfc": outcome.sfc, "ctc": outcome.ctc}
-        for name, (which, what, joint) in PAPER_FIGURES.items():
-            res = runs[which]
-            path = out / name
-            if what == "errors":
-                plot_errors(res, path)
-            elif what == "torque":
-                assert joint is not None
-                plot_torque(res, joint, path)
-            else:
-                plot_phase(res, lyap, path)
-            written.append(path)
+    written = [] if args.no_plots else _figures(outcome, out)
     outputs.write_json(out / "summary.json", summary)
     written.append(out / "summary.json")
     if args.json:
