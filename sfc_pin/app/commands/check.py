@@ -10,6 +10,7 @@ __all__ = ["add_parser", "run"]
 EPILOG = """examples:
   sfc-pin check                       the paper's bank (Sec. 6 partitions, Table 1)
   sfc-pin check my_bank.toml --json report.json
+  sfc-pin check --plot bank.png       phi of each joint as a heat map, failures hatched
 """
 
 
@@ -25,6 +26,9 @@ def add_parser(sub: Any) -> None:
                        "paper's bank)")
     check.add_argument("--json", metavar="PATH", help="write the report as JSON")
     check.add_argument("--si", action="store_true", help="print rad-based units, not degrees")
+    check.add_argument("--plot", metavar="FILE.png",
+                       help="draw each joint's phi(e, e') over the plane with its breakpoints "
+                            "and the regions where a property fails")
     check.set_defaults(func=run)
 
 
@@ -35,6 +39,10 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin.fuzzy.config import load_bank_toml, toml_joint_names
     from sfc_pin.fuzzy.sectorial import check_bank
 
+    if args.plot:
+        from sfc_pin.viz.plots import pyplot
+
+        pyplot()  # fail early when matplotlib is missing
     if args.config is None:
         bank = SectorialFuzzyBank.paper()
     else:
@@ -42,5 +50,9 @@ def run(args: argparse.Namespace) -> int:
     report = check_bank(bank)
     if args.json:
         outputs.write_json(args.json, report.to_dict())
+    if args.plot:
+        from sfc_pin.viz.bank_plot import plot_bank
+
+        plot_bank(bank, args.plot, degrees=not args.si)
     print(report.format(degrees=not args.si))
     return 0

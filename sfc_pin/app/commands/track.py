@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from sfc_pin.app.arguments import add_timing, positive, wait_for_enter
+from sfc_pin.app.arguments import (
+    add_imperfections,
+    add_timing,
+    imperfections_from_args,
+    positive,
+    wait_for_enter,
+)
 from sfc_pin.control.registry import controller_names
 from sfc_pin.simulation.plants import plant_names
 
@@ -18,13 +24,16 @@ EPILOG = """examples:
   sfc-pin track cicese_arm2 --trajectory paper --sfc paper --plot arm.png
   sfc-pin track go1 --fixed-base --no-friction
   sfc-pin track my_robot.urdf --trajectory motion.csv --sfc my_bank.toml --npz run.npz
+  sfc-pin track ur5 --payload 1.0 --mass-scale 1.1 --encoder 4096 --delay 1
 
 The Panda's finger joints are locked unless --lock is given. ROBOT is a URDF path,
 cicese_arm2, or an example-robot-data name (sfc-pin robots lists them).
 """
 
 #: How each controller name is shown in tables and results.
-CONTROLLER_LABELS = {"sfc": "sectorial fuzzy", "ctc": "computed torque"}
+CONTROLLER_LABELS = {"sfc": "sectorial fuzzy", "ctc": "computed torque",
+                     "ctc-bounded": "computed torque, bounded",
+                     "ctc-matched": "computed torque, matched"}
 
 
 def add_parser(sub: Any) -> None:
@@ -46,7 +55,10 @@ def add_parser(sub: Any) -> None:
                          "limits, the paper's eq. (9), or a CSV t,<joint>,... (default: "
                          "default)")
     tr.add_argument("--controller", choices=controller_names(), default="sfc",
-                    help="sectorial fuzzy (default) or a computed-torque baseline")
+                    help="sectorial fuzzy (default), fixed-gain computed torque (ctc), or "
+                         "computed torque with the fuzzy bank's near-origin gains, its outer "
+                         "loop clipped to the bank's bound (ctc-bounded) or not "
+                         "(ctc-matched)")
     tr.add_argument("--sfc", metavar="CONFIG.toml|paper",
                     help="fuzzy partitions from a TOML file (joints left out take the default "
                          "design), or 'paper' for the paper's bank")
@@ -64,10 +76,12 @@ def add_parser(sub: Any) -> None:
     tr.add_argument("--no-wait", action="store_true",
                     help="with --meshcat, stop the viewer right after playing")
     tr.add_argument("--html", metavar="FILE", help="write a self-contained replay page")
-    tr.add_argument("--plot", metavar="FILE.png", help="plot errors and torques")
+    tr.add_argument("--plot", metavar="FILE.png",
+                    help="plot desired and actual positions, errors and torques")
     tr.add_argument("--json", metavar="PATH", help="write the summary JSON")
     tr.add_argument("--npz", metavar="PATH", help="write the whole run as NPZ")
     tr.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    add_imperfections(tr)
     tr.set_defaults(func=run)
 
 
@@ -77,7 +91,6 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin.app.report import metrics_table, run_summary
     from sfc_pin.app.specs import bank_from_spec, motion_from_spec
     from sfc_pin.control.registry import make_controller
-    from sfc_pin.model.friction import Friction
     from sfc_pin.model.loading import load_robot
     from sfc_pin.simulation.plants import make_plant
     from sfc_pin.simulation.simulator import SimulationSettings, simulate
@@ -90,22 +103,27 @@ def run(args: argparse.Namespace) -> int:
 
         pyplot()
     settings = SimulationSettings(duration=args.duration, dt=args.dt)
+    imperfections = imperfections_from_args(args)
     robot = load_robot(args.robot, lock_joints=args.lock, fixed_base=args.fixed_base)
     robot.check_inertia()
+    plant_robot = imperfections.apply_to_robot(robot)  # the controller keeps ``robot``
     motion = motion_from_spec(robot, args.trajectory, args.duration)
     bank, notes = bank_from_spec(robot, args.sfc, motion, args.duration)
     controller = make_controller(args.controller, robot, bank, kp=args.kp, kv=args.kv)
-    plant = make_plant(args.plant, robot, None if args.no_friction else Friction.of(robot))
+    plant = make_plant(args.plant, plant_robot,
+                       None if args.no_friction else imperfections.friction(robot))
     if not args.quiet:
         for note in (*motion.notes, *(n for n in notes if n not in motion.notes)):
             print(f"note: {note}")
     result = simulate(plant, controller, motion.trajectory, settings, q0=motion.start,
+                      sensor=imperfections.sensor(settings.dt),
                       label=CONTROLLER_LABELS.get(args.controller, args.controller),
                       progress=not args.quiet)
     if not args.quiet:
         print(metrics_table([result]))
     if args.json:
-        outputs.write_json(args.json, run_summary(result))
+        outputs.write_json(args.json, run_summary(result) | {
+            "imperfections": imperfections.to_dict(robot)})
     if args.npz:
         result.save_npz(args.npz)
     if args.plot:
