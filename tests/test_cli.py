@@ -76,7 +76,7 @@ def test_robots_lists_the_arm_and_example_robots():
 
 
 def test_reproduce_short_run(tmp_path):
-    """A 3 s `reproduce` writes the JSON summary with both controllers and the CTC gains,
+    """A 3 s `reproduce` writes the JSON summary with every law and the CTC gains,
     the same numbers as the library's experiment run in this process (the command runs the
     documented experiment with its options), in both JSON files."""
     out = tmp_path / "paper"
@@ -85,16 +85,18 @@ def test_reproduce_short_run(tmp_path):
                "--no-plots", "--quiet")
     assert proc.returncode == 0, proc.stderr
     data = json.loads(summary.read_text())
-    assert set(data) >= {"sfc", "ctc", "transient_s"} and data["transient_s"] == 2.0
-    for key in ("rms_error_deg", "max_error_deg", "peak_torque", "torque_limit"):
-        assert len(data["sfc"][key]) == 2 and len(data["ctc"][key]) == 2
-    assert len(data["ctc"]["kp"]) == 2 and len(data["ctc"]["kv"]) == 2
+    laws = ("sfc", "ctc", "ctc_bounded", "ctc_matched")
+    assert set(data) >= {*laws, "transient_s"} and data["transient_s"] == 2.0
+    for key in ("rms_error_deg", "max_error_deg", "peak_torque", "torque_limit",
+                "saturated_fraction"):
+        assert all(len(data[law][key]) == 2 for law in laws)
+    assert all(len(data[law]["kp"]) == 2 and len(data[law]["kv"]) == 2 for law in laws[1:])
     library = run_paper_experiment(3.0).to_dict()
     for d in (data, json.loads((out / "summary.json").read_text())):
         assert d.pop("wall_time_s") > 0
         assert d == {k: v for k, v in library.items() if k != "wall_time_s"}
     elbow = f"{data['sfc']['rms_error_deg'][1]:.4f} deg"
-    assert any(line.startswith("sectorial fuzzy") and "elbow" in line and elbow in line
+    assert any(line.startswith("SFC (paper)") and "elbow" in line and elbow in line
                for line in proc.stdout.splitlines()), proc.stdout
 
 
@@ -111,6 +113,31 @@ def test_track_writes_json_npz_plot(tmp_path):
     assert data["robot"] == "panda" and len(data["joints"]) == 7  # fingers locked
     assert files["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert files["npz"].stat().st_size > 0
+
+
+def test_track_records_imperfections_and_runs_the_baselines(tmp_path):
+    """`track` with every imperfection records them in its JSON (the payload frame resolved
+    to the tip); the bank baselines run by name."""
+    out = tmp_path / "i.json"
+    proc = run("track", "cicese_arm2", "--trajectory", "paper", "--sfc", "paper",
+               "--duration", "0.5", "--payload", "0.3", "--mass-scale", "1.1",
+               "--friction-scale", "0.5", "--encoder", "4096", "--velocity-cutoff", "80",
+               "--delay", "2", "--controller", "ctc-bounded", "--json", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(out.read_text())
+    assert data["imperfections"] == {"payload_kg": 0.3, "payload_frame": "tool",
+                                     "mass_scale": 1.1, "friction_scale": 0.5,
+                                     "encoder_cpr": 4096, "velocity_cutoff_hz": 80.0,
+                                     "delay_samples": 2}
+    assert data["controller"] == "computed torque, bounded"
+
+
+def test_check_plot_writes_the_bank_figure(tmp_path):
+    """`check --plot` writes a PNG of the bank."""
+    out = tmp_path / "bank.png"
+    proc = run("check", "--plot", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_track_joint_without_limit_has_null(tmp_path):
@@ -238,6 +265,15 @@ BAD_TRACK = [
     (["cicese_arm2", "--duration", "-1"], "duration: expected a positive"),
     (["go1"], "floating base.*--fixed-base"),
     (["ur5", "--trajectory", "paper"], "eq. \\(9\\), is for 2 joints"),
+    (["cicese_arm2", "--payload", "-1"], "payload mass.*>= 0"),
+    (["cicese_arm2", "--payload", "heavy"], "--payload: expected a mass in kg"),
+    (["cicese_arm2", "--mass-scale", "nan"], "mass scale: expected a finite number > 0"),
+    (["cicese_arm2", "--friction-scale", "inf"], "friction scale: expected a finite"),
+    (["cicese_arm2", "--payload", "1", "--payload-frame", "hand"],
+     "payload frame 'hand' not found; frames are: .*tool"),
+    (["cicese_arm2", "--encoder", "1"], "counts per revolution: expected an integer >= 2"),
+    (["cicese_arm2", "--encoder", "100", "--velocity-cutoff", "0"], "velocity cut-off"),
+    (["cicese_arm2", "--delay", "-1"], "delay: expected a whole number of samples >= 0"),
 ]
 
 
@@ -268,6 +304,31 @@ def test_reproduce_bad_duration(tmp_path):
     proc = run("reproduce", "--duration", "0", "--out", str(tmp_path / "o"))
     assert_bad_input(proc, "duration")
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("args,pattern", [
+    (["--payload", "-2"], "payload mass"),
+    (["--payload-frame", "gripper"], "payload frame 'gripper' not found"),
+    (["--encoder", "0"], "integer >= 2"),
+    (["--delay", "-3"], "delay"),
+])
+def test_reproduce_bad_imperfections(tmp_path, args, pattern):
+    """`reproduce` refuses bad imperfections before any work, writing nothing."""
+    proc = run("reproduce", *args, "--out", str(tmp_path / "o"))
+    assert_bad_input(proc, pattern)
+    assert not (tmp_path / "o").exists()
+
+
+def test_reproduce_records_imperfections(tmp_path):
+    """`reproduce` with imperfections records them in its JSON, the tip frame resolved."""
+    summary = tmp_path / "s.json"
+    proc = run("reproduce", "--duration", "2.5", "--payload", "0.1", "--delay", "1",
+               "--out", str(tmp_path / "o"), "--json", str(summary), "--no-plots", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    imp = json.loads(summary.read_text())["imperfections"]
+    assert imp["payload_kg"] == 0.1 and imp["payload_frame"] == "tool"
+    assert imp["delay_samples"] == 1 and imp["encoder_cpr"] is None
+    assert "imperfections: payload_kg = 0.1" in proc.stdout
 
 
 def _script(name: str, *args: str) -> subprocess.CompletedProcess[str]:
