@@ -12,8 +12,8 @@ from sfc_pin.errors import PerturbationError, SensorError
 if TYPE_CHECKING:
     from sfc_pin.simulation.imperfections import Imperfections
 
-__all__ = ["add_imperfections", "add_timing", "imperfections_from_args", "positive",
-           "wait_for_enter"]
+__all__ = ["IMPERFECTION_OPTIONS", "add_imperfections", "add_timing",
+           "imperfections_from_args", "positive", "wait_for_enter"]
 
 
 def positive(text: str) -> float:
@@ -49,26 +49,28 @@ def wait_for_enter(prompt: str) -> None:
             return
 
 
+#: The imperfection options: (flag, metavar, help).
+IMPERFECTION_OPTIONS = (
+    ("--payload", "KG", "point mass [kg] at the tip frame (the end of the longest chain) or "
+                        "at --payload-frame"),
+    ("--payload-frame", "NAME", "frame that carries the payload (default: the tip frame)"),
+    ("--mass-scale", "X", "every link's mass and rotational inertia times X (> 0)"),
+    ("--friction-scale", "X", "every friction coefficient times X (>= 0)"),
+    ("--encoder", "CPR", "quantised positions, CPR counts per revolution (>= 2), and a "
+                         "filtered backward-difference velocity"),
+    ("--velocity-cutoff", "HZ", "cut-off of the encoder's velocity filter [Hz] (default 200)"),
+    ("--delay", "N", "the controller sees each measurement N samples late (>= 0)"),
+)
+
+
 def add_imperfections(parser: argparse.ArgumentParser) -> None:
     """The imperfection options (plant and measurement only; the controller keeps the
     nominal model). Values are checked by :func:`imperfections_from_args`, so that a bad
     one gets the usual one-line error."""
     group = parser.add_argument_group(
         "imperfections", "what the real robot has and the controller's model does not")
-    group.add_argument("--payload", metavar="KG", help="point mass [kg] at the tip frame (the "
-                       "end of the longest chain) or at --payload-frame")
-    group.add_argument("--payload-frame", metavar="NAME",
-                       help="frame that carries the payload (default: the tip frame)")
-    group.add_argument("--mass-scale", metavar="X",
-                       help="every link's mass and rotational inertia times X (> 0)")
-    group.add_argument("--friction-scale", metavar="X",
-                       help="every friction coefficient times X (>= 0)")
-    group.add_argument("--encoder", metavar="CPR", help="quantised positions, CPR counts per "
-                       "revolution (>= 2), and a filtered backward-difference velocity")
-    group.add_argument("--velocity-cutoff", metavar="HZ",
-                       help="cut-off of the encoder's velocity filter [Hz] (default 200)")
-    group.add_argument("--delay", metavar="N",
-                       help="the controller sees each measurement N samples late (>= 0)")
+    for flag, metavar, text in IMPERFECTION_OPTIONS:
+        group.add_argument(flag, metavar=metavar, help=text)
 
 
 def _parsed(text: str | None, kind: type, field: str, what: str, default: Any) -> Any:
