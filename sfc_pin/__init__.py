@@ -7,6 +7,10 @@ for any fixed-base robot a URDF describes. SI units throughout: [rad], [m], [rad
 
 from __future__ import annotations
 
+from sfc_pin.control.baselines import (
+    BoundedComputedTorqueController,
+    MatchedComputedTorqueController,
+)
 from sfc_pin.control.design import BankDesign, DefaultMotion, default_motion, design_bank
 from sfc_pin.control.laws import ComputedTorqueController, SFCTrackingController, TrackingController
 from sfc_pin.control.registry import controller_names, make_controller
@@ -50,7 +54,7 @@ from sfc_pin.model.loading import (
     load_robot,
     robot_names,
 )
-from sfc_pin.model.mismatch import with_payload, with_scaled_masses
+from sfc_pin.model.mismatch import tip_frame, with_payload, with_scaled_masses
 from sfc_pin.model.robot import JointInfo, Robot
 from sfc_pin.model.trajectory import (
     CsvTrajectory,
@@ -60,11 +64,12 @@ from sfc_pin.model.trajectory import (
     default_trajectory,
     paper_trajectory,
 )
+from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.plant import Plant
 from sfc_pin.simulation.plants import make_plant, plant_names
 from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
-from sfc_pin.simulation.sensing import EncoderSensor, IdealSensor, Sensor
+from sfc_pin.simulation.sensing import DelayedSensor, EncoderSensor, IdealSensor, Sensor
 from sfc_pin.simulation.simulator import SimulationSettings, simulate, stop_on_saturation
 
 __version__ = "0.1.0"
@@ -74,10 +79,12 @@ __all__ = [
     "TABLE_1",
     "BankDesign",
     "BankSizeError",
+    "BoundedComputedTorqueController",
     "ComputedTorqueController",
     "ConfigError",
     "CsvTrajectory",
     "DefaultMotion",
+    "DelayedSensor",
     "DesiredMotion",
     "EncoderSensor",
     "FloatingBaseError",
@@ -85,11 +92,13 @@ __all__ = [
     "FrictionError",
     "GainError",
     "IdealSensor",
+    "Imperfections",
     "InputError",
     "JointInfo",
     "JointPartition",
     "KernelError",
     "LyapunovFunction",
+    "MatchedComputedTorqueController",
     "MeshcatError",
     "MissingDependencyError",
     "MissingMeshWarning",
@@ -138,6 +147,7 @@ __all__ = [
     "robot_names",
     "simulate",
     "stop_on_saturation",
+    "tip_frame",
     "with_payload",
     "with_scaled_masses",
 ]
