@@ -3,11 +3,14 @@ comparison with the computed-torque baselines."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from sfc_pin.app.experiment import CONTROLLERS, TRANSIENT, run_paper_experiment
 from sfc_pin.app.gain_search import ctc_run
+from sfc_pin.errors import InputError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.trajectory import paper_trajectory
 from sfc_pin.simulation.native_plant import PinocchioPlant
@@ -106,3 +109,9 @@ def test_summary_json_layout(outcome):
     assert d["sfc"]["settled"]["from_s"] == 5.0
     assert d["imperfections"]["delay_samples"] == 0
     assert d["gain_search"]["runs"] == d["gain_search_runs"] > 0
+
+
+def test_outcome_refuses_missing_laws(outcome):
+    """An outcome without every law of the comparison is refused."""
+    with pytest.raises(InputError, match="expected one per law"):
+        dataclasses.replace(outcome, runs={"sfc": outcome.sfc})

@@ -40,7 +40,7 @@ from sfc_pin.control.baselines import (
     MatchedComputedTorqueController,
 )
 from sfc_pin.control.laws import SFCTrackingController
-from sfc_pin.errors import SimulationSettingsError
+from sfc_pin.errors import InputError, SimulationSettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.loading import ARM_URDF, load_robot
 from sfc_pin.model.trajectory import paper_trajectory
@@ -90,6 +90,16 @@ class ExperimentOutcome:
     imperfections_record: Mapping[str, Any]
     ideal_sfc: SimulationResult
     wall_time: float
+
+    def __post_init__(self) -> None:
+        if set(self.runs) != set(CONTROLLERS) or not set(self.gains) <= set(CONTROLLERS):
+            raise InputError(f"runs: expected one per law {list(CONTROLLERS)}, got "
+                             f"{list(self.runs)} (gains for {list(self.gains)})",
+                             argument="runs", value=list(self.runs))
+        object.__setattr__(self, "runs", MappingProxyType(dict(self.runs)))
+        object.__setattr__(self, "gains", MappingProxyType(dict(self.gains)))
+        object.__setattr__(self, "imperfections_record",
+                           MappingProxyType(dict(self.imperfections_record)))
 
     @property
     def sfc(self) -> SimulationResult:
@@ -199,9 +209,8 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
     gains = {"ctc": (search.kp, search.kv), "ctc_critical": (search.critical_kp,
                                                              search.critical_kv),
              "ctc_bounded": (bounded.kp, bounded.kv), "ctc_matched": (matched.kp, matched.kv)}
-    return ExperimentOutcome(runs=MappingProxyType(runs), gains=MappingProxyType(gains),
-                             search=search, bank=bank, imperfections=imp,
-                             imperfections_record=MappingProxyType(imp.to_dict(robot)),
+    return ExperimentOutcome(runs=runs, gains=gains, search=search, bank=bank,
+                             imperfections=imp, imperfections_record=imp.to_dict(robot),
                              ideal_sfc=ideal, wall_time=time.perf_counter() - start)
 
 
