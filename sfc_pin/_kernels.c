@@ -1,562 +1,1027 @@
 /*
- * Hot-path kernels of sfc_pin: the fuzzy bank (paper eq. 8 as bilinear interpolation), the
- * outer-loop accelerations of the tracking laws, and the vector arithmetic of the plant's
- * RK4 step and dry-friction impulse. Each replaces a handful of NumPy operations on short
- * vectors, whose per-call overhead dominates at robot sizes. The NumPy code in bank.py,
- * control.py and plant.py is the reference these kernels are tested against.
+ * Compiled hot path of sfc_pin: the fuzzy bank Phi (paper eq. 8 evaluated as the bilinear
+ * interpolation of each joint's singleton table), the outer-loop accelerations of the two
+ * tracking laws, one step of the native plant (RK4 with viscous friction plus the dry-friction
+ * impulse), and the torque clip of a control sample.
  *
- * All arrays are C-contiguous float64 buffers. Units are those of the callers: [rad],
- * [rad/s], [rad/s^2], [N m], [s].
+ * The NumPy references these are tested against: sfc_pin.fuzzy.rules.interpolate (Phi),
+ * TrackingController.acceleration (the laws), PinocchioPlant.reference_step (the plant) and
+ * sfc_pin.kernels.clip_numpy (the clip).
+ *
+ * Safety rules, kept by every entry point:
+ * - each argument is checked before any pointer into it is formed: arrays by the buffer
+ *   protocol (float64, C-contiguous, the exact ndim and shape, writable for outputs), numbers
+ *   for type, finiteness and range; what is refused raises sfc_pin.errors.KernelError naming
+ *   the function, the argument and the value received;
+ * - what outlives a call (a bank's tables, a plant's parameters and workspace) lives in an
+ *   opaque handle built once from validated inputs and copied into the handle's own memory;
+ *   the handle types cannot be created or subclassed from Python;
+ * - sizes are products and sums checked against overflow before allocating.
+ *
+ * Units are the callers': [rad], [rad/s], [rad/s^2], [N m], [s].
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <structmember.h>
 #include <math.h>
+#include <stdarg.h>
 #include <string.h>
 
+/* sfc_pin.errors.KernelError, looked up at module init. */
+static PyObject *KernelError = NULL;
+
+/* A plant handle serves at most this many joints (its M^-1 buffer is n * n doubles). */
+#define MAX_JOINTS 4096
+/* Upper bound of the projected Gauss-Seidel iterations of the friction impulse. */
+#define MAX_ITERATIONS 1000000
+
+/* ------------------------------------------------------------------- call counters */
+
+enum { E_BANK_NEW, E_BANK_EVAL, E_PHI, E_SFC_ACCEL, E_PD_ACCEL, E_PLANT_NEW, E_PLANT_STEP,
+       E_PLANT_RESET, E_CLIP, N_ENTRIES };
+static const char *const entry_names[N_ENTRIES] = {
+    "bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel", "plant_new", "plant_step",
+    "plant_reset", "clip"};
+/* Completed calls of each entry point since import (what `calls()` reports). */
+static unsigned long long ncalls[N_ENTRIES];
+
+/* ------------------------------------------------------------------------- errors */
+
+/* Raise KernelError("<fn>: <arg>: <message>", argument=arg, value=value); returns -1. */
+static int fail(const char *fn, const char *arg, PyObject *value, const char *fmt, ...) {
+    va_list va;
+    va_start(va, fmt);
+    PyObject *detail = PyUnicode_FromFormatV(fmt, va);
+    va_end(va);
+    if (detail == NULL) return -1;
+    PyObject *msg = PyUnicode_FromFormat("%s: %s: %U", fn, arg, detail);
+    Py_DECREF(detail);
+    if (msg == NULL) return -1;
+    PyObject *args = PyTuple_Pack(1, msg);
+    PyObject *kwargs = Py_BuildValue("{s:s,s:O}", "argument", arg, "value",
+                                     value != NULL ? value : Py_None);
+    Py_DECREF(msg);
+    if (args != NULL && kwargs != NULL) {
+        PyObject *exc = PyObject_Call(KernelError, args, kwargs);
+        if (exc != NULL) {
+            PyErr_SetObject((PyObject *)Py_TYPE(exc), exc);
+            Py_DECREF(exc);
+        }
+    }
+    Py_XDECREF(args);
+    Py_XDECREF(kwargs);
+    return -1;
+}
+
+/* fail() with a float as the offending value (shown with %R in fmt). */
+static int fail_double(const char *fn, const char *arg, double x, const char *fmt) {
+    PyObject *value = PyFloat_FromDouble(x);
+    if (value == NULL) return -1;
+    fail(fn, arg, value, fmt, value);
+    Py_DECREF(value);
+    return -1;
+}
+
+static int check_nargs(const char *fn, Py_ssize_t nargs, Py_ssize_t expected,
+                       const char *signature) {
+    if (nargs == expected) return 0;
+    PyObject *value = PyLong_FromSsize_t(nargs);
+    if (value == NULL) return -1;
+    fail(fn, "arguments", value, "expected %zd arguments %s, received %zd", expected, signature,
+         nargs);
+    Py_DECREF(value);
+    return -1;
+}
+
+/* ------------------------------------------------------------------------- numbers */
+
+/* A finite float (ints accepted, bools refused), > lo (lo_open) or >= lo. */
+static int get_double(const char *fn, const char *arg, PyObject *obj, double lo, int lo_open,
+                      double *out) {
+    if (PyBool_Check(obj) || !(PyFloat_Check(obj) || PyLong_Check(obj))) {
+        return fail(fn, arg, obj, "expected a number, received %s", Py_TYPE(obj)->tp_name);
+    }
+    double x = PyFloat_AsDouble(obj);
+    if (x == -1.0 && PyErr_Occurred()) {
+        PyErr_Clear();
+        return fail(fn, arg, obj, "expected a float, received %R", obj);
+    }
+    if (!isfinite(x) || x < lo || (lo_open && x == lo)) {
+        PyObject *bound = PyFloat_FromDouble(lo);
+        if (bound == NULL) return -1;
+        fail(fn, arg, obj, "expected a finite number %s %R, received %R", lo_open ? ">" : ">=",
+             bound, obj);
+        Py_DECREF(bound);
+        return -1;
+    }
+    *out = x;
+    return 0;
+}
+
+/* Any float (NaN and inf allowed: an input whose output is then NaN or clamped). */
+static int get_input(const char *fn, const char *arg, PyObject *obj, double *out) {
+    if (PyBool_Check(obj) || !(PyFloat_Check(obj) || PyLong_Check(obj))) {
+        return fail(fn, arg, obj, "expected a number, received %s", Py_TYPE(obj)->tp_name);
+    }
+    double x = PyFloat_AsDouble(obj);
+    if (x == -1.0 && PyErr_Occurred()) {
+        PyErr_Clear();
+        return fail(fn, arg, obj, "expected a float, received %R", obj);
+    }
+    *out = x;
+    return 0;
+}
+
+/* An integer (bools refused) in [lo, hi]. */
+static int get_index(const char *fn, const char *arg, PyObject *obj, Py_ssize_t lo,
+                     Py_ssize_t hi, Py_ssize_t *out) {
+    if (PyBool_Check(obj) || !PyLong_Check(obj)) {
+        return fail(fn, arg, obj, "expected an integer, received %s", Py_TYPE(obj)->tp_name);
+    }
+    int overflow = 0;
+    long long x = PyLong_AsLongLongAndOverflow(obj, &overflow);
+    if (x == -1 && PyErr_Occurred()) return -1;
+    if (overflow || x < lo || x > hi) {
+        return fail(fn, arg, obj, "expected an integer in [%zd, %zd], received %R", lo, hi, obj);
+    }
+    *out = (Py_ssize_t)x;
+    return 0;
+}
+
+/* -------------------------------------------------------------------------- arrays */
+
+static int is_float64(const Py_buffer *view) {
+    const char *f = view->format;
+    if (view->itemsize != 8 || f == NULL) return 0;
+    if (f[0] == '@' || f[0] == '=') f++;
+#if PY_BIG_ENDIAN
+    else if (f[0] == '>' || f[0] == '!') f++;
+#else
+    else if (f[0] == '<') f++;
+#endif
+    return f[0] == 'd' && f[1] == '\0';
+}
+
+static PyObject *shape_tuple(const Py_buffer *view) {
+    PyObject *t = PyTuple_New(view->ndim);
+    if (t == NULL) return NULL;
+    for (int k = 0; k < view->ndim; k++) {
+        PyObject *d = PyLong_FromSsize_t(view->shape[k]);
+        if (d == NULL) { Py_DECREF(t); return NULL; }
+        PyTuple_SET_ITEM(t, k, d);
+    }
+    return t;
+}
+
+/*
+ * Acquire obj as a float64, C-contiguous array of `ndim` dimensions (1 or 2) and shape
+ * (d0[, d1]); a negative d0 or d1 accepts any size >= 2 there (the caller checks it). With
+ * `writable` the buffer must accept writes. On success the caller releases `view`.
+ */
+static int get_array(const char *fn, const char *arg, PyObject *obj, int ndim, Py_ssize_t d0,
+                     Py_ssize_t d1, int writable, Py_buffer *view) {
+    if (!PyObject_CheckBuffer(obj)) {
+        return fail(fn, arg, (PyObject *)Py_TYPE(obj), "expected a float64 array, received %s",
+                    Py_TYPE(obj)->tp_name);
+    }
+    if (PyObject_GetBuffer(obj, view, PyBUF_RECORDS_RO) < 0) {
+        PyErr_Clear();
+        return fail(fn, arg, (PyObject *)Py_TYPE(obj),
+                    "expected a float64 array, received a %s whose buffer cannot be read",
+                    Py_TYPE(obj)->tp_name);
+    }
+    int rc = 0;
+    if (!is_float64(view)) {
+        PyObject *f = PyUnicode_FromString(view->format != NULL ? view->format : "B");
+        if (f != NULL) {
+            rc = fail(fn, arg, f, "expected float64 values, received format %R", f);
+            Py_DECREF(f);
+        } else rc = -1;
+    } else if (view->ndim != ndim || view->shape[0] != (d0 < 0 ? view->shape[0] : d0) ||
+               (ndim == 2 && view->shape[1] != (d1 < 0 ? view->shape[1] : d1))) {
+        PyObject *shape = shape_tuple(view);
+        if (shape == NULL) rc = -1;
+        else if (ndim == 1 && d0 >= 0)
+            rc = fail(fn, arg, shape, "expected shape (%zd,), received shape %R", d0, shape);
+        else if (ndim == 1)
+            rc = fail(fn, arg, shape, "expected a 1-D array, received shape %R", shape);
+        else if (d0 >= 0 && d1 >= 0)
+            rc = fail(fn, arg, shape, "expected shape (%zd, %zd), received shape %R", d0, d1,
+                      shape);
+        else
+            rc = fail(fn, arg, shape, "expected a 2-D array, received shape %R", shape);
+        Py_XDECREF(shape);
+    } else if (!PyBuffer_IsContiguous(view, 'C')) {
+        rc = fail(fn, arg, NULL, "expected a C-contiguous array, received a strided one");
+    } else if (writable && view->readonly) {
+        rc = fail(fn, arg, NULL, "expected a writable array, received a read-only one");
+    }
+    if (rc < 0) PyBuffer_Release(view);
+    return rc;
+}
+
+#define DATA(view) ((double *)(view).buf)
+
+static void release(Py_buffer *views, int count) {
+    for (int k = 0; k < count; k++) PyBuffer_Release(&views[k]);
+}
+
+/* Acquire `count` arrays of shape (n,); bit k of `writable` marks argument k as an output. */
+static int get_vectors(const char *fn, const char *const *names, PyObject *const *objs,
+                       int count, Py_ssize_t n, unsigned writable, Py_buffer *views) {
+    for (int k = 0; k < count; k++) {
+        if (get_array(fn, names[k], objs[k], 1, n, 0, (writable >> k) & 1u, &views[k]) < 0) {
+            release(views, k);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* --------------------------------------------------------------------- fuzzy bank */
+
+/* One joint's phi: increasing nodes of the error (m1) and of its rate (m2), table m1 x m2. */
 typedef struct {
-    Py_buffer view;
-    double *data;
+    Py_ssize_t m1, m2;
+    const double *nodes_e, *nodes_r, *table;
+} joint_table;
+
+typedef struct {
+    PyObject_HEAD
     Py_ssize_t n;
-} vec;
+    joint_table *joints; /* n entries pointing into values */
+    double *values;      /* the copied nodes and tables */
+} BankObject;
 
-static int get_vec(PyObject *obj, vec *v, int writable, const char *name) {
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(obj, &v->view, flags) < 0) {
-        PyErr_Format(PyExc_TypeError, "%s: expected a C-contiguous float64 array%s", name,
-                     writable ? " (writable)" : "");
-        return -1;
-    }
-    const char *f = v->view.format;
-    if (v->view.itemsize != 8 || f == NULL ||
-        !(strcmp(f, "d") == 0 || strcmp(f, "<d") == 0 || strcmp(f, "=d") == 0)) {
-        PyBuffer_Release(&v->view);
-        PyErr_Format(PyExc_TypeError, "%s: expected float64 values", name);
-        return -1;
-    }
-    v->data = (double *)v->view.buf;
-    v->n = v->view.len / 8;
-    return 0;
+static void bank_dealloc(BankObject *self) {
+    PyMem_Free(self->joints);
+    PyMem_Free(self->values);
+    PyObject_Free(self);
 }
 
-static void release(vec *vs, int count) {
-    for (int i = 0; i < count; i++) PyBuffer_Release(&vs[i].view);
-}
+static PyMemberDef bank_members[] = {
+    {"n", T_PYSSIZET, offsetof(BankObject, n), READONLY, "Number of joints."},
+    {NULL, 0, 0, 0, NULL},
+};
 
-/* Parse `count` buffers from args; `writable` is a bit mask over their positions. */
-static int get_vecs(PyObject *const *args, vec *vs, int count, unsigned writable,
-                    const char *const *names) {
-    for (int i = 0; i < count; i++) {
-        if (get_vec(args[i], &vs[i], (writable >> i) & 1u, names[i]) < 0) {
-            release(vs, i);
-            return -1;
-        }
-    }
-    return 0;
-}
+static PyTypeObject BankType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "sfc_pin._kernels.Bank",
+    .tp_basicsize = sizeof(BankObject),
+    .tp_dealloc = (destructor)bank_dealloc,
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_DISALLOW_INSTANTIATION,
+    .tp_doc = "The copied, validated tables of n joints' phi (built by bank_new).",
+    .tp_members = bank_members,
+};
 
-static int check_len(vec *vs, int count, Py_ssize_t n, const char *const *names) {
-    for (int i = 0; i < count; i++) {
-        if (vs[i].n < n) {
-            PyErr_Format(PyExc_ValueError, "%s: expected at least %zd values, got %zd",
-                         names[i], n, vs[i].n);
-            return -1;
-        }
-    }
-    return 0;
-}
-
-/* ------------------------------------------------------------------ fuzzy inference */
-
-/* Cell index i and weight w of x on increasing nodes[0..m-1], clamped to the outer nodes. */
-static inline void cell(const double *nodes, Py_ssize_t m, double x, Py_ssize_t *i,
-                        double *w) {
+/*
+ * Cell of x on increasing nodes[0..m-1], clamped to the outer nodes: index i of the left node
+ * (the number of interior nodes below x) and weight w of the right one, as
+ * sfc_pin.fuzzy.membership.NodeStack.cell computes them.
+ */
+static inline void locate(const double *nodes, Py_ssize_t m, double x, Py_ssize_t *i,
+                          double *w) {
     if (x <= nodes[0]) { *i = 0; *w = 0.0; return; }
     if (x >= nodes[m - 1]) { *i = m - 2; *w = 1.0; return; }
     Py_ssize_t k = 0;
-    while (k < m - 2 && x >= nodes[k + 1]) k++;
+    while (k < m - 2 && x > nodes[k + 1]) k++;
     *i = k;
     *w = (x - nodes[k]) / (nodes[k + 1] - nodes[k]);
 }
 
-/*
- * Packed bank: [n, then per joint: N1, N2, nodes_e[N1], nodes_r[N2], table[N1*N2]]
- * (table row-major: rows for the error sets, columns for the rate sets).
- * Evaluates phi_j(e_j, de_j) into out (eq. 8: bilinear on the grid, constant beyond it).
- */
-static int bank_eval(const vec *params, const double *e, const double *de, double *out,
-                     Py_ssize_t n) {
-    const double *p = params->data;
-    const double *end = p + params->n;
-    if (params->n < 1 || (Py_ssize_t)p[0] != n) {
-        PyErr_Format(PyExc_ValueError, "bank parameters are for %zd joints, inputs for %zd",
-                     params->n < 1 ? (Py_ssize_t)-1 : (Py_ssize_t)p[0], n);
-        return -1;
-    }
-    p++;
-    for (Py_ssize_t j = 0; j < n; j++) {
-        if (p + 2 > end) goto malformed;
-        Py_ssize_t n1 = (Py_ssize_t)p[0], n2 = (Py_ssize_t)p[1];
-        const double *ne = p + 2, *nr = ne + n1, *t = nr + n2;
-        if (n1 < 2 || n2 < 2 || t + n1 * n2 > end) goto malformed;
-        double x = e[j], y = de[j];
-        if (isnan(x) || isnan(y)) {
-            out[j] = NAN;
-        } else {
-            Py_ssize_t a, b;
-            double w, u;
-            cell(ne, n1, x, &a, &w);
-            cell(nr, n2, y, &b, &u);
-            const double *r0 = t + a * n2, *r1 = r0 + n2;
-            out[j] = (1.0 - w) * ((1.0 - u) * r0[b] + u * r0[b + 1]) +
-                     w * ((1.0 - u) * r1[b] + u * r1[b + 1]);
-        }
-        p = t + n1 * n2;
+/* phi of one joint (eq. 8 as bilinear interpolation, constant beyond the grid); NaN in, NaN out. */
+static inline double joint_phi(const joint_table *t, double x, double y) {
+    if (isnan(x) || isnan(y)) return NAN;
+    Py_ssize_t a, b;
+    double u, w;
+    locate(t->nodes_e, t->m1, x, &a, &u);
+    locate(t->nodes_r, t->m2, y, &b, &w);
+    const double *r0 = t->table + a * t->m2, *r1 = r0 + t->m2;
+    double s0 = (1.0 - w) * r0[b] + w * r0[b + 1];
+    double s1 = (1.0 - w) * r1[b] + w * r1[b + 1];
+    return (1.0 - u) * s0 + u * s1;
+}
+
+static int check_nodes(const char *fn, const char *arg, PyObject *obj, const Py_buffer *view) {
+    const double *x = DATA(*view);
+    for (Py_ssize_t k = 0; k < view->shape[0]; k++) {
+        if (!isfinite(x[k])) return fail(fn, arg, obj, "expected finite nodes, received %R", obj);
+        if (k > 0 && !(x[k] > x[k - 1]))
+            return fail(fn, arg, obj, "expected strictly increasing nodes, received %R", obj);
     }
     return 0;
-malformed:
-    PyErr_SetString(PyExc_ValueError, "malformed bank parameters");
-    return -1;
 }
 
-/* bank_eval(params, e, de, out) -> out */
-static PyObject *py_bank_eval(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
-    static const char *const names[] = {"params", "e", "de", "out"};
-    if (nargs != 4) {
-        PyErr_SetString(PyExc_TypeError, "bank_eval(params, e, de, out)");
-        return NULL;
+/* bank_new(tables) -> Bank, tables a sequence of (nodes_e, nodes_r, table) per joint. */
+static PyObject *py_bank_new(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
+    static const char *fn = "bank_new";
+    if (check_nargs(fn, nargs, 1, "(tables)") < 0) return NULL;
+    if (!PyList_Check(args[0]) && !PyTuple_Check(args[0]))
+        return fail(fn, "tables", args[0], "expected a list of (nodes_e, nodes_r, table), "
+                    "received %s", Py_TYPE(args[0])->tp_name), NULL;
+    PyObject *tables = PySequence_Tuple(args[0]); /* a copy: no change during the checks */
+    if (tables == NULL) return NULL;
+    Py_ssize_t n = PyTuple_GET_SIZE(tables);
+    PyObject *result = NULL, *items = NULL;
+    Py_buffer *views = NULL;
+    Py_ssize_t held = 0, total = 0;
+    if (n < 1 || n > PY_SSIZE_T_MAX / (Py_ssize_t)(3 * sizeof(Py_buffer))) {
+        fail(fn, "tables", tables, "expected at least one joint's tables, received %zd", n);
+        goto done;
     }
-    vec v[4];
-    if (get_vecs(args, v, 4, 1u << 3, names) < 0) return NULL;
-    Py_ssize_t n = v[3].n;
-    int rc = check_len(v + 1, 2, n, names + 1);
-    if (rc == 0) rc = bank_eval(&v[0], v[1].data, v[2].data, v[3].data, n);
-    release(v, 4);
-    if (rc < 0) return NULL;
-    Py_INCREF(args[3]);
-    return args[3];
+    items = PyTuple_New(n);
+    views = PyMem_Calloc((size_t)(3 * n), sizeof(Py_buffer));
+    if (items == NULL || views == NULL) { PyErr_NoMemory(); goto done; }
+    for (Py_ssize_t j = 0; j < n; j++) {
+        PyObject *item = PyTuple_GET_ITEM(tables, j);
+        if (!PyList_Check(item) && !PyTuple_Check(item)) {
+            fail(fn, "tables", item, "joint %zd: expected (nodes_e, nodes_r, table), received %s",
+                 j, Py_TYPE(item)->tp_name);
+            goto done;
+        }
+        PyObject *triple = PySequence_Tuple(item);
+        if (triple == NULL) goto done;
+        PyTuple_SET_ITEM(items, j, triple);
+        if (PyTuple_GET_SIZE(triple) != 3) {
+            fail(fn, "tables", item, "joint %zd: expected 3 arrays (nodes_e, nodes_r, table), "
+                 "received %zd", j, PyTuple_GET_SIZE(triple));
+            goto done;
+        }
+        Py_buffer *v = views + 3 * j;
+        PyObject *ne = PyTuple_GET_ITEM(triple, 0), *nr = PyTuple_GET_ITEM(triple, 1),
+                 *tb = PyTuple_GET_ITEM(triple, 2);
+        if (get_array(fn, "nodes_e", ne, 1, -1, 0, 0, &v[0]) < 0) goto done;
+        held++;
+        if (get_array(fn, "nodes_r", nr, 1, -1, 0, 0, &v[1]) < 0) goto done;
+        held++;
+        Py_ssize_t m1 = v[0].shape[0], m2 = v[1].shape[0];
+        if (m1 < 2 || m2 < 2) {
+            PyObject *sizes = Py_BuildValue("(nn)", m1, m2);
+            fail(fn, "tables", sizes, "joint %zd: expected at least 2 nodes per input, "
+                 "received %R", j, sizes);
+            Py_XDECREF(sizes);
+            goto done;
+        }
+        if (check_nodes(fn, "nodes_e", ne, &v[0]) < 0 || check_nodes(fn, "nodes_r", nr, &v[1]) < 0)
+            goto done;
+        if (get_array(fn, "table", tb, 2, m1, m2, 0, &v[2]) < 0) goto done;
+        held++;
+        const double *t = DATA(v[2]);
+        for (Py_ssize_t k = 0; k < m1 * m2; k++) /* m1 * m2 values exist: the buffer holds them */
+            if (!isfinite(t[k])) {
+                fail(fn, "table", tb, "joint %zd: expected finite values, received %R", j, tb);
+                goto done;
+            }
+        Py_ssize_t size = m1 * m2;
+        if (size > PY_SSIZE_T_MAX - m1 - m2 || total > PY_SSIZE_T_MAX - (size + m1 + m2)) {
+            fail(fn, "tables", tables, "the tables are too large");
+            goto done;
+        }
+        total += size + m1 + m2;
+    }
+    if (total > PY_SSIZE_T_MAX / (Py_ssize_t)sizeof(double)) {
+        fail(fn, "tables", tables, "the tables are too large");
+        goto done;
+    }
+    BankObject *bank = PyObject_New(BankObject, &BankType);
+    if (bank == NULL) goto done;
+    bank->n = n;
+    bank->values = PyMem_Malloc((size_t)total * sizeof(double));
+    bank->joints = PyMem_Malloc((size_t)n * sizeof(joint_table));
+    if (bank->values == NULL || bank->joints == NULL) {
+        Py_DECREF(bank);
+        PyErr_NoMemory();
+        goto done;
+    }
+    double *p = bank->values;
+    for (Py_ssize_t j = 0; j < n; j++) {
+        Py_buffer *v = views + 3 * j;
+        joint_table *jt = &bank->joints[j];
+        jt->m1 = v[0].shape[0];
+        jt->m2 = v[1].shape[0];
+        memcpy(p, v[0].buf, (size_t)jt->m1 * sizeof(double));
+        jt->nodes_e = p;
+        p += jt->m1;
+        memcpy(p, v[1].buf, (size_t)jt->m2 * sizeof(double));
+        jt->nodes_r = p;
+        p += jt->m2;
+        memcpy(p, v[2].buf, (size_t)(jt->m1 * jt->m2) * sizeof(double));
+        jt->table = p;
+        p += jt->m1 * jt->m2;
+    }
+    result = (PyObject *)bank;
+    ncalls[E_BANK_NEW]++;
+done:
+    for (Py_ssize_t k = 0; k < held; k++) PyBuffer_Release(&views[k]);
+    PyMem_Free(views);
+    Py_XDECREF(items);
+    Py_DECREF(tables);
+    return result;
 }
 
-/* phi(params, e, de) -> float: the first joint of a packed bank at scalar inputs */
+static int get_bank(const char *fn, PyObject *obj, BankObject **bank) {
+    if (!Py_IS_TYPE(obj, &BankType))
+        return fail(fn, "bank", (PyObject *)Py_TYPE(obj),
+                    "expected a Bank from bank_new, received %s", Py_TYPE(obj)->tp_name);
+    *bank = (BankObject *)obj;
+    return 0;
+}
+
+/* bank_eval(bank, e, de, out) -> out: out_j = phi_j(e_j, de_j), all of shape (n,). */
+static PyObject *py_bank_eval(PyObject *Py_UNUSED(self), PyObject *const *args,
+                              Py_ssize_t nargs) {
+    static const char *fn = "bank_eval";
+    static const char *const names[] = {"e", "de", "out"};
+    BankObject *bank;
+    Py_buffer v[3];
+    if (check_nargs(fn, nargs, 4, "(bank, e, de, out)") < 0 || get_bank(fn, args[0], &bank) < 0 ||
+        get_vectors(fn, names, args + 1, 3, bank->n, 4u, v) < 0)
+        return NULL;
+    const double *e = DATA(v[0]), *de = DATA(v[1]);
+    double *out = DATA(v[2]);
+    for (Py_ssize_t j = 0; j < bank->n; j++) out[j] = joint_phi(&bank->joints[j], e[j], de[j]);
+    release(v, 3);
+    ncalls[E_BANK_EVAL]++;
+    return Py_NewRef(args[3]);
+}
+
+/* phi(bank, j, e, de) -> float: joint j's phi at scalar inputs. */
 static PyObject *py_phi(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
-    static const char *const names[] = {"params"};
-    if (nargs != 3) {
-        PyErr_SetString(PyExc_TypeError, "phi(params, e, de)");
+    static const char *fn = "phi";
+    BankObject *bank;
+    Py_ssize_t j;
+    double e, de;
+    if (check_nargs(fn, nargs, 4, "(bank, j, e, de)") < 0 || get_bank(fn, args[0], &bank) < 0 ||
+        get_index(fn, "j", args[1], 0, bank->n - 1, &j) < 0 ||
+        get_input(fn, "e", args[2], &e) < 0 || get_input(fn, "de", args[3], &de) < 0)
         return NULL;
-    }
-    double e = PyFloat_AsDouble(args[1]), de = PyFloat_AsDouble(args[2]), out = 0.0;
-    if (PyErr_Occurred()) return NULL;
-    vec v;
-    if (get_vecs(args, &v, 1, 0, names) < 0) return NULL;
-    int rc = bank_eval(&v, &e, &de, &out, 1);
-    release(&v, 1);
-    if (rc < 0) return NULL;
-    return PyFloat_FromDouble(out);
+    ncalls[E_PHI]++;
+    return PyFloat_FromDouble(joint_phi(&bank->joints[j], e, de));
 }
 
-/* sfc_accel(params, out, e, v, v_d, a_d) -> out = a_d + Phi(e, v_d - v) */
+/* sfc_accel(bank, out, e, v, v_d, a_d) -> out = a_d + Phi(e, v_d - v), all of shape (n,). */
 static PyObject *py_sfc_accel(PyObject *Py_UNUSED(self), PyObject *const *args,
                               Py_ssize_t nargs) {
-    static const char *const names[] = {"params", "out", "e", "v", "v_d", "a_d"};
-    if (nargs != 6) {
-        PyErr_SetString(PyExc_TypeError, "sfc_accel(params, out, e, v, v_d, a_d)");
+    static const char *fn = "sfc_accel";
+    static const char *const names[] = {"out", "e", "v", "v_d", "a_d"};
+    BankObject *bank;
+    Py_buffer b[5];
+    if (check_nargs(fn, nargs, 6, "(bank, out, e, v, v_d, a_d)") < 0 ||
+        get_bank(fn, args[0], &bank) < 0 || get_vectors(fn, names, args + 1, 5, bank->n, 1u, b) < 0)
         return NULL;
+    double *out = DATA(b[0]);
+    const double *e = DATA(b[1]), *v = DATA(b[2]), *vd = DATA(b[3]), *ad = DATA(b[4]);
+    for (Py_ssize_t j = 0; j < bank->n; j++) {
+        double x = e[j], rate = vd[j] - v[j], a = ad[j]; /* read all before out may alias */
+        out[j] = a + joint_phi(&bank->joints[j], x, rate);
     }
-    vec b[6];
-    if (get_vecs(args, b, 6, 1u << 1, names) < 0) return NULL;
-    Py_ssize_t n = b[1].n;
-    int rc = check_len(b + 2, 4, n, names + 2);
-    if (rc == 0) {
-        double *out = b[1].data, de[64];
-        const double *v = b[3].data, *vd = b[4].data;
-        double *rate = n <= 64 ? de : (double *)PyMem_Malloc(sizeof(double) * n);
-        if (rate == NULL) {
-            PyErr_NoMemory();
-            rc = -1;
-        } else {
-            for (Py_ssize_t i = 0; i < n; i++) rate[i] = vd[i] - v[i];
-            rc = bank_eval(&b[0], b[2].data, rate, out, n);
-            if (rc == 0)
-                for (Py_ssize_t i = 0; i < n; i++) out[i] += b[5].data[i];
-            if (rate != de) PyMem_Free(rate);
-        }
-    }
-    release(b, 6);
-    if (rc < 0) return NULL;
-    Py_INCREF(args[1]);
-    return args[1];
+    release(b, 5);
+    ncalls[E_SFC_ACCEL]++;
+    return Py_NewRef(args[1]);
 }
 
-/* pd_accel(kp, kv, out, e, v, v_d, a_d) -> out = a_d + kp e + kv (v_d - v) */
+/* pd_accel(kp, kv, out, e, v, v_d, a_d) -> out = a_d + kp e + kv (v_d - v), shape (n,). */
 static PyObject *py_pd_accel(PyObject *Py_UNUSED(self), PyObject *const *args,
                              Py_ssize_t nargs) {
+    static const char *fn = "pd_accel";
     static const char *const names[] = {"kp", "kv", "out", "e", "v", "v_d", "a_d"};
-    if (nargs != 7) {
-        PyErr_SetString(PyExc_TypeError, "pd_accel(kp, kv, out, e, v, v_d, a_d)");
-        return NULL;
-    }
-    vec b[7];
-    if (get_vecs(args, b, 7, 1u << 2, names) < 0) return NULL;
-    Py_ssize_t n = b[2].n;
-    int rc = check_len(b, 7, n, names);
-    if (rc == 0) {
-        const double *kp = b[0].data, *kv = b[1].data, *e = b[3].data, *v = b[4].data,
-                     *vd = b[5].data, *ad = b[6].data;
+    Py_buffer b[7];
+    if (check_nargs(fn, nargs, 7, "(kp, kv, out, e, v, v_d, a_d)") < 0) return NULL;
+    if (get_array(fn, names[0], args[0], 1, -1, 0, 0, &b[0]) < 0) return NULL;
+    Py_ssize_t n = b[0].shape[0];
+    PyBuffer_Release(&b[0]);
+    if (get_vectors(fn, names, args, 7, n, 4u, b) < 0) return NULL;
+    for (int k = 0; k < 2; k++)
         for (Py_ssize_t i = 0; i < n; i++)
-            b[2].data[i] = ad[i] + kp[i] * e[i] + kv[i] * (vd[i] - v[i]);
+            if (!isfinite(DATA(b[k])[i])) {
+                fail(fn, names[k], args[k], "expected finite gains, received %R", args[k]);
+                release(b, 7);
+                return NULL;
+            }
+    const double *kp = DATA(b[0]), *kv = DATA(b[1]);
+    double *out = DATA(b[2]);
+    const double *e = DATA(b[3]), *v = DATA(b[4]), *vd = DATA(b[5]), *ad = DATA(b[6]);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double a = ad[i] + kp[i] * e[i] + kv[i] * (vd[i] - v[i]);
+        out[i] = a;
     }
     release(b, 7);
-    if (rc < 0) return NULL;
-    Py_INCREF(args[2]);
-    return args[2];
+    ncalls[E_PD_ACCEL]++;
+    return Py_NewRef(args[2]);
 }
 
-/* ------------------------------------------------------------------------ RK4 step */
+/* --------------------------------------------------------------------- plant step */
 
 /*
- * The plant's workspace W is a (ROWS, n) array; rows (plant.py mirrors this layout):
- * 0 q, 1 v, 2 tau (the constant torque of the stages), 3 fv, 4-6 q2 v2 t2, 7-9 q3 v3 t3,
- * 10-12 q4 v4 t4, 13-16 a1..a4, 17 dq, 18 q_new, 19 v_new, 20 t1, 21 the applied torque.
+ * The rows of a plant's workspace, a (ROWS, n) NumPy array the handle creates and owns: the
+ * stage inputs handed to the acceleration callable and the state after a step. Python sees
+ * them only as read-only row views (Plant.q and Plant.v are QN and VN).
  */
-enum { RQ, RV, RTAU, RFV, RQ2, RV2, RT2, RQ3, RV3, RT3, RQ4, RV4, RT4,
-       RA1, RA2, RA3, RA4, RDQ, RQN, RVN, RT1, RTAU0, ROWS };
+enum { RQ, RV, RT1, RQ2, RV2, RT2, RQ3, RV3, RT3, RQ4, RV4, RT4, RQN, RVN, ROWS };
 
-static int workspace(PyObject *obj, vec *w, Py_ssize_t *n) {
-    if (get_vec(obj, w, 1, "W") < 0) return -1;
-    if (w->view.ndim != 2 || w->view.shape[0] != ROWS) {
-        PyBuffer_Release(&w->view);
-        PyErr_Format(PyExc_ValueError, "W: expected a (%d, n) workspace", ROWS);
-        return -1;
-    }
-    *n = w->view.shape[1];
+/* Private per-joint buffers, in units of n doubles, followed by the n x n M^-1. */
+enum { PFV, PFC, PFSP, PFSN, PTAU0, PTAU, PA1, PA2, PA3, PA4, PDQ, PPOS, PNEG, PF, PDV, PVFREE,
+       PRIVATE };
+
+typedef struct {
+    PyObject_HEAD
+    Py_ssize_t n;
+    PyObject *aba, *minverse; /* aba(model, data, q, v, tau), minverse(model, data, q) */
+    PyObject *model, *data;
+    PyObject *work;           /* the workspace array; its buffer is held: no resize, no free */
+    Py_buffer view;
+    int held;
+    int busy;                 /* a step is running (refuses re-entry from a callable) */
+    PyObject *rows[ROWS];     /* read-only views of the workspace rows */
+    double *mem;              /* PRIVATE * n + n * n doubles */
+    double vs, tol;
+    Py_ssize_t iterations;
+    int dry;
+    Py_ssize_t steps, impulse_steps, redone_steps, aba_calls, minverse_calls;
+} PlantObject;
+
+static int plant_traverse(PlantObject *self, visitproc visit, void *arg) {
+    Py_VISIT(self->aba);
+    Py_VISIT(self->minverse);
+    Py_VISIT(self->model);
+    Py_VISIT(self->data);
+    Py_VISIT(self->work);
+    for (int r = 0; r < ROWS; r++) Py_VISIT(self->rows[r]);
     return 0;
 }
 
-#define ROW(W, r, n) ((W) + (Py_ssize_t)(r) * (n))
+static void plant_dealloc(PlantObject *self) {
+    PyObject_GC_UnTrack(self);
+    if (self->held) PyBuffer_Release(&self->view);
+    for (int r = 0; r < ROWS; r++) Py_CLEAR(self->rows[r]);
+    Py_CLEAR(self->work);
+    Py_CLEAR(self->aba);
+    Py_CLEAR(self->minverse);
+    Py_CLEAR(self->model);
+    Py_CLEAR(self->data);
+    PyMem_Free(self->mem);
+    PyObject_GC_Del(self);
+}
+
+static PyObject *plant_q(PlantObject *self, void *Py_UNUSED(closure)) {
+    return Py_NewRef(self->rows[RQN]);
+}
+
+static PyObject *plant_v(PlantObject *self, void *Py_UNUSED(closure)) {
+    return Py_NewRef(self->rows[RVN]);
+}
+
+static PyGetSetDef plant_getset[] = {
+    {"q", (getter)plant_q, NULL, "Configuration after the last step (read-only view).", NULL},
+    {"v", (getter)plant_v, NULL, "Velocity [rad/s] after the last step (read-only view).", NULL},
+    {NULL, NULL, NULL, NULL, NULL},
+};
+
+static PyMemberDef plant_members[] = {
+    {"n", T_PYSSIZET, offsetof(PlantObject, n), READONLY, "Number of joints."},
+    {"steps", T_PYSSIZET, offsetof(PlantObject, steps), READONLY, "Steps taken."},
+    {"impulse_steps", T_PYSSIZET, offsetof(PlantObject, impulse_steps), READONLY,
+     "Steps that resolved stick/slip with an M^-1."},
+    {"redone_steps", T_PYSSIZET, offsetof(PlantObject, redone_steps), READONLY,
+     "Sliding steps redone because a joint stopped or reversed."},
+    {"aba_calls", T_PYSSIZET, offsetof(PlantObject, aba_calls), READONLY,
+     "Calls of the acceleration callable."},
+    {"minverse_calls", T_PYSSIZET, offsetof(PlantObject, minverse_calls), READONLY,
+     "Calls of the M^-1 callable."},
+    {NULL, 0, 0, 0, NULL},
+};
+
+static PyTypeObject PlantType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "sfc_pin._kernels.Plant",
+    .tp_basicsize = sizeof(PlantObject),
+    .tp_dealloc = (destructor)plant_dealloc,
+    .tp_traverse = (traverseproc)plant_traverse,
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC | Py_TPFLAGS_DISALLOW_INSTANTIATION,
+    .tp_doc = "A plant's friction parameters, callables and workspace (built by plant_new).",
+    .tp_members = plant_members,
+    .tp_getset = plant_getset,
+};
+
+#define ROW(p, r) (DATA((p)->view) + (Py_ssize_t)(r) * (p)->n)
+#define PRIV(p, k) ((p)->mem + (Py_ssize_t)(k) * (p)->n)
 
 /* Stribeck bounds of the dry friction against + and - motion at speed v. */
-static inline void stribeck(double v, double fc, double fsp, double fsn, double vs,
-                            double *pos, double *neg) {
-    double r = v / vs, decay = exp(-r * r);
-    *pos = fc + (fsp - fc) * decay;
-    *neg = fc + (fsn - fc) * decay;
+static inline void stribeck(const PlantObject *p, Py_ssize_t i, double v, double *pos,
+                            double *neg) {
+    double r = v / p->vs, decay = exp(-r * r);
+    double fc = PRIV(p, PFC)[i];
+    *pos = fc + (PRIV(p, PFSP)[i] - fc) * decay;
+    *neg = fc + (PRIV(p, PFSN)[i] - fc) * decay;
 }
 
+/* Call fn(model, data, rows...) and copy its result (checked: float64, C-contiguous, shape
+ * (n,) or (n, n)) into out. */
+static int callback(PlantObject *p, PyObject *fn, const char *what, int nrows, const int *rows,
+                    int ndim, double *out) {
+    PyObject *args[5] = {p->model, p->data, NULL, NULL, NULL};
+    for (int k = 0; k < nrows; k++) args[2 + k] = p->rows[rows[k]];
+    PyObject *r = PyObject_Vectorcall(fn, args, (size_t)(2 + nrows), NULL);
+    if (r == NULL) return -1;
+    Py_buffer b;
+    int rc = get_array("plant_step", what, r, ndim, p->n, p->n, 0, &b);
+    if (rc == 0) {
+        memmove(out, b.buf, (size_t)b.len);
+        PyBuffer_Release(&b);
+    }
+    Py_DECREF(r);
+    return rc;
+}
+
+static int accel(PlantObject *p, int rq, int rv, int rt, double *out) {
+    const int rows[3] = {rq, rv, rt};
+    p->aba_calls++;
+    return callback(p, p->aba, "aba result", 3, rows, 1, out);
+}
+
+/* RK4 of the smooth dynamics under the stage torque PTAU: v_new into VN, dq into PDQ; sets
+ * *kept when no joint's velocity changed sign. */
+static int rk4(PlantObject *p, double h, int *kept) {
+    Py_ssize_t n = p->n;
+    const double *q = ROW(p, RQ), *v = ROW(p, RV), *tau = PRIV(p, PTAU), *fv = PRIV(p, PFV);
+    double *a1 = PRIV(p, PA1), *a2 = PRIV(p, PA2), *a3 = PRIV(p, PA3), *a4 = PRIV(p, PA4);
+    double *t1 = ROW(p, RT1);
+    double *q2 = ROW(p, RQ2), *v2 = ROW(p, RV2), *t2 = ROW(p, RT2);
+    double *q3 = ROW(p, RQ3), *v3 = ROW(p, RV3), *t3 = ROW(p, RT3);
+    double *q4 = ROW(p, RQ4), *v4 = ROW(p, RV4), *t4 = ROW(p, RT4);
+    double *vn = ROW(p, RVN), *dq = PRIV(p, PDQ);
+    double half = 0.5 * h, k = h / 6.0;
+    for (Py_ssize_t i = 0; i < n; i++) t1[i] = tau[i] - fv[i] * v[i];
+    if (accel(p, RQ, RV, RT1, a1) < 0) return -1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        q2[i] = q[i] + half * v[i];
+        v2[i] = v[i] + half * a1[i];
+        t2[i] = tau[i] - fv[i] * v2[i];
+    }
+    if (accel(p, RQ2, RV2, RT2, a2) < 0) return -1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        q3[i] = q[i] + half * v2[i];
+        v3[i] = v[i] + half * a2[i];
+        t3[i] = tau[i] - fv[i] * v3[i];
+    }
+    if (accel(p, RQ3, RV3, RT3, a3) < 0) return -1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        q4[i] = q[i] + h * v3[i];
+        v4[i] = v[i] + h * a3[i];
+        t4[i] = tau[i] - fv[i] * v4[i];
+    }
+    if (accel(p, RQ4, RV4, RT4, a4) < 0) return -1;
+    *kept = 1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        vn[i] = v[i] + k * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
+        dq[i] = k * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
+        if (!(vn[i] * v[i] > 0)) *kept = 0;
+    }
+    return 0;
+}
 
 /*
- * rk4_begin(W, q, v, tau[, fc, fs_pos, fs_neg, vs]) -> bool: copy the state and torque in,
- * t1 = tau - fv v. With the friction arguments, and every joint moving (v != 0), the
- * stages' torque becomes tau - f_slide(v) (Stribeck bound at the start velocity, against the
- * motion) and the result is True (a sliding step); otherwise False.
+ * The dry friction of a step as an impulse, applied to VN and PDQ: per joint a friction in
+ * [-neg, pos] (Stribeck bounds at the start velocity) that stops the joint if it can (stick),
+ * else the bound (slip); coupled joints by projected Gauss-Seidel on h M^-1. A sticking joint
+ * ends exactly at rest, having moved h/2 v over the step.
  */
-static PyObject *py_rk4_begin(PyObject *Py_UNUSED(self), PyObject *const *args,
-                              Py_ssize_t nargs) {
-    static const char *const names[] = {"q", "v", "tau", "fc", "fs_pos", "fs_neg"};
-    if (nargs != 4 && nargs != 8) {
-        PyErr_SetString(PyExc_TypeError, "rk4_begin(W, q, v, tau[, fc, fs_pos, fs_neg, vs])");
-        return NULL;
+static int impulse(PlantObject *p, double h) {
+    Py_ssize_t n = p->n;
+    const double *v0 = ROW(p, RV);
+    double *vn = ROW(p, RVN), *dq = PRIV(p, PDQ);
+    double *pos = PRIV(p, PPOS), *neg = PRIV(p, PNEG), *f = PRIV(p, PF), *dv = PRIV(p, PDV),
+           *vfree = PRIV(p, PVFREE), *g = PRIV(p, PRIVATE);
+    const int rows[1] = {RQ};
+    p->minverse_calls++;
+    if (callback(p, p->minverse, "computeMinverse result", 1, rows, 2, g) < 0) return -1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        stribeck(p, i, v0[i], &pos[i], &neg[i]);
+        vfree[i] = vn[i];
+        f[i] = vn[i] > 0 ? pos[i] : (vn[i] < 0 ? -neg[i] : 0.0);
     }
-    int count = nargs == 8 ? 6 : 3;
-    double vs = nargs == 8 ? PyFloat_AsDouble(args[7]) : 1.0;
-    if (PyErr_Occurred()) return NULL;
-    vec w, b[6];
-    Py_ssize_t n;
-    if (workspace(args[0], &w, &n) < 0) return NULL;
-    if (get_vecs(args + 1, b, count, 0, names) < 0) { release(&w, 1); return NULL; }
-    int rc = check_len(b, count, n, names), sliding = 0;
-    if (rc == 0) {
-        double *W = w.data;
-        const double *v = b[1].data, *fv = ROW(W, RFV, n);
-        double *tau = ROW(W, RTAU, n), *t1 = ROW(W, RT1, n);
-        memcpy(ROW(W, RQ, n), b[0].data, sizeof(double) * n);
-        memcpy(ROW(W, RV, n), v, sizeof(double) * n);
-        memcpy(tau, b[2].data, sizeof(double) * n);
-        memcpy(ROW(W, RTAU0, n), b[2].data, sizeof(double) * n);
-        if (count == 6) {
-            sliding = 1;
-            for (Py_ssize_t i = 0; i < n; i++)
-                if (v[i] == 0.0) sliding = 0;
-        }
-        for (Py_ssize_t i = 0; i < n; i++) {
-            if (sliding) {
-                double pos, neg;
-                stribeck(v[i], b[3].data[i], b[4].data[i], b[5].data[i], vs, &pos, &neg);
-                tau[i] -= v[i] > 0 ? pos : -neg;
+    int reversal = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double s = 0.0;
+        for (Py_ssize_t j = 0; j < n; j++) s += g[i * n + j] * f[j];
+        dv[i] = -h * s;
+        if (!((vfree[i] + dv[i]) * vfree[i] > 0)) reversal = 1;
+    }
+    if (reversal) {
+        for (Py_ssize_t k = 0; k < n * n; k++) g[k] *= h;
+        for (Py_ssize_t it = 0; it < p->iterations; it++) {
+            double change = 0.0;
+            for (Py_ssize_t i = 0; i < n; i++) {
+                double s = 0.0, gii = g[i * n + i];
+                for (Py_ssize_t j = 0; j < n; j++) s += g[i * n + j] * f[j];
+                double fi = (vfree[i] - (s - gii * f[i])) / gii; /* joint i's own friction */
+                if (-neg[i] > fi) fi = -neg[i];
+                if (pos[i] < fi) fi = pos[i];
+                double d = fabs(fi - f[i]);
+                if (d > change) change = d;
+                f[i] = fi;
             }
-            t1[i] = tau[i] - fv[i] * v[i];
-        }
-    }
-    release(b, count);
-    release(&w, 1);
-    if (rc < 0) return NULL;
-    return PyBool_FromLong(sliding);
-}
-
-/*
- * rk4_stage(W, a, stage, h): store the acceleration of stage s (1..3) and form the inputs of
- * stage s + 1: q_{s+1} = q + c v_s, v_{s+1} = v + c a_s, t_{s+1} = tau - fv v_{s+1}, with
- * c = h/2 for s = 1, 2 and c = h for s = 3 (v_1 = v).
- */
-static PyObject *py_rk4_stage(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
-    static const char *const names[] = {"a"};
-    if (nargs != 4) {
-        PyErr_SetString(PyExc_TypeError, "rk4_stage(W, a, stage, h)");
-        return NULL;
-    }
-    long s = PyLong_AsLong(args[2]);
-    double h = PyFloat_AsDouble(args[3]);
-    if (PyErr_Occurred()) return NULL;
-    if (s < 1 || s > 3) {
-        PyErr_SetString(PyExc_ValueError, "stage: expected 1, 2 or 3");
-        return NULL;
-    }
-    vec w, a;
-    Py_ssize_t n;
-    if (workspace(args[0], &w, &n) < 0) return NULL;
-    if (get_vecs(args + 1, &a, 1, 0, names) < 0) { release(&w, 1); return NULL; }
-    int rc = check_len(&a, 1, n, names);
-    if (rc == 0) {
-        double *W = w.data;
-        static const int vrow[] = {0, RV, RV2, RV3};
-        double c = s == 3 ? h : 0.5 * h;
-        double *as = ROW(W, RA1 + (s - 1), n);
-        const double *q = ROW(W, RQ, n), *v = ROW(W, RV, n), *vs = ROW(W, vrow[s], n);
-        const double *tau = ROW(W, RTAU, n), *fv = ROW(W, RFV, n);
-        double *qn = ROW(W, RQ2 + 3 * (s - 1), n), *vn = qn + n, *tn = vn + n;
-        memcpy(as, a.data, sizeof(double) * n);
-        for (Py_ssize_t i = 0; i < n; i++) {
-            qn[i] = q[i] + c * vs[i];
-            vn[i] = v[i] + c * as[i];
-            tn[i] = tau[i] - fv[i] * vn[i];
-        }
-    }
-    release(&a, 1);
-    release(&w, 1);
-    if (rc < 0) return NULL;
-    Py_RETURN_NONE;
-}
-
-/*
- * rk4_end(W, a4, h) -> (max |v_new|, kept): v_new = v + h/6 (a1 + 2 a2 + 2 a3 + a4),
- * dq = h/6 (v + 2 v2 + 2 v3 + v4), q_new = q + dq. The speed is inf when a value is not
- * finite; kept tells whether every joint's velocity kept the sign it started with.
- */
-static PyObject *py_rk4_end(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
-    static const char *const names[] = {"a4"};
-    if (nargs != 3) {
-        PyErr_SetString(PyExc_TypeError, "rk4_end(W, a4, h)");
-        return NULL;
-    }
-    double h = PyFloat_AsDouble(args[2]);
-    if (PyErr_Occurred()) return NULL;
-    vec w, a;
-    Py_ssize_t n;
-    if (workspace(args[0], &w, &n) < 0) return NULL;
-    if (get_vecs(args + 1, &a, 1, 0, names) < 0) { release(&w, 1); return NULL; }
-    int rc = check_len(&a, 1, n, names), kept = 1;
-    double top = 0.0;
-    if (rc == 0) {
-        double *W = w.data, k = h / 6.0;
-        memcpy(ROW(W, RA4, n), a.data, sizeof(double) * n);
-        const double *q = ROW(W, RQ, n), *v = ROW(W, RV, n), *v2 = ROW(W, RV2, n),
-                     *v3 = ROW(W, RV3, n), *v4 = ROW(W, RV4, n), *a1 = ROW(W, RA1, n),
-                     *a2 = ROW(W, RA2, n), *a3 = ROW(W, RA3, n), *a4 = ROW(W, RA4, n);
-        double *dq = ROW(W, RDQ, n), *qn = ROW(W, RQN, n), *vn = ROW(W, RVN, n);
-        for (Py_ssize_t i = 0; i < n; i++) {
-            vn[i] = v[i] + k * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
-            dq[i] = k * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
-            qn[i] = q[i] + dq[i];
-            double m = fabs(vn[i]);
-            if (!isfinite(m) || !isfinite(qn[i])) top = INFINITY;
-            else if (m > top) top = m;
-            if (!(vn[i] * v[i] > 0)) kept = 0;
-        }
-    }
-    release(&a, 1);
-    release(&w, 1);
-    if (rc < 0) return NULL;
-    return Py_BuildValue("(dO)", top, kept ? Py_True : Py_False);
-}
-
-/*
- * dry_friction(W, minv, h, fc, fs_pos, fs_neg, vs, iterations, tol) -> number of stuck joints.
- * Applies the dry-friction impulse of a step to v_new, dq, q_new in place: per joint a
- * friction f in [-fs_neg', fs_pos'] (Stribeck bounds at the start velocity) that stops the
- * joint if it can (stick), else the bound (slip); coupled joints by projected Gauss-Seidel
- * on h M^-1. A sticking joint ends exactly at rest, having moved h/2 v over the step.
- */
-static PyObject *py_dry_friction(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
-    static const char *const names[] = {"minv", "fc", "fs_pos", "fs_neg"};
-    if (nargs != 9) {
-        PyErr_SetString(PyExc_TypeError,
-                        "dry_friction(W, minv, h, fc, fs_pos, fs_neg, vs, iterations, tol)");
-        return NULL;
-    }
-    double h = PyFloat_AsDouble(args[2]);
-    double vs = PyFloat_AsDouble(args[6]);
-    long iters = PyLong_AsLong(args[7]);
-    double tol = PyFloat_AsDouble(args[8]);
-    if (PyErr_Occurred()) return NULL;
-    vec w, b[4];
-    Py_ssize_t n;
-    if (workspace(args[0], &w, &n) < 0) return NULL;
-    PyObject *bufs[4] = {args[1], args[3], args[4], args[5]};
-    if (get_vecs(bufs, b, 4, 0, names) < 0) { release(&w, 1); return NULL; }
-    int rc = 0;
-    long stuck_count = 0;
-    if (b[0].n < n * n || check_len(b + 1, 3, n, names + 1) < 0) {
-        if (!PyErr_Occurred())
-            PyErr_Format(PyExc_ValueError, "minv: expected %zd values", n * n);
-        rc = -1;
-    }
-    double *buf = NULL;
-    if (rc == 0) {
-        buf = (double *)PyMem_Malloc(sizeof(double) * 5 * (size_t)n + 1);
-        if (buf == NULL) { PyErr_NoMemory(); rc = -1; }
-    }
-    if (rc == 0) {
-        double *W = w.data;
-        const double *g0 = b[0].data, *fc = b[1].data, *fsp = b[2].data, *fsn = b[3].data;
-        const double *v0 = ROW(W, RV, n);
-        double *vn = ROW(W, RVN, n), *dq = ROW(W, RDQ, n), *qn = ROW(W, RQN, n);
-        double *pos = buf, *neg = buf + n, *f = buf + 2 * n, *dv = buf + 3 * n,
-               *vfree = buf + 4 * n;
-        int reversal = 0;
-        for (Py_ssize_t i = 0; i < n; i++) {
-            stribeck(v0[i], fc[i], fsp[i], fsn[i], vs, &pos[i], &neg[i]);
-            vfree[i] = vn[i];
-            f[i] = vn[i] > 0 ? pos[i] : (vn[i] < 0 ? -neg[i] : 0.0);
+            if (change < p->tol) break;
         }
         for (Py_ssize_t i = 0; i < n; i++) {
             double s = 0.0;
-            for (Py_ssize_t j = 0; j < n; j++) s += g0[i * n + j] * f[j];
-            dv[i] = -h * s;
-            if (!((vfree[i] + dv[i]) * vfree[i] > 0)) reversal = 1;
-        }
-        if (reversal) {
-            for (long it = 0; it < iters; it++) {
-                double change = 0.0;
-                for (Py_ssize_t i = 0; i < n; i++) {
-                    double s = 0.0, gii = h * g0[i * n + i];
-                    for (Py_ssize_t j = 0; j < n; j++) s += g0[i * n + j] * f[j];
-                    double wv = vfree[i] - (h * s - gii * f[i]);
-                    double fi = wv / gii;
-                    if (fi < -neg[i]) fi = -neg[i];
-                    if (fi > pos[i]) fi = pos[i];
-                    double d = fabs(fi - f[i]);
-                    if (d > change) change = d;
-                    f[i] = fi;
-                }
-                if (change < tol) break;
-            }
-            for (Py_ssize_t i = 0; i < n; i++) {
-                double s = 0.0;
-                for (Py_ssize_t j = 0; j < n; j++) s += g0[i * n + j] * f[j];
-                dv[i] = -h * s;
-            }
-        }
-        for (Py_ssize_t i = 0; i < n; i++) {
-            int stuck = reversal && f[i] > -neg[i] && f[i] < pos[i];
-            double old = dq[i];
-            if (stuck) {
-                vn[i] = 0.0;
-                dq[i] = 0.5 * h * v0[i];
-                stuck_count++;
-            } else {
-                vn[i] = vfree[i] + dv[i];
-                dq[i] = old + 0.5 * h * dv[i];
-            }
-            qn[i] += dq[i] - old;
+            for (Py_ssize_t j = 0; j < n; j++) s += g[i * n + j] * f[j];
+            dv[i] = -s;
         }
     }
-    if (buf != NULL) PyMem_Free(buf);
-    release(b, 4);
-    release(&w, 1);
-    if (rc < 0) return NULL;
-    return PyLong_FromLong(stuck_count);
-}
-
-/* rk4_restart(W): the stages' torque back to the applied torque (t1 = tau - fv v). */
-static PyObject *py_rk4_restart(PyObject *Py_UNUSED(self), PyObject *const *args,
-                                Py_ssize_t nargs) {
-    if (nargs != 1) {
-        PyErr_SetString(PyExc_TypeError, "rk4_restart(W)");
-        return NULL;
-    }
-    vec w;
-    Py_ssize_t n;
-    if (workspace(args[0], &w, &n) < 0) return NULL;
-    double *W = w.data, *tau = ROW(W, RTAU, n), *t1 = ROW(W, RT1, n);
-    const double *tau0 = ROW(W, RTAU0, n), *fv = ROW(W, RFV, n), *v = ROW(W, RV, n);
     for (Py_ssize_t i = 0; i < n; i++) {
-        tau[i] = tau0[i];
-        t1[i] = tau[i] - fv[i] * v[i];
+        int stuck = reversal && f[i] > -neg[i] && f[i] < pos[i];
+        if (stuck) dv[i] = -vfree[i];
+        vn[i] = vfree[i] + dv[i];
+        dq[i] = dq[i] + 0.5 * h * dv[i];
+        if (stuck) dq[i] = 0.5 * h * v0[i];
     }
-    release(&w, 1);
-    Py_RETURN_NONE;
+    return 0;
 }
 
 /*
- * clip(out, cmd, x, limit) -> True when a value was clipped: cmd = x and
- * out = clip(x, -limit, limit) (the commanded and the applied torque of a sample).
+ * plant_new(aba, minverse, model, data, viscous, coulomb, static_pos, static_neg,
+ *           stribeck_velocity, iterations, tolerance) -> Plant
  */
-static PyObject *py_clip(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
-    static const char *const names[] = {"out", "cmd", "x", "limit"};
-    if (nargs != 4) {
-        PyErr_SetString(PyExc_TypeError, "clip(out, cmd, x, limit)");
+static PyObject *py_plant_new(PyObject *Py_UNUSED(self), PyObject *const *args,
+                              Py_ssize_t nargs) {
+    static const char *fn = "plant_new";
+    static const char *const names[] = {"viscous", "coulomb", "static_pos", "static_neg"};
+    if (check_nargs(fn, nargs, 11, "(aba, minverse, model, data, viscous, coulomb, static_pos, "
+                    "static_neg, stribeck_velocity, iterations, tolerance)") < 0)
+        return NULL;
+    for (int k = 0; k < 2; k++)
+        if (!PyCallable_Check(args[k]))
+            return fail(fn, k == 0 ? "aba" : "minverse", args[k], "expected a callable, "
+                        "received %s", Py_TYPE(args[k])->tp_name), NULL;
+    double vs, tol;
+    Py_ssize_t iterations;
+    if (get_double(fn, "stribeck_velocity", args[8], 0.0, 1, &vs) < 0 ||
+        get_index(fn, "iterations", args[9], 1, MAX_ITERATIONS, &iterations) < 0 ||
+        get_double(fn, "tolerance", args[10], 0.0, 0, &tol) < 0)
+        return NULL;
+    Py_buffer b[4];
+    if (get_array(fn, names[0], args[4], 1, -1, 0, 0, &b[0]) < 0) return NULL;
+    Py_ssize_t n = b[0].shape[0];
+    PyBuffer_Release(&b[0]);
+    if (n < 1 || n > MAX_JOINTS) {
+        PyObject *value = PyLong_FromSsize_t(n);
+        fail(fn, "viscous", value, "expected 1 to %d joints, received %zd", MAX_JOINTS, n);
+        Py_XDECREF(value);
         return NULL;
     }
-    vec b[4];
-    if (get_vecs(args, b, 4, 3u, names) < 0) return NULL;
-    Py_ssize_t n = b[0].n;
-    int rc = check_len(b + 1, 3, n, names + 1);
-    int clipped = 0;
-    if (rc == 0) {
+    if (get_vectors(fn, names, args + 4, 4, n, 0u, b) < 0) return NULL;
+    for (int k = 0; k < 4; k++)
         for (Py_ssize_t i = 0; i < n; i++) {
-            double x = b[2].data[i], lim = b[3].data[i];
-            b[1].data[i] = x;
-            if (x > lim) { x = lim; clipped = 1; }
-            else if (x < -lim) { x = -lim; clipped = 1; }
-            b[0].data[i] = x;
+            double x = DATA(b[k])[i];
+            if (!isfinite(x) || x < 0) {
+                fail(fn, names[k], args[4 + k], "expected finite values >= 0, received %R",
+                     args[4 + k]);
+                release(b, 4);
+                return NULL;
+            }
         }
+    PlantObject *p = PyObject_GC_New(PlantObject, &PlantType);
+    if (p == NULL) { release(b, 4); return NULL; }
+    /* every field set before anything can fail, so that dealloc is safe */
+    p->n = n;
+    p->aba = Py_NewRef(args[0]);
+    p->minverse = Py_NewRef(args[1]);
+    p->model = Py_NewRef(args[2]);
+    p->data = Py_NewRef(args[3]);
+    p->work = NULL;
+    p->held = 0;
+    p->busy = 0;
+    for (int r = 0; r < ROWS; r++) p->rows[r] = NULL;
+    p->vs = vs;
+    p->tol = tol;
+    p->iterations = iterations;
+    p->steps = p->impulse_steps = p->redone_steps = p->aba_calls = p->minverse_calls = 0;
+    p->mem = PyMem_Calloc((size_t)(PRIVATE * n + n * n), sizeof(double)); /* n <= MAX_JOINTS */
+    p->dry = 0;
+    for (int k = 0; p->mem != NULL && k < 4; k++) {
+        memcpy(PRIV(p, PFV + k), b[k].buf, (size_t)n * sizeof(double));
+        for (Py_ssize_t i = 0; k > 0 && i < n; i++)
+            if (DATA(b[k])[i] != 0.0) p->dry = 1; /* Coulomb or break-away friction */
     }
     release(b, 4);
-    if (rc < 0) return NULL;
-    return PyBool_FromLong(clipped);
+    PyObject_GC_Track(p);
+    if (p->mem == NULL) { PyErr_NoMemory(); goto fail; }
+    PyObject *numpy = PyImport_ImportModule("numpy");
+    if (numpy == NULL) goto fail;
+    p->work = PyObject_CallMethod(numpy, "zeros", "((nn))", (Py_ssize_t)ROWS, n);
+    Py_DECREF(numpy);
+    if (p->work == NULL) goto fail;
+    if (get_array(fn, "workspace", p->work, 2, ROWS, n, 1, &p->view) < 0) goto fail;
+    p->held = 1;
+    for (int r = 0; r < ROWS; r++) {
+        PyObject *row = PySequence_GetItem(p->work, r);
+        if (row == NULL) goto fail;
+        p->rows[r] = row;
+        PyObject *flags = PyObject_GetAttrString(row, "flags");
+        int rc = flags == NULL ? -1 : PyObject_SetAttrString(flags, "writeable", Py_False);
+        Py_XDECREF(flags);
+        if (rc < 0) goto fail;
+        Py_buffer rb; /* the view must be exactly row r of the held buffer */
+        if (get_array(fn, "workspace row", row, 1, n, 0, 0, &rb) < 0) goto fail;
+        int same = rb.buf == (void *)ROW(p, r);
+        PyBuffer_Release(&rb);
+        if (!same) { fail(fn, "workspace row", row, "is not a view of the workspace"); goto fail; }
+    }
+    ncalls[E_PLANT_NEW]++;
+    return (PyObject *)p;
+fail:
+    Py_DECREF(p);
+    return NULL;
 }
 
+static int get_plant(const char *fn, PyObject *obj, PlantObject **plant) {
+    if (!Py_IS_TYPE(obj, &PlantType))
+        return fail(fn, "plant", (PyObject *)Py_TYPE(obj),
+                    "expected a Plant from plant_new, received %s", Py_TYPE(obj)->tp_name);
+    *plant = (PlantObject *)obj;
+    if ((*plant)->busy)
+        return fail(fn, "plant", obj, "a step of this plant is running (re-entrant call)");
+    return 0;
+}
+
+static int step(PlantObject *p, double h) {
+    Py_ssize_t n = p->n;
+    const double *v = ROW(p, RV), *tau0 = PRIV(p, PTAU0);
+    double *tau = PRIV(p, PTAU);
+    int sliding = p->dry, kept = 0;
+    for (Py_ssize_t i = 0; i < n; i++)
+        if (v[i] == 0.0) sliding = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        tau[i] = tau0[i];
+        if (sliding) { /* every joint moving: the sliding friction is a torque within RK4 */
+            double pos, neg;
+            stribeck(p, i, v[i], &pos, &neg);
+            tau[i] -= v[i] > 0 ? pos : -neg;
+        }
+    }
+    if (rk4(p, h, &kept) < 0) return -1;
+    if (!sliding || !kept) {
+        if (sliding) { /* a joint stopped or reversed: redo the step with the impulse */
+            p->redone_steps++;
+            memcpy(tau, tau0, (size_t)n * sizeof(double));
+            if (rk4(p, h, &kept) < 0) return -1;
+        }
+        if (p->dry) {
+            p->impulse_steps++;
+            if (impulse(p, h) < 0) return -1;
+        }
+    }
+    const double *q = ROW(p, RQ), *dq = PRIV(p, PDQ);
+    double *qn = ROW(p, RQN);
+    for (Py_ssize_t i = 0; i < n; i++) qn[i] = q[i] + dq[i];
+    p->steps++;
+    return 0;
+}
+
+/* plant_step(plant, q, v, tau, h) -> speed: one step of h [s] under the held torque tau; the
+ * state lands in plant.q, plant.v; speed is max |v| after it, inf when not finite. */
+static PyObject *py_plant_step(PyObject *Py_UNUSED(self), PyObject *const *args,
+                               Py_ssize_t nargs) {
+    static const char *fn = "plant_step";
+    static const char *const names[] = {"q", "v", "tau"};
+    PlantObject *p;
+    double h;
+    Py_buffer b[3];
+    if (check_nargs(fn, nargs, 5, "(plant, q, v, tau, h)") < 0 || get_plant(fn, args[0], &p) < 0 ||
+        get_double(fn, "h", args[4], 0.0, 1, &h) < 0 ||
+        get_vectors(fn, names, args + 1, 3, p->n, 0u, b) < 0)
+        return NULL;
+    size_t bytes = (size_t)p->n * sizeof(double);
+    memmove(ROW(p, RQ), b[0].buf, bytes); /* q and v may be the plant's own rows */
+    memmove(ROW(p, RV), b[1].buf, bytes);
+    memmove(PRIV(p, PTAU0), b[2].buf, bytes);
+    release(b, 3); /* copied: nothing the callables do can touch them now */
+    p->busy = 1;
+    int rc = step(p, h);
+    p->busy = 0;
+    if (rc < 0) return NULL;
+    const double *qn = ROW(p, RQN), *vn = ROW(p, RVN);
+    double top = 0.0;
+    for (Py_ssize_t i = 0; i < p->n; i++) {
+        double m = fabs(vn[i]);
+        if (!isfinite(m) || !isfinite(qn[i])) { top = INFINITY; break; }
+        if (m > top) top = m;
+    }
+    ncalls[E_PLANT_STEP]++;
+    return PyFloat_FromDouble(top);
+}
+
+/* plant_reset(plant): the counters back to zero. */
+static PyObject *py_plant_reset(PyObject *Py_UNUSED(self), PyObject *const *args,
+                                Py_ssize_t nargs) {
+    static const char *fn = "plant_reset";
+    PlantObject *p;
+    if (check_nargs(fn, nargs, 1, "(plant)") < 0 || get_plant(fn, args[0], &p) < 0) return NULL;
+    p->steps = p->impulse_steps = p->redone_steps = p->aba_calls = p->minverse_calls = 0;
+    ncalls[E_PLANT_RESET]++;
+    Py_RETURN_NONE;
+}
+
+/* ---------------------------------------------------------------------------- clip */
+
+/*
+ * clip(out, cmd, x, limit) -> 1 when a value was clipped, 0 when none, -1 when some x is NaN:
+ * cmd = x and out = clip(x, -limit, limit), or out = x when a value is NaN. limit >= 0 (inf
+ * allowed), all of shape (n,).
+ */
+static PyObject *py_clip(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
+    static const char *fn = "clip";
+    static const char *const names[] = {"out", "cmd", "x", "limit"};
+    Py_buffer b[4];
+    if (check_nargs(fn, nargs, 4, "(out, cmd, x, limit)") < 0) return NULL;
+    if (get_array(fn, names[0], args[0], 1, -1, 0, 1, &b[0]) < 0) return NULL;
+    Py_ssize_t n = b[0].shape[0];
+    PyBuffer_Release(&b[0]);
+    if (get_vectors(fn, names, args, 4, n, 3u, b) < 0) return NULL;
+    double *out = DATA(b[0]), *cmd = DATA(b[1]);
+    const double *x = DATA(b[2]), *limit = DATA(b[3]);
+    for (Py_ssize_t i = 0; i < n; i++)
+        if (!(limit[i] >= 0)) {
+            fail_double(fn, "limit", limit[i], "expected limits >= 0 (inf allowed), received %R");
+            release(b, 4);
+            return NULL;
+        }
+    int result = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double xi = x[i], lim = limit[i], yi = xi; /* read before cmd or out may alias x */
+        if (isnan(xi)) result = -1;
+        else if (xi > lim) { yi = lim; if (result == 0) result = 1; }
+        else if (xi < -lim) { yi = -lim; if (result == 0) result = 1; }
+        cmd[i] = xi;
+        out[i] = yi;
+    }
+    if (result < 0) memmove(out, cmd, (size_t)n * sizeof(double));
+    release(b, 4);
+    ncalls[E_CLIP]++;
+    return PyLong_FromLong(result);
+}
+
+/* calls() -> dict: completed calls of each entry point since import. */
+static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored)) {
+    PyObject *d = PyDict_New();
+    if (d == NULL) return NULL;
+    for (int k = 0; k < N_ENTRIES; k++) {
+        PyObject *c = PyLong_FromUnsignedLongLong(ncalls[k]);
+        if (c == NULL || PyDict_SetItemString(d, entry_names[k], c) < 0) {
+            Py_XDECREF(c);
+            Py_DECREF(d);
+            return NULL;
+        }
+        Py_DECREF(c);
+    }
+    return d;
+}
+
+#define FASTCALL(f) (PyCFunction)(void (*)(void))(f), METH_FASTCALL
+
 static PyMethodDef methods[] = {
-    {"bank_eval", (PyCFunction)(void (*)(void))py_bank_eval, METH_FASTCALL,
-     "bank_eval(params, e, de, out): Phi(e, de) of a packed bank into out."},
-    {"phi", (PyCFunction)(void (*)(void))py_phi, METH_FASTCALL,
-     "phi(params, e, de) -> float: one joint of a packed bank (n = 1) at scalar inputs."},
-    {"sfc_accel", (PyCFunction)(void (*)(void))py_sfc_accel, METH_FASTCALL,
-     "sfc_accel(params, out, e, v, v_d, a_d): out = a_d + Phi(e, v_d - v)."},
-    {"pd_accel", (PyCFunction)(void (*)(void))py_pd_accel, METH_FASTCALL,
-     "pd_accel(kp, kv, out, e, v, v_d, a_d): out = a_d + kp e + kv (v_d - v)."},
-    {"rk4_begin", (PyCFunction)(void (*)(void))py_rk4_begin, METH_FASTCALL,
-     "rk4_begin(W, q, v, tau[, fc, fs_pos, fs_neg, vs]) -> sliding: start an RK4 step."},
-    {"rk4_stage", (PyCFunction)(void (*)(void))py_rk4_stage, METH_FASTCALL,
-     "rk4_stage(W, a, stage, h): store stage acceleration, form the next stage."},
-    {"rk4_end", (PyCFunction)(void (*)(void))py_rk4_end, METH_FASTCALL,
-     "rk4_end(W, a4, h) -> (max |v_new|, kept): finish the RK4 step."},
-    {"dry_friction", (PyCFunction)(void (*)(void))py_dry_friction, METH_FASTCALL,
-     "dry_friction(W, minv, h, fc, fs_pos, fs_neg, vs, iterations, tol) -> stuck joints."},
-    {"rk4_restart", (PyCFunction)(void (*)(void))py_rk4_restart, METH_FASTCALL,
-     "rk4_restart(W): the stages' torque back to the applied torque."},
-    {"clip", (PyCFunction)(void (*)(void))py_clip, METH_FASTCALL,
-     "clip(out, cmd, x, limit) -> clipped: cmd = x, out = clip(x, -limit, limit)."},
+    {"bank_new", FASTCALL(py_bank_new),
+     "bank_new(tables) -> Bank: copy per joint (nodes_e, nodes_r, table), checked."},
+    {"bank_eval", FASTCALL(py_bank_eval),
+     "bank_eval(bank, e, de, out) -> out: out_j = phi_j(e_j, de_j), shape (n,)."},
+    {"phi", FASTCALL(py_phi), "phi(bank, j, e, de) -> float: joint j's phi at scalars."},
+    {"sfc_accel", FASTCALL(py_sfc_accel),
+     "sfc_accel(bank, out, e, v, v_d, a_d) -> out = a_d + Phi(e, v_d - v)."},
+    {"pd_accel", FASTCALL(py_pd_accel),
+     "pd_accel(kp, kv, out, e, v, v_d, a_d) -> out = a_d + kp e + kv (v_d - v)."},
+    {"plant_new", FASTCALL(py_plant_new),
+     "plant_new(aba, minverse, model, data, viscous, coulomb, static_pos, static_neg, "
+     "stribeck_velocity, iterations, tolerance) -> Plant."},
+    {"plant_step", FASTCALL(py_plant_step),
+     "plant_step(plant, q, v, tau, h) -> speed: one RK4 + dry-friction step."},
+    {"plant_reset", FASTCALL(py_plant_reset), "plant_reset(plant): zero its counters."},
+    {"clip", FASTCALL(py_clip),
+     "clip(out, cmd, x, limit) -> 1 clipped, 0 not, -1 NaN: cmd = x, out = clip(x, +-limit)."},
+    {"calls", (PyCFunction)py_calls, METH_NOARGS,
+     "calls() -> dict: completed calls of each entry point since import."},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "_kernels",
-    "Hot-path kernels of sfc_pin (fuzzy bank, tracking laws, RK4, friction).", -1, methods,
+    "Compiled hot path of sfc_pin (fuzzy bank, tracking laws, plant step, clip).", -1, methods,
     NULL, NULL, NULL, NULL,
 };
 
 PyMODINIT_FUNC PyInit__kernels(void) {
+    PyObject *errors = PyImport_ImportModule("sfc_pin.errors");
+    if (errors == NULL) return NULL;
+    KernelError = PyObject_GetAttrString(errors, "KernelError");
+    Py_DECREF(errors);
+    if (KernelError == NULL) return NULL;
+    if (PyType_Ready(&BankType) < 0 || PyType_Ready(&PlantType) < 0) return NULL;
     PyObject *m = PyModule_Create(&module);
-    if (m != NULL && PyModule_AddIntConstant(m, "ROWS", ROWS) < 0) {
+    if (m == NULL) return NULL;
+    if (PyModule_AddIntConstant(m, "MAX_JOINTS", MAX_JOINTS) < 0 ||
+        PyModule_AddIntConstant(m, "MAX_ITERATIONS", MAX_ITERATIONS) < 0 ||
+        PyModule_AddObjectRef(m, "Bank", (PyObject *)&BankType) < 0 ||
+        PyModule_AddObjectRef(m, "Plant", (PyObject *)&PlantType) < 0) {
         Py_DECREF(m);
         return NULL;
     }

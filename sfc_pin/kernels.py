@@ -1,40 +1,86 @@
-"""Access to the compiled hot-path kernels (``sfc_pin._kernels``), when they were built.
+"""The compiled hot path (``sfc_pin._kernels``): whether it runs is decided once, here.
 
-The kernels are an optional C extension built at install time. Without them (no compiler,
-or ``SFC_PIN_PURE=1`` in the environment) every caller uses its NumPy reference code; the
-tests run both and compare them to round-off.
+The kernels are a C extension built at install time. At import this module loads it unless
+``SFC_PIN_PURE=1`` is set in the environment or the extension was not built; :data:`COMPILED`
+says which, and :func:`describe` says it in one line (``sfc-pin bench`` and
+``sfc-pin --version`` print it). Every caller binds its implementation once from that choice:
+there is no per-call fallback, and an argument the compiled code refuses raises
+:class:`sfc_pin.errors.KernelError` instead of being served by the NumPy code.
+
+The NumPy references of the kernels live beside their laws (``fuzzy.rules.interpolate``,
+``TrackingController.acceleration``, ``PinocchioPlant.reference_step``); the one kernel with
+no other home, the torque clip, has its NumPy twin here.
 """
 
 from __future__ import annotations
 
 import os
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 
+from sfc_pin.errors import KernelError
 
-def _load() -> ModuleType | None:
+__all__ = ["COMPILED", "clip", "clip_numpy", "describe", "native", "vector"]
+
+
+def _load() -> tuple[ModuleType | None, str]:
     if os.environ.get("SFC_PIN_PURE", "") not in ("", "0"):
-        return None
+        return None, "SFC_PIN_PURE is set"
     try:
         from sfc_pin import _kernels  # type: ignore[attr-defined]
-    except ImportError:
-        return None
-    return _kernels
+    except ImportError as exc:
+        return None, f"sfc_pin._kernels is not built ({exc})"
+    return _kernels, ""
 
 
-#: The compiled module, or None when the NumPy reference code is used.
-native: ModuleType | None = _load()
+native: ModuleType | None
+_reason: str
+native, _reason = _load()
+
+#: Whether the compiled kernels run (decided at import; see :func:`describe`).
+COMPILED: bool = native is not None
 
 
-def pack_tables(tables: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> np.ndarray:
-    """Pack per-joint (error nodes, rate nodes, value table) for ``bank_eval``:
-    ``[n, then per joint N1, N2, nodes_e, nodes_r, table row-major]``."""
-    parts: list[np.ndarray] = [np.array([len(tables)], dtype=float)]
-    for ne, nr, table in tables:
-        parts.append(np.array([ne.size, nr.size], dtype=float))
-        parts.extend([np.asarray(ne, float), np.asarray(nr, float),
-                      np.asarray(table, float).ravel()])
-    packed = np.concatenate(parts)
-    packed.flags.writeable = False
-    return packed
+def describe() -> str:
+    """One line saying which implementation of the hot path runs, and why."""
+    if COMPILED:
+        return "compiled kernels (sfc_pin._kernels, C)"
+    return f"NumPy reference (no compiled kernels: {_reason})"
+
+
+def vector(function: str, argument: str, x: Any, n: int) -> np.ndarray:
+    """``x`` if it is a float64 array of shape (n,), else KernelError: the argument check of
+    the NumPy twins, worded as the compiled kernels word theirs."""
+    if not isinstance(x, np.ndarray) or x.dtype != np.float64:
+        kind = x.dtype if isinstance(x, np.ndarray) else type(x).__name__
+        raise KernelError(f"{function}: {argument}: expected a float64 array, received {kind}",
+                          argument=argument, value=x)
+    if x.shape != (n,):
+        raise KernelError(f"{function}: {argument}: expected shape ({n},), received shape "
+                          f"{x.shape}", argument=argument, value=x.shape)
+    return x
+
+
+def clip_numpy(out: np.ndarray, cmd: np.ndarray, x: np.ndarray, limit: np.ndarray) -> int:
+    """NumPy twin of the compiled ``clip``: ``cmd = x`` and ``out = clip(x, -limit, limit)``
+    (torques [N m], limits >= 0, inf allowed); returns 1 when a value was clipped, 0 when none,
+    -1 when some x is NaN (``out`` then holds x). A negative or NaN limit raises KernelError."""
+    n = np.shape(out)[0] if np.ndim(out) == 1 else -1
+    for name, a in (("out", out), ("cmd", cmd), ("x", x), ("limit", limit)):
+        vector("clip", name, a, n)
+    if not np.all(limit >= 0):
+        bad = limit[~(limit >= 0)][0]
+        raise KernelError(f"clip: limit: expected limits >= 0 (inf allowed), received {bad!r}",
+                          argument="limit", value=float(bad))
+    cmd[:] = x
+    if np.isnan(x).any():
+        out[:] = x
+        return -1
+    np.clip(x, -limit, limit, out=out)
+    return int(bool(np.any(np.abs(x) > limit)))
+
+
+#: ``clip(out, cmd, x, limit) -> int``: the compiled clip, or its NumPy twin (see above).
+clip = native.clip if native is not None else clip_numpy

@@ -1,4 +1,9 @@
-"""The compiled kernels against the NumPy reference code they replace, to round-off."""
+"""The compiled kernels against the NumPy references they replace, and proof that they run.
+
+Which path runs is observable: the compiled module counts the completed calls of each of its
+entry points (``_kernels.calls()``), so a test that the compiled path gives the reference's
+result also checks that the compiled path is the one that ran.
+"""
 
 from __future__ import annotations
 
@@ -8,35 +13,94 @@ import subprocess
 import sys
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import sfc_pin
 from sfc_pin import kernels
+from sfc_pin.errors import KernelError
 from sfc_pin.model.friction import Friction
+from sfc_pin.model.trajectory import paper_trajectory
 from sfc_pin.simulation.native_plant import PinocchioPlant
+from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
 from .conftest import ROOT
 
-if kernels.native is None:
-    if os.environ.get("CI") == "true":
-        pytest.fail("the compiled kernels are not built (sfc_pin._kernels)",
-                    pytrace=False)
-    pytest.skip("the compiled kernels are not built", allow_module_level=True)
+compiled = pytest.mark.skipif(not kernels.COMPILED, reason=kernels.describe())
 
 
-def test_bank_kernel_matches_numpy_batch():
-    """bank((n,)) runs in C; the batched (T, n) NumPy evaluation gives the same values,
-    including beyond the outer breakpoints, at +/- inf and for NaN (that joint only)."""
-    bank = sfc_pin.SectorialFuzzyBank.paper()
-    rng = np.random.default_rng(5)
-    e = rng.uniform(-4, 4, (500, 2))
-    de = rng.uniform(-5, 5, (500, 2))
-    e[:3] = [[np.inf, -np.inf], [np.nan, 0.1], [0.0, 0.0]]
-    batch = bank(e, de)
+def _calls(name: str) -> int:
+    assert kernels.native is not None
+    return int(kernels.native.calls()[name])
+
+
+def test_kernels_are_built_where_required():
+    """In CI, unless the NumPy path is asked for, the compiled kernels must be what runs."""
+    if os.environ.get("CI") == "true" and os.environ.get("SFC_PIN_PURE", "") in ("", "0"):
+        assert kernels.COMPILED, kernels.describe()
+
+
+def test_describe_says_which_path_runs():
+    """describe() names the compiled module, or the NumPy reference and why (SFC_PIN_PURE)."""
+    script = "from sfc_pin import kernels; print(kernels.COMPILED, kernels.describe())"
+    env = dict(os.environ, SFC_PIN_PURE="1")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         env=env, cwd=ROOT, timeout=120, check=True).stdout.strip()
+    assert out == "False NumPy reference (no compiled kernels: SFC_PIN_PURE is set)"
+    if kernels.COMPILED:
+        assert kernels.describe() == "compiled kernels (sfc_pin._kernels, C)"
+
+
+def _hostile_inputs(bank, rng, rows):
+    pk = np.array([p.error[-1] for p in bank.partitions])
+    rk = np.array([p.error_rate[-1] for p in bank.partitions])
+    e = rng.uniform(-3, 3, (rows, bank.n)) * pk
+    de = rng.uniform(-3, 3, (rows, bank.n)) * rk
+    nodes = bank.controllers[0].error_nodes
+    e[:4, 0] = [np.inf, -np.inf, np.nan, nodes[1]]  # beyond, NaN, exactly at a node
+    de[4:6] = np.inf
+    return e, de
+
+
+@compiled
+@pytest.mark.parametrize("n", [1, 2, 7])
+def test_bank_kernel_matches_numpy_interpolation(n):
+    """bank((n,)) runs bank_eval (counted) and equals the NumPy interpolation of the same
+    tables, with mixed table sizes, beyond the outer nodes, at +/- inf and for NaN (that
+    joint only)."""
+    rng = np.random.default_rng(5 + n)
+    parts = []
+    for k in range(n):
+        k1, k2 = int(rng.integers(1, 4)), int(rng.integers(1, 4))
+        ky = max(k1, k2)
+        parts.append(sfc_pin.JointPartition(
+            error=tuple(np.cumsum(rng.uniform(0.01, 1.0, k1))),
+            error_rate=tuple(np.cumsum(rng.uniform(0.1, 3.0, k2))),
+            output=tuple(np.cumsum(rng.uniform(1.0, 50.0, ky))),
+            rules=tuple(map(tuple, rng.integers(-ky, ky + 1, (2 * k1 + 1, 2 * k2 + 1)).tolist())),
+            name=f"j{k}"))
+    bank = sfc_pin.SectorialFuzzyBank(parts)
+    e, de = _hostile_inputs(bank, rng, 300)
+    before = _calls("bank_eval")
     rows = np.array([bank(a, b) for a, b in zip(e, de, strict=True)])
-    assert np.isnan(rows[1, 0]) and np.isnan(batch[1, 0]) and np.isfinite(rows[1, 1])
-    ok = ~np.isnan(batch)
-    assert np.abs(rows[ok] - batch[ok]).max() < 1e-12
+    assert _calls("bank_eval") == before + len(e)
+    reference = bank.grid.interpolate(e, de)
+    np.testing.assert_array_equal(np.isnan(rows), np.isnan(e) | np.isnan(de))
+    ok = ~np.isnan(reference)
+    assert np.abs(rows[ok] - reference[ok]).max() < 1e-12
+
+
+@compiled
+def test_scalar_phi_kernel_matches_eq8():
+    """A joint controller at two scalars runs phi (counted) and equals eq. (8) evaluated
+    literally."""
+    ctrl = sfc_pin.SectorialFuzzyBank.paper().controllers[0]
+    rng = np.random.default_rng(8)
+    e, de = rng.uniform(-4, 4, 200), rng.uniform(-5, 5, 200)
+    before = _calls("phi")
+    values = np.array([ctrl(float(a), float(b)) for a, b in zip(e, de, strict=True)])
+    assert _calls("phi") == before + len(e)
+    np.testing.assert_allclose(values, ctrl.evaluate_eq8(e, de), rtol=1e-12, atol=1e-9)
 
 
 def _states(robot, n, seed):
@@ -47,39 +111,39 @@ def _states(robot, n, seed):
                rng.uniform(-20, 20, robot.nv))
 
 
+@compiled
 @pytest.mark.parametrize("name", ["cicese_arm2", "ur5"])
-def test_controller_kernels_match_numpy_law(name):
-    """Both laws' compiled acceleration gives the torque of the NumPy path."""
-    import pinocchio as pin
+def test_torque_runs_the_compiled_outer_loop(name):
+    """Each torque() call runs the law's compiled outer loop exactly once (sfc_accel or
+    pd_accel, counted), and gives the torque of the NumPy law: rnea at acceleration()."""
     robot = sfc_pin.load_robot(name)
-    part = sfc_pin.JointPartition(error=(0.1, 1.0), error_rate=(0.5, 2.0), output=(5.0, 20.0))
     bank = sfc_pin.SectorialFuzzyBank([sfc_pin.JointPartition(
-        part.error, part.error_rate, part.output, name=j) for j in robot.joint_names])
-    for ctrl in (sfc_pin.SFCTrackingController(robot, bank),
-                 sfc_pin.ComputedTorqueController(robot, 300.0, 30.0)):
-        for q, v, q_d, v_d, a_d in _states(robot, 20, 2):
-            reference = pin.rnea(robot.model, robot.model.createData(), q, v,
-                                 ctrl.acceleration(q, v, q_d, v_d, a_d))
-            assert np.abs(ctrl.torque(q, v, q_d, v_d, a_d) - reference).max() < 1e-10
+        (0.1, 1.0), (0.5, 2.0), (5.0, 20.0), name=j) for j in robot.joint_names])
+    data = robot.model.createData()
+    for ctrl, entry in ((sfc_pin.SFCTrackingController(robot, bank), "sfc_accel"),
+                        (sfc_pin.ComputedTorqueController(robot, 300.0, 30.0), "pd_accel")):
+        states = list(_states(robot, 20, 2))
+        before = _calls(entry)
+        torques = [ctrl.torque(*s) for s in states]
+        assert _calls(entry) == before + len(states)
+        for tau, (q, v, q_d, v_d, a_d) in zip(torques, states, strict=True):
+            reference = pin.rnea(robot.model, data, q, v, ctrl.acceleration(q, v, q_d, v_d, a_d))
+            assert np.abs(tau - reference).max() < 1e-10
 
 
-def test_controller_accepts_lists_through_the_numpy_path(arm):
-    """Inputs the kernels cannot take (lists) fall back to NumPy, same torque."""
-    ctrl = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
-    a = ctrl.torque([0.1, 0.2], [0.0, 0.1], [0.3, 0.1], [0.2, 0.0], [1.0, 2.0])
-    b = ctrl.torque(*(np.array(x) for x in ([0.1, 0.2], [0.0, 0.1], [0.3, 0.1], [0.2, 0.0],
-                                            [1.0, 2.0])))
-    assert np.array_equal(a, b)
-
-
+@compiled
 @pytest.mark.parametrize("friction", ["none", "arm"])
 def test_compiled_step_matches_reference_step(arm, friction):
-    """The plant's compiled step equals its NumPy reference step: sliding, sticking,
-    reversing and breaking-away states (velocities exactly zero included)."""
+    """step() runs plant_step (counted) and equals the NumPy reference step: sliding,
+    sticking, reversing and breaking-away states (velocities exactly zero included); the
+    counters report the Pinocchio calls the compiled step made."""
     fr = None if friction == "none" else Friction.of(arm)
     plant = PinocchioPlant(arm, fr)
+    assert "compiled step" in plant.description
+    plant.reset(np.zeros(2), np.zeros(2))
     rng = np.random.default_rng(9)
     worst = 0.0
+    before = _calls("plant_step")
     for k in range(400):
         q = rng.uniform(-2, 2, 2)
         v = rng.uniform(-0.5, 0.5, 2) * (k % 4 != 0)  # every 4th at rest
@@ -91,30 +155,81 @@ def test_compiled_step_matches_reference_step(arm, friction):
         worst = max(worst, np.abs(qc - qr).max(), np.abs(vc - vr).max())
         assert np.array_equal(vc == 0.0, vr == 0.0)  # same joints stick
     assert worst < 1e-12
+    assert _calls("plant_step") == before + 400
+    stats = plant.stats()  # the compiled step's own counters
+    assert stats["steps"] == 400
+    assert stats["aba"] == 4 * (400 + stats["redone_steps"])
+    assert stats["computeMinverse"] == stats["impulse_steps"]
+    assert (stats["impulse_steps"] > 0) == (friction == "arm")
 
 
-def test_simulation_is_the_same_without_kernels(tmp_path):
+@compiled
+def test_simulation_runs_the_compiled_step_and_clip(arm):
+    """A closed-loop run makes one plant_step per RK4 step, one clip and one sfc_accel per
+    sample, all compiled."""
+    settings = SimulationSettings(duration=0.2)
+    plant = PinocchioPlant(arm, Friction.of(arm), substeps=2)
+    ctrl = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
+    before = kernels.native.calls()  # type: ignore[union-attr]
+    result = simulate(plant, ctrl, paper_trajectory(), settings)
+    after = kernels.native.calls()  # type: ignore[union-attr]
+    samples = settings.samples
+    assert result.completed
+    assert after["plant_step"] - before["plant_step"] == 2 * samples
+    assert after["clip"] - before["clip"] == samples
+    assert after["sfc_accel"] - before["sfc_accel"] == samples
+    assert result.plant_stats["steps"] == 2 * samples
+
+
+CLIPS = [pytest.param(kernels.clip_numpy, id="numpy")] + (
+    [pytest.param(kernels.native.clip, id="compiled")] if kernels.native is not None else [])
+
+
+@pytest.mark.parametrize("clip", CLIPS)
+def test_clip_contract(clip):
+    """cmd = x and out = clip(x, -limit, limit); 1 when clipped, 0 when not, -1 for NaN with
+    out = x; an inf limit never clips; a negative or NaN limit is refused."""
+    out, cmd = np.empty(3), np.empty(3)
+    limit = np.array([1.0, 2.0, np.inf])
+    assert clip(out, cmd, np.array([0.5, -1.5, 1e300]), limit) == 0
+    np.testing.assert_array_equal(out, [0.5, -1.5, 1e300])
+    assert clip(out, cmd, np.array([3.0, -2.5, -1e300]), limit) == 1
+    np.testing.assert_array_equal(out, [1.0, -2.0, -1e300])
+    np.testing.assert_array_equal(cmd, [3.0, -2.5, -1e300])
+    x = np.array([5.0, np.nan, 0.0])
+    assert clip(out, cmd, x, limit) == -1
+    np.testing.assert_array_equal(out, x)
+    np.testing.assert_array_equal(cmd, x)
+    for bad in (-1.0, np.nan):
+        with pytest.raises(KernelError, match=r"clip: limit: expected limits >= 0"):
+            clip(out, cmd, x, np.array([1.0, bad, 1.0]))
+    with pytest.raises(KernelError, match=r"clip: x: expected shape \(3,\)"):
+        clip(out, cmd, np.zeros(4), limit)
+
+
+def test_simulation_is_the_same_without_kernels():
     """A run with SFC_PIN_PURE=1 (NumPy only) gives the compiled run's result."""
     script = (
         "import json, sys, sfc_pin\n"
         "from sfc_pin.simulation.simulator import simulate, SimulationSettings\n"
         "from sfc_pin.model.trajectory import paper_trajectory\n"
-        "from sfc_pin.kernels import native\n"
-        "arm = sfc_pin.load_robot('cicese_arm2')\n"
-        "c = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())\n"
+        "from sfc_pin.kernels import COMPILED\n"
         "from sfc_pin.simulation.native_plant import PinocchioPlant\n"
         "from sfc_pin.model.friction import Friction\n"
+        "arm = sfc_pin.load_robot('cicese_arm2')\n"
+        "c = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())\n"
         "r = simulate(PinocchioPlant(arm, Friction.of(arm)), c, paper_trajectory(),"
         " SimulationSettings(duration=3.0))\n"
-        "json.dump({'native': native is not None, 'q': r.q.tolist(), 'tau': r.tau.tolist()},"
-        " sys.stdout)\n")
+        "json.dump({'compiled': COMPILED, 'q': r.q.tolist(), 'tau': r.tau.tolist(),"
+        " 'stats': dict(r.plant_stats)}, sys.stdout)\n")
     runs = {}
     for pure in ("0", "1"):
         env = dict(os.environ, SFC_PIN_PURE=pure)
         out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                              env=env, cwd=ROOT, timeout=600, check=True).stdout
         runs[pure] = json.loads(out)
-    assert runs["0"]["native"] and not runs["1"]["native"]
+    assert runs["0"]["compiled"] == kernels.COMPILED and not runs["1"]["compiled"]
+    assert runs["0"]["stats"] == runs["1"]["stats"]  # the same steps, the same calls
     for key in ("q", "tau"):
         a, b = np.array(runs["0"][key]), np.array(runs["1"][key])
         assert np.abs(a - b).max() < 1e-9 * max(1.0, np.abs(b).max())

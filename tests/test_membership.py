@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sfc_pin.errors import PartitionError
-from sfc_pin.fuzzy.membership import cell, cell_scalar, memberships, symmetric_nodes
+from sfc_pin.fuzzy.membership import NodeStack, cell, memberships, symmetric_nodes
 
 NODES = symmetric_nodes((0.5, 2.0))
 
@@ -100,17 +100,31 @@ def test_cell_agrees_with_memberships() -> None:
     assert np.all(np.isin(weight[beyond], (0.0, 1.0)))
 
 
-def test_cell_scalar_equals_vector_cell() -> None:
-    """The scalar helper gives the same index and weight as the vectorised one."""
+def test_node_stack_rows_of_different_sizes() -> None:
+    """A stack of inputs with 3, 5 and 7 nodes locates each column on its own nodes: the
+    interpolated node values equal np.interp on that row alone (the padding of the shorter
+    rows is never selected), and a NaN stays in its own column."""
+    rows = [symmetric_nodes((1.0,)), NODES, symmetric_nodes((0.1, 0.4, 3.0))]
+    stack = NodeStack(rows)
     rng = np.random.default_rng(4)
-    nodes = tuple(NODES.tolist())
-    for x in _wide_samples(rng, NODES, 100):
-        i, w = cell_scalar(float(x), nodes)
-        iv, wv = cell(x, NODES)
-        interp_scalar = (1 - w) * NODES[i] + w * NODES[i + 1]
-        interp_vector = (1 - wv) * NODES[iv] + wv * NODES[iv + 1]
-        assert interp_scalar == pytest.approx(float(interp_vector), abs=1e-12)
-    assert np.isnan(cell_scalar(float("nan"), nodes)[1])
+    x = np.stack([_wide_samples(rng, r, 100)[:200] for r in rows], axis=-1)
+    x[7] = [np.nan, 0.3, np.inf]
+    index, weight = stack.cell(x)
+    for k, r in enumerate(rows):
+        assert np.all((index[:, k] >= 0) & (index[:, k] <= r.size - 2))
+        values = np.arange(r.size) ** 2.0  # any node values
+        interp = (1 - weight[:, k]) * values[index[:, k]] + weight[:, k] * values[index[:, k] + 1]
+        ok = ~np.isnan(x[:, k])
+        np.testing.assert_allclose(interp[ok], np.interp(x[ok, k], r, values), atol=1e-12)
+    assert np.isnan(weight[7, 0]) and np.isfinite(weight[7, 1:]).all()
+
+
+def test_node_stack_rejects_bad_rows() -> None:
+    """Every row must hold finite, strictly increasing nodes."""
+    with pytest.raises(PartitionError, match=r"finite, strictly increasing"):
+        NodeStack([NODES, [0.0, np.inf]])
+    with pytest.raises(PartitionError, match=r"at least one input"):
+        NodeStack([])
 
 
 def test_bad_nodes_rejected() -> None:

@@ -19,10 +19,13 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import SettingsError
+from sfc_pin.errors import InputError, SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
-from sfc_pin.kernels import native
+from sfc_pin.kernels import native, vector
 from sfc_pin.model.robot import Robot
+
+#: ``outer(e, v, v_d, a_d) -> a_d + u(e, v_d - v)`` [rad/s^2], all float64 arrays (nv,).
+OuterLoop = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
 class TrackingController(ABC):
@@ -36,6 +39,9 @@ class TrackingController(ABC):
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
+        #: The outer loop of :meth:`torque`: the compiled kernel of the law when the kernels
+        #: run (set by subclasses), else :meth:`_outer_numpy`. Chosen once, here.
+        self._outer: OuterLoop = self._outer_numpy
 
     @abstractmethod
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
@@ -43,17 +49,25 @@ class TrackingController(ABC):
 
     def acceleration(self, q: npt.ArrayLike, v: npt.ArrayLike, q_d: npt.ArrayLike,
                      v_d: npt.ArrayLike, a_d: npt.ArrayLike) -> np.ndarray:
-        """Commanded acceleration ``a_d + u(e, e')`` [rad/s^2] (size nv)."""
+        """Commanded acceleration ``a_d + u(e, e')`` [rad/s^2] (size nv), in NumPy: the
+        reference of the compiled outer loops."""
         e = pin.difference(self.model, np.asarray(q, dtype=float), np.asarray(q_d, dtype=float))
         return np.asarray(a_d, dtype=float) + self.feedback(e, np.subtract(v_d, v))
 
-    #: ``a_d + u(e, v_d - v)`` by a compiled kernel, called as ``f(e, v, v_d, a_d)``; set by
-    #: subclasses whose law has one (None: the NumPy path).
-    _kernel: Callable[..., np.ndarray] | None = None
+    def _outer_numpy(self, e: np.ndarray, v: np.ndarray, v_d: np.ndarray,
+                     a_d: np.ndarray) -> np.ndarray:
+        n, name = self.robot.nv, type(self).__name__
+        v, v_d, a_d = (vector(name, arg, x, n) for arg, x in (("v", v), ("v_d", v_d),
+                                                               ("a_d", a_d)))
+        return a_d + self.feedback(e, v_d - v)
 
-    def torque(self, q: npt.ArrayLike, v: npt.ArrayLike, q_d: npt.ArrayLike,
-               v_d: npt.ArrayLike, a_d: npt.ArrayLike) -> np.ndarray:
-        """Joint torques [N m] (or [N]) of the law, size nv.
+    def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
+               a_d: np.ndarray) -> np.ndarray:
+        """Joint torques [N m] (or [N]) of the law, size nv (a new array).
+
+        Every argument is a float64 array; anything else raises
+        :class:`sfc_pin.errors.InputError` (:class:`~sfc_pin.errors.KernelError` from the
+        outer loop).
 
         Args:
             q: Measured configuration (size nq).
@@ -62,16 +76,12 @@ class TrackingController(ABC):
             v_d: Desired velocity [rad/s] (size nv).
             a_d: Desired acceleration [rad/s^2] (size nv).
         """
-        kernel = self._kernel
-        if kernel is not None:
-            try:  # float64 C-contiguous arrays of the right size; otherwise the NumPy path
-                a = kernel(pin.difference(self.model, q, q_d), v, v_d, a_d)
-                return pin.rnea(self.model, self.data, q, v, a)  # a new array
-            except (TypeError, ValueError):
-                pass
-        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
-        a = self.acceleration(q, v, q_d, v_d, a_d)
-        return pin.rnea(self.model, self.data, q, v, a)
+        try:
+            e = pin.difference(self.model, q, q_d)
+        except (TypeError, ValueError) as exc:  # Pinocchio: wrong type or size
+            raise InputError(f"q, q_d: expected float64 arrays of {self.model.nq} values, "
+                             f"received {q!r} and {q_d!r}", argument="q", value=(q, q_d)) from exc
+        return pin.rnea(self.model, self.data, q, v, self._outer(e, v, v_d, a_d))
 
 
 class SFCTrackingController(TrackingController):
@@ -89,7 +99,7 @@ class SFCTrackingController(TrackingController):
         super().__init__(robot)
         self.bank = bank
         if native is not None:
-            self._kernel = partial(native.sfc_accel, bank.packed, np.empty(robot.nv))
+            self._outer = partial(native.sfc_accel, bank.grid.compiled, np.empty(robot.nv))
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """Phi(e, e') of eq. (3) [rad/s^2]."""
@@ -111,7 +121,7 @@ class ComputedTorqueController(TrackingController):
         self.kp = _gains("kp", kp, robot)
         self.kv = _gains("kv", kv, robot)
         if native is not None:
-            self._kernel = partial(native.pd_accel, self.kp, self.kv, np.empty(robot.nv))
+            self._outer = partial(native.pd_accel, self.kp, self.kv, np.empty(robot.nv))
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """Kp e + Kv e' [rad/s^2]."""

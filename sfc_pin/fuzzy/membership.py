@@ -8,8 +8,6 @@ to one; the two outer sets are shoulders, held at one beyond ``-pK`` and ``+pK``
 
 from __future__ import annotations
 
-import bisect
-import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -20,8 +18,8 @@ from sfc_pin.errors import PartitionError
 
 __all__ = [
     "Cell",
+    "NodeStack",
     "cell",
-    "cell_scalar",
     "memberships",
     "symmetric_nodes",
     "validate_breakpoints",
@@ -87,9 +85,11 @@ def symmetric_nodes(breakpoints: Sequence[float] | ArrayLike) -> np.ndarray:
 
 def _check_nodes(nodes: ArrayLike) -> np.ndarray:
     n = np.asarray(nodes, dtype=float)
-    if n.ndim != 1 or n.size < 2 or not np.all(np.diff(n) > 0.0):
+    if (n.ndim != 1 or n.size < 2 or not np.all(np.isfinite(n))
+            or not np.all(np.diff(n) > 0.0)):
         raise PartitionError(
-            f"nodes: expected at least two strictly increasing values, received {n.tolist()}",
+            f"nodes: expected at least two finite, strictly increasing values, received "
+            f"{n.tolist()}",
             field="nodes", value=n.tolist(),
         )
     return n
@@ -112,31 +112,54 @@ def memberships(x: ArrayLike, nodes: ArrayLike) -> np.ndarray:
     return np.clip(np.minimum(rise, fall), 0.0, 1.0)
 
 
+class NodeStack:
+    """The nodes of n inputs, validated once, for locating many inputs on them at once.
+
+    Row k holds input k's strictly increasing, finite nodes; shorter rows are padded to the
+    longest by repeating their last node, which :meth:`cell` never selects.
+    """
+
+    __slots__ = ("_first", "_inner", "_last", "_nodes", "_rows")
+
+    def __init__(self, rows: Sequence[ArrayLike]) -> None:
+        checked = [_check_nodes(r) for r in rows]
+        if not checked:
+            raise PartitionError("nodes: expected at least one input's nodes, received none",
+                                 field="nodes", value=list(rows))
+        size = max(r.size for r in checked)
+        nodes = np.stack([np.pad(r, (0, size - r.size), mode="edge") for r in checked])
+        nodes.setflags(write=False)
+        self._nodes = nodes
+        self._first = nodes[:, 0].copy()
+        self._last = nodes[:, -1].copy()
+        self._inner = nodes[:, 1:-1].copy()
+        self._rows = np.arange(len(checked))
+
+    @property
+    def nodes(self) -> np.ndarray:
+        """The padded nodes, shape (n, N) (read-only)."""
+        return self._nodes
+
+    def cell(self, x: ArrayLike) -> Cell:
+        """Cell index and weight of ``x`` (shape (..., n), input k in column k) on each
+        input's nodes, clamped to its outer nodes.
+
+        The index counts the interior nodes strictly below x, so a padded row never selects
+        its repeated last node; a NaN input gives index 0 and a NaN weight.
+        """
+        xc = np.clip(np.asarray(x, dtype=float), self._first, self._last)
+        index = np.count_nonzero(xc[..., np.newaxis] > self._inner, axis=-1)
+        left = self._nodes[self._rows, index]
+        right = self._nodes[self._rows, index + 1]
+        return Cell(idx=index, weight=(xc - left) / (right - left))
+
+
 def cell(x: ArrayLike, nodes: ArrayLike) -> Cell:
-    """Cell index and weight of ``x`` on ``nodes``, clamped to the outer nodes.
+    """Cell index and weight of ``x`` (any shape) on ``nodes``, clamped to the outer nodes.
 
     Piecewise-linear interpolation of node values ``v`` is then
     ``(1 - weight) * v[idx] + weight * v[idx + 1]``; with ``memberships`` it holds that
     ``memberships(x)[idx] == 1 - weight`` and ``memberships(x)[idx + 1] == weight``.
     """
-    n = _check_nodes(nodes)
-    xc = np.clip(np.asarray(x, dtype=float), n[0], n[-1])
-    index = np.minimum(np.searchsorted(n, xc, side="right") - 1, n.size - 2)
-    index = np.maximum(index, 0)
-    left = n[index]
-    weight = (xc - left) / (n[index + 1] - left)
-    return Cell(idx=index, weight=weight)
-
-
-def cell_scalar(x: float, nodes: Sequence[float]) -> tuple[int, float]:
-    """Scalar version of :func:`cell` on a Python sequence of nodes (no NumPy overhead)."""
-    if x <= nodes[0]:
-        return 0, 0.0
-    last = len(nodes) - 1
-    if x >= nodes[last]:
-        return last - 1, 1.0
-    if math.isnan(x):
-        return last - 1, math.nan
-    lo = bisect.bisect_right(nodes, x) - 1
-    left = nodes[lo]
-    return lo, (x - left) / (nodes[lo + 1] - left)
+    index, weight = NodeStack([nodes]).cell(np.asarray(x, dtype=float)[..., np.newaxis])
+    return Cell(idx=index[..., 0], weight=weight[..., 0])

@@ -16,10 +16,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from sfc_pin.errors import PartitionError, RuleTableError
-from sfc_pin.fuzzy.membership import cell, cell_scalar, memberships, validate_breakpoints
-from sfc_pin.kernels import native, pack_tables
+from sfc_pin.fuzzy.membership import NodeStack, memberships, validate_breakpoints
+from sfc_pin.kernels import native
 
-__all__ = ["TABLE_1", "JointPartition", "SectorialFuzzyController"]
+__all__ = ["TABLE_1", "JointPartition", "RuleGrid", "SectorialFuzzyController"]
 
 TABLE_1: tuple[tuple[int, ...], ...] = (
     (-2, -2, -1, 0, 0),
@@ -145,17 +145,63 @@ class JointPartition:
         return self.singletons[levels + len(self.output)]
 
 
+class RuleGrid:
+    """The singleton tables of n joints' phi on their node grids, evaluated together.
+
+    Because each input's memberships sum to one, the denominator of eq. (8) is 1 and phi is
+    the bilinear interpolation of the singleton table on the node grid, constant beyond the
+    outer nodes. :meth:`interpolate` evaluates it so in NumPy (the reference of the compiled
+    kernel, and the evaluation of batches); :attr:`compiled` is the compiled kernel's own
+    checked copy of the tables (a ``sfc_pin._kernels.Bank``), None when the kernels do not run.
+
+    Args:
+        tables: Per joint (error nodes (N1,), rate nodes (N2,), singleton table (N1, N2)).
+    """
+
+    __slots__ = ("_base", "_compiled", "_error", "_flat", "_rate", "_stride")
+
+    def __init__(self, tables: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
+        self._error = NodeStack([t[0] for t in tables])
+        self._rate = NodeStack([t[1] for t in tables])
+        n1, n2 = self._error.nodes.shape[1], self._rate.nodes.shape[1]
+        # shorter tables padded like their nodes, with rows and columns never selected
+        stack = np.stack([np.pad(np.asarray(t, dtype=float),
+                                 ((0, n1 - np.shape(t)[0]), (0, n2 - np.shape(t)[1])),
+                                 mode="edge") for _, _, t in tables])
+        self._flat = _readonly(stack.ravel())
+        self._stride = n2
+        self._base = np.arange(len(tables)) * (n1 * n2)
+        self._compiled = (native.bank_new([tuple(np.ascontiguousarray(a, dtype=float)
+                                                 for a in t) for t in tables])
+                          if native is not None else None)
+
+    @property
+    def compiled(self) -> Any:
+        """The compiled kernel's copy of the tables, or None without compiled kernels."""
+        return self._compiled
+
+    def interpolate(self, e: ArrayLike, de: ArrayLike) -> np.ndarray:
+        """phi of every joint [rad/s^2] at errors ``e`` [rad] and rates ``de`` [rad/s] of
+        shape (..., n) (joint k in column k); NaN in an input gives NaN in that joint only."""
+        i, u = self._error.cell(e)
+        j, w = self._rate.cell(de)
+        at = self._base + i * self._stride + j
+        t, down = self._flat, self._stride
+        s0 = (1.0 - w) * t[at] + w * t[at + 1]
+        s1 = (1.0 - w) * t[at + down] + w * t[at + down + 1]
+        return np.asarray((1.0 - u) * s0 + u * s1)
+
+
 class SectorialFuzzyController:
     """The map phi(x1, x2) of one joint, paper eq. (8).
 
     Singleton fuzzification, product premise connective and inference, centre-average
-    defuzzifier. Because each input's memberships sum to one the denominator of eq. (8) is 1
-    and phi is the bilinear interpolation of the singleton table on the node grid, constant
-    beyond the outer nodes; ``__call__`` evaluates it so, :meth:`evaluate_eq8` literally.
+    defuzzifier. ``__call__`` evaluates it as the bilinear interpolation of the singleton table
+    (see :class:`RuleGrid`): two scalars by the compiled kernel when it runs, arrays in NumPy;
+    :meth:`evaluate_eq8` evaluates eq. (8) literally.
     """
 
-    __slots__ = ("_nodes1", "_nodes2", "_packed", "_partition", "_rows", "_table", "_tnodes1",
-                 "_tnodes2")
+    __slots__ = ("_grid", "_nodes1", "_nodes2", "_partition", "_table")
 
     def __init__(self, partition: JointPartition) -> None:
         if not isinstance(partition, JointPartition):
@@ -167,10 +213,7 @@ class SectorialFuzzyController:
         self._nodes1 = _readonly(partition.error_nodes)
         self._nodes2 = _readonly(partition.error_rate_nodes)
         self._table = _readonly(partition.table)
-        self._tnodes1 = tuple(self._nodes1.tolist())
-        self._tnodes2 = tuple(self._nodes2.tolist())
-        self._rows = tuple(tuple(row) for row in self._table.tolist())
-        self._packed = pack_tables([(self._nodes1, self._nodes2, self._table)])
+        self._grid = RuleGrid([(self._nodes1, self._nodes2, self._table)])
 
     @property
     def partition(self) -> JointPartition:
@@ -213,22 +256,12 @@ class SectorialFuzzyController:
         shape.
         """
         if isinstance(e, (float, int)) and isinstance(de, (float, int)):
-            if native is not None:
-                return native.phi(self._packed, e, de)
-            i, u = cell_scalar(float(e), self._tnodes1)
-            j, v = cell_scalar(float(de), self._tnodes2)
-            r0 = self._rows[i]
-            r1 = self._rows[i + 1]
-            return (1.0 - u) * ((1.0 - v) * r0[j] + v * r0[j + 1]) + u * (
-                (1.0 - v) * r1[j] + v * r1[j + 1]
-            )
+            handle = self._grid.compiled
+            if handle is not None:
+                return float(native.phi(handle, 0, e, de))  # type: ignore[union-attr]
+            return float(self._grid.interpolate([float(e)], [float(de)])[0])
         x, y = np.broadcast_arrays(np.asarray(e, dtype=float), np.asarray(de, dtype=float))
-        i, u = cell(x, self._nodes1)
-        j, v = cell(y, self._nodes2)
-        t = self._table
-        r0 = (1.0 - v) * t[i, j] + v * t[i, j + 1]
-        r1 = (1.0 - v) * t[i + 1, j] + v * t[i + 1, j + 1]
-        return np.asarray((1.0 - u) * r0 + u * r1)
+        return self._grid.interpolate(x[..., np.newaxis], y[..., np.newaxis])[..., 0]
 
     def evaluate_eq8(self, e: ArrayLike, de: ArrayLike) -> np.ndarray:
         """phi(e, de) [rad/s^2] by eq. (8) literally: sum of y * mu1 * mu2 over sum of mu1 * mu2."""
@@ -239,4 +272,3 @@ class SectorialFuzzyController:
         numerator = (firing * self._table).sum(axis=(-2, -1))
         denominator = firing.sum(axis=(-2, -1))
         return np.asarray(numerator / denominator)
-

@@ -15,7 +15,11 @@ at rest, so a step is taken in one of two ways:
   scheme for set-valued friction, first order in ``h``).
 
 Without dry friction the step is plain RK4. With the compiled kernels (``sfc_pin.kernels``)
-and no continuous joint, the same step runs with its vector arithmetic in C.
+and no continuous joint, the whole step runs in C (``plant_step``), which makes the same
+Pinocchio calls (``pin.aba``, ``pin.computeMinverse``) through the Python functions it was
+given; :meth:`PinocchioPlant.reference_step` is its NumPy reference, and the path for
+configurations with continuous joints (``pin.integrate``). Which of the two a plant uses is
+fixed when it is built, and said by its :attr:`~PinocchioPlant.description`.
 """
 from __future__ import annotations
 
@@ -30,10 +34,6 @@ from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.plant import Plant
 
 __all__ = ["PGS_ITERATIONS", "PGS_TOLERANCE", "PinocchioPlant"]
-
-# Rows of the compiled step's workspace (the layout of _kernels.c).
-(_Q, _V, _TAU, _FV, _Q2, _V2, _T2, _Q3, _V3, _T3, _Q4, _V4, _T4, _A1, _A2, _A3, _A4, _DQ, _QN,
- _VN, _T1, _TAU0) = range(22)
 
 PGS_ITERATIONS = 30
 PGS_TOLERANCE = 1e-12  # [N m]
@@ -72,27 +72,25 @@ class PinocchioPlant(Plant):
         self._euclidean = robot.nq == robot.nv
         #: Largest |v| [rad/s] after the last step; inf when the state is not finite.
         self._speed = 0.0
-        #: Steps that took the friction impulse (an M^-1), and those that first tried
-        #: sliding RK4 and redid it (four more ABA calls).
-        self.impulse_steps = 0
-        self.redone_steps = 0
-        self._steps = 0
-        self._work: np.ndarray | None = None
-        if native is not None and self._euclidean:
-            self._work = np.zeros((native.ROWS, robot.nv))
-            self._work[_FV] = self._fv
-            self._rows = list(self._work)  # row views, made once
-            fr = self.friction
-            self._slide_args = (np.array(fr.coulomb), np.array(fr.static_pos),
-                                np.array(fr.static_neg), fr.stribeck_velocity)
-            self._impulse_args = (*self._slide_args, PGS_ITERATIONS, PGS_TOLERANCE)
+        #: Counters of the NumPy step: steps, those that took the friction impulse (an M^-1),
+        #: and those that first tried sliding RK4 and redid it (four more ABA calls).
+        self._steps = self._impulse_steps = self._redone_steps = 0
+        fr = self.friction
+        #: The compiled step's handle (its own copy of the friction, its workspace), or None
+        #: for the NumPy step.
+        self._handle = native.plant_new(
+            pin.aba, pin.computeMinverse, self.model, self.data, np.array(fr.viscous),
+            np.array(fr.coulomb), np.array(fr.static_pos), np.array(fr.static_neg),
+            fr.stribeck_velocity, PGS_ITERATIONS, PGS_TOLERANCE,
+        ) if native is not None and self._euclidean else None
 
     @property
     def description(self) -> str:
         """What the plant models."""
         dry = "stick/slip dry friction (break-away, Stribeck)" if self._dry else "no dry friction"
+        step = "compiled step" if self._handle is not None else "NumPy step"
         return (f"Pinocchio ABA, RK4 with {self.substeps} step(s) per sample, viscous friction, "
-                f"{dry}")
+                f"{dry} ({step})")
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
         """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv)."""
@@ -106,16 +104,21 @@ class PinocchioPlant(Plant):
         self._q, self._v = qa, va
         finite = np.all(np.isfinite(qa)) and np.all(np.isfinite(va))
         self._speed = float(np.abs(va).max(initial=0.0)) if finite else np.inf
-        self.impulse_steps = 0
-        self.redone_steps = 0
-        self._steps = 0
+        self._steps = self._impulse_steps = self._redone_steps = 0
+        if self._handle is not None:
+            native.plant_reset(self._handle)  # type: ignore[union-attr]
 
     def advance(self, tau: np.ndarray, dt: float) -> None:
         """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (float64, size nv)."""
         h = dt / self.substeps
-        q, v = self._q, self._v
-        for _ in range(self.substeps):
-            q, v = self._advance_step(q, v, tau, h)
+        q, v, handle = self._q, self._v, self._handle
+        if handle is not None:
+            for _ in range(self.substeps):
+                self._speed = native.plant_step(handle, q, v, tau, h)  # type: ignore[union-attr]
+                q, v = handle.q, handle.v
+        else:
+            for _ in range(self.substeps):
+                q, v = self.reference_step(q, v, tau, h)
         self._q, self._v = q, v
 
     @property
@@ -134,13 +137,16 @@ class PinocchioPlant(Plant):
         return self._speed
 
     def stats(self) -> dict[str, int]:
-        """Steps that resolved stick/slip with an M^-1 (``impulse_steps``), sliding steps
-        redone (``redone_steps``), and the Pinocchio calls made (``aba``,
-        ``computeMinverse``) since the last reset."""
-        steps = self._steps
-        return {"impulse_steps": self.impulse_steps, "redone_steps": self.redone_steps,
-                "aba": 4 * (steps + self.redone_steps), "computeMinverse": self.impulse_steps,
-                "steps": steps}
+        """Since the last reset: the steps taken (``steps``), those that resolved stick/slip
+        with an M^-1 (``impulse_steps``), the sliding steps redone (``redone_steps``), and the
+        Pinocchio calls the steps made (``aba``, ``computeMinverse``)."""
+        h = self._handle
+        if h is not None:
+            return {"impulse_steps": h.impulse_steps, "redone_steps": h.redone_steps,
+                    "aba": h.aba_calls, "computeMinverse": h.minverse_calls, "steps": h.steps}
+        return {"impulse_steps": self._impulse_steps, "redone_steps": self._redone_steps,
+                "aba": 4 * (self._steps + self._redone_steps),
+                "computeMinverse": self._impulse_steps, "steps": self._steps}
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations [rad/s^2] under torque ``tau`` and viscous friction (ABA)."""
@@ -151,66 +157,30 @@ class PinocchioPlant(Plant):
 
     def step(self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike,
              h: float) -> tuple[np.ndarray, np.ndarray]:
-        """State (q, v) after ``h`` [s] under the held torque ``tau`` [N m] (new arrays)."""
+        """State (q, v) after ``h`` [s] under the held torque ``tau`` [N m] (new arrays), by
+        the plant's step (compiled or NumPy, as :attr:`description` says)."""
         qa, va, ta = (np.ascontiguousarray(x, dtype=float) for x in (q, v, tau))
-        if self._work is not None and qa.shape == va.shape == ta.shape == (self.robot.nv,):
-            q_new, v_new = self._compiled_step(qa, va, ta, h)
-            return q_new.copy(), v_new.copy()
-        return self.reference_step(qa, va, ta, h)
-
-    def _advance_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                      h: float) -> tuple[np.ndarray, np.ndarray]:
-        """One step for float64 vectors of the right sizes; the arrays returned may be the
-        plant's own buffers, valid until its next step."""
-        self._steps += 1
-        if self._work is None:
-            return self.reference_step(q, v, tau, h)
-        return self._compiled_step(q, v, tau, h)
-
-    def _compiled_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                       h: float) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`reference_step` with its vector arithmetic in the compiled kernels."""
-        assert native is not None and self._work is not None
-        w, r = self._work, self._rows
-        if self._dry:
-            sliding = native.rk4_begin(w, q, v, tau, *self._slide_args)
-            if not (self._compiled_rk4(h) and sliding):
-                if sliding:  # a joint reversed or stopped: redo the step with the impulse
-                    native.rk4_restart(w)
-                    self._compiled_rk4(h)
-                    self.redone_steps += 1
-                self.impulse_steps += 1
-                minv = pin.computeMinverse(self.model, self.data, r[_Q])
-                native.dry_friction(w, minv, h, *self._impulse_args)
-        else:
-            native.rk4_begin(w, q, v, tau)
-            self._compiled_rk4(h)
-        return r[_QN], r[_VN]
-
-    def _compiled_rk4(self, h: float) -> bool:
-        """The four compiled RK4 stages; whether no joint's velocity changed sign."""
-        assert native is not None and self._work is not None
-        w, r, m, d = self._work, self._rows, self.model, self.data
-        native.rk4_stage(w, pin.aba(m, d, r[_Q], r[_V], r[_T1]), 1, h)
-        native.rk4_stage(w, pin.aba(m, d, r[_Q2], r[_V2], r[_T2]), 2, h)
-        native.rk4_stage(w, pin.aba(m, d, r[_Q3], r[_V3], r[_T3]), 3, h)
-        self._speed, kept = native.rk4_end(w, pin.aba(m, d, r[_Q4], r[_V4], r[_T4]), h)
-        return bool(kept)
+        handle = self._handle
+        if handle is None:
+            return self.reference_step(qa, va, ta, h)
+        self._speed = native.plant_step(handle, qa, va, ta, h)  # type: ignore[union-attr]
+        return handle.q.copy(), handle.v.copy()
 
     def reference_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                        h: float) -> tuple[np.ndarray, np.ndarray]:
         """One step in NumPy: the reference of the compiled step, and the path for
         configurations with continuous joints (``pin.integrate``)."""
+        self._steps += 1
         sliding = self._dry and bool(np.all(v != 0))
         if sliding:
             pos, neg = self.friction.sliding_bound(v)
             dq, v_new = self._rk4(q, v, tau - np.where(v > 0, pos, -neg), h)
         if not sliding or not np.all(v_new * v > 0):
             if sliding:  # a joint reversed or stopped: redo the step with the impulse
-                self.redone_steps += 1
+                self._redone_steps += 1
             dq, v_new = self._rk4(q, v, tau, h)
             if self._dry:
-                self.impulse_steps += 1
+                self._impulse_steps += 1
                 dv, stuck = self._dry_friction_impulse(q, v, v_new, h)
                 v_new = v_new + dv
                 dq = dq + 0.5 * h * dv

@@ -18,7 +18,7 @@ import numpy.typing as npt
 
 from sfc_pin.control.laws import TrackingController
 from sfc_pin.errors import SimulationError, SimulationSettingsError
-from sfc_pin.kernels import native
+from sfc_pin.kernels import clip as _clip
 from sfc_pin.model.trajectory import DesiredMotion, Trajectory
 from sfc_pin.simulation.plant import Plant
 from sfc_pin.simulation.result import SimulationResult
@@ -78,20 +78,6 @@ def stop_on_saturation(limit: npt.ArrayLike) -> StopCondition:
         return bool(np.any(np.abs(tau_cmd) > lim))
 
     return stop
-
-
-def _clip_numpy(out: np.ndarray, cmd: np.ndarray, x: np.ndarray, limit: np.ndarray) -> int:
-    """cmd = x, out = clip(x, -limit, limit); 1 when a value was clipped, -1 when one is NaN
-    (the contract of the compiled ``clip``)."""
-    cmd[:] = x
-    if np.isnan(x).any():
-        out[:] = x
-        return -1
-    np.clip(x, -limit, limit, out=out)
-    return int(bool(np.any(np.abs(x) > limit)))
-
-
-_clip = native.clip if native is not None else _clip_numpy
 
 
 @dataclass
