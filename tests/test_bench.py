@@ -1,29 +1,50 @@
-"""`sfc-pin bench --quick`: every documented key, and no gross (10x) regression."""
+"""`sfc-pin bench --quick`: every documented key with a sane value; no timing goals here.
+
+The performance goals belong to the benchmark itself (it prints them beside its
+measurements); a test on a shared machine only checks that it runs and what it reports.
+"""
 
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 
-from sfc_pin.app.bench import CHAIN_SIZES, chain_urdf
+from sfc_pin import kernels
+from sfc_pin.app.bench import CHAIN_SIZES, GOALS, chain_urdf
+
+TIMES = ["cicese_step_us", "cicese_rnea_us", "panda_step_us", "panda_rnea_us", "sim_wall_s",
+         "sim_floor_s", "phi_us", "simpful_us"]
+RATIOS = ["cicese_step_ratio_vs_rnea", "panda_step_ratio_vs_rnea", "sim_realtime_factor",
+          "sim_floor_ratio", "speedup_vs_simpful"]
 
 
 def test_bench_quick_reports_every_key(tmp_path):
-    """The quick benchmark writes all keys; each ratio is within 10x of its goal."""
+    """The quick benchmark writes every key: positive finite times, ratios consistent with the
+    times they divide, the plant's counters, the scaling rows, and which hot path ran (also
+    printed, with every goal)."""
     out = tmp_path / "bench.json"
     proc = subprocess.run([sys.executable, "-m", "sfc_pin", "bench", "--quick", "--json",
                            str(out)], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
-    assert "speedup_vs_simpful" in proc.stdout and "Detected" not in proc.stdout
     r = json.loads(out.read_text())
-    assert r["speedup_vs_simpful"] > 1000 / 10
-    assert r["cicese_step_ratio_vs_rnea"] < 3 * 10
-    assert r["panda_step_ratio_vs_rnea"] < 2.5 * 10
-    assert r["sim_realtime_factor"] > 50 / 10
-    assert r["sim_floor_ratio"] < 3 * 10
+    for key in TIMES + RATIOS:
+        assert math.isfinite(r[key]) and r[key] > 0, key
+    assert math.isclose(r["cicese_step_ratio_vs_rnea"], r["cicese_step_us"] / r["cicese_rnea_us"])
+    assert math.isclose(r["panda_step_ratio_vs_rnea"], r["panda_step_us"] / r["panda_rnea_us"])
+    assert math.isclose(r["sim_realtime_factor"], 2.0 / r["sim_wall_s"])
+    assert math.isclose(r["sim_floor_ratio"], r["sim_wall_s"] / r["sim_floor_s"])
+    assert math.isclose(r["speedup_vs_simpful"], r["simpful_us"] / r["phi_us"])
+    assert r["sim_impulse_steps"] >= r["sim_redone_steps"] >= 0
     assert [row["dof"] for row in r["scaling"]] == list(CHAIN_SIZES)
-    assert all(row["step_us"] > 0 for row in r["scaling"])
+    assert all(row["step_us"] > 0 and row["rnea_us"] > 0 for row in r["scaling"])
+    assert math.isfinite(r["scaling_exponent"])
+    assert r["compiled_kernels"] is kernels.COMPILED and r["kernels"] == kernels.describe()
+    assert f"hot path: {kernels.describe()}" in proc.stdout
+    for key, goal in GOALS.items():
+        assert key in proc.stdout and goal in proc.stdout
+    assert "Detected" not in proc.stdout
 
 
 def test_generated_chain_is_a_serial_chain(tmp_path):

@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 
 import sfc_pin
+from sfc_pin.errors import KernelError
 
 from . import two_link_model as ref
 
@@ -70,14 +71,48 @@ def test_rnea_law_equals_explicit_terms(name, lock):
         assert np.abs(tau - explicit).max() < 1e-8 * max(1.0, np.abs(explicit).max())
 
 
+def _rnea_fields(data):
+    """Copies of what an RNEA leaves in a Pinocchio data: torques, link accelerations, link
+    placements and link forces."""
+    return {"tau": np.array(data.tau), "a": [np.array(m.vector) for m in data.a],
+            "oMi": [np.array(m.homogeneous) for m in data.oMi],
+            "f": [np.array(f.vector) for f in data.f]}
+
+
 def test_controller_does_not_alias_robot_data(arm):
-    """The controller keeps its own Pinocchio data: the robot's data is untouched."""
+    """torque() works on the controller's own Pinocchio data: what an earlier RNEA left in the
+    robot's data is still there after torques at other states."""
     ctrl = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
-    assert ctrl.data is not arm.data
-    tau = ctrl.torque(np.zeros(2), np.zeros(2), np.ones(2), np.zeros(2), np.zeros(2))
-    tau2 = ctrl.torque(np.zeros(2), np.zeros(2), np.ones(2), np.zeros(2), np.zeros(2))
-    tau[:] = 0.0
-    assert np.any(tau2 != 0.0)
+    pin.rnea(arm.model, arm.data, np.array([0.3, -0.2]), np.array([0.1, 0.2]),
+             np.array([1.0, -1.0]))
+    before = _rnea_fields(arm.data)
+    for q, v, q_d, v_d, a_d in _states(arm, n=5):
+        tau = ctrl.torque(q, v, q_d, v_d, a_d)
+        assert np.abs(tau - before["tau"]).max() > 1e-6  # a different state, another torque
+    after = _rnea_fields(arm.data)
+    np.testing.assert_array_equal(after["tau"], before["tau"])
+    for key in ("a", "oMi", "f"):
+        for x, y in zip(after[key], before[key], strict=True):
+            np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.parametrize("make", [
+    lambda arm: sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper()),
+    lambda arm: sfc_pin.ComputedTorqueController(arm, 100.0, 10.0),
+], ids=["sfc", "ctc"])
+def test_torque_refuses_what_is_not_a_float64_vector(arm, make):
+    """torque() takes float64 arrays of the robot's sizes; lists, wrong lengths and other
+    dtypes raise a package error naming the argument, whichever path runs."""
+    ctrl = make(arm)
+    z = np.zeros(2)
+    with pytest.raises(sfc_pin.errors.InputError, match=r"q, q_d: expected float64 arrays"):
+        ctrl.torque([0.1, 0.2], z, z, z, z)
+    with pytest.raises(KernelError, match=r"v: expected shape \(2,\), received shape \(3,\)"):
+        ctrl.torque(z, np.zeros(3), z, z, z)
+    with pytest.raises(KernelError, match=r"a_d: expected a float64 array"):
+        ctrl.torque(z, z, z, z, [0.0, 0.0])
+    with pytest.raises(KernelError, match=r"v_d: expected float64 values|v_d: expected a float64"):
+        ctrl.torque(z, z, z, np.zeros(2, dtype=np.float32), z)
 
 
 def test_bank_size_must_match_robot():

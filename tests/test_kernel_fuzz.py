@@ -76,7 +76,7 @@ def _nodes() -> list[object]:
 def _case_builders():
     """Per entry point: (valid arguments, hostile substitutions {position: [values]}, extra
     hostile argument tuples, check of a valid call)."""
-    from sfc_pin import _kernels as K  # noqa: N812
+    from sfc_pin import _kernels as K
 
     nodes = np.array([-1.0, 0.0, 1.0])
     table = np.array([[-2.0, -1.0, 0.0], [-1.0, 0.0, 1.0], [0.0, 1.0, 2.0]])
@@ -198,10 +198,10 @@ def run_batch(name: str) -> None:
     """Run one entry point's hostile calls; print a JSON report on stdout."""
     from sfc_pin.errors import KernelError
 
-    K, cases, raises = _case_builders()  # noqa: N806
+    K, cases, raises = _case_builders()
     fn = getattr(K, name)
     valid, substitutions, extra, check = cases[name]
-    hostile = [tuple(valid[:k]) + (value,) + tuple(valid[k + 1:])
+    hostile = [(*valid[:k], value, *valid[k + 1:])
                for k, values in substitutions.items() for value in values]
     hostile += extra
     unexpected = []
@@ -211,7 +211,7 @@ def run_batch(name: str) -> None:
         except KernelError as exc:
             if not str(exc).startswith(f"{name}: "):
                 unexpected.append(f"{args!r:.200}: message {exc}")
-        except BaseException as exc:  # noqa: BLE001 - reported, the test fails
+        except BaseException as exc:
             unexpected.append(f"{args!r:.200}: {type(exc).__name__}: {exc}")
         else:
             unexpected.append(f"{args!r:.200}: no error, returned {result!r:.100}")
@@ -244,7 +244,7 @@ def test_hostile_arguments_raise_kernel_error(name):
 def test_every_entry_point_is_fuzzed():
     """The batches cover every public function of the compiled module (a new entry point
     needs its hostile cases)."""
-    from sfc_pin import _kernels as K  # noqa: N812
+    from sfc_pin import _kernels as K
 
     functions = {n for n in dir(K) if callable(getattr(K, n)) and not n[0].isupper()}
     assert functions - {"calls"} == {"bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",

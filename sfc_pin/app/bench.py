@@ -28,7 +28,7 @@ import pinocchio as pin
 from sfc_pin.control.laws import SFCTrackingController
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import JointPartition
-from sfc_pin.kernels import native
+from sfc_pin.kernels import COMPILED, describe
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.loading import load_robot
 from sfc_pin.model.robot import Robot
@@ -43,7 +43,7 @@ CHAIN_SIZES = (2, 4, 8, 16, 32, 64)
 #: The goals of the performance issue, printed beside the measurements.
 GOALS = {"speedup_vs_simpful": ">= 1000", "cicese_step_ratio_vs_rnea": "<= 3",
          "panda_step_ratio_vs_rnea": "<= 2.5", "sim_realtime_factor": ">= 50",
-         "sim_floor_ratio": "<= 3"}
+         "sim_floor_ratio": "<= 2"}
 
 
 @dataclass(frozen=True)
@@ -192,7 +192,7 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
     p = controller_step(panda, _uniform_bank(panda), number, repeat)
     sim = simulation(2.0 if quick else 10.0, 1 if quick else 3)
     out: dict[str, Any] = {
-        "compiled_kernels": native is not None,
+        "compiled_kernels": COMPILED, "kernels": describe(),
         "cicese_step_us": c["step_us"], "cicese_rnea_us": c["rnea_us"],
         "cicese_step_ratio_vs_rnea": c["ratio"],
         "panda_step_us": p["step_us"], "panda_rnea_us": p["rnea_us"],
@@ -228,5 +228,5 @@ def format_table(results: dict[str, Any]) -> str:
     lines.append("scaling (dof: step us / rnea us): " + ", ".join(
         f"{r['dof']}: {r['step_us']:.1f}/{r['rnea_us']:.1f}" for r in results["scaling"]))
     lines.append(f"scaling exponent (log step / log dof): {results['scaling_exponent']:.2f}")
-    lines.append(f"compiled kernels: {'yes' if results['compiled_kernels'] else 'no'}")
+    lines.append(f"hot path: {results['kernels']}")
     return "\n".join(lines)

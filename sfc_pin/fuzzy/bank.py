@@ -154,6 +154,6 @@ class SectorialFuzzyBank:
             )
         handle = self._grid.compiled
         if handle is not None and x.ndim == 1:
-            return native.bank_eval(  # type: ignore[union-attr, no-any-return]
+            return native.bank_eval(  # type: ignore[union-attr]
                 handle, np.ascontiguousarray(x), np.ascontiguousarray(y), np.empty(n))
         return self._grid.interpolate(x, y)

@@ -258,7 +258,7 @@ class SectorialFuzzyController:
         if isinstance(e, (float, int)) and isinstance(de, (float, int)):
             handle = self._grid.compiled
             if handle is not None:
-                return float(native.phi(handle, 0, e, de))  # type: ignore[union-attr]
+                return float(native.phi(handle, 0, e, de))
             return float(self._grid.interpolate([float(e)], [float(de)])[0])
         x, y = np.broadcast_arrays(np.asarray(e, dtype=float), np.asarray(de, dtype=float))
         return self._grid.interpolate(x[..., np.newaxis], y[..., np.newaxis])[..., 0]
