@@ -50,10 +50,13 @@ def describe() -> str:
     return f"NumPy reference (no compiled kernels: {_reason})"
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
 def vector(function: str, argument: str, x: Any, n: int) -> np.ndarray:
     """``x`` if it is a float64 array of shape (n,), else KernelError: the argument check of
     the NumPy twins, worded as the compiled kernels word theirs."""
-    if not isinstance(x, np.ndarray) or x.dtype != np.float64:
+    if not isinstance(x, np.ndarray) or (x.dtype is not _FLOAT64 and x.dtype != _FLOAT64):
         kind = x.dtype if isinstance(x, np.ndarray) else type(x).__name__
         raise KernelError(f"{function}: {argument}: expected a float64 array, received {kind}",
                           argument=argument, value=x)

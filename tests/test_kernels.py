@@ -7,6 +7,7 @@ result also checks that the compiled path is the one that ran.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import subprocess
@@ -207,6 +208,8 @@ def test_clip_contract(clip):
         clip(out, cmd, np.zeros(4), limit)
 
 
+@pytest.mark.skipif(importlib.util.find_spec("sfc_pin._kernels") is None,
+                    reason="sfc_pin._kernels is not built")
 def test_simulation_is_the_same_without_kernels():
     """A run with SFC_PIN_PURE=1 (NumPy only) gives the compiled run's result."""
     script = (
@@ -228,7 +231,7 @@ def test_simulation_is_the_same_without_kernels():
         out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                              env=env, cwd=ROOT, timeout=600, check=True).stdout
         runs[pure] = json.loads(out)
-    assert runs["0"]["compiled"] == kernels.COMPILED and not runs["1"]["compiled"]
+    assert runs["0"]["compiled"] and not runs["1"]["compiled"]
     assert runs["0"]["stats"] == runs["1"]["stats"]  # the same steps, the same calls
     for key in ("q", "tau"):
         a, b = np.array(runs["0"][key]), np.array(runs["1"][key])

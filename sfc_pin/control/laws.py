@@ -57,9 +57,9 @@ class TrackingController(ABC):
     def _outer_numpy(self, e: np.ndarray, v: np.ndarray, v_d: np.ndarray,
                      a_d: np.ndarray) -> np.ndarray:
         n, name = self.robot.nv, type(self).__name__
-        v, v_d, a_d = (vector(name, arg, x, n) for arg, x in (("v", v), ("v_d", v_d),
-                                                               ("a_d", a_d)))
-        return a_d + self.feedback(e, v_d - v)
+        vector(name, "v", v, n)
+        vector(name, "v_d", v_d, n)
+        return vector(name, "a_d", a_d, n) + self.feedback(e, v_d - v)
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:

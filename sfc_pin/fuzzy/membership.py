@@ -119,7 +119,7 @@ class NodeStack:
     longest by repeating their last node, which :meth:`cell` never selects.
     """
 
-    __slots__ = ("_first", "_inner", "_last", "_nodes", "_rows")
+    __slots__ = ("_base", "_first", "_flat", "_inner", "_last", "_nodes")
 
     def __init__(self, rows: Sequence[ArrayLike]) -> None:
         checked = [_check_nodes(r) for r in rows]
@@ -133,7 +133,8 @@ class NodeStack:
         self._first = nodes[:, 0].copy()
         self._last = nodes[:, -1].copy()
         self._inner = nodes[:, 1:-1].copy()
-        self._rows = np.arange(len(checked))
+        self._flat = nodes.ravel()
+        self._base = np.arange(len(checked)) * size  # row k starts at flat index k * size
 
     @property
     def nodes(self) -> np.ndarray:
@@ -147,11 +148,11 @@ class NodeStack:
         The index counts the interior nodes strictly below x, so a padded row never selects
         its repeated last node; a NaN input gives index 0 and a NaN weight.
         """
-        xc = np.clip(np.asarray(x, dtype=float), self._first, self._last)
-        index = np.count_nonzero(xc[..., np.newaxis] > self._inner, axis=-1)
-        left = self._nodes[self._rows, index]
-        right = self._nodes[self._rows, index + 1]
-        return Cell(idx=index, weight=(xc - left) / (right - left))
+        xc = np.minimum(np.maximum(np.asarray(x, dtype=float), self._first), self._last)
+        index = (xc[..., np.newaxis] > self._inner).sum(axis=-1)
+        at = self._base + index
+        left = self._flat.take(at)
+        return Cell(idx=index, weight=(xc - left) / (self._flat.take(at + 1) - left))
 
 
 def cell(x: ArrayLike, nodes: ArrayLike) -> Cell:

@@ -187,8 +187,8 @@ class RuleGrid:
         j, w = self._rate.cell(de)
         at = self._base + i * self._stride + j
         t, down = self._flat, self._stride
-        s0 = (1.0 - w) * t[at] + w * t[at + 1]
-        s1 = (1.0 - w) * t[at + down] + w * t[at + down + 1]
+        s0 = (1.0 - w) * t.take(at) + w * t.take(at + 1)
+        s1 = (1.0 - w) * t.take(at + down) + w * t.take(at + down + 1)
         return np.asarray((1.0 - u) * s0 + u * s1)
 
 
