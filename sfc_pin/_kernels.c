@@ -162,6 +162,14 @@ static int is_float64(const Py_buffer *view) {
     return f[0] == 'd' && f[1] == '\0';
 }
 
+/* Whether the buffer's length is that of its (1-D or 2-D) shape, computed without overflow. */
+static int holds_shape(const Py_buffer *view) {
+    Py_ssize_t count = view->shape[0], cols = view->ndim == 2 ? view->shape[1] : 1;
+    if (count < 0 || cols < 0) return 0;
+    if (cols != 0 && count > PY_SSIZE_T_MAX / 8 / cols) return 0;
+    return view->len == 8 * count * cols;
+}
+
 static PyObject *shape_tuple(const Py_buffer *view) {
     PyObject *t = PyTuple_New(view->ndim);
     if (t == NULL) return NULL;
@@ -211,7 +219,7 @@ static int get_array(const char *fn, const char *arg, PyObject *obj, int ndim, P
         else
             rc = fail(fn, arg, shape, "expected a 2-D array, received shape %R", shape);
         Py_XDECREF(shape);
-    } else if (!PyBuffer_IsContiguous(view, 'C')) {
+    } else if (!PyBuffer_IsContiguous(view, 'C') || !holds_shape(view)) {
         rc = fail(fn, arg, NULL, "expected a C-contiguous array, received a strided one");
     } else if (writable && view->readonly) {
         rc = fail(fn, arg, NULL, "expected a writable array, received a read-only one");

@@ -10,6 +10,7 @@ give the right value.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -17,11 +18,11 @@ import sys
 import numpy as np
 import pytest
 
-from sfc_pin import kernels
-
 from .conftest import ROOT
 
-pytestmark = pytest.mark.skipif(not kernels.COMPILED, reason=kernels.describe())
+# the batches import the compiled module directly, so they run under SFC_PIN_PURE=1 too
+pytestmark = pytest.mark.skipif(importlib.util.find_spec("sfc_pin._kernels") is None,
+                                reason="sfc_pin._kernels is not built")
 
 N = 3
 

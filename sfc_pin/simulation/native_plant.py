@@ -110,7 +110,7 @@ class PinocchioPlant(Plant):
 
     def advance(self, tau: np.ndarray, dt: float) -> None:
         """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (float64, size nv)."""
-        h = dt / self.substeps
+        h = float(dt) / self.substeps
         q, v, handle = self._q, self._v, self._handle
         if handle is not None:
             for _ in range(self.substeps):
