@@ -94,6 +94,19 @@ def test_batched_inputs_equal_rows(mixed: bool) -> None:
     np.testing.assert_allclose(cube.reshape(64, 5), rows, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("mixed", [False, True], ids=["same-shape", "mixed-shapes"])
+def test_batched_bank_equals_literal_eq8(mixed: bool) -> None:
+    """The one NumPy evaluation of a batch (every joint's table on one padded grid) equals
+    eq. (8) evaluated literally, joint by joint, inside and beyond the partitions."""
+    rng = np.random.default_rng(41 + mixed)
+    bank = SectorialFuzzyBank(_random_partitions(rng, 6, mixed))
+    e, de = _inputs(bank, rng, 300)
+    out = bank(e, de)
+    for k, ctrl in enumerate(bank.controllers):
+        np.testing.assert_allclose(out[:, k], ctrl.evaluate_eq8(e[:, k], de[:, k]),
+                                   rtol=1e-12, atol=1e-9)
+
+
 def test_bank_at_nodes_and_lists() -> None:
     """At the nodes the bank returns the table singletons; plain lists are accepted."""
     bank = SectorialFuzzyBank.paper()
