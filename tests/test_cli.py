@@ -353,3 +353,14 @@ def test_scripts_run_as_they_are():
     for name in ("reproduce_paper.py", "track.py"):
         proc = _script(name, "--help")
         assert proc.returncode == 0 and "through the Python API" in proc.stdout
+
+
+@pytest.mark.parametrize("pure", ["0", "1"])
+def test_version_names_the_hot_path(pure):
+    """--version says which hot path runs: the compiled kernels, or the NumPy references
+    when SFC_PIN_PURE=1 (decided once, at import)."""
+    proc = subprocess.run([sys.executable, "-m", "sfc_pin", "--version"], capture_output=True,
+                          text=True, timeout=120, env=dict(os.environ, SFC_PIN_PURE=pure))
+    assert proc.returncode == 0, proc.stderr
+    expected = "NumPy reference" if pure == "1" else "compiled kernels"
+    assert expected in proc.stdout and proc.stdout.startswith("sfc-pin ")
