@@ -188,3 +188,13 @@ class MissingDependencyError(SfcPinError, ImportError):
         )
         self.package = package
         self.extra = extra
+
+
+class CampaignError(ConfigError):
+    """A campaign that cannot run: a wrong campaign file (``field`` names the key), an output
+    folder that does not match it, or an engine that cannot be reached."""
+
+    def __init__(self, message: str, field: str | None = None, value: Any = None) -> None:
+        super().__init__(message)
+        self.field = field
+        self.value = value

@@ -1,0 +1,15 @@
+"""Robustness campaigns: paired Monte Carlo over robots, controllers and imperfections.
+
+A campaign file (:mod:`~sfc_pin.campaign.spec`) names robots, controllers and the factors to
+vary; :mod:`~sfc_pin.campaign.design` draws each sample's factors from (seed, robot, sample)
+only; :mod:`~sfc_pin.campaign.run` turns one run into one row; :mod:`~sfc_pin.campaign.store`
+appends the rows to ``runs.csv`` and resumes; :mod:`~sfc_pin.campaign.engines` runs them on
+a process pool or a Dask cluster; :mod:`~sfc_pin.campaign.summary` writes ``summary.json``
+and the figures; :mod:`~sfc_pin.campaign.cli` is ``sfc-pin campaign``.
+"""
+
+from __future__ import annotations
+
+from sfc_pin.campaign.spec import CampaignSpec, load_campaign, parse_campaign
+
+__all__ = ["CampaignSpec", "load_campaign", "parse_campaign"]

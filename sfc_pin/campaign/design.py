@@ -1,0 +1,91 @@
+"""The paired design: the factor values of sample i from (seed, robot, i) only.
+
+Each factor has its own random stream, seeded by the campaign seed, the robot's name, the
+sample number and the factor's name; nothing else (not the controller, the engine, the
+order in which runs complete, or which other factors vary) enters. So every controller of a
+sample meets the same perturbed plant (common random numbers) and comparisons are paired.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from sfc_pin.campaign.spec import NOMINAL, CampaignSpec, Factor
+
+__all__ = ["SampleFactors", "sample_factors"]
+
+
+@dataclass(frozen=True)
+class SampleFactors:
+    """The perturbation of one sample.
+
+    Attributes:
+        payload: Point mass at the tip frame [kg].
+        mass_scale: Factor on every body's mass and rotational inertia.
+        friction_scale: Factor on every friction coefficient.
+        initial_error: Size of the starting error [rad] or [m], on every joint.
+        signs: Sign of the starting error per joint (+1 or -1), shape (nv,).
+        encoder: Encoder counts per revolution; None for ideal sensing.
+        delay: Measurement delay [samples].
+    """
+
+    payload: float
+    mass_scale: float
+    friction_scale: float
+    initial_error: float
+    signs: tuple[float, ...]
+    encoder: int | None
+    delay: int
+
+    def values(self) -> dict[str, float | int | None]:
+        """The factor values by name (the result columns), signs left out."""
+        return {"payload": self.payload, "mass_scale": self.mass_scale,
+                "friction_scale": self.friction_scale, "initial_error": self.initial_error,
+                "encoder": self.encoder, "delay": self.delay}
+
+    def start_offset(self) -> np.ndarray:
+        """The starting error added to the trajectory's start [rad] or [m], shape (nv,)."""
+        return self.initial_error * np.array(self.signs)
+
+
+def _key(text: str) -> int:
+    """A stable 32-bit key of a string (the same in every process and on every machine)."""
+    return zlib.crc32(text.encode("utf-8"))
+
+
+def _stream(seed: int, robot: str, sample: int, what: str) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(
+        entropy=seed, spawn_key=(_key(robot), sample, _key(what))))
+
+
+def _draw(factor: Factor | None, rng: np.random.Generator) -> float | int | None:
+    if factor is None:
+        return None
+    if factor.kind == "range":
+        assert factor.low is not None and factor.high is not None
+        return float(rng.uniform(factor.low, factor.high))
+    if factor.kind == "fixed":
+        return factor.levels[0]
+    return factor.levels[int(rng.integers(len(factor.levels)))]
+
+
+def sample_factors(spec: CampaignSpec, robot: str, sample: int, nv: int) -> SampleFactors:
+    """The factors of sample ``sample`` (0-based) of robot ``robot`` (its campaign name),
+    for a robot of ``nv`` joints."""
+    values: dict[str, float | int | None] = {}
+    for name, nominal in NOMINAL.items():
+        factor = spec.factor(name)
+        values[name] = nominal if factor is None else _draw(
+            factor, _stream(spec.seed, robot, sample, name))
+    signs = _stream(spec.seed, robot, sample, "initial_error_sign").choice((-1.0, 1.0), nv)
+    encoder = values["encoder"]
+    return SampleFactors(payload=float(values["payload"] or 0.0),
+                         mass_scale=float(values["mass_scale"] or 0.0),
+                         friction_scale=float(values["friction_scale"] or 0.0),
+                         initial_error=float(values["initial_error"] or 0.0),
+                         signs=tuple(float(s) for s in signs),
+                         encoder=None if encoder is None else int(encoder),
+                         delay=int(values["delay"] or 0))

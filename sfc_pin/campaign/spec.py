@@ -1,0 +1,385 @@
+"""The campaign file (TOML): what to run, read and checked before anything runs.
+
+A campaign runs ``runs`` Monte Carlo samples per robot; each sample is one perturbed plant
+(payload, mass and friction errors, starting error, sensing) that every controller meets.
+:func:`load_campaign` reads a file into a :class:`CampaignSpec`, a frozen value whose every
+field has been validated; :func:`parse_campaign` does the same from a parsed document.
+Unknown keys, wrong types, empty ranges and low > high are refused with a
+:class:`~sfc_pin.errors.CampaignError` naming the key. Robot, controller and plant names are
+checked against the registries by :func:`sfc_pin.campaign.run.check_campaign`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from sfc_pin.errors import CampaignError, RobotFileNotFoundError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+__all__ = ["FACTORS", "NOMINAL", "CampaignSpec", "Factor", "RobotEntry", "load_campaign",
+           "parse_campaign"]
+
+#: The factors a ``[vary]`` table may hold, in the order of the result columns, with their
+#: unit and what a value must be.
+FACTORS: dict[str, str] = {
+    "payload": "[kg] at the tip frame, >= 0",
+    "mass_scale": "factor on every body's mass and inertia, > 0",
+    "friction_scale": "factor on every friction coefficient, >= 0",
+    "initial_error": "[rad] or [m] per joint, random sign, >= 0",
+    "encoder": "counts per revolution, integer levels > 0 (or 'ideal')",
+    "delay": "measurement delay [samples], integer levels >= 0",
+}
+#: The value of a factor the campaign does not vary (encoder None: ideal sensing).
+NOMINAL: dict[str, float | int | None] = {"payload": 0.0, "mass_scale": 1.0,
+                                          "friction_scale": 1.0, "initial_error": 0.0,
+                                          "encoder": None, "delay": 0}
+#: Factors whose values are integer levels (never a uniform range).
+_INTEGER_LEVELS = ("encoder", "delay")
+#: Lower bound of each numeric factor and whether the bound itself is allowed.
+_LOWER: dict[str, tuple[float, bool]] = {"payload": (0.0, True), "mass_scale": (0.0, False),
+                                         "friction_scale": (0.0, True),
+                                         "initial_error": (0.0, True),
+                                         "encoder": (1.0, True), "delay": (0.0, True)}
+_TOP_KEYS = ("name", "seed", "runs", "duration", "dt", "robots", "controllers", "trajectory",
+             "plant", "transient", "bank", "substeps", "vary")
+_ROBOT_KEYS = ("lock", "fixed_base")
+
+FactorKind = Literal["range", "levels", "fixed"]
+
+
+@dataclass(frozen=True)
+class Factor:
+    """How one factor is drawn for each sample.
+
+    Attributes:
+        name: One of :data:`FACTORS`.
+        kind: ``"range"`` (uniform on [low, high]), ``"levels"`` (one of ``levels``, each
+            equally likely) or ``"fixed"`` (always ``levels[0]``).
+        low: Lower end of a range (in the factor's unit), else None.
+        high: Upper end of a range, else None.
+        levels: The levels of a ``levels`` or ``fixed`` factor; None stands for ideal
+            sensing in ``encoder``.
+    """
+
+    name: str
+    kind: FactorKind
+    low: float | None = None
+    high: float | None = None
+    levels: tuple[float | int | None, ...] = ()
+
+
+@dataclass(frozen=True)
+class RobotEntry:
+    """One robot of the campaign.
+
+    Attributes:
+        name: The name or path as the campaign file gives it (the label of its rows).
+        source: What :func:`sfc_pin.model.loading.load_robot` is given: the name, or the
+            path made absolute against the campaign file's folder.
+        lock: Joints held fixed; None for the robot's default locks.
+        fixed_base: Weld a floating root to the world.
+    """
+
+    name: str
+    source: str
+    lock: tuple[str, ...] | None = None
+    fixed_base: bool = False
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """A validated campaign.
+
+    Attributes:
+        name: Campaign name.
+        seed: Seed of the paired design (an integer >= 0).
+        runs: Monte Carlo samples per robot, >= 1.
+        duration: Length of each run [s].
+        dt: Control sample period [s].
+        robots: The robots, in file order.
+        controllers: Controller names (registry names), in file order.
+        trajectory: ``"default"``, ``"paper"`` or an absolute CSV path.
+        plant: Plant name (registry name).
+        transient: Start of the error window [s], 0 <= transient < duration.
+        bank: Fuzzy bank: ``"design"`` (the default design for the trajectory), ``"paper"``
+            (the paper's bank, 2 joints) or an absolute TOML path.
+        substeps: Plant integration steps per control sample, >= 1.
+        factors: The varied factors, in :data:`FACTORS` order.
+    """
+
+    name: str
+    seed: int
+    runs: int
+    duration: float
+    dt: float
+    robots: tuple[RobotEntry, ...]
+    controllers: tuple[str, ...]
+    trajectory: str = "default"
+    plant: str = "native"
+    transient: float = 0.0
+    bank: str = "design"
+    substeps: int = 1
+    factors: tuple[Factor, ...] = ()
+
+    def factor(self, name: str) -> Factor | None:
+        """The varied factor called ``name``, or None when it is not varied."""
+        return next((f for f in self.factors if f.name == name), None)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (JSON-ready): what ``DIR/campaign.json`` holds and resume compares."""
+        return asdict(self)
+
+    def with_changes(self, **changes: Any) -> CampaignSpec:
+        """A copy with some fields replaced (validated again)."""
+        data = {**self.__dict__, **changes}
+        return CampaignSpec(**data)
+
+    def __post_init__(self) -> None:
+        if not self.robots:
+            raise CampaignError("robots: expected at least one robot", field="robots")
+        if not self.controllers:
+            raise CampaignError("controllers: expected at least one controller",
+                                field="controllers")
+        if len(set(self.controllers)) != len(self.controllers):
+            raise CampaignError(f"controllers: names repeat in {list(self.controllers)}",
+                                field="controllers", value=list(self.controllers))
+        names = [r.name for r in self.robots]
+        if len(set(names)) != len(names):
+            raise CampaignError(f"robots: names repeat in {names}", field="robots",
+                                value=names)
+
+
+def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
+    """Read and validate the campaign file ``path``; relative paths in it (robots,
+    trajectory, bank) are taken from the file's folder."""
+    file = Path(path)
+    if not file.is_file():
+        raise RobotFileNotFoundError(str(path), "campaign file")
+    try:
+        with file.open("rb") as handle:
+            document = tomllib.load(handle)
+    except tomllib.TOMLDecodeError as exc:
+        raise CampaignError(f"{path}: invalid TOML: {exc}") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CampaignError(f"{path}: cannot read the file: {exc}") from exc
+    return parse_campaign(document, base=file.resolve().parent, default_name=file.stem)
+
+
+def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] = ".",
+                   default_name: str = "campaign") -> CampaignSpec:
+    """Validate a parsed campaign document; ``base`` resolves relative paths."""
+    folder = Path(base)
+    unknown = sorted(set(document) - set(_TOP_KEYS))
+    if unknown:
+        raise CampaignError(f"unknown key(s) {', '.join(map(repr, unknown))}; keys are: "
+                            f"{', '.join(_TOP_KEYS)}", field=unknown[0])
+    for key in ("runs", "robots", "controllers"):
+        if key not in document:
+            raise CampaignError(f"{key}: missing (required)", field=key)
+    duration = _number(document, "duration", 4.0, positive=True)
+    dt = _number(document, "dt", 1e-3, positive=True)
+    if dt > duration:
+        raise CampaignError(f"dt: expected <= duration ({duration:g} s), got {dt:g}",
+                            field="dt", value=dt)
+    transient = _number(document, "transient", 0.5 * duration, positive=False)
+    if not 0 <= transient < duration:
+        raise CampaignError(f"transient: expected 0 <= transient < duration ({duration:g} s), "
+                            f"got {transient:g}", field="transient", value=transient)
+    trajectory = _string(document, "trajectory", "default")
+    if trajectory not in ("default", "paper"):
+        trajectory = _path(folder, trajectory, "trajectory")
+    bank = _string(document, "bank", "design")
+    if bank not in ("design", "paper"):
+        bank = _path(folder, bank, "bank")
+    return CampaignSpec(
+        name=_string(document, "name", default_name),
+        seed=_integer(document, "seed", 0, minimum=0),
+        runs=_integer(document, "runs", 1, minimum=1),
+        duration=duration, dt=dt,
+        robots=_robots(document["robots"], folder),
+        controllers=tuple(_string_list(document["controllers"], "controllers")),
+        trajectory=trajectory, plant=_string(document, "plant", "native"),
+        transient=transient, bank=bank,
+        substeps=_integer(document, "substeps", 1, minimum=1),
+        factors=_factors(document.get("vary", {})))
+
+
+def _kind(value: Any) -> str:
+    return "boolean" if isinstance(value, bool) else type(value).__name__
+
+
+def _number(document: Mapping[str, Any], key: str, default: float, *, positive: bool) -> float:
+    value = document.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+            not math.isfinite(value):
+        raise CampaignError(f"{key}: expected a finite number [s], got {value!r}", field=key,
+                            value=value)
+    if positive and not value > 0:
+        raise CampaignError(f"{key}: expected a positive number [s], got {value!r}",
+                            field=key, value=value)
+    return float(value)
+
+
+def _integer(document: Mapping[str, Any], key: str, default: int, *, minimum: int) -> int:
+    value = document.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise CampaignError(f"{key}: expected an integer >= {minimum}, got {value!r}",
+                            field=key, value=value)
+    return int(value)
+
+
+def _string(document: Mapping[str, Any], key: str, default: str) -> str:
+    value = document.get(key, default)
+    if not isinstance(value, str) or not value:
+        raise CampaignError(f"{key}: expected a non-empty string, got {value!r}", field=key,
+                            value=value)
+    return value
+
+
+def _string_list(value: Any, key: str) -> list[str]:
+    if not isinstance(value, list) or not value or \
+            not all(isinstance(x, str) and x for x in value):
+        raise CampaignError(f"{key}: expected a non-empty list of names, got {value!r}",
+                            field=key, value=value)
+    return list(value)
+
+
+def _path(folder: Path, value: str, key: str) -> str:
+    path = Path(value) if os.path.isabs(value) else folder / value
+    if not path.is_file():
+        choices = {"trajectory": "'default', 'paper' or a CSV file",
+                   "bank": "'design', 'paper' or a TOML file of partitions"}[key]
+        raise CampaignError(f"{key}: {value!r} is not a file; expected {choices}", field=key,
+                            value=value)
+    return str(path.resolve())
+
+
+def _robot_source(folder: Path, name: str) -> str:
+    """A name that is a file (relative to the campaign file or absolute) becomes an
+    absolute path; any other name is passed to the loader as it is."""
+    path = Path(name) if os.path.isabs(name) else folder / name
+    return str(path.resolve()) if path.is_file() else name
+
+
+def _robots(value: Any, folder: Path) -> tuple[RobotEntry, ...]:
+    if isinstance(value, list):
+        return tuple(RobotEntry(n, _robot_source(folder, n))
+                     for n in _string_list(value, "robots"))
+    if not isinstance(value, dict) or not value:
+        raise CampaignError(f"robots: expected a list of names or a table [robots.NAME], got "
+                            f"{value!r}", field="robots", value=value)
+    entries = []
+    for name, options in value.items():
+        where = f"robots.{name}"
+        if not isinstance(options, dict):
+            raise CampaignError(f"{where}: expected a table (lock, fixed_base), got "
+                                f"{_kind(options)}", field=where, value=options)
+        unknown = sorted(set(options) - set(_ROBOT_KEYS))
+        if unknown:
+            raise CampaignError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; "
+                                f"keys are: {', '.join(_ROBOT_KEYS)}", field=where)
+        lock = options.get("lock")
+        if lock is not None and not (isinstance(lock, list) and
+                                     all(isinstance(j, str) for j in lock)):
+            raise CampaignError(f"{where}.lock: expected a list of joint names, got "
+                                f"{lock!r}", field=f"{where}.lock", value=lock)
+        fixed = options.get("fixed_base", False)
+        if not isinstance(fixed, bool):
+            raise CampaignError(f"{where}.fixed_base: expected true or false, got {fixed!r}",
+                                field=f"{where}.fixed_base", value=fixed)
+        entries.append(RobotEntry(name, _robot_source(folder, name),
+                                  None if lock is None else tuple(lock), fixed))
+    return tuple(entries)
+
+
+def _factors(vary: Any) -> tuple[Factor, ...]:
+    if not isinstance(vary, dict):
+        raise CampaignError(f"vary: expected a table, got {_kind(vary)}", field="vary")
+    unknown = sorted(set(vary) - set(FACTORS))
+    if unknown:
+        raise CampaignError(f"vary: unknown factor(s) {', '.join(map(repr, unknown))}; "
+                            f"factors are: {', '.join(FACTORS)}", field=f"vary.{unknown[0]}")
+    return tuple(_factor(name, vary[name]) for name in FACTORS if name in vary)
+
+
+def _factor(name: str, value: Any) -> Factor:
+    """``[low, high]`` a uniform range; a list of 3+ values, of strings, or
+    ``{levels = [...]}`` levels; one value fixed; ``{low = , high = }`` a range."""
+    where = f"vary.{name}"
+    if isinstance(value, dict):
+        if set(value) == {"levels"}:
+            return _levels(name, value["levels"])
+        if set(value) == {"low", "high"}:
+            return _range(name, [value["low"], value["high"]])
+        raise CampaignError(f"{where}: expected a table {{levels = [...]}} or "
+                            f"{{low = ..., high = ...}}, got keys {sorted(value)}",
+                            field=where, value=value)
+    if isinstance(value, list):
+        if not value:
+            raise CampaignError(f"{where}: empty list; expected [low, high] or levels "
+                                f"({FACTORS[name]})", field=where, value=value)
+        if len(value) == 2 and not any(isinstance(x, str) for x in value) and \
+                name not in _INTEGER_LEVELS:
+            return _range(name, value)
+        if len(value) < 3 and name not in _INTEGER_LEVELS and \
+                not any(isinstance(x, str) for x in value):
+            raise CampaignError(f"{where}: expected [low, high], 3+ levels or "
+                                f"{{levels = [...]}}, got {value!r}", field=where,
+                                value=value)
+        return _levels(name, value)
+    fixed = _levels(name, [value])
+    return Factor(name, "fixed", levels=fixed.levels)
+
+
+def _check_value(name: str, x: Any) -> float | int | None:
+    where = f"vary.{name}"
+    if name == "encoder" and x in ("ideal", "none"):
+        return None
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+        raise CampaignError(f"{where}: expected numbers ({FACTORS[name]}), got {x!r}",
+                            field=where, value=x)
+    if name in _INTEGER_LEVELS and not (isinstance(x, int) or float(x).is_integer()):
+        raise CampaignError(f"{where}: expected integers ({FACTORS[name]}), got {x!r}",
+                            field=where, value=x)
+    low, inclusive = _LOWER[name]
+    if x < low or (x == low and not inclusive):
+        raise CampaignError(f"{where}: {x!r} out of range; expected {FACTORS[name]}",
+                            field=where, value=x)
+    return int(x) if name in _INTEGER_LEVELS else float(x)
+
+
+def _levels(name: str, values: Any) -> Factor:
+    where = f"vary.{name}"
+    if not isinstance(values, list) or not values:
+        raise CampaignError(f"{where}: expected a non-empty list of levels, got {values!r}",
+                            field=where, value=values)
+    levels = tuple(_check_value(name, x) for x in values)
+    if len(set(levels)) != len(levels):
+        raise CampaignError(f"{where}: levels repeat in {values!r}", field=where,
+                            value=values)
+    return Factor(name, "levels", levels=levels)
+
+
+def _range(name: str, bounds: list[Any]) -> Factor:
+    where = f"vary.{name}"
+    if name in _INTEGER_LEVELS:
+        raise CampaignError(f"{where}: expected levels, not a range ({FACTORS[name]})",
+                            field=where, value=bounds)
+    low, high = (_check_value(name, x) for x in bounds)
+    assert low is not None and high is not None
+    if low > high:
+        raise CampaignError(f"{where}: low > high in {bounds!r}", field=where, value=bounds)
+    if low == high:
+        raise CampaignError(f"{where}: empty range {bounds!r}; give one number for a fixed "
+                            "value", field=where, value=bounds)
+    return Factor(name, "range", low=float(low), high=float(high))
