@@ -28,7 +28,7 @@ from sfc_pin.campaign.run import RunKey, run_batch
 from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.errors import CampaignError, MissingDependencyError
 
-__all__ = ["ENGINES", "MAX_BATCH", "BATCHES_PER_WORKER", "RowSink", "batches", "run_campaign"]
+__all__ = ["BATCHES_PER_WORKER", "ENGINES", "MAX_BATCH", "RowSink", "batches", "run_campaign"]
 
 #: The engine names ``--engine`` accepts.
 ENGINES = ("process", "dask")

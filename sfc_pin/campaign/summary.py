@@ -87,10 +87,9 @@ def summarize(spec: CampaignSpec, rows: Sequence[_Row]) -> dict[str, Any]:
             table[entry.name] = {}
             for c in spec.controllers:
                 mine = [r for r in ordered if r["robot"] == entry.name and r["controller"] == c]
+                texts = [factor_text(factor.name, level) for level in factor.levels]
                 table[entry.name][c] = {
-                    factor_text(factor.name, level): _cell([r for r in mine
-                                               if r[factor.name] == factor_text(factor.name, level)])
-                    for level in factor.levels}
+                    text: _cell([r for r in mine if r[factor.name] == text]) for text in texts}
         out["by_level"][factor.name] = table
     return out
 

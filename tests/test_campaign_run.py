@@ -1,0 +1,83 @@
+"""One run -> one row: metrics against a direct simulation; divergence and failure rows."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sfc_pin.campaign import run as campaign_run
+from sfc_pin.campaign.run import COLUMNS, RunKey, plan, run_one
+from sfc_pin.campaign.spec import parse_campaign
+from sfc_pin.control.laws import SFCTrackingController
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.loading import load_robot
+from sfc_pin.model.mismatch import with_payload
+from sfc_pin.model.trajectory import paper_trajectory, position_range
+from sfc_pin.simulation.native_plant import PinocchioPlant
+from sfc_pin.simulation.simulator import SimulationSettings, simulate
+from tests.test_campaign_support import TINY
+
+
+def test_row_metrics_match_a_direct_simulation_of_the_same_plant():
+    """The paper's arm with a 0.5 kg payload and 1.5 x friction, simulated by hand: the row's
+    errors, peak torque ratio and saturation are the hand-made run's."""
+    spec = parse_campaign({**TINY, "robots": ["cicese_arm2"], "controllers": ["sfc"],
+                           "trajectory": "paper", "bank": "paper", "duration": 1.0,
+                           "transient": 0.5,
+                           "vary": {"payload": 0.5, "friction_scale": 1.5}})
+    row = run_one(spec, RunKey("cicese_arm2", "sfc", 0))
+    assert row["status"] == "ok", row["message"]
+    robot = load_robot("cicese_arm2")
+    plant = PinocchioPlant(with_payload(robot, 0.5), Friction.of(robot).scaled(1.5))
+    ctrl = SFCTrackingController(robot, SectorialFuzzyBank.paper(names=robot.joint_names))
+    result = simulate(plant, ctrl, paper_trajectory(), SimulationSettings(1.0, 1e-3),
+                      q0=np.zeros(2))
+    m = result.metrics(0.5)
+    lo, hi = position_range(robot)
+    assert float(row["rms_error"]) == float(m.rms_error.max())
+    assert float(row["max_error"]) == float(m.max_error.max())
+    assert float(row["rms_error_rel"]) == float((m.rms_error / (hi - lo)).max())
+    assert float(row["peak_torque_ratio"]) == float((m.peak_torque / m.torque_limit).max())
+    sat = np.mean(np.any(np.abs(result.tau_cmd) > result.torque_limit, axis=1))
+    assert float(row["saturated_fraction"]) == float(sat)
+    assert row["payload"] == "0.5" and row["friction_scale"] == "1.5"
+    assert row["error_unit"] == "rad" and list(row) == list(COLUMNS)
+
+
+def test_controllers_of_a_sample_meet_the_same_plant():
+    """Rows of one sample carry the same factor values whatever the controller."""
+    spec = parse_campaign({**TINY, "robots": ["cicese_arm2"]})
+    rows = [run_one(spec, RunKey("cicese_arm2", c, 1)) for c in spec.controllers]
+    factors = ("payload", "mass_scale", "friction_scale", "initial_error", "encoder", "delay")
+    assert rows[0]["controller"] != rows[1]["controller"]
+    assert [rows[0][f] for f in factors] == [rows[1][f] for f in factors]
+
+
+def test_a_diverging_run_is_a_row_with_its_reason():
+    """A plant with a millionth of the masses diverges: status diverged, metrics empty."""
+    spec = parse_campaign({**TINY, "robots": ["cicese_arm2"], "vary": {"mass_scale": 1e-6}})
+    row = run_one(spec, RunKey("cicese_arm2", "ctc", 0))
+    assert row["status"] == "diverged"
+    assert row["message"].startswith("simulation diverged at t =")
+    assert row["rms_error_rel"] == "" and row["mass_scale"] == "1e-06"
+
+
+def test_a_failing_run_is_a_row_not_an_exception(monkeypatch):
+    """Whatever a run raises becomes status failed with the exception on one line."""
+    def broken(*args, **kwargs):
+        raise RuntimeError("plant exploded\non two lines")
+
+    monkeypatch.setattr(campaign_run, "make_plant", broken)
+    spec = parse_campaign({**TINY, "robots": ["cicese_arm2"]})
+    row = run_one(spec, RunKey("cicese_arm2", "sfc", 0))
+    assert row["status"] == "failed"
+    assert row["message"] == "RuntimeError: plant exploded on two lines"
+
+
+def test_plan_covers_every_run_once_in_sample_order():
+    """runs x robots x controllers keys, unique ids, sample by sample."""
+    spec = parse_campaign({**TINY, "runs": 3})
+    keys = plan(spec)
+    assert len(keys) == len({k.run_id for k in keys}) == 3 * 2 * 2
+    assert [k.sample for k in keys] == sorted(k.sample for k in keys)
+    assert keys[0].run_id == "cicese_arm2/sfc/000000"

@@ -1,0 +1,62 @@
+"""Helpers of the campaign tests (no tests here): tiny campaign files and row comparisons."""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+from typing import Any
+
+from sfc_pin.campaign.cli import main
+
+#: A campaign small enough for a test: 2 robots, 2 controllers, 2 samples of 0.5 s.
+TINY: dict[str, Any] = {
+    "name": "tiny", "seed": 3, "runs": 2, "duration": 0.5, "dt": 0.001,
+    "robots": ["cicese_arm2", "ur5"], "controllers": ["sfc", "ctc"], "transient": 0.2,
+    "vary": {"payload": [0.0, 1.0], "mass_scale": [0.9, 1.1], "friction_scale": [0.5, 1.5],
+             "initial_error": [0.0, 0.2], "encoder": [4096, 16384, 65536]},
+}
+
+
+def _value(x: Any) -> str:
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    if isinstance(x, str):
+        return '"' + x.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(x, list):
+        return "[" + ", ".join(_value(v) for v in x) + "]"
+    if isinstance(x, dict):
+        return "{" + ", ".join(f"{k} = {_value(v)}" for k, v in x.items()) + "}"
+    return repr(x)
+
+
+def toml_text(document: dict[str, Any]) -> str:
+    """A campaign document as TOML (top-level values, then one level of tables)."""
+    lines = [f"{k} = {_value(v)}" for k, v in document.items() if not isinstance(v, dict)]
+    for table, values in document.items():
+        if isinstance(values, dict):
+            lines.append(f"[{table}]")
+            lines += [f"{k} = {_value(v)}" for k, v in values.items()]
+    return "\n".join(lines) + "\n"
+
+
+def write_campaign(folder: Path, name: str = "campaign.toml", **changes: Any) -> Path:
+    """TINY with ``changes`` (None removes a key) written to ``folder/name``."""
+    document = {**TINY, **changes}
+    document = {k: v for k, v in document.items() if v is not None}
+    path = folder / name
+    path.write_text(toml_text(document))
+    return path
+
+
+def campaign(*argv: str) -> int:
+    """``sfc-pin campaign ARGV`` in this process; returns the exit status."""
+    return main([*argv])
+
+
+def rows_without_wall(path: Path) -> list[list[str]]:
+    """The data rows of a runs.csv, ``wall_s`` left out, sorted by run id."""
+    reader = csv.reader(io.StringIO(path.read_text()))
+    header = next(reader)
+    wall = header.index("wall_s")
+    return sorted([v for i, v in enumerate(row) if i != wall] for row in reader)
