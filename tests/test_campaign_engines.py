@@ -1,0 +1,193 @@
+"""Engines: the same rows from one job, a process pool, a local Dask cluster and a running
+Dask cluster; resume after SIGKILL of the process group; Ctrl-C stops the workers."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from sfc_pin.campaign.engines import batches
+from sfc_pin.campaign.run import RunKey
+from sfc_pin.campaign.store import read_rows
+from tests.test_campaign_support import campaign, rows_without_wall, write_campaign
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Longest wait for a process to start, write or stop [s] (a bound, not a timing).
+PATIENCE = 120.0
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The tiny campaign with --jobs 1: (campaign file, its runs.csv)."""
+    folder = tmp_path_factory.mktemp("reference")
+    path = write_campaign(folder)
+    assert campaign(str(path), "--out", str(folder / "out"), "--jobs", "1", "--quiet") == 0
+    return path, folder / "out" / "runs.csv"
+
+
+def test_process_pool_gives_the_rows_of_one_job(reference, tmp_path):
+    """--jobs 2: the same rows (all but wall_s), sorted by run id."""
+    path, rows = reference
+    assert campaign(str(path), "--out", str(tmp_path / "o"), "--jobs", "2", "--quiet") == 0
+    assert rows_without_wall(tmp_path / "o" / "runs.csv") == rows_without_wall(rows)
+    assert len(rows_without_wall(rows)) == 8
+
+
+def test_local_dask_cluster_gives_the_rows_of_one_job(reference, tmp_path):
+    """--engine dask (a local cluster of 2 workers, shut down afterwards): the same rows."""
+    path, rows = reference
+    assert campaign(str(path), "--out", str(tmp_path / "o"), "--engine", "dask", "--jobs",
+                    "2", "--quiet") == 0
+    assert rows_without_wall(tmp_path / "o" / "runs.csv") == rows_without_wall(rows)
+
+
+def _stop(process: subprocess.Popen) -> None:
+    """Stop a process started in its own session, and its children."""
+    if process.poll() is None:
+        os.killpg(process.pid, signal.SIGTERM)
+        try:
+            process.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait(timeout=30)
+
+
+def _wait_for(condition, what: str) -> None:
+    end = time.monotonic() + PATIENCE
+    while not condition():
+        if time.monotonic() > end:
+            raise AssertionError(f"gave up waiting for {what}")
+        time.sleep(0.05)
+
+
+def test_running_dask_scheduler_and_worker(reference, tmp_path):
+    """A `dask scheduler` and a `dask worker` started here on 127.0.0.1; the campaign runs
+    on them through --scheduler and gives the rows of one job; both are stopped after."""
+    path, rows = reference
+    dask = str(Path(sys.executable).parent / "dask")
+    info = tmp_path / "scheduler.json"
+    log = (tmp_path / "dask.log").open("w")
+    scheduler = subprocess.Popen(
+        [dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+         "--scheduler-file", str(info)], stdout=log, stderr=log, start_new_session=True)
+    worker = None
+    try:
+        _wait_for(lambda: info.exists() and info.stat().st_size > 0, "the scheduler file")
+        address = json.loads(info.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        worker = subprocess.Popen(
+            [dask, "worker", address, "--nworkers", "1", "--nthreads", "1", "--host",
+             "127.0.0.1", "--no-dashboard", "--death-timeout", "30"],
+            stdout=log, stderr=log, start_new_session=True, cwd=tmp_path)
+        assert campaign(str(path), "--out", str(tmp_path / "o"), "--scheduler", address,
+                        "--quiet") == 0
+        assert rows_without_wall(tmp_path / "o" / "runs.csv") == rows_without_wall(rows)
+    finally:
+        if worker is not None:
+            _stop(worker)
+        _stop(scheduler)
+        log.close()
+    assert scheduler.returncode is not None
+    assert worker is not None and worker.returncode is not None
+
+
+def test_unreachable_scheduler_is_a_one_line_error(reference, tmp_path, capsys):
+    """Nothing listens at the address: status 2 and `error: --scheduler: cannot reach`."""
+    path, _ = reference
+    import socket
+
+    with socket.socket() as s:  # a free loopback port, closed again
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    status = campaign(str(path), "--out", str(tmp_path / "o"), "--scheduler",
+                      f"tcp://127.0.0.1:{port}", "--quiet")
+    assert status == 2
+    assert "error: --scheduler: cannot reach a Dask scheduler" in capsys.readouterr().err
+
+
+def _longer_campaign(folder: Path) -> Path:
+    """200 short runs on the arm: long enough to be interrupted half-way."""
+    return write_campaign(folder, robots=["cicese_arm2"], runs=100, duration=1.0,
+                          transient=0.5)
+
+
+def _start(path: Path, out: Path, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "sfc_pin.campaign", str(path), "--out", str(out), "--jobs",
+         "2", "--quiet", *extra], cwd=ROOT, start_new_session=True,
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+def _rows(out: Path) -> int:
+    runs = out / "runs.csv"
+    return len(read_rows(runs)) if runs.exists() else 0
+
+
+def test_resume_after_sigkill_of_the_process_group(tmp_path):
+    """SIGKILL to the campaign and its workers half-way: --resume completes it, the rows
+    written before are kept byte for byte, and no run is missing or duplicated."""
+    path = _longer_campaign(tmp_path)
+    out = tmp_path / "out"
+    process = _start(path, out)
+    try:
+        _wait_for(lambda: _rows(out) >= 10 or process.poll() is not None, "the first rows")
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait(timeout=PATIENCE)
+    finally:
+        _stop(process)
+    _wait_for(lambda: _group_gone(process.pid), "the killed workers to be reaped")
+    before = (out / "runs.csv").read_bytes()
+    written = before[:before.rfind(b"\n") + 1]
+    assert 10 <= _rows(out) < 200, "the campaign was not interrupted half-way"
+    assert campaign(str(path), "--out", str(out), "--resume", "--jobs", "2", "--quiet") == 0
+    after = (out / "runs.csv").read_bytes()
+    assert after.startswith(written)
+    ids = [r["run_id"] for r in read_rows(out / "runs.csv")]
+    assert len(ids) == len(set(ids)) == 200
+    straight = tmp_path / "straight"
+    assert campaign(str(path), "--out", str(straight), "--jobs", "2", "--quiet") == 0
+    assert rows_without_wall(out / "runs.csv") == rows_without_wall(straight / "runs.csv")
+
+
+def test_sigint_stops_the_workers_and_leaves_a_valid_file(tmp_path):
+    """Ctrl-C (SIGINT to the process group) half-way: exit status 130, no process of the
+    group left, every line of runs.csv complete, and the message says how to resume."""
+    path = _longer_campaign(tmp_path)
+    out = tmp_path / "out"
+    process = _start(path, out)
+    try:
+        _wait_for(lambda: _rows(out) >= 10 or process.poll() is not None, "the first rows")
+        os.killpg(process.pid, signal.SIGINT)
+        _, err = process.communicate(timeout=PATIENCE)
+    finally:
+        _stop(process)
+    assert process.returncode == 130, err
+    assert b"--resume completes the campaign" in err
+    _wait_for(lambda: _group_gone(process.pid), "the workers to stop")
+    data = (out / "runs.csv").read_bytes()
+    assert data.endswith(b"\n")
+    assert 10 <= _rows(out) < 200
+
+
+def _group_gone(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+def test_batches_cover_the_runs_in_order():
+    """Batches are consecutive, cover every run once, and give each worker several."""
+    keys = [RunKey("r", "c", i) for i in range(100)]
+    parts = batches(keys, 2)
+    assert [k for part in parts for k in part] == keys
+    assert len(parts) >= 8 and max(len(p) for p in parts) <= 32
+    assert batches(keys[:3], 8) == [[k] for k in keys[:3]]
