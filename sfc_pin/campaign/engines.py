@@ -24,7 +24,7 @@ import signal
 from collections.abc import Callable, Sequence
 from functools import partial
 
-from sfc_pin.campaign.run import RunKey, run_batch
+from sfc_pin.campaign.run import RunKey, prepared_contexts, run_batch
 from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.errors import CampaignError, MissingDependencyError
 
@@ -124,7 +124,9 @@ def _dask(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int,
                                     value=scheduler) from exc
         try:
             workers = jobs if scheduler is None else _cluster_workers(client, scheduler)
-            futures = [client.submit(run_batch, spec, batch, pure=False)
+            # the robots prepared here, sent once to every worker (no files needed there)
+            [contexts] = client.scatter([prepared_contexts(spec)], broadcast=True)
+            futures = [client.submit(run_batch, spec, batch, contexts, pure=False)
                        for batch in batches(keys, workers)]
             try:
                 for future in as_completed(futures):

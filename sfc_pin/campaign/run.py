@@ -10,9 +10,10 @@ same run gives the same characters in every process (``repr`` of floats).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,8 +31,8 @@ from sfc_pin.simulation.plants import make_plant, plant_names
 from sfc_pin.simulation.result import SimulationResult
 from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
-__all__ = ["COLUMNS", "METRIC_COLUMNS", "RobotContext", "RunKey", "check_campaign", "factor_text",
-           "format_value", "plan",
+__all__ = ["COLUMNS", "METRIC_COLUMNS", "ContextKey", "RobotContext", "RunKey",
+           "check_campaign", "factor_text", "format_value", "plan", "prepared_contexts",
            "robot_context", "run_batch", "run_one"]
 
 #: The metrics of a row, after the factors and the status.
@@ -81,13 +82,25 @@ class RobotContext:
     span: np.ndarray
 
 
-_CONTEXTS: dict[tuple[RobotEntry, str, float, str], RobotContext] = {}
+#: ``(robot entry, trajectory, duration, bank)``: what a prepared robot depends on.
+ContextKey = tuple[RobotEntry, str, float, str]
+_CONTEXTS: dict[ContextKey, RobotContext] = {}
+
+
+def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
+    """Every robot of ``spec`` prepared, by key: what an engine ships to workers that did
+    not inherit them (plain picklable data, a few hundred kB per robot)."""
+    return {_context_key(spec, entry): robot_context(spec, entry) for entry in spec.robots}
+
+
+def _context_key(spec: CampaignSpec, entry: RobotEntry) -> ContextKey:
+    return (entry, spec.trajectory, spec.duration, spec.bank)
 
 
 def robot_context(spec: CampaignSpec, entry: RobotEntry) -> RobotContext:
     """The prepared robot of ``entry``, computed once per process (and inherited by forked
     workers)."""
-    key = (entry, spec.trajectory, spec.duration, spec.bank)
+    key = _context_key(spec, entry)
     context = _CONTEXTS.get(key)
     if context is None:
         context = _prepare(spec, entry)
@@ -104,6 +117,8 @@ def _prepare(spec: CampaignSpec, entry: RobotEntry) -> RobotContext:
     lock = entry.lock if entry.lock is not None else DEFAULT_LOCKS.get(entry.source, ())
     robot = load_robot(entry.source, lock_joints=lock, fixed_base=entry.fixed_base)
     robot.check_inertia()
+    # runs need no geometry; without it a context is small enough to ship to remote workers
+    robot = dataclasses.replace(robot, visual_model=None, collision_model=None)
     design = None
     if spec.trajectory == "default":
         trajectory, design, _ = fitted_default(robot, spec.duration)
@@ -251,6 +266,11 @@ def _simulate(spec: CampaignSpec, context: RobotContext, factors: SampleFactors,
     return _metrics(spec, context, result)
 
 
-def run_batch(spec: CampaignSpec, keys: Sequence[RunKey]) -> list[dict[str, str]]:
-    """The rows of several runs, in the order given (what an engine's task computes)."""
+def run_batch(spec: CampaignSpec, keys: Sequence[RunKey],
+              contexts: Mapping[ContextKey, RobotContext] | None = None) -> list[dict[str, str]]:
+    """The rows of several runs, in the order given (what an engine's task computes);
+    ``contexts`` from :func:`prepared_contexts` spare a worker preparing the robots."""
+    if contexts:
+        for key, context in contexts.items():
+            _CONTEXTS.setdefault(key, context)
     return [run_one(spec, key) for key in keys]

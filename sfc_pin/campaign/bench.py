@@ -1,0 +1,88 @@
+"""Campaign benchmarks for ``sfc-pin bench``: engines against each other in the same run.
+
+- ``campaign_parallel_efficiency``: the wall time of a campaign with one job over ``jobs``
+  times its wall time on a pool of ``jobs`` processes (1.0: perfect scaling);
+- ``dask_vs_process_wall_ratio``: the same campaign on a local Dask cluster of ``jobs``
+  workers (started and shut down inside the timing) over the process pool's wall time.
+
+The campaign: the UR5 and the Panda, the SFC and computed torque, every factor but the
+delay varied, runs of 2 s. Each wall time [s] covers the engine from start to shutdown and
+the rows written to a real ``runs.csv``; the robots are prepared once before the timings,
+as the command does before it starts an engine.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from typing import Any
+
+from sfc_pin.campaign.engines import run_campaign
+from sfc_pin.campaign.run import COLUMNS, check_campaign, plan
+from sfc_pin.campaign.spec import CampaignSpec, parse_campaign
+from sfc_pin.campaign.store import open_store
+
+__all__ = ["BENCH_GOALS", "bench_campaign", "campaign_benchmarks", "engine_wall"]
+
+#: The goals of the campaign issue, printed beside the measurements.
+BENCH_GOALS = {"campaign_parallel_efficiency": ">= 0.8", "dask_vs_process_wall_ratio": "<= 1.3"}
+
+
+def bench_campaign(samples: int, duration: float = 2.0) -> CampaignSpec:
+    """The benchmark campaign: 2 robots x 2 controllers x ``samples`` runs of ``duration``
+    [s]."""
+    return parse_campaign({
+        "name": "bench", "seed": 1, "runs": samples, "duration": duration, "dt": 1e-3,
+        "robots": ["ur5", "panda"], "controllers": ["sfc", "ctc"], "transient": 0.5,
+        "vary": {"payload": [0.0, 1.0], "mass_scale": [0.9, 1.1],
+                 "friction_scale": [0.5, 1.5], "initial_error": [0.0, 0.05],
+                 "encoder": [4096, 16384, 65536]}})
+
+
+def engine_wall(spec: CampaignSpec, engine: str, jobs: int) -> float:
+    """Wall time [s] of the whole campaign on ``engine`` with ``jobs`` workers, rows written
+    to a runs.csv in a temporary folder."""
+    keys = plan(spec)
+    with tempfile.TemporaryDirectory() as folder:
+        store = open_store(folder, COLUMNS, spec.to_dict(), {k.run_id for k in keys},
+                           resume=False)
+        start = time.perf_counter()
+        try:
+            run_campaign(spec, keys, store.append, engine=engine, jobs=jobs)
+        finally:
+            store.close()
+        wall = time.perf_counter() - start
+        if len(store.done) != len(keys):
+            raise RuntimeError(f"{engine}: {len(store.done)} of {len(keys)} rows")
+    return wall
+
+
+def campaign_benchmarks(quick: bool = False, jobs: int = 2) -> dict[str, Any]:
+    """Both campaign measures (and the walls they come from [s]); ``quick``: 40 runs
+    instead of 160."""
+    spec = bench_campaign(10 if quick else 40)
+    check_campaign(spec)  # prepares the robots, as the command does
+    one = engine_wall(spec, "process", 1)
+    pool = engine_wall(spec, "process", jobs)
+    out: dict[str, Any] = {"campaign_runs": len(plan(spec)), "campaign_jobs": jobs,
+                           "campaign_jobs1_s": one, "campaign_process_s": pool,
+                           "campaign_parallel_efficiency": one / (jobs * pool)}
+    try:
+        dask = engine_wall(spec, "dask", jobs)
+    except ImportError:
+        out.update(campaign_dask_s=None, dask_vs_process_wall_ratio=None)
+    else:
+        out.update(campaign_dask_s=dask, dask_vs_process_wall_ratio=dask / pool)
+    return out
+
+
+if __name__ == "__main__":
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="40 runs instead of 160")
+    args = parser.parse_args()
+    for key, value in campaign_benchmarks(quick=args.quick).items():
+        shown = "n/a" if value is None else (f"{value:.3f}" if isinstance(value, float)
+                                             else str(value))
+        print(f"{key:32s}{shown:>10s}   {BENCH_GOALS.get(key, '')}")
