@@ -1,0 +1,78 @@
+"""The command's edges: progress only on a terminal, the Dask extra missing, the bench."""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import select
+import struct
+import subprocess
+import sys
+import termios
+from pathlib import Path
+
+from sfc_pin.campaign.bench import bench_campaign, engine_wall
+from sfc_pin.campaign.run import check_campaign
+from tests.test_campaign_support import campaign, write_campaign
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _stderr_on_a_terminal(args: list[str]) -> str:
+    """Run the command with stderr on a pseudo-terminal; what it wrote there."""
+    master, slave = os.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+    try:
+        process = subprocess.Popen([sys.executable, "-m", "sfc_pin.campaign", *args],
+                                   cwd=ROOT, stdout=subprocess.DEVNULL, stderr=slave)
+        os.close(slave)
+        chunks = []
+        while True:
+            ready, _, _ = select.select([master], [], [], 120)
+            if not ready:
+                break
+            try:
+                chunk = os.read(master, 4096)
+            except OSError:  # the terminal closed with the process
+                break
+            if not chunk:
+                break
+            chunks.append(chunk)
+        assert process.wait(timeout=120) == 0
+    finally:
+        os.close(master)
+    return b"".join(chunks).decode(errors="replace")
+
+
+def test_progress_bar_on_a_terminal_and_quiet(tmp_path):
+    """On a terminal the bar counts runs up to all 8; --quiet leaves the terminal silent;
+    stderr that is not a terminal gets no bar."""
+    path = write_campaign(tmp_path, robots=["cicese_arm2"], runs=4)
+    shown = _stderr_on_a_terminal([str(path), "--out", str(tmp_path / "a"), "--jobs", "1"])
+    assert "8/8" in shown and "run/s" in shown
+    quiet = _stderr_on_a_terminal([str(path), "--out", str(tmp_path / "b"), "--jobs", "1",
+                                   "--quiet"])
+    assert quiet == ""
+    piped = subprocess.run([sys.executable, "-m", "sfc_pin.campaign", str(path), "--out",
+                            str(tmp_path / "c"), "--jobs", "1"], cwd=ROOT,
+                           capture_output=True, text=True, timeout=120, check=True)
+    assert "run/s" not in piped.stderr and "8/8" not in piped.stderr
+
+
+def test_dask_engine_without_dask_names_the_extra(tmp_path, monkeypatch, capsys):
+    """Without dask.distributed, --engine dask is a one-line error naming the `cluster`
+    extra, before any run (no output folder)."""
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import fails
+    path = write_campaign(tmp_path)
+    assert campaign(str(path), "--out", str(tmp_path / "o"), "--engine", "dask") == 2
+    err = capsys.readouterr().err
+    assert err == ("error: dask[distributed] is required for this feature; install it with "
+                   "`pip install 'sfc_pin[cluster]'`\n")
+    assert not (tmp_path / "o").exists()
+
+
+def test_engine_wall_runs_the_whole_campaign():
+    """The benchmark's timing runs every run of its campaign (it raises otherwise)."""
+    spec = bench_campaign(1, duration=0.5)
+    check_campaign(spec)
+    assert engine_wall(spec, "process", 2) > 0.0
