@@ -11,7 +11,7 @@ import sys
 import termios
 from pathlib import Path
 
-from sfc_pin.campaign.bench import bench_campaign, engine_wall
+from sfc_pin.campaign.bench import bench_campaign, engine_wall, machine_parallel_efficiency
 from sfc_pin.campaign.run import check_campaign
 from tests.test_campaign_support import campaign, write_campaign
 
@@ -76,3 +76,9 @@ def test_engine_wall_runs_the_whole_campaign():
     spec = bench_campaign(1, duration=0.5)
     check_campaign(spec)
     assert engine_wall(spec, "process", 2) > 0.0
+
+
+def test_machine_baseline_is_a_ratio_of_two_timings():
+    """The machine's own parallel efficiency is a positive ratio (at most about jobs)."""
+    value = machine_parallel_efficiency(2, count=200_000)
+    assert 0.0 < value < 2.5

@@ -5,6 +5,10 @@
 - ``dask_vs_process_wall_ratio``: the same campaign on a local Dask cluster of ``jobs``
   workers (started and shut down inside the timing) over the process pool's wall time.
 
+- ``machine_parallel_efficiency``: the same ratio for a bare CPU loop run once, then in
+  ``jobs`` processes at the same time: what the machine gives at that moment (on a shared
+  machine it can be far below 1, and the campaign's efficiency cannot exceed it).
+
 The campaign: the UR5 and the Panda, the SFC and computed torque, every factor but the
 delay varied, runs of 2 s. Each wall time [s] covers the engine from start to shutdown and
 the rows written to a real ``runs.csv``; the robots are prepared once before the timings,
@@ -22,7 +26,11 @@ from sfc_pin.campaign.run import COLUMNS, check_campaign, plan
 from sfc_pin.campaign.spec import CampaignSpec, parse_campaign
 from sfc_pin.campaign.store import open_store
 
-__all__ = ["BENCH_GOALS", "bench_campaign", "campaign_benchmarks", "engine_wall"]
+__all__ = ["BENCH_GOALS", "bench_campaign", "campaign_benchmarks", "engine_wall",
+           "machine_parallel_efficiency"]
+
+#: Iterations of the bare CPU loop of :func:`machine_parallel_efficiency` (about 1 s).
+SPIN = 8_000_000
 
 #: The goals of the campaign issue, printed beside the measurements.
 BENCH_GOALS = {"campaign_parallel_efficiency": ">= 0.8", "dask_vs_process_wall_ratio": "<= 1.3"}
@@ -57,16 +65,43 @@ def engine_wall(spec: CampaignSpec, engine: str, jobs: int) -> float:
     return wall
 
 
+def _spin(count: int) -> float:
+    """Wall time [s] of a bare loop of ``count`` integer operations."""
+    start = time.perf_counter()
+    total = 0
+    for i in range(count):
+        total += i & 7
+    return time.perf_counter() - start
+
+
+def machine_parallel_efficiency(jobs: int = 2, count: int = SPIN) -> float:
+    """One bare loop's wall time over the wall time of ``jobs`` of them in ``jobs``
+    processes at once (1.0: the machine gives ``jobs`` free cores)."""
+    import multiprocessing
+
+    one = _spin(count)
+    context = multiprocessing.get_context("fork" if "fork" in
+                                          multiprocessing.get_all_start_methods() else None)
+    with context.Pool(jobs) as pool:
+        pool.map(_spin, [1] * jobs)  # workers started before the timing
+        start = time.perf_counter()
+        pool.map(_spin, [count] * jobs)
+        together = time.perf_counter() - start
+    return one / together
+
+
 def campaign_benchmarks(quick: bool = False, jobs: int = 2) -> dict[str, Any]:
     """Both campaign measures (and the walls they come from [s]); ``quick``: 40 runs
     instead of 160."""
     spec = bench_campaign(10 if quick else 40)
     check_campaign(spec)  # prepares the robots, as the command does
+    machine = machine_parallel_efficiency(jobs)
     one = engine_wall(spec, "process", 1)
     pool = engine_wall(spec, "process", jobs)
     out: dict[str, Any] = {"campaign_runs": len(plan(spec)), "campaign_jobs": jobs,
                            "campaign_jobs1_s": one, "campaign_process_s": pool,
-                           "campaign_parallel_efficiency": one / (jobs * pool)}
+                           "campaign_parallel_efficiency": one / (jobs * pool),
+                           "machine_parallel_efficiency": machine}
     try:
         dask = engine_wall(spec, "dask", jobs)
     except ImportError:
