@@ -25,6 +25,9 @@ from sfc_pin.campaign.spec import CampaignSpec
 __all__ = ["format_table", "summarize", "write_figures"]
 
 _Row = dict[str, str]
+#: Axis units of the factors.
+_UNITS = {"payload": "[kg]", "initial_error": "[rad or m]", "encoder": "[counts/rev]",
+          "delay": "[samples]"}
 
 
 def _number(text: str) -> float:
@@ -176,8 +179,8 @@ def write_figures(spec: CampaignSpec, rows: Sequence[_Row],
                 mine = [r for r in ok if r["robot"] == robot and r["controller"] == c]
                 y = [_number(r["rms_error_rel"]) for r in mine]
                 if factor.kind == "levels":
-                    x = [levels.index(r[factor.name]) + 0.08 * (k - 0.5 * len(spec.controllers))
-                         for r in mine]
+                    shift = 0.08 * (k - 0.5 * (len(spec.controllers) - 1))
+                    x = [levels.index(r[factor.name]) + shift for r in mine]
                 else:
                     x = [_number(r[factor.name]) for r in mine]
                 ax.scatter(x, y, s=12, alpha=0.7, label=c)
@@ -185,7 +188,7 @@ def write_figures(spec: CampaignSpec, rows: Sequence[_Row],
                 ax.set_xticks(range(len(levels)), levels)
             if ok and all(_number(r["rms_error_rel"]) > 0 for r in ok):
                 ax.set_yscale("log")
-            ax.set_xlabel(factor.name)
+            ax.set_xlabel(f"{factor.name} {_UNITS.get(factor.name, '')}".strip())
             ax.set_ylabel("RMS error / joint range")
             ax.set_title(robot if len(robot) < 30 else _slug(robot))
             ax.grid(True, alpha=0.3)
