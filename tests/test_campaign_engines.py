@@ -130,19 +130,26 @@ def _rows(out: Path) -> int:
     return len(read_rows(runs)) if runs.exists() else 0
 
 
+def _interrupted(path: Path, out: Path, signum: int) -> tuple[int, bytes]:
+    """Start the campaign on 2 workers, send ``signum`` to its whole process group once 10
+    rows are written, wait until no process of the group is left; (status, stderr)."""
+    process = _start(path, out)
+    try:
+        _wait_for(lambda: _rows(out) >= 10 or process.poll() is not None, "the first rows")
+        os.killpg(process.pid, signum)
+        _, err = process.communicate(timeout=PATIENCE)
+    finally:
+        _stop(process)
+    _wait_for(lambda: _group_gone(process.pid), "every process of the group to end")
+    return process.returncode, err
+
+
 def test_resume_after_sigkill_of_the_process_group(tmp_path):
     """SIGKILL to the campaign and its workers half-way: --resume completes it, the rows
     written before are kept byte for byte, and no run is missing or duplicated."""
     path = _longer_campaign(tmp_path)
     out = tmp_path / "out"
-    process = _start(path, out)
-    try:
-        _wait_for(lambda: _rows(out) >= 10 or process.poll() is not None, "the first rows")
-        os.killpg(process.pid, signal.SIGKILL)
-        process.wait(timeout=PATIENCE)
-    finally:
-        _stop(process)
-    _wait_for(lambda: _group_gone(process.pid), "the killed workers to be reaped")
+    _interrupted(path, out, signal.SIGKILL)
     before = (out / "runs.csv").read_bytes()
     written = before[:before.rfind(b"\n") + 1]
     assert 10 <= _rows(out) < 200, "the campaign was not interrupted half-way"
@@ -161,16 +168,9 @@ def test_sigint_stops_the_workers_and_leaves_a_valid_file(tmp_path):
     group left, every line of runs.csv complete, and the message says how to resume."""
     path = _longer_campaign(tmp_path)
     out = tmp_path / "out"
-    process = _start(path, out)
-    try:
-        _wait_for(lambda: _rows(out) >= 10 or process.poll() is not None, "the first rows")
-        os.killpg(process.pid, signal.SIGINT)
-        _, err = process.communicate(timeout=PATIENCE)
-    finally:
-        _stop(process)
-    assert process.returncode == 130, err
+    status, err = _interrupted(path, out, signal.SIGINT)
+    assert status == 130, err
     assert b"--resume completes the campaign" in err
-    _wait_for(lambda: _group_gone(process.pid), "the workers to stop")
     data = (out / "runs.csv").read_bytes()
     assert data.endswith(b"\n")
     assert 10 <= _rows(out) < 200
