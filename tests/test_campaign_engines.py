@@ -163,12 +163,14 @@ def test_resume_after_sigkill_of_the_process_group(tmp_path):
     assert rows_without_wall(out / "runs.csv") == rows_without_wall(straight / "runs.csv")
 
 
-def test_sigint_stops_the_workers_and_leaves_a_valid_file(tmp_path):
-    """Ctrl-C (SIGINT to the process group) half-way: exit status 130, no process of the
-    group left, every line of runs.csv complete, and the message says how to resume."""
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_interrupt_stops_the_workers_and_leaves_a_valid_file(tmp_path, signum):
+    """Ctrl-C (SIGINT to the process group) or SIGTERM half-way: exit status 130, no process
+    of the group left, every line of runs.csv complete, and the message says how to
+    resume."""
     path = _longer_campaign(tmp_path)
     out = tmp_path / "out"
-    status, err = _interrupted(path, out, signal.SIGINT)
+    status, err = _interrupted(path, out, signum)
     assert status == 130, err
     assert b"--resume completes the campaign" in err
     data = (out / "runs.csv").read_bytes()
