@@ -200,6 +200,16 @@ class MissingDependencyError(SfcPinError, ImportError):
         self.extra = extra
 
 
+class CampaignError(ConfigError):
+    """A campaign that cannot run: a wrong campaign file (``field`` names the key), an output
+    folder that does not match it, or an engine that cannot be reached."""
+
+    def __init__(self, message: str, field: str | None = None, value: Any = None) -> None:
+        super().__init__(message)
+        self.field = field
+        self.value = value
+
+
 class OutputError(SfcPinError, OSError):
     """An output file that cannot be written where asked (a folder, a missing parent folder,
     a block device, a read-only place); ``field`` names the option, ``value`` holds the

@@ -91,10 +91,9 @@ def _silence_stdout() -> None:
 def version_text() -> str:
     """``sfc-pin --version``: the version and which hot path runs."""
     from sfc_pin import __version__
-    from sfc_pin.kernels import native
+    from sfc_pin.kernels import describe
 
-    path = "compiled kernels" if native is not None else "NumPy reference (no compiled kernels)"
-    return f"sfc-pin {__version__} ({path})"
+    return f"sfc-pin {__version__}, hot path: {describe()}"
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -3,5 +3,5 @@ design for any robot, and the laws by name. Reads fuzzy and model, never simulat
 """
 
 __all__ = [
-    "design", "laws", "registry"
+    "baselines", "design", "laws", "registry"
 ]

@@ -3,5 +3,6 @@ simulator and its result. Reads control and model; nothing here reads app or viz
 """
 
 __all__ = [
-    "native_plant", "plant", "plants", "result", "sensing", "simulator"
+    "imperfections", "native_plant", "plant", "plants", "result", "sensing",
+    "simulator"
 ]

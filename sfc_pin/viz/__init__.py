@@ -3,5 +3,5 @@ and robots (imported only when used; extra ``viz``).
 """
 
 __all__ = [
-    "meshcat_server", "plots", "scene", "viewer"
+    "bank_plot", "meshcat_server", "plots", "scene", "viewer"
 ]

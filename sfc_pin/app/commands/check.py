@@ -10,6 +10,7 @@ __all__ = ["add_parser", "run"]
 EPILOG = """examples:
   sfc-pin check                       the paper's bank (Sec. 6 partitions, Table 1)
   sfc-pin check my_bank.toml --json report.json
+  sfc-pin check --plot bank.png       phi of each joint as a heat map, failures hatched
 """
 
 
@@ -25,6 +26,9 @@ def add_parser(sub: Any) -> None:
                        "paper's bank)")
     check.add_argument("--json", metavar="PATH", help="write the report as JSON")
     check.add_argument("--si", action="store_true", help="print rad-based units, not degrees")
+    check.add_argument("--plot", metavar="FILE.png",
+                       help="draw each joint's phi(e, e') over the plane with its breakpoints "
+                            "and the regions where a property fails")
     check.set_defaults(func=run)
 
 
@@ -36,8 +40,13 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin.fuzzy.sectorial import check_bank
 
     out = outputs.OutputSet()
-    if args.json is not None:
-        out.add(args.json, field="--json")
+    for option in ("json", "plot"):
+        if getattr(args, option) is not None:
+            out.add(getattr(args, option), field=f"--{option}")
+    if args.plot:
+        from sfc_pin.viz.plots import pyplot
+
+        pyplot()  # fail early when matplotlib is missing
     if args.config is None:
         bank = SectorialFuzzyBank.paper()
     else:
@@ -46,5 +55,9 @@ def run(args: argparse.Namespace) -> int:
     with out:
         if args.json is not None:
             out.write_json(args.json, report.to_dict())
+        if args.plot is not None:
+            from sfc_pin.viz.bank_plot import plot_bank
+
+            plot_bank(bank, out.path(args.plot), degrees=not args.si)
     print(report.format(degrees=not args.si))
     return 0
