@@ -16,6 +16,7 @@ from sfc_pin.control.laws import ComputedTorqueController, SFCTrackingController
 from sfc_pin.control.registry import controller_names, make_controller
 from sfc_pin.errors import (
     BankSizeError,
+    CampaignError,
     ConfigError,
     FloatingBaseError,
     FrictionError,
@@ -80,6 +81,7 @@ __all__ = [
     "BankDesign",
     "BankSizeError",
     "BoundedComputedTorqueController",
+    "CampaignError",
     "ComputedTorqueController",
     "ConfigError",
     "CsvTrajectory",

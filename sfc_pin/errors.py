@@ -10,10 +10,10 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
-    "BankSizeError", "ConfigError", "FloatingBaseError", "FrictionError", "GainError",
-    "InputError", "KernelError", "MeshcatError", "MissingDependencyError", "PartitionError",
-    "PerturbationError", "RobotFileNotFoundError", "RuleTableError", "SensorError",
-    "SettingsError", "SfcPinError", "SimulationError", "SimulationSettingsError",
+    "BankSizeError", "CampaignError", "ConfigError", "FloatingBaseError", "FrictionError",
+    "GainError", "InputError", "KernelError", "MeshcatError", "MissingDependencyError",
+    "PartitionError", "PerturbationError", "RobotFileNotFoundError", "RuleTableError",
+    "SensorError", "SettingsError", "SfcPinError", "SimulationError", "SimulationSettingsError",
     "SingularInertiaError", "TrajectoryError", "UnknownControllerError", "UnknownJointError",
     "UnknownRobotError", "UnsupportedJointError", "UrdfError", "ViewerError"
 ]

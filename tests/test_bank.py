@@ -183,3 +183,17 @@ def test_bank_rejects_wrong_shapes(e: np.ndarray, de: np.ndarray) -> None:
     bank = SectorialFuzzyBank.paper()
     with pytest.raises(PartitionError, match=r"expected e and de of the same shape .* n = 2"):
         bank(e, de)
+
+
+def test_a_bank_pickles_and_evaluates_the_same():
+    """A bank crosses process boundaries (process pools, Dask workers): unpickled, it
+    evaluates exactly as the original, on the compiled path too."""
+    import pickle
+
+    bank = SectorialFuzzyBank.paper()
+    copy = pickle.loads(pickle.dumps(bank))
+    rng = np.random.default_rng(5)
+    e, de = rng.uniform(-4, 4, (50, 2)), rng.uniform(-6, 6, (50, 2))
+    assert np.array_equal(copy(e, de), bank(e, de))
+    assert np.array_equal(copy(e[0], de[0]), bank(e[0], de[0]))
+    assert copy.names == bank.names

@@ -8,11 +8,7 @@ from sfc_pin.campaign.cli import example_names, example_path
 from sfc_pin.campaign.run import check_campaign
 from sfc_pin.campaign.spec import load_campaign
 from sfc_pin.campaign.store import read_rows
-from sfc_pin.control.registry import controller_names
 from tests.test_campaign_support import campaign, toml_text
-
-#: Controllers the shipped campaigns name that land with the baselines work.
-PENDING = {"ctc-bounded"} - set(controller_names())
 
 
 def test_examples_are_shipped():
@@ -24,7 +20,6 @@ def test_examples_are_shipped():
     assert arms["arm-payload"].factor("payload").levels == (0.0, 0.5, 1.0)
 
 
-@pytest.mark.xfail(bool(PENDING), reason=f"{sorted(PENDING)} not registered yet", strict=True)
 @pytest.mark.parametrize("name", ["arm-payload", "panda-robustness"])
 def test_examples_pass_the_registry_checks(name):
     """Every controller, plant and robot an example names is known."""
@@ -33,13 +28,13 @@ def test_examples_pass_the_registry_checks(name):
 
 @pytest.mark.parametrize("name", ["arm-payload", "panda-robustness"])
 def test_examples_run_shortened(name, tmp_path):
-    """Each example, cut to 1 sample of 0.5 s (and to the registered controllers), runs
-    through the command and every run is ok."""
+    """Each example, cut to 1 sample of 0.5 s, runs through the command and every run is
+    ok."""
     spec = load_campaign(example_path(name))
     text = example_path(name).read_text()
     document = {"name": spec.name, "seed": spec.seed, "runs": 1, "duration": 0.5,
                 "transient": 0.25, "robots": [r.name for r in spec.robots],
-                "controllers": [c for c in spec.controllers if c not in PENDING],
+                "controllers": list(spec.controllers),
                 "trajectory": spec.trajectory, "bank": spec.bank,
                 "vary": {f.name: list(f.levels) if f.kind == "levels" else [f.low, f.high]
                          for f in spec.factors}}

@@ -6,7 +6,13 @@ import pytest
 
 from sfc_pin.campaign.run import check_campaign
 from sfc_pin.campaign.spec import load_campaign, parse_campaign
-from sfc_pin.errors import CampaignError, ConfigError, TrajectoryError, UnknownRobotError
+from sfc_pin.errors import (
+    BankSizeError,
+    CampaignError,
+    ConfigError,
+    TrajectoryError,
+    UnknownRobotError,
+)
 from tests.test_campaign_support import TINY, campaign, write_campaign
 
 
@@ -65,7 +71,7 @@ def test_bad_fields_are_refused_naming_the_key(tmp_path, change, match):
     ({"plant": "gazebo"}, CampaignError, r"plant: unknown plant 'gazebo'; plants are: native"),
     ({"robots": ["no_such_robot"]}, UnknownRobotError, r"unknown robot 'no_such_robot'"),
     ({"robots": ["ur5"], "trajectory": "paper"}, TrajectoryError, r"eq. \(9\), is for 2 joints"),
-    ({"robots": ["ur5"], "bank": "paper"}, CampaignError, r"bank: the paper's bank is for 2"),
+    ({"robots": ["ur5"], "bank": "paper"}, BankSizeError, r"the paper's bank is for 2 joints"),
 ])
 def test_names_the_registries_do_not_know_are_refused(tmp_path, change, error, match):
     """Controllers, plants and robots are checked against the registries and the loader."""
@@ -74,16 +80,19 @@ def test_names_the_registries_do_not_know_are_refused(tmp_path, change, error, m
         check_campaign(spec)
 
 
-def test_delay_is_refused_without_the_delayed_sensor(tmp_path):
-    """Until sfc_pin.simulation.sensing has its delay wrapper, `delay` is one clear error."""
-    from sfc_pin.simulation import sensing
+def test_a_measurement_delay_changes_the_run_and_nothing_else(tmp_path):
+    """`delay` is accepted; a sample measured 2 samples late differs from the same sample
+    measured at once (same plant, same start), so the factor reaches the sensor."""
+    from sfc_pin.campaign.run import RunKey, run_one
 
-    spec = parse_campaign({**TINY, "vary": {"delay": [0, 1, 2]}}, base=tmp_path)
-    if hasattr(sensing, "DelayedSensor"):
-        check_campaign(spec)  # the wrapper exists: accepted
-    else:
-        with pytest.raises(CampaignError, match=r"vary.delay: delayed measurements need"):
-            check_campaign(spec)
+    late = parse_campaign({**TINY, "vary": {"delay": 2}}, base=tmp_path)
+    ideal = parse_campaign(TINY, base=tmp_path)
+    check_campaign(late)
+    key = RunKey(late.robots[0].name, late.controllers[0], 0)
+    a, b = run_one(late, key), run_one(ideal, key)
+    assert a["status"] == b["status"] == "ok", (a["message"], b["message"])
+    assert a["delay"] == "2" and b["delay"] in ("0", "")
+    assert a["rms_error"] != b["rms_error"]
 
 
 def test_relative_paths_resolve_against_the_campaign_file(tmp_path):

@@ -26,7 +26,7 @@ from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import Trajectory, position_range
-from sfc_pin.simulation import sensing
+from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.plants import make_plant, plant_names
 from sfc_pin.simulation.result import SimulationResult
 from sfc_pin.simulation.simulator import SimulationSettings, simulate
@@ -41,9 +41,6 @@ METRIC_COLUMNS = ("rms_error_rel", "rms_error", "max_error", "error_unit",
 #: The columns of ``runs.csv``, in order.
 COLUMNS = ("run_id", "robot", "controller", "sample", *FACTORS, "status", "message",
            *METRIC_COLUMNS, "wall_s")
-#: Name of the delayed-measurement wrapper in :mod:`sfc_pin.simulation.sensing`, called as
-#: ``DelayedSensor(inner_sensor, samples)``.
-DELAY_WRAPPER = "DelayedSensor"
 
 
 @dataclass(frozen=True, order=True)
@@ -109,49 +106,26 @@ def robot_context(spec: CampaignSpec, entry: RobotEntry) -> RobotContext:
 
 
 def _prepare(spec: CampaignSpec, entry: RobotEntry) -> RobotContext:
-    from sfc_pin.app.cli import DEFAULT_LOCKS
-    from sfc_pin.app.track import fitted_default, make_trajectory
-    from sfc_pin.control.design import design_bank
+    from sfc_pin.app.specs import bank_from_spec, motion_from_spec
     from sfc_pin.model.loading import load_robot
 
-    lock = entry.lock if entry.lock is not None else DEFAULT_LOCKS.get(entry.source, ())
-    robot = load_robot(entry.source, lock_joints=lock, fixed_base=entry.fixed_base)
+    robot = load_robot(entry.source, lock_joints=entry.lock, fixed_base=entry.fixed_base)
     robot.check_inertia()
     # runs need no geometry; without it a context is small enough to ship to remote workers
     robot = dataclasses.replace(robot, visual_model=None, collision_model=None)
-    design = None
-    if spec.trajectory == "default":
-        trajectory, design, _ = fitted_default(robot, spec.duration)
-        start = trajectory(0.0).q[0]
-    else:
-        trajectory, start = make_trajectory(robot, spec.trajectory)
-    if spec.bank == "paper":
-        if robot.nv != 2:
-            raise CampaignError(f"bank: the paper's bank is for 2 joints; robot "
-                                f"{entry.name!r} has {robot.nv}", field="bank")
-        bank = SectorialFuzzyBank.paper(names=robot.joint_names)
-    else:
-        if design is None:
-            design = design_bank(robot, trajectory, spec.duration)
-        bank = design.bank
-        if spec.bank != "design":
-            from sfc_pin.fuzzy.config import load_bank_toml
-
-            defaults = dict(zip(robot.joint_names, bank.partitions, strict=True))
-            bank = load_bank_toml(spec.bank, robot.joint_names, defaults)
+    motion = motion_from_spec(robot, spec.trajectory, spec.duration)
+    bank, _ = bank_from_spec(robot, None if spec.bank == "design" else spec.bank, motion,
+                             spec.duration)
     lo, hi = position_range(robot)
-    return RobotContext(robot=robot, trajectory=trajectory, start=np.array(start, dtype=float),
-                        bank=bank, friction=Friction.of(robot), span=hi - lo)
-
-
-def _delay_wrapper() -> type | None:
-    return getattr(sensing, DELAY_WRAPPER, None)
+    return RobotContext(robot=robot, trajectory=motion.trajectory,
+                        start=np.array(motion.start, dtype=float), bank=bank,
+                        friction=Friction.of(robot), span=hi - lo)
 
 
 def check_campaign(spec: CampaignSpec) -> None:
     """Refuse, before anything runs, what the registries and the robots cannot do: unknown
-    controllers or plant, robots that do not load, trajectories or banks that do not fit,
-    a delay without the delayed-measurement sensor. Prepares every robot (cached)."""
+    controllers or plant, robots that do not load, trajectories or banks that do not fit.
+    Prepares every robot (cached)."""
     known = controller_names()
     for name in spec.controllers:
         if name not in known:
@@ -160,10 +134,6 @@ def check_campaign(spec: CampaignSpec) -> None:
     if spec.plant not in plant_names():
         raise CampaignError(f"plant: unknown plant {spec.plant!r}; plants are: "
                             f"{', '.join(plant_names())}", field="plant", value=spec.plant)
-    if spec.factor("delay") is not None and _delay_wrapper() is None:
-        raise CampaignError(f"vary.delay: delayed measurements need "
-                            f"sfc_pin.simulation.sensing.{DELAY_WRAPPER}, which this version "
-                            "does not have; remove 'delay' from [vary]", field="vary.delay")
     SimulationSettings(duration=spec.duration, dt=spec.dt)
     for entry in spec.robots:
         context = robot_context(spec, entry)
@@ -176,19 +146,6 @@ def plan(spec: CampaignSpec) -> list[RunKey]:
     """Every run of the campaign: sample by sample, each robot, each controller."""
     return [RunKey(entry.name, controller, i) for i in range(spec.runs)
             for entry in spec.robots for controller in spec.controllers]
-
-
-def _sensor(spec: CampaignSpec, factors: SampleFactors) -> sensing.Sensor | None:
-    inner: sensing.Sensor | None = None
-    if factors.encoder is not None:
-        inner = sensing.EncoderSensor(factors.encoder, spec.dt)
-    if factors.delay > 0:
-        wrapper = _delay_wrapper()
-        if wrapper is None:
-            raise CampaignError(f"delay: sfc_pin.simulation.sensing.{DELAY_WRAPPER} missing",
-                                field="vary.delay")
-        return wrapper(inner if inner is not None else sensing.IdealSensor(), factors.delay)
-    return inner
 
 
 def format_value(value: float | int | str | None) -> str:
@@ -249,20 +206,17 @@ def run_one(spec: CampaignSpec, key: RunKey) -> dict[str, str]:
 
 def _simulate(spec: CampaignSpec, context: RobotContext, factors: SampleFactors,
               controller: str) -> dict[str, str]:
-    from sfc_pin.model.mismatch import with_payload, with_scaled_masses
-
-    plant_robot = context.robot
-    if factors.mass_scale != 1.0:
-        plant_robot = with_scaled_masses(plant_robot, factors.mass_scale)
-    if factors.payload > 0.0:
-        plant_robot = with_payload(plant_robot, factors.payload)
-    plant = make_plant(spec.plant, plant_robot, context.friction.scaled(factors.friction_scale),
+    imperfect = Imperfections(payload=factors.payload, mass_scale=factors.mass_scale,
+                              friction_scale=factors.friction_scale, encoder=factors.encoder,
+                              delay=factors.delay)
+    plant = make_plant(spec.plant, imperfect.apply_to_robot(context.robot),
+                       imperfect.friction(context.robot, context.friction),
                        substeps=spec.substeps)
     law = make_controller(controller, context.robot, context.bank)
     result = simulate(plant, law, context.trajectory,
                       SimulationSettings(duration=spec.duration, dt=spec.dt),
                       q0=context.start + factors.start_offset(),
-                      sensor=_sensor(spec, factors), label=controller)
+                      sensor=imperfect.sensor(spec.dt), label=controller)
     return _metrics(spec, context, result)
 
 

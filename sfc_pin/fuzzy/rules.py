@@ -158,9 +158,10 @@ class RuleGrid:
         tables: Per joint (error nodes (N1,), rate nodes (N2,), singleton table (N1, N2)).
     """
 
-    __slots__ = ("_base", "_compiled", "_error", "_flat", "_rate", "_stride")
+    __slots__ = ("_base", "_compiled", "_error", "_flat", "_rate", "_stride", "_tables")
 
     def __init__(self, tables: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
+        self._tables = tuple(tuple(np.array(a, dtype=float) for a in t) for t in tables)
         self._error = NodeStack([t[0] for t in tables])
         self._rate = NodeStack([t[1] for t in tables])
         n1, n2 = self._error.nodes.shape[1], self._rate.nodes.shape[1]
@@ -174,6 +175,10 @@ class RuleGrid:
         self._compiled = (native.bank_new([tuple(np.ascontiguousarray(a, dtype=float)
                                                  for a in t) for t in tables])
                           if native is not None else None)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickled as its tables (the compiled copy is rebuilt where it is unpickled)."""
+        return (RuleGrid, (self._tables,))
 
     @property
     def compiled(self) -> Any:
