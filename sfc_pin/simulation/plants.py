@@ -1,7 +1,8 @@
 """The plants by name: what ``--plant`` and campaign files accept.
 
-``native`` is the package's own Pinocchio plant. Engines that are optional extras are
-imported only when asked for, so ``import sfc_pin`` stays light.
+``native`` is the package's own Pinocchio plant, ``mujoco`` the MuJoCo engine (the
+``mujoco`` extra; without it, asking for it raises MissingDependencyError). Engines that are
+optional extras are imported only when asked for, so ``import sfc_pin`` stays light.
 """
 
 from __future__ import annotations
@@ -25,7 +26,14 @@ def _native(robot: Robot, friction: Friction | None, substeps: int) -> Plant:
     return PinocchioPlant(robot, friction, substeps=substeps)
 
 
-_FACTORIES: dict[str, PlantFactory] = {"native": _native}
+def _mujoco(robot: Robot, friction: Friction | None, substeps: int) -> Plant:
+    # raises MissingDependencyError("mujoco", "mujoco") when the extra is missing
+    from sfc_pin.simulation.mujoco_plant import MujocoPlant
+
+    return MujocoPlant(robot, friction, substeps=substeps)
+
+
+_FACTORIES: dict[str, PlantFactory] = {"native": _native, "mujoco": _mujoco}
 
 
 def plant_names() -> tuple[str, ...]:
@@ -45,6 +53,7 @@ def make_plant(name: str, robot: Robot, friction: Friction | None = None, *,
 
     Raises:
         SettingsError: ``name`` is not a known plant.
+        MissingDependencyError: the plant's engine (an optional extra) is not installed.
     """
     factory = _FACTORIES.get(name)
     if factory is None:

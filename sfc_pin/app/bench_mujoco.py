@@ -1,0 +1,61 @@
+"""The MuJoCo plant's speed on the reference run, against the native plant in the same run.
+
+The reference run (the paper's arm, its friction, the paper's bank, eq. (9), 1 ms samples)
+is simulated on the native plant and on the MuJoCo plant with each integrator, the runs
+interleaved so that the machine's load affects them alike; medians over the repeats.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+from sfc_pin.control.laws import SFCTrackingController
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.loading import load_robot
+from sfc_pin.model.trajectory import paper_trajectory
+from sfc_pin.simulation.native_plant import PinocchioPlant
+from sfc_pin.simulation.plant import Plant
+from sfc_pin.simulation.simulator import SimulationSettings, simulate
+
+__all__ = ["mujoco_simulation"]
+
+
+def mujoco_simulation(duration: float = 10.0, repeat: int = 3) -> dict[str, float]:
+    """Wall times of the reference run of ``duration`` [s] on each plant, ``repeat`` times.
+
+    Returns:
+        ``mujoco_sim_realtime_factor`` (simulated over wall time, MuJoCo RK4, the default),
+        ``mujoco_vs_native_wall_ratio`` (its wall time over the native plant's), the same
+        ratio for ``implicitfast`` (``mujoco_implicitfast_vs_native_wall_ratio``) and the
+        median wall times [s] (``native_wall_s``, ``mujoco_wall_s``,
+        ``mujoco_implicitfast_wall_s``).
+
+    Raises:
+        MissingDependencyError: MuJoCo is not installed.
+    """
+    from sfc_pin.simulation.mujoco_plant import MujocoPlant
+
+    robot = load_robot("cicese_arm2")
+    friction = Friction.of(robot)
+    bank = SectorialFuzzyBank.paper(names=robot.joint_names)
+    settings = SimulationSettings(duration=duration)
+    plants: dict[str, Plant] = {
+        "native": PinocchioPlant(robot, friction),
+        "mujoco": MujocoPlant(robot, friction),
+        "mujoco_implicitfast": MujocoPlant(robot, friction, integrator="implicitfast")}
+    walls: dict[str, list[float]] = {name: [] for name in plants}
+    for _ in range(repeat):
+        for name, plant in plants.items():
+            ctrl = SFCTrackingController(robot, bank)
+            start = time.perf_counter()
+            simulate(plant, ctrl, paper_trajectory(), settings)
+            walls[name].append(time.perf_counter() - start)
+    wall = {name: statistics.median(w) for name, w in walls.items()}
+    return {"mujoco_sim_realtime_factor": duration / wall["mujoco"],
+            "mujoco_vs_native_wall_ratio": wall["mujoco"] / wall["native"],
+            "mujoco_implicitfast_vs_native_wall_ratio":
+                wall["mujoco_implicitfast"] / wall["native"],
+            "native_wall_s": wall["native"], "mujoco_wall_s": wall["mujoco"],
+            "mujoco_implicitfast_wall_s": wall["mujoco_implicitfast"]}

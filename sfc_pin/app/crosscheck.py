@@ -1,0 +1,248 @@
+"""Pinocchio against MuJoCo: the work behind ``sfc-pin crosscheck``.
+
+At seeded random states inside the joint limits, the two engines' mass matrices M(q), bias
+forces ``C(q, v) v + g(q)`` and forward dynamics (Pinocchio's ABA against MuJoCo's ``qacc_smooth``,
+its acceleration without constraints; the model has no friction, limit or contact) are
+compared. Each comparison
+gives the largest relative error over the samples, a sample's error being
+``max |x_mujoco - x_pinocchio| / max |x_pinocchio|``. Both engines see the same kinematic
+tree and inertial parameters (:mod:`sfc_pin.model.mujoco_model`); everything they compute
+from them is their own.
+
+M(q) and the bias must agree within :data:`TOLERANCE`. The accelerations solve
+``M(q) a = tau - C v - g``, so two correct engines differ there by up to about
+``cond(M) eps``: at a state where M(q) is ill-conditioned (a robot whose Euler-angle joint
+triples pass near gimbal lock inside their limits, such as example-robot-data's ``human``,
+reaches cond(M) ~ 1e7) the forward-dynamics tolerance of that state is raised to
+``CONDITION_FACTOR cond(M) eps`` when this exceeds TOLERANCE, and the report says so.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from sfc_pin.errors import InputError
+from sfc_pin.model.robot import Robot
+
+__all__ = ["CONDITION_FACTOR", "TOLERANCE", "CrosscheckReport", "add_parser", "crosscheck",
+           "random_states", "run"]
+
+#: Largest relative error at which the engines agree. Both compute in double precision
+#: with different algorithms (MuJoCo's composite rigid body and sparse factorisation,
+#: Pinocchio's CRBA and ABA), so they agree to a few ulp times the condition of M; the
+#: mass and inertia floor of the MuJoCo model (``INERTIA_FLOOR``, 1e-12) stays below it.
+TOLERANCE = 1e-8
+#: Constant of the forward-dynamics allowance ``CONDITION_FACTOR cond(M) eps`` (a
+#: backward-stable solve errs by a modest multiple of cond(M) eps; measured below 100 on
+#: every example-robot-data robot).
+CONDITION_FACTOR = 1000.0
+EPS = float(np.finfo(float).eps)
+#: Position range [rad] of revolute joints without limits and of continuous joints.
+FREE_ANGLE = np.pi
+#: Position range [m] of prismatic joints without limits.
+FREE_TRAVEL = 1.0
+#: Speed [rad/s] or [m/s] and torque [N m] or [N] ranges where the URDF gives no limit.
+FREE_SPEED = 1.0
+FREE_EFFORT = 10.0
+
+
+@dataclass(frozen=True)
+class CrosscheckReport:
+    """The largest relative errors between the engines over the samples.
+
+    Attributes:
+        robot: Robot name.
+        samples: Number of random states.
+        seed: Seed of the random states.
+        mass_matrix: Largest relative error of M(q).
+        bias: Largest relative error of C(q, v) v + g(q).
+        forward_dynamics: Largest relative error of the joint accelerations.
+        forward_dynamics_ok: Whether each state's acceleration error is within its
+            tolerance (TOLERANCE, or CONDITION_FACTOR cond(M) eps when larger).
+        condition: Largest condition number of M(q) over the states.
+        tolerance: Largest relative error at which the engines agree.
+    """
+
+    robot: str
+    samples: int
+    seed: int
+    mass_matrix: float
+    bias: float
+    forward_dynamics: float
+    forward_dynamics_ok: bool
+    condition: float
+    tolerance: float = TOLERANCE
+
+    @property
+    def forward_dynamics_tolerance(self) -> float:
+        """The forward-dynamics tolerance at the worst-conditioned state."""
+        return max(self.tolerance, CONDITION_FACTOR * self.condition * EPS)
+
+    @property
+    def ok(self) -> bool:
+        """Whether every error is within its tolerance."""
+        return (max(self.mass_matrix, self.bias) <= self.tolerance
+                and self.forward_dynamics_ok)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON summary."""
+        return {"robot": self.robot, "samples": self.samples, "seed": self.seed,
+                "mass_matrix": self.mass_matrix, "bias": self.bias,
+                "forward_dynamics": self.forward_dynamics, "tolerance": self.tolerance,
+                "forward_dynamics_tolerance": self.forward_dynamics_tolerance,
+                "condition": self.condition, "ok": self.ok}
+
+    def format(self) -> str:
+        """A table of the errors against the tolerance, and the verdict."""
+        fd_tol = self.forward_dynamics_tolerance
+        rows = [("mass matrix M(q)", self.mass_matrix, self.tolerance,
+                 self.mass_matrix <= self.tolerance),
+                ("bias C(q, v) v + g(q)", self.bias, self.tolerance, self.bias <= self.tolerance),
+                ("forward dynamics (ABA vs qacc)", self.forward_dynamics, fd_tol,
+                 self.forward_dynamics_ok)]
+        lines = [f"Pinocchio vs MuJoCo on {self.robot!r}, {self.samples} random states "
+                 f"(seed {self.seed})",
+                 f"{'quantity':32s} {'max rel. error':>14s} {'tolerance':>10s}"]
+        for label, err, tol, ok in rows:
+            lines.append(f"{label:32s} {err:14.3e} {tol:10.1e}" + ("" if ok else "  DISAGREE"))
+        if fd_tol > self.tolerance:
+            lines.append(f"M(q) reaches cond {self.condition:.3g}: the forward-dynamics "
+                         f"tolerance of such states is {CONDITION_FACTOR:g} cond(M) eps "
+                         f"(up to {fd_tol:.1e})")
+        lines.append("the engines agree" if self.ok else
+                     "finding: the engines disagree beyond the tolerance")
+        return "\n".join(lines)
+
+
+def _check_count(value: Any, name: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise InputError(f"{name}: expected an integer >= {minimum}, got {value!r}",
+                         argument=name, value=value)
+    return int(value)
+
+
+def random_states(robot: Robot, samples: int,
+                  seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``samples`` seeded random states inside the limits: joint positions [rad] or [m]
+    (uniform within the position limits; +-FREE_ANGLE or +-FREE_TRAVEL without), velocities
+    (within the velocity limits, else +-FREE_SPEED) and torques (within the effort limits,
+    else +-FREE_EFFORT), each of shape (samples, nv)."""
+    n = _check_count(samples, "samples", 1)
+    rng = np.random.default_rng(_check_count(seed, "seed", 0))
+    lo, hi, vmax = [], [], []
+    for j in robot.joints:
+        free = FREE_ANGLE if j.is_rotational else FREE_TRAVEL
+        lo.append(-free if j.lower is None else j.lower)
+        hi.append(free if j.upper is None else j.upper)
+        vmax.append(FREE_SPEED if j.velocity_limit is None else j.velocity_limit)
+    effort = np.where(np.isfinite(robot.effort_limit), robot.effort_limit, FREE_EFFORT)
+    positions = rng.uniform(lo, hi, (n, robot.nv))
+    v = rng.uniform(-1.0, 1.0, (n, robot.nv)) * np.array(vmax)
+    tau = rng.uniform(-1.0, 1.0, (n, robot.nv)) * effort
+    return positions, v, tau
+
+
+def _relative(x: np.ndarray, ref: np.ndarray) -> float:
+    scale = float(np.abs(ref).max(initial=0.0))
+    err = float(np.abs(x - ref).max(initial=0.0))
+    return err / scale if scale > 0 else err
+
+
+def crosscheck(robot: Robot, samples: int = 100, seed: int = 0,
+               tolerance: float = TOLERANCE) -> CrosscheckReport:
+    """Compare Pinocchio and MuJoCo on ``robot`` at ``samples`` random states.
+
+    Raises:
+        InputError: ``samples`` < 1 or ``seed`` < 0. MissingDependencyError: no MuJoCo.
+        UrdfError: MuJoCo cannot compile the robot.
+    """
+    from sfc_pin.model.mujoco_model import mujoco, mujoco_model
+
+    positions, velocities, torques = random_states(robot, samples, seed)
+    mj = mujoco_model(robot, None)
+    data = mujoco.MjData(mj)
+    model, pdata = robot.model, robot.model.createData()
+    m_mj = np.zeros((robot.nv, robot.nv))
+    worst = np.zeros(2)
+    fd_worst = condition = 0.0
+    fd_ok = True
+    for theta, v, tau in zip(positions, velocities, torques, strict=True):
+        q = robot.configuration(theta)
+        data.qpos[:] = theta
+        data.qvel[:] = v
+        data.ctrl[:] = tau
+        mujoco.mj_forward(mj, data)
+        mujoco.mj_fullM(mj, data, m_mj)
+        m_pin = np.array(pin.crba(model, pdata, q))
+        bias = np.array(pin.rnea(model, pdata, q, v, np.zeros(robot.nv)))
+        acc = np.array(pin.aba(model, pdata, q, v, tau))
+        worst = np.maximum(worst, (_relative(m_mj, m_pin), _relative(data.qfrc_bias, bias)))
+        fd = _relative(data.qacc_smooth, acc)
+        cond = float(np.linalg.cond(m_pin))
+        fd_ok = fd_ok and fd <= max(tolerance, CONDITION_FACTOR * cond * EPS)
+        fd_worst, condition = max(fd_worst, fd), max(condition, cond)
+    return CrosscheckReport(robot=robot.name, samples=int(samples), seed=int(seed),
+                            mass_matrix=float(worst[0]), bias=float(worst[1]),
+                            forward_dynamics=fd_worst, forward_dynamics_ok=bool(fd_ok),
+                            condition=condition, tolerance=tolerance)
+
+
+EPILOG = """examples:
+  sfc-pin crosscheck cicese_arm2
+  sfc-pin crosscheck panda --lock panda_finger_joint1 panda_finger_joint2 --samples 500
+  sfc-pin crosscheck talos --fixed-base --json talos.json
+
+exit status: 0 the engines agree, 1 they disagree (a finding), 2 bad input
+"""
+
+
+def _count(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text}")
+    return value
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``crosscheck`` subcommand to ``subparsers`` (of ``argparse``)."""
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        "crosscheck", help="compare Pinocchio's and MuJoCo's dynamics of a robot",
+        description="Compare Pinocchio and MuJoCo at seeded random states inside the joint "
+                    "limits: mass matrix, bias forces C v + g and forward dynamics (ABA "
+                    "against MuJoCo's unconstrained qacc), as largest relative errors; print "
+                    "a table and optionally write JSON. Needs the mujoco extra.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("robot", metavar="ROBOT", help="URDF path or robot name")
+    parser.add_argument("--lock", nargs="+", metavar="JOINT", help="joints held fixed")
+    parser.add_argument("--fixed-base", action="store_true",
+                        help="weld a floating root to the world")
+    parser.add_argument("--samples", type=_count, default=100, metavar="N",
+                        help="number of random states (default 100)")
+    parser.add_argument("--seed", type=int, default=0, metavar="S",
+                        help="seed of the random states (default 0)")
+    parser.add_argument("--json", metavar="PATH", help="write the report as JSON")
+    parser.set_defaults(func=run)
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``crosscheck``: 0 when the engines agree, 1 when they disagree; package errors
+    (bad input) propagate to the caller, which exits with status 2."""
+    from sfc_pin import outputs
+    from sfc_pin.model.loading import load_robot
+
+    robot = load_robot(args.robot, lock_joints=args.lock or (), fixed_base=args.fixed_base)
+    report = crosscheck(robot, args.samples, args.seed)
+    print(report.format())
+    if args.json:
+        outputs.write_json(args.json, report.to_dict())
+    return 0 if report.ok else 1

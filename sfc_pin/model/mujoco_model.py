@@ -1,0 +1,185 @@
+"""The MuJoCo model of a :class:`sfc_pin.Robot`, built with ``MjSpec`` from its Pinocchio model.
+
+The model is built from ``robot.model`` (after locks, welding and any perturbation such as a
+payload or a mass scaling), not recompiled from the URDF: one MuJoCo body per Pinocchio
+joint, placed by ``jointPlacements``, carrying that joint's ``inertias`` entry (the links
+Pinocchio merged into it, payload included) as an explicit inertial, with a hinge or slide
+joint along the joint's motion axis. A perturbed robot therefore gives a perturbed MuJoCo
+model, and meshes never matter: the bodies have no geometry (so no collision, and no
+``package://`` or Collada ``.dae`` mesh to resolve or convert), only the joint dynamics are
+simulated. What MuJoCo computes from this tree (mass matrix, bias forces, forward dynamics,
+integration) is its own.
+
+Per joint: a ``motor`` actuator with gear 1 whose force range is the effort limit; the
+joint's armature [kg m^2]; no position limit (the native plant has none either); viscous
+friction as ``damping`` [N m s/rad] and Coulomb friction as ``frictionloss`` [N m]. MuJoCo's
+dry friction is a soft constraint with one level: no break-away value above Coulomb and no
+Stribeck curve. Its softness makes a joint held by friction creep at about
+``(1 - d) a0 / b`` [rad/s] (``d`` the impedance, ``a0`` the acceleration the torque would
+give, ``b = 1 / timestep`` the reference damping); :data:`FRICTION_SOLIMP` puts ``d`` at
+MuJoCo's largest value and :data:`FRICTION_SOLREF` the time constant at its safe minimum of
+two steps, which keeps the creep near ``1e-4 a0 timestep``.
+
+Continuous joints are one angle in MuJoCo (``qpos``) and ``(cos, sin)`` in Pinocchio; the
+plant converts with :meth:`Robot.joint_positions` and :meth:`Robot.configuration`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from sfc_pin.errors import FrictionError, MissingDependencyError, SettingsError, UrdfError
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.robot import Robot
+
+try:
+    import mujoco
+except ImportError as exc:  # an optional extra
+    raise MissingDependencyError("mujoco", "mujoco") from exc
+
+__all__ = ["FRICTION_SOLIMP", "FRICTION_SOLREF", "INERTIA_FLOOR", "INTEGRATORS",
+           "MINIMUM_INERTIA", "mujoco_model", "mujoco_spec"]
+
+#: Impedance of the friction constraint: (dmin, dmax, width [rad], midpoint, power); 0.9999
+#: is MuJoCo's largest impedance, the stiffest friction it offers.
+FRICTION_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
+#: Reference of the friction constraint: (time constant [s], damping ratio). MuJoCo raises
+#: a time constant below two steps to two steps (``refsafe``), so this one, below any step
+#: the plant uses, means "two steps" whatever the step.
+FRICTION_SOLREF = (1e-9, 1.0)
+
+#: Smallest mass and principal moment of inertia a body gets, relative to the largest of any
+#: body: MuJoCo refuses a body with zero mass or a zero moment (a massless link between two
+#: joints, a point mass), which Pinocchio accepts while the joint's subtree moves mass. The
+#: floor changes M(q) by about this much relative to its largest entry (a few ulp).
+INERTIA_FLOOR = 1e-15
+#: Absolute lower bound of that floor [kg] and [kg m^2]: ten times MuJoCo's mjMINVAL.
+MINIMUM_INERTIA = 1e-14
+
+#: The integrators the plant offers, by name.
+INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4,
+               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+               "euler": mujoco.mjtIntegrator.mjINT_EULER}
+
+
+def _axis(model: pin.Model, jid: int) -> tuple[bool, np.ndarray]:
+    """Whether joint ``jid`` rotates, and its unit axis in its own frame (from the joint's
+    motion subspace ``S``: angular part for a revolute joint, linear for a prismatic one)."""
+    joint = model.joints[jid]
+    data = joint.createData()
+    q0 = np.asarray(pin.neutral(model))[joint.idx_q:joint.idx_q + joint.nq]
+    joint.calc(data, q0)
+    s = np.asarray(data.S, dtype=float).ravel()
+    rotates = bool(np.linalg.norm(s[3:]) > 0.0)
+    axis = s[3:] if rotates else s[:3]
+    return rotates, axis / np.linalg.norm(axis)
+
+
+def _set_inertial(body: mujoco.MjsBody, inertia: pin.Inertia,
+                  floor: tuple[float, float]) -> None:
+    """Give ``body`` the mass [kg], centre of mass [m] and rotational inertia [kg m^2] of
+    ``inertia``, the mass and the principal moments raised to ``floor`` (mass [kg], moment
+    [kg m^2]) where they are smaller."""
+    rot = np.asarray(inertia.inertia, dtype=float)
+    body.explicitinertial = True
+    body.mass = max(float(inertia.mass), floor[0])
+    body.ipos = np.asarray(inertia.lever, dtype=float)
+    moments, axes = np.linalg.eigh(rot)
+    if moments.min() > floor[1]:
+        body.fullinertia = [rot[0, 0], rot[1, 1], rot[2, 2], rot[0, 1], rot[0, 2], rot[1, 2]]
+        return
+    if np.linalg.det(axes) < 0:
+        axes[:, 0] = -axes[:, 0]
+    quat = pin.Quaternion(axes)
+    body.iquat = [quat.w, quat.x, quat.y, quat.z]
+    body.inertia = np.maximum(moments, floor[1])
+
+
+def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: float = 1e-3,
+                integrator: str = "rk4") -> mujoco.MjSpec:
+    """The MuJoCo specification of ``robot`` (see the module docstring).
+
+    Args:
+        robot: The robot, possibly perturbed (its ``model.inertias`` are used as they are).
+        friction: Joint friction: viscous -> ``damping``, Coulomb -> ``frictionloss``; its
+            break-away and Stribeck parts have no MuJoCo equivalent and are dropped. None
+            for none.
+        timestep: Integration step [s], > 0.
+        integrator: One of :data:`INTEGRATORS`.
+
+    Raises:
+        SettingsError: Unknown integrator or invalid timestep. FrictionError: wrong size.
+    """
+    if integrator not in INTEGRATORS:
+        raise SettingsError(f"unknown integrator {integrator!r}; integrators are: "
+                            f"{', '.join(INTEGRATORS)}", field="integrator", value=integrator)
+    if isinstance(timestep, bool) or not (np.isfinite(timestep) and timestep > 0):
+        raise SettingsError(f"timestep: expected a positive number of seconds, got {timestep}",
+                            field="timestep", value=timestep)
+    if friction is not None and friction.n != robot.nv:
+        raise FrictionError(f"friction has {friction.n} joints, the robot {robot.name!r} has "
+                            f"{robot.nv}", field="friction", value=friction.n)
+    model = robot.model
+    spec = mujoco.MjSpec()
+    spec.modelname = robot.name or "robot"
+    spec.compiler.autolimits = False
+    spec.option.timestep = float(timestep)
+    spec.option.integrator = INTEGRATORS[integrator]
+    spec.option.gravity = np.asarray(model.gravity.linear, dtype=float)
+    # no contacts (the bodies have no geometry anyway); no silent reset of a diverging
+    # state, so that the simulator sees the divergence as the native plant shows it
+    spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT
+                                    | mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    bodies = {0: spec.worldbody}
+    inertias = list(model.inertias)[1:]
+    floor = (max(INERTIA_FLOOR * max(i.mass for i in inertias), MINIMUM_INERTIA),
+             max(INERTIA_FLOOR * max(float(np.linalg.eigvalsh(i.inertia).max())
+                                     for i in inertias), MINIMUM_INERTIA))
+    for jid in range(1, model.njoints):
+        name = model.names[jid]
+        placement = model.jointPlacements[jid]
+        quat = pin.Quaternion(placement.rotation)
+        body = bodies[model.parents[jid]].add_body(
+            name=name, pos=np.asarray(placement.translation, dtype=float),
+            quat=[quat.w, quat.x, quat.y, quat.z])
+        _set_inertial(body, model.inertias[jid], floor)
+        bodies[jid] = body
+        rotates, axis = _axis(model, jid)
+        iv = model.joints[jid].idx_v
+        joint = body.add_joint(name=name, axis=axis, type=mujoco.mjtJoint.mjJNT_HINGE
+                               if rotates else mujoco.mjtJoint.mjJNT_SLIDE)
+        joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+        joint.armature = float(model.armature[iv])
+        if friction is not None:
+            joint.damping = [friction.viscous[iv], 0.0, 0.0]  # linear, no polynomial terms
+            joint.frictionloss = friction.coulomb[iv]
+            joint.solref_friction = FRICTION_SOLREF
+            joint.solimp_friction = FRICTION_SOLIMP
+        actuator = spec.add_actuator(name=name, target=name,
+                                     trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        actuator.set_to_motor()
+        limit = robot.effort_limit[iv]
+        actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        if np.isfinite(limit):
+            actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            actuator.forcerange = [-limit, limit]
+        else:
+            actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    return spec
+
+
+def mujoco_model(robot: Robot, friction: Friction | None = None, *, timestep: float = 1e-3,
+                 integrator: str = "rk4") -> mujoco.MjModel:
+    """The compiled MuJoCo model of ``robot`` (arguments of :func:`mujoco_spec`).
+
+    Raises:
+        SettingsError: as :func:`mujoco_spec`; UrdfError: MuJoCo refuses the model (its
+            message says why, e.g. a body whose inertia violates the triangle inequality).
+    """
+    spec = mujoco_spec(robot, friction, timestep=timestep, integrator=integrator)
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise UrdfError(f"MuJoCo cannot compile robot {robot.name!r}: "
+                        f"{str(exc).strip().splitlines()[0]}") from exc

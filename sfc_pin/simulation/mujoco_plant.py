@@ -1,0 +1,132 @@
+"""The MuJoCo plant: an independent physics engine behind the plant interface.
+
+The robot the plant is given (possibly perturbed: a payload, scaled masses) becomes a MuJoCo
+model through :func:`sfc_pin.model.mujoco_model.mujoco_model`; each control sample sets the
+motors' controls to the held torque and takes ``substeps`` MuJoCo steps of
+``dt / substeps`` [s]. MuJoCo computes its own mass matrix, bias forces and forward
+dynamics; only the kinematic tree and the inertial parameters come from the robot.
+
+Integrators (``integrator=``):
+
+- ``"rk4"`` (default): MuJoCo's classical Runge-Kutta 4, the native plant's scheme, so that
+  a difference between the plants is the physics, not the integration error. Viscous
+  damping is explicit in it, like in the native plant.
+- ``"implicitfast"``: first-order semi-implicit Euler with implicit damping, MuJoCo's
+  recommended default for stiff models; faster per step, less accurate at the same step.
+
+Coulomb friction is MuJoCo's ``frictionloss`` (one level, no break-away value above it, no
+Stribeck curve); see :mod:`sfc_pin.model.mujoco_model` for its constraint settings.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from sfc_pin.errors import FrictionError, SimulationSettingsError
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.mujoco_model import mujoco, mujoco_model
+from sfc_pin.model.robot import Robot
+from sfc_pin.simulation.plant import Plant
+
+__all__ = ["MujocoPlant"]
+
+
+class MujocoPlant(Plant):
+    """A plant simulated by MuJoCo.
+
+    Args:
+        robot: The plant's own model (it may differ from the controller's).
+        friction: Joint friction (viscous -> damping, Coulomb -> frictionloss; break-away and
+            Stribeck parts dropped); None for none.
+        substeps: MuJoCo steps per control sample, >= 1; the timestep is ``dt / substeps``.
+        integrator: ``"rk4"`` or ``"implicitfast"`` (or ``"euler"``).
+    """
+
+    name = "mujoco"
+
+    def __init__(self, robot: Robot, friction: Friction | None = None, *, substeps: int = 1,
+                 integrator: str = "rk4") -> None:
+        super().__init__(robot)
+        if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
+            raise SimulationSettingsError(f"substeps: expected an integer >= 1, got {substeps}",
+                                          field="substeps", value=substeps)
+        if friction is not None and friction.n != robot.nv:
+            raise FrictionError(f"friction has {friction.n} joints, the robot "
+                                f"{robot.name!r} has {robot.nv}", field="friction",
+                                value=friction.n)
+        self.substeps = int(substeps)
+        self.integrator = integrator
+        self.friction = friction
+        self.model = mujoco_model(robot, friction, integrator=integrator)
+        self.data = mujoco.MjData(self.model)
+        self._euclidean = robot.nq == robot.nv
+        self._dt = -1.0
+        self._steps = 0
+        # MuJoCo's arrays are views of its buffers: taken once, they stay valid
+        self._qpos, self._qvel, self._ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
+
+    @property
+    def description(self) -> str:
+        """What the plant models."""
+        fr = self.friction
+        dry = ("Coulomb friction as frictionloss (no break-away, no Stribeck)"
+               if fr is not None and any(fr.coulomb) else "no dry friction")
+        return (f"MuJoCo {mujoco.__version__}, {self.integrator} with {self.substeps} step(s) "
+                f"per sample, viscous damping, {dry}")
+
+    def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
+        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv)."""
+        qa = np.array(q, dtype=float)
+        va = np.array(v, dtype=float)
+        if qa.shape != (self.robot.nq,) or va.shape != (self.robot.nv,):
+            raise SimulationSettingsError(
+                f"initial state: expected q of {self.robot.nq} and v of {self.robot.nv} "
+                f"values, got shapes {qa.shape} and {va.shape}", field="state",
+                value=(qa.shape, va.shape))
+        mujoco.mj_resetData(self.model, self.data)
+        self._qpos[:] = qa if self._euclidean else self.robot.joint_positions(qa)
+        self._qvel[:] = va
+        self._steps = 0
+
+    def advance(self, tau: np.ndarray, dt: float) -> None:
+        """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (size nv)."""
+        if dt != self._dt:
+            self.model.opt.timestep = dt / self.substeps
+            self._dt = dt
+        np.copyto(self._ctrl, tau)
+        mujoco.mj_step(self.model, self.data, self.substeps)
+        self._steps += self.substeps
+
+    @property
+    def speed(self) -> float:
+        """Largest |v| [rad/s] of the current state; inf when it is not finite."""
+        v = self._qvel.tolist()  # plain floats: cheaper than NumPy for a few joints
+        total = sum(v)
+        if total != total or abs(total) == math.inf:  # a NaN or an infinite velocity
+            return math.inf
+        return max(map(abs, v), default=0.0)
+
+    @property
+    def q(self) -> np.ndarray:
+        """Current configuration (size nq; MuJoCo's ``qpos`` buffer when no joint is
+        continuous, valid until the next advance)."""
+        qpos = self._qpos
+        return qpos if self._euclidean else self.robot.configuration(qpos)
+
+    @property
+    def v(self) -> np.ndarray:
+        """Current velocity [rad/s] (MuJoCo's ``qvel`` buffer, valid until the next advance)."""
+        return self._qvel
+
+    @property
+    def timestep(self) -> float:
+        """MuJoCo's current step [s]."""
+        return float(self.model.opt.timestep)
+
+    def stats(self) -> dict[str, int]:
+        """MuJoCo steps taken since the last reset (``steps``)."""
+        return {"steps": self._steps}
+
