@@ -128,9 +128,11 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
     spec.option.integrator = INTEGRATORS[integrator]
     spec.option.gravity = np.asarray(model.gravity.linear, dtype=float)
     # no contacts (the bodies have no geometry anyway); no silent reset of a diverging
-    # state, so that the simulator sees the divergence as the native plant shows it
+    # state, so that the simulator sees the divergence as the native plant shows it; no
+    # constraint islands (a fixed-base robot is one tree: finding them only costs time)
     spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT
-                                    | mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+                                    | mujoco.mjtDisableBit.mjDSBL_AUTORESET
+                                    | mujoco.mjtDisableBit.mjDSBL_ISLAND)
     bodies = {0: spec.worldbody}
     inertias = list(model.inertias)[1:]
     floor = (max(INERTIA_FLOOR * max(i.mass for i in inertias), MINIMUM_INERTIA),
