@@ -50,6 +50,8 @@ def test_bench_quick_reports_every_key(tmp_path):
     assert math.isclose(r["campaign_parallel_efficiency"], one / (jobs * pool))
     assert math.isclose(r["dask_vs_process_wall_ratio"], r["campaign_dask_s"] / pool)
     assert 0 < r["machine_parallel_efficiency"] <= 1.5
+    assert math.isclose(r["mujoco_vs_native_wall_ratio"], r["mujoco_wall_s"] / r["native_wall_s"])
+    assert math.isclose(r["mujoco_sim_realtime_factor"], 2.0 / r["mujoco_wall_s"])
 
 
 def test_generated_chain_is_a_serial_chain(tmp_path):

@@ -17,11 +17,12 @@ import pytest
 
 import sfc_pin
 
+from .conftest import require
 from .test_viewer import PANDA_FINGERS, arm_motion, without_robots
 
 pytestmark = pytest.mark.browser
-viewer = pytest.importorskip("sfc_pin.viz.viewer")
-Image = pytest.importorskip("PIL.Image")
+viewer = require("sfc_pin.viz.viewer")
+Image = require("PIL.Image")
 
 WIDTH, HEIGHT = 1024, 768  # window [px]
 ATTEMPT_TIMEOUT = 45.0  # one screenshot run [s]

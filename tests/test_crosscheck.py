@@ -13,9 +13,10 @@ import sfc_pin
 from sfc_pin import errors
 from sfc_pin.app import crosscheck as cc
 
-from .test_all_robots import MASSLESS, UNTRACKABLE
+from .conftest import require
+from .test_all_robots import MASSLESS, UNTRACKABLE, load_for_tracking
 
-mujoco = pytest.importorskip("mujoco")
+mujoco = require("mujoco")
 
 #: Robots that ``track`` supports but MuJoCo refuses, and why (a fragment of the error).
 #: None of example-robot-data's: MuJoCo compiles every model Pinocchio loads (massless
@@ -41,14 +42,6 @@ def _run(argv):
     return args.func(args)
 
 
-def _load(name: str, lock: list[str] | tuple[str, ...] = ()) -> sfc_pin.Robot:
-    """The robot as ``track`` drives it: welded to the world if its base floats."""
-    try:
-        return sfc_pin.load_robot(name, lock_joints=lock)
-    except sfc_pin.FloatingBaseError:
-        return sfc_pin.load_robot(name, lock_joints=lock, fixed_base=True)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sfc_pin.example_robot_names())
 def test_engines_agree_on_every_trackable_robot(name):
@@ -59,13 +52,14 @@ def test_engines_agree_on_every_trackable_robot(name):
     if name in UNTRACKABLE:
         kind, reason = UNTRACKABLE[name]
         with pytest.raises(kind, match=reason):
-            _load(name)
+            load_for_tracking(name)
         return
-    robot = _load(name)
+    lock: tuple[str, ...] = ()
     if name in MASSLESS:  # locked as the all-robots test locks them
         with pytest.raises(sfc_pin.SingularInertiaError) as info:
-            robot.check_inertia()
-        robot = _load(name, info.value.joints)
+            load_for_tracking(name)
+        lock = tuple(info.value.joints)
+    robot, _ = load_for_tracking(name, lock)
     if name in MUJOCO_REFUSED:
         with pytest.raises(errors.UrdfError, match=MUJOCO_REFUSED[name]):
             cc.crosscheck(robot, SAMPLES)

@@ -16,10 +16,12 @@ from sfc_pin.model.trajectory import paper_trajectory
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
-pytest.importorskip("matplotlib")
+from .conftest import require
 
-from sfc_pin.viz import plots
-from sfc_pin.viz.bank_plot import plot_bank
+require("matplotlib")
+
+from sfc_pin.viz import plots  # noqa: E402
+from sfc_pin.viz.bank_plot import plot_bank  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

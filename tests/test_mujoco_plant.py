@@ -13,7 +13,6 @@ from scipy.integrate import solve_ivp
 
 import sfc_pin
 from sfc_pin import errors
-from sfc_pin.app.track import prepare_run
 from sfc_pin.control.laws import SFCTrackingController
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
@@ -24,9 +23,10 @@ from sfc_pin.simulation.plants import make_plant, plant_names
 from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
 from . import two_link_model as ref
+from .conftest import require
 from .test_plant import TURNTABLE as UNPHYSICAL_TURNTABLE
 
-mujoco = pytest.importorskip("mujoco")
+mujoco = require("mujoco")
 
 from sfc_pin.model.mujoco_model import mujoco_model  # noqa: E402
 from sfc_pin.simulation.mujoco_plant import MujocoPlant  # noqa: E402
@@ -121,7 +121,7 @@ def test_payload_and_mass_scaling_reach_the_mujoco_model(arm):
     """A perturbed robot gives a perturbed MuJoCo model: a 0.5 kg payload at the end of link 2
     adds m J^T J to M and m g J^T to the gravity torque (analytic); scaling every mass and
     inertia by 1.3 scales M and g by 1.3."""
-    heavy = with_payload(arm, PAYLOAD, (0.0, 0.0, -ref.L1))
+    heavy = with_payload(arm, PAYLOAD, "elbow", (0.0, 0.0, -ref.L1))
     scaled = with_scaled_masses(arm, 1.3)
     rng = np.random.default_rng(5)
     for _ in range(10):
@@ -291,7 +291,7 @@ def test_closed_loop_with_unknown_payload_agrees_on_the_arm(arm):
     """The SFC on the arm carrying a 0.1 kg payload it does not know, no friction, no
     saturation: the RMS tracking errors on the two plants agree within 2 %; the payload
     changes them (100-fold on the elbow), so a plant ignoring it would fail."""
-    heavy = with_payload(arm, LOOP_PAYLOAD["cicese_arm2"], (0.0, 0.0, -ref.L1))
+    heavy = with_payload(arm, LOOP_PAYLOAD["cicese_arm2"], "elbow", (0.0, 0.0, -ref.L1))
     ctrl = SFCTrackingController(arm, SectorialFuzzyBank.paper(names=arm.joint_names))
     native, mj = _rms_pair(arm, heavy, ctrl, paper_trajectory(),
                            SimulationSettings(duration=4.0), np.zeros(2))
@@ -303,13 +303,14 @@ def test_closed_loop_with_unknown_payload_agrees_on_the_arm(arm):
 
 def test_closed_loop_with_unknown_payload_agrees_on_panda():
     """The default SFC design on the 7-joint panda (fingers locked) with a 0.5 kg payload at
-    its last joint that the controller does not know, no friction: per-joint RMS tracking
+    its tip frame that the controller does not know, no friction: per-joint RMS tracking
     errors on the two plants agree within 2 %, without saturation."""
-    setup = prepare_run("panda", lock=PANDA_FINGERS, duration=2.0, friction=False)
-    assert setup.robot.nv == 7
-    heavy = with_payload(setup.robot, LOOP_PAYLOAD["panda"], (0.0, 0.0, 0.1))
-    native, mj = _rms_pair(setup.robot, heavy, setup.controller, setup.trajectory,
-                           setup.settings, setup.start)
+    robot = sfc_pin.load_robot("panda", lock_joints=PANDA_FINGERS)
+    assert robot.nv == 7
+    motion = sfc_pin.default_motion(robot, 2.0)
+    heavy = with_payload(robot, LOOP_PAYLOAD["panda"])
+    native, mj = _rms_pair(robot, heavy, SFCTrackingController(robot, motion.design.bank),
+                           motion.trajectory, SimulationSettings(duration=2.0), motion.start)
     assert np.all(native > 0)
     np.testing.assert_allclose(mj, native, rtol=0.02)
 

@@ -11,6 +11,8 @@ from sfc_pin.errors import PartitionError, RuleTableError
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition, SectorialFuzzyController
 from sfc_pin.fuzzy.simpful_reference import simpful_phi, simpful_system
 
+from .conftest import require
+
 # Paper Table 1, transcribed as printed (rows: position error NB..PB, columns: rate NB..PB).
 PRINTED_TABLE_1 = """
 NB NB NS Z  Z
@@ -208,7 +210,7 @@ def test_broadcasting_and_non_finite_inputs() -> None:
 def test_agrees_with_simpful(part: JointPartition) -> None:
     """phi agrees with the independent library simpful (Sugeno inference, product AND, the 25
     rules of Table 1) on seeded random inputs, including beyond the outer breakpoints."""
-    pytest.importorskip("simpful")
+    require("simpful")
     fs = simpful_system(part)
     ctrl = SectorialFuzzyController(part)
     rng = np.random.default_rng(7)

@@ -23,9 +23,11 @@ import pytest
 
 import sfc_pin
 
-umsgpack = pytest.importorskip("umsgpack")
-pytest.importorskip("meshcat")
-viewer = pytest.importorskip("sfc_pin.viz.viewer")
+from .conftest import require
+
+umsgpack = require("umsgpack")
+require("meshcat")
+viewer = require("sfc_pin.viz.viewer")
 
 PACKAGE_ROOT = Path(sfc_pin.__file__).parent.parent
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]

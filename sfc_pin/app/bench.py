@@ -25,8 +25,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from sfc_pin.app.bench_mujoco import mujoco_simulation
 from sfc_pin.campaign.bench import BENCH_GOALS, campaign_benchmarks
 from sfc_pin.control.laws import SFCTrackingController
+from sfc_pin.errors import MissingDependencyError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import JointPartition
 from sfc_pin.kernels import COMPILED, describe
@@ -49,7 +51,8 @@ CHAIN_SIZES = (2, 4, 8, 16, 32, 64)
 #: The goals of the performance issue, printed beside the measurements.
 GOALS = {"speedup_vs_simpful": ">= 1000", "cicese_step_ratio_vs_rnea": "<= 3",
          "panda_step_ratio_vs_rnea": "<= 2.5", "sim_realtime_factor": ">= 50",
-         "sim_floor_ratio": "<= 2", **BENCH_GOALS}
+         "sim_floor_ratio": "<= 2", "mujoco_vs_native_wall_ratio": "<= 1",
+         **BENCH_GOALS}
 
 
 @dataclass(frozen=True)
@@ -218,6 +221,10 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
     dof = np.log([r["dof"] for r in rows])
     step = np.log([r["step_us"] for r in rows])
     out["scaling_exponent"] = float(np.polyfit(dof, step, 1)[0])
+    try:
+        out.update(mujoco_simulation(2.0 if quick else 10.0, 1 if quick else 3))
+    except MissingDependencyError:
+        out.update(mujoco_sim_realtime_factor=None, mujoco_vs_native_wall_ratio=None)
     out.update(campaign_benchmarks(quick=quick))
     return out
 
@@ -226,8 +233,9 @@ def format_table(results: dict[str, Any]) -> str:
     """The benchmark results as a terminal table with the goals."""
     keys = ["speedup_vs_simpful", "cicese_step_us", "cicese_step_ratio_vs_rnea",
             "panda_step_us", "panda_step_ratio_vs_rnea", "sim_realtime_factor",
-            "sim_floor_ratio", "campaign_parallel_efficiency", "machine_parallel_efficiency",
-            "dask_vs_process_wall_ratio"]
+            "sim_floor_ratio", "mujoco_sim_realtime_factor", "mujoco_vs_native_wall_ratio",
+            "mujoco_implicitfast_vs_native_wall_ratio", "campaign_parallel_efficiency",
+            "machine_parallel_efficiency", "dask_vs_process_wall_ratio"]
     lines = [f"{'measure':30s}{'value':>12s}   goal"]
     for k in keys:
         value = results.get(k)

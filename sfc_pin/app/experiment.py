@@ -155,6 +155,7 @@ class ExperimentOutcome:
         out["ctc_bounded"]["bound_rad_per_s2"] = [p.output[-1] for p in self.bank.partitions]
         out.update({
             "transient_s": TRANSIENT, "settled_from_s": self.settled_from,
+            "plant": self.sfc.plant,
             "duration_s": self.duration, "dt_s": self.sfc.dt, "wall_time_s": self.wall_time,
             "gain_search": self.search.to_dict(), "gain_search_runs": self.search.runs,
             "imperfections": dict(self.imperfections_record),

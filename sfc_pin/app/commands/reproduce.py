@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from sfc_pin.app.arguments import add_imperfections, add_timing, imperfections_from_args
+from sfc_pin.simulation.plants import plant_names
 
 __all__ = ["PAPER_FIGURES", "add_parser", "run"]
 
@@ -67,6 +68,9 @@ def add_parser(sub: Any) -> None:
     rep.add_argument("--json", metavar="PATH", help="also write the summary JSON here")
     rep.add_argument("--no-plots", action="store_true", help="write no figures")
     rep.add_argument("--quiet", action="store_true", help="no progress and file list")
+    rep.add_argument("--plant", choices=plant_names(), default="native",
+                     help="the simulated physics (default: native, Pinocchio; mujoco needs "
+                          "the mujoco extra)")
     add_imperfections(rep)
     rep.set_defaults(func=run)
 
@@ -121,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
 
         pyplot()  # fail early when matplotlib is missing
     outcome = run_paper_experiment(args.duration, args.dt, imperfections=imperfections,
-                                   progress=not args.quiet)
+                                   plant=args.plant, progress=not args.quiet)
     summary = outcome.to_dict()
     print(comparison_table(outcome))
     out = Path(args.out)
