@@ -289,14 +289,15 @@ def _umask() -> int:
 
 @contextmanager
 def atomic_path(path: PathLike) -> Iterator[Path]:
-    """Yield a temporary path for ``path``; put it in place only on success (one file)."""
+    """Yield a temporary path for ``path``; put it in place only on success (one file).
+    Missing parent folders are created (and removed again on failure)."""
     with OutputSet() as out:
-        out.add(path)
+        out.add(path, make_parents=True)
         yield out.path(path)
 
 
 def write_text(path: PathLike, text: str) -> None:
-    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    """Write ``text`` (UTF-8) to ``path`` atomically (see :func:`atomic_path`)."""
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
 

@@ -108,9 +108,26 @@ def test_bad_targets_refused(tmp_path, case):
     assert info.value.value == path
     assert "\n" not in str(info.value)
     assert sorted(os.listdir(tmp_path)) == before
-    with pytest.raises(OutputError):
-        outputs.write_text(path, "x")
+    if case != "missing_parent":  # the one-file helpers create missing folders
+        with pytest.raises(OutputError):
+            outputs.write_text(path, "x")
     assert sorted(os.listdir(tmp_path)) == before
+
+
+def test_one_file_helpers_create_missing_folders(tmp_path):
+    """write_json into a folder that does not exist yet creates it (library convenience);
+    a failing writer leaves neither the file nor the folders."""
+    target = tmp_path / "new" / "deeper" / "x.json"
+
+    def fail(path):
+        path.write_text("half")
+        raise RuntimeError("writer failed")
+
+    with pytest.raises(RuntimeError):
+        outputs.write_with(target, fail)
+    assert os.listdir(tmp_path) == []
+    outputs.write_json(target, {"ok": True})
+    assert json.loads(target.read_text()) == {"ok": True}
 
 
 def test_make_parents_creates_folders_at_commit_and_removes_them_on_failure(tmp_path):
