@@ -133,3 +133,20 @@ def test_scheduler_needs_the_dask_engine(tmp_path, capsys):
     path = write_campaign(tmp_path)
     assert campaign(str(path), "--engine", "process", "--scheduler", "tcp://127.0.0.1:1") == 2
     assert "error: --scheduler: only with --engine dask" in capsys.readouterr().err
+
+
+def test_ctc_gains_from_the_file_reach_the_law(tmp_path):
+    """ctc_kp / ctc_kv set the computed-torque gains (one per joint or one for all); other
+    laws keep theirs; a non-positive gain is refused before anything runs."""
+    from sfc_pin.campaign.run import RunKey, run_one
+
+    arm = {**TINY, "robots": ["cicese_arm2"], "controllers": ["ctc"]}
+    spec = parse_campaign({**arm, "ctc_kp": [33.0, 33.6],
+                           "ctc_kv": 11.5}, base=tmp_path)
+    assert spec.gains("ctc") == ([33.0, 33.6], 11.5) and spec.gains("sfc") == (None, None)
+    check_campaign(spec)
+    default = parse_campaign(arm, base=tmp_path)
+    key = RunKey(spec.robots[0].name, "ctc", 0)
+    assert run_one(spec, key)["rms_error"] != run_one(default, key)["rms_error"]
+    with pytest.raises(CampaignError, match="ctc_kp: expected a positive number"):
+        parse_campaign({**TINY, "ctc_kp": [33.0, -1.0]}, base=tmp_path)

@@ -138,7 +138,8 @@ def check_campaign(spec: CampaignSpec) -> None:
     for entry in spec.robots:
         context = robot_context(spec, entry)
         for name in spec.controllers:
-            make_controller(name, context.robot, context.bank)
+            kp, kv = spec.gains(name)
+            make_controller(name, context.robot, context.bank, kp=kp, kv=kv)
         make_plant(spec.plant, context.robot, context.friction, substeps=spec.substeps)
 
 
@@ -212,7 +213,8 @@ def _simulate(spec: CampaignSpec, context: RobotContext, factors: SampleFactors,
     plant = make_plant(spec.plant, imperfect.apply_to_robot(context.robot),
                        imperfect.friction(context.robot, context.friction),
                        substeps=spec.substeps)
-    law = make_controller(controller, context.robot, context.bank)
+    kp, kv = spec.gains(controller)
+    law = make_controller(controller, context.robot, context.bank, kp=kp, kv=kv)
     result = simulate(plant, law, context.trajectory,
                       SimulationSettings(duration=spec.duration, dt=spec.dt),
                       q0=context.start + factors.start_offset(),

@@ -51,7 +51,7 @@ _LOWER: dict[str, tuple[float, bool]] = {"payload": (0.0, True), "mass_scale": (
                                          "initial_error": (0.0, True),
                                          "encoder": (1.0, True), "delay": (0.0, True)}
 _TOP_KEYS = ("name", "seed", "runs", "duration", "dt", "robots", "controllers", "trajectory",
-             "plant", "transient", "bank", "substeps", "vary")
+             "plant", "transient", "bank", "substeps", "ctc_kp", "ctc_kv", "vary")
 _ROBOT_KEYS = ("lock", "fixed_base")
 
 FactorKind = Literal["range", "levels", "fixed"]
@@ -114,6 +114,9 @@ class CampaignSpec:
         bank: Fuzzy bank: ``"design"`` (the default design for the trajectory), ``"paper"``
             (the paper's bank, 2 joints) or an absolute TOML path.
         substeps: Plant integration steps per control sample, >= 1.
+        ctc_kp: Position gains [1/s^2] of the ``ctc`` law, one value for every joint or one
+            per joint; empty for its default.
+        ctc_kv: Velocity gains [1/s] of the ``ctc`` law, likewise.
         factors: The varied factors, in :data:`FACTORS` order.
     """
 
@@ -129,7 +132,20 @@ class CampaignSpec:
     transient: float = 0.0
     bank: str = "design"
     substeps: int = 1
+    ctc_kp: tuple[float, ...] = ()
+    ctc_kv: tuple[float, ...] = ()
     factors: tuple[Factor, ...] = ()
+
+    def gains(self, controller: str) -> tuple[Any, Any]:
+        """(kp, kv) for :func:`sfc_pin.control.registry.make_controller`: the file's
+        computed-torque gains for ``ctc``, None (the law's default) otherwise."""
+        if controller != "ctc":
+            return None, None
+
+        def value(g: tuple[float, ...]) -> Any:
+            return None if not g else (g[0] if len(g) == 1 else list(g))
+
+        return value(self.ctc_kp), value(self.ctc_kv)
 
     def factor(self, name: str) -> Factor | None:
         """The varied factor called ``name``, or None when it is not varied."""
@@ -211,7 +227,21 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
         trajectory=trajectory, plant=_string(document, "plant", "native"),
         transient=transient, bank=bank,
         substeps=_integer(document, "substeps", 1, minimum=1),
+        ctc_kp=_gains(document, "ctc_kp"), ctc_kv=_gains(document, "ctc_kv"),
         factors=_factors(document.get("vary", {})))
+
+
+def _gains(document: Mapping[str, Any], key: str) -> tuple[float, ...]:
+    """A gain (or one per joint) of the ``ctc`` law: positive finite numbers; () if absent."""
+    value = document.get(key)
+    if value is None:
+        return ()
+    values = value if isinstance(value, list) else [value]
+    if not values or not all(not isinstance(x, bool) and isinstance(x, (int, float))
+                             and math.isfinite(x) and x > 0 for x in values):
+        raise CampaignError(f"{key}: expected a positive number or a list of them, got "
+                            f"{value!r}", field=key, value=value)
+    return tuple(float(x) for x in values)
 
 
 def _kind(value: Any) -> str:
