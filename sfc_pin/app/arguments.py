@@ -12,8 +12,16 @@ from sfc_pin.errors import PerturbationError, SensorError
 if TYPE_CHECKING:
     from sfc_pin.simulation.imperfections import Imperfections
 
-__all__ = ["IMPERFECTION_OPTIONS", "add_imperfections", "add_timing",
-           "imperfections_from_args", "positive", "wait_for_enter"]
+__all__ = [
+    "IMPERFECTION_OPTIONS",
+    "add_imperfections",
+    "add_robot",
+    "add_timing",
+    "count",
+    "imperfections_from_args",
+    "positive",
+    "wait_for_enter",
+]
 
 
 def positive(text: str) -> float:
@@ -25,6 +33,26 @@ def positive(text: str) -> float:
     if not (value > 0 and value < float("inf")):
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
     return value
+
+
+def count(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
+    return value
+
+
+def add_robot(parser: argparse.ArgumentParser) -> None:
+    """ROBOT, --lock and --fixed-base: which robot, as ``load_robot`` takes them."""
+    parser.add_argument("robot", metavar="ROBOT", help="URDF path or robot name")
+    parser.add_argument("--lock", nargs="+", metavar="JOINT",
+                        help="joints held fixed (default: the robot's default locks)")
+    parser.add_argument("--fixed-base", action="store_true",
+                        help="weld a floating root to the world")
 
 
 def add_timing(parser: argparse.ArgumentParser) -> None:

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from sfc_pin.app.arguments import add_robot, count
 from sfc_pin.errors import InputError
 from sfc_pin.model.robot import Robot
 
@@ -194,22 +195,11 @@ def crosscheck(robot: Robot, samples: int = 100, seed: int = 0,
 
 EPILOG = """examples:
   sfc-pin crosscheck cicese_arm2
-  sfc-pin crosscheck panda --lock panda_finger_joint1 panda_finger_joint2 --samples 500
+  sfc-pin crosscheck panda --samples 500            (fingers locked, as in track)
   sfc-pin crosscheck talos --fixed-base --json talos.json
 
 exit status: 0 the engines agree, 1 they disagree (a finding), 2 bad input
 """
-
-
-def _count(text: str) -> int:
-    """argparse type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text}")
-    return value
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -221,11 +211,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "against MuJoCo's unconstrained qacc), as largest relative errors; print "
                     "a table and optionally write JSON. Needs the mujoco extra.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("robot", metavar="ROBOT", help="URDF path or robot name")
-    parser.add_argument("--lock", nargs="+", metavar="JOINT", help="joints held fixed")
-    parser.add_argument("--fixed-base", action="store_true",
-                        help="weld a floating root to the world")
-    parser.add_argument("--samples", type=_count, default=100, metavar="N",
+    add_robot(parser)
+    parser.add_argument("--samples", type=count, default=100, metavar="N",
                         help="number of random states (default 100)")
     parser.add_argument("--seed", type=int, default=0, metavar="S",
                         help="seed of the random states (default 0)")
@@ -240,7 +227,7 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin import outputs
     from sfc_pin.model.loading import load_robot
 
-    robot = load_robot(args.robot, lock_joints=args.lock or (), fixed_base=args.fixed_base)
+    robot = load_robot(args.robot, lock_joints=args.lock, fixed_base=args.fixed_base)
     report = crosscheck(robot, args.samples, args.seed)
     print(report.format())
     if args.json:

@@ -17,6 +17,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from sfc_pin.app.arguments import count
 from sfc_pin.errors import CampaignError, MissingDependencyError, SfcPinError
 
 __all__ = ["EPILOG", "add_parser", "build_parser", "example_names", "example_path", "main",
@@ -48,17 +49,6 @@ def example_path(name: str) -> Path:
     return Path(str(resources.files("sfc_pin.campaign") / "examples" / f"{name}.toml"))
 
 
-def _jobs(text: str) -> int:
-    """argparse type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
-    return value
-
-
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``campaign`` to the subparsers of ``sfc-pin``; returns its parser."""
     parser: argparse.ArgumentParser = subparsers.add_parser(
@@ -74,7 +64,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                              "(arm-payload, panda-robustness)")
     parser.add_argument("--out", metavar="DIR",
                         help="output folder (default: out/<campaign name>)")
-    parser.add_argument("--jobs", type=_jobs, default=None, metavar="N",
+    parser.add_argument("--jobs", type=count, default=None, metavar="N",
                         help="worker processes (default: the machine's cores)")
     parser.add_argument("--engine", choices=("process", "dask"), default=None,
                         help="local process pool (default) or Dask")

@@ -79,13 +79,7 @@ class MujocoPlant(Plant):
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
         """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv)."""
-        qa = np.array(q, dtype=float)
-        va = np.array(v, dtype=float)
-        if qa.shape != (self.robot.nq,) or va.shape != (self.robot.nv,):
-            raise SimulationSettingsError(
-                f"initial state: expected q of {self.robot.nq} and v of {self.robot.nv} "
-                f"values, got shapes {qa.shape} and {va.shape}", field="state",
-                value=(qa.shape, va.shape))
+        qa, va = self.checked_state(q, v)
         mujoco.mj_resetData(self.model, self.data)
         self._qpos[:] = qa if self._euclidean else self.robot.joint_positions(qa)
         self._qvel[:] = va

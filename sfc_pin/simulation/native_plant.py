@@ -94,13 +94,7 @@ class PinocchioPlant(Plant):
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
         """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv)."""
-        qa = np.array(q, dtype=float)
-        va = np.array(v, dtype=float)
-        if qa.shape != (self.robot.nq,) or va.shape != (self.robot.nv,):
-            raise SimulationSettingsError(
-                f"initial state: expected q of {self.robot.nq} and v of {self.robot.nv} "
-                f"values, got shapes {qa.shape} and {va.shape}", field="state",
-                value=(qa.shape, va.shape))
+        qa, va = self.checked_state(q, v)
         self._q, self._v = qa, va
         finite = np.all(np.isfinite(qa)) and np.all(np.isfinite(va))
         self._speed = float(np.abs(va).max(initial=0.0)) if finite else np.inf

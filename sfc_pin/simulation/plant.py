@@ -20,6 +20,7 @@ from collections.abc import Mapping
 import numpy as np
 import numpy.typing as npt
 
+from sfc_pin.errors import SimulationSettingsError
 from sfc_pin.model.robot import Robot
 
 __all__ = ["Plant"]
@@ -62,6 +63,18 @@ class Plant(ABC):
     @abstractmethod
     def advance(self, tau: np.ndarray, dt: float) -> None:
         """Integrate over ``dt`` [s] under the torque ``tau`` [N m] (size nv), held constant."""
+
+    def checked_state(self, q: npt.ArrayLike, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """``q`` and ``v`` as new float arrays, refused unless of sizes nq and nv (for
+        :meth:`reset`)."""
+        qa = np.array(q, dtype=float)
+        va = np.array(v, dtype=float)
+        if qa.shape != (self.robot.nq,) or va.shape != (self.robot.nv,):
+            raise SimulationSettingsError(
+                f"initial state: expected q of {self.robot.nq} and v of {self.robot.nv} "
+                f"values, got shapes {qa.shape} and {va.shape}", field="state",
+                value=(qa.shape, va.shape))
+        return qa, va
 
     @property
     @abstractmethod

@@ -7,6 +7,7 @@ from typing import Any
 
 from sfc_pin.app.arguments import (
     add_imperfections,
+    add_robot,
     add_timing,
     imperfections_from_args,
     positive,
@@ -45,11 +46,7 @@ def add_parser(sub: Any) -> None:
                     "and sampled control, print per-joint metrics, and show the motion in "
                     "meshcat or write a replay page, a plot, JSON or NPZ.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    tr.add_argument("robot", metavar="ROBOT", help="URDF path or robot name")
-    tr.add_argument("--lock", nargs="+", metavar="JOINT",
-                    help="joints held fixed (default: the robot's default locks)")
-    tr.add_argument("--fixed-base", action="store_true",
-                    help="weld a floating root to the world")
+    add_robot(tr)
     tr.add_argument("--trajectory", default="default", metavar="default|paper|FILE.csv",
                     help="desired motion: the default step plus sinusoid inside the joint "
                          "limits, the paper's eq. (9), or a CSV t,<joint>,... (default: "
