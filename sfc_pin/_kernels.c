@@ -82,6 +82,23 @@ static int fail_double(const char *fn, const char *arg, double x, const char *fm
     return -1;
 }
 
+/* Index of the first value of x[0..n-1] that is NaN or infinite, or -1. */
+static Py_ssize_t first_not_finite(const double *x, Py_ssize_t n) {
+    for (Py_ssize_t i = 0; i < n; i++)
+        if (!isfinite(x[i])) return i;
+    return -1;
+}
+
+/* The outer loop's result at joint j is not finite: one of its inputs holds NaN or inf. */
+static PyObject *not_finite(const char *fn, Py_ssize_t j) {
+    PyObject *value = PyLong_FromSsize_t(j);
+    if (value == NULL) return NULL;
+    fail(fn, "out", value, "the acceleration of joint %R is not finite: e, v, v_d or a_d "
+         "holds NaN or inf", value);
+    Py_DECREF(value);
+    return NULL;
+}
+
 static int check_nargs(const char *fn, Py_ssize_t nargs, Py_ssize_t expected,
                        const char *signature) {
     if (nargs == expected) return 0;
@@ -479,11 +496,15 @@ static PyObject *py_sfc_accel(PyObject *Py_UNUSED(self), PyObject *const *args,
         return NULL;
     double *out = DATA(b[0]);
     const double *e = DATA(b[1]), *v = DATA(b[2]), *vd = DATA(b[3]), *ad = DATA(b[4]);
+    Py_ssize_t bad = -1;
     for (Py_ssize_t j = 0; j < bank->n; j++) {
         double x = e[j], rate = vd[j] - v[j], a = ad[j]; /* read all before out may alias */
         out[j] = a + joint_phi(&bank->joints[j], x, rate);
+        /* phi is constant beyond the outer nodes: an infinite input can give a finite out */
+        if (bad < 0 && !(isfinite(x) && isfinite(rate) && isfinite(out[j]))) bad = j;
     }
     release(b, 5);
+    if (bad >= 0) return not_finite(fn, bad);
     ncalls[E_SFC_ACCEL]++;
     return Py_NewRef(args[1]);
 }
@@ -513,7 +534,9 @@ static PyObject *py_pd_accel(PyObject *Py_UNUSED(self), PyObject *const *args,
         double a = ad[i] + kp[i] * e[i] + kv[i] * (vd[i] - v[i]);
         out[i] = a;
     }
+    Py_ssize_t bad = first_not_finite(out, n);
     release(b, 7);
+    if (bad >= 0) return not_finite(fn, bad);
     ncalls[E_PD_ACCEL]++;
     return Py_NewRef(args[2]);
 }

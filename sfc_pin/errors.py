@@ -14,9 +14,9 @@ __all__ = [
     "GainError", "InputError", "KernelError", "MeshcatError", "MissingDependencyError",
     "OutputError", "PartitionError", "PerturbationError", "ResourceError",
     "RobotFileNotFoundError", "RuleTableError", "SensorError", "SettingsError", "SfcPinError",
-    "SimulationError", "SimulationSettingsError",
-    "SingularInertiaError", "TrajectoryError", "UnknownControllerError", "UnknownJointError",
-    "UnknownRobotError", "UnsupportedJointError", "UrdfError", "ViewerError"
+    "SimulationError", "SimulationSettingsError", "SingularInertiaError", "TrajectoryError",
+    "UnknownControllerError", "UnknownJointError", "UnknownRobotError", "UnsupportedJointError",
+    "UrdfError", "ViewerError"
 ]
 
 

@@ -7,7 +7,6 @@ import pinocchio as pin
 import pytest
 
 import sfc_pin
-from sfc_pin.errors import KernelError
 
 from . import two_link_model as ref
 
@@ -96,25 +95,6 @@ def test_controller_does_not_alias_robot_data(arm):
             np.testing.assert_array_equal(x, y)
 
 
-@pytest.mark.parametrize("make", [
-    lambda arm: sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper()),
-    lambda arm: sfc_pin.ComputedTorqueController(arm, 100.0, 10.0),
-], ids=["sfc", "ctc"])
-def test_torque_refuses_what_is_not_a_float64_vector(arm, make):
-    """torque() takes float64 arrays of the robot's sizes; lists, wrong lengths and other
-    dtypes raise a package error naming the argument, whichever path runs."""
-    ctrl = make(arm)
-    z = np.zeros(2)
-    with pytest.raises(sfc_pin.errors.InputError, match=r"q, q_d: expected float64 arrays"):
-        ctrl.torque([0.1, 0.2], z, z, z, z)
-    with pytest.raises(KernelError, match=r"v: expected shape \(2,\), received shape \(3,\)"):
-        ctrl.torque(z, np.zeros(3), z, z, z)
-    with pytest.raises(KernelError, match=r"a_d: expected a float64 array"):
-        ctrl.torque(z, z, z, z, [0.0, 0.0])
-    with pytest.raises(KernelError, match=r"v_d: expected float64 values|v_d: expected a float64"):
-        ctrl.torque(z, z, z, np.zeros(2, dtype=np.float32), z)
-
-
 def test_bank_size_must_match_robot():
     """A bank of 2 joints on a 6-joint robot is refused, naming the joints."""
     ur5 = sfc_pin.load_robot("ur5")
@@ -128,3 +108,29 @@ def test_ctc_gains_validated(arm, kp, msg):
     """Computed-torque gains must be positive, finite, one per joint."""
     with pytest.raises(sfc_pin.SettingsError, match=f"kp: .*{msg}"):
         sfc_pin.ComputedTorqueController(arm, kp, 10.0)
+
+
+@pytest.mark.parametrize("law", ["sfc", "ctc"])
+@pytest.mark.parametrize("position,value,match", [
+    (0, np.zeros(2) + 0j, r"torque: q: expected a float64 array of shape \(2,\), received "
+                          r"complex128"),
+    (0, np.array([np.nan, 0.0]), r"torque: q: expected finite values"),
+    (0, np.zeros((2, 1)), r"torque: q: expected a float64 array of shape \(2,\), received "
+                          r"float64 array of shape \(2, 1\)"),
+    (2, np.zeros(3), r"torque: q_d: expected a float64 array of shape \(2,\)"),
+    (1, np.array([0.0, np.inf]), r"torque: v: expected finite values"),
+    (3, [0.0, 0.0], r"torque: v_d: expected a float64 array of shape \(2,\), received list"),
+    (4, np.array([np.nan, 1.0]), r"torque: a_d: expected finite values"),
+    (3, np.zeros(2, dtype=np.float32), r"torque: v_d: expected a float64 array of shape "
+                                       r"\(2,\), received float32"),
+])
+def test_torque_names_the_bad_argument(arm, law, position, value, match):
+    """Complex, non-finite, mis-shaped or non-array inputs raise InputError naming the
+    argument, never a NumPy or Pinocchio error or a silent NaN torque."""
+    ctrl = (sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
+            if law == "sfc" else sfc_pin.ComputedTorqueController(arm, 100.0, 20.0))
+    args = [np.zeros(2), np.zeros(2), np.full(2, 0.1), np.zeros(2), np.zeros(2)]
+    args[position] = value
+    with pytest.raises(sfc_pin.InputError, match=match) as info:
+        ctrl.torque(*args)
+    assert info.value.argument == ("q", "v", "q_d", "v_d", "a_d")[position]

@@ -154,3 +154,17 @@ def test_bad_input_raises_package_errors():
     with pytest.raises(SystemExit) as info:
         _parser().parse_args(["crosscheck", "cicese_arm2", "--samples", "0"])
     assert info.value.code == 2
+
+
+def test_a_json_target_that_cannot_be_written_is_refused_before_the_run(tmp_path):
+    """`crosscheck --json DIR` (a folder) is a one-line error, exit 2, before any state is
+    sampled; nothing is written."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "sfc_pin", "crosscheck", "cicese_arm2",
+                           "--json", str(tmp_path)], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.startswith("error:") and len(proc.stderr.strip().splitlines()) == 1
+    assert "Pinocchio vs MuJoCo" not in proc.stdout and list(tmp_path.iterdir()) == []

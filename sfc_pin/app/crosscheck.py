@@ -227,9 +227,13 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin import outputs
     from sfc_pin.model.loading import load_robot
 
+    out = outputs.OutputSet()
+    if args.json is not None:
+        out.add(args.json, field="--json")  # checked before the run
     robot = load_robot(args.robot, lock_joints=args.lock, fixed_base=args.fixed_base)
     report = crosscheck(robot, args.samples, args.seed)
     print(report.format())
-    if args.json:
-        outputs.write_json(args.json, report.to_dict())
+    with out:
+        if args.json is not None:
+            out.write_json(args.json, report.to_dict())
     return 0 if report.ok else 1

@@ -14,12 +14,13 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from functools import partial
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import BankSizeError, GainError, InputError
+from sfc_pin.errors import BankSizeError, GainError, InputError, KernelError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.kernels import native, vector
 from sfc_pin.model.robot import Robot
@@ -44,6 +45,7 @@ class TrackingController(ABC):
         #: The outer loop of :meth:`torque`: the compiled kernel of the law when the kernels
         #: run (set by subclasses), else :meth:`_outer_numpy`. Chosen once, here.
         self._outer: OuterLoop = self._outer_numpy
+        self._q_shape = (robot.nq,)
 
     @abstractmethod
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
@@ -61,7 +63,14 @@ class TrackingController(ABC):
         n, name = self.robot.nv, type(self).__name__
         vector(name, "v", v, n)
         vector(name, "v_d", v_d, n)
-        return vector(name, "a_d", a_d, n) + self.feedback(e, v_d - v)
+        rate = v_d - v
+        out = vector(name, "a_d", a_d, n) + self.feedback(e, rate)
+        finite = np.isfinite(out) & np.isfinite(e) & np.isfinite(rate)
+        if not np.all(finite):  # the contract of the compiled outer loops
+            j = int(np.flatnonzero(~finite)[0])
+            raise KernelError(f"{name}: out: the acceleration of joint {j} is not finite: e, "
+                              "v, v_d or a_d holds NaN or inf", argument="out", value=j)
+        return out
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:
@@ -79,11 +88,28 @@ class TrackingController(ABC):
             a_d: Desired acceleration [rad/s^2] (size nv).
         """
         try:
+            if q.shape != self._q_shape or q_d.shape != self._q_shape:
+                raise ValueError("q, q_d: wrong shape")
             e = pin.difference(self.model, q, q_d)
-        except (TypeError, ValueError) as exc:  # Pinocchio: wrong type or size
-            raise InputError(f"q, q_d: expected float64 arrays of {self.model.nq} values, "
-                             f"received {q!r} and {q_d!r}", argument="q", value=(q, q_d)) from exc
-        return pin.rnea(self.model, self.data, q, v, self._outer(e, v, v_d, a_d))
+            a = self._outer(e, v, v_d, a_d)
+        except (AttributeError, TypeError, ValueError) as exc:  # no array; Pinocchio's or
+            raise self._bad_input(q, v, q_d, v_d, a_d) from exc  # the outer loop's refusal
+        return pin.rnea(self.model, self.data, q, v, a)
+
+    def _bad_input(self, *args: Any) -> InputError:
+        """The package error naming the first argument of :meth:`torque` that is not a
+        finite float64 vector of its size (called once the fast path has refused them)."""
+        sizes = (self.model.nq, self.model.nv, self.model.nq, self.model.nv, self.model.nv)
+        for name, x, n in zip(("q", "v", "q_d", "v_d", "a_d"), args, sizes, strict=True):
+            if not isinstance(x, np.ndarray) or x.dtype != np.float64 or x.shape != (n,):
+                kind = f"{x.dtype} array of shape {x.shape}" if isinstance(x, np.ndarray) \
+                    else type(x).__name__
+                return InputError(f"torque: {name}: expected a float64 array of shape ({n},), "
+                                  f"received {kind}", argument=name, value=x)
+            if not np.all(np.isfinite(x)):
+                return InputError(f"torque: {name}: expected finite values, received "
+                                  f"{x.tolist()}", argument=name, value=x.tolist())
+        return InputError("torque: the inputs give no finite acceleration", argument="q")
 
 
 class SFCTrackingController(TrackingController):

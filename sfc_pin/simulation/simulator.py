@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sfc_pin.control.laws import TrackingController
-from sfc_pin.errors import SimulationError, SimulationSettingsError
+from sfc_pin.errors import InputError, SimulationError, SimulationSettingsError
 from sfc_pin.kernels import clip as _clip
 from sfc_pin.model.trajectory import DesiredMotion, Trajectory
 from sfc_pin.simulation.budget import check_run_size
@@ -149,7 +149,11 @@ def _loop(run: _Run, stop: StopCondition | None,
         if not sensor.ideal:
             pm, v = sensor.measure(q if euclidean else robot.joint_positions(q), v)
             q = pm if euclidean else robot.configuration(pm)
-        if _clip(tau, cmd, torque(q, v, qd_k, vd_k, ad_k), limit) < 0:
+        try:
+            asked = torque(q, v, qd_k, vd_k, ad_k)
+        except InputError as exc:  # a state or measurement gone non-finite
+            return k + 1, f"the controller refused its inputs at t = {run.t[k]:.4g} s: {exc}"
+        if _clip(tau, cmd, asked, limit) < 0:
             return k + 1, f"the commanded torque is not a number at t = {run.t[k]:.4g} s"
         if stop is not None and stop(k, cmd):
             return k + 1, None
