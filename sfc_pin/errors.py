@@ -10,13 +10,13 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
-    "BankSizeError", "CampaignError", "ConfigError", "FloatingBaseError", "FrictionError",
-    "GainError", "InputError", "KernelError", "MeshcatError", "MissingDependencyError",
-    "OutputError", "PartitionError", "PerturbationError", "ResourceError",
-    "RobotFileNotFoundError", "RuleTableError", "SensorError", "SettingsError", "SfcPinError",
-    "SimulationError", "SimulationSettingsError", "SingularInertiaError", "TrajectoryError",
-    "UnknownControllerError", "UnknownJointError", "UnknownRobotError", "UnsupportedJointError",
-    "UrdfError", "ViewerError"
+    "BankSizeError", "CampaignError", "ConfigError", "DesignError", "FloatingBaseError",
+    "FrictionError", "GainError", "InputError", "KernelError", "MeshcatError",
+    "MissingDependencyError", "OutputError", "PartitionError", "PerturbationError",
+    "ResourceError", "RobotFileNotFoundError", "RuleTableError", "SensorError", "SettingsError",
+    "SfcPinError", "SimulationError", "SimulationSettingsError", "SingularInertiaError",
+    "TrajectoryError", "UnknownControllerError", "UnknownJointError", "UnknownRobotError",
+    "UnsupportedJointError", "UrdfError", "ViewerError"
 ]
 
 
@@ -132,6 +132,10 @@ class UnknownControllerError(SettingsError, LookupError):
 
     def __str__(self) -> str:
         return str(self.args[0])
+
+
+class DesignError(SettingsError):
+    """Invalid parameters of the default fuzzy design (frequency, margin, its outcome)."""
 
 
 class FrictionError(SettingsError):

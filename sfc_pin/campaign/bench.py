@@ -25,6 +25,7 @@ from sfc_pin.campaign.engines import run_campaign
 from sfc_pin.campaign.run import COLUMNS, check_campaign, plan
 from sfc_pin.campaign.spec import CampaignSpec, parse_campaign
 from sfc_pin.campaign.store import open_store
+from sfc_pin.errors import CampaignError
 
 __all__ = ["BENCH_GOALS", "bench_campaign", "campaign_benchmarks", "engine_wall",
            "machine_parallel_efficiency"]
@@ -61,7 +62,7 @@ def engine_wall(spec: CampaignSpec, engine: str, jobs: int) -> float:
             store.close()
         wall = time.perf_counter() - start
         if len(store.done) != len(keys):
-            raise RuntimeError(f"{engine}: {len(store.done)} of {len(keys)} rows")
+            raise CampaignError(f"{engine}: {len(store.done)} of {len(keys)} rows")
     return wall
 
 

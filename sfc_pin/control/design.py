@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from sfc_pin.errors import SettingsError
+from sfc_pin.errors import DesignError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import JointPartition
 from sfc_pin.model.robot import Robot
@@ -106,7 +106,7 @@ class BankDesign:
         for name in ("output_bound", "predicted_peak"):
             value = np.array(getattr(self, name), dtype=float)
             if value.shape != (n,):
-                raise SettingsError(f"{name}: expected {n} values, got shape {value.shape}",
+                raise DesignError(f"{name}: expected {n} values, got shape {value.shape}",
                                     field=name, value=value.shape)
             value.flags.writeable = False
             object.__setattr__(self, name, value)
@@ -114,7 +114,7 @@ class BankDesign:
         object.__setattr__(self, "notes", tuple(self.notes))
         unknown = set(self.unmet_joints) - set(self.bank.names)
         if unknown:
-            raise SettingsError(f"unmet_joints: {sorted(unknown)} are not joints of the bank",
+            raise DesignError(f"unmet_joints: {sorted(unknown)} are not joints of the bank",
                                 field="unmet_joints", value=self.unmet_joints)
 
 
@@ -122,10 +122,10 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                 omega: float = DEFAULT_OMEGA, margin: float = DEFAULT_MARGIN) -> BankDesign:
     """Default partitions for ``robot`` tracking ``trajectory`` over ``duration`` [s]."""
     if not (np.isfinite(omega) and omega > 0):
-        raise SettingsError(f"omega: expected > 0 [rad/s], got {omega}", field="omega",
+        raise DesignError(f"omega: expected > 0 [rad/s], got {omega}", field="omega",
                             value=omega)
     if not 0 < margin <= 1:
-        raise SettingsError(f"margin: expected 0 < margin <= 1, got {margin}", field="margin",
+        raise DesignError(f"margin: expected 0 < margin <= 1, got {margin}", field="margin",
                             value=margin)
     n = robot.nv
     t = np.linspace(0.0, duration, BOUND_SAMPLES)
@@ -212,7 +212,7 @@ class DefaultMotion:
     def __post_init__(self) -> None:
         start = np.array(self.start, dtype=float)
         if start.shape != (self.trajectory.nv,) or not np.all(np.isfinite(start)):
-            raise SettingsError(f"start: expected {self.trajectory.nv} finite positions, got "
+            raise DesignError(f"start: expected {self.trajectory.nv} finite positions, got "
                                 f"{start.tolist()}", field="start", value=start.tolist())
         start.flags.writeable = False
         object.__setattr__(self, "start", start)

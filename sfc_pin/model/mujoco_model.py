@@ -29,7 +29,12 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from sfc_pin.errors import FrictionError, MissingDependencyError, SettingsError, UrdfError
+from sfc_pin.errors import (
+    FrictionError,
+    MissingDependencyError,
+    SimulationSettingsError,
+    UrdfError,
+)
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 
@@ -109,13 +114,16 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
         integrator: One of :data:`INTEGRATORS`.
 
     Raises:
-        SettingsError: Unknown integrator or invalid timestep. FrictionError: wrong size.
+        SimulationSettingsError: Unknown integrator or invalid timestep.
+        FrictionError: Friction of the wrong size.
     """
     if integrator not in INTEGRATORS:
-        raise SettingsError(f"unknown integrator {integrator!r}; integrators are: "
-                            f"{', '.join(INTEGRATORS)}", field="integrator", value=integrator)
+        raise SimulationSettingsError(f"unknown integrator {integrator!r}; integrators are: "
+                                      f"{', '.join(INTEGRATORS)}", field="integrator",
+                                      value=integrator)
     if isinstance(timestep, bool) or not (np.isfinite(timestep) and timestep > 0):
-        raise SettingsError(f"timestep: expected a positive number of seconds, got {timestep}",
+        raise SimulationSettingsError(f"timestep: expected a positive number of seconds, got "
+                                      f"{timestep}",
                             field="timestep", value=timestep)
     if friction is not None and friction.n != robot.nv:
         raise FrictionError(f"friction has {friction.n} joints, the robot {robot.name!r} has "
