@@ -93,8 +93,9 @@ def machine_parallel_efficiency(jobs: int = 2, count: int = SPIN) -> float:
 
 def campaign_benchmarks(quick: bool = False, jobs: int = 2) -> dict[str, Any]:
     """Both campaign measures (and the walls they come from [s]); ``quick``: 40 runs
-    instead of 160."""
-    spec = bench_campaign(10 if quick else 40)
+    instead of 400 (the start of a Dask cluster, about 2 s, is a fixed cost the
+    full campaign amortises)."""
+    spec = bench_campaign(10 if quick else 100)
     check_campaign(spec)  # prepares the robots, as the command does
     machine = machine_parallel_efficiency(jobs)
     one = engine_wall(spec, "process", 1)
@@ -116,7 +117,7 @@ if __name__ == "__main__":
     import argparse
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="40 runs instead of 160")
+    parser.add_argument("--quick", action="store_true", help="40 runs instead of 400")
     args = parser.parse_args()
     for key, value in campaign_benchmarks(quick=args.quick).items():
         shown = "n/a" if value is None else (f"{value:.3f}" if isinstance(value, float)
