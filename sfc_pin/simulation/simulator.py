@@ -159,17 +159,24 @@ def _loop(run: _Run, stop: StopCondition | None,
             return k + 1, None
         advance(tau, dt)
         if not plant.speed < DIVERGENCE_SPEED:
-            return k + 1, _divergence(robot.joint_names, plant.v, float(run.t[k] + dt))
+            return k + 1, _divergence(plant, float(run.t[k] + dt))
         if progress is not None:
             progress.update(k)
     return len(run.t), None
 
 
-def _divergence(names: tuple[str, ...], v: np.ndarray, when: float) -> str:
-    bad = ~(np.abs(v) < DIVERGENCE_SPEED)
-    j = int(np.flatnonzero(bad)[0]) if bad.any() else 0
-    value = "non-finite" if not np.isfinite(v[j]) else f"{v[j]:.3g}"
-    return f"simulation diverged at t = {when:.4g} s: joint {names[j]!r} velocity {value}"
+def _fastest_joint(plant: Plant) -> int:
+    """Index of the first joint whose speed is beyond DIVERGENCE_SPEED or not finite (0
+    when none is)."""
+    bad = ~(np.abs(plant.v) < DIVERGENCE_SPEED)
+    return int(np.flatnonzero(bad)[0]) if bad.any() else 0
+
+
+def _divergence(plant: Plant, when: float) -> str:
+    j = _fastest_joint(plant)
+    value = "non-finite" if not np.isfinite(plant.v[j]) else f"{plant.v[j]:.3g}"
+    return (f"simulation diverged at t = {when:.4g} s: joint {plant.joint_names[j]!r} "
+            f"velocity {value}")
 
 
 def simulate(plant: Plant, controller: TrackingController, trajectory: Trajectory,
@@ -204,13 +211,8 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
     result = _record(run, k, label, completed=k == len(run.t) and failure is None)
     if failure is not None:
         raise SimulationError(failure, time=float(run.t[k - 1] + s.dt),
-                              joint=_failing_joint(plant), result=result)
+                              joint=plant.joint_names[_fastest_joint(plant)], result=result)
     return result
-
-
-def _failing_joint(plant: Plant) -> str:
-    bad = ~(np.abs(plant.v) < DIVERGENCE_SPEED)
-    return plant.joint_names[int(np.flatnonzero(bad)[0]) if bad.any() else 0]
 
 
 def _record(run: _Run, k: int, label: str | None, completed: bool) -> SimulationResult:
