@@ -3,5 +3,5 @@ friction, perturbed copies of them, and desired trajectories.
 """
 
 __all__ = [
-    "friction", "friction_file", "loading", "mismatch", "robot", "trajectory"
+    "friction", "friction_file", "loading", "mismatch", "robot", "trajectory", "urdf_checks"
 ]
