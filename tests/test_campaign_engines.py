@@ -13,9 +13,10 @@ from pathlib import Path
 
 import pytest
 
-from sfc_pin.campaign.engines import batches
+from sfc_pin.campaign.engines import LOCAL_CLUSTER_CONFIG, MAX_BATCH, batches
 from sfc_pin.campaign.run import RunKey
 from sfc_pin.campaign.store import read_rows
+from tests.conftest import require
 from tests.test_campaign_support import campaign, rows_without_wall, write_campaign
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -187,9 +188,25 @@ def _group_gone(pgid: int) -> bool:
 
 
 def test_batches_cover_the_runs_in_order():
-    """Batches are consecutive, cover every run once, and give each worker several."""
-    keys = [RunKey("r", "c", i) for i in range(100)]
+    """Batches are consecutive, cover every run once, start large and shrink to single runs
+    at the end (no worker idles long behind another's large batch)."""
+    keys = [RunKey("r", "c", i) for i in range(400)]
     parts = batches(keys, 2)
     assert [k for part in parts for k in part] == keys
-    assert len(parts) >= 8 and max(len(p) for p in parts) <= 32
+    sizes = [len(p) for p in parts]
+    assert sizes[0] == MAX_BATCH and max(sizes) <= MAX_BATCH
+    assert sizes == sorted(sizes, reverse=True), sizes
+    assert sizes[-2 * 2:] == [1] * 4  # the last runs go out one by one to both workers
+    assert len(parts) < 40  # but the per-task overhead is paid for few of them
     assert batches(keys[:3], 8) == [[k] for k in keys[:3]]
+    assert batches([], 2) == []
+
+
+def test_local_cluster_settings_are_dask_settings():
+    """Every setting the local cluster changes is one Dask knows (a renamed key would be
+    ignored silently)."""
+    require("distributed")
+    dask = require("dask")
+    for key, value in LOCAL_CLUSTER_CONFIG.items():
+        default = dask.config.get(key)  # raises KeyError for an unknown key
+        assert type(default) is type(value), key

@@ -9,7 +9,11 @@ engine, the number of workers or the order in which batches finish.
   campaign check); ``jobs = 1`` runs in the calling process.
 - ``dask``: a local Dask cluster of ``jobs`` single-threaded worker processes, started and
   shut down here, or, with ``scheduler``, a running cluster (``tcp://HOST:PORT``). Dask is
-  the optional extra ``cluster`` and is imported only in this module's Dask engine.
+  the optional extra ``cluster`` and is imported only in this module's Dask engine. The
+  local workers are forked from a fork server that has imported sfc_pin and Dask, started
+  before Dask is imported here so that the two imports overlap: a worker then starts in
+  milliseconds instead of importing everything again, and nothing forks this
+  (multi-threaded) process.
 
 On an interrupt (Ctrl-C, SIGTERM turned into ``KeyboardInterrupt`` by the command line) the
 workers are stopped before the exception goes on; rows already handed over are on disk.
@@ -17,8 +21,8 @@ workers are stopped before the exception goes on; rows already handed over are o
 
 from __future__ import annotations
 
+import importlib.util
 import logging
-import math
 import multiprocessing
 import signal
 from collections.abc import Callable, Sequence
@@ -28,12 +32,14 @@ from sfc_pin.campaign.run import RunKey, prepared_contexts, run_batch
 from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.errors import CampaignError, MissingDependencyError
 
-__all__ = ["BATCHES_PER_WORKER", "ENGINES", "MAX_BATCH", "RowSink", "batches", "run_campaign"]
+__all__ = ["BATCHES_PER_WORKER", "ENGINES", "FORK_SERVER_PRELOAD", "LOCAL_CLUSTER_CONFIG",
+           "MAX_BATCH", "RowSink", "batches", "run_campaign"]
 
 #: The engine names ``--engine`` accepts.
 ENGINES = ("process", "dask")
-#: Batches per worker the pending runs are cut into (for balance at the end).
-BATCHES_PER_WORKER = 4
+#: A batch holds 1 / (BATCHES_PER_WORKER x workers) of the runs still to cut (guided
+#: scheduling: large batches first, single runs at the end).
+BATCHES_PER_WORKER = 2
 #: Largest number of runs in one batch (rows reach the file at least this often).
 MAX_BATCH = 32
 #: Seconds to wait for a Dask scheduler to answer.
@@ -42,17 +48,41 @@ CONNECT_TIMEOUT = 10.0
 #: Seconds to wait for the first worker of a running cluster.
 WORKER_TIMEOUT = 60.0
 
+#: Modules the fork server of local Dask workers imports before it forks them.
+FORK_SERVER_PRELOAD = ("sfc_pin.campaign.run", "distributed")
+
+#: Dask settings of the local cluster: its workers run long CPU-bound tasks and nobody
+#: watches a dashboard, so the periodic bookkeeping that would take CPU from them (a
+#: statistical profiler every 10 ms, event-loop checks every 20 ms, memory checks every
+#: 100 ms, system samples every 500 ms) runs rarely or not at all.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.admin.system-monitor.gil.enabled": False,
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
 #: ``sink(rows)``: called in the calling process with each finished batch's rows.
 RowSink = Callable[[list[dict[str, str]]], None]
 
 
 def batches(keys: Sequence[RunKey], workers: int) -> list[list[RunKey]]:
-    """``keys`` cut into consecutive batches, about BATCHES_PER_WORKER per worker and at
-    most MAX_BATCH runs each."""
-    if not keys:
-        return []
-    size = max(1, min(MAX_BATCH, math.ceil(len(keys) / (BATCHES_PER_WORKER * max(workers, 1)))))
-    return [list(keys[i:i + size]) for i in range(0, len(keys), size)]
+    """``keys`` cut into consecutive batches that shrink towards the end.
+
+    Each batch takes 1 / (BATCHES_PER_WORKER x ``workers``) of the runs still to cut, at
+    most MAX_BATCH and at least one: the first batches are large (little per-task overhead)
+    and the last hold a run or two, so that no worker sits idle for long while another
+    finishes a large batch.
+    """
+    parts: list[list[RunKey]] = []
+    share = BATCHES_PER_WORKER * max(workers, 1)
+    start = 0
+    while start < len(keys):
+        size = max(1, min(MAX_BATCH, (len(keys) - start) // share))
+        parts.append(list(keys[start:start + size]))
+        start += size
+    return parts
 
 
 def run_campaign(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *,
@@ -104,16 +134,23 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int) 
 
 def _dask(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int,
           scheduler: str | None) -> None:
+    if importlib.util.find_spec("distributed") is None:
+        raise MissingDependencyError("dask[distributed]", "cluster")
+    # started before Dask is imported here, so that its imports and this one overlap
+    method = _start_fork_server() if scheduler is None else None
     try:
+        import dask
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError as exc:
         raise MissingDependencyError("dask[distributed]", "cluster") from exc
     cluster = None
     try:
         if scheduler is None:
-            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=None,
-                                   silence_logs=logging.ERROR)
+            with dask.config.set({**LOCAL_CLUSTER_CONFIG,
+                                  "distributed.worker.multiprocessing-method": method}):
+                cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                                       host="127.0.0.1", dashboard_address=None,
+                                       silence_logs=logging.ERROR)
             client = Client(cluster, timeout=CONNECT_TIMEOUT)
         else:
             try:
@@ -139,6 +176,20 @@ def _dask(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int,
     finally:
         if cluster is not None:
             cluster.close()
+
+
+def _start_fork_server() -> str:
+    """Start the fork server local Dask workers are forked from, with this package's run
+    code and Dask imported in it; returns the start method for them ("spawn" where there is
+    no fork server)."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return "spawn"
+    from multiprocessing import forkserver
+
+    # the list takes effect only if this process has no fork server yet
+    multiprocessing.get_context("forkserver").set_forkserver_preload(list(FORK_SERVER_PRELOAD))
+    forkserver.ensure_running()  # returns at once; the server imports in the background
+    return "forkserver"
 
 
 def _cluster_workers(client: object, scheduler: str) -> int:
