@@ -41,7 +41,8 @@ from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
 __all__ = [
     "CHAIN_SIZES", "GOALS", "PLANT_CALLS", "Timing", "chain_urdf", "controller_step",
-    "format_table", "run_benchmarks", "scaling", "simpful_speedup", "simulation", "time_call"
+    "format_table", "run_benchmarks", "scaling", "simpful_speedup", "simulation", "time_against",
+    "time_call"
 ]
 
 #: The Pinocchio functions whose calls the native plant counts in its stats.
@@ -74,6 +75,18 @@ def time_call(fn: Callable[[], Any], number: int, repeat: int) -> Timing:
     return Timing(statistics.median(samples), min(samples))
 
 
+def time_against(fn: Callable[[], Any], base: Callable[[], Any], number: int,
+                 repeat: int) -> tuple[Timing, Timing]:
+    """Per-call timings [s] of ``fn`` and ``base``, measured in alternating batches of
+    ``number`` calls (``repeat`` each), so that a change in the machine's speed during the
+    measurement affects both alike."""
+    pairs = [(time_call(fn, number, 1).median, time_call(base, number, 1).median)
+             for _ in range(repeat)]
+    fns, bases = zip(*pairs, strict=True)
+    return (Timing(statistics.median(fns), min(fns)),
+            Timing(statistics.median(bases), min(bases)))
+
+
 def _state(robot: Robot, seed: int) -> tuple[np.ndarray, ...]:
     rng = np.random.default_rng(seed)
     pos = rng.uniform(-1, 1, (2, robot.nv))
@@ -90,12 +103,14 @@ def _uniform_bank(robot: Robot) -> SectorialFuzzyBank:
 
 def controller_step(robot: Robot, bank: SectorialFuzzyBank, number: int,
                     repeat: int) -> dict[str, float]:
-    """The SFC step and a bare RNEA on ``robot`` [us], and their ratio (medians)."""
+    """The SFC step and a bare RNEA on ``robot`` [us], timed in alternating batches, and the
+    ratio of their medians."""
     ctrl = SFCTrackingController(robot, bank)
     q, v, q_d, v_d, a_d = _state(robot, 1)
     data = robot.model.createData()
-    rnea = time_call(lambda: pin.rnea(robot.model, data, q, v, a_d), number, repeat)
-    step = time_call(lambda: ctrl.torque(q, v, q_d, v_d, a_d), number, repeat)
+    step, rnea = time_against(lambda: ctrl.torque(q, v, q_d, v_d, a_d),
+                                     lambda: pin.rnea(robot.model, data, q, v, a_d),
+                                     number, repeat)
     return {"step_us": step.median * 1e6, "step_min_us": step.minimum * 1e6,
             "rnea_us": rnea.median * 1e6, "ratio": step.median / rnea.median}
 
