@@ -12,11 +12,13 @@
 The campaign: the UR5 and the Panda, the SFC and computed torque, every factor but the
 delay varied, runs of 2 s. Each wall time [s] covers the engine from start to shutdown and
 the rows written to a real ``runs.csv``; the robots are prepared once before the timings,
-as the command does before it starts an engine.
+as the command does before it starts an engine. The pool's and Dask's walls are medians of
+CAMPAIGN_REPEAT timings taken in turns.
 """
 
 from __future__ import annotations
 
+import statistics
 import tempfile
 import time
 from typing import Any
@@ -27,11 +29,14 @@ from sfc_pin.campaign.spec import CampaignSpec, parse_campaign
 from sfc_pin.campaign.store import open_store
 from sfc_pin.errors import CampaignError
 
-__all__ = ["BENCH_GOALS", "bench_campaign", "campaign_benchmarks", "engine_wall",
+__all__ = ["BENCH_GOALS", "CAMPAIGN_REPEAT", "bench_campaign", "campaign_benchmarks", "engine_wall",
            "machine_parallel_efficiency"]
 
 #: Iterations of the bare CPU loop of :func:`machine_parallel_efficiency` (about 1 s).
 SPIN = 8_000_000
+
+#: Timings of each engine (taken in turns) in the full benchmark.
+CAMPAIGN_REPEAT = 3
 
 #: The goals of the campaign issue, printed beside the measurements.
 BENCH_GOALS = {"campaign_parallel_efficiency": ">= 0.8", "dask_vs_process_wall_ratio": "<= 1.3"}
@@ -93,23 +98,37 @@ def machine_parallel_efficiency(jobs: int = 2, count: int = SPIN) -> float:
 
 def campaign_benchmarks(quick: bool = False, jobs: int = 2) -> dict[str, Any]:
     """Both campaign measures (and the walls they come from [s]); ``quick``: 40 runs
-    instead of 400 (the start of a Dask cluster, about 2 s, is a fixed cost the
-    full campaign amortises)."""
+    instead of 400 (the start of a Dask cluster, about 1 s, is a fixed cost the full
+    campaign amortises) and one timing of each engine instead of three.
+
+    The pool and the Dask cluster are timed in turns (pool, Dask, pool, Dask, ...), and the
+    medians are compared, so that a change in the machine's speed between timings (on a
+    shared machine, often 10-20 %) falls on both engines alike.
+    """
     spec = bench_campaign(10 if quick else 100)
+    repeat = 1 if quick else CAMPAIGN_REPEAT
     check_campaign(spec)  # prepares the robots, as the command does
     machine = machine_parallel_efficiency(jobs)
     one = engine_wall(spec, "process", 1)
-    pool = engine_wall(spec, "process", jobs)
+    pools: list[float] = []
+    dasks: list[float] = []
+    for _ in range(repeat):
+        pools.append(engine_wall(spec, "process", jobs))
+        try:
+            dasks.append(engine_wall(spec, "dask", jobs))
+        except ImportError:
+            pass
+    pool = statistics.median(pools)
     out: dict[str, Any] = {"campaign_runs": len(plan(spec)), "campaign_jobs": jobs,
-                           "campaign_jobs1_s": one, "campaign_process_s": pool,
+                           "campaign_repeat": repeat, "campaign_jobs1_s": one,
+                           "campaign_process_s": pool,
                            "campaign_parallel_efficiency": one / (jobs * pool),
                            "machine_parallel_efficiency": machine}
-    try:
-        dask = engine_wall(spec, "dask", jobs)
-    except ImportError:
-        out.update(campaign_dask_s=None, dask_vs_process_wall_ratio=None)
-    else:
+    if dasks:
+        dask = statistics.median(dasks)
         out.update(campaign_dask_s=dask, dask_vs_process_wall_ratio=dask / pool)
+    else:
+        out.update(campaign_dask_s=None, dask_vs_process_wall_ratio=None)
     return out
 
 
