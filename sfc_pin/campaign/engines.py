@@ -12,7 +12,7 @@ engine, the number of workers or the order in which batches finish.
   the optional extra ``cluster`` and is imported only in this module's Dask engine. The
   local workers are forked from a fork server that has imported sfc_pin and Dask, started
   before Dask is imported here so that the two imports overlap: a worker then starts in
-  milliseconds instead of importing everything again, and nothing forks this
+  a fraction of a second instead of importing everything again, and nothing forks this
   (multi-threaded) process.
 
 On an interrupt (Ctrl-C, SIGTERM turned into ``KeyboardInterrupt`` by the command line) the
