@@ -131,10 +131,10 @@ def _rows(out: Path) -> int:
     return len(read_rows(runs)) if runs.exists() else 0
 
 
-def _interrupted(path: Path, out: Path, signum: int) -> tuple[int, bytes]:
+def _interrupted(path: Path, out: Path, signum: int, *extra: str) -> tuple[int, bytes]:
     """Start the campaign on 2 workers, send ``signum`` to its whole process group once 10
     rows are written, wait until no process of the group is left; (status, stderr)."""
-    process = _start(path, out)
+    process = _start(path, out, *extra)
     try:
         _wait_for(lambda: _rows(out) >= 10 or process.poll() is not None, "the first rows")
         os.killpg(process.pid, signum)
@@ -164,14 +164,17 @@ def test_resume_after_sigkill_of_the_process_group(tmp_path):
     assert rows_without_wall(out / "runs.csv") == rows_without_wall(straight / "runs.csv")
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_interrupt_stops_the_workers_and_leaves_a_valid_file(tmp_path, signum):
+@pytest.mark.parametrize(("engine", "signum"), [
+    ("process", signal.SIGINT), ("process", signal.SIGTERM), ("dask", signal.SIGINT)])
+def test_interrupt_stops_the_workers_and_leaves_a_valid_file(tmp_path, engine, signum):
     """Ctrl-C (SIGINT to the process group) or SIGTERM half-way: exit status 130, no process
-    of the group left, every line of runs.csv complete, and the message says how to
-    resume."""
+    of the group left (on Dask: nor its workers or the fork server they come from), every
+    line of runs.csv complete, and the message says how to resume."""
+    if engine == "dask":
+        require("distributed")
     path = _longer_campaign(tmp_path)
     out = tmp_path / "out"
-    status, err = _interrupted(path, out, signum)
+    status, err = _interrupted(path, out, signum, "--engine", engine)
     assert status == 130, err
     assert b"--resume completes the campaign" in err
     data = (out / "runs.csv").read_bytes()
