@@ -45,6 +45,7 @@ def test_bench_quick_reports_every_key(tmp_path):
     for key, goal in GOALS.items():
         assert key in proc.stdout and goal in proc.stdout
     assert "Detected" not in proc.stdout
+    assert r["quick"] is True and "the goals are for the full benchmark" in proc.stdout
     one, pool, jobs = r["campaign_jobs1_s"], r["campaign_process_s"], r["campaign_jobs"]
     assert one > 0 and pool > 0 and r["campaign_runs"] >= 40 and r["campaign_repeat"] == 1
     assert math.isclose(r["campaign_parallel_efficiency"], one / (jobs * pool))

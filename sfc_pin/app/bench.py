@@ -241,6 +241,7 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
     except MissingDependencyError:
         out.update(mujoco_sim_realtime_factor=None, mujoco_vs_native_wall_ratio=None)
     out.update(campaign_benchmarks(quick=quick))
+    out["quick"] = quick
     return out
 
 
@@ -251,13 +252,18 @@ def format_table(results: dict[str, Any]) -> str:
             "sim_floor_ratio", "mujoco_sim_realtime_factor", "mujoco_vs_native_wall_ratio",
             "mujoco_implicitfast_vs_native_wall_ratio", "campaign_parallel_efficiency",
             "machine_parallel_efficiency", "dask_vs_process_wall_ratio"]
-    lines = [f"{'measure':30s}{'value':>12s}   goal"]
+    width = max(map(len, keys)) + 2
+    lines = [f"{'measure':{width}s}{'value':>10s}   goal"]
     for k in keys:
         value = results.get(k)
-        shown = "n/a" if value is None else f"{value:12.2f}"
-        lines.append(f"{k:30s}{shown:>12s}   {GOALS.get(k, '-')}")
+        shown = "n/a" if value is None else f"{value:10.2f}"
+        lines.append(f"{k:{width}s}{shown:>10s}   {GOALS.get(k, '-')}")
     lines.append("scaling (dof: step us / rnea us): " + ", ".join(
         f"{r['dof']}: {r['step_us']:.1f}/{r['rnea_us']:.1f}" for r in results["scaling"]))
     lines.append(f"scaling exponent (log step / log dof): {results['scaling_exponent']:.2f}")
     lines.append(f"hot path: {results['kernels']}")
+    if results.get("quick"):
+        lines.append("quick: fewer repeats, shorter runs and a 40-run campaign; the goals are "
+                     "for the full benchmark (a Dask cluster's start, about 1 s, is not "
+                     "amortised over 40 runs)")
     return "\n".join(lines)

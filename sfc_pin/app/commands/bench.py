@@ -20,7 +20,8 @@ def add_parser(sub: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     bench.add_argument("--json", metavar="PATH", help="write the results as JSON")
     bench.add_argument("--quick", action="store_true",
-                       help="fewer repeats and a 2 s simulation (a few seconds)")
+                       help="fewer repeats, 2 s simulations and a 40-run campaign (about "
+                            "10 s); the goals are for the full benchmark")
     bench.set_defaults(func=run)
 
 
