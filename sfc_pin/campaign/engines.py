@@ -13,7 +13,9 @@ engine, the number of workers or the order in which batches finish.
   local workers are forked from a fork server that has imported sfc_pin and Dask, started
   before Dask is imported here so that the two imports overlap: a worker then starts in
   a fraction of a second instead of importing everything again, and nothing forks this
-  (multi-threaded) process.
+  (multi-threaded) process. For this local cluster only, the start method and
+  ``LOCAL_CLUSTER_CONFIG`` take precedence over the user's Dask configuration; a running
+  cluster (``scheduler``) is used as it was started.
 
 On an interrupt (Ctrl-C, SIGTERM turned into ``KeyboardInterrupt`` by the command line) the
 workers are stopped before the exception goes on; rows already handed over are on disk.
