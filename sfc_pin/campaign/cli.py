@@ -28,7 +28,7 @@ EPILOG = """examples:
   sfc-pin campaign my.toml --out out/my --jobs 2
   sfc-pin campaign my.toml --out out/my --resume         complete an interrupted campaign
   sfc-pin campaign my.toml --engine dask                 a local Dask cluster of --jobs workers
-  sfc-pin campaign my.toml --scheduler tcp://HOST:8786     a running Dask cluster
+  sfc-pin campaign my.toml --scheduler tcp://HOST:8786    a running Dask cluster
 
 DIR receives runs.csv (one row per run, appended as runs finish), campaign.json,
 summary.json, errors.png and error_vs_<factor>.png.
