@@ -15,6 +15,7 @@ import pytest
 
 from sfc_pin.app.commands.reproduce import PAPER_FIGURES
 from sfc_pin.app.experiment import run_paper_experiment
+from sfc_pin.campaign.store import read_rows
 
 from .conftest import ARM_URDF, ROOT
 
@@ -340,10 +341,11 @@ def _script(name: str, *args: str) -> subprocess.CompletedProcess[str]:
                           capture_output=True, text=True, timeout=600)
 
 
-def test_scripts_run_as_they_are():
+def test_scripts_run_as_they_are(tmp_path):
     """The example scripts run with their short-run flags and print what they promise: the
-    paper's comparison (SFC elbow error far below computed torque's, as in the paper) and
-    one line per joint of the tracked robot; --help shows the module docstring."""
+    paper's comparison (SFC elbow error far below computed torque's, as in the paper), one
+    line per joint of the tracked robot, and the campaign's per-controller and paired lines
+    with its rows on disk; --help shows the module docstring."""
     proc = _script("reproduce_paper.py", "--duration", "3")
     assert proc.returncode == 0, proc.stderr
     rms = {line.split("  ")[0]: [float(x) for x in
@@ -354,7 +356,15 @@ def test_scripts_run_as_they_are():
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
     assert len(lines) == 6 and all("RMS error" in line for line in lines)
-    for name in ("reproduce_paper.py", "track.py"):
+    out = tmp_path / "campaign"
+    proc = _script("campaign.py", "--runs", "2", "--duration", "0.5", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.strip().splitlines()
+    assert [line.split()[:3] for line in lines[:2]] == [["sfc", "ok", "2/2,"],
+                                                        ["ctc", "ok", "2/2,"]]
+    assert lines[2].startswith("paired over 2 plants: sfc better in")
+    assert len(read_rows(out / "runs.csv")) == 4 and (out / "summary.json").is_file()
+    for name in ("reproduce_paper.py", "track.py", "campaign.py"):
         proc = _script(name, "--help")
         assert proc.returncode == 0 and "through the Python API" in proc.stdout
 

@@ -5,11 +5,14 @@ vary; :mod:`~sfc_pin.campaign.design` draws each sample's factors from (seed, ro
 only; :mod:`~sfc_pin.campaign.run` turns one run into one row; :mod:`~sfc_pin.campaign.store`
 appends the rows to ``runs.csv`` and resumes; :mod:`~sfc_pin.campaign.engines` runs them on
 a process pool or a Dask cluster; :mod:`~sfc_pin.campaign.summary` writes ``summary.json``
-and the figures; :mod:`~sfc_pin.campaign.cli` is ``sfc-pin campaign``.
+and the figures; :mod:`~sfc_pin.campaign.folder` does all of it into a folder from Python
+(:func:`run_campaign_folder`); :mod:`~sfc_pin.campaign.cli` is ``sfc-pin campaign``.
 """
 
 from __future__ import annotations
 
+from sfc_pin.campaign.folder import CampaignOutcome, run_campaign_folder
 from sfc_pin.campaign.spec import CampaignSpec, load_campaign, parse_campaign
 
-__all__ = ["CampaignSpec", "load_campaign", "parse_campaign"]
+__all__ = ["CampaignOutcome", "CampaignSpec", "load_campaign", "parse_campaign",
+           "run_campaign_folder"]

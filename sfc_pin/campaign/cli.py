@@ -8,7 +8,6 @@ sfc_pin.campaign``), printing a one-line ``error: ...`` with exit status 2 on ba
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import sys
 from collections.abc import Iterator, Sequence
@@ -18,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from sfc_pin.app.arguments import count
-from sfc_pin.errors import CampaignError, MissingDependencyError, SfcPinError
+from sfc_pin.errors import CampaignError, SfcPinError
 
 __all__ = ["EPILOG", "add_parser", "build_parser", "example_names", "example_path", "main",
            "run"]
@@ -96,83 +95,73 @@ def _terminate_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _progress(total: int, done: int, quiet: bool) -> Any:
-    """A tqdm bar on stderr, or None when quiet, not a terminal, or tqdm is missing."""
-    if quiet or not sys.stderr.isatty():
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        return None
-    return tqdm(total=total, initial=done, unit="run", file=sys.stderr, smoothing=0.1,
-                dynamic_ncols=True)
+class _Bar:
+    """Progress as a tqdm bar on stderr (runs done, rate, time left), made at the first
+    report; no bar when quiet, when stderr is not a terminal, or without tqdm. The last
+    report is kept (``done``, ``total``)."""
+
+    def __init__(self, quiet: bool) -> None:
+        self.enabled = not quiet and sys.stderr.isatty()
+        self.bar: Any = None
+        self.done: int | None = None
+        self.total: int | None = None
+
+    def __call__(self, done: int, total: int) -> None:
+        self.done, self.total = done, total
+        if not self.enabled:
+            return
+        if self.bar is None:
+            try:
+                from tqdm import tqdm
+            except ImportError:
+                self.enabled = False
+                return
+            self.bar = tqdm(total=total, initial=done, unit="run", file=sys.stderr,
+                            smoothing=0.1, dynamic_ncols=True)
+        else:
+            self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``sfc-pin campaign``; returns 0, or 130 when interrupted (rows kept)."""
-    from sfc_pin import outputs
-    from sfc_pin.campaign.engines import run_campaign
-    from sfc_pin.campaign.run import COLUMNS, check_campaign, plan
+    from sfc_pin.campaign.folder import run_campaign_folder
     from sfc_pin.campaign.spec import load_campaign
-    from sfc_pin.campaign.store import RUNS_FILE, open_store, read_rows
-    from sfc_pin.campaign.summary import format_table, summarize, write_figures
+    from sfc_pin.campaign.store import RUNS_FILE
+    from sfc_pin.campaign.summary import format_table
 
     if (args.file is None) == (args.example is None):
         raise CampaignError("give a campaign FILE.toml or --example NAME (one of them)",
                             field="file")
     engine = args.engine or ("dask" if args.scheduler else "process")
-    if args.scheduler is not None and engine != "dask":
-        raise CampaignError("--scheduler: only with --engine dask", field="scheduler")
-    if engine == "dask":
-        try:
-            import dask.distributed  # noqa: F401  (fail before anything runs)
-        except ImportError as exc:
-            raise MissingDependencyError("dask[distributed]", "cluster") from exc
     spec = load_campaign(example_path(args.example) if args.example else args.file)
-    jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
     out = Path(args.out) if args.out else Path("out") / spec.name
-    check_campaign(spec)
-    keys = plan(spec)
-    store = open_store(out, COLUMNS, spec.to_dict(), {k.run_id for k in keys},
-                       resume=args.resume)
-    pending = [k for k in keys if k.run_id not in store.done]
-    if not args.quiet and store.repaired:
-        print(f"note: {out / RUNS_FILE}: a torn last line was cut; that run is redone",
-              file=sys.stderr)
-    bar = _progress(len(keys), len(keys) - len(pending), args.quiet)
-
-    def sink(rows: list[dict[str, str]]) -> None:
-        store.append(rows)
-        if bar is not None:
-            bar.update(len(rows))
-
+    bar = _Bar(args.quiet)
     try:
         with _terminate_as_interrupt():
-            run_campaign(spec, pending, sink, engine=engine, jobs=jobs,
-                         scheduler=args.scheduler)
+            outcome = run_campaign_folder(spec, out, engine=engine, jobs=args.jobs,
+                                          scheduler=args.scheduler, resume=args.resume,
+                                          progress=bar)
     except KeyboardInterrupt:
-        store.close()
-        if bar is not None:
-            bar.close()
-        print(f"interrupted: {len(store.done)} of {len(keys)} runs are in {out / RUNS_FILE}; "
-              "--resume completes the campaign", file=sys.stderr)
-        return 130
-    finally:
-        store.close()
-    if bar is not None:
         bar.close()
-    rows = read_rows(out / RUNS_FILE)
-    summary = summarize(spec, rows)
-    outputs.write_json(out / "summary.json", summary)
-    written = [out / RUNS_FILE, out / "summary.json"]
-    try:
-        written += write_figures(spec, rows, out)
-    except MissingDependencyError as exc:
-        if not args.quiet:
-            print(f"note: no figures: {exc}", file=sys.stderr)
+        if bar.total is None:  # before the folder was opened
+            print("interrupted before the first run", file=sys.stderr)
+        else:
+            print(f"interrupted: {bar.done} of {bar.total} runs are in {out / RUNS_FILE}; "
+                  "--resume completes the campaign", file=sys.stderr)
+        return 130
+    bar.close()
     if not args.quiet:
-        print(format_table(summary))
-        print("wrote " + ", ".join(str(p) for p in written))
+        if outcome.repaired:
+            print(f"note: {out / RUNS_FILE}: a torn last line was cut; that run was redone",
+                  file=sys.stderr)
+        if outcome.figures_skipped:
+            print(f"note: no figures: {outcome.figures_skipped}", file=sys.stderr)
+        print(format_table(outcome.summary))
+        print("wrote " + ", ".join(str(p) for p in outcome.written))
     return 0
 
 

@@ -35,7 +35,7 @@ from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.errors import CampaignError, MissingDependencyError
 
 __all__ = ["BATCHES_PER_WORKER", "ENGINES", "FORK_SERVER_PRELOAD", "LOCAL_CLUSTER_CONFIG",
-           "MAX_BATCH", "RowSink", "batches", "run_campaign"]
+           "MAX_BATCH", "RowSink", "batches", "check_engine", "run_campaign"]
 
 #: The engine names ``--engine`` accepts.
 ENGINES = ("process", "dask")
@@ -87,14 +87,11 @@ def batches(keys: Sequence[RunKey], workers: int) -> list[list[RunKey]]:
     return parts
 
 
-def run_campaign(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *,
-                 engine: str = "process", jobs: int = 1,
-                 scheduler: str | None = None) -> None:
-    """Run ``keys`` on ``engine`` with ``jobs`` workers and give the rows to ``sink``.
+def check_engine(engine: str, jobs: int, scheduler: str | None = None) -> None:
+    """Refuse an unknown ``engine``, ``jobs`` < 1 or a ``scheduler`` without Dask.
 
     Raises:
-        CampaignError: an unknown engine, ``jobs`` < 1, a scheduler that cannot be reached.
-        MissingDependencyError: the Dask engine without ``dask[distributed]``.
+        CampaignError: naming the option (``--engine``, ``--jobs``, ``--scheduler``).
     """
     if engine not in ENGINES:
         raise CampaignError(f"--engine: unknown engine {engine!r}; engines are: "
@@ -104,6 +101,18 @@ def run_campaign(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *,
                             value=jobs)
     if scheduler is not None and engine != "dask":
         raise CampaignError("--scheduler: only with --engine dask", field="scheduler")
+
+
+def run_campaign(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *,
+                 engine: str = "process", jobs: int = 1,
+                 scheduler: str | None = None) -> None:
+    """Run ``keys`` on ``engine`` with ``jobs`` workers and give the rows to ``sink``.
+
+    Raises:
+        CampaignError: an unknown engine, ``jobs`` < 1, a scheduler that cannot be reached.
+        MissingDependencyError: the Dask engine without ``dask[distributed]``.
+    """
+    check_engine(engine, jobs, scheduler)
     if engine == "dask":
         _dask(spec, keys, sink, jobs, scheduler)
     elif jobs == 1:
