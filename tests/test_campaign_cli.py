@@ -62,7 +62,8 @@ def test_progress_bar_on_a_terminal_and_quiet(tmp_path):
 def test_dask_engine_without_dask_names_the_extra(tmp_path, monkeypatch, capsys):
     """Without dask.distributed, --engine dask is a one-line error naming the `cluster`
     extra, before any run (no output folder)."""
-    monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import fails
+    monkeypatch.setitem(sys.modules, "distributed", None)  # not found, import fails
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)
     path = write_campaign(tmp_path)
     assert campaign(str(path), "--out", str(tmp_path / "o"), "--engine", "dask") == 2
     err = capsys.readouterr().err

@@ -35,7 +35,8 @@ from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.errors import CampaignError, MissingDependencyError
 
 __all__ = ["BATCHES_PER_WORKER", "ENGINES", "FORK_SERVER_PRELOAD", "LOCAL_CLUSTER_CONFIG",
-           "MAX_BATCH", "RowSink", "batches", "check_engine", "run_campaign"]
+           "MAX_BATCH", "RowSink", "batches", "check_engine", "require_dask",
+           "run_campaign"]
 
 #: The engine names ``--engine`` accepts.
 ENGINES = ("process", "dask")
@@ -103,6 +104,18 @@ def check_engine(engine: str, jobs: int, scheduler: str | None = None) -> None:
         raise CampaignError("--scheduler: only with --engine dask", field="scheduler")
 
 
+def require_dask() -> None:
+    """Refuse the Dask engine unless ``dask[distributed]`` is installed; it is looked up,
+    not imported (the import, about 0.3 s, overlaps with the start of the local cluster's
+    fork server).
+
+    Raises:
+        MissingDependencyError: naming the extra ``cluster``.
+    """
+    if importlib.util.find_spec("distributed") is None:
+        raise MissingDependencyError("dask[distributed]", "cluster")
+
+
 def run_campaign(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *,
                  engine: str = "process", jobs: int = 1,
                  scheduler: str | None = None) -> None:
@@ -145,8 +158,7 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int) 
 
 def _dask(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int,
           scheduler: str | None) -> None:
-    if importlib.util.find_spec("distributed") is None:
-        raise MissingDependencyError("dask[distributed]", "cluster")
+    require_dask()
     # started before Dask is imported here, so that its imports and this one overlap
     method = _start_fork_server() if scheduler is None else None
     try:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.campaign.engines import check_engine, run_campaign
+from sfc_pin.campaign.engines import check_engine, require_dask, run_campaign
 from sfc_pin.campaign.run import COLUMNS, check_campaign, plan
 from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.campaign.store import RUNS_FILE, open_store, read_rows
@@ -89,10 +89,7 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
     jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     check_engine(engine, jobs, scheduler)
     if engine == "dask":
-        try:
-            import dask.distributed  # noqa: F401  (fail before anything runs)
-        except ImportError as exc:
-            raise MissingDependencyError("dask[distributed]", "cluster") from exc
+        require_dask()  # before anything runs
     folder = Path(out)
     check_campaign(spec)
     keys = plan(spec)
