@@ -1,9 +1,10 @@
 """Where the runs execute: this process, a local process pool, or a Dask cluster.
 
-Every engine receives the pending runs cut into batches (a few runs each, so that the
-per-task overhead stays small against the simulations) and hands each finished batch's rows
-to a callback in the calling process, which writes them; the rows do not depend on the
-engine, the number of workers or the order in which batches finish.
+Every engine receives the pending runs cut into batches (large ones first, so that the
+per-task overhead stays small against the simulations, then smaller ones down to single runs,
+so that no worker idles at the end behind another's large batch) and hands each finished
+batch's rows to a callback in the calling process, which writes them; the rows do not
+depend on the engine, the number of workers or the order in which batches finish.
 
 - ``process``: ``jobs`` forked worker processes (they inherit the robots prepared by the
   campaign check); ``jobs = 1`` runs in the calling process.
