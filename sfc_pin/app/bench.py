@@ -109,8 +109,7 @@ def controller_step(robot: Robot, bank: SectorialFuzzyBank, number: int,
     q, v, q_d, v_d, a_d = _state(robot, 1)
     data = robot.model.createData()
     step, rnea = time_against(lambda: ctrl.torque(q, v, q_d, v_d, a_d),
-                                     lambda: pin.rnea(robot.model, data, q, v, a_d),
-                                     number, repeat)
+                              lambda: pin.rnea(robot.model, data, q, v, a_d), number, repeat)
     return {"step_us": step.median * 1e6, "step_min_us": step.minimum * 1e6,
             "rnea_us": rnea.median * 1e6, "ratio": step.median / rnea.median}
 

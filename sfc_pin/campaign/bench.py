@@ -23,14 +23,14 @@ import tempfile
 import time
 from typing import Any
 
-from sfc_pin.campaign.engines import run_campaign
+from sfc_pin.campaign.engines import require_dask, run_campaign
 from sfc_pin.campaign.run import COLUMNS, check_campaign, plan
 from sfc_pin.campaign.spec import CampaignSpec, parse_campaign
 from sfc_pin.campaign.store import open_store
-from sfc_pin.errors import CampaignError
+from sfc_pin.errors import CampaignError, MissingDependencyError
 
-__all__ = ["BENCH_GOALS", "CAMPAIGN_REPEAT", "bench_campaign", "campaign_benchmarks", "engine_wall",
-           "machine_parallel_efficiency"]
+__all__ = ["BENCH_GOALS", "CAMPAIGN_REPEAT", "bench_campaign", "campaign_benchmarks",
+           "engine_wall", "machine_parallel_efficiency"]
 
 #: Iterations of the bare CPU loop of :func:`machine_parallel_efficiency` (about 1 s).
 SPIN = 8_000_000
@@ -110,22 +110,23 @@ def campaign_benchmarks(quick: bool = False, jobs: int = 2) -> dict[str, Any]:
     check_campaign(spec)  # prepares the robots, as the command does
     machine = machine_parallel_efficiency(jobs)
     one = engine_wall(spec, "process", 1)
-    pools: list[float] = []
-    dasks: list[float] = []
+    engines: tuple[str, ...] = ("process", "dask")
+    try:
+        require_dask()
+    except MissingDependencyError:
+        engines = ("process",)
+    walls: dict[str, list[float]] = {engine: [] for engine in engines}
     for _ in range(repeat):
-        pools.append(engine_wall(spec, "process", jobs))
-        try:
-            dasks.append(engine_wall(spec, "dask", jobs))
-        except ImportError:
-            pass
-    pool = statistics.median(pools)
+        for engine in engines:
+            walls[engine].append(engine_wall(spec, engine, jobs))
+    pool = statistics.median(walls["process"])
     out: dict[str, Any] = {"campaign_runs": len(plan(spec)), "campaign_jobs": jobs,
                            "campaign_repeat": repeat, "campaign_jobs1_s": one,
                            "campaign_process_s": pool,
                            "campaign_parallel_efficiency": one / (jobs * pool),
                            "machine_parallel_efficiency": machine}
-    if dasks:
-        dask = statistics.median(dasks)
+    if "dask" in walls:
+        dask = statistics.median(walls["dask"])
         out.update(campaign_dask_s=dask, dask_vs_process_wall_ratio=dask / pool)
     else:
         out.update(campaign_dask_s=None, dask_vs_process_wall_ratio=None)

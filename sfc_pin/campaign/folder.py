@@ -97,19 +97,22 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
                        resume=resume)
     pending = [k for k in keys if k.run_id not in store.done]
     kept = len(keys) - len(pending)
+    report = progress if progress is not None else _no_progress
     try:
-        if progress is not None:
-            progress(kept, len(keys))
+        report(kept, len(keys))
 
         def sink(rows: list[dict[str, str]]) -> None:
             store.append(rows)
-            if progress is not None:
-                progress(len(store.done), len(keys))
+            report(len(store.done), len(keys))
 
         run_campaign(spec, pending, sink, engine=engine, jobs=jobs, scheduler=scheduler)
     finally:
         store.close()
     return _finish(spec, folder, store.repaired, kept)
+
+
+def _no_progress(done: int, total: int) -> None:
+    """No progress report."""
 
 
 def _finish(spec: CampaignSpec, folder: Path, repaired: bool, kept: int) -> CampaignOutcome:
