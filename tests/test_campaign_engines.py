@@ -165,7 +165,8 @@ def test_resume_after_sigkill_of_the_process_group(tmp_path):
 
 
 @pytest.mark.parametrize(("engine", "signum"), [
-    ("process", signal.SIGINT), ("process", signal.SIGTERM), ("dask", signal.SIGINT)])
+    ("process", signal.SIGINT), ("process", signal.SIGTERM), ("dask", signal.SIGINT),
+    ("dask", signal.SIGTERM)])
 def test_interrupt_stops_the_workers_and_leaves_a_valid_file(tmp_path, engine, signum):
     """Ctrl-C (SIGINT to the process group) or SIGTERM half-way: exit status 130, no process
     of the group left (on Dask: nor its workers or the fork server they come from), every
@@ -177,6 +178,7 @@ def test_interrupt_stops_the_workers_and_leaves_a_valid_file(tmp_path, engine, s
     status, err = _interrupted(path, out, signum, "--engine", engine)
     assert status == 130, err
     assert b"--resume completes the campaign" in err
+    assert b"Traceback" not in err and b"ERROR" not in err, err  # workers end quietly
     data = (out / "runs.csv").read_bytes()
     assert data.endswith(b"\n")
     assert 10 <= _rows(out) < 200

@@ -37,7 +37,7 @@ from sfc_pin.errors import CampaignError, MissingDependencyError
 
 __all__ = ["BATCHES_PER_WORKER", "ENGINES", "FORK_SERVER_PRELOAD", "LOCAL_CLUSTER_CONFIG",
            "MAX_BATCH", "RowSink", "batches", "check_engine", "require_dask",
-           "run_campaign"]
+           "run_campaign", "worker_signals"]
 
 #: The engine names ``--engine`` accepts.
 ENGINES = ("process", "dask")
@@ -52,8 +52,9 @@ CONNECT_TIMEOUT = 10.0
 #: Seconds to wait for the first worker of a running cluster.
 WORKER_TIMEOUT = 60.0
 
-#: Modules the fork server of local Dask workers imports before it forks them.
-FORK_SERVER_PRELOAD = ("sfc_pin.campaign.run", "distributed")
+#: Modules the fork server of local Dask workers imports before it forks them (the first
+#: also makes them leave Ctrl-C to the calling process).
+FORK_SERVER_PRELOAD = ("sfc_pin.campaign.worker_start", "distributed")
 
 #: Dask settings of the local cluster: its workers run long CPU-bound tasks and nobody
 #: watches a dashboard, so the periodic bookkeeping that would take CPU from them (a
@@ -136,15 +137,18 @@ def run_campaign(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *,
         _pool(spec, keys, sink, jobs)
 
 
-def _ignore_sigint() -> None:
-    """Workers leave Ctrl-C to the calling process, which stops them."""
+def worker_signals() -> None:
+    """A worker's signals: Ctrl-C (SIGINT) is left to the calling process, which stops the
+    workers; SIGTERM, with which it stops them, ends a worker at once and quietly (a forked
+    worker would otherwise inherit the command's handler, which raises an interrupt)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int) -> None:
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("fork" if "fork" in methods else None)
-    pool = context.Pool(jobs, initializer=_ignore_sigint)
+    pool = context.Pool(jobs, initializer=worker_signals)
     try:
         for rows in pool.imap_unordered(partial(run_batch, spec), batches(keys, jobs)):
             sink(rows)
@@ -172,9 +176,11 @@ def _dask(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int,
         if scheduler is None:
             with dask.config.set({**LOCAL_CLUSTER_CONFIG,
                                   "distributed.worker.multiprocessing-method": method}):
+                # failures reach the caller as exceptions; workers stopped on an interrupt
+                # are not worth Dask's log lines
                 cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
                                        host="127.0.0.1", dashboard_address=None,
-                                       silence_logs=logging.ERROR)
+                                       silence_logs=logging.CRITICAL)
             client = Client(cluster, timeout=CONNECT_TIMEOUT)
         else:
             try:
