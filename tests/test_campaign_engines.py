@@ -182,6 +182,7 @@ def test_interrupt_stops_the_workers_and_leaves_a_valid_file(tmp_path, engine, s
     data = (out / "runs.csv").read_bytes()
     assert data.endswith(b"\n")
     assert 10 <= _rows(out) < 200
+    assert f"interrupted: {_rows(out)} of 200 runs are in".encode() in err, err
 
 
 def _group_gone(pgid: int) -> bool:

@@ -97,17 +97,13 @@ def _terminate_as_interrupt() -> Iterator[None]:
 
 class _Bar:
     """Progress as a tqdm bar on stderr (runs done, rate, time left), made at the first
-    report; no bar when quiet, when stderr is not a terminal, or without tqdm. The last
-    report is kept (``done``, ``total``)."""
+    report; no bar when quiet, when stderr is not a terminal, or without tqdm."""
 
     def __init__(self, quiet: bool) -> None:
         self.enabled = not quiet and sys.stderr.isatty()
         self.bar: Any = None
-        self.done: int | None = None
-        self.total: int | None = None
 
     def __call__(self, done: int, total: int) -> None:
-        self.done, self.total = done, total
         if not self.enabled:
             return
         if self.bar is None:
@@ -129,8 +125,9 @@ class _Bar:
 def run(args: argparse.Namespace) -> int:
     """Execute ``sfc-pin campaign``; returns 0, or 130 when interrupted (rows kept)."""
     from sfc_pin.campaign.folder import run_campaign_folder
+    from sfc_pin.campaign.run import plan
     from sfc_pin.campaign.spec import load_campaign
-    from sfc_pin.campaign.store import RUNS_FILE
+    from sfc_pin.campaign.store import RUNS_FILE, read_rows
     from sfc_pin.campaign.summary import format_table
 
     if (args.file is None) == (args.example is None):
@@ -147,11 +144,12 @@ def run(args: argparse.Namespace) -> int:
                                           progress=bar)
     except KeyboardInterrupt:
         bar.close()
-        if bar.total is None:  # before the folder was opened
+        runs = out / RUNS_FILE
+        if not runs.is_file():  # before the folder was opened
             print("interrupted before the first run", file=sys.stderr)
-        else:
-            print(f"interrupted: {bar.done} of {bar.total} runs are in {out / RUNS_FILE}; "
-                  "--resume completes the campaign", file=sys.stderr)
+        else:  # counted on disk: the rows that are there, whatever the moment
+            print(f"interrupted: {len(read_rows(runs))} of {len(plan(spec))} runs are in "
+                  f"{runs}; --resume completes the campaign", file=sys.stderr)
         return 130
     bar.close()
     if not args.quiet:
