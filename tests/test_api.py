@@ -81,3 +81,21 @@ def test_import_is_light():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_importing_any_module_leaves_the_signals_alone():
+    """No module changes a signal's handler when imported (the process importing it keeps
+    its Ctrl-C); checked in a fresh interpreter that imports every module."""
+    code = ("import importlib, signal, sys\n"
+            "sigs = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGPIPE)\n"
+            "before = [signal.getsignal(s) for s in sigs]\n"
+            "for name in sys.argv[1:]:\n"
+            "    try:\n"
+            "        importlib.import_module(name)\n"
+            "    except ImportError:\n"
+            "        pass\n"
+            "    after = [signal.getsignal(s) for s in sigs]\n"
+            "    assert after == before, (name, after)\n")
+    proc = subprocess.run([sys.executable, "-c", code, *MODULES], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr

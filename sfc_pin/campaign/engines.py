@@ -52,9 +52,8 @@ CONNECT_TIMEOUT = 10.0
 #: Seconds to wait for the first worker of a running cluster.
 WORKER_TIMEOUT = 60.0
 
-#: Modules the fork server of local Dask workers imports before it forks them (the first
-#: also makes them leave Ctrl-C to the calling process).
-FORK_SERVER_PRELOAD = ("sfc_pin.campaign.worker_start", "distributed")
+#: Modules the fork server of local Dask workers imports before it forks them.
+FORK_SERVER_PRELOAD = ("sfc_pin.campaign.run", "distributed")
 
 #: Dask settings of the local cluster: its workers run long CPU-bound tasks and nobody
 #: watches a dashboard, so the periodic bookkeeping that would take CPU from them (a
@@ -66,6 +65,8 @@ LOCAL_CLUSTER_CONFIG = {
     "distributed.admin.system-monitor.interval": "5s",
     "distributed.admin.system-monitor.gil.enabled": False,
     "distributed.worker.memory.monitor-interval": "1s",
+    # each worker, as it starts, leaves Ctrl-C to the calling process like a pool worker
+    "distributed.worker.preload": ["sfc_pin.campaign.worker_start"],
 }
 
 #: ``sink(rows)``: called in the calling process with each finished batch's rows.
