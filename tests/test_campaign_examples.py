@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import pytest
 
-from sfc_pin.campaign.cli import example_names, example_path
+from sfc_pin.app.commands.campaign import example_names, example_path
 from sfc_pin.campaign.run import check_campaign
 from sfc_pin.campaign.spec import load_campaign
 from sfc_pin.campaign.store import read_rows
+from sfc_pin.campaign.summary import JUDGED
 from tests.test_campaign_support import campaign, toml_text
 
 
@@ -28,8 +29,9 @@ def test_examples_pass_the_registry_checks(name):
 
 @pytest.mark.parametrize("name", ["arm-payload", "panda-robustness"])
 def test_examples_run_shortened(name, tmp_path):
-    """Each example, cut to 1 sample of 0.5 s, runs through the command and every run is
-    ok."""
+    """Each example, cut to 1 sample of 0.5 s, runs through the command and every run
+    reaches its end and is judged (too short to close the arm's 90 deg start: its verdicts
+    may be lost)."""
     spec = load_campaign(example_path(name))
     text = example_path(name).read_text()
     document = {"name": spec.name, "seed": spec.seed, "runs": 1, "duration": 0.5,
@@ -44,4 +46,4 @@ def test_examples_run_shortened(name, tmp_path):
     assert campaign(str(path), "--out", str(tmp_path / "out"), "--jobs", "1", "--quiet") == 0
     rows = read_rows(tmp_path / "out" / "runs.csv")
     assert len(rows) == len(document["controllers"])
-    assert all(r["status"] == "ok" for r in rows), [r["message"] for r in rows]
+    assert all(r["status"] in JUDGED for r in rows), [r["message"] for r in rows]

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from sfc_pin.campaign import run as campaign_run
 from sfc_pin.campaign.run import COLUMNS, RunKey, plan, run_one
 from sfc_pin.campaign.spec import parse_campaign
 from sfc_pin.control.laws import SFCTrackingController
@@ -13,6 +12,9 @@ from sfc_pin.model.friction import Friction
 from sfc_pin.model.loading import load_robot
 from sfc_pin.model.mismatch import with_payload
 from sfc_pin.model.trajectory import paper_trajectory, position_range
+from sfc_pin.runs import execute as run_execute
+from sfc_pin.runs.spec import DEFAULT_TOLERANCE
+from sfc_pin.runs.verdict import LOST_FACTOR
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.simulator import SimulationSettings, simulate
 from tests.test_campaign_support import TINY
@@ -26,7 +28,6 @@ def test_row_metrics_match_a_direct_simulation_of_the_same_plant():
                            "transient": 0.5,
                            "vary": {"payload": 0.5, "friction_scale": 1.5}})
     row = run_one(spec, RunKey("cicese_arm2", "sfc", 0))
-    assert row["status"] == "ok", row["message"]
     robot = load_robot("cicese_arm2")
     plant = PinocchioPlant(with_payload(robot, 0.5), Friction.of(robot).scaled(1.5))
     ctrl = SFCTrackingController(robot, SectorialFuzzyBank.paper(names=robot.joint_names))
@@ -42,6 +43,9 @@ def test_row_metrics_match_a_direct_simulation_of_the_same_plant():
     assert float(row["saturated_fraction"]) == float(sat)
     assert row["payload"] == "0.5" and row["friction_scale"] == "1.5"
     assert row["error_unit"] == "rad" and list(row) == list(COLUMNS)
+    # one second is too short to close the 90 deg start: the verdict says so by the joint
+    assert m.rms_error[1] > LOST_FACTOR * DEFAULT_TOLERANCE
+    assert row["status"] == "lost" and row["message"].startswith("joint 'elbow' lost")
 
 
 def test_controllers_of_a_sample_meet_the_same_plant():
@@ -67,7 +71,7 @@ def test_a_failing_run_is_a_row_not_an_exception(monkeypatch):
     def broken(*args, **kwargs):
         raise RuntimeError("plant exploded\non two lines")
 
-    monkeypatch.setattr(campaign_run, "make_plant", broken)
+    monkeypatch.setattr(run_execute, "make_plant", broken)
     spec = parse_campaign({**TINY, "robots": ["cicese_arm2"]})
     row = run_one(spec, RunKey("cicese_arm2", "sfc", 0))
     assert row["status"] == "failed"

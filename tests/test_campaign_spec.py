@@ -143,7 +143,7 @@ def test_ctc_gains_from_the_file_reach_the_law(tmp_path):
     arm = {**TINY, "robots": ["cicese_arm2"], "controllers": ["ctc"]}
     spec = parse_campaign({**arm, "ctc_kp": [33.0, 33.6],
                            "ctc_kv": 11.5}, base=tmp_path)
-    assert spec.gains("ctc") == ([33.0, 33.6], 11.5) and spec.gains("sfc") == (None, None)
+    assert spec.gains("ctc") == ((33.0, 33.6), (11.5,)) and spec.gains("sfc") == ((), ())
     check_campaign(spec)
     default = parse_campaign(arm, base=tmp_path)
     key = RunKey(spec.robots[0].name, "ctc", 0)

@@ -7,7 +7,7 @@ import io
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.campaign.cli import main
+from sfc_pin.app.commands.campaign import main
 
 #: A campaign small enough for a test: 2 robots, 2 controllers, 2 samples of 0.5 s.
 TINY: dict[str, Any] = {

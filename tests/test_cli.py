@@ -512,13 +512,13 @@ def test_kp_kv_refused_with_the_sfc():
     """--kp / --kv with the sectorial fuzzy controller are refused, not ignored."""
     for option in ("--kp", "--kv"):
         proc = run("track", "cicese_arm2", "--duration", "0.5", option, "10")
-        assert_bad_input(proc, r"kp, kv: the sectorial fuzzy controller takes its gains from the "
-                               r"fuzzy bank")
+        assert_bad_input(proc, r"kp, kv: sfc takes its gains from the fuzzy bank")
 
 
 def test_unstable_bank_refused_unless_allowed(tmp_path):
     """A --sfc bank failing the stability conditions (Table 1 with mirrored columns) is
-    refused; with --allow-unstable it runs with one warning line."""
+    refused; with --allow-unstable it runs with one warning line (then the run's verdict,
+    if it is not ok)."""
     from sfc_pin.fuzzy.bank import SectorialFuzzyBank
     from sfc_pin.fuzzy.config import bank_to_toml
     from sfc_pin.fuzzy.rules import JointPartition
@@ -538,7 +538,8 @@ def test_unstable_bank_refused_unless_allowed(tmp_path):
     proc = run(*args, "--allow-unstable")
     assert proc.returncode == 0, proc.stderr
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("warning: the bank in"), proc.stderr
+    assert lines[0].startswith("warning: the bank in"), proc.stderr
+    assert all(line.startswith("warning: joint ") for line in lines[1:]), proc.stderr
 
 
 def test_huge_runs_refused_with_the_memory_they_need():

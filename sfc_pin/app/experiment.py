@@ -27,28 +27,24 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
-from sfc_pin.app.gain_search import DEFAULT_BUDGET, GainSearch, ctc_run, search_ctc_gains
+from sfc_pin.app.gain_search import DEFAULT_BUDGET, GainSearch, search_ctc_gains
 from sfc_pin.app.report import metrics_table
-from sfc_pin.control.baselines import (
-    BoundedComputedTorqueController,
-    MatchedComputedTorqueController,
-)
-from sfc_pin.control.laws import SFCTrackingController
 from sfc_pin.errors import InputError, SimulationSettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
-from sfc_pin.model.loading import ARM_URDF, load_robot
-from sfc_pin.model.trajectory import paper_trajectory
+from sfc_pin.model.loading import ARM_URDF
+from sfc_pin.runs.execute import RunOutcome, build, execute
+from sfc_pin.runs.prepare import prepare
+from sfc_pin.runs.spec import RobotSpec, RunSpec
 from sfc_pin.simulation.imperfections import Imperfections
-from sfc_pin.simulation.native_plant import PinocchioPlant
-from sfc_pin.simulation.plants import make_plant
+from sfc_pin.simulation.plants import PlantName
 from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
-from sfc_pin.simulation.simulator import SimulationSettings, simulate
+from sfc_pin.simulation.simulator import Progress
 
 __all__ = ["CONTROLLERS", "TRANSIENT", "ExperimentOutcome", "comparison_table",
            "run_paper_experiment"]
@@ -80,6 +76,8 @@ class ExperimentOutcome:
         ideal_sfc: The SFC on the ideal closed loop (nominal plant without friction, no
             torque clipping, exact measurement): where V of eq. (5) applies.
         wall_time: Wall-clock time of the whole experiment, search included [s].
+        verdicts: Each law's verdict over ``t >= TRANSIENT`` against the default tolerance
+            (:mod:`sfc_pin.runs.verdict`).
     """
 
     runs: Mapping[str, SimulationResult]
@@ -90,6 +88,7 @@ class ExperimentOutcome:
     imperfections_record: Mapping[str, Any]
     ideal_sfc: SimulationResult
     wall_time: float
+    verdicts: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if set(self.runs) != set(CONTROLLERS) or not set(self.gains) <= set(CONTROLLERS):
@@ -100,6 +99,7 @@ class ExperimentOutcome:
         object.__setattr__(self, "gains", MappingProxyType(dict(self.gains)))
         object.__setattr__(self, "imperfections_record",
                            MappingProxyType(dict(self.imperfections_record)))
+        object.__setattr__(self, "verdicts", MappingProxyType(dict(self.verdicts)))
 
     @property
     def sfc(self) -> SimulationResult:
@@ -147,6 +147,8 @@ class ExperimentOutcome:
             d["settled"] = {"from_s": late["transient_s"],
                             "rms_error_deg": late["rms_error_deg"],
                             "max_error_deg": late["max_error_deg"]}
+            if name in self.verdicts:
+                d["verdict"] = self.verdicts[name]
             if name in self.gains:
                 kp, kv = self.gains[name]
                 d["kp"] = kp.tolist()
@@ -164,9 +166,9 @@ class ExperimentOutcome:
 
 
 def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
-                         imperfections: Imperfections | None = None, plant: str = "native",
-                         budget: int = DEFAULT_BUDGET,
-                         progress: bool = False) -> ExperimentOutcome:
+                         imperfections: Imperfections | None = None,
+                         plant: PlantName = "native", budget: int = DEFAULT_BUDGET,
+                         progress: Progress | None = None) -> ExperimentOutcome:
     """Run the reference experiment for every law (durations [s]).
 
     Args:
@@ -175,44 +177,46 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
         imperfections: Plant and measurement perturbations (default none).
         plant: Name of the plant (:func:`sfc_pin.simulation.plants.plant_names`).
         budget: Runs the computed-torque compass search may make.
-        progress: Print progress of the SFC run on stderr.
+        progress: Called as the SFC run goes (see :func:`sfc_pin.simulation.simulate`).
     """
     start = time.perf_counter()
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
         raise SimulationSettingsError(f"gain search budget: expected a whole number of runs "
                                       f">= 0, got {budget!r}", field="budget", value=budget)
     imp = imperfections if imperfections is not None else Imperfections()
-    robot = load_robot(ARM_URDF)
-    settings = SimulationSettings(duration=duration, dt=dt)
-    plant_robot = imp.apply_to_robot(robot)
-    the_plant = make_plant(plant, plant_robot, imp.friction(robot))
-    sensor = imp.sensor(dt)
-    trajectory = paper_trajectory()
-    bank = SectorialFuzzyBank.paper(names=robot.joint_names)
-    runs: dict[str, SimulationResult] = {}
-    runs["sfc"] = simulate(the_plant, SFCTrackingController(robot, bank), trajectory, settings,
-                           sensor=sensor, label=CONTROLLERS["sfc"], progress=progress)
-    search = search_ctc_gains(robot, the_plant, trajectory, settings, transient=TRANSIENT,
-                              budget=budget, sensor=sensor)
-    runs["ctc"] = ctc_run(robot, the_plant, trajectory, settings, search.kp, search.kv,
-                          sensor=sensor, label=CONTROLLERS["ctc"])
-    runs["ctc_critical"] = ctc_run(robot, the_plant, trajectory, settings, search.critical_kp,
-                                   search.critical_kv, sensor=sensor,
-                                   label=CONTROLLERS["ctc_critical"])
-    bounded = BoundedComputedTorqueController.from_bank(robot, bank)
-    matched = MatchedComputedTorqueController.from_bank(robot, bank)
-    for name, ctrl in (("ctc_bounded", bounded), ("ctc_matched", matched)):
-        runs[name] = simulate(the_plant, ctrl, trajectory, settings, sensor=sensor,
-                              label=CONTROLLERS[name])
-    ideal = simulate(PinocchioPlant(robot), SFCTrackingController(robot, bank), trajectory,
-                     SimulationSettings(duration=duration, dt=dt, saturate=False),
-                     label="SFC, ideal loop")
-    gains = {"ctc": (search.kp, search.kv), "ctc_critical": (search.critical_kp,
-                                                             search.critical_kv),
-             "ctc_bounded": (bounded.kp, bounded.kv), "ctc_matched": (matched.kp, matched.kv)}
-    return ExperimentOutcome(runs=runs, gains=gains, search=search, bank=bank,
-                             imperfections=imp, imperfections_record=imp.to_dict(robot),
-                             ideal_sfc=ideal, wall_time=time.perf_counter() - start)
+    base = RunSpec(robot=RobotSpec(str(ARM_URDF)), controller="sfc", trajectory="paper",
+                   bank="paper", plant=plant, imperfections=imp, duration=duration, dt=dt,
+                   transient=TRANSIENT if TRANSIENT < duration else None)
+    context = prepare(base)
+    robot, bank, trajectory = context.robot, context.bank, context.trajectory
+    built = build(base, context)
+    settings = base.settings
+    outcomes: dict[str, RunOutcome] = {}
+
+    def run(name: str, spec: RunSpec) -> None:
+        outcomes[name] = execute(spec, context=context, label=lambda _: CONTROLLERS[name],
+                                 progress=progress if name == "sfc" else None)
+
+    run("sfc", base)
+    search = search_ctc_gains(robot, built.plant, trajectory, settings, transient=TRANSIENT,
+                              budget=budget, sensor=built.sensor)
+    for name, kp, kv in (("ctc", search.kp, search.kv),
+                         ("ctc_critical", search.critical_kp, search.critical_kv)):
+        run(name, base.with_changes(controller="ctc", kp=tuple(kp), kv=tuple(kv)))
+    run("ctc_bounded", base.with_changes(controller="ctc-bounded"))
+    run("ctc_matched", base.with_changes(controller="ctc-matched"))
+    ideal = execute(base.with_changes(plant="native", friction=False, saturate=False,
+                                      imperfections=Imperfections()),
+                    context=context, label=lambda _: "SFC, ideal loop").result
+    gains = {name: (np.asarray(outcomes[name].controller.kp),  # type: ignore[attr-defined]
+                    np.asarray(outcomes[name].controller.kv))  # type: ignore[attr-defined]
+             for name in ("ctc", "ctc_critical", "ctc_bounded", "ctc_matched")}
+    return ExperimentOutcome(runs={k: o.result for k, o in outcomes.items()}, gains=gains,
+                             search=search, bank=bank, imperfections=imp,
+                             imperfections_record=imp.to_dict(robot), ideal_sfc=ideal,
+                             wall_time=time.perf_counter() - start,
+                             verdicts={k: o.judgement.verdict.value
+                                       for k, o in outcomes.items()})
 
 
 def comparison_table(outcome: ExperimentOutcome) -> str:

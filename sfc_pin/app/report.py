@@ -34,25 +34,39 @@ def run_summary(result: SimulationResult, transient: float | None = None, *,
             "dt_s": result.dt, **metrics}
 
 
+def _cell(value: float, width: int) -> str:
+    """``value`` in ``width`` characters and four significant digits, always after a space
+    (large errors never run into the next column)."""
+    return " " + f"{value:.4g}".rjust(width - 1)
+
+
 def metrics_table(results: Sequence[SimulationResult], transient: float | None = None) -> str:
-    """A table of the runs' metrics, one row per run and joint, for the terminal."""
+    """A table of the runs' metrics, one row per run and joint, for the terminal: RMS and
+    largest error (degrees for rotational joints, metres for prismatic ones), the RMS error
+    as a share of the joint's range, the peak torque against its limit and the share of
+    samples whose command exceeded the limit."""
     first = results[0].metrics(transient)
+    label = max(12, *(len(r.controller) + 2 for r in results))
+    joint = max(7, *(len(j) + 2 for r in results for j in r.joint_names))
     lines = [f"{results[0].robot} on the {results[0].plant} plant, errors over "
-             f"t >= {first.transient:.3g} s",
-             f"{'controller':26s}{'joint':16s}{'rms err':>12s}{'rel rms':>9s}{'max err':>12s}"
-             f"{'peak tau':>10s}{'limit':>8s}{'sat %':>7s}"]
+             f"t >= {first.transient:.3g} s (rel. RMS: RMS error / joint range)",
+             f"{'controller':{label}s}{'joint':{joint}s}{'RMS error':>15s}{'rel. RMS':>10s}"
+             f"{'max error':>15s}{'peak torque':>13s}{'limit':>9s}{'saturated':>11s}"]
     saturated = []
     for result in results:
         m = result.metrics(transient)
         for i, name in enumerate(result.joint_names):
             scale, unit = (180 / np.pi, "deg") if result.units[i] == "rad" else (1.0, "m")
             lim = m.torque_limit[i]
-            lines.append(f"{result.controller[:25]:26s}{name[:15]:16s}"
-                         f"{m.rms_error[i] * scale:>8.4f} {unit:3s}"
-                         f"{m.relative_rms_error[i]:>9.4f}{m.max_error[i] * scale:>8.4f} "
-                         f"{unit:3s}{m.peak_torque[i]:>10.3f}"
-                         f"{(f'{lim:.1f}' if np.isfinite(lim) else 'none'):>8s}"
-                         f"{100 * m.saturated_fraction[i]:>7.2f}")
+            torque_unit = "N m" if result.units[i] == "rad" else "N"
+            rel = m.relative_rms_error[i]
+            lines.append(f"{result.controller:{label}s}{name:{joint}s}"
+                         f"{_cell(m.rms_error[i] * scale, 11)} {unit:3s}"
+                         f"{(_cell(rel, 10) if np.isfinite(rel) else '         -')}"
+                         f"{_cell(m.max_error[i] * scale, 11)} {unit:3s}"
+                         f"{_cell(m.peak_torque[i], 9)} {torque_unit:3s}"
+                         f"{(_cell(lim, 9) if np.isfinite(lim) else '     none')}"
+                         f"{_cell(100 * m.saturated_fraction[i], 9)} %")
             if m.saturated_fraction[i] > 0:
                 saturated.append(f"{result.controller} {name} "
                                  f"({100 * m.saturated_fraction[i]:.1f} % of samples)")

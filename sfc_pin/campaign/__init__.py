@@ -6,7 +6,7 @@ only; :mod:`~sfc_pin.campaign.run` turns one run into one row; :mod:`~sfc_pin.ca
 appends the rows to ``runs.csv`` and resumes; :mod:`~sfc_pin.campaign.engines` runs them on
 a process pool or a Dask cluster; :mod:`~sfc_pin.campaign.summary` writes ``summary.json``
 and the figures; :mod:`~sfc_pin.campaign.folder` does all of it into a folder from Python
-(:func:`run_campaign_folder`); :mod:`~sfc_pin.campaign.cli` is ``sfc-pin campaign``.
+(:func:`run_campaign_folder`); :mod:`sfc_pin.app.commands.campaign` is ``sfc-pin campaign``.
 """
 
 from __future__ import annotations

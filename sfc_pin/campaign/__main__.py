@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from sfc_pin.campaign.cli import main
+from sfc_pin.app.commands.campaign import main
 
 __all__: list[str] = []
 

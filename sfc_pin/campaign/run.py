@@ -10,7 +10,6 @@ same run gives the same characters in every process (``repr`` of floats).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from collections.abc import Mapping, Sequence
@@ -20,16 +19,13 @@ import numpy as np
 
 from sfc_pin.campaign.design import SampleFactors, sample_factors
 from sfc_pin.campaign.spec import FACTORS, CampaignSpec, RobotEntry
-from sfc_pin.control.registry import controller_names, make_controller
+from sfc_pin.control.registry import controller_names
 from sfc_pin.errors import CampaignError, SimulationError
-from sfc_pin.fuzzy.bank import SectorialFuzzyBank
-from sfc_pin.model.friction import Friction
-from sfc_pin.model.robot import Robot
-from sfc_pin.model.trajectory import Trajectory, position_range
+from sfc_pin.runs.execute import RunOutcome, build, execute
+from sfc_pin.runs.prepare import ContextKey, RobotContext, context_key, prepare, without_geometry
+from sfc_pin.runs.spec import RobotSpec, RunSpec
 from sfc_pin.simulation.imperfections import Imperfections
-from sfc_pin.simulation.plants import make_plant, plant_names
-from sfc_pin.simulation.result import SimulationResult
-from sfc_pin.simulation.simulator import SimulationSettings, simulate
+from sfc_pin.simulation.plants import plant_names
 
 __all__ = ["COLUMNS", "METRIC_COLUMNS", "ContextKey", "RobotContext", "RunKey",
            "check_campaign", "factor_text", "format_value", "plan", "prepared_contexts",
@@ -57,69 +53,40 @@ class RunKey:
         return f"{self.robot}/{self.controller}/{self.sample:06d}"
 
 
-@dataclass(frozen=True)
-class RobotContext:
-    """What every run on one robot shares.
-
-    Attributes:
-        robot: The nominal robot (the controllers' model).
-        trajectory: Desired motion.
-        start: Start positions of the trajectory [rad] or [m].
-        bank: The fuzzy bank.
-        friction: The robot's nominal friction.
-        span: Position range of each joint [rad] or [m] (limits, or the default range of a
-            joint without them), the scale of ``rms_error_rel``.
-    """
-
-    robot: Robot
-    trajectory: Trajectory
-    start: np.ndarray
-    bank: SectorialFuzzyBank
-    friction: Friction
-    span: np.ndarray
-
-
-#: ``(robot entry, trajectory, duration, bank)``: what a prepared robot depends on.
-ContextKey = tuple[RobotEntry, str, float, str]
 _CONTEXTS: dict[ContextKey, RobotContext] = {}
+
+
+def base_spec(spec: CampaignSpec, entry: RobotEntry,
+              controller: str | None = None) -> RunSpec:
+    """The run of ``entry`` under ``controller`` (default the first) with the nominal
+    factors: what every sample of it perturbs."""
+    name = spec.controllers[0] if controller is None else controller
+    kp, kv = spec.gains(name)
+    return RunSpec(robot=RobotSpec(entry.source, entry.lock, entry.fixed_base),
+                   controller=name,  # type: ignore[arg-type]  # checked by RunSpec
+                   trajectory=spec.trajectory, bank=spec.bank, kp=kp, kv=kv,
+                   plant=spec.plant,  # type: ignore[arg-type]  # checked by RunSpec
+                   duration=spec.duration, dt=spec.dt, substeps=spec.substeps,
+                   transient=spec.transient, tolerance=spec.tolerance)
 
 
 def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
     """Every robot of ``spec`` prepared, by key: what an engine ships to workers that did
     not inherit them (plain picklable data, a few hundred kB per robot)."""
-    return {_context_key(spec, entry): robot_context(spec, entry) for entry in spec.robots}
-
-
-def _context_key(spec: CampaignSpec, entry: RobotEntry) -> ContextKey:
-    return (entry, spec.trajectory, spec.duration, spec.bank)
+    return {context_key(base_spec(spec, entry)): robot_context(spec, entry)
+            for entry in spec.robots}
 
 
 def robot_context(spec: CampaignSpec, entry: RobotEntry) -> RobotContext:
     """The prepared robot of ``entry``, computed once per process (and inherited by forked
     workers)."""
-    key = _context_key(spec, entry)
+    run = base_spec(spec, entry)
+    key = context_key(run)
     context = _CONTEXTS.get(key)
     if context is None:
-        context = _prepare(spec, entry)
+        context = without_geometry(prepare(run))
         _CONTEXTS[key] = context
     return context
-
-
-def _prepare(spec: CampaignSpec, entry: RobotEntry) -> RobotContext:
-    from sfc_pin.app.specs import bank_from_spec, motion_from_spec
-    from sfc_pin.model.loading import load_robot
-
-    robot = load_robot(entry.source, lock_joints=entry.lock, fixed_base=entry.fixed_base)
-    robot.check_inertia()
-    # runs need no geometry; without it a context is small enough to ship to remote workers
-    robot = dataclasses.replace(robot, visual_model=None, collision_model=None)
-    motion = motion_from_spec(robot, spec.trajectory, spec.duration)
-    bank, _ = bank_from_spec(robot, None if spec.bank == "design" else spec.bank, motion,
-                             spec.duration)
-    lo, hi = position_range(robot)
-    return RobotContext(robot=robot, trajectory=motion.trajectory,
-                        start=np.array(motion.start, dtype=float), bank=bank,
-                        friction=Friction.of(robot), span=hi - lo)
 
 
 def check_campaign(spec: CampaignSpec) -> None:
@@ -134,13 +101,10 @@ def check_campaign(spec: CampaignSpec) -> None:
     if spec.plant not in plant_names():
         raise CampaignError(f"plant: unknown plant {spec.plant!r}; plants are: "
                             f"{', '.join(plant_names())}", field="plant", value=spec.plant)
-    SimulationSettings(duration=spec.duration, dt=spec.dt)
     for entry in spec.robots:
         context = robot_context(spec, entry)
         for name in spec.controllers:
-            kp, kv = spec.gains(name)
-            make_controller(name, context.robot, context.bank, kp=kp, kv=kv)
-        make_plant(spec.plant, context.robot, context.friction, substeps=spec.substeps)
+            build(base_spec(spec, entry, name), context)
 
 
 def plan(spec: CampaignSpec) -> list[RunKey]:
@@ -167,23 +131,22 @@ def factor_text(name: str, value: float | int | None) -> str:
     return "ideal" if name == "encoder" and value is None else format_value(value)
 
 
-def _metrics(spec: CampaignSpec, context: RobotContext,
-             result: SimulationResult) -> dict[str, str]:
-    m = result.metrics(spec.transient)
+def _metrics(outcome: RunOutcome) -> dict[str, str]:
+    m, result = outcome.metrics, outcome.result
     limit = result.torque_limit
     finite = np.isfinite(limit)
     ratio = float(np.max(m.peak_torque[finite] / limit[finite])) if finite.any() else math.nan
-    units = sorted(set(result.units))
-    saturated = float(np.mean(np.any(np.abs(result.tau_cmd) > limit, axis=1)))
-    return {"rms_error_rel": format_value(float(np.max(m.rms_error / context.span))),
+    return {"rms_error_rel": format_value(float(np.max(m.relative_rms_error))),
             "rms_error": format_value(float(np.max(m.rms_error))),
             "max_error": format_value(float(np.max(m.max_error))),
-            "error_unit": "|".join(units), "peak_torque_ratio": format_value(ratio),
-            "saturated_fraction": format_value(saturated)}
+            "error_unit": "|".join(sorted(set(result.units))),
+            "peak_torque_ratio": format_value(ratio),
+            "saturated_fraction": format_value(m.saturated_any)}
 
 
 def run_one(spec: CampaignSpec, key: RunKey) -> dict[str, str]:
-    """The row of one run (every value text; ``status`` ok, diverged or failed)."""
+    """The row of one run (every value text; ``status`` the run's verdict, ok, degraded or
+    lost, or diverged or failed)."""
     began = time.perf_counter()
     row = {"run_id": key.run_id, "robot": key.robot, "controller": key.controller,
            "sample": str(key.sample)}
@@ -195,7 +158,10 @@ def run_one(spec: CampaignSpec, key: RunKey) -> dict[str, str]:
         factors = sample_factors(spec, key.robot, key.sample, context.robot.nv)
         row.update({name: factor_text(name, value)
                     for name, value in factors.values().items()})
-        row.update(_simulate(spec, context, factors, key.controller))
+        outcome = _simulate(spec, entry, context, factors, key.controller)
+        row.update(_metrics(outcome))
+        status = outcome.judgement.verdict.value
+        message = outcome.warning or ""
     except SimulationError as exc:
         status, message = "diverged", str(exc)
     except Exception as exc:  # a failing run is a row, never an aborted campaign
@@ -205,21 +171,14 @@ def run_one(spec: CampaignSpec, key: RunKey) -> dict[str, str]:
     return row
 
 
-def _simulate(spec: CampaignSpec, context: RobotContext, factors: SampleFactors,
-              controller: str) -> dict[str, str]:
+def _simulate(spec: CampaignSpec, entry: RobotEntry, context: RobotContext,
+              factors: SampleFactors, controller: str) -> RunOutcome:
     imperfect = Imperfections(payload=factors.payload, mass_scale=factors.mass_scale,
                               friction_scale=factors.friction_scale, encoder=factors.encoder,
                               delay=factors.delay)
-    plant = make_plant(spec.plant, imperfect.apply_to_robot(context.robot),
-                       imperfect.friction(context.robot, context.friction),
-                       substeps=spec.substeps)
-    kp, kv = spec.gains(controller)
-    law = make_controller(controller, context.robot, context.bank, kp=kp, kv=kv)
-    result = simulate(plant, law, context.trajectory,
-                      SimulationSettings(duration=spec.duration, dt=spec.dt),
-                      q0=context.start + factors.start_offset(),
-                      sensor=imperfect.sensor(spec.dt), label=controller)
-    return _metrics(spec, context, result)
+    run = base_spec(spec, entry, controller).with_changes(
+        imperfections=imperfect, initial_error=tuple(factors.start_offset().tolist()))
+    return execute(run, context=context, label=lambda s: s.controller)
 
 
 def run_batch(spec: CampaignSpec, keys: Sequence[RunKey],

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from sfc_pin.errors import CampaignError, RobotFileNotFoundError
+from sfc_pin.runs.spec import DEFAULT_TOLERANCE
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -51,7 +52,7 @@ _LOWER: dict[str, tuple[float, bool]] = {"payload": (0.0, True), "mass_scale": (
                                          "initial_error": (0.0, True),
                                          "encoder": (1.0, True), "delay": (0.0, True)}
 _TOP_KEYS = ("name", "seed", "runs", "duration", "dt", "robots", "controllers", "trajectory",
-             "plant", "transient", "bank", "substeps", "ctc_kp", "ctc_kv", "vary")
+             "plant", "transient", "bank", "substeps", "ctc_kp", "ctc_kv", "tolerance", "vary")
 _ROBOT_KEYS = ("lock", "fixed_base")
 
 FactorKind = Literal["range", "levels", "fixed"]
@@ -117,6 +118,8 @@ class CampaignSpec:
         ctc_kp: Position gains [1/s^2] of the ``ctc`` law, one value for every joint or one
             per joint; empty for its default.
         ctc_kv: Velocity gains [1/s] of the ``ctc`` law, likewise.
+        tolerance: RMS error [rad] a rotational joint may keep and its run be ``ok``
+            (:mod:`sfc_pin.runs.verdict`); prismatic joints keep the default in metres.
         factors: The varied factors, in :data:`FACTORS` order.
     """
 
@@ -134,18 +137,14 @@ class CampaignSpec:
     substeps: int = 1
     ctc_kp: tuple[float, ...] = ()
     ctc_kv: tuple[float, ...] = ()
+    tolerance: float = DEFAULT_TOLERANCE
     factors: tuple[Factor, ...] = ()
 
-    def gains(self, controller: str) -> tuple[Any, Any]:
-        """(kp, kv) for :func:`sfc_pin.control.registry.make_controller`: the file's
-        computed-torque gains for ``ctc``, None (the law's default) otherwise."""
-        if controller != "ctc":
-            return None, None
-
-        def value(g: tuple[float, ...]) -> Any:
-            return None if not g else (g[0] if len(g) == 1 else list(g))
-
-        return value(self.ctc_kp), value(self.ctc_kv)
+    def gains(self, controller: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(kp [1/s^2], kv [1/s]) of ``controller`` as :class:`sfc_pin.runs.spec.RunSpec`
+        takes them: the file's computed-torque gains for ``ctc``, empty (the law's default)
+        otherwise."""
+        return (self.ctc_kp, self.ctc_kv) if controller == "ctc" else ((), ())
 
     def factor(self, name: str) -> Factor | None:
         """The varied factor called ``name``, or None when it is not varied."""
@@ -228,6 +227,8 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
         transient=transient, bank=bank,
         substeps=_integer(document, "substeps", 1, minimum=1),
         ctc_kp=_gains(document, "ctc_kp"), ctc_kv=_gains(document, "ctc_kv"),
+        tolerance=_number(document, "tolerance", DEFAULT_TOLERANCE, positive=True,
+                          unit="[rad]"),
         factors=_factors(document.get("vary", {})))
 
 
@@ -248,14 +249,15 @@ def _kind(value: Any) -> str:
     return "boolean" if isinstance(value, bool) else type(value).__name__
 
 
-def _number(document: Mapping[str, Any], key: str, default: float, *, positive: bool) -> float:
+def _number(document: Mapping[str, Any], key: str, default: float, *, positive: bool,
+            unit: str = "[s]") -> float:
     value = document.get(key, default)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or \
             not math.isfinite(value):
-        raise CampaignError(f"{key}: expected a finite number [s], got {value!r}", field=key,
-                            value=value)
+        raise CampaignError(f"{key}: expected a finite number {unit}, got {value!r}",
+                            field=key, value=value)
     if positive and not value > 0:
-        raise CampaignError(f"{key}: expected a positive number [s], got {value!r}",
+        raise CampaignError(f"{key}: expected a positive number {unit}, got {value!r}",
                             field=key, value=value)
     return float(value)
 

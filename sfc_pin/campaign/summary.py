@@ -39,10 +39,16 @@ def _stat(values: Sequence[float], q: float) -> float | None:
     return float(np.percentile(finite, q)) if finite else None
 
 
+#: Statuses of runs that reached their end and were judged (their metrics exist).
+JUDGED = ("ok", "degraded", "lost")
+
+
 def _cell(rows: Sequence[_Row]) -> dict[str, Any]:
-    ok = [r for r in rows if r["status"] == "ok"]
+    ok = [r for r in rows if r["status"] in JUDGED]
     rel = [_number(r["rms_error_rel"]) for r in ok]
-    return {"runs": len(rows), "ok": len(ok),
+    return {"runs": len(rows), "ok": sum(r["status"] == "ok" for r in rows),
+            "degraded": sum(r["status"] == "degraded" for r in rows),
+            "lost": sum(r["status"] == "lost" for r in rows),
             "diverged": sum(r["status"] == "diverged" for r in rows),
             "failed": sum(r["status"] == "failed" for r in rows),
             "median_rms_error_rel": _stat(rel, 50), "p95_rms_error_rel": _stat(rel, 95),
@@ -56,7 +62,7 @@ def _cell(rows: Sequence[_Row]) -> dict[str, Any]:
 def _paired(rows: Sequence[_Row], a: str, b: str) -> dict[str, Any]:
     """Samples where both controllers ran ok: who has the smaller rms_error_rel."""
     by = {(r["controller"], r["sample"]): _number(r["rms_error_rel"]) for r in rows
-          if r["status"] == "ok"}
+          if r["status"] in JUDGED}
     samples = sorted({s for (c, s) in by if c == a} & {s for (c, s) in by if c == b}, key=int)
     diff = [by[(a, s)] - by[(b, s)] for s in samples]
     return {"a": a, "b": b, "pairs": len(samples), "a_wins": sum(d < 0 for d in diff),
@@ -106,7 +112,8 @@ def _error_text(value: float | None, unit: str | None) -> str:
 def format_table(summary: dict[str, Any]) -> str:
     """The summary for the terminal: per robot and controller, then the paired comparisons
     and the tables by level."""
-    lines = [f"{'robot':16s}{'controller':14s}{'ok/runs':>9s}{'div':>5s}{'fail':>5s}"
+    lines = [f"{'robot':16s}{'controller':14s}{'ok/runs':>9s}{'degr':>5s}{'lost':>5s}"
+             f"{'div':>5s}{'fail':>5s}"
              f"{'med rel':>10s}{'p95 rel':>10s}{'med rms':>12s}{'peak/lim':>9s}{'sat':>5s}"]
 
     def rel(x: float | None) -> str:
@@ -116,6 +123,7 @@ def format_table(summary: dict[str, Any]) -> str:
         for c, s in cells.items():
             peak = s["median_peak_torque_ratio"]
             lines.append(f"{robot[-15:]:16s}{c:14s}{s['ok']:>4d}/{s['runs']:<4d}"
+                         f"{s['degraded']:>5d}{s['lost']:>5d}"
                          f"{s['diverged']:>5d}{s['failed']:>5d}"
                          f"{rel(s['median_rms_error_rel']):>10s}"
                          f"{rel(s['p95_rms_error_rel']):>10s}"
@@ -149,7 +157,7 @@ def write_figures(spec: CampaignSpec, rows: Sequence[_Row],
 
     plt = pyplot()
     out = Path(folder)
-    ok = sorted((r for r in rows if r["status"] == "ok"), key=lambda r: r["run_id"])
+    ok = sorted((r for r in rows if r["status"] in JUDGED), key=lambda r: r["run_id"])
     robots = [e.name for e in spec.robots]
     written = []
     fig, axes = plt.subplots(1, len(robots), figsize=(4 + 2.2 * len(robots), 4),

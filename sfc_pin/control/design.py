@@ -1,18 +1,30 @@
-"""A default sectorial fuzzy design for any robot, from its inertia and effort limits.
+"""A default sectorial fuzzy design for any robot, from its inertia, effort and velocity
+limits and the control period.
 
-Per joint ``j``, with Table 1 and two breakpoints per input:
+Per joint ``j``, with Table 1 and two breakpoints per input (``p2 = 8 p1`` for the error,
+``p2 = 4 p1`` for its rate):
 
-- near the origin the controller acts as a critically damped PD of natural frequency
-  ``omega`` [rad/s]: ``y1 / p1(error) = omega^2`` and ``y1 / p1(rate) = 2 omega``, with
-  ``y1 = 0.4 y2`` (the paper's ratios are 0.4 and 0.5);
-- the outer breakpoints are ``p2 = 8 p1`` for the error and ``p2 = 4 p1`` for its rate;
-- the output bound ``y2`` is chosen so that the commanded torque stays inside the limits.
-  Phi is bounded by y2, so along the trajectory (taking ``q = q_d``, ``v = v_d``)
-  ``|tau_i| <= sum_j |M_ij| (|a_d,j| + y2_j) + |C v + g|_i``: the largest common y2 that
-  keeps this within ``margin`` of every limit is taken, then each joint's y2 is raised as
-  far as the others allow. When even ``y2 = 0`` breaks the bound (the feed-forward alone
-  needs more than the limit) the design says so and falls back to ``FALLBACK_OUTPUT``.
-- a joint without an effort limit gets ``y2 = UNLIMITED_OUTPUT`` and the note says so.
+- **outer bound y2_j** [rad/s^2]: Phi is bounded by y2, so along the trajectory (taking
+  ``q = q_d``, ``v = v_d``) ``|tau_i| <= sum_j |M_ij| (|a_d,j| + y2_j) + |C v + g|_i``, linear
+  in the y2_j. The y2 are the solution of a linear program over the trajectory's samples
+  (:func:`sfc_pin.control.allocation.allocate_output_bounds`): every bound at least
+  ``MIN_OUTPUT``, each joint's share of its own headroom as large as the others allow. A
+  stated ``payload`` [kg] adds a demand: y2_j at least ``PAYLOAD_DEMAND_FACTOR`` times the
+  acceleration error the payload's torque causes, ``|M^-1 J^T m (a_p - g)|_j``. When the
+  feed-forward alone breaks the bound, the design says so and falls back to
+  ``FALLBACK_OUTPUT``; a joint without an effort limit gets ``UNLIMITED_OUTPUT``.
+- **closing speed**: with a large error Table 1's flat entries hold the output at y2 until the
+  error rate reaches the rate breakpoint p1, so p1 of the rate is the speed at which a large
+  error closes: ``CLOSING_SHARE`` of the joint's velocity limit (``CLOSING_SPEED`` where the
+  URDF gives none).
+- **near-origin gains**: a critically damped PD of natural frequency omega,
+  ``y1 / p1(rate) = 2 omega`` and ``y1 / p1(error) = omega^2``, with omega chosen for the
+  sample period by ``omega dt = OMEGA_DT`` (at most ``MAX_OMEGA``) and checked against the
+  divergence of the sampled loop (spectral radius of its zero-order-hold discretisation).
+  Where ``y1 = 2 omega p1(rate)`` would pass ``INNER_OUTPUT_MAX y2``, the closing speed
+  gives way; below ``MIN_CLOSING`` omega is lowered to keep it (not below ``MIN_OMEGA``).
+- the friction's break-away values are noted: the error the inner gains need to overcome
+  them near the origin.
 """
 
 from __future__ import annotations
@@ -22,9 +34,17 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from sfc_pin.control.allocation import (
+    FALLBACK_OUTPUT,
+    UNLIMITED_OUTPUT,
+    allocate_output_bounds,
+    freeze_vectors,
+    payload_torque_bound,
+)
 from sfc_pin.errors import DesignError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import JointPartition
+from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import (
     Trajectory,
@@ -36,18 +56,25 @@ from sfc_pin.model.trajectory import (
 __all__ = ["DEFAULT_MARGIN", "DEFAULT_OMEGA", "DEFAULT_SCALES", "MIN_OUTPUT", "BankDesign",
            "DefaultMotion", "default_motion", "design_bank", "low_gravity_posture"]
 
-#: Near-origin natural frequency of the default design [rad/s].
+#: Natural frequency [rad/s] of the default fixed-gain computed-torque law (``ctc``).
 DEFAULT_OMEGA = 30.0
+#: omega dt of the design's near-origin gains (60 rad/s at 1 ms).
+OMEGA_DT = 0.06
+#: Largest and smallest near-origin natural frequency of the design [rad/s].
+MAX_OMEGA, MIN_OMEGA = 60.0, 30.0
+#: Closing speed [rad/s] or [m/s] below which omega is lowered to keep it.
+MIN_CLOSING = 0.2
 #: Share of each effort limit the a-priori torque bound may use.
 DEFAULT_MARGIN = 0.9
-#: y1 / y2 of the default design.
-INNER_OUTPUT_RATIO = 0.4
+#: Largest y1 / y2 of the design.
+INNER_OUTPUT_MAX = 0.8
+#: Share of the velocity limit at which a large error closes, and the speed [rad/s] or
+#: [m/s] used where the URDF gives no velocity limit.
+CLOSING_SHARE, CLOSING_SPEED = 0.5, 1.0
+#: How many times the payload's acceleration error the outer bound must be.
+PAYLOAD_DEMAND_FACTOR = 1.5
 #: p2 / p1 of the error and of the error rate.
 ERROR_SPREAD, RATE_SPREAD = 8.0, 4.0
-#: y2 of a joint whose URDF gives no effort limit [rad/s^2] or [m/s^2].
-UNLIMITED_OUTPUT = 50.0
-#: y2 when the bound cannot be met [rad/s^2] or [m/s^2].
-FALLBACK_OUTPUT = 5.0
 #: Trajectory samples used for the bound.
 BOUND_SAMPLES = 400
 
@@ -90,8 +117,12 @@ class BankDesign:
         output_bound: y2 per joint [rad/s^2] or [m/s^2].
         predicted_peak: The a-priori bound of |tau_i| along the trajectory [N m] or [N].
         bound_met: Whether the bound stays inside ``margin`` of every limit.
-        unmet_joints: Joints whose bound exceeds its limit.
+        unmet_joints: Joints whose bound exceeds its limit, or whose payload demand is
+            not met.
         notes: What the design assumed, one sentence each.
+        omega: Near-origin natural frequency per joint [rad/s].
+        closing_speed: Speed at which a large error closes, per joint [rad/s] or [m/s].
+        payload: The payload [kg] the bounds were sized to reject.
     """
 
     bank: SectorialFuzzyBank
@@ -100,16 +131,16 @@ class BankDesign:
     bound_met: bool
     unmet_joints: tuple[str, ...]
     notes: tuple[str, ...]
+    omega: np.ndarray | None = None
+    closing_speed: np.ndarray | None = None
+    payload: float = 0.0
 
     def __post_init__(self) -> None:
         n = self.bank.n
-        for name in ("output_bound", "predicted_peak"):
-            value = np.array(getattr(self, name), dtype=float)
-            if value.shape != (n,):
-                raise DesignError(f"{name}: expected {n} values, got shape {value.shape}",
-                                    field=name, value=value.shape)
-            value.flags.writeable = False
-            object.__setattr__(self, name, value)
+        for name in ("omega", "closing_speed"):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, np.full(n, np.nan))
+        freeze_vectors(self, ("output_bound", "predicted_peak", "omega", "closing_speed"), n)
         object.__setattr__(self, "unmet_joints", tuple(self.unmet_joints))
         object.__setattr__(self, "notes", tuple(self.notes))
         unknown = set(self.unmet_joints) - set(self.bank.names)
@@ -118,15 +149,55 @@ class BankDesign:
                                 field="unmet_joints", value=self.unmet_joints)
 
 
+def _sampled_pd_radius(kp: float, kv: float, dt: float) -> float:
+    """Spectral radius of the error dynamics ``e'' = -kp e - kv e'`` [1/s^2], [1/s] with the
+    feedback sampled every ``dt`` [s] and held (exact zero-order hold of a double
+    integrator): below 1 when the sampled loop converges."""
+    a = np.array([[1.0 - 0.5 * kp * dt**2, dt - 0.5 * kv * dt**2],
+                  [-kp * dt, 1.0 - kv * dt]])
+    return float(np.max(np.abs(np.linalg.eigvals(a))))
+
+
+def _closing_speed(robot: Robot, share: float, speed: float) -> np.ndarray:
+    """Per joint, the speed [rad/s] or [m/s] at which a large error closes: ``share`` of the
+    URDF's velocity limit, or ``speed`` where it gives none."""
+    return np.array([share * j.velocity_limit if j.velocity_limit else speed
+                     for j in robot.joints])
+
+
 def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
-                omega: float = DEFAULT_OMEGA, margin: float = DEFAULT_MARGIN) -> BankDesign:
-    """Default partitions for ``robot`` tracking ``trajectory`` over ``duration`` [s]."""
-    if not (np.isfinite(omega) and omega > 0):
+                dt: float = 1e-3, omega: float | None = None, margin: float = DEFAULT_MARGIN,
+                payload: float = 0.0, payload_frame: str | None = None,
+                closing_share: float = CLOSING_SHARE, closing_speed: float = CLOSING_SPEED,
+                friction: Friction | None = None) -> BankDesign:
+    """Default partitions for ``robot`` tracking ``trajectory`` over ``duration`` [s] at the
+    control period ``dt`` [s] (see the module docstring for the rules).
+
+    Args:
+        omega: Near-origin natural frequency [rad/s]; None for ``OMEGA_DT / dt`` capped at
+            ``MAX_OMEGA``.
+        margin: Share of each effort limit the a-priori torque bound may use.
+        payload: Largest unknown payload [kg] at ``payload_frame`` (default the tip frame)
+            the bounds should reject.
+        closing_share: Share of each joint's velocity limit at which a large error closes.
+        closing_speed: That speed [rad/s] or [m/s] for a joint whose URDF gives no limit.
+        friction: The plant's friction, for the note on its break-away values.
+    """
+    if omega is not None and not (np.isfinite(omega) and omega > 0):
         raise DesignError(f"omega: expected > 0 [rad/s], got {omega}", field="omega",
-                            value=omega)
+                          value=omega)
+    if not (np.isfinite(dt) and dt > 0):
+        raise DesignError(f"dt: expected > 0 [s], got {dt}", field="dt", value=dt)
     if not 0 < margin <= 1:
         raise DesignError(f"margin: expected 0 < margin <= 1, got {margin}", field="margin",
-                            value=margin)
+                          value=margin)
+    if not (np.isfinite(payload) and payload >= 0):
+        raise DesignError(f"payload: expected >= 0 [kg], got {payload}", field="payload",
+                          value=payload)
+    if not 0 < closing_share <= 1 or not (np.isfinite(closing_speed) and closing_speed > 0):
+        raise DesignError(f"closing_share, closing_speed: expected 0 < share <= 1 and a "
+                          f"speed > 0, got {closing_share}, {closing_speed}",
+                          field="closing_share", value=(closing_share, closing_speed))
     n = robot.nv
     t = np.linspace(0.0, duration, BOUND_SAMPLES)
     desired = trajectory(t)
@@ -134,54 +205,83 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     data = robot.model.createData()
     abs_m = np.empty((t.size, n, n))
     base = np.empty((t.size, n))
+    demand = np.zeros(n)
+    disturbance = None
+    if payload > 0:
+        from sfc_pin.model.mismatch import tip_frame
+
+        frame = payload_frame if payload_frame is not None else tip_frame(robot)
+        disturbance = payload_torque_bound(robot, q, desired.v, desired.a, frame, payload)
     for k in range(t.size):
         m = pin.crba(robot.model, data, q[k])
+        m = np.triu(m) + np.triu(m, 1).T
         h = pin.nonLinearEffects(robot.model, data, q[k], desired.v[k])
         abs_m[k] = np.abs(m)
         base[k] = abs_m[k] @ np.abs(desired.a[k]) + np.abs(h)
+        if disturbance is not None:  # the acceleration error the payload causes
+            demand = np.maximum(demand, np.abs(np.linalg.solve(m, disturbance[k])))
     limit = robot.effort_limit
-    limited = np.isfinite(limit)
-    notes: list[str] = []
-    y2 = np.full(n, UNLIMITED_OUTPUT)
-    free = [robot.joint_names[i] for i in np.flatnonzero(~limited)]
-    if free:
-        notes.append(f"no effort limit in the URDF for {', '.join(free)}: output bound "
-                     f"y2 = {UNLIMITED_OUTPUT:g} per s^2 (documented default)")
-    bound_met = True
-    if limited.any():
-        rows = np.flatnonzero(limited)
-        # slack of each limited row i at each sample, with unlimited joints' y2 fixed
-        slack = margin * limit[rows] - base[:, rows] - abs_m[:, rows][:, :, ~limited] @ y2[
-            ~limited]
-        a = abs_m[:, rows][:, :, limited]  # (T, rows, limited joints)
-        if np.any(slack < 0):
-            bound_met = False
-            y2[limited] = FALLBACK_OUTPUT
-        else:
-            with np.errstate(divide="ignore"):
-                common = float(np.min(slack / a.sum(axis=-1)))
-            y2[limited] = common if np.isfinite(common) else UNLIMITED_OUTPUT
-            for j in range(int(limited.sum())):
-                used = slack - a @ y2[limited]
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    room = np.where(a[:, :, j] > 0, used / a[:, :, j], np.inf)
-                y2[np.flatnonzero(limited)[j]] += max(float(np.min(room)), 0.0)
+    alloc = allocate_output_bounds(abs_m, base, limit, margin=margin, floor=MIN_OUTPUT,
+                                   demand=PAYLOAD_DEMAND_FACTOR * demand if payload > 0
+                                   else None, unlimited=UNLIMITED_OUTPUT,
+                                   fallback=FALLBACK_OUTPUT)
+    names = robot.joint_names
+    notes = [_named(note, names) for note in alloc.notes]
+    y2 = np.array(alloc.output_bound, dtype=float)
+    bound_met = alloc.feasible
+    unmet = tuple(names[i] for i in alloc.unmet_joints)
+    if payload > 0 and not alloc.demand_met:
+        # the demands do not fit together under the worst case of every output at its bound
+        # at once; each joint still gets its demand as far as its own headroom allows
+        short = [i for i in alloc.unmet_joints if np.isfinite(limit[i])]
+        raised = np.minimum(PAYLOAD_DEMAND_FACTOR * demand, alloc.headroom)
+        y2[short] = np.maximum(y2[short], raised[short])
+        notes.append(f"to reject a {payload:g} kg payload, {', '.join(unmet)} get the bound "
+                     "their own headroom allows, beyond the joint a-priori torque bound: "
+                     "check the run's saturation")
+    w = (min(MAX_OMEGA, OMEGA_DT / dt) if omega is None else float(omega)) * np.ones(n)
+    closing = _closing_speed(robot, closing_share, closing_speed)
+    # y1 = kv p1(rate) with kv = 2 omega and p1(rate) the closing speed, at most
+    # INNER_OUTPUT_MAX y2: the closing speed gives way first; below MIN_CLOSING, omega
+    # is lowered (not below MIN_OMEGA) to keep it
+    room = INNER_OUTPUT_MAX * y2 / 2.0
+    w = np.where(room / w < MIN_CLOSING, np.maximum(room / MIN_CLOSING, MIN_OMEGA), w)
+    w = np.minimum(w, MAX_OMEGA if omega is None else float(omega))
+    closing = np.minimum(closing, room / w)
+    y1 = 2.0 * w * closing
+    p1_e = y1 / w**2
+    radius = max(_sampled_pd_radius(wi**2, 2.0 * wi, dt) for wi in w)
+    if radius >= 1.0:
+        notes.append(f"the near-origin gains (omega up to {w.max():.3g} rad/s) make the "
+                     f"loop sampled every {dt:g} s diverge (spectral radius {radius:.3g})")
+    if friction is not None:
+        m0 = np.diag(abs_m[0])
+        stuck = np.maximum(friction.static_pos, friction.static_neg) / np.maximum(
+            m0 * w**2, 1e-12)
+        worst = int(np.argmax(stuck))
+        if stuck[worst] > 0:
+            notes.append(f"the break-away friction of {names[worst]} needs an error of about "
+                         f"{stuck[worst]:.2g} {robot.joints[worst].unit} near the origin to "
+                         "be overcome by the inner gains (friction is not compensated)")
     peak = np.max(base + np.einsum("tij,j->ti", abs_m, y2), axis=0)
-    unmet = tuple(robot.joint_names[i] for i in np.flatnonzero(limited & (peak > limit)))
-    if not bound_met:
-        notes.append("the a-priori torque bound cannot be met: the feed-forward alone "
-                     f"exceeds {margin:.0%} of the limit of "
-                     f"{', '.join(unmet) or 'some joint'}; output bound y2 = "
-                     f"{FALLBACK_OUTPUT:g} per s^2, the run reports the joints that saturate")
-    y1 = INNER_OUTPUT_RATIO * y2
-    p1_e = y1 / omega**2
-    p1_r = y1 / (2.0 * omega)
     parts = [JointPartition(error=(float(p1_e[j]), float(ERROR_SPREAD * p1_e[j])),
-                            error_rate=(float(p1_r[j]), float(RATE_SPREAD * p1_r[j])),
-                            output=(float(y1[j]), float(y2[j])), name=robot.joint_names[j])
+                            error_rate=(float(closing[j]), float(RATE_SPREAD * closing[j])),
+                            output=(float(y1[j]), float(y2[j])), name=names[j])
              for j in range(n)]
     return BankDesign(bank=SectorialFuzzyBank(parts), output_bound=y2, predicted_peak=peak,
-                      bound_met=bound_met, unmet_joints=unmet, notes=tuple(notes))
+                      bound_met=bound_met, unmet_joints=unmet, notes=tuple(notes),
+                      omega=w, closing_speed=closing, payload=payload)
+
+
+def _named(note: str, names: tuple[str, ...]) -> str:
+    """An allocation note with joint indices replaced by the joints' names."""
+    import re
+
+    def joints(match: re.Match[str]) -> str:
+        idx = [int(i) for i in re.findall(r"\d+", match.group(1))]
+        return ", ".join(names[i] for i in idx if i < len(names))
+
+    return re.sub(r"joints? ((?:\d+(?:, | and )?)+)", joints, note)
 
 
 #: Successive shrink factors tried for the default trajectory until the torque bound fits.
@@ -219,9 +319,12 @@ class DefaultMotion:
         object.__setattr__(self, "notes", tuple(self.notes))
 
 
-def default_motion(robot: Robot, duration: float) -> DefaultMotion:
+def default_motion(robot: Robot, duration: float, *, dt: float = 1e-3, payload: float = 0.0,
+                   payload_frame: str | None = None) -> DefaultMotion:
     """The largest default trajectory (scale from DEFAULT_SCALES) over ``duration`` [s] whose
-    default design meets the a-priori torque bound with y2 >= MIN_OUTPUT; when none does from
+    default design at the period ``dt`` [s] meets the a-priori torque bound with
+    y2 >= MIN_OUTPUT (sized for an unknown ``payload`` [kg] at ``payload_frame``, see
+    :func:`design_bank`); when none does from
     the robot's default start, the same from a low-gravity posture; else the smallest one."""
     first = default_start(robot)
     for start in (first, None):
@@ -229,7 +332,8 @@ def default_motion(robot: Robot, duration: float) -> DefaultMotion:
             start = low_gravity_posture(robot, first)
         for scale in DEFAULT_SCALES:
             traj = default_trajectory(robot, start, scale=scale)
-            design = design_bank(robot, traj, duration)
+            design = design_bank(robot, traj, duration, dt=dt, payload=payload,
+                                 payload_frame=payload_frame)
             if design.bound_met and design.output_bound.min() >= MIN_OUTPUT:
                 break
         else:

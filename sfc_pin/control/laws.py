@@ -46,6 +46,14 @@ class TrackingController(ABC):
         #: run (set by subclasses), else :meth:`_outer_numpy`. Chosen once, here.
         self._outer: OuterLoop = self._outer_numpy
         self._q_shape = (robot.nq,)
+        #: The sample period of the current run [s] (set by :meth:`reset`).
+        self.dt = 0.0
+
+    def reset(self, dt: float) -> None:
+        """Start a run sampled every ``dt`` [s] (kept as :attr:`dt`): laws with state (an
+        adaptive estimate) also set it to its initial value here; the simulator calls it
+        before the first sample."""
+        self.dt = float(dt)
 
     @abstractmethod
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:

@@ -8,7 +8,9 @@ near-origin frequency; ``ctc-bounded`` and ``ctc-matched`` take the bank's near-
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from types import MappingProxyType
+from typing import Literal, get_args
 
 import numpy.typing as npt
 
@@ -26,7 +28,15 @@ from sfc_pin.errors import GainError, UnknownControllerError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.robot import Robot
 
-__all__ = ["ControllerFactory", "controller_names", "make_controller"]
+__all__ = ["LAW_LABELS", "ControllerFactory", "LawName", "controller_names", "make_controller"]
+
+#: The names of the laws.
+LawName = Literal["sfc", "ctc", "ctc-bounded", "ctc-matched"]
+
+#: How each law is shown in tables, figures and results.
+LAW_LABELS: Mapping[str, str] = MappingProxyType({
+    "sfc": "sectorial fuzzy", "ctc": "computed torque",
+    "ctc-bounded": "computed torque, bounded", "ctc-matched": "computed torque, matched"})
 
 #: ``factory(robot, bank, kp, kv)``: kp [1/s^2] and kv [1/s] are None for the law's default.
 ControllerFactory = Callable[
@@ -70,9 +80,13 @@ _FACTORIES: dict[str, ControllerFactory] = {"sfc": _sfc, "ctc": _ctc,
                                             "ctc-matched": _ctc_matched}
 
 
+if tuple(_FACTORIES) != get_args(LawName) or tuple(LAW_LABELS) != get_args(LawName):
+    raise AssertionError("the registry's tables disagree with LawName")  # pragma: no cover
+
+
 def controller_names() -> tuple[str, ...]:
-    """The names :func:`make_controller` accepts."""
-    return tuple(_FACTORIES)
+    """The names :func:`make_controller` accepts (:data:`LawName`)."""
+    return get_args(LawName)
 
 
 def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,

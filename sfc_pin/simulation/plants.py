@@ -8,13 +8,17 @@ optional extras are imported only when asked for, so ``import sfc_pin`` stays li
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Literal, get_args
 
 from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.plant import Plant
 
-__all__ = ["PlantFactory", "make_plant", "plant_names"]
+__all__ = ["PlantFactory", "PlantName", "make_plant", "plant_names"]
+
+#: The names of the plants.
+PlantName = Literal["native", "mujoco"]
 
 #: ``factory(robot, friction, substeps)``; friction None for a friction-free plant.
 PlantFactory = Callable[[Robot, "Friction | None", int], Plant]
@@ -37,8 +41,8 @@ _FACTORIES: dict[str, PlantFactory] = {"native": _native, "mujoco": _mujoco}
 
 
 def plant_names() -> tuple[str, ...]:
-    """The names :func:`make_plant` accepts."""
-    return tuple(_FACTORIES)
+    """The names :func:`make_plant` accepts (:data:`PlantName`)."""
+    return get_args(PlantName)
 
 
 def make_plant(name: str, robot: Robot, friction: Friction | None = None, *,

@@ -43,6 +43,9 @@ class SimulationResult:
         robot: Name of the robot.
         plant: Name of the plant that simulated the run ("native", "mujoco").
         completed: False when the run stopped early (a stop condition or divergence).
+        joint_range: Each joint's position range [rad] or [m] (its limits, or the default
+            range of a joint without them): the scale of the relative error; NaN where
+            unknown.
         plant_stats: The plant's counters over the run (read-only mapping; for the native
             plant ``impulse_steps``: steps that resolved stick/slip with an M^-1,
             ``redone_steps``: sliding steps redone, ``aba`` and ``computeMinverse``: the
@@ -67,12 +70,15 @@ class SimulationResult:
     robot: str
     plant: str = "native"
     completed: bool = True
+    joint_range: np.ndarray | None = None
     plant_stats: Mapping[str, int] = field(default_factory=dict)
 
     _ARRAYS = ("t", "q", "positions", "v", "q_d", "q_d_config", "v_d", "error", "tau_cmd",
-               "tau", "torque_limit")
+               "tau", "torque_limit", "joint_range")
 
     def __post_init__(self) -> None:
+        if self.joint_range is None:
+            object.__setattr__(self, "joint_range", np.full(len(self.joint_names), np.nan))
         for name in self._ARRAYS:
             arr = np.array(getattr(self, name), dtype=float)
             arr.flags.writeable = False
@@ -89,8 +95,9 @@ class SimulationResult:
             raise InputError(f"q, q_d_config: expected ({samples}, nq) each, got "
                              f"{self.q.shape} and {self.q_d_config.shape}", argument="q")
         if len(self.joint_names) != nv or len(self.units) != nv or \
-                self.torque_limit.shape != (nv,):
-            raise InputError(f"joint_names, units, torque_limit: expected {nv} each",
+                self.torque_limit.shape != (nv,) or np.asarray(self.joint_range).shape != (nv,):
+            raise InputError(f"joint_names, units, torque_limit, joint_range: expected {nv} "
+                             "each",
                              argument="joint_names")
         object.__setattr__(self, "joint_names", tuple(self.joint_names))
         object.__setattr__(self, "units", tuple(self.units))
@@ -142,10 +149,15 @@ class TrackingMetrics:
         transient: Start of the evaluation window [s].
         rms_error: RMS position error over the window [rad] or [m].
         max_error: Largest |error| over the window [rad] or [m].
-        relative_rms_error: rms_error over the RMS of q_d about its mean in the window.
+        relative_rms_error: rms_error over the joint's position range (its limits, or the
+            default range of a joint without them): the share of its travel the error
+            takes; NaN where the range is unknown (never inf).
         peak_torque: Largest |applied torque| over the whole run [N m] or [N].
         torque_limit: Effort limits [N m] or [N]; inf where none.
-        saturated_fraction: Share of samples whose commanded torque exceeded the limit.
+        saturated_fraction: Per joint, the share of the run's samples whose commanded torque
+            exceeded that joint's limit.
+        saturated_any: The share of the run's samples at which some joint's commanded
+            torque exceeded its limit.
     """
 
     transient: float
@@ -155,6 +167,7 @@ class TrackingMetrics:
     peak_torque: np.ndarray
     torque_limit: np.ndarray
     saturated_fraction: np.ndarray
+    saturated_any: float = 0.0
 
     def to_dict(self, degrees: np.ndarray | None = None) -> dict[str, Any]:
         """Plain lists; a joint without a limit has ``None``; ``degrees`` masks joints whose
@@ -174,6 +187,7 @@ class TrackingMetrics:
         out["peak_torque"] = listed(self.peak_torque)
         out["torque_limit"] = listed(self.torque_limit)
         out["saturated_fraction"] = listed(self.saturated_fraction)
+        out["saturated_any"] = float(self.saturated_any)
         out["transient_s"] = self.transient
         return out
 
@@ -186,14 +200,15 @@ def tracking_metrics(result: SimulationResult, transient: float | None = None) -
     if not window.any():
         window = np.ones_like(t, dtype=bool)
     e = result.error[window]
-    qd = result.q_d[window]
     rms = np.sqrt(np.mean(e**2, axis=0))
-    spread = np.sqrt(np.mean((qd - qd.mean(axis=0)) ** 2, axis=0))
+    span = np.asarray(result.joint_range)
     with np.errstate(divide="ignore", invalid="ignore"):
-        relative = np.where(spread > 0, rms / spread, np.inf)
+        relative = np.where(span > 0, rms / span, np.nan)
     limit = result.torque_limit
-    saturated = np.mean(np.abs(result.tau_cmd) > limit, axis=0)
+    over = np.abs(result.tau_cmd) > limit
     return TrackingMetrics(transient=start, rms_error=rms, max_error=np.abs(e).max(axis=0),
                            relative_rms_error=relative,
                            peak_torque=np.abs(result.tau).max(axis=0), torque_limit=limit,
-                           saturated_fraction=saturated)
+                           saturated_fraction=np.mean(over, axis=0),
+                           saturated_any=float(np.mean(np.any(over, axis=1))) if over.size
+                           else 0.0)

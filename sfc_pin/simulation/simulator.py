@@ -8,8 +8,6 @@ implementing :class:`sfc_pin.simulation.plant.Plant`.
 
 from __future__ import annotations
 
-import sys
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -19,14 +17,14 @@ import numpy.typing as npt
 from sfc_pin.control.laws import TrackingController
 from sfc_pin.errors import InputError, SimulationError, SimulationSettingsError
 from sfc_pin.kernels import clip as _clip
-from sfc_pin.model.trajectory import DesiredMotion, Trajectory
+from sfc_pin.model.trajectory import DesiredMotion, Trajectory, position_range
 from sfc_pin.simulation.budget import check_run_size
 from sfc_pin.simulation.plant import Plant
 from sfc_pin.simulation.result import SimulationResult
 from sfc_pin.simulation.sensing import IdealSensor, Sensor
 
-__all__ = ["DIVERGENCE_SPEED", "SimulationSettings", "StopCondition", "simulate",
-           "stop_on_saturation"]
+__all__ = ["DIVERGENCE_SPEED", "PROGRESS_EVERY", "Progress", "SimulationSettings",
+           "StopCondition", "simulate", "stop_on_saturation"]
 
 #: A speed above which the state is taken to have diverged [rad/s] or [m/s].
 DIVERGENCE_SPEED = 1e4
@@ -34,6 +32,12 @@ DIVERGENCE_SPEED = 1e4
 #: ``stop(k, tau_cmd)``: whether to end the run after sample ``k``, given the torque the
 #: controller asked for [N m] (before clipping).
 StopCondition = Callable[[int, np.ndarray], bool]
+
+#: ``progress(done, total)``: samples simulated so far and in all; called every
+#: :data:`PROGRESS_EVERY` samples and once at the end.
+Progress = Callable[[int, int], None]
+#: Samples between two progress calls.
+PROGRESS_EVERY = 256
 
 
 @dataclass(frozen=True)
@@ -123,6 +127,7 @@ def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
     plant.reset(q, v)
     sensor = sensor if sensor is not None else IdealSensor()
     sensor.reset(positions0, v)
+    controller.reset(settings.dt)
     steps = settings.samples
     check_run_size(steps, robot.nq, n, duration=settings.duration, dt=settings.dt)
     t = np.arange(steps) * settings.dt
@@ -135,7 +140,7 @@ def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
 
 
 def _loop(run: _Run, stop: StopCondition | None,
-          progress: _Progress | None) -> tuple[int, str | None]:
+          progress: Progress | None) -> tuple[int, str | None]:
     """Run the samples; returns (samples recorded, why the run ended early or None)."""
     plant, sensor, robot = run.plant, run.sensor, run.plant.robot
     euclidean = robot.nq == robot.nv
@@ -160,8 +165,8 @@ def _loop(run: _Run, stop: StopCondition | None,
         advance(tau, dt)
         if not plant.speed < DIVERGENCE_SPEED:
             return k + 1, _divergence(plant, float(run.t[k] + dt))
-        if progress is not None:
-            progress.update(k)
+        if progress is not None and not k % PROGRESS_EVERY:
+            progress(k, len(run.t))
     return len(run.t), None
 
 
@@ -183,7 +188,7 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
              settings: SimulationSettings | None = None, *,
              q0: npt.ArrayLike | None = None, v0: npt.ArrayLike | None = None,
              sensor: Sensor | None = None, stop: StopCondition | None = None,
-             label: str | None = None, progress: bool = False) -> SimulationResult:
+             label: str | None = None, progress: Progress | None = None) -> SimulationResult:
     """Run the closed loop and return its record.
 
     Args:
@@ -196,7 +201,8 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
         sensor: What the controller measures (default: the true state). It is reset here.
         stop: Ends the run early (``completed`` False, no error) when it returns True.
         label: Name of the controller in the result; default its class name.
-        progress: Print progress on stderr for runs longer than about a second.
+        progress: Called with (samples done, samples in all) as the run goes and at its
+            end; the library prints nothing itself.
 
     Raises:
         SimulationError: The state became non-finite or diverged; ``.result`` holds the run
@@ -204,10 +210,9 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
     """
     s = settings if settings is not None else SimulationSettings()
     run = _setup(plant, controller, trajectory, s, q0, v0, sensor)
-    bar = _Progress(len(run.t)) if progress else None
-    k, failure = _loop(run, stop, bar)
-    if bar is not None:
-        bar.done()
+    k, failure = _loop(run, stop, progress)
+    if progress is not None:
+        progress(k, len(run.t))
     result = _record(run, k, label, completed=k == len(run.t) and failure is None)
     if failure is not None:
         raise SimulationError(failure, time=float(run.t[k - 1] + s.dt),
@@ -230,29 +235,5 @@ def _record(run: _Run, k: int, label: str | None, completed: bool) -> Simulation
         units=tuple(j.unit for j in robot.joints), torque_limit=robot.effort_limit,
         dt=run.settings.dt, controller=label or type(run.controller).__name__,
         robot=robot.name, plant=run.plant.name, completed=completed,
+        joint_range=np.ptp(np.stack(position_range(robot)), axis=0),
         plant_stats=dict(run.plant.stats()))
-
-
-class _Progress:
-    """Percentage on stderr, only once a run has lasted more than a second."""
-
-    def __init__(self, steps: int) -> None:
-        self.steps = steps
-        self.start = time.perf_counter()
-        self.shown = False
-        self.last = self.start
-
-    def update(self, k: int) -> None:
-        if k % 256:
-            return
-        now = time.perf_counter()
-        if now - self.start > 1.0 and now - self.last > 0.5:
-            self.last = now
-            self.shown = True
-            print(f"\r  simulating {100.0 * k / self.steps:5.1f} %", end="", file=sys.stderr,
-                  flush=True)
-
-    def done(self) -> None:
-        if self.shown:
-            print(f"\r  simulated in {time.perf_counter() - self.start:.1f} s   ",
-                  file=sys.stderr, flush=True)

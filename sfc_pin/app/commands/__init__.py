@@ -2,8 +2,7 @@
 ``run(args) -> int`` runs it."""
 
 from sfc_pin.app import crosscheck
-from sfc_pin.app.commands import bench, check, reproduce, robots, track
-from sfc_pin.campaign import cli as campaign
+from sfc_pin.app.commands import bench, campaign, check, reproduce, robots, track
 
 __all__ = ["COMMANDS", "bench", "campaign", "check", "crosscheck", "reproduce", "robots",
            "track"]

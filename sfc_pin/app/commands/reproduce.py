@@ -110,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the experiment, print the comparison, write figures and summaries."""
     from sfc_pin import outputs
     from sfc_pin.app.experiment import comparison_table, run_paper_experiment
+    from sfc_pin.app.progress import StderrProgress
     from sfc_pin.simulation.simulator import SimulationSettings
 
     SimulationSettings(duration=args.duration, dt=args.dt)  # validate before any work
@@ -131,7 +132,8 @@ def run(args: argparse.Namespace) -> int:
 
         pyplot()  # fail early when matplotlib is missing
     outcome = run_paper_experiment(args.duration, args.dt, imperfections=imperfections,
-                                   plant=args.plant, progress=not args.quiet)
+                                   plant=args.plant,
+                                   progress=None if args.quiet else StderrProgress())
     summary = outcome.to_dict()
     print(comparison_table(outcome))
     with files:

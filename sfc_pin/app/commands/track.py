@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 from typing import Any
 
 from sfc_pin.app.arguments import (
@@ -14,9 +16,10 @@ from sfc_pin.app.arguments import (
     wait_for_enter,
 )
 from sfc_pin.control.registry import controller_names
+from sfc_pin.runs.spec import DEFAULT_TOLERANCE, DEFAULT_TOLERANCE_M, RobotSpec, RunSpec
 from sfc_pin.simulation.plants import plant_names
 
-__all__ = ["CONTROLLER_LABELS", "OUTPUT_OPTIONS", "add_parser", "run"]
+__all__ = ["OUTPUT_OPTIONS", "add_parser", "run", "run_spec_from_args"]
 
 EPILOG = """examples:
   sfc-pin track panda --html /tmp/panda.html         replay page of the Panda (fingers locked)
@@ -34,10 +37,6 @@ cicese_arm2, or an example-robot-data name (sfc-pin robots lists them).
 #: The options that name output files, all written together at the end of a run.
 OUTPUT_OPTIONS = ("json", "npz", "plot", "html")
 
-#: How each controller name is shown in tables and results.
-CONTROLLER_LABELS = {"sfc": "sectorial fuzzy", "ctc": "computed torque",
-                     "ctc-bounded": "computed torque, bounded",
-                     "ctc-matched": "computed torque, matched"}
 
 
 def add_parser(sub: Any) -> None:
@@ -62,6 +61,9 @@ def add_parser(sub: Any) -> None:
     tr.add_argument("--sfc", metavar="CONFIG.toml|paper",
                     help="fuzzy partitions from a TOML file (joints left out take the default "
                          "design), or 'paper' for the paper's bank")
+    tr.add_argument("--design-payload", type=_mass, default=0.0, metavar="KG",
+                    help="size the default design's bounds to reject an unknown payload of up "
+                         "to KG at the payload frame (default 0)")
     tr.add_argument("--allow-unstable", action="store_true",
                     help="run a --sfc bank that fails the conditions of the stability proof "
                          "(sfc-pin check shows where); it is refused otherwise")
@@ -83,20 +85,66 @@ def add_parser(sub: Any) -> None:
                     help="plot desired and actual positions, errors and torques")
     tr.add_argument("--json", metavar="PATH", help="write the summary JSON")
     tr.add_argument("--npz", metavar="PATH", help="write the whole run as NPZ")
-    tr.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    tr.add_argument("--initial-error", type=_angles, metavar="RAD[,RAD...]",
+                    help="start this far from the motion [rad] or [m]: one value for every "
+                         "joint with alternating sign, or one per joint")
+    tr.add_argument("--tolerance", type=positive, default=math.degrees(DEFAULT_TOLERANCE),
+                    metavar="DEG",
+                    help="RMS error a rotational joint may keep over the metrics' window and "
+                         "be 'ok' (beyond it 'degraded', beyond 4 times it 'lost'; prismatic "
+                         f"joints: {DEFAULT_TOLERANCE_M:g} m) (default "
+                         f"{math.degrees(DEFAULT_TOLERANCE):g})")
+    tr.add_argument("--quiet", action="store_true",
+                    help="print nothing but warnings and errors")
     add_imperfections(tr)
     tr.set_defaults(func=run)
+
+
+def _mass(text: str) -> float:
+    """argparse type: a finite mass >= 0 [kg]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a mass in kg, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite mass >= 0 [kg], got {text}")
+    return value
+
+
+def _angles(text: str) -> tuple[float, ...]:
+    """argparse type: comma-separated finite numbers."""
+    try:
+        values = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers separated by commas, got "
+                                         f"{text!r}") from None
+    if not all(math.isfinite(x) for x in values):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    return values
+
+
+def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
+    """The run the options of ``track`` describe."""
+    return RunSpec(
+        robot=RobotSpec(args.robot, None if args.lock is None else tuple(args.lock),
+                        args.fixed_base),
+        controller=args.controller, trajectory=args.trajectory,
+        bank="design" if args.sfc is None else args.sfc, design_payload=args.design_payload,
+        kp=() if args.kp is None else (args.kp,), kv=() if args.kv is None else (args.kv,),
+        allow_unstable=args.allow_unstable, plant=args.plant, friction=not args.no_friction,
+        imperfections=imperfections_from_args(args),
+        initial_error=args.initial_error or (), duration=args.duration, dt=args.dt,
+        tolerance=math.radians(args.tolerance))
 
 
 def run(args: argparse.Namespace) -> int:
     """Build the run from the arguments, simulate it, report it, show it."""
     from sfc_pin import outputs
-    from sfc_pin.app.report import metrics_table, run_summary
-    from sfc_pin.app.specs import bank_from_spec, motion_from_spec
-    from sfc_pin.control.registry import make_controller
+    from sfc_pin.app.progress import StderrProgress
+    from sfc_pin.app.report import metrics_table
     from sfc_pin.model.loading import load_robot
-    from sfc_pin.simulation.plants import make_plant
-    from sfc_pin.simulation.simulator import SimulationSettings, simulate
+    from sfc_pin.runs.execute import execute
+    from sfc_pin.runs.prepare import prepare
 
     out = outputs.OutputSet()
     for option in OUTPUT_OPTIONS:
@@ -109,31 +157,22 @@ def run(args: argparse.Namespace) -> int:
         from sfc_pin.viz.plots import pyplot
 
         pyplot()
-    settings = SimulationSettings(duration=args.duration, dt=args.dt)
-    imperfections = imperfections_from_args(args)
-    robot = load_robot(args.robot, lock_joints=args.lock, fixed_base=args.fixed_base)
-    robot.check_inertia()
-    plant_robot = imperfections.apply_to_robot(robot)  # the controller keeps ``robot``
-    motion = motion_from_spec(robot, args.trajectory, args.duration)
-    bank, notes = bank_from_spec(robot, args.sfc, motion, args.duration)
-    if args.controller == "sfc" and args.sfc not in (None, "paper"):
-        _check_stability(bank, args.sfc, args.allow_unstable)
-    controller = make_controller(args.controller, robot, bank, kp=args.kp, kv=args.kv)
-    plant = make_plant(args.plant, plant_robot,
-                       None if args.no_friction else imperfections.friction(robot))
+    spec = run_spec_from_args(args)
+    robot = load_robot(spec.robot.source, lock_joints=spec.robot.lock,
+                       fixed_base=spec.robot.fixed_base)
+    context = prepare(spec, robot)
     if not args.quiet:
-        for note in (*motion.notes, *(n for n in notes if n not in motion.notes)):
+        for note in context.notes:
             print(f"note: {note}")
-    result = simulate(plant, controller, motion.trajectory, settings, q0=motion.start,
-                      sensor=imperfections.sensor(settings.dt),
-                      label=CONTROLLER_LABELS.get(args.controller, args.controller),
-                      progress=not args.quiet)
+    outcome = execute(spec, context=context, progress=None if args.quiet else StderrProgress())
+    result = outcome.result
     if not args.quiet:
-        print(metrics_table([result]))
+        print(metrics_table([result], spec.window_start))
+    if outcome.warning is not None:
+        print(f"warning: {outcome.warning}", file=sys.stderr)
     with out:
         if args.json is not None:
-            out.write_json(args.json, run_summary(result) | {
-                "imperfections": imperfections.to_dict(robot)})
+            out.write_json(args.json, outcome.to_dict())
         if args.npz is not None:
             result.save_npz(out.path(args.npz))
         if args.plot is not None:
@@ -153,22 +192,3 @@ def run(args: argparse.Namespace) -> int:
             if not args.no_wait:
                 wait_for_enter("press Enter to stop the viewer ")
     return 0
-
-
-def _check_stability(bank: Any, source: str, allow: bool) -> None:
-    """Refuse a bank from ``source`` that fails the Sec. 4 conditions, unless ``allow``; then
-    warn instead."""
-    import warnings
-
-    from sfc_pin.errors import ConfigError
-    from sfc_pin.fuzzy.sectorial import check_bank
-
-    report = check_bank(bank)
-    if report.stability_conditions_hold:
-        return
-    failing = ", ".join(j.name for j in report.joints if not j.stability_conditions_hold)
-    message = (f"the bank in {source} fails the conditions of the stability proof for "
-               f"joint(s) {failing} (sfc-pin check {source} shows where)")
-    if not allow:
-        raise ConfigError(f"{message}; pass --allow-unstable to run it anyway")
-    warnings.warn(message, UserWarning, stacklevel=2)

@@ -1,0 +1,415 @@
+"""Output bounds of a fuzzy bank by linear programming, and the torque a payload adds.
+
+Each joint ``j``'s fuzzy output is bounded by ``y2_j`` [rad/s^2] or [m/s^2]. Along the desired
+trajectory (samples ``t``, ``q = q_d``, ``v = v_d``) the a-priori torque bound is
+
+    |tau_i(t)| <= sum_j |M_ij(t)| (|a_d,j(t)| + y2_j) + |h_i(t)|      (h = C v + g)
+
+and must stay within ``margin * limit_i`` for every joint ``i`` with an effort limit.
+:func:`allocate_output_bounds` chooses the ``y2`` by two linear programs (see its docstring);
+:func:`payload_torque_bound` gives the torque a point payload adds, to put into ``base`` as an
+uncertainty torque or to turn into a ``demand``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from sfc_pin.errors import DesignError
+from sfc_pin.model.mismatch import frame_names
+from sfc_pin.model.robot import Robot
+
+__all__ = ["FALLBACK_OUTPUT", "UNLIMITED_OUTPUT", "Allocation", "allocate_output_bounds",
+           "freeze_vectors", "payload_torque_bound"]
+
+#: y2 of a joint without an effort limit [rad/s^2] or [m/s^2].
+UNLIMITED_OUTPUT = 50.0
+#: y2 of the limited joints when the feed-forward alone breaks the bound [rad/s^2] or [m/s^2].
+FALLBACK_OUTPUT = 5.0
+#: Stage 2 keeps every normalised bound above stage 1's value minus this.
+_STAGE_TOLERANCE = 1e-9
+#: Relative tolerance of the reported checks (bound within margin, demand met).
+_CHECK_TOLERANCE = 1e-9
+#: HiGHS options: tight feasibility so that the solution meets the rows to ~1e-10.
+_HIGHS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
+#: Broken rows added per round of constraint generation.
+_ROWS_PER_ROUND = 32
+
+
+def freeze_vectors(instance: object, names: tuple[str, ...], n: int) -> None:
+    """Set the fields ``names`` of the frozen dataclass ``instance`` to read-only float
+    copies, each of shape (n,), or raise DesignError naming the field."""
+    for name in names:
+        value = np.array(getattr(instance, name), dtype=float)
+        if value.shape != (n,):
+            raise DesignError(f"{name}: expected {n} values, got shape {value.shape}",
+                              field=name, value=value.shape)
+        value.flags.writeable = False
+        object.__setattr__(instance, name, value)
+
+
+@dataclass(frozen=True)
+class Allocation:
+    """The outcome of :func:`allocate_output_bounds`.
+
+    Attributes:
+        output_bound: y2 per joint [rad/s^2] or [m/s^2] (read-only).
+        predicted_peak: max over the samples of ``base + |M| y2`` per joint [N m] or [N]
+            (read-only).
+        feasible: False when the feed-forward alone (``y2 = 0``) breaks ``margin`` of some
+            limit; the limited joints then get the fallback bound.
+        unmet_joints: Indices of the joints whose bound exceeds ``margin`` of their limit, or
+            whose demanded y2 is not met.
+        headroom: yhat_j, the largest y2_j with every other limited joint's y2 at 0 (the
+            unlimited joints' y2 fixed) [rad/s^2] or [m/s^2]; inf for a joint whose y2 enters
+            no limited row, nan on the limited joints when not feasible (read-only).
+        notes: What the allocation assumed or found, one sentence each, joints by index.
+        fair_share: Stage 1's value, the smallest ``y2_j / yhat_j`` over the limited joints
+            with finite, positive headroom; nan when there is none or when not feasible.
+        demand_met: Whether every demanded y2 is met (True when no demand was given).
+        infeasible_rows: ``(sample, joint)`` pairs whose slack is negative at ``y2 = 0``.
+    """
+
+    output_bound: np.ndarray
+    predicted_peak: np.ndarray
+    feasible: bool
+    unmet_joints: tuple[int, ...]
+    headroom: np.ndarray
+    notes: tuple[str, ...]
+    fair_share: float = float("nan")
+    demand_met: bool = True
+    infeasible_rows: tuple[tuple[int, int], ...] = ()
+
+    def __post_init__(self) -> None:
+        n = np.size(self.output_bound)
+        freeze_vectors(self, ("output_bound", "predicted_peak", "headroom"), n)
+        object.__setattr__(self, "unmet_joints", tuple(int(i) for i in self.unmet_joints))
+        object.__setattr__(self, "notes", tuple(self.notes))
+        object.__setattr__(self, "infeasible_rows",
+                           tuple((int(t), int(i)) for t, i in self.infeasible_rows))
+        bad = [i for i in self.unmet_joints if not 0 <= i < n]
+        if bad:
+            raise DesignError(f"unmet_joints: {bad} are not joint indices (0..{n - 1})",
+                              field="unmet_joints", value=self.unmet_joints)
+
+
+def _positive(value: float, field: str) -> float:
+    if isinstance(value, bool) or not (np.isfinite(value) and value > 0):
+        raise DesignError(f"{field}: expected a finite number > 0 [rad/s^2], got {value}",
+                          field=field, value=value)
+    return float(value)
+
+
+def _joints(idx: npt.ArrayLike) -> str:
+    """``"joint 3"`` or ``"joints 0, 2"``."""
+    items = [str(int(i)) for i in np.atleast_1d(idx)]
+    return ("joint " if len(items) == 1 else "joints ") + ", ".join(items)
+
+
+def _validate(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt.ArrayLike, margin: float,
+              demand: npt.ArrayLike | None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                     np.ndarray | None]:
+    lim = np.array(limit, dtype=float)
+    if lim.ndim != 1 or lim.size == 0:
+        raise DesignError(f"limit: expected one effort limit per joint [N m], got shape "
+                          f"{lim.shape}", field="limit", value=lim.shape)
+    n = lim.size
+    if np.any(np.isnan(lim)) or np.any(lim <= 0):
+        raise DesignError(f"limit: expected effort limits > 0 [N m] (inf for none), got "
+                          f"{lim.tolist()}", field="limit", value=lim.tolist())
+    m = np.array(abs_m, dtype=float)
+    if m.ndim != 3 or m.shape[0] == 0 or m.shape[1:] != (n, n):
+        raise DesignError(f"abs_m: expected shape (T, {n}, {n}) with T >= 1, got {m.shape}",
+                          field="abs_m", value=m.shape)
+    if not np.all(np.isfinite(m)) or np.any(m < 0):
+        raise DesignError("abs_m: expected finite values >= 0 (|M(q_d(t))|) [kg m^2]",
+                          field="abs_m", value=m.shape)
+    b = np.array(base, dtype=float)
+    if b.shape != (m.shape[0], n):
+        raise DesignError(f"base: expected shape ({m.shape[0]}, {n}), got {b.shape}",
+                          field="base", value=b.shape)
+    if not np.all(np.isfinite(b)) or np.any(b < 0):
+        raise DesignError("base: expected finite torque bounds >= 0 [N m]", field="base",
+                          value=b.shape)
+    if isinstance(margin, bool) or not (np.isfinite(margin) and 0 < margin <= 1):
+        raise DesignError(f"margin: expected 0 < margin <= 1, got {margin}", field="margin",
+                          value=margin)
+    if demand is None:
+        return m, b, lim, None
+    d = np.array(demand, dtype=float)
+    if d.shape != (n,) or not np.all(np.isfinite(d)) or np.any(d < 0):
+        raise DesignError(f"demand: expected {n} finite values >= 0 [rad/s^2], got "
+                          f"{d.tolist()}", field="demand", value=d.tolist())
+    return m, b, lim, d
+
+
+def _cutting_planes(c: np.ndarray, rows: np.ndarray, extra: tuple[np.ndarray, np.ndarray],
+                    bounds: list[tuple[float, float]],
+                    active: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
+    """Minimise ``c z`` subject to ``rows z[:k] <= 1``, ``extra`` (``G z <= h``) and
+    ``bounds`` by constraint generation: solve on the ``active`` rows, add the rows the
+    solution breaks, repeat; the result meets every row, so it is optimal for all of them.
+    Returns the solution (None when infeasible) and the final active mask."""
+    from scipy.optimize import linprog
+
+    k = rows.shape[1]
+    g, h = extra
+    while True:
+        sub = rows[active]
+        a_ub = np.zeros((sub.shape[0] + g.shape[0], c.size))
+        a_ub[:sub.shape[0], :k] = sub
+        a_ub[sub.shape[0]:] = g
+        b_ub = np.concatenate([np.ones(sub.shape[0]), h])
+        res = linprog(c, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs", options=_HIGHS)
+        if res.status != 0:
+            return None, active
+        z = np.asarray(res.x, dtype=float)
+        excess = rows @ z[:k] - 1.0
+        broken = np.flatnonzero((excess > 1e-12) & ~active)
+        if broken.size == 0:
+            return z, active
+        worst = broken[np.argsort(excess[broken])[::-1][:_ROWS_PER_ROUND]]
+        active = active.copy()
+        active[worst] = True
+
+
+def _solve(b_rows: np.ndarray, lower: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """Both stages in normalised variables ``x_j = y2_j / yhat_j`` on rows ``B x <= 1``,
+    ``lower <= x <= 1``; None when infeasible."""
+    k = lower.size
+    if b_rows.shape[0] == 0:  # every joint at its own headroom fits at once
+        return np.ones(k), 1.0
+    # start from the rows that set each headroom and those with the largest sums
+    active = np.zeros(b_rows.shape[0], dtype=bool)
+    active[np.argmax(b_rows, axis=0)] = True
+    active[np.argsort(b_rows.sum(axis=1))[::-1][:4 * k]] = True
+    # stage 1: maximise s subject to s <= x_j
+    c1 = np.zeros(k + 1)
+    c1[k] = -1.0
+    fair = (np.hstack([-np.eye(k), np.ones((k, 1))]), np.zeros(k))
+    bounds1 = [(float(lo), 1.0) for lo in lower] + [(0.0, 1.0)]
+    first, active = _cutting_planes(c1, b_rows, fair, bounds1, active)
+    if first is None:
+        return None
+    share = float(first[k])
+    # stage 2: maximise sum_j x_j with every x_j >= share - tolerance
+    floor = np.maximum(lower, share - _STAGE_TOLERANCE)
+    second, _ = _cutting_planes(-np.ones(k), b_rows, (np.zeros((0, k)), np.zeros(0)),
+                                [(float(lo), 1.0) for lo in floor], active)
+    x = first[:k] if second is None else second
+    return x, share
+
+
+def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt.ArrayLike, *,
+                           margin: float = 0.9, floor: npt.ArrayLike | None = None,
+                           demand: npt.ArrayLike | None = None,
+                           unlimited: float = UNLIMITED_OUTPUT,
+                           fallback: float = FALLBACK_OUTPUT) -> Allocation:
+    """Output bounds y2 [rad/s^2] or [m/s^2] that keep the a-priori torque bound inside
+    ``margin`` of every effort limit, shared fairly between the joints.
+
+    Constraints, for every sample ``t`` and every joint ``i`` with a finite limit:
+    ``sum_j abs_m[t, i, j] y2_j <= margin limit_i - base[t, i]`` and ``y2_j >= 0``. A joint
+    without a limit gets ``y2 = unlimited``, a constant in the rows of the limited joints.
+
+    Objective: each limited joint's bound is normalised by its own headroom ``yhat_j``, the
+    largest y2_j it could have alone (the other limited joints' y2 at 0):
+    ``yhat_j = min over t, i of slack[t, i] / abs_m[t, i, j]``. Stage 1 maximises the
+    smallest ``y2_j / yhat_j`` (max-min fairness, a linear program with an auxiliary
+    variable); stage 2, keeping every ``y2_j / yhat_j`` at least stage 1's value (less 1e-9),
+    maximises ``sum_j y2_j / yhat_j``, so that no bound can rise without lowering another.
+    Fair in shares, not in rad/s^2: a joint with little headroom (a shoulder carrying the
+    arm) can end below the largest common y2, while light joints rise far above it; give a
+    ``floor`` to keep every bound above a value.
+    Both are solved by ``scipy.optimize.linprog`` (HiGHS) on the rows that can bind (rows
+    with ``sum_j abs_m[t, i, j] yhat_j <= slack[t, i]`` cannot, and duplicates are dropped).
+
+    Args:
+        abs_m: ``|M(q_d(t))|``, shape (T, n, n) [kg m^2].
+        base: ``|M| |a_d| + |h|`` plus any uncertainty torque, shape (T, n) [N m] or [N].
+        limit: Effort limits, shape (n,) [N m] or [N]; inf for a joint without one.
+        margin: Share of each limit the bound may use, 0 < margin <= 1.
+        floor: Smallest y2 accepted on every joint, one number or shape (n,) [rad/s^2] or
+            [m/s^2] (e.g. ``MIN_OUTPUT``); treated exactly as a demand, the two combined by
+            their larger value.
+        demand: Smallest y2 each joint needs, shape (n,) [rad/s^2] or [m/s^2] (e.g. to
+            reject a payload's gravity). Added as ``y2_j >= demand_j``; when that cannot be
+            met the allocation is made without it and ``unmet_joints`` lists the joints that
+            fall short (a joint without a limit keeps ``unlimited`` and is listed when its
+            demand is larger).
+        unlimited: y2 of a joint without a limit, or whose y2 enters no limited row
+            [rad/s^2] or [m/s^2].
+        fallback: y2 of the limited joints when the feed-forward alone breaks the bound
+            [rad/s^2] or [m/s^2].
+
+    Raises:
+        DesignError: arrays of the wrong shape, non-finite or negative values, a margin
+            outside (0, 1], a bad ``demand`` or ``floor``, a non-positive ``unlimited`` or
+            ``fallback``.
+    """
+    m, b, lim, need = _validate(abs_m, base, limit, margin, demand)
+    if floor is not None:
+        low = np.array(floor, dtype=float)
+        if low.ndim > 1 or low.size not in (1, lim.size) or not np.all(np.isfinite(low)) \
+                or np.any(low < 0):
+            raise DesignError(f"floor: expected a finite number >= 0 or {lim.size} of them "
+                              f"[rad/s^2], got {low.tolist()}", field="floor",
+                              value=low.tolist())
+        low = np.broadcast_to(low.reshape(-1), lim.shape)
+        need = low.copy() if need is None else np.maximum(need, low)
+    unlimited = _positive(unlimited, "unlimited")
+    fallback = _positive(fallback, "fallback")
+    n = lim.size
+    limited = np.isfinite(lim)
+    rows = np.flatnonzero(limited)
+    free = np.flatnonzero(~limited)
+    notes: list[str] = []
+    y2 = np.full(n, unlimited)
+    headroom = np.full(n, np.inf)
+    share = float("nan")
+    feasible = True
+    bad_rows: list[tuple[int, int]] = []
+    demand_met = True
+    short: list[int] = []
+    if free.size:
+        notes.append(f"no effort limit for {_joints(free)}: output bound "
+                     f"y2 = {unlimited:g} per s^2")
+    if rows.size:
+        cap = margin * lim[rows]
+        a = m[:, rows][:, :, rows]  # (T, rows, limited joints)
+        slack = cap - b[:, rows] - m[:, rows][:, :, free] @ y2[free]
+        if np.any(slack < 0):
+            feasible = False
+            t_bad, i_bad = np.nonzero(slack < 0)
+            bad_rows = [(int(t), int(rows[i])) for t, i in zip(t_bad, i_bad, strict=True)]
+            joints = np.unique(rows[i_bad])
+            worst = int(np.argmin(np.min(slack, axis=1)))
+            notes.append(f"the feed-forward alone exceeds {margin:.0%} of the limit of "
+                         f"{_joints(joints)} at {np.unique(t_bad).size} of {slack.shape[0]} "
+                         f"samples (worst at sample {worst}): output bound y2 = "
+                         f"{fallback:g} per s^2 on the limited joints")
+            y2[rows] = fallback
+            headroom[rows] = np.nan
+        else:
+            flat_a = a.reshape(-1, rows.size)
+            flat_s = slack.reshape(-1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(flat_a > 0, flat_s[:, None] / flat_a, np.inf)
+            yhat = ratio.min(axis=0)
+            headroom[rows] = yhat
+            open_ = np.isfinite(yhat) & (yhat > 0)
+            stuck = rows[yhat <= 0]
+            loose = rows[~np.isfinite(yhat)]
+            if stuck.size:
+                notes.append(f"no headroom for {_joints(stuck)} (the feed-forward uses the "
+                             f"whole {margin:.0%} of a limit at some sample): output bound "
+                             "y2 = 0")
+                y2[stuck] = 0.0
+            if loose.size:
+                notes.append(f"the output of {_joints(loose)} acts on no limited joint: "
+                             f"output bound y2 = {unlimited:g} per s^2")
+            if open_.any():
+                cols = rows[open_]
+                keep = flat_s > 0
+                scaled = flat_a[keep][:, open_] * (yhat[open_] / flat_s[keep, None])
+                binding = scaled[scaled.sum(axis=1) > 1.0 + 1e-12]
+                binding = np.unique(binding, axis=0)
+                lower = np.zeros(cols.size)
+                result: tuple[np.ndarray, float] | None = None
+                if need is not None:
+                    lower = need[cols] / yhat[open_]
+                    if np.all(lower <= 1.0):
+                        result = _solve(binding, lower)
+                if result is None:
+                    result = _solve(binding, np.zeros(cols.size))
+                if result is None:  # cannot happen: x = 0 is feasible
+                    raise DesignError("the output-bound linear program failed",
+                                      field="output_bound", value=None)
+                x, share = result
+                x = np.clip(x, 0.0, 1.0)
+                worst_row = float(np.max(scaled @ x, initial=0.0))
+                if worst_row > 1.0:  # solver tolerance: shrink onto the feasible set
+                    x = x / worst_row
+                y2[cols] = x * yhat[open_]
+                share = float(np.min(x))
+                notes.append(f"every limited joint gets at least {share:.0%} of its own "
+                             "headroom, and no bound can rise without lowering another")
+    peak = np.max(b + np.einsum("tij,j->ti", m, y2), axis=0)
+    over = limited & (peak > margin * lim * (1.0 + _CHECK_TOLERANCE))
+    if need is not None:
+        short = [int(j) for j in np.flatnonzero(y2 < need * (1.0 - _CHECK_TOLERANCE))]
+        demand_met = not short
+        if short:
+            notes.append(f"the demanded output bound is not met for {_joints(short)} "
+                         f"(y2 {', '.join(f'{y2[j]:.3g}' for j in short)} < demand "
+                         f"{', '.join(f'{need[j]:.3g}' for j in short)} per s^2)")
+    unmet = sorted(set(np.flatnonzero(over).tolist()) | set(short))
+    return Allocation(output_bound=y2, predicted_peak=peak, feasible=feasible,
+                      unmet_joints=tuple(unmet), headroom=headroom, notes=tuple(notes),
+                      fair_share=share if feasible else float("nan"), demand_met=demand_met,
+                      infeasible_rows=tuple(bad_rows))
+
+
+def payload_torque_bound(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
+                         frame: str, mass: float) -> np.ndarray:
+    """``|J_p(q)^T m (a_p - g)|`` per sample and joint [N m] or [N]: the torque a point mass
+    ``mass`` [kg] at the origin of ``frame`` adds along the motion ``(q, v, a)``.
+
+    ``J_p`` is the frame origin's linear Jacobian and ``a_p`` its classical linear
+    acceleration, both in world axes (``LOCAL_WORLD_ALIGNED``); ``g`` is
+    ``robot.model.gravity.linear``. The torque is linear in the mass, so its value at
+    ``mass`` bounds every mass in ``[0, mass]``; it is what RNEA of
+    :func:`sfc_pin.model.mismatch.with_payload` adds to that of ``robot``.
+
+    Args:
+        robot: The nominal robot.
+        q: Configurations, shape (T, nq) or (nq,) (see :meth:`Robot.configuration`).
+        v: Joint velocities, shape (T, nv) or (nv,) [rad/s] or [m/s].
+        a: Joint accelerations, shape (T, nv) or (nv,) [rad/s^2] or [m/s^2].
+        frame: Name of a frame of ``robot.model`` carried by a moving joint.
+        mass: Largest payload mass [kg], finite and >= 0.
+
+    Returns:
+        Shape (T, nv), or (nv,) for a single sample.
+
+    Raises:
+        DesignError: an unknown frame (``field="payload_frame"``, the message lists the
+            frames), a bad mass (``field="payload"``), arrays of the wrong shape or with
+            non-finite values.
+    """
+    model = robot.model
+    known = frame_names(robot)
+    if not isinstance(frame, str) or frame not in known or not model.existFrame(frame):
+        raise DesignError(f"payload frame {frame!r} not found; frames are: {', '.join(known)}",
+                          field="payload_frame", value=frame)
+    if isinstance(mass, bool) or not (np.isfinite(mass) and mass >= 0):
+        raise DesignError(f"payload mass: expected a finite number >= 0 [kg], got {mass}",
+                          field="payload", value=mass)
+    qa = np.array(q, dtype=float)
+    single = qa.ndim == 1
+    qa = np.atleast_2d(qa)
+    va = np.atleast_2d(np.array(v, dtype=float))
+    aa = np.atleast_2d(np.array(a, dtype=float))
+    nq, nv = robot.nq, robot.nv
+    for name, arr, size in (("q", qa, nq), ("v", va, nv), ("a", aa, nv)):
+        if arr.ndim != 2 or arr.shape != (qa.shape[0], size) or (single and arr.shape[0] != 1):
+            raise DesignError(f"{name}: expected shape ({qa.shape[0]}, {size}), got "
+                              f"{np.shape(arr)}", field=name, value=np.shape(arr))
+        if not np.all(np.isfinite(arr)):
+            raise DesignError(f"{name}: expected finite values", field=name, value=arr.shape)
+    fid = model.getFrameId(frame)
+    data = model.createData()
+    gravity = np.asarray(model.gravity.linear, dtype=float)
+    out = np.empty((qa.shape[0], nv))
+    world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for k in range(qa.shape[0]):
+        pin.forwardKinematics(model, data, qa[k], va[k], aa[k])
+        acc = np.asarray(pin.getFrameClassicalAcceleration(model, data, fid, world).linear)
+        jac = np.asarray(pin.computeFrameJacobian(model, data, qa[k], fid, world))[:3]
+        out[k] = jac.T @ (mass * (acc - gravity))
+    out = np.abs(out)
+    return out[0] if single else out

@@ -1,0 +1,6 @@
+"""One run, described once: its description (:class:`~sfc_pin.runs.spec.RunSpec`), its
+preparation, its execution and its verdict. Reads simulation, control and model; the
+campaigns and the command line build on it.
+"""
+
+__all__ = ["execute", "prepare", "spec", "verdict"]

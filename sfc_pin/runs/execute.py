@@ -1,0 +1,159 @@
+"""Running a :class:`~sfc_pin.runs.spec.RunSpec`: the one path from a description to a
+judged result.
+
+:func:`build` makes the run's pieces from a prepared context (the plant's robot with the
+imperfections, the law on the nominal model, the sensor, the start); :func:`execute`
+simulates them and returns a :class:`RunOutcome`: the spec, the result, its metrics over
+the spec's window and its verdict. :meth:`RunOutcome.to_dict` is the JSON record every
+command writes for a run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sfc_pin.control.laws import TrackingController
+from sfc_pin.control.registry import LAW_LABELS, make_controller
+from sfc_pin.runs.prepare import RobotContext, prepare
+from sfc_pin.runs.spec import RunSpec
+from sfc_pin.runs.verdict import Judgement, judge
+from sfc_pin.simulation.plant import Plant
+from sfc_pin.simulation.plants import make_plant
+from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
+from sfc_pin.simulation.sensing import Sensor
+from sfc_pin.simulation.simulator import Progress, simulate
+
+__all__ = ["BuiltRun", "RunOutcome", "build", "execute", "start_offset"]
+
+
+def start_offset(initial_error: tuple[float, ...], nv: int) -> np.ndarray:
+    """The start error [rad] or [m] of ``initial_error``: none, one value with alternating
+    sign (+, -, +, ...) or one per joint."""
+    if not initial_error:
+        return np.zeros(nv)
+    if len(initial_error) == 1:
+        return initial_error[0] * np.where(np.arange(nv) % 2 == 0, 1.0, -1.0)
+    if len(initial_error) != nv:
+        from sfc_pin.errors import SettingsError
+
+        raise SettingsError(f"initial_error: expected one value or {nv} (one per joint), got "
+                            f"{len(initial_error)}", field="initial_error",
+                            value=list(initial_error))
+    return np.array(initial_error, dtype=float)
+
+
+@dataclass(frozen=True)
+class BuiltRun:
+    """The pieces of one run, ready for :func:`sfc_pin.simulation.simulator.simulate`.
+
+    Attributes:
+        controller: The law, on the nominal model.
+        plant: The simulated robot, with the imperfections.
+        sensor: What the controller measures.
+        q0: Start positions [rad] or [m].
+    """
+
+    controller: TrackingController
+    plant: Plant
+    sensor: Sensor
+    q0: np.ndarray
+
+
+def _gain(values: tuple[float, ...]) -> Any:
+    return None if not values else (values[0] if len(values) == 1 else list(values))
+
+
+def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
+    """The run of ``spec`` on the prepared ``context``."""
+    robot = context.robot
+    imp = spec.imperfections
+    controller = make_controller(spec.controller, robot, context.bank, kp=_gain(spec.kp),
+                                 kv=_gain(spec.kv))
+    friction = imp.friction(robot, context.friction) if spec.friction else None
+    plant = make_plant(spec.plant, imp.apply_to_robot(robot), friction,
+                       substeps=spec.substeps)
+    q0 = np.asarray(context.start) + start_offset(spec.initial_error, robot.nv)
+    return BuiltRun(controller=controller, plant=plant, sensor=imp.sensor(spec.dt), q0=q0)
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """A run and its judgement.
+
+    Attributes:
+        spec: What was run.
+        context: The robot, motion and bank it ran with.
+        result: The closed-loop record.
+        metrics: Its metrics over ``t >= spec.window_start``.
+        judgement: Its verdict against the spec's tolerance.
+        controller: The law as it ran (its gains, its bank).
+    """
+
+    spec: RunSpec
+    context: RobotContext
+    result: SimulationResult
+    metrics: TrackingMetrics
+    judgement: Judgement
+    controller: TrackingController
+
+    @property
+    def warning(self) -> str | None:
+        """One line naming the worst joint when the verdict is not ``ok``."""
+        return self.judgement.warning(self.result.joint_names, self.result.units,
+                                      self.metrics.rms_error, self.metrics.transient)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON record of the run: the spec (``run``), identity, metrics in joint units
+        (SI), the verdict, the bank or gains used, the imperfections and the notes."""
+        from sfc_pin.fuzzy.config import bank_to_toml
+
+        result, robot = self.result, self.context.robot
+        out: dict[str, Any] = {
+            "run": self.spec.to_dict(), "robot": result.robot,
+            "joints": list(result.joint_names), "units": list(result.units),
+            "controller": result.controller, "law": self.spec.controller,
+            "plant": result.plant, "duration_s": self.spec.duration, "dt_s": result.dt,
+            "completed": result.completed, **self.metrics.to_dict(),
+            **self.judgement.to_dict(result.joint_names, result.units)}
+        gains = {name: np.asarray(getattr(self.controller, name)).tolist()
+                 for name in ("kp", "kv", "bound") if hasattr(self.controller, name)}
+        if gains:
+            out["gains"] = gains
+        bank = self.context.bank
+        out["design"] = {
+            "source": self.spec.bank,
+            "joints": {p.name: {"error": list(p.error), "error_rate": list(p.error_rate),
+                                "output": list(p.output)} for p in bank.partitions},
+            "toml": bank_to_toml(bank), "notes": list(self.context.notes)}
+        out["imperfections"] = self.spec.imperfections.to_dict(robot)
+        return out
+
+
+def execute(spec: RunSpec, *, context: RobotContext | None = None,
+            progress: Progress | None = None,
+            label: Callable[[RunSpec], str] | None = None) -> RunOutcome:
+    """Prepare (unless ``context`` is given), build, simulate and judge ``spec``.
+
+    Args:
+        spec: The run.
+        context: A prepared context for ``spec`` (:func:`sfc_pin.runs.prepare.prepare`).
+        progress: Called as the run goes (see :func:`sfc_pin.simulation.simulator.simulate`).
+        label: The controller's name in the result; default its registry label.
+
+    Raises:
+        SimulationError: the run diverged (``.result`` holds it up to then).
+    """
+    ctx = context if context is not None else prepare(spec)
+    run = build(spec, ctx)
+    name = label(spec) if label is not None else LAW_LABELS[spec.controller]
+    result = simulate(run.plant, run.controller, ctx.trajectory, spec.settings, q0=run.q0,
+                      sensor=run.sensor, label=name, progress=progress)
+    metrics = result.metrics(spec.window_start)
+    judgement = judge(metrics, result.units, spec.tolerance, spec.tolerance_m,
+                      completed=result.completed)
+    return RunOutcome(spec=spec, context=ctx, result=result, metrics=metrics,
+                      judgement=judgement, controller=run.controller)

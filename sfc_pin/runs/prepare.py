@@ -1,0 +1,162 @@
+"""What a run needs before its loop: the robot, its motion and its fuzzy bank, checked once.
+
+:func:`prepare` turns the words of a :class:`~sfc_pin.runs.spec.RunSpec` (a robot name, a
+trajectory word or CSV path, a bank word or TOML path) into typed objects: a
+:class:`RobotContext`. It depends only on the spec's robot, motion, bank and timing, so a
+campaign prepares each robot once and every run on it shares the context
+(:func:`context_key`). The stability conditions of a bank read from a file are checked
+here, for every command alike.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from sfc_pin.control.design import BankDesign, default_motion, design_bank
+from sfc_pin.errors import BankSizeError, ConfigError, TrajectoryError
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.robot import Robot
+from sfc_pin.model.trajectory import CsvTrajectory, Trajectory, paper_trajectory, position_range
+from sfc_pin.runs.spec import TRAJECTORY_WORDS, RunSpec
+
+__all__ = ["ContextKey", "RobotContext", "context_key", "prepare", "resolve_bank",
+           "resolve_motion"]
+
+#: The laws that run a fuzzy bank (the others take it for their gains only).
+BANK_LAWS = ("sfc",)
+
+
+@dataclass(frozen=True)
+class RobotContext:
+    """What every run on one robot, motion and bank shares.
+
+    Attributes:
+        robot: The nominal robot (the controllers' model).
+        trajectory: The desired motion.
+        start: Where the motion starts, joint positions [rad] or [m] (read-only).
+        bank: The fuzzy bank, in the robot's joint order.
+        design: The default design the bank came from (or filled the file's gaps), if any.
+        friction: The robot's nominal friction.
+        span: Position range of each joint [rad] or [m] (its limits, or the default range of
+            a joint without them).
+        notes: What was assumed or changed, one sentence each.
+    """
+
+    robot: Robot
+    trajectory: Trajectory
+    start: np.ndarray
+    bank: SectorialFuzzyBank
+    design: BankDesign | None
+    friction: Friction
+    span: np.ndarray
+    notes: tuple[str, ...] = ()
+
+
+def resolve_motion(robot: Robot, word: str, duration: float, **design: Any
+                   ) -> tuple[Trajectory, np.ndarray, BankDesign | None, tuple[str, ...]]:
+    """The motion named by ``word`` over ``duration`` [s], its start [rad] or [m], the
+    default design fitted to it (``default`` only) and its notes: ``default`` (the default
+    family, starting on the trajectory), ``paper`` (eq. (9), 2 joints, starting at rest
+    hanging, as in the paper's experiment) or a CSV path (starting on it). ``design``: the
+    keywords of :func:`sfc_pin.control.design.design_bank` (dt, payload)."""
+    if word == "default":
+        fitted = default_motion(robot, duration, **design)
+        return fitted.trajectory, fitted.start, fitted.design, fitted.notes
+    if word == "paper":
+        if robot.nv != 2:
+            raise TrajectoryError(f"the paper's trajectory, eq. (9), is for 2 joints; robot "
+                                  f"{robot.name!r} has {robot.nv}")
+        return paper_trajectory(), np.zeros(2), None, ()
+    if not word.lower().endswith(".csv") and not os.path.exists(word):
+        raise TrajectoryError(f"unknown trajectory {word!r}; expected "
+                              f"{', '.join(TRAJECTORY_WORDS)} or a CSV file")
+    traj = CsvTrajectory(word, robot)
+    return traj, traj(0.0).q[0], None, ()
+
+
+def resolve_bank(robot: Robot, word: str, trajectory: Trajectory, duration: float,
+                 design: BankDesign | None = None, **options: Any
+                 ) -> tuple[SectorialFuzzyBank, BankDesign | None]:
+    """The fuzzy bank named by ``word`` and the design behind it: ``design`` (the default
+    design for ``trajectory`` over ``duration`` [s]; ``design`` when already made),
+    ``paper`` (Sec. 6, 2 joints) or a TOML file of partitions (joints it leaves out take the
+    default design)."""
+    if word == "paper":
+        if robot.nv != 2:
+            raise BankSizeError(f"the paper's bank is for 2 joints; robot {robot.name!r} has "
+                                f"{robot.nv}", field="bank", value=word)
+        return SectorialFuzzyBank.paper(names=robot.joint_names), None
+    made = design if design is not None else design_bank(robot, trajectory, duration,
+                                                         **options)
+    if word == "design":
+        return made.bank, made
+    from sfc_pin.fuzzy.config import load_bank_toml
+
+    defaults = dict(zip(robot.joint_names, made.bank.partitions, strict=True))
+    return load_bank_toml(word, robot.joint_names, defaults), made
+
+
+def check_stability(bank: SectorialFuzzyBank, source: str, allow: bool) -> None:
+    """Refuse a bank from ``source`` that fails the Sec. 4 conditions of the stability
+    proof, unless ``allow`` (then warn)."""
+    from sfc_pin.fuzzy.sectorial import check_bank
+
+    report = check_bank(bank)
+    if report.stability_conditions_hold:
+        return
+    failing = ", ".join(j.name for j in report.joints if not j.stability_conditions_hold)
+    message = (f"the bank in {source} fails the conditions of the stability proof for "
+               f"joint(s) {failing} (sfc-pin check {source} shows where)")
+    if not allow:
+        raise ConfigError(f"{message}; pass --allow-unstable to run it anyway")
+    warnings.warn(message, UserWarning, stacklevel=3)
+
+
+#: What a context depends on: robot, motion, bank and timing of a spec.
+ContextKey = tuple[object, ...]
+
+
+def context_key(spec: RunSpec) -> ContextKey:
+    """The fields of ``spec`` that :func:`prepare` reads."""
+    return (spec.robot, spec.trajectory, spec.bank, spec.duration, spec.dt,
+            spec.design_payload, spec.imperfections.payload_frame)
+
+
+def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
+    """The robot, motion and bank of ``spec``, checked (``robot``: the loaded robot, when the
+    caller has it). A bank read from a file must meet the stability conditions unless
+    ``spec.allow_unstable``, whichever law runs."""
+    if robot is None:
+        from sfc_pin.model.loading import load_robot
+
+        robot = load_robot(spec.robot.source, lock_joints=spec.robot.lock,
+                           fixed_base=spec.robot.fixed_base)
+    robot.check_inertia()
+    options = {"dt": spec.dt, "payload": spec.design_payload,
+               "payload_frame": spec.imperfections.payload_frame}
+    trajectory, start, fitted, notes = resolve_motion(robot, spec.trajectory, spec.duration,
+                                                      **options)
+    bank, design = resolve_bank(robot, spec.bank, trajectory, spec.duration, fitted,
+                                **options)
+    if spec.bank not in ("design", "paper"):
+        check_stability(bank, spec.bank, spec.allow_unstable)
+    all_notes = (*notes, *(n for n in (design.notes if design else ()) if n not in notes))
+    lo, hi = position_range(robot)
+    start = np.array(start, dtype=float)
+    start.flags.writeable = False
+    return RobotContext(robot=robot, trajectory=trajectory, start=start, bank=bank,
+                        design=design, friction=Friction.of(robot), span=hi - lo,
+                        notes=tuple(all_notes))
+
+
+def without_geometry(context: RobotContext) -> RobotContext:
+    """``context`` with the robot's visual and collision models dropped: runs need no
+    geometry, and without it a context is small enough to ship to remote workers."""
+    robot = replace(context.robot, visual_model=None, collision_model=None)
+    return replace(context, robot=robot)

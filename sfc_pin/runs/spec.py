@@ -1,0 +1,233 @@
+"""One run, described once: :class:`RunSpec`, what every command builds and runs.
+
+A run is a robot (and its locks), a desired motion, a control law with its parameters, a
+plant, the imperfections of the real robot, the sampling, and the tolerance its verdict is
+judged by. ``track`` builds one from its options, ``reproduce`` one per law of the paper's
+comparison, a campaign one per row; :func:`sfc_pin.runs.execute.execute` is the only code
+that runs them, so every command gets the same checks, names and metrics. The JSON a run
+writes holds :meth:`RunSpec.to_dict`, which :meth:`RunSpec.from_dict` reads back.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any, Literal, get_args
+
+import numpy as np
+
+from sfc_pin.control.registry import LawName, controller_names
+from sfc_pin.errors import SettingsError
+from sfc_pin.simulation.imperfections import Imperfections
+from sfc_pin.simulation.plants import PlantName, plant_names
+from sfc_pin.simulation.simulator import SimulationSettings
+
+__all__ = ["BANK_WORDS", "DEFAULT_TOLERANCE", "DEFAULT_TOLERANCE_M", "TRAJECTORY_WORDS",
+           "BankWord", "RobotSpec", "RunSpec", "TrajectoryWord"]
+
+#: RMS position error [rad] a rotational joint may keep and still be ``ok`` (5 deg).
+DEFAULT_TOLERANCE = math.radians(5.0)
+#: RMS position error [m] a prismatic joint may keep and still be ``ok``.
+DEFAULT_TOLERANCE_M = 0.01
+
+#: Trajectories named by a word (anything else is a CSV path).
+TrajectoryWord = Literal["default", "paper"]
+TRAJECTORY_WORDS: tuple[str, ...] = get_args(TrajectoryWord)
+#: Banks named by a word (anything else is a TOML path): the default design, the paper's.
+BankWord = Literal["design", "paper"]
+BANK_WORDS: tuple[str, ...] = get_args(BankWord)
+
+
+def _fail(name: str, message: str, value: Any) -> SettingsError:
+    return SettingsError(f"{name}: {message}, got {value!r}", field=name, value=value)
+
+
+def _positive_floats(name: str, values: Any, *, allow_zero: bool = False,
+                     signed: bool = False) -> tuple[float, ...]:
+    items = values if isinstance(values, (list, tuple, np.ndarray)) else (values,)
+    out = []
+    for x in items:
+        if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)) \
+                or not math.isfinite(x) or (not signed and (x < 0 or (x == 0 and
+                                                                      not allow_zero))):
+            kind = "finite numbers" if signed else ("numbers >= 0" if allow_zero else
+                                                     "positive numbers")
+            raise _fail(name, f"expected {kind}", values)
+        out.append(float(x))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """Which robot: what :func:`sfc_pin.model.loading.load_robot` is given.
+
+    Attributes:
+        source: A URDF path, ``cicese_arm2`` or an example-robot-data name.
+        lock: Joints held fixed; None for the robot's default locks.
+        fixed_base: Weld a floating root to the world.
+    """
+
+    source: str
+    lock: tuple[str, ...] | None = None
+    fixed_base: bool = False
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.source, str) or not self.source or "\0" in self.source:
+            raise _fail("robot", "expected a URDF path or a robot name", self.source)
+        if self.lock is not None:
+            if isinstance(self.lock, str) or not all(isinstance(j, str) for j in self.lock):
+                raise _fail("lock", "expected a list of joint names", self.lock)
+            object.__setattr__(self, "lock", tuple(self.lock))
+        if not isinstance(self.fixed_base, bool):
+            raise _fail("fixed_base", "expected true or false", self.fixed_base)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """A run, validated on construction (each field's error names the field).
+
+    Attributes:
+        robot: The robot and its locks.
+        controller: The law (:func:`sfc_pin.control.registry.controller_names`).
+        trajectory: ``default`` (the robot's default motion), ``paper`` (eq. (9), 2 joints)
+            or a CSV path of ``t,<joint>,...`` [s], [rad] or [m].
+        bank: The fuzzy bank of the laws that use one: ``design`` (the default design for
+            the motion), ``paper`` (Sec. 6, 2 joints) or a TOML path of partitions.
+        design_payload: The unknown payload [kg] at the payload frame (the imperfections'
+            frame, or the tip frame) the default design sizes its bounds to reject.
+        kp: Position gains [1/s^2] of ``ctc``: one for every joint or one per joint; empty
+            for the law's default.
+        kv: Velocity gains [1/s] of ``ctc``, likewise.
+        allow_unstable: Run a bank from a file that fails the stability conditions (with a
+            warning) instead of refusing it.
+        plant: The simulated physics (:func:`sfc_pin.simulation.plants.plant_names`).
+        friction: Whether the plant has the robot's friction.
+        imperfections: What the real robot and its sensing differ by.
+        initial_error: Start error added to the motion's start [rad] or [m]: empty for none,
+            one value for every joint with alternating sign (+, -, +, ...), or one per joint.
+        duration: Length of the run [s].
+        dt: Control sample period [s].
+        substeps: Plant integration steps per sample, >= 1.
+        saturate: Clip the torques to the effort limits.
+        transient: Start of the metrics' window [s]; None for the second half of the run.
+        tolerance: RMS error [rad] a rotational joint may keep and be ``ok``.
+        tolerance_m: RMS error [m] a prismatic joint may keep and be ``ok``.
+    """
+
+    robot: RobotSpec
+    controller: LawName = "sfc"
+    trajectory: str = "default"
+    bank: str = "design"
+    design_payload: float = 0.0
+    kp: tuple[float, ...] = ()
+    kv: tuple[float, ...] = ()
+    allow_unstable: bool = False
+    plant: PlantName = "native"
+    friction: bool = True
+    imperfections: Imperfections = field(default_factory=Imperfections)
+    initial_error: tuple[float, ...] = ()
+    duration: float = 10.0
+    dt: float = 1e-3
+    substeps: int = 1
+    saturate: bool = True
+    transient: float | None = None
+    tolerance: float = DEFAULT_TOLERANCE
+    tolerance_m: float = DEFAULT_TOLERANCE_M
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.robot, RobotSpec):
+            raise _fail("robot", "expected a RobotSpec", self.robot)
+        if self.controller not in controller_names():
+            raise SettingsError(f"controller: unknown law {self.controller!r}; laws are: "
+                                f"{', '.join(controller_names())}", field="controller",
+                                value=self.controller)
+        if self.plant not in plant_names():
+            raise SettingsError(f"plant: unknown plant {self.plant!r}; plants are: "
+                                f"{', '.join(plant_names())}", field="plant", value=self.plant)
+        for name in ("trajectory", "bank"):
+            value = getattr(self, name)
+            if not isinstance(value, str) or not value or "\0" in value:
+                raise _fail(name, "expected a word or a file path", value)
+        for name in ("allow_unstable", "friction", "saturate"):
+            if not isinstance(getattr(self, name), bool):
+                raise _fail(name, "expected true or false", getattr(self, name))
+        for name in ("kp", "kv"):
+            object.__setattr__(self, name, _positive_floats(name, getattr(self, name)))
+        (payload,) = _positive_floats("design_payload", self.design_payload, allow_zero=True)
+        object.__setattr__(self, "design_payload", payload)
+        if (self.kp or self.kv) and self.controller != "ctc":
+            raise SettingsError(f"kp, kv: {self.controller} takes its gains from the fuzzy "
+                                "bank; give them only to the fixed-gain computed-torque "
+                                "controller (ctc)", field="kp", value=(self.kp, self.kv))
+        object.__setattr__(self, "initial_error",
+                           _positive_floats("initial_error", self.initial_error, signed=True))
+        if not isinstance(self.imperfections, Imperfections):
+            raise _fail("imperfections", "expected an Imperfections", self.imperfections)
+        SimulationSettings(duration=self.duration, dt=self.dt)
+        object.__setattr__(self, "duration", float(self.duration))
+        object.__setattr__(self, "dt", float(self.dt))
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, (int, np.integer)) \
+                or self.substeps < 1:
+            raise _fail("substeps", "expected an integer >= 1", self.substeps)
+        if self.transient is not None:
+            (start,) = _positive_floats("transient", self.transient, allow_zero=True)
+            if start >= self.duration:
+                raise _fail("transient", f"expected 0 <= transient < duration "
+                                         f"({self.duration:g} s)", self.transient)
+            object.__setattr__(self, "transient", start)
+        for name in ("tolerance", "tolerance_m"):
+            (value,) = _positive_floats(name, getattr(self, name))
+            object.__setattr__(self, name, value)
+
+    @property
+    def settings(self) -> SimulationSettings:
+        """The sampling of the run."""
+        return SimulationSettings(duration=self.duration, dt=self.dt, saturate=self.saturate)
+
+    @property
+    def window_start(self) -> float:
+        """Start of the metrics' window [s] (``transient``, or half the run)."""
+        return 0.5 * self.duration if self.transient is None else self.transient
+
+    def with_changes(self, **changes: Any) -> RunSpec:
+        """A copy with some fields replaced (validated again)."""
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (JSON-ready), read back by :meth:`from_dict`; the imperfections as
+        the constructor's fields."""
+        data = asdict(self)
+        data["robot"] = {"source": self.robot.source, "lock": None if self.robot.lock is None
+                         else list(self.robot.lock), "fixed_base": self.robot.fixed_base}
+        for name in ("kp", "kv", "initial_error"):
+            data[name] = list(data[name])
+        return data
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
+        """The spec that :meth:`to_dict` wrote; unknown keys are refused."""
+        if not isinstance(data, Mapping):
+            raise _fail("run", "expected a table of the run's fields", type(data).__name__)
+        known = {f for f in cls.__dataclass_fields__}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise SettingsError(f"run: unknown field(s) {', '.join(unknown)}; fields are: "
+                                f"{', '.join(sorted(known))}", field=unknown[0])
+        values = dict(data)
+        robot = values.get("robot")
+        if not isinstance(robot, Mapping) or set(robot) - {"source", "lock", "fixed_base"}:
+            raise _fail("robot", "expected a table of source, lock, fixed_base", robot)
+        values["robot"] = RobotSpec(**robot)
+        imperfections = values.get("imperfections", {})
+        if not isinstance(imperfections, Mapping):
+            raise _fail("imperfections", "expected a table", imperfections)
+        try:
+            values["imperfections"] = Imperfections(**imperfections)
+        except TypeError as exc:
+            raise _fail("imperfections", f"unknown field ({exc})", dict(imperfections)) \
+                from None
+        for name in ("kp", "kv", "initial_error"):
+            if name in values and isinstance(values[name], list):
+                values[name] = tuple(values[name])
+        return cls(**values)
