@@ -140,7 +140,7 @@ def test_model_settings(arm):
     from the friction, gravity from Pinocchio's model, contacts off, no joint limit, RK4,
     and the timestep dt / substeps once a sample is taken."""
     fr = Friction.of(arm)
-    plant = MujocoPlant(arm, fr, substeps=4)
+    plant = MujocoPlant(arm, fr, substeps=4, limits=False)
     m = plant.model
     assert m.nu == 2 and list(m.actuator_trnid[:, 0]) == [0, 1]
     np.testing.assert_array_equal(m.actuator_forcerange, [[-150, 150], [-15, 15]])

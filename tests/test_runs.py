@@ -140,3 +140,19 @@ def test_unstable_bank_from_a_file_is_refused_for_every_law(tmp_path):
     with pytest.warns(UserWarning, match=r"fails the conditions"):
         execute(RunSpec(robot=ARM, trajectory="paper", bank=str(bad), duration=0.01,
                         allow_unstable=True))
+
+
+def test_limits_flag_reaches_the_plant():
+    """limits=True gives the plant the URDF's position stops, limits=False none; the JSON
+    counts the samples on a stop per joint."""
+    from sfc_pin.runs.execute import build
+    from sfc_pin.runs.prepare import prepare
+
+    spec = RunSpec(robot=ARM, trajectory="paper", bank="paper", duration=0.01)
+    context = prepare(spec)
+    on = build(spec, context).plant
+    off = build(spec.with_changes(limits=False), context).plant
+    assert np.allclose(on.position_limits[1], [j.upper for j in context.robot.joints])
+    assert on.limited.all() and not off.limited.any()
+    assert execute(spec, context=context).to_dict()["limit_hits"] == {"shoulder": 0,
+                                                                      "elbow": 0}

@@ -39,7 +39,8 @@ def test_global_asymptotic_stability_and_lyapunov_decrease(arm, seed):
     bank = sfc_pin.SectorialFuzzyBank.paper()
     q0 = rng.uniform(-np.pi, np.pi, 2) * (1 + 2 * (seed == 3))  # up to 3 pi for seed 3
     v0 = rng.uniform(-6, 6, 2)
-    res = simulate(_plant(arm, False), sfc_pin.SFCTrackingController(arm, bank), paper_trajectory(),
+    plant = PinocchioPlant(arm, None, limits=False)  # no stops: starts up to 3 pi
+    res = simulate(plant, sfc_pin.SFCTrackingController(arm, bank), paper_trajectory(),
                    SimulationSettings(duration=6.0, dt=2e-4, **IDEAL), q0=q0, v0=v0)
     v = LyapunovFunction(bank)(res.error, res.error_rate)
     assert v[0] > 1.0
@@ -134,7 +135,8 @@ def test_friction_degrades_but_sfc_keeps_errors_small(arm):
 
 
 def test_metrics_against_hand_computation(arm):
-    """RMS, max and relative errors equal their definitions over the window."""
+    """RMS, max and relative errors equal their definitions over the window (relative:
+    over the joint's range between its URDF limits)."""
     ctc = sfc_pin.ComputedTorqueController(arm, 30.0, 11.0)
     res = simulate(_plant(arm), ctc, paper_trajectory(), SimulationSettings(duration=3.0))
     m = res.metrics(2.0)
@@ -142,7 +144,9 @@ def test_metrics_against_hand_computation(arm):
     e = res.q_d[w] - res.positions[w]
     assert np.allclose(m.rms_error, np.sqrt((e**2).mean(axis=0)))
     assert np.allclose(m.max_error, np.abs(e).max(axis=0))
-    assert np.allclose(m.relative_rms_error, m.rms_error / res.q_d[w].std(axis=0))
+    lower = np.array([j.lower for j in arm.joints])
+    upper = np.array([j.upper for j in arm.joints])  # the arm's URDF limits
+    assert np.allclose(m.relative_rms_error, m.rms_error / (upper - lower))
     assert np.allclose(m.peak_torque, np.abs(res.tau).max(axis=0))
 
 

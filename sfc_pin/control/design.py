@@ -230,6 +230,11 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     y2 = np.array(alloc.output_bound, dtype=float)
     bound_met = alloc.feasible
     unmet = tuple(names[i] for i in alloc.unmet_joints)
+    if not bound_met:
+        notes.append("the a-priori torque bound cannot be met: the feed-forward alone "
+                     f"exceeds {margin:.0%} of the limit of {', '.join(unmet) or 'some joint'}; "
+                     f"output bound y2 = {FALLBACK_OUTPUT:g} per s^2, the run reports the "
+                     "joints that saturate")
     if payload > 0 and not alloc.demand_met:
         # the demands do not fit together under the worst case of every output at its bound
         # at once; each joint still gets its demand as far as its own headroom allows

@@ -11,7 +11,8 @@ simulated. What MuJoCo computes from this tree (mass matrix, bias forces, forwar
 integration) is its own.
 
 Per joint: a ``motor`` actuator with gear 1 whose force range is the effort limit; the
-joint's armature [kg m^2]; no position limit (the native plant has none either); viscous
+joint's armature [kg m^2]; its position limits as MuJoCo's joint ``range`` when it has finite
+ones (``lower < upper``) and ``limits`` is on (see below); viscous
 friction as ``damping`` [N m s/rad] and Coulomb friction as ``frictionloss`` [N m]. MuJoCo's
 dry friction is a soft constraint with one level: no break-away value above Coulomb and no
 Stribeck curve. Its softness makes a joint held by friction creep at about
@@ -19,6 +20,21 @@ Stribeck curve. Its softness makes a joint held by friction creep at about
 give, ``b = 1 / timestep`` the reference damping); :data:`FRICTION_SOLIMP` puts ``d`` at
 MuJoCo's largest value and :data:`FRICTION_SOLREF` the time constant at its safe minimum of
 two steps, which keeps the creep near ``1e-4 a0 timestep``.
+
+MuJoCo's joint limits are soft constraints: a joint driven into its limit goes past it.
+:data:`LIMIT_SOLREF` and :data:`LIMIT_SOLIMP` make the limit as stiff as MuJoCo safely offers,
+critically damped (an impact with no rebound, like the native plant's inelastic stop), the
+settings of the friction constraint. Then, as measured (``tests/test_joint_limits.py``):
+
+- on impact at speed ``v`` [rad/s] the joint overshoots by about half to one step's travel,
+  ``0.5 to 0.9 v timestep`` [rad] (the arm under full torque at 1 ms: 0.010 rad at the
+  shoulder's 19 rad/s, 0.039 rad at the elbow's 44 rad/s);
+- resting on the limit, pushed by a torque that alone would accelerate it by ``a0``
+  [rad/s^2], it sits ``4 d (1 - d) a0 timestep^2`` past it, about ``4e-4 a0 timestep^2``
+  (``d`` = 0.9999 the impedance; 3e-8 rad and 7e-8 rad for the arm at 1 ms).
+
+MuJoCo's default limit settings (time constant 0.02 s, impedance 0.9 to 0.95) would give
+0.13 rad and 0.33 rad on those impacts, and 1.4e-3 rad and 3.4e-3 rad at rest.
 
 Continuous joints are one angle in MuJoCo (``qpos``) and ``(cos, sin)`` in Pinocchio; the
 plant converts with :meth:`Robot.joint_positions` and :meth:`Robot.configuration`.
@@ -44,7 +60,7 @@ except ImportError as exc:  # an optional extra
     raise MissingDependencyError("mujoco", "mujoco") from exc
 
 __all__ = ["FRICTION_SOLIMP", "FRICTION_SOLREF", "INERTIA_FLOOR", "INTEGRATORS",
-           "MINIMUM_INERTIA", "mujoco_model", "mujoco_spec"]
+           "LIMIT_SOLIMP", "LIMIT_SOLREF", "MINIMUM_INERTIA", "mujoco_model", "mujoco_spec"]
 
 #: Impedance of the friction constraint: (dmin, dmax, width [rad], midpoint, power); 0.9999
 #: is MuJoCo's largest impedance, the stiffest friction it offers.
@@ -53,6 +69,12 @@ FRICTION_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
 #: a time constant below two steps to two steps (``refsafe``), so this one, below any step
 #: the plant uses, means "two steps" whatever the step.
 FRICTION_SOLREF = (1e-9, 1.0)
+
+#: Impedance of the joint-limit constraint (as :data:`FRICTION_SOLIMP`): the stiffest.
+LIMIT_SOLIMP = FRICTION_SOLIMP
+#: Reference of the joint-limit constraint (as :data:`FRICTION_SOLREF`): a time constant of
+#: two steps whatever the step, damping ratio 1 (critically damped: no rebound).
+LIMIT_SOLREF = FRICTION_SOLREF
 
 #: Smallest mass and principal moment of inertia a body gets, relative to the largest of any
 #: body: MuJoCo refuses a body with zero mass or a zero moment (a massless link between two
@@ -102,7 +124,7 @@ def _set_inertial(body: mujoco.MjsBody, inertia: pin.Inertia,
 
 
 def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: float = 1e-3,
-                integrator: str = "rk4") -> mujoco.MjSpec:
+                integrator: str = "rk4", limits: bool = True) -> mujoco.MjSpec:
     """The MuJoCo specification of ``robot`` (see the module docstring).
 
     Args:
@@ -112,6 +134,9 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
             for none.
         timestep: Integration step [s], > 0.
         integrator: One of :data:`INTEGRATORS`.
+        limits: Whether the joints with finite position limits (``lower < upper``) get them
+            as MuJoCo's ``range`` (with :data:`LIMIT_SOLREF` and :data:`LIMIT_SOLIMP`);
+            False: no joint is limited.
 
     Raises:
         SimulationSettingsError: Unknown integrator or invalid timestep.
@@ -132,6 +157,7 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
     spec = mujoco.MjSpec()
     spec.modelname = robot.name or "robot"
     spec.compiler.autolimits = False
+    spec.compiler.degree = False  # joint ranges in radians, as Pinocchio's
     spec.option.timestep = float(timestep)
     spec.option.integrator = INTEGRATORS[integrator]
     spec.option.gravity = np.asarray(model.gravity.linear, dtype=float)
@@ -159,7 +185,16 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
         iv = model.joints[jid].idx_v
         joint = body.add_joint(name=name, axis=axis, type=mujoco.mjtJoint.mjJNT_HINGE
                                if rotates else mujoco.mjtJoint.mjJNT_SLIDE)
-        joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+        info = robot.joints[iv]
+        lower, upper = info.lower, info.upper
+        if limits and lower is not None and upper is not None and np.isfinite(lower) \
+                and np.isfinite(upper) and lower < upper:
+            joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+            joint.range = [lower, upper]
+            joint.solref_limit = LIMIT_SOLREF
+            joint.solimp_limit = LIMIT_SOLIMP
+        else:
+            joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         joint.armature = float(model.armature[iv])
         if friction is not None:
             joint.damping = [friction.viscous[iv], 0.0, 0.0]  # linear, no polynomial terms
@@ -180,14 +215,15 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
 
 
 def mujoco_model(robot: Robot, friction: Friction | None = None, *, timestep: float = 1e-3,
-                 integrator: str = "rk4") -> mujoco.MjModel:
+                 integrator: str = "rk4", limits: bool = True) -> mujoco.MjModel:
     """The compiled MuJoCo model of ``robot`` (arguments of :func:`mujoco_spec`).
 
     Raises:
         SettingsError: as :func:`mujoco_spec`; UrdfError: MuJoCo refuses the model (its
             message says why, e.g. a body whose inertia violates the triangle inequality).
     """
-    spec = mujoco_spec(robot, friction, timestep=timestep, integrator=integrator)
+    spec = mujoco_spec(robot, friction, timestep=timestep, integrator=integrator,
+                       limits=limits)
     try:
         return spec.compile()
     except ValueError as exc:

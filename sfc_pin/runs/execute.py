@@ -75,7 +75,7 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
                                  kv=_gain(spec.kv))
     friction = imp.friction(robot, context.friction) if spec.friction else None
     plant = make_plant(spec.plant, imp.apply_to_robot(robot), friction,
-                       substeps=spec.substeps)
+                       substeps=spec.substeps, limits=spec.limits)
     q0 = np.asarray(context.start) + start_offset(spec.initial_error, robot.nv)
     return BuiltRun(controller=controller, plant=plant, sensor=imp.sensor(spec.dt), q0=q0)
 
@@ -91,6 +91,7 @@ class RunOutcome:
         metrics: Its metrics over ``t >= spec.window_start``.
         judgement: Its verdict against the spec's tolerance.
         controller: The law as it ran (its gains, its bank).
+        limit_hits: Per joint, the samples that ended on a position stop.
     """
 
     spec: RunSpec
@@ -99,6 +100,7 @@ class RunOutcome:
     metrics: TrackingMetrics
     judgement: Judgement
     controller: TrackingController
+    limit_hits: np.ndarray
 
     @property
     def warning(self) -> str | None:
@@ -118,6 +120,8 @@ class RunOutcome:
             "controller": result.controller, "law": self.spec.controller,
             "plant": result.plant, "duration_s": self.spec.duration, "dt_s": result.dt,
             "completed": result.completed, **self.metrics.to_dict(),
+            "limit_hits": dict(zip(result.joint_names, map(int, self.limit_hits),
+                                   strict=True)),
             **self.judgement.to_dict(result.joint_names, result.units)}
         gains = {name: np.asarray(getattr(self.controller, name)).tolist()
                  for name in ("kp", "kv", "bound") if hasattr(self.controller, name)}
@@ -156,4 +160,5 @@ def execute(spec: RunSpec, *, context: RobotContext | None = None,
     judgement = judge(metrics, result.units, spec.tolerance, spec.tolerance_m,
                       completed=result.completed)
     return RunOutcome(spec=spec, context=ctx, result=result, metrics=metrics,
-                      judgement=judgement, controller=run.controller)
+                      judgement=judgement, controller=run.controller,
+                      limit_hits=run.plant.limit_hits)

@@ -103,6 +103,7 @@ class RunSpec:
             warning) instead of refusing it.
         plant: The simulated physics (:func:`sfc_pin.simulation.plants.plant_names`).
         friction: Whether the plant has the robot's friction.
+        limits: Whether the plant has hard stops at the URDF's joint position limits.
         imperfections: What the real robot and its sensing differ by.
         initial_error: Start error added to the motion's start [rad] or [m]: empty for none,
             one value for every joint with alternating sign (+, -, +, ...), or one per joint.
@@ -125,6 +126,7 @@ class RunSpec:
     allow_unstable: bool = False
     plant: PlantName = "native"
     friction: bool = True
+    limits: bool = True
     imperfections: Imperfections = field(default_factory=Imperfections)
     initial_error: tuple[float, ...] = ()
     duration: float = 10.0
@@ -149,7 +151,7 @@ class RunSpec:
             value = getattr(self, name)
             if not isinstance(value, str) or not value or "\0" in value:
                 raise _fail(name, "expected a word or a file path", value)
-        for name in ("allow_unstable", "friction", "saturate"):
+        for name in ("allow_unstable", "friction", "limits", "saturate"):
             if not isinstance(getattr(self, name), bool):
                 raise _fail(name, "expected true or false", getattr(self, name))
         for name in ("kp", "kv"):

@@ -16,6 +16,12 @@ Integrators (``integrator=``):
 
 Coulomb friction is MuJoCo's ``frictionloss`` (one level, no break-away value above it, no
 Stribeck curve); see :mod:`sfc_pin.model.mujoco_model` for its constraint settings.
+
+Joint position limits (``limits=True``, the default) are MuJoCo's joint limits, soft
+constraints made as stiff as MuJoCo safely allows and critically damped: unlike the native
+plant's rigid stop, a joint pushed into its limit goes slightly past it (see
+:mod:`sfc_pin.model.mujoco_model`), and :attr:`~MujocoPlant.limit_hits` counts the samples
+that end with a joint at or beyond a limit.
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ from sfc_pin.errors import FrictionError, SimulationSettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.mujoco_model import mujoco, mujoco_model
 from sfc_pin.model.robot import Robot
-from sfc_pin.simulation.plant import Plant
+from sfc_pin.simulation.plant import Plant, on_stop, stop_bounds
 
 __all__ = ["MujocoPlant"]
 
@@ -43,13 +49,15 @@ class MujocoPlant(Plant):
             Stribeck parts dropped); None for none.
         substeps: MuJoCo steps per control sample, >= 1; the timestep is ``dt / substeps``.
         integrator: ``"rk4"`` or ``"implicitfast"`` (or ``"euler"``).
+        limits: Whether the joints with finite URDF position limits are limited in MuJoCo
+            (soft stops); False: no limit, today's motion.
     """
 
     name = "mujoco"
 
     def __init__(self, robot: Robot, friction: Friction | None = None, *, substeps: int = 1,
-                 integrator: str = "rk4") -> None:
-        super().__init__(robot)
+                 integrator: str = "rk4", limits: bool = True) -> None:
+        super().__init__(robot, limits=limits)
         if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
             raise SimulationSettingsError(f"substeps: expected an integer >= 1, got {substeps}",
                                           field="substeps", value=substeps)
@@ -60,13 +68,18 @@ class MujocoPlant(Plant):
         self.substeps = int(substeps)
         self.integrator = integrator
         self.friction = friction
-        self.model = mujoco_model(robot, friction, integrator=integrator)
+        self.model = mujoco_model(robot, friction, integrator=integrator, limits=limits)
         self.data = mujoco.MjData(self.model)
         self._euclidean = robot.nq == robot.nv
         self._dt = -1.0
         self._steps = 0
         # MuJoCo's arrays are views of its buffers: taken once, they stay valid
         self._qpos, self._qvel, self._ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
+        # the limited joints' MuJoCo positions (one per joint: hinges and slides) and bounds;
+        # None when no joint is limited (nothing to count)
+        limited = self.limited
+        self._stops = stop_bounds(np.flatnonzero(limited), self._lower[limited],
+                                  self._upper[limited]) if limited.any() else None
 
     @property
     def description(self) -> str:
@@ -74,25 +87,40 @@ class MujocoPlant(Plant):
         fr = self.friction
         dry = ("Coulomb friction as frictionloss (no break-away, no Stribeck)"
                if fr is not None and any(fr.coulomb) else "no dry friction")
+        stops = (f", soft limits at the position limits of {len(self._stops)} joint(s)"
+                 if self._stops is not None else ", no position limits")
         return (f"MuJoCo {mujoco.__version__}, {self.integrator} with {self.substeps} step(s) "
-                f"per sample, viscous damping, {dry}")
+                f"per sample, viscous damping, {dry}{stops}")
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
-        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv)."""
+        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv).
+
+        Raises:
+            SimulationSettingsError: wrong sizes, or (with limits) a joint outside its
+                limits.
+        """
         qa, va = self.checked_state(q, v)
         mujoco.mj_resetData(self.model, self.data)
         self._qpos[:] = qa if self._euclidean else self.robot.joint_positions(qa)
         self._qvel[:] = va
         self._steps = 0
+        self._clear_limit_hits()
 
     def advance(self, tau: np.ndarray, dt: float) -> None:
-        """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (size nv)."""
+        """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (size nv); counts
+        the joints the sample ends at or beyond a limit."""
         if dt != self._dt:
             self.model.opt.timestep = dt / self.substeps
             self._dt = dt
         np.copyto(self._ctrl, tau)
         mujoco.mj_step(self.model, self.data, self.substeps)
         self._steps += self.substeps
+        stops = self._stops
+        if stops is not None and on_stop(self._qpos, stops):
+            qpos, hits = self._qpos, self._limit_hits
+            for i, lo, hi in stops:
+                if qpos[i] >= hi or qpos[i] <= lo:
+                    hits[i] += 1
 
     @property
     def speed(self) -> float:
@@ -121,6 +149,9 @@ class MujocoPlant(Plant):
         return float(self.model.opt.timestep)
 
     def stats(self) -> dict[str, int]:
-        """MuJoCo steps taken since the last reset (``steps``)."""
-        return {"steps": self._steps}
+        """Since the last reset: MuJoCo steps taken (``steps``) and, when the plant has
+        limits, the samples ended at or beyond one, summed over the joints (``limit_hits``)."""
+        if self._stops is None:
+            return {"steps": self._steps}
+        return {"steps": self._steps, "limit_hits": int(self._limit_hits.sum())}
 

@@ -20,6 +20,30 @@ Pinocchio calls (``pin.aba``, ``pin.computeMinverse``) through the Python functi
 given; :meth:`PinocchioPlant.reference_step` is its NumPy reference, and the path for
 configurations with continuous joints (``pin.integrate``). Which of the two a plant uses is
 fixed when it is built, and said by its :attr:`~PinocchioPlant.description`.
+
+Joint position limits (``limits=True``, the default) are rigid, inelastic stops, applied after
+each step (compiled or NumPy, which stay as they are): when a step ends with joints at or
+beyond their stops (one comparison of the limited joints' positions per step,
+:func:`~sfc_pin.simulation.plant.on_stop`; nothing more when none is), the stops act as an
+impact with zero restitution through ``M^-1`` at the step's end state:
+
+- velocities: the impulse ``lambda >= 0`` per joint on its stop that leaves none of them
+  moving outward, ``v+ = v - M^-1 S lambda`` (a small complementarity problem, solved by
+  projected Gauss-Seidel like the friction); a joint the stop pushes ends exactly at rest,
+  and the other joints feel the impact through the coupling in ``M^-1`` (momentum
+  conserved, as in the impact of rigid links), not only the joint that hit;
+- positions: the same projection of the overshoot, ``q+ = q - M^-1 S mu`` (mass-weighted:
+  to first order in the step, where the joints would be had the impact happened when the
+  joint reached the stop), then every limited joint is put exactly within its limits.
+
+Resting against a stop, this makes each step's reaction the constraint torque to first order
+in ``h``, like the friction's time stepping. It is not a simultaneous solution of the stops
+with the dry friction (the friction is resolved within the step, the stops after it), nor
+an event-located impact (the step is not split at the instant of contact). A per-joint
+stop (zero the joint's outward velocity, leave the others) would cost no ``M^-1`` but lose
+the reaction on the other joints: a coupled arm hitting an elbow stop would keep its
+shoulder's free motion. The ``M^-1`` costs one ``pin.computeMinverse`` per step at a stop
+(counted in :meth:`PinocchioPlant.stats` as ``stop_impulses``).
 """
 from __future__ import annotations
 
@@ -31,7 +55,7 @@ from sfc_pin.errors import FrictionError, SimulationSettingsError
 from sfc_pin.kernels import native
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
-from sfc_pin.simulation.plant import Plant
+from sfc_pin.simulation.plant import Plant, on_stop, stop_bounds
 
 __all__ = ["PGS_ITERATIONS", "PGS_TOLERANCE", "PinocchioPlant"]
 
@@ -47,13 +71,15 @@ class PinocchioPlant(Plant):
         friction: Friction of its joints; None for none (``Friction.of(robot)`` gives the
             robot's own).
         substeps: RK4 steps per control sample, >= 1.
+        limits: Whether the joints with finite URDF position limits have rigid, inelastic
+            stops there (see the module docstring); False: no stop, today's motion.
     """
 
     name = "native"
 
     def __init__(self, robot: Robot, friction: Friction | None = None, *,
-                 substeps: int = 1) -> None:
-        super().__init__(robot)
+                 substeps: int = 1, limits: bool = True) -> None:
+        super().__init__(robot, limits=limits)
         if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
             raise SimulationSettingsError(f"substeps: expected an integer >= 1, got {substeps}",
                                           field="substeps", value=substeps)
@@ -83,37 +109,75 @@ class PinocchioPlant(Plant):
             np.array(fr.coulomb), np.array(fr.static_pos), np.array(fr.static_neg),
             fr.stribeck_velocity, PGS_ITERATIONS, PGS_TOLERANCE,
         ) if native is not None and self._euclidean else None
+        limited = self.limited
+        #: Whether any joint has a stop; then the limited joints' velocity and configuration
+        #: indices, and their bounds [rad] or [m].
+        self._stops = bool(limited.any())
+        self._stop_v = np.flatnonzero(limited)
+        self._stop_q = np.array([robot.joints[j].idx_q for j in self._stop_v], dtype=int)
+        self._stop_lower, self._stop_upper = self._lower[limited], self._upper[limited]
+        #: (configuration index, lower, upper) of the limited joints, for :func:`on_stop`
+        self._bounds = stop_bounds(self._stop_q, self._stop_lower, self._stop_upper)
+        #: Steps whose stops took an M^-1 (a joint beyond its stop or moving out of it).
+        self._stop_impulses = 0
 
     @property
     def description(self) -> str:
         """What the plant models."""
         dry = "stick/slip dry friction (break-away, Stribeck)" if self._dry else "no dry friction"
         step = "compiled step" if self._handle is not None else "NumPy step"
+        stops = (f", inelastic stops at the position limits of {self._stop_v.size} joint(s)"
+                 if self._stops else ", no position limits")
         return (f"Pinocchio ABA, RK4 with {self.substeps} step(s) per sample, viscous friction, "
-                f"{dry} ({step})")
+                f"{dry}{stops} ({step})")
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
-        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv)."""
+        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv).
+
+        Raises:
+            SimulationSettingsError: wrong sizes, or (with limits) a joint outside its
+                limits.
+        """
         qa, va = self.checked_state(q, v)
         self._q, self._v = qa, va
         finite = np.all(np.isfinite(qa)) and np.all(np.isfinite(va))
         self._speed = float(np.abs(va).max(initial=0.0)) if finite else np.inf
-        self._steps = self._impulse_steps = self._redone_steps = 0
+        self._steps = self._impulse_steps = self._redone_steps = self._stop_impulses = 0
+        self._clear_limit_hits()
         if self._handle is not None:
             native.plant_reset(self._handle)  # type: ignore[union-attr]
 
     def advance(self, tau: np.ndarray, dt: float) -> None:
-        """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (float64, size nv)."""
+        """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (float64, size nv),
+        the stops applied after each step; counts the joints the sample ends on a stop."""
         h = float(dt) / self.substeps
         q, v, handle = self._q, self._v, self._handle
-        if handle is not None:
-            for _ in range(self.substeps):
-                self._speed = native.plant_step(handle, q, v, tau, h)  # type: ignore[union-attr]
-                q, v = handle.q, handle.v
+        at_stop = False
+        if not self._stops:
+            if handle is not None:
+                for _ in range(self.substeps):
+                    self._speed = native.plant_step(  # type: ignore[union-attr]
+                        handle, q, v, tau, h)
+                    q, v = handle.q, handle.v
+            else:
+                for _ in range(self.substeps):
+                    q, v = self.reference_step(q, v, tau, h)
         else:
+            bounds = self._bounds
             for _ in range(self.substeps):
-                q, v = self.reference_step(q, v, tau, h)
+                if handle is not None:
+                    self._speed = native.plant_step(  # type: ignore[union-attr]
+                        handle, q, v, tau, h)
+                    q, v = handle.q, handle.v
+                else:
+                    q, v = self.reference_step(q, v, tau, h)
+                at_stop = on_stop(q, bounds)
+                if at_stop:
+                    q, v = self._stop(q, v)
         self._q, self._v = q, v
+        if at_stop:  # the last step ended on a stop: which joints the sample ends on
+            x = q[self._stop_q]
+            self._limit_hits[self._stop_v] += (x >= self._stop_upper) | (x <= self._stop_lower)
 
     @property
     def q(self) -> np.ndarray:
@@ -132,15 +196,21 @@ class PinocchioPlant(Plant):
 
     def stats(self) -> dict[str, int]:
         """Since the last reset: the steps taken (``steps``), those that resolved stick/slip
-        with an M^-1 (``impulse_steps``), the sliding steps redone (``redone_steps``), and the
-        Pinocchio calls the steps made (``aba``, ``computeMinverse``)."""
+        with an M^-1 (``impulse_steps``), the sliding steps redone (``redone_steps``), the
+        Pinocchio calls the steps made (``aba``, ``computeMinverse``; the stops' M^-1 not
+        included) and, when the plant has stops, the steps whose stops took an M^-1
+        (``stop_impulses``) and the samples ended on a stop, summed over the joints
+        (``limit_hits``)."""
         h = self._handle
+        stops = {"stop_impulses": self._stop_impulses,
+                 "limit_hits": int(self._limit_hits.sum())} if self._stops else {}
         if h is not None:
             return {"impulse_steps": h.impulse_steps, "redone_steps": h.redone_steps,
-                    "aba": h.aba_calls, "computeMinverse": h.minverse_calls, "steps": h.steps}
+                    "aba": h.aba_calls, "computeMinverse": h.minverse_calls, "steps": h.steps,
+                    **stops}
         return {"impulse_steps": self._impulse_steps, "redone_steps": self._redone_steps,
                 "aba": 4 * (self._steps + self._redone_steps),
-                "computeMinverse": self._impulse_steps, "steps": self._steps}
+                "computeMinverse": self._impulse_steps, "steps": self._steps, **stops}
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations [rad/s^2] under torque ``tau`` and viscous friction (ABA)."""
@@ -152,13 +222,18 @@ class PinocchioPlant(Plant):
     def step(self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike,
              h: float) -> tuple[np.ndarray, np.ndarray]:
         """State (q, v) after ``h`` [s] under the held torque ``tau`` [N m] (new arrays), by
-        the plant's step (compiled or NumPy, as :attr:`description` says)."""
+        the plant's step (compiled or NumPy, as :attr:`description` says), then its stops
+        (not counted in :attr:`limit_hits`, which counts samples)."""
         qa, va, ta = (np.ascontiguousarray(x, dtype=float) for x in (q, v, tau))
         handle = self._handle
         if handle is None:
-            return self.reference_step(qa, va, ta, h)
-        self._speed = native.plant_step(handle, qa, va, ta, h)  # type: ignore[union-attr]
-        return handle.q.copy(), handle.v.copy()
+            q_new, v_new = self.reference_step(qa, va, ta, h)
+        else:
+            self._speed = native.plant_step(handle, qa, va, ta, h)  # type: ignore[union-attr]
+            q_new, v_new = handle.q.copy(), handle.v.copy()
+        if self._stops and on_stop(q_new, self._bounds):
+            q_new, v_new = self._stop(q_new, v_new)
+        return q_new, v_new
 
     def reference_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                        h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -183,6 +258,48 @@ class PinocchioPlant(Plant):
         q_new = self._advance(q, dq)
         finite = np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_new))
         self._speed = float(np.abs(v_new).max()) if finite else np.inf
+        return q_new, v_new
+
+    def _stop(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The stops after a step that ended with joints at or beyond them: (q, v) as new
+        arrays, or the same ones when the joints on a stop are all at rest or moving away.
+
+        The velocity impulse and the position projection through M^-1 of the module
+        docstring, then every limited joint put within its limits with no velocity out of
+        them (a no-op but for round-off and a joint the projection pushed over its stop)."""
+        iq, lower, upper = self._stop_q, self._stop_lower, self._stop_upper
+        x = q[iq]
+        side = (x >= upper).astype(float) - (x <= lower)  # +1 upper stop, -1 lower, 0 free
+        on = np.flatnonzero(side)
+        s = side[on]
+        joints = self._stop_v[on]
+        bound = np.where(s > 0, upper[on], lower[on])
+        overshoot = s * (x[on] - bound)  # >= 0 [rad] or [m]
+        outward = s * v[joints]  # > 0: moving out of the stop
+        if not (np.any(overshoot > 0) or np.any(outward > 0)):
+            return q, v  # resting on the stops or leaving them: nothing to do
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            return q, v  # a diverged state: left for the simulator to report
+        self._stop_impulses += 1
+        minv = np.asarray(pin.computeMinverse(self.model, self.data, q))  # full in Python
+        cols = minv[:, joints] * s  # M^-1 S: the motion of a unit inward impulse per stop
+        a = cols[joints] * s[:, None]  # S M^-1 S, symmetric positive definite
+        impulse = _stop_lcp(a, outward)
+        v_new = v - cols @ impulse
+        shift = _stop_lcp(a, overshoot)
+        q_new = self._advance(q, -(cols @ shift)) if np.any(shift > 0) else q.copy()
+        v_new[joints[impulse > 0]] = 0.0  # pushed by its stop: exactly at rest on it
+        moved = shift > 0
+        q_new[iq[on[moved]]] = bound[moved]  # projected onto its stop: exactly on it
+        # exactly within the limits, nothing moving out of a stop (round-off, and a joint the
+        # coupling pushed over a stop it was not on)
+        x = q_new[iq]
+        q_new[iq] = np.minimum(np.maximum(x, lower), upper)
+        w = v_new[self._stop_v]
+        v_new[self._stop_v] = np.where(((x >= upper) & (w > 0)) | ((x <= lower) & (w < 0)),
+                                       0.0, w)
+        self._speed = float(np.abs(v_new).max(initial=0.0)) if np.all(
+            np.isfinite(v_new)) else np.inf
         return q_new, v_new
 
     def _rk4(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
@@ -225,3 +342,22 @@ class PinocchioPlant(Plant):
         stuck = (f > -neg) & (f < pos)
         dv[stuck] = -v_free[stuck]  # a sticking joint is exactly at rest
         return dv, stuck
+
+
+def _stop_lcp(a: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """The ``lam >= 0`` with ``u = w - a lam <= 0`` and ``lam . u = 0`` (``a`` symmetric
+    positive definite, one row per joint on a stop): by projected Gauss-Seidel, exact in one
+    sweep for one joint."""
+    lam = np.zeros(w.size)
+    if w.size == 1:
+        lam[0] = max(w[0] / a[0, 0], 0.0)
+        return lam
+    for _ in range(PGS_ITERATIONS):
+        change = 0.0
+        for i in range(w.size):
+            li = max((w[i] - (a[i] @ lam - a[i, i] * lam[i])) / a[i, i], 0.0)
+            change = max(change, abs(li - lam[i]))
+            lam[i] = li
+        if change <= 1e-15 * max(float(np.abs(lam).max()), 1e-300):
+            break
+    return lam

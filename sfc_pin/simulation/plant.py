@@ -10,6 +10,12 @@ the controller chose, held constant (zero-order hold). Implementations:
 
 Configurations follow the package's conventions (those of :class:`sfc_pin.Robot`): ``q`` has
 size ``nq`` (a continuous joint is (cos, sin)), velocities have size ``nv``.
+
+Joint position limits: a plant built with ``limits=True`` gives each joint with finite URDF
+position limits (``lower < upper``; continuous joints and joints without limits are free) a
+hard stop there, refuses to start outside them (:meth:`Plant.checked_state`), and counts in
+:attr:`Plant.limit_hits` the samples that end with a joint at or beyond one of its stops.
+How hard a stop is depends on the engine (see each plant).
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ import numpy.typing as npt
 from sfc_pin.errors import SimulationSettingsError
 from sfc_pin.model.robot import Robot
 
-__all__ = ["Plant"]
+__all__ = ["Plant", "on_stop", "stop_bounds"]
 
 
 class Plant(ABC):
@@ -38,8 +44,17 @@ class Plant(ABC):
     #: Short name of the implementation, recorded in results ("native", "mujoco").
     name: str = "plant"
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Robot, *, limits: bool = False) -> None:
         self.robot = robot
+        #: Whether the plant enforces the joints' position limits (hard stops).
+        self.limits = bool(limits)
+        lower = np.array([-np.inf if j.lower is None else j.lower for j in robot.joints])
+        upper = np.array([np.inf if j.upper is None else j.upper for j in robot.joints])
+        free = ~(np.isfinite(lower) & np.isfinite(upper) & (lower < upper))
+        lower[free], upper[free] = -np.inf, np.inf
+        self._lower, self._upper = lower, upper
+        #: Per joint, the samples since the last reset that ended at or beyond a stop.
+        self._limit_hits = np.zeros(robot.nv, dtype=np.int64)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -52,21 +67,48 @@ class Plant(ABC):
         return self.robot.effort_limit
 
     @property
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper position limits [rad] or [m] (size nv, new arrays): the URDF's
+        where they are finite with lower < upper, -inf and inf elsewhere (whether or not the
+        plant enforces them: see :attr:`limits`)."""
+        return self._lower.copy(), self._upper.copy()
+
+    @property
+    def limited(self) -> np.ndarray:
+        """Boolean mask (size nv) of the joints with a stop: finite limits, and the plant
+        enforces limits."""
+        return np.isfinite(self._lower) & self.limits
+
+    @property
+    def limit_hits(self) -> np.ndarray:
+        """Per joint (size nv, int, a copy): the control samples since the last
+        :meth:`reset` that ended with the joint at or beyond one of its stops; zeros for a
+        plant without limits."""
+        return self._limit_hits.copy()
+
+    @property
     @abstractmethod
     def description(self) -> str:
         """One line saying what the plant models (engine, integrator, friction)."""
 
     @abstractmethod
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
-        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv)."""
+        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv);
+        clears :attr:`limit_hits`."""
 
     @abstractmethod
     def advance(self, tau: np.ndarray, dt: float) -> None:
         """Integrate over ``dt`` [s] under the torque ``tau`` [N m] (size nv), held constant."""
 
     def checked_state(self, q: npt.ArrayLike, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """``q`` and ``v`` as new float arrays, refused unless of sizes nq and nv (for
-        :meth:`reset`)."""
+        """``q`` and ``v`` as new float arrays, refused unless of sizes nq and nv and, when
+        the plant enforces limits, with every limited joint within its limits (bounds
+        included); for :meth:`reset`.
+
+        Raises:
+            SimulationSettingsError: a wrong size, or a joint outside its limits (the message
+                names it, its position and its limits).
+        """
         qa = np.array(q, dtype=float)
         va = np.array(v, dtype=float)
         if qa.shape != (self.robot.nq,) or va.shape != (self.robot.nv,):
@@ -74,7 +116,22 @@ class Plant(ABC):
                 f"initial state: expected q of {self.robot.nq} and v of {self.robot.nv} "
                 f"values, got shapes {qa.shape} and {va.shape}", field="state",
                 value=(qa.shape, va.shape))
+        if self.limits:
+            self.check_limits(qa)
         return qa, va
+
+    def check_limits(self, q: np.ndarray) -> None:
+        """Raise SimulationSettingsError when configuration ``q`` (size nq) puts a limited
+        joint outside its limits (bounds included: a start on a stop is accepted)."""
+        for j, info in enumerate(self.robot.joints):
+            lo, hi = self._lower[j], self._upper[j]
+            x = float(q[info.idx_q])
+            if np.isfinite(lo) and not lo <= x <= hi and not np.isnan(x):
+                raise SimulationSettingsError(
+                    f"initial state: joint {info.name!r} at {x:.6g} {info.unit} is outside "
+                    f"its position limits [{lo:.6g}, {hi:.6g}] {info.unit} (the plant's "
+                    "stops; a plant built with limits=False has none)", field="state",
+                    value=(info.name, x, (float(lo), float(hi))))
 
     @property
     @abstractmethod
@@ -96,3 +153,29 @@ class Plant(ABC):
     def stats(self) -> Mapping[str, int]:
         """Counters of the work done since the last :meth:`reset` (implementation-defined)."""
         return {}
+
+    def _clear_limit_hits(self) -> None:
+        """Zero :attr:`limit_hits` (for :meth:`reset`)."""
+        self._limit_hits.fill(0)
+
+
+def stop_bounds(index: npt.ArrayLike, lower: npt.ArrayLike,
+                upper: npt.ArrayLike) -> tuple[tuple[int, float, float], ...]:
+    """``(index, lower, upper)`` per limited joint, as plain numbers for :func:`on_stop`."""
+    return tuple(zip(np.asarray(index, dtype=int).tolist(),
+                     np.asarray(lower, dtype=float).tolist(),
+                     np.asarray(upper, dtype=float).tolist(), strict=True))
+
+
+def on_stop(q: np.ndarray, bounds: tuple[tuple[int, float, float], ...]) -> bool:
+    """Whether some entry ``q[index]`` is at or beyond its ``lower`` or ``upper`` bound
+    (``bounds`` from :func:`stop_bounds`; NaN is not). The check every step makes: in plain
+    Python, cheaper than NumPy's comparisons for the joint counts of arms (below a
+    microsecond for a few joints)."""
+    x = q.tolist()
+    for i, lo, hi in bounds:
+        xi = x[i]
+        if xi >= hi or xi <= lo:
+            return True
+    return False
+

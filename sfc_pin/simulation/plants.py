@@ -20,21 +20,21 @@ __all__ = ["PlantFactory", "PlantName", "make_plant", "plant_names"]
 #: The names of the plants.
 PlantName = Literal["native", "mujoco"]
 
-#: ``factory(robot, friction, substeps)``; friction None for a friction-free plant.
-PlantFactory = Callable[[Robot, "Friction | None", int], Plant]
+#: ``factory(robot, friction, substeps, limits)``; friction None for a friction-free plant.
+PlantFactory = Callable[[Robot, "Friction | None", int, bool], Plant]
 
 
-def _native(robot: Robot, friction: Friction | None, substeps: int) -> Plant:
+def _native(robot: Robot, friction: Friction | None, substeps: int, limits: bool) -> Plant:
     from sfc_pin.simulation.native_plant import PinocchioPlant
 
-    return PinocchioPlant(robot, friction, substeps=substeps)
+    return PinocchioPlant(robot, friction, substeps=substeps, limits=limits)
 
 
-def _mujoco(robot: Robot, friction: Friction | None, substeps: int) -> Plant:
+def _mujoco(robot: Robot, friction: Friction | None, substeps: int, limits: bool) -> Plant:
     # raises MissingDependencyError("mujoco", "mujoco") when the extra is missing
     from sfc_pin.simulation.mujoco_plant import MujocoPlant
 
-    return MujocoPlant(robot, friction, substeps=substeps)
+    return MujocoPlant(robot, friction, substeps=substeps, limits=limits)
 
 
 _FACTORIES: dict[str, PlantFactory] = {"native": _native, "mujoco": _mujoco}
@@ -46,7 +46,7 @@ def plant_names() -> tuple[str, ...]:
 
 
 def make_plant(name: str, robot: Robot, friction: Friction | None = None, *,
-               substeps: int = 1) -> Plant:
+               substeps: int = 1, limits: bool = True) -> Plant:
     """The plant called ``name`` simulating ``robot`` (its own model, possibly perturbed).
 
     Args:
@@ -54,6 +54,7 @@ def make_plant(name: str, robot: Robot, friction: Friction | None = None, *,
         robot: The plant's model of the robot.
         friction: Joint friction; None for none.
         substeps: Integration steps per control sample, >= 1.
+        limits: Hard stops at the URDF's joint position limits.
 
     Raises:
         SettingsError: ``name`` is not a known plant.
@@ -63,4 +64,4 @@ def make_plant(name: str, robot: Robot, friction: Friction | None = None, *,
     if factory is None:
         raise SettingsError(f"unknown plant {name!r}; plants are: {', '.join(_FACTORIES)}",
                             field="plant", value=name)
-    return factory(robot, friction, substeps)
+    return factory(robot, friction, substeps, limits)

@@ -73,6 +73,8 @@ def add_parser(sub: Any) -> None:
                     help="the simulated physics (default: native, Pinocchio)")
     add_timing(tr)
     tr.add_argument("--no-friction", action="store_true", help="a friction-free plant")
+    tr.add_argument("--no-limits", action="store_true",
+                    help="no hard stops at the URDF's joint position limits")
     tr.add_argument("--meshcat", action="store_true",
                     help="play the motion in meshcat (prints the URL; desired motion as a "
                          "translucent ghost)")
@@ -132,6 +134,7 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
         bank="design" if args.sfc is None else args.sfc, design_payload=args.design_payload,
         kp=() if args.kp is None else (args.kp,), kv=() if args.kv is None else (args.kv,),
         allow_unstable=args.allow_unstable, plant=args.plant, friction=not args.no_friction,
+        limits=not args.no_limits,
         imperfections=imperfections_from_args(args),
         initial_error=args.initial_error or (), duration=args.duration, dt=args.dt,
         tolerance=math.radians(args.tolerance))
