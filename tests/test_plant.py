@@ -124,3 +124,35 @@ def test_friction_validation():
     with pytest.raises(sfc_pin.SettingsError, match="friction static_pos: expected 2 values"):
         Friction(viscous=(0.1, 0.1), coulomb=(1.0, 1.0), static_pos=(1.0,),
                  static_neg=(1.0, 1.0))
+
+
+def test_light_damped_link_takes_the_steps_rk4_needs():
+    """The xArm7's last link is light and its URDF damping large (the largest eigenvalue of
+    M^-1 D is about 1.5e4 1/s): one RK4 step per 1 ms sample diverges, so the plant takes as
+    many as VISCOUS_STEP_LIMIT asks, and agrees with a run of 50 steps per sample (the arm
+    falling under gravity from zero, its last joint spinning down)."""
+    from sfc_pin.simulation.native_plant import VISCOUS_STEP_LIMIT
+
+    robot = sfc_pin.load_robot("xarm7")
+    friction = sfc_pin.Friction.of(robot)
+    q0 = robot.configuration(np.zeros(robot.nv))
+    v0 = np.zeros(robot.nv)
+    v0[-1] = 1.0  # [rad/s] the last joint spun up, left to its friction
+    tau = np.zeros(robot.nv)
+    auto = sfc_pin.PinocchioPlant(robot, friction)
+    auto.reset(q0, v0)
+    steps = auto.steps_per_sample(1e-3)
+    rate = VISCOUS_STEP_LIMIT * steps / 1e-3
+    assert steps > 1 and rate > 1e4
+    fine = sfc_pin.PinocchioPlant(robot, friction, substeps=50)
+    fine.reset(q0, v0)
+    one = sfc_pin.PinocchioPlant(robot, friction)
+    q, v = q0.copy(), v0.copy()
+    for _ in range(200):
+        auto.advance(tau, 1e-3)
+        fine.advance(tau, 1e-3)
+        q, v = one.reference_step(q, v, tau, 1e-3)  # one RK4 step per sample
+    assert not np.all(np.abs(v) < 1e3)  # one step per sample blows up
+    # the dry friction's impulse is first order in the step: 1.2e-4 rad/s measured
+    np.testing.assert_allclose(auto.v, fine.v, atol=1.5e-3)
+    np.testing.assert_allclose(auto.q, fine.q, atol=1e-4)

@@ -156,3 +156,19 @@ def test_limits_flag_reaches_the_plant():
     assert on.limited.all() and not off.limited.any()
     assert execute(spec, context=context).to_dict()["limit_hits"] == {"shoulder": 0,
                                                                       "elbow": 0}
+
+
+@pytest.mark.parametrize("law", ["ctc-adaptive", "sfc-adaptive"])
+def test_adaptive_laws_by_name_estimate_the_run_payload(law):
+    """The adaptive laws run by name at the run's payload frame; the JSON's ``adaptive``
+    record starts at 0 kg and ends near the plant's 0.5 kg (no friction, default motion);
+    the estimate per sample is the outcome's payload_estimate."""
+    spec = RunSpec(robot=ARM, controller=law, friction=False, duration=6.0,
+                   imperfections=Imperfections(payload=0.5, payload_frame="tool"))
+    outcome = execute(spec)
+    record = outcome.to_dict()["adaptive"]
+    assert record["frame"] == "tool" and record["initial_kg"] == 0.0
+    assert record["final_kg"] == pytest.approx(0.5, rel=0.02)
+    estimate = outcome.payload_estimate
+    assert estimate is not None and estimate.shape == outcome.result.t.shape
+    assert outcome.judgement.verdict is Verdict.OK

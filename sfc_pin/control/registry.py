@@ -3,7 +3,9 @@
 Every law is built from the robot model it compensates and the fuzzy bank in use: the SFC
 runs the bank; ``ctc`` takes its gains from the caller or from the default design's
 near-origin frequency; ``ctc-bounded`` and ``ctc-matched`` take the bank's near-origin gains
-(and ``ctc-bounded`` its outer bound), see :mod:`sfc_pin.control.baselines`.
+(and ``ctc-bounded`` its outer bound), see :mod:`sfc_pin.control.baselines`;
+``sfc-adaptive`` and ``ctc-adaptive`` estimate an unknown payload's mass at a frame online,
+see :mod:`sfc_pin.control.adaptive`.
 """
 
 from __future__ import annotations
@@ -31,16 +33,19 @@ from sfc_pin.model.robot import Robot
 __all__ = ["LAW_LABELS", "ControllerFactory", "LawName", "controller_names", "make_controller"]
 
 #: The names of the laws.
-LawName = Literal["sfc", "ctc", "ctc-bounded", "ctc-matched"]
+LawName = Literal["sfc", "ctc", "ctc-bounded", "ctc-matched", "sfc-adaptive", "ctc-adaptive"]
 
 #: How each law is shown in tables, figures and results.
 LAW_LABELS: Mapping[str, str] = MappingProxyType({
     "sfc": "sectorial fuzzy", "ctc": "computed torque",
-    "ctc-bounded": "computed torque, bounded", "ctc-matched": "computed torque, matched"})
+    "ctc-bounded": "computed torque, bounded", "ctc-matched": "computed torque, matched",
+    "sfc-adaptive": "sectorial fuzzy, adaptive", "ctc-adaptive": "computed torque, adaptive"})
 
-#: ``factory(robot, bank, kp, kv)``: kp [1/s^2] and kv [1/s] are None for the law's default.
+#: ``factory(robot, bank, kp, kv, frame)``: kp [1/s^2] and kv [1/s] are None for the law's
+#: default; ``frame`` is where an unknown payload sits (None: the tip frame), for the
+#: adaptive laws.
 ControllerFactory = Callable[
-    [Robot, SectorialFuzzyBank, "npt.ArrayLike | None", "npt.ArrayLike | None"],
+    [Robot, SectorialFuzzyBank, "npt.ArrayLike | None", "npt.ArrayLike | None", "str | None"],
     TrackingController]
 
 
@@ -52,32 +57,53 @@ def _no_gains(law: str, kp: npt.ArrayLike | None, kv: npt.ArrayLike | None) -> N
 
 
 def _sfc(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-         kv: npt.ArrayLike | None) -> TrackingController:
+         kv: npt.ArrayLike | None, frame: str | None) -> TrackingController:
     _no_gains("the sectorial fuzzy controller", kp, kv)
     return SFCTrackingController(robot, bank)
 
 
 def _ctc_bounded(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-                 kv: npt.ArrayLike | None) -> TrackingController:
+                 kv: npt.ArrayLike | None, frame: str | None) -> TrackingController:
     _no_gains("ctc-bounded", kp, kv)
     return BoundedComputedTorqueController.from_bank(robot, bank)
 
 
 def _ctc_matched(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-                 kv: npt.ArrayLike | None) -> TrackingController:
+                 kv: npt.ArrayLike | None, frame: str | None) -> TrackingController:
     _no_gains("ctc-matched", kp, kv)
     return MatchedComputedTorqueController.from_bank(robot, bank)
 
 
 def _ctc(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-         kv: npt.ArrayLike | None) -> TrackingController:
+         kv: npt.ArrayLike | None, frame: str | None) -> TrackingController:
     return ComputedTorqueController(robot, DEFAULT_OMEGA**2 if kp is None else kp,
                                     2.0 * DEFAULT_OMEGA if kv is None else kv)
 
 
+def _sfc_adaptive(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
+                  kv: npt.ArrayLike | None, frame: str | None) -> TrackingController:
+    from sfc_pin.control.adaptive import AdaptiveSFCController
+
+    _no_gains("sfc-adaptive", kp, kv)
+    return AdaptiveSFCController(robot, bank, frame=frame)
+
+
+def _ctc_adaptive(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
+                  kv: npt.ArrayLike | None, frame: str | None) -> TrackingController:
+    from sfc_pin.control.adaptive import AdaptiveComputedTorqueController
+
+    if kp is not None or kv is not None:
+        raise GainError("kp, kv: ctc-adaptive has its own defaults (Lambda = kd = 30 1/s); "
+                        "give gains only to the fixed-gain computed-torque controller (ctc)",
+                        field="kp", value=(kp, kv))
+    return AdaptiveComputedTorqueController(robot, frame=frame)
+
+
 _FACTORIES: dict[str, ControllerFactory] = {"sfc": _sfc, "ctc": _ctc,
                                             "ctc-bounded": _ctc_bounded,
-                                            "ctc-matched": _ctc_matched}
+                                            "ctc-matched": _ctc_matched,
+                                            "sfc-adaptive": _sfc_adaptive,
+                                            "ctc-adaptive": _ctc_adaptive}
 
 
 if tuple(_FACTORIES) != get_args(LawName) or tuple(LAW_LABELS) != get_args(LawName):
@@ -91,7 +117,8 @@ def controller_names() -> tuple[str, ...]:
 
 def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
                     kp: npt.ArrayLike | None = None,
-                    kv: npt.ArrayLike | None = None) -> TrackingController:
+                    kv: npt.ArrayLike | None = None,
+                    frame: str | None = None) -> TrackingController:
     """The law called ``name`` on ``robot`` with the fuzzy ``bank`` in use.
 
     Args:
@@ -100,6 +127,8 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
         bank: The fuzzy bank (one partition per joint).
         kp: Position gains [1/s^2] of a computed-torque law; None for its default.
         kv: Velocity gains [1/s] of a computed-torque law; None for its default.
+        frame: The frame an unknown payload sits at, for the adaptive laws (None: the
+            tip frame).
 
     Raises:
         UnknownControllerError: ``name`` is not a known law.
@@ -108,4 +137,4 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
     factory = _FACTORIES.get(name)
     if factory is None:
         raise UnknownControllerError(name, list(_FACTORIES))
-    return factory(robot, bank, kp, kv)
+    return factory(robot, bank, kp, kv, frame)

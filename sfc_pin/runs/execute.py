@@ -72,7 +72,7 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
     robot = context.robot
     imp = spec.imperfections
     controller = make_controller(spec.controller, robot, context.bank, kp=_gain(spec.kp),
-                                 kv=_gain(spec.kv))
+                                 kv=_gain(spec.kv), frame=imp.payload_frame)
     friction = imp.friction(robot, context.friction) if spec.friction else None
     plant = make_plant(spec.plant, imp.apply_to_robot(robot), friction,
                        substeps=spec.substeps, limits=spec.limits)
@@ -103,6 +103,13 @@ class RunOutcome:
     limit_hits: np.ndarray
 
     @property
+    def payload_estimate(self) -> np.ndarray | None:
+        """The adaptive law's payload estimate [kg] used at each sample (None for a law that
+        estimates nothing)."""
+        history = getattr(self.controller, "history", None)
+        return None if history is None else np.asarray(history, dtype=float)
+
+    @property
     def warning(self) -> str | None:
         """One line naming the worst joint when the verdict is not ``ok``."""
         return self.judgement.warning(self.result.joint_names, self.result.units,
@@ -127,6 +134,14 @@ class RunOutcome:
                  for name in ("kp", "kv", "bound") if hasattr(self.controller, name)}
         if gains:
             out["gains"] = gains
+        estimate = self.payload_estimate
+        if estimate is not None:
+            out["adaptive"] = {"parameter": "payload mass [kg]",
+                               "frame": getattr(self.controller, "frame", None),
+                               "initial_kg": float(estimate[0]) if estimate.size else None,
+                               "final_kg": float(self.controller.estimate),  # type: ignore[attr-defined]
+                               "frozen_samples": int(getattr(self.controller,
+                                                             "saturated_samples", 0))}
         bank = self.context.bank
         out["design"] = {
             "source": self.spec.bank,

@@ -57,10 +57,14 @@ from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.plant import Plant, on_stop, stop_bounds
 
-__all__ = ["PGS_ITERATIONS", "PGS_TOLERANCE", "PinocchioPlant"]
+__all__ = ["PGS_ITERATIONS", "PGS_TOLERANCE", "VISCOUS_STEP_LIMIT", "PinocchioPlant"]
 
 PGS_ITERATIONS = 30
 PGS_TOLERANCE = 1e-12  # [N m]
+#: Largest h lambda an RK4 step may take, lambda the largest eigenvalue of M^-1 D (D the
+#: viscous friction) [1/s]: RK4 is stable up to 2.79 on the negative real axis; half of
+#: that leaves room for M changing along the motion.
+VISCOUS_STEP_LIMIT = 1.4
 
 
 class PinocchioPlant(Plant):
@@ -70,7 +74,10 @@ class PinocchioPlant(Plant):
         robot: The plant's own model (it may differ from the controller's).
         friction: Friction of its joints; None for none (``Friction.of(robot)`` gives the
             robot's own).
-        substeps: RK4 steps per control sample, >= 1.
+        substeps: RK4 steps per control sample, >= 1; more are taken where the viscous
+            friction of a light link would make the step unstable (``h lambda`` above
+            :data:`VISCOUS_STEP_LIMIT`, lambda the largest eigenvalue of ``M^-1 D`` at the
+            start of the run).
         limits: Whether the joints with finite URDF position limits have rigid, inelastic
             stops there (see the module docstring); False: no stop, today's motion.
     """
@@ -94,6 +101,8 @@ class PinocchioPlant(Plant):
         self._q = robot.neutral()
         self._v = np.zeros(robot.nv)
         self._fv = np.asarray(self.friction.viscous)
+        #: lambda of :meth:`steps_per_sample` [1/s], from the start of the run.
+        self._viscous_rate = 0.0
         self._dry = self.friction.has_dry
         self._euclidean = robot.nq == robot.nv
         #: Largest |v| [rad/s] after the last step; inf when the state is not finite.
@@ -143,28 +152,46 @@ class PinocchioPlant(Plant):
         finite = np.all(np.isfinite(qa)) and np.all(np.isfinite(va))
         self._speed = float(np.abs(va).max(initial=0.0)) if finite else np.inf
         self._steps = self._impulse_steps = self._redone_steps = self._stop_impulses = 0
+        self._viscous_rate = self._rate(qa) if finite else 0.0
         self._clear_limit_hits()
         if self._handle is not None:
             native.plant_reset(self._handle)  # type: ignore[union-attr]
 
+    def _rate(self, q: np.ndarray) -> float:
+        """The largest eigenvalue of ``M(q)^-1 D`` [1/s], D the viscous friction (0 without
+        it): the fastest decay the viscous friction gives a joint."""
+        if not np.any(self._fv > 0):
+            return 0.0
+        minv = np.triu(pin.computeMinverse(self.model, self.data, q))
+        minv = minv + np.triu(minv, 1).T
+        d = np.sqrt(self._fv)
+        return float(np.linalg.eigvalsh(d[:, None] * minv * d[None, :]).max())
+
+    def steps_per_sample(self, dt: float) -> int:
+        """RK4 steps this run takes per sample of ``dt`` [s]: ``substeps``, or more where
+        the viscous friction needs them (:data:`VISCOUS_STEP_LIMIT`)."""
+        need = self._viscous_rate * float(dt) / VISCOUS_STEP_LIMIT
+        return self.substeps if need <= self.substeps else int(np.ceil(need))
+
     def advance(self, tau: np.ndarray, dt: float) -> None:
         """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (float64, size nv),
         the stops applied after each step; counts the joints the sample ends on a stop."""
-        h = float(dt) / self.substeps
+        steps = self.steps_per_sample(dt)
+        h = float(dt) / steps
         q, v, handle = self._q, self._v, self._handle
         at_stop = False
         if not self._stops:
             if handle is not None:
-                for _ in range(self.substeps):
+                for _ in range(steps):
                     self._speed = native.plant_step(  # type: ignore[union-attr]
                         handle, q, v, tau, h)
                     q, v = handle.q, handle.v
             else:
-                for _ in range(self.substeps):
+                for _ in range(steps):
                     q, v = self.reference_step(q, v, tau, h)
         else:
             bounds = self._bounds
-            for _ in range(self.substeps):
+            for _ in range(steps):
                 if handle is not None:
                     self._speed = native.plant_step(  # type: ignore[union-attr]
                         handle, q, v, tau, h)

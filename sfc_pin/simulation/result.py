@@ -112,9 +112,11 @@ class SimulationResult:
         """Per-joint metrics over ``t >= transient`` [s] (default: the second half)."""
         return tracking_metrics(self, transient)
 
-    def save_npz(self, path: str | os.PathLike[str]) -> None:
-        """All arrays and names in a NumPy ``.npz`` file, written atomically."""
-        arrays = {name: getattr(self, name) for name in self._ARRAYS}
+    def save_npz(self, path: str | os.PathLike[str],
+                 extra: Mapping[str, np.ndarray] | None = None) -> None:
+        """All arrays and names in a NumPy ``.npz`` file, written atomically, with the
+        ``extra`` arrays (e.g. an adaptive law's estimate per sample) beside them."""
+        arrays = {name: getattr(self, name) for name in self._ARRAYS} | dict(extra or {})
 
         def write(tmp: Any) -> None:
             with open(tmp, "wb") as f:

@@ -54,10 +54,11 @@ def add_parser(sub: Any) -> None:
                          "limits, the paper's eq. (9), or a CSV t,<joint>,... (default: "
                          "default)")
     tr.add_argument("--controller", choices=controller_names(), default="sfc",
-                    help="sectorial fuzzy (default), fixed-gain computed torque (ctc), or "
+                    help="sectorial fuzzy (default), fixed-gain computed torque (ctc), "
                          "computed torque with the fuzzy bank's near-origin gains, its outer "
                          "loop clipped to the bank's bound (ctc-bounded) or not "
-                         "(ctc-matched)")
+                         "(ctc-matched), or either law estimating an unknown payload's mass "
+                         "at the payload frame online (sfc-adaptive, ctc-adaptive)")
     tr.add_argument("--sfc", metavar="CONFIG.toml|paper",
                     help="fuzzy partitions from a TOML file (joints left out take the default "
                          "design), or 'paper' for the paper's bank")
@@ -177,7 +178,9 @@ def run(args: argparse.Namespace) -> int:
         if args.json is not None:
             out.write_json(args.json, outcome.to_dict())
         if args.npz is not None:
-            result.save_npz(out.path(args.npz))
+            estimate = outcome.payload_estimate
+            result.save_npz(out.path(args.npz), None if estimate is None else
+                            {"payload_estimate_kg": estimate})
         if args.plot is not None:
             from sfc_pin.viz.plots import plot_tracking
 
