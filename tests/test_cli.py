@@ -86,7 +86,7 @@ def test_reproduce_short_run(tmp_path):
     out = tmp_path / "paper"
     summary = tmp_path / "s.json"
     proc = run("reproduce", "--duration", "3", "--out", str(out), "--json", str(summary),
-               "--no-plots", "--quiet")
+               "--no-plots")
     assert proc.returncode == 0, proc.stderr
     data = json.loads(summary.read_text())
     laws = ("sfc", "ctc", "ctc_bounded", "ctc_matched")
@@ -344,8 +344,10 @@ def _script(name: str, *args: str) -> subprocess.CompletedProcess[str]:
 def test_scripts_run_as_they_are(tmp_path):
     """The example scripts run with their short-run flags and print what they promise: the
     paper's comparison (SFC elbow error far below computed torque's, as in the paper), one
-    line per joint of the tracked robot, and the campaign's per-controller and paired lines
-    with its rows on disk; --help shows the module docstring."""
+    line per joint of the tracked robot, the campaign's per-controller and paired lines
+    with its rows on disk, and the hold-any-robot table (the UR5 at 5 kg: lost by the SFC
+    whose design was not told the payload, held by the one whose design was); --help shows
+    the module docstring."""
     proc = _script("reproduce_paper.py", "--duration", "3")
     assert proc.returncode == 0, proc.stderr
     rms = {line.split("  ")[0]: [float(x) for x in
@@ -364,7 +366,14 @@ def test_scripts_run_as_they_are(tmp_path):
                                                         ["ctc", "ok", "2/2,"]]
     assert lines[2].startswith("paired over 2 plants: sfc better in")
     assert len(read_rows(out / "runs.csv")) == 4 and (out / "summary.json").is_file()
-    for name in ("reproduce_paper.py", "track.py", "campaign.py"):
+    proc = _script("hold_any_robot.py", "--quick")
+    assert proc.returncode == 0, proc.stderr
+    cells = {line.split(" | ")[2]: line.split(" | ")[-1].strip(" |")
+             for line in proc.stdout.splitlines()[2:]}
+    assert set(cells) == {"sfc (design told)", "sfc (not told)", "sfc-adaptive", "ctc",
+                          "ctc-adaptive"}
+    assert cells["sfc (design told)"] == "ok" and cells["sfc (not told)"] == "lost"
+    for name in ("reproduce_paper.py", "track.py", "campaign.py", "hold_any_robot.py"):
         proc = _script(name, "--help")
         assert proc.returncode == 0 and "through the Python API" in proc.stdout
 

@@ -134,3 +134,24 @@ def test_torque_names_the_bad_argument(arm, law, position, value, match):
     with pytest.raises(sfc_pin.InputError, match=match) as info:
         ctrl.torque(*args)
     assert info.value.argument == ("q", "v", "q_d", "v_d", "a_d")[position]
+
+
+def test_a_subclass_feedback_is_what_runs_compiled_or_not():
+    """A law that overrides feedback() gets its own feedback in torque(), whether or not the
+    compiled kernels run (the kernel is only used for the class's own feedback)."""
+    import pinocchio as pin
+
+    robot = sfc_pin.load_robot("cicese_arm2")
+
+    class Halved(sfc_pin.SFCTrackingController):
+        def feedback(self, e, de):
+            return 0.5 * super().feedback(e, de)
+
+    bank = sfc_pin.SectorialFuzzyBank.paper()
+    law, base = Halved(robot, bank), sfc_pin.SFCTrackingController(robot, bank)
+    q, v = np.array([0.3, -0.2]), np.array([0.1, 0.4])
+    qd, vd, ad = np.array([0.5, 0.1]), np.array([0.0, 0.2]), np.array([1.0, -1.0])
+    expected = pin.rnea(robot.model, robot.model.createData(), q, v,
+                        ad + 0.5 * bank(qd - q, vd - v))
+    np.testing.assert_allclose(law.torque(q, v, qd, vd, ad), expected, rtol=1e-12)
+    assert not np.allclose(base.torque(q, v, qd, vd, ad), expected)

@@ -289,8 +289,9 @@ def _rms_pair(controller_robot, plant_robot, controller, trajectory, settings, s
 
 def test_closed_loop_with_unknown_payload_agrees_on_the_arm(arm):
     """The SFC on the arm carrying a 0.1 kg payload it does not know, no friction, no
-    saturation: the RMS tracking errors on the two plants agree within 2 %; the payload
-    changes them (100-fold on the elbow), so a plant ignoring it would fail."""
+    saturation: the RMS tracking errors on the two plants agree to 1e-11 relative (1.2e-15
+    measured: the same RK4 on the same dynamics); the payload changes them (100-fold on the
+    elbow), so a plant ignoring it would fail."""
     heavy = with_payload(arm, LOOP_PAYLOAD["cicese_arm2"], "elbow", (0.0, 0.0, -ref.L1))
     ctrl = SFCTrackingController(arm, SectorialFuzzyBank.paper(names=arm.joint_names))
     native, mj = _rms_pair(arm, heavy, ctrl, paper_trajectory(),
@@ -298,13 +299,14 @@ def test_closed_loop_with_unknown_payload_agrees_on_the_arm(arm):
     nominal, _ = _rms_pair(arm, arm, ctrl, paper_trajectory(),
                            SimulationSettings(duration=4.0), np.zeros(2))
     assert native[1] > 10 * nominal[1]
-    np.testing.assert_allclose(mj, native, rtol=0.02)
+    np.testing.assert_allclose(mj, native, rtol=1e-11)
 
 
 def test_closed_loop_with_unknown_payload_agrees_on_panda():
     """The default SFC design on the 7-joint panda (fingers locked) with a 0.5 kg payload at
     its tip frame that the controller does not know, no friction: per-joint RMS tracking
-    errors on the two plants agree within 2 %, without saturation."""
+    errors on the two plants agree to 1e-11 relative (2.8e-14 measured), without
+    saturation."""
     robot = sfc_pin.load_robot("panda", lock_joints=PANDA_FINGERS)
     assert robot.nv == 7
     motion = sfc_pin.default_motion(robot, 2.0)
@@ -312,13 +314,14 @@ def test_closed_loop_with_unknown_payload_agrees_on_panda():
     native, mj = _rms_pair(robot, heavy, SFCTrackingController(robot, motion.design.bank),
                            motion.trajectory, SimulationSettings(duration=2.0), motion.start)
     assert np.all(native > 0)
-    np.testing.assert_allclose(mj, native, rtol=0.02)
+    np.testing.assert_allclose(mj, native, rtol=1e-11)
 
 
 def test_reference_run_on_mujoco_stays_inside_the_limits(arm):
     """The reference run (paper's bank, eq. (9), friction, 10 s) on the MuJoCo plant: the
     SFC's commanded torques never exceed 150 / 15 N m, and its errors after 2 s are within
-    10 % of the native plant's (printed: the difference is the friction model)."""
+    1.5 % of the native plant's (0.15 % measured; printed: the difference is the friction
+    model)."""
     bank = SectorialFuzzyBank.paper(names=arm.joint_names)
     fr = Friction.of(arm)
     metrics = {}
@@ -332,7 +335,7 @@ def test_reference_run_on_mujoco_stays_inside_the_limits(arm):
         print(f"\n{plant.name:7s} RMS {np.degrees(m.rms_error)} deg, max "
               f"{np.degrees(m.max_error)} deg, peak torque {m.peak_torque} N m")
     np.testing.assert_allclose(metrics["mujoco"].rms_error, metrics["native"].rms_error,
-                               rtol=0.1)
+                               rtol=0.015)
 
 
 def test_bench_reports_the_ratios():

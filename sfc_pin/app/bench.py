@@ -27,7 +27,9 @@ import pinocchio as pin
 
 from sfc_pin.app.bench_mujoco import mujoco_simulation
 from sfc_pin.campaign.bench import BENCH_GOALS, campaign_benchmarks
+from sfc_pin.control.design import default_motion
 from sfc_pin.control.laws import SFCTrackingController
+from sfc_pin.control.registry import make_controller
 from sfc_pin.errors import MissingDependencyError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import JointPartition
@@ -53,6 +55,8 @@ CHAIN_SIZES = (2, 4, 8, 16, 32, 64)
 GOALS = {"speedup_vs_simpful": ">= 1000", "cicese_step_ratio_vs_rnea": "<= 3",
          "panda_step_ratio_vs_rnea": "<= 2.5", "sim_realtime_factor": ">= 50",
          "sim_floor_ratio": "<= 2", "mujoco_vs_native_wall_ratio": "<= 1",
+         "panda_sfc_adaptive_step_ratio_vs_rnea": "<= 5",
+         "panda_ctc_adaptive_step_ratio_vs_rnea": "<= 5", "panda_design_s": "<= 1",
          **BENCH_GOALS}
 
 
@@ -102,10 +106,11 @@ def _uniform_bank(robot: Robot) -> SectorialFuzzyBank:
 
 
 def controller_step(robot: Robot, bank: SectorialFuzzyBank, number: int,
-                    repeat: int) -> dict[str, float]:
-    """The SFC step and a bare RNEA on ``robot`` [us], timed in alternating batches, and the
-    ratio of their medians."""
-    ctrl = SFCTrackingController(robot, bank)
+                    repeat: int, law: str = "sfc") -> dict[str, float]:
+    """The step of the law named ``law`` (default the SFC) and a bare RNEA on ``robot``
+    [us], timed in alternating batches, and the ratio of their medians."""
+    ctrl = make_controller(law, robot, bank)
+    ctrl.reset(1e-3)
     q, v, q_d, v_d, a_d = _state(robot, 1)
     data = robot.model.createData()
     step, rnea = time_against(lambda: ctrl.torque(q, v, q_d, v_d, a_d),
@@ -213,6 +218,9 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
     c = controller_step(cicese, SectorialFuzzyBank.paper(names=cicese.joint_names), number,
                         repeat)
     p = controller_step(panda, _uniform_bank(panda), number, repeat)
+    adaptive = {law: controller_step(panda, _uniform_bank(panda), number, repeat, law)
+                for law in ("sfc-adaptive", "ctc-adaptive")}
+    design = time_call(lambda: default_motion(panda, 10.0), 1, 1 if quick else 3)
     sim = simulation(2.0 if quick else 10.0, 1 if quick else 3)
     out: dict[str, Any] = {
         "compiled_kernels": COMPILED, "kernels": describe(),
@@ -220,6 +228,9 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
         "cicese_step_ratio_vs_rnea": c["ratio"],
         "panda_step_us": p["step_us"], "panda_rnea_us": p["rnea_us"],
         "panda_step_ratio_vs_rnea": p["ratio"],
+        "panda_sfc_adaptive_step_ratio_vs_rnea": adaptive["sfc-adaptive"]["ratio"],
+        "panda_ctc_adaptive_step_ratio_vs_rnea": adaptive["ctc-adaptive"]["ratio"],
+        "panda_design_s": design.median,
         "sim_realtime_factor": sim["realtime_factor"], "sim_floor_ratio": sim["floor_ratio"],
         "sim_wall_s": sim["wall_s"], "sim_floor_s": sim["floor_s"],
         "sim_impulse_steps": sim["impulse_steps"], "sim_redone_steps": sim["redone_steps"],
@@ -247,7 +258,9 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
 def format_table(results: dict[str, Any]) -> str:
     """The benchmark results as a terminal table with the goals."""
     keys = ["speedup_vs_simpful", "cicese_step_us", "cicese_step_ratio_vs_rnea",
-            "panda_step_us", "panda_step_ratio_vs_rnea", "sim_realtime_factor",
+            "panda_step_us", "panda_step_ratio_vs_rnea",
+            "panda_sfc_adaptive_step_ratio_vs_rnea", "panda_ctc_adaptive_step_ratio_vs_rnea",
+            "panda_design_s", "sim_realtime_factor",
             "sim_floor_ratio", "mujoco_sim_realtime_factor", "mujoco_vs_native_wall_ratio",
             "mujoco_implicitfast_vs_native_wall_ratio", "campaign_parallel_efficiency",
             "machine_parallel_efficiency", "dask_vs_process_wall_ratio"]

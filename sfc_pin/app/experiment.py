@@ -25,6 +25,7 @@ of every run, the gain search's included; the controllers keep the nominal model
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -40,7 +41,7 @@ from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.loading import ARM_URDF
 from sfc_pin.runs.execute import RunOutcome, build, execute
 from sfc_pin.runs.prepare import prepare
-from sfc_pin.runs.spec import RobotSpec, RunSpec
+from sfc_pin.runs.spec import DEFAULT_TOLERANCE, RobotSpec, RunSpec
 from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.plants import PlantName
 from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
@@ -232,6 +233,10 @@ def comparison_table(outcome: ExperimentOutcome) -> str:
     rows.append("bound of CTC bounded (the bank's y2): " + ", ".join(
         f"{j}: {np.rad2deg(p.output[-1]):.0f} deg/s^2"
         for j, p in zip(names, outcome.bank.partitions, strict=True)))
+    if outcome.verdicts:
+        rows.append(f"verdicts (RMS error over t >= {min(TRANSIENT, outcome.settled_from):g} s "
+                    f"against {math.degrees(DEFAULT_TOLERANCE):g} deg per joint): " + ", ".join(
+                        f"{CONTROLLERS[k]} {v}" for k, v in outcome.verdicts.items()))
     rows.append(f"gain search: {outcome.search.runs} runs (budget {outcome.search.budget} "
                 f"beyond the bisection), no sample saturating; wall time "
                 f"{outcome.wall_time:.1f} s")

@@ -9,8 +9,10 @@ Per joint ``j``, with Table 1 and two breakpoints per input (``p2 = 8 p1`` for t
   in the y2_j. The y2 are the solution of a linear program over the trajectory's samples
   (:func:`sfc_pin.control.allocation.allocate_output_bounds`): every bound at least
   ``MIN_OUTPUT``, each joint's share of its own headroom as large as the others allow. A
-  stated ``payload`` [kg] adds a demand: y2_j at least ``PAYLOAD_DEMAND_FACTOR`` times the
-  acceleration error the payload's torque causes, ``|M^-1 J^T m (a_p - g)|_j``. When the
+  stated ``payload`` [kg] adds a demand: with a large error and a zero error rate Table 1
+  gives y1, so y1_j (and so ``y2_j >= y1_j / INNER_OUTPUT_MAX``) at least
+  ``PAYLOAD_DEMAND_FACTOR`` times the acceleration error the payload's torque causes,
+  ``|M^-1 J^T m (a_p - g)|_j``; a larger y1 closes a large error faster. When the
   feed-forward alone breaks the bound, the design says so and falls back to
   ``FALLBACK_OUTPUT``; a joint without an effort limit gets ``UNLIMITED_OUTPUT``.
 - **closing speed**: with a large error Table 1's flat entries hold the output at y2 until the
@@ -221,8 +223,11 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         if disturbance is not None:  # the acceleration error the payload causes
             demand = np.maximum(demand, np.abs(np.linalg.solve(m, disturbance[k])))
     limit = robot.effort_limit
+    # Table 1's row of a large error gives y1 at a zero error rate: y1 is what holds a
+    # large error against the payload, so the demand is on y1 (and y2 >= y1 / 0.8)
+    held = PAYLOAD_DEMAND_FACTOR * demand
     alloc = allocate_output_bounds(abs_m, base, limit, margin=margin, floor=MIN_OUTPUT,
-                                   demand=PAYLOAD_DEMAND_FACTOR * demand if payload > 0
+                                   demand=held / INNER_OUTPUT_MAX if payload > 0
                                    else None, unlimited=UNLIMITED_OUTPUT,
                                    fallback=FALLBACK_OUTPUT)
     names = robot.joint_names
@@ -239,7 +244,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         # the demands do not fit together under the worst case of every output at its bound
         # at once; each joint still gets its demand as far as its own headroom allows
         short = [i for i in alloc.unmet_joints if np.isfinite(limit[i])]
-        raised = np.minimum(PAYLOAD_DEMAND_FACTOR * demand, alloc.headroom)
+        raised = np.minimum(held / INNER_OUTPUT_MAX, alloc.headroom)
         y2[short] = np.maximum(y2[short], raised[short])
         notes.append(f"to reject a {payload:g} kg payload, {', '.join(unmet)} get the bound "
                      "their own headroom allows, beyond the joint a-priori torque bound: "
@@ -253,7 +258,9 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     w = np.where(room / w < MIN_CLOSING, np.maximum(room / MIN_CLOSING, MIN_OMEGA), w)
     w = np.minimum(w, MAX_OMEGA if omega is None else float(omega))
     closing = np.minimum(closing, room / w)
-    y1 = 2.0 * w * closing
+    # a payload's demand raises y1 (within 0.8 y2), the closing speed with it
+    y1 = np.maximum(2.0 * w * closing, np.minimum(held, INNER_OUTPUT_MAX * y2))
+    closing = y1 / (2.0 * w)
     p1_e = y1 / w**2
     radius = max(_sampled_pd_radius(wi**2, 2.0 * wi, dt) for wi in w)
     if radius >= 1.0:

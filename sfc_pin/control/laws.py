@@ -55,6 +55,11 @@ class TrackingController(ABC):
         before the first sample."""
         self.dt = float(dt)
 
+    def _compiled_feedback(self, owner: type) -> bool:
+        """Whether ``owner``'s compiled outer loop computes this law's :meth:`feedback`: a
+        subclass that overrides ``feedback`` runs its own (NumPy) one, compiled or not."""
+        return type(self).feedback is owner.feedback  # type: ignore[attr-defined]
+
     @abstractmethod
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """Outer-loop acceleration u(e, e') [rad/s^2] from errors [rad] and [rad/s]."""
@@ -135,7 +140,7 @@ class SFCTrackingController(TrackingController):
                                 field="bank", value=bank.n)
         super().__init__(robot)
         self.bank = bank
-        if native is not None:
+        if native is not None and self._compiled_feedback(SFCTrackingController):
             self._outer = partial(native.sfc_accel, bank.grid.compiled, np.empty(robot.nv))
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
@@ -156,7 +161,7 @@ class ComputedTorqueController(TrackingController):
         super().__init__(robot)
         self.kp = _gains("kp", kp, robot)
         self.kv = _gains("kv", kv, robot)
-        if native is not None:
+        if native is not None and self._compiled_feedback(ComputedTorqueController):
             self._outer = partial(native.pd_accel, self.kp, self.kv, np.empty(robot.nv))
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:

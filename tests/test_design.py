@@ -1,0 +1,92 @@
+"""The default design for any robot: its torque bound against simulated peaks, its payload
+demand on y1, its sampling rule and its closing speed."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import sfc_pin
+from sfc_pin.control.allocation import payload_torque_bound
+from sfc_pin.control.design import (
+    CLOSING_SHARE,
+    INNER_OUTPUT_MAX,
+    PAYLOAD_DEMAND_FACTOR,
+    _sampled_pd_radius,
+    default_motion,
+)
+from sfc_pin.runs.execute import execute
+from sfc_pin.runs.spec import RobotSpec, RunSpec
+from sfc_pin.simulation.imperfections import Imperfections
+
+
+@pytest.mark.parametrize("name", ["cicese_arm2", "ur5"])
+def test_predicted_peak_bounds_the_simulated_torques(name):
+    """On the nominal robot without friction, started on its motion, the peak torque of each
+    joint stays below the design's a-priori bound (2 % slack for q differing from q_d)."""
+    robot = sfc_pin.load_robot(name)
+    motion = default_motion(robot, 4.0)
+    law = sfc_pin.SFCTrackingController(robot, motion.design.bank)
+    result = sfc_pin.simulate(sfc_pin.PinocchioPlant(robot), law, motion.trajectory,
+                              sfc_pin.SimulationSettings(duration=4.0), q0=motion.start)
+    peak = np.abs(result.tau).max(axis=0)
+    assert np.all(peak <= 1.02 * motion.design.predicted_peak), (peak,
+                                                                 motion.design.predicted_peak)
+
+
+def test_payload_demand_is_on_the_held_output():
+    """With a stated payload, each joint's y1 (the output Table 1 gives a large error at a
+    zero rate) is at least PAYLOAD_DEMAND_FACTOR times the acceleration error the payload's
+    torque causes along the motion, computed here from RNEA and CRBA, where the joint's own
+    headroom allows it; without a payload the design does not change its bounds for it."""
+    robot = sfc_pin.load_robot("ur5")
+    motion = default_motion(robot, 10.0, payload=5.0)
+    t = np.linspace(0.0, 10.0, 400)
+    desired = motion.trajectory(t)
+    q = robot.configuration(desired.q)
+    torque = payload_torque_bound(robot, q, desired.v, desired.a, "tool0", 5.0)
+    data = robot.model.createData()
+    need = np.zeros(robot.nv)
+    for qk, dk in zip(q, torque, strict=True):
+        m = pin.crba(robot.model, data, qk)
+        m = np.triu(m) + np.triu(m, 1).T
+        need = np.maximum(need, np.abs(np.linalg.solve(m, dk)))
+    y1 = np.array([p.output[0] for p in motion.design.bank.partitions])
+    y2 = motion.design.output_bound
+    met = y1 >= PAYLOAD_DEMAND_FACTOR * need * (1 - 1e-9)
+    capped = np.isclose(y1, INNER_OUTPUT_MAX * y2)
+    assert np.all(met | capped) and met.sum() >= 4, (y1, need)
+    plain = default_motion(robot, 10.0)
+    assert np.all(np.array([p.output[0] for p in plain.design.bank.partitions]) < y1 + 1e-9)
+
+
+def test_sampling_rule_and_closing_speed():
+    """omega dt stays at the rule's 0.06 (60 rad/s at 1 ms, 30 at 2 ms), the sampled loop's
+    spectral radius is below 1 for it and above 1 for a rate far beyond it, and the rate
+    breakpoint p1 (the closing speed of a large error) never passes the stated share of the
+    URDF's velocity limit unless a payload demand raised y1."""
+    robot = sfc_pin.load_robot("panda")
+    for dt, top in ((1e-3, 60.0), (2e-3, 30.0)):
+        design = default_motion(robot, 10.0, dt=dt).design
+        assert design.omega.max() <= top + 1e-9
+        assert _sampled_pd_radius(top**2, 2 * top, dt) < 1.0
+    assert _sampled_pd_radius(3000.0**2, 6000.0, 1e-3) > 1.0
+    design = default_motion(robot, 10.0).design
+    vmax = np.array([j.velocity_limit for j in robot.joints])
+    rate_p1 = np.array([p.error_rate[0] for p in design.bank.partitions])
+    assert np.all(rate_p1 <= CLOSING_SHARE * vmax + 1e-12)
+    assert np.allclose(design.closing_speed, rate_p1)
+
+
+def test_design_told_the_payload_holds_the_ur5_at_its_rated_payload():
+    """The UR5 carrying 5 kg at tool0 it does not know: the SFC whose design was told the
+    range tracks within the 5 deg tolerance without saturating; the one whose design was not
+    told loses the motion, and the verdict says so."""
+    base = RunSpec(robot=RobotSpec("ur5"), imperfections=Imperfections(payload=5.0))
+    told = execute(base.with_changes(design_payload=5.0))
+    assert told.judgement.verdict.value == "ok" and told.metrics.saturated_any == 0.0
+    assert math.degrees(told.metrics.rms_error.max()) < 4.0
+    assert execute(base).judgement.verdict.value == "lost"
