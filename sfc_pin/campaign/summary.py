@@ -12,6 +12,7 @@ from __future__ import annotations
 import itertools
 import math
 import re
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -20,14 +21,11 @@ import numpy as np
 
 from sfc_pin import outputs
 from sfc_pin.campaign.run import factor_text
-from sfc_pin.campaign.spec import CampaignSpec
+from sfc_pin.campaign.spec import CampaignSpec, Factor
 
 __all__ = ["format_table", "summarize", "write_figures"]
 
 _Row = dict[str, str]
-#: Axis units of the factors.
-_UNITS = {"payload": "[kg]", "initial_error": "[rad or m]", "encoder": "[counts/rev]",
-          "delay": "[samples]"}
 
 
 def _number(text: str) -> float:
@@ -149,61 +147,396 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(text).stem if "/" in text else text)
 
 
+#: The factors on a figure's axis, in words and units.
+_AXIS_LABELS = {"payload": "payload [kg]", "mass_scale": "mass scale",
+                "friction_scale": "friction scale", "initial_error": "initial error [rad]",
+                "encoder": "encoder [counts/rev]", "delay": "delay [samples]"}
+#: The error every campaign figure shows (a row's rms_error_rel).
+_ERROR_LABEL = "RMS error / joint range (largest joint)"
+#: At most this many groups along an axis: beyond, consecutive levels share a bin.
+_MAX_GROUPS = 12
+#: Bins of a range factor when its share of the error's spread is estimated.
+_RANGE_BINS = 10
+#: How a judged run that is not plainly ok is marked on a box: status or "saturated" ->
+#: style (drawn under the boxes, which stay readable however many runs there are).
+_MARKS: dict[str, dict[str, Any]] = {
+    "saturated": {"marker": "^", "facecolors": "none", "edgecolors": "tab:red", "s": 20,
+                  "linewidths": 0.8, "label": "saturated (some torque over its limit)"},
+    "degraded": {"marker": "s", "facecolors": "none", "edgecolors": "tab:orange", "s": 16,
+                 "linewidths": 0.8, "label": "degraded (error over the tolerance)"},
+    "lost": {"marker": "x", "c": "k", "s": 20, "linewidths": 0.8,
+             "label": "lost (error over 4 x the tolerance)"},
+}
+#: Colours of the controllers' boxes (none red, orange or black: the marks' colours).
+_LAW_COLOURS = ("tab:blue", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive",
+                "tab:cyan", "tab:gray")
+#: The marker of a point of the scatter plots per status (colour shows a factor there).
+_SHAPES = {"ok": ("o", "ok"), "degraded": ("s", "degraded (error over the tolerance)"),
+           "lost": ("X", "lost (error over 4 x the tolerance)")}
+#: Statuses of runs without metrics: counted in words.
+_NO_METRICS = ("diverged", "failed")
+
+
+def _axis_label(name: str, rows: Sequence[_Row]) -> str:
+    label = _AXIS_LABELS.get(name, name.replace("_", " "))
+    if name == "initial_error" and any("m" in r["error_unit"].split("|") for r in rows):
+        label = "initial error [rad or m]"
+    return label
+
+
+def _groups(texts: Sequence[str]) -> tuple[list[str], dict[str, int]]:
+    """Groups of the level texts along an axis: each level its own, or, beyond
+    :data:`_MAX_GROUPS` levels, consecutive numeric levels binned (``lo-hi``) with any
+    other text (``ideal``) its own group. Returns the group labels and each text's group."""
+    unique = list(dict.fromkeys(texts))
+    if len(unique) <= _MAX_GROUPS:
+        return unique, {t: k for k, t in enumerate(unique)}
+    values = {t: _number(t) for t in unique}
+    numeric = sorted((t for t in unique if math.isfinite(values[t])), key=values.__getitem__)
+    others = [t for t in unique if not math.isfinite(values[t])]
+    labels: list[str] = []
+    index: dict[str, int] = {}
+    for chunk in np.array_split(np.array(numeric, dtype=object),
+                                max(1, _MAX_GROUPS - len(others))):
+        if len(chunk):
+            lo, hi = values[chunk[0]], values[chunk[-1]]
+            index.update({t: len(labels) for t in chunk})
+            labels.append(f"{lo:.3g}" if lo == hi else f"{lo:.3g}–{hi:.3g}")
+    for t in others:
+        index[t] = len(labels)
+        labels.append(t)
+    return labels, index
+
+
+def _level_groups(factor: Factor) -> tuple[list[str], dict[str, int]]:
+    return _groups([factor_text(factor.name, v) for v in factor.levels])
+
+
+def _judged(rows: Sequence[_Row]) -> list[_Row]:
+    return sorted((r for r in rows if r["status"] in JUDGED), key=lambda r: r["run_id"])
+
+
+def _saturated(row: _Row) -> bool:
+    value = _number(row["saturated_fraction"])
+    return math.isfinite(value) and value > 0
+
+
+def _mark_runs(ax: Any, x: Sequence[float], rows: Sequence[_Row], spread: float = 0.0) -> None:
+    """One collection of markers per kind (:data:`_MARKS`) at the judged runs that
+    saturated, degraded or were lost, spread ``+-spread`` along x (deterministically) so
+    that they do not hide each other."""
+    y = [_number(r["rms_error_rel"]) for r in rows]
+    if spread:
+        x = [v + spread * (((7919 * k) % 101) / 50.0 - 1.0) for k, v in enumerate(x)]
+    for kind, style in _MARKS.items():
+        pick = [k for k, r in enumerate(rows) if
+                (_saturated(r) if kind == "saturated" else r["status"] == kind)]
+        if not pick:
+            continue
+        ax.scatter([x[k] for k in pick], [y[k] for k in pick], zorder=1.5, alpha=0.7,
+                   **style)
+
+
+def _counts_text(rows: Sequence[_Row]) -> str:
+    """``3 sat., 1 lost, 2 div.``: the runs of a cell that are not plainly ok."""
+    counts = [(sum(_saturated(r) for r in rows if r["status"] in JUDGED), "sat."),
+              (sum(r["status"] == "degraded" for r in rows), "degr."),
+              (sum(r["status"] == "lost" for r in rows), "lost"),
+              (sum(r["status"] == "diverged" for r in rows), "div."),
+              (sum(r["status"] == "failed" for r in rows), "fail.")]
+    return ", ".join(f"{n} {word}" for n, word in counts if n)
+
+
+def _log_scale_if_positive(ax: Any, values: Sequence[float]) -> None:
+    from sfc_pin.viz.plots import plain_log_ticks
+
+    finite = [v for v in values if math.isfinite(v)]
+    if finite and min(finite) > 0:
+        ax.set_yscale("log")
+        plain_log_ticks(ax.yaxis)
+
+
+def _explained(spec: CampaignSpec, rows: Sequence[_Row]) -> dict[str, float]:
+    """Per varied factor, the share of the spread of log10 rms_error_rel (judged runs)
+    that it explains within each robot and controller: the correlation ratio adjusted for
+    the groups' number, ``1 - [SS_w / (N - G)] / [SS_c / (N - C)]``, where SS_c is the
+    spread about each robot and controller's mean (C such cells), SS_w the spread about the
+    mean of each cell and factor group (G nonempty ones), groups being the factor's levels
+    (binned as on the axes) or, for a range, up to ten equally filled bins; 0 when the
+    factor explains no more than chance, never below."""
+    judged = [r for r in _judged(rows) if _number(r["rms_error_rel"]) > 0]
+    varied = [f for f in spec.factors if f.kind != "fixed"]
+    if len(judged) < 3:
+        return {f.name: 0.0 for f in varied}
+    y = np.log10([_number(r["rms_error_rel"]) for r in judged])
+    cells = np.unique([f"{r['robot']}\0{r['controller']}" for r in judged],
+                      return_inverse=True)[1]
+
+    def within(ids: np.ndarray) -> tuple[float, int]:
+        """Sum of squares about the groups' means, and the number of groups."""
+        ids = np.unique(ids, return_inverse=True)[1]
+        counts = np.bincount(ids)
+        means = np.bincount(ids, weights=y)[ids] / counts[ids]
+        return float(np.sum((y - means) ** 2)), counts.size
+
+    total, n_cells = within(cells)
+    bins = int(min(_RANGE_BINS, max(2, len(judged) // (5 * n_cells))))
+    out: dict[str, float] = {}
+    for factor in varied:
+        if factor.kind == "levels":
+            _, index = _level_groups(factor)
+            group = np.array([index.get(r[factor.name], -1) for r in judged]) + 1
+        else:
+            x = np.array([_number(r[factor.name]) for r in judged])
+            edges = np.nanquantile(x, np.linspace(0, 1, bins + 1)[1:-1]) \
+                if np.isfinite(x).any() else np.array([])
+            group = np.searchsorted(edges, x)
+        spread, groups = within(cells * (int(group.max()) + 1) + group)
+        n = len(judged)
+        share = 0.0
+        if total > 0 and n > groups:
+            share = 1.0 - (spread / (n - groups)) / (total / (n - n_cells))
+        out[factor.name] = max(0.0, min(1.0, share))
+    return out
+
+
+def _colour_factor(spec: CampaignSpec, shares: dict[str, float],
+                   axis: str) -> Factor | None:
+    """The varied factor other than ``axis`` that explains most of the error's spread."""
+    others = [f for f in spec.factors if f.kind != "fixed" and f.name != axis]
+    return max(others, key=lambda f: shares.get(f.name, 0.0)) if others else None
+
+
+def _errors_figure(spec: CampaignSpec, rows: Sequence[_Row]) -> Any:
+    """``errors.png``: per robot (columns) and per factor given as levels (rows; one row
+    over all samples when there is none), a box of rms_error_rel per level and controller,
+    with the saturated, degraded and lost runs marked and the runs of each box that are
+    not plainly ok counted above it (diverged and failed runs have no error to draw)."""
+    from sfc_pin.viz.plots import pyplot
+
+    plt = pyplot()
+    ordered = sorted(rows, key=lambda r: r["run_id"])
+    robots = [e.name for e in spec.robots]
+    split: list[Factor | None] = [f for f in spec.factors if f.kind == "levels"] or [None]
+    controllers = list(spec.controllers)
+    width = 0.8 / len(controllers)
+    groups = [_level_groups(f) if f is not None else (["all samples"], {}) for f in split]
+    boxes = max(len(g[0]) for g in groups) * len(controllers)
+    fig, axes = plt.subplots(len(split), len(robots),
+                             figsize=(2.4 + max(4.0, 0.42 * boxes + 1.2) * len(robots),
+                                      1.2 + 3.4 * len(split)),
+                             squeeze=False, layout="constrained")
+    for row_axes, factor, (labels, index) in zip(axes, split, groups, strict=True):
+        for ax, robot in zip(row_axes, robots, strict=True):
+            mine = [r for r in ordered if r["robot"] == robot]
+            values = []
+            marked_x: list[float] = []
+            marked: list[_Row] = []
+            for k, c in enumerate(controllers):
+                cell = [r for r in mine if r["controller"] == c]
+                by: list[list[_Row]] = [[] for _ in labels]
+                for r in cell:
+                    g = 0 if factor is None else index.get(r[factor.name], -1)
+                    if g >= 0:
+                        by[g].append(r)
+                colour = _LAW_COLOURS[k % len(_LAW_COLOURS)]
+                slots = [g + (k - 0.5 * (len(controllers) - 1)) * width
+                         for g in range(len(labels))]
+                positions = [x - 0.2 * width for x in slots]  # the marks to the right
+                data = [[_number(r["rms_error_rel"]) for r in b if r["status"] in JUDGED]
+                        for b in by]
+                values += [v for d in data for v in d]
+                parts = ax.boxplot([d if d else [math.nan] for d in data],
+                                   positions=positions, widths=0.5 * width, whis=(5, 95),
+                                   patch_artist=True, zorder=3, showfliers=False,
+                                   manage_ticks=False)
+                for box in parts["boxes"]:
+                    box.set(facecolor=colour, alpha=0.35, edgecolor=colour)
+                for median in parts["medians"]:
+                    median.set(color=colour, lw=1.5)
+                for pos, b in zip(slots, by, strict=True):
+                    judged = [r for r in b if r["status"] in JUDGED]
+                    marked_x += [pos + 0.25 * width] * len(judged)
+                    marked += judged
+                    text = _counts_text(b)
+                    if text:
+                        ax.annotate(text.replace(", ", "\n"), (pos + 0.05 * width, 1.0),
+                                    xycoords=("data", "axes fraction"), xytext=(0, -2),
+                                    textcoords="offset points", ha="center", va="top",
+                                    fontsize=6, color="0.2")
+                ax.plot([], [], "s", color=colour, alpha=0.5, label=c)
+            _mark_runs(ax, marked_x, marked, 0.15 * width)
+            ax.set_xticks(range(len(labels)), labels, fontsize=8,
+                          rotation=30 if len(labels) > 6 else 0)
+            ax.set_xlim(-0.6, len(labels) - 0.4)
+            _log_scale_if_positive(ax, values)
+            lo, hi = ax.get_ylim()
+            if ax.get_yscale() == "log":
+                ax.set_ylim(lo, hi * 3.0)  # room for the counts above the boxes
+            else:
+                ax.set_ylim(lo, hi + 0.25 * (hi - lo))
+            ax.set_xlabel("all samples" if factor is None else _axis_label(factor.name, rows))
+            ax.set_ylabel(_ERROR_LABEL, fontsize=8)
+            total = _counts_text(mine)
+            ax.set_title(f"{robot if len(robot) < 30 else _slug(robot)}: {len(mine)} runs"
+                         + (f"\n{total}" if total else ""), fontsize=9)
+            ax.grid(True, alpha=0.3, axis="y")
+    handles, texts = axes[0][0].get_legend_handles_labels()
+    extra = [ax.get_legend_handles_labels() for ax in axes.flat[1:]]
+    for h, t in extra:
+        for hh, tt in zip(h, t, strict=True):
+            if tt not in texts:
+                handles.append(hh)
+                texts.append(tt)
+    fig.legend(handles, texts, loc="outside lower center", ncol=min(len(texts), 4),
+               fontsize=8, frameon=False)
+    note = ("boxes: quartiles, whiskers 5 to 95 % of the judged runs; beside each box its "
+            "marked runs, above it the counts of its runs not plainly ok (diverged and failed "
+            "runs have no error to draw)")
+    fig.suptitle(f"{spec.name}: {spec.runs} samples per robot\n"
+                 + textwrap.fill(note, int(14 * fig.get_figwidth())), fontsize=8)
+    return fig
+
+
+def _factor_figure(spec: CampaignSpec, rows: Sequence[_Row], factor: Factor,
+                   shares: dict[str, float] | None = None) -> Any:
+    """``error_vs_<factor>.png``: per robot (rows) and controller (columns), rms_error_rel
+    of every judged run against ``factor``, coloured by the other factor that explains
+    most of the error's spread (:func:`_explained`), saturated and lost runs marked."""
+    from matplotlib.colors import BoundaryNorm, Normalize
+
+    from sfc_pin.viz.plots import pyplot
+
+    plt = pyplot()
+    shares = _explained(spec, rows) if shares is None else shares
+    judged = _judged(rows)
+    robots = [e.name for e in spec.robots]
+    controllers = list(spec.controllers)
+    labels, index = _level_groups(factor) if factor.kind == "levels" else ([], {})
+    numeric_levels = factor.kind == "levels" and len(dict.fromkeys(index)) > _MAX_GROUPS \
+        and all(math.isfinite(_number(t)) for t in index)
+    categorical = factor.kind == "levels" and not numeric_levels
+    colour = _colour_factor(spec, shares, factor.name)
+    cmap = plt.get_cmap("viridis")
+    norm: Any = None
+    colour_labels: list[str] = []
+    colour_index: dict[str, int] = {}
+    if colour is not None and colour.kind == "levels":
+        colour_labels, colour_index = _level_groups(colour)
+        norm = BoundaryNorm(np.arange(len(colour_labels) + 1) - 0.5, cmap.N)
+    elif colour is not None:
+        known = [_number(r[colour.name]) for r in judged]
+        finite = [v for v in known if math.isfinite(v)]
+        norm = Normalize(min(finite, default=0.0), max(finite, default=1.0))
+    fig, axes = plt.subplots(len(robots), len(controllers),
+                             figsize=(2.6 + 3.8 * len(controllers), 1.4 + 3.0 * len(robots)),
+                             squeeze=False, sharex=True, sharey=True, layout="constrained")
+    jitter = np.random.default_rng(0)
+    mappable = None
+    values = [_number(r["rms_error_rel"]) for r in judged]
+    for row_axes, robot in zip(axes, robots, strict=True):
+        for ax, c in zip(row_axes, controllers, strict=True):
+            mine = [r for r in judged if r["robot"] == robot and r["controller"] == c]
+            if categorical:
+                x = np.array([index.get(r[factor.name], -1) for r in mine], dtype=float)
+                x += jitter.uniform(-0.25, 0.25, x.size)
+            else:
+                x = np.array([_number(r[factor.name]) for r in mine], dtype=float)
+            keep = np.isfinite(x) & (x > -0.5)
+            mine, x = [r for r, k in zip(mine, keep, strict=True) if k], x[keep]
+            y = np.array([_number(r["rms_error_rel"]) for r in mine], dtype=float)
+            col = None if colour is None else np.array(
+                [colour_index.get(r[colour.name], math.nan) if colour_labels
+                 else _number(r[colour.name]) for r in mine], dtype=float)
+            status = np.array([r["status"] for r in mine])
+            saturated = np.array([_saturated(r) for r in mine], dtype=bool)
+            dense = min(1.0, math.sqrt(1000 / max(len(mine), 1)))  # smaller when many
+            size = max(3.0, 16 * dense)
+            for kind, (marker, _) in _SHAPES.items():
+                pick = status == kind
+                if not pick.any():
+                    continue
+                style: dict[str, Any] = {"marker": marker, "s": size, "alpha": 0.8,
+                                         "edgecolors": "none"}
+                if col is None:
+                    ax.scatter(x[pick], y[pick], color="C0", **style)
+                else:
+                    mappable = ax.scatter(x[pick], y[pick], c=col[pick], cmap=cmap, norm=norm,
+                                          plotnonfinite=True, **style)
+                ring = pick & saturated
+                if ring.any():
+                    ax.scatter(x[ring], y[ring], marker=marker, s=size, facecolors="none",
+                               edgecolors="tab:red", linewidths=max(0.3, 0.9 * dense))
+            cell = [r for r in rows if r["robot"] == robot and r["controller"] == c]
+            counts = _counts_text(cell)
+            ax.annotate(f"{len(cell)} runs" + (f": {counts}" if counts else ""),
+                        (0.01, 0.99), xycoords="axes fraction", ha="left", va="top",
+                        fontsize=7, bbox={"fc": "white", "ec": "none", "alpha": 0.8})
+            ax.set_title(f"{robot if len(robot) < 30 else _slug(robot)}, {c}", fontsize=9)
+            ax.grid(True, alpha=0.3)
+            if categorical:
+                ax.set_xticks(range(len(labels)), labels, fontsize=8,
+                              rotation=30 if len(labels) > 6 else 0)
+    for ax in axes[-1]:
+        ax.set_xlabel(_axis_label(factor.name, rows))
+    for ax in axes[:, 0]:
+        ax.set_ylabel(_ERROR_LABEL, fontsize=8)
+    _log_scale_if_positive(axes[0][0], values)
+    if not categorical:
+        x_all = [_number(r[factor.name]) for r in judged]
+        finite = [v for v in x_all if math.isfinite(v)]
+        if finite and min(finite) > 0 and max(finite) > 50 * min(finite):
+            axes[0][0].set_xscale("log")
+    if mappable is not None and colour is not None:
+        bar = fig.colorbar(mappable, ax=axes, shrink=0.8, pad=0.02)
+        bar.set_label(f"colour: {_axis_label(colour.name, rows)}")
+        if colour_labels:
+            step = max(1, len(colour_labels) // _MAX_GROUPS)
+            bar.set_ticks(range(0, len(colour_labels), step),
+                          labels=colour_labels[::step])
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], marker=m, ls="none", color="0.5", label=text)
+               for m, text in _SHAPES.values()]
+    handles.append(Line2D([], [], marker="o", ls="none", color="0.5", mec="tab:red",
+                          label="red edge: saturated (some torque over its limit)"))
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8,
+               frameon=False)
+    spread = ", ".join(f"{_AXIS_LABELS.get(k, k).split(' [')[0]} {100 * v:.0f} %"
+                       for k, v in sorted(shares.items(), key=lambda kv: -kv[1]))
+    shares_text = textwrap.fill(
+        "share of the spread of log error each factor explains within each robot and law "
+        f"(adjusted correlation ratio): {spread}", int(13 * fig.get_figwidth()))
+    fig.suptitle(f"{spec.name}: error against {_axis_label(factor.name, rows)}"
+                 + (f"; colour: {_axis_label(colour.name, rows)}, the other factor that "
+                    "explains most" if colour else "") + "\n" + shares_text, fontsize=9)
+    return fig
+
+
 def write_figures(spec: CampaignSpec, rows: Sequence[_Row],
                   folder: str | Path) -> list[Path]:
-    """``errors.png`` (rms_error_rel per controller, one box plot per robot) and
-    ``error_vs_<factor>.png`` for each varied factor; returns the files written."""
+    """``errors.png`` (:func:`_errors_figure`) and ``error_vs_<factor>.png``
+    (:func:`_factor_figure`) for each varied factor; returns the files written. Every
+    figure is closed once written."""
     from sfc_pin.viz.plots import pyplot
 
     plt = pyplot()
     out = Path(folder)
-    ok = sorted((r for r in rows if r["status"] in JUDGED), key=lambda r: r["run_id"])
-    robots = [e.name for e in spec.robots]
     written = []
-    fig, axes = plt.subplots(1, len(robots), figsize=(4 + 2.2 * len(robots), 4),
-                             squeeze=False)
-    for ax, robot in zip(axes[0], robots, strict=True):
-        data = [[_number(r["rms_error_rel"]) for r in ok
-                 if r["robot"] == robot and r["controller"] == c] for c in spec.controllers]
-        ax.boxplot([d if d else [math.nan] for d in data])
-        ax.set_xticks(range(1, len(data) + 1), list(spec.controllers))
-        if all(v > 0 for d in data for v in d) and any(data):
-            ax.set_yscale("log")
-        ax.set_title(robot if len(robot) < 30 else _slug(robot))
-        ax.set_ylabel("RMS error / joint range (largest joint)")
-        ax.grid(True, alpha=0.3)
-    fig.suptitle(f"{spec.name}: {spec.runs} samples per robot")
-    fig.tight_layout()
-    written.append(_save(fig, out / "errors.png"))
-    plt.close(fig)
+    fig = _errors_figure(spec, rows)
+    try:
+        written.append(_save(fig, out / "errors.png"))
+    finally:
+        plt.close(fig)
+    shares = _explained(spec, rows)
     for factor in spec.factors:
         if factor.kind == "fixed":
             continue
-        fig, axes = plt.subplots(1, len(robots), figsize=(4 + 2.2 * len(robots), 4),
-                                 squeeze=False)
-        levels = [factor_text(factor.name, v) for v in factor.levels]
-        for ax, robot in zip(axes[0], robots, strict=True):
-            for k, c in enumerate(spec.controllers):
-                mine = [r for r in ok if r["robot"] == robot and r["controller"] == c]
-                y = [_number(r["rms_error_rel"]) for r in mine]
-                if factor.kind == "levels":
-                    shift = 0.08 * (k - 0.5 * (len(spec.controllers) - 1))
-                    x = [levels.index(r[factor.name]) + shift for r in mine]
-                else:
-                    x = [_number(r[factor.name]) for r in mine]
-                ax.scatter(x, y, s=12, alpha=0.7, label=c)
-            if factor.kind == "levels":
-                ax.set_xticks(range(len(levels)), levels)
-            if ok and all(_number(r["rms_error_rel"]) > 0 for r in ok):
-                ax.set_yscale("log")
-            ax.set_xlabel(f"{factor.name} {_UNITS.get(factor.name, '')}".strip())
-            ax.set_ylabel("RMS error / joint range")
-            ax.set_title(robot if len(robot) < 30 else _slug(robot))
-            ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=8)
-        fig.tight_layout()
-        written.append(_save(fig, out / f"error_vs_{factor.name}.png"))
-        plt.close(fig)
+        fig = _factor_figure(spec, rows, factor, shares)
+        try:
+            written.append(_save(fig, out / f"error_vs_{factor.name}.png"))
+        finally:
+            plt.close(fig)
     return written
 
 

@@ -11,7 +11,6 @@ decides them exactly.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Collection
 from typing import Any
 
@@ -20,7 +19,7 @@ import numpy as np
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.sectorial import check_bank
 from sfc_pin.fuzzy.sectorial_report import Region
-from sfc_pin.viz.plots import OUTSIDE, pyplot, save_figure
+from sfc_pin.viz.plots import OUTSIDE, FigurePath, pyplot, save_figure
 
 __all__ = ["plot_bank"]
 
@@ -55,19 +54,19 @@ def _draw(ax: Any, region: Region, scale_e: float, scale_d: float, lim_e: float,
         ax.plot([e0], [d0], "o", color=style["color"], ms=6)
 
 
-def plot_bank(bank: SectorialFuzzyBank, path: str | os.PathLike[str], *,
+def plot_bank(bank: SectorialFuzzyBank, path: FigurePath = None, *,
               degrees: bool = True, prismatic: Collection[str] = ()) -> Any:
-    """Write the heat maps of every joint's phi with breakpoints and failure regions.
+    """Draw the heat maps of every joint's phi with breakpoints and failure regions.
 
     Args:
         bank: The fuzzy bank.
-        path: PNG file to write.
+        path: PNG file to write (the figure is then closed); None to keep it open.
         degrees: Show angles in [deg], [deg/s], [deg/s^2] (otherwise [rad], ...); joints
             named in ``prismatic`` are always in [m], [m/s], [m/s^2].
         prismatic: Names of prismatic joints.
 
     Returns:
-        The closed matplotlib figure.
+        The matplotlib figure (closed once written to ``path``).
     """
     plt = pyplot()
     report = check_bank(bank)

@@ -2,8 +2,10 @@
 
 Angles are drawn in degrees, the paper's unit, prismatic positions in [m]; torques in [N m]
 (forces in [N]) with the limits drawn. Legends sit outside the axes, so they hide no data
-and no limit line. Each function writes a PNG and returns the (closed) matplotlib figure,
-whose axes can still be read.
+and no limit line. Every function returns its matplotlib figure. Given a ``path`` it writes
+the PNG there and closes the figure (its axes can still be read, nothing stays open);
+without one the figure stays open, for the caller to show, save or close
+(``pyplot().close(fig)``).
 """
 
 from __future__ import annotations
@@ -18,10 +20,15 @@ import numpy as np
 from sfc_pin import outputs
 from sfc_pin.errors import MissingDependencyError
 from sfc_pin.fuzzy.lyapunov import LyapunovFunction
+from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.result import SimulationResult
 
-__all__ = ["plot_comparison", "plot_errors", "plot_lyapunov", "plot_phase", "plot_torque",
+__all__ = ["EnergyCoordinate", "FigurePath", "describe_imperfections", "plain_log_ticks",
+           "plot_comparison", "plot_errors", "plot_lyapunov", "plot_phase", "plot_torque",
            "plot_tracking", "pyplot", "save_figure"]
+
+#: Where a figure goes: a PNG file, or None to keep the figure open.
+FigurePath = str | os.PathLike[str] | None
 
 #: Keyword arguments that put a legend to the right of its axes.
 OUTSIDE = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0,
@@ -40,6 +47,15 @@ def pyplot() -> Any:
     return plt
 
 
+def plain_log_ticks(axis: Any) -> None:
+    """Ticks at 1, 2, 5 per decade of a log axis, written as plain numbers (0.002, 5, 10)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    axis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
 def _scale(result: SimulationResult) -> tuple[np.ndarray, list[str]]:
     """Per-joint factor to display positions, and its unit label."""
     rot = np.array([u == "rad" for u in result.units])
@@ -56,22 +72,27 @@ def _effort_unit(result: SimulationResult, joint: int | None = None) -> str:
     return _unit_label(["N m" if u == "rad" else "N" for u in units])
 
 
-def save_figure(fig: Any, path: str | os.PathLike[str], caption: str = "") -> Any:
-    """Write ``fig`` as a PNG (atomically, usual permissions), with ``caption`` wrapped
-    under it; close it and return it."""
+def save_figure(fig: Any, path: FigurePath, caption: str = "") -> Any:
+    """Put ``caption`` wrapped under ``fig``; with a ``path`` write it there as a PNG
+    (atomically, usual permissions) and close it, written or not. Returns the figure (open
+    without a path)."""
     if caption:
         fig.supxlabel("\n".join(textwrap.wrap(caption, 120)), fontsize=8, x=0.01,
                       ha="left", color="0.25")
+    if path is None:
+        return fig
 
     def write(tmp: Any) -> None:
         fig.savefig(tmp, dpi=110, format="png")
 
-    outputs.write_with(path, write)
-    pyplot().close(fig)
+    try:
+        outputs.write_with(path, write)
+    finally:  # closed even when the write fails
+        pyplot().close(fig)
     return fig
 
 
-def plot_errors(result: SimulationResult, path: str | os.PathLike[str], title: str = "",
+def plot_errors(result: SimulationResult, path: FigurePath = None, title: str = "",
                 transient: float | None = None) -> Any:
     """All joints' position errors against time (the paper's Figs. 4 and 7): the whole run
     above, and below the errors after ``transient`` [s] (default the second half) on their
@@ -98,7 +119,7 @@ def plot_errors(result: SimulationResult, path: str | os.PathLike[str], title: s
     return save_figure(fig, path)
 
 
-def plot_torque(result: SimulationResult, joint: int, path: str | os.PathLike[str],
+def plot_torque(result: SimulationResult, joint: int, path: FigurePath = None,
                 title: str = "") -> Any:
     """One joint's applied torque against time with its limit (Figs. 5, 6, 8, 9)."""
     plt = pyplot()
@@ -118,38 +139,113 @@ def plot_torque(result: SimulationResult, joint: int, path: str | os.PathLike[st
     return save_figure(fig, path)
 
 
-def plot_phase(result: SimulationResult, path: str | os.PathLike[str], title: str = "",
+#: Level sets of V drawn per joint on the ideal phase portrait (equally spaced radii).
+LEVEL_SETS = 6
+
+
+class EnergyCoordinate:
+    """The error of one joint as the speed whose kinetic energy is its potential in V of
+    eq. (5): ``x(e) = sign(e) sqrt(2 P(e))``, ``P(e) = int_0^e phi(xi, 0) d xi`` [rad/s] or
+    [m/s]. In the plane (x, e') a joint's part of V, ``e'^2 / 2 + P(e)``, is
+    ``(x^2 + e'^2) / 2``: its level sets are circles about the origin.
+
+    A table of ``x`` over ``e`` reaching ``|x| >= reach`` on both sides, increasing (P is
+    increasing in ``|e|`` where ``phi(e, 0)`` has the sign of ``e``, as in a sectorial
+    bank), maps either way by interpolation.
+    """
+
+    def __init__(self, lyapunov: LyapunovFunction, joint: int, reach: float) -> None:
+        self.lyapunov, self.joint = lyapunov, joint
+        part = lyapunov.bank.partitions[joint]
+        inner = float(part.error[0])
+        outer = float(part.error[-1])
+        for _ in range(64):  # beyond p2 P grows linearly, so this ends
+            ends = self.of(np.array([-outer, outer]))
+            if min(-ends[0], ends[1]) >= reach:
+                break
+            outer *= 2.0
+        near = np.geomspace(inner * 1e-4, inner, 400)
+        far = np.linspace(inner, outer, 4000)
+        half = np.unique(np.concatenate([near, far]))
+        e = np.concatenate([-half[::-1], [0.0], half])
+        x = self.of(e)
+        keep = np.concatenate([[True], np.diff(x) > 0])  # strictly increasing for interp
+        self.e, self.x = e[keep], x[keep]
+
+    def of(self, e: np.ndarray) -> np.ndarray:
+        """x(e) exactly, from V's potential (e in [rad] or [m])."""
+        grid = np.zeros((*np.shape(e), self.lyapunov.bank.n))
+        grid[..., self.joint] = e
+        potential = self.lyapunov.joint_potential(grid)[..., self.joint]
+        return np.sign(e) * np.sqrt(2.0 * np.maximum(potential, 0.0))
+
+    def error(self, x: np.ndarray) -> np.ndarray:
+        """e(x), the inverse, by interpolation in the table."""
+        return np.interp(x, self.x, self.e)
+
+
+def _energy_panel(ax: Any, result: SimulationResult, i: int, lyapunov: LyapunovFunction,
+                  scale: float, unit: str) -> None:
+    """One joint's path in the plane (x(e), e') with the level sets of its part of V."""
+    e, de = result.error[:, i], result.error_rate[:, i]
+    n = len(result.joint_names)
+    path_x = EnergyCoordinate(lyapunov, i, 0.0).of(e)
+    radius = float(np.sqrt(path_x**2 + de**2).max()) + 1e-12
+    reach = 1.15 * radius
+    coord = EnergyCoordinate(lyapunov, i, reach)
+    gx, gy = np.meshgrid(np.linspace(-reach, reach, 301), np.linspace(-reach, reach, 301))
+    grid_e = np.zeros((*gx.shape, n))
+    grid_e[..., i] = coord.error(gx)
+    v = 0.5 * gy**2 + lyapunov.joint_potential(grid_e)[..., i]  # V_i itself, not x^2/2
+    radii = radius * np.arange(1, LEVEL_SETS + 1) / LEVEL_SETS
+    ax.contour(gx * scale, gy * scale, v, levels=0.5 * radii**2, colors="0.6",
+               linewidths=0.8)
+    ax.plot([], [], color="0.6", lw=0.8, label="level sets of V_i (circles)")
+    ax.plot(path_x * scale, de * scale, lw=0.8, color="C0", label="run")
+    ax.plot(path_x[0] * scale, de[0] * scale, "o", color="C3", label="start")
+    ax.plot(path_x[-1] * scale, de[-1] * scale, "s", color="k", ms=4, label="end")
+    ax.set_xlim(-reach * scale, reach * scale)
+    ax.set_ylim(-reach * scale, reach * scale)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel(f"x = sign(e) sqrt(2 P(e)) [{unit}/s]")
+    ax.set_ylabel(f"e' [{unit}/s]")
+    top = ax.secondary_xaxis("top", functions=(lambda x: coord.error(x / scale) * scale,
+                                               lambda e: coord.of(e / scale) * scale))
+    # the error at evenly spaced x (P grows like e^2 near 0 and like |e| beyond p2)
+    at = coord.error(np.linspace(-1.0, 1.0, 7) * radius) * scale
+    top.set_xticks([float(f"{v:.2g}") for v in at])
+    top.set_xlabel(f"e [{unit}] at that x", fontsize=8)
+    top.tick_params(labelsize=7)
+
+
+def plot_phase(result: SimulationResult, path: FigurePath = None, title: str = "",
                lyapunov: LyapunovFunction | None = None, caption: str = "") -> Any:
-    """Per joint, the error e against its rate e'. With ``lyapunov`` (only for a run where
-    V of eq. (5) is a Lyapunov function: the SFC on the ideal closed loop, no friction, no
-    clipping) the level sets of that joint's part of V through the state at log-spaced
-    times are drawn under the path."""
+    """Per joint, the error e against its rate e'.
+
+    With ``lyapunov`` (only for a run where V of eq. (5) is a Lyapunov function: the SFC on
+    the ideal closed loop, no friction, no clipping) each joint is drawn in the plane
+    (x, e') of :class:`EnergyCoordinate`, where that joint's part of V is
+    ``(x^2 + e'^2) / 2``: its level sets are circles, drawn at equally spaced radii up to
+    the largest the run reaches, and the error itself is read on the top axis. (In the
+    plane (e, e') those level sets reach speeds far beyond the run's and read as vertical
+    lines.)
+    """
     plt = pyplot()
     scale, units = _scale(result)
     n = len(result.joint_names)
-    fig, axes = plt.subplots(1, n, figsize=(4.6 * n + 1.4, 4.4), layout="constrained",
-                             squeeze=False)
+    size = (4.6 * n + 2.0, 5.6) if lyapunov is not None else (4.6 * n + 1.4, 4.4)
+    fig, axes = plt.subplots(1, n, figsize=size, layout="constrained", squeeze=False)
     e, de = result.error, result.error_rate
     for i, ax in enumerate(axes[0]):
         if lyapunov is not None:
-            span_e = np.abs(e[:, i]).max() * 1.15 + 1e-9
-            span_d = np.abs(de[:, i]).max() * 1.15 + 1e-9
-            ge, gd = np.meshgrid(np.linspace(-span_e, span_e, 201),
-                                 np.linspace(-span_d, span_d, 201))
-            grid_e = np.zeros((*ge.shape, n))
-            grid_e[..., i] = ge
-            v = 0.5 * gd**2 + lyapunov.joint_potential(grid_e)[..., i]
-            along = 0.5 * de[:, i] ** 2 + lyapunov.joint_potential(e)[:, i]
-            picks = np.unique(np.geomspace(1, len(along), 10).astype(int) - 1)
-            levels = np.unique(along[picks][along[picks] > 0])
-            if levels.size:
-                ax.contour(ge * scale[i], gd * scale[i], v, levels=levels, colors="0.6",
-                           linewidths=0.8)
-            ax.plot([], [], color="0.6", lw=0.8, label="level sets of V")
-        ax.plot(e[:, i] * scale[i], de[:, i] * scale[i], lw=0.7, color="C0", label="run")
-        ax.plot(e[0, i] * scale[i], de[0, i] * scale[i], "o", color="C3", label="start")
-        ax.set_xlabel(f"e [{units[i]}]")
-        ax.set_ylabel(f"e' [{units[i]}/s]")
+            _energy_panel(ax, result, i, lyapunov, float(scale[i]), units[i])
+        else:
+            ax.plot(e[:, i] * scale[i], de[:, i] * scale[i], lw=0.7, color="C0",
+                    label="run")
+            ax.plot(e[0, i] * scale[i], de[0, i] * scale[i], "o", color="C3",
+                    label="start")
+            ax.set_xlabel(f"e [{units[i]}]")
+            ax.set_ylabel(f"e' [{units[i]}/s]")
         ax.set_title(f"{result.joint_names[i]}")
         ax.grid(alpha=0.3)
     axes[0][-1].legend(**OUTSIDE)
@@ -158,7 +254,7 @@ def plot_phase(result: SimulationResult, path: str | os.PathLike[str], title: st
 
 
 def plot_lyapunov(results: Sequence[SimulationResult], lyapunov: LyapunovFunction,
-                  path: str | os.PathLike[str], title: str = "", caption: str = "") -> Any:
+                  path: FigurePath = None, title: str = "", caption: str = "") -> Any:
     """V(e, e') of eq. (5) [rad^2/s^2] along each run, log scale: on the ideal closed loop
     it never increases; with friction, clipping or other errors it need not."""
     plt = pyplot()
@@ -174,66 +270,121 @@ def plot_lyapunov(results: Sequence[SimulationResult], lyapunov: LyapunovFunctio
     return save_figure(fig, path, caption)
 
 
-def plot_comparison(runs: Mapping[str, SimulationResult], path: str | os.PathLike[str],
-                    transient: float, title: str = "") -> Any:
-    """Per joint, every run's RMS and largest position error after ``transient`` [s] (log
-    scale) and its share of samples whose commanded torque exceeds the limit."""
+def _window_label(start: float, settled: bool) -> str:
+    return f"t >= {start:g} s" + (" (settled: second half)" if settled else "")
+
+
+def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = None,
+                    transient: float = 2.0, *, settled_from: float | None = None,
+                    title: str = "") -> Any:
+    """Per joint (one panel each, linear axes) every run's RMS (filled) and largest (open)
+    position error over two windows, ``t >= transient`` [s] and the settled window
+    ``t >= settled_from`` (default half the run), one row per run, the values written
+    beside the dots; on the right, the share of the run's samples whose commanded torque
+    exceeds that joint's limit."""
     plt = pyplot()
     first = next(iter(runs.values()))
     scale, units = _scale(first)
     names = first.joint_names
     labels = list(runs)
-    metrics = [runs[k].metrics(transient) for k in labels]
-    x = np.arange(len(labels))
+    settled = 0.5 * float(first.t[-1] + first.dt) if settled_from is None else \
+        float(settled_from)
+    windows = [(float(transient), False, "C0", 0.17)]
+    if abs(settled - float(transient)) > 0.5 * first.dt:
+        windows.append((settled, True, "C1", -0.17))
+    else:
+        windows = [(float(transient), True, "C0", 0.0)]
+    metrics = {start: [runs[k].metrics(start) for k in labels] for start, *_ in windows}
+    rows = np.arange(len(labels))[::-1]  # the first run on top
     n = len(names)
-    fig, axes = plt.subplots(2, n, figsize=(4.8 * n + 1.6, 6.4), layout="constrained",
-                             squeeze=False, sharex=True)
-    width = 0.38
+    fig, axes = plt.subplots(1, n, figsize=(5.4 * n + 2.6, 0.75 * len(labels) + 2.4),
+                             layout="constrained", squeeze=False)
     for i, joint in enumerate(names):
-        ax, sat = axes[0][i], axes[1][i]
-        rms = [m.rms_error[i] * scale[i] for m in metrics]
-        peak = [m.max_error[i] * scale[i] for m in metrics]
-        ax.bar(x - width / 2, rms, width, color="C0", label="RMS")
-        ax.bar(x + width / 2, peak, width, color="C1", label="max")
-        ax.set_yscale("log")
-        _plain_log(ax.yaxis)
-        ax.set_ylabel(f"error, t >= {transient:g} s [{units[i]}]")
+        ax = axes[0][i]
+        top = 0.0
+        for start, is_settled, color, offset in windows:
+            window = _window_label(start, is_settled)
+            rms = np.array([m.rms_error[i] * scale[i] for m in metrics[start]])
+            peak = np.array([m.max_error[i] * scale[i] for m in metrics[start]])
+            y = rows + offset
+            ax.hlines(y, rms, peak, color=color, lw=1.0, alpha=0.6)
+            ax.plot(rms, y, "o", color=color, ms=6, ls="none", label=f"RMS, {window}")
+            ax.plot(peak, y, "D", mfc="none", mec=color, ms=6, ls="none",
+                    label=f"max, {window}")
+            for yi, r, p in zip(y, rms, peak, strict=True):
+                ax.annotate(f"{r:.2g} / {p:.2g}", (p, yi), xytext=(6, 0),
+                            textcoords="offset points", va="center", fontsize=7,
+                            color=color)
+            top = max(top, float(np.nanmax(peak)) if peak.size else 0.0)
+        ax.set_xlim(0.0, 1.3 * top if top > 0 else 1.0)
+        ax.set_ylim(-0.6, len(labels) - 0.4)
+        ax.set_yticks(rows, [runs[k].controller for k in labels], fontsize=8)
+        ax.set_xlabel(f"position error [{units[i]}] (RMS / max written beside)")
         ax.set_title(joint)
-        ax.grid(alpha=0.3, axis="y", which="both")
-        for xi, r in zip(x, rms, strict=True):
-            ax.annotate(f"{r:.2g}", (xi - width / 2, r), ha="center", va="bottom",
-                        fontsize=7)
-        shares = [100 * m.saturated_fraction[i] for m in metrics]
-        sat.bar(x, shares, 0.6, color="C3")
-        for xi, s in zip(x, shares, strict=True):
-            sat.annotate(f"{s:.2f}", (xi, s), ha="center", va="bottom", fontsize=7)
-        sat.set_ylabel("samples over the torque limit,\nwhole run [%]")
-        sat.set_ylim(0, max(max(shares) * 1.25, 1.0))
-        sat.set_xticks(x, [runs[k].controller for k in labels], rotation=30, ha="right",
-                       fontsize=8)
-        sat.grid(alpha=0.3, axis="y")
-    axes[0][-1].legend(**OUTSIDE)
-    fig.suptitle(title or "Tracking error after the transient, and torque saturation")
+        ax.grid(alpha=0.3, axis="x")
+        shares = [100 * m.saturated_fraction[i] for m in metrics[windows[0][0]]]
+        right = ax.twinx()
+        right.set_ylim(ax.get_ylim())
+        right.set_yticks(rows, [f"{s:.2g} %" for s in shares], fontsize=8)
+        right.set_ylabel("samples over the torque limit, whole run", fontsize=8)
+    handles, texts = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, texts, loc="outside lower center", ncol=len(texts), fontsize=8,
+               frameon=False)
+    fig.suptitle(title or "Position error per law over two windows (linear axes), and torque "
+                          "saturation")
     return save_figure(fig, path)
 
 
-def _plain_log(axis: Any) -> None:
-    """Ticks at 1, 2, 5 per decade of a log axis, written as plain numbers (0.2, 5, 10)."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+#: Imperfections' JSON keys, how a title names them and their unit.
+_IMPERFECTION_TEXT = {"payload_kg": ("payload", "kg"), "payload_frame": ("at", ""),
+                      "mass_scale": ("mass x", ""), "friction_scale": ("friction x", ""),
+                      "encoder_cpr": ("encoder", "counts/rev"),
+                      "velocity_cutoff_hz": ("velocity filter", "Hz"),
+                      "delay_samples": ("delay", "samples")}
 
-    axis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
-    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-    axis.set_minor_formatter(NullFormatter())
+
+def describe_imperfections(record: Mapping[str, Any] | None) -> str:
+    """The imperfections of a JSON record (``Imperfections.to_dict()``) that differ from
+    none, in words: ``payload 0.5 kg at tool0, encoder 4096 counts/rev``, or ``no
+    imperfections``."""
+    if not record:
+        return "no imperfections"
+    default = Imperfections().to_dict()
+    parts = []
+    for key, value in record.items():
+        if key == "payload_frame" or value == default.get(key) or value is None:
+            continue
+        if key == "velocity_cutoff_hz" and record.get("encoder_cpr") is not None:
+            continue  # the encoder's default filter, not news
+        word, unit = _IMPERFECTION_TEXT.get(key, (key, ""))
+        text = f"{word} {value:g}" if isinstance(value, (int, float)) else f"{word} {value}"
+        if key == "payload_kg" and record.get("payload_frame"):
+            text += f" {unit} at {record['payload_frame']}"
+        elif unit:
+            text += f" {unit}"
+        parts.append(text)
+    return ", ".join(parts) if parts else "no imperfections"
 
 
-def plot_tracking(result: SimulationResult, path: str | os.PathLike[str],
-                  joints: Sequence[int] | None = None) -> Any:
+def plot_tracking(result: SimulationResult, path: FigurePath = None,
+                  joints: Sequence[int] | None = None, *, title_details: str = "",
+                  imperfections: Mapping[str, Any] | None = None,
+                  window_start: float | None = None) -> Any:
     """Per joint (one row each): desired and actual position, position error, and torque
-    with its limit."""
+    with its limit.
+
+    The title names the robot, the law and the plant, the ``imperfections`` (a JSON record,
+    :func:`describe_imperfections`), ``title_details`` and the metrics' window
+    ``t >= window_start`` [s] (default the second half), which is shaded in the error
+    panels, each with its RMS error over it.
+    """
     plt = pyplot()
     scale, units = _scale(result)
     idx = list(range(len(result.joint_names))) if joints is None else list(joints)
-    fig, axes = plt.subplots(len(idx), 3, figsize=(14, 2.0 * len(idx) + 1.0),
+    start = 0.5 * float(result.t[0] + result.t[-1]) if window_start is None else \
+        float(window_start)
+    window = result.t >= start
+    fig, axes = plt.subplots(len(idx), 3, figsize=(14, 2.0 * len(idx) + 1.4),
                              layout="constrained", squeeze=False, sharex=True)
     for row, i in enumerate(idx):
         ax_q, ax_e, ax_t = axes[row]
@@ -242,7 +393,14 @@ def plot_tracking(result: SimulationResult, path: str | os.PathLike[str],
         ax_q.plot(result.t, result.positions[:, i] * scale[i], lw=0.8, color="C0",
                   label="actual")
         ax_q.set_ylabel(f"{result.joint_names[i]}\nposition [{units[i]}]", fontsize=8)
+        ax_e.axvspan(start, result.t[-1], color="0.92", zorder=0,
+                     label=f"metrics' window t >= {start:g} s")
         ax_e.plot(result.t, result.error[:, i] * scale[i], lw=0.8, color="C0")
+        if window.any():
+            rms = float(np.sqrt(np.mean(result.error[window, i] ** 2))) * scale[i]
+            ax_e.annotate(f"RMS over the window {rms:.3g} {units[i]}", (0.99, 0.95),
+                          xycoords="axes fraction", ha="right", va="top", fontsize=7,
+                          bbox={"fc": "white", "ec": "none", "alpha": 0.8})
         ax_e.set_ylabel(f"error [{units[i]}]", fontsize=8)
         ax_t.plot(result.t, result.tau[:, i], lw=0.8, color="C0", label="applied")
         limit = result.torque_limit[i]
@@ -253,11 +411,14 @@ def plot_tracking(result: SimulationResult, path: str | os.PathLike[str],
         for ax in (ax_q, ax_e, ax_t):
             ax.grid(alpha=0.3)
         if row == 0:
-            ax_q.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.02), ncol=2,
-                        borderaxespad=0.0, frameon=False)
-            ax_t.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.02), ncol=2,
-                        borderaxespad=0.0, frameon=False)
+            for ax in (ax_q, ax_e, ax_t):
+                ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.02), ncol=2,
+                          borderaxespad=0.0, frameon=False)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    fig.suptitle(f"{result.robot}: {result.controller}")
+    details = [describe_imperfections(imperfections)] if imperfections is not None else []
+    details += [title_details] if title_details else []
+    details.append(f"metrics over t >= {start:g} s")
+    fig.suptitle(f"{result.robot}: {result.controller} on the {result.plant} plant\n"
+                 + "; ".join(details), fontsize=10)
     return save_figure(fig, path)

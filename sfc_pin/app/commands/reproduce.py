@@ -41,8 +41,15 @@ PHASE_CAPTION = {
             "drawn."),
 }
 IDEAL_CAPTION = ("The SFC on the ideal closed loop (no friction, no torque clipping, exact "
-                 "measurement), where V of eq. (5) is a Lyapunov function: the path crosses "
-                 "the grey level sets of each joint's part of V inwards.")
+                 "measurement), where V of eq. (5) is a Lyapunov function. Axes: per joint, "
+                 "its part of V, V_i = e'^2/2 + P(e) with P(e) = int_0^e phi_i(xi, 0) d xi, "
+                 "in energy coordinates: horizontally x = sign(e) sqrt(2 P(e)), the error "
+                 "written as the speed whose kinetic energy equals its potential, vertically "
+                 "the error rate e', both in deg/s on equal scales; the top axis reads the "
+                 "error e itself in degrees. There V_i = (x^2 + e'^2)/2, so its level sets "
+                 "are the grey circles (equally spaced radii up to the start's), and the "
+                 "path crosses them inwards. In the plane (e, e') they would reach rates "
+                 "far beyond the run's and read as vertical lines.")
 LYAPUNOV_CAPTION = ("V of eq. (5) along the SFC's runs. On the ideal closed loop (no friction, "
                     "no clipping; only the 1 ms sample-and-hold differs from eq. (4)) it "
                     "falls by several decades to the floor the sampling leaves, and "
@@ -67,7 +74,8 @@ def add_parser(sub: Any) -> None:
     add_timing(rep)
     rep.add_argument("--json", metavar="PATH", help="also write the summary JSON here")
     rep.add_argument("--no-plots", action="store_true", help="write no figures")
-    rep.add_argument("--quiet", action="store_true", help="no progress and file list")
+    rep.add_argument("--quiet", action="store_true",
+                     help="print nothing but warnings and errors")
     rep.add_argument("--plant", choices=plant_names(), default="native",
                      help="the simulated physics (default: native, Pinocchio; mujoco needs "
                           "the mujoco extra)")
@@ -76,7 +84,8 @@ def add_parser(sub: Any) -> None:
 
 
 def _figures(outcome: Any, paths: dict[str, Path]) -> None:
-    """Draw the figures named in ``paths`` (the keys of PAPER_FIGURES) to their paths."""
+    """Draw the figures named in ``paths`` (the keys of PAPER_FIGURES) to their paths, and
+    close each one."""
     from sfc_pin.app.experiment import TRANSIENT
     from sfc_pin.fuzzy.lyapunov import LyapunovFunction
     from sfc_pin.viz.plots import (
@@ -85,6 +94,7 @@ def _figures(outcome: Any, paths: dict[str, Path]) -> None:
         plot_lyapunov,
         plot_phase,
         plot_torque,
+        pyplot,
     )
 
     lyap = LyapunovFunction(outcome.bank)
@@ -92,18 +102,21 @@ def _figures(outcome: Any, paths: dict[str, Path]) -> None:
         which, what, joint = PAPER_FIGURES[name]
         res = outcome.ideal_sfc if which == "ideal" else outcome.runs.get(which)
         if what == "errors":
-            plot_errors(res, path, transient=TRANSIENT)
+            fig = plot_errors(res, path, transient=TRANSIENT)
         elif what == "torque":
             assert joint is not None
-            plot_torque(res, joint, path)
+            fig = plot_torque(res, joint, path)
         elif what == "phase" and which == "ideal":
-            plot_phase(res, path, lyapunov=lyap, caption=IDEAL_CAPTION)
+            fig = plot_phase(res, path, lyapunov=lyap, caption=IDEAL_CAPTION)
         elif what == "phase":
-            plot_phase(res, path, caption=PHASE_CAPTION[which])
+            fig = plot_phase(res, path, caption=PHASE_CAPTION[which])
         elif what == "lyapunov":
-            plot_lyapunov([outcome.ideal_sfc, res], lyap, path, caption=LYAPUNOV_CAPTION)
+            fig = plot_lyapunov([outcome.ideal_sfc, res], lyap, path,
+                                caption=LYAPUNOV_CAPTION)
         else:
-            plot_comparison(outcome.runs, path, TRANSIENT)
+            fig = plot_comparison(outcome.runs, path, TRANSIENT,
+                                  settled_from=outcome.settled_from)
+        pyplot().close(fig)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -135,7 +148,8 @@ def run(args: argparse.Namespace) -> int:
                                    plant=args.plant,
                                    progress=None if args.quiet else StderrProgress())
     summary = outcome.to_dict()
-    print(comparison_table(outcome))
+    if not args.quiet:
+        print(comparison_table(outcome))
     with files:
         _figures(outcome, {name: files.path(path) for name, path in figures.items()})
         files.write_json(summary_path, summary)

@@ -184,7 +184,9 @@ def run(args: argparse.Namespace) -> int:
         if args.plot is not None:
             from sfc_pin.viz.plots import plot_tracking
 
-            plot_tracking(result, out.path(args.plot))
+            plot_tracking(result, out.path(args.plot),
+                          imperfections=spec.imperfections.to_dict(robot),
+                          window_start=spec.window_start)
         if args.html is not None:
             viewer.write_replay_html(out.path(args.html), robot, result.t, result.q,
                                      result.q_d_config)
