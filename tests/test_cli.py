@@ -569,3 +569,22 @@ def test_urdf_warnings_are_one_line(tmp_path):
     assert proc.stderr.strip().splitlines() == [
         "warning: arm.urdf: joint(s) shoulder have no effort limit (effort=\"0\" or no "
         "<limit>): their torques are never clipped"]
+
+
+def test_track_rerun_gives_the_same_numbers(tmp_path):
+    """`track --rerun RUN.json` reruns what a `track --json` file records (robot, payload,
+    start error, law) and writes the same JSON; a file without a run, a ROBOT given with it
+    and no ROBOT at all are one-line errors."""
+    first, again = tmp_path / "a.json", tmp_path / "b.json"
+    proc = run("track", "ur5", "--payload", "2", "--initial-error", "0.1", "--controller",
+               "ctc", "--kp", "400", "--kv", "40", "--duration", "1", "--quiet", "--json",
+               str(first))
+    assert proc.returncode == 0, proc.stderr
+    proc = run("track", "--rerun", str(first), "--quiet", "--json", str(again))
+    assert proc.returncode == 0, proc.stderr
+    a, b = json.loads(first.read_text()), json.loads(again.read_text())
+    assert a["run"]["kp"] == [400.0] and a == b
+    (tmp_path / "empty.json").write_text("{}")
+    assert_bad_input(run("track", "--rerun", str(tmp_path / "empty.json")), r"holds no run")
+    assert_bad_input(run("track", "ur5", "--rerun", str(first)), r"give no ROBOT with it")
+    assert_bad_input(run("track"), r"ROBOT: expected a URDF path or a robot name")

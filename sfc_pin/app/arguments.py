@@ -46,9 +46,11 @@ def count(text: str) -> int:
     return value
 
 
-def add_robot(parser: argparse.ArgumentParser) -> None:
-    """ROBOT, --lock and --fixed-base: which robot, as ``load_robot`` takes them."""
-    parser.add_argument("robot", metavar="ROBOT", help="URDF path or robot name")
+def add_robot(parser: argparse.ArgumentParser, *, optional: bool = False) -> None:
+    """ROBOT, --lock and --fixed-base: which robot, as ``load_robot`` takes them (ROBOT may
+    be left out when ``optional``: the command then finds it elsewhere)."""
+    parser.add_argument("robot", metavar="ROBOT", nargs="?" if optional else None,
+                        help="URDF path or robot name")
     parser.add_argument("--lock", nargs="+", metavar="JOINT",
                         help="joints held fixed (default: the robot's default locks)")
     parser.add_argument("--fixed-base", action="store_true",

@@ -48,7 +48,11 @@ def add_parser(sub: Any) -> None:
                     "and sampled control, print per-joint metrics, and show the motion in "
                     "meshcat or write a replay page, a plot, JSON or NPZ.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_robot(tr)
+    add_robot(tr, optional=True)
+    tr.add_argument("--rerun", metavar="RUN.json",
+                    help="rerun the run a `track --json` file records (robot, locks, motion, "
+                         "law, bank or gains, imperfections, plant, timing, tolerance); give "
+                         "no ROBOT, the output options still apply")
     tr.add_argument("--trajectory", default="default", metavar="default|paper|FILE.csv",
                     help="desired motion: the default step plus sinusoid inside the joint "
                          "limits, the paper's eq. (9), or a CSV t,<joint>,... (default: "
@@ -126,8 +130,42 @@ def _angles(text: str) -> tuple[float, ...]:
     return values
 
 
+def _rerun_spec(path: str) -> RunSpec:
+    """The run recorded under ``run`` in the JSON file ``path``."""
+    import json
+
+    from sfc_pin.errors import ConfigError, SettingsError
+
+    try:
+        with open(path, encoding="utf-8") as handle:
+            record = json.load(handle)
+    except FileNotFoundError:
+        from sfc_pin.errors import RobotFileNotFoundError
+
+        raise RobotFileNotFoundError(path, "--rerun file") from None
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ConfigError(f"--rerun: {path} is not a readable JSON file: {exc}") from None
+    if not isinstance(record, dict) or not isinstance(record.get("run"), dict):
+        raise ConfigError(f"--rerun: {path} holds no run (a `track --json` file has one "
+                          "under \"run\")")
+    try:
+        return RunSpec.from_dict(record["run"])
+    except TypeError as exc:
+        raise SettingsError(f"--rerun: {path}: {exc}", field="run") from None
+
+
 def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
-    """The run the options of ``track`` describe."""
+    """The run the options of ``track`` describe (or the one ``--rerun`` names)."""
+    from sfc_pin.errors import SettingsError
+
+    if args.rerun is not None:
+        if args.robot is not None:
+            raise SettingsError("--rerun: the file names the robot; give no ROBOT with it",
+                                field="robot", value=args.robot)
+        return _rerun_spec(args.rerun)
+    if args.robot is None:
+        raise SettingsError("ROBOT: expected a URDF path or a robot name (or --rerun "
+                            "RUN.json)", field="robot")
     return RunSpec(
         robot=RobotSpec(args.robot, None if args.lock is None else tuple(args.lock),
                         args.fixed_base),
