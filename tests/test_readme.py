@@ -45,15 +45,16 @@ def test_first_command_runs(tmp_path):
 
 
 def test_python_example_runs_and_prints_what_it_says():
-    """The README's Python example runs as printed: it prints the SFC's RMS errors after
-    the transient (below a degree on both joints, as the experiment reports) and the
-    sectorial report."""
+    """The README's Python example runs as printed: the UR5 under sfc-adaptive with a 5 kg
+    payload it does not know is ok, its largest RMS error is printed in radians (below
+    0.01), and the final estimate is the payload's mass within 2 %."""
     text = (ROOT / "README.md").read_text()
-    code = re.findall(r"## Example\n.*?```python\n(.*?)```", text, re.S)[0]
+    section = text.split("## One example per command", 1)[1].split("\n## ", 1)[0]
+    code = re.findall(r"```python\n(.*?)```", section, re.S)[0]
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                           text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
-    first = proc.stdout.splitlines()[0].strip("[] ")
-    rms = [float(x) for x in first.split()]
-    assert len(rms) == 2 and all(0 < x < 1.0 for x in rms)
-    assert "P3b" in proc.stdout
+    first, second = proc.stdout.splitlines()[:2]
+    verdict, rms = first.split()
+    assert verdict == "Verdict.OK" and 0 <= float(rms) < 0.01
+    assert abs(float(second) - 5.0) < 0.1
