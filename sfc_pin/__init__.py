@@ -61,13 +61,19 @@ from sfc_pin.model.loading import (
 from sfc_pin.model.mismatch import tip_frame, with_payload, with_scaled_masses
 from sfc_pin.model.robot import JointInfo, Robot
 from sfc_pin.model.trajectory import (
+    ArrayTrajectory,
     CsvTrajectory,
     DesiredMotion,
     StepSineTrajectory,
     Trajectory,
+    check_limits,
     default_trajectory,
     paper_trajectory,
 )
+from sfc_pin.runs.execute import RunOutcome, execute
+from sfc_pin.runs.prepare import prepare
+from sfc_pin.runs.spec import RobotSpec, RunSpec
+from sfc_pin.runs.verdict import Verdict
 from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.plant import Plant
@@ -81,6 +87,7 @@ __version__ = "0.1.0"
 __all__ = [
     "DEFAULT_LOCKS",
     "TABLE_1",
+    "ArrayTrajectory",
     "BankDesign",
     "BankSizeError",
     "BoundedComputedTorqueController",
@@ -116,7 +123,10 @@ __all__ = [
     "ResourceError",
     "Robot",
     "RobotFileNotFoundError",
+    "RobotSpec",
     "RuleTableError",
+    "RunOutcome",
+    "RunSpec",
     "SFCTrackingController",
     "SectorialFuzzyBank",
     "SectorialFuzzyController",
@@ -139,19 +149,23 @@ __all__ = [
     "UnknownRobotError",
     "UnsupportedJointError",
     "UrdfError",
+    "Verdict",
     "ViewerError",
     "__version__",
     "check_bank",
+    "check_limits",
     "controller_names",
     "default_motion",
     "default_trajectory",
     "design_bank",
     "example_robot_names",
+    "execute",
     "load_robot",
     "make_controller",
     "make_plant",
     "paper_trajectory",
     "plant_names",
+    "prepare",
     "robot_names",
     "simulate",
     "stop_on_saturation",

@@ -588,3 +588,49 @@ def test_track_rerun_gives_the_same_numbers(tmp_path):
     assert_bad_input(run("track", "--rerun", str(tmp_path / "empty.json")), r"holds no run")
     assert_bad_input(run("track", "ur5", "--rerun", str(first)), r"give no ROBOT with it")
     assert_bad_input(run("track"), r"ROBOT: expected a URDF path or a robot name")
+
+
+def test_track_waypoints_and_cartesian_paths(tmp_path):
+    """--waypoints runs a jerk-limited motion through joint waypoints from rest; --cartesian
+    moves a frame along a square by differential IK and reports the frame's errors in mm in
+    the table and the JSON (a small IK residual); mixing motions or a --frame without
+    --cartesian are one-line errors."""
+    import numpy as np
+    import pinocchio as pin
+
+    import sfc_pin
+    from sfc_pin.model.trajectory import default_start
+
+    robot = sfc_pin.load_robot("panda")
+    start = default_start(robot)
+    waypoints = tmp_path / "w.csv"
+    waypoints.write_text(",".join(robot.joint_names) + "\n" + "\n".join(
+        ",".join(f"{x:.5f}" for x in start + offset) for offset in
+        (0.0 * start, 0.2 * np.where(np.arange(7) % 2, 1.0, -1.0), 0.0 * start)) + "\n")
+    out = tmp_path / "w.json"
+    proc = run("track", "panda", "--waypoints", str(waypoints), "--duration", "6",
+               "--quiet", "--json", str(out))
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads(out.read_text())
+    assert record["run"]["trajectory_kind"] == "waypoints" and record["verdict"] == "ok"
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.configuration(start))
+    p0 = data.oMf[robot.model.getFrameId("panda_hand_tcp")].translation
+    square = tmp_path / "square.csv"
+    corners = [p0 + np.array(step) for step in
+               ((0, 0, 0), (0.1, 0, 0), (0.1, 0.1, 0), (0, 0.1, 0), (0, 0, 0))]
+    square.write_text("t,x,y,z\n" + "\n".join(
+        f"{t},{c[0]:.6f},{c[1]:.6f},{c[2]:.6f}" for t, c in zip((0, 1, 2, 3, 4), corners,
+                                                             strict=True)) + "\n")
+    out = tmp_path / "c.json"
+    proc = run("track", "panda", "--cartesian", str(square), "--frame", "panda_hand_tcp",
+               "--duration", "5", "--json", str(out))
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads(out.read_text())
+    assert record["frame"] == "panda_hand_tcp" and record["ik_residual_mm"] < 0.1
+    assert 0 <= record["frame_position_rms_mm"] <= record["frame_position_max_mm"] < 5
+    assert "frame panda_hand_tcp: position error RMS" in proc.stdout
+    assert_bad_input(run("track", "panda", "--waypoints", str(waypoints), "--trajectory",
+                         "paper"), r"give one motion")
+    assert_bad_input(run("track", "panda", "--frame", "panda_hand_tcp"),
+                     r"--frame: give it with --cartesian")

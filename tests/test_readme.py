@@ -27,8 +27,14 @@ def test_quick_start_has_exactly_two_commands():
 
 
 def test_ci_runs_the_readme_test_command():
-    """.ci/run contains the README's test command word for word."""
-    assert quick_start()[1] in (ROOT / ".ci" / "run").read_text()
+    """.ci/run runs the README's test command, each of its steps word for word and in order,
+    with ruff and mypy between the install and the tests."""
+    ci = " ".join((ROOT / ".ci" / "run").read_text().replace("\\\n", " ").split())
+    steps = [" ".join(step.split()) for step in quick_start()[1].split("&&")]
+    places = [ci.find(step) for step in steps]
+    assert all(p >= 0 for p in places) and places == sorted(places), (steps, places)
+    lint = [ci.find(".venv/bin/ruff check"), ci.find(".venv/bin/mypy")]
+    assert places[-2] < min(lint) and max(lint) < places[-1]
 
 
 def test_first_command_runs(tmp_path):

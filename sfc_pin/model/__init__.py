@@ -3,5 +3,6 @@ friction, perturbed copies of them, and desired trajectories.
 """
 
 __all__ = [
-    "friction", "friction_file", "loading", "mismatch", "robot", "trajectory", "urdf_checks"
+    "cartesian", "friction", "friction_file", "loading", "mismatch", "robot", "trajectory",
+    "urdf_checks", "waypoints"
 ]

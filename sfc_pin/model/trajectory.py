@@ -9,6 +9,13 @@ them into configurations with :meth:`sfc_pin.Robot.configuration`.
   :func:`paper_trajectory` is eq. (9) itself and :func:`default_trajectory` a family that fits
   any robot's limits.
 - :class:`CsvTrajectory`: positions from a CSV file, derivatives from a cubic spline.
+- :class:`ArrayTrajectory`: positions (and optionally velocities, accelerations) sampled at
+  given times, interpolated by a spline.
+- :func:`check_limits`: a trajectory checked densely over a run's whole time span against
+  the robot's position and velocity limits (and an acceleration limit when given).
+
+Jerk-limited joint motions through waypoints are in :mod:`sfc_pin.model.waypoints`, frame
+paths turned into joint motions by inverse kinematics in :mod:`sfc_pin.model.cartesian`.
 """
 
 from __future__ import annotations
@@ -18,6 +25,7 @@ import io
 import math
 import os
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,10 +34,11 @@ import numpy.typing as npt
 from sfc_pin.errors import RobotFileNotFoundError, TrajectoryError
 from sfc_pin.model.robot import Robot
 
-__all__ = ["DEFAULT_VELOCITY_LIMIT", "MAX_CSV_BYTES", "MAX_TIME", "MIN_TIME_STEP",
-           "STEP_RATE", "STEP_SHARE", "UNLIMITED_RANGE", "VELOCITY_SHARE", "CsvTrajectory",
-           "DesiredMotion", "StepSineTrajectory", "Trajectory", "default_start",
-           "default_trajectory", "paper_trajectory", "position_range"]
+__all__ = ["CHECK_MAX_SAMPLES", "CHECK_MIN_SAMPLES", "CHECK_STEP", "DEFAULT_VELOCITY_LIMIT",
+           "MAX_CSV_BYTES", "MAX_TIME", "MIN_TIME_STEP", "STEP_RATE", "STEP_SHARE",
+           "UNLIMITED_RANGE", "VELOCITY_SHARE", "ArrayTrajectory", "CsvTrajectory",
+           "DesiredMotion", "StepSineTrajectory", "Trajectory", "check_limits",
+           "default_start", "default_trajectory", "paper_trajectory", "position_range"]
 
 
 @dataclass(frozen=True)
@@ -330,3 +339,288 @@ def _check_limits(path: str, q: np.ndarray, robot: Robot) -> None:
             raise TrajectoryError(f"{path}: joint {j.name!r} at line {k + 2} is at "
                                   f"{q[k, i]:.6g} {j.unit}, outside its limits "
                                   f"[{j.lower:.6g}, {j.upper:.6g}]")
+
+
+# --- trajectories from arrays -----------------------------------------------------------
+
+
+class ArrayTrajectory(Trajectory):
+    """A joint motion sampled at times ``t``, interpolated between the samples.
+
+    Between the samples:
+
+    - positions only: a C2 cubic spline through the positions with not-a-knot ends (as
+      :class:`CsvTrajectory`); velocity and acceleration are its first and second
+      derivatives, so the motion need not start or end at rest;
+    - positions and velocities: a C1 cubic Hermite spline through both; the acceleration
+      is its second derivative (piecewise linear, it may jump at the samples);
+    - positions, velocities and accelerations: a C2 quintic Hermite spline through all
+      three.
+
+    Before ``t[0]`` the first position is held at rest, after ``t[-1]`` the last one (the
+    velocity drops to zero there if the given motion does not end at rest).
+
+    Args:
+        t: Times [s], shape (T,), T >= 2, strictly increasing (at least MIN_TIME_STEP
+            apart, within +/- MAX_TIME).
+        q: Joint positions [rad] or [m], shape (T, nv).
+        v: Joint velocities [rad/s] or [m/s], shape (T, nv), or None.
+        a: Joint accelerations [rad/s^2] or [m/s^2], shape (T, nv), or None (only with v).
+        names: Joint names, one per column, for the error messages (default "column i").
+
+    Raises:
+        TrajectoryError: A wrong shape, a non-finite value (the message names the row,
+            counted from 0, and the joint), times that do not increase strictly.
+    """
+
+    def __init__(self, t: npt.ArrayLike, q: npt.ArrayLike, v: npt.ArrayLike | None = None,
+                 a: npt.ArrayLike | None = None, *,
+                 names: list[str] | tuple[str, ...] | None = None) -> None:
+        from scipy.interpolate import BPoly, CubicHermiteSpline, CubicSpline
+
+        tt = _as_float(t, "t")
+        if tt.ndim != 1:
+            raise TrajectoryError(f"t: expected a 1-D array of times, got shape {tt.shape}")
+        if tt.size < 2:
+            raise TrajectoryError(f"t: expected at least 2 samples, got {tt.size}")
+        bad = np.flatnonzero(~np.isfinite(tt))
+        if bad.size:
+            raise TrajectoryError(f"t: row {bad[0]}: non-finite time {tt[bad[0]]}")
+        _check_times(tt, lambda k: f"t: row {k}", "t")
+        qq = _as_float(q, "q")
+        if qq.ndim != 2 or qq.shape[0] != tt.size or qq.shape[1] < 1:
+            raise TrajectoryError(f"q: expected shape (T, nv) with T = {tt.size} rows (one per "
+                                  f"time) and nv >= 1 joints, got {qq.shape}")
+        self.nv = qq.shape[1]
+        if names is not None and len(names) != self.nv:
+            raise TrajectoryError(f"names: expected {self.nv} joint names (one per column of "
+                                  f"q), got {len(names)}")
+        self.names = (tuple(str(n) for n in names) if names is not None
+                      else tuple(f"column {i}" for i in range(self.nv)))
+        if a is not None and v is None:
+            raise TrajectoryError("a: accelerations given without velocities; give v too "
+                                  "(or neither)")
+        arrays = {"q": qq}
+        for label, value in (("v", v), ("a", a)):
+            if value is not None:
+                arr = _as_float(value, label)
+                if arr.shape != qq.shape:
+                    raise TrajectoryError(f"{label}: expected shape {qq.shape} like q, got "
+                                          f"{arr.shape}")
+                arrays[label] = arr
+        for label, arr in arrays.items():
+            bad2 = np.argwhere(~np.isfinite(arr))
+            if bad2.size:
+                k, i = (int(x) for x in bad2[0])
+                raise TrajectoryError(f"{label}: row {k}, joint {self.names[i]!r}: non-finite "
+                                      f"value {arr[k, i]}")
+        self.t = tt
+        self.t_start, self.t_end = float(tt[0]), float(tt[-1])
+        self._start, self._end = qq[0].copy(), qq[-1].copy()
+        if "a" in arrays:
+            self.kind = "quintic"
+            self._spline = BPoly.from_derivatives(
+                tt, np.stack([qq, arrays["v"], arrays["a"]], axis=1))
+        elif "v" in arrays:
+            self.kind = "hermite"
+            self._spline = CubicHermiteSpline(tt, qq, arrays["v"], axis=0)
+        else:
+            self.kind = "cubic"
+            self._spline = CubicSpline(tt, qq, axis=0)
+
+    def __call__(self, t: npt.ArrayLike) -> DesiredMotion:
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        before = (tt < self.t_start)[:, None]
+        after = (tt > self.t_end)[:, None]
+        tc = np.clip(tt, self.t_start, self.t_end)
+        q = np.where(before, self._start, np.where(after, self._end, self._spline(tc)))
+        moving = ~(before | after)
+        v = np.where(moving, self._spline(tc, 1), 0.0)
+        a = np.where(moving, self._spline(tc, 2), 0.0)
+        return DesiredMotion(t=tt, q=q, v=v, a=a)
+
+
+def _as_float(value: npt.ArrayLike, label: str) -> np.ndarray:
+    try:
+        return np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TrajectoryError(f"{label}: expected numbers: {exc}") from exc
+
+
+def _check_times(t: np.ndarray, where: Callable[[int], str], label: str = "time") -> None:
+    """Raise TrajectoryError unless the finite times ``t`` increase strictly, at least
+    MIN_TIME_STEP apart, within +/- MAX_TIME; ``where(k)`` names sample k ("line 3")."""
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        k = int(np.flatnonzero(dt <= 0)[0]) + 1
+        raise TrajectoryError(f"{where(k)}: {label} must increase strictly; t = {t[k]:.6g} s "
+                              f"follows t = {t[k - 1]:.6g} s")
+    if np.any(dt < MIN_TIME_STEP):
+        k = int(np.flatnonzero(dt < MIN_TIME_STEP)[0]) + 1
+        raise TrajectoryError(f"{where(k)}: t = {t[k]:.6g} s is only {dt[k - 1]:.3g} s after "
+                              f"{t[k - 1]:.6g} s; samples must be at least "
+                              f"{MIN_TIME_STEP:g} s apart")
+    if np.abs(t).max() > MAX_TIME:
+        k = int(np.argmax(np.abs(t)))
+        raise TrajectoryError(f"{where(k)}: t = {t[k]:.6g} s; times must lie within "
+                              f"+/- {MAX_TIME:g} s")
+
+
+def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.ndarray]:
+    """The header (stripped names) and the finite numeric rows of a CSV file.
+
+    Raises RobotFileNotFoundError for a missing file and TrajectoryError naming the line
+    (counted from 1, the header being line 1) and the column of a bad field. Row k of the
+    data is line k + 2.
+    """
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise RobotFileNotFoundError(path, what)
+    size = os.path.getsize(path)
+    if size > MAX_CSV_BYTES:
+        raise TrajectoryError(f"{path}: the file has {size:,} bytes; at most "
+                              f"{MAX_CSV_BYTES:,} are read")
+    raw = b""
+    try:
+        with open(path, "rb") as f:
+            raw = f.read()
+        text = raw.decode("utf-8-sig")
+        rows = [r for r in csv.reader(io.StringIO(text, newline=""))
+                if r and any(c.strip() for c in r)]
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise TrajectoryError(f"{path}: line {line}: byte 0x{raw[exc.start]:02x} is not "
+                              "UTF-8 text") from exc
+    except (OSError, csv.Error) as exc:
+        raise TrajectoryError(f"{path}: cannot read the file: {exc}") from exc
+    if not rows:
+        raise TrajectoryError(f"{path}: empty file; expected a header row")
+    header = [h.strip() for h in rows[0]]
+    if len(set(header)) != len(header):
+        dup = sorted({h for h in header if header.count(h) > 1})
+        raise TrajectoryError(f"{path}: duplicate columns {', '.join(map(repr, dup))}")
+    data = np.empty((len(rows) - 1, len(header)))
+    for k, row in enumerate(rows[1:]):
+        if len(row) != len(header):
+            raise TrajectoryError(f"{path}: line {k + 2} has {len(row)} fields, expected "
+                                  f"{len(header)}")
+        try:
+            data[k] = [float(c) for c in row]
+        except ValueError as exc:
+            raise TrajectoryError(f"{path}: line {k + 2}: {exc}") from exc
+    bad = np.argwhere(~np.isfinite(data))
+    if bad.size:
+        k, c = (int(x) for x in bad[0])
+        raise TrajectoryError(f"{path}: line {k + 2}, column {header[c]!r}: non-finite value "
+                              f"{data[k, c]}")
+    return header, data
+
+
+# --- limits over a whole run ------------------------------------------------------------
+
+#: Largest step between the samples :func:`check_limits` takes [s].
+CHECK_STEP = 1e-3
+#: Fewest samples :func:`check_limits` takes over a run.
+CHECK_MIN_SAMPLES = 2001
+#: Most samples :func:`check_limits` takes by default (beyond about 5.5 h of motion the step
+#: grows over CHECK_STEP).
+CHECK_MAX_SAMPLES = 20_000_001
+_CHECK_CHUNK = 100_000
+
+
+def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
+                 samples: int | None = None,
+                 acceleration_limit: npt.ArrayLike | None = None,
+                 tolerance: float = 1e-9) -> None:
+    """Check a trajectory over a run's whole time span, ``0 <= t <= duration``.
+
+    The trajectory is sampled at ``samples`` evenly spaced times (default: a step of at most
+    CHECK_STEP = 1 ms, at least CHECK_MIN_SAMPLES, at most CHECK_MAX_SAMPLES) and its
+    positions checked against the URDF's position limits, its velocities against the URDF's
+    velocity limits and, when ``acceleration_limit`` is given, its accelerations against it.
+    Joints without a limit in the URDF are not checked for it. A value counts as beyond a
+    limit when it exceeds it by more than ``tolerance`` times max(1, |limit|).
+
+    Args:
+        trajectory: The desired motion, ``nv`` joints like the robot's.
+        robot: The robot whose limits apply.
+        duration: End of the run [s], positive.
+        samples: Number of sample times, >= 2, or None for the default.
+        acceleration_limit: [rad/s^2] or [m/s^2], a scalar or one per joint (inf: none).
+        tolerance: Relative slack for rounding (default 1e-9).
+
+    Raises:
+        TrajectoryError: At the first violation in time, naming the joint, the value reached
+            (the peak of the excursion), the limit and the times, e.g. "joint 'elbow'
+            reaches 3.3 rad at t = 1.25 s, beyond its upper limit 3.14159 rad (first beyond
+            it at t = 1.2 s)".
+    """
+    if trajectory.nv != robot.nv:
+        raise TrajectoryError(f"the trajectory has {trajectory.nv} joints, robot "
+                              f"{robot.name!r} {robot.nv}")
+    if not (math.isfinite(duration) and duration > 0):
+        raise TrajectoryError(f"duration: expected a positive, finite time [s], got {duration}")
+    if samples is None:
+        n = min(max(CHECK_MIN_SAMPLES, math.ceil(duration / CHECK_STEP) + 1),
+                CHECK_MAX_SAMPLES)
+    else:
+        n = int(samples)
+        if n < 2:
+            raise TrajectoryError(f"samples: expected at least 2, got {samples}")
+    joints = robot.joints
+    lower = np.array([-np.inf if j.lower is None else j.lower for j in joints])
+    upper = np.array([np.inf if j.upper is None else j.upper for j in joints])
+    vmax = np.array([np.inf if j.velocity_limit is None else j.velocity_limit
+                     for j in joints])
+    amax = np.full(robot.nv, np.inf)
+    if acceleration_limit is not None:
+        amax = np.broadcast_to(np.asarray(acceleration_limit, dtype=float),
+                               (robot.nv,)).copy()
+        if np.any(np.isnan(amax)) or np.any(amax <= 0):
+            raise TrajectoryError(f"acceleration_limit: expected positive values, got "
+                                  f"{amax.tolist()}")
+
+    def slack(limit: np.ndarray) -> np.ndarray:
+        with np.errstate(invalid="ignore"):
+            return np.where(np.isfinite(limit), tolerance * np.maximum(1.0, np.abs(limit)),
+                            0.0)
+
+    bounds = {"upper": upper + slack(upper), "lower": lower - slack(lower),
+              "velocity": vmax + slack(vmax), "acceleration": amax + slack(amax)}
+    times = np.linspace(0.0, float(duration), n)
+    for start in range(0, n, _CHECK_CHUNK):
+        tc = times[start:start + _CHECK_CHUNK]
+        m = trajectory(tc)
+        values = {"upper": m.q, "lower": -m.q, "velocity": np.abs(m.v),
+                  "acceleration": np.abs(m.a)}  # each checked as values > bound
+        found: list[tuple[int, int, int]] = []  # (sample, check, joint)
+        for c, kind in enumerate(bounds):
+            bound = -bounds[kind] if kind == "lower" else bounds[kind]
+            out = values[kind] > bound
+            if out.any():
+                k, i = np.argwhere(out)[0]  # earliest sample, then the first joint
+                found.append((int(k), c, int(i)))
+        if not found:
+            continue
+        k, c, i = min(found)
+        kind = list(bounds)[c]
+        j = joints[i]
+        bound_i = -bounds[kind][i] if kind == "lower" else bounds[kind][i]
+        outside = values[kind][:, i] > bound_i
+        end = outside.size if outside[k:].all() else k + int(np.argmin(outside[k:]))
+        peak = k + int(np.argmax(values[kind][k:end, i]))  # worst of the first excursion
+        signed = {"upper": m.q, "lower": m.q, "velocity": m.v, "acceleration": m.a}[kind]
+        reached, unit = signed[peak, i], j.unit
+        if kind in ("upper", "lower"):
+            limit = upper[i] if kind == "upper" else lower[i]
+            what = f"{reached:.6g} {unit}"
+            beyond = f"its {kind} limit {limit:.6g} {unit}"
+        elif kind == "velocity":
+            what = f"a velocity of {reached:.6g} {unit}/s"
+            beyond = f"its velocity limit {vmax[i]:.6g} {unit}/s"
+        else:
+            what = f"an acceleration of {reached:.6g} {unit}/s^2"
+            beyond = f"the acceleration limit {amax[i]:.6g} {unit}/s^2"
+        since = "" if peak == k else f" (first beyond it at t = {tc[k]:.6g} s)"
+        raise TrajectoryError(f"joint {j.name!r} reaches {what} at t = {tc[peak]:.6g} s, "
+                              f"beyond {beyond}{since}")

@@ -149,7 +149,31 @@ class RunOutcome:
                                 "output": list(p.output)} for p in bank.partitions},
             "toml": bank_to_toml(bank), "notes": list(self.context.notes)}
         out["imperfections"] = self.spec.imperfections.to_dict(robot)
+        out.update(self.frame_record())
         return out
+
+    def frame_record(self) -> dict[str, Any]:
+        """For a Cartesian motion, the frame's errors over the metrics' window by forward
+        kinematics: position RMS and largest [mm], orientation RMS [deg] (where poses hold
+        orientations), and the IK residual [mm]; empty otherwise."""
+        from sfc_pin.model.cartesian import CartesianTrajectory, frame_errors
+
+        traj, frame = self.context.trajectory, self.spec.frame
+        if not isinstance(traj, CartesianTrajectory) or frame is None:
+            return {}
+        t = self.result.t
+        window = t >= self.metrics.transient
+        positions, orientations = traj.target(t[window])
+        position, angle = frame_errors(self.context.robot, frame, self.result.q[window],
+                                       positions, orientations)
+        record: dict[str, Any] = {
+            "frame": frame,
+            "frame_position_rms_mm": 1e3 * float(np.sqrt(np.mean(position**2))),
+            "frame_position_max_mm": 1e3 * float(np.max(position)),
+            "frame_orientation_rms_deg": None if angle is None else
+            float(np.degrees(np.sqrt(np.mean(angle**2)))),
+            "ik_residual_mm": 1e3 * float(traj.ik_residual.position)}
+        return record
 
 
 def execute(spec: RunSpec, *, context: RobotContext | None = None,

@@ -22,7 +22,13 @@ from sfc_pin.errors import BankSizeError, ConfigError, TrajectoryError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
-from sfc_pin.model.trajectory import CsvTrajectory, Trajectory, paper_trajectory, position_range
+from sfc_pin.model.trajectory import (
+    CsvTrajectory,
+    Trajectory,
+    check_limits,
+    paper_trajectory,
+    position_range,
+)
 from sfc_pin.runs.spec import TRAJECTORY_WORDS, RunSpec
 
 __all__ = ["ContextKey", "RobotContext", "context_key", "prepare", "resolve_bank",
@@ -80,6 +86,26 @@ def resolve_motion(robot: Robot, word: str, duration: float, **design: Any
     return traj, traj(0.0).q[0], None, ()
 
 
+def resolve_file_motion(robot: Robot, spec: RunSpec
+                        ) -> tuple[Trajectory, np.ndarray, None, tuple[str, ...]]:
+    """The waypoint or Cartesian motion of ``spec``'s CSV file, its start [rad] or [m] and
+    its notes (the IK residual of a Cartesian path)."""
+    if spec.trajectory_kind == "waypoints":
+        from sfc_pin.model.waypoints import WaypointTrajectory
+
+        traj: Trajectory = WaypointTrajectory.from_csv(spec.trajectory, robot)
+        notes: tuple[str, ...] = ()
+    else:
+        from sfc_pin.model.cartesian import CartesianTrajectory
+
+        assert spec.frame is not None  # RunSpec checks it
+        cart = CartesianTrajectory.from_csv(spec.trajectory, robot, spec.frame)
+        notes = (f"differential IK of the {spec.frame} path: largest residual "
+                 f"{1e3 * cart.ik_residual.position:.3g} mm",)
+        traj = cart
+    return traj, traj(0.0).q[0], None, notes
+
+
 def resolve_bank(robot: Robot, word: str, trajectory: Trajectory, duration: float,
                  design: BankDesign | None = None, **options: Any
                  ) -> tuple[SectorialFuzzyBank, BankDesign | None]:
@@ -124,7 +150,8 @@ ContextKey = tuple[object, ...]
 
 def context_key(spec: RunSpec) -> ContextKey:
     """The fields of ``spec`` that :func:`prepare` reads."""
-    return (spec.robot, spec.trajectory, spec.bank, spec.duration, spec.dt,
+    return (spec.robot, spec.trajectory, spec.trajectory_kind, spec.frame, spec.bank,
+            spec.duration, spec.dt,
             spec.design_payload, spec.imperfections.payload_frame)
 
 
@@ -140,8 +167,13 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     robot.check_inertia()
     options = {"dt": spec.dt, "payload": spec.design_payload,
                "payload_frame": spec.imperfections.payload_frame}
-    trajectory, start, fitted, notes = resolve_motion(robot, spec.trajectory, spec.duration,
-                                                      **options)
+    if spec.trajectory_kind == "joints":
+        trajectory, start, fitted, notes = resolve_motion(robot, spec.trajectory,
+                                                          spec.duration, **options)
+    else:
+        trajectory, start, fitted, notes = resolve_file_motion(robot, spec)
+    if spec.trajectory != "default":  # the default motion is made inside the limits
+        check_limits(trajectory, robot, spec.duration)
     bank, design = resolve_bank(robot, spec.bank, trajectory, spec.duration, fitted,
                                 **options)
     if spec.bank not in ("design", "paper"):

@@ -23,8 +23,9 @@ from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.plants import PlantName, plant_names
 from sfc_pin.simulation.simulator import SimulationSettings
 
-__all__ = ["BANK_WORDS", "DEFAULT_TOLERANCE", "DEFAULT_TOLERANCE_M", "TRAJECTORY_WORDS",
-           "BankWord", "RobotSpec", "RunSpec", "TrajectoryWord"]
+__all__ = ["BANK_WORDS", "DEFAULT_TOLERANCE", "DEFAULT_TOLERANCE_M", "TRAJECTORY_KINDS",
+           "TRAJECTORY_WORDS", "BankWord", "RobotSpec", "RunSpec", "TrajectoryKind",
+           "TrajectoryWord"]
 
 #: RMS position error [rad] a rotational joint may keep and still be ``ok`` (5 deg).
 DEFAULT_TOLERANCE = math.radians(5.0)
@@ -34,6 +35,11 @@ DEFAULT_TOLERANCE_M = 0.01
 #: Trajectories named by a word (anything else is a CSV path).
 TrajectoryWord = Literal["default", "paper"]
 TRAJECTORY_WORDS: tuple[str, ...] = get_args(TrajectoryWord)
+#: How a trajectory file is read: joint positions interpolated by a spline, waypoints
+#: joined by jerk-limited segments (ruckig), or end-effector poses turned into joint
+#: motion by differential IK (pink).
+TrajectoryKind = Literal["joints", "waypoints", "cartesian"]
+TRAJECTORY_KINDS: tuple[str, ...] = get_args(TrajectoryKind)
 #: Banks named by a word (anything else is a TOML path): the default design, the paper's.
 BankWord = Literal["design", "paper"]
 BANK_WORDS: tuple[str, ...] = get_args(BankWord)
@@ -92,6 +98,11 @@ class RunSpec:
         controller: The law (:func:`sfc_pin.control.registry.controller_names`).
         trajectory: ``default`` (the robot's default motion), ``paper`` (eq. (9), 2 joints)
             or a CSV path of ``t,<joint>,...`` [s], [rad] or [m].
+        trajectory_kind: How a CSV is read: ``joints`` (a spline through the rows),
+            ``waypoints`` (a header of joint names, an optional ``t``; ruckig's jerk-limited
+            segments) or ``cartesian`` (``t,x,y,z[,qw,qx,qy,qz]`` poses of ``frame`` [s],
+            [m]; pink's differential IK).
+        frame: The frame of a ``cartesian`` trajectory (its errors are reported too).
         bank: The fuzzy bank of the laws that use one: ``design`` (the default design for
             the motion), ``paper`` (Sec. 6, 2 joints) or a TOML path of partitions.
         design_payload: The unknown payload [kg] at the payload frame (the imperfections'
@@ -119,6 +130,8 @@ class RunSpec:
     robot: RobotSpec
     controller: LawName = "sfc"
     trajectory: str = "default"
+    trajectory_kind: TrajectoryKind = "joints"
+    frame: str | None = None
     bank: str = "design"
     design_payload: float = 0.0
     kp: tuple[float, ...] = ()
@@ -151,6 +164,17 @@ class RunSpec:
             value = getattr(self, name)
             if not isinstance(value, str) or not value or "\0" in value:
                 raise _fail(name, "expected a word or a file path", value)
+        if self.trajectory_kind not in TRAJECTORY_KINDS:
+            raise _fail("trajectory_kind", f"expected one of {', '.join(TRAJECTORY_KINDS)}",
+                        self.trajectory_kind)
+        if self.trajectory_kind != "joints" and self.trajectory in TRAJECTORY_WORDS:
+            raise _fail("trajectory", f"a {self.trajectory_kind} trajectory is a CSV file",
+                        self.trajectory)
+        if (self.trajectory_kind == "cartesian") != (self.frame is not None):
+            raise _fail("frame", "a cartesian trajectory needs the frame it moves, and only "
+                                 "it takes one", self.frame)
+        if self.frame is not None and (not isinstance(self.frame, str) or not self.frame):
+            raise _fail("frame", "expected a frame name", self.frame)
         for name in ("allow_unstable", "friction", "limits", "saturate"):
             if not isinstance(getattr(self, name), bool):
                 raise _fail(name, "expected true or false", getattr(self, name))

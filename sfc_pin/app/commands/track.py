@@ -57,6 +57,16 @@ def add_parser(sub: Any) -> None:
                     help="desired motion: the default step plus sinusoid inside the joint "
                          "limits, the paper's eq. (9), or a CSV t,<joint>,... (default: "
                          "default)")
+    tr.add_argument("--waypoints", metavar="FILE.csv",
+                    help="the motion through joint waypoints: a header of joint names, an "
+                         "optional t column [s], one row per waypoint [rad] or [m]; "
+                         "jerk-limited, time-optimal segments at rest between waypoints "
+                         "(ruckig; the motion extra)")
+    tr.add_argument("--cartesian", metavar="FILE.csv",
+                    help="the motion of --frame through poses t,x,y,z[,qw,qx,qy,qz] [s], [m], "
+                         "turned into joint motion by differential IK with the URDF's limits "
+                         "(pink; the motion extra); the frame's errors are reported")
+    tr.add_argument("--frame", metavar="NAME", help="the frame --cartesian moves")
     tr.add_argument("--controller", choices=controller_names(), default="sfc",
                     help="sectorial fuzzy (default), fixed-gain computed torque (ctc), "
                          "computed torque with the fuzzy bank's near-origin gains, its outer "
@@ -154,6 +164,24 @@ def _rerun_spec(path: str) -> RunSpec:
         raise SettingsError(f"--rerun: {path}: {exc}", field="run") from None
 
 
+def _motion(args: argparse.Namespace) -> dict[str, Any]:
+    """The RunSpec fields of the motion options (one of --trajectory, --waypoints,
+    --cartesian with --frame)."""
+    from sfc_pin.errors import SettingsError
+
+    given = [name for name in ("waypoints", "cartesian") if getattr(args, name) is not None]
+    if (given and args.trajectory != "default") or len(given) > 1:
+        raise SettingsError("--trajectory, --waypoints, --cartesian: give one motion",
+                            field="trajectory")
+    if (args.frame is not None) != (given == ["cartesian"]):
+        raise SettingsError("--frame: give it with --cartesian (the frame the poses move)",
+                            field="frame", value=args.frame)
+    if not given:
+        return {"trajectory": args.trajectory}
+    return {"trajectory": getattr(args, given[0]), "trajectory_kind": given[0],
+            "frame": args.frame}
+
+
 def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
     """The run the options of ``track`` describe (or the one ``--rerun`` names)."""
     from sfc_pin.errors import SettingsError
@@ -169,7 +197,7 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
     return RunSpec(
         robot=RobotSpec(args.robot, None if args.lock is None else tuple(args.lock),
                         args.fixed_base),
-        controller=args.controller, trajectory=args.trajectory,
+        controller=args.controller, **_motion(args),
         bank="design" if args.sfc is None else args.sfc, design_payload=args.design_payload,
         kp=() if args.kp is None else (args.kp,), kv=() if args.kv is None else (args.kv,),
         allow_unstable=args.allow_unstable, plant=args.plant, friction=not args.no_friction,
@@ -210,6 +238,15 @@ def run(args: argparse.Namespace) -> int:
     result = outcome.result
     if not args.quiet:
         print(metrics_table([result], spec.window_start))
+        frame = outcome.frame_record()
+        if frame:
+            orientation = frame["frame_orientation_rms_deg"]
+            print(f"frame {frame['frame']}: position error RMS "
+                  f"{frame['frame_position_rms_mm']:.4g} mm, largest "
+                  f"{frame['frame_position_max_mm']:.4g} mm"
+                  + ("" if orientation is None else
+                     f", orientation error RMS {orientation:.4g} deg")
+                  + f" (IK residual {frame['ik_residual_mm']:.2g} mm)")
     if outcome.warning is not None:
         print(f"warning: {outcome.warning}", file=sys.stderr)
     with out:

@@ -1,0 +1,525 @@
+"""Frame paths turned into joint trajectories by differential inverse kinematics (Pink).
+
+:class:`CartesianTrajectory` takes poses of one frame of a robot (positions [m], optionally
+orientations as unit quaternions (w, x, y, z)) at given times, interpolates them, and follows
+them with Pink's differential IK (``pink.solve_ik``, QP solver ``daqp``, the URDF's
+configuration and velocity limits) at a fine step; the joint path is then an
+:class:`~sfc_pin.model.trajectory.ArrayTrajectory`. The IK residual, the frame's error along
+the joint path by forward kinematics, is reported and bounded.
+
+:func:`frame_errors` gives that error for any joint path (run metrics use it).
+
+Pink, qpsolvers and daqp are optional dependencies imported when a path is built
+(``pip install 'sfc_pin[motion]'``); :func:`frame_errors` needs Pinocchio only.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any, Literal, NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from sfc_pin.errors import MissingDependencyError, ResourceError, TrajectoryError
+from sfc_pin.model.robot import Robot
+from sfc_pin.model.trajectory import (
+    ArrayTrajectory,
+    DesiredMotion,
+    Trajectory,
+    _check_times,
+    _read_table,
+    default_start,
+)
+
+__all__ = ["IK_STEP", "MAX_IK_STEPS", "ORIENTATION_TOLERANCE", "POSITION_TOLERANCE",
+           "QUATERNION_SLACK", "CartesianTrajectory", "IkResidual", "frame_errors"]
+
+#: Largest step of the differential IK [s].
+IK_STEP = 1e-3
+#: Most IK steps a path may take (1000 s at 1 ms; about 3 minutes of computation).
+MAX_IK_STEPS = 1_000_000
+#: Default bound on the IK position residual [m].
+POSITION_TOLERANCE = 1e-3
+#: Default bound on the IK orientation residual [rad].
+ORIENTATION_TOLERANCE = 1e-3
+#: How far from 1 the norm of a given quaternion may be (it is then normalised).
+QUATERNION_SLACK = 1e-2
+#: Convergence of the IK onto the first pose: [m] and [rad], and the iterations allowed.
+_START_TOLERANCE = 1e-10
+_START_ITERATIONS = 2000
+_START_STEP = 0.01
+#: Share of the posture error the posture task corrects per IK step.
+_POSTURE_GAIN = 0.01
+#: Tikhonov damping of Pink's QP [cost^2 / (rad/s)^2]: Pink's default 1e-12 leaves the null
+#: space of a redundant arm so ill-conditioned that the QP's rounding shows as an alternating
+#: joint acceleration of ~0.1 rad/s^2; 1e-8 removes it and leaves the residual unchanged.
+_DAMPING = 1e-8
+
+Interpolation = Literal["spline", "rest"]
+
+
+class IkResidual(NamedTuple):
+    """Largest frame error of an IK joint path against its targets.
+
+    Attributes:
+        position: [m].
+        orientation: [rad]; None when no orientation was asked for.
+    """
+
+    position: float
+    orientation: float | None
+
+
+def _frame_id(robot: Robot, frame: str) -> int:
+    model = robot.model
+    if not isinstance(frame, str) or not model.existFrame(frame):
+        names = [f.name for f in model.frames if f.name != "universe"]
+        raise TrajectoryError(f"frame {frame!r} is not in robot {robot.name!r}; its frames "
+                              f"are: {', '.join(names)}")
+    return int(model.getFrameId(frame))
+
+
+def _rotations(orientations: np.ndarray, n: int) -> np.ndarray:
+    """(n, 3, 3) rotation matrices from (n, 4) quaternions (w, x, y, z) or (n, 3, 3)."""
+    if orientations.shape == (n, 3, 3):
+        return orientations
+    if orientations.shape != (n, 4):
+        raise TrajectoryError(f"orientations: expected shape ({n}, 4), quaternions (w, x, y, "
+                              f"z), or ({n}, 3, 3), got {orientations.shape}")
+    from scipy.spatial.transform import Rotation
+
+    return np.asarray(Rotation.from_quat(orientations[:, [1, 2, 3, 0]]).as_matrix())
+
+
+def _angles(r_target: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Rotation angles [rad] of r_target^T r, (T, 3, 3) each, accurate for small angles."""
+    e = np.einsum("tji,tjk->tik", r_target, r)
+    trace = np.trace(e, axis1=1, axis2=2)
+    skew = np.stack([e[:, 2, 1] - e[:, 1, 2], e[:, 0, 2] - e[:, 2, 0],
+                     e[:, 1, 0] - e[:, 0, 1]], axis=1)
+    return np.asarray(np.arctan2(0.5 * np.linalg.norm(skew, axis=1), 0.5 * (trace - 1.0)))
+
+
+def _frame_poses(robot: Robot, fid: int, configurations: np.ndarray,
+                 data: pin.Data | None = None) -> tuple[np.ndarray, np.ndarray]:
+    model = robot.model
+    data = model.createData() if data is None else data
+    n = configurations.shape[0]
+    p, r = np.empty((n, 3)), np.empty((n, 3, 3))
+    for k in range(n):
+        pin.forwardKinematics(model, data, configurations[k])
+        placement = pin.updateFramePlacement(model, data, fid)
+        p[k], r[k] = placement.translation, placement.rotation
+    return p, r
+
+
+def frame_errors(robot: Robot, frame: str, q_path: npt.ArrayLike, positions: npt.ArrayLike,
+                 orientations: npt.ArrayLike | None = None
+                 ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Per-sample error of a frame along a joint path, by forward kinematics (Pinocchio).
+
+    Args:
+        robot: The robot.
+        frame: Name of one of its frames.
+        q_path: Joint positions [rad] or [m], shape (T, nv) (as in DesiredMotion.q).
+        positions: Target positions of the frame in the world [m], shape (T, 3).
+        orientations: Target orientations, (T, 4) unit quaternions (w, x, y, z) or (T, 3, 3)
+            rotation matrices, or None.
+
+    Returns:
+        The distance [m] of the frame from its target position, shape (T,), and the angle
+        [rad] of the rotation from its target orientation to its orientation, shape (T,)
+        (None without orientations).
+    """
+    fid = _frame_id(robot, frame)
+    q = np.atleast_2d(np.asarray(q_path, dtype=float))
+    n = q.shape[0]
+    if q.shape != (n, robot.nv):
+        raise TrajectoryError(f"q_path: expected shape (T, {robot.nv}), got {q.shape}")
+    target = np.asarray(positions, dtype=float)
+    if target.shape != (n, 3):
+        raise TrajectoryError(f"positions: expected shape ({n}, 3), got {target.shape}")
+    p, r = _frame_poses(robot, fid, robot.configuration(q))
+    position_error = np.linalg.norm(p - target, axis=1)
+    if orientations is None:
+        return position_error, None
+    r_target = _rotations(np.asarray(orientations, dtype=float), n)
+    return position_error, _angles(r_target, r)
+
+
+def _import_pink() -> Any:
+    try:
+        import pink
+        import pink.tasks
+    except ImportError as exc:
+        raise MissingDependencyError("pin-pink", "motion") from exc
+    try:
+        import qpsolvers
+    except ImportError as exc:
+        raise MissingDependencyError("qpsolvers", "motion") from exc
+    if "daqp" not in qpsolvers.available_solvers:
+        raise MissingDependencyError("daqp", "motion")
+    return pink
+
+
+class CartesianTrajectory(Trajectory):
+    """A joint trajectory making a robot frame follow poses given at times.
+
+    The poses are interpolated (``interpolation``):
+
+    - ``"spline"`` (default): positions by a C2 cubic spline with zero velocity at the first
+      and last pose (clamped), orientations by SciPy's C2 rotation spline
+      (``RotationSpline``); suits a densely sampled path;
+    - ``"rest"``: straight lines and shortest-arc rotations from each pose to the next with a
+      minimum-jerk time law (``10 s^3 - 15 s^4 + 6 s^5``), at rest at every given pose;
+      suits a few corners (a square is a square).
+
+    The frame is first brought onto the first pose from ``q0`` by iterating Pink's IK; the
+    path is then followed by Pink's differential IK (a frame task, the URDF's configuration
+    and velocity limits, QP solver daqp, Tikhonov damping 1e-8) at steps of at most
+    ``ik_step`` that fall on every given time. The joint path is an :class:`ArrayTrajectory`
+    (cubic spline, not-a-knot, through the IK samples); before the first time the start is
+    held, after the last the end.
+
+    By default the IK is the minimum-norm one: the joints rest where the frame rests, but a
+    redundant arm (the Panda) need not come back to its start posture on a closed path.
+    ``posture_cost > 0`` adds a posture task pulling towards the start posture in the null
+    space (a first-order pull with a time constant of 100 IK steps, 0.1 s at 1 ms), at the
+    price of some joint motion where the frame rests and a small leak into the frame's error
+    (about 1e-7 m at 1e-3).
+
+    Without ``orientations`` only the frame's position is controlled (the frame task's
+    target then turns with the frame, so that its error is the plain position error).
+
+    Args:
+        robot: The robot.
+        frame: Name of the frame that follows the poses (e.g. "panda_hand_tcp", "tool0").
+        times: Times of the poses [s], shape (N,), N >= 2, strictly increasing.
+        positions: Frame positions in the world [m], shape (N, 3).
+        orientations: Unit quaternions (w, x, y, z), shape (N, 4), or None.
+        q0: Joint positions [rad] or [m] the IK starts from (inside the position limits);
+            default :func:`~sfc_pin.model.trajectory.default_start`.
+        interpolation: ``"spline"`` or ``"rest"``.
+        ik_step: Largest IK step [s] (default IK_STEP = 1 ms).
+        tolerance: Largest position residual accepted [m] (default 1 mm).
+        orientation_tolerance: Largest orientation residual accepted [rad] (default 1e-3).
+        posture_cost: Weight of a posture task relative to the frame task; 0 (default):
+            none, the IK is the minimum-norm one.
+
+    Attributes:
+        ik_residual: :class:`IkResidual`, the largest errors over the IK samples.
+        t_ik, q_ik: IK sample times [s] (T,) and joint positions (T, nv).
+        t_start, t_end: First and last pose times [s].
+        build_time: Wall time the IK took [s].
+
+    Raises:
+        MissingDependencyError: pin-pink, qpsolvers or daqp missing (extra ``motion``).
+        ResourceError: More than MAX_IK_STEPS IK steps.
+        TrajectoryError: Bad arrays, an unknown frame, a first pose out of reach, or a
+            residual beyond the tolerance (a pose out of reach, a path too fast for the
+            velocity limits): the message gives the time, the error and the target.
+    """
+
+    def __init__(self, robot: Robot, frame: str, times: npt.ArrayLike,
+                 positions: npt.ArrayLike, orientations: npt.ArrayLike | None = None, *,
+                 q0: npt.ArrayLike | None = None, interpolation: Interpolation = "spline",
+                 ik_step: float = IK_STEP, tolerance: float = POSITION_TOLERANCE,
+                 orientation_tolerance: float = ORIENTATION_TOLERANCE,
+                 posture_cost: float = 0.0) -> None:
+        import time as _time
+
+        from scipy.interpolate import CubicSpline
+        from scipy.spatial.transform import Rotation, RotationSpline
+
+        pink = _import_pink()
+        self.frame = frame  # the robot is not kept: a copy pickles small
+        self._fid = _frame_id(robot, frame)
+        self.nv = robot.nv
+        t = _floats(times, "times")
+        if t.ndim != 1 or t.size < 2:
+            raise TrajectoryError(f"times: expected a 1-D array of at least 2 times, got "
+                                  f"shape {t.shape}")
+        n = t.size
+        _finite(t[:, None], "times", ["t"])
+        _check_times(t, lambda k: f"times: pose {k}")
+        p = _floats(positions, "positions")
+        if p.shape != (n, 3):
+            raise TrajectoryError(f"positions: expected shape ({n}, 3) (x, y, z [m] per time), "
+                                  f"got {p.shape}")
+        _finite(p, "positions", ["x", "y", "z"])
+        quats: np.ndarray | None = None
+        if orientations is not None:
+            quats = _floats(orientations, "orientations")
+            if quats.shape != (n, 4):
+                raise TrajectoryError(f"orientations: expected shape ({n}, 4) (quaternions "
+                                      f"w, x, y, z), got {quats.shape}")
+            _finite(quats, "orientations", ["qw", "qx", "qy", "qz"])
+            norms = np.linalg.norm(quats, axis=1)
+            bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_SLACK)
+            if bad.size:
+                k = int(bad[0])
+                raise TrajectoryError(f"orientations: pose {k}: the quaternion (w, x, y, z) = "
+                                      f"{quats[k].tolist()} has norm {norms[k]:.6g}; expected a "
+                                      f"unit quaternion")
+            quats = quats / norms[:, None]
+        if interpolation not in ("spline", "rest"):
+            raise TrajectoryError(f"interpolation: expected 'spline' or 'rest', got "
+                                  f"{interpolation!r}")
+        for label, value in (("ik_step", ik_step), ("tolerance", tolerance),
+                             ("orientation_tolerance", orientation_tolerance)):
+            if not (math.isfinite(value) and value > 0):
+                raise TrajectoryError(f"{label}: expected a positive number, got {value}")
+        if not (math.isfinite(posture_cost) and posture_cost >= 0):
+            raise TrajectoryError(f"posture_cost: expected a number >= 0, got {posture_cost}")
+        self.times, self.positions, self.orientations = t, p, quats
+        self.interpolation = interpolation
+        self.t_start, self.t_end = float(t[0]), float(t[-1])
+        rotations = (Rotation.from_quat(quats[:, [1, 2, 3, 0]]) if quats is not None
+                     else None)
+        if interpolation == "spline":
+            self._pspline = CubicSpline(t, p, axis=0, bc_type="clamped")
+            self._rspline = RotationSpline(t, rotations) if rotations is not None else None
+        else:
+            self._rotations = rotations
+            self._rotvecs = ((rotations[:-1].inv() * rotations[1:]).as_rotvec()
+                             if rotations is not None else None)
+
+        start = default_start(robot) if q0 is None else _floats(q0, "q0")
+        if start.shape != (robot.nv,):
+            raise TrajectoryError(f"q0: expected {robot.nv} joint positions, got shape "
+                                  f"{start.shape}")
+        _finite(start[None], "q0", list(robot.joint_names))
+        for i, j in enumerate(robot.joints):
+            if j.lower is not None and j.upper is not None and not (
+                    j.lower <= start[i] <= j.upper):
+                raise TrajectoryError(f"q0: joint {j.name!r} at {start[i]:.6g} {j.unit}, "
+                                      f"outside its limits [{j.lower:.6g}, {j.upper:.6g}]")
+
+        # the IK grid: steps of at most ik_step falling on every given time
+        steps = np.maximum(1, np.ceil(np.diff(t) / ik_step - 1e-9))
+        if steps.sum() > MAX_IK_STEPS:
+            raise ResourceError(f"the path from {t[0]:.6g} s to {t[-1]:.6g} s takes "
+                                f"{steps.sum():.0f} IK steps of {ik_step:g} s; at most "
+                                f"{MAX_IK_STEPS:,} are taken: raise ik_step or shorten the path",
+                                field="ik_step", value=ik_step)
+        steps = steps.astype(int)
+        grid = np.concatenate([np.linspace(t[k], t[k + 1], steps[k] + 1)[:-1]
+                               for k in range(n - 1)] + [t[-1:]])
+        target_p, target_r = self._targets(grid)
+
+        clock = _time.perf_counter()
+        model = pin.Model(robot.model)  # Pink caches its limits on the model: a copy
+        configuration = pink.Configuration(model, model.createData(),
+                                           robot.configuration(start))
+        oriented = quats is not None
+
+        def target(k: int) -> pin.SE3:
+            # Without orientations the target turns with the frame: Pink's error (the SE(3)
+            # log in the frame) is then the plain position error, free of the coupling (and
+            # the singularity at a half turn) a fixed target orientation would bring.
+            rotation = (target_r[k] if target_r is not None
+                        else configuration.get_transform_frame_to_world(frame).rotation)
+            return pin.SE3(rotation, target_p[k])
+
+        reach = pink.tasks.FrameTask(frame, position_cost=1.0,
+                                     orientation_cost=1.0 if oriented else 0.0,
+                                     lm_damping=1.0)
+        for _ in range(_START_ITERATIONS):
+            reach.set_target(target(0))
+            error = reach.compute_error(configuration)
+            if (np.linalg.norm(error[:3]) < _START_TOLERANCE
+                    and (not oriented or np.linalg.norm(error[3:]) < _START_TOLERANCE)):
+                break
+            velocity = self._solve(pink, configuration, [reach], _START_STEP)
+            configuration.integrate_inplace(velocity, _START_STEP)
+        reach.set_target(target(0))
+        error = reach.compute_error(configuration)
+        if (np.linalg.norm(error[:3]) > tolerance
+                or (oriented and np.linalg.norm(error[3:]) > orientation_tolerance)):
+            raise TrajectoryError(
+                f"the first pose (t = {t[0]:.6g} s, position {_xyz(p[0])} m) is out of reach "
+                f"of frame {frame!r}: from q0 the IK gets within {np.linalg.norm(error[:3]):.4g}"
+                " m" + (f" and {np.linalg.norm(error[3:]):.4g} rad" if oriented else "")
+                + " of it only")
+        task = pink.tasks.FrameTask(frame, position_cost=1.0,
+                                    orientation_cost=1.0 if oriented else 0.0)
+        tasks = [task]
+        if posture_cost > 0:
+            posture = pink.tasks.PostureTask(cost=posture_cost, gain=_POSTURE_GAIN)
+            posture.set_target(configuration.q)
+            tasks.append(posture)
+        configs = np.empty((grid.size, robot.nq))
+        configs[0] = configuration.q
+        for k in range(1, grid.size):
+            dt = float(grid[k] - grid[k - 1])
+            task.set_target(target(k))
+            velocity = self._solve(pink, configuration, tasks, dt)
+            configuration.integrate_inplace(velocity, dt)
+            configs[k] = configuration.q
+        self.build_time = _time.perf_counter() - clock
+
+        q_path = robot.joint_positions(configs)
+        continuous = np.array([j.kind == "continuous" for j in robot.joints])
+        if continuous.any():
+            q_path[:, continuous] = np.unwrap(q_path[:, continuous], axis=0)
+        self.t_ik, self.q_ik = grid, q_path
+        fp, fr = _frame_poses(robot, self._fid, configs)
+        position_error = np.linalg.norm(fp - target_p, axis=1)
+        orientation_error = _angles(target_r, fr) if target_r is not None else None
+        self.ik_residual = IkResidual(
+            float(position_error.max()),
+            float(orientation_error.max()) if orientation_error is not None else None)
+        over = position_error > tolerance
+        if orientation_error is not None:
+            over |= orientation_error > orientation_tolerance
+        if over.any():
+            k = int(np.argmax(over))
+            raise TrajectoryError(self._refusal(robot, k, grid, q_path, target_p, position_error,
+                                                orientation_error, tolerance,
+                                                orientation_tolerance))
+        self._joint = ArrayTrajectory(grid, q_path, names=robot.joint_names)
+
+    @staticmethod
+    def _solve(pink: Any, configuration: Any, tasks: list[Any], dt: float) -> np.ndarray:
+        try:
+            return np.asarray(pink.solve_ik(configuration, tasks, dt, solver="daqp",
+                                            damping=_DAMPING))
+        except pink.PinkError as exc:
+            raise TrajectoryError(f"the differential IK failed: {exc}") from exc
+
+    def _refusal(self, robot: Robot, k: int, grid: np.ndarray, q_path: np.ndarray,
+                 target_p: np.ndarray, position_error: np.ndarray,
+                 orientation_error: np.ndarray | None,
+                 tolerance: float, orientation_tolerance: float) -> str:
+        """The message of a residual beyond tolerance at IK sample k, with the joints at a
+        position or velocity limit there."""
+        oriented = orientation_error is not None
+
+        def error(n: int) -> str:
+            return (f"{position_error[n] * 1e3:.4g} mm"
+                    + (f" and {orientation_error[n]:.4g} rad" if orientation_error is not None
+                       else "") + f" from its target {_xyz(target_p[n])} m")
+
+        score = position_error / tolerance
+        if orientation_error is not None:
+            score = np.maximum(score, orientation_error / orientation_tolerance)
+        w = int(np.argmax(score))
+        velocity = np.gradient(q_path, grid, axis=0)[k]
+        notes = []
+        for i, j in enumerate(robot.joints):
+            q = q_path[k, i]
+            if j.lower is not None and q <= j.lower + 1e-3:
+                notes.append(f"joint {j.name!r} is at its lower limit")
+            if j.upper is not None and q >= j.upper - 1e-3:
+                notes.append(f"joint {j.name!r} is at its upper limit")
+            if j.velocity_limit is not None and abs(velocity[i]) >= 0.99 * j.velocity_limit:
+                notes.append(f"joint {j.name!r} is at its velocity limit")
+        there = f" (there {', '.join(notes)})" if notes else ""
+        bound = f"{tolerance * 1e3:g} mm" + (f" / {orientation_tolerance:g} rad" if oriented
+                                              else "")
+        worst = "" if w == k else f"; at worst, at t = {grid[w]:.6g} s, {error(w)}"
+        return (f"frame {self.frame!r} cannot follow its path within the IK tolerance "
+                f"{bound}: at t = {grid[k]:.6g} s it is {error(k)}{there}{worst}; the pose is "
+                "out of reach, or the path too fast for the joint velocity limits")
+
+    def _targets(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Interpolated target positions (T, 3) and rotation matrices (T, 3, 3) or None,
+        held before the first and after the last pose."""
+        from scipy.spatial.transform import Rotation
+
+        tc = np.clip(t, self.t_start, self.t_end)
+        if self.interpolation == "spline":
+            pos = np.asarray(self._pspline(tc))
+            rot = (np.asarray(self._rspline(tc).as_matrix()) if self._rspline is not None
+                   else None)
+            return pos, rot
+        k = np.clip(np.searchsorted(self.times, tc, side="right") - 1, 0, self.times.size - 2)
+        tau = (tc - self.times[k]) / (self.times[k + 1] - self.times[k])
+        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+        pos = self.positions[k] + s[:, None] * (self.positions[k + 1] - self.positions[k])
+        if self._rotations is None or self._rotvecs is None:
+            return pos, None
+        rot = self._rotations[k] * Rotation.from_rotvec(s[:, None] * self._rotvecs[k])
+        return pos, np.asarray(rot.as_matrix())
+
+    def target(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray | None]:
+        """The frame's target at times ``t`` [s]: positions [m] (T, 3) and unit quaternions
+        (w, x, y, z) (T, 4), or None without orientations; held outside the poses' times.
+        With :func:`frame_errors` this gives a run's tracking error in the task space."""
+        from scipy.spatial.transform import Rotation
+
+        pos, rot = self._targets(np.atleast_1d(np.asarray(t, dtype=float)))
+        if rot is None:
+            return pos, None
+        xyzw = Rotation.from_matrix(rot).as_quat()
+        return pos, np.asarray(xyzw[:, [3, 0, 1, 2]])
+
+    def __call__(self, t: npt.ArrayLike) -> DesiredMotion:
+        return self._joint(t)
+
+    @classmethod
+    def from_csv(cls, path: str | os.PathLike[str], robot: Robot, frame: str,
+                 **options: Any) -> CartesianTrajectory:
+        """Poses from a CSV file with the columns ``t,x,y,z`` (times [s], positions [m]) and
+        optionally ``qw,qx,qy,qz`` (a unit quaternion per row), in any order; ``options`` go
+        to the constructor.
+
+        Raises:
+            RobotFileNotFoundError: The file does not exist.
+            TrajectoryError: Other or missing columns, a bad or non-finite field, fewer than
+                two rows, times that do not increase strictly (the message names the line).
+        """
+        where = os.fspath(path)
+        header, data = _read_table(where, "Cartesian path file")
+        position_cols, quaternion_cols = ["t", "x", "y", "z"], ["qw", "qx", "qy", "qz"]
+        has_q = any(c in header for c in quaternion_cols)
+        expected = position_cols + (quaternion_cols if has_q else [])
+        if sorted(header) != sorted(expected):
+            unknown = [c for c in header if c not in expected]
+            missing = [c for c in expected if c not in header]
+            parts = ([f"unknown columns {', '.join(unknown)}"] if unknown else []) + (
+                [f"missing columns {', '.join(missing)}"] if missing else [])
+            raise TrajectoryError(f"{where}: {'; '.join(parts)}; expected the columns "
+                                  "t,x,y,z and optionally qw,qx,qy,qz")
+        if data.shape[0] < 2:
+            raise TrajectoryError(f"{where}: expected at least 2 rows of data, got "
+                                  f"{data.shape[0]}")
+        t = data[:, header.index("t")]
+        _check_times(t, lambda k: f"{where}: line {k + 2}", "t")
+        p = data[:, [header.index(c) for c in "xyz"]]
+        quats = data[:, [header.index(c) for c in quaternion_cols]] if has_q else None
+        if quats is not None:
+            norms = np.linalg.norm(quats, axis=1)
+            bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_SLACK)
+            if bad.size:
+                k = int(bad[0])
+                raise TrajectoryError(f"{where}: line {k + 2}: the quaternion (qw, qx, qy, qz) "
+                                      f"has norm {norms[k]:.6g}; expected a unit quaternion")
+        trajectory = cls(robot, frame, t, p, quats, **options)
+        trajectory.path = where
+        return trajectory
+
+    #: The CSV file the poses came from (:meth:`from_csv`), else None.
+    path: str | None = None
+
+
+def _floats(value: npt.ArrayLike, label: str) -> np.ndarray:
+    try:
+        return np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TrajectoryError(f"{label}: expected numbers: {exc}") from exc
+
+
+def _finite(values: np.ndarray, label: str, columns: list[str]) -> None:
+    bad = np.argwhere(~np.isfinite(values))
+    if bad.size:
+        k, c = (int(x) for x in bad[0])
+        raise TrajectoryError(f"{label}: row {k}, {columns[c]}: non-finite value "
+                              f"{values[k, c]}")
+
+
+def _xyz(p: np.ndarray) -> str:
+    return "(" + ", ".join(f"{x:.4g}" for x in p) + ")"

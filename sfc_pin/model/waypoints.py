@@ -1,0 +1,403 @@
+"""Jerk-limited joint motions through waypoints, computed by Ruckig.
+
+:class:`WaypointTrajectory` moves a robot's joints from waypoint to waypoint along a
+time-optimal (or timed) jerk-limited profile within the URDF's velocity limits and stated
+acceleration and jerk limits, sampled exactly (``ruckig.Trajectory.at_time``) at any time.
+
+Ruckig's own intermediate waypoints need its cloud API in the free (community) version
+(``Ruckig(dofs, dt, max_waypoints)`` sends the problem to a server): they are not used. The
+motion is a chain of one Ruckig segment per pair of successive waypoints: rest-to-rest by
+default, or, with ``through=True``, passing the intermediate waypoints at velocities chosen
+here (see :class:`WaypointTrajectory`). Ruckig is an optional dependency, imported when a
+trajectory is built (``pip install 'sfc_pin[motion]'``).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from sfc_pin.errors import MissingDependencyError, TrajectoryError
+from sfc_pin.model.robot import Robot
+from sfc_pin.model.trajectory import (
+    DEFAULT_VELOCITY_LIMIT,
+    DesiredMotion,
+    Trajectory,
+    _check_times,
+    _read_table,
+)
+
+__all__ = ["DEFAULT_MAX_ACCELERATION", "DEFAULT_MAX_JERK", "DURATION_TOLERANCE",
+           "WaypointTrajectory", "import_ruckig"]
+
+#: Acceleration limit used when none is given: [rad/s^2] for angles, [m/s^2] for sliders.
+DEFAULT_MAX_ACCELERATION = {"rad": 2.0, "m": 1.0}
+#: Jerk limit used when none is given: [rad/s^3] for angles, [m/s^3] for sliders.
+DEFAULT_MAX_JERK = {"rad": 10.0, "m": 5.0}
+#: How much shorter than the time-optimal segment a given segment may be [s] (rounding of
+#: the times), and how far Ruckig's timed segment may be from the time asked for.
+DURATION_TOLERANCE = 1e-9
+
+
+def import_ruckig() -> Any:
+    """The ``ruckig`` module, or MissingDependencyError naming the ``motion`` extra."""
+    try:
+        import ruckig
+    except ImportError as exc:
+        raise MissingDependencyError("ruckig", "motion") from exc
+    return ruckig
+
+
+def _per_joint(value: npt.ArrayLike | None, default: np.ndarray, label: str,
+               unit: list[str], robot: Robot) -> np.ndarray:
+    if value is None:
+        return default.copy()
+    arr = np.broadcast_to(np.asarray(value, dtype=float), (robot.nv,)).copy() \
+        if np.ndim(value) == 0 else np.asarray(value, dtype=float)
+    if arr.shape != (robot.nv,):
+        raise TrajectoryError(f"{label}: expected a scalar or {robot.nv} values (one per "
+                              f"joint), got shape {arr.shape}")
+    bad = np.flatnonzero(~np.isfinite(arr) | (arr <= 0))
+    if bad.size:
+        i = int(bad[0])
+        raise TrajectoryError(f"{label}: joint {robot.joint_names[i]!r}: expected a positive, "
+                              f"finite limit [{unit[i]}], got {arr[i]}")
+    return arr
+
+
+class WaypointTrajectory(Trajectory):
+    """A jerk-limited joint motion through waypoints (Ruckig, exactly sampled).
+
+    The joints move from each waypoint to the next within, per joint:
+
+    - the velocity limit of the URDF, or ``DEFAULT_VELOCITY_LIMIT`` (2 rad/s, 0.5 m/s) for a
+      joint without one; ``max_velocity`` may lower it (not raise it beyond the URDF's);
+    - ``max_acceleration``, default ``DEFAULT_MAX_ACCELERATION`` (2 rad/s^2, 1 m/s^2);
+    - ``max_jerk``, default ``DEFAULT_MAX_JERK`` (10 rad/s^3, 5 m/s^3).
+
+    Each segment (waypoint k to k + 1) is one Ruckig trajectory. By default it is
+    rest-to-rest (zero velocity and acceleration at every waypoint) and phase-synchronised
+    (a straight line in joint space) when Ruckig can. Without ``times`` every segment is
+    time-optimal; with ``times`` segment k lasts exactly ``times[k + 1] - times[k]`` (Ruckig's
+    minimum duration, joints time-synchronised), and a time shorter than the time-optimal
+    segment is refused.
+
+    With ``through=True`` the intermediate waypoints are passed without stopping (Ruckig's
+    own waypoints need its cloud API; here the segments are chained): a joint passes a
+    waypoint at zero velocity where it reverses or stops there, else, in its direction of
+    travel, at the smaller of the mean speeds of its two neighbouring segments (those of the
+    given times, or of the time-optimal rest-to-rest segments); the acceleration at a
+    waypoint is zero. Each segment is then time-optimal (or timed) between those states. The
+    motion may overshoot a waypoint between them; it is refused if it leaves a joint's
+    position limits (Ruckig's exact position extrema are checked).
+
+    Before the first waypoint's time the first waypoint is held, after the last the last one,
+    at rest.
+
+    Args:
+        robot: The robot whose joints move.
+        waypoints: Joint positions [rad] or [m], shape (N, nv), N >= 2, inside the URDF's
+            position limits.
+        times: Time of each waypoint [s], shape (N,), strictly increasing; None: the motion
+            starts at t = 0 and is time-optimal.
+        max_velocity: [rad/s] or [m/s], a scalar or one per joint; None: the URDF's.
+        max_acceleration: [rad/s^2] or [m/s^2], a scalar or one per joint.
+        max_jerk: [rad/s^3] or [m/s^3], a scalar or one per joint.
+        through: Pass the intermediate waypoints without stopping.
+        velocities: Velocity [rad/s] or [m/s] at each waypoint, shape (N, nv), zero at the
+            first and last, within ``max_velocity``; overrides ``through``'s choice.
+
+    Attributes:
+        waypoint_times: Time at which each waypoint is reached [s], shape (N,).
+        t_start, t_end: First and last waypoint times [s].
+        max_velocity, max_acceleration, max_jerk: The limits used, per joint.
+        via_velocities: Velocity at each waypoint [rad/s] or [m/s], shape (N, nv).
+
+    Raises:
+        MissingDependencyError: ruckig is not installed (extra ``motion``).
+        TrajectoryError: Bad waypoints or times (the message names the waypoint and the
+            joint), a segment too short for the limits, a motion beyond position limits.
+    """
+
+    #: The CSV file the waypoints came from (:meth:`from_csv`), else None.
+    path: str | None = None
+    _plan: list[tuple[np.ndarray, np.ndarray, float | None]]
+
+    def __init__(self, robot: Robot, waypoints: npt.ArrayLike, *,
+                 times: npt.ArrayLike | None = None,
+                 max_velocity: npt.ArrayLike | None = None,
+                 max_acceleration: npt.ArrayLike | None = None,
+                 max_jerk: npt.ArrayLike | None = None,
+                 through: bool = False,
+                 velocities: npt.ArrayLike | None = None) -> None:
+        self._build(robot, waypoints, times, max_velocity, max_acceleration, max_jerk,
+                    through, velocities)
+
+    # Ruckig's trajectories cannot be pickled: a copy recomputes them from the segments'
+    # inputs (Ruckig is deterministic), without the robot.
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k != "_segments"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        ruckig = import_ruckig()
+        otg = ruckig.Ruckig(self.nv)
+        self._segments = [self._segment(ruckig, otg, k, v0, v1, minimum)
+                          for k, (v0, v1, minimum) in enumerate(self._plan)]
+
+    def _segment(self, ruckig: Any, otg: Any, k: int, v0: np.ndarray, v1: np.ndarray,
+                 minimum: float | None) -> Any:
+        """Ruckig's trajectory from waypoint k at velocity v0 to waypoint k + 1 at v1, both
+        at zero acceleration, time-optimal or lasting ``minimum`` [s]."""
+        nv, w = self.nv, self.waypoints
+        inp = ruckig.InputParameter(nv)
+        inp.current_position, inp.target_position = w[k].tolist(), w[k + 1].tolist()
+        inp.current_velocity, inp.target_velocity = v0.tolist(), v1.tolist()
+        inp.current_acceleration = inp.target_acceleration = [0.0] * nv
+        inp.max_velocity = self.max_velocity.tolist()
+        inp.max_acceleration = self.max_acceleration.tolist()
+        inp.max_jerk = self.max_jerk.tolist()
+        rest = not (v0.any() or v1.any())
+        inp.synchronization = (ruckig.Synchronization.Phase if rest and minimum is None
+                               else ruckig.Synchronization.Time)
+        if minimum is not None:
+            inp.minimum_duration = minimum
+        traj = ruckig.Trajectory(nv)
+        try:
+            result = otg.calculate(inp, traj)
+        except RuntimeError as exc:
+            raise TrajectoryError(f"segment {k} (waypoint {k} to {k + 1}): Ruckig failed: "
+                                  f"{exc}") from exc
+        if result not in (ruckig.Result.Working, ruckig.Result.Finished):
+            raise TrajectoryError(f"segment {k} (waypoint {k} to {k + 1}): Ruckig found no "
+                                  f"trajectory ({result})")
+        return traj
+
+    def _build(self, robot: Robot, waypoints: npt.ArrayLike, times: npt.ArrayLike | None,
+               max_velocity: npt.ArrayLike | None, max_acceleration: npt.ArrayLike | None,
+               max_jerk: npt.ArrayLike | None, through: bool,
+               velocities: npt.ArrayLike | None) -> None:
+        ruckig = import_ruckig()
+        self.nv = nv = robot.nv
+        self.through = bool(through)
+        names = robot.joint_names
+        units = [j.unit for j in robot.joints]
+        try:
+            w = np.array(waypoints, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise TrajectoryError(f"waypoints: expected numbers: {exc}") from exc
+        if w.ndim != 2 or w.shape[1] != nv or w.shape[0] < 2:
+            raise TrajectoryError(f"waypoints: expected shape (N, {nv}) with N >= 2 (one row "
+                                  f"per waypoint, one column per joint of {robot.name!r}), "
+                                  f"got {w.shape}")
+        bad = np.argwhere(~np.isfinite(w))
+        if bad.size:
+            k, i = (int(x) for x in bad[0])
+            raise TrajectoryError(f"waypoint {k}: joint {names[i]!r}: non-finite value "
+                                  f"{w[k, i]}")
+        for i, j in enumerate(robot.joints):
+            if j.lower is None or j.upper is None:
+                continue
+            out = np.flatnonzero((w[:, i] < j.lower) | (w[:, i] > j.upper))
+            if out.size:
+                k = int(out[0])
+                raise TrajectoryError(f"waypoint {k}: joint {j.name!r} at {w[k, i]:.6g} "
+                                      f"{j.unit}, outside its limits [{j.lower:.6g}, "
+                                      f"{j.upper:.6g}] {j.unit}")
+        urdf_v = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit]
+                           for j in robot.joints])
+        vmax = _per_joint(max_velocity, urdf_v, "max_velocity",
+                          [f"{u}/s" for u in units], robot)
+        above = np.flatnonzero(vmax > urdf_v * (1 + 1e-12))
+        if above.size:
+            i = int(above[0])
+            raise TrajectoryError(f"max_velocity: joint {names[i]!r}: {vmax[i]:.6g} "
+                                  f"{units[i]}/s is beyond its velocity limit "
+                                  f"{urdf_v[i]:.6g} {units[i]}/s")
+        amax = _per_joint(max_acceleration,
+                          np.array([DEFAULT_MAX_ACCELERATION[u] for u in units]),
+                          "max_acceleration", [f"{u}/s^2" for u in units], robot)
+        jmax = _per_joint(max_jerk, np.array([DEFAULT_MAX_JERK[u] for u in units]),
+                          "max_jerk", [f"{u}/s^3" for u in units], robot)
+        given: np.ndarray | None = None
+        if times is not None:
+            try:
+                given = np.array(times, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise TrajectoryError(f"times: expected numbers: {exc}") from exc
+            if given.shape != (w.shape[0],):
+                raise TrajectoryError(f"times: expected {w.shape[0]} times (one per "
+                                      f"waypoint), got shape {given.shape}")
+            nonfinite = np.flatnonzero(~np.isfinite(given))
+            if nonfinite.size:
+                raise TrajectoryError(f"times: waypoint {nonfinite[0]}: non-finite time "
+                                      f"{given[nonfinite[0]]}")
+            _check_times(given, lambda k: f"times: waypoint {k}", "time")
+        self.max_velocity, self.max_acceleration, self.max_jerk = vmax, amax, jmax
+        self.waypoints = w
+
+        otg = ruckig.Ruckig(nv)
+        zero = np.zeros(nv)
+
+        def segment(k: int, v0: np.ndarray, v1: np.ndarray, minimum: float | None) -> Any:
+            return self._segment(ruckig, otg, k, v0, v1, minimum)
+
+        nseg = w.shape[0] - 1
+        rest_segments = [segment(k, zero, zero, None) for k in range(nseg)]
+        optimal = np.array([s.duration for s in rest_segments])
+        via = np.zeros_like(w)
+        if velocities is not None:
+            via = self._given_velocities(velocities, w.shape[0], vmax, robot)
+            self.through = bool(via.any())
+        elif self.through and nseg > 1:
+            span = np.diff(given) if given is not None else optimal
+            d = np.diff(w, axis=0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                mean = np.where(span[:, None] > 0, np.abs(d) / span[:, None], 0.0)
+            same = d[:-1] * d[1:] > 0
+            via[1:-1] = np.where(same, np.sign(d[1:]) * np.minimum(mean[:-1], mean[1:]), 0.0)
+            via[1:-1] = np.clip(via[1:-1], -vmax, vmax)
+        self.via_velocities = via
+
+        segments = []
+        plan: list[tuple[np.ndarray, np.ndarray, float | None]] = []  # segment inputs
+        for k in range(nseg):
+            minimum: float | None = None
+            if given is None:
+                seg = (rest_segments[k] if not (via[k].any() or via[k + 1].any())
+                       else segment(k, via[k], via[k + 1], None))
+            else:
+                span_k = float(given[k + 1] - given[k])
+                fastest = (rest_segments[k] if not (via[k].any() or via[k + 1].any())
+                           else segment(k, via[k], via[k + 1], None))
+                if span_k < fastest.duration - DURATION_TOLERANCE:
+                    i = int(np.argmax(fastest.independent_min_durations))
+                    raise TrajectoryError(
+                        f"segment {k} (waypoint {k} to {k + 1}) is given {span_k:.6g} s, but "
+                        f"the limits need at least {fastest.duration:.6g} s (joint "
+                        f"{names[i]!r}: velocity {vmax[i]:.6g} {units[i]}/s, acceleration "
+                        f"{amax[i]:.6g} {units[i]}/s^2, jerk {jmax[i]:.6g} {units[i]}/s^3)")
+                minimum = max(span_k, fastest.duration)
+                seg = segment(k, via[k], via[k + 1], minimum)
+                if abs(seg.duration - span_k) > max(DURATION_TOLERANCE,
+                                                    fastest.duration - span_k):
+                    raise TrajectoryError(
+                        f"segment {k} (waypoint {k} to {k + 1}): Ruckig cannot make it last "
+                        f"{span_k:.6g} s (it takes {seg.duration:.6g} s with the passing "
+                        "velocities); change the times or use through=False")
+            segments.append(seg)
+            plan.append((via[k].copy(), via[k + 1].copy(), minimum))
+        self._segments, self._plan = segments, plan
+        durations = np.array([s.duration for s in segments])
+        t0 = float(given[0]) if given is not None else 0.0
+        self.waypoint_times = (given.copy() if given is not None
+                               else t0 + np.concatenate([[0.0], np.cumsum(durations)]))
+        self._starts = self.waypoint_times[:-1]
+        self.t_start, self.t_end = float(self.waypoint_times[0]), float(self.waypoint_times[-1])
+        for k, seg in enumerate(segments):
+            for i, ext in enumerate(seg.position_extrema):
+                j = robot.joints[i]
+                for side, value, at, limit in (("lower", ext.min, ext.t_min, j.lower),
+                                               ("upper", ext.max, ext.t_max, j.upper)):
+                    if limit is None or (value >= limit - 1e-12 if side == "lower"
+                                         else value <= limit + 1e-12):
+                        continue
+                    raise TrajectoryError(
+                        f"segment {k} (waypoint {k} to {k + 1}): joint {j.name!r} reaches "
+                        f"{value:.6g} {j.unit} at t = {self._starts[k] + at:.6g} s, beyond "
+                        f"its {side} limit {limit:.6g} {j.unit}; use through=False or move "
+                        "the waypoint")
+
+    @staticmethod
+    def _given_velocities(velocities: npt.ArrayLike, n: int, vmax: np.ndarray,
+                          robot: Robot) -> np.ndarray:
+        try:
+            via = np.array(velocities, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise TrajectoryError(f"velocities: expected numbers: {exc}") from exc
+        if via.shape != (n, robot.nv):
+            raise TrajectoryError(f"velocities: expected shape ({n}, {robot.nv}) like the "
+                                  f"waypoints, got {via.shape}")
+        bad = np.argwhere(~np.isfinite(via) | (np.abs(via) > vmax))
+        if bad.size:
+            k, i = (int(x) for x in bad[0])
+            j = robot.joints[i]
+            raise TrajectoryError(f"velocities: waypoint {k}: joint {j.name!r}: expected a "
+                                  f"finite velocity within +/- {vmax[i]:.6g} {j.unit}/s, got "
+                                  f"{via[k, i]}")
+        if via[0].any() or via[-1].any():
+            raise TrajectoryError("velocities: the first and last waypoints must be at rest "
+                                  "(zero velocity)")
+        return via
+
+    @classmethod
+    def from_csv(cls, path: str | os.PathLike[str], robot: Robot,
+                 **options: Any) -> WaypointTrajectory:
+        """Waypoints from a CSV file: a header of the robot's joint names (any order, all of
+        them) and optionally a column ``t`` of waypoint times [s]; one row per waypoint, in
+        [rad] or [m]. Without ``t`` the motion is time-optimal from t = 0. ``options`` go to
+        the constructor (``max_acceleration``, ``max_jerk``, ``max_velocity``,
+        ``through``).
+
+        Raises:
+            RobotFileNotFoundError: The file does not exist.
+            TrajectoryError: Unknown or missing joints, a bad or non-finite field, fewer
+                than two rows, times that do not increase strictly (the message names the
+                line).
+        """
+        if "times" in options:
+            raise TrajectoryError("from_csv: the times come from the file's 't' column")
+        header, data = _read_table(path, "waypoint file")
+        names = list(robot.joint_names)
+        cols = [h for h in header if h != "t"]
+        unknown = [c for c in cols if c not in names]
+        missing = [n for n in names if n not in cols]
+        if unknown or missing:
+            parts = []
+            if unknown:
+                parts.append(f"unknown columns {', '.join(unknown)}")
+            if missing:
+                parts.append(f"missing joints {', '.join(missing)}")
+            raise TrajectoryError(f"{os.fspath(path)}: {'; '.join(parts)}; the joints of "
+                                  f"{robot.name!r} are: {', '.join(names)}")
+        if data.shape[0] < 2:
+            raise TrajectoryError(f"{os.fspath(path)}: expected at least 2 waypoints (rows), "
+                                  f"got {data.shape[0]}")
+        times = None
+        if "t" in header:
+            times = data[:, header.index("t")]
+            _check_times(times, lambda k: f"{os.fspath(path)}: line {k + 2}", "t")
+        q = data[:, [header.index(n) for n in names]]
+        for i, j in enumerate(robot.joints):
+            if j.lower is None or j.upper is None:
+                continue
+            out = np.flatnonzero((q[:, i] < j.lower) | (q[:, i] > j.upper))
+            if out.size:
+                k = int(out[0])
+                raise TrajectoryError(f"{os.fspath(path)}: joint {j.name!r} at line {k + 2} "
+                                      f"is at {q[k, i]:.6g} {j.unit}, outside its limits "
+                                      f"[{j.lower:.6g}, {j.upper:.6g}]")
+        trajectory = cls(robot, q, times=times, **options)
+        trajectory.path = os.fspath(path)
+        return trajectory
+
+    def __call__(self, t: npt.ArrayLike) -> DesiredMotion:
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        q = np.empty((tt.size, self.nv))
+        v = np.zeros((tt.size, self.nv))
+        a = np.zeros((tt.size, self.nv))
+        before = tt <= self.t_start
+        after = tt >= self.t_end
+        q[before] = self.waypoints[0]
+        q[after] = self.waypoints[-1]
+        inside = np.flatnonzero(~(before | after))
+        if inside.size:
+            seg = np.clip(np.searchsorted(self._starts, tt[inside], side="right") - 1, 0,
+                          len(self._segments) - 1)
+            local = tt[inside] - self._starts[seg]
+            for n, k, s in zip(inside.tolist(), seg.tolist(), local.tolist(), strict=True):
+                q[n], v[n], a[n] = self._segments[k].at_time(s)
+        return DesiredMotion(t=tt, q=q, v=v, a=a)
