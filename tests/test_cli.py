@@ -373,7 +373,14 @@ def test_scripts_run_as_they_are(tmp_path):
     assert set(cells) == {"sfc (design told)", "sfc (not told)", "sfc-adaptive", "ctc",
                           "ctc-adaptive"}
     assert cells["sfc (design told)"] == "ok" and cells["sfc (not told)"] == "lost"
-    for name in ("reproduce_paper.py", "track.py", "campaign.py", "hold_any_robot.py"):
+    proc = _script("panda_square.py", "--quick", "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    errors = {line.split()[0]: float(line.split("RMS ")[1].split(" mm")[0])
+              for line in proc.stdout.splitlines()[1:]}
+    assert set(errors) == {"sfc", "sfc-adaptive", "ctc", "ctc-adaptive"}
+    assert errors["sfc-adaptive"] < errors["sfc"] and (tmp_path / "square.csv").is_file()
+    for name in ("reproduce_paper.py", "track.py", "campaign.py", "hold_any_robot.py",
+                 "panda_square.py"):
         proc = _script(name, "--help")
         assert proc.returncode == 0 and "through the Python API" in proc.stdout
 
