@@ -74,9 +74,10 @@ def test_errors_subclass_the_matching_builtins():
 
 def test_import_is_light():
     """`import sfc_pin` loads no optional or heavy package: matplotlib, meshcat, scipy,
-    the robot data, MuJoCo, Dask, tqdm, simpful."""
+    the robot data, MuJoCo, Dask, tqdm, simpful, the motion libraries."""
     code = ("import sys, sfc_pin; print(sorted(m for m in ('matplotlib', 'meshcat', 'scipy', "
-            "'example_robot_data', 'yourdfpy', 'mujoco', 'dask', 'tqdm', 'simpful') "
+            "'example_robot_data', 'yourdfpy', 'mujoco', 'dask', 'tqdm', 'simpful', 'ruckig', "
+            "'pink', 'qpsolvers') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout

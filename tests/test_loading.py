@@ -239,19 +239,105 @@ def test_deep_nesting_refused_without_recursion(tmp_path):
         sfc_pin.load_robot(path)
 
 
-def test_native_stderr_captured(capfd):
-    """What C++ code (urdfdom inside Pinocchio) writes to file descriptor 2 while a model
-    is built is captured, not shown: the context hands the lines back instead."""
-    import ctypes
+#: Files urdfdom (Pinocchio's URDF parser) reports on standard error, some of which it then
+#: loads without the element (a link's inertia, its visuals): each is refused here first.
+_URDFDOM_ERRORS = [
+    ('<robot name="cicese_arm2">', "<robot>",
+     r"a required attribute 'name' is missing from <robot>"),
+    ('<robot name="cicese_arm2">', '<robot name="cicese_arm2" version="2.0">',
+     r"<robot> version='2.0': expected one of 1.0, 1.1, 1.2"),
+    ('<mass value="23.902"/>', "", r"link 'link1' <inertial> has no <mass>"),
+    ('<mass value="23.902"/>', '<mass value="23.902 "/>',
+     r"link 'link1' <mass> value='23.902 ': expected 1 finite number"),
+    ('ixy="0" ixz="0" iyy="1.266"', 'ixz="0" iyy="1.266"',
+     r"link 'link1' <inertia> has no ixy attribute"),
+    ('<inertia ixx="1.266" ixy="0" ixz="0" iyy="1.266" iyz="0" izz="0.1266"/>', "",
+     r"link 'link1' <inertial> has no <inertia>"),
+    ('<origin xyz="0 0 -0.091" rpy="0 0 0"/>', '<origin xyz="0,0,-0.091"/>',
+     r"link 'link1' <origin> xyz='0,0,-0.091': expected 3 finite numbers"),
+    ('<box size="0.16 0.06 0.80"/>', '<box size="0.16 0.06"/>',
+     r"link 'base' <box> size='0.16 0.06': expected 3 finite numbers"),
+    ('<box size="0.16 0.06 0.80"/>', '<cone radius="1"/>',
+     r"link 'base' <visual> has an unknown shape <cone>"),
+    ('<sphere radius="0.03"/>', "<sphere/>", r"link 'tool' <sphere> has no radius attribute"),
+    ('<material name="pedestal_grey"/>', "<material/>",
+     r"link 'base' <material> has no name attribute"),
+    ('rgba="0.35 0.35 0.38 1"', 'rgba="89 89 97 255"',
+     r"material 'pedestal_grey' <color> rgba='89 89 97 255': expected 4 numbers in \[0, 1\]"),
+    ('<material name="link1_blue">', '<material name="pedestal_grey">',
+     r"duplicate material names: pedestal_grey"),
+    ('<joint name="tool_mount" type="fixed">', '<joint name="elbow" type="fixed">',
+     r"duplicate joint names: elbow"),
+    ('<parent link="link2"/>', "", r"joint 'tool_mount' has no <parent link=...>"),
+    ('<dynamics damping="2.288" friction="7.17"/>', "<dynamics/>",
+     r"joint 'shoulder' <dynamics> has neither damping nor friction"),
+    ('<origin xyz="0 0.06 -0.45" rpy="0 0 0"/>\n  </joint>',
+     '<origin xyz="0 0.06 -0.45" rpy="0 0 0"/><limit lower="0" upper="1"/></joint>',
+     r"joint 'tool_mount' <limit> has no effort and no velocity attribute"),
+    ('<limit lower="-6.2832"', '<mimic/><limit lower="-6.2832"',
+     r"joint 'elbow' <mimic> has no joint attribute"),
+    ('<parent link="base"/>', '<parent link="tool"/>',
+     r"link\(s\) link1, link2, tool are not below the root link 'base'"),
+]
 
-    from sfc_pin.model.loading import _captured_stderr
 
-    libc = ctypes.CDLL(None)
+@pytest.mark.parametrize(("old", "new", "message"), _URDFDOM_ERRORS)
+def test_what_urdfdom_would_report_is_one_clear_error(tmp_path, capfd, old, new, message):
+    """A file urdfdom would complain about on standard error (and for some of them load
+    without the element) is refused before Pinocchio sees it: one UrdfError line naming the
+    link or joint, the element and the attribute, and nothing on standard error."""
+    text = _arm_text()
+    assert old in text
+    path = tmp_path / "arm.urdf"
+    path.write_text(text.replace(old, new, 1))
     capfd.readouterr()
-    with _captured_stderr() as lines:
-        libc.write(2, b"Error:   limit has no velocity\n         at line 9 in x.cpp\n", 58)
-    assert lines == ["Error:   limit has no velocity", "         at line 9 in x.cpp"]
+    with pytest.raises(sfc_pin.UrdfError, match=message) as info:
+        sfc_pin.load_robot(path)
+    assert "\n" not in str(info.value)
     assert capfd.readouterr().err == ""
+
+
+def test_unreadable_mesh_is_one_clear_error(tmp_path, capfd):
+    """A mesh file that exists but is not a mesh is a one-line UrdfError saying what the
+    mesh loader said (not the loader's source file), and nothing on standard error."""
+    (tmp_path / "broken.stl").write_text("not a mesh")
+    path = tmp_path / "arm.urdf"
+    path.write_text(_arm_text().replace('<box size="0.16 0.06 0.80"/>',
+                                        '<mesh filename="broken.stl"/>', 1))
+    capfd.readouterr()
+    with pytest.raises(sfc_pin.UrdfError, match=r"Pinocchio cannot build the model: Could "
+                                                r"not load resource .*broken.stl") as info:
+        sfc_pin.load_robot(path)
+    assert "\n" not in str(info.value)
+    assert capfd.readouterr().err == ""
+
+
+def test_urdfdom_versions_and_spacing_accepted(tmp_path, capfd):
+    """What urdfdom reads silently still loads: versions 1.0 to 1.2, a 1.1 quaternion
+    origin, a capsule, spaces around vector components, a leading '+' or '.'."""
+    text = _arm_text().replace('<robot name="cicese_arm2">',
+                               '<robot name="cicese_arm2" version="1.1">')
+    text = text.replace('<origin xyz="0 0 -0.091" rpy="0 0 0"/>',
+                        '<origin xyz=" 0  0 -0.091 " quat_xyzw="0 0 0 1"/>')
+    text = text.replace('<box size="0.16 0.06 0.80"/>', '<capsule radius=".05" length="+0.4"/>')
+    path = tmp_path / "arm.urdf"
+    path.write_text(text)
+    capfd.readouterr()
+    robot = sfc_pin.load_robot(path)
+    reference = sfc_pin.load_robot(ARM_URDF)
+    q = np.array([0.3, -0.2])
+    assert np.allclose(robot.mass_matrix(q), reference.mass_matrix(q))
+    assert capfd.readouterr().err == ""
+
+
+def test_elements_outside_the_urdf_are_ignored(tmp_path):
+    """Joints and links nested in other elements (a <gazebo> block) are not the robot's:
+    neither checked nor counted, as urdfdom ignores them."""
+    extra = ('<gazebo><joint name="g" type="revolute"><axis><xyz>0 0 1</xyz></axis></joint>'
+             '<link name="ghost"/></gazebo></robot>')
+    path = tmp_path / "arm.urdf"
+    path.write_text(_arm_text().replace("</robot>", extra))
+    assert sfc_pin.load_robot(path).joint_names == ("shoulder", "elbow")
 
 
 @pytest.mark.parametrize("attribute", ["velocity", "effort"])

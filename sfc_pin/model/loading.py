@@ -1,21 +1,25 @@
 """Load a robot from a URDF file or an example-robot-data name into a :class:`Robot`.
 
-The file is parsed and its structure checked (links and joints that exist, one tree, known
-joint types) before Pinocchio sees it, so that a bad file gets a clear error. Mesh files that
-cannot be found are left out of the visual and collision models with a warning.
+The file is read and parsed once; the XML tree is checked (:mod:`urdf_checks`: the numbers,
+the elements and attributes URDF requires, links and joints that exist, one tree, known joint
+types) before Pinocchio sees it, so that a bad file gets a clear error and Pinocchio's URDF
+parser (urdfdom, which reports problems on the process's standard error) is only given files
+it reads without a message. Mesh files that cannot be found are left out of the visual and
+collision models with a warning. The same tree, serialised once, gives Pinocchio's model and
+its visual and collision geometry (``pin.buildModelFromXML``, ``pin.buildGeomFromUrdfString``).
+
+Loading has no effect outside its result: no file descriptor, stream, signal or global
+setting is touched, so it is safe in threads (Dask workers) and their logs keep flowing.
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import difflib
 import os
-import sys
-import tempfile
 import warnings
 import xml.etree.ElementTree as ET
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -134,38 +138,61 @@ def load_robot(source: str | os.PathLike[str], *,
     else:
         path, package_dirs, floating_root, srdf = _example_robot(text)
         name = text
-    xml, mimics = _prepared_urdf(path, package_dirs, warn_inertia=name is None)
-    with _captured_stderr() as messages:
-        try:
-            model = pin.buildModelFromXML(xml)
-            visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL,
-                                                 package_dirs=package_dirs)
-            collision = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.COLLISION,
-                                                    package_dirs=package_dirs)
-        except (RuntimeError, ValueError) as exc:
-            failure: Exception | None = exc
-        else:
-            failure = None
-    if failure is not None:
-        said = [line.strip().removeprefix("Error:").strip() for line in messages
-                if line.strip().startswith("Error:")]
-        detail = said[0] if said else str(failure).strip().splitlines()[0]
-        raise UrdfError(f"{path}: Pinocchio cannot build the model: {detail}") from failure
-    robot_name = name or ET.fromstring(xml).get("name") or path.stem
+    root, mimics = _checked_urdf(path, warn_inertia=name is None)
+    robot_name = name or root.get("name") or path.stem
     if floating_root and not fixed_base:
         raise FloatingBaseError(
             f"robot {robot_name!r} has a floating base (example-robot-data loads it with a "
             "free-flyer root joint); the controller needs a fixed base: pass fixed_base=True "
             "(command line: --fixed-base) to weld its root to the world")
+    xml = _pinocchio_xml(path, root, package_dirs)
+    model, visual, collision = _pinocchio_models(path, xml, package_dirs)
     reference = _reference_posture(model, srdf)
     lock_joints = _lock_mimics(robot_name, {j: f for j, f in mimics.items()
                                             if j in model.names}, lock_joints)
-    robot = _reduced(robot_name, str(path), model, visual, collision, lock_joints, fixed_base,
-                     reference)
+    full_names = list(model.names)[1:]
+    model, visual, collision, reference = _reduced(robot_name, model, visual, collision,
+                                                   lock_joints, fixed_base, reference)
+    joints = _joint_infos(model)
+    stribeck = Robot.stribeck_velocity
     sidecar = sidecar_path(path)
     if sidecar.is_file():
-        _apply_static_friction(robot, read_static_friction(sidecar, list(model.names)[1:]))
-    return robot
+        static = read_static_friction(sidecar, full_names)
+        joints, stribeck = _with_static_friction(joints, static), static.stribeck_velocity
+    return Robot(name=robot_name, model=model, visual_model=visual, collision_model=collision,
+                 joints=joints, source=str(path), stribeck_velocity=stribeck,
+                 reference=None if reference is None else _positions(joints, reference))
+
+
+def _positions(joints: tuple[JointInfo, ...], q: np.ndarray) -> np.ndarray:
+    """Joint positions [rad] or [m] of configuration ``q`` (as Robot.joint_positions)."""
+    return np.array([np.arctan2(q[j.idx_q + 1], q[j.idx_q]) if j.kind == "continuous"
+                     else q[j.idx_q] for j in joints], dtype=float)
+
+
+def _pinocchio_models(path: Path, xml: str, package_dirs: list[str]
+                      ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
+    """Pinocchio's model and visual and collision geometry of the checked URDF text."""
+    try:
+        model = pin.buildModelFromXML(xml)
+        visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL,
+                                             package_dirs=package_dirs)
+        collision = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.COLLISION,
+                                                package_dirs=package_dirs)
+    except (RuntimeError, ValueError) as exc:
+        raise UrdfError(f"{path}: Pinocchio cannot build the model: {_first_line(exc)}"
+                        ) from exc
+    return model, visual, collision
+
+
+def _first_line(exc: Exception) -> str:
+    """One line saying what a Pinocchio (or Coal mesh loader) exception says: its
+    ``message:`` part when it has one (``From file: ... message: Could not load ...``)."""
+    lines = [line.strip() for line in str(exc).strip().splitlines() if line.strip()]
+    for i, line in enumerate(lines):
+        if line.startswith("message:"):
+            return "; ".join([line.removeprefix("message:").strip(), *lines[i + 1:]])
+    return lines[0] if lines else type(exc).__name__
 
 
 def _lock_mimics(name: str, mimics: Mapping[str, str],
@@ -185,15 +212,15 @@ def _lock_mimics(name: str, mimics: Mapping[str, str],
     return {**locked, **dict.fromkeys(free, 0.0)}
 
 
-def _apply_static_friction(robot: Robot, static: StaticFriction) -> None:
-    """Put the sidecar's break-away friction into the robot's joint information."""
-    joints = []
-    for joint in robot.joints:
+def _with_static_friction(joints: tuple[JointInfo, ...], static: StaticFriction
+                          ) -> tuple[JointInfo, ...]:
+    """The joints with the sidecar's break-away friction."""
+    out = []
+    for joint in joints:
         values = static.of(joint.name)
-        joints.append(joint if values is None else
-                      dataclasses.replace(joint, static_pos=values[0], static_neg=values[1]))
-    robot.joints = tuple(joints)
-    robot.stribeck_velocity = static.stribeck_velocity
+        out.append(joint if values is None else
+                   dataclasses.replace(joint, static_pos=values[0], static_neg=values[1]))
+    return tuple(out)
 
 
 def _reference_posture(model: pin.Model, srdf: tuple[Path, str] | None) -> np.ndarray | None:
@@ -240,36 +267,11 @@ def _example_robot(name: str) -> tuple[Path, list[str], bool, tuple[Path, str] |
     return path, [str(Path(root).resolve()), share], bool(loader.free_flyer), srdf
 
 
-@contextlib.contextmanager
-def _captured_stderr() -> Iterator[list[str]]:
-    """Send file descriptor 2 to a temporary file while the block runs (urdfdom, inside
-    Pinocchio, prints its parse errors there); yields the list its lines are put in."""
-    lines: list[str] = []
-    sys.stderr.flush()
-    try:
-        saved = os.dup(2)
-    except OSError:  # no stderr at all: nothing to capture
-        yield lines
-        return
-    try:
-        with tempfile.TemporaryFile(mode="w+b") as tmp:
-            os.dup2(tmp.fileno(), 2)
-            try:
-                yield lines
-            finally:
-                os.dup2(saved, 2)
-                tmp.seek(0)
-                lines.extend(tmp.read(65536).decode("utf-8", "replace").splitlines())
-    finally:
-        os.close(saved)
-
-
-def _prepared_urdf(path: Path, package_dirs: list[str], warn_inertia: bool = True
-                   ) -> tuple[str, dict[str, str]]:
-    """The URDF text, checked, with mesh paths made absolute and missing meshes removed;
-    and its mimic joints, each with the joint it follows. ``warn_inertia``: warn about
-    inertias that break the triangle inequality (not for example-robot-data robots, which
-    ship some and which their user cannot edit)."""
+def _checked_urdf(path: Path, warn_inertia: bool = True) -> tuple[ET.Element, dict[str, str]]:
+    """The URDF's XML tree, read and parsed once and checked; and its mimic joints, each
+    with the joint it follows. ``warn_inertia``: warn about inertias that break the triangle
+    inequality (not for example-robot-data robots, which ship some and which their user
+    cannot edit)."""
     try:
         size = path.stat().st_size
     except OSError as exc:
@@ -278,16 +280,28 @@ def _prepared_urdf(path: Path, package_dirs: list[str], warn_inertia: bool = Tru
         raise UrdfError(f"{path}: the file has {size:,} bytes; at most {MAX_URDF_BYTES:,} "
                         "are read")
     try:
-        tree = ET.parse(path)
+        with open(path, "rb") as handle:
+            data = handle.read(MAX_URDF_BYTES + 1)
+    except OSError as exc:
+        raise UrdfError(f"{path}: cannot read the file: {exc.strerror or exc}") from exc
+    if len(data) > MAX_URDF_BYTES:  # grew since stat
+        raise UrdfError(f"{path}: the file has more than {MAX_URDF_BYTES:,} bytes; at most "
+                        f"{MAX_URDF_BYTES:,} are read")
+    try:
+        root = ET.fromstring(data)
     except ET.ParseError as exc:
         raise UrdfError(f"{path}: malformed XML: {exc}") from exc
-    except (OSError, UnicodeError) as exc:
+    except ValueError as exc:  # an encoding the XML parser cannot read
         raise UrdfError(f"{path}: cannot read the file: {exc}") from exc
-    root = tree.getroot()
     if root.tag != "robot":
         raise UrdfError(f"{path}: the root element is <{root.tag}>, expected <robot>")
-    mimics = check_urdf(path, root, warn_inertia)
-    for link in root.iter("link"):
+    return root, check_urdf(path, root, warn_inertia)
+
+
+def _pinocchio_xml(path: Path, root: ET.Element, package_dirs: list[str]) -> str:
+    """The checked tree as the text Pinocchio reads: mesh paths made absolute, the visuals
+    and collisions whose mesh cannot be found removed (with a warning). Edits ``root``."""
+    for link in root.findall("link"):
         for tag in ("visual", "collision"):
             for element in list(link.findall(tag)):
                 mesh = element.find("geometry/mesh")
@@ -302,7 +316,7 @@ def _prepared_urdf(path: Path, package_dirs: list[str], warn_inertia: bool = Tru
                     link.remove(element)
                 else:
                     mesh.set("filename", found)
-    return ET.tostring(root, encoding="unicode"), mimics
+    return ET.tostring(root, encoding="unicode")
 
 
 def _resolve_mesh(filename: str, base: Path, package_dirs: list[str]) -> str | None:
@@ -324,10 +338,13 @@ def _resolve_mesh(filename: str, base: Path, package_dirs: list[str]) -> str | N
     return None
 
 
-def _reduced(name: str, source: str, model: pin.Model, visual: pin.GeometryModel,
+def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
              collision: pin.GeometryModel, lock_joints: Iterable[str] | Mapping[str, float],
-             fixed_base: bool, reference: np.ndarray | None = None) -> Robot:
-    """Lock the requested joints (and a floating root when ``fixed_base``); build the Robot."""
+             fixed_base: bool, reference: np.ndarray | None = None
+             ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, np.ndarray | None]:
+    """Lock the requested joints (and a floating root when ``fixed_base``): the reduced
+    model and geometry, and the reference configuration of the full model restricted to
+    it."""
     names = list(model.names)[1:]
     locked = dict(lock_joints) if isinstance(lock_joints, Mapping) else dict.fromkeys(
         lock_joints, 0.0)
@@ -369,16 +386,14 @@ def _reduced(name: str, source: str, model: pin.Model, visual: pin.GeometryModel
                                                            q_ref)
     if model.nv == 0:
         raise UnsupportedJointError(f"robot {name!r} has no actuated joint left")
-    robot = Robot(name=name, model=model, visual_model=visual, collision_model=collision,
-                  joints=_joint_infos(model), source=source)
-    if reference is not None:
-        q = np.empty(model.nq)
-        for jid in range(1, model.njoints):
-            src = full.joints[full.getJointId(model.names[jid])]
-            dst = model.joints[jid]
-            q[dst.idx_q:dst.idx_q + dst.nq] = reference[src.idx_q:src.idx_q + src.nq]
-        robot.reference = robot.joint_positions(q)
-    return robot
+    if reference is None:
+        return model, visual, collision, None
+    q = np.empty(model.nq)
+    for jid in range(1, model.njoints):
+        src = full.joints[full.getJointId(model.names[jid])]
+        dst = model.joints[jid]
+        q[dst.idx_q:dst.idx_q + dst.nq] = reference[src.idx_q:src.idx_q + src.nq]
+    return model, visual, collision, q
 
 
 def _joint_infos(model: pin.Model) -> tuple[JointInfo, ...]:

@@ -7,6 +7,8 @@ error that assumption costs; the controller keeps the nominal robot.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
@@ -18,10 +20,9 @@ __all__ = ["frame_names", "tip_frame", "with_payload", "with_scaled_masses"]
 
 
 def _copy(robot: Robot, model: pin.Model, suffix: str) -> Robot:
-    return Robot(name=robot.name, model=model, visual_model=robot.visual_model,
-                 collision_model=robot.collision_model, joints=robot.joints,
-                 source=f"{robot.source} ({suffix})", reference=robot.reference,
-                 stribeck_velocity=robot.stribeck_velocity)
+    """The robot with another model (a Robot is frozen: a new one, every other field
+    kept)."""
+    return dataclasses.replace(robot, model=model, source=f"{robot.source} ({suffix})")
 
 
 def frame_names(robot: Robot) -> tuple[str, ...]:

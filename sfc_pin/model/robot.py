@@ -70,9 +70,14 @@ class JointInfo:
         return self.kind != "prismatic"
 
 
-@dataclass(eq=False)
+@dataclass(frozen=True, eq=False)
 class Robot:
     """A fixed-base robot: Pinocchio model, geometry models and joint information.
+
+    Frozen: its attributes cannot be reassigned (``FrozenInstanceError``) and its reference
+    posture is a read-only array; a changed robot is a new one (``dataclasses.replace``, or
+    the functions of ``mismatch``). Its Pinocchio model is shared, not copied: edit a copy
+    (``pin.Model(robot.model)``) and build a new Robot from it.
 
     Attributes:
         name: Robot name (URDF ``<robot name>`` or the example-robot-data name).
@@ -96,11 +101,21 @@ class Robot:
     reference: np.ndarray | None = field(default=None, repr=False)
     stribeck_velocity: float = 0.05
     data: pin.Data = field(init=False, repr=False)
+    _continuous: np.ndarray = field(init=False, repr=False)
+    _idx_q: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        self.data = self.model.createData()
-        self._continuous = np.array([j.kind == "continuous" for j in self.joints], dtype=bool)
-        self._idx_q = np.array([j.idx_q for j in self.joints], dtype=int)
+        # Frozen: the derived attributes are set once, here, through object.__setattr__.
+        set_ = object.__setattr__
+        set_(self, "joints", tuple(self.joints))
+        if self.reference is not None:
+            reference = np.array(self.reference, dtype=float)  # a copy: the caller's stays
+            reference.setflags(write=False)
+            set_(self, "reference", reference)
+        set_(self, "data", self.model.createData())
+        set_(self, "_continuous", np.array([j.kind == "continuous" for j in self.joints],
+                                           dtype=bool))
+        set_(self, "_idx_q", np.array([j.idx_q for j in self.joints], dtype=int))
 
     @property
     def nq(self) -> int:
