@@ -74,9 +74,18 @@ def test_check_a_toml_bank(tmp_path):
 
 
 def test_robots_lists_the_arm_and_example_robots():
-    """`robots` lists cicese_arm2, panda, ur5 among others."""
-    names = run("robots").stdout.split()
-    assert {"cicese_arm2", "panda", "ur5"} <= set(names)
+    """`robots` is a table of every name with its joints after the default locks, its base,
+    tip frame and source (the Panda: 7 joints with its fingers locked, panda_hand_tcp; the
+    floating anymal; cassie, which has no URDF, with its reason); --names lists the names,
+    the same ones as the table."""
+    lines = run("robots").stdout.splitlines()
+    assert lines[0].split() == ["robot", "joints", "base", "tip", "frame", "source", "note"]
+    rows = {line.split()[0]: line.split() for line in lines[1:]}
+    assert rows["panda"][1:5] == ["7", "fixed", "panda_hand_tcp", "example-robot-data"]
+    assert rows["cicese_arm2"][1:5] == ["2", "fixed", "tool", "sfc_pin"]
+    assert rows["anymal"][2] == "floating" and "no URDF" in " ".join(rows["cassie"])
+    names = run("robots", "--names").stdout.split()
+    assert names == list(rows) and {"cicese_arm2", "panda", "ur5"} <= set(names)
 
 
 def test_reproduce_short_run(tmp_path):

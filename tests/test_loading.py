@@ -389,3 +389,16 @@ def test_only_the_root_may_be_welded(tmp_path, kind):
     with pytest.raises(sfc_pin.UnsupportedJointError,
                        match=rf"'mid' .* is a {kind} joint inside the chain"):
         sfc_pin.load_robot(path, fixed_base=True)
+
+
+def test_without_geometry_the_dynamics_are_the_same():
+    """geometry=False loads no meshes (no visual or collision model) and the same dynamics:
+    equal mass matrices and gravity at a random configuration, the same joints and limits."""
+    full = sfc_pin.load_robot("panda")
+    bare = sfc_pin.load_robot("panda", geometry=False)
+    assert bare.visual_model is None and bare.collision_model is None
+    assert full.visual_model is not None and full.visual_model.ngeoms > 0
+    q = full.configuration(np.random.default_rng(3).uniform(-1, 1, full.nv))
+    np.testing.assert_array_equal(full.mass_matrix(q), bare.mass_matrix(q))
+    np.testing.assert_array_equal(full.gravity(q), bare.gravity(q))
+    assert full.joints == bare.joints

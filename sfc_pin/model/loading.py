@@ -103,7 +103,7 @@ def default_locks(source: str | os.PathLike[str]) -> tuple[str, ...]:
 
 def load_robot(source: str | os.PathLike[str], *,
                lock_joints: Iterable[str] | Mapping[str, float] | None = None,
-               fixed_base: bool = False) -> Robot:
+               fixed_base: bool = False, geometry: bool = True) -> Robot:
     """Load a fixed-base robot.
 
     Args:
@@ -114,6 +114,9 @@ def load_robot(source: str | os.PathLike[str], *,
             the robot's :data:`DEFAULT_LOCKS` (the Panda's fingers), ``()`` locks nothing.
         fixed_base: Weld a floating root (a free-flyer the loader adds, or a URDF floating
             joint) to the world instead of refusing the robot.
+        geometry: Load the visual and collision geometry (its meshes: most of the load
+            time); without it the robot simulates and controls the same but cannot be
+            shown (``visual_model`` and ``collision_model`` are None).
 
     Returns:
         The robot, with one degree of freedom per remaining joint.
@@ -146,7 +149,7 @@ def load_robot(source: str | os.PathLike[str], *,
             "free-flyer root joint); the controller needs a fixed base: pass fixed_base=True "
             "(command line: --fixed-base) to weld its root to the world")
     xml = _pinocchio_xml(path, root, package_dirs)
-    model, visual, collision = _pinocchio_models(path, xml, package_dirs)
+    model, visual, collision = _pinocchio_models(path, xml, package_dirs, geometry)
     reference = _reference_posture(model, srdf)
     lock_joints = _lock_mimics(robot_name, {j: f for j, f in mimics.items()
                                             if j in model.names}, lock_joints)
@@ -159,7 +162,8 @@ def load_robot(source: str | os.PathLike[str], *,
     if sidecar.is_file():
         static = read_static_friction(sidecar, full_names)
         joints, stribeck = _with_static_friction(joints, static), static.stribeck_velocity
-    return Robot(name=robot_name, model=model, visual_model=visual, collision_model=collision,
+    return Robot(name=robot_name, model=model, visual_model=visual if geometry else None,
+                 collision_model=collision if geometry else None,
                  joints=joints, source=str(path), stribeck_velocity=stribeck,
                  reference=None if reference is None else _positions(joints, reference))
 
@@ -170,11 +174,14 @@ def _positions(joints: tuple[JointInfo, ...], q: np.ndarray) -> np.ndarray:
                      else q[j.idx_q] for j in joints], dtype=float)
 
 
-def _pinocchio_models(path: Path, xml: str, package_dirs: list[str]
+def _pinocchio_models(path: Path, xml: str, package_dirs: list[str], geometry: bool = True
                       ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
-    """Pinocchio's model and visual and collision geometry of the checked URDF text."""
+    """Pinocchio's model and visual and collision geometry of the checked URDF text (empty
+    geometry unless ``geometry``)."""
     try:
         model = pin.buildModelFromXML(xml)
+        if not geometry:
+            return model, pin.GeometryModel(), pin.GeometryModel()
         visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL,
                                              package_dirs=package_dirs)
         collision = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.COLLISION,

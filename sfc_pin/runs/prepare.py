@@ -157,13 +157,13 @@ def context_key(spec: RunSpec) -> ContextKey:
 
 def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     """The robot, motion and bank of ``spec``, checked (``robot``: the loaded robot, when the
-    caller has it). A bank read from a file must meet the stability conditions unless
+    caller has it; otherwise it is loaded without its geometry, which runs do not need). A bank read from a file must meet the stability conditions unless
     ``spec.allow_unstable``, whichever law runs."""
     if robot is None:
         from sfc_pin.model.loading import load_robot
 
         robot = load_robot(spec.robot.source, lock_joints=spec.robot.lock,
-                           fixed_base=spec.robot.fixed_base)
+                           fixed_base=spec.robot.fixed_base, geometry=False)
     robot.check_inertia()
     options = {"dt": spec.dt, "payload": spec.design_payload,
                "payload_frame": spec.imperfections.payload_frame}
