@@ -157,8 +157,9 @@ def context_key(spec: RunSpec) -> ContextKey:
 
 def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     """The robot, motion and bank of ``spec``, checked (``robot``: the loaded robot, when the
-    caller has it; otherwise it is loaded without its geometry, which runs do not need). A bank read from a file must meet the stability conditions unless
-    ``spec.allow_unstable``, whichever law runs."""
+    caller has it; otherwise it is loaded without its geometry, which runs do not need). A
+    bank read from a file must meet the stability conditions unless ``spec.allow_unstable``,
+    whichever law runs."""
     if robot is None:
         from sfc_pin.model.loading import load_robot
 

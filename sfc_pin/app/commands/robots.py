@@ -21,7 +21,7 @@ def add_parser(sub: Any) -> None:
     robots.set_defaults(func=run)
 
 
-def robot_rows() -> list[tuple[str, ...]]:
+def robot_rows() -> list[tuple[str, str, str, str, str, str]]:
     """(name, joints, base, tip frame, source, note) per robot name: a robot that does not
     load has "-" for its joints and tip frame, and the reason in its note."""
     import warnings
