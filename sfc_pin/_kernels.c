@@ -11,7 +11,7 @@
  * Safety rules, kept by every entry point:
  * - each argument is checked before any pointer into it is formed: arrays by the buffer
  *   protocol (float64, C-contiguous, the exact ndim and shape, writable for outputs), numbers
- *   for type, finiteness and range; what is refused raises sfc_pin.errors.KernelError naming
+ *   for type, finiteness and range; what is refused raises sfc_pin.errors.InputError naming
  *   the function, the argument and the value received;
  * - what outlives a call (a bank's tables, a plant's parameters and workspace) lives in an
  *   opaque handle built once from validated inputs and copied into the handle's own memory;
@@ -27,8 +27,8 @@
 #include <stdarg.h>
 #include <string.h>
 
-/* sfc_pin.errors.KernelError, looked up at module init. */
-static PyObject *KernelError = NULL;
+/* sfc_pin.errors.InputError, looked up at module init. */
+static PyObject *InputError = NULL;
 
 /* A plant handle serves at most this many joints (its M^-1 buffer is n * n doubles). */
 #define MAX_JOINTS 4096
@@ -47,7 +47,7 @@ static unsigned long long ncalls[N_ENTRIES];
 
 /* ------------------------------------------------------------------------- errors */
 
-/* Raise KernelError("<fn>: <arg>: <message>", argument=arg, value=value); returns -1. */
+/* Raise InputError("<fn>: <arg>: <message>", field=arg, value=value); returns -1. */
 static int fail(const char *fn, const char *arg, PyObject *value, const char *fmt, ...) {
     va_list va;
     va_start(va, fmt);
@@ -58,11 +58,11 @@ static int fail(const char *fn, const char *arg, PyObject *value, const char *fm
     Py_DECREF(detail);
     if (msg == NULL) return -1;
     PyObject *args = PyTuple_Pack(1, msg);
-    PyObject *kwargs = Py_BuildValue("{s:s,s:O}", "argument", arg, "value",
+    PyObject *kwargs = Py_BuildValue("{s:s,s:O}", "field", arg, "value",
                                      value != NULL ? value : Py_None);
     Py_DECREF(msg);
     if (args != NULL && kwargs != NULL) {
-        PyObject *exc = PyObject_Call(KernelError, args, kwargs);
+        PyObject *exc = PyObject_Call(InputError, args, kwargs);
         if (exc != NULL) {
             PyErr_SetObject((PyObject *)Py_TYPE(exc), exc);
             Py_DECREF(exc);
@@ -1043,9 +1043,9 @@ static struct PyModuleDef module = {
 PyMODINIT_FUNC PyInit__kernels(void) {
     PyObject *errors = PyImport_ImportModule("sfc_pin.errors");
     if (errors == NULL) return NULL;
-    KernelError = PyObject_GetAttrString(errors, "KernelError");
+    InputError = PyObject_GetAttrString(errors, "InputError");
     Py_DECREF(errors);
-    if (KernelError == NULL) return NULL;
+    if (InputError == NULL) return NULL;
     if (PyType_Ready(&BankType) < 0 || PyType_Ready(&PlantType) < 0) return NULL;
     PyObject *m = PyModule_Create(&module);
     if (m == NULL) return NULL;

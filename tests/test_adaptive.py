@@ -21,7 +21,7 @@ from sfc_pin.control.adaptive import (
 from sfc_pin.control.baselines import bank_gains
 from sfc_pin.control.design import design_bank
 from sfc_pin.control.laws import ComputedTorqueController, SFCTrackingController
-from sfc_pin.errors import BankSizeError, GainError, InputError
+from sfc_pin.errors import InputError, SettingsError, UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.lyapunov import LyapunovFunction
 from sfc_pin.model.loading import ARM_URDF, load_robot
@@ -285,26 +285,29 @@ def test_reset_history_freeze_and_dead_zone():
 
 
 def test_bad_arguments_raise_package_errors():
-    """Negative or non-finite gamma, an unknown frame, non-positive gains, per-joint kd,
-    bad mass bounds or initial mass raise GainError naming the field; a bank of the wrong
-    size BankSizeError; a bad sample period or torque input InputError."""
+    """Negative or non-finite gamma, non-positive gains, per-joint kd, bad mass bounds or
+    initial mass, a bank of the wrong size raise SettingsError naming the field; an unknown
+    frame UnknownNameError listing the frames; a bad sample period or torque input
+    InputError."""
     robot = _robot("arm")
     cases = [({"gamma": -1.0}, "gamma"), ({"gamma": float("nan")}, "gamma"),
-             ({"frame": "no_such_frame"}, "frame"), ({"lam": 0.0}, "lam"),
-             ({"kd": [10.0, 20.0]}, "kd"), ({"mass_bounds": (2.0, 1.0)}, "mass_bounds"),
+             ({"lam": 0.0}, "lam"), ({"kd": [10.0, 20.0]}, "kd"),
+             ({"mass_bounds": (2.0, 1.0)}, "mass_bounds"),
              ({"mass_bounds": "x"}, "mass_bounds"), ({"initial_mass": 100.0}, "initial_mass"),
              ({"dead_zone": -1.0}, "dead_zone")]
     for kwargs, field in cases:
-        with pytest.raises(GainError) as info:
+        with pytest.raises(SettingsError) as info:
             AdaptiveComputedTorqueController(robot, **kwargs)
         assert info.value.field == field
-    with pytest.raises(GainError, match=r"frames carried by a joint are: .*tool"):
+    with pytest.raises(UnknownNameError, match=r"frames carried by a joint are: .*tool") as info:
         AdaptiveComputedTorqueController(robot, frame="no_such_frame")
+    assert info.value.field == "frame" and info.value.value == "no_such_frame"
     bank = SectorialFuzzyBank.paper(robot.joint_names)
-    with pytest.raises(GainError, match="gamma"):
+    with pytest.raises(SettingsError, match="gamma"):
         AdaptiveSFCController(robot, bank, gamma=-0.1)
-    with pytest.raises(BankSizeError):
+    with pytest.raises(SettingsError) as info:
         AdaptiveSFCController(_robot("ur5"), bank)
+    assert info.value.field == "bank"
     ctrl = AdaptiveComputedTorqueController(robot)
     with pytest.raises(InputError, match="dt"):
         ctrl.reset(0.0)

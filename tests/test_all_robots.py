@@ -23,9 +23,9 @@ MAX_RELATIVE_RMS = 0.05
 
 #: Robots that cannot be tracked as shipped, and why (a fragment of the error message).
 UNTRACKABLE = {
-    "cassie": (sfc_pin.UrdfError, "has no URDF file"),
-    "hector": (sfc_pin.UnsupportedJointError, "no actuated joint"),
-    "iris": (sfc_pin.UnsupportedJointError, "no actuated joint"),
+    "cassie": (sfc_pin.RobotError, "has no URDF file"),
+    "hector": (sfc_pin.RobotError, "no actuated joint"),
+    "iris": (sfc_pin.RobotError, "no actuated joint"),
 }
 #: Robots whose URDF gives joints that move no mass: tracked once those are locked.
 MASSLESS = {"bravo7_gripper", "bluevolta_bravo7_gripper", "falcon_bravo7_gripper", "icub",
@@ -41,7 +41,9 @@ def load_for_tracking(name: str, lock: tuple[str, ...] = ()) -> tuple[sfc_pin.Ro
     locks = (*default_locks(name), *lock)
     try:
         robot, welded = sfc_pin.load_robot(name, lock_joints=locks), False
-    except sfc_pin.FloatingBaseError:
+    except sfc_pin.RobotError as exc:
+        if exc.field != "fixed_base":
+            raise
         robot, welded = sfc_pin.load_robot(name, lock_joints=locks, fixed_base=True), True
     robot.check_inertia()
     return robot, welded
@@ -59,7 +61,7 @@ def test_default_design_tracks_every_robot(name):
         return
     lock: tuple[str, ...] = ()
     if name in MASSLESS:
-        with pytest.raises(sfc_pin.SingularInertiaError) as info:
+        with pytest.raises(sfc_pin.RobotError) as info:
             load_for_tracking(name)
         lock = tuple(info.value.joints)
     robot, welded = load_for_tracking(name, lock)

@@ -10,7 +10,7 @@ from sfc_pin.control.allocation import (
     allocate_output_bounds,
     payload_torque_bound,
 )
-from sfc_pin.errors import DesignError
+from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.model.loading import ARM_URDF, load_robot
 from sfc_pin.model.mismatch import with_payload
 
@@ -190,10 +190,10 @@ def test_allocation_arrays_are_read_only():
 ])
 def test_bad_input_raises_design_error(change, match):
     """Wrong shapes, non-finite or negative arrays, a margin outside (0, 1] and bad demands
-    raise DesignError naming the argument."""
+    raise SettingsError naming the argument."""
     abs_m, base, limit = _problem(2, 10, seed=1)
     m, b, lim, kwargs = change(abs_m, base, limit)
-    with pytest.raises(DesignError, match=match):
+    with pytest.raises(SettingsError, match=match):
         allocate_output_bounds(m, b, lim, **kwargs)
 
 
@@ -222,16 +222,16 @@ def test_payload_torque_is_the_rnea_difference(source, frame):
 
 
 def test_payload_bad_frame_and_mass_raise():
-    """An unknown frame raises DesignError with field payload_frame and lists the frames; a
-    negative mass or a wrong shape raises DesignError too."""
+    """An unknown frame raises UnknownNameError with field payload_frame and lists the
+    frames; a negative mass or a wrong shape raises SettingsError."""
     robot = load_robot(ARM_URDF)
     q = np.zeros((3, robot.nq))
     v = np.zeros((3, robot.nv))
-    with pytest.raises(DesignError, match=r"payload frame 'hand' not found; frames are:.*tool") \
-            as info:
+    with pytest.raises(UnknownNameError,
+                       match=r"payload frame 'hand' not found; frames are:.*tool") as info:
         payload_torque_bound(robot, q, v, v, "hand", 1.0)
     assert info.value.field == "payload_frame"
-    with pytest.raises(DesignError, match="payload mass"):
+    with pytest.raises(SettingsError, match="payload mass"):
         payload_torque_bound(robot, q, v, v, "tool", -1.0)
-    with pytest.raises(DesignError, match="v: expected shape"):
+    with pytest.raises(SettingsError, match="v: expected shape"):
         payload_torque_bound(robot, q, v[:2], v, "tool", 1.0)

@@ -44,32 +44,109 @@ def test_every_module_names_its_public_api(module):
     assert not missing, missing
 
 
-def test_every_package_error_is_public_and_carries_a_builtin():
-    """Every exception class in sfc_pin.errors is exported from sfc_pin and subclasses both
-    SfcPinError and a builtin exception other than Exception."""
-    classes = [getattr(errors, n) for n in dir(errors)
-               if isinstance(getattr(errors, n), type) and issubclass(getattr(errors, n),
-                                                                       Exception)
-               and getattr(errors, n).__module__ == errors.__name__]
-    assert len(classes) >= 20
+#: The package's exceptions and the builtin each one derives from (besides SfcPinError).
+ERRORS = {
+    "SfcPinError": Exception,
+    "SettingsError": ValueError,
+    "InputError": ValueError,
+    "ConfigError": ValueError,
+    "CampaignError": ValueError,
+    "RobotError": ValueError,
+    "UnknownNameError": LookupError,
+    "RobotFileNotFoundError": FileNotFoundError,
+    "PartitionError": ValueError,
+    "TrajectoryError": ValueError,
+    "SimulationError": RuntimeError,
+    "OutputError": OSError,
+    "MissingDependencyError": ImportError,
+    "ViewerError": RuntimeError,
+}
+
+
+def _error_classes() -> list[type]:
+    """The exception classes sfc_pin.errors defines (each once, whatever its aliases)."""
+    found = {id(obj): obj for obj in vars(errors).values()
+             if isinstance(obj, type) and issubclass(obj, BaseException)
+             and obj.__module__ == errors.__name__}
+    return sorted(found.values(), key=lambda cls: cls.__name__)
+
+
+def test_the_package_has_about_ten_public_errors_each_with_a_builtin():
+    """sfc_pin.errors defines the classes of ERRORS and no other, each exported from
+    sfc_pin and sfc_pin.errors, each an SfcPinError and a builtin other than Exception."""
+    classes = _error_classes()
+    assert sorted(cls.__name__ for cls in classes) == sorted(ERRORS)
+    assert len(classes) <= 15
+    public = {n for n in sfc_pin.__all__ if n.endswith("Error")}
+    assert public == set(ERRORS) == set(errors.__all__)
     for cls in classes:
-        assert cls.__name__ in sfc_pin.__all__ and cls.__name__ in errors.__all__
-        if cls is not errors.SfcPinError:
-            assert issubclass(cls, errors.SfcPinError)
-            builtin = [b for b in cls.__mro__ if b.__module__ == "builtins"
-                       and b not in (Exception, BaseException, object)]
-            assert builtin, cls
+        assert getattr(sfc_pin, cls.__name__) is cls
+        if cls is errors.SfcPinError:
+            continue
+        assert issubclass(cls, errors.SfcPinError), cls
+        builtin = ERRORS[cls.__name__]
+        assert issubclass(cls, builtin) and builtin is not Exception, cls
+        assert [b for b in cls.__mro__ if b.__module__ == "builtins"
+                and b not in (Exception, BaseException, object)], cls
+
+
+@pytest.mark.parametrize("name", sorted(ERRORS))
+def test_every_error_carries_field_and_value_and_prints_its_message(name):
+    """Each error has field and value (None unless given) and no __str__ of its own: its
+    str() is its one-line message, unquoted (LookupError, OSError and ImportError print one
+    argument as it is; only KeyError would quote it)."""
+    cls = getattr(errors, name)
+    assert not any("__str__" in vars(c) for c in cls.__mro__
+                   if c.__module__ == errors.__name__), cls
+    if cls is errors.RobotFileNotFoundError:
+        err = cls("/no/such.urdf", "robot file")
+        assert str(err) == "robot file not found: /no/such.urdf"
+        assert err.value == err.path == "/no/such.urdf" and err.field is None
+        return
+    if cls is errors.MissingDependencyError:
+        err = cls("meshcat", "viz")
+        assert str(err) == "meshcat is required for this feature; install it with " \
+                           "`pip install 'sfc_pin[viz]'`"
+        assert (err.field, err.value, err.package, err.extra) == (None, None, "meshcat", "viz")
+        return
+    bare = cls("robot 'x': a message")
+    assert (bare.field, bare.value) == (None, None)
+    err = cls("robot 'x': a message", field="f", value=[1, 2])
+    assert str(err) == "robot 'x': a message" and err.args == ("robot 'x': a message",)
+    assert (err.field, err.value) == ("f", [1, 2])
+
+
+def test_errors_keep_their_own_attributes():
+    """The attributes beyond field and value: known names, the joint of a partition, the
+    joints of a singular inertia matrix, where a simulation stopped."""
+    err = errors.UnknownNameError("unknown robot 'x'", field="robot", value="x",
+                                  known=("a", "b"))
+    assert err.known == ["a", "b"] and isinstance(err, LookupError)
+    assert str(err) == "unknown robot 'x'"
+    part = errors.PartitionError("field 'rules': bad", joint="j", field="rules", value=3)
+    assert str(part) == "joint 'j': field 'rules': bad" and part.joint == "j"
+    robot = errors.RobotError("singular", field="inertia", value=["a", "b"])
+    assert robot.joints == ["a", "b"] and errors.RobotError("no URDF").joints == []
+    sim = errors.SimulationError("diverged", 1.5, "elbow", result=None)
+    assert (sim.time, sim.joint, sim.result, sim.field) == (1.5, "elbow", None, None)
+    out = errors.OutputError("cannot write /x: a folder", field="out", value="/x")
+    assert str(out) == "cannot write /x: a folder" and out.errno is None
+    assert issubclass(errors.CampaignError, errors.ConfigError)
 
 
 def test_errors_subclass_the_matching_builtins():
     """Package errors are SfcPinError and the builtin a caller would catch."""
     assert issubclass(sfc_pin.RobotFileNotFoundError, FileNotFoundError)
-    assert issubclass(sfc_pin.UnknownRobotError, LookupError)
-    assert issubclass(sfc_pin.UnknownJointError, LookupError)
-    for err in (sfc_pin.UrdfError, sfc_pin.PartitionError, sfc_pin.TrajectoryError,
-                sfc_pin.SettingsError, sfc_pin.FloatingBaseError, sfc_pin.ConfigError):
+    assert issubclass(sfc_pin.UnknownNameError, LookupError)
+    assert not issubclass(sfc_pin.UnknownNameError, KeyError)  # KeyError quotes its message
+    for err in (sfc_pin.RobotError, sfc_pin.PartitionError, sfc_pin.TrajectoryError,
+                sfc_pin.SettingsError, sfc_pin.InputError, sfc_pin.ConfigError):
         assert issubclass(err, ValueError) and issubclass(err, sfc_pin.SfcPinError)
+    assert not issubclass(sfc_pin.SettingsError, MemoryError)
     assert issubclass(sfc_pin.MissingDependencyError, ImportError)
+    assert issubclass(sfc_pin.OutputError, OSError)
+    assert issubclass(sfc_pin.SimulationError, RuntimeError)
+    assert issubclass(sfc_pin.ViewerError, RuntimeError)
 
 
 def test_import_is_light():

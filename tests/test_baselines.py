@@ -12,7 +12,7 @@ from sfc_pin.control.baselines import (
     bank_gains,
 )
 from sfc_pin.control.registry import controller_names, make_controller
-from sfc_pin.errors import BankSizeError, GainError
+from sfc_pin.errors import SettingsError
 
 from . import two_link_model as ref
 
@@ -90,14 +90,14 @@ def test_registry_builds_the_baselines_by_name(arm, bank):
     assert set(controller_names()) >= {"sfc", "ctc", "ctc-bounded", "ctc-matched"}
     assert isinstance(make_controller("ctc-bounded", arm, bank), BoundedComputedTorqueController)
     assert isinstance(make_controller("ctc-matched", arm, bank), MatchedComputedTorqueController)
-    with pytest.raises(GainError, match="ctc-bounded takes its gains from the fuzzy bank"):
+    with pytest.raises(SettingsError, match="ctc-bounded takes its gains from the fuzzy bank"):
         make_controller("ctc-bounded", arm, bank, kp=10.0)
 
 
 def test_bank_of_the_wrong_size_is_refused(arm):
-    """A three-joint bank on the two-link arm: BankSizeError naming the joints."""
+    """A three-joint bank on the two-link arm: SettingsError naming the joints."""
     bank3 = sfc_pin.SectorialFuzzyBank([
         sfc_pin.JointPartition(error=(0.1, 1.0), error_rate=(0.5, 2.0), output=(5.0, 20.0),
                                name=name) for name in ("a", "b", "c")])
-    with pytest.raises(BankSizeError, match=r"3 joints.*shoulder, elbow"):
+    with pytest.raises(SettingsError, match=r"3 joints.*shoulder, elbow"):
         BoundedComputedTorqueController.from_bank(arm, bank3)

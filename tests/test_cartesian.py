@@ -181,7 +181,7 @@ def test_frame_errors_against_known_offsets(panda):
     pe, oe = frame_errors(panda, frame, q, p + offset, rot)
     assert np.allclose(pe, 0.005, atol=1e-12) and np.allclose(oe, 0.02, atol=1e-9)
     assert frame_errors(panda, frame, q, p)[1] is None
-    with pytest.raises(sfc_pin.TrajectoryError, match=r"frame 'hand' is not in robot"):
+    with pytest.raises(sfc_pin.UnknownNameError, match=r"frame 'hand' is not in robot"):
         frame_errors(panda, "hand", q, p)
 
 
@@ -208,14 +208,14 @@ def test_bad_inputs_are_refused(panda, args, kwargs, match):
 def test_too_many_ik_steps_are_refused(panda):
     """A path needing more than MAX_IK_STEPS IK steps is refused before any IK, naming
     ik_step."""
-    with pytest.raises(sfc_pin.ResourceError, match=r"IK steps of 0\.001 s; at most 1,000,000"):
+    with pytest.raises(sfc_pin.SettingsError, match=r"IK steps of 0\.001 s; at most 1,000,000"):
         CartesianTrajectory(panda, "panda_hand_tcp", [0.0, 2000.0], np.zeros((2, 3)))
 
 
 def test_unknown_frame_is_refused(panda):
     """An unknown frame is refused with the robot's frames listed."""
-    with pytest.raises(sfc_pin.TrajectoryError, match=r"frame 'gripper' is not in robot "
-                                                      r"'panda'.*panda_hand_tcp"):
+    with pytest.raises(sfc_pin.UnknownNameError, match=r"frame 'gripper' is not in robot "
+                                                       r"'panda'.*panda_hand_tcp"):
         CartesianTrajectory(panda, "gripper", [0.0, 1.0], np.zeros((2, 3)))
 
 

@@ -337,7 +337,7 @@ def test_reproduce_records_imperfections(tmp_path):
     """`reproduce` with imperfections records them in its JSON, the tip frame resolved."""
     summary = tmp_path / "s.json"
     proc = run("reproduce", "--duration", "2.5", "--payload", "0.1", "--delay", "1",
-               "--out", str(tmp_path / "o"), "--json", str(summary), "--no-plots", "--quiet")
+               "--out", str(tmp_path / "o"), "--json", str(summary), "--no-plots")
     assert proc.returncode == 0, proc.stderr
     imp = json.loads(summary.read_text())["imperfections"]
     assert imp["payload_kg"] == 0.1 and imp["payload_frame"] == "tool"

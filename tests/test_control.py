@@ -133,7 +133,7 @@ def test_torque_names_the_bad_argument(arm, law, position, value, match):
     args[position] = value
     with pytest.raises(sfc_pin.InputError, match=match) as info:
         ctrl.torque(*args)
-    assert info.value.argument == ("q", "v", "q_d", "v_d", "a_d")[position]
+    assert info.value.field == ("q", "v", "q_d", "v_d", "a_d")[position]
 
 
 def test_a_subclass_feedback_is_what_runs_compiled_or_not():

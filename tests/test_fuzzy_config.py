@@ -11,8 +11,7 @@ from sfc_pin.errors import (
     ConfigError,
     PartitionError,
     RobotFileNotFoundError,
-    RuleTableError,
-    UnknownJointError,
+    UnknownNameError,
 )
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.config import bank_to_toml, load_bank_toml, toml_joint_names
@@ -99,7 +98,7 @@ def test_missing_joint_without_default(tmp_path: Path) -> None:
 
 def test_unknown_joint(tmp_path: Path) -> None:
     """A joint the robot does not have is refused, listing the valid names."""
-    with pytest.raises(UnknownJointError,
+    with pytest.raises(UnknownNameError,
                        match=r"joint 'elbow' not found \(in .*bank.toml\); joints are: "
                              r"shoulder, wrist"):
         load_bank_toml(_write(tmp_path, EXAMPLE + ELBOW), ["shoulder", "wrist"])
@@ -143,19 +142,19 @@ def test_missing_file(tmp_path: Path) -> None:
          PartitionError, r"joint 'shoulder': field 'output': expected 0 < y1 < y2"),
         ("[joints.shoulder]\nerror = [1, 2]\nerror_rate = [1, 2]\noutput = [1, 2]\n"
          "rules = [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]]\n",
-         RuleTableError, r"joint 'shoulder': field 'rules': expected an odd number of rows"),
+         PartitionError, r"joint 'shoulder': field 'rules': expected an odd number of rows"),
         ("[joints.shoulder]\nerror = [1, 2]\nerror_rate = [1, 2]\noutput = [1, 2]\n"
          "rules = [[0, 0, 3, 0, 0], [0, 0, 0, 0, 0], [0, 0, 0, 0, 0], [0, 0, 0, 0, 0], "
          "[0, 0, 0, 0, 0]]\n",
-         RuleTableError, r"joint 'shoulder': field 'rules': row 0, column 2: expected a level "
+         PartitionError, r"joint 'shoulder': field 'rules': row 0, column 2: expected a level "
                          r"in \[-2, 2\]"),
         ("[joints.shoulder]\nerror = [1, 2]\nerror_rate = [1, 2]\noutput = [1, 2]\n"
          "rules = [[0, 0, 1.5, 0, 0]]\n",
-         RuleTableError, r"joint 'shoulder': field 'rules': expected integer levels, received "
+         PartitionError, r"joint 'shoulder': field 'rules': expected integer levels, received "
                          r"1\.5"),
         ("[joints.shoulder]\nerror = [1, 2]\nerror_rate = [1, 2]\noutput = [1, 2]\n"
          "rules = [1, 2]\n",
-         RuleTableError, r"field 'rules': expected a list of rows"),
+         PartitionError, r"field 'rules': expected a list of rows"),
     ],
     ids=["syntax", "unknown-key", "missing-field", "non-number", "not-a-list", "bool",
          "top-level-key", "joints-not-table", "joint-not-table", "p1>=p2", "zero-rate",

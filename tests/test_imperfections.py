@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import sfc_pin
-from sfc_pin.errors import PerturbationError, SensorError
+from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.mismatch import frame_names, tip_frame, with_payload
 from sfc_pin.model.trajectory import paper_trajectory
@@ -55,24 +55,26 @@ def test_payload_at_a_named_frame(arm):
 def test_unknown_frame_lists_the_frames(arm):
     """An unknown frame is refused with the list of frames that can carry a payload."""
     assert "tool" in frame_names(arm) and "universe" not in frame_names(arm)
-    with pytest.raises(PerturbationError, match=r"payload frame 'hand' not found; frames "
-                                                r"are: .*tool"):
+    with pytest.raises(UnknownNameError, match=r"payload frame 'hand' not found; frames "
+                                               r"are: .*tool") as info:
         Imperfections(payload=1.0, payload_frame="hand").apply_to_robot(arm)
+    assert info.value.field == "payload_frame" and info.value.value == "hand"
+    assert "tool" in info.value.known
 
 
 @pytest.mark.parametrize("kwargs,error,match", [
-    ({"payload": -1.0}, PerturbationError, "payload mass"),
-    ({"payload": float("nan")}, PerturbationError, "payload mass"),
-    ({"mass_scale": 0.0}, PerturbationError, "mass scale"),
-    ({"mass_scale": float("inf")}, PerturbationError, "mass scale"),
-    ({"friction_scale": -0.5}, PerturbationError, "friction scale"),
-    ({"friction_scale": float("nan")}, PerturbationError, "friction scale"),
-    ({"encoder": 1}, SensorError, "integer >= 2"),
-    ({"encoder": 1000.5}, SensorError, "integer >= 2"),
-    ({"encoder": 1000, "velocity_cutoff": 0.0}, SensorError, "velocity cut-off"),
-    ({"velocity_cutoff": 50.0}, SensorError, "only with an encoder"),
-    ({"delay": -1}, SensorError, "delay"),
-    ({"delay": 1.5}, SensorError, "delay"),
+    ({"payload": -1.0}, SettingsError, "payload mass"),
+    ({"payload": float("nan")}, SettingsError, "payload mass"),
+    ({"mass_scale": 0.0}, SettingsError, "mass scale"),
+    ({"mass_scale": float("inf")}, SettingsError, "mass scale"),
+    ({"friction_scale": -0.5}, SettingsError, "friction scale"),
+    ({"friction_scale": float("nan")}, SettingsError, "friction scale"),
+    ({"encoder": 1}, SettingsError, "integer >= 2"),
+    ({"encoder": 1000.5}, SettingsError, "integer >= 2"),
+    ({"encoder": 1000, "velocity_cutoff": 0.0}, SettingsError, "velocity cut-off"),
+    ({"velocity_cutoff": 50.0}, SettingsError, "only with an encoder"),
+    ({"delay": -1}, SettingsError, "delay"),
+    ({"delay": 1.5}, SettingsError, "delay"),
 ])
 def test_bad_values_are_refused(kwargs, error, match):
     """Negative mass, non-finite scales, CPR < 2, negative delay: package errors."""

@@ -201,22 +201,22 @@ def _plant_class(name: str) -> Callable[..., Plant]:
 
 @pytest.mark.parametrize("plant_name", ["native", "mujoco"])
 def test_a_start_outside_the_limits_is_refused(arm, planar, plant_name):
-    """With limits, reset refuses a joint outside its limits (SimulationSettingsError naming
+    """With limits, reset refuses a joint outside its limits (SettingsError naming
     the joint, its position and its limits in rad), through ``simulate`` too; a start on a
     limit is accepted, and without limits any start is."""
     kind = _plant_class(plant_name)
     plant = kind(arm, None)
-    with pytest.raises(errors.SimulationSettingsError,
+    with pytest.raises(errors.SettingsError,
                        match=r"joint 'elbow' at 7 rad is outside its position limits "
                              r"\[-6\.2832, 6\.2832\] rad") as info:
         plant.reset(np.array([0.0, 7.0]), np.zeros(2))
     assert info.value.field == "state" and info.value.value[0] == "elbow"
-    with pytest.raises(errors.SimulationSettingsError, match=r"joint 'shoulder' at -3\.2 rad"):
+    with pytest.raises(errors.SettingsError, match=r"joint 'shoulder' at -3\.2 rad"):
         _paper_run_from(plant, [-3.2, 0.0])
     plant.reset(np.array([3.1416, -6.2832]), np.zeros(2))  # on the stops
     kind(arm, None, limits=False).reset(np.array([0.0, 7.0]), np.zeros(2))
     small = kind(planar, None)
-    with pytest.raises(errors.SimulationSettingsError,
+    with pytest.raises(errors.SettingsError,
                        match=r"joint 'elbow' at -0.6 rad is outside its position limits "
                              r"\[-0.5, 0.5\] rad"):
         small.reset(planar.configuration(np.array([1.0, -0.6])), np.zeros(2))

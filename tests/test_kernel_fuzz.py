@@ -4,7 +4,7 @@ Each batch runs in a subprocess, so a crash (a read out of bounds, a SIGSEGV) sh
 process instead of taking the test session with it. In a batch every argument of an entry
 point is replaced in turn by hostile values (wrong types, shapes, lengths and dtypes,
 non-contiguous and read-only arrays, NaN, inf, huge and negative numbers, non-increasing nodes,
-the wrong handle); every call must raise KernelError, and a valid call afterwards must still
+the wrong handle); every call must raise InputError, and a valid call afterwards must still
 give the right value.
 """
 
@@ -197,7 +197,7 @@ def _case_builders():
 
 def run_batch(name: str) -> None:
     """Run one entry point's hostile calls; print a JSON report on stdout."""
-    from sfc_pin.errors import KernelError
+    from sfc_pin.errors import InputError
 
     K, cases, raises = _case_builders()
     fn = getattr(K, name)
@@ -209,7 +209,7 @@ def run_batch(name: str) -> None:
     for args in hostile:
         try:
             result = fn(*args)
-        except KernelError as exc:
+        except InputError as exc:
             if not str(exc).startswith(f"{name}: "):
                 unexpected.append(f"{args!r:.200}: message {exc}")
         except BaseException as exc:
@@ -230,7 +230,7 @@ def run_batch(name: str) -> None:
 @pytest.mark.parametrize("name", ["bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",
                                   "plant_new", "plant_step", "plant_reset", "clip"])
 def test_hostile_arguments_raise_kernel_error(name):
-    """The batch's process survives, every hostile call raises KernelError naming the entry
+    """The batch's process survives, every hostile call raises InputError naming the entry
     point, and a valid call afterwards gives the right value."""
     script = f"from tests.test_kernel_fuzz import run_batch; run_batch({name!r})"
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,

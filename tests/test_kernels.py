@@ -19,7 +19,7 @@ import pytest
 
 import sfc_pin
 from sfc_pin import kernels
-from sfc_pin.errors import KernelError
+from sfc_pin.errors import InputError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.trajectory import paper_trajectory
 from sfc_pin.simulation.native_plant import PinocchioPlant
@@ -202,9 +202,9 @@ def test_clip_contract(clip):
     np.testing.assert_array_equal(out, x)
     np.testing.assert_array_equal(cmd, x)
     for bad in (-1.0, np.nan):
-        with pytest.raises(KernelError, match=r"clip: limit: expected limits >= 0"):
+        with pytest.raises(InputError, match=r"clip: limit: expected limits >= 0"):
             clip(out, cmd, x, np.array([1.0, bad, 1.0]))
-    with pytest.raises(KernelError, match=r"clip: x: expected shape \(3,\)"):
+    with pytest.raises(InputError, match=r"clip: x: expected shape \(3,\)"):
         clip(out, cmd, np.zeros(4), limit)
 
 

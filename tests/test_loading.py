@@ -50,10 +50,10 @@ def test_missing_file():
 
 
 def test_malformed_xml(tmp_path):
-    """Malformed XML raises UrdfError with the parser's position."""
+    """Malformed XML raises RobotError with the parser's position."""
     bad = tmp_path / "bad.urdf"
     bad.write_text('<robot name="x"><link name="a"></robot')
-    with pytest.raises(sfc_pin.UrdfError, match=r"malformed XML: .*line 1"):
+    with pytest.raises(sfc_pin.RobotError, match=r"malformed XML: .*line 1"):
         sfc_pin.load_robot(bad)
 
 
@@ -61,19 +61,19 @@ def test_joint_with_missing_link(tmp_path):
     """A joint whose child link does not exist is named in the error."""
     path = _urdf(tmp_path, _REVOLUTE.format(effort=1).replace('child link="b"',
                                                               'child link="zz"'))
-    with pytest.raises(sfc_pin.UrdfError, match="joint 'j' names child link 'zz'"):
+    with pytest.raises(sfc_pin.RobotError, match="joint 'j' names child link 'zz'"):
         sfc_pin.load_robot(path)
 
 
 def test_unknown_robot_lists_close_matches():
     """An unknown name is a LookupError that suggests close example-robot-data names."""
-    with pytest.raises(sfc_pin.UnknownRobotError, match=r"unknown robot 'pandda'.*panda"):
+    with pytest.raises(sfc_pin.UnknownNameError, match=r"unknown robot 'pandda'.*panda"):
         sfc_pin.load_robot("pandda")
 
 
 def test_floating_base_refused_then_welded():
     """A floating-base robot is refused with the remedy; fixed_base=True welds the root."""
-    with pytest.raises(sfc_pin.FloatingBaseError, match=r"floating base.*fixed_base=True"):
+    with pytest.raises(sfc_pin.RobotError, match=r"floating base.*fixed_base=True"):
         sfc_pin.load_robot("solo8")
     robot = sfc_pin.load_robot("solo8", fixed_base=True)
     assert robot.nv == 8 and robot.nq == 8
@@ -85,7 +85,7 @@ def test_urdf_floating_joint_welded(tmp_path):
               '<joint name="j" type="revolute"><parent link="b"/><child link="c"/>'
               '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="3" velocity="2"/></joint>')
     path = _urdf(tmp_path, joints, links=("a", "b", "c"))
-    with pytest.raises(sfc_pin.FloatingBaseError, match=r"'root'.*floating"):
+    with pytest.raises(sfc_pin.RobotError, match=r"'root'.*floating"):
         sfc_pin.load_robot(path)
     assert sfc_pin.load_robot(path, fixed_base=True).joint_names == ("j",)
 
@@ -108,7 +108,7 @@ def test_lock_joints_at_a_position_changes_gravity():
 
 def test_lock_unknown_joint_lists_joints():
     """Locking a joint the robot lacks names the valid joints."""
-    with pytest.raises(sfc_pin.UnknownJointError,
+    with pytest.raises(sfc_pin.UnknownNameError,
                        match=r"joint 'wrist' not found.*joints are: shoulder, elbow"):
         sfc_pin.load_robot(ARM_URDF, lock_joints=["wrist"])
 
@@ -132,9 +132,9 @@ def test_no_limit_element_means_not_given(tmp_path):
 
 
 def test_invalid_limit_is_a_urdf_error(tmp_path):
-    """A limit that is not a finite number (effort="inf") is a UrdfError naming the joint,
+    """A limit that is not a finite number (effort="inf") is a RobotError naming the joint,
     the element and the attribute."""
-    with pytest.raises(sfc_pin.UrdfError,
+    with pytest.raises(sfc_pin.RobotError,
                        match=r"joint 'j' <limit> effort='inf': expected 1 finite number"):
         sfc_pin.load_robot(_urdf(tmp_path, _REVOLUTE.format(effort="inf")))
 
@@ -215,7 +215,7 @@ def test_non_physical_urdf_values_refused(tmp_path, old, new, message):
     assert old in text
     path = tmp_path / "arm.urdf"
     path.write_text(text.replace(old, new, 1))
-    with pytest.raises(sfc_pin.UrdfError, match=message) as info:
+    with pytest.raises(sfc_pin.RobotError, match=message) as info:
         sfc_pin.load_robot(path)
     assert "\n" not in str(info.value)
 
@@ -230,12 +230,12 @@ def test_triangle_inequality_warns(tmp_path):
 
 
 def test_deep_nesting_refused_without_recursion(tmp_path):
-    """A small file with 1000 nested elements is a UrdfError, not a RecursionError."""
+    """A small file with 1000 nested elements is a RobotError, not a RecursionError."""
     path = tmp_path / "deep.urdf"
     path.write_text('<robot name="x"><link name="a">' + "<visual>" * 1000 + "</visual>" * 1000
                     + "</link></robot>")
     assert path.stat().st_size < 20_000
-    with pytest.raises(sfc_pin.UrdfError, match="nested more than"):
+    with pytest.raises(sfc_pin.RobotError, match="nested more than"):
         sfc_pin.load_robot(path)
 
 
@@ -284,28 +284,28 @@ _URDFDOM_ERRORS = [
 @pytest.mark.parametrize(("old", "new", "message"), _URDFDOM_ERRORS)
 def test_what_urdfdom_would_report_is_one_clear_error(tmp_path, capfd, old, new, message):
     """A file urdfdom would complain about on standard error (and for some of them load
-    without the element) is refused before Pinocchio sees it: one UrdfError line naming the
+    without the element) is refused before Pinocchio sees it: one RobotError line naming the
     link or joint, the element and the attribute, and nothing on standard error."""
     text = _arm_text()
     assert old in text
     path = tmp_path / "arm.urdf"
     path.write_text(text.replace(old, new, 1))
     capfd.readouterr()
-    with pytest.raises(sfc_pin.UrdfError, match=message) as info:
+    with pytest.raises(sfc_pin.RobotError, match=message) as info:
         sfc_pin.load_robot(path)
     assert "\n" not in str(info.value)
     assert capfd.readouterr().err == ""
 
 
 def test_unreadable_mesh_is_one_clear_error(tmp_path, capfd):
-    """A mesh file that exists but is not a mesh is a one-line UrdfError saying what the
+    """A mesh file that exists but is not a mesh is a one-line RobotError saying what the
     mesh loader said (not the loader's source file), and nothing on standard error."""
     (tmp_path / "broken.stl").write_text("not a mesh")
     path = tmp_path / "arm.urdf"
     path.write_text(_arm_text().replace('<box size="0.16 0.06 0.80"/>',
                                         '<mesh filename="broken.stl"/>', 1))
     capfd.readouterr()
-    with pytest.raises(sfc_pin.UrdfError, match=r"Pinocchio cannot build the model: Could "
+    with pytest.raises(sfc_pin.RobotError, match=r"Pinocchio cannot build the model: Could "
                                                 r"not load resource .*broken.stl") as info:
         sfc_pin.load_robot(path)
     assert "\n" not in str(info.value)
@@ -342,14 +342,14 @@ def test_elements_outside_the_urdf_are_ignored(tmp_path):
 
 @pytest.mark.parametrize("attribute", ["velocity", "effort"])
 def test_limit_without_effort_or_velocity(tmp_path, capfd, attribute):
-    """A <limit> without effort or velocity is one clear UrdfError; nothing else on
+    """A <limit> without effort or velocity is one clear RobotError; nothing else on
     stderr."""
     path = tmp_path / "arm.urdf"
     text = _arm_text()
     path.write_text(text.replace({"velocity": 'velocity="6.2832"',
                                   "effort": 'effort="150"'}[attribute], "", 1))
     capfd.readouterr()
-    with pytest.raises(sfc_pin.UrdfError,
+    with pytest.raises(sfc_pin.RobotError,
                        match=rf"joint 'shoulder' <limit> has no {attribute} attribute"):
         sfc_pin.load_robot(path)
     assert capfd.readouterr().err == ""
@@ -386,7 +386,7 @@ def test_only_the_root_may_be_welded(tmp_path, kind):
               f'</joint><joint name="mid" type="{kind}"><parent link="b"/><child link="c"/>'
               '</joint>')
     path = _urdf(tmp_path, joints, links=("a", "b", "c"))
-    with pytest.raises(sfc_pin.UnsupportedJointError,
+    with pytest.raises(sfc_pin.RobotError,
                        match=rf"'mid' .* is a {kind} joint inside the chain"):
         sfc_pin.load_robot(path, fixed_base=True)
 

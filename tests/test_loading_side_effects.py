@@ -207,10 +207,14 @@ def test_nothing_on_stderr_loading_every_example_robot():
             try:
                 try:
                     sfc_pin.load_robot(name, lock_joints=())
-                except sfc_pin.FloatingBaseError:
+                except sfc_pin.RobotError as exc:
+                    if exc.field != "fixed_base":
+                        raise
                     sfc_pin.load_robot(name, lock_joints=(), fixed_base=True)
-            except (sfc_pin.UrdfError, sfc_pin.UnsupportedJointError) as exc:
-                print(name, type(exc).__name__)
+            except sfc_pin.RobotError as exc:
+                text = str(exc)
+                print(name, "no-urdf" if "has no URDF file" in text else
+                      "no-joint" if "no actuated joint" in text else "other")
     """
     proc = _run(code, timeout=1800)
     assert proc.returncode == 0, proc.stderr
@@ -218,4 +222,4 @@ def test_nothing_on_stderr_loading_every_example_robot():
     # the robots the sweep documents as not loadable (cassie: no URDF; hector, iris: no
     # actuated joint), and no other
     assert sorted(proc.stdout.split()) == sorted(
-        "cassie UrdfError hector UnsupportedJointError iris UnsupportedJointError".split())
+        "cassie no-urdf hector no-joint iris no-joint".split())

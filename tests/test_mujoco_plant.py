@@ -56,10 +56,10 @@ def turntable(tmp_path_factory):
 
 def test_unphysical_inertia_is_refused_with_the_reason(tmp_path_factory):
     """An inertia violating the triangle inequality (0.01 + 0.01 < 0.05 kg m^2), which
-    Pinocchio accepts, is refused by MuJoCo: UrdfError saying why (no silent rebalancing,
+    Pinocchio accepts, is refused by MuJoCo: RobotError saying why (no silent rebalancing,
     which would change the dynamics)."""
     robot = _load(tmp_path_factory, UNPHYSICAL_TURNTABLE, "unphysical")
-    with pytest.raises(errors.UrdfError, match="MuJoCo cannot compile robot 'turntable': "
+    with pytest.raises(errors.RobotError, match="MuJoCo cannot compile robot 'turntable': "
                        "Error: inertia must satisfy A \\+ B >= C"):
         MujocoPlant(robot)
 
@@ -171,14 +171,14 @@ def test_registry_builds_the_mujoco_plant(arm):
 
 def test_bad_settings_raise_package_errors(arm):
     """Bad substeps, integrator, friction size or initial state: package errors."""
-    with pytest.raises(errors.SimulationSettingsError, match="substeps: expected an integer"):
+    with pytest.raises(errors.SettingsError, match="substeps: expected an integer"):
         MujocoPlant(arm, substeps=0)
     with pytest.raises(sfc_pin.SettingsError, match="unknown integrator 'leapfrog'; "
                        "integrators are: rk4, implicitfast, euler"):
         MujocoPlant(arm, integrator="leapfrog")
-    with pytest.raises(errors.FrictionError, match="friction has 1 joints"):
+    with pytest.raises(errors.SettingsError, match="friction has 1 joints"):
         MujocoPlant(arm, Friction.none(1))
-    with pytest.raises(errors.SimulationSettingsError, match="expected q of 2 and v of 2"):
+    with pytest.raises(errors.SettingsError, match="expected q of 2 and v of 2"):
         MujocoPlant(arm).reset(np.zeros(3), np.zeros(2))
 
 

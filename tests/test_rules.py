@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from sfc_pin.errors import PartitionError, RuleTableError
+from sfc_pin.errors import PartitionError
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition, SectorialFuzzyController
 from sfc_pin.fuzzy.simpful_reference import simpful_phi, simpful_system
 
@@ -89,23 +89,23 @@ def test_table_values_follow_levels() -> None:
         ({"output": (40.0, 10.0)}, PartitionError,
          r"joint 'j': field 'output': expected 0 < y1 < y2 < .*received \(40\.0, 10\.0\)"),
         ({"output": (-1.0, 10.0)}, PartitionError, r"field 'output'"),
-        ({"rules": TABLE_1[:4]}, RuleTableError,
+        ({"rules": TABLE_1[:4]}, PartitionError,
          r"joint 'j': field 'rules': expected an odd number of rows, received 4"),
-        ({"rules": tuple(row[:4] for row in TABLE_1)}, RuleTableError,
+        ({"rules": tuple(row[:4] for row in TABLE_1)}, PartitionError,
          r"expected an odd number of columns, received 4"),
-        ({"rules": (*TABLE_1[:4], (0, 0, 0))}, RuleTableError,
+        ({"rules": (*TABLE_1[:4], (0, 0, 0))}, PartitionError,
          r"expected a rectangular table, received rows of lengths \[3, 5\]"),
-        ({"rules": TABLE_1[:3]}, RuleTableError,
+        ({"rules": TABLE_1[:3]}, PartitionError,
          r"expected 5 rows \(2 \* len\(error\) \+ 1\), received 3"),
-        ({"rules": tuple(row[1:4] for row in TABLE_1)}, RuleTableError,
+        ({"rules": tuple(row[1:4] for row in TABLE_1)}, PartitionError,
          r"expected 5 columns \(2 \* len\(error_rate\) \+ 1\), received 3"),
-        ({"rules": ((0, 0, 0, 0, 3), *TABLE_1[1:])}, RuleTableError,
+        ({"rules": ((0, 0, 0, 0, 3), *TABLE_1[1:])}, PartitionError,
          r"row 0, column 4: expected a level in \[-2, 2\] \(len\(output\) = 2\), received 3"),
-        ({"rules": ((0, 0, 0.5, 0, 0), *TABLE_1[1:])}, RuleTableError,
+        ({"rules": ((0, 0, 0.5, 0, 0), *TABLE_1[1:])}, PartitionError,
          r"row 0, column 2: expected an integer level, received 0\.5"),
-        ({"rules": ((True, 0, 0, 0, 0), *TABLE_1[1:])}, RuleTableError,
+        ({"rules": ((True, 0, 0, 0, 0), *TABLE_1[1:])}, PartitionError,
          r"expected an integer level, received True"),
-        ({"rules": "table"}, RuleTableError, r"expected a table"),
+        ({"rules": "table"}, PartitionError, r"expected a table"),
         ({"name": 3}, PartitionError, r"field 'name': expected a string, received 3"),
     ],
 )

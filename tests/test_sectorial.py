@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from sfc_pin.errors import UnknownJointError
+from sfc_pin.errors import UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition, SectorialFuzzyController
 from sfc_pin.fuzzy.sectorial import (
@@ -122,7 +122,7 @@ def test_report_lookup_by_name() -> None:
     """A joint's report is found by name; an unknown name lists the joints."""
     report = check_bank(SectorialFuzzyBank.paper())
     assert report["elbow"].name == "elbow"
-    with pytest.raises(UnknownJointError, match=r"joint 'wrist' not found.*shoulder, elbow"):
+    with pytest.raises(UnknownNameError, match=r"joint 'wrist' not found.*shoulder, elbow"):
         report["wrist"]
 
 

@@ -7,7 +7,7 @@ import select
 import sys
 from typing import TYPE_CHECKING, Any
 
-from sfc_pin.errors import PerturbationError, SensorError
+from sfc_pin.errors import SettingsError
 
 if TYPE_CHECKING:
     from sfc_pin.simulation.imperfections import Imperfections
@@ -109,10 +109,8 @@ def _parsed(text: str | None, kind: type, field: str, what: str, default: Any) -
     try:
         return kind(text)
     except ValueError:
-        error = SensorError if field in ("encoder", "velocity_cutoff", "delay") else \
-            PerturbationError
-        raise error(f"--{field.replace('_', '-')}: expected {what}, got {text!r}",
-                    field=field, value=text) from None
+        raise SettingsError(f"--{field.replace('_', '-')}: expected {what}, got {text!r}",
+                            field=field, value=text) from None
 
 
 def imperfections_from_args(args: argparse.Namespace) -> Imperfections:

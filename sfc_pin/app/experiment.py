@@ -36,7 +36,7 @@ import numpy as np
 
 from sfc_pin.app.gain_search import DEFAULT_BUDGET, GainSearch, search_ctc_gains
 from sfc_pin.app.report import metrics_table
-from sfc_pin.errors import InputError, SimulationSettingsError
+from sfc_pin.errors import InputError, SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.loading import ARM_URDF
 from sfc_pin.runs.execute import RunOutcome, build, execute
@@ -95,7 +95,7 @@ class ExperimentOutcome:
         if set(self.runs) != set(CONTROLLERS) or not set(self.gains) <= set(CONTROLLERS):
             raise InputError(f"runs: expected one per law {list(CONTROLLERS)}, got "
                              f"{list(self.runs)} (gains for {list(self.gains)})",
-                             argument="runs", value=list(self.runs))
+                             field="runs", value=list(self.runs))
         object.__setattr__(self, "runs", MappingProxyType(dict(self.runs)))
         object.__setattr__(self, "gains", MappingProxyType(dict(self.gains)))
         object.__setattr__(self, "imperfections_record",
@@ -182,8 +182,8 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
     """
     start = time.perf_counter()
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
-        raise SimulationSettingsError(f"gain search budget: expected a whole number of runs "
-                                      f">= 0, got {budget!r}", field="budget", value=budget)
+        raise SettingsError(f"gain search budget: expected a whole number of runs "
+                            f">= 0, got {budget!r}", field="budget", value=budget)
     imp = imperfections if imperfections is not None else Imperfections()
     base = RunSpec(robot=RobotSpec(str(ARM_URDF)), controller="sfc", trajectory="paper",
                    bank="paper", plant=plant, imperfections=imp, duration=duration, dt=dt,

@@ -52,7 +52,7 @@ import pinocchio as pin
 from sfc_pin.control.baselines import bank_gains
 from sfc_pin.control.design import DEFAULT_OMEGA
 from sfc_pin.control.laws import OuterLoop, SFCTrackingController, TrackingController, _gains
-from sfc_pin.errors import GainError, InputError
+from sfc_pin.errors import InputError, SettingsError, UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.kernels import clip as _clip
 from sfc_pin.kernels import native
@@ -122,16 +122,16 @@ def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike,
     ``gamma = rate k / (|g0|^2 tr(J M^-1 J') / 3)`` with ``k`` the mean of ``stiffness``.
 
     Raises:
-        GainError: the frame does not move with the joints (its mass cannot be estimated),
+        SettingsError: the frame does not move with the joints (its mass cannot be estimated),
             or a rate or stiffness that is not positive.
     """
     if not _is_number(rate) or not (np.isfinite(rate) and rate > 0):
-        raise GainError(f"adaptation rate: expected a positive number [1/s], got {rate}",
-                        field="rate", value=rate)
+        raise SettingsError(f"adaptation rate: expected a positive number [1/s], got {rate}",
+                            field="rate", value=rate)
     k = np.asarray(stiffness, dtype=float)
     if k.size == 0 or not np.all(np.isfinite(k)) or np.any(k <= 0):
-        raise GainError(f"stiffness: expected positive rates [1/s], got {k.tolist()}",
-                        field="stiffness", value=k.tolist())
+        raise SettingsError(f"stiffness: expected positive rates [1/s], got {k.tolist()}",
+                            field="stiffness", value=k.tolist())
     model = robot.model
     fid = _frame_id(robot, frame)
     data = model.createData()
@@ -143,9 +143,9 @@ def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike,
     mobility = float(np.trace(jac @ np.linalg.solve(inertia, jac.T))) / 3.0  # [1/kg]
     g2 = float(model.gravity.linear @ model.gravity.linear)
     if not mobility > 1e-12 or not g2 > 0:
-        raise GainError(f"frame {frame!r}: it does not move with the joints of robot "
-                        f"{robot.name!r} (or the model has no gravity), so the automatic "
-                        "adaptation gain is undefined; give gamma", field="gamma", value=None)
+        raise SettingsError(f"frame {frame!r}: it does not move with the joints of robot "
+                            f"{robot.name!r} (or the model has no gravity), so the automatic "
+                            "adaptation gain is undefined; give gamma", field="gamma", value=None)
     return float(rate * float(np.mean(k)) / (g2 * mobility))
 
 
@@ -156,9 +156,9 @@ def _is_number(x: object) -> bool:
 def _frame_id(robot: Robot, frame: str) -> int:
     known = frame_names(robot)
     if not isinstance(frame, str) or frame not in known or not robot.model.existFrame(frame):
-        raise GainError(f"payload frame {frame!r} not found on robot {robot.name!r}; frames "
-                        f"carried by a joint are: {', '.join(known)}", field="frame",
-                        value=frame)
+        raise UnknownNameError(f"payload frame {frame!r} not found on robot {robot.name!r}; "
+                               f"frames carried by a joint are: {', '.join(known)}",
+                               field="frame", value=frame, known=known)
     return int(robot.model.getFrameId(frame))
 
 
@@ -217,29 +217,29 @@ class _PayloadEstimate:
         if gamma is None:
             gamma = adaptation_gain(robot, self.frame, stiffness, rate)
         if not _is_number(gamma) or not (np.isfinite(gamma) and gamma >= 0):
-            raise GainError(f"gamma: expected a finite adaptation gain >= 0 [kg s^2/m^2], got "
-                            f"{gamma!r}", field="gamma", value=gamma)
+            raise SettingsError(f"gamma: expected a finite adaptation gain >= 0 [kg s^2/m^2], got "
+                                f"{gamma!r}", field="gamma", value=gamma)
         self.gamma = float(gamma)
         total = float(sum(inertia.mass for inertia in robot.model.inertias))
         bounds = (0.0, total) if mass_bounds is None else mass_bounds
         try:
             lo, hi = (float(b) for b in bounds)
         except (TypeError, ValueError) as exc:
-            raise GainError(f"mass_bounds: expected two numbers (low, high) [kg], got "
-                            f"{mass_bounds!r}", field="mass_bounds", value=mass_bounds) from exc
+            raise SettingsError(f"mass_bounds: expected two numbers (low, high) [kg], got "
+                                f"{mass_bounds!r}", field="mass_bounds", value=mass_bounds) from exc
         if not (np.isfinite(lo) and lo >= 0 and lo <= hi) or np.isnan(hi):
-            raise GainError(f"mass_bounds: expected 0 <= low <= high [kg], got {bounds!r}",
-                            field="mass_bounds", value=bounds)
+            raise SettingsError(f"mass_bounds: expected 0 <= low <= high [kg], got {bounds!r}",
+                                field="mass_bounds", value=bounds)
         self.mass_bounds = (lo, hi)
         if not _is_number(initial_mass) or not (np.isfinite(initial_mass)
                                                  and lo <= initial_mass <= hi):
-            raise GainError(f"initial_mass: expected a number within mass_bounds "
-                            f"[{lo:g}, {hi:g}] kg, got {initial_mass!r}", field="initial_mass",
-                            value=initial_mass)
+            raise SettingsError(f"initial_mass: expected a number within mass_bounds "
+                                f"[{lo:g}, {hi:g}] kg, got {initial_mass!r}", field="initial_mass",
+                                value=initial_mass)
         self.initial_mass = float(initial_mass)
         if not _is_number(dead_zone) or not (np.isfinite(dead_zone) and dead_zone >= 0):
-            raise GainError(f"dead_zone: expected a finite number >= 0 [rad/s], got "
-                            f"{dead_zone!r}", field="dead_zone", value=dead_zone)
+            raise SettingsError(f"dead_zone: expected a finite number >= 0 [rad/s], got "
+                                f"{dead_zone!r}", field="dead_zone", value=dead_zone)
         self.dead_zone = float(dead_zone)
         self.freeze_when_saturated = bool(freeze_when_saturated)
         self._limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
@@ -259,7 +259,7 @@ class _PayloadEstimate:
         not updated (the law knows no sample period)."""
         if not _is_number(dt) or not (np.isfinite(dt) and dt > 0):
             raise InputError(f"reset: dt: expected a positive sample period [s], got {dt!r}",
-                             argument="dt", value=dt)
+                             field="dt", value=dt)
         self._gain_dt = self.gamma * float(dt)
         self._history = []
         self.saturated_samples = 0
@@ -354,8 +354,8 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
         dead_zone: Skip the update while ``|s| <`` this [rad/s] (0: never).
 
     Raises:
-        GainError: a gain, bound, initial mass or frame that is not valid (``field`` names
-            it).
+        SettingsError: a gain, bound or initial mass that is not valid (``field`` names it).
+        UnknownNameError: a payload frame the robot does not have.
     """
 
     def __init__(self, robot: Robot, *, frame: str | None = None,
@@ -367,9 +367,9 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
         self.lam = _gains("lam", lam, robot)
         self.kd = _gains("kd", kd, robot)
         if np.ptp(self.kd) > 0:
-            raise GainError("kd: one rate for every joint is supported (K_D = kd M(q) must "
-                            f"stay symmetric), got {self.kd.tolist()}", field="kd",
-                            value=self.kd.tolist())
+            raise SettingsError("kd: one rate for every joint is supported (K_D = kd M(q) must "
+                                f"stay symmetric), got {self.kd.tolist()}", field="kd",
+                                value=self.kd.tolist())
         self._init_estimate(robot, frame, gamma, self.kd, DEFAULT_ADAPTATION_RATE, mass_bounds,
                             initial_mass, freeze_when_saturated, dead_zone)
         self._build_fast_path()
@@ -527,8 +527,9 @@ class AdaptiveSFCController(_PayloadEstimate, SFCTrackingController):
             :class:`AdaptiveComputedTorqueController` (the dead zone applies to ``sat(s)``).
 
     Raises:
-        BankSizeError: the bank's size differs from the robot's.
-        GainError: a gain, bound, initial mass or frame that is not valid.
+        SettingsError: the bank's size differs from the robot's, or a gain, bound or initial
+            mass that is not valid.
+        UnknownNameError: a payload frame the robot does not have.
     """
 
     def __init__(self, robot: Robot, bank: SectorialFuzzyBank, *, frame: str | None = None,

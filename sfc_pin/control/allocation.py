@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import DesignError
+from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.model.mismatch import frame_names
 from sfc_pin.model.robot import Robot
 
@@ -42,12 +42,12 @@ _ROWS_PER_ROUND = 32
 
 def freeze_vectors(instance: object, names: tuple[str, ...], n: int) -> None:
     """Set the fields ``names`` of the frozen dataclass ``instance`` to read-only float
-    copies, each of shape (n,), or raise DesignError naming the field."""
+    copies, each of shape (n,), or raise SettingsError naming the field."""
     for name in names:
         value = np.array(getattr(instance, name), dtype=float)
         if value.shape != (n,):
-            raise DesignError(f"{name}: expected {n} values, got shape {value.shape}",
-                              field=name, value=value.shape)
+            raise SettingsError(f"{name}: expected {n} values, got shape {value.shape}",
+                                field=name, value=value.shape)
         value.flags.writeable = False
         object.__setattr__(instance, name, value)
 
@@ -93,14 +93,14 @@ class Allocation:
                            tuple((int(t), int(i)) for t, i in self.infeasible_rows))
         bad = [i for i in self.unmet_joints if not 0 <= i < n]
         if bad:
-            raise DesignError(f"unmet_joints: {bad} are not joint indices (0..{n - 1})",
-                              field="unmet_joints", value=self.unmet_joints)
+            raise SettingsError(f"unmet_joints: {bad} are not joint indices (0..{n - 1})",
+                                field="unmet_joints", value=self.unmet_joints)
 
 
 def _positive(value: float, field: str) -> float:
     if isinstance(value, bool) or not (np.isfinite(value) and value > 0):
-        raise DesignError(f"{field}: expected a finite number > 0 [rad/s^2], got {value}",
-                          field=field, value=value)
+        raise SettingsError(f"{field}: expected a finite number > 0 [rad/s^2], got {value}",
+                            field=field, value=value)
     return float(value)
 
 
@@ -115,35 +115,35 @@ def _validate(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt.ArrayLike, m
                                                      np.ndarray | None]:
     lim = np.array(limit, dtype=float)
     if lim.ndim != 1 or lim.size == 0:
-        raise DesignError(f"limit: expected one effort limit per joint [N m], got shape "
-                          f"{lim.shape}", field="limit", value=lim.shape)
+        raise SettingsError(f"limit: expected one effort limit per joint [N m], got shape "
+                            f"{lim.shape}", field="limit", value=lim.shape)
     n = lim.size
     if np.any(np.isnan(lim)) or np.any(lim <= 0):
-        raise DesignError(f"limit: expected effort limits > 0 [N m] (inf for none), got "
-                          f"{lim.tolist()}", field="limit", value=lim.tolist())
+        raise SettingsError(f"limit: expected effort limits > 0 [N m] (inf for none), got "
+                            f"{lim.tolist()}", field="limit", value=lim.tolist())
     m = np.array(abs_m, dtype=float)
     if m.ndim != 3 or m.shape[0] == 0 or m.shape[1:] != (n, n):
-        raise DesignError(f"abs_m: expected shape (T, {n}, {n}) with T >= 1, got {m.shape}",
-                          field="abs_m", value=m.shape)
+        raise SettingsError(f"abs_m: expected shape (T, {n}, {n}) with T >= 1, got {m.shape}",
+                            field="abs_m", value=m.shape)
     if not np.all(np.isfinite(m)) or np.any(m < 0):
-        raise DesignError("abs_m: expected finite values >= 0 (|M(q_d(t))|) [kg m^2]",
-                          field="abs_m", value=m.shape)
+        raise SettingsError("abs_m: expected finite values >= 0 (|M(q_d(t))|) [kg m^2]",
+                            field="abs_m", value=m.shape)
     b = np.array(base, dtype=float)
     if b.shape != (m.shape[0], n):
-        raise DesignError(f"base: expected shape ({m.shape[0]}, {n}), got {b.shape}",
-                          field="base", value=b.shape)
+        raise SettingsError(f"base: expected shape ({m.shape[0]}, {n}), got {b.shape}",
+                            field="base", value=b.shape)
     if not np.all(np.isfinite(b)) or np.any(b < 0):
-        raise DesignError("base: expected finite torque bounds >= 0 [N m]", field="base",
-                          value=b.shape)
+        raise SettingsError("base: expected finite torque bounds >= 0 [N m]", field="base",
+                            value=b.shape)
     if isinstance(margin, bool) or not (np.isfinite(margin) and 0 < margin <= 1):
-        raise DesignError(f"margin: expected 0 < margin <= 1, got {margin}", field="margin",
-                          value=margin)
+        raise SettingsError(f"margin: expected 0 < margin <= 1, got {margin}", field="margin",
+                            value=margin)
     if demand is None:
         return m, b, lim, None
     d = np.array(demand, dtype=float)
     if d.shape != (n,) or not np.all(np.isfinite(d)) or np.any(d < 0):
-        raise DesignError(f"demand: expected {n} finite values >= 0 [rad/s^2], got "
-                          f"{d.tolist()}", field="demand", value=d.tolist())
+        raise SettingsError(f"demand: expected {n} finite values >= 0 [rad/s^2], got "
+                            f"{d.tolist()}", field="demand", value=d.tolist())
     return m, b, lim, d
 
 
@@ -247,7 +247,7 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
             [rad/s^2] or [m/s^2].
 
     Raises:
-        DesignError: arrays of the wrong shape, non-finite or negative values, a margin
+        SettingsError: arrays of the wrong shape, non-finite or negative values, a margin
             outside (0, 1], a bad ``demand`` or ``floor``, a non-positive ``unlimited`` or
             ``fallback``.
     """
@@ -256,9 +256,9 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
         low = np.array(floor, dtype=float)
         if low.ndim > 1 or low.size not in (1, lim.size) or not np.all(np.isfinite(low)) \
                 or np.any(low < 0):
-            raise DesignError(f"floor: expected a finite number >= 0 or {lim.size} of them "
-                              f"[rad/s^2], got {low.tolist()}", field="floor",
-                              value=low.tolist())
+            raise SettingsError(f"floor: expected a finite number >= 0 or {lim.size} of them "
+                                f"[rad/s^2], got {low.tolist()}", field="floor",
+                                value=low.tolist())
         low = np.broadcast_to(low.reshape(-1), lim.shape)
         need = low.copy() if need is None else np.maximum(need, low)
     unlimited = _positive(unlimited, "unlimited")
@@ -327,8 +327,8 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
                 if result is None:
                     result = _solve(binding, np.zeros(cols.size))
                 if result is None:  # cannot happen: x = 0 is feasible
-                    raise DesignError("the output-bound linear program failed",
-                                      field="output_bound", value=None)
+                    raise SettingsError("the output-bound linear program failed",
+                                        field="output_bound", value=None)
                 x, share = result
                 x = np.clip(x, 0.0, 1.0)
                 worst_row = float(np.max(scaled @ x, initial=0.0))
@@ -377,18 +377,20 @@ def payload_torque_bound(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: np
         Shape (T, nv), or (nv,) for a single sample.
 
     Raises:
-        DesignError: an unknown frame (``field="payload_frame"``, the message lists the
-            frames), a bad mass (``field="payload"``), arrays of the wrong shape or with
+        UnknownNameError: an unknown frame (``field="payload_frame"``, the message lists the
+            frames).
+        SettingsError: a bad mass (``field="payload"``), arrays of the wrong shape or with
             non-finite values.
     """
     model = robot.model
     known = frame_names(robot)
     if not isinstance(frame, str) or frame not in known or not model.existFrame(frame):
-        raise DesignError(f"payload frame {frame!r} not found; frames are: {', '.join(known)}",
-                          field="payload_frame", value=frame)
+        raise UnknownNameError(f"payload frame {frame!r} not found; frames are: "
+                               f"{', '.join(known)}", field="payload_frame", value=frame,
+                               known=known)
     if isinstance(mass, bool) or not (np.isfinite(mass) and mass >= 0):
-        raise DesignError(f"payload mass: expected a finite number >= 0 [kg], got {mass}",
-                          field="payload", value=mass)
+        raise SettingsError(f"payload mass: expected a finite number >= 0 [kg], got {mass}",
+                            field="payload", value=mass)
     qa = np.array(q, dtype=float)
     single = qa.ndim == 1
     qa = np.atleast_2d(qa)
@@ -397,10 +399,10 @@ def payload_torque_bound(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: np
     nq, nv = robot.nq, robot.nv
     for name, arr, size in (("q", qa, nq), ("v", va, nv), ("a", aa, nv)):
         if arr.ndim != 2 or arr.shape != (qa.shape[0], size) or (single and arr.shape[0] != 1):
-            raise DesignError(f"{name}: expected shape ({qa.shape[0]}, {size}), got "
-                              f"{np.shape(arr)}", field=name, value=np.shape(arr))
+            raise SettingsError(f"{name}: expected shape ({qa.shape[0]}, {size}), got "
+                                f"{np.shape(arr)}", field=name, value=np.shape(arr))
         if not np.all(np.isfinite(arr)):
-            raise DesignError(f"{name}: expected finite values", field=name, value=arr.shape)
+            raise SettingsError(f"{name}: expected finite values", field=name, value=arr.shape)
     fid = model.getFrameId(frame)
     data = model.createData()
     gravity = np.asarray(model.gravity.linear, dtype=float)

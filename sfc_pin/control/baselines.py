@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sfc_pin.control.laws import ComputedTorqueController, TrackingController, _gains
-from sfc_pin.errors import BankSizeError
+from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.robot import Robot
 
@@ -38,7 +38,7 @@ def bank_gains(bank: SectorialFuzzyBank) -> tuple[np.ndarray, np.ndarray, np.nda
 
 def _check_size(robot: Robot, bank: SectorialFuzzyBank) -> None:
     if bank.n != robot.nv:
-        raise BankSizeError(f"the fuzzy bank has {bank.n} joints, the robot {robot.name!r} "
+        raise SettingsError(f"the fuzzy bank has {bank.n} joints, the robot {robot.name!r} "
                             f"has {robot.nv}: {', '.join(robot.joint_names)}",
                             field="bank", value=bank.n)
 

@@ -43,7 +43,7 @@ from sfc_pin.control.allocation import (
     freeze_vectors,
     payload_torque_bound,
 )
-from sfc_pin.errors import DesignError
+from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import JointPartition
 from sfc_pin.model.friction import Friction
@@ -147,7 +147,7 @@ class BankDesign:
         object.__setattr__(self, "notes", tuple(self.notes))
         unknown = set(self.unmet_joints) - set(self.bank.names)
         if unknown:
-            raise DesignError(f"unmet_joints: {sorted(unknown)} are not joints of the bank",
+            raise SettingsError(f"unmet_joints: {sorted(unknown)} are not joints of the bank",
                                 field="unmet_joints", value=self.unmet_joints)
 
 
@@ -186,20 +186,20 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         friction: The plant's friction, for the note on its break-away values.
     """
     if omega is not None and not (np.isfinite(omega) and omega > 0):
-        raise DesignError(f"omega: expected > 0 [rad/s], got {omega}", field="omega",
-                          value=omega)
+        raise SettingsError(f"omega: expected > 0 [rad/s], got {omega}", field="omega",
+                            value=omega)
     if not (np.isfinite(dt) and dt > 0):
-        raise DesignError(f"dt: expected > 0 [s], got {dt}", field="dt", value=dt)
+        raise SettingsError(f"dt: expected > 0 [s], got {dt}", field="dt", value=dt)
     if not 0 < margin <= 1:
-        raise DesignError(f"margin: expected 0 < margin <= 1, got {margin}", field="margin",
-                          value=margin)
+        raise SettingsError(f"margin: expected 0 < margin <= 1, got {margin}", field="margin",
+                            value=margin)
     if not (np.isfinite(payload) and payload >= 0):
-        raise DesignError(f"payload: expected >= 0 [kg], got {payload}", field="payload",
-                          value=payload)
+        raise SettingsError(f"payload: expected >= 0 [kg], got {payload}", field="payload",
+                            value=payload)
     if not 0 < closing_share <= 1 or not (np.isfinite(closing_speed) and closing_speed > 0):
-        raise DesignError(f"closing_share, closing_speed: expected 0 < share <= 1 and a "
-                          f"speed > 0, got {closing_share}, {closing_speed}",
-                          field="closing_share", value=(closing_share, closing_speed))
+        raise SettingsError(f"closing_share, closing_speed: expected 0 < share <= 1 and a "
+                            f"speed > 0, got {closing_share}, {closing_speed}",
+                            field="closing_share", value=(closing_share, closing_speed))
     n = robot.nv
     t = np.linspace(0.0, duration, BOUND_SAMPLES)
     desired = trajectory(t)
@@ -324,7 +324,7 @@ class DefaultMotion:
     def __post_init__(self) -> None:
         start = np.array(self.start, dtype=float)
         if start.shape != (self.trajectory.nv,) or not np.all(np.isfinite(start)):
-            raise DesignError(f"start: expected {self.trajectory.nv} finite positions, got "
+            raise SettingsError(f"start: expected {self.trajectory.nv} finite positions, got "
                                 f"{start.tolist()}", field="start", value=start.tolist())
         start.flags.writeable = False
         object.__setattr__(self, "start", start)

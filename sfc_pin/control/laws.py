@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import BankSizeError, GainError, InputError, KernelError
+from sfc_pin.errors import InputError, SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.kernels import native, vector
 from sfc_pin.model.robot import Robot
@@ -81,8 +81,8 @@ class TrackingController(ABC):
         finite = np.isfinite(out) & np.isfinite(e) & np.isfinite(rate)
         if not np.all(finite):  # the contract of the compiled outer loops
             j = int(np.flatnonzero(~finite)[0])
-            raise KernelError(f"{name}: out: the acceleration of joint {j} is not finite: e, "
-                              "v, v_d or a_d holds NaN or inf", argument="out", value=j)
+            raise InputError(f"{name}: out: the acceleration of joint {j} is not finite: e, "
+                             "v, v_d or a_d holds NaN or inf", field="out", value=j)
         return out
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
@@ -90,8 +90,7 @@ class TrackingController(ABC):
         """Joint torques [N m] (or [N]) of the law, size nv (a new array).
 
         Every argument is a float64 array; anything else raises
-        :class:`sfc_pin.errors.InputError` (:class:`~sfc_pin.errors.KernelError` from the
-        outer loop).
+        :class:`sfc_pin.errors.InputError` (from the outer loop too).
 
         Args:
             q: Measured configuration (size nq).
@@ -118,11 +117,11 @@ class TrackingController(ABC):
                 kind = f"{x.dtype} array of shape {x.shape}" if isinstance(x, np.ndarray) \
                     else type(x).__name__
                 return InputError(f"torque: {name}: expected a float64 array of shape ({n},), "
-                                  f"received {kind}", argument=name, value=x)
+                                  f"received {kind}", field=name, value=x)
             if not np.all(np.isfinite(x)):
                 return InputError(f"torque: {name}: expected finite values, received "
-                                  f"{x.tolist()}", argument=name, value=x.tolist())
-        return InputError("torque: the inputs give no finite acceleration", argument="q")
+                                  f"{x.tolist()}", field=name, value=x.tolist())
+        return InputError("torque: the inputs give no finite acceleration", field="q")
 
 
 class SFCTrackingController(TrackingController):
@@ -135,7 +134,7 @@ class SFCTrackingController(TrackingController):
 
     def __init__(self, robot: Robot, bank: SectorialFuzzyBank) -> None:
         if bank.n != robot.nv:
-            raise BankSizeError(f"the fuzzy bank has {bank.n} joints, the robot {robot.name!r} "
+            raise SettingsError(f"the fuzzy bank has {bank.n} joints, the robot {robot.name!r} "
                                 f"has {robot.nv}: {', '.join(robot.joint_names)}",
                                 field="bank", value=bank.n)
         super().__init__(robot)
@@ -174,10 +173,10 @@ def _gains(name: str, value: npt.ArrayLike, robot: Robot) -> np.ndarray:
     g = np.broadcast_to(np.asarray(value, dtype=float), (robot.nv,)).copy() \
         if np.ndim(value) == 0 else np.array(value, dtype=float)
     if g.shape != (robot.nv,):
-        raise GainError(f"{name}: expected a scalar or {robot.nv} values, got shape "
-                        f"{g.shape}", field=name, value=g.shape)
+        raise SettingsError(f"{name}: expected a scalar or {robot.nv} values, got shape "
+                            f"{g.shape}", field=name, value=g.shape)
     if not np.all(np.isfinite(g)) or np.any(g <= 0):
-        raise GainError(f"{name}: expected positive finite gains, got {g.tolist()}",
-                        field=name, value=g.tolist())
+        raise SettingsError(f"{name}: expected positive finite gains, got {g.tolist()}",
+                            field=name, value=g.tolist())
     g.flags.writeable = False
     return g

@@ -26,7 +26,7 @@ from sfc_pin.control.laws import (
     SFCTrackingController,
     TrackingController,
 )
-from sfc_pin.errors import GainError, UnknownControllerError
+from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.robot import Robot
 
@@ -51,9 +51,9 @@ ControllerFactory = Callable[
 
 def _no_gains(law: str, kp: npt.ArrayLike | None, kv: npt.ArrayLike | None) -> None:
     if kp is not None or kv is not None:
-        raise GainError(f"kp, kv: {law} takes its gains from the fuzzy bank; give them only "
-                        "to the fixed-gain computed-torque controller (ctc)",
-                        field="kp", value=(kp, kv))
+        raise SettingsError(f"kp, kv: {law} takes its gains from the fuzzy bank; give them only "
+                            "to the fixed-gain computed-torque controller (ctc)",
+                            field="kp", value=(kp, kv))
 
 
 def _sfc(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
@@ -93,9 +93,9 @@ def _ctc_adaptive(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | No
     from sfc_pin.control.adaptive import AdaptiveComputedTorqueController
 
     if kp is not None or kv is not None:
-        raise GainError("kp, kv: ctc-adaptive has its own defaults (Lambda = kd = 30 1/s); "
-                        "give gains only to the fixed-gain computed-torque controller (ctc)",
-                        field="kp", value=(kp, kv))
+        raise SettingsError("kp, kv: ctc-adaptive has its own defaults (Lambda = kd = 30 1/s); "
+                            "give gains only to the fixed-gain computed-torque controller (ctc)",
+                            field="kp", value=(kp, kv))
     return AdaptiveComputedTorqueController(robot, frame=frame)
 
 
@@ -131,10 +131,12 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
             tip frame).
 
     Raises:
-        UnknownControllerError: ``name`` is not a known law.
-        GainError: gains given to a law that has none, or invalid gains.
+        UnknownNameError: ``name`` is not a known law.
+        SettingsError: gains given to a law that has none, or invalid gains.
     """
     factory = _FACTORIES.get(name)
     if factory is None:
-        raise UnknownControllerError(name, list(_FACTORIES))
+        raise UnknownNameError(f"unknown controller {name!r}; controllers are: "
+                               f"{', '.join(_FACTORIES)}", field="controller", value=name,
+                               known=list(_FACTORIES))
     return factory(robot, bank, kp, kv, frame)

@@ -23,8 +23,7 @@ from sfc_pin.errors import (
     ConfigError,
     PartitionError,
     RobotFileNotFoundError,
-    RuleTableError,
-    UnknownJointError,
+    UnknownNameError,
 )
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition
@@ -121,12 +120,12 @@ def _numbers(where: str, joint: str, field: str, value: Any) -> tuple[float, ...
 def _rules(where: str, joint: str, value: Any) -> tuple[tuple[int, ...], ...]:
     if isinstance(value, list) and (len(value) > MAX_FIELD_LENGTH or any(
             isinstance(row, list) and len(row) > MAX_FIELD_LENGTH for row in value)):
-        raise RuleTableError(
+        raise PartitionError(
             f"field 'rules': more than {MAX_FIELD_LENGTH} rows or columns (in {where})",
             joint=joint, field="rules", value=len(value),
         )
     if not isinstance(value, list) or not all(isinstance(row, list) for row in value):
-        raise RuleTableError(
+        raise PartitionError(
             f"field 'rules': expected a list of rows (lists of integer levels), "
             f"received {value!r} (in {where})",
             joint=joint, field="rules", value=value,
@@ -134,7 +133,7 @@ def _rules(where: str, joint: str, value: Any) -> tuple[tuple[int, ...], ...]:
     for row in value:
         for level in row:
             if isinstance(level, bool) or not isinstance(level, int):
-                raise RuleTableError(
+                raise PartitionError(
                     f"field 'rules': expected integer levels, received {level!r} "
                     f"in row {row!r} (in {where})",
                     joint=joint, field="rules", value=value,
@@ -188,7 +187,9 @@ def load_bank_toml(
     names = list(joint_names)
     for name in joints:
         if name not in names:
-            raise UnknownJointError(name, names, context=f"in {where}")
+            raise UnknownNameError(f"joint {name!r} not found (in {where}); joints are: "
+                                   f"{', '.join(names)}", field="joints", value=name,
+                                   known=names)
     defaults = dict(defaults or {})
     missing = [name for name in names if name not in joints and name not in defaults]
     if missing:

@@ -15,7 +15,7 @@ from typing import Any, overload
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sfc_pin.errors import PartitionError, RuleTableError
+from sfc_pin.errors import PartitionError
 from sfc_pin.fuzzy.membership import NodeStack, memberships, validate_breakpoints
 from sfc_pin.kernels import native
 
@@ -39,8 +39,8 @@ def _readonly(array: np.ndarray) -> np.ndarray:
 def _validate_rules(
     rules: Any, n_rows: int, n_cols: int, n_levels: int, joint: str | None
 ) -> tuple[tuple[int, ...], ...]:
-    def fail(message: str) -> RuleTableError:
-        return RuleTableError(f"field 'rules': {message}", joint=joint, field="rules", value=rules)
+    def fail(message: str) -> PartitionError:
+        return PartitionError(f"field 'rules': {message}", joint=joint, field="rules", value=rules)
 
     if isinstance(rules, (str, bytes)) or not isinstance(rules, (Sequence, np.ndarray)):
         raise fail(f"expected a table (sequence of rows) of integer levels, received {rules!r}")

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sfc_pin.errors import UnknownJointError
+from sfc_pin.errors import UnknownNameError
 
 __all__ = [
     "JointReport",
@@ -182,7 +182,9 @@ class SectorialReport:
         for joint in self.joints:
             if joint.name == name:
                 return joint
-        raise UnknownJointError(name, [j.name for j in self.joints], context="sectorial report")
+        known = [j.name for j in self.joints]
+        raise UnknownNameError(f"joint {name!r} not found (sectorial report); joints are: "
+                               f"{', '.join(known)}", value=name, known=known)
 
     def to_dict(self) -> dict[str, Any]:
         """``{"joints": [{"name", "properties": {"P1": {"holds", "violations"}, ...}, ...}]}``."""

@@ -23,7 +23,12 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import MissingDependencyError, ResourceError, TrajectoryError
+from sfc_pin.errors import (
+    MissingDependencyError,
+    SettingsError,
+    TrajectoryError,
+    UnknownNameError,
+)
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import (
     ArrayTrajectory,
@@ -77,8 +82,9 @@ def _frame_id(robot: Robot, frame: str) -> int:
     model = robot.model
     if not isinstance(frame, str) or not model.existFrame(frame):
         names = [f.name for f in model.frames if f.name != "universe"]
-        raise TrajectoryError(f"frame {frame!r} is not in robot {robot.name!r}; its frames "
-                              f"are: {', '.join(names)}")
+        raise UnknownNameError(f"frame {frame!r} is not in robot {robot.name!r}; its frames "
+                               f"are: {', '.join(names)}", field="frame", value=frame,
+                               known=names)
     return int(model.getFrameId(frame))
 
 
@@ -217,8 +223,9 @@ class CartesianTrajectory(Trajectory):
 
     Raises:
         MissingDependencyError: pin-pink, qpsolvers or daqp missing (extra ``motion``).
-        ResourceError: More than MAX_IK_STEPS IK steps.
-        TrajectoryError: Bad arrays, an unknown frame, a first pose out of reach, or a
+        SettingsError: More than MAX_IK_STEPS IK steps.
+        UnknownNameError: A frame the robot does not have (the message lists its frames).
+        TrajectoryError: Bad arrays, a first pose out of reach, or a
             residual beyond the tolerance (a pose out of reach, a path too fast for the
             velocity limits): the message gives the time, the error and the target.
     """
@@ -301,7 +308,7 @@ class CartesianTrajectory(Trajectory):
         # the IK grid: steps of at most ik_step falling on every given time
         steps = np.maximum(1, np.ceil(np.diff(t) / ik_step - 1e-9))
         if steps.sum() > MAX_IK_STEPS:
-            raise ResourceError(f"the path from {t[0]:.6g} s to {t[-1]:.6g} s takes "
+            raise SettingsError(f"the path from {t[0]:.6g} s to {t[-1]:.6g} s takes "
                                 f"{steps.sum():.0f} IK steps of {ik_step:g} s; at most "
                                 f"{MAX_IK_STEPS:,} are taken: raise ik_step or shorten the path",
                                 field="ik_step", value=ik_step)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from sfc_pin.errors import FrictionError
+from sfc_pin.errors import SettingsError
 from sfc_pin.model.robot import Robot
 
 __all__ = ["Friction"]
@@ -46,14 +46,14 @@ class Friction:
         for name in ("viscous", "coulomb", "static_pos", "static_neg"):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (n,):
-                raise FrictionError(f"friction {name}: expected {n} values, got "
+                raise SettingsError(f"friction {name}: expected {n} values, got "
                                     f"{value.tolist()}", field=name, value=value.tolist())
             if not np.all(np.isfinite(value)) or np.any(value < 0):
-                raise FrictionError(f"friction {name}: expected finite values >= 0, got "
+                raise SettingsError(f"friction {name}: expected finite values >= 0, got "
                                     f"{value.tolist()}", field=name, value=value.tolist())
             object.__setattr__(self, name, tuple(float(x) for x in value))
         if not self.stribeck_velocity > 0:
-            raise FrictionError(f"friction stribeck_velocity: expected > 0, got "
+            raise SettingsError(f"friction stribeck_velocity: expected > 0, got "
                                 f"{self.stribeck_velocity}", field="stribeck_velocity",
                                 value=self.stribeck_velocity)
 
@@ -89,7 +89,7 @@ class Friction:
     def scaled(self, factor: float) -> Friction:
         """Every coefficient times ``factor`` (>= 0, finite); the Stribeck speed unchanged."""
         if isinstance(factor, bool) or not (np.isfinite(factor) and factor >= 0):
-            raise FrictionError(f"friction scale: expected a finite number >= 0, got {factor}",
+            raise SettingsError(f"friction scale: expected a finite number >= 0, got {factor}",
                                 field="friction_scale", value=factor)
         def times(values: tuple[float, ...]) -> tuple[float, ...]:
             return tuple(factor * x for x in values)

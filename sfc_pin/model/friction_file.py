@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.errors import ConfigError, UnknownJointError
+from sfc_pin.errors import ConfigError, UnknownNameError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -90,7 +90,9 @@ def read_static_friction(path: str | Path, joint_names: list[str]) -> StaticFric
     joints = []
     for name, table in tables.items():
         if name not in joint_names:
-            raise UnknownJointError(name, joint_names, where)
+            raise UnknownNameError(f"joint {name!r} not found ({where}); joints are: "
+                                   f"{', '.join(joint_names)}", field="joints", value=name,
+                                   known=joint_names)
         if not isinstance(table, dict) or set(table) != set(_JOINT_KEYS):
             raise ConfigError(f"{where}: joints.{name}: expected exactly the keys "
                               f"{', '.join(_JOINT_KEYS)}")

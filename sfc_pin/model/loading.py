@@ -26,12 +26,9 @@ import numpy as np
 import pinocchio as pin
 
 from sfc_pin.errors import (
-    FloatingBaseError,
+    RobotError,
     RobotFileNotFoundError,
-    UnknownJointError,
-    UnknownRobotError,
-    UnsupportedJointError,
-    UrdfError,
+    UnknownNameError,
 )
 from sfc_pin.model.friction_file import StaticFriction, read_static_friction, sidecar_path
 from sfc_pin.model.robot import JointInfo, JointKind, Robot
@@ -122,8 +119,10 @@ def load_robot(source: str | os.PathLike[str], *,
         The robot, with one degree of freedom per remaining joint.
 
     Raises:
-        RobotFileNotFoundError, UrdfError, UnknownRobotError, FloatingBaseError,
-        UnknownJointError, UnsupportedJointError.
+        RobotFileNotFoundError: no such file.
+        UnknownNameError: an unknown robot name, or a joint to lock the robot does not have.
+        RobotError: a URDF that cannot be used, a floating base without ``fixed_base``
+            (``field="fixed_base"``), a joint type the controller does not handle.
     """
     text = os.fspath(source)
     if lock_joints is None:
@@ -144,10 +143,11 @@ def load_robot(source: str | os.PathLike[str], *,
     root, mimics = _checked_urdf(path, warn_inertia=name is None)
     robot_name = name or root.get("name") or path.stem
     if floating_root and not fixed_base:
-        raise FloatingBaseError(
+        raise RobotError(
             f"robot {robot_name!r} has a floating base (example-robot-data loads it with a "
             "free-flyer root joint); the controller needs a fixed base: pass fixed_base=True "
-            "(command line: --fixed-base) to weld its root to the world")
+            "(command line: --fixed-base) to weld its root to the world", field="fixed_base",
+            value=False)
     xml = _pinocchio_xml(path, root, package_dirs)
     model, visual, collision = _pinocchio_models(path, xml, package_dirs, geometry)
     reference = _reference_posture(model, srdf)
@@ -187,8 +187,8 @@ def _pinocchio_models(path: Path, xml: str, package_dirs: list[str], geometry: b
         collision = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.COLLISION,
                                                 package_dirs=package_dirs)
     except (RuntimeError, ValueError) as exc:
-        raise UrdfError(f"{path}: Pinocchio cannot build the model: {_first_line(exc)}"
-                        ) from exc
+        raise RobotError(f"{path}: Pinocchio cannot build the model: {_first_line(exc)}"
+                         ) from exc
     return model, visual, collision
 
 
@@ -253,10 +253,14 @@ def _example_robot(name: str) -> tuple[Path, list[str], bool, tuple[Path, str] |
     if name not in robots:
         known = robot_names()
         close = difflib.get_close_matches(name, known, n=5, cutoff=0.5)
-        raise UnknownRobotError(name, close, known)
+        hint = f"; did you mean: {', '.join(close)}?" if close else ""
+        raise UnknownNameError(
+            f"unknown robot {name!r}: not a file and not an example-robot-data name{hint} "
+            f"({len(known)} names known; `sfc-pin robots` lists them)", field="robot",
+            value=name, known=known)
     loader = robots[name]
     if not getattr(loader, "urdf_filename", ""):
-        raise UrdfError(f"example-robot-data robot {name!r} has no URDF file")
+        raise RobotError(f"example-robot-data robot {name!r} has no URDF file")
     sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
     try:
         root = loader.model_path or getModelPath(sub)
@@ -282,26 +286,26 @@ def _checked_urdf(path: Path, warn_inertia: bool = True) -> tuple[ET.Element, di
     try:
         size = path.stat().st_size
     except OSError as exc:
-        raise UrdfError(f"{path}: cannot read the file: {exc.strerror or exc}") from exc
+        raise RobotError(f"{path}: cannot read the file: {exc.strerror or exc}") from exc
     if size > MAX_URDF_BYTES:
-        raise UrdfError(f"{path}: the file has {size:,} bytes; at most {MAX_URDF_BYTES:,} "
-                        "are read")
+        raise RobotError(f"{path}: the file has {size:,} bytes; at most {MAX_URDF_BYTES:,} "
+                         "are read")
     try:
         with open(path, "rb") as handle:
             data = handle.read(MAX_URDF_BYTES + 1)
     except OSError as exc:
-        raise UrdfError(f"{path}: cannot read the file: {exc.strerror or exc}") from exc
+        raise RobotError(f"{path}: cannot read the file: {exc.strerror or exc}") from exc
     if len(data) > MAX_URDF_BYTES:  # grew since stat
-        raise UrdfError(f"{path}: the file has more than {MAX_URDF_BYTES:,} bytes; at most "
-                        f"{MAX_URDF_BYTES:,} are read")
+        raise RobotError(f"{path}: the file has more than {MAX_URDF_BYTES:,} bytes; at most "
+                         f"{MAX_URDF_BYTES:,} are read")
     try:
         root = ET.fromstring(data)
     except ET.ParseError as exc:
-        raise UrdfError(f"{path}: malformed XML: {exc}") from exc
+        raise RobotError(f"{path}: malformed XML: {exc}") from exc
     except ValueError as exc:  # an encoding the XML parser cannot read
-        raise UrdfError(f"{path}: cannot read the file: {exc}") from exc
+        raise RobotError(f"{path}: cannot read the file: {exc}") from exc
     if root.tag != "robot":
-        raise UrdfError(f"{path}: the root element is <{root.tag}>, expected <robot>")
+        raise RobotError(f"{path}: the root element is <{root.tag}>, expected <robot>")
     return root, check_urdf(path, root, warn_inertia)
 
 
@@ -357,7 +361,9 @@ def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
         lock_joints, 0.0)
     for joint in locked:
         if joint not in names:
-            raise UnknownJointError(joint, names, "lock_joints")
+            raise UnknownNameError(f"joint {joint!r} not found (lock_joints); joints are: "
+                                   f"{', '.join(names)}", field="lock_joints", value=joint,
+                                   known=names)
     ids: list[int] = []
     q_ref = pin.neutral(model)
     for jid in range(1, model.njoints):
@@ -367,24 +373,24 @@ def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
         if short in _FLOATING:
             kind = "floating" if short == "FreeFlyer" else "planar"
             if model.parents[jid] != 0:
-                raise UnsupportedJointError(
+                raise RobotError(
                     f"joint {jname!r} of robot {name!r} is a {kind} joint inside the chain "
                     f"(its parent is joint {model.names[model.parents[jid]]!r}); only the "
                     "root joint may be welded to the world (fixed_base / --fixed-base)")
             if not fixed_base:
-                raise FloatingBaseError(
+                raise RobotError(
                     f"joint {jname!r} of robot {name!r} is a {kind} root joint; the "
                     "controller needs a fixed base: pass fixed_base=True (command line: "
-                    "--fixed-base)")
+                    "--fixed-base)", field="fixed_base", value=False)
             ids.append(jid)
         elif jname in locked:
             if jmodel.nq != 1:
-                raise UnsupportedJointError(f"joint {jname!r} ({short}) cannot be locked at a "
-                                            "scalar position")
+                raise RobotError(f"joint {jname!r} ({short}) cannot be locked at a "
+                                 "scalar position")
             q_ref[jmodel.idx_q] = locked[jname]
             ids.append(jid)
         elif short not in _KINDS:
-            raise UnsupportedJointError(
+            raise RobotError(
                 f"joint {jname!r} of robot {name!r} has type {short}; supported: revolute, "
                 "continuous, prismatic (lock it with lock_joints / --lock)")
     full = model
@@ -392,7 +398,7 @@ def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
         model, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids,
                                                            q_ref)
     if model.nv == 0:
-        raise UnsupportedJointError(f"robot {name!r} has no actuated joint left")
+        raise RobotError(f"robot {name!r} has no actuated joint left")
     if reference is None:
         return model, visual, collision, None
     q = np.empty(model.nq)

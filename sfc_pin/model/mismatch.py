@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import PerturbationError
+from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.model.robot import Robot
 
 __all__ = ["frame_names", "tip_frame", "with_payload", "with_scaled_masses"]
@@ -40,8 +40,8 @@ def tip_frame(robot: Robot) -> str:
     """
     model = robot.model
     if model.njoints < 2:
-        raise PerturbationError(f"robot {robot.name!r} has no moving joint to carry a payload",
-                                field="payload_frame", value=None)
+        raise SettingsError(f"robot {robot.name!r} has no moving joint to carry a payload",
+                            field="payload_frame", value=None)
     deepest = max(range(1, model.njoints), key=lambda j: (len(model.supports[j]), -j))
     carried = [fid for fid, f in enumerate(model.frames) if f.parentJoint == deepest]
     best = max(carried, key=lambda fid: (
@@ -61,22 +61,23 @@ def with_payload(robot: Robot, mass: float, frame: str | None = None,
         offset: Position of the mass in that frame [m] (default its origin).
 
     Raises:
-        PerturbationError: a negative or non-finite mass, an unknown frame (the message
-            lists the frames), a bad offset.
+        SettingsError: a negative or non-finite mass, a bad offset.
+        UnknownNameError: an unknown frame (the message lists the frames).
     """
     if isinstance(mass, bool) or not (np.isfinite(mass) and mass >= 0):
-        raise PerturbationError(f"payload mass: expected a finite number >= 0 [kg], got "
-                                f"{mass}", field="payload", value=mass)
+        raise SettingsError(f"payload mass: expected a finite number >= 0 [kg], got "
+                            f"{mass}", field="payload", value=mass)
     name = tip_frame(robot) if frame is None else frame
     model = pin.Model(robot.model)
     known = frame_names(robot)
     if name not in known or not model.existFrame(name):
-        raise PerturbationError(f"payload frame {name!r} not found; frames are: "
-                                f"{', '.join(known)}", field="payload_frame", value=name)
+        raise UnknownNameError(f"payload frame {name!r} not found; frames are: "
+                               f"{', '.join(known)}", field="payload_frame", value=name,
+                               known=known)
     c = np.asarray(offset, dtype=float)
     if c.shape != (3,) or not np.all(np.isfinite(c)):
-        raise PerturbationError(f"payload offset: expected 3 finite values [m], got {offset!r}",
-                                field="payload_offset", value=offset)
+        raise SettingsError(f"payload offset: expected 3 finite values [m], got {offset!r}",
+                            field="payload_offset", value=offset)
     f = model.frames[model.getFrameId(name)]
     where = f.placement.act(c)  # in the carrying joint's frame
     model.inertias[f.parentJoint] = model.inertias[f.parentJoint] + pin.Inertia(
@@ -88,8 +89,8 @@ def with_scaled_masses(robot: Robot, factor: float) -> Robot:
     """The robot with every body's mass and rotational inertia times ``factor`` (finite,
     > 0); centres of mass unchanged."""
     if isinstance(factor, bool) or not (np.isfinite(factor) and factor > 0):
-        raise PerturbationError(f"mass scale: expected a finite number > 0, got {factor}",
-                                field="mass_scale", value=factor)
+        raise SettingsError(f"mass scale: expected a finite number > 0, got {factor}",
+                            field="mass_scale", value=factor)
     model = pin.Model(robot.model)
     for jid in range(1, model.njoints):
         inertia = model.inertias[jid]

@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import InputError, SingularInertiaError
+from sfc_pin.errors import InputError, RobotError
 
 __all__ = ["SINGULAR_INERTIA", "JointInfo", "JointKind", "Robot"]
 
@@ -152,7 +152,7 @@ class Robot:
         theta = np.asarray(positions, dtype=float)
         if theta.shape[-1] != self.nv:
             raise InputError(f"positions: expected {self.nv} joint positions, got shape "
-                             f"{theta.shape}", argument="positions", value=theta.shape)
+                             f"{theta.shape}", field="positions", value=theta.shape)
         if not self._continuous.any():
             return theta.copy()
         q = np.zeros((*theta.shape[:-1], self.nq))
@@ -204,9 +204,10 @@ class Robot:
                                  np.asarray(v, float), np.asarray(a, float)))
 
     def check_inertia(self, q: npt.ArrayLike | None = None) -> None:
-        """Raise SingularInertiaError when M(q) is (numerically) singular at configuration
-        ``q`` (default neutral): some joints move no mass and forward dynamics is undefined.
-        The message names them and the remedy."""
+        """Raise RobotError (``field="inertia"``, ``value`` and ``joints`` the joints) when
+        M(q) is (numerically) singular at configuration ``q`` (default neutral): some joints
+        move no mass and forward dynamics is undefined. The message names them and the
+        remedy."""
         qa = self.neutral() if q is None else np.asarray(q, dtype=float)
         w, vec = np.linalg.eigh(self.mass_matrix(qa))
         tiny = SINGULAR_INERTIA * max(w[-1], 1e-300)
@@ -214,7 +215,7 @@ class Robot:
             return
         weak = np.abs(vec[:, w <= tiny]).max(axis=1)
         names = [self.joint_names[i] for i in np.flatnonzero(weak > 0.1)]
-        raise SingularInertiaError(
+        raise RobotError(
             f"the inertia matrix of robot {self.name!r} is singular (smallest eigenvalue "
             f"{w[0]:.3g} kg m^2): joints {', '.join(names)} move (almost) no mass; lock them "
-            "(lock_joints / --lock)", names)
+            "(lock_joints / --lock)", field="inertia", value=names)

@@ -3,7 +3,7 @@
 Nesting depth (walked without recursion), the ``version``, finite numbers in every origin,
 axis, limit, dynamics, mass, inertia, shape and color, physical inertias, ordered limits, the
 elements and attributes URDF requires, and the structure (links and joints that exist, one
-tree, known joint types); each failure is a :class:`UrdfError` naming the link or joint, the
+tree, known joint types); each failure is a :class:`RobotError` naming the link or joint, the
 element and the attribute. Joints without an effort limit and inertias that break only the
 triangle inequality are loaded with a warning.
 
@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sfc_pin.errors import UrdfError
+from sfc_pin.errors import RobotError
 
 __all__ = ["INERTIA_TOLERANCE", "MAX_URDF_DEPTH", "URDF_JOINT_TYPES", "URDF_VERSIONS",
            "NoEffortLimitWarning", "NonPhysicalInertiaWarning", "check_urdf"]
@@ -74,24 +74,24 @@ def _check_depth(path: Path, root: ET.Element) -> None:
     while stack:
         element, depth = stack.pop()
         if depth > MAX_URDF_DEPTH:
-            raise UrdfError(f"{path}: elements nested more than {MAX_URDF_DEPTH} deep (at "
-                            f"<{element.tag}>); a URDF nests about 5 deep")
+            raise RobotError(f"{path}: elements nested more than {MAX_URDF_DEPTH} deep (at "
+                             f"<{element.tag}>); a URDF nests about 5 deep")
         stack.extend((child, depth + 1) for child in element)
 
 
 def _check_robot(path: Path, root: ET.Element) -> tuple[int, int]:
     """The ``<robot>`` element's name and version; returns the version."""
     if root.get("name") is None:
-        raise UrdfError(f"{path}: invalid URDF structure: a required attribute 'name' is "
-                        "missing from <robot>")
+        raise RobotError(f"{path}: invalid URDF structure: a required attribute 'name' is "
+                         "missing from <robot>")
     text = root.get("version")
     if text is None:
         return (1, 0)
     match = _VERSION.fullmatch(text)
     version = (int(match[1]), int(match[2])) if match else (0, 0)
     if version not in URDF_VERSIONS:
-        raise UrdfError(f"{path}: <robot> version={text!r}: expected one of "
-                        f"{', '.join(f'{a}.{b}' for a, b in URDF_VERSIONS)}")
+        raise RobotError(f"{path}: <robot> version={text!r}: expected one of "
+                         f"{', '.join(f'{a}.{b}' for a, b in URDF_VERSIONS)}")
     return version
 
 
@@ -102,7 +102,7 @@ def _is_number(text: str) -> bool:
 def _numbers(path: Path, where: str, element: ET.Element, attribute: str, count: int,
              default: str | None = None) -> np.ndarray | None:
     """The ``count`` finite numbers of an attribute, or None when it is absent and has no
-    ``default``; UrdfError naming the element and attribute otherwise. One number is the
+    ``default``; RobotError naming the element and attribute otherwise. One number is the
     whole text; several are separated by spaces."""
     text = element.get(attribute, default)
     if text is None:
@@ -111,8 +111,8 @@ def _numbers(path: Path, where: str, element: ET.Element, attribute: str, count:
     values = np.array([float(p) for p in pieces]) if all(map(_is_number, pieces)) \
         else np.array([])
     if values.size != count or not np.all(np.isfinite(values)):
-        raise UrdfError(f"{path}: {where} <{element.tag}> {attribute}={text!r}: expected "
-                        f"{count} finite number{'s' if count > 1 else ''}")
+        raise RobotError(f"{path}: {where} <{element.tag}> {attribute}={text!r}: expected "
+                         f"{count} finite number{'s' if count > 1 else ''}")
     return values
 
 
@@ -121,8 +121,8 @@ def _required(path: Path, where: str, element: ET.Element, attribute: str, count
     """Like :func:`_numbers` for an attribute URDF requires."""
     values = _numbers(path, where, element, attribute, count)
     if values is None:
-        raise UrdfError(f"{path}: {where} <{element.tag}> has no {attribute} attribute; "
-                        f"{why}")
+        raise RobotError(f"{path}: {where} <{element.tag}> has no {attribute} attribute; "
+                         f"{why}")
     return values
 
 
@@ -137,11 +137,11 @@ def _check_origin(path: Path, where: str, origin: ET.Element, version: tuple[int
     if quat is None:
         return
     if origin.get("rpy") is not None:
-        raise UrdfError(f"{path}: {where} <origin> has both rpy and quat_xyzw; give one "
-                        "orientation")
+        raise RobotError(f"{path}: {where} <origin> has both rpy and quat_xyzw; give one "
+                         "orientation")
     if not np.any(quat):
-        raise UrdfError(f"{path}: {where} <origin> quat_xyzw={origin.get('quat_xyzw')!r}: "
-                        "expected a non-zero quaternion")
+        raise RobotError(f"{path}: {where} <origin> quat_xyzw={origin.get('quat_xyzw')!r}: "
+                         "expected a non-zero quaternion")
 
 
 def _check_values(path: Path, root: ET.Element, version: tuple[int, int],
@@ -176,14 +176,14 @@ def _check_link(path: Path, link: ET.Element, version: tuple[int, int]) -> bool:
         return True
     mass = inertial.find("mass")
     if mass is None:
-        raise UrdfError(f"{path}: {where} <inertial> has no <mass>; URDF requires one")
+        raise RobotError(f"{path}: {where} <inertial> has no <mass>; URDF requires one")
     m = _required(path, where, mass, "value", 1)
     if m[0] < 0:
-        raise UrdfError(f"{path}: {where} <mass> value={mass.get('value')!r}: "
-                        "expected a mass >= 0 [kg]")
+        raise RobotError(f"{path}: {where} <mass> value={mass.get('value')!r}: "
+                         "expected a mass >= 0 [kg]")
     inertia = inertial.find("inertia")
     if inertia is None:
-        raise UrdfError(f"{path}: {where} <inertial> has no <inertia>; URDF requires one")
+        raise RobotError(f"{path}: {where} <inertial> has no <inertia>; URDF requires one")
     return _check_inertia(path, where, inertia)
 
 
@@ -197,8 +197,8 @@ def _check_joint(path: Path, joint: ET.Element, version: tuple[int, int],
     mimic = joint.find("mimic")
     if mimic is not None:
         if mimic.get("joint") is None:
-            raise UrdfError(f"{path}: {where} <mimic> has no joint attribute; URDF requires "
-                            "the joint it follows")
+            raise RobotError(f"{path}: {where} <mimic> has no joint attribute; URDF requires "
+                             "the joint it follows")
         mimics[str(joint.get("name"))] = str(mimic.get("joint"))
         for attribute in ("multiplier", "offset"):
             _numbers(path, where, mimic, attribute, 1)
@@ -208,8 +208,8 @@ def _check_joint(path: Path, joint: ET.Element, version: tuple[int, int],
     if axis is not None and kind in (*_MOVING, "planar"):
         xyz = _numbers(path, where, axis, "xyz", 3, "1 0 0")
         if xyz is not None and moving and not np.any(xyz):
-            raise UrdfError(f"{path}: {where} <axis> xyz={axis.get('xyz')!r}: expected "
-                            "a non-zero axis")
+            raise RobotError(f"{path}: {where} <axis> xyz={axis.get('xyz')!r}: expected "
+                             "a non-zero axis")
     dynamics = joint.find("dynamics")
     if dynamics is not None:
         given = 0
@@ -217,36 +217,36 @@ def _check_joint(path: Path, joint: ET.Element, version: tuple[int, int],
             value = _numbers(path, where, dynamics, attribute, 1)
             given += value is not None
             if value is not None and value[0] < 0:
-                raise UrdfError(f"{path}: {where} <dynamics> {attribute}="
-                                f"{dynamics.get(attribute)!r}: expected a value >= 0")
+                raise RobotError(f"{path}: {where} <dynamics> {attribute}="
+                                 f"{dynamics.get(attribute)!r}: expected a value >= 0")
         if not given:
-            raise UrdfError(f"{path}: {where} <dynamics> has neither damping nor friction; "
-                            "URDF requires one of them")
+            raise RobotError(f"{path}: {where} <dynamics> has neither damping nor friction; "
+                             "URDF requires one of them")
     _check_safety_and_calibration(path, where, joint)
     limit = joint.find("limit")
     if limit is None:
         if kind in ("revolute", "prismatic"):
-            raise UrdfError(f"{path}: {where} of type {kind} has no <limit>; "
-                            "URDF requires one (lower, upper, effort, velocity)")
+            raise RobotError(f"{path}: {where} of type {kind} has no <limit>; "
+                             "URDF requires one (lower, upper, effort, velocity)")
         return not moving
     values = {a: _numbers(path, where, limit, a, 1) for a in
               ("lower", "upper", "effort", "velocity")}
     absent = [a for a in ("effort", "velocity") if values[a] is None]
     if absent and kind in URDF_JOINT_TYPES:  # an unknown type is refused as such
-        raise UrdfError(f"{path}: {where} <limit> has no {' and no '.join(absent)} "
-                        "attribute; URDF requires effort and velocity")
+        raise RobotError(f"{path}: {where} <limit> has no {' and no '.join(absent)} "
+                         "attribute; URDF requires effort and velocity")
     if version >= (1, 2):
         _check_limit_v12(path, where, kind, limit, values)
     for attribute in ("effort", "velocity"):
         value = values[attribute]
         if value is not None and value[0] < 0:
-            raise UrdfError(f"{path}: {where} <limit> {attribute}="
-                            f"{limit.get(attribute)!r}: expected a value >= 0")
+            raise RobotError(f"{path}: {where} <limit> {attribute}="
+                             f"{limit.get(attribute)!r}: expected a value >= 0")
     lower, upper = values["lower"], values["upper"]
     if ((kind != "continuous" or version >= (1, 2)) and lower is not None
             and upper is not None and lower[0] > upper[0]):
-        raise UrdfError(f"{path}: {where} <limit> lower={limit.get('lower')!r} is above "
-                        f"upper={limit.get('upper')!r}")
+        raise RobotError(f"{path}: {where} <limit> lower={limit.get('lower')!r} is above "
+                         f"upper={limit.get('upper')!r}")
     effort = values["effort"]
     return not (moving and (effort is None or effort[0] == 0))
 
@@ -258,14 +258,14 @@ def _check_limit_v12(path: Path, where: str, kind: str | None, limit: ET.Element
     if kind in ("revolute", "prismatic"):
         for attribute in ("lower", "upper"):
             if values[attribute] is None:
-                raise UrdfError(f"{path}: {where} <limit> has no {attribute} attribute; URDF "
-                                "1.2 requires lower and upper on revolute and prismatic "
-                                "joints")
+                raise RobotError(f"{path}: {where} <limit> has no {attribute} attribute; URDF "
+                                 "1.2 requires lower and upper on revolute and prismatic "
+                                 "joints")
     for attribute in ("acceleration", "deceleration", "jerk"):
         value = _numbers(path, where, limit, attribute, 1)
         if value is not None and value[0] < 0:
-            raise UrdfError(f"{path}: {where} <limit> {attribute}="
-                            f"{limit.get(attribute)!r}: expected a value >= 0")
+            raise RobotError(f"{path}: {where} <limit> {attribute}="
+                             f"{limit.get(attribute)!r}: expected a value >= 0")
 
 
 def _check_safety_and_calibration(path: Path, where: str, joint: ET.Element) -> None:
@@ -294,8 +294,8 @@ def _check_inertia(path: Path, where: str, inertia: ET.Element) -> bool:
     principal = np.linalg.eigvalsh(tensor)
     tol = INERTIA_TOLERANCE * (1.0 + float(np.abs(principal).max()))
     if principal.min() < -tol:
-        raise UrdfError(f"{path}: {where} <inertia> has a negative principal moment "
-                        f"{principal.min():.6g} kg m^2: not a physical inertia")
+        raise RobotError(f"{path}: {where} <inertia> has a negative principal moment "
+                         f"{principal.min():.6g} kg m^2: not a physical inertia")
     a, b, c = principal
     return bool(a >= -tol * 1e-6 and c <= a + b + tol * 1e-6)
 
@@ -309,7 +309,7 @@ def _check_elements(path: Path, root: ET.Element, version: tuple[int, int]) -> N
         names.append(top.get("name"))
     if len(set(names)) != len(names):
         dup = sorted({str(n) for n in names if names.count(n) > 1})
-        raise UrdfError(f"{path}: duplicate material names: {', '.join(dup)}")
+        raise RobotError(f"{path}: duplicate material names: {', '.join(dup)}")
     for link in root.findall("link"):
         where = f"link {link.get('name')!r}"
         for tag in ("visual", "collision"):
@@ -327,19 +327,19 @@ def _check_material(path: Path, where: str | None, material: ET.Element) -> None
     prefix = "" if where is None else f"{where} "
     name = material.get("name")
     if name is None:
-        raise UrdfError(f"{path}: {prefix}<material> has no name attribute; URDF requires "
-                        "one")
+        raise RobotError(f"{path}: {prefix}<material> has no name attribute; URDF requires "
+                         "one")
     color = material.find("color")
     rgba = None if color is None else color.get("rgba")
     if rgba is not None:
         pieces = [p for p in rgba.split(" ") if p]
         if not all(_is_number(p) and 0.0 <= float(p) <= 1.0 for p in pieces):
-            raise UrdfError(f"{path}: {prefix}material {name!r} <color> rgba={rgba!r}: "
-                            "expected 4 numbers in [0, 1] (red, green, blue, alpha)")
+            raise RobotError(f"{path}: {prefix}material {name!r} <color> rgba={rgba!r}: "
+                             "expected 4 numbers in [0, 1] (red, green, blue, alpha)")
     texture = material.find("texture")
     if where is None and rgba is None and (texture is None or texture.get("filename") is None):
-        raise UrdfError(f"{path}: material {name!r} has no <color rgba=...> and no <texture "
-                        "filename=...>; URDF requires one")
+        raise RobotError(f"{path}: material {name!r} has no <color rgba=...> and no <texture "
+                         "filename=...>; URDF requires one")
 
 
 def _check_geometry(path: Path, where: str, element: ET.Element, version: tuple[int, int]
@@ -350,23 +350,23 @@ def _check_geometry(path: Path, where: str, element: ET.Element, version: tuple[
     tag = element.tag
     geometry = element.find("geometry")
     if geometry is None:
-        raise UrdfError(f"{path}: {where} <{tag}> has no <geometry>; URDF requires one")
+        raise RobotError(f"{path}: {where} <{tag}> has no <geometry>; URDF requires one")
     if len(geometry) == 0:
-        raise UrdfError(f"{path}: {where} <{tag}> <geometry> is empty; expected a box, "
-                        "cylinder, sphere or mesh")
+        raise RobotError(f"{path}: {where} <{tag}> <geometry> is empty; expected a box, "
+                         "cylinder, sphere or mesh")
     shape = geometry[0]
     known = [s for s in _SHAPES if s != "capsule" or version >= (1, 1)]
     if shape.tag not in known:
-        raise UrdfError(f"{path}: {where} <{tag}> has an unknown shape <{shape.tag}>; "
-                        f"URDF {version[0]}.{version[1]} shapes are: {', '.join(known)}")
+        raise RobotError(f"{path}: {where} <{tag}> has an unknown shape <{shape.tag}>; "
+                         f"URDF {version[0]}.{version[1]} shapes are: {', '.join(known)}")
     if shape.tag == "mesh":
         _numbers(path, where, shape, "scale", 3)
         return
     for attribute in _SHAPES[shape.tag]:
         values = _required(path, where, shape, attribute, 3 if attribute == "size" else 1)
         if version >= (1, 2) and not np.all(values > 0):
-            raise UrdfError(f"{path}: {where} <{shape.tag}> {attribute}="
-                            f"{shape.get(attribute)!r}: expected dimensions > 0 [m]")
+            raise RobotError(f"{path}: {where} <{shape.tag}> {attribute}="
+                             f"{shape.get(attribute)!r}: expected dimensions > 0 [m]")
 
 
 def _check_structure(path: Path, root: ET.Element) -> None:
@@ -376,14 +376,14 @@ def _check_structure(path: Path, root: ET.Element) -> None:
     for number, element in enumerate(root.findall("link"), 1):
         name = element.get("name")
         if name is None:
-            raise UrdfError(f"{path}: invalid URDF structure: a required attribute 'name' is "
-                            f"missing from <link> number {number}")
+            raise RobotError(f"{path}: invalid URDF structure: a required attribute 'name' is "
+                             f"missing from <link> number {number}")
         links.append(name)
     if not links:
-        raise UrdfError(f"{path}: the robot has no <link>")
+        raise RobotError(f"{path}: the robot has no <link>")
     if len(set(links)) != len(links):
         dup = sorted({n for n in links if links.count(n) > 1})
-        raise UrdfError(f"{path}: duplicate link names: {', '.join(dup)}")
+        raise RobotError(f"{path}: duplicate link names: {', '.join(dup)}")
     known = set(links)
     joints: list[str] = []
     children: dict[str, str] = {}
@@ -391,37 +391,37 @@ def _check_structure(path: Path, root: ET.Element) -> None:
     for number, joint in enumerate(root.findall("joint"), 1):
         name = joint.get("name")
         if name is None:
-            raise UrdfError(f"{path}: invalid URDF structure: a required attribute 'name' is "
-                            f"missing from <joint> number {number}")
+            raise RobotError(f"{path}: invalid URDF structure: a required attribute 'name' is "
+                             f"missing from <joint> number {number}")
         joints.append(name)
         kind = joint.get("type")
         if kind not in URDF_JOINT_TYPES:
-            raise UrdfError(f"{path}: joint {name!r} has unknown type {kind!r}; "
-                            f"types are: {', '.join(URDF_JOINT_TYPES)}")
+            raise RobotError(f"{path}: joint {name!r} has unknown type {kind!r}; "
+                             f"types are: {', '.join(URDF_JOINT_TYPES)}")
         ends: dict[str, str] = {}
         for role in ("parent", "child"):
             end = joint.find(role)
             link = None if end is None else end.get("link")
             if link is None:
-                raise UrdfError(f"{path}: joint {name!r} has no <{role} link=...>; URDF "
-                                "requires a parent and a child link")
+                raise RobotError(f"{path}: joint {name!r} has no <{role} link=...>; URDF "
+                                 "requires a parent and a child link")
             if link not in known:
-                raise UrdfError(f"{path}: joint {name!r} names {role} link {link!r}, "
-                                "which does not exist")
+                raise RobotError(f"{path}: joint {name!r} names {role} link {link!r}, "
+                                 "which does not exist")
             ends[role] = link
         child = ends["child"]
         if child in children:
-            raise UrdfError(f"{path}: link {child!r} is the child of two joints, "
-                            f"{children[child]!r} and {name!r}")
+            raise RobotError(f"{path}: link {child!r} is the child of two joints, "
+                             f"{children[child]!r} and {name!r}")
         children[child] = name
         below.setdefault(ends["parent"], []).append(child)
     if len(set(joints)) != len(joints):
         dup = sorted({n for n in joints if joints.count(n) > 1})
-        raise UrdfError(f"{path}: duplicate joint names: {', '.join(dup)}")
+        raise RobotError(f"{path}: duplicate joint names: {', '.join(dup)}")
     roots = [n for n in links if n not in children]
     if len(roots) != 1:
-        raise UrdfError(f"{path}: expected one root link, found {len(roots)}"
-                        + (f": {', '.join(roots)}" if roots else " (the joints form a cycle)"))
+        raise RobotError(f"{path}: expected one root link, found {len(roots)}"
+                         + (f": {', '.join(roots)}" if roots else " (the joints form a cycle)"))
     reached, stack = {roots[0]}, [roots[0]]
     while stack:
         for child in below.get(stack.pop(), []):
@@ -430,5 +430,5 @@ def _check_structure(path: Path, root: ET.Element) -> None:
                 stack.append(child)
     if len(reached) != len(links):
         apart = [n for n in links if n not in reached]
-        raise UrdfError(f"{path}: link(s) {', '.join(apart)} are not below the root link "
-                        f"{roots[0]!r} (the joints form a cycle)")
+        raise RobotError(f"{path}: link(s) {', '.join(apart)} are not below the root link "
+                         f"{roots[0]!r} (the joints form a cycle)")

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from sfc_pin.control.design import BankDesign, default_motion, design_bank
-from sfc_pin.errors import BankSizeError, ConfigError, TrajectoryError
+from sfc_pin.errors import ConfigError, SettingsError, TrajectoryError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
@@ -115,7 +115,7 @@ def resolve_bank(robot: Robot, word: str, trajectory: Trajectory, duration: floa
     default design)."""
     if word == "paper":
         if robot.nv != 2:
-            raise BankSizeError(f"the paper's bank is for 2 joints; robot {robot.name!r} has "
+            raise SettingsError(f"the paper's bank is for 2 joints; robot {robot.name!r} has "
                                 f"{robot.nv}", field="bank", value=word)
         return SectorialFuzzyBank.paper(names=robot.joint_names), None
     made = design if design is not None else design_bank(robot, trajectory, duration,

@@ -9,7 +9,7 @@ much it would need.
 
 from __future__ import annotations
 
-from sfc_pin.errors import ResourceError
+from sfc_pin.errors import SettingsError
 
 __all__ = ["BYTES_PER_VALUE", "MAX_SAMPLES", "available_memory", "check_run_size",
            "run_bytes"]
@@ -54,7 +54,7 @@ def _size(n: float) -> str:
 
 def check_run_size(samples: int, nq: int, nv: int, *, available: int | None = None,
                    duration: float | None = None, dt: float | None = None) -> int:
-    """The estimated bytes of a run (:func:`run_bytes`); raise :class:`ResourceError` when
+    """The estimated bytes of a run (:func:`run_bytes`); raise :class:`SettingsError` when
     it has more than :data:`MAX_SAMPLES` samples or needs more than ``available`` bytes
     (default: :func:`available_memory`). ``duration`` and ``dt`` [s], when given, are named
     in the message."""
@@ -62,13 +62,13 @@ def check_run_size(samples: int, nq: int, nv: int, *, available: int | None = No
     what = (f"a run of {duration:g} s at dt = {dt:g} s" if duration is not None and
             dt is not None else "a run")
     if samples > MAX_SAMPLES:
-        raise ResourceError(
+        raise SettingsError(
             f"{what} has {samples:.4g} samples and would need about {_size(need)}; at most "
             f"{MAX_SAMPLES:,} samples are allowed (shorten the run or raise dt)",
             field="samples", value=samples)
     free = available_memory() if available is None else available
     if free is not None and need > free:
-        raise ResourceError(
+        raise SettingsError(
             f"{what} ({samples:,} samples) would need about {_size(need)}, but only "
             f"{_size(free)} of memory is available (shorten the run or raise dt)",
             field="samples", value=samples)

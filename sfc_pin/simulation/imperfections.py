@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from sfc_pin.errors import PerturbationError, SensorError
+from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.mismatch import tip_frame, with_payload, with_scaled_masses
 from sfc_pin.model.robot import Robot
@@ -29,14 +29,14 @@ from sfc_pin.simulation.sensing import (
 __all__ = ["Imperfections"]
 
 
-def _number(name: str, field: str, value: Any, *, positive: bool,
-            error: type[PerturbationError] | type[SensorError] = PerturbationError) -> float:
+def _number(name: str, field: str, value: Any, *, positive: bool) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise error(f"{name}: expected a number, got {value!r}", field=field, value=value)
+        raise SettingsError(f"{name}: expected a number, got {value!r}", field=field,
+                            value=value)
     x = float(value)
     if not np.isfinite(x) or (x <= 0 if positive else x < 0):
-        raise error(f"{name}: expected a finite number {'> 0' if positive else '>= 0'}, got "
-                    f"{value!r}", field=field, value=value)
+        raise SettingsError(f"{name}: expected a finite number {'> 0' if positive else '>= 0'}, "
+                            f"got {value!r}", field=field, value=value)
     return x
 
 
@@ -74,26 +74,26 @@ class Imperfections:
         object.__setattr__(self, "friction_scale", _number(
             "friction scale", "friction_scale", self.friction_scale, positive=False))
         if self.payload_frame is not None and not isinstance(self.payload_frame, str):
-            raise PerturbationError(f"payload frame: expected a frame name, got "
-                                    f"{self.payload_frame!r}", field="payload_frame",
-                                    value=self.payload_frame)
+            raise SettingsError(f"payload frame: expected a frame name, got "
+                                f"{self.payload_frame!r}", field="payload_frame",
+                                value=self.payload_frame)
         cpr = self.encoder
         if cpr is not None and (isinstance(cpr, bool) or not isinstance(cpr, (int, np.integer))
                                 or cpr < 2):
-            raise SensorError(f"encoder counts per revolution: expected an integer >= 2, got "
-                              f"{cpr!r}", field="encoder", value=cpr)
+            raise SettingsError(f"encoder counts per revolution: expected an integer >= 2, got "
+                                f"{cpr!r}", field="encoder", value=cpr)
         if self.velocity_cutoff is not None:
             if cpr is None:
-                raise SensorError("velocity cut-off: only with an encoder (the ideal sensor "
-                                  "measures the true velocity)", field="velocity_cutoff",
-                                  value=self.velocity_cutoff)
+                raise SettingsError("velocity cut-off: only with an encoder (the ideal sensor "
+                                    "measures the true velocity)", field="velocity_cutoff",
+                                    value=self.velocity_cutoff)
             object.__setattr__(self, "velocity_cutoff", _number(
                 "velocity cut-off [Hz]", "velocity_cutoff", self.velocity_cutoff,
-                positive=True, error=SensorError))
+                positive=True))
         d = self.delay
         if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 0:
-            raise SensorError(f"delay: expected a whole number of samples >= 0, got {d!r}",
-                              field="delay", value=d)
+            raise SettingsError(f"delay: expected a whole number of samples >= 0, got {d!r}",
+                                field="delay", value=d)
         object.__setattr__(self, "delay", int(d))
 
     @property

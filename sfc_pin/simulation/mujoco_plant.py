@@ -31,7 +31,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from sfc_pin.errors import FrictionError, SimulationSettingsError
+from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.mujoco_model import mujoco, mujoco_model
 from sfc_pin.model.robot import Robot
@@ -59,10 +59,10 @@ class MujocoPlant(Plant):
                  integrator: str = "rk4", limits: bool = True) -> None:
         super().__init__(robot, limits=limits)
         if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
-            raise SimulationSettingsError(f"substeps: expected an integer >= 1, got {substeps}",
-                                          field="substeps", value=substeps)
+            raise SettingsError(f"substeps: expected an integer >= 1, got {substeps}",
+                                field="substeps", value=substeps)
         if friction is not None and friction.n != robot.nv:
-            raise FrictionError(f"friction has {friction.n} joints, the robot "
+            raise SettingsError(f"friction has {friction.n} joints, the robot "
                                 f"{robot.name!r} has {robot.nv}", field="friction",
                                 value=friction.n)
         self.substeps = int(substeps)
@@ -96,7 +96,7 @@ class MujocoPlant(Plant):
         """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv).
 
         Raises:
-            SimulationSettingsError: wrong sizes, or (with limits) a joint outside its
+            SettingsError: wrong sizes, or (with limits) a joint outside its
                 limits.
         """
         qa, va = self.checked_state(q, v)

@@ -51,7 +51,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import FrictionError, SimulationSettingsError
+from sfc_pin.errors import SettingsError
 from sfc_pin.kernels import native
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
@@ -88,14 +88,14 @@ class PinocchioPlant(Plant):
                  substeps: int = 1, limits: bool = True) -> None:
         super().__init__(robot, limits=limits)
         if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
-            raise SimulationSettingsError(f"substeps: expected an integer >= 1, got {substeps}",
-                                          field="substeps", value=substeps)
+            raise SettingsError(f"substeps: expected an integer >= 1, got {substeps}",
+                                field="substeps", value=substeps)
         self.substeps = int(substeps)
         self.model = robot.model
         self.data = robot.model.createData()
         self.friction = friction if friction is not None else Friction.none(robot.nv)
         if self.friction.n != robot.nv:
-            raise FrictionError(f"friction has {self.friction.n} joints, the robot "
+            raise SettingsError(f"friction has {self.friction.n} joints, the robot "
                                 f"{robot.name!r} has {robot.nv}", field="friction",
                                 value=self.friction.n)
         self._q = robot.neutral()
@@ -144,7 +144,7 @@ class PinocchioPlant(Plant):
         """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv).
 
         Raises:
-            SimulationSettingsError: wrong sizes, or (with limits) a joint outside its
+            SettingsError: wrong sizes, or (with limits) a joint outside its
                 limits.
         """
         qa, va = self.checked_state(q, v)

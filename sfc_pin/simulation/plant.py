@@ -26,7 +26,7 @@ from collections.abc import Mapping
 import numpy as np
 import numpy.typing as npt
 
-from sfc_pin.errors import SimulationSettingsError
+from sfc_pin.errors import SettingsError
 from sfc_pin.model.robot import Robot
 
 __all__ = ["Plant", "on_stop", "stop_bounds"]
@@ -106,13 +106,13 @@ class Plant(ABC):
         included); for :meth:`reset`.
 
         Raises:
-            SimulationSettingsError: a wrong size, or a joint outside its limits (the message
+            SettingsError: a wrong size, or a joint outside its limits (the message
                 names it, its position and its limits).
         """
         qa = np.array(q, dtype=float)
         va = np.array(v, dtype=float)
         if qa.shape != (self.robot.nq,) or va.shape != (self.robot.nv,):
-            raise SimulationSettingsError(
+            raise SettingsError(
                 f"initial state: expected q of {self.robot.nq} and v of {self.robot.nv} "
                 f"values, got shapes {qa.shape} and {va.shape}", field="state",
                 value=(qa.shape, va.shape))
@@ -121,13 +121,13 @@ class Plant(ABC):
         return qa, va
 
     def check_limits(self, q: np.ndarray) -> None:
-        """Raise SimulationSettingsError when configuration ``q`` (size nq) puts a limited
+        """Raise SettingsError when configuration ``q`` (size nq) puts a limited
         joint outside its limits (bounds included: a start on a stop is accepted)."""
         for j, info in enumerate(self.robot.joints):
             lo, hi = self._lower[j], self._upper[j]
             x = float(q[info.idx_q])
             if np.isfinite(lo) and not lo <= x <= hi and not np.isnan(x):
-                raise SimulationSettingsError(
+                raise SettingsError(
                     f"initial state: joint {info.name!r} at {x:.6g} {info.unit} is outside "
                     f"its position limits [{lo:.6g}, {hi:.6g}] {info.unit} (the plant's "
                     "stops; a plant built with limits=False has none)", field="state",

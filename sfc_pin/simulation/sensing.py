@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sfc_pin.errors import SensorError
+from sfc_pin.errors import SettingsError
 
 __all__ = ["DEFAULT_VELOCITY_CUTOFF", "DelayedSensor", "EncoderSensor", "IdealSensor",
            "Sensor"]
@@ -75,15 +75,15 @@ class EncoderSensor(Sensor):
     def __post_init__(self) -> None:
         cpr = self.counts_per_rev
         if isinstance(cpr, bool) or not isinstance(cpr, (int, np.integer)) or cpr < 2:
-            raise SensorError(f"encoder counts per revolution: expected an integer >= 2, got "
-                              f"{cpr!r}", field="encoder", value=cpr)
+            raise SettingsError(f"encoder counts per revolution: expected an integer >= 2, got "
+                                f"{cpr!r}", field="encoder", value=cpr)
         if not (np.isfinite(self.dt) and self.dt > 0):
-            raise SensorError(f"dt: expected > 0 [s], got {self.dt}", field="dt",
-                              value=self.dt)
+            raise SettingsError(f"dt: expected > 0 [s], got {self.dt}", field="dt",
+                                value=self.dt)
         cut = self.cutoff_hz
         if cut is not None and (isinstance(cut, bool) or not (np.isfinite(cut) and cut > 0)):
-            raise SensorError(f"velocity cut-off: expected a finite number > 0 [Hz], got "
-                              f"{cut!r}", field="velocity_cutoff", value=cut)
+            raise SettingsError(f"velocity cut-off: expected a finite number > 0 [Hz], got "
+                                f"{cut!r}", field="velocity_cutoff", value=cut)
         self.resolution = 2.0 * np.pi / int(self.counts_per_rev)
         tau = 0.0 if self.cutoff_hz is None else 1.0 / (2.0 * np.pi * self.cutoff_hz)
         self._gain = self.dt / (tau + self.dt)
@@ -124,8 +124,8 @@ class DelayedSensor(Sensor):
     def __init__(self, inner: Sensor, samples: int) -> None:
         if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or \
                 samples < 0:
-            raise SensorError(f"delay: expected a whole number of samples >= 0, got "
-                              f"{samples!r}", field="delay", value=samples)
+            raise SettingsError(f"delay: expected a whole number of samples >= 0, got "
+                                f"{samples!r}", field="delay", value=samples)
         self.inner = inner
         self.samples = int(samples)
         self._queue: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=self.samples + 1)

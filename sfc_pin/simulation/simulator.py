@@ -15,7 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sfc_pin.control.laws import TrackingController
-from sfc_pin.errors import InputError, SimulationError, SimulationSettingsError
+from sfc_pin.errors import InputError, SettingsError, SimulationError
 from sfc_pin.kernels import clip as _clip
 from sfc_pin.model.trajectory import DesiredMotion, Trajectory, position_range
 from sfc_pin.simulation.budget import check_run_size
@@ -58,15 +58,15 @@ class SimulationSettings:
         for name in ("duration", "dt"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
-                raise SimulationSettingsError(f"{name}: expected a number of seconds, got "
-                                              f"{value!r}", field=name, value=value)
+                raise SettingsError(f"{name}: expected a number of seconds, got "
+                                    f"{value!r}", field=name, value=value)
         if not (np.isfinite(self.duration) and self.duration > 0):
-            raise SimulationSettingsError(f"duration: expected a positive number of seconds, "
-                                          f"got {self.duration}", field="duration",
-                                          value=self.duration)
+            raise SettingsError(f"duration: expected a positive number of seconds, "
+                                f"got {self.duration}", field="duration",
+                                value=self.duration)
         if not (np.isfinite(self.dt) and 0 < self.dt <= self.duration):
-            raise SimulationSettingsError(f"dt: expected 0 < dt <= duration [s], got {self.dt}",
-                                          field="dt", value=self.dt)
+            raise SettingsError(f"dt: expected 0 < dt <= duration [s], got {self.dt}",
+                                field="dt", value=self.dt)
 
     @property
     def samples(self) -> int:
@@ -109,19 +109,19 @@ def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
     robot = plant.robot
     n = robot.nv
     if controller.robot.nv != n or trajectory.nv != n:
-        raise SimulationSettingsError(
+        raise SettingsError(
             f"plant has {n} joints, controller {controller.robot.nv}, trajectory "
             f"{trajectory.nv}", field="joints", value=(n, controller.robot.nv, trajectory.nv))
     positions0 = np.zeros(n) if q0 is None else np.array(q0, dtype=float)
     v = np.zeros(n) if v0 is None else np.array(v0, dtype=float)
     if positions0.shape != (n,) or v.shape != (n,):
-        raise SimulationSettingsError(f"q0, v0: expected {n} values each, got shapes "
-                                      f"{positions0.shape}, {v.shape}", field="q0",
-                                      value=(positions0.shape, v.shape))
+        raise SettingsError(f"q0, v0: expected {n} values each, got shapes "
+                            f"{positions0.shape}, {v.shape}", field="q0",
+                            value=(positions0.shape, v.shape))
     if not (np.all(np.isfinite(positions0)) and np.all(np.isfinite(v))):
-        raise SimulationSettingsError(f"q0, v0: expected finite values, got "
-                                      f"{positions0.tolist()}, {v.tolist()}", field="q0",
-                                      value=(positions0.tolist(), v.tolist()))
+        raise SettingsError(f"q0, v0: expected finite values, got "
+                            f"{positions0.tolist()}, {v.tolist()}", field="q0",
+                            value=(positions0.tolist(), v.tolist()))
     q = robot.configuration(positions0)
     robot.check_inertia(q)
     plant.reset(q, v)

@@ -26,7 +26,7 @@ def robot_rows() -> list[tuple[str, str, str, str, str, str]]:
     load has "-" for its joints and tip frame, and the reason in its note."""
     import warnings
 
-    from sfc_pin.errors import FloatingBaseError, SfcPinError
+    from sfc_pin.errors import RobotError, SfcPinError
     from sfc_pin.model.loading import BUILTIN_ROBOTS, load_robot, robot_names
     from sfc_pin.model.mismatch import tip_frame
 
@@ -39,7 +39,9 @@ def robot_rows() -> list[tuple[str, str, str, str, str, str]]:
             try:
                 try:
                     robot = load_robot(name, geometry=False)
-                except FloatingBaseError:
+                except RobotError as exc:
+                    if exc.field != "fixed_base":
+                        raise
                     base = "floating"
                     robot = load_robot(name, geometry=False, fixed_base=True)
             except SfcPinError as exc:
