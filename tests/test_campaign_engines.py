@@ -168,21 +168,23 @@ def test_resume_after_sigkill_of_the_process_group(tmp_path):
     ("process", signal.SIGINT), ("process", signal.SIGTERM), ("dask", signal.SIGINT),
     ("dask", signal.SIGTERM)])
 def test_interrupt_stops_the_workers_and_leaves_a_valid_file(tmp_path, engine, signum):
-    """Ctrl-C (SIGINT to the process group) or SIGTERM half-way: exit status 130, no process
-    of the group left (on Dask: nor its workers or the fork server they come from), every
-    line of runs.csv complete, and the message says how to resume."""
+    """Ctrl-C (SIGINT to the process group) or SIGTERM half-way: exit status 128 + the
+    signal (130, 143), no process of the group left (on Dask: nor its workers or the fork
+    server they come from), every line of runs.csv complete, and the message says how to
+    resume."""
     if engine == "dask":
         require("distributed")
     path = _longer_campaign(tmp_path)
     out = tmp_path / "out"
     status, err = _interrupted(path, out, signum, "--engine", engine)
-    assert status == 130, err
+    assert status == 128 + signum, err
     assert b"--resume completes the campaign" in err
     assert b"Traceback" not in err and b"ERROR" not in err, err  # workers end quietly
     data = (out / "runs.csv").read_bytes()
     assert data.endswith(b"\n")
     assert 10 <= _rows(out) < 200
-    assert f"interrupted: {_rows(out)} of 200 runs are in".encode() in err, err
+    said = "interrupted" if signum == signal.SIGINT else "terminated (SIGTERM)"
+    assert f"{said}: {_rows(out)} of 200 runs are in".encode() in err, err
 
 
 def _group_gone(pgid: int) -> bool:

@@ -168,3 +168,96 @@ def test_a_json_target_that_cannot_be_written_is_refused_before_the_run(tmp_path
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.startswith("error:") and len(proc.stderr.strip().splitlines()) == 1
     assert "Pinocchio vs MuJoCo" not in proc.stdout and list(tmp_path.iterdir()) == []
+
+
+# --- robots too ill-conditioned to compare, and the MuJoCo model's inertia floor ----------
+
+_ELBOW_INERTIA = 'ixx="0.093" ixy="0" ixz="0" iyy="0.093" iyz="0" izz="0.0093"'
+
+
+def _arm(tmp_path, name: str, mass: str | None = None, inertia: str | None = None):
+    """The arm's URDF with its last link's mass [kg] and inertia replaced."""
+    from .conftest import ARM_URDF
+
+    text = ARM_URDF.read_text()
+    if mass is not None:
+        text = text.replace('<mass value="3.880"/>', f'<mass value="{mass}"/>')
+    if inertia is not None:
+        text = text.replace(_ELBOW_INERTIA, inertia)
+    path = tmp_path / f"{name}.urdf"
+    path.write_text(text)
+    return path
+
+
+def _main(argv, capsys) -> tuple[int, str, str]:
+    from sfc_pin.app.cli import main
+
+    status = main(argv)
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+def test_a_robot_track_refuses_is_refused(tmp_path, capsys):
+    """The last link at 1e-12 kg (M(q) singular, cond ~1e14): not "the engines agree" with a
+    tolerance of 26, but the one-line refusal `track` gives, exit 2."""
+    path = _arm(tmp_path, "light", "1e-12",
+                'ixx="1e-14" ixy="0" ixz="0" iyy="1e-14" iyz="0" izz="1e-15"')
+    with pytest.raises(errors.RobotError, match="joints elbow"):
+        cc.crosscheck(sfc_pin.load_robot(path), 5)
+    status, out, err = _main(["crosscheck", str(path), "--samples", "5"], capsys)
+    assert status == 2 and out == ""
+    assert err.startswith("error: the inertia matrix of robot") and err.count("\n") == 1
+
+
+def test_a_robot_too_ill_conditioned_to_compare_is_refused(tmp_path, capsys):
+    """A last link of 1e-8 kg: M(q) is not singular (track runs it) but reaches
+    cond(M) ~ 6e10 > MAX_CONDITION, where cond(M) eps allows any error: refused with one
+    line naming the joint, exit 2, no JSON."""
+    path = _arm(tmp_path, "feather", "1e-8",
+                'ixx="1e-12" ixy="0" ixz="0" iyy="1e-12" iyz="0" izz="1e-13"')
+    robot = sfc_pin.load_robot(path)
+    robot.check_inertia()  # what track checks: it passes
+    with pytest.raises(errors.RobotError, match="too ill-conditioned") as info:
+        cc.crosscheck(robot, 20)
+    assert info.value.joints == ["elbow"]
+    status, out, err = _main(["crosscheck", str(path), "--samples", "20", "--json",
+                              str(tmp_path / "r.json")], capsys)
+    assert status == 2 and out == "" and not (tmp_path / "r.json").exists()
+    assert err.count("\n") == 1 and f"above {cc.MAX_CONDITION:.0e}" in err
+    assert "joints elbow move almost no mass" in err
+
+
+def test_the_inertia_floor_is_reported_and_the_plant_warns_once(tmp_path, capsys):
+    """A link with a zero principal moment: MuJoCo's model raises it to the floor; the
+    crosscheck table and JSON say so, and the MuJoCo plant warns once per robot that it
+    simulates a changed robot."""
+    import warnings
+
+    from sfc_pin.model import mujoco_model as mm
+    from sfc_pin.simulation.mujoco_plant import MujocoPlant
+
+    path = _arm(tmp_path, "flat", inertia='ixx="0.093" ixy="0" ixz="0" iyy="0.093" iyz="0" '
+                                         'izz="0"')
+    robot = sfc_pin.load_robot(path)
+    [change] = mm.inertia_changes(robot)
+    assert (change.body, change.quantity, change.given) == ("elbow", "principal moments", 0.0)
+    assert change.used == mm.MINIMUM_INERTIA
+    status, out, _ = _main(["crosscheck", str(path), "--samples", "5", "--json",
+                            str(tmp_path / "r.json")], capsys)
+    assert status == 0
+    assert "the MuJoCo model differs from the robot (inertia floor): body 'elbow' " \
+           "principal moments 0 -> 1e-14 kg m^2" in out
+    assert json.loads((tmp_path / "r.json").read_text())["mujoco_model_changes"] == \
+        "body 'elbow' principal moments 0 -> 1e-14 kg m^2"
+    mm._WARNED.clear()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        MujocoPlant(robot)
+        MujocoPlant(robot)
+    floors = [w for w in caught if issubclass(w.category, mm.InertiaFloorWarning)]
+    assert len(floors) == 1
+    assert "MuJoCo simulates a changed robot" in str(floors[0].message)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        MujocoPlant(sfc_pin.load_robot("cicese_arm2"))
+    assert not [w for w in caught if issubclass(w.category, mm.InertiaFloorWarning)]

@@ -14,7 +14,15 @@ M(q) and the bias must agree within :data:`TOLERANCE`. The accelerations solve
 ``cond(M) eps``: at a state where M(q) is ill-conditioned (a robot whose Euler-angle joint
 triples pass near gimbal lock inside their limits, such as example-robot-data's ``human``,
 reaches cond(M) ~ 1e7) the forward-dynamics tolerance of that state is raised to
-``CONDITION_FACTOR cond(M) eps`` when this exceeds TOLERANCE, and the report says so.
+``CONDITION_FACTOR cond(M) eps`` when this exceeds TOLERANCE, and the report says so. Beyond
+:data:`MAX_CONDITION` that allowance means nothing (at cond(M) ~ 1e13 it passes any
+acceleration): such a robot is refused as too ill-conditioned to compare
+(:class:`~sfc_pin.errors.RobotError`, naming the joints that move almost no
+mass), as is one whose M(q) is singular, which ``track`` refuses too.
+
+MuJoCo needs every body to have a positive mass and principal moments: where the robot has
+less, its MuJoCo model uses the inertia floor (:func:`sfc_pin.model.mujoco_model.inertia_changes`),
+and the report names the bodies it changed.
 """
 
 from __future__ import annotations
@@ -27,11 +35,11 @@ import numpy as np
 import pinocchio as pin
 
 from sfc_pin.app.arguments import add_robot, count
-from sfc_pin.errors import InputError
+from sfc_pin.errors import InputError, RobotError
 from sfc_pin.model.robot import Robot
 
-__all__ = ["CONDITION_FACTOR", "TOLERANCE", "CrosscheckReport", "add_parser", "crosscheck",
-           "random_states", "run"]
+__all__ = ["CONDITION_FACTOR", "MAX_CONDITION", "TOLERANCE", "CrosscheckReport",
+           "add_parser", "crosscheck", "random_states", "run"]
 
 #: Largest relative error at which the engines agree. Both compute in double precision
 #: with different algorithms (MuJoCo's composite rigid body and sparse factorisation,
@@ -43,6 +51,9 @@ TOLERANCE = 1e-8
 #: every example-robot-data robot).
 CONDITION_FACTOR = 1000.0
 EPS = float(np.finfo(float).eps)
+#: Largest cond(M) at which the forward dynamics are compared: there the allowance
+#: CONDITION_FACTOR cond(M) eps is about 2e-3; beyond it, it soon allows any error.
+MAX_CONDITION = 1e10
 #: Position range [rad] of revolute joints without limits and of continuous joints.
 FREE_ANGLE = np.pi
 #: Position range [m] of prismatic joints without limits.
@@ -67,6 +78,8 @@ class CrosscheckReport:
             tolerance (TOLERANCE, or CONDITION_FACTOR cond(M) eps when larger).
         condition: Largest condition number of M(q) over the states.
         tolerance: Largest relative error at which the engines agree.
+        model_changes: Where the MuJoCo model differs from the robot (bodies raised to the
+            inertia floor), on one line; empty when it does not.
     """
 
     robot: str
@@ -78,6 +91,7 @@ class CrosscheckReport:
     forward_dynamics_ok: bool
     condition: float
     tolerance: float = TOLERANCE
+    model_changes: str = ""
 
     @property
     def forward_dynamics_tolerance(self) -> float:
@@ -96,7 +110,8 @@ class CrosscheckReport:
                 "mass_matrix": self.mass_matrix, "bias": self.bias,
                 "forward_dynamics": self.forward_dynamics, "tolerance": self.tolerance,
                 "forward_dynamics_tolerance": self.forward_dynamics_tolerance,
-                "condition": self.condition, "ok": self.ok}
+                "condition": self.condition, "mujoco_model_changes": self.model_changes,
+                "ok": self.ok}
 
     def format(self) -> str:
         """A table of the errors against the tolerance, and the verdict."""
@@ -107,8 +122,11 @@ class CrosscheckReport:
                 ("forward dynamics (ABA vs qacc)", self.forward_dynamics, fd_tol,
                  self.forward_dynamics_ok)]
         lines = [f"Pinocchio vs MuJoCo on {self.robot!r}, {self.samples} random states "
-                 f"(seed {self.seed})",
-                 f"{'quantity':32s} {'max rel. error':>14s} {'tolerance':>10s}"]
+                 f"(seed {self.seed})"]
+        if self.model_changes:
+            lines.append(f"the MuJoCo model differs from the robot (inertia floor): "
+                         f"{self.model_changes}")
+        lines.append(f"{'quantity':32s} {'max rel. error':>14s} {'tolerance':>10s}")
         for label, err, tol, ok in rows:
             lines.append(f"{label:32s} {err:14.3e} {tol:10.1e}" + ("" if ok else "  DISAGREE"))
         if fd_tol > self.tolerance:
@@ -123,7 +141,7 @@ class CrosscheckReport:
 def _check_count(value: Any, name: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         raise InputError(f"{name}: expected an integer >= {minimum}, got {value!r}",
-                         argument=name, value=value)
+                         field=name, value=value)
     return int(value)
 
 
@@ -160,18 +178,27 @@ def crosscheck(robot: Robot, samples: int = 100, seed: int = 0,
 
     Raises:
         InputError: ``samples`` < 1 or ``seed`` < 0. MissingDependencyError: no MuJoCo.
-        UrdfError: MuJoCo cannot compile the robot.
+        RobotError: MuJoCo cannot compile the robot; M(q) is singular (as ``track``
+            refuses it), or cond(M) exceeds MAX_CONDITION at a state: too ill-conditioned to
+            compare (``field="inertia"``, ``value`` the joints moving almost no mass).
     """
-    from sfc_pin.model.mujoco_model import mujoco, mujoco_model
+    from sfc_pin.model.mujoco_model import (
+        describe_changes,
+        inertia_changes,
+        mujoco,
+        mujoco_model,
+    )
 
     positions, velocities, torques = random_states(robot, samples, seed)
-    mj = mujoco_model(robot, None)
+    robot.check_inertia()
+    mj = mujoco_model(robot, None, warn=False)  # the changes are in the report
     data = mujoco.MjData(mj)
     model, pdata = robot.model, robot.model.createData()
     m_mj = np.zeros((robot.nv, robot.nv))
     worst = np.zeros(2)
     fd_worst = condition = 0.0
     fd_ok = True
+    worst_m = None
     for theta, v, tau in zip(positions, velocities, torques, strict=True):
         q = robot.configuration(theta)
         data.qpos[:] = theta
@@ -185,12 +212,41 @@ def crosscheck(robot: Robot, samples: int = 100, seed: int = 0,
         worst = np.maximum(worst, (_relative(m_mj, m_pin), _relative(data.qfrc_bias, bias)))
         fd = _relative(data.qacc_smooth, acc)
         cond = float(np.linalg.cond(m_pin))
+        if not cond <= condition:  # a NaN or infinite cond counts as the worst
+            worst_m = m_pin
         fd_ok = fd_ok and fd <= max(tolerance, CONDITION_FACTOR * cond * EPS)
         fd_worst, condition = max(fd_worst, fd), max(condition, cond)
+    if not condition <= MAX_CONDITION:
+        raise RobotError(_ill_conditioned(robot, condition, worst_m), field="inertia",
+                         value=_weak_joints(robot, worst_m))
     return CrosscheckReport(robot=robot.name, samples=int(samples), seed=int(seed),
                             mass_matrix=float(worst[0]), bias=float(worst[1]),
                             forward_dynamics=fd_worst, forward_dynamics_ok=bool(fd_ok),
-                            condition=condition, tolerance=tolerance)
+                            condition=condition, tolerance=tolerance,
+                            model_changes=describe_changes(inertia_changes(robot)))
+
+
+def _weak_joints(robot: Robot, m: np.ndarray | None) -> list[str]:
+    """The joints along M's eigenvectors of smallest eigenvalues (what moves almost no
+    mass)."""
+    if m is None or not np.all(np.isfinite(m)):
+        return []
+    w, vec = np.linalg.eigh(m)
+    small = w <= max(w[-1], 1e-300) / MAX_CONDITION
+    if not small.any():
+        small = w <= w[0]
+    weak = np.abs(vec[:, small]).max(axis=1)
+    return [robot.joint_names[i] for i in np.flatnonzero(weak > 0.1)]
+
+
+def _ill_conditioned(robot: Robot, condition: float, m: np.ndarray | None) -> str:
+    joints = _weak_joints(robot, m)
+    which = (f"; joints {', '.join(joints)} move almost no mass there: lock them (--lock)"
+             if joints else "")
+    return (f"robot {robot.name!r} is too ill-conditioned to compare the engines: cond(M) "
+            f"reaches {condition:.3g} at a state inside its limits, above {MAX_CONDITION:.0e}, "
+            "where two correct engines' accelerations may differ by up to cond(M) eps"
+            f"{which}")
 
 
 EPILOG = """examples:

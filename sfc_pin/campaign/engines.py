@@ -7,7 +7,10 @@ batch's rows to a callback in the calling process, which writes them; the rows d
 depend on the engine, the number of workers or the order in which batches finish.
 
 - ``process``: ``jobs`` forked worker processes (they inherit the robots prepared by the
-  campaign check); ``jobs = 1`` runs in the calling process.
+  campaign check); ``jobs = 1`` runs in the calling process. A worker that dies (SIGKILL,
+  the out-of-memory killer) breaks the pool: the batches it and the other workers were
+  running are run again one run at a time in a pool of their own, and a run that kills its
+  worker there too becomes a ``failed`` row naming the cause; the campaign goes on.
 - ``dask``: a local Dask cluster of ``jobs`` single-threaded worker processes, started and
   shut down here, or, with ``scheduler``, a running cluster (``tcp://HOST:PORT``). Dask is
   the optional extra ``cluster`` and is imported only in this module's Dask engine. The
@@ -16,7 +19,17 @@ depend on the engine, the number of workers or the order in which batches finish
   a fraction of a second instead of importing everything again, and nothing forks this
   (multi-threaded) process. For this local cluster only, the start method and
   ``LOCAL_CLUSTER_CONFIG`` take precedence over the user's Dask configuration; a running
-  cluster (``scheduler``) is used as it was started.
+  cluster (``scheduler``) is used as it was started. Before a client is made, the
+  scheduler's address is checked (a ``tcp://`` address, a server that answers as Dask
+  does within ``CONNECT_TIMEOUT``); a batch whose task Dask gives up on (its workers died,
+  ``KilledWorker``) becomes ``failed`` rows, one lost with a dead worker (or with the robots
+  scattered to the workers, then sent again) is submitted again up to ``DASK_RESUBMITS``
+  times; a scheduler that goes away mid-run stops the campaign with a
+  :class:`~sfc_pin.errors.CampaignError` (the rows written are kept).
+
+:func:`open_engine` starts an engine (connects, waits for workers) before anything is
+written, so that a campaign that cannot start leaves no file behind; :func:`run_campaign`
+starts one and runs the keys on it.
 
 On an interrupt (Ctrl-C, SIGTERM turned into ``KeyboardInterrupt`` by the command line) the
 workers are stopped before the exception goes on; rows already handed over are on disk.
@@ -24,20 +37,39 @@ workers are stopped before the exception goes on; rows already handed over are o
 
 from __future__ import annotations
 
+import concurrent.futures
+import contextlib
 import importlib.util
 import logging
 import multiprocessing
+import os
+import re
+import select
 import signal
-from collections.abc import Callable, Sequence
-from functools import partial
+import socket
+import struct
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
 
-from sfc_pin.campaign.run import RunKey, prepared_contexts, run_batch
+from sfc_pin.campaign.design import sample_factors
+from sfc_pin.campaign.run import (
+    COLUMNS,
+    RunKey,
+    factor_text,
+    format_value,
+    prepared_contexts,
+    robot_context,
+    run_batch,
+)
 from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.errors import CampaignError, MissingDependencyError
 
-__all__ = ["BATCHES_PER_WORKER", "ENGINES", "FORK_SERVER_PRELOAD", "LOCAL_CLUSTER_CONFIG",
-           "MAX_BATCH", "RowSink", "batches", "check_engine", "require_dask",
-           "run_campaign", "worker_signals"]
+__all__ = ["BATCHES_PER_WORKER", "DASK_RESUBMITS", "ENGINES", "FORK_SERVER_PRELOAD", "JOBS_PER_CPU",
+           "LOCAL_CLUSTER_CONFIG", "MAX_BATCH", "SCHEDULER_SCHEMES", "Engine", "RowSink",
+           "batches", "check_engine", "check_scheduler", "failed_row", "max_jobs",
+           "open_engine", "require_dask", "run_campaign", "worker_signals"]
 
 #: The engine names ``--engine`` accepts.
 ENGINES = ("process", "dask")
@@ -46,8 +78,13 @@ ENGINES = ("process", "dask")
 BATCHES_PER_WORKER = 2
 #: Largest number of runs in one batch (rows reach the file at least this often).
 MAX_BATCH = 32
-#: Seconds to wait for a Dask scheduler to answer.
+#: Most workers per core of this machine ``jobs`` may ask for (:func:`max_jobs`): more
+#: only share the cores and multiply the memory.
+JOBS_PER_CPU = 4
+#: Seconds to wait for a Dask scheduler to answer (its handshake, then the client's).
 CONNECT_TIMEOUT = 10.0
+#: Address schemes of a running Dask scheduler that the engine accepts.
+SCHEDULER_SCHEMES = ("tcp",)
 
 #: Seconds to wait for the first worker of a running cluster.
 WORKER_TIMEOUT = 60.0
@@ -71,6 +108,8 @@ LOCAL_CLUSTER_CONFIG = {
 
 #: ``sink(rows)``: called in the calling process with each finished batch's rows.
 RowSink = Callable[[list[dict[str, str]]], None]
+#: ``engine(keys, sink)``: run ``keys`` on a started engine (:func:`open_engine`).
+Engine = Callable[[Sequence[RunKey], RowSink], None]
 
 
 def batches(keys: Sequence[RunKey], workers: int) -> list[list[RunKey]]:
@@ -91,8 +130,46 @@ def batches(keys: Sequence[RunKey], workers: int) -> list[list[RunKey]]:
     return parts
 
 
+def max_jobs() -> int:
+    """The most workers ``jobs`` may ask for: JOBS_PER_CPU x this machine's cores."""
+    return JOBS_PER_CPU * (os.cpu_count() or 1)
+
+
+def check_scheduler(scheduler: str) -> str:
+    """The address of a running Dask scheduler as the client takes it (``tcp://HOST:PORT``;
+    a bare ``HOST:PORT`` is taken as tcp).
+
+    Raises:
+        CampaignError: another scheme (``tls://``, ``ucx://``, ``ws://``, ``inproc://``...)
+            or an address without a host and a port.
+    """
+    text = scheduler.strip() if isinstance(scheduler, str) else ""
+    match = re.fullmatch(r"(?:([A-Za-z][A-Za-z0-9+.-]*)://)?(.*)", text)
+    scheme = (match.group(1) or "tcp").lower() if match else ""
+    if scheme not in SCHEDULER_SCHEMES:
+        raise CampaignError(f"--scheduler: the {scheme}:// scheme is not supported; give "
+                            "tcp://HOST:PORT", field="scheduler", value=scheduler)
+    rest = match.group(2) if match else ""
+    host, port = _host_port(rest)
+    if host is None or port is None:
+        raise CampaignError(f"--scheduler: expected tcp://HOST:PORT, got {scheduler!r}",
+                            field="scheduler", value=scheduler)
+    return f"tcp://{rest}"
+
+
+def _host_port(text: str) -> tuple[str | None, int | None]:
+    """(host, port) of ``HOST:PORT`` or ``[IPV6]:PORT``; None for a part that is missing."""
+    match = re.fullmatch(r"\[([0-9A-Fa-f:.]+)\]:(\d{1,5})|([^\s/:\[\]]+):(\d{1,5})", text)
+    if not match:
+        return None, None
+    host = match.group(1) or match.group(3)
+    port = int(match.group(2) or match.group(4))
+    return (host, port) if 0 < port < 65536 else (host, None)
+
+
 def check_engine(engine: str, jobs: int, scheduler: str | None = None) -> None:
-    """Refuse an unknown ``engine``, ``jobs`` < 1 or a ``scheduler`` without Dask.
+    """Refuse an unknown ``engine``, ``jobs`` < 1 or above :func:`max_jobs`, or a
+    ``scheduler`` without Dask or with an address that is not ``tcp://HOST:PORT``.
 
     Raises:
         CampaignError: naming the option (``--engine``, ``--jobs``, ``--scheduler``).
@@ -103,8 +180,14 @@ def check_engine(engine: str, jobs: int, scheduler: str | None = None) -> None:
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise CampaignError(f"--jobs: expected an integer >= 1, got {jobs!r}", field="jobs",
                             value=jobs)
+    if jobs > max_jobs():
+        raise CampaignError(f"--jobs: at most {max_jobs()} ({JOBS_PER_CPU} per core of the "
+                            f"{os.cpu_count() or 1} of this machine), got {jobs}",
+                            field="jobs", value=jobs)
     if scheduler is not None and engine != "dask":
         raise CampaignError("--scheduler: only with --engine dask", field="scheduler")
+    if scheduler is not None:
+        check_scheduler(scheduler)
 
 
 def require_dask() -> None:
@@ -125,56 +208,292 @@ def run_campaign(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *,
     """Run ``keys`` on ``engine`` with ``jobs`` workers and give the rows to ``sink``.
 
     Raises:
-        CampaignError: an unknown engine, ``jobs`` < 1, a scheduler that cannot be reached.
+        CampaignError: an unknown engine, a bad ``jobs``, a scheduler that cannot be
+            reached or goes away.
         MissingDependencyError: the Dask engine without ``dask[distributed]``.
+    """
+    with open_engine(spec, engine=engine, jobs=jobs, scheduler=scheduler) as run:
+        run(keys, sink)
+
+
+@contextlib.contextmanager
+def open_engine(spec: CampaignSpec, *, engine: str = "process", jobs: int = 1,
+                scheduler: str | None = None) -> Iterator[Engine]:
+    """Start ``engine`` (a Dask cluster made or reached, its workers there, the robots sent
+    to them) and yield the function that runs keys on it; stopped on leaving.
+
+    Raises:
+        CampaignError, MissingDependencyError: as :func:`run_campaign`, before the block.
     """
     check_engine(engine, jobs, scheduler)
     if engine == "dask":
-        _dask(spec, keys, sink, jobs, scheduler)
+        with _dask(spec, jobs, scheduler) as run:
+            yield run
     elif jobs == 1:
-        for batch in batches(keys, 1):
-            sink(run_batch(spec, batch))
+        def serial(keys: Sequence[RunKey], sink: RowSink) -> None:
+            for batch in batches(keys, 1):
+                sink(run_batch(spec, batch))
+
+        yield serial
     else:
-        _pool(spec, keys, sink, jobs)
+        def pool(keys: Sequence[RunKey], sink: RowSink) -> None:
+            _pool(spec, keys, sink, jobs)
+
+        yield pool
 
 
 def worker_signals() -> None:
     """A worker's signals: Ctrl-C (SIGINT) is left to the calling process, which stops the
     workers; SIGTERM, with which it stops them, ends a worker at once and quietly (a forked
-    worker would otherwise inherit the command's handler, which raises an interrupt)."""
+    worker would otherwise inherit the command's handler, which raises an interrupt);
+    SIGHUP, sent with the terminal's hang-up to the whole group, is left to the caller."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if hasattr(signal, "SIGHUP"):
+        signal.signal(signal.SIGHUP, signal.SIG_IGN)
+
+
+def failed_row(spec: CampaignSpec, key: RunKey, message: str,
+               wall: float = 0.0) -> dict[str, str]:
+    """The ``failed`` row of a run that gave no row of its own (its worker died), with its
+    factors as the plan gives them."""
+    row = {c: "" for c in COLUMNS}
+    row.update({"run_id": key.run_id, "robot": key.robot, "controller": key.controller,
+                "sample": str(key.sample), "status": "failed",
+                "message": format_value(message), "wall_s": f"{wall:.4f}"})
+    try:
+        entry = next(e for e in spec.robots if e.name == key.robot)
+        nv = robot_context(spec, entry).robot.nv
+        factors = sample_factors(spec, key.robot, key.sample, nv)
+        row.update({name: factor_text(name, value)
+                    for name, value in factors.values().items()})
+    except Exception:  # the row says failed either way
+        pass
+    return row
+
+
+# --- process pool -----------------------------------------------------------------------
+
+#: Write end of the pipe on which a forked worker says which batch it starts (set in the
+#: parent before the workers are forked; -1 outside a pool).
+_START_FD = -1
+
+
+def _pool_worker_start() -> None:
+    """A pool worker's set-up: its signals, and no copy of the campaign folder's lock."""
+    worker_signals()
+    from sfc_pin.campaign.store import inherited_lock_fds
+
+    for fd in inherited_lock_fds():
+        with contextlib.suppress(OSError):
+            os.close(fd)
+
+
+def _started_batch(spec: CampaignSpec, index: int, batch: list[RunKey]) -> list[dict[str, str]]:
+    """A pool task: say (on the start pipe) that batch ``index`` starts, then run it."""
+    if _START_FD >= 0:
+        with contextlib.suppress(OSError):
+            os.write(_START_FD, struct.pack("<q", index))  # < PIPE_BUF: atomic, no lock
+    return run_batch(spec, batch)
+
+
+def _cause(exitcode: int | None) -> str:
+    """Why a worker process ended, from its exit code."""
+    if exitcode is not None and exitcode < 0:
+        name = signal.Signals(-exitcode).name if -exitcode in signal.valid_signals() else ""
+        why = " (the out-of-memory killer, or another process, killed it)" \
+            if -exitcode == signal.SIGKILL else ""
+        return f"its worker process died by signal {-exitcode} {name}{why}".replace("  ", " ")
+    if exitcode is not None:
+        return f"its worker process exited with status {exitcode}"
+    return "its worker process died"
+
+
+def _fork_context() -> multiprocessing.context.BaseContext:
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("fork" if "fork" in methods else None)
+
+
+def _stop_pool(executor: concurrent.futures.ProcessPoolExecutor) -> None:
+    """End the workers at once (SIGTERM) and wait for them and the pool's threads (also
+    for a pool stopped while it was starting)."""
+    processes = list(getattr(executor, "_processes", {}).values())
+    for process in processes:
+        with contextlib.suppress(Exception):
+            process.terminate()
+    try:
+        executor.shutdown(wait=True, cancel_futures=True)
+    except RuntimeError:  # stopped before its manager thread started
+        for process in processes:
+            with contextlib.suppress(Exception):
+                process.join(timeout=10)
+
+
+def _drain(fd: int, started: set[int]) -> None:
+    """Read the batch numbers the workers said they started."""
+    while select.select([fd], [], [], 0)[0]:
+        data = os.read(fd, 8 * 512)
+        if not data:
+            return
+        started.update(i for (i,) in struct.iter_unpack("<q", data[: len(data) // 8 * 8]))
+
+
+def _pool_round(spec: CampaignSpec, todo: list[list[RunKey]], sink: RowSink,
+                jobs: int) -> tuple[list[list[RunKey]], list[RunKey]]:
+    """Run the batches ``todo`` on a pool of ``jobs`` workers until they are done or the
+    pool breaks; returns (batches not started, runs that were running when it broke)."""
+    global _START_FD
+    read_fd, write_fd = os.pipe()
+    try:
+        _START_FD = write_fd
+        executor = concurrent.futures.ProcessPoolExecutor(
+            jobs, mp_context=_fork_context(), initializer=_pool_worker_start)
+        started: set[int] = set()
+        finished: set[int] = set()
+        broken = False
+        try:
+            futures = {executor.submit(_started_batch, spec, i, batch): i
+                       for i, batch in enumerate(todo)}
+            for future in concurrent.futures.as_completed(futures):
+                if future.exception() is not None:
+                    if not isinstance(future.exception(), BrokenProcessPool):
+                        raise future.exception()  # type: ignore[misc]
+                    broken = True
+                    break
+                finished.add(futures[future])
+                sink(future.result())
+                _drain(read_fd, started)
+            if broken:
+                _stop_pool(executor)
+                for future, index in futures.items():  # done before the break
+                    if future.exception() is None and index not in finished:
+                        finished.add(index)
+                        sink(future.result())
+            else:
+                executor.shutdown(wait=True)
+        except BaseException:
+            _stop_pool(executor)
+            raise
+        finally:
+            _START_FD = -1
+            os.close(write_fd)
+        _drain(read_fd, started)
+    finally:
+        os.close(read_fd)
+    if not broken:
+        return [], []
+    left = [i for i in range(len(todo)) if i not in finished]
+    return ([todo[i] for i in left if i not in started],
+            [key for i in left if i in started for key in todo[i]])
+
+
+def _isolated(spec: CampaignSpec, key: RunKey) -> dict[str, str]:
+    """The row of ``key`` run alone in a worker of its own: its own row, or a ``failed``
+    row naming why the worker died."""
+    began = time.perf_counter()
+    executor = concurrent.futures.ProcessPoolExecutor(
+        1, mp_context=_fork_context(), initializer=_pool_worker_start)
+    try:
+        future = executor.submit(run_batch, spec, [key])
+        processes = list(getattr(executor, "_processes", {}).values())
+        try:
+            [row] = future.result()
+        except BrokenProcessPool:
+            _stop_pool(executor)
+            code = processes[0].exitcode if len(processes) == 1 else None
+            return failed_row(spec, key, f"the run was lost twice: {_cause(code)} while it "
+                                         "ran (retried once, alone)",
+                              time.perf_counter() - began)
+    except BaseException:
+        _stop_pool(executor)
+        raise
+    executor.shutdown(wait=True)
+    return row
+
+
+#: Pools in a row that may break before any batch finishes (workers killed while idle).
+POOL_BREAKS = 3
 
 
 def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int) -> None:
-    methods = multiprocessing.get_all_start_methods()
-    context = multiprocessing.get_context("fork" if "fork" in methods else None)
-    pool = context.Pool(jobs, initializer=worker_signals)
+    todo = batches(keys, jobs)
+    idle_breaks = 0
+    while todo:
+        left, suspects = _pool_round(spec, todo, sink, jobs)
+        for key in suspects:  # one of them killed its worker: each again, alone
+            sink([_isolated(spec, key)])
+        progress = suspects or len(left) < len(todo)
+        idle_breaks = 0 if progress else idle_breaks + 1
+        if idle_breaks >= POOL_BREAKS:
+            raise CampaignError(f"--jobs: the workers of the process pool were killed "
+                                f"{POOL_BREAKS} times before they finished a run; the rows "
+                                "written are kept and --resume completes the campaign",
+                                field="jobs", value=jobs)
+        todo = left
+
+
+# --- Dask ---------------------------------------------------------------------------------
+
+def _probe_scheduler(address: str, timeout: float) -> None:
+    """Connect to ``address`` (``tcp://HOST:PORT``) and read the first frame header a Dask
+    server sends on a new connection (its handshake), within ``timeout`` seconds.
+
+    Raises:
+        CampaignError: nothing listens, nothing is said in time, or what is said is not
+            Dask's framing.
+    """
+    host, port = _host_port(address.split("://", 1)[1])
+    assert host is not None and port is not None
+    where = f"--scheduler: cannot reach a Dask scheduler at {address}"
+    deadline = time.monotonic() + timeout
     try:
-        for rows in pool.imap_unordered(partial(run_batch, spec), batches(keys, jobs)):
-            sink(rows)
-    except BaseException:
-        pool.terminate()
-        raise
-    else:
-        pool.close()
-    finally:
-        pool.join()
+        with socket.create_connection((host, port), timeout=timeout) as conn:
+            data = b""
+            while len(data) < 8:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise TimeoutError
+                conn.settimeout(left)
+                chunk = conn.recv(8 - len(data))
+                if not chunk:
+                    raise CampaignError(f"{where}: the server closed the connection without "
+                                        "a Dask handshake", field="scheduler", value=address)
+                data += chunk
+    except TimeoutError as exc:
+        raise CampaignError(f"{where}: no Dask handshake within {timeout:g} s (is it a Dask "
+                            "scheduler?)", field="scheduler", value=address) from exc
+    except OSError as exc:
+        raise CampaignError(f"{where}: {exc.strerror or exc}", field="scheduler",
+                            value=address) from exc
+    (frames,) = struct.unpack("<Q", data)
+    if not 0 < frames < 1024:  # a handshake is one message of a few frames
+        raise CampaignError(f"{where}: the server does not speak Dask's protocol",
+                            field="scheduler", value=address)
 
 
-def _dask(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int,
-          scheduler: str | None) -> None:
+def _scheduler_lost(client: Any) -> bool:
+    """Whether the client has lost its scheduler."""
+    return str(getattr(client, "status", "")) not in ("running", "Status.running")
+
+
+@contextlib.contextmanager
+def _dask(spec: CampaignSpec, jobs: int, scheduler: str | None) -> Iterator[Engine]:
     require_dask()
+    address = None if scheduler is None else check_scheduler(scheduler)
+    if address is not None:
+        _probe_scheduler(address, CONNECT_TIMEOUT)
     # started before Dask is imported here, so that its imports and this one overlap
     method = _start_fork_server() if scheduler is None else None
     try:
         import dask
-        from dask.distributed import Client, LocalCluster, as_completed
+        from dask.distributed import Client, LocalCluster
     except ImportError as exc:
         raise MissingDependencyError("dask[distributed]", "cluster") from exc
     cluster = None
+    quiet = _QuietDask() if address is not None else contextlib.nullcontext()
     try:
-        if scheduler is None:
+        quiet.__enter__()
+        if address is None:
             with dask.config.set({**LOCAL_CLUSTER_CONFIG,
                                   "distributed.worker.multiprocessing-method": method}):
                 # failures reach the caller as exceptions; workers stopped on an interrupt
@@ -185,28 +504,104 @@ def _dask(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int,
             client = Client(cluster, timeout=CONNECT_TIMEOUT)
         else:
             try:
-                client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+                with dask.config.set({"distributed.comm.timeouts.connect":
+                                      f"{CONNECT_TIMEOUT:g}s"}):
+                    client = Client(address, timeout=CONNECT_TIMEOUT)
             except (OSError, TimeoutError, ValueError) as exc:
                 raise CampaignError(f"--scheduler: cannot reach a Dask scheduler at "
                                     f"{scheduler}: {exc}", field="scheduler",
                                     value=scheduler) from exc
         try:
-            workers = jobs if scheduler is None else _cluster_workers(client, scheduler)
+            workers = jobs if address is None else _cluster_workers(client, scheduler or "")
             # the robots prepared here, sent once to every worker (no files needed there)
             [contexts] = client.scatter([prepared_contexts(spec)], broadcast=True)
-            futures = [client.submit(run_batch, spec, batch, contexts, pure=False)
-                       for batch in batches(keys, workers)]
-            try:
-                for future in as_completed(futures):
-                    sink(future.result())
-            except BaseException:
-                client.cancel(futures)
-                raise
+
+            def run(keys: Sequence[RunKey], sink: RowSink) -> None:
+                _dask_run(client, spec, contexts, keys, sink, workers, scheduler)
+
+            yield run
         finally:
-            client.close()
+            with contextlib.suppress(Exception):
+                client.close(timeout=CONNECT_TIMEOUT)
     finally:
         if cluster is not None:
             cluster.close()
+        quiet.__exit__(None, None, None)
+
+
+class _QuietDask:
+    """Dask's client-side log lines (a reconnection that fails, with its traceback) left
+    out while a running cluster is used: what goes wrong reaches the caller as an error."""
+
+    def __enter__(self) -> None:
+        import distributed  # noqa: F401 - its loggers exist once it is imported
+
+        names = [n for n in logging.root.manager.loggerDict
+                 if n == "distributed" or n.startswith("distributed.")]
+        self.loggers = [(logger, logger.disabled) for logger in map(logging.getLogger, names)]
+        for logger, _ in self.loggers:
+            logger.disabled = True
+
+    def __exit__(self, *exc: object) -> None:
+        for logger, disabled in self.loggers:
+            logger.disabled = disabled
+
+
+#: Times a Dask task that failed for a reason other than its own (its worker, or the robots
+#: scattered to the workers, lost) is submitted again before its runs become ``failed``.
+DASK_RESUBMITS = 2
+
+
+def _dask_run(client: Any, spec: CampaignSpec, contexts: Any, keys: Sequence[RunKey],
+              sink: RowSink, workers: int, scheduler: str | None) -> None:
+    from dask.distributed import as_completed
+    from distributed import KilledWorker
+
+    scattered = [contexts]
+
+    def submit(batch: list[RunKey]) -> Any:
+        if getattr(scattered[0], "status", "finished") != "finished":  # lost with workers
+            [scattered[0]] = client.scatter([prepared_contexts(spec)], broadcast=True)
+        return client.submit(run_batch, spec, batch, scattered[0], pure=False)
+
+    futures = {submit(batch): batch for batch in batches(keys, workers)}
+    tries: dict[int, int] = {}
+    done = 0
+    try:
+        queue = as_completed(list(futures))
+        for future in queue:
+            batch = futures.pop(future)
+            try:
+                rows = future.result()
+            except KilledWorker as exc:  # Dask retried the task and gave up
+                rows = [failed_row(spec, key, f"the run's Dask worker died each time Dask "
+                                              f"ran it: {exc}") for key in batch]
+            except Exception as exc:
+                if scheduler is not None and _scheduler_lost(client):
+                    raise CampaignError(
+                        f"--scheduler: the Dask scheduler at {scheduler} went away ({done} "
+                        f"of the {len(keys)} runs to do were written); the rows written "
+                        "are kept and --resume completes the campaign", field="scheduler",
+                        value=scheduler) from exc
+                if _scheduler_lost(client):
+                    raise
+                # its worker, or the robots sent to the workers, went with a dead worker
+                count = tries[id(batch)] = tries.get(id(batch), 0) + 1
+                if count > DASK_RESUBMITS:
+                    rows = [failed_row(spec, key, f"the run's Dask task failed "
+                                                  f"{count} times: {type(exc).__name__}: "
+                                                  f"{exc}") for key in batch]
+                else:
+                    again = submit(batch)
+                    futures[again] = batch
+                    queue.add(again)
+                    continue
+            done += len(rows)
+            sink(rows)
+    except BaseException:
+        with contextlib.suppress(Exception):
+            client.cancel(list(futures))
+        raise
 
 
 def _start_fork_server() -> str:
@@ -219,7 +614,15 @@ def _start_fork_server() -> str:
 
     # the list takes effect only if this process has no fork server yet
     multiprocessing.get_context("forkserver").set_forkserver_preload(list(FORK_SERVER_PRELOAD))
-    forkserver.ensure_running()  # returns at once; the server imports in the background
+    # started with SIGHUP blocked, which they keep: a hang-up sent to the whole group then
+    # stops this process (which stops the workers), not the fork server or multiprocessing's
+    # resource tracker (which ignore SIGINT and SIGTERM only, and would die with tracebacks)
+    hup = {signal.SIGHUP} if hasattr(signal, "SIGHUP") else set()
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, hup)
+    try:
+        forkserver.ensure_running()  # returns at once; the server imports in the background
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
     return "forkserver"
 
 

@@ -1,9 +1,10 @@
 """A whole campaign from Python: its runs into a folder, then its summary and figures.
 
 :func:`run_campaign_folder` is what ``sfc-pin campaign`` does, without the command line: it
-checks the campaign (robots, controllers, plant) before anything runs, opens or resumes
-``DIR/runs.csv``, runs the pending runs on the chosen engine, and writes ``summary.json``
-and the figures::
+checks the campaign (robots, controllers, plant, the size of a run against the memory)
+before anything runs, takes the folder (one campaign process at a time), starts the engine,
+opens or resumes ``DIR/runs.csv``, runs the pending runs, and writes ``summary.json`` and
+the figures::
 
     from sfc_pin.campaign import load_campaign, run_campaign_folder
 
@@ -11,29 +12,55 @@ and the figures::
     outcome = run_campaign_folder(spec, "out/my", jobs=2)
     print(outcome.summary["robots"])
 
-Interrupted (``KeyboardInterrupt``), it stops the workers and lets the exception go on; the
-rows written so far stay in ``runs.csv`` and ``resume=True`` completes the campaign.
+``DIR/campaign.json`` records the campaign and the SHA-256 of every input file (each robot's
+URDF, the one an example-robot-data name resolves to included, and its friction sidecar; a
+trajectory CSV; a bank TOML): a resume with another campaign or a changed file is refused,
+naming it, and so is a kept row that is not its run's (its robot, controller, sample and
+factors as the plan gives them, its status and numbers readable).
+
+A campaign that fails before its first row (a scheduler that cannot be reached, an
+interrupt) leaves no file behind in a folder it started; interrupted (``KeyboardInterrupt``)
+later, it stops the workers and lets the exception go on: the rows written so far stay in
+``runs.csv`` and ``resume=True`` completes the campaign.
 """
 
 from __future__ import annotations
 
+import ast
+import hashlib
+import multiprocessing
 import os
+import sys
+import types
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.campaign.engines import check_engine, require_dask, run_campaign
-from sfc_pin.campaign.run import COLUMNS, check_campaign, plan
-from sfc_pin.campaign.spec import CampaignSpec
-from sfc_pin.campaign.store import RUNS_FILE, open_store, read_rows
+from sfc_pin.campaign.design import sample_factors
+from sfc_pin.campaign.engines import check_engine, open_engine, require_dask
+from sfc_pin.campaign.run import (
+    COLUMNS,
+    METRIC_COLUMNS,
+    check_campaign,
+    factor_text,
+    plan,
+    robot_context,
+)
+from sfc_pin.campaign.spec import FACTORS, CampaignSpec
+from sfc_pin.campaign.store import RUNS_FILE, RowCheck, lock_folder, open_store, read_rows
 from sfc_pin.campaign.summary import summarize, write_figures
-from sfc_pin.errors import MissingDependencyError
+from sfc_pin.errors import CampaignError, MissingDependencyError, SettingsError
 
-__all__ = ["SUMMARY_FILE", "CampaignOutcome", "Progress", "run_campaign_folder"]
+__all__ = ["STATUSES", "SUMMARY_FILE", "CampaignOutcome", "Progress", "campaign_record",
+           "check_run_sizes", "row_check", "run_campaign_folder"]
 
 #: The summary's file name in the campaign folder.
 SUMMARY_FILE = "summary.json"
+#: The statuses a row may have.
+STATUSES = ("ok", "degraded", "lost", "diverged", "failed")
+#: Columns that hold a number (or nothing, for a run that gave none).
+_NUMERIC = tuple(c for c in (*METRIC_COLUMNS, "wall_s") if c != "error_unit")
 
 #: ``progress(done, total)``: runs done (kept from before included) out of all the runs;
 #: called once before the first run and after each finished batch.
@@ -74,14 +101,18 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
         spec: The campaign (:func:`~sfc_pin.campaign.load_campaign`).
         out: Its folder; it must be empty or absent unless ``resume``.
         engine: ``"process"`` (a local process pool) or ``"dask"``.
-        jobs: Workers (default: the machine's cores); on a running Dask cluster, its own.
+        jobs: Workers (default: the machine's cores; at most
+            :func:`~sfc_pin.campaign.engines.max_jobs`); on a running Dask cluster, its own.
         scheduler: ``tcp://HOST:PORT`` of a running Dask scheduler (``engine="dask"``).
         resume: Complete the campaign ``out`` holds (its rows are kept byte for byte).
         progress: Called with (runs done, runs in all) as rows arrive.
 
     Raises:
         CampaignError: A bad engine, ``jobs`` or scheduler, a robot or controller that
-            cannot run, a non-empty folder without ``resume``, or another campaign's folder.
+            cannot run, a non-empty folder without ``resume``, another campaign's folder or
+            changed input files, a folder another campaign is writing, a local Dask cluster
+            started from a script's top level without a ``__main__`` guard.
+        SettingsError: A run that needs more memory than the machine has.
         MissingDependencyError: ``engine="dask"`` without ``dask[distributed]``.
         OutputError: The folder cannot be written.
         KeyboardInterrupt: Passed on once the workers are stopped; rows written are kept.
@@ -90,25 +121,41 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
     check_engine(engine, jobs, scheduler)
     if engine == "dask":
         require_dask()  # before anything runs
+        if scheduler is None:
+            _refuse_unguarded_main()
     folder = Path(out)
     check_campaign(spec)
+    check_run_sizes(spec)
     keys = plan(spec)
-    store = open_store(folder, COLUMNS, spec.to_dict(), {k.run_id for k in keys},
-                       resume=resume)
-    pending = [k for k in keys if k.run_id not in store.done]
-    kept = len(keys) - len(pending)
-    report = progress if progress is not None else _no_progress
+    record = campaign_record(spec)
+    lock = lock_folder(folder)
+    store = None
     try:
-        report(kept, len(keys))
+        with open_engine(spec, engine=engine, jobs=jobs, scheduler=scheduler) as run:
+            store = open_store(folder, COLUMNS, record, {k.run_id for k in keys},
+                               resume=resume, check_row=row_check(spec))
+            pending = [k for k in keys if k.run_id not in store.done]
+            kept = len(keys) - len(pending)
+            report = progress if progress is not None else _no_progress
+            try:
+                report(kept, len(keys))
 
-        def sink(rows: list[dict[str, str]]) -> None:
-            store.append(rows)
-            report(len(store.done), len(keys))
+                def sink(rows: list[dict[str, str]]) -> None:
+                    assert store is not None
+                    store.append(rows)
+                    report(len(store.done), len(keys))
 
-        run_campaign(spec, pending, sink, engine=engine, jobs=jobs, scheduler=scheduler)
-    finally:
-        store.close()
-    return _finish(spec, folder, store.repaired, kept)
+                run(pending, sink)
+            finally:
+                store.close()
+        outcome = _finish(spec, folder, store.repaired, kept)
+    except BaseException:
+        if store is not None and not resume and not store.done:
+            store.remove_created()  # a start that failed leaves nothing behind
+        lock.release(remove_created=True)  # folders it made, if empty
+        raise
+    lock.release()
+    return outcome
 
 
 def _no_progress(done: int, total: int) -> None:
@@ -131,3 +178,171 @@ def _finish(spec: CampaignSpec, folder: Path, repaired: bool, kept: int) -> Camp
     return CampaignOutcome(folder=folder, rows=rows, summary=summary, written=written,
                            figures_skipped=skipped, repaired=repaired, resumed_runs=kept)
 
+
+# --- sizes --------------------------------------------------------------------------------
+
+def check_run_sizes(spec: CampaignSpec) -> None:
+    """Refuse a campaign one of whose runs needs more memory than the machine has (the
+    simulator's own check, :func:`sfc_pin.simulation.budget.check_run_size`, on each
+    robot's joints), before any run starts. Needs the robots prepared
+    (:func:`~sfc_pin.campaign.run.check_campaign`).
+
+    Raises:
+        SettingsError: naming the campaign's duration and dt.
+    """
+    from sfc_pin.simulation.budget import check_run_size
+
+    samples = round(spec.duration / spec.dt)
+    for entry in spec.robots:
+        robot = robot_context(spec, entry).robot
+        try:
+            check_run_size(samples, robot.nq, robot.nv, duration=spec.duration, dt=spec.dt)
+        except SettingsError as exc:
+            raise SettingsError(f"robot {entry.name!r}: {exc}; every run would fail",
+                                field="duration", value=spec.duration) from exc
+
+
+# --- the record of the campaign and its inputs ---------------------------------------------
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as handle:
+        for chunk in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _entry(path: Path) -> dict[str, str]:
+    return {"path": str(path), "sha256": _sha256(path)}
+
+
+def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
+    """What ``DIR/campaign.json`` holds: the campaign (``spec.to_dict()``) and, by role, the
+    path and SHA-256 of each input file: ``robot NAME`` (the URDF the robot was loaded
+    from, an example-robot-data name's included), ``robot NAME friction`` (its friction
+    sidecar, when there is one), ``trajectory`` (a CSV) and ``bank`` (a TOML). Needs the
+    robots prepared (:func:`~sfc_pin.campaign.run.check_campaign`)."""
+    from sfc_pin.model.friction_file import sidecar_path
+
+    inputs: dict[str, dict[str, str]] = {}
+    try:
+        for entry in spec.robots:
+            source = robot_context(spec, entry).robot.source
+            if source and Path(source).is_file():
+                inputs[f"robot {entry.name}"] = _entry(Path(source))
+                sidecar = sidecar_path(source)
+                if sidecar.is_file():
+                    inputs[f"robot {entry.name} friction"] = _entry(sidecar)
+            else:
+                inputs[f"robot {entry.name}"] = {"path": entry.source, "sha256": ""}
+        if spec.trajectory not in ("default", "paper"):
+            inputs["trajectory"] = _entry(Path(spec.trajectory))
+        if spec.bank not in ("design", "paper"):
+            inputs["bank"] = _entry(Path(spec.bank))
+    except OSError as exc:
+        raise CampaignError(f"cannot read an input file of the campaign: {exc}") from exc
+    return {"campaign": spec.to_dict(), "inputs": inputs}
+
+
+def _number_or_empty(text: str) -> bool:
+    if text == "":
+        return True
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def row_check(spec: CampaignSpec) -> RowCheck:
+    """A check of a kept row against the plan: its robot, controller and sample those of
+    its run id, its factor cells those :func:`~sfc_pin.campaign.design.sample_factors`
+    gives (empty allowed in a ``failed`` row), its status one of :data:`STATUSES`, its
+    numbers numbers. Needs the robots prepared."""
+    entries = {e.name: e for e in spec.robots}
+    factors: dict[tuple[str, int], dict[str, str]] = {}
+
+    def expected(robot: str, sample: int) -> dict[str, str]:
+        cells = factors.get((robot, sample))
+        if cells is None:
+            nv = robot_context(spec, entries[robot]).robot.nv
+            cells = {name: factor_text(name, value) for name, value in
+                     sample_factors(spec, robot, sample, nv).values().items()}
+            if len(factors) > 100_000:
+                factors.clear()
+            factors[(robot, sample)] = cells
+        return cells
+
+    def check(row: dict[str, str]) -> str | None:
+        robot, controller, sample = row["run_id"].rsplit("/", 2)
+        number = int(sample)
+        for column, value in (("robot", robot), ("controller", controller),
+                              ("sample", str(number))):
+            if row[column] != value:
+                return f"{column} is {row[column]!r}, the run's is {value!r}"
+        status = row["status"]
+        if status not in STATUSES:
+            return f"status {status!r} is none of {', '.join(STATUSES)}"
+        for name, value in expected(robot, number).items():
+            if row[name] != value and not (status == "failed" and row[name] == ""):
+                return f"{name} is {row[name]!r}, the plan's is {value!r}"
+        for column in _NUMERIC:
+            if not _number_or_empty(row[column]):
+                return f"{column} is {row[column]!r}, not a number"
+        return None
+
+    assert set(FACTORS) <= set(COLUMNS)
+    return check
+
+
+# --- a local Dask cluster from a script ---------------------------------------------------
+
+_GUARD_HINT = ("put the call under `if __name__ == \"__main__\":`, since each worker of a "
+               "local Dask cluster imports the script again, or use engine=\"process\"")
+
+
+def _refuse_unguarded_main() -> None:
+    """Refuse a local Dask cluster started from a script's top level without a
+    ``__main__`` guard (each worker would import the script and start the campaign again),
+    and its start inside such a worker.
+
+    Raises:
+        CampaignError: saying where to put the guard.
+    """
+    if getattr(multiprocessing.current_process(), "_inheriting", False):
+        raise CampaignError("engine='dask': the campaign is being started again while a "
+                            f"worker process imports the main script; {_GUARD_HINT}",
+                            field="engine", value="dask")
+    main = sys.modules.get("__main__")
+    path = getattr(main, "__file__", None)
+    if main is None or path is None or getattr(main, "__spec__", None) is not None:
+        return  # -c, -m, an interactive session or a notebook: nothing imports it again
+    line = _main_line(main)
+    if line is not None and not _guarded(Path(path), line):
+        raise CampaignError(f"engine='dask': {path} starts the campaign at its top level "
+                            f"(line {line}); {_GUARD_HINT}", field="engine", value="dask")
+
+
+def _main_line(main: types.ModuleType) -> int | None:
+    """The line of the main module's top-level code that is running now."""
+    frame = sys._getframe(1)
+    while frame is not None:
+        if frame.f_code.co_name == "<module>" and frame.f_globals is main.__dict__:
+            return frame.f_lineno
+        frame = frame.f_back  # type: ignore[assignment]
+    return None
+
+
+def _guarded(path: Path, line: int) -> bool:
+    """Whether ``line`` of the script ``path`` is inside an ``if`` on ``__name__``; True
+    when the script cannot be read."""
+    try:
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+    except (OSError, SyntaxError, ValueError, RecursionError):
+        return True
+    for node in tree.body:
+        end = getattr(node, "end_lineno", None) or node.lineno
+        if node.lineno <= line <= end:
+            return isinstance(node, ast.If) and any(
+                isinstance(n, ast.Name) and n.id == "__name__" for n in ast.walk(node.test))
+    return True

@@ -5,8 +5,11 @@ A campaign runs ``runs`` Monte Carlo samples per robot; each sample is one pertu
 :func:`load_campaign` reads a file into a :class:`CampaignSpec`, a frozen value whose every
 field has been validated; :func:`parse_campaign` does the same from a parsed document.
 Unknown keys, wrong types, empty ranges and low > high are refused with a
-:class:`~sfc_pin.errors.CampaignError` naming the key. Robot, controller and plant names are
-checked against the registries by :func:`sfc_pin.campaign.run.check_campaign`.
+:class:`~sfc_pin.errors.CampaignError` naming the key, and so is a campaign too large to
+run (more than :data:`MAX_ROWS` rows, runs of more than the simulator's ``MAX_SAMPLES``
+samples or :data:`MAX_STEPS` integration steps) or whose name is not a plain folder name.
+Robot, controller and plant names are checked against the registries by
+:func:`sfc_pin.campaign.run.check_campaign`.
 """
 
 from __future__ import annotations
@@ -21,14 +24,15 @@ from typing import Any, Literal
 
 from sfc_pin.errors import CampaignError, RobotFileNotFoundError
 from sfc_pin.runs.spec import DEFAULT_TOLERANCE
+from sfc_pin.simulation.budget import MAX_SAMPLES
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["FACTORS", "NOMINAL", "CampaignSpec", "Factor", "RobotEntry", "load_campaign",
-           "parse_campaign"]
+__all__ = ["FACTORS", "MAX_ROWS", "MAX_STEPS", "MAX_SUBSTEPS", "NOMINAL", "CampaignSpec",
+           "Factor", "RobotEntry", "load_campaign", "parse_campaign"]
 
 #: The factors a ``[vary]`` table may hold, in the order of the result columns, with their
 #: unit and what a value must be.
@@ -37,7 +41,7 @@ FACTORS: dict[str, str] = {
     "mass_scale": "factor on every body's mass and inertia, > 0",
     "friction_scale": "factor on every friction coefficient, >= 0",
     "initial_error": "[rad] or [m] per joint, random sign, >= 0",
-    "encoder": "counts per revolution, integer levels > 0 (or 'ideal')",
+    "encoder": "counts per revolution, integer levels >= 2 (or 'ideal')",
     "delay": "measurement delay [samples], integer levels >= 0",
 }
 #: The value of a factor the campaign does not vary (encoder None: ideal sensing).
@@ -50,7 +54,13 @@ _INTEGER_LEVELS = ("encoder", "delay")
 _LOWER: dict[str, tuple[float, bool]] = {"payload": (0.0, True), "mass_scale": (0.0, False),
                                          "friction_scale": (0.0, True),
                                          "initial_error": (0.0, True),
-                                         "encoder": (1.0, True), "delay": (0.0, True)}
+                                         "encoder": (2.0, True), "delay": (0.0, True)}
+#: Most rows a campaign may have: runs x robots x controllers.
+MAX_ROWS = 1_000_000
+#: Most plant integration steps per control sample.
+MAX_SUBSTEPS = 10_000
+#: Most plant integration steps of one run (samples x substeps).
+MAX_STEPS = 200_000_000
 _TOP_KEYS = ("name", "seed", "runs", "duration", "dt", "robots", "controllers", "trajectory",
              "plant", "transient", "bank", "substeps", "ctc_kp", "ctc_kv", "tolerance", "vary")
 _ROBOT_KEYS = ("lock", "fixed_base")
@@ -172,6 +182,47 @@ class CampaignSpec:
         if len(set(names)) != len(names):
             raise CampaignError(f"robots: names repeat in {names}", field="robots",
                                 value=names)
+        _check_name(self.name)
+        _check_sizes(self)
+
+
+def _check_name(name: Any) -> None:
+    """A campaign name names the folder ``out/<name>``: one plain path component."""
+    if not isinstance(name, str) or not name:
+        raise CampaignError(f"name: expected a non-empty string, got {name!r}", field="name",
+                            value=name)
+    bad = next((c for c in name if not c.isprintable()), None)
+    if bad is not None:
+        raise CampaignError(f"name: expected printable characters, got {bad!r} in "
+                            f"{name[:40]!r}", field="name", value=name)
+    if "/" in name or "\\" in name or name in (".", "..") or len(name.encode()) > 200:
+        raise CampaignError(f"name: expected a plain name (it names the folder out/<name>): "
+                            f"no '/', no '\\', not '.' or '..', at most 200 bytes; got "
+                            f"{name[:60]!r}", field="name", value=name)
+
+
+def _check_sizes(spec: CampaignSpec) -> None:
+    """Refuse a campaign too large to run: too many rows, runs of too many samples or
+    integration steps (every run would fail or never end)."""
+    rows = spec.runs * len(spec.robots) * len(spec.controllers)
+    if rows > MAX_ROWS:
+        raise CampaignError(f"runs: {spec.runs:,} runs x {len(spec.robots)} robot(s) x "
+                            f"{len(spec.controllers)} controller(s) = {rows:,} rows; at most "
+                            f"{MAX_ROWS:,} rows are allowed", field="runs", value=spec.runs)
+    samples = spec.duration / spec.dt
+    if not samples <= MAX_SAMPLES:
+        raise CampaignError(f"duration, dt: a run of {spec.duration:g} s at dt = {spec.dt:g} s "
+                            f"has {samples:.4g} samples; at most {MAX_SAMPLES:,} are allowed "
+                            "(shorten the runs or raise dt)", field="dt", value=spec.dt)
+    if spec.substeps > MAX_SUBSTEPS:
+        raise CampaignError(f"substeps: at most {MAX_SUBSTEPS:,}, got {spec.substeps:,}",
+                            field="substeps", value=spec.substeps)
+    steps = round(samples) * spec.substeps
+    if steps > MAX_STEPS:
+        raise CampaignError(f"substeps: {round(samples):,} samples x {spec.substeps:,} "
+                            f"substeps = {steps:,} integration steps per run; at most "
+                            f"{MAX_STEPS:,} are allowed", field="substeps",
+                            value=spec.substeps)
 
 
 def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
@@ -185,6 +236,8 @@ def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
             document = tomllib.load(handle)
     except tomllib.TOMLDecodeError as exc:
         raise CampaignError(f"{path}: invalid TOML: {exc}") from exc
+    except RecursionError as exc:
+        raise CampaignError(f"{path}: invalid TOML: nested too deeply") from exc
     except (OSError, UnicodeDecodeError) as exc:
         raise CampaignError(f"{path}: cannot read the file: {exc}") from exc
     return parse_campaign(document, base=file.resolve().parent, default_name=file.stem)

@@ -5,27 +5,45 @@ and synced to disk, so that a process killed at any moment leaves complete lines
 by at most one torn line (no final newline). :func:`open_store` with ``resume`` keeps the
 complete lines byte for byte, cuts a torn last line (that run is redone) and says which runs
 are done; without ``resume`` it refuses a folder that is not empty. ``DIR/campaign.json``
-records the campaign, so that a folder is never resumed with another campaign.
+records the campaign (and the hashes of its input files), so that a folder is never
+resumed with another campaign or changed inputs; every kept line is checked (its run id,
+and what a ``check_row`` function says of its cells) before anything runs.
+
+:func:`lock_folder` makes a folder one process's at a time: ``DIR/.sfc-pin.lock`` is held
+with ``flock`` while a campaign writes there, and a second writer is refused at once.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import errno
+import fcntl
 import io
 import json
 import os
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Collection, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
 from sfc_pin import outputs
 from sfc_pin.errors import CampaignError
 
-__all__ = ["CAMPAIGN_FILE", "RUNS_FILE", "RunStore", "format_row", "open_store", "read_rows"]
+__all__ = ["CAMPAIGN_FILE", "LOCK_FILE", "RUNS_FILE", "FolderLock", "RowCheck", "RunStore",
+           "format_row", "inherited_lock_fds", "lock_folder", "open_store", "read_rows"]
 
 RUNS_FILE = "runs.csv"
 CAMPAIGN_FILE = "campaign.json"
+#: The lock file of a campaign folder (removed when the campaign ends).
+LOCK_FILE = ".sfc-pin.lock"
+
+#: ``check_row(cells)``: why a kept row is not the row of its run id, or None when it is.
+RowCheck = Callable[[dict[str, str]], "str | None"]
+
+#: File descriptors of the locks this process holds: a forked worker closes its copies
+#: (:func:`inherited_lock_fds`), so that a lock never outlives the process that took it.
+_HELD: set[int] = set()
 
 
 def format_row(values: Sequence[str]) -> str:
@@ -33,6 +51,112 @@ def format_row(values: Sequence[str]) -> str:
     buffer = io.StringIO()
     csv.writer(buffer, lineterminator="\n").writerow(values)
     return buffer.getvalue()
+
+
+def inherited_lock_fds() -> set[int]:
+    """The lock file descriptors this process holds (a forked child closes its copies;
+    closing a copy leaves the parent's lock in place)."""
+    return set(_HELD)
+
+
+@dataclass
+class FolderLock:
+    """A campaign folder held by this process (:func:`lock_folder`).
+
+    Attributes:
+        folder: The folder.
+        created: Folders created to hold it (the folder and missing parents, outermost
+            last): removed again by :meth:`release` with ``remove_created``, if empty.
+    """
+
+    folder: Path
+    created: list[Path] = field(default_factory=list)
+    _fd: int | None = None
+
+    def release(self, *, remove_created: bool = False) -> None:
+        """Remove the lock file and let the folder go; with ``remove_created``, the folders
+        this lock created are removed too when nothing else is in them."""
+        if self._fd is None:
+            return
+        with contextlib.suppress(OSError):
+            os.unlink(self.folder / LOCK_FILE)  # while still held: nobody took it meanwhile
+        _HELD.discard(self._fd)
+        os.close(self._fd)
+        self._fd = None
+        if remove_created:
+            for made in self.created:
+                with contextlib.suppress(OSError):
+                    made.rmdir()
+
+
+def _holder(path: Path) -> str:
+    """What the lock file says of its holder ("process 1234"), or ""."""
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace").strip()
+    except OSError:
+        return ""
+    return f" (process {text})" if text.isdigit() else ""
+
+
+def lock_folder(folder: str | os.PathLike[str]) -> FolderLock:
+    """Make ``folder`` (created if missing) this process's until :meth:`FolderLock.release`.
+
+    Raises:
+        CampaignError: ``folder`` is a file, or another process holds it (a campaign is
+            running into it).
+        OutputError: it cannot be created.
+    """
+    out = Path(folder)
+    if out.exists() and not out.is_dir():
+        raise CampaignError(f"--out: {out} is a file, not a folder", field="out")
+    created = [p for p in (out, *out.parents) if not p.exists()]
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CampaignError(f"--out: cannot create {out}: {exc.strerror or exc}",
+                            field="out") from exc
+    path = out / LOCK_FILE
+    for _ in range(10):  # the lock file may be replaced between open and flock: again
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        except OSError as exc:
+            raise CampaignError(f"--out: cannot create {path}: {exc.strerror or exc}",
+                                field="out") from exc
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            os.close(fd)
+            if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise CampaignError(f"--out: cannot lock {path}: {exc.strerror or exc}",
+                                    field="out") from exc
+            raise CampaignError(f"--out: {out} is in use by another campaign{_holder(path)}; "
+                                "wait for it to end, or use another folder",
+                                field="out") from None
+        try:
+            same = os.fstat(fd).st_ino == os.stat(path).st_ino
+        except FileNotFoundError:
+            same = False
+        if not same:  # released and removed by its holder meanwhile: take the new one
+            os.close(fd)
+            continue
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        _HELD.add(fd)
+        return FolderLock(out, created, fd)
+    raise CampaignError(f"--out: cannot lock {path}: it keeps being replaced", field="out")
+
+
+@contextlib.contextmanager
+def _reading(path: Path, what: str) -> Iterator[None]:
+    """Turn a file that cannot be read or decoded into a one-line CampaignError."""
+    try:
+        yield
+    except UnicodeDecodeError as exc:
+        raise CampaignError(f"--resume: {path} is not a UTF-8 text file ({what}): byte "
+                            f"{exc.start} cannot be decoded", field="out") from exc
+    except OSError as exc:
+        raise CampaignError(f"--resume: cannot read {path}: {exc.strerror or exc}",
+                            field="out") from exc
 
 
 @dataclass
@@ -44,12 +168,15 @@ class RunStore:
         columns: Its columns, in order.
         done: Run ids whose rows the file holds.
         repaired: Whether a torn last line was cut when the file was opened.
+        created: Files this store created (``campaign.json``, ``runs.csv``): what a campaign
+            that fails before its first row removes again.
     """
 
     path: Path
     columns: tuple[str, ...]
     done: set[str]
     repaired: bool
+    created: tuple[Path, ...] = ()
     _handle: IO[str] | None = None
 
     def append(self, rows: Iterable[dict[str, str]]) -> None:
@@ -70,13 +197,56 @@ class RunStore:
             self._handle.close()
             self._handle = None
 
+    def remove_created(self) -> None:
+        """Remove the files this store created (a campaign that wrote no row)."""
+        self.close()
+        for path in self.created:
+            with contextlib.suppress(OSError):
+                path.unlink()
+
 
 def _campaign_record(campaign: dict[str, Any]) -> str:
     return json.dumps(campaign, indent=2, sort_keys=True) + "\n"
 
 
+def _check_record(out: Path, record: Path, campaign: dict[str, Any]) -> None:
+    """Refuse a folder whose ``campaign.json`` is not ``campaign``: another campaign, or the
+    same with input files whose content changed (each named)."""
+    with _reading(record, "a campaign record"):
+        text = record.read_text(encoding="utf-8")
+    try:
+        held = json.loads(text)
+    except (ValueError, RecursionError) as exc:
+        raise CampaignError(f"--resume: {record} is not a campaign record (not JSON); "
+                            "use another folder", field="out") from exc
+    wanted = json.loads(_campaign_record(campaign))
+    if held == wanted:
+        return
+    if isinstance(held, dict) and isinstance(wanted, dict) and "inputs" in wanted:
+        if "inputs" not in held:
+            raise CampaignError(f"--resume: {out} was written by an older sfc-pin, whose "
+                                f"{CAMPAIGN_FILE} records no input hashes; run the campaign "
+                                "again in another folder", field="out")
+        if held.get("campaign") == wanted.get("campaign"):
+            before, now = held.get("inputs"), wanted["inputs"]
+            if isinstance(before, dict):
+                for role, entry in now.items():
+                    old = before.get(role)
+                    if old != entry:
+                        path = entry.get("path") if isinstance(entry, dict) else None
+                        raise CampaignError(
+                            f"--resume: the {role} file {path} changed since the campaign "
+                            f"started (its sha256 differs from the one {CAMPAIGN_FILE} "
+                            "records); restore it or use another folder", field="out")
+            raise CampaignError(f"--resume: {out} records other input files; use another "
+                                "folder", field="out")
+    raise CampaignError(f"--resume: {out} holds another campaign (its {CAMPAIGN_FILE} "
+                        "differs from this file's); use another folder", field="out")
+
+
 def open_store(folder: str | os.PathLike[str], columns: Sequence[str], campaign: dict[str, Any],
-               planned: set[str], *, resume: bool) -> RunStore:
+               planned: Collection[str], *, resume: bool,
+               check_row: RowCheck | None = None) -> RunStore:
     """Open (or create) ``folder/runs.csv`` for appending.
 
     Args:
@@ -85,46 +255,51 @@ def open_store(folder: str | os.PathLike[str], columns: Sequence[str], campaign:
         campaign: The campaign as plain data (recorded; compared on resume).
         planned: Every run id of the campaign (rows of other ids are refused).
         resume: Continue the campaign the folder holds; otherwise the folder must be empty
-            or absent.
+            (but for its lock file) or absent.
+        check_row: Says why a kept row is not its run's (its cells by column), or None.
 
     Raises:
         CampaignError: a non-empty folder without ``resume``, another campaign's folder,
-            a file whose header or complete lines are not this campaign's.
+            changed input files, a file whose header or complete lines are not this
+            campaign's (the line named).
     """
     out = Path(folder)
     if out.exists() and not out.is_dir():
         raise CampaignError(f"--out: {out} is a file, not a folder", field="out")
     runs = out / RUNS_FILE
     record = out / CAMPAIGN_FILE
-    if not resume and out.exists() and any(out.iterdir()):
+    if not resume and out.exists() and any(p.name != LOCK_FILE for p in out.iterdir()):
         raise CampaignError(f"--out: {out} is not empty; give --resume to continue the "
                             "campaign it holds, or another folder", field="out")
     header = format_row(list(columns))
+    created: list[Path] = []
     if resume and record.exists():
-        if record.read_text() != _campaign_record(campaign):
-            raise CampaignError(f"--resume: {out} holds another campaign (its "
-                                f"{CAMPAIGN_FILE} differs from this file's); use another "
-                                "folder", field="out")
+        _check_record(out, record, campaign)
     elif resume and runs.exists() and runs.stat().st_size > 0:
         raise CampaignError(f"--resume: {out} has {RUNS_FILE} but no {CAMPAIGN_FILE}; it "
                             "was not written by this command", field="out")
     else:
         outputs.write_text(record, _campaign_record(campaign))
+        created.append(record)
     done: set[str] = set()
     repaired = False
     if runs.exists():
-        done, repaired = _recover(runs, header, len(columns), planned)
+        done, repaired = _recover(runs, header, list(columns), planned, check_row)
     else:
         with runs.open("w", encoding="utf-8", newline="") as handle:
             handle.write(header)
             handle.flush()
             os.fsync(handle.fileno())
-    return RunStore(path=runs, columns=tuple(columns), done=done, repaired=repaired)
+        created.append(runs)
+    return RunStore(path=runs, columns=tuple(columns), done=done, repaired=repaired,
+                    created=tuple(created))
 
 
-def _recover(runs: Path, header: str, width: int, planned: set[str]) -> tuple[set[str], bool]:
+def _recover(runs: Path, header: str, columns: list[str], planned: Collection[str],
+             check_row: RowCheck | None) -> tuple[set[str], bool]:
     """Check the complete lines, cut a torn last one; returns (run ids done, cut)."""
-    data = runs.read_bytes()
+    with _reading(runs, "rows"):
+        data = runs.read_bytes()
     end = data.rfind(b"\n") + 1  # end of the last complete line
     repaired = end < len(data)
     if repaired:
@@ -136,17 +311,31 @@ def _recover(runs: Path, header: str, width: int, planned: set[str]) -> tuple[se
     if not data:  # killed before the header was complete
         runs.write_text(header, encoding="utf-8")
         return set(), repaired
-    text = data.decode("utf-8", errors="strict")
-    lines = text.splitlines(keepends=True)
-    if lines[0] != header:
-        raise CampaignError(f"--resume: {runs} has another header; expected the columns "
-                            f"{header.strip()}", field="out")
     done: set[str] = set()
-    for number, line in enumerate(lines[1:], start=2):
-        fields = next(csv.reader([line]))
-        if len(fields) != width or fields[0] not in planned or fields[0] in done:
+    for number, chunk in enumerate(data[:-1].split(b"\n"), start=1):
+        try:
+            line = chunk.decode("utf-8", errors="strict")
+        except UnicodeDecodeError as exc:
+            raise CampaignError(f"--resume: {runs} line {number} is not UTF-8 text (byte "
+                                f"{exc.start} of the line cannot be decoded)",
+                                field="out") from exc
+        if number == 1:
+            if line + "\n" != header:
+                raise CampaignError(f"--resume: {runs} has another header; expected the "
+                                    f"columns {header.strip()}", field="out")
+            continue
+        try:
+            fields = next(csv.reader([line + "\n"]), [])
+        except csv.Error:  # a NUL byte, an unclosed quote
+            fields = []
+        if len(fields) != len(columns) or fields[0] not in planned or fields[0] in done:
             raise CampaignError(f"--resume: {runs} line {number} is not a row of this "
                                 f"campaign: {line.strip()[:80]!r}", field="out")
+        if check_row is not None:
+            why = check_row(dict(zip(columns, fields, strict=True)))
+            if why is not None:
+                raise CampaignError(f"--resume: {runs} line {number} is not the row of run "
+                                    f"{fields[0]!r}: {why}", field="out")
         done.add(fields[0])
     return done, repaired
 

@@ -42,6 +42,9 @@ plant converts with :meth:`Robot.joint_positions` and :meth:`Robot.configuration
 
 from __future__ import annotations
 
+import warnings
+from dataclasses import dataclass
+
 import numpy as np
 import pinocchio as pin
 
@@ -60,7 +63,9 @@ except ImportError as exc:  # an optional extra
     raise MissingDependencyError("mujoco", "mujoco") from exc
 
 __all__ = ["FRICTION_SOLIMP", "FRICTION_SOLREF", "INERTIA_FLOOR", "INTEGRATORS",
-           "LIMIT_SOLIMP", "LIMIT_SOLREF", "MINIMUM_INERTIA", "mujoco_model", "mujoco_spec"]
+           "LIMIT_SOLIMP", "LIMIT_SOLREF", "MINIMUM_INERTIA", "InertiaChange",
+           "InertiaFloorWarning", "describe_changes", "inertia_changes", "mujoco_model",
+           "mujoco_spec"]
 
 #: Impedance of the friction constraint: (dmin, dmax, width [rad], midpoint, power); 0.9999
 #: is MuJoCo's largest impedance, the stiffest friction it offers.
@@ -88,6 +93,82 @@ MINIMUM_INERTIA = 1e-14
 INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4,
                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
                "euler": mujoco.mjtIntegrator.mjINT_EULER}
+
+
+class InertiaFloorWarning(UserWarning):
+    """The MuJoCo model raised a body's mass or principal moments to the inertia floor: it
+    simulates a (slightly) changed robot."""
+
+
+@dataclass(frozen=True)
+class InertiaChange:
+    """A body whose inertia the MuJoCo model raised to the floor.
+
+    Attributes:
+        body: The body (its joint's name).
+        quantity: ``"mass"`` [kg] or ``"principal moments"`` [kg m^2].
+        given: The robot's value (the smallest moment for the moments).
+        used: The floor the MuJoCo model uses instead.
+    """
+
+    body: str
+    quantity: str
+    given: float
+    used: float
+
+
+def _floor(model: pin.Model) -> tuple[float, float]:
+    """The (mass [kg], principal moment [kg m^2]) floor of ``model``'s bodies."""
+    inertias = list(model.inertias)[1:]
+    return (max(INERTIA_FLOOR * max(i.mass for i in inertias), MINIMUM_INERTIA),
+            max(INERTIA_FLOOR * max(float(np.linalg.eigvalsh(i.inertia).max())
+                                    for i in inertias), MINIMUM_INERTIA))
+
+
+def inertia_changes(robot: Robot) -> tuple[InertiaChange, ...]:
+    """Where the MuJoCo model of ``robot`` differs from it: each body whose mass or smallest
+    principal moment is below the floor (see :data:`INERTIA_FLOOR`), in joint order."""
+    model = robot.model
+    if model.njoints < 2:
+        return ()
+    mass, moment = _floor(model)
+    changes: list[InertiaChange] = []
+    for jid in range(1, model.njoints):
+        inertia = model.inertias[jid]
+        if float(inertia.mass) < mass:
+            changes.append(InertiaChange(model.names[jid], "mass", float(inertia.mass), mass))
+        smallest = float(np.linalg.eigvalsh(np.asarray(inertia.inertia, dtype=float)).min())
+        if not smallest > moment:
+            changes.append(InertiaChange(model.names[jid], "principal moments", smallest,
+                                         moment))
+    return tuple(changes)
+
+
+def describe_changes(changes: tuple[InertiaChange, ...], most: int = 4) -> str:
+    """The changes on one line: ``body 'elbow' mass 0 -> 2.4e-14 kg; ...``, the first
+    ``most`` of them and how many more."""
+    units = {"mass": "kg", "principal moments": "kg m^2"}
+    text = "; ".join(f"body {c.body!r} {c.quantity} {c.given:.3g} -> {c.used:.3g} "
+                     f"{units[c.quantity]}" for c in changes[:most])
+    more = len(changes) - most
+    return text + (f"; and {more} more on {len({c.body for c in changes[most:]})} bodies"
+                   if more > 0 else "")
+
+
+#: Robots (name, changes) whose changed MuJoCo model has been warned about in this process.
+_WARNED: set[tuple[str, tuple[InertiaChange, ...]]] = set()
+
+
+def _warn_changes(robot: Robot) -> None:
+    """Warn once per robot and process that its MuJoCo model has floored inertias."""
+    changes = inertia_changes(robot)
+    key = (robot.name, changes)
+    if not changes or key in _WARNED:
+        return
+    _WARNED.add(key)
+    warnings.warn(f"MuJoCo simulates a changed robot {robot.name!r}: MuJoCo needs every body "
+                  "to have a positive mass and principal moments, so the inertia floor "
+                  f"raised {describe_changes(changes)}", InertiaFloorWarning, stacklevel=3)
 
 
 def _axis(model: pin.Model, jid: int) -> tuple[bool, np.ndarray]:
@@ -168,10 +249,7 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
                                     | mujoco.mjtDisableBit.mjDSBL_AUTORESET
                                     | mujoco.mjtDisableBit.mjDSBL_ISLAND)
     bodies = {0: spec.worldbody}
-    inertias = list(model.inertias)[1:]
-    floor = (max(INERTIA_FLOOR * max(i.mass for i in inertias), MINIMUM_INERTIA),
-             max(INERTIA_FLOOR * max(float(np.linalg.eigvalsh(i.inertia).max())
-                                     for i in inertias), MINIMUM_INERTIA))
+    floor = _floor(model)
     for jid in range(1, model.njoints):
         name = model.names[jid]
         placement = model.jointPlacements[jid]
@@ -215,8 +293,12 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
 
 
 def mujoco_model(robot: Robot, friction: Friction | None = None, *, timestep: float = 1e-3,
-                 integrator: str = "rk4", limits: bool = True) -> mujoco.MjModel:
-    """The compiled MuJoCo model of ``robot`` (arguments of :func:`mujoco_spec`).
+                 integrator: str = "rk4", limits: bool = True,
+                 warn: bool = True) -> mujoco.MjModel:
+    """The compiled MuJoCo model of ``robot`` (arguments of :func:`mujoco_spec`). With
+    ``warn``, an :class:`InertiaFloorWarning` says once per robot and process which bodies
+    the inertia floor changed (:func:`inertia_changes`): what a simulation on the model
+    runs is not quite the robot.
 
     Raises:
         SettingsError: as :func:`mujoco_spec`; UrdfError: MuJoCo refuses the model (its
@@ -225,7 +307,10 @@ def mujoco_model(robot: Robot, friction: Friction | None = None, *, timestep: fl
     spec = mujoco_spec(robot, friction, timestep=timestep, integrator=integrator,
                        limits=limits)
     try:
-        return spec.compile()
+        compiled = spec.compile()
     except ValueError as exc:
         raise UrdfError(f"MuJoCo cannot compile robot {robot.name!r}: "
                         f"{str(exc).strip().splitlines()[0]}") from exc
+    if warn:
+        _warn_changes(robot)
+    return compiled

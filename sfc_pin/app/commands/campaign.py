@@ -10,8 +10,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -21,6 +20,9 @@ from sfc_pin.errors import CampaignError, SfcPinError
 
 __all__ = ["EPILOG", "add_parser", "build_parser", "example_names", "example_path", "main",
            "run"]
+
+#: Most --jobs per core (:data:`sfc_pin.campaign.engines.JOBS_PER_CPU`).
+JOBS_PER_CPU = 4
 
 EPILOG = """examples:
   sfc-pin campaign --example arm-payload                 the paper's arm under tip payloads
@@ -64,35 +66,19 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--out", metavar="DIR",
                         help="output folder (default: out/<campaign name>)")
     parser.add_argument("--jobs", type=count, default=None, metavar="N",
-                        help="worker processes (default: the machine's cores)")
+                        help="worker processes (default: the machine's cores; at most "
+                             f"{JOBS_PER_CPU} per core, {_max_jobs()} here)")
     parser.add_argument("--engine", choices=("process", "dask"), default=None,
                         help="local process pool (default) or Dask")
     parser.add_argument("--scheduler", metavar="ADDRESS",
-                        help="run on a running Dask cluster, e.g. tcp://HOST:8786 (implies "
-                             "--engine dask)")
+                        help="run on a running Dask cluster at tcp://HOST:PORT, e.g. "
+                             "tcp://HOST:8786 (implies --engine dask; only tcp:// addresses)")
     parser.add_argument("--resume", action="store_true",
                         help="complete the campaign DIR holds (kept rows stay byte for byte)")
     parser.add_argument("--quiet", action="store_true",
                         help="no progress bar, table or file list")
     parser.set_defaults(func=run)
     return parser
-
-
-@contextmanager
-def _terminate_as_interrupt() -> Iterator[None]:
-    """SIGTERM raises KeyboardInterrupt, so that workers are stopped as on Ctrl-C."""
-    def handler(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
-
-    try:
-        previous = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread: leave signals alone
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 class _Bar:
@@ -122,13 +108,25 @@ class _Bar:
             self.bar.close()
 
 
+def _max_jobs() -> int:
+    """The cap on --jobs (:func:`sfc_pin.campaign.engines.max_jobs`, without importing the
+    engines to build the parser)."""
+    import os
+
+    return JOBS_PER_CPU * (os.cpu_count() or 1)
+
+
 def run(args: argparse.Namespace) -> int:
-    """Execute ``sfc-pin campaign``; returns 0, or 130 when interrupted (rows kept)."""
+    """Execute ``sfc-pin campaign``; returns 0, or 128 + the signal number when stopped
+    (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP; rows kept)."""
+    from sfc_pin.app.cli import Terminated, raise_pending_stop, stop_handled
     from sfc_pin.campaign.folder import run_campaign_folder
     from sfc_pin.campaign.run import plan
     from sfc_pin.campaign.spec import load_campaign
     from sfc_pin.campaign.store import RUNS_FILE, read_rows
     from sfc_pin.campaign.summary import format_table
+
+    raise_pending_stop()  # the imports are done: a stop held during them ends here
 
     if (args.file is None) == (args.example is None):
         raise CampaignError("give a campaign FILE.toml or --example NAME (one of them)",
@@ -138,19 +136,22 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / spec.name
     bar = _Bar(args.quiet)
     try:
-        with _terminate_as_interrupt():
-            outcome = run_campaign_folder(spec, out, engine=engine, jobs=args.jobs,
-                                          scheduler=args.scheduler, resume=args.resume,
-                                          progress=bar)
-    except KeyboardInterrupt:
+        outcome = run_campaign_folder(spec, out, engine=engine, jobs=args.jobs,
+                                      scheduler=args.scheduler, resume=args.resume,
+                                      progress=bar)
+    except KeyboardInterrupt as exc:
+        stop_handled()  # arrived: not sent again
         bar.close()
+        signum = exc.signum if isinstance(exc, Terminated) else signal.SIGINT
+        what = "interrupted" if signum == signal.SIGINT else \
+            f"terminated ({signal.Signals(signum).name})"
         runs = out / RUNS_FILE
         if not runs.is_file():  # before the folder was opened
-            print("interrupted before the first run", file=sys.stderr)
+            print(f"{what} before the first run", file=sys.stderr)
         else:  # counted on disk: the rows that are there, whatever the moment
-            print(f"interrupted: {len(read_rows(runs))} of {len(plan(spec))} runs are in "
+            print(f"{what}: {len(read_rows(runs))} of {len(plan(spec))} runs are in "
                   f"{runs}; --resume completes the campaign", file=sys.stderr)
-        return 130
+        return 128 + signum
     bar.close()
     if not args.quiet:
         if outcome.repaired:
@@ -171,10 +172,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``sfc-pin campaign ARGS``; returns the exit status (0, 2 bad input, 130 interrupted)."""
-    args = build_parser().parse_args(["campaign", *(sys.argv[1:] if argv is None else argv)])
+    """``sfc-pin campaign ARGS``; returns the exit status (0, 2 bad input, 128 + N when
+    stopped by signal N: 130 Ctrl-C, 143 SIGTERM, 129 SIGHUP)."""
+    from sfc_pin.app.cli import Terminated, stop_signals_raise
+
     try:
-        return int(args.func(args))
-    except SfcPinError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        with stop_signals_raise():
+            args = build_parser().parse_args(["campaign",
+                                              *(sys.argv[1:] if argv is None else argv)])
+            return int(args.func(args))
+    except (SfcPinError, OSError, MemoryError) as exc:
+        text = "; ".join(p.strip() for p in str(exc).splitlines() if p.strip())
+        print(f"error: {text or type(exc).__name__}", file=sys.stderr)
         return 2
+    except Terminated as exc:
+        print(f"terminated ({signal.Signals(exc.signum).name})", file=sys.stderr)
+        return 128 + exc.signum
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 128 + signal.SIGINT
