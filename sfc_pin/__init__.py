@@ -32,10 +32,6 @@ from sfc_pin.errors import (
 )
 
 # names still used by modules being changed; to be removed (not in __all__)
-from sfc_pin.errors import FloatingBaseError as FloatingBaseError
-from sfc_pin.errors import SingularInertiaError as SingularInertiaError
-from sfc_pin.errors import UnknownJointError as UnknownJointError
-from sfc_pin.errors import UnknownRobotError as UnknownRobotError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.lyapunov import LyapunovFunction
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition, SectorialFuzzyController

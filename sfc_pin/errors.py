@@ -136,18 +136,5 @@ class ViewerError(SfcPinError, RuntimeError):
     stopped, no geometry to show, a bad motion)."""
 
 
-# names still used by modules being changed; to be removed
-# (sfc_pin/campaign, sfc_pin/viz, sfc_pin/app/crosscheck.py, sfc_pin/model/mujoco_model.py)
-UrdfError = RobotError
-SingularInertiaError = RobotError
-SimulationSettingsError = SettingsError
-FrictionError = SettingsError
-ResourceError = SettingsError
+# a name still used by modules being changed (sfc_pin/viz); to be removed
 MeshcatError = ViewerError
-# (tests/test_campaign_spec.py imports BankSizeError and UnknownRobotError; tests/
-# test_crosscheck.py reads FloatingBaseError, SingularInertiaError, UnknownJointError and
-# UnknownRobotError from sfc_pin, which imports them outside its __all__)
-BankSizeError = SettingsError
-FloatingBaseError = RobotError
-UnknownJointError = UnknownNameError
-UnknownRobotError = UnknownNameError

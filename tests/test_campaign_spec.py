@@ -7,11 +7,11 @@ import pytest
 from sfc_pin.campaign.run import check_campaign
 from sfc_pin.campaign.spec import load_campaign, parse_campaign
 from sfc_pin.errors import (
-    BankSizeError,
     CampaignError,
     ConfigError,
+    SettingsError,
     TrajectoryError,
-    UnknownRobotError,
+    UnknownNameError,
 )
 from tests.test_campaign_support import TINY, campaign, write_campaign
 
@@ -69,9 +69,9 @@ def test_bad_fields_are_refused_naming_the_key(tmp_path, change, match):
     ({"controllers": ["sfc", "pid"]}, CampaignError,
      r"controllers: unknown controller 'pid'; controllers are: sfc, ctc"),
     ({"plant": "gazebo"}, CampaignError, r"plant: unknown plant 'gazebo'; plants are: native"),
-    ({"robots": ["no_such_robot"]}, UnknownRobotError, r"unknown robot 'no_such_robot'"),
+    ({"robots": ["no_such_robot"]}, UnknownNameError, r"unknown robot 'no_such_robot'"),
     ({"robots": ["ur5"], "trajectory": "paper"}, TrajectoryError, r"eq. \(9\), is for 2 joints"),
-    ({"robots": ["ur5"], "bank": "paper"}, BankSizeError, r"the paper's bank is for 2 joints"),
+    ({"robots": ["ur5"], "bank": "paper"}, SettingsError, r"the paper's bank is for 2 joints"),
 ])
 def test_names_the_registries_do_not_know_are_refused(tmp_path, change, error, match):
     """Controllers, plants and robots are checked against the registries and the loader."""

@@ -56,12 +56,12 @@ def test_engines_agree_on_every_trackable_robot(name):
         return
     lock: tuple[str, ...] = ()
     if name in MASSLESS:  # locked as the all-robots test locks them
-        with pytest.raises(sfc_pin.SingularInertiaError) as info:
+        with pytest.raises(sfc_pin.RobotError) as info:
             load_for_tracking(name)
         lock = tuple(info.value.joints)
     robot, _ = load_for_tracking(name, lock)
     if name in MUJOCO_REFUSED:
-        with pytest.raises(errors.UrdfError, match=MUJOCO_REFUSED[name]):
+        with pytest.raises(errors.RobotError, match=MUJOCO_REFUSED[name]):
             cc.crosscheck(robot, SAMPLES)
         return
     report = cc.crosscheck(robot, SAMPLES)
@@ -143,11 +143,11 @@ def test_bad_input_raises_package_errors():
     """Unknown robot, floating base without --fixed-base, unknown locked joint, negative
     seed: package errors (the command line prints them and exits with 2); --samples 0 is
     refused by the parser (status 2)."""
-    with pytest.raises(sfc_pin.UnknownRobotError, match="unknown robot 'pandaa'"):
+    with pytest.raises(sfc_pin.UnknownNameError, match="unknown robot 'pandaa'"):
         _run(["crosscheck", "pandaa"])
-    with pytest.raises(sfc_pin.FloatingBaseError, match="--fixed-base"):
+    with pytest.raises(sfc_pin.RobotError, match="--fixed-base"):
         _run(["crosscheck", "solo12"])
-    with pytest.raises(sfc_pin.UnknownJointError, match="joint 'wrist' not found"):
+    with pytest.raises(sfc_pin.UnknownNameError, match="joint 'wrist' not found"):
         _run(["crosscheck", "cicese_arm2", "--lock", "wrist"])
     with pytest.raises(errors.InputError, match="seed: expected an integer >= 0, got -1"):
         _run(["crosscheck", "cicese_arm2", "--seed", "-1"])

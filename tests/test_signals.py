@@ -83,10 +83,10 @@ def test_server_dies_with_a_parent_killed_by_sigkill():
 
 
 def test_server_start_failure_is_a_package_error(monkeypatch):
-    """A server that exits before giving its address raises MeshcatError, not RuntimeError."""
-    from sfc_pin.errors import MeshcatError
+    """A server that exits before giving its address raises ViewerError, not RuntimeError."""
+    from sfc_pin.errors import ViewerError
     from sfc_pin.viz import meshcat_server
 
     monkeypatch.setattr(meshcat_server.sys, "executable", "/bin/false")
-    with pytest.raises(MeshcatError, match="exited with status 1"):
+    with pytest.raises(ViewerError, match="exited with status 1"):
         meshcat_server.start_meshcat()

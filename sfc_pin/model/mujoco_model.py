@@ -49,10 +49,9 @@ import numpy as np
 import pinocchio as pin
 
 from sfc_pin.errors import (
-    FrictionError,
     MissingDependencyError,
-    SimulationSettingsError,
-    UrdfError,
+    RobotError,
+    SettingsError,
 )
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
@@ -220,19 +219,19 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
             False: no joint is limited.
 
     Raises:
-        SimulationSettingsError: Unknown integrator or invalid timestep.
-        FrictionError: Friction of the wrong size.
+        SettingsError: Unknown integrator or invalid timestep.
+        SettingsError: Friction of the wrong size.
     """
     if integrator not in INTEGRATORS:
-        raise SimulationSettingsError(f"unknown integrator {integrator!r}; integrators are: "
+        raise SettingsError(f"unknown integrator {integrator!r}; integrators are: "
                                       f"{', '.join(INTEGRATORS)}", field="integrator",
                                       value=integrator)
     if isinstance(timestep, bool) or not (np.isfinite(timestep) and timestep > 0):
-        raise SimulationSettingsError(f"timestep: expected a positive number of seconds, got "
+        raise SettingsError(f"timestep: expected a positive number of seconds, got "
                                       f"{timestep}",
                             field="timestep", value=timestep)
     if friction is not None and friction.n != robot.nv:
-        raise FrictionError(f"friction has {friction.n} joints, the robot {robot.name!r} has "
+        raise SettingsError(f"friction has {friction.n} joints, the robot {robot.name!r} has "
                             f"{robot.nv}", field="friction", value=friction.n)
     model = robot.model
     spec = mujoco.MjSpec()
@@ -301,7 +300,7 @@ def mujoco_model(robot: Robot, friction: Friction | None = None, *, timestep: fl
     runs is not quite the robot.
 
     Raises:
-        SettingsError: as :func:`mujoco_spec`; UrdfError: MuJoCo refuses the model (its
+        SettingsError: as :func:`mujoco_spec`; RobotError: MuJoCo refuses the model (its
             message says why, e.g. a body whose inertia violates the triangle inequality).
     """
     spec = mujoco_spec(robot, friction, timestep=timestep, integrator=integrator,
@@ -309,7 +308,7 @@ def mujoco_model(robot: Robot, friction: Friction | None = None, *, timestep: fl
     try:
         compiled = spec.compile()
     except ValueError as exc:
-        raise UrdfError(f"MuJoCo cannot compile robot {robot.name!r}: "
+        raise RobotError(f"MuJoCo cannot compile robot {robot.name!r}: "
                         f"{str(exc).strip().splitlines()[0]}") from exc
     if warn:
         _warn_changes(robot)
