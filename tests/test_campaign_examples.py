@@ -13,21 +13,24 @@ from tests.test_campaign_support import campaign, toml_text
 
 
 def test_examples_are_shipped():
-    """The arm-payload example and one for a 7-joint arm are package data."""
-    assert example_names() == ["arm-payload", "panda-robustness"]
+    """The arm-payload example, one for a 7-joint arm and the hold-any-robot one (its design
+    sized for 3 kg, the adaptive laws among its controllers) are package data."""
+    assert example_names() == ["arm-payload", "hold-any-robot", "panda-robustness"]
     arms = {name: load_campaign(example_path(name)) for name in example_names()}
     assert [r.name for r in arms["arm-payload"].robots] == ["cicese_arm2"]
     assert [r.name for r in arms["panda-robustness"].robots] == ["panda"]
     assert arms["arm-payload"].factor("payload").levels == (0.0, 0.5, 1.0)
+    hold = arms["hold-any-robot"]
+    assert hold.design_payload == 3.0 and "sfc-adaptive" in hold.controllers
 
 
-@pytest.mark.parametrize("name", ["arm-payload", "panda-robustness"])
+@pytest.mark.parametrize("name", ["arm-payload", "hold-any-robot", "panda-robustness"])
 def test_examples_pass_the_registry_checks(name):
     """Every controller, plant and robot an example names is known."""
     check_campaign(load_campaign(example_path(name)))
 
 
-@pytest.mark.parametrize("name", ["arm-payload", "panda-robustness"])
+@pytest.mark.parametrize("name", ["arm-payload", "hold-any-robot", "panda-robustness"])
 def test_examples_run_shortened(name, tmp_path):
     """Each example, cut to 1 sample of 0.5 s, runs through the command and every run
     reaches its end and is judged (too short to close the arm's 90 deg start: its verdicts
@@ -45,5 +48,5 @@ def test_examples_run_shortened(name, tmp_path):
     path.write_text(toml_text(document))
     assert campaign(str(path), "--out", str(tmp_path / "out"), "--jobs", "1", "--quiet") == 0
     rows = read_rows(tmp_path / "out" / "runs.csv")
-    assert len(rows) == len(document["controllers"])
+    assert len(rows) == len(document["controllers"]) * len(document["robots"])
     assert all(r["status"] in JUDGED for r in rows), [r["message"] for r in rows]

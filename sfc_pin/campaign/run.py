@@ -67,7 +67,8 @@ def base_spec(spec: CampaignSpec, entry: RobotEntry,
                    trajectory=spec.trajectory, bank=spec.bank, kp=kp, kv=kv,
                    plant=spec.plant,  # type: ignore[arg-type]  # checked by RunSpec
                    duration=spec.duration, dt=spec.dt, substeps=spec.substeps,
-                   transient=spec.transient, tolerance=spec.tolerance)
+                   transient=spec.transient, tolerance=spec.tolerance,
+                   design_payload=spec.design_payload)
 
 
 def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:

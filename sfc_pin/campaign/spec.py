@@ -62,7 +62,8 @@ MAX_SUBSTEPS = 10_000
 #: Most plant integration steps of one run (samples x substeps).
 MAX_STEPS = 200_000_000
 _TOP_KEYS = ("name", "seed", "runs", "duration", "dt", "robots", "controllers", "trajectory",
-             "plant", "transient", "bank", "substeps", "ctc_kp", "ctc_kv", "tolerance", "vary")
+             "plant", "transient", "bank", "substeps", "ctc_kp", "ctc_kv", "tolerance",
+             "design_payload", "vary")
 _ROBOT_KEYS = ("lock", "fixed_base")
 
 FactorKind = Literal["range", "levels", "fixed"]
@@ -128,6 +129,8 @@ class CampaignSpec:
         ctc_kp: Position gains [1/s^2] of the ``ctc`` law, one value for every joint or one
             per joint; empty for its default.
         ctc_kv: Velocity gains [1/s] of the ``ctc`` law, likewise.
+        design_payload: The unknown payload [kg] at the tip frame that the default design
+            sizes its bounds to reject (0: none).
         tolerance: RMS error [rad] a rotational joint may keep and its run be ``ok``
             (:mod:`sfc_pin.runs.verdict`); prismatic joints keep the default in metres.
         factors: The varied factors, in :data:`FACTORS` order.
@@ -148,6 +151,7 @@ class CampaignSpec:
     ctc_kp: tuple[float, ...] = ()
     ctc_kv: tuple[float, ...] = ()
     tolerance: float = DEFAULT_TOLERANCE
+    design_payload: float = 0.0
     factors: tuple[Factor, ...] = ()
 
     def gains(self, controller: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -280,6 +284,8 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
         transient=transient, bank=bank,
         substeps=_integer(document, "substeps", 1, minimum=1),
         ctc_kp=_gains(document, "ctc_kp"), ctc_kv=_gains(document, "ctc_kv"),
+        design_payload=_number(document, "design_payload", 0.0, positive=False, unit="[kg]",
+                               minimum=0.0),
         tolerance=_number(document, "tolerance", DEFAULT_TOLERANCE, positive=True,
                           unit="[rad]"),
         factors=_factors(document.get("vary", {})))
@@ -303,7 +309,7 @@ def _kind(value: Any) -> str:
 
 
 def _number(document: Mapping[str, Any], key: str, default: float, *, positive: bool,
-            unit: str = "[s]") -> float:
+            unit: str = "[s]", minimum: float | None = None) -> float:
     value = document.get(key, default)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or \
             not math.isfinite(value):
@@ -311,6 +317,9 @@ def _number(document: Mapping[str, Any], key: str, default: float, *, positive: 
                             field=key, value=value)
     if positive and not value > 0:
         raise CampaignError(f"{key}: expected a positive number {unit}, got {value!r}",
+                            field=key, value=value)
+    if minimum is not None and value < minimum:
+        raise CampaignError(f"{key}: expected a number >= {minimum:g} {unit}, got {value!r}",
                             field=key, value=value)
     return float(value)
 
