@@ -39,13 +39,6 @@ class InputError(SfcPinError, ValueError):
     """A call argument of the wrong shape, type or value (``field`` names the argument),
     among them those the compiled kernels refuse."""
 
-    def __init__(self, message: str = "", *, field: str | None = None, value: Any = None,
-                 argument: str | None = None) -> None:
-        # ``argument``: the old name of ``field``, still passed by modules being changed
-        # (sfc_pin/viz/viewer.py, sfc_pin/viz/scene.py); to be removed
-        super().__init__(message, field=field if field is not None else argument,
-                         value=value)
-
 
 class ConfigError(SfcPinError, ValueError):
     """A configuration file that cannot be read or has wrong fields (a bank TOML, a friction
@@ -135,6 +128,3 @@ class ViewerError(SfcPinError, RuntimeError):
     """The viewer cannot do what was asked (the meshcat server cannot be started, reached or
     stopped, no geometry to show, a bad motion)."""
 
-
-# a name still used by modules being changed (sfc_pin/viz); to be removed
-MeshcatError = ViewerError

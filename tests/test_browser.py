@@ -1,16 +1,27 @@
-"""Replay pages rendered by headless Chromium: the robot is drawn, framed, in its colours.
+"""What a person sees, rendered by a real headless Chromium: the replay pages and a live
+meshcat session.
 
-Each page is compared with the same page whose robot and ghost objects are deleted (same
-camera, background and animation): the pixels that differ are the robots.
+A replay page is compared with the same page whose robots (or paths) are deleted (same
+camera, background and animation): the pixels that differ are the robots (or the paths), and
+their colours are the robots' and the two paths'. The caption, legend and clock of a replay
+page are HTML, read from the DOM Chromium dumps; those of the live view are drawn on the
+camera, read from the scene through the DevTools protocol and seen in its screenshots.
 """
 
 from __future__ import annotations
 
+import base64
+import json
 import os
+import re
+import select
 import shutil
 import signal
 import subprocess
+import threading
+import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -18,7 +29,7 @@ import pytest
 import sfc_pin
 
 from .conftest import require
-from .test_viewer import PANDA_FINGERS, arm_motion, without_robots
+from .test_viewer import PANDA_FINGERS, arm_motion, process_gone, without, without_robots
 
 pytestmark = pytest.mark.browser
 viewer = require("sfc_pin.viz.viewer")
@@ -27,6 +38,9 @@ Image = require("PIL.Image")
 WIDTH, HEIGHT = 1024, 768  # window [px]
 ATTEMPT_TIMEOUT = 45.0  # one screenshot run [s]
 ATTEMPTS = 3  # headless Chromium now and then never ends its virtual-time budget
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         "--enable-unsafe-swiftshader"]
 
 
 def _chromium_path() -> str | None:
@@ -49,34 +63,49 @@ def chromium() -> str:
     return path
 
 
-def screenshot(chromium: str, page: Path, png: Path) -> np.ndarray:
-    """Render ``page`` offline (every host name unresolvable) and return its RGB pixels."""
-    for attempt in range(ATTEMPTS):
-        profile = png.parent / f"{png.stem}-profile-{attempt}"
-        cmd = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-               "--no-first-run", "--disable-background-networking",
-               "--disable-component-update", "--disable-sync", "--enable-unsafe-swiftshader",
-               "--run-all-compositor-stages-before-draw",
-               "--host-resolver-rules=MAP * ~NOTFOUND", f"--user-data-dir={profile}",
-               f"--window-size={WIDTH},{HEIGHT}", "--virtual-time-budget=5000",
-               f"--screenshot={png}", page.as_uri()]
-        png.unlink(missing_ok=True)
-        with open(png.with_suffix(".log"), "wb") as log:
-            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
-                                    start_new_session=True)
-            try:
-                proc.wait(timeout=ATTEMPT_TIMEOUT)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
+def run_chromium(chromium: str, page: Path, out: Path, mode: list[str],
+                 budget: int = 5000) -> bytes | None:
+    """Run Chromium once on ``page`` offline (every host name unresolvable) with a fresh
+    profile; its standard output, or None when it did not end in time."""
+    profile = out.parent / f"{out.stem}-profile-{time.monotonic_ns()}"
+    cmd = [chromium, *FLAGS, "--run-all-compositor-stages-before-draw",
+           "--host-resolver-rules=MAP * ~NOTFOUND", f"--user-data-dir={profile}",
+           f"--window-size={WIDTH},{HEIGHT}", f"--virtual-time-budget={budget}", *mode,
+           page.as_uri()]
+    with open(out.with_suffix(".log"), "ab") as log:
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=log,
+                                start_new_session=True)
+        try:
+            stdout, _ = proc.communicate(timeout=ATTEMPT_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            return None
+        finally:
+            with_children_gone(proc.pid)
+            if proc.poll() is None:
                 proc.wait()
-                continue
-            finally:
-                with_children_gone(proc.pid)
+    return stdout
+
+
+def screenshot(chromium: str, page: Path, png: Path, budget: int = 5000) -> np.ndarray:
+    """Render ``page`` and return its RGB pixels."""
+    for _ in range(ATTEMPTS):
+        png.unlink(missing_ok=True)
+        run_chromium(chromium, page, png, [f"--screenshot={png}"], budget)
         if png.is_file() and png.stat().st_size > 0:
             with Image.open(png) as im:
                 return np.asarray(im.convert("RGB"), dtype=np.int16)
     pytest.fail(f"chromium made no screenshot of {page} in {ATTEMPTS} attempts "
                 f"(log: {png.with_suffix('.log')})")
+
+
+def dump_dom(chromium: str, page: Path, budget: int) -> str:
+    """The DOM of ``page`` after ``budget`` ms of virtual time, as Chromium serialises it."""
+    for _ in range(ATTEMPTS):
+        out = run_chromium(chromium, page, page.with_suffix(f".{budget}.dom"), ["--dump-dom"],
+                           budget)
+        if out:
+            return out.decode("utf-8", "replace")
+    pytest.fail(f"chromium dumped no DOM of {page} in {ATTEMPTS} attempts")
 
 
 def with_children_gone(pgid: int) -> None:
@@ -87,9 +116,9 @@ def with_children_gone(pgid: int) -> None:
         pass
 
 
-def robot_pixels(drawn: np.ndarray, empty: np.ndarray) -> np.ndarray:
+def changed(drawn: np.ndarray, other: np.ndarray) -> np.ndarray:
     """Mask of the pixels that differ substantially between the two screenshots."""
-    return np.abs(drawn - empty).max(axis=2) > 40
+    return np.abs(drawn - other).max(axis=2) > 40
 
 
 def colour_mask(img: np.ndarray, colour: str) -> np.ndarray:
@@ -101,6 +130,8 @@ def colour_mask(img: np.ndarray, colour: str) -> np.ndarray:
         return (r > 150) & (r > g + 50) & (g > b + 40)
     if colour == "green":
         return (g > r + 30) & (g > b + 25)
+    if colour == "magenta":
+        return (r > 150) & (b > 90) & (r > g + 90) & (b > g + 50)
     raise ValueError(colour)
 
 
@@ -113,39 +144,266 @@ def check_framed(mask: np.ndarray, min_height: float) -> None:
     assert bottom - top > min_height * HEIGHT, f"robot too small: rows {top}-{bottom}"
 
 
-def render_pair(chromium: str, tmp_path: Path, name: str, html: str) -> tuple[np.ndarray, ...]:
-    """Screenshots of the replay page and of the same page without the robots."""
-    page, empty = tmp_path / f"{name}.html", tmp_path / f"{name}-empty.html"
-    page.write_text(html, encoding="utf-8")
-    empty.write_text(without_robots(html), encoding="utf-8")
-    return (screenshot(chromium, page, tmp_path / f"{name}.png"),
-            screenshot(chromium, empty, tmp_path / f"{name}-empty.png"))
+def render(chromium: str, tmp_path: Path, pages: dict[str, str]) -> dict[str, np.ndarray]:
+    """Screenshots of each page (name: HTML), taken when its animation has ended."""
+    shots = {}
+    for name, html in pages.items():
+        page = tmp_path / f"{name}.html"
+        page.write_text(html, encoding="utf-8")
+        shots[name] = screenshot(chromium, page, tmp_path / f"{name}.png", budget=8000)
+    return shots
 
 
-def test_arm_replay_is_drawn_in_its_colours(chromium, tmp_path, arm):
+# ----------------------------------------------------------------------------- replay pages
+
+
+def test_arm_replay_shows_robot_ghost_and_both_paths(chromium, tmp_path, arm):
     """The paper's arm (primitive shapes) shows its blue and orange links and the green
-    ghost, well inside the picture; the empty page shows none of them."""
+    ghost, well inside the picture; the tip's actual path is drawn in magenta and its
+    desired path in green; the page without the robots (or the paths) shows none of them."""
     t, q, q_d = arm_motion(duration=1.5, n=1501)
-    drawn, empty = render_pair(chromium, tmp_path, "arm", viewer.replay_html(arm, t, q, q_d))
-    mask = robot_pixels(drawn, empty)
-    assert mask.mean() > 0.03, f"only {mask.mean():.2%} of the pixels show the robot"
-    check_framed(mask, min_height=0.4)
+    html = viewer.replay_html(arm, t, q, q_d, controller="sectorial fuzzy", payload=0.0)
+    shots = render(chromium, tmp_path, {
+        "arm": html, "arm-no-robots": without_robots(html),
+        "arm-no-paths": without(html, f"/meshcat/{viewer.PATHS_ROOT}/")})
+    drawn = shots["arm"]
+    robots = changed(drawn, shots["arm-no-robots"])
+    assert robots.mean() > 0.03, f"only {robots.mean():.2%} of the pixels show the robot"
+    check_framed(robots, min_height=0.35)
     for colour in ("blue", "orange", "green"):
-        assert colour_mask(drawn, colour).sum() > 800, f"no {colour} link drawn"
-        assert colour_mask(empty, colour).sum() == 0
+        assert (colour_mask(drawn, colour) & robots).sum() > 800, f"no {colour} link drawn"
+    for colour in ("blue", "orange"):
+        assert colour_mask(shots["arm-no-robots"], colour).sum() == 0
+    paths = changed(drawn, shots["arm-no-paths"])
+    for colour in ("magenta", "green"):
+        assert (colour_mask(drawn, colour) & paths).sum() > 300, f"no {colour} path drawn"
+    magenta = colour_mask(drawn, "magenta").sum() - colour_mask(shots["arm-no-paths"],
+                                                                "magenta").sum()
+    assert magenta > 300  # (the legend's swatch is in both)
+
+
+def test_ghost_stays_visible_when_the_robot_tracks_exactly(chromium, tmp_path, arm):
+    """With the robot exactly on its desired motion, the ghost still shows as a green
+    outline around the robot, the robot keeps its own colours, and the actual path shows
+    inside the desired one's green edges."""
+    t, _, q_d = arm_motion(duration=1.5, n=1501)
+    html = viewer.replay_html(arm, t, q_d, q_d)
+    shots = render(chromium, tmp_path, {
+        "exact": html, "exact-no-ghost": without(html, f"/meshcat/{viewer.REPLAY_ROOT}"),
+        "exact-no-paths": without(html, f"/meshcat/{viewer.PATHS_ROOT}/")})
+    drawn = shots["exact"]
+    robots = changed(drawn, shots["exact-no-ghost"])
+    green = colour_mask(drawn, "green") & robots
+    assert green.sum() > 400, f"the ghost is hidden: {green.sum()} green pixels"
+    for colour in ("blue", "orange"):
+        assert (colour_mask(drawn, colour) & robots).sum() > 800, f"the {colour} link is hidden"
+    paths = changed(drawn, shots["exact-no-paths"])
+    for colour in ("magenta", "green"):
+        assert (colour_mask(drawn, colour) & paths).sum() > 200, f"no {colour} in the paths"
 
 
 def test_panda_replay_is_drawn(chromium, tmp_path):
-    """The Panda (COLLADA meshes, fingers locked) and its ghost are drawn and framed."""
+    """The Panda (its meshes, fingers locked) and its ghost are drawn and framed; the page
+    is under 5 MB."""
     panda = sfc_pin.load_robot("panda", lock_joints=PANDA_FINGERS)
     t = np.linspace(0.0, 1.5, 301)
     s = np.sin(np.pi * t / 3.0)[:, None]
     q_d = panda.neutral() + s * np.array([0.8, -0.3, 0.0, -1.6, 0.0, 1.4, 0.6])
     q = q_d - s * np.array([0.0, 0.5, 0.0, 0.6, 0.0, 0.0, 0.0])
     html = viewer.replay_html(panda, t, q, q_d)
-    drawn, empty = render_pair(chromium, tmp_path, "panda", html)
-    mask = robot_pixels(drawn, empty)
-    assert mask.mean() > 0.02, f"only {mask.mean():.2%} of the pixels show the robot"
-    check_framed(mask, min_height=0.4)
-    assert colour_mask(drawn, "green").sum() > 800, "no ghost drawn"
-    assert colour_mask(empty, "green").sum() == 0
+    assert len(html) < 5_000_000
+    shots = render(chromium, tmp_path, {"panda": html, "panda-empty": without_robots(html)})
+    robots = changed(shots["panda"], shots["panda-empty"])
+    assert robots.mean() > 0.02, f"only {robots.mean():.2%} of the pixels show the robot"
+    check_framed(robots, min_height=0.3)
+    assert (colour_mask(shots["panda"], "green") & robots).sum() > 800, "no ghost drawn"
+    grey = (np.ptp(shots["panda"], axis=2) < 20) & robots  # the Panda's own colours
+    assert (grey & (shots["panda"].min(axis=2) > 140)).sum() > 2000, "no white link drawn"
+    assert (grey & (shots["panda"].max(axis=2) < 90)).sum() > 200, "no dark grey part drawn"
+
+
+def test_replay_page_shows_caption_legend_and_a_running_clock(chromium, tmp_path, arm):
+    """The page's caption names the robot, the controller and the payload; its legend names
+    both paths and the ghost; its clock reads ``t = x.xx s`` and advances while playing."""
+    t = np.linspace(0.0, 60.0, 601)
+    q_d = 0.5 * np.c_[np.sin(t / 10), np.cos(t / 10)]
+    page = tmp_path / "long.html"
+    page.write_text(viewer.replay_html(arm, t, q_d + 0.05, q_d, controller="ctc-adaptive",
+                                       payload=1.25), encoding="utf-8")
+    clocks = []
+    for budget in (2000, 6000):
+        dom = dump_dom(chromium, page, budget)
+        caption = re.search(r'<div id="sfc-caption">([^<]*)</div>', dom)
+        assert caption, f"no caption in the DOM after {budget} ms"
+        assert caption.group(1) == "cicese_arm2 · ctc-adaptive · payload 1.25 kg"
+        legend = re.search(r'<ul id="sfc-legend">(.*?)</ul>', dom, re.DOTALL)
+        assert legend is not None
+        items = re.sub(r"<[^>]+>", "", legend.group(1)).split("\n")
+        assert [i.strip() for i in items if i.strip()] == [
+            "desired tip path (tool)", "actual tip path (tool)", "ghost: desired configuration"]
+        clock = re.search(r'<span id="sfc-time">t = (\d+\.\d\d) s</span>', dom)
+        assert clock, f"no clock in the DOM after {budget} ms"
+        clocks.append(float(clock.group(1)))
+    assert 0.0 <= clocks[0] < clocks[1] <= 60.0, f"the clock does not run: {clocks}"
+
+
+# ----------------------------------------------------------------------------- live view
+
+
+class DevTools:
+    """Headless Chromium driven through the DevTools protocol on a pipe (no extra package):
+    its commands on file descriptor 3, its replies on 4, each a JSON text ending in NUL."""
+
+    def __init__(self, chromium: str, profile: Path, log: Path) -> None:
+        self.log = open(log, "wb")
+        # the shell puts the pipes where Chromium expects them
+        cmd = ["sh", "-c", 'exec "$@" 3<&0 4>&1 0</dev/null 1>&2', "sh", chromium, *FLAGS,
+               "--remote-debugging-pipe", f"--user-data-dir={profile}",
+               f"--window-size={WIDTH},{HEIGHT}", "about:blank"]
+        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     stderr=self.log, start_new_session=True)
+        self.buffer = b""
+        self.last_id = 0
+        self.session: str | None = None
+
+    def send(self, method: str, params: dict[str, Any] | None = None, *, browser: bool = False,
+             timeout: float = 30.0) -> dict[str, Any]:
+        """Run one command (on the page, or on the browser) and return its result."""
+        assert self.proc.stdin is not None
+        self.last_id += 1
+        message: dict[str, Any] = {"id": self.last_id, "method": method, "params": params or {}}
+        if self.session and not browser:
+            message["sessionId"] = self.session
+        self.proc.stdin.write(json.dumps(message).encode() + b"\0")
+        self.proc.stdin.flush()
+        deadline = time.monotonic() + timeout
+        while True:
+            reply = self._read(deadline)
+            if reply.get("id") == self.last_id:
+                if "error" in reply:
+                    raise RuntimeError(f"{method}: {reply['error']}")
+                return dict(reply.get("result", {}))
+
+    def _read(self, deadline: float) -> dict[str, Any]:
+        assert self.proc.stdout is not None
+        fd = self.proc.stdout.fileno()
+        while b"\0" not in self.buffer:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError("chromium did not answer")
+            if select.select([fd], [], [], left)[0]:
+                chunk = os.read(fd, 1 << 20)
+                if not chunk:
+                    raise RuntimeError("chromium closed its pipe")
+                self.buffer += chunk
+        raw, self.buffer = self.buffer.split(b"\0", 1)
+        return dict(json.loads(raw))
+
+    def open(self, url: str) -> None:
+        target = self.send("Target.createTarget", {"url": "about:blank"}, browser=True)
+        self.session = self.send("Target.attachToTarget",
+                                 {"targetId": target["targetId"], "flatten": True},
+                                 browser=True)["sessionId"]
+        self.send("Emulation.setDeviceMetricsOverride",
+                  {"width": WIDTH, "height": HEIGHT, "deviceScaleFactor": 1, "mobile": False})
+        self.send("Page.navigate", {"url": url})
+
+    def evaluate(self, expression: str) -> Any:
+        result = self.send("Runtime.evaluate", {"expression": expression,
+                                                "returnByValue": True})
+        if "exceptionDetails" in result:
+            raise RuntimeError(result["exceptionDetails"].get("text", "exception"))
+        return result["result"].get("value")
+
+    def wait_for(self, expression: str, timeout: float) -> Any:
+        """The value of ``expression`` once truthy; None after ``timeout`` [s]."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            try:
+                value = self.evaluate(expression)
+            except RuntimeError:
+                value = None
+            if value:
+                return value
+            time.sleep(0.1)
+        return None
+
+    def screenshot(self, png: Path) -> np.ndarray:
+        png.write_bytes(base64.b64decode(self.send("Page.captureScreenshot",
+                                                   {"format": "png"})["data"]))
+        with Image.open(png) as im:
+            return np.asarray(im.convert("RGB"), dtype=np.int16)
+
+    def close(self) -> None:
+        try:
+            try:
+                self.send("Browser.close", browser=True, timeout=5.0)
+                self.proc.wait(5.0)
+            except (RuntimeError, TimeoutError, OSError, subprocess.TimeoutExpired):
+                pass
+        finally:
+            with_children_gone(self.proc.pid)
+            self.proc.wait()
+            for pipe in (self.proc.stdin, self.proc.stdout):
+                if pipe is not None:
+                    pipe.close()
+            self.log.close()
+
+
+@pytest.fixture
+def browser(chromium, tmp_path):
+    """A headless Chromium with a fresh profile, ended after the test."""
+    tools = DevTools(chromium, tmp_path / "profile", tmp_path / "devtools.log")
+    pid = tools.proc.pid
+    yield tools
+    tools.close()
+    assert process_gone(pid)
+
+
+def hud_text(name: str) -> str:
+    """A JavaScript expression: the text of the live view's panel ``name``, or ''."""
+    path = [*viewer.HUD_ROOT.strip("/").split("/"), name, "<object>"]
+    return (f"(() => {{ try {{ const o = viewer.scene_tree.find({json.dumps(path)}).object;"
+            " return (o.userData && o.userData.text) || ''; } catch (e) { return ''; } })()")
+
+
+def test_live_view_shows_robot_paths_caption_and_a_running_clock(browser, tmp_path, arm):
+    """A browser watching ``show_motion`` sees the robot, the ghost, both paths, the floor,
+    the caption and the legend, and a clock that runs with the motion and stops at its end;
+    the server is stopped afterwards."""
+    t, q, q_d = arm_motion(duration=5.0, n=5001)
+    with viewer.start_meshcat() as server:
+        pid = server.pid
+        browser.open(server.url)
+        assert browser.wait_for("typeof viewer !== 'undefined' && viewer.connection"
+                                " && viewer.connection.readyState === 1", 30.0)
+        player = threading.Thread(target=viewer.show_motion, args=(server, arm, t, q, q_d),
+                                  kwargs={"controller": "sectorial fuzzy", "payload": 0.5})
+        player.start()
+        try:
+            first = browser.wait_for(hud_text("clock"), 20.0)
+            time.sleep(1.0)
+            later = browser.evaluate(hud_text("clock"))
+            mid = browser.screenshot(tmp_path / "live-mid.png")
+        finally:
+            player.join(60.0)
+        assert not player.is_alive()
+        end_clock = browser.wait_for(f"{hud_text('clock')} === 't = 5.00 s'", 20.0)
+        time.sleep(0.5)  # the last frame's render
+        end = browser.screenshot(tmp_path / "live-end.png")
+        caption = browser.evaluate(hud_text("caption"))
+        legend = browser.evaluate(hud_text("legend"))
+    assert server.proc.poll() is not None and process_gone(pid)
+    clock = re.compile(r"t = (\d+\.\d\d) s")
+    assert first and clock.fullmatch(first) and clock.fullmatch(later)
+    assert 0.0 <= float(clock.fullmatch(first).group(1)) < float(clock.fullmatch(later).group(1))
+    assert end_clock, "the clock did not stop at the motion's end"
+    assert caption == "cicese_arm2 · sectorial fuzzy · payload 0.5 kg"
+    assert legend.split("\n") == ["desired tip path (tool)", "actual tip path (tool)",
+                                  "ghost: desired configuration"]
+    for shot in (mid, end):
+        for colour, least in (("blue", 800), ("orange", 300), ("green", 800), ("magenta", 300)):
+            assert colour_mask(shot, colour).sum() > least, f"no {colour} in the live view"
+        top = shot[: HEIGHT // 8, WIDTH // 3: 2 * WIDTH // 3]
+        assert (top.max(axis=2) < 90).sum() > 200, "no caption text at the top of the view"
+    assert np.abs(mid - end).max(axis=2).astype(bool).sum() > 1000, "the robot did not move"

@@ -42,15 +42,80 @@ def scene_commands(html: str) -> list[dict[str, Any]]:
     return [umsgpack.unpackb(base64.b64decode(b64)) for b64 in _DATA.findall(html)]
 
 
-def without_robots(html: str) -> str:
-    """The page with every object under ``/meshcat`` (robot and ghost) deleted."""
+def without(html: str, *prefixes: str) -> str:
+    """The page with every object whose path starts with one of ``prefixes`` deleted
+    (default: all under ``/meshcat``: robots, paths and floor)."""
+    prefixes = prefixes or ("/meshcat/",)
+
     def blank(match: re.Match[str]) -> str:
         cmd = umsgpack.unpackb(base64.b64decode(match.group(1)))
-        if cmd.get("type") != "set_object" or not cmd["path"].startswith("/meshcat/"):
+        if cmd.get("type") != "set_object" or not cmd["path"].startswith(prefixes):
             return match.group(0)
         delete = umsgpack.packb({"type": "delete", "path": cmd["path"]})
         return match.group(0).replace(match.group(1), base64.b64encode(delete).decode())
     return _DATA.sub(blank, html)
+
+
+def without_robots(html: str) -> str:
+    """The page with the robot and its ghost deleted (paths and floor kept)."""
+    return without(html, f"/meshcat/{viewer.REPLAY_ROOT}")
+
+
+def typed(ext: Any, dtype: Any) -> np.ndarray:
+    """The numbers of a binary array a command holds (a msgpack extension)."""
+    return np.frombuffer(ext.data, dtype=dtype)
+
+
+def replay_parts(commands: list[dict[str, Any]]) -> tuple[Any, ...]:
+    """The replay object's robot and ghost groups by name, its geometries and materials by
+    uuid, its one animation's tracks by name, and that animation."""
+    (obj,) = [c["object"] for c in commands
+              if c["type"] == "set_object" and c["path"] == f"/meshcat/{viewer.REPLAY_ROOT}"]
+    robot, ghost = obj["object"]["children"]
+    groups = {g["name"]: g for g in robot["children"] + ghost["children"]}
+    geometries = {g["uuid"]: g for g in obj["geometries"]}
+    materials = {m["uuid"]: m for m in obj["materials"]}
+    (anim,) = [c for c in commands if c["type"] == "set_animation"]
+    (clip,) = anim["animations"]
+    tracks = {tr["name"]: tr for tr in clip["clip"]["tracks"]}
+    return groups, geometries, materials, tracks, clip
+
+
+def tube_centres(obj: dict[str, Any], sides: int = 6) -> np.ndarray:
+    """The centre of each ring of a path's tube: the polyline it follows [m]."""
+    rings = typed(obj["geometries"][0]["data"]["attributes"]["position"]["array"], np.float32)
+    return rings.reshape(-1, sides, 3).astype(float).mean(axis=1)
+
+
+def tip_fk(robot: sfc_pin.Robot, q: np.ndarray, frame: str) -> np.ndarray:
+    """World position of ``frame`` at each row of ``q``, computed independently."""
+    model = robot.model
+    data = model.createData()
+    fid = model.getFrameId(frame)
+    out = []
+    for qk in q:
+        pin.framesForwardKinematics(model, data, qk)
+        out.append(np.array(data.oMf[fid].translation))
+    return np.array(out)
+
+
+def polyline_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """Distance [m] from each point to the polyline through ``vertices``."""
+    a, b = vertices[:-1], vertices[1:]
+    seg = b - a
+    rel = points[:, None, :] - a[None, :, :]
+    s = np.clip((rel * seg).sum(-1) / np.maximum((seg * seg).sum(-1), 1e-300), 0.0, 1.0)
+    return np.linalg.norm(rel - s[..., None] * seg, axis=-1).min(axis=1)
+
+
+def panda_run(duration: float = 10.0, dt: float = 1e-3) -> tuple[Any, ...]:
+    """The Panda (fingers locked) and a Panda-like run: times, actual and desired motion."""
+    panda = sfc_pin.load_robot("panda", lock_joints=PANDA_FINGERS)
+    t = np.arange(0.0, duration + 0.5 * dt, dt)
+    s = np.sin(2 * np.pi * t / duration)[:, None]
+    q_d = panda.neutral() + s * np.array([0.8, -0.3, 0.4, -0.6, 0.5, 0.7, 0.6])
+    q = q_d - 0.05 * np.exp(-t)[:, None] * np.ones(panda.nq)
+    return panda, t, q, q_d
 
 
 def objects(commands: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
@@ -220,12 +285,14 @@ def test_missing_meshcat_names_the_extra(monkeypatch, arm):
 # ----------------------------------------------------------------------------- live view
 
 
-def test_show_motion_draws_robot_and_ghost(server, arm):
-    """show_motion loads both robots (the ghost translucent, the robot in the URDF colours)
-    and leaves them at the last sample; fast playback shows only the frames its short wall
-    time holds (2 s at speed 40 is 0.05 s: a few LIVE_FPS ticks)."""
+def test_show_motion_draws_robot_ghost_paths_floor_and_panel(server, arm):
+    """show_motion loads both robots (the ghost translucent green, the robot in the URDF
+    colours), the two paths, the floor and the panel on the camera, and leaves the robots at
+    the last sample with the clock showing its time; fast playback shows only the frames its
+    short wall time holds (2 s at speed 40 is 0.05 s: a few LIVE_FPS ticks)."""
     t, q, q_d = arm_motion(duration=2.0)
-    frames = viewer.show_motion(server, arm, t, q, q_d, speed=40.0)
+    frames = viewer.show_motion(server, arm, t, q, q_d, speed=40.0,
+                                controller="sectorial fuzzy", payload=1.5)
     assert 2 <= frames <= 2.0 / 40.0 * viewer.LIVE_FPS + 3  # + the scene's first pose
     commands = scene_commands(server.vis.static_html())
     objs = objects(commands)
@@ -240,8 +307,18 @@ def test_show_motion_draws_robot_and_ghost(server, arm):
     assert blue["color"] == int(0.15 * 255) * 65536 + int(0.40 * 255) * 256 + int(0.80 * 255)
     assert blue.get("opacity", 1.0) == 1.0
     for name in moving:
-        ghost = material(objs[f"/meshcat/ghost/visuals/{name}"])
-        assert ghost["transparent"] is True and 0.1 < ghost["opacity"] < 0.6
+        skin, edge = objs[f"/meshcat/ghost/visuals/{name}"]["materials"]
+        assert skin["transparent"] is True and 0.35 <= skin["opacity"] <= 0.5
+        assert skin["color"] == viewer.hex_colour(viewer.GHOST_RGBA)
+        assert edge["side"] == 1 and edge["opacity"] >= 0.5  # the outline: back faces
+    for name in ("desired", "actual"):
+        assert f"/meshcat/paths/{name}" in objs
+    assert "/meshcat/floor" in objs
+    hud = {p.rsplit("/", 1)[-1]: o["object"]["userData"]["text"] for p, o in objs.items()
+           if p.startswith(viewer.HUD_ROOT)}
+    assert hud["caption"] == "cicese_arm2 · sectorial fuzzy · payload 1.5 kg"
+    assert hud["clock"] == "t = 2.00 s"
+    assert "desired tip path (tool)" in hud["legend"]
     poses = last_transforms(commands)
     for root, q_end in (("robot", q[-1]), ("ghost", q_d[-1])):
         expected = placement(arm, q_end, "link2_0")
@@ -254,97 +331,205 @@ def test_show_motion_draws_robot_and_ghost(server, arm):
 def test_show_motion_keeps_wall_clock_pace(server, arm):
     """At speed 2 a 0.8 s motion lasts at least 0.4 s of wall-clock time (never faster than
     asked) and shows at most one frame per LIVE_FPS tick over it (a busy machine may drop
-    frames, never add them or speed up)."""
+    frames, never add them or speed up); without a desired motion there is no ghost and no
+    desired path."""
     t, q, _ = arm_motion(duration=0.8, n=801)
     start = time.perf_counter()
     frames = viewer.show_motion(server, arm, t, q, speed=2.0)
     elapsed = time.perf_counter() - start
     assert elapsed >= 0.4
     assert 2 <= frames <= 0.4 * viewer.LIVE_FPS + 3
-    assert not any(c["path"].startswith("/meshcat/ghost/visuals/")
-                   for c in scene_commands(server.vis.static_html())
-                   if c["type"] == "set_object")
+    paths = {c["path"] for c in scene_commands(server.vis.static_html())
+             if c["type"] == "set_object"}
+    assert not any(p.startswith("/meshcat/ghost/visuals/") for p in paths)
+    assert "/meshcat/paths/actual" in paths and "/meshcat/paths/desired" not in paths
 
 
 def test_show_motion_rejects_bad_arguments(server, arm):
-    """Bad speed or shapes raise InputError naming the argument; a closed server
+    """Bad speed, shapes or frame raise InputError naming the argument; a closed server
     ViewerError."""
     t, q, q_d = arm_motion()
     with pytest.raises(sfc_pin.InputError, match="speed must be a positive"):
         viewer.show_motion(server, arm, t, q, speed=0.0)
     with pytest.raises(sfc_pin.InputError, match=r"q_ghost must have shape \(1001, 2\)"):
         viewer.show_motion(server, arm, t, q, q_d[:, :1])
+    with pytest.raises(sfc_pin.InputError, match="frame 'nowhere' not found; frames are: "):
+        viewer.show_motion(server, arm, t, q, frame="nowhere")
     closed = viewer.start_meshcat()
     closed.close()
     with pytest.raises(sfc_pin.ViewerError, match="running MeshcatServer"):
         viewer.show_motion(closed, arm, t, q)
 
 
+# ----------------------------------------------------------------------------- paths, caption
+
+
+@pytest.mark.parametrize("robot_name", ["arm", "panda"])
+def test_path_vertices_are_the_tips_forward_kinematics(robot_name, arm):
+    """The paths' vertices are the tip frame's positions by forward kinematics of the run's
+    configurations (to 1e-9 m), and the page's tubes follow them (to float32's 1e-6 m); the
+    polylines keep every sample within their tolerance."""
+    if robot_name == "arm":
+        robot, (t, q, q_d), frame = arm, arm_motion(duration=2.0, n=2001), "tool"
+    else:
+        robot, t, q, q_d = panda_run(duration=2.0)
+        frame = "panda_hand_tcp"
+    from sfc_pin.model.mismatch import tip_frame
+
+    assert tip_frame(robot) == frame
+    for configurations in (q, q_d):
+        np.testing.assert_allclose(viewer.tip_positions(robot, configurations),
+                                   tip_fk(robot, configurations, frame), rtol=0, atol=1e-9)
+    objs = objects(scene_commands(viewer.replay_html(robot, t, q, q_d)))
+    for name, configurations in (("actual", q), ("desired", q_d)):
+        exact = tip_fk(robot, configurations, frame)
+        kept = viewer.path_indices(exact, 1e-4)
+        assert kept[0] == 0 and kept[-1] == len(t) - 1 and len(kept) < len(t) / 4
+        drawn = tube_centres(objs[f"/meshcat/paths/{name}"])
+        # every drawn vertex is a sample's position, and every sample is near the polyline
+        nearest = np.linalg.norm(drawn[:, None, :] - exact[None, :, :], axis=2).min(axis=1)
+        assert nearest.max() < 1e-6
+        assert polyline_distance(exact, drawn).max() < 1e-3
+    assert objs["/meshcat/paths/desired"]["materials"][0]["color"] == viewer.hex_colour(
+        viewer.DESIRED_PATH_RGB)
+    assert objs["/meshcat/paths/actual"]["materials"][0]["color"] == viewer.hex_colour(
+        viewer.ACTUAL_PATH_RGB)
+
+
+def test_path_indices_keep_corners_and_ends():
+    """A polyline through a square's corners keeps exactly those; one that goes out and back
+    along a line keeps its turning point (a segment's distance, not a line's)."""
+    side = np.linspace(0.0, 1.0, 101)
+    square = np.vstack([np.c_[side, 0 * side, 0 * side], np.c_[1 + 0 * side, side, 0 * side],
+                        np.c_[1 - side, 1 + 0 * side, 0 * side]])
+    kept = viewer.path_indices(square, 1e-6)
+    corners = {tuple(p) for p in square[kept]}
+    assert corners == {(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)}
+    there_and_back = np.c_[np.r_[side, side[::-1]], np.zeros((202, 2))]
+    kept = viewer.path_indices(there_and_back, 1e-6)
+    assert 1.0 in there_and_back[kept, 0] and kept[-1] == 201
+    assert len(viewer.path_indices(np.zeros((1, 3)), 1e-6)) == 1
+    assert len(viewer.path_indices(np.random.default_rng(0).normal(size=(500, 3)), 1e-6,
+                                   max_points=50)) <= 50
+
+
+def test_caption_names_robot_controller_and_payload(arm):
+    """The caption holds the robot, the controller and the payload; the page shows it, with
+    the clock and the legend of both paths and the ghost."""
+    assert viewer.caption_text("panda", "sectorial fuzzy", 0.5) == \
+        "panda · sectorial fuzzy · payload 0.5 kg"
+    assert viewer.caption_text("ur5", "computed torque", 0.0) == \
+        "ur5 · computed torque · no payload"
+    assert viewer.caption_text("ur5") == "ur5"
+    t, q, q_d = arm_motion(duration=1.25, n=126)
+    page = viewer.replay_html(arm, t, q, q_d, controller="sectorial fuzzy", payload=2.0)
+    assert '<div id="sfc-caption">cicese_arm2 · sectorial fuzzy · payload 2 kg</div>' in page
+    assert '<span id="sfc-time">t = 0.00 s</span>' in page and "of 1.25 s" in page
+    for text in ("desired tip path (tool)", "actual tip path (tool)",
+                 "ghost: desired configuration"):
+        assert text in page
+    assert "<title>cicese_arm2 · sectorial fuzzy · payload 2 kg - replay</title>" in page
+    escaped = viewer.replay_html(arm, t, q, controller="<b>&law</b>")
+    assert "&lt;b&gt;&amp;law&lt;/b&gt;" in escaped and "<b>&law" not in escaped
+    assert "desired tip path" not in escaped and "ghost: desired" not in escaped
+
+
 # ----------------------------------------------------------------------------- replay page
 
 
 def test_replay_page_is_self_contained_and_holds_the_animation(arm, monkeypatch):
-    """The arm's replay page loads no external script, bakes one keyframe per frame for
-    every moving part of both robots, ends at the last sample, and its server is stopped."""
-    started = []
-    start = viewer.start_meshcat
-    monkeypatch.setattr(viewer, "start_meshcat", lambda: started.append(start()) or started[-1])
+    """The arm's replay page starts no server, loads no external script, holds one object
+    with both robots and one animation (last) moving every part of both, and ends at the
+    last sample."""
+    monkeypatch.setattr(viewer, "start_meshcat", lambda: pytest.fail("a server was started"))
     t, q, q_d = arm_motion(duration=1.0)
     html = viewer.replay_html(arm, t, q, q_d, fps=30)
-    assert len(started) == 1 and started[0].proc.poll() is not None
-    assert process_gone(started[0].pid)
-
     assert not re.search(r"<script[^>]*\bsrc\s*=", html, re.IGNORECASE)
     assert not re.search(r"""(src|href)\s*=\s*["']?https?://""", html, re.IGNORECASE)
     assert "var viewer = new MeshCat.Viewer" in html
-    assert len(html) < 3_000_000
+    assert len(html) < 1_500_000
 
     commands = scene_commands(html)
-    (anim,) = [c for c in commands if c["type"] == "set_animation"]
-    assert commands[-1] is anim  # it starts once everything else is loaded
-    clips = {a["path"]: a["clip"] for a in anim["animations"]}
-    moving = [g.name for g in arm.visual_model.geometryObjects if g.parentJoint != 0]
-    assert set(clips) == {f"/meshcat/{root}/visuals/{name}"
-                          for root in ("robot", "ghost") for name in moving}
-    for clip in clips.values():
-        assert clip["fps"] == 30
-        for track in clip["tracks"]:
-            assert [k["time"] for k in track["keys"]] == list(range(31))
-    for root, q_end in (("robot", q[-1]), ("ghost", q_d[-1])):
-        tracks = {tr["name"]: tr for tr in clips[f"/meshcat/{root}/visuals/link2_0"]["tracks"]}
+    assert commands[-1]["type"] == "set_animation"  # it starts once everything is loaded
+    groups, _, _, tracks, clip = replay_parts(commands)
+    geoms = arm.visual_model.geometryObjects
+    moving = [i for i, g in enumerate(geoms) if g.parentJoint != 0]
+    assert set(groups) == {f"r{i}" for i in range(len(geoms))} | {f"g{i}" for i in moving}
+    assert clip["path"] == f"/meshcat/{viewer.REPLAY_ROOT}" and clip["clip"]["fps"] == 30
+    assert set(tracks) == {f"{g}.{p}" for g in groups for p in ("position", "quaternion")}
+    for track in tracks.values():
+        np.testing.assert_array_equal(typed(track["times"], np.float32), np.arange(31))
+    link2 = arm.visual_model.getGeometryId("link2_0")
+    for prefix, q_end in (("r", q[-1]), ("g", q_d[-1])):
         expected = placement(arm, q_end, "link2_0")
-        np.testing.assert_allclose(tracks[".position"]["keys"][-1]["value"],
-                                   expected.translation, atol=1e-6)
-        x, y, z, w = tracks[".quaternion"]["keys"][-1]["value"]
-        np.testing.assert_allclose(pin.Quaternion(w, x, y, z).toRotationMatrix(),
+        position = typed(tracks[f"{prefix}{link2}.position"]["values"], np.float32)
+        np.testing.assert_allclose(position.reshape(-1, 3)[-1], expected.translation,
+                                   atol=1e-6)
+        x, y, z, w = typed(tracks[f"{prefix}{link2}.quaternion"]["values"],
+                           np.float32).reshape(-1, 4)[-1].astype(float)
+        quaternion = pin.Quaternion(float(w), float(x), float(y), float(z)).normalized()
+        np.testing.assert_allclose(quaternion.toRotationMatrix(),
                                    expected.rotation, atol=1e-6)
 
 
-def test_replay_page_of_a_mesh_robot_has_a_translucent_mesh_ghost():
-    """The Panda's robot keeps its COLLADA meshes; its ghost is drawn from triangles with a
-    translucent material (COLLADA files would keep their own opaque materials)."""
-    panda = sfc_pin.load_robot("panda", lock_joints=PANDA_FINGERS)
-    t = np.linspace(0.0, 0.5, 51)
-    q_d = panda.neutral() + np.outer(t, np.linspace(-0.5, 0.5, panda.nq))
-    html = viewer.replay_html(panda, t, q_d + 0.1, q_d)
-    objs = objects(scene_commands(html))
-    robot = {p: o for p, o in objs.items() if p.startswith("/meshcat/robot/visuals/")}
-    ghost = {p: o for p, o in objs.items() if p.startswith("/meshcat/ghost/visuals/")}
-    assert len(robot) == panda.visual_model.ngeoms
-    assert len(ghost) == panda.visual_model.ngeoms - 1  # the fixed base has no ghost
-    assert all(o["object"]["type"] == "_meshfile_object" for o in robot.values())
-    for o in ghost.values():
-        assert o["geometries"][0]["type"] == "BufferGeometry"
-        assert material(o)["transparent"] is True and material(o)["opacity"] < 0.6
-    assert 5e6 < len(html) < 40e6
+def test_replay_frames_are_decimated_keeping_first_and_last(arm):
+    """A run sampled at 1 kHz keeps one frame per 1/fps (sample and hold), the first sample
+    and the last, the last at its own time when it falls between two frames."""
+    t = np.arange(0.0, 2.013 + 5e-4, 1e-3)
+    q_d = np.c_[np.sin(t), np.cos(t)]
+    q = q_d + 0.01
+    frames = viewer._frame_samples(t, 40.0)
+    assert frames[0] == 0 and frames[-1] == len(t) - 1
+    assert len(frames) == 2.0 * 40 + 2  # 0, 1/40 ... 2.0 s, and 2.013 s
+    np.testing.assert_allclose(t[frames[:-1]], np.arange(81) / 40.0, atol=1e-9)
+    _, _, _, tracks, _ = replay_parts(scene_commands(viewer.replay_html(arm, t, q, q_d,
+                                                                        fps=40.0)))
+    link1 = arm.visual_model.getGeometryId("link1_0")
+    times = typed(tracks[f"r{link1}.position"]["times"], np.float32)
+    np.testing.assert_allclose(times, np.r_[np.arange(81), 2.013 * 40], rtol=1e-6)
+    positions = typed(tracks[f"r{link1}.position"]["values"], np.float32).reshape(-1, 3)
+    for key, sample in ((0, 0), (-1, len(t) - 1), (40, 1000)):
+        np.testing.assert_allclose(positions[key],
+                                   placement(arm, q[sample], "link1_0").translation, atol=1e-6)
+
+
+def test_replay_page_of_a_10s_panda_run_is_small_and_shares_meshes():
+    """A 10 s Panda run at 1 kHz makes a page under 5 MB (18.5 MB when each robot carried its
+    own COLLADA files and every sample's pose): the robot and its ghost draw the same
+    geometry objects, sent once as binary arrays in the files' colours."""
+    panda, t, q, q_d = panda_run(duration=10.0)
+    html = viewer.replay_html(panda, t, q, q_d, controller="sectorial fuzzy", payload=0.0)
+    assert len(html.encode("utf-8")) < 5_000_000
+    commands = scene_commands(html)
+    groups, geometries, materials, tracks, _ = replay_parts(commands)
+    geoms = panda.visual_model.geometryObjects
+    assert len(geometries) == len(geoms)  # one per geometry, shared by robot and ghost
+    assert {f"g{i}" for i, g in enumerate(geoms) if g.parentJoint != 0} <= set(groups)
+    assert "g0" not in groups  # the fixed base has no ghost
+    for i in range(1, len(geoms)):
+        (robot_mesh,) = groups[f"r{i}"]["children"]
+        skin, outline = groups[f"g{i}"]["children"]
+        assert robot_mesh["geometry"] == skin["geometry"] == outline["geometry"]
+        geometry = geometries[robot_mesh["geometry"]]
+        assert geometry["type"] == "BufferGeometry"
+        data = geometry["data"]
+        assert data["attributes"]["position"]["type"] == "Float32Array"
+        assert data["index"]["type"] == "Uint16Array"
+        assert materials[skin["material"]]["opacity"] < 0.6
+    colours = {m["color"] for m in materials.values() if m["type"] == "MeshPhongMaterial"}
+    assert {0xFFFFFF, 0x404040} <= colours  # the Panda's white and its dark grey parts
+    times = typed(next(iter(tracks.values()))["times"], np.float32)
+    assert len(times) == 301  # 30 frames per second, not 10 001 samples
 
 
 def test_write_replay_html_is_atomic(arm, tmp_path, monkeypatch):
     """The page is written whole; a failure (bad input, a failing rename) leaves no file."""
     t, q, q_d = arm_motion(duration=0.5, n=51)
-    out = viewer.write_replay_html(tmp_path / "sub" / "replay.html", arm, t, q, q_d)
+    out = viewer.write_replay_html(tmp_path / "sub" / "replay.html", arm, t, q, q_d,
+                                   controller="ctc", payload=0.25)
     assert out == tmp_path / "sub" / "replay.html"
-    assert out.read_text(encoding="utf-8").rstrip().endswith("</html>")
+    text = out.read_text(encoding="utf-8")
+    assert text.rstrip().endswith("</html>") and "cicese_arm2 · ctc · payload 0.25 kg" in text
     assert sorted(p.name for p in out.parent.iterdir()) == ["replay.html"]
 
     with pytest.raises(sfc_pin.InputError, match="t must be finite and non-decreasing"):
@@ -361,7 +546,7 @@ def test_write_replay_html_is_atomic(arm, tmp_path, monkeypatch):
 
 
 def test_replay_html_rejects_bad_arguments(arm):
-    """Shapes, non-finite values and a non-positive fps raise InputError."""
+    """Shapes, non-finite values, a non-positive fps and an unknown frame raise InputError."""
     t, q, _ = arm_motion(n=11)
     with pytest.raises(sfc_pin.InputError, match="fps must be a positive"):
         viewer.replay_html(arm, t, q, fps=0)
@@ -373,12 +558,12 @@ def test_replay_html_rejects_bad_arguments(arm):
         viewer.replay_html(arm, t, np.full((11, 2), np.nan))
     with pytest.raises(sfc_pin.InputError, match="non-empty 1-D array"):
         viewer.replay_html(arm, [], np.zeros((0, 2)))
+    with pytest.raises(sfc_pin.InputError, match="frame 'hand' not found"):
+        viewer.replay_html(arm, t, q, frame="hand")
 
 
 def test_a_single_sample_gives_a_still_page(arm):
     """One sample is a valid motion: the page shows that configuration in one frame."""
     q = np.array([[0.3, -0.2]])
-    commands = scene_commands(viewer.replay_html(arm, [0.0], q))
-    (anim,) = [c for c in commands if c["type"] == "set_animation"]
-    for a in anim["animations"]:
-        assert all(len(tr["keys"]) == 1 for tr in a["clip"]["tracks"])
+    _, _, _, tracks, _ = replay_parts(scene_commands(viewer.replay_html(arm, [0.0], q, q)))
+    assert all(len(typed(tr["times"], np.float32)) == 1 for tr in tracks.values())

@@ -24,7 +24,7 @@ import types
 import weakref
 from typing import Any
 
-from sfc_pin.errors import MeshcatError, MissingDependencyError
+from sfc_pin.errors import MissingDependencyError, ViewerError
 
 __all__ = [
     "STOP_TIMEOUT",
@@ -132,7 +132,7 @@ def _spawn_server() -> tuple[subprocess.Popen[bytes], str]:
             if not raw and proc.poll() is not None:
                 _, err = proc.communicate()
                 last = (err.decode("utf-8", "replace").strip().splitlines() or [""])[-1]
-                raise MeshcatError(f"the meshcat server exited with status {proc.returncode}"
+                raise ViewerError(f"the meshcat server exited with status {proc.returncode}"
                                    + (f": {last}" if last else ""))
             line = raw.decode("utf-8", "replace").strip()
         proc.stdout.readline()  # the web URL, asked again through zmq by the client
@@ -216,7 +216,7 @@ def start_meshcat() -> MeshcatServer:
     except BaseException as exc:
         _stop_process(proc)
         if isinstance(exc, Exception):
-            raise MeshcatError(f"cannot connect to the meshcat server: {exc}") from exc
+            raise ViewerError(f"cannot connect to the meshcat server: {exc}") from exc
         raise
     server = MeshcatServer(vis)
     with _lock:

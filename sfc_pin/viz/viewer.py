@@ -1,14 +1,18 @@
 """Show a robot's motion in meshcat: live in a browser, or as a self-contained HTML replay.
 
-The robot is drawn under the scene node ``/meshcat/robot``; a desired motion, when given, is
-drawn as a translucent green "ghost" copy under ``/meshcat/ghost`` (:mod:`sfc_pin.viz.scene`).
-meshcat (the ``viz`` extra) is imported only when a function of this module,
-:mod:`sfc_pin.viz.scene` or :mod:`sfc_pin.viz.meshcat_server` runs.
+Both views draw the same scene (:mod:`sfc_pin.viz.scene`): the robot under ``/meshcat/robot``
+and, when a desired motion is given, its "ghost" under ``/meshcat/ghost`` (a translucent green
+skin and outline that stay visible where the robot tracks it exactly), the tip frame's desired
+path (green) and actual path (magenta), a floor grid, and a caption (robot, controller,
+payload), legend and clock. The replay page holds both robots as one object sharing each mesh,
+and its caption, legend and clock are HTML over the view. meshcat (the ``viz`` extra) is
+imported only when a function of this module, :mod:`sfc_pin.viz.scene` or
+:mod:`sfc_pin.viz.meshcat_server` runs.
 
 A meshcat server is a separate process. :func:`start_meshcat` returns a :class:`MeshcatServer`
 that stops it on ``close()`` or at the end of a ``with`` block, and at interpreter exit for
 servers still running; on Linux a server also dies with its parent
-(:mod:`sfc_pin.viz.meshcat_server`).
+(:mod:`sfc_pin.viz.meshcat_server`). Writing a replay page starts no server.
 
 The constants of the server and the scene are importable from here; they are read by (and
 set in) :mod:`sfc_pin.viz.meshcat_server` and :mod:`sfc_pin.viz.scene`.
@@ -18,11 +22,12 @@ from __future__ import annotations
 
 import base64
 import contextlib
-import itertools
+import functools
+import html
 import os
-import re
 import secrets
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -32,33 +37,51 @@ from sfc_pin.errors import InputError, ViewerError
 from sfc_pin.model.robot import Robot
 from sfc_pin.viz.meshcat_server import STOP_TIMEOUT, MeshcatServer, meshcat_modules, start_meshcat
 from sfc_pin.viz.scene import (
+    ACTUAL_PATH_RGB,
     BACKGROUND_RGB,
-    GHOST_GROWTH,
+    DESIRED_PATH_RGB,
+    GHOST_OUTLINE,
     GHOST_RGBA,
     GHOST_ROOT,
+    HUD_ROOT,
+    PATHS_ROOT,
+    REPLAY_ROOT,
     ROBOT_ROOT,
-    configurations_at,
-    prepare_scene,
+    LiveScene,
+    caption_text,
+    hex_colour,
+    legend_entries,
+    path_indices,
+    replay_commands,
+    tip_positions,
 )
 
 __all__ = [
+    "ACTUAL_PATH_RGB",
     "BACKGROUND_RGB",
-    "GHOST_GROWTH",
+    "DESIRED_PATH_RGB",
+    "GHOST_OUTLINE",
     "GHOST_RGBA",
     "GHOST_ROOT",
+    "HUD_ROOT",
     "LIVE_FPS",
+    "PATHS_ROOT",
+    "REPLAY_ROOT",
     "ROBOT_ROOT",
     "STOP_TIMEOUT",
     "MeshcatServer",
+    "caption_text",
+    "hex_colour",
+    "path_indices",
     "replay_html",
     "show_motion",
     "start_meshcat",
+    "tip_positions",
     "write_replay_html",
 ]
 
 LIVE_FPS = 30.0
 """Frame rate of :func:`show_motion` [1/s]."""
-
 
 
 def _motion(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
@@ -67,17 +90,17 @@ def _motion(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
     ta = np.array(t, dtype=float)
     if ta.ndim != 1 or ta.size == 0:
         raise InputError(f"t must be a non-empty 1-D array of times [s]; got shape "
-                         f"{ta.shape}", argument="t")
+                         f"{ta.shape}", field="t")
     if not np.all(np.isfinite(ta)) or np.any(np.diff(ta) < 0.0):
-        raise InputError("t must be finite and non-decreasing", argument="t")
+        raise InputError("t must be finite and non-decreasing", field="t")
 
     def configurations(name: str, value: npt.ArrayLike) -> np.ndarray:
         arr = np.array(value, dtype=float)
         if arr.shape != (ta.size, robot.nq):
             raise InputError(f"{name} must have shape ({ta.size}, {robot.nq}), one "
-                             f"configuration per time; got {arr.shape}", argument=name)
+                             f"configuration per time; got {arr.shape}", field=name)
         if not np.all(np.isfinite(arr)):
-            raise InputError(f"{name} holds non-finite values", argument=name)
+            raise InputError(f"{name} holds non-finite values", field=name)
         return arr
 
     qa = configurations("q", q)
@@ -86,32 +109,41 @@ def _motion(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
 
 
 def _frame_samples(t: np.ndarray, fps: float) -> np.ndarray:
-    """Index of the sample shown at each frame of a replay at ``fps`` [1/s]."""
+    """Index of the sample shown at each frame of a replay at ``fps`` [1/s]: the last sample
+    at or before the frame's time (a sample a rounding error late counts as on time), and
+    the last sample after the last frame when it falls between two."""
     duration = float(t[-1] - t[0])
     n = int(np.floor(duration * fps + 1e-9)) + 1
     times = t[0] + np.arange(n) / fps
-    idx = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 1)
+    late = 1e-9 * max(1.0, abs(float(t[0])), abs(float(t[-1])))
+    idx = np.clip(np.searchsorted(t, times + late, side="right") - 1, 0, t.size - 1)
     if idx[-1] != t.size - 1 and t[-1] > times[-1]:
         idx = np.append(idx, t.size - 1)
     return idx
 
 
-
-
 def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
-                q_ghost: npt.ArrayLike | None = None, speed: float = 1.0) -> int:
+                q_ghost: npt.ArrayLike | None = None, speed: float = 1.0, *,
+                frame: str | None = None, controller: str | None = None,
+                payload: float | None = None) -> int:
     """Play a motion live in ``server``'s scene at ``speed`` times real time.
 
-    The robot (and ghost) replace those a previous call loaded; the camera is aimed at the
-    whole motion. Open ``server.url`` in a browser to watch.
+    The scene shows the robot, the ghost of the desired motion, the tip's desired and actual
+    paths, a floor grid, and a panel on the camera with the caption (robot, controller,
+    payload), the legend and the clock (``t = x.xx s``). It replaces what a previous call
+    loaded; the camera is aimed at the whole motion. Open ``server.url`` in a browser to
+    watch.
 
     Args:
         server: A running server from :func:`start_meshcat`.
         robot: The robot to draw.
         t: Sample times [s], shape (T,), non-decreasing.
         q: Configurations, shape (T, nq).
-        q_ghost: Desired configurations drawn as a translucent ghost, shape (T, nq).
+        q_ghost: Desired configurations drawn as the ghost, shape (T, nq).
         speed: Playback rate (1 is real time, 2 twice as fast).
+        frame: The frame whose paths are drawn (default the robot's tip frame).
+        controller: The controller's name, for the caption.
+        payload: The payload [kg], for the caption.
 
     Returns:
         The number of frames shown (about ``LIVE_FPS`` per second of wall-clock time).
@@ -120,9 +152,10 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
         raise ViewerError(f"server must be a running MeshcatServer; got {server!r}")
     if not (np.isfinite(speed) and speed > 0.0):
         raise InputError(f"speed must be a positive number; got {speed!r}",
-                         argument="speed", value=speed)
+                         field="speed", value=speed)
     ta, qa, qg = _motion(robot, t, q, q_ghost)
-    scene = prepare_scene(server.vis, robot, ta, qa, qg)
+    scene = LiveScene(server.vis, robot, ta, qa, qg, frame=frame,
+                      caption=caption_text(robot.name, controller, payload))
     period = 1.0 / LIVE_FPS
     start = time.perf_counter()
     frames, tick = 1, 0
@@ -131,7 +164,7 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
         now = ta[0] + elapsed * speed
         last = now >= ta[-1]
         i = ta.size - 1 if last else int(np.searchsorted(ta, now, side="right") - 1)
-        scene.display(configurations_at(qa, qg, max(i, 0)))
+        scene.display(max(i, 0))
         frames += 1
         if last:
             return frames
@@ -142,93 +175,157 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
 
 
 def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
-                q_ghost: npt.ArrayLike | None = None, fps: float = 30.0) -> str:
+                q_ghost: npt.ArrayLike | None = None, fps: float = 30.0, *,
+                frame: str | None = None, controller: str | None = None,
+                payload: float | None = None) -> str:
     """A self-contained HTML page replaying a motion (offline, no network needed).
+
+    The page shows what :func:`show_motion` does; its caption, legend and clock are HTML
+    over the view. The animation keeps one sample per frame at ``fps`` (the first and the
+    last sample always); the robot and its ghost share each mesh, sent once as binary
+    arrays.
 
     Args:
         robot: The robot to draw.
         t: Sample times [s], shape (T,), non-decreasing.
         q: Configurations, shape (T, nq).
-        q_ghost: Desired configurations drawn as a translucent ghost, shape (T, nq).
+        q_ghost: Desired configurations drawn as the ghost, shape (T, nq).
         fps: Frame rate of the baked animation [1/s]; the page plays in real time.
+        frame: The frame whose paths are drawn (default the robot's tip frame).
+        controller: The controller's name, for the caption.
+        payload: The payload [kg], for the caption.
 
     Returns:
-        The page (about 1 MB for primitive shapes, 15-20 MB for a robot with meshes); it
-        starts playing once its scene is loaded.
+        The page (about 1 MB for primitive shapes, 3-4 MB for the Panda's 10 s); it starts
+        playing once loaded.
     """
     if not (np.isfinite(fps) and fps > 0.0):
-        raise InputError(f"fps must be a positive number [1/s]; got {fps!r}", argument="fps",
+        raise InputError(f"fps must be a positive number [1/s]; got {fps!r}", field="fps",
                          value=fps)
     ta, qa, qg = _motion(robot, t, q, q_ghost)
     mods = meshcat_modules()
-    with start_meshcat() as server:
-        scene = prepare_scene(server.vis, robot, ta, qa, qg)
-        anim = mods.animation.Animation(default_framerate=fps)
-        for frame, i in enumerate(_frame_samples(ta, fps)):
-            scene.bake(anim, frame, configurations_at(qa, qg, int(i)))
-        command = mods.commands.SetAnimation(anim, play=True, repetitions=1)
-        page = _ordered_page(str(server.vis.static_html()),
-                                mods.umsgpack.packb(command.lower()))
-        if page is None:
-            server.vis.set_animation(anim, play=True, repetitions=1)
-            page = str(server.vis.static_html())
-        return page
+    frames = _frame_samples(ta, fps)
+    commands = replay_commands(robot, ta, qa, qg, frames, fps, frame=frame)
+    from sfc_pin.model.mismatch import tip_frame
+
+    tip = tip_frame(robot) if frame is None else frame
+    caption = caption_text(robot.name, controller, payload)
+    legend = "\n".join(
+        f'<li><span class="sfc-swatch sfc-{kind}" style="--c: {_css(colour)}"></span>'
+        f"{html.escape(text)}</li>" for kind, text, colour in legend_entries(tip, qg is not None))
+    urls = ",\n".join(
+        '"data:application/octet-binary;base64,'
+        + base64.b64encode(mods.umsgpack.packb(c)).decode("ascii") + '"' for c in commands)
+    return _PAGE.format(title=html.escape(f"{caption} - replay"), caption=html.escape(caption),
+                        duration=f"{ta[-1] - ta[0]:.2f}", t0=repr(float(ta[0])),
+                        start=f"{ta[0]:.2f}", legend=legend, viewer_js=_viewer_js(),
+                        commands=urls)
 
 
-_FETCH_BLOCK = re.compile(
-    r'fetch\("(data:application/octet-binary;base64,[A-Za-z0-9+/=]*)"\)\s*'
-    r"\.then\(res => res\.arrayBuffer\(\)\)\s*"
-    r"\.then\(buffer => viewer\.handle_command_bytearray\(new Uint8Array\(buffer\)\)\);")
+def _css(rgb: Sequence[float]) -> str:
+    return f"#{hex_colour(rgb):06x}"
 
-_LOADER = """
+
+@functools.cache
+def _viewer_js() -> str:
+    """meshcat's viewer script (three.js, msgpack, the scene tree), as its server serves it."""
+    mods = meshcat_modules()
+    path = Path(mods.meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+    try:
+        return path.read_text(encoding="utf-8").replace("</script", "<\\/script")
+    except OSError as exc:
+        raise ViewerError(f"cannot read meshcat's viewer script {path}: {exc}") from exc
+
+
+_PAGE = """<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<title>{title}</title>
+<style>
+body {{ margin: 0; }}
+#meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+.sfc-box {{ position: absolute; left: 12px; padding: 6px 12px; color: #1a1a1a;
+  background: rgba(255, 255, 255, 0.82); border-radius: 6px; pointer-events: none;
+  font: 14px/1.45 system-ui, -apple-system, "Segoe UI", Helvetica, Arial, sans-serif;
+  box-shadow: 0 1px 4px rgba(0, 0, 0, 0.15); }}
+#sfc-top {{ top: 12px; }}
+#sfc-bottom {{ bottom: 12px; }}
+#sfc-caption {{ font-weight: 600; font-size: 16px; }}
+#sfc-time {{ font: 600 18px/1.35 ui-monospace, "DejaVu Sans Mono", Menlo, monospace; }}
+.sfc-dim {{ color: #666; }}
+#sfc-legend {{ list-style: none; margin: 0; padding: 0; }}
+.sfc-swatch {{ display: inline-block; width: 28px; margin-right: 8px; vertical-align: middle; }}
+.sfc-line {{ height: 5px; border-radius: 2px; background: var(--c); }}
+.sfc-ghost {{ height: 13px; border: 2px solid var(--c); box-sizing: border-box;
+  background: color-mix(in srgb, var(--c) 45%, transparent); border-radius: 3px; }}
+</style>
+</head>
+<body>
+<div id="meshcat-pane"></div>
+<div id="sfc-top" class="sfc-box">
+<div id="sfc-caption">{caption}</div>
+<div id="sfc-clock"><span id="sfc-time">t = {start} s</span>
+<span class="sfc-dim">of {duration} s</span></div>
+</div>
+<div id="sfc-bottom" class="sfc-box">
+<ul id="sfc-legend">
+{legend}
+</ul>
+</div>
+<script>
+{viewer_js}
+</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 const sfcCommands = [
-{urls}
+{commands}
 ];
-Promise.all(sfcCommands.map(url => fetch(url).then(res => res.arrayBuffer())))
-    .then(buffers => {{
-        for (const buffer of buffers) {{
-            try {{
-                viewer.handle_command_bytearray(new Uint8Array(buffer));
-            }} catch (error) {{
-                console.error(error);
-            }}
-        }}
-    }});
+function sfcBytes(url) {{
+    const text = atob(url.slice(url.indexOf(",") + 1));
+    const bytes = new Uint8Array(text.length);
+    for (let i = 0; i < text.length; i++) bytes[i] = text.charCodeAt(i);
+    return bytes;
+}}
+for (const url of sfcCommands) {{
+    try {{
+        viewer.handle_command_bytearray(sfcBytes(url));
+    }} catch (error) {{
+        console.error(error);
+    }}
+}}
+const sfcStart = {t0};
+const sfcTime = document.getElementById("sfc-time");
+function sfcTick() {{
+    const animator = viewer.animator;
+    const text = "t = " + (sfcStart + (animator ? animator.time : 0)).toFixed(2) + " s";
+    if (sfcTime.textContent !== text) sfcTime.textContent = text;
+    requestAnimationFrame(sfcTick);
+}}
+requestAnimationFrame(sfcTick);
+</script>
+</body>
+</html>
 """
-
-
-def _ordered_page(page: str, last: bytes) -> str | None:
-    """``page`` running its commands in their order once all are decoded, then ``last``.
-
-    meshcat's static page runs each command as soon as its data is decoded, so a short
-    command overtakes a large mesh: the animation could start, and end, before the meshes
-    and their initial placements arrive. Returns None when the page has another layout.
-    """
-    blocks = list(_FETCH_BLOCK.finditer(page))
-    if not blocks or any(page[a.end():b.start()].strip()
-                         for a, b in itertools.pairwise(blocks)):
-        return None
-    urls = [m.group(1) for m in blocks]
-    urls.append("data:application/octet-binary;base64," + base64.b64encode(last).decode())
-    loader = _LOADER.format(urls=",\n".join(f'"{u}"' for u in urls))
-    return page[:blocks[0].start()] + loader + page[blocks[-1].end():]
 
 
 def write_replay_html(path: str | os.PathLike[str], robot: Robot, t: npt.ArrayLike,
                       q: npt.ArrayLike, q_ghost: npt.ArrayLike | None = None,
-                      fps: float = 30.0) -> Path:
+                      fps: float = 30.0, *, frame: str | None = None,
+                      controller: str | None = None, payload: float | None = None) -> Path:
     """Write :func:`replay_html` to ``path`` atomically; a failure leaves no file.
 
     Returns:
         The path written.
     """
     target = Path(path)
-    html = replay_html(robot, t, q, q_ghost, fps=fps)
+    page = replay_html(robot, t, q, q_ghost, fps=fps, frame=frame, controller=controller,
+                       payload=payload)
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
     try:
         with open(tmp, "x", encoding="utf-8") as f:
-            f.write(html)
+            f.write(page)
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(OSError):

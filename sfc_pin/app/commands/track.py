@@ -264,14 +264,16 @@ def run(args: argparse.Namespace) -> int:
                           window_start=spec.window_start)
         if args.html is not None:
             viewer.write_replay_html(out.path(args.html), robot, result.t, result.q,
-                                     result.q_d_config)
+                                     result.q_d_config, controller=result.controller,
+                                     payload=spec.imperfections.payload, frame=spec.frame)
     if args.html is not None and not args.quiet:
         print(f"wrote {args.html}")
     if args.meshcat:
         with viewer.start_meshcat() as server:
             print(f"meshcat: {server.url}", flush=True)
             viewer.show_motion(server, robot, result.t, result.q, result.q_d_config,
-                               speed=args.speed)
+                               speed=args.speed, controller=result.controller,
+                               payload=spec.imperfections.payload, frame=spec.frame)
             if not args.no_wait:
                 wait_for_enter("press Enter to stop the viewer ")
     return 0
