@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from sfc_pin.app.commands.reproduce import PAPER_FIGURES
-from sfc_pin.app.experiment import run_paper_experiment
 from sfc_pin.campaign.store import read_rows
+from sfc_pin.runs.paper import run_paper_experiment
 
 from .conftest import ARM_URDF, ROOT
 

@@ -11,7 +11,8 @@ import pytest
 
 import sfc_pin
 from sfc_pin import errors
-from sfc_pin.app import crosscheck as cc
+from sfc_pin.app.commands import crosscheck as command
+from sfc_pin.simulation import crosscheck as cc
 
 from .conftest import require
 from .test_all_robots import MASSLESS, UNTRACKABLE, load_for_tracking
@@ -33,7 +34,7 @@ SAMPLES = 20
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sfc-pin")
-    cc.add_parser(parser.add_subparsers(dest="command"))
+    command.add_parser(parser.add_subparsers(dest="command"))
     return parser
 
 

@@ -311,7 +311,7 @@ def test_reproduce_figures_leave_no_figure_open(tmp_path):
     """reproduce's figure step draws every PAPER_FIGURES file of a short experiment and
     closes every figure it made."""
     from sfc_pin.app.commands.reproduce import PAPER_FIGURES, _figures
-    from sfc_pin.app.experiment import run_paper_experiment
+    from sfc_pin.runs.paper import run_paper_experiment
 
     outcome = run_paper_experiment(2.5, budget=0)
     _figures(outcome, {name: tmp_path / name for name in PAPER_FIGURES})

@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sfc_pin.app.gain_search import (
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.trajectory import paper_trajectory
+from sfc_pin.runs.gain_search import (
     GAIN_SEARCH_TOLERANCE,
     critically_damped_gains,
     ctc_run,
     search_ctc_gains,
 )
-from sfc_pin.model.friction import Friction
-from sfc_pin.model.trajectory import paper_trajectory
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.simulator import SimulationSettings
 

@@ -8,11 +8,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sfc_pin.app.experiment import CONTROLLERS, TRANSIENT, run_paper_experiment
-from sfc_pin.app.gain_search import ctc_run
 from sfc_pin.errors import InputError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.trajectory import paper_trajectory
+from sfc_pin.runs.gain_search import ctc_run
+from sfc_pin.runs.paper import CONTROLLERS, TRANSIENT, run_paper_experiment
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.simulator import SimulationSettings, stop_on_saturation
 

@@ -3,4 +3,4 @@ preparation, its execution and its verdict. Reads simulation, control and model;
 campaigns and the command line build on it.
 """
 
-__all__ = ["execute", "prepare", "spec", "verdict"]
+__all__ = ["execute", "gain_search", "paper", "prepare", "spec", "verdict"]

@@ -3,6 +3,6 @@ simulator and its result. Reads control and model; nothing here reads app or viz
 """
 
 __all__ = [
-    "imperfections", "native_plant", "plant", "plants", "result", "sensing",
+    "crosscheck", "imperfections", "native_plant", "plant", "plants", "result", "sensing",
     "simulator"
 ]

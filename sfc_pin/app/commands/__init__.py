@@ -1,8 +1,7 @@
 """The ``sfc-pin`` subcommands, one module each: ``add_parser(subparsers)`` declares it,
 ``run(args) -> int`` runs it."""
 
-from sfc_pin.app import crosscheck
-from sfc_pin.app.commands import bench, campaign, check, reproduce, robots, track
+from sfc_pin.app.commands import bench, campaign, check, crosscheck, reproduce, robots, track
 
 __all__ = ["COMMANDS", "bench", "campaign", "check", "crosscheck", "reproduce", "robots",
            "track"]

@@ -86,8 +86,8 @@ def add_parser(sub: Any) -> None:
 def _figures(outcome: Any, paths: dict[str, Path]) -> None:
     """Draw the figures named in ``paths`` (the keys of PAPER_FIGURES) to their paths, and
     close each one."""
-    from sfc_pin.app.experiment import TRANSIENT
     from sfc_pin.fuzzy.lyapunov import LyapunovFunction
+    from sfc_pin.runs.paper import TRANSIENT
     from sfc_pin.viz.plots import (
         plot_comparison,
         plot_errors,
@@ -122,8 +122,9 @@ def _figures(outcome: Any, paths: dict[str, Path]) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the experiment, print the comparison, write figures and summaries."""
     from sfc_pin import outputs
-    from sfc_pin.app.experiment import comparison_table, run_paper_experiment
+    from sfc_pin.app.comparison import comparison_table
     from sfc_pin.app.progress import StderrProgress
+    from sfc_pin.runs.paper import run_paper_experiment
     from sfc_pin.simulation.simulator import SimulationSettings
 
     SimulationSettings(duration=args.duration, dt=args.dt)  # validate before any work

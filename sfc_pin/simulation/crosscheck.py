@@ -1,4 +1,5 @@
-"""Pinocchio against MuJoCo: the work behind ``sfc-pin crosscheck``.
+"""Pinocchio against MuJoCo: the work behind ``sfc-pin crosscheck``
+(:mod:`sfc_pin.app.commands.crosscheck`).
 
 At seeded random states inside the joint limits, the two engines' mass matrices M(q), bias
 forces ``C(q, v) v + g(q)`` and forward dynamics (Pinocchio's ABA against MuJoCo's ``qacc_smooth``,
@@ -27,19 +28,17 @@ and the report names the bodies it changed.
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from sfc_pin.app.arguments import add_robot, count
 from sfc_pin.errors import InputError, RobotError
 from sfc_pin.model.robot import Robot
 
-__all__ = ["CONDITION_FACTOR", "MAX_CONDITION", "TOLERANCE", "CrosscheckReport",
-           "add_parser", "crosscheck", "random_states", "run"]
+__all__ = ["CONDITION_FACTOR", "MAX_CONDITION", "TOLERANCE", "CrosscheckReport", "crosscheck",
+           "random_states"]
 
 #: Largest relative error at which the engines agree. Both compute in double precision
 #: with different algorithms (MuJoCo's composite rigid body and sparse factorisation,
@@ -247,49 +246,3 @@ def _ill_conditioned(robot: Robot, condition: float, m: np.ndarray | None) -> st
             f"reaches {condition:.3g} at a state inside its limits, above {MAX_CONDITION:.0e}, "
             "where two correct engines' accelerations may differ by up to cond(M) eps"
             f"{which}")
-
-
-EPILOG = """examples:
-  sfc-pin crosscheck cicese_arm2
-  sfc-pin crosscheck panda --samples 500            (fingers locked, as in track)
-  sfc-pin crosscheck talos --fixed-base --json talos.json
-
-exit status: 0 the engines agree, 1 they disagree (a finding), 2 bad input
-"""
-
-
-def add_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Add the ``crosscheck`` subcommand to ``subparsers`` (of ``argparse``)."""
-    parser: argparse.ArgumentParser = subparsers.add_parser(
-        "crosscheck", help="compare Pinocchio's and MuJoCo's dynamics of a robot",
-        description="Compare Pinocchio and MuJoCo at seeded random states inside the joint "
-                    "limits: mass matrix, bias forces C v + g and forward dynamics (ABA "
-                    "against MuJoCo's unconstrained qacc), as largest relative errors; print "
-                    "a table and optionally write JSON. Needs the mujoco extra.",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_robot(parser)
-    parser.add_argument("--samples", type=count, default=100, metavar="N",
-                        help="number of random states (default 100)")
-    parser.add_argument("--seed", type=int, default=0, metavar="S",
-                        help="seed of the random states (default 0)")
-    parser.add_argument("--json", metavar="PATH", help="write the report as JSON")
-    parser.set_defaults(func=run)
-    return parser
-
-
-def run(args: argparse.Namespace) -> int:
-    """Run ``crosscheck``: 0 when the engines agree, 1 when they disagree; package errors
-    (bad input) propagate to the caller, which exits with status 2."""
-    from sfc_pin import outputs
-    from sfc_pin.model.loading import load_robot
-
-    out = outputs.OutputSet()
-    if args.json is not None:
-        out.add(args.json, field="--json")  # checked before the run
-    robot = load_robot(args.robot, lock_joints=args.lock, fixed_base=args.fixed_base)
-    report = crosscheck(robot, args.samples, args.seed)
-    print(report.format())
-    with out:
-        if args.json is not None:
-            out.write_json(args.json, report.to_dict())
-    return 0 if report.ok else 1

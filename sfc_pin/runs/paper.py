@@ -5,7 +5,7 @@ in the plant (never compensated), 1 ms sampling and the 150 / 15 N m limits:
 
 - ``sfc``: the sectorial fuzzy controller with the paper's Sec. 6 partitions;
 - ``ctc``: fixed-gain computed torque at the per-joint kp, kv of the compass search of
-  :mod:`sfc_pin.app.gain_search` (smallest RMS error after the transient, no sample
+  :mod:`sfc_pin.runs.gain_search` (smallest RMS error after the transient, no sample
   saturating);
 - ``ctc_critical``: the largest critically damped gains under the same rule (the bisection);
 - ``ctc_bounded``: computed torque with the bank's near-origin gains, outer loop clipped to
@@ -25,7 +25,6 @@ of every run, the gain search's included; the controllers keep the nominal model
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -34,21 +33,19 @@ from typing import Any
 
 import numpy as np
 
-from sfc_pin.app.gain_search import DEFAULT_BUDGET, GainSearch, search_ctc_gains
-from sfc_pin.app.report import metrics_table
 from sfc_pin.errors import InputError, SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.loading import ARM_URDF
 from sfc_pin.runs.execute import RunOutcome, build, execute
+from sfc_pin.runs.gain_search import DEFAULT_BUDGET, GainSearch, search_ctc_gains
 from sfc_pin.runs.prepare import prepare
-from sfc_pin.runs.spec import DEFAULT_TOLERANCE, RobotSpec, RunSpec
+from sfc_pin.runs.spec import RobotSpec, RunSpec
 from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.plants import PlantName
 from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
 from sfc_pin.simulation.simulator import Progress
 
-__all__ = ["CONTROLLERS", "TRANSIENT", "ExperimentOutcome", "comparison_table",
-           "run_paper_experiment"]
+__all__ = ["CONTROLLERS", "TRANSIENT", "ExperimentOutcome", "run_paper_experiment"]
 
 #: Errors are evaluated after this initial transient [s] (reference setup; see above).
 TRANSIENT = 2.0
@@ -218,30 +215,3 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
                              wall_time=time.perf_counter() - start,
                              verdicts={k: o.judgement.verdict.value
                                        for k, o in outcomes.items()})
-
-
-def comparison_table(outcome: ExperimentOutcome) -> str:
-    """The terminal report: every law's metrics over ``t >= TRANSIENT`` and over the settled
-    window (the shared run table), then the gains, the bound and the search."""
-    runs = list(outcome.runs.values())
-    rows = [metrics_table(runs, TRANSIENT), "", metrics_table(runs, outcome.settled_from), ""]
-    names = outcome.sfc.joint_names
-    for key, (kp, kv) in outcome.gains.items():
-        gains = ", ".join(f"{j}: kp = {p:.1f} 1/s^2, kv = {v:.2f} 1/s"
-                          for j, p, v in zip(names, kp, kv, strict=True))
-        rows.append(f"{CONTROLLERS[key]} gains: {gains}")
-    rows.append("bound of CTC bounded (the bank's y2): " + ", ".join(
-        f"{j}: {np.rad2deg(p.output[-1]):.0f} deg/s^2"
-        for j, p in zip(names, outcome.bank.partitions, strict=True)))
-    if outcome.verdicts:
-        rows.append(f"verdicts (RMS error over t >= {min(TRANSIENT, outcome.settled_from):g} s "
-                    f"against {math.degrees(DEFAULT_TOLERANCE):g} deg per joint): " + ", ".join(
-                        f"{CONTROLLERS[k]} {v}" for k, v in outcome.verdicts.items()))
-    rows.append(f"gain search: {outcome.search.runs} runs (budget {outcome.search.budget} "
-                f"beyond the bisection), no sample saturating; wall time "
-                f"{outcome.wall_time:.1f} s")
-    default = Imperfections().to_dict()
-    changed = {k: v for k, v in outcome.imperfections_record.items() if v != default[k]}
-    if changed:
-        rows.append("imperfections: " + ", ".join(f"{k} = {v}" for k, v in changed.items()))
-    return "\n".join(rows)
