@@ -110,9 +110,16 @@ def _error_text(value: float | None, unit: str | None) -> str:
 def format_table(summary: dict[str, Any]) -> str:
     """The summary for the terminal: per robot and controller, then the paired comparisons
     and the tables by level."""
-    lines = [f"{'robot':16s}{'controller':14s}{'ok/runs':>9s}{'degr':>5s}{'lost':>5s}"
-             f"{'div':>5s}{'fail':>5s}"
-             f"{'med rel':>10s}{'p95 rel':>10s}{'med rms':>12s}{'peak/lim':>9s}{'sat':>5s}"]
+    names = list(summary["robots"]) or [""]
+    laws = [c for cells in summary["robots"].values() for c in cells] or [""]
+    rw, cw = max(7, *map(len, names)) + 2, max(12, *map(len, laws)) + 2
+    lines = ["runs: ok / all, then degraded, lost, diverged, failed; errors of the judged "
+             "runs: rel. RMS = the largest joint's RMS error / its range, RMS error in deg "
+             "(rotational) or m; peak torque / limit (median); runs that saturated",
+             f"{'robot':{rw}s}{'controller':{cw}s}{'ok / all':>11s}{'degraded':>9s}"
+             f"{'lost':>6s}{'diverged':>9s}{'failed':>7s}{'median rel. RMS':>16s}"
+             f"{'p95 rel. RMS':>13s}{'median RMS error':>17s}{'peak / limit':>13s}"
+             f"{'saturated':>10s}"]
 
     def rel(x: float | None) -> str:
         return "-" if x is None else f"{x:.3g}"
@@ -120,13 +127,13 @@ def format_table(summary: dict[str, Any]) -> str:
     for robot, cells in summary["robots"].items():
         for c, s in cells.items():
             peak = s["median_peak_torque_ratio"]
-            lines.append(f"{robot[-15:]:16s}{c:14s}{s['ok']:>4d}/{s['runs']:<4d}"
-                         f"{s['degraded']:>5d}{s['lost']:>5d}"
-                         f"{s['diverged']:>5d}{s['failed']:>5d}"
-                         f"{rel(s['median_rms_error_rel']):>10s}"
-                         f"{rel(s['p95_rms_error_rel']):>10s}"
-                         f"{_error_text(s['median_rms_error'], s['error_unit']):>12s}"
-                         f"{rel(peak):>9s}{s['saturated_runs']:>5d}")
+            lines.append(f"{robot:{rw}s}{c:{cw}s}{s['ok']:>5d} / {s['runs']:<4d}"
+                         f"{s['degraded']:>9d}{s['lost']:>6d}"
+                         f"{s['diverged']:>9d}{s['failed']:>7d}"
+                         f"{rel(s['median_rms_error_rel']):>16s}"
+                         f"{rel(s['p95_rms_error_rel']):>13s}"
+                         f"{_error_text(s['median_rms_error'], s['error_unit']):>17s}"
+                         f"{rel(peak):>13s}{s['saturated_runs']:>10d}")
     for robot, pairs in summary["paired"].items():
         for p in pairs:
             lines.append(f"{robot}: {p['a']} vs {p['b']} over {p['pairs']} paired samples: "

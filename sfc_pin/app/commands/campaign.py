@@ -76,7 +76,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--resume", action="store_true",
                         help="complete the campaign DIR holds (kept rows stay byte for byte)")
     parser.add_argument("--quiet", action="store_true",
-                        help="no progress bar, table or file list")
+                        help="print nothing but warnings and errors (no progress bar, table "
+                             "or file list)")
     parser.set_defaults(func=run)
     return parser
 
