@@ -27,7 +27,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     sfc = sfc_pin.SFCTrackingController(robot, sfc_pin.SectorialFuzzyBank.paper())
     ctc = sfc_pin.ComputedTorqueController(robot, kp=33.0, kv=11.5)  # [1/s^2], [1/s]
     for label, controller in (("sectorial fuzzy", sfc), ("computed torque", ctc)):
-        result = sfc_pin.simulate(plant, controller, trajectory, settings, label=label)
+        result = sfc_pin.simulate(plant, controller, trajectory, settings, label=label,
+                                  q0=np.zeros(2))  # at rest hanging down, as in the paper
         metrics = result.metrics(transient=min(2.0, args.duration / 2))
         rms = ", ".join(f"{x:.3f}" for x in np.rad2deg(metrics.rms_error))
         peak = ", ".join(f"{x:.1f}" for x in metrics.peak_torque)

@@ -52,9 +52,9 @@ def runs(arm):
     plant = PinocchioPlant(arm, Friction.of(arm))
     s = SimulationSettings(duration=3.0)
     sfc = simulate(plant, sfc_pin.SFCTrackingController(arm, bank), paper_trajectory(), s,
-                   label="sfc")
+                   label="sfc", q0=np.zeros(2))
     ctc = simulate(plant, sfc_pin.ComputedTorqueController(arm, 30.0, 11.0),
-                   paper_trajectory(), s, label="ctc")
+                   paper_trajectory(), s, label="ctc", q0=np.zeros(2))
     return {"sfc": sfc, "ctc": ctc}
 
 
@@ -182,7 +182,8 @@ def ideal(arm):
     """The SFC on the ideal closed loop (no friction, no clipping), 2 s."""
     bank = sfc_pin.SectorialFuzzyBank.paper()
     return simulate(PinocchioPlant(arm), sfc_pin.SFCTrackingController(arm, bank),
-                    paper_trajectory(), SimulationSettings(duration=2.0, saturate=False))
+                    paper_trajectory(), SimulationSettings(duration=2.0, saturate=False),
+                        q0=np.zeros(2))
 
 
 def test_ideal_phase_level_sets_are_closed_circles(tmp_path, ideal):

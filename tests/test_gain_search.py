@@ -22,21 +22,25 @@ SHORT = SimulationSettings(duration=3.0)
 TRANSIENT = 1.5
 
 
+#: At rest hanging down, where the paper's experiment starts [rad].
+REST = np.zeros(2)
+
+
 @pytest.fixture(scope="module")
 def search(arm):
     """A short search: 3 s runs, error after 1.5 s, 24 compass runs."""
     plant = PinocchioPlant(arm, Friction.of(arm))
     return search_ctc_gains(arm, plant, paper_trajectory(), SHORT, transient=TRANSIENT,
-                            budget=24)
+                            budget=24, q0=REST)
 
 
 def test_search_result_respects_the_rule_and_beats_critical_damping(arm, search):
     """At the gains found no commanded torque exceeds its limit over the run, and the RMS
     error after the transient is no larger than at the critically damped gains."""
     plant = PinocchioPlant(arm, Friction.of(arm))
-    best = ctc_run(arm, plant, paper_trajectory(), SHORT, search.kp, search.kv)
+    best = ctc_run(arm, plant, paper_trajectory(), SHORT, search.kp, search.kv, q0=REST)
     crit = ctc_run(arm, plant, paper_trajectory(), SHORT, search.critical_kp,
-                   search.critical_kv)
+                   search.critical_kv, q0=REST)
     assert np.all(np.abs(best.tau_cmd) <= best.torque_limit)
     assert np.all(np.abs(crit.tau_cmd) <= crit.torque_limit)
     rms_best = float(np.sum(best.metrics(TRANSIENT).rms_error))
@@ -50,7 +54,8 @@ def test_search_stays_within_its_budget(arm, search):
     """Runs made <= the bisection's runs (counted separately) + the critical run + the
     compass budget (24); the bisection's w is the search's critical point."""
     plant = PinocchioPlant(arm, Friction.of(arm))
-    omega, bisection = critically_damped_gains(arm, plant, paper_trajectory(), SHORT)
+    omega, bisection = critically_damped_gains(arm, plant, paper_trajectory(), SHORT,
+                                               q0=REST)
     assert np.allclose(omega**2, search.critical_kp)
     assert bisection + 1 < search.runs <= bisection + 1 + 24
 
@@ -76,7 +81,7 @@ def test_critically_damped_gains_bisection(arm):
     bound of the closed-form M(0) for the common w."""
     plant = PinocchioPlant(arm, Friction.of(arm))
     omega, runs = critically_damped_gains(arm, plant, paper_trajectory(),
-                                          SimulationSettings(duration=1.0))
+                                          SimulationSettings(duration=1.0), q0=REST)
     e0 = paper_trajectory()(0.0).q[0]
     # common w: largest w with |M(0) w^2 e0| <= limit on both rows
     row = np.abs(ref.mass_matrix(np.zeros(2)) @ e0)

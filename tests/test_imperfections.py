@@ -109,8 +109,9 @@ def test_payload_changes_the_run_not_the_controller(arm):
     ctrl = sfc_pin.SFCTrackingController(arm, bank)
     s = SimulationSettings(duration=0.5)
     imp = Imperfections(payload=0.5)
-    nominal = simulate(PinocchioPlant(arm), ctrl, paper_trajectory(), s)
-    heavy = simulate(PinocchioPlant(imp.apply_to_robot(arm)), ctrl, paper_trajectory(), s)
+    nominal = simulate(PinocchioPlant(arm), ctrl, paper_trajectory(), s, q0=np.zeros(2))
+    heavy = simulate(PinocchioPlant(imp.apply_to_robot(arm)), ctrl, paper_trajectory(), s,
+                     q0=np.zeros(2))
     assert not np.allclose(nominal.tau, heavy.tau)
     q, v = np.array([0.2, -0.3]), np.array([0.5, 0.1])
     assert np.allclose(ctrl.torque(q, v, q, v, np.zeros(2)), ref.inverse_dynamics(q, v, 0 * v),
@@ -127,7 +128,7 @@ def test_no_imperfection_gives_the_ideal_run_exactly(arm):
     for sensor in (None, imp.sensor(s.dt), DelayedSensor(IdealSensor(), 0)):
         plant = PinocchioPlant(imp.apply_to_robot(arm), imp.friction(arm))
         runs.append(simulate(plant, sfc_pin.SFCTrackingController(arm, bank),
-                             paper_trajectory(), s, sensor=sensor))
+                             paper_trajectory(), s, sensor=sensor, q0=np.zeros(2)))
     for other in runs[1:]:
         assert np.array_equal(other.q, runs[0].q) and np.array_equal(other.tau, runs[0].tau)
     assert imp.apply_to_robot(arm) is arm

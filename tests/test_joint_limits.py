@@ -165,7 +165,8 @@ def test_native_limits_off_passes_through(arm, planar):
 
 def _paper_run(plant: Plant):
     controller = SFCTrackingController(plant.robot, SectorialFuzzyBank.paper())
-    return simulate(plant, controller, paper_trajectory(), SimulationSettings(duration=1.5))
+    return simulate(plant, controller, paper_trajectory(), SimulationSettings(duration=1.5),
+                    q0=np.zeros(2))
 
 
 def test_away_from_the_limits_limits_change_nothing(arm, planar):

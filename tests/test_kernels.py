@@ -172,7 +172,7 @@ def test_simulation_runs_the_compiled_step_and_clip(arm):
     plant = PinocchioPlant(arm, Friction.of(arm), substeps=2)
     ctrl = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
     before = kernels.native.calls()  # type: ignore[union-attr]
-    result = simulate(plant, ctrl, paper_trajectory(), settings)
+    result = simulate(plant, ctrl, paper_trajectory(), settings, q0=np.zeros(2))
     after = kernels.native.calls()  # type: ignore[union-attr]
     samples = settings.samples
     assert result.completed

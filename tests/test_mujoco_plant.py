@@ -165,7 +165,8 @@ def test_registry_builds_the_mujoco_plant(arm):
     plant = make_plant("mujoco", arm, None, substeps=2)
     assert isinstance(plant, MujocoPlant) and plant.substeps == 2
     ctrl = SFCTrackingController(arm, SectorialFuzzyBank.paper(names=arm.joint_names))
-    result = simulate(plant, ctrl, paper_trajectory(), SimulationSettings(duration=0.05))
+    result = simulate(plant, ctrl, paper_trajectory(), SimulationSettings(duration=0.05),
+                      q0=np.zeros(2))
     assert result.plant == "mujoco" and result.plant_stats["steps"] == 100
 
 
@@ -327,7 +328,7 @@ def test_reference_run_on_mujoco_stays_inside_the_limits(arm):
     metrics = {}
     for plant in (PinocchioPlant(arm, fr), MujocoPlant(arm, fr)):
         result = simulate(plant, SFCTrackingController(arm, bank), paper_trajectory(),
-                          SimulationSettings(duration=10.0))
+                          SimulationSettings(duration=10.0), q0=np.zeros(2))
         m = result.metrics(2.0)
         assert np.all(np.abs(result.tau_cmd).max(axis=0) <= m.torque_limit), plant.name
         assert np.all(m.saturated_fraction == 0.0)

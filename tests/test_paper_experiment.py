@@ -45,7 +45,7 @@ def test_critical_gains_are_the_largest_inside_the_limits(outcome, arm):
         more = omega.copy()
         more[j] *= 1.05
         run = ctc_run(arm, plant, paper_trajectory(), SimulationSettings(), more**2,
-                      2 * more, stop=stop)
+                      2 * more, stop=stop, q0=np.zeros(2))
         assert not run.completed
 
 

@@ -52,7 +52,7 @@ def test_error_dynamics_are_the_autonomous_system(arm):
     """With perfect compensation the error obeys e'' = -Phi(e, e') (eq. 4), whatever q_d."""
     bank = sfc_pin.SectorialFuzzyBank.paper()
     res = simulate(_plant(arm, False), sfc_pin.SFCTrackingController(arm, bank), paper_trajectory(),
-                   SimulationSettings(duration=0.5, dt=1e-4, **IDEAL))
+                   SimulationSettings(duration=0.5, dt=1e-4, **IDEAL), q0=np.zeros(2))
     de = res.error_rate
     dde = np.gradient(de, res.dt, axis=0)[5:-5]
     phi = bank(res.error, de)[5:-5]
@@ -62,7 +62,8 @@ def test_error_dynamics_are_the_autonomous_system(arm):
 def test_saturation_clips_and_is_reported(arm):
     """Huge gains saturate: applied torque stays at the limit and the fraction is counted."""
     ctc = sfc_pin.ComputedTorqueController(arm, 4000.0, 120.0)
-    res = simulate(_plant(arm), ctc, paper_trajectory(), SimulationSettings(duration=1.0))
+    res = simulate(_plant(arm), ctc, paper_trajectory(), SimulationSettings(duration=1.0),
+                   q0=np.zeros(2))
     assert np.all(np.abs(res.tau) <= res.torque_limit + 1e-12)
     m = res.metrics()
     assert np.all(m.saturated_fraction > 0)
@@ -76,7 +77,7 @@ def test_diverging_run_is_stopped_with_partial_result(arm):
     ctc = sfc_pin.ComputedTorqueController(arm, 4e6, 1e4)
     with pytest.raises(sfc_pin.SimulationError, match=r"diverged at t = .* s: joint") as info:
         simulate(_plant(arm, False), ctc, paper_trajectory(),
-                 SimulationSettings(duration=5.0, **IDEAL))
+                 SimulationSettings(duration=5.0, **IDEAL), q0=np.zeros(2))
     err = info.value
     assert 0 < err.time < 5.0 and err.joint in arm.joint_names
     assert err.result is not None and not err.result.completed
@@ -90,9 +91,9 @@ def test_encoder_quantisation_and_filtered_velocity(arm):
     assert np.allclose(p / sensor.resolution, np.round(p / sensor.resolution))
     bank = sfc_pin.SectorialFuzzyBank.paper()
     res = simulate(_plant(arm), sfc_pin.SFCTrackingController(arm, bank), paper_trajectory(),
-                   SimulationSettings(duration=4.0), sensor=sensor)
+                   SimulationSettings(duration=4.0), sensor=sensor, q0=np.zeros(2))
     ideal = simulate(_plant(arm), sfc_pin.SFCTrackingController(arm, bank), paper_trajectory(),
-                     SimulationSettings(duration=4.0))
+                     SimulationSettings(duration=4.0), q0=np.zeros(2))
     m, mi = res.metrics(2.0), ideal.metrics(2.0)
     assert np.all(m.rms_error < 3 * mi.rms_error + np.deg2rad(0.05))
     assert not np.array_equal(res.tau, ideal.tau)
@@ -106,9 +107,9 @@ def test_model_mismatch_payload_costs_accuracy(arm):
     bank = sfc_pin.SectorialFuzzyBank.paper()
     ctrl = sfc_pin.SFCTrackingController(arm, bank)
     s = SimulationSettings(duration=6.0)
-    nominal = simulate(_plant(arm, False), ctrl, paper_trajectory(), s).metrics(3.0)
+    nominal = simulate(_plant(arm, False), ctrl, paper_trajectory(), s, q0=np.zeros(2)).metrics(3.0)
     heavy = simulate(_plant(with_payload(arm, 0.2), False), ctrl,
-                     paper_trajectory(), s).metrics(3.0)
+                     paper_trajectory(), s, q0=np.zeros(2)).metrics(3.0)
     assert heavy.rms_error[1] > 10 * nominal.rms_error[1]
     assert np.all(heavy.rms_error < np.deg2rad(2.0))
 
@@ -127,9 +128,9 @@ def test_friction_degrades_but_sfc_keeps_errors_small(arm):
     bank = sfc_pin.SectorialFuzzyBank.paper()
     ctrl = sfc_pin.SFCTrackingController(arm, bank)
     fr = simulate(_plant(arm), ctrl, paper_trajectory(),
-                  SimulationSettings(duration=4.0)).metrics(2.0)
+                  SimulationSettings(duration=4.0), q0=np.zeros(2)).metrics(2.0)
     free = simulate(_plant(arm, False), ctrl, paper_trajectory(),
-                    SimulationSettings(duration=4.0))
+                    SimulationSettings(duration=4.0), q0=np.zeros(2))
     assert np.all(fr.rms_error > free.metrics(2.0).rms_error)
     assert np.all(np.rad2deg(fr.rms_error) < 1.0)
 
@@ -138,7 +139,8 @@ def test_metrics_against_hand_computation(arm):
     """RMS, max and relative errors equal their definitions over the window (relative:
     over the joint's range between its URDF limits)."""
     ctc = sfc_pin.ComputedTorqueController(arm, 30.0, 11.0)
-    res = simulate(_plant(arm), ctc, paper_trajectory(), SimulationSettings(duration=3.0))
+    res = simulate(_plant(arm), ctc, paper_trajectory(), SimulationSettings(duration=3.0),
+                   q0=np.zeros(2))
     m = res.metrics(2.0)
     w = res.t >= 2.0
     e = res.q_d[w] - res.positions[w]
@@ -154,7 +156,7 @@ def test_exports_round_trip(arm, tmp_path):
     """NPZ and CSV hold the run's arrays; the JSON summary has None for a missing limit."""
     ctrl = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
     res = simulate(_plant(arm), ctrl,
-                   paper_trajectory(), SimulationSettings(duration=0.2))
+                   paper_trajectory(), SimulationSettings(duration=0.2), q0=np.zeros(2))
     res.save_npz(tmp_path / "run.npz")
     res.save_csv(tmp_path / "run.csv")
     data = np.load(tmp_path / "run.npz")
@@ -185,3 +187,15 @@ def test_holding_still_at_the_start_needs_no_motion(arm):
     ctrl = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
     res = simulate(_plant(arm), ctrl, _hold([0.0, 0.0]), SimulationSettings(duration=0.3))
     assert np.abs(res.error).max() == 0.0 and np.abs(res.tau).max() < 1e-12
+
+
+def test_a_run_starts_on_its_trajectory_unless_told(arm):
+    """Without q0 the robot starts at the trajectory's start (no error at t = 0), with q0
+    where it is told."""
+    ctc = sfc_pin.ComputedTorqueController(arm, 100.0, 20.0)
+    settings = SimulationSettings(duration=0.01)
+    res = simulate(_plant(arm), ctc, paper_trajectory(), settings)
+    np.testing.assert_allclose(res.positions[0], paper_trajectory()(0.0).q[0], atol=1e-15)
+    np.testing.assert_allclose(res.error[0], 0.0, atol=1e-15)
+    told = simulate(_plant(arm), ctc, paper_trajectory(), settings, q0=np.zeros(2))
+    np.testing.assert_allclose(told.positions[0], 0.0, atol=1e-15)

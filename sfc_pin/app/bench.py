@@ -154,7 +154,7 @@ def simulation(duration: float, repeat: int) -> dict[str, float]:
         ctrl = SFCTrackingController(robot, bank)
         plant = PinocchioPlant(robot, Friction.of(robot))
         start = time.perf_counter()
-        result = simulate(plant, ctrl, paper_trajectory(), settings)
+        result = simulate(plant, ctrl, paper_trajectory(), settings, q0=np.zeros(2))
         walls.append(time.perf_counter() - start)
         floors.append(_floor_loop(robot, settings.samples, result.plant_stats))
     wall, floor = statistics.median(walls), statistics.median(floors)

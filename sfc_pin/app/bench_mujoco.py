@@ -10,6 +10,8 @@ from __future__ import annotations
 import statistics
 import time
 
+import numpy as np
+
 from sfc_pin.control.laws import SFCTrackingController
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
@@ -50,7 +52,7 @@ def mujoco_simulation(duration: float = 10.0, repeat: int = 3) -> dict[str, floa
         for name, plant in plants.items():
             ctrl = SFCTrackingController(robot, bank)
             start = time.perf_counter()
-            simulate(plant, ctrl, paper_trajectory(), settings)
+            simulate(plant, ctrl, paper_trajectory(), settings, q0=np.zeros(2))
             walls[name].append(time.perf_counter() - start)
     wall = {name: statistics.median(w) for name, w in walls.items()}
     return {"mujoco_sim_realtime_factor": duration / wall["mujoco"],

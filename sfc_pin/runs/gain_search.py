@@ -95,27 +95,31 @@ class GainSearch:
 
 def ctc_run(robot: Robot, plant: Plant, trajectory: Trajectory, settings: SimulationSettings,
             kp: np.ndarray, kv: np.ndarray, *, sensor: Sensor | None = None,
-            stop: StopCondition | None = None,
-            label: str = "computed torque") -> SimulationResult:
-    """One computed-torque run with gains kp [1/s^2], kv [1/s] (controller on ``robot``)."""
+            stop: StopCondition | None = None, label: str = "computed torque",
+            q0: np.ndarray | None = None) -> SimulationResult:
+    """One computed-torque run with gains kp [1/s^2], kv [1/s] (controller on ``robot``)
+    from ``q0`` [rad] or [m] (default the trajectory's start)."""
     ctrl = ComputedTorqueController(robot, kp, kv)
-    return simulate(plant, ctrl, trajectory, settings, sensor=sensor, stop=stop, label=label)
+    return simulate(plant, ctrl, trajectory, settings, sensor=sensor, stop=stop, label=label,
+                    q0=q0)
 
 
 class _Counter:
     """Feasibility-checked runs, counted."""
 
     def __init__(self, robot: Robot, plant: Plant, trajectory: Trajectory,
-                 settings: SimulationSettings, sensor: Sensor | None) -> None:
+                 settings: SimulationSettings, sensor: Sensor | None,
+                 q0: np.ndarray | None) -> None:
         self.args = (robot, plant, trajectory, dataclasses.replace(settings, saturate=True))
         self.sensor = sensor
+        self.q0 = q0
         self.stop = stop_on_saturation(plant.effort_limit)
         self.runs = 0
 
     def __call__(self, kp: np.ndarray, kv: np.ndarray) -> SimulationResult | None:
         """The run, or None when a sample saturates."""
         self.runs += 1
-        res = ctc_run(*self.args, kp, kv, sensor=self.sensor, stop=self.stop)
+        res = ctc_run(*self.args, kp, kv, sensor=self.sensor, stop=self.stop, q0=self.q0)
         return res if res.completed else None
 
 
@@ -145,10 +149,12 @@ def _bisect_omega(run: _Counter, n: int) -> np.ndarray:
 
 def critically_damped_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
                             settings: SimulationSettings, *,
-                            sensor: Sensor | None = None) -> tuple[np.ndarray, int]:
+                            sensor: Sensor | None = None,
+                            q0: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """Largest natural frequencies w [rad/s] per joint with ``kp = w^2``, ``kv = 2 w``
-    keeping every commanded torque inside its limit over the run; returns (w, runs)."""
-    run = _Counter(robot, plant, trajectory, settings, sensor)
+    keeping every commanded torque inside its limit over the run from ``q0`` [rad] or [m]
+    (default the trajectory's start); returns (w, runs)."""
+    run = _Counter(robot, plant, trajectory, settings, sensor, q0)
     omega = _bisect_omega(run, robot.nv)
     return omega, run.runs
 
@@ -161,11 +167,13 @@ def _objective(result: SimulationResult | None, transient: float) -> float:
 
 def search_ctc_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
                      settings: SimulationSettings, *, transient: float,
-                     budget: int = DEFAULT_BUDGET, sensor: Sensor | None = None) -> GainSearch:
+                     budget: int = DEFAULT_BUDGET, sensor: Sensor | None = None,
+                     q0: np.ndarray | None = None) -> GainSearch:
     """Per-joint kp, kv minimising the RMS error after ``transient`` [s] with no sample
     saturating, by a compass search from the critically damped gains within ``budget``
-    runs (see the module docstring)."""
-    run = _Counter(robot, plant, trajectory, settings, sensor)
+    runs (see the module docstring), each run starting at ``q0`` [rad] or [m] (default the
+    trajectory's start)."""
+    run = _Counter(robot, plant, trajectory, settings, sensor, q0)
     n = robot.nv
     omega = _bisect_omega(run, n)
     critical = np.concatenate([omega**2, 2.0 * omega])

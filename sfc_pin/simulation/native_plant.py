@@ -57,7 +57,8 @@ from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.plant import Plant, on_stop, stop_bounds
 
-__all__ = ["PGS_ITERATIONS", "PGS_TOLERANCE", "VISCOUS_STEP_LIMIT", "PinocchioPlant"]
+__all__ = ["MAX_VISCOUS_STEPS", "PGS_ITERATIONS", "PGS_TOLERANCE", "VISCOUS_STEP_LIMIT",
+           "PinocchioPlant"]
 
 PGS_ITERATIONS = 30
 PGS_TOLERANCE = 1e-12  # [N m]
@@ -65,6 +66,10 @@ PGS_TOLERANCE = 1e-12  # [N m]
 #: viscous friction) [1/s]: RK4 is stable up to 2.79 on the negative real axis; half of
 #: that leaves room for M changing along the motion.
 VISCOUS_STEP_LIMIT = 1.4
+#: Most RK4 steps per sample the viscous rule may ask for: a robot that needs more (a link
+#: of almost no inertia against its damping) is left to diverge, and the run says so,
+#: instead of running for ever.
+MAX_VISCOUS_STEPS = 64
 
 
 class PinocchioPlant(Plant):
@@ -169,9 +174,12 @@ class PinocchioPlant(Plant):
 
     def steps_per_sample(self, dt: float) -> int:
         """RK4 steps this run takes per sample of ``dt`` [s]: ``substeps``, or more where
-        the viscous friction needs them (:data:`VISCOUS_STEP_LIMIT`)."""
+        the viscous friction needs them (:data:`VISCOUS_STEP_LIMIT`), at most
+        :data:`MAX_VISCOUS_STEPS` unless ``substeps`` asks for more."""
         need = self._viscous_rate * float(dt) / VISCOUS_STEP_LIMIT
-        return self.substeps if need <= self.substeps else int(np.ceil(need))
+        if need <= self.substeps:
+            return self.substeps
+        return max(self.substeps, min(int(np.ceil(need)), MAX_VISCOUS_STEPS))
 
     def advance(self, tau: np.ndarray, dt: float) -> None:
         """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (float64, size nv),

@@ -112,7 +112,8 @@ def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
         raise SettingsError(
             f"plant has {n} joints, controller {controller.robot.nv}, trajectory "
             f"{trajectory.nv}", field="joints", value=(n, controller.robot.nv, trajectory.nv))
-    positions0 = np.zeros(n) if q0 is None else np.array(q0, dtype=float)
+    positions0 = (np.array(trajectory(np.zeros(1)).q[0], dtype=float) if q0 is None
+                  else np.array(q0, dtype=float))
     v = np.zeros(n) if v0 is None else np.array(v0, dtype=float)
     if positions0.shape != (n,) or v.shape != (n,):
         raise SettingsError(f"q0, v0: expected {n} values each, got shapes "
@@ -196,7 +197,8 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
         controller: The control law, built on its own model of the robot.
         trajectory: Desired joint motion.
         settings: Sampling (defaults: 10 s at 1 ms with saturation).
-        q0: Initial joint positions [rad] or [m] (size nv); default zero.
+        q0: Initial joint positions [rad] or [m] (size nv); default the trajectory's start,
+            ``trajectory(0).q``.
         v0: Initial joint velocities [rad/s] (size nv); default zero.
         sensor: What the controller measures (default: the true state). It is reset here.
         stop: Ends the run early (``completed`` False, no error) when it returns True.
