@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from sfc_pin.campaign.run import COLUMNS, RunKey, plan, run_one
 from sfc_pin.campaign.spec import parse_campaign
@@ -85,3 +86,23 @@ def test_plan_covers_every_run_once_in_sample_order():
     assert len(keys) == len({k.run_id for k in keys}) == 3 * 2 * 2
     assert [k.sample for k in keys] == sorted(k.sample for k in keys)
     assert keys[0].run_id == "cicese_arm2/sfc/000000"
+
+
+def test_a_campaign_tracks_waypoints(tmp_path):
+    """trajectory_kind = "waypoints" reads the CSV as joint waypoints (ruckig's segments from
+    rest to rest): the run starts on the first waypoint and is judged; a kind the runs do not
+    read, or a frame without a Cartesian trajectory, is refused by name."""
+    from sfc_pin.errors import CampaignError
+
+    path = tmp_path / "w.csv"
+    path.write_text("shoulder,elbow\n0.0,0.0\n0.4,-0.3\n0.0,0.0\n")
+    spec = parse_campaign({**TINY, "robots": ["cicese_arm2"], "controllers": ["sfc"],
+                           "trajectory": str(path), "trajectory_kind": "waypoints",
+                           "duration": 3.0, "vary": {}})
+    row = run_one(spec, RunKey("cicese_arm2", "sfc", 0))
+    assert row["status"] in ("ok", "degraded", "lost"), row["message"]
+    assert float(row["rms_error"]) < 0.05
+    with pytest.raises(CampaignError, match=r"trajectory_kind: expected one of joints"):
+        parse_campaign({**TINY, "trajectory": str(path), "trajectory_kind": "spline"})
+    with pytest.raises(CampaignError, match=r"frame: give it with trajectory_kind"):
+        parse_campaign({**TINY, "trajectory": str(path), "frame": "tool"})

@@ -64,7 +64,9 @@ def base_spec(spec: CampaignSpec, entry: RobotEntry,
     kp, kv = spec.gains(name)
     return RunSpec(robot=RobotSpec(entry.source, entry.lock, entry.fixed_base),
                    controller=name,  # type: ignore[arg-type]  # checked by RunSpec
-                   trajectory=spec.trajectory, bank=spec.bank, kp=kp, kv=kv,
+                   trajectory=spec.trajectory,
+                   trajectory_kind=spec.trajectory_kind,  # type: ignore[arg-type]
+                   frame=spec.frame, bank=spec.bank, kp=kp, kv=kv,
                    plant=spec.plant,  # type: ignore[arg-type]  # checked by RunSpec
                    duration=spec.duration, dt=spec.dt, substeps=spec.substeps,
                    transient=spec.transient, tolerance=spec.tolerance,

@@ -63,7 +63,7 @@ MAX_SUBSTEPS = 10_000
 MAX_STEPS = 200_000_000
 _TOP_KEYS = ("name", "seed", "runs", "duration", "dt", "robots", "controllers", "trajectory",
              "plant", "transient", "bank", "substeps", "ctc_kp", "ctc_kv", "tolerance",
-             "design_payload", "vary")
+             "design_payload", "trajectory_kind", "frame", "vary")
 _ROBOT_KEYS = ("lock", "fixed_base")
 
 FactorKind = Literal["range", "levels", "fixed"]
@@ -131,6 +131,10 @@ class CampaignSpec:
         ctc_kv: Velocity gains [1/s] of the ``ctc`` law, likewise.
         design_payload: The unknown payload [kg] at the tip frame that the default design
             sizes its bounds to reject (0: none).
+        trajectory_kind: How a trajectory CSV is read: ``joints`` (a spline), ``waypoints``
+            (ruckig's jerk-limited segments) or ``cartesian`` (poses of ``frame``, pink's
+            IK); see :class:`sfc_pin.runs.spec.RunSpec`.
+        frame: The frame of a ``cartesian`` trajectory.
         tolerance: RMS error [rad] a rotational joint may keep and its run be ``ok``
             (:mod:`sfc_pin.runs.verdict`); prismatic joints keep the default in metres.
         factors: The varied factors, in :data:`FACTORS` order.
@@ -152,6 +156,8 @@ class CampaignSpec:
     ctc_kv: tuple[float, ...] = ()
     tolerance: float = DEFAULT_TOLERANCE
     design_payload: float = 0.0
+    trajectory_kind: str = "joints"
+    frame: str | None = None
     factors: tuple[Factor, ...] = ()
 
     def gains(self, controller: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -281,6 +287,8 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
         robots=_robots(document["robots"], folder),
         controllers=tuple(_string_list(document["controllers"], "controllers")),
         trajectory=trajectory, plant=_string(document, "plant", "native"),
+        trajectory_kind=_kind_of_trajectory(document, trajectory),
+        frame=None if document.get("frame") is None else _string(document, "frame", ""),
         transient=transient, bank=bank,
         substeps=_integer(document, "substeps", 1, minimum=1),
         ctc_kp=_gains(document, "ctc_kp"), ctc_kv=_gains(document, "ctc_kv"),
@@ -289,6 +297,25 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
         tolerance=_number(document, "tolerance", DEFAULT_TOLERANCE, positive=True,
                           unit="[rad]"),
         factors=_factors(document.get("vary", {})))
+
+
+def _kind_of_trajectory(document: Mapping[str, Any], trajectory: str) -> str:
+    """The ``trajectory_kind`` key: one of the kinds RunSpec reads, a file's only; a
+    ``cartesian`` one with a ``frame``."""
+    from sfc_pin.runs.spec import TRAJECTORY_KINDS, TRAJECTORY_WORDS
+
+    kind = _string(document, "trajectory_kind", "joints")
+    if kind not in TRAJECTORY_KINDS:
+        raise CampaignError(f"trajectory_kind: expected one of {', '.join(TRAJECTORY_KINDS)}, "
+                            f"got {kind!r}", field="trajectory_kind", value=kind)
+    if kind != "joints" and trajectory in TRAJECTORY_WORDS:
+        raise CampaignError(f"trajectory_kind: a {kind} trajectory is a CSV file, got "
+                            f"{trajectory!r}", field="trajectory_kind", value=kind)
+    if (kind == "cartesian") != ("frame" in document):
+        raise CampaignError("frame: give it with trajectory_kind = \"cartesian\" (the frame "
+                            "the poses move), and only then", field="frame",
+                            value=document.get("frame"))
+    return kind
 
 
 def _gains(document: Mapping[str, Any], key: str) -> tuple[float, ...]:
