@@ -98,3 +98,25 @@ def test_byte_order_mark_csv_is_accepted(tmp_path):
                            "--trajectory", str(path), "--duration", "0.5", "--quiet"],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
+
+
+@pytest.mark.parametrize(("argv", "match"), [
+    (["track", "cicese_arm2", "--mass-scale", "1e300"],
+     r"mass scale: expected between 1e-06 and 1e\+06, got 1e\+300"),
+    (["track", "ur5", "--payload", "1e30"], r"payload mass \[kg\]: expected at most 100000"),
+    (["crosscheck", "cicese_arm2", "--samples", "100000000000000000000"],
+     r"samples: expected an integer >= 1 and <= 1,000,000"),
+])
+def test_values_beyond_double_precision_are_refused_in_one_line(argv, match):
+    """A mass scale of 1e300, a payload of 1e30 kg or 1e20 cross-check samples: one
+    `error:` line naming the value and its range, exit 2, no traceback."""
+    import re
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "sfc_pin", *argv, "--duration", "0.1"]
+                          if argv[0] == "track" else [sys.executable, "-m", "sfc_pin", *argv],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and re.search(match, lines[0]), proc.stderr

@@ -209,7 +209,12 @@ class Robot:
         move no mass and forward dynamics is undefined. The message names them and the
         remedy."""
         qa = self.neutral() if q is None else np.asarray(q, dtype=float)
-        w, vec = np.linalg.eigh(self.mass_matrix(qa))
+        m = self.mass_matrix(qa)
+        if not np.all(np.isfinite(m)):
+            raise RobotError(f"the inertia matrix of robot {self.name!r} is not finite: its "
+                             "masses or inertias are beyond double precision",
+                             field="inertia", value=[])
+        w, vec = np.linalg.eigh(m)
         tiny = SINGULAR_INERTIA * max(w[-1], 1e-300)
         if w[0] > tiny:
             return

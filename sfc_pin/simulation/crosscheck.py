@@ -37,8 +37,8 @@ import pinocchio as pin
 from sfc_pin.errors import InputError, RobotError
 from sfc_pin.model.robot import Robot
 
-__all__ = ["CONDITION_FACTOR", "MAX_CONDITION", "TOLERANCE", "CrosscheckReport", "crosscheck",
-           "random_states"]
+__all__ = ["CONDITION_FACTOR", "MAX_CONDITION", "MAX_SAMPLES", "TOLERANCE", "CrosscheckReport",
+           "crosscheck", "random_states"]
 
 #: Largest relative error at which the engines agree. Both compute in double precision
 #: with different algorithms (MuJoCo's composite rigid body and sparse factorisation,
@@ -137,9 +137,15 @@ class CrosscheckReport:
         return "\n".join(lines)
 
 
-def _check_count(value: Any, name: str, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise InputError(f"{name}: expected an integer >= {minimum}, got {value!r}",
+#: Most random states a cross-check compares (each costs a few Pinocchio and MuJoCo calls).
+MAX_SAMPLES = 1_000_000
+
+
+def _check_count(value: Any, name: str, minimum: int, maximum: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum \
+            or (maximum is not None and value > maximum):
+        top = "" if maximum is None else f" and <= {maximum:,}"
+        raise InputError(f"{name}: expected an integer >= {minimum}{top}, got {value!r}",
                          field=name, value=value)
     return int(value)
 
@@ -150,7 +156,7 @@ def random_states(robot: Robot, samples: int,
     (uniform within the position limits; +-FREE_ANGLE or +-FREE_TRAVEL without), velocities
     (within the velocity limits, else +-FREE_SPEED) and torques (within the effort limits,
     else +-FREE_EFFORT), each of shape (samples, nv)."""
-    n = _check_count(samples, "samples", 1)
+    n = _check_count(samples, "samples", 1, MAX_SAMPLES)
     rng = np.random.default_rng(_check_count(seed, "seed", 0))
     lo, hi, vmax = [], [], []
     for j in robot.joints:

@@ -26,10 +26,16 @@ from sfc_pin.simulation.sensing import (
     Sensor,
 )
 
-__all__ = ["Imperfections"]
+__all__ = ["MAX_PAYLOAD", "MAX_SCALE", "Imperfections"]
 
 
-def _number(name: str, field: str, value: Any, *, positive: bool) -> float:
+#: Largest payload [kg], and the range of the mass and friction scales, a plant may be given:
+#: beyond them the dynamics leave double precision (a mass scale of 1e300 overflows M).
+MAX_PAYLOAD, MAX_SCALE = 1e5, 1e6
+
+
+def _number(name: str, field: str, value: Any, *, positive: bool,
+            maximum: float = np.inf) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise SettingsError(f"{name}: expected a number, got {value!r}", field=field,
                             value=value)
@@ -37,6 +43,11 @@ def _number(name: str, field: str, value: Any, *, positive: bool) -> float:
     if not np.isfinite(x) or (x <= 0 if positive else x < 0):
         raise SettingsError(f"{name}: expected a finite number {'> 0' if positive else '>= 0'}, "
                             f"got {value!r}", field=field, value=value)
+    if x > maximum or (positive and x < 1.0 / maximum):
+        bounds = f"between {1.0 / maximum:g} and {maximum:g}" if positive else \
+            f"at most {maximum:g}"
+        raise SettingsError(f"{name}: expected {bounds}, got {value!r}", field=field,
+                            value=value)
     return x
 
 
@@ -68,9 +79,11 @@ class Imperfections:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "payload", _number("payload mass [kg]", "payload",
-                                                    self.payload, positive=False))
+                                                    self.payload, positive=False,
+                                                    maximum=MAX_PAYLOAD))
         object.__setattr__(self, "mass_scale", _number("mass scale", "mass_scale",
-                                                       self.mass_scale, positive=True))
+                                                       self.mass_scale, positive=True,
+                                                       maximum=MAX_SCALE))
         object.__setattr__(self, "friction_scale", _number(
             "friction scale", "friction_scale", self.friction_scale, positive=False))
         if self.payload_frame is not None and not isinstance(self.payload_frame, str):
