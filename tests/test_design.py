@@ -14,6 +14,7 @@ from sfc_pin.control.allocation import payload_torque_bound
 from sfc_pin.control.design import (
     CLOSING_SHARE,
     INNER_OUTPUT_MAX,
+    MIN_CLOSING,
     PAYLOAD_DEMAND_FACTOR,
     _sampled_pd_radius,
     default_motion,
@@ -90,3 +91,14 @@ def test_design_told_the_payload_holds_the_ur5_at_its_rated_payload():
     assert told.judgement.verdict.value == "ok" and told.metrics.saturated_any == 0.0
     assert math.degrees(told.metrics.rms_error.max()) < 4.0
     assert execute(base).judgement.verdict.value == "lost"
+
+
+def test_a_large_start_error_closes_within_the_first_half_on_the_ur5():
+    """The UR5 started 0.8 rad off its motion on every joint (alternating sign): every rate
+    breakpoint is at least MIN_CLOSING, and over the second half of a 6 s run every joint's
+    RMS error is below 1 deg with no sample saturated."""
+    spec = RunSpec(robot=RobotSpec("ur5"), initial_error=(0.8,), duration=6.0)
+    outcome = execute(spec)
+    assert np.all(outcome.context.design.closing_speed >= MIN_CLOSING - 1e-12)
+    assert np.all(np.degrees(outcome.metrics.rms_error) < 1.0), outcome.metrics.rms_error
+    assert outcome.metrics.saturated_any == 0.0

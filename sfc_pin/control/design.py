@@ -63,9 +63,11 @@ DEFAULT_OMEGA = 30.0
 #: omega dt of the design's near-origin gains (60 rad/s at 1 ms).
 OMEGA_DT = 0.06
 #: Largest and smallest near-origin natural frequency of the design [rad/s].
-MAX_OMEGA, MIN_OMEGA = 60.0, 30.0
-#: Closing speed [rad/s] or [m/s] below which omega is lowered to keep it.
-MIN_CLOSING = 0.2
+MAX_OMEGA, MIN_OMEGA = 60.0, 10.0
+#: Closing speed [rad/s] or [m/s] below which omega is lowered to keep it: a 0.8 rad start
+#: error closes in about 2 s, at the price of a softer loop near the origin on joints with
+#: little headroom.
+MIN_CLOSING = 0.4
 #: Share of each effort limit the a-priori torque bound may use.
 DEFAULT_MARGIN = 0.9
 #: Largest y1 / y2 of the design.
