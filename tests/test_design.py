@@ -102,3 +102,21 @@ def test_a_large_start_error_closes_within_the_first_half_on_the_ur5():
     assert np.all(outcome.context.design.closing_speed >= MIN_CLOSING - 1e-12)
     assert np.all(np.degrees(outcome.metrics.rms_error) < 1.0), outcome.metrics.rms_error
     assert outcome.metrics.saturated_any == 0.0
+
+
+def test_a_payload_beyond_every_joint_still_gives_a_finite_bank():
+    """TALOS's arm on its full default motion with 3 kg stated: the feed-forward alone
+    breaks the torque bound, so no joint has headroom to give the payload's demand; the
+    design is still finite (the fallback bound) and says the bound is not met."""
+    from sfc_pin.control.design import design_bank
+    from sfc_pin.model.loading import default_locks
+    from sfc_pin.model.trajectory import default_start, default_trajectory
+
+    robot = sfc_pin.load_robot("talos_arm", lock_joints=default_locks("talos_arm"),
+                               geometry=False)
+    trajectory = default_trajectory(robot, default_start(robot))
+    design = design_bank(robot, trajectory, 10.0, payload=3.0)
+    assert not design.bound_met and np.all(np.isfinite(design.output_bound))
+    for p in design.bank.partitions:
+        assert np.all(np.isfinite([*p.error, *p.error_rate, *p.output]))
+    assert any("cannot be met" in note for note in design.notes)

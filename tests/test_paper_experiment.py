@@ -114,4 +114,21 @@ def test_summary_json_layout(outcome):
 def test_outcome_refuses_missing_laws(outcome):
     """An outcome without every law of the comparison is refused."""
     with pytest.raises(InputError, match="expected one per law"):
-        dataclasses.replace(outcome, runs={"sfc": outcome.sfc})
+        dataclasses.replace(outcome, outcomes={"sfc": outcome.outcomes["sfc"]})
+
+
+def test_each_law_is_reported_as_track_reports_a_run(outcome):
+    """One report path: each law's entry of the summary is the record ``track --json``
+    writes (its keys, its verdict), and the spec it holds reruns to the same errors."""
+    from sfc_pin.runs.execute import execute
+    from sfc_pin.runs.spec import RunSpec
+
+    d = outcome.to_dict()
+    for key in CONTROLLERS:
+        assert set(outcome.outcomes[key].to_dict()) <= set(d[key])
+        assert d[key]["verdict"] == outcome.verdicts[key]
+    spec = RunSpec.from_dict(d["ctc"]["run"])
+    assert spec.kp == tuple(outcome.kp) and spec.trajectory == "paper"
+    again = execute(spec)
+    np.testing.assert_allclose(again.metrics.rms_error, outcome.metrics("ctc").rms_error,
+                               rtol=1e-12)

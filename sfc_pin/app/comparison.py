@@ -36,7 +36,9 @@ def comparison_table(outcome: ExperimentOutcome) -> str:
                 f"beyond the bisection), no sample saturating; wall time "
                 f"{outcome.wall_time:.1f} s")
     default = Imperfections().to_dict()
-    changed = {k: v for k, v in outcome.imperfections_record.items() if v != default[k]}
+    sfc = outcome.outcomes["sfc"]
+    record = sfc.spec.imperfections.to_dict(sfc.context.robot)
+    changed = {k: v for k, v in record.items() if v != default[k]}
     if changed:
         rows.append("imperfections: " + ", ".join(f"{k} = {v}" for k, v in changed.items()))
     return "\n".join(rows)

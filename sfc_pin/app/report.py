@@ -1,4 +1,5 @@
-"""How runs are reported: the JSON summary of a run and the terminal table of runs.
+"""How runs are reported in the terminal: the table of runs (the JSON record of a run is
+:meth:`sfc_pin.runs.execute.RunOutcome.to_dict`).
 
 One path for every command: ``track`` reports one run, ``reproduce`` several controllers on
 the same robot. Errors are shown in degrees for rotational joints and in metres for
@@ -8,30 +9,12 @@ prismatic ones; JSON keeps SI units unless asked for degrees (keys then end in `
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
 from sfc_pin.simulation.result import SimulationResult
 
-__all__ = ["metrics_table", "run_summary"]
-
-
-def _rotational(result: SimulationResult) -> np.ndarray:
-    return np.array([u == "rad" for u in result.units], dtype=bool)
-
-
-def run_summary(result: SimulationResult, transient: float | None = None, *,
-                degrees: bool = False) -> dict[str, Any]:
-    """The JSON summary of a run: its identity and its metrics over ``t >= transient`` [s]
-    (default the second half), errors in joint units or, with ``degrees``, in degrees for
-    rotational joints."""
-    metrics = result.metrics(transient).to_dict(
-        degrees=_rotational(result) if degrees else None)
-    return {"robot": result.robot, "joints": list(result.joint_names),
-            "units": list(result.units), "controller": result.controller,
-            "plant": result.plant, "duration_s": float(result.t[-1] + result.dt),
-            "dt_s": result.dt, **metrics}
+__all__ = ["metrics_table"]
 
 
 def _cell(value: float, width: int) -> str:

@@ -246,7 +246,8 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         # the demands do not fit together under the worst case of every output at its bound
         # at once; each joint still gets its demand as far as its own headroom allows
         short = [i for i in alloc.unmet_joints if np.isfinite(limit[i])]
-        raised = np.minimum(held / INNER_OUTPUT_MAX, alloc.headroom)
+        own = np.where(np.isfinite(alloc.headroom), alloc.headroom, 0.0)  # nan: none
+        raised = np.minimum(held / INNER_OUTPUT_MAX, own)
         y2[short] = np.maximum(y2[short], raised[short])
         notes.append(f"to reject a {payload:g} kg payload, {', '.join(unmet)} get the bound "
                      "their own headroom allows, beyond the joint a-priori torque bound: "

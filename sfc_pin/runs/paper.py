@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
 
@@ -65,39 +65,54 @@ class ExperimentOutcome:
     """Every law's run of the reference experiment.
 
     Attributes:
-        runs: Run per law, keyed as :data:`CONTROLLERS`.
-        gains: Gains per computed-torque law: ``(kp [1/s^2], kv [1/s])``.
+        outcomes: Each law's run and verdict, keyed as :data:`CONTROLLERS`: the same
+            :class:`sfc_pin.runs.execute.RunOutcome` that ``track`` reports, over
+            ``t >= TRANSIENT`` against the default tolerance.
         search: The computed-torque gain search.
-        bank: The fuzzy bank used.
-        imperfections: What the plant and the measurement differed by.
-        imperfections_record: Their JSON record, the payload frame resolved on the arm.
         ideal_sfc: The SFC on the ideal closed loop (nominal plant without friction, no
             torque clipping, exact measurement): where V of eq. (5) applies.
         wall_time: Wall-clock time of the whole experiment, search included [s].
-        verdicts: Each law's verdict over ``t >= TRANSIENT`` against the default tolerance
-            (:mod:`sfc_pin.runs.verdict`).
     """
 
-    runs: Mapping[str, SimulationResult]
-    gains: Mapping[str, tuple[np.ndarray, np.ndarray]]
+    outcomes: Mapping[str, RunOutcome]
     search: GainSearch
-    bank: SectorialFuzzyBank
-    imperfections: Imperfections
-    imperfections_record: Mapping[str, Any]
     ideal_sfc: SimulationResult
     wall_time: float
-    verdicts: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if set(self.runs) != set(CONTROLLERS) or not set(self.gains) <= set(CONTROLLERS):
-            raise InputError(f"runs: expected one per law {list(CONTROLLERS)}, got "
-                             f"{list(self.runs)} (gains for {list(self.gains)})",
-                             field="runs", value=list(self.runs))
-        object.__setattr__(self, "runs", MappingProxyType(dict(self.runs)))
-        object.__setattr__(self, "gains", MappingProxyType(dict(self.gains)))
-        object.__setattr__(self, "imperfections_record",
-                           MappingProxyType(dict(self.imperfections_record)))
-        object.__setattr__(self, "verdicts", MappingProxyType(dict(self.verdicts)))
+        if set(self.outcomes) != set(CONTROLLERS):
+            raise InputError(f"outcomes: expected one per law {list(CONTROLLERS)}, got "
+                             f"{list(self.outcomes)}", field="outcomes",
+                             value=list(self.outcomes))
+        object.__setattr__(self, "outcomes", MappingProxyType(dict(self.outcomes)))
+
+    @property
+    def runs(self) -> Mapping[str, SimulationResult]:
+        """Each law's closed-loop record."""
+        return MappingProxyType({k: o.result for k, o in self.outcomes.items()})
+
+    @property
+    def gains(self) -> Mapping[str, tuple[np.ndarray, np.ndarray]]:
+        """Gains per computed-torque law: ``(kp [1/s^2], kv [1/s])``."""
+        return MappingProxyType({
+            k: (np.asarray(o.controller.kp), np.asarray(o.controller.kv))  # type: ignore[attr-defined]
+            for k, o in self.outcomes.items() if hasattr(o.controller, "kp")})
+
+    @property
+    def verdicts(self) -> Mapping[str, str]:
+        """Each law's verdict (:mod:`sfc_pin.runs.verdict`)."""
+        return MappingProxyType({k: o.judgement.verdict.value
+                                 for k, o in self.outcomes.items()})
+
+    @property
+    def bank(self) -> SectorialFuzzyBank:
+        """The fuzzy bank used."""
+        return self.outcomes["sfc"].context.bank
+
+    @property
+    def imperfections(self) -> Imperfections:
+        """What the plant and the measurement differed by."""
+        return self.outcomes["sfc"].spec.imperfections
 
     @property
     def sfc(self) -> SimulationResult:
@@ -131,24 +146,30 @@ class ExperimentOutcome:
 
     def metrics(self, name: str, settled: bool = False) -> TrackingMetrics:
         """Metrics of law ``name`` over ``t >= TRANSIENT`` (or the settled window)."""
-        return self.runs[name].metrics(self.settled_from if settled else TRANSIENT)
+        if not settled:
+            return self.outcomes[name].metrics
+        return self.runs[name].metrics(self.settled_from)
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON summary: per law errors in degrees over t >= 2 s, and over the settled
-        window under ``settled``, torques [N m], gains [1/s^2] and [1/s] where there are."""
+        """The JSON summary. Per law, the record ``track --json`` writes
+        (:meth:`RunOutcome.to_dict`: the run's spec, SI metrics over t >= 2 s, verdict,
+        design or gains), with the errors also in degrees, the settled window's and the
+        gains kp [1/s^2] and kv [1/s] where there are; then the experiment's window, timing,
+        gain search and imperfections."""
         deg = np.ones(self.sfc.error.shape[1], dtype=bool)
         out: dict[str, Any] = {}
-        for name in CONTROLLERS:
-            d = self.metrics(name).to_dict(degrees=deg)
-            d.pop("transient_s")
+        gains = self.gains
+        for name, outcome in self.outcomes.items():
+            d = outcome.to_dict()
+            early = outcome.metrics.to_dict(degrees=deg)
+            d["rms_error_deg"], d["max_error_deg"] = early["rms_error_deg"], \
+                early["max_error_deg"]
             late = self.metrics(name, settled=True).to_dict(degrees=deg)
             d["settled"] = {"from_s": late["transient_s"],
                             "rms_error_deg": late["rms_error_deg"],
                             "max_error_deg": late["max_error_deg"]}
-            if name in self.verdicts:
-                d["verdict"] = self.verdicts[name]
-            if name in self.gains:
-                kp, kv = self.gains[name]
+            if name in gains:
+                kp, kv = gains[name]
                 d["kp"] = kp.tolist()
                 d["kv"] = kv.tolist()
             out[name] = d
@@ -158,7 +179,7 @@ class ExperimentOutcome:
             "plant": self.sfc.plant,
             "duration_s": self.duration, "dt_s": self.sfc.dt, "wall_time_s": self.wall_time,
             "gain_search": self.search.to_dict(), "gain_search_runs": self.search.runs,
-            "imperfections": dict(self.imperfections_record),
+            "imperfections": out["sfc"]["imperfections"],
         })
         return out
 
@@ -186,7 +207,7 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
                    bank="paper", plant=plant, imperfections=imp, duration=duration, dt=dt,
                    transient=TRANSIENT if TRANSIENT < duration else None)
     context = prepare(base)
-    robot, bank, trajectory = context.robot, context.bank, context.trajectory
+    robot, trajectory = context.robot, context.trajectory
     built = build(base, context)
     settings = base.settings
     outcomes: dict[str, RunOutcome] = {}
@@ -206,12 +227,5 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
     ideal = execute(base.with_changes(plant="native", friction=False, saturate=False,
                                       imperfections=Imperfections()),
                     context=context, label=lambda _: "SFC, ideal loop").result
-    gains = {name: (np.asarray(outcomes[name].controller.kp),  # type: ignore[attr-defined]
-                    np.asarray(outcomes[name].controller.kv))  # type: ignore[attr-defined]
-             for name in ("ctc", "ctc_critical", "ctc_bounded", "ctc_matched")}
-    return ExperimentOutcome(runs={k: o.result for k, o in outcomes.items()}, gains=gains,
-                             search=search, bank=bank, imperfections=imp,
-                             imperfections_record=imp.to_dict(robot), ideal_sfc=ideal,
-                             wall_time=time.perf_counter() - start,
-                             verdicts={k: o.judgement.verdict.value
-                                       for k, o in outcomes.items()})
+    return ExperimentOutcome(outcomes=outcomes, search=search, ideal_sfc=ideal,
+                             wall_time=time.perf_counter() - start)
