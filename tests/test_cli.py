@@ -650,3 +650,37 @@ def test_track_waypoints_and_cartesian_paths(tmp_path):
                          "paper"), r"give one motion")
     assert_bad_input(run("track", "panda", "--frame", "panda_hand_tcp"),
                      r"--frame: give it with --cartesian")
+
+
+def test_quiet_means_the_same_on_every_command(tmp_path):
+    """Every command has --quiet worded alike; under it `check` of a bank that fails the
+    proof's conditions prints nothing on stdout and one warning naming the joints, `check`
+    of the paper's bank (conditions hold) prints nothing at all, and `robots` prints only
+    the robots that do not load, as warnings."""
+    from sfc_pin.app.arguments import QUIET_HELP
+    from sfc_pin.app.cli import build_parser
+    from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+    from sfc_pin.fuzzy.config import bank_to_toml
+    from sfc_pin.fuzzy.rules import JointPartition
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    for name, parser in sub.choices.items():  # type: ignore[union-attr]
+        quiet = [a for a in parser._actions if "--quiet" in a.option_strings]
+        assert quiet and quiet[0].help.startswith(QUIET_HELP), name
+    paper = SectorialFuzzyBank.paper()
+    mirrored = SectorialFuzzyBank([
+        JointPartition(p.error, p.error_rate, p.output,
+                       tuple(tuple(row[::-1]) for row in p.rules), p.name)
+        for p in paper.partitions])
+    bank = tmp_path / "mirrored.toml"
+    bank.write_text(bank_to_toml(mirrored))
+    proc = run("check", str(bank), "--quiet")
+    assert proc.returncode == 0 and proc.stdout == "", proc
+    assert re.fullmatch(r"warning: the bank fails the conditions of the stability proof on "
+                        r"shoulder, elbow .*\n", proc.stderr), proc.stderr
+    proc = run("check", "--quiet")
+    assert (proc.returncode, proc.stdout, proc.stderr) == (0, "", "")
+    proc = run("robots", "--quiet")
+    assert proc.returncode == 0 and proc.stdout == ""
+    lines = proc.stderr.splitlines()
+    assert lines and all(re.match(r"warning: \S+: does not load: ", x) for x in lines), lines

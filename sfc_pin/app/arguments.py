@@ -15,13 +15,31 @@ if TYPE_CHECKING:
 __all__ = [
     "IMPERFECTION_OPTIONS",
     "add_imperfections",
+    "add_quiet",
     "add_robot",
     "add_timing",
     "count",
     "imperfections_from_args",
     "positive",
     "wait_for_enter",
+    "warn",
 ]
+
+
+#: What ``--quiet`` means on every command.
+QUIET_HELP = "print nothing but warnings and errors"
+
+
+def add_quiet(parser: argparse.ArgumentParser, detail: str = "") -> None:
+    """The ``--quiet`` option, worded alike on every command (``detail``: what it leaves
+    out there, in parentheses)."""
+    parser.add_argument("--quiet", action="store_true",
+                        help=QUIET_HELP + (f" ({detail})" if detail else ""))
+
+
+def warn(message: str) -> None:
+    """One ``warning:`` line on stderr (printed with or without ``--quiet``)."""
+    print(f"warning: {message}", file=sys.stderr)
 
 
 def positive(text: str) -> float:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from sfc_pin.app.arguments import add_quiet
+
 __all__ = ["add_parser", "run"]
 
 
@@ -19,6 +21,7 @@ def add_parser(sub: Any) -> None:
         epilog="examples:\n  sfc-pin bench --json bench.json\n  sfc-pin bench --quick",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     bench.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    add_quiet(bench, "no table")
     bench.add_argument("--quick", action="store_true",
                        help="fewer repeats, 2 s simulations and a 40-run campaign (about "
                             "10 s); the goals are for the full benchmark")
@@ -34,7 +37,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json is not None:
         out.add(args.json, field="--json")
     results = run_benchmarks(quick=args.quick)
-    print(format_table(results))
+    if not args.quiet:
+        print(format_table(results))
     with out:
         if args.json is not None:
             out.write_json(args.json, results)

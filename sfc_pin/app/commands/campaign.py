@@ -15,7 +15,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.app.arguments import count
+from sfc_pin.app.arguments import add_quiet, count
 from sfc_pin.errors import CampaignError, SfcPinError
 
 __all__ = ["EPILOG", "add_parser", "build_parser", "example_names", "example_path", "main",
@@ -75,9 +75,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                              "tcp://HOST:8786 (implies --engine dask; only tcp:// addresses)")
     parser.add_argument("--resume", action="store_true",
                         help="complete the campaign DIR holds (kept rows stay byte for byte)")
-    parser.add_argument("--quiet", action="store_true",
-                        help="print nothing but warnings and errors (no progress bar, table "
-                             "or file list)")
+    add_quiet(parser, "no progress bar, table or file list")
     parser.set_defaults(func=run)
     return parser
 

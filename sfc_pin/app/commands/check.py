@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from sfc_pin.app.arguments import add_quiet, warn
+
 __all__ = ["add_parser", "run"]
 
 EPILOG = """examples:
@@ -25,6 +27,7 @@ def add_parser(sub: Any) -> None:
     check.add_argument("config", nargs="?", help="TOML file of partitions (default: the "
                        "paper's bank)")
     check.add_argument("--json", metavar="PATH", help="write the report as JSON")
+    add_quiet(check, "no report; a warning when the proof's conditions fail")
     check.add_argument("--si", action="store_true", help="print rad-based units, not degrees")
     check.add_argument("--plot", metavar="FILE.png",
                        help="draw each joint's phi(e, e') over the plane with its breakpoints "
@@ -59,5 +62,10 @@ def run(args: argparse.Namespace) -> int:
             from sfc_pin.viz.bank_plot import plot_bank
 
             plot_bank(bank, out.path(args.plot), degrees=not args.si)
-    print(report.format(degrees=not args.si))
+    if not args.quiet:
+        print(report.format(degrees=not args.si))
+    elif not report.stability_conditions_hold:
+        failing = [j.name for j in report.joints if not j.stability_conditions_hold]
+        warn(f"the bank fails the conditions of the stability proof on {', '.join(failing)} "
+             "(run without --quiet for where)")
     return 0

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from sfc_pin.app.arguments import add_robot, count
+from sfc_pin.app.arguments import add_quiet, add_robot, count, warn
 from sfc_pin.simulation.crosscheck import crosscheck
 
 __all__ = ["EPILOG", "add_parser", "run"]
@@ -35,6 +35,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, default=0, metavar="S",
                         help="seed of the random states (default 0)")
     parser.add_argument("--json", metavar="PATH", help="write the report as JSON")
+    add_quiet(parser, "no report; a warning when the engines disagree")
     parser.set_defaults(func=run)
     return parser
 
@@ -50,7 +51,11 @@ def run(args: argparse.Namespace) -> int:
         out.add(args.json, field="--json")  # checked before the run
     robot = load_robot(args.robot, lock_joints=args.lock, fixed_base=args.fixed_base)
     report = crosscheck(robot, args.samples, args.seed)
-    print(report.format())
+    if not args.quiet:
+        print(report.format())
+    elif not report.ok:
+        warn(f"Pinocchio and MuJoCo disagree on {args.robot} (run without --quiet for the "
+             "largest errors)")
     with out:
         if args.json is not None:
             out.write_json(args.json, report.to_dict())

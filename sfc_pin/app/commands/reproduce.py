@@ -6,7 +6,13 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.app.arguments import add_imperfections, add_timing, imperfections_from_args
+from sfc_pin.app.arguments import (
+    add_imperfections,
+    add_quiet,
+    add_timing,
+    imperfections_from_args,
+    warn,
+)
 from sfc_pin.simulation.plants import plant_names
 
 __all__ = ["PAPER_FIGURES", "add_parser", "run"]
@@ -74,8 +80,7 @@ def add_parser(sub: Any) -> None:
     add_timing(rep)
     rep.add_argument("--json", metavar="PATH", help="also write the summary JSON here")
     rep.add_argument("--no-plots", action="store_true", help="write no figures")
-    rep.add_argument("--quiet", action="store_true",
-                     help="print nothing but warnings and errors")
+    add_quiet(rep)
     rep.add_argument("--plant", choices=plant_names(), default="native",
                      help="the simulated physics (default: native, Pinocchio; mujoco needs "
                           "the mujoco extra)")
@@ -124,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin import outputs
     from sfc_pin.app.comparison import comparison_table
     from sfc_pin.app.progress import StderrProgress
-    from sfc_pin.runs.paper import run_paper_experiment
+    from sfc_pin.runs.paper import CONTROLLERS, run_paper_experiment
     from sfc_pin.simulation.simulator import SimulationSettings
 
     SimulationSettings(duration=args.duration, dt=args.dt)  # validate before any work
@@ -151,6 +156,9 @@ def run(args: argparse.Namespace) -> int:
     summary = outcome.to_dict()
     if not args.quiet:
         print(comparison_table(outcome))
+    for key, law in outcome.outcomes.items():
+        if law.warning is not None:
+            warn(f"{CONTROLLERS[key]}: {law.warning}")
     with files:
         _figures(outcome, {name: files.path(path) for name, path in figures.items()})
         files.write_json(summary_path, summary)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from sfc_pin.app.arguments import add_quiet, warn
+
 __all__ = ["add_parser", "robot_rows", "run"]
 
 
@@ -18,6 +20,7 @@ def add_parser(sub: Any) -> None:
                     "frame (where --payload goes) and its source.")
     robots.add_argument("--names", action="store_true",
                         help="print the names only, one per line (fast)")
+    add_quiet(robots, "no table; a warning for each robot that does not load")
     robots.set_defaults(func=run)
 
 
@@ -60,6 +63,11 @@ def run(args: argparse.Namespace) -> int:
         print("\n".join(robot_names()))
         return 0
     rows = robot_rows()
+    if args.quiet:
+        for row in rows:
+            if row[5]:
+                warn(f"{row[0]}: {row[5]}")
+        return 0
     header = ("robot", "joints", "base", "tip frame", "source", "note")
     widths = [max(len(r[i]) for r in [header, *rows]) for i in range(5)]
     for row in [header, *rows]:

@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from typing import Any
 
 from sfc_pin.app.arguments import (
     add_imperfections,
+    add_quiet,
     add_robot,
     add_timing,
     imperfections_from_args,
     positive,
     wait_for_enter,
+    warn,
 )
 from sfc_pin.control.registry import controller_names
 from sfc_pin.runs.spec import DEFAULT_TOLERANCE, DEFAULT_TOLERANCE_M, RobotSpec, RunSpec
@@ -111,8 +112,7 @@ def add_parser(sub: Any) -> None:
                          "be 'ok' (beyond it 'degraded', beyond 4 times it 'lost'; prismatic "
                          f"joints: {DEFAULT_TOLERANCE_M:g} m) (default "
                          f"{math.degrees(DEFAULT_TOLERANCE):g})")
-    tr.add_argument("--quiet", action="store_true",
-                    help="print nothing but warnings and errors")
+    add_quiet(tr)
     add_imperfections(tr)
     tr.set_defaults(func=run)
 
@@ -248,7 +248,7 @@ def run(args: argparse.Namespace) -> int:
                      f", orientation error RMS {orientation:.4g} deg")
                   + f" (IK residual {frame['ik_residual_mm']:.2g} mm)")
     if outcome.warning is not None:
-        print(f"warning: {outcome.warning}", file=sys.stderr)
+        warn(outcome.warning)
     with out:
         if args.json is not None:
             out.write_json(args.json, outcome.to_dict())
