@@ -540,21 +540,27 @@ def test_kp_kv_refused_with_the_sfc():
         assert_bad_input(proc, r"kp, kv: sfc takes its gains from the fuzzy bank")
 
 
-def test_unstable_bank_refused_unless_allowed(tmp_path):
-    """A --sfc bank failing the stability conditions (Table 1 with mirrored columns) is
-    refused; with --allow-unstable it runs with one warning line (then the run's verdict,
-    if it is not ok)."""
+def mirrored_bank(folder: Path) -> Path:
+    """A TOML bank failing the stability conditions: Table 1 with mirrored columns."""
     from sfc_pin.fuzzy.bank import SectorialFuzzyBank
     from sfc_pin.fuzzy.config import bank_to_toml
     from sfc_pin.fuzzy.rules import JointPartition
-
     paper = SectorialFuzzyBank.paper()
     mirrored = SectorialFuzzyBank([
         JointPartition(p.error, p.error_rate, p.output,
                        tuple(tuple(row[::-1]) for row in p.rules), p.name)
         for p in paper.partitions])
-    bank = tmp_path / "mirrored.toml"
+    bank = folder / "mirrored.toml"
     bank.write_text(bank_to_toml(mirrored))
+    return bank
+
+
+def test_unstable_bank_refused_unless_allowed(tmp_path):
+    """A --sfc bank failing the stability conditions (Table 1 with mirrored columns) is
+    refused; with --allow-unstable it runs with one warning line (then the run's verdict,
+    if it is not ok)."""
+
+    bank = mirrored_bank(tmp_path)
     args = ("track", "cicese_arm2", "--sfc", str(bank), "--duration", "0.5", "--quiet")
     assert_bad_input(run(*args, "--json", str(tmp_path / "x.json")),
                      r"fails the conditions of the stability proof for joint\(s\) "
@@ -659,21 +665,12 @@ def test_quiet_means_the_same_on_every_command(tmp_path):
     the robots that do not load, as warnings."""
     from sfc_pin.app.arguments import QUIET_HELP
     from sfc_pin.app.cli import build_parser
-    from sfc_pin.fuzzy.bank import SectorialFuzzyBank
-    from sfc_pin.fuzzy.config import bank_to_toml
-    from sfc_pin.fuzzy.rules import JointPartition
 
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     for name, parser in sub.choices.items():  # type: ignore[union-attr]
         quiet = [a for a in parser._actions if "--quiet" in a.option_strings]
         assert quiet and quiet[0].help.startswith(QUIET_HELP), name
-    paper = SectorialFuzzyBank.paper()
-    mirrored = SectorialFuzzyBank([
-        JointPartition(p.error, p.error_rate, p.output,
-                       tuple(tuple(row[::-1]) for row in p.rules), p.name)
-        for p in paper.partitions])
-    bank = tmp_path / "mirrored.toml"
-    bank.write_text(bank_to_toml(mirrored))
+    bank = mirrored_bank(tmp_path)
     proc = run("check", str(bank), "--quiet")
     assert proc.returncode == 0 and proc.stdout == "", proc
     assert re.fullmatch(r"warning: the bank fails the conditions of the stability proof on "
