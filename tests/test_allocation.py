@@ -116,7 +116,11 @@ def test_negative_slack_is_infeasible_with_the_fallback():
     assert alloc.infeasible_rows == ((17, 2),)
     assert 2 in alloc.unmet_joints
     assert np.isnan(alloc.fair_share) and np.all(np.isnan(alloc.headroom))
-    assert any("feed-forward alone exceeds" in note for note in alloc.notes)
+    assert any("feed-forward alone exceeds" in note and "joint 2 " in note
+               for note in alloc.notes), alloc.notes
+    named = allocate_output_bounds(abs_m, base, limit, margin=MARGIN, fallback=4.0,
+                                   names=("hip", "knee", "ankle"))
+    assert any("joint ankle " in note for note in named.notes), named.notes
 
 
 def test_demand_beyond_headroom_is_reported_unmet():

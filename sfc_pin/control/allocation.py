@@ -13,6 +13,7 @@ uncertainty torque or to turn into a ``demand``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,9 +105,9 @@ def _positive(value: float, field: str) -> float:
     return float(value)
 
 
-def _joints(idx: npt.ArrayLike) -> str:
-    """``"joint 3"`` or ``"joints 0, 2"``."""
-    items = [str(int(i)) for i in np.atleast_1d(idx)]
+def _joints(idx: npt.ArrayLike, names: Sequence[str] | None) -> str:
+    """``"joint elbow"`` or ``"joints shoulder, wrist"`` (indices where no names)."""
+    items = [str(int(i)) if names is None else names[int(i)] for i in np.atleast_1d(idx)]
     return ("joint " if len(items) == 1 else "joints ") + ", ".join(items)
 
 
@@ -208,7 +209,8 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
                            margin: float = 0.9, floor: npt.ArrayLike | None = None,
                            demand: npt.ArrayLike | None = None,
                            unlimited: float = UNLIMITED_OUTPUT,
-                           fallback: float = FALLBACK_OUTPUT) -> Allocation:
+                           fallback: float = FALLBACK_OUTPUT,
+                           names: Sequence[str] | None = None) -> Allocation:
     """Output bounds y2 [rad/s^2] or [m/s^2] that keep the a-priori torque bound inside
     ``margin`` of every effort limit, shared fairly between the joints.
 
@@ -245,6 +247,7 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
             [rad/s^2] or [m/s^2].
         fallback: y2 of the limited joints when the feed-forward alone breaks the bound
             [rad/s^2] or [m/s^2].
+        names: The joints' names, for the notes (default their indices).
 
     Raises:
         SettingsError: arrays of the wrong shape, non-finite or negative values, a margin
@@ -276,7 +279,7 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
     demand_met = True
     short: list[int] = []
     if free.size:
-        notes.append(f"no effort limit for {_joints(free)}: output bound "
+        notes.append(f"no effort limit for {_joints(free, names)}: output bound "
                      f"y2 = {unlimited:g} per s^2")
     if rows.size:
         cap = margin * lim[rows]
@@ -289,7 +292,7 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
             joints = np.unique(rows[i_bad])
             worst = int(np.argmin(np.min(slack, axis=1)))
             notes.append(f"the feed-forward alone exceeds {margin:.0%} of the limit of "
-                         f"{_joints(joints)} at {np.unique(t_bad).size} of {slack.shape[0]} "
+                         f"{_joints(joints, names)} at {np.unique(t_bad).size} of {slack.shape[0]} "
                          f"samples (worst at sample {worst}): output bound y2 = "
                          f"{fallback:g} per s^2 on the limited joints")
             y2[rows] = fallback
@@ -305,12 +308,12 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
             stuck = rows[yhat <= 0]
             loose = rows[~np.isfinite(yhat)]
             if stuck.size:
-                notes.append(f"no headroom for {_joints(stuck)} (the feed-forward uses the "
+                notes.append(f"no headroom for {_joints(stuck, names)} (the feed-forward uses the "
                              f"whole {margin:.0%} of a limit at some sample): output bound "
                              "y2 = 0")
                 y2[stuck] = 0.0
             if loose.size:
-                notes.append(f"the output of {_joints(loose)} acts on no limited joint: "
+                notes.append(f"the output of {_joints(loose, names)} acts on no limited joint: "
                              f"output bound y2 = {unlimited:g} per s^2")
             if open_.any():
                 cols = rows[open_]
@@ -344,7 +347,7 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
         short = [int(j) for j in np.flatnonzero(y2 < need * (1.0 - _CHECK_TOLERANCE))]
         demand_met = not short
         if short:
-            notes.append(f"the demanded output bound is not met for {_joints(short)} "
+            notes.append(f"the demanded output bound is not met for {_joints(short, names)} "
                          f"(y2 {', '.join(f'{y2[j]:.3g}' for j in short)} < demand "
                          f"{', '.join(f'{need[j]:.3g}' for j in short)} per s^2)")
     unmet = sorted(set(np.flatnonzero(over).tolist()) | set(short))

@@ -231,9 +231,9 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     alloc = allocate_output_bounds(abs_m, base, limit, margin=margin, floor=MIN_OUTPUT,
                                    demand=held / INNER_OUTPUT_MAX if payload > 0
                                    else None, unlimited=UNLIMITED_OUTPUT,
-                                   fallback=FALLBACK_OUTPUT)
+                                   fallback=FALLBACK_OUTPUT, names=robot.joint_names)
     names = robot.joint_names
-    notes = [_named(note, names) for note in alloc.notes]
+    notes = list(alloc.notes)
     y2 = np.array(alloc.output_bound, dtype=float)
     bound_met = alloc.feasible
     unmet = tuple(names[i] for i in alloc.unmet_joints)
@@ -286,17 +286,6 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     return BankDesign(bank=SectorialFuzzyBank(parts), output_bound=y2, predicted_peak=peak,
                       bound_met=bound_met, unmet_joints=unmet, notes=tuple(notes),
                       omega=w, closing_speed=closing, payload=payload)
-
-
-def _named(note: str, names: tuple[str, ...]) -> str:
-    """An allocation note with joint indices replaced by the joints' names."""
-    import re
-
-    def joints(match: re.Match[str]) -> str:
-        idx = [int(i) for i in re.findall(r"\d+", match.group(1))]
-        return ", ".join(names[i] for i in idx if i < len(names))
-
-    return re.sub(r"joints? ((?:\d+(?:, | and )?)+)", joints, note)
 
 
 #: Successive shrink factors tried for the default trajectory until the torque bound fits.

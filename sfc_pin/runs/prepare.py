@@ -34,10 +34,6 @@ from sfc_pin.runs.spec import TRAJECTORY_WORDS, RunSpec
 __all__ = ["ContextKey", "RobotContext", "context_key", "prepare", "resolve_bank",
            "resolve_motion"]
 
-#: The laws that run a fuzzy bank (the others take it for their gains only).
-BANK_LAWS = ("sfc",)
-
-
 @dataclass(frozen=True)
 class RobotContext:
     """What every run on one robot, motion and bank shares.
