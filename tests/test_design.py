@@ -120,3 +120,16 @@ def test_a_payload_beyond_every_joint_still_gives_a_finite_bank():
     for p in design.bank.partitions:
         assert np.all(np.isfinite([*p.error, *p.error_rate, *p.output]))
     assert any("cannot be met" in note for note in design.notes)
+
+
+def test_a_stated_payload_changes_the_bank_not_the_motion():
+    """The xArm7's default motion is the same whether its design is told 1.75 kg or not
+    (it is fitted on the nominal design), while the told design's bounds are larger."""
+    robot = sfc_pin.load_robot("xarm7", geometry=False)
+    plain = default_motion(robot, 10.0)
+    told = default_motion(robot, 10.0, payload=1.75)
+    assert told.scale == plain.scale
+    t = np.linspace(0.0, 10.0, 101)
+    np.testing.assert_array_equal(told.trajectory(t).q, plain.trajectory(t).q)
+    assert np.all(told.design.output_bound >= plain.design.output_bound - 1e-9)
+    assert np.any(told.design.output_bound > plain.design.output_bound)

@@ -327,22 +327,25 @@ def default_motion(robot: Robot, duration: float, *, dt: float = 1e-3, payload: 
                    payload_frame: str | None = None) -> DefaultMotion:
     """The largest default trajectory (scale from DEFAULT_SCALES) over ``duration`` [s] whose
     default design at the period ``dt`` [s] meets the a-priori torque bound with
-    y2 >= MIN_OUTPUT (sized for an unknown ``payload`` [kg] at ``payload_frame``, see
-    :func:`design_bank`); when none does from
-    the robot's default start, the same from a low-gravity posture; else the smallest one."""
+    y2 >= MIN_OUTPUT; when none does from the robot's default start, the same from a
+    low-gravity posture; else the smallest one. The design is then sized for an unknown
+    ``payload`` [kg] at ``payload_frame`` (see :func:`design_bank`) on that same motion: a
+    stated payload changes the bank, never the motion."""
     first = default_start(robot)
     for start in (first, None):
         if start is None:  # computed only when the robot's own start does not fit
             start = low_gravity_posture(robot, first)
         for scale in DEFAULT_SCALES:
             traj = default_trajectory(robot, start, scale=scale)
-            design = design_bank(robot, traj, duration, dt=dt, payload=payload,
-                                 payload_frame=payload_frame)
+            design = design_bank(robot, traj, duration, dt=dt)
             if design.bound_met and design.output_bound.min() >= MIN_OUTPUT:
                 break
         else:
             continue
         break
+    if payload > 0:  # the motion is the nominal design's: a stated payload never changes it
+        design = design_bank(robot, traj, duration, dt=dt, payload=payload,
+                             payload_frame=payload_frame)
     notes = list(design.notes)
     if scale < 1.0:
         notes.insert(0, f"default trajectory scaled by {scale:g} to fit the torque limits")
