@@ -550,7 +550,8 @@ static PyObject *py_pd_accel(PyObject *Py_UNUSED(self), PyObject *const *args,
  */
 enum { RQ, RV, RT1, RQ2, RV2, RT2, RQ3, RV3, RT3, RQ4, RV4, RT4, RQN, RVN, ROWS };
 
-/* Private per-joint buffers, in units of n doubles, followed by the n x n M^-1. */
+/* Private per-joint buffers, in units of n doubles, followed by the n x n M^-1 and three
+ * n x n scratch matrices (its viscous damping, see damp_delassus). */
 enum { PFV, PFC, PFSP, PFSN, PTAU0, PTAU, PA1, PA2, PA3, PA4, PDQ, PPOS, PNEG, PF, PDV, PVFREE,
        PRIVATE };
 
@@ -564,7 +565,7 @@ typedef struct {
     int held;
     int busy;                 /* a step is running (refuses re-entry from a callable) */
     PyObject *rows[ROWS];     /* read-only views of the workspace rows */
-    double *mem;              /* PRIVATE * n + n * n doubles */
+    double *mem;              /* PRIVATE * n + 4 n * n doubles */
     double vs, tol;
     Py_ssize_t iterations;
     int dry;
@@ -717,6 +718,45 @@ static int rk4(PlantObject *p, double h, int *kept) {
  * else the bound (slip); coupled joints by projected Gauss-Seidel on h M^-1. A sticking joint
  * ends exactly at rest, having moved h/2 v over the step.
  */
+/* c = a b for n x n row-major matrices. */
+static void matmul(Py_ssize_t n, const double *a, const double *b, double *c) {
+    for (Py_ssize_t i = 0; i < n; i++)
+        for (Py_ssize_t j = 0; j < n; j++) {
+            double s = 0.0;
+            for (Py_ssize_t k = 0; k < n; k++) s += a[i * n + k] * b[k * n + j];
+            c[i * n + j] = s;
+        }
+}
+
+/*
+ * g = M^-1 becomes P(X) M^-1 with X = h M^-1 D (D the viscous coefficients) and
+ * P(X) = I - X/2 + X^2/6 - X^3/24: h P(X) M^-1 is the velocity change of an RK4 step under a
+ * unit held torque with the viscous friction acting, so the dry friction's impulse is solved
+ * through the same damped dynamics the free step used (a stick decision that ignored the
+ * damping would hold a joint whose torque exceeds its break-away value). No-op without
+ * viscous friction.
+ */
+static void damp_delassus(PlantObject *p, double h, double *g) {
+    Py_ssize_t n = p->n, nn = n * n;
+    const double *fv = PRIV(p, PFV);
+    int any = 0;
+    for (Py_ssize_t i = 0; i < n; i++) any |= fv[i] != 0.0;
+    if (!any) return;
+    double *x = g + nn, *a = g + 2 * nn, *b = g + 3 * nn;
+    for (Py_ssize_t i = 0; i < n; i++)
+        for (Py_ssize_t j = 0; j < n; j++) x[i * n + j] = h * g[i * n + j] * fv[j];
+    for (Py_ssize_t k = 0; k < nn; k++) a[k] = -x[k] / 24.0;
+    for (Py_ssize_t i = 0; i < n; i++) a[i * n + i] += 1.0 / 6.0;
+    matmul(n, x, a, b);
+    for (Py_ssize_t k = 0; k < nn; k++) b[k] = -b[k];
+    for (Py_ssize_t i = 0; i < n; i++) b[i * n + i] += 0.5;
+    matmul(n, x, b, a);
+    for (Py_ssize_t k = 0; k < nn; k++) a[k] = -a[k];
+    for (Py_ssize_t i = 0; i < n; i++) a[i * n + i] += 1.0;
+    matmul(n, a, g, b);
+    memcpy(g, b, (size_t)nn * sizeof(double));
+}
+
 static int impulse(PlantObject *p, double h) {
     Py_ssize_t n = p->n;
     const double *v0 = ROW(p, RV);
@@ -726,6 +766,7 @@ static int impulse(PlantObject *p, double h) {
     const int rows[1] = {RQ};
     p->minverse_calls++;
     if (callback(p, p->minverse, "computeMinverse result", 1, rows, 2, g) < 0) return -1;
+    damp_delassus(p, h, g);
     for (Py_ssize_t i = 0; i < n; i++) {
         stribeck(p, i, v0[i], &pos[i], &neg[i]);
         vfree[i] = vn[i];
@@ -828,7 +869,7 @@ static PyObject *py_plant_new(PyObject *Py_UNUSED(self), PyObject *const *args,
     p->tol = tol;
     p->iterations = iterations;
     p->steps = p->impulse_steps = p->redone_steps = p->aba_calls = p->minverse_calls = 0;
-    p->mem = PyMem_Calloc((size_t)(PRIVATE * n + n * n), sizeof(double)); /* n <= MAX_JOINTS */
+    p->mem = PyMem_Calloc((size_t)(PRIVATE * n + 4 * n * n), sizeof(double)); /* n <= MAX_JOINTS */
     p->dry = 0;
     for (int k = 0; p->mem != NULL && k < 4; k++) {
         memcpy(PRIV(p, PFV + k), b[k].buf, (size_t)n * sizeof(double));

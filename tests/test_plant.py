@@ -90,6 +90,22 @@ def test_sliding_steady_state_velocity(turntable):
     assert v[0] == pytest.approx((1.5 - 0.5) / 0.2, rel=1e-9)
 
 
+def test_break_away_is_judged_through_the_viscous_damping(turntable):
+    """A torque above the break-away value starts the joint however strong its viscous
+    damping: with h fv / J = 0.86 per 1 ms step, 0.7 N m against 0.5 N m of dry friction
+    slides at (tau - fc) / fv. (Judging the break-away on the free step's velocity change
+    without the damping asks only (1 - e^-0.86) / 0.86 of the torque, 0.47 N m, and holds
+    the joint at rest.)"""
+    fr = Friction(viscous=(60.0,), coulomb=(0.5,), static_pos=(0.5,), static_neg=(0.5,))
+    plant = PinocchioPlant(turntable, fr)
+    assert plant.steps_per_sample(1e-3) == 1
+    q, v = np.zeros(1), np.zeros(1)
+    for _ in range(500):  # 0.5 s, time constant J / fv = 1.2 ms
+        q, v = plant.step(q, v, np.array([0.7]), 1e-3)
+    assert v[0] == pytest.approx((0.7 - 0.5) / 60.0, rel=1e-6)
+    assert q[0] > 0.4 * v[0]
+
+
 def test_sliding_deceleration_matches_coulomb(turntable):
     """A spinning joint with no torque and Coulomb friction only stops at t = J v0 / fc,
     then stays at rest."""

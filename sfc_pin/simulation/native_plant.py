@@ -357,7 +357,7 @@ class PinocchioPlant(Plant):
         that stick (None when all slide)."""
         pos, neg = self.friction.sliding_bound(v_start)
         f = np.where(v_free > 0, pos, np.where(v_free < 0, -neg, 0.0))
-        minv = pin.computeMinverse(self.model, self.data, q)  # full, symmetric in Python
+        minv = damped_delassus(pin.computeMinverse(self.model, self.data, q), self._fv, h)
         dv = -h * (minv @ f)
         v_new = v_free + dv
         if np.all(v_new * v_free > 0):
@@ -377,6 +377,22 @@ class PinocchioPlant(Plant):
         stuck = (f > -neg) & (f < pos)
         dv[stuck] = -v_free[stuck]  # a sticking joint is exactly at rest
         return dv, stuck
+
+
+def damped_delassus(minv: np.ndarray, viscous: np.ndarray, h: float) -> np.ndarray:
+    """``P(X) M^-1`` with ``X = h M^-1 D`` and ``P(X) = I - X/2 + X^2/6 - X^3/24``, for the
+    inverse inertia ``minv`` [1/(kg m^2)], the viscous coefficients ``viscous`` (D, [N m s/rad])
+    and the step ``h`` [s]: ``h P(X) M^-1`` is the velocity change [rad/s] of an RK4 step under
+    a unit held torque with the viscous friction acting, so the dry friction's impulse is
+    solved through the same damped dynamics as the free step (a stick decision on ``h M^-1``
+    alone holds a joint whose torque exceeds its break-away value when ``h D / M`` is not
+    small). ``minv`` itself when there is no viscous friction; symmetric like it."""
+    if not np.any(viscous):
+        return minv
+    x = h * minv * viscous[None, :]
+    eye = np.eye(minv.shape[0])
+    poly = eye - x @ (0.5 * eye - x @ (eye / 6.0 - x / 24.0))
+    return np.asarray(poly @ minv)
 
 
 def _stop_lcp(a: np.ndarray, w: np.ndarray) -> np.ndarray:
