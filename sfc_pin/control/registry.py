@@ -28,6 +28,7 @@ from sfc_pin.control.laws import (
 )
 from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 
 __all__ = ["LAW_LABELS", "ControllerFactory", "LawName", "controller_names", "make_controller"]
@@ -118,7 +119,8 @@ def controller_names() -> tuple[str, ...]:
 def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
                     kp: npt.ArrayLike | None = None,
                     kv: npt.ArrayLike | None = None,
-                    frame: str | None = None) -> TrackingController:
+                    frame: str | None = None,
+                    compensate: Friction | None = None) -> TrackingController:
     """The law called ``name`` on ``robot`` with the fuzzy ``bank`` in use.
 
     Args:
@@ -129,6 +131,9 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
         kv: Velocity gains [1/s] of a computed-torque law; None for its default.
         frame: The frame an unknown payload sits at, for the adaptive laws (None: the
             tip frame).
+        compensate: A friction model whose feed-forward at the desired velocity is added
+            to the law's torque (:mod:`sfc_pin.control.friction_compensation`); None for
+            the law alone.
 
     Raises:
         UnknownNameError: ``name`` is not a known law.
@@ -139,4 +144,9 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
         raise UnknownNameError(f"unknown controller {name!r}; controllers are: "
                                f"{', '.join(_FACTORIES)}", field="controller", value=name,
                                known=list(_FACTORIES))
-    return factory(robot, bank, kp, kv, frame)
+    law = factory(robot, bank, kp, kv, frame)
+    if compensate is None:
+        return law
+    from sfc_pin.control.friction_compensation import FrictionCompensated
+
+    return FrictionCompensated(law, compensate)

@@ -72,7 +72,9 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
     robot = context.robot
     imp = spec.imperfections
     controller = make_controller(spec.controller, robot, context.bank, kp=_gain(spec.kp),
-                                 kv=_gain(spec.kv), frame=imp.payload_frame)
+                                 kv=_gain(spec.kv), frame=imp.payload_frame,
+                                 compensate=context.friction if spec.compensate_friction
+                                 else None)
     friction = imp.friction(robot, context.friction) if spec.friction else None
     plant = make_plant(spec.plant, imp.apply_to_robot(robot), friction,
                        substeps=spec.substeps, limits=spec.limits)

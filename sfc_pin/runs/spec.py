@@ -114,6 +114,8 @@ class RunSpec:
             warning) instead of refusing it.
         plant: The simulated physics (:func:`sfc_pin.simulation.plants.plant_names`).
         friction: Whether the plant has the robot's friction.
+        compensate_friction: Add the robot's nominal friction at the desired velocity to
+            the law's torque (:mod:`sfc_pin.control.friction_compensation`).
         limits: Whether the plant has hard stops at the URDF's joint position limits.
         imperfections: What the real robot and its sensing differ by.
         initial_error: Start error added to the motion's start [rad] or [m]: empty for none,
@@ -139,6 +141,7 @@ class RunSpec:
     allow_unstable: bool = False
     plant: PlantName = "native"
     friction: bool = True
+    compensate_friction: bool = False
     limits: bool = True
     imperfections: Imperfections = field(default_factory=Imperfections)
     initial_error: tuple[float, ...] = ()
@@ -175,7 +178,8 @@ class RunSpec:
                                  "it takes one", self.frame)
         if self.frame is not None and (not isinstance(self.frame, str) or not self.frame):
             raise _fail("frame", "expected a frame name", self.frame)
-        for name in ("allow_unstable", "friction", "limits", "saturate"):
+        for name in ("allow_unstable", "friction", "compensate_friction", "limits",
+                     "saturate"):
             if not isinstance(getattr(self, name), bool):
                 raise _fail(name, "expected true or false", getattr(self, name))
         for name in ("kp", "kv"):

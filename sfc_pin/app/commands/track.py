@@ -28,6 +28,7 @@ EPILOG = """examples:
   sfc-pin track ur5 --controller ctc --duration 5 --json ur5.json
   sfc-pin track cicese_arm2 --trajectory paper --sfc paper --plot arm.png
   sfc-pin track go1 --fixed-base --no-friction
+  sfc-pin track z1 --payload 1 --compensate-friction
   sfc-pin track my_robot.urdf --trajectory motion.csv --sfc my_bank.toml --npz run.npz
   sfc-pin track ur5 --payload 1.0 --mass-scale 1.1 --encoder 4096 --delay 1
 
@@ -89,6 +90,9 @@ def add_parser(sub: Any) -> None:
                     help="the simulated physics (default: native, Pinocchio)")
     add_timing(tr)
     tr.add_argument("--no-friction", action="store_true", help="a friction-free plant")
+    tr.add_argument("--compensate-friction", action="store_true",
+                    help="add the robot's nominal friction (the URDF's damping and friction) "
+                         "at the desired velocity to the law's torque")
     tr.add_argument("--no-limits", action="store_true",
                     help="no hard stops at the URDF's joint position limits")
     tr.add_argument("--meshcat", action="store_true",
@@ -201,6 +205,7 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
         bank="design" if args.sfc is None else args.sfc, design_payload=args.design_payload,
         kp=() if args.kp is None else (args.kp,), kv=() if args.kv is None else (args.kv,),
         allow_unstable=args.allow_unstable, plant=args.plant, friction=not args.no_friction,
+        compensate_friction=args.compensate_friction,
         limits=not args.no_limits,
         imperfections=imperfections_from_args(args),
         initial_error=args.initial_error or (), duration=args.duration, dt=args.dt,

@@ -1,0 +1,76 @@
+"""Friction feed-forward: any law plus the model's friction at the desired velocity.
+
+The paper's law compensates the rigid body only; the joint friction is the "unmodelled
+dynamics" its proof bounds. Where a robot's friction is large next to its link inertias
+(URDFs with 1 N m of Coulomb friction on a wrist of 1e-4 kg m^2 and no rotor inertia), no
+bounded feedback overcomes it, and industrial controllers add the friction they know:
+
+    tau = tau_law + fv v_d + fc tanh(v_d / vs)
+
+with the nominal viscous ``fv`` [N m s/rad] and Coulomb ``fc`` [N m] coefficients and the
+Stribeck speed ``vs`` [rad/s] of :class:`sfc_pin.model.friction.Friction` as the smoothing
+speed. It is evaluated at the desired velocity, not the measured one, so that measurement
+noise does not chatter the sign. It does not cancel the break-away (static) friction, nor
+the friction at a speed the motion does not ask for; the law's feedback keeps those. The
+stability proof of the law does not cover the sum.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from sfc_pin.control.laws import TrackingController
+from sfc_pin.errors import SettingsError
+from sfc_pin.model.friction import Friction
+
+__all__ = ["FrictionCompensated"]
+
+
+class FrictionCompensated(TrackingController):
+    """``law`` with the nominal friction's feed-forward added to its torque.
+
+    Every attribute not defined here (gains, bank, adaptive estimate and history) is the
+    wrapped law's.
+
+    Attributes:
+        law: The compensated law.
+        friction: The friction model the feed-forward uses.
+    """
+
+    def __init__(self, law: TrackingController, friction: Friction) -> None:
+        if friction.n != law.robot.nv:
+            raise SettingsError(f"friction: expected {law.robot.nv} joints, got {friction.n}",
+                                field="friction", value=friction.n)
+        self.law = law
+        self.friction = friction
+        self._viscous = np.asarray(friction.viscous, dtype=float)
+        self._coulomb = np.asarray(friction.coulomb, dtype=float)
+        self._speed = float(friction.stribeck_velocity)
+
+    def __getattr__(self, name: str) -> Any:
+        if name in ("law", "friction") or name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self.law, name)
+
+    def reset(self, dt: float) -> None:
+        """Start a run sampled every ``dt`` [s] (the wrapped law's reset)."""
+        self.law.reset(dt)
+
+    def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
+        """The wrapped law's outer-loop acceleration [rad/s^2]."""
+        return self.law.feedback(e, de)
+
+    def compensation(self, v_d: np.ndarray) -> np.ndarray:
+        """The feed-forward [N m] or [N] at the desired velocity ``v_d`` [rad/s] or [m/s]."""
+        v = np.asarray(v_d, dtype=float)
+        return self._viscous * v + self._coulomb * np.tanh(v / self._speed)
+
+    def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
+               a_d: np.ndarray) -> np.ndarray:
+        """The wrapped law's torque [N m] plus :meth:`compensation` of ``v_d`` (same
+        arguments and errors as :meth:`TrackingController.torque`)."""
+        tau = self.law.torque(q, v, q_d, v_d, a_d)
+        tau += self.compensation(v_d)
+        return tau
