@@ -19,7 +19,9 @@ from sfc_pin.runs.spec import RobotSpec, RunSpec
 from sfc_pin.simulation.imperfections import Imperfections
 
 #: robot -> (payload frame or None for the tip frame, payloads [kg]): the UR5, the Panda and
-#: the paper's arm over their ranges, the others at half their rated payload.
+#: the paper's arm over their ranges, the others at half the rated payload of their maker's
+#: data sheet (UR10 10 kg, UR3 3 kg, Jaco 2 1.6 kg, Z1 2 kg, xArm7 3.5 kg, TALOS arm 6 kg,
+#: TIAGo arm 2 kg, Baxter arm 2.2 kg).
 ROBOTS: dict[str, tuple[str | None, tuple[float, ...]]] = {
     "ur5": ("tool0", (0.0, 2.5, 5.0)),
     "panda": ("panda_hand_tcp", (0.0, 1.5, 3.0)),
@@ -29,6 +31,9 @@ ROBOTS: dict[str, tuple[str | None, tuple[float, ...]]] = {
     "kinova": (None, (0.8,)),
     "z1": (None, (1.0,)),
     "xarm7": (None, (1.75,)),
+    "talos_arm": (None, (3.0,)),
+    "tiago_no_hand": (None, (1.0,)),
+    "baxter": (None, (1.1,)),
 }
 #: The laws of the table: column name -> (law, whether the design is told the payload).
 LAWS = {"sfc (design told)": ("sfc", True), "sfc (not told)": ("sfc", False),
@@ -37,11 +42,12 @@ LAWS = {"sfc (design told)": ("sfc", True), "sfc (not told)": ("sfc", False),
 
 
 def row(robot: str, frame: str | None, payload: float, top: float, column: str,
-        duration: float) -> str:
-    """The table row of one run."""
+        duration: float, compensate: bool = False) -> str:
+    """The table row of one run (``compensate``: with the friction feed-forward)."""
     law, told = LAWS[column]
     spec = RunSpec(robot=RobotSpec(robot), controller=law,  # type: ignore[arg-type]
                    design_payload=top if told else 0.0, duration=duration,
+                   compensate_friction=compensate,
                    imperfections=Imperfections(payload=payload, payload_frame=frame))
     try:
         outcome = execute(spec, context=prepare(spec))
@@ -59,8 +65,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--duration", type=float, default=10.0, help="run length [s]")
     parser.add_argument("--quick", action="store_true", help="one robot, short runs")
+    parser.add_argument("--compensate-friction", action="store_true",
+                        help="add the robots' nominal friction to every law's torque")
+    parser.add_argument("--robots", nargs="+", choices=sorted(ROBOTS), metavar="ROBOT",
+                        help="only these robots of the table")
     args = parser.parse_args(argv)
-    robots = {"ur5": ("tool0", (5.0,))} if args.quick else ROBOTS
+    robots = {"ur5": ("tool0", (5.0,))} if args.quick else {
+        name: entry for name, entry in ROBOTS.items()
+        if args.robots is None or name in args.robots}
     duration = 1.0 if args.quick else args.duration
     print("| robot | payload [kg] | law | largest RMS error [deg] (joint) | saturated | "
           "verdict |")
@@ -68,7 +80,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     for robot, (frame, payloads) in robots.items():
         for payload in payloads:
             for column in LAWS:
-                print(row(robot, frame, payload, max(payloads), column, duration), flush=True)
+                print(row(robot, frame, payload, max(payloads), column, duration,
+                          args.compensate_friction), flush=True)
     return 0
 
 
