@@ -734,7 +734,7 @@ static void matmul(Py_ssize_t n, const double *a, const double *b, double *c) {
  * unit held torque with the viscous friction acting, so the dry friction's impulse is solved
  * through the same damped dynamics the free step used (a stick decision that ignored the
  * damping would hold a joint whose torque exceeds its break-away value). No-op without
- * viscous friction.
+ * viscous friction, and where that product is not positive definite (see below).
  */
 static void damp_delassus(PlantObject *p, double h, double *g) {
     Py_ssize_t n = p->n, nn = n * n;
@@ -754,6 +754,20 @@ static void damp_delassus(PlantObject *p, double h, double *g) {
     for (Py_ssize_t k = 0; k < nn; k++) a[k] = -a[k];
     for (Py_ssize_t i = 0; i < n; i++) a[i * n + i] += 1.0;
     matmul(n, a, g, b);
+    /* Cholesky of b's upper triangle, in a: P(X) M^-1 is positive definite exactly while
+     * every eigenvalue of X is inside RK4's stability interval (h lambda < 2.78); beyond it
+     * the step itself is unstable and g is left as M^-1, for the run to report. */
+    for (Py_ssize_t j = 0; j < n; j++) {
+        double d = b[j * n + j];
+        for (Py_ssize_t k = 0; k < j; k++) d -= a[k * n + j] * a[k * n + j];
+        if (!(d > 0.0)) return;
+        a[j * n + j] = sqrt(d);
+        for (Py_ssize_t i = j + 1; i < n; i++) {
+            double e = b[j * n + i];
+            for (Py_ssize_t k = 0; k < j; k++) e -= a[k * n + j] * a[k * n + i];
+            a[j * n + i] = e / a[j * n + j];
+        }
+    }
     memcpy(g, b, (size_t)nn * sizeof(double));
 }
 

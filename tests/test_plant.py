@@ -106,6 +106,25 @@ def test_break_away_is_judged_through_the_viscous_damping(turntable):
     assert q[0] > 0.4 * v[0]
 
 
+def test_damped_operator_is_the_rk4_response_to_a_held_torque(turntable):
+    """h P(h M^-1 D) M^-1 is what an RK4 step of J v' = tau - fv v does with a held torque
+    (the turntable without dry friction: linear, so exactly); beyond RK4's stability
+    interval (h fv / J = 3) it is not positive definite and M^-1 is kept."""
+    from sfc_pin.simulation.native_plant import damped_delassus
+
+    inertia = _inertia(turntable)
+    plant = PinocchioPlant(turntable, Friction(viscous=(60.0,), coulomb=(0.0,),
+                                               static_pos=(0.0,), static_neg=(0.0,)))
+    h = 1e-3
+    _, moved = plant.step(np.zeros(1), np.zeros(1), np.array([0.7]), h)
+    operator = damped_delassus(np.array([[1.0 / inertia]]), np.array([60.0]), h)
+    assert moved[0] == pytest.approx(h * operator[0, 0] * 0.7, rel=1e-12)
+    stiff = 3.0 * inertia / h
+    np.testing.assert_array_equal(
+        damped_delassus(np.array([[1.0 / inertia]]), np.array([stiff]), h),
+        [[1.0 / inertia]])
+
+
 def test_sliding_deceleration_matches_coulomb(turntable):
     """A spinning joint with no torque and Coulomb friction only stops at t = J v0 / fc,
     then stays at rest."""

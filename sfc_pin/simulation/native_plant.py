@@ -386,13 +386,21 @@ def damped_delassus(minv: np.ndarray, viscous: np.ndarray, h: float) -> np.ndarr
     a unit held torque with the viscous friction acting, so the dry friction's impulse is
     solved through the same damped dynamics as the free step (a stick decision on ``h M^-1``
     alone holds a joint whose torque exceeds its break-away value when ``h D / M`` is not
-    small). ``minv`` itself when there is no viscous friction; symmetric like it."""
+    small). Symmetric like ``minv``; ``minv`` itself when there is no viscous friction, and
+    when the product is not positive definite: that happens exactly where an eigenvalue of
+    ``X`` leaves RK4's stability interval (``h lambda > 2.78``), where the step itself is
+    unstable and the run is left to report it."""
     if not np.any(viscous):
         return minv
     x = h * minv * viscous[None, :]
     eye = np.eye(minv.shape[0])
     poly = eye - x @ (0.5 * eye - x @ (eye / 6.0 - x / 24.0))
-    return np.asarray(poly @ minv)
+    damped = np.asarray(poly @ minv)
+    try:
+        np.linalg.cholesky(np.triu(damped) + np.triu(damped, 1).T)
+    except np.linalg.LinAlgError:
+        return minv
+    return damped
 
 
 def _stop_lcp(a: np.ndarray, w: np.ndarray) -> np.ndarray:
