@@ -157,7 +157,7 @@ def test_resume_after_sigkill_of_the_process_group(tmp_path):
     assert campaign(str(path), "--out", str(out), "--resume", "--jobs", "2", "--quiet") == 0
     after = (out / "runs.csv").read_bytes()
     assert after.startswith(written)
-    ids = [r["run_id"] for r in read_rows(out / "runs.csv")]
+    ids = [r.run_id for r in read_rows(out / "runs.csv")]
     assert len(ids) == len(set(ids)) == 200
     straight = tmp_path / "straight"
     assert campaign(str(path), "--out", str(straight), "--jobs", "2", "--quiet") == 0

@@ -5,10 +5,10 @@ from __future__ import annotations
 import pytest
 
 from sfc_pin.app.commands.campaign import example_names, example_path
+from sfc_pin.campaign.row import JUDGED
 from sfc_pin.campaign.run import check_campaign
 from sfc_pin.campaign.spec import load_campaign
 from sfc_pin.campaign.store import read_rows
-from sfc_pin.campaign.summary import JUDGED
 from tests.test_campaign_support import campaign, toml_text
 
 
@@ -49,4 +49,4 @@ def test_examples_run_shortened(name, tmp_path):
     assert campaign(str(path), "--out", str(tmp_path / "out"), "--jobs", "1", "--quiet") == 0
     rows = read_rows(tmp_path / "out" / "runs.csv")
     assert len(rows) == len(document["controllers"]) * len(document["robots"])
-    assert all(r["status"] in JUDGED for r in rows), [r["message"] for r in rows]
+    assert all(r.status in JUDGED for r in rows), [r.message for r in rows]

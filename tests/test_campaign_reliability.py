@@ -105,7 +105,7 @@ def test_two_campaigns_at_once_on_one_folder(tmp_path, resume):
     err = next(e for p, (_, e) in zip((first, second), results, strict=True)
                if p.returncode == 2)
     _one_line_error(err, "is in use by another campaign")
-    ids = [r["run_id"] for r in read_rows(out / "runs.csv")]
+    ids = [r.run_id for r in read_rows(out / "runs.csv")]
     assert len(ids) == len(set(ids)) == 60
 
 
@@ -129,13 +129,13 @@ def test_a_run_that_kills_its_worker_becomes_a_failed_row(tmp_path, monkeypatch)
     began = time.monotonic()
     outcome = run_campaign_folder(spec, tmp_path / "o", jobs=2)
     assert time.monotonic() - began < PATIENCE
-    rows = {r["run_id"]: r for r in outcome.rows}
+    rows = {r.run_id: r for r in outcome.rows}
     assert sorted(rows) == sorted(k.run_id for k in plan(spec))
     dead = rows["cicese_arm2/ctc/000001"]
-    assert dead["status"] == "failed"
-    assert "signal 9 SIGKILL" in dead["message"] and "retried once" in dead["message"]
-    assert dead["payload"] == rows["cicese_arm2/sfc/000001"]["payload"] != ""
-    assert all(r["status"] != "failed" for i, r in rows.items() if i != dead["run_id"])
+    assert dead.status == "failed"
+    assert "signal 9 SIGKILL" in dead.message and "retried once" in dead.message
+    assert dead.payload == rows["cicese_arm2/sfc/000001"].payload is not None
+    assert all(r.status != "failed" for i, r in rows.items() if i != dead.run_id)
     before = (tmp_path / "o" / "runs.csv").read_bytes()
     again = run_campaign_folder(spec, tmp_path / "o", jobs=2, resume=True)
     assert again.resumed_runs == 6 and (tmp_path / "o" / "runs.csv").read_bytes() == before
@@ -171,8 +171,8 @@ def test_sigkill_of_a_pool_worker_mid_campaign(tmp_path):
         _stop(process)
     assert process.returncode == 0, err
     rows = read_rows(out / "runs.csv")
-    assert len(rows) == len({r["run_id"] for r in rows}) == 120
-    assert all(r["status"] != "failed" for r in rows)
+    assert len(rows) == len({r.run_id for r in rows}) == 120
+    assert all(r.status != "failed" for r in rows)
 
 
 # --- 3. the --jobs cap ----------------------------------------------------------------------
@@ -296,7 +296,6 @@ def test_resume_of_an_old_record_is_refused(finished, tmp_path, capsys):
 def test_a_changed_bank_or_trajectory_file_is_named(tmp_path):
     """The record names each input file by role: a bank or trajectory whose hash changed is
     refused naming that role and path; the same inputs resume."""
-    from sfc_pin.campaign.run import COLUMNS
     from sfc_pin.campaign.store import open_store
 
     def record(bank: str, trajectory: str) -> dict:
@@ -304,15 +303,15 @@ def test_a_changed_bank_or_trajectory_file_is_named(tmp_path):
                 "inputs": {"bank": {"path": "/data/bank.toml", "sha256": bank},
                            "trajectory": {"path": "/data/motion.csv", "sha256": trajectory}}}
 
-    open_store(tmp_path, COLUMNS, record("aa", "bb"), set(), resume=False).close()
-    open_store(tmp_path, COLUMNS, record("aa", "bb"), set(), resume=True).close()
+    open_store(tmp_path, record("aa", "bb"), set(), resume=False).close()
+    open_store(tmp_path, record("aa", "bb"), set(), resume=True).close()
     with pytest.raises(CampaignError, match=r"the bank file /data/bank.toml changed"):
-        open_store(tmp_path, COLUMNS, record("ab", "bb"), set(), resume=True)
+        open_store(tmp_path, record("ab", "bb"), set(), resume=True)
     with pytest.raises(CampaignError, match=r"the trajectory file /data/motion.csv changed"):
-        open_store(tmp_path, COLUMNS, record("aa", "bc"), set(), resume=True)
+        open_store(tmp_path, record("aa", "bc"), set(), resume=True)
     other = {**record("aa", "bb"), "campaign": {"name": "y"}}
     with pytest.raises(CampaignError, match=r"holds another campaign"):
-        open_store(tmp_path, COLUMNS, other, set(), resume=True)
+        open_store(tmp_path, other, set(), resume=True)
 
 
 @pytest.mark.parametrize(("column", "value", "fragment"), [
@@ -487,7 +486,7 @@ def test_a_scheduler_that_goes_away_stops_the_campaign_resumably(tmp_path):
     kept = _rows(out)
     assert 3 <= kept < 120
     assert campaign(str(path), "--out", str(out), "--resume", "--jobs", "2", "--quiet") == 0
-    ids = [r["run_id"] for r in read_rows(out / "runs.csv")]
+    ids = [r.run_id for r in read_rows(out / "runs.csv")]
     assert len(ids) == len(set(ids)) == 120
 
 
@@ -597,9 +596,9 @@ def test_a_run_that_kills_its_dask_worker_becomes_failed_rows(tmp_path, monkeypa
     spec = load_campaign(write_campaign(tmp_path, **SMALL))
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
         outcome = run_campaign_folder(spec, tmp_path / "o", engine="dask", jobs=2)
-    rows = {r["run_id"]: r for r in outcome.rows}
+    rows = {r.run_id: r for r in outcome.rows}
     assert sorted(rows) == sorted(k.run_id for k in plan(spec))
-    dead = [r for r in rows.values() if r["status"] == "failed"]
-    assert "cicese_arm2/ctc/000001" in {r["run_id"] for r in dead}
-    assert all("Dask worker died" in r["message"] for r in dead)
-    assert all(r["payload"] != "" for r in dead)
+    dead = [r for r in rows.values() if r.status == "failed"]
+    assert "cicese_arm2/ctc/000001" in {r.run_id for r in dead}
+    assert all("Dask worker died" in r.message for r in dead)
+    assert all(r.payload is not None for r in dead)

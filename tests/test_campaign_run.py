@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -36,17 +38,17 @@ def test_row_metrics_match_a_direct_simulation_of_the_same_plant():
                       q0=np.zeros(2))
     m = result.metrics(0.5)
     lo, hi = position_range(robot)
-    assert float(row["rms_error"]) == float(m.rms_error.max())
-    assert float(row["max_error"]) == float(m.max_error.max())
-    assert float(row["rms_error_rel"]) == float((m.rms_error / (hi - lo)).max())
-    assert float(row["peak_torque_ratio"]) == float((m.peak_torque / m.torque_limit).max())
+    assert row.rms_error == float(m.rms_error.max())
+    assert row.max_error == float(m.max_error.max())
+    assert row.rms_error_rel == float((m.rms_error / (hi - lo)).max())
+    assert row.peak_torque_ratio == float((m.peak_torque / m.torque_limit).max())
     sat = np.mean(np.any(np.abs(result.tau_cmd) > result.torque_limit, axis=1))
-    assert float(row["saturated_fraction"]) == float(sat)
-    assert row["payload"] == "0.5" and row["friction_scale"] == "1.5"
-    assert row["error_unit"] == "rad" and list(row) == list(COLUMNS)
+    assert row.saturated_fraction == float(sat)
+    assert row.payload == 0.5 and row.friction_scale == 1.5
+    assert row.error_unit == "rad" and list(row.to_csv()) == list(COLUMNS)
     # one second is too short to close the 90 deg start: the verdict says so by the joint
     assert m.rms_error[1] > LOST_FACTOR * DEFAULT_TOLERANCE
-    assert row["status"] == "lost" and row["message"].startswith("joint 'elbow' lost")
+    assert row.status == "lost" and row.message.startswith("joint 'elbow' lost")
 
 
 def test_controllers_of_a_sample_meet_the_same_plant():
@@ -54,17 +56,18 @@ def test_controllers_of_a_sample_meet_the_same_plant():
     spec = parse_campaign({**TINY, "robots": ["cicese_arm2"]})
     rows = [run_one(spec, RunKey("cicese_arm2", c, 1)) for c in spec.controllers]
     factors = ("payload", "mass_scale", "friction_scale", "initial_error", "encoder", "delay")
-    assert rows[0]["controller"] != rows[1]["controller"]
-    assert [rows[0][f] for f in factors] == [rows[1][f] for f in factors]
+    assert rows[0].controller != rows[1].controller
+    assert [rows[0].factor(f) for f in factors] == [rows[1].factor(f) for f in factors]
 
 
 def test_a_diverging_run_is_a_row_with_its_reason():
     """A plant with a millionth of the masses diverges: status diverged, metrics empty."""
     spec = parse_campaign({**TINY, "robots": ["cicese_arm2"], "vary": {"mass_scale": 1e-6}})
     row = run_one(spec, RunKey("cicese_arm2", "ctc", 0))
-    assert row["status"] == "diverged"
-    assert row["message"].startswith("simulation diverged at t =")
-    assert row["rms_error_rel"] == "" and row["mass_scale"] == "1e-06"
+    assert row.status == "diverged"
+    assert row.message.startswith("simulation diverged at t =")
+    assert math.isnan(row.rms_error_rel) and row.mass_scale == 1e-6
+    assert row.to_csv()["rms_error_rel"] == "" and row.to_csv()["mass_scale"] == "1e-06"
 
 
 def test_a_failing_run_is_a_row_not_an_exception(monkeypatch):
@@ -75,8 +78,8 @@ def test_a_failing_run_is_a_row_not_an_exception(monkeypatch):
     monkeypatch.setattr(run_execute, "make_plant", broken)
     spec = parse_campaign({**TINY, "robots": ["cicese_arm2"]})
     row = run_one(spec, RunKey("cicese_arm2", "sfc", 0))
-    assert row["status"] == "failed"
-    assert row["message"] == "RuntimeError: plant exploded on two lines"
+    assert row.status == "failed"
+    assert row.message == "RuntimeError: plant exploded on two lines"
 
 
 def test_plan_covers_every_run_once_in_sample_order():
@@ -100,8 +103,8 @@ def test_a_campaign_tracks_waypoints(tmp_path):
                            "trajectory": str(path), "trajectory_kind": "waypoints",
                            "duration": 3.0, "vary": {}})
     row = run_one(spec, RunKey("cicese_arm2", "sfc", 0))
-    assert row["status"] in ("ok", "degraded", "lost"), row["message"]
-    assert float(row["rms_error"]) < 0.05
+    assert row.status in ("ok", "degraded", "lost"), row.message
+    assert row.rms_error < 0.05
     with pytest.raises(CampaignError, match=r"trajectory_kind: expected one of joints"):
         parse_campaign({**TINY, "trajectory": str(path), "trajectory_kind": "spline"})
     with pytest.raises(CampaignError, match=r"frame: give it with trajectory_kind"):

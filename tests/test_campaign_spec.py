@@ -90,9 +90,9 @@ def test_a_measurement_delay_changes_the_run_and_nothing_else(tmp_path):
     check_campaign(late)
     key = RunKey(late.robots[0].name, late.controllers[0], 0)
     a, b = run_one(late, key), run_one(ideal, key)
-    assert a["status"] == b["status"] == "ok", (a["message"], b["message"])
-    assert a["delay"] == "2" and b["delay"] in ("0", "")
-    assert a["rms_error"] != b["rms_error"]
+    assert a.status == b.status == "ok", (a.message, b.message)
+    assert a.delay == 2 and b.delay in (0, None)
+    assert a.rms_error != b.rms_error
 
 
 def test_relative_paths_resolve_against_the_campaign_file(tmp_path):
@@ -147,6 +147,6 @@ def test_ctc_gains_from_the_file_reach_the_law(tmp_path):
     check_campaign(spec)
     default = parse_campaign(arm, base=tmp_path)
     key = RunKey(spec.robots[0].name, "ctc", 0)
-    assert run_one(spec, key)["rms_error"] != run_one(default, key)["rms_error"]
+    assert run_one(spec, key).rms_error != run_one(default, key).rms_error
     with pytest.raises(CampaignError, match="ctc_kp: expected a positive number"):
         parse_campaign({**TINY, "ctc_kp": [33.0, -1.0]}, base=tmp_path)

@@ -35,7 +35,7 @@ def test_torn_last_line_is_cut_and_that_run_redone(finished, tmp_path):
     again = (torn / "runs.csv").read_bytes()
     assert again.startswith(kept)
     assert rows_without_wall(torn / "runs.csv") == rows_without_wall(out / "runs.csv")
-    ids = [r["run_id"] for r in read_rows(torn / "runs.csv")]
+    ids = [r.run_id for r in read_rows(torn / "runs.csv")]
     assert len(ids) == len(set(ids)) == 8
 
 
@@ -71,16 +71,16 @@ def test_a_corrupt_complete_line_is_refused(tmp_path):
     (tmp_path / "runs.csv").write_text(header + "garbage,1,2\n")
     (tmp_path / "campaign.json").write_text('{\n  "a": 1\n}\n')
     with pytest.raises(CampaignError, match=r"line 2 is not a row of this campaign"):
-        open_store(tmp_path, COLUMNS, {"a": 1}, {"x/sfc/000000"}, resume=True)
+        open_store(tmp_path, {"a": 1}, {"x/sfc/000000"}, resume=True)
     (tmp_path / "runs.csv").write_text("run_id,other\n")
     with pytest.raises(CampaignError, match=r"has another header"):
-        open_store(tmp_path, COLUMNS, {"a": 1}, set(), resume=True)
+        open_store(tmp_path, {"a": 1}, set(), resume=True)
 
 
 def test_torn_header_is_rewritten(tmp_path):
     """Killed while writing the header: the resumed file starts with the whole header."""
     (tmp_path / "runs.csv").write_text("run_id,rob")
     (tmp_path / "campaign.json").write_text('{\n  "a": 1\n}\n')
-    store = open_store(tmp_path, COLUMNS, {"a": 1}, set(), resume=True)
+    store = open_store(tmp_path, {"a": 1}, set(), resume=True)
     assert store.repaired and store.done == set()
     assert (tmp_path / "runs.csv").read_text() == ",".join(COLUMNS) + "\n"

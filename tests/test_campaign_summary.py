@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from sfc_pin.campaign.run import COLUMNS
+from sfc_pin.campaign.row import CampaignRow
 from sfc_pin.campaign.spec import parse_campaign
 from sfc_pin.campaign.summary import format_table, summarize, write_figures
 from tests.test_campaign_support import TINY, campaign, write_campaign
@@ -16,22 +16,20 @@ SPEC = parse_campaign({**TINY, "robots": ["cicese_arm2"], "runs": 3,
                        "vary": {"payload": [0.0, 0.5, 1.0], "mass_scale": [0.9, 1.1]}})
 
 
-def _row(controller: str, sample: int, payload: str, rel: float | None, status: str = "ok",
-         saturated: float = 0.0) -> dict[str, str]:
-    row = dict.fromkeys(COLUMNS, "")
-    row.update(run_id=f"cicese_arm2/{controller}/{sample:06d}", robot="cicese_arm2",
-               controller=controller, sample=str(sample), payload=payload, mass_scale="1.0",
-               status=status)
-    if rel is not None:
-        row.update(rms_error_rel=repr(rel), rms_error=repr(10 * rel), error_unit="rad",
-                   peak_torque_ratio="0.5", saturated_fraction=repr(saturated))
-    return row
+def _row(controller: str, sample: int, payload: float, rel: float | None, status: str = "ok",
+         saturated: float = 0.0) -> CampaignRow:
+    metrics = {} if rel is None else {
+        "rms_error_rel": rel, "rms_error": 10 * rel, "error_unit": "rad",
+        "peak_torque_ratio": 0.5, "saturated_fraction": saturated}
+    return CampaignRow(run_id=f"cicese_arm2/{controller}/{sample:06d}", robot="cicese_arm2",
+                       controller=controller, sample=sample, payload=payload, mass_scale=1.0,
+                       status=status, **metrics)
 
 
-ROWS = [_row("sfc", 0, "0.0", 0.01), _row("sfc", 1, "0.5", 0.02),
-        _row("sfc", 2, "1.0", None, status="diverged"),
-        _row("ctc", 0, "0.0", 0.03), _row("ctc", 1, "0.5", 0.01, saturated=0.1),
-        _row("ctc", 2, "1.0", 0.05, saturated=0.2)]
+ROWS = [_row("sfc", 0, 0.0, 0.01), _row("sfc", 1, 0.5, 0.02),
+        _row("sfc", 2, 1.0, None, status="diverged"),
+        _row("ctc", 0, 0.0, 0.03), _row("ctc", 1, 0.5, 0.01, saturated=0.1),
+        _row("ctc", 2, 1.0, 0.05, saturated=0.2)]
 
 
 def test_counts_and_statistics_per_controller():

@@ -14,7 +14,7 @@ import pytest
 
 import sfc_pin
 from sfc_pin.campaign import summary
-from sfc_pin.campaign.run import COLUMNS
+from sfc_pin.campaign.row import IDEAL, CampaignRow
 from sfc_pin.campaign.spec import parse_campaign
 from sfc_pin.fuzzy.lyapunov import LyapunovFunction
 from sfc_pin.model.friction import Friction
@@ -352,16 +352,13 @@ SPEC = parse_campaign({"name": "figs", "runs": 4, "robots": ["cicese_arm2"],
 
 def _row(controller, sample, payload, rel, status="ok", saturated=0.0, mass_scale=1.0,
          friction_scale=1.0, robot="cicese_arm2"):
-    row = dict.fromkeys(COLUMNS, "")
-    row.update(run_id=f"{robot}/{controller}/{sample:06d}", robot=robot,
-               controller=controller, sample=str(sample), payload=repr(float(payload)),
-               mass_scale=repr(float(mass_scale)), friction_scale=repr(float(friction_scale)),
-               initial_error="0.0", encoder="ideal", delay="0", status=status)
-    if rel is not None:
-        row.update(rms_error_rel=repr(float(rel)), rms_error=repr(10.0 * rel),
-                   error_unit="rad", peak_torque_ratio="0.5",
-                   saturated_fraction=repr(float(saturated)))
-    return row
+    metrics = {} if rel is None else {
+        "rms_error_rel": float(rel), "rms_error": float(10.0 * rel), "error_unit": "rad",
+        "peak_torque_ratio": 0.5, "saturated_fraction": float(saturated)}
+    return CampaignRow(run_id=f"{robot}/{controller}/{sample:06d}", robot=robot,
+                       controller=controller, sample=sample, payload=float(payload),
+                       mass_scale=float(mass_scale), friction_scale=float(friction_scale),
+                       initial_error=0.0, encoder=IDEAL, delay=0, status=status, **metrics)
 
 
 ROWS = [_row("sfc", 0, 0.0, 0.01), _row("sfc", 1, 0.5, 0.02),

@@ -24,7 +24,7 @@ import time
 from typing import Any
 
 from sfc_pin.campaign.engines import require_dask, run_campaign
-from sfc_pin.campaign.run import COLUMNS, check_campaign, plan
+from sfc_pin.campaign.run import check_campaign, plan
 from sfc_pin.campaign.spec import CampaignSpec, parse_campaign
 from sfc_pin.campaign.store import open_store
 from sfc_pin.errors import CampaignError, MissingDependencyError
@@ -58,8 +58,7 @@ def engine_wall(spec: CampaignSpec, engine: str, jobs: int) -> float:
     to a runs.csv in a temporary folder."""
     keys = plan(spec)
     with tempfile.TemporaryDirectory() as folder:
-        store = open_store(folder, COLUMNS, spec.to_dict(), {k.run_id for k in keys},
-                           resume=False)
+        store = open_store(folder, spec.to_dict(), {k.run_id for k in keys}, resume=False)
         start = time.perf_counter()
         try:
             run_campaign(spec, keys, store.append, engine=engine, jobs=jobs)

@@ -53,16 +53,8 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
-from sfc_pin.campaign.design import sample_factors
-from sfc_pin.campaign.run import (
-    COLUMNS,
-    RunKey,
-    factor_text,
-    format_value,
-    prepared_contexts,
-    robot_context,
-    run_batch,
-)
+from sfc_pin.campaign.row import CampaignRow
+from sfc_pin.campaign.run import RunKey, planned_factors, prepared_contexts, run_batch
 from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.errors import CampaignError, MissingDependencyError
 
@@ -107,7 +99,7 @@ LOCAL_CLUSTER_CONFIG = {
 }
 
 #: ``sink(rows)``: called in the calling process with each finished batch's rows.
-RowSink = Callable[[list[dict[str, str]]], None]
+RowSink = Callable[[list[CampaignRow]], None]
 #: ``engine(keys, sink)``: run ``keys`` on a started engine (:func:`open_engine`).
 Engine = Callable[[Sequence[RunKey], RowSink], None]
 
@@ -254,22 +246,15 @@ def worker_signals() -> None:
 
 
 def failed_row(spec: CampaignSpec, key: RunKey, message: str,
-               wall: float = 0.0) -> dict[str, str]:
+               wall: float = 0.0) -> CampaignRow:
     """The ``failed`` row of a run that gave no row of its own (its worker died), with its
-    factors as the plan gives them."""
-    row = {c: "" for c in COLUMNS}
-    row.update({"run_id": key.run_id, "robot": key.robot, "controller": key.controller,
-                "sample": str(key.sample), "status": "failed",
-                "message": format_value(message), "wall_s": f"{wall:.4f}"})
+    factors as the plan gives them (none when they cannot be drawn) and ``wall`` its wall
+    time [s]."""
+    row = key.row("failed", message, wall)
     try:
-        entry = next(e for e in spec.robots if e.name == key.robot)
-        nv = robot_context(spec, entry).robot.nv
-        factors = sample_factors(spec, key.robot, key.sample, nv)
-        row.update({name: factor_text(name, value)
-                    for name, value in factors.values().items()})
+        return row.with_factors(planned_factors(spec, key.robot, key.sample))
     except Exception:  # the row says failed either way
-        pass
-    return row
+        return row
 
 
 # --- process pool -----------------------------------------------------------------------
@@ -289,7 +274,7 @@ def _pool_worker_start() -> None:
             os.close(fd)
 
 
-def _started_batch(spec: CampaignSpec, index: int, batch: list[RunKey]) -> list[dict[str, str]]:
+def _started_batch(spec: CampaignSpec, index: int, batch: list[RunKey]) -> list[CampaignRow]:
     """A pool task: say (on the start pipe) that batch ``index`` starts, then run it."""
     if _START_FD >= 0:
         with contextlib.suppress(OSError):
@@ -387,7 +372,7 @@ def _pool_round(spec: CampaignSpec, todo: list[list[RunKey]], sink: RowSink,
             [key for i in left if i in started for key in todo[i]])
 
 
-def _isolated(spec: CampaignSpec, key: RunKey) -> dict[str, str]:
+def _isolated(spec: CampaignSpec, key: RunKey) -> CampaignRow:
     """The row of ``key`` run alone in a worker of its own: its own row, or a ``failed``
     row naming why the worker died."""
     began = time.perf_counter()

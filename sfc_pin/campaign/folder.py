@@ -16,7 +16,8 @@ the figures::
 URDF, the one an example-robot-data name resolves to included, and its friction sidecar; a
 trajectory CSV; a bank TOML): a resume with another campaign or a changed file is refused,
 naming it, and so is a kept row that is not its run's (its robot, controller, sample and
-factors as the plan gives them, its status and numbers readable).
+factors as the plan gives them, its status and numbers readable as a
+:class:`~sfc_pin.campaign.row.CampaignRow`).
 
 A campaign that fails before its first row (a scheduler that cannot be reached, an
 interrupt) leaves no file behind in a folder it started; interrupted (``KeyboardInterrupt``)
@@ -37,17 +38,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.campaign.design import sample_factors
 from sfc_pin.campaign.engines import check_engine, open_engine, require_dask
-from sfc_pin.campaign.run import (
-    COLUMNS,
-    METRIC_COLUMNS,
-    check_campaign,
-    factor_text,
-    plan,
-    robot_context,
-)
-from sfc_pin.campaign.spec import FACTORS, CampaignSpec
+from sfc_pin.campaign.row import STATUSES, CampaignRow, FactorValue, factor_values, format_value
+from sfc_pin.campaign.run import check_campaign, plan, planned_factors, robot_context
+from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.campaign.store import RUNS_FILE, RowCheck, lock_folder, open_store, read_rows
 from sfc_pin.campaign.summary import summarize, write_figures
 from sfc_pin.errors import CampaignError, MissingDependencyError, SettingsError
@@ -57,10 +51,6 @@ __all__ = ["STATUSES", "SUMMARY_FILE", "CampaignOutcome", "Progress", "campaign_
 
 #: The summary's file name in the campaign folder.
 SUMMARY_FILE = "summary.json"
-#: The statuses a row may have.
-STATUSES = ("ok", "degraded", "lost", "diverged", "failed")
-#: Columns that hold a number (or nothing, for a run that gave none).
-_NUMERIC = tuple(c for c in (*METRIC_COLUMNS, "wall_s") if c != "error_unit")
 
 #: ``progress(done, total)``: runs done (kept from before included) out of all the runs;
 #: called once before the first run and after each finished batch.
@@ -73,7 +63,7 @@ class CampaignOutcome:
 
     Attributes:
         folder: The campaign folder.
-        rows: Every row of ``runs.csv`` (strings, as written).
+        rows: Every row of ``runs.csv``, as read back.
         summary: The content of ``summary.json``.
         written: The files written or completed: ``runs.csv``, ``summary.json`` and the
             figures.
@@ -83,7 +73,7 @@ class CampaignOutcome:
     """
 
     folder: Path
-    rows: list[dict[str, str]]
+    rows: list[CampaignRow]
     summary: dict[str, Any]
     written: list[Path]
     figures_skipped: str | None
@@ -132,15 +122,15 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
     store = None
     try:
         with open_engine(spec, engine=engine, jobs=jobs, scheduler=scheduler) as run:
-            store = open_store(folder, COLUMNS, record, {k.run_id for k in keys},
-                               resume=resume, check_row=row_check(spec))
+            store = open_store(folder, record, {k.run_id for k in keys}, resume=resume,
+                               check_row=row_check(spec))
             pending = [k for k in keys if k.run_id not in store.done]
             kept = len(keys) - len(pending)
             report = progress if progress is not None else _no_progress
             try:
                 report(kept, len(keys))
 
-                def sink(rows: list[dict[str, str]]) -> None:
+                def sink(rows: list[CampaignRow]) -> None:
                     assert store is not None
                     store.append(rows)
                     report(len(store.done), len(keys))
@@ -244,54 +234,38 @@ def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
     return {"campaign": spec.to_dict(), "inputs": inputs}
 
 
-def _number_or_empty(text: str) -> bool:
-    if text == "":
-        return True
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
 def row_check(spec: CampaignSpec) -> RowCheck:
     """A check of a kept row against the plan: its robot, controller and sample those of
-    its run id, its factor cells those :func:`~sfc_pin.campaign.design.sample_factors`
-    gives (empty allowed in a ``failed`` row), its status one of :data:`STATUSES`, its
-    numbers numbers. Needs the robots prepared."""
-    entries = {e.name: e for e in spec.robots}
-    factors: dict[tuple[str, int], dict[str, str]] = {}
+    its run id, its factor values those :func:`~sfc_pin.campaign.run.planned_factors`
+    gives (absent allowed in a ``failed`` row); its status and numbers are checked as it is
+    read (:meth:`~sfc_pin.campaign.row.CampaignRow.from_csv`). Needs the robots
+    prepared."""
+    factors: dict[tuple[str, int], dict[str, FactorValue]] = {}
 
-    def expected(robot: str, sample: int) -> dict[str, str]:
-        cells = factors.get((robot, sample))
-        if cells is None:
-            nv = robot_context(spec, entries[robot]).robot.nv
-            cells = {name: factor_text(name, value) for name, value in
-                     sample_factors(spec, robot, sample, nv).values().items()}
+    def expected(robot: str, sample: int) -> dict[str, FactorValue]:
+        values = factors.get((robot, sample))
+        if values is None:
+            values = factor_values(planned_factors(spec, robot, sample))
             if len(factors) > 100_000:
                 factors.clear()
-            factors[(robot, sample)] = cells
-        return cells
+            factors[(robot, sample)] = values
+        return values
 
-    def check(row: dict[str, str]) -> str | None:
-        robot, controller, sample = row["run_id"].rsplit("/", 2)
+    def check(row: CampaignRow) -> str | None:
+        robot, controller, sample = row.run_id.rsplit("/", 2)
         number = int(sample)
-        for column, value in (("robot", robot), ("controller", controller),
-                              ("sample", str(number))):
-            if row[column] != value:
-                return f"{column} is {row[column]!r}, the run's is {value!r}"
-        status = row["status"]
-        if status not in STATUSES:
-            return f"status {status!r} is none of {', '.join(STATUSES)}"
-        for name, value in expected(robot, number).items():
-            if row[name] != value and not (status == "failed" and row[name] == ""):
-                return f"{name} is {row[name]!r}, the plan's is {value!r}"
-        for column in _NUMERIC:
-            if not _number_or_empty(row[column]):
-                return f"{column} is {row[column]!r}, not a number"
+        for column, held, value in (("robot", row.robot, robot),
+                                    ("controller", row.controller, controller),
+                                    ("sample", str(row.sample), str(number))):
+            if held != value:
+                return f"{column} is {held!r}, the run's is {value!r}"
+        for name, planned in expected(robot, number).items():
+            kept = row.factor(name)
+            if kept != planned and not (row.status == "failed" and kept is None):
+                return (f"{name} is {format_value(kept)!r}, the plan's is "
+                        f"{format_value(planned)!r}")
         return None
 
-    assert set(FACTORS) <= set(COLUMNS)
     return check
 
 

@@ -4,8 +4,9 @@ The robot, its trajectory, start and fuzzy bank are prepared once per process
 (:func:`robot_context`); each run then builds the sample's perturbed plant (payload, mass and
 friction errors, :mod:`sfc_pin.campaign.design`), the controller on the nominal model, the
 sensor, and simulates. A run that diverges or fails becomes a row with that status and the
-reason; no exception escapes :func:`run_one`. Row values are text, formatted so that the
-same run gives the same characters in every process (``repr`` of floats).
+reason; no exception escapes :func:`run_one`. A row is a
+:class:`~sfc_pin.campaign.row.CampaignRow`, whose text form is the same characters in every
+process.
 """
 
 from __future__ import annotations
@@ -13,12 +14,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import cast
 
 import numpy as np
 
 from sfc_pin.campaign.design import SampleFactors, sample_factors
-from sfc_pin.campaign.spec import FACTORS, CampaignSpec, RobotEntry
+from sfc_pin.campaign.row import COLUMNS, METRIC_COLUMNS, CampaignRow, Status
+from sfc_pin.campaign.spec import CampaignSpec, RobotEntry
 from sfc_pin.control.registry import controller_names
 from sfc_pin.errors import CampaignError, SimulationError
 from sfc_pin.runs.execute import RunOutcome, build, execute
@@ -28,15 +31,8 @@ from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.plants import plant_names
 
 __all__ = ["COLUMNS", "METRIC_COLUMNS", "ContextKey", "RobotContext", "RunKey",
-           "check_campaign", "factor_text", "format_value", "plan", "prepared_contexts",
-           "robot_context", "run_batch", "run_one"]
-
-#: The metrics of a row, after the factors and the status.
-METRIC_COLUMNS = ("rms_error_rel", "rms_error", "max_error", "error_unit",
-                  "peak_torque_ratio", "saturated_fraction")
-#: The columns of ``runs.csv``, in order.
-COLUMNS = ("run_id", "robot", "controller", "sample", *FACTORS, "status", "message",
-           *METRIC_COLUMNS, "wall_s")
+           "check_campaign", "plan", "planned_factors", "prepared_contexts", "robot_context",
+           "run_batch", "run_one"]
 
 
 @dataclass(frozen=True, order=True)
@@ -51,6 +47,12 @@ class RunKey:
     def run_id(self) -> str:
         """``robot/controller/sample`` with the sample zero-padded (sorts as the plan)."""
         return f"{self.robot}/{self.controller}/{self.sample:06d}"
+
+    def row(self, status: Status = "failed", message: str = "",
+            wall_s: float = 0.0) -> CampaignRow:
+        """A row of this run without factors or metrics (``wall_s`` its wall time [s])."""
+        return CampaignRow(run_id=self.run_id, robot=self.robot, controller=self.controller,
+                           sample=self.sample, status=status, message=message, wall_s=wall_s)
 
 
 _CONTEXTS: dict[ContextKey, RobotContext] = {}
@@ -116,62 +118,43 @@ def plan(spec: CampaignSpec) -> list[RunKey]:
             for entry in spec.robots for controller in spec.controllers]
 
 
-def format_value(value: float | int | str | None) -> str:
-    """A value as a row writes it: ``repr`` of a float (the same text in every process),
-    an integer as is, a string on one line, None and NaN as the empty string."""
-    if value is None:
-        return ""
-    if isinstance(value, str):
-        return " ".join(value.split())  # one line, whatever the message held
-    if isinstance(value, (bool, int, np.integer)):
-        return str(int(value))
-    x = float(value)
-    return "" if math.isnan(x) else repr(x)
+def planned_factors(spec: CampaignSpec, robot: str, sample: int) -> SampleFactors:
+    """The factors of sample ``sample`` (0-based) of ``robot`` (its campaign name) as the
+    plan gives them (the robot prepared once per process)."""
+    entry = next(e for e in spec.robots if e.name == robot)
+    return sample_factors(spec, robot, sample, robot_context(spec, entry).robot.nv)
 
 
-def factor_text(name: str, value: float | int | None) -> str:
-    """A factor value as a row writes it (``ideal`` for an encoder that is not there)."""
-    return "ideal" if name == "encoder" and value is None else format_value(value)
-
-
-def _metrics(outcome: RunOutcome) -> dict[str, str]:
+def _judged(row: CampaignRow, outcome: RunOutcome) -> CampaignRow:
+    """``row`` with the verdict and the metrics of ``outcome``."""
     m, result = outcome.metrics, outcome.result
     limit = result.torque_limit
     finite = np.isfinite(limit)
     ratio = float(np.max(m.peak_torque[finite] / limit[finite])) if finite.any() else math.nan
-    return {"rms_error_rel": format_value(float(np.max(m.relative_rms_error))),
-            "rms_error": format_value(float(np.max(m.rms_error))),
-            "max_error": format_value(float(np.max(m.max_error))),
-            "error_unit": "|".join(sorted(set(result.units))),
-            "peak_torque_ratio": format_value(ratio),
-            "saturated_fraction": format_value(m.saturated_any)}
+    return replace(row, status=cast(Status, outcome.judgement.verdict.value),
+                   message=outcome.warning or "",
+                   rms_error_rel=float(np.max(m.relative_rms_error)),
+                   rms_error=float(np.max(m.rms_error)), max_error=float(np.max(m.max_error)),
+                   error_unit="|".join(sorted(set(result.units))), peak_torque_ratio=ratio,
+                   saturated_fraction=float(m.saturated_any))
 
 
-def run_one(spec: CampaignSpec, key: RunKey) -> dict[str, str]:
-    """The row of one run (every value text; ``status`` the run's verdict, ok, degraded or
-    lost, or diverged or failed)."""
+def run_one(spec: CampaignSpec, key: RunKey) -> CampaignRow:
+    """The row of one run (``status`` the run's verdict, ok, degraded or lost, or diverged
+    or failed; ``wall_s`` its wall time [s])."""
     began = time.perf_counter()
-    row = {"run_id": key.run_id, "robot": key.robot, "controller": key.controller,
-           "sample": str(key.sample)}
-    row.update({c: "" for c in COLUMNS[len(row):]})
-    status, message = "ok", ""
+    row = key.row()
     try:
         entry = next(e for e in spec.robots if e.name == key.robot)
         context = robot_context(spec, entry)
         factors = sample_factors(spec, key.robot, key.sample, context.robot.nv)
-        row.update({name: factor_text(name, value)
-                    for name, value in factors.values().items()})
-        outcome = _simulate(spec, entry, context, factors, key.controller)
-        row.update(_metrics(outcome))
-        status = outcome.judgement.verdict.value
-        message = outcome.warning or ""
+        row = row.with_factors(factors)
+        row = _judged(row, _simulate(spec, entry, context, factors, key.controller))
     except SimulationError as exc:
-        status, message = "diverged", str(exc)
+        row = replace(row, status="diverged", message=str(exc))
     except Exception as exc:  # a failing run is a row, never an aborted campaign
-        status, message = "failed", f"{type(exc).__name__}: {exc}"
-    row["status"], row["message"] = status, format_value(message)
-    row["wall_s"] = f"{time.perf_counter() - began:.4f}"
-    return row
+        row = replace(row, status="failed", message=f"{type(exc).__name__}: {exc}")
+    return replace(row, wall_s=time.perf_counter() - began)
 
 
 def _simulate(spec: CampaignSpec, entry: RobotEntry, context: RobotContext,
@@ -185,7 +168,7 @@ def _simulate(spec: CampaignSpec, entry: RobotEntry, context: RobotContext,
 
 
 def run_batch(spec: CampaignSpec, keys: Sequence[RunKey],
-              contexts: Mapping[ContextKey, RobotContext] | None = None) -> list[dict[str, str]]:
+              contexts: Mapping[ContextKey, RobotContext] | None = None) -> list[CampaignRow]:
     """The rows of several runs, in the order given (what an engine's task computes);
     ``contexts`` from :func:`prepared_contexts` spare a worker preparing the robots."""
     if contexts:

@@ -7,7 +7,8 @@ complete lines byte for byte, cuts a torn last line (that run is redone) and say
 are done; without ``resume`` it refuses a folder that is not empty. ``DIR/campaign.json``
 records the campaign (and the hashes of its input files), so that a folder is never
 resumed with another campaign or changed inputs; every kept line is checked (its run id,
-and what a ``check_row`` function says of its cells) before anything runs.
+its cells read as a :class:`~sfc_pin.campaign.row.CampaignRow`, and what a ``check_row``
+function says of that row) before anything runs.
 
 :func:`lock_folder` makes a folder one process's at a time: ``DIR/.sfc-pin.lock`` is held
 with ``flock`` while a campaign writes there, and a second writer is refused at once.
@@ -28,6 +29,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from sfc_pin import outputs
+from sfc_pin.campaign.row import COLUMNS, CampaignRow
 from sfc_pin.errors import CampaignError
 
 __all__ = ["CAMPAIGN_FILE", "LOCK_FILE", "RUNS_FILE", "FolderLock", "RowCheck", "RunStore",
@@ -38,8 +40,8 @@ CAMPAIGN_FILE = "campaign.json"
 #: The lock file of a campaign folder (removed when the campaign ends).
 LOCK_FILE = ".sfc-pin.lock"
 
-#: ``check_row(cells)``: why a kept row is not the row of its run id, or None when it is.
-RowCheck = Callable[[dict[str, str]], "str | None"]
+#: ``check_row(row)``: why a kept row is not the row of its run id, or None when it is.
+RowCheck = Callable[[CampaignRow], "str | None"]
 
 #: File descriptors of the locks this process holds: a forked worker closes its copies
 #: (:func:`inherited_lock_fds`), so that a lock never outlives the process that took it.
@@ -165,7 +167,6 @@ class RunStore:
 
     Attributes:
         path: The file.
-        columns: Its columns, in order.
         done: Run ids whose rows the file holds.
         repaired: Whether a torn last line was cut when the file was opened.
         created: Files this store created (``campaign.json``, ``runs.csv``): what a campaign
@@ -173,23 +174,23 @@ class RunStore:
     """
 
     path: Path
-    columns: tuple[str, ...]
     done: set[str]
     repaired: bool
     created: tuple[Path, ...] = ()
     _handle: IO[str] | None = None
 
-    def append(self, rows: Iterable[dict[str, str]]) -> None:
-        """Write rows (dicts over the columns), each flushed and synced before the next."""
+    def append(self, rows: Iterable[CampaignRow]) -> None:
+        """Write rows (their :meth:`~sfc_pin.campaign.row.CampaignRow.to_csv` cells), each
+        flushed and synced before the next."""
         if self._handle is None:
             self._handle = self.path.open("a", encoding="utf-8", newline="")
         for row in rows:
-            if row["run_id"] in self.done:
+            if row.run_id in self.done:
                 continue  # an engine that ran a task twice: keep the first row
-            self._handle.write(format_row([row[c] for c in self.columns]))
+            self._handle.write(format_row(list(row.to_csv().values())))
             self._handle.flush()
             os.fsync(self._handle.fileno())
-            self.done.add(row["run_id"])
+            self.done.add(row.run_id)
 
     def close(self) -> None:
         """Close the file (rows are already on disk)."""
@@ -244,19 +245,19 @@ def _check_record(out: Path, record: Path, campaign: dict[str, Any]) -> None:
                         "differs from this file's); use another folder", field="out")
 
 
-def open_store(folder: str | os.PathLike[str], columns: Sequence[str], campaign: dict[str, Any],
+def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
                planned: Collection[str], *, resume: bool,
                check_row: RowCheck | None = None) -> RunStore:
-    """Open (or create) ``folder/runs.csv`` for appending.
+    """Open (or create) ``folder/runs.csv`` (columns :data:`~sfc_pin.campaign.row.COLUMNS`)
+    for appending.
 
     Args:
         folder: The output folder.
-        columns: The columns of the file.
         campaign: The campaign as plain data (recorded; compared on resume).
         planned: Every run id of the campaign (rows of other ids are refused).
         resume: Continue the campaign the folder holds; otherwise the folder must be empty
             (but for its lock file) or absent.
-        check_row: Says why a kept row is not its run's (its cells by column), or None.
+        check_row: Says why a kept row (read as a CampaignRow) is not its run's, or None.
 
     Raises:
         CampaignError: a non-empty folder without ``resume``, another campaign's folder,
@@ -271,7 +272,7 @@ def open_store(folder: str | os.PathLike[str], columns: Sequence[str], campaign:
     if not resume and out.exists() and any(p.name != LOCK_FILE for p in out.iterdir()):
         raise CampaignError(f"--out: {out} is not empty; give --resume to continue the "
                             "campaign it holds, or another folder", field="out")
-    header = format_row(list(columns))
+    header = format_row(COLUMNS)
     created: list[Path] = []
     if resume and record.exists():
         _check_record(out, record, campaign)
@@ -284,18 +285,17 @@ def open_store(folder: str | os.PathLike[str], columns: Sequence[str], campaign:
     done: set[str] = set()
     repaired = False
     if runs.exists():
-        done, repaired = _recover(runs, header, list(columns), planned, check_row)
+        done, repaired = _recover(runs, header, planned, check_row)
     else:
         with runs.open("w", encoding="utf-8", newline="") as handle:
             handle.write(header)
             handle.flush()
             os.fsync(handle.fileno())
         created.append(runs)
-    return RunStore(path=runs, columns=tuple(columns), done=done, repaired=repaired,
-                    created=tuple(created))
+    return RunStore(path=runs, done=done, repaired=repaired, created=tuple(created))
 
 
-def _recover(runs: Path, header: str, columns: list[str], planned: Collection[str],
+def _recover(runs: Path, header: str, planned: Collection[str],
              check_row: RowCheck | None) -> tuple[set[str], bool]:
     """Check the complete lines, cut a torn last one; returns (run ids done, cut)."""
     with _reading(runs, "rows"):
@@ -328,20 +328,41 @@ def _recover(runs: Path, header: str, columns: list[str], planned: Collection[st
             fields = next(csv.reader([line + "\n"]), [])
         except csv.Error:  # a NUL byte, an unclosed quote
             fields = []
-        if len(fields) != len(columns) or fields[0] not in planned or fields[0] in done:
+        if len(fields) != len(COLUMNS) or fields[0] not in planned or fields[0] in done:
             raise CampaignError(f"--resume: {runs} line {number} is not a row of this "
                                 f"campaign: {line.strip()[:80]!r}", field="out")
-        if check_row is not None:
-            why = check_row(dict(zip(columns, fields, strict=True)))
-            if why is not None:
-                raise CampaignError(f"--resume: {runs} line {number} is not the row of run "
-                                    f"{fields[0]!r}: {why}", field="out")
+        why = _why_not(dict(zip(COLUMNS, fields, strict=True)), check_row)
+        if why is not None:
+            raise CampaignError(f"--resume: {runs} line {number} is not the row of run "
+                                f"{fields[0]!r}: {why}", field="out")
         done.add(fields[0])
     return done, repaired
 
 
-def read_rows(path: str | os.PathLike[str]) -> list[dict[str, str]]:
-    """The complete rows of a ``runs.csv`` as dicts (a torn last line left out)."""
+def _why_not(cells: dict[str, str], check_row: RowCheck | None) -> str | None:
+    """Why ``cells`` are not a row of their run: a cell that does not read, or what
+    ``check_row`` says of the row; None when they are."""
+    try:
+        row = CampaignRow.from_csv(cells)
+    except CampaignError as exc:
+        return str(exc)
+    return None if check_row is None else check_row(row)
+
+
+def read_rows(path: str | os.PathLike[str]) -> list[CampaignRow]:
+    """The complete rows of a ``runs.csv`` (a torn last line left out).
+
+    Raises:
+        CampaignError: a row whose cells do not read (its line and column named).
+    """
     text = Path(path).read_text(encoding="utf-8")
     text = text[:text.rfind("\n") + 1]
-    return list(csv.DictReader(io.StringIO(text)))
+    reader = csv.DictReader(io.StringIO(text))
+    rows = []
+    for cells in reader:
+        try:
+            rows.append(CampaignRow.from_csv(cells))
+        except CampaignError as exc:
+            raise CampaignError(f"{path} line {reader.line_num}: {exc}", field=exc.field,
+                                value=exc.value) from exc
+    return rows

@@ -1,9 +1,10 @@
 """What a campaign found: ``summary.json``, a terminal table and the figures.
 
-Everything is computed from the rows of ``runs.csv`` sorted by run id, so it is the same
-whichever engine ran them. Errors are the rows' ``rms_error_rel`` (the largest joint's RMS
-error over its position range) and ``rms_error`` (the largest joint's RMS error in its
-unit, [rad] or [m]); the table shows angles in degrees. matplotlib is imported only by
+Everything is computed from the rows of ``runs.csv``
+(:class:`~sfc_pin.campaign.row.CampaignRow`) sorted by run id, so it is the same whichever
+engine ran them. Errors are the rows' ``rms_error_rel`` (the largest joint's RMS error over
+its position range) and ``rms_error`` (the largest joint's RMS error in its unit, [rad] or
+[m]); the table shows angles in degrees. matplotlib is imported only by
 :func:`write_figures`.
 """
 
@@ -20,16 +21,22 @@ from typing import Any
 import numpy as np
 
 from sfc_pin import outputs
-from sfc_pin.campaign.run import factor_text
+from sfc_pin.campaign.row import (
+    CampaignRow,
+    FactorValue,
+    factor_text,
+    factor_value,
+    format_value,
+)
 from sfc_pin.campaign.spec import CampaignSpec, Factor
 
 __all__ = ["format_table", "summarize", "write_figures"]
 
-_Row = dict[str, str]
 
-
-def _number(text: str) -> float:
-    return float(text) if text not in ("", "ideal") else math.nan
+def _number(value: FactorValue) -> float:
+    """A factor value on an axis (in its unit): NaN where absent or not a number (an ideal
+    encoder)."""
+    return float(value) if isinstance(value, (int, float)) else math.nan
 
 
 def _stat(values: Sequence[float], q: float) -> float | None:
@@ -37,38 +44,32 @@ def _stat(values: Sequence[float], q: float) -> float | None:
     return float(np.percentile(finite, q)) if finite else None
 
 
-#: Statuses of runs that reached their end and were judged (their metrics exist).
-JUDGED = ("ok", "degraded", "lost")
-
-
-def _cell(rows: Sequence[_Row]) -> dict[str, Any]:
-    ok = [r for r in rows if r["status"] in JUDGED]
-    rel = [_number(r["rms_error_rel"]) for r in ok]
-    return {"runs": len(rows), "ok": sum(r["status"] == "ok" for r in rows),
-            "degraded": sum(r["status"] == "degraded" for r in rows),
-            "lost": sum(r["status"] == "lost" for r in rows),
-            "diverged": sum(r["status"] == "diverged" for r in rows),
-            "failed": sum(r["status"] == "failed" for r in rows),
+def _cell(rows: Sequence[CampaignRow]) -> dict[str, Any]:
+    ok = [r for r in rows if r.judged]
+    rel = [r.rms_error_rel for r in ok]
+    return {"runs": len(rows), "ok": sum(r.status == "ok" for r in rows),
+            "degraded": sum(r.status == "degraded" for r in rows),
+            "lost": sum(r.status == "lost" for r in rows),
+            "diverged": sum(r.status == "diverged" for r in rows),
+            "failed": sum(r.status == "failed" for r in rows),
             "median_rms_error_rel": _stat(rel, 50), "p95_rms_error_rel": _stat(rel, 95),
-            "median_rms_error": _stat([_number(r["rms_error"]) for r in ok], 50),
-            "error_unit": ok[0]["error_unit"] if ok else None,
-            "median_peak_torque_ratio": _stat([_number(r["peak_torque_ratio"]) for r in ok],
-                                              50),
-            "saturated_runs": sum(_number(r["saturated_fraction"]) > 0 for r in ok)}
+            "median_rms_error": _stat([r.rms_error for r in ok], 50),
+            "error_unit": ok[0].error_unit if ok else None,
+            "median_peak_torque_ratio": _stat([r.peak_torque_ratio for r in ok], 50),
+            "saturated_runs": sum(r.saturated_fraction > 0 for r in ok)}
 
 
-def _paired(rows: Sequence[_Row], a: str, b: str) -> dict[str, Any]:
+def _paired(rows: Sequence[CampaignRow], a: str, b: str) -> dict[str, Any]:
     """Samples where both controllers ran ok: who has the smaller rms_error_rel."""
-    by = {(r["controller"], r["sample"]): _number(r["rms_error_rel"]) for r in rows
-          if r["status"] in JUDGED}
-    samples = sorted({s for (c, s) in by if c == a} & {s for (c, s) in by if c == b}, key=int)
+    by = {(r.controller, r.sample): r.rms_error_rel for r in rows if r.judged}
+    samples = sorted({s for (c, s) in by if c == a} & {s for (c, s) in by if c == b})
     diff = [by[(a, s)] - by[(b, s)] for s in samples]
     return {"a": a, "b": b, "pairs": len(samples), "a_wins": sum(d < 0 for d in diff),
             "b_wins": sum(d > 0 for d in diff), "ties": sum(d == 0 for d in diff),
             "median_difference": _stat(diff, 50)}
 
 
-def summarize(spec: CampaignSpec, rows: Sequence[_Row]) -> dict[str, Any]:
+def summarize(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, Any]:
     """The campaign summary (plain data, JSON-ready).
 
     ``robots``: per robot and controller the counts and statistics of
@@ -76,13 +77,13 @@ def summarize(spec: CampaignSpec, rows: Sequence[_Row]) -> dict[str, Any]:
     (``median_difference`` of rms_error_rel, a minus b); ``by_level``: for each factor
     given as levels, the same statistics per level.
     """
-    ordered = sorted(rows, key=lambda r: r["run_id"])
+    ordered = sorted(rows, key=lambda r: r.run_id)
     out: dict[str, Any] = {"campaign": spec.name, "seed": spec.seed,
                            "planned_runs": spec.runs * len(spec.robots) * len(spec.controllers),
                            "rows": len(ordered), "robots": {}, "paired": {}, "by_level": {}}
     for entry in spec.robots:
-        mine = [r for r in ordered if r["robot"] == entry.name]
-        out["robots"][entry.name] = {c: _cell([r for r in mine if r["controller"] == c])
+        mine = [r for r in ordered if r.robot == entry.name]
+        out["robots"][entry.name] = {c: _cell([r for r in mine if r.controller == c])
                                      for c in spec.controllers}
         out["paired"][entry.name] = [_paired(mine, a, b) for a, b in
                                      itertools.combinations(spec.controllers, 2)]
@@ -93,10 +94,12 @@ def summarize(spec: CampaignSpec, rows: Sequence[_Row]) -> dict[str, Any]:
         for entry in spec.robots:
             table[entry.name] = {}
             for c in spec.controllers:
-                mine = [r for r in ordered if r["robot"] == entry.name and r["controller"] == c]
-                texts = [factor_text(factor.name, level) for level in factor.levels]
+                mine = [r for r in ordered if r.robot == entry.name and r.controller == c]
                 table[entry.name][c] = {
-                    text: _cell([r for r in mine if r[factor.name] == text]) for text in texts}
+                    factor_text(factor.name, level): _cell(
+                        [r for r in mine
+                         if r.factor(factor.name) == factor_value(factor.name, level)])
+                    for level in factor.levels}
         out["by_level"][factor.name] = table
     return out
 
@@ -184,25 +187,26 @@ _SHAPES = {"ok": ("o", "ok"), "degraded": ("s", "degraded (error over the tolera
 _NO_METRICS = ("diverged", "failed")
 
 
-def _axis_label(name: str, rows: Sequence[_Row]) -> str:
+def _axis_label(name: str, rows: Sequence[CampaignRow]) -> str:
     label = _AXIS_LABELS.get(name, name.replace("_", " "))
-    if name == "initial_error" and any("m" in r["error_unit"].split("|") for r in rows):
+    if name == "initial_error" and any("m" in r.error_unit.split("|") for r in rows):
         label = "initial error [rad or m]"
     return label
 
 
-def _groups(texts: Sequence[str]) -> tuple[list[str], dict[str, int]]:
-    """Groups of the level texts along an axis: each level its own, or, beyond
+def _groups(levels: Sequence[FactorValue]) -> tuple[list[str], dict[FactorValue, int]]:
+    """Groups of the level values along an axis: each level its own, or, beyond
     :data:`_MAX_GROUPS` levels, consecutive numeric levels binned (``lo-hi``) with any
-    other text (``ideal``) its own group. Returns the group labels and each text's group."""
-    unique = list(dict.fromkeys(texts))
+    other value (``ideal``) its own group. Returns the group labels and each level's
+    group."""
+    unique = list(dict.fromkeys(levels))
     if len(unique) <= _MAX_GROUPS:
-        return unique, {t: k for k, t in enumerate(unique)}
+        return [format_value(t) for t in unique], {t: k for k, t in enumerate(unique)}
     values = {t: _number(t) for t in unique}
     numeric = sorted((t for t in unique if math.isfinite(values[t])), key=values.__getitem__)
     others = [t for t in unique if not math.isfinite(values[t])]
     labels: list[str] = []
-    index: dict[str, int] = {}
+    index: dict[FactorValue, int] = {}
     for chunk in np.array_split(np.array(numeric, dtype=object),
                                 max(1, _MAX_GROUPS - len(others))):
         if len(chunk):
@@ -211,46 +215,47 @@ def _groups(texts: Sequence[str]) -> tuple[list[str], dict[str, int]]:
             labels.append(f"{lo:.3g}" if lo == hi else f"{lo:.3g}–{hi:.3g}")
     for t in others:
         index[t] = len(labels)
-        labels.append(t)
+        labels.append(format_value(t))
     return labels, index
 
 
-def _level_groups(factor: Factor) -> tuple[list[str], dict[str, int]]:
-    return _groups([factor_text(factor.name, v) for v in factor.levels])
+def _level_groups(factor: Factor) -> tuple[list[str], dict[FactorValue, int]]:
+    return _groups([factor_value(factor.name, v) for v in factor.levels])
 
 
-def _judged(rows: Sequence[_Row]) -> list[_Row]:
-    return sorted((r for r in rows if r["status"] in JUDGED), key=lambda r: r["run_id"])
+def _judged(rows: Sequence[CampaignRow]) -> list[CampaignRow]:
+    return sorted((r for r in rows if r.judged), key=lambda r: r.run_id)
 
 
-def _saturated(row: _Row) -> bool:
-    value = _number(row["saturated_fraction"])
+def _saturated(row: CampaignRow) -> bool:
+    value = row.saturated_fraction
     return math.isfinite(value) and value > 0
 
 
-def _mark_runs(ax: Any, x: Sequence[float], rows: Sequence[_Row], spread: float = 0.0) -> None:
+def _mark_runs(ax: Any, x: Sequence[float], rows: Sequence[CampaignRow],
+               spread: float = 0.0) -> None:
     """One collection of markers per kind (:data:`_MARKS`) at the judged runs that
     saturated, degraded or were lost, spread ``+-spread`` along x (deterministically) so
     that they do not hide each other."""
-    y = [_number(r["rms_error_rel"]) for r in rows]
+    y = [r.rms_error_rel for r in rows]
     if spread:
         x = [v + spread * (((7919 * k) % 101) / 50.0 - 1.0) for k, v in enumerate(x)]
     for kind, style in _MARKS.items():
         pick = [k for k, r in enumerate(rows) if
-                (_saturated(r) if kind == "saturated" else r["status"] == kind)]
+                (_saturated(r) if kind == "saturated" else r.status == kind)]
         if not pick:
             continue
         ax.scatter([x[k] for k in pick], [y[k] for k in pick], zorder=1.5, alpha=0.7,
                    **style)
 
 
-def _counts_text(rows: Sequence[_Row]) -> str:
+def _counts_text(rows: Sequence[CampaignRow]) -> str:
     """``3 sat., 1 lost, 2 div.``: the runs of a cell that are not plainly ok."""
-    counts = [(sum(_saturated(r) for r in rows if r["status"] in JUDGED), "sat."),
-              (sum(r["status"] == "degraded" for r in rows), "degr."),
-              (sum(r["status"] == "lost" for r in rows), "lost"),
-              (sum(r["status"] == "diverged" for r in rows), "div."),
-              (sum(r["status"] == "failed" for r in rows), "fail.")]
+    counts = [(sum(_saturated(r) for r in rows if r.judged), "sat."),
+              (sum(r.status == "degraded" for r in rows), "degr."),
+              (sum(r.status == "lost" for r in rows), "lost"),
+              (sum(r.status == "diverged" for r in rows), "div."),
+              (sum(r.status == "failed" for r in rows), "fail.")]
     return ", ".join(f"{n} {word}" for n, word in counts if n)
 
 
@@ -263,7 +268,7 @@ def _log_scale_if_positive(ax: Any, values: Sequence[float]) -> None:
         plain_log_ticks(ax.yaxis)
 
 
-def _explained(spec: CampaignSpec, rows: Sequence[_Row]) -> dict[str, float]:
+def _explained(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, float]:
     """Per varied factor, the share of the spread of log10 rms_error_rel (judged runs)
     that it explains within each robot and controller: the correlation ratio adjusted for
     the groups' number, ``1 - [SS_w / (N - G)] / [SS_c / (N - C)]``, where SS_c is the
@@ -271,12 +276,12 @@ def _explained(spec: CampaignSpec, rows: Sequence[_Row]) -> dict[str, float]:
     mean of each cell and factor group (G nonempty ones), groups being the factor's levels
     (binned as on the axes) or, for a range, up to ten equally filled bins; 0 when the
     factor explains no more than chance, never below."""
-    judged = [r for r in _judged(rows) if _number(r["rms_error_rel"]) > 0]
+    judged = [r for r in _judged(rows) if r.rms_error_rel > 0]
     varied = [f for f in spec.factors if f.kind != "fixed"]
     if len(judged) < 3:
         return {f.name: 0.0 for f in varied}
-    y = np.log10([_number(r["rms_error_rel"]) for r in judged])
-    cells = np.unique([f"{r['robot']}\0{r['controller']}" for r in judged],
+    y = np.log10([r.rms_error_rel for r in judged])
+    cells = np.unique([f"{r.robot}\0{r.controller}" for r in judged],
                       return_inverse=True)[1]
 
     def within(ids: np.ndarray) -> tuple[float, int]:
@@ -292,9 +297,9 @@ def _explained(spec: CampaignSpec, rows: Sequence[_Row]) -> dict[str, float]:
     for factor in varied:
         if factor.kind == "levels":
             _, index = _level_groups(factor)
-            group = np.array([index.get(r[factor.name], -1) for r in judged]) + 1
+            group = np.array([index.get(r.factor(factor.name), -1) for r in judged]) + 1
         else:
-            x = np.array([_number(r[factor.name]) for r in judged])
+            x = np.array([_number(r.factor(factor.name)) for r in judged])
             edges = np.nanquantile(x, np.linspace(0, 1, bins + 1)[1:-1]) \
                 if np.isfinite(x).any() else np.array([])
             group = np.searchsorted(edges, x)
@@ -314,7 +319,7 @@ def _colour_factor(spec: CampaignSpec, shares: dict[str, float],
     return max(others, key=lambda f: shares.get(f.name, 0.0)) if others else None
 
 
-def _errors_figure(spec: CampaignSpec, rows: Sequence[_Row]) -> Any:
+def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
     """``errors.png``: per robot (columns) and per factor given as levels (rows; one row
     over all samples when there is none), a box of rms_error_rel per level and controller,
     with the saturated, degraded and lost runs marked and the runs of each box that are
@@ -322,7 +327,7 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[_Row]) -> Any:
     from sfc_pin.viz.plots import pyplot
 
     plt = pyplot()
-    ordered = sorted(rows, key=lambda r: r["run_id"])
+    ordered = sorted(rows, key=lambda r: r.run_id)
     robots = [e.name for e in spec.robots]
     split: list[Factor | None] = [f for f in spec.factors if f.kind == "levels"] or [None]
     controllers = list(spec.controllers)
@@ -335,23 +340,22 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[_Row]) -> Any:
                              squeeze=False, layout="constrained")
     for row_axes, factor, (labels, index) in zip(axes, split, groups, strict=True):
         for ax, robot in zip(row_axes, robots, strict=True):
-            mine = [r for r in ordered if r["robot"] == robot]
+            mine = [r for r in ordered if r.robot == robot]
             values = []
             marked_x: list[float] = []
-            marked: list[_Row] = []
+            marked: list[CampaignRow] = []
             for k, c in enumerate(controllers):
-                cell = [r for r in mine if r["controller"] == c]
-                by: list[list[_Row]] = [[] for _ in labels]
+                cell = [r for r in mine if r.controller == c]
+                by: list[list[CampaignRow]] = [[] for _ in labels]
                 for r in cell:
-                    g = 0 if factor is None else index.get(r[factor.name], -1)
+                    g = 0 if factor is None else index.get(r.factor(factor.name), -1)
                     if g >= 0:
                         by[g].append(r)
                 colour = _LAW_COLOURS[k % len(_LAW_COLOURS)]
                 slots = [g + (k - 0.5 * (len(controllers) - 1)) * width
                          for g in range(len(labels))]
                 positions = [x - 0.2 * width for x in slots]  # the marks to the right
-                data = [[_number(r["rms_error_rel"]) for r in b if r["status"] in JUDGED]
-                        for b in by]
+                data = [[r.rms_error_rel for r in b if r.judged] for b in by]
                 values += [v for d in data for v in d]
                 parts = ax.boxplot([d if d else [math.nan] for d in data],
                                    positions=positions, widths=0.5 * width, whis=(5, 95),
@@ -362,7 +366,7 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[_Row]) -> Any:
                 for median in parts["medians"]:
                     median.set(color=colour, lw=1.5)
                 for pos, b in zip(slots, by, strict=True):
-                    judged = [r for r in b if r["status"] in JUDGED]
+                    judged = [r for r in b if r.judged]
                     marked_x += [pos + 0.25 * width] * len(judged)
                     marked += judged
                     text = _counts_text(b)
@@ -405,7 +409,7 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[_Row]) -> Any:
     return fig
 
 
-def _factor_figure(spec: CampaignSpec, rows: Sequence[_Row], factor: Factor,
+def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Factor,
                    shares: dict[str, float] | None = None) -> Any:
     """``error_vs_<factor>.png``: per robot (rows) and controller (columns), rms_error_rel
     of every judged run against ``factor``, coloured by the other factor that explains
@@ -427,12 +431,12 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[_Row], factor: Factor,
     cmap = plt.get_cmap("viridis")
     norm: Any = None
     colour_labels: list[str] = []
-    colour_index: dict[str, int] = {}
+    colour_index: dict[FactorValue, int] = {}
     if colour is not None and colour.kind == "levels":
         colour_labels, colour_index = _level_groups(colour)
         norm = BoundaryNorm(np.arange(len(colour_labels) + 1) - 0.5, cmap.N)
     elif colour is not None:
-        known = [_number(r[colour.name]) for r in judged]
+        known = [_number(r.factor(colour.name)) for r in judged]
         finite = [v for v in known if math.isfinite(v)]
         norm = Normalize(min(finite, default=0.0), max(finite, default=1.0))
     fig, axes = plt.subplots(len(robots), len(controllers),
@@ -440,22 +444,22 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[_Row], factor: Factor,
                              squeeze=False, sharex=True, sharey=True, layout="constrained")
     jitter = np.random.default_rng(0)
     mappable = None
-    values = [_number(r["rms_error_rel"]) for r in judged]
+    values = [r.rms_error_rel for r in judged]
     for row_axes, robot in zip(axes, robots, strict=True):
         for ax, c in zip(row_axes, controllers, strict=True):
-            mine = [r for r in judged if r["robot"] == robot and r["controller"] == c]
+            mine = [r for r in judged if r.robot == robot and r.controller == c]
             if categorical:
-                x = np.array([index.get(r[factor.name], -1) for r in mine], dtype=float)
+                x = np.array([index.get(r.factor(factor.name), -1) for r in mine], dtype=float)
                 x += jitter.uniform(-0.25, 0.25, x.size)
             else:
-                x = np.array([_number(r[factor.name]) for r in mine], dtype=float)
+                x = np.array([_number(r.factor(factor.name)) for r in mine], dtype=float)
             keep = np.isfinite(x) & (x > -0.5)
             mine, x = [r for r, k in zip(mine, keep, strict=True) if k], x[keep]
-            y = np.array([_number(r["rms_error_rel"]) for r in mine], dtype=float)
+            y = np.array([r.rms_error_rel for r in mine], dtype=float)
             col = None if colour is None else np.array(
-                [colour_index.get(r[colour.name], math.nan) if colour_labels
-                 else _number(r[colour.name]) for r in mine], dtype=float)
-            status = np.array([r["status"] for r in mine])
+                [colour_index.get(r.factor(colour.name), math.nan) if colour_labels
+                 else _number(r.factor(colour.name)) for r in mine], dtype=float)
+            status = np.array([r.status for r in mine])
             saturated = np.array([_saturated(r) for r in mine], dtype=bool)
             dense = min(1.0, math.sqrt(1000 / max(len(mine), 1)))  # smaller when many
             size = max(3.0, 16 * dense)
@@ -474,7 +478,7 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[_Row], factor: Factor,
                 if ring.any():
                     ax.scatter(x[ring], y[ring], marker=marker, s=size, facecolors="none",
                                edgecolors="tab:red", linewidths=max(0.3, 0.9 * dense))
-            cell = [r for r in rows if r["robot"] == robot and r["controller"] == c]
+            cell = [r for r in rows if r.robot == robot and r.controller == c]
             counts = _counts_text(cell)
             ax.annotate(f"{len(cell)} runs" + (f": {counts}" if counts else ""),
                         (0.01, 0.99), xycoords="axes fraction", ha="left", va="top",
@@ -490,7 +494,7 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[_Row], factor: Factor,
         ax.set_ylabel(_ERROR_LABEL, fontsize=8)
     _log_scale_if_positive(axes[0][0], values)
     if not categorical:
-        x_all = [_number(r[factor.name]) for r in judged]
+        x_all = [_number(r.factor(factor.name)) for r in judged]
         finite = [v for v in x_all if math.isfinite(v)]
         if finite and min(finite) > 0 and max(finite) > 50 * min(finite):
             axes[0][0].set_xscale("log")
@@ -520,7 +524,7 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[_Row], factor: Factor,
     return fig
 
 
-def write_figures(spec: CampaignSpec, rows: Sequence[_Row],
+def write_figures(spec: CampaignSpec, rows: Sequence[CampaignRow],
                   folder: str | Path) -> list[Path]:
     """``errors.png`` (:func:`_errors_figure`) and ``error_vs_<factor>.png``
     (:func:`_factor_figure`) for each varied factor; returns the files written. Every

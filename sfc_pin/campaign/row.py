@@ -1,0 +1,224 @@
+"""One line of ``runs.csv`` as a typed value, and its one text form.
+
+A :class:`CampaignRow` holds a run's key, its factor values, its verdict and its metrics.
+:meth:`CampaignRow.to_csv` gives the cells ``runs.csv`` holds (floats as ``repr``, the same
+characters in every process; an absent value as the empty string) and
+:meth:`CampaignRow.from_csv` reads them back, refusing a malformed cell with a
+:class:`~sfc_pin.errors.CampaignError` naming its column; a row read back equals the row
+written.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, fields, replace
+from typing import Any, Final, Literal, TypeVar, cast, get_args
+
+from sfc_pin.campaign.design import SampleFactors
+from sfc_pin.campaign.spec import FACTORS
+from sfc_pin.errors import CampaignError
+
+__all__ = ["COLUMNS", "IDEAL", "JUDGED", "METRIC_COLUMNS", "STATUSES", "CampaignRow",
+           "FactorValue", "Status", "factor_text", "factor_value", "factor_values",
+           "format_value"]
+
+#: A run's verdict: judged (ok, degraded, lost), or ended without metrics.
+Status = Literal["ok", "degraded", "lost", "diverged", "failed"]
+#: The statuses a row may have.
+STATUSES: tuple[Status, ...] = get_args(Status)
+#: Statuses of runs that reached their end and were judged (their metrics exist).
+JUDGED: tuple[Status, ...] = ("ok", "degraded", "lost")
+#: The encoder value of a run with ideal sensing (no encoder).
+IDEAL: Final = "ideal"
+#: A factor value as a row holds it (None: not known, in a ``failed`` row).
+FactorValue = float | int | Literal["ideal"] | None
+_T = TypeVar("_T")
+
+
+@dataclass(frozen=True, kw_only=True)
+class CampaignRow:
+    """The result of one run (one line of ``runs.csv``, fields in column order).
+
+    Attributes:
+        run_id: ``robot/controller/sample`` with the sample zero-padded to 6 digits.
+        robot: The robot's campaign name.
+        controller: The controller's registry name.
+        sample: The sample number (0-based).
+        payload: Point mass at the tip frame [kg]; None when not known (a ``failed`` run).
+        mass_scale: Factor on every body's mass and inertia; None when not known.
+        friction_scale: Factor on every friction coefficient; None when not known.
+        initial_error: Size of the starting error on every joint [rad] or [m]; None when
+            not known.
+        encoder: Encoder counts per revolution, :data:`IDEAL` for ideal sensing; None when
+            not known.
+        delay: Measurement delay [samples]; None when not known.
+        status: The run's verdict (:data:`STATUSES`).
+        message: Why it is not ok, on one line (whitespace runs become one space).
+        rms_error_rel: The largest joint's RMS error over its position range; NaN where
+            the run gave none.
+        rms_error: The largest joint's RMS error [rad] or [m] (``error_unit``); NaN where
+            absent.
+        max_error: The largest joint's largest error [rad] or [m]; NaN where absent.
+        error_unit: The joints' units, sorted and joined by ``|`` (``rad``, ``m``,
+            ``m|rad``); empty where absent.
+        peak_torque_ratio: The largest peak torque over its limit, over the joints with a
+            finite limit; NaN where absent.
+        saturated_fraction: Fraction of the samples with a torque over its limit; NaN where
+            absent.
+        wall_s: Wall time of the run [s], kept to 0.1 ms (as written).
+    """
+
+    run_id: str
+    robot: str
+    controller: str
+    sample: int
+    payload: float | None = None
+    mass_scale: float | None = None
+    friction_scale: float | None = None
+    initial_error: float | None = None
+    encoder: int | Literal["ideal"] | None = None
+    delay: int | None = None
+    status: Status
+    message: str = ""
+    rms_error_rel: float = math.nan
+    rms_error: float = math.nan
+    max_error: float = math.nan
+    error_unit: str = ""
+    peak_torque_ratio: float = math.nan
+    saturated_fraction: float = math.nan
+    wall_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        """The message on one line, the wall time to 0.1 ms [s]: what runs.csv holds."""
+        object.__setattr__(self, "message", " ".join(self.message.split()))
+        object.__setattr__(self, "wall_s", round(self.wall_s, 4))
+
+    def _values(self) -> tuple[object, ...]:
+        """The fields in column order, NaN as None (a row equals itself read back)."""
+        return tuple(None if isinstance(v, float) and math.isnan(v) else v
+                     for v in (getattr(self, c) for c in COLUMNS))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, CampaignRow):
+            return NotImplemented
+        return self._values() == other._values()
+
+    def __hash__(self) -> int:
+        return hash(self._values())
+
+    @property
+    def judged(self) -> bool:
+        """Whether the run reached its end and was judged (its metrics exist)."""
+        return self.status in JUDGED
+
+    def factor(self, name: str) -> FactorValue:
+        """The value of the factor ``name`` (one of :data:`~sfc_pin.campaign.spec.FACTORS`,
+        in its unit there)."""
+        if name not in FACTORS:
+            raise CampaignError(f"unknown factor {name!r}; factors are: {', '.join(FACTORS)}",
+                                field="factor", value=name)
+        value: FactorValue = getattr(self, name)
+        return value
+
+    def with_factors(self, factors: SampleFactors) -> CampaignRow:
+        """This row with the factor values of ``factors`` (the sign of each joint's starting
+        error is not a column)."""
+        values: dict[str, Any] = factor_values(factors)
+        return replace(self, **values)
+
+    def to_csv(self) -> dict[str, str]:
+        """The cells of the row by column, as ``runs.csv`` holds them: floats as ``repr``,
+        integers in decimal, NaN and None as the empty string, ``wall_s`` [s] with 4 decimals."""
+        cells = {c: format_value(getattr(self, c)) for c in COLUMNS}
+        cells["wall_s"] = "" if math.isnan(self.wall_s) else f"{self.wall_s:.4f}"
+        return cells
+
+    @classmethod
+    def from_csv(cls, cells: Mapping[str, str]) -> CampaignRow:
+        """The row whose cells (by column, as :meth:`to_csv` gives them) are ``cells``.
+
+        Raises:
+            CampaignError: a column missing or unknown, a number, integer or status that
+                does not read (``field`` names the column).
+        """
+        for column in COLUMNS:
+            if cells.get(column) is None:
+                raise CampaignError(f"{column}: no such cell in the row", field=column)
+        extra = [str(c) for c in cells if c not in COLUMNS]
+        if extra:
+            raise CampaignError(f"{extra[0]}: not a column of runs.csv", field=extra[0])
+        status = cells["status"]
+        if status not in STATUSES:
+            raise CampaignError(f"status {status!r} is none of {', '.join(STATUSES)}",
+                                field="status", value=status)
+
+        def number(column: str) -> float:
+            return math.nan if cells[column] == "" else _read(column, cells[column], float)
+
+        def scale(column: str) -> float | None:
+            return None if cells[column] == "" else _read(column, cells[column], float)
+
+        def count(column: str) -> int | None:
+            return None if cells[column] == "" else _read(column, cells[column], int)
+
+        return cls(run_id=cells["run_id"], robot=cells["robot"], controller=cells["controller"],
+                   sample=_read("sample", cells["sample"], int),
+                   payload=scale("payload"), mass_scale=scale("mass_scale"),
+                   friction_scale=scale("friction_scale"),
+                   initial_error=scale("initial_error"),
+                   encoder=IDEAL if cells["encoder"] == IDEAL else count("encoder"),
+                   delay=count("delay"), status=cast(Status, status),
+                   message=cells["message"], rms_error_rel=number("rms_error_rel"),
+                   rms_error=number("rms_error"), max_error=number("max_error"),
+                   error_unit=cells["error_unit"],
+                   peak_torque_ratio=number("peak_torque_ratio"),
+                   saturated_fraction=number("saturated_fraction"), wall_s=number("wall_s"))
+
+
+#: The columns of ``runs.csv``, in order: the fields of :class:`CampaignRow`.
+COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(CampaignRow))
+#: The metrics of a row, after the factors and the status.
+METRIC_COLUMNS = ("rms_error_rel", "rms_error", "max_error", "error_unit",
+                  "peak_torque_ratio", "saturated_fraction")
+
+
+def _read(column: str, text: str, kind: Callable[[str], _T]) -> _T:
+    """``text`` read as a ``kind`` (float or int), or a CampaignError naming ``column``."""
+    try:
+        return kind(text)
+    except ValueError:
+        what = "a number" if kind is float else "an integer"
+        raise CampaignError(f"{column} is {text!r}, not {what}", field=column,
+                            value=text) from None
+
+
+def format_value(value: float | int | str | None) -> str:
+    """A value as a cell holds it: ``repr`` of a float (the same text in every process), an
+    integer in decimal, a string as it is, None and NaN as the empty string."""
+    if value is None:
+        return ""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    x = float(value)
+    return "" if math.isnan(x) else repr(x)
+
+
+def factor_value(name: str, value: float | int | None) -> FactorValue:
+    """A factor value of the design (:mod:`~sfc_pin.campaign.design`, a factor's levels) as
+    a row holds it: :data:`IDEAL` for an encoder that is not there (None)."""
+    return IDEAL if name == "encoder" and value is None else value
+
+
+def factor_values(factors: SampleFactors) -> dict[str, FactorValue]:
+    """The factor values of a sample as a row holds them, by column (the sign of each
+    joint's starting error is not a column)."""
+    return {name: factor_value(name, value) for name, value in factors.values().items()}
+
+
+def factor_text(name: str, value: float | int | None) -> str:
+    """A factor value of the design as a cell holds it (``ideal`` for no encoder)."""
+    return format_value(factor_value(name, value))
