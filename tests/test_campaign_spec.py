@@ -150,3 +150,22 @@ def test_ctc_gains_from_the_file_reach_the_law(tmp_path):
     assert run_one(spec, key).rms_error != run_one(default, key).rms_error
     with pytest.raises(CampaignError, match="ctc_kp: expected a positive number"):
         parse_campaign({**TINY, "ctc_kp": [33.0, -1.0]}, base=tmp_path)
+
+
+def test_compensate_friction_reaches_every_run(tmp_path):
+    """``compensate_friction = true`` is carried to each run's spec (and its law is then
+    the friction-compensated one); off by default; a value that is not true or false is
+    refused naming the key."""
+    from sfc_pin.campaign.run import base_spec
+    from sfc_pin.control.friction_compensation import FrictionCompensated
+    from sfc_pin.runs.execute import build
+    from sfc_pin.runs.prepare import prepare
+
+    spec = parse_campaign({**TINY, "compensate_friction": True}, base=tmp_path)
+    run = base_spec(spec, spec.robots[0])
+    assert run.compensate_friction
+    assert isinstance(build(run, prepare(run)).controller, FrictionCompensated)
+    plain = parse_campaign(TINY, base=tmp_path)
+    assert not base_spec(plain, plain.robots[0]).compensate_friction
+    with pytest.raises(CampaignError, match=r"compensate_friction: expected true or false"):
+        parse_campaign({**TINY, "compensate_friction": "yes"}, base=tmp_path)

@@ -25,7 +25,7 @@ from sfc_pin.campaign.spec import CampaignSpec, RobotEntry
 from sfc_pin.control.registry import controller_names
 from sfc_pin.errors import CampaignError, SimulationError
 from sfc_pin.runs.execute import RunOutcome, build, execute
-from sfc_pin.runs.prepare import ContextKey, RobotContext, context_key, prepare, without_geometry
+from sfc_pin.runs.prepare import ContextKey, RobotContext, context_key, prepare
 from sfc_pin.runs.spec import RobotSpec, RunSpec
 from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.plants import plant_names
@@ -72,7 +72,8 @@ def base_spec(spec: CampaignSpec, entry: RobotEntry,
                    plant=spec.plant,  # type: ignore[arg-type]  # checked by RunSpec
                    duration=spec.duration, dt=spec.dt, substeps=spec.substeps,
                    transient=spec.transient, tolerance=spec.tolerance,
-                   design_payload=spec.design_payload)
+                   design_payload=spec.design_payload,
+                   compensate_friction=spec.compensate_friction)
 
 
 def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
@@ -89,7 +90,7 @@ def robot_context(spec: CampaignSpec, entry: RobotEntry) -> RobotContext:
     key = context_key(run)
     context = _CONTEXTS.get(key)
     if context is None:
-        context = without_geometry(prepare(run))
+        context = prepare(run)
         _CONTEXTS[key] = context
     return context
 

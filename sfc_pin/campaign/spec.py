@@ -63,7 +63,7 @@ MAX_SUBSTEPS = 10_000
 MAX_STEPS = 200_000_000
 _TOP_KEYS = ("name", "seed", "runs", "duration", "dt", "robots", "controllers", "trajectory",
              "plant", "transient", "bank", "substeps", "ctc_kp", "ctc_kv", "tolerance",
-             "design_payload", "trajectory_kind", "frame", "vary")
+             "design_payload", "trajectory_kind", "frame", "compensate_friction", "vary")
 _ROBOT_KEYS = ("lock", "fixed_base")
 
 FactorKind = Literal["range", "levels", "fixed"]
@@ -135,6 +135,8 @@ class CampaignSpec:
             (ruckig's jerk-limited segments) or ``cartesian`` (poses of ``frame``, pink's
             IK); see :class:`sfc_pin.runs.spec.RunSpec`.
         frame: The frame of a ``cartesian`` trajectory.
+        compensate_friction: Add each robot's nominal friction at the desired velocity to
+            every law's torque (:mod:`sfc_pin.control.friction_compensation`).
         tolerance: RMS error [rad] a rotational joint may keep and its run be ``ok``
             (:mod:`sfc_pin.runs.verdict`); prismatic joints keep the default in metres.
         factors: The varied factors, in :data:`FACTORS` order.
@@ -158,6 +160,7 @@ class CampaignSpec:
     design_payload: float = 0.0
     trajectory_kind: str = "joints"
     frame: str | None = None
+    compensate_friction: bool = False
     factors: tuple[Factor, ...] = ()
 
     def gains(self, controller: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -294,9 +297,19 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
         ctc_kp=_gains(document, "ctc_kp"), ctc_kv=_gains(document, "ctc_kv"),
         design_payload=_number(document, "design_payload", 0.0, positive=False, unit="[kg]",
                                minimum=0.0),
+        compensate_friction=_boolean(document, "compensate_friction", False),
         tolerance=_number(document, "tolerance", DEFAULT_TOLERANCE, positive=True,
                           unit="[rad]"),
         factors=_factors(document.get("vary", {})))
+
+
+def _boolean(document: Mapping[str, Any], key: str, default: bool) -> bool:
+    """A true/false key."""
+    value = document.get(key, default)
+    if not isinstance(value, bool):
+        raise CampaignError(f"{key}: expected true or false, got {value!r}", field=key,
+                            value=value)
+    return value
 
 
 def _kind_of_trajectory(document: Mapping[str, Any], trajectory: str) -> str:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -182,10 +182,3 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     return RobotContext(robot=robot, trajectory=trajectory, start=start, bank=bank,
                         design=design, friction=Friction.of(robot), span=hi - lo,
                         notes=tuple(all_notes))
-
-
-def without_geometry(context: RobotContext) -> RobotContext:
-    """``context`` with the robot's visual and collision models dropped: runs need no
-    geometry, and without it a context is small enough to ship to remote workers."""
-    robot = replace(context.robot, visual_model=None, collision_model=None)
-    return replace(context, robot=robot)
