@@ -133,3 +133,23 @@ def test_a_stated_payload_changes_the_bank_not_the_motion():
     np.testing.assert_array_equal(told.trajectory(t).q, plain.trajectory(t).q)
     assert np.all(told.design.output_bound >= plain.design.output_bound - 1e-9)
     assert np.any(told.design.output_bound > plain.design.output_bound)
+
+
+def test_near_origin_gains_keep_their_rule():
+    """On the UR5 (shoulders with little headroom) and the Panda: per joint
+    y1 / p1(error) = omega^2 and y1 / p1(rate) = 2 zeta omega with MIN_DAMPING <= zeta <= 1
+    and omega >= MIN_OMEGA; a joint below critical damping has its closing speed at
+    MIN_CLOSING, and the sampled loop converges at every joint's gains."""
+    from sfc_pin.control.design import MIN_DAMPING, MIN_OMEGA
+
+    for name in ("ur5", "panda"):
+        design = default_motion(sfc_pin.load_robot(name, geometry=False), 10.0).design
+        for p, w, z, c in zip(design.bank.partitions, design.omega, design.damping,
+                              design.closing_speed, strict=True):
+            y1 = p.output[0]
+            assert y1 / p.error[0] == pytest.approx(w**2, rel=1e-9)
+            assert y1 / p.error_rate[0] == pytest.approx(2 * z * w, rel=1e-9)
+            assert MIN_DAMPING - 1e-12 <= z <= 1.0 and w >= MIN_OMEGA - 1e-9
+            if z < 1.0:
+                assert c == pytest.approx(MIN_CLOSING, rel=1e-9)
+            assert _sampled_pd_radius(w**2, 2 * z * w, 1e-3) < 1.0

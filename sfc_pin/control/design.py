@@ -19,12 +19,13 @@ Per joint ``j``, with Table 1 and two breakpoints per input (``p2 = 8 p1`` for t
   error rate reaches the rate breakpoint p1, so p1 of the rate is the speed at which a large
   error closes: ``CLOSING_SHARE`` of the joint's velocity limit (``CLOSING_SPEED`` where the
   URDF gives none).
-- **near-origin gains**: a critically damped PD of natural frequency omega,
-  ``y1 / p1(rate) = 2 omega`` and ``y1 / p1(error) = omega^2``, with omega chosen for the
-  sample period by ``omega dt = OMEGA_DT`` (at most ``MAX_OMEGA``) and checked against the
-  divergence of the sampled loop (spectral radius of its zero-order-hold discretisation).
-  Where ``y1 = 2 omega p1(rate)`` would pass ``INNER_OUTPUT_MAX y2``, the closing speed
-  gives way; below ``MIN_CLOSING`` omega is lowered to keep it (not below ``MIN_OMEGA``).
+- **near-origin gains**: a PD of natural frequency omega and damping ratio zeta,
+  ``y1 / p1(rate) = 2 zeta omega`` and ``y1 / p1(error) = omega^2``, critically damped
+  (zeta = 1) with omega chosen for the sample period by ``omega dt = OMEGA_DT`` (at most
+  ``MAX_OMEGA``) and checked against the divergence of the sampled loop (spectral radius of
+  its zero-order-hold discretisation). Where ``y1 = 2 zeta omega p1(rate)`` would pass
+  ``INNER_OUTPUT_MAX y2``, the closing speed gives way; below ``MIN_CLOSING`` zeta is
+  lowered to keep it (not below ``MIN_DAMPING``), then omega (not below ``MIN_OMEGA``).
 - the friction's break-away values are noted: the error the inner gains need to overcome
   them near the origin.
 """
@@ -64,9 +65,11 @@ DEFAULT_OMEGA = 30.0
 OMEGA_DT = 0.06
 #: Largest and smallest near-origin natural frequency of the design [rad/s].
 MAX_OMEGA, MIN_OMEGA = 60.0, 10.0
-#: Closing speed [rad/s] or [m/s] below which omega is lowered to keep it: a 0.8 rad start
-#: error closes in about 2 s, at the price of a softer loop near the origin on joints with
-#: little headroom.
+#: Smallest near-origin damping ratio of the design (1: critically damped).
+MIN_DAMPING = 0.5
+#: Closing speed [rad/s] or [m/s] below which the damping ratio, then omega, is lowered to
+#: keep it: a 0.8 rad start error closes in about 2 s, at the price of a less damped (then
+#: softer) loop near the origin on joints with little headroom.
 MIN_CLOSING = 0.4
 #: Share of each effort limit the a-priori torque bound may use.
 DEFAULT_MARGIN = 0.9
@@ -125,6 +128,7 @@ class BankDesign:
             not met.
         notes: What the design assumed, one sentence each.
         omega: Near-origin natural frequency per joint [rad/s].
+        damping: Near-origin damping ratio per joint (1: critically damped).
         closing_speed: Speed at which a large error closes, per joint [rad/s] or [m/s].
         payload: The payload [kg] the bounds were sized to reject.
     """
@@ -137,14 +141,16 @@ class BankDesign:
     notes: tuple[str, ...]
     omega: np.ndarray | None = None
     closing_speed: np.ndarray | None = None
+    damping: np.ndarray | None = None
     payload: float = 0.0
 
     def __post_init__(self) -> None:
         n = self.bank.n
-        for name in ("omega", "closing_speed"):
+        for name in ("omega", "closing_speed", "damping"):
             if getattr(self, name) is None:
                 object.__setattr__(self, name, np.full(n, np.nan))
-        freeze_vectors(self, ("output_bound", "predicted_peak", "omega", "closing_speed"), n)
+        freeze_vectors(self, ("output_bound", "predicted_peak", "omega", "closing_speed",
+                              "damping"), n)
         object.__setattr__(self, "unmet_joints", tuple(self.unmet_joints))
         object.__setattr__(self, "notes", tuple(self.notes))
         unknown = set(self.unmet_joints) - set(self.bank.names)
@@ -254,18 +260,21 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                      "check the run's saturation")
     w = (min(MAX_OMEGA, OMEGA_DT / dt) if omega is None else float(omega)) * np.ones(n)
     closing = _closing_speed(robot, closing_share, closing_speed)
-    # y1 = kv p1(rate) with kv = 2 omega and p1(rate) the closing speed, at most
-    # INNER_OUTPUT_MAX y2: the closing speed gives way first; below MIN_CLOSING, omega
-    # is lowered (not below MIN_OMEGA) to keep it
-    room = INNER_OUTPUT_MAX * y2 / 2.0
-    w = np.where(room / w < MIN_CLOSING, np.maximum(room / MIN_CLOSING, MIN_OMEGA), w)
+    # y1 = kv p1(rate) with kv = 2 zeta omega and p1(rate) the closing speed, at most
+    # INNER_OUTPUT_MAX y2: the closing speed gives way first; below MIN_CLOSING the
+    # damping ratio is lowered (not below MIN_DAMPING), then omega (not below MIN_OMEGA)
+    room = INNER_OUTPUT_MAX * y2 / 2.0  # zeta omega p1(rate) at y1 = 0.8 y2
+    zeta = np.clip(room / (w * MIN_CLOSING), MIN_DAMPING, 1.0)
+    w = np.where(room / (zeta * w) < MIN_CLOSING,
+                 np.maximum(room / (zeta * MIN_CLOSING), MIN_OMEGA), w)
     w = np.minimum(w, MAX_OMEGA if omega is None else float(omega))
-    closing = np.minimum(closing, room / w)
+    closing = np.minimum(closing, room / (zeta * w))
     # a payload's demand raises y1 (within 0.8 y2), the closing speed with it
-    y1 = np.maximum(2.0 * w * closing, np.minimum(held, INNER_OUTPUT_MAX * y2))
-    closing = y1 / (2.0 * w)
+    y1 = np.maximum(2.0 * zeta * w * closing, np.minimum(held, INNER_OUTPUT_MAX * y2))
+    closing = y1 / (2.0 * zeta * w)
     p1_e = y1 / w**2
-    radius = max(_sampled_pd_radius(wi**2, 2.0 * wi, dt) for wi in w)
+    radius = max(_sampled_pd_radius(wi**2, 2.0 * zi * wi, dt) for wi, zi in zip(w, zeta,
+                                                                                  strict=True))
     if radius >= 1.0:
         notes.append(f"the near-origin gains (omega up to {w.max():.3g} rad/s) make the "
                      f"loop sampled every {dt:g} s diverge (spectral radius {radius:.3g})")
@@ -285,7 +294,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
              for j in range(n)]
     return BankDesign(bank=SectorialFuzzyBank(parts), output_bound=y2, predicted_peak=peak,
                       bound_met=bound_met, unmet_joints=unmet, notes=tuple(notes),
-                      omega=w, closing_speed=closing, payload=payload)
+                      omega=w, closing_speed=closing, damping=zeta, payload=payload)
 
 
 #: Successive shrink factors tried for the default trajectory until the torque bound fits.
