@@ -320,3 +320,27 @@ def test_bad_arguments_raise_package_errors():
     with pytest.raises(InputError, match="q_d"):
         ctrl.torque(q, q, np.full(robot.nv, np.nan), q, q)
     assert ctrl.history.size == 0  # a refused sample is not recorded
+
+
+@pytest.mark.parametrize("name", ["panda", "double_pendulum_continuous"])
+def test_ctc_adaptive_takes_strided_inputs(name):
+    """ctc-adaptive takes float64 views with strides (copied by NumPy, not by the fast copy)
+    and gives the torques and estimates of contiguous inputs, bit for bit; q and q_d of
+    sizes that add up to the right total are still refused."""
+    robot = _robot(name)
+    plain = AdaptiveComputedTorqueController(robot, freeze_when_saturated=False)
+    strided = AdaptiveComputedTorqueController(robot, freeze_when_saturated=False)
+    plain.reset(1e-3)
+    strided.reset(1e-3)
+    for args in _states(robot, seed=11):
+        views = []
+        for x in args:
+            wide = np.zeros(2 * x.size)
+            wide[::2] = x
+            views.append(wide[::2])
+        assert not views[0].flags.c_contiguous
+        assert strided.torque(*views).tolist() == plain.torque(*args).tolist()
+    assert strided.history.tolist() == plain.history.tolist()
+    q, v, q_d, v_d, a_d = next(_states(robot))
+    with pytest.raises(InputError, match="torque: q:"):
+        plain.torque(q[:-1], v, np.append(q_d, 0.0), v_d, a_d)

@@ -42,7 +42,7 @@ defaults serve the UR5, the Panda and the package's arm.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import partial
 
 import numpy as np
@@ -285,19 +285,6 @@ class _PayloadEstimate:
         (:func:`payload_regressor`)."""
         return payload_regressor(self.robot, self.frame, q, v, v_r, a_r)
 
-    def _step(self, ys: float, tau: np.ndarray, s2: float) -> None:
-        """Euler step of ``m' = gamma Y's`` projected onto the bounds, unless frozen."""
-        m = self._mass
-        self._history.append(m)
-        if self.freeze_when_saturated and _clip(self._clip_out, self._clip_cmd, tau,
-                                                self._limit) > 0:
-            self.saturated_samples += 1
-            return
-        if s2 < self.dead_zone * self.dead_zone:
-            return
-        lo, hi = self.mass_bounds
-        self._set_mass(min(max(m + self._gain_dt * ys, lo), hi))
-
 
 class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
     """Slotine and Li's adaptive law for the mass of a payload at a frame (``ctc-adaptive``).
@@ -333,8 +320,8 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
     (exactly; ``K_D s`` is folded into the first acceleration), and the same two
     evaluations of a model whose only mass is 1 kg at the frame give ``Y``. The four RNEA
     run in ONE Pinocchio call on a model stacking four copies of the robot (nominal, 1 kg,
-    nominal, -1/2 kg, so that ``Y = 2 RNEA_B + 2 RNEA_D``), fed by one concatenation and one
-    matrix product; one more product gives ``tau`` and ``Y's`` together.
+    nominal, -1/2 kg, so that ``Y = 2 RNEA_B + 2 RNEA_D``), fed by one copy of the inputs and
+    one matrix product; one more product gives ``tau`` and ``Y's`` together.
 
     Args:
         robot: The nominal robot model (no payload).
@@ -388,6 +375,7 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
         # the map reads: (q, q_d, v, v_d, a_d) overlapping the last q when nq = nv (e is
         # then q_d - q), else (e, v, v_d, a_d) with e from pin.difference
         self._z = np.empty(4 * nq + 4 * n)
+        self._z_bytes = self._z.data.cast("B")
         k = 5 if self._euclidean else 4
         u = self._z[4 * nq - (n if self._euclidean else 0):].reshape(k, n)
         self._q4 = self._z[:4 * nq]
@@ -426,17 +414,19 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
             for c, value in enumerate(cols):
                 lmap[:, r, c] = value
         # b = map(U): one matrix for every joint when the gains are uniform, else per joint
+        self._map: Callable[[np.ndarray, np.ndarray], object]
         if np.all(lmap == lmap[0]):
-            self._lmap, self._u, self._b = lmap[0], u, b
+            self._map, self._u, self._b = lmap[0].dot, u, b
         else:
-            self._lmap, self._u, self._b = lmap, u.T[:, :, None], b.T[:, :, None]
+            self._map, self._u, self._b = partial(np.matmul, lmap), u.T[:, :, None], b.T[:, :, None]
         self._shapes = ((nq,), (n,))
+        self._rnea = partial(pin.rnea, self._stack, self._stack_data, self._q4, self._v4,
+                             self._a4)
         self._set_mass(self._mass)
 
     def _set_mass(self, mass: float) -> None:
         self._mass = mass
-        if hasattr(self, "_g_m"):
-            self._g_m.fill(2.0 * mass)
+        self._g_m.fill(2.0 * mass)
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """``kd Lambda e + (kd + Lambda) e'`` [rad/s^2]: the outer loop of the law, exact
@@ -450,26 +440,27 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
         of the estimate (recorded in :attr:`history`). Same arguments and errors as
         :meth:`TrackingController.torque`."""
         nq_shape, nv_shape = self._shapes
+        f64 = _F64
         try:
-            if (q.shape != nq_shape or q_d.shape != nq_shape or v.shape != nv_shape
-                    or v_d.shape != nv_shape or a_d.shape != nv_shape):
-                raise ValueError("wrong shape")
-            if self._euclidean:
-                np.concatenate((q, q, q, q, q_d, v, v_d, a_d), out=self._z, casting="no")
-            else:
-                if q_d.dtype != _F64:
-                    raise TypeError("q_d: not float64")
-                np.concatenate((q, q, q, q, pin.difference(self.model, q, q_d), v, v_d, a_d),
-                               out=self._z, casting="no")
+            if (q.dtype != f64 or q_d.dtype != f64 or v.dtype != f64 or v_d.dtype != f64
+                    or a_d.dtype != f64 or q.shape != nq_shape or q_d.shape != nq_shape
+                    or v.shape != nv_shape or v_d.shape != nv_shape or a_d.shape != nv_shape):
+                raise ValueError("not float64 arrays of the right shapes")
+            rows = (q, q, q, q, q_d if self._euclidean else pin.difference(self.model, q, q_d),
+                    v, v_d, a_d)
+            try:  # z = the rows back to back, copied in one join of their bytes
+                self._z_bytes[:] = b"".join(rows)  # type: ignore[arg-type]
+            except TypeError:  # a strided row (no bytes of its own): NumPy copies it
+                np.concatenate(rows, out=self._z)
         except (AttributeError, TypeError, ValueError) as exc:
             raise self._bad_input(q, v, q_d, v_d, a_d) from exc
-        np.matmul(self._lmap, self._u, out=self._b)
-        r = self._g @ pin.rnea(self._stack, self._stack_data, self._q4, self._v4, self._a4)
-        ys = float(r[0])
+        self._map(self._u, self._b)
+        r = self._g.dot(self._rnea())
+        ys = r.item(0)
         if not math.isfinite(ys):
             raise self._bad_input(q, v, q_d, v_d, a_d)
         tau: np.ndarray = r[1:]
-        # the update, inline (_PayloadEstimate._step)
+        # Euler step of m' = gamma Y's projected onto the bounds, unless frozen
         m = self._mass
         self._history.append(m)
         if self.freeze_when_saturated and _clip(self._clip_out, self._clip_cmd, tau,
@@ -555,8 +546,14 @@ class AdaptiveSFCController(_PayloadEstimate, SFCTrackingController):
         self._s_sat = np.empty(n)
         self._s_raw = np.empty(n)
         self._sliding: OuterLoop = self._sliding_numpy
+        self._payload_gain = np.full(n, self._mass)  # m_hat per joint [kg]
+        self._pd_kernel = native.pd_accel if native is not None else None
         if native is not None:  # s = Lambda e + (v_d - v) + 0 by the compiled PD kernel
             self._sliding = partial(native.pd_accel, self.lam, np.ones(n), np.empty(n))
+
+    def _set_mass(self, mass: float) -> None:
+        self._mass = mass
+        self._payload_gain.fill(mass)
 
     def _sliding_numpy(self, e: np.ndarray, v: np.ndarray, v_d: np.ndarray,
                        zero: np.ndarray) -> np.ndarray:
@@ -583,7 +580,22 @@ class AdaptiveSFCController(_PayloadEstimate, SFCTrackingController):
         ys = float(y.dot(s))
         if not math.isfinite(ys):
             raise self._bad_input(q, v, q_d, v_d, a_d)
-        y *= self._mass
-        tau += y
-        self._step(ys, tau, float(s.dot(s)) if self.dead_zone else math.inf)
+        m = self._mass
+        if self._pd_kernel is not None:  # tau + m_hat y + 0 by the compiled PD kernel
+            z = self._zeros
+            try:
+                self._pd_kernel(self._payload_gain, z, tau, y, z, z, tau)
+            except InputError:  # a torque that is not finite, returned as the sum gives it
+                pass
+        else:
+            y *= m
+            tau += y
+        # Euler step of m' = gamma Y's projected onto the bounds, unless frozen
+        self._history.append(m)
+        if self.freeze_when_saturated and _clip(self._clip_out, self._clip_cmd, tau,
+                                                self._limit) > 0:
+            self.saturated_samples += 1
+        elif not self.dead_zone or float(s.dot(s)) >= self.dead_zone * self.dead_zone:
+            lo, hi = self.mass_bounds
+            self._set_mass(min(max(m + self._gain_dt * ys, lo), hi))
         return tau
