@@ -3,8 +3,9 @@
 with a payload at its tip that the controller does not know, under the sectorial fuzzy law
 (its default design told the payload range, and not told), the adaptive SFC, fixed-gain
 computed torque and adaptive computed torque. Prints one Markdown row per robot, payload and
-law: the largest joint's RMS error over the second half [deg], the saturated share of
-samples and the verdict (the README's table)."""
+law: the RMS error over the second half of the joint furthest beyond its tolerance [deg], or
+[mm] for a prismatic joint, the saturated share of samples and the verdict (the README's
+table)."""
 
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ from sfc_pin.simulation.imperfections import Imperfections
 #: robot -> (payload frame or None for the tip frame, payloads [kg]): the UR5, the Panda and
 #: the paper's arm over their ranges, the others at half the rated payload of their maker's
 #: data sheet (UR10 10 kg, UR3 3 kg, Jaco 2 1.6 kg, Z1 2 kg, xArm7 3.5 kg, TALOS arm 6 kg,
-#: TIAGo arm 2 kg, Baxter arm 2.2 kg).
+#: Baxter arm 2.2 kg).
 ROBOTS: dict[str, tuple[str | None, tuple[float, ...]]] = {
     "ur5": ("tool0", (0.0, 2.5, 5.0)),
     "panda": ("panda_hand_tcp", (0.0, 1.5, 3.0)),
@@ -32,7 +33,6 @@ ROBOTS: dict[str, tuple[str | None, tuple[float, ...]]] = {
     "z1": (None, (1.0,)),
     "xarm7": (None, (1.75,)),
     "talos_arm": (None, (3.0,)),
-    "tiago_no_hand": (None, (1.0,)),
     "baxter": (None, (1.1,)),
 }
 #: The laws of the table: column name -> (law, whether the design is told the payload).
@@ -54,10 +54,12 @@ def row(robot: str, frame: str | None, payload: float, top: float, column: str,
     except SimulationError as exc:
         return f"| {robot} | {payload:g} | {column} | diverged | - | lost ({exc}) |"
     m = outcome.metrics
-    worst = int(m.rms_error.argmax())
-    name = outcome.result.joint_names[worst]
-    return (f"| {robot} | {payload:g} | {column} | {math.degrees(m.rms_error[worst]):.3g} "
-            f"({name}) | {100 * m.saturated_any:.2g} % | {outcome.judgement.verdict.value} |")
+    worst = int(outcome.judgement.ratio.argmax())  # the joint furthest beyond its tolerance
+    name, unit = outcome.result.joint_names[worst], outcome.result.units[worst]
+    error = (f"{math.degrees(m.rms_error[worst]):.3g}" if unit == "rad"
+             else f"{1e3 * m.rms_error[worst]:.3g} mm")
+    return (f"| {robot} | {payload:g} | {column} | {error} ({name}) | "
+            f"{100 * m.saturated_any:.2g} % | {outcome.judgement.verdict.value} |")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -74,8 +76,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         name: entry for name, entry in ROBOTS.items()
         if args.robots is None or name in args.robots}
     duration = 1.0 if args.quick else args.duration
-    print("| robot | payload [kg] | law | largest RMS error [deg] (joint) | saturated | "
-          "verdict |")
+    print("| robot | payload [kg] | law | RMS error [deg] (joint furthest beyond tolerance) | "
+          "saturated | verdict |")
     print("| --- | --- | --- | --- | --- | --- |")
     for robot, (frame, payloads) in robots.items():
         for payload in payloads:
