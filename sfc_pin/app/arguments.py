@@ -37,9 +37,10 @@ def add_quiet(parser: argparse.ArgumentParser, detail: str = "") -> None:
                         help=QUIET_HELP + (f" ({detail})" if detail else ""))
 
 
-def warn(message: str) -> None:
-    """One ``warning:`` line on stderr (printed with or without ``--quiet``)."""
-    print(f"warning: {message}", file=sys.stderr)
+def warn(message: str, file: Any = None) -> None:
+    """One ``warning:`` line on ``file`` (default stderr), printed with or without
+    ``--quiet``."""
+    print(f"warning: {message}", file=sys.stderr if file is None else file)
 
 
 def positive(text: str) -> float:

@@ -189,7 +189,9 @@ def stop_signals_raise() -> Iterator[None]:
 def _one_line(message: Warning | str, category: type[Warning], filename: str, lineno: int,
               file: TextIO | None = None, line: str | None = None) -> None:
     """``warnings.showwarning`` for the command line: ``warning: <message>``."""
-    print(f"warning: {_flat(str(message))}", file=sys.stderr if file is None else file)
+    from sfc_pin.app.arguments import warn
+
+    warn(_flat(str(message)), file)
 
 
 def _flat(text: str) -> str:
