@@ -2,11 +2,12 @@
  * Compiled hot path of sfc_pin: the fuzzy bank Phi (paper eq. 8 evaluated as the bilinear
  * interpolation of each joint's singleton table), the outer-loop accelerations of the two
  * tracking laws, one step of the native plant (RK4 with viscous friction plus the dry-friction
- * impulse), and the torque clip of a control sample.
+ * impulse), the torque clip of a control sample, and the payload terms of sfc-adaptive's step.
  *
  * The NumPy references these are tested against: sfc_pin.fuzzy.rules.interpolate (Phi),
- * TrackingController.acceleration (the laws), PinocchioPlant.reference_step (the plant) and
- * sfc_pin.kernels.clip_numpy (the clip).
+ * TrackingController.acceleration (the laws), PinocchioPlant.reference_step (the plant),
+ * sfc_pin.kernels.clip_numpy (the clip) and sfc_pin.control.adaptive.payload_step_numpy (the
+ * payload terms).
  *
  * Safety rules, kept by every entry point:
  * - each argument is checked before any pointer into it is formed: arrays by the buffer
@@ -38,10 +39,10 @@ static PyObject *InputError = NULL;
 /* ------------------------------------------------------------------- call counters */
 
 enum { E_BANK_NEW, E_BANK_EVAL, E_PHI, E_SFC_ACCEL, E_PD_ACCEL, E_PLANT_NEW, E_PLANT_STEP,
-       E_PLANT_RESET, E_CLIP, N_ENTRIES };
+       E_PLANT_RESET, E_CLIP, E_PAYLOAD_STEP, N_ENTRIES };
 static const char *const entry_names[N_ENTRIES] = {
     "bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel", "plant_new", "plant_step",
-    "plant_reset", "clip"};
+    "plant_reset", "clip", "payload_step"};
 /* Completed calls of each entry point since import (what `calls()` reports). */
 static unsigned long long ncalls[N_ENTRIES];
 
@@ -1048,6 +1049,66 @@ static PyObject *py_clip(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ss
     return PyLong_FromLong(result);
 }
 
+/*
+ * payload_step(s, lam, bound, limit, tau, y, e, v, v_d, m) -> (ys, ss, clipped): the payload
+ * terms of sfc-adaptive's sample, all arrays of shape (n,):
+ *   s = clip(lam e + (v_d - v), -bound, bound)  (NaN stays NaN)   [rad/s]
+ *   ys = y's, ss = s's, tau = tau + m y (in place)                [N m rad/s / kg], [rad^2/s^2]
+ *   clipped = clip's result for the new tau against limit: 1 when some |tau| > limit, 0 when
+ *   none, -1 when some tau is NaN.
+ * lam finite, bound and limit >= 0 (inf allowed), m a finite number.
+ */
+static PyObject *py_payload_step(PyObject *Py_UNUSED(self), PyObject *const *args,
+                                 Py_ssize_t nargs) {
+    static const char *fn = "payload_step";
+    static const char *const names[] = {"s", "lam", "bound", "limit", "tau", "y", "e", "v",
+                                        "v_d"};
+    Py_buffer b[9];
+    double m;
+    if (check_nargs(fn, nargs, 10, "(s, lam, bound, limit, tau, y, e, v, v_d, m)") < 0)
+        return NULL;
+    if (get_array(fn, names[0], args[0], 1, -1, 0, 1, &b[0]) < 0) return NULL;
+    Py_ssize_t n = b[0].shape[0];
+    PyBuffer_Release(&b[0]);
+    if (get_vectors(fn, names, args, 9, n, 1u | 16u, b) < 0) return NULL;
+    if (get_input(fn, "m", args[9], &m) < 0 || !isfinite(m)) {
+        if (!PyErr_Occurred()) fail(fn, "m", args[9], "expected a finite mass, received %R",
+                                    args[9]);
+        release(b, 9);
+        return NULL;
+    }
+    double *s = DATA(b[0]), *tau = DATA(b[4]);
+    const double *lam = DATA(b[1]), *bound = DATA(b[2]), *limit = DATA(b[3]);
+    const double *y = DATA(b[5]), *e = DATA(b[6]), *v = DATA(b[7]), *vd = DATA(b[8]);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        int k = !isfinite(lam[i]) ? 1 : !(bound[i] >= 0) ? 2 : !(limit[i] >= 0) ? 3 : 0;
+        if (k) {
+            fail_double(fn, names[k], DATA(b[k])[i],
+                        k == 1 ? "expected finite gains, received %R"
+                               : "expected values >= 0 (inf allowed), received %R");
+            release(b, 9);
+            return NULL;
+        }
+    }
+    double ys = 0.0, ss = 0.0;
+    int clipped = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double yi = y[i], raw = lam[i] * e[i] + (vd[i] - v[i]), si = raw, t;
+        if (raw > bound[i]) si = bound[i];
+        else if (raw < -bound[i]) si = -bound[i];
+        ys += yi * si;
+        ss += si * si;
+        t = tau[i] + m * yi;
+        if (isnan(t)) clipped = -1;
+        else if (clipped == 0 && (t > limit[i] || t < -limit[i])) clipped = 1;
+        s[i] = si;
+        tau[i] = t;
+    }
+    release(b, 9);
+    ncalls[E_PAYLOAD_STEP]++;
+    return Py_BuildValue("(ddi)", ys, ss, clipped);
+}
+
 /* calls() -> dict: completed calls of each entry point since import. */
 static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored)) {
     PyObject *d = PyDict_New();
@@ -1084,6 +1145,9 @@ static PyMethodDef methods[] = {
     {"plant_reset", FASTCALL(py_plant_reset), "plant_reset(plant): zero its counters."},
     {"clip", FASTCALL(py_clip),
      "clip(out, cmd, x, limit) -> 1 clipped, 0 not, -1 NaN: cmd = x, out = clip(x, +-limit)."},
+    {"payload_step", FASTCALL(py_payload_step),
+     "payload_step(s, lam, bound, limit, tau, y, e, v, v_d, m) -> (ys, ss, clipped): "
+     "s = clip(lam e + v_d - v, +-bound), ys = y's, ss = s's, tau += m y, clipped as clip's."},
     {"calls", (PyCFunction)py_calls, METH_NOARGS,
      "calls() -> dict: completed calls of each entry point since import."},
     {NULL, NULL, 0, NULL},
@@ -1091,7 +1155,8 @@ static PyMethodDef methods[] = {
 
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "_kernels",
-    "Compiled hot path of sfc_pin (fuzzy bank, tracking laws, plant step, clip).", -1, methods,
+    "Compiled hot path of sfc_pin (fuzzy bank, tracking laws, plant step, clip, payload step).",
+    -1, methods,
     NULL, NULL, NULL, NULL,
 };
 

@@ -184,6 +184,15 @@ def _case_builders():
             lambda speed: speed > 0 and np.all(np.isfinite(plant.q)),
         ),
         "plant_reset": ([plant], {0: handles["plant"]}, [(), (plant, 1)], lambda r: r is None),
+        "payload_step": (
+            [np.empty(N), ones, ones, 10 * ones, np.zeros(N), ones, ones, ones, 1.5 * ones, 2.0],
+            {0: vout, 1: [*vin, np.full(N, np.nan), np.full(N, np.inf)],
+             2: [*vin, -ones, np.full(N, np.nan)], 3: [*vin, -ones, np.full(N, np.nan)],
+             4: vout, 5: vin, 6: vin, 7: vin, 8: vin,
+             9: [np.nan, np.inf, -np.inf, None, "1", True, 1j, [1.0], np.zeros(1), 2**1100]},
+            [(), (ones,), (np.empty(N), ones, ones, ones, ones, ones, ones, ones, ones, 1.0, 1.0)],
+            lambda r: r == (3.0, 3.0, 0),  # s = 1 (bound), y's = 3, s's = 3, tau = 2 < 10
+        ),
         "clip": (
             [np.empty(N), np.empty(N), ones, ones],
             {0: vout, 1: vout, 2: vin, 3: [*vin, -ones, np.full(N, np.nan),
@@ -228,7 +237,8 @@ def run_batch(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", ["bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",
-                                  "plant_new", "plant_step", "plant_reset", "clip"])
+                                  "plant_new", "plant_step", "plant_reset", "clip",
+                                  "payload_step"])
 def test_hostile_arguments_raise_kernel_error(name):
     """The batch's process survives, every hostile call raises InputError naming the entry
     point, and a valid call afterwards gives the right value."""
@@ -249,4 +259,5 @@ def test_every_entry_point_is_fuzzed():
 
     functions = {n for n in dir(K) if callable(getattr(K, n)) and not n[0].isupper()}
     assert functions - {"calls"} == {"bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",
-                                     "plant_new", "plant_step", "plant_reset", "clip"}
+                                     "plant_new", "plant_step", "plant_reset", "clip",
+                                     "payload_step"}

@@ -12,6 +12,7 @@ import json
 import os
 import subprocess
 import sys
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -19,6 +20,7 @@ import pytest
 
 import sfc_pin
 from sfc_pin import kernels
+from sfc_pin.control.adaptive import AdaptiveSFCController, payload_step_numpy
 from sfc_pin.errors import InputError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.trajectory import paper_trajectory
@@ -236,3 +238,68 @@ def test_simulation_is_the_same_without_kernels():
     for key in ("q", "tau"):
         a, b = np.array(runs["0"][key]), np.array(runs["1"][key])
         assert np.abs(a - b).max() < 1e-9 * max(1.0, np.abs(b).max())
+
+
+PAYLOAD_STEPS = [pytest.param(payload_step_numpy, id="numpy")] + (
+    [pytest.param(kernels.native.payload_step, id="compiled")]
+    if kernels.native is not None else [])
+
+
+@pytest.mark.parametrize("step", PAYLOAD_STEPS)
+def test_payload_step_contract(step):
+    """sat(s), y's, s's and tau + m y against np.clip and sums written out, with the torque
+    clip's verdict on the new tau; a NaN torque gives -1; bad gains, bounds, limits and masses
+    are refused."""
+    rng = np.random.default_rng(5)
+    n = 6
+    lam, bound = rng.uniform(1, 40, n), rng.uniform(0.1, 2, n)
+    e, v, v_d, y = (rng.uniform(-1, 1, n) for _ in range(4))
+    tau0, m = rng.uniform(-50, 50, n), 2.5
+    s_ref = np.clip(lam * e + (v_d - v), -bound, bound)
+    assert np.any(np.abs(lam * e + v_d - v) > bound)  # some joints saturate, some not
+    assert np.any(np.abs(lam * e + v_d - v) < bound)
+    tau_ref = tau0 + m * y
+    for limit, verdict in ((np.full(n, np.inf), 0), (np.abs(tau_ref) + 1, 0),
+                           (np.where(np.arange(n) == 3, 0.5 * abs(tau_ref[3]), np.inf), 1)):
+        s, tau = np.empty(n), tau0.copy()
+        ys, ss, clipped = step(s, lam, bound, limit, tau, y, e, v, v_d, m)
+        np.testing.assert_array_equal(s, s_ref)
+        np.testing.assert_array_equal(tau, tau_ref)
+        assert ys == pytest.approx(sum(a * b for a, b in zip(y, s_ref, strict=True)), rel=1e-13)
+        assert ss == pytest.approx(sum(a * a for a in s_ref), rel=1e-13)
+        assert clipped == verdict
+    tau = tau0.copy()
+    y_nan = y.copy()
+    y_nan[2] = np.nan
+    ys, _, clipped = step(np.empty(n), lam, bound, np.zeros(n), tau, y_nan, e, v, v_d, m)
+    assert clipped == -1 and np.isnan(ys) and np.isnan(tau[2])
+    args = [np.empty(n), lam, bound, np.ones(n), tau0.copy(), y, e, v, v_d, m]
+    for k, bad, message in ((1, np.full(n, np.nan), "lam: expected finite gains"),
+                            (2, -np.ones(n), r"bound: expected values >= 0"),
+                            (3, np.full(n, np.nan), r"limit: expected values >= 0"),
+                            (9, np.inf, "m: expected a finite mass"),
+                            (6, np.zeros(n + 1), r"e: expected shape \(6,\)")):
+        with pytest.raises(InputError, match=f"^payload_step: {message}"):
+            step(*args[:k], bad, *args[k + 1:])
+
+
+@compiled
+def test_sfc_adaptive_runs_the_compiled_payload_step(arm):
+    """sfc-adaptive makes one payload_step per sample, and its torques and estimates equal
+    those of the same law on the NumPy twin."""
+    bank = sfc_pin.SectorialFuzzyBank.paper()
+    laws = [AdaptiveSFCController(arm, bank, initial_mass=0.2) for _ in range(2)]
+    twin = laws[1]
+    twin._payload_terms = partial(payload_step_numpy, twin._s_sat, twin.lam,
+                                  twin.sliding_bound, twin._limit)
+    rng = np.random.default_rng(2)
+    for law in laws:
+        law.reset(1e-3)
+    before = _calls("payload_step")
+    for _ in range(50):
+        q, v, q_d, v_d, a_d = (rng.uniform(-2, 2, 2) for _ in range(5))
+        tau = [law.torque(q, v, q_d, v_d, a_d) for law in laws]
+        np.testing.assert_allclose(tau[0], tau[1], rtol=1e-14, atol=1e-12)
+        assert laws[0].estimate == pytest.approx(laws[1].estimate, rel=1e-12, abs=1e-15)
+    assert _calls("payload_step") - before == 50
+    assert laws[0].estimate != 0.2  # the estimate moved

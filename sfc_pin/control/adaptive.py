@@ -51,18 +51,18 @@ import pinocchio as pin
 
 from sfc_pin.control.baselines import bank_gains
 from sfc_pin.control.design import DEFAULT_OMEGA
-from sfc_pin.control.laws import OuterLoop, SFCTrackingController, TrackingController, _gains
+from sfc_pin.control.laws import SFCTrackingController, TrackingController, _gains
 from sfc_pin.errors import InputError, SettingsError, UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.kernels import clip as _clip
-from sfc_pin.kernels import native
+from sfc_pin.kernels import native, vector
 from sfc_pin.model.mismatch import frame_names, tip_frame
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import default_start
 
 __all__ = ["DEFAULT_ADAPTATION_RATE", "DEFAULT_KD", "DEFAULT_LAMBDA", "DEFAULT_SFC_ADAPTATION_RATE",
            "AdaptiveComputedTorqueController", "AdaptiveSFCController", "adaptation_gain",
-           "payload_regressor"]
+           "payload_regressor", "payload_step_numpy"]
 
 #: Default Lambda of ``ctc-adaptive`` [1/s]: with ``kd`` the law's outer loop is the PD
 #: ``Kp = lam kd``, ``Kv = lam + kd`` (900 1/s^2 and 60 1/s, the ``ctc`` defaults).
@@ -542,60 +542,72 @@ class AdaptiveSFCController(_PayloadEstimate, SFCTrackingController):
         self.sliding_bound = np.array([p.error_rate[0] for p in bank.partitions]) \
             + self.lam * np.array([p.error[0] for p in bank.partitions])
         self.sliding_bound.flags.writeable = False
-        self._zeros = np.zeros(n)
+        #: ``payload_terms(tau, y, e, v, v_d, m) -> (y's, s's, clipped)``: sat(s) into
+        #: ``self._s_sat`` and ``tau += m y`` in place (:func:`payload_step_numpy`).
+        step = native.payload_step if native is not None else payload_step_numpy
         self._s_sat = np.empty(n)
-        self._s_raw = np.empty(n)
-        self._sliding: OuterLoop = self._sliding_numpy
-        self._payload_gain = np.full(n, self._mass)  # m_hat per joint [kg]
-        self._pd_kernel = native.pd_accel if native is not None else None
-        if native is not None:  # s = Lambda e + (v_d - v) + 0 by the compiled PD kernel
-            self._sliding = partial(native.pd_accel, self.lam, np.ones(n), np.empty(n))
-
-    def _set_mass(self, mass: float) -> None:
-        self._mass = mass
-        self._payload_gain.fill(mass)
-
-    def _sliding_numpy(self, e: np.ndarray, v: np.ndarray, v_d: np.ndarray,
-                       zero: np.ndarray) -> np.ndarray:
-        return self.lam * e + (v_d - v) + zero
+        self._payload_terms = partial(step, self._s_sat, self.lam, self.sliding_bound,
+                                      self._limit)
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:
         """Joint torques [N m] of the law on the estimated model (a new array, size nv), then
         one update of the estimate (recorded in :attr:`history`). Same arguments and errors
         as :meth:`TrackingController.torque`."""
-        model = self.model
+        m = self._mass
         try:
             if q.shape != self._q_shape or q_d.shape != self._q_shape:
                 raise ValueError("q, q_d: wrong shape")
-            e = pin.difference(model, q, q_d)
+            e = pin.difference(self.model, q, q_d)
             a = self._outer(e, v, v_d, a_d)
-            tau = pin.rnea(model, self.data, q, v, a)
+            tau = pin.rnea(self.model, self.data, q, v, a)
             y = pin.rnea(self._unit_model, self._unit_data, q, v, a)
-            raw = self._sliding(e, v, v_d, self._zeros)
+            ys, ss, clipped = self._payload_terms(tau, y, e, v, v_d, m)
         except (AttributeError, TypeError, ValueError) as exc:
             raise self._bad_input(q, v, q_d, v_d, a_d) from exc
-        s = self._s_sat  # sat(s), by the torque clip's kernel
-        _clip(s, self._s_raw, raw, self.sliding_bound)
-        ys = float(y.dot(s))
         if not math.isfinite(ys):
             raise self._bad_input(q, v, q_d, v_d, a_d)
-        m = self._mass
-        if self._pd_kernel is not None:  # tau + m_hat y + 0 by the compiled PD kernel
-            z = self._zeros
-            try:
-                self._pd_kernel(self._payload_gain, z, tau, y, z, z, tau)
-            except InputError:  # a torque that is not finite, returned as the sum gives it
-                pass
-        else:
-            y *= m
-            tau += y
         # Euler step of m' = gamma Y's projected onto the bounds, unless frozen
         self._history.append(m)
-        if self.freeze_when_saturated and _clip(self._clip_out, self._clip_cmd, tau,
-                                                self._limit) > 0:
+        if self.freeze_when_saturated and clipped > 0:
             self.saturated_samples += 1
-        elif not self.dead_zone or float(s.dot(s)) >= self.dead_zone * self.dead_zone:
+        elif not self.dead_zone or ss >= self.dead_zone * self.dead_zone:
             lo, hi = self.mass_bounds
-            self._set_mass(min(max(m + self._gain_dt * ys, lo), hi))
+            self._mass = min(max(m + self._gain_dt * ys, lo), hi)
         return tau
+
+
+def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit: np.ndarray,
+                       tau: np.ndarray, y: np.ndarray, e: np.ndarray, v: np.ndarray,
+                       v_d: np.ndarray, m: float) -> tuple[float, float, int]:
+    """NumPy twin of the compiled ``payload_step``, the payload terms of a ``sfc-adaptive``
+    sample (arrays of shape (n,)):
+
+    - ``s = clip(lam e + (v_d - v), -bound, bound)`` [rad/s] (NaN stays NaN), written to ``s``;
+    - ``tau += m y`` in place (``tau`` [N m] the nominal torque, ``y`` the unit payload's
+      [N m / kg], ``m`` [kg]);
+    - returns ``(y's, s's, clipped)`` with ``clipped`` the torque clip's result for the new
+      ``tau`` against ``limit`` [N m] (1 some value beyond, 0 none, -1 a NaN).
+
+    ``lam`` [1/s] finite, ``bound`` and ``limit`` >= 0 (inf allowed); InputError otherwise.
+    """
+    n = np.shape(s)[0] if np.ndim(s) == 1 else -1
+    for name, x in (("s", s), ("lam", lam), ("bound", bound), ("limit", limit), ("tau", tau),
+                    ("y", y), ("e", e), ("v", v), ("v_d", v_d)):
+        vector("payload_step", name, x, n)
+    for name, x, ok in (("lam", lam, np.isfinite(lam)), ("bound", bound, bound >= 0),
+                        ("limit", limit, limit >= 0)):
+        if not np.all(ok):
+            bad = float(x[~ok][0])
+            raise InputError(f"payload_step: {name}: expected "
+                             f"{'finite gains' if name == 'lam' else 'values >= 0 (inf allowed)'}"
+                             f", received {bad!r}", field=name, value=bad)
+    if not _is_number(m) or not math.isfinite(m):
+        raise InputError(f"payload_step: m: expected a finite mass, received {m!r}", field="m",
+                         value=m)
+    raw = lam * e + (v_d - v)
+    s[:] = np.where(raw > bound, bound, np.where(raw < -bound, -bound, raw))
+    ys, ss = float(y @ s), float(s @ s)
+    tau += m * y
+    clipped = -1 if np.isnan(tau).any() else int(bool(np.any(np.abs(tau) > limit)))
+    return ys, ss, clipped
