@@ -2,12 +2,13 @@
  * Compiled hot path of sfc_pin: the fuzzy bank Phi (paper eq. 8 evaluated as the bilinear
  * interpolation of each joint's singleton table), the outer-loop accelerations of the two
  * tracking laws, one step of the native plant (RK4 with viscous friction plus the dry-friction
- * impulse), the torque clip of a control sample, and the payload terms of sfc-adaptive's step.
+ * impulse), the torque clip of a control sample, and the payload terms of the adaptive laws'
+ * steps.
  *
  * The NumPy references these are tested against: sfc_pin.fuzzy.rules.interpolate (Phi),
  * TrackingController.acceleration (the laws), PinocchioPlant.reference_step (the plant),
- * sfc_pin.kernels.clip_numpy (the clip) and sfc_pin.control.adaptive.payload_step_numpy (the
- * payload terms).
+ * sfc_pin.kernels.clip_numpy (the clip) and the twins in sfc_pin.control.payload_terms (the
+ * adaptive laws' payload terms).
  *
  * Safety rules, kept by every entry point:
  * - each argument is checked before any pointer into it is formed: arrays by the buffer
@@ -39,10 +40,10 @@ static PyObject *InputError = NULL;
 /* ------------------------------------------------------------------- call counters */
 
 enum { E_BANK_NEW, E_BANK_EVAL, E_PHI, E_SFC_ACCEL, E_PD_ACCEL, E_PLANT_NEW, E_PLANT_STEP,
-       E_PLANT_RESET, E_CLIP, E_PAYLOAD_STEP, N_ENTRIES };
+       E_PLANT_RESET, E_CLIP, E_PAYLOAD_STEP, E_SLOTINE_INPUTS, E_SLOTINE_TORQUE, N_ENTRIES };
 static const char *const entry_names[N_ENTRIES] = {
     "bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel", "plant_new", "plant_step",
-    "plant_reset", "clip", "payload_step"};
+    "plant_reset", "clip", "payload_step", "slotine_inputs", "slotine_torque"};
 /* Completed calls of each entry point since import (what `calls()` reports). */
 static unsigned long long ncalls[N_ENTRIES];
 
@@ -1109,6 +1110,135 @@ static PyObject *py_payload_step(PyObject *Py_UNUSED(self), PyObject *const *arg
     return Py_BuildValue("(ddi)", ys, ss, clipped);
 }
 
+/* Whether any of x[0..n-1] fails `ok` (finite, or >= 0): the index of the first, or -1. */
+static Py_ssize_t first_bad(const double *x, Py_ssize_t n, int finite) {
+    for (Py_ssize_t i = 0; i < n; i++)
+        if (finite ? !isfinite(x[i]) : !(x[i] >= 0)) return i;
+    return -1;
+}
+
+/*
+ * slotine_inputs(q4, v4, a4, s, lam, kd, euclidean, q, d, v, v_d, a_d) -> None: the inputs
+ * of ctc-adaptive's RNEA on four stacked copies A, B, C, D of the robot, from one sample.
+ * With e = d - q when euclidean is 1 (nq = n, d = q_d), else e = d (d = pin.difference):
+ *   v_r = v_d + lam e,  s = lam e + (v_d - v),  a_r = a_d + lam (v_d - v)
+ *   q4 = [q, q, q, q],  v4 = [x1, x1, x2, x2] with x1 = v + v_r/8, x2 = sqrt2 (v - v_r/8),
+ *   a4 = [(a_r + kd s)/2, a_r/2, 0, 0],  s written to s.
+ * Shapes: q (nq,), q4 (4 nq,), v4 and a4 (4 n,), the others (n,); lam and kd finite.
+ */
+static PyObject *py_slotine_inputs(PyObject *Py_UNUSED(self), PyObject *const *args,
+                                   Py_ssize_t nargs) {
+    static const char *fn = "slotine_inputs";
+    static const char *const names[] = {"s", "lam", "kd", "d", "v", "v_d", "a_d"};
+    Py_buffer b[7], bq, bq4, bv4, ba4;
+    Py_ssize_t euclidean;
+    if (check_nargs(fn, nargs, 12, "(q4, v4, a4, s, lam, kd, euclidean, q, d, v, v_d, a_d)") < 0)
+        return NULL;
+    if (get_index(fn, "euclidean", args[6], 0, 1, &euclidean) < 0) return NULL;
+    if (get_array(fn, names[0], args[3], 1, -1, 0, 1, &b[0]) < 0) return NULL;
+    Py_ssize_t n = b[0].shape[0];
+    PyBuffer_Release(&b[0]);
+    PyObject *vecs[7] = {args[3], args[4], args[5], args[8], args[9], args[10], args[11]};
+    if (get_vectors(fn, names, vecs, 7, n, 1u, b) < 0) return NULL;
+    if (get_array(fn, "q", args[7], 1, euclidean ? n : -1, 0, 0, &bq) < 0) {
+        release(b, 7);
+        return NULL;
+    }
+    Py_ssize_t nq = bq.shape[0];
+    if (get_array(fn, "q4", args[0], 1, 4 * nq, 0, 1, &bq4) < 0) goto fail_q;
+    if (get_array(fn, "v4", args[1], 1, 4 * n, 0, 1, &bv4) < 0) goto fail_q4;
+    if (get_array(fn, "a4", args[2], 1, 4 * n, 0, 1, &ba4) < 0) goto fail_v4;
+    for (int k = 1; k < 3; k++) {
+        if (first_bad(DATA(b[k]), n, 1) >= 0) {
+            fail(fn, names[k], args[3 + k], "expected finite gains, received %R", args[3 + k]);
+            goto fail_a4;
+        }
+    }
+    {
+        const double *lam = DATA(b[1]), *kd = DATA(b[2]), *d = DATA(b[3]), *v = DATA(b[4]);
+        const double *vd = DATA(b[5]), *ad = DATA(b[6]), *q = DATA(bq);
+        double *s = DATA(b[0]), *q4 = DATA(bq4), *v4 = DATA(bv4), *a4 = DATA(ba4);
+        const double sqrt2 = 1.4142135623730951;
+        for (Py_ssize_t i = 0; i < n; i++) {
+            double e = euclidean ? d[i] - q[i] : d[i], rate = vd[i] - v[i];
+            double vr = vd[i] + lam[i] * e, si = lam[i] * e + rate, ar = ad[i] + lam[i] * rate;
+            double x1 = v[i] + 0.125 * vr, x2 = sqrt2 * (v[i] - 0.125 * vr);
+            s[i] = si;
+            v4[i] = x1, v4[n + i] = x1, v4[2 * n + i] = x2, v4[3 * n + i] = x2;
+            a4[i] = 0.5 * (ar + kd[i] * si), a4[n + i] = 0.5 * ar;
+            a4[2 * n + i] = 0.0, a4[3 * n + i] = 0.0;
+        }
+        for (int k = 0; k < 4; k++) memmove(q4 + k * nq, q, (size_t)nq * sizeof(double));
+    }
+    PyBuffer_Release(&ba4);
+    PyBuffer_Release(&bv4);
+    PyBuffer_Release(&bq4);
+    PyBuffer_Release(&bq);
+    release(b, 7);
+    ncalls[E_SLOTINE_INPUTS]++;
+    Py_RETURN_NONE;
+fail_a4:
+    PyBuffer_Release(&ba4);
+fail_v4:
+    PyBuffer_Release(&bv4);
+fail_q4:
+    PyBuffer_Release(&bq4);
+fail_q:
+    PyBuffer_Release(&bq);
+    release(b, 7);
+    return NULL;
+}
+
+/*
+ * slotine_torque(s, limit, r, m) -> (ys, ss, clipped): ctc-adaptive's torque and update
+ * terms from its stacked RNEA's result r = [rA, rB, rC, rD] (shape (4 n,)):
+ *   Y = 2 (rB + rD),  tau = (2 rA - rC) + m Y, written to r[:n] (in place),
+ *   ys = Y's, ss = s's, clipped = clip's result for tau against limit.
+ * s and limit of shape (n,), limit >= 0 (inf allowed), m a finite number.
+ */
+static PyObject *py_slotine_torque(PyObject *Py_UNUSED(self), PyObject *const *args,
+                                   Py_ssize_t nargs) {
+    static const char *fn = "slotine_torque";
+    static const char *const names[] = {"s", "limit"};
+    Py_buffer b[2], br;
+    double m;
+    if (check_nargs(fn, nargs, 4, "(s, limit, r, m)") < 0) return NULL;
+    if (get_array(fn, names[0], args[0], 1, -1, 0, 0, &b[0]) < 0) return NULL;
+    Py_ssize_t n = b[0].shape[0];
+    PyBuffer_Release(&b[0]);
+    if (get_vectors(fn, names, args, 2, n, 0u, b) < 0) return NULL;
+    if (get_array(fn, "r", args[2], 1, 4 * n, 0, 1, &br) < 0) {
+        release(b, 2);
+        return NULL;
+    }
+    Py_ssize_t bad = first_bad(DATA(b[1]), n, 0);
+    if (bad >= 0 || get_input(fn, "m", args[3], &m) < 0 || !isfinite(m)) {
+        if (bad >= 0)
+            fail_double(fn, "limit", DATA(b[1])[bad], "expected values >= 0 (inf allowed), "
+                        "received %R");
+        else if (!PyErr_Occurred())
+            fail(fn, "m", args[3], "expected a finite mass, received %R", args[3]);
+        PyBuffer_Release(&br);
+        release(b, 2);
+        return NULL;
+    }
+    const double *s = DATA(b[0]), *limit = DATA(b[1]);
+    double *r = DATA(br), ys = 0.0, ss = 0.0;
+    int clipped = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double y = 2.0 * (r[n + i] + r[3 * n + i]), t = (2.0 * r[i] - r[2 * n + i]) + m * y;
+        ys += y * s[i];
+        ss += s[i] * s[i];
+        if (isnan(t)) clipped = -1;
+        else if (clipped == 0 && (t > limit[i] || t < -limit[i])) clipped = 1;
+        r[i] = t;
+    }
+    PyBuffer_Release(&br);
+    release(b, 2);
+    ncalls[E_SLOTINE_TORQUE]++;
+    return Py_BuildValue("(ddi)", ys, ss, clipped);
+}
+
 /* calls() -> dict: completed calls of each entry point since import. */
 static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored)) {
     PyObject *d = PyDict_New();
@@ -1148,6 +1278,12 @@ static PyMethodDef methods[] = {
     {"payload_step", FASTCALL(py_payload_step),
      "payload_step(s, lam, bound, limit, tau, y, e, v, v_d, m) -> (ys, ss, clipped): "
      "s = clip(lam e + v_d - v, +-bound), ys = y's, ss = s's, tau += m y, clipped as clip's."},
+    {"slotine_inputs", FASTCALL(py_slotine_inputs),
+     "slotine_inputs(q4, v4, a4, s, lam, kd, euclidean, q, d, v, v_d, a_d): the stacked RNEA's "
+     "inputs of ctc-adaptive, and s."},
+    {"slotine_torque", FASTCALL(py_slotine_torque),
+     "slotine_torque(s, limit, r, m) -> (ys, ss, clipped): tau = 2 rA - rC + m Y into r[:n], "
+     "Y = 2 (rB + rD)."},
     {"calls", (PyCFunction)py_calls, METH_NOARGS,
      "calls() -> dict: completed calls of each entry point since import."},
     {NULL, NULL, 0, NULL},

@@ -193,6 +193,28 @@ def _case_builders():
             [(), (ones,), (np.empty(N), ones, ones, ones, ones, ones, ones, ones, ones, 1.0, 1.0)],
             lambda r: r == (3.0, 3.0, 0),  # s = 1 (bound), y's = 3, s's = 3, tau = 2 < 10
         ),
+        "slotine_inputs": (
+            [np.empty(4 * N), np.empty(4 * N), np.empty(4 * N), np.empty(N), ones, ones, 1,
+             ones, 2 * ones, ones, 3 * ones, ones],
+            {0: [*_vectors_in(4 * N), _read_only(4 * N)],
+             1: [*_vectors_in(4 * N), _read_only(4 * N)],
+             2: [*_vectors_in(4 * N), _read_only(4 * N)], 3: vout,
+             4: [*vin, np.full(N, np.nan), np.full(N, np.inf)],
+             5: [*vin, np.full(N, np.nan), np.full(N, -np.inf)],
+             6: _integers(0, 1), 7: vin, 8: vin, 9: vin, 10: vin, 11: vin},
+            [(), (np.empty(4 * N),),
+             (np.empty(4 * N), np.empty(4 * N), np.empty(4 * N), np.empty(N), ones, ones, 0,
+              np.ones(N + 1), ones, ones, ones, ones)],  # q of N + 1: q4 must be 4 (N + 1)
+            lambda r: r is None,
+        ),
+        "slotine_torque": (
+            [ones, 2 * ones, np.ones(4 * N), 0.5],
+            {0: vin, 1: [*vin, -ones, np.full(N, np.nan)],
+             2: [*_vectors_in(4 * N), _read_only(4 * N), np.ones(3 * N)],
+             3: [np.nan, np.inf, -np.inf, None, "1", True, 1j, [1.0], np.zeros(1), 2**1100]},
+            [(), (ones, ones, np.ones(4 * N))],
+            lambda r: r == (12.0, 3.0, 1),  # Y = 4, tau = 2 - 1 + 2 = 3 > 2
+        ),
         "clip": (
             [np.empty(N), np.empty(N), ones, ones],
             {0: vout, 1: vout, 2: vin, 3: [*vin, -ones, np.full(N, np.nan),
@@ -238,7 +260,7 @@ def run_batch(name: str) -> None:
 
 @pytest.mark.parametrize("name", ["bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",
                                   "plant_new", "plant_step", "plant_reset", "clip",
-                                  "payload_step"])
+                                  "payload_step", "slotine_inputs", "slotine_torque"])
 def test_hostile_arguments_raise_kernel_error(name):
     """The batch's process survives, every hostile call raises InputError naming the entry
     point, and a valid call afterwards gives the right value."""
@@ -260,4 +282,4 @@ def test_every_entry_point_is_fuzzed():
     functions = {n for n in dir(K) if callable(getattr(K, n)) and not n[0].isupper()}
     assert functions - {"calls"} == {"bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",
                                      "plant_new", "plant_step", "plant_reset", "clip",
-                                     "payload_step"}
+                                     "payload_step", "slotine_inputs", "slotine_torque"}

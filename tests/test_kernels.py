@@ -20,7 +20,12 @@ import pytest
 
 import sfc_pin
 from sfc_pin import kernels
-from sfc_pin.control.adaptive import AdaptiveSFCController, payload_step_numpy
+from sfc_pin.control.adaptive import AdaptiveComputedTorqueController, AdaptiveSFCController
+from sfc_pin.control.payload_terms import (
+    payload_step_numpy,
+    slotine_inputs_numpy,
+    slotine_torque_numpy,
+)
 from sfc_pin.errors import InputError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.trajectory import paper_trajectory
@@ -290,8 +295,7 @@ def test_sfc_adaptive_runs_the_compiled_payload_step(arm):
     bank = sfc_pin.SectorialFuzzyBank.paper()
     laws = [AdaptiveSFCController(arm, bank, initial_mass=0.2) for _ in range(2)]
     twin = laws[1]
-    twin._payload_terms = partial(payload_step_numpy, twin._s_sat, twin.lam,
-                                  twin.sliding_bound, twin._limit)
+    twin._payload_terms = partial(payload_step_numpy, *twin._payload_terms.args)
     rng = np.random.default_rng(2)
     for law in laws:
         law.reset(1e-3)
@@ -303,3 +307,96 @@ def test_sfc_adaptive_runs_the_compiled_payload_step(arm):
         assert laws[0].estimate == pytest.approx(laws[1].estimate, rel=1e-12, abs=1e-15)
     assert _calls("payload_step") - before == 50
     assert laws[0].estimate != 0.2  # the estimate moved
+
+
+SLOTINE = [pytest.param((slotine_inputs_numpy, slotine_torque_numpy), id="numpy")] + (
+    [pytest.param((kernels.native.slotine_inputs, kernels.native.slotine_torque), id="compiled")]
+    if kernels.native is not None else [])
+
+
+@pytest.mark.parametrize("kernel", SLOTINE)
+@pytest.mark.parametrize("euclidean", [1, 0])
+def test_slotine_kernels_contract(kernel, euclidean):
+    """ctc-adaptive's stacked RNEA inputs and its torque from the result, against the formulas
+    of its docstring written out per copy; e = q_d - q in euclidean mode, e = d otherwise (a
+    configuration of another size)."""
+    inputs, torque = kernel
+    rng = np.random.default_rng(9)
+    n, nq = 4, (4 if euclidean else 6)
+    lam, kd = rng.uniform(1, 40, n), rng.uniform(1, 40, n)
+    q = rng.uniform(-1, 1, nq)
+    d, v, v_d, a_d = (rng.uniform(-1, 1, n) for _ in range(4))
+    q4, v4, a4, s = np.empty(4 * nq), np.empty(4 * n), np.empty(4 * n), np.empty(n)
+    assert inputs(q4, v4, a4, s, lam, kd, euclidean, q, d, v, v_d, a_d) is None
+    e = d - q if euclidean else d
+    v_r, s_ref = v_d + lam * e, v_d - v + lam * e
+    a_r = a_d + lam * (v_d - v)
+    x1, x2 = v + v_r / 8, np.sqrt(2) * (v - v_r / 8)
+    np.testing.assert_array_equal(q4, np.concatenate([q] * 4))
+    np.testing.assert_allclose(v4, np.concatenate([x1, x1, x2, x2]), rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(a4, np.concatenate([(a_r + kd * s_ref) / 2, a_r / 2,
+                                                   np.zeros(2 * n)]), rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(s, s_ref, rtol=1e-14, atol=1e-15)
+    r = rng.uniform(-10, 10, 4 * n)
+    blocks = r.reshape(4, n).copy()
+    y = 2 * (blocks[1] + blocks[3])
+    tau_ref = 2 * blocks[0] - blocks[2] + 1.5 * y
+    ys, ss, clipped = torque(s, np.full(n, np.inf), r, 1.5)
+    np.testing.assert_allclose(r[:n], tau_ref, rtol=1e-14, atol=1e-13)
+    np.testing.assert_array_equal(r[n:], blocks[1:].reshape(-1))  # the rest is left alone
+    assert ys == pytest.approx(float(y @ s), rel=1e-13)
+    assert ss == pytest.approx(float(s @ s), rel=1e-13)
+    assert clipped == 0
+    r = np.concatenate([np.full(n, 100.0), np.zeros(3 * n)])
+    assert torque(s, np.full(n, 150.0), r, 1.0)[2] == 1  # tau = 200 > 150
+    r[5] = np.nan
+    assert torque(s, np.full(n, 150.0), r, 1.0)[2] == -1
+    with pytest.raises(InputError, match=r"^slotine_inputs: kd: expected finite gains"):
+        inputs(q4, v4, a4, s, lam, np.full(n, np.inf), euclidean, q, d, v, v_d, a_d)
+    with pytest.raises(InputError, match=r"^slotine_torque: limit: expected values >= 0"):
+        torque(s, -np.ones(n), r, 1.0)
+    with pytest.raises(InputError, match=r"^slotine_torque: r: expected shape \(16,\)"):
+        torque(s, np.ones(n), np.zeros(3 * n), 1.0)
+
+
+@compiled
+def test_ctc_adaptive_runs_the_compiled_kernels():
+    """ctc-adaptive makes one slotine_inputs and one slotine_torque per sample, with the
+    torques and estimates of the same law on the NumPy twins."""
+    robot = sfc_pin.load_robot("panda")
+    laws = [AdaptiveComputedTorqueController(robot, initial_mass=0.5, freeze_when_saturated=False)
+            for _ in range(2)]
+    twin = laws[1]
+    twin._inputs = partial(slotine_inputs_numpy, *twin._inputs.args)
+    twin._terms = partial(slotine_torque_numpy, *twin._terms.args)
+    rng = np.random.default_rng(4)
+    for law in laws:
+        law.reset(1e-3)
+    before = {k: _calls(k) for k in ("slotine_inputs", "slotine_torque")}
+    for _ in range(30):
+        q, q_d = (robot.configuration(rng.uniform(-1, 1, robot.nv)) for _ in range(2))
+        v, v_d, a_d = (rng.uniform(-1, 1, robot.nv) for _ in range(3))
+        tau = [law.torque(q, v, q_d, v_d, a_d) for law in laws]
+        np.testing.assert_allclose(tau[0], tau[1], rtol=1e-13, atol=1e-10)
+        assert laws[0].estimate == pytest.approx(laws[1].estimate, rel=1e-12, abs=1e-15)
+    assert all(_calls(k) - before[k] == 30 for k in before)
+    assert laws[0].estimate != 0.5
+
+
+@pytest.mark.parametrize("law", ["sfc", "ctc", "sfc-adaptive"])
+def test_laws_take_strided_inputs(arm, law):
+    """Float64 views with strides give the torques of contiguous inputs, bit for bit (the
+    compiled kernels read contiguous copies)."""
+    from sfc_pin.control.registry import make_controller
+
+    bank = sfc_pin.SectorialFuzzyBank.paper()
+    plain, strided = (make_controller(law, arm, bank) for _ in range(2))
+    rng = np.random.default_rng(8)
+    for _ in range(5):
+        args = [rng.uniform(-1, 1, 2) for _ in range(5)]
+        views = []
+        for x in args:
+            wide = np.zeros(4)
+            wide[::2] = x
+            views.append(wide[::2])
+        assert strided.torque(*views).tolist() == plain.torque(*args).tolist()

@@ -42,7 +42,7 @@ defaults serve the UR5, the Panda and the package's arm.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from functools import partial
 
 import numpy as np
@@ -52,17 +52,16 @@ import pinocchio as pin
 from sfc_pin.control.baselines import bank_gains
 from sfc_pin.control.design import DEFAULT_OMEGA
 from sfc_pin.control.laws import SFCTrackingController, TrackingController, _gains
+from sfc_pin.control.payload_terms import payload_step, slotine_inputs, slotine_torque
 from sfc_pin.errors import InputError, SettingsError, UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
-from sfc_pin.kernels import clip as _clip
-from sfc_pin.kernels import native, vector
 from sfc_pin.model.mismatch import frame_names, tip_frame
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import default_start
 
 __all__ = ["DEFAULT_ADAPTATION_RATE", "DEFAULT_KD", "DEFAULT_LAMBDA", "DEFAULT_SFC_ADAPTATION_RATE",
            "AdaptiveComputedTorqueController", "AdaptiveSFCController", "adaptation_gain",
-           "payload_regressor", "payload_step_numpy"]
+           "payload_regressor"]
 
 #: Default Lambda of ``ctc-adaptive`` [1/s]: with ``kd`` the law's outer loop is the PD
 #: ``Kp = lam kd``, ``Kv = lam + kd`` (900 1/s^2 and 60 1/s, the ``ctc`` defaults).
@@ -78,8 +77,6 @@ DEFAULT_ADAPTATION_RATE = 2.0
 #: when asked for 2); 6 brings it near ``ctc-adaptive``'s.
 DEFAULT_SFC_ADAPTATION_RATE = 6.0
 
-_F64 = np.dtype(np.float64)
-_SQRT2 = math.sqrt(2.0)
 
 
 def payload_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayLike,
@@ -243,8 +240,6 @@ class _PayloadEstimate:
         self.dead_zone = float(dead_zone)
         self.freeze_when_saturated = bool(freeze_when_saturated)
         self._limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
-        self._clip_out = np.empty(robot.nv)
-        self._clip_cmd = np.empty(robot.nv)
         self._unit = _point_inertias(robot, self._fid)
         self._mass = self.initial_mass
         self._gain_dt = 0.0  # gamma * dt; 0 until reset() gives the sample period
@@ -263,10 +258,19 @@ class _PayloadEstimate:
         self._gain_dt = self.gamma * float(dt)
         self._history = []
         self.saturated_samples = 0
-        self._set_mass(self.initial_mass)
+        self._mass = self.initial_mass
 
-    def _set_mass(self, mass: float) -> None:
-        self._mass = mass
+    def _update(self, m: float, ys: float, ss: float, clipped: int) -> None:
+        """Record the estimate ``m`` [kg] a sample used, then the Euler step of
+        ``m' = gamma Y's`` projected onto the bounds, unless frozen: ``clipped > 0`` (the
+        torque clip's verdict) with freeze_when_saturated, or ``ss = |s|^2`` below the dead
+        zone's square."""
+        self._history.append(m)
+        if self.freeze_when_saturated and clipped > 0:
+            self.saturated_samples += 1
+        elif not self.dead_zone or ss >= self.dead_zone * self.dead_zone:
+            lo, hi = self.mass_bounds
+            self._mass = min(max(m + self._gain_dt * ys, lo), hi)
 
     @property
     def estimate(self) -> float:
@@ -320,8 +324,9 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
     (exactly; ``K_D s`` is folded into the first acceleration), and the same two
     evaluations of a model whose only mass is 1 kg at the frame give ``Y``. The four RNEA
     run in ONE Pinocchio call on a model stacking four copies of the robot (nominal, 1 kg,
-    nominal, -1/2 kg, so that ``Y = 2 RNEA_B + 2 RNEA_D``), fed by one copy of the inputs and
-    one matrix product; one more product gives ``tau`` and ``Y's`` together.
+    nominal, -1/2 kg, so that ``Y = 2 RNEA_B + 2 RNEA_D``); one kernel call writes its inputs
+    and one more gives ``tau`` and ``Y's`` from its result
+    (:mod:`sfc_pin.control.payload_terms`).
 
     Args:
         robot: The nominal robot model (no payload).
@@ -359,74 +364,22 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
                                 value=self.kd.tolist())
         self._init_estimate(robot, frame, gamma, self.kd, DEFAULT_ADAPTATION_RATE, mass_bounds,
                             initial_mass, freeze_when_saturated, dead_zone)
-        self._build_fast_path()
-
-    def _build_fast_path(self) -> None:
-        model, n, nq = self.model, self.robot.nv, self.robot.nq
-        nominal = (list(model.inertias), np.asarray(model.armature))
+        n, nq = robot.nv, robot.nq
+        nominal = (list(self.model.inertias), np.asarray(self.model.armature))
         unit = (self._unit, np.zeros(n))
-        half = (_point_inertias(self.robot, self._fid, -0.5), np.zeros(n))
+        half = (_point_inertias(robot, self._fid, -0.5), np.zeros(n))
         # copies A, C: the nominal robot; B: 1 kg at the frame, D: -1/2 kg there (nothing
-        # else), so that Y = 2 B + 2 D and both take the weight 2 m_hat
-        self._stack = _stacked(model, [nominal, unit, nominal, half])
+        # else), so that Y = 2 B + 2 D
+        self._stack = _stacked(self.model, [nominal, unit, nominal, half])
         self._stack_data = self._stack.createData()
+        #: Whether e = q_d - q (every joint's configuration is its coordinate: nq = nv).
         self._euclidean = nq == n
-        # z = [q, q, q, q, q_d | e, v, v_d, a_d]: the stacked configuration, then the rows U
-        # the map reads: (q, q_d, v, v_d, a_d) overlapping the last q when nq = nv (e is
-        # then q_d - q), else (e, v, v_d, a_d) with e from pin.difference
-        self._z = np.empty(4 * nq + 4 * n)
-        self._z_bytes = self._z.data.cast("B")
-        k = 5 if self._euclidean else 4
-        u = self._z[4 * nq - (n if self._euclidean else 0):].reshape(k, n)
-        self._q4 = self._z[:4 * nq]
-        # one buffer: rows of b = V4 (4 n), A4 (4 n), S4 (4 n); g = [S4; weights of tau]
-        buf = np.zeros(8 * n + (n + 1) * 4 * n)
-        b = buf[:12 * n].reshape(12, n)
-        self._v4 = b[0:4].reshape(-1)
-        self._a4 = b[4:8].reshape(-1)
-        self._s2 = b[9]  # 2 s
-        self._g = buf[8 * n:].reshape(n + 1, 4 * n)  # (g @ RNEA)[0] = Y's, [1:] = tau
-        rows = np.arange(n)
-        self._g[1 + rows, rows] = 2.0
-        self._g[1 + rows, 2 * n + rows] = -1.0
-        item = buf.itemsize
-        # the weights of copies B and D in g, (n, 2) strided view
-        self._g_m = np.lib.stride_tricks.as_strided(
-            buf[13 * n:], shape=(n, 2), strides=((4 * n + 1) * item, 2 * n * item))
-        lam, kd = self.lam, self.kd
-        r8, h = 0.125, 0.5
-        # rows of the map in terms of (e, v, v_d, a_d); v_r = v_d + lam e, s = v_r - v
-        rows_map = {
-            0: (lam * r8, 1.0, r8, 0.0),                        # x1 = v + v_r/8
-            1: (lam * r8, 1.0, r8, 0.0),
-            2: (-_SQRT2 * r8 * lam, _SQRT2, -_SQRT2 * r8, 0.0),  # x2 = sqrt2 (v - v_r/8)
-            3: (-_SQRT2 * r8 * lam, _SQRT2, -_SQRT2 * r8, 0.0),
-            4: (h * kd * lam, -h * (lam + kd), h * (lam + kd), h),  # (a_r + kd s)/2
-            5: (0.0, -h * lam, h * lam, h),                    # a_r / 2
-            9: (2.0 * lam, -2.0, 2.0, 0.0),                    # 2 s
-            11: (2.0 * lam, -2.0, 2.0, 0.0),                   # 2 s
-        }
-        lmap = np.zeros((n, 12, k))
-        for r, (ce, cv, cvd, cad) in rows_map.items():
-            cols = [ce, cv, cvd, cad]
-            if self._euclidean:
-                cols = [-np.asarray(ce), ce, cv, cvd, cad]
-            for c, value in enumerate(cols):
-                lmap[:, r, c] = value
-        # b = map(U): one matrix for every joint when the gains are uniform, else per joint
-        self._map: Callable[[np.ndarray, np.ndarray], object]
-        if np.all(lmap == lmap[0]):
-            self._map, self._u, self._b = lmap[0].dot, u, b
-        else:
-            self._map, self._u, self._b = partial(np.matmul, lmap), u.T[:, :, None], b.T[:, :, None]
-        self._shapes = ((nq,), (n,))
-        self._rnea = partial(pin.rnea, self._stack, self._stack_data, self._q4, self._v4,
-                             self._a4)
-        self._set_mass(self._mass)
-
-    def _set_mass(self, mass: float) -> None:
-        self._mass = mass
-        self._g_m.fill(2.0 * mass)
+        q4, v4, a4, self._s = np.empty(4 * nq), np.empty(4 * n), np.empty(4 * n), np.empty(n)
+        self._inputs = partial(slotine_inputs, q4, v4, a4, self._s, self.lam, self.kd,
+                               int(self._euclidean))
+        self._rnea = partial(pin.rnea, self._stack, self._stack_data, q4, v4, a4)
+        self._terms = partial(slotine_torque, self._s, self._limit)
+        self._n = n
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """``kd Lambda e + (kd + Lambda) e'`` [rad/s^2]: the outer loop of the law, exact
@@ -439,37 +392,20 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
         """Joint torques [N m] of the adaptive law (a new array, size nv), then one update
         of the estimate (recorded in :attr:`history`). Same arguments and errors as
         :meth:`TrackingController.torque`."""
-        nq_shape, nv_shape = self._shapes
-        f64 = _F64
+        m = self._mass
         try:
-            if (q.dtype != f64 or q_d.dtype != f64 or v.dtype != f64 or v_d.dtype != f64
-                    or a_d.dtype != f64 or q.shape != nq_shape or q_d.shape != nq_shape
-                    or v.shape != nv_shape or v_d.shape != nv_shape or a_d.shape != nv_shape):
-                raise ValueError("not float64 arrays of the right shapes")
-            rows = (q, q, q, q, q_d if self._euclidean else pin.difference(self.model, q, q_d),
-                    v, v_d, a_d)
-            try:  # z = the rows back to back, copied in one join of their bytes
-                self._z_bytes[:] = b"".join(rows)  # type: ignore[arg-type]
-            except TypeError:  # a strided row (no bytes of its own): NumPy copies it
-                np.concatenate(rows, out=self._z)
+            if q.shape != self._q_shape or q_d.shape != self._q_shape:
+                raise ValueError("q, q_d: wrong shape")
+            self._inputs(q, q_d if self._euclidean else pin.difference(self.model, q, q_d),
+                         v, v_d, a_d)
+            r = self._rnea()
+            ys, ss, clipped = self._terms(r, m)
         except (AttributeError, TypeError, ValueError) as exc:
-            raise self._bad_input(q, v, q_d, v_d, a_d) from exc
-        self._map(self._u, self._b)
-        r = self._g.dot(self._rnea())
-        ys = r.item(0)
+            return self._refused(exc, q, v, q_d, v_d, a_d)
         if not math.isfinite(ys):
             raise self._bad_input(q, v, q_d, v_d, a_d)
-        tau: np.ndarray = r[1:]
-        # Euler step of m' = gamma Y's projected onto the bounds, unless frozen
-        m = self._mass
-        self._history.append(m)
-        if self.freeze_when_saturated and _clip(self._clip_out, self._clip_cmd, tau,
-                                                self._limit) > 0:
-            self.saturated_samples += 1
-        elif not self.dead_zone or 0.25 * float(self._s2.dot(self._s2)) >= self.dead_zone ** 2:
-            lo, hi = self.mass_bounds
-            self._set_mass(min(max(m + self._gain_dt * ys, lo), hi))
-        return tau
+        self._update(m, ys, ss, clipped)
+        return r[:self._n]
 
 
 class AdaptiveSFCController(_PayloadEstimate, SFCTrackingController):
@@ -544,9 +480,8 @@ class AdaptiveSFCController(_PayloadEstimate, SFCTrackingController):
         self.sliding_bound.flags.writeable = False
         #: ``payload_terms(tau, y, e, v, v_d, m) -> (y's, s's, clipped)``: sat(s) into
         #: ``self._s_sat`` and ``tau += m y`` in place (:func:`payload_step_numpy`).
-        step = native.payload_step if native is not None else payload_step_numpy
         self._s_sat = np.empty(n)
-        self._payload_terms = partial(step, self._s_sat, self.lam, self.sliding_bound,
+        self._payload_terms = partial(payload_step, self._s_sat, self.lam, self.sliding_bound,
                                       self._limit)
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
@@ -564,50 +499,9 @@ class AdaptiveSFCController(_PayloadEstimate, SFCTrackingController):
             y = pin.rnea(self._unit_model, self._unit_data, q, v, a)
             ys, ss, clipped = self._payload_terms(tau, y, e, v, v_d, m)
         except (AttributeError, TypeError, ValueError) as exc:
-            raise self._bad_input(q, v, q_d, v_d, a_d) from exc
+            return self._refused(exc, q, v, q_d, v_d, a_d)
         if not math.isfinite(ys):
             raise self._bad_input(q, v, q_d, v_d, a_d)
-        # Euler step of m' = gamma Y's projected onto the bounds, unless frozen
-        self._history.append(m)
-        if self.freeze_when_saturated and clipped > 0:
-            self.saturated_samples += 1
-        elif not self.dead_zone or ss >= self.dead_zone * self.dead_zone:
-            lo, hi = self.mass_bounds
-            self._mass = min(max(m + self._gain_dt * ys, lo), hi)
+        self._update(m, ys, ss, clipped)
         return tau
 
-
-def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit: np.ndarray,
-                       tau: np.ndarray, y: np.ndarray, e: np.ndarray, v: np.ndarray,
-                       v_d: np.ndarray, m: float) -> tuple[float, float, int]:
-    """NumPy twin of the compiled ``payload_step``, the payload terms of a ``sfc-adaptive``
-    sample (arrays of shape (n,)):
-
-    - ``s = clip(lam e + (v_d - v), -bound, bound)`` [rad/s] (NaN stays NaN), written to ``s``;
-    - ``tau += m y`` in place (``tau`` [N m] the nominal torque, ``y`` the unit payload's
-      [N m / kg], ``m`` [kg]);
-    - returns ``(y's, s's, clipped)`` with ``clipped`` the torque clip's result for the new
-      ``tau`` against ``limit`` [N m] (1 some value beyond, 0 none, -1 a NaN).
-
-    ``lam`` [1/s] finite, ``bound`` and ``limit`` >= 0 (inf allowed); InputError otherwise.
-    """
-    n = np.shape(s)[0] if np.ndim(s) == 1 else -1
-    for name, x in (("s", s), ("lam", lam), ("bound", bound), ("limit", limit), ("tau", tau),
-                    ("y", y), ("e", e), ("v", v), ("v_d", v_d)):
-        vector("payload_step", name, x, n)
-    for name, x, ok in (("lam", lam, np.isfinite(lam)), ("bound", bound, bound >= 0),
-                        ("limit", limit, limit >= 0)):
-        if not np.all(ok):
-            bad = float(x[~ok][0])
-            raise InputError(f"payload_step: {name}: expected "
-                             f"{'finite gains' if name == 'lam' else 'values >= 0 (inf allowed)'}"
-                             f", received {bad!r}", field=name, value=bad)
-    if not _is_number(m) or not math.isfinite(m):
-        raise InputError(f"payload_step: m: expected a finite mass, received {m!r}", field="m",
-                         value=m)
-    raw = lam * e + (v_d - v)
-    s[:] = np.where(raw > bound, bound, np.where(raw < -bound, -bound, raw))
-    ys, ss = float(y @ s), float(s @ s)
-    tau += m * y
-    clipped = -1 if np.isnan(tau).any() else int(bool(np.any(np.abs(tau) > limit)))
-    return ys, ss, clipped

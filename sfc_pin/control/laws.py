@@ -105,8 +105,18 @@ class TrackingController(ABC):
             e = pin.difference(self.model, q, q_d)
             a = self._outer(e, v, v_d, a_d)
         except (AttributeError, TypeError, ValueError) as exc:  # no array; Pinocchio's or
-            raise self._bad_input(q, v, q_d, v_d, a_d) from exc  # the outer loop's refusal
+            return self._refused(exc, q, v, q_d, v_d, a_d)  # the outer loop's refusal
         return pin.rnea(self.model, self.data, q, v, a)
+
+    def _refused(self, exc: Exception, *args: Any) -> np.ndarray:
+        """The torque [N m] of the arguments of :meth:`torque` that its fast path refused
+        (``exc``): float64 arrays with strides are served through contiguous copies (the
+        compiled kernels read contiguous memory only); anything else raises the InputError
+        naming the first bad argument."""
+        if all(isinstance(x, np.ndarray) and x.dtype == np.float64 for x in args) \
+                and not all(x.flags.c_contiguous for x in args):
+            return self.torque(*(np.ascontiguousarray(x) for x in args))
+        raise self._bad_input(*args) from exc
 
     def _bad_input(self, *args: Any) -> InputError:
         """The package error naming the first argument of :meth:`torque` that is not a
