@@ -36,6 +36,7 @@ def test_bench_quick_reports_every_key(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "sfc_pin", "bench", "--quick", "--json",
                            str(out)], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr, proc.stderr
     r = json.loads(out.read_text())
     for key in TIMES + RATIOS:
         assert math.isfinite(r[key]) and r[key] > 0, key
@@ -57,6 +58,20 @@ def test_bench_quick_reports_every_key(tmp_path):
     for key in ("dask_vs_process_wall_ratio", "mujoco_vs_native_wall_ratio",
                 "mujoco_sim_realtime_factor"):
         assert math.isfinite(r[key]) and r[key] > 0, key
+
+
+def test_machine_probe_stops_its_workers_quietly():
+    """The probe's pool, ended by SIGTERM at the end of its block, runs workers that die at
+    once instead of raising the command line's stop (a traceback on stderr per worker)."""
+    script = ("from sfc_pin.app.cli import stop_signals_raise\n"
+              "from sfc_pin.campaign.bench import machine_parallel_efficiency\n"
+              "with stop_signals_raise():\n"
+              "    for _ in range(20):\n"
+              "        machine_parallel_efficiency(2, 1000)\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr and "Terminated" not in proc.stderr, proc.stderr
 
 
 def test_generated_chain_is_a_serial_chain(tmp_path):
