@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sfc_pin.app.commands.reproduce import PAPER_FIGURES
@@ -126,6 +127,27 @@ def test_track_writes_json_npz_plot(tmp_path):
     assert data["robot"] == "panda" and len(data["joints"]) == 7  # fingers locked
     assert files["png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert files["npz"].stat().st_size > 0
+
+
+def test_track_substeps_reach_the_plant(tmp_path):
+    """`--substeps 3` is the run's (recorded in its JSON), and the run is the one RunSpec
+    with three RK4 steps per sample gives, not the default one's."""
+    from dataclasses import replace
+
+    from sfc_pin.runs.execute import execute
+    from sfc_pin.runs.spec import RunSpec
+
+    out = tmp_path / "s.json"
+    proc = run("track", "cicese_arm2", "--substeps", "3", "--duration", "0.5", "--quiet",
+               "--json", str(out))
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(out.read_text())
+    spec = RunSpec.from_dict(data["run"])
+    assert spec.substeps == 3
+    ours = execute(spec).result.metrics().rms_error
+    np.testing.assert_allclose(data["rms_error"], ours, rtol=1e-12)
+    one = execute(replace(spec, substeps=1)).result.metrics().rms_error
+    assert np.abs(one - ours).max() > 1e-9
 
 
 def test_track_records_imperfections_and_runs_the_baselines(tmp_path):
@@ -287,6 +309,7 @@ BAD_TRACK = [
     (["cicese_arm2", "--encoder", "1"], "counts per revolution: expected an integer >= 2"),
     (["cicese_arm2", "--encoder", "100", "--velocity-cutoff", "0"], "velocity cut-off"),
     (["cicese_arm2", "--delay", "-1"], "delay: expected a whole number of samples >= 0"),
+    (["cicese_arm2", "--substeps", "0"], "substeps: expected an integer >= 1, got 0"),
 ]
 
 

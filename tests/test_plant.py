@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -191,3 +193,40 @@ def test_light_damped_link_takes_the_steps_rk4_needs():
     # the dry friction's impulse is first order in the step: 1.2e-4 rad/s measured
     np.testing.assert_allclose(auto.v, fine.v, atol=1.5e-3)
     np.testing.assert_allclose(auto.q, fine.q, atol=1e-4)
+
+
+def test_a_step_cap_that_binds_is_said_once_per_run(tmp_path):
+    """A link of 1e-5 kg m^2 against 1 N m s/rad of damping decays at 1e5 1/s: 72 RK4 steps
+    per 1 ms sample, above the cap. The plant says so once per run, naming the joint, the
+    rate and the substeps that suffice; with those substeps it says nothing."""
+    from sfc_pin.simulation.native_plant import (
+        MAX_VISCOUS_STEPS,
+        VISCOUS_STEP_LIMIT,
+        StiffFrictionWarning,
+    )
+
+    urdf = TURNTABLE.replace('izz="0.05"', 'izz="1e-5"').replace('mass value="2.0"',
+                                                                 'mass value="1e-9"')
+    urdf = urdf.replace('damping="0.2" friction="0.5"', 'damping="1.0" friction="0"')
+    path = tmp_path / "light.urdf"
+    path.write_text(urdf)
+    robot = sfc_pin.load_robot(path)
+    rate = 1.0 / _inertia(robot)
+    need = int(np.ceil(rate * 1e-3 / VISCOUS_STEP_LIMIT))
+    assert need > MAX_VISCOUS_STEPS
+    plant = sfc_pin.PinocchioPlant(robot, sfc_pin.Friction.of(robot))
+    for _ in range(2):  # each run warns once
+        plant.reset(np.zeros(1), np.ones(1))
+        with pytest.warns(StiffFrictionWarning) as record:
+            for _ in range(3):
+                plant.advance(np.zeros(1), 1e-3)
+        assert len(record) == 1
+        message = str(record[0].message)
+        assert "joint spin" in message and f"substeps={need}" in message
+        assert f"{rate:.3g} 1/s" in message
+    fine = sfc_pin.PinocchioPlant(robot, sfc_pin.Friction.of(robot), substeps=need)
+    fine.reset(np.zeros(1), np.ones(1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fine.advance(np.zeros(1), 1e-3)
+    assert fine.v[0] == pytest.approx(np.exp(-rate * 1e-3), abs=1e-6)  # decayed, stable

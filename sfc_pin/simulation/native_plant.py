@@ -47,6 +47,8 @@ shoulder's free motion. The ``M^-1`` costs one ``pin.computeMinverse`` per step 
 """
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
@@ -58,7 +60,7 @@ from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.plant import Plant, on_stop, stop_bounds
 
 __all__ = ["MAX_VISCOUS_STEPS", "PGS_ITERATIONS", "PGS_TOLERANCE", "VISCOUS_STEP_LIMIT",
-           "PinocchioPlant"]
+           "PinocchioPlant", "StiffFrictionWarning"]
 
 PGS_ITERATIONS = 30
 PGS_TOLERANCE = 1e-12  # [N m]
@@ -70,6 +72,12 @@ VISCOUS_STEP_LIMIT = 1.4
 #: of almost no inertia against its damping) is left to diverge, and the run says so,
 #: instead of running for ever.
 MAX_VISCOUS_STEPS = 64
+
+
+class StiffFrictionWarning(UserWarning):
+    """The viscous friction of a light link needs more RK4 steps per sample than
+    :data:`MAX_VISCOUS_STEPS`: the plant's step is outside RK4's stability interval for that
+    mode (raised once per run; ``substeps`` takes as many as it needs)."""
 
 
 class PinocchioPlant(Plant):
@@ -106,8 +114,11 @@ class PinocchioPlant(Plant):
         self._q = robot.neutral()
         self._v = np.zeros(robot.nv)
         self._fv = np.asarray(self.friction.viscous)
-        #: lambda of :meth:`steps_per_sample` [1/s], from the start of the run.
-        self._viscous_rate = 0.0
+        #: lambda of :meth:`steps_per_sample` [1/s], from the start of the run, and the
+        #: joint its mode moves most.
+        self._viscous_rate, self._viscous_joint = 0.0, 0
+        #: Whether this run has warned that the step cap binds (StiffFrictionWarning).
+        self._warned_cap = False
         self._dry = self.friction.has_dry
         self._euclidean = robot.nq == robot.nv
         #: Largest |v| [rad/s] after the last step; inf when the state is not finite.
@@ -157,20 +168,24 @@ class PinocchioPlant(Plant):
         finite = np.all(np.isfinite(qa)) and np.all(np.isfinite(va))
         self._speed = float(np.abs(va).max(initial=0.0)) if finite else np.inf
         self._steps = self._impulse_steps = self._redone_steps = self._stop_impulses = 0
-        self._viscous_rate = self._rate(qa) if finite else 0.0
+        self._viscous_rate, self._viscous_joint = self._rate(qa) if finite else (0.0, 0)
+        self._warned_cap = False
         self._clear_limit_hits()
         if self._handle is not None:
             native.plant_reset(self._handle)  # type: ignore[union-attr]
 
-    def _rate(self, q: np.ndarray) -> float:
+    def _rate(self, q: np.ndarray) -> tuple[float, int]:
         """The largest eigenvalue of ``M(q)^-1 D`` [1/s], D the viscous friction (0 without
-        it): the fastest decay the viscous friction gives a joint."""
+        it): the fastest decay the viscous friction gives a joint; and the joint that mode
+        moves most."""
         if not np.any(self._fv > 0):
-            return 0.0
+            return 0.0, 0
         minv = np.triu(pin.computeMinverse(self.model, self.data, q))
         minv = minv + np.triu(minv, 1).T
         d = np.sqrt(self._fv)
-        return float(np.linalg.eigvalsh(d[:, None] * minv * d[None, :]).max())
+        values, vectors = np.linalg.eigh(d[:, None] * minv * d[None, :])
+        mode = minv @ (d * vectors[:, -1])  # the mode in joint velocities: M^-1 D^1/2 w
+        return float(values[-1]), int(np.argmax(np.abs(mode)))
 
     def steps_per_sample(self, dt: float) -> int:
         """RK4 steps this run takes per sample of ``dt`` [s]: ``substeps``, or more where
@@ -179,7 +194,18 @@ class PinocchioPlant(Plant):
         need = self._viscous_rate * float(dt) / VISCOUS_STEP_LIMIT
         if need <= self.substeps:
             return self.substeps
-        return max(self.substeps, min(int(np.ceil(need)), MAX_VISCOUS_STEPS))
+        steps = int(np.ceil(need))
+        if steps > MAX_VISCOUS_STEPS and self.substeps < steps and not self._warned_cap:
+            self._warned_cap = True
+            joint = self.robot.joint_names[self._viscous_joint]
+            warnings.warn(
+                f"robot {self.robot.name!r}: the viscous friction of joint {joint} decays at "
+                f"{self._viscous_rate:.3g} 1/s, which needs {steps} RK4 steps per "
+                f"{float(dt) * 1e3:g} ms sample; the plant takes {MAX_VISCOUS_STEPS}, a step "
+                "outside RK4's stability interval for that joint: give substeps="
+                f"{steps} (--substeps; slower) or a shorter sample period", StiffFrictionWarning,
+                stacklevel=3)
+        return max(self.substeps, min(steps, MAX_VISCOUS_STEPS))
 
     def advance(self, tau: np.ndarray, dt: float) -> None:
         """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (float64, size nv),

@@ -95,6 +95,10 @@ def add_parser(sub: Any) -> None:
                          "at the desired velocity to the law's torque")
     tr.add_argument("--no-limits", action="store_true",
                     help="no hard stops at the URDF's joint position limits")
+    tr.add_argument("--substeps", type=int, default=1, metavar="N",
+                    help="plant integration steps per control sample, at least (default 1; "
+                         "the native plant takes more where a light link's damping needs "
+                         "them, up to 64)")
     tr.add_argument("--meshcat", action="store_true",
                     help="play the motion in meshcat (prints the URL; desired motion as a "
                          "translucent ghost)")
@@ -206,7 +210,7 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
         kp=() if args.kp is None else (args.kp,), kv=() if args.kv is None else (args.kv,),
         allow_unstable=args.allow_unstable, plant=args.plant, friction=not args.no_friction,
         compensate_friction=args.compensate_friction,
-        limits=not args.no_limits,
+        limits=not args.no_limits, substeps=args.substeps,
         imperfections=imperfections_from_args(args),
         initial_error=args.initial_error or (), duration=args.duration, dt=args.dt,
         tolerance=math.radians(args.tolerance))
