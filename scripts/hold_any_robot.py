@@ -33,7 +33,7 @@ ROBOTS: dict[str, tuple[str | None, tuple[float, ...]]] = {
     "z1": (None, (1.0,)),
     "xarm7": (None, (1.75,)),
     "talos_arm": (None, (3.0,)),
-    "baxter": (None, (1.1,)),
+    "baxter": ("left_gripper", (1.1,)),  # its tip frame is a finger's tip
 }
 #: The laws of the table: column name -> (law, whether the design is told the payload).
 LAWS = {"sfc (design told)": ("sfc", True), "sfc (not told)": ("sfc", False),
