@@ -30,9 +30,9 @@ ROBOTS: dict[str, tuple[str | None, tuple[float, ...]]] = {
     "ur10": ("tool0", (5.0,)),
     "ur3": ("tool0", (1.5,)),
     "kinova": (None, (0.8,)),
-    "z1": (None, (1.0,)),
+    "z1": ("gripperStator", (1.0,)),  # its tip frame is on the gripper's moving jaw
     "xarm7": (None, (1.75,)),
-    "talos_arm": (None, (3.0,)),
+    "talos_arm": ("gripper_left_base_link", (3.0,)),  # its tip frame is on a jaw's motor
     "baxter": ("left_gripper", (1.1,)),  # its tip frame is a finger's tip
 }
 #: The laws of the table: column name -> (law, whether the design is told the payload).

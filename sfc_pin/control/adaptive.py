@@ -55,6 +55,7 @@ from sfc_pin.control.laws import SFCTrackingController, TrackingController, _gai
 from sfc_pin.control.payload_terms import payload_step, slotine_inputs, slotine_torque
 from sfc_pin.errors import InputError, SettingsError, UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.model.frames import frame_id
 from sfc_pin.model.mismatch import frame_names, tip_frame
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import default_start
@@ -156,7 +157,7 @@ def _frame_id(robot: Robot, frame: str) -> int:
         raise UnknownNameError(f"payload frame {frame!r} not found on robot {robot.name!r}; "
                                f"frames carried by a joint are: {', '.join(known)}",
                                field="frame", value=frame, known=known)
-    return int(robot.model.getFrameId(frame))
+    return frame_id(robot.model, frame)
 
 
 def _point_inertias(robot: Robot, fid: int, mass: float = 1.0) -> list[pin.Inertia]:

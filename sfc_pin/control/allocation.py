@@ -21,6 +21,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from sfc_pin.errors import SettingsError, UnknownNameError
+from sfc_pin.model.frames import frame_id
 from sfc_pin.model.mismatch import frame_names
 from sfc_pin.model.robot import Robot
 
@@ -406,7 +407,7 @@ def payload_torque_bound(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: np
                                 f"{np.shape(arr)}", field=name, value=np.shape(arr))
         if not np.all(np.isfinite(arr)):
             raise SettingsError(f"{name}: expected finite values", field=name, value=arr.shape)
-    fid = model.getFrameId(frame)
+    fid = frame_id(model, frame)
     data = model.createData()
     gravity = np.asarray(model.gravity.linear, dtype=float)
     out = np.empty((qa.shape[0], nv))

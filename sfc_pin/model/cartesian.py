@@ -29,6 +29,7 @@ from sfc_pin.errors import (
     TrajectoryError,
     UnknownNameError,
 )
+from sfc_pin.model.frames import frame_id, with_unique_frame_names
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import (
     ArrayTrajectory,
@@ -85,7 +86,7 @@ def _frame_id(robot: Robot, frame: str) -> int:
         raise UnknownNameError(f"frame {frame!r} is not in robot {robot.name!r}; its frames "
                                f"are: {', '.join(names)}", field="frame", value=frame,
                                known=names)
-    return int(model.getFrameId(frame))
+    return frame_id(model, frame)
 
 
 def _rotations(orientations: np.ndarray, n: int) -> np.ndarray:
@@ -318,7 +319,8 @@ class CartesianTrajectory(Trajectory):
         target_p, target_r = self._targets(grid)
 
         clock = _time.perf_counter()
-        model = pin.Model(robot.model)  # Pink caches its limits on the model: a copy
+        # Pink caches its limits on the model (a copy) and finds frames by name (unique)
+        model = with_unique_frame_names(robot.model)
         configuration = pink.Configuration(model, model.createData(),
                                            robot.configuration(start))
         oriented = quats is not None

@@ -14,6 +14,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from sfc_pin.errors import SettingsError, UnknownNameError
+from sfc_pin.model.frames import frame_id
 from sfc_pin.model.robot import Robot
 
 __all__ = ["frame_names", "tip_frame", "with_payload", "with_scaled_masses"]
@@ -26,8 +27,9 @@ def _copy(robot: Robot, model: pin.Model, suffix: str) -> Robot:
 
 
 def frame_names(robot: Robot) -> tuple[str, ...]:
-    """Names of the robot's frames carried by a moving joint (where a payload can sit)."""
-    return tuple(f.name for f in robot.model.frames if f.parentJoint > 0)
+    """Names of the robot's frames carried by a moving joint (where a payload can sit), each
+    once."""
+    return tuple(dict.fromkeys(f.name for f in robot.model.frames if f.parentJoint > 0))
 
 
 def tip_frame(robot: Robot) -> str:
@@ -78,7 +80,7 @@ def with_payload(robot: Robot, mass: float, frame: str | None = None,
     if c.shape != (3,) or not np.all(np.isfinite(c)):
         raise SettingsError(f"payload offset: expected 3 finite values [m], got {offset!r}",
                             field="payload_offset", value=offset)
-    f = model.frames[model.getFrameId(name)]
+    f = model.frames[frame_id(model, name)]
     where = f.placement.act(c)  # in the carrying joint's frame
     model.inertias[f.parentJoint] = model.inertias[f.parentJoint] + pin.Inertia(
         mass, where, np.zeros((3, 3)))

@@ -35,6 +35,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from sfc_pin.errors import InputError, ViewerError
+from sfc_pin.model.frames import frame_id
 from sfc_pin.model.robot import Robot
 from sfc_pin.viz.meshcat_server import meshcat_modules
 
@@ -495,7 +496,7 @@ def tip_positions(robot: Robot, q: np.ndarray, frame: str | None = None) -> np.n
         frames = ", ".join(f.name for f in model.frames)
         raise InputError(f"frame {name!r} not found; frames are: {frames}", field="frame",
                          value=name)
-    fid = model.getFrameId(name)
+    fid = frame_id(model, name)
     data = model.createData()
     qa = np.asarray(q, dtype=float)
     out = np.empty((qa.shape[0], 3))

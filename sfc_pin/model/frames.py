@@ -1,0 +1,37 @@
+"""Frames by name, where URDF parsers give one name to several frames.
+
+Pinocchio's URDF parser makes a frame for every joint and every link; a fixed joint named
+like the link it carries (the Z1's ``gripperStator``) gives two frames of one name, and
+``Model.getFrameId`` then raises a ValueError. :func:`frame_id` resolves such a name to the
+link's (BODY) frame; the two sit at the same place. Libraries that take frame names (Pink)
+get a model from :func:`with_unique_frame_names` instead.
+"""
+
+from __future__ import annotations
+
+import pinocchio as pin
+
+__all__ = ["frame_id", "with_unique_frame_names"]
+
+
+def frame_id(model: pin.Model, name: str) -> int:
+    """The index of the frame named ``name`` in ``model``: the BODY frame among frames of
+    that name, else the first of them; -1 when no frame has it (the caller names the error)."""
+    matches = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not matches:
+        return -1
+    bodies = [i for i in matches if model.frames[i].type == pin.FrameType.BODY]
+    return (bodies or matches)[0]
+
+
+def with_unique_frame_names(model: pin.Model) -> pin.Model:
+    """A copy of ``model`` in which every frame name is unique: a name shared by several
+    frames stays with the one :func:`frame_id` picks, the others become ``"NAME (TYPE)"``
+    (e.g. ``"gripperStator (FIXED_JOINT)"``). Placements, parents and order are kept."""
+    out = pin.Model(model)
+    for i, f in enumerate(model.frames):
+        if frame_id(model, f.name) != i:
+            frame = out.frames[i]
+            frame.name = f"{f.name} ({f.type.name})"
+            out.frames[i] = frame
+    return out
