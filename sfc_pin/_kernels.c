@@ -1013,6 +1013,20 @@ static PyObject *py_plant_reset(PyObject *Py_UNUSED(self), PyObject *const *args
 
 /* ---------------------------------------------------------------------------- clip */
 
+/* Whether any of x[0..n-1] fails `ok` (finite, or >= 0): the index of the first, or -1. */
+static Py_ssize_t first_bad(const double *x, Py_ssize_t n, int finite) {
+    for (Py_ssize_t i = 0; i < n; i++)
+        if (finite ? !isfinite(x[i]) : !(x[i] >= 0)) return i;
+    return -1;
+}
+
+/* The torque clip's verdict `state` (0 none clipped, 1 some, -1 a NaN: sticky) after the
+ * value t against its limit lim >= 0. */
+static int clip_verdict(int state, double t, double lim) {
+    if (isnan(t)) return -1;
+    return state == 0 && (t > lim || t < -lim) ? 1 : state;
+}
+
 /*
  * clip(out, cmd, x, limit) -> 1 when a value was clipped, 0 when none, -1 when some x is NaN:
  * cmd = x and out = clip(x, -limit, limit), or out = x when a value is NaN. limit >= 0 (inf
@@ -1029,20 +1043,18 @@ static PyObject *py_clip(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ss
     if (get_vectors(fn, names, args, 4, n, 3u, b) < 0) return NULL;
     double *out = DATA(b[0]), *cmd = DATA(b[1]);
     const double *x = DATA(b[2]), *limit = DATA(b[3]);
-    for (Py_ssize_t i = 0; i < n; i++)
-        if (!(limit[i] >= 0)) {
-            fail_double(fn, "limit", limit[i], "expected limits >= 0 (inf allowed), received %R");
-            release(b, 4);
-            return NULL;
-        }
+    Py_ssize_t bad = first_bad(limit, n, 0);
+    if (bad >= 0) {
+        fail_double(fn, "limit", limit[bad], "expected limits >= 0 (inf allowed), received %R");
+        release(b, 4);
+        return NULL;
+    }
     int result = 0;
     for (Py_ssize_t i = 0; i < n; i++) {
-        double xi = x[i], lim = limit[i], yi = xi; /* read before cmd or out may alias x */
-        if (isnan(xi)) result = -1;
-        else if (xi > lim) { yi = lim; if (result == 0) result = 1; }
-        else if (xi < -lim) { yi = -lim; if (result == 0) result = 1; }
+        double xi = x[i], lim = limit[i]; /* read before cmd or out may alias x */
+        result = clip_verdict(result, xi, lim);
         cmd[i] = xi;
-        out[i] = yi;
+        out[i] = xi > lim ? lim : xi < -lim ? -lim : xi;
     }
     if (result < 0) memmove(out, cmd, (size_t)n * sizeof(double));
     release(b, 4);
@@ -1072,6 +1084,16 @@ static PyObject *py_payload_step(PyObject *Py_UNUSED(self), PyObject *const *arg
     Py_ssize_t n = b[0].shape[0];
     PyBuffer_Release(&b[0]);
     if (get_vectors(fn, names, args, 9, n, 1u | 16u, b) < 0) return NULL;
+    for (int k = 1; k < 4; k++) {
+        Py_ssize_t bad = first_bad(DATA(b[k]), n, k == 1);
+        if (bad >= 0) {
+            fail_double(fn, names[k], DATA(b[k])[bad],
+                        k == 1 ? "expected finite gains, received %R"
+                               : "expected values >= 0 (inf allowed), received %R");
+            release(b, 9);
+            return NULL;
+        }
+    }
     if (get_input(fn, "m", args[9], &m) < 0 || !isfinite(m)) {
         if (!PyErr_Occurred()) fail(fn, "m", args[9], "expected a finite mass, received %R",
                                     args[9]);
@@ -1081,16 +1103,6 @@ static PyObject *py_payload_step(PyObject *Py_UNUSED(self), PyObject *const *arg
     double *s = DATA(b[0]), *tau = DATA(b[4]);
     const double *lam = DATA(b[1]), *bound = DATA(b[2]), *limit = DATA(b[3]);
     const double *y = DATA(b[5]), *e = DATA(b[6]), *v = DATA(b[7]), *vd = DATA(b[8]);
-    for (Py_ssize_t i = 0; i < n; i++) {
-        int k = !isfinite(lam[i]) ? 1 : !(bound[i] >= 0) ? 2 : !(limit[i] >= 0) ? 3 : 0;
-        if (k) {
-            fail_double(fn, names[k], DATA(b[k])[i],
-                        k == 1 ? "expected finite gains, received %R"
-                               : "expected values >= 0 (inf allowed), received %R");
-            release(b, 9);
-            return NULL;
-        }
-    }
     double ys = 0.0, ss = 0.0;
     int clipped = 0;
     for (Py_ssize_t i = 0; i < n; i++) {
@@ -1100,21 +1112,13 @@ static PyObject *py_payload_step(PyObject *Py_UNUSED(self), PyObject *const *arg
         ys += yi * si;
         ss += si * si;
         t = tau[i] + m * yi;
-        if (isnan(t)) clipped = -1;
-        else if (clipped == 0 && (t > limit[i] || t < -limit[i])) clipped = 1;
+        clipped = clip_verdict(clipped, t, limit[i]);
         s[i] = si;
         tau[i] = t;
     }
     release(b, 9);
     ncalls[E_PAYLOAD_STEP]++;
     return Py_BuildValue("(ddi)", ys, ss, clipped);
-}
-
-/* Whether any of x[0..n-1] fails `ok` (finite, or >= 0): the index of the first, or -1. */
-static Py_ssize_t first_bad(const double *x, Py_ssize_t n, int finite) {
-    for (Py_ssize_t i = 0; i < n; i++)
-        if (finite ? !isfinite(x[i]) : !(x[i] >= 0)) return i;
-    return -1;
 }
 
 /*
@@ -1229,8 +1233,7 @@ static PyObject *py_slotine_torque(PyObject *Py_UNUSED(self), PyObject *const *a
         double y = 2.0 * (r[n + i] + r[3 * n + i]), t = (2.0 * r[i] - r[2 * n + i]) + m * y;
         ys += y * s[i];
         ss += s[i] * s[i];
-        if (isnan(t)) clipped = -1;
-        else if (clipped == 0 && (t > limit[i] || t < -limit[i])) clipped = 1;
+        clipped = clip_verdict(clipped, t, limit[i]);
         r[i] = t;
     }
     PyBuffer_Release(&br);

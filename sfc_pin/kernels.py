@@ -22,7 +22,7 @@ import numpy as np
 
 from sfc_pin.errors import InputError
 
-__all__ = ["COMPILED", "clip", "clip_numpy", "describe", "native", "vector"]
+__all__ = ["COMPILED", "clip", "clip_numpy", "clip_verdict", "describe", "native", "vector"]
 
 
 def _load() -> tuple[ModuleType | None, str]:
@@ -78,11 +78,18 @@ def clip_numpy(out: np.ndarray, cmd: np.ndarray, x: np.ndarray, limit: np.ndarra
         raise InputError(f"clip: limit: expected limits >= 0 (inf allowed), received {bad!r}",
                          field="limit", value=float(bad))
     cmd[:] = x
-    if np.isnan(x).any():
+    verdict = clip_verdict(x, limit)
+    if verdict < 0:
         out[:] = x
         return -1
     np.clip(x, -limit, limit, out=out)
-    return int(bool(np.any(np.abs(x) > limit)))
+    return verdict
+
+
+def clip_verdict(x: np.ndarray, limit: np.ndarray) -> int:
+    """The torque clip's result for ``x`` [N m] against ``limit`` (>= 0): 1 when some
+    ``|x| > limit``, 0 when none, -1 when some x is NaN."""
+    return -1 if np.isnan(x).any() else int(bool(np.any(np.abs(x) > limit)))
 
 
 #: ``clip(out, cmd, x, limit) -> int``: the compiled clip, or its NumPy twin (see above).

@@ -20,9 +20,8 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import SettingsError, UnknownNameError
-from sfc_pin.model.frames import frame_id
-from sfc_pin.model.mismatch import frame_names
+from sfc_pin.errors import SettingsError
+from sfc_pin.model.mismatch import payload_frame_id
 from sfc_pin.model.robot import Robot
 
 __all__ = ["FALLBACK_OUTPUT", "UNLIMITED_OUTPUT", "Allocation", "allocate_output_bounds",
@@ -387,11 +386,7 @@ def payload_torque_bound(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: np
             non-finite values.
     """
     model = robot.model
-    known = frame_names(robot)
-    if not isinstance(frame, str) or frame not in known or not model.existFrame(frame):
-        raise UnknownNameError(f"payload frame {frame!r} not found; frames are: "
-                               f"{', '.join(known)}", field="payload_frame", value=frame,
-                               known=known)
+    fid = payload_frame_id(robot, frame)
     if isinstance(mass, bool) or not (np.isfinite(mass) and mass >= 0):
         raise SettingsError(f"payload mass: expected a finite number >= 0 [kg], got {mass}",
                             field="payload", value=mass)
@@ -407,7 +402,6 @@ def payload_torque_bound(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: np
                                 f"{np.shape(arr)}", field=name, value=np.shape(arr))
         if not np.all(np.isfinite(arr)):
             raise SettingsError(f"{name}: expected finite values", field=name, value=arr.shape)
-    fid = frame_id(model, frame)
     data = model.createData()
     gravity = np.asarray(model.gravity.linear, dtype=float)
     out = np.empty((qa.shape[0], nv))

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from sfc_pin.errors import InputError
-from sfc_pin.kernels import native, vector
+from sfc_pin.kernels import clip_verdict, native, vector
 
 __all__ = ["payload_step", "payload_step_numpy", "slotine_inputs", "slotine_inputs_numpy",
            "slotine_torque", "slotine_torque_numpy"]
@@ -49,11 +49,6 @@ def _mass(function: str, m: Any) -> float:
         raise InputError(f"{function}: m: expected a finite mass, received {m!r}", field="m",
                          value=m)
     return float(m)
-
-
-def _verdict(tau: np.ndarray, limit: np.ndarray) -> int:
-    """The torque clip's result for ``tau`` against ``limit``: 1, 0, or -1 for a NaN."""
-    return -1 if np.isnan(tau).any() else int(bool(np.any(np.abs(tau) > limit)))
 
 
 def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit: np.ndarray,
@@ -81,7 +76,7 @@ def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit:
     s[:] = np.where(raw > bound, bound, np.where(raw < -bound, -bound, raw))
     ys, ss = float(y @ s), float(s @ s)
     tau += mass * y
-    return ys, ss, _verdict(tau, limit)
+    return ys, ss, clip_verdict(tau, limit)
 
 
 def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.ndarray,
@@ -137,7 +132,7 @@ def slotine_torque_numpy(s: np.ndarray, limit: np.ndarray, r: np.ndarray,
     mass = _mass(fn, m)
     y = 2.0 * (r[n:2 * n] + r[3 * n:])
     r[:n] = (2.0 * r[:n] - r[2 * n:3 * n]) + mass * y
-    return float(y @ s), float(s @ s), _verdict(r[:n], limit)
+    return float(y @ s), float(s @ s), clip_verdict(r[:n], limit)
 
 
 #: ``payload_step(s, lam, bound, limit, tau, y, e, v, v_d, m) -> (y's, s's, clipped)``.

@@ -17,7 +17,8 @@ from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.model.frames import frame_id
 from sfc_pin.model.robot import Robot
 
-__all__ = ["frame_names", "tip_frame", "with_payload", "with_scaled_masses"]
+__all__ = ["frame_names", "payload_frame_id", "tip_frame", "with_payload",
+           "with_scaled_masses"]
 
 
 def _copy(robot: Robot, model: pin.Model, suffix: str) -> Robot:
@@ -30,6 +31,21 @@ def frame_names(robot: Robot) -> tuple[str, ...]:
     """Names of the robot's frames carried by a moving joint (where a payload can sit), each
     once."""
     return tuple(dict.fromkeys(f.name for f in robot.model.frames if f.parentJoint > 0))
+
+
+def payload_frame_id(robot: Robot, frame: str) -> int:
+    """The index of the frame named ``frame``, one of :func:`frame_names` (where a payload can
+    sit; :func:`sfc_pin.model.frames.frame_id` where several frames share the name).
+
+    Raises:
+        UnknownNameError: no such frame (``field="payload_frame"``, the message lists them).
+    """
+    known = frame_names(robot)
+    if not isinstance(frame, str) or frame not in known:
+        raise UnknownNameError(f"payload frame {frame!r} not found; frames are: "
+                               f"{', '.join(known)}", field="payload_frame", value=frame,
+                               known=known)
+    return frame_id(robot.model, frame)
 
 
 def tip_frame(robot: Robot) -> str:
@@ -70,17 +86,13 @@ def with_payload(robot: Robot, mass: float, frame: str | None = None,
         raise SettingsError(f"payload mass: expected a finite number >= 0 [kg], got "
                             f"{mass}", field="payload", value=mass)
     name = tip_frame(robot) if frame is None else frame
+    fid = payload_frame_id(robot, name)
     model = pin.Model(robot.model)
-    known = frame_names(robot)
-    if name not in known or not model.existFrame(name):
-        raise UnknownNameError(f"payload frame {name!r} not found; frames are: "
-                               f"{', '.join(known)}", field="payload_frame", value=name,
-                               known=known)
     c = np.asarray(offset, dtype=float)
     if c.shape != (3,) or not np.all(np.isfinite(c)):
         raise SettingsError(f"payload offset: expected 3 finite values [m], got {offset!r}",
                             field="payload_offset", value=offset)
-    f = model.frames[frame_id(model, name)]
+    f = model.frames[fid]
     where = f.placement.act(c)  # in the carrying joint's frame
     model.inertias[f.parentJoint] = model.inertias[f.parentJoint] + pin.Inertia(
         mass, where, np.zeros((3, 3)))
