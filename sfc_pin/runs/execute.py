@@ -113,9 +113,9 @@ class RunOutcome:
 
     @property
     def warning(self) -> str | None:
-        """One line naming the worst joint when the verdict is not ``ok``."""
+        """One line saying why the verdict is not ``ok`` (None when it is)."""
         return self.judgement.warning(self.result.joint_names, self.result.units,
-                                      self.metrics.rms_error, self.metrics.transient)
+                                      self.metrics)
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON record of the run: the spec (``run``), identity, metrics in joint units

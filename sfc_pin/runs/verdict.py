@@ -1,13 +1,22 @@
 """The verdict of a run: ``ok``, ``degraded`` or ``lost``, against a stated tolerance.
 
-Each joint's RMS position error over the metrics' window is compared with its tolerance
+Each joint's position error over the metrics' window is compared with its tolerance
 (:data:`~sfc_pin.runs.spec.DEFAULT_TOLERANCE` [rad] for a rotational joint,
-:data:`~sfc_pin.runs.spec.DEFAULT_TOLERANCE_M` [m] for a prismatic one):
+:data:`~sfc_pin.runs.spec.DEFAULT_TOLERANCE_M` [m] for a prismatic one), and the share of
+the run's samples at which some joint's commanded torque passed its limit (``saturated_any``
+of :class:`~sfc_pin.simulation.result.TrackingMetrics`) with :data:`SATURATION_LIMIT`:
 
-- ``ok``: every joint within its tolerance;
-- ``degraded``: some joint beyond it, none beyond :data:`LOST_FACTOR` times it;
-- ``lost``: some joint beyond :data:`LOST_FACTOR` (4) times its tolerance, or the run ended
-  early (it diverged).
+- ``lost``: some joint's RMS error beyond :data:`LOST_FACTOR` (4) times its tolerance, or
+  the run ended early (it diverged);
+- ``degraded``: not lost, and some joint's RMS error beyond its tolerance, or some joint's
+  largest error beyond :data:`PEAK_FACTOR` (4) times its tolerance, or more than
+  :data:`SATURATION_LIMIT` (5 %) of the samples saturated;
+- ``ok``: none of these.
+
+A large peak or a saturated run is ``degraded``, never ``lost``: the motion is held on
+average, but not as a tracking controller should hold it. Every criterion a run meets is
+one :class:`Reason` of its :class:`Judgement`, with the joint, the value and the limit, in
+the JSON record and in the warning line.
 """
 
 from __future__ import annotations
@@ -20,10 +29,16 @@ import numpy as np
 
 from sfc_pin.simulation.result import TrackingMetrics
 
-__all__ = ["LOST_FACTOR", "Judgement", "Verdict", "judge"]
+__all__ = ["LOST_FACTOR", "PEAK_FACTOR", "SATURATION_LIMIT", "Judgement", "Reason", "Verdict",
+           "judge"]
 
 #: How many tolerances of RMS error make a run ``lost``.
 LOST_FACTOR = 4.0
+#: How many tolerances the largest error over the window may reach in an ``ok`` run.
+PEAK_FACTOR = LOST_FACTOR
+#: Largest share of samples (0 to 1) at which some joint's commanded torque may pass its
+#: limit in an ``ok`` run.
+SATURATION_LIMIT = 0.05
 
 
 class Verdict(str, Enum):
@@ -35,15 +50,49 @@ class Verdict(str, Enum):
 
 
 @dataclass(frozen=True)
+class Reason:
+    """One criterion a run that is not ``ok`` meets.
+
+    Attributes:
+        kind: ``ended_early``, ``rms_error`` (RMS error over the tolerance), ``peak_error``
+            (largest error over the tolerance) or ``saturated`` (share of saturated samples).
+        verdict: The verdict this criterion gives (degraded or lost).
+        value: The run's value: errors in tolerances, the saturated share from 0 to 1, 0
+            for an early end.
+        limit: The value beyond which the criterion is met, in the same unit.
+        joint: Index of the joint (the worst one) for an error; None otherwise.
+    """
+
+    kind: str
+    verdict: Verdict
+    value: float
+    limit: float
+    joint: int | None = None
+
+    def to_dict(self, joint_names: tuple[str, ...]) -> dict[str, object]:
+        """The JSON form, the joint by name."""
+        return {"reason": self.kind, "verdict": self.verdict.value,
+                "joint": None if self.joint is None else joint_names[self.joint],
+                "value": float(self.value) if math.isfinite(self.value) else None,
+                "limit": self.limit}
+
+
+@dataclass(frozen=True)
 class Judgement:
     """A verdict and what it rests on.
 
     Attributes:
         verdict: ok, degraded or lost.
-        tolerance: Each joint's tolerance on its RMS error [rad] or [m] (read-only).
+        tolerance: Each joint's tolerance on its error [rad] or [m] (read-only).
         ratio: Each joint's RMS error over its tolerance (read-only).
         worst: Index of the joint with the largest ratio.
         completed: Whether the run reached its end.
+        peak_ratio: Each joint's largest error over the window, over its tolerance
+            (read-only).
+        saturated: Share of the run's samples (0 to 1) at which some joint's commanded
+            torque passed its limit.
+        reasons: The criteria the run meets (empty for ``ok``), in the order: ended early,
+            RMS error, peak error, saturated.
     """
 
     verdict: Verdict
@@ -51,50 +100,114 @@ class Judgement:
     ratio: np.ndarray
     worst: int
     completed: bool
+    peak_ratio: np.ndarray
+    saturated: float
+    reasons: tuple[Reason, ...] = ()
 
     def to_dict(self, joint_names: tuple[str, ...], units: tuple[str, ...]) -> dict[str, object]:
-        """The JSON record: the verdict, each joint's tolerance (degrees for rotational
-        joints, metres otherwise) and its error-to-tolerance ratio."""
+        """The JSON record: the verdict and its reasons, each joint's tolerance (degrees for
+        rotational joints, metres otherwise) and its RMS and largest error over it."""
         shown = [math.degrees(t) if u == "rad" else float(t)
                  for t, u in zip(self.tolerance, units, strict=True)]
+
+        def per_joint(values: np.ndarray) -> dict[str, float | None]:
+            return {name: float(x) if math.isfinite(x) else None
+                    for name, x in zip(joint_names, values, strict=True)}
+
         return {"verdict": self.verdict.value,
+                "reasons": [r.to_dict(joint_names) for r in self.reasons],
                 "tolerance": dict(zip(joint_names, shown, strict=True)),
                 "tolerance_unit": {"rad": "deg", "m": "m"},
-                "error_to_tolerance": dict(zip(joint_names, map(float, self.ratio),
-                                               strict=True))}
+                "error_to_tolerance": per_joint(self.ratio),
+                "peak_error_to_tolerance": per_joint(self.peak_ratio)}
+
+    @property
+    def why(self) -> str:
+        """The kinds of the reasons, in words ("rms error, saturated"); "" for ``ok``."""
+        return ", ".join(r.kind.replace("_", " ") for r in self.reasons)
+
+    def summary(self) -> str:
+        """One line for a report: the verdict, the worst joint's RMS and largest error in
+        tolerances, the saturated share, and the limits they are judged by."""
+        rms = float(self.ratio.max(initial=0.0))
+        peak = float(self.peak_ratio.max(initial=0.0))
+        why = self.why
+        return (f"verdict {self.verdict.value}{f' ({why})' if why else ''}: worst RMS error "
+                f"{rms:.3g} tolerances (degraded beyond 1, lost beyond {LOST_FACTOR:g}), "
+                f"worst largest error {peak:.3g} tolerances (degraded beyond "
+                f"{PEAK_FACTOR:g}), saturated samples {100 * self.saturated:.3g} % (degraded "
+                f"beyond {100 * SATURATION_LIMIT:g} %)")
 
     def warning(self, joint_names: tuple[str, ...], units: tuple[str, ...],
-                rms_error: np.ndarray, window_start: float) -> str | None:
-        """One line naming the worst joint when the verdict is not ``ok`` (None when it
-        is)."""
+                metrics: TrackingMetrics) -> str | None:
+        """One line when the verdict is not ``ok`` (None when it is): each reason, the joints
+        named, the errors in degrees (metres for a prismatic joint) over the window of
+        ``metrics``."""
         if self.verdict is Verdict.OK:
             return None
-        j = self.worst
-        scale, unit = (180.0 / math.pi, "deg") if units[j] == "rad" else (1.0, "m")
-        how = "lost the motion" if self.verdict is Verdict.LOST else "tracks beyond tolerance"
+        window = f"over t >= {metrics.transient:.3g} s"
+
+        def shown(j: int, value: float) -> str:
+            scale, unit = (180.0 / math.pi, "deg") if units[j] == "rad" else (1.0, "m")
+            return f"{value * scale:.3g} {unit}"
+
+        parts = []
+        for r in self.reasons:
+            j = r.joint
+            if r.kind == "rms_error" and j is not None:
+                how = ("lost the motion" if r.verdict is Verdict.LOST
+                       else "tracks beyond tolerance")
+                parts.append(f"joint {joint_names[j]!r} {how}: RMS error "
+                             f"{shown(j, metrics.rms_error[j])} {window} against a tolerance "
+                             f"of {shown(j, self.tolerance[j])}")
+            elif r.kind == "peak_error" and j is not None:
+                parts.append(f"joint {joint_names[j]!r} errs by up to "
+                             f"{shown(j, metrics.max_error[j])}"
+                             f"{'' if parts else ' ' + window}, beyond {PEAK_FACTOR:g} times "
+                             f"its tolerance of {shown(j, self.tolerance[j])}")
+            elif r.kind == "saturated":
+                parts.append(f"{100 * r.value:.3g} % of samples saturated (a joint's torque "
+                             f"clipped to its limit), beyond {100 * r.limit:g} %")
+        if not parts:
+            return f"the run ended early (verdict {self.verdict.value})"
         early = "" if self.completed else "; the run ended early"
-        return (f"joint {joint_names[j]!r} {how}: RMS error {rms_error[j] * scale:.3g} {unit} "
-                f"over t >= {window_start:.3g} s against a tolerance of "
-                f"{self.tolerance[j] * scale:.3g} {unit} (verdict {self.verdict.value}"
-                f"{early})")
+        return f"{'; '.join(parts)} (verdict {self.verdict.value}{early})"
+
+
+def _ratio(error: np.ndarray, tol: np.ndarray) -> np.ndarray:
+    """``error / tol``, inf where the error is not finite (read-only)."""
+    out = np.where(np.isfinite(error), error / tol, np.inf)
+    out.flags.writeable = False
+    return out
 
 
 def judge(metrics: TrackingMetrics, units: tuple[str, ...], tolerance: float,
           tolerance_m: float, *, completed: bool = True) -> Judgement:
     """The verdict of a run's ``metrics``, with ``tolerance`` [rad] for rotational joints and
-    ``tolerance_m`` [m] for prismatic ones (``units``: each joint's "rad" or "m")."""
+    ``tolerance_m`` [m] for prismatic ones (``units``: each joint's "rad" or "m"), by the
+    rule of the module docstring."""
     tol = np.array([tolerance if u == "rad" else tolerance_m for u in units], dtype=float)
-    rms = np.asarray(metrics.rms_error, dtype=float)
-    ratio = np.where(np.isfinite(rms), rms / tol, np.inf)
+    ratio = _ratio(np.asarray(metrics.rms_error, dtype=float), tol)
+    peak = _ratio(np.asarray(metrics.max_error, dtype=float), tol)
     worst = int(np.argmax(ratio)) if ratio.size else 0
     top = float(ratio[worst]) if ratio.size else 0.0
-    if not completed or top > LOST_FACTOR:
-        verdict = Verdict.LOST
-    elif top > 1.0:
-        verdict = Verdict.DEGRADED
-    else:
-        verdict = Verdict.OK
-    for arr in (tol, ratio):
-        arr.flags.writeable = False
+    peak_worst = int(np.argmax(peak)) if peak.size else 0
+    saturated = float(metrics.saturated_any)
+    reasons = []
+    if not completed:
+        reasons.append(Reason("ended_early", Verdict.LOST, 0.0, 0.0))
+    if top > 1.0:
+        lost = top > LOST_FACTOR
+        reasons.append(Reason("rms_error", Verdict.LOST if lost else Verdict.DEGRADED, top,
+                              LOST_FACTOR if lost else 1.0, worst))
+    if peak.size and peak[peak_worst] > PEAK_FACTOR:
+        reasons.append(Reason("peak_error", Verdict.DEGRADED, float(peak[peak_worst]),
+                              PEAK_FACTOR, peak_worst))
+    if saturated > SATURATION_LIMIT:
+        reasons.append(Reason("saturated", Verdict.DEGRADED, saturated, SATURATION_LIMIT))
+    verdict = (Verdict.LOST if any(r.verdict is Verdict.LOST for r in reasons)
+               else Verdict.DEGRADED if reasons else Verdict.OK)
+    tol.flags.writeable = False
     return Judgement(verdict=verdict, tolerance=tol, ratio=ratio, worst=worst,
-                     completed=completed)
+                     completed=completed, peak_ratio=peak, saturated=saturated,
+                     reasons=tuple(reasons))

@@ -247,6 +247,7 @@ def run(args: argparse.Namespace) -> int:
     result = outcome.result
     if not args.quiet:
         print(metrics_table([result], spec.window_start))
+        print(outcome.judgement.summary())
         frame = outcome.frame_record()
         if frame:
             orientation = frame["frame_orientation_rms_deg"]

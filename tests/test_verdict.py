@@ -1,0 +1,145 @@
+"""The verdict: the RMS error, the largest error and the saturated share against their limits,
+and the reasons the JSON, the table line and the warning give."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sfc_pin.app.cli import main
+from sfc_pin.runs.execute import execute
+from sfc_pin.runs.spec import DEFAULT_TOLERANCE, RobotSpec, RunSpec
+from sfc_pin.runs.verdict import (
+    LOST_FACTOR,
+    PEAK_FACTOR,
+    SATURATION_LIMIT,
+    Verdict,
+    judge,
+)
+from sfc_pin.simulation.result import TrackingMetrics
+
+from .conftest import ARM_URDF
+
+TOL = 0.02  # [rad]
+UNITS = ("rad", "rad")
+NAMES = ("shoulder", "elbow")
+ARM = RobotSpec(str(ARM_URDF))
+
+
+def _metrics(rms: list[float], peak: list[float], saturated: float = 0.0) -> TrackingMetrics:
+    """Synthetic metrics over a window from 1 s: RMS and largest errors [rad], the
+    saturated share of samples."""
+    r, p = np.array(rms), np.array(peak)
+    return TrackingMetrics(transient=1.0, rms_error=r, max_error=p, relative_rms_error=r,
+                           peak_torque=r, torque_limit=np.full(r.size, np.inf),
+                           saturated_fraction=np.full(r.size, saturated),
+                           saturated_any=saturated)
+
+
+def _kinds(judgement) -> list[tuple[str, str, int | None]]:
+    return [(r.kind, r.verdict.value, r.joint) for r in judgement.reasons]
+
+
+def test_peak_and_saturation_limits_are_strict():
+    """At exactly PEAK_FACTOR tolerances of largest error and SATURATION_LIMIT of saturated
+    samples a run is still ok; just beyond either it is degraded, with that one reason and
+    its value and limit."""
+    edge = judge(_metrics([0.5 * TOL, 0.0], [PEAK_FACTOR * TOL, 0.0], SATURATION_LIMIT),
+                 UNITS, TOL, 0.01)
+    assert edge.verdict is Verdict.OK and edge.reasons == ()
+    peak = judge(_metrics([0.5 * TOL, 0.0], [0.0, 1.01 * PEAK_FACTOR * TOL]), UNITS, TOL, 0.01)
+    assert peak.verdict is Verdict.DEGRADED
+    assert _kinds(peak) == [("peak_error", "degraded", 1)]
+    assert peak.reasons[0].value == pytest.approx(1.01 * PEAK_FACTOR)
+    assert peak.reasons[0].limit == PEAK_FACTOR
+    assert peak.worst == 0  # the worst RMS joint is still the shoulder
+    saturated = judge(_metrics([0.0, 0.0], [0.0, 0.0], 0.0501), UNITS, TOL, 0.01)
+    assert saturated.verdict is Verdict.DEGRADED
+    assert _kinds(saturated) == [("saturated", "degraded", None)]
+    assert saturated.reasons[0].value == 0.0501 and saturated.saturated == 0.0501
+
+
+def test_peak_and_saturation_never_make_a_run_lost():
+    """A run within its RMS tolerance, peaking at 100 tolerances with every sample
+    saturated, is degraded; a run lost by its RMS error keeps lost and lists every
+    reason in order (ended early, RMS, peak, saturated)."""
+    bad = judge(_metrics([TOL, 0.0], [100 * TOL, 0.0], 1.0), UNITS, TOL, 0.01)
+    assert bad.verdict is Verdict.DEGRADED
+    assert _kinds(bad) == [("peak_error", "degraded", 0), ("saturated", "degraded", None)]
+    lost = judge(_metrics([0.0, 1.01 * LOST_FACTOR * TOL], [0.0, 10 * TOL], 0.5), UNITS, TOL,
+                 0.01, completed=False)
+    assert lost.verdict is Verdict.LOST
+    assert _kinds(lost) == [("ended_early", "lost", None), ("rms_error", "lost", 1),
+                            ("peak_error", "degraded", 1), ("saturated", "degraded", None)]
+
+
+def test_judgement_record_gives_the_reasons_by_joint_name():
+    """to_dict: the verdict, its reasons with joint names, values and limits, each joint's
+    RMS and largest error in tolerances; a non-finite error is null, not NaN."""
+    j = judge(_metrics([1.5 * TOL, float("nan")], [5 * TOL, float("nan")]), UNITS, TOL, 0.01)
+    record = j.to_dict(NAMES, UNITS)
+    assert record["verdict"] == "lost"  # a NaN RMS error is beyond every tolerance
+    assert record["reasons"][0] == {"reason": "rms_error", "verdict": "lost", "joint": "elbow",
+                                    "value": None, "limit": LOST_FACTOR}
+    assert record["error_to_tolerance"] == {"shoulder": pytest.approx(1.5), "elbow": None}
+    assert record["peak_error_to_tolerance"] == {"shoulder": pytest.approx(5.0), "elbow": None}
+    assert record["tolerance"]["shoulder"] == pytest.approx(math.degrees(TOL))
+
+
+def test_saturating_run_is_degraded_for_its_saturation_alone():
+    """Computed torque at kp = 2000 1/s^2 started 0.4 rad off clips its torque on more than
+    5 % of the samples (counted here from the commanded torques and the URDF's limits) and
+    tracks within a fraction of the tolerance over the second half: degraded, the one reason
+    the saturated share; the record and the warning say so."""
+    spec = RunSpec(robot=ARM, controller="ctc", kp=(2000.0,), kv=(90.0,), duration=1.0,
+                   initial_error=(0.4,))
+    outcome = execute(spec)
+    result, j = outcome.result, outcome.judgement
+    over = np.any(np.abs(result.tau_cmd) > np.array([150.0, 15.0]), axis=1)
+    assert over.mean() > SATURATION_LIMIT and j.saturated == pytest.approx(over.mean())
+    assert np.all(np.abs(result.tau) <= [150.0, 15.0])
+    window = result.t >= 0.5
+    rms = np.sqrt(np.mean(result.error[window] ** 2, axis=0))
+    assert np.all(rms < DEFAULT_TOLERANCE)
+    assert np.all(np.abs(result.error[window]) < PEAK_FACTOR * DEFAULT_TOLERANCE)
+    assert j.verdict is Verdict.DEGRADED and _kinds(j) == [("saturated", "degraded", None)]
+    record = outcome.to_dict()
+    assert record["verdict"] == "degraded" and record["reasons"][0]["reason"] == "saturated"
+    assert record["reasons"][0]["value"] == pytest.approx(over.mean())
+    assert outcome.warning is not None
+    assert outcome.warning.startswith(f"{100 * over.mean():.3g} % of samples saturated")
+
+
+def test_peaking_run_is_degraded_for_its_peak_alone():
+    """Computed torque without friction, its elbow started 0.36 rad (20.6 deg, 4.1
+    tolerances) off and the window from t = 0: the largest error is the start error itself,
+    the RMS error over 2 s stays within the tolerance, no sample saturates: degraded for the
+    elbow's peak."""
+    start = 0.36
+    spec = RunSpec(robot=ARM, controller="ctc", kp=(400.0,), kv=(40.0,), friction=False,
+                   duration=2.0, transient=0.0, initial_error=(0.0, start))
+    outcome = execute(spec)
+    j = outcome.judgement
+    assert outcome.result.error[0, 1] == pytest.approx(-start, abs=1e-12)
+    assert j.peak_ratio[1] == pytest.approx(start / DEFAULT_TOLERANCE, rel=1e-9)
+    assert j.ratio.max() < 1.0 and j.saturated == 0.0
+    assert j.verdict is Verdict.DEGRADED and _kinds(j) == [("peak_error", "degraded", 1)]
+    assert outcome.warning is not None and outcome.warning.startswith(
+        f"joint 'elbow' errs by up to {math.degrees(start):.3g} deg over t >= 0 s, beyond 4 "
+        "times its tolerance")
+
+
+def test_track_prints_the_verdict_line_and_one_warning(capsys):
+    """`track` prints the verdict with its reasons and limits under its table, and one
+    `warning:` line saying why the run is not ok."""
+    status = main(["track", str(ARM_URDF), "--controller", "ctc", "--kp", "2000", "--kv",
+                   "90", "--initial-error", "0.4", "--duration", "1"])
+    out, err = capsys.readouterr()
+    assert status == 0
+    lines = [line for line in out.splitlines() if line.startswith("verdict ")]
+    assert len(lines) == 1 and lines[0].startswith("verdict degraded (saturated): ")
+    assert "degraded beyond 5 %" in lines[0]
+    warnings = [line for line in err.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1 and "% of samples saturated" in warnings[0]
