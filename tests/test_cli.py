@@ -157,11 +157,13 @@ def test_track_records_imperfections_and_runs_the_baselines(tmp_path):
     proc = run("track", "cicese_arm2", "--trajectory", "paper", "--sfc", "paper",
                "--duration", "0.5", "--payload", "0.3", "--mass-scale", "1.1",
                "--friction-scale", "0.5", "--encoder", "4096", "--velocity-cutoff", "80",
-               "--delay", "2", "--controller", "ctc-bounded", "--json", str(out), "--quiet")
+               "--delay", "2", "--extra-friction", "1,0.5", "--controller", "ctc-bounded",
+               "--json", str(out), "--quiet")
     assert proc.returncode == 0, proc.stderr
     data = json.loads(out.read_text())
     assert data["imperfections"] == {"payload_kg": 0.3, "payload_frame": "tool",
                                      "mass_scale": 1.1, "friction_scale": 0.5,
+                                     "extra_coulomb_nm": 1.0, "extra_viscous_nms": 0.5,
                                      "encoder_cpr": 4096, "velocity_cutoff_hz": 80.0,
                                      "delay_samples": 2}
     assert data["controller"] == "computed torque, bounded"
@@ -704,3 +706,64 @@ def test_quiet_means_the_same_on_every_command(tmp_path):
     assert proc.returncode == 0 and proc.stdout == ""
     lines = proc.stderr.splitlines()
     assert lines and all(re.match(r"warning: \S+: does not load: ", x) for x in lines), lines
+
+
+def _track(capsys, *args: str) -> tuple[int, str, list[str]]:
+    """``sfc-pin track ARGS`` in this process (the one entry point, ``main``): the exit
+    status, standard output, and the lines of standard error."""
+    from sfc_pin.app.cli import main
+
+    status = main(["track", *args])
+    out, err = capsys.readouterr()
+    return status, out, err.splitlines()
+
+
+@pytest.mark.parametrize("value,pattern", [
+    ("-1", r"extra friction Coulomb \[N m\]: expected a finite number >= 0, got -1"),
+    ("1,nan", r"extra friction viscous \[N m s/rad\]: expected a finite number >= 0"),
+    ("1,0.5,2", r"extra friction: expected COULOMB\[,VISCOUS\] \(one or two numbers"),
+    ("1,x", r"--extra-friction: expected COULOMB\[,VISCOUS\] in N m and N m s/rad, got '1,x'"),
+])
+def test_bad_extra_friction_is_one_error_line(capsys, tmp_path, value, pattern):
+    """A negative, NaN or third value of --extra-friction, or not a number: exit status 2,
+    one `error:` line saying what was expected, no output file."""
+    out = tmp_path / "r.json"
+    status, _, err = _track(capsys, str(ARM_URDF), "--extra-friction", value, "--duration",
+                            "0.1", "--json", str(out))
+    assert status == 2 and len(err) == 1 and err[0].startswith("error: "), err
+    assert re.search(pattern, err[0]), err[0]
+    assert not out.exists()
+
+
+DISC = """<robot name="disc">
+  <link name="base"/>
+  <link name="disc"><inertial><origin xyz="0.1 0 0"/><mass value="2.0"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.015" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="spin" type="revolute"><parent link="base"/><child link="disc"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="5"/></joint>
+</robot>"""
+
+
+def test_friction_scale_without_friction_warns_and_extra_friction_reruns(capsys, tmp_path):
+    """On a robot whose URDF has no friction, --friction-scale 2 prints one `warning:` line
+    saying it changes nothing; --extra-friction is recorded in the JSON (the run's
+    imperfections and their record) and --rerun gives the same run."""
+    urdf = tmp_path / "disc.urdf"
+    urdf.write_text(DISC)
+    status, _, err = _track(capsys, str(urdf), "--friction-scale", "2", "--duration", "0.1",
+                            "--quiet")
+    lines = [line for line in err if "friction" in line]
+    assert status == 0 and len(lines) == 1, err
+    assert lines[0].startswith("warning: robot 'disc' has no friction in its model: the "
+                               "friction scale 2 (--friction-scale) changes nothing")
+    first, again = tmp_path / "a.json", tmp_path / "b.json"
+    status, _, err = _track(capsys, str(urdf), "--extra-friction", "0.2,0.05", "--duration",
+                            "0.2", "--initial-error", "0.1", "--json", str(first), "--quiet")
+    assert status == 0, err
+    record = json.loads(first.read_text())
+    assert record["run"]["imperfections"]["extra_friction"] == [0.2, 0.05]
+    assert (record["imperfections"]["extra_coulomb_nm"],
+            record["imperfections"]["extra_viscous_nms"]) == (0.2, 0.05)
+    assert _track(capsys, "--rerun", str(first), "--json", str(again), "--quiet")[0] == 0
+    rerun = json.loads(again.read_text())
+    assert rerun["run"] == record["run"] and rerun["rms_error"] == record["rms_error"]

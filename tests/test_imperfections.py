@@ -3,6 +3,8 @@ never the controller's model."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -11,7 +13,7 @@ from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.mismatch import frame_names, tip_frame, with_payload
 from sfc_pin.model.trajectory import paper_trajectory
-from sfc_pin.simulation.imperfections import Imperfections
+from sfc_pin.simulation.imperfections import FrictionScaleWarning, Imperfections
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.sensing import DelayedSensor, EncoderSensor, IdealSensor
 from sfc_pin.simulation.simulator import SimulationSettings, simulate
@@ -75,6 +77,11 @@ def test_unknown_frame_lists_the_frames(arm):
     ({"velocity_cutoff": 50.0}, SettingsError, "only with an encoder"),
     ({"delay": -1}, SettingsError, "delay"),
     ({"delay": 1.5}, SettingsError, "delay"),
+    ({"extra_friction": (-1.0, 0.0)}, SettingsError, r"extra friction Coulomb \[N m\]: "
+                                                     r"expected a finite number >= 0"),
+    ({"extra_friction": (1.0, float("nan"))}, SettingsError, "extra friction viscous"),
+    ({"extra_friction": (1.0, 0.5, 0.1)}, SettingsError, r"COULOMB\[,VISCOUS\]"),
+    ({"extra_friction": "heavy"}, SettingsError, "expected a number"),
 ])
 def test_bad_values_are_refused(kwargs, error, match):
     """Negative mass, non-finite scales, CPR < 2, negative delay: package errors."""
@@ -100,6 +107,40 @@ def test_friction_scale_multiplies_every_coefficient(arm):
     assert np.allclose(f.coulomb, [7.17 * 0.5, 1.734 * 0.5])
     assert np.allclose(f.static_pos, [10.75 * 0.5, 1.49 * 0.5])
     assert np.allclose(f.static_neg, [12.00 * 0.5, 1.45 * 0.5])
+
+
+def test_extra_friction_is_added_after_the_scale_on_every_joint(arm):
+    """extra_friction (1.5 N m, 0.4 N m s/rad) on the arm with its friction doubled: the
+    plant's friction torque is 2 (fv v + fc + (fs - fc) exp(-(v / vs)^2)) sign-wise plus
+    1.5 sign(v) + 0.4 v, with the reference setup's coefficients written out here (the extra
+    Coulomb part adds to the break-away values too: no Stribeck rise of its own)."""
+    fv, fc, vs = np.array([2.288, 0.175]), np.array([7.17, 1.734]), 0.05
+    fs_pos, fs_neg = np.array([10.75, 1.49]), np.array([12.00, 1.45])
+    friction = Imperfections(friction_scale=2.0, extra_friction=(1.5, 0.4)).friction(arm)
+    for v in (np.array([0.01, -0.03]), np.array([-0.2, 1.0]), np.array([3.0, -2.0])):
+        fs = np.where(v > 0, fs_pos, fs_neg)
+        expected = 2 * fv * v + 0.4 * v + np.sign(v) * (
+            2 * fc + 1.5 + 2 * (fs - fc) * np.exp(-((v / vs) ** 2)))
+        np.testing.assert_allclose(friction.torque(v), expected, rtol=1e-12)
+    alone = Imperfections(extra_friction=0.7).friction(arm, Friction.none(2))
+    assert Imperfections(extra_friction=0.7).extra_friction == (0.7, 0.0)
+    assert alone.coulomb == alone.static_pos == alone.static_neg == (0.7, 0.7)
+    assert alone.viscous == (0.0, 0.0)
+
+
+def test_friction_scale_of_no_friction_warns(arm):
+    """A friction scale on a model without friction says that it changes nothing
+    (FrictionScaleWarning, naming the robot, the scale and --extra-friction); on the arm's
+    own friction, or at scale 1, it says nothing."""
+    with pytest.warns(FrictionScaleWarning, match=r"robot 'cicese_arm2' has no friction in "
+                                                  r"its model: the friction scale 2 "
+                                                  r".*--extra-friction") as record:
+        Imperfections(friction_scale=2.0).check_friction_scale(arm, Friction.none(2))
+    assert len(record) == 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Imperfections(friction_scale=2.0).check_friction_scale(arm, Friction.of(arm))
+        Imperfections(extra_friction=(1.0, 1.0)).check_friction_scale(arm, Friction.none(2))
 
 
 def test_payload_changes_the_run_not_the_controller(arm):
@@ -163,5 +204,5 @@ def test_imperfection_sensor_and_record(arm):
     assert isinstance(sensor.inner, EncoderSensor) and sensor.inner.cutoff_hz == 80.0
     d = imp.to_dict(arm)
     assert d == {"payload_kg": 0.3, "payload_frame": "tool", "mass_scale": 1.0,
-                 "friction_scale": 1.0, "encoder_cpr": 4096, "velocity_cutoff_hz": 80.0,
-                 "delay_samples": 2}
+                 "friction_scale": 1.0, "extra_coulomb_nm": 0.0, "extra_viscous_nms": 0.0,
+                 "encoder_cpr": 4096, "velocity_cutoff_hz": 80.0, "delay_samples": 2}

@@ -350,3 +350,25 @@ def test_bench_reports_the_ratios():
         assert np.isfinite(out[key]) and out[key] > 0, key
     assert out["mujoco_vs_native_wall_ratio"] == pytest.approx(
         out["mujoco_wall_s"] / out["native_wall_s"])
+
+
+def test_extra_friction_reaches_mujoco(arm, turntable):
+    """A MuJoCo run with extra_friction (0.3 N m, 0.1 N m s/rad): the arm's MuJoCo model
+    has the URDF's damping and frictionloss plus the extra (built as every run is, by
+    ``build``), and the turntable slides at (tau - fc - 0.3) / (fv + 0.1) [rad/s]."""
+    from sfc_pin.runs.execute import build
+    from sfc_pin.runs.prepare import prepare
+    from sfc_pin.runs.spec import RobotSpec, RunSpec
+    from sfc_pin.simulation.imperfections import Imperfections
+
+    imp = Imperfections(extra_friction=(0.3, 0.1))
+    spec = RunSpec(robot=RobotSpec("cicese_arm2"), plant="mujoco", duration=0.2,
+                   imperfections=imp)
+    model = build(spec, prepare(spec, arm)).plant.model
+    np.testing.assert_allclose(model.dof_damping, [2.288 + 0.1, 0.175 + 0.1])
+    np.testing.assert_allclose(model.dof_frictionloss, [7.17 + 0.3, 1.734 + 0.3])
+    plant = MujocoPlant(turntable, imp.friction(turntable))
+    plant.reset(np.zeros(1), np.zeros(1))
+    for _ in range(8000):  # 8 s, time constant J / (fv + 0.1) = 0.12 s
+        plant.advance(np.array([1.5]), 1e-3)
+    assert plant.v[0] == pytest.approx((1.5 - 0.5 - 0.3) / (0.2 + 0.1), rel=1e-6)

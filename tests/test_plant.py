@@ -230,3 +230,17 @@ def test_a_step_cap_that_binds_is_said_once_per_run(tmp_path):
         warnings.simplefilter("error")
         fine.advance(np.zeros(1), 1e-3)
     assert fine.v[0] == pytest.approx(np.exp(-rate * 1e-3), abs=1e-6)  # decayed, stable
+
+
+def test_extra_friction_slides_at_the_summed_coefficients(turntable):
+    """The turntable (fv 0.2 N m s/rad, fc 0.5 N m) with 0.3 N m and 0.1 N m s/rad of
+    friction its model does not know (``Imperfections.extra_friction``) slides under 1.5 N m
+    at (tau - fc - 0.3) / (fv + 0.1) = 7/3 rad/s."""
+    from sfc_pin.simulation.imperfections import Imperfections
+
+    plant = PinocchioPlant(turntable, Imperfections(extra_friction=(0.3, 0.1)).friction(
+        turntable))
+    plant.reset(np.zeros(1), np.zeros(1))
+    for _ in range(10000):  # 10 s, time constant J / (fv + 0.1) = 0.23 s
+        plant.advance(np.array([1.5]), 1e-3)
+    assert plant.v[0] == pytest.approx((1.5 - 0.5 - 0.3) / (0.2 + 0.1), rel=1e-9)

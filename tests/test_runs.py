@@ -15,7 +15,8 @@ from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.loading import load_robot
 from sfc_pin.model.trajectory import paper_trajectory
-from sfc_pin.runs.execute import execute, start_offset
+from sfc_pin.runs.execute import build, execute, start_offset
+from sfc_pin.runs.prepare import prepare
 from sfc_pin.runs.spec import RobotSpec, RunSpec
 from sfc_pin.runs.verdict import LOST_FACTOR, Verdict, judge
 from sfc_pin.simulation.imperfections import Imperfections
@@ -29,7 +30,8 @@ ARM = RobotSpec("cicese_arm2")
 def test_spec_round_trips_through_json():
     """to_dict -> JSON -> from_dict gives an equal spec, imperfections included."""
     spec = RunSpec(robot=RobotSpec("panda", ("panda_finger_joint1",), False), controller="ctc",
-                   kp=(100.0,), kv=(20.0,), imperfections=Imperfections(payload=1.5, delay=2),
+                   kp=(100.0,), kv=(20.0,),
+                   imperfections=Imperfections(payload=1.5, delay=2, extra_friction=(1.0, 0.5)),
                    initial_error=(0.1, -0.2), duration=3.0, transient=1.0,
                    tolerance=0.01, design_payload=2.0)
     again = RunSpec.from_dict(json.loads(json.dumps(spec.to_dict())))
@@ -109,6 +111,34 @@ def test_executor_equals_a_hand_built_run_and_judges_a_lost_one():
     record = outcome.to_dict()
     assert record["verdict"] == "lost" and RunSpec.from_dict(record["run"]) == spec
     assert record["tolerance"][worst] == pytest.approx(math.degrees(spec.tolerance))
+
+
+def test_extra_friction_reaches_the_plant_never_the_law():
+    """extra_friction (1.5 N m, 0.4 N m s/rad) with --compensate-friction: the plant's
+    friction is the arm's plus the extra on both joints; the law, its compensation (the
+    arm's own friction, written out here) and so its torque at any state are those of the run
+    without it; with the robot's friction off the plant keeps the extra alone."""
+    spec = RunSpec(robot=ARM, controller="ctc", compensate_friction=True, duration=0.2,
+                   imperfections=Imperfections(extra_friction=(1.5, 0.4)))
+    context = prepare(spec)
+    extra, plain = build(spec, context), build(spec.with_changes(imperfections=Imperfections()),
+                                               context)
+    np.testing.assert_allclose(extra.plant.friction.viscous, [2.288 + 0.4, 0.175 + 0.4])
+    np.testing.assert_allclose(extra.plant.friction.coulomb, [7.17 + 1.5, 1.734 + 1.5])
+    np.testing.assert_allclose(extra.plant.friction.static_neg, [12.00 + 1.5, 1.45 + 1.5])
+    for run in (extra, plain):
+        assert run.controller.friction.viscous == (2.288, 0.175)
+        assert run.controller.friction.coulomb == (7.17, 1.734)
+        run.controller.reset(spec.dt)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q, v, qd, vd, ad = rng.uniform(-1, 1, (5, 2))
+        np.testing.assert_array_equal(extra.controller.torque(q, v, qd, vd, ad),
+                                      plain.controller.torque(q, v, qd, vd, ad))
+    alone = build(spec.with_changes(friction=False), context).plant.friction
+    assert alone.viscous == (0.4, 0.4) and alone.coulomb == (1.5, 1.5)
+    assert build(spec.with_changes(friction=False, imperfections=Imperfections()),
+                 context).plant.friction == Friction.none(2)
 
 
 def test_initial_error_moves_the_start():

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import select
 import sys
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from sfc_pin.errors import SettingsError
@@ -105,6 +106,10 @@ IMPERFECTION_OPTIONS = (
     ("--payload-frame", "NAME", "frame that carries the payload (default: the tip frame)"),
     ("--mass-scale", "X", "every link's mass and rotational inertia times X (> 0)"),
     ("--friction-scale", "X", "every friction coefficient times X (>= 0)"),
+    ("--extra-friction", "COULOMB[,VISCOUS]",
+     "friction the model does not know on every joint, Coulomb [N m] and viscous "
+     "[N m s/rad] (>= 0): the plant's alone, never the controller's or "
+     "--compensate-friction's"),
     ("--encoder", "CPR", "quantised positions, CPR counts per revolution (>= 2), and a "
                          "filtered backward-difference velocity"),
     ("--velocity-cutoff", "HZ", "cut-off of the encoder's velocity filter [Hz] (default 200)"),
@@ -122,7 +127,8 @@ def add_imperfections(parser: argparse.ArgumentParser) -> None:
         group.add_argument(flag, metavar=metavar, help=text)
 
 
-def _parsed(text: str | None, kind: type, field: str, what: str, default: Any) -> Any:
+def _parsed(text: str | None, kind: Callable[[str], Any], field: str, what: str,
+            default: Any) -> Any:
     if text is None:
         return default
     try:
@@ -130,6 +136,12 @@ def _parsed(text: str | None, kind: type, field: str, what: str, default: Any) -
     except ValueError:
         raise SettingsError(f"--{field.replace('_', '-')}: expected {what}, got {text!r}",
                             field=field, value=text) from None
+
+
+def _numbers(text: str) -> tuple[float, ...]:
+    """A comma-separated list of numbers (how many it may hold is checked where it is
+    used)."""
+    return tuple(float(x) for x in text.split(","))
 
 
 def imperfections_from_args(args: argparse.Namespace) -> Imperfections:
@@ -141,6 +153,8 @@ def imperfections_from_args(args: argparse.Namespace) -> Imperfections:
         payload_frame=args.payload_frame,
         mass_scale=_parsed(args.mass_scale, float, "mass_scale", "a number", 1.0),
         friction_scale=_parsed(args.friction_scale, float, "friction_scale", "a number", 1.0),
+        extra_friction=_parsed(args.extra_friction, _numbers, "extra_friction",
+                               "COULOMB[,VISCOUS] in N m and N m s/rad", (0.0, 0.0)),
         encoder=_parsed(args.encoder, int, "encoder", "a whole number of counts", None),
         velocity_cutoff=_parsed(args.velocity_cutoff, float, "velocity_cutoff",
                                 "a frequency in Hz", None),

@@ -96,6 +96,27 @@ class Friction:
         return Friction(times(self.viscous), times(self.coulomb), times(self.static_pos),
                         times(self.static_neg), self.stribeck_velocity)
 
+    @property
+    def is_zero(self) -> bool:
+        """Whether no joint has any friction (viscous, Coulomb or break-away)."""
+        return not (any(self.viscous) or self.has_dry)
+
+    def plus(self, coulomb: float, viscous: float) -> Friction:
+        """This friction and, on every joint, ``coulomb`` [N m] or [N] more of dry friction
+        (added to the Coulomb and both break-away values, so the Stribeck rise is kept) and
+        ``viscous`` [N m s/rad] or [N s/m] more of viscous friction; both finite, >= 0."""
+        for name, x in (("coulomb", coulomb), ("viscous", viscous)):
+            if isinstance(x, bool) or not (np.isfinite(x) and x >= 0):
+                raise SettingsError(f"extra {name} friction: expected a finite number >= 0, "
+                                    f"got {x}", field="extra_friction", value=x)
+
+        def more(values: tuple[float, ...], extra: float) -> tuple[float, ...]:
+            return tuple(x + extra for x in values)
+
+        return Friction(more(self.viscous, viscous), more(self.coulomb, coulomb),
+                        more(self.static_pos, coulomb), more(self.static_neg, coulomb),
+                        self.stribeck_velocity)
+
     def sliding_bound(self, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Largest dry friction against + and - motion at speed ``v`` [N m] (Stribeck)."""
         va = np.asarray(v, dtype=float)

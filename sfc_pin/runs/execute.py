@@ -18,6 +18,7 @@ import numpy as np
 
 from sfc_pin.control.laws import TrackingController
 from sfc_pin.control.registry import LAW_LABELS, make_controller
+from sfc_pin.model.friction import Friction
 from sfc_pin.runs.prepare import RobotContext, prepare
 from sfc_pin.runs.spec import RunSpec
 from sfc_pin.runs.verdict import Judgement, judge
@@ -75,7 +76,10 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
                                  kv=_gain(spec.kv), frame=imp.payload_frame,
                                  compensate=context.friction if spec.compensate_friction
                                  else None)
-    friction = imp.friction(robot, context.friction) if spec.friction else None
+    # the extra friction is the plant's alone: the law and its compensation keep the model's
+    friction = (imp.friction(robot, context.friction if spec.friction else
+                             Friction.none(robot.nv))
+                if spec.friction or imp.adds_friction else None)
     plant = make_plant(spec.plant, imp.apply_to_robot(robot), friction,
                        substeps=spec.substeps, limits=spec.limits)
     q0 = np.asarray(context.start) + start_offset(spec.initial_error, robot.nv)

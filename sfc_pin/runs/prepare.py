@@ -155,13 +155,17 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     """The robot, motion and bank of ``spec``, checked (``robot``: the loaded robot, when the
     caller has it; otherwise it is loaded without its geometry, which runs do not need). A
     bank read from a file must meet the stability conditions unless ``spec.allow_unstable``,
-    whichever law runs."""
+    whichever law runs. A friction scale on a robot without friction warns
+    (:class:`~sfc_pin.simulation.imperfections.FrictionScaleWarning`)."""
     if robot is None:
         from sfc_pin.model.loading import load_robot
 
         robot = load_robot(spec.robot.source, lock_joints=spec.robot.lock,
                            fixed_base=spec.robot.fixed_base, geometry=False)
     robot.check_inertia()
+    friction = Friction.of(robot)
+    if spec.friction:
+        spec.imperfections.check_friction_scale(robot, friction)
     options = {"dt": spec.dt, "payload": spec.design_payload,
                "payload_frame": spec.imperfections.payload_frame}
     if spec.trajectory_kind == "joints":
@@ -180,5 +184,5 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     start = np.array(start, dtype=float)
     start.flags.writeable = False
     return RobotContext(robot=robot, trajectory=trajectory, start=start, bank=bank,
-                        design=design, friction=Friction.of(robot), span=hi - lo,
+                        design=design, friction=friction, span=hi - lo,
                         notes=tuple(all_notes))

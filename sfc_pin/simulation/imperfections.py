@@ -1,7 +1,8 @@
 """The imperfections of a real robot, as one value applied to the plant side of a run.
 
 :class:`Imperfections` gathers a payload at a frame, a mass and inertia error, a friction
-error, encoder quantisation with a filtered velocity, and a measurement delay. It perturbs
+error and friction the model does not know, encoder quantisation with a filtered velocity,
+and a measurement delay. It perturbs
 only what the plant simulates and what the controller measures: the controller is always
 built on the nominal robot. Every plant built from the perturbed :class:`Robot` (the native
 one, or any other engine that reads the robot's model) sees the same perturbation.
@@ -9,6 +10,7 @@ one, or any other engine that reads the robot's model) sees the same perturbatio
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,7 +28,7 @@ from sfc_pin.simulation.sensing import (
     Sensor,
 )
 
-__all__ = ["MAX_PAYLOAD", "MAX_SCALE", "Imperfections"]
+__all__ = ["MAX_PAYLOAD", "MAX_SCALE", "FrictionScaleWarning", "Imperfections"]
 
 
 #: Largest payload [kg], and the range of the mass and friction scales, a plant may be given:
@@ -51,6 +53,25 @@ def _number(name: str, field: str, value: Any, *, positive: bool,
     return x
 
 
+class FrictionScaleWarning(UserWarning):
+    """A friction scale other than 1 on a robot whose model has no friction: it scales
+    nothing (``extra_friction`` adds friction the model does not know)."""
+
+
+def _extra_friction(value: Any) -> tuple[float, float]:
+    """``extra_friction`` as (Coulomb [N m], viscous [N m s/rad]): one number is Coulomb
+    alone; each finite and >= 0."""
+    items = tuple(value) if isinstance(value, (list, tuple, np.ndarray)) else (value,)
+    if not 1 <= len(items) <= 2:
+        raise SettingsError(f"extra friction: expected COULOMB[,VISCOUS] (one or two "
+                            f"numbers, N m and N m s/rad), got {value!r}",
+                            field="extra_friction", value=value)
+    coulomb, viscous = (_number(f"extra friction {name}", "extra_friction", x, positive=False)
+                        for name, x in zip(("Coulomb [N m]", "viscous [N m s/rad]"),
+                                           (*items, 0.0)[:2], strict=True))
+    return coulomb, viscous
+
+
 @dataclass(frozen=True)
 class Imperfections:
     """What differs between the real robot and the controller's model.
@@ -61,6 +82,10 @@ class Imperfections:
             of its longest chain, :func:`sfc_pin.model.mismatch.tip_frame`).
         mass_scale: Every link's mass and rotational inertia times this, > 0.
         friction_scale: Every friction coefficient times this, >= 0.
+        extra_friction: Friction the model does not know, on every joint: (Coulomb [N m],
+            viscous [N m s/rad]) ([N] and [N s/m] on a prismatic joint), each >= 0, one
+            number for Coulomb alone; added to the plant's friction (after the scale) and
+            never to the controller's model or its friction compensation.
         encoder: Encoder counts per revolution (an integer >= 2), or None for exact positions
             and velocities.
         velocity_cutoff: Cut-off of the encoder's velocity filter [Hz], > 0; None for the
@@ -73,6 +98,7 @@ class Imperfections:
     payload_frame: str | None = None
     mass_scale: float = 1.0
     friction_scale: float = 1.0
+    extra_friction: tuple[float, float] = (0.0, 0.0)
     encoder: int | None = None
     velocity_cutoff: float | None = None
     delay: int = 0
@@ -86,6 +112,7 @@ class Imperfections:
                                                        maximum=MAX_SCALE))
         object.__setattr__(self, "friction_scale", _number(
             "friction scale", "friction_scale", self.friction_scale, positive=False))
+        object.__setattr__(self, "extra_friction", _extra_friction(self.extra_friction))
         if self.payload_frame is not None and not isinstance(self.payload_frame, str):
             raise SettingsError(f"payload frame: expected a frame name, got "
                                 f"{self.payload_frame!r}", field="payload_frame",
@@ -115,6 +142,11 @@ class Imperfections:
         return self.payload > 0 or self.mass_scale != 1.0
 
     @property
+    def adds_friction(self) -> bool:
+        """Whether the plant has friction the model does not know (``extra_friction``)."""
+        return any(self.extra_friction)
+
+    @property
     def ideal_sensor(self) -> bool:
         """Whether the controller measures the true state at once."""
         return self.encoder is None and self.delay == 0
@@ -132,9 +164,20 @@ class Imperfections:
 
     def friction(self, robot: Robot, base: Friction | None = None) -> Friction:
         """The plant's friction: ``base`` (default the robot's own, ``Friction.of``) with
-        every coefficient times ``friction_scale``."""
+        every coefficient times ``friction_scale``, plus ``extra_friction`` on every joint."""
         nominal = Friction.of(robot) if base is None else base
-        return nominal if self.friction_scale == 1.0 else nominal.scaled(self.friction_scale)
+        if self.friction_scale != 1.0:
+            nominal = nominal.scaled(self.friction_scale)
+        return nominal.plus(*self.extra_friction) if self.adds_friction else nominal
+
+    def check_friction_scale(self, robot: Robot, friction: Friction) -> None:
+        """Warn (:class:`FrictionScaleWarning`) when ``friction_scale`` is not 1 and
+        ``friction``, the robot's own, is zero on every joint: the scale changes nothing."""
+        if self.friction_scale != 1.0 and friction.is_zero:
+            warnings.warn(f"robot {robot.name!r} has no friction in its model: the friction "
+                          f"scale {self.friction_scale:g} (--friction-scale) changes nothing; "
+                          "extra_friction (--extra-friction COULOMB,VISCOUS) adds friction the "
+                          "model does not know", FrictionScaleWarning, stacklevel=3)
 
     def sensor(self, dt: float) -> Sensor:
         """What the controller measures at sample period ``dt`` [s]: the true state, or the
@@ -156,5 +199,6 @@ class Imperfections:
             cutoff = DEFAULT_VELOCITY_CUTOFF
         return {"payload_kg": self.payload, "payload_frame": frame,
                 "mass_scale": self.mass_scale, "friction_scale": self.friction_scale,
-                "encoder_cpr": self.encoder, "velocity_cutoff_hz": cutoff,
-                "delay_samples": self.delay}
+                "extra_coulomb_nm": self.extra_friction[0],
+                "extra_viscous_nms": self.extra_friction[1], "encoder_cpr": self.encoder,
+                "velocity_cutoff_hz": cutoff, "delay_samples": self.delay}
