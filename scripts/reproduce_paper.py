@@ -12,6 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 import sfc_pin
+from sfc_pin.model.friction import Friction
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -21,7 +22,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     robot = sfc_pin.load_robot("cicese_arm2")           # URDF + friction sidecar
-    plant = sfc_pin.PinocchioPlant(robot, sfc_pin.Friction.of(robot))
+    plant = sfc_pin.PinocchioPlant(robot, Friction.of(robot))
     settings = sfc_pin.SimulationSettings(duration=args.duration, dt=1e-3)
     trajectory = sfc_pin.paper_trajectory()             # eq. (9); the arm starts hanging
     sfc = sfc_pin.SFCTrackingController(robot, sfc_pin.SectorialFuzzyBank.paper())

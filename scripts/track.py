@@ -12,6 +12,8 @@ from collections.abc import Sequence
 import numpy as np
 
 import sfc_pin
+from sfc_pin.control.design import default_motion
+from sfc_pin.model.mismatch import with_payload
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -24,10 +26,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     robot = sfc_pin.load_robot(args.robot)               # default locks (Panda fingers)
-    motion = sfc_pin.default_motion(robot, args.duration)  # trajectory + fitted design
+    # the trajectory and the design fitted to it
+    motion = default_motion(robot, args.duration)
     controller = sfc_pin.SFCTrackingController(robot, motion.design.bank)
-    heavier = sfc_pin.with_payload(robot, args.payload)  # the plant's model, not the law's
-    plant = sfc_pin.PinocchioPlant(heavier, sfc_pin.Friction.of(heavier))
+    # the plant's model, not the law's
+    heavier = with_payload(robot, args.payload)
+    plant = sfc_pin.PinocchioPlant(heavier, sfc_pin.model.friction.Friction.of(heavier))
     result = sfc_pin.simulate(plant, controller, motion.trajectory,
                               sfc_pin.SimulationSettings(duration=args.duration),
                               q0=motion.start)

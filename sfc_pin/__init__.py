@@ -3,143 +3,98 @@
 The controller of Santibanez, Kelly & Llama, ``tau = M(q) [qdd_d + Phi(e, e')] + C q' + g``,
 for any fixed-base robot a URDF describes. SI units throughout: [rad], [m], [rad/s],
 [rad/s^2], [N m], [s].
+
+The names below are the package's front: a robot, a run and its outcome, the bank, the
+laws, the plant and the simulator. Each family's other names live in its subpackage
+(``sfc_pin.control``, ``sfc_pin.fuzzy``, ``sfc_pin.model``, ``sfc_pin.runs``,
+``sfc_pin.simulation``, ``sfc_pin.campaign``, ``sfc_pin.viz``; errors in
+``sfc_pin.errors``). Each name is loaded from its module on first use (PEP 562), so that
+``import sfc_pin`` imports neither NumPy nor Pinocchio.
 """
 
 from __future__ import annotations
 
-from sfc_pin.control.baselines import (
-    BoundedComputedTorqueController,
-    MatchedComputedTorqueController,
-)
-from sfc_pin.control.design import BankDesign, DefaultMotion, default_motion, design_bank
-from sfc_pin.control.laws import ComputedTorqueController, SFCTrackingController, TrackingController
-from sfc_pin.control.registry import controller_names, make_controller
-from sfc_pin.errors import (
-    CampaignError,
-    ConfigError,
-    InputError,
-    MissingDependencyError,
-    OutputError,
-    PartitionError,
-    RobotError,
-    RobotFileNotFoundError,
-    SettingsError,
-    SfcPinError,
-    SimulationError,
-    TrajectoryError,
-    UnknownNameError,
-    ViewerError,
-)
-
-# names still used by modules being changed; to be removed (not in __all__)
-from sfc_pin.fuzzy.bank import SectorialFuzzyBank
-from sfc_pin.fuzzy.lyapunov import LyapunovFunction
-from sfc_pin.fuzzy.rules import TABLE_1, JointPartition, SectorialFuzzyController
-from sfc_pin.fuzzy.sectorial import check_bank
-from sfc_pin.model.friction import Friction
-from sfc_pin.model.loading import (
-    DEFAULT_LOCKS,
-    MissingMeshWarning,
-    example_robot_names,
-    load_robot,
-    robot_names,
-)
-from sfc_pin.model.mismatch import tip_frame, with_payload, with_scaled_masses
-from sfc_pin.model.robot import JointInfo, Robot
-from sfc_pin.model.trajectory import (
-    ArrayTrajectory,
-    CsvTrajectory,
-    DesiredMotion,
-    StepSineTrajectory,
-    Trajectory,
-    check_limits,
-    default_trajectory,
-    paper_trajectory,
-)
-from sfc_pin.runs.execute import RunOutcome, execute
-from sfc_pin.runs.prepare import prepare
-from sfc_pin.runs.spec import RobotSpec, RunSpec
-from sfc_pin.runs.verdict import Verdict
-from sfc_pin.simulation.imperfections import Imperfections
-from sfc_pin.simulation.native_plant import PinocchioPlant
-from sfc_pin.simulation.plant import Plant
-from sfc_pin.simulation.plants import make_plant, plant_names
-from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
-from sfc_pin.simulation.sensing import DelayedSensor, EncoderSensor, IdealSensor, Sensor
-from sfc_pin.simulation.simulator import SimulationSettings, simulate, stop_on_saturation
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
+#: Where each top-level name lives.
+_HOMES: dict[str, tuple[str, ...]] = {
+    "sfc_pin.control.design": ("design_bank",),
+    "sfc_pin.control.laws": ("ComputedTorqueController", "SFCTrackingController",
+                             "TrackingController"),
+    "sfc_pin.control.registry": ("controller_names", "make_controller"),
+    "sfc_pin.errors": ("SfcPinError",),
+    "sfc_pin.fuzzy.bank": ("SectorialFuzzyBank",),
+    "sfc_pin.fuzzy.rules": ("JointPartition",),
+    "sfc_pin.fuzzy.sectorial": ("check_bank",),
+    "sfc_pin.model.loading": ("load_robot", "robot_names"),
+    "sfc_pin.model.robot": ("Robot",),
+    "sfc_pin.model.trajectory": ("Trajectory", "default_trajectory", "paper_trajectory"),
+    "sfc_pin.runs.execute": ("RunOutcome", "execute"),
+    "sfc_pin.runs.prepare": ("prepare",),
+    "sfc_pin.runs.spec": ("RobotSpec", "RunSpec"),
+    "sfc_pin.runs.verdict": ("Verdict",),
+    "sfc_pin.simulation.imperfections": ("Imperfections",),
+    "sfc_pin.simulation.native_plant": ("PinocchioPlant",),
+    "sfc_pin.simulation.plants": ("make_plant",),
+    "sfc_pin.simulation.result": ("SimulationResult",),
+    "sfc_pin.simulation.simulator": ("SimulationSettings", "simulate"),
+}
+_MODULE_OF = {name: module for module, names in _HOMES.items() for name in names}
+
+#: The subpackages and modules reachable as attributes (``sfc_pin.errors``).
+_SUBMODULES = ("app", "campaign", "control", "errors", "fuzzy", "kernels", "model", "outputs",
+               "runs", "simulation", "viz")
+
 __all__ = [
-    "DEFAULT_LOCKS",
-    "TABLE_1",
-    "ArrayTrajectory",
-    "BankDesign",
-    "BoundedComputedTorqueController",
-    "CampaignError",
-    "ComputedTorqueController",
-    "ConfigError",
-    "CsvTrajectory",
-    "DefaultMotion",
-    "DelayedSensor",
-    "DesiredMotion",
-    "EncoderSensor",
-    "Friction",
-    "IdealSensor",
-    "Imperfections",
-    "InputError",
-    "JointInfo",
-    "JointPartition",
-    "LyapunovFunction",
-    "MatchedComputedTorqueController",
-    "MissingDependencyError",
-    "MissingMeshWarning",
-    "OutputError",
-    "PartitionError",
-    "PinocchioPlant",
-    "Plant",
-    "Robot",
-    "RobotError",
-    "RobotFileNotFoundError",
-    "RobotSpec",
-    "RunOutcome",
-    "RunSpec",
-    "SFCTrackingController",
-    "SectorialFuzzyBank",
-    "SectorialFuzzyController",
-    "Sensor",
-    "SettingsError",
-    "SfcPinError",
-    "SimulationError",
-    "SimulationResult",
-    "SimulationSettings",
-    "StepSineTrajectory",
-    "TrackingController",
-    "TrackingMetrics",
-    "Trajectory",
-    "TrajectoryError",
-    "UnknownNameError",
-    "Verdict",
-    "ViewerError",
-    "__version__",
-    "check_bank",
-    "check_limits",
-    "controller_names",
-    "default_motion",
-    "default_trajectory",
-    "design_bank",
-    "example_robot_names",
-    "execute",
-    "load_robot",
-    "make_controller",
-    "make_plant",
-    "paper_trajectory",
-    "plant_names",
-    "prepare",
-    "robot_names",
-    "simulate",
-    "stop_on_saturation",
-    "tip_frame",
-    "with_payload",
-    "with_scaled_masses",
+    "ComputedTorqueController", "Imperfections", "JointPartition", "PinocchioPlant", "Robot",
+    "RobotSpec", "RunOutcome", "RunSpec", "SFCTrackingController", "SectorialFuzzyBank",
+    "SfcPinError", "SimulationResult", "SimulationSettings", "TrackingController", "Trajectory",
+    "Verdict", "__version__", "check_bank", "controller_names", "default_trajectory",
+    "design_bank", "execute", "load_robot", "make_controller", "make_plant", "paper_trajectory",
+    "prepare", "robot_names", "simulate",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """A top-level name or a subpackage, imported on first use."""
+    module = _MODULE_OF.get(name)
+    if module is not None:
+        value = getattr(importlib.import_module(module), name)
+        globals()[name] = value
+        return value
+    if name in _SUBMODULES:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*__all__, *_SUBMODULES])
+
+
+if TYPE_CHECKING:  # the names as type checkers and editors see them
+    from sfc_pin.control.design import design_bank
+    from sfc_pin.control.laws import (
+        ComputedTorqueController,
+        SFCTrackingController,
+        TrackingController,
+    )
+    from sfc_pin.control.registry import controller_names, make_controller
+    from sfc_pin.errors import SfcPinError
+    from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+    from sfc_pin.fuzzy.rules import JointPartition
+    from sfc_pin.fuzzy.sectorial import check_bank
+    from sfc_pin.model.loading import load_robot, robot_names
+    from sfc_pin.model.robot import Robot
+    from sfc_pin.model.trajectory import Trajectory, default_trajectory, paper_trajectory
+    from sfc_pin.runs.execute import RunOutcome, execute
+    from sfc_pin.runs.prepare import prepare
+    from sfc_pin.runs.spec import RobotSpec, RunSpec
+    from sfc_pin.runs.verdict import Verdict
+    from sfc_pin.simulation.imperfections import Imperfections
+    from sfc_pin.simulation.native_plant import PinocchioPlant
+    from sfc_pin.simulation.plants import make_plant
+    from sfc_pin.simulation.result import SimulationResult
+    from sfc_pin.simulation.simulator import SimulationSettings, simulate

@@ -29,7 +29,7 @@ def _load() -> tuple[ModuleType | None, str]:
     if os.environ.get("SFC_PIN_PURE", "") not in ("", "0"):
         return None, "SFC_PIN_PURE is set"
     try:
-        from sfc_pin import _kernels  # type: ignore[attr-defined]
+        from sfc_pin import _kernels
     except ImportError as exc:
         return None, f"sfc_pin._kernels is not built ({exc})"
     return _kernels, ""

@@ -12,20 +12,24 @@ import numpy as np
 import pytest
 
 import sfc_pin
+from sfc_pin import errors
 from sfc_pin.control.design import default_motion
 from sfc_pin.control.registry import make_controller
 from sfc_pin.model.loading import default_locks
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
+#: Processes, signals, sweeps: the slow tier.
+pytestmark = pytest.mark.slow
+
 DURATION = 2.0  # [s]
 MAX_RELATIVE_RMS = 0.05
 
 #: Robots that cannot be tracked as shipped, and why (a fragment of the error message).
 UNTRACKABLE = {
-    "cassie": (sfc_pin.RobotError, "has no URDF file"),
-    "hector": (sfc_pin.RobotError, "no actuated joint"),
-    "iris": (sfc_pin.RobotError, "no actuated joint"),
+    "cassie": (errors.RobotError, "has no URDF file"),
+    "hector": (errors.RobotError, "no actuated joint"),
+    "iris": (errors.RobotError, "no actuated joint"),
 }
 #: Robots whose URDF gives joints that move no mass: tracked once those are locked.
 MASSLESS = {"bravo7_gripper", "bluevolta_bravo7_gripper", "falcon_bravo7_gripper", "icub",
@@ -41,7 +45,7 @@ def load_for_tracking(name: str, lock: tuple[str, ...] = ()) -> tuple[sfc_pin.Ro
     locks = (*default_locks(name), *lock)
     try:
         robot, welded = sfc_pin.load_robot(name, lock_joints=locks), False
-    except sfc_pin.RobotError as exc:
+    except errors.RobotError as exc:
         if exc.field != "fixed_base":
             raise
         robot, welded = sfc_pin.load_robot(name, lock_joints=locks, fixed_base=True), True
@@ -50,7 +54,7 @@ def load_for_tracking(name: str, lock: tuple[str, ...] = ()) -> tuple[sfc_pin.Ro
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", sfc_pin.example_robot_names())
+@pytest.mark.parametrize("name", sfc_pin.model.loading.example_robot_names())
 def test_default_design_tracks_every_robot(name):
     """Each robot tracks the default trajectory within 5 % relative RMS error and with no
     torque beyond its limits; the others fail with their documented reason."""
@@ -61,7 +65,7 @@ def test_default_design_tracks_every_robot(name):
         return
     lock: tuple[str, ...] = ()
     if name in MASSLESS:
-        with pytest.raises(sfc_pin.RobotError) as info:
+        with pytest.raises(errors.RobotError) as info:
             load_for_tracking(name)
         lock = tuple(info.value.joints)
     robot, welded = load_for_tracking(name, lock)
@@ -89,7 +93,7 @@ def test_default_design_tracks_every_robot(name):
 def test_the_lists_of_exceptions_name_real_robots():
     """Every robot the sweep expects to fail or to need locks is an example-robot-data
     robot, and no robot is in two of those lists (a stale list fails here)."""
-    names = set(sfc_pin.example_robot_names())
+    names = set(sfc_pin.model.loading.example_robot_names())
     lists = [set(UNTRACKABLE), MASSLESS, GRAVITY_BOUND]
     for listed in lists:
         assert listed <= names, listed - names

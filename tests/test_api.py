@@ -17,18 +17,27 @@ MODULES = sorted(m.name for m in pkgutil.walk_packages(sfc_pin.__path__, "sfc_pi
 
 
 def test_public_names_exist_and_include_the_core_api():
-    """Every name of __all__ exists; the five core names of the API are public."""
+    """Every name of __all__ exists and is the object of its home module; the front holds
+    the core of the API and at most 30 names."""
     assert all(hasattr(sfc_pin, name) for name in sfc_pin.__all__)
+    assert len(sfc_pin.__all__) <= 30
+    assert sfc_pin.__all__ == sorted(sfc_pin.__all__)
     for name in ("load_robot", "SectorialFuzzyBank", "SFCTrackingController",
-                 "ComputedTorqueController"):
-        assert name in sfc_pin.__all__
+                 "ComputedTorqueController", "simulate", "SimulationSettings",
+                 "SimulationResult", "PinocchioPlant", "paper_trajectory", "make_controller",
+                 "make_plant", "RunSpec", "execute", "SfcPinError"):
+        assert name in sfc_pin.__all__, name
     assert callable(sfc_pin.SectorialFuzzyBank.paper)
     assert sfc_pin.__version__
-    for name in ("simulate", "SimulationSettings", "SimulationResult", "Plant",
-                 "PinocchioPlant", "Friction", "EncoderSensor", "IdealSensor",
-                 "with_payload", "with_scaled_masses", "paper_trajectory", "CsvTrajectory",
-                 "make_controller", "make_plant", "default_motion"):
-        assert name in sfc_pin.__all__, name
+    from sfc_pin.simulation.simulator import simulate
+
+    assert sfc_pin.simulate is simulate
+
+
+def test_an_unknown_top_level_name_is_an_attribute_error():
+    """A name the front does not have raises AttributeError naming it (no silent None)."""
+    with pytest.raises(AttributeError, match="no attribute 'Friction'"):
+        sfc_pin.Friction  # noqa: B018 - the look-up is the test
 
 
 @pytest.mark.parametrize("module", MODULES)
@@ -36,7 +45,7 @@ def test_every_module_names_its_public_api(module):
     """Each module has an __all__ whose names all exist (optional extras aside)."""
     try:
         mod = importlib.import_module(module)
-    except sfc_pin.MissingDependencyError:
+    except errors.MissingDependencyError:
         pytest.skip(f"{module} needs an optional extra")
     assert hasattr(mod, "__all__"), module
     missing = [n for n in mod.__all__ if not hasattr(mod, n)
@@ -73,14 +82,15 @@ def _error_classes() -> list[type]:
 
 def test_the_package_has_about_ten_public_errors_each_with_a_builtin():
     """sfc_pin.errors defines the classes of ERRORS and no other, each exported from
-    sfc_pin and sfc_pin.errors, each an SfcPinError and a builtin other than Exception."""
+    sfc_pin.errors (the root alone from sfc_pin), each an SfcPinError and a builtin other
+    than Exception."""
     classes = _error_classes()
     assert sorted(cls.__name__ for cls in classes) == sorted(ERRORS)
     assert len(classes) <= 15
     public = {n for n in sfc_pin.__all__ if n.endswith("Error")}
-    assert public == set(ERRORS) == set(errors.__all__)
+    assert public == {"SfcPinError"} and set(ERRORS) == set(errors.__all__)
+    assert sfc_pin.SfcPinError is errors.SfcPinError
     for cls in classes:
-        assert getattr(sfc_pin, cls.__name__) is cls
         if cls is errors.SfcPinError:
             continue
         assert issubclass(cls, errors.SfcPinError), cls
@@ -136,25 +146,26 @@ def test_errors_keep_their_own_attributes():
 
 def test_errors_subclass_the_matching_builtins():
     """Package errors are SfcPinError and the builtin a caller would catch."""
-    assert issubclass(sfc_pin.RobotFileNotFoundError, FileNotFoundError)
-    assert issubclass(sfc_pin.UnknownNameError, LookupError)
-    assert not issubclass(sfc_pin.UnknownNameError, KeyError)  # KeyError quotes its message
-    for err in (sfc_pin.RobotError, sfc_pin.PartitionError, sfc_pin.TrajectoryError,
-                sfc_pin.SettingsError, sfc_pin.InputError, sfc_pin.ConfigError):
+    assert issubclass(errors.RobotFileNotFoundError, FileNotFoundError)
+    assert issubclass(errors.UnknownNameError, LookupError)
+    assert not issubclass(errors.UnknownNameError, KeyError)  # KeyError quotes its message
+    for err in (errors.RobotError, errors.PartitionError, errors.TrajectoryError,
+                errors.SettingsError, errors.InputError, errors.ConfigError):
         assert issubclass(err, ValueError) and issubclass(err, sfc_pin.SfcPinError)
-    assert not issubclass(sfc_pin.SettingsError, MemoryError)
-    assert issubclass(sfc_pin.MissingDependencyError, ImportError)
-    assert issubclass(sfc_pin.OutputError, OSError)
-    assert issubclass(sfc_pin.SimulationError, RuntimeError)
-    assert issubclass(sfc_pin.ViewerError, RuntimeError)
+    assert not issubclass(errors.SettingsError, MemoryError)
+    assert issubclass(errors.MissingDependencyError, ImportError)
+    assert issubclass(errors.OutputError, OSError)
+    assert issubclass(errors.SimulationError, RuntimeError)
+    assert issubclass(errors.ViewerError, RuntimeError)
 
 
 def test_import_is_light():
     """`import sfc_pin` loads no optional or heavy package: matplotlib, meshcat, scipy,
-    the robot data, MuJoCo, Dask, tqdm, simpful, the motion libraries."""
+    the robot data, MuJoCo, Dask, tqdm, simpful, the motion libraries, not even NumPy and
+    Pinocchio (its names load on first use)."""
     code = ("import sys, sfc_pin; print(sorted(m for m in ('matplotlib', 'meshcat', 'scipy', "
             "'example_robot_data', 'yourdfpy', 'mujoco', 'dask', 'tqdm', 'simpful', 'ruckig', "
-            "'pink', 'qpsolvers') "
+            "'pink', 'qpsolvers', 'numpy', 'pinocchio') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout

@@ -11,8 +11,13 @@ import math
 import subprocess
 import sys
 
+import pytest
+
 from sfc_pin import kernels
 from sfc_pin.app.bench import CHAIN_SIZES, GOALS, chain_urdf
+
+#: Processes, signals, sweeps: the slow tier.
+pytestmark = pytest.mark.slow
 
 TIMES = ["cicese_step_us", "cicese_rnea_us", "panda_step_us", "panda_rnea_us", "sim_wall_s",
          "sim_floor_s", "phi_us", "simpful_us"]
@@ -63,9 +68,9 @@ def test_bench_quick_reports_every_key(tmp_path):
 def test_machine_probe_stops_its_workers_quietly():
     """The probe's pool, ended by SIGTERM at the end of its block, runs workers that die at
     once instead of raising the command line's stop (a traceback on stderr per worker)."""
-    script = ("from sfc_pin.app.cli import stop_signals_raise\n"
+    script = ("from sfc_pin.app.stops import handled_stops\n"
               "from sfc_pin.campaign.bench import machine_parallel_efficiency\n"
-              "with stop_signals_raise():\n"
+              "with handled_stops():\n"
               "    for _ in range(20):\n"
               "        machine_parallel_efficiency(2, 1000)\n")
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,

@@ -31,7 +31,7 @@ import sfc_pin
 from .conftest import require
 from .test_viewer import PANDA_FINGERS, arm_motion, process_gone, without, without_robots
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
 viewer = require("sfc_pin.viz.viewer")
 Image = require("PIL.Image")
 

@@ -11,9 +11,14 @@ import sys
 import termios
 from pathlib import Path
 
+import pytest
+
 from sfc_pin.campaign.bench import bench_campaign, engine_wall, machine_parallel_efficiency
 from sfc_pin.campaign.run import check_campaign
 from tests.test_campaign_support import campaign, write_campaign
+
+#: Processes, signals, sweeps: the slow tier.
+pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -23,7 +28,7 @@ def _stderr_on_a_terminal(args: list[str]) -> str:
     master, slave = os.openpty()
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
     try:
-        process = subprocess.Popen([sys.executable, "-m", "sfc_pin.campaign", *args],
+        process = subprocess.Popen([sys.executable, "-m", "sfc_pin", "campaign", *args],
                                    cwd=ROOT, stdout=subprocess.DEVNULL, stderr=slave)
         os.close(slave)
         chunks = []
@@ -53,7 +58,7 @@ def test_progress_bar_on_a_terminal_and_quiet(tmp_path):
     quiet = _stderr_on_a_terminal([str(path), "--out", str(tmp_path / "b"), "--jobs", "1",
                                    "--quiet"])
     assert quiet == ""
-    piped = subprocess.run([sys.executable, "-m", "sfc_pin.campaign", str(path), "--out",
+    piped = subprocess.run([sys.executable, "-m", "sfc_pin", "campaign", str(path), "--out",
                             str(tmp_path / "c"), "--jobs", "1"], cwd=ROOT,
                            capture_output=True, text=True, timeout=120, check=True)
     assert "run/s" not in piped.stderr and "8/8" not in piped.stderr

@@ -19,6 +19,9 @@ from sfc_pin.campaign.store import read_rows
 from tests.conftest import require
 from tests.test_campaign_support import campaign, rows_without_wall, write_campaign
 
+#: Processes, signals, sweeps: the slow tier.
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 #: Longest wait for a process to start, write or stop [s] (a bound, not a timing).
 PATIENCE = 120.0
@@ -121,7 +124,7 @@ def _longer_campaign(folder: Path) -> Path:
 
 def _start(path: Path, out: Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "sfc_pin.campaign", str(path), "--out", str(out), "--jobs",
+        [sys.executable, "-m", "sfc_pin", "campaign", str(path), "--out", str(out), "--jobs",
          "2", "--quiet", *extra], cwd=ROOT, start_new_session=True,
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 

@@ -11,6 +11,9 @@ from sfc_pin.campaign.spec import load_campaign
 from sfc_pin.campaign.store import read_rows
 from tests.test_campaign_support import campaign, toml_text
 
+#: Processes, signals, sweeps: the slow tier.
+pytestmark = pytest.mark.slow
+
 
 def test_examples_are_shipped():
     """The arm-payload example, one for a 7-joint arm and the hold-any-robot one (its design

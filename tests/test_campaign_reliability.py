@@ -23,6 +23,9 @@ from sfc_pin.errors import CampaignError, SettingsError
 from tests.conftest import ARM_URDF, require
 from tests.test_campaign_support import campaign, toml_text, write_campaign
 
+#: Processes, signals, sweeps: the slow tier.
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 #: Longest wait for a process to start, write or stop [s] (a bound, not a timing).
 PATIENCE = 120.0
@@ -39,7 +42,7 @@ def _one_line_error(err: str, fragment: str) -> None:
 
 def _start(path: Path, out: Path, *extra: str, stderr=subprocess.PIPE) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "sfc_pin.campaign", str(path), "--out", str(out), "--quiet",
+        [sys.executable, "-m", "sfc_pin", "campaign", str(path), "--out", str(out), "--quiet",
          *extra], cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=stderr,
         text=True)
 
@@ -141,16 +144,19 @@ def test_a_run_that_kills_its_worker_becomes_a_failed_row(tmp_path, monkeypatch)
     assert again.resumed_runs == 6 and (tmp_path / "o" / "runs.csv").read_bytes() == before
 
 
-def _workers(pid: int) -> list[int]:
-    """The pool workers of campaign process ``pid``: its children forked from it (the same
-    command line; not a multiprocessing helper)."""
+def _children(pid: int) -> list[int]:
+    """The child processes of ``pid``."""
     try:
-        children = [int(x) for x in
-                    Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
-        mine = Path(f"/proc/{pid}/cmdline").read_bytes()
-        return [c for c in children if Path(f"/proc/{c}/cmdline").read_bytes() == mine]
+        return [int(x) for x in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
     except OSError:
         return []
+
+
+def _workers(pid: int) -> list[int]:
+    """The pool workers of campaign process ``pid``: the children of its fork server."""
+    servers = [c for c in _children(pid)
+               if b"forkserver" in Path(f"/proc/{c}/cmdline").read_bytes()]
+    return [w for server in servers for w in _children(server)]
 
 
 @pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs /proc")
@@ -566,7 +572,7 @@ def test_a_local_dask_cluster_from_an_unguarded_script(tmp_path):
                           timeout=PATIENCE, cwd=ROOT)
     assert proc.returncode == 1 and "finished" not in proc.stdout
     last = proc.stderr.strip().splitlines()[-1]
-    assert last.startswith("sfc_pin.errors.CampaignError: engine='dask'"), proc.stderr
+    assert last.startswith("errors.CampaignError: engine='dask'"), proc.stderr
     assert 'if __name__ == "__main__":' in last and "line 3" in last
     assert not (tmp_path / "o").exists()
 

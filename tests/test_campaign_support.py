@@ -7,7 +7,7 @@ import io
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.app.commands.campaign import main
+from sfc_pin.app.cli import main
 
 #: A campaign small enough for a test: 2 robots, 2 controllers, 2 samples of 0.5 s.
 TINY: dict[str, Any] = {
@@ -51,7 +51,7 @@ def write_campaign(folder: Path, name: str = "campaign.toml", **changes: Any) ->
 
 def campaign(*argv: str) -> int:
     """``sfc-pin campaign ARGV`` in this process; returns the exit status."""
-    return main([*argv])
+    return main(["campaign", *argv])
 
 
 def rows_without_wall(path: Path) -> list[list[str]]:

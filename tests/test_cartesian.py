@@ -11,6 +11,7 @@ import pinocchio as pin
 import pytest
 
 import sfc_pin
+from sfc_pin import errors
 from sfc_pin.model.cartesian import CartesianTrajectory, frame_errors
 from sfc_pin.model.trajectory import check_limits, default_start
 
@@ -138,14 +139,14 @@ def test_unreachable_point_is_refused(panda, ur5):
     for robot, frame in ((panda, "panda_hand_tcp"), (ur5, "tool0")):
         c, _ = _pose(robot, frame)
         far = c / np.linalg.norm(c) * 1.5
-        with pytest.raises(sfc_pin.TrajectoryError,
+        with pytest.raises(errors.TrajectoryError,
                            match=rf"frame '{frame}' cannot follow its path within the IK "
                                  r"tolerance 1 mm: at t = [\d.]+ s it is 1\.\d+ mm from its "
                                  r"target .* at worst, at t = [\d.]+ s, \d+\.?\d* mm from its "
                                  r"target"
                                  r" .*out of reach"):
             CartesianTrajectory(robot, frame, [0.0, 2.0], [c, far])
-        with pytest.raises(sfc_pin.TrajectoryError,
+        with pytest.raises(errors.TrajectoryError,
                            match=rf"the first pose .* is out of reach of frame '{frame}'"):
             CartesianTrajectory(robot, frame, [0.0, 2.0], [far, c])
 
@@ -157,7 +158,7 @@ def test_too_fast_path_is_refused_and_tolerance_is_an_argument(panda):
     frame = "panda_hand_tcp"
     c, _ = _pose(panda, frame)
     line = [c, c + np.array([0.0, 0.2, 0.0])]
-    with pytest.raises(sfc_pin.TrajectoryError, match=r"at its velocity limit"):
+    with pytest.raises(errors.TrajectoryError, match=r"at its velocity limit"):
         CartesianTrajectory(panda, frame, [0.0, 0.05], line)
     loose = CartesianTrajectory(panda, frame, [0.0, 0.05], line, tolerance=0.5)
     assert 1e-3 < loose.ik_residual.position < 0.2
@@ -181,7 +182,7 @@ def test_frame_errors_against_known_offsets(panda):
     pe, oe = frame_errors(panda, frame, q, p + offset, rot)
     assert np.allclose(pe, 0.005, atol=1e-12) and np.allclose(oe, 0.02, atol=1e-9)
     assert frame_errors(panda, frame, q, p)[1] is None
-    with pytest.raises(sfc_pin.UnknownNameError, match=r"frame 'hand' is not in robot"):
+    with pytest.raises(errors.UnknownNameError, match=r"frame 'hand' is not in robot"):
         frame_errors(panda, "hand", q, p)
 
 
@@ -201,20 +202,20 @@ def test_frame_errors_against_known_offsets(panda):
 def test_bad_inputs_are_refused(panda, args, kwargs, match):
     """Bad times, positions, quaternions, options and start postures give TrajectoryErrors
     naming the argument, the row and the coordinate."""
-    with pytest.raises(sfc_pin.TrajectoryError, match=match):
+    with pytest.raises(errors.TrajectoryError, match=match):
         CartesianTrajectory(panda, "panda_hand_tcp", *args, **kwargs)
 
 
 def test_too_many_ik_steps_are_refused(panda):
     """A path needing more than MAX_IK_STEPS IK steps is refused before any IK, naming
     ik_step."""
-    with pytest.raises(sfc_pin.SettingsError, match=r"IK steps of 0\.001 s; at most 1,000,000"):
+    with pytest.raises(errors.SettingsError, match=r"IK steps of 0\.001 s; at most 1,000,000"):
         CartesianTrajectory(panda, "panda_hand_tcp", [0.0, 2000.0], np.zeros((2, 3)))
 
 
 def test_unknown_frame_is_refused(panda):
     """An unknown frame is refused with the robot's frames listed."""
-    with pytest.raises(sfc_pin.UnknownNameError, match=r"frame 'gripper' is not in robot "
+    with pytest.raises(errors.UnknownNameError, match=r"frame 'gripper' is not in robot "
                                                        r"'panda'.*panda_hand_tcp"):
         CartesianTrajectory(panda, "gripper", [0.0, 1.0], np.zeros((2, 3)))
 
@@ -256,12 +257,12 @@ def test_from_csv_matches_the_arrays(panda, tmp_path):
 ])
 def test_from_csv_validation(panda, tmp_path, text, match):
     """Each kind of bad Cartesian CSV gives a TrajectoryError naming the line or column."""
-    with pytest.raises(sfc_pin.TrajectoryError, match=match):
+    with pytest.raises(errors.TrajectoryError, match=match):
         CartesianTrajectory.from_csv(_write(tmp_path, text), panda, "panda_hand_tcp")
 
 
 def test_missing_pink_names_the_extra(panda, monkeypatch):
     """Without pink the error names the package and the `motion` extra."""
     monkeypatch.setitem(sys.modules, "pink", None)
-    with pytest.raises(sfc_pin.MissingDependencyError, match=r"pin-pink .*sfc_pin\[motion\]"):
+    with pytest.raises(errors.MissingDependencyError, match=r"pin-pink .*sfc_pin\[motion\]"):
         CartesianTrajectory(panda, "panda_hand_tcp", [0.0, 1.0], np.zeros((2, 3)))

@@ -44,7 +44,7 @@ def _run(argv):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", sfc_pin.example_robot_names())
+@pytest.mark.parametrize("name", sfc_pin.model.loading.example_robot_names())
 def test_engines_agree_on_every_trackable_robot(name):
     """On each robot ``track`` supports, M(q), C v + g and the forward dynamics of the two
     engines agree within 1e-8 relative at 20 random states (the accelerations of the
@@ -57,7 +57,7 @@ def test_engines_agree_on_every_trackable_robot(name):
         return
     lock: tuple[str, ...] = ()
     if name in MASSLESS:  # locked as the all-robots test locks them
-        with pytest.raises(sfc_pin.RobotError) as info:
+        with pytest.raises(errors.RobotError) as info:
             load_for_tracking(name)
         lock = tuple(info.value.joints)
     robot, _ = load_for_tracking(name, lock)
@@ -144,11 +144,11 @@ def test_bad_input_raises_package_errors():
     """Unknown robot, floating base without --fixed-base, unknown locked joint, negative
     seed: package errors (the command line prints them and exits with 2); --samples 0 is
     refused by the parser (status 2)."""
-    with pytest.raises(sfc_pin.UnknownNameError, match="unknown robot 'pandaa'"):
+    with pytest.raises(errors.UnknownNameError, match="unknown robot 'pandaa'"):
         _run(["crosscheck", "pandaa"])
-    with pytest.raises(sfc_pin.RobotError, match="--fixed-base"):
+    with pytest.raises(errors.RobotError, match="--fixed-base"):
         _run(["crosscheck", "solo12"])
-    with pytest.raises(sfc_pin.UnknownNameError, match="joint 'wrist' not found"):
+    with pytest.raises(errors.UnknownNameError, match="joint 'wrist' not found"):
         _run(["crosscheck", "cicese_arm2", "--lock", "wrist"])
     with pytest.raises(errors.InputError, match="seed: expected an integer >= 0, got -1"):
         _run(["crosscheck", "cicese_arm2", "--seed", "-1"])

@@ -4,13 +4,11 @@
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from .conftest import ARM_URDF
+from .conftest import ARM_URDF, sfc_pin_cli
 
 ARM = ARM_URDF.read_text()
 HEADER = "t,shoulder,elbow\n"
@@ -80,8 +78,7 @@ def test_hostile_input_is_one_line_exit_2(tmp_path, args, pattern):
     out = tmp_path / "out"
     out.mkdir()
     argv += ["--json", str(out / "r.json")]
-    proc = subprocess.run([sys.executable, "-m", "sfc_pin", *argv], capture_output=True,
-                          text=True, timeout=600, cwd=tmp_path)
+    proc = sfc_pin_cli(*argv, cwd=tmp_path)
     assert proc.returncode == 2, (proc.stdout, proc.stderr)
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
@@ -94,9 +91,8 @@ def test_byte_order_mark_csv_is_accepted(tmp_path):
     """A CSV saved by a spreadsheet (UTF-8 with a byte-order mark) runs."""
     path = tmp_path / "bom.csv"
     path.write_bytes(b"\xef\xbb\xbf" + (HEADER + "0,1.57,1.57\n1,1.6,1.5\n").encode())
-    proc = subprocess.run([sys.executable, "-m", "sfc_pin", "track", "cicese_arm2",
-                           "--trajectory", str(path), "--duration", "0.5", "--quiet"],
-                          capture_output=True, text=True, timeout=600)
+    proc = sfc_pin_cli("track", "cicese_arm2", "--trajectory", str(path), "--duration", "0.5",
+                       "--quiet")
     assert proc.returncode == 0, proc.stderr
 
 
@@ -110,13 +106,8 @@ def test_byte_order_mark_csv_is_accepted(tmp_path):
 def test_values_beyond_double_precision_are_refused_in_one_line(argv, match):
     """A mass scale of 1e300, a payload of 1e30 kg or 1e20 cross-check samples: one
     `error:` line naming the value and its range, exit 2, no traceback."""
-    import re
-    import subprocess
-    import sys
-
-    proc = subprocess.run([sys.executable, "-m", "sfc_pin", *argv, "--duration", "0.1"]
-                          if argv[0] == "track" else [sys.executable, "-m", "sfc_pin", *argv],
-                          capture_output=True, text=True, timeout=300)
+    proc = sfc_pin_cli(*argv, "--duration", "0.1") if argv[0] == "track" else \
+        sfc_pin_cli(*argv)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and re.search(match, lines[0]), proc.stderr

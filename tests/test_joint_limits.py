@@ -329,3 +329,29 @@ def test_mujoco_limits_change_nothing_away_from_them(arm):
     runs = [_paper_run(MujocoPlant(arm, Friction.of(arm), limits=on)) for on in (True, False)]
     assert np.array_equal(runs[0].q, runs[1].q) and np.array_equal(runs[0].tau, runs[1].tau)
     assert runs[0].plant_stats["limit_hits"] == 0
+
+
+@pytest.mark.parametrize("plant_name", ["native", "mujoco"])
+def test_a_late_torque_counts_its_sample_once(tmp_path, plant_name):
+    """The planar elbow pushed onto its stop under 0.5 N m applied 0.4 ms late
+    (``advance_late``) for 0.2 s: each sample is counted once, when it ends on the stop (the
+    moment its torque changes ends none)."""
+    path = tmp_path / "planar.urdf"
+    path.write_text(planar_urdf())
+    robot = sfc_pin.load_robot(path)
+    if plant_name == "mujoco":
+        require("mujoco")
+        from sfc_pin.simulation.mujoco_plant import MujocoPlant
+
+        plant: Plant = MujocoPlant(robot, None)
+    else:
+        plant = PinocchioPlant(robot, None)
+    plant.reset(np.zeros(2), np.zeros(2))
+    push, held, qs = np.array([0.0, 0.5]), np.zeros(2), []
+    for _ in range(200):
+        plant.advance_late(held, push.copy(), 0.4e-3, DT)
+        held = push
+        qs.append(robot.joint_positions(plant.q))
+    on = _on_stop(plant, np.array(qs))
+    assert on[-50:, 1].all() and not on[:, 0].any()
+    np.testing.assert_array_equal(plant.limit_hits, on.sum(axis=0))

@@ -9,6 +9,7 @@ import pinocchio as pin
 import pytest
 
 import sfc_pin
+from sfc_pin import errors
 from sfc_pin.model.loading import ARM_URDF as PACKAGED_ARM
 from sfc_pin.model.loading import (
     MimicJointWarning,
@@ -53,7 +54,7 @@ def test_malformed_xml(tmp_path):
     """Malformed XML raises RobotError with the parser's position."""
     bad = tmp_path / "bad.urdf"
     bad.write_text('<robot name="x"><link name="a"></robot')
-    with pytest.raises(sfc_pin.RobotError, match=r"malformed XML: .*line 1"):
+    with pytest.raises(errors.RobotError, match=r"malformed XML: .*line 1"):
         sfc_pin.load_robot(bad)
 
 
@@ -61,19 +62,19 @@ def test_joint_with_missing_link(tmp_path):
     """A joint whose child link does not exist is named in the error."""
     path = _urdf(tmp_path, _REVOLUTE.format(effort=1).replace('child link="b"',
                                                               'child link="zz"'))
-    with pytest.raises(sfc_pin.RobotError, match="joint 'j' names child link 'zz'"):
+    with pytest.raises(errors.RobotError, match="joint 'j' names child link 'zz'"):
         sfc_pin.load_robot(path)
 
 
 def test_unknown_robot_lists_close_matches():
     """An unknown name is a LookupError that suggests close example-robot-data names."""
-    with pytest.raises(sfc_pin.UnknownNameError, match=r"unknown robot 'pandda'.*panda"):
+    with pytest.raises(errors.UnknownNameError, match=r"unknown robot 'pandda'.*panda"):
         sfc_pin.load_robot("pandda")
 
 
 def test_floating_base_refused_then_welded():
     """A floating-base robot is refused with the remedy; fixed_base=True welds the root."""
-    with pytest.raises(sfc_pin.RobotError, match=r"floating base.*fixed_base=True"):
+    with pytest.raises(errors.RobotError, match=r"floating base.*fixed_base=True"):
         sfc_pin.load_robot("solo8")
     robot = sfc_pin.load_robot("solo8", fixed_base=True)
     assert robot.nv == 8 and robot.nq == 8
@@ -85,7 +86,7 @@ def test_urdf_floating_joint_welded(tmp_path):
               '<joint name="j" type="revolute"><parent link="b"/><child link="c"/>'
               '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="3" velocity="2"/></joint>')
     path = _urdf(tmp_path, joints, links=("a", "b", "c"))
-    with pytest.raises(sfc_pin.RobotError, match=r"'root'.*floating"):
+    with pytest.raises(errors.RobotError, match=r"'root'.*floating"):
         sfc_pin.load_robot(path)
     assert sfc_pin.load_robot(path, fixed_base=True).joint_names == ("j",)
 
@@ -108,7 +109,7 @@ def test_lock_joints_at_a_position_changes_gravity():
 
 def test_lock_unknown_joint_lists_joints():
     """Locking a joint the robot lacks names the valid joints."""
-    with pytest.raises(sfc_pin.UnknownNameError,
+    with pytest.raises(errors.UnknownNameError,
                        match=r"joint 'wrist' not found.*joints are: shoulder, elbow"):
         sfc_pin.load_robot(ARM_URDF, lock_joints=["wrist"])
 
@@ -134,7 +135,7 @@ def test_no_limit_element_means_not_given(tmp_path):
 def test_invalid_limit_is_a_urdf_error(tmp_path):
     """A limit that is not a finite number (effort="inf") is a RobotError naming the joint,
     the element and the attribute."""
-    with pytest.raises(sfc_pin.RobotError,
+    with pytest.raises(errors.RobotError,
                        match=r"joint 'j' <limit> effort='inf': expected 1 finite number"):
         sfc_pin.load_robot(_urdf(tmp_path, _REVOLUTE.format(effort="inf")))
 
@@ -144,7 +145,7 @@ def test_missing_mesh_warns_and_loads(tmp_path):
     extra = ('<visual><geometry><mesh filename="meshes/gone.stl"/></geometry></visual>'
              '<visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual>')
     path = _urdf(tmp_path, _REVOLUTE.format(effort=1), extra=extra)
-    with pytest.warns(sfc_pin.MissingMeshWarning, match="gone.stl"):
+    with pytest.warns(sfc_pin.model.loading.MissingMeshWarning, match="gone.stl"):
         robot = sfc_pin.load_robot(path)
     assert robot.visual_model is not None and len(robot.visual_model.geometryObjects) == 1
 
@@ -215,7 +216,7 @@ def test_non_physical_urdf_values_refused(tmp_path, old, new, message):
     assert old in text
     path = tmp_path / "arm.urdf"
     path.write_text(text.replace(old, new, 1))
-    with pytest.raises(sfc_pin.RobotError, match=message) as info:
+    with pytest.raises(errors.RobotError, match=message) as info:
         sfc_pin.load_robot(path)
     assert "\n" not in str(info.value)
 
@@ -235,7 +236,7 @@ def test_deep_nesting_refused_without_recursion(tmp_path):
     path.write_text('<robot name="x"><link name="a">' + "<visual>" * 1000 + "</visual>" * 1000
                     + "</link></robot>")
     assert path.stat().st_size < 20_000
-    with pytest.raises(sfc_pin.RobotError, match="nested more than"):
+    with pytest.raises(errors.RobotError, match="nested more than"):
         sfc_pin.load_robot(path)
 
 
@@ -291,7 +292,7 @@ def test_what_urdfdom_would_report_is_one_clear_error(tmp_path, capfd, old, new,
     path = tmp_path / "arm.urdf"
     path.write_text(text.replace(old, new, 1))
     capfd.readouterr()
-    with pytest.raises(sfc_pin.RobotError, match=message) as info:
+    with pytest.raises(errors.RobotError, match=message) as info:
         sfc_pin.load_robot(path)
     assert "\n" not in str(info.value)
     assert capfd.readouterr().err == ""
@@ -305,7 +306,7 @@ def test_unreadable_mesh_is_one_clear_error(tmp_path, capfd):
     path.write_text(_arm_text().replace('<box size="0.16 0.06 0.80"/>',
                                         '<mesh filename="broken.stl"/>', 1))
     capfd.readouterr()
-    with pytest.raises(sfc_pin.RobotError, match=r"Pinocchio cannot build the model: Could "
+    with pytest.raises(errors.RobotError, match=r"Pinocchio cannot build the model: Could "
                                                 r"not load resource .*broken.stl") as info:
         sfc_pin.load_robot(path)
     assert "\n" not in str(info.value)
@@ -349,7 +350,7 @@ def test_limit_without_effort_or_velocity(tmp_path, capfd, attribute):
     path.write_text(text.replace({"velocity": 'velocity="6.2832"',
                                   "effort": 'effort="150"'}[attribute], "", 1))
     capfd.readouterr()
-    with pytest.raises(sfc_pin.RobotError,
+    with pytest.raises(errors.RobotError,
                        match=rf"joint 'shoulder' <limit> has no {attribute} attribute"):
         sfc_pin.load_robot(path)
     assert capfd.readouterr().err == ""
@@ -386,7 +387,7 @@ def test_only_the_root_may_be_welded(tmp_path, kind):
               f'</joint><joint name="mid" type="{kind}"><parent link="b"/><child link="c"/>'
               '</joint>')
     path = _urdf(tmp_path, joints, links=("a", "b", "c"))
-    with pytest.raises(sfc_pin.RobotError,
+    with pytest.raises(errors.RobotError,
                        match=rf"'mid' .* is a {kind} joint inside the chain"):
         sfc_pin.load_robot(path, fixed_base=True)
 

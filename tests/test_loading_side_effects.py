@@ -203,15 +203,15 @@ def test_nothing_on_stderr_loading_every_example_robot():
         import sys, warnings
         warnings.simplefilter("ignore")
         import sfc_pin
-        for name in sfc_pin.example_robot_names():
+        for name in sfc_pin.model.loading.example_robot_names():
             try:
                 try:
                     sfc_pin.load_robot(name, lock_joints=())
-                except sfc_pin.RobotError as exc:
+                except errors.RobotError as exc:
                     if exc.field != "fixed_base":
                         raise
                     sfc_pin.load_robot(name, lock_joints=(), fixed_base=True)
-            except sfc_pin.RobotError as exc:
+            except errors.RobotError as exc:
                 text = str(exc)
                 print(name, "no-urdf" if "has no URDF file" in text else
                       "no-joint" if "no actuated joint" in text else "other")

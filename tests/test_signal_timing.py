@@ -17,6 +17,9 @@ import pytest
 from tests.conftest import require
 from tests.test_campaign_support import write_campaign
 
+#: Processes, signals, sweeps: the slow tier.
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 SFC_PIN = str(Path(sys.executable).parent / "sfc-pin")
 #: Delays [s] after the start at which the signal is sent.
@@ -119,14 +122,15 @@ except BaseException:
 _PROGRAM = """
 import sys, time
 sys.path.insert(0, {folder!r})
-from sfc_pin.app import cli
+from sfc_pin.app import stops
 try:
-    with cli.stop_signals_raise():
-        import swallowing
+    with stops.handled_stops():
+        with stops.held_stops():
+            import swallowing
         print("imported", flush=True)
         time.sleep(30)
         print("not stopped", flush=True)
-except cli.Terminated as exc:
+except stops.Terminated as exc:
     sys.exit(128 + exc.signum)
 except KeyboardInterrupt:
     sys.exit(130)

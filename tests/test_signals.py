@@ -13,6 +13,9 @@ from pathlib import Path
 
 import pytest
 
+#: Processes, signals, sweeps: the slow tier.
+pytestmark = pytest.mark.slow
+
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 CATCHABLE = (signal.SIGTERM, signal.SIGHUP, signal.SIGINT)
 

@@ -39,7 +39,7 @@ def _rises(arm: sfc_pin.Robot, bank: sfc_pin.SectorialFuzzyBank) -> tuple[float,
     samples, and the largest of V(t) - V(0)."""
     traj = sfc_pin.paper_trajectory()
     d0 = traj(0.0)
-    v_of = sfc_pin.LyapunovFunction(bank)
+    v_of = sfc_pin.fuzzy.lyapunov.LyapunovFunction(bank)
     step = total = -np.inf
     for e0, de0 in _starts(bank):
         res = sfc_pin.simulate(sfc_pin.PinocchioPlant(arm), sfc_pin.SFCTrackingController(arm,

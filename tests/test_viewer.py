@@ -22,6 +22,7 @@ import pinocchio as pin
 import pytest
 
 import sfc_pin
+from sfc_pin import errors
 
 from .conftest import require
 
@@ -276,7 +277,7 @@ def test_importing_the_package_does_not_import_meshcat():
 def test_missing_meshcat_names_the_extra(monkeypatch, arm):
     """Without meshcat, the viewer raises MissingDependencyError naming the ``viz`` extra."""
     monkeypatch.setitem(sys.modules, "meshcat", None)
-    with pytest.raises(sfc_pin.MissingDependencyError, match=r"sfc_pin\[viz\]"):
+    with pytest.raises(errors.MissingDependencyError, match=r"sfc_pin\[viz\]"):
         viewer.start_meshcat()
     with pytest.raises(ImportError, match="meshcat"):
         viewer.replay_html(arm, *arm_motion()[:2])
@@ -349,15 +350,15 @@ def test_show_motion_rejects_bad_arguments(server, arm):
     """Bad speed, shapes or frame raise InputError naming the argument; a closed server
     ViewerError."""
     t, q, q_d = arm_motion()
-    with pytest.raises(sfc_pin.InputError, match="speed must be a positive"):
+    with pytest.raises(errors.InputError, match="speed must be a positive"):
         viewer.show_motion(server, arm, t, q, speed=0.0)
-    with pytest.raises(sfc_pin.InputError, match=r"q_ghost must have shape \(1001, 2\)"):
+    with pytest.raises(errors.InputError, match=r"q_ghost must have shape \(1001, 2\)"):
         viewer.show_motion(server, arm, t, q, q_d[:, :1])
-    with pytest.raises(sfc_pin.InputError, match="frame 'nowhere' not found; frames are: "):
+    with pytest.raises(errors.InputError, match="frame 'nowhere' not found; frames are: "):
         viewer.show_motion(server, arm, t, q, frame="nowhere")
     closed = viewer.start_meshcat()
     closed.close()
-    with pytest.raises(sfc_pin.ViewerError, match="running MeshcatServer"):
+    with pytest.raises(errors.ViewerError, match="running MeshcatServer"):
         viewer.show_motion(closed, arm, t, q)
 
 
@@ -532,7 +533,7 @@ def test_write_replay_html_is_atomic(arm, tmp_path, monkeypatch):
     assert text.rstrip().endswith("</html>") and "cicese_arm2 · ctc · payload 0.25 kg" in text
     assert sorted(p.name for p in out.parent.iterdir()) == ["replay.html"]
 
-    with pytest.raises(sfc_pin.InputError, match="t must be finite and non-decreasing"):
+    with pytest.raises(errors.InputError, match="t must be finite and non-decreasing"):
         viewer.write_replay_html(tmp_path / "bad.html", arm, t[::-1], q)
     assert not (tmp_path / "bad.html").exists()
 
@@ -548,17 +549,17 @@ def test_write_replay_html_is_atomic(arm, tmp_path, monkeypatch):
 def test_replay_html_rejects_bad_arguments(arm):
     """Shapes, non-finite values, a non-positive fps and an unknown frame raise InputError."""
     t, q, _ = arm_motion(n=11)
-    with pytest.raises(sfc_pin.InputError, match="fps must be a positive"):
+    with pytest.raises(errors.InputError, match="fps must be a positive"):
         viewer.replay_html(arm, t, q, fps=0)
-    with pytest.raises(sfc_pin.InputError,
+    with pytest.raises(errors.InputError,
                        match=r"q must have shape \(11, 2\), one configuration per time; "
                              r"got \(11, 3\)"):
         viewer.replay_html(arm, t, np.zeros((11, 3)))
-    with pytest.raises(sfc_pin.InputError, match="q holds non-finite values"):
+    with pytest.raises(errors.InputError, match="q holds non-finite values"):
         viewer.replay_html(arm, t, np.full((11, 2), np.nan))
-    with pytest.raises(sfc_pin.InputError, match="non-empty 1-D array"):
+    with pytest.raises(errors.InputError, match="non-empty 1-D array"):
         viewer.replay_html(arm, [], np.zeros((0, 2)))
-    with pytest.raises(sfc_pin.InputError, match="frame 'hand' not found"):
+    with pytest.raises(errors.InputError, match="frame 'hand' not found"):
         viewer.replay_html(arm, t, q, frame="hand")
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import sfc_pin
+from sfc_pin import errors
 from sfc_pin.model.trajectory import check_limits
 
 from .conftest import require
@@ -132,12 +133,12 @@ def test_too_short_times_are_refused(panda):
     time is accepted."""
     w = np.array([[0.0, -0.5, 0.0, -2.0, 0.0, 1.5, 0.5], [0.8, 0.3, -0.5, -1.0, 0.6, 2.5, -0.5]])
     fastest = WaypointTrajectory(panda, w).t_end
-    with pytest.raises(sfc_pin.TrajectoryError,
+    with pytest.raises(errors.TrajectoryError,
                        match=r"segment 0 \(waypoint 0 to 1\) is given 1 s, but the limits need "
                              r"at least 1\.\d+ s \(joint 'panda_joint\d': velocity 2\.\d+ rad/s, "
                              r"acceleration 2 rad/s\^2, jerk 10 rad/s\^3\)"):
         WaypointTrajectory(panda, w, times=[0.0, 1.0])
-    with pytest.raises(sfc_pin.TrajectoryError, match=r"is given"):
+    with pytest.raises(errors.TrajectoryError, match=r"is given"):
         WaypointTrajectory(panda, w, times=[0.0, 0.99 * fastest])
     exact = WaypointTrajectory(panda, w, times=[0.0, fastest])
     assert abs(exact.t_end - fastest) < 1e-12
@@ -181,7 +182,7 @@ def test_joints_without_velocity_limit_use_the_default():
 def test_bad_waypoints_are_refused(arm, args, kwargs, match):
     """Bad waypoints, times and limits give TrajectoryErrors naming the waypoint and the
     joint."""
-    with pytest.raises(sfc_pin.TrajectoryError, match=match):
+    with pytest.raises(errors.TrajectoryError, match=match):
         WaypointTrajectory(arm, args, **kwargs)
 
 
@@ -190,7 +191,7 @@ def test_overshoot_beyond_a_position_limit_is_refused(arm):
     refused by Ruckig's exact position extrema, naming the segment, the joint and the limit;
     rest-to-rest it is fine."""
     w = [[0.0, 0.0], [3.1, 0.0], [0.0, 0.0]]
-    with pytest.raises(sfc_pin.TrajectoryError,
+    with pytest.raises(errors.TrajectoryError,
                        match=r"segment 0 \(waypoint 0 to 1\): joint 'shoulder' reaches "
                              r"3\.[2-9]\d* rad at t = [\d.]+ s, beyond its upper limit 3\.1416 "
                              r"rad; use through=False"):
@@ -210,7 +211,7 @@ def test_pickle_round_trip(ur5):
 def test_missing_ruckig_names_the_extra(arm, monkeypatch):
     """Without ruckig the error names the package and the `motion` extra."""
     monkeypatch.setitem(sys.modules, "ruckig", None)
-    with pytest.raises(sfc_pin.MissingDependencyError, match=r"ruckig .*sfc_pin\[motion\]"):
+    with pytest.raises(errors.MissingDependencyError, match=r"ruckig .*sfc_pin\[motion\]"):
         WaypointTrajectory(arm, [[0.0, 0.0], [1.0, 1.0]])
 
 
@@ -248,7 +249,7 @@ def test_from_csv_with_and_without_times(arm, tmp_path):
 ])
 def test_from_csv_validation(arm, tmp_path, text, match):
     """Each kind of bad waypoint CSV gives a TrajectoryError naming the line or column."""
-    with pytest.raises(sfc_pin.TrajectoryError, match=match):
+    with pytest.raises(errors.TrajectoryError, match=match):
         WaypointTrajectory.from_csv(_write(tmp_path, text), arm)
 
 

@@ -23,7 +23,7 @@ import tempfile
 import time
 from typing import Any
 
-from sfc_pin.campaign.engines import require_dask, run_campaign, worker_signals
+from sfc_pin.campaign.engines import require_dask, run_campaign, start_method, worker_signals
 from sfc_pin.campaign.run import check_campaign, plan
 from sfc_pin.campaign.spec import CampaignSpec, parse_campaign
 from sfc_pin.campaign.store import open_store
@@ -85,8 +85,7 @@ def machine_parallel_efficiency(jobs: int = 2, count: int = SPIN) -> float:
     import multiprocessing
 
     one = _spin(count)
-    context = multiprocessing.get_context("fork" if "fork" in
-                                          multiprocessing.get_all_start_methods() else None)
+    context = multiprocessing.get_context(start_method())
     with context.Pool(jobs, initializer=worker_signals) as pool:  # ends them by SIGTERM
         pool.map(_spin, [1] * jobs)  # workers started before the timing
         start = time.perf_counter()

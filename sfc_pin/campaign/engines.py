@@ -6,26 +6,24 @@ so that no worker idles at the end behind another's large batch) and hands each 
 batch's rows to a callback in the calling process, which writes them; the rows do not
 depend on the engine, the number of workers or the order in which batches finish.
 
-- ``process``: ``jobs`` forked worker processes (they inherit the robots prepared by the
-  campaign check); ``jobs = 1`` runs in the calling process. A worker that dies (SIGKILL,
-  the out-of-memory killer) breaks the pool: the batches it and the other workers were
-  running are run again one run at a time in a pool of their own, and a run that kills its
-  worker there too becomes a ``failed`` row naming the cause; the campaign goes on.
+- ``process``: ``jobs`` worker processes, started from a fork server that has imported the
+  run code (nothing is forked from this multi-threaded process), each given the robots
+  prepared by the campaign check; ``jobs = 1`` runs in the calling process. Each worker is
+  a ``concurrent.futures`` pool of one, so that a worker that dies (SIGKILL, the
+  out-of-memory killer) names the batch it ran: its runs are run again one at a time, a run
+  that kills its worker there too becomes a ``failed`` row naming the cause, and the
+  campaign goes on with a new worker.
 - ``dask``: a local Dask cluster of ``jobs`` single-threaded worker processes, started and
-  shut down here, or, with ``scheduler``, a running cluster (``tcp://HOST:PORT``). Dask is
-  the optional extra ``cluster`` and is imported only in this module's Dask engine. The
-  local workers are forked from a fork server that has imported sfc_pin and Dask, started
-  before Dask is imported here so that the two imports overlap: a worker then starts in
-  a fraction of a second instead of importing everything again, and nothing forks this
-  (multi-threaded) process. For this local cluster only, the start method and
-  ``LOCAL_CLUSTER_CONFIG`` take precedence over the user's Dask configuration; a running
-  cluster (``scheduler``) is used as it was started. Before a client is made, the
-  scheduler's address is checked (a ``tcp://`` address, a server that answers as Dask
-  does within ``CONNECT_TIMEOUT``); a batch whose task Dask gives up on (its workers died,
-  ``KilledWorker``) becomes ``failed`` rows, one lost with a dead worker (or with the robots
-  scattered to the workers, then sent again) is submitted again up to ``DASK_RESUBMITS``
-  times; a scheduler that goes away mid-run stops the campaign with a
-  :class:`~sfc_pin.errors.CampaignError` (the rows written are kept).
+  shut down here, or, with ``scheduler``, a running cluster (``tcp://HOST:PORT``, which
+  Dask's client must reach within ``CONNECT_TIMEOUT``). Dask is the optional extra
+  ``cluster`` and is imported only in this module's Dask engine. The local workers start
+  from the fork server too, with Dask imported there. For this local cluster only, the
+  start method and ``LOCAL_CLUSTER_CONFIG`` take precedence over the user's Dask
+  configuration; a running cluster is used as it was started. A batch whose task Dask
+  gives up on (its workers died, ``KilledWorker``) becomes ``failed`` rows, one lost with a
+  dead worker (or with the robots scattered to the workers, then sent again) is submitted
+  again up to ``DASK_RESUBMITS`` times; a scheduler that goes away mid-run stops the
+  campaign with a :class:`~sfc_pin.errors.CampaignError` (the rows written are kept).
 
 :func:`open_engine` starts an engine (connects, waits for workers) before anything is
 written, so that a campaign that cannot start leaves no file behind; :func:`run_campaign`
@@ -44,24 +42,27 @@ import logging
 import multiprocessing
 import os
 import re
-import select
 import signal
-import socket
-import struct
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from sfc_pin.campaign.row import CampaignRow
-from sfc_pin.campaign.run import RunKey, planned_factors, prepared_contexts, run_batch
+from sfc_pin.campaign.run import (
+    RunKey,
+    adopt_contexts,
+    planned_factors,
+    prepared_contexts,
+    run_batch,
+)
 from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.errors import CampaignError, MissingDependencyError
 
 __all__ = ["BATCHES_PER_WORKER", "DASK_RESUBMITS", "ENGINES", "FORK_SERVER_PRELOAD", "JOBS_PER_CPU",
            "LOCAL_CLUSTER_CONFIG", "MAX_BATCH", "SCHEDULER_SCHEMES", "Engine", "RowSink",
            "batches", "check_engine", "check_scheduler", "failed_row", "max_jobs",
-           "open_engine", "require_dask", "run_campaign", "worker_signals"]
+           "open_engine", "require_dask", "run_campaign", "start_method", "worker_signals"]
 
 #: The engine names ``--engine`` accepts.
 ENGINES = ("process", "dask")
@@ -81,8 +82,8 @@ SCHEDULER_SCHEMES = ("tcp",)
 #: Seconds to wait for the first worker of a running cluster.
 WORKER_TIMEOUT = 60.0
 
-#: Modules the fork server of local Dask workers imports before it forks them.
-FORK_SERVER_PRELOAD = ("sfc_pin.campaign.run", "distributed")
+#: Modules the fork server of the workers imports before it forks them.
+FORK_SERVER_PRELOAD = ("sfc_pin.campaign.run",)
 
 #: Dask settings of the local cluster: its workers run long CPU-bound tasks and nobody
 #: watches a dashboard, so the periodic bookkeeping that would take CPU from them (a
@@ -259,27 +260,10 @@ def failed_row(spec: CampaignSpec, key: RunKey, message: str,
 
 # --- process pool -----------------------------------------------------------------------
 
-#: Write end of the pipe on which a forked worker says which batch it starts (set in the
-#: parent before the workers are forked; -1 outside a pool).
-_START_FD = -1
-
-
-def _pool_worker_start() -> None:
-    """A pool worker's set-up: its signals, and no copy of the campaign folder's lock."""
+def _pool_worker_start(contexts: dict[Any, Any]) -> None:
+    """A pool worker's set-up: its signals, and the robots prepared by the caller."""
     worker_signals()
-    from sfc_pin.campaign.store import inherited_lock_fds
-
-    for fd in inherited_lock_fds():
-        with contextlib.suppress(OSError):
-            os.close(fd)
-
-
-def _started_batch(spec: CampaignSpec, index: int, batch: list[RunKey]) -> list[CampaignRow]:
-    """A pool task: say (on the start pipe) that batch ``index`` starts, then run it."""
-    if _START_FD >= 0:
-        with contextlib.suppress(OSError):
-            os.write(_START_FD, struct.pack("<q", index))  # < PIPE_BUF: atomic, no lock
-    return run_batch(spec, batch)
+    adopt_contexts(contexts)
 
 
 def _cause(exitcode: int | None) -> str:
@@ -294,167 +278,99 @@ def _cause(exitcode: int | None) -> str:
     return "its worker process died"
 
 
-def _fork_context() -> multiprocessing.context.BaseContext:
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("fork" if "fork" in methods else None)
+class _Lane:
+    """One worker process, running one batch at a time: a ``ProcessPoolExecutor`` of one
+    worker, so that a worker that dies names the batch it ran (the executor's own
+    bookkeeping says only that *a* worker of the pool died). Started from the fork server
+    (:func:`start_method`), never forked from this process."""
+
+    def __init__(self, spec: CampaignSpec, contexts: dict[Any, Any]) -> None:
+        self.spec, self.contexts = spec, contexts
+        self.executor = concurrent.futures.ProcessPoolExecutor(
+            1, mp_context=multiprocessing.get_context(start_method()),
+            initializer=_pool_worker_start, initargs=(contexts,))
+        self.process: multiprocessing.process.BaseProcess | None = None
+
+    def submit(self, batch: list[RunKey]) -> concurrent.futures.Future[list[CampaignRow]]:
+        before = set(multiprocessing.active_children())
+        future = self.executor.submit(run_batch, self.spec, batch)
+        if self.process is None:  # the worker starts with the first task
+            self.process = next(iter(set(multiprocessing.active_children()) - before), None)
+        return future
+
+    def cause(self) -> str:
+        """Why the worker died (after a break)."""
+        if self.process is not None:
+            self.process.join(timeout=10)
+        return _cause(None if self.process is None else self.process.exitcode)
+
+    def stop(self) -> None:
+        """End the worker at once (SIGTERM) and wait for it."""
+        if self.process is not None and self.process.is_alive():
+            with contextlib.suppress(OSError, ValueError):
+                self.process.terminate()
+        self.executor.shutdown(wait=True, cancel_futures=True)
 
 
-def _stop_pool(executor: concurrent.futures.ProcessPoolExecutor) -> None:
-    """End the workers at once (SIGTERM) and wait for them and the pool's threads (also
-    for a pool stopped while it was starting)."""
-    processes = list(getattr(executor, "_processes", {}).values())
-    for process in processes:
-        with contextlib.suppress(Exception):
-            process.terminate()
-    try:
-        executor.shutdown(wait=True, cancel_futures=True)
-    except RuntimeError:  # stopped before its manager thread started
-        for process in processes:
-            with contextlib.suppress(Exception):
-                process.join(timeout=10)
-
-
-def _drain(fd: int, started: set[int]) -> None:
-    """Read the batch numbers the workers said they started."""
-    while select.select([fd], [], [], 0)[0]:
-        data = os.read(fd, 8 * 512)
-        if not data:
-            return
-        started.update(i for (i,) in struct.iter_unpack("<q", data[: len(data) // 8 * 8]))
-
-
-def _pool_round(spec: CampaignSpec, todo: list[list[RunKey]], sink: RowSink,
-                jobs: int) -> tuple[list[list[RunKey]], list[RunKey]]:
-    """Run the batches ``todo`` on a pool of ``jobs`` workers until they are done or the
-    pool breaks; returns (batches not started, runs that were running when it broke)."""
-    global _START_FD
-    read_fd, write_fd = os.pipe()
-    try:
-        _START_FD = write_fd
-        executor = concurrent.futures.ProcessPoolExecutor(
-            jobs, mp_context=_fork_context(), initializer=_pool_worker_start)
-        started: set[int] = set()
-        finished: set[int] = set()
-        broken = False
-        try:
-            futures = {executor.submit(_started_batch, spec, i, batch): i
-                       for i, batch in enumerate(todo)}
-            for future in concurrent.futures.as_completed(futures):
-                if future.exception() is not None:
-                    if not isinstance(future.exception(), BrokenProcessPool):
-                        raise future.exception()  # type: ignore[misc]
-                    broken = True
-                    break
-                finished.add(futures[future])
-                sink(future.result())
-                _drain(read_fd, started)
-            if broken:
-                _stop_pool(executor)
-                for future, index in futures.items():  # done before the break
-                    if future.exception() is None and index not in finished:
-                        finished.add(index)
-                        sink(future.result())
-            else:
-                executor.shutdown(wait=True)
-        except BaseException:
-            _stop_pool(executor)
-            raise
-        finally:
-            _START_FD = -1
-            os.close(write_fd)
-        _drain(read_fd, started)
-    finally:
-        os.close(read_fd)
-    if not broken:
-        return [], []
-    left = [i for i in range(len(todo)) if i not in finished]
-    return ([todo[i] for i in left if i not in started],
-            [key for i in left if i in started for key in todo[i]])
-
-
-def _isolated(spec: CampaignSpec, key: RunKey) -> CampaignRow:
-    """The row of ``key`` run alone in a worker of its own: its own row, or a ``failed``
-    row naming why the worker died."""
-    began = time.perf_counter()
-    executor = concurrent.futures.ProcessPoolExecutor(
-        1, mp_context=_fork_context(), initializer=_pool_worker_start)
-    try:
-        future = executor.submit(run_batch, spec, [key])
-        processes = list(getattr(executor, "_processes", {}).values())
-        try:
-            [row] = future.result()
-        except BrokenProcessPool:
-            _stop_pool(executor)
-            code = processes[0].exitcode if len(processes) == 1 else None
-            return failed_row(spec, key, f"the run was lost twice: {_cause(code)} while it "
-                                         "ran (retried once, alone)",
-                              time.perf_counter() - began)
-    except BaseException:
-        _stop_pool(executor)
-        raise
-    executor.shutdown(wait=True)
-    return row
-
-
-#: Pools in a row that may break before any batch finishes (workers killed while idle).
+#: Breaks in a row (workers that died before their batch finished, no batch finishing in
+#: between) after which the campaign stops, per worker: workers killed while idle.
 POOL_BREAKS = 3
 
 
 def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int) -> None:
-    todo = batches(keys, jobs)
-    idle_breaks = 0
-    while todo:
-        left, suspects = _pool_round(spec, todo, sink, jobs)
-        for key in suspects:  # one of them killed its worker: each again, alone
-            sink([_isolated(spec, key)])
-        progress = suspects or len(left) < len(todo)
-        idle_breaks = 0 if progress else idle_breaks + 1
-        if idle_breaks >= POOL_BREAKS:
-            raise CampaignError(f"--jobs: the workers of the process pool were killed "
-                                f"{POOL_BREAKS} times before they finished a run; the rows "
-                                "written are kept and --resume completes the campaign",
-                                field="jobs", value=jobs)
-        todo = left
+    """Run ``keys`` on ``jobs`` worker processes. A worker that dies (SIGKILL, the
+    out-of-memory killer) takes its batch with it: each run of that batch is run again
+    alone, and a run whose worker dies there too becomes a ``failed`` row naming why; the
+    campaign goes on with a new worker."""
+    contexts = prepared_contexts(spec)
+    queue: list[tuple[list[RunKey], bool]] = [(b, False) for b in batches(keys, jobs)]
+    queue.reverse()  # popped from the end: in order
+    lanes = [_Lane(spec, contexts) for _ in range(min(jobs, len(queue)))]
+    running: dict[concurrent.futures.Future[list[CampaignRow]],
+                  tuple[_Lane, list[RunKey], bool, float]] = {}
+    breaks = 0
+    try:
+        def feed(lane: _Lane) -> None:
+            if queue:
+                batch, alone = queue.pop()
+                running[lane.submit(batch)] = (lane, batch, alone, time.perf_counter())
+
+        for lane in lanes:
+            feed(lane)
+        while running:
+            done, _ = concurrent.futures.wait(running, return_when="FIRST_COMPLETED")
+            for future in done:
+                lane, batch, alone, began = running.pop(future)
+                error = future.exception()
+                if error is None:
+                    breaks = 0
+                    sink(future.result())
+                elif not isinstance(error, BrokenProcessPool):
+                    raise error
+                else:
+                    breaks += 1
+                    if breaks >= POOL_BREAKS * len(lanes):
+                        raise CampaignError(
+                            f"--jobs: the workers of the process pool were killed {breaks} "
+                            "times in a row before they finished a run; the rows written "
+                            "are kept and --resume completes the campaign", field="jobs",
+                            value=jobs)
+                    if alone:
+                        sink([failed_row(spec, batch[0], f"the run was lost twice: "
+                                                         f"{lane.cause()} while it ran "
+                                                         "(retried once, alone)",
+                                          time.perf_counter() - began)])
+                    else:
+                        queue.extend(([key], True) for key in reversed(batch))
+                    lane.stop()
+                    lanes[lanes.index(lane)] = lane = _Lane(spec, contexts)
+                feed(lane)
+    finally:
+        for lane in lanes:
+            lane.stop()
 
 
 # --- Dask ---------------------------------------------------------------------------------
-
-def _probe_scheduler(address: str, timeout: float) -> None:
-    """Connect to ``address`` (``tcp://HOST:PORT``) and read the first frame header a Dask
-    server sends on a new connection (its handshake), within ``timeout`` seconds.
-
-    Raises:
-        CampaignError: nothing listens, nothing is said in time, or what is said is not
-            Dask's framing.
-    """
-    host, port = _host_port(address.split("://", 1)[1])
-    assert host is not None and port is not None
-    where = f"--scheduler: cannot reach a Dask scheduler at {address}"
-    deadline = time.monotonic() + timeout
-    try:
-        with socket.create_connection((host, port), timeout=timeout) as conn:
-            data = b""
-            while len(data) < 8:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    raise TimeoutError
-                conn.settimeout(left)
-                chunk = conn.recv(8 - len(data))
-                if not chunk:
-                    raise CampaignError(f"{where}: the server closed the connection without "
-                                        "a Dask handshake", field="scheduler", value=address)
-                data += chunk
-    except TimeoutError as exc:
-        raise CampaignError(f"{where}: no Dask handshake within {timeout:g} s (is it a Dask "
-                            "scheduler?)", field="scheduler", value=address) from exc
-    except OSError as exc:
-        raise CampaignError(f"{where}: {exc.strerror or exc}", field="scheduler",
-                            value=address) from exc
-    (frames,) = struct.unpack("<Q", data)
-    if not 0 < frames < 1024:  # a handshake is one message of a few frames
-        raise CampaignError(f"{where}: the server does not speak Dask's protocol",
-                            field="scheduler", value=address)
-
 
 def _scheduler_lost(client: Any) -> bool:
     """Whether the client has lost its scheduler."""
@@ -465,10 +381,8 @@ def _scheduler_lost(client: Any) -> bool:
 def _dask(spec: CampaignSpec, jobs: int, scheduler: str | None) -> Iterator[Engine]:
     require_dask()
     address = None if scheduler is None else check_scheduler(scheduler)
-    if address is not None:
-        _probe_scheduler(address, CONNECT_TIMEOUT)
     # started before Dask is imported here, so that its imports and this one overlap
-    method = _start_fork_server() if scheduler is None else None
+    method = start_method("distributed") if scheduler is None else None
     try:
         import dask
         from dask.distributed import Client, LocalCluster
@@ -492,10 +406,10 @@ def _dask(spec: CampaignSpec, jobs: int, scheduler: str | None) -> Iterator[Engi
                 with dask.config.set({"distributed.comm.timeouts.connect":
                                       f"{CONNECT_TIMEOUT:g}s"}):
                     client = Client(address, timeout=CONNECT_TIMEOUT)
-            except (OSError, TimeoutError, ValueError) as exc:
+            except (OSError, TimeoutError, ValueError) as exc:  # Dask's words, on one line
                 raise CampaignError(f"--scheduler: cannot reach a Dask scheduler at "
-                                    f"{scheduler}: {exc}", field="scheduler",
-                                    value=scheduler) from exc
+                                    f"{scheduler} within {CONNECT_TIMEOUT:g} s: {exc}",
+                                    field="scheduler", value=scheduler) from exc
         try:
             workers = jobs if address is None else _cluster_workers(client, scheduler or "")
             # the robots prepared here, sent once to every worker (no files needed there)
@@ -589,16 +503,17 @@ def _dask_run(client: Any, spec: CampaignSpec, contexts: Any, keys: Sequence[Run
         raise
 
 
-def _start_fork_server() -> str:
-    """Start the fork server local Dask workers are forked from, with this package's run
-    code and Dask imported in it; returns the start method for them ("spawn" where there is
-    no fork server)."""
+def start_method(*extra: str) -> str:
+    """Start the fork server that every worker process is forked from (once per process,
+    with this package's run code and the modules ``extra`` imported in it); returns the
+    start method for the workers ("spawn" where there is no fork server)."""
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return "spawn"
     from multiprocessing import forkserver
 
     # the list takes effect only if this process has no fork server yet
-    multiprocessing.get_context("forkserver").set_forkserver_preload(list(FORK_SERVER_PRELOAD))
+    multiprocessing.get_context("forkserver").set_forkserver_preload(
+        [*FORK_SERVER_PRELOAD, *extra])
     # started with SIGHUP blocked, which they keep: a hang-up sent to the whole group then
     # stops this process (which stops the workers), not the fork server or multiprocessing's
     # resource tracker (which ignore SIGINT and SIGTERM only, and would die with tracebacks)

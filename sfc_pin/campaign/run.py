@@ -31,8 +31,8 @@ from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.plants import plant_names
 
 __all__ = ["COLUMNS", "METRIC_COLUMNS", "ContextKey", "RobotContext", "RunKey",
-           "check_campaign", "plan", "planned_factors", "prepared_contexts", "robot_context",
-           "run_batch", "run_one"]
+           "adopt_contexts", "check_campaign", "plan", "planned_factors", "prepared_contexts",
+           "robot_context", "run_batch", "run_one"]
 
 
 @dataclass(frozen=True, order=True)
@@ -84,8 +84,8 @@ def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
 
 
 def robot_context(spec: CampaignSpec, entry: RobotEntry) -> RobotContext:
-    """The prepared robot of ``entry``, computed once per process (and inherited by forked
-    workers)."""
+    """The prepared robot of ``entry``, computed once per process (workers are given them,
+    :func:`adopt_contexts`)."""
     run = base_spec(spec, entry)
     key = context_key(run)
     context = _CONTEXTS.get(key)
@@ -172,7 +172,11 @@ def run_batch(spec: CampaignSpec, keys: Sequence[RunKey],
               contexts: Mapping[ContextKey, RobotContext] | None = None) -> list[CampaignRow]:
     """The rows of several runs, in the order given (what an engine's task computes);
     ``contexts`` from :func:`prepared_contexts` spare a worker preparing the robots."""
-    if contexts:
-        for key, context in contexts.items():
-            _CONTEXTS.setdefault(key, context)
+    adopt_contexts(contexts or {})
     return [run_one(spec, key) for key in keys]
+
+
+def adopt_contexts(contexts: Mapping[ContextKey, RobotContext]) -> None:
+    """Take robots prepared elsewhere (:func:`prepared_contexts`) as this process's own."""
+    for key, context in contexts.items():
+        _CONTEXTS.setdefault(key, context)

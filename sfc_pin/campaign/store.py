@@ -33,7 +33,7 @@ from sfc_pin.campaign.row import COLUMNS, CampaignRow
 from sfc_pin.errors import CampaignError
 
 __all__ = ["CAMPAIGN_FILE", "LOCK_FILE", "RUNS_FILE", "FolderLock", "RowCheck", "RunStore",
-           "format_row", "inherited_lock_fds", "lock_folder", "open_store", "read_rows"]
+           "format_row", "lock_folder", "open_store", "read_rows"]
 
 RUNS_FILE = "runs.csv"
 CAMPAIGN_FILE = "campaign.json"
@@ -43,9 +43,6 @@ LOCK_FILE = ".sfc-pin.lock"
 #: ``check_row(row)``: why a kept row is not the row of its run id, or None when it is.
 RowCheck = Callable[[CampaignRow], "str | None"]
 
-#: File descriptors of the locks this process holds: a forked worker closes its copies
-#: (:func:`inherited_lock_fds`), so that a lock never outlives the process that took it.
-_HELD: set[int] = set()
 
 
 def format_row(values: Sequence[str]) -> str:
@@ -53,12 +50,6 @@ def format_row(values: Sequence[str]) -> str:
     buffer = io.StringIO()
     csv.writer(buffer, lineterminator="\n").writerow(values)
     return buffer.getvalue()
-
-
-def inherited_lock_fds() -> set[int]:
-    """The lock file descriptors this process holds (a forked child closes its copies;
-    closing a copy leaves the parent's lock in place)."""
-    return set(_HELD)
 
 
 @dataclass
@@ -82,7 +73,6 @@ class FolderLock:
             return
         with contextlib.suppress(OSError):
             os.unlink(self.folder / LOCK_FILE)  # while still held: nobody took it meanwhile
-        _HELD.discard(self._fd)
         os.close(self._fd)
         self._fd = None
         if remove_created:
@@ -143,7 +133,6 @@ def lock_folder(folder: str | os.PathLike[str]) -> FolderLock:
             continue
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
-        _HELD.add(fd)
         return FolderLock(out, created, fd)
     raise CampaignError(f"--out: cannot lock {path}: it keeps being replaced", field="out")
 

@@ -116,14 +116,16 @@ class SimulationResult:
                  extra: Mapping[str, np.ndarray] | None = None) -> None:
         """All arrays and names in a NumPy ``.npz`` file, written atomically, with the
         ``extra`` arrays (e.g. an adaptive law's estimate per sample) beside them."""
-        arrays = {name: getattr(self, name) for name in self._ARRAYS} | dict(extra or {})
+        arrays: dict[str, Any] = {name: getattr(self, name) for name in self._ARRAYS}
+        arrays |= dict(extra or {})
 
         def write(tmp: Any) -> None:
             with open(tmp, "wb") as f:
-                np.savez(f, **arrays, joint_names=np.array(self.joint_names),
-                         units=np.array(self.units), dt=self.dt,
-                         controller=self.controller, robot=self.robot, plant=self.plant,
-                         completed=self.completed)
+                arrays.update(joint_names=np.array(self.joint_names),
+                              units=np.array(self.units), dt=self.dt,
+                              controller=self.controller, robot=self.robot, plant=self.plant,
+                              completed=self.completed)
+                np.savez(f, **arrays)
 
         outputs.write_with(path, write)
 

@@ -10,6 +10,10 @@ from sfc_pin.app.arguments import add_quiet
 __all__ = ["add_parser", "run"]
 
 
+#: Modules ``run`` imports, optional ones included: imported before it runs.
+NEEDS = ("sfc_pin.app.bench", "sfc_pin.campaign.bench", "mujoco", "distributed")
+
+
 def add_parser(sub: Any) -> None:
     """Declare ``bench`` on the subparsers ``sub``."""
     bench = sub.add_parser(
@@ -25,7 +29,7 @@ def add_parser(sub: Any) -> None:
     bench.add_argument("--quick", action="store_true",
                        help="fewer repeats, 2 s simulations and a 40-run campaign (about "
                             "10 s); the goals are for the full benchmark")
-    bench.set_defaults(func=run)
+    bench.set_defaults(func=run, needs=NEEDS)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,8 +1,7 @@
 """``sfc-pin campaign``: run a campaign file, resumable, on a process pool or Dask.
 
 :func:`add_parser` adds the subcommand to an ``argparse`` subparsers object and
-:func:`run` executes it; :func:`main` is the command on its own (``python -m
-sfc_pin.campaign``), printing a one-line ``error: ...`` with exit status 2 on bad input.
+:func:`run` executes it.
 """
 
 from __future__ import annotations
@@ -10,16 +9,14 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
-from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from sfc_pin.app.arguments import add_quiet, count
-from sfc_pin.errors import CampaignError, SfcPinError
+from sfc_pin.errors import CampaignError
 
-__all__ = ["EPILOG", "add_parser", "build_parser", "example_names", "example_path", "main",
-           "run"]
+__all__ = ["EPILOG", "add_parser", "example_names", "example_path", "run"]
 
 #: Most --jobs per core (:data:`sfc_pin.campaign.engines.JOBS_PER_CPU`).
 JOBS_PER_CPU = 4
@@ -50,6 +47,11 @@ def example_path(name: str) -> Path:
     return Path(str(resources.files("sfc_pin.campaign") / "examples" / f"{name}.toml"))
 
 
+#: Modules ``run`` imports, optional ones included: imported before it runs.
+NEEDS = ("sfc_pin.campaign.folder", "sfc_pin.campaign.summary", "sfc_pin.viz.plots",
+         "matplotlib", "tqdm")
+
+
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``campaign`` to the subparsers of ``sfc-pin``; returns its parser."""
     parser: argparse.ArgumentParser = subparsers.add_parser(
@@ -76,7 +78,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--resume", action="store_true",
                         help="complete the campaign DIR holds (kept rows stay byte for byte)")
     add_quiet(parser, "no progress bar, table or file list")
-    parser.set_defaults(func=run)
+    parser.set_defaults(func=run, needs=NEEDS)
     return parser
 
 
@@ -118,14 +120,12 @@ def _max_jobs() -> int:
 def run(args: argparse.Namespace) -> int:
     """Execute ``sfc-pin campaign``; returns 0, or 128 + the signal number when stopped
     (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP; rows kept)."""
-    from sfc_pin.app.cli import Terminated, raise_pending_stop, stop_handled
+    from sfc_pin.app.stops import Terminated
     from sfc_pin.campaign.folder import run_campaign_folder
     from sfc_pin.campaign.run import plan
     from sfc_pin.campaign.spec import load_campaign
     from sfc_pin.campaign.store import RUNS_FILE, read_rows
     from sfc_pin.campaign.summary import format_table
-
-    raise_pending_stop()  # the imports are done: a stop held during them ends here
 
     if (args.file is None) == (args.example is None):
         raise CampaignError("give a campaign FILE.toml or --example NAME (one of them)",
@@ -139,7 +139,6 @@ def run(args: argparse.Namespace) -> int:
                                       scheduler=args.scheduler, resume=args.resume,
                                       progress=bar)
     except KeyboardInterrupt as exc:
-        stop_handled()  # arrived: not sent again
         bar.close()
         signum = exc.signum if isinstance(exc, Terminated) else signal.SIGINT
         what = "interrupted" if signum == signal.SIGINT else \
@@ -161,32 +160,3 @@ def run(args: argparse.Namespace) -> int:
         print(format_table(outcome.summary))
         print("wrote " + ", ".join(str(p) for p in outcome.written))
     return 0
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """A parser holding the ``campaign`` subcommand alone (``python -m sfc_pin.campaign``)."""
-    parser = argparse.ArgumentParser(prog="sfc-pin")
-    add_parser(parser.add_subparsers(dest="command", required=True))
-    return parser
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``sfc-pin campaign ARGS``; returns the exit status (0, 2 bad input, 128 + N when
-    stopped by signal N: 130 Ctrl-C, 143 SIGTERM, 129 SIGHUP)."""
-    from sfc_pin.app.cli import Terminated, stop_signals_raise
-
-    try:
-        with stop_signals_raise():
-            args = build_parser().parse_args(["campaign",
-                                              *(sys.argv[1:] if argv is None else argv)])
-            return int(args.func(args))
-    except (SfcPinError, OSError, MemoryError) as exc:
-        text = "; ".join(p.strip() for p in str(exc).splitlines() if p.strip())
-        print(f"error: {text or type(exc).__name__}", file=sys.stderr)
-        return 2
-    except Terminated as exc:
-        print(f"terminated ({signal.Signals(exc.signum).name})", file=sys.stderr)
-        return 128 + exc.signum
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 128 + signal.SIGINT

@@ -16,6 +16,10 @@ EPILOG = """examples:
 """
 
 
+#: Modules ``run`` imports, optional ones included: imported before it runs.
+NEEDS = ("sfc_pin.fuzzy.config", "sfc_pin.fuzzy.sectorial")
+
+
 def add_parser(sub: Any) -> None:
     """Declare ``check`` on the subparsers ``sub``."""
     check = sub.add_parser(
@@ -32,7 +36,7 @@ def add_parser(sub: Any) -> None:
     check.add_argument("--plot", metavar="FILE.png",
                        help="draw each joint's phi(e, e') over the plane with its breakpoints "
                             "and the regions where a property fails")
-    check.set_defaults(func=run)
+    check.set_defaults(func=run, needs=NEEDS)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -20,6 +20,10 @@ exit status: 0 the engines agree, 1 they disagree (a finding), 2 bad input
 """
 
 
+#: Modules ``run`` imports, optional ones included: imported before it runs.
+NEEDS = ("sfc_pin.simulation.crosscheck", "mujoco")
+
+
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add the ``crosscheck`` subcommand to ``subparsers`` (of ``argparse``)."""
     parser: argparse.ArgumentParser = subparsers.add_parser(
@@ -36,7 +40,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                         help="seed of the random states (default 0)")
     parser.add_argument("--json", metavar="PATH", help="write the report as JSON")
     add_quiet(parser, "no report; a warning when the engines disagree")
-    parser.set_defaults(func=run)
+    parser.set_defaults(func=run, needs=NEEDS)
     return parser
 
 

@@ -64,6 +64,10 @@ LYAPUNOV_CAPTION = ("V of eq. (5) along the SFC's runs. On the ideal closed loop
                     "at a level the friction sustains, rising and falling with it.")
 
 
+#: Modules ``run`` imports, optional ones included: imported before it runs.
+NEEDS = ("sfc_pin.runs.paper", "sfc_pin.app.comparison", "sfc_pin.viz.plots", "matplotlib")
+
+
 def add_parser(sub: Any) -> None:
     """Declare ``reproduce`` on the subparsers ``sub``."""
     rep = sub.add_parser(
@@ -85,7 +89,7 @@ def add_parser(sub: Any) -> None:
                      help="the simulated physics (default: native, Pinocchio; mujoco needs "
                           "the mujoco extra)")
     add_imperfections(rep)
-    rep.set_defaults(func=run)
+    rep.set_defaults(func=run, needs=NEEDS)
 
 
 def _figures(outcome: Any, paths: dict[str, Path]) -> None:

@@ -10,6 +10,10 @@ from sfc_pin.app.arguments import add_quiet, warn
 __all__ = ["add_parser", "robot_rows", "run"]
 
 
+#: Modules ``run`` imports, optional ones included: imported before it runs.
+NEEDS = ("sfc_pin.model.loading", "sfc_pin.model.mismatch")
+
+
 def add_parser(sub: Any) -> None:
     """Declare ``robots`` on the subparsers ``sub``."""
     robots = sub.add_parser(
@@ -21,7 +25,7 @@ def add_parser(sub: Any) -> None:
     robots.add_argument("--names", action="store_true",
                         help="print the names only, one per line (fast)")
     add_quiet(robots, "no table; a warning for each robot that does not load")
-    robots.set_defaults(func=run)
+    robots.set_defaults(func=run, needs=NEEDS)
 
 
 def robot_rows() -> list[tuple[str, str, str, str, str, str]]:

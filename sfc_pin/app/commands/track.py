@@ -41,6 +41,10 @@ OUTPUT_OPTIONS = ("json", "npz", "plot", "html")
 
 
 
+#: Modules ``run`` imports, optional ones included: imported before it runs.
+NEEDS = ("sfc_pin.runs.execute", "sfc_pin.runs.prepare", "sfc_pin.app.report")
+
+
 def add_parser(sub: Any) -> None:
     """Declare ``track`` on the subparsers ``sub``."""
     tr = sub.add_parser(
@@ -122,7 +126,7 @@ def add_parser(sub: Any) -> None:
                          f"{math.degrees(DEFAULT_TOLERANCE):g})")
     add_quiet(tr)
     add_imperfections(tr)
-    tr.set_defaults(func=run)
+    tr.set_defaults(func=run, needs=NEEDS)
 
 
 def _mass(text: str) -> float:

@@ -1,0 +1,102 @@
+"""Stop signals of the command line: Ctrl-C (SIGINT), SIGTERM and SIGHUP.
+
+A command runs in two phases. First it imports what it will use, the optional libraries
+its options call for included (:func:`held_stops` around the imports): a stop that arrives
+then is only noted, so that no library's guard around an optional import (trimesh's and
+yourdfpy's catch BaseException) can swallow it, and it is raised as soon as the imports are
+over. Then one plain handler raises :class:`Terminated` (SIGTERM, SIGHUP) or
+KeyboardInterrupt (SIGINT) in the main thread: the command unwinds as it does for Ctrl-C
+(staged files removed, servers and workers stopped) and exits with 128 + the signal number.
+No thread re-sends a signal, and nothing is forked from this process (process pools start
+from a fork server, :mod:`sfc_pin.campaign.engines`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import signal
+import threading
+import types
+from collections.abc import Iterable, Iterator
+from typing import Any
+
+__all__ = ["STOP_SIGNALS", "Terminated", "handled_stops", "held_stops", "import_quietly"]
+
+#: The signals that stop a command: Ctrl-C, SIGTERM and, where there is one, SIGHUP.
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
+                     if hasattr(signal, n))
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP received: unwinds like Ctrl-C; ``signum`` says which."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def stop_exception(signum: int) -> KeyboardInterrupt:
+    """The exception a stop signal raises: KeyboardInterrupt for Ctrl-C, else Terminated."""
+    return KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
+
+
+#: Whether a stop is only noted (while :func:`held_stops` runs), and the first one noted.
+_holding = False
+_held: int | None = None
+
+
+def _on_stop(signum: int, frame: types.FrameType | None) -> None:
+    """The handler of every stop signal: note it while the imports run, else raise it."""
+    global _held
+    if _holding:
+        _held = signum if _held is None else _held
+        return
+    raise stop_exception(signum)
+
+
+def _default(signum: int) -> bool:
+    """Whether ``signum`` still has the action it starts with (not set by a host program)."""
+    current = signal.getsignal(signum)
+    return current is signal.SIG_DFL or current is signal.default_int_handler
+
+
+@contextlib.contextmanager
+def handled_stops() -> Iterator[None]:
+    """Inside the block the stop signals raise (in the main thread, and only those that
+    still have their default action, so that a host program's own handlers stay); the old
+    handlers come back after."""
+    saved: dict[int, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+        for signum in STOP_SIGNALS:
+            if _default(signum):
+                saved[signum] = signal.signal(signum, _on_stop)
+    try:
+        yield
+    finally:
+        for signum, old in saved.items():
+            signal.signal(signum, old)
+
+
+@contextlib.contextmanager
+def held_stops() -> Iterator[None]:
+    """Inside the block a stop signal is noted, not raised; the first one noted is raised
+    when the block ends (also in place of an exception leaving it)."""
+    global _holding, _held
+    outer = _holding
+    _holding = True
+    try:
+        yield
+    finally:
+        _holding = outer
+        if not outer and _held is not None:
+            signum, _held = _held, None
+            raise stop_exception(signum)
+
+
+def import_quietly(modules: Iterable[str]) -> None:
+    """Import ``modules`` now, those that are not installed left out (the command that
+    needs one says which extra brings it)."""
+    for name in modules:
+        with contextlib.suppress(ImportError):
+            importlib.import_module(name)
