@@ -60,3 +60,32 @@ def sfc_pin_cli(*args: str, cwd: Path | None = None, stdin: str | None = None,
         os.chdir(here)
     return subprocess.CompletedProcess(["sfc-pin", *args], status, out.getvalue(),
                                        err.getvalue())
+
+
+@pytest.fixture(scope="session")
+def finished_campaign(tmp_path_factory) -> tuple[Path, Path]:
+    """The tiny campaign (``tests.test_campaign_support.TINY``) run to its end by
+    ``sfc-pin campaign --jobs 1``, figures included: (campaign file, output folder). Read
+    it only; a test that changes it works on a copy (:func:`copy_of`)."""
+    from tests.test_campaign_support import campaign, write_campaign
+
+    folder = tmp_path_factory.mktemp("finished")
+    path = write_campaign(folder)
+    out = folder / "out"
+    assert campaign(str(path), "--out", str(out), "--jobs", "1", "--quiet") == 0
+    return path, out
+
+
+def copy_of(folder: Path, where: Path) -> Path:
+    """A copy of ``folder`` at ``where`` (a finished fixture a test may change)."""
+    import shutil
+
+    return Path(shutil.copytree(folder, where))
+
+
+@pytest.fixture(scope="session")
+def paper_outcome():
+    """The paper's 10 s reference run of every law, gain search included (read only)."""
+    from sfc_pin.runs.paper import run_paper_experiment
+
+    return run_paper_experiment()

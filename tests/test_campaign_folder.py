@@ -6,44 +6,49 @@ import json
 
 import pytest
 
-from sfc_pin import CampaignError
 from sfc_pin.campaign import CampaignOutcome, load_campaign, run_campaign_folder
 from sfc_pin.campaign.store import read_rows
-from tests.test_campaign_support import campaign, rows_without_wall, write_campaign
+from sfc_pin.errors import CampaignError
+from tests.conftest import copy_of
+from tests.test_campaign_support import rows_without_wall, write_campaign
 
 
-def test_python_run_gives_the_files_of_the_command(tmp_path):
-    """The same campaign from Python and from `sfc-pin campaign`: the same rows (but wall
-    time) and the same summary; the outcome holds what the files hold, and progress goes
-    from 0 to every run without going back."""
-    path = write_campaign(tmp_path)
+def test_python_run_gives_the_files_of_the_command(finished_campaign, tmp_path):
+    """The same campaign from Python (without figures) and from `sfc-pin campaign`: the
+    same rows (but wall time) and the same summary; the outcome holds what the files hold,
+    the command's folder also its figures, and progress goes from 0 to every run without
+    going back."""
+    path, cli = finished_campaign
     reports: list[tuple[int, int]] = []
-    outcome = run_campaign_folder(load_campaign(path), tmp_path / "py", jobs=1,
+    outcome = run_campaign_folder(load_campaign(path), tmp_path / "py", jobs=1, plots=False,
                                   progress=lambda done, total: reports.append((done, total)))
     assert isinstance(outcome, CampaignOutcome)
-    assert campaign(str(path), "--out", str(tmp_path / "cli"), "--jobs", "1", "--quiet") == 0
-    py, cli = tmp_path / "py", tmp_path / "cli"
+    py = tmp_path / "py"
     assert rows_without_wall(py / "runs.csv") == rows_without_wall(cli / "runs.csv")
     summary = json.loads((py / "summary.json").read_text())
     assert summary == json.loads((cli / "summary.json").read_text())
     assert outcome.summary == summary and outcome.rows == read_rows(py / "runs.csv")
     assert all(p.is_file() and p.parent == py for p in outcome.written)
     assert {p.name for p in outcome.written} == {p.name for p in py.iterdir()} - {
-        "campaign.json"}
+        "campaign.json"} == {"runs.csv", "summary.json"}
+    assert outcome.figures_skipped == "not asked for"
+    figures = {p.name for p in cli.iterdir()} - {p.name for p in py.iterdir()}
+    assert "errors.png" in figures and all(name.endswith(".png") for name in figures)
     assert reports[0] == (0, 8) and reports[-1] == (8, 8)
     assert [d for d, _ in reports] == sorted(d for d, _ in reports)
     assert not outcome.repaired and outcome.resumed_runs == 0
 
 
-def test_resuming_a_complete_folder_runs_nothing(tmp_path):
+def test_resuming_a_complete_folder_runs_nothing(finished_campaign, tmp_path):
     """resume=True on a finished campaign keeps every row as written and runs none again."""
-    spec = load_campaign(write_campaign(tmp_path))
-    run_campaign_folder(spec, tmp_path / "o", jobs=1)
-    before = (tmp_path / "o" / "runs.csv").read_bytes()
+    path, finished = finished_campaign
+    spec = load_campaign(path)
+    out = copy_of(finished, tmp_path / "o")
+    before = (out / "runs.csv").read_bytes()
     reports: list[tuple[int, int]] = []
-    outcome = run_campaign_folder(spec, tmp_path / "o", jobs=1, resume=True,
+    outcome = run_campaign_folder(spec, out, jobs=1, resume=True, plots=False,
                                   progress=lambda done, total: reports.append((done, total)))
-    assert (tmp_path / "o" / "runs.csv").read_bytes() == before
+    assert (out / "runs.csv").read_bytes() == before
     assert outcome.resumed_runs == 8 and reports == [(8, 8)]
 
 

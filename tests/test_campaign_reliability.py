@@ -572,7 +572,7 @@ def test_a_local_dask_cluster_from_an_unguarded_script(tmp_path):
                           timeout=PATIENCE, cwd=ROOT)
     assert proc.returncode == 1 and "finished" not in proc.stdout
     last = proc.stderr.strip().splitlines()[-1]
-    assert last.startswith("errors.CampaignError: engine='dask'"), proc.stderr
+    assert last.startswith("sfc_pin.errors.CampaignError: engine='dask'"), proc.stderr
     assert 'if __name__ == "__main__":' in last and "line 3" in last
     assert not (tmp_path / "o").exists()
 

@@ -7,17 +7,15 @@ import pytest
 from sfc_pin.campaign.run import COLUMNS
 from sfc_pin.campaign.store import open_store, read_rows
 from sfc_pin.errors import CampaignError
+from tests.conftest import copy_of
 from tests.test_campaign_support import campaign, rows_without_wall, write_campaign
 
 
-@pytest.fixture(scope="module")
-def finished(tmp_path_factory):
-    """A tiny campaign run to the end with one job: (campaign file, output folder)."""
-    folder = tmp_path_factory.mktemp("finished")
-    path = write_campaign(folder)
-    out = folder / "out"
-    assert campaign(str(path), "--out", str(out), "--jobs", "1", "--quiet") == 0
-    return path, out
+@pytest.fixture
+def finished(finished_campaign, tmp_path):
+    """The finished tiny campaign, copied: (campaign file, output folder)."""
+    path, out = finished_campaign
+    return path, copy_of(out, tmp_path / "finished")
 
 
 def test_torn_last_line_is_cut_and_that_run_redone(finished, tmp_path):
@@ -31,7 +29,8 @@ def test_torn_last_line_is_cut_and_that_run_redone(finished, tmp_path):
     lines = full.splitlines(keepends=True)
     kept = b"".join(lines[:-2])
     (torn / "runs.csv").write_bytes(kept + lines[-2][: len(lines[-2]) // 2])
-    assert campaign(str(path), "--out", str(torn), "--resume", "--jobs", "1", "--quiet") == 0
+    assert campaign(str(path), "--out", str(torn), "--resume", "--jobs", "1", "--quiet",
+                    "--no-plots") == 0
     again = (torn / "runs.csv").read_bytes()
     assert again.startswith(kept)
     assert rows_without_wall(torn / "runs.csv") == rows_without_wall(out / "runs.csv")
@@ -43,7 +42,8 @@ def test_resume_of_a_complete_campaign_changes_nothing(finished, tmp_path):
     """Nothing is pending: the file stays byte for byte, the summary is written again."""
     path, out = finished
     before = (out / "runs.csv").read_bytes()
-    assert campaign(str(path), "--out", str(out), "--resume", "--quiet") == 0
+    (out / "summary.json").unlink()
+    assert campaign(str(path), "--out", str(out), "--resume", "--quiet", "--no-plots") == 0
     assert (out / "runs.csv").read_bytes() == before
     assert (out / "summary.json").exists()
 

@@ -79,7 +79,8 @@ def test_command_writes_summary_matching_its_rows(tmp_path, capsys):
     """The command's summary.json counts every planned run exactly once."""
     path = write_campaign(tmp_path)
     out = tmp_path / "out"
-    assert campaign(str(path), "--out", str(out), "--jobs", "1") == 0
+    assert campaign(str(path), "--out", str(out), "--jobs", "1", "--no-plots") == 0
+    assert not list(out.glob("*.png"))
     summary = json.loads((out / "summary.json").read_text())
     assert summary["rows"] == summary["planned_runs"] == 8
     assert sum(c["runs"] for r in summary["robots"].values() for c in r.values()) == 8

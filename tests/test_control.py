@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 
 import sfc_pin
+from sfc_pin import errors
 
 from . import two_link_model as ref
 
@@ -98,7 +99,7 @@ def test_controller_does_not_alias_robot_data(arm):
 def test_bank_size_must_match_robot():
     """A bank of 2 joints on a 6-joint robot is refused, naming the joints."""
     ur5 = sfc_pin.load_robot("ur5")
-    with pytest.raises(sfc_pin.SettingsError, match=r"bank has 2 joints.*has 6"):
+    with pytest.raises(errors.SettingsError, match=r"bank has 2 joints.*has 6"):
         sfc_pin.SFCTrackingController(ur5, sfc_pin.SectorialFuzzyBank.paper())
 
 
@@ -106,7 +107,7 @@ def test_bank_size_must_match_robot():
                                     (np.nan, "positive")])
 def test_ctc_gains_validated(arm, kp, msg):
     """Computed-torque gains must be positive, finite, one per joint."""
-    with pytest.raises(sfc_pin.SettingsError, match=f"kp: .*{msg}"):
+    with pytest.raises(errors.SettingsError, match=f"kp: .*{msg}"):
         sfc_pin.ComputedTorqueController(arm, kp, 10.0)
 
 
@@ -131,7 +132,7 @@ def test_torque_names_the_bad_argument(arm, law, position, value, match):
             if law == "sfc" else sfc_pin.ComputedTorqueController(arm, 100.0, 20.0))
     args = [np.zeros(2), np.zeros(2), np.full(2, 0.1), np.zeros(2), np.zeros(2)]
     args[position] = value
-    with pytest.raises(sfc_pin.InputError, match=match) as info:
+    with pytest.raises(errors.InputError, match=match) as info:
         ctrl.torque(*args)
     assert info.value.field == ("q", "v", "q_d", "v_d", "a_d")[position]
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import sfc_pin
+import sfc_pin.model.loading
 from sfc_pin import errors
 from sfc_pin.app.commands import crosscheck as command
 from sfc_pin.simulation import crosscheck as cc

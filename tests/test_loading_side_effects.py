@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import sfc_pin
+import sfc_pin.model.loading
 
 from .conftest import ARM_URDF
 
@@ -185,6 +186,7 @@ _LOADS = """
 """
 
 
+@pytest.mark.slow
 def test_nothing_on_stderr_loading_the_packages_robots():
     """Loading the paper's arm and a set of example-robot-data robots prints nothing on
     standard error: neither urdfdom (Pinocchio's URDF parser, which writes its messages

@@ -12,6 +12,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import sfc_pin
+import sfc_pin.control.design
 from sfc_pin import errors
 from sfc_pin.control.laws import SFCTrackingController
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
@@ -98,7 +99,7 @@ def test_missing_mujoco_names_the_extra():
     code = ("import sys; sys.modules['mujoco'] = None\n"
             "import sfc_pin\nfrom sfc_pin.simulation.plants import make_plant\n"
             "try:\n    make_plant('mujoco', sfc_pin.load_robot('cicese_arm2'))\n"
-            "except sfc_pin.MissingDependencyError as e:\n    print(e.extra, '|', e)\n")
+            "except sfc_pin.errors.MissingDependencyError as e:\n    print(e.extra, '|', e)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.startswith("mujoco | ")
@@ -174,7 +175,7 @@ def test_bad_settings_raise_package_errors(arm):
     """Bad substeps, integrator, friction size or initial state: package errors."""
     with pytest.raises(errors.SettingsError, match="substeps: expected an integer"):
         MujocoPlant(arm, substeps=0)
-    with pytest.raises(sfc_pin.SettingsError, match="unknown integrator 'leapfrog'; "
+    with pytest.raises(errors.SettingsError, match="unknown integrator 'leapfrog'; "
                        "integrators are: rk4, implicitfast, euler"):
         MujocoPlant(arm, integrator="leapfrog")
     with pytest.raises(errors.SettingsError, match="friction has 1 joints"):
@@ -310,7 +311,7 @@ def test_closed_loop_with_unknown_payload_agrees_on_panda():
     saturation."""
     robot = sfc_pin.load_robot("panda", lock_joints=PANDA_FINGERS)
     assert robot.nv == 7
-    motion = sfc_pin.default_motion(robot, 2.0)
+    motion = sfc_pin.control.design.default_motion(robot, 2.0)
     heavy = with_payload(robot, LOOP_PAYLOAD["panda"])
     native, mj = _rms_pair(robot, heavy, SFCTrackingController(robot, motion.design.bank),
                            motion.trajectory, SimulationSettings(duration=2.0), motion.start)

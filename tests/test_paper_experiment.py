@@ -12,7 +12,7 @@ from sfc_pin.errors import InputError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.trajectory import paper_trajectory
 from sfc_pin.runs.gain_search import ctc_run
-from sfc_pin.runs.paper import CONTROLLERS, TRANSIENT, run_paper_experiment
+from sfc_pin.runs.paper import CONTROLLERS, TRANSIENT
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.simulator import SimulationSettings, stop_on_saturation
 
@@ -20,10 +20,10 @@ METRIC_KEYS = {"rms_error_deg", "max_error_deg", "peak_torque", "torque_limit",
                "saturated_fraction"}
 
 
-@pytest.fixture(scope="module")
-def outcome():
+@pytest.fixture
+def outcome(paper_outcome):
     """The 10 s reference run of every law (gain search included)."""
-    return run_paper_experiment()
+    return paper_outcome
 
 
 def test_sfc_torques_stay_inside_the_limits(outcome):

@@ -10,6 +10,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import sfc_pin
+from sfc_pin import errors
 from sfc_pin.model.friction import Friction
 from sfc_pin.simulation.native_plant import PinocchioPlant
 
@@ -156,9 +157,9 @@ def test_coupled_joints_stick_together(arm):
 
 def test_friction_validation():
     """Friction values must be finite and non-negative, one per joint."""
-    with pytest.raises(sfc_pin.SettingsError, match="friction coulomb: expected finite"):
+    with pytest.raises(errors.SettingsError, match="friction coulomb: expected finite"):
         Friction(viscous=(0.1,), coulomb=(-1.0,), static_pos=(1.0,), static_neg=(1.0,))
-    with pytest.raises(sfc_pin.SettingsError, match="friction static_pos: expected 2 values"):
+    with pytest.raises(errors.SettingsError, match="friction static_pos: expected 2 values"):
         Friction(viscous=(0.1, 0.1), coulomb=(1.0, 1.0), static_pos=(1.0,),
                  static_neg=(1.0, 1.0))
 
@@ -171,7 +172,7 @@ def test_light_damped_link_takes_the_steps_rk4_needs():
     from sfc_pin.simulation.native_plant import VISCOUS_STEP_LIMIT
 
     robot = sfc_pin.load_robot("xarm7")
-    friction = sfc_pin.Friction.of(robot)
+    friction = sfc_pin.model.friction.Friction.of(robot)
     q0 = robot.configuration(np.zeros(robot.nv))
     v0 = np.zeros(robot.nv)
     v0[-1] = 1.0  # [rad/s] the last joint spun up, left to its friction
@@ -214,7 +215,7 @@ def test_a_step_cap_that_binds_is_said_once_per_run(tmp_path):
     rate = 1.0 / _inertia(robot)
     need = int(np.ceil(rate * 1e-3 / VISCOUS_STEP_LIMIT))
     assert need > MAX_VISCOUS_STEPS
-    plant = sfc_pin.PinocchioPlant(robot, sfc_pin.Friction.of(robot))
+    plant = sfc_pin.PinocchioPlant(robot, sfc_pin.model.friction.Friction.of(robot))
     for _ in range(2):  # each run warns once
         plant.reset(np.zeros(1), np.ones(1))
         with pytest.warns(StiffFrictionWarning) as record:
@@ -224,7 +225,7 @@ def test_a_step_cap_that_binds_is_said_once_per_run(tmp_path):
         message = str(record[0].message)
         assert "joint spin" in message and f"substeps={need}" in message
         assert f"{rate:.3g} 1/s" in message
-    fine = sfc_pin.PinocchioPlant(robot, sfc_pin.Friction.of(robot), substeps=need)
+    fine = sfc_pin.PinocchioPlant(robot, sfc_pin.model.friction.Friction.of(robot), substeps=need)
     fine.reset(np.zeros(1), np.ones(1))
     with warnings.catch_warnings():
         warnings.simplefilter("error")

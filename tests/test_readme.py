@@ -9,6 +9,8 @@ import shlex
 import subprocess
 import sys
 
+import pytest
+
 from .conftest import ROOT
 
 
@@ -37,6 +39,7 @@ def test_ci_runs_the_readme_test_command():
     assert places[-2] < min(lint) and max(lint) < places[-1]
 
 
+@pytest.mark.slow
 def test_first_command_runs(tmp_path):
     """The first command's sfc-pin part runs from the repository (a 2.5 s run)."""
     last = quick_start()[0].split("&&")[-1].strip()

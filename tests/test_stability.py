@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import sfc_pin
+import sfc_pin.fuzzy.lyapunov
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition
 
 #: Table 1 with its row Z (zero position error) replaced: breaks P3b only.

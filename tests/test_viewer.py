@@ -239,6 +239,7 @@ _PROGRAM = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ending", ["exit", "sigterm", "sighup"])
 def test_no_server_outlives_its_program(ending):
     """A program that never closes its server, or is killed by SIGTERM / SIGHUP, stops it."""

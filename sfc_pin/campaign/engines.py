@@ -14,8 +14,8 @@ depend on the engine, the number of workers or the order in which batches finish
   that kills its worker there too becomes a ``failed`` row naming the cause, and the
   campaign goes on with a new worker.
 - ``dask``: a local Dask cluster of ``jobs`` single-threaded worker processes, started and
-  shut down here, or, with ``scheduler``, a running cluster (``tcp://HOST:PORT``, which
-  Dask's client must reach within ``CONNECT_TIMEOUT``). Dask is the optional extra
+  shut down here, or, with ``scheduler``, a running cluster (``tcp://HOST:PORT``, whose
+  handshake must come within ``CONNECT_TIMEOUT``). Dask is the optional extra
   ``cluster`` and is imported only in this module's Dask engine. The local workers start
   from the fork server too, with Dask imported there. For this local cluster only, the
   start method and ``LOCAL_CLUSTER_CONFIG`` take precedence over the user's Dask
@@ -43,6 +43,8 @@ import multiprocessing
 import os
 import re
 import signal
+import socket
+import struct
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
@@ -372,6 +374,48 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int) 
 
 # --- Dask ---------------------------------------------------------------------------------
 
+def _probe_scheduler(address: str, timeout: float) -> None:
+    """Connect to ``address`` (``tcp://HOST:PORT``) and read the first frame header a Dask
+    server sends on a new connection (its handshake), within ``timeout`` seconds.
+
+    Dask's own client does not serve here: ``Client(address, timeout=...)`` and
+    ``distributed.comm.connect`` wait for ever on a server that accepts and never speaks
+    (their timeout covers the TCP connection, not the handshake), and read an HTTP reply as
+    frame lengths (a MemoryError for exabytes). So the first eight bytes are read here.
+
+    Raises:
+        CampaignError: nothing listens, nothing is said in time, or what is said is not
+            Dask's framing.
+    """
+    host, port = _host_port(address.split("://", 1)[1])
+    assert host is not None and port is not None
+    where = f"--scheduler: cannot reach a Dask scheduler at {address}"
+    deadline = time.monotonic() + timeout
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as conn:
+            data = b""
+            while len(data) < 8:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise TimeoutError
+                conn.settimeout(left)
+                chunk = conn.recv(8 - len(data))
+                if not chunk:
+                    raise CampaignError(f"{where}: the server closed the connection without "
+                                        "a Dask handshake", field="scheduler", value=address)
+                data += chunk
+    except TimeoutError as exc:
+        raise CampaignError(f"{where}: no Dask handshake within {timeout:g} s (is it a Dask "
+                            "scheduler?)", field="scheduler", value=address) from exc
+    except OSError as exc:
+        raise CampaignError(f"{where}: {exc.strerror or exc}", field="scheduler",
+                            value=address) from exc
+    (frames,) = struct.unpack("<Q", data)
+    if not 0 < frames < 1024:  # a handshake is one message of a few frames
+        raise CampaignError(f"{where}: the server does not speak Dask's protocol",
+                            field="scheduler", value=address)
+
+
 def _scheduler_lost(client: Any) -> bool:
     """Whether the client has lost its scheduler."""
     return str(getattr(client, "status", "")) not in ("running", "Status.running")
@@ -381,6 +425,8 @@ def _scheduler_lost(client: Any) -> bool:
 def _dask(spec: CampaignSpec, jobs: int, scheduler: str | None) -> Iterator[Engine]:
     require_dask()
     address = None if scheduler is None else check_scheduler(scheduler)
+    if address is not None:
+        _probe_scheduler(address, CONNECT_TIMEOUT)
     # started before Dask is imported here, so that its imports and this one overlap
     method = start_method("distributed") if scheduler is None else None
     try:

@@ -67,7 +67,8 @@ class CampaignOutcome:
         summary: The content of ``summary.json``.
         written: The files written or completed: ``runs.csv``, ``summary.json`` and the
             figures.
-        figures_skipped: Why there are no figures (matplotlib missing), or None.
+        figures_skipped: Why there are no figures (matplotlib missing, or ``plots=False``),
+            or None.
         repaired: A torn last line of a resumed ``runs.csv`` was cut and its run redone.
         resumed_runs: Runs kept from an earlier, interrupted execution.
     """
@@ -84,7 +85,7 @@ class CampaignOutcome:
 def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
                         engine: str = "process", jobs: int | None = None,
                         scheduler: str | None = None, resume: bool = False,
-                        progress: Progress | None = None) -> CampaignOutcome:
+                        progress: Progress | None = None, plots: bool = True) -> CampaignOutcome:
     """Run ``spec`` into the folder ``out`` and write its summary and figures.
 
     Args:
@@ -96,6 +97,7 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
         scheduler: ``tcp://HOST:PORT`` of a running Dask scheduler (``engine="dask"``).
         resume: Complete the campaign ``out`` holds (its rows are kept byte for byte).
         progress: Called with (runs done, runs in all) as rows arrive.
+        plots: Draw the figures (``False``: the rows and the summary only).
 
     Raises:
         CampaignError: A bad engine, ``jobs`` or scheduler, a robot or controller that
@@ -138,7 +140,7 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
                 run(pending, sink)
             finally:
                 store.close()
-        outcome = _finish(spec, folder, store.repaired, kept)
+        outcome = _finish(spec, folder, store.repaired, kept, plots)
     except BaseException:
         if store is not None and not resume and not store.done:
             store.remove_created()  # a start that failed leaves nothing behind
@@ -152,17 +154,18 @@ def _no_progress(done: int, total: int) -> None:
     """No progress report."""
 
 
-def _finish(spec: CampaignSpec, folder: Path, repaired: bool, kept: int) -> CampaignOutcome:
-    """The summary and figures of the complete ``runs.csv`` in ``folder``."""
+def _finish(spec: CampaignSpec, folder: Path, repaired: bool, kept: int,
+            plots: bool) -> CampaignOutcome:
+    """The summary and (with ``plots``) figures of the complete ``runs.csv`` in ``folder``."""
     from sfc_pin import outputs
 
     rows = read_rows(folder / RUNS_FILE)
     summary = summarize(spec, rows)
     outputs.write_json(folder / SUMMARY_FILE, summary)
     written = [folder / RUNS_FILE, folder / SUMMARY_FILE]
-    skipped = None
+    skipped = None if plots else "not asked for"
     try:
-        written += write_figures(spec, rows, folder)
+        written += write_figures(spec, rows, folder) if plots else []
     except MissingDependencyError as exc:
         skipped = str(exc)
     return CampaignOutcome(folder=folder, rows=rows, summary=summary, written=written,

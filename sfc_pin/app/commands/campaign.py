@@ -77,6 +77,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                              "tcp://HOST:8786 (implies --engine dask; only tcp:// addresses)")
     parser.add_argument("--resume", action="store_true",
                         help="complete the campaign DIR holds (kept rows stay byte for byte)")
+    parser.add_argument("--no-plots", action="store_true",
+                        help="write no figures (runs.csv, campaign.json and summary.json only)")
     add_quiet(parser, "no progress bar, table or file list")
     parser.set_defaults(func=run, needs=NEEDS)
     return parser
@@ -137,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         outcome = run_campaign_folder(spec, out, engine=engine, jobs=args.jobs,
                                       scheduler=args.scheduler, resume=args.resume,
-                                      progress=bar)
+                                      progress=bar, plots=not args.no_plots)
     except KeyboardInterrupt as exc:
         bar.close()
         signum = exc.signum if isinstance(exc, Terminated) else signal.SIGINT
@@ -155,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
         if outcome.repaired:
             print(f"note: {out / RUNS_FILE}: a torn last line was cut; that run was redone",
                   file=sys.stderr)
-        if outcome.figures_skipped:
+        if outcome.figures_skipped and not args.no_plots:
             print(f"note: no figures: {outcome.figures_skipped}", file=sys.stderr)
         print(format_table(outcome.summary))
         print("wrote " + ", ".join(str(p) for p in outcome.written))
