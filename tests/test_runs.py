@@ -34,7 +34,9 @@ def test_spec_round_trips_through_json():
                    imperfections=Imperfections(payload=1.5, delay=2, extra_friction=(1.0, 0.5)),
                    initial_error=(0.1, -0.2), duration=3.0, transient=1.0,
                    tolerance=0.01, design_payload=2.0)
-    again = RunSpec.from_dict(json.loads(json.dumps(spec.to_dict())))
+    record = json.loads(json.dumps(spec.to_dict()))
+    assert record == spec.to_dict()  # plain data: lists where JSON has lists
+    again = RunSpec.from_dict(record)
     assert again == spec
 
 

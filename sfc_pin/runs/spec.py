@@ -232,6 +232,7 @@ class RunSpec:
                          else list(self.robot.lock), "fixed_base": self.robot.fixed_base}
         for name in ("kp", "kv", "initial_error"):
             data[name] = list(data[name])
+        data["imperfections"]["extra_friction"] = list(self.imperfections.extra_friction)
         return data
 
     @classmethod
