@@ -165,7 +165,8 @@ def test_track_records_imperfections_and_runs_the_baselines(tmp_path):
                                      "mass_scale": 1.1, "friction_scale": 0.5,
                                      "extra_coulomb_nm": 1.0, "extra_viscous_nms": 0.5,
                                      "encoder_cpr": 4096, "velocity_cutoff_hz": 80.0,
-                                     "delay_samples": 2}
+                                     "delay_samples": 2, "jitter_s": 0.0, "drop_rate": 0.0,
+                                     "seed": 0}
     assert data["controller"] == "computed torque, bounded"
 
 
@@ -718,38 +719,43 @@ def _track(capsys, *args: str) -> tuple[int, str, list[str]]:
     return status, out, err.splitlines()
 
 
-@pytest.mark.parametrize("value,pattern", [
-    ("-1", r"extra friction Coulomb \[N m\]: expected a finite number >= 0, got -1"),
-    ("1,nan", r"extra friction viscous \[N m s/rad\]: expected a finite number >= 0"),
-    ("1,0.5,2", r"extra friction: expected COULOMB\[,VISCOUS\] \(one or two numbers"),
-    ("1,x", r"--extra-friction: expected COULOMB\[,VISCOUS\] in N m and N m s/rad, got '1,x'"),
+@pytest.mark.parametrize("option,value,pattern", [
+    ("--extra-friction", "-1",
+     r"extra friction Coulomb \[N m\]: expected a finite number >= 0, got -1"),
+    ("--extra-friction", "1,nan",
+     r"extra friction viscous \[N m s/rad\]: expected a finite number >= 0"),
+    ("--extra-friction", "1,0.5,2",
+     r"extra friction: expected COULOMB\[,VISCOUS\] \(one or two numbers"),
+    ("--extra-friction", "1,x",
+     r"--extra-friction: expected COULOMB\[,VISCOUS\] in N m and N m s/rad, got '1,x'"),
+    ("--jitter", "0.001", r"jitter \[s\]: expected below the sample period 0.001 s"),
+    ("--jitter", "-0.0001", r"jitter \[s\]: expected a number >= 0"),
+    ("--drop-rate", "1", r"drop rate: expected a number >= 0 and below 1, got 1.0"),
+    ("--drop-rate", "often", r"--drop-rate: expected a probability, got 'often'"),
+    ("--seed", "-3", r"seed: expected an integer >= 0, got -3"),
 ])
-def test_bad_extra_friction_is_one_error_line(capsys, tmp_path, value, pattern):
-    """A negative, NaN or third value of --extra-friction, or not a number: exit status 2,
-    one `error:` line saying what was expected, no output file."""
+def test_bad_imperfection_values_are_one_error_line(capsys, tmp_path, option, value, pattern):
+    """A bad --extra-friction (negative, NaN, a third value, not a number), a jitter of a
+    whole sample or negative, a drop rate of 1 or not a number, a negative seed: exit status
+    2, one `error:` line saying what was expected, no output file."""
     out = tmp_path / "r.json"
-    status, _, err = _track(capsys, str(ARM_URDF), "--extra-friction", value, "--duration",
-                            "0.1", "--json", str(out))
+    status, _, err = _track(capsys, str(ARM_URDF), option, value, "--duration", "0.1",
+                            "--json", str(out))
     assert status == 2 and len(err) == 1 and err[0].startswith("error: "), err
     assert re.search(pattern, err[0]), err[0]
     assert not out.exists()
 
 
-DISC = """<robot name="disc">
-  <link name="base"/>
-  <link name="disc"><inertial><origin xyz="0.1 0 0"/><mass value="2.0"/>
-    <inertia ixx="0.01" iyy="0.01" izz="0.015" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="spin" type="revolute"><parent link="base"/><child link="disc"/>
-    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="5"/></joint>
-</robot>"""
-
-
-def test_friction_scale_without_friction_warns_and_extra_friction_reruns(capsys, tmp_path):
+def test_friction_scale_without_friction_warns_and_imperfections_rerun(capsys, tmp_path):
     """On a robot whose URDF has no friction, --friction-scale 2 prints one `warning:` line
-    saying it changes nothing; --extra-friction is recorded in the JSON (the run's
-    imperfections and their record) and --rerun gives the same run."""
+    saying it changes nothing; --extra-friction, --jitter, --drop-rate and --seed are
+    recorded in the JSON (the run's imperfections and their record) and --rerun gives the
+    same run."""
+    from .test_actuation import DISC  # a free disc, given the travel and motor of a joint
+
     urdf = tmp_path / "disc.urdf"
-    urdf.write_text(DISC)
+    urdf.write_text(DISC.replace('lower="-1e6" upper="1e6" effort="100" velocity="100"',
+                                 'lower="-3" upper="3" effort="10" velocity="5"'))
     status, _, err = _track(capsys, str(urdf), "--friction-scale", "2", "--duration", "0.1",
                             "--quiet")
     lines = [line for line in err if "friction" in line]
@@ -757,13 +763,18 @@ def test_friction_scale_without_friction_warns_and_extra_friction_reruns(capsys,
     assert lines[0].startswith("warning: robot 'disc' has no friction in its model: the "
                                "friction scale 2 (--friction-scale) changes nothing")
     first, again = tmp_path / "a.json", tmp_path / "b.json"
-    status, _, err = _track(capsys, str(urdf), "--extra-friction", "0.2,0.05", "--duration",
-                            "0.2", "--initial-error", "0.1", "--json", str(first), "--quiet")
+    status, _, err = _track(capsys, str(urdf), "--extra-friction", "0.2,0.05", "--jitter",
+                            "0.0004", "--drop-rate", "0.1", "--seed", "5", "--duration", "0.2",
+                            "--initial-error", "0.1", "--json", str(first), "--quiet")
     assert status == 0, err
     record = json.loads(first.read_text())
-    assert record["run"]["imperfections"]["extra_friction"] == [0.2, 0.05]
-    assert (record["imperfections"]["extra_coulomb_nm"],
-            record["imperfections"]["extra_viscous_nms"]) == (0.2, 0.05)
+    imperfections = record["run"]["imperfections"]
+    assert imperfections["extra_friction"] == [0.2, 0.05]
+    assert (imperfections["jitter"], imperfections["drop_rate"], imperfections["seed"]) == \
+        (0.0004, 0.1, 5)
+    shown = record["imperfections"]
+    assert (shown["extra_coulomb_nm"], shown["extra_viscous_nms"], shown["jitter_s"],
+            shown["drop_rate"], shown["seed"]) == (0.2, 0.05, 0.0004, 0.1, 5)
     assert _track(capsys, "--rerun", str(first), "--json", str(again), "--quiet")[0] == 0
     rerun = json.loads(again.read_text())
     assert rerun["run"] == record["run"] and rerun["rms_error"] == record["rms_error"]

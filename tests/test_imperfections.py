@@ -205,4 +205,6 @@ def test_imperfection_sensor_and_record(arm):
     d = imp.to_dict(arm)
     assert d == {"payload_kg": 0.3, "payload_frame": "tool", "mass_scale": 1.0,
                  "friction_scale": 1.0, "extra_coulomb_nm": 0.0, "extra_viscous_nms": 0.0,
-                 "encoder_cpr": 4096, "velocity_cutoff_hz": 80.0, "delay_samples": 2}
+                 "encoder_cpr": 4096, "velocity_cutoff_hz": 80.0, "delay_samples": 2,
+                 "jitter_s": 0.0, "drop_rate": 0.0, "seed": 0}
+    assert imp.actuator() is None

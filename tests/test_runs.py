@@ -28,10 +28,12 @@ ARM = RobotSpec("cicese_arm2")
 
 
 def test_spec_round_trips_through_json():
-    """to_dict -> JSON -> from_dict gives an equal spec, imperfections included."""
+    """to_dict -> JSON -> from_dict gives an equal spec, imperfections (extra friction, jitter,
+    drops and their seed) included."""
     spec = RunSpec(robot=RobotSpec("panda", ("panda_finger_joint1",), False), controller="ctc",
                    kp=(100.0,), kv=(20.0,),
-                   imperfections=Imperfections(payload=1.5, delay=2, extra_friction=(1.0, 0.5)),
+                   imperfections=Imperfections(payload=1.5, delay=2, extra_friction=(1.0, 0.5),
+                                               jitter=2e-4, drop_rate=0.05, seed=4),
                    initial_error=(0.1, -0.2), duration=3.0, transient=1.0,
                    tolerance=0.01, design_payload=2.0)
     record = json.loads(json.dumps(spec.to_dict()))

@@ -114,6 +114,11 @@ IMPERFECTION_OPTIONS = (
                          "filtered backward-difference velocity"),
     ("--velocity-cutoff", "HZ", "cut-off of the encoder's velocity filter [Hz] (default 200)"),
     ("--delay", "N", "the controller sees each measurement N samples late (>= 0)"),
+    ("--jitter", "S", "each torque takes effect a random time in [0, S] [s] after its sample "
+                      "(S below --dt)"),
+    ("--drop-rate", "P", "each sample's torque is missed with probability P in [0, 1): the "
+                         "robot keeps the previous torque"),
+    ("--seed", "N", "seed of the --jitter and --drop-rate draws (default 0)"),
 )
 
 
@@ -158,4 +163,7 @@ def imperfections_from_args(args: argparse.Namespace) -> Imperfections:
         encoder=_parsed(args.encoder, int, "encoder", "a whole number of counts", None),
         velocity_cutoff=_parsed(args.velocity_cutoff, float, "velocity_cutoff",
                                 "a frequency in Hz", None),
-        delay=_parsed(args.delay, int, "delay", "a whole number of samples", 0))
+        delay=_parsed(args.delay, int, "delay", "a whole number of samples", 0),
+        jitter=_parsed(args.jitter, float, "jitter", "a time in s", 0.0),
+        drop_rate=_parsed(args.drop_rate, float, "drop_rate", "a probability", 0.0),
+        seed=_parsed(args.seed, int, "seed", "a whole number", 0))

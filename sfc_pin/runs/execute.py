@@ -22,6 +22,7 @@ from sfc_pin.model.friction import Friction
 from sfc_pin.runs.prepare import RobotContext, prepare
 from sfc_pin.runs.spec import RunSpec
 from sfc_pin.runs.verdict import Judgement, judge
+from sfc_pin.simulation.actuation import Actuator
 from sfc_pin.simulation.plant import Plant
 from sfc_pin.simulation.plants import make_plant
 from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
@@ -56,12 +57,14 @@ class BuiltRun:
         plant: The simulated robot, with the imperfections.
         sensor: What the controller measures.
         q0: Start positions [rad] or [m].
+        actuator: How the torques reach the plant (late, missed); None for at once.
     """
 
     controller: TrackingController
     plant: Plant
     sensor: Sensor
     q0: np.ndarray
+    actuator: Actuator | None = None
 
 
 def _gain(values: tuple[float, ...]) -> Any:
@@ -83,7 +86,8 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
     plant = make_plant(spec.plant, imp.apply_to_robot(robot), friction,
                        substeps=spec.substeps, limits=spec.limits)
     q0 = np.asarray(context.start) + start_offset(spec.initial_error, robot.nv)
-    return BuiltRun(controller=controller, plant=plant, sensor=imp.sensor(spec.dt), q0=q0)
+    return BuiltRun(controller=controller, plant=plant, sensor=imp.sensor(spec.dt), q0=q0,
+                    actuator=imp.actuator())
 
 
 @dataclass(frozen=True)
@@ -200,7 +204,8 @@ def execute(spec: RunSpec, *, context: RobotContext | None = None,
     run = build(spec, ctx)
     name = label(spec) if label is not None else LAW_LABELS[spec.controller]
     result = simulate(run.plant, run.controller, ctx.trajectory, spec.settings, q0=run.q0,
-                      sensor=run.sensor, label=name, progress=progress)
+                      sensor=run.sensor, actuator=run.actuator, label=name,
+                      progress=progress)
     metrics = result.metrics(spec.window_start)
     judgement = judge(metrics, result.units, spec.tolerance, spec.tolerance_m,
                       completed=result.completed)

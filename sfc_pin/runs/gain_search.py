@@ -16,8 +16,8 @@ infeasible run at its first saturating sample). Two searches:
   improvement; a sweep without one halves the step (in log), down to ``MIN_STEP``. It stops
   at the run budget.
 
-Both take the plant and the sensor of the run they tune, so an imperfect plant is tuned on
-its own terms.
+Both take the plant, the sensor and the actuator of the run they tune, so an imperfect plant
+is tuned on its own terms.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ import numpy as np
 from sfc_pin.control.laws import ComputedTorqueController
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import Trajectory
+from sfc_pin.simulation.actuation import Actuator
 from sfc_pin.simulation.plant import Plant
 from sfc_pin.simulation.result import SimulationResult
 from sfc_pin.simulation.sensing import Sensor
@@ -95,13 +96,13 @@ class GainSearch:
 
 def ctc_run(robot: Robot, plant: Plant, trajectory: Trajectory, settings: SimulationSettings,
             kp: np.ndarray, kv: np.ndarray, *, sensor: Sensor | None = None,
-            stop: StopCondition | None = None, label: str = "computed torque",
-            q0: np.ndarray | None = None) -> SimulationResult:
+            actuator: Actuator | None = None, stop: StopCondition | None = None,
+            label: str = "computed torque", q0: np.ndarray | None = None) -> SimulationResult:
     """One computed-torque run with gains kp [1/s^2], kv [1/s] (controller on ``robot``)
     from ``q0`` [rad] or [m] (default the trajectory's start)."""
     ctrl = ComputedTorqueController(robot, kp, kv)
-    return simulate(plant, ctrl, trajectory, settings, sensor=sensor, stop=stop, label=label,
-                    q0=q0)
+    return simulate(plant, ctrl, trajectory, settings, sensor=sensor, actuator=actuator,
+                    stop=stop, label=label, q0=q0)
 
 
 class _Counter:
@@ -109,9 +110,10 @@ class _Counter:
 
     def __init__(self, robot: Robot, plant: Plant, trajectory: Trajectory,
                  settings: SimulationSettings, sensor: Sensor | None,
-                 q0: np.ndarray | None) -> None:
+                 actuator: Actuator | None, q0: np.ndarray | None) -> None:
         self.args = (robot, plant, trajectory, dataclasses.replace(settings, saturate=True))
         self.sensor = sensor
+        self.actuator = actuator
         self.q0 = q0
         self.stop = stop_on_saturation(plant.effort_limit)
         self.runs = 0
@@ -119,7 +121,8 @@ class _Counter:
     def __call__(self, kp: np.ndarray, kv: np.ndarray) -> SimulationResult | None:
         """The run, or None when a sample saturates."""
         self.runs += 1
-        res = ctc_run(*self.args, kp, kv, sensor=self.sensor, stop=self.stop, q0=self.q0)
+        res = ctc_run(*self.args, kp, kv, sensor=self.sensor, actuator=self.actuator,
+                      stop=self.stop, q0=self.q0)
         return res if res.completed else None
 
 
@@ -149,12 +152,12 @@ def _bisect_omega(run: _Counter, n: int) -> np.ndarray:
 
 def critically_damped_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
                             settings: SimulationSettings, *,
-                            sensor: Sensor | None = None,
+                            sensor: Sensor | None = None, actuator: Actuator | None = None,
                             q0: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """Largest natural frequencies w [rad/s] per joint with ``kp = w^2``, ``kv = 2 w``
     keeping every commanded torque inside its limit over the run from ``q0`` [rad] or [m]
     (default the trajectory's start); returns (w, runs)."""
-    run = _Counter(robot, plant, trajectory, settings, sensor, q0)
+    run = _Counter(robot, plant, trajectory, settings, sensor, actuator, q0)
     omega = _bisect_omega(run, robot.nv)
     return omega, run.runs
 
@@ -168,12 +171,13 @@ def _objective(result: SimulationResult | None, transient: float) -> float:
 def search_ctc_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
                      settings: SimulationSettings, *, transient: float,
                      budget: int = DEFAULT_BUDGET, sensor: Sensor | None = None,
+                     actuator: Actuator | None = None,
                      q0: np.ndarray | None = None) -> GainSearch:
     """Per-joint kp, kv minimising the RMS error after ``transient`` [s] with no sample
     saturating, by a compass search from the critically damped gains within ``budget``
     runs (see the module docstring), each run starting at ``q0`` [rad] or [m] (default the
     trajectory's start)."""
-    run = _Counter(robot, plant, trajectory, settings, sensor, q0)
+    run = _Counter(robot, plant, trajectory, settings, sensor, actuator, q0)
     n = robot.nv
     omega = _bisect_omega(run, n)
     critical = np.concatenate([omega**2, 2.0 * omega])

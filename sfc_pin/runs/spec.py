@@ -19,6 +19,7 @@ import numpy as np
 
 from sfc_pin.control.registry import LawName, controller_names
 from sfc_pin.errors import SettingsError
+from sfc_pin.simulation.actuation import check_jitter
 from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.plants import PlantName, plant_names
 from sfc_pin.simulation.simulator import SimulationSettings
@@ -209,6 +210,7 @@ class RunSpec:
         for name in ("tolerance", "tolerance_m"):
             (value,) = _positive_floats(name, getattr(self, name))
             object.__setattr__(self, name, value)
+        check_jitter(self.imperfections.jitter, self.dt)
 
     @property
     def settings(self) -> SimulationSettings:

@@ -2,7 +2,8 @@
 
 :class:`Imperfections` gathers a payload at a frame, a mass and inertia error, a friction
 error and friction the model does not know, encoder quantisation with a filtered velocity,
-and a measurement delay. It perturbs
+a measurement delay, and torques applied late or missed
+(:mod:`sfc_pin.simulation.actuation`). It perturbs
 only what the plant simulates and what the controller measures: the controller is always
 built on the nominal robot. Every plant built from the perturbed :class:`Robot` (the native
 one, or any other engine that reads the robot's model) sees the same perturbation.
@@ -20,6 +21,7 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.mismatch import tip_frame, with_payload, with_scaled_masses
 from sfc_pin.model.robot import Robot
+from sfc_pin.simulation.actuation import Actuator
 from sfc_pin.simulation.sensing import (
     DEFAULT_VELOCITY_CUTOFF,
     DelayedSensor,
@@ -92,6 +94,11 @@ class Imperfections:
             default (:data:`sfc_pin.simulation.sensing.DEFAULT_VELOCITY_CUTOFF`). Only with
             an encoder.
         delay: The controller sees each measurement this many samples late, an integer >= 0.
+        jitter: Each sample's torque takes effect a random time in [0, jitter] [s] after
+            the sample, >= 0 and below the sample period (checked by the run).
+        drop_rate: Each sample is missed with this probability, in [0, 1): the robot keeps
+            the torque it applied before.
+        seed: Seed of the jitter's and the drops' random draws, an integer >= 0.
     """
 
     payload: float = 0.0
@@ -102,6 +109,9 @@ class Imperfections:
     encoder: int | None = None
     velocity_cutoff: float | None = None
     delay: int = 0
+    jitter: float = 0.0
+    drop_rate: float = 0.0
+    seed: int = 0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "payload", _number("payload mass [kg]", "payload",
@@ -135,6 +145,9 @@ class Imperfections:
             raise SettingsError(f"delay: expected a whole number of samples >= 0, got {d!r}",
                                 field="delay", value=d)
         object.__setattr__(self, "delay", int(d))
+        checked = Actuator(self.jitter, self.drop_rate, self.seed)  # its checks, its values
+        for name in ("jitter", "drop_rate", "seed"):
+            object.__setattr__(self, name, getattr(checked, name))
 
     @property
     def perturbs_model(self) -> bool:
@@ -150,6 +163,13 @@ class Imperfections:
     def ideal_sensor(self) -> bool:
         """Whether the controller measures the true state at once."""
         return self.encoder is None and self.delay == 0
+
+    def actuator(self) -> Actuator | None:
+        """How each sample's torque reaches the plant: late or missed, or None when every
+        torque is applied at once."""
+        if self.jitter == 0.0 and self.drop_rate == 0.0:
+            return None
+        return Actuator(self.jitter, self.drop_rate, self.seed)
 
     def apply_to_robot(self, robot: Robot) -> Robot:
         """The plant's robot: ``robot`` with the masses scaled, then the payload added (the
@@ -201,4 +221,5 @@ class Imperfections:
                 "mass_scale": self.mass_scale, "friction_scale": self.friction_scale,
                 "extra_coulomb_nm": self.extra_friction[0],
                 "extra_viscous_nms": self.extra_friction[1], "encoder_cpr": self.encoder,
-                "velocity_cutoff_hz": cutoff, "delay_samples": self.delay}
+                "velocity_cutoff_hz": cutoff, "delay_samples": self.delay,
+                "jitter_s": self.jitter, "drop_rate": self.drop_rate, "seed": self.seed}

@@ -100,6 +100,18 @@ class Plant(ABC):
     def advance(self, tau: np.ndarray, dt: float) -> None:
         """Integrate over ``dt`` [s] under the torque ``tau`` [N m] (size nv), held constant."""
 
+    def advance_late(self, held: np.ndarray, tau: np.ndarray, delay: float, dt: float) -> None:
+        """Integrate over ``dt`` [s]: under ``held`` [N m] for the first ``delay`` [s]
+        (``0 <= delay < dt``), then under ``tau`` [N m] (both float64, size nv); one sample
+        for :attr:`limit_hits` (only its end counts)."""
+        if not delay > 0:
+            self.advance(tau, dt)
+            return
+        hits = self._limit_hits.copy()
+        self.advance(held, delay)
+        self._limit_hits[:] = hits  # the delay ends no sample
+        self.advance(tau, dt - delay)
+
     def checked_state(self, q: npt.ArrayLike, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """``q`` and ``v`` as new float arrays, refused unless of sizes nq and nv and, when
         the plant enforces limits, with every limited joint within its limits (bounds

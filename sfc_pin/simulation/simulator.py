@@ -2,8 +2,9 @@
 
 At each sample ``t_k = k dt`` the sensor measures the plant, the controller computes a
 torque from the measurement and the desired motion, the torque is clipped to the effort
-limits and held while the plant integrates over ``[t_k, t_k + dt)``. The plant is anything
-implementing :class:`sfc_pin.simulation.plant.Plant`.
+limits and held while the plant integrates over ``[t_k, t_k + dt)``; an
+:class:`~sfc_pin.simulation.actuation.Actuator` applies it late or misses it instead. The
+plant is anything implementing :class:`sfc_pin.simulation.plant.Plant`.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from sfc_pin.control.laws import TrackingController
 from sfc_pin.errors import InputError, SettingsError, SimulationError
 from sfc_pin.kernels import clip as _clip
 from sfc_pin.model.trajectory import DesiredMotion, Trajectory, position_range
+from sfc_pin.simulation.actuation import Actuator
 from sfc_pin.simulation.budget import check_run_size
 from sfc_pin.simulation.plant import Plant
 from sfc_pin.simulation.result import SimulationResult
@@ -92,6 +94,7 @@ class _Run:
     plant: Plant
     controller: TrackingController
     sensor: Sensor
+    actuator: Actuator | None
     settings: SimulationSettings
     t: np.ndarray
     desired: DesiredMotion
@@ -105,7 +108,7 @@ class _Run:
 
 def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
            settings: SimulationSettings, q0: npt.ArrayLike | None, v0: npt.ArrayLike | None,
-           sensor: Sensor | None) -> _Run:
+           sensor: Sensor | None, actuator: Actuator | None) -> _Run:
     robot = plant.robot
     n = robot.nv
     if controller.robot.nv != n or trajectory.nv != n:
@@ -129,12 +132,15 @@ def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
     sensor = sensor if sensor is not None else IdealSensor()
     sensor.reset(positions0, v)
     controller.reset(settings.dt)
+    if actuator is not None:
+        actuator.reset(n, settings.dt)
     steps = settings.samples
     check_run_size(steps, robot.nq, n, duration=settings.duration, dt=settings.dt)
     t = np.arange(steps) * settings.dt
     desired = trajectory(t)
     limit = plant.effort_limit if settings.saturate else np.full(n, np.inf)
-    return _Run(plant=plant, controller=controller, sensor=sensor, settings=settings, t=t,
+    return _Run(plant=plant, controller=controller, sensor=sensor, actuator=actuator,
+                settings=settings, t=t,
                 desired=desired, qd_config=robot.configuration(desired.q),
                 rec_q=np.empty((steps, robot.nq)), rec_v=np.empty((steps, n)),
                 rec_cmd=np.empty((steps, n)), rec_tau=np.empty((steps, n)), limit=limit)
@@ -146,6 +152,7 @@ def _loop(run: _Run, stop: StopCondition | None,
     plant, sensor, robot = run.plant, run.sensor, run.plant.robot
     euclidean = robot.nq == robot.nv
     torque, advance, dt, limit = run.controller.torque, plant.advance, run.settings.dt, run.limit
+    actuator = run.actuator
     rows = zip(run.qd_config, run.desired.v, run.desired.a, run.rec_tau, run.rec_cmd,
                strict=True)  # row views
     for k, (qd_k, vd_k, ad_k, tau, cmd) in enumerate(rows):
@@ -163,7 +170,10 @@ def _loop(run: _Run, stop: StopCondition | None,
             return k + 1, f"the commanded torque is not a number at t = {run.t[k]:.4g} s"
         if stop is not None and stop(k, cmd):
             return k + 1, None
-        advance(tau, dt)
+        if actuator is None:
+            advance(tau, dt)
+        else:
+            actuator.advance(plant, tau)  # tau becomes the torque the sample ends with
         if not plant.speed < DIVERGENCE_SPEED:
             return k + 1, _divergence(plant, float(run.t[k] + dt))
         if progress is not None and not k % PROGRESS_EVERY:
@@ -188,8 +198,9 @@ def _divergence(plant: Plant, when: float) -> str:
 def simulate(plant: Plant, controller: TrackingController, trajectory: Trajectory,
              settings: SimulationSettings | None = None, *,
              q0: npt.ArrayLike | None = None, v0: npt.ArrayLike | None = None,
-             sensor: Sensor | None = None, stop: StopCondition | None = None,
-             label: str | None = None, progress: Progress | None = None) -> SimulationResult:
+             sensor: Sensor | None = None, actuator: Actuator | None = None,
+             stop: StopCondition | None = None, label: str | None = None,
+             progress: Progress | None = None) -> SimulationResult:
     """Run the closed loop and return its record.
 
     Args:
@@ -201,6 +212,9 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
             ``trajectory(0).q``.
         v0: Initial joint velocities [rad/s] (size nv); default zero.
         sensor: What the controller measures (default: the true state). It is reset here.
+        actuator: How each sample's torque reaches the plant, late or missed (default: at
+            once, every sample). It is reset here; the result's ``tau`` is then the torque
+            each sample ends with (the one held from before when a sample is missed).
         stop: Ends the run early (``completed`` False, no error) when it returns True.
         label: Name of the controller in the result; default its class name.
         progress: Called with (samples done, samples in all) as the run goes and at its
@@ -211,7 +225,7 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
             up to that sample.
     """
     s = settings if settings is not None else SimulationSettings()
-    run = _setup(plant, controller, trajectory, s, q0, v0, sensor)
+    run = _setup(plant, controller, trajectory, s, q0, v0, sensor, actuator)
     k, failure = _loop(run, stop, progress)
     if progress is not None:
         progress(k, len(run.t))
