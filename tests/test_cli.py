@@ -18,11 +18,14 @@ from sfc_pin.app.commands.reproduce import PAPER_FIGURES
 from sfc_pin.campaign.store import read_rows
 from sfc_pin.runs.paper import run_paper_experiment
 
-from .conftest import ARM_URDF, ROOT
+from .conftest import ARM_URDF, ROOT, sfc_pin_cli
+
+#: ``sfc-pin ARGS`` in this process (most tests), or in a new one (``run_process``).
+run = sfc_pin_cli
 
 
-def run(*args: str, cwd: Path | None = None, timeout: float = 600,
-        stdin: str | None = None) -> subprocess.CompletedProcess[str]:
+def run_process(*args: str, cwd: Path | None = None, timeout: float = 600,
+                stdin: str | None = None) -> subprocess.CompletedProcess[str]:
     """``python -m sfc_pin ARGS`` in a subprocess."""
     return subprocess.run([sys.executable, "-m", "sfc_pin", *args], capture_output=True,
                           text=True, cwd=cwd, timeout=timeout, input=stdin)
@@ -74,6 +77,7 @@ def test_check_a_toml_bank(tmp_path):
     assert json.loads((tmp_path / "r.json").read_text())["joints"][0]["name"] == "a"
 
 
+@pytest.mark.slow
 def test_robots_lists_the_arm_and_example_robots():
     """`robots` is a table of every name with its joints after the default locks, its base,
     tip frame and source (the Panda: 7 joints with its fingers locked, panda_hand_tcp; the
@@ -89,6 +93,7 @@ def test_robots_lists_the_arm_and_example_robots():
     assert names == list(rows) and {"cicese_arm2", "panda", "ur5"} <= set(names)
 
 
+@pytest.mark.slow
 def test_reproduce_short_run(tmp_path):
     """A 3 s `reproduce` writes the JSON summary with every law and the CTC gains,
     the same numbers as the library's experiment run in this process (the command runs the
@@ -208,26 +213,29 @@ def test_track_reports_saturated_joints():
                      proc.stdout)
 
 
+@pytest.mark.slow
 def test_meshcat_no_wait_leaves_no_server():
     """--meshcat --no-wait prints the viewer URL, plays, and stops its server."""
     before = _meshcat_pids()
-    proc = run("track", "cicese_arm2", "--duration", "0.5", "--meshcat", "--no-wait",
-               "--speed", "5", timeout=300)
+    proc = run_process("track", "cicese_arm2", "--duration", "0.5", "--meshcat", "--no-wait",
+                       "--speed", "5", timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert re.search(r"meshcat: http://127\.0\.0\.1:\d+/static/", proc.stdout)
     assert _meshcat_pids() <= before
 
 
+@pytest.mark.slow
 def test_meshcat_waits_for_enter():
     """Without --no-wait the viewer keeps serving until Enter (here from stdin)."""
     before = _meshcat_pids()
-    proc = run("track", "cicese_arm2", "--duration", "0.3", "--meshcat", "--speed", "5",
-               stdin="\n", timeout=300)
+    proc = run_process("track", "cicese_arm2", "--duration", "0.3", "--meshcat", "--speed",
+                       "5", stdin="\n", timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "press Enter" in proc.stdout
     assert _meshcat_pids() <= before
 
 
+@pytest.mark.slow
 def test_meshcat_ctrl_c_stops_the_server():
     """Ctrl-C while the viewer waits for Enter: exit status 130, and no server left."""
     import signal
@@ -376,6 +384,7 @@ def _script(name: str, *args: str) -> subprocess.CompletedProcess[str]:
                           capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow
 def test_scripts_run_as_they_are(tmp_path):
     """The example scripts run with their short-run flags and print what they promise: the
     paper's comparison (SFC elbow error far below computed torque's, as in the paper), one
@@ -520,6 +529,7 @@ def _signal_when(args: list[str], cwd: Path, stream: str, marker: str,
     return subprocess.CompletedProcess(args, proc.returncode, *text)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
 def test_signal_during_the_run_writes_nothing(tmp_path, sig):
     """SIGTERM, Ctrl-C or SIGHUP while simulating: exit 128 + N, no file of the set, no
@@ -532,6 +542,7 @@ def test_signal_during_the_run_writes_nothing(tmp_path, sig):
     assert sorted(os.listdir(tmp_path)) == []
 
 
+@pytest.mark.slow
 def test_sigterm_while_writing_figures_leaves_all_or_nothing(tmp_path):
     """SIGTERM once the comparison is printed (figures being written): either the whole
     set of 8 figures and 2 summaries is there, or none of it, and no temporary file."""
@@ -546,6 +557,7 @@ def test_sigterm_while_writing_figures_leaves_all_or_nothing(tmp_path):
     _no_temp_files(tmp_path)
 
 
+@pytest.mark.slow
 def test_closed_output_pipe_is_quiet():
     """`sfc-pin robots` into a pipe nobody reads: exit 141 (as SIGPIPE), nothing on stderr."""
     read_end, write_end = os.pipe()

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import sfc_pin
+from sfc_pin import errors
 from sfc_pin.fuzzy.lyapunov import LyapunovFunction
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.mismatch import with_payload, with_scaled_masses
@@ -75,7 +76,7 @@ def test_diverging_run_is_stopped_with_partial_result(arm):
     """A discrete loop made unstable (gains far beyond 1/dt^2) stops with SimulationError
     naming time and joint; the partial result is kept and can be saved."""
     ctc = sfc_pin.ComputedTorqueController(arm, 4e6, 1e4)
-    with pytest.raises(sfc_pin.SimulationError, match=r"diverged at t = .* s: joint") as info:
+    with pytest.raises(errors.SimulationError, match=r"diverged at t = .* s: joint") as info:
         simulate(_plant(arm, False), ctc, paper_trajectory(),
                  SimulationSettings(duration=5.0, **IDEAL), q0=np.zeros(2))
     err = info.value
@@ -178,7 +179,7 @@ def test_exports_round_trip(arm, tmp_path):
 ])
 def test_settings_validation(kwargs, match):
     """Settings validate themselves and name the field."""
-    with pytest.raises(sfc_pin.SettingsError, match=match):
+    with pytest.raises(errors.SettingsError, match=match):
         SimulationSettings(**kwargs)
 
 
