@@ -44,11 +44,12 @@ def load_for_tracking(name: str, lock: tuple[str, ...] = ()) -> tuple[sfc_pin.Ro
     welded) and whether it was welded; raises the loader's error for the others."""
     locks = (*default_locks(name), *lock)
     try:
-        robot, welded = sfc_pin.load_robot(name, lock_joints=locks), False
+        robot, welded = sfc_pin.load_robot(name, lock_joints=locks, geometry=False), False
     except errors.RobotError as exc:
         if exc.field != "fixed_base":
             raise
-        robot, welded = sfc_pin.load_robot(name, lock_joints=locks, fixed_base=True), True
+        robot = sfc_pin.load_robot(name, lock_joints=locks, fixed_base=True, geometry=False)
+        welded = True
     robot.check_inertia()
     return robot, welded
 

@@ -242,7 +242,8 @@ def run(args: argparse.Namespace) -> int:
         pyplot()
     spec = run_spec_from_args(args)
     robot = load_robot(spec.robot.source, lock_joints=spec.robot.lock,
-                       fixed_base=spec.robot.fixed_base)
+                       fixed_base=spec.robot.fixed_base,
+                       geometry=bool(args.meshcat or args.html))  # meshes only to draw
     context = prepare(spec, robot)
     if not args.quiet:
         for note in context.notes:
