@@ -46,7 +46,7 @@ _MODULE_OF = {name: module for module, names in _HOMES.items() for name in names
 
 #: The subpackages and modules reachable as attributes (``sfc_pin.errors``).
 _SUBMODULES = ("app", "campaign", "control", "errors", "fuzzy", "kernels", "model", "outputs",
-               "runs", "simulation", "viz")
+               "runs", "simulation", "stops", "viz")
 
 __all__ = [
     "ComputedTorqueController", "Imperfections", "JointPartition", "PinocchioPlant", "Robot",

@@ -68,7 +68,7 @@ def test_bench_quick_reports_every_key(tmp_path):
 def test_machine_probe_stops_its_workers_quietly():
     """The probe's pool, ended by SIGTERM at the end of its block, runs workers that die at
     once instead of raising the command line's stop (a traceback on stderr per worker)."""
-    script = ("from sfc_pin.app.stops import handled_stops\n"
+    script = ("from sfc_pin.stops import handled_stops\n"
               "from sfc_pin.campaign.bench import machine_parallel_efficiency\n"
               "with handled_stops():\n"
               "    for _ in range(20):\n"

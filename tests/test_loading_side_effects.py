@@ -205,7 +205,9 @@ def test_nothing_on_stderr_loading_every_example_robot():
         import sys, warnings
         warnings.simplefilter("ignore")
         import sfc_pin
-        for name in sfc_pin.model.loading.example_robot_names():
+        from sfc_pin import errors
+        from sfc_pin.model.loading import example_robot_names
+        for name in example_robot_names():
             try:
                 try:
                     sfc_pin.load_robot(name, lock_joints=())

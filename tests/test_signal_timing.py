@@ -122,7 +122,7 @@ except BaseException:
 _PROGRAM = """
 import sys, time
 sys.path.insert(0, {folder!r})
-from sfc_pin.app import stops
+from sfc_pin import stops
 try:
     with stops.handled_stops():
         with stops.held_stops():

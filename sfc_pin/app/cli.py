@@ -6,7 +6,7 @@ into place together at its end (:class:`sfc_pin.outputs.OutputSet`). Each subcom
 its own module of :mod:`sfc_pin.app.commands`; this module assembles the parser and runs the
 chosen one.
 
-A stop (Ctrl-C, SIGTERM, SIGHUP; :mod:`sfc_pin.app.stops`) that arrives while the command
+A stop (Ctrl-C, SIGTERM, SIGHUP; :mod:`sfc_pin.stops`) that arrives while the command
 imports what it needs is raised once the imports are over; from then on it unwinds the
 command like Ctrl-C: staged files are removed, a meshcat server and pool workers are
 stopped, and the exit status is 128 + the signal number (130 for Ctrl-C). Output into a
@@ -26,8 +26,8 @@ import warnings
 from collections.abc import Sequence
 from typing import TextIO
 
-from sfc_pin.app.stops import Terminated, handled_stops, held_stops, import_quietly
 from sfc_pin.errors import SfcPinError
+from sfc_pin.stops import Terminated, handled_stops, held_stops, import_quietly
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_BROKEN_PIPE", "build_parser", "main", "version_text"]
 

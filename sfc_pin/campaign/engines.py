@@ -60,6 +60,7 @@ from sfc_pin.campaign.run import (
 )
 from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.errors import CampaignError, MissingDependencyError
+from sfc_pin.stops import held_stops
 
 __all__ = ["BATCHES_PER_WORKER", "DASK_RESUBMITS", "ENGINES", "FORK_SERVER_PRELOAD", "JOBS_PER_CPU",
            "LOCAL_CLUSTER_CONFIG", "MAX_BATCH", "SCHEDULER_SCHEMES", "Engine", "RowSink",
@@ -294,9 +295,18 @@ class _Lane:
         self.process: multiprocessing.process.BaseProcess | None = None
 
     def submit(self, batch: list[RunKey]) -> concurrent.futures.Future[list[CampaignRow]]:
-        before = set(multiprocessing.active_children())
-        future = self.executor.submit(run_batch, self.spec, batch)
-        if self.process is None:  # the worker starts with the first task
+        """Run ``batch`` on the worker. The first call starts the worker, with a stop signal
+        held meanwhile (one raised while the fork server is being sent the worker's
+        set-up would leave a half-started worker printing a traceback).
+
+        Raises:
+            BrokenProcessPool: the worker died since its last batch.
+        """
+        if self.process is not None:
+            return self.executor.submit(run_batch, self.spec, batch)
+        with held_stops():
+            before = set(multiprocessing.active_children())
+            future = self.executor.submit(run_batch, self.spec, batch)
             self.process = next(iter(set(multiprocessing.active_children()) - before), None)
         return future
 
@@ -327,17 +337,42 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int) 
     contexts = prepared_contexts(spec)
     queue: list[tuple[list[RunKey], bool]] = [(b, False) for b in batches(keys, jobs)]
     queue.reverse()  # popped from the end: in order
-    lanes = [_Lane(spec, contexts) for _ in range(min(jobs, len(queue)))]
+    lanes: list[_Lane] = []
     running: dict[concurrent.futures.Future[list[CampaignRow]],
                   tuple[_Lane, list[RunKey], bool, float]] = {}
     breaks = 0
-    try:
-        def feed(lane: _Lane) -> None:
-            if queue:
-                batch, alone = queue.pop()
-                running[lane.submit(batch)] = (lane, batch, alone, time.perf_counter())
 
-        for lane in lanes:
+    def broke(lane: _Lane) -> _Lane:
+        """A new worker in place of ``lane``'s dead one; stops the campaign when workers
+        keep dying before they finish anything."""
+        nonlocal breaks
+        breaks += 1
+        if breaks >= POOL_BREAKS * max(len(lanes), 1):
+            raise CampaignError(f"--jobs: the workers of the process pool were killed {breaks} "
+                                "times in a row before they finished a run; the rows written "
+                                "are kept and --resume completes the campaign", field="jobs",
+                                value=jobs)
+        lane.stop()
+        fresh = _Lane(spec, contexts)
+        lanes[lanes.index(lane)] = fresh
+        return fresh
+
+    def feed(lane: _Lane) -> None:
+        """Give ``lane`` the next batch, if any."""
+        while queue:
+            batch, alone = queue[-1]
+            try:
+                future = lane.submit(batch)
+            except BrokenProcessPool:  # its worker died idle: nothing of the batch ran
+                lane = broke(lane)
+                continue
+            queue.pop()
+            running[future] = (lane, batch, alone, time.perf_counter())
+            return
+
+    try:
+        lanes.extend(_Lane(spec, contexts) for _ in range(min(jobs, len(queue))))
+        for lane in list(lanes):
             feed(lane)
         while running:
             done, _ = concurrent.futures.wait(running, return_when="FIRST_COMPLETED")
@@ -350,22 +385,14 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int) 
                 elif not isinstance(error, BrokenProcessPool):
                     raise error
                 else:
-                    breaks += 1
-                    if breaks >= POOL_BREAKS * len(lanes):
-                        raise CampaignError(
-                            f"--jobs: the workers of the process pool were killed {breaks} "
-                            "times in a row before they finished a run; the rows written "
-                            "are kept and --resume completes the campaign", field="jobs",
-                            value=jobs)
                     if alone:
                         sink([failed_row(spec, batch[0], f"the run was lost twice: "
                                                          f"{lane.cause()} while it ran "
                                                          "(retried once, alone)",
-                                          time.perf_counter() - began)])
+                                         time.perf_counter() - began)])
                     else:
                         queue.extend(([key], True) for key in reversed(batch))
-                    lane.stop()
-                    lanes[lanes.index(lane)] = lane = _Lane(spec, contexts)
+                    lane = broke(lane)
                 feed(lane)
     finally:
         for lane in lanes:

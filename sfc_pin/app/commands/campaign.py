@@ -122,12 +122,12 @@ def _max_jobs() -> int:
 def run(args: argparse.Namespace) -> int:
     """Execute ``sfc-pin campaign``; returns 0, or 128 + the signal number when stopped
     (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP; rows kept)."""
-    from sfc_pin.app.stops import Terminated
     from sfc_pin.campaign.folder import run_campaign_folder
     from sfc_pin.campaign.run import plan
     from sfc_pin.campaign.spec import load_campaign
     from sfc_pin.campaign.store import RUNS_FILE, read_rows
     from sfc_pin.campaign.summary import format_table
+    from sfc_pin.stops import Terminated
 
     if (args.file is None) == (args.example is None):
         raise CampaignError("give a campaign FILE.toml or --example NAME (one of them)",
