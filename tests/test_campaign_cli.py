@@ -56,7 +56,7 @@ def test_progress_bar_on_a_terminal_and_quiet(tmp_path):
     shown = _stderr_on_a_terminal([str(path), "--out", str(tmp_path / "a"), "--jobs", "1"])
     assert "8/8" in shown and "run/s" in shown
     quiet = _stderr_on_a_terminal([str(path), "--out", str(tmp_path / "b"), "--jobs", "1",
-                                   "--quiet"])
+                                   "--quiet", "--no-plots"])
     assert quiet == ""
     piped = subprocess.run([sys.executable, "-m", "sfc_pin", "campaign", str(path), "--out",
                             str(tmp_path / "c"), "--jobs", "1"], cwd=ROOT,

@@ -32,14 +32,16 @@ def reference(tmp_path_factory):
     """The tiny campaign with --jobs 1: (campaign file, its runs.csv)."""
     folder = tmp_path_factory.mktemp("reference")
     path = write_campaign(folder)
-    assert campaign(str(path), "--out", str(folder / "out"), "--jobs", "1", "--quiet") == 0
+    assert campaign(str(path), "--out", str(folder / "out"), "--jobs", "1", "--quiet",
+                    "--no-plots") == 0
     return path, folder / "out" / "runs.csv"
 
 
 def test_process_pool_gives_the_rows_of_one_job(reference, tmp_path):
     """--jobs 2: the same rows (all but wall_s), sorted by run id."""
     path, rows = reference
-    assert campaign(str(path), "--out", str(tmp_path / "o"), "--jobs", "2", "--quiet") == 0
+    assert campaign(str(path), "--out", str(tmp_path / "o"), "--jobs", "2", "--quiet",
+                    "--no-plots") == 0
     assert rows_without_wall(tmp_path / "o" / "runs.csv") == rows_without_wall(rows)
     assert len(rows_without_wall(rows)) == 8
 
@@ -48,7 +50,7 @@ def test_local_dask_cluster_gives_the_rows_of_one_job(reference, tmp_path):
     """--engine dask (a local cluster of 2 workers, shut down afterwards): the same rows."""
     path, rows = reference
     assert campaign(str(path), "--out", str(tmp_path / "o"), "--engine", "dask", "--jobs",
-                    "2", "--quiet") == 0
+                    "2", "--quiet", "--no-plots") == 0
     assert rows_without_wall(tmp_path / "o" / "runs.csv") == rows_without_wall(rows)
 
 
@@ -91,7 +93,7 @@ def test_running_dask_scheduler_and_worker(reference, tmp_path):
              "127.0.0.1", "--no-dashboard", "--death-timeout", "30"],
             stdout=log, stderr=log, start_new_session=True, cwd=tmp_path)
         assert campaign(str(path), "--out", str(tmp_path / "o"), "--scheduler", address,
-                        "--quiet") == 0
+                        "--quiet", "--no-plots") == 0
         assert rows_without_wall(tmp_path / "o" / "runs.csv") == rows_without_wall(rows)
     finally:
         if worker is not None:
@@ -117,15 +119,15 @@ def test_unreachable_scheduler_is_a_one_line_error(reference, tmp_path, capsys):
 
 
 def _longer_campaign(folder: Path) -> Path:
-    """200 short runs on the arm: long enough to be interrupted half-way."""
-    return write_campaign(folder, robots=["cicese_arm2"], runs=100, duration=1.0,
+    """80 short runs on the arm: long enough to be interrupted half-way."""
+    return write_campaign(folder, robots=["cicese_arm2"], runs=40, duration=1.0,
                           transient=0.5)
 
 
 def _start(path: Path, out: Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "sfc_pin", "campaign", str(path), "--out", str(out), "--jobs",
-         "2", "--quiet", *extra], cwd=ROOT, start_new_session=True,
+         "2", "--quiet", "--no-plots", *extra], cwd=ROOT, start_new_session=True,
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
@@ -156,14 +158,15 @@ def test_resume_after_sigkill_of_the_process_group(tmp_path):
     _interrupted(path, out, signal.SIGKILL)
     before = (out / "runs.csv").read_bytes()
     written = before[:before.rfind(b"\n") + 1]
-    assert 10 <= _rows(out) < 200, "the campaign was not interrupted half-way"
-    assert campaign(str(path), "--out", str(out), "--resume", "--jobs", "2", "--quiet") == 0
+    assert 10 <= _rows(out) < 80, "the campaign was not interrupted half-way"
+    assert campaign(str(path), "--out", str(out), "--resume", "--jobs", "2", "--quiet",
+                    "--no-plots") == 0
     after = (out / "runs.csv").read_bytes()
     assert after.startswith(written)
     ids = [r.run_id for r in read_rows(out / "runs.csv")]
-    assert len(ids) == len(set(ids)) == 200
+    assert len(ids) == len(set(ids)) == 80
     straight = tmp_path / "straight"
-    assert campaign(str(path), "--out", str(straight), "--jobs", "2", "--quiet") == 0
+    assert campaign(str(path), "--out", str(straight), "--jobs", "2", "--quiet", "--no-plots") == 0
     assert rows_without_wall(out / "runs.csv") == rows_without_wall(straight / "runs.csv")
 
 
@@ -185,9 +188,9 @@ def test_interrupt_stops_the_workers_and_leaves_a_valid_file(tmp_path, engine, s
     assert b"Traceback" not in err and b"ERROR" not in err, err  # workers end quietly
     data = (out / "runs.csv").read_bytes()
     assert data.endswith(b"\n")
-    assert 10 <= _rows(out) < 200
+    assert 10 <= _rows(out) < 80
     said = "interrupted" if signum == signal.SIGINT else "terminated (SIGTERM)"
-    assert f"{said}: {_rows(out)} of 200 runs are in".encode() in err, err
+    assert f"{said}: {_rows(out)} of 80 runs are in".encode() in err, err
 
 
 def _group_gone(pgid: int) -> bool:

@@ -49,7 +49,8 @@ def test_examples_run_shortened(name, tmp_path):
     assert "[vary]" in text
     path = tmp_path / "short.toml"
     path.write_text(toml_text(document))
-    assert campaign(str(path), "--out", str(tmp_path / "out"), "--jobs", "1", "--quiet") == 0
+    assert campaign(str(path), "--out", str(tmp_path / "out"), "--jobs", "1", "--quiet",
+                    "--no-plots") == 0
     rows = read_rows(tmp_path / "out" / "runs.csv")
     assert len(rows) == len(document["controllers"]) * len(document["robots"])
     assert all(r.status in JUDGED for r in rows), [r.message for r in rows]

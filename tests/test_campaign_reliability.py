@@ -43,6 +43,7 @@ def _one_line_error(err: str, fragment: str) -> None:
 def _start(path: Path, out: Path, *extra: str, stderr=subprocess.PIPE) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "sfc_pin", "campaign", str(path), "--out", str(out), "--quiet",
+         "--no-plots",
          *extra], cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL, stderr=stderr,
         text=True)
 
@@ -82,10 +83,10 @@ def test_a_held_folder_refuses_a_second_writer(tmp_path, capsys):
                             f"is in use by another campaign (process {os.getpid()})")
             assert [p.name for p in out.iterdir()] == [LOCK_FILE]
         with pytest.raises(CampaignError, match="in use by another campaign"):
-            run_campaign_folder(load_campaign(path), out, jobs=1)
+            run_campaign_folder(load_campaign(path), out, jobs=1, plots=False)
     finally:
         lock.release()
-    assert campaign(str(path), "--out", str(out), "--jobs", "1", "--quiet") == 0
+    assert campaign(str(path), "--out", str(out), "--jobs", "1", "--quiet", "--no-plots") == 0
     assert not (out / LOCK_FILE).exists() and _rows(out) == 6
 
 
@@ -130,7 +131,7 @@ def test_a_run_that_kills_its_worker_becomes_a_failed_row(tmp_path, monkeypatch)
     path = write_campaign(tmp_path, **SMALL)
     spec = load_campaign(path)
     began = time.monotonic()
-    outcome = run_campaign_folder(spec, tmp_path / "o", jobs=2)
+    outcome = run_campaign_folder(spec, tmp_path / "o", jobs=2, plots=False)
     assert time.monotonic() - began < PATIENCE
     rows = {r.run_id: r for r in outcome.rows}
     assert sorted(rows) == sorted(k.run_id for k in plan(spec))
@@ -140,7 +141,7 @@ def test_a_run_that_kills_its_worker_becomes_a_failed_row(tmp_path, monkeypatch)
     assert dead.payload == rows["cicese_arm2/sfc/000001"].payload is not None
     assert all(r.status != "failed" for i, r in rows.items() if i != dead.run_id)
     before = (tmp_path / "o" / "runs.csv").read_bytes()
-    again = run_campaign_folder(spec, tmp_path / "o", jobs=2, resume=True)
+    again = run_campaign_folder(spec, tmp_path / "o", jobs=2, resume=True, plots=False)
     assert again.resumed_runs == 6 and (tmp_path / "o" / "runs.csv").read_bytes() == before
 
 
@@ -246,7 +247,7 @@ def finished(tmp_path_factory):
     (folder / "arm.urdf").write_bytes(ARM_URDF.read_bytes())
     path = write_campaign(folder, robots=["arm.urdf"], runs=3)
     out = folder / "out"
-    assert campaign(str(path), "--out", str(out), "--jobs", "1", "--quiet") == 0
+    assert campaign(str(path), "--out", str(out), "--jobs", "1", "--quiet", "--no-plots") == 0
     return path, out
 
 
@@ -280,8 +281,10 @@ def test_resume_with_a_changed_robot_file_is_refused(finished, tmp_path, capsys)
     record = json.loads((copy / "campaign.json").read_text())
     record["campaign"] = json.loads(json.dumps(load_campaign(moved).to_dict()))
     record["inputs"]["robot arm.urdf"]["path"] = str((folder / "arm.urdf").resolve())
-    (copy / "campaign.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
-    assert campaign(str(moved), "--out", str(copy), "--resume", "--quiet") == 0  # unchanged
+    (copy / "campaign.json").write_text(json.dumps(record, indent=2,
+                                                   sort_keys=True) + "\n")
+    assert campaign(str(moved), "--out", str(copy), "--resume", "--quiet",
+                    "--no-plots") == 0  # unchanged
     urdf = folder / "arm.urdf"
     urdf.write_text(urdf.read_text().replace('<mass value="3.880"/>', '<mass value="3.9"/>'))
     assert campaign(str(moved), "--out", str(copy), "--resume") == 2
@@ -491,7 +494,8 @@ def test_a_scheduler_that_goes_away_stops_the_campaign_resumably(tmp_path):
     assert "--resume completes the campaign" in err
     kept = _rows(out)
     assert 3 <= kept < 120
-    assert campaign(str(path), "--out", str(out), "--resume", "--jobs", "2", "--quiet") == 0
+    assert campaign(str(path), "--out", str(out), "--resume", "--jobs", "2", "--quiet",
+                    "--no-plots") == 0
     ids = [r.run_id for r in read_rows(out / "runs.csv")]
     assert len(ids) == len(set(ids)) == 120
 
@@ -601,7 +605,8 @@ def test_a_run_that_kills_its_dask_worker_becomes_failed_rows(tmp_path, monkeypa
     monkeypatch.setattr(engines, "run_batch", _killing_batch)
     spec = load_campaign(write_campaign(tmp_path, **SMALL))
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
-        outcome = run_campaign_folder(spec, tmp_path / "o", engine="dask", jobs=2)
+        outcome = run_campaign_folder(spec, tmp_path / "o", engine="dask", jobs=2,
+                                      plots=False)
     rows = {r.run_id: r for r in outcome.rows}
     assert sorted(rows) == sorted(k.run_id for k in plan(spec))
     dead = [r for r in rows.values() if r.status == "failed"]

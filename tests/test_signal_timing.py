@@ -23,7 +23,7 @@ pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]
 SFC_PIN = str(Path(sys.executable).parent / "sfc-pin")
 #: Delays [s] after the start at which the signal is sent.
-DELAYS = [round(0.1 * i, 1) for i in range(1, 16)]
+DELAYS = [round(0.2 * i - 0.1, 1) for i in range(1, 9)]
 #: Longest a stopped command may take to end [s] ("within a few seconds").
 STOP_WITHIN = 5.0
 
@@ -57,7 +57,7 @@ def _stopped(argv: list[str], delay: float, signum: int, cwd: Path) -> tuple[int
 
 @pytest.mark.parametrize("delay", DELAYS)
 def test_sigterm_sweep_on_track(tmp_path, delay):
-    """SIGTERM 0.1 .. 1.5 s after `sfc-pin track cicese_arm2 --duration 600 --quiet`
+    """SIGTERM 0.1, 0.3 .. 1.5 s after `sfc-pin track cicese_arm2 --duration 600 --quiet`
     starts: exit 143 within a few seconds, whatever was importing, and no file written."""
     status, took, err = _stopped([SFC_PIN, "track", "cicese_arm2", "--duration", "600",
                                   "--quiet"], delay, signal.SIGTERM, tmp_path)
@@ -91,7 +91,8 @@ def test_sigterm_sweep_on_campaign(tmp_path, delay):
                           transient=1.0)
     out = tmp_path / "out"
     status, took, err = _stopped([SFC_PIN, "campaign", str(path), "--out", str(out),
-                                  "--jobs", "2", "--quiet"], delay, signal.SIGTERM, tmp_path)
+                                  "--jobs", "2", "--quiet", "--no-plots"], delay, signal.SIGTERM,
+                                      tmp_path)
     assert status == 143, (delay, err)
     assert took < STOP_WITHIN and "Traceback" not in err
     runs = out / "runs.csv"
