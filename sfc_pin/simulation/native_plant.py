@@ -117,7 +117,7 @@ class PinocchioPlant(Plant):
         #: lambda of :meth:`steps_per_sample` [1/s], from the start of the run, and the
         #: joint its mode moves most.
         self._viscous_rate, self._viscous_joint = 0.0, 0
-        self._steps_for = (-1.0, 0)
+        self._steps_for: tuple[float, int] = (-1.0, 0)  # (dt [s], its steps per sample)
         #: Whether this run has warned that the step cap binds (StiffFrictionWarning).
         self._warned_cap = False
         self._dry = self.friction.has_dry
@@ -171,7 +171,7 @@ class PinocchioPlant(Plant):
         self._steps = self._impulse_steps = self._redone_steps = self._stop_impulses = 0
         self._viscous_rate, self._viscous_joint = self._rate(qa) if finite else (0.0, 0)
         self._warned_cap = False
-        self._steps_for: tuple[float, int] = (-1.0, 0)  # (dt [s], its steps per sample)
+        self._steps_for = (-1.0, 0)
         self._clear_limit_hits()
         if self._handle is not None:
             native.plant_reset(self._handle)  # type: ignore[union-attr]
