@@ -169,7 +169,9 @@ def test_track_records_imperfections_and_runs_the_baselines(tmp_path):
     assert data["imperfections"] == {"payload_kg": 0.3, "payload_frame": "tool",
                                      "mass_scale": 1.1, "friction_scale": 0.5,
                                      "extra_coulomb_nm": 1.0, "extra_viscous_nms": 0.5,
-                                     "encoder_cpr": 4096, "velocity_cutoff_hz": 80.0,
+                                     "encoder_cpr": 4096,
+                                     "velocity_estimator": "difference",
+                                     "velocity_cutoff_hz": 80.0,
                                      "delay_samples": 2, "jitter_s": 0.0, "drop_rate": 0.0,
                                      "seed": 0}
     assert data["controller"] == "computed torque, bounded"
@@ -358,6 +360,9 @@ def test_reproduce_bad_duration(tmp_path):
     (["--payload", "-2"], "payload mass"),
     (["--payload-frame", "gripper"], "payload frame 'gripper' not found"),
     (["--encoder", "0"], "integer >= 2"),
+    (["--encoder", "4096", "--velocity-estimator", "median"],
+     "velocity estimator 'median' unknown; estimators are: kalman, difference"),
+    (["--velocity-estimator", "kalman"], "estimator: only with an encoder"),
     (["--delay", "-3"], "delay"),
 ])
 def test_reproduce_bad_imperfections(tmp_path, args, pattern):

@@ -75,6 +75,11 @@ def test_unknown_frame_lists_the_frames(arm):
     ({"encoder": 1000.5}, SettingsError, "integer >= 2"),
     ({"encoder": 1000, "velocity_cutoff": 0.0}, SettingsError, "velocity cut-off"),
     ({"velocity_cutoff": 50.0}, SettingsError, "only with an encoder"),
+    ({"velocity_estimator": "kalman"}, SettingsError, "estimator: only with an encoder"),
+    ({"encoder": 1000, "velocity_estimator": "median"}, SettingsError,
+     "estimators are: kalman, difference"),
+    ({"encoder": 1000, "velocity_estimator": "kalman", "velocity_cutoff": 50.0},
+     SettingsError, "only with the difference estimator"),
     ({"delay": -1}, SettingsError, "delay"),
     ({"delay": 1.5}, SettingsError, "delay"),
     ({"extra_friction": (-1.0, 0.0)}, SettingsError, r"extra friction Coulomb \[N m\]: "
@@ -190,7 +195,7 @@ def test_delay_shifts_the_measurement_by_n_samples():
 def test_encoder_quantises_to_its_resolution():
     """With 8 counts per revolution positions are multiples of 45 deg; the velocity is the
     backward difference of the quantised positions when the filter is off (cutoff None)."""
-    sensor = EncoderSensor(counts_per_rev=8, dt=0.1, cutoff_hz=None)
+    sensor = EncoderSensor(counts_per_rev=8, dt=0.1, cutoff_hz=None, estimator="difference")
     sensor.reset(np.zeros(1), np.zeros(1))
     p, v = sensor.measure(np.array([0.5]), np.zeros(1))  # 0.5 rad rounds to pi/4
     assert p[0] == pytest.approx(np.pi / 4) and v[0] == pytest.approx(np.pi / 4 / 0.1)
@@ -205,6 +210,27 @@ def test_imperfection_sensor_and_record(arm):
     d = imp.to_dict(arm)
     assert d == {"payload_kg": 0.3, "payload_frame": "tool", "mass_scale": 1.0,
                  "friction_scale": 1.0, "extra_coulomb_nm": 0.0, "extra_viscous_nms": 0.0,
-                 "encoder_cpr": 4096, "velocity_cutoff_hz": 80.0, "delay_samples": 2,
+                 "encoder_cpr": 4096, "velocity_estimator": "difference",
+                 "velocity_cutoff_hz": 80.0, "delay_samples": 2,
                  "jitter_s": 0.0, "drop_rate": 0.0, "seed": 0}
     assert imp.actuator() is None
+
+
+def test_encoder_estimator_resolves_and_reaches_the_sensor_and_the_spec():
+    """An encoder alone estimates with the Kalman filter (no cut-off recorded); a cut-off
+    alone keeps the filtered difference; the choice reaches the sensor and survives the
+    RunSpec's JSON form."""
+    from sfc_pin.runs.spec import RobotSpec, RunSpec
+
+    kalman = Imperfections(encoder=4096)
+    assert kalman.velocity_estimator == "kalman"
+    assert kalman.sensor(1e-3).estimator == "kalman"  # type: ignore[attr-defined]
+    record = kalman.to_dict()
+    assert record["velocity_estimator"] == "kalman" and record["velocity_cutoff_hz"] is None
+    assert Imperfections(encoder=4096, velocity_cutoff=50.0).velocity_estimator == "difference"
+    difference = Imperfections(encoder=1024, velocity_estimator="difference")
+    assert difference.to_dict()["velocity_cutoff_hz"] == 200.0
+    spec = RunSpec(robot=RobotSpec("cicese_arm2"), imperfections=difference)
+    back = RunSpec.from_dict(spec.to_dict())
+    assert back.imperfections == difference
+    assert Imperfections().velocity_estimator is None

@@ -110,9 +110,13 @@ IMPERFECTION_OPTIONS = (
      "friction the model does not know on every joint, Coulomb [N m] and viscous "
      "[N m s/rad] (>= 0): the plant's alone, never the controller's or "
      "--compensate-friction's"),
-    ("--encoder", "CPR", "quantised positions, CPR counts per revolution (>= 2), and a "
-                         "filtered backward-difference velocity"),
-    ("--velocity-cutoff", "HZ", "cut-off of the encoder's velocity filter [Hz] (default 200)"),
+    ("--encoder", "CPR", "quantised positions, CPR counts per revolution (>= 2), and the "
+                         "state estimated from them (--velocity-estimator)"),
+    ("--velocity-estimator", "NAME", "how the encoder's positions become the measured state: "
+                                     "kalman (a Kalman filter per joint, the default) or "
+                                     "difference (a filtered backward difference)"),
+    ("--velocity-cutoff", "HZ", "cut-off of the difference's velocity filter [Hz] (default "
+                                "200; implies --velocity-estimator difference)"),
     ("--delay", "N", "the controller sees each measurement N samples late (>= 0)"),
     ("--jitter", "S", "each torque takes effect a random time in [0, S] [s] after its sample "
                       "(S below --dt)"),
@@ -163,6 +167,7 @@ def imperfections_from_args(args: argparse.Namespace) -> Imperfections:
         encoder=_parsed(args.encoder, int, "encoder", "a whole number of counts", None),
         velocity_cutoff=_parsed(args.velocity_cutoff, float, "velocity_cutoff",
                                 "a frequency in Hz", None),
+        velocity_estimator=args.velocity_estimator,
         delay=_parsed(args.delay, int, "delay", "a whole number of samples", 0),
         jitter=_parsed(args.jitter, float, "jitter", "a time in s", 0.0),
         drop_rate=_parsed(args.drop_rate, float, "drop_rate", "a probability", 0.0),

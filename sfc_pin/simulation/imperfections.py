@@ -1,11 +1,11 @@
 """The imperfections of a real robot, as one value applied to the plant side of a run.
 
 :class:`Imperfections` gathers a payload at a frame, a mass and inertia error, a friction
-error and friction the model does not know, encoder quantisation with a filtered velocity,
-a measurement delay, and torques applied late or missed
-(:mod:`sfc_pin.simulation.actuation`). It perturbs
-only what the plant simulates and what the controller measures: the controller is always
-built on the nominal robot. Every plant built from the perturbed :class:`Robot` (the native
+error and friction the model does not know, encoder quantisation with an estimated state
+(a Kalman filter per joint, or a filtered difference), a measurement delay, and torques
+applied late or missed (:mod:`sfc_pin.simulation.actuation`). It perturbs only what the
+plant simulates and what the controller measures: the controller is always built on the
+nominal robot. Every plant built from the perturbed :class:`Robot` (the native
 one, or any other engine that reads the robot's model) sees the same perturbation.
 """
 
@@ -24,10 +24,12 @@ from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.actuation import Actuator
 from sfc_pin.simulation.sensing import (
     DEFAULT_VELOCITY_CUTOFF,
+    DEFAULT_VELOCITY_ESTIMATOR,
     DelayedSensor,
     EncoderSensor,
     IdealSensor,
     Sensor,
+    check_velocity_estimator,
 )
 
 __all__ = ["MAX_PAYLOAD", "MAX_SCALE", "FrictionScaleWarning", "Imperfections"]
@@ -90,9 +92,14 @@ class Imperfections:
             never to the controller's model or its friction compensation.
         encoder: Encoder counts per revolution (an integer >= 2), or None for exact positions
             and velocities.
-        velocity_cutoff: Cut-off of the encoder's velocity filter [Hz], > 0; None for the
-            default (:data:`sfc_pin.simulation.sensing.DEFAULT_VELOCITY_CUTOFF`). Only with
-            an encoder.
+        velocity_cutoff: Cut-off of the filtered difference's velocity filter [Hz], > 0; None
+            for the default (:data:`sfc_pin.simulation.sensing.DEFAULT_VELOCITY_CUTOFF`).
+            Only with an encoder and the ``difference`` estimator.
+        velocity_estimator: How the encoder's positions become the measured state, one of
+            :data:`sfc_pin.simulation.sensing.VELOCITY_ESTIMATORS`: ``kalman`` (a Kalman
+            filter per joint) or ``difference`` (the filtered backward difference). None
+            resolves, with an encoder, to ``difference`` when ``velocity_cutoff`` is given
+            and ``kalman`` otherwise. Only with an encoder.
         delay: The controller sees each measurement this many samples late, an integer >= 0.
         jitter: Each sample's torque takes effect a random time in [0, jitter] [s] after
             the sample, >= 0 and below the sample period (checked by the run).
@@ -108,6 +115,7 @@ class Imperfections:
     extra_friction: tuple[float, float] = (0.0, 0.0)
     encoder: int | None = None
     velocity_cutoff: float | None = None
+    velocity_estimator: str | None = None
     delay: int = 0
     jitter: float = 0.0
     drop_rate: float = 0.0
@@ -140,6 +148,7 @@ class Imperfections:
             object.__setattr__(self, "velocity_cutoff", _number(
                 "velocity cut-off [Hz]", "velocity_cutoff", self.velocity_cutoff,
                 positive=True))
+        self._resolve_estimator()
         d = self.delay
         if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 0:
             raise SettingsError(f"delay: expected a whole number of samples >= 0, got {d!r}",
@@ -148,6 +157,25 @@ class Imperfections:
         checked = Actuator(self.jitter, self.drop_rate, self.seed)  # its checks, its values
         for name in ("jitter", "drop_rate", "seed"):
             object.__setattr__(self, name, getattr(checked, name))
+
+    def _resolve_estimator(self) -> None:
+        """Check ``velocity_estimator`` and resolve None to the encoder's default."""
+        name = self.velocity_estimator
+        if self.encoder is None:
+            if name is not None:
+                raise SettingsError("velocity estimator: only with an encoder (the ideal "
+                                    "sensor measures the true velocity)",
+                                    field="velocity_estimator", value=name)
+            return
+        if name is None:
+            name = "difference" if self.velocity_cutoff is not None else \
+                DEFAULT_VELOCITY_ESTIMATOR
+        check_velocity_estimator(name)
+        if self.velocity_cutoff is not None and name != "difference":
+            raise SettingsError(f"velocity cut-off: only with the difference estimator (the "
+                                f"{name} estimator has no cut-off)", field="velocity_cutoff",
+                                value=self.velocity_cutoff)
+        object.__setattr__(self, "velocity_estimator", name)
 
     @property
     def perturbs_model(self) -> bool:
@@ -205,7 +233,7 @@ class Imperfections:
         inner: Sensor = IdealSensor() if self.encoder is None else EncoderSensor(
             counts_per_rev=self.encoder, dt=dt,
             cutoff_hz=self.velocity_cutoff if self.velocity_cutoff is not None else
-            DEFAULT_VELOCITY_CUTOFF)
+            DEFAULT_VELOCITY_CUTOFF, estimator=str(self.velocity_estimator))
         return inner if self.delay == 0 else DelayedSensor(inner, self.delay)
 
     def to_dict(self, robot: Robot | None = None) -> dict[str, Any]:
@@ -215,11 +243,12 @@ class Imperfections:
         if frame is None and robot is not None and self.payload > 0:
             frame = tip_frame(robot)
         cutoff = self.velocity_cutoff
-        if cutoff is None and self.encoder is not None:
+        if cutoff is None and self.velocity_estimator == "difference":
             cutoff = DEFAULT_VELOCITY_CUTOFF
         return {"payload_kg": self.payload, "payload_frame": frame,
                 "mass_scale": self.mass_scale, "friction_scale": self.friction_scale,
                 "extra_coulomb_nm": self.extra_friction[0],
                 "extra_viscous_nms": self.extra_friction[1], "encoder_cpr": self.encoder,
+                "velocity_estimator": self.velocity_estimator,
                 "velocity_cutoff_hz": cutoff, "delay_samples": self.delay,
                 "jitter_s": self.jitter, "drop_rate": self.drop_rate, "seed": self.seed}

@@ -1,8 +1,12 @@
-"""What the controller measures: ideal state, encoders with a filtered velocity, late.
+"""What the controller measures: ideal state, encoders with an estimated velocity, late.
 
 A sensor sees the plant's joint positions [rad] or [m] once per control sample and returns
-the measured joint positions and velocities [rad/s] or [m/s]. :class:`DelayedSensor` wraps
-any sensor so that the controller sees its measurement a whole number of samples late.
+the measured joint positions and velocities [rad/s] or [m/s]. An :class:`EncoderSensor`
+quantises the positions and estimates the state from them (a Kalman filter per joint by
+default, or a filtered backward difference); its :attr:`Sensor.noise` says how much error
+the quantisation leaves, so that a law can size its dead zone from it.
+:class:`DelayedSensor` wraps any sensor so that the controller sees its measurement a whole
+number of samples late.
 """
 
 from __future__ import annotations
@@ -12,14 +16,25 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from sfc_pin.errors import SettingsError
 
-__all__ = ["DEFAULT_VELOCITY_CUTOFF", "DelayedSensor", "EncoderSensor", "IdealSensor",
-           "Sensor"]
+__all__ = ["DEFAULT_VELOCITY_CUTOFF", "DEFAULT_VELOCITY_ESTIMATOR", "KALMAN_JERK_DENSITY",
+           "VELOCITY_ESTIMATORS", "DelayedSensor", "EncoderSensor", "IdealSensor", "Sensor",
+           "SensorNoise", "check_velocity_estimator", "kalman_bandwidth",
+           "velocity_estimator_names"]
 
-#: Default cut-off of an encoder's velocity filter [Hz].
+#: Default cut-off of the filtered difference's velocity filter [Hz].
 DEFAULT_VELOCITY_CUTOFF = 200.0
+#: The encoder's state estimators: a Kalman filter per joint, a filtered backward difference.
+VELOCITY_ESTIMATORS = ("kalman", "difference")
+#: The estimator an encoder uses unless told otherwise.
+DEFAULT_VELOCITY_ESTIMATOR = "kalman"
+#: Spectral density of the white jerk the Kalman estimator assumes [rad^2/s^5]: a property
+#: of the motion, the same for every robot and encoder; with 4096 counts per revolution at
+#: 1 ms it gives a bandwidth of 200 rad/s (:func:`kalman_bandwidth`).
+KALMAN_JERK_DENSITY = 1.25e4
 
 
 class Sensor(ABC):
@@ -39,6 +54,11 @@ class Sensor(ABC):
         """Whether the measurement is the true state."""
         return False
 
+    @property
+    def noise(self) -> SensorNoise | None:
+        """The error the measurement's resolution leaves in it (None: exact)."""
+        return None
+
 
 class IdealSensor(Sensor):
     """The true joint positions and velocities."""
@@ -57,20 +77,90 @@ class IdealSensor(Sensor):
         return True
 
 
+def velocity_estimator_names() -> tuple[str, ...]:
+    """The names ``EncoderSensor(estimator=...)`` accepts (:data:`VELOCITY_ESTIMATORS`)."""
+    return VELOCITY_ESTIMATORS
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """What a sensor's quantisation alone leaves in its estimates, in steady state.
+
+    Attributes:
+        resolution: Quantisation step q [rad] (or [m]).
+        dt: Sample period [s].
+        position_std: Standard deviation of the position estimate's error [rad].
+        velocity_std: Standard deviation of the velocity estimate's error [rad/s].
+    """
+
+    resolution: float
+    dt: float
+    position_std: float
+    velocity_std: float
+
+
+def kalman_bandwidth(resolution: float, dt: float) -> float:
+    """The Kalman estimator's bandwidth ``omega_c = (S_j / r)^(1/6)`` [rad/s] for an encoder
+    of resolution ``q`` [rad] sampled every ``dt`` [s]: ``r = q^2 dt / 12`` [rad^2 s] is the
+    quantisation's spectral density (its variance ``q^2 / 12`` spread over the sample
+    period) and ``S_j`` the jerk's, :data:`KALMAN_JERK_DENSITY`. The estimator's poles lie
+    near a third-order Butterworth circle of that radius."""
+    return float((KALMAN_JERK_DENSITY / (resolution**2 * dt / 12.0)) ** (1.0 / 6.0))
+
+
+def _kalman(resolution: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(transition F, steady-state gain K, filtered covariance P) of the per-joint
+    constant-acceleration Kalman filter: state (position [rad], velocity [rad/s],
+    acceleration [rad/s^2]), the position measured with variance q^2 / 12."""
+    f = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+    t2, t3, t4, t5 = dt**2, dt**3, dt**4, dt**5
+    q = KALMAN_JERK_DENSITY * np.array(
+        [[t5 / 20, t4 / 8, t3 / 6], [t4 / 8, t3 / 3, t2 / 2], [t3 / 6, t2 / 2, dt]])
+    h = np.array([[1.0, 0.0, 0.0]])
+    r = np.array([[resolution**2 / 12.0]])
+    predicted = scipy.linalg.solve_discrete_are(f.T, h.T, q, r)
+    gain = predicted @ h.T / float((h @ predicted @ h.T + r)[0, 0])
+    filtered = (np.eye(3) - gain @ h) @ predicted
+    return f, gain[:, 0], filtered
+
+
 @dataclass
 class EncoderSensor(Sensor):
-    """Quantised positions and a filtered backward-difference velocity.
+    """Quantised positions, and the position and velocity an estimator makes of them.
+
+    The encoder rounds each joint position to its resolution ``q = 2 pi / counts_per_rev``
+    [rad]. ``estimator`` names what the controller is given:
+
+    - ``"kalman"`` (the default): a steady-state Kalman filter per joint on a
+      constant-acceleration model, ``x = (p, v, a)`` driven by white jerk, the quantisation
+      taken as white measurement noise of variance ``q^2 / 12`` [rad^2]. Tuning rule, the same
+      for every robot: the measurement's variance is ``q^2 / 12``, the white jerk's spectral
+      density is the fixed ``S_j`` = :data:`KALMAN_JERK_DENSITY` [rad^2/s^5] (the process
+      noise, discretised exactly over ``dt``), so the bandwidth ``omega_c = (12 S_j /
+      (q^2 dt))^(1/6)`` [rad/s] (:func:`kalman_bandwidth`) follows from the resolution and
+      the sample period alone: 200 rad/s at 4096 counts and 1 ms, 126 rad/s at 1024, 504 at
+      65536. In the continuous-time limit its steady-state
+      errors then have variances ``2 r omega_c`` [rad^2] (position) and ``3 r omega_c^3``
+      [rad^2/s^2] (velocity), ``r = q^2 dt / 12``; it follows constant-acceleration motion
+      without lag, and its velocity lags the true one by a phase of about
+      ``(omega / omega_c)^3`` [rad] at ``omega`` (a first-order filter: ``omega / omega_c``).
+      The estimate is the filtered position and velocity;
+    - ``"difference"``: the quantised positions and their backward difference, through a
+      first-order filter of cut-off ``cutoff_hz``.
 
     Args:
         counts_per_rev: Encoder counts per revolution, an integer >= 2; a prismatic joint's
             resolution is taken as ``2 pi / counts_per_rev`` [m] too.
         dt: Sample period [s].
-        cutoff_hz: Cut-off of the first-order velocity filter [Hz]; None for no filter.
+        cutoff_hz: Cut-off of the difference's first-order velocity filter [Hz]; None for no
+            filter. Only with ``estimator="difference"``.
+        estimator: One of :data:`VELOCITY_ESTIMATORS`.
     """
 
     counts_per_rev: int
     dt: float
     cutoff_hz: float | None = DEFAULT_VELOCITY_CUTOFF
+    estimator: str = DEFAULT_VELOCITY_ESTIMATOR
 
     def __post_init__(self) -> None:
         cpr = self.counts_per_rev
@@ -84,9 +174,14 @@ class EncoderSensor(Sensor):
         if cut is not None and (isinstance(cut, bool) or not (np.isfinite(cut) and cut > 0)):
             raise SettingsError(f"velocity cut-off: expected a finite number > 0 [Hz], got "
                                 f"{cut!r}", field="velocity_cutoff", value=cut)
+        check_velocity_estimator(self.estimator)
         self.resolution = 2.0 * np.pi / int(self.counts_per_rev)
         tau = 0.0 if self.cutoff_hz is None else 1.0 / (2.0 * np.pi * self.cutoff_hz)
         self._gain = self.dt / (tau + self.dt)
+        self._kalman = self.estimator == "kalman"
+        if self._kalman:
+            self._f, self._k, self._covariance = _kalman(self.resolution, self.dt)
+        self._state = np.zeros((3, 0))
         self._last = np.zeros(0)
         self._vel = np.zeros(0)
 
@@ -94,19 +189,52 @@ class EncoderSensor(Sensor):
         """Positions rounded to the encoder's resolution [rad]."""
         return np.round(positions / self.resolution) * self.resolution
 
+    @property
+    def noise(self) -> SensorNoise:
+        """The steady-state error the quantisation leaves in the estimates: the Kalman
+        filter's own covariance, or for the difference the quantised position's
+        ``q / sqrt 12`` [rad] and, the quantisation error taken as white, the filtered
+        difference's ``(q / sqrt 12) (g / dt) sqrt(2 / (2 - g))`` [rad/s] (``g`` the
+        first-order filter's gain per sample)."""
+        q, dt = self.resolution, self.dt
+        if self._kalman:
+            return SensorNoise(q, dt, float(np.sqrt(self._covariance[0, 0])),
+                               float(np.sqrt(self._covariance[1, 1])))
+        g = self._gain
+        sigma = q / np.sqrt(12.0)
+        return SensorNoise(q, dt, float(sigma), float(sigma * g / dt * np.sqrt(2.0 / (2.0 - g))))
+
     def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:
-        """Start from the quantised positions, with the filter at the true velocity."""
+        """Start from the quantised positions, with the estimate at the true velocity (and
+        zero acceleration)."""
         self._last = self.quantise(positions)
         self._vel = np.array(velocities, dtype=float)
+        self._state = np.stack([self._last, self._vel, np.zeros_like(self._vel)])
 
     def measure(self, positions: np.ndarray,
                 velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Quantised positions; velocity from their backward difference, filtered."""
+        """The estimated positions [rad] and velocities [rad/s] from this sample's quantised
+        positions (new arrays)."""
         p = self.quantise(positions)
+        if self._kalman:
+            x = self._f @ self._state
+            x += self._k[:, None] * (p - x[0])
+            self._state = x
+            return x[0].copy(), x[1].copy()
         raw = (p - self._last) / self.dt
         self._vel = self._vel + self._gain * (raw - self._vel)
         self._last = p
         return p, self._vel.copy()
+
+
+def check_velocity_estimator(name: object) -> str:
+    """``name`` if it is one of :data:`VELOCITY_ESTIMATORS`, else a SettingsError listing
+    them."""
+    if not isinstance(name, str) or name not in VELOCITY_ESTIMATORS:
+        raise SettingsError(f"velocity estimator {name!r} unknown; estimators are: "
+                            f"{', '.join(VELOCITY_ESTIMATORS)}", field="velocity_estimator",
+                            value=name)
+    return name
 
 
 class DelayedSensor(Sensor):
@@ -143,6 +271,11 @@ class DelayedSensor(Sensor):
             return p, v
         self._queue.append((np.array(p, dtype=float), np.array(v, dtype=float)))
         return self._queue[0]
+
+    @property
+    def noise(self) -> SensorNoise | None:
+        """The inner sensor's noise (the delay adds none)."""
+        return self.inner.noise
 
     @property
     def ideal(self) -> bool:

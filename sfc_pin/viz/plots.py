@@ -22,6 +22,7 @@ from sfc_pin.errors import MissingDependencyError
 from sfc_pin.fuzzy.lyapunov import LyapunovFunction
 from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.result import SimulationResult
+from sfc_pin.simulation.sensing import DEFAULT_VELOCITY_ESTIMATOR
 
 __all__ = ["EnergyCoordinate", "FigurePath", "describe_imperfections", "plain_log_ticks",
            "plot_comparison", "plot_errors", "plot_lyapunov", "plot_phase", "plot_torque",
@@ -339,6 +340,7 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = Non
 _IMPERFECTION_TEXT = {"payload_kg": ("payload", "kg"), "payload_frame": ("at", ""),
                       "mass_scale": ("mass x", ""), "friction_scale": ("friction x", ""),
                       "encoder_cpr": ("encoder", "counts/rev"),
+                      "velocity_estimator": ("velocity", ""),
                       "velocity_cutoff_hz": ("velocity filter", "Hz"),
                       "delay_samples": ("delay", "samples")}
 
@@ -356,6 +358,8 @@ def describe_imperfections(record: Mapping[str, Any] | None) -> str:
             continue
         if key == "velocity_cutoff_hz" and record.get("encoder_cpr") is not None:
             continue  # the encoder's default filter, not news
+        if key == "velocity_estimator" and value == DEFAULT_VELOCITY_ESTIMATOR:
+            continue  # the encoder's default estimator
         word, unit = _IMPERFECTION_TEXT.get(key, (key, ""))
         text = f"{word} {value:g}" if isinstance(value, (int, float)) else f"{word} {value}"
         if key == "payload_kg" and record.get("payload_frame"):
