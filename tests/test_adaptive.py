@@ -344,3 +344,72 @@ def test_ctc_adaptive_takes_strided_inputs(name):
     q, v, q_d, v_d, a_d = next(_states(robot))
     with pytest.raises(InputError, match="torque: q:"):
         plain.torque(q[:-1], v, np.append(q_d, 0.0), v_d, a_d)
+
+
+def test_dead_zone_leakage_and_gain_are_sized_from_the_sensor_noise():
+    """Told a 4096-count encoder's noise, a law's dead zone is DEAD_ZONE_SIGMAS times
+    sqrt(sum_j sigma_v^2 + Lambda_j^2 sigma_p^2), its leakage LEAKAGE_SHARE times its rate
+    and its gain the noiseless one over 1 + sigma_s / NOISE_HALF_GAIN; without noise the
+    dead zone and the leakage are 0 and the gain is the noiseless one."""
+    from sfc_pin.control.adaptive import (
+        DEAD_ZONE_SIGMAS,
+        LEAKAGE_SHARE,
+        NOISE_HALF_GAIN,
+    )
+    from sfc_pin.simulation.sensing import EncoderSensor
+
+    robot = _robot("arm")
+    noise = EncoderSensor(4096, 1e-3).noise
+    told = AdaptiveComputedTorqueController(robot, noise=noise)
+    plain = AdaptiveComputedTorqueController(robot)
+    sigma = np.sqrt(2 * noise.velocity_std**2 + 2 * (30.0 * noise.position_std) ** 2)
+    assert told.dead_zone == pytest.approx(DEAD_ZONE_SIGMAS * sigma, rel=1e-12)
+    assert told.leakage == pytest.approx(LEAKAGE_SHARE * DEFAULT_ADAPTATION_RATE)
+    assert told.gamma == pytest.approx(plain.gamma / (1.0 + sigma / NOISE_HALF_GAIN))
+    assert plain.dead_zone == 0.0 and plain.leakage == 0.0
+    coarse = AdaptiveComputedTorqueController(robot, noise=EncoderSensor(1024, 1e-3).noise)
+    assert coarse.dead_zone > told.dead_zone and coarse.gamma < told.gamma
+
+
+def test_leakage_pulls_the_estimate_towards_the_initial_mass():
+    """With Y's = 0 (no error, no motion, the robot hanging) a leaky estimate decays
+    towards initial_mass by leakage dt per sample."""
+    robot = _robot("arm")
+    ctrl = AdaptiveComputedTorqueController(robot, initial_mass=1.0, gamma=0.0, leakage=2.0)
+    ctrl.reset(1e-3)
+    ctrl._mass = 3.0  # an estimate away from the initial mass
+    z = np.zeros(robot.nv)
+    q = robot.neutral()
+    ctrl.torque(q, z, q, z, z)
+    assert ctrl.estimate == pytest.approx(3.0 - 2.0 * 1e-3 * 2.0)
+
+
+@pytest.mark.slow
+def test_noise_no_longer_drives_the_estimate_to_its_bound():
+    """UR5, 5 kg at tool0, 4096 counts with the 200 Hz filtered difference, 3 s: today's
+    sfc-adaptive (told no noise) drives its estimate beyond three times the payload (on to
+    its 21 kg projection bound later); told the sensor's noise (dead zone, leakage, gain) it
+    goes less far, and with the Kalman estimator it stays below 1.5 times the payload and
+    ends within 10 % of it."""
+    from sfc_pin.simulation.sensing import EncoderSensor
+
+    robot = _robot("ur5")
+    bank = design_bank(robot, default_trajectory(robot), 10.0).bank
+    plant_robot = with_payload(robot, 5.0, "tool0")
+    start = default_start(robot)
+    traj = default_trajectory(robot, start)
+    settings = SimulationSettings(duration=3.0, dt=1e-3)
+    ends = {}
+    for name, sensor, told in (("today", EncoderSensor(4096, 1e-3, estimator="difference"),
+                                False),
+                               ("told", EncoderSensor(4096, 1e-3, estimator="difference"),
+                                True),
+                               ("kalman", EncoderSensor(4096, 1e-3), True)):
+        ctrl = AdaptiveSFCController(robot, bank, frame="tool0",
+                                     noise=sensor.noise if told else None)
+        simulate(PinocchioPlant(plant_robot), ctrl, traj, settings, q0=start, sensor=sensor)
+        ends[name] = ctrl.history
+    assert ends["today"].max() > 15.0
+    assert ends["told"].max() < ends["today"].max()
+    assert 0.0 <= ends["kalman"].min() and ends["kalman"].max() < 7.5
+    assert abs(ends["kalman"][-1] - 5.0) < 0.5

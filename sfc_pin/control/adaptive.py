@@ -27,10 +27,26 @@ Both integrate the estimate once per control sample (explicit Euler over the sam
 given to :meth:`reset`) and project it onto ``mass_bounds``. Neither knows the actuator
 clip: by default the estimate is frozen at a sample whose commanded torque exceeds the
 model's effort limit on some joint (the derivation assumes the torque is applied);
-``freeze_when_saturated=False`` updates regardless. ``dead_zone`` [rad/s] stops the update
-while ``|s|`` (Euclidean norm of the sliding variable) is below it, against drift from
-measurement noise; it is 0 (off) by default, since the projection already bounds the
-estimate.
+``freeze_when_saturated=False`` updates regardless.
+
+Under measurement noise (the law told ``noise``, a
+:class:`sfc_pin.simulation.sensing.SensorNoise`: the sensor's quantisation step [rad], sample
+period [s] and the steady-state errors they leave): ``dead_zone`` [rad/s] stops the update
+while ``|s|`` is below it, by default :data:`DEAD_ZONE_SIGMAS` times the noise's share of
+``|s|`` (:func:`noise_dead_zone`); ``leakage`` [1/s] adds ``-leakage (m_hat - initial_mass)``
+to the update (sigma-modification), by default :data:`LEAKAGE_SHARE` of the adaptation rate;
+and the default gain is divided by ``1 + sigma_s / NOISE_HALF_GAIN``
+(:func:`noise_gain_factor`). Without noise all three are as before (0, 0, the noiseless gain).
+
+What is proven: the projection keeps ``m_hat`` within ``mass_bounds`` whatever the noise;
+for ``ctc-adaptive`` with a bounded disturbance ``d`` in the torque (noise, friction) and the
+dead zone or the leakage on, ``V`` of the class docstring satisfies ``V' <= -kd s'Ms + |s||d|
+- leakage m~ (m_hat - m0) / gamma``, so ``s`` and ``m~`` are uniformly ultimately bounded
+(Ioannou and Sun, Robust Adaptive Control, ch. 8), with a bound that grows with ``|d|``. Not
+proven: that the estimate converges to the payload under noise (the regressor uses the
+measured velocity, so noise correlated with ``s`` biases it: measured +4 to +9 % at 4096
+counts), anything for ``sfc-adaptive`` beyond the projection's bound, the sampled and clipped
+loop.
 
 Default adaptation gain: ``gamma = None`` picks ``gamma`` [kg s^2 / m^2] so that the estimate
 error decays at about :data:`DEFAULT_ADAPTATION_RATE` (``ctc-adaptive``) or
@@ -59,10 +75,12 @@ from sfc_pin.model.frames import frame_id
 from sfc_pin.model.mismatch import frame_names, tip_frame
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import default_start
+from sfc_pin.simulation.sensing import SensorNoise
 
-__all__ = ["DEFAULT_ADAPTATION_RATE", "DEFAULT_KD", "DEFAULT_LAMBDA", "DEFAULT_SFC_ADAPTATION_RATE",
+__all__ = ["DEAD_ZONE_SIGMAS", "DEFAULT_ADAPTATION_RATE", "DEFAULT_KD", "DEFAULT_LAMBDA",
+           "DEFAULT_SFC_ADAPTATION_RATE", "LEAKAGE_SHARE", "NOISE_HALF_GAIN",
            "AdaptiveComputedTorqueController", "AdaptiveSFCController", "adaptation_gain",
-           "payload_regressor"]
+           "noise_dead_zone", "noise_gain_factor", "payload_regressor", "sliding_noise"]
 
 #: Default Lambda of ``ctc-adaptive`` [1/s]: with ``kd`` the law's outer loop is the PD
 #: ``Kp = lam kd``, ``Kv = lam + kd`` (900 1/s^2 and 60 1/s, the ``ctc`` defaults).
@@ -77,7 +95,16 @@ DEFAULT_ADAPTATION_RATE = 2.0
 #: actual rate is below this one (about a quarter with 3 kg on the Panda, measured 0.5 1/s
 #: when asked for 2); 6 brings it near ``ctc-adaptive``'s.
 DEFAULT_SFC_ADAPTATION_RATE = 6.0
-
+#: How many standard deviations of the sliding variable's measurement noise the automatic
+#: dead zone spans (:func:`noise_dead_zone`).
+DEAD_ZONE_SIGMAS = 1.0
+#: The leakage rate [1/s] of the estimate towards ``initial_mass`` as a share of the
+#: adaptation rate, when the law is told a sensor noise: the leak alone biases the converged
+#: estimate by about this share of the payload.
+LEAKAGE_SHARE = 0.01
+#: The sliding-variable noise [rad/s] at which the automatic gain is halved
+#: (:func:`noise_gain_factor`): 4096 counts at 1 ms leave about 0.16 rad/s on the UR5.
+NOISE_HALF_GAIN = 0.5
 
 
 def payload_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayLike,
@@ -147,6 +174,29 @@ def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike,
     return float(rate * float(np.mean(k)) / (g2 * mobility))
 
 
+def sliding_noise(noise: SensorNoise, lam: npt.ArrayLike) -> float:
+    """The standard deviation [rad/s] of the Euclidean norm's worth of measurement noise in
+    the sliding variable ``s = e' + Lambda e``: per joint ``sigma_v^2 + Lambda_j^2 sigma_p^2``
+    (position and velocity errors taken as independent), summed over the joints, square
+    root. ``lam`` [1/s] one per joint."""
+    lam2 = np.asarray(lam, dtype=float) ** 2
+    return float(np.sqrt(np.sum(noise.velocity_std**2 + lam2 * noise.position_std**2)))
+
+
+def noise_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
+    """The automatic dead zone [rad/s]: :data:`DEAD_ZONE_SIGMAS` times
+    :func:`sliding_noise`, below which ``|s|`` is taken for noise; 0 without noise."""
+    return 0.0 if noise is None else DEAD_ZONE_SIGMAS * sliding_noise(noise, lam)
+
+
+def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
+    """What the automatic adaptation gain is multiplied by under measurement noise,
+    ``1 / (1 + sigma_s / NOISE_HALF_GAIN)`` with ``sigma_s`` [rad/s] the
+    :func:`sliding_noise` (1 without noise): the noisier ``s``, the slower the estimate, so
+    that the noise it integrates moves it less."""
+    return 1.0 if noise is None else 1.0 / (1.0 + sliding_noise(noise, lam) / NOISE_HALF_GAIN)
+
+
 def _is_number(x: object) -> bool:
     return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
 
@@ -204,16 +254,25 @@ class _PayloadEstimate:
     initial_mass: float
     freeze_when_saturated: bool
     dead_zone: float
+    leakage: float
+    lam: np.ndarray
 
     def _init_estimate(self, robot: Robot, frame: str | None, gamma: float | None,
                        stiffness: np.ndarray, rate: float,
                        mass_bounds: tuple[float, float] | None,
                        initial_mass: float, freeze_when_saturated: bool,
-                       dead_zone: float) -> None:
+                       dead_zone: float | None, leakage: float | None,
+                       noise: SensorNoise | None) -> None:
         self.frame = tip_frame(robot) if frame is None else frame
         self._fid = _frame_id(robot, self.frame)
+        if noise is not None and not isinstance(noise, SensorNoise):
+            raise SettingsError(f"noise: expected a SensorNoise or None, got {noise!r}",
+                                field="noise", value=noise)
+        #: The sensor noise the defaults were sized for (None: exact measurements).
+        self.noise = noise
         if gamma is None:
-            gamma = adaptation_gain(robot, self.frame, stiffness, rate)
+            gamma = adaptation_gain(robot, self.frame, stiffness, rate) \
+                * noise_gain_factor(noise, self.lam)
         if not _is_number(gamma) or not (np.isfinite(gamma) and gamma >= 0):
             raise SettingsError(f"gamma: expected a finite adaptation gain >= 0 [kg s^2/m^2], got "
                                 f"{gamma!r}", field="gamma", value=gamma)
@@ -235,15 +294,24 @@ class _PayloadEstimate:
                                 f"[{lo:g}, {hi:g}] kg, got {initial_mass!r}", field="initial_mass",
                                 value=initial_mass)
         self.initial_mass = float(initial_mass)
+        if dead_zone is None:
+            dead_zone = noise_dead_zone(noise, self.lam)
         if not _is_number(dead_zone) or not (np.isfinite(dead_zone) and dead_zone >= 0):
             raise SettingsError(f"dead_zone: expected a finite number >= 0 [rad/s], got "
                                 f"{dead_zone!r}", field="dead_zone", value=dead_zone)
         self.dead_zone = float(dead_zone)
+        if leakage is None:
+            leakage = 0.0 if noise is None else LEAKAGE_SHARE * rate
+        if not _is_number(leakage) or not (np.isfinite(leakage) and leakage >= 0):
+            raise SettingsError(f"leakage: expected a finite rate >= 0 [1/s], got {leakage!r}",
+                                field="leakage", value=leakage)
+        self.leakage = float(leakage)
         self.freeze_when_saturated = bool(freeze_when_saturated)
         self._limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
         self._unit = _point_inertias(robot, self._fid)
         self._mass = self.initial_mass
         self._gain_dt = 0.0  # gamma * dt; 0 until reset() gives the sample period
+        self._leak_dt = 0.0  # leakage * dt
         self._history: list[float] = []
         #: Samples since the last reset whose update was skipped because the commanded
         #: torque exceeded the effort limit (freeze_when_saturated).
@@ -257,21 +325,23 @@ class _PayloadEstimate:
             raise InputError(f"reset: dt: expected a positive sample period [s], got {dt!r}",
                              field="dt", value=dt)
         self._gain_dt = self.gamma * float(dt)
+        self._leak_dt = self.leakage * float(dt)
         self._history = []
         self.saturated_samples = 0
         self._mass = self.initial_mass
 
     def _update(self, m: float, ys: float, ss: float, clipped: int) -> None:
         """Record the estimate ``m`` [kg] a sample used, then the Euler step of
-        ``m' = gamma Y's`` projected onto the bounds, unless frozen: ``clipped > 0`` (the
-        torque clip's verdict) with freeze_when_saturated, or ``ss = |s|^2`` below the dead
-        zone's square."""
+        ``m' = gamma Y's - leakage (m - initial_mass)`` projected onto the bounds, unless
+        frozen: ``clipped > 0`` (the torque clip's verdict) with freeze_when_saturated, or
+        ``ss = |s|^2`` below the dead zone's square."""
         self._history.append(m)
         if self.freeze_when_saturated and clipped > 0:
             self.saturated_samples += 1
         elif not self.dead_zone or ss >= self.dead_zone * self.dead_zone:
             lo, hi = self.mass_bounds
-            self._mass = min(max(m + self._gain_dt * ys, lo), hi)
+            step = self._gain_dt * ys - self._leak_dt * (m - self.initial_mass)
+            self._mass = min(max(m + step, lo), hi)
 
     @property
     def estimate(self) -> float:
@@ -344,7 +414,11 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
         initial_mass: Estimate at the start of a run [kg], within the bounds.
         freeze_when_saturated: Skip the update at samples whose commanded torque exceeds
             the robot's effort limit on some joint.
-        dead_zone: Skip the update while ``|s| <`` this [rad/s] (0: never).
+        dead_zone: Skip the update while ``|s| <`` this [rad/s] (0: never); None for
+            :func:`noise_dead_zone` of ``noise`` (0 without).
+        leakage: Sigma-modification rate [1/s], >= 0; None for :data:`LEAKAGE_SHARE` of the
+            adaptation rate with ``noise``, 0 without.
+        noise: The sensor's noise the defaults are sized for; None for exact measurements.
 
     Raises:
         SettingsError: a gain, bound or initial mass that is not valid (``field`` names it).
@@ -355,7 +429,8 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
                  lam: npt.ArrayLike = DEFAULT_LAMBDA, kd: npt.ArrayLike = DEFAULT_KD,
                  gamma: float | None = None, mass_bounds: tuple[float, float] | None = None,
                  initial_mass: float = 0.0, freeze_when_saturated: bool = True,
-                 dead_zone: float = 0.0) -> None:
+                 dead_zone: float | None = None, leakage: float | None = None,
+                 noise: SensorNoise | None = None) -> None:
         TrackingController.__init__(self, robot)
         self.lam = _gains("lam", lam, robot)
         self.kd = _gains("kd", kd, robot)
@@ -364,7 +439,7 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
                                 f"stay symmetric), got {self.kd.tolist()}", field="kd",
                                 value=self.kd.tolist())
         self._init_estimate(robot, frame, gamma, self.kd, DEFAULT_ADAPTATION_RATE, mass_bounds,
-                            initial_mass, freeze_when_saturated, dead_zone)
+                            initial_mass, freeze_when_saturated, dead_zone, leakage, noise)
         n, nq = robot.nv, robot.nq
         nominal = (list(self.model.inertias), np.asarray(self.model.armature))
         unit = (self._unit, np.zeros(n))
@@ -451,7 +526,7 @@ class AdaptiveSFCController(_PayloadEstimate, SFCTrackingController):
             None for half the bank's near-origin ``Kv``.
         gamma: Adaptation gain [kg s^2 / m^2], >= 0; None for :func:`adaptation_gain` with
             stiffness ``Kp / Lambda`` and :data:`DEFAULT_SFC_ADAPTATION_RATE`.
-        mass_bounds, initial_mass, freeze_when_saturated, dead_zone: as for
+        mass_bounds, initial_mass, freeze_when_saturated, dead_zone, leakage, noise: as for
             :class:`AdaptiveComputedTorqueController` (the dead zone applies to ``sat(s)``).
 
     Raises:
@@ -463,12 +538,14 @@ class AdaptiveSFCController(_PayloadEstimate, SFCTrackingController):
     def __init__(self, robot: Robot, bank: SectorialFuzzyBank, *, frame: str | None = None,
                  lam: npt.ArrayLike | None = None, gamma: float | None = None,
                  mass_bounds: tuple[float, float] | None = None, initial_mass: float = 0.0,
-                 freeze_when_saturated: bool = True, dead_zone: float = 0.0) -> None:
+                 freeze_when_saturated: bool = True, dead_zone: float | None = None,
+                 leakage: float | None = None, noise: SensorNoise | None = None) -> None:
         SFCTrackingController.__init__(self, robot, bank)
         kp, kv, _ = bank_gains(bank)
         self.lam = _gains("lam", 0.5 * kv if lam is None else lam, robot)
         self._init_estimate(robot, frame, gamma, kp / self.lam, DEFAULT_SFC_ADAPTATION_RATE,
-                            mass_bounds, initial_mass, freeze_when_saturated, dead_zone)
+                            mass_bounds, initial_mass, freeze_when_saturated, dead_zone,
+                            leakage, noise)
         model, n = self.model, robot.nv
         self._unit_model = pin.Model(model)
         for i in range(model.njoints):

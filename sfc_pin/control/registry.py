@@ -30,6 +30,7 @@ from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
+from sfc_pin.simulation.sensing import SensorNoise
 
 __all__ = ["LAW_LABELS", "ControllerFactory", "LawName", "controller_names", "make_controller"]
 
@@ -42,12 +43,12 @@ LAW_LABELS: Mapping[str, str] = MappingProxyType({
     "ctc-bounded": "computed torque, bounded", "ctc-matched": "computed torque, matched",
     "sfc-adaptive": "sectorial fuzzy, adaptive", "ctc-adaptive": "computed torque, adaptive"})
 
-#: ``factory(robot, bank, kp, kv, frame)``: kp [1/s^2] and kv [1/s] are None for the law's
-#: default; ``frame`` is where an unknown payload sits (None: the tip frame), for the
-#: adaptive laws.
+#: ``factory(robot, bank, kp, kv, frame, noise)``: kp [1/s^2] and kv [1/s] are None for the
+#: law's default; ``frame`` is where an unknown payload sits (None: the tip frame) and
+#: ``noise`` what the sensor's resolution leaves (None: exact), for the adaptive laws.
 ControllerFactory = Callable[
-    [Robot, SectorialFuzzyBank, "npt.ArrayLike | None", "npt.ArrayLike | None", "str | None"],
-    TrackingController]
+    [Robot, SectorialFuzzyBank, "npt.ArrayLike | None", "npt.ArrayLike | None", "str | None",
+     "SensorNoise | None"], TrackingController]
 
 
 def _no_gains(law: str, kp: npt.ArrayLike | None, kv: npt.ArrayLike | None) -> None:
@@ -58,46 +59,52 @@ def _no_gains(law: str, kp: npt.ArrayLike | None, kv: npt.ArrayLike | None) -> N
 
 
 def _sfc(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-         kv: npt.ArrayLike | None, frame: str | None) -> TrackingController:
+         kv: npt.ArrayLike | None, frame: str | None,
+         noise: SensorNoise | None) -> TrackingController:
     _no_gains("the sectorial fuzzy controller", kp, kv)
     return SFCTrackingController(robot, bank)
 
 
 def _ctc_bounded(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-                 kv: npt.ArrayLike | None, frame: str | None) -> TrackingController:
+                 kv: npt.ArrayLike | None, frame: str | None,
+         noise: SensorNoise | None) -> TrackingController:
     _no_gains("ctc-bounded", kp, kv)
     return BoundedComputedTorqueController.from_bank(robot, bank)
 
 
 def _ctc_matched(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-                 kv: npt.ArrayLike | None, frame: str | None) -> TrackingController:
+                 kv: npt.ArrayLike | None, frame: str | None,
+         noise: SensorNoise | None) -> TrackingController:
     _no_gains("ctc-matched", kp, kv)
     return MatchedComputedTorqueController.from_bank(robot, bank)
 
 
 def _ctc(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-         kv: npt.ArrayLike | None, frame: str | None) -> TrackingController:
+         kv: npt.ArrayLike | None, frame: str | None,
+         noise: SensorNoise | None) -> TrackingController:
     return ComputedTorqueController(robot, DEFAULT_OMEGA**2 if kp is None else kp,
                                     2.0 * DEFAULT_OMEGA if kv is None else kv)
 
 
 def _sfc_adaptive(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-                  kv: npt.ArrayLike | None, frame: str | None) -> TrackingController:
+                  kv: npt.ArrayLike | None, frame: str | None,
+         noise: SensorNoise | None) -> TrackingController:
     from sfc_pin.control.adaptive import AdaptiveSFCController
 
     _no_gains("sfc-adaptive", kp, kv)
-    return AdaptiveSFCController(robot, bank, frame=frame)
+    return AdaptiveSFCController(robot, bank, frame=frame, noise=noise)
 
 
 def _ctc_adaptive(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-                  kv: npt.ArrayLike | None, frame: str | None) -> TrackingController:
+                  kv: npt.ArrayLike | None, frame: str | None,
+         noise: SensorNoise | None) -> TrackingController:
     from sfc_pin.control.adaptive import AdaptiveComputedTorqueController
 
     if kp is not None or kv is not None:
         raise SettingsError("kp, kv: ctc-adaptive has its own defaults (Lambda = kd = 30 1/s); "
                             "give gains only to the fixed-gain computed-torque controller (ctc)",
                             field="kp", value=(kp, kv))
-    return AdaptiveComputedTorqueController(robot, frame=frame)
+    return AdaptiveComputedTorqueController(robot, frame=frame, noise=noise)
 
 
 _FACTORIES: dict[str, ControllerFactory] = {"sfc": _sfc, "ctc": _ctc,
@@ -120,7 +127,8 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
                     kp: npt.ArrayLike | None = None,
                     kv: npt.ArrayLike | None = None,
                     frame: str | None = None,
-                    compensate: Friction | None = None) -> TrackingController:
+                    compensate: Friction | None = None,
+                    noise: SensorNoise | None = None) -> TrackingController:
     """The law called ``name`` on ``robot`` with the fuzzy ``bank`` in use.
 
     Args:
@@ -134,6 +142,9 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
         compensate: A friction model whose feed-forward at the desired velocity is added
             to the law's torque (:mod:`sfc_pin.control.friction_compensation`); None for
             the law alone.
+        noise: What the sensor's resolution leaves in the measurement
+            (:attr:`sfc_pin.simulation.sensing.Sensor.noise`), from which the adaptive laws
+            size their dead zone, leakage and gain; None for exact measurements.
 
     Raises:
         UnknownNameError: ``name`` is not a known law.
@@ -144,7 +155,7 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
         raise UnknownNameError(f"unknown controller {name!r}; controllers are: "
                                f"{', '.join(_FACTORIES)}", field="controller", value=name,
                                known=list(_FACTORIES))
-    law = factory(robot, bank, kp, kv, frame)
+    law = factory(robot, bank, kp, kv, frame, noise)
     if compensate is None:
         return law
     from sfc_pin.control.friction_compensation import FrictionCompensated

@@ -75,10 +75,11 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
     """The run of ``spec`` on the prepared ``context``."""
     robot = context.robot
     imp = spec.imperfections
+    sensor = imp.sensor(spec.dt)
     controller = make_controller(spec.controller, robot, context.bank, kp=_gain(spec.kp),
                                  kv=_gain(spec.kv), frame=imp.payload_frame,
                                  compensate=context.friction if spec.compensate_friction
-                                 else None)
+                                 else None, noise=sensor.noise)
     # the extra friction is the plant's alone: the law and its compensation keep the model's
     friction = (imp.friction(robot, context.friction if spec.friction else
                              Friction.none(robot.nv))
@@ -86,7 +87,7 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
     plant = make_plant(spec.plant, imp.apply_to_robot(robot), friction,
                        substeps=spec.substeps, limits=spec.limits)
     q0 = np.asarray(context.start) + start_offset(spec.initial_error, robot.nv)
-    return BuiltRun(controller=controller, plant=plant, sensor=imp.sensor(spec.dt), q0=q0,
+    return BuiltRun(controller=controller, plant=plant, sensor=sensor, q0=q0,
                     actuator=imp.actuator())
 
 
