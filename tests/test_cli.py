@@ -655,6 +655,58 @@ def test_track_rerun_gives_the_same_numbers(tmp_path):
     assert_bad_input(run("track"), r"ROBOT: expected a URDF path or a robot name")
 
 
+@pytest.mark.parametrize("options,named", [
+    (["--payload", "5"], "--payload"), (["--duration", "2"], "--duration"),
+    (["--controller", "ctc"], "--controller"), (["--controller", "sfc"], "--controller"),
+    (["--no-friction", "--delay", "1"], "--no-friction, --delay")])
+def test_track_rerun_refuses_run_options(tmp_path, options, named):
+    """A run option beside --rerun (even one equal to its default) is one error naming it
+    and nothing is written: the rerun never silently runs another run than asked."""
+    first, again = tmp_path / "a.json", tmp_path / "b.json"
+    assert run("track", "cicese_arm2", "--duration", "0.1", "--quiet", "--json",
+               str(first)).returncode == 0
+    proc = run("track", "--rerun", str(first), *options, "--json", str(again))
+    assert_bad_input(proc, rf"--rerun: .*give no run option with it \(given: {named}\)")
+    assert not again.exists()
+    assert_bad_input(run("track", "cicese_arm2", "--rerun-changed"),
+                     r"--rerun-changed: give it with --rerun")
+
+
+def test_track_rerun_checks_its_input_files(tmp_path):
+    """`track --json` records each input file's absolute path and SHA-256; a rerun from
+    another folder runs the same motion, a changed file is refused (or run with one warning
+    under --rerun-changed), a missing one is refused, naming it."""
+    import hashlib
+
+    motion = tmp_path / "wp.csv"
+    motion.write_text("shoulder,elbow\n0,0\n0.1,0.1\n")
+    first, again = tmp_path / "a.json", tmp_path / "b.json"
+    assert run("track", "cicese_arm2", "--waypoints", "wp.csv", "--duration", "0.1",
+               "--quiet", "--json", "a.json", cwd=tmp_path).returncode == 0
+    record = json.loads(first.read_text())
+    assert record["run"]["trajectory"] == str(motion)
+    assert record["inputs"] == {"trajectory": {
+        "path": str(motion), "sha256": hashlib.sha256(motion.read_bytes()).hexdigest()}}
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    proc = run("track", "--rerun", str(first), "--quiet", "--json", str(again), cwd=elsewhere)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(again.read_text())["rms_error"] == record["rms_error"]
+    motion.write_text("shoulder,elbow\n0,0\n0.2,0.1\n")
+    again.unlink()
+    assert_bad_input(run("track", "--rerun", str(first), "--json", str(again)),
+                     r"--rerun: the trajectory file .*wp.csv is not the one .*a.json records "
+                     r"\(its SHA-256 differs\); --rerun-changed")
+    assert not again.exists()
+    proc = run("track", "--rerun", str(first), "--rerun-changed", "--quiet")
+    assert proc.returncode == 0 and proc.stderr.strip().splitlines() == [
+        f"warning: --rerun-changed: the trajectory file {motion} is not the one {first} "
+        "records; running it as it is now"]
+    motion.unlink()
+    assert_bad_input(run("track", "--rerun", str(first), "--rerun-changed"),
+                     rf"trajectory file named by .*a.json not found: {motion}")
+
+
 def test_track_waypoints_and_cartesian_paths(tmp_path):
     """--waypoints runs a jerk-limited motion through joint waypoints from rest; --cartesian
     moves a frame along a square by differential IK and reports the frame's errors in mm in

@@ -77,11 +77,12 @@ def add_robot(parser: argparse.ArgumentParser, *, optional: bool = False) -> Non
                         help="weld a floating root to the world")
 
 
-def add_timing(parser: argparse.ArgumentParser) -> None:
-    """--duration and --dt [s], validated by the simulation settings."""
-    parser.add_argument("--duration", type=float, default=10.0, metavar="S",
-                        help="length of the run [s] (default 10)")
-    parser.add_argument("--dt", type=float, default=1e-3, metavar="S",
+def add_timing(parser: argparse.ArgumentParser, *, defaults: bool = True) -> None:
+    """--duration and --dt [s], validated by the simulation settings; without
+    ``defaults`` they are None when not given (the command applies the defaults)."""
+    parser.add_argument("--duration", type=float, default=10.0 if defaults else None,
+                        metavar="S", help="length of the run [s] (default 10)")
+    parser.add_argument("--dt", type=float, default=1e-3 if defaults else None, metavar="S",
                         help="control sample period [s] (default 0.001)")
 
 

@@ -28,7 +28,6 @@ later, it stops the workers and lets the exception go on: the rows written so fa
 from __future__ import annotations
 
 import ast
-import hashlib
 import multiprocessing
 import os
 import sys
@@ -45,6 +44,7 @@ from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.campaign.store import RUNS_FILE, RowCheck, lock_folder, open_store, read_rows
 from sfc_pin.campaign.summary import summarize, write_figures
 from sfc_pin.errors import CampaignError, MissingDependencyError, SettingsError
+from sfc_pin.runs.inputs import file_entry
 
 __all__ = ["STATUSES", "SUMMARY_FILE", "CampaignOutcome", "Progress", "campaign_record",
            "check_run_sizes", "row_check", "run_campaign_folder"]
@@ -197,18 +197,6 @@ def check_run_sizes(spec: CampaignSpec) -> None:
 
 # --- the record of the campaign and its inputs ---------------------------------------------
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
-
-
-def _entry(path: Path) -> dict[str, str]:
-    return {"path": str(path), "sha256": _sha256(path)}
-
-
 def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
     """What ``DIR/campaign.json`` holds: the campaign (``spec.to_dict()``) and, by role, the
     path and SHA-256 of each input file: ``robot NAME`` (the URDF the robot was loaded
@@ -222,16 +210,16 @@ def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
         for entry in spec.robots:
             source = robot_context(spec, entry).robot.source
             if source and Path(source).is_file():
-                inputs[f"robot {entry.name}"] = _entry(Path(source))
+                inputs[f"robot {entry.name}"] = file_entry(source)
                 sidecar = sidecar_path(source)
                 if sidecar.is_file():
-                    inputs[f"robot {entry.name} friction"] = _entry(sidecar)
+                    inputs[f"robot {entry.name} friction"] = file_entry(sidecar)
             else:
                 inputs[f"robot {entry.name}"] = {"path": entry.source, "sha256": ""}
         if spec.trajectory not in ("default", "paper"):
-            inputs["trajectory"] = _entry(Path(spec.trajectory))
+            inputs["trajectory"] = file_entry(spec.trajectory)
         if spec.bank not in ("design", "paper"):
-            inputs["bank"] = _entry(Path(spec.bank))
+            inputs["bank"] = file_entry(spec.bank)
     except OSError as exc:
         raise CampaignError(f"cannot read an input file of the campaign: {exc}") from exc
     return {"campaign": spec.to_dict(), "inputs": inputs}

@@ -45,7 +45,7 @@ __all__ = ["ARM_URDF", "BUILTIN_ROBOTS", "DEFAULT_LOCKS", "INERTIA_TOLERANCE",
            "MAX_URDF_BYTES", "MAX_URDF_DEPTH", "URDF_JOINT_TYPES", "MimicJointWarning",
            "MissingMeshWarning",
            "NoEffortLimitWarning", "NonPhysicalInertiaWarning", "default_locks",
-           "example_robot_names", "load_robot", "robot_names"]
+           "example_robot_names", "load_robot", "robot_file", "robot_names"]
 
 #: The paper's CICESE two-link arm, name "cicese_arm2": package data (``sfc_pin/data/urdf``
 #: links to the repository's ``urdf/`` folder and is copied into wheels).
@@ -98,6 +98,20 @@ def default_locks(source: str | os.PathLike[str]) -> tuple[str, ...]:
     return DEFAULT_LOCKS.get(os.fspath(source), ())
 
 
+def robot_file(source: str | os.PathLike[str]) -> Path | None:
+    """The URDF file ``source`` names, as an absolute path (links kept); None for a robot
+    name (``cicese_arm2``, an example-robot-data name)."""
+    text = os.fspath(source)
+    if text in BUILTIN_ROBOTS or not _names_a_file(text):
+        return None
+    return Path(os.path.abspath(text))
+
+
+def _names_a_file(text: str) -> bool:
+    """Whether :func:`load_robot` reads ``text`` as a file path rather than a name."""
+    return os.path.exists(text) or text.lower().endswith((".urdf", ".xml")) or os.sep in text
+
+
 def load_robot(source: str | os.PathLike[str], *,
                lock_joints: Iterable[str] | Mapping[str, float] | None = None,
                fixed_base: bool = False, geometry: bool = True) -> Robot:
@@ -131,7 +145,7 @@ def load_robot(source: str | os.PathLike[str], *,
     srdf = None
     if text in BUILTIN_ROBOTS:
         text = str(BUILTIN_ROBOTS[text])
-    if os.path.exists(text) or text.lower().endswith((".urdf", ".xml")) or os.sep in text:
+    if _names_a_file(text):
         if not os.path.isfile(text):
             raise RobotFileNotFoundError(text, "URDF file")
         path = Path(text).resolve()

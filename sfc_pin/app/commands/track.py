@@ -7,6 +7,7 @@ import math
 from typing import Any
 
 from sfc_pin.app.arguments import (
+    IMPERFECTION_OPTIONS,
     add_imperfections,
     add_quiet,
     add_robot,
@@ -17,10 +18,17 @@ from sfc_pin.app.arguments import (
     warn,
 )
 from sfc_pin.control.registry import controller_names
-from sfc_pin.runs.spec import DEFAULT_TOLERANCE, DEFAULT_TOLERANCE_M, RobotSpec, RunSpec
+from sfc_pin.runs.spec import (
+    BANK_WORDS,
+    DEFAULT_TOLERANCE,
+    DEFAULT_TOLERANCE_M,
+    RobotSpec,
+    RunSpec,
+)
 from sfc_pin.simulation.plants import plant_names
 
-__all__ = ["OUTPUT_OPTIONS", "add_parser", "run", "run_spec_from_args"]
+__all__ = ["OUTPUT_OPTIONS", "RUN_OPTIONS", "add_parser", "given_run_options", "run",
+           "run_spec_from_args"]
 
 EPILOG = """examples:
   sfc-pin track panda --html /tmp/panda.html         replay page of the Panda (fingers locked)
@@ -38,7 +46,14 @@ cicese_arm2, or an example-robot-data name (sfc-pin robots lists them).
 
 #: The options that name output files, all written together at the end of a run.
 OUTPUT_OPTIONS = ("json", "npz", "plot", "html")
-
+#: The options that describe the run (``--rerun`` takes all of them from its file). Their
+#: defaults are None or False, so that a given one is told from one left out; RunSpec's
+#: own defaults fill in the others.
+RUN_OPTIONS = ("lock", "fixed_base", "trajectory", "waypoints", "cartesian", "frame",
+               "controller", "sfc", "design_payload", "allow_unstable", "kp", "kv", "plant",
+               "duration", "dt", "no_friction", "compensate_friction", "no_limits",
+               "substeps", "initial_error", "tolerance",
+               *(flag[2:].replace("-", "_") for flag, _, _ in IMPERFECTION_OPTIONS))
 
 
 #: Modules ``run`` imports, optional ones included: imported before it runs.
@@ -58,8 +73,12 @@ def add_parser(sub: Any) -> None:
     tr.add_argument("--rerun", metavar="RUN.json",
                     help="rerun the run a `track --json` file records (robot, locks, motion, "
                          "law, bank or gains, imperfections, plant, timing, tolerance); give "
-                         "no ROBOT, the output options still apply")
-    tr.add_argument("--trajectory", default="default", metavar="default|paper|FILE.csv",
+                         "no ROBOT and no run option, the output options still apply; an "
+                         "input file missing or changed since is refused")
+    tr.add_argument("--rerun-changed", action="store_true",
+                    help="with --rerun, run an input file (motion, bank, URDF) that changed "
+                         "since the JSON was written as it is now, with a warning")
+    tr.add_argument("--trajectory", metavar="default|paper|FILE.csv",
                     help="desired motion: the default step plus sinusoid inside the joint "
                          "limits, the paper's eq. (9), or a CSV t,<joint>,... (default: "
                          "default)")
@@ -73,7 +92,7 @@ def add_parser(sub: Any) -> None:
                          "turned into joint motion by differential IK with the URDF's limits "
                          "(pink; the motion extra); the frame's errors are reported")
     tr.add_argument("--frame", metavar="NAME", help="the frame --cartesian moves")
-    tr.add_argument("--controller", choices=controller_names(), default="sfc",
+    tr.add_argument("--controller", choices=controller_names(),
                     help="sectorial fuzzy (default), fixed-gain computed torque (ctc), "
                          "computed torque with the fuzzy bank's near-origin gains, its outer "
                          "loop clipped to the bank's bound (ctc-bounded) or not "
@@ -82,7 +101,7 @@ def add_parser(sub: Any) -> None:
     tr.add_argument("--sfc", metavar="CONFIG.toml|paper",
                     help="fuzzy partitions from a TOML file (joints left out take the default "
                          "design), or 'paper' for the paper's bank")
-    tr.add_argument("--design-payload", type=_mass, default=0.0, metavar="KG",
+    tr.add_argument("--design-payload", type=_mass, metavar="KG",
                     help="size the default design's bounds to reject an unknown payload of up "
                          "to KG at the payload frame (default 0)")
     tr.add_argument("--allow-unstable", action="store_true",
@@ -90,16 +109,16 @@ def add_parser(sub: Any) -> None:
                          "(sfc-pin check shows where); it is refused otherwise")
     tr.add_argument("--kp", type=positive, help="computed-torque kp [1/s^2]")
     tr.add_argument("--kv", type=positive, help="computed-torque kv [1/s]")
-    tr.add_argument("--plant", choices=plant_names(), default="native",
+    tr.add_argument("--plant", choices=plant_names(),
                     help="the simulated physics (default: native, Pinocchio)")
-    add_timing(tr)
+    add_timing(tr, defaults=False)
     tr.add_argument("--no-friction", action="store_true", help="a friction-free plant")
     tr.add_argument("--compensate-friction", action="store_true",
                     help="add the robot's nominal friction (the URDF's damping and friction) "
                          "at the desired velocity to the law's torque")
     tr.add_argument("--no-limits", action="store_true",
                     help="no hard stops at the URDF's joint position limits")
-    tr.add_argument("--substeps", type=int, default=1, metavar="N",
+    tr.add_argument("--substeps", type=int, metavar="N",
                     help="plant integration steps per control sample, at least (default 1; "
                          "the native plant takes more where a light link's damping needs "
                          "them, up to 64)")
@@ -118,7 +137,7 @@ def add_parser(sub: Any) -> None:
     tr.add_argument("--initial-error", type=_angles, metavar="RAD[,RAD...]",
                     help="start this far from the motion [rad] or [m]: one value for every "
                          "joint with alternating sign, or one per joint")
-    tr.add_argument("--tolerance", type=positive, default=math.degrees(DEFAULT_TOLERANCE),
+    tr.add_argument("--tolerance", type=positive,
                     metavar="DEG",
                     help="RMS error a rotational joint may keep over the metrics' window and "
                          "be 'ok' (beyond it 'degraded', beyond 4 times it 'lost'; prismatic "
@@ -152,11 +171,14 @@ def _angles(text: str) -> tuple[float, ...]:
     return values
 
 
-def _rerun_spec(path: str) -> RunSpec:
-    """The run recorded under ``run`` in the JSON file ``path``."""
+def _rerun_spec(path: str, accept_changed: bool) -> RunSpec:
+    """The run recorded under ``run`` in the JSON file ``path``, its input files checked
+    against the SHA-256 recorded under ``inputs`` (a changed one is refused, or run with a
+    warning when ``accept_changed``)."""
     import json
 
     from sfc_pin.errors import ConfigError, SettingsError
+    from sfc_pin.runs.inputs import changed_inputs
 
     try:
         with open(path, encoding="utf-8") as handle:
@@ -165,59 +187,103 @@ def _rerun_spec(path: str) -> RunSpec:
         from sfc_pin.errors import RobotFileNotFoundError
 
         raise RobotFileNotFoundError(path, "--rerun file") from None
+    except RecursionError:
+        raise ConfigError(f"--rerun: {path} is nested too deeply to be a `track --json` "
+                          "file") from None
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise ConfigError(f"--rerun: {path} is not a readable JSON file: {exc}") from None
     if not isinstance(record, dict) or not isinstance(record.get("run"), dict):
         raise ConfigError(f"--rerun: {path} holds no run (a `track --json` file has one "
                           "under \"run\")")
     try:
-        return RunSpec.from_dict(record["run"])
+        spec = RunSpec.from_dict(record["run"])
     except TypeError as exc:
         raise SettingsError(f"--rerun: {path}: {exc}", field="run") from None
+    changed = changed_inputs(spec, record.get("inputs"), record=path)
+    if changed and not accept_changed:
+        raise ConfigError(f"--rerun: {changed[0]} is not the one {path} records (its "
+                          "SHA-256 differs); --rerun-changed runs it as it is now",
+                          field="inputs", value=changed)
+    for what in changed:
+        warn(f"--rerun-changed: {what} is not the one {path} records; running it as it "
+             "is now")
+    return spec
 
 
 def _motion(args: argparse.Namespace) -> dict[str, Any]:
     """The RunSpec fields of the motion options (one of --trajectory, --waypoints,
-    --cartesian with --frame)."""
-    from sfc_pin.errors import SettingsError
+    --cartesian with --frame), a file as an absolute path."""
+    import os
 
-    given = [name for name in ("waypoints", "cartesian") if getattr(args, name) is not None]
-    if (given and args.trajectory != "default") or len(given) > 1:
+    from sfc_pin.errors import SettingsError
+    from sfc_pin.runs.spec import TRAJECTORY_WORDS
+
+    given = [name for name in ("trajectory", "waypoints", "cartesian")
+             if getattr(args, name) is not None]
+    if len(given) > 1:
         raise SettingsError("--trajectory, --waypoints, --cartesian: give one motion",
                             field="trajectory")
     if (args.frame is not None) != (given == ["cartesian"]):
         raise SettingsError("--frame: give it with --cartesian (the frame the poses move)",
                             field="frame", value=args.frame)
     if not given:
-        return {"trajectory": args.trajectory}
-    return {"trajectory": getattr(args, given[0]), "trajectory_kind": given[0],
-            "frame": args.frame}
+        return {}
+    path = getattr(args, given[0])
+    if path not in TRAJECTORY_WORDS:
+        path = os.path.abspath(path)
+    if given == ["trajectory"]:
+        return {"trajectory": path}
+    return {"trajectory": path, "trajectory_kind": given[0], "frame": args.frame}
+
+
+def given_run_options(args: argparse.Namespace) -> list[str]:
+    """The run options (:data:`RUN_OPTIONS`) given in ``args``, as flags."""
+    return [f"--{name.replace('_', '-')}" for name in RUN_OPTIONS
+            if getattr(args, name) not in (None, False)]
 
 
 def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
-    """The run the options of ``track`` describe (or the one ``--rerun`` names)."""
+    """The run the options of ``track`` describe (or the one ``--rerun`` names); paths as
+    absolute paths, options left out as RunSpec's defaults."""
+    import os
+
     from sfc_pin.errors import SettingsError
+    from sfc_pin.model.loading import robot_file
 
     if args.rerun is not None:
         if args.robot is not None:
             raise SettingsError("--rerun: the file names the robot; give no ROBOT with it",
                                 field="robot", value=args.robot)
-        return _rerun_spec(args.rerun)
+        given = given_run_options(args)
+        if given:
+            raise SettingsError(f"--rerun: the run is the one {args.rerun} records; give no "
+                                f"run option with it (given: {', '.join(given)}); output "
+                                "options (--json, --npz, --plot, --html, --meshcat, --quiet) "
+                                "still apply", field="rerun", value=given)
+        return _rerun_spec(args.rerun, args.rerun_changed)
+    if args.rerun_changed:
+        raise SettingsError("--rerun-changed: give it with --rerun", field="rerun_changed")
     if args.robot is None:
         raise SettingsError("ROBOT: expected a URDF path or a robot name (or --rerun "
                             "RUN.json)", field="robot")
+    urdf = robot_file(args.robot)
+    bank = args.sfc
+    if bank is not None and bank not in BANK_WORDS:
+        bank = os.path.abspath(bank)
+    fields = {"controller": args.controller, "bank": bank,
+              "design_payload": args.design_payload, "plant": args.plant,
+              "substeps": args.substeps, "duration": args.duration, "dt": args.dt,
+              "initial_error": args.initial_error,
+              "kp": None if args.kp is None else (args.kp,),
+              "kv": None if args.kv is None else (args.kv,),
+              "tolerance": None if args.tolerance is None else math.radians(args.tolerance)}
     return RunSpec(
-        robot=RobotSpec(args.robot, None if args.lock is None else tuple(args.lock),
-                        args.fixed_base),
-        controller=args.controller, **_motion(args),
-        bank="design" if args.sfc is None else args.sfc, design_payload=args.design_payload,
-        kp=() if args.kp is None else (args.kp,), kv=() if args.kv is None else (args.kv,),
-        allow_unstable=args.allow_unstable, plant=args.plant, friction=not args.no_friction,
-        compensate_friction=args.compensate_friction,
-        limits=not args.no_limits, substeps=args.substeps,
-        imperfections=imperfections_from_args(args),
-        initial_error=args.initial_error or (), duration=args.duration, dt=args.dt,
-        tolerance=math.radians(args.tolerance))
+        robot=RobotSpec(args.robot if urdf is None else str(urdf),
+                        None if args.lock is None else tuple(args.lock), args.fixed_base),
+        **_motion(args), **{name: value for name, value in fields.items() if value is not None},
+        allow_unstable=args.allow_unstable, friction=not args.no_friction,
+        compensate_friction=args.compensate_friction, limits=not args.no_limits,
+        imperfections=imperfections_from_args(args))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -227,6 +293,7 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin.app.report import metrics_table
     from sfc_pin.model.loading import load_robot
     from sfc_pin.runs.execute import execute
+    from sfc_pin.runs.inputs import record_inputs
     from sfc_pin.runs.prepare import prepare
 
     out = outputs.OutputSet()
@@ -245,6 +312,7 @@ def run(args: argparse.Namespace) -> int:
                        fixed_base=spec.robot.fixed_base,
                        geometry=bool(args.meshcat or args.html))  # meshes only to draw
     context = prepare(spec, robot)
+    inputs = record_inputs(spec)  # the files as this run read them
     if not args.quiet:
         for note in context.notes:
             print(f"note: {note}")
@@ -266,7 +334,7 @@ def run(args: argparse.Namespace) -> int:
         warn(outcome.warning)
     with out:
         if args.json is not None:
-            out.write_json(args.json, outcome.to_dict())
+            out.write_json(args.json, {**outcome.to_dict(), "inputs": inputs})
         if args.npz is not None:
             estimate = outcome.payload_estimate
             result.save_npz(out.path(args.npz), None if estimate is None else

@@ -1,0 +1,74 @@
+"""The files a run reads, by role: their paths and SHA-256, recorded and checked again.
+
+``track --json`` records :func:`record_inputs` of its run under ``inputs``; ``track --rerun``
+reads :func:`changed_inputs` of the record to refuse a run whose files are missing or no
+longer the ones it ran on. A campaign records its files with the same :func:`file_entry`.
+The roles are ``trajectory`` (a motion CSV), ``bank`` (a TOML), ``robot`` (a URDF given by
+path) and ``robot friction`` (its friction sidecar, when there is one).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from sfc_pin.errors import RobotFileNotFoundError
+from sfc_pin.model.friction_file import sidecar_path
+from sfc_pin.model.loading import robot_file
+from sfc_pin.runs.spec import BANK_WORDS, TRAJECTORY_WORDS, RunSpec
+
+__all__ = ["changed_inputs", "file_entry", "input_files", "record_inputs", "sha256"]
+
+
+def sha256(path: str | os.PathLike[str]) -> str:
+    """The SHA-256 of the file ``path``, as hex digits."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for chunk in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def file_entry(path: str | os.PathLike[str]) -> dict[str, str]:
+    """``{"path": path, "sha256": ...}``: what a record holds of one input file."""
+    return {"path": os.fspath(path), "sha256": sha256(path)}
+
+
+def input_files(spec: RunSpec) -> dict[str, Path]:
+    """The files ``spec`` reads, by role, as absolute paths (relative ones taken from the
+    current folder)."""
+    files: dict[str, Path] = {}
+    if spec.trajectory not in TRAJECTORY_WORDS:
+        files["trajectory"] = Path(os.path.abspath(spec.trajectory))
+    if spec.bank not in BANK_WORDS:
+        files["bank"] = Path(os.path.abspath(spec.bank))
+    urdf = robot_file(spec.robot.source)
+    if urdf is not None:
+        files["robot"] = urdf
+        if sidecar_path(urdf).is_file():
+            files["robot friction"] = sidecar_path(urdf)
+    return files
+
+
+def record_inputs(spec: RunSpec) -> dict[str, dict[str, str]]:
+    """The path and SHA-256 of each file ``spec`` reads, by role (:func:`input_files`)."""
+    return {role: file_entry(path) for role, path in input_files(spec).items()}
+
+
+def changed_inputs(spec: RunSpec, recorded: Any, *, record: str) -> list[str]:
+    """The files ``spec`` reads whose path and SHA-256 are not those the ``recorded`` inputs
+    (:func:`record_inputs` of the run, as read back from the file ``record``) hold, each as
+    ``"the ROLE file PATH"``; a file that is missing raises
+    :class:`~sfc_pin.errors.RobotFileNotFoundError` naming its role and ``record``."""
+    entries = recorded if isinstance(recorded, Mapping) else {}
+    changed = []
+    for role, path in input_files(spec).items():
+        if not path.is_file():
+            raise RobotFileNotFoundError(str(path), f"{role} file named by {record}",
+                                         field=role)
+        if entries.get(role) != file_entry(path):
+            changed.append(f"the {role} file {path}")
+    return changed
