@@ -122,16 +122,26 @@ class OutputSet:
 
     def __init__(self) -> None:
         self._targets: dict[Path, _Target] = {}
+        self._fields: dict[Path, str] = {}
         self._staged: dict[Path, Path] = {}
         self._scratch: Path | None = None
         self._created: list[Path] = []
         self._done = False
 
-    def add(self, path: PathLike, *, field: str = "output", make_parents: bool = False
-            ) -> Path:
+    def add(self, path: PathLike, *, field: str = "output", make_parents: bool = False,
+            suffixes: tuple[str, ...] = ()) -> Path:
         """Check ``path`` and add it to the set; returns it as a Path. The same file added
-        twice (by two names, or through a link) is one target."""
+        twice for one ``field`` (by two names, or through a link) is one target; for two
+        fields (``--json`` and ``--npz`` on one file) it is refused. ``suffixes``, when
+        given, are the file name endings the writer can make (``(".png",)``)."""
         target = check_target(path, field=field, make_parents=make_parents)
+        if suffixes and target.path.suffix.lower() not in suffixes:
+            raise OutputError(f"{field}: {os.fspath(path)}: expected a file name ending in "
+                              f"{' or '.join(suffixes)}", field=field, value=os.fspath(path))
+        other = self._fields.setdefault(target.real, field)
+        if other != field:
+            raise OutputError(f"{field}: {os.fspath(path)} is also the {other} file; give "
+                              "each output its own file", field=field, value=os.fspath(path))
         self._targets.setdefault(target.real, target)
         return target.path
 

@@ -111,3 +111,56 @@ def test_values_beyond_double_precision_are_refused_in_one_line(argv, match):
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and re.search(match, lines[0]), proc.stderr
+
+
+def _one_error(proc, pattern: str) -> None:
+    """Exit status 2 and one `error:` line matching ``pattern``, no traceback."""
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+    assert lines[0].startswith("error:") and re.search(pattern, lines[0]), lines[0]
+
+
+@pytest.mark.parametrize("outputs,pattern", [
+    (["--json", "{x.out}", "--npz", "{x.out}"], r"--npz: .*x.out is also the --json file"),
+    (["--json", "{x.out}", "--plot", "{sub}/../x.out"], r"--plot: .*expected a file name "
+                                                        r"ending in .png"),
+    (["--json", "{x.out}", "--npz", "{sub}/../x.out"], r"--npz: .*sub/../x.out is also the "
+                                                       r"--json file"),
+    (["--plot", "{p.xyz}"], r"--plot: .*p.xyz: expected a file name ending in .png")])
+def test_outputs_on_one_file_or_a_plot_not_png_are_refused(tmp_path, outputs, pattern):
+    """Two output options naming one file (also by another spelling of its path), or a plot
+    that matplotlib would write as PNG under another name, are one error; nothing is
+    written."""
+    (tmp_path / "sub").mkdir()
+    args = [a.replace("{sub}", str(tmp_path / "sub")).replace("{", str(tmp_path) + "/")
+            .replace("}", "") for a in outputs]
+    _one_error(sfc_pin_cli("track", "cicese_arm2", "--duration", "0.1", "--quiet", *args),
+               pattern)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sub"]
+
+
+def test_sizes_that_multiply_work_are_refused_upfront(tmp_path):
+    """Substeps above the stated bound (from the options or a rerun JSON), a delay beyond
+    any run's samples and a waypoint file above its row limit are one error each; a rerun
+    JSON nested 1e5 deep is one error, not a RecursionError."""
+    import json
+
+    from sfc_pin.model.waypoints import MAX_WAYPOINTS
+    from sfc_pin.simulation.budget import MAX_SUBSTEPS
+
+    track = ("track", "cicese_arm2", "--duration", "0.1", "--quiet")
+    _one_error(sfc_pin_cli(*track, "--substeps", str(MAX_SUBSTEPS + 1)),
+               r"substeps: at most 10,000, got 10,001")
+    _one_error(sfc_pin_cli(*track, "--delay", "99999999999999999999999"),
+               r"delay: at most 20,000,000 samples")
+    rerun = tmp_path / "run.json"
+    rerun.write_text(json.dumps({"run": {"robot": {"source": "cicese_arm2"},
+                                         "substeps": 1_000_000_000, "duration": 0.1}}))
+    _one_error(sfc_pin_cli("track", "--rerun", str(rerun)),
+               r"substeps: at most 10,000, got 1,000,000,000")
+    rerun.write_text("[" * 100_000)
+    _one_error(sfc_pin_cli("track", "--rerun", str(rerun)), r"nested too deeply")
+    waypoints = tmp_path / "wp.csv"
+    waypoints.write_text("shoulder,elbow\n" + "0,0\n0.1,0\n" * (MAX_WAYPOINTS // 2 + 1))
+    _one_error(sfc_pin_cli(*track, "--waypoints", str(waypoints)),
+               rf"{MAX_WAYPOINTS + 2:,} waypoints; at most {MAX_WAYPOINTS:,}")

@@ -11,16 +11,19 @@ from typing import TYPE_CHECKING, Any
 from sfc_pin.errors import SettingsError
 
 if TYPE_CHECKING:
+    from sfc_pin.outputs import OutputSet
     from sfc_pin.simulation.imperfections import Imperfections
 
 __all__ = [
     "IMPERFECTION_OPTIONS",
+    "OUTPUT_SUFFIXES",
     "add_imperfections",
     "add_quiet",
     "add_robot",
     "add_timing",
     "count",
     "imperfections_from_args",
+    "output_set",
     "positive",
     "wait_for_enter",
     "warn",
@@ -64,6 +67,24 @@ def count(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
     return value
+
+
+#: The file name endings an output option's writer can make (matplotlib writes by suffix).
+OUTPUT_SUFFIXES = {"plot": (".png",)}
+
+
+def output_set(args: argparse.Namespace, options: tuple[str, ...]) -> OutputSet:
+    """The output set of the output ``options`` given in ``args`` (``json``, ``plot``
+    ...), each checked as ``--OPTION``: two naming one file, or a plot not ending in
+    ``.png``, are refused before anything runs."""
+    from sfc_pin.outputs import OutputSet
+
+    out = OutputSet()
+    for option in options:
+        if getattr(args, option) is not None:
+            out.add(getattr(args, option), field=f"--{option}",
+                    suffixes=OUTPUT_SUFFIXES.get(option, ()))
+    return out
 
 
 def add_robot(parser: argparse.ArgumentParser, *, optional: bool = False) -> None:

@@ -22,9 +22,9 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from sfc_pin.errors import CampaignError, RobotFileNotFoundError
+from sfc_pin.errors import CampaignError, RobotFileNotFoundError, SettingsError
 from sfc_pin.runs.spec import DEFAULT_TOLERANCE
-from sfc_pin.simulation.budget import MAX_SAMPLES
+from sfc_pin.simulation.budget import MAX_SAMPLES, MAX_STEPS, MAX_SUBSTEPS, check_steps
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -57,10 +57,6 @@ _LOWER: dict[str, tuple[float, bool]] = {"payload": (0.0, True), "mass_scale": (
                                          "encoder": (2.0, True), "delay": (0.0, True)}
 #: Most rows a campaign may have: runs x robots x controllers.
 MAX_ROWS = 1_000_000
-#: Most plant integration steps per control sample.
-MAX_SUBSTEPS = 10_000
-#: Most plant integration steps of one run (samples x substeps).
-MAX_STEPS = 200_000_000
 _TOP_KEYS = ("name", "seed", "runs", "duration", "dt", "robots", "controllers", "trajectory",
              "plant", "transient", "bank", "substeps", "ctc_kp", "ctc_kv", "tolerance",
              "design_payload", "trajectory_kind", "frame", "compensate_friction", "vary")
@@ -227,15 +223,10 @@ def _check_sizes(spec: CampaignSpec) -> None:
         raise CampaignError(f"duration, dt: a run of {spec.duration:g} s at dt = {spec.dt:g} s "
                             f"has {samples:.4g} samples; at most {MAX_SAMPLES:,} are allowed "
                             "(shorten the runs or raise dt)", field="dt", value=spec.dt)
-    if spec.substeps > MAX_SUBSTEPS:
-        raise CampaignError(f"substeps: at most {MAX_SUBSTEPS:,}, got {spec.substeps:,}",
-                            field="substeps", value=spec.substeps)
-    steps = round(samples) * spec.substeps
-    if steps > MAX_STEPS:
-        raise CampaignError(f"substeps: {round(samples):,} samples x {spec.substeps:,} "
-                            f"substeps = {steps:,} integration steps per run; at most "
-                            f"{MAX_STEPS:,} are allowed", field="substeps",
-                            value=spec.substeps)
+    try:
+        check_steps(round(samples), spec.substeps)
+    except SettingsError as exc:
+        raise CampaignError(str(exc), field="substeps", value=spec.substeps) from None
 
 
 def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:

@@ -31,12 +31,14 @@ from sfc_pin.model.trajectory import (
 )
 
 __all__ = ["DEFAULT_MAX_ACCELERATION", "DEFAULT_MAX_JERK", "DURATION_TOLERANCE",
-           "WaypointTrajectory", "import_ruckig"]
+           "MAX_WAYPOINTS", "WaypointTrajectory", "import_ruckig"]
 
 #: Acceleration limit used when none is given: [rad/s^2] for angles, [m/s^2] for sliders.
 DEFAULT_MAX_ACCELERATION = {"rad": 2.0, "m": 1.0}
 #: Jerk limit used when none is given: [rad/s^3] for angles, [m/s^3] for sliders.
 DEFAULT_MAX_JERK = {"rad": 10.0, "m": 5.0}
+#: Most waypoints (rows) a waypoint file may hold: each is a time-optimal segment to plan.
+MAX_WAYPOINTS = 10_000
 #: How much shorter than the time-optimal segment a given segment may be [s] (rounding of
 #: the times), and how far Ruckig's timed segment may be from the time asked for.
 DURATION_TOLERANCE = 1e-9
@@ -345,8 +347,8 @@ class WaypointTrajectory(Trajectory):
         Raises:
             RobotFileNotFoundError: The file does not exist.
             TrajectoryError: Unknown or missing joints, a bad or non-finite field, fewer
-                than two rows, times that do not increase strictly (the message names the
-                line).
+                than two rows or more than :data:`MAX_WAYPOINTS`, times that do not increase
+                strictly (the message names the line).
         """
         if "times" in options:
             raise TrajectoryError("from_csv: the times come from the file's 't' column")
@@ -366,6 +368,11 @@ class WaypointTrajectory(Trajectory):
         if data.shape[0] < 2:
             raise TrajectoryError(f"{os.fspath(path)}: expected at least 2 waypoints (rows), "
                                   f"got {data.shape[0]}")
+        if data.shape[0] > MAX_WAYPOINTS:
+            raise TrajectoryError(f"{os.fspath(path)}: {data.shape[0]:,} waypoints; at most "
+                                  f"{MAX_WAYPOINTS:,} are read (a motion sampled finer is a "
+                                  "trajectory CSV, t,<joint>,...)", field="waypoints",
+                                  value=data.shape[0])
         times = None
         if "t" in header:
             times = data[:, header.index("t")]

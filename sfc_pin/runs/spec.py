@@ -20,6 +20,7 @@ import numpy as np
 from sfc_pin.control.registry import LawName, controller_names
 from sfc_pin.errors import SettingsError
 from sfc_pin.simulation.actuation import check_jitter
+from sfc_pin.simulation.budget import check_steps
 from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.plants import PlantName, plant_names
 from sfc_pin.simulation.simulator import SimulationSettings
@@ -123,7 +124,9 @@ class RunSpec:
             one value for every joint with alternating sign (+, -, +, ...), or one per joint.
         duration: Length of the run [s].
         dt: Control sample period [s].
-        substeps: Plant integration steps per sample, >= 1.
+        substeps: Plant integration steps per sample, 1 to
+            :data:`~sfc_pin.simulation.budget.MAX_SUBSTEPS` (10,000), and at most
+            :data:`~sfc_pin.simulation.budget.MAX_STEPS` in the whole run.
         saturate: Clip the torques to the effort limits.
         transient: Start of the metrics' window [s]; None for the second half of the run.
         tolerance: RMS error [rad] a rotational joint may keep and be ``ok``.
@@ -201,6 +204,7 @@ class RunSpec:
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, (int, np.integer)) \
                 or self.substeps < 1:
             raise _fail("substeps", "expected an integer >= 1", self.substeps)
+        check_steps(self.duration / self.dt, int(self.substeps))
         if self.transient is not None:
             (start,) = _positive_floats("transient", self.transient, allow_zero=True)
             if start >= self.duration:

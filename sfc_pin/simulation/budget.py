@@ -11,11 +11,16 @@ from __future__ import annotations
 
 from sfc_pin.errors import SettingsError
 
-__all__ = ["BYTES_PER_VALUE", "MAX_SAMPLES", "available_memory", "check_run_size",
-           "run_bytes"]
+__all__ = ["BYTES_PER_VALUE", "MAX_SAMPLES", "MAX_STEPS", "MAX_SUBSTEPS", "available_memory",
+           "check_run_size", "check_steps", "run_bytes"]
 
 #: Most control samples one run may have (a 5.5 h run at the default 1 ms period).
 MAX_SAMPLES = 20_000_000
+#: Most plant integration steps per control sample a run may ask for (the native plant
+#: takes up to 64 of its own where a light link's damping needs them).
+MAX_SUBSTEPS = 10_000
+#: Most plant integration steps of one run (samples x substeps).
+MAX_STEPS = 200_000_000
 #: Size of one recorded value [bytes] (float64).
 BYTES_PER_VALUE = 8
 # Values held per sample: time; configurations (recorded, desired, metrics' copy: 3 nq);
@@ -28,6 +33,21 @@ def run_bytes(samples: int, nq: int, nv: int) -> int:
     """Estimated peak memory of a run of ``samples`` control samples [bytes], for a robot
     with ``nq`` configuration and ``nv`` velocity coordinates."""
     return BYTES_PER_VALUE * samples * (1 + _PER_CONFIG * nq + _PER_JOINT * nv)
+
+
+def check_steps(samples: float, substeps: int) -> None:
+    """Raise :class:`SettingsError` when ``substeps`` is above :data:`MAX_SUBSTEPS` or a run
+    of ``samples`` control samples would take more than :data:`MAX_STEPS` plant steps (a
+    run above :data:`MAX_SAMPLES` is left to :func:`check_run_size`, which says how much
+    memory it would need)."""
+    if substeps > MAX_SUBSTEPS:
+        raise SettingsError(f"substeps: at most {MAX_SUBSTEPS:,}, got {substeps:,}",
+                            field="substeps", value=substeps)
+    steps = samples * substeps
+    if samples <= MAX_SAMPLES and not steps <= MAX_STEPS:
+        raise SettingsError(f"substeps: {samples:,.0f} samples x {substeps:,} substeps = "
+                            f"{steps:,.0f} integration steps per run; at most "
+                            f"{MAX_STEPS:,} are allowed", field="substeps", value=substeps)
 
 
 def available_memory() -> int | None:

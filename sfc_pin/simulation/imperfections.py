@@ -22,6 +22,7 @@ from sfc_pin.model.friction import Friction
 from sfc_pin.model.mismatch import tip_frame, with_payload, with_scaled_masses
 from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.actuation import Actuator
+from sfc_pin.simulation.budget import MAX_SAMPLES
 from sfc_pin.simulation.sensing import (
     DEFAULT_VELOCITY_CUTOFF,
     DEFAULT_VELOCITY_ESTIMATOR,
@@ -100,7 +101,8 @@ class Imperfections:
             filter per joint) or ``difference`` (the filtered backward difference). None
             resolves, with an encoder, to ``difference`` when ``velocity_cutoff`` is given
             and ``kalman`` otherwise. Only with an encoder.
-        delay: The controller sees each measurement this many samples late, an integer >= 0.
+        delay: The controller sees each measurement this many samples late, an integer >= 0
+            and at most :data:`~sfc_pin.simulation.budget.MAX_SAMPLES`.
         jitter: Each sample's torque takes effect a random time in [0, jitter] [s] after
             the sample, >= 0 and below the sample period (checked by the run).
         drop_rate: Each sample is missed with this probability, in [0, 1): the robot keeps
@@ -153,6 +155,9 @@ class Imperfections:
         if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 0:
             raise SettingsError(f"delay: expected a whole number of samples >= 0, got {d!r}",
                                 field="delay", value=d)
+        if d > MAX_SAMPLES:
+            raise SettingsError(f"delay: at most {MAX_SAMPLES:,} samples (the most a run has), "
+                                f"got {d:,}", field="delay", value=d)
         object.__setattr__(self, "delay", int(d))
         checked = Actuator(self.jitter, self.drop_rate, self.seed)  # its checks, its values
         for name in ("jitter", "drop_rate", "seed"):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from sfc_pin.app.arguments import add_quiet, warn
+from sfc_pin.app.arguments import add_quiet, output_set, warn
 
 __all__ = ["add_parser", "run"]
 
@@ -41,15 +41,11 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Check the bank and print (and write) the report."""
-    from sfc_pin import outputs
     from sfc_pin.fuzzy.bank import SectorialFuzzyBank
     from sfc_pin.fuzzy.config import load_bank_toml, toml_joint_names
     from sfc_pin.fuzzy.sectorial import check_bank
 
-    out = outputs.OutputSet()
-    for option in ("json", "plot"):
-        if getattr(args, option) is not None:
-            out.add(getattr(args, option), field=f"--{option}")
+    out = output_set(args, ("json", "plot"))
     if args.plot:
         from sfc_pin.viz.plots import pyplot
 

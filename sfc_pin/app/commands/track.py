@@ -13,6 +13,7 @@ from sfc_pin.app.arguments import (
     add_robot,
     add_timing,
     imperfections_from_args,
+    output_set,
     positive,
     wait_for_enter,
     warn,
@@ -25,6 +26,7 @@ from sfc_pin.runs.spec import (
     RobotSpec,
     RunSpec,
 )
+from sfc_pin.simulation.budget import MAX_SUBSTEPS
 from sfc_pin.simulation.plants import plant_names
 
 __all__ = ["OUTPUT_OPTIONS", "RUN_OPTIONS", "add_parser", "given_run_options", "run",
@@ -119,9 +121,9 @@ def add_parser(sub: Any) -> None:
     tr.add_argument("--no-limits", action="store_true",
                     help="no hard stops at the URDF's joint position limits")
     tr.add_argument("--substeps", type=int, metavar="N",
-                    help="plant integration steps per control sample, at least (default 1; "
-                         "the native plant takes more where a light link's damping needs "
-                         "them, up to 64)")
+                    help="plant integration steps per control sample, at least (default 1, "
+                         f"at most {MAX_SUBSTEPS:,}; the native plant takes more of its own "
+                         "where a light link's damping needs them, up to 64)")
     tr.add_argument("--meshcat", action="store_true",
                     help="play the motion in meshcat (prints the URL; desired motion as a "
                          "translucent ghost)")
@@ -288,7 +290,6 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
 
 def run(args: argparse.Namespace) -> int:
     """Build the run from the arguments, simulate it, report it, show it."""
-    from sfc_pin import outputs
     from sfc_pin.app.progress import StderrProgress
     from sfc_pin.app.report import metrics_table
     from sfc_pin.model.loading import load_robot
@@ -296,10 +297,7 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin.runs.inputs import record_inputs
     from sfc_pin.runs.prepare import prepare
 
-    out = outputs.OutputSet()
-    for option in OUTPUT_OPTIONS:
-        if getattr(args, option) is not None:
-            out.add(getattr(args, option), field=f"--{option}")
+    out = output_set(args, OUTPUT_OPTIONS)
     viewer: Any = None
     if args.meshcat or args.html:
         from sfc_pin.viz import viewer  # fail early when meshcat is missing
