@@ -7,6 +7,7 @@ import io
 import os
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
@@ -49,7 +50,12 @@ def sfc_pin_cli(*args: str, cwd: Path | None = None, stdin: str | None = None,
         if cwd is not None:
             os.chdir(cwd)
         sys.stdin = io.StringIO(stdin or "")
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), \
+                warnings.catch_warnings():
+            # the filters of a new interpreter, not pytest's (which shows DeprecationWarning)
+            for category in (DeprecationWarning, PendingDeprecationWarning, ImportWarning,
+                             ResourceWarning):
+                warnings.simplefilter("ignore", category)
             try:
                 status = main(list(args))
             except SystemExit as exc:  # argparse's own exits (--help, usage errors)

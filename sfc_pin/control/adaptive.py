@@ -30,7 +30,7 @@ model's effort limit on some joint (the derivation assumes the torque is applied
 ``freeze_when_saturated=False`` updates regardless.
 
 Under measurement noise (the law told ``noise``, a
-:class:`sfc_pin.simulation.sensing.SensorNoise`: the sensor's quantisation step [rad], sample
+:class:`sfc_pin.control.noise.SensorNoise`: the sensor's quantisation step [rad], sample
 period [s] and the steady-state errors they leave): ``dead_zone`` [rad/s] stops the update
 while ``|s|`` is below it, by default :data:`DEAD_ZONE_SIGMAS` times the noise's share of
 ``|s|`` (:func:`noise_dead_zone`); ``leakage`` [1/s] adds ``-leakage (m_hat - initial_mass)``
@@ -68,6 +68,7 @@ import pinocchio as pin
 from sfc_pin.control.baselines import bank_gains
 from sfc_pin.control.design import DEFAULT_OMEGA
 from sfc_pin.control.laws import SFCTrackingController, TrackingController, _gains
+from sfc_pin.control.noise import SensorNoise
 from sfc_pin.control.payload_terms import payload_step, slotine_inputs, slotine_torque
 from sfc_pin.errors import InputError, SettingsError, UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
@@ -75,7 +76,6 @@ from sfc_pin.model.frames import frame_id
 from sfc_pin.model.mismatch import frame_names, tip_frame
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import default_start
-from sfc_pin.simulation.sensing import SensorNoise
 
 __all__ = ["DEAD_ZONE_SIGMAS", "DEFAULT_ADAPTATION_RATE", "DEFAULT_KD", "DEFAULT_LAMBDA",
            "DEFAULT_SFC_ADAPTATION_RATE", "LEAKAGE_SHARE", "NOISE_HALF_GAIN",

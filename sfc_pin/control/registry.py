@@ -26,11 +26,11 @@ from sfc_pin.control.laws import (
     SFCTrackingController,
     TrackingController,
 )
+from sfc_pin.control.noise import SensorNoise
 from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
-from sfc_pin.simulation.sensing import SensorNoise
 
 __all__ = ["LAW_LABELS", "ControllerFactory", "LawName", "controller_names", "make_controller"]
 

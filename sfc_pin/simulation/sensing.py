@@ -18,11 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from sfc_pin.control.noise import SensorNoise
 from sfc_pin.errors import SettingsError
 
 __all__ = ["DEFAULT_VELOCITY_CUTOFF", "DEFAULT_VELOCITY_ESTIMATOR", "KALMAN_JERK_DENSITY",
            "VELOCITY_ESTIMATORS", "DelayedSensor", "EncoderSensor", "IdealSensor", "Sensor",
-           "SensorNoise", "check_velocity_estimator", "kalman_bandwidth",
+           "check_velocity_estimator", "kalman_bandwidth",
            "velocity_estimator_names"]
 
 #: Default cut-off of the filtered difference's velocity filter [Hz].
@@ -80,23 +81,6 @@ class IdealSensor(Sensor):
 def velocity_estimator_names() -> tuple[str, ...]:
     """The names ``EncoderSensor(estimator=...)`` accepts (:data:`VELOCITY_ESTIMATORS`)."""
     return VELOCITY_ESTIMATORS
-
-
-@dataclass(frozen=True)
-class SensorNoise:
-    """What a sensor's quantisation alone leaves in its estimates, in steady state.
-
-    Attributes:
-        resolution: Quantisation step q [rad] (or [m]).
-        dt: Sample period [s].
-        position_std: Standard deviation of the position estimate's error [rad].
-        velocity_std: Standard deviation of the velocity estimate's error [rad/s].
-    """
-
-    resolution: float
-    dt: float
-    position_std: float
-    velocity_std: float
 
 
 def kalman_bandwidth(resolution: float, dt: float) -> float:

@@ -1,0 +1,26 @@
+"""What a sensor leaves in the state a law is given: the noise description the adaptive
+laws size their dead zone and gain from (:mod:`sfc_pin.control.adaptive`), and which every
+sensor of :mod:`sfc_pin.simulation.sensing` reports."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["SensorNoise"]
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """What a sensor's quantisation alone leaves in its estimates, in steady state.
+
+    Attributes:
+        resolution: Quantisation step q [rad] (or [m]).
+        dt: Sample period [s].
+        position_std: Standard deviation of the position estimate's error [rad].
+        velocity_std: Standard deviation of the velocity estimate's error [rad/s].
+    """
+
+    resolution: float
+    dt: float
+    position_std: float
+    velocity_std: float
