@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import signal
 import subprocess
 import sys
 import warnings
@@ -15,6 +16,13 @@ import pytest
 import sfc_pin
 
 ROOT = Path(__file__).resolve().parents[1]
+
+# A shell starts a background job with Ctrl-C ignored (``.ci/run`` runs the slow tier beside
+# the fast one); the command line rightly leaves an ignored signal alone, so the tests that
+# send Ctrl-C to the processes they start give this session Python's own handler back, which
+# its children then start with.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 ARM_URDF = ROOT / "urdf" / "cicese_arm2.urdf"
 
 

@@ -193,6 +193,7 @@ def test_lyapunov_function_of_ctc_adaptive_decreases():
     assert v[-1] < 1e-5 * v[0]
 
 
+@pytest.mark.slow
 def test_lyapunov_function_eq5_along_sfc_adaptive_runs():
     """V of eq. (5) along Panda runs from a 0.05 rad offset with 3 kg at the tip, no clip:
     with the payload known (the paper's theorem) V never rises by more than 2e-5 V(0) in a

@@ -93,6 +93,7 @@ def test_panda_line_position_only_spline(panda):
     assert np.abs(ends.v).max() < 1e-3
 
 
+@pytest.mark.slow
 def test_posture_task_brings_a_redundant_arm_back(panda):
     """On a closed 20 cm square (position only) the minimum-norm IK of the Panda ends away
     from its start posture in the null space; with a posture task it comes back (within
@@ -133,6 +134,7 @@ def test_ur5_tool_circle_with_rotation(ur5):
     check_limits(traj, ur5, 5.0)
 
 
+@pytest.mark.slow
 def test_unreachable_point_is_refused(panda, ur5):
     """A path to a point 1.5 m from the base is refused with the time, the error and the
     target; a path starting there is refused as out of reach from the start."""

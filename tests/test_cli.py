@@ -119,6 +119,7 @@ def test_reproduce_short_run(tmp_path):
                for line in proc.stdout.splitlines()), proc.stdout
 
 
+@pytest.mark.slow
 def test_track_writes_json_npz_plot(tmp_path):
     """`track` on the Panda writes the documented JSON, an NPZ and a PNG plot."""
     files = {k: tmp_path / f"run.{k}" for k in ("json", "npz", "png")}
@@ -372,6 +373,7 @@ def test_reproduce_bad_imperfections(tmp_path, args, pattern):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_reproduce_records_imperfections(tmp_path):
     """`reproduce` with imperfections records them in its JSON, the tip frame resolved."""
     summary = tmp_path / "s.json"

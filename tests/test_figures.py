@@ -283,6 +283,7 @@ def test_bank_plot_marks_breakpoints_and_failures(tmp_path):
     assert "fails: P3a" in shoulder.get_title()
 
 
+@pytest.mark.slow
 def test_plot_functions_return_open_figures_without_a_path(tmp_path, runs, ideal):
     """Without a path every plot function returns its Figure still open (nothing written);
     with one it writes the PNG and leaves no figure open, still returning the Figure."""
@@ -308,12 +309,14 @@ def test_plot_functions_return_open_figures_without_a_path(tmp_path, runs, ideal
     assert sorted(os.listdir(tmp_path)) == sorted(f"{n}.png" for n in calls)
 
 
-def test_reproduce_figures_leave_no_figure_open(tmp_path, paper_outcome):
-    """reproduce's figure step draws every PAPER_FIGURES file of the experiment and
+def test_reproduce_figures_leave_no_figure_open(tmp_path):
+    """reproduce's figure step draws every PAPER_FIGURES file of a short experiment and
     closes every figure it made."""
     from sfc_pin.app.commands.reproduce import PAPER_FIGURES, _figures
+    from sfc_pin.runs.paper import run_paper_experiment
 
-    _figures(paper_outcome, {name: tmp_path / name for name in PAPER_FIGURES})
+    outcome = run_paper_experiment(2.5, budget=0)
+    _figures(outcome, {name: tmp_path / name for name in PAPER_FIGURES})
     assert plt.get_fignums() == []
     for name in PAPER_FIGURES:
         _written(tmp_path / name)
@@ -470,6 +473,7 @@ def test_scatter_marks_saturated_runs_and_counts_the_rest():
         plt.close(fig)
 
 
+@pytest.mark.slow
 def test_ten_thousand_levels_are_binned(tmp_path):
     """A factor of 10,000 levels (one run each) still gives every figure, its levels
     binned into at most a dozen groups on errors.png, and closes every figure."""

@@ -71,6 +71,7 @@ def test_payload_at_a_shared_name(z1):
     assert law.frame == NAME
 
 
+@pytest.mark.slow
 def test_track_with_a_payload_at_a_shared_name(tmp_path):
     """The command line runs a payload at gripperStator under sfc-adaptive (no traceback),
     recording the frame."""

@@ -57,6 +57,7 @@ def test_the_wrapped_law_shows_through(arm):
         FrictionCompensated(adaptive.law, Friction.none(3))
 
 
+@pytest.mark.slow
 def test_compensation_holds_a_robot_no_feedback_holds():
     """The Unitree Z1 (its URDF: 1 N m of Coulomb friction and 1 N m s/rad of damping on
     every joint, links down to 3e-4 kg m^2): without compensation the SFC loses its default

@@ -82,6 +82,7 @@ def _on_stop(plant: Plant, qs: np.ndarray) -> np.ndarray:
     return (qs >= upper) | (qs <= lower)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("friction", [False, True])
 @pytest.mark.parametrize("substeps", [1, 3])
 def test_native_stops_hold_the_arm_exactly(arm, friction, substeps):

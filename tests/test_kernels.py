@@ -215,6 +215,7 @@ def test_clip_contract(clip):
         clip(out, cmd, np.zeros(4), limit)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(importlib.util.find_spec("sfc_pin._kernels") is None,
                     reason="sfc_pin._kernels is not built")
 def test_simulation_is_the_same_without_kernels():

@@ -16,6 +16,9 @@ from sfc_pin.runs.paper import CONTROLLERS, TRANSIENT
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.simulator import SimulationSettings, stop_on_saturation
 
+#: The paper's whole 10 s experiment with its gain search: the slow tier.
+pytestmark = pytest.mark.slow
+
 METRIC_KEYS = {"rms_error_deg", "max_error_deg", "peak_torque", "torque_limit",
                "saturated_fraction"}
 
