@@ -288,7 +288,7 @@ class _Lane:
     (:func:`start_method`), never forked from this process."""
 
     def __init__(self, spec: CampaignSpec, contexts: dict[Any, Any]) -> None:
-        self.spec, self.contexts = spec, contexts
+        self.spec = spec
         self.executor = concurrent.futures.ProcessPoolExecutor(
             1, mp_context=multiprocessing.get_context(start_method()),
             initializer=_pool_worker_start, initargs=(contexts,))
