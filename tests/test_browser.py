@@ -370,6 +370,15 @@ def hud_text(name: str) -> str:
             " return (o.userData && o.userData.text) || ''; } catch (e) { return ''; } })()")
 
 
+def robot_pose_and_clock() -> str:
+    """A JavaScript expression: the live view's clock and every robot node's local matrix,
+    read in one go, as a JSON string (``{"clock": ..., "matrices": [...]}``)."""
+    root = json.dumps(["meshcat", viewer.ROBOT_ROOT])
+    return (f"(() => {{ const out = [];"
+            f" viewer.scene_tree.find({root}).object.traverse(c => out.push(Array.from(c.matrix.elements)));"
+            f" return JSON.stringify({{clock: {hud_text('clock')}, matrices: out}}); }})()")
+
+
 def test_live_view_shows_robot_paths_caption_and_a_running_clock(browser, tmp_path, arm):
     """A browser watching ``show_motion`` sees the robot, the ghost, both paths, the floor,
     the caption and the legend, and a clock that runs with the motion and stops at its end;
@@ -386,13 +395,15 @@ def test_live_view_shows_robot_paths_caption_and_a_running_clock(browser, tmp_pa
         try:
             first = browser.wait_for(hud_text("clock"), 20.0)
             time.sleep(1.0)
-            later = browser.evaluate(hud_text("clock"))
+            moving = json.loads(browser.evaluate(robot_pose_and_clock()))
+            later = moving["clock"]
             mid = browser.screenshot(tmp_path / "live-mid.png")
         finally:
             player.join(60.0)
         assert not player.is_alive()
         end_clock = browser.wait_for(f"{hud_text('clock')} === 't = 5.00 s'", 20.0)
         time.sleep(0.5)  # the last frame's render
+        ended = json.loads(browser.evaluate(robot_pose_and_clock()))
         end = browser.screenshot(tmp_path / "live-end.png")
         caption = browser.evaluate(hud_text("caption"))
         legend = browser.evaluate(hud_text("legend"))
@@ -409,4 +420,8 @@ def test_live_view_shows_robot_paths_caption_and_a_running_clock(browser, tmp_pa
             assert colour_mask(shot, colour).sum() > least, f"no {colour} in the live view"
         top = shot[: HEIGHT // 8, WIDTH // 3: 2 * WIDTH // 3]
         assert (top.max(axis=2) < 90).sum() > 200, "no caption text at the top of the view"
-    assert np.abs(mid - end).max(axis=2).astype(bool).sum() > 1000, "the robot did not move"
+    # The pose the browser holds while the clock runs differs from the last one (read from its
+    # scene, not from a screenshot, which under load may be taken after the motion's end).
+    assert len(moving["matrices"]) == len(ended["matrices"]) > 1
+    assert np.abs(np.subtract(moving["matrices"], ended["matrices"])).max() > 1e-3, \
+        "the robot did not move"
