@@ -17,8 +17,8 @@ from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.model.frames import frame_id
 from sfc_pin.model.robot import Robot
 
-__all__ = ["frame_names", "payload_frame_id", "tip_frame", "with_payload",
-           "with_scaled_masses"]
+__all__ = ["frame_names", "payload_frame_id", "payload_inertia", "sphere_inertia", "tip_frame",
+           "with_payload", "with_scaled_masses"]
 
 
 def _copy(robot: Robot, model: pin.Model, suffix: str) -> Robot:
@@ -68,34 +68,95 @@ def tip_frame(robot: Robot) -> str:
     return str(model.frames[best].name)
 
 
-def with_payload(robot: Robot, mass: float, frame: str | None = None,
-                 offset: npt.ArrayLike = (0.0, 0.0, 0.0)) -> Robot:
-    """The robot carrying a point mass [kg] at a frame.
+def sphere_inertia(mass: float, radius: float) -> np.ndarray:
+    """The principal moments [kg m^2] of a solid sphere of ``mass`` [kg] and ``radius``
+    [m] about its centre: ``2/5 m r^2`` on each axis (zero for a point mass, radius 0)."""
+    return np.full(3, 0.4 * float(mass) * float(radius) ** 2)
 
-    Args:
-        robot: The nominal robot.
-        mass: Payload mass [kg], finite and >= 0.
-        frame: Name of the frame the mass sits at; default :func:`tip_frame`.
-        offset: Position of the mass in that frame [m] (default its origin).
 
-    Raises:
-        SettingsError: a negative or non-finite mass, a bad offset.
-        UnknownNameError: an unknown frame (the message lists the frames).
-    """
-    if isinstance(mass, bool) or not (np.isfinite(mass) and mass >= 0):
+def _rotational(inertia: npt.ArrayLike | None) -> np.ndarray:
+    """``inertia`` as a 3x3 matrix [kg m^2]: 3 principal moments (a diagonal) or a
+    symmetric positive semi-definite 3x3 matrix whose principal moments satisfy the triangle
+    inequality (a rigid body's); zero for None (a point mass)."""
+    if inertia is None:
+        return np.zeros((3, 3))
+    try:
+        i = np.array(inertia, dtype=float)
+    except (TypeError, ValueError):
+        i = np.full(0, np.nan)
+    if i.shape == (3,):
+        i = np.diag(i)
+    ok = i.shape == (3, 3) and bool(np.all(np.isfinite(i)))
+    if ok:
+        scale = max(float(np.abs(i).max()), 1e-300)
+        moments = np.linalg.eigvalsh(0.5 * (i + i.T))
+        ok = bool(np.allclose(i, i.T, rtol=0.0, atol=1e-12 * scale)
+                  and moments.min() >= -1e-12 * scale
+                  and moments.sum() - 2.0 * moments.max() >= -1e-9 * scale)
+    if not ok:
+        raise SettingsError("payload inertia: expected 3 principal moments or a symmetric 3x3 "
+                            "matrix [kg m^2], positive semi-definite, its moments obeying the "
+                            f"triangle inequality, got {inertia!r}", field="payload_inertia",
+                            value=inertia)
+    return 0.5 * (i + i.T)
+
+
+def payload_inertia(robot: Robot, mass: float, frame: str | None = None, *,
+                    com: npt.ArrayLike = (0.0, 0.0, 0.0),
+                    inertia: npt.ArrayLike | None = None) -> tuple[int, pin.Inertia]:
+    """The payload as a body: the index of the joint that carries ``frame`` (default
+    :func:`tip_frame`) and the payload's spatial inertia in that joint's frame (mass [kg],
+    centre of mass [m], rotational inertia [kg m^2]), what :func:`with_payload` adds to the
+    joint's inertia. Arguments as :func:`with_payload`."""
+    if isinstance(mass, bool) or not isinstance(mass, (int, float, np.integer, np.floating)) \
+            or not (np.isfinite(mass) and mass >= 0):
         raise SettingsError(f"payload mass: expected a finite number >= 0 [kg], got "
                             f"{mass}", field="payload", value=mass)
     name = tip_frame(robot) if frame is None else frame
     fid = payload_frame_id(robot, name)
-    model = pin.Model(robot.model)
-    c = np.asarray(offset, dtype=float)
+    try:
+        c = np.array(com, dtype=float)
+    except (TypeError, ValueError):
+        c = np.full(0, np.nan)
     if c.shape != (3,) or not np.all(np.isfinite(c)):
-        raise SettingsError(f"payload offset: expected 3 finite values [m], got {offset!r}",
-                            field="payload_offset", value=offset)
-    f = model.frames[fid]
-    where = f.placement.act(c)  # in the carrying joint's frame
-    model.inertias[f.parentJoint] = model.inertias[f.parentJoint] + pin.Inertia(
-        mass, where, np.zeros((3, 3)))
+        raise SettingsError(f"payload centre of mass: expected 3 finite values [m], got "
+                            f"{com!r}", field="payload_com", value=com)
+    placement = robot.model.frames[fid].placement
+    r = np.asarray(placement.rotation)
+    rot = np.zeros((3, 3)) if inertia is None else r @ _rotational(inertia) @ r.T
+    return (int(robot.model.frames[fid].parentJoint),
+            pin.Inertia(float(mass), placement.act(c), rot))
+
+
+def with_payload(robot: Robot, mass: float, frame: str | None = None,
+                 offset: npt.ArrayLike | None = None, *, com: npt.ArrayLike | None = None,
+                 inertia: npt.ArrayLike | None = None) -> Robot:
+    """The robot carrying a payload [kg] at a frame: a point mass by default, a rigid body
+    with ``inertia``.
+
+    Args:
+        robot: The nominal robot.
+        mass: Payload mass [kg], finite and >= 0.
+        frame: Name of the frame the payload is held at; default :func:`tip_frame`.
+        offset: Position of its centre of mass in that frame [m] (default its origin); the
+            older name of ``com`` (give one of them).
+        com: Position of its centre of mass in that frame [m].
+        inertia: Its rotational inertia about its centre of mass, in the frame's axes
+            [kg m^2]: 3 principal moments or a 3x3 matrix (e.g. :func:`sphere_inertia`);
+            default zero (a point mass).
+
+    Raises:
+        SettingsError: a negative or non-finite mass, a bad centre of mass or inertia.
+        UnknownNameError: an unknown frame (the message lists the frames).
+    """
+    if offset is not None and com is not None:
+        raise SettingsError("payload: give its centre of mass as com or offset, not both",
+                            field="payload_com", value=(offset, com))
+    where = com if com is not None else (offset if offset is not None else (0.0, 0.0, 0.0))
+    jid, body = payload_inertia(robot, mass, frame, com=where, inertia=inertia)
+    model = pin.Model(robot.model)
+    model.inertias[jid] = model.inertias[jid] + body
+    name = tip_frame(robot) if frame is None else frame
     return _copy(robot, model, f"+{mass:g} kg at {name}")
 
 
