@@ -201,21 +201,26 @@ def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
     """What ``DIR/campaign.json`` holds: the campaign (``spec.to_dict()``) and, by role, the
     path and SHA-256 of each input file: ``robot NAME`` (the URDF the robot was loaded
     from, an example-robot-data name's included), ``robot NAME friction`` (its friction
-    sidecar, when there is one), ``trajectory`` (a CSV) and ``bank`` (a TOML). Needs the
+    sidecar, when there is one), ``model NAME`` and ``model NAME friction`` likewise for a
+    robot's controller model, ``trajectory`` (a CSV) and ``bank`` (a TOML). Needs the
     robots prepared (:func:`~sfc_pin.campaign.run.check_campaign`)."""
     from sfc_pin.model.friction_file import sidecar_path
 
     inputs: dict[str, dict[str, str]] = {}
     try:
         for entry in spec.robots:
-            source = robot_context(spec, entry).robot.source
-            if source and Path(source).is_file():
-                inputs[f"robot {entry.name}"] = file_entry(source)
-                sidecar = sidecar_path(source)
-                if sidecar.is_file():
-                    inputs[f"robot {entry.name} friction"] = file_entry(sidecar)
-            else:
-                inputs[f"robot {entry.name}"] = {"path": entry.source, "sha256": ""}
+            context = robot_context(spec, entry)
+            files = [("robot", context.simulated.source, entry.source)]
+            if entry.model is not None:
+                files.append(("model", context.robot.source, entry.model))
+            for role, source, given in files:
+                if source and Path(source).is_file():
+                    inputs[f"{role} {entry.name}"] = file_entry(source)
+                    sidecar = sidecar_path(source)
+                    if sidecar.is_file():
+                        inputs[f"{role} {entry.name} friction"] = file_entry(sidecar)
+                else:
+                    inputs[f"{role} {entry.name}"] = {"path": given, "sha256": ""}
         if spec.trajectory not in ("default", "paper"):
             inputs["trajectory"] = file_entry(spec.trajectory)
         if spec.bank not in ("design", "paper"):

@@ -65,7 +65,7 @@ def base_spec(spec: CampaignSpec, entry: RobotEntry,
     name = spec.controllers[0] if controller is None else controller
     kp, kv = spec.gains(name)
     return RunSpec(robot=RobotSpec(entry.source, entry.lock, entry.fixed_base),
-                   controller=name,  # type: ignore[arg-type]  # checked by RunSpec
+                   model=entry.model, controller=name,  # type: ignore[arg-type]  # checked by RunSpec
                    trajectory=spec.trajectory,
                    trajectory_kind=spec.trajectory_kind,  # type: ignore[arg-type]
                    frame=spec.frame, bank=spec.bank, kp=kp, kv=kv,

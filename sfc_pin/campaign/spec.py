@@ -59,8 +59,9 @@ _LOWER: dict[str, tuple[float, bool]] = {"payload": (0.0, True), "mass_scale": (
 MAX_ROWS = 1_000_000
 _TOP_KEYS = ("name", "seed", "runs", "duration", "dt", "robots", "controllers", "trajectory",
              "plant", "transient", "bank", "substeps", "ctc_kp", "ctc_kv", "tolerance",
-             "design_payload", "trajectory_kind", "frame", "compensate_friction", "vary")
-_ROBOT_KEYS = ("lock", "fixed_base")
+             "design_payload", "trajectory_kind", "frame", "compensate_friction", "model",
+             "vary")
+_ROBOT_KEYS = ("lock", "fixed_base", "model")
 
 FactorKind = Literal["range", "levels", "fixed"]
 
@@ -96,12 +97,15 @@ class RobotEntry:
             path made absolute against the campaign file's folder.
         lock: Joints held fixed; None for the robot's default locks.
         fixed_base: Weld a floating root to the world.
+        model: The controllers' model of the robot (:attr:`sfc_pin.runs.spec.RunSpec.model`):
+            a robot name or an absolute URDF path; None for the robot itself.
     """
 
     name: str
     source: str
     lock: tuple[str, ...] | None = None
     fixed_base: bool = False
+    model: str | None = None
 
 
 @dataclass(frozen=True)
@@ -278,7 +282,7 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
         seed=_integer(document, "seed", 0, minimum=0),
         runs=_integer(document, "runs", 1, minimum=1),
         duration=duration, dt=dt,
-        robots=_robots(document["robots"], folder),
+        robots=_robots(document["robots"], folder, _model(document, "model", folder)),
         controllers=tuple(_string_list(document["controllers"], "controllers")),
         trajectory=trajectory, plant=_string(document, "plant", "native"),
         trajectory_kind=_kind_of_trajectory(document, trajectory),
@@ -396,9 +400,24 @@ def _robot_source(folder: Path, name: str) -> str:
     return str(path.resolve()) if path.is_file() else name
 
 
-def _robots(value: Any, folder: Path) -> tuple[RobotEntry, ...]:
+def _model(table: Mapping[str, Any], where: str, folder: Path) -> str | None:
+    """The ``model`` key of ``table`` (``where`` names it): a robot name or a URDF path made
+    absolute against the campaign file's folder; None when absent."""
+    key = where.rsplit(".", 1)[-1]
+    if key not in table:
+        return None
+    value = table[key]
+    if not isinstance(value, str) or not value:
+        raise CampaignError(f"{where}: expected a robot name or a URDF path, got {value!r}",
+                            field=where, value=value)
+    return _robot_source(folder, value)
+
+
+def _robots(value: Any, folder: Path, model: str | None = None) -> tuple[RobotEntry, ...]:
+    """The robots; ``model`` (the top-level key) is each one's model unless its table
+    gives its own."""
     if isinstance(value, list):
-        return tuple(RobotEntry(n, _robot_source(folder, n))
+        return tuple(RobotEntry(n, _robot_source(folder, n), model=model)
                      for n in _string_list(value, "robots"))
     if not isinstance(value, dict) or not value:
         raise CampaignError(f"robots: expected a list of names or a table [robots.NAME], got "
@@ -407,7 +426,7 @@ def _robots(value: Any, folder: Path) -> tuple[RobotEntry, ...]:
     for name, options in value.items():
         where = f"robots.{name}"
         if not isinstance(options, dict):
-            raise CampaignError(f"{where}: expected a table (lock, fixed_base), got "
+            raise CampaignError(f"{where}: expected a table (lock, fixed_base, model), got "
                                 f"{_kind(options)}", field=where, value=options)
         unknown = sorted(set(options) - set(_ROBOT_KEYS))
         if unknown:
@@ -422,8 +441,10 @@ def _robots(value: Any, folder: Path) -> tuple[RobotEntry, ...]:
         if not isinstance(fixed, bool):
             raise CampaignError(f"{where}.fixed_base: expected true or false, got {fixed!r}",
                                 field=f"{where}.fixed_base", value=fixed)
+        own = _model(options, f"{where}.model", folder)
         entries.append(RobotEntry(name, _robot_source(folder, name),
-                                  None if lock is None else tuple(lock), fixed))
+                                  None if lock is None else tuple(lock), fixed,
+                                  model if own is None else own))
     return tuple(entries)
 
 

@@ -81,10 +81,11 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
                                  compensate=context.friction if spec.compensate_friction
                                  else None, noise=sensor.noise)
     # the extra friction is the plant's alone: the law and its compensation keep the model's
-    friction = (imp.friction(robot, context.friction if spec.friction else
-                             Friction.none(robot.nv))
+    simulated = context.simulated
+    friction = (imp.friction(simulated, context.simulated_friction if spec.friction else
+                             Friction.none(simulated.nv))
                 if spec.friction or imp.adds_friction else None)
-    plant = make_plant(spec.plant, imp.apply_to_robot(robot), friction,
+    plant = make_plant(spec.plant, imp.apply_to_robot(simulated), friction,
                        substeps=spec.substeps, limits=spec.limits)
     q0 = np.asarray(context.start) + start_offset(spec.initial_error, robot.nv)
     return BuiltRun(controller=controller, plant=plant, sensor=sensor, q0=q0,
@@ -131,9 +132,10 @@ class RunOutcome:
         (SI), the verdict, the bank or gains used, the imperfections and the notes."""
         from sfc_pin.fuzzy.config import bank_to_toml
 
-        result, robot = self.result, self.context.robot
+        result, robot = self.result, self.context.simulated
         out: dict[str, Any] = {
             "run": self.spec.to_dict(), "robot": result.robot,
+            "model": self.context.robot.name, "model_source": self.context.robot.source,
             "joints": list(result.joint_names), "units": list(result.units),
             "controller": result.controller, "law": self.spec.controller,
             "plant": result.plant, "duration_s": self.spec.duration, "dt_s": result.dt,
@@ -175,7 +177,7 @@ class RunOutcome:
         t = self.result.t
         window = t >= self.metrics.transient
         positions, orientations = traj.target(t[window])
-        position, angle = frame_errors(self.context.robot, frame, self.result.q[window],
+        position, angle = frame_errors(self.context.simulated, frame, self.result.q[window],
                                        positions, orientations)
         record: dict[str, Any] = {
             "frame": frame,

@@ -4,7 +4,8 @@
 reads :func:`changed_inputs` of the record to refuse a run whose files are missing or no
 longer the ones it ran on. A campaign records its files with the same :func:`file_entry`.
 The roles are ``trajectory`` (a motion CSV), ``bank`` (a TOML), ``robot`` (a URDF given by
-path) and ``robot friction`` (its friction sidecar, when there is one).
+path), ``robot friction`` (its friction sidecar, when there is one), and ``model`` and
+``model friction`` likewise for the controller's model given by path.
 """
 
 from __future__ import annotations
@@ -45,11 +46,12 @@ def input_files(spec: RunSpec) -> dict[str, Path]:
         files["trajectory"] = Path(os.path.abspath(spec.trajectory))
     if spec.bank not in BANK_WORDS:
         files["bank"] = Path(os.path.abspath(spec.bank))
-    urdf = robot_file(spec.robot.source)
-    if urdf is not None:
-        files["robot"] = urdf
-        if sidecar_path(urdf).is_file():
-            files["robot friction"] = sidecar_path(urdf)
+    for role, source in (("robot", spec.robot.source), ("model", spec.model)):
+        urdf = None if source is None else robot_file(source)
+        if urdf is not None:
+            files[role] = urdf
+            if sidecar_path(urdf).is_file():
+                files[f"{role} friction"] = sidecar_path(urdf)
     return files
 
 

@@ -31,23 +31,27 @@ from sfc_pin.model.trajectory import (
 )
 from sfc_pin.runs.spec import TRAJECTORY_WORDS, RunSpec
 
-__all__ = ["ContextKey", "RobotContext", "context_key", "prepare", "resolve_bank",
-           "resolve_motion"]
+__all__ = ["ContextKey", "RobotContext", "check_same_joints", "context_key", "load_model",
+           "prepare", "resolve_bank", "resolve_motion"]
 
 @dataclass(frozen=True)
 class RobotContext:
     """What every run on one robot, motion and bank shares.
 
     Attributes:
-        robot: The nominal robot (the controllers' model).
+        robot: The nominal robot: the controllers' model (the spec's ``model``, or the
+            robot itself).
         trajectory: The desired motion.
         start: Where the motion starts, joint positions [rad] or [m] (read-only).
         bank: The fuzzy bank, in the robot's joint order.
         design: The default design the bank came from (or filled the file's gaps), if any.
-        friction: The robot's nominal friction.
+        friction: The nominal friction (the model's: what friction compensation adds).
         span: Position range of each joint [rad] or [m] (its limits, or the default range of
             a joint without them).
         notes: What was assumed or changed, one sentence each.
+        plant_robot: The robot the plant simulates (before the imperfections); None: the
+            nominal ``robot`` (no separate model). :attr:`simulated` resolves it.
+        plant_friction: Its friction; None: ``friction``.
     """
 
     robot: Robot
@@ -58,6 +62,18 @@ class RobotContext:
     friction: Friction
     span: np.ndarray
     notes: tuple[str, ...] = ()
+    plant_robot: Robot | None = None
+    plant_friction: Friction | None = None
+
+    @property
+    def simulated(self) -> Robot:
+        """The robot the plant simulates (before the imperfections)."""
+        return self.robot if self.plant_robot is None else self.plant_robot
+
+    @property
+    def simulated_friction(self) -> Friction:
+        """The friction of :attr:`simulated` (before the imperfections)."""
+        return self.friction if self.plant_friction is None else self.plant_friction
 
 
 def resolve_motion(robot: Robot, word: str, duration: float, **design: Any
@@ -146,16 +162,56 @@ ContextKey = tuple[object, ...]
 
 def context_key(spec: RunSpec) -> ContextKey:
     """The fields of ``spec`` that :func:`prepare` reads."""
-    return (spec.robot, spec.trajectory, spec.trajectory_kind, spec.frame, spec.bank,
+    return (spec.robot, spec.model, spec.trajectory, spec.trajectory_kind, spec.frame, spec.bank,
             spec.duration, spec.dt,
             spec.design_payload, spec.imperfections.payload_frame)
 
 
+def check_same_joints(robot: Robot, model: Robot) -> None:
+    """Refuse a controller's ``model`` whose joints (names, order, kinds) are not those of
+    the simulated ``robot``.
+
+    Raises:
+        SettingsError: the first joint that differs, or the counts (``field="model"``).
+    """
+    ours = [(j.name, j.kind) for j in robot.joints]
+    theirs = [(j.name, j.kind) for j in model.joints]
+    if ours == theirs:
+        return
+    where = f"model {model.source!r}"
+    if len(ours) != len(theirs):
+        raise SettingsError(f"{where} has {len(theirs)} joints, robot {robot.name!r} has "
+                            f"{len(ours)} ({', '.join(n for n, _ in ours)}); the model needs "
+                            "the robot's joints, after the same locks", field="model",
+                            value=[n for n, _ in theirs])
+    i = next(k for k, (a, b) in enumerate(zip(ours, theirs, strict=True)) if a != b)
+    raise SettingsError(f"{where}: joint {i + 1} is {theirs[i][0]} ({theirs[i][1]}), robot "
+                        f"{robot.name!r} has {ours[i][0]} ({ours[i][1]}) there; the model "
+                        "needs the robot's joints in the robot's order", field="model",
+                        value=[n for n, _ in theirs])
+
+
+def load_model(spec: RunSpec) -> Robot | None:
+    """The controller's model ``spec.model`` loaded with the robot's locks (its default
+    locks when none are given) and base, without geometry; None without a model."""
+    if spec.model is None:
+        return None
+    from sfc_pin.model.loading import default_locks, load_robot
+
+    locks = spec.robot.lock if spec.robot.lock is not None else \
+        default_locks(spec.robot.source)
+    return load_robot(spec.model, lock_joints=locks, fixed_base=spec.robot.fixed_base,
+                      geometry=False)
+
+
 def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     """The robot, motion and bank of ``spec``, checked (``robot``: the loaded robot, when the
-    caller has it; otherwise it is loaded without its geometry, which runs do not need). A
-    bank read from a file must meet the stability conditions unless ``spec.allow_unstable``,
-    whichever law runs. A friction scale on a robot without friction warns
+    caller has it; otherwise it is loaded without its geometry, which runs do not need). With
+    a ``spec.model``, the model is loaded too and must have the robot's joints
+    (:func:`check_same_joints`); the motion, the design, the bank and the nominal friction
+    are the model's, the plant's robot and friction the robot's. A bank read from a file
+    must meet the stability conditions unless ``spec.allow_unstable``, whichever law runs.
+    A friction scale on a robot without friction warns
     (:class:`~sfc_pin.simulation.imperfections.FrictionScaleWarning`)."""
     if robot is None:
         from sfc_pin.model.loading import load_robot
@@ -163,26 +219,34 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
         robot = load_robot(spec.robot.source, lock_joints=spec.robot.lock,
                            fixed_base=spec.robot.fixed_base, geometry=False)
     robot.check_inertia()
-    friction = Friction.of(robot)
+    plant_friction = Friction.of(robot)
     if spec.friction:
-        spec.imperfections.check_friction_scale(robot, friction)
+        spec.imperfections.check_friction_scale(robot, plant_friction)
+    model = load_model(spec)
+    if model is not None:
+        check_same_joints(robot, model)
+        model.check_inertia()
+    nominal = robot if model is None else model
+    friction = plant_friction if model is None else Friction.of(model)
     options = {"dt": spec.dt, "payload": spec.design_payload,
                "payload_frame": spec.imperfections.payload_frame}
     if spec.trajectory_kind == "joints":
-        trajectory, start, fitted, notes = resolve_motion(robot, spec.trajectory,
+        trajectory, start, fitted, notes = resolve_motion(nominal, spec.trajectory,
                                                           spec.duration, **options)
     else:
-        trajectory, start, fitted, notes = resolve_file_motion(robot, spec)
+        trajectory, start, fitted, notes = resolve_file_motion(nominal, spec)
     if spec.trajectory != "default":  # the default motion is made inside the limits
-        check_limits(trajectory, robot, spec.duration)
-    bank, design = resolve_bank(robot, spec.bank, trajectory, spec.duration, fitted,
+        check_limits(trajectory, nominal, spec.duration)
+    bank, design = resolve_bank(nominal, spec.bank, trajectory, spec.duration, fitted,
                                 **options)
     if spec.bank not in ("design", "paper"):
         check_stability(bank, spec.bank, spec.allow_unstable)
     all_notes = (*notes, *(n for n in (design.notes if design else ()) if n not in notes))
-    lo, hi = position_range(robot)
+    lo, hi = position_range(nominal)
     start = np.array(start, dtype=float)
     start.flags.writeable = False
-    return RobotContext(robot=robot, trajectory=trajectory, start=start, bank=bank,
+    return RobotContext(robot=nominal, trajectory=trajectory, start=start, bank=bank,
                         design=design, friction=friction, span=hi - lo,
-                        notes=tuple(all_notes))
+                        notes=tuple(all_notes),
+                        plant_robot=None if model is None else robot,
+                        plant_friction=None if model is None else plant_friction)

@@ -96,7 +96,12 @@ class RunSpec:
     """A run, validated on construction (each field's error names the field).
 
     Attributes:
-        robot: The robot and its locks.
+        robot: The robot and its locks: what the plant simulates.
+        model: The controller's model of it, a URDF path or a robot name
+            (:func:`sfc_pin.model.loading.load_robot`), loaded with the robot's locks and
+            base: M, C and g of the laws, the nominal friction of ``compensate_friction``,
+            the default design, the motion and the adaptive laws' nominal model. It must
+            have the robot's joints (names, order, kinds). None: the robot itself.
         controller: The law (:func:`sfc_pin.control.registry.controller_names`).
         trajectory: ``default`` (the robot's default motion), ``paper`` (eq. (9), 2 joints)
             or a CSV path of ``t,<joint>,...`` [s], [rad] or [m].
@@ -134,6 +139,7 @@ class RunSpec:
     """
 
     robot: RobotSpec
+    model: str | None = None
     controller: LawName = "sfc"
     trajectory: str = "default"
     trajectory_kind: TrajectoryKind = "joints"
@@ -167,6 +173,9 @@ class RunSpec:
         if self.plant not in plant_names():
             raise SettingsError(f"plant: unknown plant {self.plant!r}; plants are: "
                                 f"{', '.join(plant_names())}", field="plant", value=self.plant)
+        if self.model is not None and (not isinstance(self.model, str) or not self.model
+                                       or "\0" in self.model):
+            raise _fail("model", "expected a URDF path or a robot name", self.model)
         for name in ("trajectory", "bank"):
             value = getattr(self, name)
             if not isinstance(value, str) or not value or "\0" in value:

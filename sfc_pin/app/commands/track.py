@@ -41,6 +41,7 @@ EPILOG = """examples:
   sfc-pin track z1 --payload 1 --compensate-friction
   sfc-pin track my_robot.urdf --trajectory motion.csv --sfc my_bank.toml --npz run.npz
   sfc-pin track ur5 --payload 1.0 --mass-scale 1.1 --encoder 4096 --delay 1
+  sfc-pin track ur5 --model my_ur5_estimate.urdf     the controller on another model
 
 The Panda's finger joints are locked unless --lock is given. ROBOT is a URDF path,
 cicese_arm2, or an example-robot-data name (sfc-pin robots lists them).
@@ -51,7 +52,7 @@ OUTPUT_OPTIONS = ("json", "npz", "plot", "html")
 #: The options that describe the run (``--rerun`` takes all of them from its file). Their
 #: defaults are None or False, so that a given one is told from one left out; RunSpec's
 #: own defaults fill in the others.
-RUN_OPTIONS = ("lock", "fixed_base", "trajectory", "waypoints", "cartesian", "frame",
+RUN_OPTIONS = ("lock", "fixed_base", "model", "trajectory", "waypoints", "cartesian", "frame",
                "controller", "sfc", "design_payload", "allow_unstable", "kp", "kv", "plant",
                "duration", "dt", "no_friction", "compensate_friction", "no_limits",
                "substeps", "initial_error", "tolerance",
@@ -80,6 +81,12 @@ def add_parser(sub: Any) -> None:
     tr.add_argument("--rerun-changed", action="store_true",
                     help="with --rerun, run an input file (motion, bank, URDF) that changed "
                          "since the JSON was written as it is now, with a warning")
+    tr.add_argument("--model", metavar="MODEL",
+                    help="the controller's model of ROBOT, a URDF path or a robot name, with "
+                         "ROBOT's locks: the laws' M, C and g, --compensate-friction's "
+                         "friction, the default design and the adaptive laws' nominal model "
+                         "are MODEL's, the plant simulates ROBOT; MODEL must have ROBOT's "
+                         "joints (names, order, kinds) (default: ROBOT itself)")
     tr.add_argument("--trajectory", metavar="default|paper|FILE.csv",
                     help="desired motion: the default step plus sinusoid inside the joint "
                          "limits, the paper's eq. (9), or a CSV t,<joint>,... (default: "
@@ -269,6 +276,7 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
         raise SettingsError("ROBOT: expected a URDF path or a robot name (or --rerun "
                             "RUN.json)", field="robot")
     urdf = robot_file(args.robot)
+    model = None if args.model is None else robot_file(args.model)
     bank = args.sfc
     if bank is not None and bank not in BANK_WORDS:
         bank = os.path.abspath(bank)
@@ -282,6 +290,7 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
     return RunSpec(
         robot=RobotSpec(args.robot if urdf is None else str(urdf),
                         None if args.lock is None else tuple(args.lock), args.fixed_base),
+        model=args.model if model is None else str(model),
         **_motion(args), **{name: value for name, value in fields.items() if value is not None},
         allow_unstable=args.allow_unstable, friction=not args.no_friction,
         compensate_friction=args.compensate_friction, limits=not args.no_limits,
