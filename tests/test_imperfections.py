@@ -208,7 +208,8 @@ def test_imperfection_sensor_and_record(arm):
     assert isinstance(sensor, DelayedSensor) and sensor.samples == 2
     assert isinstance(sensor.inner, EncoderSensor) and sensor.inner.cutoff_hz == 80.0
     d = imp.to_dict(arm)
-    assert d == {"payload_kg": 0.3, "payload_frame": "tool", "mass_scale": 1.0,
+    assert d == {"payload_kg": 0.3, "payload_frame": "tool", "payload_com_m": [0.0, 0.0, 0.0],
+                 "payload_radius_m": 0.0, "payload_schedule": None, "mass_scale": 1.0,
                  "friction_scale": 1.0, "extra_coulomb_nm": 0.0, "extra_viscous_nms": 0.0,
                  "encoder_cpr": 4096, "velocity_estimator": "difference",
                  "velocity_cutoff_hz": 80.0, "delay_samples": 2,

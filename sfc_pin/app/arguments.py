@@ -126,6 +126,13 @@ IMPERFECTION_OPTIONS = (
     ("--payload", "KG", "point mass [kg] at the tip frame (the end of the longest chain) or "
                         "at --payload-frame"),
     ("--payload-frame", "NAME", "frame that carries the payload (default: the tip frame)"),
+    ("--payload-com", "X,Y,Z", "the payload's centre of mass in the payload frame [m] "
+                               "(default 0,0,0)"),
+    ("--payload-radius", "M", "the payload is a solid sphere of this radius [m] (rotational "
+                              "inertia 2/5 m r^2; default 0, a point mass)"),
+    ("--payload-schedule", "T:KG[,T:KG...]",
+     "the payload's mass from each time on [s]:[kg] (0:0,3:5,8:0 picks up 5 kg at 3 s and "
+     "puts it down at 8 s; --payload before the first event); the controller is not told"),
     ("--mass-scale", "X", "every link's mass and rotational inertia times X (> 0)"),
     ("--friction-scale", "X", "every friction coefficient times X (>= 0)"),
     ("--extra-friction", "COULOMB[,VISCOUS]",
@@ -178,10 +185,17 @@ def _numbers(text: str) -> tuple[float, ...]:
 def imperfections_from_args(args: argparse.Namespace) -> Imperfections:
     """The :class:`Imperfections` the options of :func:`add_imperfections` name."""
     from sfc_pin.simulation.imperfections import Imperfections
+    from sfc_pin.simulation.payload_schedule import parse_schedule
 
     return Imperfections(
         payload=_parsed(args.payload, float, "payload", "a mass in kg", 0.0),
         payload_frame=args.payload_frame,
+        payload_com=_parsed(args.payload_com, _numbers, "payload_com", "X,Y,Z in m",
+                            (0.0, 0.0, 0.0)),
+        payload_radius=_parsed(args.payload_radius, float, "payload_radius", "a length in m",
+                               0.0),
+        payload_schedule=() if args.payload_schedule is None else
+        parse_schedule(args.payload_schedule),
         mass_scale=_parsed(args.mass_scale, float, "mass_scale", "a number", 1.0),
         friction_scale=_parsed(args.friction_scale, float, "friction_scale", "a number", 1.0),
         extra_friction=_parsed(args.extra_friction, _numbers, "extra_friction",

@@ -63,8 +63,8 @@ except ImportError as exc:  # an optional extra
 
 __all__ = ["FRICTION_SOLIMP", "FRICTION_SOLREF", "INERTIA_FLOOR", "INTEGRATORS",
            "LIMIT_SOLIMP", "LIMIT_SOLREF", "MINIMUM_INERTIA", "InertiaChange",
-           "InertiaFloorWarning", "describe_changes", "inertia_changes", "mujoco_model",
-           "mujoco_spec"]
+           "InertiaFloorWarning", "describe_changes", "inertia_changes", "inertia_floor",
+           "mujoco_model", "mujoco_spec", "principal_inertial"]
 
 #: Impedance of the friction constraint: (dmin, dmax, width [rad], midpoint, power); 0.9999
 #: is MuJoCo's largest impedance, the stiffest friction it offers.
@@ -201,6 +201,28 @@ def _set_inertial(body: mujoco.MjsBody, inertia: pin.Inertia,
     quat = pin.Quaternion(axes)
     body.iquat = [quat.w, quat.x, quat.y, quat.z]
     body.inertia = np.maximum(moments, floor[1])
+
+
+def principal_inertial(inertia: pin.Inertia, floor: tuple[float, float]
+                       ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """What a compiled MuJoCo body holds of ``inertia``: mass [kg], centre of mass [m],
+    the orientation of its principal axes (quaternion w, x, y, z) and its principal moments
+    [kg m^2], the mass and moments raised to ``floor`` (mass [kg], moment [kg m^2]) where
+    they are smaller. For changing a compiled model's body (``body_mass``, ``body_ipos``,
+    ``body_iquat``, ``body_inertia``)."""
+    rot = np.asarray(inertia.inertia, dtype=float)
+    moments, axes = np.linalg.eigh(0.5 * (rot + rot.T))
+    if np.linalg.det(axes) < 0:
+        axes[:, 0] = -axes[:, 0]
+    quat = pin.Quaternion(axes)
+    return (max(float(inertia.mass), floor[0]), np.asarray(inertia.lever, dtype=float).copy(),
+            np.array([quat.w, quat.x, quat.y, quat.z]), np.maximum(moments, floor[1]))
+
+
+def inertia_floor(robot: Robot) -> tuple[float, float]:
+    """The (mass [kg], principal moment [kg m^2]) floor of ``robot``'s MuJoCo bodies (see
+    :data:`INERTIA_FLOOR`)."""
+    return _floor(robot.model)
 
 
 def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: float = 1e-3,

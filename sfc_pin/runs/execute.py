@@ -23,7 +23,7 @@ from sfc_pin.runs.prepare import RobotContext, prepare
 from sfc_pin.runs.spec import RunSpec
 from sfc_pin.runs.verdict import Judgement, judge
 from sfc_pin.simulation.actuation import Actuator
-from sfc_pin.simulation.plant import Plant
+from sfc_pin.simulation.plant import LinkInertiaChange, Plant
 from sfc_pin.simulation.plants import make_plant
 from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
 from sfc_pin.simulation.sensing import Sensor
@@ -58,6 +58,7 @@ class BuiltRun:
         sensor: What the controller measures.
         q0: Start positions [rad] or [m].
         actuator: How the torques reach the plant (late, missed); None for at once.
+        events: The plant's payload events (its inertia changes during the run).
     """
 
     controller: TrackingController
@@ -65,6 +66,7 @@ class BuiltRun:
     sensor: Sensor
     q0: np.ndarray
     actuator: Actuator | None = None
+    events: tuple[LinkInertiaChange, ...] = ()
 
 
 def _gain(values: tuple[float, ...]) -> Any:
@@ -89,7 +91,7 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
                        substeps=spec.substeps, limits=spec.limits)
     q0 = np.asarray(context.start) + start_offset(spec.initial_error, robot.nv)
     return BuiltRun(controller=controller, plant=plant, sensor=sensor, q0=q0,
-                    actuator=imp.actuator())
+                    actuator=imp.actuator(), events=imp.payload_changes(simulated))
 
 
 @dataclass(frozen=True)
@@ -208,7 +210,7 @@ def execute(spec: RunSpec, *, context: RobotContext | None = None,
     name = label(spec) if label is not None else LAW_LABELS[spec.controller]
     result = simulate(run.plant, run.controller, ctx.trajectory, spec.settings, q0=run.q0,
                       sensor=run.sensor, actuator=run.actuator, label=name,
-                      progress=progress)
+                      progress=progress, events=run.events)
     metrics = result.metrics(spec.window_start)
     judgement = judge(metrics, result.units, spec.tolerance, spec.tolerance_m,
                       completed=result.completed)

@@ -247,7 +247,10 @@ class RunSpec:
                          else list(self.robot.lock), "fixed_base": self.robot.fixed_base}
         for name in ("kp", "kv", "initial_error"):
             data[name] = list(data[name])
-        data["imperfections"]["extra_friction"] = list(self.imperfections.extra_friction)
+        imp = self.imperfections
+        data["imperfections"]["extra_friction"] = list(imp.extra_friction)
+        data["imperfections"]["payload_com"] = list(imp.payload_com)
+        data["imperfections"]["payload_schedule"] = [list(e) for e in imp.payload_schedule]
         return data
 
     @classmethod

@@ -19,10 +19,23 @@ import numpy as np
 
 from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
-from sfc_pin.model.mismatch import tip_frame, with_payload, with_scaled_masses
+from sfc_pin.model.mismatch import (
+    payload_inertia,
+    sphere_inertia,
+    tip_frame,
+    with_payload,
+    with_scaled_masses,
+)
 from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.actuation import Actuator
 from sfc_pin.simulation.budget import MAX_SAMPLES
+from sfc_pin.simulation.payload_schedule import (
+    PayloadSchedule,
+    check_schedule,
+    format_schedule,
+    mass_at,
+)
+from sfc_pin.simulation.plant import LinkInertiaChange
 from sfc_pin.simulation.sensing import (
     DEFAULT_VELOCITY_CUTOFF,
     DEFAULT_VELOCITY_ESTIMATOR,
@@ -77,14 +90,32 @@ def _extra_friction(value: Any) -> tuple[float, float]:
     return coulomb, viscous
 
 
+def _com(value: Any) -> tuple[float, float, float]:
+    """``payload_com`` as three finite numbers [m]."""
+    items = tuple(value) if isinstance(value, (list, tuple, np.ndarray)) else (value,)
+    if len(items) != 3 or not all(not isinstance(x, bool) and isinstance(
+            x, (int, float, np.integer, np.floating)) and np.isfinite(x) for x in items):
+        raise SettingsError(f"payload centre of mass: expected X,Y,Z (three finite numbers, "
+                            f"m), got {value!r}", field="payload_com", value=value)
+    x, y, z = (float(v) for v in items)
+    return x, y, z
+
+
 @dataclass(frozen=True)
 class Imperfections:
     """What differs between the real robot and the controller's model.
 
     Attributes:
-        payload: Point mass [kg] carried at ``payload_frame``, >= 0.
-        payload_frame: Frame the payload sits at; None for the robot's tip frame (the end
+        payload: Mass [kg] carried at ``payload_frame``, >= 0 (before the first event of a
+            ``payload_schedule``).
+        payload_frame: Frame the payload is held at; None for the robot's tip frame (the end
             of its longest chain, :func:`sfc_pin.model.mismatch.tip_frame`).
+        payload_com: The payload's centre of mass in ``payload_frame`` [m] (x, y, z).
+        payload_radius: The payload is a solid sphere of this radius [m] about its centre
+            of mass (rotational inertia ``2/5 m r^2``), >= 0; 0 is a point mass.
+        payload_schedule: Payload events ``((t [s], mass [kg]), ...)``: from each time on
+            the payload has that mass (times >= 0 and increasing, masses >= 0;
+            :mod:`sfc_pin.simulation.payload_schedule`); empty for a fixed payload.
         mass_scale: Every link's mass and rotational inertia times this, > 0.
         friction_scale: Every friction coefficient times this, >= 0.
         extra_friction: Friction the model does not know, on every joint: (Coulomb [N m],
@@ -112,6 +143,9 @@ class Imperfections:
 
     payload: float = 0.0
     payload_frame: str | None = None
+    payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    payload_radius: float = 0.0
+    payload_schedule: PayloadSchedule = ()
     mass_scale: float = 1.0
     friction_scale: float = 1.0
     extra_friction: tuple[float, float] = (0.0, 0.0)
@@ -133,6 +167,12 @@ class Imperfections:
         object.__setattr__(self, "friction_scale", _number(
             "friction scale", "friction_scale", self.friction_scale, positive=False))
         object.__setattr__(self, "extra_friction", _extra_friction(self.extra_friction))
+        object.__setattr__(self, "payload_com", _com(self.payload_com))
+        object.__setattr__(self, "payload_radius", _number(
+            "payload radius [m]", "payload_radius", self.payload_radius, positive=False,
+            maximum=MAX_PAYLOAD))
+        object.__setattr__(self, "payload_schedule", check_schedule(
+            self.payload_schedule, max_mass=MAX_PAYLOAD))
         if self.payload_frame is not None and not isinstance(self.payload_frame, str):
             raise SettingsError(f"payload frame: expected a frame name, got "
                                 f"{self.payload_frame!r}", field="payload_frame",
@@ -184,8 +224,36 @@ class Imperfections:
 
     @property
     def perturbs_model(self) -> bool:
-        """Whether the plant's inertial model differs from the nominal one."""
-        return self.payload > 0 or self.mass_scale != 1.0
+        """Whether the plant's inertial model differs from the nominal one (at some time)."""
+        return self.payload > 0 or self.mass_scale != 1.0 or any(
+            m > 0 for _, m in self.payload_schedule)
+
+    @property
+    def initial_payload(self) -> float:
+        """The payload's mass [kg] at the start of the run: the schedule's at 0 s, or
+        ``payload``."""
+        return mass_at(self.payload_schedule, 0.0, self.payload)
+
+    def _payload_keywords(self, mass: float) -> dict[str, Any]:
+        """The body of a payload of ``mass`` [kg] as :func:`with_payload` takes it."""
+        return {"com": self.payload_com, "inertia": None if self.payload_radius == 0.0
+                else sphere_inertia(mass, self.payload_radius)}
+
+    def payload_changes(self, robot: Robot) -> tuple[LinkInertiaChange, ...]:
+        """The events of ``payload_schedule`` after the start, as changes of the plant built
+        from :meth:`apply_to_robot` of ``robot``: at each, the carrying joint's body is the
+        robot's (masses scaled) plus the payload of the event's mass."""
+        later = [(t, m) for t, m in self.payload_schedule if t > 0]
+        if not later:
+            return ()
+        base = with_scaled_masses(robot, self.mass_scale) if self.mass_scale != 1.0 \
+            else robot
+        changes = []
+        for t, mass in later:
+            joint, body = payload_inertia(base, mass, self.payload_frame,
+                                          **self._payload_keywords(mass))
+            changes.append(LinkInertiaChange(t, joint, base.model.inertias[joint] + body))
+        return tuple(changes)
 
     @property
     def adds_friction(self) -> bool:
@@ -205,14 +273,16 @@ class Imperfections:
         return Actuator(self.jitter, self.drop_rate, self.seed)
 
     def apply_to_robot(self, robot: Robot) -> Robot:
-        """The plant's robot: ``robot`` with the masses scaled, then the payload added (the
-        same object when neither applies). An unknown payload frame is refused even for a
-        zero payload."""
+        """The plant's robot at the start of the run: ``robot`` with the masses scaled, then
+        the payload (:attr:`initial_payload`) added (the same object when neither applies;
+        a new one, the plant's own, whenever there is a schedule). An unknown payload frame
+        is refused even for a zero payload."""
         out = robot
         if self.mass_scale != 1.0:
             out = with_scaled_masses(out, self.mass_scale)
-        if self.payload > 0 or self.payload_frame is not None:
-            out = with_payload(out, self.payload, self.payload_frame)
+        mass = self.initial_payload
+        if mass > 0 or self.payload_frame is not None or self.payload_schedule:
+            out = with_payload(out, mass, self.payload_frame, **self._payload_keywords(mass))
         return out
 
     def friction(self, robot: Robot, base: Friction | None = None) -> Friction:
@@ -245,12 +315,16 @@ class Imperfections:
         """JSON form, every imperfection named with its unit; given the robot, the payload
         frame is resolved (the tip frame when none was chosen)."""
         frame = self.payload_frame
-        if frame is None and robot is not None and self.payload > 0:
+        if frame is None and robot is not None and (self.payload > 0
+                                                     or self.payload_schedule):
             frame = tip_frame(robot)
         cutoff = self.velocity_cutoff
         if cutoff is None and self.velocity_estimator == "difference":
             cutoff = DEFAULT_VELOCITY_CUTOFF
         return {"payload_kg": self.payload, "payload_frame": frame,
+                "payload_com_m": list(self.payload_com),
+                "payload_radius_m": self.payload_radius,
+                "payload_schedule": format_schedule(self.payload_schedule) or None,
                 "mass_scale": self.mass_scale, "friction_scale": self.friction_scale,
                 "extra_coulomb_nm": self.extra_friction[0],
                 "extra_viscous_nms": self.extra_friction[1], "encoder_cpr": self.encoder,

@@ -17,6 +17,11 @@ Integrators (``integrator=``):
 Coulomb friction is MuJoCo's ``frictionloss`` (one level, no break-away value above it, no
 Stribeck curve); see :mod:`sfc_pin.model.mujoco_model` for its constraint settings.
 
+An inertia change (:meth:`MujocoPlant.set_link_inertia`, a payload event) writes the body's
+new mass, centre of mass and principal axes and moments into the compiled model and calls
+``mj_setConst`` (on a scratch ``MjData``, so the state is kept) for the constants that
+depend on them.
+
 Joint position limits (``limits=True``, the default) are MuJoCo's joint limits, soft
 constraints made as stiff as MuJoCo safely allows and critically damped: unlike the native
 plant's rigid stop, a joint pushed into its limit goes slightly past it (see
@@ -30,10 +35,11 @@ import math
 
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 
 from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
-from sfc_pin.model.mujoco_model import mujoco, mujoco_model
+from sfc_pin.model.mujoco_model import inertia_floor, mujoco, mujoco_model, principal_inertial
 from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.plant import Plant, on_stop, stop_bounds
 
@@ -80,6 +86,24 @@ class MujocoPlant(Plant):
         limited = self.limited
         self._stops = stop_bounds(np.flatnonzero(limited), self._lower[limited],
                                   self._upper[limited]) if limited.any() else None
+        #: The inertia floor of the model's bodies, worked out at the first inertia change.
+        self._floor: tuple[float, float] | None = None
+
+    def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
+        """From now on, the body of Pinocchio joint ``joint`` has ``inertia`` (in the joint's
+        frame; the mass and moments kept above the model's inertia floor); the state is
+        kept."""
+        self.check_link(joint, inertia)
+        body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY,
+                                 self.robot.model.names[joint])
+        if self._floor is None:
+            self._floor = inertia_floor(self.robot)
+        mass, com, axes, moments = principal_inertial(inertia, self._floor)
+        self.model.body_mass[body] = mass
+        self.model.body_ipos[body] = com
+        self.model.body_iquat[body] = axes
+        self.model.body_inertia[body] = moments
+        mujoco.mj_setConst(self.model, mujoco.MjData(self.model))
 
     @property
     def description(self) -> str:

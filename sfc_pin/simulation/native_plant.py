@@ -47,7 +47,9 @@ shoulder's free motion. The ``M^-1`` costs one ``pin.computeMinverse`` per step 
 """
 from __future__ import annotations
 
+import dataclasses
 import warnings
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -127,14 +129,13 @@ class PinocchioPlant(Plant):
         #: Counters of the NumPy step: steps, those that took the friction impulse (an M^-1),
         #: and those that first tried sliding RK4 and redid it (four more ABA calls).
         self._steps = self._impulse_steps = self._redone_steps = 0
-        fr = self.friction
         #: The compiled step's handle (its own copy of the friction, its workspace), or None
         #: for the NumPy step.
-        self._handle = native.plant_new(
-            pin.aba, pin.computeMinverse, self.model, self.data, np.array(fr.viscous),
-            np.array(fr.coulomb), np.array(fr.static_pos), np.array(fr.static_neg),
-            fr.stribeck_velocity, PGS_ITERATIONS, PGS_TOLERANCE,
-        ) if native is not None and self._euclidean else None
+        self._handle = self._new_handle()
+        #: Whether :attr:`model` is the plant's own copy (taken at the first
+        #: :meth:`set_link_inertia`), and the compiled step's counters before it.
+        self._owns_model = False
+        self._carried: dict[str, int] = {}
         limited = self.limited
         #: Whether any joint has a stop; then the limited joints' velocity and configuration
         #: indices, and their bounds [rad] or [m].
@@ -146,6 +147,38 @@ class PinocchioPlant(Plant):
         self._bounds = stop_bounds(self._stop_q, self._stop_lower, self._stop_upper)
         #: Steps whose stops took an M^-1 (a joint beyond its stop or moving out of it).
         self._stop_impulses = 0
+
+    def _new_handle(self) -> Any:
+        """The compiled step's handle on :attr:`model` and :attr:`data`, or None for the
+        NumPy step."""
+        fr = self.friction
+        return native.plant_new(
+            pin.aba, pin.computeMinverse, self.model, self.data, np.array(fr.viscous),
+            np.array(fr.coulomb), np.array(fr.static_pos), np.array(fr.static_neg),
+            fr.stribeck_velocity, PGS_ITERATIONS, PGS_TOLERANCE,
+        ) if native is not None and self._euclidean else None
+
+    def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
+        """From now on, the body of Pinocchio joint ``joint`` has ``inertia`` (in the joint's
+        frame); the state and the counters are kept. The plant changes its own copy of the
+        model, taken at the first change (:attr:`robot` then holds it too), so the robot it
+        was built from is left as it was; the steps per sample the viscous friction needs
+        are worked out again."""
+        self.check_link(joint, inertia)
+        if not self._owns_model:
+            self._carried = {k: v for k, v in self.stats().items()
+                             if k in ("impulse_steps", "redone_steps", "aba",
+                                      "computeMinverse", "steps")} \
+                if self._handle is not None else {}
+            self.model = pin.Model(self.model)
+            self.data = self.model.createData()
+            self.robot = dataclasses.replace(self.robot, model=self.model)
+            self._handle = self._new_handle()
+            self._owns_model = True
+        self.model.inertias[joint] = inertia
+        if np.all(np.isfinite(self._q)):
+            self._viscous_rate, self._viscous_joint = self._rate(self._q)
+        self._steps_for = (-1.0, 0)
 
     @property
     def description(self) -> str:
@@ -173,6 +206,7 @@ class PinocchioPlant(Plant):
         self._warned_cap = False
         self._steps_for = (-1.0, 0)
         self._clear_limit_hits()
+        self._carried = {}
         if self._handle is not None:
             native.plant_reset(self._handle)  # type: ignore[union-attr]
 
@@ -272,9 +306,11 @@ class PinocchioPlant(Plant):
         stops = {"stop_impulses": self._stop_impulses,
                  "limit_hits": int(self._limit_hits.sum())} if self._stops else {}
         if h is not None:
-            return {"impulse_steps": h.impulse_steps, "redone_steps": h.redone_steps,
-                    "aba": h.aba_calls, "computeMinverse": h.minverse_calls, "steps": h.steps,
-                    **stops}
+            done = {"impulse_steps": h.impulse_steps, "redone_steps": h.redone_steps,
+                    "aba": h.aba_calls, "computeMinverse": h.minverse_calls, "steps": h.steps}
+            carried = self._carried
+            return {**({k: v + carried.get(k, 0) for k, v in done.items()} if carried
+                       else done), **stops}
         return {"impulse_steps": self._impulse_steps, "redone_steps": self._redone_steps,
                 "aba": 4 * (self._steps + self._redone_steps),
                 "computeMinverse": self._impulse_steps, "steps": self._steps, **stops}

@@ -16,20 +16,43 @@ position limits (``lower < upper``; continuous joints and joints without limits 
 hard stop there, refuses to start outside them (:meth:`Plant.checked_state`), and counts in
 :attr:`Plant.limit_hits` the samples that end with a joint at or beyond one of its stops.
 How hard a stop is depends on the engine (see each plant).
+
+Inertia changes: :meth:`Plant.set_link_inertia` gives one joint's body another inertia in
+the middle of a run (a payload picked up or put down,
+:mod:`sfc_pin.simulation.payload_schedule`); the state is kept. The simulator applies a
+:class:`LinkInertiaChange` at its time.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 
 from sfc_pin.errors import SettingsError
 from sfc_pin.model.robot import Robot
 
-__all__ = ["Plant", "on_stop", "stop_bounds"]
+__all__ = ["LinkInertiaChange", "Plant", "on_stop", "stop_bounds"]
+
+
+@dataclass(frozen=True)
+class LinkInertiaChange:
+    """From ``time`` on, the body of Pinocchio joint ``joint`` has ``inertia``.
+
+    Attributes:
+        time: When [s]; the simulator applies it at the first sample at or after it.
+        joint: The Pinocchio joint index (1 to ``model.njoints - 1``) whose body changes.
+        inertia: The body's whole new spatial inertia in the joint's frame (mass [kg],
+            centre of mass [m], rotational inertia about it [kg m^2]).
+    """
+
+    time: float
+    joint: int
+    inertia: pin.Inertia
 
 
 class Plant(ABC):
@@ -111,6 +134,28 @@ class Plant(ABC):
         self.advance(held, delay)
         self._limit_hits[:] = hits  # the delay ends no sample
         self.advance(tau, dt - delay)
+
+    def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
+        """From now on, the body of Pinocchio joint ``joint`` has the spatial ``inertia``
+        (in the joint's frame); the state is kept. A plant that cannot change its model
+        during a run raises SettingsError (the native and MuJoCo plants can)."""
+        raise SettingsError(f"the {self.name} plant cannot change a body's inertia during a "
+                            "run (a payload schedule)", field="payload_schedule",
+                            value=self.name)
+
+    def check_link(self, joint: int, inertia: pin.Inertia) -> None:
+        """Refuse a ``joint`` that is no moving joint of the plant's model, or an inertia
+        that is not a :class:`pinocchio.Inertia` with a finite, non-negative mass."""
+        model = self.robot.model
+        if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) \
+                or not 1 <= joint < model.njoints:
+            raise SettingsError(f"link inertia: expected a joint index 1 to "
+                                f"{model.njoints - 1}, got {joint!r}", field="joint",
+                                value=joint)
+        if not isinstance(inertia, pin.Inertia) or not (np.isfinite(inertia.mass)
+                                                        and inertia.mass >= 0):
+            raise SettingsError(f"link inertia: expected a pinocchio.Inertia of finite mass "
+                                f">= 0, got {inertia!r}", field="inertia", value=inertia)
 
     def checked_state(self, q: npt.ArrayLike, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """``q`` and ``v`` as new float arrays, refused unless of sizes nq and nv and, when

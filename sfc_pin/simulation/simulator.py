@@ -9,7 +9,8 @@ plant is anything implementing :class:`sfc_pin.simulation.plant.Plant`.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,12 +22,12 @@ from sfc_pin.kernels import clip as _clip
 from sfc_pin.model.trajectory import DesiredMotion, Trajectory, position_range
 from sfc_pin.simulation.actuation import Actuator
 from sfc_pin.simulation.budget import check_run_size
-from sfc_pin.simulation.plant import Plant
+from sfc_pin.simulation.plant import LinkInertiaChange, Plant
 from sfc_pin.simulation.result import SimulationResult
 from sfc_pin.simulation.sensing import IdealSensor, Sensor
 
 __all__ = ["DIVERGENCE_SPEED", "PROGRESS_EVERY", "Progress", "SimulationSettings",
-           "StopCondition", "simulate", "stop_on_saturation"]
+           "StopCondition", "event_samples", "simulate", "stop_on_saturation"]
 
 #: A speed above which the state is taken to have diverged [rad/s] or [m/s].
 DIVERGENCE_SPEED = 1e4
@@ -146,16 +147,19 @@ def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
                 rec_cmd=np.empty((steps, n)), rec_tau=np.empty((steps, n)), limit=limit)
 
 
-def _loop(run: _Run, stop: StopCondition | None,
-          progress: Progress | None) -> tuple[int, str | None]:
-    """Run the samples; returns (samples recorded, why the run ended early or None)."""
+def _loop(run: _Run, stop: StopCondition | None, progress: Progress | None,
+          start: int = 0, end: int | None = None) -> tuple[int, str | None, bool]:
+    """Run the samples ``start`` to ``end`` (default the last); returns (samples recorded,
+    why the run ended early or None, whether it ended before ``end``)."""
     plant, sensor, robot = run.plant, run.sensor, run.plant.robot
     euclidean = robot.nq == robot.nv
     torque, advance, dt, limit = run.controller.torque, plant.advance, run.settings.dt, run.limit
     actuator = run.actuator
-    rows = zip(run.qd_config, run.desired.v, run.desired.a, run.rec_tau, run.rec_cmd,
+    last = len(run.t) if end is None else end
+    rows = zip(run.qd_config[start:last], run.desired.v[start:last],
+               run.desired.a[start:last], run.rec_tau[start:last], run.rec_cmd[start:last],
                strict=True)  # row views
-    for k, (qd_k, vd_k, ad_k, tau, cmd) in enumerate(rows):
+    for k, (qd_k, vd_k, ad_k, tau, cmd) in enumerate(rows, start):
         q, v = plant.q, plant.v
         run.rec_q[k] = q
         run.rec_v[k] = v
@@ -165,20 +169,58 @@ def _loop(run: _Run, stop: StopCondition | None,
         try:
             asked = torque(q, v, qd_k, vd_k, ad_k)
         except InputError as exc:  # a state or measurement gone non-finite
-            return k + 1, f"the controller refused its inputs at t = {run.t[k]:.4g} s: {exc}"
+            return (k + 1, f"the controller refused its inputs at t = {run.t[k]:.4g} s: "
+                           f"{exc}", True)
         if _clip(tau, cmd, asked, limit) < 0:
-            return k + 1, f"the commanded torque is not a number at t = {run.t[k]:.4g} s"
+            return k + 1, f"the commanded torque is not a number at t = {run.t[k]:.4g} s", True
         if stop is not None and stop(k, cmd):
-            return k + 1, None
+            return k + 1, None, True
         if actuator is None:
             advance(tau, dt)
         else:
             actuator.advance(plant, tau)  # tau becomes the torque the sample ends with
         if not plant.speed < DIVERGENCE_SPEED:
-            return k + 1, _divergence(plant, float(run.t[k] + dt))
+            return k + 1, _divergence(plant, float(run.t[k] + dt)), True
         if progress is not None and not k % PROGRESS_EVERY:
             progress(k, len(run.t))
-    return len(run.t), None
+    return last, None, False
+
+
+def event_samples(events: Sequence[LinkInertiaChange], dt: float,
+                  samples: int) -> list[tuple[int, LinkInertiaChange]]:
+    """Each change of ``events`` with the sample it is applied before: the first sample
+    ``k`` with ``k dt`` at or after its time (to 1e-9 of a sample, so that 3 s is sample
+    3000 at 1 ms whatever the round-off), in time order; changes at or after the run's
+    ``samples`` are left out.
+
+    Raises:
+        SettingsError: a change whose time is not a finite number >= 0 [s].
+    """
+    out = []
+    for event in sorted(events, key=lambda e: e.time):
+        if not (math.isfinite(event.time) and event.time >= 0):
+            raise SettingsError(f"events: expected times >= 0 [s], got {event.time!r}",
+                                field="events", value=event.time)
+        k = max(0, math.ceil(event.time / dt - 1e-9))
+        if k < samples:
+            out.append((k, event))
+    return out
+
+
+def _run_with_events(run: _Run, stop: StopCondition | None, progress: Progress | None,
+                     events: Sequence[LinkInertiaChange]) -> tuple[int, str | None]:
+    """The samples, the plant's inertia changed before the samples the events fall on;
+    returns (samples recorded, why the run ended early or None)."""
+    start = 0
+    for k, event in event_samples(events, run.settings.dt, len(run.t)):
+        if k > start:
+            done, failure, early = _loop(run, stop, progress, start, k)
+            if early:
+                return done, failure
+            start = k
+        run.plant.set_link_inertia(event.joint, event.inertia)
+    done, failure, _ = _loop(run, stop, progress, start)
+    return done, failure
 
 
 def _fastest_joint(plant: Plant) -> int:
@@ -200,7 +242,8 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
              q0: npt.ArrayLike | None = None, v0: npt.ArrayLike | None = None,
              sensor: Sensor | None = None, actuator: Actuator | None = None,
              stop: StopCondition | None = None, label: str | None = None,
-             progress: Progress | None = None) -> SimulationResult:
+             progress: Progress | None = None,
+             events: Sequence[LinkInertiaChange] = ()) -> SimulationResult:
     """Run the closed loop and return its record.
 
     Args:
@@ -219,6 +262,10 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
         label: Name of the controller in the result; default its class name.
         progress: Called with (samples done, samples in all) as the run goes and at its
             end; the library prints nothing itself.
+        events: Changes of the plant's bodies during the run (a payload picked up or put
+            down, :mod:`sfc_pin.simulation.payload_schedule`), each applied before the
+            first sample at or after its time (:func:`event_samples`); the controller is
+            not told.
 
     Raises:
         SimulationError: The state became non-finite or diverged; ``.result`` holds the run
@@ -226,7 +273,10 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
     """
     s = settings if settings is not None else SimulationSettings()
     run = _setup(plant, controller, trajectory, s, q0, v0, sensor, actuator)
-    k, failure = _loop(run, stop, progress)
+    if events:
+        k, failure = _run_with_events(run, stop, progress, events)
+    else:
+        k, failure, _ = _loop(run, stop, progress)
     if progress is not None:
         progress(k, len(run.t))
     result = _record(run, k, label, completed=k == len(run.t) and failure is None)

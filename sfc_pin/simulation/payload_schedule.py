@@ -1,0 +1,108 @@
+"""Payload events: the payload's mass changing during a run (picked up, put down).
+
+A schedule is a tuple of events ``(t, mass)``: from time ``t`` [s] on, the payload at the
+payload frame has ``mass`` [kg] (times non-negative and increasing, masses finite and
+>= 0). The command line writes it ``T:KG[,T:KG...]`` (``0:0,3:5,8:0`` picks up 5 kg at 3 s
+and puts it down at 8 s). Before the first event the payload is the fixed one
+(:attr:`~sfc_pin.simulation.imperfections.Imperfections.payload`).
+
+The plant carries the payload as part of the body of the joint that holds the frame; at an
+event the simulator gives the plant that body's new inertia
+(:class:`~sfc_pin.simulation.plant.LinkInertiaChange`, :meth:`Plant.set_link_inertia`),
+at the first control sample at or after the event's time. The joint velocities are
+continuous across it: the mass appears moving with the frame, as a payload already moving
+with the gripper when it closes. The controller is not told.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from sfc_pin.errors import SettingsError
+
+__all__ = ["MAX_EVENTS", "PayloadSchedule", "check_schedule", "format_schedule",
+           "mass_at", "parse_schedule"]
+
+#: A schedule: ``((t [s], mass [kg]), ...)``, times increasing.
+PayloadSchedule = tuple[tuple[float, float], ...]
+#: Most events a schedule may hold.
+MAX_EVENTS = 10_000
+
+
+def _fail(message: str, value: Any) -> SettingsError:
+    return SettingsError(f"payload schedule: {message}", field="payload_schedule",
+                         value=value)
+
+
+def check_schedule(value: Any, *, max_mass: float = math.inf) -> PayloadSchedule:
+    """``value`` (pairs ``(t [s], mass [kg])``, e.g. read back from JSON as lists) as a
+    checked schedule: times finite, >= 0 and strictly increasing, masses finite, >= 0 and
+    at most ``max_mass`` [kg].
+
+    Raises:
+        SettingsError: the first event that is not one (``field="payload_schedule"``).
+    """
+    if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
+        raise _fail(f"expected a list of (time [s], mass [kg]) pairs, got {value!r}", value)
+    if len(value) > MAX_EVENTS:
+        raise _fail(f"at most {MAX_EVENTS:,} events, got {len(value):,}", len(value))
+    events: list[tuple[float, float]] = []
+    for event in value:
+        if isinstance(event, (str, bytes)) or not isinstance(event, (list, tuple)) \
+                or len(event) != 2 or not all(
+                    not isinstance(x, bool) and isinstance(x, (int, float, np.integer,
+                                                               np.floating))
+                    for x in event):
+            raise _fail(f"expected (time [s], mass [kg]) pairs of numbers, got {event!r}",
+                        value)
+        t, mass = float(event[0]), float(event[1])
+        if not (math.isfinite(t) and t >= 0):
+            raise _fail(f"event time: expected a finite number >= 0 [s], got {event[0]!r}",
+                        value)
+        if events and not t > events[-1][0]:
+            raise _fail(f"event times must increase, got {t:g} s after {events[-1][0]:g} s",
+                        value)
+        if not (math.isfinite(mass) and 0 <= mass <= max_mass):
+            raise _fail(f"mass at {t:g} s: expected a finite number >= 0 and at most "
+                        f"{max_mass:g} [kg], got {event[1]!r}", value)
+        events.append((t, mass))
+    return tuple(events)
+
+
+def parse_schedule(text: str, *, max_mass: float = math.inf) -> PayloadSchedule:
+    """The schedule written ``T:KG[,T:KG...]`` [s], [kg], checked as
+    :func:`check_schedule`.
+
+    Raises:
+        SettingsError: an event that is not ``T:KG`` with numbers, or a bad schedule.
+    """
+    events = []
+    for item in text.split(","):
+        parts = item.split(":")
+        try:
+            if len(parts) != 2:
+                raise ValueError(item)
+            events.append((float(parts[0]), float(parts[1])))
+        except ValueError:
+            raise _fail(f"expected T:KG[,T:KG...] (time [s]:mass [kg]), got {item.strip()!r} "
+                        f"in {text!r}", text) from None
+    return check_schedule(events, max_mass=max_mass)
+
+
+def format_schedule(events: PayloadSchedule) -> str:
+    """``events`` written as :func:`parse_schedule` reads them."""
+    return ",".join(f"{t:g}:{m:g}" for t, m in events)
+
+
+def mass_at(events: PayloadSchedule, t: float, before: float) -> float:
+    """The payload's mass [kg] at time ``t`` [s]: the last event's at or before ``t``, or
+    ``before`` [kg] ahead of the first event."""
+    mass = before
+    for when, m in events:
+        if when > t:
+            break
+        mass = m
+    return mass
