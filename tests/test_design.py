@@ -10,14 +10,16 @@ import pinocchio as pin
 import pytest
 
 import sfc_pin
-from sfc_pin.control.allocation import payload_torque_bound
 from sfc_pin.control.design import (
     CLOSING_SHARE,
+    DEFAULT_MARGIN,
     INNER_OUTPUT_MAX,
     MIN_CLOSING,
     PAYLOAD_DEMAND_FACTOR,
     _sampled_pd_radius,
+    carried_payload,
     default_motion,
+    design_bank,
 )
 from sfc_pin.runs.execute import execute
 from sfc_pin.runs.spec import RobotSpec, RunSpec
@@ -38,30 +40,72 @@ def test_predicted_peak_bounds_the_simulated_torques(name):
                                                                  motion.design.predicted_peak)
 
 
+def _payload_acceleration_error(robot, q, v, a, frame, mass):
+    """``|M^-1 (RNEA with the payload - RNEA without)|`` per sample [rad/s^2], from a robot
+    carrying the payload as a body (not from the design's Jacobian formula)."""
+    from sfc_pin.model.mismatch import with_payload
+
+    loaded = with_payload(robot, mass, frame)
+    data, data_p = robot.model.createData(), loaded.model.createData()
+    out = []
+    for qk, vk, ak in zip(q, v, a, strict=True):
+        extra = pin.rnea(loaded.model, data_p, qk, vk, ak) - pin.rnea(robot.model, data, qk, vk, ak)
+        m = pin.crba(robot.model, data, qk)
+        out.append(np.abs(np.linalg.solve(np.triu(m) + np.triu(m, 1).T, extra)))
+    return np.array(out)
+
+
 def test_payload_demand_is_on_the_held_output():
     """With a stated payload, each joint's y1 (the output Table 1 gives a large error at a
-    zero rate) is at least PAYLOAD_DEMAND_FACTOR times the acceleration error the payload's
-    torque causes along the motion, computed here from RNEA and CRBA, where the joint's own
-    headroom allows it; without a payload the design does not change its bounds for it."""
-    robot = sfc_pin.load_robot("ur5")
-    motion = default_motion(robot, 10.0, payload=5.0)
+    zero rate) is at least PAYLOAD_DEMAND_FACTOR times the acceleration error the payload
+    causes along the motion, computed here from RNEA of the robot carrying it and CRBA, where
+    the joint's own headroom allows it; without a payload (and not sized for the carried
+    one) the design's y1 are no larger."""
+    robot = sfc_pin.load_robot("ur5", geometry=False)
+    motion = default_motion(robot, 10.0)
+    design = design_bank(robot, motion.trajectory, 10.0, payload=5.0, carry=False)
     t = np.linspace(0.0, 10.0, 400)
     desired = motion.trajectory(t)
     q = robot.configuration(desired.q)
-    torque = payload_torque_bound(robot, q, desired.v, desired.a, "tool0", 5.0)
-    data = robot.model.createData()
-    need = np.zeros(robot.nv)
-    for qk, dk in zip(q, torque, strict=True):
-        m = pin.crba(robot.model, data, qk)
-        m = np.triu(m) + np.triu(m, 1).T
-        need = np.maximum(need, np.abs(np.linalg.solve(m, dk)))
-    y1 = np.array([p.output[0] for p in motion.design.bank.partitions])
-    y2 = motion.design.output_bound
-    met = y1 >= PAYLOAD_DEMAND_FACTOR * need * (1 - 1e-9)
+    need = _payload_acceleration_error(robot, q, desired.v, desired.a, "tool0", 5.0).max(axis=0)
+    y1 = np.array([p.output[0] for p in design.bank.partitions])
+    y2 = design.output_bound
+    met = y1 >= PAYLOAD_DEMAND_FACTOR * need * (1 - 1e-6)
     capped = np.isclose(y1, INNER_OUTPUT_MAX * y2)
     assert np.all(met | capped) and met.sum() >= 4, (y1, need)
-    plain = default_motion(robot, 10.0)
-    assert np.all(np.array([p.output[0] for p in plain.design.bank.partitions]) < y1 + 1e-9)
+    plain = design_bank(robot, motion.trajectory, 10.0, carry=False)
+    assert np.all(np.array([p.output[0] for p in plain.bank.partitions]) < y1 + 1e-9)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda", "cicese_arm2"])
+def test_the_default_design_is_sized_for_the_heaviest_payload_the_motion_carries(name):
+    """``carried_payload`` is the mass at the tip frame at which the robot carrying it as a
+    body (RNEA) first reaches DEFAULT_MARGIN of an effort limit along the motion: exactly
+    there at that mass, beyond at 1 % more; the default design is sized for it, and a
+    smaller stated payload leaves the design as it is."""
+    from sfc_pin.model.mismatch import tip_frame, with_payload
+
+    robot = sfc_pin.load_robot(name, geometry=False)
+    motion = default_motion(robot, 10.0)
+    frame = tip_frame(robot)
+    t = np.linspace(0.0, 10.0, 400)
+    desired = motion.trajectory(t)
+    q = robot.configuration(desired.q)
+    heaviest = carried_payload(robot, q, desired.v, desired.a, frame)
+    assert 0.0 < heaviest < 100.0
+
+    def worst_share(mass):
+        loaded = with_payload(robot, mass, frame)
+        data = loaded.model.createData()
+        tau = np.array([pin.rnea(loaded.model, data, *x)
+                        for x in zip(q, desired.v, desired.a, strict=True)])
+        return np.max(np.abs(tau) / (DEFAULT_MARGIN * robot.effort_limit))
+
+    assert worst_share(heaviest) == pytest.approx(1.0, abs=1e-9)
+    assert worst_share(1.01 * heaviest) > 1.0
+    assert motion.design.payload == pytest.approx(heaviest, rel=1e-12)
+    lighter = default_motion(robot, 10.0, payload=0.5 * heaviest)
+    np.testing.assert_array_equal(lighter.design.output_bound, motion.design.output_bound)
 
 
 def test_sampling_rule_and_closing_speed():
@@ -75,40 +119,65 @@ def test_sampling_rule_and_closing_speed():
         assert design.omega.max() <= top + 1e-9
         assert _sampled_pd_radius(top**2, 2 * top, dt) < 1.0
     assert _sampled_pd_radius(3000.0**2, 6000.0, 1e-3) > 1.0
-    design = default_motion(robot, 10.0).design
+    design = design_bank(robot, default_motion(robot, 10.0).trajectory, 10.0, carry=False)
     vmax = np.array([j.velocity_limit for j in robot.joints])
     rate_p1 = np.array([p.error_rate[0] for p in design.bank.partitions])
     assert np.all(rate_p1 <= CLOSING_SHARE * vmax + 1e-12)
     assert np.allclose(design.closing_speed, rate_p1)
 
 
-def test_design_told_the_payload_holds_the_ur5_at_its_rated_payload():
-    """The UR5 carrying 5 kg at tool0 it does not know: the SFC whose design was told the
-    range tracks within the 5 deg tolerance without saturating; the one whose design was not
-    told loses the motion, and the verdict says so."""
-    base = RunSpec(robot=RobotSpec("ur5"), imperfections=Imperfections(payload=5.0))
-    told = execute(base.with_changes(design_payload=5.0))
-    assert told.judgement.verdict.value == "ok" and told.metrics.saturated_any == 0.0
-    assert math.degrees(told.metrics.rms_error.max()) < 4.0
-    assert execute(base).judgement.verdict.value == "lost"
+@pytest.mark.parametrize(("name", "frame", "mass"), [("ur5", "tool0", 5.0),
+                                                     ("panda", "panda_hand_tcp", 3.0)])
+def test_the_untold_default_design_holds_a_rated_payload(name, frame, mass):
+    """A rated payload the controller is not told (UR5 5 kg at tool0, Panda 3 kg at its
+    TCP): the default design, sized for what the motion can carry, tracks within 4 deg
+    without saturating; the same law with bounds sized for no payload loses the motion."""
+    base = RunSpec(robot=RobotSpec(name),
+                   imperfections=Imperfections(payload=mass, payload_frame=frame))
+    held = execute(base)
+    assert held.judgement.verdict.value == "ok" and held.metrics.saturated_any == 0.0
+    assert math.degrees(held.metrics.rms_error.max()) < 4.0
+    robot = held.context.robot
+    unsized = design_bank(robot, held.context.trajectory, base.duration, carry=False)
+    from sfc_pin.model.mismatch import with_payload
+
+    law = sfc_pin.SFCTrackingController(robot, unsized.bank)
+    result = sfc_pin.simulate(sfc_pin.PinocchioPlant(with_payload(robot, mass, frame)), law,
+                              held.context.trajectory,
+                              sfc_pin.SimulationSettings(duration=base.duration),
+                              q0=held.context.start)
+    late = result.t >= base.duration / 2
+    assert np.degrees(np.sqrt(np.mean(result.error[late] ** 2, axis=0))).max() > 20.0
+
+
+@pytest.mark.slow
+def test_the_told_design_holds_the_ur5_for_a_minute():
+    """The UR5 with 5 kg at tool0 and its design told it, over 60 s: the design is made for
+    the whole motion (it used to depart after about 17 s), ``ok`` with its worst joint's RMS
+    error within 1.5 times that of the 10 s run."""
+    base = RunSpec(robot=RobotSpec("ur5"), design_payload=5.0,
+                   imperfections=Imperfections(payload=5.0, payload_frame="tool0"))
+    short, long = execute(base), execute(base.with_changes(duration=60.0))
+    assert long.judgement.verdict.value == "ok" and long.metrics.saturated_any == 0.0
+    assert long.metrics.rms_error.max() <= 1.5 * short.metrics.rms_error.max()
 
 
 def test_a_large_start_error_closes_within_the_first_half_on_the_ur5():
     """The UR5 started 0.8 rad off its motion on every joint (alternating sign): every rate
     breakpoint is at least MIN_CLOSING, and over the second half of a 6 s run every joint's
-    RMS error is below 1 deg with no sample saturated."""
+    RMS error is below 1 deg with under 1 % of the samples saturated (the bounds are sized
+    for the payload the motion can carry, which a large error may briefly use)."""
     spec = RunSpec(robot=RobotSpec("ur5"), initial_error=(0.8,), duration=6.0)
     outcome = execute(spec)
     assert np.all(outcome.context.design.closing_speed >= MIN_CLOSING - 1e-12)
     assert np.all(np.degrees(outcome.metrics.rms_error) < 1.0), outcome.metrics.rms_error
-    assert outcome.metrics.saturated_any == 0.0
+    assert outcome.metrics.saturated_any < 0.01
 
 
 def test_a_payload_beyond_every_joint_still_gives_a_finite_bank():
     """TALOS's arm on its full default motion with 3 kg stated: the feed-forward alone
     breaks the torque bound, so no joint has headroom to give the payload's demand; the
     design is still finite (the fallback bound) and says the bound is not met."""
-    from sfc_pin.control.design import design_bank
     from sfc_pin.model.loading import default_locks
     from sfc_pin.model.trajectory import default_start, default_trajectory
 
@@ -123,11 +192,12 @@ def test_a_payload_beyond_every_joint_still_gives_a_finite_bank():
 
 
 def test_a_stated_payload_changes_the_bank_not_the_motion():
-    """The xArm7's default motion is the same whether its design is told 1.75 kg or not
-    (it is fitted on the nominal design), while the told design's bounds are larger."""
+    """The xArm7's default motion is the same whether its design is told a payload heavier
+    than the one it is sized for untold or not (it is fitted on the nominal design), while
+    the told design's bounds are larger."""
     robot = sfc_pin.load_robot("xarm7", geometry=False)
     plain = default_motion(robot, 10.0)
-    told = default_motion(robot, 10.0, payload=1.75)
+    told = default_motion(robot, 10.0, payload=plain.design.payload + 1.0)
     assert told.scale == plain.scale
     t = np.linspace(0.0, 10.0, 101)
     np.testing.assert_array_equal(told.trajectory(t).q, plain.trajectory(t).q)

@@ -25,7 +25,7 @@ from sfc_pin.model.mismatch import payload_frame_id
 from sfc_pin.model.robot import Robot
 
 __all__ = ["FALLBACK_OUTPUT", "UNLIMITED_OUTPUT", "Allocation", "allocate_output_bounds",
-           "freeze_vectors", "payload_torque_bound"]
+           "freeze_vectors", "payload_torque", "payload_torque_bound"]
 
 #: y2 of a joint without an effort limit [rad/s^2] or [m/s^2].
 UNLIMITED_OUTPUT = 50.0
@@ -359,13 +359,19 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
 
 def payload_torque_bound(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
                          frame: str, mass: float) -> np.ndarray:
-    """``|J_p(q)^T m (a_p - g)|`` per sample and joint [N m] or [N]: the torque a point mass
+    """``|J_p(q)^T m (a_p - g)|`` per sample and joint [N m] or [N]: the magnitude of
+    :func:`payload_torque`, which bounds that of every mass in ``[0, mass]``."""
+    return np.abs(payload_torque(robot, q, v, a, frame, mass))
+
+
+def payload_torque(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
+                   frame: str, mass: float) -> np.ndarray:
+    """``J_p(q)^T m (a_p - g)`` per sample and joint [N m] or [N]: the torque a point mass
     ``mass`` [kg] at the origin of ``frame`` adds along the motion ``(q, v, a)``.
 
     ``J_p`` is the frame origin's linear Jacobian and ``a_p`` its classical linear
     acceleration, both in world axes (``LOCAL_WORLD_ALIGNED``); ``g`` is
-    ``robot.model.gravity.linear``. The torque is linear in the mass, so its value at
-    ``mass`` bounds every mass in ``[0, mass]``; it is what RNEA of
+    ``robot.model.gravity.linear``. The torque is linear in the mass; it is what RNEA of
     :func:`sfc_pin.model.mismatch.with_payload` adds to that of ``robot``.
 
     Args:
@@ -411,5 +417,4 @@ def payload_torque_bound(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: np
         acc = np.asarray(pin.getFrameClassicalAcceleration(model, data, fid, world).linear)
         jac = np.asarray(pin.computeFrameJacobian(model, data, qa[k], fid, world))[:3]
         out[k] = jac.T @ (mass * (acc - gravity))
-    out = np.abs(out)
     return out[0] if single else out

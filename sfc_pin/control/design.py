@@ -42,7 +42,7 @@ from sfc_pin.control.allocation import (
     UNLIMITED_OUTPUT,
     allocate_output_bounds,
     freeze_vectors,
-    payload_torque_bound,
+    payload_torque,
 )
 from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
@@ -57,7 +57,8 @@ from sfc_pin.model.trajectory import (
 )
 
 __all__ = ["DEFAULT_MARGIN", "DEFAULT_OMEGA", "DEFAULT_SCALES", "MIN_OUTPUT", "BankDesign",
-           "DefaultMotion", "default_motion", "design_bank", "low_gravity_posture"]
+           "DefaultMotion", "carried_payload", "default_motion", "design_bank",
+           "low_gravity_posture"]
 
 #: Natural frequency [rad/s] of the default fixed-gain computed-torque law (``ctc``).
 DEFAULT_OMEGA = 30.0
@@ -84,6 +85,8 @@ PAYLOAD_DEMAND_FACTOR = 1.5
 ERROR_SPREAD, RATE_SPREAD = 8.0, 4.0
 #: Trajectory samples used for the bound.
 BOUND_SAMPLES = 400
+#: How the allocation's note on an unmet demand begins.
+_UNMET_NOTE = "the demanded output bound is not met"
 
 
 def low_gravity_posture(robot: Robot, start: np.ndarray) -> np.ndarray:
@@ -175,9 +178,33 @@ def _closing_speed(robot: Robot, share: float, speed: float) -> np.ndarray:
                      for j in robot.joints])
 
 
+def carried_payload(robot: Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, frame: str,
+                    margin: float = DEFAULT_MARGIN) -> float:
+    """The heaviest point mass [kg] at ``frame`` that the motion ``(q, v, a)`` (shapes
+    (T, nq), (T, nv), (T, nv) [rad], [rad/s], [rad/s^2]) can carry with every limited
+    joint's inverse-dynamics torque inside ``margin`` of its limit at every sample: the torque
+    is affine in the mass, so each sample and joint bounds it. 0 when the motion alone
+    passes a limit; inf when no joint has a limit."""
+    limit = robot.effort_limit
+    rows = np.isfinite(limit)
+    if not rows.any():
+        return float("inf")
+    data = robot.model.createData()
+    nominal = np.array([pin.rnea(robot.model, data, qk, vk, ak)
+                        for qk, vk, ak in zip(q, v, a, strict=True)])[:, rows]
+    per_kg = payload_torque(robot, q, v, a, frame, 1.0)[:, rows]
+    cap = margin * limit[rows]
+    if np.any(np.abs(nominal) > cap):
+        return 0.0
+    with np.errstate(divide="ignore"):
+        room = np.where(per_kg > 0, (cap - nominal) / per_kg,
+                        np.where(per_kg < 0, (cap + nominal) / -per_kg, np.inf))
+    return float(np.min(room))
+
+
 def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                 dt: float = 1e-3, omega: float | None = None, margin: float = DEFAULT_MARGIN,
-                payload: float = 0.0, payload_frame: str | None = None,
+                payload: float = 0.0, payload_frame: str | None = None, carry: bool = True,
                 closing_share: float = CLOSING_SHARE, closing_speed: float = CLOSING_SPEED,
                 friction: Friction | None = None) -> BankDesign:
     """Default partitions for ``robot`` tracking ``trajectory`` over ``duration`` [s] at the
@@ -189,6 +216,9 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         margin: Share of each effort limit the a-priori torque bound may use.
         payload: Largest unknown payload [kg] at ``payload_frame`` (default the tip frame)
             the bounds should reject.
+        carry: Size the bounds for at least the heaviest payload the motion can carry
+            within ``margin`` of the limits (:func:`carried_payload`), told or not; False
+            for the bounds of ``payload`` alone.
         closing_share: Share of each joint's velocity limit at which a large error closes.
         closing_speed: That speed [rad/s] or [m/s] for a joint whose URDF gives no limit.
         friction: The plant's friction, for the note on its break-away values.
@@ -217,11 +247,17 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     base = np.empty((t.size, n))
     demand = np.zeros(n)
     disturbance = None
-    if payload > 0:
+    told, heaviest = payload, 0.0
+    if payload > 0 or carry:
         from sfc_pin.model.mismatch import tip_frame
 
         frame = payload_frame if payload_frame is not None else tip_frame(robot)
-        disturbance = payload_torque_bound(robot, q, desired.v, desired.a, frame, payload)
+        heaviest = carried_payload(robot, q, desired.v, desired.a, frame, margin)
+        if carry and np.isfinite(heaviest):
+            payload = max(payload, heaviest)
+    if payload > 0:
+        disturbance = payload_torque(robot, q, desired.v, desired.a, frame, payload)
+    holding = np.zeros(n)  # the largest |torque| of the motion carrying the payload
     for k in range(t.size):
         m = pin.crba(robot.model, data, q[k])
         m = np.triu(m) + np.triu(m, 1).T
@@ -230,6 +266,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         base[k] = abs_m[k] @ np.abs(desired.a[k]) + np.abs(h)
         if disturbance is not None:  # the acceleration error the payload causes
             demand = np.maximum(demand, np.abs(np.linalg.solve(m, disturbance[k])))
+            holding = np.maximum(holding, np.abs(m @ desired.a[k] + h + disturbance[k]))
     limit = robot.effort_limit
     # Table 1's row of a large error gives y1 at a zero error rate: y1 is what holds a
     # large error against the payload, so the demand is on y1 (and y2 >= y1 / 0.8)
@@ -251,13 +288,28 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     if payload > 0 and not alloc.demand_met:
         # the demands do not fit together under the worst case of every output at its bound
         # at once; each joint still gets its demand as far as its own headroom allows
+        # each joint still gets its demand: all of it when the motion carrying the payload
+        # fits the limits (the torque that holds the payload is then the payload's own, not
+        # the worst case of every output at its bound), else that of the heaviest payload
+        # that fits (the demand is linear in the mass) or as far as its own headroom allows
         short = [i for i in alloc.unmet_joints if np.isfinite(limit[i])]
+        rows = np.isfinite(limit)
+        fits = bool(np.all(holding[rows] <= margin * limit[rows] * (1.0 + 1e-9)))
         own = np.where(np.isfinite(alloc.headroom), alloc.headroom, 0.0)  # nan: none
-        raised = np.minimum(held / INNER_OUTPUT_MAX, own)
+        raised = held / INNER_OUTPUT_MAX if fits else np.maximum(
+            np.minimum(held / INNER_OUTPUT_MAX, own),
+            held * min(heaviest / payload, 1.0) / INNER_OUTPUT_MAX)
         y2[short] = np.maximum(y2[short], raised[short])
-        notes.append(f"to reject a {payload:g} kg payload, {', '.join(unmet)} get the bound "
-                     "their own headroom allows, beyond the joint a-priori torque bound: "
-                     "check the run's saturation")
+        if fits:  # the allocation's "not met" no longer holds
+            notes = [note for note in notes if not note.startswith(_UNMET_NOTE)]
+        notes.append(f"to reject a payload of {payload:.3g} kg, {', '.join(unmet)} get "
+                     + ("their whole demand (the motion carrying it fits the limits)"
+                        if fits else "the bound their own headroom allows")
+                     + ", beyond the joint a-priori torque bound: check the run's saturation")
+    if payload > told:
+        notes.append(f"the bounds are sized for an unknown payload of up to {payload:.3g} kg "
+                     f"at {frame}, the heaviest the motion can carry inside "
+                     f"{margin:.0%} of the torque limits")
     w = (min(MAX_OMEGA, OMEGA_DT / dt) if omega is None else float(omega)) * np.ones(n)
     closing = _closing_speed(robot, closing_share, closing_speed)
     # y1 = kv p1(rate) with kv = 2 zeta omega and p1(rate) the closing speed, at most
@@ -346,15 +398,15 @@ def default_motion(robot: Robot, duration: float, *, dt: float = 1e-3, payload: 
             start = low_gravity_posture(robot, first)
         for scale in DEFAULT_SCALES:
             traj = default_trajectory(robot, start, scale=scale)
-            design = design_bank(robot, traj, duration, dt=dt)
+            design = design_bank(robot, traj, duration, dt=dt, carry=False)
             if design.bound_met and design.output_bound.min() >= MIN_OUTPUT:
                 break
         else:
             continue
         break
-    if payload > 0:  # the motion is the nominal design's: a stated payload never changes it
-        design = design_bank(robot, traj, duration, dt=dt, payload=payload,
-                             payload_frame=payload_frame)
+    # the motion is the nominal design's: a payload, stated or carried, never changes it
+    design = design_bank(robot, traj, duration, dt=dt, payload=payload,
+                         payload_frame=payload_frame)
     notes = list(design.notes)
     if scale < 1.0:
         notes.insert(0, f"default trajectory scaled by {scale:g} to fit the torque limits")
