@@ -10,9 +10,10 @@ import sfc_pin
 
 ROOT = Path(sfc_pin.__file__).parent
 #: The layers, lowest first: a module may import its own layer's and lower layers' modules
-#: (``fuzzy`` and ``model`` sit side by side; so do ``runs`` and ``viz``).
-LAYERS = ({"errors", "kernels", "outputs", "stops", "_kernels"}, {"fuzzy", "model"}, {"control"},
-          {"simulation"}, {"runs", "viz"}, {"campaign"}, {"app"})
+#: (``fuzzy`` and ``model`` sit side by side; so do ``runs`` and ``viz``, and ``campaign``
+#: and ``identify``).
+LAYERS = ({"errors", "files", "kernels", "outputs", "stops", "_kernels"}, {"fuzzy", "model"},
+          {"control"}, {"simulation"}, {"runs", "viz"}, {"campaign", "identify"}, {"app"})
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 
 

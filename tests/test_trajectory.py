@@ -84,7 +84,7 @@ def test_csv_trajectory_interpolates_and_differentiates(arm, tmp_path):
 
 @pytest.mark.parametrize("text,match", [
     ("t,shoulder,elbow\n0,0,0\n1,nan,0\n", "line 3, column 'shoulder': non-finite"),
-    ("t,shoulder,elbow\n0,0,0\n1,0,0\n1,0,0\n", "time must increase strictly; line 4"),
+    ("t,shoulder,elbow\n0,0,0\n1,0,0\n1,0,0\n", "line 4: time must increase strictly"),
     ("t,shoulder,wrist\n0,0,0\n1,0,0\n", "unknown columns wrist; missing joints elbow"),
     ("time,shoulder,elbow\n0,0,0\n1,0,0\n", "first column must be 't'"),
     ("t,shoulder,elbow\n0,0,0\n1,0,7.0\n", "joint 'elbow' at line 3 is at 7 rad, outside"),
@@ -135,14 +135,14 @@ def test_csv_rows_too_close_in_time(arm, tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no overflow warning on the way
         with pytest.raises(errors.TrajectoryError,
-                           match=r"line 3 has t = 1e-300 s .* at least 1e-06 s apart"):
+                           match=r"line 3: t = 1e-300 s .* at least 1e-06 s apart"):
             CsvTrajectory(path, arm)
 
 
 def test_csv_time_beyond_range(arm, tmp_path):
     """Times far beyond any run are refused with the line."""
     path = _csv(tmp_path, b"t,shoulder,elbow\n0,0,0\n1e300,0.1,0.1\n")
-    with pytest.raises(errors.TrajectoryError, match=r"line 3 has t = 1e\+300 s"):
+    with pytest.raises(errors.TrajectoryError, match=r"line 3: t = 1e\+300 s; times must lie"):
         CsvTrajectory(path, arm)
 
 

@@ -22,9 +22,9 @@ from typing import Any
 from sfc_pin.errors import (
     ConfigError,
     PartitionError,
-    RobotFileNotFoundError,
     UnknownNameError,
 )
+from sfc_pin.files import read_input
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition
 
@@ -54,15 +54,8 @@ _BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 def _read(path: str | Path) -> tuple[str, dict[str, Any]]:
     """Parsed TOML document of ``path``; checks the top level holds only ``joints``."""
     where = str(path)
-    file = Path(path)
-    if not file.is_file():
-        raise RobotFileNotFoundError(where, "configuration file")
+    data = read_input(path, what="configuration file", limit=MAX_TOML_BYTES, error=ConfigError)
     try:
-        with file.open("rb") as handle:
-            data = handle.read(MAX_TOML_BYTES + 1)
-        if len(data) > MAX_TOML_BYTES:
-            raise ConfigError(f"{where}: the file is larger than {MAX_TOML_BYTES:,} bytes; a "
-                              f"bank file holds at most {MAX_JOINTS} joints")
         document = tomllib.loads(data.decode("utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{where}: invalid TOML: {exc}") from exc

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from sfc_pin.errors import ConfigError, UnknownNameError
+from sfc_pin.files import read_input
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -31,6 +32,9 @@ else:  # pragma: no cover - exercised on Python 3.10 only
 
 __all__ = ["DEFAULT_STRIBECK_VELOCITY", "StaticFriction", "read_static_friction",
            "sidecar_path"]
+
+#: Largest friction sidecar read [bytes] (a few lines per joint).
+MAX_FRICTION_BYTES = 1 << 20
 
 #: Speed over which dry friction falls from its break-away to its Coulomb value [rad/s].
 DEFAULT_STRIBECK_VELOCITY = 0.05
@@ -70,9 +74,9 @@ def _number(where: str, key: str, value: Any) -> float:
 def read_static_friction(path: str | Path, joint_names: list[str]) -> StaticFriction:
     """Parse and check a friction sidecar; ``joint_names`` are every joint of the URDF."""
     where = str(path)
+    data = read_input(path, what="friction file", limit=MAX_FRICTION_BYTES, error=ConfigError)
     try:
-        with open(path, "rb") as handle:
-            document = tomllib.load(handle)
+        document = tomllib.loads(data.decode("utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{where}: invalid TOML: {exc}") from exc
     except (OSError, UnicodeDecodeError) as exc:

@@ -30,6 +30,7 @@ from sfc_pin.errors import (
     RobotFileNotFoundError,
     UnknownNameError,
 )
+from sfc_pin.files import read_input
 from sfc_pin.model.friction_file import StaticFriction, read_static_friction, sidecar_path
 from sfc_pin.model.robot import JointInfo, JointKind, Robot
 from sfc_pin.model.urdf_checks import (
@@ -146,7 +147,7 @@ def load_robot(source: str | os.PathLike[str], *,
     if text in BUILTIN_ROBOTS:
         text = str(BUILTIN_ROBOTS[text])
     if _names_a_file(text):
-        if not os.path.isfile(text):
+        if not os.path.exists(text):  # what exists but is no file: refused when read
             raise RobotFileNotFoundError(text, "URDF file")
         path = Path(text).resolve()
         package_dirs = [str(path.parent), str(path.parent.parent)]
@@ -297,21 +298,7 @@ def _checked_urdf(path: Path, warn_inertia: bool = True) -> tuple[ET.Element, di
     with the joint it follows. ``warn_inertia``: warn about inertias that break the triangle
     inequality (not for example-robot-data robots, which ship some and which their user
     cannot edit)."""
-    try:
-        size = path.stat().st_size
-    except OSError as exc:
-        raise RobotError(f"{path}: cannot read the file: {exc.strerror or exc}") from exc
-    if size > MAX_URDF_BYTES:
-        raise RobotError(f"{path}: the file has {size:,} bytes; at most {MAX_URDF_BYTES:,} "
-                         "are read")
-    try:
-        with open(path, "rb") as handle:
-            data = handle.read(MAX_URDF_BYTES + 1)
-    except OSError as exc:
-        raise RobotError(f"{path}: cannot read the file: {exc.strerror or exc}") from exc
-    if len(data) > MAX_URDF_BYTES:  # grew since stat
-        raise RobotError(f"{path}: the file has more than {MAX_URDF_BYTES:,} bytes; at most "
-                         f"{MAX_URDF_BYTES:,} are read")
+    data = read_input(path, what="URDF file", limit=MAX_URDF_BYTES, error=RobotError)
     try:
         root = ET.fromstring(data)
     except ET.ParseError as exc:

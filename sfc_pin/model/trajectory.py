@@ -31,7 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from sfc_pin.errors import RobotFileNotFoundError, TrajectoryError
+from sfc_pin.errors import TrajectoryError
+from sfc_pin.files import read_input
 from sfc_pin.model.robot import Robot
 
 __all__ = ["CHECK_MAX_SAMPLES", "CHECK_MIN_SAMPLES", "CHECK_STEP", "DEFAULT_VELOCITY_LIMIT",
@@ -255,74 +256,24 @@ MAX_CSV_BYTES = 512 * 1024 * 1024
 
 def _read_csv(path: str, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """Validated (t, q) from a trajectory CSV, columns in the robot's joint order."""
-    if not os.path.isfile(path):
-        raise RobotFileNotFoundError(path, "trajectory file")
-    size = os.path.getsize(path)
-    if size > MAX_CSV_BYTES:
-        raise TrajectoryError(f"{path}: the file has {size:,} bytes; at most "
-                              f"{MAX_CSV_BYTES:,} are read")
-    try:
-        with open(path, "rb") as f:
-            raw = f.read()
-        # utf-8-sig: a byte-order mark, as spreadsheets write, is accepted and dropped
-        text = raw.decode("utf-8-sig")
-        rows = [r for r in csv.reader(io.StringIO(text, newline=""))
-                if r and any(c.strip() for c in r)]
-    except UnicodeDecodeError as exc:
-        line = raw[:exc.start].count(b"\n") + 1
-        raise TrajectoryError(f"{path}: line {line}: byte 0x{raw[exc.start]:02x} is not "
-                              "UTF-8 text") from exc
-    except (OSError, csv.Error) as exc:
-        raise TrajectoryError(f"{path}: cannot read the file: {exc}") from exc
-    if not rows:
-        raise TrajectoryError(f"{path}: empty file; expected a header t,<joint>,...")
-    header = [h.strip() for h in rows[0]]
+    header, data = _read_table(path, "trajectory file")
     names = list(robot.joint_names)
     if not header or header[0] != "t":
         raise TrajectoryError(f"{path}: the first column must be 't', got {header[0]!r}")
     cols = header[1:]
     unknown = [c for c in cols if c not in names]
     missing = [n for n in names if n not in cols]
-    if unknown or missing or len(set(cols)) != len(cols):
+    if unknown or missing:
         parts = []
         if unknown:
             parts.append(f"unknown columns {', '.join(unknown)}")
         if missing:
             parts.append(f"missing joints {', '.join(missing)}")
-        if len(set(cols)) != len(cols):
-            parts.append("duplicate columns")
         raise TrajectoryError(f"{path}: {'; '.join(parts)}; joints are: {', '.join(names)}")
-    if len(rows) < 3:
-        raise TrajectoryError(f"{path}: expected at least 2 rows of data, got {len(rows) - 1}")
-    data = np.empty((len(rows) - 1, len(header)))
-    for k, row in enumerate(rows[1:]):
-        if len(row) != len(header):
-            raise TrajectoryError(f"{path}: line {k + 2} has {len(row)} fields, expected "
-                                  f"{len(header)}")
-        try:
-            data[k] = [float(c) for c in row]
-        except ValueError as exc:
-            raise TrajectoryError(f"{path}: line {k + 2}: {exc}") from exc
-    bad = ~np.isfinite(data)
-    if bad.any():
-        k, c = np.argwhere(bad)[0]
-        raise TrajectoryError(f"{path}: line {k + 2}, column {header[c]!r}: non-finite value "
-                              f"{data[k, c]}")
+    if data.shape[0] < 2:
+        raise TrajectoryError(f"{path}: expected at least 2 rows of data, got {data.shape[0]}")
     t = data[:, 0]
-    dt = np.diff(t)
-    if np.any(dt <= 0):
-        k = int(np.flatnonzero(dt <= 0)[0])
-        raise TrajectoryError(f"{path}: time must increase strictly; line {k + 3} has t = "
-                              f"{t[k + 1]} after {t[k]}")
-    if np.any(dt < MIN_TIME_STEP):
-        k = int(np.flatnonzero(dt < MIN_TIME_STEP)[0])
-        raise TrajectoryError(f"{path}: line {k + 3} has t = {t[k + 1]:.6g} s only "
-                              f"{dt[k]:.3g} s after {t[k]:.6g} s; rows must be at least "
-                              f"{MIN_TIME_STEP:g} s apart")
-    if np.abs(t).max() > MAX_TIME:
-        k = int(np.argmax(np.abs(t)))
-        raise TrajectoryError(f"{path}: line {k + 2} has t = {t[k]:.6g} s; times must lie "
-                              f"within +/- {MAX_TIME:g} s")
+    _check_times(t, lambda k: f"{path}: line {k + 2}")
     q = data[:, [1 + cols.index(n) for n in names]]
     _check_limits(path, q, robot)
     return t, q
@@ -469,21 +420,15 @@ def _check_times(t: np.ndarray, where: Callable[[int], str], label: str = "time"
 def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.ndarray]:
     """The header (stripped names) and the finite numeric rows of a CSV file.
 
-    Raises RobotFileNotFoundError for a missing file and TrajectoryError naming the line
-    (counted from 1, the header being line 1) and the column of a bad field. Row k of the
-    data is line k + 2.
+    Raises RobotFileNotFoundError for a missing file, TrajectoryError for one that is not a
+    regular file or has more than MAX_CSV_BYTES (:func:`sfc_pin.files.read_input`), and
+    TrajectoryError naming the line (counted from 1, the header being line 1) and the column
+    of a bad field. Row k of the data is line k + 2.
     """
     path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise RobotFileNotFoundError(path, what)
-    size = os.path.getsize(path)
-    if size > MAX_CSV_BYTES:
-        raise TrajectoryError(f"{path}: the file has {size:,} bytes; at most "
-                              f"{MAX_CSV_BYTES:,} are read")
-    raw = b""
+    raw = read_input(path, what=what, limit=MAX_CSV_BYTES, error=TrajectoryError)
     try:
-        with open(path, "rb") as f:
-            raw = f.read()
+        # utf-8-sig: a byte-order mark, as spreadsheets write, is accepted and dropped
         text = raw.decode("utf-8-sig")
         rows = [r for r in csv.reader(io.StringIO(text, newline=""))
                 if r and any(c.strip() for c in r)]

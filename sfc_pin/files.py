@@ -1,0 +1,73 @@
+"""Reading an input file the user named: a regular file only, never more than a stated size.
+
+Every path the package reads (a URDF, a motion CSV, a bank or friction TOML, a campaign
+file, a rerun JSON) goes through :func:`read_input`, so that a FIFO, a device, a directory
+or a file larger than its kind ever is gets the same one-line error, and no read blocks or
+runs out of memory: the path is checked before it is opened, opened without blocking, and
+checked again on the open descriptor (the file may have been replaced in between).
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+
+from sfc_pin.errors import RobotFileNotFoundError, SfcPinError
+
+__all__ = ["file_kind", "read_input"]
+
+_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
+          (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISSOCK, "a socket"))
+
+
+def file_kind(mode: int) -> str | None:
+    """What a file of ``st_mode`` ``mode`` is when it is not a regular file ("a directory",
+    "a FIFO", ...); None for a regular file."""
+    if stat.S_ISREG(mode):
+        return None
+    return next((name for test, name in _KINDS if test(mode)), "not a regular file")
+
+
+def read_input(path: str | os.PathLike[str], *, what: str, limit: int,
+               error: type[SfcPinError]) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` bytes.
+
+    Args:
+        path: The file to read.
+        what: What the file is, for the messages ("trajectory file", "URDF").
+        limit: The largest size accepted [bytes].
+        error: The package error raised for a file that cannot be read as one.
+
+    Raises:
+        RobotFileNotFoundError: no such file.
+        error: a directory, FIFO, device or socket; a file larger than ``limit``; a file
+            that cannot be read (permissions, I/O), each with one line naming the path.
+    """
+    where = os.fspath(path)
+    try:
+        kind = file_kind(os.stat(where).st_mode)
+        if kind is None:  # opened without blocking, checked again on the descriptor
+            fd = os.open(where, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
+    except FileNotFoundError:
+        raise RobotFileNotFoundError(where, what) from None
+    except OSError as exc:
+        raise error(f"{where}: cannot read the {what}: {exc.strerror or exc}",
+                    field=what, value=where) from None
+    if kind is None:
+        with os.fdopen(fd, "rb") as handle:
+            info = os.fstat(handle.fileno())
+            kind = file_kind(info.st_mode)
+            if kind is None and info.st_size <= limit:
+                try:
+                    data = handle.read(limit + 1)
+                except OSError as exc:
+                    raise error(f"{where}: cannot read the {what}: {exc.strerror or exc}",
+                                field=what, value=where) from None
+                if len(data) <= limit:
+                    return data
+    if kind is not None:
+        raise error(f"{where} is {kind}, not a regular file; expected a {what}", field=what,
+                    value=where)
+    raise error(f"{where}: the {what} is larger than {limit:,} bytes, the most that is read",
+                field=what, value=where)
