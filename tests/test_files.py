@@ -86,3 +86,16 @@ def test_every_path_option_refuses_a_fifo_and_a_directory(specials, option, name
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
     assert ("is a FIFO" if name == "fifo" else "is a directory") in lines[0]
+
+
+def test_a_file_that_is_not_a_motion_is_never_echoed(tmp_path):
+    """A password-file-like text given as a motion: the errors describe its fields, they do
+    not print them (a rerun JSON could point any path at any reader)."""
+    secret = "root:$6$saltsalt$hashhashhash:19000:0:99999:7:::"
+    for text in (secret + "\n", f"t,shoulder,elbow\n0,0,0\n1,{secret},0\n",
+                 f"t,{secret},elbow\n0,0,0\n1,0,0\n"):
+        path = tmp_path / "motion.csv"
+        path.write_text(text)
+        proc = sfc_pin_cli("track", "cicese_arm2", "--trajectory", str(path))
+        assert proc.returncode == 2 and proc.stderr.startswith("error: "), proc.stderr
+        assert "saltsalt" not in proc.stderr and "99999" not in proc.stderr, proc.stderr

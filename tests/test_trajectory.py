@@ -89,7 +89,8 @@ def test_csv_trajectory_interpolates_and_differentiates(arm, tmp_path):
     ("time,shoulder,elbow\n0,0,0\n1,0,0\n", "first column must be 't'"),
     ("t,shoulder,elbow\n0,0,0\n1,0,7.0\n", "joint 'elbow' at line 3 is at 7 rad, outside"),
     ("t,shoulder,elbow\n0,0,0\n", "at least 2 rows"),
-    ("t,shoulder,elbow\n0,0,0\n1,zero,0\n", "line 3: could not convert"),
+    ("t,shoulder,elbow\n0,0,0\n1,zero,0\n",
+     "line 3, column 'shoulder': expected a number, got 'zero'"),
 ])
 def test_csv_validation(arm, tmp_path, text, match):
     """Each kind of bad CSV gives a TrajectoryError that says where and what."""

@@ -245,7 +245,7 @@ def test_from_csv_with_and_without_times(arm, tmp_path):
     ("t,shoulder,elbow\n0,0,0\n", r"at least 2 waypoints"),
     ("shoulder,elbow\n0,0\n5,0\n", r"joint 'shoulder' at line 3 is at 5 rad, outside"),
     ("shoulder,elbow,elbow\n0,0,0\n1,0,0\n", r"duplicate columns 'elbow'"),
-    ("shoulder,elbow\n0,0\n1,x\n", r"line 3: could not convert"),
+    ("shoulder,elbow\n0,0\n1,x\n", r"line 3, column 'elbow': expected a number, got 'x'"),
 ])
 def test_from_csv_validation(arm, tmp_path, text, match):
     """Each kind of bad waypoint CSV gives a TrajectoryError naming the line or column."""

@@ -36,6 +36,7 @@ from sfc_pin.model.trajectory import (
     DesiredMotion,
     Trajectory,
     _check_times,
+    _columns_problem,
     _read_table,
     default_start,
 )
@@ -487,11 +488,8 @@ class CartesianTrajectory(Trajectory):
         has_q = any(c in header for c in quaternion_cols)
         expected = position_cols + (quaternion_cols if has_q else [])
         if sorted(header) != sorted(expected):
-            unknown = [c for c in header if c not in expected]
-            missing = [c for c in expected if c not in header]
-            parts = ([f"unknown columns {', '.join(unknown)}"] if unknown else []) + (
-                [f"missing columns {', '.join(missing)}"] if missing else [])
-            raise TrajectoryError(f"{where}: {'; '.join(parts)}; expected the columns "
+            problem = _columns_problem(header, expected, "columns")
+            raise TrajectoryError(f"{where}: {problem}; expected the columns "
                                   "t,x,y,z and optionally qw,qx,qy,qz")
         if data.shape[0] < 2:
             raise TrajectoryError(f"{where}: expected at least 2 rows of data, got "

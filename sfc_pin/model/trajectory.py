@@ -24,8 +24,9 @@ import csv
 import io
 import math
 import os
+import re
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -259,17 +260,11 @@ def _read_csv(path: str, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     header, data = _read_table(path, "trajectory file")
     names = list(robot.joint_names)
     if not header or header[0] != "t":
-        raise TrajectoryError(f"{path}: the first column must be 't', got {header[0]!r}")
+        raise TrajectoryError(f"{path}: the first column must be 't', got {_shown(header[0])}")
     cols = header[1:]
-    unknown = [c for c in cols if c not in names]
-    missing = [n for n in names if n not in cols]
-    if unknown or missing:
-        parts = []
-        if unknown:
-            parts.append(f"unknown columns {', '.join(unknown)}")
-        if missing:
-            parts.append(f"missing joints {', '.join(missing)}")
-        raise TrajectoryError(f"{path}: {'; '.join(parts)}; joints are: {', '.join(names)}")
+    problem = _columns_problem(cols, names)
+    if problem:
+        raise TrajectoryError(f"{path}: {problem}; joints are: {', '.join(names)}")
     if data.shape[0] < 2:
         raise TrajectoryError(f"{path}: expected at least 2 rows of data, got {data.shape[0]}")
     t = data[:, 0]
@@ -417,6 +412,29 @@ def _check_times(t: np.ndarray, where: Callable[[int], str], label: str = "time"
                               f"+/- {MAX_TIME:g} s")
 
 
+#: A field a message may show: a short name or number. Anything else (a line of a file the
+#: user did not mean to give, a password file's) is described, never echoed.
+_SHOWN = re.compile(r"[A-Za-z0-9_.+-]{1,64}")
+
+
+def _shown(field: str, quote: bool = True) -> str:
+    """``field`` (quoted) when it is a short name or number, else a description of it."""
+    if not _SHOWN.fullmatch(field):
+        return "a field that is not a name"
+    return repr(field) if quote else field
+
+
+def _columns_problem(columns: Sequence[str], expected: Sequence[str],
+                     missing_word: str = "joints") -> str | None:
+    """What is wrong with a CSV header's ``columns`` against the ``expected`` ones
+    ("unknown columns a; missing joints b"), or None when they match as sets."""
+    unknown = [_shown(c, quote=False) for c in columns if c not in expected]
+    missing = [n for n in expected if n not in columns]
+    parts = ([f"unknown columns {', '.join(unknown)}"] if unknown else []) + (
+        [f"missing {missing_word} {', '.join(missing)}"] if missing else [])
+    return "; ".join(parts) or None
+
+
 def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.ndarray]:
     """The header (stripped names) and the finite numeric rows of a CSV file.
 
@@ -443,16 +461,19 @@ def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.
     header = [h.strip() for h in rows[0]]
     if len(set(header)) != len(header):
         dup = sorted({h for h in header if header.count(h) > 1})
-        raise TrajectoryError(f"{path}: duplicate columns {', '.join(map(repr, dup))}")
+        raise TrajectoryError(f"{path}: duplicate columns {', '.join(map(_shown, dup))}")
     data = np.empty((len(rows) - 1, len(header)))
     for k, row in enumerate(rows[1:]):
         if len(row) != len(header):
             raise TrajectoryError(f"{path}: line {k + 2} has {len(row)} fields, expected "
                                   f"{len(header)}")
-        try:
-            data[k] = [float(c) for c in row]
-        except ValueError as exc:
-            raise TrajectoryError(f"{path}: line {k + 2}: {exc}") from exc
+        for c, cell in enumerate(row):
+            try:
+                data[k, c] = float(cell)
+            except ValueError:
+                raise TrajectoryError(f"{path}: line {k + 2}, column {_shown(header[c])}: "
+                                      f"expected a number, got {_shown(cell.strip())}"
+                                      ) from None
     bad = np.argwhere(~np.isfinite(data))
     if bad.size:
         k, c = (int(x) for x in bad[0])

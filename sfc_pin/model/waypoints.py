@@ -27,6 +27,7 @@ from sfc_pin.model.trajectory import (
     DesiredMotion,
     Trajectory,
     _check_times,
+    _columns_problem,
     _read_table,
 )
 
@@ -355,15 +356,9 @@ class WaypointTrajectory(Trajectory):
         header, data = _read_table(path, "waypoint file")
         names = list(robot.joint_names)
         cols = [h for h in header if h != "t"]
-        unknown = [c for c in cols if c not in names]
-        missing = [n for n in names if n not in cols]
-        if unknown or missing:
-            parts = []
-            if unknown:
-                parts.append(f"unknown columns {', '.join(unknown)}")
-            if missing:
-                parts.append(f"missing joints {', '.join(missing)}")
-            raise TrajectoryError(f"{os.fspath(path)}: {'; '.join(parts)}; the joints of "
+        problem = _columns_problem(cols, names)
+        if problem:
+            raise TrajectoryError(f"{os.fspath(path)}: {problem}; the joints of "
                                   f"{robot.name!r} are: {', '.join(names)}")
         if data.shape[0] < 2:
             raise TrajectoryError(f"{os.fspath(path)}: expected at least 2 waypoints (rows), "
