@@ -29,6 +29,7 @@ _HOMES: dict[str, tuple[str, ...]] = {
     "sfc_pin.fuzzy.bank": ("SectorialFuzzyBank",),
     "sfc_pin.fuzzy.rules": ("JointPartition",),
     "sfc_pin.fuzzy.sectorial": ("check_bank",),
+    "sfc_pin.identify.pipeline": ("identify",),
     "sfc_pin.model.loading": ("load_robot", "robot_names"),
     "sfc_pin.model.robot": ("Robot",),
     "sfc_pin.model.trajectory": ("Trajectory", "default_trajectory", "paper_trajectory"),
@@ -53,8 +54,8 @@ __all__ = [
     "RobotSpec", "RunOutcome", "RunSpec", "SFCTrackingController", "SectorialFuzzyBank",
     "SfcPinError", "SimulationResult", "SimulationSettings", "TrackingController", "Trajectory",
     "Verdict", "__version__", "check_bank", "controller_names", "default_trajectory",
-    "design_bank", "execute", "load_robot", "make_controller", "make_plant", "paper_trajectory",
-    "prepare", "robot_names", "simulate",
+    "design_bank", "execute", "identify", "load_robot", "make_controller", "make_plant",
+    "paper_trajectory", "prepare", "robot_names", "simulate",
 ]
 
 
@@ -86,6 +87,7 @@ if TYPE_CHECKING:  # the names as type checkers and editors see them
     from sfc_pin.fuzzy.bank import SectorialFuzzyBank
     from sfc_pin.fuzzy.rules import JointPartition
     from sfc_pin.fuzzy.sectorial import check_bank
+    from sfc_pin.identify.pipeline import identify
     from sfc_pin.model.loading import load_robot, robot_names
     from sfc_pin.model.robot import Robot
     from sfc_pin.model.trajectory import Trajectory, default_trajectory, paper_trajectory

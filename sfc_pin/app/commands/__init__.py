@@ -1,10 +1,19 @@
 """The ``sfc-pin`` subcommands, one module each: ``add_parser(subparsers)`` declares it,
 ``run(args) -> int`` runs it."""
 
-from sfc_pin.app.commands import bench, campaign, check, crosscheck, reproduce, robots, track
+from sfc_pin.app.commands import (
+    bench,
+    campaign,
+    check,
+    crosscheck,
+    identify,
+    reproduce,
+    robots,
+    track,
+)
 
-__all__ = ["COMMANDS", "bench", "campaign", "check", "crosscheck", "reproduce", "robots",
-           "track"]
+__all__ = ["COMMANDS", "bench", "campaign", "check", "crosscheck", "identify", "reproduce",
+           "robots", "track"]
 
 #: The subcommand modules, in the order ``sfc-pin --help`` lists them.
-COMMANDS = (check, reproduce, track, crosscheck, campaign, bench, robots)
+COMMANDS = (check, reproduce, track, crosscheck, identify, campaign, bench, robots)

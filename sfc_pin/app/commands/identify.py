@@ -1,0 +1,187 @@
+"""``sfc-pin identify``: identify a robot's link inertias and joint friction
+(:mod:`sfc_pin.identify` does the work)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from sfc_pin.app.arguments import add_quiet, add_robot, count, positive, warn
+
+__all__ = ["EPILOG", "NEEDS", "add_parser", "run"]
+
+EPILOG = """examples:
+  sfc-pin identify cicese_arm2 --truth truth.urdf --out out/identified
+  sfc-pin identify ur5 --truth ur5_truth.urdf --encoder 65536 --torque-noise 0.05
+  sfc-pin identify panda --log run.npz --validate held_out.npz --out out/panda
+  sfc-pin track truth.urdf --model out/identified/identified.urdf --controller ctc
+
+Writes identified.urdf (the input URDF with the fitted inertias and friction: the whole
+model track reads), excitation.csv (a track --trajectory file), torques.png and
+report.json in --out, all or none.
+"""
+
+#: Modules ``run`` imports, optional ones included: imported before it runs.
+NEEDS = ("sfc_pin.identify.pipeline", "sfc_pin.identify.files", "sfc_pin.identify.plot",
+         "matplotlib")
+
+
+def add_parser(sub: Any) -> None:
+    """Declare ``identify`` on the subparsers ``sub``."""
+    parser = sub.add_parser(
+        "identify", help="identify a robot's link inertias and joint friction",
+        description="Design an exciting trajectory (a Fourier series inside the joint "
+                    "limits, conditioned for the base regressor), take data on a robot "
+                    "given as the truth (closed loop, with an encoder, extra friction and "
+                    "torque noise) or read a log, fit the base parameters by weighted least "
+                    "squares, make every link physically consistent, and validate the "
+                    "torque prediction on held-out data.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_robot(parser)
+    data = parser.add_argument_group("data", "give --truth or --log")
+    data.add_argument("--truth", metavar="TRUTH.urdf",
+                      help="a URDF of the robot's joints to take data on (the real robot)")
+    data.add_argument("--exact", action="store_true",
+                      help="with --truth, record its inverse dynamics along the excitation "
+                           "(no simulation: noise-free data up to --encoder and "
+                           "--torque-noise)")
+    data.add_argument("--log", metavar="FILE",
+                      help="a recording: the NPZ of `track --npz`, or a CSV t,q_<joint>..., "
+                           "tau_<joint>... (v_<joint> optional)")
+    data.add_argument("--validate", metavar="FILE",
+                      help="with --log, a held-out recording (default: the log's last "
+                           "quarter)")
+    data.add_argument("--encoder", metavar="CPR",
+                      help="with --truth, quantised positions, CPR counts per revolution "
+                           "(the controller estimates its state from them)")
+    data.add_argument("--extra-friction", metavar="COULOMB[,VISCOUS]",
+                      help="with --truth, friction added to the truth's on every joint, "
+                           "Coulomb [N m] and viscous [N m s/rad]")
+    data.add_argument("--torque-noise", type=float, default=0.0, metavar="NM",
+                      help="with --truth, standard deviation of the measured torques' white "
+                           "noise [N m] (default 0)")
+    data.add_argument("--controller", default="ctc", metavar="NAME",
+                      help="with --truth, the law that tracks the excitation (default ctc)")
+    data.add_argument("--seed", type=int, default=0, metavar="N",
+                      help="seed of the excitation (the held-out one: N + 1) and the noise "
+                           "(default 0)")
+    parser.add_argument("--duration", type=positive, default=20.0, metavar="S",
+                        help="length of the data on the truth [s] (default 20; the "
+                             "held-out run is as long)")
+    parser.add_argument("--period", type=positive, default=10.0, metavar="S",
+                        help="period of the excitation [s] (default 10)")
+    parser.add_argument("--harmonics", type=count, default=5, metavar="L",
+                        help="harmonics of the excitation per joint (default 5)")
+    parser.add_argument("--evaluations", type=count, default=500, metavar="N",
+                        help="objective evaluations per optimisation of the excitation "
+                             "(default 500)")
+    parser.add_argument("--cutoff", type=positive, default=10.0, metavar="HZ",
+                        help="cut-off of the zero-phase low-pass on positions and torques "
+                             "[Hz] (default 10)")
+    parser.add_argument("--out", metavar="DIR", default="out/identify",
+                        help="output folder (default out/identify)")
+    parser.add_argument("--no-plot", action="store_true", help="write no torques.png")
+    add_quiet(parser, "no progress and no table")
+    parser.set_defaults(func=run, needs=NEEDS)
+
+
+def _measurement(args: argparse.Namespace) -> Any:
+    from sfc_pin.app.arguments import _numbers
+    from sfc_pin.errors import SettingsError
+    from sfc_pin.identify.acquisition import Measurement
+    from sfc_pin.simulation.imperfections import Imperfections
+
+    given = [flag for flag, value in (("--encoder", args.encoder),
+                                      ("--extra-friction", args.extra_friction),
+                                      ("--exact", args.exact or None),
+                                      ("--torque-noise", args.torque_noise or None))
+             if value is not None]
+    if args.truth is None and given:
+        raise SettingsError(f"{', '.join(given)}: give them with --truth (a log brings its "
+                            "own data)", field="truth")
+    try:
+        encoder = None if args.encoder is None else int(args.encoder)
+    except ValueError:
+        raise SettingsError(f"--encoder: expected a whole number of counts, got "
+                            f"{args.encoder!r}", field="encoder", value=args.encoder) from None
+    try:
+        extra = (0.0, 0.0) if args.extra_friction is None else _numbers(args.extra_friction)
+    except ValueError:
+        raise SettingsError(f"--extra-friction: expected COULOMB[,VISCOUS] in N m and "
+                            f"N m s/rad, got {args.extra_friction!r}", field="extra_friction",
+                            value=args.extra_friction) from None
+    from sfc_pin.control.registry import controller_names
+
+    if args.controller not in controller_names():
+        from sfc_pin.errors import UnknownNameError
+
+        raise UnknownNameError(f"--controller: unknown law {args.controller!r}; laws are: "
+                               f"{', '.join(controller_names())}", field="controller",
+                               value=args.controller, known=controller_names())
+    return Measurement(imperfections=Imperfections(encoder=encoder,
+                                                   extra_friction=extra,  # type: ignore[arg-type]
+                                                   seed=args.seed),
+                       torque_noise=args.torque_noise, controller=args.controller,
+                       exact=args.exact)
+
+
+def _table(result: Any) -> str:
+    v = result.validation
+    lines = [f"{result.robot.name}: {result.base.count} base parameters, condition number "
+             f"{result.fit.condition:.3g}, {result.samples} samples over "
+             f"{result.duration:.3g} s",
+             f"{'joint':<24} {'viscous':>10} {'coulomb':>10} {'rms [N m]':>11} "
+             f"{'URDF rms':>11}"]
+    lay, p = result.layout, result.parameters
+    for i, joint in enumerate(lay.joints):
+        lines.append(f"{joint:<24} {p[lay.viscous][i]:>10.4g} {p[lay.coulomb][i]:>10.4g} "
+                     f"{v.rms_torque[i]:>11.4g} {v.nominal_rms_torque[i]:>11.4g}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Identify, print the table, write the files."""
+    from sfc_pin.errors import SettingsError
+    from sfc_pin.identify.files import output_set, write_files
+    from sfc_pin.identify.pipeline import identify
+    from sfc_pin.identify.processing import ProcessingSettings
+
+    if (args.truth is None) == (args.log is None):
+        raise SettingsError("identify: give --truth TRUTH.urdf or --log FILE (one of them)",
+                            field="truth")
+    if args.validate is not None and args.log is None:
+        raise SettingsError("--validate: give it with --log", field="validate")
+    if args.torque_noise < 0 or args.torque_noise != args.torque_noise:
+        raise SettingsError(f"--torque-noise: expected a standard deviation >= 0 [N m], got "
+                            f"{args.torque_noise}", field="torque_noise")
+    measurement = _measurement(args)
+    out = output_set(args.out, plot=not args.no_plot)  # checked before the work
+
+    live = not args.quiet and sys.stderr.isatty()  # a progress line only on a terminal
+
+    def step(name: str) -> None:
+        if live:
+            print(f"\r  identify: {name:<24}", end="", file=sys.stderr, flush=True)
+
+    try:
+        result = identify(args.robot, truth=args.truth, log=args.log,
+                          validation_log=args.validate, measurement=measurement,
+                          duration=args.duration, period=args.period,
+                          harmonics=args.harmonics, seed=args.seed,
+                          evaluations=args.evaluations,
+                          processing=ProcessingSettings(cutoff_hz=args.cutoff),
+                          lock=None if args.lock is None else tuple(args.lock), step=step)
+    finally:
+        if live:
+            print("\r" + " " * 40 + "\r", end="", file=sys.stderr, flush=True)
+    if not args.quiet:
+        print(_table(result))
+    if result.consistent.base_residual > 1e-3:
+        warn(f"the physically consistent parameters differ from the fitted base parameters "
+             f"by {result.consistent.base_residual:.3g} (relative): the data ask for a body "
+             "no physical one matches")
+    write_files(result, out, args.out, plot=not args.no_plot)
+    if not args.quiet:
+        print(f"wrote {args.out}")
+    return 0

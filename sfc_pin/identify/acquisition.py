@@ -1,0 +1,114 @@
+"""Recordings made on a robot given as the truth: in closed loop, or from its inverse
+dynamics.
+
+In closed loop (the default) the truth's URDF is the simulated robot and the nominal robot
+the controller's model (``RunSpec(robot=truth, model=nominal)``, the nominal written as a
+URDF with its locked joints fixed, run by
+:func:`sfc_pin.runs.execute.execute`), tracking the excitation (written as a trajectory CSV)
+with the imperfections ``track`` has (:class:`~sfc_pin.simulation.imperfections.Imperfections`:
+an encoder, extra friction, ...). What is recorded is what a robot's log holds: the
+encoder's quantised positions (or the true positions and velocities without an encoder) and
+the applied torques, held over each sample, plus white noise of standard deviation
+``torque_noise`` [N m] (the torque measurement's), seeded.
+
+``exact`` records instead the torques the truth needs to follow the excitation exactly, its
+RNEA plus its friction at the excitation's own positions, velocities and accelerations
+(no simulation, no feedback): noise-free data, up to the encoder and the torque noise when
+they are given.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sfc_pin.errors import SettingsError
+from sfc_pin.identify.excitation import FourierExcitation, write_excitation_csv
+from sfc_pin.identify.recording import Recording
+from sfc_pin.identify.regressor import nominal_parameters
+from sfc_pin.identify.urdf import write_urdf
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.robot import Robot
+from sfc_pin.simulation.imperfections import Imperfections
+from sfc_pin.simulation.sensing import EncoderSensor
+from sfc_pin.simulation.simulator import Progress
+
+__all__ = ["Measurement", "record_truth"]
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """How data are taken on a truth.
+
+    Attributes:
+        imperfections: The closed loop's imperfections (encoder, extra friction, seed ...).
+        torque_noise: Standard deviation of the measured torques' white noise [N m], >= 0.
+        controller: The law that tracks the excitation (a ``track --controller`` name).
+        dt: Sample period [s].
+        exact: Record the truth's inverse dynamics along the excitation instead of a closed
+            loop.
+    """
+
+    imperfections: Imperfections = field(default_factory=Imperfections)
+    torque_noise: float = 0.0
+    controller: str = "ctc"
+    dt: float = 1e-3
+    exact: bool = False
+
+    def __post_init__(self) -> None:
+        noise = self.torque_noise
+        if isinstance(noise, bool) or not (math.isfinite(noise) and noise >= 0):
+            raise SettingsError(f"torque noise: expected a standard deviation >= 0 [N m], "
+                                f"got {noise!r}", field="torque_noise", value=noise)
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise SettingsError(f"dt: expected > 0 [s], got {self.dt!r}", field="dt",
+                                value=self.dt)
+
+
+def record_truth(truth: Robot, nominal: Robot, excitation: FourierExcitation,
+                 duration: float, measurement: Measurement, *, seed: int = 0,
+                 progress: Progress | None = None) -> Recording:
+    """A recording of ``truth`` following ``excitation`` for ``duration`` [s] (see the
+    module's docstring); ``nominal`` is the controller's model, ``seed`` seeds the torque
+    noise."""
+    imp = measurement.imperfections
+    if measurement.exact:
+        t = np.arange(0.0, duration + measurement.dt / 2, measurement.dt)
+        motion = excitation(t)
+        friction = imp.friction(truth, Friction.of(truth))
+        data = truth.model.createData()
+        import pinocchio as pin
+
+        config = truth.configuration(motion.q)
+        tau = np.array([pin.rnea(truth.model, data, config[k], motion.v[k], motion.a[k])
+                        for k in range(t.size)]) + friction.torque(motion.v)
+        positions = motion.q
+        velocities: np.ndarray | None = np.array(motion.v)
+        held = False
+    else:
+        from sfc_pin.runs.execute import execute
+        from sfc_pin.runs.spec import RobotSpec, RunSpec
+
+        with tempfile.TemporaryDirectory(prefix="sfc-pin-identify.") as folder:
+            path = os.path.join(folder, "excitation.csv")
+            write_excitation_csv(excitation, nominal, duration, path)
+            model = os.path.join(folder, "nominal.urdf")  # its locked joints fixed
+            write_urdf(nominal, nominal_parameters(nominal), model)
+            spec = RunSpec(robot=RobotSpec(truth.source, ()), model=model,
+                           controller=measurement.controller,  # type: ignore[arg-type]
+                           trajectory=path, imperfections=imp, duration=duration,
+                           dt=measurement.dt, tolerance=math.pi)
+            result = execute(spec, progress=progress).result
+        t, positions, tau = result.t, np.array(result.positions), np.array(result.tau)
+        velocities = np.array(result.v)
+        held = True
+    if imp.encoder is not None:
+        positions = EncoderSensor(imp.encoder, measurement.dt).quantise(positions)
+        velocities = None
+    rng = np.random.default_rng(seed)
+    tau = tau + measurement.torque_noise * rng.standard_normal(tau.shape)
+    return Recording(t, positions, tau, velocities, truth.joint_names, held=held)

@@ -1,0 +1,110 @@
+"""Base parameters: the combinations of the full parameters that the torques determine.
+
+Method (Gautier's numerical one): the regressor is stacked over random states (positions
+uniform inside the joint ranges, velocities and accelerations uniform in +/- 1 rad/s and
+rad/s^2 per unit, scaled to the joint's velocity limit), its columns scaled to unit norm,
+and factored by QR with column pivoting, ``Y P = Q R``. The numerical rank ``r`` is the
+number of pivots with ``|R_ii| > RANK_TOLERANCE |R_00|``; the first ``r`` pivoted columns
+are the base columns, and each other column is the combination ``K`` of them that R gives,
+so the base parameters are ``beta = p_base + K p_rest`` and ``Y p = Y_base beta`` for every
+state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import scipy.linalg
+
+from sfc_pin.identify.regressor import layout_of, regressor
+from sfc_pin.model.robot import Robot
+from sfc_pin.model.trajectory import DEFAULT_VELOCITY_LIMIT, position_range
+
+__all__ = ["RANK_TOLERANCE", "BaseParameters", "base_parameters", "random_states"]
+
+#: Relative size of a pivot of R below which a column counts as dependent.
+RANK_TOLERANCE = 1e-9
+#: States the regressor is stacked over, per full parameter.
+STATES_PER_PARAMETER = 4
+
+
+@dataclass(frozen=True)
+class BaseParameters:
+    """The base parameters of a robot's full parameter vector.
+
+    Attributes:
+        columns: Indices of the full parameters kept as base columns (in pivot order).
+        dependent: Indices of the other full parameters.
+        combination: ``K``, shape (r, n - r): ``beta = p[columns] + K p[dependent]``.
+        names: A readable name per base parameter: its leading full parameter, with
+            ``+ ...`` when others are combined into it.
+        tolerance: The rank tolerance used (relative pivot size).
+        method: How they were found, in words.
+    """
+
+    columns: np.ndarray
+    dependent: np.ndarray
+    combination: np.ndarray
+    names: tuple[str, ...]
+    tolerance: float
+    method: str
+
+    @property
+    def count(self) -> int:
+        """Number of base parameters."""
+        return int(self.columns.size)
+
+    def of(self, full: npt.ArrayLike) -> np.ndarray:
+        """The base parameters of full parameters ``full`` (one vector or rows)."""
+        p = np.asarray(full, dtype=float)
+        return p[..., self.columns] + p[..., self.dependent] @ self.combination.T
+
+    def matrix(self, size: int) -> np.ndarray:
+        """The (r, size) matrix that maps full parameters to base parameters."""
+        out = np.zeros((self.count, size))
+        out[:, self.columns] = np.eye(self.count)
+        out[:, self.dependent] = self.combination
+        return out
+
+
+def random_states(robot: Robot, samples: int, seed: int = 0
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``samples`` random joint positions [rad] or [m] inside the ranges, velocities and
+    accelerations up to each joint's velocity limit (per second, for accelerations)."""
+    rng = np.random.default_rng(seed)
+    lo, hi = position_range(robot)
+    vmax = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit] for j in robot.joints])
+    q = rng.uniform(lo, hi, (samples, robot.nv))
+    v = rng.uniform(-1, 1, (samples, robot.nv)) * vmax
+    a = rng.uniform(-1, 1, (samples, robot.nv)) * vmax
+    return q, v, a
+
+
+def base_parameters(robot: Robot, seed: int = 0,
+                    tolerance: float = RANK_TOLERANCE) -> BaseParameters:
+    """The base parameters of ``robot`` (see the module's docstring for the method)."""
+    layout = layout_of(robot)
+    samples = max(STATES_PER_PARAMETER * layout.size // robot.nv, 20)
+    y = regressor(robot, *random_states(robot, samples, seed))
+    norms = np.linalg.norm(y, axis=0)
+    scale = np.where(norms > 0, norms, 1.0)
+    _, r, pivots = scipy.linalg.qr(y / scale, mode="economic", pivoting=True)
+    diag = np.abs(np.diag(r))
+    rank = int(np.sum(diag > tolerance * diag[0]))
+    columns, dependent = pivots[:rank], pivots[rank:]
+    # scaled columns: Y_d / s_d = (Y_b / s_b) R11^-1 R12  =>  K = diag(1/s_b) R11^-1 R12 diag(s_d)
+    k = scipy.linalg.solve_triangular(r[:rank, :rank], r[:rank, rank:])
+    k = k / scale[columns][:, None] * scale[dependent][None, :]
+    k[np.abs(k) < 1e-12 * max(1.0, float(np.abs(k).max(initial=0.0)))] = 0.0
+    names = []
+    for i, col in enumerate(columns):
+        extra = " + ..." if np.any(k[i] != 0) else ""
+        names.append(layout.names[col] + extra)
+    return BaseParameters(
+        columns=columns, dependent=dependent, combination=k, names=tuple(names),
+        tolerance=tolerance,
+        method=(f"QR with column pivoting of the regressor stacked over {samples} random "
+                f"states (columns scaled to unit norm), rank = pivots above {tolerance:g} "
+                "times the largest"))

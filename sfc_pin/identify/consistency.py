@@ -1,0 +1,163 @@
+"""Physically consistent link parameters that match the fitted base parameters.
+
+A body's ten inertial parameters are physically consistent when its pseudo-inertia
+``J = [[Sigma, h], [h^T, m]]`` (``Sigma = tr(I)/2 1 - I``, ``h = m c``) is positive
+definite: a positive mass with a density whose second moments are those of ``I``
+(Wensing, Kim & Slotine, 2017). The log-Cholesky parameters ``theta`` of Rucker & Wensing
+(2022), ``J = U U^T`` with ``U`` upper triangular and exponentiated diagonal
+(``pin.LogCholeskyParameters``), reach every such body and only them, without constraints.
+
+:func:`consistent_parameters` solves, with ``scipy.optimize.least_squares``, for the
+log-Cholesky parameters of every body (and the friction, offsets >= 0 for the friction)
+that minimise ``|R (B p(theta) - beta)|^2 + |(theta - theta_0) / PRIOR_SPREAD|^2``:
+``B`` maps full to base parameters, ``R^T R`` is the inverse covariance of the fitted base
+parameters ``beta`` (so the first term is the data's misfit, up to a constant), and the
+second term is a weak prior toward the URDF's values ``theta_0`` (a factor of
+``e^PRIOR_SPREAD`` on masses and lengths), which only decides what the data leave free.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+import scipy.optimize
+
+from sfc_pin.errors import InputError
+from sfc_pin.identify.base import BaseParameters
+from sfc_pin.identify.regressor import ParameterLayout
+
+__all__ = ["PRIOR_SPREAD", "ConsistentFit", "consistent_parameters", "from_log_cholesky",
+           "is_consistent", "log_cholesky", "pseudo_inertia_eigenvalues"]
+
+#: Spread of the prior toward the URDF in log-Cholesky coordinates (log of mass and
+#: lengths, lengths [m] off the diagonal).
+PRIOR_SPREAD = 1.0
+#: Spread of the prior on friction [N m s/rad], [N m] and offsets [N m].
+FRICTION_SPREAD = 10.0
+#: Relative floor on the base parameters' standard deviations, so that noise-free data
+#: (zero covariance) keep a finite weight.
+COVARIANCE_FLOOR = 1e-10
+#: Smallest mass [kg] and rotational inertia [kg m^2] a body without inertia starts from.
+EMPTY_BODY = (1e-3, 1e-6)
+
+
+def pseudo_inertia_eigenvalues(dynamic: npt.ArrayLike) -> np.ndarray:
+    """Eigenvalues of the pseudo-inertia of ten inertial parameters, ascending."""
+    p = pin.PseudoInertia.FromDynamicParameters(np.asarray(dynamic, dtype=float))
+    return np.linalg.eigvalsh(p.toMatrix())
+
+
+def is_consistent(dynamic: npt.ArrayLike) -> bool:
+    """Whether ten inertial parameters have a positive definite pseudo-inertia."""
+    return bool(pseudo_inertia_eigenvalues(dynamic)[0] > 0)
+
+
+def log_cholesky(dynamic: npt.ArrayLike) -> np.ndarray:
+    """The log-Cholesky parameters (``pin.LogCholeskyParameters`` order: ``alpha, d1, d2,
+    d3, s12, s23, s13, t1, t2, t3``) of ten consistent inertial parameters; an inconsistent
+    body raises InputError."""
+    j = pin.PseudoInertia.FromDynamicParameters(np.asarray(dynamic, dtype=float)).toMatrix()
+    flip = np.eye(4)[::-1]
+    try:
+        lower = np.linalg.cholesky(flip @ j @ flip)
+    except np.linalg.LinAlgError:
+        raise InputError("inertial parameters: the pseudo-inertia is not positive definite",
+                         field="inertia") from None
+    u = flip @ lower @ flip  # upper triangular, J = U U^T
+    e = u[3, 3]
+    return np.array([np.log(e), np.log(u[0, 0] / e), np.log(u[1, 1] / e),
+                     np.log(u[2, 2] / e), u[0, 1] / e, u[1, 2] / e, u[0, 2] / e,
+                     u[0, 3] / e, u[1, 3] / e, u[2, 3] / e])
+
+
+def from_log_cholesky(theta: npt.ArrayLike) -> np.ndarray:
+    """The ten inertial parameters of log-Cholesky parameters ``theta``."""
+    return np.asarray(pin.LogCholeskyParameters(np.asarray(theta, dtype=float))
+                      .toDynamicParameters())
+
+
+def _start(dynamic: np.ndarray) -> np.ndarray:
+    """Log-Cholesky parameters of a body's nominal values, or of a small body at its
+    origin when those are not consistent."""
+    if is_consistent(dynamic):
+        return log_cholesky(dynamic)
+    mass, inertia = EMPTY_BODY
+    small = pin.Inertia(mass, np.zeros(3), inertia * np.eye(3)).toDynamicParameters()
+    return log_cholesky(small)
+
+
+@dataclass(frozen=True)
+class ConsistentFit:
+    """Full parameters, every body physically consistent.
+
+    Attributes:
+        parameters: The full parameter vector (inertial, viscous, Coulomb, offsets).
+        base_residual: Largest relative difference between their base parameters and the
+            fitted ones, ``|B p - beta| / max(|beta|, 1)``.
+        min_eigenvalue: Smallest pseudo-inertia eigenvalue over the bodies [kg m^2].
+        iterations: Evaluations least_squares made.
+    """
+
+    parameters: np.ndarray
+    base_residual: float
+    min_eigenvalue: float
+    iterations: int
+
+
+def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
+                          beta: npt.ArrayLike, covariance: npt.ArrayLike,
+                          nominal: npt.ArrayLike) -> ConsistentFit:
+    """The physically consistent full parameters closest to the fitted base parameters
+    ``beta`` (covariance ``covariance``) and, where the data leave them free, to the
+    nominal full parameters ``nominal`` (see the module's docstring)."""
+    b = np.asarray(beta, dtype=float)
+    cov = np.asarray(covariance, dtype=float)
+    nom = np.asarray(nominal, dtype=float)
+    nb, n = layout.nv, layout.size
+    if nom.shape != (n,) or b.shape != (base.count,) or cov.shape != (b.size, b.size):
+        raise InputError("consistent_parameters: shapes of beta, covariance and nominal do "
+                         "not match the layout", field="beta")
+    floor = COVARIANCE_FLOOR * np.maximum(np.abs(b), COVARIANCE_FLOOR * max(np.abs(b).max(),
+                                                                              1.0))
+    w, u = np.linalg.eigh(0.5 * (cov + cov.T) + np.diag(floor**2))
+    root = (u / np.sqrt(np.maximum(w, floor.min() ** 2))).T  # root^T root = cov^-1
+    to_base = root @ base.matrix(n)
+    theta0 = np.concatenate([_start(nom[10 * i:10 * i + 10]) for i in range(nb)])
+    rest0 = nom[layout.n_inertial:]
+    x0 = np.concatenate([theta0, np.maximum(rest0, 0.0)])
+    lower = np.full(x0.size, -np.inf)
+    lower[10 * nb:10 * nb + 2 * nb] = 0.0  # viscous and Coulomb friction >= 0
+    target = root @ b
+
+    def full(x: np.ndarray) -> np.ndarray:
+        inertial = [from_log_cholesky(x[10 * i:10 * i + 10]) for i in range(nb)]
+        return np.concatenate([*inertial, x[10 * nb:]])
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        return np.concatenate([to_base @ full(x) - target,
+                               (x[:10 * nb] - theta0) / PRIOR_SPREAD,
+                               (x[10 * nb:] - x0[10 * nb:]) / FRICTION_SPREAD])
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        dfull = np.eye(n)
+        for i in range(nb):
+            lc = pin.LogCholeskyParameters(x[10 * i:10 * i + 10])
+            dfull[10 * i:10 * i + 10, 10 * i:10 * i + 10] = lc.calculateJacobian()
+        prior = np.diag(np.concatenate([np.full(10 * nb, 1.0 / PRIOR_SPREAD),
+                                        np.full(n - 10 * nb, 1.0 / FRICTION_SPREAD)]))
+        return np.vstack([to_base @ dfull, prior])
+
+    x_start = np.clip(x0, lower, None)
+    solution = scipy.optimize.least_squares(residual, x_start, jac=jacobian,
+                                            bounds=(lower, np.inf), method="trf",
+                                            x_scale="jac", xtol=1e-15, ftol=1e-15,
+                                            gtol=1e-15, max_nfev=2000)
+    p = full(solution.x)
+    mismatch = base.of(p) - b
+    scale = np.maximum(np.abs(b), 1.0)
+    eig = min(pseudo_inertia_eigenvalues(p[10 * i:10 * i + 10])[0] for i in range(nb))
+    return ConsistentFit(parameters=p, base_residual=float(np.max(np.abs(mismatch) / scale)),
+                         min_eigenvalue=float(eig), iterations=int(solution.nfev))

@@ -1,0 +1,343 @@
+"""Exciting trajectories: a finite Fourier series per joint, optimised for the regressor.
+
+Joint ``i`` follows ``q_i(t) = q0_i + sum_l (a_il / (l w)) sin(l w t) - (b_il / (l w))
+cos(l w t)``, ``l = 1 .. L`` harmonics of the base frequency ``w = 2 pi / period``
+(Swevers et al., 1997): periodic, so a whole number of periods averages the noise, and
+band-limited to ``L w``. The first harmonic's coefficients are set so that the motion starts
+(and every period ends) at rest with zero acceleration, ``sum_l a_il = 0`` and
+``sum_l l b_il = 0``.
+
+:func:`design_excitation` chooses the coefficients and offsets that minimise the condition
+number of the base regressor (:mod:`sfc_pin.identify.base`) over one period, with
+``scipy.optimize.minimize`` (L-BFGS-B) from a few seeded starts, each candidate scaled per
+joint so that it just touches the tightest of its position, velocity and acceleration limits
+(:class:`ExcitationLimits`); the torques the nominal model and friction need along it are
+then kept inside their share of the effort limits by scaling every joint's motion about its
+offset. The result is checked at 1 ms over a whole period (positions, velocities and
+accelerations by :func:`sfc_pin.model.trajectory.check_limits`, torques by inverse
+dynamics).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+import scipy.optimize
+
+from sfc_pin.errors import SettingsError, TrajectoryError
+from sfc_pin.identify.base import BaseParameters
+from sfc_pin.identify.regressor import nominal_parameters, regressor
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.robot import Robot
+from sfc_pin.model.trajectory import (
+    DEFAULT_VELOCITY_LIMIT,
+    DesiredMotion,
+    Trajectory,
+    check_limits,
+    position_range,
+)
+
+__all__ = ["DEFAULT_ACCELERATION_LIMIT", "Excitation", "ExcitationLimits",
+           "FourierExcitation", "design_excitation", "write_excitation_csv"]
+
+#: Acceleration limit assumed for a joint (URDFs give none) [rad/s^2] or [m/s^2].
+DEFAULT_ACCELERATION_LIMIT = {"rad": 8.0, "m": 2.0}
+#: Samples per period on which candidates are scaled to their limits.
+GRID = 1024
+#: Share of the scale that touches the limits on the grid that a candidate takes (room for
+#: the peaks between grid points).
+GRID_SHARE = 0.99
+#: Sample period of the final check [s].
+CHECK_STEP = 1e-3
+
+
+@dataclass(frozen=True)
+class ExcitationLimits:
+    """What an excitation may use of each joint.
+
+    Attributes:
+        position_margin: Share of each joint's range kept free at both ends (0 to 0.5).
+        velocity_share: Share of the URDF's velocity limit (or of
+            ``DEFAULT_VELOCITY_LIMIT`` when it gives none), in (0, 1].
+        acceleration: Acceleration limit of every rotational joint [rad/s^2] (prismatic
+            joints: ``DEFAULT_ACCELERATION_LIMIT["m"]`` [m/s^2] scaled alike).
+        torque_share: Share of the effort limits the nominal model's torques may reach, in
+            (0, 1] (room for the feedback that tracks the motion).
+    """
+
+    position_margin: float = 0.05
+    velocity_share: float = 0.8
+    acceleration: float = DEFAULT_ACCELERATION_LIMIT["rad"]
+    torque_share: float = 0.7
+
+    def __post_init__(self) -> None:
+        checks = {"position_margin": 0 <= self.position_margin < 0.5,
+                  "velocity_share": 0 < self.velocity_share <= 1,
+                  "acceleration": 0 < self.acceleration < math.inf,
+                  "torque_share": 0 < self.torque_share <= 1}
+        for name, ok in checks.items():
+            if not ok:
+                raise SettingsError(f"excitation limits: {name} out of range, got "
+                                    f"{getattr(self, name)!r}", field=name,
+                                    value=getattr(self, name))
+
+    def bounds(self, robot: Robot) -> dict[str, np.ndarray]:
+        """Per joint: ``lower``, ``upper`` positions [rad] or [m], ``velocity``,
+        ``acceleration`` and ``torque`` limits (inf where none)."""
+        lo, hi = position_range(robot)
+        pad = self.position_margin * (hi - lo)
+        vmax = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit]
+                         for j in robot.joints])
+        amax = np.array([self.acceleration * DEFAULT_ACCELERATION_LIMIT[j.unit]
+                         / DEFAULT_ACCELERATION_LIMIT["rad"] for j in robot.joints])
+        return {"lower": lo + pad, "upper": hi - pad, "velocity": self.velocity_share * vmax,
+                "acceleration": amax, "torque": self.torque_share * robot.effort_limit}
+
+
+class FourierExcitation(Trajectory):
+    """The finite Fourier series of the module's docstring.
+
+    Args:
+        period: Period ``2 pi / w`` [s].
+        offset: ``q0``, shape (nv,) [rad] or [m].
+        a: Sine coefficients, shape (nv, L) [rad/s] or [m/s].
+        b: Cosine coefficients, shape (nv, L) [rad/s] or [m/s].
+    """
+
+    def __init__(self, period: float, offset: npt.ArrayLike, a: npt.ArrayLike,
+                 b: npt.ArrayLike) -> None:
+        self.period = float(period)
+        self.offset = np.array(offset, dtype=float).reshape(-1)
+        self.a = np.array(a, dtype=float, ndmin=2)
+        self.b = np.array(b, dtype=float, ndmin=2)
+        if not (math.isfinite(self.period) and self.period > 0):
+            raise TrajectoryError(f"period: expected a positive time [s], got {period}")
+        if self.a.shape != self.b.shape or self.a.shape[0] != self.offset.size:
+            raise TrajectoryError(f"a, b: expected shapes ({self.offset.size}, L) each, got "
+                                  f"{self.a.shape} and {self.b.shape}")
+        if not all(np.all(np.isfinite(x)) for x in (self.offset, self.a, self.b)):
+            raise TrajectoryError("excitation: expected finite coefficients")
+        self.nv = self.offset.size
+        self.omega = 2.0 * math.pi / self.period
+        self._l = np.arange(1, self.a.shape[1] + 1)
+
+    @property
+    def harmonics(self) -> int:
+        """Number of harmonics L."""
+        return int(self.a.shape[1])
+
+    def __call__(self, t: npt.ArrayLike) -> DesiredMotion:
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        wl = self.omega * self._l
+        phase = tt[:, None] * wl[None, :]  # (T, L)
+        s, c = np.sin(phase), np.cos(phase)
+        q = self.offset + s @ (self.a / wl).T - c @ (self.b / wl).T
+        v = c @ self.a.T + s @ self.b.T
+        acc = -s @ (self.a * wl).T + c @ (self.b * wl).T
+        return DesiredMotion(t=tt, q=q, v=v, a=acc)
+
+    def to_dict(self) -> dict[str, object]:
+        """The series as plain data (period [s], offsets [rad], coefficients [rad/s])."""
+        return {"period_s": self.period, "offset": self.offset.tolist(),
+                "a": self.a.tolist(), "b": self.b.tolist()}
+
+
+@dataclass(frozen=True)
+class Excitation:
+    """A designed excitation.
+
+    Attributes:
+        trajectory: The Fourier series.
+        condition: Condition number of the base regressor over one period (samples of
+            :data:`GRID`, every sixteenth).
+        peak_torque_share: Largest nominal torque over its effort limit, per joint.
+        limits: What it was kept inside.
+    """
+
+    trajectory: FourierExcitation
+    condition: float
+    peak_torque_share: np.ndarray
+    limits: ExcitationLimits = field(default_factory=ExcitationLimits)
+
+
+def _rest_start(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients with the first harmonic set so that v(0) = 0 and a(0) = 0."""
+    a, b = a.copy(), b.copy()
+    harmonic = np.arange(1, a.shape[1] + 1)
+    a[:, 0] = -a[:, 1:].sum(axis=1)
+    b[:, 0] = -(b[:, 1:] * harmonic[1:]).sum(axis=1)
+    return a, b
+
+
+class _Designer:
+    """Turns a vector of free coefficients into a feasible series, and scores it."""
+
+    def __init__(self, robot: Robot, base: BaseParameters, period: float, harmonics: int,
+                 limits: ExcitationLimits, friction: Friction) -> None:
+        self.robot, self.base, self.period, self.harmonics = robot, base, period, harmonics
+        self.bounds = limits.bounds(robot)
+        self.nominal = nominal_parameters(robot, friction)
+        self.times = np.linspace(0.0, period, GRID, endpoint=False)
+        self.score_times = self.times[::16]
+        self.data = robot.model.createData()
+
+    def series(self, x: np.ndarray) -> FourierExcitation:
+        """The series of free vector ``x`` (per joint: offset in [-1, 1] of the free range,
+        then sine and cosine coefficients of harmonics 2..L), scaled to touch its limits."""
+        nv, L = self.robot.nv, self.harmonics
+        x = x.reshape(nv, 2 * L - 1)
+        lo, hi = self.bounds["lower"], self.bounds["upper"]
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        offset = mid + 0.9 * half * np.tanh(x[:, 0])
+        a = np.zeros((nv, L))
+        b = np.zeros((nv, L))
+        a[:, 1:], b[:, 1:] = x[:, 1:L], x[:, L:]
+        a, b = _rest_start(a, b)
+        unit = FourierExcitation(self.period, np.zeros(nv), a, b)(self.times)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.minimum(np.where(unit.q.max(0) > 0, (hi - offset) / unit.q.max(0),
+                                       np.inf),
+                              np.where(unit.q.min(0) < 0, (lo - offset) / unit.q.min(0),
+                                       np.inf))
+            scale = np.minimum.reduce([room,
+                                       self.bounds["velocity"] / np.abs(unit.v).max(0),
+                                       self.bounds["acceleration"] / np.abs(unit.a).max(0)])
+        scale = GRID_SHARE * np.where(np.isfinite(scale), scale, 0.0)[:, None]
+        return FourierExcitation(self.period, offset, a * scale, b * scale)
+
+    def regressor(self, series: FourierExcitation, times: np.ndarray) -> np.ndarray:
+        m = series(times)
+        return regressor(self.robot, m.q, m.v, m.a, self.data)
+
+    def torque_share(self, y: np.ndarray) -> np.ndarray:
+        """Peak nominal torque over its allowed share, per joint."""
+        tau = (y @ self.nominal).reshape(-1, self.robot.nv)
+        return np.abs(tau).max(0) / self.bounds["torque"]
+
+    def score(self, x: np.ndarray) -> float:
+        series = self.series(x)
+        y = self.regressor(series, self.score_times)
+        s = np.linalg.svd(y[:, self.base.columns], compute_uv=False)
+        if s[-1] <= 0:
+            return 1e3
+        over = np.maximum(self.torque_share(y) - 1.0, 0.0)
+        return float(np.log(s[0] / s[-1]) + 10.0 * over.sum())
+
+
+def design_excitation(robot: Robot, base: BaseParameters, *, period: float = 10.0,
+                      harmonics: int = 5, seed: int = 0, restarts: int = 2,
+                      limits: ExcitationLimits | None = None,
+                      friction: Friction | None = None, evaluations: int = 500
+                      ) -> Excitation:
+    """The excitation of the module's docstring for ``robot``.
+
+    Args:
+        robot: The nominal robot (its limits, and its model for the torques).
+        base: Its base parameters (which columns to condition).
+        period: Period of the series [s].
+        harmonics: Harmonics per joint, L >= 2.
+        seed: Seed of the random starts.
+        restarts: Number of local optimisations, each from the best of four random starts.
+        limits: What it may use of each joint (default :class:`ExcitationLimits`).
+        friction: Friction of the nominal model for the torque check (default the URDF's).
+        evaluations: Largest number of objective evaluations per local optimisation (each
+            a regressor over 64 samples).
+
+    Raises:
+        TrajectoryError: no scaling of the best series stays inside the torque limits.
+    """
+    if isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 2:
+        raise SettingsError(f"harmonics: expected an integer >= 2, got {harmonics!r}",
+                            field="harmonics", value=harmonics)
+    if not (math.isfinite(period) and period > 0):
+        raise SettingsError(f"period: expected a positive time [s], got {period!r}",
+                            field="period", value=period)
+    lim = limits if limits is not None else ExcitationLimits()
+    designer = _Designer(robot, base, period, harmonics, lim,
+                         Friction.of(robot) if friction is None else friction)
+    rng = np.random.default_rng(seed)
+    size = robot.nv * (2 * harmonics - 1)
+    best_x, best = None, math.inf
+    for _ in range(max(1, int(restarts))):
+        starts = [rng.normal(0.0, 1.0, size) for _ in range(4)]
+        x0 = min(starts, key=designer.score)
+        found = scipy.optimize.minimize(designer.score, x0, method="Powell",
+                                        options={"maxfev": max(1, int(evaluations))})
+        if found.fun < best:
+            best_x, best = found.x, float(found.fun)
+    assert best_x is not None
+    series = designer.series(best_x)
+    series = _inside_torques(designer, series)
+    y = designer.regressor(series, designer.score_times)
+    s = np.linalg.svd(y[:, base.columns], compute_uv=False)
+    check_excitation(series, robot, lim, designer.nominal)
+    return Excitation(trajectory=series, condition=float(s[0] / s[-1]),
+                      peak_torque_share=designer.torque_share(y) * lim.torque_share,
+                      limits=lim)
+
+
+def _scaled(series: FourierExcitation, factor: float) -> FourierExcitation:
+    return FourierExcitation(series.period, series.offset, factor * series.a,
+                             factor * series.b)
+
+
+def _inside_torques(designer: _Designer, series: FourierExcitation) -> FourierExcitation:
+    """``series`` scaled about its offsets (by bisection) until the nominal torques stay in
+    their share of the effort limits at 1 ms over a period."""
+    times = np.arange(0.0, series.period, CHECK_STEP)
+
+    def fits(factor: float) -> bool:
+        y = designer.regressor(_scaled(series, factor), times)
+        return bool(np.all(designer.torque_share(y) <= 1.0))
+
+    if fits(1.0):
+        return series
+    lo, hi = 0.0, 1.0
+    if not fits(lo):
+        raise TrajectoryError("the nominal model's torques at rest at the excitation's "
+                              "offsets exceed the allowed share of the effort limits")
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    return _scaled(series, lo)
+
+
+def check_excitation(series: FourierExcitation, robot: Robot, limits: ExcitationLimits,
+                     nominal: np.ndarray) -> None:
+    """Raise TrajectoryError unless ``series`` keeps inside ``limits`` (and the URDF's) at
+    1 ms over a whole period: positions, velocities, accelerations and the torques the
+    nominal full parameters ``nominal`` give."""
+    bounds = limits.bounds(robot)
+    times = np.arange(0.0, series.period + CHECK_STEP / 2, CHECK_STEP)
+    check_limits(series, robot, series.period, samples=times.size,
+                 acceleration_limit=bounds["acceleration"])
+    m = series(times)
+    slack = 1e-9
+    for name, value, bound in (("position", m.q, bounds["upper"]),
+                               ("position", -m.q, -bounds["lower"]),
+                               ("velocity", np.abs(m.v), bounds["velocity"]),
+                               ("torque", np.abs((regressor(robot, m.q, m.v, m.a) @ nominal)
+                                                 .reshape(-1, robot.nv)), bounds["torque"])):
+        over = value > bound + slack * np.maximum(1.0, np.abs(bound))
+        if over.any():
+            k, i = (int(x) for x in np.argwhere(over)[0])
+            raise TrajectoryError(f"excitation: joint {robot.joint_names[i]!r} beyond its "
+                                  f"{name} limit at t = {times[k]:.3f} s")
+
+
+def write_excitation_csv(series: FourierExcitation, robot: Robot, duration: float,
+                         path: str | os.PathLike[str], step: float = 0.002) -> None:
+    """Write ``series`` over ``[0, duration]`` [s] every ``step`` [s] as a trajectory CSV
+    ``t,<joint>,...`` (what ``track --trajectory`` reads) at ``path`` (not atomic: give a
+    staged path of an :class:`~sfc_pin.outputs.OutputSet`)."""
+    times = np.arange(0.0, duration + step / 2, step)
+    q = series(times).q
+    header = ",".join(["t", *robot.joint_names])
+    rows = np.column_stack([times, q])
+    with open(path, "w", encoding="utf-8", newline="") as handle:
+        handle.write(header + "\n")
+        np.savetxt(handle, rows, delimiter=",", fmt="%.17g")

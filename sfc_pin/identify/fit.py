@@ -1,0 +1,91 @@
+"""Weighted least squares of the base parameters on measured torques.
+
+Rows where a joint moves slower than :data:`STICTION_SPEED` (or did within the filter's
+reach, :attr:`sfc_pin.identify.processing.Samples.sliding`) are left out: there the dry
+friction is any value up to the break-away one (the joint may stick), which no sign
+column describes. A first ordinary fit gives each joint's residual variance; each joint's
+rows are then weighted by the inverse of its standard deviation and the fit repeated
+(the classical two-step weighted least squares). The covariance of the estimate is
+``(Y^T W Y)^-1`` with ``W`` those inverse variances.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from sfc_pin.errors import InputError
+
+__all__ = ["STICTION_SPEED", "BaseFit", "fit_base"]
+
+#: Joint speed [rad/s] or [m/s] below which a sample's row of that joint is not fitted (in
+#: closed loop a joint sticks at its reversals, and the filtered speed near them is smeared).
+STICTION_SPEED = 0.05
+
+
+@dataclass(frozen=True)
+class BaseFit:
+    """The base parameters fitted to torques.
+
+    Attributes:
+        beta: The base parameters (SI units of their columns).
+        covariance: Their covariance, shape (r, r).
+        std: Their standard deviations.
+        joint_std: Each joint's residual standard deviation [N m] or [N] (its weight's
+            inverse).
+        rows: Rows fitted (samples times joints, slow rows left out).
+        condition: Condition number of the weighted base regressor.
+    """
+
+    beta: np.ndarray
+    covariance: np.ndarray
+    std: np.ndarray
+    joint_std: np.ndarray
+    rows: int
+    condition: float
+
+
+def fit_base(y_base: npt.ArrayLike, tau: npt.ArrayLike, sliding: npt.ArrayLike,
+             nv: int) -> BaseFit:
+    """Fit the base parameters to measured torques.
+
+    Args:
+        y_base: Base regressor, shape (T nv, r), rows ordered sample by sample.
+        tau: Measured torques, shape (T, nv) [N m] or [N].
+        sliding: Which rows to fit, shape (T, nv): where each joint slides
+            (:attr:`sfc_pin.identify.processing.Samples.sliding`).
+        nv: Number of joints.
+    """
+    y = np.asarray(y_base, dtype=float)
+    t = np.asarray(tau, dtype=float).reshape(-1)
+    keep = np.asarray(sliding, dtype=bool).reshape(-1)
+    if y.shape[0] != t.size or keep.size != t.size:
+        raise InputError(f"regressor rows {y.shape[0]}, torques {t.size}, velocities "
+                         f"{keep.size}: expected one row per joint and sample",
+                         field="tau")
+    joint = np.tile(np.arange(nv), t.size // nv)[keep]
+    y, t = y[keep], t[keep]
+    if y.shape[0] < y.shape[1]:
+        raise InputError(f"{y.shape[0]} torque rows for {y.shape[1]} base parameters: "
+                         "record a longer or richer motion", field="tau", value=y.shape[0])
+    beta = np.linalg.lstsq(y, t, rcond=None)[0]
+    residual = t - y @ beta
+    sigma = np.array([np.sqrt(np.mean(residual[joint == i] ** 2)) if np.any(joint == i)
+                      else 0.0 for i in range(nv)])
+    floor = 1e-9 * max(float(np.sqrt(np.mean(t**2))), 1e-300)
+    sigma = np.maximum(sigma, floor)
+    w = 1.0 / sigma[joint]
+    yw = y * w[:, None]
+    beta = np.linalg.lstsq(yw, t * w, rcond=None)[0]
+    residual = t - y @ beta
+    dof = max(y.shape[0] - y.shape[1], 1)
+    # the weights are estimates: scale the covariance by the weighted residual's variance
+    scale = float(np.sum((residual * w) ** 2) / dof)
+    _u, s, vt = np.linalg.svd(yw, full_matrices=False)
+    covariance = (vt.T / s**2) @ vt * scale
+    joint_std = np.array([np.sqrt(np.mean(residual[joint == i] ** 2)) if np.any(joint == i)
+                          else 0.0 for i in range(nv)])
+    return BaseFit(beta=beta, covariance=covariance, std=np.sqrt(np.diag(covariance)),
+                   joint_std=joint_std, rows=int(y.shape[0]), condition=float(s[0] / s[-1]))

@@ -1,0 +1,237 @@
+"""``identify``: from a robot and its data to an identified, physically consistent model.
+
+The steps, each in its module: base parameters (:mod:`~sfc_pin.identify.base`), the
+excitation and a second one held out (:mod:`~sfc_pin.identify.excitation`, seeds ``seed``
+and ``seed + 1``), the data (:mod:`~sfc_pin.identify.acquisition` on a truth, or
+:mod:`~sfc_pin.identify.recording` from a log), filtering and decimation
+(:mod:`~sfc_pin.identify.processing`), the weighted least-squares fit
+(:mod:`~sfc_pin.identify.fit`), the physically consistent parameters
+(:mod:`~sfc_pin.identify.consistency`) and the held-out torque prediction
+(:mod:`~sfc_pin.identify.validation`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sfc_pin.errors import RobotError, SettingsError
+from sfc_pin.identify.acquisition import Measurement, record_truth
+from sfc_pin.identify.base import BaseParameters, base_parameters
+from sfc_pin.identify.consistency import ConsistentFit, consistent_parameters
+from sfc_pin.identify.excitation import Excitation, design_excitation
+from sfc_pin.identify.fit import BaseFit, fit_base
+from sfc_pin.identify.processing import ProcessingSettings, Samples, process
+from sfc_pin.identify.recording import Recording, read_log
+from sfc_pin.identify.regressor import (
+    ParameterLayout,
+    layout_of,
+    nominal_parameters,
+    regressor,
+)
+from sfc_pin.identify.validation import Validation, validate
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.robot import Robot
+
+__all__ = ["HELD_OUT_SHARE", "Identification", "Step", "identify"]
+
+#: Share of a single log held out for validation (its end) when no validation log is given.
+HELD_OUT_SHARE = 0.25
+
+#: Told each step's name as it starts (a progress display).
+Step = Callable[[str], None]
+
+
+@contextlib.contextmanager
+def _one_blas_thread() -> Iterator[None]:
+    """One BLAS thread while the small dense problems of identification run (threadpoolctl,
+    when installed: many threads on matrices this size are tens of times slower on a
+    shared machine); results are the same either way."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        yield
+        return
+    with threadpool_limits(1, "blas"):
+        yield
+
+
+@dataclass(frozen=True)
+class Identification:
+    """An identified robot.
+
+    Attributes:
+        robot: The nominal robot (its URDF is what the identified one is written over).
+        layout: Names and places of the full parameters.
+        base: The base parameters and how they were found.
+        fit: The weighted least-squares fit of the base parameters.
+        consistent: The physically consistent full parameters.
+        nominal: The URDF's full parameters (its friction, zero offsets).
+        excitation: The excitation the fit's data follow (None for a log).
+        held_out: The held-out excitation (None for a log).
+        validation: Torque prediction on held-out data.
+        duration: Length of the fitted data [s].
+        samples: Fitting samples after decimation.
+        truth: The truth's full parameters, when the data came from one; else None.
+        seconds: Wall time of each step [s].
+    """
+
+    robot: Robot
+    layout: ParameterLayout
+    base: BaseParameters
+    fit: BaseFit
+    consistent: ConsistentFit
+    nominal: np.ndarray
+    excitation: Excitation | None
+    held_out: Excitation | None
+    validation: Validation
+    duration: float
+    samples: int
+    truth: np.ndarray | None = None
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def parameters(self) -> np.ndarray:
+        """The identified full parameters (physically consistent)."""
+        return self.consistent.parameters
+
+    @property
+    def friction(self) -> Friction:
+        """The identified friction (viscous and Coulomb)."""
+        p = self.parameters
+        coulomb = tuple(p[self.layout.coulomb])
+        return Friction(tuple(p[self.layout.viscous]), coulomb, coulomb, coulomb)
+
+    def base_error(self) -> np.ndarray | None:
+        """Relative error of the fitted base parameters against the truth's, per base
+        parameter, ``|beta - beta_true| / max(|beta_true|, 1e-3 max |beta_true|)``; None
+        without a truth."""
+        if self.truth is None:
+            return None
+        true = self.base.of(self.truth)
+        scale = np.maximum(np.abs(true), 1e-3 * np.abs(true).max())
+        return np.asarray(np.abs(self.fit.beta - true) / scale)
+
+
+def _samples(recording: Recording, settings: ProcessingSettings) -> Samples:
+    return process(recording, settings)
+
+
+def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[str] | None = None,
+             log: str | os.PathLike[str] | None = None,
+             validation_log: str | os.PathLike[str] | None = None,
+             measurement: Measurement | None = None, duration: float = 20.0,
+             period: float = 10.0, harmonics: int = 5, seed: int = 0, restarts: int = 2,
+             evaluations: int = 500, processing: ProcessingSettings | None = None,
+             lock: tuple[str, ...] | None = None, step: Step | None = None) -> Identification:
+    """Identify ``robot``'s link inertias and joint friction.
+
+    Args:
+        robot: The nominal robot: a loaded :class:`Robot`, a URDF path or a robot name.
+        truth: A URDF of the same joints to take data on (closed loop, or exact with
+            ``measurement.exact``); give it or ``log``.
+        log: A recording (NPZ of ``track --npz``, or a CSV ``t, q_<joint>..., tau_<joint>...``).
+        validation_log: A held-out recording for ``log``; without it the last quarter of
+            ``log`` is held out.
+        measurement: How data are taken on ``truth`` (default: closed loop, ``ctc``, exact
+            measurements).
+        duration: Length of the data on ``truth`` [s] (the held-out run is as long).
+        period: Period of the excitation [s].
+        harmonics: Harmonics of the excitation per joint.
+        seed: Seed of the excitation (the held-out one has ``seed + 1``) and of the noise.
+        restarts: Local optimisations of each excitation.
+        evaluations: Objective evaluations per local optimisation.
+        processing: Filtering and decimation (default :class:`ProcessingSettings`).
+        lock: Joints locked when ``robot`` is loaded here (None: its default locks).
+        step: Called with each step's name as it starts.
+
+    Raises:
+        SettingsError: neither or both of ``truth`` and ``log``.
+        RobotError: a truth whose joints are not the robot's.
+    """
+    from sfc_pin.model.loading import load_robot
+
+    if (truth is None) == (log is None):
+        raise SettingsError("identify: give a truth (to take data on) or a log, not both",
+                            field="truth")
+    if validation_log is not None and log is None:
+        raise SettingsError("identify: a validation log goes with a log", field="validation_log")
+    tell = step if step is not None else (lambda name: None)
+    settings = processing if processing is not None else ProcessingSettings()
+    meas = measurement if measurement is not None else Measurement()
+    seconds: dict[str, float] = {}
+    clock = [time.perf_counter()]
+
+    def lap(name: str) -> None:
+        now = time.perf_counter()
+        seconds[name] = now - clock[0]
+        clock[0] = now
+
+    with _one_blas_thread():
+        nominal_robot = robot if isinstance(robot, Robot) else load_robot(
+            robot, lock_joints=lock, geometry=False)
+        layout = layout_of(nominal_robot)
+        nominal = nominal_parameters(nominal_robot)
+        truth_robot = None
+        if truth is not None:
+            truth_robot = load_robot(truth, lock_joints=(), geometry=False)
+            if truth_robot.joint_names != nominal_robot.joint_names:
+                raise RobotError(f"truth {os.fspath(truth)}: joints "
+                                 f"{', '.join(truth_robot.joint_names)}; the robot's are "
+                                 f"{', '.join(nominal_robot.joint_names)}", field="truth",
+                                 value=list(truth_robot.joint_names))
+        tell("base parameters")
+        base = base_parameters(nominal_robot)
+        lap("base")
+        excitation = held_out = None
+        if truth_robot is not None:
+            tell("excitation")
+            excitation = design_excitation(nominal_robot, base, period=period,
+                                           harmonics=harmonics, seed=seed, restarts=restarts,
+                                           evaluations=evaluations)
+            held_out = design_excitation(nominal_robot, base, period=period,
+                                         harmonics=harmonics, seed=seed + 1,
+                                         restarts=restarts, evaluations=evaluations)
+            lap("excitation")
+            tell("data")
+            fitted = record_truth(truth_robot, nominal_robot, excitation.trajectory, duration,
+                                  meas, seed=seed)
+            other = record_truth(truth_robot, nominal_robot, held_out.trajectory, duration,
+                                 meas, seed=seed + 1)
+            lap("data")
+        else:
+            assert log is not None
+            tell("data")
+            fitted = read_log(log, nominal_robot)
+            if validation_log is not None:
+                other = read_log(validation_log, nominal_robot)
+            else:
+                fitted, other = fitted.split(1.0 - HELD_OUT_SHARE)
+            lap("data")
+        tell("fit")
+        samples = _samples(fitted, settings)
+        y = regressor(nominal_robot, samples.q, samples.v, samples.a,
+                      coulomb=samples.coulomb)[:, base.columns]
+        fit = fit_base(y, samples.tau, samples.sliding, nominal_robot.nv)
+        lap("fit")
+        tell("physical consistency")
+        consistent = consistent_parameters(layout, base, fit.beta, fit.covariance, nominal)
+        lap("consistency")
+        tell("validation")
+        validation = validate(nominal_robot, _samples(other, settings), consistent.parameters,
+                              nominal)
+        lap("validation")
+    return Identification(
+        robot=nominal_robot, layout=layout, base=base, fit=fit, consistent=consistent,
+        nominal=nominal, excitation=excitation, held_out=held_out, validation=validation,
+        duration=float(fitted.t[-1] - fitted.t[0]), samples=int(samples.t.size),
+        truth=None if truth_robot is None else nominal_parameters(truth_robot)
+        if meas.imperfections.extra_friction == (0.0, 0.0)
+        else nominal_parameters(truth_robot, meas.imperfections.friction(
+            truth_robot, Friction.of(truth_robot))),
+        seconds=seconds)

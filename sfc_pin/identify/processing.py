@@ -1,0 +1,145 @@
+"""From a recording to fitting samples: zero-phase filtering, differentiation, decimation.
+
+Positions (and velocities, when recorded) go through a Butterworth low-pass run forward
+and backward (``scipy.signal.sosfiltfilt``: no phase lag); velocities (when not recorded)
+and accelerations are Savitzky-Golay derivatives of the filtered signals (centred, no lag).
+When the torques are held over each sample period (what a controller commands), the states
+are interpolated to the middle of each period (a centred cubic), where the held torque acts
+on average; the torques go through the same low-pass as the positions (see
+:attr:`ProcessingSettings.filter_torques`).
+The ends, where the filter has no data on one side, are dropped, and the rest is decimated
+to :attr:`ProcessingSettings.rate_hz`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.ndimage
+import scipy.signal
+
+from sfc_pin.errors import InputError, SettingsError
+from sfc_pin.identify.fit import STICTION_SPEED
+from sfc_pin.identify.recording import Recording
+
+__all__ = ["ProcessingSettings", "Samples", "process"]
+
+
+@dataclass(frozen=True)
+class ProcessingSettings:
+    """How a recording becomes fitting samples.
+
+    Attributes:
+        cutoff_hz: Cut-off of the positions' low-pass [Hz] (none at or above Nyquist).
+        order: Order of the Butterworth filter (run twice: twice the roll-off).
+        rate_hz: Sample rate after decimation [Hz].
+        edge_s: Time dropped at each end [s]; None for five periods of the cut-off.
+        filter_torques: Low-pass the torques with the positions' filter ("parallel
+            filtering"): the torque a feedback law adds to an encoder's quantisation is real
+            but moves the joint far less than one count, so no model can predict it from the
+            positions; filtered alike, torques and positions hold the same band.
+    """
+
+    cutoff_hz: float = 10.0
+    order: int = 4
+    rate_hz: float = 200.0
+    edge_s: float | None = None
+    filter_torques: bool | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("cutoff_hz", "rate_hz"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (math.isfinite(value) and value > 0):
+                raise SettingsError(f"{name}: expected a positive number [Hz], got {value!r}",
+                                    field=name, value=value)
+        if isinstance(self.order, bool) or not isinstance(self.order, int) or \
+                not 1 <= self.order <= 8:
+            raise SettingsError(f"order: expected an integer from 1 to 8, got {self.order!r}",
+                                field="order", value=self.order)
+        if self.edge_s is not None and not (math.isfinite(self.edge_s) and self.edge_s >= 0):
+            raise SettingsError(f"edge_s: expected a time >= 0 [s], got {self.edge_s!r}",
+                                field="edge_s", value=self.edge_s)
+
+    @property
+    def edge(self) -> float:
+        """Time dropped at each end [s]."""
+        return 5.0 / self.cutoff_hz if self.edge_s is None else self.edge_s
+
+
+@dataclass(frozen=True)
+class Samples:
+    """States and torques at the fitting instants.
+
+    Attributes:
+        t: Times [s], shape (K,).
+        q: Joint positions [rad] or [m], shape (K, nv).
+        v: Joint velocities [rad/s] or [m/s], shape (K, nv).
+        a: Joint accelerations [rad/s^2] or [m/s^2], shape (K, nv).
+        tau: Measured torques [N m] or [N], shape (K, nv) (filtered when the settings say).
+        coulomb: The Coulomb regressor column ``sign(v)``, filtered as the torques are,
+            shape (K, nv).
+        sliding: Where a joint slides, shape (K, nv): its speed stays at or above
+            :data:`~sfc_pin.identify.fit.STICTION_SPEED` over the filter's reach
+            (``1 / (2 cutoff)`` [s] either side); elsewhere its dry friction is unknown.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    tau: np.ndarray
+    coulomb: np.ndarray
+    sliding: np.ndarray
+
+
+def _midpoints(x: np.ndarray) -> np.ndarray:
+    """Values half a sample after each sample, by the centred cubic through four samples
+    (the last two samples repeat their neighbours' slope; they fall in the dropped end)."""
+    padded = np.concatenate([x[:1], x, x[-1:], x[-1:]], axis=0)
+    return (-padded[:-3] + 9.0 * padded[1:-2] + 9.0 * padded[2:-1] - padded[3:]) / 16.0
+
+
+def process(recording: Recording, settings: ProcessingSettings | None = None) -> Samples:
+    """The fitting samples of ``recording`` (see the module's docstring)."""
+    s = settings if settings is not None else ProcessingSettings()
+    dt = recording.dt
+    fs = 1.0 / dt
+    window = 2 * max(3, round(0.005 * fs)) + 1  # about 10 ms, at least 7 samples
+    edge = max(math.ceil(s.edge / dt), window)
+    if recording.t.size <= 2 * edge + window:
+        raise InputError(f"recording: {recording.t.size} samples over "
+                         f"{recording.t[-1] - recording.t[0]:.3g} s; at least "
+                         f"{2 * s.edge:.3g} s more than the filter's ends are needed",
+                         field="t", value=recording.t.size)
+
+    def low_pass(x: np.ndarray) -> np.ndarray:
+        if s.cutoff_hz >= 0.5 * fs:
+            return x.copy()
+        sos = scipy.signal.butter(s.order, s.cutoff_hz, fs=fs, output="sos")
+        return np.asarray(scipy.signal.sosfiltfilt(sos, x, axis=0))
+
+    def derivative(x: np.ndarray) -> np.ndarray:
+        return np.asarray(scipy.signal.savgol_filter(x, window, 4, deriv=1, delta=dt,
+                                                     axis=0))
+
+    q = low_pass(recording.positions)
+    v = derivative(q) if recording.velocities is None else low_pass(recording.velocities)
+    a = derivative(v)
+    t = recording.t
+    if recording.held:
+        q, v, a = _midpoints(q), _midpoints(v), _midpoints(a)
+        t = t + 0.5 * dt
+    step = max(1, round(fs / s.rate_hz))
+    keep = slice(edge, recording.t.size - edge, step)
+    if recording.held if s.filter_torques is None else s.filter_torques:
+        tau, coulomb = low_pass(recording.torques), low_pass(np.sign(v))
+    else:
+        tau, coulomb = np.array(recording.torques), np.sign(v)
+    reach = math.ceil(0.5 / (s.cutoff_hz * dt))
+    slow = (np.abs(v) < STICTION_SPEED).astype(float)
+    spread = scipy.ndimage.maximum_filter1d(slow, 2 * reach + 1, axis=0) > 0
+    return Samples(t=t[keep].copy(), q=q[keep].copy(), v=v[keep].copy(), a=a[keep].copy(),
+                   tau=tau[keep].copy(), coulomb=coulomb[keep].copy(),
+                   sliding=~spread[keep])

@@ -1,0 +1,171 @@
+"""Measured joint motion and torques: a recording, and reading one from a file.
+
+A recording is joint positions and torques (velocities optional) sampled at a constant
+period. It is read from the NPZ ``track --npz`` writes (``t``, ``positions``, ``v``,
+``tau``, ``joint_names``) or from a CSV whose header names ``t`` and, per joint,
+``q_<joint>`` (or ``positions_<joint>``, as ``SimulationResult.save_csv`` writes),
+``tau_<joint>`` and optionally ``v_<joint>``; other columns are ignored.
+"""
+
+from __future__ import annotations
+
+import os
+import zipfile
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from sfc_pin.errors import ConfigError, InputError, RobotFileNotFoundError
+from sfc_pin.model.robot import Robot
+from sfc_pin.model.trajectory import _read_table
+
+__all__ = ["SAMPLING_TOLERANCE", "Recording", "read_log"]
+
+#: Largest relative spread of the sample period accepted in a recording.
+SAMPLING_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class Recording:
+    """Joint positions and torques at a constant sample period.
+
+    Attributes:
+        t: Sample times [s], shape (T,), evenly spaced.
+        positions: Joint positions [rad] or [m], shape (T, nv).
+        torques: Joint torques [N m] or [N], shape (T, nv).
+        velocities: Joint velocities [rad/s] or [m/s], shape (T, nv), or None.
+        joint_names: The joints, in column order.
+        held: Whether each torque is held over its sample period (a commanded torque, as the
+            simulations record) rather than measured at its sample time.
+    """
+
+    t: np.ndarray
+    positions: np.ndarray
+    torques: np.ndarray
+    velocities: np.ndarray | None
+    joint_names: tuple[str, ...]
+    held: bool = True
+
+    def __post_init__(self) -> None:
+        t = np.array(self.t, dtype=float).reshape(-1)
+        names = tuple(str(n) for n in self.joint_names)
+        shape = (t.size, len(names))
+        arrays = {"positions": self.positions, "torques": self.torques}
+        if self.velocities is not None:
+            arrays["velocities"] = self.velocities
+        for name, value in arrays.items():
+            arr = np.array(value, dtype=float)
+            if arr.shape != shape:
+                raise InputError(f"recording {name}: expected shape {shape}, got "
+                                 f"{arr.shape}", field=name, value=arr.shape)
+            bad = np.argwhere(~np.isfinite(arr))
+            if bad.size:
+                k, i = (int(x) for x in bad[0])
+                raise InputError(f"recording {name}: sample {k}, joint {names[i]!r}: "
+                                 f"non-finite value {arr[k, i]}", field=name)
+            arr.flags.writeable = False
+            object.__setattr__(self, name, arr)
+        if t.size < 3 or not np.all(np.isfinite(t)):
+            raise InputError(f"recording t: expected at least 3 finite times, got {t.size}",
+                             field="t")
+        step = np.diff(t)
+        if np.any(step <= 0) or np.ptp(step) > SAMPLING_TOLERANCE * np.mean(step) + 1e-12:
+            raise InputError("recording t: expected evenly spaced, increasing times "
+                             f"(periods from {step.min():.6g} to {step.max():.6g} s)",
+                             field="t")
+        t.flags.writeable = False
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "joint_names", names)
+
+    @property
+    def dt(self) -> float:
+        """Sample period [s]."""
+        return float((self.t[-1] - self.t[0]) / (self.t.size - 1))
+
+    def split(self, share: float) -> tuple[Recording, Recording]:
+        """The first ``share`` of the samples and the rest."""
+        k = round(share * self.t.size)
+        parts = []
+        for sl in (slice(0, k), slice(k, None)):
+            parts.append(Recording(self.t[sl], self.positions[sl], self.torques[sl],
+                                   None if self.velocities is None else self.velocities[sl],
+                                   self.joint_names, self.held))
+        return parts[0], parts[1]
+
+
+def _columns(names: tuple[str, ...], header: list[str], robot: Robot,
+             prefixes: tuple[str, ...], path: str, required: bool) -> list[int] | None:
+    out = []
+    for joint in robot.joint_names:
+        index = next((names.index(f"{p}{joint}") for p in prefixes if f"{p}{joint}" in names),
+                     None)
+        if index is None:
+            if not required:
+                return None
+            raise ConfigError(f"{path}: no column {prefixes[0]}{joint}; a log's header names "
+                              "t, q_<joint>, tau_<joint> (v_<joint> optional) for the joints "
+                              f"{', '.join(robot.joint_names)}", field="log", value=path)
+        out.append(index)
+    return out
+
+
+def read_log(path: str | os.PathLike[str], robot: Robot) -> Recording:
+    """The recording in file ``path`` (NPZ or CSV, see the module's docstring), columns in
+    ``robot``'s joint order.
+
+    Raises:
+        RobotFileNotFoundError: no such file.
+        ConfigError: a file that is not such a log (missing columns or keys, joints that
+            are not the robot's).
+        InputError: non-finite values, or times not evenly spaced.
+    """
+    text = os.fspath(path)
+    if not os.path.isfile(text):
+        raise RobotFileNotFoundError(text, "log file")
+    if text.lower().endswith(".npz"):
+        return _read_npz(text, robot)
+    try:
+        header, data = _read_table(text, "log file")
+    except ValueError as exc:
+        raise ConfigError(str(exc), field="log", value=text) from None
+    names = tuple(header)
+    if "t" not in names:
+        raise ConfigError(f"{text}: no column t; a log's header names t, q_<joint>, "
+                          "tau_<joint>", field="log", value=text)
+    q = _columns(names, header, robot, ("q_", "positions_"), text, True)
+    tau = _columns(names, header, robot, ("tau_",), text, True)
+    v = _columns(names, header, robot, ("v_",), text, False)
+    assert q is not None and tau is not None
+    return Recording(data[:, names.index("t")], data[:, q], data[:, tau],
+                     None if v is None else data[:, v], robot.joint_names)
+
+
+def _read_npz(path: str, robot: Robot) -> Recording:
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: np.asarray(npz[k]) for k in ("t", "positions", "v", "tau",
+                                                      "joint_names") if k in npz.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise ConfigError(f"{path}: not a readable NPZ file: {exc}", field="log",
+                          value=path) from None
+    missing = [k for k in ("t", "positions", "tau", "joint_names") if k not in arrays]
+    if missing:
+        raise ConfigError(f"{path}: no {', '.join(missing)} in the NPZ; expected what "
+                          "`track --npz` writes", field="log", value=path)
+    names = [str(n) for n in np.atleast_1d(arrays["joint_names"])]
+    unknown = [j for j in robot.joint_names if j not in names]
+    if unknown:
+        raise ConfigError(f"{path}: records joints {', '.join(names)}; the robot's "
+                          f"{', '.join(unknown)} are not among them", field="log", value=path)
+    order = [names.index(j) for j in robot.joint_names]
+
+    def columns(key: str) -> npt.NDArray[np.float64]:
+        arr = np.asarray(arrays[key], dtype=float)
+        if arr.ndim != 2 or arr.shape[1] != len(names):
+            raise ConfigError(f"{path}: {key} has shape {arr.shape}, expected (T, "
+                              f"{len(names)})", field="log", value=path)
+        return arr[:, order]
+
+    return Recording(arrays["t"], columns("positions"), columns("tau"),
+                     columns("v") if "v" in arrays else None, robot.joint_names)

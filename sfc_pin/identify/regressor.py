@@ -1,0 +1,138 @@
+"""The identification model: joint torques linear in the parameters, ``tau = Y(q, v, a) p``.
+
+``Y`` is Pinocchio's joint torque regressor (``pin.computeJointTorqueRegressor``: ten columns
+per moving body, in the order of ``pin.Inertia.toDynamicParameters``: ``m, m c_x, m c_y,
+m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz`` with ``c`` the centre of mass [m] and ``I`` the
+rotational inertia about the body frame's origin [kg m^2]), extended per joint by the
+friction model of the plant (:class:`sfc_pin.model.friction.Friction` without its
+break-away rise: a viscous column ``v`` [rad/s] and a Coulomb column ``sign(v)``, with
+``sign(0) = 0``) and by a constant torque offset column (a torque sensor's bias [N m]).
+
+Rotor inertia (armature) is left out: a URDF cannot hold it, and the identified URDF must be
+the whole model ``track`` reads.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from sfc_pin.errors import InputError
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.robot import Robot
+
+__all__ = ["INERTIAL_NAMES", "ParameterLayout", "inertial_parameters", "layout_of",
+           "nominal_parameters", "regressor", "torques"]
+
+#: The ten inertial parameters of a body, in ``pin.Inertia.toDynamicParameters`` order.
+INERTIAL_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+
+
+@dataclass(frozen=True)
+class ParameterLayout:
+    """Where each parameter sits in the full parameter vector.
+
+    Attributes:
+        joints: Joint names, in velocity order (one moving body per joint).
+        names: Every parameter's name, ``<joint>.<name>`` (``m``, ``mcx`` ... ``Izz``,
+            ``viscous``, ``coulomb``, ``offset``).
+    """
+
+    joints: tuple[str, ...]
+    names: tuple[str, ...]
+
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+        return len(self.joints)
+
+    @property
+    def n_inertial(self) -> int:
+        """Number of inertial parameters (ten per body)."""
+        return 10 * self.nv
+
+    @property
+    def viscous(self) -> slice:
+        """The viscous coefficients [N m s/rad]."""
+        return slice(self.n_inertial, self.n_inertial + self.nv)
+
+    @property
+    def coulomb(self) -> slice:
+        """The Coulomb coefficients [N m]."""
+        return slice(self.n_inertial + self.nv, self.n_inertial + 2 * self.nv)
+
+    @property
+    def offset(self) -> slice:
+        """The torque offsets [N m]."""
+        return slice(self.n_inertial + 2 * self.nv, self.n_inertial + 3 * self.nv)
+
+    @property
+    def size(self) -> int:
+        """Length of the full parameter vector."""
+        return self.n_inertial + 3 * self.nv
+
+
+def layout_of(robot: Robot) -> ParameterLayout:
+    """The parameter layout of ``robot`` (whose every joint moves one body)."""
+    if robot.model.njoints - 1 != robot.nv:
+        raise InputError(f"robot {robot.name!r}: expected one degree of freedom per joint",
+                         field="robot", value=robot.name)
+    joints = robot.joint_names
+    names = [f"{j}.{p}" for j in joints for p in INERTIAL_NAMES]
+    names += [f"{j}.{kind}" for kind in ("viscous", "coulomb", "offset") for j in joints]
+    return ParameterLayout(joints=joints, names=tuple(names))
+
+
+def inertial_parameters(model: pin.Model) -> np.ndarray:
+    """The ten inertial parameters of every moving body of ``model``, stacked [kg], [kg m],
+    [kg m^2]."""
+    return np.concatenate([model.inertias[j].toDynamicParameters()
+                           for j in range(1, model.njoints)])
+
+
+def nominal_parameters(robot: Robot, friction: Friction | None = None) -> np.ndarray:
+    """The full parameter vector of ``robot`` as its URDF gives it: inertial parameters,
+    then viscous and Coulomb friction (``friction``, default the robot's own), then zero
+    offsets."""
+    fr = Friction.of(robot) if friction is None else friction
+    return np.concatenate([inertial_parameters(robot.model), fr.viscous, fr.coulomb,
+                           np.zeros(robot.nv)])
+
+
+def regressor(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
+              data: pin.Data | None = None, coulomb: npt.ArrayLike | None = None
+              ) -> np.ndarray:
+    """The stacked regressor at samples of joint positions ``q`` [rad] or [m], velocities
+    ``v`` and accelerations ``a`` (each (T, nv)): shape (T nv, size), row ``k nv + i`` the
+    torque of joint ``i`` at sample ``k``. ``coulomb`` (T, nv), when given, replaces the
+    Coulomb columns ``sign(v)`` (filtered data: the sign filtered as the torques are)."""
+    qa, va, aa = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, v, a))
+    nv = robot.nv
+    if qa.shape[1:] != (nv,) or va.shape != qa.shape or aa.shape != qa.shape:
+        raise InputError(f"q, v, a: expected shapes (T, {nv}) each, got {qa.shape}, "
+                         f"{va.shape}, {aa.shape}", field="q")
+    model = robot.model
+    dat = model.createData() if data is None else data
+    config = robot.configuration(qa)
+    samples = qa.shape[0]
+    out = np.zeros((samples, nv, 13 * nv))
+    for k in range(samples):
+        out[k, :, :10 * nv] = pin.computeJointTorqueRegressor(model, dat, config[k], va[k],
+                                                              aa[k])
+    eye = np.eye(nv)
+    out[:, :, 10 * nv:11 * nv] = va[:, :, None] * eye
+    dry = np.sign(va) if coulomb is None else np.asarray(coulomb, dtype=float).reshape(va.shape)
+    out[:, :, 11 * nv:12 * nv] = dry[:, :, None] * eye
+    out[:, :, 12 * nv:] = eye
+    return out.reshape(samples * nv, 13 * nv)
+
+
+def torques(robot: Robot, parameters: npt.ArrayLike, q: npt.ArrayLike, v: npt.ArrayLike,
+            a: npt.ArrayLike) -> np.ndarray:
+    """Joint torques [N m] or [N], shape (T, nv), that ``parameters`` predict at the
+    samples ``q``, ``v``, ``a`` (each (T, nv))."""
+    y = regressor(robot, q, v, a)
+    return (y @ np.asarray(parameters, dtype=float)).reshape(-1, robot.nv)

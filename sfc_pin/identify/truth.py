@@ -1,0 +1,98 @@
+"""A seeded "real robot" to identify: a robot's URDF with its inertias and friction changed.
+
+:func:`perturbed_parameters` draws, per moving body, a mass off by up to ``mass`` (a share),
+a centre of mass moved by up to ``com`` [m] in a random direction, principal moments of
+inertia (about the centre of mass) each off by up to ``inertia`` (a share, redrawn until the
+triangle inequality holds, so that the body stays physical) with the principal axes kept;
+and per joint Coulomb friction [N m] and viscous friction [N m s/rad] added, uniform in the
+given ranges. :func:`truth_urdf` writes them into the robot's URDF
+(:func:`sfc_pin.identify.urdf.urdf_with_parameters`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from sfc_pin.errors import SettingsError
+from sfc_pin.identify.regressor import layout_of, nominal_parameters
+from sfc_pin.identify.urdf import urdf_with_parameters
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.robot import Robot
+
+__all__ = ["TruthPerturbation", "perturbed_parameters", "truth_urdf"]
+
+
+@dataclass(frozen=True)
+class TruthPerturbation:
+    """How far a truth is from its URDF.
+
+    Attributes:
+        mass: Largest relative change of a body's mass.
+        com: Largest displacement of a body's centre of mass [m].
+        inertia: Largest relative change of a principal moment of inertia.
+        coulomb: Range of the Coulomb friction added to each joint [N m].
+        viscous: Range of the viscous friction added to each joint [N m s/rad].
+    """
+
+    mass: float = 0.3
+    com: float = 0.03
+    inertia: float = 0.3
+    coulomb: tuple[float, float] = (0.5, 3.0)
+    viscous: tuple[float, float] = (0.2, 2.0)
+
+    def __post_init__(self) -> None:
+        for name in ("mass", "inertia"):
+            if not 0 <= getattr(self, name) < 1:
+                raise SettingsError(f"truth {name}: expected a share in [0, 1), got "
+                                    f"{getattr(self, name)!r}", field=name)
+        if not self.com >= 0:
+            raise SettingsError(f"truth com: expected >= 0 [m], got {self.com!r}",
+                                field="com")
+        for name in ("coulomb", "viscous"):
+            lo, hi = getattr(self, name)
+            if not 0 <= lo <= hi:
+                raise SettingsError(f"truth {name}: expected 0 <= low <= high, got "
+                                    f"{(lo, hi)!r}", field=name)
+
+
+def _body(inertia: pin.Inertia, rng: np.random.Generator, change: TruthPerturbation
+          ) -> np.ndarray:
+    mass = inertia.mass * (1.0 + rng.uniform(-change.mass, change.mass))
+    direction = rng.normal(size=3)
+    direction /= np.linalg.norm(direction)
+    lever = np.asarray(inertia.lever) + change.com * rng.uniform() * direction
+    moments, axes = np.linalg.eigh(np.asarray(inertia.inertia))
+    for _ in range(100):
+        new = moments * (1.0 + rng.uniform(-change.inertia, change.inertia, 3))
+        if all(new[i] <= new[(i + 1) % 3] + new[(i + 2) % 3] for i in range(3)):
+            break
+    else:
+        new = moments
+    about_com = axes @ np.diag(new) @ axes.T
+    return np.asarray(pin.Inertia(mass, lever, about_com).toDynamicParameters())
+
+
+def perturbed_parameters(robot: Robot, seed: int = 0,
+                         change: TruthPerturbation | None = None) -> np.ndarray:
+    """The full parameters (:mod:`sfc_pin.identify.regressor` layout, zero offsets) of a
+    truth drawn from ``robot``'s URDF with ``seed`` (see the module's docstring)."""
+    c = change if change is not None else TruthPerturbation()
+    rng = np.random.default_rng(seed)
+    layout = layout_of(robot)
+    p = nominal_parameters(robot, Friction.of(robot))
+    for j in range(1, robot.model.njoints):
+        p[10 * (j - 1):10 * j] = _body(robot.model.inertias[j], rng, c)
+    p[layout.coulomb] += rng.uniform(*c.coulomb, robot.nv)
+    p[layout.viscous] += rng.uniform(*c.viscous, robot.nv)
+    return p
+
+
+def truth_urdf(robot: Robot, seed: int = 0, change: TruthPerturbation | None = None
+               ) -> tuple[str, np.ndarray]:
+    """The URDF text of a truth drawn from ``robot`` with ``seed``, and its full
+    parameters."""
+    p = perturbed_parameters(robot, seed, change)
+    return urdf_with_parameters(robot, p), p

@@ -1,0 +1,144 @@
+"""A robot's URDF with other link inertias and joint friction: what identification writes.
+
+The moving body of each joint is its child link together with every link fixed to it
+(Pinocchio merges them into one body). :func:`urdf_with_parameters` writes the body's ten
+inertial parameters as the child link's ``<inertial>`` (its mass, centre of mass and
+inertia about the centre of mass, in the link's frame) and removes the ``<inertial>`` of the
+links fixed to it, writes the joint's ``<dynamics damping= friction=>`` (viscous [N m
+s/rad], Coulomb [N m]), turns joints the robot locks into fixed joints (a robot is locked
+at zero), and makes mesh paths absolute, so that the file alone is the whole model: loading
+it gives the robot with exactly these parameters.
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from sfc_pin.errors import InputError, RobotError
+from sfc_pin.identify.regressor import layout_of
+from sfc_pin.model.robot import Robot
+
+__all__ = ["urdf_with_parameters", "write_urdf"]
+
+#: Joint types that move.
+MOVING = ("revolute", "continuous", "prismatic")
+
+
+def _number(x: float) -> str:
+    return repr(float(x))
+
+
+def _set_inertial(link: ET.Element, dynamic: np.ndarray) -> None:
+    inertia = pin.Inertia.FromDynamicParameters(dynamic)
+    for old in link.findall("inertial"):
+        link.remove(old)
+    inertial = ET.Element("inertial")
+    ET.SubElement(inertial, "origin", xyz=" ".join(map(_number, inertia.lever)),
+                  rpy="0 0 0")
+    ET.SubElement(inertial, "mass", value=_number(inertia.mass))
+    i = np.asarray(inertia.inertia)
+    ET.SubElement(inertial, "inertia", ixx=_number(i[0, 0]), ixy=_number(i[0, 1]),
+                  ixz=_number(i[0, 2]), iyy=_number(i[1, 1]), iyz=_number(i[1, 2]),
+                  izz=_number(i[2, 2]))
+    inertial.tail = link.text
+    link.insert(0, inertial)
+
+
+def _fixed_descendants(link: str, children: dict[str, list[tuple[ET.Element, str]]],
+                       moving: set[str]) -> list[str]:
+    """Links attached to ``link`` through joints that do not move (recursively)."""
+    out = []
+    for joint, child in children.get(link, []):
+        if joint.get("name") not in moving:
+            out += [child, *_fixed_descendants(child, children, moving)]
+    return out
+
+
+def _absolute_mesh(filename: str, folder: Path) -> str:
+    """``filename`` (relative, ``package://`` or ``file://``) as an absolute path when it
+    can be found from ``folder`` and its ancestors; unchanged otherwise."""
+    if filename.startswith("file://"):
+        return filename
+    if filename.startswith("package://"):
+        rest = filename[len("package://"):]
+        tail = rest.split("/", 1)[-1]
+        for ancestor in (folder, *folder.parents):
+            for candidate in (ancestor / rest, ancestor / tail):
+                if candidate.is_file():
+                    return str(candidate.resolve())
+        return filename
+    candidate = folder / filename
+    return str(candidate.resolve()) if candidate.is_file() else filename
+
+
+def urdf_with_parameters(robot: Robot, parameters: npt.ArrayLike) -> str:
+    """The text of ``robot``'s URDF (``robot.source``) with the full parameters
+    ``parameters`` (:mod:`sfc_pin.identify.regressor` layout; offsets are not written)
+    in place of its links' inertias and its joints' friction.
+
+    Raises:
+        RobotError: the source URDF cannot be read or lacks a joint of the robot.
+        InputError: ``parameters`` of the wrong size, or negative friction.
+    """
+    layout = layout_of(robot)
+    p = np.asarray(parameters, dtype=float)
+    if p.shape != (layout.size,) or not np.all(np.isfinite(p)):
+        raise InputError(f"parameters: expected {layout.size} finite values, got shape "
+                         f"{p.shape}", field="parameters")
+    viscous, coulomb = p[layout.viscous], p[layout.coulomb]
+    if np.any(viscous < 0) or np.any(coulomb < 0):
+        raise InputError("parameters: friction must be >= 0", field="parameters")
+    source = Path(robot.source)
+    try:
+        tree = ET.parse(source)
+    except (OSError, ET.ParseError) as exc:
+        raise RobotError(f"{source}: cannot read the robot's URDF: {exc}") from exc
+    root = tree.getroot()
+    links = {link.get("name"): link for link in root.findall("link")}
+    joints = {joint.get("name"): joint for joint in root.findall("joint")}
+    children: dict[str, list[tuple[ET.Element, str]]] = {}
+    for joint in joints.values():
+        parent, child = joint.find("parent"), joint.find("child")
+        if parent is not None and child is not None:
+            children.setdefault(str(parent.get("link")), []).append((joint,
+                                                                     str(child.get("link"))))
+    moving = set(robot.joint_names)
+    for name, joint in joints.items():
+        if joint.get("type") in MOVING and name not in moving:
+            joint.set("type", "fixed")  # a locked joint, at zero
+            for tag in ("mimic",):
+                for element in joint.findall(tag):
+                    joint.remove(element)
+    for i, name in enumerate(robot.joint_names):
+        found = joints.get(name)
+        child = None if found is None else found.find("child")
+        if found is None or child is None or child.get("link") not in links:
+            raise RobotError(f"{source}: no joint {name!r} with a child link",
+                             field="robot", value=name)
+        joint, link = found, str(child.get("link"))
+        _set_inertial(links[link], p[10 * i:10 * i + 10])
+        for fixed in _fixed_descendants(link, children, moving):
+            for old in links[fixed].findall("inertial"):
+                links[fixed].remove(old)
+        for old in joint.findall("dynamics"):
+            joint.remove(old)
+        ET.SubElement(joint, "dynamics", damping=_number(viscous[i]),
+                      friction=_number(coulomb[i]))
+    folder = source.parent
+    for mesh in root.iter("mesh"):
+        filename = mesh.get("filename")
+        if filename:
+            mesh.set("filename", _absolute_mesh(filename, folder))
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def write_urdf(robot: Robot, parameters: npt.ArrayLike, path: str | os.PathLike[str]) -> None:
+    """Write :func:`urdf_with_parameters` to ``path`` (not atomic: give a staged path of an
+    :class:`~sfc_pin.outputs.OutputSet`)."""
+    Path(path).write_text(urdf_with_parameters(robot, parameters), encoding="utf-8")

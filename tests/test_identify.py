@@ -1,0 +1,283 @@
+"""Dynamic identification on the paper's two-link arm: the regressor, the base parameters,
+the fit, physical consistency, the excitation, logs, the identified URDF and the command."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import sfc_pin
+from sfc_pin.errors import ConfigError, InputError
+from sfc_pin.identify.acquisition import Measurement, record_truth
+from sfc_pin.identify.base import base_parameters, random_states
+from sfc_pin.identify.consistency import (
+    consistent_parameters,
+    is_consistent,
+    pseudo_inertia_eigenvalues,
+)
+from sfc_pin.identify.excitation import (
+    ExcitationLimits,
+    FourierExcitation,
+    check_excitation,
+    design_excitation,
+)
+from sfc_pin.identify.fit import fit_base
+from sfc_pin.identify.recording import Recording, read_log
+from sfc_pin.identify.regressor import layout_of, nominal_parameters, regressor
+from sfc_pin.identify.truth import truth_urdf
+from sfc_pin.model.friction import Friction
+from sfc_pin.model.loading import load_robot
+
+from .conftest import sfc_pin_cli
+
+#: Small budgets, so that every test here takes well under a second or two.
+QUICK = {"evaluations": 30, "restarts": 1, "duration": 10.0}
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return load_robot("cicese_arm2", geometry=False)
+
+
+@pytest.fixture(scope="module")
+def truth(arm, tmp_path_factory):
+    """A truth drawn from the arm (seed 1), its URDF path and full parameters."""
+    text, p = truth_urdf(arm, 1)
+    path = tmp_path_factory.mktemp("truth") / "truth.urdf"
+    path.write_text(text)
+    return str(path), p
+
+
+@pytest.fixture(scope="module")
+def exact_result(arm, truth):
+    """The arm identified from exact (noise-free) data on the truth."""
+    return sfc_pin.identify(arm, truth=truth[0], measurement=Measurement(exact=True), **QUICK)
+
+
+def test_regressor_times_parameters_is_rnea_plus_friction(arm):
+    """Y(q, v, a) p equals Pinocchio's RNEA plus viscous and Coulomb friction at random
+    states, to 1e-10 N m (the friction without the arm's break-away rise)."""
+    rng = np.random.default_rng(3)
+    fv, fc = rng.uniform(0.1, 2.0, 2), rng.uniform(0.5, 3.0, 2)
+    friction = Friction(tuple(fv), tuple(fc), tuple(fc), tuple(fc))
+    p = nominal_parameters(arm, friction)
+    q, v, a = random_states(arm, 30, seed=5)
+    tau = np.array([pin.rnea(arm.model, arm.data, q[k], v[k], a[k]) for k in range(30)])
+    tau += fv * v + fc * np.sign(v)
+    assert np.abs(regressor(arm, q, v, a) @ p - tau.reshape(-1)).max() < 1e-10
+
+
+def test_base_parameters_rank_is_the_regressors_numerical_rank(arm):
+    """The number of base parameters is the rank of the regressor stacked over other random
+    states (SVD, columns scaled, singular values above 1e-9 of the largest), and the base
+    columns reproduce every torque the full ones do."""
+    base = base_parameters(arm)
+    y = regressor(arm, *random_states(arm, 200, seed=11))
+    scaled = y / np.maximum(np.linalg.norm(y, axis=0), 1e-300)
+    s = np.linalg.svd(scaled, compute_uv=False)
+    assert base.count == int(np.sum(s > 1e-9 * s[0]))
+    p = np.random.default_rng(0).normal(size=y.shape[1])
+    assert np.allclose(y[:, base.columns] @ base.of(p), y @ p, atol=1e-9)
+
+
+def test_noise_free_data_recover_the_base_parameters(arm, truth, exact_result):
+    """From the truth's exact torques along the excitation, the base parameters come back
+    within 1e-6 relative, and the held-out torques within 1e-6 N m."""
+    assert exact_result.base_error().max() < 1e-6
+    assert exact_result.validation.rms_torque.max() < 1e-6
+    assert exact_result.validation.nominal_rms_torque.min() > 0.1  # the URDF is off
+
+
+def test_identified_links_are_physically_consistent(exact_result):
+    """Every identified body has a positive definite pseudo-inertia."""
+    p = exact_result.parameters
+    for i in range(exact_result.robot.nv):
+        assert pseudo_inertia_eigenvalues(p[10 * i:10 * i + 10])[0] > 0
+
+
+def test_an_inconsistent_fit_is_projected_to_a_consistent_one(arm):
+    """A body whose unconstrained parameters are not physical (negative mass, inertia
+    against the triangle inequality) comes out of the projection with a positive definite
+    pseudo-inertia, still matching the base parameters of the data where it can."""
+    layout, base = layout_of(arm), base_parameters(arm)
+    bad = nominal_parameters(arm)
+    bad[10:20] = [-0.5, 0.01, 0.0, 0.02, 0.001, 0.0, 0.5, 0.0, 0.0, 0.001]
+    assert not is_consistent(bad[10:20])
+    beta = base.of(bad)
+    fit = consistent_parameters(layout, base, beta, np.eye(base.count),
+                                nominal_parameters(arm))
+    for i in range(arm.nv):
+        assert pseudo_inertia_eigenvalues(fit.parameters[10 * i:10 * i + 10])[0] > 0
+
+
+def test_fit_weights_and_leaves_out_rows_of_joints_that_stick(arm):
+    """Torques that one set of parameters makes exactly are fitted back exactly, whatever
+    the rows left out as sticking hold (their torques are garbage here)."""
+    base = base_parameters(arm)
+    q, v, a = random_states(arm, 60, seed=2)
+    p = nominal_parameters(arm)
+    y = regressor(arm, q, v, a)
+    tau = (y @ p).reshape(-1, 2)
+    sliding = np.ones_like(tau, dtype=bool)
+    sliding[::7, 1] = False
+    tau[::7, 1] += 100.0
+    fit = fit_base(y[:, base.columns], tau, sliding, 2)
+    assert np.allclose(fit.beta, base.of(p), rtol=1e-8, atol=1e-9)
+
+
+def test_excitation_stays_inside_every_limit_over_its_whole_span(arm):
+    """The designed excitation stays within its position, velocity, acceleration and
+    torque limits at 0.1 ms over a whole period (ten times finer than its own check), and
+    starts at rest."""
+    base = base_parameters(arm)
+    limits = ExcitationLimits()
+    series = design_excitation(arm, base, evaluations=30, restarts=1).trajectory
+    t = np.arange(0.0, series.period, 1e-4)
+    m = series(t)
+    b = limits.bounds(arm)
+    assert np.all(m.q <= b["upper"] + 1e-12) and np.all(m.q >= b["lower"] - 1e-12)
+    assert np.all(np.abs(m.v) <= b["velocity"] + 1e-12)
+    assert np.all(np.abs(m.a) <= b["acceleration"] + 1e-12)
+    tau = (regressor(arm, m.q[::10], m.v[::10], m.a[::10]) @ nominal_parameters(arm))
+    assert np.all(np.abs(tau.reshape(-1, 2)) <= b["torque"])
+    assert np.allclose(series(0.0).v, 0.0, atol=1e-12)
+    assert np.allclose(series(0.0).a, 0.0, atol=1e-12)
+
+
+def test_an_excitation_beyond_a_limit_is_refused(arm):
+    """check_excitation names a series that leaves the velocity limit."""
+    fast = FourierExcitation(2.0, np.zeros(2), [[50.0, -50.0], [0.0, 0.0]], np.zeros((2, 2)))
+    with pytest.raises(sfc_pin.errors.TrajectoryError, match="shoulder"):
+        check_excitation(fast, arm, ExcitationLimits(), nominal_parameters(arm))
+
+
+def test_fourier_derivatives_match_finite_differences():
+    """The series' velocity and acceleration are its position's time derivatives (central
+    differences, to 1e-6)."""
+    s = FourierExcitation(4.0, [0.1], [[0.3, -0.2, 0.1]], [[0.05, 0.2, -0.1]])
+    t, h = np.linspace(0.1, 3.9, 50), 1e-5
+    assert np.allclose((s(t + h).q - s(t - h).q) / (2 * h), s(t).v, atol=1e-6)
+    assert np.allclose((s(t + h).v - s(t - h).v) / (2 * h), s(t).a, atol=1e-6)
+
+
+@pytest.mark.slow
+def test_a_log_identifies_the_same_from_npz_and_csv(arm, truth, tmp_path):
+    """A closed-loop run on the truth, written as `track --npz` writes it and as a CSV,
+    gives the same identification from either file (and close friction to the truth's)."""
+    from sfc_pin.runs.execute import execute
+    from sfc_pin.runs.spec import RobotSpec, RunSpec
+
+    base = base_parameters(arm)
+    series = design_excitation(arm, base, evaluations=30, restarts=1).trajectory
+    from sfc_pin.identify.excitation import write_excitation_csv
+
+    csv = tmp_path / "excitation.csv"
+    write_excitation_csv(series, arm, 12.0, csv)
+    spec = RunSpec(robot=RobotSpec(truth[0], ()), model="cicese_arm2", controller="ctc",
+                   trajectory=str(csv), duration=12.0)
+    result = execute(spec).result
+    result.save_npz(tmp_path / "run.npz")
+    result.save_csv(tmp_path / "run.csv")
+    from_npz = sfc_pin.identify(arm, log=tmp_path / "run.npz")
+    from_csv = sfc_pin.identify(arm, log=tmp_path / "run.csv")
+    assert np.allclose(from_npz.parameters, from_csv.parameters, rtol=1e-9, atol=1e-12)
+    layout = layout_of(arm)
+    assert np.allclose(from_npz.parameters[layout.coulomb], truth[1][layout.coulomb],
+                       rtol=0.05)
+
+
+def test_a_log_with_a_nan_or_missing_columns_is_refused(arm, tmp_path):
+    """A CSV log with a NaN, or without a joint's torque column, is refused by name."""
+    rows = "t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n0,0,0,0,0\n0.001,nan,0,0,0\n"
+    (tmp_path / "nan.csv").write_text(rows)
+    with pytest.raises(ValueError, match="non-finite"):
+        read_log(tmp_path / "nan.csv", arm)
+    (tmp_path / "short.csv").write_text("t,q_shoulder,q_elbow,tau_shoulder\n0,0,0,0\n")
+    with pytest.raises(ConfigError, match="tau_elbow"):
+        read_log(tmp_path / "short.csv", arm)
+    with pytest.raises(InputError, match="evenly spaced"):
+        Recording([0.0, 0.001, 0.003], np.zeros((3, 2)), np.zeros((3, 2)), None,
+                  ("shoulder", "elbow"))
+
+
+def test_the_identified_urdf_loads_with_the_fitted_parameters(exact_result, tmp_path):
+    """load_robot on identified.urdf gives exactly the fitted inertial parameters and
+    friction (so that it alone is the model `track --model` reads)."""
+    from sfc_pin.identify.urdf import write_urdf
+
+    path = tmp_path / "identified.urdf"
+    write_urdf(exact_result.robot, exact_result.parameters, path)
+    loaded = load_robot(str(path), geometry=False)
+    layout = exact_result.layout
+    got = nominal_parameters(loaded)
+    want = exact_result.parameters.copy()
+    want[layout.offset] = 0.0
+    assert np.allclose(got, want, rtol=1e-12, atol=1e-14)
+
+
+def test_identify_is_callable_from_the_package_front(arm):
+    """sfc_pin.identify is the function, also once a submodule has been imported."""
+    import sfc_pin.identify.base
+
+    assert callable(sfc_pin.identify)
+    with pytest.raises(sfc_pin.errors.SettingsError, match="truth"):
+        sfc_pin.identify(arm)
+
+
+def test_record_truth_exact_is_the_truths_inverse_dynamics(arm, truth):
+    """Exact data are the truth's RNEA plus its friction along the excitation."""
+    tr = load_robot(truth[0], lock_joints=(), geometry=False)
+    series = FourierExcitation(5.0, [0.2, 0.3], [[0.0, 0.4], [0.1, -0.1]],
+                               [[0.2, -0.1], [0.0, 0.0]])
+    rec = record_truth(tr, arm, series, 1.0, Measurement(exact=True, dt=0.01))
+    m = series(rec.t)
+    want = np.array([pin.rnea(tr.model, tr.data, m.q[k], m.v[k], m.a[k])
+                     for k in range(rec.t.size)]) + Friction.of(tr).torque(m.v)
+    assert np.allclose(rec.torques, want, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_command_writes_every_file(truth, tmp_path):
+    """`sfc-pin identify ROBOT --truth ... --exact` writes the URDF, the excitation CSV
+    (which track reads), the figure and the report with held-out RMS per joint."""
+    import json
+
+    out = tmp_path / "out"
+    done = sfc_pin_cli("identify", "cicese_arm2", "--truth", truth[0], "--exact",
+                       "--evaluations", "20", "--duration", "10", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["excitation.csv", "identified.urdf",
+                                                     "report.json", "torques.png"]
+    report = json.loads((out / "report.json").read_text())
+    assert max(report["validation"]["rms_torque"].values()) < 1e-6
+    assert set(report["validation"]["nominal_rms_torque"]) == {"shoulder", "elbow"}
+    from sfc_pin.model.trajectory import CsvTrajectory
+
+    assert CsvTrajectory(out / "excitation.csv", load_robot("cicese_arm2")).nv == 2
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (("nosuchrobot", "--truth", "TRUTH"), "unknown robot"),
+    (("ur5", "--truth", "TRUTH"), "joints shoulder, elbow"),
+    (("cicese_arm2",), "give --truth"),
+    (("cicese_arm2", "--log", "MISSING.npz"), "not found"),
+    (("cicese_arm2", "--log", "BAD.csv"), "non-finite"),
+    (("cicese_arm2", "--truth", "TRUTH", "--out", "FILE"), "not a folder"),
+    (("cicese_arm2", "--log", "BAD.csv", "--encoder", "4096"), "with --truth"),
+])
+def test_command_refuses_bad_input_in_one_line(truth, tmp_path, args, message):
+    """Bad input: one `error:` line, exit status 2, no output folder."""
+    (tmp_path / "BAD.csv").write_text("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n"
+                                      "0,0,0,0,0\n0.001,nan,0,0,0\n")
+    (tmp_path / "FILE").write_text("x")
+    names = {"TRUTH": truth[0], "MISSING.npz": str(tmp_path / "missing.npz"),
+             "BAD.csv": str(tmp_path / "BAD.csv"), "FILE": str(tmp_path / "FILE")}
+    given = [names.get(a, a) for a in args]
+    if "--out" not in given:
+        given += ["--out", str(tmp_path / "out")]
+    done = sfc_pin_cli("identify", *given, "--evaluations", "5")
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and message in lines[0], lines
+    assert done.stdout == "" and not (tmp_path / "out").exists()
