@@ -57,7 +57,7 @@ GOALS = {"speedup_vs_simpful": ">= 1000", "cicese_step_ratio_vs_rnea": "<= 3",
          "sim_floor_ratio": "<= 2", "mujoco_vs_native_wall_ratio": "<= 1",
          "panda_sfc_adaptive_step_ratio_vs_rnea": "<= 5",
          "panda_ctc_adaptive_step_ratio_vs_rnea": "<= 5", "panda_design_s": "<= 1",
-         **BENCH_GOALS}
+         "identify_60s_s": "<= 10", **BENCH_GOALS}
 
 
 @dataclass(frozen=True)
@@ -210,6 +210,33 @@ def scaling(number: int, repeat: int) -> list[dict[str, float]]:
     return rows
 
 
+def identify_seconds(duration: float = 60.0) -> float:
+    """Wall time [s] of ``sfc_pin.identify`` on a log of ``duration`` [s] at 1 kHz (the
+    paper's arm, exact data of a seeded truth along a fixed Fourier series, read from NPZ):
+    reading, filtering, the fit, physical consistency and the held-out quarter."""
+    from sfc_pin.identify.acquisition import Measurement, record_truth
+    from sfc_pin.identify.excitation import FourierExcitation
+    from sfc_pin.identify.pipeline import identify
+    from sfc_pin.identify.truth import truth_urdf
+
+    arm = load_robot("cicese_arm2", geometry=False)
+    series = FourierExcitation(10.0, [0.3, 0.5], [[0.0, 0.4, -0.4], [0.5, -0.3, -0.2]],
+                               [[0.6, -0.1, -0.1333], [0.2, 0.2, -0.2]])
+    with tempfile.TemporaryDirectory(prefix="sfc-pin-bench.") as folder:
+        truth = os.path.join(folder, "truth.urdf")
+        with open(truth, "w", encoding="utf-8") as handle:
+            handle.write(truth_urdf(arm, 1)[0])
+        rec = record_truth(load_robot(truth, lock_joints=(), geometry=False), arm, series,
+                           duration, Measurement(exact=True))
+        log = os.path.join(folder, "log.npz")
+        assert rec.velocities is not None  # exact data, no encoder
+        np.savez(log, t=rec.t, positions=rec.positions, v=rec.velocities, tau=rec.torques,
+                 joint_names=np.array(rec.joint_names))
+        start = time.perf_counter()
+        identify(arm, log=log)
+        return time.perf_counter() - start
+
+
 def run_benchmarks(quick: bool = False) -> dict[str, Any]:
     """All benchmarks; ``quick`` uses fewer repeats and a 2 s simulation."""
     number, repeat = (2000, 3) if quick else (20000, 7)
@@ -251,6 +278,7 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
     except MissingDependencyError:
         out.update(mujoco_sim_realtime_factor=None, mujoco_vs_native_wall_ratio=None)
     out.update(campaign_benchmarks(quick=quick))
+    out["identify_60s_s"] = identify_seconds(10.0 if quick else 60.0)
     out["quick"] = quick
     return out
 
