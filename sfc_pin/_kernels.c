@@ -2,8 +2,8 @@
  * Compiled hot path of sfc_pin: the fuzzy bank Phi (paper eq. 8 evaluated as the bilinear
  * interpolation of each joint's singleton table), the outer-loop accelerations of the two
  * tracking laws, one step of the native plant (RK4 with viscous friction plus the dry-friction
- * impulse), the torque clip of a control sample, and the payload terms of the adaptive laws'
- * steps.
+ * impulse), the torque clip of a control sample, and the estimated terms and the projected
+ * update of the adaptive laws' steps.
  *
  * The NumPy references these are tested against: sfc_pin.fuzzy.rules.interpolate (Phi),
  * TrackingController.acceleration (the laws), PinocchioPlant.reference_step (the plant),
@@ -40,10 +40,11 @@ static PyObject *InputError = NULL;
 /* ------------------------------------------------------------------- call counters */
 
 enum { E_BANK_NEW, E_BANK_EVAL, E_PHI, E_SFC_ACCEL, E_PD_ACCEL, E_PLANT_NEW, E_PLANT_STEP,
-       E_PLANT_RESET, E_CLIP, E_PAYLOAD_STEP, E_SLOTINE_INPUTS, E_SLOTINE_TORQUE, N_ENTRIES };
+       E_PLANT_RESET, E_CLIP, E_PAYLOAD_STEP, E_SLOTINE_INPUTS, E_SLOTINE_TORQUE,
+       E_ADAPT_UPDATE, N_ENTRIES };
 static const char *const entry_names[N_ENTRIES] = {
     "bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel", "plant_new", "plant_step",
-    "plant_reset", "clip", "payload_step", "slotine_inputs", "slotine_torque"};
+    "plant_reset", "clip", "payload_step", "slotine_inputs", "slotine_torque", "adapt_update"};
 /* Completed calls of each entry point since import (what `calls()` reports). */
 static unsigned long long ncalls[N_ENTRIES];
 
@@ -1063,72 +1064,160 @@ static PyObject *py_clip(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ss
 }
 
 /*
- * payload_step(s, lam, bound, limit, tau, y, e, v, v_d, m) -> (ys, ss, clipped): the payload
- * terms of sfc-adaptive's sample, all arrays of shape (n,):
+ * The estimated parameters theta = [payload (p), fv (n), fc (n)] (the friction absent when
+ * theta holds p values): the payload count p of a stacked vector of p n values and whether
+ * theta (of P = p or p + 2 n values) carries friction; g must hold P values. Returns 0, or -1
+ * with InputError set (theta's message names the size p + 2 n, as the NumPy twins').
+ */
+static int get_theta(const char *fn, PyObject *theta_obj, PyObject *g_obj, Py_ssize_t n,
+                     Py_ssize_t p, Py_buffer *bt, Py_buffer *bg, int *friction) {
+    if (get_array(fn, "theta", theta_obj, 1, -1, 0, 0, bt) < 0) return -1;
+    Py_ssize_t P = bt->shape[0];
+    if (P != p && P != p + 2 * n) {
+        PyBuffer_Release(bt);
+        get_array(fn, "theta", theta_obj, 1, p + 2 * n, 0, 0, bt); /* raises the shape error */
+        if (!PyErr_Occurred()) { PyBuffer_Release(bt); fail(fn, "theta", NULL, "wrong size"); }
+        return -1;
+    }
+    if (get_array(fn, "g", g_obj, 1, P, 0, 1, bg) < 0) {
+        PyBuffer_Release(bt);
+        return -1;
+    }
+    *friction = P > p;
+    return 0;
+}
+
+/* Whether a 1-D array's size is a positive multiple `per` of n: the multiple, or 0 after
+ * raising the shape error of a vector of `expected` values. */
+static Py_ssize_t multiple_of(const char *fn, const char *arg, PyObject *obj, Py_ssize_t per,
+                              Py_ssize_t min, Py_ssize_t expected) {
+    Py_buffer view;
+    if (get_array(fn, arg, obj, 1, -1, 0, 0, &view) < 0) return 0;
+    Py_ssize_t size = view.shape[0];
+    PyBuffer_Release(&view);
+    if (per > 0 && size % per == 0 && size / per >= min) return size / per;
+    if (get_array(fn, arg, obj, 1, expected, 0, 0, &view) == 0) PyBuffer_Release(&view);
+    return 0;
+}
+
+/* The friction torque and g entries of joint i (n joints, p payload columns) at the
+ * velocity vi (the desired velocity), g's with si shrunk towards 0 by zone. */
+static inline double friction_terms(Py_ssize_t i, Py_ssize_t n, Py_ssize_t p, double vi,
+                                    double si, double width, double zone, const double *theta,
+                                    double *g) {
+    double sign = tanh(vi / width);
+    double shrunk = si > zone ? si - zone : si < -zone ? si + zone : 0.0 * si;
+    g[p + i] = vi * shrunk;
+    g[p + n + i] = sign * shrunk;
+    return theta[p + i] * vi + theta[p + n + i] * sign;
+}
+
+/*
+ * payload_step(s, lam, bound, limit, tau, y, e, v, v_d, theta, width, zone, g) -> (total,
+ * ss, clipped): the estimated terms of sfc-adaptive's sample, n joints, p payload columns:
  *   s = clip(lam e + (v_d - v), -bound, bound)  (NaN stays NaN)   [rad/s]
- *   ys = y's, ss = s's, tau = tau + m y (in place)                [N m rad/s / kg], [rad^2/s^2]
- *   clipped = clip's result for the new tau against limit: 1 when some |tau| > limit, 0 when
- *   none, -1 when some tau is NaN.
- * lam finite, bound and limit >= 0 (inf allowed), m a finite number.
+ *   Y_0 = y[:n], Y_k = y[k n:(k + 1) n] - Y_0 (k >= 1); with theta of p + 2 n values also
+ *   v_d and tanh(v_d / width) per joint (friction, at the desired velocity);
+ *   tau += sum_k theta_k Y_k + fv v_d + fc tanh(v_d / width) (in place), g = Y's (each joint's
+ *   friction entries with s_j shrunk towards 0 by zone_j: a dead zone per joint),
+ *   total = sum(g), ss = s's, clipped = clip's result for the new tau against limit.
+ * y of shape (p n,), theta and g of (p,) or (p + 2 n,), the others (n,); lam finite, bound,
+ * limit and zone >= 0 (inf allowed), width a finite number > 0.
  */
 static PyObject *py_payload_step(PyObject *Py_UNUSED(self), PyObject *const *args,
                                  Py_ssize_t nargs) {
     static const char *fn = "payload_step";
-    static const char *const names[] = {"s", "lam", "bound", "limit", "tau", "y", "e", "v",
-                                        "v_d"};
-    Py_buffer b[9];
-    double m;
-    if (check_nargs(fn, nargs, 10, "(s, lam, bound, limit, tau, y, e, v, v_d, m)") < 0)
+    static const char *const names[] = {"s", "lam", "bound", "limit", "tau", "e", "v", "v_d",
+                                        "zone"};
+    Py_buffer b[9], by, bt, bg;
+    double width;
+    int friction;
+    if (check_nargs(fn, nargs, 13, "(s, lam, bound, limit, tau, y, e, v, v_d, theta, width, "
+                    "zone, g)") < 0)
         return NULL;
     if (get_array(fn, names[0], args[0], 1, -1, 0, 1, &b[0]) < 0) return NULL;
     Py_ssize_t n = b[0].shape[0];
     PyBuffer_Release(&b[0]);
-    if (get_vectors(fn, names, args, 9, n, 1u | 16u, b) < 0) return NULL;
-    for (int k = 1; k < 4; k++) {
+    PyObject *vecs[9] = {args[0], args[1], args[2], args[3], args[4], args[6], args[7],
+                         args[8], args[11]};
+    if (get_vectors(fn, names, vecs, 9, n, 1u | 16u, b) < 0) return NULL;
+    Py_ssize_t p = multiple_of(fn, "y", args[5], n, 1, n);
+    if (p == 0) {
+        release(b, 9);
+        return NULL;
+    }
+    if (get_array(fn, "y", args[5], 1, p * n, 0, 0, &by) < 0) {
+        release(b, 9);
+        return NULL;
+    }
+    if (get_theta(fn, args[9], args[12], n, p, &bt, &bg, &friction) < 0) {
+        PyBuffer_Release(&by);
+        release(b, 9);
+        return NULL;
+    }
+    for (int k = 1; k < 9; k++) {
+        if (k >= 4 && k < 8) continue;
         Py_ssize_t bad = first_bad(DATA(b[k]), n, k == 1);
         if (bad >= 0) {
             fail_double(fn, names[k], DATA(b[k])[bad],
                         k == 1 ? "expected finite gains, received %R"
                                : "expected values >= 0 (inf allowed), received %R");
-            release(b, 9);
-            return NULL;
+            goto fail;
         }
     }
-    if (get_input(fn, "m", args[9], &m) < 0 || !isfinite(m)) {
-        if (!PyErr_Occurred()) fail(fn, "m", args[9], "expected a finite mass, received %R",
-                                    args[9]);
+    if (get_double(fn, "width", args[10], 0.0, 1, &width) < 0) goto fail;
+    {
+        double *s = DATA(b[0]), *tau = DATA(b[4]), *g = DATA(bg);
+        const double *lam = DATA(b[1]), *bound = DATA(b[2]), *limit = DATA(b[3]);
+        const double *e = DATA(b[5]), *v = DATA(b[6]), *vd = DATA(b[7]), *y = DATA(by);
+        const double *zone = DATA(b[8]);
+        const double *theta = DATA(bt);
+        double ss = 0.0, total = 0.0;
+        int clipped = 0;
+        Py_ssize_t P = bt.shape[0];
+        for (Py_ssize_t k = 0; k < p; k++) g[k] = 0.0;
+        for (Py_ssize_t i = 0; i < n; i++) {
+            double raw = lam[i] * e[i] + (vd[i] - v[i]), si = raw, t = tau[i];
+            if (raw > bound[i]) si = bound[i];
+            else if (raw < -bound[i]) si = -bound[i];
+            ss += si * si;
+            for (Py_ssize_t k = 0; k < p; k++) {
+                double yk = k == 0 ? y[i] : y[k * n + i] - y[i];
+                t += theta[k] * yk;
+                g[k] += yk * si;
+            }
+            if (friction)
+                t += friction_terms(i, n, p, vd[i], si, width, zone[i], theta, g);
+            clipped = clip_verdict(clipped, t, limit[i]);
+            s[i] = si;
+            tau[i] = t;
+        }
+        for (Py_ssize_t k = 0; k < P; k++) total += g[k];
+        PyBuffer_Release(&bg);
+        PyBuffer_Release(&bt);
+        PyBuffer_Release(&by);
         release(b, 9);
-        return NULL;
+        ncalls[E_PAYLOAD_STEP]++;
+        return Py_BuildValue("(ddi)", total, ss, clipped);
     }
-    double *s = DATA(b[0]), *tau = DATA(b[4]);
-    const double *lam = DATA(b[1]), *bound = DATA(b[2]), *limit = DATA(b[3]);
-    const double *y = DATA(b[5]), *e = DATA(b[6]), *v = DATA(b[7]), *vd = DATA(b[8]);
-    double ys = 0.0, ss = 0.0;
-    int clipped = 0;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        double yi = y[i], raw = lam[i] * e[i] + (vd[i] - v[i]), si = raw, t;
-        if (raw > bound[i]) si = bound[i];
-        else if (raw < -bound[i]) si = -bound[i];
-        ys += yi * si;
-        ss += si * si;
-        t = tau[i] + m * yi;
-        clipped = clip_verdict(clipped, t, limit[i]);
-        s[i] = si;
-        tau[i] = t;
-    }
+fail:
+    PyBuffer_Release(&bg);
+    PyBuffer_Release(&bt);
+    PyBuffer_Release(&by);
     release(b, 9);
-    ncalls[E_PAYLOAD_STEP]++;
-    return Py_BuildValue("(ddi)", ys, ss, clipped);
+    return NULL;
 }
 
 /*
  * slotine_inputs(q4, v4, a4, s, lam, kd, euclidean, q, d, v, v_d, a_d) -> None: the inputs
- * of ctc-adaptive's RNEA on four stacked copies A, B, C, D of the robot, from one sample.
- * With e = d - q when euclidean is 1 (nq = n, d = q_d), else e = d (d = pin.difference):
+ * of ctc-adaptive's RNEA on 2 (p + 1) stacked copies A, B_0..B_{p-1}, C, D_0..D_{p-1} of the
+ * robot (p >= 1 read from v4's size, 2 (p + 1) n), from one sample. With e = d - q when
+ * euclidean is 1 (nq = n, d = q_d), else e = d (d = pin.difference):
  *   v_r = v_d + lam e,  s = lam e + (v_d - v),  a_r = a_d + lam (v_d - v)
- *   q4 = [q, q, q, q],  v4 = [x1, x1, x2, x2] with x1 = v + v_r/8, x2 = sqrt2 (v - v_r/8),
- *   a4 = [(a_r + kd s)/2, a_r/2, 0, 0],  s written to s.
- * Shapes: q (nq,), q4 (4 nq,), v4 and a4 (4 n,), the others (n,); lam and kd finite.
+ *   q4 holds q per copy, v4 x1 = v + v_r/8 in the first half and x2 = sqrt2 (v - v_r/8) in
+ *   the second, a4 = [(a_r + kd s)/2, a_r/2 (p times), 0 (p + 1 times)], s written to s.
+ * Shapes: q (nq,), q4 (2 (p + 1) nq,), v4 and a4 (2 (p + 1) n,), the others (n,); lam and kd
+ * finite.
  */
 static PyObject *py_slotine_inputs(PyObject *Py_UNUSED(self), PyObject *const *args,
                                    Py_ssize_t nargs) {
@@ -1149,9 +1238,11 @@ static PyObject *py_slotine_inputs(PyObject *Py_UNUSED(self), PyObject *const *a
         return NULL;
     }
     Py_ssize_t nq = bq.shape[0];
-    if (get_array(fn, "q4", args[0], 1, 4 * nq, 0, 1, &bq4) < 0) goto fail_q;
-    if (get_array(fn, "v4", args[1], 1, 4 * n, 0, 1, &bv4) < 0) goto fail_q4;
-    if (get_array(fn, "a4", args[2], 1, 4 * n, 0, 1, &ba4) < 0) goto fail_v4;
+    Py_ssize_t half = multiple_of(fn, "v4", args[1], 2 * n, 2, 4 * n);
+    if (half == 0) goto fail_q;
+    if (get_array(fn, "q4", args[0], 1, 2 * half * nq, 0, 1, &bq4) < 0) goto fail_q;
+    if (get_array(fn, "v4", args[1], 1, 2 * half * n, 0, 1, &bv4) < 0) goto fail_q4;
+    if (get_array(fn, "a4", args[2], 1, 2 * half * n, 0, 1, &ba4) < 0) goto fail_v4;
     for (int k = 1; k < 3; k++) {
         if (first_bad(DATA(b[k]), n, 1) >= 0) {
             fail(fn, names[k], args[3 + k], "expected finite gains, received %R", args[3 + k]);
@@ -1168,11 +1259,15 @@ static PyObject *py_slotine_inputs(PyObject *Py_UNUSED(self), PyObject *const *a
             double vr = vd[i] + lam[i] * e, si = lam[i] * e + rate, ar = ad[i] + lam[i] * rate;
             double x1 = v[i] + 0.125 * vr, x2 = sqrt2 * (v[i] - 0.125 * vr);
             s[i] = si;
-            v4[i] = x1, v4[n + i] = x1, v4[2 * n + i] = x2, v4[3 * n + i] = x2;
-            a4[i] = 0.5 * (ar + kd[i] * si), a4[n + i] = 0.5 * ar;
-            a4[2 * n + i] = 0.0, a4[3 * n + i] = 0.0;
+            for (Py_ssize_t k = 0; k < half; k++) {
+                v4[k * n + i] = x1;
+                v4[(half + k) * n + i] = x2;
+                a4[k * n + i] = k == 0 ? 0.5 * (ar + kd[i] * si) : 0.5 * ar;
+                a4[(half + k) * n + i] = 0.0;
+            }
         }
-        for (int k = 0; k < 4; k++) memmove(q4 + k * nq, q, (size_t)nq * sizeof(double));
+        for (Py_ssize_t k = 0; k < 2 * half; k++)
+            memmove(q4 + k * nq, q, (size_t)nq * sizeof(double));
     }
     PyBuffer_Release(&ba4);
     PyBuffer_Release(&bv4);
@@ -1194,52 +1289,167 @@ fail_q:
 }
 
 /*
- * slotine_torque(s, limit, r, m) -> (ys, ss, clipped): ctc-adaptive's torque and update
- * terms from its stacked RNEA's result r = [rA, rB, rC, rD] (shape (4 n,)):
- *   Y = 2 (rB + rD),  tau = (2 rA - rC) + m Y, written to r[:n] (in place),
- *   ys = Y's, ss = s's, clipped = clip's result for tau against limit.
- * s and limit of shape (n,), limit >= 0 (inf allowed), m a finite number.
+ * slotine_torque(s, limit, r, theta, w, width, zone, g) -> (total, ss, clipped):
+ * ctc-adaptive's torque and update terms from its stacked RNEA's result
+ * r = [rA, rB_0..rB_{p-1}, rC, rD_0..rD_{p-1}] (shape (2 (p + 1) n,)):
+ *   Y'_k = 2 (rB_k + rD_k), Y_0 = Y'_0, Y_k = Y'_k - Y'_0 (k >= 1), and with theta of
+ *   p + 2 n values the friction columns at the velocity w (the desired one; as
+ *   payload_step's); tau = (2 rA - rC) + sum_k theta_k Y_k + fv w + fc tanh(w / width),
+ *   written to r[:n];
+ *   g = Y's (the friction's shrunk by zone, as payload_step's), total = sum(g), ss = s's,
+ *   clipped = clip's result for tau against limit.
+ * s, limit, w and zone of shape (n,), limit and zone >= 0 (inf allowed), width a finite
+ * number > 0.
  */
 static PyObject *py_slotine_torque(PyObject *Py_UNUSED(self), PyObject *const *args,
                                    Py_ssize_t nargs) {
     static const char *fn = "slotine_torque";
     static const char *const names[] = {"s", "limit"};
-    Py_buffer b[2], br;
-    double m;
-    if (check_nargs(fn, nargs, 4, "(s, limit, r, m)") < 0) return NULL;
+    Py_buffer b[2], br, bv, bz, bt, bg;
+    double width;
+    int friction;
+    if (check_nargs(fn, nargs, 8, "(s, limit, r, theta, w, width, zone, g)") < 0) return NULL;
     if (get_array(fn, names[0], args[0], 1, -1, 0, 0, &b[0]) < 0) return NULL;
     Py_ssize_t n = b[0].shape[0];
     PyBuffer_Release(&b[0]);
     if (get_vectors(fn, names, args, 2, n, 0u, b) < 0) return NULL;
-    if (get_array(fn, "r", args[2], 1, 4 * n, 0, 1, &br) < 0) {
+    Py_ssize_t half = multiple_of(fn, "r", args[2], 2 * n, 2, 4 * n);
+    if (half == 0) {
         release(b, 2);
         return NULL;
     }
+    if (get_array(fn, "r", args[2], 1, 2 * half * n, 0, 1, &br) < 0) {
+        release(b, 2);
+        return NULL;
+    }
+    if (get_array(fn, "w", args[4], 1, n, 0, 0, &bv) < 0) goto fail_r;
+    if (get_array(fn, "zone", args[6], 1, n, 0, 0, &bz) < 0) goto fail_v;
+    Py_ssize_t p = half - 1;
+    if (get_theta(fn, args[3], args[7], n, p, &bt, &bg, &friction) < 0) goto fail_z;
     Py_ssize_t bad = first_bad(DATA(b[1]), n, 0);
-    if (bad >= 0 || get_input(fn, "m", args[3], &m) < 0 || !isfinite(m)) {
-        if (bad >= 0)
-            fail_double(fn, "limit", DATA(b[1])[bad], "expected values >= 0 (inf allowed), "
-                        "received %R");
-        else if (!PyErr_Occurred())
-            fail(fn, "m", args[3], "expected a finite mass, received %R", args[3]);
+    if (bad >= 0) {
+        fail_double(fn, "limit", DATA(b[1])[bad], "expected values >= 0 (inf allowed), "
+                    "received %R");
+        goto fail_t;
+    }
+    bad = first_bad(DATA(bz), n, 0);
+    if (bad >= 0) {
+        fail_double(fn, "zone", DATA(bz)[bad], "expected values >= 0 (inf allowed), "
+                    "received %R");
+        goto fail_t;
+    }
+    if (get_double(fn, "width", args[5], 0.0, 1, &width) < 0) goto fail_t;
+    {
+        const double *s = DATA(b[0]), *limit = DATA(b[1]), *w = DATA(bv), *theta = DATA(bt);
+        const double *zone = DATA(bz);
+        double *r = DATA(br), *g = DATA(bg), ss = 0.0, total = 0.0;
+        int clipped = 0;
+        Py_ssize_t P = bt.shape[0];
+        for (Py_ssize_t k = 0; k < p; k++) g[k] = 0.0;
+        for (Py_ssize_t i = 0; i < n; i++) {
+            double y0 = 2.0 * (r[n + i] + r[(half + 1) * n + i]);
+            double t = 2.0 * r[i] - r[half * n + i];
+            for (Py_ssize_t k = 0; k < p; k++) {
+                double yk = k == 0 ? y0
+                                   : 2.0 * (r[(1 + k) * n + i] + r[(half + 1 + k) * n + i]) - y0;
+                t += theta[k] * yk;
+                g[k] += yk * s[i];
+            }
+            if (friction)
+                t += friction_terms(i, n, p, w[i], s[i], width, zone[i], theta, g);
+            ss += s[i] * s[i];
+            clipped = clip_verdict(clipped, t, limit[i]);
+            r[i] = t;
+        }
+        for (Py_ssize_t k = 0; k < P; k++) total += g[k];
+        PyBuffer_Release(&bg);
+        PyBuffer_Release(&bt);
+        PyBuffer_Release(&bz);
+        PyBuffer_Release(&bv);
         PyBuffer_Release(&br);
         release(b, 2);
-        return NULL;
+        ncalls[E_SLOTINE_TORQUE]++;
+        return Py_BuildValue("(ddi)", total, ss, clipped);
     }
-    const double *s = DATA(b[0]), *limit = DATA(b[1]);
-    double *r = DATA(br), ys = 0.0, ss = 0.0;
-    int clipped = 0;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        double y = 2.0 * (r[n + i] + r[3 * n + i]), t = (2.0 * r[i] - r[2 * n + i]) + m * y;
-        ys += y * s[i];
-        ss += s[i] * s[i];
-        clipped = clip_verdict(clipped, t, limit[i]);
-        r[i] = t;
-    }
+fail_t:
+    PyBuffer_Release(&bg);
+    PyBuffer_Release(&bt);
+fail_z:
+    PyBuffer_Release(&bz);
+fail_v:
+    PyBuffer_Release(&bv);
+fail_r:
     PyBuffer_Release(&br);
     release(b, 2);
-    ncalls[E_SLOTINE_TORQUE]++;
-    return Py_BuildValue("(ddi)", ys, ss, clipped);
+    return NULL;
+}
+
+/*
+ * adapt_update(theta, g, gain_dt, leak_dt, theta0, lo, hi, radius) -> None: one projected
+ * Euler step of the adaptive laws' estimate, in place:
+ *   theta = clip(theta + gain_dt g - leak_dt (theta - theta0), lo, hi),
+ * then, when radius is finite, h = theta[1:4] scaled into |h| <= radius theta[0].
+ * All arrays of shape (P,); gain_dt finite and >= 0, lo <= hi (inf allowed), leak_dt a
+ * finite number >= 0, radius a number >= 0 (inf: no first moments; finite needs P >= 4).
+ */
+static PyObject *py_adapt_update(PyObject *Py_UNUSED(self), PyObject *const *args,
+                                 Py_ssize_t nargs) {
+    static const char *fn = "adapt_update";
+    static const char *const names[] = {"theta", "g", "gain_dt", "theta0", "lo", "hi"};
+    Py_buffer b[6];
+    double leak, radius;
+    if (check_nargs(fn, nargs, 8, "(theta, g, gain_dt, leak_dt, theta0, lo, hi, radius)") < 0)
+        return NULL;
+    if (get_array(fn, names[0], args[0], 1, -1, 0, 1, &b[0]) < 0) return NULL;
+    Py_ssize_t P = b[0].shape[0];
+    PyBuffer_Release(&b[0]);
+    PyObject *vecs[6] = {args[0], args[1], args[2], args[4], args[5], args[6]};
+    if (get_vectors(fn, names, vecs, 6, P, 1u, b) < 0) return NULL;
+    double *theta = DATA(b[0]);
+    const double *g = DATA(b[1]), *gain = DATA(b[2]), *theta0 = DATA(b[3]);
+    const double *lo = DATA(b[4]), *hi = DATA(b[5]);
+    for (Py_ssize_t i = 0; i < P; i++) {
+        if (!(isfinite(gain[i]) && gain[i] >= 0)) {
+            fail_double(fn, "gain_dt", gain[i], "expected finite gains >= 0, received %R");
+            goto fail;
+        }
+        if (!(lo[i] <= hi[i])) {
+            fail_double(fn, "lo", lo[i], "expected bounds lo <= hi, received %R");
+            goto fail;
+        }
+    }
+    if (get_double(fn, "leak_dt", args[3], 0.0, 0, &leak) < 0) goto fail;
+    if (get_input(fn, "radius", args[7], &radius) < 0) goto fail;
+    if (!(radius >= 0)) {
+        fail(fn, "radius", args[7], "expected a number >= 0, received %R", args[7]);
+        goto fail;
+    }
+    if (isfinite(radius) && P < 4) {
+        PyObject *shape = PyLong_FromSsize_t(P);
+        if (shape != NULL) {
+            fail(fn, "theta", shape, "expected shape (4,), received shape (%zd,)", P);
+            Py_DECREF(shape);
+        }
+        goto fail;
+    }
+    for (Py_ssize_t i = 0; i < P; i++) {
+        double x = theta[i] + (gain[i] * g[i] - leak * (theta[i] - theta0[i]));
+        theta[i] = x < lo[i] ? lo[i] : x > hi[i] ? hi[i] : x;
+    }
+    if (isfinite(radius)) {
+        double norm = sqrt(theta[1] * theta[1] + theta[2] * theta[2] + theta[3] * theta[3]);
+        double top = radius * (theta[0] > 0 ? theta[0] : 0.0);
+        if (norm > top) {
+            double scale = top / norm;
+            for (int k = 1; k < 4; k++) theta[k] *= scale;
+        }
+    }
+    release(b, 6);
+    ncalls[E_ADAPT_UPDATE]++;
+    Py_RETURN_NONE;
+fail:
+    release(b, 6);
+    return NULL;
 }
 
 /* calls() -> dict: completed calls of each entry point since import. */
@@ -1279,14 +1489,16 @@ static PyMethodDef methods[] = {
     {"clip", FASTCALL(py_clip),
      "clip(out, cmd, x, limit) -> 1 clipped, 0 not, -1 NaN: cmd = x, out = clip(x, +-limit)."},
     {"payload_step", FASTCALL(py_payload_step),
-     "payload_step(s, lam, bound, limit, tau, y, e, v, v_d, m) -> (ys, ss, clipped): "
-     "s = clip(lam e + v_d - v, +-bound), ys = y's, ss = s's, tau += m y, clipped as clip's."},
+     "payload_step(s, lam, bound, limit, tau, y, e, v, v_d, theta, width, zone, g) -> (total, "
+     "ss, clipped): s = clip(lam e + v_d - v, +-bound), tau += Y theta, g = Y's, clipped as clip's."},
     {"slotine_inputs", FASTCALL(py_slotine_inputs),
      "slotine_inputs(q4, v4, a4, s, lam, kd, euclidean, q, d, v, v_d, a_d): the stacked RNEA's "
      "inputs of ctc-adaptive, and s."},
     {"slotine_torque", FASTCALL(py_slotine_torque),
-     "slotine_torque(s, limit, r, m) -> (ys, ss, clipped): tau = 2 rA - rC + m Y into r[:n], "
-     "Y = 2 (rB + rD)."},
+     "slotine_torque(s, limit, r, theta, w, width, zone, g) -> (total, ss, clipped): "
+     "tau = 2 rA - rC + Y theta into r[:n], Y_k = 2 (rB_k + rD_k), g = Y's."},
+    {"adapt_update", FASTCALL(py_adapt_update),
+     "adapt_update(theta, g, gain_dt, leak_dt, theta0, lo, hi, radius): the projected update."},
     {"calls", (PyCFunction)py_calls, METH_NOARGS,
      "calls() -> dict: completed calls of each entry point since import."},
     {NULL, NULL, 0, NULL},

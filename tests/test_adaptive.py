@@ -103,34 +103,49 @@ def test_regressor_is_the_payload_dynamics(name):
         assert np.abs(fd / dm - y_rnea).max() < 1e-6 * max(1.0, np.abs(y_rnea).max())
 
 
+@pytest.mark.parametrize("com", [False, True])
 @pytest.mark.parametrize("name", ["ur5", "arm", "double_pendulum_continuous"])
-def test_fast_torque_is_the_slotine_li_law(name):
-    """The one-call fast path equals M a_r + C v_r + g + m_hat Y + kd M s (explicit CRBA,
-    Coriolis matrix, regressor), continuous joints included, and one sample moves the
-    estimate by gamma dt Y's (projected onto the bounds)."""
+def test_fast_torque_is_the_slotine_li_law(name, com):
+    """The one-call fast path equals M a_r + C v_r + g + Y theta_hat + kd M s (explicit CRBA,
+    Coriolis matrix, the reference regressor of mass, moments when asked, and friction at
+    v_d),
+    continuous joints included, and one sample moves the estimate by Gamma dt Y's projected
+    onto the bounds."""
     robot = _robot(name)
     ctrl = AdaptiveComputedTorqueController(robot, gamma=0.7, initial_mass=0.4,
                                             mass_bounds=(0.0, 50.0),
-                                            freeze_when_saturated=False)
+                                            freeze_when_saturated=False, estimate_com=com)
     dt = 1e-3
+    rng = np.random.default_rng(1)
     for q, v, q_d, v_d, a_d in _states(robot, seed=3):
         ctrl.reset(dt)
+        theta = ctrl._theta
+        theta[len(theta) - 2 * robot.nv:] = rng.uniform(0.0, 2.0, 2 * robot.nv)
+        if com:
+            theta[1:4] = 0.4 * np.array([0.01, -0.02, 0.03])
+            ctrl._relinearise()
+        before = theta.copy()
         e = pin.difference(robot.model, q, q_d)
         de = v_d - v
         s, v_r, a_r = de + ctrl.lam * e, v_d + ctrl.lam * e, a_d + ctrl.lam * de
         nominal, m = _slotine_li_terms(robot, q, v, v_r, a_r)
-        y = ctrl.regressor(q, v, v_r, a_r)
-        expected = nominal + 0.4 * y + ctrl.kd * (m @ s)
+        y = ctrl.regressor(q, v, v_r, a_r, v_d)
+        assert y.shape == (robot.nv, (4 if com else 1) + 2 * robot.nv)
+        expected = nominal + y @ before + ctrl.kd * (m @ s)
         tau = ctrl.torque(q, v, q_d, v_d, a_d)
         assert np.abs(tau - expected).max() < 1e-9 * max(1.0, np.abs(expected).max())
-        assert ctrl.estimate == pytest.approx(np.clip(0.4 + 0.7 * dt * (y @ s), 0.0, 50.0),
-                                              rel=1e-9, abs=1e-12)
+        step = np.clip(before + ctrl.gains * dt * (y.T @ s), ctrl._lo, ctrl._hi)
+        if com:
+            h, top = step[1:4], ctrl.com_radius * step[0]
+            step[1:4] *= min(1.0, top / np.linalg.norm(h))
+        np.testing.assert_allclose(ctrl._theta, step, rtol=1e-9, atol=1e-12)
         assert ctrl.history.tolist() == [0.4]
 
 
 @pytest.mark.parametrize("name", ["ur5", "arm", "panda", "double_pendulum_continuous"])
 def test_sfc_adaptive_with_the_payload_known_is_the_paper_law(name):
-    """With initial_mass = the true payload and gamma = 0, sfc-adaptive's torque is
+    """With initial_mass = the true payload, gamma = 0 and no friction estimated,
+    sfc-adaptive's torque is
     SFCTrackingController's on the robot carrying it, to 1e-9, and the estimate stays."""
     robot = _robot(name)
     n = robot.nv
@@ -138,7 +153,7 @@ def test_sfc_adaptive_with_the_payload_known_is_the_paper_law(name):
         robot, default_trajectory(robot), 10.0).bank
     mass = 1.7
     ctrl = AdaptiveSFCController(robot, bank, initial_mass=mass, gamma=0.0,
-                                 mass_bounds=(0.0, 10.0))
+                                 mass_bounds=(0.0, 10.0), estimate_friction=False)
     ctrl.reset(1e-3)
     oracle = SFCTrackingController(with_payload(robot, mass, tip_frame(robot)), bank)
     for q, v, q_d, v_d, a_d in _states(robot, seed=5):
@@ -152,15 +167,16 @@ def test_sfc_adaptive_with_the_payload_known_is_the_paper_law(name):
 @pytest.mark.parametrize("name,mass", [("panda", 3.0), ("ur5", 5.0), ("arm", 1.0)])
 def test_estimate_converges_to_the_payload(name, mass, law):
     """On the default step-plus-sine motion (gravity makes it persistently exciting), no
-    friction, the estimate from 0 reaches the true payload within 1 % by 5 s and stays
-    there, and ends within 0.5 % (measured: within 0.16 % from 5 s on, 0.14 % at the end,
-    for every case)."""
+    friction in the plant and none estimated, the estimate from 0 reaches the true payload
+    within 1 % by 5 s and stays there, and ends within 0.5 % (measured: within 0.16 % from
+    5 s on, 0.14 % at the end, for every case)."""
     robot = _robot(name)
     if law == "ctc-adaptive":
-        ctrl = AdaptiveComputedTorqueController(robot)
+        ctrl = AdaptiveComputedTorqueController(robot, estimate_friction=False)
     else:
         ctrl = AdaptiveSFCController(
-            robot, design_bank(robot, default_trajectory(robot), 10.0).bank)
+            robot, design_bank(robot, default_trajectory(robot), 10.0).bank,
+            estimate_friction=False)
     res, _ = _default_run(robot, mass, ctrl)
     assert res.completed
     history = ctrl.history
@@ -170,10 +186,11 @@ def test_estimate_converges_to_the_payload(name, mass, law):
 
 
 def test_lyapunov_function_of_ctc_adaptive_decreases():
-    """V = 1/2 s'M_p s + m~^2/(2 gamma) along a Panda run with 3 kg unknown (no friction, no
-    clip): every sample's increase is below 1e-3 V(0) (measured at most 1.1e-5 V(0), the
-    1 ms sampling's error, O(dt^2)), V(t_k+1) - V(t_k) follows -dt kd s'M s within 5 % of
-    its largest value (measured 1.3 %), and V falls below 1e-5 V(0) (measured 5e-8)."""
+    """V = 1/2 s'M_p s + theta~' Gamma^-1 theta~ / 2 (mass and friction estimates) along a
+    Panda run with 3 kg unknown (no friction in the plant, no clip): every sample's
+    increase is below 1e-3 V(0) (the 1 ms sampling's error, O(dt^2)), V(t_k+1) - V(t_k)
+    follows -dt kd s'M s within 5 % of its largest value, and V falls below 0.1 V(0) (the
+    friction estimates, excited only by the motion, keep part of it)."""
     robot = _robot("panda")
     mass = 3.0
     ctrl = AdaptiveComputedTorqueController(robot, freeze_when_saturated=False)
@@ -184,13 +201,17 @@ def test_lyapunov_function_of_ctc_adaptive_decreases():
     pairs = list(zip(res.q, s, strict=True))
     s_mp_s = np.array([si @ pin.crba(heavy, dh, q) @ si for q, si in pairs])
     s_m_s = np.array([si @ pin.crba(robot.model, dn, q) @ si for q, si in pairs])
-    v = 0.5 * s_mp_s + (ctrl.history - mass) ** 2 / (2.0 * ctrl.gamma)
+    truth = np.zeros(ctrl.gains.size)
+    truth[0] = mass
+    assert ctrl.gains.size == 1 + 2 * robot.nv and np.all(ctrl.gains > 0)
+    err = ctrl.parameter_history - truth
+    v = 0.5 * s_mp_s + np.sum(err**2 / (2.0 * ctrl.gains), axis=1)
     dv = np.diff(v)
     assert v[0] > 1.0
     assert dv.max() < 1e-3 * v[0]
     predicted = -res.dt * ctrl.kd[0] * 0.5 * (s_m_s[1:] + s_m_s[:-1])
     assert np.abs(dv - predicted).max() < 0.05 * np.abs(predicted).max()
-    assert v[-1] < 1e-5 * v[0]
+    assert v[-1] < 0.1 * v[0]
 
 
 @pytest.mark.slow
@@ -221,15 +242,16 @@ def test_lyapunov_function_eq5_along_sfc_adaptive_runs():
 
 
 def test_panda_with_unknown_payload_tracks_like_the_oracle():
-    """Panda, 3 kg at panda_hand_tcp, 10 s default run (clip on): ctc-adaptive's RMS error
+    """Panda, 3 kg at panda_hand_tcp, 10 s default run (clip on), no friction estimated:
+    ctc-adaptive's RMS error
     over the second half is below 1/100 of plain computed torque (900, 60)'s and within
     twice the oracle's (computed torque on the true robot). Measured: 0.0085 deg against
     2.43 deg, oracle 0.0073 deg."""
     robot = _robot("panda")
     mass = 3.0
     assert tip_frame(robot) == "panda_hand_tcp"
-    adaptive = _rms_second_half_deg(_default_run(robot, mass,
-                                                 AdaptiveComputedTorqueController(robot))[0])
+    adaptive = _rms_second_half_deg(_default_run(
+        robot, mass, AdaptiveComputedTorqueController(robot, estimate_friction=False))[0])
     plain = _rms_second_half_deg(_default_run(robot, mass,
                                               ComputedTorqueController(robot, 900, 60))[0])
     heavy = with_payload(robot, mass, tip_frame(robot))
@@ -378,7 +400,7 @@ def test_leakage_pulls_the_estimate_towards_the_initial_mass():
     robot = _robot("arm")
     ctrl = AdaptiveComputedTorqueController(robot, initial_mass=1.0, gamma=0.0, leakage=2.0)
     ctrl.reset(1e-3)
-    ctrl._mass = 3.0  # an estimate away from the initial mass
+    ctrl._theta[0] = 3.0  # an estimate away from the initial mass
     z = np.zeros(robot.nv)
     q = robot.neutral()
     ctrl.torque(q, z, q, z, z)

@@ -41,6 +41,16 @@ def _vectors_in(n: int) -> list[object]:
     ]
 
 
+def _one_value_hostile() -> list[object]:
+    """:func:`_vectors_in` of one value less the views a one-value array cannot tell from
+    a contiguous one (a step over one element is no stride)."""
+    def one_float(x: object) -> bool:
+        return (isinstance(x, (np.ndarray, memoryview)) and np.asarray(x).shape == (1,)
+                and np.asarray(x).dtype == np.float64)
+
+    return [x for x in _vectors_in(1) if not one_float(x)] + [np.ones(2)]
+
+
 def _read_only(n: int) -> np.ndarray:
     a = np.zeros(n)
     a.setflags(write=False)
@@ -185,12 +195,14 @@ def _case_builders():
         ),
         "plant_reset": ([plant], {0: handles["plant"]}, [(), (plant, 1)], lambda r: r is None),
         "payload_step": (
-            [np.empty(N), ones, ones, 10 * ones, np.zeros(N), ones, ones, ones, 1.5 * ones, 2.0],
+            [np.empty(N), ones, ones, 10 * ones, np.zeros(N), ones, ones, ones, 1.5 * ones,
+             np.full(1, 2.0), 1.0, np.zeros(N), np.empty(1)],
             {0: vout, 1: [*vin, np.full(N, np.nan), np.full(N, np.inf)],
              2: [*vin, -ones, np.full(N, np.nan)], 3: [*vin, -ones, np.full(N, np.nan)],
-             4: vout, 5: vin, 6: vin, 7: vin, 8: vin,
-             9: [np.nan, np.inf, -np.inf, None, "1", True, 1j, [1.0], np.zeros(1), 2**1100]},
-            [(), (ones,), (np.empty(N), ones, ones, ones, ones, ones, ones, ones, ones, 1.0, 1.0)],
+             4: vout, 5: [*vin, np.ones(N + 1)], 6: vin, 7: vin, 8: vin,
+             9: _one_value_hostile(), 10: _numbers(True), 11: [*vin, -ones], 12: vout},
+            [(), (ones,), (np.empty(N), ones, ones, ones, ones, ones, ones, ones, ones, 1.0, 1.0,
+                           ones)],
             lambda r: r == (3.0, 3.0, 0),  # s = 1 (bound), y's = 3, s's = 3, tau = 2 < 10
         ),
         "slotine_inputs": (
@@ -208,12 +220,23 @@ def _case_builders():
             lambda r: r is None,
         ),
         "slotine_torque": (
-            [ones, 2 * ones, np.ones(4 * N), 0.5],
+            [ones, 2 * ones, np.ones(4 * N), np.full(1, 0.5), ones, 1.0, np.zeros(N), np.empty(1)],
             {0: vin, 1: [*vin, -ones, np.full(N, np.nan)],
              2: [*_vectors_in(4 * N), _read_only(4 * N), np.ones(3 * N)],
-             3: [np.nan, np.inf, -np.inf, None, "1", True, 1j, [1.0], np.zeros(1), 2**1100]},
+             3: _one_value_hostile(), 4: vin, 5: _numbers(True), 6: [*vin, -ones], 7: vout},
             [(), (ones, ones, np.ones(4 * N))],
             lambda r: r == (12.0, 3.0, 1),  # Y = 4, tau = 2 - 1 + 2 = 3 > 2
+        ),
+        "adapt_update": (
+            [np.zeros(4), np.ones(4), np.ones(4), 0.0, np.zeros(4), np.zeros(4), np.ones(4),
+             np.inf],
+            {0: [*_vectors_in(4), _read_only(4)], 1: _vectors_in(4),
+             2: [*_vectors_in(4), -np.ones(4), np.full(4, np.nan), np.full(4, np.inf)],
+             3: _numbers(False), 4: _vectors_in(4),
+             5: [*_vectors_in(4), np.full(4, 2.0), np.full(4, np.nan)], 6: _vectors_in(4),
+             7: [np.nan, -1.0, None, "1", True, 1j, [1.0]]},
+            [(), (np.zeros(4),)],
+            lambda r: r is None,
         ),
         "clip": (
             [np.empty(N), np.empty(N), ones, ones],
@@ -260,7 +283,8 @@ def run_batch(name: str) -> None:
 
 @pytest.mark.parametrize("name", ["bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",
                                   "plant_new", "plant_step", "plant_reset", "clip",
-                                  "payload_step", "slotine_inputs", "slotine_torque"])
+                                  "payload_step", "slotine_inputs", "slotine_torque",
+                                  "adapt_update"])
 def test_hostile_arguments_raise_kernel_error(name):
     """The batch's process survives, every hostile call raises InputError naming the entry
     point, and a valid call afterwards gives the right value."""
@@ -282,4 +306,5 @@ def test_every_entry_point_is_fuzzed():
     functions = {n for n in dir(K) if callable(getattr(K, n)) and not n[0].isupper()}
     assert functions - {"calls"} == {"bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",
                                      "plant_new", "plant_step", "plant_reset", "clip",
-                                     "payload_step", "slotine_inputs", "slotine_torque"}
+                                     "payload_step", "slotine_inputs", "slotine_torque",
+                                     "adapt_update"}

@@ -22,6 +22,7 @@ import sfc_pin
 from sfc_pin import kernels
 from sfc_pin.control.adaptive import AdaptiveComputedTorqueController, AdaptiveSFCController
 from sfc_pin.control.payload_terms import (
+    adapt_update_numpy,
     payload_step_numpy,
     slotine_inputs_numpy,
     slotine_torque_numpy,
@@ -251,42 +252,114 @@ PAYLOAD_STEPS = [pytest.param(payload_step_numpy, id="numpy")] + (
     if kernels.native is not None else [])
 
 
+def _friction(w, width, s, zone):
+    """The friction columns' smooth sign and their Y's (s shrunk by the dead zone per
+    joint), written out element by element."""
+    sign = np.array([np.tanh(x / width) for x in w])
+    shrunk = np.array([max(abs(x) - z, 0.0) * np.sign(x) for x, z in zip(s, zone, strict=True)])
+    return sign, np.concatenate([w * shrunk, sign * shrunk])
+
+
 @pytest.mark.parametrize("step", PAYLOAD_STEPS)
-def test_payload_step_contract(step):
-    """sat(s), y's, s's and tau + m y against np.clip and sums written out, with the torque
-    clip's verdict on the new tau; a NaN torque gives -1; bad gains, bounds, limits and masses
-    are refused."""
+@pytest.mark.parametrize("p", [1, 4])
+def test_payload_step_contract(step, p):
+    """sat(s), tau + sum_k theta_k Y_k + fv v_d + fc tanh(v_d / width) (Y_k = y_k - y_0 for
+    k >= 1), g = Y's (the friction's with s shrunk by the dead zone) and s's against np.clip
+    and sums written out, with the torque clip's verdict on the new tau; a NaN torque gives
+    -1; bad gains, bounds, limits, zones, widths and sizes are refused."""
     rng = np.random.default_rng(5)
     n = 6
     lam, bound = rng.uniform(1, 40, n), rng.uniform(0.1, 2, n)
-    e, v, v_d, y = (rng.uniform(-1, 1, n) for _ in range(4))
-    tau0, m = rng.uniform(-50, 50, n), 2.5
-    s_ref = np.clip(lam * e + (v_d - v), -bound, bound)
-    assert np.any(np.abs(lam * e + v_d - v) > bound)  # some joints saturate, some not
-    assert np.any(np.abs(lam * e + v_d - v) < bound)
-    tau_ref = tau0 + m * y
+    e, v, v_d = (rng.uniform(-1, 1, n) for _ in range(3))
+    y = rng.uniform(-1, 1, p * n)
+    theta = rng.uniform(0.1, 2, p + 2 * n)
+    tau0, width = rng.uniform(-50, 50, n), 0.3
+    zone = np.where(np.arange(n) % 2 == 0, 0.0, 0.05)
+    raw = lam * e + (v_d - v)
+    s_ref = np.clip(raw, -bound, bound)
+    assert np.any(np.abs(raw) > bound) and np.any(np.abs(raw) < bound)
+    cols = [y[:n]] + [y[k * n:(k + 1) * n] - y[:n] for k in range(1, p)]
+    sign, g_fric = _friction(v_d, width, s_ref, zone)
+    tau_ref = tau0 + sum(theta[k] * cols[k] for k in range(p)) + theta[p:p + n] * v_d \
+        + theta[p + n:] * sign
+    g_ref = np.concatenate([[float(c @ s_ref) for c in cols], g_fric])
     for limit, verdict in ((np.full(n, np.inf), 0), (np.abs(tau_ref) + 1, 0),
                            (np.where(np.arange(n) == 3, 0.5 * abs(tau_ref[3]), np.inf), 1)):
-        s, tau = np.empty(n), tau0.copy()
-        ys, ss, clipped = step(s, lam, bound, limit, tau, y, e, v, v_d, m)
+        s, tau, g = np.empty(n), tau0.copy(), np.empty(p + 2 * n)
+        total, ss, clipped = step(s, lam, bound, limit, tau, y, e, v, v_d, theta, width, zone,
+                                  g)
         np.testing.assert_array_equal(s, s_ref)
-        np.testing.assert_array_equal(tau, tau_ref)
-        assert ys == pytest.approx(sum(a * b for a, b in zip(y, s_ref, strict=True)), rel=1e-13)
+        np.testing.assert_allclose(tau, tau_ref, rtol=1e-13, atol=1e-12)
+        np.testing.assert_allclose(g, g_ref, rtol=1e-12, atol=1e-13)
+        assert total == pytest.approx(float(np.sum(g_ref)), rel=1e-12, abs=1e-12)
         assert ss == pytest.approx(sum(a * a for a in s_ref), rel=1e-13)
         assert clipped == verdict
+    g1 = np.empty(p)  # no friction: theta and g of p values
     tau = tau0.copy()
+    step(np.empty(n), lam, bound, np.full(n, np.inf), tau, y, e, v, v_d, theta[:p], width,
+         zone, g1)
+    np.testing.assert_allclose(tau, tau0 + sum(theta[k] * cols[k] for k in range(p)),
+                               rtol=1e-13, atol=1e-12)
     y_nan = y.copy()
     y_nan[2] = np.nan
-    ys, _, clipped = step(np.empty(n), lam, bound, np.zeros(n), tau, y_nan, e, v, v_d, m)
-    assert clipped == -1 and np.isnan(ys) and np.isnan(tau[2])
-    args = [np.empty(n), lam, bound, np.ones(n), tau0.copy(), y, e, v, v_d, m]
+    total, _, clipped = step(np.empty(n), lam, bound, np.zeros(n), tau0.copy(), y_nan, e, v, v_d,
+                             theta, width, zone, np.empty(p + 2 * n))
+    assert clipped == -1 and np.isnan(total)
+    args = [np.empty(n), lam, bound, np.ones(n), tau0.copy(), y, e, v, v_d, theta, width, zone,
+            np.empty(p + 2 * n)]
     for k, bad, message in ((1, np.full(n, np.nan), "lam: expected finite gains"),
                             (2, -np.ones(n), r"bound: expected values >= 0"),
                             (3, np.full(n, np.nan), r"limit: expected values >= 0"),
-                            (9, np.inf, "m: expected a finite mass"),
+                            (10, 0.0, "width: expected a finite"),
+                            (11, -np.ones(n), r"zone: expected values >= 0"),
+                            (9, np.ones(p + 1), r"theta: expected shape"),
+                            (5, np.zeros(n + 1), r"y: expected shape \(6,\)"),
                             (6, np.zeros(n + 1), r"e: expected shape \(6,\)")):
         with pytest.raises(InputError, match=f"^payload_step: {message}"):
             step(*args[:k], bad, *args[k + 1:])
+
+
+UPDATES = [pytest.param(adapt_update_numpy, id="numpy")] + (
+    [pytest.param(kernels.native.adapt_update, id="compiled")]
+    if kernels.native is not None else [])
+
+
+@pytest.mark.parametrize("update", UPDATES)
+def test_adapt_update_contract(update):
+    """The projected Euler step against its formula: a box clip, then first moments scaled
+    into |h| <= radius m (none with radius inf); bad gains, bounds and sizes refused."""
+    rng = np.random.default_rng(3)
+    size = 10
+    theta = rng.uniform(0, 1, size)
+    theta[0] = 2.0
+    g, gain = rng.uniform(-100, 100, size), rng.uniform(0, 0.02, size)
+    theta0 = rng.uniform(0, 1, size)
+    lo, hi = np.zeros(size), np.full(size, 0.8)
+    lo[1:4], hi[1:4], hi[0] = -np.inf, np.inf, 5.0
+    expected = np.clip(theta + gain * g - 0.01 * (theta - theta0), lo, hi)
+    free = theta.copy()
+    assert update(free, g, gain, 0.01, theta0, lo, hi, np.inf) is None
+    np.testing.assert_allclose(free, expected, rtol=1e-14, atol=1e-15)
+    assert np.any(expected[4:] == 0.0) and np.any(expected[4:] == 0.8)  # both bounds bite
+    cone = theta.copy()
+    cone[1:4] = [1.0, -2.0, 2.0]  # |h| = 3 kg m with m about 2 kg: |c| = 1.5 m
+    cone_expected = np.clip(cone + gain * g - 0.01 * (cone - theta0), lo, hi)
+    update(cone, g, gain, 0.01, theta0, lo, hi, 0.3)
+    h = cone_expected[1:4]
+    np.testing.assert_allclose(cone[1:4], h * 0.3 * cone_expected[0] / np.linalg.norm(h),
+                               rtol=1e-13)
+    np.testing.assert_allclose(cone[[0, *range(4, size)]],
+                               cone_expected[[0, *range(4, size)]], rtol=1e-14)
+    assert np.linalg.norm(cone[1:4]) <= 0.3 * cone[0] * (1 + 1e-12)
+    for args, message in (((theta, g, -gain, 0.01, theta0, lo, hi, np.inf), "gain_dt"),
+                          ((theta, g, gain, 0.01, theta0, hi + 1, hi, np.inf), "lo"),
+                          ((theta, g, gain, np.inf, theta0, lo, hi, np.inf), "leak_dt"),
+                          ((theta, g, gain, 0.01, theta0, lo, hi, -1.0), "radius"),
+                          ((theta[:3], g[:3], gain[:3], 0.0, theta0[:3], lo[:3], hi[:3], 0.3),
+                           "theta"),
+                          ((theta, g[:3], gain, 0.01, theta0, lo, hi, np.inf), "g")):
+        with pytest.raises(InputError, match=f"^adapt_update: {message}:"):
+            update(*args)
 
 
 @compiled
@@ -317,47 +390,66 @@ SLOTINE = [pytest.param((slotine_inputs_numpy, slotine_torque_numpy), id="numpy"
 
 @pytest.mark.parametrize("kernel", SLOTINE)
 @pytest.mark.parametrize("euclidean", [1, 0])
-def test_slotine_kernels_contract(kernel, euclidean):
-    """ctc-adaptive's stacked RNEA inputs and its torque from the result, against the formulas
-    of its docstring written out per copy; e = q_d - q in euclidean mode, e = d otherwise (a
-    configuration of another size)."""
+@pytest.mark.parametrize("p", [1, 4])
+def test_slotine_kernels_contract(kernel, euclidean, p):
+    """ctc-adaptive's stacked RNEA inputs (2 (p + 1) copies) and its torque from the result,
+    against the formulas of its docstring written out per copy, friction at the given w
+    (the desired velocity) with s shrunk by the dead zone; e =
+    q_d - q in euclidean mode, e = d otherwise (a configuration of another size)."""
     inputs, torque = kernel
     rng = np.random.default_rng(9)
-    n, nq = 4, (4 if euclidean else 6)
+    n, nq, half = 4, (4 if euclidean else 6), p + 1
     lam, kd = rng.uniform(1, 40, n), rng.uniform(1, 40, n)
     q = rng.uniform(-1, 1, nq)
     d, v, v_d, a_d = (rng.uniform(-1, 1, n) for _ in range(4))
-    q4, v4, a4, s = np.empty(4 * nq), np.empty(4 * n), np.empty(4 * n), np.empty(n)
+    q4, v4, a4 = np.empty(2 * half * nq), np.empty(2 * half * n), np.empty(2 * half * n)
+    s = np.empty(n)
     assert inputs(q4, v4, a4, s, lam, kd, euclidean, q, d, v, v_d, a_d) is None
     e = d - q if euclidean else d
     v_r, s_ref = v_d + lam * e, v_d - v + lam * e
     a_r = a_d + lam * (v_d - v)
     x1, x2 = v + v_r / 8, np.sqrt(2) * (v - v_r / 8)
-    np.testing.assert_array_equal(q4, np.concatenate([q] * 4))
-    np.testing.assert_allclose(v4, np.concatenate([x1, x1, x2, x2]), rtol=1e-14, atol=1e-15)
-    np.testing.assert_allclose(a4, np.concatenate([(a_r + kd * s_ref) / 2, a_r / 2,
-                                                   np.zeros(2 * n)]), rtol=1e-14, atol=1e-15)
+    np.testing.assert_array_equal(q4, np.concatenate([q] * 2 * half))
+    np.testing.assert_allclose(v4, np.concatenate([x1] * half + [x2] * half), rtol=1e-14,
+                               atol=1e-15)
+    np.testing.assert_allclose(a4, np.concatenate([(a_r + kd * s_ref) / 2] + [a_r / 2] * p
+                                                  + [np.zeros(n)] * half),
+                               rtol=1e-14, atol=1e-15)
     np.testing.assert_allclose(s, s_ref, rtol=1e-14, atol=1e-15)
-    r = rng.uniform(-10, 10, 4 * n)
-    blocks = r.reshape(4, n).copy()
-    y = 2 * (blocks[1] + blocks[3])
-    tau_ref = 2 * blocks[0] - blocks[2] + 1.5 * y
-    ys, ss, clipped = torque(s, np.full(n, np.inf), r, 1.5)
-    np.testing.assert_allclose(r[:n], tau_ref, rtol=1e-14, atol=1e-13)
+    r = rng.uniform(-10, 10, 2 * half * n)
+    blocks = r.reshape(2 * half, n).copy()
+    raw = [2 * (blocks[1 + k] + blocks[half + 1 + k]) for k in range(p)]
+    cols = [raw[0]] + [c - raw[0] for c in raw[1:]]
+    theta, width = rng.uniform(0.1, 2, p + 2 * n), 0.2
+    zone = np.array([0.0, 0.1, 0.0, 0.3])
+    sign, g_fric = _friction(v_d, width, s, zone)
+    tau_ref = 2 * blocks[0] - blocks[half] + sum(theta[k] * cols[k] for k in range(p)) \
+        + theta[p:p + n] * v_d + theta[p + n:] * sign
+    g = np.empty(p + 2 * n)
+    total, ss, clipped = torque(s, np.full(n, np.inf), r, theta, v_d, width, zone, g)
+    np.testing.assert_allclose(r[:n], tau_ref, rtol=1e-13, atol=1e-12)
     np.testing.assert_array_equal(r[n:], blocks[1:].reshape(-1))  # the rest is left alone
-    assert ys == pytest.approx(float(y @ s), rel=1e-13)
+    np.testing.assert_allclose(g, np.concatenate([[float(c @ s) for c in cols], g_fric]),
+                               rtol=1e-12, atol=1e-13)
+    assert total == pytest.approx(float(np.sum(g)), rel=1e-12, abs=1e-12)
     assert ss == pytest.approx(float(s @ s), rel=1e-13)
     assert clipped == 0
-    r = np.concatenate([np.full(n, 100.0), np.zeros(3 * n)])
-    assert torque(s, np.full(n, 150.0), r, 1.0)[2] == 1  # tau = 200 > 150
+    r = np.concatenate([np.full(n, 100.0), np.zeros((2 * half - 1) * n)])
+    assert torque(s, np.full(n, 150.0), r, theta[:p], v_d, width, zone, g[:p])[2] == 1  # 200
     r[5] = np.nan
-    assert torque(s, np.full(n, 150.0), r, 1.0)[2] == -1
+    assert torque(s, np.full(n, 150.0), r, theta[:p], v_d, width, zone, g[:p])[2] == -1
     with pytest.raises(InputError, match=r"^slotine_inputs: kd: expected finite gains"):
         inputs(q4, v4, a4, s, lam, np.full(n, np.inf), euclidean, q, d, v, v_d, a_d)
+    with pytest.raises(InputError, match=r"^slotine_inputs: v4: expected shape"):
+        inputs(q4, np.empty(3 * n), a4, s, lam, kd, euclidean, q, d, v, v_d, a_d)
     with pytest.raises(InputError, match=r"^slotine_torque: limit: expected values >= 0"):
-        torque(s, -np.ones(n), r, 1.0)
+        torque(s, -np.ones(n), r, theta, v_d, width, zone, g)
     with pytest.raises(InputError, match=r"^slotine_torque: r: expected shape \(16,\)"):
-        torque(s, np.ones(n), np.zeros(3 * n), 1.0)
+        torque(s, np.ones(n), np.zeros(3 * n), theta, v_d, width, zone, g)
+    with pytest.raises(InputError, match=r"^slotine_torque: width: expected a finite"):
+        torque(s, np.ones(n), r, theta, v_d, -1.0, zone, g)
+    with pytest.raises(InputError, match=r"^slotine_torque: zone: expected values >= 0"):
+        torque(s, np.ones(n), r, theta, v_d, 1.0, -zone - 1.0, g)
 
 
 @compiled

@@ -57,7 +57,6 @@ defaults serve the UR5, the Panda and the package's arm.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from functools import partial
 
@@ -69,18 +68,31 @@ from sfc_pin.control.baselines import bank_gains
 from sfc_pin.control.design import DEFAULT_OMEGA
 from sfc_pin.control.laws import SFCTrackingController, TrackingController, _gains
 from sfc_pin.control.noise import SensorNoise
+from sfc_pin.control.parameter_estimate import (
+    DEAD_ZONE_SIGMAS,
+    DEFAULT_COM_RADIUS,
+    FRICTION_SIGN_VELOCITY,
+    LEAKAGE_SHARE,
+    NOISE_HALF_GAIN,
+    ParameterEstimator,
+    _frame_id,
+    adaptation_gain,
+    column_inertia,
+    column_parameters,
+    noise_dead_zone,
+    noise_gain_factor,
+    sliding_noise,
+)
 from sfc_pin.control.payload_terms import payload_step, slotine_inputs, slotine_torque
-from sfc_pin.errors import InputError, SettingsError, UnknownNameError
+from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
-from sfc_pin.model.frames import frame_id
-from sfc_pin.model.mismatch import frame_names, tip_frame
 from sfc_pin.model.robot import Robot
-from sfc_pin.model.trajectory import default_start
 
 __all__ = ["DEAD_ZONE_SIGMAS", "DEFAULT_ADAPTATION_RATE", "DEFAULT_KD", "DEFAULT_LAMBDA",
            "DEFAULT_SFC_ADAPTATION_RATE", "LEAKAGE_SHARE", "NOISE_HALF_GAIN",
            "AdaptiveComputedTorqueController", "AdaptiveSFCController", "adaptation_gain",
-           "noise_dead_zone", "noise_gain_factor", "payload_regressor", "sliding_noise"]
+           "estimate_regressor", "noise_dead_zone", "noise_gain_factor", "payload_regressor",
+           "sliding_noise"]
 
 #: Default Lambda of ``ctc-adaptive`` [1/s]: with ``kd`` the law's outer loop is the PD
 #: ``Kp = lam kd``, ``Kv = lam + kd`` (900 1/s^2 and 60 1/s, the ``ctc`` defaults).
@@ -95,16 +107,6 @@ DEFAULT_ADAPTATION_RATE = 2.0
 #: actual rate is below this one (about a quarter with 3 kg on the Panda, measured 0.5 1/s
 #: when asked for 2); 6 brings it near ``ctc-adaptive``'s.
 DEFAULT_SFC_ADAPTATION_RATE = 6.0
-#: How many standard deviations of the sliding variable's measurement noise the automatic
-#: dead zone spans (:func:`noise_dead_zone`).
-DEAD_ZONE_SIGMAS = 1.0
-#: The leakage rate [1/s] of the estimate towards ``initial_mass`` as a share of the
-#: adaptation rate, when the law is told a sensor noise: the leak alone biases the converged
-#: estimate by about this share of the payload.
-LEAKAGE_SHARE = 0.01
-#: The sliding-variable noise [rad/s] at which the automatic gain is halved
-#: (:func:`noise_gain_factor`): 4096 counts at 1 ms leave about 0.16 rad/s on the UR5.
-NOISE_HALF_GAIN = 0.5
 
 
 def payload_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayLike,
@@ -134,88 +136,67 @@ def payload_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayLi
     return np.asarray(jac.T @ w)
 
 
-def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike,
-                    rate: float = DEFAULT_ADAPTATION_RATE) -> float:
-    """The adaptation gain gamma [kg s^2 / m^2] that makes the estimate error decay at about
-    ``rate`` [1/s] under gravity alone.
+def estimate_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayLike,
+                       v_r: npt.ArrayLike, a_r: npt.ArrayLike, com: npt.ArrayLike = (0, 0, 0),
+                       estimate_com: bool = False, estimate_friction: bool = True,
+                       width: float = FRICTION_SIGN_VELOCITY,
+                       w: npt.ArrayLike | None = None) -> np.ndarray:
+    """The regressor of the adaptive laws' parameters, shape (nv, P): the
+    payload's columns ``M_k a_r + C_k(q, v) v_r + g_k`` (CRBA, Pinocchio's Coriolis matrix
+    and gravity of a model holding only column k's parameters, linearised at ``com`` [m],
+    :func:`sfc_pin.control.parameter_estimate.column_parameters`; mass [N m / kg], then the
+    first moments [N m / (kg m)]), then per joint ``w_j e_j`` and ``tanh(w_j / width) e_j``
+    (friction [N m per N m s/rad] and [1]) at the friction's velocity ``w`` (the laws give
+    the desired velocity; default ``v_r``). The NumPy reference of the laws' fast path; new
+    Pinocchio data each call.
 
-    Near a slowly varying configuration the closed loops reduce to ``s ~ -M^-1 Y m~ / k``
-    (``k`` [1/s] the loop's stiffness per unit of s: ``kd`` for ``ctc-adaptive``,
-    ``Kp / Lambda`` for ``sfc-adaptive``), so ``m~' ~ -gamma (Y' M^-1 Y / k) m~``. With
-    ``Y ~ -J' g0`` and the gravity direction averaged, ``Y' M^-1 Y ~ |g0|^2 tr(J M^-1 J')/3``,
-    evaluated at the robot's default start (:func:`sfc_pin.model.trajectory.default_start`):
-    ``gamma = rate k / (|g0|^2 tr(J M^-1 J') / 3)`` with ``k`` the mean of ``stiffness``.
-
-    Raises:
-        SettingsError: the frame does not move with the joints (its mass cannot be estimated),
-            or a rate or stiffness that is not positive.
+    Args:
+        robot: The nominal robot.
+        frame: The payload's frame.
+        q: Configuration (size nq).
+        v: Measured velocity [rad/s] (C's argument and the friction's).
+        v_r: Reference velocity [rad/s] (size nv).
+        a_r: Reference acceleration [rad/s^2] (size nv).
+        com: Centre of mass [m] the moments' columns are linearised at (frame axes).
+        estimate_com: Four payload columns (mass and first moments) instead of one.
+        estimate_friction: Append the 2 nv friction columns.
+        width: Smooth sign's width [rad/s].
+        w: Velocity [rad/s] of the friction columns; None for ``v_r``.
     """
-    if not _is_number(rate) or not (np.isfinite(rate) and rate > 0):
-        raise SettingsError(f"adaptation rate: expected a positive number [1/s], got {rate}",
-                            field="rate", value=rate)
-    k = np.asarray(stiffness, dtype=float)
-    if k.size == 0 or not np.all(np.isfinite(k)) or np.any(k <= 0):
-        raise SettingsError(f"stiffness: expected positive rates [1/s], got {k.tolist()}",
-                            field="stiffness", value=k.tolist())
-    model = robot.model
     fid = _frame_id(robot, frame)
-    data = model.createData()
-    q = robot.configuration(default_start(robot))
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
-    inertia = pin.crba(model, data, q)
-    mobility = float(np.trace(jac @ np.linalg.solve(inertia, jac.T))) / 3.0  # [1/kg]
-    g2 = float(model.gravity.linear @ model.gravity.linear)
-    if not mobility > 1e-12 or not g2 > 0:
-        raise SettingsError(f"frame {frame!r}: it does not move with the joints of robot "
-                            f"{robot.name!r} (or the model has no gravity), so the automatic "
-                            "adaptation gain is undefined; give gamma", field="gamma", value=None)
-    return float(rate * float(np.mean(k)) / (g2 * mobility))
+    qa, va = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+    vr, ar = np.asarray(v_r, dtype=float), np.asarray(a_r, dtype=float)
+    raw = []
+    for inertias, _ in _column_models(robot, fid, column_parameters(com, 4 if estimate_com
+                                                                    else 1)):
+        model = pin.Model(robot.model)
+        for i, inertia in enumerate(inertias):
+            model.inertias[i] = inertia
+        model.armature = np.zeros(robot.nv)
+        data = model.createData()
+        mass = pin.crba(model, data, qa)
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        coriolis = pin.computeCoriolisMatrix(model, data, qa, va)
+        raw.append(mass @ ar + coriolis @ vr + pin.computeGeneralizedGravity(model, data, qa))
+    cols = [raw[0]] + [col - raw[0] for col in raw[1:]]
+    if estimate_friction:
+        wa = vr if w is None else np.asarray(w, dtype=float)
+        cols += list(np.diag(wa)) + list(np.diag(np.tanh(wa / width)))
+    return np.array(cols).T
 
 
-def sliding_noise(noise: SensorNoise, lam: npt.ArrayLike) -> float:
-    """The standard deviation [rad/s] of the Euclidean norm's worth of measurement noise in
-    the sliding variable ``s = e' + Lambda e``: per joint ``sigma_v^2 + Lambda_j^2 sigma_p^2``
-    (position and velocity errors taken as independent), summed over the joints, square
-    root. ``lam`` [1/s] one per joint."""
-    lam2 = np.asarray(lam, dtype=float) ** 2
-    return float(np.sqrt(np.sum(noise.velocity_std**2 + lam2 * noise.position_std**2)))
-
-
-def noise_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
-    """The automatic dead zone [rad/s]: :data:`DEAD_ZONE_SIGMAS` times
-    :func:`sliding_noise`, below which ``|s|`` is taken for noise; 0 without noise."""
-    return 0.0 if noise is None else DEAD_ZONE_SIGMAS * sliding_noise(noise, lam)
-
-
-def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
-    """What the automatic adaptation gain is multiplied by under measurement noise,
-    ``1 / (1 + sigma_s / NOISE_HALF_GAIN)`` with ``sigma_s`` [rad/s] the
-    :func:`sliding_noise` (1 without noise): the noisier ``s``, the slower the estimate, so
-    that the noise it integrates moves it less."""
-    return 1.0 if noise is None else 1.0 / (1.0 + sliding_noise(noise, lam) / NOISE_HALF_GAIN)
-
-
-def _is_number(x: object) -> bool:
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
-
-
-def _frame_id(robot: Robot, frame: str) -> int:
-    known = frame_names(robot)
-    if not isinstance(frame, str) or frame not in known or not robot.model.existFrame(frame):
-        raise UnknownNameError(f"payload frame {frame!r} not found on robot {robot.name!r}; "
-                               f"frames carried by a joint are: {', '.join(known)}",
-                               field="frame", value=frame, known=known)
-    return frame_id(robot.model, frame)
-
-
-def _point_inertias(robot: Robot, fid: int, mass: float = 1.0) -> list[pin.Inertia]:
-    """Inertias of a model whose only mass is ``mass`` [kg] at the origin of frame ``fid``."""
+def _column_models(robot: Robot, fid: int, columns: np.ndarray,
+                   scale: float = 1.0) -> list[tuple[list[pin.Inertia], np.ndarray]]:
+    """Per payload column (dynamic parameters in the frame's axes, :func:`column_parameters`)
+    the inertias and armature of a model whose only inertial parameters are ``scale`` times
+    the column's, at the frame's parent joint."""
     model = robot.model
-    f = model.frames[fid]
-    out = [pin.Inertia.Zero() for _ in range(model.njoints)]
-    out[f.parentJoint] = pin.Inertia(mass, np.array(f.placement.translation), np.zeros((3, 3)))
+    parent = model.frames[fid].parentJoint
+    out = []
+    for params in columns:
+        inertias = [pin.Inertia.Zero() for _ in range(model.njoints)]
+        inertias[parent] = column_inertia(robot, fid, scale * params)
+        out.append((inertias, np.zeros(robot.nv)))
     return out
 
 
@@ -242,162 +223,60 @@ def _stacked(model: pin.Model, copies: Sequence[tuple[Sequence[pin.Inertia], np.
     return out
 
 
-class _PayloadEstimate:
-    """State and rules shared by the adaptive laws: frame, gain, bounds, the estimate and its
-    per-sample history (a mixin of a TrackingController)."""
-
-    robot: Robot
-    model: pin.Model
-    frame: str
-    gamma: float
-    mass_bounds: tuple[float, float]
-    initial_mass: float
-    freeze_when_saturated: bool
-    dead_zone: float
-    leakage: float
-    lam: np.ndarray
-
-    def _init_estimate(self, robot: Robot, frame: str | None, gamma: float | None,
-                       stiffness: np.ndarray, rate: float,
-                       mass_bounds: tuple[float, float] | None,
-                       initial_mass: float, freeze_when_saturated: bool,
-                       dead_zone: float | None, leakage: float | None,
-                       noise: SensorNoise | None) -> None:
-        self.frame = tip_frame(robot) if frame is None else frame
-        self._fid = _frame_id(robot, self.frame)
-        if noise is not None and not isinstance(noise, SensorNoise):
-            raise SettingsError(f"noise: expected a SensorNoise or None, got {noise!r}",
-                                field="noise", value=noise)
-        #: The sensor noise the defaults were sized for (None: exact measurements).
-        self.noise = noise
-        if gamma is None:
-            gamma = adaptation_gain(robot, self.frame, stiffness, rate) \
-                * noise_gain_factor(noise, self.lam)
-        if not _is_number(gamma) or not (np.isfinite(gamma) and gamma >= 0):
-            raise SettingsError(f"gamma: expected a finite adaptation gain >= 0 [kg s^2/m^2], got "
-                                f"{gamma!r}", field="gamma", value=gamma)
-        self.gamma = float(gamma)
-        total = float(sum(inertia.mass for inertia in robot.model.inertias))
-        bounds = (0.0, total) if mass_bounds is None else mass_bounds
-        try:
-            lo, hi = (float(b) for b in bounds)
-        except (TypeError, ValueError) as exc:
-            raise SettingsError(f"mass_bounds: expected two numbers (low, high) [kg], got "
-                                f"{mass_bounds!r}", field="mass_bounds", value=mass_bounds) from exc
-        if not (np.isfinite(lo) and lo >= 0 and lo <= hi) or np.isnan(hi):
-            raise SettingsError(f"mass_bounds: expected 0 <= low <= high [kg], got {bounds!r}",
-                                field="mass_bounds", value=bounds)
-        self.mass_bounds = (lo, hi)
-        if not _is_number(initial_mass) or not (np.isfinite(initial_mass)
-                                                 and lo <= initial_mass <= hi):
-            raise SettingsError(f"initial_mass: expected a number within mass_bounds "
-                                f"[{lo:g}, {hi:g}] kg, got {initial_mass!r}", field="initial_mass",
-                                value=initial_mass)
-        self.initial_mass = float(initial_mass)
-        if dead_zone is None:
-            dead_zone = noise_dead_zone(noise, self.lam)
-        if not _is_number(dead_zone) or not (np.isfinite(dead_zone) and dead_zone >= 0):
-            raise SettingsError(f"dead_zone: expected a finite number >= 0 [rad/s], got "
-                                f"{dead_zone!r}", field="dead_zone", value=dead_zone)
-        self.dead_zone = float(dead_zone)
-        if leakage is None:
-            leakage = 0.0 if noise is None else LEAKAGE_SHARE * rate
-        if not _is_number(leakage) or not (np.isfinite(leakage) and leakage >= 0):
-            raise SettingsError(f"leakage: expected a finite rate >= 0 [1/s], got {leakage!r}",
-                                field="leakage", value=leakage)
-        self.leakage = float(leakage)
-        self.freeze_when_saturated = bool(freeze_when_saturated)
-        self._limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
-        self._unit = _point_inertias(robot, self._fid)
-        self._mass = self.initial_mass
-        self._gain_dt = 0.0  # gamma * dt; 0 until reset() gives the sample period
-        self._leak_dt = 0.0  # leakage * dt
-        self._history: list[float] = []
-        #: Samples since the last reset whose update was skipped because the commanded
-        #: torque exceeded the effort limit (freeze_when_saturated).
-        self.saturated_samples = 0
-
-    def reset(self, dt: float) -> None:
-        """Start a run sampled every ``dt`` [s] (> 0): the estimate returns to
-        ``initial_mass`` and the history is cleared. Until the first reset the estimate is
-        not updated (the law knows no sample period)."""
-        if not _is_number(dt) or not (np.isfinite(dt) and dt > 0):
-            raise InputError(f"reset: dt: expected a positive sample period [s], got {dt!r}",
-                             field="dt", value=dt)
-        self._gain_dt = self.gamma * float(dt)
-        self._leak_dt = self.leakage * float(dt)
-        self._history = []
-        self.saturated_samples = 0
-        self._mass = self.initial_mass
-
-    def _update(self, m: float, ys: float, ss: float, clipped: int) -> None:
-        """Record the estimate ``m`` [kg] a sample used, then the Euler step of
-        ``m' = gamma Y's - leakage (m - initial_mass)`` projected onto the bounds, unless
-        frozen: ``clipped > 0`` (the torque clip's verdict) with freeze_when_saturated, or
-        ``ss = |s|^2`` below the dead zone's square."""
-        self._history.append(m)
-        if self.freeze_when_saturated and clipped > 0:
-            self.saturated_samples += 1
-        elif not self.dead_zone or ss >= self.dead_zone * self.dead_zone:
-            lo, hi = self.mass_bounds
-            step = self._gain_dt * ys - self._leak_dt * (m - self.initial_mass)
-            self._mass = min(max(m + step, lo), hi)
-
-    @property
-    def estimate(self) -> float:
-        """The current payload estimate [kg] (the one the next sample uses)."""
-        return self._mass
-
-    @property
-    def history(self) -> np.ndarray:
-        """The estimate [kg] each sample's torque used since the last reset, one per call of
-        :meth:`torque` (a new array)."""
-        return np.array(self._history, dtype=float)
-
-    def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, v_r: npt.ArrayLike,
-                  a_r: npt.ArrayLike) -> np.ndarray:
-        """The payload's Slotine-Li regressor at this law's frame [N m / kg]
-        (:func:`payload_regressor`)."""
-        return payload_regressor(self.robot, self.frame, q, v, v_r, a_r)
-
-
-class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
-    """Slotine and Li's adaptive law for the mass of a payload at a frame (``ctc-adaptive``).
+class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
+    """Slotine and Li's adaptive law for a payload at a frame and the joints' friction
+    (``ctc-adaptive``).
 
     With ``e = q_d - q`` (``pin.difference``), ``e' = v_d - v``, ``Lambda = lam``,
 
         s = e' + Lambda e,  v_r = v_d + Lambda e,  a_r = a_d + Lambda e',
-        tau = M(q) a_r + C(q, v) v_r + g(q) + m_hat Y(q, v, v_r, a_r) + K_D(q) s,
-        m_hat' = gamma Y(q, v, v_r, a_r)' s   (projected onto mass_bounds),
+        tau = M(q) a_r + C(q, v) v_r + g(q) + Y(q, v, v_r, a_r) theta_hat + K_D(q) s,
+        theta_hat' = Gamma Y(q, v, v_r, a_r)' s   (projected onto the bounded set),
 
-    ``M, C, g`` the nominal model's (``C`` Christoffel), ``Y`` the payload regressor (module
-    docstring) and ``K_D(q) = kd M(q)``: the damping scales with the robot's inertia, so
-    one default fits any robot, and in the error it is the PD outer loop
-    ``a_d + kd Lambda e + (kd + Lambda) e'`` (:meth:`feedback`).
+    ``M, C, g`` the nominal model's (``C`` Christoffel), ``Y`` the regressor of the estimated
+    parameters (:mod:`sfc_pin.control.parameter_estimate`: the payload's mass, its first
+    moments if asked, each joint's viscous and Coulomb friction at the desired velocity
+    ``v_d``) and
+    ``K_D(q) = kd M(q)``: the damping scales with the robot's inertia, so one default fits
+    any robot, and in the error it is the PD outer loop ``a_d + kd Lambda e + (kd + Lambda)
+    e'`` (:meth:`feedback`).
 
-    Proof (payload-only mismatch, no friction, the torque applied as computed, continuous
-    time). The plant obeys ``M_p q'' + C_p v + g_p = tau``; since ``v = v_r - s`` and
-    ``q'' = a_r - s'``, ``M_p s' = M_p a_r + C_p v_r + g_p - C_p s - tau
-    = -m~ Y - C_p s - K_D s`` with ``m~ = m_hat - m``. For
-    ``V = 1/2 s' M_p s + m~^2 / (2 gamma)``,
-    ``V' = s' M_p s' + 1/2 s' (d/dt M_p) s + m~ m_hat' / gamma
-    = -s' K_D s + m~ (m_hat' / gamma - Y's) = -kd s' M s <= 0``
+    Proof (the mismatch within the estimated parameters: a point payload, and a friction
+    ``F(v) = fv v + fc tanh(v / width)``; the torque applied as computed, continuous time).
+    The plant obeys ``M_p q'' + C_p v + g_p + F(v) = tau``; since ``v = v_r - s`` and
+    ``q'' = a_r - s'``, ``M_p s' = -Y theta~ - C_p s - K_D s + d`` with ``theta~ = theta_hat
+    - theta`` and ``d = F(v) - F(v_d)``, the friction's columns taken at the desired velocity
+    (noise-free, and a stuck joint is still pushed the way it should go). For
+    ``V = 1/2 s' M_p s + theta~' Gamma^-1 theta~ / 2``,
+    ``V' = -s' K_D s + s'd + theta~' (Gamma^-1 theta_hat' - Y's) = -kd s' M s + s'd``.
+    Without friction in the plant ``d = 0`` and ``V' = -kd s' M s <= 0``; with it ``d`` is
+    bounded (``|d_j| <= fv_j |e'_j| + 2 fc_j``) and vanishes with ``e'`` away from velocity
+    reversals, so ``s`` is ultimately bounded, not proven to vanish; columns at
+    ``v_r = v_d + Lambda e`` would make ``s'd`` dissipative, but ``Lambda e`` carries the
+    position noise into the columns, which then correlate with ``s`` and drive the estimates
+    up
     (skew ``d/dt M_p - 2 C_p``; the update cancels the cross term: with s = e' + Lambda e
-    defined from ``e = q_d - q`` the sign is ``+gamma Y's``, the textbook ``-Gamma Y's``
-    being for ``s`` built from ``q - q_d``). So ``s``, ``m~`` stay bounded, ``s -> 0``
-    (Barbalat, bounded desired motion) and then ``e -> 0``; the estimate converges to ``m``
-    when the motion excites ``Y`` (gravity alone does, wherever ``J' g0 != 0``). The
-    projection keeps ``V'`` <= 0 when ``m`` lies within the bounds. Sampled at 1 ms, ``V``
-    still decreases up to a small discretisation error (``tests/test_adaptive.py``).
+    defined from ``e = q_d - q`` the sign is ``+Gamma Y's``, the textbook ``-Gamma Y's``
+    being for ``s`` built from ``q - q_d``). So ``s``, ``theta~`` stay bounded, ``s -> 0``
+    (Barbalat, bounded desired motion) and then ``e -> 0``; the estimate converges where the
+    motion excites ``Y`` (gravity alone excites the mass wherever ``J' g0 != 0``; the friction
+    needs motion). The projection (a box for the mass and the friction, diagonal ``Gamma``)
+    keeps ``V'`` <= 0 when the truth lies within the bounds; the moments' radial scaling is a
+    map into the set, not an orthogonal projection. The first moments enter through columns
+    linearised at the estimate's centre of mass (:data:`COM_RELINEARISE`), exact there and not
+    covered by the proof elsewhere. The plant's dry friction is a sign with stick and slip,
+    not ``tanh``: the difference is a bounded disturbance. Sampled at 1 ms, ``V`` still
+    decreases up to a small discretisation error (``tests/test_adaptive.py``).
 
     Fast path: ``C(q, v) w`` with the Christoffel ``C`` is symmetric bilinear in ``(v, w)``,
     so ``M a_r + C(v) v_r + g = 2 RNEA(q, v + v_r/8, a_r/2) - RNEA(q, sqrt 2 (v - v_r/8), 0)``
     (exactly; ``K_D s`` is folded into the first acceleration), and the same two
-    evaluations of a model whose only mass is 1 kg at the frame give ``Y``. The four RNEA
-    run in ONE Pinocchio call on a model stacking four copies of the robot (nominal, 1 kg,
-    nominal, -1/2 kg, so that ``Y = 2 RNEA_B + 2 RNEA_D``); one kernel call writes its inputs
-    and one more gives ``tau`` and ``Y's`` from its result
-    (:mod:`sfc_pin.control.payload_terms`).
+    evaluations of a model whose only inertial parameters are a payload column's give that
+    column. The RNEA run in ONE Pinocchio call on a model stacking copies of the robot
+    (nominal, the p columns, nominal, -1/2 times the p columns, so that ``Y_k = 2 RNEA_B_k +
+    2 RNEA_D_k``); one kernel call writes its inputs, one more gives ``tau`` and ``Y's`` from
+    its result and a third updates the estimate (:mod:`sfc_pin.control.payload_terms`). The
+    friction columns need no RNEA.
 
     Args:
         robot: The nominal robot model (no payload).
@@ -407,11 +286,12 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
         kd: Damping rate [1/s] of ``K_D(q) = kd M(q)`` [N m s/rad], one positive number
             (default 30; an array of equal values is accepted, not different ones: ``K_D``
             must stay symmetric positive definite).
-        gamma: Adaptation gain [kg s^2 / m^2], >= 0 (0: a fixed estimate); None for
-            :func:`adaptation_gain` with stiffness ``kd``.
-        mass_bounds: (low, high) [kg] the estimate is projected onto; default
+        gamma: Adaptation gain of the mass [kg s^2 / m^2], >= 0 (0: a fixed mass); None for
+            :func:`adaptation_gain` with stiffness ``kd``. The moments' and the friction's
+            gains are automatic (:attr:`gains`).
+        mass_bounds: (low, high) [kg] the mass estimate is projected onto; default
             (0, the robot's total mass).
-        initial_mass: Estimate at the start of a run [kg], within the bounds.
+        initial_mass: Mass estimate at the start of a run [kg], within the bounds.
         freeze_when_saturated: Skip the update at samples whose commanded torque exceeds
             the robot's effort limit on some joint.
         dead_zone: Skip the update while ``|s| <`` this [rad/s] (0: never); None for
@@ -419,6 +299,10 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
         leakage: Sigma-modification rate [1/s], >= 0; None for :data:`LEAKAGE_SHARE` of the
             adaptation rate with ``noise``, 0 without.
         noise: The sensor's noise the defaults are sized for; None for exact measurements.
+        estimate_friction: Estimate each joint's viscous and Coulomb friction (default).
+        estimate_com: Estimate the payload's centre of mass too (its first moments; off by
+            default: it stacks six more copies of the robot in the RNEA call).
+        com_radius: Bound [m] of the centre of mass's distance from the frame's origin.
 
     Raises:
         SettingsError: a gain, bound or initial mass that is not valid (``field`` names it).
@@ -430,7 +314,8 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
                  gamma: float | None = None, mass_bounds: tuple[float, float] | None = None,
                  initial_mass: float = 0.0, freeze_when_saturated: bool = True,
                  dead_zone: float | None = None, leakage: float | None = None,
-                 noise: SensorNoise | None = None) -> None:
+                 noise: SensorNoise | None = None, estimate_friction: bool = True,
+                 estimate_com: bool = False, com_radius: float = DEFAULT_COM_RADIUS) -> None:
         TrackingController.__init__(self, robot)
         self.lam = _gains("lam", lam, robot)
         self.kd = _gains("kd", kd, robot)
@@ -439,84 +324,111 @@ class AdaptiveComputedTorqueController(_PayloadEstimate, TrackingController):
                                 f"stay symmetric), got {self.kd.tolist()}", field="kd",
                                 value=self.kd.tolist())
         self._init_estimate(robot, frame, gamma, self.kd, DEFAULT_ADAPTATION_RATE, mass_bounds,
-                            initial_mass, freeze_when_saturated, dead_zone, leakage, noise)
-        n, nq = robot.nv, robot.nq
+                            initial_mass, freeze_when_saturated, dead_zone, leakage, noise,
+                            estimate_friction, estimate_com, com_radius)
+        n, nq, p = robot.nv, robot.nq, self._p
         nominal = (list(self.model.inertias), np.asarray(self.model.armature))
-        unit = (self._unit, np.zeros(n))
-        half = (_point_inertias(robot, self._fid, -0.5), np.zeros(n))
-        # copies A, C: the nominal robot; B: 1 kg at the frame, D: -1/2 kg there (nothing
-        # else), so that Y = 2 B + 2 D
-        self._stack = _stacked(self.model, [nominal, unit, nominal, half])
+        columns = self._columns()
+        # copies A, C: the nominal robot; B_k: column k's parameters, D_k: -1/2 times them
+        # (nothing else), so that Y_k = 2 B_k + 2 D_k
+        self._stack = _stacked(self.model, [nominal, *_column_models(robot, self._fid, columns),
+                                            nominal,
+                                            *_column_models(robot, self._fid, columns, -0.5)])
         self._stack_data = self._stack.createData()
         #: Whether e = q_d - q (every joint's configuration is its coordinate: nq = nv).
         self._euclidean = nq == n
-        q4, v4, a4, self._s = np.empty(4 * nq), np.empty(4 * n), np.empty(4 * n), np.empty(n)
+        copies = 2 * (p + 1)
+        q4, v4, a4 = np.empty(copies * nq), np.empty(copies * n), np.empty(copies * n)
+        self._s = np.empty(n)
         self._inputs = partial(slotine_inputs, q4, v4, a4, self._s, self.lam, self.kd,
                                int(self._euclidean))
         self._rnea = partial(pin.rnea, self._stack, self._stack_data, q4, v4, a4)
         self._terms = partial(slotine_torque, self._s, self._limit)
         self._n = n
 
+    def _set_columns(self) -> None:
+        """The copies B_k and D_k of the stacked model get the payload's columns at the
+        current linearisation."""
+        model, p = self.model, self._p
+        parent = model.frames[self._fid].parentJoint
+        for k, params in enumerate(self._columns()):
+            for copy, scale in ((1 + k, 1.0), (p + 2 + k, -0.5)):
+                jid = copy * (model.njoints - 1) + parent
+                self._stack.inertias[jid] = column_inertia(self.robot, self._fid, scale * params)
+
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """``kd Lambda e + (kd + Lambda) e'`` [rad/s^2]: the outer loop of the law, exact
-        with the payload known (``torque`` adds ``C(q, v) s`` and the payload terms, which
+        with the payload known (``torque`` adds ``C(q, v) s`` and the estimated terms, which
         the error alone does not determine)."""
         return self.kd * self.lam * e + (self.kd + self.lam) * de
+
+    def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, v_r: npt.ArrayLike,
+                  a_r: npt.ArrayLike, v_d: npt.ArrayLike) -> np.ndarray:
+        """The Slotine-Li regressor of the estimated parameters, shape (nv, P), the friction's
+        columns at the desired velocity ``v_d`` [rad/s] (:func:`estimate_regressor` at this
+        law's frame and linearisation)."""
+        return estimate_regressor(self.robot, self.frame, q, v, v_r, a_r, self._com_lin,
+                                  self.estimates_com, self.estimates_friction,
+                                  self.friction_width, v_d)
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:
         """Joint torques [N m] of the adaptive law (a new array, size nv), then one update
         of the estimate (recorded in :attr:`history`). Same arguments and errors as
         :meth:`TrackingController.torque`."""
-        m = self._mass
         try:
             if q.shape != self._q_shape or q_d.shape != self._q_shape:
                 raise ValueError("q, q_d: wrong shape")
+            if self._p == 4:
+                self._relinearise()
             self._inputs(q, q_d if self._euclidean else pin.difference(self.model, q, q_d),
                          v, v_d, a_d)
             r = self._rnea()
-            ys, ss, clipped = self._terms(r, m)
+            total, ss, clipped = self._terms(r, self._theta, v_d, self.friction_width,
+                                             self.friction_zone, self._g)
         except (AttributeError, TypeError, ValueError) as exc:
             return self._refused(exc, q, v, q_d, v_d, a_d)
-        if not math.isfinite(ys):
+        if not self._update(total, ss, clipped):
             raise self._bad_input(q, v, q_d, v_d, a_d)
-        self._update(m, ys, ss, clipped)
         return r[:self._n]
 
 
-class AdaptiveSFCController(_PayloadEstimate, SFCTrackingController):
-    """The paper's law (2) on the model with an estimated payload (``sfc-adaptive``).
+class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
+    """The paper's law (2) on the model with an estimated payload and friction
+    (``sfc-adaptive``).
 
-        tau = M_hat(q) [a_d + Phi(e, e')] + C_hat(q, v) v + g_hat(q)
-            = RNEA_nominal(q, v, a) + m_hat Y(q, v, v, a),   a = a_d + Phi(e, e'),
-        m_hat' = gamma Y(q, v, v, a)' sat(s),   s = e' + Lambda e   (projected onto
-        mass_bounds),
+        tau = M_hat(q) [a_d + Phi(e, e')] + C_hat(q, v) v + g_hat(q) + F_hat(v)
+            = RNEA_nominal(q, v, a) + Y(q, v, v, a) theta_hat,   a = a_d + Phi(e, e'),
+        theta_hat' = Gamma Y(q, v, v, a)' sat(s),   s = e' + Lambda e   (projected onto the
+        bounded set),
 
+    ``Y`` the regressor of the estimated parameters (:mod:`sfc_pin.control.parameter_estimate`),
     ``Lambda = Kv / 2`` per joint from the bank's near-origin gains
     (:func:`sfc_pin.control.baselines.bank_gains`) unless ``lam`` is given, and ``sat``
     clips each ``s_j`` to ``+/-(p1_rate + Lambda p1_error)``, its largest value inside the
     bank's innermost cell (where ``Phi`` is the PD below). With the payload known and fixed
-    (``initial_mass = m``, ``gamma = 0``) the torque IS the paper's law on the true robot.
+    (``initial_mass = m``, ``gamma = 0``, no friction estimated) the torque IS the paper's law
+    on the true robot.
 
     What is proven and what is not:
 
     - proven (the paper): with the model exact, ``V(e, e')`` of eq. (5)
       (:class:`sfc_pin.fuzzy.lyapunov.LyapunovFunction`) decreases along the closed loop and
-      the errors converge to zero; that covers this law with ``m_hat = m``;
+      the errors converge to zero; that covers this law with ``theta_hat = theta``;
     - the adaptive part is a certainty-equivalence extension, not covered by a proof. The
-      closed loop is ``e'' = -Phi(e, e') - M_p^-1 Y m~`` (``m~ = m_hat - m``). Inside the
-      innermost cell ``Phi`` is the PD ``Kp e + Kv e'``, and per joint
-      ``s = H(p) [-(M_p^-1 Y m~)_j]`` with ``H(p) = (p + Lambda) / (p^2 + Kv p + Kp)``,
+      closed loop is ``e'' = -Phi(e, e') - M_p^-1 Y theta~``. Inside the innermost cell
+      ``Phi`` is the PD ``Kp e + Kv e'``, and per joint
+      ``s = H(p) [-(M_p^-1 Y theta~)_j]`` with ``H(p) = (p + Lambda) / (p^2 + Kv p + Kp)``,
       strictly positive real for ``0 < Lambda < Kv`` (hence ``Kv / 2``; for a critically
-      damped joint it is the double root, ``s' + Lambda s = -(M_p^-1 Y m~)_j``). When every
-      joint has the same ``H`` and ``q`` varies slowly, ``m~' ~ -gamma H(p)[Y' M_p^-1 Y m~]``
-      with ``Y' M_p^-1 Y > 0``: a positive real loop, so the estimate converges (the sign
-      ``+gamma`` is the one that makes it so with ``e = q_d - q``). Outside the cell
-      (``Phi`` saturates, the loop gain is no longer ``Kp``) the argument is void and ``sat``
-      bounds the update instead: without it a large start error on the UR5 drove the
-      estimate from bound to bound. Joints with different ``H``, fast motion or clipped
-      torques are not covered either; ``tests/test_adaptive.py`` measures ``V`` of eq. (5)
-      along runs instead of claiming it.
+      damped joint it is the double root, ``s' + Lambda s = -(M_p^-1 Y theta~)_j``). When
+      every joint has the same ``H`` and ``q`` varies slowly,
+      ``theta~' ~ -Gamma H(p)[Y' M_p^-1 Y theta~]`` with ``Y' M_p^-1 Y >= 0``: a positive real
+      loop, so the estimate converges where ``Y`` is excited (the sign ``+Gamma`` is the one
+      that makes it so with ``e = q_d - q``). Outside the cell (``Phi`` saturates, the loop
+      gain is no longer ``Kp``) the argument is void and ``sat`` bounds the update instead:
+      without it a large start error on the UR5 drove the estimate from bound to bound.
+      Joints with different ``H``, fast motion or clipped torques are not covered either;
+      ``tests/test_adaptive.py`` measures ``V`` of eq. (5) along runs instead of claiming it.
 
     Args:
         robot: The nominal robot model (no payload).
@@ -524,10 +436,13 @@ class AdaptiveSFCController(_PayloadEstimate, SFCTrackingController):
         frame: Frame whose origin carries the payload; default the robot's tip.
         lam: Lambda [1/s] of the sliding variable, a scalar or one per joint, positive;
             None for half the bank's near-origin ``Kv``.
-        gamma: Adaptation gain [kg s^2 / m^2], >= 0; None for :func:`adaptation_gain` with
-            stiffness ``Kp / Lambda`` and :data:`DEFAULT_SFC_ADAPTATION_RATE`.
-        mass_bounds, initial_mass, freeze_when_saturated, dead_zone, leakage, noise: as for
-            :class:`AdaptiveComputedTorqueController` (the dead zone applies to ``sat(s)``).
+        gamma: Adaptation gain of the mass [kg s^2 / m^2], >= 0; None for
+            :func:`adaptation_gain` with stiffness ``Kp / Lambda`` and
+            :data:`DEFAULT_SFC_ADAPTATION_RATE`.
+        mass_bounds, initial_mass, freeze_when_saturated, dead_zone, leakage, noise,
+        estimate_friction, estimate_com, com_radius: as for
+            :class:`AdaptiveComputedTorqueController` (the dead zone applies to ``sat(s)``;
+            ``estimate_com`` runs the payload's four columns as four stacked copies).
 
     Raises:
         SettingsError: the bank's size differs from the robot's, or a gain, bound or initial
@@ -539,47 +454,79 @@ class AdaptiveSFCController(_PayloadEstimate, SFCTrackingController):
                  lam: npt.ArrayLike | None = None, gamma: float | None = None,
                  mass_bounds: tuple[float, float] | None = None, initial_mass: float = 0.0,
                  freeze_when_saturated: bool = True, dead_zone: float | None = None,
-                 leakage: float | None = None, noise: SensorNoise | None = None) -> None:
+                 leakage: float | None = None, noise: SensorNoise | None = None,
+                 estimate_friction: bool = True, estimate_com: bool = False,
+                 com_radius: float = DEFAULT_COM_RADIUS) -> None:
         SFCTrackingController.__init__(self, robot, bank)
         kp, kv, _ = bank_gains(bank)
         self.lam = _gains("lam", 0.5 * kv if lam is None else lam, robot)
         self._init_estimate(robot, frame, gamma, kp / self.lam, DEFAULT_SFC_ADAPTATION_RATE,
                             mass_bounds, initial_mass, freeze_when_saturated, dead_zone,
-                            leakage, noise)
-        model, n = self.model, robot.nv
-        self._unit_model = pin.Model(model)
-        for i in range(model.njoints):
-            self._unit_model.inertias[i] = self._unit[i]
-        self._unit_model.armature = np.zeros(n)
+                            leakage, noise, estimate_friction, estimate_com, com_radius)
+        n, nq, p = robot.nv, robot.nq, self._p
+        # the payload's columns: one model per column, stacked when there are several
+        self._unit_model = _stacked(self.model, _column_models(robot, self._fid,
+                                                               self._columns()))
         self._unit_data = self._unit_model.createData()
+        self._tiled = (np.empty((p, nq)), np.empty((p, n)), np.empty((p, n)))
         #: The bound of sat(s) per joint [rad/s]: s at the corner of the innermost cell.
-        self.sliding_bound = np.array([p.error_rate[0] for p in bank.partitions]) \
-            + self.lam * np.array([p.error[0] for p in bank.partitions])
+        self.sliding_bound = np.array([pt.error_rate[0] for pt in bank.partitions]) \
+            + self.lam * np.array([pt.error[0] for pt in bank.partitions])
         self.sliding_bound.flags.writeable = False
-        #: ``payload_terms(tau, y, e, v, v_d, m) -> (y's, s's, clipped)``: sat(s) into
-        #: ``self._s_sat`` and ``tau += m y`` in place (:func:`payload_step_numpy`).
+        #: ``payload_terms(tau, y, e, v, v_d, theta, width, zone, g) -> (sum g, s's,
+        #: clipped)``:
+        #: sat(s) into ``self._s_sat`` and ``tau += Y theta`` in place
+        #: (:func:`sfc_pin.control.payload_terms.payload_step_numpy`).
         self._s_sat = np.empty(n)
         self._payload_terms = partial(payload_step, self._s_sat, self.lam, self.sliding_bound,
                                       self._limit)
+
+    def _set_columns(self) -> None:
+        """The stacked column models get the payload's columns at the current
+        linearisation."""
+        model = self.model
+        parent = model.frames[self._fid].parentJoint
+        for k, params in enumerate(self._columns()):
+            jid = k * (model.njoints - 1) + parent
+            self._unit_model.inertias[jid] = column_inertia(self.robot, self._fid, params)
+
+    def _column_torques(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """The payload's columns' RNEA at ``(q, v, a)``, stacked (size p nv)."""
+        if self._p == 1:
+            return pin.rnea(self._unit_model, self._unit_data, q, v, a)
+        qs, vs, as_ = self._tiled
+        qs[:], vs[:], as_[:] = q, v, a
+        return pin.rnea(self._unit_model, self._unit_data, qs.reshape(-1), vs.reshape(-1),
+                        as_.reshape(-1))
+
+    def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
+                  v_d: npt.ArrayLike) -> np.ndarray:
+        """The regressor of the estimated parameters, shape (nv, P), as the law evaluates it:
+        the payload's columns at ``(q, v, v, a)`` and the friction's at the desired velocity
+        ``v_d`` [rad/s] (:func:`estimate_regressor`)."""
+        return estimate_regressor(self.robot, self.frame, q, v, v, a, self._com_lin,
+                                  self.estimates_com, self.estimates_friction,
+                                  self.friction_width, v_d)
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:
         """Joint torques [N m] of the law on the estimated model (a new array, size nv), then
         one update of the estimate (recorded in :attr:`history`). Same arguments and errors
         as :meth:`TrackingController.torque`."""
-        m = self._mass
         try:
             if q.shape != self._q_shape or q_d.shape != self._q_shape:
                 raise ValueError("q, q_d: wrong shape")
+            if self._p == 4:
+                self._relinearise()
             e = pin.difference(self.model, q, q_d)
             a = self._outer(e, v, v_d, a_d)
             tau = pin.rnea(self.model, self.data, q, v, a)
-            y = pin.rnea(self._unit_model, self._unit_data, q, v, a)
-            ys, ss, clipped = self._payload_terms(tau, y, e, v, v_d, m)
+            y = self._column_torques(q, v, a)
+            total, ss, clipped = self._payload_terms(tau, y, e, v, v_d, self._theta,
+                                                     self.friction_width, self.friction_zone,
+                                                     self._g)
         except (AttributeError, TypeError, ValueError) as exc:
             return self._refused(exc, q, v, q_d, v_d, a_d)
-        if not math.isfinite(ys):
+        if not self._update(total, ss, clipped):
             raise self._bad_input(q, v, q_d, v_d, a_d)
-        self._update(m, ys, ss, clipped)
         return tau
-

@@ -1,15 +1,22 @@
 """The adaptive laws' per-sample arithmetic around their RNEA calls, compiled or in NumPy.
 
-Each law's step is its Pinocchio calls plus one or two of these; :data:`payload_step`,
-:data:`slotine_inputs` and :data:`slotine_torque` are the compiled kernels
-(``sfc_pin._kernels``) when they run, else the NumPy twins below, chosen once at import
+Each law's step is its Pinocchio calls plus two or three of these; :data:`payload_step`,
+:data:`slotine_inputs`, :data:`slotine_torque` and :data:`adapt_update` are the compiled
+kernels (``sfc_pin._kernels``) when they run, else the NumPy twins below, chosen once at import
 (:mod:`sfc_pin.kernels`). Both refuse bad arguments with :class:`sfc_pin.errors.InputError`
 naming the function and the argument.
 
-- ``payload_step``: ``sfc-adaptive``'s sliding variable, ``Y's`` and ``tau + m_hat Y``;
-- ``slotine_inputs`` and ``slotine_torque``: ``ctc-adaptive``'s inputs of its RNEA on four
+The estimated parameters are one vector ``theta = [payload (p), fv (n), fc (n)]``: the
+payload's mass [kg] (p = 1) or its mass and first moments ``m c`` [kg m] in the frame's axes
+(p = 4), then each joint's viscous [N m s/rad] and Coulomb [N m] friction (absent when the law
+estimates no friction). Their regressor is the payload's p columns, given as RNEA results,
+and per joint the desired velocity ``v_d`` and its smooth sign ``tanh(v_d / width)``.
+
+- ``payload_step``: ``sfc-adaptive``'s sliding variable, ``Y' sat(s)`` and ``tau + Y theta``;
+- ``slotine_inputs`` and ``slotine_torque``: ``ctc-adaptive``'s inputs of its RNEA on
   stacked copies of the robot, and its torque and ``Y's`` from that RNEA's result
-  (:class:`sfc_pin.control.adaptive.AdaptiveComputedTorqueController` gives the identity).
+  (:class:`sfc_pin.control.adaptive.AdaptiveComputedTorqueController` gives the identity);
+- ``adapt_update``: both laws' projected update of ``theta``.
 
 Units: errors [rad], velocities [rad/s], accelerations [rad/s^2], torques [N m], masses [kg],
 gains [1/s].
@@ -26,8 +33,8 @@ import numpy as np
 from sfc_pin.errors import InputError
 from sfc_pin.kernels import clip_verdict, native, vector
 
-__all__ = ["payload_step", "payload_step_numpy", "slotine_inputs", "slotine_inputs_numpy",
-           "slotine_torque", "slotine_torque_numpy"]
+__all__ = ["adapt_update", "adapt_update_numpy", "payload_step", "payload_step_numpy",
+           "slotine_inputs", "slotine_inputs_numpy", "slotine_torque", "slotine_torque_numpy"]
 
 _SQRT2 = math.sqrt(2.0)
 
@@ -43,54 +50,104 @@ def _check(function: str, **arrays: tuple[np.ndarray, str]) -> None:
                              field=name, value=bad)
 
 
-def _mass(function: str, m: Any) -> float:
-    is_number = isinstance(m, (int, float, np.integer, np.floating)) and not isinstance(m, bool)
-    if not is_number or not math.isfinite(m):
-        raise InputError(f"{function}: m: expected a finite mass, received {m!r}", field="m",
-                         value=m)
-    return float(m)
+def _columns(function: str, n: int, y: np.ndarray, theta: np.ndarray,
+             g: np.ndarray) -> tuple[int, bool]:
+    """The payload's column count p of ``y`` (p n values) and whether ``theta`` (p or
+    p + 2 n values, ``g`` the same) carries each joint's friction; InputError otherwise."""
+    size = np.shape(y)[0] if np.ndim(y) == 1 else -1
+    p = size // n if n > 0 and size > 0 and size % n == 0 else 0
+    if p == 0:
+        vector(function, "y", y, n)  # words the refusal of a size that is no multiple of n
+    P = np.shape(theta)[0] if np.ndim(theta) == 1 else -1
+    if P not in (p, p + 2 * n):
+        vector(function, "theta", theta, p + 2 * n)
+    vector(function, "theta", theta, P)
+    vector(function, "g", g, P)
+    return p, P > p
+
+
+def _width(function: str, width: Any) -> float:
+    ok = isinstance(width, (int, float, np.integer, np.floating)) and not isinstance(width, bool)
+    if not ok or not (math.isfinite(width) and width > 0):
+        raise InputError(f"{function}: width: expected a finite speed > 0, received {width!r}",
+                         field="width", value=width)
+    return float(width)
+
+
+def _estimated_terms(tau: np.ndarray, g: np.ndarray, cols: list[np.ndarray], s: np.ndarray,
+                     v: np.ndarray, theta: np.ndarray, width: float, zone: np.ndarray,
+                     friction: bool) -> float:
+    """``tau += sum_k theta_k Y_k`` (+ each joint's friction at the velocity ``v``), ``g`` the
+    regressor's transpose times ``s`` (the friction's times ``s`` shrunk by ``zone`` per
+    joint); returns the sum of ``g`` (finite when every term is)."""
+    p = len(cols)
+    for k, col in enumerate(cols):
+        tau += theta[k] * col
+        g[k] = float(col @ s)
+    if friction:
+        n = s.shape[0]
+        sign = np.tanh(v / width)
+        tau += theta[p:p + n] * v + theta[p + n:] * sign
+        shrunk = np.where(s > zone, s - zone, np.where(s < -zone, s + zone, 0.0 * s))
+        g[p:p + n] = v * shrunk
+        g[p + n:] = sign * shrunk
+    return float(np.sum(g))
 
 
 def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit: np.ndarray,
                        tau: np.ndarray, y: np.ndarray, e: np.ndarray, v: np.ndarray,
-                       v_d: np.ndarray, m: float) -> tuple[float, float, int]:
-    """NumPy twin of the compiled ``payload_step``, the payload terms of a ``sfc-adaptive``
-    sample (arrays of shape (n,)):
+                       v_d: np.ndarray, theta: np.ndarray, width: float, zone: np.ndarray,
+                       g: np.ndarray) -> tuple[float, float, int]:
+    """NumPy twin of the compiled ``payload_step``, the estimated terms of a ``sfc-adaptive``
+    sample (n joints, p payload columns):
 
     - ``s = clip(lam e + (v_d - v), -bound, bound)`` [rad/s] (NaN stays NaN), written to ``s``;
-    - ``tau += m y`` in place (``tau`` [N m] the nominal torque, ``y`` the unit payload's
-      [N m / kg], ``m`` [kg]);
-    - returns ``(y's, s's, clipped)`` with ``clipped`` the torque clip's result for the new
-      ``tau`` against ``limit`` [N m] (1 some value beyond, 0 none, -1 a NaN).
+    - the regressor's columns: ``Y_0 = y[:n]`` and ``Y_k = y[k n:(k + 1) n] - Y_0`` for
+      ``k >= 1`` (a first moment's column is given as the RNEA of its parameters plus the unit
+      mass's, which Pinocchio's inertias can hold), and, when ``theta`` has ``p + 2 n``
+      values, each joint's ``v_d`` and ``tanh(v_d / width)`` at the desired velocity
+      (``width`` [rad/s] > 0);
+    - ``tau += sum_k theta_k Y_k + fv * v_d + fc * tanh(v_d / width)`` in place (``tau`` [N m] the
+      nominal torque, ``theta = [payload (p), fv (n), fc (n)]``), ``g`` = the regressor's
+      transpose times ``s`` (same size as ``theta``), each joint's friction entries times
+      ``s_j`` shrunk towards 0 by ``zone_j`` [rad/s] (a dead zone per joint:
+      ``sign(s_j) max(|s_j| - zone_j, 0)``);
+    - returns ``(sum(g), s's, clipped)`` with ``clipped`` the torque clip's result for the
+      new ``tau`` against ``limit`` [N m] (1 some value beyond, 0 none, -1 a NaN).
 
-    ``lam`` [1/s] finite, ``bound`` and ``limit`` >= 0 (inf allowed); InputError otherwise.
+    ``lam`` [1/s] finite, ``bound``, ``limit`` and ``zone`` >= 0 (inf allowed); InputError
+    otherwise.
     """
     fn = "payload_step"
     n = np.shape(s)[0] if np.ndim(s) == 1 else -1
     for name, x in (("s", s), ("lam", lam), ("bound", bound), ("limit", limit), ("tau", tau),
-                    ("y", y), ("e", e), ("v", v), ("v_d", v_d)):
+                    ("e", e), ("v", v), ("v_d", v_d), ("zone", zone)):
         vector(fn, name, x, n)
-    _check(fn, lam=(lam, "finite"), bound=(bound, ">= 0"), limit=(limit, ">= 0"))
-    mass = _mass(fn, m)
+    p, friction = _columns(fn, n, y, theta, g)
+    _check(fn, lam=(lam, "finite"), bound=(bound, ">= 0"), limit=(limit, ">= 0"),
+           zone=(zone, ">= 0"))
+    w = _width(fn, width)
     raw = lam * e + (v_d - v)
     s[:] = np.where(raw > bound, bound, np.where(raw < -bound, -bound, raw))
-    ys, ss = float(y @ s), float(s @ s)
-    tau += mass * y
-    return ys, ss, clip_verdict(tau, limit)
+    cols = [y[:n]] + [y[k * n:(k + 1) * n] - y[:n] for k in range(1, p)]
+    total = _estimated_terms(tau, g, cols, s, v_d, theta, w, zone, friction)
+    return total, float(s @ s), clip_verdict(tau, limit)
 
 
 def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.ndarray,
                          lam: np.ndarray, kd: np.ndarray, euclidean: int, q: np.ndarray,
                          d: np.ndarray, v: np.ndarray, v_d: np.ndarray, a_d: np.ndarray) -> None:
     """NumPy twin of the compiled ``slotine_inputs``: the inputs of ``ctc-adaptive``'s RNEA
-    on four stacked copies A, B, C, D of the robot, written to ``q4``, ``v4``, ``a4``, and its
-    sliding variable, written to ``s``.
+    on ``2 (p + 1)`` stacked copies ``A, B_0..B_{p-1}, C, D_0..D_{p-1}`` of the robot (p the
+    payload's columns, read from the size of ``v4``: ``2 (p + 1) n``), written to ``q4``,
+    ``v4``, ``a4``, and its sliding variable, written to ``s``.
 
     With ``e = d - q`` when ``euclidean`` is 1 (``q`` and ``d = q_d`` of size n), else
     ``e = d`` (``d`` the error from ``pin.difference``): ``v_r = v_d + lam e``,
-    ``s = lam e + (v_d - v)``, ``a_r = a_d + lam (v_d - v)``; ``q4 = [q, q, q, q]``,
-    ``v4 = [x1, x1, x2, x2]`` with ``x1 = v + v_r/8``, ``x2 = sqrt2 (v - v_r/8)``,
-    ``a4 = [(a_r + kd s)/2, a_r/2, 0, 0]``. ``lam``, ``kd`` [1/s] finite.
+    ``s = lam e + (v_d - v)``, ``a_r = a_d + lam (v_d - v)``; ``q4`` holds ``q`` per copy,
+    ``v4`` ``x1 = v + v_r/8`` for the first half and ``x2 = sqrt2 (v - v_r/8)`` for the
+    second, ``a4 = [(a_r + kd s)/2, a_r/2 (p times), 0 (p + 1 times)]``. ``lam``, ``kd``
+    [1/s] finite.
     """
     fn = "slotine_inputs"
     if isinstance(euclidean, bool) or euclidean not in (0, 1):
@@ -102,7 +159,9 @@ def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.n
         vector(fn, name, x, n)
     nq = n if euclidean else (np.shape(q)[0] if np.ndim(q) == 1 else -1)
     vector(fn, "q", q, nq)
-    for name, x, size in (("q4", q4, 4 * nq), ("v4", v4, 4 * n), ("a4", a4, 4 * n)):
+    half = _halves(fn, v4, n)
+    for name, x, size in (("q4", q4, 2 * half * nq), ("v4", v4, 2 * half * n),
+                          ("a4", a4, 2 * half * n)):
         vector(fn, name, x, size)
     _check(fn, lam=(lam, "finite"), kd=(kd, "finite"))
     e = d - q if euclidean else d
@@ -111,36 +170,122 @@ def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.n
     s[:] = lam * e + rate
     a_r = a_d + lam * rate
     x1, x2 = v + 0.125 * v_r, _SQRT2 * (v - 0.125 * v_r)
-    q4[:] = np.tile(q, 4)
-    v4[:] = np.concatenate([x1, x1, x2, x2])
-    a4[:] = np.concatenate([0.5 * (a_r + kd * s), 0.5 * a_r, np.zeros(2 * n)])
+    q4[:] = np.tile(q, 2 * half)
+    v4[:] = np.concatenate([np.tile(x1, half), np.tile(x2, half)])
+    a4[:] = np.concatenate([0.5 * (a_r + kd * s), np.tile(0.5 * a_r, half - 1),
+                            np.zeros(half * n)])
 
 
-def slotine_torque_numpy(s: np.ndarray, limit: np.ndarray, r: np.ndarray,
-                         m: float) -> tuple[float, float, int]:
+def _halves(function: str, r: Any, n: int) -> int:
+    """``p + 1`` for a stacked vector of ``2 (p + 1) n`` values (p >= 1); InputError
+    otherwise."""
+    size = np.shape(r)[0] if isinstance(r, np.ndarray) and r.ndim == 1 else -1
+    half = size // (2 * n) if n > 0 and size > 0 and size % (2 * n) == 0 else 0
+    if half < 2:
+        name = "v4" if function == "slotine_inputs" else "r"
+        vector(function, name, r, 4 * n)
+    return half
+
+
+def slotine_torque_numpy(s: np.ndarray, limit: np.ndarray, r: np.ndarray, theta: np.ndarray,
+                         w: np.ndarray, width: float, zone: np.ndarray,
+                         g: np.ndarray) -> tuple[float, float, int]:
     """NumPy twin of the compiled ``slotine_torque``: from the stacked RNEA's result
-    ``r = [rA, rB, rC, rD]`` (size 4 n), ``Y = 2 (rB + rD)`` [N m / kg] and
-    ``tau = (2 rA - rC) + m Y`` [N m], written to ``r[:n]``; returns ``(Y's, s's, clipped)``,
+    ``r = [rA, rB_0..rB_{p-1}, rC, rD_0..rD_{p-1}]`` (size ``2 (p + 1) n``), the columns
+    ``Y'_k = 2 (rB_k + rD_k)`` [N m / kg], ``Y_0 = Y'_0`` and ``Y_k = Y'_k - Y'_0`` for
+    ``k >= 1``, then ``tau = (2 rA - rC) + sum_k theta_k Y_k`` plus each joint's friction at
+    the velocity ``w`` (the desired one) when ``theta`` has ``p + 2 n`` values (as
+    :func:`payload_step_numpy`), written to
+    ``r[:n]``; ``g`` the regressor's transpose times ``s`` (the friction's shrunk by
+    ``zone``, as :func:`payload_step_numpy`); returns ``(sum(g), s's, clipped)``,
     ``clipped`` the torque clip's result for ``tau`` against ``limit`` (>= 0, inf allowed).
     """
     fn = "slotine_torque"
     n = np.shape(s)[0] if np.ndim(s) == 1 else -1
     vector(fn, "s", s, n)
     vector(fn, "limit", limit, n)
-    vector(fn, "r", r, 4 * n)
-    _check(fn, limit=(limit, ">= 0"))
-    mass = _mass(fn, m)
-    y = 2.0 * (r[n:2 * n] + r[3 * n:])
-    r[:n] = (2.0 * r[:n] - r[2 * n:3 * n]) + mass * y
-    return float(y @ s), float(s @ s), clip_verdict(r[:n], limit)
+    half = _halves(fn, r, n)
+    vector(fn, "r", r, 2 * half * n)
+    vector(fn, "w", w, n)
+    vector(fn, "zone", zone, n)
+    p = half - 1
+    P = np.shape(theta)[0] if np.ndim(theta) == 1 else -1
+    if P not in (p, p + 2 * n):
+        vector(fn, "theta", theta, p + 2 * n)
+    vector(fn, "theta", theta, P)
+    vector(fn, "g", g, P)
+    _check(fn, limit=(limit, ">= 0"), zone=(zone, ">= 0"))
+    width_ = _width(fn, width)
+    blocks = r.reshape(2 * half, n)
+    raw = [2.0 * (blocks[1 + k] + blocks[half + 1 + k]) for k in range(p)]
+    cols = [raw[0]] + [col - raw[0] for col in raw[1:]]
+    tau = 2.0 * blocks[0] - blocks[half]
+    total = _estimated_terms(tau, g, cols, s, w, theta, width_, zone, P > p)
+    r[:n] = tau
+    return total, float(s @ s), clip_verdict(r[:n], limit)
 
 
-#: ``payload_step(s, lam, bound, limit, tau, y, e, v, v_d, m) -> (y's, s's, clipped)``.
+def adapt_update_numpy(theta: np.ndarray, g: np.ndarray, gain_dt: np.ndarray, leak_dt: float,
+                       theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                       radius: float) -> None:
+    """NumPy twin of the compiled ``adapt_update``: one projected Euler step of the adaptive
+    laws' estimate, in place,
+
+        theta = clip(theta + gain_dt * g - leak_dt (theta - theta0), lo, hi),
+
+    then, when ``radius`` [m] is finite, the first moments ``h = theta[1:4]`` [kg m] scaled
+    into ``|h| <= radius theta[0]`` (a centre of mass within ``radius`` of the frame's
+    origin). ``gain_dt`` (the gains times the sample period) >= 0 and finite, ``leak_dt`` [1]
+    a finite number >= 0, ``lo <= hi`` (infinite allowed), ``radius`` >= 0 (inf: no moments).
+    """
+    fn = "adapt_update"
+    P = np.shape(theta)[0] if np.ndim(theta) == 1 else -1
+    for name, x in (("theta", theta), ("g", g), ("gain_dt", gain_dt), ("theta0", theta0),
+                    ("lo", lo), ("hi", hi)):
+        vector(fn, name, x, P)
+    if not np.all(np.isfinite(gain_dt) & (gain_dt >= 0)):
+        bad = float(gain_dt[~(np.isfinite(gain_dt) & (gain_dt >= 0))][0])
+        raise InputError(f"{fn}: gain_dt: expected finite gains >= 0, received {bad!r}",
+                         field="gain_dt", value=bad)
+    if not np.all(lo <= hi):
+        bad = float(lo[~(lo <= hi)][0])
+        raise InputError(f"{fn}: lo: expected bounds lo <= hi, received {bad!r}", field="lo",
+                         value=bad)
+    leak = _number(fn, "leak_dt", leak_dt, finite=True)
+    rad = _number(fn, "radius", radius, finite=False)
+    if rad < 0 or leak < 0:
+        name, bad_x = ("radius", rad) if rad < 0 else ("leak_dt", leak)
+        raise InputError(f"{fn}: {name}: expected a number >= 0, received {bad_x!r}",
+                         field=name, value=bad_x)
+    if math.isfinite(rad) and P < 4:
+        vector(fn, "theta", theta, 4)
+    step = gain_dt * g - leak * (theta - theta0)
+    theta[:] = np.minimum(np.maximum(theta + step, lo), hi)
+    if math.isfinite(rad):
+        h = theta[1:4]
+        norm, top = math.sqrt(float(h @ h)), rad * max(float(theta[0]), 0.0)
+        if norm > top:
+            theta[1:4] = h * (top / norm)
+
+
+def _number(function: str, name: str, x: Any, finite: bool) -> float:
+    ok = isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
+    if not ok or math.isnan(x) or (finite and not math.isfinite(x)):
+        raise InputError(f"{function}: {name}: expected a {'finite ' if finite else ''}number, "
+                         f"received {x!r}", field=name, value=x)
+    return float(x)
+
+
+#: ``payload_step(s, lam, bound, limit, tau, y, e, v, v_d, theta, width, zone, g) -> (sum g,
+#: s's, clipped)``.
 payload_step: Callable[..., tuple[float, float, int]] = (
     native.payload_step if native is not None else payload_step_numpy)
 #: ``slotine_inputs(q4, v4, a4, s, lam, kd, euclidean, q, d, v, v_d, a_d) -> None``.
 slotine_inputs: Callable[..., None] = (
     native.slotine_inputs if native is not None else slotine_inputs_numpy)
-#: ``slotine_torque(s, limit, r, m) -> (y's, s's, clipped)``.
+#: ``slotine_torque(s, limit, r, theta, w, width, zone, g) -> (sum g, s's, clipped)``.
 slotine_torque: Callable[..., tuple[float, float, int]] = (
     native.slotine_torque if native is not None else slotine_torque_numpy)
+#: ``adapt_update(theta, g, gain_dt, leak_dt, theta0, lo, hi, radius) -> None``.
+adapt_update: Callable[..., None] = (
+    native.adapt_update if native is not None else adapt_update_numpy)

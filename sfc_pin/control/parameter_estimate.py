@@ -1,0 +1,534 @@
+"""What the adaptive laws estimate, and the rules they estimate it by.
+
+The parameter vector is ``theta = [payload (p), fv (n), fc (n)]``:
+
+- the payload at a frame: its mass ``m`` [kg] (p = 1), or its mass and first moments
+  ``h = m c`` [kg m] in the frame's axes (p = 4, ``estimate_com=True``), the body taken as a
+  point mass at ``c``, so that its inertia about the frame's origin is
+  ``m (|c|^2 I - c c')`` (4 of a rigid body's 10 inertial parameters, the other 6 tied to
+  them);
+- each joint's viscous ``fv`` [N m s/rad] and Coulomb ``fc`` [N m] friction (``N s/m`` and
+  ``N`` on a prismatic joint), the friction torque taken as ``fv v + fc tanh(v / width)``
+  and its columns evaluated at the desired velocity ``v_d`` (noise-free; a joint held by
+  its dry friction is still pushed the way the motion goes) (``estimate_friction=True``, the
+  default).
+
+The torque of the payload is linear in ``(m, h)`` only for a fixed ``c``: the laws use the
+payload's columns linearised at ``c_l``, the centre of mass of the estimate when it last moved
+more than :data:`COM_RELINEARISE` from it (``Y(c_l) theta`` is then the point mass's exact
+torque at ``c = c_l``, and within ``m |c - c_l|^2`` of inertia otherwise). Each column is
+the RNEA of a model whose only inertial parameters are the column's
+(:func:`column_parameters`).
+
+The rules, for every parameter alike: the adaptation gains (:func:`adaptation_gain`,
+:func:`moment_gain`, :func:`friction_gains`) make each error decay at about the law's rate
+under gravity (the payload) or in motion (friction); under measurement noise the dead zone,
+the leakage towards the initial values and the gain reduction of :func:`noise_dead_zone`,
+:data:`LEAKAGE_SHARE` and :func:`noise_gain_factor`, and for each joint's friction a dead
+zone of its own ``s_j`` (:func:`friction_dead_zone`); after each update the projection onto a
+bounded, physically consistent set: ``mass_bounds``, ``|c| <= com_radius`` (``|h| <=
+com_radius m``) and ``0 <= fv <= fv_max``, ``0 <= fc <= fc_max`` (:func:`friction_bounds`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import partial
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from sfc_pin.control.noise import SensorNoise
+from sfc_pin.control.payload_terms import adapt_update
+from sfc_pin.errors import InputError, SettingsError, UnknownNameError
+from sfc_pin.model.frames import frame_id
+from sfc_pin.model.mismatch import frame_names, tip_frame
+from sfc_pin.model.robot import Robot
+from sfc_pin.model.trajectory import default_start
+
+__all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTION_BOUND_SHARE",
+           "FRICTION_BOUND_UNLIMITED", "FRICTION_RATE_SHARE", "FRICTION_SIGN_SIGMAS",
+           "FRICTION_SIGN_VELOCITY", "FRICTION_VELOCITY_SCALE", "FRICTION_ZONE_SIGMAS",
+           "LEAKAGE_SHARE", "NOISE_HALF_GAIN", "ParameterEstimate", "adaptation_gain",
+           "column_parameters", "friction_bounds", "friction_dead_zone", "friction_gains",
+           "friction_sign_width", "moment_gain", "noise_dead_zone", "noise_gain_factor",
+           "sliding_noise"]
+
+#: How many standard deviations of the sliding variable's measurement noise the automatic
+#: dead zone spans (:func:`noise_dead_zone`).
+DEAD_ZONE_SIGMAS = 1.0
+#: The leakage rate [1/s] of the estimate towards its initial value as a share of the
+#: adaptation rate, when the law is told a sensor noise: the leak alone biases the converged
+#: estimate by about this share of the truth.
+LEAKAGE_SHARE = 0.01
+#: The sliding-variable noise [rad/s] at which the automatic gain is halved
+#: (:func:`noise_gain_factor`): 4096 counts at 1 ms leave about 0.16 rad/s on the UR5.
+NOISE_HALF_GAIN = 0.5
+#: How many standard deviations of a joint's sliding-variable noise its friction's dead zone
+#: spans (:func:`friction_dead_zone`): each friction parameter is driven by its own joint's
+#: ``s_j`` alone, and held at its bound 0 a parameter the noise drives both ways only climbs.
+FRICTION_ZONE_SIGMAS = 3.0
+#: Width [rad/s] of the smooth sign ``tanh(v / width)`` of the Coulomb columns without noise.
+FRICTION_SIGN_VELOCITY = 0.01
+#: Under noise the width is at least this many standard deviations of the velocity estimate.
+FRICTION_SIGN_SIGMAS = 1.0
+#: The friction bounds as a share of each joint's effort limit: ``fc <= share * limit``
+#: [N m] and ``fv <= share * limit / (1 rad/s)`` [N m s/rad].
+FRICTION_BOUND_SHARE = 0.5
+#: The bound [N m] (and [N m s/rad]) of a joint without a finite effort limit.
+FRICTION_BOUND_UNLIMITED = 100.0
+#: The friction's adaptation rate as a share of the law's rate (:func:`friction_gains`):
+#: slower than the payload's, so that the payload's gravity error, which the friction's
+#: columns also fit while a joint moves one way, is taken up by the payload's mass first.
+FRICTION_RATE_SHARE = 1.0
+#: The speed [rad/s] the viscous gains are sized for (:func:`friction_gains`).
+FRICTION_VELOCITY_SCALE = 1.0
+#: Default bound [m] of the estimated centre of mass's distance from the frame's origin.
+DEFAULT_COM_RADIUS = 0.3
+#: How far [m] the estimated centre of mass moves before the columns are linearised again.
+COM_RELINEARISE = 1e-3
+
+
+def _is_number(x: object) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
+
+
+def _frame_id(robot: Robot, frame: str) -> int:
+    known = frame_names(robot)
+    if not isinstance(frame, str) or frame not in known or not robot.model.existFrame(frame):
+        raise UnknownNameError(f"payload frame {frame!r} not found on robot {robot.name!r}; "
+                               f"frames carried by a joint are: {', '.join(known)}",
+                               field="frame", value=frame, known=known)
+    return frame_id(robot.model, frame)
+
+
+def _positive(name: str, x: Any, unit: str) -> float:
+    if not _is_number(x) or not (np.isfinite(x) and x > 0):
+        raise SettingsError(f"{name}: expected a positive number [{unit}], got {x!r}",
+                            field=name, value=x)
+    return float(x)
+
+
+def _stiffness(stiffness: npt.ArrayLike) -> np.ndarray:
+    k = np.asarray(stiffness, dtype=float)
+    if k.size == 0 or not np.all(np.isfinite(k)) or np.any(k <= 0):
+        raise SettingsError(f"stiffness: expected positive rates [1/s], got {k.tolist()}",
+                            field="stiffness", value=k.tolist())
+    return k
+
+
+def _at_start(robot: Robot, fid: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """The frame's 6 x nv Jacobian (LOCAL_WORLD_ALIGNED, linear rows first), the inverse
+    inertia matrix [1/(kg m^2)] at the robot's default start, and ``|g0|^2`` [m^2/s^4]."""
+    model = robot.model
+    data = model.createData()
+    q = robot.configuration(default_start(robot))
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+    minv = np.linalg.inv(pin.crba(model, data, q))
+    return jac, minv, float(model.gravity.linear @ model.gravity.linear)
+
+
+def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike,
+                    rate: float = 2.0) -> float:
+    """The adaptation gain gamma [kg s^2 / m^2] that makes the mass estimate's error decay at
+    about ``rate`` [1/s] under gravity alone.
+
+    Near a slowly varying configuration the closed loops reduce to ``s ~ -M^-1 Y m~ / k``
+    (``k`` [1/s] the loop's stiffness per unit of s: ``kd`` for ``ctc-adaptive``,
+    ``Kp / Lambda`` for ``sfc-adaptive``), so ``m~' ~ -gamma (Y' M^-1 Y / k) m~``. With
+    ``Y ~ -J' g0`` and the gravity direction averaged, ``Y' M^-1 Y ~ |g0|^2 tr(J M^-1 J')/3``,
+    evaluated at the robot's default start (:func:`sfc_pin.model.trajectory.default_start`):
+    ``gamma = rate k / (|g0|^2 tr(J M^-1 J') / 3)`` with ``k`` the mean of ``stiffness``.
+
+    Raises:
+        SettingsError: the frame does not move with the joints (its mass cannot be estimated),
+            or a rate or stiffness that is not positive.
+    """
+    rate = _positive("rate", rate, "1/s")
+    k = _stiffness(stiffness)
+    jac, minv, g2 = _at_start(robot, _frame_id(robot, frame))
+    mobility = float(np.trace(jac[:3] @ minv @ jac[:3].T)) / 3.0  # [1/kg]
+    if not mobility > 1e-12 or not g2 > 0:
+        raise SettingsError(f"frame {frame!r}: it does not move with the joints of robot "
+                            f"{robot.name!r} (or the model has no gravity), so the automatic "
+                            "adaptation gain is undefined; give gamma", field="gamma", value=None)
+    return float(rate * float(np.mean(k)) / (g2 * mobility))
+
+
+def moment_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float) -> float:
+    """The adaptation gain of each first moment ``h_i = m c_i`` [kg m] (``h_i'`` [kg m/s] per
+    unit of ``Y_h' s`` [m/s^3]), as :func:`adaptation_gain` for the mass: the moment's
+    gravity torque is ``J_w' (h x g0)``, whose ``Y' M^-1 Y`` averaged over the directions
+    of ``g0`` and ``h`` is ``(2/9) |g0|^2 tr(J_w M^-1 J_w')`` per component (``J_w`` the
+    frame's angular Jacobian at the default start).
+
+    Raises:
+        SettingsError: the frame does not turn with the joints (no moment can be estimated).
+    """
+    rate = _positive("rate", rate, "1/s")
+    k = _stiffness(stiffness)
+    jac, minv, g2 = _at_start(robot, _frame_id(robot, frame))
+    mobility = 2.0 / 9.0 * float(np.trace(jac[3:] @ minv @ jac[3:].T))
+    if not mobility > 1e-12 or not g2 > 0:
+        raise SettingsError(f"frame {frame!r}: it does not turn with the joints of robot "
+                            f"{robot.name!r} (or the model has no gravity), so its centre of "
+                            "mass cannot be estimated", field="estimate_com", value=True)
+    return float(rate * float(np.mean(k)) / (g2 * mobility))
+
+
+def friction_gains(robot: Robot, stiffness: npt.ArrayLike,
+                   rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint, the gains of the viscous and the Coulomb estimate: joint j's friction error
+    ``f~`` moves ``s_j`` by ``-(M^-1)_jj w f~ / k_j`` (``w`` its column: ``v_j``, or the
+    smooth sign about 1 in motion), so ``gamma_c = rate k_j / (M^-1)_jj`` [N m/rad] and
+    ``gamma_v = gamma_c / FRICTION_VELOCITY_SCALE^2`` [N m s^2/rad^3], ``M^-1`` at the
+    default start, ``k_j`` [1/s] the joint's stiffness (one value for all, or one per joint)."""
+    rate = _positive("rate", rate, "1/s")
+    k = np.broadcast_to(_stiffness(stiffness), (robot.nv,))
+    model = robot.model
+    q = robot.configuration(default_start(robot))
+    minv = np.diag(np.linalg.inv(pin.crba(model, model.createData(), q)))
+    coulomb = rate * k / minv
+    return coulomb / FRICTION_VELOCITY_SCALE**2, coulomb
+
+
+def friction_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """The largest viscous [N m s/rad] and Coulomb [N m] friction an estimate may reach per
+    joint: :data:`FRICTION_BOUND_SHARE` of the effort limit (per 1 rad/s for the viscous),
+    :data:`FRICTION_BOUND_UNLIMITED` where the limit is not finite."""
+    limit = np.asarray(robot.effort_limit, dtype=float)
+    top = np.where(np.isfinite(limit) & (limit > 0), FRICTION_BOUND_SHARE * limit,
+                   FRICTION_BOUND_UNLIMITED)
+    return top / 1.0, top
+
+
+def sliding_noise(noise: SensorNoise, lam: npt.ArrayLike) -> float:
+    """The standard deviation [rad/s] of the Euclidean norm's worth of measurement noise in
+    the sliding variable ``s = e' + Lambda e``: per joint ``sigma_v^2 + Lambda_j^2 sigma_p^2``
+    (position and velocity errors taken as independent), summed over the joints, square
+    root. ``lam`` [1/s] one per joint."""
+    lam2 = np.asarray(lam, dtype=float) ** 2
+    return float(np.sqrt(np.sum(noise.velocity_std**2 + lam2 * noise.position_std**2)))
+
+
+def noise_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
+    """The automatic dead zone [rad/s]: :data:`DEAD_ZONE_SIGMAS` times
+    :func:`sliding_noise`, below which ``|s|`` is taken for noise; 0 without noise."""
+    return 0.0 if noise is None else DEAD_ZONE_SIGMAS * sliding_noise(noise, lam)
+
+
+def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
+    """What the automatic adaptation gains are multiplied by under measurement noise,
+    ``1 / (1 + sigma_s / NOISE_HALF_GAIN)`` with ``sigma_s`` [rad/s] the
+    :func:`sliding_noise` (1 without noise): the noisier ``s``, the slower the estimate, so
+    that the noise it integrates moves it less."""
+    return 1.0 if noise is None else 1.0 / (1.0 + sliding_noise(noise, lam) / NOISE_HALF_GAIN)
+
+
+def friction_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> np.ndarray:
+    """Per joint, the dead zone [rad/s] of the friction's update: ``s_j`` is shrunk towards 0
+    by :data:`FRICTION_ZONE_SIGMAS` times ``sqrt(sigma_v^2 + Lambda_j^2 sigma_p^2)``, the
+    joint's share of :func:`sliding_noise`; zeros without noise."""
+    lam = np.asarray(lam, dtype=float)
+    if noise is None:
+        return np.zeros(lam.shape)
+    return FRICTION_ZONE_SIGMAS * np.sqrt(noise.velocity_std**2 + lam**2 * noise.position_std**2)
+
+
+def friction_sign_width(noise: SensorNoise | None) -> float:
+    """Width [rad/s] of the Coulomb columns' smooth sign: :data:`FRICTION_SIGN_VELOCITY`, or
+    :data:`FRICTION_SIGN_SIGMAS` standard deviations of the velocity estimate if wider."""
+    if noise is None:
+        return FRICTION_SIGN_VELOCITY
+    return max(FRICTION_SIGN_VELOCITY, FRICTION_SIGN_SIGMAS * float(noise.velocity_std))
+
+
+def _vech(s: np.ndarray) -> np.ndarray:
+    """Pinocchio's order of a symmetric matrix's entries: xx, xy, yy, xz, yz, zz."""
+    return np.array([s[0, 0], s[0, 1], s[1, 1], s[0, 2], s[1, 2], s[2, 2]])
+
+
+def column_parameters(c: npt.ArrayLike, p: int) -> np.ndarray:
+    """The payload's regressor columns as dynamic parameters (Pinocchio's order: mass [kg],
+    first moments [kg m], inertia about the frame's origin [kg m^2]; frame axes), shape
+    (p, 10), linearised at the centre of mass ``c`` [m].
+
+    Column 0 is ``d pi / d m`` at fixed ``h``: ``(1, 0, -(|c|^2 I - c c'))``; for p = 4,
+    column k is ``d pi / d h_k`` PLUS column 0 (Pinocchio's inertias hold no first moment
+    without a mass): ``(1, e_k, -(|c|^2 I - c c') + 2 c_k I - (e_k c' + c e_k'))``, with
+    ``pi(m, h) = (m, h, (|h|^2 I - h h') / m)`` the point mass's parameters. Since ``pi`` is
+    homogeneous of degree 1, ``sum_k theta_k (column_k - column_0 for k >= 1) = pi(theta)``
+    at ``c = h / m``.
+    """
+    cl = np.asarray(c, dtype=float)
+    base = -((cl @ cl) * np.eye(3) - np.outer(cl, cl))
+    rows = [np.concatenate([[1.0], np.zeros(3), _vech(base)])]
+    if p == 4:
+        for k in range(3):
+            ek = np.eye(3)[k]
+            d = 2.0 * cl[k] * np.eye(3) - (np.outer(ek, cl) + np.outer(cl, ek))
+            rows.append(np.concatenate([[1.0], ek, _vech(base + d)]))
+    return np.array(rows)
+
+
+def column_inertia(robot: Robot, fid: int, parameters: np.ndarray) -> pin.Inertia:
+    """The inertia of dynamic parameters given in frame ``fid``'s axes, expressed in its
+    parent joint's frame (not necessarily a physical one)."""
+    frame = robot.model.frames[fid]
+    return frame.placement.act(pin.Inertia.FromDynamicParameters(np.asarray(parameters)))
+
+
+@dataclass(frozen=True)
+class ParameterEstimate:
+    """An adaptive law's estimate at one instant.
+
+    Attributes:
+        frame: The frame the payload sits at.
+        mass: Payload mass [kg].
+        com: The payload's centre of mass in the frame's axes [m]; None when not estimated.
+        viscous: Per joint viscous friction [N m s/rad] ([N s/m] prismatic); None when not
+            estimated.
+        coulomb: Per joint Coulomb friction [N m] ([N]); None when not estimated.
+    """
+
+    frame: str
+    mass: float
+    com: np.ndarray | None
+    viscous: np.ndarray | None
+    coulomb: np.ndarray | None
+
+    def to_dict(self, joint_names: tuple[str, ...] | list[str]) -> dict[str, Any]:
+        """The JSON record: ``final_kg``, ``final_com_m`` (when estimated) and ``friction``
+        per joint ``{"viscous": [N m s/rad], "coulomb": [N m]}`` (when estimated)."""
+        out: dict[str, Any] = {"final_kg": self.mass}
+        if self.com is not None:
+            out["final_com_m"] = [float(x) for x in self.com]
+        if self.viscous is not None and self.coulomb is not None:
+            out["friction"] = {name: {"viscous": float(fv), "coulomb": float(fc)}
+                               for name, fv, fc in zip(joint_names, self.viscous,
+                                                       self.coulomb, strict=True)}
+        return out
+
+
+class ParameterEstimator:
+    """State and rules shared by the adaptive laws (a mixin of a TrackingController): the
+    frame, the gains, the bounds, the estimate ``theta`` and its per-sample history.
+
+    Subclasses call :meth:`_init_estimate` and, for a centre of mass, define
+    :meth:`_set_columns` (the models holding the payload's columns)."""
+
+    robot: Robot
+    model: pin.Model
+    frame: str
+    gamma: float
+    mass_bounds: tuple[float, float]
+    initial_mass: float
+    freeze_when_saturated: bool
+    dead_zone: float
+    leakage: float
+    lam: np.ndarray
+
+    def _init_estimate(self, robot: Robot, frame: str | None, gamma: float | None,
+                       stiffness: np.ndarray, rate: float,
+                       mass_bounds: tuple[float, float] | None,
+                       initial_mass: float, freeze_when_saturated: bool,
+                       dead_zone: float | None, leakage: float | None,
+                       noise: SensorNoise | None, estimate_friction: bool,
+                       estimate_com: bool, com_radius: float) -> None:
+        self.frame = tip_frame(robot) if frame is None else frame
+        self._fid = _frame_id(robot, self.frame)
+        if noise is not None and not isinstance(noise, SensorNoise):
+            raise SettingsError(f"noise: expected a SensorNoise or None, got {noise!r}",
+                                field="noise", value=noise)
+        for name, flag in (("estimate_friction", estimate_friction),
+                           ("estimate_com", estimate_com)):
+            if not isinstance(flag, (bool, np.bool_)):
+                raise SettingsError(f"{name}: expected True or False, got {flag!r}",
+                                    field=name, value=flag)
+        #: The sensor noise the defaults were sized for (None: exact measurements).
+        self.noise = noise
+        factor = noise_gain_factor(noise, self.lam)
+        if gamma is None:
+            gamma = adaptation_gain(robot, self.frame, stiffness, rate) * factor
+        if not _is_number(gamma) or not (np.isfinite(gamma) and gamma >= 0):
+            raise SettingsError(f"gamma: expected a finite adaptation gain >= 0 [kg s^2/m^2], got "
+                                f"{gamma!r}", field="gamma", value=gamma)
+        self.gamma = float(gamma)
+        total = float(sum(inertia.mass for inertia in robot.model.inertias))
+        bounds = (0.0, total) if mass_bounds is None else mass_bounds
+        try:
+            lo, hi = (float(b) for b in bounds)
+        except (TypeError, ValueError) as exc:
+            raise SettingsError(f"mass_bounds: expected two numbers (low, high) [kg], got "
+                                f"{mass_bounds!r}", field="mass_bounds", value=mass_bounds) from exc
+        if not (np.isfinite(lo) and lo >= 0 and lo <= hi) or np.isnan(hi):
+            raise SettingsError(f"mass_bounds: expected 0 <= low <= high [kg], got {bounds!r}",
+                                field="mass_bounds", value=bounds)
+        self.mass_bounds = (lo, hi)
+        if not _is_number(initial_mass) or not (np.isfinite(initial_mass)
+                                                 and lo <= initial_mass <= hi):
+            raise SettingsError(f"initial_mass: expected a number within mass_bounds "
+                                f"[{lo:g}, {hi:g}] kg, got {initial_mass!r}", field="initial_mass",
+                                value=initial_mass)
+        self.initial_mass = float(initial_mass)
+        if dead_zone is None:
+            dead_zone = noise_dead_zone(noise, self.lam)
+        if not _is_number(dead_zone) or not (np.isfinite(dead_zone) and dead_zone >= 0):
+            raise SettingsError(f"dead_zone: expected a finite number >= 0 [rad/s], got "
+                                f"{dead_zone!r}", field="dead_zone", value=dead_zone)
+        self.dead_zone = float(dead_zone)
+        if leakage is None:
+            leakage = 0.0 if noise is None else LEAKAGE_SHARE * rate
+        if not _is_number(leakage) or not (np.isfinite(leakage) and leakage >= 0):
+            raise SettingsError(f"leakage: expected a finite rate >= 0 [1/s], got {leakage!r}",
+                                field="leakage", value=leakage)
+        self.leakage = float(leakage)
+        self.freeze_when_saturated = bool(freeze_when_saturated)
+        self._limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
+        n = robot.nv
+        self._p = 4 if estimate_com else 1
+        #: Whether each joint's friction is estimated.
+        self.estimates_friction = bool(estimate_friction)
+        #: Whether the payload's centre of mass is estimated.
+        self.estimates_com = bool(estimate_com)
+        gains, lows, highs = [self.gamma], [lo], [hi]
+        #: The bound [m] of the centre of mass's distance from the frame's origin.
+        self.com_radius = math.inf
+        if estimate_com:
+            self.com_radius = _positive("com_radius", com_radius, "m")
+            gains += [moment_gain(robot, self.frame, stiffness, rate) * factor] * 3
+            lows += [-math.inf] * 3
+            highs += [math.inf] * 3
+        #: Width [rad/s] of the Coulomb columns' smooth sign.
+        self.friction_width = friction_sign_width(noise)
+        #: Per joint dead zone [rad/s] of the friction's update (read-only).
+        self.friction_zone = friction_dead_zone(noise, self.lam)
+        self.friction_zone.flags.writeable = False
+        if estimate_friction:
+            fv_gain, fc_gain = friction_gains(robot, stiffness, FRICTION_RATE_SHARE * rate)
+            fv_max, fc_max = friction_bounds(robot)
+            gains += [*(fv_gain * factor), *(fc_gain * factor)]
+            lows += [0.0] * (2 * n)
+            highs += [*fv_max, *fc_max]
+        #: The adaptation gain of each estimated parameter (mass [kg s^2/m^2], then the
+        #: moments', then the viscous and Coulomb friction's per joint), read-only.
+        self.gains = np.array(gains, dtype=float)
+        self.gains.flags.writeable = False
+        self._lo, self._hi = np.array(lows), np.array(highs)
+        self._theta0 = np.zeros(self.gains.size)
+        self._theta0[0] = self.initial_mass
+        self._theta = self._theta0.copy()
+        self._g = np.zeros(self.gains.size)
+        self._gain_dt = np.zeros(self.gains.size)  # gains * dt; 0 until reset()
+        self._com_lin = np.zeros(3)
+        self._rows: list[np.ndarray] = []
+        self._adapt = self._bind_update(0.0)
+        #: Samples since the last reset whose update was skipped because the commanded
+        #: torque exceeded the effort limit (freeze_when_saturated).
+        self.saturated_samples = 0
+
+    def _bind_update(self, leak_dt: float) -> partial[None]:
+        return partial(adapt_update, self._theta, self._g, self._gain_dt, leak_dt,
+                       self._theta0, self._lo, self._hi, self.com_radius)
+
+    def _columns(self) -> np.ndarray:
+        """The payload's columns as dynamic parameters at the current linearisation."""
+        return column_parameters(self._com_lin, self._p)
+
+    def _set_columns(self) -> None:
+        """Give the models holding the payload's columns their inertias (subclasses)."""
+
+    def reset(self, dt: float) -> None:
+        """Start a run sampled every ``dt`` [s] (> 0): the estimate returns to its initial
+        value (``initial_mass``, the frame's origin, no friction) and the history is
+        cleared. Until the first reset the estimate is not updated (the law knows no sample
+        period)."""
+        if not _is_number(dt) or not (np.isfinite(dt) and dt > 0):
+            raise InputError(f"reset: dt: expected a positive sample period [s], got {dt!r}",
+                             field="dt", value=dt)
+        self._gain_dt[:] = self.gains * float(dt)
+        self._adapt = self._bind_update(self.leakage * float(dt))
+        self._rows = []
+        self.saturated_samples = 0
+        self._theta[:] = self._theta0
+        if self._p == 4 and np.any(self._com_lin):
+            self._com_lin[:] = 0.0
+            self._set_columns()
+
+    def _relinearise(self) -> None:
+        """Linearise the payload's columns again at the estimate's centre of mass when it has
+        moved more than :data:`COM_RELINEARISE` from the last one."""
+        m = self._theta[0]
+        c = self._theta[1:4] / m if m > 0 else np.zeros(3)
+        if float(np.sum((c - self._com_lin) ** 2)) > COM_RELINEARISE**2:
+            self._com_lin[:] = c
+            self._set_columns()
+
+    def _update(self, total: float, ss: float, clipped: int) -> bool:
+        """Record the estimate this sample used, then the projected Euler step of
+        ``theta' = Gamma Y's - leakage (theta - theta0)`` unless frozen: ``clipped > 0`` (the
+        torque clip's verdict) with freeze_when_saturated, or ``ss = |s|^2`` below the dead
+        zone's square. False (nothing recorded) when ``total`` (the sum of ``Y's``) is not
+        finite."""
+        if not math.isfinite(total):
+            return False
+        self._rows.append(self._theta.copy())
+        if self.freeze_when_saturated and clipped > 0:
+            self.saturated_samples += 1
+        elif not self.dead_zone or ss >= self.dead_zone * self.dead_zone:
+            self._adapt()
+        return True
+
+    @property
+    def estimate(self) -> float:
+        """The current payload mass estimate [kg] (the one the next sample uses)."""
+        return float(self._theta[0])
+
+    @property
+    def estimates(self) -> ParameterEstimate:
+        """Everything the law estimates, as the next sample uses it."""
+        return self._named(self._theta)
+
+    def _named(self, theta: np.ndarray) -> ParameterEstimate:
+        n, p = self.robot.nv, self._p
+        m = float(theta[0])
+        com = (theta[1:4] / m if m > 0 else np.zeros(3)) if p == 4 else None
+        fv = theta[p:p + n].copy() if self.estimates_friction else None
+        fc = theta[p + n:p + 2 * n].copy() if self.estimates_friction else None
+        return ParameterEstimate(self.frame, m, com, fv, fc)
+
+    @property
+    def parameter_history(self) -> np.ndarray:
+        """The estimated parameters each sample's torque used since the last reset, shape
+        (samples, P): ``[mass, (m c), fv..., fc...]`` (a new array)."""
+        return np.array(self._rows, dtype=float).reshape(len(self._rows), self.gains.size)
+
+    @property
+    def history(self) -> np.ndarray:
+        """The mass estimate [kg] each sample's torque used since the last reset, one per
+        call of :meth:`torque` (a new array)."""
+        return self.parameter_history[:, 0]
+
+    @property
+    def com_history(self) -> np.ndarray | None:
+        """The centre of mass estimate [m] (frame axes) each sample used, shape (samples, 3);
+        None when not estimated (0 where the mass estimate is 0)."""
+        if self._p != 4:
+            return None
+        rows = self.parameter_history
+        m = rows[:, :1]
+        return np.divide(rows[:, 1:4], m, out=np.zeros_like(rows[:, 1:4]), where=m > 0)
+
+    @property
+    def friction_history(self) -> np.ndarray | None:
+        """The friction estimate each sample used, shape (samples, 2, n): ``[:, 0]`` viscous
+        [N m s/rad], ``[:, 1]`` Coulomb [N m]; None when not estimated."""
+        if not self.estimates_friction:
+            return None
+        n, p = self.robot.nv, self._p
+        return self.parameter_history[:, p:].reshape(-1, 2, n)
