@@ -185,3 +185,12 @@ def test_both_plants_agree_on_a_scheduled_run():
     fixed = execute(spec.with_changes(imperfections=Imperfections())).result
     assert np.max(np.abs(mj.q - native.q)) < 1e-8
     assert np.max(np.abs(fixed.q - native.q)) > 1e-4
+
+
+def test_replay_caption_names_the_schedule():
+    """The replay's caption gives a schedule as written, a fixed payload in kg."""
+    from sfc_pin.viz.scene import caption_text
+
+    assert caption_text("ur5", "sfc", "0:0,3:5,8:0") == \
+        "ur5 · sfc · payload schedule 0:0,3:5,8:0 (s:kg)"
+    assert caption_text("ur5", "sfc", 2.0) == "ur5 · sfc · payload 2 kg"

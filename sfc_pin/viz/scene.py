@@ -708,12 +708,16 @@ def _camera_commands(lo: np.ndarray, hi: np.ndarray, front: np.ndarray) -> list[
 # ----------------------------------------------------------------------------- the motion
 
 
-def caption_text(robot: str, controller: str | None = None, payload: float | None = None) -> str:
-    """The caption of a view: the robot, the controller and the payload, as far as known."""
+def caption_text(robot: str, controller: str | None = None,
+                 payload: float | str | None = None) -> str:
+    """The caption of a view: the robot, the controller and the payload [kg] (or its
+    schedule, as ``--payload-schedule`` writes it), as far as known."""
     parts = [str(robot)]
     if controller:
         parts.append(str(controller))
-    if payload is not None:
+    if isinstance(payload, str):
+        parts.append(f"payload schedule {payload} (s:kg)")
+    elif payload is not None:
         parts.append("no payload" if float(payload) == 0.0 else f"payload {float(payload):g} kg")
     return " · ".join(parts)
 

@@ -125,7 +125,7 @@ def _frame_samples(t: np.ndarray, fps: float) -> np.ndarray:
 def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
                 q_ghost: npt.ArrayLike | None = None, speed: float = 1.0, *,
                 frame: str | None = None, controller: str | None = None,
-                payload: float | None = None) -> int:
+                payload: float | str | None = None) -> int:
     """Play a motion live in ``server``'s scene at ``speed`` times real time.
 
     The scene shows the robot, the ghost of the desired motion, the tip's desired and actual
@@ -143,7 +143,7 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
         speed: Playback rate (1 is real time, 2 twice as fast).
         frame: The frame whose paths are drawn (default the robot's tip frame).
         controller: The controller's name, for the caption.
-        payload: The payload [kg], for the caption.
+        payload: The payload [kg] or its schedule (``T:KG,...``), for the caption.
 
     Returns:
         The number of frames shown (about ``LIVE_FPS`` per second of wall-clock time).
@@ -177,7 +177,7 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
 def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
                 q_ghost: npt.ArrayLike | None = None, fps: float = 30.0, *,
                 frame: str | None = None, controller: str | None = None,
-                payload: float | None = None) -> str:
+                payload: float | str | None = None) -> str:
     """A self-contained HTML page replaying a motion (offline, no network needed).
 
     The page shows what :func:`show_motion` does; its caption, legend and clock are HTML
@@ -193,7 +193,7 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
         fps: Frame rate of the baked animation [1/s]; the page plays in real time.
         frame: The frame whose paths are drawn (default the robot's tip frame).
         controller: The controller's name, for the caption.
-        payload: The payload [kg], for the caption.
+        payload: The payload [kg] or its schedule (``T:KG,...``), for the caption.
 
     Returns:
         The page (about 1 MB for primitive shapes, 3-4 MB for the Panda's 10 s); it starts
@@ -312,7 +312,8 @@ requestAnimationFrame(sfcTick);
 def write_replay_html(path: str | os.PathLike[str], robot: Robot, t: npt.ArrayLike,
                       q: npt.ArrayLike, q_ghost: npt.ArrayLike | None = None,
                       fps: float = 30.0, *, frame: str | None = None,
-                      controller: str | None = None, payload: float | None = None) -> Path:
+                      controller: str | None = None,
+                      payload: float | str | None = None) -> Path:
     """Write :func:`replay_html` to ``path`` atomically; a failure leaves no file.
 
     Returns:

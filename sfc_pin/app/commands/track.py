@@ -305,6 +305,7 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin.runs.execute import execute
     from sfc_pin.runs.inputs import record_inputs
     from sfc_pin.runs.prepare import prepare
+    from sfc_pin.simulation.payload_schedule import format_schedule
 
     out = output_set(args, OUTPUT_OPTIONS)
     viewer: Any = None
@@ -339,6 +340,9 @@ def run(args: argparse.Namespace) -> int:
                   + f" (IK residual {frame['ik_residual_mm']:.2g} mm)")
     if outcome.warning is not None:
         warn(outcome.warning)
+    imp = spec.imperfections
+    payload: float | str = format_schedule(imp.payload_schedule) if imp.payload_schedule \
+        else imp.payload  # the replay's caption
     with out:
         if args.json is not None:
             out.write_json(args.json, {**outcome.to_dict(), "inputs": inputs})
@@ -355,7 +359,7 @@ def run(args: argparse.Namespace) -> int:
         if args.html is not None:
             viewer.write_replay_html(out.path(args.html), robot, result.t, result.q,
                                      result.q_d_config, controller=result.controller,
-                                     payload=spec.imperfections.payload, frame=spec.frame)
+                                     payload=payload, frame=spec.frame)
     if args.html is not None and not args.quiet:
         print(f"wrote {args.html}")
     if args.meshcat:
@@ -363,7 +367,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"meshcat: {server.url}", flush=True)
             viewer.show_motion(server, robot, result.t, result.q, result.q_d_config,
                                speed=args.speed, controller=result.controller,
-                               payload=spec.imperfections.payload, frame=spec.frame)
+                               payload=payload, frame=spec.frame)
             if not args.no_wait:
                 wait_for_enter("press Enter to stop the viewer ")
     return 0
