@@ -161,13 +161,17 @@ def _finish(spec: CampaignSpec, folder: Path, repaired: bool, kept: int,
 
     rows = read_rows(folder / RUNS_FILE)
     summary = summarize(spec, rows)
-    outputs.write_json(folder / SUMMARY_FILE, summary)
     written = [folder / RUNS_FILE, folder / SUMMARY_FILE]
     skipped = None if plots else "not asked for"
-    try:
-        written += write_figures(spec, rows, folder) if plots else []
-    except MissingDependencyError as exc:
-        skipped = str(exc)
+    # the summary and the figures are one set: an interrupt while they are drawn leaves
+    # neither (runs.csv, complete, resumes into both)
+    with outputs.OutputSet() as out:
+        out.add(folder / SUMMARY_FILE, field="summary")
+        out.write_json(folder / SUMMARY_FILE, summary)
+        try:
+            written += write_figures(spec, rows, folder, into=out) if plots else []
+        except MissingDependencyError as exc:
+            skipped = str(exc)
     return CampaignOutcome(folder=folder, rows=rows, summary=summary, written=written,
                            figures_skipped=skipped, repaired=repaired, resumed_runs=kept)
 

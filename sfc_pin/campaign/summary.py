@@ -524,11 +524,15 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
     return fig
 
 
-def write_figures(spec: CampaignSpec, rows: Sequence[CampaignRow],
-                  folder: str | Path) -> list[Path]:
+def write_figures(spec: CampaignSpec, rows: Sequence[CampaignRow], folder: str | Path, *,
+                  into: outputs.OutputSet | None = None) -> list[Path]:
     """``errors.png`` (:func:`_errors_figure`) and ``error_vs_<factor>.png``
-    (:func:`_factor_figure`) for each varied factor; returns the files written. Every
-    figure is closed once written."""
+    (:func:`_factor_figure`) for each varied factor; returns the files written. They are
+    staged in ``into`` and written with the rest of that set, or, without it, written
+    together: all of them or none. Every figure is closed once drawn."""
+    if into is None:
+        with outputs.OutputSet() as own:
+            return write_figures(spec, rows, folder, into=own)
     from sfc_pin.viz.plots import pyplot
 
     plt = pyplot()
@@ -536,7 +540,7 @@ def write_figures(spec: CampaignSpec, rows: Sequence[CampaignRow],
     written = []
     fig = _errors_figure(spec, rows)
     try:
-        written.append(_save(fig, out / "errors.png"))
+        written.append(_save(fig, out / "errors.png", into))
     finally:
         plt.close(fig)
     shares = _explained(spec, rows)
@@ -545,15 +549,16 @@ def write_figures(spec: CampaignSpec, rows: Sequence[CampaignRow],
             continue
         fig = _factor_figure(spec, rows, factor, shares)
         try:
-            written.append(_save(fig, out / f"error_vs_{factor.name}.png"))
+            written.append(_save(fig, out / f"error_vs_{factor.name}.png", into))
         finally:
             plt.close(fig)
     return written
 
 
-def _save(fig: Any, path: Path) -> Path:
+def _save(fig: Any, path: Path, into: outputs.OutputSet) -> Path:
     def write(tmp: Any) -> None:
         fig.savefig(tmp, dpi=110, format="png")
 
-    outputs.write_with(path, write)
+    into.add(path, field="figure")
+    into.write_with(path, write)
     return path
