@@ -32,7 +32,7 @@ from sfc_pin.model.loading import load_robot
 from .conftest import sfc_pin_cli
 
 #: Small budgets, so that every test here takes well under a second or two.
-QUICK = {"evaluations": 30, "restarts": 1, "duration": 10.0}
+QUICK = {"evaluations": 15, "restarts": 1, "duration": 10.0}
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +132,7 @@ def test_excitation_stays_inside_every_limit_over_its_whole_span(arm):
     starts at rest."""
     base = base_parameters(arm)
     limits = ExcitationLimits()
-    series = design_excitation(arm, base, evaluations=30, restarts=1).trajectory
+    series = design_excitation(arm, base, evaluations=15, restarts=1, period=5.0).trajectory
     t = np.arange(0.0, series.period, 1e-4)
     m = series(t)
     b = limits.bounds(arm)

@@ -26,6 +26,8 @@ __all__ = ["RANK_TOLERANCE", "BaseParameters", "base_parameters", "random_states
 
 #: Relative size of a pivot of R below which a column counts as dependent.
 RANK_TOLERANCE = 1e-9
+#: Norm of a regressor column, relative to the largest, below which it is zero.
+ZERO_COLUMN = 1e-10
 #: States the regressor is stacked over, per full parameter.
 STATES_PER_PARAMETER = 4
 
@@ -89,8 +91,12 @@ def base_parameters(robot: Robot, seed: int = 0,
     samples = max(STATES_PER_PARAMETER * layout.size // robot.nv, 20)
     y = regressor(robot, *random_states(robot, samples, seed))
     norms = np.linalg.norm(y, axis=0)
-    scale = np.where(norms > 0, norms, 1.0)
-    _, r, pivots = scipy.linalg.qr(y / scale, mode="economic", pivoting=True)
+    # a column of round-off alone (a first moment along the axis of the joint's own rotation
+    # that no other joint turns) is zero, not scaled up to look independent
+    live = norms > ZERO_COLUMN * norms.max()
+    scale = np.where(live, norms, 1.0)
+    _, r, pivots = scipy.linalg.qr(np.where(live, y / scale, 0.0), mode="economic",
+                                   pivoting=True)
     diag = np.abs(np.diag(r))
     rank = int(np.sum(diag > tolerance * diag[0]))
     columns, dependent = pivots[:rank], pivots[rank:]
@@ -106,5 +112,6 @@ def base_parameters(robot: Robot, seed: int = 0,
         columns=columns, dependent=dependent, combination=k, names=tuple(names),
         tolerance=tolerance,
         method=(f"QR with column pivoting of the regressor stacked over {samples} random "
-                f"states (columns scaled to unit norm), rank = pivots above {tolerance:g} "
-                "times the largest"))
+                f"states (columns scaled to unit norm, those below {ZERO_COLUMN:g} of the "
+                f"largest taken as zero), rank = pivots above {tolerance:g} times the "
+                "largest"))

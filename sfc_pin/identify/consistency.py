@@ -8,12 +8,14 @@ definite: a positive mass with a density whose second moments are those of ``I``
 (``pin.LogCholeskyParameters``), reach every such body and only them, without constraints.
 
 :func:`consistent_parameters` solves, with ``scipy.optimize.least_squares``, for the
-log-Cholesky parameters of every body (and the friction, offsets >= 0 for the friction)
-that minimise ``|R (B p(theta) - beta)|^2 + |(theta - theta_0) / PRIOR_SPREAD|^2``:
+log-Cholesky parameters of every body, the friction and the offsets that minimise
+``|R (B p(theta) - beta)|^2 + |(theta - theta_0) / PRIOR_SPREAD|^2``:
 ``B`` maps full to base parameters, ``R^T R`` is the inverse covariance of the fitted base
 parameters ``beta`` (so the first term is the data's misfit, up to a constant), and the
 second term is a weak prior toward the URDF's values ``theta_0`` (a factor of
 ``e^PRIOR_SPREAD`` on masses and lengths), which only decides what the data leave free.
+Levenberg-Marquardt solves it; when it leaves a friction coefficient negative, a bounded
+trust-region solve keeps every one >= 0.
 """
 
 from __future__ import annotations
@@ -40,6 +42,10 @@ FRICTION_SPREAD = 10.0
 #: Relative floor on the base parameters' standard deviations, so that noise-free data
 #: (zero covariance) keep a finite weight.
 COVARIANCE_FLOOR = 1e-10
+#: Most residual evaluations of one solve.
+MAX_EVALUATIONS = 400
+#: least_squares' tolerances (ftol, xtol, gtol).
+TOLERANCE = 1e-12
 #: Smallest mass [kg] and rotational inertia [kg m^2] a body without inertia starts from.
 EMPTY_BODY = (1e-3, 1e-6)
 
@@ -150,12 +156,17 @@ def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
                                         np.full(n - 10 * nb, 1.0 / FRICTION_SPREAD)]))
         return np.vstack([to_base @ dfull, prior])
 
-    x_start = np.clip(x0, lower, None)
-    solution = scipy.optimize.least_squares(residual, x_start, jac=jacobian,
-                                            bounds=(lower, np.inf), method="trf",
-                                            x_scale="jac", xtol=1e-15, ftol=1e-15,
-                                            gtol=1e-15, max_nfev=2000)
-    p = full(solution.x)
+    solution = scipy.optimize.least_squares(residual, x0, jac=jacobian, method="lm",
+                                            x_scale="jac", xtol=TOLERANCE, ftol=TOLERANCE,
+                                            gtol=TOLERANCE, max_nfev=MAX_EVALUATIONS)
+    x = solution.x
+    if np.any(x[10 * nb:12 * nb] < 0):  # friction >= 0: solve again within the bounds
+        solution = scipy.optimize.least_squares(residual, np.maximum(x, lower), jac=jacobian,
+                                                bounds=(lower, np.inf), method="trf",
+                                                x_scale="jac", xtol=TOLERANCE, ftol=TOLERANCE,
+                                                gtol=TOLERANCE, max_nfev=MAX_EVALUATIONS)
+        x = solution.x
+    p = full(x)
     mismatch = base.of(p) - b
     scale = np.maximum(np.abs(b), 1.0)
     eig = min(pseudo_inertia_eigenvalues(p[10 * i:10 * i + 10])[0] for i in range(nb))

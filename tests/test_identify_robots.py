@@ -1,0 +1,63 @@
+"""Identification of the UR5 and the Panda against seeded truths (slow tier): noise-free
+data recover the base parameters; closed-loop data with an encoder and torque noise predict
+held-out torques to the noise and the friction to 5 %; every link stays physical."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import sfc_pin
+from sfc_pin.identify.acquisition import Measurement
+from sfc_pin.identify.consistency import pseudo_inertia_eigenvalues
+from sfc_pin.identify.truth import truth_urdf
+from sfc_pin.model.loading import load_robot
+from sfc_pin.simulation.imperfections import Imperfections
+
+pytestmark = pytest.mark.slow
+
+ROBOTS = ("ur5", "panda")
+NOISE = 0.05  # [N m]
+
+
+@pytest.fixture(scope="module", params=ROBOTS)
+def case(request, tmp_path_factory):
+    """A robot and the path and parameters of its truth (seed 1)."""
+    robot = load_robot(request.param, geometry=False)
+    text, p = truth_urdf(robot, 1)
+    path = tmp_path_factory.mktemp(request.param) / "truth.urdf"
+    path.write_text(text)
+    return robot, str(path), p
+
+
+def _consistent(result):
+    p = result.parameters
+    return all(pseudo_inertia_eigenvalues(p[10 * i:10 * i + 10])[0] > 0
+               for i in range(result.robot.nv))
+
+
+def test_noise_free_data_recover_the_base_parameters(case):
+    """Exact data: base parameters within 1e-6 relative, held-out torques within 1e-6 N m,
+    friction within 1e-6, every link physical."""
+    robot, path, p = case
+    result = sfc_pin.identify(robot, truth=path, measurement=Measurement(exact=True))
+    assert result.base_error().max() < 1e-6
+    assert result.validation.rms_torque.max() < 1e-6
+    lay = result.layout
+    for part in (lay.viscous, lay.coulomb):
+        assert np.allclose(result.parameters[part], p[part], rtol=1e-6)
+    assert _consistent(result)
+
+
+def test_closed_loop_data_predict_to_the_noise(case):
+    """Closed loop with a 65,536-count encoder and 0.05 N m torque noise: held-out torque
+    RMS within 1.1 times the noise on every joint (against the filtered measurement),
+    friction within 5 %, every link physical."""
+    robot, path, p = case
+    measurement = Measurement(imperfections=Imperfections(encoder=65536), torque_noise=NOISE)
+    result = sfc_pin.identify(robot, truth=path, measurement=measurement)
+    assert np.all(result.validation.rms_torque <= 1.1 * NOISE)
+    lay = result.layout
+    for part in (lay.viscous, lay.coulomb):
+        assert np.allclose(result.parameters[part], p[part], rtol=0.05)
+    assert _consistent(result)
