@@ -265,6 +265,9 @@ def test_command_writes_every_file(truth, tmp_path):
     (("cicese_arm2", "--log", "BAD.csv"), "non-finite"),
     (("cicese_arm2", "--truth", "TRUTH", "--out", "FILE"), "not a folder"),
     (("cicese_arm2", "--log", "BAD.csv", "--encoder", "4096"), "with --truth"),
+    (("cicese_arm2", "--truth", "TRUTH", "--encoder", "many"), "--encoder"),
+    (("cicese_arm2", "--truth", "TRUTH", "--extra-friction", "-1"), "extra"),
+    (("cicese_arm2", "--truth", "TRUTH", "--torque-noise", "-1"), "--torque-noise"),
 ])
 def test_command_refuses_bad_input_in_one_line(truth, tmp_path, args, message):
     """Bad input: one `error:` line, exit status 2, no output folder."""

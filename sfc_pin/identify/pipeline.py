@@ -128,7 +128,8 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
              measurement: Measurement | None = None, duration: float = 20.0,
              period: float = 10.0, harmonics: int = 5, seed: int = 0, restarts: int = 2,
              evaluations: int = 500, processing: ProcessingSettings | None = None,
-             lock: tuple[str, ...] | None = None, step: Step | None = None) -> Identification:
+             lock: tuple[str, ...] | None = None, fixed_base: bool = False,
+             step: Step | None = None) -> Identification:
     """Identify ``robot``'s link inertias and joint friction.
 
     Args:
@@ -148,6 +149,7 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
         evaluations: Objective evaluations per local optimisation.
         processing: Filtering and decimation (default :class:`ProcessingSettings`).
         lock: Joints locked when ``robot`` is loaded here (None: its default locks).
+        fixed_base: Weld a floating root to the world when ``robot`` is loaded here.
         step: Called with each step's name as it starts.
 
     Raises:
@@ -174,7 +176,7 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
 
     with _one_blas_thread():
         nominal_robot = robot if isinstance(robot, Robot) else load_robot(
-            robot, lock_joints=lock, geometry=False)
+            robot, lock_joints=lock, fixed_base=fixed_base, geometry=False)
         layout = layout_of(nominal_robot)
         nominal = nominal_parameters(nominal_robot)
         truth_robot = None

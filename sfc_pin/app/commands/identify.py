@@ -7,7 +7,16 @@ import argparse
 import sys
 from typing import Any
 
-from sfc_pin.app.arguments import add_quiet, add_robot, count, positive, warn
+from sfc_pin.app.arguments import (
+    IMPERFECTION_OPTIONS,
+    add_quiet,
+    add_robot,
+    count,
+    imperfections_from_args,
+    positive,
+    warn,
+)
+from sfc_pin.control.registry import controller_names
 
 __all__ = ["EPILOG", "NEEDS", "add_parser", "run"]
 
@@ -21,6 +30,9 @@ Writes identified.urdf (the input URDF with the fitted inertias and friction: th
 model track reads), excitation.csv (a track --trajectory file), torques.png and
 report.json in --out, all or none.
 """
+
+#: The imperfection options of ``track`` that identify takes for its closed loop.
+SHARED_OPTIONS = ("--encoder", "--extra-friction")
 
 #: Modules ``run`` imports, optional ones included: imported before it runs.
 NEEDS = ("sfc_pin.identify.pipeline", "sfc_pin.identify.files", "sfc_pin.identify.plot",
@@ -52,16 +64,13 @@ def add_parser(sub: Any) -> None:
     data.add_argument("--validate", metavar="FILE",
                       help="with --log, a held-out recording (default: the log's last "
                            "quarter)")
-    data.add_argument("--encoder", metavar="CPR",
-                      help="with --truth, quantised positions, CPR counts per revolution "
-                           "(the controller estimates its state from them)")
-    data.add_argument("--extra-friction", metavar="COULOMB[,VISCOUS]",
-                      help="with --truth, friction added to the truth's on every joint, "
-                           "Coulomb [N m] and viscous [N m s/rad]")
+    for flag, metavar, text in IMPERFECTION_OPTIONS:  # track's own, on the truth
+        if flag in SHARED_OPTIONS:
+            data.add_argument(flag, metavar=metavar, help=f"with --truth: {text}")
     data.add_argument("--torque-noise", type=float, default=0.0, metavar="NM",
                       help="with --truth, standard deviation of the measured torques' white "
                            "noise [N m] (default 0)")
-    data.add_argument("--controller", default="ctc", metavar="NAME",
+    data.add_argument("--controller", default="ctc", choices=controller_names(),
                       help="with --truth, the law that tracks the excitation (default ctc)")
     data.add_argument("--seed", type=int, default=0, metavar="N",
                       help="seed of the excitation (the held-out one: N + 1) and the noise "
@@ -83,14 +92,15 @@ def add_parser(sub: Any) -> None:
                         help="output folder (default out/identify)")
     parser.add_argument("--no-plot", action="store_true", help="write no torques.png")
     add_quiet(parser, "no progress and no table")
-    parser.set_defaults(func=run, needs=NEEDS)
+    # the imperfections identify does not take, as imperfections_from_args reads them
+    parser.set_defaults(func=run, needs=NEEDS, **{
+        flag[2:].replace("-", "_"): None for flag, _, _ in IMPERFECTION_OPTIONS
+        if flag not in SHARED_OPTIONS and flag != "--seed"})
 
 
 def _measurement(args: argparse.Namespace) -> Any:
-    from sfc_pin.app.arguments import _numbers
     from sfc_pin.errors import SettingsError
     from sfc_pin.identify.acquisition import Measurement
-    from sfc_pin.simulation.imperfections import Imperfections
 
     given = [flag for flag, value in (("--encoder", args.encoder),
                                       ("--extra-friction", args.extra_friction),
@@ -100,28 +110,7 @@ def _measurement(args: argparse.Namespace) -> Any:
     if args.truth is None and given:
         raise SettingsError(f"{', '.join(given)}: give them with --truth (a log brings its "
                             "own data)", field="truth")
-    try:
-        encoder = None if args.encoder is None else int(args.encoder)
-    except ValueError:
-        raise SettingsError(f"--encoder: expected a whole number of counts, got "
-                            f"{args.encoder!r}", field="encoder", value=args.encoder) from None
-    try:
-        extra = (0.0, 0.0) if args.extra_friction is None else _numbers(args.extra_friction)
-    except ValueError:
-        raise SettingsError(f"--extra-friction: expected COULOMB[,VISCOUS] in N m and "
-                            f"N m s/rad, got {args.extra_friction!r}", field="extra_friction",
-                            value=args.extra_friction) from None
-    from sfc_pin.control.registry import controller_names
-
-    if args.controller not in controller_names():
-        from sfc_pin.errors import UnknownNameError
-
-        raise UnknownNameError(f"--controller: unknown law {args.controller!r}; laws are: "
-                               f"{', '.join(controller_names())}", field="controller",
-                               value=args.controller, known=controller_names())
-    return Measurement(imperfections=Imperfections(encoder=encoder,
-                                                   extra_friction=extra,  # type: ignore[arg-type]
-                                                   seed=args.seed),
+    return Measurement(imperfections=imperfections_from_args(args),
                        torque_noise=args.torque_noise, controller=args.controller,
                        exact=args.exact)
 
@@ -171,7 +160,8 @@ def run(args: argparse.Namespace) -> int:
                           harmonics=args.harmonics, seed=args.seed,
                           evaluations=args.evaluations,
                           processing=ProcessingSettings(cutoff_hz=args.cutoff),
-                          lock=None if args.lock is None else tuple(args.lock), step=step)
+                          lock=None if args.lock is None else tuple(args.lock),
+                          fixed_base=args.fixed_base, step=step)
     finally:
         if live:
             print("\r" + " " * 40 + "\r", end="", file=sys.stderr, flush=True)
