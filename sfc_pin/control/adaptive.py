@@ -1,4 +1,6 @@
-"""Adaptive tracking laws: the mass of an unknown payload at a frame, estimated online.
+"""Adaptive tracking laws: an unknown payload at a frame (its mass, and its centre of mass if
+asked) and each joint's friction, estimated online
+(:mod:`sfc_pin.control.parameter_estimate` holds the parameters, their gains and bounds).
 
 The laws are built on the NOMINAL robot; the plant may carry a point mass ``m`` [kg] at one
 frame (:func:`sfc_pin.model.mismatch.with_payload`). Rigid-body dynamics are linear in that
@@ -24,7 +26,8 @@ with ``M_p a_r + C_p v_r + g_p = M a_r + C v_r + g + m Y`` exactly; at ``v_r = v
   not proven is stated in the class docstring.
 
 Both integrate the estimate once per control sample (explicit Euler over the sample period
-given to :meth:`reset`) and project it onto ``mass_bounds``. Neither knows the actuator
+given to :meth:`reset`) and project it onto its bounded set (``mass_bounds``, the friction's
+bounds, the centre of mass's radius). Neither knows the actuator
 clip: by default the estimate is frozen at a sample whose commanded torque exceeds the
 model's effort limit on some joint (the derivation assumes the torque is applied);
 ``freeze_when_saturated=False`` updates regardless.

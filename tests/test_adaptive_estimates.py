@@ -1,0 +1,138 @@
+"""What the adaptive laws estimate beyond the payload's mass: the regressor of the payload's
+first moments and of each joint's friction against finite differences of RNEA on robots
+with perturbed bodies, the projection's set, and the estimates' record."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from sfc_pin.control.adaptive import (
+    AdaptiveComputedTorqueController,
+    AdaptiveSFCController,
+    estimate_regressor,
+)
+from sfc_pin.control.parameter_estimate import friction_bounds, friction_dead_zone
+from sfc_pin.errors import SettingsError
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.fuzzy.rules import JointPartition
+from sfc_pin.model.loading import load_robot
+from sfc_pin.model.mismatch import with_payload
+from sfc_pin.simulation.sensing import EncoderSensor
+
+_ROBOTS: dict[str, object] = {}
+
+
+def _robot(name: str):
+    """The robot by name, loaded once per session."""
+    if name not in _ROBOTS:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            _ROBOTS[name] = load_robot(name)
+    return _ROBOTS[name]
+
+
+_RNEA: dict[tuple[float, ...], np.ndarray] = {}
+
+
+def _plant_torque(robot, frame, q, v, a, mass, com, fv, fc, w, width):
+    """RNEA of the robot carrying a point mass at ``com`` in the frame (one model per
+    payload, kept), plus the friction ``fv w + fc tanh(w / width)`` written out: the torque
+    the estimated parameters model."""
+    key = (id(robot), frame, mass, *com)
+    if key not in _RNEA:
+        model = with_payload(robot, mass, frame, com=com).model
+        _RNEA[key] = pin.rnea(model, model.createData(), q, v, a).copy()
+    return _RNEA[key] + fv * w + fc * np.tanh(w / width)
+
+
+@pytest.mark.parametrize("name,frame", [
+    ("ur5", "tool0"),
+    pytest.param("panda", "panda_hand_tcp", marks=pytest.mark.slow)])
+def test_regressor_is_the_derivative_of_the_perturbed_plant(name, frame):
+    """At a random state, each column of the regressor (mass, first moments linearised at the
+    payload's centre of mass, viscous and Coulomb friction per joint) is the central finite
+    difference of RNEA on the robot with that parameter perturbed (the point mass moved so
+    that m c changes by the step), to 1e-6 relative; and Y theta is the plant's torque minus
+    the nominal RNEA exactly (1e-9) when theta is the truth."""
+    robot = _robot(name)
+    rng = np.random.default_rng(7)
+    n = robot.nv
+    q = pin.randomConfiguration(robot.model)
+    v, a, w = (rng.standard_normal(n) for _ in range(3))
+    mass, com = 2.0, np.array([0.03, -0.05, 0.1])
+    fv, fc, width = rng.uniform(0.1, 2, n), rng.uniform(0.1, 2, n), 0.05
+    y = estimate_regressor(robot, frame, q, v, v, a, com, True, True, width, w)
+    assert y.shape == (n, 4 + 2 * n)
+    theta = np.concatenate([[mass], mass * com, fv, fc])
+
+    def tau(x):
+        return _plant_torque(robot, frame, q, v, a, x[0], x[1:4] / x[0], x[4:4 + n],
+                             x[4 + n:], w, width)
+
+    nominal = pin.rnea(robot.model, robot.model.createData(), q, v, a)
+    exact = tau(theta) - nominal
+    assert np.abs(y @ theta - exact).max() < 1e-9 * max(1.0, np.abs(exact).max())
+    step = 1e-6
+    for k in range(theta.size):
+        up, down = theta.copy(), theta.copy()
+        up[k] += step
+        down[k] -= step
+        fd = (tau(up) - tau(down)) / (2 * step)
+        assert np.abs(fd - y[:, k]).max() < 1e-6 * max(1.0, np.abs(y[:, k]).max()), k
+
+
+def test_the_law_torque_follows_its_estimated_centre_of_mass():
+    """sfc-adaptive estimating the centre of mass, with the estimate set to the truth (and
+    relinearised), gives the torque of the SFC law on the robot carrying that point mass
+    (1e-9): the linearised columns are exact at their linearisation point."""
+    from sfc_pin.control.laws import SFCTrackingController
+
+    robot = _robot("ur5")
+    bank = SectorialFuzzyBank([JointPartition(error=(0.05, 1.0), error_rate=(0.5, 3.0),
+                                              output=(20.0, 50.0), name=j)
+                               for j in robot.joint_names])
+    mass, com = 3.0, np.array([0.02, 0.01, 0.08])
+    law = AdaptiveSFCController(robot, bank, frame="tool0", estimate_com=True,
+                                estimate_friction=False, gamma=0.0)
+    oracle = SFCTrackingController(with_payload(robot, mass, "tool0", com=com), bank)
+    rng = np.random.default_rng(2)
+    for _ in range(3):
+        law.reset(1e-3)  # the moments' gains are not 0: one sample moves them
+        law._theta[:4] = [mass, *(mass * com)]
+        law._relinearise()
+        q = pin.randomConfiguration(robot.model)
+        q_d = q + rng.uniform(-0.02, 0.02, robot.nv)
+        v, v_d, a_d = (rng.standard_normal(robot.nv) for _ in range(3))
+        ref = oracle.torque(q, v, q_d, v_d, a_d)
+        tau = law.torque(q, v, q_d, v_d, a_d)
+        assert np.abs(tau - ref).max() < 1e-9 * max(1.0, np.abs(ref).max())
+        assert np.allclose(law.history, [mass])
+
+
+def test_friction_bounds_dead_zone_and_record():
+    """The friction estimates' bounds are half the effort limits (100 where none), the
+    friction's dead zone is 3 sigma of each joint's sliding noise (0 without noise), and the
+    estimate's record names every joint; estimate_com and estimate_friction must be
+    booleans."""
+    robot = _robot("ur5")
+    fv_max, fc_max = friction_bounds(robot)
+    assert np.allclose(fc_max, 0.5 * robot.effort_limit) and np.allclose(fv_max, fc_max)
+    noise = EncoderSensor(4096, 1e-3).noise
+    law = AdaptiveComputedTorqueController(robot, noise=noise)
+    sigma = np.sqrt(noise.velocity_std**2 + (30.0 * noise.position_std) ** 2)
+    assert np.allclose(law.friction_zone, 3.0 * sigma)
+    assert np.all(friction_dead_zone(None, law.lam) == 0.0)
+    record = law.estimates.to_dict(robot.joint_names)
+    assert record["final_kg"] == 0.0 and "final_com_m" not in record
+    assert set(record["friction"]) == set(robot.joint_names)
+    com = AdaptiveComputedTorqueController(robot, estimate_com=True).estimates
+    assert com.com is not None and np.all(com.com == 0.0)
+    for flag in ("estimate_com", "estimate_friction"):
+        with pytest.raises(SettingsError, match=flag):
+            AdaptiveComputedTorqueController(robot, **{flag: "yes"})
+    with pytest.raises(SettingsError, match="com_radius"):
+        AdaptiveComputedTorqueController(robot, estimate_com=True, com_radius=-1.0)
