@@ -194,3 +194,32 @@ def test_replay_caption_names_the_schedule():
     assert caption_text("ur5", "sfc", "0:0,3:5,8:0") == \
         "ur5 · sfc · payload schedule 0:0,3:5,8:0 (s:kg)"
     assert caption_text("ur5", "sfc", 2.0) == "ur5 · sfc · payload 2 kg"
+
+
+def test_campaign_factor_runs_the_drawn_schedule(tmp_path):
+    """A campaign varies the payload schedule by levels ('none' for no events): each level is
+    checked and kept in its canonical text, a sample's row carries the one it drew through
+    runs.csv's text form, and the run carries it: a schedule picking up 8 kg at 0.1 s gives
+    another error than none."""
+    from sfc_pin.campaign.row import COLUMNS
+    from sfc_pin.campaign.run import RunKey, run_one
+    from sfc_pin.campaign.spec import parse_campaign
+    from sfc_pin.campaign.store import format_row, read_rows
+    from sfc_pin.errors import CampaignError
+
+    document = {"runs": 4, "robots": ["cicese_arm2"], "controllers": ["ctc"],
+                "duration": 0.3, "vary": {"payload_schedule": ["none", "0:0, 0.10:8"]}}
+    spec = parse_campaign(document)
+    assert spec.factor("payload_schedule").levels == (None, "0:0,0.1:8")
+    rows = [run_one(spec, RunKey("cicese_arm2", "ctc", i)) for i in range(spec.runs)]
+    drawn = {r.payload_schedule for r in rows}
+    assert drawn == {"none", "0:0,0.1:8"}
+    runs = tmp_path / "runs.csv"
+    runs.write_text(format_row(COLUMNS) + "".join(format_row(list(r.to_csv().values()))
+                                                  for r in rows))
+    assert read_rows(runs) == rows
+    errors = {r.payload_schedule: r.rms_error for r in rows}
+    assert errors["0:0,0.1:8"] > 2 * errors["none"]
+    for bad in (["0:0,x"], [[0, 1], [1, 2]], {"low": 0, "high": 1}):
+        with pytest.raises(CampaignError, match=r"vary\.payload_schedule"):
+            parse_campaign({**document, "vary": {"payload_schedule": bad}})

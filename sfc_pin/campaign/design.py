@@ -30,6 +30,7 @@ class SampleFactors:
         signs: Sign of the starting error per joint (+1 or -1), shape (nv,).
         encoder: Encoder counts per revolution; None for ideal sensing.
         delay: Measurement delay [samples].
+        payload_schedule: Payload events ``T:KG[,T:KG...]`` at the tip frame; None for none.
     """
 
     payload: float
@@ -39,12 +40,14 @@ class SampleFactors:
     signs: tuple[float, ...]
     encoder: int | None
     delay: int
+    payload_schedule: str | None = None
 
-    def values(self) -> dict[str, float | int | None]:
+    def values(self) -> dict[str, float | int | str | None]:
         """The factor values by name (the result columns), signs left out."""
         return {"payload": self.payload, "mass_scale": self.mass_scale,
                 "friction_scale": self.friction_scale, "initial_error": self.initial_error,
-                "encoder": self.encoder, "delay": self.delay}
+                "encoder": self.encoder, "delay": self.delay,
+                "payload_schedule": self.payload_schedule}
 
     def start_offset(self) -> np.ndarray:
         """The starting error added to the trajectory's start [rad] or [m], shape (nv,)."""
@@ -61,7 +64,7 @@ def _stream(seed: int, robot: str, sample: int, what: str) -> np.random.Generato
         entropy=seed, spawn_key=(_key(robot), sample, _key(what))))
 
 
-def _draw(factor: Factor | None, rng: np.random.Generator) -> float | int | None:
+def _draw(factor: Factor | None, rng: np.random.Generator) -> float | int | str | None:
     if factor is None:
         return None
     if factor.kind == "range":
@@ -75,17 +78,19 @@ def _draw(factor: Factor | None, rng: np.random.Generator) -> float | int | None
 def sample_factors(spec: CampaignSpec, robot: str, sample: int, nv: int) -> SampleFactors:
     """The factors of sample ``sample`` (0-based) of robot ``robot`` (its campaign name),
     for a robot of ``nv`` joints."""
-    values: dict[str, float | int | None] = {}
+    values: dict[str, float | int | str | None] = {}
     for name, nominal in NOMINAL.items():
         factor = spec.factor(name)
         values[name] = nominal if factor is None else _draw(
             factor, _stream(spec.seed, robot, sample, name))
     signs = _stream(spec.seed, robot, sample, "initial_error_sign").choice((-1.0, 1.0), nv)
     encoder = values["encoder"]
+    schedule = values["payload_schedule"]
     return SampleFactors(payload=float(values["payload"] or 0.0),
                          mass_scale=float(values["mass_scale"] or 0.0),
                          friction_scale=float(values["friction_scale"] or 0.0),
                          initial_error=float(values["initial_error"] or 0.0),
                          signs=tuple(float(s) for s in signs),
                          encoder=None if encoder is None else int(encoder),
-                         delay=int(values["delay"] or 0))
+                         delay=int(values["delay"] or 0),
+                         payload_schedule=None if schedule is None else str(schedule))

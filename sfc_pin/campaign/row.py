@@ -20,9 +20,9 @@ from sfc_pin.campaign.design import SampleFactors
 from sfc_pin.campaign.spec import FACTORS
 from sfc_pin.errors import CampaignError
 
-__all__ = ["COLUMNS", "IDEAL", "JUDGED", "METRIC_COLUMNS", "STATUSES", "CampaignRow",
-           "FactorValue", "Status", "factor_text", "factor_value", "factor_values",
-           "format_value"]
+__all__ = ["COLUMNS", "IDEAL", "JUDGED", "METRIC_COLUMNS", "NO_EVENTS", "STATUSES",
+           "CampaignRow", "FactorValue", "Status", "factor_text", "factor_value",
+           "factor_values", "format_value"]
 
 #: A run's verdict: judged (ok, degraded, lost), or ended without metrics.
 Status = Literal["ok", "degraded", "lost", "diverged", "failed"]
@@ -32,8 +32,13 @@ STATUSES: tuple[Status, ...] = get_args(Status)
 JUDGED: tuple[Status, ...] = ("ok", "degraded", "lost")
 #: The encoder value of a run with ideal sensing (no encoder).
 IDEAL: Final = "ideal"
-#: A factor value as a row holds it (None: not known, in a ``failed`` row).
-FactorValue = float | int | Literal["ideal"] | None
+#: The payload schedule of a run without payload events.
+NO_EVENTS: Final = "none"
+#: What a row holds for a factor the sample does not have (None in the design).
+_ABSENT = {"encoder": IDEAL, "payload_schedule": NO_EVENTS}
+#: A factor value as a row holds it (None: not known, in a ``failed`` row, or no events
+#: in ``payload_schedule``; a schedule as text).
+FactorValue = float | int | str | None
 _T = TypeVar("_T")
 
 
@@ -54,6 +59,8 @@ class CampaignRow:
         encoder: Encoder counts per revolution, :data:`IDEAL` for ideal sensing; None when
             not known.
         delay: Measurement delay [samples]; None when not known.
+        payload_schedule: Payload events ``T:KG[,T:KG...]`` ([s]:[kg], at the tip frame),
+            :data:`NO_EVENTS` for none; None when not known.
         status: The run's verdict (:data:`STATUSES`).
         message: Why it is not ok, on one line (whitespace runs become one space).
         rms_error_rel: The largest joint's RMS error over its position range; NaN where
@@ -80,6 +87,7 @@ class CampaignRow:
     initial_error: float | None = None
     encoder: int | Literal["ideal"] | None = None
     delay: int | None = None
+    payload_schedule: str | None = None
     status: Status
     message: str = ""
     rms_error_rel: float = math.nan
@@ -169,7 +177,9 @@ class CampaignRow:
                    friction_scale=scale("friction_scale"),
                    initial_error=scale("initial_error"),
                    encoder=IDEAL if cells["encoder"] == IDEAL else count("encoder"),
-                   delay=count("delay"), status=cast(Status, status),
+                   delay=count("delay"),
+                   payload_schedule=cells["payload_schedule"] or None,
+                   status=cast(Status, status),
                    message=cells["message"], rms_error_rel=number("rms_error_rel"),
                    rms_error=number("rms_error"), max_error=number("max_error"),
                    error_unit=cells["error_unit"],
@@ -207,10 +217,13 @@ def format_value(value: float | int | str | None) -> str:
     return "" if math.isnan(x) else repr(x)
 
 
-def factor_value(name: str, value: float | int | None) -> FactorValue:
+def factor_value(name: str, value: float | int | str | None) -> FactorValue:
     """A factor value of the design (:mod:`~sfc_pin.campaign.design`, a factor's levels) as
-    a row holds it: :data:`IDEAL` for an encoder that is not there (None)."""
-    return IDEAL if name == "encoder" and value is None else value
+    a row holds it: :data:`IDEAL` for an encoder that is not there (None), :data:`NO_EVENTS`
+    for a payload schedule that is not there."""
+    if value is None and name in _ABSENT:
+        return _ABSENT[name]
+    return value
 
 
 def factor_values(factors: SampleFactors) -> dict[str, FactorValue]:
@@ -219,6 +232,6 @@ def factor_values(factors: SampleFactors) -> dict[str, FactorValue]:
     return {name: factor_value(name, value) for name, value in factors.values().items()}
 
 
-def factor_text(name: str, value: float | int | None) -> str:
+def factor_text(name: str, value: float | int | str | None) -> str:
     """A factor value of the design as a cell holds it (``ideal`` for no encoder)."""
     return format_value(factor_value(name, value))

@@ -28,6 +28,7 @@ from sfc_pin.runs.execute import RunOutcome, build, execute
 from sfc_pin.runs.prepare import ContextKey, RobotContext, context_key, prepare
 from sfc_pin.runs.spec import RobotSpec, RunSpec
 from sfc_pin.simulation.imperfections import Imperfections
+from sfc_pin.simulation.payload_schedule import parse_schedule
 from sfc_pin.simulation.plants import plant_names
 
 __all__ = ["COLUMNS", "METRIC_COLUMNS", "ContextKey", "RobotContext", "RunKey",
@@ -160,9 +161,11 @@ def run_one(spec: CampaignSpec, key: RunKey) -> CampaignRow:
 
 def _simulate(spec: CampaignSpec, entry: RobotEntry, context: RobotContext,
               factors: SampleFactors, controller: str) -> RunOutcome:
+    schedule = factors.payload_schedule
     imperfect = Imperfections(payload=factors.payload, mass_scale=factors.mass_scale,
                               friction_scale=factors.friction_scale, encoder=factors.encoder,
-                              delay=factors.delay)
+                              delay=factors.delay, payload_schedule=() if schedule is None
+                              else parse_schedule(schedule))
     run = base_spec(spec, entry, controller).with_changes(
         imperfections=imperfect, initial_error=tuple(factors.start_offset().tolist()))
     return execute(run, context=context, label=lambda s: s.controller)

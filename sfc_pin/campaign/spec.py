@@ -43,13 +43,18 @@ FACTORS: dict[str, str] = {
     "initial_error": "[rad] or [m] per joint, random sign, >= 0",
     "encoder": "counts per revolution, integer levels >= 2 (or 'ideal')",
     "delay": "measurement delay [samples], integer levels >= 0",
+    "payload_schedule": "payload events at the tip frame, levels 'T:KG[,T:KG...]' [s]:[kg] "
+                        "(or 'none'); the payload factor holds before the first event",
 }
 #: The value of a factor the campaign does not vary (encoder None: ideal sensing).
-NOMINAL: dict[str, float | int | None] = {"payload": 0.0, "mass_scale": 1.0,
+NOMINAL: dict[str, float | int | str | None] = {"payload": 0.0, "mass_scale": 1.0,
                                           "friction_scale": 1.0, "initial_error": 0.0,
-                                          "encoder": None, "delay": 0}
+                                          "encoder": None, "delay": 0,
+                                          "payload_schedule": None}
 #: Factors whose values are integer levels (never a uniform range).
 _INTEGER_LEVELS = ("encoder", "delay")
+#: Factors whose values are text levels (never a uniform range).
+_TEXT_LEVELS = ("payload_schedule",)
 #: Lower bound of each numeric factor and whether the bound itself is allowed.
 _LOWER: dict[str, tuple[float, bool]] = {"payload": (0.0, True), "mass_scale": (0.0, False),
                                          "friction_scale": (0.0, True),
@@ -77,14 +82,16 @@ class Factor:
         low: Lower end of a range (in the factor's unit), else None.
         high: Upper end of a range, else None.
         levels: The levels of a ``levels`` or ``fixed`` factor; None stands for ideal
-            sensing in ``encoder``.
+            sensing in ``encoder`` and for no events in ``payload_schedule`` (whose levels
+            are schedules as :func:`~sfc_pin.simulation.payload_schedule.format_schedule`
+            writes them).
     """
 
     name: str
     kind: FactorKind
     low: float | None = None
     high: float | None = None
-    levels: tuple[float | int | None, ...] = ()
+    levels: tuple[float | int | str | None, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -475,9 +482,9 @@ def _factor(name: str, value: Any) -> Factor:
             raise CampaignError(f"{where}: empty list; expected [low, high] or levels "
                                 f"({FACTORS[name]})", field=where, value=value)
         if len(value) == 2 and not any(isinstance(x, str) for x in value) and \
-                name not in _INTEGER_LEVELS:
+                name not in _INTEGER_LEVELS + _TEXT_LEVELS:
             return _range(name, value)
-        if len(value) < 3 and name not in _INTEGER_LEVELS and \
+        if len(value) < 3 and name not in _INTEGER_LEVELS + _TEXT_LEVELS and \
                 not any(isinstance(x, str) for x in value):
             raise CampaignError(f"{where}: expected [low, high], 3+ levels or "
                                 f"{{levels = [...]}}, got {value!r}", field=where,
@@ -487,8 +494,28 @@ def _factor(name: str, value: Any) -> Factor:
     return Factor(name, "fixed", levels=fixed.levels)
 
 
-def _check_value(name: str, x: Any) -> float | int | None:
+def _schedule_level(x: Any) -> str | None:
+    """A level of ``payload_schedule``: a schedule ``T:KG[,T:KG...]`` in its canonical
+    text, or None for ``none``."""
+    from sfc_pin.simulation.imperfections import MAX_PAYLOAD
+    from sfc_pin.simulation.payload_schedule import format_schedule, parse_schedule
+
+    where = "vary.payload_schedule"
+    if x == "none":
+        return None
+    if not isinstance(x, str):
+        raise CampaignError(f"{where}: expected schedules 'T:KG[,T:KG...]' or 'none', got "
+                            f"{x!r}", field=where, value=x)
+    try:
+        return format_schedule(parse_schedule(x, max_mass=MAX_PAYLOAD))
+    except SettingsError as exc:
+        raise CampaignError(f"{where}: {exc}", field=where, value=x) from None
+
+
+def _check_value(name: str, x: Any) -> float | int | str | None:
     where = f"vary.{name}"
+    if name in _TEXT_LEVELS:
+        return _schedule_level(x)
     if name == "encoder" and x in ("ideal", "none"):
         return None
     if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
@@ -518,11 +545,11 @@ def _levels(name: str, values: Any) -> Factor:
 
 def _range(name: str, bounds: list[Any]) -> Factor:
     where = f"vary.{name}"
-    if name in _INTEGER_LEVELS:
+    if name in _INTEGER_LEVELS + _TEXT_LEVELS:
         raise CampaignError(f"{where}: expected levels, not a range ({FACTORS[name]})",
                             field=where, value=bounds)
     low, high = (_check_value(name, x) for x in bounds)
-    assert low is not None and high is not None
+    assert isinstance(low, (int, float)) and isinstance(high, (int, float))
     if low > high:
         raise CampaignError(f"{where}: low > high in {bounds!r}", field=where, value=bounds)
     if low == high:
