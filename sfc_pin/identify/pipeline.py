@@ -2,10 +2,10 @@
 
 The steps, each in its module: base parameters (:mod:`~sfc_pin.identify.base`), the
 excitation and a second one held out (:mod:`~sfc_pin.identify.excitation`, seeds ``seed``
-and ``seed + 1``), the data (:mod:`~sfc_pin.identify.acquisition` on a truth, or
-:mod:`~sfc_pin.identify.recording` from a log), filtering and decimation
-(:mod:`~sfc_pin.identify.processing`), the weighted least-squares fit
-(:mod:`~sfc_pin.identify.fit`), the physically consistent parameters
+and ``seed + 1``, the second with one optimisation of half the evaluations), the data
+(:mod:`~sfc_pin.identify.acquisition` on a truth, or :mod:`~sfc_pin.identify.recording`
+from a log), filtering and decimation (:mod:`~sfc_pin.identify.processing`), the weighted
+least-squares fit (:mod:`~sfc_pin.identify.fit`), the physically consistent parameters
 (:mod:`~sfc_pin.identify.consistency`) and the held-out torque prediction
 (:mod:`~sfc_pin.identify.validation`).
 """
@@ -26,8 +26,8 @@ from sfc_pin.identify.base import BaseParameters, base_parameters
 from sfc_pin.identify.consistency import ConsistentFit, consistent_parameters
 from sfc_pin.identify.excitation import Excitation, design_excitation
 from sfc_pin.identify.fit import BaseFit, fit_base
-from sfc_pin.identify.processing import ProcessingSettings, Samples, process
-from sfc_pin.identify.recording import Recording, read_log
+from sfc_pin.identify.processing import ProcessingSettings, process
+from sfc_pin.identify.recording import read_log
 from sfc_pin.identify.regressor import (
     ParameterLayout,
     layout_of,
@@ -37,6 +37,7 @@ from sfc_pin.identify.regressor import (
 from sfc_pin.identify.validation import Validation, validate
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
+from sfc_pin.simulation.simulator import Progress
 
 __all__ = ["HELD_OUT_SHARE", "Identification", "Step", "identify"]
 
@@ -118,10 +119,6 @@ class Identification:
         return np.asarray(np.abs(self.fit.beta - true) / scale)
 
 
-def _samples(recording: Recording, settings: ProcessingSettings) -> Samples:
-    return process(recording, settings)
-
-
 def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[str] | None = None,
              log: str | os.PathLike[str] | None = None,
              validation_log: str | os.PathLike[str] | None = None,
@@ -129,7 +126,7 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
              period: float = 10.0, harmonics: int = 5, seed: int = 0, restarts: int = 2,
              evaluations: int = 500, processing: ProcessingSettings | None = None,
              lock: tuple[str, ...] | None = None, fixed_base: bool = False,
-             step: Step | None = None) -> Identification:
+             step: Step | None = None, progress: Progress | None = None) -> Identification:
     """Identify ``robot``'s link inertias and joint friction.
 
     Args:
@@ -151,6 +148,8 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
         lock: Joints locked when ``robot`` is loaded here (None: its default locks).
         fixed_base: Weld a floating root to the world when ``robot`` is loaded here.
         step: Called with each step's name as it starts.
+        progress: Called as each closed-loop run on ``truth`` goes
+            (:func:`sfc_pin.simulation.simulator.simulate`'s).
 
     Raises:
         SettingsError: neither or both of ``truth`` and ``log``.
@@ -196,15 +195,16 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
             excitation = design_excitation(nominal_robot, base, period=period,
                                            harmonics=harmonics, seed=seed, restarts=restarts,
                                            evaluations=evaluations)
+            # held out: another seed, one optimisation (it need not be the best excitation)
             held_out = design_excitation(nominal_robot, base, period=period,
-                                         harmonics=harmonics, seed=seed + 1,
-                                         restarts=restarts, evaluations=evaluations)
+                                         harmonics=harmonics, seed=seed + 1, restarts=1,
+                                         evaluations=max(1, evaluations // 2))
             lap("excitation")
             tell("data")
             fitted = record_truth(truth_robot, nominal_robot, excitation.trajectory, duration,
-                                  meas, seed=seed)
+                                  meas, seed=seed, progress=progress)
             other = record_truth(truth_robot, nominal_robot, held_out.trajectory, duration,
-                                 meas, seed=seed + 1)
+                                 meas, seed=seed + 1, progress=progress)
             lap("data")
         else:
             assert log is not None
@@ -216,7 +216,7 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
                 fitted, other = fitted.split(1.0 - HELD_OUT_SHARE)
             lap("data")
         tell("fit")
-        samples = _samples(fitted, settings)
+        samples = process(fitted, settings)
         y = regressor(nominal_robot, samples.q, samples.v, samples.a,
                       coulomb=samples.coulomb)[:, base.columns]
         fit = fit_base(y, samples.tau, samples.sliding, nominal_robot.nv)
@@ -225,7 +225,7 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
         consistent = consistent_parameters(layout, base, fit.beta, fit.covariance, nominal)
         lap("consistency")
         tell("validation")
-        validation = validate(nominal_robot, _samples(other, settings), consistent.parameters,
+        validation = validate(nominal_robot, process(other, settings), consistent.parameters,
                               nominal)
         lap("validation")
     return Identification(

@@ -121,8 +121,10 @@ def read_log(path: str | os.PathLike[str], robot: Robot) -> Recording:
         InputError: non-finite values, or times not evenly spaced.
     """
     text = os.fspath(path)
-    if not os.path.isfile(text):
+    if not os.path.exists(text):
         raise RobotFileNotFoundError(text, "log file")
+    if not os.path.isfile(text):
+        raise ConfigError(f"log file {text}: not a regular file", field="log", value=text)
     if text.lower().endswith(".npz"):
         return _read_npz(text, robot)
     try:

@@ -27,8 +27,8 @@ EPILOG = """examples:
   sfc-pin track truth.urdf --model out/identified/identified.urdf --controller ctc
 
 Writes identified.urdf (the input URDF with the fitted inertias and friction: the whole
-model track reads), excitation.csv (a track --trajectory file), torques.png and
-report.json in --out, all or none.
+model track reads), excitation.csv (with --truth: a track --trajectory file), torques.png
+and report.json in --out, all or none.
 """
 
 #: The imperfection options of ``track`` that identify takes for its closed loop.
@@ -131,6 +131,7 @@ def _table(result: Any) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Identify, print the table, write the files."""
+    from sfc_pin.app.progress import StderrProgress
     from sfc_pin.errors import SettingsError
     from sfc_pin.identify.files import output_set, write_files
     from sfc_pin.identify.pipeline import identify
@@ -145,7 +146,8 @@ def run(args: argparse.Namespace) -> int:
         raise SettingsError(f"--torque-noise: expected a standard deviation >= 0 [N m], got "
                             f"{args.torque_noise}", field="torque_noise")
     measurement = _measurement(args)
-    out = output_set(args.out, plot=not args.no_plot)  # checked before the work
+    out = output_set(args.out, plot=not args.no_plot,
+                     excitation=args.truth is not None)  # checked before the work
 
     live = not args.quiet and sys.stderr.isatty()  # a progress line only on a terminal
 
@@ -161,7 +163,8 @@ def run(args: argparse.Namespace) -> int:
                           evaluations=args.evaluations,
                           processing=ProcessingSettings(cutoff_hz=args.cutoff),
                           lock=None if args.lock is None else tuple(args.lock),
-                          fixed_base=args.fixed_base, step=step)
+                          fixed_base=args.fixed_base, step=step,
+                          progress=None if args.quiet else StderrProgress())
     finally:
         if live:
             print("\r" + " " * 40 + "\r", end="", file=sys.stderr, flush=True)
