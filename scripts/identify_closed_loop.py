@@ -13,22 +13,12 @@ import tempfile
 
 import sfc_pin
 from sfc_pin.identify.acquisition import Measurement
+from sfc_pin.identify.closed_loop import tracking_error
 from sfc_pin.identify.regressor import nominal_parameters
 from sfc_pin.identify.truth import truth_urdf
 from sfc_pin.identify.urdf import write_urdf
 from sfc_pin.model.loading import load_robot
-from sfc_pin.runs.execute import execute
-from sfc_pin.runs.spec import RobotSpec, RunSpec
 from sfc_pin.simulation.imperfections import Imperfections
-
-
-def tracking_rms(truth: str, model: str, controller: str, duration: float,
-                 compensate: bool) -> float:
-    """Largest joint's RMS error [rad] of ``controller`` on ``truth`` with ``model``."""
-    spec = RunSpec(robot=RobotSpec(truth, ()), model=model,
-                   controller=controller,  # type: ignore[arg-type]
-                   duration=duration, compensate_friction=compensate, tolerance=math.pi)
-    return float(execute(spec).metrics.rms_error.max())
 
 
 def main() -> None:
@@ -58,8 +48,9 @@ def main() -> None:
                                       **budget)
             write_urdf(robot, result.parameters, paths["identified"])
             for law in ("ctc", "sfc"):
-                rms = {key: math.degrees(tracking_rms(paths["truth"], path, law, duration,
-                                                      not args.no_compensation))
+                rms = {key: math.degrees(tracking_error(
+                    paths["truth"], path, law, duration,
+                    compensate_friction=not args.no_compensation))
                        for key, path in paths.items()}
                 print(f"{name} | {law} | {rms['nominal']:.3g} | {rms['identified']:.3g} | "
                       f"{rms['truth']:.3g} | {rms['nominal'] / rms['identified']:.3g} | "

@@ -61,3 +61,24 @@ def test_closed_loop_data_predict_to_the_noise(case):
     for part in (lay.viscous, lay.coulomb):
         assert np.allclose(result.parameters[part], p[part], rtol=0.05)
     assert _consistent(result)
+
+
+def test_identified_model_tracks_like_the_truth_in_closed_loop(tmp_path):
+    """On the paper's arm: ctc and sfc tracking the truth with the identified model (closed
+    loop data, encoder and torque noise) err at least 5 times less than with the nominal
+    URDF, and within 1.2 times of the truth as its own model."""
+    from sfc_pin.identify.closed_loop import tracking_error
+    from sfc_pin.identify.regressor import nominal_parameters
+    from sfc_pin.identify.urdf import write_urdf
+
+    robot = load_robot("cicese_arm2", geometry=False)
+    paths = {key: tmp_path / f"{key}.urdf" for key in ("truth", "nominal", "identified")}
+    paths["truth"].write_text(truth_urdf(robot, 1)[0])
+    write_urdf(robot, nominal_parameters(robot), paths["nominal"])
+    measurement = Measurement(imperfections=Imperfections(encoder=65536), torque_noise=NOISE)
+    result = sfc_pin.identify(robot, truth=paths["truth"], measurement=measurement)
+    write_urdf(robot, result.parameters, paths["identified"])
+    for law in ("ctc", "sfc"):
+        error = {key: tracking_error(paths["truth"], path, law) for key, path in paths.items()}
+        assert error["nominal"] >= 5 * error["identified"], (law, error)
+        assert error["identified"] <= 1.2 * error["truth"], (law, error)
