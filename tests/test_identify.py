@@ -263,6 +263,8 @@ def test_command_writes_every_file(truth, tmp_path):
     (("cicese_arm2",), "give --truth"),
     (("cicese_arm2", "--log", "MISSING.npz"), "not found"),
     (("cicese_arm2", "--log", "BAD.csv"), "non-finite"),
+    (("cicese_arm2", "--log", "MALFORMED.csv"), "no column t"),
+    (("cicese_arm2", "--log", "MALFORMED.npz"), "not a readable NPZ"),
     (("cicese_arm2", "--truth", "TRUTH", "--out", "FILE"), "not a folder"),
     (("cicese_arm2", "--log", "BAD.csv", "--encoder", "4096"), "with --truth"),
     (("cicese_arm2", "--truth", "TRUTH", "--encoder", "many"), "--encoder"),
@@ -274,7 +276,11 @@ def test_command_refuses_bad_input_in_one_line(truth, tmp_path, args, message):
     (tmp_path / "BAD.csv").write_text("t,q_shoulder,q_elbow,tau_shoulder,tau_elbow\n"
                                       "0,0,0,0,0\n0.001,nan,0,0,0\n")
     (tmp_path / "FILE").write_text("x")
+    (tmp_path / "MALFORMED.csv").write_text("time,a,b\n0,1,2\n")
+    (tmp_path / "MALFORMED.npz").write_bytes(b"not a zip file")
     names = {"TRUTH": truth[0], "MISSING.npz": str(tmp_path / "missing.npz"),
+             "MALFORMED.csv": str(tmp_path / "MALFORMED.csv"),
+             "MALFORMED.npz": str(tmp_path / "MALFORMED.npz"),
              "BAD.csv": str(tmp_path / "BAD.csv"), "FILE": str(tmp_path / "FILE")}
     given = [names.get(a, a) for a in args]
     if "--out" not in given:
