@@ -46,7 +46,7 @@ def row(robot: str, frame: str | None, payload: float, top: float, column: str,
     """The table row of one run (``compensate``: with the friction feed-forward)."""
     law, told = LAWS[column]
     spec = RunSpec(robot=RobotSpec(robot), controller=law,  # type: ignore[arg-type]
-                   design_payload=top if told else 0.0, duration=duration,
+                   design_payload=top if told else None, duration=duration,
                    compensate_friction=compensate,
                    imperfections=Imperfections(payload=payload, payload_frame=frame))
     try:

@@ -63,7 +63,7 @@ def test_payload_demand_is_on_the_held_output():
     one) the design's y1 are no larger."""
     robot = sfc_pin.load_robot("ur5", geometry=False)
     motion = default_motion(robot, 10.0)
-    design = design_bank(robot, motion.trajectory, 10.0, payload=5.0, carry=False)
+    design = design_bank(robot, motion.trajectory, 10.0, payload=5.0)
     t = np.linspace(0.0, 10.0, 400)
     desired = motion.trajectory(t)
     q = robot.configuration(desired.q)
@@ -73,7 +73,7 @@ def test_payload_demand_is_on_the_held_output():
     met = y1 >= PAYLOAD_DEMAND_FACTOR * need * (1 - 1e-6)
     capped = np.isclose(y1, INNER_OUTPUT_MAX * y2)
     assert np.all(met | capped) and met.sum() >= 4, (y1, need)
-    plain = design_bank(robot, motion.trajectory, 10.0, carry=False)
+    plain = design_bank(robot, motion.trajectory, 10.0, payload=0.0)
     assert np.all(np.array([p.output[0] for p in plain.bank.partitions]) < y1 + 1e-9)
 
 
@@ -81,8 +81,8 @@ def test_payload_demand_is_on_the_held_output():
 def test_the_default_design_is_sized_for_the_heaviest_payload_the_motion_carries(name):
     """``carried_payload`` is the mass at the tip frame at which the robot carrying it as a
     body (RNEA) first reaches DEFAULT_MARGIN of an effort limit along the motion: exactly
-    there at that mass, beyond at 1 % more; the default design is sized for it, and a
-    smaller stated payload leaves the design as it is."""
+    there at that mass, beyond at 1 % more; the default design is sized for it, the same
+    design as one stated that payload."""
     from sfc_pin.model.mismatch import tip_frame, with_payload
 
     robot = sfc_pin.load_robot(name, geometry=False)
@@ -104,8 +104,8 @@ def test_the_default_design_is_sized_for_the_heaviest_payload_the_motion_carries
     assert worst_share(heaviest) == pytest.approx(1.0, abs=1e-9)
     assert worst_share(1.01 * heaviest) > 1.0
     assert motion.design.payload == pytest.approx(heaviest, rel=1e-12)
-    lighter = default_motion(robot, 10.0, payload=0.5 * heaviest)
-    np.testing.assert_array_equal(lighter.design.output_bound, motion.design.output_bound)
+    stated = default_motion(robot, 10.0, payload=heaviest)
+    np.testing.assert_array_equal(stated.design.output_bound, motion.design.output_bound)
 
 
 def test_sampling_rule_and_closing_speed():
@@ -119,7 +119,7 @@ def test_sampling_rule_and_closing_speed():
         assert design.omega.max() <= top + 1e-9
         assert _sampled_pd_radius(top**2, 2 * top, dt) < 1.0
     assert _sampled_pd_radius(3000.0**2, 6000.0, 1e-3) > 1.0
-    design = design_bank(robot, default_motion(robot, 10.0).trajectory, 10.0, carry=False)
+    design = design_bank(robot, default_motion(robot, 10.0).trajectory, 10.0, payload=0.0)
     vmax = np.array([j.velocity_limit for j in robot.joints])
     rate_p1 = np.array([p.error_rate[0] for p in design.bank.partitions])
     assert np.all(rate_p1 <= CLOSING_SHARE * vmax + 1e-12)
@@ -138,7 +138,7 @@ def test_the_untold_default_design_holds_a_rated_payload(name, frame, mass):
     assert held.judgement.verdict.value == "ok" and held.metrics.saturated_any == 0.0
     assert math.degrees(held.metrics.rms_error.max()) < 4.0
     robot = held.context.robot
-    unsized = design_bank(robot, held.context.trajectory, base.duration, carry=False)
+    unsized = design_bank(robot, held.context.trajectory, base.duration, payload=0.0)
     from sfc_pin.model.mismatch import with_payload
 
     law = sfc_pin.SFCTrackingController(robot, unsized.bank)

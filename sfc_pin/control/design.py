@@ -204,7 +204,7 @@ def carried_payload(robot: Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, f
 
 def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                 dt: float = 1e-3, omega: float | None = None, margin: float = DEFAULT_MARGIN,
-                payload: float = 0.0, payload_frame: str | None = None, carry: bool = True,
+                payload: float | None = None, payload_frame: str | None = None,
                 closing_share: float = CLOSING_SHARE, closing_speed: float = CLOSING_SPEED,
                 friction: Friction | None = None) -> BankDesign:
     """Default partitions for ``robot`` tracking ``trajectory`` over ``duration`` [s] at the
@@ -215,10 +215,8 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
             ``MAX_OMEGA``.
         margin: Share of each effort limit the a-priori torque bound may use.
         payload: Largest unknown payload [kg] at ``payload_frame`` (default the tip frame)
-            the bounds should reject.
-        carry: Size the bounds for at least the heaviest payload the motion can carry
-            within ``margin`` of the limits (:func:`carried_payload`), told or not; False
-            for the bounds of ``payload`` alone.
+            the bounds should reject (0: none); None for the heaviest the motion can carry
+            within ``margin`` of the limits (:func:`carried_payload`).
         closing_share: Share of each joint's velocity limit at which a large error closes.
         closing_speed: That speed [rad/s] or [m/s] for a joint whose URDF gives no limit.
         friction: The plant's friction, for the note on its break-away values.
@@ -231,7 +229,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     if not 0 < margin <= 1:
         raise SettingsError(f"margin: expected 0 < margin <= 1, got {margin}", field="margin",
                             value=margin)
-    if not (np.isfinite(payload) and payload >= 0):
+    if payload is not None and not (np.isfinite(payload) and payload >= 0):
         raise SettingsError(f"payload: expected >= 0 [kg], got {payload}", field="payload",
                             value=payload)
     if not 0 < closing_share <= 1 or not (np.isfinite(closing_speed) and closing_speed > 0):
@@ -247,14 +245,14 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     base = np.empty((t.size, n))
     demand = np.zeros(n)
     disturbance = None
-    told, heaviest = payload, 0.0
-    if payload > 0 or carry:
+    carried, heaviest = payload is None, 0.0
+    if payload is None or payload > 0:
         from sfc_pin.model.mismatch import tip_frame
 
         frame = payload_frame if payload_frame is not None else tip_frame(robot)
         heaviest = carried_payload(robot, q, desired.v, desired.a, frame, margin)
-        if carry and np.isfinite(heaviest):
-            payload = max(payload, heaviest)
+        if payload is None:
+            payload = heaviest if np.isfinite(heaviest) else 0.0
     if payload > 0:
         disturbance = payload_torque(robot, q, desired.v, desired.a, frame, payload)
     holding = np.zeros(n)  # the largest |torque| of the motion carrying the payload
@@ -306,7 +304,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                      + ("their whole demand (the motion carrying it fits the limits)"
                         if fits else "the bound their own headroom allows")
                      + ", beyond the joint a-priori torque bound: check the run's saturation")
-    if payload > told:
+    if carried and payload > 0:
         notes.append(f"the bounds are sized for an unknown payload of up to {payload:.3g} kg "
                      f"at {frame}, the heaviest the motion can carry inside "
                      f"{margin:.0%} of the torque limits")
@@ -384,21 +382,23 @@ class DefaultMotion:
         object.__setattr__(self, "notes", tuple(self.notes))
 
 
-def default_motion(robot: Robot, duration: float, *, dt: float = 1e-3, payload: float = 0.0,
-                   payload_frame: str | None = None) -> DefaultMotion:
+def default_motion(robot: Robot, duration: float, *, dt: float = 1e-3,
+                   payload: float | None = None, payload_frame: str | None = None
+                   ) -> DefaultMotion:
     """The largest default trajectory (scale from DEFAULT_SCALES) over ``duration`` [s] whose
     default design at the period ``dt`` [s] meets the a-priori torque bound with
     y2 >= MIN_OUTPUT; when none does from the robot's default start, the same from a
     low-gravity posture; else the smallest one. The design is then sized for an unknown
-    ``payload`` [kg] at ``payload_frame`` (see :func:`design_bank`) on that same motion: a
-    stated payload changes the bank, never the motion."""
+    ``payload`` [kg] at ``payload_frame`` (None: the heaviest the motion can carry, see
+    :func:`design_bank`) on that same motion: a payload changes the bank, never the
+    motion."""
     first = default_start(robot)
     for start in (first, None):
         if start is None:  # computed only when the robot's own start does not fit
             start = low_gravity_posture(robot, first)
         for scale in DEFAULT_SCALES:
             traj = default_trajectory(robot, start, scale=scale)
-            design = design_bank(robot, traj, duration, dt=dt, carry=False)
+            design = design_bank(robot, traj, duration, dt=dt, payload=0.0)
             if design.bound_met and design.output_bound.min() >= MIN_OUTPUT:
                 break
         else:

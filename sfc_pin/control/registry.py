@@ -37,6 +37,10 @@ __all__ = ["LAW_LABELS", "ControllerFactory", "LawName", "controller_names", "ma
 #: The names of the laws.
 LawName = Literal["sfc", "ctc", "ctc-bounded", "ctc-matched", "sfc-adaptive", "ctc-adaptive"]
 
+#: The laws that estimate an unknown payload online: their default bank is not sized for
+#: one (the estimate holds it; bounds sized for it would let sensor noise through).
+ESTIMATING_LAWS: frozenset[str] = frozenset({"sfc-adaptive", "ctc-adaptive"})
+
 #: How each law is shown in tables, figures and results.
 LAW_LABELS: Mapping[str, str] = MappingProxyType({
     "sfc": "sectorial fuzzy", "ctc": "computed torque",

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from sfc_pin.control.design import BankDesign, default_motion, design_bank
+from sfc_pin.control.registry import ESTIMATING_LAWS
 from sfc_pin.errors import ConfigError, SettingsError, TrajectoryError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
@@ -160,11 +161,19 @@ def check_stability(bank: SectorialFuzzyBank, source: str, allow: bool) -> None:
 ContextKey = tuple[object, ...]
 
 
+def design_payload(spec: RunSpec) -> float | None:
+    """The payload [kg] ``spec``'s default design is sized for: the stated one, else (None)
+    the heaviest the motion can carry, but none for a law that estimates it online."""
+    if spec.design_payload is None and spec.controller in ESTIMATING_LAWS:
+        return 0.0
+    return spec.design_payload
+
+
 def context_key(spec: RunSpec) -> ContextKey:
     """The fields of ``spec`` that :func:`prepare` reads."""
     return (spec.robot, spec.model, spec.trajectory, spec.trajectory_kind, spec.frame, spec.bank,
             spec.duration, spec.dt,
-            spec.design_payload, spec.imperfections.payload_frame)
+            design_payload(spec), spec.imperfections.payload_frame)
 
 
 def check_same_joints(robot: Robot, model: Robot) -> None:
@@ -228,7 +237,7 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
         model.check_inertia()
     nominal = robot if model is None else model
     friction = plant_friction if model is None else Friction.of(model)
-    options = {"dt": spec.dt, "payload": spec.design_payload,
+    options = {"dt": spec.dt, "payload": design_payload(spec),
                "payload_frame": spec.imperfections.payload_frame}
     if spec.trajectory_kind == "joints":
         trajectory, start, fitted, notes = resolve_motion(nominal, spec.trajectory,

@@ -113,7 +113,9 @@ class RunSpec:
         bank: The fuzzy bank of the laws that use one: ``design`` (the default design for
             the motion), ``paper`` (Sec. 6, 2 joints) or a TOML path of partitions.
         design_payload: The unknown payload [kg] at the payload frame (the imperfections'
-            frame, or the tip frame) the default design sizes its bounds to reject.
+            frame, or the tip frame) the default design sizes its bounds to reject (0:
+            none); None for the heaviest the motion can carry within the torque limits (no
+            payload for the laws that estimate it online).
         kp: Position gains [1/s^2] of ``ctc``: one for every joint or one per joint; empty
             for the law's default.
         kv: Velocity gains [1/s] of ``ctc``, likewise.
@@ -145,7 +147,7 @@ class RunSpec:
     trajectory_kind: TrajectoryKind = "joints"
     frame: str | None = None
     bank: str = "design"
-    design_payload: float = 0.0
+    design_payload: float | None = None
     kp: tuple[float, ...] = ()
     kv: tuple[float, ...] = ()
     allow_unstable: bool = False
@@ -197,8 +199,10 @@ class RunSpec:
                 raise _fail(name, "expected true or false", getattr(self, name))
         for name in ("kp", "kv"):
             object.__setattr__(self, name, _positive_floats(name, getattr(self, name)))
-        (payload,) = _positive_floats("design_payload", self.design_payload, allow_zero=True)
-        object.__setattr__(self, "design_payload", payload)
+        if self.design_payload is not None:
+            (payload,) = _positive_floats("design_payload", self.design_payload,
+                                          allow_zero=True)
+            object.__setattr__(self, "design_payload", payload)
         if (self.kp or self.kv) and self.controller != "ctc":
             raise SettingsError(f"kp, kv: {self.controller} takes its gains from the fuzzy "
                                 "bank; give them only to the fixed-gain computed-torque "

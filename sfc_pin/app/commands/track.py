@@ -112,7 +112,9 @@ def add_parser(sub: Any) -> None:
                          "design), or 'paper' for the paper's bank")
     tr.add_argument("--design-payload", type=_mass, metavar="KG",
                     help="size the default design's bounds to reject an unknown payload of up "
-                         "to KG at the payload frame (default 0)")
+                         "to KG at the payload frame, 0 for none (default: the heaviest the "
+                         "motion can carry within the torque limits; none for the adaptive "
+                         "laws, which estimate it)")
     tr.add_argument("--allow-unstable", action="store_true",
                     help="run a --sfc bank that fails the conditions of the stability proof "
                          "(sfc-pin check shows where); it is refused otherwise")
