@@ -121,3 +121,33 @@ def test_campaign_model_key_reaches_every_run(tmp_path):
     assert base_spec(spec, arm).model == str(heavy.resolve())
     with pytest.raises(sfc_pin.errors.CampaignError, match=r"robots.ur5.model: expected"):
         parse_campaign({"runs": 1, "controllers": ["sfc"], "robots": {"ur5": {"model": 3}}})
+
+
+def test_campaign_varies_the_model(tmp_path):
+    """A campaign's ``model`` factor draws the controllers' model per sample ('robot' the
+    robot itself): rows carry the level, and the runs use it (a model of half the masses
+    gives another error than the robot's own, the error of the run with that model);
+    campaign.json records each model file, and a model with other joints is refused before
+    anything runs."""
+    from sfc_pin.campaign.folder import campaign_record
+    from sfc_pin.campaign.run import RunKey, check_campaign, run_one
+    from sfc_pin.campaign.spec import parse_campaign
+
+    heavy = _heavier_arm(tmp_path, 0.5)
+    document = {"runs": 4, "robots": ["cicese_arm2"], "controllers": ["ctc"],
+                "duration": 0.4, "vary": {"model": ["robot", heavy.name]}}
+    spec = parse_campaign(document, base=tmp_path)
+    assert spec.factor("model").levels == (None, str(heavy.resolve()))
+    check_campaign(spec)
+    rows = [run_one(spec, RunKey("cicese_arm2", "ctc", i)) for i in range(spec.runs)]
+    errors = {r.model: r.rms_error for r in rows}
+    assert set(errors) == {"robot", str(heavy.resolve())}
+    assert abs(errors[str(heavy.resolve())] / errors["robot"] - 1.0) > 0.03
+    alone = execute(RunSpec(robot=RobotSpec("cicese_arm2"), model=str(heavy.resolve()),
+                            controller="ctc", duration=0.4, transient=0.2))
+    assert float(np.max(alone.metrics.rms_error)) == errors[str(heavy.resolve())]
+    inputs = campaign_record(spec)["inputs"]
+    assert inputs["model level 2 of cicese_arm2"]["path"] == str(heavy.resolve())
+    wrong = parse_campaign({**document, "vary": {"model": ["robot", "ur5"]}}, base=tmp_path)
+    with pytest.raises(SettingsError, match="has 6 joints"):
+        check_campaign(wrong)

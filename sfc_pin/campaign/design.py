@@ -31,6 +31,8 @@ class SampleFactors:
         encoder: Encoder counts per revolution; None for ideal sensing.
         delay: Measurement delay [samples].
         payload_schedule: Payload events ``T:KG[,T:KG...]`` at the tip frame; None for none.
+        model: The controllers' model (a robot name or an absolute URDF path) when the
+            campaign varies it; None for the robot's own (its entry's ``model``, or itself).
     """
 
     payload: float
@@ -41,13 +43,14 @@ class SampleFactors:
     encoder: int | None
     delay: int
     payload_schedule: str | None = None
+    model: str | None = None
 
     def values(self) -> dict[str, float | int | str | None]:
         """The factor values by name (the result columns), signs left out."""
         return {"payload": self.payload, "mass_scale": self.mass_scale,
                 "friction_scale": self.friction_scale, "initial_error": self.initial_error,
                 "encoder": self.encoder, "delay": self.delay,
-                "payload_schedule": self.payload_schedule}
+                "payload_schedule": self.payload_schedule, "model": self.model}
 
     def start_offset(self) -> np.ndarray:
         """The starting error added to the trajectory's start [rad] or [m], shape (nv,)."""
@@ -93,4 +96,5 @@ def sample_factors(spec: CampaignSpec, robot: str, sample: int, nv: int) -> Samp
                          signs=tuple(float(s) for s in signs),
                          encoder=None if encoder is None else int(encoder),
                          delay=int(values["delay"] or 0),
-                         payload_schedule=None if schedule is None else str(schedule))
+                         payload_schedule=None if schedule is None else str(schedule),
+                         model=None if values["model"] is None else str(values["model"]))

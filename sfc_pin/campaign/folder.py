@@ -39,7 +39,13 @@ from typing import Any
 
 from sfc_pin.campaign.engines import check_engine, open_engine, require_dask
 from sfc_pin.campaign.row import STATUSES, CampaignRow, FactorValue, factor_values, format_value
-from sfc_pin.campaign.run import check_campaign, plan, planned_factors, robot_context
+from sfc_pin.campaign.run import (
+    check_campaign,
+    model_levels,
+    plan,
+    planned_factors,
+    robot_context,
+)
 from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.campaign.store import RUNS_FILE, RowCheck, lock_folder, open_store, read_rows
 from sfc_pin.campaign.summary import summarize, write_figures
@@ -206,7 +212,8 @@ def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
     path and SHA-256 of each input file: ``robot NAME`` (the URDF the robot was loaded
     from, an example-robot-data name's included), ``robot NAME friction`` (its friction
     sidecar, when there is one), ``model NAME`` and ``model NAME friction`` likewise for a
-    robot's controller model, ``trajectory`` (a CSV) and ``bank`` (a TOML). Needs the
+    robot's controller model (``model level K of NAME`` for the K-th level of a varied
+    ``model`` factor), ``trajectory`` (a CSV) and ``bank`` (a TOML). Needs the
     robots prepared (:func:`~sfc_pin.campaign.run.check_campaign`)."""
     from sfc_pin.model.friction_file import sidecar_path
 
@@ -215,8 +222,11 @@ def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
         for entry in spec.robots:
             context = robot_context(spec, entry)
             files = [("robot", context.simulated.source, entry.source)]
-            if entry.model is not None:
-                files.append(("model", context.robot.source, entry.model))
+            varied = spec.factor("model") is not None
+            for i, model in enumerate(model_levels(spec, entry)):
+                if model is not None:
+                    files.append((f"model level {i + 1} of" if varied else "model",
+                                  robot_context(spec, entry, model).robot.source, model))
             for role, source, given in files:
                 if source and Path(source).is_file():
                     inputs[f"{role} {entry.name}"] = file_entry(source)

@@ -17,7 +17,7 @@ from dataclasses import dataclass, fields, replace
 from typing import Any, Final, Literal, TypeVar, cast, get_args
 
 from sfc_pin.campaign.design import SampleFactors
-from sfc_pin.campaign.spec import FACTORS
+from sfc_pin.campaign.spec import FACTORS, ROBOT_ITSELF
 from sfc_pin.errors import CampaignError
 
 __all__ = ["COLUMNS", "IDEAL", "JUDGED", "METRIC_COLUMNS", "NO_EVENTS", "STATUSES",
@@ -35,7 +35,7 @@ IDEAL: Final = "ideal"
 #: The payload schedule of a run without payload events.
 NO_EVENTS: Final = "none"
 #: What a row holds for a factor the sample does not have (None in the design).
-_ABSENT = {"encoder": IDEAL, "payload_schedule": NO_EVENTS}
+_ABSENT = {"encoder": IDEAL, "payload_schedule": NO_EVENTS, "model": ROBOT_ITSELF}
 #: A factor value as a row holds it (None: not known, in a ``failed`` row, or no events
 #: in ``payload_schedule``; a schedule as text).
 FactorValue = float | int | str | None
@@ -61,6 +61,10 @@ class CampaignRow:
         delay: Measurement delay [samples]; None when not known.
         payload_schedule: Payload events ``T:KG[,T:KG...]`` ([s]:[kg], at the tip frame),
             :data:`NO_EVENTS` for none; None when not known.
+        model: The level of the ``model`` factor: the controllers' model (a robot name or
+            an absolute URDF path), or :data:`~sfc_pin.campaign.spec.ROBOT_ITSELF` for the
+            robot itself and when the campaign does not vary it (then the robot's ``model``
+            key, if any, applies); None when not known.
         status: The run's verdict (:data:`STATUSES`).
         message: Why it is not ok, on one line (whitespace runs become one space).
         rms_error_rel: The largest joint's RMS error over its position range; NaN where
@@ -88,6 +92,7 @@ class CampaignRow:
     encoder: int | Literal["ideal"] | None = None
     delay: int | None = None
     payload_schedule: str | None = None
+    model: str | None = None
     status: Status
     message: str = ""
     rms_error_rel: float = math.nan
@@ -179,6 +184,7 @@ class CampaignRow:
                    encoder=IDEAL if cells["encoder"] == IDEAL else count("encoder"),
                    delay=count("delay"),
                    payload_schedule=cells["payload_schedule"] or None,
+                   model=cells["model"] or None,
                    status=cast(Status, status),
                    message=cells["message"], rms_error_rel=number("rms_error_rel"),
                    rms_error=number("rms_error"), max_error=number("max_error"),

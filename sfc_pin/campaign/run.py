@@ -32,8 +32,8 @@ from sfc_pin.simulation.payload_schedule import parse_schedule
 from sfc_pin.simulation.plants import plant_names
 
 __all__ = ["COLUMNS", "METRIC_COLUMNS", "ContextKey", "RobotContext", "RunKey",
-           "adopt_contexts", "check_campaign", "plan", "planned_factors", "prepared_contexts",
-           "robot_context", "run_batch", "run_one"]
+           "adopt_contexts", "check_campaign", "model_levels", "plan", "planned_factors",
+           "prepared_contexts", "robot_context", "run_batch", "run_one", "sample_model"]
 
 
 @dataclass(frozen=True, order=True)
@@ -77,17 +77,40 @@ def base_spec(spec: CampaignSpec, entry: RobotEntry,
                    compensate_friction=spec.compensate_friction)
 
 
+def model_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[str | None, ...]:
+    """The controllers' models the runs of ``entry`` use: the ``model`` factor's levels
+    (None: the robot itself), or the entry's own model when the campaign does not vary it."""
+    factor = spec.factor("model")
+    return (entry.model,) if factor is None else tuple(
+        None if level is None else str(level) for level in factor.levels)
+
+
+def sample_model(spec: CampaignSpec, entry: RobotEntry,
+                 factors: SampleFactors) -> str | None:
+    """The controllers' model of a sample of ``entry`` with ``factors``."""
+    return entry.model if spec.factor("model") is None else factors.model
+
+
 def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
-    """Every robot of ``spec`` prepared, by key: what an engine ships to workers that did
-    not inherit them (plain picklable data, a few hundred kB per robot)."""
-    return {context_key(base_spec(spec, entry)): robot_context(spec, entry)
-            for entry in spec.robots}
+    """Every robot of ``spec`` prepared (with each of its models), by key: what an engine
+    ships to workers that did not inherit them (plain picklable data, a few hundred kB per
+    robot)."""
+    return {context_key(base_spec(spec, entry).with_changes(model=model)):
+            robot_context(spec, entry, model)
+            for entry in spec.robots for model in model_levels(spec, entry)}
 
 
-def robot_context(spec: CampaignSpec, entry: RobotEntry) -> RobotContext:
-    """The prepared robot of ``entry``, computed once per process (workers are given them,
-    :func:`adopt_contexts`)."""
+#: ``robot_context``'s default: the entry's own model.
+_ENTRY_MODEL = "\0entry"
+
+
+def robot_context(spec: CampaignSpec, entry: RobotEntry,
+                  model: str | None = _ENTRY_MODEL) -> RobotContext:
+    """The prepared robot of ``entry`` (with the controllers' ``model``, default the
+    entry's), computed once per process (workers are given them, :func:`adopt_contexts`)."""
     run = base_spec(spec, entry)
+    if model != _ENTRY_MODEL:
+        run = run.with_changes(model=model)
     key = context_key(run)
     context = _CONTEXTS.get(key)
     if context is None:
@@ -109,9 +132,10 @@ def check_campaign(spec: CampaignSpec) -> None:
         raise CampaignError(f"plant: unknown plant {spec.plant!r}; plants are: "
                             f"{', '.join(plant_names())}", field="plant", value=spec.plant)
     for entry in spec.robots:
-        context = robot_context(spec, entry)
-        for name in spec.controllers:
-            build(base_spec(spec, entry, name), context)
+        for model in model_levels(spec, entry):
+            context = robot_context(spec, entry, model)
+            for name in spec.controllers:
+                build(base_spec(spec, entry, name).with_changes(model=model), context)
 
 
 def plan(spec: CampaignSpec) -> list[RunKey]:
@@ -151,6 +175,8 @@ def run_one(spec: CampaignSpec, key: RunKey) -> CampaignRow:
         context = robot_context(spec, entry)
         factors = sample_factors(spec, key.robot, key.sample, context.robot.nv)
         row = row.with_factors(factors)
+        if spec.factor("model") is not None:
+            context = robot_context(spec, entry, factors.model)
         row = _judged(row, _simulate(spec, entry, context, factors, key.controller))
     except SimulationError as exc:
         row = replace(row, status="diverged", message=str(exc))
@@ -167,7 +193,8 @@ def _simulate(spec: CampaignSpec, entry: RobotEntry, context: RobotContext,
                               delay=factors.delay, payload_schedule=() if schedule is None
                               else parse_schedule(schedule))
     run = base_spec(spec, entry, controller).with_changes(
-        imperfections=imperfect, initial_error=tuple(factors.start_offset().tolist()))
+        imperfections=imperfect, initial_error=tuple(factors.start_offset().tolist()),
+        model=sample_model(spec, entry, factors))
     return execute(run, context=context, label=lambda s: s.controller)
 
 

@@ -31,7 +31,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["FACTORS", "MAX_ROWS", "MAX_STEPS", "MAX_SUBSTEPS", "NOMINAL", "CampaignSpec",
+__all__ = ["FACTORS", "MAX_ROWS", "MAX_STEPS", "MAX_SUBSTEPS", "NOMINAL", "ROBOT_ITSELF",
+           "CampaignSpec",
            "Factor", "RobotEntry", "load_campaign", "parse_campaign"]
 
 #: The factors a ``[vary]`` table may hold, in the order of the result columns, with their
@@ -45,16 +46,20 @@ FACTORS: dict[str, str] = {
     "delay": "measurement delay [samples], integer levels >= 0",
     "payload_schedule": "payload events at the tip frame, levels 'T:KG[,T:KG...]' [s]:[kg] "
                         "(or 'none'); the payload factor holds before the first event",
+    "model": "the controllers' model of the robot, levels of robot names or URDF paths "
+             "(relative to the file), 'robot' for the robot itself",
 }
 #: The value of a factor the campaign does not vary (encoder None: ideal sensing).
 NOMINAL: dict[str, float | int | str | None] = {"payload": 0.0, "mass_scale": 1.0,
                                           "friction_scale": 1.0, "initial_error": 0.0,
                                           "encoder": None, "delay": 0,
-                                          "payload_schedule": None}
+                                          "payload_schedule": None, "model": None}
 #: Factors whose values are integer levels (never a uniform range).
 _INTEGER_LEVELS = ("encoder", "delay")
 #: Factors whose values are text levels (never a uniform range).
-_TEXT_LEVELS = ("payload_schedule",)
+_TEXT_LEVELS = ("payload_schedule", "model")
+#: The level of the ``model`` factor that is the robot itself.
+ROBOT_ITSELF = "robot"
 #: Lower bound of each numeric factor and whether the bound itself is allowed.
 _LOWER: dict[str, tuple[float, bool]] = {"payload": (0.0, True), "mass_scale": (0.0, False),
                                          "friction_scale": (0.0, True),
@@ -302,7 +307,20 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
         compensate_friction=_boolean(document, "compensate_friction", False),
         tolerance=_number(document, "tolerance", DEFAULT_TOLERANCE, positive=True,
                           unit="[rad]"),
-        factors=_factors(document.get("vary", {})))
+        factors=tuple(_with_sources(f, folder) for f in _factors(document.get("vary", {}))))
+
+
+def _with_sources(factor: Factor, folder: Path) -> Factor:
+    """The ``model`` factor with each level that names a file made an absolute path
+    (against the campaign file's ``folder``); any other factor as it is."""
+    if factor.name != "model":
+        return factor
+    levels = tuple(None if x is None else _robot_source(folder, str(x))
+                   for x in factor.levels)
+    if len(set(levels)) != len(levels):
+        raise CampaignError(f"vary.model: levels repeat in {list(factor.levels)}",
+                            field="vary.model", value=list(factor.levels))
+    return Factor(factor.name, factor.kind, levels=levels)
 
 
 def _boolean(document: Mapping[str, Any], key: str, default: bool) -> bool:
@@ -512,8 +530,19 @@ def _schedule_level(x: Any) -> str | None:
         raise CampaignError(f"{where}: {exc}", field=where, value=x) from None
 
 
+def _model_level(x: Any) -> str | None:
+    """A level of ``model``: a robot name or a URDF path (made absolute by
+    :func:`parse_campaign`), or None for :data:`ROBOT_ITSELF`."""
+    if not isinstance(x, str) or not x or "\0" in x:
+        raise CampaignError(f"vary.model: expected robot names or URDF paths, or "
+                            f"{ROBOT_ITSELF!r}, got {x!r}", field="vary.model", value=x)
+    return None if x == ROBOT_ITSELF else x
+
+
 def _check_value(name: str, x: Any) -> float | int | str | None:
     where = f"vary.{name}"
+    if name == "model":
+        return _model_level(x)
     if name in _TEXT_LEVELS:
         return _schedule_level(x)
     if name == "encoder" and x in ("ideal", "none"):
