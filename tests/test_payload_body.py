@@ -83,3 +83,42 @@ def test_com_and_offset_together_are_refused(ur5):
     """The centre of mass is given once: com= and offset together are refused."""
     with pytest.raises(SettingsError, match="not both"):
         with_payload(ur5, 1.0, "tool0", (0.0, 0.0, 0.1), com=(0.0, 0.0, 0.1))
+
+
+@pytest.mark.parametrize(("options", "message"), [
+    (("--payload-com", "0.1,0.2"), r"payload centre of mass: expected X,Y,Z"),
+    (("--payload-com", "a,b,c"), r"--payload-com: expected X,Y,Z in m"),
+    (("--payload-radius", "-0.1"), r"payload radius \[m\]: expected a finite number >= 0"),
+    (("--payload-radius", "nan"), r"payload radius \[m\]: expected a finite number >= 0")])
+def test_bad_payload_body_is_one_error_line(options, message):
+    """A centre of mass that is not three numbers, a radius that is negative or not a
+    number: one ``error:`` line and exit status 2."""
+    from .conftest import sfc_pin_cli
+    from .test_cli import assert_bad_input
+
+    assert_bad_input(sfc_pin_cli("track", "ur5", *options, "--duration", "0.1"), message)
+
+
+def test_payload_body_is_recorded_and_simulated(tmp_path, ur5):
+    """track --payload-com and --payload-radius are recorded in the JSON, and the
+    imperfections they make give the plant's robot that sphere (its gravity torque is the
+    robot's plus the body's Jacobian term)."""
+    import json
+
+    from sfc_pin.simulation.imperfections import Imperfections
+
+    from .conftest import sfc_pin_cli
+
+    record = tmp_path / "run.json"
+    proc = sfc_pin_cli("track", "ur5", "--payload", "2", "--payload-frame", "tool0",
+                       "--payload-com", "0,0,0.1", "--payload-radius", "0.05",
+                       "--duration", "0.05", "--quiet", "--json", str(record))
+    assert proc.returncode == 0, proc.stderr
+    imp = json.loads(record.read_text())["imperfections"]
+    assert imp["payload_com_m"] == [0.0, 0.0, 0.1] and imp["payload_radius_m"] == 0.05
+    plant = Imperfections(payload=2.0, payload_frame="tool0", payload_com=(0, 0, 0.1),
+                          payload_radius=0.05).apply_to_robot(ur5)
+    q = np.linspace(-1.0, 1.0, ur5.nv)
+    _, dg = _body_terms(ur5, q, "tool0", 2.0, np.array([0.0, 0.0, 0.1]),
+                        np.diag(sphere_inertia(2.0, 0.05)))
+    assert np.allclose(plant.gravity(q) - ur5.gravity(q), dg, atol=1e-10)
