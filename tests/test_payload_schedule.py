@@ -223,3 +223,21 @@ def test_campaign_factor_runs_the_drawn_schedule(tmp_path):
     for bad in (["0:0,x"], [[0, 1], [1, 2]], {"low": 0, "high": 1}):
         with pytest.raises(CampaignError, match=r"vary\.payload_schedule"):
             parse_campaign({**document, "vary": {"payload_schedule": bad}})
+
+
+@pytest.mark.parametrize("plant", ["native", "mujoco"])
+def test_a_plant_run_again_starts_as_built(plant):
+    """A plant simulated twice with the same events (a gain search's runs) gives the same
+    run twice: reset gives every body its built inertia back, bit for bit."""
+    from sfc_pin.simulation.simulator import simulate
+
+    if plant == "mujoco":
+        require("mujoco")
+    spec = _scheduled("0:0,0.05:3,0.1:1", duration=0.15, plant=plant)
+    context = prepare(spec)
+    run = build(spec, context)
+    first, again = (simulate(run.plant, run.controller, context.trajectory, spec.settings,
+                             q0=run.q0, events=run.events) for _ in range(2))
+    assert np.array_equal(first.q, again.q) and np.array_equal(first.tau_cmd, again.tau_cmd)
+    fixed = simulate(run.plant, run.controller, context.trajectory, spec.settings, q0=run.q0)
+    assert np.array_equal(fixed.q[:50], first.q[:50]) and not np.array_equal(fixed.q, first.q)

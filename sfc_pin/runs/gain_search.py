@@ -23,7 +23,7 @@ is tuned on its own terms.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,7 +33,7 @@ from sfc_pin.control.laws import ComputedTorqueController
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import Trajectory
 from sfc_pin.simulation.actuation import Actuator
-from sfc_pin.simulation.plant import Plant
+from sfc_pin.simulation.plant import LinkInertiaChange, Plant
 from sfc_pin.simulation.result import SimulationResult
 from sfc_pin.simulation.sensing import Sensor
 from sfc_pin.simulation.simulator import (
@@ -97,12 +97,14 @@ class GainSearch:
 def ctc_run(robot: Robot, plant: Plant, trajectory: Trajectory, settings: SimulationSettings,
             kp: np.ndarray, kv: np.ndarray, *, sensor: Sensor | None = None,
             actuator: Actuator | None = None, stop: StopCondition | None = None,
-            label: str = "computed torque", q0: np.ndarray | None = None) -> SimulationResult:
+            label: str = "computed torque", q0: np.ndarray | None = None,
+            events: Sequence[LinkInertiaChange] = ()) -> SimulationResult:
     """One computed-torque run with gains kp [1/s^2], kv [1/s] (controller on ``robot``)
-    from ``q0`` [rad] or [m] (default the trajectory's start)."""
+    from ``q0`` [rad] or [m] (default the trajectory's start), the plant's ``events`` (a
+    payload schedule) applied."""
     ctrl = ComputedTorqueController(robot, kp, kv)
     return simulate(plant, ctrl, trajectory, settings, sensor=sensor, actuator=actuator,
-                    stop=stop, label=label, q0=q0)
+                    stop=stop, label=label, q0=q0, events=events)
 
 
 class _Counter:
@@ -110,11 +112,13 @@ class _Counter:
 
     def __init__(self, robot: Robot, plant: Plant, trajectory: Trajectory,
                  settings: SimulationSettings, sensor: Sensor | None,
-                 actuator: Actuator | None, q0: np.ndarray | None) -> None:
+                 actuator: Actuator | None, q0: np.ndarray | None,
+                 events: Sequence[LinkInertiaChange] = ()) -> None:
         self.args = (robot, plant, trajectory, dataclasses.replace(settings, saturate=True))
         self.sensor = sensor
         self.actuator = actuator
         self.q0 = q0
+        self.events = tuple(events)
         self.stop = stop_on_saturation(plant.effort_limit)
         self.runs = 0
 
@@ -122,7 +126,7 @@ class _Counter:
         """The run, or None when a sample saturates."""
         self.runs += 1
         res = ctc_run(*self.args, kp, kv, sensor=self.sensor, actuator=self.actuator,
-                      stop=self.stop, q0=self.q0)
+                      stop=self.stop, q0=self.q0, events=self.events)
         return res if res.completed else None
 
 
@@ -172,12 +176,13 @@ def search_ctc_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
                      settings: SimulationSettings, *, transient: float,
                      budget: int = DEFAULT_BUDGET, sensor: Sensor | None = None,
                      actuator: Actuator | None = None,
-                     q0: np.ndarray | None = None) -> GainSearch:
+                     q0: np.ndarray | None = None,
+                     events: Sequence[LinkInertiaChange] = ()) -> GainSearch:
     """Per-joint kp, kv minimising the RMS error after ``transient`` [s] with no sample
     saturating, by a compass search from the critically damped gains within ``budget``
     runs (see the module docstring), each run starting at ``q0`` [rad] or [m] (default the
-    trajectory's start)."""
-    run = _Counter(robot, plant, trajectory, settings, sensor, actuator, q0)
+    trajectory's start), the plant's ``events`` (a payload schedule) applied in each."""
+    run = _Counter(robot, plant, trajectory, settings, sensor, actuator, q0, events)
     n = robot.nv
     omega = _bisect_omega(run, n)
     critical = np.concatenate([omega**2, 2.0 * omega])

@@ -219,7 +219,7 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
     run("sfc", base)
     search = search_ctc_gains(robot, built.plant, trajectory, settings, transient=TRANSIENT,
                               budget=budget, sensor=built.sensor, actuator=built.actuator,
-                              q0=built.q0)
+                              q0=built.q0, events=built.events)
     for name, kp, kv in (("ctc", search.kp, search.kv),
                          ("ctc_critical", search.critical_kp, search.critical_kv)):
         run(name, base.with_changes(controller="ctc", kp=tuple(kp), kv=tuple(kv)))

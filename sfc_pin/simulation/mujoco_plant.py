@@ -88,17 +88,30 @@ class MujocoPlant(Plant):
                                   self._upper[limited]) if limited.any() else None
         #: The inertia floor of the model's bodies, worked out at the first inertia change.
         self._floor: tuple[float, float] | None = None
+        #: The built inertial of each body :meth:`set_link_inertia` changed (mass, centre
+        #: of mass, principal axes, moments), restored by :meth:`reset`.
+        self._built_bodies: dict[int, tuple[float, np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
         """From now on, the body of Pinocchio joint ``joint`` has ``inertia`` (in the joint's
         frame; the mass and moments kept above the model's inertia floor); the state is
-        kept."""
+        kept. :meth:`reset` gives the body its built inertia back."""
         self.check_link(joint, inertia)
         body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY,
                                  self.robot.model.names[joint])
         if self._floor is None:
             self._floor = inertia_floor(self.robot)
         mass, com, axes, moments = principal_inertial(inertia, self._floor)
+        m = self.model
+        self._built_bodies.setdefault(body, (float(m.body_mass[body]), m.body_ipos[body].copy(),
+                                             m.body_iquat[body].copy(),
+                                             m.body_inertia[body].copy()))
+        self._set_body(body, mass, com, axes, moments)
+
+    def _set_body(self, body: int, mass: float, com: np.ndarray, axes: np.ndarray,
+                  moments: np.ndarray) -> None:
+        """Give the compiled ``body`` mass [kg], centre of mass [m], principal axes
+        (quaternion) and moments [kg m^2], and work out the constants that depend on them."""
         self.model.body_mass[body] = mass
         self.model.body_ipos[body] = com
         self.model.body_iquat[body] = axes
@@ -117,13 +130,17 @@ class MujocoPlant(Plant):
                 f"per sample, viscous damping, {dry}{stops}")
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
-        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv).
+        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv),
+        every body with the inertia it was built with.
 
         Raises:
             SettingsError: wrong sizes, or (with limits) a joint outside its
                 limits.
         """
         qa, va = self.checked_state(q, v)
+        for body, built in self._built_bodies.items():  # the bodies as built
+            self._set_body(body, *built)
+        self._built_bodies.clear()
         mujoco.mj_resetData(self.model, self.data)
         self._qpos[:] = qa if self._euclidean else self.robot.joint_positions(qa)
         self._qvel[:] = va

@@ -136,6 +136,9 @@ class PinocchioPlant(Plant):
         #: :meth:`set_link_inertia`), and the compiled step's counters before it.
         self._owns_model = False
         self._carried: dict[str, int] = {}
+        #: The built inertia of each joint :meth:`set_link_inertia` changed, restored by
+        #: :meth:`reset`.
+        self._built_inertias: dict[int, pin.Inertia] = {}
         limited = self.limited
         #: Whether any joint has a stop; then the limited joints' velocity and configuration
         #: indices, and their bounds [rad] or [m].
@@ -163,7 +166,7 @@ class PinocchioPlant(Plant):
         frame); the state and the counters are kept. The plant changes its own copy of the
         model, taken at the first change (:attr:`robot` then holds it too), so the robot it
         was built from is left as it was; the steps per sample the viscous friction needs
-        are worked out again."""
+        are worked out again. :meth:`reset` gives the body its built inertia back."""
         self.check_link(joint, inertia)
         if not self._owns_model:
             self._carried = {k: v for k, v in self.stats().items()
@@ -175,6 +178,7 @@ class PinocchioPlant(Plant):
             self.robot = dataclasses.replace(self.robot, model=self.model)
             self._handle = self._new_handle()
             self._owns_model = True
+        self._built_inertias.setdefault(joint, pin.Inertia(self.model.inertias[joint]))
         self.model.inertias[joint] = inertia
         if np.all(np.isfinite(self._q)):
             self._viscous_rate, self._viscous_joint = self._rate(self._q)
@@ -191,13 +195,17 @@ class PinocchioPlant(Plant):
                 f"{dry}{stops} ({step})")
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
-        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv).
+        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv),
+        every body with the inertia it was built with.
 
         Raises:
             SettingsError: wrong sizes, or (with limits) a joint outside its
                 limits.
         """
         qa, va = self.checked_state(q, v)
+        for joint, inertia in self._built_inertias.items():  # the bodies as built
+            self.model.inertias[joint] = inertia
+        self._built_inertias.clear()
         self._q, self._v = qa, va
         finite = np.all(np.isfinite(qa)) and np.all(np.isfinite(va))
         self._speed = float(np.abs(va).max(initial=0.0)) if finite else np.inf
