@@ -29,7 +29,7 @@ def main() -> None:
              "closed loop": Measurement(imperfections=Imperfections(encoder=args.encoder),
                                         torque_noise=args.torque_noise)}
     print("robot | data | base error (max rel.) | held-out RMS max [N m] | URDF RMS max "
-          "[N m] | friction error max [%]")
+          "[N m] | friction error max [%] | smallest pseudo-inertia eigenvalue | wall [s]")
     for name in args.robots:
         robot = load_robot(name, geometry=False)
         text, _ = truth_urdf(robot, 1)
@@ -47,7 +47,9 @@ def main() -> None:
                 print(f"{name} | {label} | {r.base_error().max():.2g} | "  # type: ignore[union-attr]
                       f"{r.validation.rms_torque.max():.3g} | "
                       f"{r.validation.nominal_rms_torque.max():.3g} | "
-                      f"{100 * np.abs(friction).max():.3g}", flush=True)
+                      f"{100 * np.abs(friction).max():.3g} | "
+                      f"{r.consistent.min_eigenvalue:.2g} | {sum(r.seconds.values()):.3g}",
+                      flush=True)
 
 
 if __name__ == "__main__":

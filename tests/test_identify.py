@@ -290,3 +290,10 @@ def test_command_refuses_bad_input_in_one_line(truth, tmp_path, args, message):
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and message in lines[0], lines
     assert done.stdout == "" and not (tmp_path / "out").exists()
+
+
+def test_command_help_shows_examples():
+    """`sfc-pin identify --help` exits 0 with its usage and examples."""
+    done = sfc_pin_cli("identify", "--help")
+    assert done.returncode == 0
+    assert "usage: sfc-pin identify" in done.stdout and "examples:" in done.stdout
