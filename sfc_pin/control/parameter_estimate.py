@@ -52,10 +52,10 @@ from sfc_pin.model.trajectory import default_start
 __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTION_BOUND_SHARE",
            "FRICTION_BOUND_UNLIMITED", "FRICTION_RATE_SHARE", "FRICTION_SIGN_SIGMAS",
            "FRICTION_SIGN_VELOCITY", "FRICTION_VELOCITY_SCALE", "FRICTION_ZONE_SIGMAS",
-           "LEAKAGE_SHARE", "NOISE_HALF_GAIN", "ParameterEstimate", "adaptation_gain",
-           "column_parameters", "friction_bounds", "friction_dead_zone", "friction_gains",
-           "friction_sign_width", "moment_gain", "noise_dead_zone", "noise_gain_factor",
-           "sliding_noise"]
+           "LEAKAGE_SHARE", "MOMENT_RATE_FACTOR", "NOISE_HALF_GAIN", "ParameterEstimate",
+           "adaptation_gain", "column_parameters", "friction_bounds", "friction_dead_zone",
+           "friction_gains", "friction_sign_width", "moment_gain", "noise_dead_zone",
+           "noise_gain_factor", "sliding_noise"]
 
 #: How many standard deviations of the sliding variable's measurement noise the automatic
 #: dead zone spans (:func:`noise_dead_zone`).
@@ -86,6 +86,11 @@ FRICTION_BOUND_UNLIMITED = 100.0
 FRICTION_RATE_SHARE = 1.0
 #: The speed [rad/s] the viscous gains are sized for (:func:`friction_gains`).
 FRICTION_VELOCITY_SCALE = 1.0
+#: The first moments' adaptation rate as a multiple of the law's (:func:`moment_gain`): the
+#: averaged excitation the gain is sized from is dominated by the wrist's small inertia and
+#: understates the shoulders'; measured with ``--payload-com 0,0,0.1``, 5 brings the Panda's
+#: estimate from 57 to 11 mm off in 10 s under sfc-adaptive, 10 makes the UR5's diverge.
+MOMENT_RATE_FACTOR = 5.0
 #: Default bound [m] of the estimated centre of mass's distance from the frame's origin.
 DEFAULT_COM_RADIUS = 0.3
 #: How far [m] the estimated centre of mass moves before the columns are linearised again.
@@ -401,7 +406,8 @@ class ParameterEstimator:
         self.com_radius = math.inf
         if estimate_com:
             self.com_radius = _positive("com_radius", com_radius, "m")
-            gains += [moment_gain(robot, self.frame, stiffness, rate) * factor] * 3
+            gains += [moment_gain(robot, self.frame, stiffness, MOMENT_RATE_FACTOR * rate)
+                      * factor] * 3
             lows += [-math.inf] * 3
             highs += [math.inf] * 3
         #: Width [rad/s] of the Coulomb columns' smooth sign.
