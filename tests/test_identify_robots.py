@@ -82,3 +82,19 @@ def test_identified_model_tracks_like_the_truth_in_closed_loop(tmp_path):
         error = {key: tracking_error(paths["truth"], path, law) for key, path in paths.items()}
         assert error["nominal"] >= 5 * error["identified"], (law, error)
         assert error["identified"] <= 1.2 * error["truth"], (law, error)
+
+
+@pytest.mark.parametrize("script", ["identify_robots.py", "identify_closed_loop.py"])
+def test_scripts_run_as_they_are(script):
+    """The identification scripts run with --quick on the arm and print a header and one
+    row per case (two data kinds, or two laws)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "scripts" / script
+    done = subprocess.run([sys.executable, str(path), "--quick", "cicese_arm2"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    rows = [line for line in done.stdout.splitlines() if line.startswith("cicese_arm2 |")]
+    assert len(rows) == 2 and done.stdout.startswith("robot |")
