@@ -99,7 +99,7 @@ def test_bad_payload_body_is_one_error_line(options, message):
     assert_bad_input(sfc_pin_cli("track", "ur5", *options, "--duration", "0.1"), message)
 
 
-def test_payload_body_is_recorded_and_simulated(tmp_path, ur5):
+def test_payload_body_is_recorded_and_simulated(tmp_path, arm):
     """track --payload-com and --payload-radius are recorded in the JSON, and the
     imperfections they make give the plant's robot that sphere (its gravity torque is the
     robot's plus the body's Jacobian term)."""
@@ -110,15 +110,15 @@ def test_payload_body_is_recorded_and_simulated(tmp_path, ur5):
     from .conftest import sfc_pin_cli
 
     record = tmp_path / "run.json"
-    proc = sfc_pin_cli("track", "ur5", "--payload", "2", "--payload-frame", "tool0",
+    proc = sfc_pin_cli("track", "cicese_arm2", "--payload", "2", "--payload-frame", "tool",
                        "--payload-com", "0,0,0.1", "--payload-radius", "0.05",
                        "--duration", "0.05", "--quiet", "--json", str(record))
     assert proc.returncode == 0, proc.stderr
     imp = json.loads(record.read_text())["imperfections"]
     assert imp["payload_com_m"] == [0.0, 0.0, 0.1] and imp["payload_radius_m"] == 0.05
-    plant = Imperfections(payload=2.0, payload_frame="tool0", payload_com=(0, 0, 0.1),
-                          payload_radius=0.05).apply_to_robot(ur5)
-    q = np.linspace(-1.0, 1.0, ur5.nv)
-    _, dg = _body_terms(ur5, q, "tool0", 2.0, np.array([0.0, 0.0, 0.1]),
+    plant = Imperfections(payload=2.0, payload_frame="tool", payload_com=(0, 0, 0.1),
+                          payload_radius=0.05).apply_to_robot(arm)
+    q = np.array([0.7, -0.4])
+    _, dg = _body_terms(arm, q, "tool", 2.0, np.array([0.0, 0.0, 0.1]),
                         np.diag(sphere_inertia(2.0, 0.05)))
-    assert np.allclose(plant.gravity(q) - ur5.gravity(q), dg, atol=1e-10)
+    assert np.allclose(plant.gravity(q) - arm.gravity(q), dg, atol=1e-10)
