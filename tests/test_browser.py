@@ -375,7 +375,8 @@ def robot_pose_and_clock() -> str:
     read in one go, as a JSON string (``{"clock": ..., "matrices": [...]}``)."""
     root = json.dumps(["meshcat", viewer.ROBOT_ROOT])
     return (f"(() => {{ const out = [];"
-            f" viewer.scene_tree.find({root}).object.traverse(c => out.push(Array.from(c.matrix.elements)));"
+            f" viewer.scene_tree.find({root}).object"
+            f".traverse(c => out.push(Array.from(c.matrix.elements)));"
             f" return JSON.stringify({{clock: {hud_text('clock')}, matrices: out}}); }})()")
 
 
