@@ -22,7 +22,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from sfc_pin.errors import CampaignError, RobotFileNotFoundError, SettingsError
+from sfc_pin.errors import CampaignError, SettingsError
+from sfc_pin.files import read_input
 from sfc_pin.runs.spec import DEFAULT_TOLERANCE
 from sfc_pin.simulation.budget import MAX_SAMPLES, MAX_STEPS, MAX_SUBSTEPS, check_steps
 
@@ -31,9 +32,9 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["FACTORS", "MAX_ROWS", "MAX_STEPS", "MAX_SUBSTEPS", "NOMINAL", "ROBOT_ITSELF",
-           "CampaignSpec",
-           "Factor", "RobotEntry", "load_campaign", "parse_campaign"]
+__all__ = ["FACTORS", "MAX_CAMPAIGN_BYTES", "MAX_ROWS", "MAX_STEPS", "MAX_SUBSTEPS", "NOMINAL",
+           "ROBOT_ITSELF", "CampaignSpec", "Factor", "RobotEntry", "load_campaign",
+           "parse_campaign"]
 
 #: The factors a ``[vary]`` table may hold, in the order of the result columns, with their
 #: unit and what a value must be.
@@ -65,6 +66,8 @@ _LOWER: dict[str, tuple[float, bool]] = {"payload": (0.0, True), "mass_scale": (
                                          "friction_scale": (0.0, True),
                                          "initial_error": (0.0, True),
                                          "encoder": (2.0, True), "delay": (0.0, True)}
+#: The largest campaign file read [bytes].
+MAX_CAMPAIGN_BYTES = 1024 * 1024
 #: Most rows a campaign may have: runs x robots x controllers.
 MAX_ROWS = 1_000_000
 _TOP_KEYS = ("name", "seed", "runs", "duration", "dt", "robots", "controllers", "trajectory",
@@ -246,20 +249,20 @@ def _check_sizes(spec: CampaignSpec) -> None:
 
 
 def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
-    """Read and validate the campaign file ``path``; relative paths in it (robots,
-    trajectory, bank) are taken from the file's folder."""
+    """Read and validate the campaign file ``path`` (a regular file of at most
+    :data:`MAX_CAMPAIGN_BYTES`, :func:`sfc_pin.files.read_input`); relative paths in it
+    (robots, trajectory, bank) are taken from the file's folder."""
     file = Path(path)
-    if not file.is_file():
-        raise RobotFileNotFoundError(str(path), "campaign file")
+    data = read_input(file, what="campaign file", limit=MAX_CAMPAIGN_BYTES,
+                      error=CampaignError)
     try:
-        with file.open("rb") as handle:
-            document = tomllib.load(handle)
+        document = tomllib.loads(data.decode("utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise CampaignError(f"{path}: invalid TOML: {exc}") from exc
     except RecursionError as exc:
         raise CampaignError(f"{path}: invalid TOML: nested too deeply") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CampaignError(f"{path}: cannot read the file: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise CampaignError(f"{path}: byte {exc.start} is not UTF-8 text") from exc
     return parse_campaign(document, base=file.resolve().parent, default_name=file.stem)
 
 

@@ -5,7 +5,9 @@ reads :func:`changed_inputs` of the record to refuse a run whose files are missi
 longer the ones it ran on. A campaign records its files with the same :func:`file_entry`.
 The roles are ``trajectory`` (a motion CSV), ``bank`` (a TOML), ``robot`` (a URDF given by
 path), ``robot friction`` (its friction sidecar, when there is one), and ``model`` and
-``model friction`` likewise for the controller's model given by path.
+``model friction`` likewise for the controller's model given by path. Each file is hashed
+from the bytes :func:`sfc_pin.files.read_input` returns: a regular file of at most
+:data:`MAX_HASHED_BYTES`, never a FIFO or a device (which would block or never end).
 """
 
 from __future__ import annotations
@@ -16,26 +18,37 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.errors import RobotFileNotFoundError
+from sfc_pin.errors import ConfigError, RobotFileNotFoundError
+from sfc_pin.files import read_input
 from sfc_pin.model.friction_file import sidecar_path
 from sfc_pin.model.loading import robot_file
+from sfc_pin.model.trajectory import MAX_CSV_BYTES
 from sfc_pin.runs.spec import BANK_WORDS, TRAJECTORY_WORDS, RunSpec
 
-__all__ = ["changed_inputs", "file_entry", "input_files", "record_inputs", "sha256"]
+__all__ = ["MAX_HASHED_BYTES", "changed_inputs", "file_entry", "input_files", "record_inputs",
+           "sha256"]
+
+#: The largest input file hashed [bytes]: the largest any reader of a run accepts (a motion
+#: CSV, :data:`sfc_pin.model.trajectory.MAX_CSV_BYTES`).
+MAX_HASHED_BYTES = MAX_CSV_BYTES
 
 
-def sha256(path: str | os.PathLike[str]) -> str:
-    """The SHA-256 of the file ``path``, as hex digits."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for chunk in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
+def sha256(path: str | os.PathLike[str], what: str = "input file") -> str:
+    """The SHA-256 of the regular file ``path`` (``what`` names it in errors), as hex digits.
+
+    Raises:
+        RobotFileNotFoundError: no such file.
+        ConfigError: a directory, FIFO, device or socket, or a file larger than
+            :data:`MAX_HASHED_BYTES` (:func:`sfc_pin.files.read_input`).
+    """
+    data = read_input(path, what=what, limit=MAX_HASHED_BYTES, error=ConfigError)
+    return hashlib.sha256(data).hexdigest()
 
 
-def file_entry(path: str | os.PathLike[str]) -> dict[str, str]:
-    """``{"path": path, "sha256": ...}``: what a record holds of one input file."""
-    return {"path": os.fspath(path), "sha256": sha256(path)}
+def file_entry(path: str | os.PathLike[str], what: str = "input file") -> dict[str, str]:
+    """``{"path": path, "sha256": ...}``: what a record holds of one input file (``what``
+    names it in errors, :func:`sha256`)."""
+    return {"path": os.fspath(path), "sha256": sha256(path, what)}
 
 
 def input_files(spec: RunSpec) -> dict[str, Path]:
@@ -57,7 +70,7 @@ def input_files(spec: RunSpec) -> dict[str, Path]:
 
 def record_inputs(spec: RunSpec) -> dict[str, dict[str, str]]:
     """The path and SHA-256 of each file ``spec`` reads, by role (:func:`input_files`)."""
-    return {role: file_entry(path) for role, path in input_files(spec).items()}
+    return {role: file_entry(path, f"{role} file") for role, path in input_files(spec).items()}
 
 
 def changed_inputs(spec: RunSpec, recorded: Any, *, record: str) -> list[str]:
@@ -68,9 +81,9 @@ def changed_inputs(spec: RunSpec, recorded: Any, *, record: str) -> list[str]:
     entries = recorded if isinstance(recorded, Mapping) else {}
     changed = []
     for role, path in input_files(spec).items():
-        if not path.is_file():
+        if not path.exists():
             raise RobotFileNotFoundError(str(path), f"{role} file named by {record}",
                                          field=role)
-        if entries.get(role) != file_entry(path):
+        if entries.get(role) != file_entry(path, f"{role} file named by {record}"):
             changed.append(f"the {role} file {path}")
     return changed

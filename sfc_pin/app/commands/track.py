@@ -29,8 +29,8 @@ from sfc_pin.runs.spec import (
 from sfc_pin.simulation.budget import MAX_SUBSTEPS
 from sfc_pin.simulation.plants import plant_names
 
-__all__ = ["OUTPUT_OPTIONS", "RUN_OPTIONS", "add_parser", "given_run_options", "run",
-           "run_spec_from_args"]
+__all__ = ["MAX_RERUN_BYTES", "OUTPUT_OPTIONS", "RUN_OPTIONS", "add_parser",
+           "given_run_options", "run", "run_spec_from_args"]
 
 EPILOG = """examples:
   sfc-pin track panda --html /tmp/panda.html         replay page of the Panda (fingers locked)
@@ -58,6 +58,9 @@ RUN_OPTIONS = ("lock", "fixed_base", "model", "trajectory", "waypoints", "cartes
                "substeps", "initial_error", "tolerance",
                *(flag[2:].replace("-", "_") for flag, _, _ in IMPERFECTION_OPTIONS))
 
+
+#: The largest ``--rerun`` file read [bytes] (a `track --json` record is a few tens of kB).
+MAX_RERUN_BYTES = 16 * 1024 * 1024
 
 #: Modules ``run`` imports, optional ones included: imported before it runs.
 NEEDS = ("sfc_pin.runs.execute", "sfc_pin.runs.prepare", "sfc_pin.app.report")
@@ -189,19 +192,17 @@ def _rerun_spec(path: str, accept_changed: bool) -> RunSpec:
     import json
 
     from sfc_pin.errors import ConfigError, SettingsError
+    from sfc_pin.files import read_input
     from sfc_pin.runs.inputs import changed_inputs
 
+    data = read_input(path, what="--rerun file",
+                      limit=MAX_RERUN_BYTES, error=ConfigError)
     try:
-        with open(path, encoding="utf-8") as handle:
-            record = json.load(handle)
-    except FileNotFoundError:
-        from sfc_pin.errors import RobotFileNotFoundError
-
-        raise RobotFileNotFoundError(path, "--rerun file") from None
+        record = json.loads(data.decode("utf-8"))
     except RecursionError:
         raise ConfigError(f"--rerun: {path} is nested too deeply to be a `track --json` "
                           "file") from None
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
+    except (UnicodeDecodeError, ValueError) as exc:
         raise ConfigError(f"--rerun: {path} is not a readable JSON file: {exc}") from None
     if not isinstance(record, dict) or not isinstance(record.get("run"), dict):
         raise ConfigError(f"--rerun: {path} holds no run (a `track --json` file has one "
