@@ -44,6 +44,7 @@ from sfc_pin.control.allocation import (
     freeze_vectors,
     payload_torque,
 )
+from sfc_pin.control.noise import SensorNoise
 from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import JointPartition
@@ -162,6 +163,19 @@ class BankDesign:
                                 field="unmet_joints", value=self.unmet_joints)
 
 
+def noise_torque(abs_m: np.ndarray, noise: SensorNoise | None, omega: float) -> np.ndarray:
+    """Per joint j, three standard deviations of the torque noise [N m] or [N] that
+    critically damped near-origin gains of natural frequency ``omega`` [rad/s] pass from the
+    sensor's ``noise`` to joint j's own torque, ``3 max_t |M_jj(t)| sigma_Phi`` with
+    ``sigma_Phi = hypot(omega^2 sigma_q, 2 omega sigma_v)`` [rad/s^2]; zero for an exact
+    sensor. ``abs_m``: ``|M|`` along the motion, shape (T, n, n) [kg m^2]."""
+    n = abs_m.shape[1]
+    if noise is None:
+        return np.zeros(n)
+    sigma = float(np.hypot(omega**2 * noise.position_std, 2.0 * omega * noise.velocity_std))
+    return 3.0 * sigma * np.max(np.diagonal(abs_m, axis1=1, axis2=2), axis=0)
+
+
 def _sampled_pd_radius(kp: float, kv: float, dt: float) -> float:
     """Spectral radius of the error dynamics ``e'' = -kp e - kv e'`` [1/s^2], [1/s] with the
     feedback sampled every ``dt`` [s] and held (exact zero-order hold of a double
@@ -206,7 +220,8 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                 dt: float = 1e-3, omega: float | None = None, margin: float = DEFAULT_MARGIN,
                 payload: float | None = None, payload_frame: str | None = None,
                 closing_share: float = CLOSING_SHARE, closing_speed: float = CLOSING_SPEED,
-                friction: Friction | None = None) -> BankDesign:
+                friction: Friction | None = None, noise: SensorNoise | None = None
+                ) -> BankDesign:
     """Default partitions for ``robot`` tracking ``trajectory`` over ``duration`` [s] at the
     control period ``dt`` [s] (see the module docstring for the rules).
 
@@ -220,6 +235,9 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         closing_share: Share of each joint's velocity limit at which a large error closes.
         closing_speed: That speed [rad/s] or [m/s] for a joint whose URDF gives no limit.
         friction: The plant's friction, for the note on its break-away values.
+        noise: What the sensor leaves in the measured state (None: exact): a joint whose
+            near-origin gains would pass more torque noise than the margin keeps gets no
+            payload demand beyond its own headroom (see :func:`noise_torque`).
     """
     if omega is not None and not (np.isfinite(omega) and omega > 0):
         raise SettingsError(f"omega: expected > 0 [rad/s], got {omega}", field="omega",
@@ -285,25 +303,38 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                      "joints that saturate")
     if payload > 0 and not alloc.demand_met:
         # the demands do not fit together under the worst case of every output at its bound
-        # at once; each joint still gets its demand as far as its own headroom allows
-        # each joint still gets its demand: all of it when the motion carrying the payload
-        # fits the limits (the torque that holds the payload is then the payload's own, not
-        # the worst case of every output at its bound), else that of the heaviest payload
-        # that fits (the demand is linear in the mass) or as far as its own headroom allows
+        # at once. Each joint still gets its demand: all of it when the motion carrying the
+        # payload fits the limits (the torque that holds the payload is then the payload's
+        # own, not every output at its bound at once), else that of the heaviest payload
+        # that fits (the demand is linear in the mass) or as far as its own headroom allows.
+        # Beyond its own headroom a bound lets the sensor's noise through: only where the
+        # torque noise the gains pass fits in the margin kept below the limit.
         short = [i for i in alloc.unmet_joints if np.isfinite(limit[i])]
         rows = np.isfinite(limit)
         fits = bool(np.all(holding[rows] <= margin * limit[rows] * (1.0 + 1e-9)))
         own = np.where(np.isfinite(alloc.headroom), alloc.headroom, 0.0)  # nan: none
-        raised = held / INNER_OUTPUT_MAX if fits else np.maximum(
-            np.minimum(held / INNER_OUTPUT_MAX, own),
-            held * min(heaviest / payload, 1.0) / INNER_OUTPUT_MAX)
-        y2[short] = np.maximum(y2[short], raised[short])
-        if fits:  # the allocation's "not met" no longer holds
+        headroom_only = np.minimum(held / INNER_OUTPUT_MAX, own)
+        beyond = held / INNER_OUTPUT_MAX if fits else np.maximum(
+            headroom_only, held * min(heaviest / payload, 1.0) / INNER_OUTPUT_MAX)
+        w_top = min(MAX_OMEGA, OMEGA_DT / dt) if omega is None else float(omega)
+        quiet = noise_torque(abs_m, noise, w_top) <= (1.0 - margin) * limit
+        y2[short] = np.maximum(y2[short], np.where(quiet, beyond, headroom_only)[short])
+        whole = [names[i] for i in short if quiet[i]]
+        noisy = [names[i] for i in short if not quiet[i]]
+        if fits and not noisy:  # the allocation's "not met" no longer holds
             notes = [note for note in notes if not note.startswith(_UNMET_NOTE)]
-        notes.append(f"to reject a payload of {payload:.3g} kg, {', '.join(unmet)} get "
-                     + ("their whole demand (the motion carrying it fits the limits)"
-                        if fits else "the bound their own headroom allows")
-                     + ", beyond the joint a-priori torque bound: check the run's saturation")
+        if whole:
+            notes.append(f"to reject a payload of {payload:.3g} kg, {', '.join(whole)} get "
+                         + ("their whole demand (the motion carrying it fits the limits)"
+                            if fits else "the bound the heaviest payload that fits needs, or "
+                            "their own headroom")
+                         + ", beyond the joint a-priori torque bound: check the run's "
+                         "saturation")
+        if noisy:
+            notes.append(f"to reject a payload of {payload:.3g} kg, {', '.join(noisy)} get "
+                         "the bound their own headroom allows: beyond it the sensor noise "
+                         f"their near-origin gains pass would exceed the {1 - margin:.0%} "
+                         "margin below the limit")
     if carried and payload > 0:
         notes.append(f"the bounds are sized for an unknown payload of up to {payload:.3g} kg "
                      f"at {frame}, the heaviest the motion can carry inside "
@@ -383,15 +414,15 @@ class DefaultMotion:
 
 
 def default_motion(robot: Robot, duration: float, *, dt: float = 1e-3,
-                   payload: float | None = None, payload_frame: str | None = None
-                   ) -> DefaultMotion:
+                   payload: float | None = None, payload_frame: str | None = None,
+                   noise: SensorNoise | None = None) -> DefaultMotion:
     """The largest default trajectory (scale from DEFAULT_SCALES) over ``duration`` [s] whose
     default design at the period ``dt`` [s] meets the a-priori torque bound with
     y2 >= MIN_OUTPUT; when none does from the robot's default start, the same from a
     low-gravity posture; else the smallest one. The design is then sized for an unknown
     ``payload`` [kg] at ``payload_frame`` (None: the heaviest the motion can carry, see
-    :func:`design_bank`) on that same motion: a payload changes the bank, never the
-    motion."""
+    :func:`design_bank`) and the sensor's ``noise`` on that same motion: a payload changes
+    the bank, never the motion."""
     first = default_start(robot)
     for start in (first, None):
         if start is None:  # computed only when the robot's own start does not fit
@@ -406,7 +437,7 @@ def default_motion(robot: Robot, duration: float, *, dt: float = 1e-3,
         break
     # the motion is the nominal design's: a payload, stated or carried, never changes it
     design = design_bank(robot, traj, duration, dt=dt, payload=payload,
-                         payload_frame=payload_frame)
+                         payload_frame=payload_frame, noise=noise)
     notes = list(design.notes)
     if scale < 1.0:
         notes.insert(0, f"default trajectory scaled by {scale:g} to fit the torque limits")

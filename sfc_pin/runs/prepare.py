@@ -83,7 +83,7 @@ def resolve_motion(robot: Robot, word: str, duration: float, **design: Any
     default design fitted to it (``default`` only) and its notes: ``default`` (the default
     family, starting on the trajectory), ``paper`` (eq. (9), 2 joints, starting at rest
     hanging, as in the paper's experiment) or a CSV path (starting on it). ``design``: the
-    keywords of :func:`sfc_pin.control.design.design_bank` (dt, payload)."""
+    keywords of :func:`sfc_pin.control.design.design_bank` (dt, payload, noise)."""
     if word == "default":
         fitted = default_motion(robot, duration, **design)
         return fitted.trajectory, fitted.start, fitted.design, fitted.notes
@@ -173,7 +173,8 @@ def context_key(spec: RunSpec) -> ContextKey:
     """The fields of ``spec`` that :func:`prepare` reads."""
     return (spec.robot, spec.model, spec.trajectory, spec.trajectory_kind, spec.frame, spec.bank,
             spec.duration, spec.dt,
-            design_payload(spec), spec.imperfections.payload_frame)
+            design_payload(spec), spec.imperfections.payload_frame,
+            spec.imperfections.sensor(spec.dt).noise)
 
 
 def check_same_joints(robot: Robot, model: Robot) -> None:
@@ -238,7 +239,8 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     nominal = robot if model is None else model
     friction = plant_friction if model is None else Friction.of(model)
     options = {"dt": spec.dt, "payload": design_payload(spec),
-               "payload_frame": spec.imperfections.payload_frame}
+               "payload_frame": spec.imperfections.payload_frame,
+               "noise": spec.imperfections.sensor(spec.dt).noise}
     if spec.trajectory_kind == "joints":
         trajectory, start, fitted, notes = resolve_motion(nominal, spec.trajectory,
                                                           spec.duration, **options)
