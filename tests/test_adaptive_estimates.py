@@ -15,7 +15,11 @@ from sfc_pin.control.adaptive import (
     AdaptiveSFCController,
     estimate_regressor,
 )
-from sfc_pin.control.parameter_estimate import friction_bounds, friction_dead_zone
+from sfc_pin.control.parameter_estimate import (
+    FRICTION_ZONE_SIGMAS,
+    friction_bounds,
+    friction_dead_zone,
+)
 from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import JointPartition
@@ -115,16 +119,16 @@ def test_the_law_torque_follows_its_estimated_centre_of_mass():
 
 def test_friction_bounds_dead_zone_and_record():
     """The friction estimates' bounds are half the effort limits (100 where none), the
-    friction's dead zone is 3 sigma of each joint's sliding noise (0 without noise), and the
-    estimate's record names every joint; estimate_com and estimate_friction must be
-    booleans."""
+    friction's dead zone is FRICTION_ZONE_SIGMAS sigma of each joint's sliding noise (0
+    without noise), and the estimate's record names every joint; estimate_com and
+    estimate_friction must be booleans."""
     robot = _robot("ur5")
     fv_max, fc_max = friction_bounds(robot)
     assert np.allclose(fc_max, 0.5 * robot.effort_limit) and np.allclose(fv_max, fc_max)
     noise = EncoderSensor(4096, 1e-3).noise
     law = AdaptiveComputedTorqueController(robot, noise=noise)
     sigma = np.sqrt(noise.velocity_std**2 + (30.0 * noise.position_std) ** 2)
-    assert np.allclose(law.friction_zone, 3.0 * sigma)
+    assert np.allclose(law.friction_zone, FRICTION_ZONE_SIGMAS * sigma)
     assert np.all(friction_dead_zone(None, law.lam) == 0.0)
     record = law.estimates.to_dict(robot.joint_names)
     assert record["final_kg"] == 0.0 and "final_com_m" not in record

@@ -70,7 +70,10 @@ NOISE_HALF_GAIN = 0.5
 #: How many standard deviations of a joint's sliding-variable noise its friction's dead zone
 #: spans (:func:`friction_dead_zone`): each friction parameter is driven by its own joint's
 #: ``s_j`` alone, and held at its bound 0 a parameter the noise drives both ways only climbs.
-FRICTION_ZONE_SIGMAS = 3.0
+#: Measured at 4096 counts with 1 N m of unknown Coulomb friction: 3 left the estimates up to
+#: 90 % low and the Panda 0.55 deg off, 1 brings every run within 0.26 deg; 0 loses the
+#: Panda under sfc-adaptive at 1024 counts.
+FRICTION_ZONE_SIGMAS = 1.0
 #: Width [rad/s] of the smooth sign ``tanh(v / width)`` of the Coulomb columns without noise.
 FRICTION_SIGN_VELOCITY = 0.01
 #: Under noise the width is at least this many standard deviations of the velocity estimate.
