@@ -32,8 +32,9 @@ from sfc_pin.simulation.payload_schedule import parse_schedule
 from sfc_pin.simulation.plants import plant_names
 
 __all__ = ["COLUMNS", "METRIC_COLUMNS", "ContextKey", "RobotContext", "RunKey",
-           "adopt_contexts", "check_campaign", "model_levels", "plan", "planned_factors",
-           "prepared_contexts", "robot_context", "run_batch", "run_one", "sample_model"]
+           "adopt_contexts", "check_campaign", "key_run", "model_levels", "plan",
+           "planned_factors", "prepared_contexts", "robot_context", "run_batch", "run_one",
+           "sample_model", "sample_run"]
 
 
 @dataclass(frozen=True, order=True)
@@ -92,12 +93,13 @@ def sample_model(spec: CampaignSpec, entry: RobotEntry,
 
 
 def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
-    """Every robot of ``spec`` prepared (with each of its models), by key: what an engine
-    ships to workers that did not inherit them (plain picklable data, a few hundred kB per
-    robot)."""
-    return {context_key(base_spec(spec, entry).with_changes(model=model)):
-            robot_context(spec, entry, model)
-            for entry in spec.robots for model in model_levels(spec, entry)}
+    """Every robot of ``spec`` prepared (with each of its models, for each controller whose
+    default design differs), by key: what an engine ships to workers that did not inherit
+    them (plain picklable data, a few hundred kB per robot)."""
+    return {context_key(base_spec(spec, entry, name).with_changes(model=model)):
+            robot_context(spec, entry, model, name)
+            for entry in spec.robots for model in model_levels(spec, entry)
+            for name in spec.controllers}
 
 
 #: ``robot_context``'s default: the entry's own model.
@@ -105,10 +107,13 @@ _ENTRY_MODEL = "\0entry"
 
 
 def robot_context(spec: CampaignSpec, entry: RobotEntry,
-                  model: str | None = _ENTRY_MODEL) -> RobotContext:
+                  model: str | None = _ENTRY_MODEL,
+                  controller: str | None = None) -> RobotContext:
     """The prepared robot of ``entry`` (with the controllers' ``model``, default the
-    entry's), computed once per process (workers are given them, :func:`adopt_contexts`)."""
-    run = base_spec(spec, entry)
+    entry's) for ``controller`` (default the first: the default design a law gets depends
+    on whether it estimates the payload, :func:`sfc_pin.runs.prepare.design_payload`),
+    computed once per process (workers are given them, :func:`adopt_contexts`)."""
+    run = base_spec(spec, entry, controller)
     if model != _ENTRY_MODEL:
         run = run.with_changes(model=model)
     key = context_key(run)
@@ -133,9 +138,9 @@ def check_campaign(spec: CampaignSpec) -> None:
                             f"{', '.join(plant_names())}", field="plant", value=spec.plant)
     for entry in spec.robots:
         for model in model_levels(spec, entry):
-            context = robot_context(spec, entry, model)
             for name in spec.controllers:
-                build(base_spec(spec, entry, name).with_changes(model=model), context)
+                build(base_spec(spec, entry, name).with_changes(model=model),
+                      robot_context(spec, entry, model, name))
 
 
 def plan(spec: CampaignSpec) -> list[RunKey]:
@@ -172,11 +177,11 @@ def run_one(spec: CampaignSpec, key: RunKey) -> CampaignRow:
     row = key.row()
     try:
         entry = next(e for e in spec.robots if e.name == key.robot)
-        context = robot_context(spec, entry)
+        context = robot_context(spec, entry, controller=key.controller)
         factors = sample_factors(spec, key.robot, key.sample, context.robot.nv)
         row = row.with_factors(factors)
         if spec.factor("model") is not None:
-            context = robot_context(spec, entry, factors.model)
+            context = robot_context(spec, entry, factors.model, key.controller)
         row = _judged(row, _simulate(spec, entry, context, factors, key.controller))
     except SimulationError as exc:
         row = replace(row, status="diverged", message=str(exc))
@@ -185,17 +190,31 @@ def run_one(spec: CampaignSpec, key: RunKey) -> CampaignRow:
     return replace(row, wall_s=time.perf_counter() - began)
 
 
-def _simulate(spec: CampaignSpec, entry: RobotEntry, context: RobotContext,
-              factors: SampleFactors, controller: str) -> RunOutcome:
+def sample_run(spec: CampaignSpec, entry: RobotEntry, factors: SampleFactors,
+               controller: str) -> RunSpec:
+    """The run of ``controller`` on ``entry`` perturbed by the sample's ``factors``: what
+    its row records."""
     schedule = factors.payload_schedule
     imperfect = Imperfections(payload=factors.payload, mass_scale=factors.mass_scale,
                               friction_scale=factors.friction_scale, encoder=factors.encoder,
                               delay=factors.delay, payload_schedule=() if schedule is None
                               else parse_schedule(schedule))
-    run = base_spec(spec, entry, controller).with_changes(
+    return base_spec(spec, entry, controller).with_changes(
         imperfections=imperfect, initial_error=tuple(factors.start_offset().tolist()),
         model=sample_model(spec, entry, factors))
-    return execute(run, context=context, label=lambda s: s.controller)
+
+
+def key_run(spec: CampaignSpec, key: RunKey) -> RunSpec:
+    """The run of the plan's ``key`` (its robot prepared once per process)."""
+    entry = next(e for e in spec.robots if e.name == key.robot)
+    return sample_run(spec, entry, planned_factors(spec, key.robot, key.sample),
+                      key.controller)
+
+
+def _simulate(spec: CampaignSpec, entry: RobotEntry, context: RobotContext,
+              factors: SampleFactors, controller: str) -> RunOutcome:
+    return execute(sample_run(spec, entry, factors, controller), context=context,
+                   label=lambda s: s.controller)
 
 
 def run_batch(spec: CampaignSpec, keys: Sequence[RunKey],

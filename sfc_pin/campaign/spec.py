@@ -145,7 +145,9 @@ class CampaignSpec:
             per joint; empty for its default.
         ctc_kv: Velocity gains [1/s] of the ``ctc`` law, likewise.
         design_payload: The unknown payload [kg] at the tip frame that the default design
-            sizes its bounds to reject (0: none).
+            sizes its bounds to reject (0: none); None (the key absent) for what ``track``
+            does without ``--design-payload``: the heaviest payload the motion can carry,
+            none for the laws that estimate it (:attr:`sfc_pin.runs.spec.RunSpec.design_payload`).
         trajectory_kind: How a trajectory CSV is read: ``joints`` (a spline), ``waypoints``
             (ruckig's jerk-limited segments) or ``cartesian`` (poses of ``frame``, pink's
             IK); see :class:`sfc_pin.runs.spec.RunSpec`.
@@ -172,7 +174,7 @@ class CampaignSpec:
     ctc_kp: tuple[float, ...] = ()
     ctc_kv: tuple[float, ...] = ()
     tolerance: float = DEFAULT_TOLERANCE
-    design_payload: float = 0.0
+    design_payload: float | None = None
     trajectory_kind: str = "joints"
     frame: str | None = None
     compensate_friction: bool = False
@@ -305,8 +307,8 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
         transient=transient, bank=bank,
         substeps=_integer(document, "substeps", 1, minimum=1),
         ctc_kp=_gains(document, "ctc_kp"), ctc_kv=_gains(document, "ctc_kv"),
-        design_payload=_number(document, "design_payload", 0.0, positive=False, unit="[kg]",
-                               minimum=0.0),
+        design_payload=None if "design_payload" not in document else _number(
+            document, "design_payload", 0.0, positive=False, unit="[kg]", minimum=0.0),
         compensate_friction=_boolean(document, "compensate_friction", False),
         tolerance=_number(document, "tolerance", DEFAULT_TOLERANCE, positive=True,
                           unit="[rad]"),
