@@ -24,7 +24,11 @@ from sfc_pin.errors import InputError, SettingsError
 from sfc_pin.identify.fit import STICTION_SPEED
 from sfc_pin.identify.recording import Recording
 
-__all__ = ["ProcessingSettings", "Samples", "process"]
+__all__ = ["STICK_REACH", "ProcessingSettings", "Samples", "process"]
+
+#: How long around a slow sample a joint's rows are left out, in periods of the cut-off: the
+#: filter's reach, and the jerk with which a joint leaves a stick.
+STICK_REACH = 2.0
 
 
 @dataclass(frozen=True)
@@ -78,11 +82,12 @@ class Samples:
         v: Joint velocities [rad/s] or [m/s], shape (K, nv).
         a: Joint accelerations [rad/s^2] or [m/s^2], shape (K, nv).
         tau: Measured torques [N m] or [N], shape (K, nv) (filtered when the settings say).
+        tau_raw: The measured torques as recorded, shape (K, nv) [N m] or [N].
         coulomb: The Coulomb regressor column ``sign(v)``, filtered as the torques are,
             shape (K, nv).
         sliding: Where a joint slides, shape (K, nv): its speed stays at or above
-            :data:`~sfc_pin.identify.fit.STICTION_SPEED` over the filter's reach
-            (``1 / (2 cutoff)`` [s] either side); elsewhere its dry friction is unknown.
+            :data:`~sfc_pin.identify.fit.STICTION_SPEED` within :data:`STICK_REACH`
+            periods of the cut-off either side; elsewhere its dry friction is unknown.
     """
 
     t: np.ndarray
@@ -90,6 +95,7 @@ class Samples:
     v: np.ndarray
     a: np.ndarray
     tau: np.ndarray
+    tau_raw: np.ndarray
     coulomb: np.ndarray
     sliding: np.ndarray
 
@@ -137,9 +143,10 @@ def process(recording: Recording, settings: ProcessingSettings | None = None) ->
         tau, coulomb = low_pass(recording.torques), low_pass(np.sign(v))
     else:
         tau, coulomb = np.array(recording.torques), np.sign(v)
-    reach = math.ceil(0.5 / (s.cutoff_hz * dt))
+    reach = math.ceil(STICK_REACH / (s.cutoff_hz * dt))
     slow = (np.abs(v) < STICTION_SPEED).astype(float)
     spread = scipy.ndimage.maximum_filter1d(slow, 2 * reach + 1, axis=0) > 0
     return Samples(t=t[keep].copy(), q=q[keep].copy(), v=v[keep].copy(), a=a[keep].copy(),
-                   tau=tau[keep].copy(), coulomb=coulomb[keep].copy(),
+                   tau=tau[keep].copy(), tau_raw=np.array(recording.torques[keep]),
+                   coulomb=coulomb[keep].copy(),
                    sliding=~spread[keep])

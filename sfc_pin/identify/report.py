@@ -82,7 +82,9 @@ def report(result: Identification) -> dict[str, Any]:
                                             strict=True)),
             "nominal_relative_rms_torque": dict(zip(
                 lay.joints, map(float, validation.nominal_relative_rms_torque),
-                strict=True))},
+                strict=True)),
+            "unfiltered_rms_torque": dict(zip(
+                lay.joints, map(float, validation.unfiltered_rms_torque), strict=True))},
         "seconds": result.seconds,
     }
     if result.excitation is not None:

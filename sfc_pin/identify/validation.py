@@ -34,6 +34,9 @@ class Validation:
         nominal_rms_torque: Per joint RMS of measured minus the URDF's [N m].
         relative_rms_torque: ``rms_torque`` over the RMS of the measured torque.
         nominal_relative_rms_torque: ``nominal_rms_torque`` over the same.
+        unfiltered_rms_torque: Per joint RMS of the recorded (unfiltered) torques minus the
+            prediction [N m]: with the measurement's noise and what a feedback law adds at
+            frequencies the positions do not resolve.
     """
 
     t: np.ndarray
@@ -44,6 +47,7 @@ class Validation:
     nominal_rms_torque: np.ndarray
     relative_rms_torque: np.ndarray
     nominal_relative_rms_torque: np.ndarray
+    unfiltered_rms_torque: np.ndarray
 
 
 def _rms(x: np.ndarray, sliding: np.ndarray) -> np.ndarray:
@@ -66,4 +70,5 @@ def validate(robot: Robot, samples: Samples, identified: npt.ArrayLike,
     return Validation(t=samples.t, measured=samples.tau, predicted=predicted, nominal=urdf,
                       rms_torque=rms, nominal_rms_torque=nominal_rms,
                       relative_rms_torque=rms / scale,
-                      nominal_relative_rms_torque=nominal_rms / scale)
+                      nominal_relative_rms_torque=nominal_rms / scale,
+                      unfiltered_rms_torque=_rms(samples.tau_raw - predicted, sliding))
