@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import atexit
 import contextlib
-import io
 import os
 import signal
 import subprocess
@@ -201,6 +200,19 @@ class MeshcatServer:
         return f"MeshcatServer({state}, pid={self.pid})"
 
 
+def _window(mods: Any, zmq_url: str, proc: subprocess.Popen[bytes]) -> Any:
+    """A meshcat window connected to the server at ``zmq_url``, made as
+    ``ViewerWindow(zmq_url, start_server=False)`` makes it but without the two lines its
+    constructor prints to the process's standard output (a library prints nothing)."""
+    window = object.__new__(mods.meshcat.visualizer.ViewerWindow)
+    window.server_proc = proc
+    window.zmq_url = zmq_url
+    window.connect_zmq()
+    window.web_url = window.request_web_url()
+    window.connect_zmq()  # meshcat reconnects after asking the URL: its receiver needs it
+    return window
+
+
 def start_meshcat() -> MeshcatServer:
     """Start a meshcat server on free ports and connect a client to it.
 
@@ -208,11 +220,8 @@ def start_meshcat() -> MeshcatServer:
     """
     mods = meshcat_modules()
     proc, zmq_url = _spawn_server()
-    output = io.StringIO()
     try:
-        with contextlib.redirect_stdout(output):
-            vis = mods.meshcat.Visualizer(zmq_url=zmq_url)
-        vis.window.server_proc = proc
+        vis = mods.meshcat.Visualizer(window=_window(mods, zmq_url, proc))
     except BaseException as exc:
         _stop_process(proc)
         if isinstance(exc, Exception):
