@@ -291,7 +291,7 @@ def format_table(results: dict[str, Any]) -> str:
             "panda_design_s", "sim_realtime_factor",
             "sim_floor_ratio", "mujoco_sim_realtime_factor", "mujoco_vs_native_wall_ratio",
             "mujoco_implicitfast_vs_native_wall_ratio", "campaign_parallel_efficiency",
-            "machine_parallel_efficiency", "dask_vs_process_wall_ratio"]
+            "machine_parallel_efficiency", "dask_vs_process_wall_ratio", "identify_60s_s"]
     width = max(map(len, keys)) + 2
     lines = [f"{'measure':{width}s}{'value':>10s}   goal"]
     for k in keys:
