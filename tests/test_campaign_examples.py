@@ -18,7 +18,8 @@ pytestmark = pytest.mark.slow
 def test_examples_are_shipped():
     """The arm-payload example, one for a 7-joint arm and the hold-any-robot one (its design
     sized for 3 kg, the adaptive laws among its controllers) are package data."""
-    assert example_names() == ["arm-payload", "hold-any-robot", "panda-robustness"]
+    assert example_names() == ["arm-payload", "hold-any-robot", "panda-robustness",
+                             "real-conditions"]
     arms = {name: load_campaign(example_path(name)) for name in example_names()}
     assert [r.name for r in arms["arm-payload"].robots] == ["cicese_arm2"]
     assert [r.name for r in arms["panda-robustness"].robots] == ["panda"]

@@ -19,7 +19,8 @@ from tests.test_campaign_support import TINY
 
 #: The header of runs.csv (the columns and their order are part of the file's format).
 HEADER = ("run_id,robot,controller,sample,payload,mass_scale,friction_scale,initial_error,"
-          "encoder,delay,payload_schedule,model,status,message,rms_error_rel,rms_error,"
+          "encoder,delay,payload_schedule,model,extra_friction,jitter,drop_rate,"
+          "velocity_estimator,status,message,rms_error_rel,rms_error,"
           "max_error,error_unit,peak_torque_ratio,saturated_fraction,wall_s")
 
 KEY = {"run_id": "arm/sfc/000007", "robot": "arm", "controller": "sfc", "sample": 7}
@@ -66,7 +67,7 @@ def test_the_cells_are_the_characters_runs_csv_holds():
     4 decimals (kept to 0.1 ms), a message on one line."""
     ideal, diverged, failed = _rows()[3:]
     assert format_row(list(ideal.to_csv().values())) == (
-        "arm/sfc/000007,arm,sfc,7,0.6839562227065434,1.1,1.0,0.1,ideal,1,,,ok,,"
+        "arm/sfc/000007,arm,sfc,7,0.6839562227065434,1.1,1.0,0.1,ideal,1,,,,,,,ok,,"
         "0.006512974280673792,0.051216885445990755,0.07794007846425556,rad,,0.0,0.5000\n")
     assert diverged.to_csv()["rms_error"] == "" and diverged.to_csv()["encoder"] == "4096"
     assert math.isnan(diverged.rms_error) and diverged.error_unit == ""

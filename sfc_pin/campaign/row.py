@@ -35,7 +35,8 @@ IDEAL: Final = "ideal"
 #: The payload schedule of a run without payload events.
 NO_EVENTS: Final = "none"
 #: What a row holds for a factor the sample does not have (None in the design).
-_ABSENT = {"encoder": IDEAL, "payload_schedule": NO_EVENTS, "model": ROBOT_ITSELF}
+_ABSENT = {"encoder": IDEAL, "payload_schedule": NO_EVENTS, "model": ROBOT_ITSELF,
+           "velocity_estimator": IDEAL}
 #: A factor value as a row holds it (None: not known, in a ``failed`` row, or no events
 #: in ``payload_schedule``; a schedule as text).
 FactorValue = float | int | str | None
@@ -51,7 +52,7 @@ class CampaignRow:
         robot: The robot's campaign name.
         controller: The controller's registry name.
         sample: The sample number (0-based).
-        payload: Point mass at the tip frame [kg]; None when not known (a ``failed`` run).
+        payload: The payload at the payload frame [kg]; None when not known (a ``failed`` run).
         mass_scale: Factor on every body's mass and inertia; None when not known.
         friction_scale: Factor on every friction coefficient; None when not known.
         initial_error: Size of the starting error on every joint [rad] or [m]; None when
@@ -65,6 +66,12 @@ class CampaignRow:
             an absolute URDF path), or :data:`~sfc_pin.campaign.spec.ROBOT_ITSELF` for the
             robot itself and when the campaign does not vary it (then the robot's ``model``
             key, if any, applies); None when not known.
+        extra_friction: Friction the model does not know on every joint, ``C,V`` (Coulomb
+            [N m], viscous [N m s/rad]); None when not known.
+        jitter: Largest delay of a sample's torque [s]; None when not known.
+        drop_rate: Probability that a sample's torque is missed; None when not known.
+        velocity_estimator: The encoder's velocity estimator, :data:`IDEAL` for ideal
+            sensing; None when not known.
         status: The run's verdict (:data:`STATUSES`).
         message: Why it is not ok, on one line (whitespace runs become one space).
         rms_error_rel: The largest joint's RMS error over its position range; NaN where
@@ -93,6 +100,10 @@ class CampaignRow:
     delay: int | None = None
     payload_schedule: str | None = None
     model: str | None = None
+    extra_friction: str | None = None
+    jitter: float | None = None
+    drop_rate: float | None = None
+    velocity_estimator: str | None = None
     status: Status
     message: str = ""
     rms_error_rel: float = math.nan
@@ -185,6 +196,9 @@ class CampaignRow:
                    delay=count("delay"),
                    payload_schedule=cells["payload_schedule"] or None,
                    model=cells["model"] or None,
+                   extra_friction=cells["extra_friction"] or None,
+                   jitter=scale("jitter"), drop_rate=scale("drop_rate"),
+                   velocity_estimator=cells["velocity_estimator"] or None,
                    status=cast(Status, status),
                    message=cells["message"], rms_error_rel=number("rms_error_rel"),
                    rms_error=number("rms_error"), max_error=number("max_error"),

@@ -21,13 +21,12 @@ import numpy as np
 
 from sfc_pin.campaign.design import SampleFactors, sample_factors
 from sfc_pin.campaign.row import COLUMNS, METRIC_COLUMNS, CampaignRow, Status
-from sfc_pin.campaign.spec import CampaignSpec, RobotEntry
+from sfc_pin.campaign.spec import CampaignSpec, RobotEntry, friction_level
 from sfc_pin.control.registry import controller_names
 from sfc_pin.errors import CampaignError, SimulationError
 from sfc_pin.runs.execute import RunOutcome, build, execute
 from sfc_pin.runs.prepare import ContextKey, RobotContext, context_key, prepare
 from sfc_pin.runs.spec import RobotSpec, RunSpec
-from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.payload_schedule import parse_schedule
 from sfc_pin.simulation.plants import plant_names
 
@@ -75,7 +74,8 @@ def base_spec(spec: CampaignSpec, entry: RobotEntry,
                    duration=spec.duration, dt=spec.dt, substeps=spec.substeps,
                    transient=spec.transient, tolerance=spec.tolerance,
                    design_payload=spec.design_payload,
-                   compensate_friction=spec.compensate_friction)
+                   compensate_friction=spec.compensate_friction,
+                   imperfections=entry.conditions)
 
 
 def model_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[str | None, ...]:
@@ -195,10 +195,14 @@ def sample_run(spec: CampaignSpec, entry: RobotEntry, factors: SampleFactors,
     """The run of ``controller`` on ``entry`` perturbed by the sample's ``factors``: what
     its row records."""
     schedule = factors.payload_schedule
-    imperfect = Imperfections(payload=factors.payload, mass_scale=factors.mass_scale,
-                              friction_scale=factors.friction_scale, encoder=factors.encoder,
-                              delay=factors.delay, payload_schedule=() if schedule is None
-                              else parse_schedule(schedule))
+    imperfect = replace(entry.conditions, payload=factors.payload,
+                        mass_scale=factors.mass_scale, friction_scale=factors.friction_scale,
+                        encoder=factors.encoder, delay=factors.delay,
+                        payload_schedule=() if schedule is None else parse_schedule(schedule),
+                        extra_friction=friction_level(factors.extra_friction),
+                        jitter=factors.jitter, drop_rate=factors.drop_rate,
+                        velocity_estimator=factors.velocity_estimator,
+                        seed=factors.actuator_seed)
     return base_spec(spec, entry, controller).with_changes(
         imperfections=imperfect, initial_error=tuple(factors.start_offset().tolist()),
         model=sample_model(spec, entry, factors))

@@ -18,63 +18,84 @@ import math
 import os
 import sys
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
 from sfc_pin.errors import CampaignError, SettingsError
 from sfc_pin.files import read_input
 from sfc_pin.runs.spec import DEFAULT_TOLERANCE
+from sfc_pin.simulation.actuation import check_jitter
 from sfc_pin.simulation.budget import MAX_SAMPLES, MAX_STEPS, MAX_SUBSTEPS, check_steps
+from sfc_pin.simulation.imperfections import Imperfections
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["FACTORS", "MAX_CAMPAIGN_BYTES", "MAX_ROWS", "MAX_STEPS", "MAX_SUBSTEPS", "NOMINAL",
-           "ROBOT_ITSELF", "CampaignSpec", "Factor", "RobotEntry", "load_campaign",
-           "parse_campaign"]
+__all__ = ["CONDITION_KEYS", "FACTORS", "MAX_CAMPAIGN_BYTES", "MAX_ROWS", "MAX_STEPS",
+           "MAX_SUBSTEPS", "NOMINAL", "ROBOT_ITSELF", "CampaignSpec", "Factor", "RobotEntry",
+           "friction_level", "friction_text", "load_campaign", "parse_campaign"]
 
 #: The factors a ``[vary]`` table may hold, in the order of the result columns, with their
 #: unit and what a value must be.
 FACTORS: dict[str, str] = {
-    "payload": "[kg] at the tip frame, >= 0",
+    "payload": "[kg] at the payload frame (payload_frame, default the tip frame), >= 0",
     "mass_scale": "factor on every body's mass and inertia, > 0",
     "friction_scale": "factor on every friction coefficient, >= 0",
     "initial_error": "[rad] or [m] per joint, random sign, >= 0",
     "encoder": "counts per revolution, integer levels >= 2 (or 'ideal')",
     "delay": "measurement delay [samples], integer levels >= 0",
-    "payload_schedule": "payload events at the tip frame, levels 'T:KG[,T:KG...]' [s]:[kg] "
-                        "(or 'none'); the payload factor holds before the first event",
+    "payload_schedule": "payload events at the payload frame, levels 'T:KG[,T:KG...]' "
+                        "[s]:[kg] (or 'none'); the payload factor holds before the first "
+                        "event",
     "model": "the controllers' model of the robot, levels of robot names or URDF paths "
              "(relative to the file), 'robot' for the robot itself",
+    "extra_friction": "friction the model does not know on every joint, levels 'C,V' "
+                      "(Coulomb [N m], viscous [N m s/rad]) or a Coulomb number (viscous 0), "
+                      "each >= 0",
+    "jitter": "[s] each torque late by a random time up to it, >= 0 and below dt",
+    "drop_rate": "probability that a sample's torque is missed, >= 0 and below 1",
+    "velocity_estimator": "how an encoder's positions become the state, levels 'kalman' or "
+                          "'difference' (samples with ideal sensing have none)",
 }
 #: The value of a factor the campaign does not vary (encoder None: ideal sensing).
-NOMINAL: dict[str, float | int | str | None] = {"payload": 0.0, "mass_scale": 1.0,
+#: None where the robot's key (or its default) holds: ``payload``, ``extra_friction``,
+#: ``jitter``, ``drop_rate``; and for ``velocity_estimator``, the encoder's default estimator.
+NOMINAL: dict[str, float | int | str | None] = {"payload": None, "mass_scale": 1.0,
                                           "friction_scale": 1.0, "initial_error": 0.0,
                                           "encoder": None, "delay": 0,
-                                          "payload_schedule": None, "model": None}
+                                          "payload_schedule": None, "model": None,
+                                          "extra_friction": None, "jitter": None,
+                                          "drop_rate": None, "velocity_estimator": None}
 #: Factors whose values are integer levels (never a uniform range).
 _INTEGER_LEVELS = ("encoder", "delay")
 #: Factors whose values are text levels (never a uniform range).
-_TEXT_LEVELS = ("payload_schedule", "model")
+_TEXT_LEVELS = ("payload_schedule", "model", "extra_friction", "velocity_estimator")
 #: The level of the ``model`` factor that is the robot itself.
 ROBOT_ITSELF = "robot"
 #: Lower bound of each numeric factor and whether the bound itself is allowed.
 _LOWER: dict[str, tuple[float, bool]] = {"payload": (0.0, True), "mass_scale": (0.0, False),
                                          "friction_scale": (0.0, True),
                                          "initial_error": (0.0, True),
-                                         "encoder": (2.0, True), "delay": (0.0, True)}
+                                         "encoder": (2.0, True), "delay": (0.0, True),
+                                         "jitter": (0.0, True), "drop_rate": (0.0, True)}
+#: Upper bound of the numeric factors that have one (never reached).
+_UPPER: dict[str, float] = {"drop_rate": 1.0}
 #: The largest campaign file read [bytes].
 MAX_CAMPAIGN_BYTES = 1024 * 1024
 #: Most rows a campaign may have: runs x robots x controllers.
 MAX_ROWS = 1_000_000
+#: The keys of the real robot's conditions, top level (every robot) or in a robot's table
+#: (that robot): :class:`~sfc_pin.simulation.imperfections.Imperfections` fields.
+CONDITION_KEYS = ("payload", "payload_frame", "payload_com", "payload_radius", "extra_friction",
+                  "jitter", "drop_rate")
 _TOP_KEYS = ("name", "seed", "runs", "duration", "dt", "robots", "controllers", "trajectory",
              "plant", "transient", "bank", "substeps", "ctc_kp", "ctc_kv", "tolerance",
              "design_payload", "trajectory_kind", "frame", "compensate_friction", "model",
-             "vary")
-_ROBOT_KEYS = ("lock", "fixed_base", "model")
+             *CONDITION_KEYS, "vary")
+_ROBOT_KEYS = ("lock", "fixed_base", "model", *CONDITION_KEYS)
 
 FactorKind = Literal["range", "levels", "fixed"]
 
@@ -114,6 +135,10 @@ class RobotEntry:
         fixed_base: Weld a floating root to the world.
         model: The controllers' model of the robot (:attr:`sfc_pin.runs.spec.RunSpec.model`):
             a robot name or an absolute URDF path; None for the robot itself.
+        conditions: The robot's conditions the keys of :data:`CONDITION_KEYS` give (payload
+            [kg], its frame, centre of mass [m] and radius [m], extra friction [N m, N m s/rad],
+            jitter [s], drop rate), every other imperfection nominal: what each sample of
+            it perturbs (a varied factor overrides its key).
     """
 
     name: str
@@ -121,6 +146,7 @@ class RobotEntry:
     lock: tuple[str, ...] | None = None
     fixed_base: bool = False
     model: str | None = None
+    conditions: Imperfections = field(default_factory=Imperfections)
 
 
 @dataclass(frozen=True)
@@ -294,12 +320,16 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
     bank = _string(document, "bank", "design")
     if bank not in ("design", "paper"):
         bank = _path(folder, bank, "bank")
+    conditions = _conditions(document, "", Imperfections(), dt)
+    factors = tuple(_with_sources(f, folder) for f in _factors(document.get("vary", {})))
+    _check_jitter_factor(factors, dt)
     return CampaignSpec(
         name=_string(document, "name", default_name),
         seed=_integer(document, "seed", 0, minimum=0),
         runs=_integer(document, "runs", 1, minimum=1),
         duration=duration, dt=dt,
-        robots=_robots(document["robots"], folder, _model(document, "model", folder)),
+        robots=_robots(document["robots"], folder, _model(document, "model", folder),
+                       conditions, dt),
         controllers=tuple(_string_list(document["controllers"], "controllers")),
         trajectory=trajectory, plant=_string(document, "plant", "native"),
         trajectory_kind=_kind_of_trajectory(document, trajectory),
@@ -312,7 +342,7 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
         compensate_friction=_boolean(document, "compensate_friction", False),
         tolerance=_number(document, "tolerance", DEFAULT_TOLERANCE, positive=True,
                           unit="[rad]"),
-        factors=tuple(_with_sources(f, folder) for f in _factors(document.get("vary", {}))))
+        factors=factors)
 
 
 def _with_sources(factor: Factor, folder: Path) -> Factor:
@@ -443,11 +473,14 @@ def _model(table: Mapping[str, Any], where: str, folder: Path) -> str | None:
     return _robot_source(folder, value)
 
 
-def _robots(value: Any, folder: Path, model: str | None = None) -> tuple[RobotEntry, ...]:
-    """The robots; ``model`` (the top-level key) is each one's model unless its table
-    gives its own."""
+def _robots(value: Any, folder: Path, model: str | None = None,
+            conditions: Imperfections | None = None,
+            dt: float = 1e-3) -> tuple[RobotEntry, ...]:
+    """The robots; ``model`` and ``conditions`` (the top-level keys) are each one's unless
+    its table gives its own (``dt`` [s]: the sample period a jitter must stay below)."""
+    base = Imperfections() if conditions is None else conditions
     if isinstance(value, list):
-        return tuple(RobotEntry(n, _robot_source(folder, n), model=model)
+        return tuple(RobotEntry(n, _robot_source(folder, n), model=model, conditions=base)
                      for n in _string_list(value, "robots"))
     if not isinstance(value, dict) or not value:
         raise CampaignError(f"robots: expected a list of names or a table [robots.NAME], got "
@@ -456,7 +489,7 @@ def _robots(value: Any, folder: Path, model: str | None = None) -> tuple[RobotEn
     for name, options in value.items():
         where = f"robots.{name}"
         if not isinstance(options, dict):
-            raise CampaignError(f"{where}: expected a table (lock, fixed_base, model), got "
+            raise CampaignError(f"{where}: expected a table ({', '.join(_ROBOT_KEYS)}), got "
                                 f"{_kind(options)}", field=where, value=options)
         unknown = sorted(set(options) - set(_ROBOT_KEYS))
         if unknown:
@@ -474,7 +507,8 @@ def _robots(value: Any, folder: Path, model: str | None = None) -> tuple[RobotEn
         own = _model(options, f"{where}.model", folder)
         entries.append(RobotEntry(name, _robot_source(folder, name),
                                   None if lock is None else tuple(lock), fixed,
-                                  model if own is None else own))
+                                  model if own is None else own,
+                                  _conditions(options, f"{where}.", base, dt)))
     return tuple(entries)
 
 
@@ -544,10 +578,90 @@ def _model_level(x: Any) -> str | None:
     return None if x == ROBOT_ITSELF else x
 
 
+def friction_text(friction: tuple[float, float]) -> str:
+    """An extra friction (Coulomb [N m], viscous [N m s/rad]) as a level and a row hold it:
+    ``C,V`` with each number's ``repr`` (``1.0,0.5``)."""
+    return f"{float(friction[0])!r},{float(friction[1])!r}"
+
+
+def friction_level(x: Any, where: str = "vary.extra_friction") -> tuple[float, float]:
+    """An extra friction given as ``"C,V"`` (Coulomb [N m], viscous [N m s/rad]) or one
+    Coulomb number [N m] (viscous 0), checked as the run checks it; ``where`` names the
+    key in the error."""
+    values: Any = x
+    if isinstance(x, str):
+        try:
+            values = tuple(float(part) for part in x.split(","))
+        except ValueError:
+            raise CampaignError(f"{where}: expected 'C,V' (Coulomb [N m], viscous "
+                                f"[N m s/rad]) or a Coulomb number, got {x!r}", field=where,
+                                value=x) from None
+    try:
+        return Imperfections(extra_friction=values).extra_friction
+    except SettingsError as exc:
+        raise CampaignError(f"{where}: {exc}", field=where, value=x) from None
+
+
+def _estimator_level(x: Any) -> str:
+    """A level of ``velocity_estimator``: one of the sensing's estimators."""
+    from sfc_pin.simulation.sensing import velocity_estimator_names
+
+    names = velocity_estimator_names()
+    if x not in names:
+        raise CampaignError(f"vary.velocity_estimator: expected one of {', '.join(names)}, "
+                            f"got {x!r}", field="vary.velocity_estimator", value=x)
+    return str(x)
+
+
+def _conditions(table: Mapping[str, Any], prefix: str, base: Imperfections,
+                dt: float) -> Imperfections:
+    """``base`` with the condition keys (:data:`CONDITION_KEYS`) ``table`` gives, each
+    checked as the run checks it (the jitter below ``dt`` [s]); ``prefix`` names the table
+    in the errors (``""`` or ``"robots.NAME."``)."""
+    changes: dict[str, Any] = {}
+    for key in CONDITION_KEYS:
+        if key not in table:
+            continue
+        value = table[key]
+        if key == "extra_friction":
+            value = friction_level(value, prefix + key)
+        elif key == "payload_frame" and (not isinstance(value, str) or not value):
+            raise CampaignError(f"{prefix}{key}: expected a frame name, got {value!r}",
+                                field=prefix + key, value=value)
+        elif key == "payload_com" and isinstance(value, list):
+            value = tuple(value)
+        changes[key] = value
+    try:
+        conditions = replace(base, **changes)
+        check_jitter(conditions.jitter, dt)
+    except SettingsError as exc:
+        where = prefix + (exc.field or "")
+        raise CampaignError(f"{where}: {exc}", field=where, value=exc.value) from None
+    return conditions
+
+
+def _check_jitter_factor(factors: tuple[Factor, ...], dt: float) -> None:
+    """Refuse a ``jitter`` factor that reaches the sample period ``dt`` [s]."""
+    jitter = next((f for f in factors if f.name == "jitter"), None)
+    if jitter is None:
+        return
+    largest = jitter.high if jitter.kind == "range" else max(
+        float(x) for x in jitter.levels if x is not None)
+    try:
+        check_jitter(float(largest or 0.0), dt)
+    except SettingsError as exc:
+        raise CampaignError(f"vary.jitter: {exc}", field="vary.jitter",
+                            value=largest) from None
+
+
 def _check_value(name: str, x: Any) -> float | int | str | None:
     where = f"vary.{name}"
     if name == "model":
         return _model_level(x)
+    if name == "extra_friction":
+        return friction_text(friction_level(x))
+    if name == "velocity_estimator":
+        return _estimator_level(x)
     if name in _TEXT_LEVELS:
         return _schedule_level(x)
     if name == "encoder" and x in ("ideal", "none"):
@@ -559,7 +673,7 @@ def _check_value(name: str, x: Any) -> float | int | str | None:
         raise CampaignError(f"{where}: expected integers ({FACTORS[name]}), got {x!r}",
                             field=where, value=x)
     low, inclusive = _LOWER[name]
-    if x < low or (x == low and not inclusive):
+    if x < low or (x == low and not inclusive) or not x < _UPPER.get(name, math.inf):
         raise CampaignError(f"{where}: {x!r} out of range; expected {FACTORS[name]}",
                             field=where, value=x)
     return int(x) if name in _INTEGER_LEVELS else float(x)
