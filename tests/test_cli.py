@@ -833,8 +833,9 @@ def test_friction_scale_without_friction_warns_and_imperfections_rerun(capsys, t
                             "--quiet")
     lines = [line for line in err if "friction" in line]
     assert status == 0 and len(lines) == 1, err
-    assert lines[0].startswith("warning: robot 'disc' has no friction in its model: the "
-                               "friction scale 2 (--friction-scale) changes nothing")
+    assert lines[0].startswith("warning: --friction-scale 2 is a no-op: disc's URDF has no "
+                               "friction; --extra-friction adds friction the model does not "
+                               "know")
     first, again = tmp_path / "a.json", tmp_path / "b.json"
     status, _, err = _track(capsys, str(urdf), "--extra-friction", "0.2,0.05", "--jitter",
                             "0.0004", "--drop-rate", "0.1", "--seed", "5", "--duration", "0.2",

@@ -137,9 +137,9 @@ def test_friction_scale_of_no_friction_warns(arm):
     """A friction scale on a model without friction says that it changes nothing
     (FrictionScaleWarning, naming the robot, the scale and --extra-friction); on the arm's
     own friction, or at scale 1, it says nothing."""
-    with pytest.warns(FrictionScaleWarning, match=r"robot 'cicese_arm2' has no friction in "
-                                                  r"its model: the friction scale 2 "
-                                                  r".*--extra-friction") as record:
+    with pytest.warns(FrictionScaleWarning, match=r"--friction-scale 2 is a no-op: "
+                                                  r"cicese_arm2's URDF has no friction; "
+                                                  r"--extra-friction") as record:
         Imperfections(friction_scale=2.0).check_friction_scale(arm, Friction.none(2))
     assert len(record) == 1
     with warnings.catch_warnings():

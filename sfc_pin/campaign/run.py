@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import cast
@@ -24,14 +25,15 @@ from sfc_pin.campaign.row import COLUMNS, METRIC_COLUMNS, CampaignRow, Status
 from sfc_pin.campaign.spec import CampaignSpec, RobotEntry, friction_level
 from sfc_pin.control.registry import controller_names
 from sfc_pin.errors import CampaignError, SimulationError
-from sfc_pin.runs.execute import RunOutcome, build, execute
+from sfc_pin.runs.execute import BANKLESS_LAWS, RunOutcome, build, execute
 from sfc_pin.runs.prepare import ContextKey, RobotContext, context_key, prepare
 from sfc_pin.runs.spec import RobotSpec, RunSpec
 from sfc_pin.simulation.payload_schedule import parse_schedule
 from sfc_pin.simulation.plants import plant_names
 
-__all__ = ["COLUMNS", "METRIC_COLUMNS", "ContextKey", "RobotContext", "RunKey",
-           "adopt_contexts", "check_campaign", "key_run", "model_levels", "plan",
+__all__ = ["COLUMNS", "METRIC_COLUMNS", "CampaignWarning", "ContextKey", "RobotContext",
+           "RunKey", "adopt_contexts", "check_campaign", "key_run", "meaningless_keys",
+           "model_levels", "plan",
            "planned_factors", "prepared_contexts", "robot_context", "run_batch", "run_one",
            "sample_model", "sample_run"]
 
@@ -141,6 +143,32 @@ def check_campaign(spec: CampaignSpec) -> None:
             for name in spec.controllers:
                 build(base_spec(spec, entry, name).with_changes(model=model),
                       robot_context(spec, entry, model, name))
+    for message in meaningless_keys(spec):
+        warnings.warn(message, CampaignWarning, stacklevel=2)
+
+
+class CampaignWarning(UserWarning):
+    """A campaign key or factor that changes nothing (:func:`meaningless_keys`)."""
+
+
+def meaningless_keys(spec: CampaignSpec) -> list[str]:
+    """One sentence per key or factor of ``spec`` that changes nothing: a ``design_payload``
+    when no controller runs a fuzzy bank, a ``friction_scale`` factor or
+    ``compensate_friction`` on a robot whose URDF (or model's) has no friction. Needs the
+    robots prepared (:func:`check_campaign`)."""
+    out = []
+    if spec.design_payload is not None and all(c in BANKLESS_LAWS for c in spec.controllers):
+        out.append(f"design_payload is a no-op: {', '.join(spec.controllers)} use no fuzzy "
+                   "bank (sfc, sfc-adaptive, ctc-bounded and ctc-matched do)")
+    for entry in spec.robots:
+        context = robot_context(spec, entry)
+        if spec.factor("friction_scale") is not None and context.simulated_friction.is_zero:
+            out.append(f"vary.friction_scale is a no-op on {entry.name}: its URDF has no "
+                       "friction; vary.extra_friction adds friction the model does not know")
+        if spec.compensate_friction and context.friction.is_zero:
+            out.append(f"compensate_friction is a no-op on {entry.name}: its URDF has no "
+                       "friction (it adds the model's friction at the desired velocity)")
+    return out
 
 
 def plan(spec: CampaignSpec) -> list[RunKey]:

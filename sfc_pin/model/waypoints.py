@@ -15,6 +15,7 @@ trajectory is built (``pip install 'sfc_pin[motion]'``).
 from __future__ import annotations
 
 import os
+import warnings
 from typing import Any
 
 import numpy as np
@@ -32,7 +33,8 @@ from sfc_pin.model.trajectory import (
 )
 
 __all__ = ["DEFAULT_MAX_ACCELERATION", "DEFAULT_MAX_JERK", "DURATION_TOLERANCE",
-           "MAX_WAYPOINTS", "WaypointTrajectory", "import_ruckig"]
+           "MAX_WAYPOINTS", "NegativeWaypointTimeWarning", "WaypointTrajectory",
+           "import_ruckig"]
 
 #: Acceleration limit used when none is given: [rad/s^2] for angles, [m/s^2] for sliders.
 DEFAULT_MAX_ACCELERATION = {"rad": 2.0, "m": 1.0}
@@ -43,6 +45,11 @@ MAX_WAYPOINTS = 10_000
 #: How much shorter than the time-optimal segment a given segment may be [s] (rounding of
 #: the times), and how far Ruckig's timed segment may be from the time asked for.
 DURATION_TOLERANCE = 1e-9
+
+
+class NegativeWaypointTimeWarning(UserWarning):
+    """A waypoint file whose ``t`` column starts below 0 s: a run starts at 0 s, so the
+    motion before 0 s is never run."""
 
 
 def import_ruckig() -> Any:
@@ -372,6 +379,12 @@ class WaypointTrajectory(Trajectory):
         if "t" in header:
             times = data[:, header.index("t")]
             _check_times(times, lambda k: f"{os.fspath(path)}: line {k + 2}", "t")
+            if times[0] < 0:
+                before = int(np.count_nonzero(times < 0))
+                warnings.warn(f"{os.fspath(path)}: {before} waypoint time(s) below 0 s (line 2 "
+                              f"at {times[0]:.6g} s): a run starts at 0 s, so the motion "
+                              "before it is never run (the robot starts where the motion is "
+                              "at 0 s)", NegativeWaypointTimeWarning, stacklevel=2)
         q = data[:, [header.index(n) for n in names]]
         for i, j in enumerate(robot.joints):
             if j.lower is None or j.upper is None:

@@ -29,7 +29,14 @@ from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
 from sfc_pin.simulation.sensing import Sensor
 from sfc_pin.simulation.simulator import Progress, simulate
 
-__all__ = ["BuiltRun", "RunOutcome", "build", "execute", "start_offset"]
+__all__ = ["BANKLESS_LAWS", "BuiltRun", "RunOutcome", "build", "execute", "start_offset"]
+
+#: The laws :func:`build` makes without the fuzzy bank (``control/registry.py``: ``ctc``
+#: takes its own gains or the design's fixed near-origin frequency, ``ctc-adaptive`` its
+#: Lambda and kd): a bank or a design payload changes nothing for them. ``ctc-bounded`` and
+#: ``ctc-matched`` take the bank's near-origin gains (and bound), which the design payload
+#: sizes.
+BANKLESS_LAWS: frozenset[str] = frozenset({"ctc", "ctc-adaptive"})
 
 
 def start_offset(initial_error: tuple[float, ...], nv: int) -> np.ndarray:

@@ -297,10 +297,10 @@ class Imperfections:
         """Warn (:class:`FrictionScaleWarning`) when ``friction_scale`` is not 1 and
         ``friction``, the robot's own, is zero on every joint: the scale changes nothing."""
         if self.friction_scale != 1.0 and friction.is_zero:
-            warnings.warn(f"robot {robot.name!r} has no friction in its model: the friction "
-                          f"scale {self.friction_scale:g} (--friction-scale) changes nothing; "
-                          "extra_friction (--extra-friction COULOMB,VISCOUS) adds friction the "
-                          "model does not know", FrictionScaleWarning, stacklevel=3)
+            warnings.warn(f"--friction-scale {self.friction_scale:g} is a no-op: "
+                          f"{robot.name}'s URDF has no friction; --extra-friction adds "
+                          "friction the model does not know (Imperfections.friction_scale, "
+                          "extra_friction)", FrictionScaleWarning, stacklevel=3)
 
     def sensor(self, dt: float) -> Sensor:
         """What the controller measures at sample period ``dt`` [s]: the true state, or the

@@ -30,7 +30,7 @@ from sfc_pin.simulation.budget import MAX_SUBSTEPS
 from sfc_pin.simulation.plants import plant_names
 
 __all__ = ["MAX_RERUN_BYTES", "OUTPUT_OPTIONS", "RUN_OPTIONS", "add_parser",
-           "given_run_options", "run", "run_spec_from_args"]
+           "given_run_options", "meaningless_options", "run", "run_spec_from_args"]
 
 EPILOG = """examples:
   sfc-pin track panda --html /tmp/panda.html         replay page of the Panda (fingers locked)
@@ -300,6 +300,34 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
         imperfections=imperfections_from_args(args))
 
 
+def meaningless_options(spec: RunSpec, context: Any) -> list[str]:
+    """One sentence per option of ``spec`` that changes nothing or contradicts another, on
+    the prepared ``context`` (:class:`~sfc_pin.runs.prepare.RobotContext`): a design payload
+    or bank for a law without a fuzzy bank, friction compensation of a model without
+    friction, or of a plant without friction (``--no-friction``: the run is well defined,
+    the law adds the model's friction to a plant that has none, so a warning and not an
+    error). The run still records them as given."""
+    from sfc_pin.runs.execute import BANKLESS_LAWS
+
+    out = []
+    law = spec.controller
+    if law in BANKLESS_LAWS:
+        why = f"{law} uses no fuzzy bank (sfc, sfc-adaptive, ctc-bounded and ctc-matched do)"
+        if spec.design_payload is not None:
+            out.append(f"--design-payload {spec.design_payload:g} is a no-op: {why}")
+        if spec.bank != "design":
+            out.append(f"--sfc {spec.bank} is a no-op: {why}")
+    if spec.compensate_friction:
+        model = context.robot.name
+        if context.friction.is_zero:
+            out.append(f"--compensate-friction is a no-op: {model}'s URDF has no friction "
+                       "(it adds the model's friction at the desired velocity)")
+        elif not spec.friction:
+            out.append(f"--compensate-friction with --no-friction: the law adds {model}'s "
+                       "friction to a plant that has none (over-compensation)")
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     """Build the run from the arguments, simulate it, report it, show it."""
     from sfc_pin.app.progress import StderrProgress
@@ -324,6 +352,8 @@ def run(args: argparse.Namespace) -> int:
                        geometry=bool(args.meshcat or args.html))  # meshes only to draw
     context = prepare(spec, robot)
     inputs = record_inputs(spec)  # the files as this run read them
+    for message in meaningless_options(spec, context):
+        warn(message)
     if not args.quiet:
         for note in context.notes:
             print(f"note: {note}")
