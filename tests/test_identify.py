@@ -297,3 +297,24 @@ def test_command_help_shows_examples():
     done = sfc_pin_cli("identify", "--help")
     assert done.returncode == 0
     assert "usage: sfc-pin identify" in done.stdout and "examples:" in done.stdout
+
+
+def test_a_csv_log_of_sampled_torques_recovers_the_parameters(arm, truth, tmp_path):
+    """A CSV log of positions alone (velocities and accelerations differentiated from them)
+    and torques measured at their sample times (the truth's exact ones) gives back the base
+    parameters within 1e-5 relative and zero offsets within 1e-4 N m."""
+    tr = load_robot(truth[0], lock_joints=(), geometry=False)
+    base = base_parameters(arm)
+    series = design_excitation(arm, base, evaluations=15, restarts=1).trajectory
+    rec = record_truth(tr, arm, series, 20.0, Measurement(exact=True))
+    header = "t,q_shoulder,q_elbow,tau_shoulder,tau_elbow"
+    rows = np.column_stack([rec.t, rec.positions, rec.torques])
+    np.savetxt(tmp_path / "log.csv", rows, delimiter=",", header=header, comments="",
+               fmt="%.17g")
+    result = sfc_pin.identify(arm, log=tmp_path / "log.csv", held_torques=False)
+    true = base.of(truth[1])
+    offset = np.array([name.endswith(".offset") for name in base.names])
+    assert np.all(true[offset] == 0.0)
+    assert np.abs(result.fit.beta[offset]).max() < 1e-4
+    error = np.abs(result.fit.beta - true)[~offset] / np.abs(true[~offset])
+    assert error.max() < 1e-5

@@ -121,7 +121,7 @@ class Identification:
 
 def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[str] | None = None,
              log: str | os.PathLike[str] | None = None,
-             validation_log: str | os.PathLike[str] | None = None,
+             validation_log: str | os.PathLike[str] | None = None, held_torques: bool = True,
              measurement: Measurement | None = None, duration: float = 20.0,
              period: float = 10.0, harmonics: int = 5, seed: int = 0, restarts: int = 2,
              evaluations: int = 500, processing: ProcessingSettings | None = None,
@@ -136,6 +136,9 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
         log: A recording (NPZ of ``track --npz``, or a CSV ``t, q_<joint>..., tau_<joint>...``).
         validation_log: A held-out recording for ``log``; without it the last quarter of
             ``log`` is held out.
+        held_torques: The logs' torques are held over each sample period (commanded ones,
+            what the package's simulations record); False: measured at their sample times
+            (a torque sensor's).
         measurement: How data are taken on ``truth`` (default: closed loop, ``ctc``, exact
             measurements).
         duration: Length of the data on ``truth`` [s] (the held-out run is as long).
@@ -209,9 +212,9 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
         else:
             assert log is not None
             tell("data")
-            fitted = read_log(log, nominal_robot)
+            fitted = read_log(log, nominal_robot, held=held_torques)
             if validation_log is not None:
-                other = read_log(validation_log, nominal_robot)
+                other = read_log(validation_log, nominal_robot, held=held_torques)
             else:
                 fitted, other = fitted.split(1.0 - HELD_OUT_SHARE)
             lap("data")

@@ -110,9 +110,10 @@ def _columns(names: tuple[str, ...], header: list[str], robot: Robot,
     return out
 
 
-def read_log(path: str | os.PathLike[str], robot: Robot) -> Recording:
+def read_log(path: str | os.PathLike[str], robot: Robot, *, held: bool = True) -> Recording:
     """The recording in file ``path`` (NPZ or CSV, see the module's docstring), columns in
-    ``robot``'s joint order.
+    ``robot``'s joint order; ``held``: its torques are held over each sample period
+    (commanded torques, as the simulations record), else measured at their sample times.
 
     Raises:
         RobotFileNotFoundError: no such file.
@@ -126,7 +127,7 @@ def read_log(path: str | os.PathLike[str], robot: Robot) -> Recording:
     if not os.path.isfile(text):
         raise ConfigError(f"log file {text}: not a regular file", field="log", value=text)
     if text.lower().endswith(".npz"):
-        return _read_npz(text, robot)
+        return _read_npz(text, robot, held)
     try:
         header, data = _read_table(text, "log file")
     except ValueError as exc:
@@ -140,10 +141,10 @@ def read_log(path: str | os.PathLike[str], robot: Robot) -> Recording:
     v = _columns(names, header, robot, ("v_",), text, False)
     assert q is not None and tau is not None
     return Recording(data[:, names.index("t")], data[:, q], data[:, tau],
-                     None if v is None else data[:, v], robot.joint_names)
+                     None if v is None else data[:, v], robot.joint_names, held)
 
 
-def _read_npz(path: str, robot: Robot) -> Recording:
+def _read_npz(path: str, robot: Robot, held: bool) -> Recording:
     try:
         with np.load(path, allow_pickle=False) as npz:
             arrays = {k: np.asarray(npz[k]) for k in ("t", "positions", "v", "tau",
@@ -170,4 +171,4 @@ def _read_npz(path: str, robot: Robot) -> Recording:
         return arr[:, order]
 
     return Recording(arrays["t"], columns("positions"), columns("tau"),
-                     columns("v") if "v" in arrays else None, robot.joint_names)
+                     columns("v") if "v" in arrays else None, robot.joint_names, held)

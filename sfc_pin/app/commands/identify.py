@@ -61,6 +61,9 @@ def add_parser(sub: Any) -> None:
     data.add_argument("--log", metavar="FILE",
                       help="a recording: the NPZ of `track --npz`, or a CSV t,q_<joint>..., "
                            "tau_<joint>... (v_<joint> optional)")
+    data.add_argument("--sampled-torques", action="store_true",
+                      help="with --log, its torques are measured at their sample times (a "
+                           "torque sensor), not commands held over each sample period")
     data.add_argument("--validate", metavar="FILE",
                       help="with --log, a held-out recording (default: the log's last "
                            "quarter)")
@@ -140,8 +143,10 @@ def run(args: argparse.Namespace) -> int:
     if (args.truth is None) == (args.log is None):
         raise SettingsError("identify: give --truth TRUTH.urdf or --log FILE (one of them)",
                             field="truth")
-    if args.validate is not None and args.log is None:
-        raise SettingsError("--validate: give it with --log", field="validate")
+    for flag, given in (("--validate", args.validate is not None),
+                        ("--sampled-torques", args.sampled_torques)):
+        if given and args.log is None:
+            raise SettingsError(f"{flag}: give it with --log", field=flag[2:])
     if args.torque_noise < 0 or args.torque_noise != args.torque_noise:
         raise SettingsError(f"--torque-noise: expected a standard deviation >= 0 [N m], got "
                             f"{args.torque_noise}", field="torque_noise")
@@ -157,7 +162,8 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         result = identify(args.robot, truth=args.truth, log=args.log,
-                          validation_log=args.validate, measurement=measurement,
+                          validation_log=args.validate, held_torques=not args.sampled_torques,
+                          measurement=measurement,
                           duration=args.duration, period=args.period,
                           harmonics=args.harmonics, seed=args.seed,
                           evaluations=args.evaluations,
