@@ -398,9 +398,9 @@ def test_scripts_run_as_they_are(tmp_path):
     """The example scripts run with their short-run flags and print what they promise: the
     paper's comparison (SFC elbow error far below computed torque's, as in the paper), one
     line per joint of the tracked robot, the campaign's per-controller and paired lines
-    with its rows on disk, and the hold-any-robot table (the UR5 at 5 kg: lost by the SFC
-    whose design was not told the payload, held by the one whose design was); --help shows
-    the module docstring."""
+    with its rows on disk, and the hold-any-robot table (the UR5 at 5 kg: held by the SFC
+    whose design was told the payload and by the one whose default design is sized for the
+    heaviest payload its motion can carry); --help shows the module docstring."""
     proc = _script("reproduce_paper.py", "--duration", "3")
     assert proc.returncode == 0, proc.stderr
     rms = {line.split("  ")[0]: [float(x) for x in
@@ -425,7 +425,7 @@ def test_scripts_run_as_they_are(tmp_path):
              for line in proc.stdout.splitlines()[2:]}
     assert set(cells) == {"sfc (design told)", "sfc (not told)", "sfc-adaptive", "ctc",
                           "ctc-adaptive"}
-    assert cells["sfc (design told)"] == "ok" and cells["sfc (not told)"] == "lost"
+    assert cells["sfc (design told)"] == "ok" and cells["sfc (not told)"] == "ok"
     proc = _script("panda_square.py", "--quick", "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr
     errors = {line.split()[0]: float(line.split("RMS ")[1].split(" mm")[0])

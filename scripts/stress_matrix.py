@@ -1,0 +1,154 @@
+#!/usr/bin/env python3
+"""The stress matrix, through the Python API: the UR5 with 5 kg at tool0 and the Panda with
+3 kg at panda_hand_tcp, neither told to the controller, under real conditions (a coarse
+encoder, delay and a wrong model, friction the model does not know, long runs, a payload
+picked up and put down, a payload whose centre of mass is off its frame, missed and late
+samples), for the default SFC, the adaptive SFC, computed torque and adaptive computed
+torque. Prints one Markdown row per case and robot: per law the worst joint's RMS error over
+the second half [deg], with its verdict when not ok and its saturated share when above 1 %;
+for the payload events the largest error after an event and the time until every joint is
+back under 0.5 deg. With --thresholds, prints instead, per robot and law, the first encoder
+resolution, drop rate and extra friction on the scanned ladders at which the run is no
+longer ok."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Sequence
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from sfc_pin.runs.execute import RunOutcome, execute
+from sfc_pin.runs.spec import RobotSpec, RunSpec
+from sfc_pin.simulation.imperfections import Imperfections
+from sfc_pin.simulation.payload_schedule import parse_schedule
+from sfc_pin.simulation.recovery import event_recovery
+
+#: robot -> (payload frame, payload [kg], payload schedule of the events case).
+ROBOTS = {"ur5": ("tool0", 5.0, "0:0,3:5,8:0"), "panda": ("panda_hand_tcp", 3.0, "0:0,3:3,8:0")}
+#: The laws compared, each with its defaults.
+LAWS = ("sfc", "sfc-adaptive", "ctc", "ctc-adaptive")
+#: The cases: name -> (run changes, imperfection changes); "{schedule}" is the robot's.
+CASES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
+    "--encoder 4096": ({}, {"encoder": 4096}),
+    "--encoder 1024": ({}, {"encoder": 1024}),
+    "--encoder 4096 --delay 2 --mass-scale 1.2": ({}, {"encoder": 4096, "delay": 2,
+                                                       "mass_scale": 1.2}),
+    "--extra-friction 1,0.5": ({}, {"extra_friction": (1.0, 0.5)}),
+    "--extra-friction 3,2": ({}, {"extra_friction": (3.0, 2.0)}),
+    "--duration 60": ({"duration": 60.0}, {}),
+    "--duration 300": ({"duration": 300.0}, {}),
+    "payload events, --duration 12": ({"duration": 12.0}, {"payload": 0.0,
+                                                           "payload_schedule": "{schedule}"}),
+    "--payload-com 0,0,0.1": ({}, {"payload_com": (0.0, 0.0, 0.1)}),
+    "--drop-rate 0.01 --jitter 0.0003": ({}, {"drop_rate": 0.01, "jitter": 3e-4}),
+}
+#: The ladders of --thresholds: encoder counts, drop rates, extra Coulomb friction [N m]
+#: (with half as much viscous friction [N m s/rad]).
+ENCODERS = (16384, 8192, 4096, 2048, 1024, 512, 256)
+DROP_RATES = (0.01, 0.02, 0.05, 0.1, 0.2, 0.4)
+FRICTIONS = (0.5, 1.0, 2.0, 3.0, 5.0, 10.0, 20.0)
+#: Back on track after an event: every joint's error under this [rad] (0.5 deg).
+BOUND = math.radians(0.5)
+
+
+def spec_for(robot: str, law: str, runs: dict[str, Any], imperfect: dict[str, Any],
+             duration: float | None = None) -> RunSpec:
+    """The run of ``law`` on ``robot`` carrying its payload, changed by ``runs`` (RunSpec
+    fields) and ``imperfect`` (Imperfections fields); ``duration`` [s] overrides both."""
+    frame, mass, schedule = ROBOTS[robot]
+    imperfect = dict(imperfect)
+    if imperfect.get("payload_schedule") == "{schedule}":
+        imperfect["payload_schedule"] = parse_schedule(schedule)
+    base = Imperfections(payload=mass, payload_frame=frame)
+    spec = RunSpec(robot=RobotSpec(robot), controller=law,  # type: ignore[arg-type]
+                   imperfections=replace(base, **imperfect), **runs)
+    return spec if duration is None else spec.with_changes(duration=duration)
+
+
+def cell(outcome: RunOutcome) -> str:
+    """The worst joint's RMS error over the second half [deg], its verdict when not ok and
+    its saturated share when above 1 %; for a run with payload events, its largest error
+    after an event [deg] and its slowest recovery [s]."""
+    text = f"{math.degrees(float(outcome.metrics.rms_error.max())):.3g}"
+    verdict = outcome.judgement.verdict.value
+    notes = [] if verdict == "ok" else [verdict]
+    saturated = outcome.metrics.saturated_any
+    if saturated > 0.01:
+        notes.append(f"{saturated:.0%} sat.")
+    events = [t for t, _ in outcome.spec.imperfections.payload_schedule if t > 0]
+    if events:
+        result = outcome.result
+        after = event_recovery(result.t, result.error, events, BOUND)
+        peak = max(e.peak_error for e in after)
+        slowest = [e.recovery for e in after]
+        back = "never" if None in slowest else f"{max(s for s in slowest if s is not None):.2g} s"
+        notes.append(f"peak {math.degrees(peak):.3g}, back in {back}")
+    return text + (f" ({', '.join(notes)})" if notes else "")
+
+
+def matrix(robots: Sequence[str], cases: Sequence[str], duration: float | None) -> None:
+    """Print the stress matrix's Markdown table."""
+    print("| case | robot | " + " | ".join(f"`{law}`" for law in LAWS) + " |")
+    print("|" + " --- |" * (2 + len(LAWS)))
+    for case in cases:
+        runs, imperfect = CASES[case]
+        for robot in robots:
+            row = [cell(execute(spec_for(robot, law, runs, imperfect, duration)))
+                   for law in LAWS]
+            print(f"| `{case}` | {robot} | " + " | ".join(row) + " |", flush=True)
+
+
+def first_failure(robot: str, law: str, ladder: Sequence[Any], key: str,
+                  duration: float | None) -> str:
+    """The first level of ``ladder`` for the imperfection ``key`` at which the run is not
+    ``ok`` (its verdict in brackets), or '> last level'."""
+    for level in ladder:
+        value = (level, level / 2) if key == "extra_friction" else level
+        outcome = execute(spec_for(robot, law, {}, {key: value}, duration))
+        verdict = outcome.judgement.verdict.value
+        if verdict != "ok":
+            return f"{level:g} ({verdict})"
+    return f"> {ladder[-1]:g}"
+
+
+def thresholds(robots: Sequence[str], duration: float | None) -> None:
+    """Print the thresholds table."""
+    print("| robot | law | encoder [CPR] | drop rate | extra Coulomb friction [N m] |")
+    print("| --- | --- | --- | --- | --- |")
+    for robot in robots:
+        for law in LAWS:
+            cells = [first_failure(robot, law, ENCODERS, "encoder", duration),
+                     first_failure(robot, law, DROP_RATES, "drop_rate", duration),
+                     first_failure(robot, law, FRICTIONS, "extra_friction", duration)]
+            print(f"| {robot} | `{law}` | " + " | ".join(cells) + " |", flush=True)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--robots", nargs="+", choices=sorted(ROBOTS), default=list(ROBOTS),
+                        metavar="ROBOT", help="robots of the table (default: ur5 panda)")
+    parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES),
+                        metavar="CASE", help="cases of the table (default: all)")
+    parser.add_argument("--thresholds", action="store_true",
+                        help="print the thresholds at which each law stops being ok instead")
+    parser.add_argument("--quick", action="store_true",
+                        help="the UR5, two cases, 1 s runs (a check that the script runs)")
+    args = parser.parse_args(argv)
+    duration = None
+    if args.quick:
+        args.robots, duration = ["ur5"], 1.0
+        args.cases = ["--encoder 4096", "--drop-rate 0.01 --jitter 0.0003"]
+    np.seterr(all="ignore")
+    if args.thresholds:
+        thresholds(args.robots, duration)
+    else:
+        matrix(args.robots, args.cases, duration)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

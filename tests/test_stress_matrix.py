@@ -1,0 +1,53 @@
+"""``scripts/stress_matrix.py`` runs as it is and prints what the runs give."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sfc_pin.runs.execute import execute
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+import stress_matrix  # noqa: E402
+
+
+@pytest.mark.slow
+def test_the_quick_matrix_prints_one_row_per_case_with_every_law():
+    """``--quick``: the header names the four laws, one row per quick case on the UR5, and
+    each law's cell starts with the worst joint's RMS error [deg] that the same run through
+    ``execute`` gives (to the three digits printed)."""
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "stress_matrix.py"),
+                           "--quick"], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.strip().splitlines()
+    assert lines[0] == "| case | robot | `sfc` | `sfc-adaptive` | `ctc` | `ctc-adaptive` |"
+    rows = [line.strip("| ").split(" | ") for line in lines[2:]]
+    assert [row[:2] for row in rows] == [["`--encoder 4096`", "ur5"],
+                                         ["`--drop-rate 0.01 --jitter 0.0003`", "ur5"]]
+    runs, imperfect = stress_matrix.CASES["--encoder 4096"]
+    for law, text in zip(stress_matrix.LAWS, rows[0][2:], strict=True):
+        outcome = execute(stress_matrix.spec_for("ur5", law, runs, imperfect, 1.0))
+        assert float(text.split()[0]) == pytest.approx(
+            math.degrees(float(outcome.metrics.rms_error.max())), rel=5e-3)
+
+
+def test_a_case_builds_the_run_it_names():
+    """The cases' runs carry what their names say: the encoder, delay and mass scale, the
+    extra friction, the robot's payload frame and mass, and the events case's schedule."""
+    spec = stress_matrix.spec_for("ur5", "sfc", *stress_matrix.CASES[
+        "--encoder 4096 --delay 2 --mass-scale 1.2"])
+    imp = spec.imperfections
+    assert (imp.encoder, imp.delay, imp.mass_scale) == (4096, 2, 1.2)
+    assert (imp.payload, imp.payload_frame) == (5.0, "tool0")
+    events = stress_matrix.spec_for("panda", "ctc", *stress_matrix.CASES[
+        "payload events, --duration 12"])
+    assert events.duration == 12.0 and events.imperfections.payload == 0.0
+    assert tuple(events.imperfections.payload_schedule) == ((0.0, 0.0), (3.0, 3.0), (8.0, 0.0))
+    friction = stress_matrix.spec_for("ur5", "ctc-adaptive",
+                                      *stress_matrix.CASES["--extra-friction 3,2"])
+    assert friction.imperfections.extra_friction == (3.0, 2.0)
