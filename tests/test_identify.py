@@ -318,3 +318,35 @@ def test_a_csv_log_of_sampled_torques_recovers_the_parameters(arm, truth, tmp_pa
     assert np.abs(result.fit.beta[offset]).max() < 1e-4
     error = np.abs(result.fit.beta - true)[~offset] / np.abs(true[~offset])
     assert error.max() < 1e-5
+
+
+def test_truth_changes_stay_in_their_ranges_and_physical(arm):
+    """A truth's masses are within 30 % of the URDF's, its centres of mass within 3 cm, its
+    added friction within 0.5-3 N m (Coulomb) and 0.2-2 N m s/rad (viscous), every body
+    physical; the same seed gives the same truth."""
+    text, p = truth_urdf(arm, 7)
+    nominal = nominal_parameters(arm)
+    layout = layout_of(arm)
+    for i in range(arm.nv):
+        body, base = p[10 * i:10 * i + 10], nominal[10 * i:10 * i + 10]
+        assert abs(body[0] / base[0] - 1.0) <= 0.3
+        assert np.linalg.norm(body[1:4] / body[0] - base[1:4] / base[0]) <= 0.03 + 1e-12
+        assert is_consistent(body)
+    added_c = p[layout.coulomb] - nominal[layout.coulomb]
+    added_v = p[layout.viscous] - nominal[layout.viscous]
+    assert np.all((added_c >= 0.5) & (added_c <= 3.0))
+    assert np.all((added_v >= 0.2) & (added_v <= 2.0))
+    assert truth_urdf(arm, 7)[0] == text
+
+
+def test_a_written_panda_urdf_is_its_parameters_with_the_fingers_fixed(tmp_path):
+    """The Panda (fingers locked) written with a truth's parameters loads by path, nothing
+    locked, as the same seven joints with exactly those parameters: links fixed to a moving
+    body emptied, the locked fingers fixed."""
+    panda = load_robot("panda", geometry=False)
+    text, p = truth_urdf(panda, 2)
+    path = tmp_path / "panda.urdf"
+    path.write_text(text)
+    loaded = load_robot(str(path), lock_joints=(), geometry=False)
+    assert loaded.joint_names == panda.joint_names
+    assert np.allclose(nominal_parameters(loaded), p, rtol=1e-12, atol=1e-14)
