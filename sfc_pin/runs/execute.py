@@ -130,6 +130,47 @@ class RunOutcome:
         history = getattr(self.controller, "history", None)
         return None if history is None else np.asarray(history, dtype=float)
 
+    def estimate_histories(self) -> dict[str, np.ndarray]:
+        """The adaptive law's estimates each sample used, by NPZ name:
+        ``payload_estimate_kg`` (samples,), and where estimated ``com_estimate_m``
+        (samples, 3; the payload frame's axes) and ``friction_estimate`` (samples, 2, nv:
+        ``[:, 0]`` viscous [N m s/rad], ``[:, 1]`` Coulomb [N m]; N s/m and N on a
+        prismatic joint); empty for a law that estimates nothing."""
+        mass = self.payload_estimate
+        if mass is None:
+            return {}
+        out = {"payload_estimate_kg": mass}
+        for name, attribute in (("com_estimate_m", "com_history"),
+                                ("friction_estimate", "friction_history")):
+            history = getattr(self.controller, attribute, None)
+            if history is not None:
+                out[name] = np.asarray(history, dtype=float)
+        return out
+
+    def adaptive_record(self) -> dict[str, Any] | None:
+        """The JSON record of what the adaptive law estimated (None for a law that
+        estimates nothing): its ``parameter`` in words and units, ``frame``,
+        ``initial_kg``, the final estimate (:meth:`ParameterEstimate.to_dict
+        <sfc_pin.control.parameter_estimate.ParameterEstimate.to_dict>`: ``final_kg`` [kg],
+        ``final_com_m`` [m] when the centre of mass is estimated, ``friction`` per joint
+        ``{"viscous", "coulomb"}`` [N m s/rad], [N m] when friction is), and
+        ``frozen_samples``."""
+        mass = self.payload_estimate
+        if mass is None:
+            return None
+        law: Any = self.controller  # an adaptive law (or one wrapped for compensation)
+        named = getattr(law, "estimates", None)
+        final = {"final_kg": float(law.estimate)} if named is None else \
+            named.to_dict(self.result.joint_names)
+        words = ["payload mass [kg]"]
+        if "final_com_m" in final:
+            words.append("its centre of mass in the frame [m]")
+        if "friction" in final:
+            words.append("each joint's viscous [N m s/rad] and Coulomb [N m] friction")
+        return {"parameter": ", ".join(words), "frame": getattr(law, "frame", None),
+                "initial_kg": float(mass[0]) if mass.size else None, **final,
+                "frozen_samples": int(getattr(law, "saturated_samples", 0))}
+
     @property
     def warning(self) -> str | None:
         """One line saying why the verdict is not ``ok`` (None when it is)."""
@@ -156,14 +197,9 @@ class RunOutcome:
                  for name in ("kp", "kv", "bound") if hasattr(self.controller, name)}
         if gains:
             out["gains"] = gains
-        estimate = self.payload_estimate
-        if estimate is not None:
-            out["adaptive"] = {"parameter": "payload mass [kg]",
-                               "frame": getattr(self.controller, "frame", None),
-                               "initial_kg": float(estimate[0]) if estimate.size else None,
-                               "final_kg": float(self.controller.estimate),  # type: ignore[attr-defined]
-                               "frozen_samples": int(getattr(self.controller,
-                                                             "saturated_samples", 0))}
+        adaptive = self.adaptive_record()
+        if adaptive is not None:
+            out["adaptive"] = adaptive
         bank = self.context.bank
         out["design"] = {
             "source": self.spec.bank,

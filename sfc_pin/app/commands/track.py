@@ -380,9 +380,7 @@ def run(args: argparse.Namespace) -> int:
         if args.json is not None:
             out.write_json(args.json, {**outcome.to_dict(), "inputs": inputs})
         if args.npz is not None:
-            estimate = outcome.payload_estimate
-            result.save_npz(out.path(args.npz), None if estimate is None else
-                            {"payload_estimate_kg": estimate})
+            result.save_npz(out.path(args.npz), outcome.estimate_histories())
         if args.plot is not None:
             from sfc_pin.viz.plots import plot_tracking
 
