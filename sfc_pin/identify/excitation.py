@@ -184,6 +184,10 @@ class _Designer:
         self.times = np.linspace(0.0, period, GRID, endpoint=False)
         self.score_times = self.times[::16]
         self.data = robot.model.createData()
+        # the harmonics on the grid, once: what scaling a candidate reads
+        self.wl = 2.0 * math.pi / period * np.arange(1, harmonics + 1)
+        phase = self.times[:, None] * self.wl[None, :]
+        self.sin, self.cos = np.sin(phase), np.cos(phase)
 
     def series(self, x: np.ndarray) -> FourierExcitation:
         """The series of free vector ``x`` (per joint: offset in [-1, 1] of the free range,
@@ -197,15 +201,15 @@ class _Designer:
         b = np.zeros((nv, L))
         a[:, 1:], b[:, 1:] = x[:, 1:L], x[:, L:]
         a, b = _rest_start(a, b)
-        unit = FourierExcitation(self.period, np.zeros(nv), a, b)(self.times)
+        # the series with unit scale on the grid (as FourierExcitation computes it)
+        q = self.sin @ (a / self.wl).T - self.cos @ (b / self.wl).T
+        v = self.cos @ a.T + self.sin @ b.T
+        acc = -self.sin @ (a * self.wl).T + self.cos @ (b * self.wl).T
         with np.errstate(divide="ignore", invalid="ignore"):
-            room = np.minimum(np.where(unit.q.max(0) > 0, (hi - offset) / unit.q.max(0),
-                                       np.inf),
-                              np.where(unit.q.min(0) < 0, (lo - offset) / unit.q.min(0),
-                                       np.inf))
-            scale = np.minimum.reduce([room,
-                                       self.bounds["velocity"] / np.abs(unit.v).max(0),
-                                       self.bounds["acceleration"] / np.abs(unit.a).max(0)])
+            room = np.minimum(np.where(q.max(0) > 0, (hi - offset) / q.max(0), np.inf),
+                              np.where(q.min(0) < 0, (lo - offset) / q.min(0), np.inf))
+            scale = np.minimum.reduce([room, self.bounds["velocity"] / np.abs(v).max(0),
+                                       self.bounds["acceleration"] / np.abs(acc).max(0)])
         scale = GRID_SHARE * np.where(np.isfinite(scale), scale, 0.0)[:, None]
         return FourierExcitation(self.period, offset, a * scale, b * scale)
 
@@ -221,11 +225,14 @@ class _Designer:
     def score(self, x: np.ndarray) -> float:
         series = self.series(x)
         y = self.regressor(series, self.score_times)
-        s = np.linalg.svd(y[:, self.base.columns], compute_uv=False)
-        if s[-1] <= 0:
+        yb = y[:, self.base.columns]
+        # cond(Y) = sqrt(cond(Y^T Y)): the Gram's eigenvalues cost a fraction of an SVD,
+        # and conditions up to 1e7 keep their digits
+        w = np.linalg.eigvalsh(yb.T @ yb)
+        if w[0] <= 1e-14 * w[-1]:
             return 1e3
         over = np.maximum(self.torque_share(y) - 1.0, 0.0)
-        return float(np.log(s[0] / s[-1]) + 10.0 * over.sum())
+        return float(0.5 * np.log(w[-1] / w[0]) + 10.0 * over.sum())
 
 
 def design_excitation(robot: Robot, base: BaseParameters, *, period: float = 10.0,
