@@ -98,3 +98,23 @@ def test_scripts_run_as_they_are(script):
     assert done.returncode == 0, done.stderr
     rows = [line for line in done.stdout.splitlines() if line.startswith("cicese_arm2 |")]
     assert len(rows) == 2 and done.stdout.startswith("robot |")
+
+
+def test_make_truth_script_writes_a_loadable_truth(tmp_path):
+    """scripts/make_truth.py writes a URDF that loads as the robot's joints with the
+    parameters truth_urdf gives for that seed."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from sfc_pin.identify.regressor import nominal_parameters
+
+    script = Path(__file__).resolve().parent.parent / "scripts" / "make_truth.py"
+    out = tmp_path / "truth.urdf"
+    done = subprocess.run([sys.executable, str(script), "cicese_arm2", str(out), "--seed",
+                           "3"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    arm = load_robot("cicese_arm2", geometry=False)
+    loaded = load_robot(str(out), lock_joints=(), geometry=False)
+    assert np.allclose(nominal_parameters(loaded), truth_urdf(arm, 3)[1], rtol=1e-12,
+                       atol=1e-14)
