@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from sfc_pin.app.cli import main
+from sfc_pin.app.entry import main
 
 if __name__ == "__main__":
     sys.exit(main())

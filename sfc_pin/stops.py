@@ -21,7 +21,8 @@ import types
 from collections.abc import Iterable, Iterator
 from typing import Any
 
-__all__ = ["STOP_SIGNALS", "Terminated", "handled_stops", "held_stops", "import_quietly"]
+__all__ = ["STOP_SIGNALS", "Terminated", "handled_stops", "held_stops", "hold_from_start",
+           "import_quietly"]
 
 #: The signals that stop a command: Ctrl-C, SIGTERM and, where there is one, SIGHUP.
 STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
@@ -44,6 +45,10 @@ def stop_exception(signum: int) -> KeyboardInterrupt:
 #: Whether a stop is only noted (while :func:`held_stops` runs), and the first one noted.
 _holding = False
 _held: int | None = None
+#: The handlers the stop signals had before :func:`hold_from_start`, and whether its hold
+#: is still to be taken over by the first :func:`held_stops` block.
+_before_start: dict[int, Any] = {}
+_from_start = False
 
 
 def _on_stop(signum: int, frame: types.FrameType | None) -> None:
@@ -61,15 +66,34 @@ def _default(signum: int) -> bool:
     return current is signal.SIG_DFL or current is signal.default_int_handler
 
 
+def hold_from_start() -> None:
+    """Hold the stop signals from now on, before anything else is imported: what the
+    ``sfc-pin`` console script calls first, so that a stop during the interpreter's first
+    imports is noted and raised once the command's own imports are over (by the first
+    :func:`held_stops` block), never a traceback from inside an import. Only signals that
+    still have their default action are taken; in a host program's thread nothing is."""
+    global _holding, _from_start
+    try:
+        for signum in STOP_SIGNALS:
+            if _default(signum):
+                _before_start[signum] = signal.signal(signum, _on_stop)
+    except ValueError:  # not the main thread: signals are the host's
+        return
+    _holding = _from_start = bool(_before_start)
+
+
 @contextlib.contextmanager
 def handled_stops() -> Iterator[None]:
     """Inside the block the stop signals raise (in the main thread, and only those that
     still have their default action, so that a host program's own handlers stay); the old
-    handlers come back after."""
+    handlers come back after. Signals held since :func:`hold_from_start` keep this
+    handler, and get back the ones they had before it."""
     saved: dict[int, Any] = {}
     if threading.current_thread() is threading.main_thread():
+        saved.update(_before_start)
+        _before_start.clear()
         for signum in STOP_SIGNALS:
-            if _default(signum):
+            if signum not in saved and _default(signum):
                 saved[signum] = signal.signal(signum, _on_stop)
     try:
         yield
@@ -82,8 +106,9 @@ def handled_stops() -> Iterator[None]:
 def held_stops() -> Iterator[None]:
     """Inside the block a stop signal is noted, not raised; the first one noted is raised
     when the block ends (also in place of an exception leaving it)."""
-    global _holding, _held
-    outer = _holding
+    global _holding, _held, _from_start
+    outer = _holding and not _from_start  # the first block takes over the hold from start
+    _from_start = False
     _holding = True
     try:
         yield

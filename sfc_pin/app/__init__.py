@@ -3,6 +3,6 @@ reports and benchmarks. The top of the data flow; nothing imports it but ``__mai
 """
 
 __all__ = [
-    "arguments", "bench", "cli", "commands", "comparison", "progress",
+    "arguments", "bench", "cli", "commands", "comparison", "entry", "progress",
     "report"
 ]

@@ -1,0 +1,12 @@
+"""The ``sfc-pin`` console script and ``python -m sfc_pin``: stop signals are held from the
+first line, before the command line's modules are imported, so that Ctrl-C or SIGTERM during
+those imports ends the command with its message and 130 / 143 like any later stop
+(:mod:`sfc_pin.stops`). Importing :mod:`sfc_pin.app.cli` from a program holds nothing."""
+
+from sfc_pin.stops import hold_from_start
+
+hold_from_start()
+
+from sfc_pin.app.cli import main  # noqa: E402  (after the hold, on purpose)
+
+__all__ = ["main"]

@@ -1,0 +1,70 @@
+"""Stops during the command's first imports: the ``sfc-pin`` entry point holds them from its
+first line, so a Ctrl-C or SIGTERM that arrives while the command line's modules import ends
+the command with its one-line message and 130 / 143, not a traceback from inside an import.
+Each case sends the stop from the process to itself at a chosen line, so nothing depends on
+timing."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+#: A program that runs the entry point as the console script does, stopping itself with
+#: SIG right after the hold begins and before the command line is imported.
+PROGRAM = textwrap.dedent("""
+    import os, signal, sys
+    from sfc_pin.stops import hold_from_start
+    hold_from_start()
+    os.kill(os.getpid(), signal.{sig})   # arrives while the imports below have yet to run
+    from sfc_pin.app.entry import main
+    sys.exit(main(["track", "cicese_arm2", "--duration", "0.2"]))
+""")
+#: The same without the hold: what a stop in the imports did before.
+UNHELD = textwrap.dedent("""
+    import os, signal, sys
+    os.kill(os.getpid(), signal.{sig})
+    from sfc_pin.app.cli import main
+    sys.exit(main(["track", "cicese_arm2", "--duration", "0.2"]))
+""")
+
+
+def _run(program: str, sig: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-c", program.format(sig=sig)],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("sig", "status", "message"), [("SIGINT", 130, "interrupted"),
+                                                        ("SIGTERM", 143,
+                                                         "terminated (SIGTERM)")])
+def test_a_stop_during_the_first_imports_ends_the_command_cleanly(sig, status, message):
+    """Held from the start: the command's message alone on stderr, its exit status, nothing
+    on stdout; without the hold the same stop kills the program inside the import (a
+    traceback for Ctrl-C, death by the signal for SIGTERM)."""
+    proc = _run(PROGRAM, sig)
+    assert proc.returncode == status, proc.stderr
+    assert proc.stderr.strip() == message and proc.stdout == ""
+    bare = _run(UNHELD, sig)
+    assert bare.returncode != status
+    assert bare.returncode == -getattr(signal, sig) or "Traceback" in bare.stderr
+
+
+def test_importing_the_entry_point_holds_nothing_in_a_thread():
+    """``hold_from_start`` outside the main thread leaves the signals alone (a host
+    program's), and importing ``sfc_pin.app.cli`` never holds anything."""
+    import threading
+
+    from sfc_pin import stops
+
+    before = {s: signal.getsignal(s) for s in stops.STOP_SIGNALS}
+    worker = threading.Thread(target=stops.hold_from_start)
+    worker.start()
+    worker.join()
+    import sfc_pin.app.cli  # noqa: F401
+
+    assert {s: signal.getsignal(s) for s in stops.STOP_SIGNALS} == before
+    assert not stops._holding and not stops._before_start
