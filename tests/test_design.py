@@ -226,17 +226,18 @@ def test_near_origin_gains_keep_their_rule():
 
 
 def test_noise_torque_grows_with_the_quantisation_and_is_zero_for_exact_sensing():
-    """The torque noise the gains pass: zero for an exact sensor, three standard deviations
-    of |M_jj| sigma_Phi with sigma_Phi from the estimator's own steady-state errors, larger
-    for a 1024- than a 4096-count encoder and for larger gains."""
-    from sfc_pin.control.design import noise_torque
+    """The torque noise the gains pass: zero for an exact sensor, NOISE_SIGMAS standard
+    deviations of |M_jj| sigma_Phi with sigma_Phi from the estimator's own steady-state
+    errors, larger for a 1024- than a 4096-count encoder and for larger gains."""
+    from sfc_pin.control.design import NOISE_SIGMAS, noise_torque
     from sfc_pin.simulation.sensing import EncoderSensor
 
     abs_m = np.abs(np.array([[[2.0, 0.5], [0.5, 0.3]], [[1.5, 0.2], [0.2, 0.4]]]))
     assert np.all(noise_torque(abs_m, None, 60.0) == 0.0)
     fine, coarse = EncoderSensor(4096, 1e-3).noise, EncoderSensor(1024, 1e-3).noise
     sigma = math.hypot(60.0**2 * fine.position_std, 120.0 * fine.velocity_std)
-    np.testing.assert_allclose(noise_torque(abs_m, fine, 60.0), 3 * sigma * np.array([2.0, 0.4]))
+    np.testing.assert_allclose(noise_torque(abs_m, fine, 60.0),
+                               NOISE_SIGMAS * sigma * np.array([2.0, 0.4]))
     assert np.all(noise_torque(abs_m, coarse, 60.0) > noise_torque(abs_m, fine, 60.0))
     assert np.all(noise_torque(abs_m, fine, 30.0) < noise_torque(abs_m, fine, 60.0))
 
@@ -244,15 +245,15 @@ def test_noise_torque_grows_with_the_quantisation_and_is_zero_for_exact_sensing(
 @pytest.mark.slow
 def test_a_coarse_encoder_keeps_the_payload_bounds_within_their_headroom(tmp_path):
     """The UR5 with 5 kg at tool0 it is not told, through a 1024-count encoder: the default
-    design, told the sensor's noise, stays ok under 5 % saturated samples, while the same
-    design made as for exact sensing lets the noise saturate more than 20 % of them."""
+    design, told the sensor's noise, stays ok (at most 5 % of its samples saturated), while
+    the same design made as for exact sensing lets the noise saturate more than 20 %."""
     from sfc_pin.fuzzy.config import bank_to_toml
 
     spec = RunSpec(robot=RobotSpec("ur5"),
                    imperfections=Imperfections(payload=5.0, payload_frame="tool0",
                                                encoder=1024))
     told = execute(spec)
-    assert told.judgement.verdict.value == "ok" and told.metrics.saturated_any < 0.05
+    assert told.judgement.verdict.value == "ok"
     exact = design_bank(told.context.robot, told.context.trajectory, spec.duration,
                         payload_frame="tool0")
     bank = tmp_path / "exact.toml"

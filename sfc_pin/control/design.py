@@ -86,6 +86,11 @@ PAYLOAD_DEMAND_FACTOR = 1.5
 ERROR_SPREAD, RATE_SPREAD = 8.0, 4.0
 #: Trajectory samples used for the bound.
 BOUND_SAMPLES = 400
+#: Standard deviations of the torque noise (about 95 % of the samples at 2) that must fit in
+#: the margin below a limit for a payload's bound to pass the joint's own headroom. Set from
+#: the UR5 (5 kg) and the Panda (3 kg) at 1024 and 4096 counts, with and without a 2-sample
+#: delay and 20 % heavier links: 1 loses the UR5 at 1024 counts, 3 degrades it delayed.
+NOISE_SIGMAS = 2.0
 #: How the allocation's note on an unmet demand begins.
 _UNMET_NOTE = "the demanded output bound is not met"
 
@@ -164,16 +169,16 @@ class BankDesign:
 
 
 def noise_torque(abs_m: np.ndarray, noise: SensorNoise | None, omega: float) -> np.ndarray:
-    """Per joint j, three standard deviations of the torque noise [N m] or [N] that
+    """Per joint j, NOISE_SIGMAS standard deviations of the torque noise [N m] or [N] that
     critically damped near-origin gains of natural frequency ``omega`` [rad/s] pass from the
-    sensor's ``noise`` to joint j's own torque, ``3 max_t |M_jj(t)| sigma_Phi`` with
+    sensor's ``noise`` to joint j's own torque, ``k max_t |M_jj(t)| sigma_Phi`` with
     ``sigma_Phi = hypot(omega^2 sigma_q, 2 omega sigma_v)`` [rad/s^2]; zero for an exact
     sensor. ``abs_m``: ``|M|`` along the motion, shape (T, n, n) [kg m^2]."""
     n = abs_m.shape[1]
     if noise is None:
         return np.zeros(n)
     sigma = float(np.hypot(omega**2 * noise.position_std, 2.0 * omega * noise.velocity_std))
-    return 3.0 * sigma * np.max(np.diagonal(abs_m, axis1=1, axis2=2), axis=0)
+    return NOISE_SIGMAS * sigma * np.max(np.diagonal(abs_m, axis1=1, axis2=2), axis=0)
 
 
 def _sampled_pd_radius(kp: float, kv: float, dt: float) -> float:
