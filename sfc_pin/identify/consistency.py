@@ -14,8 +14,10 @@ log-Cholesky parameters of every body, the friction and the offsets that minimis
 parameters ``beta`` (so the first term is the data's misfit, up to a constant), and the
 second term is a weak prior toward the URDF's values ``theta_0`` (a factor of
 ``e^PRIOR_SPREAD`` on masses and lengths), which only decides what the data leave free.
-Levenberg-Marquardt solves it; when it leaves a friction coefficient negative, a bounded
-trust-region solve keeps every one >= 0.
+Levenberg-Marquardt solves it in stages of rising data weight (the base parameters' spread
+floored at 1e-2, 1e-4 ... of their values, down to the data's own), each from the last;
+when a stage leaves a friction coefficient negative, a bounded trust-region solve keeps
+every one >= 0.
 """
 
 from __future__ import annotations
@@ -42,6 +44,9 @@ FRICTION_SPREAD = 10.0
 #: Relative floor on the base parameters' standard deviations, so that noise-free data
 #: (zero covariance) keep a finite weight.
 COVARIANCE_FLOOR = 1e-10
+#: The relative floors on the base parameters' spread of the stages before the last
+#: (whose floor is COVARIANCE_FLOOR), while they are above the data's own spread.
+CONTINUATION = (1e-2, 1e-4, 1e-6, 1e-8)
 #: Most residual evaluations of one solve.
 MAX_EVALUATIONS = 400
 #: least_squares' tolerances (ftol, xtol, gtol).
@@ -126,21 +131,17 @@ def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
     if nom.shape != (n,) or b.shape != (base.count,) or cov.shape != (b.size, b.size):
         raise InputError("consistent_parameters: shapes of beta, covariance and nominal do "
                          "not match the layout", field="beta")
-    floor = COVARIANCE_FLOOR * np.maximum(np.abs(b), COVARIANCE_FLOOR * max(np.abs(b).max(),
-                                                                              1.0))
-    w, u = np.linalg.eigh(0.5 * (cov + cov.T) + np.diag(floor**2))
-    root = (u / np.sqrt(np.maximum(w, floor.min() ** 2))).T  # root^T root = cov^-1
-    to_base = root @ base.matrix(n)
     theta0 = np.concatenate([_start(nom[10 * i:10 * i + 10]) for i in range(nb)])
     rest0 = nom[layout.n_inertial:]
     x0 = np.concatenate([theta0, np.maximum(rest0, 0.0)])
     lower = np.full(x0.size, -np.inf)
     lower[10 * nb:10 * nb + 2 * nb] = 0.0  # viscous and Coulomb friction >= 0
-    target = root @ b
-
     def full(x: np.ndarray) -> np.ndarray:
         inertial = [from_log_cholesky(x[10 * i:10 * i + 10]) for i in range(nb)]
         return np.concatenate([*inertial, x[10 * nb:]])
+
+    to_base = base.matrix(n)
+    target = b
 
     def residual(x: np.ndarray) -> np.ndarray:
         return np.concatenate([to_base @ full(x) - target,
@@ -156,19 +157,31 @@ def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
                                         np.full(n - 10 * nb, 1.0 / FRICTION_SPREAD)]))
         return np.vstack([to_base @ dfull, prior])
 
-    solution = scipy.optimize.least_squares(residual, x0, jac=jacobian, method="lm",
-                                            x_scale="jac", xtol=TOLERANCE, ftol=TOLERANCE,
-                                            gtol=TOLERANCE, max_nfev=MAX_EVALUATIONS)
-    x = solution.x
-    if np.any(x[10 * nb:12 * nb] < 0):  # friction >= 0: solve again within the bounds
-        solution = scipy.optimize.least_squares(residual, np.maximum(x, lower), jac=jacobian,
-                                                bounds=(lower, np.inf), method="trf",
-                                                x_scale="jac", xtol=TOLERANCE, ftol=TOLERANCE,
-                                                gtol=TOLERANCE, max_nfev=MAX_EVALUATIONS)
-        x = solution.x
+    x, evaluations = x0, 0
+    big = max(float(np.abs(b).max()), 1.0)
+    for spread in (*CONTINUATION, COVARIANCE_FLOOR):
+        # the data's weight raised in stages (each solve starts from the last): in one
+        # step from the URDF, weights 1e10 times the prior's stall the solver far off
+        floor = spread * np.maximum(np.abs(b), spread * big)
+        w, u = np.linalg.eigh(0.5 * (cov + cov.T) + np.diag(floor**2))
+        root = (u / np.sqrt(w)).T  # root^T root = (cov + floor^2)^-1
+        to_base, target = root @ base.matrix(n), root @ b
+        solution = scipy.optimize.least_squares(residual, x, jac=jacobian, method="lm",
+                                                x_scale="jac", xtol=TOLERANCE,
+                                                ftol=TOLERANCE, gtol=TOLERANCE,
+                                                max_nfev=MAX_EVALUATIONS)
+        x, evaluations = solution.x, evaluations + int(solution.nfev)
+        if np.any(x[10 * nb:12 * nb] < 0):  # friction >= 0: solve again within the bounds
+            solution = scipy.optimize.least_squares(
+                residual, np.maximum(x, lower), jac=jacobian, bounds=(lower, np.inf),
+                method="trf", x_scale="jac", xtol=TOLERANCE, ftol=TOLERANCE, gtol=TOLERANCE,
+                max_nfev=MAX_EVALUATIONS)
+            x, evaluations = solution.x, evaluations + int(solution.nfev)
+        if floor.max() ** 2 <= np.diag(cov).min():
+            break  # the data's own spread is reached
     p = full(x)
     mismatch = base.of(p) - b
     scale = np.maximum(np.abs(b), 1.0)
     eig = min(pseudo_inertia_eigenvalues(p[10 * i:10 * i + 10])[0] for i in range(nb))
     return ConsistentFit(parameters=p, base_residual=float(np.max(np.abs(mismatch) / scale)),
-                         min_eigenvalue=float(eig), iterations=int(solution.nfev))
+                         min_eigenvalue=float(eig), iterations=evaluations)
