@@ -350,3 +350,17 @@ def test_a_written_panda_urdf_is_its_parameters_with_the_fingers_fixed(tmp_path)
     loaded = load_robot(str(path), lock_joints=(), geometry=False)
     assert loaded.joint_names == panda.joint_names
     assert np.allclose(nominal_parameters(loaded), p, rtol=1e-12, atol=1e-14)
+
+
+def test_consistent_fit_of_noise_free_base_parameters_matches_them(arm, truth):
+    """Base parameters known to 1e-10 (a truth's own, with a covariance that small) are
+    matched by the consistent full parameters to 1e-9 relative, starting from the URDF
+    far away, and the friction is the truth's."""
+    layout, base = layout_of(arm), base_parameters(arm)
+    p = truth[1]
+    beta = base.of(p)
+    cov = np.diag((1e-10 * np.abs(beta)) ** 2 + 1e-24)
+    fit = consistent_parameters(layout, base, beta, cov, nominal_parameters(arm))
+    assert fit.base_residual < 1e-9
+    for part in (layout.viscous, layout.coulomb):
+        assert np.allclose(fit.parameters[part], p[part], rtol=1e-9)
