@@ -124,3 +124,16 @@ def test_campaign_keys_that_change_nothing(disc):
     with warnings.catch_warnings():
         warnings.simplefilter("error", CampaignWarning)
         check_campaign(fine)
+
+
+def test_an_estimator_factor_without_an_encoder():
+    """A velocity_estimator factor when the encoder is not varied, or only 'ideal': one
+    sentence; with some encoder level, none."""
+    base = {"runs": 1, "robots": [str(ARM_URDF)], "controllers": ["sfc"], "duration": 0.5}
+    sentence = "vary.velocity_estimator is a no-op: no sample has an encoder (vary.encoder)"
+    for vary in ({"velocity_estimator": ["kalman", "difference"]},
+                 {"velocity_estimator": "difference", "encoder": "ideal"}):
+        assert meaningless_keys(parse_campaign({**base, "vary": vary})) == [sentence]
+    spec = parse_campaign({**base, "vary": {"velocity_estimator": "difference",
+                                            "encoder": ["ideal", 4096]}})
+    assert meaningless_keys(spec) == []

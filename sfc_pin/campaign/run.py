@@ -153,13 +153,18 @@ class CampaignWarning(UserWarning):
 
 def meaningless_keys(spec: CampaignSpec) -> list[str]:
     """One sentence per key or factor of ``spec`` that changes nothing: a ``design_payload``
-    when no controller runs a fuzzy bank, a ``friction_scale`` factor or
+    when no controller runs a fuzzy bank, a ``velocity_estimator`` factor when no sample has
+    an encoder, a ``friction_scale`` factor or
     ``compensate_friction`` on a robot whose URDF (or model's) has no friction. Needs the
     robots prepared (:func:`check_campaign`)."""
     out = []
     if spec.design_payload is not None and all(c in BANKLESS_LAWS for c in spec.controllers):
         out.append(f"design_payload is a no-op: {', '.join(spec.controllers)} use no fuzzy "
                    "bank (sfc, sfc-adaptive, ctc-bounded and ctc-matched do)")
+    encoder, estimator = spec.factor("encoder"), spec.factor("velocity_estimator")
+    if estimator is not None and (encoder is None or all(x is None for x in encoder.levels)):
+        out.append("vary.velocity_estimator is a no-op: no sample has an encoder "
+                   "(vary.encoder)")
     for entry in spec.robots:
         context = robot_context(spec, entry)
         if spec.factor("friction_scale") is not None and context.simulated_friction.is_zero:
