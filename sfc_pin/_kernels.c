@@ -3,7 +3,8 @@
  * interpolation of each joint's singleton table), the outer-loop accelerations of the two
  * tracking laws, one step of the native plant (RK4 with viscous friction plus the dry-friction
  * impulse), the torque clip of a control sample, and the estimated terms and the projected
- * update of the adaptive laws' steps.
+ * update of the adaptive laws' steps, and the adaptive laws' estimator handle (one call per
+ * step with only the sample's arrays).
  *
  * The NumPy references these are tested against: sfc_pin.fuzzy.rules.interpolate (Phi),
  * TrackingController.acceleration (the laws), PinocchioPlant.reference_step (the plant),
@@ -41,10 +42,11 @@ static PyObject *InputError = NULL;
 
 enum { E_BANK_NEW, E_BANK_EVAL, E_PHI, E_SFC_ACCEL, E_PD_ACCEL, E_PLANT_NEW, E_PLANT_STEP,
        E_PLANT_RESET, E_CLIP, E_PAYLOAD_STEP, E_SLOTINE_INPUTS, E_SLOTINE_TORQUE,
-       E_ADAPT_UPDATE, N_ENTRIES };
+       E_ADAPT_UPDATE, E_ESTIMATOR_NEW, E_ESTIMATOR_INPUTS, E_ESTIMATOR_STEP, N_ENTRIES };
 static const char *const entry_names[N_ENTRIES] = {
     "bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel", "plant_new", "plant_step",
-    "plant_reset", "clip", "payload_step", "slotine_inputs", "slotine_torque", "adapt_update"};
+    "plant_reset", "clip", "payload_step", "slotine_inputs", "slotine_torque", "adapt_update",
+    "estimator_new", "estimator_inputs", "estimator_step"};
 /* Completed calls of each entry point since import (what `calls()` reports). */
 static unsigned long long ncalls[N_ENTRIES];
 
@@ -1113,6 +1115,40 @@ static inline double friction_terms(Py_ssize_t i, Py_ssize_t n, Py_ssize_t p, do
 }
 
 /*
+ * The loop of payload_step (below): s, tau += Y theta, g = Y's, their sum, s's and the clip's
+ * verdict, on checked arrays (P = p or p + 2 n values in theta and g).
+ */
+static void payload_core(Py_ssize_t P, Py_ssize_t n, Py_ssize_t p, int friction,
+                         const double *lam, const double *bound, const double *limit,
+                         double *tau, const double *y, const double *e, const double *v,
+                         const double *vd, const double *theta, double width, const double *zone,
+                         double *g, double *s, double *total_out, double *ss_out, int *clipped_out) {
+    double ss = 0.0, total = 0.0;
+    int clipped = 0;
+    for (Py_ssize_t k = 0; k < p; k++) g[k] = 0.0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double raw = lam[i] * e[i] + (vd[i] - v[i]), si = raw, t = tau[i];
+        if (raw > bound[i]) si = bound[i];
+        else if (raw < -bound[i]) si = -bound[i];
+        ss += si * si;
+        for (Py_ssize_t k = 0; k < p; k++) {
+            double yk = k == 0 ? y[i] : y[k * n + i] - y[i];
+            t += theta[k] * yk;
+            g[k] += yk * si;
+        }
+        if (friction)
+            t += friction_terms(i, n, p, vd[i], si, width, zone[i], theta, g);
+        clipped = clip_verdict(clipped, t, limit[i]);
+        s[i] = si;
+        tau[i] = t;
+    }
+    for (Py_ssize_t k = 0; k < P; k++) total += g[k];
+    *total_out = total;
+    *ss_out = ss;
+    *clipped_out = clipped;
+}
+
+/*
  * payload_step(s, lam, bound, limit, tau, y, e, v, v_d, theta, width, zone, g) -> (total,
  * ss, clipped): the estimated terms of sfc-adaptive's sample, n joints, p payload columns:
  *   s = clip(lam e + (v_d - v), -bound, bound)  (NaN stays NaN)   [rad/s]
@@ -1167,32 +1203,11 @@ static PyObject *py_payload_step(PyObject *Py_UNUSED(self), PyObject *const *arg
     }
     if (get_double(fn, "width", args[10], 0.0, 1, &width) < 0) goto fail;
     {
-        double *s = DATA(b[0]), *tau = DATA(b[4]), *g = DATA(bg);
-        const double *lam = DATA(b[1]), *bound = DATA(b[2]), *limit = DATA(b[3]);
-        const double *e = DATA(b[5]), *v = DATA(b[6]), *vd = DATA(b[7]), *y = DATA(by);
-        const double *zone = DATA(b[8]);
-        const double *theta = DATA(bt);
-        double ss = 0.0, total = 0.0;
-        int clipped = 0;
-        Py_ssize_t P = bt.shape[0];
-        for (Py_ssize_t k = 0; k < p; k++) g[k] = 0.0;
-        for (Py_ssize_t i = 0; i < n; i++) {
-            double raw = lam[i] * e[i] + (vd[i] - v[i]), si = raw, t = tau[i];
-            if (raw > bound[i]) si = bound[i];
-            else if (raw < -bound[i]) si = -bound[i];
-            ss += si * si;
-            for (Py_ssize_t k = 0; k < p; k++) {
-                double yk = k == 0 ? y[i] : y[k * n + i] - y[i];
-                t += theta[k] * yk;
-                g[k] += yk * si;
-            }
-            if (friction)
-                t += friction_terms(i, n, p, vd[i], si, width, zone[i], theta, g);
-            clipped = clip_verdict(clipped, t, limit[i]);
-            s[i] = si;
-            tau[i] = t;
-        }
-        for (Py_ssize_t k = 0; k < P; k++) total += g[k];
+        double total, ss;
+        int clipped;
+        payload_core(bt.shape[0], n, p, friction, DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]),
+                     DATA(by), DATA(b[5]), DATA(b[6]), DATA(b[7]), DATA(bt), width, DATA(b[8]),
+                     DATA(bg), DATA(b[0]), &total, &ss, &clipped);
         PyBuffer_Release(&bg);
         PyBuffer_Release(&bt);
         PyBuffer_Release(&by);
@@ -1206,6 +1221,28 @@ fail:
     PyBuffer_Release(&by);
     release(b, 9);
     return NULL;
+}
+
+/* The loop of slotine_inputs (below) on checked arrays: half = p + 1 copies per half. */
+static void inputs_core(Py_ssize_t n, Py_ssize_t nq, Py_ssize_t half, int euclidean,
+                        const double *lam, const double *kd, const double *q, const double *d,
+                        const double *v, const double *vd, const double *ad, double *s,
+                        double *q4, double *v4, double *a4) {
+    const double sqrt2 = 1.4142135623730951;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double e = euclidean ? d[i] - q[i] : d[i], rate = vd[i] - v[i];
+        double vr = vd[i] + lam[i] * e, si = lam[i] * e + rate, ar = ad[i] + lam[i] * rate;
+        double x1 = v[i] + 0.125 * vr, x2 = sqrt2 * (v[i] - 0.125 * vr);
+        s[i] = si;
+        for (Py_ssize_t k = 0; k < half; k++) {
+            v4[k * n + i] = x1;
+            v4[(half + k) * n + i] = x2;
+            a4[k * n + i] = k == 0 ? 0.5 * (ar + kd[i] * si) : 0.5 * ar;
+            a4[(half + k) * n + i] = 0.0;
+        }
+    }
+    for (Py_ssize_t k = 0; k < 2 * half; k++)
+        memmove(q4 + k * nq, q, (size_t)nq * sizeof(double));
 }
 
 /*
@@ -1250,24 +1287,9 @@ static PyObject *py_slotine_inputs(PyObject *Py_UNUSED(self), PyObject *const *a
         }
     }
     {
-        const double *lam = DATA(b[1]), *kd = DATA(b[2]), *d = DATA(b[3]), *v = DATA(b[4]);
-        const double *vd = DATA(b[5]), *ad = DATA(b[6]), *q = DATA(bq);
-        double *s = DATA(b[0]), *q4 = DATA(bq4), *v4 = DATA(bv4), *a4 = DATA(ba4);
-        const double sqrt2 = 1.4142135623730951;
-        for (Py_ssize_t i = 0; i < n; i++) {
-            double e = euclidean ? d[i] - q[i] : d[i], rate = vd[i] - v[i];
-            double vr = vd[i] + lam[i] * e, si = lam[i] * e + rate, ar = ad[i] + lam[i] * rate;
-            double x1 = v[i] + 0.125 * vr, x2 = sqrt2 * (v[i] - 0.125 * vr);
-            s[i] = si;
-            for (Py_ssize_t k = 0; k < half; k++) {
-                v4[k * n + i] = x1;
-                v4[(half + k) * n + i] = x2;
-                a4[k * n + i] = k == 0 ? 0.5 * (ar + kd[i] * si) : 0.5 * ar;
-                a4[(half + k) * n + i] = 0.0;
-            }
-        }
-        for (Py_ssize_t k = 0; k < 2 * half; k++)
-            memmove(q4 + k * nq, q, (size_t)nq * sizeof(double));
+        inputs_core(n, nq, half, (int)euclidean, DATA(b[1]), DATA(b[2]), DATA(bq), DATA(b[3]),
+                    DATA(b[4]), DATA(b[5]), DATA(b[6]), DATA(b[0]), DATA(bq4), DATA(bv4),
+                    DATA(ba4));
     }
     PyBuffer_Release(&ba4);
     PyBuffer_Release(&bv4);
@@ -1286,6 +1308,36 @@ fail_q:
     PyBuffer_Release(&bq);
     release(b, 7);
     return NULL;
+}
+
+/* The loop of slotine_torque (below) on checked arrays (r of 2 (p + 1) n values). */
+static void torque_core(Py_ssize_t P, Py_ssize_t n, Py_ssize_t p, int friction,
+                        const double *s, const double *limit, double *r, const double *theta,
+                        const double *w, double width, const double *zone, double *g,
+                        double *total_out, double *ss_out, int *clipped_out) {
+    Py_ssize_t half = p + 1;
+    double ss = 0.0, total = 0.0;
+    int clipped = 0;
+    for (Py_ssize_t k = 0; k < p; k++) g[k] = 0.0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double y0 = 2.0 * (r[n + i] + r[(half + 1) * n + i]);
+        double t = 2.0 * r[i] - r[half * n + i];
+        for (Py_ssize_t k = 0; k < p; k++) {
+            double yk = k == 0 ? y0
+                               : 2.0 * (r[(1 + k) * n + i] + r[(half + 1 + k) * n + i]) - y0;
+            t += theta[k] * yk;
+            g[k] += yk * s[i];
+        }
+        if (friction)
+            t += friction_terms(i, n, p, w[i], s[i], width, zone[i], theta, g);
+        ss += s[i] * s[i];
+        clipped = clip_verdict(clipped, t, limit[i]);
+        r[i] = t;
+    }
+    for (Py_ssize_t k = 0; k < P; k++) total += g[k];
+    *total_out = total;
+    *ss_out = ss;
+    *clipped_out = clipped;
 }
 
 /*
@@ -1340,28 +1392,10 @@ static PyObject *py_slotine_torque(PyObject *Py_UNUSED(self), PyObject *const *a
     }
     if (get_double(fn, "width", args[5], 0.0, 1, &width) < 0) goto fail_t;
     {
-        const double *s = DATA(b[0]), *limit = DATA(b[1]), *w = DATA(bv), *theta = DATA(bt);
-        const double *zone = DATA(bz);
-        double *r = DATA(br), *g = DATA(bg), ss = 0.0, total = 0.0;
-        int clipped = 0;
-        Py_ssize_t P = bt.shape[0];
-        for (Py_ssize_t k = 0; k < p; k++) g[k] = 0.0;
-        for (Py_ssize_t i = 0; i < n; i++) {
-            double y0 = 2.0 * (r[n + i] + r[(half + 1) * n + i]);
-            double t = 2.0 * r[i] - r[half * n + i];
-            for (Py_ssize_t k = 0; k < p; k++) {
-                double yk = k == 0 ? y0
-                                   : 2.0 * (r[(1 + k) * n + i] + r[(half + 1 + k) * n + i]) - y0;
-                t += theta[k] * yk;
-                g[k] += yk * s[i];
-            }
-            if (friction)
-                t += friction_terms(i, n, p, w[i], s[i], width, zone[i], theta, g);
-            ss += s[i] * s[i];
-            clipped = clip_verdict(clipped, t, limit[i]);
-            r[i] = t;
-        }
-        for (Py_ssize_t k = 0; k < P; k++) total += g[k];
+        double total, ss;
+        int clipped;
+        torque_core(bt.shape[0], n, p, friction, DATA(b[0]), DATA(b[1]), DATA(br), DATA(bt),
+                    DATA(bv), width, DATA(bz), DATA(bg), &total, &ss, &clipped);
         PyBuffer_Release(&bg);
         PyBuffer_Release(&bt);
         PyBuffer_Release(&bz);
@@ -1382,6 +1416,24 @@ fail_r:
     PyBuffer_Release(&br);
     release(b, 2);
     return NULL;
+}
+
+/* The step of adapt_update (below) on checked arrays of P values. */
+static void adapt_core(Py_ssize_t P, double *theta, const double *g, const double *gain,
+                       double leak, const double *theta0, const double *lo, const double *hi,
+                       double radius) {
+    for (Py_ssize_t i = 0; i < P; i++) {
+        double x = theta[i] + (gain[i] * g[i] - leak * (theta[i] - theta0[i]));
+        theta[i] = x < lo[i] ? lo[i] : x > hi[i] ? hi[i] : x;
+    }
+    if (isfinite(radius)) {
+        double norm = sqrt(theta[1] * theta[1] + theta[2] * theta[2] + theta[3] * theta[3]);
+        double top = radius * (theta[0] > 0 ? theta[0] : 0.0);
+        if (norm > top) {
+            double scale = top / norm;
+            for (int k = 1; k < 4; k++) theta[k] *= scale;
+        }
+    }
 }
 
 /*
@@ -1432,18 +1484,7 @@ static PyObject *py_adapt_update(PyObject *Py_UNUSED(self), PyObject *const *arg
         }
         goto fail;
     }
-    for (Py_ssize_t i = 0; i < P; i++) {
-        double x = theta[i] + (gain[i] * g[i] - leak * (theta[i] - theta0[i]));
-        theta[i] = x < lo[i] ? lo[i] : x > hi[i] ? hi[i] : x;
-    }
-    if (isfinite(radius)) {
-        double norm = sqrt(theta[1] * theta[1] + theta[2] * theta[2] + theta[3] * theta[3]);
-        double top = radius * (theta[0] > 0 ? theta[0] : 0.0);
-        if (norm > top) {
-            double scale = top / norm;
-            for (int k = 1; k < 4; k++) theta[k] *= scale;
-        }
-    }
+    adapt_core(P, theta, g, gain, leak, theta0, lo, hi, radius);
     release(b, 6);
     ncalls[E_ADAPT_UPDATE]++;
     Py_RETURN_NONE;
@@ -1469,6 +1510,383 @@ static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored
 }
 
 #define FASTCALL(f) (PyCFunction)(void (*)(void))(f), METH_FASTCALL
+
+/* ------------------------------------------------------------- adaptive estimator */
+
+/*
+ * An adaptive law's estimator: its parameters (Lambda, the sliding bound, kd, the effort
+ * limit, the friction's dead zone per joint, the gains, theta0 and the bounds, the sign's
+ * width, the moments' radius, the dead zone of |s|, whether to freeze at a clipped sample),
+ * copied once at estimator_new; the estimate theta and the sliding variable s are the
+ * caller's arrays, whose buffers the handle holds (no resize, no free while it lives), as are
+ * ctc-adaptive's stacked RNEA inputs q4, v4, a4; the history of theta is the handle's own.
+ * A step then passes only the sample's arrays.
+ */
+typedef struct {
+    PyObject_HEAD
+    Py_ssize_t n, nq, p, P, half;
+    int friction, freeze, euclidean, stacked;
+    double width, radius, dead_zone, leak_dt;
+    Py_buffer theta, s, q4, v4, a4;   /* held; q4, v4, a4 only when stacked */
+    double *mem;                      /* lam, bound, kd, limit, zone (n); gains, gain_dt,
+                                         theta0, lo, hi, g (P) */
+    double *lam, *bound, *kd, *limit, *zone, *gains, *gain_dt, *theta0, *lo, *hi, *g;
+    double *rows;                     /* samples x P */
+    Py_ssize_t samples, capacity, saturated_samples;
+} EstimatorObject;
+
+static void estimator_dealloc(EstimatorObject *self) {
+    PyBuffer_Release(&self->theta);
+    PyBuffer_Release(&self->s);
+    if (self->stacked) {
+        PyBuffer_Release(&self->q4);
+        PyBuffer_Release(&self->v4);
+        PyBuffer_Release(&self->a4);
+    }
+    PyMem_Free(self->mem);
+    PyMem_Free(self->rows);
+    PyObject_Free(self);
+}
+
+/* Record the estimate this sample used, then the projected update unless frozen (clipped
+ * with freeze, or s's below the dead zone's square); 0 (nothing recorded) when total is not
+ * finite, -1 with MemoryError. */
+static int estimator_record(EstimatorObject *e, double total, double ss, int clipped) {
+    if (!isfinite(total)) return 0;
+    double *theta = DATA(e->theta);
+    if (e->samples == e->capacity) {
+        Py_ssize_t cap = e->capacity < 1024 ? 1024 : 2 * e->capacity;
+        if (cap > PY_SSIZE_T_MAX / 8 / e->P) { PyErr_NoMemory(); return -1; }
+        double *rows = PyMem_Realloc(e->rows, (size_t)(cap * e->P) * sizeof(double));
+        if (rows == NULL) { PyErr_NoMemory(); return -1; }
+        e->rows = rows;
+        e->capacity = cap;
+    }
+    memcpy(e->rows + e->samples * e->P, theta, (size_t)e->P * sizeof(double));
+    e->samples++;
+    if (e->freeze && clipped > 0) e->saturated_samples++;
+    else if (e->dead_zone == 0.0 || ss >= e->dead_zone * e->dead_zone)
+        adapt_core(e->P, theta, e->g, e->gain_dt, e->leak_dt, e->theta0, e->lo, e->hi,
+                   e->radius);
+    return 1;
+}
+
+/* sfc_step(tau, y, e, v, v_d) -> bool: payload_step's terms with the handle's parameters
+ * (s, tau += Y theta, g = Y's), then estimator_record. */
+static PyObject *estimator_sfc_step(EstimatorObject *self, PyObject *const *args,
+                                    Py_ssize_t nargs) {
+    static const char *fn = "Estimator.sfc_step";
+    static const char *const names[] = {"tau", "e", "v", "v_d"};
+    Py_buffer b[4], by;
+    if (check_nargs(fn, nargs, 5, "(tau, y, e, v, v_d)") < 0) return NULL;
+    if (self->stacked) {
+        fail(fn, "self", NULL, "expected an estimator built for this step, received ctc-adaptive's");
+        return NULL;
+    }
+    PyObject *vecs[4] = {args[0], args[2], args[3], args[4]};
+    if (get_vectors(fn, names, vecs, 4, self->n, 1u, b) < 0) return NULL;
+    if (get_array(fn, "y", args[1], 1, self->p * self->n, 0, 0, &by) < 0) {
+        release(b, 4);
+        return NULL;
+    }
+    double total, ss;
+    int clipped;
+    payload_core(self->P, self->n, self->p, self->friction, self->lam, self->bound, self->limit,
+                 DATA(b[0]), DATA(by), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(self->theta),
+                 self->width, self->zone, self->g, DATA(self->s), &total, &ss, &clipped);
+    PyBuffer_Release(&by);
+    release(b, 4);
+    int rc = estimator_record(self, total, ss, clipped);
+    if (rc < 0) return NULL;
+    ncalls[E_ESTIMATOR_STEP]++;
+    return PyBool_FromLong(rc);
+}
+
+/* ctc_inputs(q, d, v, v_d, a_d): slotine_inputs' results into the held q4, v4, a4 and s. */
+static PyObject *estimator_ctc_inputs(EstimatorObject *self, PyObject *const *args,
+                                      Py_ssize_t nargs) {
+    static const char *fn = "Estimator.ctc_inputs";
+    static const char *const names[] = {"d", "v", "v_d", "a_d"};
+    Py_buffer b[4], bq;
+    if (check_nargs(fn, nargs, 5, "(q, d, v, v_d, a_d)") < 0) return NULL;
+    if (!self->stacked) {
+        fail(fn, "self", NULL, "expected an estimator built for this step, received sfc-adaptive's");
+        return NULL;
+    }
+    if (get_array(fn, "q", args[0], 1, self->nq, 0, 0, &bq) < 0) return NULL;
+    if (get_vectors(fn, names, args + 1, 4, self->n, 0u, b) < 0) {
+        PyBuffer_Release(&bq);
+        return NULL;
+    }
+    inputs_core(self->n, self->nq, self->half, self->euclidean, self->lam, self->kd, DATA(bq),
+                DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(self->s), DATA(self->q4),
+                DATA(self->v4), DATA(self->a4));
+    release(b, 4);
+    PyBuffer_Release(&bq);
+    ncalls[E_ESTIMATOR_INPUTS]++;
+    Py_RETURN_NONE;
+}
+
+/* ctc_torque(r, v_d) -> bool: slotine_torque's terms into r[:n] (tau), then
+ * estimator_record. */
+static PyObject *estimator_ctc_torque(EstimatorObject *self, PyObject *const *args,
+                                      Py_ssize_t nargs) {
+    static const char *fn = "Estimator.ctc_torque";
+    Py_buffer br, bw;
+    if (check_nargs(fn, nargs, 2, "(r, v_d)") < 0) return NULL;
+    if (!self->stacked) {
+        fail(fn, "self", NULL, "expected an estimator built for this step, received sfc-adaptive's");
+        return NULL;
+    }
+    if (get_array(fn, "r", args[0], 1, 2 * self->half * self->n, 0, 1, &br) < 0) return NULL;
+    if (get_array(fn, "v_d", args[1], 1, self->n, 0, 0, &bw) < 0) {
+        PyBuffer_Release(&br);
+        return NULL;
+    }
+    double total, ss;
+    int clipped;
+    torque_core(self->P, self->n, self->p, self->friction, DATA(self->s), self->limit,
+                DATA(br), DATA(self->theta), DATA(bw), self->width, self->zone, self->g,
+                &total, &ss, &clipped);
+    PyBuffer_Release(&bw);
+    PyBuffer_Release(&br);
+    int rc = estimator_record(self, total, ss, clipped);
+    if (rc < 0) return NULL;
+    ncalls[E_ESTIMATOR_STEP]++;
+    return PyBool_FromLong(rc);
+}
+
+/* reset(dt, leak_dt): gain_dt = gains dt, the leak's share per sample, theta = theta0, the
+ * history and the saturated count cleared. */
+static PyObject *estimator_reset(EstimatorObject *self, PyObject *const *args,
+                                 Py_ssize_t nargs) {
+    static const char *fn = "Estimator.reset";
+    double dt, leak;
+    if (check_nargs(fn, nargs, 2, "(dt, leak_dt)") < 0) return NULL;
+    if (get_double(fn, "dt", args[0], 0.0, 1, &dt) < 0) return NULL;
+    if (get_double(fn, "leak_dt", args[1], 0.0, 0, &leak) < 0) return NULL;
+    for (Py_ssize_t k = 0; k < self->P; k++) {
+        double x = self->gains[k] * dt;
+        if (!isfinite(x)) {
+            fail_double(fn, "dt", dt, "expected gains times dt finite, received dt %R");
+            return NULL;
+        }
+    }
+    for (Py_ssize_t k = 0; k < self->P; k++) {
+        self->gain_dt[k] = self->gains[k] * dt;
+        DATA(self->theta)[k] = self->theta0[k];
+    }
+    self->leak_dt = leak;
+    self->samples = 0;
+    self->saturated_samples = 0;
+    Py_RETURN_NONE;
+}
+
+/* history() -> bytes: the estimate each recorded sample used, samples x P float64. */
+static PyObject *estimator_history(EstimatorObject *self, PyObject *Py_UNUSED(ignored)) {
+    return PyBytes_FromStringAndSize((const char *)self->rows,
+                                     (Py_ssize_t)sizeof(double) * self->samples * self->P);
+}
+
+static PyMethodDef estimator_methods[] = {
+    {"sfc_step", FASTCALL(estimator_sfc_step),
+     "sfc_step(tau, y, e, v, v_d) -> bool: payload_step's terms with the handle's parameters, "
+     "then the recorded, projected update (False: not finite, nothing recorded)."},
+    {"ctc_inputs", FASTCALL(estimator_ctc_inputs),
+     "ctc_inputs(q, d, v, v_d, a_d): slotine_inputs into the held q4, v4, a4 and s."},
+    {"ctc_torque", FASTCALL(estimator_ctc_torque),
+     "ctc_torque(r, v_d) -> bool: slotine_torque's terms into r[:n], then the update."},
+    {"reset", FASTCALL(estimator_reset),
+     "reset(dt, leak_dt): gains times dt, theta = theta0, history cleared."},
+    {"history", (PyCFunction)estimator_history, METH_NOARGS,
+     "history() -> bytes: samples x P float64, the estimate each sample used."},
+    {NULL, NULL, 0, NULL},
+};
+
+static PyMemberDef estimator_members[] = {
+    {"n", T_PYSSIZET, offsetof(EstimatorObject, n), READONLY, "Number of joints."},
+    {"size", T_PYSSIZET, offsetof(EstimatorObject, P), READONLY, "Estimated parameters P."},
+    {"samples", T_PYSSIZET, offsetof(EstimatorObject, samples), READONLY,
+     "Samples recorded since the last reset."},
+    {"saturated_samples", T_PYSSIZET, offsetof(EstimatorObject, saturated_samples), READONLY,
+     "Samples whose update was skipped for a clipped torque since the last reset."},
+    {NULL, 0, 0, 0, NULL},
+};
+
+static PyTypeObject EstimatorType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "sfc_pin._kernels.Estimator",
+    .tp_basicsize = sizeof(EstimatorObject),
+    .tp_dealloc = (destructor)estimator_dealloc,
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_DISALLOW_INSTANTIATION,
+    .tp_doc = "An adaptive law's estimator (built by estimator_new).",
+    .tp_methods = estimator_methods,
+    .tp_members = estimator_members,
+};
+
+/*
+ * estimator_new(theta, s, lam, bound, kd, limit, zone, gains, theta0, lo, hi, p, width,
+ * radius, dead_zone, freeze, euclidean, q4, v4, a4) -> Estimator.
+ * theta (P,) and s (n,) writable, held; lam, kd finite, bound, limit, zone >= 0 (inf allowed),
+ * all (n,); gains finite >= 0, theta0, lo <= hi (P,), P = p or p + 2 n, p in [1, 4];
+ * width > 0, radius >= 0 (inf: no moments; finite needs P >= 4), dead_zone >= 0 finite,
+ * freeze and euclidean 0 or 1; q4, v4, a4 all None (sfc-adaptive) or writable arrays of
+ * 2 (p + 1) nq, 2 (p + 1) n, 2 (p + 1) n values (ctc-adaptive; nq = n when euclidean).
+ */
+static PyObject *py_estimator_new(PyObject *Py_UNUSED(self), PyObject *const *args,
+                                  Py_ssize_t nargs) {
+    static const char *fn = "estimator_new";
+    static const char *const vnames[] = {"lam", "bound", "kd", "limit", "zone"};
+    static const char *const pnames[] = {"gains", "theta0", "lo", "hi"};
+    Py_buffer bv[5], bp[4];
+    Py_ssize_t p, freeze, euclidean;
+    double width, radius, dead_zone;
+    if (check_nargs(fn, nargs, 20, "(theta, s, lam, bound, kd, limit, zone, gains, theta0, lo, "
+                    "hi, p, width, radius, dead_zone, freeze, euclidean, q4, v4, a4)") < 0)
+        return NULL;
+    if (get_index(fn, "p", args[11], 1, 4, &p) < 0 ||
+        get_double(fn, "width", args[12], 0.0, 1, &width) < 0 ||
+        get_input(fn, "radius", args[13], &radius) < 0 ||
+        get_double(fn, "dead_zone", args[14], 0.0, 0, &dead_zone) < 0 ||
+        get_index(fn, "freeze", args[15], 0, 1, &freeze) < 0 ||
+        get_index(fn, "euclidean", args[16], 0, 1, &euclidean) < 0)
+        return NULL;
+    if (!(radius >= 0)) {
+        fail(fn, "radius", args[13], "expected a number >= 0, received %R", args[13]);
+        return NULL;
+    }
+    EstimatorObject *e = PyObject_New(EstimatorObject, &EstimatorType);
+    if (e == NULL) return NULL;
+    e->mem = NULL;
+    e->rows = NULL;
+    e->samples = e->capacity = e->saturated_samples = 0;
+    e->stacked = 0;
+    e->leak_dt = 0.0;
+    /* theta and s are acquired first: on any failure below the handle is released whole */
+    if (get_array(fn, "s", args[1], 1, -1, 0, 1, &e->s) < 0) {
+        PyObject_Free(e);
+        return NULL;
+    }
+    Py_ssize_t n = e->s.shape[0];
+    if (n < 1 || n > MAX_JOINTS) {
+        PyBuffer_Release(&e->s);
+        PyObject_Free(e);
+        fail(fn, "s", NULL, "expected 1 to %d joints, received %zd", MAX_JOINTS, n);
+        return NULL;
+    }
+    if (get_array(fn, "theta", args[0], 1, -1, 0, 1, &e->theta) < 0) {
+        PyBuffer_Release(&e->s);
+        PyObject_Free(e);
+        return NULL;
+    }
+    Py_ssize_t P = e->theta.shape[0];
+    e->n = n;
+    e->p = p;
+    e->P = P;
+    e->half = p + 1;
+    e->friction = P == p + 2 * n;
+    e->width = width;
+    e->radius = radius;
+    e->dead_zone = dead_zone;
+    e->freeze = (int)freeze;
+    e->euclidean = (int)euclidean;
+    PyObject *self_obj = (PyObject *)e;
+    if (P != p && P != p + 2 * n) {
+        Py_buffer t;
+        if (get_array(fn, "theta", args[0], 1, p + 2 * n, 0, 1, &t) == 0) PyBuffer_Release(&t);
+        Py_DECREF(self_obj);
+        return NULL;
+    }
+    if (isfinite(radius) && P < 4) {
+        fail(fn, "radius", args[13], "expected inf for a theta of %zd values, received %R", P,
+             args[13]);
+        Py_DECREF(self_obj);
+        return NULL;
+    }
+    e->mem = PyMem_Calloc((size_t)(5 * n + 6 * P), sizeof(double));
+    if (e->mem == NULL) {
+        Py_DECREF(self_obj);
+        return PyErr_NoMemory();
+    }
+    double **vecs[5] = {&e->lam, &e->bound, &e->kd, &e->limit, &e->zone};
+    for (int k = 0; k < 5; k++) *vecs[k] = e->mem + k * n;
+    double **pars[4] = {&e->gains, &e->theta0, &e->lo, &e->hi};
+    for (int k = 0; k < 4; k++) *pars[k] = e->mem + 5 * n + k * P;
+    e->gain_dt = e->mem + 5 * n + 4 * P;
+    e->g = e->mem + 5 * n + 5 * P;
+    if (get_vectors(fn, vnames, args + 2, 5, n, 0u, bv) < 0) {
+        Py_DECREF(self_obj);
+        return NULL;
+    }
+    if (get_vectors(fn, pnames, args + 7, 4, P, 0u, bp) < 0) {
+        release(bv, 5);
+        Py_DECREF(self_obj);
+        return NULL;
+    }
+    for (int k = 0; k < 5; k++) memcpy(*vecs[k], DATA(bv[k]), (size_t)n * sizeof(double));
+    for (int k = 0; k < 4; k++) memcpy(*pars[k], DATA(bp[k]), (size_t)P * sizeof(double));
+    release(bp, 4);
+    release(bv, 5);
+    for (int k = 0; k < 5; k++) {
+        int finite = k == 0 || k == 2;
+        Py_ssize_t bad = first_bad(*vecs[k], n, finite);
+        if (bad >= 0) {
+            fail_double(fn, vnames[k], (*vecs[k])[bad],
+                        finite ? "expected finite gains, received %R"
+                               : "expected values >= 0 (inf allowed), received %R");
+            Py_DECREF(self_obj);
+            return NULL;
+        }
+    }
+    for (Py_ssize_t i = 0; i < P; i++) {
+        if (!(isfinite(e->gains[i]) && e->gains[i] >= 0)) {
+            fail_double(fn, "gains", e->gains[i], "expected finite gains >= 0, received %R");
+            Py_DECREF(self_obj);
+            return NULL;
+        }
+        if (!(e->lo[i] <= e->hi[i])) {
+            fail_double(fn, "lo", e->lo[i], "expected bounds lo <= hi, received %R");
+            Py_DECREF(self_obj);
+            return NULL;
+        }
+    }
+    int none = (args[17] == Py_None) + (args[18] == Py_None) + (args[19] == Py_None);
+    if (none != 0 && none != 3) {
+        fail(fn, "q4", NULL, "expected q4, v4 and a4 all arrays or all None");
+        Py_DECREF(self_obj);
+        return NULL;
+    }
+    if (none == 0) {
+        Py_ssize_t copies = 2 * e->half;
+        if (get_array(fn, "v4", args[18], 1, copies * n, 0, 1, &e->v4) < 0) {
+            Py_DECREF(self_obj);
+            return NULL;
+        }
+        if (get_array(fn, "a4", args[19], 1, copies * n, 0, 1, &e->a4) < 0) {
+            PyBuffer_Release(&e->v4);
+            Py_DECREF(self_obj);
+            return NULL;
+        }
+        if (get_array(fn, "q4", args[17], 1, -1, 0, 1, &e->q4) < 0) {
+            PyBuffer_Release(&e->v4);
+            PyBuffer_Release(&e->a4);
+            Py_DECREF(self_obj);
+            return NULL;
+        }
+        Py_ssize_t size = e->q4.shape[0];
+        e->stacked = 1;
+        e->nq = size / copies;
+        if (size % copies != 0 || e->nq < 1 || (euclidean && e->nq != n)) {
+            fail(fn, "q4", NULL, "expected a multiple of %zd values (%zd when euclidean), "
+                 "received %zd", copies, copies * n, size);
+            Py_DECREF(self_obj);
+            return NULL;
+        }
+    }
+    ncalls[E_ESTIMATOR_NEW]++;
+    return self_obj;
+}
+
 
 static PyMethodDef methods[] = {
     {"bank_new", FASTCALL(py_bank_new),
@@ -1499,6 +1917,9 @@ static PyMethodDef methods[] = {
      "tau = 2 rA - rC + Y theta into r[:n], Y_k = 2 (rB_k + rD_k), g = Y's."},
     {"adapt_update", FASTCALL(py_adapt_update),
      "adapt_update(theta, g, gain_dt, leak_dt, theta0, lo, hi, radius): the projected update."},
+    {"estimator_new", FASTCALL(py_estimator_new),
+     "estimator_new(theta, s, lam, bound, kd, limit, zone, gains, theta0, lo, hi, p, width, "
+     "radius, dead_zone, freeze, euclidean, q4, v4, a4) -> Estimator."},
     {"calls", (PyCFunction)py_calls, METH_NOARGS,
      "calls() -> dict: completed calls of each entry point since import."},
     {NULL, NULL, 0, NULL},
@@ -1517,13 +1938,16 @@ PyMODINIT_FUNC PyInit__kernels(void) {
     InputError = PyObject_GetAttrString(errors, "InputError");
     Py_DECREF(errors);
     if (InputError == NULL) return NULL;
-    if (PyType_Ready(&BankType) < 0 || PyType_Ready(&PlantType) < 0) return NULL;
+    if (PyType_Ready(&BankType) < 0 || PyType_Ready(&PlantType) < 0 ||
+        PyType_Ready(&EstimatorType) < 0)
+        return NULL;
     PyObject *m = PyModule_Create(&module);
     if (m == NULL) return NULL;
     if (PyModule_AddIntConstant(m, "MAX_JOINTS", MAX_JOINTS) < 0 ||
         PyModule_AddIntConstant(m, "MAX_ITERATIONS", MAX_ITERATIONS) < 0 ||
         PyModule_AddObjectRef(m, "Bank", (PyObject *)&BankType) < 0 ||
-        PyModule_AddObjectRef(m, "Plant", (PyObject *)&PlantType) < 0) {
+        PyModule_AddObjectRef(m, "Plant", (PyObject *)&PlantType) < 0 ||
+        PyModule_AddObjectRef(m, "Estimator", (PyObject *)&EstimatorType) < 0) {
         Py_DECREF(m);
         return NULL;
     }

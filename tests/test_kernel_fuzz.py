@@ -246,15 +246,64 @@ def _case_builders():
             lambda r: r == 0,
         ),
     }
-    return K, cases, raises
+    P = 1 + 2 * N  # a mass and each joint's friction
+    est_args = [np.zeros(P), np.empty(N), ones, ones, ones, 10 * ones, np.zeros(N), np.ones(P),
+                np.zeros(P), np.zeros(P), np.full(P, 10.0), 1, 1.0, np.inf, 0.0, 1, 1, None,
+                None, None]
+    stacks = (np.empty(4 * N), np.empty(4 * N), np.empty(4 * N))
+    est_sfc = K.estimator_new(*est_args)
+    est_ctc = K.estimator_new(*est_args[:17], *stacks)
+    vp = _vectors_in(P)
+    cases["estimator_new"] = (
+        est_args,
+        {0: [*vp, _read_only(P), np.zeros(P + 1)], 1: vout,
+         2: [*vin, np.full(N, np.nan), np.full(N, np.inf)], 3: [*vin, -ones, np.full(N, np.nan)],
+         4: [*vin, np.full(N, np.nan)], 5: [*vin, -ones], 6: [*vin, -ones],
+         7: [*vp, -np.ones(P), np.full(P, np.nan), np.full(P, np.inf)], 8: vp,
+         9: [*vp, np.full(P, 20.0), np.full(P, np.nan)], 10: vp, 11: _integers(1, 4),
+         12: _numbers(True), 13: [np.nan, -1.0, None, "1", True, 1j, [1.0]],
+         14: _numbers(False), 15: _integers(0, 1), 16: _integers(0, 1),
+         # q4 alone an array (v4, a4 None), or not an array of 4 N values
+         17: [stacks[0], *_vectors_in(4 * N)[1:]], 18: [stacks[1]], 19: [stacks[2]]},
+        [(), (np.zeros(P),), (*est_args[:17], np.empty(4 * N), np.empty(4 * N), np.empty(3 * N)),
+         (*est_args[:17], np.empty(4 * N + 1), np.empty(4 * N), np.empty(4 * N)),
+         (*est_args[:17], _read_only(4 * N), np.empty(4 * N), np.empty(4 * N))],
+        lambda e: e.n == N and e.size == P and e.samples == 0,
+    )
+    cases["Estimator.sfc_step"] = (
+        [np.zeros(N), ones, ones, ones, 1.5 * ones],
+        {0: vout, 1: vin, 2: vin, 3: vin, 4: vin},
+        [(), (ones,), (ones, ones, ones, ones, ones, ones)],
+        lambda r: r is True and est_sfc.samples >= 1,
+    )
+    cases["Estimator.ctc_inputs"] = (
+        [ones, 2 * ones, ones, 3 * ones, ones],
+        {0: vin, 1: vin, 2: vin, 3: vin, 4: vin},
+        [(), (ones,)],
+        lambda r: r is None,
+    )
+    cases["Estimator.ctc_torque"] = (
+        [np.ones(4 * N), ones],
+        {0: [*_vectors_in(4 * N), _read_only(4 * N), np.ones(3 * N)], 1: vin},
+        [(), (np.ones(4 * N),)],
+        lambda r: r is True,
+    )
+    cases["Estimator.reset"] = (
+        [1e-3, 0.0], {0: _numbers(True), 1: _numbers(False)}, [(), (1e-3,)],
+        lambda r: r is None and est_sfc.samples == 0,
+    )
+    methods = {"Estimator.sfc_step": est_sfc.sfc_step, "Estimator.reset": est_sfc.reset,
+               "Estimator.ctc_inputs": est_ctc.ctc_inputs,
+               "Estimator.ctc_torque": est_ctc.ctc_torque}
+    return K, cases, raises, methods
 
 
 def run_batch(name: str) -> None:
     """Run one entry point's hostile calls; print a JSON report on stdout."""
     from sfc_pin.errors import InputError
 
-    K, cases, raises = _case_builders()
-    fn = getattr(K, name)
+    K, cases, raises, methods = _case_builders()
+    fn = methods[name] if name in methods else getattr(K, name)
     valid, substitutions, extra, check = cases[name]
     hostile = [(*valid[:k], value, *valid[k + 1:])
                for k, values in substitutions.items() for value in values]
@@ -284,7 +333,9 @@ def run_batch(name: str) -> None:
 @pytest.mark.parametrize("name", ["bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",
                                   "plant_new", "plant_step", "plant_reset", "clip",
                                   "payload_step", "slotine_inputs", "slotine_torque",
-                                  "adapt_update"])
+                                  "adapt_update", "estimator_new", "Estimator.sfc_step",
+                                  "Estimator.ctc_inputs", "Estimator.ctc_torque",
+                                  "Estimator.reset"])
 def test_hostile_arguments_raise_kernel_error(name):
     """The batch's process survives, every hostile call raises InputError naming the entry
     point, and a valid call afterwards gives the right value."""
@@ -299,12 +350,16 @@ def test_hostile_arguments_raise_kernel_error(name):
 
 
 def test_every_entry_point_is_fuzzed():
-    """The batches cover every public function of the compiled module (a new entry point
-    needs its hostile cases)."""
+    """The batches cover every public function of the compiled module and every method of
+    its estimator handle taking arguments (a new entry point needs its hostile cases)."""
     from sfc_pin import _kernels as K
+
+    methods = {n for n in dir(K.Estimator) if not n.startswith("_")
+               and callable(getattr(K.Estimator, n))}
+    assert methods - {"history"} == {"sfc_step", "ctc_inputs", "ctc_torque", "reset"}
 
     functions = {n for n in dir(K) if callable(getattr(K, n)) and not n[0].isupper()}
     assert functions - {"calls"} == {"bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",
                                      "plant_new", "plant_step", "plant_reset", "clip",
                                      "payload_step", "slotine_inputs", "slotine_torque",
-                                     "adapt_update"}
+                                     "adapt_update", "estimator_new"}

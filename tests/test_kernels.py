@@ -12,7 +12,6 @@ import json
 import os
 import subprocess
 import sys
-from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -22,6 +21,7 @@ import sfc_pin
 from sfc_pin import kernels
 from sfc_pin.control.adaptive import AdaptiveComputedTorqueController, AdaptiveSFCController
 from sfc_pin.control.payload_terms import (
+    EstimatorNumpy,
     adapt_update_numpy,
     payload_step_numpy,
     slotine_inputs_numpy,
@@ -364,22 +364,25 @@ def test_adapt_update_contract(update):
 
 @compiled
 def test_sfc_adaptive_runs_the_compiled_payload_step(arm):
-    """sfc-adaptive makes one payload_step per sample, and its torques and estimates equal
-    those of the same law on the NumPy twin."""
+    """sfc-adaptive makes one estimator step per sample, and its torques, estimates and
+    history equal those of the same law on the NumPy twin of the estimator."""
     bank = sfc_pin.SectorialFuzzyBank.paper()
     laws = [AdaptiveSFCController(arm, bank, initial_mass=0.2) for _ in range(2)]
     twin = laws[1]
-    twin._payload_terms = partial(payload_step_numpy, *twin._payload_terms.args)
+    twin._payload_terms = twin._bind_estimator(factory=EstimatorNumpy).sfc_step
     rng = np.random.default_rng(2)
     for law in laws:
         law.reset(1e-3)
-    before = _calls("payload_step")
+    before = _calls("estimator_step")
     for _ in range(50):
         q, v, q_d, v_d, a_d = (rng.uniform(-2, 2, 2) for _ in range(5))
         tau = [law.torque(q, v, q_d, v_d, a_d) for law in laws]
         np.testing.assert_allclose(tau[0], tau[1], rtol=1e-14, atol=1e-12)
-        assert laws[0].estimate == pytest.approx(laws[1].estimate, rel=1e-12, abs=1e-15)
-    assert _calls("payload_step") - before == 50
+        np.testing.assert_allclose(laws[0]._theta, laws[1]._theta, rtol=1e-12, atol=1e-15)
+    assert _calls("estimator_step") - before == 50
+    np.testing.assert_allclose(laws[0].parameter_history, laws[1].parameter_history,
+                               rtol=1e-12, atol=1e-15)
+    assert laws[0].parameter_history.shape == (50, 5)
     assert laws[0].estimate != 0.2  # the estimate moved
 
 
@@ -454,24 +457,24 @@ def test_slotine_kernels_contract(kernel, euclidean, p):
 
 @compiled
 def test_ctc_adaptive_runs_the_compiled_kernels():
-    """ctc-adaptive makes one slotine_inputs and one slotine_torque per sample, with the
-    torques and estimates of the same law on the NumPy twins."""
+    """ctc-adaptive makes one estimator input and one estimator step per sample, with the
+    torques and estimates of the same law on the NumPy twin of the estimator."""
     robot = sfc_pin.load_robot("panda")
     laws = [AdaptiveComputedTorqueController(robot, initial_mass=0.5, freeze_when_saturated=False)
             for _ in range(2)]
     twin = laws[1]
-    twin._inputs = partial(slotine_inputs_numpy, *twin._inputs.args)
-    twin._terms = partial(slotine_torque_numpy, *twin._terms.args)
+    est = twin._bind_estimator(factory=EstimatorNumpy)
+    twin._inputs, twin._terms = est.ctc_inputs, est.ctc_torque
     rng = np.random.default_rng(4)
     for law in laws:
         law.reset(1e-3)
-    before = {k: _calls(k) for k in ("slotine_inputs", "slotine_torque")}
+    before = {k: _calls(k) for k in ("estimator_inputs", "estimator_step")}
     for _ in range(30):
         q, q_d = (robot.configuration(rng.uniform(-1, 1, robot.nv)) for _ in range(2))
         v, v_d, a_d = (rng.uniform(-1, 1, robot.nv) for _ in range(3))
         tau = [law.torque(q, v, q_d, v_d, a_d) for law in laws]
         np.testing.assert_allclose(tau[0], tau[1], rtol=1e-13, atol=1e-10)
-        assert laws[0].estimate == pytest.approx(laws[1].estimate, rel=1e-12, abs=1e-15)
+        np.testing.assert_allclose(laws[0]._theta, laws[1]._theta, rtol=1e-12, atol=1e-12)
     assert all(_calls(k) - before[k] == 30 for k in before)
     assert laws[0].estimate != 0.5
 
@@ -493,3 +496,115 @@ def test_laws_take_strided_inputs(arm, law):
             wide[::2] = x
             views.append(wide[::2])
         assert strided.torque(*views).tolist() == plain.torque(*args).tolist()
+
+
+def _estimator_args(rng, n, p, friction, stacked, euclidean=1):
+    """Valid, random arguments of ``estimator_new`` (a law's parameters, fresh arrays)."""
+    P = p + 2 * n if friction else p
+    lo = np.r_[0.0, np.full(p - 1, -np.inf), np.zeros(P - p)]
+    hi = np.r_[5.0, np.full(p - 1, np.inf), np.full(P - p, 3.0)]
+    half = p + 1
+    stacks = ((np.empty(2 * half * n), np.empty(2 * half * n), np.empty(2 * half * n))
+              if stacked else (None, None, None))
+    return [np.r_[1.0, np.zeros(P - 1)], np.empty(n), rng.uniform(1, 5, n),
+            np.full(n, np.inf) if stacked else rng.uniform(0.5, 2, n), np.full(n, 3.0),
+            rng.uniform(3, 8, n), rng.uniform(0, 0.3, n), rng.uniform(10, 200, P),
+            np.r_[1.0, np.zeros(P - 1)], lo, hi, p, 0.05, 0.3 if p == 4 else np.inf, 0.2, 1,
+            euclidean, *stacks]
+
+
+@pytest.mark.skipif(kernels.native is None, reason=kernels.describe())
+@pytest.mark.parametrize("p", [1, 4])
+@pytest.mark.parametrize("friction", [True, False])
+@pytest.mark.parametrize("stacked", [False, True])
+def test_estimator_handle_is_its_numpy_twin(p, friction, stacked):
+    """The compiled Estimator and EstimatorNumpy, built from the same arguments, give the same
+    s, torques (tau for sfc-adaptive, r[:n] for ctc-adaptive), estimates, history and frozen
+    count along 40 random samples, some clipped (frozen) and some inside the dead zone; a
+    non-finite sample records nothing; reset returns theta0 and clears the history; each
+    step equals the stateless kernels (payload_step or slotine_torque, then adapt_update)."""
+    rng = np.random.default_rng(11 + p + 2 * friction + 4 * stacked)
+    n = 3
+    args = _estimator_args(rng, n, p, friction, stacked)
+    copy = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
+    handles = [kernels.native.estimator_new(*args), EstimatorNumpy(*copy)]
+    own = [args, copy]
+    for h in handles:
+        h.reset(1e-3, 1e-4)
+    theta_ref = args[0].copy()
+    for sample in range(40):
+        scale = 0.01 if sample % 5 == 0 else 1.0  # inside the dead zone now and then
+        v, v_d, e, a_d = (scale * rng.uniform(-1, 1, n) for _ in range(4))
+        q = rng.uniform(-1, 1, n)
+        y = rng.uniform(-2, 2, p * n)
+        big = 4.0 if sample % 7 == 0 else 1.0  # a clipped torque: the update frozen
+        r0 = rng.uniform(-1, 1, 2 * (p + 1) * n) * big
+        results = []
+        for h, a in zip(handles, own, strict=True):
+            if stacked:
+                h.ctc_inputs(q, q + e, v, v_d, a_d)
+                r = r0.copy()
+                ok = h.ctc_torque(r, v_d)
+                results.append((ok, r[:n].copy(), a[1].copy(), a[0].copy(), *(x.copy()
+                                for x in a[17:])))
+            else:
+                tau = np.full(n, 3.0 * big)
+                ok = h.sfc_step(tau, y, e, v, v_d)
+                results.append((ok, tau, a[1].copy(), a[0].copy()))
+        for x, y_ in zip(*results, strict=True):
+            np.testing.assert_allclose(x, y_, rtol=1e-13, atol=1e-13)
+        # the stateless kernels, step by step
+        g = np.empty(args[0].size)
+        if stacked:
+            s = np.empty(n)
+            slotine_inputs_numpy(*(np.empty(x.size) for x in args[17:]), s, args[2], args[4], 1,
+                                 q, q + e, v, v_d, a_d)
+            r = r0.copy()
+            _, ss, clipped = slotine_torque_numpy(s, args[5], r, theta_ref, v_d, 0.05,
+                                                      args[6], g)
+        else:
+            tau, s = np.full(n, 3.0 * big), np.empty(n)
+            _, ss, clipped = payload_step_numpy(s, args[2], args[3], args[5], tau, y, e, v,
+                                                    v_d, theta_ref, 0.05, args[6], g)
+        if not clipped and ss >= 0.2**2:
+            adapt_update_numpy(theta_ref, g, args[7] * 1e-3, 1e-4, args[8], args[9], args[10],
+                               args[13])
+        np.testing.assert_allclose(args[0], theta_ref, rtol=1e-12, atol=1e-14)
+    history = [np.frombuffer(h.history()).reshape(-1, args[0].size) for h in handles]
+    np.testing.assert_allclose(history[0], history[1], rtol=1e-13, atol=1e-13)
+    assert history[0].shape == (40, args[0].size)
+    assert handles[0].saturated_samples == handles[1].saturated_samples > 0
+    assert not np.allclose(args[0], args[8])  # the estimate moved
+    for h, a in zip(handles, own, strict=True):
+        bad = np.full(n, np.nan)
+        if stacked:
+            h.ctc_inputs(q, q, bad, v_d, a_d)
+            assert h.ctc_torque(np.full(2 * (p + 1) * n, np.nan), v_d) is False
+        else:
+            assert h.sfc_step(np.ones(n), y, bad, v, v_d) is False
+        assert h.samples == 40
+        h.reset(1e-3, 0.0)
+        assert h.samples == 0 and h.saturated_samples == 0
+        np.testing.assert_array_equal(a[0], a[8])
+
+
+@pytest.mark.parametrize("factory", [pytest.param(EstimatorNumpy, id="numpy")] + (
+    [pytest.param(kernels.native.estimator_new, id="compiled")]
+    if kernels.native is not None else []))
+def test_estimator_refuses_the_other_laws_step(factory):
+    """A handle built without stacked RNEA inputs refuses ctc-adaptive's steps and one built
+    with them refuses sfc-adaptive's, with InputError naming the method; theta of a size
+    other than p or p + 2 n is refused at construction."""
+    rng = np.random.default_rng(3)
+    sfc = factory(*_estimator_args(rng, 2, 1, True, False))
+    ctc = factory(*_estimator_args(rng, 2, 1, True, True))
+    with pytest.raises(InputError, match=r"^Estimator.ctc_inputs: self: expected"):
+        sfc.ctc_inputs(*(np.ones(2) for _ in range(5)))
+    with pytest.raises(InputError, match=r"^Estimator.ctc_torque: self: expected"):
+        sfc.ctc_torque(np.ones(8), np.ones(2))
+    with pytest.raises(InputError, match=r"^Estimator.sfc_step: self: expected"):
+        ctc.sfc_step(np.ones(2), np.ones(2), np.ones(2), np.ones(2), np.ones(2))
+    args = _estimator_args(rng, 2, 1, True, False)
+    args[0] = np.zeros(3)
+    with pytest.raises(InputError, match=r"^estimator_new: theta: expected shape \(5,\)"):
+        factory(*args)

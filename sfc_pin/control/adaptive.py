@@ -86,7 +86,6 @@ from sfc_pin.control.parameter_estimate import (
     noise_gain_factor,
     sliding_noise,
 )
-from sfc_pin.control.payload_terms import payload_step, slotine_inputs, slotine_torque
 from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.robot import Robot
@@ -343,10 +342,10 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
         copies = 2 * (p + 1)
         q4, v4, a4 = np.empty(copies * nq), np.empty(copies * n), np.empty(copies * n)
         self._s = np.empty(n)
-        self._inputs = partial(slotine_inputs, q4, v4, a4, self._s, self.lam, self.kd,
-                               int(self._euclidean))
+        est = self._bind_estimator(self._s, np.full(n, np.inf), self.kd, int(self._euclidean),
+                                   (q4, v4, a4))
+        self._inputs, self._terms = est.ctc_inputs, est.ctc_torque
         self._rnea = partial(pin.rnea, self._stack, self._stack_data, q4, v4, a4)
-        self._terms = partial(slotine_torque, self._s, self._limit)
         self._n = n
 
     def _set_columns(self) -> None:
@@ -387,11 +386,10 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
             self._inputs(q, q_d if self._euclidean else pin.difference(self.model, q, q_d),
                          v, v_d, a_d)
             r = self._rnea()
-            total, ss, clipped = self._terms(r, self._theta, v_d, self.friction_width,
-                                             self.friction_zone, self._g)
+            recorded = self._terms(r, v_d)
         except (AttributeError, TypeError, ValueError) as exc:
             return self._refused(exc, q, v, q_d, v_d, a_d)
-        if not self._update(total, ss, clipped):
+        if not recorded:
             raise self._bad_input(q, v, q_d, v_d, a_d)
         return r[:self._n]
 
@@ -476,13 +474,12 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
         self.sliding_bound = np.array([pt.error_rate[0] for pt in bank.partitions]) \
             + self.lam * np.array([pt.error[0] for pt in bank.partitions])
         self.sliding_bound.flags.writeable = False
-        #: ``payload_terms(tau, y, e, v, v_d, theta, width, zone, g) -> (sum g, s's,
-        #: clipped)``:
-        #: sat(s) into ``self._s_sat`` and ``tau += Y theta`` in place
-        #: (:func:`sfc_pin.control.payload_terms.payload_step_numpy`).
+        #: ``payload_terms(tau, y, e, v, v_d) -> recorded``: sat(s) into ``self._s_sat``,
+        #: ``tau += Y theta`` in place and the estimate's update (the law's estimator handle,
+        #: :data:`sfc_pin.control.payload_terms.estimator_new`).
         self._s_sat = np.empty(n)
-        self._payload_terms = partial(payload_step, self._s_sat, self.lam, self.sliding_bound,
-                                      self._limit)
+        self._payload_terms = self._bind_estimator(self._s_sat, self.sliding_bound,
+                                                   np.zeros(n)).sfc_step
 
     def _set_columns(self) -> None:
         """The stacked column models get the payload's columns at the current
@@ -525,11 +522,9 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
             a = self._outer(e, v, v_d, a_d)
             tau = pin.rnea(self.model, self.data, q, v, a)
             y = self._column_torques(q, v, a)
-            total, ss, clipped = self._payload_terms(tau, y, e, v, v_d, self._theta,
-                                                     self.friction_width, self.friction_zone,
-                                                     self._g)
+            recorded = self._payload_terms(tau, y, e, v, v_d)
         except (AttributeError, TypeError, ValueError) as exc:
             return self._refused(exc, q, v, q_d, v_d, a_d)
-        if not self._update(total, ss, clipped):
+        if not recorded:
             raise self._bad_input(q, v, q_d, v_d, a_d)
         return tau

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import partial
 from typing import Any
 
 import numpy as np
@@ -42,7 +41,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from sfc_pin.control.noise import SensorNoise
-from sfc_pin.control.payload_terms import adapt_update
+from sfc_pin.control.payload_terms import estimator_new
 from sfc_pin.errors import InputError, SettingsError, UnknownNameError
 from sfc_pin.model.frames import frame_id
 from sfc_pin.model.mismatch import frame_names, tip_frame
@@ -431,19 +430,32 @@ class ParameterEstimator:
         self._lo, self._hi = np.array(lows), np.array(highs)
         self._theta0 = np.zeros(self.gains.size)
         self._theta0[0] = self.initial_mass
+        #: The estimate the next sample uses (written in place by the estimator handle).
         self._theta = self._theta0.copy()
-        self._g = np.zeros(self.gains.size)
-        self._gain_dt = np.zeros(self.gains.size)  # gains * dt; 0 until reset()
         self._com_lin = np.zeros(3)
-        self._rows: list[np.ndarray] = []
-        self._adapt = self._bind_update(0.0)
-        #: Samples since the last reset whose update was skipped because the commanded
-        #: torque exceeded the effort limit (freeze_when_saturated).
-        self.saturated_samples = 0
+        self._estimator: Any = None
+        self._estimator_args: tuple[Any, ...] = ()
 
-    def _bind_update(self, leak_dt: float) -> partial[None]:
-        return partial(adapt_update, self._theta, self._g, self._gain_dt, leak_dt,
-                       self._theta0, self._lo, self._hi, self.com_radius)
+    def _bind_estimator(self, s: np.ndarray | None = None, bound: np.ndarray | None = None,
+                        kd: np.ndarray | None = None, euclidean: int = 0,
+                        stacks: tuple[np.ndarray | None, ...] = (None, None, None),
+                        factory: Any = None) -> Any:
+        """Build the law's estimator handle (:data:`sfc_pin.control.payload_terms.
+        estimator_new`, or ``factory`` with the same arguments, such as its NumPy twin) over
+        this law's ``theta``, its sliding variable ``s`` [rad/s] and its parameters:
+        ``bound`` [rad/s] of sat(s) (inf for none), ``kd`` [1/s] (ctc-adaptive's), and
+        ctc-adaptive's stacked RNEA inputs. The handle copies the parameters: a later call
+        (``s`` and the rest omitted) builds another over the same arrays and values."""
+        if not self._estimator_args:
+            self._estimator_args = (
+                self._theta, s, self.lam, np.ascontiguousarray(bound, dtype=float),
+                np.ascontiguousarray(kd, dtype=float), self._limit,
+                np.ascontiguousarray(self.friction_zone), self.gains, self._theta0,
+                self._lo, self._hi, self._p, self.friction_width, self.com_radius,
+                self.dead_zone, int(self.freeze_when_saturated), int(euclidean), *stacks)
+        self._estimator = (estimator_new if factory is None else factory)(
+            *self._estimator_args)
+        return self._estimator
 
     def _columns(self) -> np.ndarray:
         """The payload's columns as dynamic parameters at the current linearisation."""
@@ -460,11 +472,7 @@ class ParameterEstimator:
         if not _is_number(dt) or not (np.isfinite(dt) and dt > 0):
             raise InputError(f"reset: dt: expected a positive sample period [s], got {dt!r}",
                              field="dt", value=dt)
-        self._gain_dt[:] = self.gains * float(dt)
-        self._adapt = self._bind_update(self.leakage * float(dt))
-        self._rows = []
-        self.saturated_samples = 0
-        self._theta[:] = self._theta0
+        self._estimator.reset(float(dt), self.leakage * float(dt))
         if self._p == 4 and np.any(self._com_lin):
             self._com_lin[:] = 0.0
             self._set_columns()
@@ -478,20 +486,11 @@ class ParameterEstimator:
             self._com_lin[:] = c
             self._set_columns()
 
-    def _update(self, total: float, ss: float, clipped: int) -> bool:
-        """Record the estimate this sample used, then the projected Euler step of
-        ``theta' = Gamma Y's - leakage (theta - theta0)`` unless frozen: ``clipped > 0`` (the
-        torque clip's verdict) with freeze_when_saturated, or ``ss = |s|^2`` below the dead
-        zone's square. False (nothing recorded) when ``total`` (the sum of ``Y's``) is not
-        finite."""
-        if not math.isfinite(total):
-            return False
-        self._rows.append(self._theta.copy())
-        if self.freeze_when_saturated and clipped > 0:
-            self.saturated_samples += 1
-        elif not self.dead_zone or ss >= self.dead_zone * self.dead_zone:
-            self._adapt()
-        return True
+    @property
+    def saturated_samples(self) -> int:
+        """Samples since the last reset whose update was skipped because the commanded
+        torque exceeded the effort limit (freeze_when_saturated)."""
+        return int(self._estimator.saturated_samples)
 
     @property
     def estimate(self) -> float:
@@ -515,7 +514,8 @@ class ParameterEstimator:
     def parameter_history(self) -> np.ndarray:
         """The estimated parameters each sample's torque used since the last reset, shape
         (samples, P): ``[mass, (m c), fv..., fc...]`` (a new array)."""
-        return np.array(self._rows, dtype=float).reshape(len(self._rows), self.gains.size)
+        rows = np.frombuffer(self._estimator.history(), dtype=float)
+        return rows.reshape(-1, self.gains.size).copy()
 
     @property
     def history(self) -> np.ndarray:

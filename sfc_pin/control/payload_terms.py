@@ -16,7 +16,13 @@ and per joint the desired velocity ``v_d`` and its smooth sign ``tanh(v_d / widt
 - ``slotine_inputs`` and ``slotine_torque``: ``ctc-adaptive``'s inputs of its RNEA on
   stacked copies of the robot, and its torque and ``Y's`` from that RNEA's result
   (:class:`sfc_pin.control.adaptive.AdaptiveComputedTorqueController` gives the identity);
-- ``adapt_update``: both laws' projected update of ``theta``.
+- ``adapt_update``: both laws' projected update of ``theta``;
+- :data:`estimator_new`: a handle built once per law with its parameters, bounds, gains and
+  history (the compiled ``Estimator``, or :class:`EstimatorNumpy`), whose step does the
+  above with only the sample's arrays: ``sfc_step`` (``payload_step`` then the update),
+  ``ctc_inputs`` and ``ctc_torque`` (``slotine_inputs``, ``slotine_torque`` then the
+  update). Passing the law's 18 or so arrays to each kernel call cost as much as the
+  kernels' arithmetic.
 
 Units: errors [rad], velocities [rad/s], accelerations [rad/s^2], torques [N m], masses [kg],
 gains [1/s].
@@ -33,7 +39,11 @@ import numpy as np
 from sfc_pin.errors import InputError
 from sfc_pin.kernels import clip_verdict, native, vector
 
-__all__ = ["adapt_update", "adapt_update_numpy", "payload_step", "payload_step_numpy",
+#: The most joints an estimator serves (the compiled kernels' MAX_JOINTS).
+MAX_JOINTS = 4096
+
+__all__ = ["EstimatorNumpy", "adapt_update", "adapt_update_numpy", "estimator_new",
+           "payload_step", "payload_step_numpy",
            "slotine_inputs", "slotine_inputs_numpy", "slotine_torque", "slotine_torque_numpy"]
 
 _SQRT2 = math.sqrt(2.0)
@@ -276,6 +286,155 @@ def _number(function: str, name: str, x: Any, finite: bool) -> float:
     return float(x)
 
 
+class EstimatorNumpy:
+    """NumPy twin of the compiled ``Estimator`` (``estimator_new``): an adaptive law's
+    parameters copied once, its estimate ``theta`` and sliding variable ``s`` the caller's
+    arrays (written in place), and the history of ``theta`` its own.
+
+    Args (as the compiled ``estimator_new``): ``theta`` (P,) and ``s`` (n,) float64, written;
+    ``lam``, ``kd`` [1/s] finite, ``bound`` [rad/s] (sfc-adaptive's sat of s; inf for none),
+    ``limit`` [N m] and ``zone`` [rad/s] >= 0, all (n,); ``gains`` (the adaptation gains,
+    finite >= 0), ``theta0``, ``lo <= hi`` (P,), with P = p or p + 2 n; ``p`` the payload's
+    columns (1 to 4); ``width`` [rad/s] > 0; ``radius`` [m] >= 0 (inf: no moments);
+    ``dead_zone`` [rad/s] >= 0 of ``|s|``; ``freeze`` 1 to skip the update at a clipped
+    sample; ``euclidean`` 1 when ``e = q_d - q``; ``q4``, ``v4``, ``a4`` ctc-adaptive's
+    stacked RNEA inputs (written by :meth:`ctc_inputs`), or all None (sfc-adaptive).
+    """
+
+    def __init__(self, theta: np.ndarray, s: np.ndarray, lam: np.ndarray, bound: np.ndarray,
+                 kd: np.ndarray, limit: np.ndarray, zone: np.ndarray, gains: np.ndarray,
+                 theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray, p: int, width: float,
+                 radius: float, dead_zone: float, freeze: int, euclidean: int,
+                 q4: np.ndarray | None, v4: np.ndarray | None, a4: np.ndarray | None) -> None:
+        fn = "estimator_new"
+        n = np.shape(s)[0] if isinstance(s, np.ndarray) and s.ndim == 1 else -1
+        vector(fn, "s", s, n)
+        if not 1 <= n <= MAX_JOINTS:
+            raise InputError(f"{fn}: s: expected 1 to {MAX_JOINTS} joints, received {n}",
+                             field="s", value=n)
+        P = np.shape(theta)[0] if isinstance(theta, np.ndarray) and theta.ndim == 1 else -1
+        vector(fn, "theta", theta, P)
+        for name, flag in (("p", p), ("freeze", freeze), ("euclidean", euclidean)):
+            top = 4 if name == "p" else 1
+            if isinstance(flag, bool) or not isinstance(flag, (int, np.integer)) or not (
+                    (1 if name == "p" else 0) <= flag <= top):
+                raise InputError(f"{fn}: {name}: expected an integer in "
+                                 f"[{1 if name == 'p' else 0}, {top}], received {flag!r}",
+                                 field=name, value=flag)
+        if P not in (p, p + 2 * n):
+            vector(fn, "theta", theta, p + 2 * n)
+        per_joint = {"lam": lam, "bound": bound, "kd": kd, "limit": limit, "zone": zone}
+        copies = {name: vector(fn, name, x, n).copy() for name, x in per_joint.items()}
+        for name in ("gains", "theta0", "lo", "hi"):
+            copies[name] = vector(fn, name, {"gains": gains, "theta0": theta0, "lo": lo,
+                                             "hi": hi}[name], P).copy()
+        _check(fn, lam=(copies["lam"], "finite"), bound=(copies["bound"], ">= 0"),
+               kd=(copies["kd"], "finite"), limit=(copies["limit"], ">= 0"),
+               zone=(copies["zone"], ">= 0"))
+        self._theta, self._s, self._p, self._n = theta, s, int(p), n
+        self._c = copies
+        self._width = _width(fn, width)
+        self._radius = _number(fn, "radius", radius, finite=False)
+        self._dead_zone = _number(fn, "dead_zone", dead_zone, finite=True)
+        if self._radius < 0 or self._dead_zone < 0:
+            name = "radius" if self._radius < 0 else "dead_zone"
+            raise InputError(f"{fn}: {name}: expected a number >= 0, received "
+                             f"{radius if name == 'radius' else dead_zone!r}", field=name,
+                             value=radius if name == "radius" else dead_zone)
+        self._freeze, self._euclidean = bool(freeze), int(euclidean)
+        # the update's own checks (gains, bounds, radius against P) on zero gains
+        self._gain_dt, self._leak_dt, self._g = np.zeros(P), 0.0, np.zeros(P)
+        self._check_update(copies["gains"])
+        stacks = (q4, v4, a4)
+        if any(x is None for x in stacks) and not all(x is None for x in stacks):
+            raise InputError(f"{fn}: q4: expected q4, v4 and a4 all arrays or all None",
+                             field="q4", value=None)
+        self._stacks = None if q4 is None or v4 is None or a4 is None else (q4, v4, a4)
+        self._rows: list[np.ndarray] = []
+        #: Samples whose update was skipped for a clipped torque since the last reset.
+        self.saturated_samples = 0
+
+    def _check_update(self, gains: np.ndarray) -> None:
+        c = self._c
+        adapt_update_numpy(self._theta.copy(), self._g, gains, 0.0, c["theta0"], c["lo"],
+                           c["hi"], self._radius)
+
+    @property
+    def size(self) -> int:
+        """The number P of estimated parameters."""
+        return int(self._theta.shape[0])
+
+    @property
+    def samples(self) -> int:
+        """Samples recorded since the last reset."""
+        return len(self._rows)
+
+    def reset(self, dt: float, leak_dt: float) -> None:
+        """Gains times ``dt`` [s], the leak's share per sample ``leak_dt``, ``theta = theta0``,
+        the history and the saturated count cleared."""
+        fn = "Estimator.reset"
+        dt_ = _number(fn, "dt", dt, finite=True)
+        leak = _number(fn, "leak_dt", leak_dt, finite=True)
+        if not dt_ > 0 or leak < 0:
+            raise InputError(f"{fn}: dt, leak_dt: expected dt > 0 and leak_dt >= 0, received "
+                             f"{dt!r}, {leak_dt!r}", field="dt", value=dt)
+        self._gain_dt = self._c["gains"] * dt_
+        self._leak_dt = leak
+        self._theta[:] = self._c["theta0"]
+        self._rows = []
+        self.saturated_samples = 0
+
+    def _record(self, total: float, ss: float, clipped: int) -> bool:
+        """Record the estimate this sample used, then the projected update unless frozen
+        (clipped with freeze, or ``s's`` below the dead zone's square); False (nothing
+        recorded) when ``total`` is not finite."""
+        if not math.isfinite(total):
+            return False
+        self._rows.append(self._theta.copy())
+        if self._freeze and clipped > 0:
+            self.saturated_samples += 1
+        elif self._dead_zone == 0.0 or ss >= self._dead_zone**2:
+            c = self._c
+            adapt_update_numpy(self._theta, self._g, self._gain_dt, self._leak_dt, c["theta0"],
+                               c["lo"], c["hi"], self._radius)
+        return True
+
+    def sfc_step(self, tau: np.ndarray, y: np.ndarray, e: np.ndarray, v: np.ndarray,
+                 v_d: np.ndarray) -> bool:
+        """:func:`payload_step_numpy` with the handle's parameters, then the update."""
+        if self._stacks is not None:
+            raise InputError("Estimator.sfc_step: self: expected an estimator built for this "
+                             "step, received ctc-adaptive's", field="self", value=None)
+        c = self._c
+        total, ss, clipped = payload_step_numpy(self._s, c["lam"], c["bound"], c["limit"], tau,
+                                                y, e, v, v_d, self._theta, self._width,
+                                                c["zone"], self._g)
+        return self._record(total, ss, clipped)
+
+    def ctc_inputs(self, q: np.ndarray, d: np.ndarray, v: np.ndarray, v_d: np.ndarray,
+                   a_d: np.ndarray) -> None:
+        """:func:`slotine_inputs_numpy` into the handle's ``q4``, ``v4``, ``a4`` and ``s``."""
+        if self._stacks is None:
+            raise InputError("Estimator.ctc_inputs: self: expected an estimator built for "
+                             "this step, received sfc-adaptive's", field="self", value=None)
+        slotine_inputs_numpy(*self._stacks, self._s, self._c["lam"], self._c["kd"],
+                             self._euclidean, q, d, v, v_d, a_d)
+
+    def ctc_torque(self, r: np.ndarray, v_d: np.ndarray) -> bool:
+        """:func:`slotine_torque_numpy` (``tau`` into ``r[:n]``), then the update."""
+        if self._stacks is None:
+            raise InputError("Estimator.ctc_torque: self: expected an estimator built for "
+                             "this step, received sfc-adaptive's", field="self", value=None)
+        c = self._c
+        total, ss, clipped = slotine_torque_numpy(self._s, c["limit"], r, self._theta, v_d,
+                                                  self._width, c["zone"], self._g)
+        return self._record(total, ss, clipped)
+
+    def history(self) -> bytes:
+        """The estimate each recorded sample used, samples x P float64 values."""
+        return np.array(self._rows, dtype=float).reshape(len(self._rows), self.size).tobytes()
+
+
 #: ``payload_step(s, lam, bound, limit, tau, y, e, v, v_d, theta, width, zone, g) -> (sum g,
 #: s's, clipped)``.
 payload_step: Callable[..., tuple[float, float, int]] = (
@@ -289,3 +448,8 @@ slotine_torque: Callable[..., tuple[float, float, int]] = (
 #: ``adapt_update(theta, g, gain_dt, leak_dt, theta0, lo, hi, radius) -> None``.
 adapt_update: Callable[..., None] = (
     native.adapt_update if native is not None else adapt_update_numpy)
+#: ``estimator_new(theta, s, lam, bound, kd, limit, zone, gains, theta0, lo, hi, p, width,
+#: radius, dead_zone, freeze, euclidean, q4, v4, a4)``: the compiled ``Estimator`` or
+#: :class:`EstimatorNumpy`.
+estimator_new: Callable[..., Any] = (
+    native.estimator_new if native is not None else EstimatorNumpy)
