@@ -4,8 +4,11 @@ Every law is built from the robot model it compensates and the fuzzy bank in use
 runs the bank; ``ctc`` takes its gains from the caller or from the default design's
 near-origin frequency; ``ctc-bounded`` and ``ctc-matched`` take the bank's near-origin gains
 (and ``ctc-bounded`` its outer bound), see :mod:`sfc_pin.control.baselines`;
-``sfc-adaptive`` and ``ctc-adaptive`` estimate an unknown payload's mass at a frame online,
-see :mod:`sfc_pin.control.adaptive`.
+``sfc-adaptive`` and ``ctc-adaptive`` estimate online an unknown payload's mass at a frame,
+each joint's viscous and Coulomb friction (``estimate_friction``, on by default) and, if
+asked, the payload's centre of mass (``estimate_com``), see :mod:`sfc_pin.control.adaptive`.
+The other laws estimate nothing: ``estimate_friction`` means nothing to them and is ignored,
+``estimate_com=True`` is refused (:class:`~sfc_pin.errors.SettingsError` naming the field).
 """
 
 from __future__ import annotations
@@ -32,7 +35,8 @@ from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 
-__all__ = ["LAW_LABELS", "ControllerFactory", "LawName", "controller_names", "make_controller"]
+__all__ = ["ESTIMATING_LAWS", "LAW_LABELS", "ControllerFactory", "LawName", "check_estimates",
+           "controller_names", "make_controller"]
 
 #: The names of the laws.
 LawName = Literal["sfc", "ctc", "ctc-bounded", "ctc-matched", "sfc-adaptive", "ctc-adaptive"]
@@ -47,12 +51,13 @@ LAW_LABELS: Mapping[str, str] = MappingProxyType({
     "ctc-bounded": "computed torque, bounded", "ctc-matched": "computed torque, matched",
     "sfc-adaptive": "sectorial fuzzy, adaptive", "ctc-adaptive": "computed torque, adaptive"})
 
-#: ``factory(robot, bank, kp, kv, frame, noise)``: kp [1/s^2] and kv [1/s] are None for the
-#: law's default; ``frame`` is where an unknown payload sits (None: the tip frame) and
-#: ``noise`` what the sensor's resolution leaves (None: exact), for the adaptive laws.
+#: ``factory(robot, bank, kp, kv, frame, noise, estimate_friction, estimate_com)``: kp
+#: [1/s^2] and kv [1/s] are None for the law's default; ``frame`` is where an unknown payload
+#: sits (None: the tip frame), ``noise`` what the sensor's resolution leaves (None: exact) and
+#: the two flags what is estimated besides the payload's mass, for the adaptive laws.
 ControllerFactory = Callable[
     [Robot, SectorialFuzzyBank, "npt.ArrayLike | None", "npt.ArrayLike | None", "str | None",
-     "SensorNoise | None"], TrackingController]
+     "SensorNoise | None", bool, bool], TrackingController]
 
 
 def _no_gains(law: str, kp: npt.ArrayLike | None, kv: npt.ArrayLike | None) -> None:
@@ -64,51 +69,60 @@ def _no_gains(law: str, kp: npt.ArrayLike | None, kv: npt.ArrayLike | None) -> N
 
 def _sfc(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
          kv: npt.ArrayLike | None, frame: str | None,
-         noise: SensorNoise | None) -> TrackingController:
+         noise: SensorNoise | None, estimate_friction: bool,
+         estimate_com: bool) -> TrackingController:
     _no_gains("the sectorial fuzzy controller", kp, kv)
     return SFCTrackingController(robot, bank)
 
 
 def _ctc_bounded(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
                  kv: npt.ArrayLike | None, frame: str | None,
-         noise: SensorNoise | None) -> TrackingController:
+         noise: SensorNoise | None, estimate_friction: bool,
+         estimate_com: bool) -> TrackingController:
     _no_gains("ctc-bounded", kp, kv)
     return BoundedComputedTorqueController.from_bank(robot, bank)
 
 
 def _ctc_matched(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
                  kv: npt.ArrayLike | None, frame: str | None,
-         noise: SensorNoise | None) -> TrackingController:
+         noise: SensorNoise | None, estimate_friction: bool,
+         estimate_com: bool) -> TrackingController:
     _no_gains("ctc-matched", kp, kv)
     return MatchedComputedTorqueController.from_bank(robot, bank)
 
 
 def _ctc(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
          kv: npt.ArrayLike | None, frame: str | None,
-         noise: SensorNoise | None) -> TrackingController:
+         noise: SensorNoise | None, estimate_friction: bool,
+         estimate_com: bool) -> TrackingController:
     return ComputedTorqueController(robot, DEFAULT_OMEGA**2 if kp is None else kp,
                                     2.0 * DEFAULT_OMEGA if kv is None else kv)
 
 
 def _sfc_adaptive(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
                   kv: npt.ArrayLike | None, frame: str | None,
-         noise: SensorNoise | None) -> TrackingController:
+         noise: SensorNoise | None, estimate_friction: bool,
+         estimate_com: bool) -> TrackingController:
     from sfc_pin.control.adaptive import AdaptiveSFCController
 
     _no_gains("sfc-adaptive", kp, kv)
-    return AdaptiveSFCController(robot, bank, frame=frame, noise=noise)
+    return AdaptiveSFCController(robot, bank, frame=frame, noise=noise,
+                                 estimate_friction=estimate_friction, estimate_com=estimate_com)
 
 
 def _ctc_adaptive(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
                   kv: npt.ArrayLike | None, frame: str | None,
-         noise: SensorNoise | None) -> TrackingController:
+         noise: SensorNoise | None, estimate_friction: bool,
+         estimate_com: bool) -> TrackingController:
     from sfc_pin.control.adaptive import AdaptiveComputedTorqueController
 
     if kp is not None or kv is not None:
         raise SettingsError("kp, kv: ctc-adaptive has its own defaults (Lambda = kd = 30 1/s); "
                             "give gains only to the fixed-gain computed-torque controller (ctc)",
                             field="kp", value=(kp, kv))
-    return AdaptiveComputedTorqueController(robot, frame=frame, noise=noise)
+    return AdaptiveComputedTorqueController(robot, frame=frame, noise=noise,
+                                            estimate_friction=estimate_friction,
+                                            estimate_com=estimate_com)
 
 
 _FACTORIES: dict[str, ControllerFactory] = {"sfc": _sfc, "ctc": _ctc,
@@ -122,6 +136,20 @@ if tuple(_FACTORIES) != get_args(LawName) or tuple(LAW_LABELS) != get_args(LawNa
     raise AssertionError("the registry's tables disagree with LawName")  # pragma: no cover
 
 
+def check_estimates(name: str, estimate_friction: object, estimate_com: object) -> None:
+    """SettingsError unless both flags are True or False and ``estimate_com`` is asked only of
+    a law that estimates (:data:`ESTIMATING_LAWS`); the field names the offending flag."""
+    for field, flag in (("estimate_friction", estimate_friction),
+                        ("estimate_com", estimate_com)):
+        if not isinstance(flag, bool):
+            raise SettingsError(f"{field}: expected true or false, got {flag!r}", field=field,
+                                value=flag)
+    if estimate_com and name not in ESTIMATING_LAWS:
+        raise SettingsError(f"estimate_com: {name} estimates nothing; the payload's centre of "
+                            f"mass is estimated by {' and '.join(sorted(ESTIMATING_LAWS))}",
+                            field="estimate_com", value=True)
+
+
 def controller_names() -> tuple[str, ...]:
     """The names :func:`make_controller` accepts (:data:`LawName`)."""
     return get_args(LawName)
@@ -132,7 +160,8 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
                     kv: npt.ArrayLike | None = None,
                     frame: str | None = None,
                     compensate: Friction | None = None,
-                    noise: SensorNoise | None = None) -> TrackingController:
+                    noise: SensorNoise | None = None, estimate_friction: bool = True,
+                    estimate_com: bool = False) -> TrackingController:
     """The law called ``name`` on ``robot`` with the fuzzy ``bank`` in use.
 
     Args:
@@ -149,17 +178,23 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
         noise: What the sensor's resolution leaves in the measurement
             (:attr:`sfc_pin.simulation.sensing.Sensor.noise`), from which the adaptive laws
             size their dead zone, leakage and gain; None for exact measurements.
+        estimate_friction: Whether the adaptive laws estimate each joint's viscous and
+            Coulomb friction (ignored by the laws that estimate nothing).
+        estimate_com: Whether the adaptive laws estimate the payload's centre of mass
+            (refused for the laws that estimate nothing).
 
     Raises:
         UnknownNameError: ``name`` is not a known law.
-        SettingsError: gains given to a law that has none, or invalid gains.
+        SettingsError: gains given to a law that has none, invalid gains, or
+            ``estimate_com`` for a law that estimates nothing (``field`` names it).
     """
     factory = _FACTORIES.get(name)
     if factory is None:
         raise UnknownNameError(f"unknown controller {name!r}; controllers are: "
                                f"{', '.join(_FACTORIES)}", field="controller", value=name,
                                known=list(_FACTORIES))
-    law = factory(robot, bank, kp, kv, frame, noise)
+    check_estimates(name, estimate_friction, estimate_com)
+    law = factory(robot, bank, kp, kv, frame, noise, estimate_friction, estimate_com)
     if compensate is None:
         return law
     from sfc_pin.control.friction_compensation import FrictionCompensated

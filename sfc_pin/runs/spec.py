@@ -17,7 +17,7 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
-from sfc_pin.control.registry import LawName, controller_names
+from sfc_pin.control.registry import LawName, check_estimates, controller_names
 from sfc_pin.errors import SettingsError
 from sfc_pin.simulation.actuation import check_jitter
 from sfc_pin.simulation.budget import check_steps
@@ -125,6 +125,11 @@ class RunSpec:
         friction: Whether the plant has the robot's friction.
         compensate_friction: Add the robot's nominal friction at the desired velocity to
             the law's torque (:mod:`sfc_pin.control.friction_compensation`).
+        estimate_friction: Whether ``sfc-adaptive`` and ``ctc-adaptive`` estimate each
+            joint's viscous and Coulomb friction online (ignored by the other laws, which
+            estimate nothing).
+        estimate_com: Whether they estimate the payload's centre of mass too (refused for
+            the other laws).
         limits: Whether the plant has hard stops at the URDF's joint position limits.
         imperfections: What the real robot and its sensing differ by.
         initial_error: Start error added to the motion's start [rad] or [m]: empty for none,
@@ -154,6 +159,8 @@ class RunSpec:
     plant: PlantName = "native"
     friction: bool = True
     compensate_friction: bool = False
+    estimate_friction: bool = True
+    estimate_com: bool = False
     limits: bool = True
     imperfections: Imperfections = field(default_factory=Imperfections)
     initial_error: tuple[float, ...] = ()
@@ -194,9 +201,10 @@ class RunSpec:
         if self.frame is not None and (not isinstance(self.frame, str) or not self.frame):
             raise _fail("frame", "expected a frame name", self.frame)
         for name in ("allow_unstable", "friction", "compensate_friction", "limits",
-                     "saturate"):
+                     "saturate", "estimate_friction", "estimate_com"):
             if not isinstance(getattr(self, name), bool):
                 raise _fail(name, "expected true or false", getattr(self, name))
+        check_estimates(self.controller, self.estimate_friction, self.estimate_com)
         for name in ("kp", "kv"):
             object.__setattr__(self, name, _positive_floats(name, getattr(self, name)))
         if self.design_payload is not None:
