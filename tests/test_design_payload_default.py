@@ -53,3 +53,26 @@ def test_a_negative_design_payload_is_refused():
     """A design payload below 0 kg is a CampaignError naming the key."""
     with pytest.raises(CampaignError, match=r"^design_payload: expected a number >= 0"):
         parse_campaign({**DOC, "design_payload": -1})
+
+
+@pytest.mark.slow
+def test_each_sample_gets_the_design_track_gives_its_sensing():
+    """With encoders varied, the context a row runs on is the one ``prepare`` makes of that
+    row's own RunSpec (the default design told the encoder's noise, as track tells it), and
+    it is among the contexts shipped to workers."""
+    from sfc_pin.campaign.run import prepared_contexts, sensing_levels
+    from sfc_pin.runs.prepare import context_key
+
+    spec = parse_campaign({**DOC, "runs": 3, "vary": {"encoder": ["ideal", 1024]}})
+    assert sensing_levels(spec) == ((None, None), (1024, "kalman"))
+    shipped = prepared_contexts(spec)
+    entry = spec.robots[0]
+    seen = set()
+    for sample in range(spec.runs):
+        run = key_run(spec, RunKey("cicese_arm2", "sfc", sample))
+        sensing = (run.imperfections.encoder, run.imperfections.velocity_estimator)
+        seen.add(sensing)
+        context = robot_context(spec, entry, controller="sfc", sensing=sensing)
+        assert context_key(run) in shipped
+        np.testing.assert_array_equal(_outputs(context.bank), _outputs(prepare(run).bank))
+    assert seen == set(sensing_levels(spec))  # both sensings met

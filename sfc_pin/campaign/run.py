@@ -32,10 +32,10 @@ from sfc_pin.simulation.payload_schedule import parse_schedule
 from sfc_pin.simulation.plants import plant_names
 
 __all__ = ["COLUMNS", "METRIC_COLUMNS", "CampaignWarning", "ContextKey", "RobotContext",
-           "RunKey", "adopt_contexts", "check_campaign", "key_run", "meaningless_keys",
-           "model_levels", "plan",
-           "planned_factors", "prepared_contexts", "robot_context", "run_batch", "run_one",
-           "sample_model", "sample_run"]
+           "RunKey", "Sensing", "adopt_contexts", "check_campaign", "key_run",
+           "meaningless_keys", "model_levels", "plan", "planned_factors", "prepared_contexts",
+           "robot_context", "run_batch", "run_one", "sample_model", "sample_run",
+           "sensing_levels"]
 
 
 @dataclass(frozen=True, order=True)
@@ -95,29 +95,64 @@ def sample_model(spec: CampaignSpec, entry: RobotEntry,
 
 
 def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
-    """Every robot of ``spec`` prepared (with each of its models, for each controller whose
-    default design differs), by key: what an engine ships to workers that did not inherit
-    them (plain picklable data, a few hundred kB per robot)."""
-    return {context_key(base_spec(spec, entry, name).with_changes(model=model)):
-            robot_context(spec, entry, model, name)
-            for entry in spec.robots for model in model_levels(spec, entry)
-            for name in spec.controllers}
+    """Every robot of ``spec`` prepared (with each of its models, for each controller and
+    each sensing whose default design differs), by key: what an engine ships to workers
+    that did not inherit them (plain picklable data, a few hundred kB per robot)."""
+    out: dict[ContextKey, RobotContext] = {}
+    for entry in spec.robots:
+        for model in model_levels(spec, entry):
+            for name in spec.controllers:
+                for sensing in sensing_levels(spec):
+                    run = _context_spec(spec, entry, model, name, sensing)
+                    out[context_key(run)] = robot_context(spec, entry, model, name, sensing)
+    return out
 
 
 #: ``robot_context``'s default: the entry's own model.
 _ENTRY_MODEL = "\0entry"
+#: A sample's sensing as the default design sees it: (encoder counts per revolution,
+#: velocity estimator), (None, None) for ideal sensing.
+Sensing = tuple[int | None, str | None]
+
+
+def sensing_levels(spec: CampaignSpec) -> tuple[Sensing, ...]:
+    """The sensings the samples of ``spec`` may have (the ``encoder`` and
+    ``velocity_estimator`` factors' levels, an encoder's estimator its default when not
+    varied): the default design is told the sensor's noise, as ``track`` tells it."""
+    from sfc_pin.simulation.sensing import DEFAULT_VELOCITY_ESTIMATOR
+
+    encoder, estimator = spec.factor("encoder"), spec.factor("velocity_estimator")
+    encoders = (None,) if encoder is None else encoder.levels
+    estimators = (DEFAULT_VELOCITY_ESTIMATOR,) if estimator is None else estimator.levels
+    return tuple(dict.fromkeys(
+        (None, None) if cpr is None else (int(cpr), str(name))
+        for cpr in encoders for name in estimators))
+
+
+def _context_spec(spec: CampaignSpec, entry: RobotEntry, model: str | None,
+                  controller: str | None, sensing: Sensing) -> RunSpec:
+    """The run whose context (:func:`sfc_pin.runs.prepare.prepare`) the runs of ``entry``
+    under ``controller`` with the controllers' ``model`` and ``sensing`` share."""
+    run = base_spec(spec, entry, controller)
+    if model != _ENTRY_MODEL:
+        run = run.with_changes(model=model)
+    encoder, estimator = sensing
+    if encoder is not None:
+        run = run.with_changes(imperfections=replace(
+            run.imperfections, encoder=encoder, velocity_estimator=estimator))
+    return run
 
 
 def robot_context(spec: CampaignSpec, entry: RobotEntry,
                   model: str | None = _ENTRY_MODEL,
-                  controller: str | None = None) -> RobotContext:
+                  controller: str | None = None,
+                  sensing: Sensing = (None, None)) -> RobotContext:
     """The prepared robot of ``entry`` (with the controllers' ``model``, default the
     entry's) for ``controller`` (default the first: the default design a law gets depends
-    on whether it estimates the payload, :func:`sfc_pin.runs.prepare.design_payload`),
-    computed once per process (workers are given them, :func:`adopt_contexts`)."""
-    run = base_spec(spec, entry, controller)
-    if model != _ENTRY_MODEL:
-        run = run.with_changes(model=model)
+    on whether it estimates the payload, :func:`sfc_pin.runs.prepare.design_payload`) and
+    the sample's ``sensing`` (the design is told its noise; default ideal), computed once
+    per process (workers are given them, :func:`adopt_contexts`)."""
+    run = _context_spec(spec, entry, model, controller, sensing)
     key = context_key(run)
     context = _CONTEXTS.get(key)
     if context is None:
@@ -141,8 +176,9 @@ def check_campaign(spec: CampaignSpec) -> None:
     for entry in spec.robots:
         for model in model_levels(spec, entry):
             for name in spec.controllers:
-                build(base_spec(spec, entry, name).with_changes(model=model),
-                      robot_context(spec, entry, model, name))
+                for sensing in sensing_levels(spec):
+                    build(_context_spec(spec, entry, model, name, sensing),
+                          robot_context(spec, entry, model, name, sensing))
     for message in meaningless_keys(spec):
         warnings.warn(message, CampaignWarning, stacklevel=2)
 
@@ -210,11 +246,12 @@ def run_one(spec: CampaignSpec, key: RunKey) -> CampaignRow:
     row = key.row()
     try:
         entry = next(e for e in spec.robots if e.name == key.robot)
-        context = robot_context(spec, entry, controller=key.controller)
-        factors = sample_factors(spec, key.robot, key.sample, context.robot.nv)
+        nv = robot_context(spec, entry).robot.nv
+        factors = sample_factors(spec, key.robot, key.sample, nv)
         row = row.with_factors(factors)
-        if spec.factor("model") is not None:
-            context = robot_context(spec, entry, factors.model, key.controller)
+        model = factors.model if spec.factor("model") is not None else _ENTRY_MODEL
+        context = robot_context(spec, entry, model, key.controller,
+                                (factors.encoder, factors.velocity_estimator))
         row = _judged(row, _simulate(spec, entry, context, factors, key.controller))
     except SimulationError as exc:
         row = replace(row, status="diverged", message=str(exc))
