@@ -13,7 +13,8 @@ ROOT = Path(sfc_pin.__file__).parent
 #: (``fuzzy`` and ``model`` sit side by side; so do ``runs`` and ``viz``, and ``campaign``
 #: and ``identify``).
 LAYERS = ({"errors", "files", "kernels", "outputs", "stops", "_kernels"}, {"fuzzy", "model"},
-          {"control"}, {"simulation"}, {"runs", "viz"}, {"campaign", "identify"}, {"app"})
+          {"control"}, {"simulation"}, {"runs", "viz"}, {"campaign", "fork_server", "identify"},
+          {"app"})
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 
 

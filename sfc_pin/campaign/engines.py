@@ -60,6 +60,7 @@ from sfc_pin.campaign.run import (
 )
 from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.errors import CampaignError, MissingDependencyError
+from sfc_pin.fork_server import STARTER_VARIABLE
 from sfc_pin.stops import held_stops
 
 __all__ = ["BATCHES_PER_WORKER", "DASK_RESUBMITS", "ENGINES", "FORK_SERVER_PRELOAD", "JOBS_PER_CPU",
@@ -86,7 +87,7 @@ SCHEDULER_SCHEMES = ("tcp",)
 WORKER_TIMEOUT = 60.0
 
 #: Modules the fork server of the workers imports before it forks them.
-FORK_SERVER_PRELOAD = ("sfc_pin.campaign.run",)
+FORK_SERVER_PRELOAD = ("sfc_pin.fork_server",)
 
 #: Dask settings of the local cluster: its workers run long CPU-bound tasks and nobody
 #: watches a dashboard, so the periodic bookkeeping that would take CPU from them (a
@@ -592,10 +593,17 @@ def start_method(*extra: str) -> str:
     # resource tracker (which ignore SIGINT and SIGTERM only, and would die with tracebacks)
     hup = {signal.SIGHUP} if hasattr(signal, "SIGHUP") else set()
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, hup)
+    # the server ends when this process is gone, even while it imports (sfc_pin.fork_server)
+    before = os.environ.get(STARTER_VARIABLE)
+    os.environ[STARTER_VARIABLE] = str(os.getpid())
     try:
         forkserver.ensure_running()  # returns at once; the server imports in the background
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        if before is None:
+            os.environ.pop(STARTER_VARIABLE, None)
+        else:
+            os.environ[STARTER_VARIABLE] = before
     return "forkserver"
 
 

@@ -1,0 +1,54 @@
+"""What the campaign's fork server imports first (:func:`sfc_pin.campaign.engines.
+start_method`): the run code, watched.
+
+The fork server is started in the background and imports the run code (Pinocchio, NumPy,
+the laws), which takes seconds on a loaded machine; it holds the command's standard output
+and error meanwhile, and it ends only once the imports are over. A command stopped in
+between would leave it (and multiprocessing's resource tracker, which waits for it) keeping
+a pipe that reads the command's output open after the command exits. So while this module
+imports the run code, a thread watches the process that started the fork server (named in
+:data:`STARTER_VARIABLE`) and ends the fork server at once when that process is gone. The
+thread is stopped before the module returns: the fork server forks its workers
+single-threaded.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import threading
+
+__all__ = ["RUN_CODE", "STARTER_VARIABLE", "WATCH_PERIOD"]
+
+#: The modules the workers run, imported here under watch.
+RUN_CODE = ("sfc_pin.campaign.run",)
+#: How often the thread checks that the starting process is alive [s].
+WATCH_PERIOD = 0.05
+#: The environment variable in which the starting process gives its process id (the fork
+#: server may start after its starter is gone, when its parent is no longer the starter).
+STARTER_VARIABLE = "SFC_PIN_FORK_SERVER_STARTER"
+
+_starter = os.environ.get(STARTER_VARIABLE, "")
+_imported = threading.Event()
+
+
+def _watch() -> None:
+    """End this process (without clean-up: it has nothing to keep) once its starter is gone
+    and the imports are not over."""
+    while True:
+        if str(os.getppid()) != _starter:
+            os._exit(0)
+        if _imported.wait(WATCH_PERIOD):
+            return
+
+
+_watcher = threading.Thread(target=_watch, name="sfc-pin fork-server watch", daemon=True)
+if _starter:  # started by start_method (not imported by another program)
+    _watcher.start()
+try:
+    for _name in RUN_CODE:
+        importlib.import_module(_name)
+finally:
+    _imported.set()
+    if _watcher.is_alive():
+        _watcher.join()
