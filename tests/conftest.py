@@ -103,3 +103,68 @@ def paper_outcome():
     from sfc_pin.runs.paper import run_paper_experiment
 
     return run_paper_experiment()
+
+
+# --- running both tiers on several workers (pytest-xdist, as .ci/run does) ---------------
+
+#: Session and module fixtures cheap enough to be built again in each worker (they would
+#: otherwise tie hundreds of tests to one worker).
+CHEAP_SHARED = {"arm"}
+#: Tests that must not overlap each other, by marker or module: one worker runs each set in
+#: turn (Chromium's renders; stop signals timed from a process's start).
+SERIAL = {"browser": "browser", "test_signal_timing": "signal_timing"}
+#: The slow tier's longest tests and sets first (by module), so that no long test is left
+#: for the end while the other worker has finished: the order of `--durations`, longest
+#: first. Every other slow test follows, then the fast tier.
+LONGEST_FIRST = ["test_packaging", "test_browser", "test_paper_experiment",
+                 "test_loading_side_effects", "test_bench", "test_signal_timing",
+                 "test_campaign_reliability", "test_campaign_engines", "test_readme",
+                 "test_cli", "test_campaign_cli", "test_all_robots", "test_crosscheck"]
+
+
+def _shared_keys(item: pytest.Item) -> set[str]:
+    """What ties ``item`` to other tests on one worker: each session or module fixture of
+    the test suite it uses (a module's own by module), and its serial set."""
+    keys = set()
+    for name, defs in item._fixtureinfo.name2fixturedefs.items():
+        fixture = defs[-1]
+        if name in CHEAP_SHARED or fixture.scope not in ("session", "module"):
+            continue
+        if not Path(fixture.func.__code__.co_filename).is_relative_to(ROOT / "tests"):
+            continue  # pytest's own (tmp_path_factory ...)
+        keys.add(f"{name}" if fixture.scope == "session" else f"{item.module.__name__}.{name}")
+    for marker, group in SERIAL.items():
+        if item.get_closest_marker(marker) or item.module.__name__.endswith(marker):
+            keys.add(group)
+    return keys
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Under pytest-xdist (``-n``, with ``--dist loadgroup``): the tests that share an
+    expensive fixture, or must not overlap, get one ``xdist_group`` (so that the fixture is
+    built once and the serial sets run in turn), and the slow tier's longest sets come
+    first. Without ``-n`` nothing changes."""
+    if not hasattr(config, "workerinput"):
+        return
+    parent: dict[str, str] = {}
+
+    def find(key: str) -> str:
+        while parent.setdefault(key, key) != key:
+            key = parent[key]
+        return key
+
+    keyed = [(item, sorted(_shared_keys(item))) for item in items]
+    for _, keys in keyed:
+        for key in keys[1:]:
+            parent[find(key)] = find(keys[0])
+    for item, keys in keyed:
+        if keys:
+            item.add_marker(pytest.mark.xdist_group(find(keys[0])))
+
+    def rank(item: pytest.Item) -> int:
+        if item.get_closest_marker("slow") is None:
+            return len(LONGEST_FIRST) + 1
+        module = item.module.__name__.rsplit(".", 1)[-1]
+        return LONGEST_FIRST.index(module) if module in LONGEST_FIRST else len(LONGEST_FIRST)
+
+    items.sort(key=rank)

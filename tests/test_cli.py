@@ -9,6 +9,7 @@ import signal
 import stat
 import subprocess
 import sys
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -25,10 +26,11 @@ run = sfc_pin_cli
 
 
 def run_process(*args: str, cwd: Path | None = None, timeout: float = 600,
-                stdin: str | None = None) -> subprocess.CompletedProcess[str]:
+                stdin: str | None = None, env: dict[str, str] | None = None
+                ) -> subprocess.CompletedProcess[str]:
     """``python -m sfc_pin ARGS`` in a subprocess."""
     return subprocess.run([sys.executable, "-m", "sfc_pin", *args], capture_output=True,
-                          text=True, cwd=cwd, timeout=timeout, input=stdin)
+                          text=True, cwd=cwd, timeout=timeout, input=stdin, env=env)
 
 
 def assert_bad_input(proc: subprocess.CompletedProcess[str], pattern: str) -> None:
@@ -221,23 +223,23 @@ def test_track_reports_saturated_joints():
 @pytest.mark.slow
 def test_meshcat_no_wait_leaves_no_server():
     """--meshcat --no-wait prints the viewer URL, plays, and stops its server."""
-    before = _meshcat_pids()
+    env, mark = _marked_environment()
     proc = run_process("track", "cicese_arm2", "--duration", "0.5", "--meshcat", "--no-wait",
-                       "--speed", "5", timeout=300)
+                       "--speed", "5", timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr
     assert re.search(r"meshcat: http://127\.0\.0\.1:\d+/static/", proc.stdout)
-    assert _meshcat_pids() <= before
+    assert _meshcat_pids(mark) == set()
 
 
 @pytest.mark.slow
 def test_meshcat_waits_for_enter():
     """Without --no-wait the viewer keeps serving until Enter (here from stdin)."""
-    before = _meshcat_pids()
+    env, mark = _marked_environment()
     proc = run_process("track", "cicese_arm2", "--duration", "0.3", "--meshcat", "--speed",
-                       "5", stdin="\n", timeout=300)
+                       "5", stdin="\n", timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr
     assert "press Enter" in proc.stdout
-    assert _meshcat_pids() <= before
+    assert _meshcat_pids(mark) == set()
 
 
 @pytest.mark.slow
@@ -246,18 +248,18 @@ def test_meshcat_ctrl_c_stops_the_server():
     import signal
     import time
 
-    before = _meshcat_pids()
+    env, mark = _marked_environment()
     proc = subprocess.Popen([sys.executable, "-m", "sfc_pin", "track", "cicese_arm2",
                              "--duration", "0.3", "--meshcat", "--speed", "5"],
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, env=env)
     try:
         deadline = time.monotonic() + 120
         seen = ""
         while "press Enter" not in seen and time.monotonic() < deadline:
             seen += proc.stdout.read(1)
         assert "press Enter" in seen
-        assert _meshcat_pids() - before  # serving
+        assert _meshcat_pids(mark)  # serving
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=60) == 130
     finally:
@@ -266,18 +268,29 @@ def test_meshcat_ctrl_c_stops_the_server():
             proc.wait()
         for pipe in (proc.stdin, proc.stdout, proc.stderr):
             pipe.close()
-    assert _meshcat_pids() <= before
+    assert _meshcat_pids(mark) == set()
 
 
-def _meshcat_pids() -> set[int]:
+def _marked_environment() -> tuple[dict[str, str], bytes]:
+    """This process's environment with a variable no other process has, and that variable
+    as /proc/PID/environ holds it: the processes the command starts inherit it."""
+    mark = f"SFC_PIN_TEST_MARK={uuid.uuid4().hex}"
+    name, value = mark.split("=")
+    return {**os.environ, name: value}, mark.encode()
+
+
+def _meshcat_pids(mark: bytes) -> set[int]:
+    """The meshcat servers running with ``mark`` in their environment: those started by the
+    command under test, not another test's or another program's."""
     found = set()
     for pid in os.listdir("/proc"):
         if pid.isdigit():
             try:
                 cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
+                environ = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
             except OSError:
                 continue
-            if b"meshcat.servers.zmqserver" in cmd:
+            if b"meshcat.servers.zmqserver" in cmd and mark in environ:
                 found.add(int(pid))
     return found
 

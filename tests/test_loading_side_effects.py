@@ -200,11 +200,21 @@ def test_nothing_on_stderr_loading_the_packages_robots():
 @pytest.mark.slow
 def test_nothing_on_stderr_loading_every_example_robot():
     """Every example-robot-data robot with a URDF loads (welded when its base floats)
-    without a line on standard error."""
+    without a line on standard error. Each mesh file is read once (Pinocchio is given one
+    Coal CachedMeshLoader, as a program loading many robots would): a message a mesh gives
+    is still seen, at its first read, but the robots' shared meshes (visual and collision,
+    the variants of one robot) are not parsed again, which was most of the sweep's time."""
     code = """
         import sys, warnings
         warnings.simplefilter("ignore")
+        import coal
+        import pinocchio as pin
         import sfc_pin
+        loader, build = coal.CachedMeshLoader(), pin.buildGeomFromUrdfString
+        def cached(*args, **kwargs):
+            kwargs.setdefault("mesh_loader", loader)
+            return build(*args, **kwargs)
+        pin.buildGeomFromUrdfString = cached
         from sfc_pin import errors
         from sfc_pin.model.loading import example_robot_names
         for name in example_robot_names():

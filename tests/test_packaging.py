@@ -24,7 +24,7 @@ def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A wheel of the repository, built by pip as ``pip wheel .`` does."""
     out = tmp_path_factory.mktemp("wheel")
     subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(out),
-                    str(ROOT)], check=True, capture_output=True)
+                    str(ROOT)], check=True, capture_output=True, env=_user_environment())
     (found,) = out.glob("sfc_pin-*.whl")
     return found
 
@@ -42,20 +42,29 @@ def test_wheel_holds_the_arm(wheel: Path) -> None:
 
 @pytest.fixture(scope="module")
 def installed(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A fresh virtual environment with the wheel (and its dependencies) installed."""
+    """A fresh virtual environment with the wheel (and its dependencies) installed. Without
+    compiling the modules to byte code at install (Python compiles those it imports), a
+    third of pip's time."""
     env_dir = tmp_path_factory.mktemp("venv")
     venv.create(env_dir, with_pip=True)
     python = env_dir / "bin" / "python"
-    subprocess.run([str(python), "-m", "pip", "install", "-q", str(wheel)], check=True,
-                   capture_output=True)
+    subprocess.run([str(python), "-m", "pip", "install", "-q", "--no-compile", str(wheel)],
+                   check=True, capture_output=True, env=_user_environment())
     return env_dir
 
 
-def _run(env_dir: Path, cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
+def _user_environment() -> dict[str, str]:
+    """This environment less what points Python at the repository or at the test's own
+    virtual environment (a user's shell has neither)."""
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     env["MPLBACKEND"] = "Agg"
-    return subprocess.run([str(env_dir / "bin" / "sfc-pin"), *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=600)
+    return env
+
+
+def _run(env_dir: Path, cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([str(env_dir / "bin" / "sfc-pin"), *args], cwd=cwd,
+                          env=_user_environment(), capture_output=True, text=True,
+                          timeout=600)
 
 
 def test_installed_package_is_the_wheel(installed: Path, tmp_path: Path) -> None:
@@ -64,7 +73,8 @@ def test_installed_package_is_the_wheel(installed: Path, tmp_path: Path) -> None
     code = ("import sfc_pin, sfc_pin.model.loading as L; print(sfc_pin.__file__); "
             "print(L.ARM_URDF); print(L.ARM_URDF.is_file())")
     out = subprocess.run([str(installed / "bin" / "python"), "-c", code], cwd=tmp_path,
-                         capture_output=True, text=True, check=True).stdout.split("\n")
+                         env=_user_environment(), capture_output=True, text=True,
+                         check=True).stdout.split("\n")
     assert Path(out[0]).is_relative_to(installed)
     assert Path(out[1]).is_relative_to(installed)
     assert out[2] == "True"
