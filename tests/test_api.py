@@ -174,7 +174,9 @@ def test_import_is_light():
 
 def test_importing_any_module_leaves_the_signals_alone():
     """No module changes a signal's handler when imported (the process importing it keeps
-    its Ctrl-C); checked in a fresh interpreter that imports every module."""
+    its Ctrl-C); checked in a fresh interpreter that imports every module but the console
+    script's entry point (``sfc_pin.app.entry``, which holds them on purpose, see
+    tests/test_early_stops.py)."""
     code = ("import importlib, signal, sys\n"
             "sigs = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGPIPE)\n"
             "before = [signal.getsignal(s) for s in sigs]\n"
@@ -185,6 +187,7 @@ def test_importing_any_module_leaves_the_signals_alone():
             "        pass\n"
             "    after = [signal.getsignal(s) for s in sigs]\n"
             "    assert after == before, (name, after)\n")
-    proc = subprocess.run([sys.executable, "-c", code, *MODULES], capture_output=True,
+    modules = [m for m in MODULES if m != "sfc_pin.app.entry"]
+    proc = subprocess.run([sys.executable, "-c", code, *modules], capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
