@@ -97,12 +97,13 @@ def test_robots_lists_the_arm_and_example_robots():
 
 @pytest.mark.slow
 def test_reproduce_short_run(tmp_path):
-    """A 3 s `reproduce` writes the JSON summary with every law and the CTC gains,
-    the same numbers as the library's experiment run in this process (the command runs the
-    documented experiment with its options), in both JSON files."""
+    """A 2.5 s `reproduce` (its 2 s transient and half a second) writes the JSON summary
+    with every law and the CTC gains, the same numbers as the library's experiment run in
+    this process (the command runs the documented experiment with its options), in both
+    JSON files."""
     out = tmp_path / "paper"
     summary = tmp_path / "s.json"
-    proc = run("reproduce", "--duration", "3", "--out", str(out), "--json", str(summary),
+    proc = run("reproduce", "--duration", "2.5", "--out", str(out), "--json", str(summary),
                "--no-plots")
     assert proc.returncode == 0, proc.stderr
     data = json.loads(summary.read_text())
@@ -112,7 +113,7 @@ def test_reproduce_short_run(tmp_path):
                 "saturated_fraction"):
         assert all(len(data[law][key]) == 2 for law in laws)
     assert all(len(data[law]["kp"]) == 2 and len(data[law]["kv"]) == 2 for law in laws[1:])
-    library = run_paper_experiment(3.0).to_dict()
+    library = run_paper_experiment(2.5).to_dict()
     for d in (data, json.loads((out / "summary.json").read_text())):
         assert d.pop("wall_time_s") > 0
         assert d == {k: v for k, v in library.items() if k != "wall_time_s"}
