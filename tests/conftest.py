@@ -115,11 +115,14 @@ CHEAP_SHARED = {"arm"}
 SERIAL = {"browser": "browser", "test_signal_timing": "signal_timing"}
 #: The slow tier's longest tests and sets first (by module), so that no long test is left
 #: for the end while the other worker has finished: the order of `--durations`, longest
-#: first. Every other slow test follows, then the fast tier.
+#: first. Every other slow test follows, then the signal sweeps (timed from a process's
+#: start, they run once the campaigns on a pool or on Dask, which load both cores, have
+#: been handed out), then the fast tier.
 LONGEST_FIRST = ["test_packaging", "test_browser", "test_paper_experiment",
-                 "test_loading_side_effects", "test_bench", "test_signal_timing",
-                 "test_campaign_reliability", "test_campaign_engines", "test_readme",
-                 "test_cli", "test_campaign_cli", "test_all_robots", "test_crosscheck"]
+                 "test_loading_side_effects", "test_bench", "test_campaign_reliability",
+                 "test_campaign_engines", "test_readme", "test_cli", "test_campaign_cli",
+                 "test_all_robots", "test_crosscheck"]
+SLOW_LAST = ["test_signal_timing"]
 
 
 def _shared_keys(item: pytest.Item) -> set[str]:
@@ -161,10 +164,12 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         if keys:
             item.add_marker(pytest.mark.xdist_group(find(keys[0])))
 
+    order = [*LONGEST_FIRST, "", *SLOW_LAST]  # "": any other slow test
+
     def rank(item: pytest.Item) -> int:
         if item.get_closest_marker("slow") is None:
-            return len(LONGEST_FIRST) + 1
+            return len(order)
         module = item.module.__name__.rsplit(".", 1)[-1]
-        return LONGEST_FIRST.index(module) if module in LONGEST_FIRST else len(LONGEST_FIRST)
+        return order.index(module if module in order else "")
 
     items.sort(key=rank)
