@@ -57,14 +57,15 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser: argparse.ArgumentParser = subparsers.add_parser(
         "campaign", help="paired Monte Carlo robustness campaign (process pool or Dask)",
         description="Run every controller of a campaign file on the same randomly perturbed "
-                    "plants (payload, mass and friction errors, starting error, encoders, "
-                    "delay) for each robot; write one row per run as it finishes, resumable "
-                    "after any interruption, then the summary and figures.",
+                    "plants (payload, mass and friction errors, unknown friction, starting "
+                    "error, encoders, delay, late and missed samples) for each robot; write "
+                    "one row per run as it finishes, resumable after any interruption, then "
+                    "the summary and figures.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("file", nargs="?", metavar="FILE.toml", help="the campaign file")
     parser.add_argument("--example", metavar="NAME",
                         help="a campaign shipped with the package instead of FILE "
-                             "(arm-payload, panda-robustness)")
+                             f"({', '.join(example_names())})")
     parser.add_argument("--out", metavar="DIR",
                         help="output folder (default: out/<campaign name>)")
     parser.add_argument("--jobs", type=count, default=None, metavar="N",
