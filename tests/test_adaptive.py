@@ -371,14 +371,17 @@ def test_ctc_adaptive_takes_strided_inputs(name):
 
 
 def test_dead_zone_leakage_and_gain_are_sized_from_the_sensor_noise():
-    """Told a 4096-count encoder's noise, a law's dead zone is DEAD_ZONE_SIGMAS times
-    sqrt(sum_j sigma_v^2 + Lambda_j^2 sigma_p^2), its leakage LEAKAGE_SHARE times its rate
-    and its gain the noiseless one over 1 + sigma_s / NOISE_HALF_GAIN; without noise the
-    dead zone and the leakage are 0 and the gain is the noiseless one."""
+    """Told a 4096-count encoder's noise, ctc-adaptive's default Lambda and kd are 30 1/s
+    times 1 / (1 + (sigma_30 / NOISE_HALF_RATE)^4) (sigma_30 the sliding noise at Lambda =
+    30), its dead zone DEAD_ZONE_SIGMAS times sqrt(sum_j sigma_v^2 + Lambda_j^2 sigma_p^2),
+    its leakage LEAKAGE_SHARE times its rate and its gain the noiseless one (proportional to
+    kd) over 1 + sigma_s / NOISE_HALF_GAIN; without noise the dead zone and the leakage are 0
+    and the gain and the rates the noiseless ones; rates given are kept under noise."""
     from sfc_pin.control.adaptive import (
         DEAD_ZONE_SIGMAS,
         LEAKAGE_SHARE,
         NOISE_HALF_GAIN,
+        NOISE_HALF_RATE,
     )
     from sfc_pin.simulation.sensing import EncoderSensor
 
@@ -386,13 +389,48 @@ def test_dead_zone_leakage_and_gain_are_sized_from_the_sensor_noise():
     noise = EncoderSensor(4096, 1e-3).noise
     told = AdaptiveComputedTorqueController(robot, noise=noise)
     plain = AdaptiveComputedTorqueController(robot)
-    sigma = np.sqrt(2 * noise.velocity_std**2 + 2 * (30.0 * noise.position_std) ** 2)
+    sigma30 = np.sqrt(2 * noise.velocity_std**2 + 2 * (30.0 * noise.position_std) ** 2)
+    rates = 1.0 / (1.0 + (sigma30 / NOISE_HALF_RATE) ** 4)
+    np.testing.assert_allclose(told.lam, 30.0 * rates, rtol=1e-12)
+    np.testing.assert_allclose(told.kd, 30.0 * rates, rtol=1e-12)
+    np.testing.assert_allclose(plain.lam, 30.0)
+    sigma = np.sqrt(2 * noise.velocity_std**2 + 2 * (30.0 * rates * noise.position_std) ** 2)
     assert told.dead_zone == pytest.approx(DEAD_ZONE_SIGMAS * sigma, rel=1e-12)
     assert told.leakage == pytest.approx(LEAKAGE_SHARE * DEFAULT_ADAPTATION_RATE)
-    assert told.gamma == pytest.approx(plain.gamma / (1.0 + sigma / NOISE_HALF_GAIN))
+    assert told.gamma == pytest.approx(plain.gamma * rates / (1.0 + sigma / NOISE_HALF_GAIN))
     assert plain.dead_zone == 0.0 and plain.leakage == 0.0
     coarse = AdaptiveComputedTorqueController(robot, noise=EncoderSensor(1024, 1e-3).noise)
     assert coarse.dead_zone > told.dead_zone and coarse.gamma < told.gamma
+    assert coarse.kd[0] < told.kd[0] < plain.kd[0]
+    given = AdaptiveComputedTorqueController(robot, noise=noise, lam=30.0, kd=30.0)
+    np.testing.assert_allclose(given.kd, 30.0)
+
+
+def test_sfc_adaptive_gains_fall_with_the_fourth_power_of_the_noise():
+    """Told an encoder's noise, sfc-adaptive's automatic gains (mass and friction alike) are
+    the noiseless ones times 1 / (1 + (sigma_s / SFC_NOISE_HALF_GAIN)^SFC_NOISE_GAIN_POWER),
+    sigma_s the sliding noise at its Lambda; from 4096 to 1024 counts they fall more than
+    with the power 1 (ctc-adaptive's rule at the same half-gain noise)."""
+    from sfc_pin.control.parameter_estimate import (
+        SFC_NOISE_GAIN_POWER,
+        SFC_NOISE_HALF_GAIN,
+        sliding_noise,
+    )
+    from sfc_pin.simulation.sensing import EncoderSensor
+
+    robot = _robot("arm")
+    bank = SectorialFuzzyBank.paper(robot.joint_names)
+    plain = AdaptiveSFCController(robot, bank)
+    factors, linear = [], []
+    for cpr in (4096, 1024):
+        noise = EncoderSensor(cpr, 1e-3).noise
+        told = AdaptiveSFCController(robot, bank, noise=noise)
+        ratio = 1.0 / (1.0 + (sliding_noise(noise, told.lam) / SFC_NOISE_HALF_GAIN)
+                       ** SFC_NOISE_GAIN_POWER)
+        np.testing.assert_allclose(told.gains, plain.gains * ratio, rtol=1e-12)
+        factors.append(ratio)
+        linear.append(1.0 / (1.0 + sliding_noise(noise, told.lam) / SFC_NOISE_HALF_GAIN))
+    assert factors[1] / factors[0] < linear[1] / linear[0] < 1.0
 
 
 def test_leakage_pulls_the_estimate_towards_the_initial_mass():
@@ -415,7 +453,7 @@ def test_noise_no_longer_drives_the_estimate_to_its_bound():
     sfc-adaptive (told no noise) drives its estimate beyond three times the payload (on to
     its 21 kg projection bound later); told the sensor's noise (dead zone, leakage, gain) it
     goes less far, and with the Kalman estimator it stays below 1.5 times the payload and
-    ends within 15 % of it; every friction estimate stays within its bounds, and with the
+    ends within 20 % of it; every friction estimate stays within its bounds, and with the
     Kalman estimator below a tenth of them (the plant has none)."""
     from sfc_pin.control.parameter_estimate import friction_bounds
     from sfc_pin.simulation.sensing import EncoderSensor
@@ -446,4 +484,5 @@ def test_noise_no_longer_drives_the_estimate_to_its_bound():
     assert ends["today"].max() > 15.0
     assert ends["told"].max() < ends["today"].max()
     assert 0.0 <= ends["kalman"].min() and ends["kalman"].max() < 7.5
-    assert abs(ends["kalman"][-1] - 5.0) < 0.75  # measured +13 %, the friction estimated
+    # measured +16 % after 3 s with the 4th-power gain rule (slower: +13 % before it)
+    assert abs(ends["kalman"][-1] - 5.0) < 1.0

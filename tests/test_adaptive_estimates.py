@@ -127,7 +127,7 @@ def test_friction_bounds_dead_zone_and_record():
     assert np.allclose(fc_max, 0.5 * robot.effort_limit) and np.allclose(fv_max, fc_max)
     noise = EncoderSensor(4096, 1e-3).noise
     law = AdaptiveComputedTorqueController(robot, noise=noise)
-    sigma = np.sqrt(noise.velocity_std**2 + (30.0 * noise.position_std) ** 2)
+    sigma = np.sqrt(noise.velocity_std**2 + (law.lam * noise.position_std) ** 2)
     assert np.allclose(law.friction_zone, FRICTION_ZONE_SIGMAS * sigma)
     assert np.all(friction_dead_zone(None, law.lam) == 0.0)
     record = law.estimates.to_dict(robot.joint_names)

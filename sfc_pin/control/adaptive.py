@@ -38,8 +38,12 @@ period [s] and the steady-state errors they leave): ``dead_zone`` [rad/s] stops 
 while ``|s|`` is below it, by default :data:`DEAD_ZONE_SIGMAS` times the noise's share of
 ``|s|`` (:func:`noise_dead_zone`); ``leakage`` [1/s] adds ``-leakage (m_hat - initial_mass)``
 to the update (sigma-modification), by default :data:`LEAKAGE_SHARE` of the adaptation rate;
-and the default gain is divided by ``1 + sigma_s / NOISE_HALF_GAIN``
-(:func:`noise_gain_factor`). Without noise all three are as before (0, 0, the noiseless gain).
+and the default gains are divided by ``1 + sigma_s / NOISE_HALF_GAIN`` (``ctc-adaptive``) or
+by ``1 + (sigma_s / SFC_NOISE_HALF_GAIN)^4`` (``sfc-adaptive``, whose estimates the coarser
+noise otherwise ran from bound to bound) (:func:`noise_gain_factor`); ``ctc-adaptive``'s
+default Lambda and kd are lowered by :func:`noise_rate_factor` (its feedback passes the
+velocity noise to the torque). Without noise all are as before (0, 0, the noiseless gains
+and rates).
 
 What is proven: the projection keeps ``m_hat`` within ``mass_bounds`` whatever the noise;
 for ``ctc-adaptive`` with a bounded disturbance ``d`` in the torque (noise, friction) and the
@@ -77,6 +81,8 @@ from sfc_pin.control.parameter_estimate import (
     FRICTION_SIGN_VELOCITY,
     LEAKAGE_SHARE,
     NOISE_HALF_GAIN,
+    SFC_NOISE_GAIN_POWER,
+    SFC_NOISE_HALF_GAIN,
     ParameterEstimator,
     _frame_id,
     adaptation_gain,
@@ -91,16 +97,36 @@ from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.robot import Robot
 
 __all__ = ["DEAD_ZONE_SIGMAS", "DEFAULT_ADAPTATION_RATE", "DEFAULT_KD", "DEFAULT_LAMBDA",
-           "DEFAULT_SFC_ADAPTATION_RATE", "LEAKAGE_SHARE", "NOISE_HALF_GAIN",
+           "DEFAULT_SFC_ADAPTATION_RATE", "LEAKAGE_SHARE", "NOISE_HALF_GAIN", "NOISE_HALF_RATE",
            "AdaptiveComputedTorqueController", "AdaptiveSFCController", "adaptation_gain",
-           "estimate_regressor", "noise_dead_zone", "noise_gain_factor", "payload_regressor",
-           "sliding_noise"]
+           "estimate_regressor", "noise_dead_zone", "noise_gain_factor", "noise_rate_factor",
+           "payload_regressor", "sliding_noise"]
 
 #: Default Lambda of ``ctc-adaptive`` [1/s]: with ``kd`` the law's outer loop is the PD
 #: ``Kp = lam kd``, ``Kv = lam + kd`` (900 1/s^2 and 60 1/s, the ``ctc`` defaults).
 DEFAULT_LAMBDA = DEFAULT_OMEGA
 #: Default damping rate of ``ctc-adaptive`` [1/s]: ``K_D(q) = kd M(q)`` [N m s/rad].
 DEFAULT_KD = DEFAULT_OMEGA
+#: The sliding-variable noise [rad/s] (:func:`sliding_noise` at the default Lambda) at which
+#: ``ctc-adaptive``'s default Lambda and kd are halved (:func:`noise_rate_factor`). Its
+#: feedback passes the measured velocity's noise to the torque as ``M(q) (Lambda + kd)
+#: sigma_v``: at 1024 counts with the payload known (no adaptation) the defaults saturated the
+#: Panda's light wrist 12.9 % of the samples and the UR5 7.2 %; Lambda = kd = 15 1/s brought
+#: both to 1.1 % within 0.8 deg.
+NOISE_HALF_RATE = 0.32
+
+
+def noise_rate_factor(noise: SensorNoise | None, nv: int) -> float:
+    """What ``ctc-adaptive``'s default Lambda and kd [1/s] are multiplied by under
+    measurement noise: ``1 / (1 + (sigma_s / NOISE_HALF_RATE)^4)``, ``sigma_s`` [rad/s] the
+    :func:`sliding_noise` at the default Lambda over ``nv`` joints; 1 without noise (0.92 to
+    0.94 at 4096 counts on the UR5 and the Panda, 0.40 to 0.48 at 1024)."""
+    if noise is None:
+        return 1.0
+    sigma = sliding_noise(noise, np.full(nv, DEFAULT_LAMBDA))
+    return 1.0 / (1.0 + (sigma / NOISE_HALF_RATE) ** 4)
+
+
 #: Rate [1/s] at which ``ctc-adaptive``'s default gain makes the estimate error decay under
 #: gravity alone (:func:`adaptation_gain`; measured 1.6 1/s on the Panda with 3 kg).
 DEFAULT_ADAPTATION_RATE = 2.0
@@ -284,9 +310,10 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
         robot: The nominal robot model (no payload).
         frame: Frame whose origin carries the payload; default the robot's tip
             (:func:`sfc_pin.model.mismatch.tip_frame`).
-        lam: Lambda [1/s], a scalar or one per joint, positive (default 30).
+        lam: Lambda [1/s], a scalar or one per joint, positive; None for 30 times
+            :func:`noise_rate_factor` of ``noise`` (30 without noise).
         kd: Damping rate [1/s] of ``K_D(q) = kd M(q)`` [N m s/rad], one positive number
-            (default 30; an array of equal values is accepted, not different ones: ``K_D``
+            (None: as ``lam``; an array of equal values is accepted, not different ones: ``K_D``
             must stay symmetric positive definite).
         gamma: Adaptation gain of the mass [kg s^2 / m^2], >= 0 (0: a fixed mass); None for
             :func:`adaptation_gain` with stiffness ``kd``. The moments' and the friction's
@@ -312,15 +339,16 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
     """
 
     def __init__(self, robot: Robot, *, frame: str | None = None,
-                 lam: npt.ArrayLike = DEFAULT_LAMBDA, kd: npt.ArrayLike = DEFAULT_KD,
+                 lam: npt.ArrayLike | None = None, kd: npt.ArrayLike | None = None,
                  gamma: float | None = None, mass_bounds: tuple[float, float] | None = None,
                  initial_mass: float = 0.0, freeze_when_saturated: bool = True,
                  dead_zone: float | None = None, leakage: float | None = None,
                  noise: SensorNoise | None = None, estimate_friction: bool = True,
                  estimate_com: bool = False, com_radius: float = DEFAULT_COM_RADIUS) -> None:
         TrackingController.__init__(self, robot)
-        self.lam = _gains("lam", lam, robot)
-        self.kd = _gains("kd", kd, robot)
+        rates = noise_rate_factor(noise, robot.nv)
+        self.lam = _gains("lam", rates * DEFAULT_LAMBDA if lam is None else lam, robot)
+        self.kd = _gains("kd", rates * DEFAULT_KD if kd is None else kd, robot)
         if np.ptp(self.kd) > 0:
             raise SettingsError("kd: one rate for every joint is supported (K_D = kd M(q) must "
                                 f"stay symmetric), got {self.kd.tolist()}", field="kd",
@@ -463,7 +491,8 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
         self.lam = _gains("lam", 0.5 * kv if lam is None else lam, robot)
         self._init_estimate(robot, frame, gamma, kp / self.lam, DEFAULT_SFC_ADAPTATION_RATE,
                             mass_bounds, initial_mass, freeze_when_saturated, dead_zone,
-                            leakage, noise, estimate_friction, estimate_com, com_radius)
+                            leakage, noise, estimate_friction, estimate_com, com_radius,
+                            (SFC_NOISE_HALF_GAIN, SFC_NOISE_GAIN_POWER))
         n, nq, p = robot.nv, robot.nq, self._p
         # the payload's columns: one model per column, stacked when there are several
         self._unit_model = _stacked(self.model, _column_models(robot, self._fid,

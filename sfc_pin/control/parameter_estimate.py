@@ -51,7 +51,8 @@ from sfc_pin.model.trajectory import default_start
 __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTION_BOUND_SHARE",
            "FRICTION_BOUND_UNLIMITED", "FRICTION_RATE_SHARE", "FRICTION_SIGN_SIGMAS",
            "FRICTION_SIGN_VELOCITY", "FRICTION_VELOCITY_SCALE", "FRICTION_ZONE_SIGMAS",
-           "LEAKAGE_SHARE", "MOMENT_RATE_FACTOR", "NOISE_HALF_GAIN", "ParameterEstimate",
+           "LEAKAGE_SHARE", "MOMENT_RATE_FACTOR", "NOISE_HALF_GAIN", "SFC_NOISE_GAIN_POWER",
+           "SFC_NOISE_HALF_GAIN", "ParameterEstimate",
            "adaptation_gain", "column_parameters", "friction_bounds", "friction_dead_zone",
            "friction_gains", "friction_sign_width", "moment_gain", "noise_dead_zone",
            "noise_gain_factor", "sliding_noise"]
@@ -63,9 +64,22 @@ DEAD_ZONE_SIGMAS = 1.0
 #: adaptation rate, when the law is told a sensor noise: the leak alone biases the converged
 #: estimate by about this share of the truth.
 LEAKAGE_SHARE = 0.01
-#: The sliding-variable noise [rad/s] at which the automatic gain is halved
-#: (:func:`noise_gain_factor`): 4096 counts at 1 ms leave about 0.16 rad/s on the UR5.
+#: The sliding-variable noise [rad/s] at which ctc-adaptive's automatic gains are halved
+#: (:func:`noise_gain_factor`): 4096 counts at 1 ms leave about 0.16 rad/s on the UR5 and 0.17
+#: on the Panda, 1024 counts 0.33 and 0.36.
 NOISE_HALF_GAIN = 0.5
+#: The same for sfc-adaptive [rad/s], whose gains fall with the 4th power of the noise
+#: (:data:`SFC_NOISE_GAIN_POWER`).
+SFC_NOISE_HALF_GAIN = 0.18
+#: How steeply sfc-adaptive's automatic gains fall with the noise (:func:`noise_gain_factor`,
+#: ``1 / (1 + (sigma_s / SFC_NOISE_HALF_GAIN)^4)``; ctc-adaptive's power is 1). Measured at
+#: 1024 counts (UR5 5 kg, Panda 3 kg): with the power 1 (0.6 of the noiseless gains) the
+#: estimates ran from bound to bound and sfc-adaptive lost both robots, while the payload known
+#: (no adaptation) held them within 0.75 deg; the mass at half that gain and the friction at a
+#: tenth held them too. At 4096 counts the power 4 keeps 0.54 to 0.62 of the noiseless gains
+#: (0.74 to 0.76 with the power 1). ctc-adaptive's Lyapunov bound holds for any gain; with the
+#: power 4 its Panda ran 2.4 deg off at 1024 counts instead of 0.56, so it keeps the power 1.
+SFC_NOISE_GAIN_POWER = 4.0
 #: How many standard deviations of a joint's sliding-variable noise its friction's dead zone
 #: spans (:func:`friction_dead_zone`): each friction parameter is driven by its own joint's
 #: ``s_j`` alone, and held at its bound 0 a parameter the noise drives both ways only climbs.
@@ -229,12 +243,16 @@ def noise_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
     return 0.0 if noise is None else DEAD_ZONE_SIGMAS * sliding_noise(noise, lam)
 
 
-def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
+def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike,
+                      half: float = NOISE_HALF_GAIN, power: float = 1.0) -> float:
     """What the automatic adaptation gains are multiplied by under measurement noise,
-    ``1 / (1 + sigma_s / NOISE_HALF_GAIN)`` with ``sigma_s`` [rad/s] the
-    :func:`sliding_noise` (1 without noise): the noisier ``s``, the slower the estimate, so
-    that the noise it integrates moves it less."""
-    return 1.0 if noise is None else 1.0 / (1.0 + sliding_noise(noise, lam) / NOISE_HALF_GAIN)
+    ``1 / (1 + (sigma_s / half)^power)`` with ``sigma_s`` [rad/s] the :func:`sliding_noise`
+    and ``half`` [rad/s] the noise that halves them (1 without noise): the noisier ``s``, the
+    slower the estimate, so that the noise it integrates moves it less. ctc-adaptive uses
+    the defaults, sfc-adaptive :data:`SFC_NOISE_HALF_GAIN` and :data:`SFC_NOISE_GAIN_POWER`."""
+    if noise is None:
+        return 1.0
+    return 1.0 / (1.0 + (sliding_noise(noise, lam) / half) ** power)
 
 
 def friction_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> np.ndarray:
@@ -346,7 +364,8 @@ class ParameterEstimator:
                        initial_mass: float, freeze_when_saturated: bool,
                        dead_zone: float | None, leakage: float | None,
                        noise: SensorNoise | None, estimate_friction: bool,
-                       estimate_com: bool, com_radius: float) -> None:
+                       estimate_com: bool, com_radius: float,
+                       noise_gain: tuple[float, float] = (NOISE_HALF_GAIN, 1.0)) -> None:
         self.frame = tip_frame(robot) if frame is None else frame
         self._fid = _frame_id(robot, self.frame)
         if noise is not None and not isinstance(noise, SensorNoise):
@@ -359,7 +378,7 @@ class ParameterEstimator:
                                     field=name, value=flag)
         #: The sensor noise the defaults were sized for (None: exact measurements).
         self.noise = noise
-        factor = noise_gain_factor(noise, self.lam)
+        factor = noise_gain_factor(noise, self.lam, *noise_gain)
         if gamma is None:
             gamma = adaptation_gain(robot, self.frame, stiffness, rate) * factor
         if not _is_number(gamma) or not (np.isfinite(gamma) and gamma >= 0):
