@@ -88,7 +88,9 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
     controller = make_controller(spec.controller, robot, context.bank, kp=_gain(spec.kp),
                                  kv=_gain(spec.kv), frame=imp.payload_frame,
                                  compensate=context.friction if spec.compensate_friction
-                                 else None, noise=sensor.noise)
+                                 else None, noise=sensor.noise,
+                                 estimate_friction=spec.estimate_friction,
+                                 estimate_com=spec.estimate_com)
     # the extra friction is the plant's alone: the law and its compensation keep the model's
     simulated = context.simulated
     friction = (imp.friction(simulated, context.simulated_friction if spec.friction else

@@ -55,6 +55,7 @@ OUTPUT_OPTIONS = ("json", "npz", "plot", "html")
 RUN_OPTIONS = ("lock", "fixed_base", "model", "trajectory", "waypoints", "cartesian", "frame",
                "controller", "sfc", "design_payload", "allow_unstable", "kp", "kv", "plant",
                "duration", "dt", "no_friction", "compensate_friction", "no_limits",
+               "no_estimate_friction", "estimate_com",
                "substeps", "initial_error", "tolerance",
                *(flag[2:].replace("-", "_") for flag, _, _ in IMPERFECTION_OPTIONS))
 
@@ -132,6 +133,11 @@ def add_parser(sub: Any) -> None:
                          "at the desired velocity to the law's torque")
     tr.add_argument("--no-limits", action="store_true",
                     help="no hard stops at the URDF's joint position limits")
+    tr.add_argument("--no-estimate-friction", action="store_true",
+                    help="the adaptive laws estimate the payload alone, not each joint's "
+                         "viscous and Coulomb friction")
+    tr.add_argument("--estimate-com", action="store_true",
+                    help="the adaptive laws also estimate the payload's centre of mass")
     tr.add_argument("--substeps", type=int, metavar="N",
                     help="plant integration steps per control sample, at least (default 1, "
                          f"at most {MAX_SUBSTEPS:,}; the native plant takes more of its own "
@@ -297,6 +303,7 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
         **_motion(args), **{name: value for name, value in fields.items() if value is not None},
         allow_unstable=args.allow_unstable, friction=not args.no_friction,
         compensate_friction=args.compensate_friction, limits=not args.no_limits,
+        estimate_friction=not args.no_estimate_friction, estimate_com=args.estimate_com,
         imperfections=imperfections_from_args(args))
 
 
@@ -307,6 +314,7 @@ def meaningless_options(spec: RunSpec, context: Any) -> list[str]:
     friction, or of a plant without friction (``--no-friction``: the run is well defined,
     the law adds the model's friction to a plant that has none, so a warning and not an
     error). The run still records them as given."""
+    from sfc_pin.control.registry import ESTIMATING_LAWS
     from sfc_pin.runs.execute import BANKLESS_LAWS
 
     out = []
@@ -317,6 +325,9 @@ def meaningless_options(spec: RunSpec, context: Any) -> list[str]:
             out.append(f"--design-payload {spec.design_payload:g} is a no-op: {why}")
         if spec.bank != "design":
             out.append(f"--sfc {spec.bank} is a no-op: {why}")
+    if not spec.estimate_friction and law not in ESTIMATING_LAWS:
+        out.append(f"--no-estimate-friction is a no-op: {law} estimates nothing "
+                   f"({', '.join(sorted(ESTIMATING_LAWS))} do)")
     if spec.compensate_friction:
         model = context.robot.name
         if context.friction.is_zero:
