@@ -149,8 +149,10 @@ def _at_start(robot: Robot, fid: int) -> tuple[np.ndarray, np.ndarray, float]:
     q = robot.configuration(default_start(robot))
     pin.computeJointJacobians(model, data, q)
     pin.updateFramePlacements(model, data)
-    jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-    minv = np.linalg.inv(pin.crba(model, data, q))
+    # reshaped: Pinocchio gives a robot of one joint a flat Jacobian of 6
+    jac = np.reshape(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED),
+                     (6, model.nv))
+    minv = np.linalg.inv(np.reshape(pin.crba(model, data, q), (model.nv, model.nv)))
     return jac, minv, float(model.gravity.linear @ model.gravity.linear)
 
 
