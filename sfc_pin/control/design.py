@@ -198,12 +198,13 @@ def _closing_speed(robot: Robot, share: float, speed: float) -> np.ndarray:
 
 
 def carried_payload(robot: Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, frame: str,
-                    margin: float = DEFAULT_MARGIN) -> float:
+                    margin: float = DEFAULT_MARGIN, per_kg: np.ndarray | None = None) -> float:
     """The heaviest point mass [kg] at ``frame`` that the motion ``(q, v, a)`` (shapes
     (T, nq), (T, nv), (T, nv) [rad], [rad/s], [rad/s^2]) can carry with every limited
     joint's inverse-dynamics torque inside ``margin`` of its limit at every sample: the torque
     is affine in the mass, so each sample and joint bounds it. 0 when the motion alone
-    passes a limit; inf when no joint has a limit."""
+    passes a limit; inf when no joint has a limit. ``per_kg``: :func:`payload_torque` of
+    1 kg along the motion [N m/kg], when already computed."""
     limit = robot.effort_limit
     rows = np.isfinite(limit)
     if not rows.any():
@@ -211,7 +212,9 @@ def carried_payload(robot: Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, f
     data = robot.model.createData()
     nominal = np.array([pin.rnea(robot.model, data, qk, vk, ak)
                         for qk, vk, ak in zip(q, v, a, strict=True)])[:, rows]
-    per_kg = payload_torque(robot, q, v, a, frame, 1.0)[:, rows]
+    if per_kg is None:
+        per_kg = payload_torque(robot, q, v, a, frame, 1.0)
+    per_kg = per_kg[:, rows]
     cap = margin * limit[rows]
     if np.any(np.abs(nominal) > cap):
         return 0.0
@@ -273,11 +276,12 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         from sfc_pin.model.mismatch import tip_frame
 
         frame = payload_frame if payload_frame is not None else tip_frame(robot)
-        heaviest = carried_payload(robot, q, desired.v, desired.a, frame, margin)
+        unit = payload_torque(robot, q, desired.v, desired.a, frame, 1.0)  # [N m/kg]
+        heaviest = carried_payload(robot, q, desired.v, desired.a, frame, margin, unit)
         if payload is None:
             payload = heaviest if np.isfinite(heaviest) else 0.0
     if payload > 0:
-        disturbance = payload_torque(robot, q, desired.v, desired.a, frame, payload)
+        disturbance = payload * unit  # the torque is linear in the mass
     holding = np.zeros(n)  # the largest |torque| of the motion carrying the payload
     for k in range(t.size):
         m = pin.crba(robot.model, data, q[k])

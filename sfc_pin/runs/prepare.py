@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from sfc_pin.control.design import BankDesign, default_motion, design_bank
+from sfc_pin.control.noise import SensorNoise
 from sfc_pin.control.registry import ESTIMATING_LAWS
 from sfc_pin.errors import ConfigError, SettingsError, TrajectoryError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
@@ -169,12 +170,18 @@ def design_payload(spec: RunSpec) -> float | None:
     return spec.design_payload
 
 
+def design_noise(spec: RunSpec) -> SensorNoise | None:
+    """What ``spec``'s sensor leaves in the measured state, which its default design is
+    told (None: exact)."""
+    return spec.imperfections.sensor(spec.dt).noise
+
+
 def context_key(spec: RunSpec) -> ContextKey:
     """The fields of ``spec`` that :func:`prepare` reads."""
     return (spec.robot, spec.model, spec.trajectory, spec.trajectory_kind, spec.frame, spec.bank,
             spec.duration, spec.dt,
             design_payload(spec), spec.imperfections.payload_frame,
-            spec.imperfections.sensor(spec.dt).noise)
+            design_noise(spec))
 
 
 def check_same_joints(robot: Robot, model: Robot) -> None:
@@ -240,7 +247,7 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     friction = plant_friction if model is None else Friction.of(model)
     options = {"dt": spec.dt, "payload": design_payload(spec),
                "payload_frame": spec.imperfections.payload_frame,
-               "noise": spec.imperfections.sensor(spec.dt).noise}
+               "noise": design_noise(spec)}
     if spec.trajectory_kind == "joints":
         trajectory, start, fitted, notes = resolve_motion(nominal, spec.trajectory,
                                                           spec.duration, **options)
