@@ -35,7 +35,7 @@ def _robot(name: str):
     if name not in _ROBOTS:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            _ROBOTS[name] = load_robot(name)
+            _ROBOTS[name] = load_robot(name, geometry=False)
     return _ROBOTS[name]
 
 

@@ -205,7 +205,7 @@ def test_bad_input_raises_design_error(change, match):
 def test_payload_torque_is_the_rnea_difference(source, frame):
     """|J^T m (a_p - g)| equals |RNEA(robot + point mass at frame) - RNEA(robot)| at the same
     (q, v, a) to 1e-9, and scales linearly with the mass."""
-    robot = load_robot(source)
+    robot = load_robot(source, geometry=False)
     rng = np.random.default_rng(4)
     samples = 12
     q = robot.configuration(rng.uniform(-2.0, 2.0, size=(samples, robot.nv)))

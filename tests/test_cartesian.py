@@ -25,14 +25,14 @@ ACCURACY = 1e-4
 def panda():
     require("pink")
     require("daqp")
-    return sfc_pin.load_robot("panda")
+    return sfc_pin.load_robot("panda", geometry=False)
 
 
 @pytest.fixture(scope="module")
 def ur5():
     require("pink")
     require("daqp")
-    return sfc_pin.load_robot("ur5")
+    return sfc_pin.load_robot("ur5", geometry=False)
 
 
 def _pose(robot, frame, q=None):

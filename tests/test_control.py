@@ -54,7 +54,7 @@ def test_zero_error_is_pure_feedforward(arm):
 ])
 def test_rnea_law_equals_explicit_terms(name, lock):
     """On chains, trees and continuous joints, eq. (2) by one RNEA equals M a + C v + g."""
-    robot = sfc_pin.load_robot(name, lock_joints=lock)
+    robot = sfc_pin.load_robot(name, lock_joints=lock, geometry=False)
     n = robot.nv
     part = sfc_pin.JointPartition(error=(0.1, 1.0), error_rate=(0.5, 2.0), output=(5.0, 20.0))
     bank = sfc_pin.SectorialFuzzyBank([
@@ -98,7 +98,7 @@ def test_controller_does_not_alias_robot_data(arm):
 
 def test_bank_size_must_match_robot():
     """A bank of 2 joints on a 6-joint robot is refused, naming the joints."""
-    ur5 = sfc_pin.load_robot("ur5")
+    ur5 = sfc_pin.load_robot("ur5", geometry=False)
     with pytest.raises(errors.SettingsError, match=r"bank has 2 joints.*has 6"):
         sfc_pin.SFCTrackingController(ur5, sfc_pin.SectorialFuzzyBank.paper())
 
@@ -142,7 +142,7 @@ def test_a_subclass_feedback_is_what_runs_compiled_or_not():
     compiled kernels run (the kernel is only used for the class's own feedback)."""
     import pinocchio as pin
 
-    robot = sfc_pin.load_robot("cicese_arm2")
+    robot = sfc_pin.load_robot("cicese_arm2", geometry=False)
 
     class Halved(sfc_pin.SFCTrackingController):
         def feedback(self, e, de):

@@ -77,7 +77,7 @@ def test_engines_agree_on_every_trackable_robot(name):
 def test_random_states_are_seeded_and_inside_the_limits():
     """The same seed gives the same states; positions, speeds and torques lie within the
     joint limits (and a continuous joint within +-pi)."""
-    robot = sfc_pin.load_robot("panda")
+    robot = sfc_pin.load_robot("panda", geometry=False)
     a, b = cc.random_states(robot, 50, seed=4), cc.random_states(robot, 50, seed=4)
     for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(x, y)
@@ -88,7 +88,7 @@ def test_random_states_are_seeded_and_inside_the_limits():
     assert np.all(positions >= lower) and np.all(positions <= upper)
     assert np.all(np.abs(v) <= [j.velocity_limit for j in robot.joints])
     assert np.all(np.abs(tau) <= robot.effort_limit)
-    pendulum = sfc_pin.load_robot("double_pendulum_continuous")
+    pendulum = sfc_pin.load_robot("double_pendulum_continuous", geometry=False)
     assert np.all(np.abs(cc.random_states(pendulum, 50)[0]) <= np.pi)
 
 
@@ -111,7 +111,7 @@ def test_command_prints_the_table_and_writes_json(tmp_path, capsys):
 def test_ill_conditioned_states_get_a_stated_allowance():
     """On ``human`` (gimbal lock within the limits) the forward-dynamics tolerance is raised
     to CONDITION_FACTOR cond(M) eps and the table says why; M and the bias still meet 1e-8."""
-    robot = sfc_pin.load_robot("human", fixed_base=True)
+    robot = sfc_pin.load_robot("human", fixed_base=True, geometry=False)
     report = cc.crosscheck(robot, 100)
     assert report.ok and report.condition > 1e6
     assert report.forward_dynamics_tolerance == pytest.approx(
@@ -261,5 +261,5 @@ def test_the_inertia_floor_is_reported_and_the_plant_warns_once(tmp_path, capsys
     assert "MuJoCo simulates a changed robot" in str(floors[0].message)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        MujocoPlant(sfc_pin.load_robot("cicese_arm2"))
+        MujocoPlant(sfc_pin.load_robot("cicese_arm2", geometry=False))
     assert not [w for w in caught if issubclass(w.category, mm.InertiaFloorWarning)]

@@ -30,7 +30,7 @@ from sfc_pin.simulation.imperfections import Imperfections
 def test_predicted_peak_bounds_the_simulated_torques(name):
     """On the nominal robot without friction, started on its motion, the peak torque of each
     joint stays below the design's a-priori bound (2 % slack for q differing from q_d)."""
-    robot = sfc_pin.load_robot(name)
+    robot = sfc_pin.load_robot(name, geometry=False)
     motion = default_motion(robot, 4.0)
     law = sfc_pin.SFCTrackingController(robot, motion.design.bank)
     result = sfc_pin.simulate(sfc_pin.PinocchioPlant(robot), law, motion.trajectory,
@@ -113,7 +113,7 @@ def test_sampling_rule_and_closing_speed():
     spectral radius is below 1 for it and above 1 for a rate far beyond it, and the rate
     breakpoint p1 (the closing speed of a large error) never passes the stated share of the
     URDF's velocity limit unless a payload demand raised y1."""
-    robot = sfc_pin.load_robot("panda")
+    robot = sfc_pin.load_robot("panda", geometry=False)
     for dt, top in ((1e-3, 60.0), (2e-3, 30.0)):
         design = default_motion(robot, 10.0, dt=dt).design
         assert design.omega.max() <= top + 1e-9

@@ -309,14 +309,13 @@ def test_plot_functions_return_open_figures_without_a_path(tmp_path, runs, ideal
     assert sorted(os.listdir(tmp_path)) == sorted(f"{n}.png" for n in calls)
 
 
-def test_reproduce_figures_leave_no_figure_open(tmp_path):
-    """reproduce's figure step draws every PAPER_FIGURES file of a short experiment and
-    closes every figure it made."""
+@pytest.mark.slow
+def test_reproduce_figures_leave_no_figure_open(paper_outcome, tmp_path):
+    """reproduce's figure step draws every PAPER_FIGURES file of the shared paper run (eleven
+    figures: slow) and closes every figure it made."""
     from sfc_pin.app.commands.reproduce import PAPER_FIGURES, _figures
-    from sfc_pin.runs.paper import run_paper_experiment
 
-    outcome = run_paper_experiment(2.5, budget=0)
-    _figures(outcome, {name: tmp_path / name for name in PAPER_FIGURES})
+    _figures(paper_outcome, {name: tmp_path / name for name in PAPER_FIGURES})
     assert plt.get_fignums() == []
     for name in PAPER_FIGURES:
         _written(tmp_path / name)

@@ -23,7 +23,7 @@ NAME = "gripperStator"
 
 @pytest.fixture(scope="module")
 def z1():
-    return sfc_pin.load_robot("z1")
+    return sfc_pin.load_robot("z1", geometry=False)
 
 
 def test_a_shared_name_resolves_to_the_link(z1):

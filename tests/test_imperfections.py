@@ -32,7 +32,7 @@ def test_tip_frame_of_the_arm_is_the_tool(arm):
 def test_tip_frame_of_the_panda_is_the_hand_tcp():
     """With its fingers locked the Panda's tip is the hand's tool centre point."""
     panda = sfc_pin.load_robot("panda",
-                               lock_joints=("panda_finger_joint1", "panda_finger_joint2"))
+                               lock_joints=("panda_finger_joint1", "panda_finger_joint2"), geometry=False)
     assert tip_frame(panda) == "panda_hand_tcp"
 
 

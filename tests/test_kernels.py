@@ -125,7 +125,7 @@ def _states(robot, n, seed):
 def test_torque_runs_the_compiled_outer_loop(name):
     """Each torque() call runs the law's compiled outer loop exactly once (sfc_accel or
     pd_accel, counted), and gives the torque of the NumPy law: rnea at acceleration()."""
-    robot = sfc_pin.load_robot(name)
+    robot = sfc_pin.load_robot(name, geometry=False)
     bank = sfc_pin.SectorialFuzzyBank([sfc_pin.JointPartition(
         (0.1, 1.0), (0.5, 2.0), (5.0, 20.0), name=j) for j in robot.joint_names])
     data = robot.model.createData()
@@ -459,7 +459,7 @@ def test_slotine_kernels_contract(kernel, euclidean, p):
 def test_ctc_adaptive_runs_the_compiled_kernels():
     """ctc-adaptive makes one estimator input and one estimator step per sample, with the
     torques and estimates of the same law on the NumPy twin of the estimator."""
-    robot = sfc_pin.load_robot("panda")
+    robot = sfc_pin.load_robot("panda", geometry=False)
     laws = [AdaptiveComputedTorqueController(robot, initial_mass=0.5, freeze_when_saturated=False)
             for _ in range(2)]
     twin = laws[1]

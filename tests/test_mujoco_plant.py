@@ -262,7 +262,7 @@ def test_sliding_speed_is_coulomb_plus_viscous(turntable):
 def test_continuous_joints_use_cos_sin():
     """A robot with continuous joints: the plant takes and gives (cos, sin) configurations,
     and 0.5 s under held torques agrees with the native plant."""
-    robot = sfc_pin.load_robot("double_pendulum_continuous")
+    robot = sfc_pin.load_robot("double_pendulum_continuous", geometry=False)
     assert robot.nq == 2 * robot.nv
     start = robot.configuration([0.4, -2.9])
     plants = (PinocchioPlant(robot), MujocoPlant(robot))
@@ -309,7 +309,7 @@ def test_closed_loop_with_unknown_payload_agrees_on_panda():
     its tip frame that the controller does not know, no friction: per-joint RMS tracking
     errors on the two plants agree to 1e-11 relative (2.8e-14 measured), without
     saturation."""
-    robot = sfc_pin.load_robot("panda", lock_joints=PANDA_FINGERS)
+    robot = sfc_pin.load_robot("panda", lock_joints=PANDA_FINGERS, geometry=False)
     assert robot.nv == 7
     motion = sfc_pin.control.design.default_motion(robot, 2.0)
     heavy = with_payload(robot, LOOP_PAYLOAD["panda"])

@@ -171,7 +171,7 @@ def test_light_damped_link_takes_the_steps_rk4_needs():
     falling under gravity from zero, its last joint spinning down)."""
     from sfc_pin.simulation.native_plant import VISCOUS_STEP_LIMIT
 
-    robot = sfc_pin.load_robot("xarm7")
+    robot = sfc_pin.load_robot("xarm7", geometry=False)
     friction = sfc_pin.model.friction.Friction.of(robot)
     q0 = robot.configuration(np.zeros(robot.nv))
     v0 = np.zeros(robot.nv)

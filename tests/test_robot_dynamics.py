@@ -77,7 +77,7 @@ def test_joint_information_from_urdf(arm):
 @pytest.mark.parametrize("name", ["panda", "ur5", "double_pendulum_continuous"])
 def test_coriolis_skew_property_on_other_robots(name):
     """M' - 2C is skew-symmetric for example-robot-data robots too (finite-difference M')."""
-    robot = sfc_pin.load_robot(name)
+    robot = sfc_pin.load_robot(name, geometry=False)
     rng = np.random.default_rng(3)
     h = 1e-6
     for _ in range(5):
@@ -95,7 +95,7 @@ def test_mass_matrix_and_inverse_are_full_symmetric(name):
     """CRBA's M and computeMinverse come back with both triangles filled (the code relies
     on it), and they are inverses of each other."""
     import pinocchio as pin
-    robot = sfc_pin.load_robot(name)
+    robot = sfc_pin.load_robot(name, geometry=False)
     q = robot.configuration(np.random.default_rng(1).uniform(-1, 1, robot.nv))
     m = robot.mass_matrix(q)
     minv = pin.computeMinverse(robot.model, robot.model.createData(), q)

@@ -39,7 +39,7 @@ def test_paper_trajectory_derivatives_match_finite_differences():
 def test_default_family_inside_limits():
     """The default trajectory of the Panda stays inside position and velocity limits."""
     robot = sfc_pin.load_robot("panda", lock_joints=["panda_finger_joint1",
-                                                     "panda_finger_joint2"])
+                                                     "panda_finger_joint2"], geometry=False)
     traj = default_trajectory(robot)
     t = np.linspace(0, 20, 4001)
     m = traj(t)
@@ -55,7 +55,7 @@ def test_default_family_inside_limits():
 
 def test_default_family_for_continuous_and_unlimited_joints():
     """Joints without limits get the documented default range (+/- pi rad)."""
-    robot = sfc_pin.load_robot("double_pendulum_continuous")
+    robot = sfc_pin.load_robot("double_pendulum_continuous", geometry=False)
     m = default_trajectory(robot)(np.linspace(0, 20, 2001))
     assert np.all(np.abs(m.q) <= np.pi)
 
@@ -255,7 +255,7 @@ def test_check_limits_sees_a_narrow_excursion():
     """A violation lasting about 30 ms around one sample of an ArrayTrajectory (Hermite, at
     rest at its 0.1 s samples) is missed by 1 s steps and found by the default 1 ms
     sampling, at its peak."""
-    robot = sfc_pin.load_robot("ur5")
+    robot = sfc_pin.load_robot("ur5", geometry=False)
     t = np.linspace(0.0, 10.0, 101)
     q = np.zeros((t.size, 6))
     q[:, 2] = 3.0
@@ -294,7 +294,7 @@ def test_check_limits_accepts_the_default_family_and_refuses_bad_arguments(arm):
     a bad acceleration limit are refused."""
     check_limits(default_trajectory(arm), arm, 20.0)
     with pytest.raises(errors.TrajectoryError, match="the trajectory has 7 joints"):
-        check_limits(default_trajectory(sfc_pin.load_robot("panda")), arm, 1.0)
+        check_limits(default_trajectory(sfc_pin.load_robot("panda", geometry=False)), arm, 1.0)
     with pytest.raises(errors.TrajectoryError, match="duration: expected a positive"):
         check_limits(default_trajectory(arm), arm, float("nan"))
     with pytest.raises(errors.TrajectoryError, match="acceleration_limit: expected positive"):

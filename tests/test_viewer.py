@@ -6,6 +6,7 @@ Every test that starts a server stops it, and checks that its process is gone.
 from __future__ import annotations
 
 import base64
+import functools
 import os
 import re
 import signal
@@ -109,9 +110,15 @@ def polyline_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     return np.linalg.norm(rel - s[..., None] * seg, axis=-1).min(axis=1)
 
 
+@functools.cache
+def panda_with_meshes() -> sfc_pin.Robot:
+    """The Panda with its meshes, fingers locked, loaded once (a Robot cannot be changed)."""
+    return sfc_pin.load_robot("panda", lock_joints=PANDA_FINGERS)
+
+
 def panda_run(duration: float = 10.0, dt: float = 1e-3) -> tuple[Any, ...]:
     """The Panda (fingers locked) and a Panda-like run: times, actual and desired motion."""
-    panda = sfc_pin.load_robot("panda", lock_joints=PANDA_FINGERS)
+    panda = panda_with_meshes()
     t = np.arange(0.0, duration + 0.5 * dt, dt)
     s = np.sin(2 * np.pi * t / duration)[:, None]
     q_d = panda.neutral() + s * np.array([0.8, -0.3, 0.4, -0.6, 0.5, 0.7, 0.6])

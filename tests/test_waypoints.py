@@ -35,12 +35,12 @@ UR5_WAYPOINTS = np.array([[0.0, -1.0, 1.0, 0.0, 0.5, 0.0],
 
 @pytest.fixture(scope="module")
 def ur5():
-    return sfc_pin.load_robot("ur5")
+    return sfc_pin.load_robot("ur5", geometry=False)
 
 
 @pytest.fixture(scope="module")
 def panda():
-    return sfc_pin.load_robot("panda")
+    return sfc_pin.load_robot("panda", geometry=False)
 
 
 def _profile(traj):
@@ -149,7 +149,7 @@ def test_joints_without_velocity_limit_use_the_default():
     (DEFAULT_VELOCITY_LIMIT: 2 rad/s), and may go beyond +/- pi."""
     from sfc_pin.model.trajectory import DEFAULT_VELOCITY_LIMIT
 
-    robot = sfc_pin.load_robot("double_pendulum_continuous")
+    robot = sfc_pin.load_robot("double_pendulum_continuous", geometry=False)
     traj = WaypointTrajectory(robot, [[0.0, 0.0], [6.0, -4.0]])
     assert DEFAULT_VELOCITY_LIMIT["rad"] == 2.0
     assert np.all(traj.max_velocity == 2.0)

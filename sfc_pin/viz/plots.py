@@ -50,11 +50,11 @@ def pyplot() -> Any:
 
 def plain_log_ticks(axis: Any) -> None:
     """Ticks at 1, 2, 5 per decade of a log axis, written as plain numbers (0.002, 5, 10)."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
 
     axis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
     axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-    axis.set_minor_formatter(NullFormatter())
+    axis.set_minor_locator(NullLocator())  # the 1, 2, 5 ticks are enough; minor ones cost
 
 
 def _scale(result: SimulationResult) -> tuple[np.ndarray, list[str]]:
