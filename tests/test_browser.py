@@ -2,10 +2,12 @@
 meshcat session.
 
 A replay page is compared with the same page whose robots (or paths) are deleted (same
-camera, background and animation): the pixels that differ are the robots (or the paths), and
-their colours are the robots' and the two paths'. The caption, legend and clock of a replay
-page are HTML, read from the DOM Chromium dumps; those of the live view are drawn on the
-camera, read from the scene through the DevTools protocol and seen in its screenshots.
+camera, background and animation), each screenshot taken once the page's clock reads the
+motion's end: the pixels that differ are the robots (or the paths), and their colours are the
+robots' and the two paths'. The caption, legend and clock of a replay page are HTML, read
+from its DOM; those of the live view are drawn on the camera, read from the scene and seen in
+its screenshots. One Chromium, driven through the DevTools protocol, shows every replay page
+of the module (a tab each), and one more each live view.
 """
 
 from __future__ import annotations
@@ -26,18 +28,14 @@ from typing import Any
 import numpy as np
 import pytest
 
-import sfc_pin
-
 from .conftest import require
-from .test_viewer import PANDA_FINGERS, arm_motion, process_gone, without, without_robots
+from .test_viewer import arm_motion, panda_with_meshes, process_gone, without, without_robots
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 viewer = require("sfc_pin.viz.viewer")
 Image = require("PIL.Image")
 
 WIDTH, HEIGHT = 1024, 768  # window [px]
-ATTEMPT_TIMEOUT = 45.0  # one screenshot run [s]
-ATTEMPTS = 3  # headless Chromium now and then never ends its virtual-time budget
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync",
          "--enable-unsafe-swiftshader"]
@@ -61,51 +59,6 @@ def chromium() -> str:
             pytest.fail(message)
         pytest.skip(message)
     return path
-
-
-def run_chromium(chromium: str, page: Path, out: Path, mode: list[str],
-                 budget: int = 5000) -> bytes | None:
-    """Run Chromium once on ``page`` offline (every host name unresolvable) with a fresh
-    profile; its standard output, or None when it did not end in time."""
-    profile = out.parent / f"{out.stem}-profile-{time.monotonic_ns()}"
-    cmd = [chromium, *FLAGS, "--run-all-compositor-stages-before-draw",
-           "--host-resolver-rules=MAP * ~NOTFOUND", f"--user-data-dir={profile}",
-           f"--window-size={WIDTH},{HEIGHT}", f"--virtual-time-budget={budget}", *mode,
-           page.as_uri()]
-    with open(out.with_suffix(".log"), "ab") as log:
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=log,
-                                start_new_session=True)
-        try:
-            stdout, _ = proc.communicate(timeout=ATTEMPT_TIMEOUT)
-        except subprocess.TimeoutExpired:
-            return None
-        finally:
-            with_children_gone(proc.pid)
-            if proc.poll() is None:
-                proc.wait()
-    return stdout
-
-
-def screenshot(chromium: str, page: Path, png: Path, budget: int = 5000) -> np.ndarray:
-    """Render ``page`` and return its RGB pixels."""
-    for _ in range(ATTEMPTS):
-        png.unlink(missing_ok=True)
-        run_chromium(chromium, page, png, [f"--screenshot={png}"], budget)
-        if png.is_file() and png.stat().st_size > 0:
-            with Image.open(png) as im:
-                return np.asarray(im.convert("RGB"), dtype=np.int16)
-    pytest.fail(f"chromium made no screenshot of {page} in {ATTEMPTS} attempts "
-                f"(log: {png.with_suffix('.log')})")
-
-
-def dump_dom(chromium: str, page: Path, budget: int) -> str:
-    """The DOM of ``page`` after ``budget`` ms of virtual time, as Chromium serialises it."""
-    for _ in range(ATTEMPTS):
-        out = run_chromium(chromium, page, page.with_suffix(f".{budget}.dom"), ["--dump-dom"],
-                           budget)
-        if out:
-            return out.decode("utf-8", "replace")
-    pytest.fail(f"chromium dumped no DOM of {page} in {ATTEMPTS} attempts")
 
 
 def with_children_gone(pgid: int) -> None:
@@ -144,28 +97,42 @@ def check_framed(mask: np.ndarray, min_height: float) -> None:
     assert bottom - top > min_height * HEIGHT, f"robot too small: rows {top}-{bottom}"
 
 
-def render(chromium: str, tmp_path: Path, pages: dict[str, str]) -> dict[str, np.ndarray]:
-    """Screenshots of each page (name: HTML), taken when its animation has ended."""
+def render(pages: DevTools, tmp_path: Path, html: dict[str, str],
+           end: float) -> dict[str, np.ndarray]:
+    """Screenshots of each page (name: HTML) in the one browser, each taken once its clock
+    reads the motion's end ``end`` [s] (the animation plays once and holds its last frame)
+    and two more frames have been drawn."""
     shots = {}
-    for name, html in pages.items():
+    for name, text in html.items():
         page = tmp_path / f"{name}.html"
-        page.write_text(html, encoding="utf-8")
-        shots[name] = screenshot(chromium, page, tmp_path / f"{name}.png", budget=8000)
+        page.write_text(text, encoding="utf-8")
+        pages.open(page.as_uri())
+        done = f"t = {end:.2f} s"
+        assert pages.wait_for(f"{clock_text()} === {json.dumps(done)}", 60.0), \
+            f"{name}: the clock never read {done!r}: {pages.evaluate(clock_text())!r}"
+        pages.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))",
+                       await_promise=True)
+        shots[name] = pages.screenshot(tmp_path / f"{name}.png")
     return shots
+
+
+def clock_text() -> str:
+    """A JavaScript expression: the replay page's clock text, or null before it exists."""
+    return "(document.getElementById('sfc-time') || {}).textContent || null"
 
 
 # ----------------------------------------------------------------------------- replay pages
 
 
-def test_arm_replay_shows_robot_ghost_and_both_paths(chromium, tmp_path, arm):
+def test_arm_replay_shows_robot_ghost_and_both_paths(pages, tmp_path, arm):
     """The paper's arm (primitive shapes) shows its blue and orange links and the green
     ghost, well inside the picture; the tip's actual path is drawn in magenta and its
     desired path in green; the page without the robots (or the paths) shows none of them."""
     t, q, q_d = arm_motion(duration=1.5, n=1501)
     html = viewer.replay_html(arm, t, q, q_d, controller="sectorial fuzzy", payload=0.0)
-    shots = render(chromium, tmp_path, {
+    shots = render(pages, tmp_path, {
         "arm": html, "arm-no-robots": without_robots(html),
-        "arm-no-paths": without(html, f"/meshcat/{viewer.PATHS_ROOT}/")})
+        "arm-no-paths": without(html, f"/meshcat/{viewer.PATHS_ROOT}/")}, t[-1])
     drawn = shots["arm"]
     robots = changed(drawn, shots["arm-no-robots"])
     assert robots.mean() > 0.03, f"only {robots.mean():.2%} of the pixels show the robot"
@@ -182,15 +149,15 @@ def test_arm_replay_shows_robot_ghost_and_both_paths(chromium, tmp_path, arm):
     assert magenta > 300  # (the legend's swatch is in both)
 
 
-def test_ghost_stays_visible_when_the_robot_tracks_exactly(chromium, tmp_path, arm):
+def test_ghost_stays_visible_when_the_robot_tracks_exactly(pages, tmp_path, arm):
     """With the robot exactly on its desired motion, the ghost still shows as a green
     outline around the robot, the robot keeps its own colours, and the actual path shows
     inside the desired one's green edges."""
     t, _, q_d = arm_motion(duration=1.5, n=1501)
     html = viewer.replay_html(arm, t, q_d, q_d)
-    shots = render(chromium, tmp_path, {
+    shots = render(pages, tmp_path, {
         "exact": html, "exact-no-ghost": without(html, f"/meshcat/{viewer.REPLAY_ROOT}"),
-        "exact-no-paths": without(html, f"/meshcat/{viewer.PATHS_ROOT}/")})
+        "exact-no-paths": without(html, f"/meshcat/{viewer.PATHS_ROOT}/")}, t[-1])
     drawn = shots["exact"]
     robots = changed(drawn, shots["exact-no-ghost"])
     green = colour_mask(drawn, "green") & robots
@@ -202,17 +169,17 @@ def test_ghost_stays_visible_when_the_robot_tracks_exactly(chromium, tmp_path, a
         assert (colour_mask(drawn, colour) & paths).sum() > 200, f"no {colour} in the paths"
 
 
-def test_panda_replay_is_drawn(chromium, tmp_path):
+def test_panda_replay_is_drawn(pages, tmp_path):
     """The Panda (its meshes, fingers locked) and its ghost are drawn and framed; the page
     is under 5 MB."""
-    panda = sfc_pin.load_robot("panda", lock_joints=PANDA_FINGERS)
+    panda = panda_with_meshes()
     t = np.linspace(0.0, 1.5, 301)
     s = np.sin(np.pi * t / 3.0)[:, None]
     q_d = panda.neutral() + s * np.array([0.8, -0.3, 0.0, -1.6, 0.0, 1.4, 0.6])
     q = q_d - s * np.array([0.0, 0.5, 0.0, 0.6, 0.0, 0.0, 0.0])
     html = viewer.replay_html(panda, t, q, q_d)
     assert len(html) < 5_000_000
-    shots = render(chromium, tmp_path, {"panda": html, "panda-empty": without_robots(html)})
+    shots = render(pages, tmp_path, {"panda": html, "panda-empty": without_robots(html)}, t[-1])
     robots = changed(shots["panda"], shots["panda-empty"])
     assert robots.mean() > 0.02, f"only {robots.mean():.2%} of the pixels show the robot"
     check_framed(robots, min_height=0.3)
@@ -222,7 +189,7 @@ def test_panda_replay_is_drawn(chromium, tmp_path):
     assert (grey & (shots["panda"].max(axis=2) < 90)).sum() > 200, "no dark grey part drawn"
 
 
-def test_replay_page_shows_caption_legend_and_a_running_clock(chromium, tmp_path, arm):
+def test_replay_page_shows_caption_legend_and_a_running_clock(pages, tmp_path, arm):
     """The page's caption names the robot, the controller and the payload; its legend names
     both paths and the ghost; its clock reads ``t = x.xx s`` and advances while playing."""
     t = np.linspace(0.0, 60.0, 601)
@@ -230,24 +197,24 @@ def test_replay_page_shows_caption_legend_and_a_running_clock(chromium, tmp_path
     page = tmp_path / "long.html"
     page.write_text(viewer.replay_html(arm, t, q_d + 0.05, q_d, controller="ctc-adaptive",
                                        payload=1.25), encoding="utf-8")
-    clocks = []
-    for budget in (2000, 6000):
-        dom = dump_dom(chromium, page, budget)
-        caption = re.search(r'<div id="sfc-caption">([^<]*)</div>', dom)
-        assert caption, f"no caption in the DOM after {budget} ms"
-        assert caption.group(1) == "cicese_arm2 · ctc-adaptive · payload 1.25 kg"
-        legend = re.search(r'<ul id="sfc-legend">(.*?)</ul>', dom, re.DOTALL)
-        assert legend is not None
-        items = re.sub(r"<[^>]+>", "", legend.group(1)).split("\n")
-        assert [i.strip() for i in items if i.strip()] == [
-            "desired tip path (tool)", "actual tip path (tool)", "ghost: desired configuration"]
-        clock = re.search(r'<span id="sfc-time">t = (\d+\.\d\d) s</span>', dom)
-        assert clock, f"no clock in the DOM after {budget} ms"
-        clocks.append(float(clock.group(1)))
-    # each page load starts its own clock, later under load: the clock runs if either read
-    # has left zero (no order between two browser runs)
-    assert all(0.0 <= c <= 60.0 for c in clocks) and max(clocks) > 0.0, \
-        f"the clock does not run: {clocks}"
+    pages.open(page.as_uri())
+    clock = re.compile(r"t = (\d+\.\d\d) s")
+    first = pages.wait_for(clock_text(), 60.0)
+    assert first and clock.fullmatch(first), f"no clock on the page: {first!r}"
+    later = pages.wait_for(f"(() => {{ const c = {clock_text()}; "
+                           f"return c !== {json.dumps(first)} && c; }})()", 60.0)
+    assert later and clock.fullmatch(later), f"the clock does not run: {first!r}"
+    assert 0.0 <= float(clock.fullmatch(first).group(1)) \
+        < float(clock.fullmatch(later).group(1)) <= 60.0
+    dom = pages.evaluate("document.documentElement.outerHTML")
+    caption = re.search(r'<div id="sfc-caption">([^<]*)</div>', dom)
+    assert caption, "no caption in the DOM"
+    assert caption.group(1) == "cicese_arm2 · ctc-adaptive · payload 1.25 kg"
+    legend = re.search(r'<ul id="sfc-legend">(.*?)</ul>', dom, re.DOTALL)
+    assert legend is not None
+    items = re.sub(r"<[^>]+>", "", legend.group(1)).split("\n")
+    assert [i.strip() for i in items if i.strip()] == [
+        "desired tip path (tool)", "actual tip path (tool)", "ghost: desired configuration"]
 
 
 # ----------------------------------------------------------------------------- live view
@@ -257,17 +224,19 @@ class DevTools:
     """Headless Chromium driven through the DevTools protocol on a pipe (no extra package):
     its commands on file descriptor 3, its replies on 4, each a JSON text ending in NUL."""
 
-    def __init__(self, chromium: str, profile: Path, log: Path) -> None:
+    def __init__(self, chromium: str, profile: Path, log: Path,
+                 flags: tuple[str, ...] | list[str] = ()) -> None:
         self.log = open(log, "wb")
         # the shell puts the pipes where Chromium expects them
         cmd = ["sh", "-c", 'exec "$@" 3<&0 4>&1 0</dev/null 1>&2', "sh", chromium, *FLAGS,
                "--remote-debugging-pipe", f"--user-data-dir={profile}",
-               f"--window-size={WIDTH},{HEIGHT}", "about:blank"]
+               f"--window-size={WIDTH},{HEIGHT}", *flags, "about:blank"]
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=self.log, start_new_session=True)
         self.buffer = b""
         self.last_id = 0
         self.session: str | None = None
+        self.target: str | None = None
 
     def send(self, method: str, params: dict[str, Any] | None = None, *, browser: bool = False,
              timeout: float = 30.0) -> dict[str, Any]:
@@ -303,7 +272,11 @@ class DevTools:
         return dict(json.loads(raw))
 
     def open(self, url: str) -> None:
+        """Show ``url`` in a new tab, the previous one (if any) closed."""
+        if self.target is not None:
+            self.send("Target.closeTarget", {"targetId": self.target}, browser=True)
         target = self.send("Target.createTarget", {"url": "about:blank"}, browser=True)
+        self.target = target["targetId"]
         self.session = self.send("Target.attachToTarget",
                                  {"targetId": target["targetId"], "flatten": True},
                                  browser=True)["sessionId"]
@@ -311,9 +284,10 @@ class DevTools:
                   {"width": WIDTH, "height": HEIGHT, "deviceScaleFactor": 1, "mobile": False})
         self.send("Page.navigate", {"url": url})
 
-    def evaluate(self, expression: str) -> Any:
+    def evaluate(self, expression: str, *, await_promise: bool = False) -> Any:
         result = self.send("Runtime.evaluate", {"expression": expression,
-                                                "returnByValue": True})
+                                                "returnByValue": True,
+                                                "awaitPromise": await_promise})
         if "exceptionDetails" in result:
             raise RuntimeError(result["exceptionDetails"].get("text", "exception"))
         return result["result"].get("value")
@@ -351,6 +325,19 @@ class DevTools:
                 if pipe is not None:
                     pipe.close()
             self.log.close()
+
+
+@pytest.fixture(scope="module")
+def pages(chromium, tmp_path_factory):
+    """One headless Chromium for every replay page of this module (a new tab per page),
+    offline (every host name unresolvable), ended after the module's last test."""
+    folder = tmp_path_factory.mktemp("pages")
+    tools = DevTools(chromium, folder / "profile", folder / "devtools.log",
+                     ["--host-resolver-rules=MAP * ~NOTFOUND"])
+    pid = tools.proc.pid
+    yield tools
+    tools.close()
+    assert process_gone(pid)
 
 
 @pytest.fixture
