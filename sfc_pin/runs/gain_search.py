@@ -2,8 +2,8 @@
 
 The paper compares with computed torque "with gains low enough to stay inside the torque
 limits". Here that rule is exact: **no sample's commanded torque exceeds its limit** over
-the run (checked with :func:`sfc_pin.simulation.simulator.stop_on_saturation`, which ends an
-infeasible run at its first saturating sample). Two searches:
+the run (the rule of :func:`sfc_pin.simulation.simulator.stop_on_saturation`: an infeasible
+run ends at its first saturating sample). Two searches:
 
 - :func:`critically_damped_gains`: the largest critically damped gains, ``kp = w^2``,
   ``kv = 2 w`` per joint, by bisection on a common ``w`` and then on each joint's ``w``.
@@ -18,11 +18,17 @@ infeasible run at its first saturating sample). Two searches:
 
 Both take the plant, the sensor and the actuator of the run they tune, so an imperfect plant
 is tuned on its own terms.
+
+The runs are deterministic, which the searches use without changing their outcome: a gain set
+tried again (the bisection ends on a run the compass search starts from; a sweep after a move
+retries the gains of the sweep before) is answered from its first run, and a compass trial
+ends as soon as the error it has summed so far puts it above the best objective.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -40,7 +46,6 @@ from sfc_pin.simulation.simulator import (
     SimulationSettings,
     StopCondition,
     simulate,
-    stop_on_saturation,
 )
 
 __all__ = ["DEFAULT_BUDGET", "GAIN_SEARCH_RANGE", "GAIN_SEARCH_TOLERANCE", "MIN_STEP",
@@ -68,7 +73,8 @@ class GainSearch:
         objective: Sum over joints of the RMS error over ``t >= transient`` [rad] at (kp, kv).
         critical_objective: The same at the critically damped gains [rad].
         transient: Start of the window the objective measures [s].
-        runs: Simulations made, bisection included.
+        runs: Runs made, bisection included (a gain set tried again counts again, though
+            it is not simulated again).
         budget: Runs the compass search was allowed.
     """
 
@@ -107,27 +113,121 @@ def ctc_run(robot: Robot, plant: Plant, trajectory: Trajectory, settings: Simula
                     stop=stop, label=label, q0=q0, events=events)
 
 
+#: Samples between two checks of a compass run's error against the best so far.
+_BOUND_EVERY = 32
+#: Relative margin of that check over the rounding of the error sums (~1e-12 on 1e4 samples).
+_BOUND_MARGIN = 1e-9
+
+
+def _saturation_stop(limit: np.ndarray) -> Callable[[np.ndarray], bool]:
+    """The rule of :func:`sfc_pin.simulation.simulator.stop_on_saturation` (some
+    ``|tau_cmd_j| > limit_j`` [N m]) on plain floats: on an arm of a few joints NumPy's
+    reduction costs more than the rest of a sample."""
+    lim = np.array(limit, dtype=float).tolist()
+
+    def saturated(cmd: np.ndarray) -> bool:
+        for c, bound in zip(cmd.tolist(), lim, strict=True):
+            if abs(c) > bound:
+                return True
+        return False
+
+    return saturated
+
+
 class _Counter:
-    """Feasibility-checked runs, counted."""
+    """Feasibility-checked runs, counted, each gain set simulated once.
+
+    The runs are deterministic (every plant, sensor and actuator is reset, its random
+    streams reseeded, at a run's start), so a gain set tried again is answered from the
+    first run of it, and counts as a run again: the search, its count and its budget are
+    those of simulating every trial. A compass trial can also end early, once the error it
+    has summed so far makes its objective exceed the best one (the sums only grow, so it
+    could not have been an improvement)."""
 
     def __init__(self, robot: Robot, plant: Plant, trajectory: Trajectory,
                  settings: SimulationSettings, sensor: Sensor | None,
                  actuator: Actuator | None, q0: np.ndarray | None,
-                 events: Sequence[LinkInertiaChange] = ()) -> None:
-        self.args = (robot, plant, trajectory, dataclasses.replace(settings, saturate=True))
+                 events: Sequence[LinkInertiaChange] = (),
+                 transient: float | None = None) -> None:
+        settings = dataclasses.replace(settings, saturate=True)
+        self.args = (robot, plant, trajectory, settings)
         self.sensor = sensor
         self.actuator = actuator
         self.q0 = q0
         self.events = tuple(events)
-        self.stop = stop_on_saturation(plant.effort_limit)
+        self.transient = transient
+        self.saturated = _saturation_stop(plant.effort_limit)
+        self.limit: list[float] = np.array(plant.effort_limit, dtype=float).tolist()
         self.runs = 0
+        #: gain set -> its objective (None: a sample saturates)
+        self.done: dict[bytes, float | None] = {}
+        #: gain set -> the bound its run was cut at (its objective is above it)
+        self.cut: dict[bytes, float] = {}
+        self.plant = plant
+        self.window: tuple[int, float, list[list[float]]] | None = None
+        if transient is not None and plant.robot.nq == plant.robot.nv:
+            # the error's window and desired positions as the simulator and the metrics
+            # compute them (error = q_d - q, t >= transient)
+            t = np.arange(settings.samples) * settings.dt
+            inside = t >= float(transient)
+            if not inside.any():
+                inside[:] = True
+            first = int(np.argmax(inside))
+            desired = plant.robot.configuration(trajectory(t).q)
+            self.window = (first, 1.0 / int(inside.sum()), desired.tolist())
 
-    def __call__(self, kp: np.ndarray, kv: np.ndarray) -> SimulationResult | None:
-        """The run, or None when a sample saturates."""
+    def _stop(self, bound: float) -> tuple[StopCondition, list[bool]]:
+        saturated, plant = self.saturated, self.plant
+        cut = [False]
+        if self.window is None or not bound < float("inf"):
+            return (lambda k, cmd: saturated(cmd)), cut
+        first, inv_n, desired = self.window
+        lim = self.limit
+        sums = [0.0] * len(lim)
+        above = bound * (1.0 + _BOUND_MARGIN)
+        joints = range(len(sums))
+
+        def stop(k: int, cmd: np.ndarray) -> bool:
+            for c, most in zip(cmd.tolist(), lim, strict=True):
+                if abs(c) > most:  # saturated(cmd), inline
+                    return True
+            if k < first:
+                return False
+            qd, q = desired[k], plant.q.tolist()
+            for j in joints:
+                e = qd[j] - q[j]
+                sums[j] += e * e
+            if not (k - first) % _BOUND_EVERY and \
+                    sum(math.sqrt(x * inv_n) for x in sums) > above:
+                cut[0] = True
+                return True
+            return False
+
+        return stop, cut
+
+    def _key(self, kp: np.ndarray, kv: np.ndarray) -> bytes:
+        return (np.asarray(kp, dtype=float).tobytes() + b"|"
+                + np.asarray(kv, dtype=float).tobytes())
+
+    def __call__(self, kp: np.ndarray, kv: np.ndarray,
+                 bound: float = float("inf")) -> float | None:
+        """The run's objective (:func:`_objective` over ``t >= transient``), None when a
+        sample saturates, inf when it is above ``bound`` (the run then ends early)."""
         self.runs += 1
+        key = self._key(kp, kv)
+        if key in self.done:
+            return self.done[key]
+        if key in self.cut and bound <= self.cut[key]:
+            return float("inf")
+        stop, cut = self._stop(bound)
         res = ctc_run(*self.args, kp, kv, sensor=self.sensor, actuator=self.actuator,
-                      stop=self.stop, q0=self.q0, events=self.events)
-        return res if res.completed else None
+                      stop=stop, q0=self.q0, events=self.events)
+        if cut[0]:
+            self.cut[key] = bound
+            return float("inf")
+        value = _objective(res, self.transient) if res.completed else None
+        self.done[key] = value
+        return value
 
 
 def _bisect_omega(run: _Counter, n: int) -> np.ndarray:
@@ -166,9 +266,7 @@ def critically_damped_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
     return omega, run.runs
 
 
-def _objective(result: SimulationResult | None, transient: float) -> float:
-    if result is None:
-        return float("inf")
+def _objective(result: SimulationResult, transient: float | None) -> float:
     return float(np.sum(result.metrics(transient).rms_error))
 
 
@@ -182,12 +280,14 @@ def search_ctc_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
     saturating, by a compass search from the critically damped gains within ``budget``
     runs (see the module docstring), each run starting at ``q0`` [rad] or [m] (default the
     trajectory's start), the plant's ``events`` (a payload schedule) applied in each."""
-    run = _Counter(robot, plant, trajectory, settings, sensor, actuator, q0, events)
+    run = _Counter(robot, plant, trajectory, settings, sensor, actuator, q0, events,
+                   transient)
     n = robot.nv
     omega = _bisect_omega(run, n)
     critical = np.concatenate([omega**2, 2.0 * omega])
     x = np.log(critical)
-    best = critical_value = _objective(run(omega**2, 2.0 * omega), transient)
+    found = run(omega**2, 2.0 * omega)
+    best = critical_value = float("inf") if found is None else found
     spent = run.runs
     step = np.log(FIRST_STEP)
     while run.runs - spent < budget and step >= np.log(MIN_STEP):
@@ -199,7 +299,8 @@ def search_ctc_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
                 trial = x.copy()
                 trial[i] += sign * step
                 gains = np.exp(trial)
-                value = _objective(run(gains[:n], gains[n:]), transient)
+                found = run(gains[:n], gains[n:], bound=best)
+                value = float("inf") if found is None else found
                 if value < best:
                     x, best, improved = trial, value, True
                     break
