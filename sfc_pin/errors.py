@@ -13,9 +13,9 @@ from collections.abc import Sequence
 from typing import Any
 
 __all__ = [
-    "CampaignError", "ConfigError", "InputError", "MissingDependencyError", "OutputError",
-    "PartitionError", "RobotError", "RobotFileNotFoundError", "SettingsError", "SfcPinError",
-    "SimulationError", "TrajectoryError", "UnknownNameError", "ViewerError",
+    "CampaignError", "ConfigError", "FrameNotFound", "InputError", "MissingDependencyError",
+    "OutputError", "PartitionError", "RobotError", "RobotFileNotFoundError", "SettingsError",
+    "SfcPinError", "SimulationError", "TrajectoryError", "UnknownNameError", "ViewerError",
 ]
 
 
@@ -65,6 +65,24 @@ class UnknownNameError(SfcPinError, LookupError):
                  known: Sequence[str] = ()) -> None:
         super().__init__(message, field=field, value=value)
         self.known = list(known)
+
+
+class FrameNotFound(UnknownNameError):
+    """A frame name the robot does not have: ``value`` is the name, ``known`` (and
+    ``frames``) the frames it has, ``robot`` its name. Raised by
+    :meth:`sfc_pin.model.robot.Robot.frame_id` alone."""
+
+    def __init__(self, name: Any, frames: Sequence[str], *, robot: str = "",
+                 what: str = "frame", field: str | None = "frame") -> None:
+        where = f" on robot {robot!r}" if robot else ""
+        super().__init__(f"{what} {name!r} not found{where}; frames are: {', '.join(frames)}",
+                         field=field, value=name, known=frames)
+        self.robot = robot
+
+    @property
+    def frames(self) -> list[str]:
+        """The frames the robot has (where the name was looked for)."""
+        return self.known
 
 
 class RobotFileNotFoundError(SfcPinError, FileNotFoundError):

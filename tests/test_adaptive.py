@@ -323,7 +323,8 @@ def test_bad_arguments_raise_package_errors():
         with pytest.raises(SettingsError) as info:
             AdaptiveComputedTorqueController(robot, **kwargs)
         assert info.value.field == field
-    with pytest.raises(UnknownNameError, match=r"frames carried by a joint are: .*tool") as info:
+    with pytest.raises(UnknownNameError, match=r"payload frame 'no_such_frame' not found on "
+                                               r"robot .*; frames are: .*tool") as info:
         AdaptiveComputedTorqueController(robot, frame="no_such_frame")
     assert info.value.field == "frame" and info.value.value == "no_such_frame"
     bank = SectorialFuzzyBank.paper(robot.joint_names)

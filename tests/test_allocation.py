@@ -232,7 +232,8 @@ def test_payload_bad_frame_and_mass_raise():
     q = np.zeros((3, robot.nq))
     v = np.zeros((3, robot.nv))
     with pytest.raises(UnknownNameError,
-                       match=r"payload frame 'hand' not found; frames are:.*tool") as info:
+                       match=r"payload frame 'hand' not found on robot 'cicese_arm2'; frames "
+                             r"are:.*tool") as info:
         payload_torque_bound(robot, q, v, v, "hand", 1.0)
     assert info.value.field == "payload_frame"
     with pytest.raises(SettingsError, match="payload mass"):

@@ -62,6 +62,7 @@ ERRORS = {
     "CampaignError": ValueError,
     "RobotError": ValueError,
     "UnknownNameError": LookupError,
+    "FrameNotFound": LookupError,
     "RobotFileNotFoundError": FileNotFoundError,
     "PartitionError": ValueError,
     "TrajectoryError": ValueError,
@@ -112,6 +113,13 @@ def test_every_error_carries_field_and_value_and_prints_its_message(name):
         err = cls("/no/such.urdf", "robot file")
         assert str(err) == "robot file not found: /no/such.urdf"
         assert err.value == err.path == "/no/such.urdf" and err.field is None
+        return
+    if cls is errors.FrameNotFound:
+        err = cls("hand", ["base", "tool"], robot="arm", what="payload frame")
+        assert str(err) == "payload frame 'hand' not found on robot 'arm'; frames are: base, tool"
+        assert (err.field, err.value, err.frames, err.robot) == (
+            "frame", "hand", ["base", "tool"], "arm")
+        assert isinstance(err, errors.UnknownNameError) and err.known == err.frames
         return
     if cls is errors.MissingDependencyError:
         err = cls("meshcat", "viz")

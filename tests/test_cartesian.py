@@ -184,7 +184,7 @@ def test_frame_errors_against_known_offsets(panda):
     pe, oe = frame_errors(panda, frame, q, p + offset, rot)
     assert np.allclose(pe, 0.005, atol=1e-12) and np.allclose(oe, 0.02, atol=1e-9)
     assert frame_errors(panda, frame, q, p)[1] is None
-    with pytest.raises(errors.UnknownNameError, match=r"frame 'hand' is not in robot"):
+    with pytest.raises(errors.UnknownNameError, match=r"frame 'hand' not found on robot"):
         frame_errors(panda, "hand", q, p)
 
 
@@ -217,7 +217,7 @@ def test_too_many_ik_steps_are_refused(panda):
 
 def test_unknown_frame_is_refused(panda):
     """An unknown frame is refused with the robot's frames listed."""
-    with pytest.raises(errors.UnknownNameError, match=r"frame 'gripper' is not in robot "
+    with pytest.raises(errors.UnknownNameError, match=r"frame 'gripper' not found on robot "
                                                        r"'panda'.*panda_hand_tcp"):
         CartesianTrajectory(panda, "gripper", [0.0, 1.0], np.zeros((2, 3)))
 

@@ -335,7 +335,7 @@ BAD_TRACK = [
     (["cicese_arm2", "--mass-scale", "nan"], "mass scale: expected a finite number > 0"),
     (["cicese_arm2", "--friction-scale", "inf"], "friction scale: expected a finite"),
     (["cicese_arm2", "--payload", "1", "--payload-frame", "hand"],
-     "payload frame 'hand' not found; frames are: .*tool"),
+     "payload frame 'hand' not found on robot 'cicese_arm2'; frames are: .*tool"),
     (["cicese_arm2", "--encoder", "1"], "counts per revolution: expected an integer >= 2"),
     (["cicese_arm2", "--encoder", "100", "--velocity-cutoff", "0"], "velocity cut-off"),
     (["cicese_arm2", "--delay", "-1"], "delay: expected a whole number of samples >= 0"),

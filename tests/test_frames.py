@@ -14,7 +14,7 @@ import pytest
 import sfc_pin
 from sfc_pin.control.adaptive import AdaptiveComputedTorqueController, payload_regressor
 from sfc_pin.model.frames import frame_id, with_unique_frame_names
-from sfc_pin.model.mismatch import frame_names, with_payload
+from sfc_pin.model.mismatch import with_payload
 
 from .conftest import require
 
@@ -38,7 +38,7 @@ def test_a_shared_name_resolves_to_the_link(z1):
     assert fid in shared and model.frames[fid].type == pin.FrameType.BODY
     assert frame_id(model, "no such frame") == -1
     assert frame_id(model, "link06") == model.getFrameId("link06")
-    assert frame_names(z1).count(NAME) == 1
+    assert z1.frame_names().count(NAME) == 1 and z1.frame_names(moving=True).count(NAME) == 1
 
 
 def test_unique_names_keep_every_frame_in_place(z1):

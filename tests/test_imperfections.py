@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import sfc_pin
-from sfc_pin.errors import SettingsError, UnknownNameError
+from sfc_pin.errors import FrameNotFound, SettingsError
 from sfc_pin.model.friction import Friction
-from sfc_pin.model.mismatch import frame_names, tip_frame, with_payload
+from sfc_pin.model.mismatch import tip_frame, with_payload
 from sfc_pin.model.trajectory import paper_trajectory
 from sfc_pin.simulation.imperfections import FrictionScaleWarning, Imperfections
 from sfc_pin.simulation.native_plant import PinocchioPlant
@@ -31,8 +31,8 @@ def test_tip_frame_of_the_arm_is_the_tool(arm):
 
 def test_tip_frame_of_the_panda_is_the_hand_tcp():
     """With its fingers locked the Panda's tip is the hand's tool centre point."""
-    panda = sfc_pin.load_robot("panda",
-                               lock_joints=("panda_finger_joint1", "panda_finger_joint2"), geometry=False)
+    panda = sfc_pin.load_robot("panda", lock_joints=("panda_finger_joint1", "panda_finger_joint2"),
+                               geometry=False)
     assert tip_frame(panda) == "panda_hand_tcp"
 
 
@@ -56,9 +56,11 @@ def test_payload_at_a_named_frame(arm):
 
 def test_unknown_frame_lists_the_frames(arm):
     """An unknown frame is refused with the list of frames that can carry a payload."""
-    assert "tool" in frame_names(arm) and "universe" not in frame_names(arm)
-    with pytest.raises(UnknownNameError, match=r"payload frame 'hand' not found; frames "
-                                               r"are: .*tool") as info:
+    assert "tool" in arm.frame_names(moving=True)
+    assert "universe" not in arm.frame_names(moving=True)
+    assert "base" in arm.frame_names() and "base" not in arm.frame_names(moving=True)
+    with pytest.raises(FrameNotFound, match=r"payload frame 'hand' not found on robot "
+                                            r"'cicese_arm2'; frames are: .*tool") as info:
         Imperfections(payload=1.0, payload_frame="hand").apply_to_robot(arm)
     assert info.value.field == "payload_frame" and info.value.value == "hand"
     assert "tool" in info.value.known

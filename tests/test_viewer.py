@@ -362,7 +362,8 @@ def test_show_motion_rejects_bad_arguments(server, arm):
         viewer.show_motion(server, arm, t, q, speed=0.0)
     with pytest.raises(errors.InputError, match=r"q_ghost must have shape \(1001, 2\)"):
         viewer.show_motion(server, arm, t, q, q_d[:, :1])
-    with pytest.raises(errors.InputError, match="frame 'nowhere' not found; frames are: "):
+    with pytest.raises(errors.FrameNotFound, match="frame 'nowhere' not found on robot "
+                                                   "'cicese_arm2'; frames are: "):
         viewer.show_motion(server, arm, t, q, frame="nowhere")
     closed = viewer.start_meshcat()
     closed.close()
@@ -567,7 +568,7 @@ def test_replay_html_rejects_bad_arguments(arm):
         viewer.replay_html(arm, t, np.full((11, 2), np.nan))
     with pytest.raises(errors.InputError, match="non-empty 1-D array"):
         viewer.replay_html(arm, [], np.zeros((0, 2)))
-    with pytest.raises(errors.InputError, match="frame 'hand' not found"):
+    with pytest.raises(errors.FrameNotFound, match="frame 'hand' not found"):
         viewer.replay_html(arm, t, q, frame="hand")
 
 

@@ -84,7 +84,6 @@ from sfc_pin.control.parameter_estimate import (
     SFC_NOISE_GAIN_POWER,
     SFC_NOISE_HALF_GAIN,
     ParameterEstimator,
-    _frame_id,
     adaptation_gain,
     column_inertia,
     column_parameters,
@@ -152,7 +151,7 @@ def payload_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayLi
         a_r: Reference acceleration [rad/s^2] (size nv).
     """
     model = robot.model
-    fid = _frame_id(robot, frame)
+    fid = robot.frame_id(frame, moving=True, what="payload frame")
     data = model.createData()
     qa = np.asarray(q, dtype=float)
     pin.computeJointJacobiansTimeVariation(model, data, qa, np.asarray(v, dtype=float))
@@ -191,7 +190,7 @@ def estimate_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayL
         width: Smooth sign's width [rad/s].
         w: Velocity [rad/s] of the friction columns; None for ``v_r``.
     """
-    fid = _frame_id(robot, frame)
+    fid = robot.frame_id(frame, moving=True, what="payload frame")
     qa, va = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
     vr, ar = np.asarray(v_r, dtype=float), np.asarray(a_r, dtype=float)
     raw = []

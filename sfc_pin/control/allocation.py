@@ -21,7 +21,6 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from sfc_pin.errors import SettingsError
-from sfc_pin.model.mismatch import payload_frame_id
 from sfc_pin.model.robot import Robot
 
 __all__ = ["FALLBACK_OUTPUT", "UNLIMITED_OUTPUT", "Allocation", "allocate_output_bounds",
@@ -392,7 +391,7 @@ def payload_torque(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.Arra
             non-finite values.
     """
     model = robot.model
-    fid = payload_frame_id(robot, frame)
+    fid = robot.frame_id(frame, moving=True, what="payload frame", field="payload_frame")
     if isinstance(mass, bool) or not (np.isfinite(mass) and mass >= 0):
         raise SettingsError(f"payload mass: expected a finite number >= 0 [kg], got {mass}",
                             field="payload", value=mass)

@@ -42,9 +42,8 @@ import pinocchio as pin
 
 from sfc_pin.control.noise import SensorNoise
 from sfc_pin.control.payload_terms import estimator_new
-from sfc_pin.errors import InputError, SettingsError, UnknownNameError
-from sfc_pin.model.frames import frame_id
-from sfc_pin.model.mismatch import frame_names, tip_frame
+from sfc_pin.errors import InputError, SettingsError
+from sfc_pin.model.mismatch import tip_frame
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import default_start
 
@@ -117,15 +116,6 @@ def _is_number(x: object) -> bool:
     return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
 
 
-def _frame_id(robot: Robot, frame: str) -> int:
-    known = frame_names(robot)
-    if not isinstance(frame, str) or frame not in known or not robot.model.existFrame(frame):
-        raise UnknownNameError(f"payload frame {frame!r} not found on robot {robot.name!r}; "
-                               f"frames carried by a joint are: {', '.join(known)}",
-                               field="frame", value=frame, known=known)
-    return frame_id(robot.model, frame)
-
-
 def _positive(name: str, x: Any, unit: str) -> float:
     if not _is_number(x) or not (np.isfinite(x) and x > 0):
         raise SettingsError(f"{name}: expected a positive number [{unit}], got {x!r}",
@@ -174,7 +164,7 @@ def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike,
     """
     rate = _positive("rate", rate, "1/s")
     k = _stiffness(stiffness)
-    jac, minv, g2 = _at_start(robot, _frame_id(robot, frame))
+    jac, minv, g2 = _at_start(robot, robot.frame_id(frame, moving=True, what="payload frame"))
     mobility = float(np.trace(jac[:3] @ minv @ jac[:3].T)) / 3.0  # [1/kg]
     if not mobility > 1e-12 or not g2 > 0:
         raise SettingsError(f"frame {frame!r}: it does not move with the joints of robot "
@@ -195,7 +185,7 @@ def moment_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float)
     """
     rate = _positive("rate", rate, "1/s")
     k = _stiffness(stiffness)
-    jac, minv, g2 = _at_start(robot, _frame_id(robot, frame))
+    jac, minv, g2 = _at_start(robot, robot.frame_id(frame, moving=True, what="payload frame"))
     mobility = 2.0 / 9.0 * float(np.trace(jac[3:] @ minv @ jac[3:].T))
     if not mobility > 1e-12 or not g2 > 0:
         raise SettingsError(f"frame {frame!r}: it does not turn with the joints of robot "
@@ -369,7 +359,7 @@ class ParameterEstimator:
                        estimate_com: bool, com_radius: float,
                        noise_gain: tuple[float, float] = (NOISE_HALF_GAIN, 1.0)) -> None:
         self.frame = tip_frame(robot) if frame is None else frame
-        self._fid = _frame_id(robot, self.frame)
+        self._fid = robot.frame_id(self.frame, moving=True, what="payload frame")
         if noise is not None and not isinstance(noise, SensorNoise):
             raise SettingsError(f"noise: expected a SensorNoise or None, got {noise!r}",
                                 field="noise", value=noise)

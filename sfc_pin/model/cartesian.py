@@ -27,9 +27,8 @@ from sfc_pin.errors import (
     MissingDependencyError,
     SettingsError,
     TrajectoryError,
-    UnknownNameError,
 )
-from sfc_pin.model.frames import frame_id, with_unique_frame_names
+from sfc_pin.model.frames import with_unique_frame_names
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import (
     ArrayTrajectory,
@@ -78,16 +77,6 @@ class IkResidual(NamedTuple):
 
     position: float
     orientation: float | None
-
-
-def _frame_id(robot: Robot, frame: str) -> int:
-    model = robot.model
-    if not isinstance(frame, str) or not model.existFrame(frame):
-        names = [f.name for f in model.frames if f.name != "universe"]
-        raise UnknownNameError(f"frame {frame!r} is not in robot {robot.name!r}; its frames "
-                               f"are: {', '.join(names)}", field="frame", value=frame,
-                               known=names)
-    return frame_id(model, frame)
 
 
 def _rotations(orientations: np.ndarray, n: int) -> np.ndarray:
@@ -142,7 +131,7 @@ def frame_errors(robot: Robot, frame: str, q_path: npt.ArrayLike, positions: npt
         [rad] of the rotation from its target orientation to its orientation, shape (T,)
         (None without orientations).
     """
-    fid = _frame_id(robot, frame)
+    fid = robot.frame_id(frame)
     q = np.atleast_2d(np.asarray(q_path, dtype=float))
     n = q.shape[0]
     if q.shape != (n, robot.nv):
@@ -226,7 +215,7 @@ class CartesianTrajectory(Trajectory):
     Raises:
         MissingDependencyError: pin-pink, qpsolvers or daqp missing (extra ``motion``).
         SettingsError: More than MAX_IK_STEPS IK steps.
-        UnknownNameError: A frame the robot does not have (the message lists its frames).
+        FrameNotFound: A frame the robot does not have (the message lists its frames).
         TrajectoryError: Bad arrays, a first pose out of reach, or a
             residual beyond the tolerance (a pose out of reach, a path too fast for the
             velocity limits): the message gives the time, the error and the target.
@@ -245,7 +234,7 @@ class CartesianTrajectory(Trajectory):
 
         pink = _import_pink()
         self.frame = frame  # the robot is not kept: a copy pickles small
-        self._fid = _frame_id(robot, frame)
+        self._fid = robot.frame_id(frame)
         self.nv = robot.nv
         t = _floats(times, "times")
         if t.ndim != 1 or t.size < 2:

@@ -13,11 +13,10 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import SettingsError, UnknownNameError
-from sfc_pin.model.frames import frame_id
+from sfc_pin.errors import SettingsError
 from sfc_pin.model.robot import Robot
 
-__all__ = ["frame_names", "payload_frame_id", "payload_inertia", "sphere_inertia", "tip_frame",
+__all__ = ["payload_inertia", "sphere_inertia", "tip_frame",
            "with_payload", "with_scaled_masses"]
 
 
@@ -25,27 +24,6 @@ def _copy(robot: Robot, model: pin.Model, suffix: str) -> Robot:
     """The robot with another model (a Robot is frozen: a new one, every other field
     kept)."""
     return dataclasses.replace(robot, model=model, source=f"{robot.source} ({suffix})")
-
-
-def frame_names(robot: Robot) -> tuple[str, ...]:
-    """Names of the robot's frames carried by a moving joint (where a payload can sit), each
-    once."""
-    return tuple(dict.fromkeys(f.name for f in robot.model.frames if f.parentJoint > 0))
-
-
-def payload_frame_id(robot: Robot, frame: str) -> int:
-    """The index of the frame named ``frame``, one of :func:`frame_names` (where a payload can
-    sit; :func:`sfc_pin.model.frames.frame_id` where several frames share the name).
-
-    Raises:
-        UnknownNameError: no such frame (``field="payload_frame"``, the message lists them).
-    """
-    known = frame_names(robot)
-    if not isinstance(frame, str) or frame not in known:
-        raise UnknownNameError(f"payload frame {frame!r} not found; frames are: "
-                               f"{', '.join(known)}", field="payload_frame", value=frame,
-                               known=known)
-    return frame_id(robot.model, frame)
 
 
 def tip_frame(robot: Robot) -> str:
@@ -113,7 +91,7 @@ def payload_inertia(robot: Robot, mass: float, frame: str | None = None, *,
         raise SettingsError(f"payload mass: expected a finite number >= 0 [kg], got "
                             f"{mass}", field="payload", value=mass)
     name = tip_frame(robot) if frame is None else frame
-    fid = payload_frame_id(robot, name)
+    fid = robot.frame_id(name, moving=True, what="payload frame", field="payload_frame")
     try:
         c = np.array(com, dtype=float)
     except (TypeError, ValueError):
@@ -147,7 +125,7 @@ def with_payload(robot: Robot, mass: float, frame: str | None = None,
 
     Raises:
         SettingsError: a negative or non-finite mass, a bad centre of mass or inertia.
-        UnknownNameError: an unknown frame (the message lists the frames).
+        FrameNotFound: an unknown frame (the message lists the frames).
     """
     if offset is not None and com is not None:
         raise SettingsError("payload: give its centre of mass as com or offset, not both",

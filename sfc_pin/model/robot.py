@@ -16,7 +16,8 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import InputError, RobotError
+from sfc_pin.errors import FrameNotFound, InputError, RobotError
+from sfc_pin.model.frames import frame_id as _frame_id
 
 __all__ = ["SINGULAR_INERTIA", "JointInfo", "JointKind", "Robot"]
 
@@ -142,6 +143,28 @@ class Robot:
     def rotational(self) -> np.ndarray:
         """Boolean mask of the joints whose position is an angle."""
         return np.array([j.is_rotational for j in self.joints], dtype=bool)
+
+    def frame_names(self, *, moving: bool = False) -> tuple[str, ...]:
+        """The names of the robot's frames, each once (``universe`` left out); with
+        ``moving``, only those carried by a moving joint (where a payload can sit)."""
+        frames = self.model.frames
+        return tuple(dict.fromkeys(
+            f.name for f in frames if (f.parentJoint > 0 if moving else f.name != "universe")))
+
+    def frame_id(self, name: str, *, moving: bool = False, what: str = "frame",
+                 field: str = "frame") -> int:
+        """The index of the frame ``name``: the link's (BODY) frame where several frames share
+        the name (:func:`sfc_pin.model.frames.frame_id`); with ``moving``, one carried by a
+        moving joint.
+
+        Raises:
+            FrameNotFound: no such frame; it names ``what`` is at fault (e.g. ``"payload
+                frame"``), ``field``, and lists the frames looked among.
+        """
+        frames = self.frame_names(moving=moving)
+        if not isinstance(name, str) or name not in frames:
+            raise FrameNotFound(name, frames, robot=self.name, what=what, field=field)
+        return _frame_id(self.model, name)
 
     def neutral(self) -> np.ndarray:
         """The neutral configuration (all joint positions zero)."""

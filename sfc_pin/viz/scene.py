@@ -34,8 +34,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import InputError, ViewerError
-from sfc_pin.model.frames import frame_id
+from sfc_pin.errors import ViewerError
 from sfc_pin.model.robot import Robot
 from sfc_pin.viz.meshcat_server import meshcat_modules
 
@@ -491,12 +490,7 @@ def tip_positions(robot: Robot, q: np.ndarray, frame: str | None = None) -> np.n
     from sfc_pin.model.mismatch import tip_frame
 
     model = robot.model
-    name = tip_frame(robot) if frame is None else frame
-    if not isinstance(name, str) or not model.existFrame(name):
-        frames = ", ".join(f.name for f in model.frames)
-        raise InputError(f"frame {name!r} not found; frames are: {frames}", field="frame",
-                         value=name)
-    fid = frame_id(model, name)
+    fid = robot.frame_id(tip_frame(robot) if frame is None else frame)
     data = model.createData()
     qa = np.asarray(q, dtype=float)
     out = np.empty((qa.shape[0], 3))
