@@ -133,6 +133,31 @@ def test_robot_keeps_no_reference_to_the_callers_array(arm):
     assert robot.reference[0] == 0.1
 
 
+def test_visual_and_collision_share_one_mesh_loader(monkeypatch):
+    """The visual and the collision build of one load are given the same Coal
+    CachedMeshLoader (a mesh both name is parsed once), and the next load a new one (a
+    program loading robots keeps no meshes of the last)."""
+    import coal
+    import pinocchio as pin
+
+    seen = []
+    build = pin.buildGeomFromUrdfString
+
+    def record(*args, **kwargs):
+        seen.append((args[2], kwargs.get("mesh_loader")))
+        return build(*args, **kwargs)
+
+    monkeypatch.setattr(pin, "buildGeomFromUrdfString", record)
+    sfc_pin.load_robot("cicese_arm2")
+    sfc_pin.load_robot("cicese_arm2")
+    assert [kind for kind, _ in seen] == [pin.GeometryType.VISUAL,
+                                          pin.GeometryType.COLLISION] * 2
+    loaders = [loader for _, loader in seen]
+    assert all(isinstance(loader, coal.CachedMeshLoader) for loader in loaders)
+    assert loaders[0] is loaders[1] and loaders[2] is loaders[3]
+    assert loaders[0] is not loaders[2]
+
+
 _READS = """
     import json, os, sys
     import xml.etree.ElementTree as ET
@@ -200,10 +225,11 @@ def test_nothing_on_stderr_loading_the_packages_robots():
 @pytest.mark.slow
 def test_nothing_on_stderr_loading_every_example_robot():
     """Every example-robot-data robot with a URDF loads (welded when its base floats)
-    without a line on standard error. Each mesh file is read once (Pinocchio is given one
-    Coal CachedMeshLoader, as a program loading many robots would): a message a mesh gives
-    is still seen, at its first read, but the robots' shared meshes (visual and collision,
-    the variants of one robot) are not parsed again, which was most of the sweep's time."""
+    without a line on standard error. Each mesh file is read once in the sweep (Pinocchio
+    is given one Coal CachedMeshLoader in place of the one each load makes for its visual
+    and collision builds, as a program loading many robots would): a message a mesh gives
+    is still seen, at its first read, but the meshes the variants of one robot share are
+    not parsed again, which was most of the sweep's time."""
     code = """
         import sys, warnings
         warnings.simplefilter("ignore")
@@ -212,7 +238,8 @@ def test_nothing_on_stderr_loading_every_example_robot():
         import sfc_pin
         loader, build = coal.CachedMeshLoader(), pin.buildGeomFromUrdfString
         def cached(*args, **kwargs):
-            kwargs.setdefault("mesh_loader", loader)
+            assert kwargs.get("mesh_loader") is not None  # the load's own, one per load
+            kwargs["mesh_loader"] = loader
             return build(*args, **kwargs)
         pin.buildGeomFromUrdfString = cached
         from sfc_pin import errors

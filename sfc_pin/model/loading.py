@@ -6,7 +6,9 @@ types) before Pinocchio sees it, so that a bad file gets a clear error and Pinoc
 parser (urdfdom, which reports problems on the process's standard error) is only given files
 it reads without a message. Mesh files that cannot be found are left out of the visual and
 collision models with a warning. The same tree, serialised once, gives Pinocchio's model and
-its visual and collision geometry (``pin.buildModelFromXML``, ``pin.buildGeomFromUrdfString``).
+its visual and collision geometry (``pin.buildModelFromXML``, ``pin.buildGeomFromUrdfString``);
+the two geometry builds share one Coal ``CachedMeshLoader``, so a mesh file both name is
+parsed once.
 
 Loading has no effect outside its result: no file descriptor, stream, signal or global
 setting is touched, so it is safe in threads (Dask workers) and their logs keep flowing.
@@ -197,14 +199,30 @@ def _pinocchio_models(path: Path, xml: str, package_dirs: list[str], geometry: b
         model = pin.buildModelFromXML(xml)
         if not geometry:
             return model, pin.GeometryModel(), pin.GeometryModel()
+        meshes = _mesh_loader()  # one for both: a mesh both name is read once
         visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL,
-                                             package_dirs=package_dirs)
+                                             package_dirs=package_dirs, mesh_loader=meshes)
         collision = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.COLLISION,
-                                                package_dirs=package_dirs)
+                                                package_dirs=package_dirs, mesh_loader=meshes)
     except (RuntimeError, ValueError) as exc:
         raise RobotError(f"{path}: Pinocchio cannot build the model: {_first_line(exc)}"
                          ) from exc
     return model, visual, collision
+
+
+def _mesh_loader() -> object | None:
+    """A new Coal mesh loader that keeps what it reads (``CachedMeshLoader``): given to the
+    visual and the collision build of one robot, each mesh file is parsed once (most links
+    name the same mesh for both). None when Pinocchio has no Coal (Pinocchio then uses its
+    own loader)."""
+    try:
+        import coal
+    except ImportError:
+        try:
+            import hppfcl as coal  # Pinocchio 3.0 and 3.1
+        except ImportError:
+            return None
+    return coal.CachedMeshLoader()
 
 
 def _first_line(exc: Exception) -> str:
