@@ -21,7 +21,7 @@ from sfc_pin.campaign.run import plan, run_batch
 from sfc_pin.campaign.store import LOCK_FILE, lock_folder, read_rows
 from sfc_pin.errors import CampaignError, SettingsError
 from tests.conftest import ARM_URDF, require
-from tests.test_campaign_support import campaign, toml_text, write_campaign
+from tests.test_campaign_support import LONG, campaign, toml_text, write_campaign
 
 #: Processes, signals, sweeps: the slow tier.
 pytestmark = pytest.mark.slow
@@ -95,7 +95,7 @@ def test_two_campaigns_at_once_on_one_folder(tmp_path, resume):
     """Two processes started together on one empty folder (both fresh, or both --resume):
     one completes (status 0), the other is refused with one line (status 2), and the file
     holds each run once."""
-    path = write_campaign(tmp_path, robots=["cicese_arm2"], runs=30)
+    path = write_campaign(tmp_path, **LONG)
     out = tmp_path / "out"
     extra = ("--resume",) if resume else ()
     first, second = (_start(path, out, "--jobs", "1", *extra) for _ in range(2))
@@ -110,7 +110,7 @@ def test_two_campaigns_at_once_on_one_folder(tmp_path, resume):
                if p.returncode == 2)
     _one_line_error(err, "is in use by another campaign")
     ids = [r.run_id for r in read_rows(out / "runs.csv")]
-    assert len(ids) == len(set(ids)) == 60
+    assert len(ids) == len(set(ids)) == 80
 
 
 # --- 2. a dead pool worker ------------------------------------------------------------------
@@ -164,8 +164,7 @@ def _workers(pid: int) -> list[int]:
 def test_sigkill_of_a_pool_worker_mid_campaign(tmp_path):
     """SIGKILL of one worker of a running `--jobs 2` campaign: the campaign goes on and
     ends with status 0, every run once and none failed (the runs in flight were redone)."""
-    path = write_campaign(tmp_path, robots=["cicese_arm2"], runs=60, duration=1.0,
-                          transient=0.5)
+    path = write_campaign(tmp_path, **LONG)
     out = tmp_path / "out"
     process = _start(path, out, "--jobs", "2")
     try:
@@ -178,7 +177,7 @@ def test_sigkill_of_a_pool_worker_mid_campaign(tmp_path):
         _stop(process)
     assert process.returncode == 0, err
     rows = read_rows(out / "runs.csv")
-    assert len(rows) == len({r.run_id for r in rows}) == 120
+    assert len(rows) == len({r.run_id for r in rows}) == 80
     assert all(r.status != "failed" for r in rows)
 
 
@@ -470,8 +469,7 @@ def test_a_scheduler_that_goes_away_stops_the_campaign_resumably(tmp_path):
         [dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
          "--scheduler-file", str(info)], stdout=log, stderr=log, start_new_session=True)
     worker = process = None
-    path = write_campaign(tmp_path, robots=["cicese_arm2"], runs=60, duration=1.0,
-                          transient=0.5)
+    path = write_campaign(tmp_path, **LONG)
     out = tmp_path / "out"
     try:
         _wait_for(lambda: info.exists() and info.stat().st_size > 0, "the scheduler file")
@@ -493,11 +491,11 @@ def test_a_scheduler_that_goes_away_stops_the_campaign_resumably(tmp_path):
     _one_line_error(err, "went away")
     assert "--resume completes the campaign" in err
     kept = _rows(out)
-    assert 3 <= kept < 120
+    assert 3 <= kept < 80
     assert campaign(str(path), "--out", str(out), "--resume", "--jobs", "2", "--quiet",
                     "--no-plots") == 0
     ids = [r.run_id for r in read_rows(out / "runs.csv")]
-    assert len(ids) == len(set(ids)) == 120
+    assert len(ids) == len(set(ids)) == 80
 
 
 # --- one-line errors ------------------------------------------------------------------------
@@ -532,8 +530,7 @@ def test_sigterm_and_sighup_during_a_campaign(tmp_path, engine, signum):
     server nor multiprocessing's resource tracker), complete lines."""
     if engine == "dask":
         require("distributed")
-    path = write_campaign(tmp_path, robots=["cicese_arm2"], runs=100, duration=1.0,
-                          transient=0.5)
+    path = write_campaign(tmp_path, **LONG)
     out = tmp_path / "out"
     process = _start(path, out, "--jobs", "2", "--engine", engine)
     try:
@@ -544,7 +541,7 @@ def test_sigterm_and_sighup_during_a_campaign(tmp_path, engine, signum):
         _stop(process)
     assert process.returncode == 128 + signum, err
     name = signal.Signals(signum).name
-    assert f"terminated ({name}): {_rows(out)} of 200 runs are in" in err, err
+    assert f"terminated ({name}): {_rows(out)} of 80 runs are in" in err, err
     assert "Traceback" not in err and "Warning" not in err, err
     assert (out / "runs.csv").read_bytes().endswith(b"\n")
     _wait_for(lambda: _group_gone(process.pid), "every process of the group to end")

@@ -16,6 +16,15 @@ TINY: dict[str, Any] = {
     "vary": {"payload": [0.0, 1.0], "mass_scale": [0.9, 1.1], "friction_scale": [0.5, 1.5],
              "initial_error": [0.0, 0.2], "encoder": [4096, 16384, 65536]},
 }
+#: TINY's factors but the encoder, whose velocity estimator costs a run of the arm about
+#: three times its simulation: the factors of the campaigns that test processes, signals
+#: and files rather than the runs.
+CHEAP_VARY: dict[str, Any] = {k: v for k, v in TINY["vary"].items() if k != "encoder"}
+#: The arm alone, 2 controllers x 40 samples of 1 s, CHEAP_VARY: 80 runs, a few seconds on
+#: two workers, long enough to be stopped or joined half-way (rows reach the file a batch at
+#: a time: the first 15 or 20 at once, then fewer).
+LONG: dict[str, Any] = {"robots": ["cicese_arm2"], "runs": 40, "duration": 1.0,
+                        "transient": 0.5, "vary": CHEAP_VARY}
 
 
 def _value(x: Any) -> str:
