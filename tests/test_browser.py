@@ -169,6 +169,21 @@ def test_ghost_stays_visible_when_the_robot_tracks_exactly(pages, tmp_path, arm)
         assert (colour_mask(drawn, colour) & paths).sum() > 200, f"no {colour} in the paths"
 
 
+def test_held_payload_is_drawn(pages, tmp_path, arm):
+    """A payload held for the whole motion shows as an amber sphere at the tool: the page
+    with it differs from the page without it by amber pixels only."""
+    t, q, q_d = arm_motion(duration=1.5, n=1501)
+    body = viewer.PayloadBody("tool", (0.0, 0.0, 0.0), 0.06, np.full(t.size, 1.0))
+    shots = render(pages, tmp_path, {
+        "held": viewer.replay_html(arm, t, q, q_d, payload_body=body),
+        "none": viewer.replay_html(arm, t, q, q_d)}, t[-1])
+    sphere = changed(shots["held"], shots["none"])
+    assert sphere.sum() > 300, f"only {sphere.sum()} pixels show the payload"
+    r, g, b = (shots["held"][..., i] for i in range(3))
+    amber = (r > 150) & (r > b + 90) & (g > b + 40)
+    assert (amber & sphere).sum() > 0.8 * sphere.sum(), "the payload is not amber"
+
+
 def test_panda_replay_is_drawn(pages, tmp_path):
     """The Panda (its meshes, fingers locked) and its ghost are drawn and framed; the page
     is under 5 MB."""

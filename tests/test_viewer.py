@@ -577,3 +577,72 @@ def test_a_single_sample_gives_a_still_page(arm):
     q = np.array([[0.3, -0.2]])
     _, _, _, tracks, _ = replay_parts(scene_commands(viewer.replay_html(arm, [0.0], q, q)))
     assert all(len(typed(tr["times"], np.float32)) == 1 for tr in tracks.values())
+
+
+def test_a_held_payload_is_drawn_at_its_frame_while_held(arm):
+    """A payload body is a sphere of its radius [m] whose centre follows its frame's
+    placement applied to its centre of mass (forward kinematics, to float32's 1e-6 m), shown
+    on exactly the frames where its mass is positive; without one, no payload is drawn."""
+    t, q, q_d = arm_motion(duration=1.0, n=1001)
+    mass = np.where((t >= 0.3) & (t < 0.7), 2.0, 0.0)
+    com = (0.0, 0.0, 0.1)
+    body = viewer.PayloadBody("tool", com, 0.04, mass)
+    commands = scene_commands(viewer.replay_html(arm, t, q, q_d, payload_body=body))
+    (obj,) = [c["object"] for c in commands
+              if c["type"] == "set_object" and c["path"] == f"/meshcat/{viewer.REPLAY_ROOT}"]
+    (group,) = [g for g in obj["object"]["children"] if g.get("name") == "payload"]
+    geometries = {g["uuid"]: g for g in obj["geometries"]}
+    (mesh,) = group["children"]
+    assert geometries[mesh["geometry"]]["type"] == "SphereGeometry"
+    assert geometries[mesh["geometry"]]["radius"] == pytest.approx(0.04)
+    (anim,) = [c for c in commands if c["type"] == "set_animation"]
+    tracks = {tr["name"]: tr for tr in anim["animations"][0]["clip"]["tracks"]}
+    times = typed(tracks["payload.position"]["times"], np.float32).astype(float)
+    # 30 frames per second, each showing the last sample at or before its time
+    samples = np.floor(times / 30.0 / (t[1] - t[0]) + 1e-6).astype(int)
+    centres = typed(tracks["payload.position"]["values"], np.float32).reshape(-1, 3)
+    model, data = arm.model, arm.model.createData()
+    fid = model.getFrameId("tool")
+    for k, i in enumerate(samples):
+        pin.framesForwardKinematics(model, data, q[i])
+        np.testing.assert_allclose(centres[k], data.oMf[fid].act(np.array(com)), atol=2e-6)
+    shown = tracks["payload.visible"]["values"]
+    assert shown == (mass[samples] > 0).tolist() and any(shown) and not all(shown)
+    assert group["visible"] is False  # not held at the start
+    # the centre stands 0.1 m from the frame's origin at every frame
+    origins = tip_fk(arm, q[samples], "tool")
+    np.testing.assert_allclose(np.linalg.norm(centres - origins, axis=1), 0.1, atol=2e-6)
+    plain = scene_commands(viewer.replay_html(arm, t, q, q_d))
+    (bare,) = [c["object"] for c in plain
+               if c["type"] == "set_object" and c["path"] == f"/meshcat/{viewer.REPLAY_ROOT}"]
+    assert all(g.get("name") != "payload" for g in bare["object"]["children"])
+    with pytest.raises(errors.InputError, match="one mass"):
+        viewer.replay_html(arm, t, q, payload_body=viewer.PayloadBody("tool", com, 0.04,
+                                                                      mass[:10]))
+    with pytest.raises(errors.FrameNotFound, match="payload frame 'hand'"):
+        viewer.replay_html(arm, t, q, payload_body=viewer.PayloadBody("hand", com, 0.04, mass))
+
+
+def test_track_html_draws_the_scheduled_payload(tmp_path):
+    """`track --payload-schedule ... --html` draws the payload, held only between its
+    events; a run without a payload draws none."""
+    from .conftest import sfc_pin_cli
+
+    page = tmp_path / "run.html"
+    done = sfc_pin_cli("track", "cicese_arm2", "--duration", "1", "--payload-schedule",
+                       "0:0,0.3:1,0.6:0", "--payload-radius", "0.03", "--html", str(page),
+                       "--quiet")
+    assert done.returncode == 0, done.stderr
+    commands = scene_commands(page.read_text())
+    (anim,) = [c for c in commands if c["type"] == "set_animation"]
+    tracks = {tr["name"]: tr for tr in anim["animations"][0]["clip"]["tracks"]}
+    times = typed(tracks["payload.visible"]["times"], np.float32) / 30.0
+    shown = np.array(tracks["payload.visible"]["values"])
+    assert shown[(times > 0.32) & (times < 0.58)].all()
+    assert not shown[(times < 0.28) | (times > 0.62)].any()
+    bare = tmp_path / "bare.html"
+    assert sfc_pin_cli("track", "cicese_arm2", "--duration", "0.5", "--html", str(bare),
+                       "--quiet").returncode == 0
+    assert "payload.visible" not in {tr["name"] for c in scene_commands(bare.read_text())
+                                     if c["type"] == "set_animation"
+                                     for tr in c["animations"][0]["clip"]["tracks"]}

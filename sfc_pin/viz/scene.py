@@ -40,10 +40,10 @@ from sfc_pin.viz.meshcat_server import meshcat_modules
 
 __all__ = [
     "ACTUAL_PATH_RGB", "BACKGROUND_RGB", "DESIRED_PATH_RGB", "FLOOR_ROOT", "GHOST_EDGE_RGBA",
-    "GHOST_OUTLINE", "GHOST_RGBA", "GHOST_ROOT", "HUD_ROOT", "PATHS_ROOT", "REPLAY_ROOT",
-    "ROBOT_ROOT", "LiveScene", "Part", "caption_text", "hex_colour", "legend_entries",
-    "path_indices",
-    "replay_commands", "tip_positions", "visual_parts"
+    "GHOST_OUTLINE", "GHOST_RGBA", "GHOST_ROOT", "HUD_ROOT", "PATHS_ROOT", "PAYLOAD_RGB",
+    "REPLAY_ROOT", "ROBOT_ROOT", "LiveScene", "Part", "PayloadBody", "caption_text",
+    "hex_colour", "legend_entries", "path_indices", "replay_commands", "tip_positions",
+    "visual_parts"
 ]
 
 ROBOT_ROOT = "robot"
@@ -73,6 +73,8 @@ BACKGROUND_RGB = ((0.98, 0.98, 0.98), (0.80, 0.80, 0.80))
 """Top and bottom colours of the background gradient."""
 FLOOR_RGB = (0.55, 0.55, 0.58)
 """Colour of the floor grid's lines."""
+PAYLOAD_RGB = (0.96, 0.62, 0.04)
+"""Colour of the payload's body (amber), drawn while it is held."""
 
 _FOV = np.deg2rad(75.0)  # vertical field of view of meshcat's default camera [rad]
 _FILL = 0.95  # fraction of the half field of view the motion's bounding box may fill
@@ -90,6 +92,7 @@ _TUBE_SIDES = 6
 _HUD_DISTANCE = 1.0  # in front of the camera [m]: the HUD plane
 _HUD_PX = 2.0 * np.tan(_FOV / 2.0) * _HUD_DISTANCE / 800.0  # HUD units per pixel at 800 px
 _SIDE = {"FrontSide": 0, "BackSide": 1, "DoubleSide": 2}
+_PAYLOAD_MARKER = 0.02  # radius of a point payload's marker [fraction of the motion's size]
 
 _log = logging.getLogger(__name__)
 
@@ -726,6 +729,7 @@ class _Motion:
         ghosts: The parts the ghost draws (the moving ones; none without a desired motion).
         statics: The commands of the camera, the floor and the paths.
         margin: How far the ghost's outline stands out [m].
+        size: The diagonal of the motion's bounding box [m].
     """
 
     frame: str
@@ -733,6 +737,7 @@ class _Motion:
     ghosts: list[Part]
     statics: list[dict[str, Any]]
     margin: float
+    size: float
 
 
 def _prepare(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndarray | None,
@@ -764,7 +769,7 @@ def _prepare(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndarray | N
                                         width * radius, name))
     ghosts = [p for p in parts if p.moving] if q_ghost is not None else []
     return _Motion(frame=frame, parts=parts, ghosts=ghosts, statics=statics,
-                   margin=GHOST_OUTLINE * size)
+                   margin=GHOST_OUTLINE * size, size=size)
 
 
 def _clearing_commands() -> list[dict[str, Any]]:
@@ -772,16 +777,57 @@ def _clearing_commands() -> list[dict[str, Any]]:
             (ROBOT_ROOT, GHOST_ROOT, REPLAY_ROOT, PATHS_ROOT, FLOOR_ROOT)] + [delete(HUD_ROOT)]
 
 
+@dataclass(frozen=True)
+class PayloadBody:
+    """A payload as a replay draws it: a sphere about ``com`` [m] (x, y, z in ``frame``) of
+    ``radius`` [m] (0, a point mass: a marker of 2 % of the motion's size), shown at the
+    samples where ``mass`` [kg, one entry per sample] is positive."""
+
+    frame: str
+    com: tuple[float, float, float]
+    radius: float
+    mass: np.ndarray
+
+
+def _payload_node(robot: Robot, q: np.ndarray, frames: np.ndarray, body: PayloadBody,
+                  size: float) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any],
+                                        np.ndarray, np.ndarray]:
+    """The payload's group (named ``payload``), its sphere's geometry and material, and its
+    centre [m] and whether it is held at each frame of the animation."""
+    model = robot.model
+    fid = robot.frame_id(body.frame, moving=True, what="payload frame", field="payload_frame")
+    data = model.createData()
+    com = np.asarray(body.com, dtype=float)
+    centres = np.empty((len(frames), 3))
+    for k, i in enumerate(frames):
+        pin.framesForwardKinematics(model, data, q[int(i)])
+        centres[k] = data.oMf[fid].act(com)
+    held = np.asarray(body.mass, dtype=float)[np.asarray(frames, dtype=int)] > 0.0
+    radius = body.radius if body.radius > 0.0 else _PAYLOAD_MARKER * size
+    geometry = {"uuid": _uuid("payload-geometry"), "type": "SphereGeometry",
+                "radius": float(radius), "widthSegments": 24, "heightSegments": 16}
+    material = _phong(_uuid("payload-material"), PAYLOAD_RGB, False)
+    place = np.eye(4)
+    place[:3, 3] = centres[0]
+    group = {"uuid": _uuid("payload-group"), "type": "Group", "name": "payload",
+             "matrix": _matrix_list(place), "visible": bool(held[0]),
+             "children": [{"uuid": _uuid("payload-mesh"), "type": "Mesh",
+                           "geometry": geometry["uuid"], "material": material["uuid"],
+                           "matrix": _matrix_list(np.eye(4))}]}
+    return group, geometry, material, centres, held
+
+
 def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndarray | None,
-                    frames: np.ndarray, fps: float,
-                    frame: str | None = None) -> list[dict[str, Any]]:
+                    frames: np.ndarray, fps: float, frame: str | None = None,
+                    payload: PayloadBody | None = None) -> list[dict[str, Any]]:
     """The commands of a replay page, the animation last.
 
     Both robots are one object at ``/meshcat/robots``: a group ``r<i>`` per part of the
     robot and ``g<i>`` per part of the ghost, each ghost part drawing the robot part's
     geometry (sent once). The animation moves those groups: one keyframe per entry of
     ``frames`` (sample indices), at the frame grid of ``fps`` except the last, which is at
-    the last sample's time.
+    the last sample's time. A ``payload`` is a group ``payload`` beside them, moved with its
+    frame and shown only while held.
     """
     motion = _prepare(robot, t, q, q_ghost, frame)
     parts, ghosts = motion.parts, motion.ghosts
@@ -807,14 +853,26 @@ def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndar
         materials.extend(_ghost_materials(part))
         ghost_children.append(_ghost_group(part, motion.margin, f"g{part.index}",
                                            ghost_poses[0, k]))
+    children = [{"uuid": _uuid("replay-robot"), "type": "Group", "name": ROBOT_ROOT,
+                 "matrix": _matrix_list(np.eye(4)), "children": robot_children},
+                {"uuid": _uuid("replay-ghost"), "type": "Group", "name": GHOST_ROOT,
+                 "matrix": _matrix_list(np.eye(4)), "children": ghost_children}]
     root = {"uuid": _uuid("replay"), "type": "Group", "name": REPLAY_ROOT,
-            "matrix": _matrix_list(np.eye(4)),
-            "children": [{"uuid": _uuid("replay-robot"), "type": "Group", "name": ROBOT_ROOT,
-                          "matrix": _matrix_list(np.eye(4)), "children": robot_children},
-                         {"uuid": _uuid("replay-ghost"), "type": "Group", "name": GHOST_ROOT,
-                          "matrix": _matrix_list(np.eye(4)), "children": ghost_children}]}
+            "matrix": _matrix_list(np.eye(4)), "children": children}
 
     tracks = []
+    if payload is not None:
+        group, sphere, colour, centres, held = _payload_node(robot, q, frames, payload,
+                                                             motion.size)
+        children.append(group)
+        geometries.append(sphere)
+        materials.append(colour)
+        tracks += [{"name": "payload.position", "type": "vector3",
+                    "times": _typed(times.astype(np.float32))["array"],
+                    "values": _typed(centres.astype(np.float32).reshape(-1))["array"]},
+                   {"name": "payload.visible", "type": "boolean",
+                    "times": _typed(times.astype(np.float32))["array"],
+                    "values": held.tolist()}]
     for prefix, poses, which in (("r", robot_poses, parts), ("g", ghost_poses, ghosts)):
         if poses is None:
             continue

@@ -48,6 +48,7 @@ from sfc_pin.viz.scene import (
     REPLAY_ROOT,
     ROBOT_ROOT,
     LiveScene,
+    PayloadBody,
     caption_text,
     hex_colour,
     legend_entries,
@@ -70,6 +71,7 @@ __all__ = [
     "ROBOT_ROOT",
     "STOP_TIMEOUT",
     "MeshcatServer",
+    "PayloadBody",
     "caption_text",
     "hex_colour",
     "path_indices",
@@ -177,7 +179,8 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
 def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
                 q_ghost: npt.ArrayLike | None = None, fps: float = 30.0, *,
                 frame: str | None = None, controller: str | None = None,
-                payload: float | str | None = None) -> str:
+                payload: float | str | None = None,
+                payload_body: PayloadBody | None = None) -> str:
     """A self-contained HTML page replaying a motion (offline, no network needed).
 
     The page shows what :func:`show_motion` does; its caption, legend and clock are HTML
@@ -194,6 +197,8 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
         frame: The frame whose paths are drawn (default the robot's tip frame).
         controller: The controller's name, for the caption.
         payload: The payload [kg] or its schedule (``T:KG,...``), for the caption.
+        payload_body: The payload drawn (a sphere at its frame, shown while held, its mass
+            given per sample of ``t``); None draws none.
 
     Returns:
         The page (about 1 MB for primitive shapes, 3-4 MB for the Panda's 10 s); it starts
@@ -205,7 +210,11 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
     ta, qa, qg = _motion(robot, t, q, q_ghost)
     mods = meshcat_modules()
     frames = _frame_samples(ta, fps)
-    commands = replay_commands(robot, ta, qa, qg, frames, fps, frame=frame)
+    if payload_body is not None and np.shape(payload_body.mass) != ta.shape:
+        raise InputError(f"payload_body.mass must have one mass [kg] per sample, shape "
+                         f"{ta.shape}; got {np.shape(payload_body.mass)}", field="payload_body")
+    commands = replay_commands(robot, ta, qa, qg, frames, fps, frame=frame,
+                               payload=payload_body)
     from sfc_pin.model.mismatch import tip_frame
 
     tip = tip_frame(robot) if frame is None else frame
@@ -313,7 +322,8 @@ def write_replay_html(path: str | os.PathLike[str], robot: Robot, t: npt.ArrayLi
                       q: npt.ArrayLike, q_ghost: npt.ArrayLike | None = None,
                       fps: float = 30.0, *, frame: str | None = None,
                       controller: str | None = None,
-                      payload: float | str | None = None) -> Path:
+                      payload: float | str | None = None,
+                      payload_body: PayloadBody | None = None) -> Path:
     """Write :func:`replay_html` to ``path`` atomically; a failure leaves no file.
 
     Returns:
@@ -321,7 +331,7 @@ def write_replay_html(path: str | os.PathLike[str], robot: Robot, t: npt.ArrayLi
     """
     target = Path(path)
     page = replay_html(robot, t, q, q_ghost, fps=fps, frame=frame, controller=controller,
-                       payload=payload)
+                       payload=payload, payload_body=payload_body)
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
     try:

@@ -339,6 +339,23 @@ def meaningless_options(spec: RunSpec, context: Any) -> list[str]:
     return out
 
 
+def _payload_body(imp: Any, robot: Any, t: Any) -> Any:
+    """The payload the replay draws, None without one: a sphere of the payload's radius [m]
+    about its centre of mass at its frame, and its mass [kg] at each time of ``t`` [s]
+    (the schedule's, as the plants apply it)."""
+    if imp.payload <= 0.0 and not any(m > 0.0 for _, m in imp.payload_schedule):
+        return None
+    import numpy as np
+
+    from sfc_pin.model.mismatch import tip_frame
+    from sfc_pin.simulation.payload_schedule import mass_at
+    from sfc_pin.viz.scene import PayloadBody
+
+    frame = tip_frame(robot) if imp.payload_frame is None else imp.payload_frame
+    mass = np.array([mass_at(imp.payload_schedule, float(x), imp.payload) for x in t])
+    return PayloadBody(frame, tuple(imp.payload_com), float(imp.payload_radius), mass)
+
+
 def run(args: argparse.Namespace) -> int:
     """Build the run from the arguments, simulate it, report it, show it."""
     from sfc_pin.app.progress import StderrProgress
@@ -401,7 +418,8 @@ def run(args: argparse.Namespace) -> int:
         if args.html is not None:
             viewer.write_replay_html(out.path(args.html), robot, result.t, result.q,
                                      result.q_d_config, controller=result.controller,
-                                     payload=payload, frame=spec.frame)
+                                     payload=payload, frame=spec.frame,
+                                     payload_body=_payload_body(imp, robot, result.t))
     if args.html is not None and not args.quiet:
         print(f"wrote {args.html}")
     if args.meshcat:
