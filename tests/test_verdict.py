@@ -18,6 +18,7 @@ from sfc_pin.runs.verdict import (
     Verdict,
     judge,
 )
+from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.result import TrackingMetrics
 
 from .conftest import ARM_URDF
@@ -143,3 +144,25 @@ def test_track_prints_the_verdict_line_and_one_warning(capsys):
     assert "degraded beyond 5 %" in lines[0]
     warnings = [line for line in err.splitlines() if line.startswith("warning:")]
     assert len(warnings) == 1 and "% of samples saturated" in warnings[0]
+
+
+def test_a_load_with_torque_to_spare_names_the_law_that_estimates_it():
+    """The UR5 under 3 N m + 2 N m s/rad of friction its model does not know: the default
+    bank leaves the light last joint beyond tolerance at a fifth of its limit, and the
+    warning names sfc-adaptive, which then holds the same run; a joint beyond tolerance at
+    its limit (the arm's saturating ctc above) gets no such hint."""
+    unknown = Imperfections(extra_friction=(3.0, 2.0))
+    fixed = execute(RunSpec(robot=RobotSpec("ur5"), duration=4.0, imperfections=unknown))
+    assert fixed.judgement.verdict is not Verdict.OK
+    j = fixed.judgement.worst
+    assert fixed.metrics.peak_torque[j] < 0.5 * fixed.metrics.torque_limit[j]
+    assert fixed.warning is not None
+    assert f"joint '{fixed.result.joint_names[j]}' used " in fixed.warning
+    assert "which --controller sfc-adaptive estimates" in fixed.warning
+    assert fixed.warning.endswith(f"(verdict {fixed.judgement.verdict.value})")
+    adaptive = execute(RunSpec(robot=RobotSpec("ur5"), duration=4.0, imperfections=unknown,
+                               controller="sfc-adaptive"))
+    assert adaptive.judgement.verdict is Verdict.OK and adaptive.warning is None
+    saturating = execute(RunSpec(robot=ARM, controller="ctc", kp=(2000.0, 2000.0),
+                                 kv=(90.0, 90.0), initial_error=(0.4,), duration=1.0))
+    assert saturating.warning is not None and "sfc-adaptive" not in saturating.warning

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from sfc_pin.control.laws import TrackingController
-from sfc_pin.control.registry import LAW_LABELS, make_controller
+from sfc_pin.control.registry import ESTIMATING_LAWS, LAW_LABELS, make_controller
 from sfc_pin.model.friction import Friction
 from sfc_pin.runs.prepare import RobotContext, prepare
 from sfc_pin.runs.spec import RunSpec
@@ -28,6 +28,9 @@ from sfc_pin.simulation.plants import make_plant
 from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
 from sfc_pin.simulation.sensing import Sensor
 from sfc_pin.simulation.simulator import Progress, simulate
+
+#: Share of a joint's effort limit below which a joint beyond tolerance had torque to spare.
+SPARE_TORQUE = 0.5
 
 __all__ = ["BANKLESS_LAWS", "BuiltRun", "RunOutcome", "build", "execute", "start_offset"]
 
@@ -175,9 +178,24 @@ class RunOutcome:
 
     @property
     def warning(self) -> str | None:
-        """One line saying why the verdict is not ``ok`` (None when it is)."""
-        return self.judgement.warning(self.result.joint_names, self.result.units,
+        """One line saying why the verdict is not ``ok`` (None when it is), and, when a law
+        that estimates nothing leaves a joint beyond tolerance with torque to spare (its peak
+        below :data:`SPARE_TORQUE` of its limit), which law would estimate the load."""
+        line = self.judgement.warning(self.result.joint_names, self.result.units,
                                       self.metrics)
+        if line is None or self.spec.controller in ESTIMATING_LAWS:
+            return line
+        j = self.judgement.worst
+        peak, limit = float(self.metrics.peak_torque[j]), float(self.metrics.torque_limit[j])
+        if not (self.judgement.ratio[j] > 1.0 and np.isfinite(limit)
+                and peak < SPARE_TORQUE * limit):
+            return line
+        unit = "N m" if self.result.units[j] == "rad" else "N"
+        head, verdict, tail = line.rpartition(" (verdict ")
+        return (f"{head}; joint {self.result.joint_names[j]!r} used {peak:.3g} of its "
+                f"{limit:g} {unit}: a load the model does not know (friction or a payload) "
+                "beyond the bank's bound, which --controller sfc-adaptive estimates (a payload "
+                f"and each joint's friction){verdict}{tail}")
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON record of the run: the spec (``run``), identity, metrics in joint units
