@@ -17,7 +17,7 @@ from sfc_pin.campaign.engines import LOCAL_CLUSTER_CONFIG, MAX_BATCH, batches
 from sfc_pin.campaign.run import RunKey
 from sfc_pin.campaign.store import read_rows
 from tests.conftest import require
-from tests.test_campaign_support import campaign, rows_without_wall, write_campaign
+from tests.test_campaign_support import LONG, campaign, rows_without_wall, write_campaign
 
 #: Processes, signals, sweeps: the slow tier.
 pytestmark = pytest.mark.slow
@@ -85,13 +85,15 @@ def test_running_dask_scheduler_and_worker(reference, tmp_path):
          "--scheduler-file", str(info)], stdout=log, stderr=log, start_new_session=True)
     worker = None
     try:
+        # started at once, the worker reads the address from the scheduler's file when the
+        # scheduler has written it (waiting up to its death timeout): both start together
+        worker = subprocess.Popen(
+            [dask, "worker", "--scheduler-file", str(info), "--nworkers", "1", "--nthreads",
+             "1", "--host", "127.0.0.1", "--no-dashboard", "--death-timeout",
+             f"{PATIENCE:g}"], stdout=log, stderr=log, start_new_session=True, cwd=tmp_path)
         _wait_for(lambda: info.exists() and info.stat().st_size > 0, "the scheduler file")
         address = json.loads(info.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")
-        worker = subprocess.Popen(
-            [dask, "worker", address, "--nworkers", "1", "--nthreads", "1", "--host",
-             "127.0.0.1", "--no-dashboard", "--death-timeout", "30"],
-            stdout=log, stderr=log, start_new_session=True, cwd=tmp_path)
         assert campaign(str(path), "--out", str(tmp_path / "o"), "--scheduler", address,
                         "--quiet", "--no-plots") == 0
         assert rows_without_wall(tmp_path / "o" / "runs.csv") == rows_without_wall(rows)
@@ -119,9 +121,8 @@ def test_unreachable_scheduler_is_a_one_line_error(reference, tmp_path, capsys):
 
 
 def _longer_campaign(folder: Path) -> Path:
-    """80 short runs on the arm: long enough to be interrupted half-way."""
-    return write_campaign(folder, robots=["cicese_arm2"], runs=40, duration=1.0,
-                          transient=0.5)
+    """80 short runs on the arm (LONG): long enough to be interrupted half-way."""
+    return write_campaign(folder, **LONG)
 
 
 def _start(path: Path, out: Path, *extra: str) -> subprocess.Popen:
