@@ -15,7 +15,8 @@ import pytest
 
 from sfc_pin.campaign.bench import bench_campaign, engine_wall, machine_parallel_efficiency
 from sfc_pin.campaign.run import check_campaign
-from tests.test_campaign_support import campaign, write_campaign
+from tests.conftest import sfc_pin_cli
+from tests.test_campaign_support import CHEAP_VARY, campaign, write_campaign
 
 #: Processes, signals, sweeps: the slow tier.
 pytestmark = pytest.mark.slow
@@ -51,16 +52,18 @@ def _stderr_on_a_terminal(args: list[str]) -> str:
 
 def test_progress_bar_on_a_terminal_and_quiet(tmp_path):
     """On a terminal the bar counts runs up to all 8; --quiet leaves the terminal silent;
-    stderr that is not a terminal gets no bar."""
-    path = write_campaign(tmp_path, robots=["cicese_arm2"], runs=4)
-    shown = _stderr_on_a_terminal([str(path), "--out", str(tmp_path / "a"), "--jobs", "1"])
+    stderr that is not a terminal (here the command run in this process, its stderr
+    captured) gets no bar."""
+    path = write_campaign(tmp_path, robots=["cicese_arm2"], runs=4, vary=CHEAP_VARY)
+    shown = _stderr_on_a_terminal([str(path), "--out", str(tmp_path / "a"), "--jobs", "1",
+                                   "--no-plots"])
     assert "8/8" in shown and "run/s" in shown
     quiet = _stderr_on_a_terminal([str(path), "--out", str(tmp_path / "b"), "--jobs", "1",
                                    "--quiet", "--no-plots"])
     assert quiet == ""
-    piped = subprocess.run([sys.executable, "-m", "sfc_pin", "campaign", str(path), "--out",
-                            str(tmp_path / "c"), "--jobs", "1"], cwd=ROOT,
-                           capture_output=True, text=True, timeout=120, check=True)
+    piped = sfc_pin_cli("campaign", str(path), "--out", str(tmp_path / "c"), "--jobs", "1",
+                        "--no-plots")
+    assert piped.returncode == 0, piped.stderr
     assert "run/s" not in piped.stderr and "8/8" not in piped.stderr
 
 
