@@ -7,24 +7,23 @@ import pytest
 
 from sfc_pin.campaign import summary
 
-from .conftest import copy_of
-from .test_campaign_support import campaign
+from .test_campaign_support import campaign, write_campaign
 
 SET = ("summary.json", "errors.png")
 
 
-def test_an_interrupt_among_the_figures_leaves_no_summary(finished_campaign, tmp_path,
-                                                          monkeypatch):
-    """The finished tiny campaign with its summary and figures removed, resumed (every run
-    done, so only the summary and figures remain) and interrupted at its second figure:
-    exit 130 with neither ``summary.json`` nor ``errors.png`` (drawn first) in the folder and
-    ``runs.csv`` unchanged; resumed again, both are written."""
-    path, finished = finished_campaign
-    out = copy_of(finished, tmp_path / "out")
+def test_an_interrupt_among_the_figures_leaves_no_summary(tmp_path, monkeypatch):
+    """A finished campaign of the arm (its one varied factor, the payload, gives a second
+    figure) with its summary removed, resumed (every run done, so only the summary and
+    figures remain) and interrupted at its second figure: exit 130 with neither
+    ``summary.json`` nor ``errors.png`` (drawn first) in the folder and ``runs.csv``
+    unchanged; resumed again, both are written."""
+    path = write_campaign(tmp_path, robots=["cicese_arm2"], vary={"payload": [0.0, 1.0]})
+    out = tmp_path / "out"
+    assert campaign(str(path), "--out", str(out), "--jobs", "1", "--quiet", "--no-plots") == 0
     runs = (out / "runs.csv").read_bytes()
-    for item in out.iterdir():
-        if item.name.endswith(".png") or item.name == "summary.json":
-            item.unlink()
+    assert not list(out.glob("*.png"))
+    (out / "summary.json").unlink()
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
@@ -41,3 +40,4 @@ def test_an_interrupt_among_the_figures_leaves_no_summary(finished_campaign, tmp
     assert (out / "runs.csv").read_bytes() == runs
     assert campaign(str(path), "--out", str(out), "--resume", "--quiet") == 0
     assert all((out / name).exists() for name in SET)
+    assert (out / "error_vs_payload.png").exists()
