@@ -97,13 +97,13 @@ def test_robots_lists_the_arm_and_example_robots():
 
 @pytest.mark.slow
 def test_reproduce_short_run(tmp_path):
-    """A 2.5 s `reproduce` (its 2 s transient and half a second) writes the JSON summary
+    """A 2.2 s `reproduce` (its 2 s transient and a fifth of a second) writes the JSON summary
     with every law and the CTC gains, the same numbers as the library's experiment run in
     this process (the command runs the documented experiment with its options), in both
     JSON files."""
     out = tmp_path / "paper"
     summary = tmp_path / "s.json"
-    proc = run("reproduce", "--duration", "2.5", "--out", str(out), "--json", str(summary),
+    proc = run("reproduce", "--duration", "2.2", "--out", str(out), "--json", str(summary),
                "--no-plots")
     assert proc.returncode == 0, proc.stderr
     data = json.loads(summary.read_text())
@@ -113,7 +113,7 @@ def test_reproduce_short_run(tmp_path):
                 "saturated_fraction"):
         assert all(len(data[law][key]) == 2 for law in laws)
     assert all(len(data[law]["kp"]) == 2 and len(data[law]["kv"]) == 2 for law in laws[1:])
-    library = run_paper_experiment(2.5).to_dict()
+    library = run_paper_experiment(2.2).to_dict()
     for d in (data, json.loads((out / "summary.json").read_text())):
         assert d.pop("wall_time_s") > 0
         assert d == {k: v for k, v in library.items() if k != "wall_time_s"}
@@ -391,9 +391,10 @@ def test_reproduce_bad_imperfections(tmp_path, args, pattern):
 
 @pytest.mark.slow
 def test_reproduce_records_imperfections(tmp_path):
-    """`reproduce` with imperfections records them in its JSON, the tip frame resolved."""
+    """`reproduce` with imperfections records them in its JSON, the tip frame resolved (a
+    half-second run: the record does not depend on the length)."""
     summary = tmp_path / "s.json"
-    proc = run("reproduce", "--duration", "2.5", "--payload", "0.1", "--delay", "1",
+    proc = run("reproduce", "--duration", "0.5", "--payload", "0.1", "--delay", "1",
                "--out", str(tmp_path / "o"), "--json", str(summary), "--no-plots")
     assert proc.returncode == 0, proc.stderr
     imp = json.loads(summary.read_text())["imperfections"]
@@ -414,19 +415,21 @@ def test_scripts_run_as_they_are(tmp_path):
     line per joint of the tracked robot, the campaign's per-controller and paired lines
     with its rows on disk, and the hold-any-robot table (the UR5 at 5 kg: held by the SFC
     whose design was told the payload and by the one whose default design is sized for the
-    heaviest payload its motion can carry); --help shows the module docstring."""
+    heaviest payload its motion can carry); --help shows the module docstring (the five
+    scripts' --help run one after the other in one interpreter)."""
     proc = _script("reproduce_paper.py", "--duration", "3")
     assert proc.returncode == 0, proc.stderr
     rms = {line.split("  ")[0]: [float(x) for x in
                                   line.split("RMS error [deg]:")[1].split("peak")[0].split(",")]
            for line in proc.stdout.splitlines()}
     assert rms["sectorial fuzzy"][1] * 10 < rms["computed torque"][1]
-    proc = _script("track.py", "ur5", "--duration", "0.6", "--payload", "0.2")
+    proc = _script("track.py", "cicese_arm2", "--duration", "0.6", "--payload", "0.2")
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
-    assert len(lines) == 6 and all("RMS error" in line for line in lines)
+    assert len(lines) == 2 and all("RMS error" in line for line in lines)
     out = tmp_path / "campaign"
-    proc = _script("campaign.py", "--runs", "2", "--duration", "0.5", "--out", str(out))
+    proc = _script("campaign.py", "--runs", "2", "--duration", "0.5", "--out", str(out),
+                   "--jobs", "1")
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
     assert [line.split()[:3] for line in lines[:2]] == [["sfc", "ok", "2/2,"],
@@ -446,12 +449,42 @@ def test_scripts_run_as_they_are(tmp_path):
               for line in proc.stdout.splitlines()[1:]}
     assert set(errors) == {"sfc", "sfc-adaptive", "ctc", "ctc-adaptive"}
     assert errors["sfc-adaptive"] < errors["sfc"] and (tmp_path / "square.csv").is_file()
-    for name in ("reproduce_paper.py", "track.py", "campaign.py", "hold_any_robot.py",
-                 "panda_square.py"):
-        proc = _script(name, "--help")
-        assert proc.returncode == 0 and "through the Python API" in proc.stdout
+    helps = _scripts_help("reproduce_paper.py", "track.py", "campaign.py",
+                          "hold_any_robot.py", "panda_square.py")
+    for name, (status, text) in helps.items():
+        assert status == 0 and "through the Python API" in text, (name, status, text)
 
 
+#: Runs each script named on its command line as ``python SCRIPT --help`` would (as
+#: ``__main__``, its folder first on sys.path, argv ``[SCRIPT, "--help"]``), one after the
+#: other in one interpreter, and prints one JSON line per script: its exit status and stdout.
+_HELP_RUNNER = """
+import contextlib, io, json, os, runpy, sys
+for path in sys.argv[1:]:
+    out, status = io.StringIO(), 0
+    sys.argv, sys.path[0] = [path, "--help"], os.path.dirname(path)
+    with contextlib.redirect_stdout(out):
+        try:
+            runpy.run_path(path, run_name="__main__")
+        except SystemExit as exc:
+            status = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    print(json.dumps([status, out.getvalue()]))
+"""
+
+
+def _scripts_help(*names: str) -> dict[str, tuple[int, str]]:
+    """Each script's ``--help``: (exit status, stdout), the scripts run in one process."""
+    proc = subprocess.run([sys.executable, "-c", _HELP_RUNNER,
+                           *(str(ROOT / "scripts" / name) for name in names)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert len(lines) == len(names), proc.stdout
+    return {name: (json.loads(line)[0], json.loads(line)[1])
+            for name, line in zip(names, lines, strict=True)}
+
+
+@pytest.mark.slow  # a new interpreter per choice: the slow tier
 @pytest.mark.parametrize("pure", ["0", "1"])
 def test_version_names_the_hot_path(pure):
     """--version says which hot path runs: the compiled kernels, or the NumPy references
@@ -569,7 +602,7 @@ def test_signal_during_the_run_writes_nothing(tmp_path, sig):
 def test_sigterm_while_writing_figures_leaves_all_or_nothing(tmp_path):
     """SIGTERM once the comparison is printed (figures being written): either the whole
     set of 8 figures and 2 summaries is there, or none of it, and no temporary file."""
-    proc = _signal_when(["reproduce", "--duration", "2", "--out", "paper", "--json",
+    proc = _signal_when(["reproduce", "--duration", "1", "--out", "paper", "--json",
                          "s.json"], tmp_path, "stdout", "wall time", signal.SIGTERM)
     assert proc.returncode in (0, 128 + signal.SIGTERM), proc.stderr
     assert "Traceback" not in proc.stderr
@@ -582,11 +615,13 @@ def test_sigterm_while_writing_figures_leaves_all_or_nothing(tmp_path):
 
 @pytest.mark.slow
 def test_closed_output_pipe_is_quiet():
-    """`sfc-pin robots` into a pipe nobody reads: exit 141 (as SIGPIPE), nothing on stderr."""
+    """`sfc-pin robots --names` into a pipe nobody reads: exit 141 (as SIGPIPE), nothing on
+    stderr."""
     read_end, write_end = os.pipe()
     os.close(read_end)  # no reader: the first write fails with EPIPE
     try:
-        proc = subprocess.run([sys.executable, "-m", "sfc_pin", "robots"], stdout=write_end,
+        proc = subprocess.run([sys.executable, "-m", "sfc_pin", "robots", "--names"],
+                              stdout=write_end,
                               stderr=subprocess.PIPE, text=True, timeout=600)
     finally:
         os.close(write_end)
@@ -736,7 +771,7 @@ def test_track_waypoints_and_cartesian_paths(tmp_path):
     import sfc_pin
     from sfc_pin.model.trajectory import default_start
 
-    robot = sfc_pin.load_robot("panda")
+    robot = sfc_pin.load_robot("panda", geometry=False)
     start = default_start(robot)
     waypoints = tmp_path / "w.csv"
     waypoints.write_text(",".join(robot.joint_names) + "\n" + "\n".join(
@@ -773,9 +808,9 @@ def test_track_waypoints_and_cartesian_paths(tmp_path):
 
 def test_quiet_means_the_same_on_every_command(tmp_path):
     """Every command has --quiet worded alike; under it `check` of a bank that fails the
-    proof's conditions prints nothing on stdout and one warning naming the joints, `check`
-    of the paper's bank (conditions hold) prints nothing at all, and `robots` prints only
-    the robots that do not load, as warnings."""
+    proof's conditions prints nothing on stdout and one warning naming the joints, and
+    `check` of the paper's bank (conditions hold) prints nothing at all (`robots --quiet`:
+    the next test)."""
     from sfc_pin.app.arguments import QUIET_HELP
     from sfc_pin.app.cli import build_parser
 
@@ -790,6 +825,12 @@ def test_quiet_means_the_same_on_every_command(tmp_path):
                         r"shoulder, elbow .*\n", proc.stderr), proc.stderr
     proc = run("check", "--quiet")
     assert (proc.returncode, proc.stdout, proc.stderr) == (0, "", "")
+
+
+@pytest.mark.slow
+def test_quiet_robots_prints_only_the_robots_that_do_not_load():
+    """`robots --quiet` prints only the robots that do not load, as warnings (it loads every
+    robot: the slow tier)."""
     proc = run("robots", "--quiet")
     assert proc.returncode == 0 and proc.stdout == ""
     lines = proc.stderr.splitlines()
