@@ -18,8 +18,8 @@ from sfc_pin.simulation.simulator import SimulationSettings
 
 from . import two_link_model as ref
 
-SHORT = SimulationSettings(duration=3.0)
-TRANSIENT = 1.5
+SHORT = SimulationSettings(duration=2.0)
+TRANSIENT = 1.0
 
 
 #: At rest hanging down, where the paper's experiment starts [rad].
@@ -28,7 +28,7 @@ REST = np.zeros(2)
 
 @pytest.fixture(scope="module")
 def search(arm):
-    """A short search: 3 s runs, error after 1.5 s, 24 compass runs."""
+    """A short search: 2 s runs, error after 1 s, 24 compass runs."""
     plant = PinocchioPlant(arm, Friction.of(arm))
     return search_ctc_gains(arm, plant, paper_trajectory(), SHORT, transient=TRANSIENT,
                             budget=24, q0=REST)

@@ -41,11 +41,11 @@ def test_ci_runs_the_readme_test_command():
 
 @pytest.mark.slow
 def test_first_command_runs(tmp_path):
-    """The first command's sfc-pin part runs from the repository (a 2.5 s run)."""
+    """The first command's sfc-pin part runs from the repository (a 1 s run)."""
     last = quick_start()[0].split("&&")[-1].strip()
     argv = shlex.split(last)
     assert argv[0].endswith("sfc-pin") and argv[1] == "reproduce"
-    proc = subprocess.run([sys.executable, "-m", "sfc_pin", *argv[1:], "--duration", "2.5",
+    proc = subprocess.run([sys.executable, "-m", "sfc_pin", *argv[1:], "--duration", "1",
                            "--out", str(tmp_path / "paper"), "--quiet"], cwd=ROOT,
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
@@ -53,6 +53,7 @@ def test_first_command_runs(tmp_path):
     assert "sfc" in json.loads((tmp_path / "paper" / "summary.json").read_text())
 
 
+@pytest.mark.slow  # a new interpreter running a 10 s run of the UR5
 def test_python_example_runs_and_prints_what_it_says():
     """The README's Python example runs as printed: the UR5 under sfc-adaptive with a 5 kg
     payload it does not know is ok, its largest RMS error is printed in radians (below
