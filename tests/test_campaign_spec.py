@@ -85,8 +85,9 @@ def test_a_measurement_delay_changes_the_run_and_nothing_else(tmp_path):
     measured at once (same plant, same start), so the factor reaches the sensor."""
     from sfc_pin.campaign.run import RunKey, run_one
 
-    late = parse_campaign({**TINY, "vary": {"delay": 2}}, base=tmp_path)
-    ideal = parse_campaign(TINY, base=tmp_path)
+    arm = {**TINY, "robots": ["cicese_arm2"]}
+    late = parse_campaign({**arm, "vary": {"delay": 2}}, base=tmp_path)
+    ideal = parse_campaign(arm, base=tmp_path)
     check_campaign(late)
     key = RunKey(late.robots[0].name, late.controllers[0], 0)
     a, b = run_one(late, key), run_one(ideal, key)
