@@ -20,6 +20,30 @@ ROBOTS = ("ur5", "panda")
 NOISE = 0.05  # [N m]
 
 
+@pytest.fixture(scope="module", autouse=True)
+def excitations_designed_once():
+    """Each excitation designed once in this module: the noise-free and the closed-loop
+    identification of a robot design the same two (same robot, period, harmonics, seeds and
+    budget), and the design is deterministic, so the second identification gets the first's
+    instead of designing them again (the larger part of an identification's time)."""
+    from sfc_pin.identify import pipeline
+    from sfc_pin.identify.regressor import nominal_parameters
+
+    real = pipeline.design_excitation
+    designed: dict[tuple, object] = {}
+
+    def once(robot, base, **options):
+        key = (robot.name, tuple(robot.joint_names), nominal_parameters(robot).tobytes(),
+               tuple(base.columns), tuple(sorted(options.items())))
+        if key not in designed:
+            designed[key] = real(robot, base, **options)
+        return designed[key]
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(pipeline, "design_excitation", once)
+        yield
+
+
 @pytest.fixture(scope="module", params=ROBOTS)
 def case(request, tmp_path_factory):
     """A robot and the path and parameters of its truth (seed 1)."""
