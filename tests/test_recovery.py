@@ -13,7 +13,7 @@ import pytest
 from sfc_pin.errors import InputError
 from sfc_pin.simulation.recovery import event_recovery
 
-from .conftest import ROOT
+from .conftest import ROOT, sfc_pin_cli
 
 DT = 1e-3
 
@@ -52,8 +52,8 @@ def test_bad_inputs_are_refused():
 @pytest.mark.slow
 def test_payload_events_script_runs_as_it_is(tmp_path):
     """scripts/payload_events.py --quick prints its table (a row per adaptive law, 9 cells
-    each); --npz reads a `track --npz` run and gives the same recovery as a run of the
-    same schedule in the table would."""
+    each); --npz reads a `track --npz` run (made in this process) and gives the same
+    recovery as a run of the same schedule in the table would."""
     script = str(ROOT / "scripts" / "payload_events.py")
     proc = subprocess.run([sys.executable, script, "--quick"], capture_output=True,
                           text=True, timeout=600, check=False)
@@ -61,11 +61,9 @@ def test_payload_events_script_runs_as_it_is(tmp_path):
     rows = [line for line in proc.stdout.splitlines() if line.startswith("| ur5")]
     assert len(rows) == 2 and all(line.count("|") == 10 for line in rows)
     npz = tmp_path / "run.npz"
-    track = subprocess.run([sys.executable, "-m", "sfc_pin", "track", "ur5",
-                            "--payload-frame", "tool0", "--payload-schedule",
-                            "0:0,0.5:5,1.3333333333333333:0", "--duration", "2",
-                            "--controller", "sfc-adaptive", "--npz", str(npz), "--quiet"],
-                           capture_output=True, text=True, timeout=600, check=False)
+    track = sfc_pin_cli("track", "ur5", "--payload-frame", "tool0", "--payload-schedule",
+                        "0:0,0.5:5,1.3333333333333333:0", "--duration", "2",
+                        "--controller", "sfc-adaptive", "--npz", str(npz), "--quiet")
     assert track.returncode == 0, track.stderr
     proc = subprocess.run([sys.executable, script, "--npz", str(npz), "--events",
                            "0.5,1.3333333333333333"], capture_output=True, text=True,
