@@ -166,8 +166,8 @@ def test_resume_after_sigkill_of_the_process_group(tmp_path):
     assert after.startswith(written)
     ids = [r.run_id for r in read_rows(out / "runs.csv")]
     assert len(ids) == len(set(ids)) == 80
-    straight = tmp_path / "straight"
-    assert campaign(str(path), "--out", str(straight), "--jobs", "2", "--quiet", "--no-plots") == 0
+    straight = tmp_path / "straight"  # in this process: no pool to start for the reference
+    assert campaign(str(path), "--out", str(straight), "--jobs", "1", "--quiet", "--no-plots") == 0
     assert rows_without_wall(out / "runs.csv") == rows_without_wall(straight / "runs.csv")
 
 
