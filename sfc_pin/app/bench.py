@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from sfc_pin.app.bench_mujoco import mujoco_simulation
-from sfc_pin.campaign.bench import BENCH_GOALS, campaign_benchmarks
+from sfc_pin.campaign.bench import BENCH_GOALS, QUICK_RUN_DURATION, campaign_benchmarks
 from sfc_pin.control.design import default_motion
 from sfc_pin.control.laws import SFCTrackingController
 from sfc_pin.control.registry import make_controller
@@ -303,7 +303,7 @@ def format_table(results: dict[str, Any]) -> str:
     lines.append(f"scaling exponent (log step / log dof): {results['scaling_exponent']:.2f}")
     lines.append(f"hot path: {results['kernels']}")
     if results.get("quick"):
-        lines.append("quick: fewer repeats, shorter runs and a 40-run campaign; the goals are "
-                     "for the full benchmark (a Dask cluster's start, about 1 s, is not "
-                     "amortised over 40 runs)")
+        lines.append("quick: fewer repeats, shorter runs and a campaign of 40 runs of "
+                     f"{QUICK_RUN_DURATION:g} s; the goals are for the full benchmark (a Dask "
+                     "cluster's start, about 1 s, is not amortised over 40 short runs)")
     return "\n".join(lines)

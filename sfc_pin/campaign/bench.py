@@ -10,10 +10,10 @@
   machine it can be far below 1, and the campaign's efficiency cannot exceed it).
 
 The campaign: the UR5 and the Panda, the SFC and computed torque, every factor but the
-delay varied, runs of 2 s. Each wall time [s] covers the engine from start to shutdown and
-the rows written to a real ``runs.csv``; the robots are prepared once before the timings,
-as the command does before it starts an engine. The pool's and Dask's walls are medians of
-CAMPAIGN_REPEAT timings taken in turns.
+delay varied, runs of 2 s (QUICK_RUN_DURATION in the quick benchmark). Each wall time [s]
+covers the engine from start to shutdown and the rows written to a real ``runs.csv``; the
+robots are prepared once before the timings, as the command does before it starts an
+engine. The pool's and Dask's walls are medians of CAMPAIGN_REPEAT timings taken in turns.
 """
 
 from __future__ import annotations
@@ -29,11 +29,18 @@ from sfc_pin.campaign.spec import CampaignSpec, parse_campaign
 from sfc_pin.campaign.store import open_store
 from sfc_pin.errors import CampaignError, MissingDependencyError
 
-__all__ = ["BENCH_GOALS", "CAMPAIGN_REPEAT", "bench_campaign", "campaign_benchmarks",
-           "engine_wall", "machine_parallel_efficiency"]
+__all__ = ["BENCH_GOALS", "CAMPAIGN_REPEAT", "QUICK_RUN_DURATION", "QUICK_SPIN",
+           "bench_campaign", "campaign_benchmarks", "engine_wall",
+           "machine_parallel_efficiency"]
 
 #: Iterations of the bare CPU loop of :func:`machine_parallel_efficiency` (about 1 s).
 SPIN = 8_000_000
+
+#: The quick benchmark's loop (about 0.1 s) and the length of its campaign's runs [s]: its
+#: 40 runs then take a few seconds of simulation on one core, and the engines' fixed costs
+#: (a pool's and a Dask cluster's start) are still measured as the full benchmark does.
+QUICK_SPIN = SPIN // 8
+QUICK_RUN_DURATION = 0.25
 
 #: Timings of each engine (taken in turns) in the full benchmark.
 CAMPAIGN_REPEAT = 3
@@ -95,18 +102,19 @@ def machine_parallel_efficiency(jobs: int = 2, count: int = SPIN) -> float:
 
 
 def campaign_benchmarks(quick: bool = False, jobs: int = 2) -> dict[str, Any]:
-    """Both campaign measures (and the walls they come from [s]); ``quick``: 40 runs
-    instead of 400 (the start of a Dask cluster, about 1 s, is a fixed cost the full
-    campaign amortises) and one timing of each engine instead of three.
+    """Both campaign measures (and the walls they come from [s]); ``quick``: 40 runs of
+    QUICK_RUN_DURATION instead of 400 of 2 s (the start of a Dask cluster, about 1 s, is a
+    fixed cost the full campaign amortises), one timing of each engine instead of three and
+    a shorter machine probe (QUICK_SPIN).
 
     The pool and the Dask cluster are timed in turns (pool, Dask, pool, Dask, ...), and the
     medians are compared, so that a change in the machine's speed between timings (on a
     shared machine, often 10-20 %) falls on both engines alike.
     """
-    spec = bench_campaign(10 if quick else 100)
+    spec = bench_campaign(10, QUICK_RUN_DURATION) if quick else bench_campaign(100)
     repeat = 1 if quick else CAMPAIGN_REPEAT
     check_campaign(spec)  # prepares the robots, as the command does
-    machine = machine_parallel_efficiency(jobs)
+    machine = machine_parallel_efficiency(jobs, QUICK_SPIN if quick else SPIN)
     one = engine_wall(spec, "process", 1)
     engines: tuple[str, ...] = ("process", "dask")
     try:
@@ -135,7 +143,8 @@ if __name__ == "__main__":
     import argparse
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="40 runs instead of 400")
+    parser.add_argument("--quick", action="store_true",
+                        help=f"40 runs of {QUICK_RUN_DURATION:g} s instead of 400 of 2 s")
     args = parser.parse_args()
     for key, value in campaign_benchmarks(quick=args.quick).items():
         shown = "n/a" if value is None else (f"{value:.3f}" if isinstance(value, float)
