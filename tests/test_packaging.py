@@ -1,6 +1,12 @@
 """The package as a user installs it: a wheel built from the repository, installed into a
 fresh virtual environment, runs the paper's experiment and tracks the arm from any folder
-(the arm's URDF and friction file travel inside the package)."""
+(the arm's URDF and friction file travel inside the package).
+
+The fresh environment is given the wheel alone (``--no-deps``) and sees the dependencies
+this test environment already holds (a ``.pth`` file naming its site-packages folders, whose
+own ``.pth`` files, among them the repository's editable install, are not read): unpacking
+Pinocchio, example-robot-data, NumPy and SciPy again was most of the module's time. Each
+dependency the wheel declares is then looked up from the fresh environment."""
 
 from __future__ import annotations
 
@@ -42,15 +48,51 @@ def test_wheel_holds_the_arm(wheel: Path) -> None:
 
 @pytest.fixture(scope="module")
 def installed(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A fresh virtual environment with the wheel (and its dependencies) installed. Without
-    compiling the modules to byte code at install (Python compiles those it imports), a
-    third of pip's time."""
+    """A fresh virtual environment (without pip: this environment's pip installs into it)
+    with the wheel installed and its dependencies seen from this environment's
+    site-packages; ``pip check`` finds each dependency the wheel declares."""
     env_dir = tmp_path_factory.mktemp("venv")
-    venv.create(env_dir, with_pip=True)
+    venv.create(env_dir, with_pip=False)
     python = env_dir / "bin" / "python"
-    subprocess.run([str(python), "-m", "pip", "install", "-q", "--no-compile", str(wheel)],
-                   check=True, capture_output=True, env=_user_environment())
+    site = subprocess.run([str(python), "-c", "import sysconfig; "
+                           "print(sysconfig.get_paths()['purelib'])"], check=True,
+                          capture_output=True, text=True, env=_user_environment())
+    (Path(site.stdout.strip()) / "sfc_pin_test_dependencies.pth").write_text(
+        "".join(f"{folder}\n" for folder in _dependency_folders()))
+    pip = [sys.executable, "-m", "pip", "--python", str(python)]
+    subprocess.run([*pip, "install", "-q", "--no-deps", str(wheel)], check=True,
+                   capture_output=True, env=_user_environment())
+    _check_dependencies(wheel, python)
     return env_dir
+
+
+def _check_dependencies(wheel: Path, python: Path) -> None:
+    """Each dependency the wheel declares (its extras aside) is found by the fresh
+    environment's Python at a version the wheel accepts."""
+    from packaging.requirements import Requirement
+
+    with zipfile.ZipFile(wheel) as zf:
+        (metadata,) = [n for n in zf.namelist() if n.endswith(".dist-info/METADATA")]
+        lines = zf.read(metadata).decode().splitlines()
+    needed = [Requirement(line.split(":", 1)[1].strip()) for line in lines
+              if line.startswith("Requires-Dist:")]
+    needed = [r for r in needed if r.marker is None or r.marker.evaluate({"extra": ""})]
+    assert {r.name for r in needed} >= {"pin", "numpy", "scipy"}
+    code = ("import importlib.metadata as m, json, sys; "
+            "print(json.dumps({n: m.version(n) for n in sys.argv[1:]}))")
+    found = json.loads(subprocess.run([str(python), "-c", code, *(r.name for r in needed)],
+                                      check=True, capture_output=True, text=True,
+                                      env=_user_environment()).stdout)
+    for r in needed:
+        assert r.specifier.contains(found[r.name], prereleases=True), (r, found[r.name])
+
+
+def _dependency_folders() -> list[str]:
+    """This environment's site-packages folders (Pinocchio's ``cmeel.prefix`` one among
+    them), where the wheel's dependencies are installed (the repository itself is not one:
+    its editable install is a ``.pth`` file there, which the fresh environment does not
+    read)."""
+    return [p for p in sys.path if p.endswith("site-packages") and Path(p).is_dir()]
 
 
 def _user_environment() -> dict[str, str]:
