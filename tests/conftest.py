@@ -78,13 +78,14 @@ def sfc_pin_cli(*args: str, cwd: Path | None = None, stdin: str | None = None,
 
 @pytest.fixture(scope="session")
 def finished_campaign(tmp_path_factory) -> tuple[Path, Path]:
-    """The tiny campaign (``tests.test_campaign_support.TINY``) run to its end by
-    ``sfc-pin campaign --jobs 1``, figures included: (campaign file, output folder). Read
-    it only; a test that changes it works on a copy (:func:`copy_of`)."""
+    """The tiny campaign (``tests.test_campaign_support.TINY``, two of its factors varied:
+    the payload and the encoder, so three figures) run to its end by ``sfc-pin campaign
+    --jobs 1``, figures included: (campaign file, output folder). Read it only; a test that
+    changes it works on a copy (:func:`copy_of`)."""
     from tests.test_campaign_support import campaign, write_campaign
 
     folder = tmp_path_factory.mktemp("finished")
-    path = write_campaign(folder)
+    path = write_campaign(folder, vary={"payload": [0.0, 1.0], "encoder": [4096, 16384, 65536]})
     out = folder / "out"
     assert campaign(str(path), "--out", str(out), "--jobs", "1", "--quiet") == 0
     return path, out
