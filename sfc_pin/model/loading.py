@@ -350,21 +350,22 @@ def _pinocchio_xml(path: Path, root: ET.Element, package_dirs: list[str]) -> str
 
 
 def _resolve_mesh(filename: str, base: Path, package_dirs: list[str]) -> str | None:
-    """Absolute path of a mesh file, or None when it cannot be found."""
+    """Absolute path of a mesh file (links resolved), or None when it cannot be found.
+    String paths (``os.path``): a robot names thousands of meshes."""
     if filename.startswith("package://"):
         rest = filename[len("package://"):]
-        candidates = [Path(d, rest) for d in package_dirs]
+        candidates = [os.path.join(d, rest) for d in package_dirs]
         # package://NAME/... where NAME is the folder holding the URDF's package
         parts = rest.split("/", 1)
         if len(parts) == 2:
-            candidates += [Path(d, parts[1]) for d in package_dirs]
+            candidates += [os.path.join(d, parts[1]) for d in package_dirs]
     elif filename.startswith("file://"):
-        candidates = [Path(filename[len("file://"):])]
+        candidates = [filename[len("file://"):]]
     else:
-        candidates = [base / filename]
+        candidates = [os.path.join(base, filename)]
     for c in candidates:
-        if c.is_file():
-            return str(c.resolve())
+        if os.path.isfile(c):
+            return os.path.realpath(c)
     return None
 
 
