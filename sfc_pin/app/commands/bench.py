@@ -27,8 +27,8 @@ def add_parser(sub: Any) -> None:
     bench.add_argument("--json", metavar="PATH", help="write the results as JSON")
     add_quiet(bench, "no table")
     bench.add_argument("--quick", action="store_true",
-                       help="fewer repeats, 2 s simulations and a 40-run campaign (about "
-                            "10 s); the goals are for the full benchmark")
+                       help="fewer repeats, 2 s simulations and a 40-run campaign of 0.25 s "
+                            "runs (30-60 s on two cores); the goals are for the full benchmark")
     bench.set_defaults(func=run, needs=NEEDS)
 
 
