@@ -180,6 +180,7 @@ def test_import_is_light():
     assert out.strip() == "[]"
 
 
+@pytest.mark.slow  # a new interpreter importing every module
 def test_importing_any_module_leaves_the_signals_alone():
     """No module changes a signal's handler when imported (the process importing it keeps
     its Ctrl-C); checked in a fresh interpreter that imports every module but the console

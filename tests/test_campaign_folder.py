@@ -13,6 +13,7 @@ from tests.conftest import copy_of
 from tests.test_campaign_support import rows_without_wall, write_campaign
 
 
+@pytest.mark.slow  # the shared finished campaign, figures included
 def test_python_run_gives_the_files_of_the_command(finished_campaign, tmp_path):
     """The same campaign from Python (without figures) and from `sfc-pin campaign`: the
     same rows (but wall time) and the same summary; the outcome holds what the files hold,
@@ -39,6 +40,7 @@ def test_python_run_gives_the_files_of_the_command(finished_campaign, tmp_path):
     assert not outcome.repaired and outcome.resumed_runs == 0
 
 
+@pytest.mark.slow
 def test_resuming_a_complete_folder_runs_nothing(finished_campaign, tmp_path):
     """resume=True on a finished campaign keeps every row as written and runs none again."""
     path, finished = finished_campaign

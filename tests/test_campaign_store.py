@@ -18,6 +18,7 @@ def finished(finished_campaign, tmp_path):
     return path, copy_of(out, tmp_path / "finished")
 
 
+@pytest.mark.slow  # the shared finished campaign
 def test_torn_last_line_is_cut_and_that_run_redone(finished, tmp_path):
     """A file cut in the middle of its last row: resume keeps every complete row byte for
     byte, redoes the torn run once, and ends with the same rows as the full campaign."""
@@ -38,6 +39,7 @@ def test_torn_last_line_is_cut_and_that_run_redone(finished, tmp_path):
     assert len(ids) == len(set(ids)) == 8
 
 
+@pytest.mark.slow
 def test_resume_of_a_complete_campaign_changes_nothing(finished, tmp_path):
     """Nothing is pending: the file stays byte for byte, the summary is written again."""
     path, out = finished
@@ -48,6 +50,7 @@ def test_resume_of_a_complete_campaign_changes_nothing(finished, tmp_path):
     assert (out / "summary.json").exists()
 
 
+@pytest.mark.slow
 def test_non_empty_folder_is_refused_without_resume(finished, capsys):
     """Running into a folder that holds results, without --resume, is a one-line error."""
     path, out = finished
@@ -57,6 +60,7 @@ def test_non_empty_folder_is_refused_without_resume(finished, capsys):
     assert (out / "runs.csv").read_bytes() == before
 
 
+@pytest.mark.slow
 def test_resume_with_another_campaign_is_refused(finished, tmp_path, capsys):
     """The folder records its campaign: another seed cannot resume into it."""
     _, out = finished

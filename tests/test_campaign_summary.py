@@ -66,6 +66,7 @@ def test_by_level_splits_the_levels_factor_only():
     assert "median RMS error by payload: 0.0 | 0.5 | 1.0" in text
 
 
+@pytest.mark.slow  # six figures
 def test_figures_one_box_plot_and_one_per_varied_factor(tmp_path):
     """errors.png and error_vs_<factor>.png for each varied factor, as PNG files."""
     written = write_figures(SPEC, ROWS, tmp_path)

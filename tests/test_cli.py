@@ -183,6 +183,7 @@ def test_track_records_imperfections_and_runs_the_baselines(tmp_path):
     assert data["controller"] == "computed torque, bounded"
 
 
+@pytest.mark.slow  # a figure
 def test_check_plot_writes_the_bank_figure(tmp_path):
     """`check --plot` writes a PNG of the bank."""
     out = tmp_path / "bank.png"

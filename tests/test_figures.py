@@ -34,6 +34,7 @@ from sfc_pin.viz.bank_plot import plot_bank  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 plt = plots.pyplot()
+pytestmark = pytest.mark.slow  # matplotlib draws a second or more per figure
 
 
 @pytest.fixture(autouse=True)
@@ -283,7 +284,6 @@ def test_bank_plot_marks_breakpoints_and_failures(tmp_path):
     assert "fails: P3a" in shoulder.get_title()
 
 
-@pytest.mark.slow
 def test_plot_functions_return_open_figures_without_a_path(tmp_path, runs, ideal):
     """Without a path every plot function returns its Figure still open (nothing written);
     with one it writes the PNG and leaves no figure open, still returning the Figure."""
@@ -309,7 +309,6 @@ def test_plot_functions_return_open_figures_without_a_path(tmp_path, runs, ideal
     assert sorted(os.listdir(tmp_path)) == sorted(f"{n}.png" for n in calls)
 
 
-@pytest.mark.slow
 def test_reproduce_figures_leave_no_figure_open(paper_outcome, tmp_path):
     """reproduce's figure step draws every PAPER_FIGURES file of the shared paper run (eleven
     figures: slow) and closes every figure it made."""
@@ -472,7 +471,6 @@ def test_scatter_marks_saturated_runs_and_counts_the_rest():
         plt.close(fig)
 
 
-@pytest.mark.slow
 def test_ten_thousand_levels_are_binned(tmp_path):
     """A factor of 10,000 levels (one run each) still gives every figure, its levels
     binned into at most a dozen groups on errors.png, and closes every figure."""

@@ -12,6 +12,7 @@ from .test_campaign_support import campaign, write_campaign
 SET = ("summary.json", "errors.png")
 
 
+@pytest.mark.slow  # a campaign and its figures
 def test_an_interrupt_among_the_figures_leaves_no_summary(tmp_path, monkeypatch):
     """A finished campaign of the arm (its one varied factor, the payload, gives a second
     figure) with its summary removed, resumed (every run done, so only the summary and

@@ -20,9 +20,11 @@ import pytest
 
 from .conftest import ROOT
 
-# the batches import the compiled module directly, so they run under SFC_PIN_PURE=1 too
-pytestmark = pytest.mark.skipif(importlib.util.find_spec("sfc_pin._kernels") is None,
-                                reason="sfc_pin._kernels is not built")
+# the batches import the compiled module directly, so they run under SFC_PIN_PURE=1 too;
+# fuzzing every entry point is the slow tier's
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(importlib.util.find_spec("sfc_pin._kernels") is None,
+                                 reason="sfc_pin._kernels is not built")]
 
 N = 3
 

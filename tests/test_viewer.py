@@ -181,6 +181,7 @@ def server():
 # ----------------------------------------------------------------------------- server
 
 
+@pytest.mark.slow  # meshcat servers are processes
 def test_server_serves_its_page_then_stops(server):
     """A started server answers on its URL; close() ends the process and frees the port."""
     assert server.url.startswith("http://127.0.0.1:")
@@ -197,6 +198,7 @@ def test_server_serves_its_page_then_stops(server):
     assert server.closed
 
 
+@pytest.mark.slow
 def test_two_servers_get_different_ports():
     """Servers started together do not collide; each with block stops its own."""
     with viewer.start_meshcat() as a, viewer.start_meshcat() as b:
@@ -205,6 +207,7 @@ def test_two_servers_get_different_ports():
     assert all(process_gone(pid) for pid in pids)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("error", [RuntimeError, KeyboardInterrupt])
 def test_exception_inside_the_context_still_stops_the_server(error):
     """An exception (or Ctrl-C) raised inside ``with start_meshcat()`` stops the server."""
@@ -214,6 +217,7 @@ def test_exception_inside_the_context_still_stops_the_server(error):
     assert proc.poll() is not None and process_gone(proc.pid)
 
 
+@pytest.mark.slow
 def test_unresponsive_server_is_killed(monkeypatch):
     """A server that does not exit on SIGTERM within STOP_TIMEOUT is killed."""
     from sfc_pin.viz import meshcat_server
@@ -294,6 +298,7 @@ def test_missing_meshcat_names_the_extra(monkeypatch, arm):
 # ----------------------------------------------------------------------------- live view
 
 
+@pytest.mark.slow
 def test_show_motion_draws_robot_ghost_paths_floor_and_panel(server, arm):
     """show_motion loads both robots (the ghost translucent green, the robot in the URDF
     colours), the two paths, the floor and the panel on the camera, and leaves the robots at
@@ -337,6 +342,7 @@ def test_show_motion_draws_robot_ghost_paths_floor_and_panel(server, arm):
         np.testing.assert_allclose(rot, expected.rotation, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_show_motion_keeps_wall_clock_pace(server, arm):
     """At speed 2 a 0.8 s motion lasts at least 0.4 s of wall-clock time (never faster than
     asked) and shows at most one frame per LIVE_FPS tick over it (a busy machine may drop
@@ -354,6 +360,7 @@ def test_show_motion_keeps_wall_clock_pace(server, arm):
     assert "/meshcat/paths/actual" in paths and "/meshcat/paths/desired" not in paths
 
 
+@pytest.mark.slow
 def test_show_motion_rejects_bad_arguments(server, arm):
     """Bad speed, shapes or frame raise InputError naming the argument; a closed server
     ViewerError."""
@@ -374,7 +381,7 @@ def test_show_motion_rejects_bad_arguments(server, arm):
 # ----------------------------------------------------------------------------- paths, caption
 
 
-@pytest.mark.parametrize("robot_name", ["arm", "panda"])
+@pytest.mark.parametrize("robot_name", ["arm", pytest.param("panda", marks=pytest.mark.slow)])
 def test_path_vertices_are_the_tips_forward_kinematics(robot_name, arm):
     """The paths' vertices are the tip frame's positions by forward kinematics of the run's
     configurations (to 1e-9 m), and the page's tubes follow them (to float32's 1e-6 m); the
@@ -503,6 +510,7 @@ def test_replay_frames_are_decimated_keeping_first_and_last(arm):
                                    placement(arm, q[sample], "link1_0").translation, atol=1e-6)
 
 
+@pytest.mark.slow  # the Panda's meshes
 def test_replay_page_of_a_10s_panda_run_is_small_and_shares_meshes():
     """A 10 s Panda run at 1 kHz makes a page under 5 MB (18.5 MB when each robot carried its
     own COLLADA files and every sample's pose): the robot and its ghost draw the same
