@@ -110,9 +110,8 @@ def render(pages: DevTools, tmp_path: Path, html: dict[str, str],
         done = f"t = {end:.2f} s"
         assert pages.wait_for(f"{clock_text()} === {json.dumps(done)}", 60.0), \
             f"{name}: the clock never read {done!r}: {pages.evaluate(clock_text())!r}"
-        pages.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))",
-                       await_promise=True)
-        shots[name] = pages.screenshot(tmp_path / f"{name}.png")
+        shots[name] = pages.settled_screenshot(tmp_path / f"{name}.png")
+        pages.close_tab()  # a shown page keeps drawing frames (in software): close it
     return shots
 
 
@@ -222,6 +221,7 @@ def test_replay_page_shows_caption_legend_and_a_running_clock(pages, tmp_path, a
     assert 0.0 <= float(clock.fullmatch(first).group(1)) \
         < float(clock.fullmatch(later).group(1)) <= 60.0
     dom = pages.evaluate("document.documentElement.outerHTML")
+    pages.close_tab()
     caption = re.search(r'<div id="sfc-caption">([^<]*)</div>', dom)
     assert caption, "no caption in the DOM"
     assert caption.group(1) == "cicese_arm2 · ctc-adaptive · payload 1.25 kg"
@@ -288,8 +288,7 @@ class DevTools:
 
     def open(self, url: str) -> None:
         """Show ``url`` in a new tab, the previous one (if any) closed."""
-        if self.target is not None:
-            self.send("Target.closeTarget", {"targetId": self.target}, browser=True)
+        self.close_tab()
         target = self.send("Target.createTarget", {"url": "about:blank"}, browser=True)
         self.target = target["targetId"]
         self.session = self.send("Target.attachToTarget",
@@ -297,7 +296,14 @@ class DevTools:
                                  browser=True)["sessionId"]
         self.send("Emulation.setDeviceMetricsOverride",
                   {"width": WIDTH, "height": HEIGHT, "deviceScaleFactor": 1, "mobile": False})
+        self.send("Page.bringToFront")  # a background tab draws no new frames
         self.send("Page.navigate", {"url": url})
+
+    def close_tab(self) -> None:
+        """Close the tab :meth:`open` made, if any."""
+        if self.target is not None:
+            self.send("Target.closeTarget", {"targetId": self.target}, browser=True)
+            self.target = self.session = None
 
     def evaluate(self, expression: str, *, await_promise: bool = False) -> Any:
         result = self.send("Runtime.evaluate", {"expression": expression,
@@ -325,6 +331,19 @@ class DevTools:
                                                    {"format": "png"})["data"]))
         with Image.open(png) as im:
             return np.asarray(im.convert("RGB"), dtype=np.int16)
+
+    def settled_screenshot(self, png: Path, tries: int = 20) -> np.ndarray:
+        """A screenshot of a page that no longer changes: taken, after two more frames, until
+        two in a row are the same (a compositor may hand out a frame a little old)."""
+        last = None
+        for _ in range(tries):
+            self.evaluate("new Promise(r => requestAnimationFrame(() => "
+                          "requestAnimationFrame(r)))", await_promise=True)
+            shot = self.screenshot(png)
+            if last is not None and np.array_equal(shot, last):
+                return shot
+            last = shot
+        pytest.fail(f"the page of {png.name} kept changing over {tries} screenshots")
 
     def close(self) -> None:
         try:
