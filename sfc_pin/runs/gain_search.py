@@ -46,6 +46,7 @@ from sfc_pin.simulation.simulator import (
     SimulationSettings,
     StopCondition,
     simulate,
+    stop_on_saturation,
 )
 
 __all__ = ["DEFAULT_BUDGET", "GAIN_SEARCH_RANGE", "GAIN_SEARCH_TOLERANCE", "MIN_STEP",
@@ -119,21 +120,6 @@ _BOUND_EVERY = 32
 _BOUND_MARGIN = 1e-9
 
 
-def _saturation_stop(limit: np.ndarray) -> Callable[[np.ndarray], bool]:
-    """The rule of :func:`sfc_pin.simulation.simulator.stop_on_saturation` (some
-    ``|tau_cmd_j| > limit_j`` [N m]) on plain floats: on an arm of a few joints NumPy's
-    reduction costs more than the rest of a sample."""
-    lim = np.array(limit, dtype=float).tolist()
-
-    def saturated(cmd: np.ndarray) -> bool:
-        for c, bound in zip(cmd.tolist(), lim, strict=True):
-            if abs(c) > bound:
-                return True
-        return False
-
-    return saturated
-
-
 class _Counter:
     """Feasibility-checked runs, counted, each gain set simulated once.
 
@@ -156,7 +142,7 @@ class _Counter:
         self.q0 = q0
         self.events = tuple(events)
         self.transient = transient
-        self.saturated = _saturation_stop(plant.effort_limit)
+        self.saturated = stop_on_saturation(plant.effort_limit)
         self.limit: list[float] = np.array(plant.effort_limit, dtype=float).tolist()
         self.runs = 0
         #: gain set -> its objective (None: a sample saturates)
@@ -180,7 +166,7 @@ class _Counter:
         saturated, plant = self.saturated, self.plant
         cut = [False]
         if self.window is None or not bound < float("inf"):
-            return (lambda k, cmd: saturated(cmd)), cut
+            return saturated, cut
         first, inv_n, desired = self.window
         lim = self.limit
         sums = [0.0] * len(lim)
@@ -189,7 +175,7 @@ class _Counter:
 
         def stop(k: int, cmd: np.ndarray) -> bool:
             for c, most in zip(cmd.tolist(), lim, strict=True):
-                if abs(c) > most:  # saturated(cmd), inline
+                if abs(c) > most:  # stop_on_saturation's rule, inline
                     return True
             if k < first:
                 return False

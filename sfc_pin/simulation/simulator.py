@@ -79,11 +79,15 @@ class SimulationSettings:
 
 def stop_on_saturation(limit: npt.ArrayLike) -> StopCondition:
     """A stop condition: end the run at the first sample whose commanded torque exceeds
-    ``limit`` [N m] on any joint (used by gain searches)."""
-    lim = np.array(limit, dtype=float)
+    ``limit`` [N m] on any joint (used by gain searches). Checked on plain floats: on an arm
+    of a few joints NumPy's reduction costs more than the rest of a sample."""
+    lim = np.array(limit, dtype=float).tolist()
 
     def stop(k: int, tau_cmd: np.ndarray) -> bool:
-        return bool(np.any(np.abs(tau_cmd) > lim))
+        for c, bound in zip(tau_cmd.tolist(), lim, strict=True):
+            if abs(c) > bound:
+                return True
+        return False
 
     return stop
 
