@@ -14,7 +14,7 @@
  * Safety rules, kept by every entry point:
  * - each argument is checked before any pointer into it is formed: arrays by the buffer
  *   protocol (float64, C-contiguous, the exact ndim and shape, writable for outputs), numbers
- *   for type, finiteness and range; what is refused raises sfc_pin.errors.InputError naming
+ *   for type, finiteness and range; what is refused raises sfc_pin.errors.SettingsError naming
  *   the function, the argument and the value received;
  * - what outlives a call (a bank's tables, a plant's parameters and workspace) lives in an
  *   opaque handle built once from validated inputs and copied into the handle's own memory;
@@ -30,8 +30,8 @@
 #include <stdarg.h>
 #include <string.h>
 
-/* sfc_pin.errors.InputError, looked up at module init. */
-static PyObject *InputError = NULL;
+/* sfc_pin.errors.SettingsError, looked up at module init. */
+static PyObject *SettingsError = NULL;
 
 /* A plant handle serves at most this many joints (its M^-1 buffer is n * n doubles). */
 #define MAX_JOINTS 4096
@@ -52,7 +52,7 @@ static unsigned long long ncalls[N_ENTRIES];
 
 /* ------------------------------------------------------------------------- errors */
 
-/* Raise InputError("<fn>: <arg>: <message>", field=arg, value=value); returns -1. */
+/* Raise SettingsError("<fn>: <arg>: <message>", field=arg, value=value); returns -1. */
 static int fail(const char *fn, const char *arg, PyObject *value, const char *fmt, ...) {
     va_list va;
     va_start(va, fmt);
@@ -67,7 +67,7 @@ static int fail(const char *fn, const char *arg, PyObject *value, const char *fm
                                      value != NULL ? value : Py_None);
     Py_DECREF(msg);
     if (args != NULL && kwargs != NULL) {
-        PyObject *exc = PyObject_Call(InputError, args, kwargs);
+        PyObject *exc = PyObject_Call(SettingsError, args, kwargs);
         if (exc != NULL) {
             PyErr_SetObject((PyObject *)Py_TYPE(exc), exc);
             Py_DECREF(exc);
@@ -1069,7 +1069,7 @@ static PyObject *py_clip(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ss
  * The estimated parameters theta = [payload (p), fv (n), fc (n)] (the friction absent when
  * theta holds p values): the payload count p of a stacked vector of p n values and whether
  * theta (of P = p or p + 2 n values) carries friction; g must hold P values. Returns 0, or -1
- * with InputError set (theta's message names the size p + 2 n, as the NumPy twins').
+ * with SettingsError set (theta's message names the size p + 2 n, as the NumPy twins').
  */
 static int get_theta(const char *fn, PyObject *theta_obj, PyObject *g_obj, Py_ssize_t n,
                      Py_ssize_t p, Py_buffer *bt, Py_buffer *bg, int *friction) {
@@ -1935,9 +1935,9 @@ static struct PyModuleDef module = {
 PyMODINIT_FUNC PyInit__kernels(void) {
     PyObject *errors = PyImport_ImportModule("sfc_pin.errors");
     if (errors == NULL) return NULL;
-    InputError = PyObject_GetAttrString(errors, "InputError");
+    SettingsError = PyObject_GetAttrString(errors, "SettingsError");
     Py_DECREF(errors);
-    if (InputError == NULL) return NULL;
+    if (SettingsError == NULL) return NULL;
     if (PyType_Ready(&BankType) < 0 || PyType_Ready(&PlantType) < 0 ||
         PyType_Ready(&EstimatorType) < 0)
         return NULL;

@@ -13,9 +13,9 @@ from collections.abc import Sequence
 from typing import Any
 
 __all__ = [
-    "CampaignError", "ConfigError", "FrameNotFound", "InputError", "MissingDependencyError",
-    "OutputError", "PartitionError", "RobotError", "RobotFileNotFoundError", "SettingsError",
-    "SfcPinError", "SimulationError", "TrajectoryError", "UnknownNameError", "ViewerError",
+    "CampaignError", "FrameNotFound", "MissingDependencyError", "OutputError", "PartitionError",
+    "RobotError", "RobotFileNotFoundError", "SettingsError", "SfcPinError", "SimulationError",
+    "TrajectoryError", "UnknownNameError", "ViewerError",
 ]
 
 
@@ -30,19 +30,17 @@ class SfcPinError(Exception):
 
 
 class SettingsError(SfcPinError, ValueError):
-    """An invalid setting or parameter (simulation settings, gains, bank size, design,
-    friction, plant perturbation, sensor), or a run or an input larger than the package
-    accepts (the message says how much it would need)."""
+    """A value the package cannot use, wherever it comes from (``field`` names the setting,
+    argument, option or key, ``value`` holds what was received):
 
-
-class InputError(SfcPinError, ValueError):
-    """A call argument of the wrong shape, type or value (``field`` names the argument),
-    among them those the compiled kernels refuse."""
-
-
-class ConfigError(SfcPinError, ValueError):
-    """A configuration file that cannot be read or has wrong fields (a bank TOML, a friction
-    sidecar, a rerun JSON)."""
+    - a setting or parameter (simulation settings, gains, bank size, design, friction, plant
+      perturbation, sensor), or a run or an input larger than the package accepts (the
+      message says how much it would need);
+    - a call argument of the wrong shape, type or value, among them those the compiled
+      kernels refuse;
+    - a configuration file that cannot be read or has wrong fields (a bank TOML, a friction
+      sidecar, a rerun JSON).
+    """
 
 
 class RobotError(SfcPinError, ValueError):
@@ -137,7 +135,7 @@ class MissingDependencyError(SfcPinError, ImportError):
         self.extra = extra
 
 
-class CampaignError(ConfigError):
+class CampaignError(SettingsError):
     """A campaign that cannot run: a wrong campaign file (``field`` names the key), an output
     folder that does not match it, or an engine that cannot be reached."""
 

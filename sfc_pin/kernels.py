@@ -5,7 +5,7 @@ The kernels are a C extension built at install time. At import this module loads
 says which, and :func:`describe` says it in one line (``sfc-pin bench`` and
 ``sfc-pin --version`` print it). Every caller binds its implementation once from that choice:
 there is no per-call fallback, and an argument the compiled code refuses raises
-:class:`sfc_pin.errors.InputError` instead of being served by the NumPy code.
+:class:`sfc_pin.errors.SettingsError` instead of being served by the NumPy code.
 
 The NumPy references of the kernels live beside their laws (``fuzzy.rules.interpolate``,
 ``TrackingController.acceleration``, ``PinocchioPlant.reference_step``); the one kernel with
@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from sfc_pin.errors import InputError
+from sfc_pin.errors import SettingsError
 
 __all__ = ["COMPILED", "clip", "clip_numpy", "clip_verdict", "describe", "native", "vector"]
 
@@ -54,14 +54,14 @@ _FLOAT64 = np.dtype(np.float64)
 
 
 def vector(function: str, argument: str, x: Any, n: int) -> np.ndarray:
-    """``x`` if it is a float64 array of shape (n,), else InputError: the argument check of
+    """``x`` if it is a float64 array of shape (n,), else SettingsError: the argument check of
     the NumPy twins, worded as the compiled kernels word theirs."""
     if not isinstance(x, np.ndarray) or (x.dtype is not _FLOAT64 and x.dtype != _FLOAT64):
         kind = x.dtype if isinstance(x, np.ndarray) else type(x).__name__
-        raise InputError(f"{function}: {argument}: expected a float64 array, received {kind}",
+        raise SettingsError(f"{function}: {argument}: expected a float64 array, received {kind}",
                          field=argument, value=x)
     if x.shape != (n,):
-        raise InputError(f"{function}: {argument}: expected shape ({n},), received shape "
+        raise SettingsError(f"{function}: {argument}: expected shape ({n},), received shape "
                          f"{x.shape}", field=argument, value=x.shape)
     return x
 
@@ -69,13 +69,13 @@ def vector(function: str, argument: str, x: Any, n: int) -> np.ndarray:
 def clip_numpy(out: np.ndarray, cmd: np.ndarray, x: np.ndarray, limit: np.ndarray) -> int:
     """NumPy twin of the compiled ``clip``: ``cmd = x`` and ``out = clip(x, -limit, limit)``
     (torques [N m], limits >= 0, inf allowed); returns 1 when a value was clipped, 0 when none,
-    -1 when some x is NaN (``out`` then holds x). A negative or NaN limit raises InputError."""
+    -1 when some x is NaN (``out`` then holds x). A negative or NaN limit raises SettingsError."""
     n = np.shape(out)[0] if np.ndim(out) == 1 else -1
     for name, a in (("out", out), ("cmd", cmd), ("x", x), ("limit", limit)):
         vector("clip", name, a, n)
     if not np.all(limit >= 0):
         bad = limit[~(limit >= 0)][0]
-        raise InputError(f"clip: limit: expected limits >= 0 (inf allowed), received {bad!r}",
+        raise SettingsError(f"clip: limit: expected limits >= 0 (inf allowed), received {bad!r}",
                          field="limit", value=float(bad))
     cmd[:] = x
     verdict = clip_verdict(x, limit)

@@ -21,7 +21,7 @@ from sfc_pin.control.adaptive import (
 from sfc_pin.control.baselines import bank_gains
 from sfc_pin.control.design import design_bank
 from sfc_pin.control.laws import ComputedTorqueController, SFCTrackingController
-from sfc_pin.errors import InputError, SettingsError, UnknownNameError
+from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.lyapunov import LyapunovFunction
 from sfc_pin.model.loading import ARM_URDF, load_robot
@@ -312,7 +312,7 @@ def test_bad_arguments_raise_package_errors():
     """Negative or non-finite gamma, non-positive gains, per-joint kd, bad mass bounds or
     initial mass, a bank of the wrong size raise SettingsError naming the field; an unknown
     frame UnknownNameError listing the frames; a bad sample period or torque input
-    InputError."""
+    SettingsError."""
     robot = _robot("arm")
     cases = [({"gamma": -1.0}, "gamma"), ({"gamma": float("nan")}, "gamma"),
              ({"lam": 0.0}, "lam"), ({"kd": [10.0, 20.0]}, "kd"),
@@ -334,15 +334,15 @@ def test_bad_arguments_raise_package_errors():
         AdaptiveSFCController(_robot("ur5"), bank)
     assert info.value.field == "bank"
     ctrl = AdaptiveComputedTorqueController(robot)
-    with pytest.raises(InputError, match="dt"):
+    with pytest.raises(SettingsError, match="dt"):
         ctrl.reset(0.0)
     ctrl.reset(1e-3)
     q = np.zeros(robot.nv)
-    with pytest.raises(InputError, match="v_d"):
+    with pytest.raises(SettingsError, match="v_d"):
         ctrl.torque(q, q, q, q.astype(np.float32), q)
-    with pytest.raises(InputError, match="a_d"):
+    with pytest.raises(SettingsError, match="a_d"):
         ctrl.torque(q, q, q, q, np.zeros(3))
-    with pytest.raises(InputError, match="q_d"):
+    with pytest.raises(SettingsError, match="q_d"):
         ctrl.torque(q, q, np.full(robot.nv, np.nan), q, q)
     assert ctrl.history.size == 0  # a refused sample is not recorded
 
@@ -367,7 +367,7 @@ def test_ctc_adaptive_takes_strided_inputs(name):
         assert strided.torque(*views).tolist() == plain.torque(*args).tolist()
     assert strided.history.tolist() == plain.history.tolist()
     q, v, q_d, v_d, a_d = next(_states(robot))
-    with pytest.raises(InputError, match="torque: q:"):
+    with pytest.raises(SettingsError, match="torque: q:"):
         plain.torque(q[:-1], v, np.append(q_d, 0.0), v_d, a_d)
 
 

@@ -57,8 +57,6 @@ def test_every_module_names_its_public_api(module):
 ERRORS = {
     "SfcPinError": Exception,
     "SettingsError": ValueError,
-    "InputError": ValueError,
-    "ConfigError": ValueError,
     "CampaignError": ValueError,
     "RobotError": ValueError,
     "UnknownNameError": LookupError,
@@ -149,7 +147,7 @@ def test_errors_keep_their_own_attributes():
     assert (sim.time, sim.joint, sim.result, sim.field) == (1.5, "elbow", None, None)
     out = errors.OutputError("cannot write /x: a folder", field="out", value="/x")
     assert str(out) == "cannot write /x: a folder" and out.errno is None
-    assert issubclass(errors.CampaignError, errors.ConfigError)
+    assert issubclass(errors.CampaignError, errors.SettingsError)
 
 
 def test_errors_subclass_the_matching_builtins():
@@ -158,7 +156,7 @@ def test_errors_subclass_the_matching_builtins():
     assert issubclass(errors.UnknownNameError, LookupError)
     assert not issubclass(errors.UnknownNameError, KeyError)  # KeyError quotes its message
     for err in (errors.RobotError, errors.PartitionError, errors.TrajectoryError,
-                errors.SettingsError, errors.InputError, errors.ConfigError):
+                errors.SettingsError):
         assert issubclass(err, ValueError) and issubclass(err, sfc_pin.SfcPinError)
     assert not issubclass(errors.SettingsError, MemoryError)
     assert issubclass(errors.MissingDependencyError, ImportError)

@@ -6,13 +6,7 @@ import pytest
 
 from sfc_pin.campaign.run import check_campaign
 from sfc_pin.campaign.spec import load_campaign, parse_campaign
-from sfc_pin.errors import (
-    CampaignError,
-    ConfigError,
-    SettingsError,
-    TrajectoryError,
-    UnknownNameError,
-)
+from sfc_pin.errors import CampaignError, SettingsError, TrajectoryError, UnknownNameError
 from tests.test_campaign_support import TINY, campaign, write_campaign
 
 
@@ -29,7 +23,7 @@ def test_tiny_campaign_reads_into_validated_fields(tmp_path):
     assert encoder.levels == (4096, 16384, 65536)
     assert spec.factor("delay") is None
     assert spec.plant == "native" and spec.trajectory == "default" and spec.bank == "design"
-    assert isinstance(CampaignError("x"), ConfigError)
+    assert isinstance(CampaignError("x"), SettingsError)
 
 
 @pytest.mark.parametrize(("change", "match"), [

@@ -126,13 +126,13 @@ def test_ctc_gains_validated(arm, kp, msg):
                                        r"\(2,\), received float32"),
 ])
 def test_torque_names_the_bad_argument(arm, law, position, value, match):
-    """Complex, non-finite, mis-shaped or non-array inputs raise InputError naming the
+    """Complex, non-finite, mis-shaped or non-array inputs raise SettingsError naming the
     argument, never a NumPy or Pinocchio error or a silent NaN torque."""
     ctrl = (sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
             if law == "sfc" else sfc_pin.ComputedTorqueController(arm, 100.0, 20.0))
     args = [np.zeros(2), np.zeros(2), np.full(2, 0.1), np.zeros(2), np.zeros(2)]
     args[position] = value
-    with pytest.raises(errors.InputError, match=match) as info:
+    with pytest.raises(errors.SettingsError, match=match) as info:
         ctrl.torque(*args)
     assert info.value.field == ("q", "v", "q_d", "v_d", "a_d")[position]
 

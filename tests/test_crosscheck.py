@@ -151,7 +151,7 @@ def test_bad_input_raises_package_errors():
         _run(["crosscheck", "solo12"])
     with pytest.raises(errors.UnknownNameError, match="joint 'wrist' not found"):
         _run(["crosscheck", "cicese_arm2", "--lock", "wrist"])
-    with pytest.raises(errors.InputError, match="seed: expected an integer >= 0, got -1"):
+    with pytest.raises(errors.SettingsError, match="seed: expected an integer >= 0, got -1"):
         _run(["crosscheck", "cicese_arm2", "--seed", "-1"])
     with pytest.raises(SystemExit) as info:
         _parser().parse_args(["crosscheck", "cicese_arm2", "--samples", "0"])

@@ -9,7 +9,7 @@ import re
 
 import pytest
 
-from sfc_pin.errors import ConfigError, RobotFileNotFoundError, TrajectoryError
+from sfc_pin.errors import RobotFileNotFoundError, SettingsError, TrajectoryError
 from sfc_pin.files import file_kind, read_input
 
 from .conftest import sfc_pin_cli
@@ -43,9 +43,9 @@ def test_what_is_not_a_regular_file_is_refused_without_blocking(specials, name, 
     """A FIFO (no writer: a plain open would block for ever), a directory and a symlink to a
     FIFO each raise the given package error naming the path and what it is."""
     path = specials[name]
-    with pytest.raises(ConfigError, match=rf"^{re.escape(str(path))} is {kind}, not a regular "
+    with pytest.raises(SettingsError, match=rf"^{re.escape(str(path))} is {kind}, not a regular "
                                           r"file; expected a bank file$"):
-        read_input(path, what="bank file", limit=1 << 20, error=ConfigError)
+        read_input(path, what="bank file", limit=1 << 20, error=SettingsError)
 
 
 def test_a_device_is_refused_and_not_read():

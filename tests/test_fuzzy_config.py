@@ -7,12 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sfc_pin.errors import (
-    ConfigError,
-    PartitionError,
-    RobotFileNotFoundError,
-    UnknownNameError,
-)
+from sfc_pin.errors import PartitionError, RobotFileNotFoundError, SettingsError, UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.config import bank_to_toml, load_bank_toml, toml_joint_names
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition
@@ -91,7 +86,7 @@ def test_defaults_fill_absent_joints(tmp_path: Path) -> None:
 
 def test_missing_joint_without_default(tmp_path: Path) -> None:
     """A joint with neither a table nor a default is an error listing every such joint."""
-    with pytest.raises(ConfigError, match=r"no partition for joint\(s\) elbow, wrist and no "
+    with pytest.raises(SettingsError, match=r"no partition for joint\(s\) elbow, wrist and no "
                                           r"default"):
         load_bank_toml(_write(tmp_path, EXAMPLE), ["shoulder", "elbow", "wrist"])
 
@@ -116,23 +111,23 @@ def test_missing_file(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("text", "error", "match"),
     [
-        ("[joints.shoulder\nerror = [1, 2]\n", ConfigError, r"bank.toml: invalid TOML: "),
+        ("[joints.shoulder\nerror = [1, 2]\n", SettingsError, r"bank.toml: invalid TOML: "),
         ("[joints.shoulder]\nerror = [1, 2]\nerror_rate = [1, 2]\noutput = [1, 2]\ngain = 3\n",
-         ConfigError, r"joint 'shoulder': unknown key\(s\) 'gain'; valid keys are: error, "
+         SettingsError, r"joint 'shoulder': unknown key\(s\) 'gain'; valid keys are: error, "
                       r"error_rate, output, rules"),
-        ("[joints.shoulder]\nerror = [1, 2]\noutput = [1, 2]\n", ConfigError,
+        ("[joints.shoulder]\nerror = [1, 2]\noutput = [1, 2]\n", SettingsError,
          r"joint 'shoulder': missing field\(s\) 'error_rate'; required are"),
         ("[joints.shoulder]\nerror = [1, 'x']\nerror_rate = [1, 2]\noutput = [1, 2]\n",
-         ConfigError, r"joint 'shoulder': field 'error' must be a list of numbers, received "
+         SettingsError, r"joint 'shoulder': field 'error' must be a list of numbers, received "
                       r"\[1, 'x'\]"),
-        ("[joints.shoulder]\nerror = [1, 2]\nerror_rate = 3\noutput = [1, 2]\n", ConfigError,
+        ("[joints.shoulder]\nerror = [1, 2]\nerror_rate = 3\noutput = [1, 2]\n", SettingsError,
          r"field 'error_rate' must be a non-empty list of numbers, received 3"),
         ("[joints.shoulder]\nerror = [1, 2]\nerror_rate = [1, 2]\noutput = [true, 2]\n",
-         ConfigError, r"field 'output' must be a list of numbers"),
-        ("gains = 3\n[joints.shoulder]\nerror = [1, 2]\n", ConfigError,
+         SettingsError, r"field 'output' must be a list of numbers"),
+        ("gains = 3\n[joints.shoulder]\nerror = [1, 2]\n", SettingsError,
          r"unknown top-level key\(s\) 'gains'; expected only 'joints'"),
-        ("joints = 3\n", ConfigError, r"'joints' must be a table"),
-        ("[joints]\nshoulder = 3\n", ConfigError, r"joint 'shoulder' must be a table"),
+        ("joints = 3\n", SettingsError, r"'joints' must be a table"),
+        ("[joints]\nshoulder = 3\n", SettingsError, r"joint 'shoulder' must be a table"),
         ("[joints.shoulder]\nerror = [2, 1]\nerror_rate = [1, 2]\noutput = [1, 2]\n",
          PartitionError, r"^joint 'shoulder': field 'error': expected 0 < p1 < p2 .* received "
                          r"\(2\.0, 1\.0\) \(in .*bank.toml\)$"),
@@ -181,7 +176,7 @@ def test_huge_or_non_finite_numbers_refused(tmp_path, value):
     joint and field, before any check could overflow."""
     path = tmp_path / "bank.toml"
     path.write_text(EXAMPLE.replace("[48.87, 122.17]", f"[48.87, {value}]"))
-    with pytest.raises(ConfigError, match=r"joint 'shoulder': field 'output': .* magnitude"):
+    with pytest.raises(SettingsError, match=r"joint 'shoulder': field 'output': .* magnitude"):
         load_bank_toml(path, ["shoulder"])
 
 
@@ -192,7 +187,7 @@ def test_too_many_joints_refused_before_building(tmp_path):
     path = tmp_path / "many.toml"
     path.write_text("".join(f"[joints.j{i}]\nerror = [1, 2]\nerror_rate = [1, 2]\n"
                             f"output = [1, 2]\n" for i in range(MAX_JOINTS + 1)))
-    with pytest.raises(ConfigError, match=rf"{MAX_JOINTS + 1:,} joints; .* at most"):
+    with pytest.raises(SettingsError, match=rf"{MAX_JOINTS + 1:,} joints; .* at most"):
         toml_joint_names(path)
 
 
@@ -202,15 +197,15 @@ def test_large_file_refused_unread(tmp_path):
 
     path = tmp_path / "big.toml"
     path.write_text(EXAMPLE + "#" * MAX_TOML_BYTES + "\n")
-    with pytest.raises(ConfigError, match="larger than"):
+    with pytest.raises(SettingsError, match="larger than"):
         load_bank_toml(path, ["shoulder"])
 
 
 def test_deeply_nested_toml_refused(tmp_path):
-    """Arrays nested thousands deep are an invalid-TOML ConfigError, not a RecursionError."""
+    """Arrays nested thousands deep are an invalid-TOML SettingsError, not a RecursionError."""
     path = tmp_path / "deep.toml"
     path.write_text("x = " + "[" * 5000 + "]" * 5000 + "\n")
-    with pytest.raises(ConfigError, match="invalid TOML"):
+    with pytest.raises(SettingsError, match="invalid TOML"):
         toml_joint_names(path)
 
 
@@ -221,5 +216,5 @@ def test_long_fields_refused(tmp_path):
     path = tmp_path / "long.toml"
     numbers = ", ".join(str(i + 1) for i in range(MAX_FIELD_LENGTH + 1))
     path.write_text(EXAMPLE.replace("[0.1222, 3.1416]", f"[{numbers}]"))
-    with pytest.raises(ConfigError, match=rf"field 'error' has {MAX_FIELD_LENGTH + 1} numbers"):
+    with pytest.raises(SettingsError, match=rf"field 'error' has {MAX_FIELD_LENGTH + 1} numbers"):
         load_bank_toml(path, ["shoulder"])

@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 import sfc_pin
-from sfc_pin.errors import ConfigError, InputError
+from sfc_pin.errors import SettingsError
 from sfc_pin.identify.acquisition import Measurement, record_truth
 from sfc_pin.identify.base import base_parameters, random_states
 from sfc_pin.identify.consistency import (
@@ -194,9 +194,9 @@ def test_a_log_with_a_nan_or_missing_columns_is_refused(arm, tmp_path):
     with pytest.raises(ValueError, match="non-finite"):
         read_log(tmp_path / "nan.csv", arm)
     (tmp_path / "short.csv").write_text("t,q_shoulder,q_elbow,tau_shoulder\n0,0,0,0\n")
-    with pytest.raises(ConfigError, match="tau_elbow"):
+    with pytest.raises(SettingsError, match="tau_elbow"):
         read_log(tmp_path / "short.csv", arm)
-    with pytest.raises(InputError, match="evenly spaced"):
+    with pytest.raises(SettingsError, match="evenly spaced"):
         Recording([0.0, 0.001, 0.003], np.zeros((3, 2)), np.zeros((3, 2)), None,
                   ("shoulder", "elbow"))
 

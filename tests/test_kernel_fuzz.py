@@ -4,7 +4,7 @@ Each batch runs in a subprocess, so a crash (a read out of bounds, a SIGSEGV) sh
 process instead of taking the test session with it. In a batch every argument of an entry
 point is replaced in turn by hostile values (wrong types, shapes, lengths and dtypes,
 non-contiguous and read-only arrays, NaN, inf, huge and negative numbers, non-increasing nodes,
-the wrong handle); every call must raise InputError, and a valid call afterwards must still
+the wrong handle); every call must raise SettingsError, and a valid call afterwards must still
 give the right value.
 """
 
@@ -302,7 +302,7 @@ def _case_builders():
 
 def run_batch(name: str) -> None:
     """Run one entry point's hostile calls; print a JSON report on stdout."""
-    from sfc_pin.errors import InputError
+    from sfc_pin.errors import SettingsError
 
     K, cases, raises, methods = _case_builders()
     fn = methods[name] if name in methods else getattr(K, name)
@@ -314,7 +314,7 @@ def run_batch(name: str) -> None:
     for args in hostile:
         try:
             result = fn(*args)
-        except InputError as exc:
+        except SettingsError as exc:
             if not str(exc).startswith(f"{name}: "):
                 unexpected.append(f"{args!r:.200}: message {exc}")
         except BaseException as exc:
@@ -339,7 +339,7 @@ def run_batch(name: str) -> None:
                                   "Estimator.ctc_inputs", "Estimator.ctc_torque",
                                   "Estimator.reset"])
 def test_hostile_arguments_raise_kernel_error(name):
-    """The batch's process survives, every hostile call raises InputError naming the entry
+    """The batch's process survives, every hostile call raises SettingsError naming the entry
     point, and a valid call afterwards gives the right value."""
     script = f"from tests.test_kernel_fuzz import run_batch; run_batch({name!r})"
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,

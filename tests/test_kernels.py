@@ -27,7 +27,7 @@ from sfc_pin.control.payload_terms import (
     slotine_inputs_numpy,
     slotine_torque_numpy,
 )
-from sfc_pin.errors import InputError
+from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.trajectory import paper_trajectory
 from sfc_pin.simulation.native_plant import PinocchioPlant
@@ -210,9 +210,9 @@ def test_clip_contract(clip):
     np.testing.assert_array_equal(out, x)
     np.testing.assert_array_equal(cmd, x)
     for bad in (-1.0, np.nan):
-        with pytest.raises(InputError, match=r"clip: limit: expected limits >= 0"):
+        with pytest.raises(SettingsError, match=r"clip: limit: expected limits >= 0"):
             clip(out, cmd, x, np.array([1.0, bad, 1.0]))
-    with pytest.raises(InputError, match=r"clip: x: expected shape \(3,\)"):
+    with pytest.raises(SettingsError, match=r"clip: x: expected shape \(3,\)"):
         clip(out, cmd, np.zeros(4), limit)
 
 
@@ -315,7 +315,7 @@ def test_payload_step_contract(step, p):
                             (9, np.ones(p + 1), r"theta: expected shape"),
                             (5, np.zeros(n + 1), r"y: expected shape \(6,\)"),
                             (6, np.zeros(n + 1), r"e: expected shape \(6,\)")):
-        with pytest.raises(InputError, match=f"^payload_step: {message}"):
+        with pytest.raises(SettingsError, match=f"^payload_step: {message}"):
             step(*args[:k], bad, *args[k + 1:])
 
 
@@ -358,7 +358,7 @@ def test_adapt_update_contract(update):
                           ((theta[:3], g[:3], gain[:3], 0.0, theta0[:3], lo[:3], hi[:3], 0.3),
                            "theta"),
                           ((theta, g[:3], gain, 0.01, theta0, lo, hi, np.inf), "g")):
-        with pytest.raises(InputError, match=f"^adapt_update: {message}:"):
+        with pytest.raises(SettingsError, match=f"^adapt_update: {message}:"):
             update(*args)
 
 
@@ -441,17 +441,17 @@ def test_slotine_kernels_contract(kernel, euclidean, p):
     assert torque(s, np.full(n, 150.0), r, theta[:p], v_d, width, zone, g[:p])[2] == 1  # 200
     r[5] = np.nan
     assert torque(s, np.full(n, 150.0), r, theta[:p], v_d, width, zone, g[:p])[2] == -1
-    with pytest.raises(InputError, match=r"^slotine_inputs: kd: expected finite gains"):
+    with pytest.raises(SettingsError, match=r"^slotine_inputs: kd: expected finite gains"):
         inputs(q4, v4, a4, s, lam, np.full(n, np.inf), euclidean, q, d, v, v_d, a_d)
-    with pytest.raises(InputError, match=r"^slotine_inputs: v4: expected shape"):
+    with pytest.raises(SettingsError, match=r"^slotine_inputs: v4: expected shape"):
         inputs(q4, np.empty(3 * n), a4, s, lam, kd, euclidean, q, d, v, v_d, a_d)
-    with pytest.raises(InputError, match=r"^slotine_torque: limit: expected values >= 0"):
+    with pytest.raises(SettingsError, match=r"^slotine_torque: limit: expected values >= 0"):
         torque(s, -np.ones(n), r, theta, v_d, width, zone, g)
-    with pytest.raises(InputError, match=r"^slotine_torque: r: expected shape \(16,\)"):
+    with pytest.raises(SettingsError, match=r"^slotine_torque: r: expected shape \(16,\)"):
         torque(s, np.ones(n), np.zeros(3 * n), theta, v_d, width, zone, g)
-    with pytest.raises(InputError, match=r"^slotine_torque: width: expected a finite"):
+    with pytest.raises(SettingsError, match=r"^slotine_torque: width: expected a finite"):
         torque(s, np.ones(n), r, theta, v_d, -1.0, zone, g)
-    with pytest.raises(InputError, match=r"^slotine_torque: zone: expected values >= 0"):
+    with pytest.raises(SettingsError, match=r"^slotine_torque: zone: expected values >= 0"):
         torque(s, np.ones(n), r, theta, v_d, 1.0, -zone - 1.0, g)
 
 
@@ -593,18 +593,18 @@ def test_estimator_handle_is_its_numpy_twin(p, friction, stacked):
     if kernels.native is not None else []))
 def test_estimator_refuses_the_other_laws_step(factory):
     """A handle built without stacked RNEA inputs refuses ctc-adaptive's steps and one built
-    with them refuses sfc-adaptive's, with InputError naming the method; theta of a size
+    with them refuses sfc-adaptive's, with SettingsError naming the method; theta of a size
     other than p or p + 2 n is refused at construction."""
     rng = np.random.default_rng(3)
     sfc = factory(*_estimator_args(rng, 2, 1, True, False))
     ctc = factory(*_estimator_args(rng, 2, 1, True, True))
-    with pytest.raises(InputError, match=r"^Estimator.ctc_inputs: self: expected"):
+    with pytest.raises(SettingsError, match=r"^Estimator.ctc_inputs: self: expected"):
         sfc.ctc_inputs(*(np.ones(2) for _ in range(5)))
-    with pytest.raises(InputError, match=r"^Estimator.ctc_torque: self: expected"):
+    with pytest.raises(SettingsError, match=r"^Estimator.ctc_torque: self: expected"):
         sfc.ctc_torque(np.ones(8), np.ones(2))
-    with pytest.raises(InputError, match=r"^Estimator.sfc_step: self: expected"):
+    with pytest.raises(SettingsError, match=r"^Estimator.sfc_step: self: expected"):
         ctc.sfc_step(np.ones(2), np.ones(2), np.ones(2), np.ones(2), np.ones(2))
     args = _estimator_args(rng, 2, 1, True, False)
     args[0] = np.zeros(3)
-    with pytest.raises(InputError, match=r"^estimator_new: theta: expected shape \(5,\)"):
+    with pytest.raises(SettingsError, match=r"^estimator_new: theta: expected shape \(5,\)"):
         factory(*args)

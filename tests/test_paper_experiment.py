@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sfc_pin.errors import InputError
+from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.trajectory import paper_trajectory
 from sfc_pin.runs.gain_search import ctc_run
@@ -116,7 +116,7 @@ def test_summary_json_layout(outcome):
 
 def test_outcome_refuses_missing_laws(outcome):
     """An outcome without every law of the comparison is refused."""
-    with pytest.raises(InputError, match="expected one per law"):
+    with pytest.raises(SettingsError, match="expected one per law"):
         dataclasses.replace(outcome, outcomes={"sfc": outcome.outcomes["sfc"]})
 
 

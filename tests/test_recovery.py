@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from sfc_pin.errors import InputError
+from sfc_pin.errors import SettingsError
 from sfc_pin.simulation.recovery import event_recovery
 
 from .conftest import ROOT, sfc_pin_cli
@@ -41,11 +41,11 @@ def test_exponential_decay_recovers_at_tau_ln_ratio():
 def test_bad_inputs_are_refused():
     """Mismatched shapes, times that do not increase and a bound <= 0 are refused."""
     t = np.arange(10) * DT
-    with pytest.raises(InputError, match="shape"):
+    with pytest.raises(SettingsError, match="shape"):
         event_recovery(t, np.zeros((9, 2)), [0.0], 0.1)
-    with pytest.raises(InputError, match="increase"):
+    with pytest.raises(SettingsError, match="increase"):
         event_recovery(t, np.zeros((10, 2)), [0.005, 0.002], 0.1)
-    with pytest.raises(InputError, match="bound > 0"):
+    with pytest.raises(SettingsError, match="bound > 0"):
         event_recovery(t, np.zeros((10, 2)), [0.0], 0.0)
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from sfc_pin.control.laws import SFCTrackingController
-from sfc_pin.errors import ConfigError, SettingsError
+from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.loading import load_robot
@@ -169,7 +169,7 @@ def test_unstable_bank_from_a_file_is_refused_for_every_law(tmp_path):
     for law in ("sfc", "ctc-bounded"):
         spec = RunSpec(robot=ARM, controller=law, trajectory="paper", bank=str(bad),
                        duration=0.01)
-        with pytest.raises(ConfigError, match=r"fails the conditions of the stability proof"):
+        with pytest.raises(SettingsError, match=r"fails the conditions of the stability proof"):
             execute(spec)
     with pytest.warns(UserWarning, match=r"fails the conditions"):
         execute(RunSpec(robot=ARM, trajectory="paper", bank=str(bad), duration=0.01,

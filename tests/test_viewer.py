@@ -362,12 +362,12 @@ def test_show_motion_keeps_wall_clock_pace(server, arm):
 
 @pytest.mark.slow
 def test_show_motion_rejects_bad_arguments(server, arm):
-    """Bad speed, shapes or frame raise InputError naming the argument; a closed server
+    """Bad speed, shapes or frame raise SettingsError naming the argument; a closed server
     ViewerError."""
     t, q, q_d = arm_motion()
-    with pytest.raises(errors.InputError, match="speed must be a positive"):
+    with pytest.raises(errors.SettingsError, match="speed must be a positive"):
         viewer.show_motion(server, arm, t, q, speed=0.0)
-    with pytest.raises(errors.InputError, match=r"q_ghost must have shape \(1001, 2\)"):
+    with pytest.raises(errors.SettingsError, match=r"q_ghost must have shape \(1001, 2\)"):
         viewer.show_motion(server, arm, t, q, q_d[:, :1])
     with pytest.raises(errors.FrameNotFound, match="frame 'nowhere' not found on robot "
                                                    "'cicese_arm2'; frames are: "):
@@ -550,7 +550,7 @@ def test_write_replay_html_is_atomic(arm, tmp_path, monkeypatch):
     assert text.rstrip().endswith("</html>") and "cicese_arm2 · ctc · payload 0.25 kg" in text
     assert sorted(p.name for p in out.parent.iterdir()) == ["replay.html"]
 
-    with pytest.raises(errors.InputError, match="t must be finite and non-decreasing"):
+    with pytest.raises(errors.SettingsError, match="t must be finite and non-decreasing"):
         viewer.write_replay_html(tmp_path / "bad.html", arm, t[::-1], q)
     assert not (tmp_path / "bad.html").exists()
 
@@ -564,17 +564,17 @@ def test_write_replay_html_is_atomic(arm, tmp_path, monkeypatch):
 
 
 def test_replay_html_rejects_bad_arguments(arm):
-    """Shapes, non-finite values, a non-positive fps and an unknown frame raise InputError."""
+    """Shapes, non-finite values, a non-positive fps and an unknown frame raise SettingsError."""
     t, q, _ = arm_motion(n=11)
-    with pytest.raises(errors.InputError, match="fps must be a positive"):
+    with pytest.raises(errors.SettingsError, match="fps must be a positive"):
         viewer.replay_html(arm, t, q, fps=0)
-    with pytest.raises(errors.InputError,
+    with pytest.raises(errors.SettingsError,
                        match=r"q must have shape \(11, 2\), one configuration per time; "
                              r"got \(11, 3\)"):
         viewer.replay_html(arm, t, np.zeros((11, 3)))
-    with pytest.raises(errors.InputError, match="q holds non-finite values"):
+    with pytest.raises(errors.SettingsError, match="q holds non-finite values"):
         viewer.replay_html(arm, t, np.full((11, 2), np.nan))
-    with pytest.raises(errors.InputError, match="non-empty 1-D array"):
+    with pytest.raises(errors.SettingsError, match="non-empty 1-D array"):
         viewer.replay_html(arm, [], np.zeros((0, 2)))
     with pytest.raises(errors.FrameNotFound, match="frame 'hand' not found"):
         viewer.replay_html(arm, t, q, frame="hand")
@@ -624,7 +624,7 @@ def test_a_held_payload_is_drawn_at_its_frame_while_held(arm):
     (bare,) = [c["object"] for c in plain
                if c["type"] == "set_object" and c["path"] == f"/meshcat/{viewer.REPLAY_ROOT}"]
     assert all(g.get("name") != "payload" for g in bare["object"]["children"])
-    with pytest.raises(errors.InputError, match="one mass"):
+    with pytest.raises(errors.SettingsError, match="one mass"):
         viewer.replay_html(arm, t, q, payload_body=viewer.PayloadBody("tool", com, 0.04,
                                                                       mass[:10]))
     with pytest.raises(errors.FrameNotFound, match="payload frame 'hand'"):

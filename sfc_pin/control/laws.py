@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import InputError, SettingsError
+from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.kernels import native, vector
 from sfc_pin.model.robot import Robot
@@ -81,7 +81,7 @@ class TrackingController(ABC):
         finite = np.isfinite(out) & np.isfinite(e) & np.isfinite(rate)
         if not np.all(finite):  # the contract of the compiled outer loops
             j = int(np.flatnonzero(~finite)[0])
-            raise InputError(f"{name}: out: the acceleration of joint {j} is not finite: e, "
+            raise SettingsError(f"{name}: out: the acceleration of joint {j} is not finite: e, "
                              "v, v_d or a_d holds NaN or inf", field="out", value=j)
         return out
 
@@ -90,7 +90,7 @@ class TrackingController(ABC):
         """Joint torques [N m] (or [N]) of the law, size nv (a new array).
 
         Every argument is a float64 array; anything else raises
-        :class:`sfc_pin.errors.InputError` (from the outer loop too).
+        :class:`sfc_pin.errors.SettingsError` (from the outer loop too).
 
         Args:
             q: Measured configuration (size nq).
@@ -111,14 +111,14 @@ class TrackingController(ABC):
     def _refused(self, exc: Exception, *args: Any) -> np.ndarray:
         """The torque [N m] of the arguments of :meth:`torque` that its fast path refused
         (``exc``): float64 arrays with strides are served through contiguous copies (the
-        compiled kernels read contiguous memory only); anything else raises the InputError
+        compiled kernels read contiguous memory only); anything else raises the SettingsError
         naming the first bad argument."""
         if all(isinstance(x, np.ndarray) and x.dtype == np.float64 for x in args) \
                 and not all(x.flags.c_contiguous for x in args):
             return self.torque(*(np.ascontiguousarray(x) for x in args))
         raise self._bad_input(*args) from exc
 
-    def _bad_input(self, *args: Any) -> InputError:
+    def _bad_input(self, *args: Any) -> SettingsError:
         """The package error naming the first argument of :meth:`torque` that is not a
         finite float64 vector of its size (called once the fast path has refused them)."""
         sizes = (self.model.nq, self.model.nv, self.model.nq, self.model.nv, self.model.nv)
@@ -126,12 +126,12 @@ class TrackingController(ABC):
             if not isinstance(x, np.ndarray) or x.dtype != np.float64 or x.shape != (n,):
                 kind = f"{x.dtype} array of shape {x.shape}" if isinstance(x, np.ndarray) \
                     else type(x).__name__
-                return InputError(f"torque: {name}: expected a float64 array of shape ({n},), "
+                return SettingsError(f"torque: {name}: expected a float64 array of shape ({n},), "
                                   f"received {kind}", field=name, value=x)
             if not np.all(np.isfinite(x)):
-                return InputError(f"torque: {name}: expected finite values, received "
+                return SettingsError(f"torque: {name}: expected finite values, received "
                                   f"{x.tolist()}", field=name, value=x.tolist())
-        return InputError("torque: the inputs give no finite acceleration", field="q")
+        return SettingsError("torque: the inputs give no finite acceleration", field="q")
 
 
 class SFCTrackingController(TrackingController):

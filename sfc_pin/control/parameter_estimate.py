@@ -42,7 +42,7 @@ import pinocchio as pin
 
 from sfc_pin.control.noise import SensorNoise
 from sfc_pin.control.payload_terms import estimator_new
-from sfc_pin.errors import InputError, SettingsError
+from sfc_pin.errors import SettingsError
 from sfc_pin.model.mismatch import tip_frame
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import default_start
@@ -481,7 +481,7 @@ class ParameterEstimator:
         cleared. Until the first reset the estimate is not updated (the law knows no sample
         period)."""
         if not _is_number(dt) or not (np.isfinite(dt) and dt > 0):
-            raise InputError(f"reset: dt: expected a positive sample period [s], got {dt!r}",
+            raise SettingsError(f"reset: dt: expected a positive sample period [s], got {dt!r}",
                              field="dt", value=dt)
         self._estimator.reset(float(dt), self.leakage * float(dt))
         if self._p == 4 and np.any(self._com_lin):

@@ -3,7 +3,7 @@
 Each law's step is its Pinocchio calls plus two or three of these; :data:`payload_step`,
 :data:`slotine_inputs`, :data:`slotine_torque` and :data:`adapt_update` are the compiled
 kernels (``sfc_pin._kernels``) when they run, else the NumPy twins below, chosen once at import
-(:mod:`sfc_pin.kernels`). Both refuse bad arguments with :class:`sfc_pin.errors.InputError`
+(:mod:`sfc_pin.kernels`). Both refuse bad arguments with :class:`sfc_pin.errors.SettingsError`
 naming the function and the argument.
 
 The estimated parameters are one vector ``theta = [payload (p), fv (n), fc (n)]``: the
@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from sfc_pin.errors import InputError
+from sfc_pin.errors import SettingsError
 from sfc_pin.kernels import clip_verdict, native, vector
 
 #: The most joints an estimator serves (the compiled kernels' MAX_JOINTS).
@@ -50,20 +50,20 @@ _SQRT2 = math.sqrt(2.0)
 
 
 def _check(function: str, **arrays: tuple[np.ndarray, str]) -> None:
-    """InputError for the first array whose values break its rule: "finite" or ">= 0"."""
+    """SettingsError for the first array whose values break its rule: "finite" or ">= 0"."""
     for name, (x, rule) in arrays.items():
         ok = np.isfinite(x) if rule == "finite" else x >= 0
         if not np.all(ok):
             bad = float(x[~ok][0])
             wanted = "finite gains" if rule == "finite" else "values >= 0 (inf allowed)"
-            raise InputError(f"{function}: {name}: expected {wanted}, received {bad!r}",
+            raise SettingsError(f"{function}: {name}: expected {wanted}, received {bad!r}",
                              field=name, value=bad)
 
 
 def _columns(function: str, n: int, y: np.ndarray, theta: np.ndarray,
              g: np.ndarray) -> tuple[int, bool]:
     """The payload's column count p of ``y`` (p n values) and whether ``theta`` (p or
-    p + 2 n values, ``g`` the same) carries each joint's friction; InputError otherwise."""
+    p + 2 n values, ``g`` the same) carries each joint's friction; SettingsError otherwise."""
     size = np.shape(y)[0] if np.ndim(y) == 1 else -1
     p = size // n if n > 0 and size > 0 and size % n == 0 else 0
     if p == 0:
@@ -79,7 +79,7 @@ def _columns(function: str, n: int, y: np.ndarray, theta: np.ndarray,
 def _width(function: str, width: Any) -> float:
     ok = isinstance(width, (int, float, np.integer, np.floating)) and not isinstance(width, bool)
     if not ok or not (math.isfinite(width) and width > 0):
-        raise InputError(f"{function}: width: expected a finite speed > 0, received {width!r}",
+        raise SettingsError(f"{function}: width: expected a finite speed > 0, received {width!r}",
                          field="width", value=width)
     return float(width)
 
@@ -125,7 +125,7 @@ def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit:
     - returns ``(sum(g), s's, clipped)`` with ``clipped`` the torque clip's result for the
       new ``tau`` against ``limit`` [N m] (1 some value beyond, 0 none, -1 a NaN).
 
-    ``lam`` [1/s] finite, ``bound``, ``limit`` and ``zone`` >= 0 (inf allowed); InputError
+    ``lam`` [1/s] finite, ``bound``, ``limit`` and ``zone`` >= 0 (inf allowed); SettingsError
     otherwise.
     """
     fn = "payload_step"
@@ -161,7 +161,7 @@ def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.n
     """
     fn = "slotine_inputs"
     if isinstance(euclidean, bool) or euclidean not in (0, 1):
-        raise InputError(f"{fn}: euclidean: expected an integer in [0, 1], received "
+        raise SettingsError(f"{fn}: euclidean: expected an integer in [0, 1], received "
                          f"{euclidean!r}", field="euclidean", value=euclidean)
     n = np.shape(s)[0] if np.ndim(s) == 1 else -1
     for name, x in (("s", s), ("lam", lam), ("kd", kd), ("d", d), ("v", v), ("v_d", v_d),
@@ -187,7 +187,7 @@ def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.n
 
 
 def _halves(function: str, r: Any, n: int) -> int:
-    """``p + 1`` for a stacked vector of ``2 (p + 1) n`` values (p >= 1); InputError
+    """``p + 1`` for a stacked vector of ``2 (p + 1) n`` values (p >= 1); SettingsError
     otherwise."""
     size = np.shape(r)[0] if isinstance(r, np.ndarray) and r.ndim == 1 else -1
     half = size // (2 * n) if n > 0 and size > 0 and size % (2 * n) == 0 else 0
@@ -255,17 +255,17 @@ def adapt_update_numpy(theta: np.ndarray, g: np.ndarray, gain_dt: np.ndarray, le
         vector(fn, name, x, P)
     if not np.all(np.isfinite(gain_dt) & (gain_dt >= 0)):
         bad = float(gain_dt[~(np.isfinite(gain_dt) & (gain_dt >= 0))][0])
-        raise InputError(f"{fn}: gain_dt: expected finite gains >= 0, received {bad!r}",
+        raise SettingsError(f"{fn}: gain_dt: expected finite gains >= 0, received {bad!r}",
                          field="gain_dt", value=bad)
     if not np.all(lo <= hi):
         bad = float(lo[~(lo <= hi)][0])
-        raise InputError(f"{fn}: lo: expected bounds lo <= hi, received {bad!r}", field="lo",
+        raise SettingsError(f"{fn}: lo: expected bounds lo <= hi, received {bad!r}", field="lo",
                          value=bad)
     leak = _number(fn, "leak_dt", leak_dt, finite=True)
     rad = _number(fn, "radius", radius, finite=False)
     if rad < 0 or leak < 0:
         name, bad_x = ("radius", rad) if rad < 0 else ("leak_dt", leak)
-        raise InputError(f"{fn}: {name}: expected a number >= 0, received {bad_x!r}",
+        raise SettingsError(f"{fn}: {name}: expected a number >= 0, received {bad_x!r}",
                          field=name, value=bad_x)
     if math.isfinite(rad) and P < 4:
         vector(fn, "theta", theta, 4)
@@ -281,7 +281,7 @@ def adapt_update_numpy(theta: np.ndarray, g: np.ndarray, gain_dt: np.ndarray, le
 def _number(function: str, name: str, x: Any, finite: bool) -> float:
     ok = isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
     if not ok or math.isnan(x) or (finite and not math.isfinite(x)):
-        raise InputError(f"{function}: {name}: expected a {'finite ' if finite else ''}number, "
+        raise SettingsError(f"{function}: {name}: expected a {'finite ' if finite else ''}number, "
                          f"received {x!r}", field=name, value=x)
     return float(x)
 
@@ -310,7 +310,7 @@ class EstimatorNumpy:
         n = np.shape(s)[0] if isinstance(s, np.ndarray) and s.ndim == 1 else -1
         vector(fn, "s", s, n)
         if not 1 <= n <= MAX_JOINTS:
-            raise InputError(f"{fn}: s: expected 1 to {MAX_JOINTS} joints, received {n}",
+            raise SettingsError(f"{fn}: s: expected 1 to {MAX_JOINTS} joints, received {n}",
                              field="s", value=n)
         P = np.shape(theta)[0] if isinstance(theta, np.ndarray) and theta.ndim == 1 else -1
         vector(fn, "theta", theta, P)
@@ -318,7 +318,7 @@ class EstimatorNumpy:
             top = 4 if name == "p" else 1
             if isinstance(flag, bool) or not isinstance(flag, (int, np.integer)) or not (
                     (1 if name == "p" else 0) <= flag <= top):
-                raise InputError(f"{fn}: {name}: expected an integer in "
+                raise SettingsError(f"{fn}: {name}: expected an integer in "
                                  f"[{1 if name == 'p' else 0}, {top}], received {flag!r}",
                                  field=name, value=flag)
         if P not in (p, p + 2 * n):
@@ -338,7 +338,7 @@ class EstimatorNumpy:
         self._dead_zone = _number(fn, "dead_zone", dead_zone, finite=True)
         if self._radius < 0 or self._dead_zone < 0:
             name = "radius" if self._radius < 0 else "dead_zone"
-            raise InputError(f"{fn}: {name}: expected a number >= 0, received "
+            raise SettingsError(f"{fn}: {name}: expected a number >= 0, received "
                              f"{radius if name == 'radius' else dead_zone!r}", field=name,
                              value=radius if name == "radius" else dead_zone)
         self._freeze, self._euclidean = bool(freeze), int(euclidean)
@@ -347,7 +347,7 @@ class EstimatorNumpy:
         self._check_update(copies["gains"])
         stacks = (q4, v4, a4)
         if any(x is None for x in stacks) and not all(x is None for x in stacks):
-            raise InputError(f"{fn}: q4: expected q4, v4 and a4 all arrays or all None",
+            raise SettingsError(f"{fn}: q4: expected q4, v4 and a4 all arrays or all None",
                              field="q4", value=None)
         self._stacks = None if q4 is None or v4 is None or a4 is None else (q4, v4, a4)
         self._rows: list[np.ndarray] = []
@@ -376,7 +376,7 @@ class EstimatorNumpy:
         dt_ = _number(fn, "dt", dt, finite=True)
         leak = _number(fn, "leak_dt", leak_dt, finite=True)
         if not dt_ > 0 or leak < 0:
-            raise InputError(f"{fn}: dt, leak_dt: expected dt > 0 and leak_dt >= 0, received "
+            raise SettingsError(f"{fn}: dt, leak_dt: expected dt > 0 and leak_dt >= 0, received "
                              f"{dt!r}, {leak_dt!r}", field="dt", value=dt)
         self._gain_dt = self._c["gains"] * dt_
         self._leak_dt = leak
@@ -403,7 +403,7 @@ class EstimatorNumpy:
                  v_d: np.ndarray) -> bool:
         """:func:`payload_step_numpy` with the handle's parameters, then the update."""
         if self._stacks is not None:
-            raise InputError("Estimator.sfc_step: self: expected an estimator built for this "
+            raise SettingsError("Estimator.sfc_step: self: expected an estimator built for this "
                              "step, received ctc-adaptive's", field="self", value=None)
         c = self._c
         total, ss, clipped = payload_step_numpy(self._s, c["lam"], c["bound"], c["limit"], tau,
@@ -415,7 +415,7 @@ class EstimatorNumpy:
                    a_d: np.ndarray) -> None:
         """:func:`slotine_inputs_numpy` into the handle's ``q4``, ``v4``, ``a4`` and ``s``."""
         if self._stacks is None:
-            raise InputError("Estimator.ctc_inputs: self: expected an estimator built for "
+            raise SettingsError("Estimator.ctc_inputs: self: expected an estimator built for "
                              "this step, received sfc-adaptive's", field="self", value=None)
         slotine_inputs_numpy(*self._stacks, self._s, self._c["lam"], self._c["kd"],
                              self._euclidean, q, d, v, v_d, a_d)
@@ -423,7 +423,7 @@ class EstimatorNumpy:
     def ctc_torque(self, r: np.ndarray, v_d: np.ndarray) -> bool:
         """:func:`slotine_torque_numpy` (``tau`` into ``r[:n]``), then the update."""
         if self._stacks is None:
-            raise InputError("Estimator.ctc_torque: self: expected an estimator built for "
+            raise SettingsError("Estimator.ctc_torque: self: expected an estimator built for "
                              "this step, received sfc-adaptive's", field="self", value=None)
         c = self._c
         total, ss, clipped = slotine_torque_numpy(self._s, c["limit"], r, self._theta, v_d,

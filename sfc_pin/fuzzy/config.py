@@ -19,11 +19,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.errors import (
-    ConfigError,
-    PartitionError,
-    UnknownNameError,
-)
+from sfc_pin.errors import PartitionError, SettingsError, UnknownNameError
 from sfc_pin.files import read_input
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition
@@ -54,29 +50,29 @@ _BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 def _read(path: str | Path) -> tuple[str, dict[str, Any]]:
     """Parsed TOML document of ``path``; checks the top level holds only ``joints``."""
     where = str(path)
-    data = read_input(path, what="configuration file", limit=MAX_TOML_BYTES, error=ConfigError)
+    data = read_input(path, what="configuration file", limit=MAX_TOML_BYTES, error=SettingsError)
     try:
         document = tomllib.loads(data.decode("utf-8"))
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{where}: invalid TOML: {exc}") from exc
+        raise SettingsError(f"{where}: invalid TOML: {exc}") from exc
     except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{where}: cannot read the file: {exc}") from exc
+        raise SettingsError(f"{where}: cannot read the file: {exc}") from exc
     except RecursionError as exc:
-        raise ConfigError(f"{where}: invalid TOML: values nested too deep") from exc
+        raise SettingsError(f"{where}: invalid TOML: values nested too deep") from exc
     unknown = sorted(set(document) - {"joints"})
     if unknown:
-        raise ConfigError(
+        raise SettingsError(
             f"{where}: unknown top-level key(s) {', '.join(map(repr, unknown))}; "
             f"expected only 'joints' (tables [joints.<name>])"
         )
     joints = document.get("joints", {})
     if not isinstance(joints, dict):
-        raise ConfigError(
+        raise SettingsError(
             f"{where}: 'joints' must be a table of [joints.<name>] tables, "
             f"received {type(joints).__name__}"
         )
     if len(joints) > MAX_JOINTS:
-        raise ConfigError(f"{where}: {len(joints):,} joints; a bank file holds at most "
+        raise SettingsError(f"{where}: {len(joints):,} joints; a bank file holds at most "
                           f"{MAX_JOINTS}")
     return where, joints
 
@@ -89,21 +85,21 @@ def toml_joint_names(path: str | Path) -> list[str]:
 
 def _numbers(where: str, joint: str, field: str, value: Any) -> tuple[float, ...]:
     if not isinstance(value, list) or len(value) == 0:
-        raise ConfigError(
+        raise SettingsError(
             f"{where}: joint {joint!r}: field {field!r} must be a non-empty list of numbers, "
             f"received {value!r}"
         )
     if len(value) > MAX_FIELD_LENGTH:
-        raise ConfigError(f"{where}: joint {joint!r}: field {field!r} has {len(value)} "
+        raise SettingsError(f"{where}: joint {joint!r}: field {field!r} has {len(value)} "
                           f"numbers; at most {MAX_FIELD_LENGTH}")
     for item in value:
         if isinstance(item, bool) or not isinstance(item, (int, float)):
-            raise ConfigError(
+            raise SettingsError(
                 f"{where}: joint {joint!r}: field {field!r} must be a list of numbers, "
                 f"received {value!r}"
             )
         if not (isinstance(item, int) or math.isfinite(item)) or abs(item) > MAX_MAGNITUDE:
-            raise ConfigError(
+            raise SettingsError(
                 f"{where}: joint {joint!r}: field {field!r}: {item!r} is not a finite number "
                 f"of magnitude at most {MAX_MAGNITUDE:g}"
             )
@@ -136,19 +132,19 @@ def _rules(where: str, joint: str, value: Any) -> tuple[tuple[int, ...], ...]:
 
 def _partition(where: str, name: str, table: Any) -> JointPartition:
     if not isinstance(table, dict):
-        raise ConfigError(
+        raise SettingsError(
             f"{where}: joint {name!r} must be a table [joints.{name}], "
             f"received {type(table).__name__}"
         )
     unknown = sorted(set(table) - set(_FIELDS))
     if unknown:
-        raise ConfigError(
+        raise SettingsError(
             f"{where}: joint {name!r}: unknown key(s) {', '.join(map(repr, unknown))}; "
             f"valid keys are: {', '.join(_FIELDS)}"
         )
     missing = [field for field in _NUMBER_FIELDS if field not in table]
     if missing:
-        raise ConfigError(
+        raise SettingsError(
             f"{where}: joint {name!r}: missing field(s) {', '.join(map(repr, missing))}; "
             f"required are: {', '.join(_NUMBER_FIELDS)}"
         )
@@ -186,7 +182,7 @@ def load_bank_toml(
     defaults = dict(defaults or {})
     missing = [name for name in names if name not in joints and name not in defaults]
     if missing:
-        raise ConfigError(
+        raise SettingsError(
             f"{where}: no partition for joint(s) {', '.join(missing)} and no default; "
             f"add a [joints.<name>] table for each"
         )
@@ -206,7 +202,7 @@ def _key(name: str) -> str:
 
 def _float(value: float) -> str:
     if not math.isfinite(value):  # pragma: no cover - partitions are validated finite
-        raise ConfigError(f"cannot write the non-finite value {value!r} to TOML")
+        raise SettingsError(f"cannot write the non-finite value {value!r} to TOML")
     return repr(float(value))
 
 

@@ -29,7 +29,7 @@ import numpy.typing as npt
 import pinocchio as pin
 import scipy.optimize
 
-from sfc_pin.errors import InputError
+from sfc_pin.errors import SettingsError
 from sfc_pin.identify.base import BaseParameters
 from sfc_pin.identify.regressor import ParameterLayout
 
@@ -69,13 +69,13 @@ def is_consistent(dynamic: npt.ArrayLike) -> bool:
 def log_cholesky(dynamic: npt.ArrayLike) -> np.ndarray:
     """The log-Cholesky parameters (``pin.LogCholeskyParameters`` order: ``alpha, d1, d2,
     d3, s12, s23, s13, t1, t2, t3``) of ten consistent inertial parameters; an inconsistent
-    body raises InputError."""
+    body raises SettingsError."""
     j = pin.PseudoInertia.FromDynamicParameters(np.asarray(dynamic, dtype=float)).toMatrix()
     flip = np.eye(4)[::-1]
     try:
         lower = np.linalg.cholesky(flip @ j @ flip)
     except np.linalg.LinAlgError:
-        raise InputError("inertial parameters: the pseudo-inertia is not positive definite",
+        raise SettingsError("inertial parameters: the pseudo-inertia is not positive definite",
                          field="inertia") from None
     u = flip @ lower @ flip  # upper triangular, J = U U^T
     e = u[3, 3]
@@ -129,7 +129,7 @@ def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
     nom = np.asarray(nominal, dtype=float)
     nb, n = layout.nv, layout.size
     if nom.shape != (n,) or b.shape != (base.count,) or cov.shape != (b.size, b.size):
-        raise InputError("consistent_parameters: shapes of beta, covariance and nominal do "
+        raise SettingsError("consistent_parameters: shapes of beta, covariance and nominal do "
                          "not match the layout", field="beta")
     theta0 = np.concatenate([_start(nom[10 * i:10 * i + 10]) for i in range(nb)])
     rest0 = nom[layout.n_inertial:]

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from sfc_pin.errors import InputError
+from sfc_pin.errors import SettingsError
 
 __all__ = ["STICTION_SPEED", "BaseFit", "fit_base"]
 
@@ -62,13 +62,13 @@ def fit_base(y_base: npt.ArrayLike, tau: npt.ArrayLike, sliding: npt.ArrayLike,
     t = np.asarray(tau, dtype=float).reshape(-1)
     keep = np.asarray(sliding, dtype=bool).reshape(-1)
     if y.shape[0] != t.size or keep.size != t.size:
-        raise InputError(f"regressor rows {y.shape[0]}, torques {t.size}, velocities "
+        raise SettingsError(f"regressor rows {y.shape[0]}, torques {t.size}, velocities "
                          f"{keep.size}: expected one row per joint and sample",
                          field="tau")
     joint = np.tile(np.arange(nv), t.size // nv)[keep]
     y, t = y[keep], t[keep]
     if y.shape[0] < y.shape[1]:
-        raise InputError(f"{y.shape[0]} torque rows for {y.shape[1]} base parameters: "
+        raise SettingsError(f"{y.shape[0]} torque rows for {y.shape[1]} base parameters: "
                          "record a longer or richer motion", field="tau", value=y.shape[0])
     beta = np.linalg.lstsq(y, t, rcond=None)[0]
     residual = t - y @ beta

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.ndimage
 import scipy.signal
 
-from sfc_pin.errors import InputError, SettingsError
+from sfc_pin.errors import SettingsError
 from sfc_pin.identify.fit import STICTION_SPEED
 from sfc_pin.identify.recording import Recording
 
@@ -115,7 +115,7 @@ def process(recording: Recording, settings: ProcessingSettings | None = None) ->
     window = 2 * max(3, round(0.005 * fs)) + 1  # about 10 ms, at least 7 samples
     edge = max(math.ceil(s.edge / dt), window)
     if recording.t.size <= 2 * edge + window:
-        raise InputError(f"recording: {recording.t.size} samples over "
+        raise SettingsError(f"recording: {recording.t.size} samples over "
                          f"{recording.t[-1] - recording.t[0]:.3g} s; at least "
                          f"{2 * s.edge:.3g} s more than the filter's ends are needed",
                          field="t", value=recording.t.size)

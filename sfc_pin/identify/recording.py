@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from sfc_pin.errors import ConfigError, InputError, RobotFileNotFoundError
+from sfc_pin.errors import RobotFileNotFoundError, SettingsError
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import _read_table
 
@@ -57,21 +57,21 @@ class Recording:
         for name, value in arrays.items():
             arr = np.array(value, dtype=float)
             if arr.shape != shape:
-                raise InputError(f"recording {name}: expected shape {shape}, got "
+                raise SettingsError(f"recording {name}: expected shape {shape}, got "
                                  f"{arr.shape}", field=name, value=arr.shape)
             bad = np.argwhere(~np.isfinite(arr))
             if bad.size:
                 k, i = (int(x) for x in bad[0])
-                raise InputError(f"recording {name}: sample {k}, joint {names[i]!r}: "
+                raise SettingsError(f"recording {name}: sample {k}, joint {names[i]!r}: "
                                  f"non-finite value {arr[k, i]}", field=name)
             arr.flags.writeable = False
             object.__setattr__(self, name, arr)
         if t.size < 3 or not np.all(np.isfinite(t)):
-            raise InputError(f"recording t: expected at least 3 finite times, got {t.size}",
+            raise SettingsError(f"recording t: expected at least 3 finite times, got {t.size}",
                              field="t")
         step = np.diff(t)
         if np.any(step <= 0) or np.ptp(step) > SAMPLING_TOLERANCE * np.mean(step) + 1e-12:
-            raise InputError("recording t: expected evenly spaced, increasing times "
+            raise SettingsError("recording t: expected evenly spaced, increasing times "
                              f"(periods from {step.min():.6g} to {step.max():.6g} s)",
                              field="t")
         t.flags.writeable = False
@@ -103,7 +103,7 @@ def _columns(names: tuple[str, ...], header: list[str], robot: Robot,
         if index is None:
             if not required:
                 return None
-            raise ConfigError(f"{path}: no column {prefixes[0]}{joint}; a log's header names "
+            raise SettingsError(f"{path}: no column {prefixes[0]}{joint}; a log's header names "
                               "t, q_<joint>, tau_<joint> (v_<joint> optional) for the joints "
                               f"{', '.join(robot.joint_names)}", field="log", value=path)
         out.append(index)
@@ -117,24 +117,24 @@ def read_log(path: str | os.PathLike[str], robot: Robot, *, held: bool = True) -
 
     Raises:
         RobotFileNotFoundError: no such file.
-        ConfigError: a file that is not such a log (missing columns or keys, joints that
+        SettingsError: a file that is not such a log (missing columns or keys, joints that
             are not the robot's).
-        InputError: non-finite values, or times not evenly spaced.
+        SettingsError: non-finite values, or times not evenly spaced.
     """
     text = os.fspath(path)
     if not os.path.exists(text):
         raise RobotFileNotFoundError(text, "log file")
     if not os.path.isfile(text):
-        raise ConfigError(f"log file {text}: not a regular file", field="log", value=text)
+        raise SettingsError(f"log file {text}: not a regular file", field="log", value=text)
     if text.lower().endswith(".npz"):
         return _read_npz(text, robot, held)
     try:
         header, data = _read_table(text, "log file")
     except ValueError as exc:
-        raise ConfigError(str(exc), field="log", value=text) from None
+        raise SettingsError(str(exc), field="log", value=text) from None
     names = tuple(header)
     if "t" not in names:
-        raise ConfigError(f"{text}: no column t; a log's header names t, q_<joint>, "
+        raise SettingsError(f"{text}: no column t; a log's header names t, q_<joint>, "
                           "tau_<joint>", field="log", value=text)
     q = _columns(names, header, robot, ("q_", "positions_"), text, True)
     tau = _columns(names, header, robot, ("tau_",), text, True)
@@ -150,23 +150,23 @@ def _read_npz(path: str, robot: Robot, held: bool) -> Recording:
             arrays = {k: np.asarray(npz[k]) for k in ("t", "positions", "v", "tau",
                                                       "joint_names") if k in npz.files}
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise ConfigError(f"{path}: not a readable NPZ file: {exc}", field="log",
+        raise SettingsError(f"{path}: not a readable NPZ file: {exc}", field="log",
                           value=path) from None
     missing = [k for k in ("t", "positions", "tau", "joint_names") if k not in arrays]
     if missing:
-        raise ConfigError(f"{path}: no {', '.join(missing)} in the NPZ; expected what "
+        raise SettingsError(f"{path}: no {', '.join(missing)} in the NPZ; expected what "
                           "`track --npz` writes", field="log", value=path)
     names = [str(n) for n in np.atleast_1d(arrays["joint_names"])]
     unknown = [j for j in robot.joint_names if j not in names]
     if unknown:
-        raise ConfigError(f"{path}: records joints {', '.join(names)}; the robot's "
+        raise SettingsError(f"{path}: records joints {', '.join(names)}; the robot's "
                           f"{', '.join(unknown)} are not among them", field="log", value=path)
     order = [names.index(j) for j in robot.joint_names]
 
     def columns(key: str) -> npt.NDArray[np.float64]:
         arr = np.asarray(arrays[key], dtype=float)
         if arr.ndim != 2 or arr.shape[1] != len(names):
-            raise ConfigError(f"{path}: {key} has shape {arr.shape}, expected (T, "
+            raise SettingsError(f"{path}: {key} has shape {arr.shape}, expected (T, "
                               f"{len(names)})", field="log", value=path)
         return arr[:, order]
 

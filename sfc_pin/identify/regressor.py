@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import InputError
+from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 
@@ -78,7 +78,7 @@ class ParameterLayout:
 def layout_of(robot: Robot) -> ParameterLayout:
     """The parameter layout of ``robot`` (whose every joint moves one body)."""
     if robot.model.njoints - 1 != robot.nv:
-        raise InputError(f"robot {robot.name!r}: expected one degree of freedom per joint",
+        raise SettingsError(f"robot {robot.name!r}: expected one degree of freedom per joint",
                          field="robot", value=robot.name)
     joints = robot.joint_names
     names = [f"{j}.{p}" for j in joints for p in INERTIAL_NAMES]
@@ -112,7 +112,7 @@ def regressor(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike
     qa, va, aa = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, v, a))
     nv = robot.nv
     if qa.shape[1:] != (nv,) or va.shape != qa.shape or aa.shape != qa.shape:
-        raise InputError(f"q, v, a: expected shapes (T, {nv}) each, got {qa.shape}, "
+        raise SettingsError(f"q, v, a: expected shapes (T, {nv}) each, got {qa.shape}, "
                          f"{va.shape}, {aa.shape}", field="q")
     model = robot.model
     dat = model.createData() if data is None else data

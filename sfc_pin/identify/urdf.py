@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import InputError, RobotError
+from sfc_pin.errors import RobotError, SettingsError
 from sfc_pin.identify.regressor import layout_of
 from sfc_pin.model.robot import Robot
 
@@ -84,16 +84,16 @@ def urdf_with_parameters(robot: Robot, parameters: npt.ArrayLike) -> str:
 
     Raises:
         RobotError: the source URDF cannot be read or lacks a joint of the robot.
-        InputError: ``parameters`` of the wrong size, or negative friction.
+        SettingsError: ``parameters`` of the wrong size, or negative friction.
     """
     layout = layout_of(robot)
     p = np.asarray(parameters, dtype=float)
     if p.shape != (layout.size,) or not np.all(np.isfinite(p)):
-        raise InputError(f"parameters: expected {layout.size} finite values, got shape "
+        raise SettingsError(f"parameters: expected {layout.size} finite values, got shape "
                          f"{p.shape}", field="parameters")
     viscous, coulomb = p[layout.viscous], p[layout.coulomb]
     if np.any(viscous < 0) or np.any(coulomb < 0):
-        raise InputError("parameters: friction must be >= 0", field="parameters")
+        raise SettingsError("parameters: friction must be >= 0", field="parameters")
     source = Path(robot.source)
     try:
         tree = ET.parse(source)

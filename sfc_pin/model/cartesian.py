@@ -23,11 +23,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import (
-    MissingDependencyError,
-    SettingsError,
-    TrajectoryError,
-)
+from sfc_pin.errors import MissingDependencyError, SettingsError, TrajectoryError
 from sfc_pin.model.frames import with_unique_frame_names
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import (

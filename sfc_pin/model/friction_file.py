@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.errors import ConfigError, UnknownNameError
+from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.files import read_input
 
 if sys.version_info >= (3, 11):
@@ -67,30 +67,30 @@ def sidecar_path(urdf: str | Path) -> Path:
 def _number(where: str, key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or \
             not math.isfinite(value) or value < 0:
-        raise ConfigError(f"{where}: {key}: expected a finite number >= 0, got {value!r}")
+        raise SettingsError(f"{where}: {key}: expected a finite number >= 0, got {value!r}")
     return float(value)
 
 
 def read_static_friction(path: str | Path, joint_names: list[str]) -> StaticFriction:
     """Parse and check a friction sidecar; ``joint_names`` are every joint of the URDF."""
     where = str(path)
-    data = read_input(path, what="friction file", limit=MAX_FRICTION_BYTES, error=ConfigError)
+    data = read_input(path, what="friction file", limit=MAX_FRICTION_BYTES, error=SettingsError)
     try:
         document = tomllib.loads(data.decode("utf-8"))
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{where}: invalid TOML: {exc}") from exc
+        raise SettingsError(f"{where}: invalid TOML: {exc}") from exc
     except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{where}: cannot read the file: {exc}") from exc
+        raise SettingsError(f"{where}: cannot read the file: {exc}") from exc
     unknown = sorted(set(document) - {"joints", "stribeck_velocity"})
     if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; "
+        raise SettingsError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; "
                           "expected stribeck_velocity and [joints.NAME] tables")
     vs = document.get("stribeck_velocity", DEFAULT_STRIBECK_VELOCITY)
     if _number(where, "stribeck_velocity", vs) <= 0:
-        raise ConfigError(f"{where}: stribeck_velocity: expected > 0, got {vs!r}")
+        raise SettingsError(f"{where}: stribeck_velocity: expected > 0, got {vs!r}")
     tables = document.get("joints", {})
     if not isinstance(tables, dict):
-        raise ConfigError(f"{where}: joints: expected tables [joints.NAME]")
+        raise SettingsError(f"{where}: joints: expected tables [joints.NAME]")
     joints = []
     for name, table in tables.items():
         if name not in joint_names:
@@ -98,7 +98,7 @@ def read_static_friction(path: str | Path, joint_names: list[str]) -> StaticFric
                                    f"{', '.join(joint_names)}", field="joints", value=name,
                                    known=joint_names)
         if not isinstance(table, dict) or set(table) != set(_JOINT_KEYS):
-            raise ConfigError(f"{where}: joints.{name}: expected exactly the keys "
+            raise SettingsError(f"{where}: joints.{name}: expected exactly the keys "
                               f"{', '.join(_JOINT_KEYS)}")
         joints.append((name, (_number(where, f"joints.{name}.static_pos", table["static_pos"]),
                                _number(where, f"joints.{name}.static_neg",

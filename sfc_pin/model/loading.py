@@ -27,11 +27,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from sfc_pin.errors import (
-    RobotError,
-    RobotFileNotFoundError,
-    UnknownNameError,
-)
+from sfc_pin.errors import RobotError, RobotFileNotFoundError, UnknownNameError
 from sfc_pin.files import read_input
 from sfc_pin.model.friction_file import StaticFriction, read_static_friction, sidecar_path
 from sfc_pin.model.robot import JointInfo, JointKind, Robot

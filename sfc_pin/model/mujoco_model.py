@@ -48,11 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from sfc_pin.errors import (
-    MissingDependencyError,
-    RobotError,
-    SettingsError,
-)
+from sfc_pin.errors import MissingDependencyError, RobotError, SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 

@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import FrameNotFound, InputError, RobotError
+from sfc_pin.errors import FrameNotFound, RobotError, SettingsError
 from sfc_pin.model.frames import frame_id as _frame_id
 
 __all__ = ["SINGULAR_INERTIA", "JointInfo", "JointKind", "Robot"]
@@ -174,7 +174,7 @@ class Robot:
         """Configuration(s) ``q`` [..., nq] from joint positions [..., nv] in [rad] or [m]."""
         theta = np.asarray(positions, dtype=float)
         if theta.shape[-1] != self.nv:
-            raise InputError(f"positions: expected {self.nv} joint positions, got shape "
+            raise SettingsError(f"positions: expected {self.nv} joint positions, got shape "
                              f"{theta.shape}", field="positions", value=theta.shape)
         if not self._continuous.any():
             return theta.copy()

@@ -18,7 +18,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.errors import ConfigError, RobotFileNotFoundError
+from sfc_pin.errors import RobotFileNotFoundError, SettingsError
 from sfc_pin.files import read_input
 from sfc_pin.model.friction_file import sidecar_path
 from sfc_pin.model.loading import robot_file
@@ -38,10 +38,10 @@ def sha256(path: str | os.PathLike[str], what: str = "input file") -> str:
 
     Raises:
         RobotFileNotFoundError: no such file.
-        ConfigError: a directory, FIFO, device or socket, or a file larger than
+        SettingsError: a directory, FIFO, device or socket, or a file larger than
             :data:`MAX_HASHED_BYTES` (:func:`sfc_pin.files.read_input`).
     """
-    data = read_input(path, what=what, limit=MAX_HASHED_BYTES, error=ConfigError)
+    data = read_input(path, what=what, limit=MAX_HASHED_BYTES, error=SettingsError)
     return hashlib.sha256(data).hexdigest()
 
 

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from sfc_pin.errors import InputError, SettingsError
+from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.loading import ARM_URDF
 from sfc_pin.runs.execute import RunOutcome, build, execute
@@ -81,7 +81,7 @@ class ExperimentOutcome:
 
     def __post_init__(self) -> None:
         if set(self.outcomes) != set(CONTROLLERS):
-            raise InputError(f"outcomes: expected one per law {list(CONTROLLERS)}, got "
+            raise SettingsError(f"outcomes: expected one per law {list(CONTROLLERS)}, got "
                              f"{list(self.outcomes)}", field="outcomes",
                              value=list(self.outcomes))
         object.__setattr__(self, "outcomes", MappingProxyType(dict(self.outcomes)))

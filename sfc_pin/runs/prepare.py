@@ -20,7 +20,7 @@ import numpy as np
 from sfc_pin.control.design import BankDesign, default_motion, design_bank
 from sfc_pin.control.noise import SensorNoise
 from sfc_pin.control.registry import ESTIMATING_LAWS
-from sfc_pin.errors import ConfigError, SettingsError, TrajectoryError
+from sfc_pin.errors import SettingsError, TrajectoryError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
@@ -154,7 +154,7 @@ def check_stability(bank: SectorialFuzzyBank, source: str, allow: bool) -> None:
     message = (f"the bank in {source} fails the conditions of the stability proof for "
                f"joint(s) {failing} (sfc-pin check {source} shows where)")
     if not allow:
-        raise ConfigError(f"{message}; pass --allow-unstable to run it anyway")
+        raise SettingsError(f"{message}; pass --allow-unstable to run it anyway")
     warnings.warn(message, UserWarning, stacklevel=3)
 
 

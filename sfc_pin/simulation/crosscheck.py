@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from sfc_pin.errors import InputError, RobotError
+from sfc_pin.errors import RobotError, SettingsError
 from sfc_pin.model.robot import Robot
 
 __all__ = ["CONDITION_FACTOR", "MAX_CONDITION", "MAX_SAMPLES", "TOLERANCE", "CrosscheckReport",
@@ -145,7 +145,7 @@ def _check_count(value: Any, name: str, minimum: int, maximum: int | None = None
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum \
             or (maximum is not None and value > maximum):
         top = "" if maximum is None else f" and <= {maximum:,}"
-        raise InputError(f"{name}: expected an integer >= {minimum}{top}, got {value!r}",
+        raise SettingsError(f"{name}: expected an integer >= {minimum}{top}, got {value!r}",
                          field=name, value=value)
     return int(value)
 
@@ -182,7 +182,7 @@ def crosscheck(robot: Robot, samples: int = 100, seed: int = 0,
     """Compare Pinocchio and MuJoCo on ``robot`` at ``samples`` random states.
 
     Raises:
-        InputError: ``samples`` < 1 or ``seed`` < 0. MissingDependencyError: no MuJoCo.
+        SettingsError: ``samples`` < 1 or ``seed`` < 0. MissingDependencyError: no MuJoCo.
         RobotError: MuJoCo cannot compile the robot; M(q) is singular (as ``track``
             refuses it), or cond(M) exceeds MAX_CONDITION at a state: too ill-conditioned to
             compare (``field="inertia"``, ``value`` the joints moving almost no mass).

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from sfc_pin.errors import InputError
+from sfc_pin.errors import SettingsError
 
 __all__ = ["EventRecovery", "event_recovery"]
 
@@ -45,21 +45,21 @@ def event_recovery(t: npt.ArrayLike, error: npt.ArrayLike, times: Sequence[float
     samples from its time to the next event's time (or the last sample).
 
     Raises:
-        InputError: shapes that do not match, times not increasing, a bound not > 0.
+        SettingsError: shapes that do not match, times not increasing, a bound not > 0.
     """
     ts = np.asarray(t, dtype=float)
     e = np.abs(np.asarray(error, dtype=float))
     if e.ndim == 1:
         e = e[:, None]
     if ts.ndim != 1 or e.shape[0] != ts.size:
-        raise InputError(f"event recovery: expected errors of shape ({ts.size}, nv), got "
+        raise SettingsError(f"event recovery: expected errors of shape ({ts.size}, nv), got "
                          f"{e.shape}", field="error", value=e.shape)
     events = [float(x) for x in times]
     if any(b <= a for a, b in itertools.pairwise(events)):
-        raise InputError(f"event recovery: event times must increase, got {events}",
+        raise SettingsError(f"event recovery: event times must increase, got {events}",
                          field="times", value=events)
     if not (math.isfinite(bound) and bound > 0):
-        raise InputError(f"event recovery: expected a bound > 0, got {bound!r}",
+        raise SettingsError(f"event recovery: expected a bound > 0, got {bound!r}",
                          field="bound", value=bound)
     worst = e.max(axis=1, initial=0.0)
     out = []

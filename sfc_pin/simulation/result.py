@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from sfc_pin import outputs
-from sfc_pin.errors import InputError
+from sfc_pin.errors import SettingsError
 
 __all__ = ["SimulationResult", "TrackingMetrics", "tracking_metrics"]
 
@@ -86,17 +86,17 @@ class SimulationResult:
         samples, nv = self.positions.shape if self.positions.ndim == 2 else (-1, -1)
         for name in ("v", "q_d", "v_d", "error", "tau_cmd", "tau"):
             if getattr(self, name).shape != (samples, nv):
-                raise InputError(f"{name}: expected shape ({samples}, {nv}), got "
+                raise SettingsError(f"{name}: expected shape ({samples}, {nv}), got "
                                  f"{getattr(self, name).shape}", field=name)
         if self.t.shape != (samples,):
-            raise InputError(f"t: expected shape ({samples},), got {self.t.shape}",
+            raise SettingsError(f"t: expected shape ({samples},), got {self.t.shape}",
                              field="t")
         if self.q.shape[0] != samples or self.q_d_config.shape != self.q.shape:
-            raise InputError(f"q, q_d_config: expected ({samples}, nq) each, got "
+            raise SettingsError(f"q, q_d_config: expected ({samples}, nq) each, got "
                              f"{self.q.shape} and {self.q_d_config.shape}", field="q")
         if len(self.joint_names) != nv or len(self.units) != nv or \
                 self.torque_limit.shape != (nv,) or np.asarray(self.joint_range).shape != (nv,):
-            raise InputError(f"joint_names, units, torque_limit, joint_range: expected {nv} "
+            raise SettingsError(f"joint_names, units, torque_limit, joint_range: expected {nv} "
                              "each",
                              field="joint_names")
         object.__setattr__(self, "joint_names", tuple(self.joint_names))

@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sfc_pin.control.laws import TrackingController
-from sfc_pin.errors import InputError, SettingsError, SimulationError
+from sfc_pin.errors import SettingsError, SimulationError
 from sfc_pin.kernels import clip as _clip
 from sfc_pin.model.trajectory import DesiredMotion, Trajectory, position_range
 from sfc_pin.simulation.actuation import Actuator
@@ -172,7 +172,7 @@ def _loop(run: _Run, stop: StopCondition | None, progress: Progress | None,
             q = pm if euclidean else robot.configuration(pm)
         try:
             asked = torque(q, v, qd_k, vd_k, ad_k)
-        except InputError as exc:  # a state or measurement gone non-finite
+        except SettingsError as exc:  # a state or measurement gone non-finite
             return (k + 1, f"the controller refused its inputs at t = {run.t[k]:.4g} s: "
                            f"{exc}", True)
         if _clip(tau, cmd, asked, limit) < 0:

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from sfc_pin.errors import InputError, ViewerError
+from sfc_pin.errors import SettingsError, ViewerError
 from sfc_pin.model.robot import Robot
 from sfc_pin.viz.meshcat_server import STOP_TIMEOUT, MeshcatServer, meshcat_modules, start_meshcat
 from sfc_pin.viz.scene import (
@@ -91,18 +91,18 @@ def _motion(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
     """Checked copies of the times [s] and configurations (T, nq)."""
     ta = np.array(t, dtype=float)
     if ta.ndim != 1 or ta.size == 0:
-        raise InputError(f"t must be a non-empty 1-D array of times [s]; got shape "
+        raise SettingsError(f"t must be a non-empty 1-D array of times [s]; got shape "
                          f"{ta.shape}", field="t")
     if not np.all(np.isfinite(ta)) or np.any(np.diff(ta) < 0.0):
-        raise InputError("t must be finite and non-decreasing", field="t")
+        raise SettingsError("t must be finite and non-decreasing", field="t")
 
     def configurations(name: str, value: npt.ArrayLike) -> np.ndarray:
         arr = np.array(value, dtype=float)
         if arr.shape != (ta.size, robot.nq):
-            raise InputError(f"{name} must have shape ({ta.size}, {robot.nq}), one "
+            raise SettingsError(f"{name} must have shape ({ta.size}, {robot.nq}), one "
                              f"configuration per time; got {arr.shape}", field=name)
         if not np.all(np.isfinite(arr)):
-            raise InputError(f"{name} holds non-finite values", field=name)
+            raise SettingsError(f"{name} holds non-finite values", field=name)
         return arr
 
     qa = configurations("q", q)
@@ -153,7 +153,7 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
     if not isinstance(server, MeshcatServer) or server.closed:
         raise ViewerError(f"server must be a running MeshcatServer; got {server!r}")
     if not (np.isfinite(speed) and speed > 0.0):
-        raise InputError(f"speed must be a positive number; got {speed!r}",
+        raise SettingsError(f"speed must be a positive number; got {speed!r}",
                          field="speed", value=speed)
     ta, qa, qg = _motion(robot, t, q, q_ghost)
     scene = LiveScene(server.vis, robot, ta, qa, qg, frame=frame,
@@ -205,13 +205,13 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
         playing once loaded.
     """
     if not (np.isfinite(fps) and fps > 0.0):
-        raise InputError(f"fps must be a positive number [1/s]; got {fps!r}", field="fps",
+        raise SettingsError(f"fps must be a positive number [1/s]; got {fps!r}", field="fps",
                          value=fps)
     ta, qa, qg = _motion(robot, t, q, q_ghost)
     mods = meshcat_modules()
     frames = _frame_samples(ta, fps)
     if payload_body is not None and np.shape(payload_body.mass) != ta.shape:
-        raise InputError(f"payload_body.mass must have one mass [kg] per sample, shape "
+        raise SettingsError(f"payload_body.mass must have one mass [kg] per sample, shape "
                          f"{ta.shape}; got {np.shape(payload_body.mass)}", field="payload_body")
     commands = replay_commands(robot, ta, qa, qg, frames, fps, frame=frame,
                                payload=payload_body)

@@ -197,21 +197,21 @@ def _rerun_spec(path: str, accept_changed: bool) -> RunSpec:
     warning when ``accept_changed``)."""
     import json
 
-    from sfc_pin.errors import ConfigError, SettingsError
+    from sfc_pin.errors import SettingsError
     from sfc_pin.files import read_input
     from sfc_pin.runs.inputs import changed_inputs
 
     data = read_input(path, what="--rerun file",
-                      limit=MAX_RERUN_BYTES, error=ConfigError)
+                      limit=MAX_RERUN_BYTES, error=SettingsError)
     try:
         record = json.loads(data.decode("utf-8"))
     except RecursionError:
-        raise ConfigError(f"--rerun: {path} is nested too deeply to be a `track --json` "
+        raise SettingsError(f"--rerun: {path} is nested too deeply to be a `track --json` "
                           "file") from None
     except (UnicodeDecodeError, ValueError) as exc:
-        raise ConfigError(f"--rerun: {path} is not a readable JSON file: {exc}") from None
+        raise SettingsError(f"--rerun: {path} is not a readable JSON file: {exc}") from None
     if not isinstance(record, dict) or not isinstance(record.get("run"), dict):
-        raise ConfigError(f"--rerun: {path} holds no run (a `track --json` file has one "
+        raise SettingsError(f"--rerun: {path} holds no run (a `track --json` file has one "
                           "under \"run\")")
     try:
         spec = RunSpec.from_dict(record["run"])
@@ -219,7 +219,7 @@ def _rerun_spec(path: str, accept_changed: bool) -> RunSpec:
         raise SettingsError(f"--rerun: {path}: {exc}", field="run") from None
     changed = changed_inputs(spec, record.get("inputs"), record=path)
     if changed and not accept_changed:
-        raise ConfigError(f"--rerun: {changed[0]} is not the one {path} records (its "
+        raise SettingsError(f"--rerun: {changed[0]} is not the one {path} records (its "
                           "SHA-256 differs); --rerun-changed runs it as it is now",
                           field="inputs", value=changed)
     for what in changed:
