@@ -39,21 +39,6 @@ GRAVITY_BOUND = {"tiago_dual"}
 
 
 
-@pytest.fixture(scope="module", autouse=True)
-def one_blas_thread():
-    """One BLAS thread for the sweep: the designs' small dense problems (the low-gravity
-    posture's least squares, its SVDs) are many times slower with a thread per core when
-    the cores are shared (two test workers, other processes), as identification's are
-    (sfc_pin.identify.pipeline)."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # the test extra has it; the sweep runs the same without
-        yield
-        return
-    with threadpool_limits(1, "blas"):
-        yield
-
-
 def load_for_tracking(name: str, lock: tuple[str, ...] = ()) -> tuple[sfc_pin.Robot, bool]:
     """The robot as the sweep tracks it (its default locks plus ``lock``; a floating root
     welded) and whether it was welded; raises the loader's error for the others."""

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from sfc_pin.blas_threads import one_blas_thread
 from sfc_pin.control.allocation import (
     FALLBACK_OUTPUT,
     UNLIMITED_OUTPUT,
@@ -95,6 +96,7 @@ NOISE_SIGMAS = 2.0
 _UNMET_NOTE = "the demanded output bound is not met"
 
 
+@one_blas_thread()
 def low_gravity_posture(robot: Robot, start: np.ndarray) -> np.ndarray:
     """Joint positions [rad] or [m] near ``start``, inside the limits, that minimise
     ``sum_i (g_i(q) / limit_i)^2`` (analytic gravity derivatives): a posture the actuators
@@ -224,6 +226,7 @@ def carried_payload(robot: Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, f
     return float(np.min(room))
 
 
+@one_blas_thread()
 def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                 dt: float = 1e-3, omega: float | None = None, margin: float = DEFAULT_MARGIN,
                 payload: float | None = None, payload_frame: str | None = None,
@@ -422,6 +425,7 @@ class DefaultMotion:
         object.__setattr__(self, "notes", tuple(self.notes))
 
 
+@one_blas_thread()
 def default_motion(robot: Robot, duration: float, *, dt: float = 1e-3,
                    payload: float | None = None, payload_frame: str | None = None,
                    noise: SensorNoise | None = None) -> DefaultMotion:

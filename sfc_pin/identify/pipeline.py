@@ -12,14 +12,14 @@ least-squares fit (:mod:`~sfc_pin.identify.fit`), the physically consistent para
 
 from __future__ import annotations
 
-import contextlib
 import os
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from sfc_pin.blas_threads import one_blas_thread
 from sfc_pin.errors import RobotError, SettingsError
 from sfc_pin.identify.acquisition import Measurement, record_truth
 from sfc_pin.identify.base import BaseParameters, base_parameters
@@ -46,20 +46,6 @@ HELD_OUT_SHARE = 0.25
 
 #: Told each step's name as it starts (a progress display).
 Step = Callable[[str], None]
-
-
-@contextlib.contextmanager
-def _one_blas_thread() -> Iterator[None]:
-    """One BLAS thread while the small dense problems of identification run (threadpoolctl,
-    when installed: many threads on matrices this size are tens of times slower on a
-    shared machine); results are the same either way."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        yield
-        return
-    with threadpool_limits(1, "blas"):
-        yield
 
 
 @dataclass(frozen=True)
@@ -176,7 +162,7 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
         seconds[name] = now - clock[0]
         clock[0] = now
 
-    with _one_blas_thread():
+    with one_blas_thread():
         nominal_robot = robot if isinstance(robot, Robot) else load_robot(
             robot, lock_joints=lock, fixed_base=fixed_base, geometry=False)
         layout = layout_of(nominal_robot)
