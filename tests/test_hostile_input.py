@@ -25,6 +25,7 @@ def _files(folder: Path) -> dict[str, Path]:
                                         'lower="2" upper="1"'),
         "inertia.urdf": ARM.replace('ixx="1.266"', 'ixx="-1.266"'),
         "no_velocity.urdf": ARM.replace('velocity="6.2832"', "", 1),
+        "effort_neg.urdf": ARM.replace('effort="150"', 'effort="-3"'),
         "planar_mid.urdf": ARM.replace('<joint name="elbow" type="revolute">',
                                        '<joint name="elbow" type="planar">'),
         "latin1.csv": (HEADER + "0,0,0\n1,0.1\xe9,0.1\n").encode("latin-1"),
@@ -50,9 +51,11 @@ def _files(folder: Path) -> dict[str, Path]:
 PROBES = [
     (["track", "{nested.urdf}"], r"nested more than 32 deep"),
     (["track", "{mass_nan.urdf}"], r"link 'link1' <mass> value='nan'"),
-    (["track", "{lower_upper.urdf}"], r"joint 'shoulder' <limit> lower='2' is above"),
-    (["track", "{inertia.urdf}"], r"link 'link1' <inertia> has a negative principal moment"),
+    (["track", "{lower_upper.urdf}"], r"joint 'shoulder' has its lower limit 2 above"),
+    (["track", "{inertia.urdf}"], r"link 'link1' has a negative principal moment"),
     (["track", "{no_velocity.urdf}"], r"joint 'shoulder' <limit> has no velocity"),
+    (["track", "{effort_neg.urdf}"], r"effort_neg.urdf: Pinocchio cannot build the model: "
+                                     r".*min_effort are greater than max_effort"),
     (["track", "{planar_mid.urdf}", "--fixed-base"], r"planar joint inside the chain"),
     (["track", "cicese_arm2", "--trajectory", "{latin1.csv}"], r"line 3: byte 0xe9 is not"),
     (["track", "cicese_arm2", "--trajectory", "{close.csv}"], r"at least 1e-06 s apart"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -199,26 +200,76 @@ def _arm_text() -> str:
     return ARM_URDF.read_text()
 
 
-@pytest.mark.parametrize(("old", "new", "message"), [
-    ('value="23.902"', 'value="nan"', r"link 'link1' <mass> value='nan': expected 1 finite"),
-    ('value="23.902"', 'value="-1"', r"link 'link1' <mass> value='-1': expected a mass >= 0"),
-    ('ixx="1.266"', 'ixx="-1.266"', r"link 'link1' <inertia> has a negative principal moment"),
-    ('lower="-3.1416" upper="3.1416"', 'lower="2" upper="1"',
-     r"joint 'shoulder' <limit> lower='2' is above upper='1'"),
-    ('effort="150"', 'effort="-3"', r"joint 'shoulder' <limit> effort='-3': expected a value"),
-    ('<limit lower="-3.1416" upper="3.1416" effort="150" velocity="6.2832"/>', '',
-     r"joint 'shoulder' of type revolute has no <limit>"),
-])
-def test_non_physical_urdf_values_refused(tmp_path, old, new, message):
-    """Each non-physical or malformed number is refused before Pinocchio sees it, naming
-    the link or joint, the element and the attribute."""
-    text = _arm_text()
+def _refused_in_one_line(tmp_path, capfd, text: str, old: str, new: str, message: str):
+    """Loading ``text`` with ``old`` replaced by ``new`` raises one RobotError line that
+    names the file and matches ``message``, and nothing reaches standard error (fd 2)."""
     assert old in text
     path = tmp_path / "arm.urdf"
     path.write_text(text.replace(old, new, 1))
-    with pytest.raises(errors.RobotError, match=message) as info:
+    capfd.readouterr()
+    with pytest.raises(errors.RobotError,
+                       match=rf"^{re.escape(str(path))}: (.* )?{message}") as info:
         sfc_pin.load_robot(path)
     assert "\n" not in str(info.value)
+    assert capfd.readouterr().err == ""
+
+
+@pytest.mark.parametrize(("old", "new", "message"), [
+    ('value="23.902"', 'value="nan"', r"link 'link1' <mass> value='nan': expected 1 finite"),
+    ('value="23.902"', 'value="-1"', r"link 'link1' has mass -1 kg: expected a mass >= 0"),
+    ('ixx="1.266"', 'ixx="-1.266"',
+     r"link 'link1' has a negative principal moment of inertia -1.266 kg m\^2"),
+    ('lower="-3.1416" upper="3.1416"', 'lower="2" upper="1"',
+     r"joint 'shoulder' has its lower limit 2 above its upper limit 1"),
+    ('damping="2.288"', 'damping="-2"', r"joint 'shoulder' has damping -2: expected a value >= 0"),
+    ('<axis xyz="0 1 0"/>', '<axis xyz="0 0 0"/>', r"joint 'shoulder' has a zero <axis>"),
+    # urdfdom reads an <axis> without xyz as a zero axis, not as the default 1 0 0
+    ('<axis xyz="0 1 0"/>', '<axis/>', r"joint 'shoulder' has a zero <axis>"),
+    ('<limit lower="-3.1416" upper="3.1416" effort="150" velocity="6.2832"/>', '',
+     r"joint 'shoulder' of type revolute has no <limit>"),
+])
+def test_non_physical_urdf_values_refused(tmp_path, capfd, old, new, message):
+    """Each non-physical or malformed number is one RobotError line naming the file, the
+    link or joint and what is wrong (a malformed one, refused before Pinocchio sees it, with
+    the element and the attribute); nothing on standard error."""
+    _refused_in_one_line(tmp_path, capfd, _arm_text(), old, new, message)
+
+
+@pytest.mark.parametrize(("old", "new", "message"), [
+    ('effort="150"', 'effort="-3"', "min_effort are greater than max_effort"),
+    ('velocity="6.2832"', 'velocity="-1"', "min_velocity are greater than max_velocity"),
+    ('friction="7.17"', 'friction="-1"', "min_dry_friction are greater than max_dry_friction"),
+])
+def test_what_pinocchio_refuses_is_its_message_in_one_line(tmp_path, capfd, old, new,
+                                                           message):
+    """A negative effort, velocity or friction, which Pinocchio refuses itself (urdfdom
+    prints nothing), is one RobotError line naming the file with Pinocchio's message, and
+    nothing on standard error."""
+    _refused_in_one_line(tmp_path, capfd, _arm_text(), old, new,
+                         f"Pinocchio cannot build the model: .*{message}")
+
+
+@pytest.mark.parametrize(("link", "value", "joint"), [
+    ("tool", "-2", None), ("base", "-7", None), ("tool", "2", "tool_mount")])
+def test_links_fixed_to_others_are_checked_on_their_own(tmp_path, link, value, joint):
+    """A link fixed to its parent (the tool) or the root link, whose inertia Pinocchio keeps
+    in a frame rather than in a joint's body, is checked too: a negative mass is refused
+    naming that link; a positive one loads and adds to the body of the joint it is fixed
+    to."""
+    inertial = (f'<inertial><mass value="{value}"/><inertia ixx="0.01" ixy="0" ixz="0" '
+                'iyy="0.01" iyz="0" izz="0.01"/></inertial>')
+    path = tmp_path / "arm.urdf"
+    path.write_text(_arm_text().replace(f'<link name="{link}">',
+                                        f'<link name="{link}">{inertial}', 1))
+    if joint is None:
+        with pytest.raises(errors.RobotError, match=rf"link '{link}' has mass {value} kg"):
+            sfc_pin.load_robot(path)
+        return
+    robot = sfc_pin.load_robot(path)
+    reference = sfc_pin.load_robot(ARM_URDF)
+    body = robot.model.frames[robot.model.getFrameId(joint)].parentJoint
+    assert np.isclose(robot.model.inertias[body].mass,
+                      reference.model.inertias[body].mass + float(value))
 
 
 def test_triangle_inequality_warns(tmp_path):
@@ -279,6 +330,38 @@ _URDFDOM_ERRORS = [
      r"joint 'elbow' <mimic> has no joint attribute"),
     ('<parent link="base"/>', '<parent link="tool"/>',
      r"link\(s\) link1, link2, tool are not below the root link 'base'"),
+    ('<axis xyz="0 1 0"/>', '<axis xyz="0 nan 0"/>',
+     r"joint 'shoulder' <axis> xyz='0 nan 0': expected 3 finite numbers"),
+    ('effort="150"', 'effort="1e400"', r"joint 'shoulder' <limit> effort='1e400': expected 1"),
+    ('<limit lower="-3.1416"', '<calibration rising="x"/><limit lower="-3.1416"',
+     r"joint 'shoulder' <calibration> rising='x': expected 1 finite number"),
+    ('<limit lower="-3.1416"', '<safety_controller soft_lower_limit="-1"/><limit lower="-3.1416"',
+     r"joint 'shoulder' <safety_controller> has no k_velocity attribute"),
+    ('rgba="0.35 0.35 0.38 1"', 'rgba="-0.1 0.35 0.38 1"',
+     r"material 'pedestal_grey' <color> rgba='-0.1 0.35 0.38 1': expected 4 numbers in \[0, 1\]"),
+    ('<box size="0.16 0.06 0.80"/>', '<capsule radius="0.05" length="0.4"/>',
+     r"link 'base' <visual> has an unknown shape <capsule>; URDF 1.0 shapes are"),
+    ('<link name="tool">', '<link name="tool"><collision><geometry/></collision>',
+     r"link 'tool' <collision> <geometry> is empty"),
+]
+
+#: The same, for rules of later URDF versions.
+_URDFDOM_VERSION_ERRORS = [
+    ("1.2", 'lower="-3.1416" upper="3.1416"', 'lower="2" upper="1"',
+     r"joint 'shoulder' <limit> lower='2' is above upper='1'"),
+    ("1.2", 'lower="-3.1416" ', '',
+     r"joint 'shoulder' <limit> has no lower attribute; URDF 1.2 requires lower and upper"),
+    ("1.2", 'velocity="6.2832"', 'velocity="6.2832" jerk="-1"',
+     r"joint 'shoulder' <limit> jerk='-1': expected a value >= 0"),
+    ("1.2", '<box size="0.16 0.06 0.80"/>', '<box size="0.16 -0.06 0.80"/>',
+     r"link 'base' <box> size='0.16 -0.06 0.80': expected dimensions > 0"),
+    ("1.1", '<origin xyz="0 0 -0.091" rpy="0 0 0"/>',
+     '<origin xyz="0 0 -0.091" rpy="0 0 0" quat_xyzw="0 0 0 1"/>',
+     r"link 'link1' <origin> has both rpy and quat_xyzw"),
+    # urdfdom reads a zero quaternion silently as no rotation
+    ("1.1", '<origin xyz="0 0 -0.45" rpy="0 0 0"/>',
+     '<origin xyz="0 0 -0.45" quat_xyzw="0 0 0 0"/>',
+     r"joint 'elbow' <origin> quat_xyzw='0 0 0 0': expected a non-zero quaternion"),
 ]
 
 
@@ -287,15 +370,18 @@ def test_what_urdfdom_would_report_is_one_clear_error(tmp_path, capfd, old, new,
     """A file urdfdom would complain about on standard error (and for some of them load
     without the element) is refused before Pinocchio sees it: one RobotError line naming the
     link or joint, the element and the attribute, and nothing on standard error."""
-    text = _arm_text()
-    assert old in text
-    path = tmp_path / "arm.urdf"
-    path.write_text(text.replace(old, new, 1))
-    capfd.readouterr()
-    with pytest.raises(errors.RobotError, match=message) as info:
-        sfc_pin.load_robot(path)
-    assert "\n" not in str(info.value)
-    assert capfd.readouterr().err == ""
+    _refused_in_one_line(tmp_path, capfd, _arm_text(), old, new, message)
+
+
+@pytest.mark.parametrize(("version", "old", "new", "message"), _URDFDOM_VERSION_ERRORS)
+def test_what_urdfdom_would_report_in_later_versions(tmp_path, capfd, version, old, new,
+                                                     message):
+    """URDF 1.1's and 1.2's rules that urdfdom reports on standard error, and the zero
+    quaternion it reads silently as no rotation: one RobotError line, nothing on standard
+    error."""
+    text = _arm_text().replace('<robot name="cicese_arm2">',
+                               f'<robot name="cicese_arm2" version="{version}">')
+    _refused_in_one_line(tmp_path, capfd, text, old, new, message)
 
 
 def test_unreadable_mesh_is_one_clear_error(tmp_path, capfd):

@@ -1,14 +1,14 @@
 """Load a robot from a URDF file or an example-robot-data name into a :class:`Robot`.
 
-The file is read and parsed once; the XML tree is checked (:mod:`urdf_checks`: the numbers,
-the elements and attributes URDF requires, links and joints that exist, one tree, known joint
-types) before Pinocchio sees it, so that a bad file gets a clear error and Pinocchio's URDF
-parser (urdfdom, which reports problems on the process's standard error) is only given files
-it reads without a message. Mesh files that cannot be found are left out of the visual and
-collision models with a warning. The same tree, serialised once, gives Pinocchio's model and
-its visual and collision geometry (``pin.buildModelFromXML``, ``pin.buildGeomFromUrdfString``);
-the two geometry builds share one Coal ``CachedMeshLoader``, so a mesh file both name is
-parsed once.
+The file is read and parsed once. The XML tree is first refused for what Pinocchio's URDF
+parser (urdfdom) would report only on the process's standard error
+(:func:`urdf_checks.check_urdf`), so that it is only given files it reads without a message;
+what Pinocchio refuses itself is one RobotError line with its message, and the physics of the
+model it builds is checked on that model (:func:`urdf_checks.check_model`). Mesh files that
+cannot be found are left out of the visual and collision models with a warning. The same
+tree, serialised once, gives Pinocchio's model and its visual and collision geometry
+(``pin.buildModelFromXML``, ``pin.buildGeomFromUrdfString``); the two geometry builds share
+one Coal ``CachedMeshLoader``, so a mesh file both name is parsed once.
 
 Loading has no effect outside its result: no file descriptor, stream, signal or global
 setting is touched, so it is safe in threads (Dask workers) and their logs keep flowing.
@@ -16,12 +16,13 @@ setting is touched, so it is safe in threads (Dask workers) and their logs keep 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import difflib
 import os
 import warnings
 import xml.etree.ElementTree as ET
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +38,7 @@ from sfc_pin.model.urdf_checks import (
     URDF_JOINT_TYPES,
     NoEffortLimitWarning,
     NonPhysicalInertiaWarning,
+    check_model,
     check_urdf,
 )
 
@@ -153,7 +155,7 @@ def load_robot(source: str | os.PathLike[str], *,
     else:
         path, package_dirs, floating_root, srdf = _example_robot(text)
         name = text
-    root, mimics = _checked_urdf(path, warn_inertia=name is None)
+    root, mimics = _checked_urdf(path)
     robot_name = name or root.get("name") or path.stem
     if floating_root and not fixed_base:
         raise RobotError(
@@ -162,7 +164,12 @@ def load_robot(source: str | os.PathLike[str], *,
             "(command line: --fixed-base) to weld its root to the world", field="fixed_base",
             value=False)
     xml = _pinocchio_xml(path, root, package_dirs)
-    model, visual, collision = _pinocchio_models(path, xml, package_dirs, geometry)
+    with _pinocchio_errors(path):
+        model = pin.buildModelFromXML(xml)
+    # inertias that break the triangle inequality: not for example-robot-data robots, which
+    # ship some and which their user cannot edit
+    check_model(path, model, warn_inertia=name is None)
+    visual, collision = _geometry(path, model, xml, package_dirs, geometry)
     reference = _reference_posture(model, srdf)
     lock_joints = _lock_mimics(robot_name, {j: f for j, f in mimics.items()
                                             if j in model.names}, lock_joints)
@@ -187,23 +194,30 @@ def _positions(joints: tuple[JointInfo, ...], q: np.ndarray) -> np.ndarray:
                      else q[j.idx_q] for j in joints], dtype=float)
 
 
-def _pinocchio_models(path: Path, xml: str, package_dirs: list[str], geometry: bool = True
-                      ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
-    """Pinocchio's model and visual and collision geometry of the checked URDF text (empty
-    geometry unless ``geometry``)."""
-    try:
-        model = pin.buildModelFromXML(xml)
-        if not geometry:
-            return model, pin.GeometryModel(), pin.GeometryModel()
-        meshes = _mesh_loader()  # one for both: a mesh both name is read once
+def _geometry(path: Path, model: pin.Model, xml: str, package_dirs: list[str],
+              geometry: bool = True) -> tuple[pin.GeometryModel, pin.GeometryModel]:
+    """The visual and collision geometry of ``model`` from the checked URDF text (empty
+    unless ``geometry``)."""
+    if not geometry:
+        return pin.GeometryModel(), pin.GeometryModel()
+    meshes = _mesh_loader()  # one for both: a mesh both name is read once
+    with _pinocchio_errors(path):
         visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL,
                                              package_dirs=package_dirs, mesh_loader=meshes)
         collision = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.COLLISION,
                                                 package_dirs=package_dirs, mesh_loader=meshes)
+    return visual, collision
+
+
+@contextlib.contextmanager
+def _pinocchio_errors(path: Path) -> Iterator[None]:
+    """What Pinocchio refuses in a checked URDF (a negative effort, velocity or friction; a
+    mesh file that cannot be read) raised as one RobotError line with its message."""
+    try:
+        yield
     except (RuntimeError, ValueError) as exc:
         raise RobotError(f"{path}: Pinocchio cannot build the model: {_first_line(exc)}"
                          ) from exc
-    return model, visual, collision
 
 
 def _mesh_loader() -> object | None:
@@ -307,11 +321,9 @@ def _example_robot(name: str) -> tuple[Path, list[str], bool, tuple[Path, str] |
     return path, [str(Path(root).resolve()), share], bool(loader.free_flyer), srdf
 
 
-def _checked_urdf(path: Path, warn_inertia: bool = True) -> tuple[ET.Element, dict[str, str]]:
+def _checked_urdf(path: Path) -> tuple[ET.Element, dict[str, str]]:
     """The URDF's XML tree, read and parsed once and checked; and its mimic joints, each
-    with the joint it follows. ``warn_inertia``: warn about inertias that break the triangle
-    inequality (not for example-robot-data robots, which ship some and which their user
-    cannot edit)."""
+    with the joint it follows."""
     data = read_input(path, what="URDF file", limit=MAX_URDF_BYTES, error=RobotError)
     try:
         root = ET.fromstring(data)
@@ -321,7 +333,7 @@ def _checked_urdf(path: Path, warn_inertia: bool = True) -> tuple[ET.Element, di
         raise RobotError(f"{path}: cannot read the file: {exc}") from exc
     if root.tag != "robot":
         raise RobotError(f"{path}: the root element is <{root.tag}>, expected <robot>")
-    return root, check_urdf(path, root, warn_inertia)
+    return root, check_urdf(path, root)
 
 
 def _pinocchio_xml(path: Path, root: ET.Element, package_dirs: list[str]) -> str:

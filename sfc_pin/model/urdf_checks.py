@@ -1,18 +1,38 @@
-"""What a URDF must satisfy before Pinocchio reads it, checked element by element.
+"""URDF checks around Pinocchio's parser: what urdfdom would report is refused before it sees
+the file, what Pinocchio refuses itself is left to it, the physics is checked on the model.
 
-Nesting depth (walked without recursion), the ``version``, finite numbers in every origin,
-axis, limit, dynamics, mass, inertia, shape and color, physical inertias, ordered limits, the
-elements and attributes URDF requires, and the structure (links and joints that exist, one
-tree, known joint types); each failure is a :class:`RobotError` naming the link or joint, the
-element and the attribute. Joints without an effort limit and inertias that break only the
-triangle inequality are loaded with a warning.
+What Pinocchio (4.1, with urdfdom 6 and tinyxml2 11) does with a bad file, in
+``buildModelFromXML``, ``buildModelFromUrdf`` and the geometry builds alike:
 
-The rules are those of urdfdom, the parser inside Pinocchio, which reports a bad file on the
-process's standard error, not to its caller (and for some errors, e.g. a link's inertial
-without a mass, drops the element and carries on). A file these checks accept is parsed by
-urdfdom without a message, so nothing needs capturing when Pinocchio reads it. Numbers are
-read as urdfdom reads them (C locale: no ``nan``, ``inf``, hexadecimal, ``_`` or trailing
-spaces; vectors separated by spaces).
+- It refuses, with a ``ValueError`` that says only "The XML stream does not contain a valid
+  URDF model." (or "Unable to parse URDF"), malformed XML, nesting deeper than 500, a missing
+  ``<robot>`` or robot name, a version other than 1.0 to 1.2, no link, unnamed or repeated
+  links, joints or materials, unknown joint types, missing or unknown parent and child links,
+  two roots, a bad number anywhere in a joint, a revolute or prismatic joint without
+  ``<limit>``, a ``<limit>`` without effort or velocity, an empty ``<dynamics>``, URDF 1.2's
+  limit rules. urdfdom prints the reason on the process's standard error (file descriptor 2,
+  from C++), and only there.
+- It prints the reason the same way and drops the element: a link's ``<inertial>`` with a bad
+  number (``nan``, ``1e999``, ``0x10``, ``"23.9 "``, ``"0,0,1"``) or without ``<mass>``,
+  ``<inertia>`` or one of its six moments (the link then has no mass); a visual or collision
+  with a bad origin or shape, none or an unknown one, non-positive sizes in URDF 1.2; a
+  material's colour outside [0, 1] or without rgba.
+- It refuses with its own message, printing nothing, a negative effort, velocity or friction
+  ("Some components of min_effort are greater than max_effort").
+- It loads silently a negative mass or damping, a non-physical inertia, a lower position
+  limit above the upper one (before URDF 1.2), a zero axis (a joint that moves nothing), a
+  zero quaternion (read as no rotation) and links not below the root (left out of the model).
+
+Pinocchio's exception never carries urdfdom's reason, and capturing descriptor 2 around the
+parse would be process-wide: another thread's writes (a Dask worker's log) would be swallowed
+meanwhile, and the loader leaves descriptor 2 alone (parsing in a child process instead would
+cost a process per load). So :func:`check_urdf` refuses on the XML
+tree each file urdfdom would report, in one RobotError naming the link or joint, the element
+and the attribute, and urdfdom never sees such a file; numbers are read as urdfdom reads them
+(C locale: no ``nan``, ``inf``, hexadecimal, ``_`` or trailing spaces; vectors separated by
+spaces). Pinocchio's own refusals pass through the loader as one RobotError line.
+:func:`check_model` checks the physics of the model Pinocchio builds; the zero quaternion and
+the links left out leave no trace in the model, so :func:`check_urdf` refuses them.
 """
 
 from __future__ import annotations
@@ -20,19 +40,23 @@ from __future__ import annotations
 import re
 import warnings
 import xml.etree.ElementTree as ET
+from collections import Counter
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from sfc_pin.errors import RobotError
 
 __all__ = ["INERTIA_TOLERANCE", "MAX_URDF_DEPTH", "URDF_JOINT_TYPES", "URDF_VERSIONS",
-           "NoEffortLimitWarning", "NonPhysicalInertiaWarning", "check_urdf"]
+           "NoEffortLimitWarning", "NonPhysicalInertiaWarning", "check_model", "check_urdf"]
 
 URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 #: URDF versions (``<robot version=...>``, default 1.0) that Pinocchio's urdfdom reads.
 URDF_VERSIONS = ((1, 0), (1, 1), (1, 2))
-#: Deepest element nesting accepted in a URDF (real files nest about 5 deep).
+#: Deepest element nesting accepted in a URDF (real files nest about 5 deep; ElementTree
+#: serialises the tree for Pinocchio recursively, and tinyxml2 refuses beyond 500).
 MAX_URDF_DEPTH = 32
 #: Most negative principal moment of inertia accepted, with a warning, as rounding in a
 #: URDF [kg m^2] (and relative to the largest moment); beyond it the file is refused.
@@ -42,9 +66,32 @@ INERTIA_TOLERANCE = 1e-6
 _NUMBER = re.compile(r"[ \t\n\v\f\r]*[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 _VERSION = re.compile(r"[ \t\n\v\f\r]*([0-9]+)\.([0-9]+)")
 _INERTIA = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-_SHAPES = {"box": ("size",), "cylinder": ("radius", "length"), "sphere": ("radius",),
-           "mesh": (), "capsule": ("radius", "length")}
-_MOVING = ("revolute", "continuous", "prismatic")
+_SHAPES = ("box", "cylinder", "sphere", "mesh", "capsule")
+#: The numbers urdfdom reads in each element (attribute: how many), in every version.
+_NUMBERS: dict[str, dict[str, int]] = {
+    "origin": {"xyz": 3, "rpy": 3}, "axis": {"xyz": 3},
+    "limit": dict.fromkeys(("lower", "upper", "effort", "velocity"), 1),
+    "dynamics": {"damping": 1, "friction": 1}, "mimic": {"multiplier": 1, "offset": 1},
+    "safety_controller": dict.fromkeys(
+        ("soft_lower_limit", "soft_upper_limit", "k_position", "k_velocity"), 1),
+    "calibration": {"rising": 1, "falling": 1}, "mass": {"value": 1},
+    "inertia": dict.fromkeys(_INERTIA, 1), "box": {"size": 3},
+    "cylinder": {"radius": 1, "length": 1}, "sphere": {"radius": 1},
+    "capsule": {"radius": 1, "length": 1}, "mesh": {"scale": 3},
+}
+#: What later versions add: URDF 1.1 quaternion origins, URDF 1.2 limits of the motion.
+_NUMBERS_SINCE = {(1, 1): {"origin": {"quat_xyzw": 4}},
+                  (1, 2): {"limit": dict.fromkeys(("acceleration", "deceleration", "jerk"), 1)}}
+#: The attributes urdfdom requires of each element.
+_REQUIRED = {"mass": ("value",), "inertia": _INERTIA, "box": ("size",),
+             "cylinder": ("radius", "length"), "sphere": ("radius",),
+             "capsule": ("radius", "length"), "safety_controller": ("k_velocity",),
+             "mimic": ("joint",)}
+#: Where urdfdom reads those elements in a joint, by joint type (None: every type; a
+#: ``<limit>``: see _check_limit).
+_JOINT_ELEMENTS = {"origin": None, "axis": ("revolute", "continuous", "prismatic", "planar"),
+                   "dynamics": None, "mimic": None, "safety_controller": None,
+                   "calibration": None}
 
 
 class NonPhysicalInertiaWarning(UserWarning):
@@ -56,16 +103,100 @@ class NoEffortLimitWarning(UserWarning):
     """A URDF joint with ``effort="0"`` (or none): its torque is never clipped."""
 
 
-def check_urdf(path: Path, root: ET.Element, warn_inertia: bool = True) -> dict[str, str]:
-    """Check the parsed URDF ``root`` of file ``path``; returns its mimic joints, each with
-    the joint it follows. ``warn_inertia``: warn about inertias that break the triangle
-    inequality."""
+def check_urdf(path: Path, root: ET.Element) -> dict[str, str]:
+    """Refuse, in one RobotError, a parsed URDF ``root`` of file ``path`` that urdfdom would
+    report on standard error, or whose zero quaternion or links not below the root it would
+    load silently; returns its mimic joints, each with the joint it follows."""
     _check_depth(path, root)
     version = _check_robot(path, root)
-    mimics = _check_values(path, root, version, warn_inertia)
-    _check_elements(path, root, version)
+    for material in root.findall("material"):
+        _check_material(path, None, material)
+    _names(path, root.findall("material"), "material")
+    for link in root.findall("link"):
+        _check_link(path, link, version)
+    mimics: dict[str, str] = {}
+    for joint in root.findall("joint"):
+        _check_joint(path, joint, version)
+        mimic = joint.find("mimic")
+        if mimic is not None:
+            mimics[str(joint.get("name"))] = str(mimic.get("joint"))
     _check_structure(path, root)
     return mimics
+
+
+def check_model(path: Path, model: pin.Model, warn_inertia: bool = True) -> None:
+    """Refuse, in one RobotError, Pinocchio's ``model`` of URDF file ``path`` when it holds
+    what urdfdom and Pinocchio load silently: a negative mass [kg] or a clearly non-physical
+    inertia [kg m^2] of a link (see :func:`_physical`; a moving link with the links fixed to
+    it, which Pinocchio merges into one body), a joint with a zero axis, a lower position limit
+    above the upper one [rad] or [m], a negative damping [N m s/rad] or [N s/m]. Warn about
+    joints without an effort limit and (``warn_inertia``) about inertias that break the
+    triangle inequality."""
+    odd = list(dict.fromkeys(name for name, inertia in _link_inertias(model)
+                             if not _physical(path, name, inertia)))
+    unlimited = []
+    for jid in range(1, model.njoints):
+        joint, name = model.joints[jid], model.names[jid]
+        if joint.nv != 1:  # planar and floating joints: refused or welded by the loader
+            continue
+        axis = getattr(joint.extract(), "axis", None)
+        if axis is not None and not np.any(axis):
+            raise RobotError(f"{path}: joint {name!r} has a zero <axis>: it moves nothing; "
+                             "expected a non-zero axis")
+        iq, iv = joint.idx_q, joint.idx_v
+        lower, upper = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
+        if joint.nq == 1 and lower > upper:
+            raise RobotError(f"{path}: joint {name!r} has its lower limit {lower:g} above "
+                             f"its upper limit {upper:g} [rad or m]")
+        if model.damping[iv] < 0:
+            raise RobotError(f"{path}: joint {name!r} has damping {model.damping[iv]:g}: "
+                             "expected a value >= 0 [N m s/rad or N s/m]")
+        if not 0 < model.effortLimit[iv] < np.inf:
+            unlimited.append(name)
+    if unlimited:
+        warnings.warn(f"{path.name}: joint(s) {', '.join(unlimited)} have no effort limit "
+                      "(effort=\"0\" or no <limit>): their torques are never clipped",
+                      NoEffortLimitWarning, stacklevel=3)
+    if odd and warn_inertia:
+        warnings.warn(f"{path.name}: link(s) {', '.join(odd)} have an inertia no body can "
+                      "have (a principal moment above the sum of the other two, or slightly "
+                      "negative); loaded as given", NonPhysicalInertiaWarning, stacklevel=3)
+
+
+def _link_inertias(model: pin.Model) -> Iterator[tuple[str, pin.Inertia]]:
+    """Each link's inertia as the model holds it, named: the links fixed to their parent
+    first (their frame, or the root link's own, keeps the inertia as written), then the body
+    of each moving joint (its link with the links fixed to it: Pinocchio merges them)."""
+    frames = model.frames
+    moving = []
+    for frame in frames:
+        if frame.type != pin.FrameType.BODY:
+            continue
+        parent = frames[frame.parentFrame]
+        if parent.type == pin.FrameType.JOINT:
+            moving.append((frame.name, model.inertias[frame.parentJoint]))
+        else:
+            yield frame.name, parent.inertia
+            yield frame.name, frame.inertia
+    yield from moving
+
+
+def _physical(path: Path, name: str, inertia: pin.Inertia) -> bool:
+    """Refuse a negative mass, or a rotational inertia with a clearly negative principal
+    moment (below ``-INERTIA_TOLERANCE`` relative and absolute); returns False for one that
+    is not physical only within that margin or that breaks the triangle inequality (one
+    principal moment above the sum of the other two), which CAD exports often do and which
+    keeps the mass matrix positive definite."""
+    if inertia.mass < 0:
+        raise RobotError(f"{path}: link {name!r} has mass {inertia.mass:g} kg: expected a "
+                         "mass >= 0 [kg]")
+    principal = np.linalg.eigvalsh(np.asarray(inertia.inertia))
+    tol = INERTIA_TOLERANCE * (1.0 + float(np.abs(principal).max()))
+    if principal.min() < -tol:
+        raise RobotError(f"{path}: link {name!r} has a negative principal moment of inertia "
+                         f"{principal.min():.6g} kg m^2: not a physical inertia")
+    a, b, c = principal
+    return bool(a >= -tol * 1e-6 and c <= a + b + tol * 1e-6)
 
 
 def _check_depth(path: Path, root: ET.Element) -> None:
@@ -95,45 +226,44 @@ def _check_robot(path: Path, root: ET.Element) -> tuple[int, int]:
     return version
 
 
-def _is_number(text: str) -> bool:
-    return _NUMBER.fullmatch(text) is not None
-
-
-def _numbers(path: Path, where: str, element: ET.Element, attribute: str, count: int,
-             default: str | None = None) -> np.ndarray | None:
-    """The ``count`` finite numbers of an attribute, or None when it is absent and has no
-    ``default``; RobotError naming the element and attribute otherwise. One number is the
-    whole text; several are separated by spaces."""
-    text = element.get(attribute, default)
+def _numbers(path: Path, where: str, element: ET.Element, attribute: str, count: int
+             ) -> np.ndarray | None:
+    """The ``count`` finite numbers of an attribute, or None when it is absent; RobotError
+    naming the element and attribute otherwise. One number is the whole text; several are
+    separated by spaces."""
+    text = element.get(attribute)
     if text is None:
         return None
     pieces = [text] if count == 1 else [p for p in text.split(" ") if p]
-    values = np.array([float(p) for p in pieces]) if all(map(_is_number, pieces)) \
-        else np.array([])
+    values = np.array([float(p) for p in pieces]) \
+        if all(_NUMBER.fullmatch(p) for p in pieces) else np.array([])
     if values.size != count or not np.all(np.isfinite(values)):
         raise RobotError(f"{path}: {where} <{element.tag}> {attribute}={text!r}: expected "
                          f"{count} finite number{'s' if count > 1 else ''}")
     return values
 
 
-def _required(path: Path, where: str, element: ET.Element, attribute: str, count: int,
-              why: str = "URDF requires it") -> np.ndarray:
-    """Like :func:`_numbers` for an attribute URDF requires."""
-    values = _numbers(path, where, element, attribute, count)
-    if values is None:
-        raise RobotError(f"{path}: {where} <{element.tag}> has no {attribute} attribute; "
-                         f"{why}")
-    return values
+def _check_element(path: Path, where: str, element: ET.Element, version: tuple[int, int]
+                   ) -> dict[str, np.ndarray]:
+    """The attributes urdfdom requires of ``element`` and the numbers it reads there (by the
+    element's tag and the URDF version); returns the numbers given."""
+    for attribute in _REQUIRED.get(element.tag, ()):
+        if element.get(attribute) is None:
+            raise RobotError(f"{path}: {where} <{element.tag}> has no {attribute} attribute; "
+                             "URDF requires it")
+    counts = dict(_NUMBERS.get(element.tag, {}))
+    for since, added in _NUMBERS_SINCE.items():
+        if version >= since:
+            counts.update(added.get(element.tag, {}))
+    values = {a: _numbers(path, where, element, a, n) for a, n in counts.items()}
+    return {a: v for a, v in values.items() if v is not None}
 
 
 def _check_origin(path: Path, where: str, origin: ET.Element, version: tuple[int, int]
                   ) -> None:
-    """An ``<origin>``: xyz and rpy, or (URDF 1.1 on) a quaternion quat_xyzw instead."""
-    _numbers(path, where, origin, "xyz", 3, "0 0 0")
-    _numbers(path, where, origin, "rpy", 3, "0 0 0")
-    if version < (1, 1):
-        return  # urdfdom ignores quat_xyzw before URDF 1.1
-    quat = _numbers(path, where, origin, "quat_xyzw", 4)
+    """An ``<origin>``: xyz and rpy, or (URDF 1.1 on) a non-zero quaternion quat_xyzw
+    instead (urdfdom reads a zero one silently as no rotation)."""
+    quat = _check_element(path, where, origin, version).get("quat_xyzw")
     if quat is None:
         return
     if origin.get("rpy") is not None:
@@ -144,180 +274,96 @@ def _check_origin(path: Path, where: str, origin: ET.Element, version: tuple[int
                          "expected a non-zero quaternion")
 
 
-def _check_values(path: Path, root: ET.Element, version: tuple[int, int],
-                  warn_inertia: bool = True) -> dict[str, str]:
-    """Check the numbers of every link and joint: finite, physical inertias, ordered
-    limits; warn about joints without an effort limit. Returns the mimic joints, each with
-    the joint it follows."""
-    odd = [str(link.get("name")) for link in root.findall("link")
-           if not _check_link(path, link, version)]
-    mimics: dict[str, str] = {}
-    unlimited = [str(joint.get("name")) for joint in root.findall("joint")
-                 if not _check_joint(path, joint, version, mimics)]
-    if unlimited:
-        warnings.warn(f"{path.name}: joint(s) {', '.join(unlimited)} have no effort limit "
-                      "(effort=\"0\" or no <limit>): their torques are never clipped",
-                      NoEffortLimitWarning, stacklevel=6)
-    if odd and warn_inertia:
-        warnings.warn(f"{path.name}: link(s) {', '.join(odd)} have an inertia no body can "
-                      "have (a principal moment above the sum of the other two, or slightly "
-                      "negative); loaded as given", NonPhysicalInertiaWarning, stacklevel=6)
-    return mimics
-
-
-def _check_link(path: Path, link: ET.Element, version: tuple[int, int]) -> bool:
-    """Check a link's origins and inertial; False when its inertia is not physical but
-    accepted (see :func:`_check_inertia`)."""
+def _check_link(path: Path, link: ET.Element, version: tuple[int, int]) -> None:
+    """A link's origins, inertial (a ``<mass>`` and an ``<inertia>``, their numbers),
+    visuals and collisions."""
     where = f"link {link.get('name')!r}"
     for origin in link.iter("origin"):
         _check_origin(path, where, origin, version)
     inertial = link.find("inertial")
-    if inertial is None:
-        return True
-    mass = inertial.find("mass")
-    if mass is None:
-        raise RobotError(f"{path}: {where} <inertial> has no <mass>; URDF requires one")
-    m = _required(path, where, mass, "value", 1)
-    if m[0] < 0:
-        raise RobotError(f"{path}: {where} <mass> value={mass.get('value')!r}: "
-                         "expected a mass >= 0 [kg]")
-    inertia = inertial.find("inertia")
-    if inertia is None:
-        raise RobotError(f"{path}: {where} <inertial> has no <inertia>; URDF requires one")
-    return _check_inertia(path, where, inertia)
+    if inertial is not None:
+        for tag in ("mass", "inertia"):
+            element = inertial.find(tag)
+            if element is None:
+                raise RobotError(f"{path}: {where} <inertial> has no <{tag}>; URDF requires "
+                                 "one")
+            _check_element(path, where, element, version)
+    for tag in ("visual", "collision"):
+        for element in link.findall(tag):
+            _check_geometry(path, where, element, version)
+            material = element.find("material")
+            if tag == "visual" and material is not None:
+                _check_material(path, where, material)
 
 
-def _check_joint(path: Path, joint: ET.Element, version: tuple[int, int],
-                 mimics: dict[str, str]) -> bool:
-    """Check a joint's numbers and the elements URDF requires of it, adding it to
-    ``mimics`` when it mimics another; False when it moves without an effort limit."""
+def _check_joint(path: Path, joint: ET.Element, version: tuple[int, int]) -> None:
+    """A joint's elements: the numbers urdfdom reads, the attributes and elements it
+    requires."""
     where = f"joint {joint.get('name')!r}"
     kind = joint.get("type")
-    moving = kind in _MOVING
-    mimic = joint.find("mimic")
-    if mimic is not None:
-        if mimic.get("joint") is None:
-            raise RobotError(f"{path}: {where} <mimic> has no joint attribute; URDF requires "
-                             "the joint it follows")
-        mimics[str(joint.get("name"))] = str(mimic.get("joint"))
-        for attribute in ("multiplier", "offset"):
-            _numbers(path, where, mimic, attribute, 1)
-    for origin in joint.findall("origin"):
-        _check_origin(path, where, origin, version)
-    axis = joint.find("axis")
-    if axis is not None and kind in (*_MOVING, "planar"):
-        xyz = _numbers(path, where, axis, "xyz", 3, "1 0 0")
-        if xyz is not None and moving and not np.any(xyz):
-            raise RobotError(f"{path}: {where} <axis> xyz={axis.get('xyz')!r}: expected "
-                             "a non-zero axis")
+    for tag, kinds in _JOINT_ELEMENTS.items():
+        if kinds is not None and kind not in kinds:
+            continue
+        for element in joint.findall(tag):
+            if tag == "origin":
+                _check_origin(path, where, element, version)
+            else:
+                _check_element(path, where, element, version)
     dynamics = joint.find("dynamics")
-    if dynamics is not None:
-        given = 0
-        for attribute in ("damping", "friction"):
-            value = _numbers(path, where, dynamics, attribute, 1)
-            given += value is not None
-            if value is not None and value[0] < 0:
-                raise RobotError(f"{path}: {where} <dynamics> {attribute}="
-                                 f"{dynamics.get(attribute)!r}: expected a value >= 0")
-        if not given:
-            raise RobotError(f"{path}: {where} <dynamics> has neither damping nor friction; "
-                             "URDF requires one of them")
-    _check_safety_and_calibration(path, where, joint)
+    if dynamics is not None and dynamics.get("damping") is None \
+            and dynamics.get("friction") is None:
+        raise RobotError(f"{path}: {where} <dynamics> has neither damping nor friction; "
+                         "URDF requires one of them")
     limit = joint.find("limit")
     if limit is None:
         if kind in ("revolute", "prismatic"):
             raise RobotError(f"{path}: {where} of type {kind} has no <limit>; "
                              "URDF requires one (lower, upper, effort, velocity)")
-        return not moving
-    values = {a: _numbers(path, where, limit, a, 1) for a in
-              ("lower", "upper", "effort", "velocity")}
-    absent = [a for a in ("effort", "velocity") if values[a] is None]
-    if absent and kind in URDF_JOINT_TYPES:  # an unknown type is refused as such
+    elif kind in URDF_JOINT_TYPES:  # an unknown type is refused as such
+        _check_limit(path, where, kind, limit, version)
+
+
+def _check_limit(path: Path, where: str, kind: str, limit: ET.Element,
+                 version: tuple[int, int]) -> None:
+    """A ``<limit>``: its numbers, effort and velocity; from URDF 1.2 on, both position
+    limits on revolute and prismatic joints, lower <= upper, and acceleration, deceleration
+    and jerk >= 0."""
+    values = _check_element(path, where, limit, version)
+    absent = [a for a in ("effort", "velocity") if a not in values]
+    if absent:
         raise RobotError(f"{path}: {where} <limit> has no {' and no '.join(absent)} "
                          "attribute; URDF requires effort and velocity")
-    if version >= (1, 2):
-        _check_limit_v12(path, where, kind, limit, values)
-    for attribute in ("effort", "velocity"):
-        value = values[attribute]
-        if value is not None and value[0] < 0:
-            raise RobotError(f"{path}: {where} <limit> {attribute}="
-                             f"{limit.get(attribute)!r}: expected a value >= 0")
-    lower, upper = values["lower"], values["upper"]
-    if ((kind != "continuous" or version >= (1, 2)) and lower is not None
-            and upper is not None and lower[0] > upper[0]):
-        raise RobotError(f"{path}: {where} <limit> lower={limit.get('lower')!r} is above "
-                         f"upper={limit.get('upper')!r}")
-    effort = values["effort"]
-    return not (moving and (effort is None or effort[0] == 0))
-
-
-def _check_limit_v12(path: Path, where: str, kind: str | None, limit: ET.Element,
-                     values: dict[str, np.ndarray | None]) -> None:
-    """What URDF 1.2 adds to ``<limit>``: both position limits on revolute and prismatic
-    joints, and acceleration, deceleration and jerk limits >= 0."""
+    if version < (1, 2):
+        return
     if kind in ("revolute", "prismatic"):
         for attribute in ("lower", "upper"):
-            if values[attribute] is None:
+            if attribute not in values:
                 raise RobotError(f"{path}: {where} <limit> has no {attribute} attribute; URDF "
                                  "1.2 requires lower and upper on revolute and prismatic "
                                  "joints")
     for attribute in ("acceleration", "deceleration", "jerk"):
-        value = _numbers(path, where, limit, attribute, 1)
-        if value is not None and value[0] < 0:
+        if attribute in values and values[attribute][0] < 0:
             raise RobotError(f"{path}: {where} <limit> {attribute}="
                              f"{limit.get(attribute)!r}: expected a value >= 0")
+    if "lower" in values and "upper" in values and values["lower"][0] > values["upper"][0]:
+        raise RobotError(f"{path}: {where} <limit> lower={limit.get('lower')!r} is above "
+                         f"upper={limit.get('upper')!r}")
 
 
-def _check_safety_and_calibration(path: Path, where: str, joint: ET.Element) -> None:
-    """A joint's ``<safety_controller>`` (k_velocity required) and ``<calibration>``."""
-    safety = joint.find("safety_controller")
-    if safety is not None:
-        _required(path, where, safety, "k_velocity", 1)
-        for attribute in ("soft_lower_limit", "soft_upper_limit", "k_position"):
-            _numbers(path, where, safety, attribute, 1)
-    calibration = joint.find("calibration")
-    if calibration is not None:
-        for attribute in ("rising", "falling"):
-            _numbers(path, where, calibration, attribute, 1)
-
-
-def _check_inertia(path: Path, where: str, inertia: ET.Element) -> bool:
-    """Refuse a rotational inertia with a clearly negative principal moment (below
-    ``-INERTIA_TOLERANCE`` relative and absolute); returns False for one that is not physical
-    only within that margin or that breaks the triangle inequality (one principal moment
-    above the sum of the other two), which CAD exports often do and which keeps the mass
-    matrix positive definite."""
-    why = "URDF requires ixx, ixy, ixz, iyy, iyz and izz"
-    ixx, ixy, ixz, iyy, iyz, izz = (float(_required(path, where, inertia, n, 1, why)[0])
-                                    for n in _INERTIA)
-    tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-    principal = np.linalg.eigvalsh(tensor)
-    tol = INERTIA_TOLERANCE * (1.0 + float(np.abs(principal).max()))
-    if principal.min() < -tol:
-        raise RobotError(f"{path}: {where} <inertia> has a negative principal moment "
-                         f"{principal.min():.6g} kg m^2: not a physical inertia")
-    a, b, c = principal
-    return bool(a >= -tol * 1e-6 and c <= a + b + tol * 1e-6)
-
-
-def _check_elements(path: Path, root: ET.Element, version: tuple[int, int]) -> None:
-    """The materials and every link's visual and collision elements: the elements and
-    attributes URDF requires, numbers, colors in [0, 1]."""
+def _names(path: Path, elements: list[ET.Element], tag: str) -> list[str]:
+    """The names of the robot's ``<tag>`` elements (links, joints, materials): each given,
+    each once."""
     names = []
-    for top in root.findall("material"):
-        _check_material(path, None, top)
-        names.append(top.get("name"))
-    if len(set(names)) != len(names):
-        dup = sorted({str(n) for n in names if names.count(n) > 1})
-        raise RobotError(f"{path}: duplicate material names: {', '.join(dup)}")
-    for link in root.findall("link"):
-        where = f"link {link.get('name')!r}"
-        for tag in ("visual", "collision"):
-            for element in link.findall(tag):
-                _check_geometry(path, where, element, version)
-                material = element.find("material")
-                if tag == "visual" and material is not None:
-                    _check_material(path, where, material)
+    for number, element in enumerate(elements, 1):
+        name = element.get("name")
+        if name is None:
+            raise RobotError(f"{path}: invalid URDF structure: a required attribute 'name' is "
+                             f"missing from <{tag}> number {number}")
+        names.append(name)
+    dup = sorted(n for n, count in Counter(names).items() if count > 1)
+    if dup:
+        raise RobotError(f"{path}: duplicate {tag} names: {', '.join(dup)}")
+    return names
 
 
 def _check_material(path: Path, where: str | None, material: ET.Element) -> None:
@@ -333,7 +379,7 @@ def _check_material(path: Path, where: str | None, material: ET.Element) -> None
     rgba = None if color is None else color.get("rgba")
     if rgba is not None:
         pieces = [p for p in rgba.split(" ") if p]
-        if not all(_is_number(p) and 0.0 <= float(p) <= 1.0 for p in pieces):
+        if not all(_NUMBER.fullmatch(p) and 0.0 <= float(p) <= 1.0 for p in pieces):
             raise RobotError(f"{path}: {prefix}material {name!r} <color> rgba={rgba!r}: "
                              "expected 4 numbers in [0, 1] (red, green, blue, alpha)")
     texture = material.find("texture")
@@ -359,41 +405,26 @@ def _check_geometry(path: Path, where: str, element: ET.Element, version: tuple[
     if shape.tag not in known:
         raise RobotError(f"{path}: {where} <{tag}> has an unknown shape <{shape.tag}>; "
                          f"URDF {version[0]}.{version[1]} shapes are: {', '.join(known)}")
-    if shape.tag == "mesh":
-        _numbers(path, where, shape, "scale", 3)
+    values = _check_element(path, where, shape, version)
+    if shape.tag == "mesh" or version < (1, 2):
         return
-    for attribute in _SHAPES[shape.tag]:
-        values = _required(path, where, shape, attribute, 3 if attribute == "size" else 1)
-        if version >= (1, 2) and not np.all(values > 0):
+    for attribute, value in values.items():
+        if not np.all(value > 0):
             raise RobotError(f"{path}: {where} <{shape.tag}> {attribute}="
                              f"{shape.get(attribute)!r}: expected dimensions > 0 [m]")
 
 
 def _check_structure(path: Path, root: ET.Element) -> None:
     """Check the kinematic tree: named links and joints, each name once, known joint
-    types, parent and child links that exist, one root."""
-    links = []
-    for number, element in enumerate(root.findall("link"), 1):
-        name = element.get("name")
-        if name is None:
-            raise RobotError(f"{path}: invalid URDF structure: a required attribute 'name' is "
-                             f"missing from <link> number {number}")
-        links.append(name)
+    types, parent and child links that exist, one root, every link below it."""
+    links = _names(path, root.findall("link"), "link")
     if not links:
         raise RobotError(f"{path}: the robot has no <link>")
-    if len(set(links)) != len(links):
-        dup = sorted({n for n in links if links.count(n) > 1})
-        raise RobotError(f"{path}: duplicate link names: {', '.join(dup)}")
     known = set(links)
-    joints: list[str] = []
     children: dict[str, str] = {}
     below: dict[str, list[str]] = {}
-    for number, joint in enumerate(root.findall("joint"), 1):
-        name = joint.get("name")
-        if name is None:
-            raise RobotError(f"{path}: invalid URDF structure: a required attribute 'name' is "
-                             f"missing from <joint> number {number}")
-        joints.append(name)
+    joints = root.findall("joint")
+    for name, joint in zip(_names(path, joints, "joint"), joints, strict=True):
         kind = joint.get("type")
         if kind not in URDF_JOINT_TYPES:
             raise RobotError(f"{path}: joint {name!r} has unknown type {kind!r}; "
@@ -415,9 +446,6 @@ def _check_structure(path: Path, root: ET.Element) -> None:
                              f"{children[child]!r} and {name!r}")
         children[child] = name
         below.setdefault(ends["parent"], []).append(child)
-    if len(set(joints)) != len(joints):
-        dup = sorted({n for n in joints if joints.count(n) > 1})
-        raise RobotError(f"{path}: duplicate joint names: {', '.join(dup)}")
     roots = [n for n in links if n not in children]
     if len(roots) != 1:
         raise RobotError(f"{path}: expected one root link, found {len(roots)}"
