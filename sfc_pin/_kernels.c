@@ -42,11 +42,12 @@ static PyObject *SettingsError = NULL;
 
 enum { E_BANK_NEW, E_BANK_EVAL, E_PHI, E_SFC_ACCEL, E_PD_ACCEL, E_PLANT_NEW, E_PLANT_STEP,
        E_PLANT_RESET, E_CLIP, E_PAYLOAD_STEP, E_SLOTINE_INPUTS, E_SLOTINE_TORQUE,
-       E_ADAPT_UPDATE, E_ESTIMATOR_NEW, E_ESTIMATOR_INPUTS, E_ESTIMATOR_STEP, N_ENTRIES };
+       E_ADAPT_UPDATE, E_ESTIMATOR_NEW, E_ESTIMATOR_INPUTS, E_ESTIMATOR_STEP, E_PLANT_RUN,
+       N_ENTRIES };
 static const char *const entry_names[N_ENTRIES] = {
     "bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel", "plant_new", "plant_step",
     "plant_reset", "clip", "payload_step", "slotine_inputs", "slotine_torque", "adapt_update",
-    "estimator_new", "estimator_inputs", "estimator_step"};
+    "estimator_new", "estimator_inputs", "estimator_step", "plant_run"};
 /* Completed calls of each entry point since import (what `calls()` reports). */
 static unsigned long long ncalls[N_ENTRIES];
 
@@ -551,9 +552,10 @@ static PyObject *py_pd_accel(PyObject *Py_UNUSED(self), PyObject *const *args,
 /*
  * The rows of a plant's workspace, a (ROWS, n) NumPy array the handle creates and owns: the
  * stage inputs handed to the acceleration callable and the state after a step. Python sees
- * them only as read-only row views (Plant.q and Plant.v are QN and VN).
+ * them only as read-only row views (Plant.q and Plant.v are QN and VN). E, VD, AD are the law's
+ * inputs in plant_run's closed loop.
  */
-enum { RQ, RV, RT1, RQ2, RV2, RT2, RQ3, RV3, RT3, RQ4, RV4, RT4, RQN, RVN, ROWS };
+enum { RQ, RV, RT1, RQ2, RV2, RT2, RQ3, RV3, RT3, RQ4, RV4, RT4, RQN, RVN, RE, RVD, RAD, ROWS };
 
 /* Private per-joint buffers, in units of n doubles, followed by the n x n M^-1 and three
  * n x n scratch matrices (its viscous damping, see damp_delassus). */
@@ -652,22 +654,28 @@ static inline void stribeck(const PlantObject *p, Py_ssize_t i, double v, double
     *neg = fc + (PRIV(p, PFSN)[i] - fc) * decay;
 }
 
-/* Call fn(model, data, rows...) and copy its result (checked: float64, C-contiguous, shape
- * (n,) or (n, n)) into out. */
-static int callback(PlantObject *p, PyObject *fn, const char *what, int nrows, const int *rows,
-                    int ndim, double *out) {
-    PyObject *args[5] = {p->model, p->data, NULL, NULL, NULL};
-    for (int k = 0; k < nrows; k++) args[2 + k] = p->rows[rows[k]];
-    PyObject *r = PyObject_Vectorcall(fn, args, (size_t)(2 + nrows), NULL);
+/* Copy callable(args)'s result, checked (float64, C-contiguous, shape (n,) or (n, n) for
+ * ndim 1 or 2), into out; -1 with an error set, naming it `what` of fn. */
+static int call_into(const char *fn, PyObject *callable, PyObject *const *args, size_t nargs,
+                     const char *what, int ndim, Py_ssize_t n, double *out) {
+    PyObject *r = PyObject_Vectorcall(callable, args, nargs, NULL);
     if (r == NULL) return -1;
     Py_buffer b;
-    int rc = get_array("plant_step", what, r, ndim, p->n, p->n, 0, &b);
+    int rc = get_array(fn, what, r, ndim, n, n, 0, &b);
     if (rc == 0) {
         memmove(out, b.buf, (size_t)b.len);
         PyBuffer_Release(&b);
     }
     Py_DECREF(r);
     return rc;
+}
+
+/* fn(model, data, rows...) into out (see call_into). */
+static int callback(PlantObject *p, PyObject *fn, const char *what, int nrows, const int *rows,
+                    int ndim, double *out) {
+    PyObject *args[5] = {p->model, p->data, NULL, NULL, NULL};
+    for (int k = 0; k < nrows; k++) args[2 + k] = p->rows[rows[k]];
+    return call_into("plant_step", fn, args, (size_t)(2 + nrows), what, ndim, p->n, out);
 }
 
 static int accel(PlantObject *p, int rq, int rv, int rt, double *out) {
@@ -1063,6 +1071,176 @@ static PyObject *py_clip(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ss
     release(b, 4);
     ncalls[E_CLIP]++;
     return PyLong_FromLong(result);
+}
+
+/* ----------------------------------------------------------------- closed loop */
+
+/*
+ * One sample k of plant_run: 0 done, 1 the law refused its inputs (or its torque is NaN),
+ * 2 stop asked, 3 diverged, -1 an error set.
+ */
+static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, double *const *r,
+                      PyObject *cmd_rows, const double *limit, const double *bounds,
+                      Py_ssize_t k, Py_ssize_t steps, double h, double max_speed,
+                      PyObject *on_stop, PyObject *stop) {
+    Py_ssize_t n = p->n, at = k * n;
+    size_t bytes = (size_t)n * sizeof(double);
+    double *q = ROW(p, RQN), *v = ROW(p, RVN), *e = ROW(p, RE), *tau = PRIV(p, PTAU0);
+    memcpy(r[0] + at, q, bytes);
+    memcpy(r[1] + at, v, bytes);
+    for (Py_ssize_t i = 0; i < n; i++) e[i] = d[0][at + i] - q[i]; /* pin.difference */
+    memcpy(ROW(p, RVD), d[1] + at, bytes);
+    memcpy(ROW(p, RAD), d[2] + at, bytes);
+    PyObject *inputs[4] = {p->rows[RE], p->rows[RVN], p->rows[RVD], p->rows[RAD]};
+    PyObject *a = PyObject_Vectorcall(law[0], inputs, 4, NULL);
+    if (a == NULL) { /* what TrackingController.torque turns into its refusal */
+        if (!PyErr_ExceptionMatches(PyExc_ValueError) &&
+            !PyErr_ExceptionMatches(PyExc_TypeError) &&
+            !PyErr_ExceptionMatches(PyExc_AttributeError)) return -1;
+        PyErr_Clear();
+        return 1;
+    }
+    PyObject *rnea_args[5] = {law[2], law[3], p->rows[RQN], p->rows[RVN], a};
+    int rc = call_into("plant_run", law[1], rnea_args, 5, "rnea result", 1, n, r[2] + at);
+    Py_DECREF(a);
+    if (rc < 0) return -1;
+    int verdict = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double x = r[2][at + i], lim = limit[i];
+        verdict = clip_verdict(verdict, x, lim);
+        tau[i] = r[3][at + i] = x > lim ? lim : x < -lim ? -lim : x;
+    }
+    if (verdict < 0) return 1;
+    if (stop != Py_None) {
+        PyObject *row = PySequence_GetItem(cmd_rows, k), *index = PyLong_FromSsize_t(k);
+        PyObject *stop_args[2] = {index, row};
+        PyObject *asked = row && index ? PyObject_Vectorcall(stop, stop_args, 2, NULL) : NULL;
+        Py_XDECREF(row);
+        Py_XDECREF(index);
+        int yes = asked == NULL ? -1 : PyObject_IsTrue(asked);
+        Py_XDECREF(asked);
+        if (yes != 0) return yes < 0 ? -1 : 2;
+    }
+    for (Py_ssize_t s = 0; s < steps; s++) {
+        memcpy(ROW(p, RQ), q, bytes);
+        memcpy(ROW(p, RV), v, bytes);
+        if (step(p, h) < 0) return -1;
+        int on = 0;
+        for (Py_ssize_t i = 0; bounds != NULL && i < n; i++)
+            if (q[i] >= bounds[n + i] || q[i] <= bounds[i]) on = 1; /* NaN bounds: free */
+        if (!on) continue;
+        PyObject *stop_args[3] = {p->rows[RQN], p->rows[RVN], s == steps - 1 ? Py_True : Py_False};
+        PyObject *state = PyObject_Vectorcall(on_stop, stop_args, 3, NULL);
+        if (state == NULL) return -1;
+        rc = PyTuple_Check(state) && PyTuple_GET_SIZE(state) == 2 ? 0 :
+            fail("plant_run", "on_stop", state, "expected a (q, v) tuple, received %R", state);
+        Py_buffer b[2];
+        static const char *const names[] = {"on_stop q", "on_stop v"};
+        if (rc == 0 && get_vectors("plant_run", names, &PyTuple_GET_ITEM(state, 0), 2, n, 0u,
+                                   b) == 0) {
+            memmove(q, b[0].buf, bytes);
+            memmove(v, b[1].buf, bytes);
+            release(b, 2);
+        } else rc = -1;
+        Py_DECREF(state);
+        if (rc < 0) return -1;
+    }
+    double top = 0.0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double m = fabs(v[i]);
+        if (!isfinite(m) || !isfinite(q[i])) { top = INFINITY; break; }
+        if (m > top) top = m;
+    }
+    return top < max_speed ? 0 : 3;
+}
+
+/*
+ * plant_run(plant, q, v, law, desired, record, limit, bounds, start, end, steps, h, max_speed,
+ *           on_stop, stop) -> (k, status): the closed loop of samples start to end - 1 from the
+ * state (q, v) of a Euclidean configuration. Per sample k: the state into record[0][k] and
+ * record[1][k] (record: the (T, n) arrays q, v, asked and applied torque); the law's torque
+ * rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d)), law = (outer, rnea, model, data) and
+ * desired the (T, n) arrays (q_d, v_d, a_d), into record[2][k], clipped to +-limit into
+ * record[3][k]; stop(k, record[2][k]) when stop is not None; `steps` plant steps of h [s] under
+ * it, each ending at or beyond bounds ((2, n): lower, upper; NaN where free; or None) handed
+ * to on_stop(q, v, last step) -> (q, v); then max |v| against max_speed. k is the samples
+ * recorded; status 0 all ran, 1 sample k was refused by the law (or its torque is NaN;
+ * nothing of it kept), 2 stop asked, 3 diverged (max |v| >= max_speed, or not finite).
+ */
+static PyObject *py_plant_run(PyObject *Py_UNUSED(self), PyObject *const *args,
+                              Py_ssize_t nargs) {
+    static const char *fn = "plant_run";
+    static const char *const names[] = {"q", "v", "limit"};
+    static const char *const arrays[] = {"desired", "desired", "desired", "record", "record",
+                                         "record", "record", "bounds"};
+    PlantObject *p;
+    if (check_nargs(fn, nargs, 15, "(plant, q, v, law, desired, record, limit, bounds, start, "
+                    "end, steps, h, max_speed, on_stop, stop)") < 0 ||
+        get_plant(fn, args[0], &p) < 0)
+        return NULL;
+    PyObject *law = args[3];
+    if (!PyTuple_Check(law) || PyTuple_GET_SIZE(law) != 4 ||
+        !PyCallable_Check(PyTuple_GET_ITEM(law, 0)) || !PyCallable_Check(PyTuple_GET_ITEM(law, 1)))
+        return fail(fn, "law", law, "expected (outer, rnea, model, data), received %R", law), NULL;
+    for (int k = 4; k < 6; k++)
+        if (!PyTuple_Check(args[k]) || PyTuple_GET_SIZE(args[k]) != k - 1)
+            return fail(fn, arrays[3 * (k - 4)], args[k], "expected a tuple of %d arrays, "
+                        "received %R", k - 1, args[k]), NULL;
+    int with_bounds = args[7] != Py_None;
+    for (int k = 13; k < 15; k++)
+        if (args[k] != Py_None && !PyCallable_Check(args[k]))
+            return fail(fn, k == 13 ? "on_stop" : "stop", args[k], "expected a callable or None, "
+                        "received %s", Py_TYPE(args[k])->tp_name), NULL;
+    if (with_bounds && args[13] == Py_None)
+        return fail(fn, "on_stop", args[13], "expected a callable with bounds"), NULL;
+    Py_buffer b[11];
+    PyObject *objs[8] = {PyTuple_GET_ITEM(args[4], 0), PyTuple_GET_ITEM(args[4], 1),
+                         PyTuple_GET_ITEM(args[4], 2), PyTuple_GET_ITEM(args[5], 0),
+                         PyTuple_GET_ITEM(args[5], 1), PyTuple_GET_ITEM(args[5], 2),
+                         PyTuple_GET_ITEM(args[5], 3), args[7]};
+    Py_ssize_t n = p->n, held = 0, start, end, steps, T = -1;
+    double h, max_speed;
+    PyObject *result = NULL;
+    if (get_vectors(fn, names, args + 1, 2, n, 0u, b) < 0) return NULL;
+    held = 2;
+    for (int k = 0; k < 7 + with_bounds; k++, held++)
+        if (get_array(fn, arrays[k], objs[k], 2, k == 7 ? 2 : T, n, k >= 3 && k < 7, &b[held]) < 0)
+            goto done;
+        else if (T < 0) T = b[held].shape[0];
+    if (get_vectors(fn, names + 2, args + 6, 1, n, 0u, &b[held]) < 0) goto done;
+    held++;
+    Py_ssize_t bad = first_bad(DATA(b[held - 1]), n, 0);
+    if (bad >= 0) {
+        fail_double(fn, "limit", DATA(b[held - 1])[bad], "expected limits >= 0, received %R");
+        goto done;
+    }
+    if (get_index(fn, "start", args[8], 0, T, &start) < 0 ||
+        get_index(fn, "end", args[9], start, T, &end) < 0 ||
+        get_index(fn, "steps", args[10], 1, PY_SSIZE_T_MAX, &steps) < 0 ||
+        get_double(fn, "h", args[11], 0.0, 1, &h) < 0 ||
+        get_double(fn, "max_speed", args[12], 0.0, 1, &max_speed) < 0)
+        goto done;
+    double *const d[3] = {DATA(b[2]), DATA(b[3]), DATA(b[4])};
+    double *const r[4] = {DATA(b[5]), DATA(b[6]), DATA(b[7]), DATA(b[8])};
+    memmove(ROW(p, RQN), DATA(b[0]), (size_t)n * sizeof(double)); /* q may be the row itself */
+    memmove(ROW(p, RVN), DATA(b[1]), (size_t)n * sizeof(double));
+    p->busy = 1;
+    int status = 0;
+    Py_ssize_t k = start;
+    for (; k < end && status == 0; k++) {
+        status = run_sample(p, &PyTuple_GET_ITEM(law, 0), d, r, objs[5], DATA(b[held - 1]),
+                            with_bounds ? DATA(b[9]) : NULL, k, steps, h, max_speed, args[13],
+                            args[14]);
+        if (status == 1) break; /* sample k is not kept */
+    }
+    p->busy = 0;
+    if (status >= 0) {
+        result = Py_BuildValue("(ni)", k, status);
+        ncalls[E_PLANT_RUN]++;
+    }
+done:
+    release(b, (int)held);
+    return result;
 }
 
 /*
@@ -1904,6 +2082,9 @@ static PyMethodDef methods[] = {
     {"plant_step", FASTCALL(py_plant_step),
      "plant_step(plant, q, v, tau, h) -> speed: one RK4 + dry-friction step."},
     {"plant_reset", FASTCALL(py_plant_reset), "plant_reset(plant): zero its counters."},
+    {"plant_run", FASTCALL(py_plant_run),
+     "plant_run(plant, q, v, law, desired, record, limit, bounds, start, end, steps, h, "
+     "max_speed, on_stop, stop) -> (k, status): the closed loop of samples start to end - 1."},
     {"clip", FASTCALL(py_clip),
      "clip(out, cmd, x, limit) -> 1 clipped, 0 not, -1 NaN: cmd = x, out = clip(x, +-limit)."},
     {"payload_step", FASTCALL(py_payload_step),

@@ -10,6 +10,7 @@ give the right value.
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import json
 import subprocess
@@ -135,6 +136,15 @@ def _case_builders():
     def check_bank_eval(out):
         return np.allclose(out, 1.0)  # phi(0.5, 0.5) on the table
 
+    def rnea(model, data, q, v, a):
+        return a + 100.0  # a torque beyond the limit of 10: clipped
+
+    law = (functools.partial(K.sfc_accel, bank, np.empty(N)), rnea, None, None)
+    desired = tuple(np.zeros((4, N)) for _ in range(3))
+    record = tuple(np.empty((4, N)) for _ in range(4))
+    rows_in = [np.zeros((4, N + 1)), np.zeros((5, N)), np.zeros((4, N), dtype=np.float32),
+               np.zeros((4, 2 * N))[:, ::2], np.zeros(N), np.zeros((4, N, 1)), [[0.0] * N] * 4]
+
     cases = {
         "bank_new": (
             [[(nodes, nodes, table)]],
@@ -196,6 +206,24 @@ def _case_builders():
             lambda speed: speed > 0 and np.all(np.isfinite(plant.q)),
         ),
         "plant_reset": ([plant], {0: handles["plant"]}, [(), (plant, 1)], lambda r: r is None),
+        "plant_run": (
+            [plant, ones, ones, law, desired, record, 10 * ones, None, 0, 4, 1, 1e-3, 1e4, None,
+             None],
+            {0: handles["plant"], 1: vin, 2: vin,
+             3: [None, (), (law[0],), [*law], (1, *law[1:]), (law[0], 1, None, None)],
+             4: [None, (), desired[:2], (*desired, desired[0]), [*desired],
+                 *[(bad, *desired[1:]) for bad in rows_in]],
+             5: [None, record[:3], [*record], (_read_only(4 * N).reshape(4, N), *record[1:]),
+                 *[(*record[:3], bad) for bad in rows_in]],
+             6: [*vin, -ones, np.full(N, np.nan)],
+             7: [np.zeros((3, N)), np.zeros((2, N + 1)), np.zeros(2 * N), "x",
+                 np.full((2, N), np.nan)],  # bounds without on_stop
+             8: _integers(0, 4), 9: _integers(0, 4),
+             10: [0, -1, 1.5, "1", None, True, np.zeros(1)], 11: _numbers(True),
+             12: _numbers(True), 13: [1, "x"], 14: [1, "x"]},
+            [(), (plant,)],
+            lambda r: r == (4, 0) and np.allclose(record[3][-1], 10.0),
+        ),
         "payload_step": (
             [np.empty(N), ones, ones, 10 * ones, np.zeros(N), ones, ones, ones, 1.5 * ones,
              np.full(1, 2.0), 1.0, np.zeros(N), np.empty(1)],
@@ -333,8 +361,8 @@ def run_batch(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", ["bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",
-                                  "plant_new", "plant_step", "plant_reset", "clip",
-                                  "payload_step", "slotine_inputs", "slotine_torque",
+                                  "plant_new", "plant_step", "plant_reset", "plant_run",
+                                  "clip", "payload_step", "slotine_inputs", "slotine_torque",
                                   "adapt_update", "estimator_new", "Estimator.sfc_step",
                                   "Estimator.ctc_inputs", "Estimator.ctc_torque",
                                   "Estimator.reset"])
@@ -362,6 +390,6 @@ def test_every_entry_point_is_fuzzed():
 
     functions = {n for n in dir(K) if callable(getattr(K, n)) and not n[0].isupper()}
     assert functions - {"calls"} == {"bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",
-                                     "plant_new", "plant_step", "plant_reset", "clip",
-                                     "payload_step", "slotine_inputs", "slotine_torque",
+                                     "plant_new", "plant_step", "plant_reset", "plant_run",
+                                     "clip", "payload_step", "slotine_inputs", "slotine_torque",
                                      "adapt_update", "estimator_new"}

@@ -173,9 +173,9 @@ def test_compiled_step_matches_reference_step(arm, friction):
 
 
 @compiled
-def test_simulation_runs_the_compiled_step_and_clip(arm):
-    """A closed-loop run makes one plant_step per RK4 step, one clip and one sfc_accel per
-    sample, all compiled."""
+def test_simulation_runs_the_compiled_loop(arm):
+    """A closed-loop run without progress calls is one plant_run: one sfc_accel per sample,
+    two RK4 steps per sample in the handle, no plant_step nor clip from Python."""
     settings = SimulationSettings(duration=0.2)
     plant = PinocchioPlant(arm, Friction.of(arm), substeps=2)
     ctrl = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
@@ -184,8 +184,8 @@ def test_simulation_runs_the_compiled_step_and_clip(arm):
     after = kernels.native.calls()  # type: ignore[union-attr]
     samples = settings.samples
     assert result.completed
-    assert after["plant_step"] - before["plant_step"] == 2 * samples
-    assert after["clip"] - before["clip"] == samples
+    assert after["plant_run"] - before["plant_run"] == 1
+    assert after["plant_step"] == before["plant_step"] and after["clip"] == before["clip"]
     assert after["sfc_accel"] - before["sfc_accel"] == samples
     assert result.plant_stats["steps"] == 2 * samples
 

@@ -5,8 +5,9 @@
 - ``*_step_us`` and ``*_step_ratio_vs_rnea``: the controller step ``torque(q, v, q_d, v_d,
   a_d)`` against one bare ``pin.rnea`` on the same model;
 - ``sim_realtime_factor`` and ``sim_floor_ratio``: the paper's reference run against a bare
-  loop making the same Pinocchio calls (``difference``, ``rnea``, ``aba``, and
-  ``computeMinverse`` for the steps that resolved stick/slip) on the same model;
+  loop making the same Pinocchio calls (``rnea``, ``aba``, ``computeMinverse`` for the steps
+  that resolved stick/slip, and ``difference`` where the run makes it: with the NumPy
+  references; the compiled closed loop takes ``q_d - q``) on the same model;
 - ``scaling``: the controller step on generated serial chains of 2 to 64 joints.
 
 Each timing is repeated; the median and the minimum are reported (times in [us] or [s]).
@@ -156,7 +157,8 @@ def simulation(duration: float, repeat: int) -> dict[str, float]:
         start = time.perf_counter()
         result = simulate(plant, ctrl, paper_trajectory(), settings, q0=np.zeros(2))
         walls.append(time.perf_counter() - start)
-        floors.append(_floor_loop(robot, settings.samples, result.plant_stats))
+        floors.append(_floor_loop(robot, settings.samples, result.plant_stats,
+                                  difference=not COMPILED))
     wall, floor = statistics.median(walls), statistics.median(floors)
     return {"wall_s": wall, "wall_min_s": min(walls), "floor_s": floor,
             "realtime_factor": duration / wall, "floor_ratio": wall / floor,
@@ -164,17 +166,20 @@ def simulation(duration: float, repeat: int) -> dict[str, float]:
             "redone_steps": float(result.plant_stats["redone_steps"])}
 
 
-def _floor_loop(robot: Robot, samples: int, calls: Mapping[str, int]) -> float:
+def _floor_loop(robot: Robot, samples: int, calls: Mapping[str, int], *,
+                difference: bool) -> float:
     """Wall time [s] of a bare loop making the run's Pinocchio calls: per sample the
-    controller's ``difference`` and ``rnea``, and the plant's own calls as its counters
-    report them (``aba``, ``computeMinverse``), spread over the samples."""
+    controller's ``rnea`` (and its ``difference`` when ``difference``), and the plant's own
+    calls as its counters report them (``aba``, ``computeMinverse``), spread over the
+    samples."""
     m, d = robot.model, robot.model.createData()
     q, v, q_d, _, a = _state(robot, 2)
     plant_calls = [(getattr(pin, name), count) for name, count in calls.items()
                    if name in PLANT_CALLS]
     start = time.perf_counter()
     for _ in range(samples):
-        pin.difference(m, q, q_d)
+        if difference:
+            pin.difference(m, q, q_d)
         pin.rnea(m, d, q, v, a)
     for fn, count in plant_calls:
         args = (m, d, q, v, a) if fn is pin.aba else (m, d, q)

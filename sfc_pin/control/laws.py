@@ -108,6 +108,16 @@ class TrackingController(ABC):
             return self._refused(exc, q, v, q_d, v_d, a_d)  # the outer loop's refusal
         return pin.rnea(self.model, self.data, q, v, a)
 
+    def euclidean_law(self) -> tuple[OuterLoop, Callable[..., np.ndarray], Any, Any] | None:
+        """``(outer, rnea, model, data)`` such that :meth:`torque` is
+        ``rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d))`` on a configuration of
+        ``nq == nv`` (where ``pin.difference(q, q_d)`` is ``q_d - q``): the law for a compiled
+        closed loop (``PinocchioPlant.closed_loop``). None for a configuration with continuous
+        joints, and for a law whose :meth:`torque` is its own."""
+        if self.model.nq != self.model.nv or type(self).torque is not TrackingController.torque:
+            return None
+        return self._outer, pin.rnea, self.model, self.data
+
     def _refused(self, exc: Exception, *args: Any) -> np.ndarray:
         """The torque [N m] of the arguments of :meth:`torque` that its fast path refused
         (``exc``): float64 arrays with strides are served through contiguous copies (the

@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -148,6 +149,12 @@ class PinocchioPlant(Plant):
         self._stop_lower, self._stop_upper = self._lower[limited], self._upper[limited]
         #: (configuration index, lower, upper) of the limited joints, for :func:`on_stop`
         self._bounds = stop_bounds(self._stop_q, self._stop_lower, self._stop_upper)
+        #: The same as rows of lower and upper bounds per coordinate, NaN where free, for
+        #: :meth:`closed_loop` (None without stops).
+        self._box: np.ndarray | None = None
+        if self._stops and self._euclidean:
+            self._box = np.full((2, robot.nq), np.nan)
+            self._box[:, self._stop_q] = self._stop_lower, self._stop_upper
         #: Steps whose stops took an M^-1 (a joint beyond its stop or moving out of it).
         self._stop_impulses = 0
 
@@ -251,42 +258,60 @@ class PinocchioPlant(Plant):
                 stacklevel=3)
         return max(self.substeps, min(steps, MAX_VISCOUS_STEPS))
 
+    def _steps_of(self, dt: float) -> int:
+        """:meth:`steps_per_sample` of ``dt`` [s], worked out once per sample period."""
+        if dt != self._steps_for[0]:
+            self._steps_for = (dt, self.steps_per_sample(dt))
+        return self._steps_for[1]
+
     def advance(self, tau: np.ndarray, dt: float) -> None:
         """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (float64, size nv),
         the stops applied after each step; counts the joints the sample ends on a stop."""
-        if dt == self._steps_for[0]:
-            steps = self._steps_for[1]
-        else:
-            steps = self.steps_per_sample(dt)
-            self._steps_for = (dt, steps)
+        steps = self._steps_of(dt)
         h = float(dt) / steps
-        q, v, handle = self._q, self._v, self._handle
-        at_stop = False
-        if not self._stops:
-            if handle is not None:
-                for _ in range(steps):
-                    self._speed = native.plant_step(  # type: ignore[union-attr]
-                        handle, q, v, tau, h)
-                    q, v = handle.q, handle.v
-            else:
-                for _ in range(steps):
-                    q, v = self.reference_step(q, v, tau, h)
-        else:
-            bounds = self._bounds
-            for _ in range(steps):
-                if handle is not None:
-                    self._speed = native.plant_step(  # type: ignore[union-attr]
-                        handle, q, v, tau, h)
-                    q, v = handle.q, handle.v
-                else:
-                    q, v = self.reference_step(q, v, tau, h)
-                at_stop = on_stop(q, bounds)
-                if at_stop:
-                    q, v = self._stop(q, v)
+        q, v, at_stop = self._q, self._v, False
+        for _ in range(steps):
+            q, v = self._free_step(q, v, tau, h)
+            at_stop = self._stops and on_stop(q, self._bounds)
+            if at_stop:
+                q, v = self._stop(q, v)
         self._q, self._v = q, v
         if at_stop:  # the last step ended on a stop: which joints the sample ends on
-            x = q[self._stop_q]
-            self._limit_hits[self._stop_v] += (x >= self._stop_upper) | (x <= self._stop_lower)
+            self._count_hits(q)
+
+    def _count_hits(self, q: np.ndarray) -> None:
+        """Count in :attr:`limit_hits` the joints at or beyond a stop in ``q``."""
+        x = q[self._stop_q]
+        self._limit_hits[self._stop_v] += (x >= self._stop_upper) | (x <= self._stop_lower)
+
+    def closed_loop(self, law: tuple[Any, ...], desired: tuple[np.ndarray, ...],
+                    record: tuple[np.ndarray, ...], limit: np.ndarray, start: int, end: int,
+                    dt: float, max_speed: float, stop: Callable[[int, np.ndarray], bool] | None
+                    ) -> tuple[int, str | None] | None:
+        """The samples in one call of the compiled ``plant_run`` (see
+        :meth:`Plant.closed_loop`), with the compiled step; None for the NumPy step. It makes
+        the calls of :meth:`advance` and of the law's torque, but for ``pin.difference``,
+        which is ``q_d - q`` here; the stops go through :meth:`_stop` as in :meth:`advance`."""
+        handle = self._handle
+        if handle is None:
+            return None
+        steps = self._steps_of(dt)
+        k, status = native.plant_run(  # type: ignore[union-attr]
+            handle, self._q, self._v, law, desired, record, limit, self._box, start, end,
+            steps, float(dt) / steps, max_speed, self._stop_sample, stop)
+        self._q, self._v = handle.q, handle.v
+        finite = np.all(np.isfinite(self._q)) and np.all(np.isfinite(self._v))
+        self._speed = float(np.abs(self._v).max()) if finite else np.inf
+        return k, (None, "refused", "stop", "diverged")[status]
+
+    def _stop_sample(self, q: np.ndarray, v: np.ndarray,
+                     last: bool) -> tuple[np.ndarray, np.ndarray]:
+        """The stops after a step of :meth:`closed_loop` that ended on one: (q, v) after
+        them; on a sample's ``last`` step, its joints on a stop are counted."""
+        q, v = self._stop(q, v)
+        if last:
+            self._count_hits(q)
+        return q, v
 
     @property
     def q(self) -> np.ndarray:
@@ -336,15 +361,20 @@ class PinocchioPlant(Plant):
         the plant's step (compiled or NumPy, as :attr:`description` says), then its stops
         (not counted in :attr:`limit_hits`, which counts samples)."""
         qa, va, ta = (np.ascontiguousarray(x, dtype=float) for x in (q, v, tau))
-        handle = self._handle
-        if handle is None:
-            q_new, v_new = self.reference_step(qa, va, ta, h)
-        else:
-            self._speed = native.plant_step(handle, qa, va, ta, h)  # type: ignore[union-attr]
-            q_new, v_new = handle.q.copy(), handle.v.copy()
+        q_new, v_new = (np.array(x) for x in self._free_step(qa, va, ta, h))
         if self._stops and on_stop(q_new, self._bounds):
             q_new, v_new = self._stop(q_new, v_new)
         return q_new, v_new
+
+    def _free_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                   h: float) -> tuple[np.ndarray, np.ndarray]:
+        """One step before the stops, compiled (the state is then the handle's rows) or
+        NumPy."""
+        handle = self._handle
+        if handle is None:
+            return self.reference_step(q, v, tau, h)
+        self._speed = native.plant_step(handle, q, v, tau, h)  # type: ignore[union-attr]
+        return handle.q, handle.v
 
     def reference_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                        h: float) -> tuple[np.ndarray, np.ndarray]:

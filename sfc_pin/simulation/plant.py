@@ -26,8 +26,9 @@ the middle of a run (a payload picked up or put down,
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -134,6 +135,25 @@ class Plant(ABC):
         self.advance(held, delay)
         self._limit_hits[:] = hits  # the delay ends no sample
         self.advance(tau, dt - delay)
+
+    def closed_loop(self, law: tuple[Any, ...], desired: tuple[np.ndarray, ...],
+                    record: tuple[np.ndarray, ...], limit: np.ndarray, start: int, end: int,
+                    dt: float, max_speed: float, stop: Callable[[int, np.ndarray], bool] | None
+                    ) -> tuple[int, str | None] | None:
+        """Samples ``start`` to ``end - 1`` of the closed loop in one compiled call, or None
+        when the plant has none (the simulator then advances it a sample at a time, as here).
+
+        Per sample ``k``: the state into ``record[0][k]``, ``record[1][k]`` (``record``: the
+        (samples, nv) arrays of q, v, the asked torque and the applied one); the law's torque
+        ``rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d))`` (``law``, from
+        :meth:`~sfc_pin.control.laws.TrackingController.euclidean_law`; ``desired``: the
+        arrays q_d, v_d [rad/s], a_d [rad/s^2]) into ``record[2][k]``, clipped to
+        ``+-limit`` [N m] into ``record[3][k]``; ``stop(k, record[2][k])`` if given; the plant
+        advanced over ``dt`` [s] under it. Returns the samples recorded and why the loop
+        ended early: None (it ran to ``end``), ``"refused"`` (the law refused sample k's
+        inputs or its torque is NaN: nothing of sample k is kept), ``"stop"`` or
+        ``"diverged"`` (a speed >= ``max_speed`` [rad/s] or a state not finite)."""
+        return None
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
         """From now on, the body of Pinocchio joint ``joint`` has the spatial ``inertia``

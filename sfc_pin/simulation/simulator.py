@@ -109,6 +109,8 @@ class _Run:
     rec_cmd: np.ndarray
     rec_tau: np.ndarray
     limit: np.ndarray
+    #: q_d, v_d and a_d as C-contiguous arrays (samples, nv), for :meth:`Plant.closed_loop`.
+    law_inputs: tuple[np.ndarray, ...]
 
 
 def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
@@ -144,11 +146,42 @@ def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
     t = np.arange(steps) * settings.dt
     desired = trajectory(t)
     limit = plant.effort_limit if settings.saturate else np.full(n, np.inf)
+    qd_config = robot.configuration(desired.q)
     return _Run(plant=plant, controller=controller, sensor=sensor, actuator=actuator,
-                settings=settings, t=t,
-                desired=desired, qd_config=robot.configuration(desired.q),
+                settings=settings, t=t, desired=desired, qd_config=qd_config,
                 rec_q=np.empty((steps, robot.nq)), rec_v=np.empty((steps, n)),
-                rec_cmd=np.empty((steps, n)), rec_tau=np.empty((steps, n)), limit=limit)
+                rec_cmd=np.empty((steps, n)), rec_tau=np.empty((steps, n)), limit=limit,
+                law_inputs=tuple(np.ascontiguousarray(x, dtype=float)
+                                 for x in (qd_config, desired.v, desired.a)))
+
+
+def _samples(run: _Run, stop: StopCondition | None, progress: Progress | None,
+             start: int = 0, end: int | None = None) -> tuple[int, str | None, bool]:
+    """:func:`_loop`'s samples, in one :meth:`Plant.closed_loop` call per stretch between
+    two progress calls when the plant and the law have one and the sensor is ideal with no
+    actuator (a sample the law refuses goes through :func:`_loop`, which words why)."""
+    law = run.controller.euclidean_law() if run.sensor.ideal and run.actuator is None else None
+    last, k = len(run.t) if end is None else end, start
+    while law is not None and k < last:
+        upto = last if progress is None else min(last, -(-k // PROGRESS_EVERY) * PROGRESS_EVERY + 1)
+        ran = run.plant.closed_loop(law, run.law_inputs, (run.rec_q, run.rec_v, run.rec_cmd,
+                                    run.rec_tau), run.limit, k, upto, run.settings.dt,
+                                    DIVERGENCE_SPEED, stop)
+        if ran is None:
+            break
+        k, why = ran
+        if why == "refused":
+            done, failure, early = _loop(run, stop, progress, k, k + 1)
+            if early:
+                return done, failure, True
+            k = done
+        elif why == "stop":
+            return k, None, True
+        elif why == "diverged":
+            return k, _divergence(run.plant, float(run.t[k - 1] + run.settings.dt)), True
+        elif progress is not None and not (k - 1) % PROGRESS_EVERY:
+            progress(k - 1, len(run.t))
+    return _loop(run, stop, progress, k, end)
 
 
 def _loop(run: _Run, stop: StopCondition | None, progress: Progress | None,
@@ -218,12 +251,12 @@ def _run_with_events(run: _Run, stop: StopCondition | None, progress: Progress |
     start = 0
     for k, event in event_samples(events, run.settings.dt, len(run.t)):
         if k > start:
-            done, failure, early = _loop(run, stop, progress, start, k)
+            done, failure, early = _samples(run, stop, progress, start, k)
             if early:
                 return done, failure
             start = k
         run.plant.set_link_inertia(event.joint, event.inertia)
-    done, failure, _ = _loop(run, stop, progress, start)
+    done, failure, _ = _samples(run, stop, progress, start)
     return done, failure
 
 
@@ -280,7 +313,7 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
     if events:
         k, failure = _run_with_events(run, stop, progress, events)
     else:
-        k, failure, _ = _loop(run, stop, progress)
+        k, failure, _ = _samples(run, stop, progress)
     if progress is not None:
         progress(k, len(run.t))
     result = _record(run, k, label, completed=k == len(run.t) and failure is None)
