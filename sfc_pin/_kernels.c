@@ -490,6 +490,19 @@ static PyObject *py_phi(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssi
     return PyFloat_FromDouble(joint_phi(&bank->joints[j], e, de));
 }
 
+/* out = a_d + Phi(e, v_d - v): the first joint whose out, e or rate is not finite, or -1. */
+static Py_ssize_t sfc_outer(const BankObject *bank, double *out, const double *e, const double *v,
+                            const double *vd, const double *ad) {
+    Py_ssize_t bad = -1;
+    for (Py_ssize_t j = 0; j < bank->n; j++) {
+        double x = e[j], rate = vd[j] - v[j], a = ad[j]; /* read all before out may alias */
+        out[j] = a + joint_phi(&bank->joints[j], x, rate);
+        /* phi is constant beyond the outer nodes: an infinite input can give a finite out */
+        if (bad < 0 && !(isfinite(x) && isfinite(rate) && isfinite(out[j]))) bad = j;
+    }
+    return bad;
+}
+
 /* sfc_accel(bank, out, e, v, v_d, a_d) -> out = a_d + Phi(e, v_d - v), all of shape (n,). */
 static PyObject *py_sfc_accel(PyObject *Py_UNUSED(self), PyObject *const *args,
                               Py_ssize_t nargs) {
@@ -500,15 +513,7 @@ static PyObject *py_sfc_accel(PyObject *Py_UNUSED(self), PyObject *const *args,
     if (check_nargs(fn, nargs, 6, "(bank, out, e, v, v_d, a_d)") < 0 ||
         get_bank(fn, args[0], &bank) < 0 || get_vectors(fn, names, args + 1, 5, bank->n, 1u, b) < 0)
         return NULL;
-    double *out = DATA(b[0]);
-    const double *e = DATA(b[1]), *v = DATA(b[2]), *vd = DATA(b[3]), *ad = DATA(b[4]);
-    Py_ssize_t bad = -1;
-    for (Py_ssize_t j = 0; j < bank->n; j++) {
-        double x = e[j], rate = vd[j] - v[j], a = ad[j]; /* read all before out may alias */
-        out[j] = a + joint_phi(&bank->joints[j], x, rate);
-        /* phi is constant beyond the outer nodes: an infinite input can give a finite out */
-        if (bad < 0 && !(isfinite(x) && isfinite(rate) && isfinite(out[j]))) bad = j;
-    }
+    Py_ssize_t bad = sfc_outer(bank, DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]));
     release(b, 5);
     if (bad >= 0) return not_finite(fn, bad);
     ncalls[E_SFC_ACCEL]++;
@@ -553,9 +558,10 @@ static PyObject *py_pd_accel(PyObject *Py_UNUSED(self), PyObject *const *args,
  * The rows of a plant's workspace, a (ROWS, n) NumPy array the handle creates and owns: the
  * stage inputs handed to the acceleration callable and the state after a step. Python sees
  * them only as read-only row views (Plant.q and Plant.v are QN and VN). E, VD, AD are the law's
- * inputs in plant_run's closed loop.
+ * inputs in plant_run's closed loop, A its acceleration when the law is a Bank.
  */
-enum { RQ, RV, RT1, RQ2, RV2, RT2, RQ3, RV3, RT3, RQ4, RV4, RT4, RQN, RVN, RE, RVD, RAD, ROWS };
+enum { RQ, RV, RT1, RQ2, RV2, RT2, RQ3, RV3, RT3, RQ4, RV4, RT4, RQN, RVN, RE, RVD, RAD, RA,
+       ROWS };
 
 /* Private per-joint buffers, in units of n doubles, followed by the n x n M^-1 and three
  * n x n scratch matrices (its viscous damping, see damp_delassus). */
@@ -1089,10 +1095,17 @@ static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, do
     memcpy(r[0] + at, q, bytes);
     memcpy(r[1] + at, v, bytes);
     for (Py_ssize_t i = 0; i < n; i++) e[i] = d[0][at + i] - q[i]; /* pin.difference */
-    memcpy(ROW(p, RVD), d[1] + at, bytes);
-    memcpy(ROW(p, RAD), d[2] + at, bytes);
-    PyObject *inputs[4] = {p->rows[RE], p->rows[RVN], p->rows[RVD], p->rows[RAD]};
-    PyObject *a = PyObject_Vectorcall(law[0], inputs, 4, NULL);
+    PyObject *a = NULL;
+    if (Py_IS_TYPE(law[0], &BankType)) { /* sfc_accel's outer loop, without its call */
+        if (sfc_outer((BankObject *)law[0], ROW(p, RA), e, v, d[1] + at, d[2] + at) >= 0)
+            return 1;
+        a = Py_NewRef(p->rows[RA]);
+    } else {
+        memcpy(ROW(p, RVD), d[1] + at, bytes);
+        memcpy(ROW(p, RAD), d[2] + at, bytes);
+        PyObject *inputs[4] = {p->rows[RE], p->rows[RVN], p->rows[RVD], p->rows[RAD]};
+        a = PyObject_Vectorcall(law[0], inputs, 4, NULL);
+    }
     if (a == NULL) { /* what TrackingController.torque turns into its refusal */
         if (!PyErr_ExceptionMatches(PyExc_ValueError) &&
             !PyErr_ExceptionMatches(PyExc_TypeError) &&
@@ -1159,7 +1172,8 @@ static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, do
  *           on_stop, stop) -> (k, status): the closed loop of samples start to end - 1 from the
  * state (q, v) of a Euclidean configuration. Per sample k: the state into record[0][k] and
  * record[1][k] (record: the (T, n) arrays q, v, asked and applied torque); the law's torque
- * rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d)), law = (outer, rnea, model, data) and
+ * rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d)), law = (outer, rnea, model, data) (outer
+ * a callable, or a Bank: then sfc_accel's outer loop, its refusal status 1) and
  * desired the (T, n) arrays (q_d, v_d, a_d), into record[2][k], clipped to +-limit into
  * record[3][k]; stop(k, record[2][k]) when stop is not None; `steps` plant steps of h [s] under
  * it, each ending at or beyond bounds ((2, n): lower, upper; NaN where free; or None) handed
@@ -1179,9 +1193,13 @@ static PyObject *py_plant_run(PyObject *Py_UNUSED(self), PyObject *const *args,
         get_plant(fn, args[0], &p) < 0)
         return NULL;
     PyObject *law = args[3];
-    if (!PyTuple_Check(law) || PyTuple_GET_SIZE(law) != 4 ||
-        !PyCallable_Check(PyTuple_GET_ITEM(law, 0)) || !PyCallable_Check(PyTuple_GET_ITEM(law, 1)))
-        return fail(fn, "law", law, "expected (outer, rnea, model, data), received %R", law), NULL;
+    PyObject *outer = PyTuple_Check(law) && PyTuple_GET_SIZE(law) == 4 ? PyTuple_GET_ITEM(law, 0)
+                                                                       : NULL;
+    int bank = outer != NULL && Py_IS_TYPE(outer, &BankType) && ((BankObject *)outer)->n == p->n;
+    if (outer == NULL || !(bank || PyCallable_Check(outer)) ||
+        !PyCallable_Check(PyTuple_GET_ITEM(law, 1)))
+        return fail(fn, "law", law, "expected (outer or a Bank of the plant's joints, rnea, model, "
+                    "data), received %R", law), NULL;
     for (int k = 4; k < 6; k++)
         if (!PyTuple_Check(args[k]) || PyTuple_GET_SIZE(args[k]) != k - 1)
             return fail(fn, arrays[3 * (k - 4)], args[k], "expected a tuple of %d arrays, "

@@ -210,7 +210,8 @@ def _case_builders():
             [plant, ones, ones, law, desired, record, 10 * ones, None, 0, 4, 1, 1e-3, 1e4, None,
              None],
             {0: handles["plant"], 1: vin, 2: vin,
-             3: [None, (), (law[0],), [*law], (1, *law[1:]), (law[0], 1, None, None)],
+             3: [None, (), (law[0],), [*law], (1, *law[1:]), (law[0], 1, None, None),
+                 (K.bank_new([(nodes, nodes, table)]), *law[1:])],  # a bank of 1 joint
              4: [None, (), desired[:2], (*desired, desired[0]), [*desired],
                  *[(bad, *desired[1:]) for bad in rows_in]],
              5: [None, record[:3], [*record], (_read_only(4 * N).reshape(4, N), *record[1:]),

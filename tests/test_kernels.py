@@ -174,8 +174,8 @@ def test_compiled_step_matches_reference_step(arm, friction):
 
 @compiled
 def test_simulation_runs_the_compiled_loop(arm):
-    """A closed-loop run without progress calls is one plant_run: one sfc_accel per sample,
-    two RK4 steps per sample in the handle, no plant_step nor clip from Python."""
+    """A closed-loop run without progress calls is one plant_run: two RK4 steps per sample
+    in the handle, the bank's outer loop within it, no sfc_accel, plant_step nor clip call."""
     settings = SimulationSettings(duration=0.2)
     plant = PinocchioPlant(arm, Friction.of(arm), substeps=2)
     ctrl = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
@@ -185,8 +185,8 @@ def test_simulation_runs_the_compiled_loop(arm):
     samples = settings.samples
     assert result.completed
     assert after["plant_run"] - before["plant_run"] == 1
-    assert after["plant_step"] == before["plant_step"] and after["clip"] == before["clip"]
-    assert after["sfc_accel"] - before["sfc_accel"] == samples
+    for entry in ("plant_step", "clip", "sfc_accel"):
+        assert after[entry] == before[entry]
     assert result.plant_stats["steps"] == 2 * samples
 
 

@@ -164,15 +164,19 @@ def test_a_sensor_keeps_the_sample_loop(arm):
 
 
 def test_laws_with_their_own_torque_have_no_euclidean_law(arm):
-    """euclidean_law is (outer, rnea, model, data) for the SFC and computed torque on the arm,
-    None for a law overriding torque."""
-    law = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
-    outer, rnea, model, data = law.euclidean_law()
-    assert rnea is pin.rnea and model is law.model and data is law.data
+    """euclidean_law is (outer, rnea, model, data) on the arm: the compiled bank for the SFC,
+    an outer loop that gives torque's torque through RNEA for computed torque; None for a law
+    overriding torque."""
     q, v, q_d, v_d, a_d = (np.array(x) for x in ([0.1, 0.2], [0.3, -0.4], [0.5, 0.1],
                                                  [0.0, 1.0], [2.0, -1.0]))
+    sfc = sfc_pin.SFCTrackingController(arm, sfc_pin.SectorialFuzzyBank.paper())
+    bank, rnea, model, data = sfc.euclidean_law()
+    assert bank is sfc.bank.grid.compiled and rnea is pin.rnea and model is sfc.model
+    ctc = sfc_pin.ComputedTorqueController(arm, 30.0, 11.0)
+    outer, rnea, model, data = ctc.euclidean_law()
+    assert data is ctc.data
     np.testing.assert_array_equal(rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d)),
-                                  law.torque(q, v, q_d, v_d, a_d))
+                                  ctc.torque(q, v, q_d, v_d, a_d))
 
     class Own(sfc_pin.ComputedTorqueController):
         def torque(self, q, v, q_d, v_d, a_d):

@@ -45,6 +45,9 @@ class TrackingController(ABC):
         #: The outer loop of :meth:`torque`: the compiled kernel of the law when the kernels
         #: run (set by subclasses), else :meth:`_outer_numpy`. Chosen once, here.
         self._outer: OuterLoop = self._outer_numpy
+        #: What :meth:`euclidean_law` gives as the outer loop: :attr:`_outer`, or the compiled
+        #: bank whose ``sfc_accel`` it is (then evaluated without a call).
+        self._loop_outer: Any = None
         self._q_shape = (robot.nq,)
         #: The sample period of the current run [s] (set by :meth:`reset`).
         self.dt = 0.0
@@ -108,15 +111,17 @@ class TrackingController(ABC):
             return self._refused(exc, q, v, q_d, v_d, a_d)  # the outer loop's refusal
         return pin.rnea(self.model, self.data, q, v, a)
 
-    def euclidean_law(self) -> tuple[OuterLoop, Callable[..., np.ndarray], Any, Any] | None:
+    def euclidean_law(self) -> tuple[Any, Callable[..., np.ndarray], Any, Any] | None:
         """``(outer, rnea, model, data)`` such that :meth:`torque` is
         ``rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d))`` on a configuration of
         ``nq == nv`` (where ``pin.difference(q, q_d)`` is ``q_d - q``): the law for a compiled
-        closed loop (``PinocchioPlant.closed_loop``). None for a configuration with continuous
-        joints, and for a law whose :meth:`torque` is its own."""
+        closed loop (``PinocchioPlant.closed_loop``); ``outer`` is the outer loop, or the
+        compiled bank of the SFC's (a ``_kernels.Bank``, for ``sfc_accel``). None for a
+        configuration with continuous joints, and for a law whose :meth:`torque` is its own."""
         if self.model.nq != self.model.nv or type(self).torque is not TrackingController.torque:
             return None
-        return self._outer, pin.rnea, self.model, self.data
+        outer = self._outer if self._loop_outer is None else self._loop_outer
+        return outer, pin.rnea, self.model, self.data
 
     def _refused(self, exc: Exception, *args: Any) -> np.ndarray:
         """The torque [N m] of the arguments of :meth:`torque` that its fast path refused
@@ -161,6 +166,7 @@ class SFCTrackingController(TrackingController):
         self.bank = bank
         if native is not None and self._compiled_feedback(SFCTrackingController):
             self._outer = partial(native.sfc_accel, bank.grid.compiled, np.empty(robot.nv))
+            self._loop_outer = bank.grid.compiled
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """Phi(e, e') of eq. (3) [rad/s^2]."""
