@@ -984,6 +984,18 @@ static int step(PlantObject *p, double h) {
     return 0;
 }
 
+/* max |v| of the state after the last step; inf when q or v is not finite. */
+static double state_speed(const PlantObject *p) {
+    const double *qn = ROW(p, RQN), *vn = ROW(p, RVN);
+    double top = 0.0;
+    for (Py_ssize_t i = 0; i < p->n; i++) {
+        double m = fabs(vn[i]);
+        if (!isfinite(m) || !isfinite(qn[i])) return INFINITY;
+        if (m > top) top = m;
+    }
+    return top;
+}
+
 /* plant_step(plant, q, v, tau, h) -> speed: one step of h [s] under the held torque tau; the
  * state lands in plant.q, plant.v; speed is max |v| after it, inf when not finite. */
 static PyObject *py_plant_step(PyObject *Py_UNUSED(self), PyObject *const *args,
@@ -1006,15 +1018,8 @@ static PyObject *py_plant_step(PyObject *Py_UNUSED(self), PyObject *const *args,
     int rc = step(p, h);
     p->busy = 0;
     if (rc < 0) return NULL;
-    const double *qn = ROW(p, RQN), *vn = ROW(p, RVN);
-    double top = 0.0;
-    for (Py_ssize_t i = 0; i < p->n; i++) {
-        double m = fabs(vn[i]);
-        if (!isfinite(m) || !isfinite(qn[i])) { top = INFINITY; break; }
-        if (m > top) top = m;
-    }
     ncalls[E_PLANT_STEP]++;
-    return PyFloat_FromDouble(top);
+    return PyFloat_FromDouble(state_speed(p));
 }
 
 /* plant_reset(plant): the counters back to zero. */
@@ -1158,18 +1163,12 @@ static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, do
         Py_DECREF(state);
         if (rc < 0) return -1;
     }
-    double top = 0.0;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        double m = fabs(v[i]);
-        if (!isfinite(m) || !isfinite(q[i])) { top = INFINITY; break; }
-        if (m > top) top = m;
-    }
-    return top < max_speed ? 0 : 3;
+    return state_speed(p) < max_speed ? 0 : 3;
 }
 
 /*
  * plant_run(plant, q, v, law, desired, record, limit, bounds, start, end, steps, h, max_speed,
- *           on_stop, stop) -> (k, status): the closed loop of samples start to end - 1 from the
+ *           on_stop, stop) -> (k, status, speed): the closed loop of samples start to end - 1 from the
  * state (q, v) of a Euclidean configuration. Per sample k: the state into record[0][k] and
  * record[1][k] (record: the (T, n) arrays q, v, asked and applied torque); the law's torque
  * rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d)), law = (outer, rnea, model, data) (outer
@@ -1179,7 +1178,8 @@ static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, do
  * it, each ending at or beyond bounds ((2, n): lower, upper; NaN where free; or None) handed
  * to on_stop(q, v, last step) -> (q, v); then max |v| against max_speed. k is the samples
  * recorded; status 0 all ran, 1 sample k was refused by the law (or its torque is NaN;
- * nothing of it kept), 2 stop asked, 3 diverged (max |v| >= max_speed, or not finite).
+ * nothing of it kept), 2 stop asked, 3 diverged (max |v| >= max_speed, or not finite); speed
+ * that of plant_step for the state the loop ends with.
  */
 static PyObject *py_plant_run(PyObject *Py_UNUSED(self), PyObject *const *args,
                               Py_ssize_t nargs) {
@@ -1253,7 +1253,7 @@ static PyObject *py_plant_run(PyObject *Py_UNUSED(self), PyObject *const *args,
     }
     p->busy = 0;
     if (status >= 0) {
-        result = Py_BuildValue("(ni)", k, status);
+        result = Py_BuildValue("(nid)", k, status, state_speed(p));
         ncalls[E_PLANT_RUN]++;
     }
 done:
@@ -2102,7 +2102,8 @@ static PyMethodDef methods[] = {
     {"plant_reset", FASTCALL(py_plant_reset), "plant_reset(plant): zero its counters."},
     {"plant_run", FASTCALL(py_plant_run),
      "plant_run(plant, q, v, law, desired, record, limit, bounds, start, end, steps, h, "
-     "max_speed, on_stop, stop) -> (k, status): the closed loop of samples start to end - 1."},
+     "max_speed, on_stop, stop) -> (k, status, speed): the closed loop of samples start to "
+     "end - 1."},
     {"clip", FASTCALL(py_clip),
      "clip(out, cmd, x, limit) -> 1 clipped, 0 not, -1 NaN: cmd = x, out = clip(x, +-limit)."},
     {"payload_step", FASTCALL(py_payload_step),

@@ -223,7 +223,7 @@ def _case_builders():
              10: [0, -1, 1.5, "1", None, True, np.zeros(1)], 11: _numbers(True),
              12: _numbers(True), 13: [1, "x"], 14: [1, "x"]},
             [(), (plant,)],
-            lambda r: r == (4, 0) and np.allclose(record[3][-1], 10.0),
+            lambda r: r[:2] == (4, 0) and r[2] > 0 and np.allclose(record[3][-1], 10.0),
         ),
         "payload_step": (
             [np.empty(N), ones, ones, 10 * ones, np.zeros(N), ones, ones, ones, 1.5 * ones,

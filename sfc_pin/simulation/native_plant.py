@@ -296,12 +296,10 @@ class PinocchioPlant(Plant):
         if handle is None:
             return None
         steps = self._steps_of(dt)
-        k, status = native.plant_run(  # type: ignore[union-attr]
+        k, status, self._speed = native.plant_run(  # type: ignore[union-attr]
             handle, self._q, self._v, law, desired, record, limit, self._box, start, end,
             steps, float(dt) / steps, max_speed, self._stop_sample, stop)
         self._q, self._v = handle.q, handle.v
-        finite = np.all(np.isfinite(self._q)) and np.all(np.isfinite(self._v))
-        self._speed = float(np.abs(self._v).max()) if finite else np.inf
         return k, (None, "refused", "stop", "diverged")[status]
 
     def _stop_sample(self, q: np.ndarray, v: np.ndarray,
