@@ -32,7 +32,7 @@ def test_tiny_campaign_reads_into_validated_fields(tmp_path):
     ({"runs": "ten"}, r"runs: expected an integer >= 1, got 'ten'"),
     ({"runs": None}, r"runs: missing"),
     ({"seed": 1.5}, r"seed: expected an integer >= 0"),
-    ({"duration": -1.0}, r"duration: expected a positive number"),
+    ({"duration": -1.0}, r"duration: expected a finite number > 0 \[s\]"),
     ({"dt": 2.0}, r"dt: expected <= duration"),
     ({"transient": 0.5}, r"transient: expected 0 <= transient < duration"),
     ({"controllers": []}, r"controllers: expected a non-empty list"),
@@ -143,7 +143,7 @@ def test_ctc_gains_from_the_file_reach_the_law(tmp_path):
     default = parse_campaign(arm, base=tmp_path)
     key = RunKey(spec.robots[0].name, "ctc", 0)
     assert run_one(spec, key).rms_error != run_one(default, key).rms_error
-    with pytest.raises(CampaignError, match="ctc_kp: expected a positive number"):
+    with pytest.raises(CampaignError, match="ctc_kp: expected finite numbers > 0"):
         parse_campaign({**TINY, "ctc_kp": [33.0, -1.0]}, base=tmp_path)
 
 

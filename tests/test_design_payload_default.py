@@ -51,7 +51,8 @@ def test_absent_key_gives_each_law_the_bank_track_gives_it():
 
 def test_a_negative_design_payload_is_refused():
     """A design payload below 0 kg is a CampaignError naming the key."""
-    with pytest.raises(CampaignError, match=r"^design_payload: expected a number >= 0"):
+    with pytest.raises(CampaignError,
+                       match=r"^design_payload: expected a finite number >= 0 \[kg\]"):
         parse_campaign({**DOC, "design_payload": -1})
 
 

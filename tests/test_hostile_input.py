@@ -101,8 +101,9 @@ def test_byte_order_mark_csv_is_accepted(tmp_path):
 
 @pytest.mark.parametrize(("argv", "match"), [
     (["track", "cicese_arm2", "--mass-scale", "1e300"],
-     r"mass scale: expected between 1e-06 and 1e\+06, got 1e\+300"),
-    (["track", "ur5", "--payload", "1e30"], r"payload mass \[kg\]: expected at most 100000"),
+     r"mass scale: expected a finite number between 1e-06 and 1e\+06, got 1e\+300"),
+    (["track", "ur5", "--payload", "1e30"],
+     r"payload mass \[kg\]: expected a finite number between 0 and 100000"),
     (["crosscheck", "cicese_arm2", "--samples", "100000000000000000000"],
      r"samples: expected an integer >= 1 and <= 1,000,000"),
 ])

@@ -88,7 +88,8 @@ def test_unknown_frame_lists_the_frames(arm):
                                                      r"expected a finite number >= 0"),
     ({"extra_friction": (1.0, float("nan"))}, SettingsError, "extra friction viscous"),
     ({"extra_friction": (1.0, 0.5, 0.1)}, SettingsError, r"COULOMB\[,VISCOUS\]"),
-    ({"extra_friction": "heavy"}, SettingsError, "expected a number"),
+    ({"extra_friction": "heavy"}, SettingsError,
+     r"extra friction Coulomb \[N m\]: expected a finite number >= 0, got 'heavy'"),
 ])
 def test_bad_values_are_refused(kwargs, error, match):
     """Negative mass, non-finite scales, CPR < 2, negative delay: package errors."""

@@ -12,7 +12,8 @@ ROOT = Path(sfc_pin.__file__).parent
 #: The layers, lowest first: a module may import its own layer's and lower layers' modules
 #: (``fuzzy`` and ``model`` sit side by side; so do ``runs`` and ``viz``, and ``campaign``
 #: and ``identify``).
-LAYERS = ({"errors", "files", "kernels", "outputs", "stops", "_kernels"}, {"fuzzy", "model"},
+LAYERS = ({"errors", "files", "kernels", "outputs", "stops", "_kernels", "values",
+           "blas_threads"}, {"fuzzy", "model"},
           {"control"}, {"simulation"}, {"runs", "viz"}, {"campaign", "fork_server", "identify"},
           {"app"})
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}

@@ -88,8 +88,8 @@ def test_com_and_offset_together_are_refused(ur5):
 @pytest.mark.parametrize(("options", "message"), [
     (("--payload-com", "0.1,0.2"), r"payload centre of mass: expected X,Y,Z"),
     (("--payload-com", "a,b,c"), r"--payload-com: expected X,Y,Z in m"),
-    (("--payload-radius", "-0.1"), r"payload radius \[m\]: expected a finite number >= 0"),
-    (("--payload-radius", "nan"), r"payload radius \[m\]: expected a finite number >= 0")])
+    (("--payload-radius", "-0.1"), r"payload radius \[m\]: expected a finite number between 0 and"),
+    (("--payload-radius", "nan"), r"payload radius \[m\]: expected a finite number between 0 and")])
 def test_bad_payload_body_is_one_error_line(options, message):
     """A centre of mass that is not three numbers, a radius that is negative or not a
     number: one ``error:`` line and exit status 2."""

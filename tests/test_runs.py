@@ -46,10 +46,10 @@ def test_spec_round_trips_through_json():
     ({"controller": "pid"}, r"controller: unknown law 'pid'; laws are: sfc, ctc"),
     ({"plant": "bullet"}, r"plant: unknown plant 'bullet'; plants are: native"),
     ({"kp": (100.0,)}, r"kp, kv: sfc takes its gains from the fuzzy bank"),
-    ({"controller": "ctc", "kp": (-1.0,)}, r"kp: expected positive numbers"),
+    ({"controller": "ctc", "kp": (-1.0,)}, r"kp: expected finite numbers > 0, got \(-1.0,\)"),
     ({"initial_error": (math.nan,)}, r"initial_error: expected finite numbers"),
     ({"transient": 10.0}, r"transient: expected 0 <= transient < duration"),
-    ({"tolerance": 0.0}, r"tolerance: expected positive numbers"),
+    ({"tolerance": 0.0}, r"tolerance: expected a finite number > 0, got 0.0"),
     ({"substeps": 0}, r"substeps: expected an integer >= 1"),
     ({"trajectory": ""}, r"trajectory: expected a word or a file path"),
 ])

@@ -9,6 +9,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from sfc_pin.errors import SettingsError
+from sfc_pin.values import describe, number
 
 if TYPE_CHECKING:
     from sfc_pin.outputs import OutputSet
@@ -53,9 +54,11 @@ def positive(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (value > 0 and value < float("inf")):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
-    return value
+    try:
+        return number("", value, low=0, above=True)
+    except SettingsError:
+        raise argparse.ArgumentTypeError(f"expected {describe(low=0, above=True)}, "
+                                         f"got {text}") from None
 
 
 def count(text: str) -> int:

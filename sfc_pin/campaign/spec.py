@@ -28,6 +28,7 @@ from sfc_pin.runs.spec import DEFAULT_TOLERANCE
 from sfc_pin.simulation.actuation import check_jitter
 from sfc_pin.simulation.budget import MAX_SAMPLES, MAX_STEPS, MAX_SUBSTEPS, check_steps
 from sfc_pin.simulation.imperfections import Imperfections
+from sfc_pin.values import integer, number, numbers
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -391,12 +392,10 @@ def _gains(document: Mapping[str, Any], key: str) -> tuple[float, ...]:
     value = document.get(key)
     if value is None:
         return ()
-    values = value if isinstance(value, list) else [value]
-    if not values or not all(not isinstance(x, bool) and isinstance(x, (int, float))
-                             and math.isfinite(x) and x > 0 for x in values):
-        raise CampaignError(f"{key}: expected a positive number or a list of them, got "
-                            f"{value!r}", field=key, value=value)
-    return tuple(float(x) for x in values)
+    if value == []:
+        raise CampaignError(f"{key}: expected a number or a list of them, got []", field=key,
+                            value=value)
+    return numbers(key, value, low=0, above=True, error=CampaignError)
 
 
 def _kind(value: Any) -> str:
@@ -405,26 +404,15 @@ def _kind(value: Any) -> str:
 
 def _number(document: Mapping[str, Any], key: str, default: float, *, positive: bool,
             unit: str = "[s]", minimum: float | None = None) -> float:
-    value = document.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-            not math.isfinite(value):
-        raise CampaignError(f"{key}: expected a finite number {unit}, got {value!r}",
-                            field=key, value=value)
-    if positive and not value > 0:
-        raise CampaignError(f"{key}: expected a positive number {unit}, got {value!r}",
-                            field=key, value=value)
-    if minimum is not None and value < minimum:
-        raise CampaignError(f"{key}: expected a number >= {minimum:g} {unit}, got {value!r}",
-                            field=key, value=value)
-    return float(value)
+    """The file's number ``key`` (``default`` when absent): > 0 with ``positive``, >=
+    ``minimum`` where given."""
+    low = minimum if minimum is not None else (0.0 if positive else None)
+    return number(key, document.get(key, default), low=low, above=minimum is None,
+                  unit=unit, error=CampaignError)
 
 
 def _integer(document: Mapping[str, Any], key: str, default: int, *, minimum: int) -> int:
-    value = document.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise CampaignError(f"{key}: expected an integer >= {minimum}, got {value!r}",
-                            field=key, value=value)
-    return int(value)
+    return integer(key, document.get(key, default), low=minimum, error=CampaignError)
 
 
 def _string(document: Mapping[str, Any], key: str, default: str) -> str:

@@ -22,6 +22,7 @@ import pinocchio as pin
 
 from sfc_pin.errors import SettingsError
 from sfc_pin.model.robot import Robot
+from sfc_pin.values import number
 
 __all__ = ["FALLBACK_OUTPUT", "UNLIMITED_OUTPUT", "Allocation", "allocate_output_bounds",
            "freeze_vectors", "payload_torque", "payload_torque_bound"]
@@ -95,13 +96,6 @@ class Allocation:
         if bad:
             raise SettingsError(f"unmet_joints: {bad} are not joint indices (0..{n - 1})",
                                 field="unmet_joints", value=self.unmet_joints)
-
-
-def _positive(value: float, field: str) -> float:
-    if isinstance(value, bool) or not (np.isfinite(value) and value > 0):
-        raise SettingsError(f"{field}: expected a finite number > 0 [rad/s^2], got {value}",
-                            field=field, value=value)
-    return float(value)
 
 
 def _joints(idx: npt.ArrayLike, names: Sequence[str] | None) -> str:
@@ -263,8 +257,8 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
                                 value=low.tolist())
         low = np.broadcast_to(low.reshape(-1), lim.shape)
         need = low.copy() if need is None else np.maximum(need, low)
-    unlimited = _positive(unlimited, "unlimited")
-    fallback = _positive(fallback, "fallback")
+    unlimited = number("unlimited", unlimited, low=0, above=True, unit="[rad/s^2]")
+    fallback = number("fallback", fallback, low=0, above=True, unit="[rad/s^2]")
     n = lim.size
     limited = np.isfinite(lim)
     rows = np.flatnonzero(limited)

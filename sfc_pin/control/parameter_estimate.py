@@ -46,6 +46,7 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.model.mismatch import tip_frame
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import default_start
+from sfc_pin.values import number
 
 __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTION_BOUND_SHARE",
            "FRICTION_BOUND_UNLIMITED", "FRICTION_RATE_SHARE", "FRICTION_SIGN_SIGMAS",
@@ -112,17 +113,6 @@ DEFAULT_COM_RADIUS = 0.3
 COM_RELINEARISE = 1e-3
 
 
-def _is_number(x: object) -> bool:
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
-
-
-def _positive(name: str, x: Any, unit: str) -> float:
-    if not _is_number(x) or not (np.isfinite(x) and x > 0):
-        raise SettingsError(f"{name}: expected a positive number [{unit}], got {x!r}",
-                            field=name, value=x)
-    return float(x)
-
-
 def _stiffness(stiffness: npt.ArrayLike) -> np.ndarray:
     k = np.asarray(stiffness, dtype=float)
     if k.size == 0 or not np.all(np.isfinite(k)) or np.any(k <= 0):
@@ -162,7 +152,7 @@ def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike,
         SettingsError: the frame does not move with the joints (its mass cannot be estimated),
             or a rate or stiffness that is not positive.
     """
-    rate = _positive("rate", rate, "1/s")
+    rate = number("rate", rate, low=0, above=True, unit="[1/s]")
     k = _stiffness(stiffness)
     jac, minv, g2 = _at_start(robot, robot.frame_id(frame, moving=True, what="payload frame"))
     mobility = float(np.trace(jac[:3] @ minv @ jac[:3].T)) / 3.0  # [1/kg]
@@ -183,7 +173,7 @@ def moment_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float)
     Raises:
         SettingsError: the frame does not turn with the joints (no moment can be estimated).
     """
-    rate = _positive("rate", rate, "1/s")
+    rate = number("rate", rate, low=0, above=True, unit="[1/s]")
     k = _stiffness(stiffness)
     jac, minv, g2 = _at_start(robot, robot.frame_id(frame, moving=True, what="payload frame"))
     mobility = 2.0 / 9.0 * float(np.trace(jac[3:] @ minv @ jac[3:].T))
@@ -201,7 +191,7 @@ def friction_gains(robot: Robot, stiffness: npt.ArrayLike,
     smooth sign about 1 in motion), so ``gamma_c = rate k_j / (M^-1)_jj`` [N m/rad] and
     ``gamma_v = gamma_c / FRICTION_VELOCITY_SCALE^2`` [N m s^2/rad^3], ``M^-1`` at the
     default start, ``k_j`` [1/s] the joint's stiffness (one value for all, or one per joint)."""
-    rate = _positive("rate", rate, "1/s")
+    rate = number("rate", rate, low=0, above=True, unit="[1/s]")
     k = np.broadcast_to(_stiffness(stiffness), (robot.nv,))
     model = robot.model
     q = robot.configuration(default_start(robot))
@@ -373,10 +363,7 @@ class ParameterEstimator:
         factor = noise_gain_factor(noise, self.lam, *noise_gain)
         if gamma is None:
             gamma = adaptation_gain(robot, self.frame, stiffness, rate) * factor
-        if not _is_number(gamma) or not (np.isfinite(gamma) and gamma >= 0):
-            raise SettingsError(f"gamma: expected a finite adaptation gain >= 0 [kg s^2/m^2], got "
-                                f"{gamma!r}", field="gamma", value=gamma)
-        self.gamma = float(gamma)
+        self.gamma = number("gamma", gamma, low=0, unit="[kg s^2/m^2]")
         total = float(sum(inertia.mass for inertia in robot.model.inertias))
         bounds = (0.0, total) if mass_bounds is None else mass_bounds
         try:
@@ -388,24 +375,13 @@ class ParameterEstimator:
             raise SettingsError(f"mass_bounds: expected 0 <= low <= high [kg], got {bounds!r}",
                                 field="mass_bounds", value=bounds)
         self.mass_bounds = (lo, hi)
-        if not _is_number(initial_mass) or not (np.isfinite(initial_mass)
-                                                 and lo <= initial_mass <= hi):
-            raise SettingsError(f"initial_mass: expected a number within mass_bounds "
-                                f"[{lo:g}, {hi:g}] kg, got {initial_mass!r}", field="initial_mass",
-                                value=initial_mass)
-        self.initial_mass = float(initial_mass)
+        self.initial_mass = number("initial_mass", initial_mass, low=lo, high=hi, unit="[kg]")
         if dead_zone is None:
             dead_zone = noise_dead_zone(noise, self.lam)
-        if not _is_number(dead_zone) or not (np.isfinite(dead_zone) and dead_zone >= 0):
-            raise SettingsError(f"dead_zone: expected a finite number >= 0 [rad/s], got "
-                                f"{dead_zone!r}", field="dead_zone", value=dead_zone)
-        self.dead_zone = float(dead_zone)
+        self.dead_zone = number("dead_zone", dead_zone, low=0, unit="[rad/s]")
         if leakage is None:
             leakage = 0.0 if noise is None else LEAKAGE_SHARE * rate
-        if not _is_number(leakage) or not (np.isfinite(leakage) and leakage >= 0):
-            raise SettingsError(f"leakage: expected a finite rate >= 0 [1/s], got {leakage!r}",
-                                field="leakage", value=leakage)
-        self.leakage = float(leakage)
+        self.leakage = number("leakage", leakage, low=0, unit="[1/s]")
         self.freeze_when_saturated = bool(freeze_when_saturated)
         self._limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
         n = robot.nv
@@ -418,7 +394,7 @@ class ParameterEstimator:
         #: The bound [m] of the centre of mass's distance from the frame's origin.
         self.com_radius = math.inf
         if estimate_com:
-            self.com_radius = _positive("com_radius", com_radius, "m")
+            self.com_radius = number("com_radius", com_radius, low=0, above=True, unit="[m]")
             gains += [moment_gain(robot, self.frame, stiffness, MOMENT_RATE_FACTOR * rate)
                       * factor] * 3
             lows += [-math.inf] * 3
@@ -480,10 +456,8 @@ class ParameterEstimator:
         value (``initial_mass``, the frame's origin, no friction) and the history is
         cleared. Until the first reset the estimate is not updated (the law knows no sample
         period)."""
-        if not _is_number(dt) or not (np.isfinite(dt) and dt > 0):
-            raise SettingsError(f"reset: dt: expected a positive sample period [s], got {dt!r}",
-                             field="dt", value=dt)
-        self._estimator.reset(float(dt), self.leakage * float(dt))
+        dt = number("reset: dt", dt, low=0, above=True, unit="[s]", field="dt")
+        self._estimator.reset(dt, self.leakage * dt)
         if self._p == 4 and np.any(self._com_lin):
             self._com_lin[:] = 0.0
             self._set_columns()

@@ -23,6 +23,7 @@ import scipy.signal
 from sfc_pin.errors import SettingsError
 from sfc_pin.identify.fit import STICTION_SPEED
 from sfc_pin.identify.recording import Recording
+from sfc_pin.values import number
 
 __all__ = ["STICK_REACH", "ProcessingSettings", "Samples", "process"]
 
@@ -54,10 +55,7 @@ class ProcessingSettings:
 
     def __post_init__(self) -> None:
         for name in ("cutoff_hz", "rate_hz"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not (math.isfinite(value) and value > 0):
-                raise SettingsError(f"{name}: expected a positive number [Hz], got {value!r}",
-                                    field=name, value=value)
+            number(name, getattr(self, name), low=0, above=True, unit="[Hz]")
         if isinstance(self.order, bool) or not isinstance(self.order, int) or \
                 not 1 <= self.order <= 8:
             raise SettingsError(f"order: expected an integer from 1 to 8, got {self.order!r}",

@@ -16,7 +16,6 @@ their Coulomb value.
 
 from __future__ import annotations
 
-import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +23,7 @@ from typing import Any
 
 from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.files import read_input
+from sfc_pin.values import number
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -65,10 +65,7 @@ def sidecar_path(urdf: str | Path) -> Path:
 
 
 def _number(where: str, key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-            not math.isfinite(value) or value < 0:
-        raise SettingsError(f"{where}: {key}: expected a finite number >= 0, got {value!r}")
-    return float(value)
+    return number(f"{where}: {key}", value, low=0, field=key)
 
 
 def read_static_friction(path: str | Path, joint_names: list[str]) -> StaticFriction:

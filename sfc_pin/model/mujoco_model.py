@@ -51,6 +51,7 @@ import pinocchio as pin
 from sfc_pin.errors import MissingDependencyError, RobotError, SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
+from sfc_pin.values import number
 
 try:
     import mujoco
@@ -244,10 +245,7 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
         raise SettingsError(f"unknown integrator {integrator!r}; integrators are: "
                                       f"{', '.join(INTEGRATORS)}", field="integrator",
                                       value=integrator)
-    if isinstance(timestep, bool) or not (np.isfinite(timestep) and timestep > 0):
-        raise SettingsError(f"timestep: expected a positive number of seconds, got "
-                                      f"{timestep}",
-                            field="timestep", value=timestep)
+    number("timestep", timestep, low=0, above=True, unit="[s]")
     if friction is not None and friction.n != robot.nv:
         raise SettingsError(f"friction has {friction.n} joints, the robot {robot.name!r} has "
                             f"{robot.nv}", field="friction", value=friction.n)

@@ -15,8 +15,6 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal, get_args
 
-import numpy as np
-
 from sfc_pin.control.registry import LawName, check_estimates, controller_names
 from sfc_pin.errors import SettingsError
 from sfc_pin.simulation.actuation import check_jitter
@@ -24,6 +22,7 @@ from sfc_pin.simulation.budget import check_steps
 from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.plants import PlantName, plant_names
 from sfc_pin.simulation.simulator import SimulationSettings
+from sfc_pin.values import integer, number, numbers
 
 __all__ = ["BANK_WORDS", "DEFAULT_TOLERANCE", "DEFAULT_TOLERANCE_M", "TRAJECTORY_KINDS",
            "TRAJECTORY_WORDS", "BankWord", "RobotSpec", "RunSpec", "TrajectoryKind",
@@ -49,21 +48,6 @@ BANK_WORDS: tuple[str, ...] = get_args(BankWord)
 
 def _fail(name: str, message: str, value: Any) -> SettingsError:
     return SettingsError(f"{name}: {message}, got {value!r}", field=name, value=value)
-
-
-def _positive_floats(name: str, values: Any, *, allow_zero: bool = False,
-                     signed: bool = False) -> tuple[float, ...]:
-    items = values if isinstance(values, (list, tuple, np.ndarray)) else (values,)
-    out = []
-    for x in items:
-        if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)) \
-                or not math.isfinite(x) or (not signed and (x < 0 or (x == 0 and
-                                                                      not allow_zero))):
-            kind = "finite numbers" if signed else ("numbers >= 0" if allow_zero else
-                                                     "positive numbers")
-            raise _fail(name, f"expected {kind}", values)
-        out.append(float(x))
-    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -206,35 +190,31 @@ class RunSpec:
                 raise _fail(name, "expected true or false", getattr(self, name))
         check_estimates(self.controller, self.estimate_friction, self.estimate_com)
         for name in ("kp", "kv"):
-            object.__setattr__(self, name, _positive_floats(name, getattr(self, name)))
+            object.__setattr__(self, name, numbers(name, getattr(self, name), low=0, above=True))
         if self.design_payload is not None:
-            (payload,) = _positive_floats("design_payload", self.design_payload,
-                                          allow_zero=True)
-            object.__setattr__(self, "design_payload", payload)
+            object.__setattr__(self, "design_payload",
+                               number("design_payload", self.design_payload, low=0, unit="[kg]"))
         if (self.kp or self.kv) and self.controller != "ctc":
             raise SettingsError(f"kp, kv: {self.controller} takes its gains from the fuzzy "
                                 "bank; give them only to the fixed-gain computed-torque "
                                 "controller (ctc)", field="kp", value=(self.kp, self.kv))
         object.__setattr__(self, "initial_error",
-                           _positive_floats("initial_error", self.initial_error, signed=True))
+                           numbers("initial_error", self.initial_error))
         if not isinstance(self.imperfections, Imperfections):
             raise _fail("imperfections", "expected an Imperfections", self.imperfections)
         SimulationSettings(duration=self.duration, dt=self.dt)
         object.__setattr__(self, "duration", float(self.duration))
         object.__setattr__(self, "dt", float(self.dt))
-        if isinstance(self.substeps, bool) or not isinstance(self.substeps, (int, np.integer)) \
-                or self.substeps < 1:
-            raise _fail("substeps", "expected an integer >= 1", self.substeps)
-        check_steps(self.duration / self.dt, int(self.substeps))
+        object.__setattr__(self, "substeps", integer("substeps", self.substeps, low=1))
+        check_steps(self.duration / self.dt, self.substeps)
         if self.transient is not None:
-            (start,) = _positive_floats("transient", self.transient, allow_zero=True)
+            start = number("transient", self.transient, low=0, unit="[s]")
             if start >= self.duration:
                 raise _fail("transient", f"expected 0 <= transient < duration "
                                          f"({self.duration:g} s)", self.transient)
             object.__setattr__(self, "transient", start)
         for name in ("tolerance", "tolerance_m"):
-            (value,) = _positive_floats(name, getattr(self, name))
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, number(name, getattr(self, name), low=0, above=True))
         check_jitter(self.imperfections.jitter, self.dt)
 
     @property

@@ -45,6 +45,7 @@ from sfc_pin.simulation.sensing import (
     Sensor,
     check_velocity_estimator,
 )
+from sfc_pin.values import integer, is_number, number
 
 __all__ = ["MAX_PAYLOAD", "MAX_SCALE", "FrictionScaleWarning", "Imperfections"]
 
@@ -52,23 +53,6 @@ __all__ = ["MAX_PAYLOAD", "MAX_SCALE", "FrictionScaleWarning", "Imperfections"]
 #: Largest payload [kg], and the range of the mass and friction scales, a plant may be given:
 #: beyond them the dynamics leave double precision (a mass scale of 1e300 overflows M).
 MAX_PAYLOAD, MAX_SCALE = 1e5, 1e6
-
-
-def _number(name: str, field: str, value: Any, *, positive: bool,
-            maximum: float = np.inf) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise SettingsError(f"{name}: expected a number, got {value!r}", field=field,
-                            value=value)
-    x = float(value)
-    if not np.isfinite(x) or (x <= 0 if positive else x < 0):
-        raise SettingsError(f"{name}: expected a finite number {'> 0' if positive else '>= 0'}, "
-                            f"got {value!r}", field=field, value=value)
-    if x > maximum or (positive and x < 1.0 / maximum):
-        bounds = f"between {1.0 / maximum:g} and {maximum:g}" if positive else \
-            f"at most {maximum:g}"
-        raise SettingsError(f"{name}: expected {bounds}, got {value!r}", field=field,
-                            value=value)
-    return x
 
 
 class FrictionScaleWarning(UserWarning):
@@ -84,7 +68,7 @@ def _extra_friction(value: Any) -> tuple[float, float]:
         raise SettingsError(f"extra friction: expected COULOMB[,VISCOUS] (one or two "
                             f"numbers, N m and N m s/rad), got {value!r}",
                             field="extra_friction", value=value)
-    coulomb, viscous = (_number(f"extra friction {name}", "extra_friction", x, positive=False)
+    coulomb, viscous = (number(f"extra friction {name}", x, low=0, field="extra_friction")
                         for name, x in zip(("Coulomb [N m]", "viscous [N m s/rad]"),
                                            (*items, 0.0)[:2], strict=True))
     return coulomb, viscous
@@ -93,8 +77,7 @@ def _extra_friction(value: Any) -> tuple[float, float]:
 def _com(value: Any) -> tuple[float, float, float]:
     """``payload_com`` as three finite numbers [m]."""
     items = tuple(value) if isinstance(value, (list, tuple, np.ndarray)) else (value,)
-    if len(items) != 3 or not all(not isinstance(x, bool) and isinstance(
-            x, (int, float, np.integer, np.floating)) and np.isfinite(x) for x in items):
+    if len(items) != 3 or not all(is_number(x) and np.isfinite(x) for x in items):
         raise SettingsError(f"payload centre of mass: expected X,Y,Z (three finite numbers, "
                             f"m), got {value!r}", field="payload_com", value=value)
     x, y, z = (float(v) for v in items)
@@ -158,19 +141,18 @@ class Imperfections:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "payload", _number("payload mass [kg]", "payload",
-                                                    self.payload, positive=False,
-                                                    maximum=MAX_PAYLOAD))
-        object.__setattr__(self, "mass_scale", _number("mass scale", "mass_scale",
-                                                       self.mass_scale, positive=True,
-                                                       maximum=MAX_SCALE))
-        object.__setattr__(self, "friction_scale", _number(
-            "friction scale", "friction_scale", self.friction_scale, positive=False))
+        object.__setattr__(self, "payload", number("payload mass [kg]", self.payload, low=0,
+                                                   high=MAX_PAYLOAD, field="payload"))
+        object.__setattr__(self, "mass_scale", number("mass scale", self.mass_scale,
+                                                      low=1.0 / MAX_SCALE, high=MAX_SCALE,
+                                                      field="mass_scale"))
+        object.__setattr__(self, "friction_scale", number(
+            "friction scale", self.friction_scale, low=0, field="friction_scale"))
         object.__setattr__(self, "extra_friction", _extra_friction(self.extra_friction))
         object.__setattr__(self, "payload_com", _com(self.payload_com))
-        object.__setattr__(self, "payload_radius", _number(
-            "payload radius [m]", "payload_radius", self.payload_radius, positive=False,
-            maximum=MAX_PAYLOAD))
+        object.__setattr__(self, "payload_radius", number(
+            "payload radius [m]", self.payload_radius, low=0, high=MAX_PAYLOAD,
+            field="payload_radius"))
         object.__setattr__(self, "payload_schedule", check_schedule(
             self.payload_schedule, max_mass=MAX_PAYLOAD))
         if self.payload_frame is not None and not isinstance(self.payload_frame, str):
@@ -178,18 +160,17 @@ class Imperfections:
                                 f"{self.payload_frame!r}", field="payload_frame",
                                 value=self.payload_frame)
         cpr = self.encoder
-        if cpr is not None and (isinstance(cpr, bool) or not isinstance(cpr, (int, np.integer))
-                                or cpr < 2):
-            raise SettingsError(f"encoder counts per revolution: expected an integer >= 2, got "
-                                f"{cpr!r}", field="encoder", value=cpr)
+        if cpr is not None:
+            cpr = integer("encoder counts per revolution", cpr, low=2, field="encoder")
+            object.__setattr__(self, "encoder", cpr)
         if self.velocity_cutoff is not None:
             if cpr is None:
                 raise SettingsError("velocity cut-off: only with an encoder (the ideal sensor "
                                     "measures the true velocity)", field="velocity_cutoff",
                                     value=self.velocity_cutoff)
-            object.__setattr__(self, "velocity_cutoff", _number(
-                "velocity cut-off [Hz]", "velocity_cutoff", self.velocity_cutoff,
-                positive=True))
+            object.__setattr__(self, "velocity_cutoff", number(
+                "velocity cut-off [Hz]", self.velocity_cutoff, low=0, above=True,
+                field="velocity_cutoff"))
         self._resolve_estimator()
         d = self.delay
         if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 0:

@@ -1,0 +1,70 @@
+"""The value checks every boundary uses (sfc_pin.values)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sfc_pin.errors import CampaignError, SettingsError
+from sfc_pin.values import describe, integer, is_number, number, numbers
+
+
+def test_numbers_are_real_and_not_booleans():
+    assert all(is_number(x) for x in (1, 1.5, np.int32(2), np.float64(0.5), math.nan))
+    assert not any(is_number(x) for x in (True, np.bool_(False), "1", None, [1.0], 1j))
+
+
+@pytest.mark.parametrize(("kwargs", "good", "bad"), [
+    ({}, [-1e9, 0.0, 3], [math.nan, math.inf, -math.inf, "3", True]),
+    ({"low": 0}, [0, 0.0, 2.5], [-1e-12, math.nan]),
+    ({"low": 0, "above": True}, [1e-300, 7], [0, 0.0, -1]),
+    ({"low": 1e-6, "high": 1e6}, [1e-6, 1e6, 1], [9e-7, 1.0000001e6, 0]),
+    ({"high": 2}, [-5, 2], [2.0000001]),
+])
+def test_number_keeps_its_bounds(kwargs, good, bad):
+    for x in good:
+        assert number("x", x, **kwargs) == float(x)
+        assert type(number("x", x, **kwargs)) is float
+    for x in bad:
+        with pytest.raises(SettingsError) as info:
+            number("x", x, **kwargs)
+        assert str(info.value) == f"x: expected {describe(**kwargs)}, got {x!r}"
+        assert info.value.field == "x" and info.value.value is x
+
+
+def test_messages_name_the_bounds_and_unit():
+    assert describe() == "a finite number"
+    assert describe(low=0, above=True, unit="[s]") == "a finite number > 0 [s]"
+    assert describe(low=0) == "a finite number >= 0"
+    assert describe(low=1e-6, high=1e6) == "a finite number between 1e-06 and 1e+06"
+    assert describe(high=3, many=True) == "finite numbers <= 3"
+    with pytest.raises(SettingsError, match=r"^dt: expected a finite number > 0 \[s\], got 0$"):
+        number("dt", 0, low=0, above=True, unit="[s]")
+
+
+def test_error_class_and_field_are_the_callers():
+    with pytest.raises(CampaignError) as info:
+        number("duration", -1.0, low=0, above=True, error=CampaignError, field="run.duration")
+    assert info.value.field == "run.duration" and info.value.value == -1.0
+
+
+def test_numbers_take_one_or_many_and_refuse_any_bad_one():
+    assert numbers("kp", 4) == (4.0,)
+    assert numbers("kp", [1, 2.5], low=0, above=True) == (1.0, 2.5)
+    assert numbers("kp", np.array([3.0, 4.0])) == (3.0, 4.0)
+    assert numbers("kp", ()) == ()
+    with pytest.raises(SettingsError, match=r"^kp: expected finite numbers > 0, got \[1, 0\]$"):
+        numbers("kp", [1, 0], low=0, above=True)
+    with pytest.raises(SettingsError, match="finite numbers"):
+        numbers("e", [0.1, math.nan])
+
+
+def test_integer_refuses_floats_and_booleans():
+    assert integer("runs", 3, low=1) == 3 and type(integer("runs", np.int64(3))) is int
+    for x in (0, 2.0, True, "3", None):
+        with pytest.raises(SettingsError, match=r"^runs: expected an integer >= 1, got "):
+            integer("runs", x, low=1)
+    with pytest.raises(SettingsError, match=r"^n: expected an integer, got 1.5$"):
+        integer("n", 1.5)
