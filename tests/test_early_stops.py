@@ -55,16 +55,23 @@ def test_a_stop_during_the_first_imports_ends_the_command_cleanly(sig, status, m
 
 def test_importing_the_entry_point_holds_nothing_in_a_thread():
     """``hold_from_start`` outside the main thread leaves the signals alone (a host
-    program's), and importing ``sfc_pin.app.cli`` never holds anything."""
+    program's), and importing ``sfc_pin.app.cli`` never holds anything. Compared with the
+    state before (a test run earlier in this process may have imported the entry point,
+    which holds from its start), and the module run again if it was imported already."""
+    import importlib
     import threading
 
     from sfc_pin import stops
 
     before = {s: signal.getsignal(s) for s in stops.STOP_SIGNALS}
+    held = (stops._holding, dict(stops._before_start))
     worker = threading.Thread(target=stops.hold_from_start)
     worker.start()
     worker.join()
-    import sfc_pin.app.cli  # noqa: F401
+    if "sfc_pin.app.cli" in sys.modules:
+        importlib.reload(sys.modules["sfc_pin.app.cli"])
+    else:
+        import sfc_pin.app.cli  # noqa: F401
 
     assert {s: signal.getsignal(s) for s in stops.STOP_SIGNALS} == before
-    assert not stops._holding and not stops._before_start
+    assert (stops._holding, dict(stops._before_start)) == held
