@@ -291,15 +291,18 @@ class PinocchioPlant(Plant):
         """The samples in one call of the compiled ``plant_run`` (see
         :meth:`Plant.closed_loop`), with the compiled step; None for the NumPy step. It makes
         the calls of :meth:`advance` and of the law's torque, but for ``pin.difference``,
-        which is ``q_d - q`` here; the stops go through :meth:`_stop` as in :meth:`advance`."""
+        which is ``q_d - q`` here; the stops go through :meth:`_stop` as in :meth:`advance`.
+        :attr:`q` and :attr:`v` are the handle's state throughout, so that ``stop`` reads
+        sample k's state there, as it does under :meth:`advance`."""
         handle = self._handle
         if handle is None:
             return None
         steps = self._steps_of(dt)
+        q0, v0 = self._q, self._v
+        self._q, self._v = handle.q, handle.v  # views of the state plant_run advances
         k, status, self._speed = native.plant_run(  # type: ignore[union-attr]
-            handle, self._q, self._v, law, desired, record, limit, self._box, start, end,
+            handle, q0, v0, law, desired, record, limit, self._box, start, end,
             steps, float(dt) / steps, max_speed, self._stop_sample, stop)
-        self._q, self._v = handle.q, handle.v
         return k, (None, "refused", "stop", "diverged")[status]
 
     def _stop_sample(self, q: np.ndarray, v: np.ndarray,
