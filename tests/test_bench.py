@@ -25,11 +25,12 @@ RATIOS = ["cicese_step_ratio_vs_rnea", "panda_step_ratio_vs_rnea", "sim_realtime
           "sim_floor_ratio", "speedup_vs_simpful", "panda_sfc_adaptive_step_ratio_vs_rnea",
           "panda_ctc_adaptive_step_ratio_vs_rnea", "panda_design_s"]
 #: Ranges no sane machine leaves (a step is at least one RNEA; a design takes seconds at
-#: most), as (low, high).
+#: most; the reference run makes its floor's Pinocchio calls and more, within the noise of
+#: one 2 s run), as (low, high).
 RANGES = {"cicese_step_ratio_vs_rnea": (1.0, 100.0), "panda_step_ratio_vs_rnea": (1.0, 100.0),
           "panda_sfc_adaptive_step_ratio_vs_rnea": (1.0, 200.0),
           "panda_ctc_adaptive_step_ratio_vs_rnea": (1.0, 200.0), "panda_design_s": (0.0, 60.0),
-          "sim_floor_ratio": (1.0, 100.0), "campaign_parallel_efficiency": (0.0, 1.5),
+          "sim_floor_ratio": (0.5, 100.0), "campaign_parallel_efficiency": (0.0, 1.5),
           "machine_parallel_efficiency": (0.0, 1.5)}
 
 
