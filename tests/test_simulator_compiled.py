@@ -183,3 +183,18 @@ def test_laws_with_their_own_torque_have_no_euclidean_law(arm):
             return super().torque(q, v, q_d, v_d, a_d)
 
     assert Own(arm, 1.0, 1.0).euclidean_law() is None
+
+
+def test_a_plant_with_its_own_advance_keeps_the_sample_loop(arm):
+    """A subclass of the native plant overriding advance is advanced by it, sample by
+    sample (its closed_loop is None)."""
+    calls = []
+
+    class Counted(PinocchioPlant):
+        def advance(self, tau, dt):
+            calls.append(dt)
+            super().advance(tau, dt)
+
+    res = simulate(Counted(arm, Friction.of(arm)), _sfc(arm)(), paper_trajectory(),
+                   SimulationSettings(duration=0.1), q0=np.zeros(2))
+    assert res.completed and len(calls) == 100

@@ -289,13 +289,14 @@ class PinocchioPlant(Plant):
                     dt: float, max_speed: float, stop: Callable[[int, np.ndarray], bool] | None
                     ) -> tuple[int, str | None] | None:
         """The samples in one call of the compiled ``plant_run`` (see
-        :meth:`Plant.closed_loop`), with the compiled step; None for the NumPy step. It makes
-        the calls of :meth:`advance` and of the law's torque, but for ``pin.difference``,
-        which is ``q_d - q`` here; the stops go through :meth:`_stop` as in :meth:`advance`.
-        :attr:`q` and :attr:`v` are the handle's state throughout, so that ``stop`` reads
-        sample k's state there, as it does under :meth:`advance`."""
+        :meth:`Plant.closed_loop`), with the compiled step; None for the NumPy step and for a
+        subclass with its own :meth:`advance`. It makes the calls of :meth:`advance` and of the
+        law's torque, but for ``pin.difference``, which is ``q_d - q`` here; the stops go
+        through :meth:`_stop` as in :meth:`advance`. :attr:`q` and :attr:`v` are the handle's
+        state throughout, so that ``stop`` reads sample k's state there, as it does under
+        :meth:`advance`."""
         handle = self._handle
-        if handle is None:
+        if handle is None or type(self).advance is not PinocchioPlant.advance:
             return None
         steps = self._steps_of(dt)
         q0, v0 = self._q, self._v

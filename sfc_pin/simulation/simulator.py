@@ -163,6 +163,7 @@ def _samples(run: _Run, stop: StopCondition | None, progress: Progress | None,
     law = run.controller.euclidean_law() if run.sensor.ideal and run.actuator is None else None
     last, k = len(run.t) if end is None else end, start
     while law is not None and k < last:
+        # through the next sample that reports progress (k % PROGRESS_EVERY == 0)
         upto = last if progress is None else min(last, -(-k // PROGRESS_EVERY) * PROGRESS_EVERY + 1)
         ran = run.plant.closed_loop(law, run.law_inputs, (run.rec_q, run.rec_v, run.rec_cmd,
                                     run.rec_tau), run.limit, k, upto, run.settings.dt,
