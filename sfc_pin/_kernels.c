@@ -2,14 +2,15 @@
  * Compiled hot path of sfc_pin: the fuzzy bank Phi (paper eq. 8 evaluated as the bilinear
  * interpolation of each joint's singleton table), the outer-loop accelerations of the two
  * tracking laws, one step of the native plant (RK4 with viscous friction plus the dry-friction
- * impulse), the torque clip of a control sample, and the estimated terms and the projected
- * update of the adaptive laws' steps, and the adaptive laws' estimator handle (one call per
- * step with only the sample's arrays).
+ * impulse) and its closed loop with a tracking law (plant_run: the samples of a run, the law's
+ * RNEA and the plant's stops through the callables it is given), the torque clip of a control
+ * sample, and the estimated terms and the projected update of the adaptive laws' steps, and the
+ * adaptive laws' estimator handle (one call per step with only the sample's arrays).
  *
  * The NumPy references these are tested against: sfc_pin.fuzzy.rules.interpolate (Phi),
- * TrackingController.acceleration (the laws), PinocchioPlant.reference_step (the plant),
- * sfc_pin.kernels.clip_numpy (the clip) and the twins in sfc_pin.control.payload_terms (the
- * adaptive laws' payload terms).
+ * TrackingController.acceleration (the laws), PinocchioPlant.reference_step (the plant; the
+ * simulator's sample loop for plant_run), sfc_pin.kernels.clip_numpy (the clip) and the twins
+ * in sfc_pin.control.payload_terms (the adaptive laws' payload terms).
  *
  * Safety rules, kept by every entry point:
  * - each argument is checked before any pointer into it is formed: arrays by the buffer
@@ -2127,7 +2128,8 @@ static PyMethodDef methods[] = {
 
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "_kernels",
-    "Compiled hot path of sfc_pin (fuzzy bank, tracking laws, plant step, clip, payload step).",
+    "Compiled hot path of sfc_pin (fuzzy bank, tracking laws, plant step and closed loop, clip, "
+    "payload step).",
     -1, methods,
     NULL, NULL, NULL, NULL,
 };
