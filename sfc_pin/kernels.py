@@ -8,8 +8,9 @@ there is no per-call fallback, and an argument the compiled code refuses raises
 :class:`sfc_pin.errors.SettingsError` instead of being served by the NumPy code.
 
 The NumPy references of the kernels live beside their laws (``fuzzy.rules.interpolate``,
-``TrackingController.acceleration``, ``PinocchioPlant.reference_step``); the one kernel with
-no other home, the torque clip, has its NumPy twin here.
+``TrackingController.acceleration``, ``PinocchioPlant.reference_step``; the closed loop
+``plant_run``'s is the simulator's sample loop); the one kernel with no other home, the torque
+clip, has its NumPy twin here.
 """
 
 from __future__ import annotations
