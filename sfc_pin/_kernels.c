@@ -42,13 +42,11 @@ static PyObject *SettingsError = NULL;
 /* ------------------------------------------------------------------- call counters */
 
 enum { E_BANK_NEW, E_BANK_EVAL, E_PHI, E_SFC_ACCEL, E_PD_ACCEL, E_PLANT_NEW, E_PLANT_STEP,
-       E_PLANT_RESET, E_CLIP, E_PAYLOAD_STEP, E_SLOTINE_INPUTS, E_SLOTINE_TORQUE,
-       E_ADAPT_UPDATE, E_ESTIMATOR_NEW, E_ESTIMATOR_INPUTS, E_ESTIMATOR_STEP, E_PLANT_RUN,
-       N_ENTRIES };
+       E_PLANT_RESET, E_CLIP, E_ESTIMATOR_NEW, E_ESTIMATOR_INPUTS, E_ESTIMATOR_STEP,
+       E_PLANT_RUN, N_ENTRIES };
 static const char *const entry_names[N_ENTRIES] = {
     "bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel", "plant_new", "plant_step",
-    "plant_reset", "clip", "payload_step", "slotine_inputs", "slotine_torque", "adapt_update",
-    "estimator_new", "estimator_inputs", "estimator_step", "plant_run"};
+    "plant_reset", "clip", "estimator_new", "estimator_inputs", "estimator_step", "plant_run"};
 /* Completed calls of each entry point since import (what `calls()` reports). */
 static unsigned long long ncalls[N_ENTRIES];
 
@@ -1262,43 +1260,6 @@ done:
     return result;
 }
 
-/*
- * The estimated parameters theta = [payload (p), fv (n), fc (n)] (the friction absent when
- * theta holds p values): the payload count p of a stacked vector of p n values and whether
- * theta (of P = p or p + 2 n values) carries friction; g must hold P values. Returns 0, or -1
- * with SettingsError set (theta's message names the size p + 2 n, as the NumPy twins').
- */
-static int get_theta(const char *fn, PyObject *theta_obj, PyObject *g_obj, Py_ssize_t n,
-                     Py_ssize_t p, Py_buffer *bt, Py_buffer *bg, int *friction) {
-    if (get_array(fn, "theta", theta_obj, 1, -1, 0, 0, bt) < 0) return -1;
-    Py_ssize_t P = bt->shape[0];
-    if (P != p && P != p + 2 * n) {
-        PyBuffer_Release(bt);
-        get_array(fn, "theta", theta_obj, 1, p + 2 * n, 0, 0, bt); /* raises the shape error */
-        if (!PyErr_Occurred()) { PyBuffer_Release(bt); fail(fn, "theta", NULL, "wrong size"); }
-        return -1;
-    }
-    if (get_array(fn, "g", g_obj, 1, P, 0, 1, bg) < 0) {
-        PyBuffer_Release(bt);
-        return -1;
-    }
-    *friction = P > p;
-    return 0;
-}
-
-/* Whether a 1-D array's size is a positive multiple `per` of n: the multiple, or 0 after
- * raising the shape error of a vector of `expected` values. */
-static Py_ssize_t multiple_of(const char *fn, const char *arg, PyObject *obj, Py_ssize_t per,
-                              Py_ssize_t min, Py_ssize_t expected) {
-    Py_buffer view;
-    if (get_array(fn, arg, obj, 1, -1, 0, 0, &view) < 0) return 0;
-    Py_ssize_t size = view.shape[0];
-    PyBuffer_Release(&view);
-    if (per > 0 && size % per == 0 && size / per >= min) return size / per;
-    if (get_array(fn, arg, obj, 1, expected, 0, 0, &view) == 0) PyBuffer_Release(&view);
-    return 0;
-}
-
 /* The friction torque and g entries of joint i (n joints, p payload columns) at the
  * velocity vi (the desired velocity), g's with si shrunk towards 0 by zone. */
 static inline double friction_terms(Py_ssize_t i, Py_ssize_t n, Py_ssize_t p, double vi,
@@ -1312,7 +1273,8 @@ static inline double friction_terms(Py_ssize_t i, Py_ssize_t n, Py_ssize_t p, do
 }
 
 /*
- * The loop of payload_step (below): s, tau += Y theta, g = Y's, their sum, s's and the clip's
+ * sfc-adaptive's estimated terms (control/payload_terms.py's payload_step_numpy is their
+ * definition and NumPy twin): s, tau += Y theta, g = Y's, their sum, s's and the clip's
  * verdict, on checked arrays (P = p or p + 2 n values in theta and g).
  */
 static void payload_core(Py_ssize_t P, Py_ssize_t n, Py_ssize_t p, int friction,
@@ -1345,82 +1307,8 @@ static void payload_core(Py_ssize_t P, Py_ssize_t n, Py_ssize_t p, int friction,
     *clipped_out = clipped;
 }
 
-/*
- * payload_step(s, lam, bound, limit, tau, y, e, v, v_d, theta, width, zone, g) -> (total,
- * ss, clipped): the estimated terms of sfc-adaptive's sample, n joints, p payload columns:
- *   s = clip(lam e + (v_d - v), -bound, bound)  (NaN stays NaN)   [rad/s]
- *   Y_0 = y[:n], Y_k = y[k n:(k + 1) n] - Y_0 (k >= 1); with theta of p + 2 n values also
- *   v_d and tanh(v_d / width) per joint (friction, at the desired velocity);
- *   tau += sum_k theta_k Y_k + fv v_d + fc tanh(v_d / width) (in place), g = Y's (each joint's
- *   friction entries with s_j shrunk towards 0 by zone_j: a dead zone per joint),
- *   total = sum(g), ss = s's, clipped = clip's result for the new tau against limit.
- * y of shape (p n,), theta and g of (p,) or (p + 2 n,), the others (n,); lam finite, bound,
- * limit and zone >= 0 (inf allowed), width a finite number > 0.
- */
-static PyObject *py_payload_step(PyObject *Py_UNUSED(self), PyObject *const *args,
-                                 Py_ssize_t nargs) {
-    static const char *fn = "payload_step";
-    static const char *const names[] = {"s", "lam", "bound", "limit", "tau", "e", "v", "v_d",
-                                        "zone"};
-    Py_buffer b[9], by, bt, bg;
-    double width;
-    int friction;
-    if (check_nargs(fn, nargs, 13, "(s, lam, bound, limit, tau, y, e, v, v_d, theta, width, "
-                    "zone, g)") < 0)
-        return NULL;
-    if (get_array(fn, names[0], args[0], 1, -1, 0, 1, &b[0]) < 0) return NULL;
-    Py_ssize_t n = b[0].shape[0];
-    PyBuffer_Release(&b[0]);
-    PyObject *vecs[9] = {args[0], args[1], args[2], args[3], args[4], args[6], args[7],
-                         args[8], args[11]};
-    if (get_vectors(fn, names, vecs, 9, n, 1u | 16u, b) < 0) return NULL;
-    Py_ssize_t p = multiple_of(fn, "y", args[5], n, 1, n);
-    if (p == 0) {
-        release(b, 9);
-        return NULL;
-    }
-    if (get_array(fn, "y", args[5], 1, p * n, 0, 0, &by) < 0) {
-        release(b, 9);
-        return NULL;
-    }
-    if (get_theta(fn, args[9], args[12], n, p, &bt, &bg, &friction) < 0) {
-        PyBuffer_Release(&by);
-        release(b, 9);
-        return NULL;
-    }
-    for (int k = 1; k < 9; k++) {
-        if (k >= 4 && k < 8) continue;
-        Py_ssize_t bad = first_bad(DATA(b[k]), n, k == 1);
-        if (bad >= 0) {
-            fail_double(fn, names[k], DATA(b[k])[bad],
-                        k == 1 ? "expected finite gains, received %R"
-                               : "expected values >= 0 (inf allowed), received %R");
-            goto fail;
-        }
-    }
-    if (get_double(fn, "width", args[10], 0.0, 1, &width) < 0) goto fail;
-    {
-        double total, ss;
-        int clipped;
-        payload_core(bt.shape[0], n, p, friction, DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]),
-                     DATA(by), DATA(b[5]), DATA(b[6]), DATA(b[7]), DATA(bt), width, DATA(b[8]),
-                     DATA(bg), DATA(b[0]), &total, &ss, &clipped);
-        PyBuffer_Release(&bg);
-        PyBuffer_Release(&bt);
-        PyBuffer_Release(&by);
-        release(b, 9);
-        ncalls[E_PAYLOAD_STEP]++;
-        return Py_BuildValue("(ddi)", total, ss, clipped);
-    }
-fail:
-    PyBuffer_Release(&bg);
-    PyBuffer_Release(&bt);
-    PyBuffer_Release(&by);
-    release(b, 9);
-    return NULL;
-}
-
-/* The loop of slotine_inputs (below) on checked arrays: half = p + 1 copies per half. */
+/* ctc-adaptive's stacked RNEA inputs (payload_terms.slotine_inputs_numpy, their definition
+ * and twin) on checked arrays: half = p + 1 copies per half. */
 static void inputs_core(Py_ssize_t n, Py_ssize_t nq, Py_ssize_t half, int euclidean,
                         const double *lam, const double *kd, const double *q, const double *d,
                         const double *v, const double *vd, const double *ad, double *s,
@@ -1442,72 +1330,9 @@ static void inputs_core(Py_ssize_t n, Py_ssize_t nq, Py_ssize_t half, int euclid
         memmove(q4 + k * nq, q, (size_t)nq * sizeof(double));
 }
 
-/*
- * slotine_inputs(q4, v4, a4, s, lam, kd, euclidean, q, d, v, v_d, a_d) -> None: the inputs
- * of ctc-adaptive's RNEA on 2 (p + 1) stacked copies A, B_0..B_{p-1}, C, D_0..D_{p-1} of the
- * robot (p >= 1 read from v4's size, 2 (p + 1) n), from one sample. With e = d - q when
- * euclidean is 1 (nq = n, d = q_d), else e = d (d = pin.difference):
- *   v_r = v_d + lam e,  s = lam e + (v_d - v),  a_r = a_d + lam (v_d - v)
- *   q4 holds q per copy, v4 x1 = v + v_r/8 in the first half and x2 = sqrt2 (v - v_r/8) in
- *   the second, a4 = [(a_r + kd s)/2, a_r/2 (p times), 0 (p + 1 times)], s written to s.
- * Shapes: q (nq,), q4 (2 (p + 1) nq,), v4 and a4 (2 (p + 1) n,), the others (n,); lam and kd
- * finite.
- */
-static PyObject *py_slotine_inputs(PyObject *Py_UNUSED(self), PyObject *const *args,
-                                   Py_ssize_t nargs) {
-    static const char *fn = "slotine_inputs";
-    static const char *const names[] = {"s", "lam", "kd", "d", "v", "v_d", "a_d"};
-    Py_buffer b[7], bq, bq4, bv4, ba4;
-    Py_ssize_t euclidean;
-    if (check_nargs(fn, nargs, 12, "(q4, v4, a4, s, lam, kd, euclidean, q, d, v, v_d, a_d)") < 0)
-        return NULL;
-    if (get_index(fn, "euclidean", args[6], 0, 1, &euclidean) < 0) return NULL;
-    if (get_array(fn, names[0], args[3], 1, -1, 0, 1, &b[0]) < 0) return NULL;
-    Py_ssize_t n = b[0].shape[0];
-    PyBuffer_Release(&b[0]);
-    PyObject *vecs[7] = {args[3], args[4], args[5], args[8], args[9], args[10], args[11]};
-    if (get_vectors(fn, names, vecs, 7, n, 1u, b) < 0) return NULL;
-    if (get_array(fn, "q", args[7], 1, euclidean ? n : -1, 0, 0, &bq) < 0) {
-        release(b, 7);
-        return NULL;
-    }
-    Py_ssize_t nq = bq.shape[0];
-    Py_ssize_t half = multiple_of(fn, "v4", args[1], 2 * n, 2, 4 * n);
-    if (half == 0) goto fail_q;
-    if (get_array(fn, "q4", args[0], 1, 2 * half * nq, 0, 1, &bq4) < 0) goto fail_q;
-    if (get_array(fn, "v4", args[1], 1, 2 * half * n, 0, 1, &bv4) < 0) goto fail_q4;
-    if (get_array(fn, "a4", args[2], 1, 2 * half * n, 0, 1, &ba4) < 0) goto fail_v4;
-    for (int k = 1; k < 3; k++) {
-        if (first_bad(DATA(b[k]), n, 1) >= 0) {
-            fail(fn, names[k], args[3 + k], "expected finite gains, received %R", args[3 + k]);
-            goto fail_a4;
-        }
-    }
-    {
-        inputs_core(n, nq, half, (int)euclidean, DATA(b[1]), DATA(b[2]), DATA(bq), DATA(b[3]),
-                    DATA(b[4]), DATA(b[5]), DATA(b[6]), DATA(b[0]), DATA(bq4), DATA(bv4),
-                    DATA(ba4));
-    }
-    PyBuffer_Release(&ba4);
-    PyBuffer_Release(&bv4);
-    PyBuffer_Release(&bq4);
-    PyBuffer_Release(&bq);
-    release(b, 7);
-    ncalls[E_SLOTINE_INPUTS]++;
-    Py_RETURN_NONE;
-fail_a4:
-    PyBuffer_Release(&ba4);
-fail_v4:
-    PyBuffer_Release(&bv4);
-fail_q4:
-    PyBuffer_Release(&bq4);
-fail_q:
-    PyBuffer_Release(&bq);
-    release(b, 7);
-    return NULL;
-}
-
-/* The loop of slotine_torque (below) on checked arrays (r of 2 (p + 1) n values). */
+/* ctc-adaptive's torque and update terms from its stacked RNEA's result
+ * (payload_terms.slotine_torque_numpy, their definition and twin) on checked arrays (r of
+ * 2 (p + 1) n values). */
 static void torque_core(Py_ssize_t P, Py_ssize_t n, Py_ssize_t p, int friction,
                         const double *s, const double *limit, double *r, const double *theta,
                         const double *w, double width, const double *zone, double *g,
@@ -1537,85 +1362,8 @@ static void torque_core(Py_ssize_t P, Py_ssize_t n, Py_ssize_t p, int friction,
     *clipped_out = clipped;
 }
 
-/*
- * slotine_torque(s, limit, r, theta, w, width, zone, g) -> (total, ss, clipped):
- * ctc-adaptive's torque and update terms from its stacked RNEA's result
- * r = [rA, rB_0..rB_{p-1}, rC, rD_0..rD_{p-1}] (shape (2 (p + 1) n,)):
- *   Y'_k = 2 (rB_k + rD_k), Y_0 = Y'_0, Y_k = Y'_k - Y'_0 (k >= 1), and with theta of
- *   p + 2 n values the friction columns at the velocity w (the desired one; as
- *   payload_step's); tau = (2 rA - rC) + sum_k theta_k Y_k + fv w + fc tanh(w / width),
- *   written to r[:n];
- *   g = Y's (the friction's shrunk by zone, as payload_step's), total = sum(g), ss = s's,
- *   clipped = clip's result for tau against limit.
- * s, limit, w and zone of shape (n,), limit and zone >= 0 (inf allowed), width a finite
- * number > 0.
- */
-static PyObject *py_slotine_torque(PyObject *Py_UNUSED(self), PyObject *const *args,
-                                   Py_ssize_t nargs) {
-    static const char *fn = "slotine_torque";
-    static const char *const names[] = {"s", "limit"};
-    Py_buffer b[2], br, bv, bz, bt, bg;
-    double width;
-    int friction;
-    if (check_nargs(fn, nargs, 8, "(s, limit, r, theta, w, width, zone, g)") < 0) return NULL;
-    if (get_array(fn, names[0], args[0], 1, -1, 0, 0, &b[0]) < 0) return NULL;
-    Py_ssize_t n = b[0].shape[0];
-    PyBuffer_Release(&b[0]);
-    if (get_vectors(fn, names, args, 2, n, 0u, b) < 0) return NULL;
-    Py_ssize_t half = multiple_of(fn, "r", args[2], 2 * n, 2, 4 * n);
-    if (half == 0) {
-        release(b, 2);
-        return NULL;
-    }
-    if (get_array(fn, "r", args[2], 1, 2 * half * n, 0, 1, &br) < 0) {
-        release(b, 2);
-        return NULL;
-    }
-    if (get_array(fn, "w", args[4], 1, n, 0, 0, &bv) < 0) goto fail_r;
-    if (get_array(fn, "zone", args[6], 1, n, 0, 0, &bz) < 0) goto fail_v;
-    Py_ssize_t p = half - 1;
-    if (get_theta(fn, args[3], args[7], n, p, &bt, &bg, &friction) < 0) goto fail_z;
-    Py_ssize_t bad = first_bad(DATA(b[1]), n, 0);
-    if (bad >= 0) {
-        fail_double(fn, "limit", DATA(b[1])[bad], "expected values >= 0 (inf allowed), "
-                    "received %R");
-        goto fail_t;
-    }
-    bad = first_bad(DATA(bz), n, 0);
-    if (bad >= 0) {
-        fail_double(fn, "zone", DATA(bz)[bad], "expected values >= 0 (inf allowed), "
-                    "received %R");
-        goto fail_t;
-    }
-    if (get_double(fn, "width", args[5], 0.0, 1, &width) < 0) goto fail_t;
-    {
-        double total, ss;
-        int clipped;
-        torque_core(bt.shape[0], n, p, friction, DATA(b[0]), DATA(b[1]), DATA(br), DATA(bt),
-                    DATA(bv), width, DATA(bz), DATA(bg), &total, &ss, &clipped);
-        PyBuffer_Release(&bg);
-        PyBuffer_Release(&bt);
-        PyBuffer_Release(&bz);
-        PyBuffer_Release(&bv);
-        PyBuffer_Release(&br);
-        release(b, 2);
-        ncalls[E_SLOTINE_TORQUE]++;
-        return Py_BuildValue("(ddi)", total, ss, clipped);
-    }
-fail_t:
-    PyBuffer_Release(&bg);
-    PyBuffer_Release(&bt);
-fail_z:
-    PyBuffer_Release(&bz);
-fail_v:
-    PyBuffer_Release(&bv);
-fail_r:
-    PyBuffer_Release(&br);
-    release(b, 2);
-    return NULL;
-}
-
-/* The step of adapt_update (below) on checked arrays of P values. */
+/* The adaptive laws' projected update (payload_terms.adapt_update_numpy, its definition and
+ * twin) on checked arrays of P values. */
 static void adapt_core(Py_ssize_t P, double *theta, const double *g, const double *gain,
                        double leak, const double *theta0, const double *lo, const double *hi,
                        double radius) {
@@ -1631,63 +1379,6 @@ static void adapt_core(Py_ssize_t P, double *theta, const double *g, const doubl
             for (int k = 1; k < 4; k++) theta[k] *= scale;
         }
     }
-}
-
-/*
- * adapt_update(theta, g, gain_dt, leak_dt, theta0, lo, hi, radius) -> None: one projected
- * Euler step of the adaptive laws' estimate, in place:
- *   theta = clip(theta + gain_dt g - leak_dt (theta - theta0), lo, hi),
- * then, when radius is finite, h = theta[1:4] scaled into |h| <= radius theta[0].
- * All arrays of shape (P,); gain_dt finite and >= 0, lo <= hi (inf allowed), leak_dt a
- * finite number >= 0, radius a number >= 0 (inf: no first moments; finite needs P >= 4).
- */
-static PyObject *py_adapt_update(PyObject *Py_UNUSED(self), PyObject *const *args,
-                                 Py_ssize_t nargs) {
-    static const char *fn = "adapt_update";
-    static const char *const names[] = {"theta", "g", "gain_dt", "theta0", "lo", "hi"};
-    Py_buffer b[6];
-    double leak, radius;
-    if (check_nargs(fn, nargs, 8, "(theta, g, gain_dt, leak_dt, theta0, lo, hi, radius)") < 0)
-        return NULL;
-    if (get_array(fn, names[0], args[0], 1, -1, 0, 1, &b[0]) < 0) return NULL;
-    Py_ssize_t P = b[0].shape[0];
-    PyBuffer_Release(&b[0]);
-    PyObject *vecs[6] = {args[0], args[1], args[2], args[4], args[5], args[6]};
-    if (get_vectors(fn, names, vecs, 6, P, 1u, b) < 0) return NULL;
-    double *theta = DATA(b[0]);
-    const double *g = DATA(b[1]), *gain = DATA(b[2]), *theta0 = DATA(b[3]);
-    const double *lo = DATA(b[4]), *hi = DATA(b[5]);
-    for (Py_ssize_t i = 0; i < P; i++) {
-        if (!(isfinite(gain[i]) && gain[i] >= 0)) {
-            fail_double(fn, "gain_dt", gain[i], "expected finite gains >= 0, received %R");
-            goto fail;
-        }
-        if (!(lo[i] <= hi[i])) {
-            fail_double(fn, "lo", lo[i], "expected bounds lo <= hi, received %R");
-            goto fail;
-        }
-    }
-    if (get_double(fn, "leak_dt", args[3], 0.0, 0, &leak) < 0) goto fail;
-    if (get_input(fn, "radius", args[7], &radius) < 0) goto fail;
-    if (!(radius >= 0)) {
-        fail(fn, "radius", args[7], "expected a number >= 0, received %R", args[7]);
-        goto fail;
-    }
-    if (isfinite(radius) && P < 4) {
-        PyObject *shape = PyLong_FromSsize_t(P);
-        if (shape != NULL) {
-            fail(fn, "theta", shape, "expected shape (4,), received shape (%zd,)", P);
-            Py_DECREF(shape);
-        }
-        goto fail;
-    }
-    adapt_core(P, theta, g, gain, leak, theta0, lo, hi, radius);
-    release(b, 6);
-    ncalls[E_ADAPT_UPDATE]++;
-    Py_RETURN_NONE;
-fail:
-    release(b, 6);
-    return NULL;
 }
 
 /* calls() -> dict: completed calls of each entry point since import. */
@@ -1768,7 +1459,7 @@ static int estimator_record(EstimatorObject *e, double total, double ss, int cli
     return 1;
 }
 
-/* sfc_step(tau, y, e, v, v_d) -> bool: payload_step's terms with the handle's parameters
+/* sfc_step(tau, y, e, v, v_d) -> bool: payload_step_numpy's terms with the handle's parameters
  * (s, tau += Y theta, g = Y's), then estimator_record. */
 static PyObject *estimator_sfc_step(EstimatorObject *self, PyObject *const *args,
                                     Py_ssize_t nargs) {
@@ -1799,7 +1490,7 @@ static PyObject *estimator_sfc_step(EstimatorObject *self, PyObject *const *args
     return PyBool_FromLong(rc);
 }
 
-/* ctc_inputs(q, d, v, v_d, a_d): slotine_inputs' results into the held q4, v4, a4 and s. */
+/* ctc_inputs(q, d, v, v_d, a_d): slotine_inputs_numpy's results into the held q4, v4, a4 and s. */
 static PyObject *estimator_ctc_inputs(EstimatorObject *self, PyObject *const *args,
                                       Py_ssize_t nargs) {
     static const char *fn = "Estimator.ctc_inputs";
@@ -1824,7 +1515,7 @@ static PyObject *estimator_ctc_inputs(EstimatorObject *self, PyObject *const *ar
     Py_RETURN_NONE;
 }
 
-/* ctc_torque(r, v_d) -> bool: slotine_torque's terms into r[:n] (tau), then
+/* ctc_torque(r, v_d) -> bool: slotine_torque_numpy's terms into r[:n] (tau), then
  * estimator_record. */
 static PyObject *estimator_ctc_torque(EstimatorObject *self, PyObject *const *args,
                                       Py_ssize_t nargs) {
@@ -1887,12 +1578,12 @@ static PyObject *estimator_history(EstimatorObject *self, PyObject *Py_UNUSED(ig
 
 static PyMethodDef estimator_methods[] = {
     {"sfc_step", FASTCALL(estimator_sfc_step),
-     "sfc_step(tau, y, e, v, v_d) -> bool: payload_step's terms with the handle's parameters, "
+     "sfc_step(tau, y, e, v, v_d) -> bool: payload_step_numpy's terms with the handle's parameters, "
      "then the recorded, projected update (False: not finite, nothing recorded)."},
     {"ctc_inputs", FASTCALL(estimator_ctc_inputs),
-     "ctc_inputs(q, d, v, v_d, a_d): slotine_inputs into the held q4, v4, a4 and s."},
+     "ctc_inputs(q, d, v, v_d, a_d): slotine_inputs_numpy's into the held q4, v4, a4 and s."},
     {"ctc_torque", FASTCALL(estimator_ctc_torque),
-     "ctc_torque(r, v_d) -> bool: slotine_torque's terms into r[:n], then the update."},
+     "ctc_torque(r, v_d) -> bool: slotine_torque_numpy's terms into r[:n], then the update."},
     {"reset", FASTCALL(estimator_reset),
      "reset(dt, leak_dt): gains times dt, theta = theta0, history cleared."},
     {"history", (PyCFunction)estimator_history, METH_NOARGS,
@@ -2107,17 +1798,6 @@ static PyMethodDef methods[] = {
      "end - 1."},
     {"clip", FASTCALL(py_clip),
      "clip(out, cmd, x, limit) -> 1 clipped, 0 not, -1 NaN: cmd = x, out = clip(x, +-limit)."},
-    {"payload_step", FASTCALL(py_payload_step),
-     "payload_step(s, lam, bound, limit, tau, y, e, v, v_d, theta, width, zone, g) -> (total, "
-     "ss, clipped): s = clip(lam e + v_d - v, +-bound), tau += Y theta, g = Y's, clipped as clip's."},
-    {"slotine_inputs", FASTCALL(py_slotine_inputs),
-     "slotine_inputs(q4, v4, a4, s, lam, kd, euclidean, q, d, v, v_d, a_d): the stacked RNEA's "
-     "inputs of ctc-adaptive, and s."},
-    {"slotine_torque", FASTCALL(py_slotine_torque),
-     "slotine_torque(s, limit, r, theta, w, width, zone, g) -> (total, ss, clipped): "
-     "tau = 2 rA - rC + Y theta into r[:n], Y_k = 2 (rB_k + rD_k), g = Y's."},
-    {"adapt_update", FASTCALL(py_adapt_update),
-     "adapt_update(theta, g, gain_dt, leak_dt, theta0, lo, hi, radius): the projected update."},
     {"estimator_new", FASTCALL(py_estimator_new),
      "estimator_new(theta, s, lam, bound, kd, limit, zone, gains, theta0, lo, hi, p, width, "
      "radius, dead_zone, freeze, euclidean, q4, v4, a4) -> Estimator."},

@@ -225,50 +225,6 @@ def _case_builders():
             [(), (plant,)],
             lambda r: r[:2] == (4, 0) and r[2] > 0 and np.allclose(record[3][-1], 10.0),
         ),
-        "payload_step": (
-            [np.empty(N), ones, ones, 10 * ones, np.zeros(N), ones, ones, ones, 1.5 * ones,
-             np.full(1, 2.0), 1.0, np.zeros(N), np.empty(1)],
-            {0: vout, 1: [*vin, np.full(N, np.nan), np.full(N, np.inf)],
-             2: [*vin, -ones, np.full(N, np.nan)], 3: [*vin, -ones, np.full(N, np.nan)],
-             4: vout, 5: [*vin, np.ones(N + 1)], 6: vin, 7: vin, 8: vin,
-             9: _one_value_hostile(), 10: _numbers(True), 11: [*vin, -ones], 12: vout},
-            [(), (ones,), (np.empty(N), ones, ones, ones, ones, ones, ones, ones, ones, 1.0, 1.0,
-                           ones)],
-            lambda r: r == (3.0, 3.0, 0),  # s = 1 (bound), y's = 3, s's = 3, tau = 2 < 10
-        ),
-        "slotine_inputs": (
-            [np.empty(4 * N), np.empty(4 * N), np.empty(4 * N), np.empty(N), ones, ones, 1,
-             ones, 2 * ones, ones, 3 * ones, ones],
-            {0: [*_vectors_in(4 * N), _read_only(4 * N)],
-             1: [*_vectors_in(4 * N), _read_only(4 * N)],
-             2: [*_vectors_in(4 * N), _read_only(4 * N)], 3: vout,
-             4: [*vin, np.full(N, np.nan), np.full(N, np.inf)],
-             5: [*vin, np.full(N, np.nan), np.full(N, -np.inf)],
-             6: _integers(0, 1), 7: vin, 8: vin, 9: vin, 10: vin, 11: vin},
-            [(), (np.empty(4 * N),),
-             (np.empty(4 * N), np.empty(4 * N), np.empty(4 * N), np.empty(N), ones, ones, 0,
-              np.ones(N + 1), ones, ones, ones, ones)],  # q of N + 1: q4 must be 4 (N + 1)
-            lambda r: r is None,
-        ),
-        "slotine_torque": (
-            [ones, 2 * ones, np.ones(4 * N), np.full(1, 0.5), ones, 1.0, np.zeros(N), np.empty(1)],
-            {0: vin, 1: [*vin, -ones, np.full(N, np.nan)],
-             2: [*_vectors_in(4 * N), _read_only(4 * N), np.ones(3 * N)],
-             3: _one_value_hostile(), 4: vin, 5: _numbers(True), 6: [*vin, -ones], 7: vout},
-            [(), (ones, ones, np.ones(4 * N))],
-            lambda r: r == (12.0, 3.0, 1),  # Y = 4, tau = 2 - 1 + 2 = 3 > 2
-        ),
-        "adapt_update": (
-            [np.zeros(4), np.ones(4), np.ones(4), 0.0, np.zeros(4), np.zeros(4), np.ones(4),
-             np.inf],
-            {0: [*_vectors_in(4), _read_only(4)], 1: _vectors_in(4),
-             2: [*_vectors_in(4), -np.ones(4), np.full(4, np.nan), np.full(4, np.inf)],
-             3: _numbers(False), 4: _vectors_in(4),
-             5: [*_vectors_in(4), np.full(4, 2.0), np.full(4, np.nan)], 6: _vectors_in(4),
-             7: [np.nan, -1.0, None, "1", True, 1j, [1.0]]},
-            [(), (np.zeros(4),)],
-            lambda r: r is None,
-        ),
         "clip": (
             [np.empty(N), np.empty(N), ones, ones],
             {0: vout, 1: vout, 2: vin, 3: [*vin, -ones, np.full(N, np.nan),
@@ -363,8 +319,7 @@ def run_batch(name: str) -> None:
 
 @pytest.mark.parametrize("name", ["bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",
                                   "plant_new", "plant_step", "plant_reset", "plant_run",
-                                  "clip", "payload_step", "slotine_inputs", "slotine_torque",
-                                  "adapt_update", "estimator_new", "Estimator.sfc_step",
+                                  "clip", "estimator_new", "Estimator.sfc_step",
                                   "Estimator.ctc_inputs", "Estimator.ctc_torque",
                                   "Estimator.reset"])
 def test_hostile_arguments_raise_kernel_error(name):
@@ -392,5 +347,4 @@ def test_every_entry_point_is_fuzzed():
     functions = {n for n in dir(K) if callable(getattr(K, n)) and not n[0].isupper()}
     assert functions - {"calls"} == {"bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",
                                      "plant_new", "plant_step", "plant_reset", "plant_run",
-                                     "clip", "payload_step", "slotine_inputs", "slotine_torque",
-                                     "adapt_update", "estimator_new"}
+                                     "clip", "estimator_new"}

@@ -247,9 +247,8 @@ def test_simulation_is_the_same_without_kernels():
         assert np.abs(a - b).max() < 1e-9 * max(1.0, np.abs(b).max())
 
 
-PAYLOAD_STEPS = [pytest.param(payload_step_numpy, id="numpy")] + (
-    [pytest.param(kernels.native.payload_step, id="compiled")]
-    if kernels.native is not None else [])
+#: The NumPy definition (the compiled Estimator is tested against it below).
+PAYLOAD_STEPS = [pytest.param(payload_step_numpy, id="numpy")]
 
 
 def _friction(w, width, s, zone):
@@ -319,9 +318,8 @@ def test_payload_step_contract(step, p):
             step(*args[:k], bad, *args[k + 1:])
 
 
-UPDATES = [pytest.param(adapt_update_numpy, id="numpy")] + (
-    [pytest.param(kernels.native.adapt_update, id="compiled")]
-    if kernels.native is not None else [])
+#: The NumPy definition (the compiled Estimator is tested against it below).
+UPDATES = [pytest.param(adapt_update_numpy, id="numpy")]
 
 
 @pytest.mark.parametrize("update", UPDATES)
@@ -386,9 +384,8 @@ def test_sfc_adaptive_runs_the_compiled_payload_step(arm):
     assert laws[0].estimate != 0.2  # the estimate moved
 
 
-SLOTINE = [pytest.param((slotine_inputs_numpy, slotine_torque_numpy), id="numpy")] + (
-    [pytest.param((kernels.native.slotine_inputs, kernels.native.slotine_torque), id="compiled")]
-    if kernels.native is not None else [])
+#: The NumPy definition (the compiled Estimator is tested against it below).
+SLOTINE = [pytest.param((slotine_inputs_numpy, slotine_torque_numpy), id="numpy")]
 
 
 @pytest.mark.parametrize("kernel", SLOTINE)

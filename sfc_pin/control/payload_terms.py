@@ -1,10 +1,11 @@
 """The adaptive laws' per-sample arithmetic around their RNEA calls, compiled or in NumPy.
 
-Each law's step is its Pinocchio calls plus two or three of these; :data:`payload_step`,
-:data:`slotine_inputs`, :data:`slotine_torque` and :data:`adapt_update` are the compiled
-kernels (``sfc_pin._kernels``) when they run, else the NumPy twins below, chosen once at import
-(:mod:`sfc_pin.kernels`). Both refuse bad arguments with :class:`sfc_pin.errors.SettingsError`
-naming the function and the argument.
+Each law's step is its Pinocchio calls plus one or two calls of its estimator handle
+(:data:`estimator_new`): the compiled ``Estimator`` (``sfc_pin._kernels``) when the kernels
+run, else :class:`EstimatorNumpy`, chosen once at import (:mod:`sfc_pin.kernels`). The
+functions below are the arithmetic of a step in NumPy: :class:`EstimatorNumpy`'s, and the
+definition the compiled handle is tested against. They and the handles refuse bad arguments
+with :class:`sfc_pin.errors.SettingsError` naming the function and the argument.
 
 The estimated parameters are one vector ``theta = [payload (p), fv (n), fc (n)]``: the
 payload's mass [kg] (p = 1) or its mass and first moments ``m c`` [kg m] in the frame's axes
@@ -12,17 +13,17 @@ payload's mass [kg] (p = 1) or its mass and first moments ``m c`` [kg m] in the 
 estimates no friction). Their regressor is the payload's p columns, given as RNEA results,
 and per joint the desired velocity ``v_d`` and its smooth sign ``tanh(v_d / width)``.
 
-- ``payload_step``: ``sfc-adaptive``'s sliding variable, ``Y' sat(s)`` and ``tau + Y theta``;
-- ``slotine_inputs`` and ``slotine_torque``: ``ctc-adaptive``'s inputs of its RNEA on
+- ``payload_step_numpy``: ``sfc-adaptive``'s sliding variable, ``Y' sat(s)`` and ``tau + Y theta``;
+- ``slotine_inputs_numpy`` and ``slotine_torque_numpy``: ``ctc-adaptive``'s inputs of its RNEA on
   stacked copies of the robot, and its torque and ``Y's`` from that RNEA's result
   (:class:`sfc_pin.control.adaptive.AdaptiveComputedTorqueController` gives the identity);
-- ``adapt_update``: both laws' projected update of ``theta``;
+- ``adapt_update_numpy``: both laws' projected update of ``theta``;
 - :data:`estimator_new`: a handle built once per law with its parameters, bounds, gains and
   history (the compiled ``Estimator``, or :class:`EstimatorNumpy`), whose step does the
-  above with only the sample's arrays: ``sfc_step`` (``payload_step`` then the update),
-  ``ctc_inputs`` and ``ctc_torque`` (``slotine_inputs``, ``slotine_torque`` then the
-  update). Passing the law's 18 or so arrays to each kernel call cost as much as the
-  kernels' arithmetic.
+  above with only the sample's arrays: ``sfc_step`` (``payload_step_numpy``'s terms then the
+  update), ``ctc_inputs`` and ``ctc_torque`` (``slotine_inputs_numpy``'s,
+  ``slotine_torque_numpy``'s then the update). Passing the law's 18 or so arrays to each
+  kernel call cost as much as the kernels' arithmetic.
 
 Units: errors [rad], velocities [rad/s], accelerations [rad/s^2], torques [N m], masses [kg],
 gains [1/s].
@@ -42,9 +43,8 @@ from sfc_pin.kernels import clip_verdict, native, vector
 #: The most joints an estimator serves (the compiled kernels' MAX_JOINTS).
 MAX_JOINTS = 4096
 
-__all__ = ["EstimatorNumpy", "adapt_update", "adapt_update_numpy", "estimator_new",
-           "payload_step", "payload_step_numpy",
-           "slotine_inputs", "slotine_inputs_numpy", "slotine_torque", "slotine_torque_numpy"]
+__all__ = ["EstimatorNumpy", "adapt_update_numpy", "estimator_new", "payload_step_numpy",
+           "slotine_inputs_numpy", "slotine_torque_numpy"]
 
 _SQRT2 = math.sqrt(2.0)
 
@@ -108,8 +108,7 @@ def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit:
                        tau: np.ndarray, y: np.ndarray, e: np.ndarray, v: np.ndarray,
                        v_d: np.ndarray, theta: np.ndarray, width: float, zone: np.ndarray,
                        g: np.ndarray) -> tuple[float, float, int]:
-    """NumPy twin of the compiled ``payload_step``, the estimated terms of a ``sfc-adaptive``
-    sample (n joints, p payload columns):
+    """The estimated terms of a ``sfc-adaptive`` sample (n joints, p payload columns):
 
     - ``s = clip(lam e + (v_d - v), -bound, bound)`` [rad/s] (NaN stays NaN), written to ``s``;
     - the regressor's columns: ``Y_0 = y[:n]`` and ``Y_k = y[k n:(k + 1) n] - Y_0`` for
@@ -147,9 +146,9 @@ def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit:
 def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.ndarray,
                          lam: np.ndarray, kd: np.ndarray, euclidean: int, q: np.ndarray,
                          d: np.ndarray, v: np.ndarray, v_d: np.ndarray, a_d: np.ndarray) -> None:
-    """NumPy twin of the compiled ``slotine_inputs``: the inputs of ``ctc-adaptive``'s RNEA
-    on ``2 (p + 1)`` stacked copies ``A, B_0..B_{p-1}, C, D_0..D_{p-1}`` of the robot (p the
-    payload's columns, read from the size of ``v4``: ``2 (p + 1) n``), written to ``q4``,
+    """The inputs of ``ctc-adaptive``'s RNEA on ``2 (p + 1)`` stacked copies
+    ``A, B_0..B_{p-1}, C, D_0..D_{p-1}`` of the robot (p the payload's columns, read from the
+    size of ``v4``: ``2 (p + 1) n``), written to ``q4``,
     ``v4``, ``a4``, and its sliding variable, written to ``s``.
 
     With ``e = d - q`` when ``euclidean`` is 1 (``q`` and ``d = q_d`` of size n), else
@@ -200,8 +199,8 @@ def _halves(function: str, r: Any, n: int) -> int:
 def slotine_torque_numpy(s: np.ndarray, limit: np.ndarray, r: np.ndarray, theta: np.ndarray,
                          w: np.ndarray, width: float, zone: np.ndarray,
                          g: np.ndarray) -> tuple[float, float, int]:
-    """NumPy twin of the compiled ``slotine_torque``: from the stacked RNEA's result
-    ``r = [rA, rB_0..rB_{p-1}, rC, rD_0..rD_{p-1}]`` (size ``2 (p + 1) n``), the columns
+    """From the stacked RNEA's result ``r = [rA, rB_0..rB_{p-1}, rC, rD_0..rD_{p-1}]``
+    (size ``2 (p + 1) n``), the columns
     ``Y'_k = 2 (rB_k + rD_k)`` [N m / kg], ``Y_0 = Y'_0`` and ``Y_k = Y'_k - Y'_0`` for
     ``k >= 1``, then ``tau = (2 rA - rC) + sum_k theta_k Y_k`` plus each joint's friction at
     the velocity ``w`` (the desired one) when ``theta`` has ``p + 2 n`` values (as
@@ -238,8 +237,7 @@ def slotine_torque_numpy(s: np.ndarray, limit: np.ndarray, r: np.ndarray, theta:
 def adapt_update_numpy(theta: np.ndarray, g: np.ndarray, gain_dt: np.ndarray, leak_dt: float,
                        theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                        radius: float) -> None:
-    """NumPy twin of the compiled ``adapt_update``: one projected Euler step of the adaptive
-    laws' estimate, in place,
+    """One projected Euler step of the adaptive laws' estimate, in place,
 
         theta = clip(theta + gain_dt * g - leak_dt (theta - theta0), lo, hi),
 
@@ -435,19 +433,6 @@ class EstimatorNumpy:
         return np.array(self._rows, dtype=float).reshape(len(self._rows), self.size).tobytes()
 
 
-#: ``payload_step(s, lam, bound, limit, tau, y, e, v, v_d, theta, width, zone, g) -> (sum g,
-#: s's, clipped)``.
-payload_step: Callable[..., tuple[float, float, int]] = (
-    native.payload_step if native is not None else payload_step_numpy)
-#: ``slotine_inputs(q4, v4, a4, s, lam, kd, euclidean, q, d, v, v_d, a_d) -> None``.
-slotine_inputs: Callable[..., None] = (
-    native.slotine_inputs if native is not None else slotine_inputs_numpy)
-#: ``slotine_torque(s, limit, r, theta, w, width, zone, g) -> (sum g, s's, clipped)``.
-slotine_torque: Callable[..., tuple[float, float, int]] = (
-    native.slotine_torque if native is not None else slotine_torque_numpy)
-#: ``adapt_update(theta, g, gain_dt, leak_dt, theta0, lo, hi, radius) -> None``.
-adapt_update: Callable[..., None] = (
-    native.adapt_update if native is not None else adapt_update_numpy)
 #: ``estimator_new(theta, s, lam, bound, kd, limit, zone, gains, theta0, lo, hi, p, width,
 #: radius, dead_zone, freeze, euclidean, q4, v4, a4)``: the compiled ``Estimator`` or
 #: :class:`EstimatorNumpy`.
