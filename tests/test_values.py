@@ -68,3 +68,23 @@ def test_integer_refuses_floats_and_booleans():
             integer("runs", x, low=1)
     with pytest.raises(SettingsError, match=r"^n: expected an integer, got 1.5$"):
         integer("n", 1.5)
+
+
+def test_a_laws_gains_are_checked_as_a_runs(arm):
+    """Computed torque's gains are refused with the words RunSpec uses for them; one gain is
+    every joint's, and a wrong count names the robot's."""
+    from sfc_pin.control.laws import ComputedTorqueController
+    from sfc_pin.runs.spec import RobotSpec, RunSpec
+
+    law = ComputedTorqueController(arm, 4.0, [1.0, 2.0])
+    assert law.kp.tolist() == [4.0, 4.0] and law.kv.tolist() == [1.0, 2.0]
+    assert not law.kp.flags.writeable
+    for bad in (-1.0, 0.0, np.nan):
+        with pytest.raises(SettingsError) as from_law:
+            ComputedTorqueController(arm, bad, 1.0)
+        with pytest.raises(SettingsError) as from_spec:
+            RunSpec(robot=RobotSpec("cicese_arm2"), controller="ctc", kp=(bad,))
+        assert str(from_law.value).split(", got")[0] == str(from_spec.value).split(", got")[0]
+        assert str(from_law.value).startswith("kp: expected finite numbers > 0")
+    with pytest.raises(SettingsError, match=r"^kv: expected a scalar or 2 values, got shape"):
+        ComputedTorqueController(arm, 1.0, [1.0, 2.0, 3.0])

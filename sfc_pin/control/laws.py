@@ -24,6 +24,7 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.kernels import native, vector
 from sfc_pin.model.robot import Robot
+from sfc_pin.values import numbers
 
 __all__ = ["ComputedTorqueController", "OuterLoop", "SFCTrackingController", "TrackingController"]
 
@@ -195,14 +196,12 @@ class ComputedTorqueController(TrackingController):
 
 
 def _gains(name: str, value: npt.ArrayLike, robot: Robot) -> np.ndarray:
-    """Validated gain vector of size nv, read-only."""
-    g = np.broadcast_to(np.asarray(value, dtype=float), (robot.nv,)).copy() \
-        if np.ndim(value) == 0 else np.array(value, dtype=float)
-    if g.shape != (robot.nv,):
+    """Validated gain vector of size nv, read-only: one gain for every joint or one per
+    joint, each a finite number > 0 (:func:`sfc_pin.values.numbers`)."""
+    gains = numbers(name, value, low=0, above=True)
+    if len(gains) not in (1, robot.nv) or np.ndim(value) > 1:
         raise SettingsError(f"{name}: expected a scalar or {robot.nv} values, got shape "
-                            f"{g.shape}", field=name, value=g.shape)
-    if not np.all(np.isfinite(g)) or np.any(g <= 0):
-        raise SettingsError(f"{name}: expected positive finite gains, got {g.tolist()}",
-                            field=name, value=g.tolist())
+                            f"{np.shape(value)}", field=name, value=np.shape(value))
+    g = np.full(robot.nv, gains[0]) if len(gains) == 1 else np.array(gains)
     g.flags.writeable = False
     return g
