@@ -103,8 +103,8 @@ def test_bank_size_must_match_robot():
         sfc_pin.SFCTrackingController(ur5, sfc_pin.SectorialFuzzyBank.paper())
 
 
-@pytest.mark.parametrize("kp,msg", [(-1.0, "positive"), ([1.0, 2.0, 3.0], "shape"),
-                                    (np.nan, "positive")])
+@pytest.mark.parametrize("kp,msg", [(-1.0, "finite numbers > 0"), ([1.0, 2.0, 3.0], "shape"),
+                                    (np.nan, "finite numbers > 0")])
 def test_ctc_gains_validated(arm, kp, msg):
     """Computed-torque gains must be positive, finite, one per joint."""
     with pytest.raises(errors.SettingsError, match=f"kp: .*{msg}"):
