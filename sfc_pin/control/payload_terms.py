@@ -57,7 +57,7 @@ def _check(function: str, **arrays: tuple[np.ndarray, str]) -> None:
             bad = float(x[~ok][0])
             wanted = "finite gains" if rule == "finite" else "values >= 0 (inf allowed)"
             raise SettingsError(f"{function}: {name}: expected {wanted}, received {bad!r}",
-                             field=name, value=bad)
+                                field=name, value=bad)
 
 
 def _columns(function: str, n: int, y: np.ndarray, theta: np.ndarray,
@@ -80,7 +80,7 @@ def _width(function: str, width: Any) -> float:
     ok = isinstance(width, (int, float, np.integer, np.floating)) and not isinstance(width, bool)
     if not ok or not (math.isfinite(width) and width > 0):
         raise SettingsError(f"{function}: width: expected a finite speed > 0, received {width!r}",
-                         field="width", value=width)
+                            field="width", value=width)
     return float(width)
 
 

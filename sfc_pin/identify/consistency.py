@@ -76,7 +76,7 @@ def log_cholesky(dynamic: npt.ArrayLike) -> np.ndarray:
         lower = np.linalg.cholesky(flip @ j @ flip)
     except np.linalg.LinAlgError:
         raise SettingsError("inertial parameters: the pseudo-inertia is not positive definite",
-                         field="inertia") from None
+                            field="inertia") from None
     u = flip @ lower @ flip  # upper triangular, J = U U^T
     e = u[3, 3]
     return np.array([np.log(e), np.log(u[0, 0] / e), np.log(u[1, 1] / e),
@@ -130,7 +130,7 @@ def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
     nb, n = layout.nv, layout.size
     if nom.shape != (n,) or b.shape != (base.count,) or cov.shape != (b.size, b.size):
         raise SettingsError("consistent_parameters: shapes of beta, covariance and nominal do "
-                         "not match the layout", field="beta")
+                            "not match the layout", field="beta")
     theta0 = np.concatenate([_start(nom[10 * i:10 * i + 10]) for i in range(nb)])
     rest0 = nom[layout.n_inertial:]
     x0 = np.concatenate([theta0, np.maximum(rest0, 0.0)])

@@ -63,13 +63,13 @@ def fit_base(y_base: npt.ArrayLike, tau: npt.ArrayLike, sliding: npt.ArrayLike,
     keep = np.asarray(sliding, dtype=bool).reshape(-1)
     if y.shape[0] != t.size or keep.size != t.size:
         raise SettingsError(f"regressor rows {y.shape[0]}, torques {t.size}, velocities "
-                         f"{keep.size}: expected one row per joint and sample",
-                         field="tau")
+                            f"{keep.size}: expected one row per joint and sample",
+                            field="tau")
     joint = np.tile(np.arange(nv), t.size // nv)[keep]
     y, t = y[keep], t[keep]
     if y.shape[0] < y.shape[1]:
         raise SettingsError(f"{y.shape[0]} torque rows for {y.shape[1]} base parameters: "
-                         "record a longer or richer motion", field="tau", value=y.shape[0])
+                            "record a longer or richer motion", field="tau", value=y.shape[0])
     beta = np.linalg.lstsq(y, t, rcond=None)[0]
     residual = t - y @ beta
     sigma = np.array([np.sqrt(np.mean(residual[joint == i] ** 2)) if np.any(joint == i)

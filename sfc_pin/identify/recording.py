@@ -58,22 +58,22 @@ class Recording:
             arr = np.array(value, dtype=float)
             if arr.shape != shape:
                 raise SettingsError(f"recording {name}: expected shape {shape}, got "
-                                 f"{arr.shape}", field=name, value=arr.shape)
+                                    f"{arr.shape}", field=name, value=arr.shape)
             bad = np.argwhere(~np.isfinite(arr))
             if bad.size:
                 k, i = (int(x) for x in bad[0])
                 raise SettingsError(f"recording {name}: sample {k}, joint {names[i]!r}: "
-                                 f"non-finite value {arr[k, i]}", field=name)
+                                    f"non-finite value {arr[k, i]}", field=name)
             arr.flags.writeable = False
             object.__setattr__(self, name, arr)
         if t.size < 3 or not np.all(np.isfinite(t)):
             raise SettingsError(f"recording t: expected at least 3 finite times, got {t.size}",
-                             field="t")
+                                field="t")
         step = np.diff(t)
         if np.any(step <= 0) or np.ptp(step) > SAMPLING_TOLERANCE * np.mean(step) + 1e-12:
             raise SettingsError("recording t: expected evenly spaced, increasing times "
-                             f"(periods from {step.min():.6g} to {step.max():.6g} s)",
-                             field="t")
+                                f"(periods from {step.min():.6g} to {step.max():.6g} s)",
+                                field="t")
         t.flags.writeable = False
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "joint_names", names)

@@ -79,7 +79,7 @@ def layout_of(robot: Robot) -> ParameterLayout:
     """The parameter layout of ``robot`` (whose every joint moves one body)."""
     if robot.model.njoints - 1 != robot.nv:
         raise SettingsError(f"robot {robot.name!r}: expected one degree of freedom per joint",
-                         field="robot", value=robot.name)
+                            field="robot", value=robot.name)
     joints = robot.joint_names
     names = [f"{j}.{p}" for j in joints for p in INERTIAL_NAMES]
     names += [f"{j}.{kind}" for kind in ("viscous", "coulomb", "offset") for j in joints]
@@ -113,7 +113,7 @@ def regressor(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike
     nv = robot.nv
     if qa.shape[1:] != (nv,) or va.shape != qa.shape or aa.shape != qa.shape:
         raise SettingsError(f"q, v, a: expected shapes (T, {nv}) each, got {qa.shape}, "
-                         f"{va.shape}, {aa.shape}", field="q")
+                            f"{va.shape}, {aa.shape}", field="q")
     model = robot.model
     dat = model.createData() if data is None else data
     config = robot.configuration(qa)

@@ -90,7 +90,7 @@ def urdf_with_parameters(robot: Robot, parameters: npt.ArrayLike) -> str:
     p = np.asarray(parameters, dtype=float)
     if p.shape != (layout.size,) or not np.all(np.isfinite(p)):
         raise SettingsError(f"parameters: expected {layout.size} finite values, got shape "
-                         f"{p.shape}", field="parameters")
+                            f"{p.shape}", field="parameters")
     viscous, coulomb = p[layout.viscous], p[layout.coulomb]
     if np.any(viscous < 0) or np.any(coulomb < 0):
         raise SettingsError("parameters: friction must be >= 0", field="parameters")

@@ -175,7 +175,7 @@ class Robot:
         theta = np.asarray(positions, dtype=float)
         if theta.shape[-1] != self.nv:
             raise SettingsError(f"positions: expected {self.nv} joint positions, got shape "
-                             f"{theta.shape}", field="positions", value=theta.shape)
+                                f"{theta.shape}", field="positions", value=theta.shape)
         if not self._continuous.any():
             return theta.copy()
         q = np.zeros((*theta.shape[:-1], self.nq))

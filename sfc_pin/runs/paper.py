@@ -82,8 +82,8 @@ class ExperimentOutcome:
     def __post_init__(self) -> None:
         if set(self.outcomes) != set(CONTROLLERS):
             raise SettingsError(f"outcomes: expected one per law {list(CONTROLLERS)}, got "
-                             f"{list(self.outcomes)}", field="outcomes",
-                             value=list(self.outcomes))
+                                f"{list(self.outcomes)}", field="outcomes",
+                                value=list(self.outcomes))
         object.__setattr__(self, "outcomes", MappingProxyType(dict(self.outcomes)))
 
     @property

@@ -146,7 +146,7 @@ def _check_count(value: Any, name: str, minimum: int, maximum: int | None = None
             or (maximum is not None and value > maximum):
         top = "" if maximum is None else f" and <= {maximum:,}"
         raise SettingsError(f"{name}: expected an integer >= {minimum}{top}, got {value!r}",
-                         field=name, value=value)
+                            field=name, value=value)
     return int(value)
 
 

@@ -53,14 +53,14 @@ def event_recovery(t: npt.ArrayLike, error: npt.ArrayLike, times: Sequence[float
         e = e[:, None]
     if ts.ndim != 1 or e.shape[0] != ts.size:
         raise SettingsError(f"event recovery: expected errors of shape ({ts.size}, nv), got "
-                         f"{e.shape}", field="error", value=e.shape)
+                            f"{e.shape}", field="error", value=e.shape)
     events = [float(x) for x in times]
     if any(b <= a for a, b in itertools.pairwise(events)):
         raise SettingsError(f"event recovery: event times must increase, got {events}",
-                         field="times", value=events)
+                            field="times", value=events)
     if not (math.isfinite(bound) and bound > 0):
         raise SettingsError(f"event recovery: expected a bound > 0, got {bound!r}",
-                         field="bound", value=bound)
+                            field="bound", value=bound)
     worst = e.max(axis=1, initial=0.0)
     out = []
     for i, when in enumerate(events):

@@ -87,18 +87,18 @@ class SimulationResult:
         for name in ("v", "q_d", "v_d", "error", "tau_cmd", "tau"):
             if getattr(self, name).shape != (samples, nv):
                 raise SettingsError(f"{name}: expected shape ({samples}, {nv}), got "
-                                 f"{getattr(self, name).shape}", field=name)
+                                    f"{getattr(self, name).shape}", field=name)
         if self.t.shape != (samples,):
             raise SettingsError(f"t: expected shape ({samples},), got {self.t.shape}",
-                             field="t")
+                                field="t")
         if self.q.shape[0] != samples or self.q_d_config.shape != self.q.shape:
             raise SettingsError(f"q, q_d_config: expected ({samples}, nq) each, got "
-                             f"{self.q.shape} and {self.q_d_config.shape}", field="q")
+                                f"{self.q.shape} and {self.q_d_config.shape}", field="q")
         if len(self.joint_names) != nv or len(self.units) != nv or \
                 self.torque_limit.shape != (nv,) or np.asarray(self.joint_range).shape != (nv,):
             raise SettingsError(f"joint_names, units, torque_limit, joint_range: expected {nv} "
-                             "each",
-                             field="joint_names")
+                                "each",
+                                field="joint_names")
         object.__setattr__(self, "joint_names", tuple(self.joint_names))
         object.__setattr__(self, "units", tuple(self.units))
         object.__setattr__(self, "plant_stats", MappingProxyType(dict(self.plant_stats)))

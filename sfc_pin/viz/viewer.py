@@ -92,7 +92,7 @@ def _motion(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
     ta = np.array(t, dtype=float)
     if ta.ndim != 1 or ta.size == 0:
         raise SettingsError(f"t must be a non-empty 1-D array of times [s]; got shape "
-                         f"{ta.shape}", field="t")
+                            f"{ta.shape}", field="t")
     if not np.all(np.isfinite(ta)) or np.any(np.diff(ta) < 0.0):
         raise SettingsError("t must be finite and non-decreasing", field="t")
 
@@ -100,7 +100,7 @@ def _motion(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
         arr = np.array(value, dtype=float)
         if arr.shape != (ta.size, robot.nq):
             raise SettingsError(f"{name} must have shape ({ta.size}, {robot.nq}), one "
-                             f"configuration per time; got {arr.shape}", field=name)
+                                f"configuration per time; got {arr.shape}", field=name)
         if not np.all(np.isfinite(arr)):
             raise SettingsError(f"{name} holds non-finite values", field=name)
         return arr
@@ -154,7 +154,7 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
         raise ViewerError(f"server must be a running MeshcatServer; got {server!r}")
     if not (np.isfinite(speed) and speed > 0.0):
         raise SettingsError(f"speed must be a positive number; got {speed!r}",
-                         field="speed", value=speed)
+                            field="speed", value=speed)
     ta, qa, qg = _motion(robot, t, q, q_ghost)
     scene = LiveScene(server.vis, robot, ta, qa, qg, frame=frame,
                       caption=caption_text(robot.name, controller, payload))
@@ -206,13 +206,13 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
     """
     if not (np.isfinite(fps) and fps > 0.0):
         raise SettingsError(f"fps must be a positive number [1/s]; got {fps!r}", field="fps",
-                         value=fps)
+                            value=fps)
     ta, qa, qg = _motion(robot, t, q, q_ghost)
     mods = meshcat_modules()
     frames = _frame_samples(ta, fps)
     if payload_body is not None and np.shape(payload_body.mass) != ta.shape:
         raise SettingsError(f"payload_body.mass must have one mass [kg] per sample, shape "
-                         f"{ta.shape}; got {np.shape(payload_body.mass)}", field="payload_body")
+                            f"{ta.shape}; got {np.shape(payload_body.mass)}", field="payload_body")
     commands = replay_commands(robot, ta, qa, qg, frames, fps, frame=frame,
                                payload=payload_body)
     from sfc_pin.model.mismatch import tip_frame
