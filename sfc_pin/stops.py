@@ -73,13 +73,17 @@ def hold_from_start() -> None:
     :func:`held_stops` block), never a traceback from inside an import. Only signals that
     still have their default action are taken; in a host program's thread nothing is."""
     global _holding, _from_start
+    if threading.current_thread() is not threading.main_thread():
+        return  # signals are the host's
+    # holding before the first handler is set: a stop that arrives while the others are set
+    # is noted, not raised from here
+    _holding = _from_start = True
     try:
         for signum in STOP_SIGNALS:
             if _default(signum):
                 _before_start[signum] = signal.signal(signum, _on_stop)
-    except ValueError:  # not the main thread: signals are the host's
-        return
-    _holding = _from_start = bool(_before_start)
+    finally:
+        _holding = _from_start = bool(_before_start)
 
 
 @contextlib.contextmanager

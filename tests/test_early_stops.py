@@ -75,3 +75,29 @@ def test_importing_the_entry_point_holds_nothing_in_a_thread():
 
     assert {s: signal.getsignal(s) for s in stops.STOP_SIGNALS} == before
     assert (stops._holding, dict(stops._before_start)) == held
+
+
+@pytest.mark.slow
+def test_a_stop_while_the_hold_is_being_set_is_held():
+    """A stop signal delivered right after its handler is set (the others not yet) is noted
+    by the hold, not raised from inside it: the console script's first line."""
+    code = textwrap.dedent("""
+        import os, signal
+        from sfc_pin import stops
+        real = signal.signal
+        sent = []
+        def set_then_signal(signum, handler):
+            old = real(signum, handler)
+            if not sent:
+                sent.append(signum)
+                os.kill(os.getpid(), signum)
+            return old
+        signal.signal = set_then_signal
+        stops.hold_from_start()
+        signal.signal = real
+        print(stops._holding, stops._held == sent[0])
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["True", "True"]
