@@ -247,7 +247,10 @@ class RunSpec:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
-        """The spec that :meth:`to_dict` wrote; unknown keys are refused."""
+        """The spec that :meth:`to_dict` wrote (what ``track --json`` records and
+        ``--rerun`` reads, and a campaign's ``[run]`` table): a field left out takes its
+        default (``imperfections`` likewise, field by field); unknown fields are refused,
+        an imperfection's error is named ``imperfections.FIELD``."""
         if not isinstance(data, Mapping):
             raise _fail("run", "expected a table of the run's fields", type(data).__name__)
         known = {f for f in cls.__dataclass_fields__}
@@ -260,15 +263,24 @@ class RunSpec:
         if not isinstance(robot, Mapping) or set(robot) - {"source", "lock", "fixed_base"}:
             raise _fail("robot", "expected a table of source, lock, fixed_base", robot)
         values["robot"] = RobotSpec(**robot)
-        imperfections = values.get("imperfections", {})
-        if not isinstance(imperfections, Mapping):
-            raise _fail("imperfections", "expected a table", imperfections)
-        try:
-            values["imperfections"] = Imperfections(**imperfections)
-        except TypeError as exc:
-            raise _fail("imperfections", f"unknown field ({exc})", dict(imperfections)) \
-                from None
+        values["imperfections"] = _imperfections(values.get("imperfections", {}))
         for name in ("kp", "kv", "initial_error"):
             if name in values and isinstance(values[name], list):
                 values[name] = tuple(values[name])
         return cls(**values)
+
+
+def _imperfections(data: Any) -> Imperfections:
+    """The ``imperfections`` table of :meth:`RunSpec.from_dict` (fields absent: defaults)."""
+    if not isinstance(data, Mapping):
+        raise _fail("imperfections", "expected a table", data)
+    known = Imperfections.__dataclass_fields__
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise SettingsError(f"imperfections.{unknown[0]}: unknown field; fields are: "
+                            f"{', '.join(known)}", field=f"imperfections.{unknown[0]}")
+    try:
+        return Imperfections(**data)
+    except SettingsError as exc:
+        where = f"imperfections.{exc.field}"
+        raise SettingsError(f"{where}: {exc}", field=where, value=exc.value) from None
