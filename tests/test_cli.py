@@ -107,7 +107,7 @@ def test_reproduce_short_run(tmp_path):
                "--no-plots")
     assert proc.returncode == 0, proc.stderr
     data = json.loads(summary.read_text())
-    laws = ("sfc", "ctc", "ctc_bounded", "ctc_matched")
+    laws = ("sfc", "ctc", "ctc-bounded", "ctc-matched")
     assert set(data) >= {*laws, "transient_s"} and data["transient_s"] == 2.0
     for key in ("rms_error_deg", "max_error_deg", "peak_torque", "torque_limit",
                 "saturated_fraction"):

@@ -156,3 +156,21 @@ def test_a_subclass_feedback_is_what_runs_compiled_or_not():
                         ad + 0.5 * bank(qd - q, vd - v))
     np.testing.assert_allclose(law.torque(q, v, qd, vd, ad), expected, rtol=1e-12)
     assert not np.allclose(base.torque(q, v, qd, vd, ad), expected)
+
+
+def test_each_law_is_named_on_its_class_and_built_by_that_name(arm):
+    """The registry is the laws' own names: ``make_controller(name)`` builds the class whose
+    ``name`` it is, each label is distinct, and the paper's comparison keys its laws by the
+    same names (``ctc-critical`` being ``ctc`` at other gains)."""
+    from sfc_pin.control.registry import LAW_LABELS, LAWS, controller_names
+    from sfc_pin.runs.paper import CONTROLLERS
+
+    bank = sfc_pin.SectorialFuzzyBank.paper()
+    for name in controller_names():
+        law = sfc_pin.make_controller(name, arm, bank)
+        assert type(law) is LAWS[name] and type(law).name == name
+        assert LAW_LABELS[name] == type(law).label != ""
+    assert len(set(LAW_LABELS.values())) == len(LAWS)
+    assert set(CONTROLLERS) - {"ctc-critical"} <= set(controller_names())
+    matched = sfc_pin.make_controller("ctc-matched", arm, bank)
+    assert matched.kp.tolist() == pytest.approx([400.0, 6000.0])  # the bank's, not ctc's

@@ -39,7 +39,7 @@ def test_sfc_torques_stay_inside_the_limits(outcome):
 def test_critical_gains_are_the_largest_inside_the_limits(outcome, arm):
     """At the critically damped gains no torque exceeds the limits; 5 % more on either
     joint's natural frequency makes a commanded torque exceed a limit."""
-    assert np.all(outcome.metrics("ctc_critical").saturated_fraction == 0.0)
+    assert np.all(outcome.metrics("ctc-critical").saturated_fraction == 0.0)
     omega = np.sqrt(outcome.search.critical_kp)
     assert np.allclose(outcome.search.critical_kv, 2 * omega)
     plant = PinocchioPlant(arm, Friction.of(arm))
@@ -55,7 +55,7 @@ def test_critical_gains_are_the_largest_inside_the_limits(outcome, arm):
 def test_searched_gains_obey_the_rule_and_beat_critical_damping(outcome):
     """The searched gains saturate no sample and lower the summed RMS error after 2 s
     below the critically damped gains' (the elbow's error at least halves)."""
-    ctc, crit = outcome.metrics("ctc"), outcome.metrics("ctc_critical")
+    ctc, crit = outcome.metrics("ctc"), outcome.metrics("ctc-critical")
     assert np.all(np.abs(outcome.ctc.tau_cmd) <= outcome.ctc.torque_limit)
     assert ctc.rms_error.sum() < crit.rms_error.sum()
     assert ctc.rms_error[1] < 0.5 * crit.rms_error[1]
@@ -75,13 +75,13 @@ def test_bounded_baseline_tracks_as_well_but_saturates(outcome):
     """What the SFC does not win: computed torque with the bank's own near-origin gains and
     bound tracks at least as well after 2 s (within 5 %), but asks more than the limits on
     some samples, all during the initial step; the SFC saturates none."""
-    sfc, bounded = outcome.metrics("sfc"), outcome.metrics("ctc_bounded")
+    sfc, bounded = outcome.metrics("sfc"), outcome.metrics("ctc-bounded")
     assert np.all(bounded.rms_error <= 1.05 * sfc.rms_error)
     assert np.all(bounded.saturated_fraction > 0)
-    res = outcome.runs["ctc_bounded"]
+    res = outcome.runs["ctc-bounded"]
     over = np.any(np.abs(res.tau_cmd) > res.torque_limit, axis=1)
     assert res.t[over].max() < TRANSIENT
-    matched = outcome.metrics("ctc_matched")
+    matched = outcome.metrics("ctc-matched")
     assert np.all(matched.saturated_fraction >= bounded.saturated_fraction)
 
 
@@ -100,7 +100,7 @@ def test_summary_json_layout(outcome):
     """The JSON summary: one entry per law with the documented metrics in degrees, gains
     where the law has gains, both windows, the search and the imperfections."""
     d = outcome.to_dict()
-    assert {"sfc", "ctc", "ctc_bounded", "ctc_matched", "ctc_critical"} <= set(d)
+    assert {"sfc", "ctc", "ctc-bounded", "ctc-matched", "ctc-critical"} <= set(d)
     for key in CONTROLLERS:
         assert METRIC_KEYS <= set(d[key])
         assert ("kp" in d[key]) == (key != "sfc")
@@ -108,7 +108,7 @@ def test_summary_json_layout(outcome):
     assert np.allclose(d["sfc"]["rms_error_deg"], np.rad2deg(sfc.rms_error))
     assert d["sfc"]["torque_limit"] == [150.0, 15.0] and d["transient_s"] == 2.0
     assert d["ctc"]["kp"] == outcome.kp.tolist()
-    assert d["ctc_matched"]["kp"] == pytest.approx([400.0, 6000.0])
+    assert d["ctc-matched"]["kp"] == pytest.approx([400.0, 6000.0])
     assert d["sfc"]["settled"]["from_s"] == 5.0
     assert d["imperfections"]["delay_samples"] == 0
     assert d["gain_search"]["runs"] == d["gain_search_runs"] > 0

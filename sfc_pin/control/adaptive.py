@@ -73,7 +73,7 @@ import pinocchio as pin
 
 from sfc_pin.control.baselines import bank_gains
 from sfc_pin.control.design import DEFAULT_OMEGA
-from sfc_pin.control.laws import SFCTrackingController, TrackingController, _gains
+from sfc_pin.control.laws import LawOptions, SFCTrackingController, TrackingController, _gains
 from sfc_pin.control.noise import SensorNoise
 from sfc_pin.control.parameter_estimate import (
     DEAD_ZONE_SIGMAS,
@@ -337,6 +337,9 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
         UnknownNameError: a payload frame the robot does not have.
     """
 
+    name = "ctc-adaptive"
+    label = "computed torque, adaptive"
+
     def __init__(self, robot: Robot, *, frame: str | None = None,
                  lam: npt.ArrayLike | None = None, kd: npt.ArrayLike | None = None,
                  gamma: float | None = None, mass_bounds: tuple[float, float] | None = None,
@@ -374,6 +377,16 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
         self._inputs, self._terms = est.ctc_inputs, est.ctc_torque
         self._rnea = partial(pin.rnea, self._stack, self._stack_data, q4, v4, a4)
         self._n = n
+
+    @classmethod
+    def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
+                     options: LawOptions) -> TrackingController:
+        """The law at the options' frame, sized for their noise, estimating what they ask
+        (no gains: Lambda and kd are its own, 30 1/s without noise)."""
+        options.no_gains(cls.name, "its own defaults")
+        return cls(robot, frame=options.frame, noise=options.noise,
+                   estimate_friction=options.estimate_friction,
+                   estimate_com=options.estimate_com)
 
     def _set_columns(self) -> None:
         """The copies B_k and D_k of the stacked model get the payload's columns at the
@@ -478,6 +491,9 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
         UnknownNameError: a payload frame the robot does not have.
     """
 
+    name = "sfc-adaptive"
+    label = "sectorial fuzzy, adaptive"
+
     def __init__(self, robot: Robot, bank: SectorialFuzzyBank, *, frame: str | None = None,
                  lam: npt.ArrayLike | None = None, gamma: float | None = None,
                  mass_bounds: tuple[float, float] | None = None, initial_mass: float = 0.0,
@@ -508,6 +524,16 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
         self._s_sat = np.empty(n)
         self._payload_terms = self._bind_estimator(self._s_sat, self.sliding_bound,
                                                    np.zeros(n)).sfc_step
+
+    @classmethod
+    def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
+                     options: LawOptions) -> TrackingController:
+        """The law on ``bank`` at the options' frame, sized for their noise, estimating what
+        they ask (no gains: they are the bank's)."""
+        options.no_gains(cls.name)
+        return cls(robot, bank, frame=options.frame, noise=options.noise,
+                   estimate_friction=options.estimate_friction,
+                   estimate_com=options.estimate_com)
 
     def _set_columns(self) -> None:
         """The stacked column models get the payload's columns at the current

@@ -16,7 +16,11 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from sfc_pin.control.laws import ComputedTorqueController, TrackingController, _gains
+from sfc_pin.control.laws import (
+    ComputedTorqueController,
+    TrackingController,
+    _gains,
+)
 from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.robot import Robot
@@ -55,6 +59,9 @@ class BoundedComputedTorqueController(TrackingController):
             positive.
     """
 
+    name = "ctc-bounded"
+    label = "computed torque, bounded"
+
     def __init__(self, robot: Robot, kp: npt.ArrayLike, kv: npt.ArrayLike,
                  bound: npt.ArrayLike) -> None:
         super().__init__(robot)
@@ -78,6 +85,11 @@ class MatchedComputedTorqueController(ComputedTorqueController):
     """Computed torque ``u = Kp e + Kv e'`` with the bank's near-origin gains and no outer
     bound: ``tau = M(q) [a_d + Kp e + Kv e'] + C(q, v) v + g(q)``; only the actuators clip.
     """
+
+    name = "ctc-matched"
+    label = "computed torque, matched"
+    #: Built from the bank (:meth:`from_bank`, no gains), not with ``ctc``'s default gains.
+    from_options = classmethod(TrackingController.from_options.__func__)  # type: ignore[attr-defined]
 
     @classmethod
     def from_bank(cls, robot: Robot, bank: SectorialFuzzyBank) -> MatchedComputedTorqueController:

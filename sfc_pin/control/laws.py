@@ -13,31 +13,74 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from dataclasses import dataclass
 from functools import partial
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from sfc_pin.control.design import DEFAULT_OMEGA
+from sfc_pin.control.noise import SensorNoise
 from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.kernels import native, vector
 from sfc_pin.model.robot import Robot
 from sfc_pin.values import numbers
 
-__all__ = ["ComputedTorqueController", "OuterLoop", "SFCTrackingController", "TrackingController"]
+__all__ = ["ComputedTorqueController", "LawOptions", "OuterLoop", "SFCTrackingController",
+           "TrackingController"]
 
 #: ``outer(e, v, v_d, a_d) -> a_d + u(e, v_d - v)`` [rad/s^2], all float64 arrays (nv,).
 OuterLoop = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class LawOptions:
+    """What a run gives a law besides the robot and the fuzzy bank
+    (:meth:`TrackingController.from_options`).
+
+    Attributes:
+        kp: Position gains [1/s^2] of a computed-torque law; None for its default.
+        kv: Velocity gains [1/s] of a computed-torque law; None for its default.
+        frame: The frame an unknown payload sits at, for the adaptive laws (None: the tip
+            frame).
+        noise: What the sensor's resolution leaves in the measurement, from which the
+            adaptive laws size their dead zone, leakage and gain; None for exact measurements.
+        estimate_friction: Whether the adaptive laws estimate each joint's friction.
+        estimate_com: Whether the adaptive laws estimate the payload's centre of mass.
+    """
+
+    kp: npt.ArrayLike | None = None
+    kv: npt.ArrayLike | None = None
+    frame: str | None = None
+    noise: SensorNoise | None = None
+    estimate_friction: bool = True
+    estimate_com: bool = False
+
+    def no_gains(self, law: str, source: str = "the fuzzy bank") -> None:
+        """SettingsError (field ``kp``) when gains were given to ``law``, which takes its
+        own from ``source``."""
+        if self.kp is not None or self.kv is not None:
+            raise SettingsError(f"kp, kv: {law} takes its gains from {source}; give them only "
+                                "to the fixed-gain computed-torque controller (ctc)",
+                                field="kp", value=(self.kp, self.kv))
 
 
 class TrackingController(ABC):
     """Feedback linearising tracking law; subclasses give the outer-loop term ``u(e, e')``.
 
     The controller keeps its own Pinocchio data, so it never disturbs another user of the
-    same model (a simulated plant, a viewer).
+    same model (a simulated plant, a viewer). A law that ``--controller`` can name has its
+    :attr:`name` and :attr:`label` and is built by :meth:`from_options`
+    (:mod:`sfc_pin.control.registry` lists them).
     """
+
+    #: The law's name on the command line, in campaign files and results ("" for none).
+    name: ClassVar[str] = ""
+    #: How the law is shown in tables and figures.
+    label: ClassVar[str] = ""
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
@@ -52,6 +95,20 @@ class TrackingController(ABC):
         self._q_shape = (robot.nq,)
         #: The sample period of the current run [s] (set by :meth:`reset`).
         self.dt = 0.0
+
+    @classmethod
+    def from_bank(cls, robot: Robot, bank: SectorialFuzzyBank) -> TrackingController:
+        """The law whose parameters all come from the fuzzy ``bank`` in use."""
+        raise NotImplementedError(f"{cls.__name__} takes more than the bank")
+
+    @classmethod
+    def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
+                     options: LawOptions) -> TrackingController:
+        """The law on ``robot`` with the fuzzy ``bank`` in use and the run's ``options``
+        (SettingsError for options the law does not take); by default :meth:`from_bank`,
+        refusing gains."""
+        options.no_gains(cls.name)
+        return cls.from_bank(robot, bank)
 
     def reset(self, dt: float) -> None:
         """Start a run sampled every ``dt`` [s] (kept as :attr:`dt`): laws with state (an
@@ -158,6 +215,9 @@ class SFCTrackingController(TrackingController):
         bank: One sectorial fuzzy controller per joint, in the robot's joint order.
     """
 
+    name = "sfc"
+    label = "sectorial fuzzy"
+
     def __init__(self, robot: Robot, bank: SectorialFuzzyBank) -> None:
         if bank.n != robot.nv:
             raise SettingsError(f"the fuzzy bank has {bank.n} joints, the robot {robot.name!r} "
@@ -168,6 +228,11 @@ class SFCTrackingController(TrackingController):
         if native is not None and self._compiled_feedback(SFCTrackingController):
             self._outer = partial(native.sfc_accel, bank.grid.compiled, np.empty(robot.nv))
             self._loop_outer = bank.grid.compiled
+
+    @classmethod
+    def from_bank(cls, robot: Robot, bank: SectorialFuzzyBank) -> TrackingController:
+        """The law running ``bank``."""
+        return cls(robot, bank)
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """Phi(e, e') of eq. (3) [rad/s^2]."""
@@ -183,12 +248,23 @@ class ComputedTorqueController(TrackingController):
         kv: Velocity gains [1/s], a scalar or one per joint, positive.
     """
 
+    name = "ctc"
+    label = "computed torque"
+
     def __init__(self, robot: Robot, kp: npt.ArrayLike, kv: npt.ArrayLike) -> None:
         super().__init__(robot)
         self.kp = _gains("kp", kp, robot)
         self.kv = _gains("kv", kv, robot)
         if native is not None and self._compiled_feedback(ComputedTorqueController):
             self._outer = partial(native.pd_accel, self.kp, self.kv, np.empty(robot.nv))
+
+    @classmethod
+    def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
+                     options: LawOptions) -> TrackingController:
+        """The law with the options' gains; the default ``Kp = omega^2``, ``Kv = 2 omega``
+        (critically damped at the default design's ``omega``, 900 1/s^2 and 60 1/s)."""
+        return cls(robot, DEFAULT_OMEGA**2 if options.kp is None else options.kp,
+                   2.0 * DEFAULT_OMEGA if options.kv is None else options.kv)
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """Kp e + Kv e' [rad/s^2]."""

@@ -1,6 +1,8 @@
 """The tracking laws by name: what ``--controller`` and campaign files accept.
 
-Every law is built from the robot model it compensates and the fuzzy bank in use: the SFC
+Each law's class carries its name and label (:attr:`~sfc_pin.control.laws.TrackingController.name`)
+and builds itself from the robot model it compensates, the fuzzy bank in use and the run's
+:class:`~sfc_pin.control.laws.LawOptions` (``from_options``): the SFC
 runs the bank; ``ctc`` takes its gains from the caller or from the default design's
 near-origin frequency; ``ctc-bounded`` and ``ctc-matched`` take the bank's near-origin gains
 (and ``ctc-bounded`` its outer bound), see :mod:`sfc_pin.control.baselines`;
@@ -13,19 +15,20 @@ The other laws estimate nothing: ``estimate_friction`` means nothing to them and
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Literal, get_args
 
 import numpy.typing as npt
 
+from sfc_pin.control.adaptive import AdaptiveComputedTorqueController, AdaptiveSFCController
 from sfc_pin.control.baselines import (
     BoundedComputedTorqueController,
     MatchedComputedTorqueController,
 )
-from sfc_pin.control.design import DEFAULT_OMEGA
 from sfc_pin.control.laws import (
     ComputedTorqueController,
+    LawOptions,
     SFCTrackingController,
     TrackingController,
 )
@@ -35,105 +38,27 @@ from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 
-__all__ = ["ESTIMATING_LAWS", "LAW_LABELS", "ControllerFactory", "LawName", "check_estimates",
+__all__ = ["ESTIMATING_LAWS", "LAWS", "LAW_LABELS", "LawName", "LawOptions", "check_estimates",
            "controller_names", "make_controller"]
 
 #: The names of the laws.
 LawName = Literal["sfc", "ctc", "ctc-bounded", "ctc-matched", "sfc-adaptive", "ctc-adaptive"]
 
+#: Each law's class by its name (:attr:`TrackingController.name`), in :data:`LawName` order.
+LAWS: Mapping[str, type[TrackingController]] = MappingProxyType({law.name: law for law in (
+    SFCTrackingController, ComputedTorqueController, BoundedComputedTorqueController,
+    MatchedComputedTorqueController, AdaptiveSFCController, AdaptiveComputedTorqueController)})
+
 #: The laws that estimate an unknown payload online: their default bank is not sized for
 #: one (the estimate holds it; bounds sized for it would let sensor noise through).
-ESTIMATING_LAWS: frozenset[str] = frozenset({"sfc-adaptive", "ctc-adaptive"})
+ESTIMATING_LAWS: frozenset[str] = frozenset({AdaptiveSFCController.name,
+                                             AdaptiveComputedTorqueController.name})
 
-#: How each law is shown in tables, figures and results.
-LAW_LABELS: Mapping[str, str] = MappingProxyType({
-    "sfc": "sectorial fuzzy", "ctc": "computed torque",
-    "ctc-bounded": "computed torque, bounded", "ctc-matched": "computed torque, matched",
-    "sfc-adaptive": "sectorial fuzzy, adaptive", "ctc-adaptive": "computed torque, adaptive"})
+#: How each law is shown in tables, figures and results (:attr:`TrackingController.label`).
+LAW_LABELS: Mapping[str, str] = MappingProxyType({n: law.label for n, law in LAWS.items()})
 
-#: ``factory(robot, bank, kp, kv, frame, noise, estimate_friction, estimate_com)``: kp
-#: [1/s^2] and kv [1/s] are None for the law's default; ``frame`` is where an unknown payload
-#: sits (None: the tip frame), ``noise`` what the sensor's resolution leaves (None: exact) and
-#: the two flags what is estimated besides the payload's mass, for the adaptive laws.
-ControllerFactory = Callable[
-    [Robot, SectorialFuzzyBank, "npt.ArrayLike | None", "npt.ArrayLike | None", "str | None",
-     "SensorNoise | None", bool, bool], TrackingController]
-
-
-def _no_gains(law: str, kp: npt.ArrayLike | None, kv: npt.ArrayLike | None) -> None:
-    if kp is not None or kv is not None:
-        raise SettingsError(f"kp, kv: {law} takes its gains from the fuzzy bank; give them only "
-                            "to the fixed-gain computed-torque controller (ctc)",
-                            field="kp", value=(kp, kv))
-
-
-def _sfc(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-         kv: npt.ArrayLike | None, frame: str | None,
-         noise: SensorNoise | None, estimate_friction: bool,
-         estimate_com: bool) -> TrackingController:
-    _no_gains("the sectorial fuzzy controller", kp, kv)
-    return SFCTrackingController(robot, bank)
-
-
-def _ctc_bounded(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-                 kv: npt.ArrayLike | None, frame: str | None,
-         noise: SensorNoise | None, estimate_friction: bool,
-         estimate_com: bool) -> TrackingController:
-    _no_gains("ctc-bounded", kp, kv)
-    return BoundedComputedTorqueController.from_bank(robot, bank)
-
-
-def _ctc_matched(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-                 kv: npt.ArrayLike | None, frame: str | None,
-         noise: SensorNoise | None, estimate_friction: bool,
-         estimate_com: bool) -> TrackingController:
-    _no_gains("ctc-matched", kp, kv)
-    return MatchedComputedTorqueController.from_bank(robot, bank)
-
-
-def _ctc(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-         kv: npt.ArrayLike | None, frame: str | None,
-         noise: SensorNoise | None, estimate_friction: bool,
-         estimate_com: bool) -> TrackingController:
-    return ComputedTorqueController(robot, DEFAULT_OMEGA**2 if kp is None else kp,
-                                    2.0 * DEFAULT_OMEGA if kv is None else kv)
-
-
-def _sfc_adaptive(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-                  kv: npt.ArrayLike | None, frame: str | None,
-         noise: SensorNoise | None, estimate_friction: bool,
-         estimate_com: bool) -> TrackingController:
-    from sfc_pin.control.adaptive import AdaptiveSFCController
-
-    _no_gains("sfc-adaptive", kp, kv)
-    return AdaptiveSFCController(robot, bank, frame=frame, noise=noise,
-                                 estimate_friction=estimate_friction, estimate_com=estimate_com)
-
-
-def _ctc_adaptive(robot: Robot, bank: SectorialFuzzyBank, kp: npt.ArrayLike | None,
-                  kv: npt.ArrayLike | None, frame: str | None,
-         noise: SensorNoise | None, estimate_friction: bool,
-         estimate_com: bool) -> TrackingController:
-    from sfc_pin.control.adaptive import AdaptiveComputedTorqueController
-
-    if kp is not None or kv is not None:
-        raise SettingsError("kp, kv: ctc-adaptive has its own defaults (Lambda = kd = 30 1/s); "
-                            "give gains only to the fixed-gain computed-torque controller (ctc)",
-                            field="kp", value=(kp, kv))
-    return AdaptiveComputedTorqueController(robot, frame=frame, noise=noise,
-                                            estimate_friction=estimate_friction,
-                                            estimate_com=estimate_com)
-
-
-_FACTORIES: dict[str, ControllerFactory] = {"sfc": _sfc, "ctc": _ctc,
-                                            "ctc-bounded": _ctc_bounded,
-                                            "ctc-matched": _ctc_matched,
-                                            "sfc-adaptive": _sfc_adaptive,
-                                            "ctc-adaptive": _ctc_adaptive}
-
-
-if tuple(_FACTORIES) != get_args(LawName) or tuple(LAW_LABELS) != get_args(LawName):
-    raise AssertionError("the registry's tables disagree with LawName")  # pragma: no cover
+if tuple(LAWS) != get_args(LawName):
+    raise AssertionError("the registry's laws disagree with LawName")  # pragma: no cover
 
 
 def check_estimates(name: str, estimate_friction: object, estimate_com: object) -> None:
@@ -188,13 +113,14 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
         SettingsError: gains given to a law that has none, invalid gains, or
             ``estimate_com`` for a law that estimates nothing (``field`` names it).
     """
-    factory = _FACTORIES.get(name)
-    if factory is None:
+    cls = LAWS.get(name)
+    if cls is None:
         raise UnknownNameError(f"unknown controller {name!r}; controllers are: "
-                               f"{', '.join(_FACTORIES)}", field="controller", value=name,
-                               known=list(_FACTORIES))
+                               f"{', '.join(LAWS)}", field="controller", value=name,
+                               known=list(LAWS))
     check_estimates(name, estimate_friction, estimate_com)
-    law = factory(robot, bank, kp, kv, frame, noise, estimate_friction, estimate_com)
+    law = cls.from_options(robot, bank, LawOptions(kp, kv, frame, noise, estimate_friction,
+                                                   estimate_com))
     if compensate is None:
         return law
     from sfc_pin.control.friction_compensation import FrictionCompensated

@@ -7,10 +7,10 @@ in the plant (never compensated), 1 ms sampling and the 150 / 15 N m limits:
 - ``ctc``: fixed-gain computed torque at the per-joint kp, kv of the compass search of
   :mod:`sfc_pin.runs.gain_search` (smallest RMS error after the transient, no sample
   saturating);
-- ``ctc_critical``: the largest critically damped gains under the same rule (the bisection);
-- ``ctc_bounded``: computed torque with the bank's near-origin gains, outer loop clipped to
+- ``ctc-critical``: the largest critically damped gains under the same rule (the bisection);
+- ``ctc-bounded``: computed torque with the bank's near-origin gains, outer loop clipped to
   the bank's bound y2 (:mod:`sfc_pin.control.baselines`);
-- ``ctc_matched``: the same gains, unbounded (only the actuators clip).
+- ``ctc-matched``: the same gains, unbounded (only the actuators clip).
 
 Two error windows are reported. ``t >= TRANSIENT`` (2 s, the reference setup): the start-up
 envelopes of eq. (9), ``exp(-2 t^3)`` and ``exp(-1.8 t^3)``, are below 1e-6 from there on,
@@ -50,13 +50,14 @@ __all__ = ["CONTROLLERS", "TRANSIENT", "ExperimentOutcome", "run_paper_experimen
 #: Errors are evaluated after this initial transient [s] (reference setup; see above).
 TRANSIENT = 2.0
 
-#: The laws of the comparison: JSON key -> label in tables and figures.
+#: The laws of the comparison: JSON key (the law's registry name; ``ctc-critical`` is
+#: ``ctc`` at the critically damped gains) -> label in tables and figures.
 CONTROLLERS: Mapping[str, str] = MappingProxyType({
     "sfc": "SFC (paper)",
     "ctc": "CTC searched",
-    "ctc_critical": "CTC crit. damped",
-    "ctc_bounded": "CTC bounded",
-    "ctc_matched": "CTC matched",
+    "ctc-critical": "CTC crit. damped",
+    "ctc-bounded": "CTC bounded",
+    "ctc-matched": "CTC matched",
 })
 
 
@@ -173,7 +174,7 @@ class ExperimentOutcome:
                 d["kp"] = kp.tolist()
                 d["kv"] = kv.tolist()
             out[name] = d
-        out["ctc_bounded"]["bound_rad_per_s2"] = [p.output[-1] for p in self.bank.partitions]
+        out["ctc-bounded"]["bound_rad_per_s2"] = [p.output[-1] for p in self.bank.partitions]
         out.update({
             "transient_s": TRANSIENT, "settled_from_s": self.settled_from,
             "plant": self.sfc.plant,
@@ -221,10 +222,10 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
                               budget=budget, sensor=built.sensor, actuator=built.actuator,
                               q0=built.q0, events=built.events)
     for name, kp, kv in (("ctc", search.kp, search.kv),
-                         ("ctc_critical", search.critical_kp, search.critical_kv)):
+                         ("ctc-critical", search.critical_kp, search.critical_kv)):
         run(name, base.with_changes(controller="ctc", kp=tuple(kp), kv=tuple(kv)))
-    run("ctc_bounded", base.with_changes(controller="ctc-bounded"))
-    run("ctc_matched", base.with_changes(controller="ctc-matched"))
+    for name in ("ctc-bounded", "ctc-matched"):
+        run(name, base.with_changes(controller=name))
     ideal = execute(base.with_changes(plant="native", friction=False, saturate=False,
                                       imperfections=Imperfections()),
                     context=context, label=lambda _: "SFC, ideal loop").result
