@@ -385,10 +385,13 @@ def browser(chromium, tmp_path):
 
 
 def hud_text(name: str) -> str:
-    """A JavaScript expression: the text of the live view's panel ``name``, or ''."""
-    path = [*viewer.HUD_ROOT.strip("/").split("/"), name, "<object>"]
-    return (f"(() => {{ try {{ const o = viewer.scene_tree.find({json.dumps(path)}).object;"
-            " return (o.userData && o.userData.text) || ''; } catch (e) { return ''; } })()")
+    """A JavaScript expression: the text of the live view's panel ``name`` (its node's
+    ``text`` property), or '' while the panel's image is not loaded."""
+    path = json.dumps([*viewer.HUD_ROOT.strip("/").split("/"), name])
+    return (f"(() => {{ try {{ const node = viewer.scene_tree.find({path});"
+            " const panel = node.find(['<object>']).object;"
+            " return (panel.material.map.image && node.object.text) || '';"
+            " } catch (e) { return ''; } })()")
 
 
 def robot_pose_and_clock() -> str:

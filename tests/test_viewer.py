@@ -68,19 +68,28 @@ def typed(ext: Any, dtype: Any) -> np.ndarray:
     return np.frombuffer(ext.data, dtype=dtype)
 
 
+def animation_tracks(commands: list[dict[str, Any]]) -> dict[str, dict[str, tuple[Any, ...]]]:
+    """The one animation's clips by path, each its tracks by name as (times [frames],
+    values), the animation last of the commands."""
+    (anim,) = [c for c in commands if c["type"] == "set_animation"]
+    assert commands[-1] is anim
+    return {clip["path"]: {tr["name"]: (np.array([k["time"] for k in tr["keys"]], dtype=float),
+                                        [k["value"] for k in tr["keys"]])
+                           for tr in clip["clip"]["tracks"]}
+            for clip in anim["animations"]}
+
+
 def replay_parts(commands: list[dict[str, Any]]) -> tuple[Any, ...]:
     """The replay object's robot and ghost groups by name, its geometries and materials by
-    uuid, its one animation's tracks by name, and that animation."""
+    uuid, the tracks of its clip by name, and that clip."""
     (obj,) = [c["object"] for c in commands
               if c["type"] == "set_object" and c["path"] == f"/meshcat/{viewer.REPLAY_ROOT}"]
-    robot, ghost = obj["object"]["children"]
-    groups = {g["name"]: g for g in robot["children"] + ghost["children"]}
+    groups = {g["name"]: g for g in obj["object"]["children"]}
     geometries = {g["uuid"]: g for g in obj["geometries"]}
     materials = {m["uuid"]: m for m in obj["materials"]}
     (anim,) = [c for c in commands if c["type"] == "set_animation"]
-    (clip,) = anim["animations"]
-    tracks = {tr["name"]: tr for tr in clip["clip"]["tracks"]}
-    return groups, geometries, materials, tracks, clip
+    (clip,) = [c for c in anim["animations"] if c["path"] == f"/meshcat/{viewer.REPLAY_ROOT}"]
+    return groups, geometries, materials, animation_tracks(commands)[clip["path"]], clip
 
 
 def tube_centres(obj: dict[str, Any], sides: int = 6) -> np.ndarray:
@@ -321,15 +330,28 @@ def test_show_motion_draws_robot_ghost_paths_floor_and_panel(server, arm):
     assert blue["color"] == int(0.15 * 255) * 65536 + int(0.40 * 255) * 256 + int(0.80 * 255)
     assert blue.get("opacity", 1.0) == 1.0
     for name in moving:
-        skin, edge = objs[f"/meshcat/ghost/visuals/{name}"]["materials"]
+        ghost = objs[f"/meshcat/ghost/visuals/{name}"]
+        (skin,) = [m for m in ghost["materials"] if m["type"] == "MeshPhongMaterial"]
+        (edge,) = [m for m in ghost["materials"] if m["type"] == "MeshBasicMaterial"]
         assert skin["transparent"] is True and 0.35 <= skin["opacity"] <= 0.5
         assert skin["color"] == viewer.hex_colour(viewer.GHOST_RGBA)
         assert edge["side"] == 1 and edge["opacity"] >= 0.5  # the outline: back faces
+        # skin and outline draw the robot part's shape (the outline grown about it)
+        robot_part = objs[f"/meshcat/robot/visuals/{name}"]
+        assert [g["type"] for g in ghost["geometries"]] == [
+            g["type"] for g in robot_part["geometries"]]
+        meshes = ghost["object"]["children"]
+        assert {m["material"] for m in meshes} == {skin["uuid"], edge["uuid"]}
     for name in ("desired", "actual"):
         assert f"/meshcat/paths/{name}" in objs
     assert "/meshcat/floor" in objs
-    hud = {p.rsplit("/", 1)[-1]: o["object"]["userData"]["text"] for p, o in objs.items()
-           if p.startswith(viewer.HUD_ROOT)}
+    hud = {c["path"].rsplit("/", 1)[-1]: c["value"] for c in commands
+           if c["type"] == "set_property" and c["path"].startswith(viewer.HUD_ROOT)
+           and c["property"] == "text"}
+    for name in ("caption", "clock", "legend"):  # each an image on a plane
+        panel = objs[f"{viewer.HUD_ROOT}/{name}"]
+        assert panel["geometries"][0]["type"] == "PlaneGeometry"
+        assert panel["images"][0]["url"].startswith("data:image/png;base64,")
     assert hud["caption"] == "cicese_arm2 · sectorial fuzzy · payload 1.5 kg"
     assert hud["clock"] == "t = 2.00 s"
     assert "desired tip path (tool)" in hud["legend"]
@@ -474,16 +496,14 @@ def test_replay_page_is_self_contained_and_holds_the_animation(arm, monkeypatch)
     assert set(groups) == {f"r{i}" for i in range(len(geoms))} | {f"g{i}" for i in moving}
     assert clip["path"] == f"/meshcat/{viewer.REPLAY_ROOT}" and clip["clip"]["fps"] == 30
     assert set(tracks) == {f"{g}.{p}" for g in groups for p in ("position", "quaternion")}
-    for track in tracks.values():
-        np.testing.assert_array_equal(typed(track["times"], np.float32), np.arange(31))
+    for times, _ in tracks.values():
+        np.testing.assert_array_equal(times, np.arange(31))
     link2 = arm.visual_model.getGeometryId("link2_0")
     for prefix, q_end in (("r", q[-1]), ("g", q_d[-1])):
         expected = placement(arm, q_end, "link2_0")
-        position = typed(tracks[f"{prefix}{link2}.position"]["values"], np.float32)
-        np.testing.assert_allclose(position.reshape(-1, 3)[-1], expected.translation,
-                                   atol=1e-6)
-        x, y, z, w = typed(tracks[f"{prefix}{link2}.quaternion"]["values"],
-                           np.float32).reshape(-1, 4)[-1].astype(float)
+        _, positions = tracks[f"{prefix}{link2}.position"]
+        np.testing.assert_allclose(positions[-1], expected.translation, atol=1e-6)
+        x, y, z, w = tracks[f"{prefix}{link2}.quaternion"][1][-1]
         quaternion = pin.Quaternion(float(w), float(x), float(y), float(z)).normalized()
         np.testing.assert_allclose(quaternion.toRotationMatrix(),
                                    expected.rotation, atol=1e-6)
@@ -502,9 +522,8 @@ def test_replay_frames_are_decimated_keeping_first_and_last(arm):
     _, _, _, tracks, _ = replay_parts(scene_commands(viewer.replay_html(arm, t, q, q_d,
                                                                         fps=40.0)))
     link1 = arm.visual_model.getGeometryId("link1_0")
-    times = typed(tracks[f"r{link1}.position"]["times"], np.float32)
+    times, positions = tracks[f"r{link1}.position"]
     np.testing.assert_allclose(times, np.r_[np.arange(81), 2.013 * 40], rtol=1e-6)
-    positions = typed(tracks[f"r{link1}.position"]["values"], np.float32).reshape(-1, 3)
     for key, sample in ((0, 0), (-1, len(t) - 1), (40, 1000)):
         np.testing.assert_allclose(positions[key],
                                    placement(arm, q[sample], "link1_0").translation, atol=1e-6)
@@ -514,29 +533,39 @@ def test_replay_frames_are_decimated_keeping_first_and_last(arm):
 def test_replay_page_of_a_10s_panda_run_is_small_and_shares_meshes():
     """A 10 s Panda run at 1 kHz makes a page under 5 MB (18.5 MB when each robot carried its
     own COLLADA files and every sample's pose): the robot and its ghost draw the same
-    geometry objects, sent once as binary arrays in the files' colours."""
+    geometry objects (one per colour of a file), each sent once as binary arrays."""
     panda, t, q, q_d = panda_run(duration=10.0)
     html = viewer.replay_html(panda, t, q, q_d, controller="sectorial fuzzy", payload=0.0)
     assert len(html.encode("utf-8")) < 5_000_000
     commands = scene_commands(html)
     groups, geometries, materials, tracks, _ = replay_parts(commands)
     geoms = panda.visual_model.geometryObjects
-    assert len(geometries) == len(geoms)  # one per geometry, shared by robot and ghost
     assert {f"g{i}" for i, g in enumerate(geoms) if g.parentJoint != 0} <= set(groups)
     assert "g0" not in groups  # the fixed base has no ghost
-    for i in range(1, len(geoms)):
-        (robot_mesh,) = groups[f"r{i}"]["children"]
-        skin, outline = groups[f"g{i}"]["children"]
-        assert robot_mesh["geometry"] == skin["geometry"] == outline["geometry"]
-        geometry = geometries[robot_mesh["geometry"]]
-        assert geometry["type"] == "BufferGeometry"
-        data = geometry["data"]
-        assert data["attributes"]["position"]["type"] == "Float32Array"
-        assert data["index"]["type"] == "Uint16Array"
-        assert materials[skin["material"]]["opacity"] < 0.6
+    (obj,) = [c["object"] for c in commands
+              if c["type"] == "set_object" and c["path"] == f"/meshcat/{viewer.REPLAY_ROOT}"]
+    assert len(obj["geometries"]) == len(geometries)  # each geometry sent once
+    drawn: set[str] = set()
+    for i in range(len(geoms)):
+        robot_shapes = {m["geometry"] for m in groups[f"r{i}"]["children"]}
+        drawn |= robot_shapes
+        if i == 0:
+            continue
+        ghost = groups[f"g{i}"]["children"]
+        skins = [m for m in ghost if materials[m["material"]]["type"] == "MeshPhongMaterial"]
+        outlines = [m for m in ghost if materials[m["material"]]["side"] == 1]
+        assert {m["geometry"] for m in skins} == {m["geometry"] for m in outlines} \
+            == robot_shapes
+        assert all(materials[m["material"]]["opacity"] < 0.6 for m in skins)
+        for uuid in robot_shapes:
+            data = geometries[uuid]["data"]
+            assert geometries[uuid]["type"] == "BufferGeometry"
+            assert data["attributes"]["position"]["type"] == "Float32Array"
+            assert data["index"]["type"] == "Uint16Array"
+    assert drawn == set(geometries)  # no geometry sent that nothing draws
     colours = {m["color"] for m in materials.values() if m["type"] == "MeshPhongMaterial"}
     assert {0xFFFFFF, 0x404040} <= colours  # the Panda's white and its dark grey parts
-    times = typed(next(iter(tracks.values()))["times"], np.float32)
+    times, _ = next(iter(tracks.values()))
     assert len(times) == 301  # 30 frames per second, not 10 001 samples
 
 
@@ -584,7 +613,7 @@ def test_a_single_sample_gives_a_still_page(arm):
     """One sample is a valid motion: the page shows that configuration in one frame."""
     q = np.array([[0.3, -0.2]])
     _, _, _, tracks, _ = replay_parts(scene_commands(viewer.replay_html(arm, [0.0], q, q)))
-    assert all(len(typed(tr["times"], np.float32)) == 1 for tr in tracks.values())
+    assert all(len(times) == 1 for times, _ in tracks.values())
 
 
 def test_a_held_payload_is_drawn_at_its_frame_while_held(arm):
@@ -596,34 +625,33 @@ def test_a_held_payload_is_drawn_at_its_frame_while_held(arm):
     com = (0.0, 0.0, 0.1)
     body = viewer.PayloadBody("tool", com, 0.04, mass)
     commands = scene_commands(viewer.replay_html(arm, t, q, q_d, payload_body=body))
-    (obj,) = [c["object"] for c in commands
-              if c["type"] == "set_object" and c["path"] == f"/meshcat/{viewer.REPLAY_ROOT}"]
-    (group,) = [g for g in obj["object"]["children"] if g.get("name") == "payload"]
-    geometries = {g["uuid"]: g for g in obj["geometries"]}
-    (mesh,) = group["children"]
-    assert geometries[mesh["geometry"]]["type"] == "SphereGeometry"
-    assert geometries[mesh["geometry"]]["radius"] == pytest.approx(0.04)
-    (anim,) = [c for c in commands if c["type"] == "set_animation"]
-    tracks = {tr["name"]: tr for tr in anim["animations"][0]["clip"]["tracks"]}
-    times = typed(tracks["payload.position"]["times"], np.float32).astype(float)
+    node = f"/meshcat/{viewer.PAYLOAD_ROOT}"
+    (sphere,) = [c["object"] for c in commands if c["type"] == "set_object"
+                 and c["path"] == node]
+    assert sphere["geometries"][0]["type"] == "SphereGeometry"
+    assert sphere["geometries"][0]["radius"] == pytest.approx(0.04)
+    tracks = animation_tracks(commands)[node]
+    times, centres = tracks[".position"]
     # 30 frames per second, each showing the last sample at or before its time
     samples = np.floor(times / 30.0 / (t[1] - t[0]) + 1e-6).astype(int)
-    centres = typed(tracks["payload.position"]["values"], np.float32).reshape(-1, 3)
+    centres = np.array(centres)
     model, data = arm.model, arm.model.createData()
     fid = model.getFrameId("tool")
     for k, i in enumerate(samples):
         pin.framesForwardKinematics(model, data, q[i])
         np.testing.assert_allclose(centres[k], data.oMf[fid].act(np.array(com)), atol=2e-6)
-    shown = tracks["payload.visible"]["values"]
+    _, shown = tracks[".visible"]
     assert shown == (mass[samples] > 0).tolist() and any(shown) and not all(shown)
-    assert group["visible"] is False  # not held at the start
+    start = {c["property"]: c["value"] for c in commands
+             if c["type"] == "set_property" and c["path"] == f"{node}/<object>"}
+    assert start["visible"] is False  # not held at the start
+    np.testing.assert_allclose(start["position"], centres[0])
     # the centre stands 0.1 m from the frame's origin at every frame
     origins = tip_fk(arm, q[samples], "tool")
     np.testing.assert_allclose(np.linalg.norm(centres - origins, axis=1), 0.1, atol=2e-6)
     plain = scene_commands(viewer.replay_html(arm, t, q, q_d))
-    (bare,) = [c["object"] for c in plain
-               if c["type"] == "set_object" and c["path"] == f"/meshcat/{viewer.REPLAY_ROOT}"]
-    assert all(g.get("name") != "payload" for g in bare["object"]["children"])
+    assert not any(c["path"].startswith(node) for c in plain if c["type"] != "set_animation")
+    assert set(animation_tracks(plain)) == {f"/meshcat/{viewer.REPLAY_ROOT}"}
     with pytest.raises(errors.SettingsError, match="one mass"):
         viewer.replay_html(arm, t, q, payload_body=viewer.PayloadBody("tool", com, 0.04,
                                                                       mass[:10]))
@@ -641,16 +669,12 @@ def test_track_html_draws_the_scheduled_payload(tmp_path):
                        "0:0,0.3:1,0.6:0", "--payload-radius", "0.03", "--html", str(page),
                        "--quiet")
     assert done.returncode == 0, done.stderr
-    commands = scene_commands(page.read_text())
-    (anim,) = [c for c in commands if c["type"] == "set_animation"]
-    tracks = {tr["name"]: tr for tr in anim["animations"][0]["clip"]["tracks"]}
-    times = typed(tracks["payload.visible"]["times"], np.float32) / 30.0
-    shown = np.array(tracks["payload.visible"]["values"])
+    node = f"/meshcat/{viewer.PAYLOAD_ROOT}"
+    times, shown = animation_tracks(scene_commands(page.read_text()))[node][".visible"]
+    times, shown = times / 30.0, np.array(shown)
     assert shown[(times > 0.32) & (times < 0.58)].all()
     assert not shown[(times < 0.28) | (times > 0.62)].any()
     bare = tmp_path / "bare.html"
     assert sfc_pin_cli("track", "cicese_arm2", "--duration", "0.5", "--html", str(bare),
                        "--quiet").returncode == 0
-    assert "payload.visible" not in {tr["name"] for c in scene_commands(bare.read_text())
-                                     if c["type"] == "set_animation"
-                                     for tr in c["animations"][0]["clip"]["tracks"]}
+    assert node not in animation_tracks(scene_commands(bare.read_text()))

@@ -4,8 +4,10 @@ Both views draw the same scene (:mod:`sfc_pin.viz.scene`): the robot under ``/me
 and, when a desired motion is given, its "ghost" under ``/meshcat/ghost`` (a translucent green
 skin and outline that stay visible where the robot tracks it exactly), the tip frame's desired
 path (green) and actual path (magenta), a floor grid, and a caption (robot, controller,
-payload), legend and clock. The replay page holds both robots as one object sharing each mesh,
-and its caption, legend and clock are HTML over the view. meshcat (the ``viz`` extra) is
+payload), legend and clock, through meshcat's visualizer API. The replay page records those
+meshcat commands and replays them offline with meshcat's own viewer script; it holds both
+robots as one object sharing each mesh, animated by a ``meshcat.animation.Animation``, and its
+caption, legend and clock are HTML over the view. meshcat (the ``viz`` extra) is
 imported only when a function of this module, :mod:`sfc_pin.viz.scene` or
 :mod:`sfc_pin.viz.meshcat_server` runs.
 
@@ -45,6 +47,7 @@ from sfc_pin.viz.scene import (
     GHOST_ROOT,
     HUD_ROOT,
     PATHS_ROOT,
+    PAYLOAD_ROOT,
     REPLAY_ROOT,
     ROBOT_ROOT,
     LiveScene,
@@ -67,6 +70,7 @@ __all__ = [
     "HUD_ROOT",
     "LIVE_FPS",
     "PATHS_ROOT",
+    "PAYLOAD_ROOT",
     "REPLAY_ROOT",
     "ROBOT_ROOT",
     "STOP_TIMEOUT",
@@ -186,7 +190,7 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
     The page shows what :func:`show_motion` does; its caption, legend and clock are HTML
     over the view. The animation keeps one sample per frame at ``fps`` (the first and the
     last sample always); the robot and its ghost share each mesh, sent once as binary
-    arrays.
+    arrays (16-bit indices where they fit).
 
     Args:
         robot: The robot to draw.
@@ -201,8 +205,8 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
             given per sample of ``t``); None draws none.
 
     Returns:
-        The page (about 1 MB for primitive shapes, 3-4 MB for the Panda's 10 s); it starts
-        playing once loaded.
+        The page (about 1 MB for primitive shapes' 1 s, 4 MB for the Panda's 10 s); it
+        starts playing once loaded.
     """
     if not (np.isfinite(fps) and fps > 0.0):
         raise SettingsError(f"fps must be a positive number [1/s]; got {fps!r}", field="fps",
