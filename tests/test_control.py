@@ -174,3 +174,31 @@ def test_each_law_is_named_on_its_class_and_built_by_that_name(arm):
     assert set(CONTROLLERS) - {"ctc-critical"} <= set(controller_names())
     matched = sfc_pin.make_controller("ctc-matched", arm, bank)
     assert matched.kp.tolist() == pytest.approx([400.0, 6000.0])  # the bank's, not ctc's
+
+
+@pytest.mark.parametrize("name", ["sfc", "ctc-bounded", "ctc-matched", "sfc-adaptive",
+                                  "ctc-adaptive"])
+def test_gains_are_refused_in_the_same_words_by_the_run_and_by_the_law(arm, name):
+    """A law that takes no gains refuses them once, with one message, wherever they come
+    from: RunSpec and make_controller say where the law's gains come from."""
+    from sfc_pin.runs.spec import RobotSpec, RunSpec
+
+    bank = sfc_pin.SectorialFuzzyBank.paper()
+    with pytest.raises(errors.SettingsError) as by_law:
+        sfc_pin.make_controller(name, arm, bank, kp=100.0)
+    with pytest.raises(errors.SettingsError) as by_run:
+        RunSpec(robot=RobotSpec("cicese_arm2"), controller=name, kp=(100.0,))
+    assert str(by_law.value) == str(by_run.value)
+    assert by_run.value.field == "kp"
+    source = "its own defaults" if name == "ctc-adaptive" else "the fuzzy bank"
+    assert f"kp, kv: {name} takes its gains from {source}" in str(by_run.value)
+
+
+def test_a_run_builds_its_sampling_once():
+    """RunSpec checks its sampling by building it, and hands that one out (floats)."""
+    from sfc_pin.runs.spec import RobotSpec, RunSpec
+
+    spec = RunSpec(robot=RobotSpec("cicese_arm2"), duration=2, dt=1e-3, saturate=False)
+    assert spec.settings is spec.settings
+    assert spec.settings.duration == 2.0 and type(spec.duration) is float
+    assert spec.settings.saturate is False and spec.with_changes(dt=2e-3).settings.dt == 2e-3

@@ -339,6 +339,7 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
 
     name = "ctc-adaptive"
     label = "computed torque, adaptive"
+    gains_from = "its own defaults (Lambda = kd = 30 1/s)"
 
     def __init__(self, robot: Robot, *, frame: str | None = None,
                  lam: npt.ArrayLike | None = None, kd: npt.ArrayLike | None = None,
@@ -383,7 +384,7 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
                      options: LawOptions) -> TrackingController:
         """The law at the options' frame, sized for their noise, estimating what they ask
         (no gains: Lambda and kd are its own, 30 1/s without noise)."""
-        options.no_gains(cls.name, "its own defaults")
+        options.check_gains(cls)
         return cls(robot, frame=options.frame, noise=options.noise,
                    estimate_friction=options.estimate_friction,
                    estimate_com=options.estimate_com)
@@ -530,7 +531,7 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
                      options: LawOptions) -> TrackingController:
         """The law on ``bank`` at the options' frame, sized for their noise, estimating what
         they ask (no gains: they are the bank's)."""
-        options.no_gains(cls.name)
+        options.check_gains(cls)
         return cls(robot, bank, frame=options.frame, noise=options.noise,
                    estimate_friction=options.estimate_friction,
                    estimate_com=options.estimate_com)

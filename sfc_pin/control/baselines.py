@@ -18,6 +18,7 @@ import numpy.typing as npt
 
 from sfc_pin.control.laws import (
     ComputedTorqueController,
+    LawOptions,
     TrackingController,
     _gains,
 )
@@ -88,8 +89,14 @@ class MatchedComputedTorqueController(ComputedTorqueController):
 
     name = "ctc-matched"
     label = "computed torque, matched"
-    #: Built from the bank (:meth:`from_bank`, no gains), not with ``ctc``'s default gains.
-    from_options = classmethod(TrackingController.from_options.__func__)  # type: ignore[attr-defined]
+    gains_from = "the fuzzy bank"
+
+    @classmethod
+    def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
+                     options: LawOptions) -> TrackingController:
+        """The law from the bank (:meth:`from_bank`), not with ``ctc``'s default gains."""
+        options.check_gains(cls)
+        return cls.from_bank(robot, bank)
 
     @classmethod
     def from_bank(cls, robot: Robot, bank: SectorialFuzzyBank) -> MatchedComputedTorqueController:

@@ -59,13 +59,13 @@ class LawOptions:
     estimate_friction: bool = True
     estimate_com: bool = False
 
-    def no_gains(self, law: str, source: str = "the fuzzy bank") -> None:
-        """SettingsError (field ``kp``) when gains were given to ``law``, which takes its
-        own from ``source``."""
-        if self.kp is not None or self.kv is not None:
-            raise SettingsError(f"kp, kv: {law} takes its gains from {source}; give them only "
-                                "to the fixed-gain computed-torque controller (ctc)",
-                                field="kp", value=(self.kp, self.kv))
+    def check_gains(self, law: type[TrackingController]) -> None:
+        """SettingsError (field ``kp``) when gains were given to ``law`` and it takes none
+        (:attr:`TrackingController.gains_from`)."""
+        if law.gains_from is not None and (self.kp is not None or self.kv is not None):
+            raise SettingsError(f"kp, kv: {law.name} takes its gains from {law.gains_from}; "
+                                "give them only to the fixed-gain computed-torque controller "
+                                "(ctc)", field="kp", value=(self.kp, self.kv))
 
 
 class TrackingController(ABC):
@@ -81,6 +81,8 @@ class TrackingController(ABC):
     name: ClassVar[str] = ""
     #: How the law is shown in tables and figures.
     label: ClassVar[str] = ""
+    #: Where the law's gains come from; None for a law that takes ``kp`` and ``kv``.
+    gains_from: ClassVar[str | None] = "the fuzzy bank"
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
@@ -107,7 +109,7 @@ class TrackingController(ABC):
         """The law on ``robot`` with the fuzzy ``bank`` in use and the run's ``options``
         (SettingsError for options the law does not take); by default :meth:`from_bank`,
         refusing gains."""
-        options.no_gains(cls.name)
+        options.check_gains(cls)
         return cls.from_bank(robot, bank)
 
     def reset(self, dt: float) -> None:
@@ -250,6 +252,7 @@ class ComputedTorqueController(TrackingController):
 
     name = "ctc"
     label = "computed torque"
+    gains_from: ClassVar[str | None] = None
 
     def __init__(self, robot: Robot, kp: npt.ArrayLike, kv: npt.ArrayLike) -> None:
         super().__init__(robot)

@@ -39,6 +39,7 @@ from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 
 __all__ = ["ESTIMATING_LAWS", "LAWS", "LAW_LABELS", "LawName", "LawOptions", "check_estimates",
+           "check_gains",
            "controller_names", "make_controller"]
 
 #: The names of the laws.
@@ -73,6 +74,12 @@ def check_estimates(name: str, estimate_friction: object, estimate_com: object) 
         raise SettingsError(f"estimate_com: {name} estimates nothing; the payload's centre of "
                             f"mass is estimated by {' and '.join(sorted(ESTIMATING_LAWS))}",
                             field="estimate_com", value=True)
+
+
+def check_gains(name: str, kp: object, kv: object) -> None:
+    """SettingsError (field ``kp``) when gains (not None) were given to the law ``name``
+    and it takes its own (:attr:`~sfc_pin.control.laws.TrackingController.gains_from`)."""
+    LawOptions(kp, kv).check_gains(LAWS[name])  # type: ignore[arg-type]
 
 
 def controller_names() -> tuple[str, ...]:

@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal, get_args
 
-from sfc_pin.control.registry import LawName, check_estimates, controller_names
+from sfc_pin.control.registry import LawName, check_estimates, check_gains, controller_names
 from sfc_pin.errors import SettingsError
 from sfc_pin.simulation.actuation import check_jitter
 from sfc_pin.simulation.budget import check_steps
@@ -194,17 +194,16 @@ class RunSpec:
         if self.design_payload is not None:
             object.__setattr__(self, "design_payload",
                                number("design_payload", self.design_payload, low=0, unit="[kg]"))
-        if (self.kp or self.kv) and self.controller != "ctc":
-            raise SettingsError(f"kp, kv: {self.controller} takes its gains from the fuzzy "
-                                "bank; give them only to the fixed-gain computed-torque "
-                                "controller (ctc)", field="kp", value=(self.kp, self.kv))
+        check_gains(self.controller, self.kp or None, self.kv or None)
         object.__setattr__(self, "initial_error",
                            numbers("initial_error", self.initial_error))
         if not isinstance(self.imperfections, Imperfections):
             raise _fail("imperfections", "expected an Imperfections", self.imperfections)
-        SimulationSettings(duration=self.duration, dt=self.dt)
-        object.__setattr__(self, "duration", float(self.duration))
-        object.__setattr__(self, "dt", float(self.dt))
+        settings = SimulationSettings(duration=self.duration, dt=self.dt,
+                                      saturate=self.saturate)
+        object.__setattr__(self, "duration", settings.duration)
+        object.__setattr__(self, "dt", settings.dt)
+        object.__setattr__(self, "_settings", settings)
         object.__setattr__(self, "substeps", integer("substeps", self.substeps, low=1))
         check_steps(self.duration / self.dt, self.substeps)
         if self.transient is not None:
@@ -219,8 +218,9 @@ class RunSpec:
 
     @property
     def settings(self) -> SimulationSettings:
-        """The sampling of the run."""
-        return SimulationSettings(duration=self.duration, dt=self.dt, saturate=self.saturate)
+        """The sampling of the run (built once, by the checks)."""
+        settings: SimulationSettings = self.__dict__["_settings"]
+        return settings
 
     @property
     def window_start(self) -> float:

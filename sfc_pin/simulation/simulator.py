@@ -63,6 +63,7 @@ class SimulationSettings:
             if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
                 raise SettingsError(f"{name}: expected a number of seconds, got "
                                     f"{value!r}", field=name, value=value)
+            object.__setattr__(self, name, float(value))
         if not (np.isfinite(self.duration) and self.duration > 0):
             raise SettingsError(f"duration: expected a positive number of seconds, "
                                 f"got {self.duration}", field="duration",
