@@ -36,6 +36,19 @@ def test_tip_frame_of_the_panda_is_the_hand_tcp():
     assert tip_frame(panda) == "panda_hand_tcp"
 
 
+def test_a_robot_finds_its_tip_once_and_a_changed_robot_its_own():
+    """The tip is found once per robot (kept on it); a robot built from an edited model
+    (the Panda with its fingers free, whose longest chain ends at a finger) finds its own."""
+    import dataclasses
+
+    locked = sfc_pin.load_robot("panda", geometry=False)
+    assert locked.tip_frame == "panda_hand_tcp" and locked.__dict__["tip_frame"] == "panda_hand_tcp"
+    free = sfc_pin.load_robot("panda", lock_joints=(), geometry=False)
+    assert "finger" in free.tip_frame
+    assert dataclasses.replace(locked, model=free.model, joints=free.joints).tip_frame \
+        == free.tip_frame
+
+
 def test_tip_payload_adds_m_g_r_at_a_horizontal_pose(arm):
     """A 2 kg point mass at the tip raises the gravity torque by m g r: r = 0.9 m at the
     shoulder, 0.45 m at the elbow, with the arm horizontal; the nominal robot is unchanged."""

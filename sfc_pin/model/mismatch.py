@@ -27,23 +27,9 @@ def _copy(robot: Robot, model: pin.Model, suffix: str) -> Robot:
 
 
 def tip_frame(robot: Robot) -> str:
-    """The robot's tip: the last frame of its longest kinematic chain.
-
-    The longest chain ends at the joint with the most joints between it and the base; among
-    the frames that joint carries, the tip is the one farthest from the joint's origin, a
-    body frame before a fixed-joint frame at the same place (e.g. the arm's ``tool`` frame
-    0.45 m beyond the elbow, the Panda's ``panda_hand_tcp`` when its fingers are locked).
-    """
-    model = robot.model
-    if model.njoints < 2:
-        raise SettingsError(f"robot {robot.name!r} has no moving joint to carry a payload",
-                            field="payload_frame", value=None)
-    deepest = max(range(1, model.njoints), key=lambda j: (len(model.supports[j]), -j))
-    carried = [fid for fid, f in enumerate(model.frames) if f.parentJoint == deepest]
-    best = max(carried, key=lambda fid: (
-        round(float(np.linalg.norm(model.frames[fid].placement.translation)), 9),
-        model.frames[fid].type == pin.FrameType.BODY, fid))
-    return str(model.frames[best].name)
+    """The robot's tip frame (:attr:`sfc_pin.model.robot.Robot.tip_frame`, found once per
+    robot)."""
+    return robot.tip_frame
 
 
 def sphere_inertia(mass: float, radius: float) -> np.ndarray:

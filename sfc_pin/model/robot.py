@@ -10,6 +10,7 @@ with :meth:`Robot.configuration` and :meth:`Robot.joint_positions`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -138,6 +139,28 @@ class Robot:
         """Actuator limits [N m] or [N]; inf where the URDF gives none."""
         return np.array([np.inf if j.effort_limit is None else j.effort_limit
                          for j in self.joints])
+
+    @cached_property
+    def tip_frame(self) -> str:
+        """The robot's tip: the last frame of its longest kinematic chain (found once).
+
+        The longest chain ends at the joint with the most joints between it and the base;
+        among the frames that joint carries, the tip is the one farthest from the joint's
+        origin, a body frame before a fixed-joint frame at the same place (e.g. the arm's
+        ``tool`` frame 0.45 m beyond the elbow, the Panda's ``panda_hand_tcp`` when its
+        fingers are locked). SettingsError (field ``payload_frame``) for a robot without a
+        moving joint.
+        """
+        model = self.model
+        if model.njoints < 2:
+            raise SettingsError(f"robot {self.name!r} has no moving joint to carry a payload",
+                                field="payload_frame", value=None)
+        deepest = max(range(1, model.njoints), key=lambda j: (len(model.supports[j]), -j))
+        carried = [fid for fid, f in enumerate(model.frames) if f.parentJoint == deepest]
+        best = max(carried, key=lambda fid: (
+            round(float(np.linalg.norm(model.frames[fid].placement.translation)), 9),
+            model.frames[fid].type == pin.FrameType.BODY, fid))
+        return str(model.frames[best].name)
 
     @property
     def rotational(self) -> np.ndarray:
