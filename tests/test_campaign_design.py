@@ -6,11 +6,11 @@ import numpy as np
 
 from sfc_pin.campaign.design import sample_factors
 from sfc_pin.campaign.spec import parse_campaign
-from tests.test_campaign_support import TINY
+from tests.test_campaign_support import TINY, tiny
 
 
 def _spec(**changes):
-    return parse_campaign({**TINY, **changes})
+    return parse_campaign(tiny(**changes))
 
 
 def test_factors_depend_only_on_seed_robot_and_sample():

@@ -25,7 +25,8 @@ def test_examples_are_shipped():
     assert [r.name for r in arms["panda-robustness"].robots] == ["panda"]
     assert arms["arm-payload"].factor("payload").levels == (0.0, 0.5, 1.0)
     hold = arms["hold-any-robot"]
-    assert hold.design_payload == 3.0 and "sfc-adaptive" in hold.controllers
+    assert all(r.run["design_payload"] == 3.0 for r in hold.robots)
+    assert "sfc-adaptive" in hold.controllers
 
 
 @pytest.mark.parametrize("name", ["arm-payload", "hold-any-robot", "panda-robustness"])
@@ -41,10 +42,12 @@ def test_examples_run_shortened(name, tmp_path):
     may be lost)."""
     spec = load_campaign(example_path(name))
     text = example_path(name).read_text()
-    document = {"name": spec.name, "seed": spec.seed, "runs": 1, "duration": 0.5,
-                "transient": 0.25, "robots": [r.name for r in spec.robots],
+    run = {k: v for k, v in spec.robots[0].run.items()  # every robot's run in these three
+           if k not in ("robot", "imperfections") and v is not None}
+    document = {"name": spec.name, "seed": spec.seed, "runs": 1,
+                "robots": [r.name for r in spec.robots],
                 "controllers": list(spec.controllers),
-                "trajectory": spec.trajectory, "bank": spec.bank,
+                "run": {**run, "duration": 0.5, "transient": 0.25},
                 "vary": {f.name: list(f.levels) if f.kind == "levels" else [f.low, f.high]
                          for f in spec.factors}}
     assert "[vary]" in text

@@ -210,8 +210,8 @@ def test_jobs_are_capped(tmp_path, capsys):
     ({"substeps": 5000, "duration": 100.0, "transient": 1.0}, "integration steps per run"),
     ({"duration": 1e6, "transient": 1.0}, "at most 20,000,000 are allowed"),
     ({"dt": 1e-300}, "5e+299 samples"),
-    ({"vary": {"encoder": 1}}, "vary.encoder: 1 out of range"),
-    ({"vary": {"encoder": [1, 4096, 65536]}}, "vary.encoder: 1 out of range"),
+    ({"vary": {"encoder": 1}}, "vary.encoder: 1 is not a level"),
+    ({"vary": {"encoder": [1, 4096, 65536]}}, "vary.encoder: 1 is not a level"),
 ])
 def test_campaigns_every_run_of_which_would_fail_are_refused(tmp_path, capsys, change,
                                                              fragment):

@@ -20,16 +20,15 @@ from sfc_pin.runs.spec import DEFAULT_TOLERANCE
 from sfc_pin.runs.verdict import LOST_FACTOR
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.simulator import SimulationSettings, simulate
-from tests.test_campaign_support import TINY
+from tests.test_campaign_support import TINY, tiny
 
 
 def test_row_metrics_match_a_direct_simulation_of_the_same_plant():
     """The paper's arm with a 0.5 kg payload and 1.5 x friction, simulated by hand: the row's
     errors, peak torque ratio and saturation are the hand-made run's."""
-    spec = parse_campaign({**TINY, "robots": ["cicese_arm2"], "controllers": ["sfc"],
-                           "trajectory": "paper", "bank": "paper", "duration": 1.0,
-                           "transient": 0.5,
-                           "vary": {"payload": 0.5, "friction_scale": 1.5}})
+    spec = parse_campaign(tiny(robots=["cicese_arm2"], controllers=["sfc"],
+                               trajectory="paper", bank="paper", duration=1.0, transient=0.5,
+                               vary={"payload": 0.5, "friction_scale": 1.5}))
     row = run_one(spec, RunKey("cicese_arm2", "sfc", 0))
     robot = load_robot("cicese_arm2")
     plant = PinocchioPlant(with_payload(robot, 0.5), Friction.of(robot).scaled(1.5))
@@ -99,13 +98,14 @@ def test_a_campaign_tracks_waypoints(tmp_path):
 
     path = tmp_path / "w.csv"
     path.write_text("shoulder,elbow\n0.0,0.0\n0.4,-0.3\n0.0,0.0\n")
-    spec = parse_campaign({**TINY, "robots": ["cicese_arm2"], "controllers": ["sfc"],
-                           "trajectory": str(path), "trajectory_kind": "waypoints",
-                           "duration": 3.0, "vary": {}})
+    spec = parse_campaign(tiny(robots=["cicese_arm2"], controllers=["sfc"],
+                               trajectory=str(path), trajectory_kind="waypoints",
+                               duration=3.0, vary={}))
     row = run_one(spec, RunKey("cicese_arm2", "sfc", 0))
     assert row.status in ("ok", "degraded", "lost"), row.message
     assert row.rms_error < 0.05
-    with pytest.raises(CampaignError, match=r"trajectory_kind: expected one of joints"):
-        parse_campaign({**TINY, "trajectory": str(path), "trajectory_kind": "spline"})
-    with pytest.raises(CampaignError, match=r"frame: give it with trajectory_kind"):
-        parse_campaign({**TINY, "trajectory": str(path), "frame": "tool"})
+    with pytest.raises(CampaignError, match=r"run.trajectory_kind: expected one of joints"):
+        parse_campaign(tiny(trajectory=str(path), trajectory_kind="spline"))
+    with pytest.raises(CampaignError, match=r"run.frame: a cartesian trajectory needs the "
+                                            r"frame it moves"):
+        parse_campaign(tiny(trajectory=str(path), frame="tool"))

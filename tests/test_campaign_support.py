@@ -8,11 +8,12 @@ from pathlib import Path
 from typing import Any
 
 from sfc_pin.app.cli import main
+from sfc_pin.campaign.spec import RUN_KEYS
 
 #: A campaign small enough for a test: 2 robots, 2 controllers, 2 samples of 0.5 s.
 TINY: dict[str, Any] = {
-    "name": "tiny", "seed": 3, "runs": 2, "duration": 0.5, "dt": 0.001,
-    "robots": ["cicese_arm2", "ur5"], "controllers": ["sfc", "ctc"], "transient": 0.2,
+    "name": "tiny", "seed": 3, "runs": 2, "robots": ["cicese_arm2", "ur5"],
+    "controllers": ["sfc", "ctc"], "run": {"duration": 0.5, "dt": 0.001, "transient": 0.2},
     "vary": {"payload": [0.0, 1.0], "mass_scale": [0.9, 1.1], "friction_scale": [0.5, 1.5],
              "initial_error": [0.0, 0.2], "encoder": [4096, 16384, 65536]},
 }
@@ -23,8 +24,8 @@ CHEAP_VARY: dict[str, Any] = {k: v for k, v in TINY["vary"].items() if k != "enc
 #: The arm alone, 2 controllers x 40 samples of 1 s, CHEAP_VARY: 80 runs, a few seconds on
 #: two workers, long enough to be stopped or joined half-way (rows reach the file a batch at
 #: a time: the first 15 or 20 at once, then fewer).
-LONG: dict[str, Any] = {"robots": ["cicese_arm2"], "runs": 40, "duration": 1.0,
-                        "transient": 0.5, "vary": CHEAP_VARY}
+LONG: dict[str, Any] = {"robots": ["cicese_arm2"], "runs": 40,
+                        "run": {"duration": 1.0, "transient": 0.5}, "vary": CHEAP_VARY}
 
 
 def _value(x: Any) -> str:
@@ -49,10 +50,22 @@ def toml_text(document: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def tiny(**changes: Any) -> dict[str, Any]:
+    """TINY with ``changes``: top-level keys, or keys of its ``[run]`` table (a RunSpec
+    field's name); None removes a key."""
+    document = {**TINY, "run": dict(TINY["run"])}
+    for key, value in changes.items():
+        table = document["run"] if key in RUN_KEYS else document
+        if value is None:
+            table.pop(key, None)
+        else:
+            table[key] = value
+    return document
+
+
 def write_campaign(folder: Path, name: str = "campaign.toml", **changes: Any) -> Path:
-    """TINY with ``changes`` (None removes a key) written to ``folder/name``."""
-    document = {**TINY, **changes}
-    document = {k: v for k, v in document.items() if v is not None}
+    """TINY with ``changes`` (:func:`tiny`) written to ``folder/name``."""
+    document = tiny(**changes)
     path = folder / name
     path.write_text(toml_text(document))
     return path

@@ -15,7 +15,7 @@ from sfc_pin.runs.prepare import prepare
 from sfc_pin.runs.spec import RobotSpec, RunSpec
 
 DOC = {"runs": 1, "robots": ["cicese_arm2"], "controllers": ["sfc", "sfc-adaptive"],
-       "duration": 1.0}
+       "run": {"duration": 1.0}}
 
 
 def _outputs(bank) -> np.ndarray:
@@ -28,8 +28,8 @@ def _outputs(bank) -> np.ndarray:
 def test_the_key_reaches_every_run_as_given(given, expected):
     """Absent: RunSpec.design_payload None, as track without the option; a number: that
     payload [kg], for every law of the campaign."""
-    spec = parse_campaign({**DOC, **given})
-    assert spec.design_payload == expected
+    spec = parse_campaign({**DOC, "run": {**DOC["run"], **given}})
+    assert spec.robots[0].run["design_payload"] == expected
     for law in spec.controllers:
         assert key_run(spec, RunKey("cicese_arm2", law, 0)).design_payload == expected
 
@@ -52,8 +52,8 @@ def test_absent_key_gives_each_law_the_bank_track_gives_it():
 def test_a_negative_design_payload_is_refused():
     """A design payload below 0 kg is a CampaignError naming the key."""
     with pytest.raises(CampaignError,
-                       match=r"^design_payload: expected a finite number >= 0 \[kg\]"):
-        parse_campaign({**DOC, "design_payload": -1})
+                       match=r"^run.design_payload: expected a finite number >= 0 \[kg\]"):
+        parse_campaign({**DOC, "run": {**DOC["run"], "design_payload": -1}})
 
 
 @pytest.mark.slow
@@ -65,7 +65,7 @@ def test_each_sample_gets_the_design_track_gives_its_sensing():
     from sfc_pin.runs.prepare import context_key
 
     spec = parse_campaign({**DOC, "runs": 3, "vary": {"encoder": ["ideal", 1024]}})
-    assert sensing_levels(spec) == ((None, None), (1024, "kalman"))
+    assert sensing_levels(spec, spec.robots[0]) == ((None, None), (1024, "kalman"))
     shipped = prepared_contexts(spec)
     entry = spec.robots[0]
     seen = set()
@@ -76,4 +76,4 @@ def test_each_sample_gets_the_design_track_gives_its_sensing():
         context = robot_context(spec, entry, controller="sfc", sensing=sensing)
         assert context_key(run) in shipped
         np.testing.assert_array_equal(_outputs(context.bank), _outputs(prepare(run).bank))
-    assert seen == set(sensing_levels(spec))  # both sensings met
+    assert seen == set(sensing_levels(spec, entry))  # both sensings met

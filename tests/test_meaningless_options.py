@@ -106,9 +106,10 @@ def test_campaign_keys_that_change_nothing(disc):
     """A design payload when every law is bankless, a friction_scale factor and
     compensate_friction on a robot without friction: one sentence each, warned by the
     campaign's checks as CampaignWarning; none for the arm, which has friction."""
-    spec = parse_campaign({"runs": 1, "robots": [disc, str(ARM_URDF)], "duration": 0.5,
-                           "controllers": ["ctc"], "design_payload": 1.0,
-                           "compensate_friction": True, "vary": {"friction_scale": [0.5, 2]}})
+    spec = parse_campaign({"runs": 1, "robots": [disc, str(ARM_URDF)], "controllers": ["ctc"],
+                           "run": {"duration": 0.5, "design_payload": 1.0,
+                                   "compensate_friction": True},
+                           "vary": {"friction_scale": [0.5, 2]}})
     expected = [
         "design_payload is a no-op: ctc use no fuzzy bank (sfc, sfc-adaptive, ctc-bounded "
         "and ctc-matched do)",
@@ -129,7 +130,8 @@ def test_campaign_keys_that_change_nothing(disc):
 def test_an_estimator_factor_without_an_encoder():
     """A velocity_estimator factor when the encoder is not varied, or only 'ideal': one
     sentence; with some encoder level, none."""
-    base = {"runs": 1, "robots": [str(ARM_URDF)], "controllers": ["sfc"], "duration": 0.5}
+    base = {"runs": 1, "robots": [str(ARM_URDF)], "controllers": ["sfc"],
+            "run": {"duration": 0.5}}
     sentence = "vary.velocity_estimator is a no-op: no sample has an encoder (vary.encoder)"
     for vary in ({"velocity_estimator": ["kalman", "difference"]},
                  {"velocity_estimator": "difference", "encoder": "ideal"}):

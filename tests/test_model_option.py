@@ -106,20 +106,21 @@ def test_rerun_refuses_a_changed_model_file(tmp_path):
 
 
 def test_campaign_model_key_reaches_every_run(tmp_path):
-    """A campaign's top-level ``model`` is every robot's model unless the robot's table gives
+    """A campaign's ``[run]`` ``model`` is every robot's model unless the robot's table gives
     its own; a relative path is taken from the campaign file's folder, and the run of each
     robot carries it."""
     from sfc_pin.campaign.run import base_spec
     from sfc_pin.campaign.spec import parse_campaign
 
     heavy = _heavier_arm(tmp_path)
-    spec = parse_campaign({"runs": 1, "controllers": ["sfc"], "model": heavy.name,
+    spec = parse_campaign({"runs": 1, "controllers": ["sfc"], "run": {"model": heavy.name},
                            "robots": {"cicese_arm2": {}, "ur5": {"model": "ur5"}}},
                           base=tmp_path)
     arm, ur5 = spec.robots
     assert arm.model == str(heavy.resolve()) and ur5.model == "ur5"
     assert base_spec(spec, arm).model == str(heavy.resolve())
-    with pytest.raises(sfc_pin.errors.CampaignError, match=r"robots.ur5.model: expected"):
+    with pytest.raises(sfc_pin.errors.CampaignError, match=r"robots.ur5.model: expected a "
+                                                           r"URDF path or a robot name"):
         parse_campaign({"runs": 1, "controllers": ["sfc"], "robots": {"ur5": {"model": 3}}})
 
 
@@ -135,7 +136,7 @@ def test_campaign_varies_the_model(tmp_path):
 
     heavy = _heavier_arm(tmp_path, 0.5)
     document = {"runs": 4, "robots": ["cicese_arm2"], "controllers": ["ctc"],
-                "duration": 0.4, "vary": {"model": ["robot", heavy.name]}}
+                "run": {"duration": 0.4}, "vary": {"model": ["robot", heavy.name]}}
     spec = parse_campaign(document, base=tmp_path)
     assert spec.factor("model").levels == (None, str(heavy.resolve()))
     check_campaign(spec)

@@ -208,7 +208,7 @@ def test_campaign_factor_runs_the_drawn_schedule(tmp_path):
     from sfc_pin.errors import CampaignError
 
     document = {"runs": 4, "robots": ["cicese_arm2"], "controllers": ["ctc"],
-                "duration": 0.3, "vary": {"payload_schedule": ["none", "0:0, 0.10:8"]}}
+                "run": {"duration": 0.3}, "vary": {"payload_schedule": ["none", "0:0, 0.10:8"]}}
     spec = parse_campaign(document)
     assert spec.factor("payload_schedule").levels == (None, "0:0,0.1:8")
     rows = [run_one(spec, RunKey("cicese_arm2", "ctc", i)) for i in range(spec.runs)]

@@ -1,7 +1,7 @@
 """The real robot's conditions in a campaign: the ``extra_friction``, ``jitter``,
 ``drop_rate`` and ``velocity_estimator`` factors and the payload-body, friction and
-actuation keys (top level and per robot) parse, reach each row's RunSpec, and bad values
-are refused naming the factor or key."""
+actuation keys (``[run]`` imperfections and a robot's own) parse, reach each row's RunSpec,
+and bad values are refused naming the factor or key."""
 
 from __future__ import annotations
 
@@ -14,7 +14,8 @@ from sfc_pin.errors import CampaignError
 
 from .conftest import sfc_pin_cli
 
-DOC = {"runs": 4, "robots": ["cicese_arm2"], "controllers": ["sfc", "ctc"], "duration": 1.0}
+DOC = {"runs": 4, "robots": ["cicese_arm2"], "controllers": ["sfc", "ctc"],
+       "run": {"duration": 1.0}}
 
 
 def _run(spec, robot: str, law: str, sample: int, nv: int):
@@ -24,9 +25,11 @@ def _run(spec, robot: str, law: str, sample: int, nv: int):
     return sample_run(spec, entry, sample_factors(spec, robot, sample, nv), law)
 
 
-def _spec(**top):
-    """A two-joint campaign with the given top-level keys (``vary`` among them)."""
-    return parse_campaign({**DOC, **top})
+def _spec(imperfections=None, **top):
+    """A two-joint campaign with the given top-level keys (``vary`` among them) and
+    ``imperfections`` in its [run] table."""
+    run = {**DOC["run"], "imperfections": imperfections or {}}
+    return parse_campaign({**DOC, **top, "run": run})
 
 
 def test_factor_levels_parse_to_their_canonical_values():
@@ -70,15 +73,16 @@ def test_each_row_runs_the_levels_it_drew():
 
 
 def test_keys_reach_every_run_and_a_robot_table_overrides_them():
-    """Top-level payload frame, centre of mass [m], radius [m], extra friction, jitter [s]
+    """[run]'s payload frame, centre of mass [m], radius [m], extra friction, jitter [s]
     and drop rate reach each robot's runs; a robot's table gives its own; a varied factor
     overrides its key."""
-    spec = parse_campaign({
-        **DOC, "robots": {"cicese_arm2": {"payload_frame": "link2", "extra_friction": "2,1"},
-                          "ur5": {}},
-        "payload_frame": "tool0", "payload_com": [0.0, 0.0, 0.05], "payload_radius": 0.04,
-        "extra_friction": 0.5, "jitter": 0.0002, "drop_rate": 0.02,
-        "vary": {"drop_rate": [0.0, 0.05, 0.1]}})
+    spec = _spec(
+        robots={"cicese_arm2": {"imperfections": {"payload_frame": "link2",
+                                                  "extra_friction": [2.0, 1.0]}}, "ur5": {}},
+        imperfections={"payload_frame": "tool0", "payload_com": [0.0, 0.0, 0.05],
+                       "payload_radius": 0.04, "extra_friction": [0.5, 0.0],
+                       "jitter": 0.0002, "drop_rate": 0.02},
+        vary={"drop_rate": [0.0, 0.05, 0.1]})
     arm = _run(spec, "cicese_arm2", "sfc", 0, 2).imperfections
     ur5 = _run(spec, "ur5", "ctc", 1, 6).imperfections
     assert (arm.payload_frame, arm.extra_friction) == ("link2", (2.0, 1.0))
@@ -86,13 +90,14 @@ def test_keys_reach_every_run_and_a_robot_table_overrides_them():
     for imp in (arm, ur5):
         assert imp.payload_com == (0.0, 0.0, 0.05) and imp.payload_radius == 0.04
         assert imp.jitter == 0.0002 and imp.drop_rate in (0.0, 0.05, 0.1)
-    assert spec.robots[1].conditions.drop_rate == 0.02  # the key, before the factor
+    assert spec.robots[1].imperfections.drop_rate == 0.02  # the key, before the factor
 
 
 def test_a_factor_not_varied_records_the_key_in_its_row():
     """Without the factors, a row holds the robot's extra friction, jitter and drop rate,
     and ``ideal`` for the estimator of a run without an encoder (``kalman`` with one)."""
-    spec = _spec(extra_friction="1,0.25", jitter=0.0001, vary={"encoder": ["ideal", 4096]})
+    spec = _spec({"extra_friction": [1.0, 0.25], "jitter": 0.0001},
+                 vary={"encoder": ["ideal", 4096]})
     for sample in range(spec.runs):
         factors = sample_factors(spec, "cicese_arm2", sample, 2)
         assert (factors.extra_friction, factors.jitter, factors.drop_rate) == \
@@ -106,18 +111,24 @@ def test_a_factor_not_varied_records_the_key_in_its_row():
     ({"vary": {"extra_friction": ["1,2,3"]}}, r"^vary\.extra_friction: "),
     ({"vary": {"jitter": [0.0, 0.002]}}, r"^vary\.jitter: jitter \[s\]: expected below the "
                                           r"sample period"),
-    ({"vary": {"jitter": [-0.1, 0.0]}}, r"^vary\.jitter: -0\.1 out of range"),
-    ({"vary": {"drop_rate": [0.0, 1.0]}}, r"^vary\.drop_rate: 1\.0 out of range"),
-    ({"vary": {"drop_rate": ["a", "b"]}}, r"^vary\.drop_rate: expected numbers"),
+    ({"vary": {"jitter": [-0.1, 0.0]}}, r"^vary\.jitter: jitter \[s\]: expected"),
+    ({"vary": {"drop_rate": [0.0, 1.0]}}, r"^vary\.drop_rate: drop rate: expected"),
+    ({"vary": {"drop_rate": ["a", "b"]}}, r"^vary\.drop_rate: drop rate: expected"),
     ({"vary": {"velocity_estimator": ["kalman", "euler"]}},
-     r"^vary\.velocity_estimator: expected one of kalman, difference"),
-    ({"extra_friction": "x"}, r"^extra_friction: expected 'C,V'"),
-    ({"jitter": 0.001}, r"^jitter: jitter \[s\]: expected below"),
-    ({"drop_rate": 2}, r"^drop_rate: drop rate"),
-    ({"payload_com": [0, 0]}, r"^payload_com: payload centre of mass"),
-    ({"payload_radius": -1}, r"^payload_radius: payload radius"),
-    ({"payload_frame": 3}, r"^payload_frame: expected a frame name"),
-    ({"robots": {"cicese_arm2": {"jitter": "soon"}}}, r"^robots\.cicese_arm2\.jitter: "),
+     r"^vary\.velocity_estimator: 'euler' is not a level: expected .*'kalman' or "
+     r"'difference'"),
+    ({"imperfections": {"extra_friction": "x"}}, r"^run\.imperfections\.extra_friction: "),
+    ({"imperfections": {"jitter": 0.001}},
+     r"^run\.imperfections\.jitter: jitter \[s\]: expected below"),
+    ({"imperfections": {"drop_rate": 2}}, r"^run\.imperfections\.drop_rate: drop rate"),
+    ({"imperfections": {"payload_com": [0, 0]}},
+     r"^run\.imperfections\.payload_com: payload centre of mass"),
+    ({"imperfections": {"payload_radius": -1}},
+     r"^run\.imperfections\.payload_radius: payload radius"),
+    ({"imperfections": {"payload_frame": 3}},
+     r"^run\.imperfections\.payload_frame: payload frame: expected a frame name"),
+    ({"robots": {"cicese_arm2": {"imperfections": {"jitter": "soon"}}}},
+     r"^robots\.cicese_arm2\.imperfections\.jitter: "),
 ])
 def test_bad_values_are_refused_naming_the_factor_or_key(top, where):
     """A bad level or key value is one CampaignError whose message starts with its name."""
@@ -146,12 +157,12 @@ def test_the_real_conditions_example_holds_the_stated_campaign():
     from sfc_pin.campaign.spec import load_campaign
 
     spec = load_campaign(example_path("real-conditions"))
-    robots = {r.name: r.conditions for r in spec.robots}
+    robots = {r.name: r.imperfections for r in spec.robots}
     assert (robots["ur5"].payload, robots["ur5"].payload_frame) == (5.0, "tool0")
     assert (robots["panda"].payload, robots["panda"].payload_frame) == (3.0, "panda_hand_tcp")
     assert all(c.jitter == 0.0003 for c in robots.values())
     assert spec.controllers == ("sfc", "sfc-adaptive", "ctc", "ctc-adaptive")
-    assert spec.design_payload is None
+    assert all(r.run["design_payload"] is None for r in spec.robots)
     assert spec.factor("encoder").levels == (None, 4096, 1024)
     assert spec.factor("extra_friction").levels == ("0.0,0.0", "1.0,0.5", "3.0,2.0")
     assert spec.factor("drop_rate").levels == (0.0, 0.01)

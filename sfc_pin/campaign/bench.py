@@ -53,8 +53,9 @@ def bench_campaign(samples: int, duration: float = 2.0) -> CampaignSpec:
     """The benchmark campaign: 2 robots x 2 controllers x ``samples`` runs of ``duration``
     [s]."""
     return parse_campaign({
-        "name": "bench", "seed": 1, "runs": samples, "duration": duration, "dt": 1e-3,
-        "robots": ["ur5", "panda"], "controllers": ["sfc", "ctc"], "transient": duration / 4,
+        "name": "bench", "seed": 1, "runs": samples, "robots": ["ur5", "panda"],
+        "controllers": ["sfc", "ctc"],
+        "run": {"duration": duration, "dt": 1e-3, "transient": duration / 4},
         "vary": {"payload": [0.0, 1.0], "mass_scale": [0.9, 1.1],
                  "friction_scale": [0.5, 1.5], "initial_error": [0.0, 0.05],
                  "encoder": [4096, 16384, 65536]}})

@@ -4,6 +4,8 @@ Each factor has its own random stream, seeded by the campaign seed, the robot's 
 sample number and the factor's name; nothing else (not the controller, the engine, the
 order in which runs complete, or which other factors vary) enters. So every controller of a
 sample meets the same perturbed plant (common random numbers) and comparisons are paired.
+A factor the campaign does not vary holds the value of the robot's run (``[run]``, or the
+robot's own key).
 """
 
 from __future__ import annotations
@@ -13,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sfc_pin.campaign.spec import NOMINAL, CampaignSpec, Factor, friction_text
-from sfc_pin.simulation.imperfections import Imperfections
+from sfc_pin.campaign.spec import FACTORS, CampaignSpec, Factor, RobotEntry, friction_text
+from sfc_pin.simulation.payload_schedule import format_schedule
 from sfc_pin.simulation.sensing import DEFAULT_VELOCITY_ESTIMATOR
 
 __all__ = ["SampleFactors", "sample_factors"]
@@ -25,11 +27,11 @@ class SampleFactors:
     """The perturbation of one sample.
 
     Attributes:
-        payload: The payload's mass at the payload frame [kg] (the factor's, or the
-            robot's ``payload`` key).
+        payload: The payload's mass at the payload frame [kg].
         mass_scale: Factor on every body's mass and rotational inertia.
         friction_scale: Factor on every friction coefficient.
-        initial_error: Size of the starting error [rad] or [m], on every joint.
+        initial_error: Size of the starting error [rad] or [m], on every joint (not
+            varied: the largest of the run's).
         signs: Sign of the starting error per joint (+1 or -1), shape (nv,).
         encoder: Encoder counts per revolution; None for ideal sensing.
         delay: Measurement delay [samples].
@@ -44,6 +46,8 @@ class SampleFactors:
         actuator_seed: Seed of the jitter's and the drops' draws (an integer >= 0), from
             (seed, robot, sample) like the factors: every controller of a sample misses the
             same samples.
+        varied: The varied fields of the run that are not named factors, (name, value) in
+            the campaign's order.
     """
 
     payload: float
@@ -60,6 +64,7 @@ class SampleFactors:
     drop_rate: float = 0.0
     velocity_estimator: str | None = None
     actuator_seed: int = 0
+    varied: tuple[tuple[str, float | int | str | None], ...] = ()
 
     def values(self) -> dict[str, float | int | str | None]:
         """The factor values by name (the result columns), signs left out."""
@@ -68,7 +73,8 @@ class SampleFactors:
                 "encoder": self.encoder, "delay": self.delay,
                 "payload_schedule": self.payload_schedule, "model": self.model,
                 "extra_friction": self.extra_friction, "jitter": self.jitter,
-                "drop_rate": self.drop_rate, "velocity_estimator": self.velocity_estimator}
+                "drop_rate": self.drop_rate, "velocity_estimator": self.velocity_estimator,
+                **dict(self.varied)}
 
     def start_offset(self) -> np.ndarray:
         """The starting error added to the trajectory's start [rad] or [m], shape (nv,)."""
@@ -96,25 +102,32 @@ def _draw(factor: Factor | None, rng: np.random.Generator) -> float | int | str 
     return factor.levels[int(rng.integers(len(factor.levels)))]
 
 
+def _nominal(entry: RobotEntry) -> dict[str, float | int | str | None]:
+    """The named factors' values in ``entry``'s run (what a factor not varied holds)."""
+    imp = entry.imperfections
+    schedule = format_schedule(imp.payload_schedule) if imp.payload_schedule else None
+    return {"payload": imp.payload, "mass_scale": imp.mass_scale,
+            "friction_scale": imp.friction_scale,
+            "initial_error": max((abs(x) for x in entry.run["initial_error"]), default=0.0),
+            "encoder": imp.encoder, "delay": imp.delay, "payload_schedule": schedule,
+            "model": None, "extra_friction": friction_text(imp.extra_friction),
+            "jitter": imp.jitter, "drop_rate": imp.drop_rate,
+            "velocity_estimator": imp.velocity_estimator}
+
+
 def sample_factors(spec: CampaignSpec, robot: str, sample: int, nv: int) -> SampleFactors:
     """The factors of sample ``sample`` (0-based) of robot ``robot`` (its campaign name),
     for a robot of ``nv`` joints."""
-    values: dict[str, float | int | str | None] = {}
-    for name, nominal in NOMINAL.items():
-        factor = spec.factor(name)
-        values[name] = nominal if factor is None else _draw(
-            factor, _stream(spec.seed, robot, sample, name))
+    entry = next(e for e in spec.robots if e.name == robot)
+    nominal = _nominal(entry)
+    values = {name: nominal.get(name) if spec.factor(name) is None else
+              _draw(spec.factor(name), _stream(spec.seed, robot, sample, name))
+              for name in (*FACTORS, *spec.varied_fields)}
     signs = _stream(spec.seed, robot, sample, "initial_error_sign").choice((-1.0, 1.0), nv)
-    encoder = values["encoder"]
-    schedule = values["payload_schedule"]
-    entry = next((e for e in spec.robots if e.name == robot), None)
-    keys = Imperfections() if entry is None else entry.conditions  # what is not varied
-    friction = values["extra_friction"]
-    jitter, drop_rate = values["jitter"], values["drop_rate"]
-    estimator = values["velocity_estimator"]
+    encoder, schedule, estimator = (values["encoder"], values["payload_schedule"],
+                                    values["velocity_estimator"])
     actuator_seed = int(_stream(spec.seed, robot, sample, "actuator_seed").integers(2**31))
-    payload = values["payload"]
-    return SampleFactors(payload=keys.payload if payload is None else float(payload),
+    return SampleFactors(payload=float(values["payload"] or 0.0),
                          mass_scale=float(values["mass_scale"] or 0.0),
                          friction_scale=float(values["friction_scale"] or 0.0),
                          initial_error=float(values["initial_error"] or 0.0),
@@ -123,10 +136,10 @@ def sample_factors(spec: CampaignSpec, robot: str, sample: int, nv: int) -> Samp
                          delay=int(values["delay"] or 0),
                          payload_schedule=None if schedule is None else str(schedule),
                          model=None if values["model"] is None else str(values["model"]),
-                         extra_friction=friction_text(keys.extra_friction) if friction is None
-                         else str(friction),
-                         jitter=keys.jitter if jitter is None else float(jitter),
-                         drop_rate=keys.drop_rate if drop_rate is None else float(drop_rate),
+                         extra_friction=str(values["extra_friction"]),
+                         jitter=float(values["jitter"] or 0.0),
+                         drop_rate=float(values["drop_rate"] or 0.0),
                          velocity_estimator=None if encoder is None else
                          str(estimator or DEFAULT_VELOCITY_ESTIMATOR),
-                         actuator_seed=actuator_seed)
+                         actuator_seed=actuator_seed,
+                         varied=tuple((n, values[n]) for n in spec.varied_fields))

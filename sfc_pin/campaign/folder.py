@@ -38,7 +38,14 @@ from pathlib import Path
 from typing import Any
 
 from sfc_pin.campaign.engines import check_engine, open_engine, require_dask
-from sfc_pin.campaign.row import STATUSES, CampaignRow, FactorValue, factor_values, format_value
+from sfc_pin.campaign.row import (
+    STATUSES,
+    CampaignRow,
+    FactorValue,
+    columns,
+    factor_values,
+    format_value,
+)
 from sfc_pin.campaign.run import (
     check_campaign,
     model_levels,
@@ -51,6 +58,7 @@ from sfc_pin.campaign.store import RUNS_FILE, RowCheck, lock_folder, open_store,
 from sfc_pin.campaign.summary import summarize, write_figures
 from sfc_pin.errors import CampaignError, MissingDependencyError, SettingsError
 from sfc_pin.runs.inputs import file_entry
+from sfc_pin.runs.spec import BANK_WORDS, TRAJECTORY_WORDS
 
 __all__ = ["STATUSES", "SUMMARY_FILE", "CampaignOutcome", "Progress", "campaign_record",
            "check_run_sizes", "row_check", "run_campaign_folder"]
@@ -131,7 +139,7 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
     try:
         with open_engine(spec, engine=engine, jobs=jobs, scheduler=scheduler) as run:
             store = open_store(folder, record, {k.run_id for k in keys}, resume=resume,
-                               check_row=row_check(spec))
+                               check_row=row_check(spec), columns=columns(spec.varied_fields))
             pending = [k for k in keys if k.run_id not in store.done]
             kept = len(keys) - len(pending)
             report = progress if progress is not None else _no_progress
@@ -191,18 +199,18 @@ def check_run_sizes(spec: CampaignSpec) -> None:
     (:func:`~sfc_pin.campaign.run.check_campaign`).
 
     Raises:
-        SettingsError: naming the campaign's duration and dt.
+        SettingsError: naming the robot's duration and dt.
     """
     from sfc_pin.simulation.budget import check_run_size
 
-    samples = round(spec.duration / spec.dt)
     for entry in spec.robots:
         robot = robot_context(spec, entry).robot
+        duration, dt = entry.run["duration"], entry.run["dt"]
         try:
-            check_run_size(samples, robot.nq, robot.nv, duration=spec.duration, dt=spec.dt)
+            check_run_size(round(duration / dt), robot.nq, robot.nv, duration=duration, dt=dt)
         except SettingsError as exc:
             raise SettingsError(f"robot {entry.name!r}: {exc}; every run would fail",
-                                field="duration", value=spec.duration) from exc
+                                field="run.duration", value=duration) from exc
 
 
 # --- the record of the campaign and its inputs ---------------------------------------------
@@ -213,7 +221,8 @@ def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
     from, an example-robot-data name's included), ``robot NAME friction`` (its friction
     sidecar, when there is one), ``model NAME`` and ``model NAME friction`` likewise for a
     robot's controller model (``model level K of NAME`` for the K-th level of a varied
-    ``model`` factor), ``trajectory`` (a CSV) and ``bank`` (a TOML). Needs the
+    ``model`` factor), ``trajectory`` (a CSV) and ``bank`` (a TOML; ``trajectory NAME``,
+    ``bank NAME`` where a robot's own differs from the first robot's). Needs the
     robots prepared (:func:`~sfc_pin.campaign.run.check_campaign`)."""
     from sfc_pin.model.friction_file import sidecar_path
 
@@ -235,10 +244,12 @@ def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
                         inputs[f"{role} {entry.name} friction"] = file_entry(sidecar)
                 else:
                     inputs[f"{role} {entry.name}"] = {"path": given, "sha256": ""}
-        if spec.trajectory not in ("default", "paper"):
-            inputs["trajectory"] = file_entry(spec.trajectory)
-        if spec.bank not in ("design", "paper"):
-            inputs["bank"] = file_entry(spec.bank)
+        for key, words in (("trajectory", TRAJECTORY_WORDS), ("bank", BANK_WORDS)):
+            for entry in spec.robots:
+                value = entry.run[key]
+                if value not in words:
+                    first = value == spec.robots[0].run[key]
+                    inputs[key if first else f"{key} {entry.name}"] = file_entry(value)
     except OSError as exc:
         raise CampaignError(f"cannot read an input file of the campaign: {exc}") from exc
     return {"campaign": spec.to_dict(), "inputs": inputs}

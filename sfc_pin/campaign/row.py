@@ -12,16 +12,16 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields, replace
 from typing import Any, Final, Literal, TypeVar, cast, get_args
 
 from sfc_pin.campaign.design import SampleFactors
-from sfc_pin.campaign.spec import FACTORS, ROBOT_ITSELF
+from sfc_pin.campaign.spec import FACTORS, ROBOT_ITSELF, RUN_FIELDS
 from sfc_pin.errors import CampaignError
 
 __all__ = ["COLUMNS", "IDEAL", "JUDGED", "METRIC_COLUMNS", "NO_EVENTS", "STATUSES",
-           "CampaignRow", "FactorValue", "Status", "factor_text", "factor_value",
+           "CampaignRow", "FactorValue", "Status", "columns", "factor_text", "factor_value",
            "factor_values", "format_value"]
 
 #: A run's verdict: judged (ok, degraded, lost), or ended without metrics.
@@ -86,6 +86,9 @@ class CampaignRow:
         saturated_fraction: Fraction of the samples with a torque over its limit; NaN where
             absent.
         wall_s: Wall time of the run [s], kept to 0.1 ms (as written).
+        varied: The values of the varied fields of the run that are not named factors,
+            (name, value) in the campaign's order: their columns follow
+            ``velocity_estimator`` (:func:`columns`).
     """
 
     run_id: str
@@ -113,6 +116,7 @@ class CampaignRow:
     peak_torque_ratio: float = math.nan
     saturated_fraction: float = math.nan
     wall_s: float = 0.0
+    varied: tuple[tuple[str, FactorValue], ...] = ()
 
     def __post_init__(self) -> None:
         """The message on one line, the wall time to 0.1 ms [s]: what runs.csv holds."""
@@ -122,7 +126,7 @@ class CampaignRow:
     def _values(self) -> tuple[object, ...]:
         """The fields in column order, NaN as None (a row equals itself read back)."""
         return tuple(None if isinstance(v, float) and math.isnan(v) else v
-                     for v in (getattr(self, c) for c in COLUMNS))
+                     for v in (getattr(self, c) for c in COLUMNS)) + self.varied
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, CampaignRow):
@@ -139,10 +143,12 @@ class CampaignRow:
 
     def factor(self, name: str) -> FactorValue:
         """The value of the factor ``name`` (one of :data:`~sfc_pin.campaign.spec.FACTORS`,
-        in its unit there)."""
+        in its unit there, or a varied field of the run; None where the row has none)."""
+        if name in RUN_FIELDS and name not in FACTORS:
+            return dict(self.varied).get(name)
         if name not in FACTORS:
-            raise CampaignError(f"unknown factor {name!r}; factors are: {', '.join(FACTORS)}",
-                                field="factor", value=name)
+            raise CampaignError(f"unknown factor {name!r}; factors are: {', '.join(FACTORS)} "
+                                "and the fields of the run", field="factor", value=name)
         value: FactorValue = getattr(self, name)
         return value
 
@@ -150,12 +156,16 @@ class CampaignRow:
         """This row with the factor values of ``factors`` (the sign of each joint's starting
         error is not a column)."""
         values: dict[str, Any] = factor_values(factors)
-        return replace(self, **values)
+        varied = tuple((name, values.pop(name)) for name, _ in factors.varied)
+        return replace(self, **values, varied=varied)
 
-    def to_csv(self) -> dict[str, str]:
-        """The cells of the row by column, as ``runs.csv`` holds them: floats as ``repr``,
-        integers in decimal, NaN and None as the empty string, ``wall_s`` [s] with 4 decimals."""
-        cells = {c: format_value(getattr(self, c)) for c in COLUMNS}
+    def to_csv(self, names: Sequence[str] | None = None) -> dict[str, str]:
+        """The cells of the row by column (``names``, default :data:`COLUMNS`; a campaign's
+        are :func:`columns`), as ``runs.csv``
+        holds them: floats as ``repr``, integers in decimal, NaN and None as the empty
+        string, ``wall_s`` [s] with 4 decimals."""
+        cells = {c: format_value(self.factor(c) if c not in COLUMNS else getattr(self, c))
+                 for c in (COLUMNS if names is None else names)}
         cells["wall_s"] = "" if math.isnan(self.wall_s) else f"{self.wall_s:.4f}"
         return cells
 
@@ -170,7 +180,7 @@ class CampaignRow:
         for column in COLUMNS:
             if cells.get(column) is None:
                 raise CampaignError(f"{column}: no such cell in the row", field=column)
-        extra = [str(c) for c in cells if c not in COLUMNS]
+        extra = [str(c) for c in cells if c not in COLUMNS and c not in RUN_FIELDS]
         if extra:
             raise CampaignError(f"{extra[0]}: not a column of runs.csv", field=extra[0])
         status = cells["status"]
@@ -204,11 +214,34 @@ class CampaignRow:
                    rms_error=number("rms_error"), max_error=number("max_error"),
                    error_unit=cells["error_unit"],
                    peak_torque_ratio=number("peak_torque_ratio"),
-                   saturated_fraction=number("saturated_fraction"), wall_s=number("wall_s"))
+                   saturated_fraction=number("saturated_fraction"), wall_s=number("wall_s"),
+                   varied=tuple((str(c), _field_cell(v)) for c, v in cells.items()
+                                if c not in COLUMNS))
 
 
 #: The columns of ``runs.csv``, in order: the fields of :class:`CampaignRow`.
-COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(CampaignRow))
+COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(CampaignRow) if f.name != "varied")
+
+
+def columns(varied: Sequence[str] = ()) -> tuple[str, ...]:
+    """The columns of a campaign's ``runs.csv``: :data:`COLUMNS` with those of the
+    ``varied`` fields of the run after the named factors'."""
+    at = COLUMNS.index("status")
+    return (*COLUMNS[:at], *varied, *COLUMNS[at:])
+
+
+def _field_cell(text: str) -> FactorValue:
+    """A varied field's cell read back: an integer, a number, true or false, a name."""
+    if text in ("true", "false"):
+        return text == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text or None
+
+
 #: The metrics of a row, after the factors and the status.
 METRIC_COLUMNS = ("rms_error_rel", "rms_error", "max_error", "error_unit",
                   "peak_torque_ratio", "saturated_fraction")
@@ -226,11 +259,14 @@ def _read(column: str, text: str, kind: Callable[[str], _T]) -> _T:
 
 def format_value(value: float | int | str | None) -> str:
     """A value as a cell holds it: ``repr`` of a float (the same text in every process), an
-    integer in decimal, a string as it is, None and NaN as the empty string."""
+    integer in decimal, true or false, a string as it is, None and NaN as the empty
+    string."""
     if value is None:
         return ""
     if isinstance(value, str):
         return value
+    if isinstance(value, bool):
+        return "true" if value else "false"
     if isinstance(value, numbers.Integral):
         return str(int(value))
     x = float(value)

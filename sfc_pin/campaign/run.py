@@ -16,25 +16,23 @@ import time
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
 from sfc_pin.campaign.design import SampleFactors, sample_factors
 from sfc_pin.campaign.row import COLUMNS, METRIC_COLUMNS, CampaignRow, Status
-from sfc_pin.campaign.spec import CampaignSpec, RobotEntry, friction_level
-from sfc_pin.control.registry import controller_names
-from sfc_pin.errors import CampaignError, SimulationError
+from sfc_pin.campaign.spec import PLAIN, CampaignSpec, RobotEntry, friction_level, with_field
+from sfc_pin.errors import SimulationError
 from sfc_pin.runs.execute import BANKLESS_LAWS, RunOutcome, build, execute
 from sfc_pin.runs.prepare import ContextKey, RobotContext, context_key, prepare
-from sfc_pin.runs.spec import RobotSpec, RunSpec
+from sfc_pin.runs.spec import RunSpec
 from sfc_pin.simulation.payload_schedule import parse_schedule
-from sfc_pin.simulation.plants import plant_names
 
 __all__ = ["COLUMNS", "METRIC_COLUMNS", "CampaignWarning", "ContextKey", "RobotContext",
            "RunKey", "Sensing", "adopt_contexts", "check_campaign", "key_run",
            "meaningless_keys", "model_levels", "plan", "planned_factors", "prepared_contexts",
-           "robot_context", "run_batch", "run_one", "sample_model", "sample_run",
+           "robot_context", "run_batch", "run_one", "sample_run",
            "sensing_levels"]
 
 
@@ -63,21 +61,9 @@ _CONTEXTS: dict[ContextKey, RobotContext] = {}
 
 def base_spec(spec: CampaignSpec, entry: RobotEntry,
               controller: str | None = None) -> RunSpec:
-    """The run of ``entry`` under ``controller`` (default the first) with the nominal
-    factors: what every sample of it perturbs."""
-    name = spec.controllers[0] if controller is None else controller
-    kp, kv = spec.gains(name)
-    return RunSpec(robot=RobotSpec(entry.source, entry.lock, entry.fixed_base),
-                   model=entry.model, controller=name,  # type: ignore[arg-type]  # checked by RunSpec
-                   trajectory=spec.trajectory,
-                   trajectory_kind=spec.trajectory_kind,  # type: ignore[arg-type]
-                   frame=spec.frame, bank=spec.bank, kp=kp, kv=kv,
-                   plant=spec.plant,  # type: ignore[arg-type]  # checked by RunSpec
-                   duration=spec.duration, dt=spec.dt, substeps=spec.substeps,
-                   transient=spec.transient, tolerance=spec.tolerance,
-                   design_payload=spec.design_payload,
-                   compensate_friction=spec.compensate_friction,
-                   imperfections=entry.conditions)
+    """The run of ``entry`` under ``controller`` (default the first) with nothing varied:
+    what every sample of it perturbs."""
+    return entry.spec(spec.controllers[0] if controller is None else controller)
 
 
 def model_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[str | None, ...]:
@@ -88,12 +74,6 @@ def model_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[str | None, ...
         None if level is None else str(level) for level in factor.levels)
 
 
-def sample_model(spec: CampaignSpec, entry: RobotEntry,
-                 factors: SampleFactors) -> str | None:
-    """The controllers' model of a sample of ``entry`` with ``factors``."""
-    return entry.model if spec.factor("model") is None else factors.model
-
-
 def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
     """Every robot of ``spec`` prepared (with each of its models, for each controller and
     each sensing whose default design differs), by key: what an engine ships to workers
@@ -102,7 +82,7 @@ def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
     for entry in spec.robots:
         for model in model_levels(spec, entry):
             for name in spec.controllers:
-                for sensing in sensing_levels(spec):
+                for sensing in sensing_levels(spec, entry):
                     run = _context_spec(spec, entry, model, name, sensing)
                     out[context_key(run)] = robot_context(spec, entry, model, name, sensing)
     return out
@@ -115,15 +95,18 @@ _ENTRY_MODEL = "\0entry"
 Sensing = tuple[int | None, str | None]
 
 
-def sensing_levels(spec: CampaignSpec) -> tuple[Sensing, ...]:
-    """The sensings the samples of ``spec`` may have (the ``encoder`` and
-    ``velocity_estimator`` factors' levels, an encoder's estimator its default when not
-    varied): the default design is told the sensor's noise, as ``track`` tells it."""
+def sensing_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[Sensing, ...]:
+    """The sensings the samples of ``entry`` may have (the ``encoder`` and
+    ``velocity_estimator`` factors' levels, else the run's; an encoder's estimator its
+    default when neither gives one): the default design is told the sensor's noise, as
+    ``track`` tells it."""
     from sfc_pin.simulation.sensing import DEFAULT_VELOCITY_ESTIMATOR
 
     encoder, estimator = spec.factor("encoder"), spec.factor("velocity_estimator")
-    encoders = (None,) if encoder is None else encoder.levels
-    estimators = (DEFAULT_VELOCITY_ESTIMATOR,) if estimator is None else estimator.levels
+    own = entry.imperfections
+    encoders = (own.encoder,) if encoder is None else encoder.levels
+    estimators = (own.velocity_estimator or DEFAULT_VELOCITY_ESTIMATOR,) if estimator is None \
+        else estimator.levels
     return tuple(dict.fromkeys(
         (None, None) if cpr is None else (int(cpr), str(name))
         for cpr in encoders for name in estimators))
@@ -137,7 +120,7 @@ def _context_spec(spec: CampaignSpec, entry: RobotEntry, model: str | None,
     if model != _ENTRY_MODEL:
         run = run.with_changes(model=model)
     encoder, estimator = sensing
-    if encoder is not None:
+    if (encoder, estimator) != (run.imperfections.encoder, run.imperfections.velocity_estimator):
         run = run.with_changes(imperfections=replace(
             run.imperfections, encoder=encoder, velocity_estimator=estimator))
     return run
@@ -162,21 +145,13 @@ def robot_context(spec: CampaignSpec, entry: RobotEntry,
 
 
 def check_campaign(spec: CampaignSpec) -> None:
-    """Refuse, before anything runs, what the registries and the robots cannot do: unknown
-    controllers or plant, robots that do not load, trajectories or banks that do not fit.
-    Prepares every robot (cached)."""
-    known = controller_names()
-    for name in spec.controllers:
-        if name not in known:
-            raise CampaignError(f"controllers: unknown controller {name!r}; controllers are: "
-                                f"{', '.join(known)}", field="controllers", value=name)
-    if spec.plant not in plant_names():
-        raise CampaignError(f"plant: unknown plant {spec.plant!r}; plants are: "
-                            f"{', '.join(plant_names())}", field="plant", value=spec.plant)
+    """Refuse, before anything runs, what the robots cannot do (the file's names are
+    checked as it is read): robots that do not load, trajectories or banks that do not
+    fit. Prepares every robot (cached)."""
     for entry in spec.robots:
         for model in model_levels(spec, entry):
             for name in spec.controllers:
-                for sensing in sensing_levels(spec):
+                for sensing in sensing_levels(spec, entry):
                     build(_context_spec(spec, entry, model, name, sensing),
                           robot_context(spec, entry, model, name, sensing))
     for message in meaningless_keys(spec):
@@ -194,7 +169,8 @@ def meaningless_keys(spec: CampaignSpec) -> list[str]:
     ``compensate_friction`` on a robot whose URDF (or model's) has no friction. Needs the
     robots prepared (:func:`check_campaign`)."""
     out = []
-    if spec.design_payload is not None and all(c in BANKLESS_LAWS for c in spec.controllers):
+    if any(e.run["design_payload"] is not None for e in spec.robots) and \
+            all(c in BANKLESS_LAWS for c in spec.controllers):
         out.append(f"design_payload is a no-op: {', '.join(spec.controllers)} use no fuzzy "
                    "bank (sfc, sfc-adaptive, ctc-bounded and ctc-matched do)")
     encoder, estimator = spec.factor("encoder"), spec.factor("velocity_estimator")
@@ -206,7 +182,7 @@ def meaningless_keys(spec: CampaignSpec) -> list[str]:
         if spec.factor("friction_scale") is not None and context.simulated_friction.is_zero:
             out.append(f"vary.friction_scale is a no-op on {entry.name}: its URDF has no "
                        "friction; vary.extra_friction adds friction the model does not know")
-        if spec.compensate_friction and context.friction.is_zero:
+        if entry.run["compensate_friction"] and context.friction.is_zero:
             out.append(f"compensate_friction is a no-op on {entry.name}: its URDF has no "
                        "friction (it adds the model's friction at the desired velocity)")
     return out
@@ -262,20 +238,31 @@ def run_one(spec: CampaignSpec, key: RunKey) -> CampaignRow:
 
 def sample_run(spec: CampaignSpec, entry: RobotEntry, factors: SampleFactors,
                controller: str) -> RunSpec:
-    """The run of ``controller`` on ``entry`` perturbed by the sample's ``factors``: what
-    its row records."""
-    schedule = factors.payload_schedule
-    imperfect = replace(entry.conditions, payload=factors.payload,
-                        mass_scale=factors.mass_scale, friction_scale=factors.friction_scale,
-                        encoder=factors.encoder, delay=factors.delay,
-                        payload_schedule=() if schedule is None else parse_schedule(schedule),
-                        extra_friction=friction_level(factors.extra_friction),
-                        jitter=factors.jitter, drop_rate=factors.drop_rate,
-                        velocity_estimator=factors.velocity_estimator,
-                        seed=factors.actuator_seed)
-    return base_spec(spec, entry, controller).with_changes(
-        imperfections=imperfect, initial_error=tuple(factors.start_offset().tolist()),
-        model=sample_model(spec, entry, factors))
+    """The run of ``controller`` on ``entry`` with the sample's ``factors`` in place of the
+    fields the campaign varies: what its row records."""
+    run = base_spec(spec, entry, controller)
+    values = factors.values()
+    imperfections: dict[str, Any] = {"seed": factors.actuator_seed}
+    changes: dict[str, Any] = {}
+    for factor in spec.factors:
+        name, value = factor.name, values[factor.name]
+        if name in PLAIN or name == "velocity_estimator":
+            imperfections[name] = value
+        elif name == "encoder":
+            imperfections.update(encoder=value, velocity_estimator=factors.velocity_estimator)
+        elif name == "payload_schedule":
+            imperfections[name] = () if value is None else parse_schedule(str(value))
+        elif name == "extra_friction":
+            imperfections[name] = friction_level(value)
+        elif name == "model":
+            changes[name] = value
+        elif name == "initial_error":
+            changes[name] = tuple(factors.start_offset().tolist())
+    run = run.with_changes(imperfections=replace(run.imperfections, **imperfections),
+                           **changes)
+    for name, value in factors.varied:
+        run = with_field(run, name, value)
+    return run
 
 
 def key_run(spec: CampaignSpec, key: RunKey) -> RunSpec:

@@ -1,15 +1,17 @@
-"""The campaign file (TOML): what to run, read and checked before anything runs.
+"""The campaign file (TOML): a base run, the robots and controllers, and what varies.
 
 A campaign runs ``runs`` Monte Carlo samples per robot; each sample is one perturbed plant
-(payload, mass and friction errors, starting error, sensing) that every controller meets.
-:func:`load_campaign` reads a file into a :class:`CampaignSpec`, a frozen value whose every
-field has been validated; :func:`parse_campaign` does the same from a parsed document.
-Unknown keys, wrong types, empty ranges and low > high are refused with a
-:class:`~sfc_pin.errors.CampaignError` naming the key, and so is a campaign too large to
-run (more than :data:`MAX_ROWS` rows, runs of more than the simulator's ``MAX_SAMPLES``
-samples or :data:`MAX_STEPS` integration steps) or whose name is not a plain folder name.
-Robot, controller and plant names are checked against the registries by
-:func:`sfc_pin.campaign.run.check_campaign`.
+that every controller meets. ``[run]`` is a :class:`~sfc_pin.runs.spec.RunSpec` in the
+names and forms of :meth:`~sfc_pin.runs.spec.RunSpec.to_dict` (what ``sfc-pin track
+--json`` records under ``run``) but ``robot`` and ``controller``, read by
+:meth:`~sfc_pin.runs.spec.RunSpec.from_dict`; a ``[robots.NAME]`` table overrides its keys
+for that robot; ``[vary]`` holds the factors of :data:`FACTORS` and any other field of the
+run. :func:`load_campaign` reads a file into a validated :class:`CampaignSpec`,
+:func:`parse_campaign` a parsed document. Unknown keys, the keys of the former flat form,
+bad values, empty ranges and low > high raise a :class:`~sfc_pin.errors.CampaignError`
+naming the key, and so does a campaign too large to run (more than :data:`MAX_ROWS` rows,
+runs of more than the simulator's ``MAX_SAMPLES`` samples or :data:`MAX_STEPS` steps) or
+whose name is not a plain folder name.
 """
 
 from __future__ import annotations
@@ -17,30 +19,32 @@ from __future__ import annotations
 import math
 import os
 import sys
-from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, replace
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
+from sfc_pin.control.registry import controller_names
 from sfc_pin.errors import CampaignError, SettingsError
 from sfc_pin.files import read_input
-from sfc_pin.runs.spec import DEFAULT_TOLERANCE
-from sfc_pin.simulation.actuation import check_jitter
-from sfc_pin.simulation.budget import MAX_SAMPLES, MAX_STEPS, MAX_SUBSTEPS, check_steps
+from sfc_pin.runs.spec import BANK_WORDS, TRAJECTORY_WORDS, RunSpec
+from sfc_pin.simulation.budget import MAX_SAMPLES, MAX_STEPS, MAX_SUBSTEPS
 from sfc_pin.simulation.imperfections import Imperfections
-from sfc_pin.values import integer, number, numbers
+from sfc_pin.values import integer
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["CONDITION_KEYS", "FACTORS", "MAX_CAMPAIGN_BYTES", "MAX_ROWS", "MAX_STEPS",
-           "MAX_SUBSTEPS", "NOMINAL", "ROBOT_ITSELF", "CampaignSpec", "Factor", "RobotEntry",
-           "friction_level", "friction_text", "load_campaign", "parse_campaign"]
+__all__ = ["FACTORS", "MAX_CAMPAIGN_BYTES", "MAX_ROWS", "MAX_STEPS", "MAX_SUBSTEPS", "PLAIN",
+           "ROBOT_ITSELF", "RUN_FIELDS", "RUN_KEYS", "CampaignSpec", "Factor", "RobotEntry",
+           "field_value", "friction_level", "friction_text", "load_campaign", "parse_campaign",
+           "with_field"]
 
-#: The factors a ``[vary]`` table may hold, in the order of the result columns, with their
-#: unit and what a value must be.
+#: The named factors a ``[vary]`` table may hold, in the order of the result columns, with
+#: their unit and what a value must be (each also a key of ``[run]``: its value where the
+#: campaign does not vary it). Any other key of ``[run]`` may be varied too.
 FACTORS: dict[str, str] = {
     "payload": "[kg] at the payload frame (payload_frame, default the tip frame), >= 0",
     "mass_scale": "factor on every body's mass and inertia, > 0",
@@ -61,42 +65,34 @@ FACTORS: dict[str, str] = {
     "velocity_estimator": "how an encoder's positions become the state, levels 'kalman' or "
                           "'difference' (samples with ideal sensing have none)",
 }
-#: The value of a factor the campaign does not vary (encoder None: ideal sensing).
-#: None where the robot's key (or its default) holds: ``payload``, ``extra_friction``,
-#: ``jitter``, ``drop_rate``; and for ``velocity_estimator``, the encoder's default estimator.
-NOMINAL: dict[str, float | int | str | None] = {"payload": None, "mass_scale": 1.0,
-                                          "friction_scale": 1.0, "initial_error": 0.0,
-                                          "encoder": None, "delay": 0,
-                                          "payload_schedule": None, "model": None,
-                                          "extra_friction": None, "jitter": None,
-                                          "drop_rate": None, "velocity_estimator": None}
-#: Factors whose values are integer levels (never a uniform range).
-_INTEGER_LEVELS = ("encoder", "delay")
-#: Factors whose values are text levels (never a uniform range).
-_TEXT_LEVELS = ("payload_schedule", "model", "extra_friction", "velocity_estimator")
 #: The level of the ``model`` factor that is the robot itself.
 ROBOT_ITSELF = "robot"
-#: Lower bound of each numeric factor and whether the bound itself is allowed.
-_LOWER: dict[str, tuple[float, bool]] = {"payload": (0.0, True), "mass_scale": (0.0, False),
-                                         "friction_scale": (0.0, True),
-                                         "initial_error": (0.0, True),
-                                         "encoder": (2.0, True), "delay": (0.0, True),
-                                         "jitter": (0.0, True), "drop_rate": (0.0, True)}
-#: Upper bound of the numeric factors that have one (never reached).
-_UPPER: dict[str, float] = {"drop_rate": 1.0}
+#: The named factors that are plain fields of the imperfections, each level checked by
+#: RunSpec as the field is.
+PLAIN = {n: f"imperfections.{n}" for n in ("payload", "mass_scale", "friction_scale",
+                                             "delay", "jitter", "drop_rate")}
 #: The largest campaign file read [bytes].
 MAX_CAMPAIGN_BYTES = 1024 * 1024
 #: Most rows a campaign may have: runs x robots x controllers.
 MAX_ROWS = 1_000_000
-#: The keys of the real robot's conditions, top level (every robot) or in a robot's table
-#: (that robot): :class:`~sfc_pin.simulation.imperfections.Imperfections` fields.
-CONDITION_KEYS = ("payload", "payload_frame", "payload_com", "payload_radius", "extra_friction",
-                  "jitter", "drop_rate")
-_TOP_KEYS = ("name", "seed", "runs", "duration", "dt", "robots", "controllers", "trajectory",
-             "plant", "transient", "bank", "substeps", "ctc_kp", "ctc_kv", "tolerance",
-             "design_payload", "trajectory_kind", "frame", "compensate_friction", "model",
-             *CONDITION_KEYS, "vary")
-_ROBOT_KEYS = ("lock", "fixed_base", "model", *CONDITION_KEYS)
+#: The keys of ``[run]`` (and of a robot's table): RunSpec's fields but the robot and the
+#: controller, which the campaign's ``robots`` and ``controllers`` give.
+RUN_KEYS = tuple(f for f in RunSpec.__dataclass_fields__ if f not in ("robot", "controller"))
+_IMPERFECTIONS = tuple(Imperfections.__dataclass_fields__)
+#: The fields of the run a ``[vary]`` key may name (``imperfections.FIELD`` for an
+#: imperfection).
+RUN_FIELDS = (*RUN_KEYS, *(f"imperfections.{k}" for k in _IMPERFECTIONS))
+_TOP_KEYS = ("name", "seed", "runs", "robots", "controllers", "run", "vary")
+_ROBOT_KEYS = ("lock", "fixed_base")
+#: Keys of the former flat file whose field has another name in ``[run]``.
+_RENAMED = {"ctc_kp": "kp", "ctc_kv": "kv"}
+#: Fields the robot's preparation reads (motion, bank, default design): one value per
+#: robot, never varied.
+_PREPARED = ("trajectory", "trajectory_kind", "frame", "bank", "duration", "dt",
+             "design_payload", "imperfections.payload_frame", "imperfections.velocity_cutoff",
+             "imperfections.seed")
+#: Fields of one value per joint, given in ``[run]`` (a factor's levels are single values).
+_PER_JOINT = ("kp", "kv", "imperfections.payload_com")
 
 FactorKind = Literal["range", "levels", "fixed"]
 
@@ -106,15 +102,16 @@ class Factor:
     """How one factor is drawn for each sample.
 
     Attributes:
-        name: One of :data:`FACTORS`.
+        name: One of :data:`FACTORS`, or a field of the run (``imperfections.FIELD`` for an
+            imperfection).
         kind: ``"range"`` (uniform on [low, high]), ``"levels"`` (one of ``levels``, each
             equally likely) or ``"fixed"`` (always ``levels[0]``).
         low: Lower end of a range (in the factor's unit), else None.
         high: Upper end of a range, else None.
-        levels: The levels of a ``levels`` or ``fixed`` factor; None stands for ideal
-            sensing in ``encoder`` and for no events in ``payload_schedule`` (whose levels
-            are schedules as :func:`~sfc_pin.simulation.payload_schedule.format_schedule`
-            writes them).
+        levels: The levels of a ``levels`` or ``fixed`` factor (a field's as RunSpec holds
+            them); None stands for ideal sensing in ``encoder`` and for no events in
+            ``payload_schedule`` (whose levels are schedules as
+            :func:`~sfc_pin.simulation.payload_schedule.format_schedule` writes them).
     """
 
     name: str
@@ -130,24 +127,38 @@ class RobotEntry:
 
     Attributes:
         name: The name or path as the campaign file gives it (the label of its rows).
-        source: What :func:`sfc_pin.model.loading.load_robot` is given: the name, or the
-            path made absolute against the campaign file's folder.
-        lock: Joints held fixed; None for the robot's default locks.
-        fixed_base: Weld a floating root to the world.
-        model: The controllers' model of the robot (:attr:`sfc_pin.runs.spec.RunSpec.model`):
-            a robot name or an absolute URDF path; None for the robot itself.
-        conditions: The robot's conditions the keys of :data:`CONDITION_KEYS` give (payload
-            [kg], its frame, centre of mass [m] and radius [m], extra friction [N m, N m s/rad],
-            jitter [s], drop rate), every other imperfection nominal: what each sample of
-            it perturbs (a varied factor overrides its key).
+        run: The robot's run as :meth:`~sfc_pin.runs.spec.RunSpec.to_dict` gives it, without
+            ``controller``: ``[run]`` with the robot's own keys, paths absolute (its robot
+            the name, or the path made absolute against the campaign file's folder), every
+            field present; what each sample of it perturbs (a varied factor overrides its
+            field). ``kp`` and ``kv`` are the ``ctc`` law's gains.
     """
 
     name: str
-    source: str
-    lock: tuple[str, ...] | None = None
-    fixed_base: bool = False
-    model: str | None = None
-    conditions: Imperfections = field(default_factory=Imperfections)
+    run: dict[str, Any]
+
+    @property
+    def source(self) -> str:
+        """What :func:`sfc_pin.model.loading.load_robot` is given."""
+        return str(self.run["robot"]["source"])
+
+    @property
+    def model(self) -> str | None:
+        """The controllers' model (a robot name or an absolute URDF path); None: itself."""
+        return self.run["model"]
+
+    @property
+    def imperfections(self) -> Imperfections:
+        """What the robot's real conditions are where the campaign varies nothing."""
+        return Imperfections(**self.run["imperfections"])
+
+    def spec(self, controller: str) -> RunSpec:
+        """The run under ``controller``: the gains ``kp``, ``kv`` only for ``ctc`` (the
+        other laws take theirs from the fuzzy bank)."""
+        data = {**self.run, "controller": controller}
+        if controller != "ctc":
+            data.update(kp=[], kv=[])
+        return RunSpec.from_dict(data)
 
 
 @dataclass(frozen=True)
@@ -158,64 +169,28 @@ class CampaignSpec:
         name: Campaign name.
         seed: Seed of the paired design (an integer >= 0).
         runs: Monte Carlo samples per robot, >= 1.
-        duration: Length of each run [s].
-        dt: Control sample period [s].
-        robots: The robots, in file order.
+        robots: The robots with their runs, in file order.
         controllers: Controller names (registry names), in file order.
-        trajectory: ``"default"``, ``"paper"`` or an absolute CSV path.
-        plant: Plant name (registry name).
-        transient: Start of the error window [s], 0 <= transient < duration.
-        bank: Fuzzy bank: ``"design"`` (the default design for the trajectory), ``"paper"``
-            (the paper's bank, 2 joints) or an absolute TOML path.
-        substeps: Plant integration steps per control sample, >= 1.
-        ctc_kp: Position gains [1/s^2] of the ``ctc`` law, one value for every joint or one
-            per joint; empty for its default.
-        ctc_kv: Velocity gains [1/s] of the ``ctc`` law, likewise.
-        design_payload: The unknown payload [kg] at the tip frame that the default design
-            sizes its bounds to reject (0: none); None (the key absent) for what ``track``
-            does without ``--design-payload``: the heaviest payload the motion can carry,
-            none for the laws that estimate it (:attr:`sfc_pin.runs.spec.RunSpec.design_payload`).
-        trajectory_kind: How a trajectory CSV is read: ``joints`` (a spline), ``waypoints``
-            (ruckig's jerk-limited segments) or ``cartesian`` (poses of ``frame``, pink's
-            IK); see :class:`sfc_pin.runs.spec.RunSpec`.
-        frame: The frame of a ``cartesian`` trajectory.
-        compensate_friction: Add each robot's nominal friction at the desired velocity to
-            every law's torque (:mod:`sfc_pin.control.friction_compensation`).
-        tolerance: RMS error [rad] a rotational joint may keep and its run be ``ok``
-            (:mod:`sfc_pin.runs.verdict`); prismatic joints keep the default in metres.
-        factors: The varied factors, in :data:`FACTORS` order.
+        factors: The varied factors: those of :data:`FACTORS` in its order, then the
+            varied fields of the run in file order.
     """
 
     name: str
     seed: int
     runs: int
-    duration: float
-    dt: float
     robots: tuple[RobotEntry, ...]
     controllers: tuple[str, ...]
-    trajectory: str = "default"
-    plant: str = "native"
-    transient: float = 0.0
-    bank: str = "design"
-    substeps: int = 1
-    ctc_kp: tuple[float, ...] = ()
-    ctc_kv: tuple[float, ...] = ()
-    tolerance: float = DEFAULT_TOLERANCE
-    design_payload: float | None = None
-    trajectory_kind: str = "joints"
-    frame: str | None = None
-    compensate_friction: bool = False
     factors: tuple[Factor, ...] = ()
-
-    def gains(self, controller: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """(kp [1/s^2], kv [1/s]) of ``controller`` as :class:`sfc_pin.runs.spec.RunSpec`
-        takes them: the file's computed-torque gains for ``ctc``, empty (the law's default)
-        otherwise."""
-        return (self.ctc_kp, self.ctc_kv) if controller == "ctc" else ((), ())
 
     def factor(self, name: str) -> Factor | None:
         """The varied factor called ``name``, or None when it is not varied."""
         return next((f for f in self.factors if f.name == name), None)
+
+    @property
+    def varied_fields(self) -> tuple[str, ...]:
+        """The varied fields of the run that are not :data:`FACTORS` (their result
+        columns follow the named factors')."""
+        return tuple(f.name for f in self.factors if f.name not in FACTORS)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (JSON-ready): what ``DIR/campaign.json`` holds and resume compares."""
@@ -232,15 +207,25 @@ class CampaignSpec:
         if not self.controllers:
             raise CampaignError("controllers: expected at least one controller",
                                 field="controllers")
-        if len(set(self.controllers)) != len(self.controllers):
-            raise CampaignError(f"controllers: names repeat in {list(self.controllers)}",
-                                field="controllers", value=list(self.controllers))
+        _check_controllers(self.controllers)
         names = [r.name for r in self.robots]
         if len(set(names)) != len(names):
             raise CampaignError(f"robots: names repeat in {names}", field="robots",
                                 value=names)
         _check_name(self.name)
         _check_sizes(self)
+
+
+def _check_controllers(controllers: tuple[str, ...]) -> None:
+    """Controllers are registry names, each once."""
+    if len(set(controllers)) != len(controllers):
+        raise CampaignError(f"controllers: names repeat in {list(controllers)}",
+                            field="controllers", value=list(controllers))
+    known = controller_names()
+    for name in controllers:
+        if name not in known:
+            raise CampaignError(f"controllers: unknown controller {name!r}; controllers are: "
+                                f"{', '.join(known)}", field="controllers", value=name)
 
 
 def _check_name(name: Any) -> None:
@@ -259,28 +244,27 @@ def _check_name(name: Any) -> None:
 
 
 def _check_sizes(spec: CampaignSpec) -> None:
-    """Refuse a campaign too large to run: too many rows, runs of too many samples or
-    integration steps (every run would fail or never end)."""
+    """Refuse a campaign too large to run: too many rows, runs of too many samples (every
+    run would fail; RunSpec refuses too many integration steps)."""
     rows = spec.runs * len(spec.robots) * len(spec.controllers)
     if rows > MAX_ROWS:
         raise CampaignError(f"runs: {spec.runs:,} runs x {len(spec.robots)} robot(s) x "
                             f"{len(spec.controllers)} controller(s) = {rows:,} rows; at most "
                             f"{MAX_ROWS:,} rows are allowed", field="runs", value=spec.runs)
-    samples = spec.duration / spec.dt
-    if not samples <= MAX_SAMPLES:
-        raise CampaignError(f"duration, dt: a run of {spec.duration:g} s at dt = {spec.dt:g} s "
-                            f"has {samples:.4g} samples; at most {MAX_SAMPLES:,} are allowed "
-                            "(shorten the runs or raise dt)", field="dt", value=spec.dt)
-    try:
-        check_steps(round(samples), spec.substeps)
-    except SettingsError as exc:
-        raise CampaignError(str(exc), field="substeps", value=spec.substeps) from None
+    for entry in spec.robots:
+        duration, dt = entry.run["duration"], entry.run["dt"]
+        samples = duration / dt
+        if not samples <= MAX_SAMPLES:
+            raise CampaignError(f"run.duration, run.dt: a run of {duration:g} s at dt = "
+                                f"{dt:g} s has {samples:.4g} samples; at most "
+                                f"{MAX_SAMPLES:,} are allowed (shorten the runs or raise dt)",
+                                field="run.dt", value=dt)
 
 
 def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
     """Read and validate the campaign file ``path`` (a regular file of at most
     :data:`MAX_CAMPAIGN_BYTES`, :func:`sfc_pin.files.read_input`); relative paths in it
-    (robots, trajectory, bank) are taken from the file's folder."""
+    (robots, trajectory, bank, model) are taken from the file's folder."""
     file = Path(path)
     data = read_input(file, what="campaign file", limit=MAX_CAMPAIGN_BYTES,
                       error=CampaignError)
@@ -299,128 +283,161 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
                    default_name: str = "campaign") -> CampaignSpec:
     """Validate a parsed campaign document; ``base`` resolves relative paths."""
     folder = Path(base)
-    unknown = sorted(set(document) - set(_TOP_KEYS))
-    if unknown:
-        raise CampaignError(f"unknown key(s) {', '.join(map(repr, unknown))}; keys are: "
-                            f"{', '.join(_TOP_KEYS)}", field=unknown[0])
+    for key in document:
+        if key not in _TOP_KEYS:
+            raise CampaignError(_moved(key, "", "a key of [run] (run.{})") or
+                                f"unknown key(s) {key!r}; keys are: {', '.join(_TOP_KEYS)}",
+                                field=key)
     for key in ("runs", "robots", "controllers"):
         if key not in document:
             raise CampaignError(f"{key}: missing (required)", field=key)
-    duration = _number(document, "duration", 4.0, positive=True)
-    dt = _number(document, "dt", 1e-3, positive=True)
-    if dt > duration:
-        raise CampaignError(f"dt: expected <= duration ({duration:g} s), got {dt:g}",
-                            field="dt", value=dt)
-    transient = _number(document, "transient", 0.5 * duration, positive=False)
-    if not 0 <= transient < duration:
-        raise CampaignError(f"transient: expected 0 <= transient < duration ({duration:g} s), "
-                            f"got {transient:g}", field="transient", value=transient)
-    trajectory = _string(document, "trajectory", "default")
-    if trajectory not in ("default", "paper"):
-        trajectory = _path(folder, trajectory, "trajectory")
-    bank = _string(document, "bank", "design")
-    if bank not in ("design", "paper"):
-        bank = _path(folder, bank, "bank")
-    conditions = _conditions(document, "", Imperfections(), dt)
-    factors = tuple(_with_sources(f, folder) for f in _factors(document.get("vary", {})))
-    _check_jitter_factor(factors, dt)
-    return CampaignSpec(
-        name=_string(document, "name", default_name),
-        seed=_integer(document, "seed", 0, minimum=0),
-        runs=_integer(document, "runs", 1, minimum=1),
-        duration=duration, dt=dt,
-        robots=_robots(document["robots"], folder, _model(document, "model", folder),
-                       conditions, dt),
-        controllers=tuple(_string_list(document["controllers"], "controllers")),
-        trajectory=trajectory, plant=_string(document, "plant", "native"),
-        trajectory_kind=_kind_of_trajectory(document, trajectory),
-        frame=None if document.get("frame") is None else _string(document, "frame", ""),
-        transient=transient, bank=bank,
-        substeps=_integer(document, "substeps", 1, minimum=1),
-        ctc_kp=_gains(document, "ctc_kp"), ctc_kv=_gains(document, "ctc_kv"),
-        design_payload=None if "design_payload" not in document else _number(
-            document, "design_payload", 0.0, positive=False, unit="[kg]", minimum=0.0),
-        compensate_friction=_boolean(document, "compensate_friction", False),
-        tolerance=_number(document, "tolerance", DEFAULT_TOLERANCE, positive=True,
-                          unit="[rad]"),
-        factors=factors)
+    controllers = tuple(_string_list(document["controllers"], "controllers"))
+    _check_controllers(controllers)
+    run = _run_table(document.get("run", {}), folder, "run")
+    robots = _robots(document["robots"], folder, run, controllers)
+    factors = _factors(document.get("vary", {}), folder, robots, controllers)
+    return CampaignSpec(name=document.get("name", default_name),
+                        seed=integer("seed", document.get("seed", 0), low=0,
+                                     error=CampaignError),
+                        runs=integer("runs", document["runs"], low=1, error=CampaignError),
+                        robots=robots, controllers=controllers, factors=factors)
 
 
-def _with_sources(factor: Factor, folder: Path) -> Factor:
-    """The ``model`` factor with each level that names a file made an absolute path
-    (against the campaign file's ``folder``); any other factor as it is."""
-    if factor.name != "model":
-        return factor
-    levels = tuple(None if x is None else _robot_source(folder, str(x))
-                   for x in factor.levels)
-    if len(set(levels)) != len(levels):
-        raise CampaignError(f"vary.model: levels repeat in {list(factor.levels)}",
-                            field="vary.model", value=list(factor.levels))
-    return Factor(factor.name, factor.kind, levels=levels)
+def _moved(key: str, where: str, form: str) -> str | None:
+    """Where a key of the former flat form (``key`` in the table ``where``) now goes, in
+    one line; None for a key that never was one."""
+    name = _RENAMED.get(key, key)
+    if name in RUN_KEYS:
+        return f"{where}{key}: now {form.format(name)}"
+    if name in _IMPERFECTIONS:
+        return f"{where}{key}: now {form.format('imperfections.' + name)}"
+    return None
 
 
-def _boolean(document: Mapping[str, Any], key: str, default: bool) -> bool:
-    """A true/false key."""
-    value = document.get(key, default)
-    if not isinstance(value, bool):
-        raise CampaignError(f"{key}: expected true or false, got {value!r}", field=key,
-                            value=value)
-    return value
+def _run_table(table: Any, folder: Path, where: str) -> dict[str, Any]:
+    """The run's keys of ``table`` (``[run]`` or a robot's), checked against RunSpec's
+    fields, its relative paths (trajectory, bank, model) made absolute against
+    ``folder``."""
+    if not isinstance(table, dict):
+        raise CampaignError(f"{where}: expected a table of the run's keys, got "
+                            f"{_kind(table)}", field=where, value=table)
+    unknown = sorted(set(table) - set(RUN_KEYS))
+    if unknown:
+        given = {"robot": "the robots come from robots", "controller":
+                 "the controllers come from controllers"}.get(unknown[0], "unknown key")
+        raise CampaignError(f"{where}.{unknown[0]}: {given}; keys are: {', '.join(RUN_KEYS)}",
+                            field=f"{where}.{unknown[0]}", value=table[unknown[0]])
+    out = dict(table)
+    if isinstance(out.get("imperfections"), dict):
+        out["imperfections"] = dict(out["imperfections"])
+    for key, words in (("trajectory", TRAJECTORY_WORDS), ("bank", BANK_WORDS)):
+        value = out.get(key)
+        if isinstance(value, str) and value and "\0" not in value and value not in words:
+            path = Path(value) if os.path.isabs(value) else folder / value
+            if not path.is_file():
+                what = "a CSV file" if key == "trajectory" else "a TOML file of partitions"
+                raise CampaignError(f"{where}.{key}: {value!r} is not a file; expected "
+                                    f"{', '.join(map(repr, words))} or {what}",
+                                    field=f"{where}.{key}", value=value)
+            out[key] = str(path.resolve())
+    if isinstance(out.get("model"), str) and out["model"]:
+        out["model"] = _robot_source(folder, out["model"])
+    return out
 
 
-def _kind_of_trajectory(document: Mapping[str, Any], trajectory: str) -> str:
-    """The ``trajectory_kind`` key: one of the kinds RunSpec reads, a file's only; a
-    ``cartesian`` one with a ``frame``."""
-    from sfc_pin.runs.spec import TRAJECTORY_KINDS, TRAJECTORY_WORDS
-
-    kind = _string(document, "trajectory_kind", "joints")
-    if kind not in TRAJECTORY_KINDS:
-        raise CampaignError(f"trajectory_kind: expected one of {', '.join(TRAJECTORY_KINDS)}, "
-                            f"got {kind!r}", field="trajectory_kind", value=kind)
-    if kind != "joints" and trajectory in TRAJECTORY_WORDS:
-        raise CampaignError(f"trajectory_kind: a {kind} trajectory is a CSV file, got "
-                            f"{trajectory!r}", field="trajectory_kind", value=kind)
-    if (kind == "cartesian") != ("frame" in document):
-        raise CampaignError("frame: give it with trajectory_kind = \"cartesian\" (the frame "
-                            "the poses move), and only then", field="frame",
-                            value=document.get("frame"))
-    return kind
+def _run_spec(data: Mapping[str, Any], where: str) -> RunSpec:
+    """``RunSpec.from_dict(data)``, its error a CampaignError naming ``where.FIELD``."""
+    try:
+        return RunSpec.from_dict(data)
+    except SettingsError as exc:
+        raise _named(exc, where) from None
 
 
-def _gains(document: Mapping[str, Any], key: str) -> tuple[float, ...]:
-    """A gain (or one per joint) of the ``ctc`` law: positive finite numbers; () if absent."""
-    value = document.get(key)
-    if value is None:
-        return ()
-    if value == []:
-        raise CampaignError(f"{key}: expected a number or a list of them, got []", field=key,
-                            value=value)
-    return numbers(key, value, low=0, above=True, error=CampaignError)
+def _named(exc: SettingsError, where: str) -> CampaignError:
+    """``exc`` (a RunSpec's error) said of the key ``where.FIELD``."""
+    own = exc.field in _IMPERFECTIONS and exc.field not in RUN_KEYS  # RunSpec's jitter check
+    name = f"{where}.{'imperfections.' * own}{exc.field}" if exc.field else where
+    text = str(exc)
+    message = f"{where}.{text}" if not own and exc.field and text.startswith(f"{exc.field}:") \
+        else \
+        f"{name}: {text}"
+    return CampaignError(message, field=name, value=exc.value)
 
 
-def _kind(value: Any) -> str:
-    return "boolean" if isinstance(value, bool) else type(value).__name__
+def _robots(value: Any, folder: Path, run: dict[str, Any],
+            controllers: tuple[str, ...]) -> tuple[RobotEntry, ...]:
+    """The robots, each with ``run`` (the ``[run]`` table) and its table's own keys."""
+    if isinstance(value, list):
+        tables: dict[str, Any] = {n: {} for n in _string_list(value, "robots")}
+    elif isinstance(value, dict) and value:
+        tables = value
+    else:
+        raise CampaignError(f"robots: expected a list of names or a table [robots.NAME], got "
+                            f"{value!r}", field="robots", value=value)
+    if "kp" in run or "kv" in run:
+        if "ctc" not in controllers:
+            raise CampaignError("run.kp, run.kv: the gains of the ctc law, and no controller "
+                                "is ctc", field="run.kp", value=run.get("kp"))
+    first = next(iter(tables))
+    for controller in controllers:  # the [run] table's own errors, named run.FIELD
+        _run_spec(_for(run, first, {}, controller), "run")
+    entries = []
+    for name, options in tables.items():
+        where = f"robots.{name}"
+        if not isinstance(options, dict):
+            raise CampaignError(f"{where}: expected a table (lock, fixed_base and keys of "
+                                f"[run]), got {_kind(options)}", field=where, value=options)
+        for key in options:
+            if key not in (*_ROBOT_KEYS, *RUN_KEYS):
+                raise CampaignError(_moved(key, f"{where}.", f"{where}.{{}}") or
+                                    f"{where}: unknown key(s) {key!r}; keys are: "
+                                    f"{', '.join(_ROBOT_KEYS)} and those of [run]",
+                                    field=f"{where}.{key}")
+        robot = {"source": _robot_source(folder, name), "lock": options.get("lock"),
+                 "fixed_base": options.get("fixed_base", False)}
+        own = _run_table({k: v for k, v in options.items() if k not in _ROBOT_KEYS},
+                         folder, where)
+        merged = {**run, **own}
+        if isinstance(run.get("imperfections"), dict) and \
+                isinstance(own.get("imperfections"), dict):
+            merged["imperfections"] = {**run["imperfections"], **own["imperfections"]}
+        specs = [_run_spec(_for(merged, name, robot, c), where) for c in controllers]
+        data = specs[0].to_dict()
+        del data["controller"]
+        ctc = next((s for s, c in zip(specs, controllers, strict=True) if c == "ctc"), None)
+        if ctc is not None:
+            data.update(kp=list(ctc.kp), kv=list(ctc.kv))
+        entries.append(RobotEntry(name, data))
+    return tuple(entries)
 
 
-def _number(document: Mapping[str, Any], key: str, default: float, *, positive: bool,
-            unit: str = "[s]", minimum: float | None = None) -> float:
-    """The file's number ``key`` (``default`` when absent): > 0 with ``positive``, >=
-    ``minimum`` where given."""
-    low = minimum if minimum is not None else (0.0 if positive else None)
-    return number(key, document.get(key, default), low=low, above=minimum is None,
-                  unit=unit, error=CampaignError)
+def _for(run: Mapping[str, Any], name: str, robot: Mapping[str, Any],
+         controller: str) -> dict[str, Any]:
+    """``run`` as RunSpec.from_dict takes it for ``controller`` on ``robot`` (its
+    ``source`` default ``name``): the gains ``kp``, ``kv`` for ``ctc`` only."""
+    data = {**run, "robot": {"source": name, **robot}, "controller": controller}
+    if controller != "ctc":
+        data.pop("kp", None)
+        data.pop("kv", None)
+    return data
 
 
-def _integer(document: Mapping[str, Any], key: str, default: int, *, minimum: int) -> int:
-    return integer(key, document.get(key, default), low=minimum, error=CampaignError)
+def with_field(run: RunSpec, name: str, value: Any) -> RunSpec:
+    """``run`` with its field ``name`` (``imperfections.FIELD`` for an imperfection) set to
+    ``value``, validated by RunSpec; ``kp`` and ``kv`` only for ``ctc``."""
+    if name.startswith("imperfections."):
+        imperfections = replace(run.imperfections, **{name.split(".", 1)[1]: value})
+        return run.with_changes(imperfections=imperfections)
+    if name in ("kp", "kv") and run.controller != "ctc":
+        return run
+    return run.with_changes(**{name: value})
 
 
-def _string(document: Mapping[str, Any], key: str, default: str) -> str:
-    value = document.get(key, default)
-    if not isinstance(value, str) or not value:
-        raise CampaignError(f"{key}: expected a non-empty string, got {value!r}", field=key,
-                            value=value)
-    return value
+def field_value(run: RunSpec, name: str) -> Any:
+    """The value of ``run``'s field ``name`` (``imperfections.FIELD`` for an imperfection)."""
+    if name.startswith("imperfections."):
+        return getattr(run.imperfections, name.split(".", 1)[1])
+    return getattr(run, name)
 
 
 def _string_list(value: Any, key: str) -> list[str]:
@@ -431,139 +448,102 @@ def _string_list(value: Any, key: str) -> list[str]:
     return list(value)
 
 
-def _path(folder: Path, value: str, key: str) -> str:
-    path = Path(value) if os.path.isabs(value) else folder / value
-    if not path.is_file():
-        choices = {"trajectory": "'default', 'paper' or a CSV file",
-                   "bank": "'design', 'paper' or a TOML file of partitions"}[key]
-        raise CampaignError(f"{key}: {value!r} is not a file; expected {choices}", field=key,
-                            value=value)
-    return str(path.resolve())
+def _kind(value: Any) -> str:
+    return "boolean" if isinstance(value, bool) else type(value).__name__
 
 
 def _robot_source(folder: Path, name: str) -> str:
     """A name that is a file (relative to the campaign file or absolute) becomes an
     absolute path; any other name is passed to the loader as it is."""
     path = Path(name) if os.path.isabs(name) else folder / name
-    return str(path.resolve()) if path.is_file() else name
+    return str(path.resolve()) if "\0" not in name and path.is_file() else name
 
 
-def _model(table: Mapping[str, Any], where: str, folder: Path) -> str | None:
-    """The ``model`` key of ``table`` (``where`` names it): a robot name or a URDF path made
-    absolute against the campaign file's folder; None when absent."""
-    key = where.rsplit(".", 1)[-1]
-    if key not in table:
-        return None
-    value = table[key]
-    if not isinstance(value, str) or not value:
-        raise CampaignError(f"{where}: expected a robot name or a URDF path, got {value!r}",
-                            field=where, value=value)
-    return _robot_source(folder, value)
-
-
-def _robots(value: Any, folder: Path, model: str | None = None,
-            conditions: Imperfections | None = None,
-            dt: float = 1e-3) -> tuple[RobotEntry, ...]:
-    """The robots; ``model`` and ``conditions`` (the top-level keys) are each one's unless
-    its table gives its own (``dt`` [s]: the sample period a jitter must stay below)."""
-    base = Imperfections() if conditions is None else conditions
-    if isinstance(value, list):
-        return tuple(RobotEntry(n, _robot_source(folder, n), model=model, conditions=base)
-                     for n in _string_list(value, "robots"))
-    if not isinstance(value, dict) or not value:
-        raise CampaignError(f"robots: expected a list of names or a table [robots.NAME], got "
-                            f"{value!r}", field="robots", value=value)
-    entries = []
-    for name, options in value.items():
-        where = f"robots.{name}"
-        if not isinstance(options, dict):
-            raise CampaignError(f"{where}: expected a table ({', '.join(_ROBOT_KEYS)}), got "
-                                f"{_kind(options)}", field=where, value=options)
-        unknown = sorted(set(options) - set(_ROBOT_KEYS))
-        if unknown:
-            raise CampaignError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; "
-                                f"keys are: {', '.join(_ROBOT_KEYS)}", field=where)
-        lock = options.get("lock")
-        if lock is not None and not (isinstance(lock, list) and
-                                     all(isinstance(j, str) for j in lock)):
-            raise CampaignError(f"{where}.lock: expected a list of joint names, got "
-                                f"{lock!r}", field=f"{where}.lock", value=lock)
-        fixed = options.get("fixed_base", False)
-        if not isinstance(fixed, bool):
-            raise CampaignError(f"{where}.fixed_base: expected true or false, got {fixed!r}",
-                                field=f"{where}.fixed_base", value=fixed)
-        own = _model(options, f"{where}.model", folder)
-        entries.append(RobotEntry(name, _robot_source(folder, name),
-                                  None if lock is None else tuple(lock), fixed,
-                                  model if own is None else own,
-                                  _conditions(options, f"{where}.", base, dt)))
-    return tuple(entries)
-
-
-def _factors(vary: Any) -> tuple[Factor, ...]:
+def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
+             controllers: tuple[str, ...]) -> tuple[Factor, ...]:
+    """The factors of ``vary``: the named ones in :data:`FACTORS` order, then the run's
+    other fields in file order, each level checked by RunSpec on every robot's run under
+    every controller."""
     if not isinstance(vary, dict):
         raise CampaignError(f"vary: expected a table, got {_kind(vary)}", field="vary")
-    unknown = sorted(set(vary) - set(FACTORS))
-    if unknown:
-        raise CampaignError(f"vary: unknown factor(s) {', '.join(map(repr, unknown))}; "
-                            f"factors are: {', '.join(FACTORS)}", field=f"vary.{unknown[0]}")
-    return tuple(_factor(name, vary[name]) for name in FACTORS if name in vary)
+    flat: dict[str, Any] = {}
+    for key, value in vary.items():
+        if key == "imperfections" and isinstance(value, dict):
+            flat.update({f"imperfections.{k}": v for k, v in value.items()})
+        else:
+            flat[key] = value
+    for name in flat:
+        where = f"vary.{name}"
+        short = name.split(".", 1)[-1]
+        if name not in FACTORS and name not in RUN_FIELDS:
+            raise CampaignError(f"vary: unknown factor(s) {name!r}; factors are: "
+                                f"{', '.join(FACTORS)}, and the keys of [run]", field=where)
+        if name != short and short in FACTORS:
+            raise CampaignError(f"{where}: a named factor; vary it as vary.{short}",
+                                field=where)
+        if name in _PREPARED + _PER_JOINT or name == "imperfections":
+            why = "the robot's preparation (motion, bank, default design) reads it" \
+                if name in _PREPARED else "a value per joint, or a table"
+            raise CampaignError(f"{where}: not a factor ({why}); give it in [run] "
+                                f"(run.{name})", field=where)
+    runs = [entry.spec(c) for entry in robots for c in controllers]
+
+    def level(name: str, x: Any) -> Any:
+        where, key = f"vary.{name}", PLAIN.get(name, name)
+        if isinstance(x, (list, dict)):
+            raise CampaignError(f"{where}: expected single values (numbers, true or false, "
+                                f"names) as levels, got {x!r}", field=where, value=x)
+        held = x
+        for run in runs:
+            try:
+                held = field_value(with_field(run, key, x), key)
+            except SettingsError as exc:
+                raise CampaignError(f"{where}: {exc}", field=where, value=x) from None
+        return held
+
+    def ranged(name: str) -> bool:
+        key = PLAIN.get(name, name)
+        table = Imperfections if key.startswith("imperfections.") else RunSpec
+        return "float" in str(table.__dataclass_fields__[key.split(".", 1)[-1]].type)
+
+    def special(name: str, x: Any) -> Any:
+        return _special(name, x, folder)
+
+    named = tuple(_factor(n, flat[n], level if n in PLAIN else special,
+                          ranged(n) if n in PLAIN else n == "initial_error")
+                  for n in FACTORS if n in flat)
+    other = tuple(_factor(n, v, level, ranged(n)) for n, v in flat.items() if n not in FACTORS)
+    return named + other
 
 
-def _factor(name: str, value: Any) -> Factor:
-    """``[low, high]`` a uniform range; a list of 3+ values, of strings, or
-    ``{levels = [...]}`` levels; one value fixed; ``{low = , high = }`` a range."""
+def _factor(name: str, value: Any, check: Callable[[str, Any], Any], ranged: bool) -> Factor:
+    """``[low, high]`` a uniform range (numbers, where ``ranged``); a list of 3+ values, of
+    strings, or ``{levels = [...]}`` levels; one value fixed; ``{low = , high = }`` a
+    range. ``check(name, x)`` checks a value and gives the level it is."""
     where = f"vary.{name}"
     if isinstance(value, dict):
         if set(value) == {"levels"}:
-            return _levels(name, value["levels"])
+            return _levels(name, value["levels"], check)
         if set(value) == {"low", "high"}:
-            return _range(name, [value["low"], value["high"]])
+            return _range(name, [value["low"], value["high"]], check, ranged)
         raise CampaignError(f"{where}: expected a table {{levels = [...]}} or "
                             f"{{low = ..., high = ...}}, got keys {sorted(value)}",
                             field=where, value=value)
     if isinstance(value, list):
         if not value:
             raise CampaignError(f"{where}: empty list; expected [low, high] or levels "
-                                f"({FACTORS[name]})", field=where, value=value)
-        if len(value) == 2 and not any(isinstance(x, str) for x in value) and \
-                name not in _INTEGER_LEVELS + _TEXT_LEVELS:
-            return _range(name, value)
-        if len(value) < 3 and name not in _INTEGER_LEVELS + _TEXT_LEVELS and \
-                not any(isinstance(x, str) for x in value):
+                                f"({FACTORS.get(name, 'values of the field')})", field=where,
+                                value=value)
+        numeric = not any(isinstance(x, (str, bool)) for x in value)
+        if len(value) == 2 and numeric and ranged:
+            return _range(name, value, check, ranged)
+        if len(value) < 3 and numeric and ranged:
             raise CampaignError(f"{where}: expected [low, high], 3+ levels or "
                                 f"{{levels = [...]}}, got {value!r}", field=where,
                                 value=value)
-        return _levels(name, value)
-    fixed = _levels(name, [value])
+        return _levels(name, value, check)
+    fixed = _levels(name, [value], check)
     return Factor(name, "fixed", levels=fixed.levels)
-
-
-def _schedule_level(x: Any) -> str | None:
-    """A level of ``payload_schedule``: a schedule ``T:KG[,T:KG...]`` in its canonical
-    text, or None for ``none``."""
-    from sfc_pin.simulation.imperfections import MAX_PAYLOAD
-    from sfc_pin.simulation.payload_schedule import format_schedule, parse_schedule
-
-    where = "vary.payload_schedule"
-    if x == "none":
-        return None
-    if not isinstance(x, str):
-        raise CampaignError(f"{where}: expected schedules 'T:KG[,T:KG...]' or 'none', got "
-                            f"{x!r}", field=where, value=x)
-    try:
-        return format_schedule(parse_schedule(x, max_mass=MAX_PAYLOAD))
-    except SettingsError as exc:
-        raise CampaignError(f"{where}: {exc}", field=where, value=x) from None
-
-
-def _model_level(x: Any) -> str | None:
-    """A level of ``model``: a robot name or a URDF path (made absolute by
-    :func:`parse_campaign`), or None for :data:`ROBOT_ITSELF`."""
-    if not isinstance(x, str) or not x or "\0" in x:
-        raise CampaignError(f"vary.model: expected robot names or URDF paths, or "
-                            f"{ROBOT_ITSELF!r}, got {x!r}", field="vary.model", value=x)
-    return None if x == ROBOT_ITSELF else x
 
 
 def friction_text(friction: tuple[float, float]) -> str:
@@ -590,102 +570,59 @@ def friction_level(x: Any, where: str = "vary.extra_friction") -> tuple[float, f
         raise CampaignError(f"{where}: {exc}", field=where, value=x) from None
 
 
-def _estimator_level(x: Any) -> str:
-    """A level of ``velocity_estimator``: one of the sensing's estimators."""
+def _special(name: str, x: Any, folder: Path) -> float | int | str | None:
+    """A level of the named factor ``name`` that is not a plain field (:data:`PLAIN`):
+    model paths made absolute against the file's ``folder``."""
+    from sfc_pin.simulation.imperfections import MAX_PAYLOAD
+    from sfc_pin.simulation.payload_schedule import format_schedule, parse_schedule
     from sfc_pin.simulation.sensing import velocity_estimator_names
 
-    names = velocity_estimator_names()
-    if x not in names:
-        raise CampaignError(f"vary.velocity_estimator: expected one of {', '.join(names)}, "
-                            f"got {x!r}", field="vary.velocity_estimator", value=x)
-    return str(x)
-
-
-def _conditions(table: Mapping[str, Any], prefix: str, base: Imperfections,
-                dt: float) -> Imperfections:
-    """``base`` with the condition keys (:data:`CONDITION_KEYS`) ``table`` gives, each
-    checked as the run checks it (the jitter below ``dt`` [s]); ``prefix`` names the table
-    in the errors (``""`` or ``"robots.NAME."``)."""
-    changes: dict[str, Any] = {}
-    for key in CONDITION_KEYS:
-        if key not in table:
-            continue
-        value = table[key]
-        if key == "extra_friction":
-            value = friction_level(value, prefix + key)
-        elif key == "payload_frame" and (not isinstance(value, str) or not value):
-            raise CampaignError(f"{prefix}{key}: expected a frame name, got {value!r}",
-                                field=prefix + key, value=value)
-        elif key == "payload_com" and isinstance(value, list):
-            value = tuple(value)
-        changes[key] = value
-    try:
-        conditions = replace(base, **changes)
-        check_jitter(conditions.jitter, dt)
-    except SettingsError as exc:
-        where = prefix + (exc.field or "")
-        raise CampaignError(f"{where}: {exc}", field=where, value=exc.value) from None
-    return conditions
-
-
-def _check_jitter_factor(factors: tuple[Factor, ...], dt: float) -> None:
-    """Refuse a ``jitter`` factor that reaches the sample period ``dt`` [s]."""
-    jitter = next((f for f in factors if f.name == "jitter"), None)
-    if jitter is None:
-        return
-    largest = jitter.high if jitter.kind == "range" else max(
-        float(x) for x in jitter.levels if x is not None)
-    try:
-        check_jitter(float(largest or 0.0), dt)
-    except SettingsError as exc:
-        raise CampaignError(f"vary.jitter: {exc}", field="vary.jitter",
-                            value=largest) from None
-
-
-def _check_value(name: str, x: Any) -> float | int | str | None:
-    where = f"vary.{name}"
-    if name == "model":
-        return _model_level(x)
+    where, text = f"vary.{name}", isinstance(x, str) and x and "\0" not in x
+    if name == "model" and text:
+        return None if x == ROBOT_ITSELF else _robot_source(folder, x)
+    if name == "velocity_estimator" and x in velocity_estimator_names():
+        return str(x)
     if name == "extra_friction":
         return friction_text(friction_level(x))
-    if name == "velocity_estimator":
-        return _estimator_level(x)
-    if name in _TEXT_LEVELS:
-        return _schedule_level(x)
-    if name == "encoder" and x in ("ideal", "none"):
+    if (name in ("payload_schedule", "encoder") and x == "none") or \
+            (name == "encoder" and x == "ideal"):
         return None
-    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
-        raise CampaignError(f"{where}: expected numbers ({FACTORS[name]}), got {x!r}",
-                            field=where, value=x)
-    if name in _INTEGER_LEVELS and not (isinstance(x, int) or float(x).is_integer()):
-        raise CampaignError(f"{where}: expected integers ({FACTORS[name]}), got {x!r}",
-                            field=where, value=x)
-    low, inclusive = _LOWER[name]
-    if x < low or (x == low and not inclusive) or not x < _UPPER.get(name, math.inf):
-        raise CampaignError(f"{where}: {x!r} out of range; expected {FACTORS[name]}",
-                            field=where, value=x)
-    return int(x) if name in _INTEGER_LEVELS else float(x)
+    if name == "payload_schedule" and text:
+        try:
+            return format_schedule(parse_schedule(x, max_mass=MAX_PAYLOAD))
+        except SettingsError as exc:
+            raise CampaignError(f"{where}: {exc}", field=where, value=x) from None
+    if name in ("encoder", "initial_error") and not isinstance(x, bool) and \
+            isinstance(x, (int, float)) and math.isfinite(x) and x >= 0 and \
+            (name == "initial_error" or (float(x).is_integer() and x >= 2)):
+        return int(x) if name == "encoder" else float(x)
+    raise CampaignError(f"{where}: {x!r} is not a level: expected {FACTORS[name]}",
+                        field=where, value=x)
 
 
-def _levels(name: str, values: Any) -> Factor:
+def _levels(name: str, values: Any, check: Callable[[str, Any], Any]) -> Factor:
     where = f"vary.{name}"
     if not isinstance(values, list) or not values:
         raise CampaignError(f"{where}: expected a non-empty list of levels, got {values!r}",
                             field=where, value=values)
-    levels = tuple(_check_value(name, x) for x in values)
+    levels = tuple(check(name, x) for x in values)
     if len(set(levels)) != len(levels):
         raise CampaignError(f"{where}: levels repeat in {values!r}", field=where,
                             value=values)
     return Factor(name, "levels", levels=levels)
 
 
-def _range(name: str, bounds: list[Any]) -> Factor:
+def _range(name: str, bounds: list[Any], check: Callable[[str, Any], Any],
+           ranged: bool) -> Factor:
     where = f"vary.{name}"
-    if name in _INTEGER_LEVELS + _TEXT_LEVELS:
-        raise CampaignError(f"{where}: expected levels, not a range ({FACTORS[name]})",
+    if not ranged:
+        raise CampaignError(f"{where}: expected levels, not a range "
+                            f"({FACTORS.get(name, 'a field that is not a real number')})",
                             field=where, value=bounds)
-    low, high = (_check_value(name, x) for x in bounds)
-    assert isinstance(low, (int, float)) and isinstance(high, (int, float))
+    low, high = (check(name, x) for x in bounds)
+    if not isinstance(low, (int, float)) or not isinstance(high, (int, float)):
+        raise CampaignError(f"{where}: expected numbers as the range's ends, got {bounds!r}",
+                            field=where, value=bounds)
     if low > high:
         raise CampaignError(f"{where}: low > high in {bounds!r}", field=where, value=bounds)
     if low == high:

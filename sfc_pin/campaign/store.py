@@ -160,12 +160,14 @@ class RunStore:
         repaired: Whether a torn last line was cut when the file was opened.
         created: Files this store created (``campaign.json``, ``runs.csv``): what a campaign
             that fails before its first row removes again.
+        columns: The file's columns (:func:`~sfc_pin.campaign.row.columns`).
     """
 
     path: Path
     done: set[str]
     repaired: bool
     created: tuple[Path, ...] = ()
+    columns: tuple[str, ...] = COLUMNS
     _handle: IO[str] | None = None
 
     def append(self, rows: Iterable[CampaignRow]) -> None:
@@ -176,7 +178,7 @@ class RunStore:
         for row in rows:
             if row.run_id in self.done:
                 continue  # an engine that ran a task twice: keep the first row
-            self._handle.write(format_row(list(row.to_csv().values())))
+            self._handle.write(format_row(list(row.to_csv(self.columns).values())))
             self._handle.flush()
             os.fsync(self._handle.fileno())
             self.done.add(row.run_id)
@@ -236,9 +238,10 @@ def _check_record(out: Path, record: Path, campaign: dict[str, Any]) -> None:
 
 def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
                planned: Collection[str], *, resume: bool,
-               check_row: RowCheck | None = None) -> RunStore:
-    """Open (or create) ``folder/runs.csv`` (columns :data:`~sfc_pin.campaign.row.COLUMNS`)
-    for appending.
+               check_row: RowCheck | None = None,
+               columns: Sequence[str] = COLUMNS) -> RunStore:
+    """Open (or create) ``folder/runs.csv`` (``columns``, default
+    :data:`~sfc_pin.campaign.row.COLUMNS`) for appending.
 
     Args:
         folder: The output folder.
@@ -247,6 +250,7 @@ def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
         resume: Continue the campaign the folder holds; otherwise the folder must be empty
             (but for its lock file) or absent.
         check_row: Says why a kept row (read as a CampaignRow) is not its run's, or None.
+        columns: The columns of the campaign's rows (:func:`~sfc_pin.campaign.row.columns`).
 
     Raises:
         CampaignError: a non-empty folder without ``resume``, another campaign's folder,
@@ -261,7 +265,7 @@ def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
     if not resume and out.exists() and any(p.name != LOCK_FILE for p in out.iterdir()):
         raise CampaignError(f"--out: {out} is not empty; give --resume to continue the "
                             "campaign it holds, or another folder", field="out")
-    header = format_row(COLUMNS)
+    header = format_row(columns)
     created: list[Path] = []
     if resume and record.exists():
         _check_record(out, record, campaign)
@@ -274,19 +278,21 @@ def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
     done: set[str] = set()
     repaired = False
     if runs.exists():
-        done, repaired = _recover(runs, header, planned, check_row)
+        done, repaired = _recover(runs, tuple(columns), planned, check_row)
     else:
         with runs.open("w", encoding="utf-8", newline="") as handle:
             handle.write(header)
             handle.flush()
             os.fsync(handle.fileno())
         created.append(runs)
-    return RunStore(path=runs, done=done, repaired=repaired, created=tuple(created))
+    return RunStore(path=runs, done=done, repaired=repaired, created=tuple(created),
+                    columns=tuple(columns))
 
 
-def _recover(runs: Path, header: str, planned: Collection[str],
+def _recover(runs: Path, columns: tuple[str, ...], planned: Collection[str],
              check_row: RowCheck | None) -> tuple[set[str], bool]:
     """Check the complete lines, cut a torn last one; returns (run ids done, cut)."""
+    header = format_row(columns)
     with _reading(runs, "rows"):
         data = runs.read_bytes()
     end = data.rfind(b"\n") + 1  # end of the last complete line
@@ -317,10 +323,10 @@ def _recover(runs: Path, header: str, planned: Collection[str],
             fields = next(csv.reader([line + "\n"]), [])
         except csv.Error:  # a NUL byte, an unclosed quote
             fields = []
-        if len(fields) != len(COLUMNS) or fields[0] not in planned or fields[0] in done:
+        if len(fields) != len(columns) or fields[0] not in planned or fields[0] in done:
             raise CampaignError(f"--resume: {runs} line {number} is not a row of this "
                                 f"campaign: {line.strip()[:80]!r}", field="out")
-        why = _why_not(dict(zip(COLUMNS, fields, strict=True)), check_row)
+        why = _why_not(dict(zip(columns, fields, strict=True)), check_row)
         if why is not None:
             raise CampaignError(f"--resume: {runs} line {number} is not the row of run "
                                 f"{fields[0]!r}: {why}", field="out")
