@@ -106,6 +106,7 @@ def _kit() -> Any:
     mods = meshcat_modules()  # MissingDependencyError without them
     import meshcat.animation as animation
     import meshcat.geometry as mg
+    import meshcat.transformations as tf
     from pinocchio.visualize import meshcat_visualizer as pinviz
 
     class IndexedMesh(mg.TriangularMeshGeometry):
@@ -151,9 +152,9 @@ def _kit() -> Any:
                             element.lower_in_object(data)
                     children.append({"uuid": str(uuidlib.uuid4()), "type": "Mesh",
                                      "geometry": geometry.uuid, "material": material.uuid,
-                                     "matrix": _matrix_list(matrix), "renderOrder": order})
+                                     "matrix": list(matrix.T.flatten()), "renderOrder": order})
                 return {"uuid": group.uuid, "type": "Group", "name": group.name,
-                        "matrix": _matrix_list(group.matrix), "visible": group.visible,
+                        "matrix": list(group.matrix.T.flatten()), "visible": group.visible,
                         "children": children}
 
             data["object"] = node(self)
@@ -166,7 +167,7 @@ def _kit() -> Any:
         def lower(self) -> dict[str, Any]:
             return {**super().lower(), "name": self.name}
 
-    return types.SimpleNamespace(mg=mg, animation=animation, pinviz=pinviz,
+    return types.SimpleNamespace(mg=mg, animation=animation, pinviz=pinviz, tf=tf,
                                  Visualizer=mods.meshcat.Visualizer, IndexedMesh=IndexedMesh,
                                  Group=Group, ChildTrack=ChildTrack)
 
@@ -186,17 +187,6 @@ def hex_colour(rgb: npt.ArrayLike) -> int:
     r, g, b = (round(255 * min(max(float(c), 0.0), 1.0))
                for c in np.asarray(rgb, dtype=float).reshape(-1)[:3])
     return (r << 16) | (g << 8) | b
-
-
-def _matrix_list(matrix: np.ndarray) -> list[float]:
-    """A 4x4 matrix as three.js's column-major list."""
-    return [float(x) for x in np.asarray(matrix, dtype=float).T.flatten()]
-
-
-def _translation(p: npt.ArrayLike) -> np.ndarray:
-    matrix = np.eye(4)
-    matrix[:3, 3] = np.asarray(p, dtype=float)
-    return matrix
 
 
 def _phong(rgba: Sequence[float], flat: bool, **extra: Any) -> Any:
@@ -298,11 +288,6 @@ def _mesh_part(index: int, obj: pin.GeometryObject) -> Part | None:
         face_rgba = np.tile(rgba.astype(np.uint8), (len(faces), 1))
     unique, inverse = np.unique(vertices.astype(np.float32), axis=0, return_inverse=True)
     faces = inverse.reshape(-1)[faces]
-    good = ((faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2])
-            & (faces[:, 0] != faces[:, 2]))
-    faces, face_rgba = faces[good], face_rgba[good]
-    if len(faces) == 0:
-        return None
     palette, which, counts = np.unique(face_rgba, axis=0, return_inverse=True,
                                        return_counts=True)
     which = which.reshape(-1)
@@ -376,12 +361,7 @@ def _ghost_meshes(part: Part, margin: float) -> list[tuple[Any, ...]]:
                   polygonOffsetUnits=4.0)
     edge = mg.MeshBasicMaterial(color=hex_colour(GHOST_EDGE_RGBA), side=_BACK,
                                 opacity=GHOST_EDGE_RGBA[3], depthWrite=False)
-    extent = np.maximum(part.extent, margin)
-    scale = 1.0 + 2.0 * margin / extent
-    axes = part.intrinsic[:3, :3] / np.maximum(np.linalg.norm(part.intrinsic[:3, :3], axis=0),
-                                               1e-12)
-    if not np.allclose(np.abs(axes), np.round(np.abs(axes)), atol=1e-9):
-        scale = np.full(3, 1.0 + 2.0 * margin / float(np.max(extent)))  # not axis-aligned
+    scale = 1.0 + 2.0 * margin / np.maximum(part.extent, margin)  # in the node's frame
     grow = np.diag([*scale, 1.0])
     grow[:3, 3] = (1.0 - scale) * part.centre
     return ([(geometry, edge, grow @ part.intrinsic, 1) for geometry, _ in part.pieces]
@@ -576,7 +556,7 @@ def _aim_camera(vis: Any, lo: np.ndarray, hi: np.ndarray, front: np.ndarray) -> 
     vis["/Background"].set_property("bottom_color", list(BACKGROUND_RGB[1]))
     vis["/Grid"].set_property("visible", False)
     vis["/Axes"].set_property("visible", False)
-    vis.set_transform(_translation(-centre))
+    vis.set_transform(_kit().tf.translation_matrix(-centre))
     vis["/Cameras/default/rotated/<object>"].set_property(
         "position", [float(eye[0]), float(eye[2]), float(-eye[1])])
 
@@ -675,7 +655,7 @@ def _draw_payload(vis: Any, anim: Any, robot: Robot, q: np.ndarray, frames: np.n
             node["<object>"].set_property("position", [float(c) for c in centre])
             node["<object>"].set_property("visible", bool(held[0]))
         at = anim.at_frame(vis, float(time))[PAYLOAD_ROOT]
-        at.set_transform(_translation(centre))
+        at.set_transform(_kit().tf.translation_matrix(centre))
         at.set_property("visible", "boolean", bool(held[k]))
 
 
@@ -834,7 +814,7 @@ class LiveScene:
                                         depthWrite=False)
         node = self.vis[f"{HUD_ROOT}/{name}"]
         node.set_object(_kit().pinviz.Plane(width * _HUD_PX, height * _HUD_PX), material)
-        node.set_transform(_translation((0.0, y, -_HUD_DISTANCE)))
+        node.set_transform(_kit().tf.translation_matrix((0.0, y, -_HUD_DISTANCE)))
         node.set_property("text", text)
 
     def display(self, i: int) -> None:
