@@ -127,6 +127,7 @@ class PinocchioPlant(Plant):
         self._euclidean = robot.nq == robot.nv
         #: Largest |v| [rad/s] after the last step; inf when the state is not finite.
         self._speed = 0.0
+        self._in_loop = False
         #: Counters of the NumPy step: steps, those that took the friction impulse (an M^-1),
         #: and those that first tried sliding RK4 and redid it (four more ABA calls).
         self._steps = self._impulse_steps = self._redone_steps = 0
@@ -301,9 +302,13 @@ class PinocchioPlant(Plant):
         steps = self._steps_of(dt)
         q0, v0 = self._q, self._v
         self._q, self._v = handle.q, handle.v  # views of the state plant_run advances
-        k, status, self._speed = native.plant_run(  # type: ignore[union-attr]
-            handle, q0, v0, law, desired, record, limit, self._box, start, end,
-            steps, float(dt) / steps, max_speed, self._stop_sample, stop)
+        self._in_loop = True
+        try:
+            k, status, self._speed = native.plant_run(  # type: ignore[union-attr]
+                handle, q0, v0, law, desired, record, limit, self._box, start, end,
+                steps, float(dt) / steps, max_speed, self._stop_sample, stop)
+        finally:
+            self._in_loop = False
         return k, (None, "refused", "stop", "diverged")[status]
 
     def _stop_sample(self, q: np.ndarray, v: np.ndarray,
@@ -327,7 +332,11 @@ class PinocchioPlant(Plant):
 
     @property
     def speed(self) -> float:
-        """Largest |v| [rad/s] after the last step; inf when the state is not finite."""
+        """Largest |v| [rad/s] after the last step; inf when the state is not finite (read
+        from the state itself while :meth:`closed_loop` runs, for a stop condition)."""
+        if self._in_loop:
+            v = self._v
+            return float(np.abs(v).max(initial=0.0)) if np.all(np.isfinite(v)) else np.inf
         return self._speed
 
     def stats(self) -> dict[str, int]:
