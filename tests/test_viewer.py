@@ -502,11 +502,11 @@ def test_replay_page_is_self_contained_and_holds_the_animation(arm, monkeypatch)
     for prefix, q_end in (("r", q[-1]), ("g", q_d[-1])):
         expected = placement(arm, q_end, "link2_0")
         _, positions = tracks[f"{prefix}{link2}.position"]
-        np.testing.assert_allclose(positions[-1], expected.translation, atol=1e-6)
+        np.testing.assert_allclose(positions[-1], expected.translation, atol=1e-9)
         x, y, z, w = tracks[f"{prefix}{link2}.quaternion"][1][-1]
         quaternion = pin.Quaternion(float(w), float(x), float(y), float(z)).normalized()
         np.testing.assert_allclose(quaternion.toRotationMatrix(),
-                                   expected.rotation, atol=1e-6)
+                                   expected.rotation, atol=1e-9)
 
 
 def test_replay_frames_are_decimated_keeping_first_and_last(arm):
@@ -526,7 +526,7 @@ def test_replay_frames_are_decimated_keeping_first_and_last(arm):
     np.testing.assert_allclose(times, np.r_[np.arange(81), 2.013 * 40], rtol=1e-6)
     for key, sample in ((0, 0), (-1, len(t) - 1), (40, 1000)):
         np.testing.assert_allclose(positions[key],
-                                   placement(arm, q[sample], "link1_0").translation, atol=1e-6)
+                                   placement(arm, q[sample], "link1_0").translation, atol=1e-9)
 
 
 @pytest.mark.slow  # the Panda's meshes
@@ -618,7 +618,7 @@ def test_a_single_sample_gives_a_still_page(arm):
 
 def test_a_held_payload_is_drawn_at_its_frame_while_held(arm):
     """A payload body is a sphere of its radius [m] whose centre follows its frame's
-    placement applied to its centre of mass (forward kinematics, to float32's 1e-6 m), shown
+    placement applied to its centre of mass (forward kinematics, to 1e-9 m), shown
     on exactly the frames where its mass is positive; without one, no payload is drawn."""
     t, q, q_d = arm_motion(duration=1.0, n=1001)
     mass = np.where((t >= 0.3) & (t < 0.7), 2.0, 0.0)
@@ -639,7 +639,7 @@ def test_a_held_payload_is_drawn_at_its_frame_while_held(arm):
     fid = model.getFrameId("tool")
     for k, i in enumerate(samples):
         pin.framesForwardKinematics(model, data, q[i])
-        np.testing.assert_allclose(centres[k], data.oMf[fid].act(np.array(com)), atol=2e-6)
+        np.testing.assert_allclose(centres[k], data.oMf[fid].act(np.array(com)), atol=1e-9)
     _, shown = tracks[".visible"]
     assert shown == (mass[samples] > 0).tolist() and any(shown) and not all(shown)
     start = {c["property"]: c["value"] for c in commands
@@ -648,7 +648,7 @@ def test_a_held_payload_is_drawn_at_its_frame_while_held(arm):
     np.testing.assert_allclose(start["position"], centres[0])
     # the centre stands 0.1 m from the frame's origin at every frame
     origins = tip_fk(arm, q[samples], "tool")
-    np.testing.assert_allclose(np.linalg.norm(centres - origins, axis=1), 0.1, atol=2e-6)
+    np.testing.assert_allclose(np.linalg.norm(centres - origins, axis=1), 0.1, atol=1e-9)
     plain = scene_commands(viewer.replay_html(arm, t, q, q_d))
     assert not any(c["path"].startswith(node) for c in plain if c["type"] != "set_animation")
     assert set(animation_tracks(plain)) == {f"/meshcat/{viewer.REPLAY_ROOT}"}
