@@ -513,7 +513,7 @@ def test_names_and_deep_files_are_one_line_errors(tmp_path, capsys, monkeypatch,
     line, and nothing is written anywhere (the default folder out/<name> included)."""
     monkeypatch.chdir(tmp_path)
     body = toml_text({k: v for k, v in {**SMALL, "seed": 1, "controllers": ["sfc"],
-                                        "duration": 0.5}.items()})
+                                        "run": {"duration": 0.5}}.items()})
     (tmp_path / "c.toml").write_text(text + body)
     before = sorted(p.name for p in tmp_path.parent.iterdir())
     assert campaign(str(tmp_path / "c.toml")) == 2

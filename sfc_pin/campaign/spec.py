@@ -355,13 +355,14 @@ def _run_spec(data: Mapping[str, Any], where: str) -> RunSpec:
 
 def _named(exc: SettingsError, where: str) -> CampaignError:
     """``exc`` (a RunSpec's error) said of the key ``where.FIELD``."""
+    if not exc.field:
+        return CampaignError(f"{where}: {exc}", field=where, value=exc.value)
     own = exc.field in _IMPERFECTIONS and exc.field not in RUN_KEYS  # RunSpec's jitter check
-    name = f"{where}.{'imperfections.' * own}{exc.field}" if exc.field else where
+    name = f"{where}.{'imperfections.' * own}{exc.field}"
     text = str(exc)
-    message = f"{where}.{text}" if not own and exc.field and text.startswith(f"{exc.field}:") \
-        else \
-        f"{name}: {text}"
-    return CampaignError(message, field=name, value=exc.value)
+    if not own and text.startswith(f"{exc.field}:"):
+        return CampaignError(f"{where}.{text}", field=name, value=exc.value)
+    return CampaignError(f"{name}: {text}", field=name, value=exc.value)
 
 
 def _robots(value: Any, folder: Path, run: dict[str, Any],
@@ -374,10 +375,9 @@ def _robots(value: Any, folder: Path, run: dict[str, Any],
     else:
         raise CampaignError(f"robots: expected a list of names or a table [robots.NAME], got "
                             f"{value!r}", field="robots", value=value)
-    if "kp" in run or "kv" in run:
-        if "ctc" not in controllers:
-            raise CampaignError("run.kp, run.kv: the gains of the ctc law, and no controller "
-                                "is ctc", field="run.kp", value=run.get("kp"))
+    if ("kp" in run or "kv" in run) and "ctc" not in controllers:
+        raise CampaignError("run.kp, run.kv: the gains of the ctc law, and no controller is "
+                            "ctc", field="run.kp", value=run.get("kp"))
     first = next(iter(tables))
     for controller in controllers:  # the [run] table's own errors, named run.FIELD
         _run_spec(_for(run, first, {}, controller), "run")
