@@ -302,3 +302,30 @@ def test_a_run_table_from_a_track_record_is_the_rerun_run(tmp_path):
     entry = load_campaign(path).robots[0]
     assert entry.spec(controller) == _rerun_spec(str(record), False)
     assert entry.spec(controller).imperfections.payload == 0.5
+
+
+def test_a_varied_run_field_is_a_column_of_runs_csv_and_resumes(tmp_path):
+    """A varied field of the run gets its runs.csv column after the named factors', holding
+    each row's level; the summary groups by it; --resume reads the rows back against the
+    plan."""
+    import json
+
+    from sfc_pin.campaign.store import read_rows
+
+    path = write_campaign(tmp_path, robots=["cicese_arm2"], controllers=["sfc"], runs=3,
+                          duration=0.2, transient=0.1,
+                          vary={"tolerance": {"levels": [0.05, 0.5]}, "limits": False})
+    out = tmp_path / "out"
+    assert campaign(str(path), "--out", str(out), "--jobs", "1", "--quiet",
+                    "--no-plots") == 0
+    header = (out / "runs.csv").read_text().splitlines()[0].split(",")
+    at = header.index("velocity_estimator")
+    assert header[at + 1:at + 4] == ["tolerance", "limits", "status"]
+    rows = read_rows(out / "runs.csv")
+    assert {r.factor("tolerance") for r in rows} <= {0.05, 0.5}
+    assert {r.factor("limits") for r in rows} == {False}
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["by_level"]["tolerance"]["cicese_arm2"]["sfc"]) == {"0.05", "0.5"}
+    assert campaign(str(path), "--out", str(out), "--jobs", "1", "--quiet", "--no-plots",
+                    "--resume") == 0
+    assert read_rows(out / "runs.csv") == rows
