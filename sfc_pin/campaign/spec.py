@@ -552,22 +552,18 @@ def friction_text(friction: tuple[float, float]) -> str:
     return f"{float(friction[0])!r},{float(friction[1])!r}"
 
 
-def friction_level(x: Any, where: str = "vary.extra_friction") -> tuple[float, float]:
-    """An extra friction given as ``"C,V"`` (Coulomb [N m], viscous [N m s/rad]) or one
-    Coulomb number [N m] (viscous 0), checked as the run checks it; ``where`` names the
-    key in the error."""
-    values: Any = x
-    if isinstance(x, str):
-        try:
-            values = tuple(float(part) for part in x.split(","))
-        except ValueError:
-            raise CampaignError(f"{where}: expected 'C,V' (Coulomb [N m], viscous "
-                                f"[N m s/rad]) or a Coulomb number, got {x!r}", field=where,
-                                value=x) from None
+def friction_level(x: Any) -> tuple[float, float]:
+    """A level of ``extra_friction``, ``"C,V"`` (Coulomb [N m], viscous [N m s/rad]) or one
+    Coulomb number [N m] (viscous 0), checked as the run checks it."""
+    where = "vary.extra_friction"
     try:
+        values: Any = tuple(float(p) for p in x.split(",")) if isinstance(x, str) else x
         return Imperfections(extra_friction=values).extra_friction
     except SettingsError as exc:
         raise CampaignError(f"{where}: {exc}", field=where, value=x) from None
+    except ValueError:
+        raise CampaignError(f"{where}: expected 'C,V' (Coulomb [N m], viscous [N m s/rad]) "
+                            f"or a Coulomb number, got {x!r}", field=where, value=x) from None
 
 
 def _special(name: str, x: Any, folder: Path) -> float | int | str | None:
