@@ -62,8 +62,11 @@ def test_tiny_campaign_reads_into_validated_fields(tmp_path):
     ({"vary": {"payload": [0.0, 0.0, 1.0]}}, r"vary.payload: levels repeat"),
     ({"vary": {"tolerance": [0.1, -0.1, 0.3]}}, r"vary.tolerance: tolerance: expected"),
     ({"vary": {"substeps": {"low": 1, "high": 3}}}, r"vary.substeps: expected levels"),
-    ({"vary": {"bank": ["design", "paper"]}}, r"vary.bank: not a factor \(the robot's "
-                                              r"preparation"),
+    ({"vary": {"bank": ["design", "paper"]}}, r"vary.bank: not a factor \(the robot is "
+                                              r"prepared with it"),
+    ({"vary": {"kp": [1.0, 2.0, 3.0]}}, r"vary.kp: not a factor \(a value per joint"),
+    ({"vary": {"imperfections": {"seed": [1, 2, 3]}}},
+     r"vary.imperfections.seed: not a factor \(each sample's own"),
     ({"vary": {"imperfections": {"payload": [0.0, 1.0]}}},
      r"vary.imperfections.payload: a named factor; vary it as vary.payload"),
     ({"vary": {"imperfections": {"jiter": [0.0, 1e-4]}}},

@@ -89,8 +89,7 @@ _RENAMED = {"ctc_kp": "kp", "ctc_kv": "kv"}
 #: Fields the robot's preparation reads (motion, bank, default design): one value per
 #: robot, never varied.
 _PREPARED = ("trajectory", "trajectory_kind", "frame", "bank", "duration", "dt",
-             "design_payload", "imperfections.payload_frame", "imperfections.velocity_cutoff",
-             "imperfections.seed")
+             "design_payload", "imperfections.payload_frame", "imperfections.velocity_cutoff")
 #: Fields of one value per joint, given in ``[run]`` (a factor's levels are single values).
 _PER_JOINT = ("kp", "kv", "imperfections.payload_com")
 
@@ -481,9 +480,13 @@ def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
         if name != short and short in FACTORS:
             raise CampaignError(f"{where}: a named factor; vary it as vary.{short}",
                                 field=where)
-        if name in _PREPARED + _PER_JOINT or name == "imperfections":
-            why = "the robot's preparation (motion, bank, default design) reads it" \
-                if name in _PREPARED else "a value per joint, or a table"
+        why = "the robot is prepared with it: motion, bank, default design" \
+            if name in _PREPARED else "a value per joint, or a table" \
+            if name in (*_PER_JOINT, "imperfections") else None
+        if name == "imperfections.seed":
+            raise CampaignError(f"{where}: not a factor (each sample's own, drawn from the "
+                                "campaign's seed)", field=where)
+        if why is not None:
             raise CampaignError(f"{where}: not a factor ({why}); give it in [run] "
                                 f"(run.{name})", field=where)
     runs = [entry.spec(c) for entry in robots for c in controllers]
