@@ -3,5 +3,6 @@ and robots (imported only when used; extra ``viz``).
 """
 
 __all__ = [
-    "bank_plot", "meshcat_server", "plots", "scene", "viewer"
+    "bank_plot", "framing", "hud", "meshcat_kit", "meshcat_server", "parts", "paths", "payload",
+    "plots", "scene", "viewer"
 ]

@@ -8,7 +8,7 @@ payload), legend and clock, through meshcat's visualizer API. The replay page re
 meshcat commands and replays them offline with meshcat's own viewer script; it holds both
 robots as one object sharing each mesh, animated by a ``meshcat.animation.Animation``, and its
 caption, legend and clock are HTML over the view. meshcat (the ``viz`` extra) is
-imported only when a function of this module, :mod:`sfc_pin.viz.scene` or
+imported only when a function of this module, of the scene's modules or of
 :mod:`sfc_pin.viz.meshcat_server` runs.
 
 A meshcat server is a separate process. :func:`start_meshcat` returns a :class:`MeshcatServer`
@@ -17,7 +17,10 @@ servers still running; on Linux a server also dies with its parent
 (:mod:`sfc_pin.viz.meshcat_server`). Writing a replay page starts no server.
 
 The constants of the server and the scene are importable from here; they are read by (and
-set in) :mod:`sfc_pin.viz.meshcat_server` and :mod:`sfc_pin.viz.scene`.
+set in) :mod:`sfc_pin.viz.meshcat_server` and the scene's modules: :mod:`sfc_pin.viz.parts`
+(robot and ghost), :mod:`sfc_pin.viz.paths`, :mod:`sfc_pin.viz.framing` (floor, camera),
+:mod:`sfc_pin.viz.hud` (caption, legend, clock), :mod:`sfc_pin.viz.payload` and
+:mod:`sfc_pin.viz.scene`.
 """
 
 from __future__ import annotations
@@ -37,28 +40,20 @@ import numpy.typing as npt
 
 from sfc_pin.errors import SettingsError, ViewerError
 from sfc_pin.model.robot import Robot
+from sfc_pin.viz.framing import BACKGROUND_RGB
+from sfc_pin.viz.hud import HUD_ROOT, caption_text, legend_entries
+from sfc_pin.viz.meshcat_kit import hex_colour
 from sfc_pin.viz.meshcat_server import STOP_TIMEOUT, MeshcatServer, meshcat_modules, start_meshcat
-from sfc_pin.viz.scene import (
+from sfc_pin.viz.parts import GHOST_OUTLINE, GHOST_RGBA
+from sfc_pin.viz.paths import (
     ACTUAL_PATH_RGB,
-    BACKGROUND_RGB,
     DESIRED_PATH_RGB,
-    GHOST_OUTLINE,
-    GHOST_RGBA,
-    GHOST_ROOT,
-    HUD_ROOT,
     PATHS_ROOT,
-    PAYLOAD_ROOT,
-    REPLAY_ROOT,
-    ROBOT_ROOT,
-    LiveScene,
-    PayloadBody,
-    caption_text,
-    hex_colour,
-    legend_entries,
     path_indices,
-    replay_commands,
     tip_positions,
 )
+from sfc_pin.viz.payload import PAYLOAD_ROOT, PayloadBody
+from sfc_pin.viz.scene import GHOST_ROOT, REPLAY_ROOT, ROBOT_ROOT, LiveScene, replay_commands
 
 __all__ = [
     "ACTUAL_PATH_RGB",

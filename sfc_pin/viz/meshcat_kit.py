@@ -1,0 +1,123 @@
+"""meshcat as the views use it: its geometry, animation and transformation modules,
+Pinocchio's meshcat visualizer module, three small classes the package adds to meshcat's, a
+window recording the commands of a replay page, and colours and materials.
+
+meshcat is imported only when :func:`kit` is first called. Lengths are in metres, matrices
+are 4x4 homogeneous transforms.
+"""
+
+from __future__ import annotations
+
+import functools
+import types
+import uuid as uuidlib
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from sfc_pin.viz.meshcat_server import meshcat_modules
+
+__all__ = ["BACK", "FRONT", "Recorder", "hex_colour", "kit", "phong"]
+
+FRONT, BACK = 0, 1  # three.js's sides of a face
+
+
+@functools.cache
+def kit() -> Any:
+    """meshcat, Pinocchio's meshcat visualizer module and the three small classes the package
+    adds to meshcat's (defined on first use: meshcat is imported only when a scene is built)."""
+    mods = meshcat_modules()  # MissingDependencyError without them
+    import meshcat.animation as animation
+    import meshcat.geometry as mg
+    import meshcat.transformations as tf
+    from pinocchio.visualize import meshcat_visualizer as pinviz
+
+    class IndexedMesh(mg.TriangularMeshGeometry):
+        """meshcat's triangle mesh, its indices 16-bit where they fit: meshcat packs 32-bit
+        ones only, which would make the Panda's page a third larger."""
+
+        def lower(self, object_data: Any) -> dict[str, Any]:
+            data: dict[str, Any] = super().lower(object_data)
+            if len(self.vertices) <= 65535:
+                data["data"]["index"] = {
+                    "itemSize": 1, "type": "Uint16Array", "normalized": False,
+                    "array": mods.umsgpack.Ext(0x14, self.faces.astype(np.uint16).tobytes())}
+            return data
+
+    class Group(mg.Object):
+        """Meshes (and groups of them) as one meshcat object, each geometry and material
+        lowered once however many meshes draw it. meshcat's Object holds one geometry and one
+        material and each ``set_object`` carries its own copy: the robot, the ghost's skin and
+        its outline would send every mesh three times. ``children`` are groups or
+        (geometry, material, matrix, render order) of meshes."""
+
+        def __init__(self, children: Sequence[Any], name: str = "",
+                     matrix: np.ndarray | None = None, visible: bool = True) -> None:
+            mg.SceneElement.__init__(self)
+            self.children, self.name, self.visible = list(children), name, visible
+            self.matrix = np.eye(4) if matrix is None else matrix
+
+        def lower(self) -> dict[str, Any]:
+            data: dict[str, Any] = {"metadata": {"version": 4.5, "type": "Object"},
+                                    "geometries": [], "materials": []}
+            seen: set[str] = set()
+
+            def node(group: Group) -> dict[str, Any]:
+                children = []
+                for child in group.children:
+                    if isinstance(child, Group):
+                        children.append(node(child))
+                        continue
+                    geometry, material, matrix, order = child
+                    for element in (geometry, material):
+                        if element.uuid not in seen:
+                            seen.add(element.uuid)
+                            element.lower_in_object(data)
+                    children.append({"uuid": str(uuidlib.uuid4()), "type": "Mesh",
+                                     "geometry": geometry.uuid, "material": material.uuid,
+                                     "matrix": list(matrix.T.flatten()), "renderOrder": order})
+                return {"uuid": group.uuid, "type": "Group", "name": group.name,
+                        "matrix": list(group.matrix.T.flatten()), "visible": group.visible,
+                        "children": children}
+
+            data["object"] = node(self)
+            return data
+
+    class ChildTrack(animation.AnimationTrack):
+        """An animation track of a named child of the animated object (``r3.position``):
+        meshcat's tracks move the object itself (``.position``)."""
+
+        def lower(self) -> dict[str, Any]:
+            return {**super().lower(), "name": self.name}
+
+    return types.SimpleNamespace(mg=mg, animation=animation, pinviz=pinviz, tf=tf,
+                                 Visualizer=mods.meshcat.Visualizer, IndexedMesh=IndexedMesh,
+                                 Group=Group, ChildTrack=ChildTrack)
+
+
+class Recorder:
+    """A meshcat window keeping the commands sent to it, lowered, for a page to replay."""
+
+    def __init__(self) -> None:
+        self.commands: list[dict[str, Any]] = []
+
+    def send(self, command: Any) -> None:
+        self.commands.append(command.lower())
+
+
+def hex_colour(rgb: npt.ArrayLike) -> int:
+    """An RGB triple (or the RGB of an RGBA) in [0, 1] as three.js's integer colour."""
+    r, g, b = (round(255 * min(max(float(c), 0.0), 1.0))
+               for c in np.asarray(rgb, dtype=float).reshape(-1)[:3])
+    return (r << 16) | (g << 8) | b
+
+
+def phong(rgba: Sequence[float], flat: bool, **extra: Any) -> Any:
+    """meshcat's Phong material of ``rgba`` (translucent below opacity 1); ``flat`` shades
+    a mesh sent without normals."""
+    opacity = float(rgba[3]) if len(rgba) > 3 else 1.0
+    return kit().mg.MeshPhongMaterial(color=hex_colour(rgba), opacity=opacity,
+                                      specular=0x202020, shininess=30.0, flatShading=flat,
+                                      **extra)

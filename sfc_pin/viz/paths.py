@@ -1,0 +1,125 @@
+"""The tip's paths: the world positions [m] of a frame along a motion by Pinocchio's forward
+kinematics, the samples a polyline keeps to stay within a tolerance [m] of them
+(Ramer-Douglas-Peucker), and the tubes drawing the desired and the actual path (meshcat's
+lines are one pixel wide in WebGL). Lengths are in metres, configurations in the model's
+units (rad for revolute joints).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from sfc_pin.model.robot import Robot
+from sfc_pin.viz.meshcat_kit import BACK, hex_colour, kit
+
+__all__ = ["ACTUAL_PATH_RGB", "DESIRED_PATH_RGB", "PATHS_ROOT", "draw_paths", "path_indices",
+           "tip_positions"]
+
+PATHS_ROOT = "paths"
+"""Scene node (under ``/meshcat``) of the tip's paths: ``desired`` and ``actual``."""
+DESIRED_PATH_RGB = (0.0, 0.62, 0.2)
+"""Colour of the tip's desired path (the ghost's green, darker)."""
+ACTUAL_PATH_RGB = (0.86, 0.06, 0.64)
+"""Colour of the tip's actual path (magenta)."""
+_PATH_TOLERANCE = 2e-4  # a path's polyline stays this close to every sample [fraction of size]
+_PATH_MAX_POINTS = 4000  # vertices of a path's polyline at most
+_PATH_RADIUS = 0.0035  # radius of a path's tube [fraction of the motion's size], >= 1.5 mm
+_DESIRED_WIDTH = 1.9  # radius of the desired path's tube over the actual one's
+_TUBE_SIDES = 6
+
+
+def tip_positions(robot: Robot, q: np.ndarray, frame: str | None = None) -> np.ndarray:
+    """World positions [m] of ``frame`` (default the robot's tip frame) at each row of ``q``,
+    by Pinocchio's forward kinematics; shape (T, 3)."""
+    from sfc_pin.model.mismatch import tip_frame
+
+    model = robot.model
+    fid = robot.frame_id(tip_frame(robot) if frame is None else frame)
+    data = model.createData()
+    qa = np.asarray(q, dtype=float)
+    out = np.empty((qa.shape[0], 3))
+    for k in range(qa.shape[0]):
+        pin.forwardKinematics(model, data, qa[k])
+        out[k] = pin.updateFramePlacement(model, data, fid).translation
+    return out
+
+
+def path_indices(points: np.ndarray, tolerance: float,
+                 max_points: int = _PATH_MAX_POINTS) -> np.ndarray:
+    """Indices of the samples a polyline keeps so that every sample lies within ``tolerance``
+    [m] of it (Ramer-Douglas-Peucker, segment distances); the first and last always, at most
+    ``max_points`` (evenly spaced samples beyond)."""
+    n = len(points)
+    if n <= 2:
+        return np.arange(n)
+    keep = np.zeros(n, dtype=bool)
+    keep[[0, n - 1]] = True
+    stack = [(0, n - 1)]
+    while stack:
+        a, b = stack.pop()
+        if b <= a + 1:
+            continue
+        seg = points[b] - points[a]
+        rel = points[a + 1:b] - points[a]
+        length2 = float(seg @ seg)
+        s = np.clip(rel @ seg / length2, 0.0, 1.0) if length2 > 0.0 else np.zeros(len(rel))
+        dist = np.linalg.norm(rel - s[:, None] * seg, axis=1)
+        i = int(np.argmax(dist))
+        if dist[i] > tolerance:
+            m = a + 1 + i
+            keep[m] = True
+            stack.extend(((a, m), (m, b)))
+    kept = np.flatnonzero(keep)
+    if len(kept) > max_points:
+        return np.unique(np.linspace(0, n - 1, max_points).round().astype(int))
+    return kept
+
+
+def _tube(points: np.ndarray, radius: float,
+          sides: int = _TUBE_SIDES) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (a ring of ``sides`` around each point, centred on it) and triangles of a
+    tube of ``radius`` [m] along a polyline: meshcat's lines are one pixel wide in WebGL."""
+    n = len(points)
+    tangents = np.gradient(points, axis=0) if n > 1 else np.array([[1.0, 0.0, 0.0]])
+    normals, binormals = np.empty((n, 3)), np.empty((n, 3))
+    previous_t, previous_n = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
+    for k in range(n):
+        norm = np.linalg.norm(tangents[k])
+        t = previous_t if norm < 1e-12 else tangents[k] / norm
+        nk = previous_n - (previous_n @ t) * t
+        if np.linalg.norm(nk) < 1e-6:
+            axis = np.eye(3)[int(np.argmin(np.abs(t)))]
+            nk = axis - (axis @ t) * t
+        nk /= np.linalg.norm(nk)
+        normals[k], binormals[k] = nk, np.cross(t, nk)
+        previous_t, previous_n = t, nk
+    angles = 2.0 * np.pi * np.arange(sides) / sides
+    ring = (np.cos(angles)[None, :, None] * normals[:, None, :]
+            + np.sin(angles)[None, :, None] * binormals[:, None, :])
+    vertices = (points[:, None, :] + radius * ring).reshape(-1, 3)
+    base = np.arange(n - 1)[:, None] * sides
+    j = np.arange(sides)[None, :]
+    a, b = base + j, base + (j + 1) % sides
+    c, d = a + sides, b + sides
+    faces = np.stack([np.stack([a, b, c], -1), np.stack([b, d, c], -1)], axis=2)  # outward
+    return vertices, faces.reshape(-1, 3)
+
+
+def draw_paths(vis: Any, actual: np.ndarray, desired: np.ndarray | None, size: float) -> None:
+    """Draw the tip's ``actual`` and ``desired`` paths (T, 3) [m] as tubes under
+    ``/meshcat/paths``, their width and their polylines' tolerance in proportion to the
+    motion's ``size`` [m]."""
+    radius = max(_PATH_RADIUS * size, 0.0015)
+    # the desired tube is the wider: where the robot tracks it, it edges the actual one;
+    # back faces only: a tube looks the same (unlit), and what runs inside it shows through
+    for name, points, rgb, width in (("desired", desired, DESIRED_PATH_RGB, _DESIRED_WIDTH),
+                                     ("actual", actual, ACTUAL_PATH_RGB, 1.0)):
+        if points is not None:
+            vertices, faces = _tube(points[path_indices(points, _PATH_TOLERANCE * size)],
+                                    width * radius)
+            vis[f"{PATHS_ROOT}/{name}"].set_object(
+                kit().IndexedMesh(vertices, faces),
+                kit().mg.MeshBasicMaterial(color=hex_colour(rgb), side=BACK))
