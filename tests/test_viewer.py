@@ -592,6 +592,43 @@ def test_write_replay_html_is_atomic(arm, tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sub"]
 
 
+def element_ids(obj: dict[str, Any]) -> list[str]:
+    """The ids a lowered meshcat object names (its geometries, materials, textures, images
+    and nodes), checking that each node's geometry and material are among them."""
+    held = [e["uuid"] for field in ("geometries", "materials", "textures", "images")
+            for e in obj.get(field, [])]
+    nodes, ids = [obj["object"]], list(held)
+    while nodes:
+        node = nodes.pop()
+        ids.append(node["uuid"])
+        assert all(node[ref] in held for ref in ("geometry", "material") if ref in node)
+        nodes += node.get("children", [])
+    return ids
+
+
+def test_replay_page_is_the_same_bytes_for_the_same_motion(arm, tmp_path):
+    """Two pages of the same motion are byte-identical (meshcat's objects numbered in the
+    order drawn, not by fresh uuids); a page of another motion differs. Each id names one
+    element of the page, and every reference points to an element its command holds."""
+    t, q, q_d = arm_motion(duration=0.5, n=51)
+    body = viewer.PayloadBody("tool", (0.0, 0.0, 0.05), 0.04, np.where(t >= 0.2, 1.0, 0.0))
+
+    def page(name: str, actual: np.ndarray) -> bytes:
+        return viewer.write_replay_html(tmp_path / name, arm, t, actual, q_d,
+                                        controller="ctc", payload=0.25,
+                                        payload_body=body).read_bytes()
+
+    first = page("a.html", q)
+    assert page("b.html", q) == first
+    assert page("c.html", q + 1e-3) != first
+
+    named: list[str] = []
+    for command in scene_commands(first.decode("utf-8")):
+        if command["type"] == "set_object":
+            named += element_ids(command["object"])
+    assert named and len(named) == len(set(named))
+
+
 def test_replay_html_rejects_bad_arguments(arm):
     """Shapes, non-finite values, a non-positive fps and an unknown frame raise SettingsError."""
     t, q, _ = arm_motion(n=11)

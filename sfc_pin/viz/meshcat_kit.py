@@ -98,13 +98,46 @@ def kit() -> Any:
 
 
 class Recorder:
-    """A meshcat window keeping the commands sent to it, lowered, for a page to replay."""
+    """A meshcat window keeping the commands sent to it, lowered, for a page to replay.
+
+    meshcat names each geometry, material, texture, image and object by a fresh uuid
+    (``meshcat.geometry.SceneElement``); the recorder renames each to the next number of its
+    own counter (``00000000-0000-0000-0000-000000000001``, ...) in the order its commands
+    name them, so that the same commands give the same page. A uuid keeps its number across
+    commands.
+    """
 
     def __init__(self) -> None:
         self.commands: list[dict[str, Any]] = []
+        self._ids: dict[str, str] = {}
 
     def send(self, command: Any) -> None:
-        self.commands.append(command.lower())
+        lowered = command.lower()
+        self._number(lowered)
+        self.commands.append(self._renamed(lowered))
+
+    def _number(self, data: Any) -> None:
+        """Give each uuid of ``data`` (a ``uuid`` entry of any of its dicts) its number."""
+        if isinstance(data, dict):
+            own = data.get("uuid")
+            if isinstance(own, str) and own not in self._ids:
+                self._ids[own] = str(uuidlib.UUID(int=len(self._ids) + 1))
+            for value in data.values():
+                self._number(value)
+        elif isinstance(data, list):
+            for value in data:
+                self._number(value)
+
+    def _renamed(self, data: Any) -> Any:
+        """``data`` with every uuid, where it is named and where it is referred to,
+        replaced by its number."""
+        if isinstance(data, dict):
+            return {key: self._renamed(value) for key, value in data.items()}
+        if isinstance(data, list):
+            return [self._renamed(value) for value in data]
+        if isinstance(data, str):
+            return self._ids.get(data, data)
+        return data
 
 
 def hex_colour(rgb: npt.ArrayLike) -> int:

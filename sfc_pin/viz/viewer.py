@@ -185,7 +185,8 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
     The page shows what :func:`show_motion` does; its caption, legend and clock are HTML
     over the view. The animation keeps one sample per frame at ``fps`` (the first and the
     last sample always); the robot and its ghost share each mesh, sent once as binary
-    arrays (16-bit indices where they fit).
+    arrays (16-bit indices where they fit). The same arguments give the same page, byte
+    for byte: meshcat's objects are numbered in the order they are drawn.
 
     Args:
         robot: The robot to draw.
