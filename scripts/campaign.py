@@ -27,9 +27,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     spec = parse_campaign({
-        "name": "script", "seed": 11, "runs": args.runs, "duration": args.duration,
+        "name": "script", "seed": 11, "runs": args.runs,
         "robots": [args.robot], "controllers": ["sfc", "ctc"],
-        "transient": args.duration / 3,  # [s] left out of the error metrics
+        "run": {"duration": args.duration,  # [s]
+                "transient": args.duration / 3},  # [s] left out of the error metrics
         "vary": {"payload": [0.0, args.payload],  # [kg], uniform
                  "mass_scale": [0.9, 1.1], "friction_scale": [0.5, 1.5]}})
 
