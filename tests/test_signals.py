@@ -93,3 +93,44 @@ def test_server_start_failure_is_a_package_error(monkeypatch):
     monkeypatch.setattr(meshcat_server.sys, "executable", "/bin/false")
     with pytest.raises(ViewerError, match="exited with status 1"):
         meshcat_server.start_meshcat()
+
+
+_DRAW_AFTER_THE_HELD_IMPORTS = textwrap.dedent("""
+    import sys
+    from sfc_pin.app.cli import build_parser
+    from sfc_pin.app.needs import needs
+    from sfc_pin.stops import import_quietly
+
+    import_quietly(needs(build_parser().parse_args(sys.argv[2:])))
+    def compiled():
+        return {n for n, m in list(sys.modules.items())
+                if str(getattr(m, "__file__", "")).endswith((".so", ".pyd"))}
+    before = compiled()
+    from sfc_pin.viz.plots import pyplot
+    plt = pyplot()
+    fig, (ax, low) = plt.subplots(2, 1, layout="constrained")
+    ax.plot([0.0, 1.0], [0.0, 1.0], label="a")
+    ax.legend()
+    ax.set_title("x [deg]")
+    low.semilogy([1.0, 2.0], [1.0, 10.0])
+    fig.savefig(sys.argv[1])
+    plt.close(fig)
+    print(sorted(compiled() - before))
+""")
+
+
+@pytest.mark.parametrize("command", [["reproduce"], ["campaign", "--example", "arm-payload"],
+                                     ["identify", "cicese_arm2"],
+                                     ["track", "cicese_arm2", "--plot", "t.png"],
+                                     ["check", "paper", "--plot", "b.png"]])
+def test_drawing_starts_no_compiled_module_after_the_held_imports(tmp_path, command):
+    """A command that draws imports matplotlib's compiled parts while stops are held: drawing
+    a figure afterwards starts no compiled module. (A SIGTERM that arrived while the Agg
+    backend's started at the first figure came out as its ImportError "initialization
+    failed", a traceback and status 1, from `reproduce`.)"""
+    proc = subprocess.run([sys.executable, "-c", _DRAW_AFTER_THE_HELD_IMPORTS,
+                           str(tmp_path / "f.png"), *command],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]", proc.stdout
+    assert (tmp_path / "f.png").stat().st_size > 0

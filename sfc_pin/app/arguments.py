@@ -31,6 +31,7 @@ __all__ = [
 ]
 
 
+
 #: What ``--quiet`` means on every command.
 QUIET_HELP = "print nothing but warnings and errors"
 

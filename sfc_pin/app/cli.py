@@ -26,6 +26,7 @@ import warnings
 from collections.abc import Sequence
 from typing import TextIO
 
+from sfc_pin.app.needs import needs
 from sfc_pin.errors import SfcPinError
 from sfc_pin.stops import Terminated, handled_stops, held_stops, import_quietly
 
@@ -36,17 +37,6 @@ EXIT_BAD_INPUT = 2
 #: Exit status when standard output was closed by its reader: 128 + SIGPIPE.
 EXIT_BROKEN_PIPE = 128 + 13
 
-#: Modules an option calls for when it is given (an option name, or ``name=value``).
-OPTION_NEEDS: dict[str, tuple[str, ...]] = {
-    "plot": ("sfc_pin.viz.plots", "matplotlib"),
-    "meshcat": ("sfc_pin.viz.viewer", "meshcat", "trimesh"),
-    "html": ("sfc_pin.viz.viewer", "meshcat", "trimesh"),
-    "plant=mujoco": ("sfc_pin.simulation.mujoco_plant", "mujoco"),
-    "waypoints": ("sfc_pin.model.waypoints", "ruckig"),
-    "cartesian": ("sfc_pin.model.cartesian", "pink", "qpsolvers"),
-    "engine=dask": ("distributed",),
-    "scheduler": ("distributed",),
-}
 
 
 def _one_line(message: Warning | str, category: type[Warning], filename: str, lineno: int,
@@ -77,18 +67,6 @@ def version_text() -> str:
     from sfc_pin.kernels import describe
 
     return f"sfc-pin {__version__}, hot path: {describe()}"
-
-
-def needs(args: argparse.Namespace) -> list[str]:
-    """The modules the command ``args`` will import: its own (``NEEDS`` of its module) and
-    those its options call for (:data:`OPTION_NEEDS`)."""
-    given = vars(args)
-    modules = list(given.get("needs", ()))
-    for option, names in OPTION_NEEDS.items():
-        name, _, value = option.partition("=")
-        if given.get(name) not in (None, False, "") and (not value or given[name] == value):
-            modules.extend(names)
-    return modules
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from sfc_pin.app.arguments import add_quiet, count
+from sfc_pin.app.needs import DRAWING
 from sfc_pin.errors import CampaignError
 
 __all__ = ["EPILOG", "add_parser", "example_names", "example_path", "run"]
@@ -48,8 +49,7 @@ def example_path(name: str) -> Path:
 
 
 #: Modules ``run`` imports, optional ones included: imported before it runs.
-NEEDS = ("sfc_pin.campaign.folder", "sfc_pin.campaign.summary", "sfc_pin.viz.plots",
-         "matplotlib", "tqdm")
+NEEDS = ("sfc_pin.campaign.folder", "sfc_pin.campaign.summary", *DRAWING, "tqdm")
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:

@@ -16,6 +16,7 @@ from sfc_pin.app.arguments import (
     positive,
     warn,
 )
+from sfc_pin.app.needs import DRAWING
 from sfc_pin.control.registry import controller_names
 
 __all__ = ["EPILOG", "NEEDS", "add_parser", "run"]
@@ -36,7 +37,7 @@ SHARED_OPTIONS = ("--encoder", "--extra-friction")
 
 #: Modules ``run`` imports, optional ones included: imported before it runs.
 NEEDS = ("sfc_pin.identify.pipeline", "sfc_pin.identify.files", "sfc_pin.identify.plot",
-         "matplotlib")
+         *DRAWING)
 
 
 def add_parser(sub: Any) -> None:

@@ -13,6 +13,7 @@ from sfc_pin.app.arguments import (
     imperfections_from_args,
     warn,
 )
+from sfc_pin.app.needs import DRAWING
 from sfc_pin.simulation.plants import plant_names
 
 __all__ = ["PAPER_FIGURES", "add_parser", "run"]
@@ -65,7 +66,7 @@ LYAPUNOV_CAPTION = ("V of eq. (5) along the SFC's runs. On the ideal closed loop
 
 
 #: Modules ``run`` imports, optional ones included: imported before it runs.
-NEEDS = ("sfc_pin.runs.paper", "sfc_pin.app.comparison", "sfc_pin.viz.plots", "matplotlib")
+NEEDS = ("sfc_pin.runs.paper", "sfc_pin.app.comparison", *DRAWING)
 
 
 def add_parser(sub: Any) -> None:

@@ -1,0 +1,41 @@
+"""What a command imports before stop signals are raised (:mod:`sfc_pin.stops`): its own
+modules (``NEEDS`` of its module) and those its options call for. Held imports: a stop that
+arrives during them is raised once they are over, never from inside a library's import."""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["DRAWING", "OPTION_NEEDS", "needs"]
+
+#: What drawing a figure imports, for a command that draws to import before stop signals are
+#: raised (:mod:`sfc_pin.stops`): pyplot pulls in the compiled parts of matplotlib, and the
+#: Agg backend its own. A stop that arrives while a compiled module starts (one that imports
+#: NumPy, as matplotlib's do) becomes that import's "initialization failed", a traceback
+#: instead of the stop, when the backend is left to load at the first figure.
+DRAWING = ("sfc_pin.viz.plots", "matplotlib", "matplotlib.pyplot",
+           "matplotlib.backends.backend_agg")
+
+#: Modules an option calls for when it is given (an option name, or ``name=value``).
+OPTION_NEEDS: dict[str, tuple[str, ...]] = {
+    "plot": DRAWING,
+    "meshcat": ("sfc_pin.viz.viewer", "meshcat", "trimesh"),
+    "html": ("sfc_pin.viz.viewer", "meshcat", "trimesh"),
+    "plant=mujoco": ("sfc_pin.simulation.mujoco_plant", "mujoco"),
+    "waypoints": ("sfc_pin.model.waypoints", "ruckig"),
+    "cartesian": ("sfc_pin.model.cartesian", "pink", "qpsolvers"),
+    "engine=dask": ("distributed",),
+    "scheduler": ("distributed",),
+}
+
+
+def needs(args: argparse.Namespace) -> list[str]:
+    """The modules the command ``args`` will import: its own (``NEEDS`` of its module) and
+    those its options call for (:data:`OPTION_NEEDS`)."""
+    given = vars(args)
+    modules = list(given.get("needs", ()))
+    for option, names in OPTION_NEEDS.items():
+        name, _, value = option.partition("=")
+        if given.get(name) not in (None, False, "") and (not value or given[name] == value):
+            modules.extend(names)
+    return modules
