@@ -1,65 +1,26 @@
 """Adaptive tracking laws: an unknown payload at a frame (its mass, and its centre of mass if
-asked) and each joint's friction, estimated online
-(:mod:`sfc_pin.control.parameter_estimate` holds the parameters, their gains and bounds).
+asked) and each joint's friction, estimated online (:mod:`sfc_pin.control.parameter_estimate`
+holds the parameters, their gains, bounds and noise rules).
 
-The laws are built on the NOMINAL robot; the plant may carry a point mass ``m`` [kg] at one
-frame (:func:`sfc_pin.model.mismatch.with_payload`). Rigid-body dynamics are linear in that
-mass: with ``J(q)`` the frame's linear Jacobian in LOCAL_WORLD_ALIGNED axes (3 x nv, [m/rad]
-or dimensionless for a prismatic joint), ``dJ = dJ/dt`` evaluated at ``(q, v)`` and ``g0``
-the gravity vector (``model.gravity.linear``, [m/s^2]),
+- :class:`AdaptiveComputedTorqueController` (``ctc-adaptive``): Slotine and Li's law;
+- :class:`AdaptiveSFCController` (``sfc-adaptive``): the paper's law (2) on the model with the
+  estimated payload, and a certainty-equivalence update of the estimate.
 
-    M_p = M + m J'J,   C_p(q, v) = C(q, v) + m J' dJ,   g_p = g - m J' g0,
+Both are built on the NOMINAL robot (the plant may carry a point mass at one frame,
+:func:`sfc_pin.model.mismatch.with_payload`), integrate the estimate once per control sample
+(explicit Euler over the period given to :meth:`reset`) and project it onto its bounded set
+(``mass_bounds``, the friction's bounds, the centre of mass's radius). Neither knows the
+actuator clip: by default the estimate is frozen at a sample whose commanded torque exceeds
+the effort limit on some joint; ``freeze_when_saturated=False`` updates regardless. Told a
+sensor ``noise`` (:class:`sfc_pin.control.noise.SensorNoise`), they size a dead zone, a
+leakage and lower gains from it; without noise all are off.
 
-and ``C`` here is the Christoffel matrix (Pinocchio's ``computeCoriolisMatrix`` is that one),
-so ``d/dt M_p - 2 C_p`` is skew. The payload's Slotine-Li regressor is
-
-    Y(q, v, v_r, a_r) = J' (J a_r + dJ v_r - g0)   [N m / kg] (or [N / kg]),
-
-with ``M_p a_r + C_p v_r + g_p = M a_r + C v_r + g + m Y`` exactly; at ``v_r = v`` and
-``a_r = a`` it is the torque a unit point mass adds to RNEA.
-
-- :class:`AdaptiveComputedTorqueController` (``ctc-adaptive``): Slotine and Li's adaptive
-  law for that one parameter; its Lyapunov function decreases along every solution
-  (proof in the class docstring);
-- :class:`AdaptiveSFCController` (``sfc-adaptive``): the paper's law (2) on the model with
-  the estimated payload, and a certainty-equivalence update of the estimate; what is and is
-  not proven is stated in the class docstring.
-
-Both integrate the estimate once per control sample (explicit Euler over the sample period
-given to :meth:`reset`) and project it onto its bounded set (``mass_bounds``, the friction's
-bounds, the centre of mass's radius). Neither knows the actuator
-clip: by default the estimate is frozen at a sample whose commanded torque exceeds the
-model's effort limit on some joint (the derivation assumes the torque is applied);
-``freeze_when_saturated=False`` updates regardless.
-
-Under measurement noise (the law told ``noise``, a
-:class:`sfc_pin.control.noise.SensorNoise`: the sensor's quantisation step [rad], sample
-period [s] and the steady-state errors they leave): ``dead_zone`` [rad/s] stops the update
-while ``|s|`` is below it, by default :data:`DEAD_ZONE_SIGMAS` times the noise's share of
-``|s|`` (:func:`noise_dead_zone`); ``leakage`` [1/s] adds ``-leakage (m_hat - initial_mass)``
-to the update (sigma-modification), by default :data:`LEAKAGE_SHARE` of the adaptation rate;
-and the default gains are divided by ``1 + sigma_s / NOISE_HALF_GAIN`` (``ctc-adaptive``) or
-by ``1 + (sigma_s / SFC_NOISE_HALF_GAIN)^4`` (``sfc-adaptive``, whose estimates the coarser
-noise otherwise ran from bound to bound) (:func:`noise_gain_factor`); ``ctc-adaptive``'s
-default Lambda and kd are lowered by :func:`noise_rate_factor` (its feedback passes the
-velocity noise to the torque). Without noise all are as before (0, 0, the noiseless gains
-and rates).
-
-What is proven: the projection keeps ``m_hat`` within ``mass_bounds`` whatever the noise;
-for ``ctc-adaptive`` with a bounded disturbance ``d`` in the torque (noise, friction) and the
-dead zone or the leakage on, ``V`` of the class docstring satisfies ``V' <= -kd s'Ms + |s||d|
-- leakage m~ (m_hat - m0) / gamma``, so ``s`` and ``m~`` are uniformly ultimately bounded
-(Ioannou and Sun, Robust Adaptive Control, ch. 8), with a bound that grows with ``|d|``. Not
-proven: that the estimate converges to the payload under noise (the regressor uses the
-measured velocity, so noise correlated with ``s`` biases it: measured +4 to +9 % at 4096
-counts), anything for ``sfc-adaptive`` beyond the projection's bound, the sampled and clipped
-loop.
-
-Default adaptation gain: ``gamma = None`` picks ``gamma`` [kg s^2 / m^2] so that the estimate
-error decays at about :data:`DEFAULT_ADAPTATION_RATE` (``ctc-adaptive``) or
-:data:`DEFAULT_SFC_ADAPTATION_RATE` (``sfc-adaptive``) [1/s] under gravity alone (see
-:func:`adaptation_gain`), which makes the default independent of the robot's size: the same
-defaults serve the UR5, the Panda and the package's arm.
+Proven: the projection keeps the estimate within its bounds whatever the noise; for
+``ctc-adaptive`` with a bounded torque disturbance (noise, friction) and the dead zone or the
+leakage on, ``s`` and the estimate error are uniformly ultimately bounded. Not proven: that
+the estimate converges to the payload under noise, anything for ``sfc-adaptive`` beyond the
+projection's bound, the sampled and clipped loop. Derivations and proofs:
+docs/control.md#adaptive-laws.
 """
 
 from __future__ import annotations
@@ -107,19 +68,15 @@ DEFAULT_LAMBDA = DEFAULT_OMEGA
 #: Default damping rate of ``ctc-adaptive`` [1/s]: ``K_D(q) = kd M(q)`` [N m s/rad].
 DEFAULT_KD = DEFAULT_OMEGA
 #: The sliding-variable noise [rad/s] (:func:`sliding_noise` at the default Lambda) at which
-#: ``ctc-adaptive``'s default Lambda and kd are halved (:func:`noise_rate_factor`). Its
-#: feedback passes the measured velocity's noise to the torque as ``M(q) (Lambda + kd)
-#: sigma_v``: at 1024 counts with the payload known (no adaptation) the defaults saturated the
-#: Panda's light wrist 12.9 % of the samples and the UR5 7.2 %; Lambda = kd = 15 1/s brought
-#: both to 1.1 % within 0.8 deg.
+#: ``ctc-adaptive``'s default Lambda and kd are halved (:func:`noise_rate_factor`; why:
+#: docs/control.md#noise-rules).
 NOISE_HALF_RATE = 0.32
 
 
 def noise_rate_factor(noise: SensorNoise | None, nv: int) -> float:
     """What ``ctc-adaptive``'s default Lambda and kd [1/s] are multiplied by under
     measurement noise: ``1 / (1 + (sigma_s / NOISE_HALF_RATE)^4)``, ``sigma_s`` [rad/s] the
-    :func:`sliding_noise` at the default Lambda over ``nv`` joints; 1 without noise (0.92 to
-    0.94 at 4096 counts on the UR5 and the Panda, 0.40 to 0.48 at 1024)."""
+    :func:`sliding_noise` at the default Lambda over ``nv`` joints; 1 without noise."""
     if noise is None:
         return 1.0
     sigma = sliding_noise(noise, np.full(nv, DEFAULT_LAMBDA))
@@ -127,20 +84,18 @@ def noise_rate_factor(noise: SensorNoise | None, nv: int) -> float:
 
 
 #: Rate [1/s] at which ``ctc-adaptive``'s default gain makes the estimate error decay under
-#: gravity alone (:func:`adaptation_gain`; measured 1.6 1/s on the Panda with 3 kg).
+#: gravity alone (:func:`adaptation_gain`).
 DEFAULT_ADAPTATION_RATE = 2.0
-#: The same for ``sfc-adaptive`` [1/s]. Its payload error acts through the TRUE inverse
-#: inertia (``e'' = -Phi - M_p^-1 Y m~``), which the payload itself lowers along ``J``, so its
-#: actual rate is below this one (about a quarter with 3 kg on the Panda, measured 0.5 1/s
-#: when asked for 2); 6 brings it near ``ctc-adaptive``'s.
+#: The same for ``sfc-adaptive`` [1/s], whose actual rate is below the one asked
+#: (docs/control.md#adaptation-gains).
 DEFAULT_SFC_ADAPTATION_RATE = 6.0
 
 
 def payload_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayLike,
                       v_r: npt.ArrayLike, a_r: npt.ArrayLike) -> np.ndarray:
     """The payload's Slotine-Li regressor ``J' (J a_r + dJ(q, v) v_r - g0)`` [N m / kg], size
-    nv, from the frame's Jacobian and its time variation (NumPy reference of the laws' fast
-    path; a new Pinocchio data each call).
+    nv: ``J`` the frame's linear Jacobian (LOCAL_WORLD_ALIGNED), ``g0`` the gravity [m/s^2]
+    (docs/control.md#payload-regressor). NumPy reference of the laws' fast path.
 
     Args:
         robot: The nominal robot.
@@ -168,14 +123,12 @@ def estimate_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayL
                        estimate_com: bool = False, estimate_friction: bool = True,
                        width: float = FRICTION_SIGN_VELOCITY,
                        w: npt.ArrayLike | None = None) -> np.ndarray:
-    """The regressor of the adaptive laws' parameters, shape (nv, P): the
-    payload's columns ``M_k a_r + C_k(q, v) v_r + g_k`` (CRBA, Pinocchio's Coriolis matrix
-    and gravity of a model holding only column k's parameters, linearised at ``com`` [m],
-    :func:`sfc_pin.control.parameter_estimate.column_parameters`; mass [N m / kg], then the
-    first moments [N m / (kg m)]), then per joint ``w_j e_j`` and ``tanh(w_j / width) e_j``
-    (friction [N m per N m s/rad] and [1]) at the friction's velocity ``w`` (the laws give
-    the desired velocity; default ``v_r``). The NumPy reference of the laws' fast path; new
-    Pinocchio data each call.
+    """The regressor of the adaptive laws' parameters, shape (nv, P): the payload's columns
+    ``M_k a_r + C_k(q, v) v_r + g_k`` of a model holding only column k's parameters,
+    linearised at ``com`` [m] (:func:`sfc_pin.control.parameter_estimate.column_parameters`;
+    mass [N m / kg], then the first moments [N m / (kg m)]), then per joint ``w_j e_j`` and
+    ``tanh(w_j / width) e_j`` at the friction's velocity ``w``. NumPy reference of the laws'
+    fast path.
 
     Args:
         robot: The nominal robot.
@@ -261,49 +214,17 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
         theta_hat' = Gamma Y(q, v, v_r, a_r)' s   (projected onto the bounded set),
 
     ``M, C, g`` the nominal model's (``C`` Christoffel), ``Y`` the regressor of the estimated
-    parameters (:mod:`sfc_pin.control.parameter_estimate`: the payload's mass, its first
-    moments if asked, each joint's viscous and Coulomb friction at the desired velocity
-    ``v_d``) and
-    ``K_D(q) = kd M(q)``: the damping scales with the robot's inertia, so one default fits
-    any robot, and in the error it is the PD outer loop ``a_d + kd Lambda e + (kd + Lambda)
-    e'`` (:meth:`feedback`).
+    parameters (:mod:`sfc_pin.control.parameter_estimate`; the friction's columns at the
+    desired velocity ``v_d``) and ``K_D(q) = kd M(q)``; in the error it is the PD outer loop
+    ``a_d + kd Lambda e + (kd + Lambda) e'`` (:meth:`feedback`).
 
-    Proof (the mismatch within the estimated parameters: a point payload, and a friction
-    ``F(v) = fv v + fc tanh(v / width)``; the torque applied as computed, continuous time).
-    The plant obeys ``M_p q'' + C_p v + g_p + F(v) = tau``; since ``v = v_r - s`` and
-    ``q'' = a_r - s'``, ``M_p s' = -Y theta~ - C_p s - K_D s + d`` with ``theta~ = theta_hat
-    - theta`` and ``d = F(v) - F(v_d)``, the friction's columns taken at the desired velocity
-    (noise-free, and a stuck joint is still pushed the way it should go). For
-    ``V = 1/2 s' M_p s + theta~' Gamma^-1 theta~ / 2``,
-    ``V' = -s' K_D s + s'd + theta~' (Gamma^-1 theta_hat' - Y's) = -kd s' M s + s'd``.
-    Without friction in the plant ``d = 0`` and ``V' = -kd s' M s <= 0``; with it ``d`` is
-    bounded (``|d_j| <= fv_j |e'_j| + 2 fc_j``) and vanishes with ``e'`` away from velocity
-    reversals, so ``s`` is ultimately bounded, not proven to vanish; columns at
-    ``v_r = v_d + Lambda e`` would make ``s'd`` dissipative, but ``Lambda e`` carries the
-    position noise into the columns, which then correlate with ``s`` and drive the estimates
-    up
-    (skew ``d/dt M_p - 2 C_p``; the update cancels the cross term: with s = e' + Lambda e
-    defined from ``e = q_d - q`` the sign is ``+Gamma Y's``, the textbook ``-Gamma Y's``
-    being for ``s`` built from ``q - q_d``). So ``s``, ``theta~`` stay bounded, ``s -> 0``
-    (Barbalat, bounded desired motion) and then ``e -> 0``; the estimate converges where the
-    motion excites ``Y`` (gravity alone excites the mass wherever ``J' g0 != 0``; the friction
-    needs motion). The projection (a box for the mass and the friction, diagonal ``Gamma``)
-    keeps ``V'`` <= 0 when the truth lies within the bounds; the moments' radial scaling is a
-    map into the set, not an orthogonal projection. The first moments enter through columns
-    linearised at the estimate's centre of mass (:data:`COM_RELINEARISE`), exact there and not
-    covered by the proof elsewhere. The plant's dry friction is a sign with stick and slip,
-    not ``tanh``: the difference is a bounded disturbance. Sampled at 1 ms, ``V`` still
-    decreases up to a small discretisation error (``tests/test_adaptive.py``).
-
-    Fast path: ``C(q, v) w`` with the Christoffel ``C`` is symmetric bilinear in ``(v, w)``,
-    so ``M a_r + C(v) v_r + g = 2 RNEA(q, v + v_r/8, a_r/2) - RNEA(q, sqrt 2 (v - v_r/8), 0)``
-    (exactly; ``K_D s`` is folded into the first acceleration), and the same two
-    evaluations of a model whose only inertial parameters are a payload column's give that
-    column. The RNEA run in ONE Pinocchio call on a model stacking copies of the robot
-    (nominal, the p columns, nominal, -1/2 times the p columns, so that ``Y_k = 2 RNEA_B_k +
-    2 RNEA_D_k``); one kernel call writes its inputs, one more gives ``tau`` and ``Y's`` from
-    its result and a third updates the estimate (:mod:`sfc_pin.control.payload_terms`). The
-    friction columns need no RNEA.
+    Proven (a payload-only mismatch, the torque applied as computed, continuous time):
+    ``V = 1/2 s' M_p s + theta~' Gamma^-1 theta~ / 2`` has ``V' = -kd s' M s + s'd`` with
+    ``d`` the plant friction's difference from its estimate's form, so ``s -> 0`` without
+    friction and ``s`` ultimately bounded with it; with noise and the dead zone or the
+    leakage on, ``s`` and ``theta~`` are uniformly ultimately bounded. Not proven: convergence
+    of the estimate under noise, the sampled and clipped loop. Proof and the fast path (one
+    RNEA call on stacked copies of the robot): docs/control.md#ctc-adaptive.
 
     Args:
         robot: The nominal robot model (no payload).
@@ -315,8 +236,8 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
             (None: as ``lam``; an array of equal values is accepted, not different ones: ``K_D``
             must stay symmetric positive definite).
         gamma: Adaptation gain of the mass [kg s^2 / m^2], >= 0 (0: a fixed mass); None for
-            :func:`adaptation_gain` with stiffness ``kd``. The moments' and the friction's
-            gains are automatic (:attr:`gains`).
+            :func:`adaptation_gain` with stiffness ``kd``. The other gains are automatic
+            (:attr:`gains`).
         mass_bounds: (low, high) [kg] the mass estimate is projected onto; default
             (0, the robot's total mass).
         initial_mass: Mass estimate at the start of a run [kg], within the bounds.
@@ -368,6 +289,7 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
                                             nominal,
                                             *_column_models(robot, self._fid, columns, -0.5)])
         self._stack_data = self._stack.createData()
+        self._column_slots = [(self._stack, 1, 1.0), (self._stack, p + 2, -0.5)]
         #: Whether e = q_d - q (every joint's configuration is its coordinate: nq = nv).
         self._euclidean = nq == n
         copies = 2 * (p + 1)
@@ -388,16 +310,6 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
         return cls(robot, frame=options.frame, noise=options.noise,
                    estimate_friction=options.estimate_friction,
                    estimate_com=options.estimate_com)
-
-    def _set_columns(self) -> None:
-        """The copies B_k and D_k of the stacked model get the payload's columns at the
-        current linearisation."""
-        model, p = self.model, self._p
-        parent = model.frames[self._fid].parentJoint
-        for k, params in enumerate(self._columns()):
-            for copy, scale in ((1 + k, 1.0), (p + 2 + k, -0.5)):
-                jid = copy * (model.njoints - 1) + parent
-                self._stack.inertias[jid] = column_inertia(self.robot, self._fid, scale * params)
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """``kd Lambda e + (kd + Lambda) e'`` [rad/s^2]: the outer loop of the law, exact
@@ -452,25 +364,11 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
     (``initial_mass = m``, ``gamma = 0``, no friction estimated) the torque IS the paper's law
     on the true robot.
 
-    What is proven and what is not:
-
-    - proven (the paper): with the model exact, ``V(e, e')`` of eq. (5)
-      (:class:`sfc_pin.fuzzy.lyapunov.LyapunovFunction`) decreases along the closed loop and
-      the errors converge to zero; that covers this law with ``theta_hat = theta``;
-    - the adaptive part is a certainty-equivalence extension, not covered by a proof. The
-      closed loop is ``e'' = -Phi(e, e') - M_p^-1 Y theta~``. Inside the innermost cell
-      ``Phi`` is the PD ``Kp e + Kv e'``, and per joint
-      ``s = H(p) [-(M_p^-1 Y theta~)_j]`` with ``H(p) = (p + Lambda) / (p^2 + Kv p + Kp)``,
-      strictly positive real for ``0 < Lambda < Kv`` (hence ``Kv / 2``; for a critically
-      damped joint it is the double root, ``s' + Lambda s = -(M_p^-1 Y theta~)_j``). When
-      every joint has the same ``H`` and ``q`` varies slowly,
-      ``theta~' ~ -Gamma H(p)[Y' M_p^-1 Y theta~]`` with ``Y' M_p^-1 Y >= 0``: a positive real
-      loop, so the estimate converges where ``Y`` is excited (the sign ``+Gamma`` is the one
-      that makes it so with ``e = q_d - q``). Outside the cell (``Phi`` saturates, the loop
-      gain is no longer ``Kp``) the argument is void and ``sat`` bounds the update instead:
-      without it a large start error on the UR5 drove the estimate from bound to bound.
-      Joints with different ``H``, fast motion or clipped torques are not covered either;
-      ``tests/test_adaptive.py`` measures ``V`` of eq. (5) along runs instead of claiming it.
+    Proven (the paper): with the model exact, ``V(e, e')`` of eq. (5) decreases and the
+    errors converge to zero, which covers this law with ``theta_hat = theta``. The adaptive
+    part is a certainty-equivalence extension, not covered by a proof: inside the bank's
+    innermost cell, with one ``H`` for every joint and slow motion, it is a positive real
+    loop; outside it ``sat`` only bounds the update. Argument: docs/control.md#sfc-adaptive.
 
     Args:
         robot: The nominal robot model (no payload).
@@ -514,6 +412,7 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
         self._unit_model = _stacked(self.model, _column_models(robot, self._fid,
                                                                self._columns()))
         self._unit_data = self._unit_model.createData()
+        self._column_slots = [(self._unit_model, 0, 1.0)]
         self._tiled = (np.empty((p, nq)), np.empty((p, n)), np.empty((p, n)))
         #: The bound of sat(s) per joint [rad/s]: s at the corner of the innermost cell.
         self.sliding_bound = np.array([pt.error_rate[0] for pt in bank.partitions]) \
@@ -535,15 +434,6 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
         return cls(robot, bank, frame=options.frame, noise=options.noise,
                    estimate_friction=options.estimate_friction,
                    estimate_com=options.estimate_com)
-
-    def _set_columns(self) -> None:
-        """The stacked column models get the payload's columns at the current
-        linearisation."""
-        model = self.model
-        parent = model.frames[self._fid].parentJoint
-        for k, params in enumerate(self._columns()):
-            jid = k * (model.njoints - 1) + parent
-            self._unit_model.inertias[jid] = column_inertia(self.robot, self._fid, params)
 
     def _column_torques(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """The payload's columns' RNEA at ``(q, v, a)``, stacked (size p nv)."""

@@ -1,33 +1,23 @@
 """What the adaptive laws estimate, and the rules they estimate it by.
 
-The parameter vector is ``theta = [payload (p), fv (n), fc (n)]``:
+The parameter vector is ``theta = [payload (p), fv (n), fc (n)]``: the payload's mass ``m``
+[kg] (p = 1), or its mass and first moments ``h = m c`` [kg m] in the frame's axes (p = 4,
+``estimate_com=True``, the body a point mass at ``c``), then each joint's viscous ``fv``
+[N m s/rad] and Coulomb ``fc`` [N m] friction (``N s/m`` and ``N`` on a prismatic joint;
+``estimate_friction=True``, the default), the friction torque taken as
+``fv v + fc tanh(v / width)`` at the desired velocity ``v_d``. The payload's columns are
+linearised at the estimate's centre of mass, relinearised when it moves more than
+:data:`COM_RELINEARISE`; each is the RNEA of a model whose only inertial parameters are the
+column's (:func:`column_parameters`).
 
-- the payload at a frame: its mass ``m`` [kg] (p = 1), or its mass and first moments
-  ``h = m c`` [kg m] in the frame's axes (p = 4, ``estimate_com=True``), the body taken as a
-  point mass at ``c``, so that its inertia about the frame's origin is
-  ``m (|c|^2 I - c c')`` (4 of a rigid body's 10 inertial parameters, the other 6 tied to
-  them);
-- each joint's viscous ``fv`` [N m s/rad] and Coulomb ``fc`` [N m] friction (``N s/m`` and
-  ``N`` on a prismatic joint), the friction torque taken as ``fv v + fc tanh(v / width)``
-  and its columns evaluated at the desired velocity ``v_d`` (noise-free; a joint held by
-  its dry friction is still pushed the way the motion goes) (``estimate_friction=True``, the
-  default).
-
-The torque of the payload is linear in ``(m, h)`` only for a fixed ``c``: the laws use the
-payload's columns linearised at ``c_l``, the centre of mass of the estimate when it last moved
-more than :data:`COM_RELINEARISE` from it (``Y(c_l) theta`` is then the point mass's exact
-torque at ``c = c_l``, and within ``m |c - c_l|^2`` of inertia otherwise). Each column is
-the RNEA of a model whose only inertial parameters are the column's
-(:func:`column_parameters`).
-
-The rules, for every parameter alike: the adaptation gains (:func:`adaptation_gain`,
-:func:`moment_gain`, :func:`friction_gains`) make each error decay at about the law's rate
-under gravity (the payload) or in motion (friction); under measurement noise the dead zone,
-the leakage towards the initial values and the gain reduction of :func:`noise_dead_zone`,
-:data:`LEAKAGE_SHARE` and :func:`noise_gain_factor`, and for each joint's friction a dead
-zone of its own ``s_j`` (:func:`friction_dead_zone`); after each update the projection onto a
-bounded, physically consistent set: ``mass_bounds``, ``|c| <= com_radius`` (``|h| <=
-com_radius m``) and ``0 <= fv <= fv_max``, ``0 <= fc <= fc_max`` (:func:`friction_bounds`).
+The rules, for every parameter alike: gains that make each error decay at about the law's
+rate (:func:`adaptation_gain`, :func:`moment_gain`, :func:`friction_gains`); under
+measurement noise a dead zone, a leakage towards the initial values and lower gains
+(:func:`noise_dead_zone`, :data:`LEAKAGE_SHARE`, :func:`noise_gain_factor`,
+:func:`friction_dead_zone`); after each update the projection onto a bounded, physically
+consistent set: ``mass_bounds``, ``|c| <= com_radius`` and ``0 <= fv <= fv_max``,
+``0 <= fc <= fc_max`` (:func:`friction_bounds`). Derivations and the measurements behind
+the constants: docs/control.md#estimated-parameters.
 """
 
 from __future__ import annotations
@@ -61,31 +51,18 @@ __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTIO
 #: dead zone spans (:func:`noise_dead_zone`).
 DEAD_ZONE_SIGMAS = 1.0
 #: The leakage rate [1/s] of the estimate towards its initial value as a share of the
-#: adaptation rate, when the law is told a sensor noise: the leak alone biases the converged
-#: estimate by about this share of the truth.
+#: adaptation rate, when the law is told a sensor noise.
 LEAKAGE_SHARE = 0.01
 #: The sliding-variable noise [rad/s] at which ctc-adaptive's automatic gains are halved
-#: (:func:`noise_gain_factor`): 4096 counts at 1 ms leave about 0.16 rad/s on the UR5 and 0.17
-#: on the Panda, 1024 counts 0.33 and 0.36.
+#: (:func:`noise_gain_factor`).
 NOISE_HALF_GAIN = 0.5
-#: The same for sfc-adaptive [rad/s], whose gains fall with the 4th power of the noise
-#: (:data:`SFC_NOISE_GAIN_POWER`).
+#: The same for sfc-adaptive [rad/s], whose gains fall with the 4th power of the noise.
 SFC_NOISE_HALF_GAIN = 0.18
-#: How steeply sfc-adaptive's automatic gains fall with the noise (:func:`noise_gain_factor`,
-#: ``1 / (1 + (sigma_s / SFC_NOISE_HALF_GAIN)^4)``; ctc-adaptive's power is 1). Measured at
-#: 1024 counts (UR5 5 kg, Panda 3 kg): with the power 1 (0.6 of the noiseless gains) the
-#: estimates ran from bound to bound and sfc-adaptive lost both robots, while the payload known
-#: (no adaptation) held them within 0.75 deg; the mass at half that gain and the friction at a
-#: tenth held them too. At 4096 counts the power 4 keeps 0.54 to 0.62 of the noiseless gains
-#: (0.74 to 0.76 with the power 1). ctc-adaptive's Lyapunov bound holds for any gain; with the
-#: power 4 its Panda ran 2.4 deg off at 1024 counts instead of 0.56, so it keeps the power 1.
+#: How steeply sfc-adaptive's automatic gains fall with the noise (:func:`noise_gain_factor`;
+#: ctc-adaptive's power is 1).
 SFC_NOISE_GAIN_POWER = 4.0
 #: How many standard deviations of a joint's sliding-variable noise its friction's dead zone
-#: spans (:func:`friction_dead_zone`): each friction parameter is driven by its own joint's
-#: ``s_j`` alone, and held at its bound 0 a parameter the noise drives both ways only climbs.
-#: Measured at 4096 counts with 1 N m of unknown Coulomb friction: 3 left the estimates up to
-#: 90 % low and the Panda 0.55 deg off, 1 brings every run within 0.26 deg; 0 loses the
-#: Panda under sfc-adaptive at 1024 counts.
+#: spans (:func:`friction_dead_zone`).
 FRICTION_ZONE_SIGMAS = 1.0
 #: Width [rad/s] of the smooth sign ``tanh(v / width)`` of the Coulomb columns without noise.
 FRICTION_SIGN_VELOCITY = 0.01
@@ -96,16 +73,11 @@ FRICTION_SIGN_SIGMAS = 1.0
 FRICTION_BOUND_SHARE = 0.5
 #: The bound [N m] (and [N m s/rad]) of a joint without a finite effort limit.
 FRICTION_BOUND_UNLIMITED = 100.0
-#: The friction's adaptation rate as a share of the law's rate (:func:`friction_gains`):
-#: slower than the payload's, so that the payload's gravity error, which the friction's
-#: columns also fit while a joint moves one way, is taken up by the payload's mass first.
+#: The friction's adaptation rate as a share of the law's rate (:func:`friction_gains`).
 FRICTION_RATE_SHARE = 1.0
 #: The speed [rad/s] the viscous gains are sized for (:func:`friction_gains`).
 FRICTION_VELOCITY_SCALE = 1.0
-#: The first moments' adaptation rate as a multiple of the law's (:func:`moment_gain`): the
-#: averaged excitation the gain is sized from is dominated by the wrist's small inertia and
-#: understates the shoulders'; measured with ``--payload-com 0,0,0.1``, 5 brings the Panda's
-#: estimate from 57 to 11 mm off in 10 s under sfc-adaptive, 10 makes the UR5's diverge.
+#: The first moments' adaptation rate as a multiple of the law's (:func:`moment_gain`).
 MOMENT_RATE_FACTOR = 5.0
 #: Default bound [m] of the estimated centre of mass's distance from the frame's origin.
 DEFAULT_COM_RADIUS = 0.3
@@ -139,23 +111,42 @@ def _at_start(robot: Robot, fid: int) -> tuple[np.ndarray, np.ndarray, float]:
 def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike,
                     rate: float = 2.0) -> float:
     """The adaptation gain gamma [kg s^2 / m^2] that makes the mass estimate's error decay at
-    about ``rate`` [1/s] under gravity alone.
-
-    Near a slowly varying configuration the closed loops reduce to ``s ~ -M^-1 Y m~ / k``
-    (``k`` [1/s] the loop's stiffness per unit of s: ``kd`` for ``ctc-adaptive``,
-    ``Kp / Lambda`` for ``sfc-adaptive``), so ``m~' ~ -gamma (Y' M^-1 Y / k) m~``. With
-    ``Y ~ -J' g0`` and the gravity direction averaged, ``Y' M^-1 Y ~ |g0|^2 tr(J M^-1 J')/3``,
-    evaluated at the robot's default start (:func:`sfc_pin.model.trajectory.default_start`):
-    ``gamma = rate k / (|g0|^2 tr(J M^-1 J') / 3)`` with ``k`` the mean of ``stiffness``.
+    about ``rate`` [1/s] under gravity alone: ``gamma = rate k / (|g0|^2 tr(J M^-1 J') / 3)``
+    at the robot's default start, ``J`` the frame's linear Jacobian, ``k`` [1/s] the mean of
+    ``stiffness`` (``kd`` for ``ctc-adaptive``, ``Kp / Lambda`` for ``sfc-adaptive``).
+    Derivation: docs/control.md#adaptation-gains.
 
     Raises:
         SettingsError: the frame does not move with the joints (its mass cannot be estimated),
             or a rate or stiffness that is not positive.
     """
+    return _gain(robot, frame, stiffness, rate, angular=False)
+
+
+def moment_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float) -> float:
+    """The adaptation gain of each first moment ``h_i = m c_i`` [kg m] (``h_i'`` [kg m/s] per
+    unit of ``Y_h' s`` [m/s^3]), as :func:`adaptation_gain` with
+    ``(2/9) |g0|^2 tr(J_w M^-1 J_w')`` (``J_w`` the frame's angular Jacobian).
+
+    Raises:
+        SettingsError: the frame does not turn with the joints (no moment can be estimated).
+    """
+    return _gain(robot, frame, stiffness, rate, angular=True)
+
+
+def _gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float,
+          angular: bool) -> float:
+    """:func:`moment_gain` when ``angular``, else :func:`adaptation_gain`."""
     rate = number("rate", rate, low=0, above=True, unit="[1/s]")
     k = _stiffness(stiffness)
     jac, minv, g2 = _at_start(robot, robot.frame_id(frame, moving=True, what="payload frame"))
-    mobility = float(np.trace(jac[:3] @ minv @ jac[:3].T)) / 3.0  # [1/kg]
+    rows = jac[3:] if angular else jac[:3]
+    trace = float(np.trace(rows @ minv @ rows.T))
+    mobility = 2.0 / 9.0 * trace if angular else trace / 3.0  # [1/kg] for the mass
+    if (not mobility > 1e-12 or not g2 > 0) and angular:
+        raise SettingsError(f"frame {frame!r}: it does not turn with the joints of robot "
+                            f"{robot.name!r} (or the model has no gravity), so its centre of "
+                            "mass cannot be estimated", field="estimate_com", value=True)
     if not mobility > 1e-12 or not g2 > 0:
         raise SettingsError(f"frame {frame!r}: it does not move with the joints of robot "
                             f"{robot.name!r} (or the model has no gravity), so the automatic "
@@ -163,34 +154,13 @@ def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike,
     return float(rate * float(np.mean(k)) / (g2 * mobility))
 
 
-def moment_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float) -> float:
-    """The adaptation gain of each first moment ``h_i = m c_i`` [kg m] (``h_i'`` [kg m/s] per
-    unit of ``Y_h' s`` [m/s^3]), as :func:`adaptation_gain` for the mass: the moment's
-    gravity torque is ``J_w' (h x g0)``, whose ``Y' M^-1 Y`` averaged over the directions
-    of ``g0`` and ``h`` is ``(2/9) |g0|^2 tr(J_w M^-1 J_w')`` per component (``J_w`` the
-    frame's angular Jacobian at the default start).
-
-    Raises:
-        SettingsError: the frame does not turn with the joints (no moment can be estimated).
-    """
-    rate = number("rate", rate, low=0, above=True, unit="[1/s]")
-    k = _stiffness(stiffness)
-    jac, minv, g2 = _at_start(robot, robot.frame_id(frame, moving=True, what="payload frame"))
-    mobility = 2.0 / 9.0 * float(np.trace(jac[3:] @ minv @ jac[3:].T))
-    if not mobility > 1e-12 or not g2 > 0:
-        raise SettingsError(f"frame {frame!r}: it does not turn with the joints of robot "
-                            f"{robot.name!r} (or the model has no gravity), so its centre of "
-                            "mass cannot be estimated", field="estimate_com", value=True)
-    return float(rate * float(np.mean(k)) / (g2 * mobility))
-
-
 def friction_gains(robot: Robot, stiffness: npt.ArrayLike,
                    rate: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per joint, the gains of the viscous and the Coulomb estimate: joint j's friction error
-    ``f~`` moves ``s_j`` by ``-(M^-1)_jj w f~ / k_j`` (``w`` its column: ``v_j``, or the
-    smooth sign about 1 in motion), so ``gamma_c = rate k_j / (M^-1)_jj`` [N m/rad] and
-    ``gamma_v = gamma_c / FRICTION_VELOCITY_SCALE^2`` [N m s^2/rad^3], ``M^-1`` at the
-    default start, ``k_j`` [1/s] the joint's stiffness (one value for all, or one per joint)."""
+    """Per joint, the gains of the viscous [N m s^2/rad^3] and the Coulomb [N m/rad]
+    estimate: ``gamma_c = rate k_j / (M^-1)_jj`` at the default start and
+    ``gamma_v = gamma_c / FRICTION_VELOCITY_SCALE^2``, ``rate`` [1/s], ``k_j`` [1/s] the
+    joint's stiffness (one value for all, or one per joint). Derivation:
+    docs/control.md#adaptation-gains."""
     rate = number("rate", rate, low=0, above=True, unit="[1/s]")
     k = np.broadcast_to(_stiffness(stiffness), (robot.nv,))
     model = robot.model
@@ -229,9 +199,8 @@ def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike,
                       half: float = NOISE_HALF_GAIN, power: float = 1.0) -> float:
     """What the automatic adaptation gains are multiplied by under measurement noise,
     ``1 / (1 + (sigma_s / half)^power)`` with ``sigma_s`` [rad/s] the :func:`sliding_noise`
-    and ``half`` [rad/s] the noise that halves them (1 without noise): the noisier ``s``, the
-    slower the estimate, so that the noise it integrates moves it less. ctc-adaptive uses
-    the defaults, sfc-adaptive :data:`SFC_NOISE_HALF_GAIN` and :data:`SFC_NOISE_GAIN_POWER`."""
+    and ``half`` [rad/s] the noise that halves them (1 without noise). ctc-adaptive uses the
+    defaults, sfc-adaptive :data:`SFC_NOISE_HALF_GAIN` and :data:`SFC_NOISE_GAIN_POWER`."""
     if noise is None:
         return 1.0
     return 1.0 / (1.0 + (sliding_noise(noise, lam) / half) ** power)
@@ -263,14 +232,9 @@ def _vech(s: np.ndarray) -> np.ndarray:
 def column_parameters(c: npt.ArrayLike, p: int) -> np.ndarray:
     """The payload's regressor columns as dynamic parameters (Pinocchio's order: mass [kg],
     first moments [kg m], inertia about the frame's origin [kg m^2]; frame axes), shape
-    (p, 10), linearised at the centre of mass ``c`` [m].
-
-    Column 0 is ``d pi / d m`` at fixed ``h``: ``(1, 0, -(|c|^2 I - c c'))``; for p = 4,
-    column k is ``d pi / d h_k`` PLUS column 0 (Pinocchio's inertias hold no first moment
-    without a mass): ``(1, e_k, -(|c|^2 I - c c') + 2 c_k I - (e_k c' + c e_k'))``, with
-    ``pi(m, h) = (m, h, (|h|^2 I - h h') / m)`` the point mass's parameters. Since ``pi`` is
-    homogeneous of degree 1, ``sum_k theta_k (column_k - column_0 for k >= 1) = pi(theta)``
-    at ``c = h / m``.
+    (p, 10), linearised at the centre of mass ``c`` [m]: column 0 the mass's, columns 1-3
+    (p = 4) each first moment's plus column 0's. Derivation:
+    docs/control.md#estimated-parameters.
     """
     cl = np.asarray(c, dtype=float)
     base = -((cl @ cl) * np.eye(3) - np.outer(cl, cl))
@@ -326,8 +290,8 @@ class ParameterEstimator:
     """State and rules shared by the adaptive laws (a mixin of a TrackingController): the
     frame, the gains, the bounds, the estimate ``theta`` and its per-sample history.
 
-    Subclasses call :meth:`_init_estimate` and, for a centre of mass, define
-    :meth:`_set_columns` (the models holding the payload's columns)."""
+    Subclasses call :meth:`_init_estimate` and, for a centre of mass, list in
+    ``_column_slots`` the models holding the payload's columns (:meth:`_set_columns`)."""
 
     robot: Robot
     model: pin.Model
@@ -420,6 +384,7 @@ class ParameterEstimator:
         #: The estimate the next sample uses (written in place by the estimator handle).
         self._theta = self._theta0.copy()
         self._com_lin = np.zeros(3)
+        self._column_slots: list[tuple[pin.Model, int, float]] = []
         self._estimator: Any = None
         self._estimator_args: tuple[Any, ...] = ()
 
@@ -449,7 +414,13 @@ class ParameterEstimator:
         return column_parameters(self._com_lin, self._p)
 
     def _set_columns(self) -> None:
-        """Give the models holding the payload's columns their inertias (subclasses)."""
+        """The models holding the payload's columns (:attr:`_column_slots`: a model, the copy
+        of column 0, the scale) get them at the current linearisation."""
+        parent = self.model.frames[self._fid].parentJoint
+        for k, params in enumerate(self._columns()):
+            for stack, first, scale in self._column_slots:
+                jid = (first + k) * (self.model.njoints - 1) + parent
+                stack.inertias[jid] = column_inertia(self.robot, self._fid, scale * params)
 
     def reset(self, dt: float) -> None:
         """Start a run sampled every ``dt`` [s] (> 0): the estimate returns to its initial
