@@ -1,21 +1,5 @@
 """Recordings made on a robot given as the truth: in closed loop, or from its inverse
-dynamics.
-
-In closed loop (the default) the truth's URDF is the simulated robot and the nominal robot
-the controller's model (``RunSpec(robot=truth, model=nominal)``, the nominal written as a
-URDF with its locked joints fixed, run by
-:func:`sfc_pin.runs.execute.execute`), tracking the excitation (written as a trajectory CSV)
-with the imperfections ``track`` has (:class:`~sfc_pin.simulation.imperfections.Imperfections`:
-an encoder, extra friction, ...). What is recorded is what a robot's log holds: the
-encoder's quantised positions (or the true positions and velocities without an encoder) and
-the applied torques, held over each sample, plus white noise of standard deviation
-``torque_noise`` [N m] (the torque measurement's), seeded.
-
-``exact`` records instead the torques the truth needs to follow the excitation exactly, its
-RNEA plus its friction at the excitation's own positions, velocities and accelerations
-(no simulation, no feedback): noise-free data, up to the encoder and the torque noise when
-they are given.
-"""
+dynamics (docs/identify.md#the-steps-sfc_pinidentify, Data)."""
 
 from __future__ import annotations
 
@@ -72,9 +56,10 @@ class Measurement:
 def record_truth(truth: Robot, nominal: Robot, excitation: FourierExcitation,
                  duration: float, measurement: Measurement, *, seed: int = 0,
                  progress: Progress | None = None) -> Recording:
-    """A recording of ``truth`` following ``excitation`` for ``duration`` [s] (see the
-    module's docstring); ``nominal`` is the controller's model, ``seed`` seeds the torque
-    noise."""
+    """A recording of ``truth`` following ``excitation`` for ``duration`` [s]: in closed
+    loop with ``nominal`` as the controller's model, or exact (``measurement.exact``);
+    encoder positions (then no velocities) when there is one; ``seed`` seeds the torque
+    noise [N m]."""
     imp = measurement.imperfections
     if measurement.exact:
         t = np.arange(0.0, duration + measurement.dt / 2, measurement.dt)

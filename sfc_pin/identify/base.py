@@ -1,14 +1,5 @@
-"""Base parameters: the combinations of the full parameters that the torques determine.
-
-Method (Gautier's numerical one): the regressor is stacked over random states (positions
-uniform inside the joint ranges, velocities and accelerations uniform in +/- 1 rad/s and
-rad/s^2 per unit, scaled to the joint's velocity limit), its columns scaled to unit norm,
-and factored by QR with column pivoting, ``Y P = Q R``. The numerical rank ``r`` is the
-number of pivots with ``|R_ii| > RANK_TOLERANCE |R_00|``; the first ``r`` pivoted columns
-are the base columns, and each other column is the combination ``K`` of them that R gives,
-so the base parameters are ``beta = p_base + K p_rest`` and ``Y p = Y_base beta`` for every
-state.
-"""
+"""Base parameters: the combinations of the full parameters that the torques determine
+(Gautier's numerical method: docs/identify.md#base-parameters)."""
 
 from __future__ import annotations
 
@@ -86,7 +77,8 @@ def random_states(robot: Robot, samples: int, seed: int = 0
 
 def base_parameters(robot: Robot, seed: int = 0,
                     tolerance: float = RANK_TOLERANCE) -> BaseParameters:
-    """The base parameters of ``robot`` (see the module's docstring for the method)."""
+    """The base parameters of ``robot`` (QR with column pivoting of the regressor stacked
+    over random states; ``tolerance``: relative pivot size of the rank)."""
     layout = layout_of(robot)
     samples = max(STATES_PER_PARAMETER * layout.size // robot.nv, 20)
     y = regressor(robot, *random_states(robot, samples, seed))

@@ -1,6 +1,4 @@
-"""What an identified model is worth in closed loop: a law tracking a truth with one model
-or another (``RunSpec(robot=TRUTH, model=MODEL)``, what ``sfc-pin track TRUTH --model
-MODEL`` runs)."""
+"""What an identified model is worth in closed loop: ``sfc-pin track TRUTH --model MODEL``."""
 
 from __future__ import annotations
 

@@ -1,24 +1,6 @@
-"""Physically consistent link parameters that match the fitted base parameters.
-
-A body's ten inertial parameters are physically consistent when its pseudo-inertia
-``J = [[Sigma, h], [h^T, m]]`` (``Sigma = tr(I)/2 1 - I``, ``h = m c``) is positive
-definite: a positive mass with a density whose second moments are those of ``I``
-(Wensing, Kim & Slotine, 2017). The log-Cholesky parameters ``theta`` of Rucker & Wensing
-(2022), ``J = U U^T`` with ``U`` upper triangular and exponentiated diagonal
-(``pin.LogCholeskyParameters``), reach every such body and only them, without constraints.
-
-:func:`consistent_parameters` solves, with ``scipy.optimize.least_squares``, for the
-log-Cholesky parameters of every body, the friction and the offsets that minimise
-``|R (B p(theta) - beta)|^2 + |(theta - theta_0) / PRIOR_SPREAD|^2``:
-``B`` maps full to base parameters, ``R^T R`` is the inverse covariance of the fitted base
-parameters ``beta`` (so the first term is the data's misfit, up to a constant), and the
-second term is a weak prior toward the URDF's values ``theta_0`` (a factor of
-``e^PRIOR_SPREAD`` on masses and lengths), which only decides what the data leave free.
-Levenberg-Marquardt solves it in stages of rising data weight (the base parameters' spread
-floored at 1e-2, 1e-4 ... of their values, down to the data's own), each from the last;
-when a stage leaves a friction coefficient negative, a bounded trust-region solve keeps
-every one >= 0.
-"""
+"""Physically consistent link parameters that match the fitted base parameters: every body's
+log-Cholesky parameters (pseudo-inertia positive definite) by least squares, with a weak
+prior toward the URDF. Method: docs/identify.md#physical-consistency."""
 
 from __future__ import annotations
 
@@ -123,7 +105,11 @@ def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
                           nominal: npt.ArrayLike) -> ConsistentFit:
     """The physically consistent full parameters closest to the fitted base parameters
     ``beta`` (covariance ``covariance``) and, where the data leave them free, to the
-    nominal full parameters ``nominal`` (see the module's docstring)."""
+    nominal full parameters ``nominal``; friction kept >= 0.
+
+    Raises:
+        SettingsError: shapes that do not match ``layout`` and ``base``.
+    """
     b = np.asarray(beta, dtype=float)
     cov = np.asarray(covariance, dtype=float)
     nom = np.asarray(nominal, dtype=float)

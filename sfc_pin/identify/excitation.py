@@ -1,22 +1,5 @@
-"""Exciting trajectories: a finite Fourier series per joint, optimised for the regressor.
-
-Joint ``i`` follows ``q_i(t) = q0_i + sum_l (a_il / (l w)) sin(l w t) - (b_il / (l w))
-cos(l w t)``, ``l = 1 .. L`` harmonics of the base frequency ``w = 2 pi / period``
-(Swevers et al., 1997): periodic, so a whole number of periods averages the noise, and
-band-limited to ``L w``. The first harmonic's coefficients are set so that the motion starts
-(and every period ends) at rest with zero acceleration, ``sum_l a_il = 0`` and
-``sum_l l b_il = 0``.
-
-:func:`design_excitation` chooses the coefficients and offsets that minimise the condition
-number of the base regressor (:mod:`sfc_pin.identify.base`) over one period, with
-``scipy.optimize.minimize`` (L-BFGS-B) from a few seeded starts, each candidate scaled per
-joint so that it just touches the tightest of its position, velocity and acceleration limits
-(:class:`ExcitationLimits`); the torques the nominal model and friction need along it are
-then kept inside their share of the effort limits by scaling every joint's motion about its
-offset. The result is checked at 1 ms over a whole period (positions, velocities and
-accelerations by :func:`sfc_pin.model.trajectory.check_limits`, torques by inverse
-dynamics).
-"""
+"""Exciting trajectories: a finite Fourier series per joint, optimised for the regressor
+(Swevers et al., 1997). Design and checks: docs/identify.md#excitation."""
 
 from __future__ import annotations
 
@@ -99,7 +82,8 @@ class ExcitationLimits:
 
 
 class FourierExcitation(Trajectory):
-    """The finite Fourier series of the module's docstring.
+    """Per joint ``q_i(t) = q0_i + sum_l (a_il / (l w)) sin(l w t) - (b_il / (l w)) cos(l w t)``,
+    ``l = 1 .. L``, ``w = 2 pi / period``.
 
     Args:
         period: Period ``2 pi / w`` [s].
@@ -240,7 +224,9 @@ def design_excitation(robot: Robot, base: BaseParameters, *, period: float = 10.
                       limits: ExcitationLimits | None = None,
                       friction: Friction | None = None, evaluations: int = 500
                       ) -> Excitation:
-    """The excitation of the module's docstring for ``robot``.
+    """An excitation for ``robot``: the free coefficients minimise the base regressor's
+    condition number (Powell, seeded starts), each candidate scaled to its limits, then the
+    motion scaled to keep the nominal torques in their share; checked at 1 ms.
 
     Args:
         robot: The nominal robot (its limits, and its model for the torques).

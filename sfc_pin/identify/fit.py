@@ -1,13 +1,5 @@
-"""Weighted least squares of the base parameters on measured torques.
-
-Rows where a joint moves slower than :data:`STICTION_SPEED` (or did within the filter's
-reach, :attr:`sfc_pin.identify.processing.Samples.sliding`) are left out: there the dry
-friction is any value up to the break-away one (the joint may stick), which no sign
-column describes. A first ordinary fit gives each joint's residual variance; each joint's
-rows are then weighted by the inverse of its standard deviation and the fit repeated
-(the classical two-step weighted least squares). The covariance of the estimate is
-``(Y^T W Y)^-1`` with ``W`` those inverse variances.
-"""
+"""Weighted least squares of the base parameters on measured torques, on the rows where each
+joint slides (two steps: docs/identify.md#fit)."""
 
 from __future__ import annotations
 

@@ -1,14 +1,5 @@
-"""``identify``: from a robot and its data to an identified, physically consistent model.
-
-The steps, each in its module: base parameters (:mod:`~sfc_pin.identify.base`), the
-excitation and a second one held out (:mod:`~sfc_pin.identify.excitation`, seeds ``seed``
-and ``seed + 1``, the second with one optimisation of half the evaluations), the data
-(:mod:`~sfc_pin.identify.acquisition` on a truth, or :mod:`~sfc_pin.identify.recording`
-from a log), filtering and decimation (:mod:`~sfc_pin.identify.processing`), the weighted
-least-squares fit (:mod:`~sfc_pin.identify.fit`), the physically consistent parameters
-(:mod:`~sfc_pin.identify.consistency`) and the held-out torque prediction
-(:mod:`~sfc_pin.identify.validation`).
-"""
+"""``identify``: from a robot and its data to an identified, physically consistent model
+(the steps: docs/identify.md#the-steps-sfc_pinidentify)."""
 
 from __future__ import annotations
 

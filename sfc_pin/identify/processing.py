@@ -1,15 +1,4 @@
-"""From a recording to fitting samples: zero-phase filtering, differentiation, decimation.
-
-Positions (and velocities, when recorded) go through a Butterworth low-pass run forward
-and backward (``scipy.signal.sosfiltfilt``: no phase lag); velocities (when not recorded)
-and accelerations are Savitzky-Golay derivatives of the filtered signals (centred, no lag).
-When the torques are held over each sample period (what a controller commands), the states
-are interpolated to the middle of each period (a centred cubic), where the held torque acts
-on average; the torques go through the same low-pass as the positions (see
-:attr:`ProcessingSettings.filter_torques`).
-The ends, where the filter has no data on one side, are dropped, and the rest is decimated
-to :attr:`ProcessingSettings.rate_hz`.
-"""
+"""From a recording to fitting samples: filtering, differentiation, decimation."""
 
 from __future__ import annotations
 
@@ -41,10 +30,8 @@ class ProcessingSettings:
         order: Order of the Butterworth filter (run twice: twice the roll-off).
         rate_hz: Sample rate after decimation [Hz].
         edge_s: Time dropped at each end [s]; None for five periods of the cut-off.
-        filter_torques: Low-pass the torques with the positions' filter ("parallel
-            filtering"): the torque a feedback law adds to an encoder's quantisation is real
-            but moves the joint far less than one count, so no model can predict it from the
-            positions; filtered alike, torques and positions hold the same band.
+        filter_torques: Low-pass the torques (and the Coulomb column) with the positions'
+            filter; None: when they are held (docs/identify.md#processing).
     """
 
     cutoff_hz: float = 10.0
@@ -106,7 +93,9 @@ def _midpoints(x: np.ndarray) -> np.ndarray:
 
 
 def process(recording: Recording, settings: ProcessingSettings | None = None) -> Samples:
-    """The fitting samples of ``recording`` (see the module's docstring)."""
+    """The fitting samples of ``recording``: zero-phase low-pass, Savitzky-Golay derivatives,
+    held samples moved to their middle, ends dropped, decimated; SettingsError when it is
+    too short for the filter's ends."""
     s = settings if settings is not None else ProcessingSettings()
     dt = recording.dt
     fs = 1.0 / dt

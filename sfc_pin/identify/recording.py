@@ -1,11 +1,4 @@
-"""Measured joint motion and torques: a recording, and reading one from a file.
-
-A recording is joint positions and torques (velocities optional) sampled at a constant
-period. It is read from the NPZ ``track --npz`` writes (``t``, ``positions``, ``v``,
-``tau``, ``joint_names``) or from a CSV whose header names ``t`` and, per joint,
-``q_<joint>`` (or ``positions_<joint>``, as ``SimulationResult.save_csv`` writes),
-``tau_<joint>`` and optionally ``v_<joint>``; other columns are ignored.
-"""
+"""Measured joint motion and torques: a recording, and reading one from a file."""
 
 from __future__ import annotations
 
@@ -111,15 +104,16 @@ def _columns(names: tuple[str, ...], header: list[str], robot: Robot,
 
 
 def read_log(path: str | os.PathLike[str], robot: Robot, *, held: bool = True) -> Recording:
-    """The recording in file ``path`` (NPZ or CSV, see the module's docstring), columns in
-    ``robot``'s joint order; ``held``: its torques are held over each sample period
-    (commanded torques, as the simulations record), else measured at their sample times.
+    """The recording in file ``path``, columns in ``robot``'s joint order: the NPZ of ``track
+    --npz`` (``t``, ``positions``, ``v``, ``tau``, ``joint_names``) or a CSV with ``t`` and per
+    joint ``q_<joint>`` (or ``positions_<joint>``), ``tau_<joint>``, optionally ``v_<joint>``
+    (other columns ignored). ``held``: its torques are held over each sample period
+    (commanded), else measured at their sample times.
 
     Raises:
         RobotFileNotFoundError: no such file.
-        SettingsError: a file that is not such a log (missing columns or keys, joints that
-            are not the robot's).
-        SettingsError: non-finite values, or times not evenly spaced.
+        SettingsError: not such a log (missing columns or keys, joints that are not the
+            robot's), non-finite values, or times not evenly spaced.
     """
     text = os.fspath(path)
     if not os.path.exists(text):

@@ -1,15 +1,8 @@
 """The identification model: joint torques linear in the parameters, ``tau = Y(q, v, a) p``.
 
-``Y`` is Pinocchio's joint torque regressor (``pin.computeJointTorqueRegressor``: ten columns
-per moving body, in the order of ``pin.Inertia.toDynamicParameters``: ``m, m c_x, m c_y,
-m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz`` with ``c`` the centre of mass [m] and ``I`` the
-rotational inertia about the body frame's origin [kg m^2]), extended per joint by the
-friction model of the plant (:class:`sfc_pin.model.friction.Friction` without its
-break-away rise: a viscous column ``v`` [rad/s] and a Coulomb column ``sign(v)``, with
-``sign(0) = 0``) and by a constant torque offset column (a torque sensor's bias [N m]).
-
-Rotor inertia (armature) is left out: a URDF cannot hold it, and the identified URDF must be
-the whole model ``track`` reads.
+Per moving body ten columns in ``pin.Inertia.toDynamicParameters`` order (:data:`INERTIAL_NAMES`,
+about the body frame's origin), then per joint viscous ``v``, Coulomb ``sign(v)`` and a torque
+offset column. Rotor inertia is left out (docs/identify.md#the-steps-sfc_pinidentify).
 """
 
 from __future__ import annotations
@@ -25,7 +18,7 @@ from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 
 __all__ = ["INERTIAL_NAMES", "ParameterLayout", "inertial_parameters", "layout_of",
-           "nominal_parameters", "regressor", "torques"]
+           "nominal_parameters", "regressor"]
 
 #: The ten inertial parameters of a body, in ``pin.Inertia.toDynamicParameters`` order.
 INERTIAL_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -128,11 +121,3 @@ def regressor(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike
     out[:, :, 11 * nv:12 * nv] = dry[:, :, None] * eye
     out[:, :, 12 * nv:] = eye
     return out.reshape(samples * nv, 13 * nv)
-
-
-def torques(robot: Robot, parameters: npt.ArrayLike, q: npt.ArrayLike, v: npt.ArrayLike,
-            a: npt.ArrayLike) -> np.ndarray:
-    """Joint torques [N m] or [N], shape (T, nv), that ``parameters`` predict at the
-    samples ``q``, ``v``, ``a`` (each (T, nv))."""
-    y = regressor(robot, q, v, a)
-    return (y @ np.asarray(parameters, dtype=float)).reshape(-1, robot.nv)

@@ -1,13 +1,4 @@
-"""A seeded "real robot" to identify: a robot's URDF with its inertias and friction changed.
-
-:func:`perturbed_parameters` draws, per moving body, a mass off by up to ``mass`` (a share),
-a centre of mass moved by up to ``com`` [m] in a random direction, principal moments of
-inertia (about the centre of mass) each off by up to ``inertia`` (a share, redrawn until the
-triangle inequality holds, so that the body stays physical) with the principal axes kept;
-and per joint Coulomb friction [N m] and viscous friction [N m s/rad] added, uniform in the
-given ranges. :func:`truth_urdf` writes them into the robot's URDF
-(:func:`sfc_pin.identify.urdf.urdf_with_parameters`).
-"""
+"""A seeded "real robot" to identify: a robot's URDF with its inertias and friction changed."""
 
 from __future__ import annotations
 
@@ -78,7 +69,9 @@ def _body(inertia: pin.Inertia, rng: np.random.Generator, change: TruthPerturbat
 def perturbed_parameters(robot: Robot, seed: int = 0,
                          change: TruthPerturbation | None = None) -> np.ndarray:
     """The full parameters (:mod:`sfc_pin.identify.regressor` layout, zero offsets) of a
-    truth drawn from ``robot``'s URDF with ``seed`` (see the module's docstring)."""
+    truth drawn from ``robot``'s URDF with ``seed``: per body the mass, centre of mass [m]
+    and principal moments changed (kept physical, axes kept), per joint Coulomb [N m] and
+    viscous [N m s/rad] friction added (:class:`TruthPerturbation`)."""
     c = change if change is not None else TruthPerturbation()
     rng = np.random.default_rng(seed)
     layout = layout_of(robot)

@@ -1,14 +1,4 @@
-"""A robot's URDF with other link inertias and joint friction: what identification writes.
-
-The moving body of each joint is its child link together with every link fixed to it
-(Pinocchio merges them into one body). :func:`urdf_with_parameters` writes the body's ten
-inertial parameters as the child link's ``<inertial>`` (its mass, centre of mass and
-inertia about the centre of mass, in the link's frame) and removes the ``<inertial>`` of the
-links fixed to it, writes the joint's ``<dynamics damping= friction=>`` (viscous [N m
-s/rad], Coulomb [N m]), turns joints the robot locks into fixed joints (a robot is locked
-at zero), and makes mesh paths absolute, so that the file alone is the whole model: loading
-it gives the robot with exactly these parameters.
-"""
+"""A robot's URDF with other link inertias and joint friction: what identification writes."""
 
 from __future__ import annotations
 
@@ -80,7 +70,9 @@ def _absolute_mesh(filename: str, folder: Path) -> str:
 def urdf_with_parameters(robot: Robot, parameters: npt.ArrayLike) -> str:
     """The text of ``robot``'s URDF (``robot.source``) with the full parameters
     ``parameters`` (:mod:`sfc_pin.identify.regressor` layout; offsets are not written)
-    in place of its links' inertias and its joints' friction.
+    in place of its links' inertias and its joints' friction: each moving body in its child
+    link (links fixed to it emptied), ``<dynamics damping= friction=>`` [N m s/rad], [N m],
+    locked joints made fixed, mesh paths absolute, so that the file alone is the model.
 
     Raises:
         RobotError: the source URDF cannot be read or lacks a joint of the robot.

@@ -1,11 +1,5 @@
-"""Torque prediction on held-out data: how well a model predicts torques it was not fitted
-to.
-
-As in the fit (:mod:`sfc_pin.identify.fit`), a joint's samples where it does not slide
-(:attr:`sfc_pin.identify.processing.Samples.sliding`) are not compared: there its dry
-friction is any value up to the break-away one, which no model of sliding friction
-predicts.
-"""
+"""Torque prediction on held-out data, where each joint slides (as in the fit: its dry
+friction is unknown where it sticks)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,4 @@
 """One run, described once: its description (:class:`~sfc_pin.runs.spec.RunSpec`), its
-preparation, its execution and its verdict. Reads simulation, control and model; the
-campaigns and the command line build on it.
-"""
+preparation, its execution and its verdict."""
 
 __all__ = ["execute", "gain_search", "paper", "prepare", "spec", "verdict"]

@@ -1,12 +1,5 @@
-"""Running a :class:`~sfc_pin.runs.spec.RunSpec`: the one path from a description to a
-judged result.
-
-:func:`build` makes the run's pieces from a prepared context (the plant's robot with the
-imperfections, the law on the nominal model, the sensor, the start); :func:`execute`
-simulates them and returns a :class:`RunOutcome`: the spec, the result, its metrics over
-the spec's window and its verdict. :meth:`RunOutcome.to_dict` is the JSON record every
-command writes for a run.
-"""
+"""Running a :class:`~sfc_pin.runs.spec.RunSpec`: :func:`build` makes its pieces,
+:func:`execute` simulates and judges them, :meth:`RunOutcome.to_dict` is its JSON record."""
 
 from __future__ import annotations
 

@@ -1,29 +1,5 @@
-"""Gains for the fixed-gain computed-torque baseline, under the paper's rule.
-
-The paper compares with computed torque "with gains low enough to stay inside the torque
-limits". Here that rule is exact: **no sample's commanded torque exceeds its limit** over
-the run (the rule of :func:`sfc_pin.simulation.simulator.stop_on_saturation`: an infeasible
-run ends at its first saturating sample). Two searches:
-
-- :func:`critically_damped_gains`: the largest critically damped gains, ``kp = w^2``,
-  ``kv = 2 w`` per joint, by bisection on a common ``w`` and then on each joint's ``w``.
-  On the reference run this is fixed by the first sample alone (at rest, 90 deg away, the
-  torque is ``M(q0) Kp e(0)``), so ``kv`` plays no part in it.
-- :func:`search_ctc_gains`: from that point, a compass (pattern) search over the ``2 n``
-  gains ``log kp_j``, ``log kv_j``, minimising the sum over joints of the RMS position error
-  [rad] over ``t >= transient``, an infeasible run counting as infinitely bad. Each sweep
-  tries every gain times and divided by a step factor (2 at first) and moves to the first
-  improvement; a sweep without one halves the step (in log), down to ``MIN_STEP``. It stops
-  at the run budget.
-
-Both take the plant, the sensor and the actuator of the run they tune, so an imperfect plant
-is tuned on its own terms.
-
-The runs are deterministic, which the searches use without changing their outcome: a gain set
-tried again (the bisection ends on a run the compass search starts from; a sweep after a move
-retries the gains of the sweep before) is answered from its first run, and a compass trial
-ends as soon as the error it has summed so far puts it above the best objective.
-"""
+"""Gains for the fixed-gain computed-torque baseline under the paper's rule: no sample's
+commanded torque exceeds its limit. The searches: docs/real-conditions.md#gain-search."""
 
 from __future__ import annotations
 
@@ -264,8 +240,8 @@ def search_ctc_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
                      events: Sequence[LinkInertiaChange] = ()) -> GainSearch:
     """Per-joint kp, kv minimising the RMS error after ``transient`` [s] with no sample
     saturating, by a compass search from the critically damped gains within ``budget``
-    runs (see the module docstring), each run starting at ``q0`` [rad] or [m] (default the
-    trajectory's start), the plant's ``events`` (a payload schedule) applied in each."""
+    runs (docs/real-conditions.md#gain-search), each run starting at ``q0`` [rad] or [m]
+    (default the trajectory's start), the plant's ``events`` (a payload schedule) applied."""
     run = _Counter(robot, plant, trajectory, settings, sensor, actuator, q0, events,
                    transient)
     n = robot.nv

@@ -1,14 +1,7 @@
-"""The files a run reads, by role: their paths and SHA-256, recorded and checked again.
-
-``track --json`` records :func:`record_inputs` of its run under ``inputs``; ``track --rerun``
-reads :func:`changed_inputs` of the record to refuse a run whose files are missing or no
-longer the ones it ran on. A campaign records its files with the same :func:`file_entry`.
-The roles are ``trajectory`` (a motion CSV), ``bank`` (a TOML), ``robot`` (a URDF given by
-path), ``robot friction`` (its friction sidecar, when there is one), and ``model`` and
-``model friction`` likewise for the controller's model given by path. Each file is hashed
-from the bytes :func:`sfc_pin.files.read_input` returns: a regular file of at most
-:data:`MAX_HASHED_BYTES`, never a FIFO or a device (which would block or never end).
-"""
+"""The files a run reads, by role (``trajectory``, ``bank``, ``robot``, ``robot friction``,
+``model``, ``model friction``): their paths and SHA-256, recorded by ``track --json`` and
+checked again by ``--rerun``; each hashed from the bytes :func:`sfc_pin.files.read_input`
+returns."""
 
 from __future__ import annotations
 

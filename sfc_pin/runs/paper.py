@@ -1,27 +1,5 @@
-"""The paper's experiment: the reference run on the CICESE arm, every law side by side.
-
-All laws start at rest hanging down, ``q(0) = 0``, against eq. (9), with the arm's friction
-in the plant (never compensated), 1 ms sampling and the 150 / 15 N m limits:
-
-- ``sfc``: the sectorial fuzzy controller with the paper's Sec. 6 partitions;
-- ``ctc``: fixed-gain computed torque at the per-joint kp, kv of the compass search of
-  :mod:`sfc_pin.runs.gain_search` (smallest RMS error after the transient, no sample
-  saturating);
-- ``ctc-critical``: the largest critically damped gains under the same rule (the bisection);
-- ``ctc-bounded``: computed torque with the bank's near-origin gains, outer loop clipped to
-  the bank's bound y2 (:mod:`sfc_pin.control.baselines`);
-- ``ctc-matched``: the same gains, unbounded (only the actuators clip).
-
-Two error windows are reported. ``t >= TRANSIENT`` (2 s, the reference setup): the start-up
-envelopes of eq. (9), ``exp(-2 t^3)`` and ``exp(-1.8 t^3)``, are below 1e-6 from there on,
-so the desired motion is the steady sinusoid. ``t >= duration / 2`` (the *settled* window,
-the one ``track`` uses): the closed loops' own recovery from the 90 deg initial step is over
-too (the SFC's largest error in the first window sits at t = 2 s, on the tail of that
-recovery).
-
-:class:`sfc_pin.simulation.imperfections.Imperfections` perturb the plant and the measurement
-of every run, the gain search's included; the controllers keep the nominal model.
-"""
+"""The paper's experiment: the reference run on the CICESE arm, every law side by side
+(docs/method.md; the laws, windows and gains: docs/real-conditions.md#the-papers-experiment)."""
 
 from __future__ import annotations
 

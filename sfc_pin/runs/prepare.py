@@ -1,12 +1,5 @@
-"""What a run needs before its loop: the robot, its motion and its fuzzy bank, checked once.
-
-:func:`prepare` turns the words of a :class:`~sfc_pin.runs.spec.RunSpec` (a robot name, a
-trajectory word or CSV path, a bank word or TOML path) into typed objects: a
-:class:`RobotContext`. It depends only on the spec's robot, motion, bank and timing, so a
-campaign prepares each robot once and every run on it shares the context
-(:func:`context_key`). The stability conditions of a bank read from a file are checked
-here, for every command alike.
-"""
+"""What a run needs before its loop: the robot, its motion and its fuzzy bank, checked once
+(:func:`prepare`); a campaign shares one context per :func:`context_key`."""
 
 from __future__ import annotations
 

@@ -1,12 +1,5 @@
-"""One run, described once: :class:`RunSpec`, what every command builds and runs.
-
-A run is a robot (and its locks), a desired motion, a control law with its parameters, a
-plant, the imperfections of the real robot, the sampling, and the tolerance its verdict is
-judged by. ``track`` builds one from its options, ``reproduce`` one per law of the paper's
-comparison, a campaign one per row; :func:`sfc_pin.runs.execute.execute` is the only code
-that runs them, so every command gets the same checks, names and metrics. The JSON a run
-writes holds :meth:`RunSpec.to_dict`, which :meth:`RunSpec.from_dict` reads back.
-"""
+"""One run, described once: :class:`RunSpec`, what every command builds and
+:func:`sfc_pin.runs.execute.execute` runs; its JSON is :meth:`RunSpec.to_dict`."""
 
 from __future__ import annotations
 

@@ -1,23 +1,5 @@
-"""The verdict of a run: ``ok``, ``degraded`` or ``lost``, against a stated tolerance.
-
-Each joint's position error over the metrics' window is compared with its tolerance
-(:data:`~sfc_pin.runs.spec.DEFAULT_TOLERANCE` [rad] for a rotational joint,
-:data:`~sfc_pin.runs.spec.DEFAULT_TOLERANCE_M` [m] for a prismatic one), and the share of
-the run's samples at which some joint's commanded torque passed its limit (``saturated_any``
-of :class:`~sfc_pin.simulation.result.TrackingMetrics`) with :data:`SATURATION_LIMIT`:
-
-- ``lost``: some joint's RMS error beyond :data:`LOST_FACTOR` (4) times its tolerance, or
-  the run ended early (it diverged);
-- ``degraded``: not lost, and some joint's RMS error beyond its tolerance, or some joint's
-  largest error beyond :data:`PEAK_FACTOR` (4) times its tolerance, or more than
-  :data:`SATURATION_LIMIT` (5 %) of the samples saturated;
-- ``ok``: none of these.
-
-A large peak or a saturated run is ``degraded``, never ``lost``: the motion is held on
-average, but not as a tracking controller should hold it. Every criterion a run meets is
-one :class:`Reason` of its :class:`Judgement`, with the joint, the value and the limit, in
-the JSON record and in the warning line.
-"""
+"""The verdict of a run: ``ok``, ``degraded`` or ``lost``, against a stated tolerance (the
+rule: docs/command-line.md, Verdicts; :func:`judge`)."""
 
 from __future__ import annotations
 
@@ -185,7 +167,9 @@ def judge(metrics: TrackingMetrics, units: tuple[str, ...], tolerance: float,
           tolerance_m: float, *, completed: bool = True) -> Judgement:
     """The verdict of a run's ``metrics``, with ``tolerance`` [rad] for rotational joints and
     ``tolerance_m`` [m] for prismatic ones (``units``: each joint's "rad" or "m"), by the
-    rule of the module docstring."""
+    rule of docs/command-line.md: ``lost`` beyond :data:`LOST_FACTOR` tolerances of RMS error
+    or ended early; ``degraded`` beyond 1, a largest error beyond :data:`PEAK_FACTOR`, or
+    more than :data:`SATURATION_LIMIT` of the samples saturated; else ``ok``."""
     tol = np.array([tolerance if u == "rad" else tolerance_m for u in units], dtype=float)
     ratio = _ratio(np.asarray(metrics.rms_error, dtype=float), tol)
     peak = _ratio(np.asarray(metrics.max_error, dtype=float), tol)
