@@ -1,11 +1,9 @@
-"""One BLAS thread for the package's small dense problems.
-
-The default design (its low-gravity posture's least squares, its SVDs and linear programs)
-and identification solve matrices of tens to a few hundred rows. OpenBLAS gives them a
-thread per core, which on a shared machine (other processes, test workers) makes each call
-tens of times slower: a 95 x 101 SVD took 0.39 s with two threads on two busy cores against
-9 ms with one. :func:`one_blas_thread` limits them through threadpoolctl when it is
-installed (the ``identify`` and ``test`` extras); results are the same either way.
+"""One BLAS thread for the package's small dense problems (tens to a few hundred rows: the
+default design's least squares, SVDs and linear programs, identification), which OpenBLAS's
+thread per core makes many times slower on a shared machine
+(docs/command-line.md#one-blas-thread). :func:`one_blas_thread` limits them through
+threadpoolctl when it is installed (the ``identify`` and ``test`` extras); results are the
+same either way.
 """
 
 from __future__ import annotations

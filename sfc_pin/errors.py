@@ -30,17 +30,12 @@ class SfcPinError(Exception):
 
 
 class SettingsError(SfcPinError, ValueError):
-    """A value the package cannot use, wherever it comes from (``field`` names the setting,
-    argument, option or key, ``value`` holds what was received):
-
-    - a setting or parameter (simulation settings, gains, bank size, design, friction, plant
-      perturbation, sensor), or a run or an input larger than the package accepts (the
-      message says how much it would need);
-    - a call argument of the wrong shape, type or value, among them those the compiled
-      kernels refuse;
-    - a configuration file that cannot be read or has wrong fields (a bank TOML, a friction
-      sidecar, a rerun JSON).
-    """
+    """A value the package cannot use, wherever it comes from: a setting or parameter
+    (simulation settings, gains, bank size, design, friction, plant perturbation, sensor), a
+    run or input larger than the package accepts (the message says how much it would need), a
+    call argument of the wrong shape, type or value (the compiled kernels' included), or a
+    configuration file that cannot be read or has wrong fields (a bank TOML, a friction
+    sidecar, a rerun JSON)."""
 
 
 class RobotError(SfcPinError, ValueError):
@@ -50,8 +45,7 @@ class RobotError(SfcPinError, ValueError):
 
     @property
     def joints(self) -> list[str]:
-        """The joints at fault when ``value`` lists them (a singular inertia matrix), else
-        an empty list."""
+        """The joints at fault when ``value`` lists them (a singular inertia matrix), or []."""
         return list(self.value) if isinstance(self.value, (list, tuple)) else []
 
 

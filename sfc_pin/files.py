@@ -1,10 +1,9 @@
 """Reading an input file the user named: a regular file only, never more than a stated size.
 
-Every path the package reads (a URDF, a motion CSV, a bank or friction TOML, a campaign
-file, a rerun JSON) goes through :func:`read_input`, so that a FIFO, a device, a directory
-or a file larger than its kind ever is gets the same one-line error, and no read blocks or
-runs out of memory: the path is checked before it is opened, opened without blocking, and
-checked again on the open descriptor (the file may have been replaced in between).
+Every path the package reads (a URDF, a motion CSV, a bank or friction TOML, a campaign file,
+a rerun JSON) goes through :func:`read_input`: a FIFO, a device, a directory or a file larger
+than its kind ever is gets one line, and no read blocks or runs out of memory (the path is
+checked, opened without blocking, and checked again on the open descriptor).
 """
 
 from __future__ import annotations
@@ -49,23 +48,18 @@ def read_input(path: str | os.PathLike[str], *, what: str, limit: int,
         kind = file_kind(os.stat(where).st_mode)
         if kind is None:  # opened without blocking, checked again on the descriptor
             fd = os.open(where, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
+            with os.fdopen(fd, "rb") as handle:
+                info = os.fstat(handle.fileno())
+                kind = file_kind(info.st_mode)
+                if kind is None and info.st_size <= limit:
+                    data = handle.read(limit + 1)
+                    if len(data) <= limit:
+                        return data
     except FileNotFoundError:
         raise RobotFileNotFoundError(where, what) from None
     except OSError as exc:
         raise error(f"{where}: cannot read the {what}: {exc.strerror or exc}",
                     field=what, value=where) from None
-    if kind is None:
-        with os.fdopen(fd, "rb") as handle:
-            info = os.fstat(handle.fileno())
-            kind = file_kind(info.st_mode)
-            if kind is None and info.st_size <= limit:
-                try:
-                    data = handle.read(limit + 1)
-                except OSError as exc:
-                    raise error(f"{where}: cannot read the {what}: {exc.strerror or exc}",
-                                field=what, value=where) from None
-                if len(data) <= limit:
-                    return data
     if kind is not None:
         raise error(f"{where} is {kind}, not a regular file; expected a {what}", field=what,
                     value=where)

@@ -1,15 +1,9 @@
 """What the campaign's fork server imports first (:func:`sfc_pin.campaign.engines.
-start_method`): the run code, watched.
-
-The fork server is started in the background and imports the run code (Pinocchio, NumPy,
-the laws), which takes seconds on a loaded machine; it holds the command's standard output
-and error meanwhile, and it ends only once the imports are over. A command stopped in
-between would leave it (and multiprocessing's resource tracker, which waits for it) keeping
-a pipe that reads the command's output open after the command exits. So while this module
-imports the run code, a thread watches the process that started the fork server (named in
-:data:`STARTER_VARIABLE`) and ends the fork server at once when that process is gone. The
-thread is stopped before the module returns: the fork server forks its workers
-single-threaded.
+start_method`): the run code, watched. While it imports, a thread ends the fork server at
+once when the process that started it (named in :data:`STARTER_VARIABLE`) is gone, so that a
+stopped command leaves no process holding its output pipe; the thread is stopped before the
+module returns, as the fork server forks its workers single-threaded. Why:
+docs/command-line.md#the-fork-servers-watch.
 """
 
 from __future__ import annotations

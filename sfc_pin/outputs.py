@@ -2,19 +2,14 @@
 
 An :class:`OutputSet` checks every target before any work is done, stages each file under a
 temporary name and moves them all into place together at the end (:meth:`OutputSet.commit`);
-when anything fails or is interrupted first, the staged files are removed
-(:meth:`OutputSet.discard`) and no target is touched. What a target may be:
-
-- a regular file, or a new name in an existing folder: replaced atomically (a temporary file
-  in the same folder, then ``os.replace``);
-- a symbolic link: followed, and the file it points to is replaced (the link stays a link);
-- a character device or a FIFO (``/dev/null``, a named pipe): written in place at commit;
-- a folder, a block device, a socket, a path whose parent folder is missing or is not a
-  folder, or a folder where files cannot be created: refused with :class:`OutputError`.
-
-JSON is written without NaN or Infinity: a non-finite number becomes ``null``.
-Library code installs no signal handler; a program that wants SIGTERM to clean up as
-Ctrl-C does turns it into an exception (the ``sfc-pin`` command line does).
+when anything fails or is interrupted first, the staged files are removed and no target is
+touched. A regular file or a new name in an existing folder is replaced atomically (a
+temporary file beside it, then ``os.replace``); a symbolic link is followed (the link stays a
+link); a character device or a FIFO (``/dev/null``, a named pipe) is written in place at
+commit; a folder, a block device, a socket, a missing parent folder or one where files cannot
+be created is refused with :class:`OutputError`. JSON never holds NaN or Infinity (``null``).
+Library code installs no signal handler (the ``sfc-pin`` command line turns SIGTERM into an
+exception that cleans up as Ctrl-C does).
 """
 
 from __future__ import annotations
@@ -26,7 +21,7 @@ import shutil
 import stat
 import tempfile
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -257,19 +252,15 @@ class OutputSet:
         """Remove every staged file; the targets are left as they were. Idempotent."""
         self._done = True
         for tmp in self._staged.values():
-            try:
+            with suppress(FileNotFoundError):
                 os.unlink(tmp)
-            except FileNotFoundError:
-                pass
         self._staged.clear()
         if self._scratch is not None:
             shutil.rmtree(self._scratch, ignore_errors=True)
             self._scratch = None
         for folder in self._created:  # deepest first
-            try:
+            with suppress(OSError):
                 folder.rmdir()
-            except OSError:
-                pass
         self._created.clear()
 
     def __enter__(self) -> OutputSet:

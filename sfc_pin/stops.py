@@ -1,14 +1,10 @@
 """Stop signals of the command line: Ctrl-C (SIGINT), SIGTERM and SIGHUP.
 
-A command runs in two phases. First it imports what it will use, the optional libraries
-its options call for included (:func:`held_stops` around the imports): a stop that arrives
-then is only noted, so that no library's guard around an optional import (trimesh's and
-yourdfpy's catch BaseException) can swallow it, and it is raised as soon as the imports are
-over. Then one plain handler raises :class:`Terminated` (SIGTERM, SIGHUP) or
-KeyboardInterrupt (SIGINT) in the main thread: the command unwinds as it does for Ctrl-C
-(staged files removed, servers and workers stopped) and exits with 128 + the signal number.
-No thread re-sends a signal, and nothing is forked from this process (process pools start
-from a fork server, :mod:`sfc_pin.campaign.engines`).
+While a command imports what it will use (:func:`held_stops`), a stop is only noted, and
+raised as soon as the imports are over; then one plain handler raises :class:`Terminated`
+(SIGTERM, SIGHUP) or KeyboardInterrupt (SIGINT) in the main thread, so that the command
+unwinds as for Ctrl-C and exits with 128 + the signal number. No thread re-sends a signal,
+nothing is forked from this process. Why: docs/command-line.md#held-imports.
 """
 
 from __future__ import annotations
@@ -67,16 +63,14 @@ def _default(signum: int) -> bool:
 
 
 def hold_from_start() -> None:
-    """Hold the stop signals from now on, before anything else is imported: what the
-    ``sfc-pin`` console script calls first, so that a stop during the interpreter's first
-    imports is noted and raised once the command's own imports are over (by the first
-    :func:`held_stops` block), never a traceback from inside an import. Only signals that
-    still have their default action are taken; in a host program's thread nothing is."""
+    """Hold the stop signals from now on (what the ``sfc-pin`` console script calls first):
+    a stop during the first imports is raised by the first :func:`held_stops` block, never
+    from inside an import. Only signals still at their default action are taken, and none
+    outside the main thread."""
     global _holding, _from_start
     if threading.current_thread() is not threading.main_thread():
         return  # signals are the host's
-    # holding before the first handler is set: a stop that arrives while the others are set
-    # is noted, not raised from here
+    # holding before the first handler is set: a stop while the others are set is noted
     _holding = _from_start = True
     try:
         for signum in STOP_SIGNALS:
@@ -88,10 +82,9 @@ def hold_from_start() -> None:
 
 @contextlib.contextmanager
 def handled_stops() -> Iterator[None]:
-    """Inside the block the stop signals raise (in the main thread, and only those that
-    still have their default action, so that a host program's own handlers stay); the old
-    handlers come back after. Signals held since :func:`hold_from_start` keep this
-    handler, and get back the ones they had before it."""
+    """Inside the block the stop signals raise (in the main thread, those still at their
+    default action: a host program's handlers stay); the old handlers come back after, and
+    signals held since :func:`hold_from_start` get back the ones they had before it."""
     saved: dict[int, Any] = {}
     if threading.current_thread() is threading.main_thread():
         saved.update(_before_start)

@@ -2,7 +2,4 @@
 reports and benchmarks. The top of the data flow; nothing imports it but ``__main__``.
 """
 
-__all__ = [
-    "arguments", "bench", "cli", "commands", "comparison", "entry", "progress",
-    "report"
-]
+__all__ = ["arguments", "bench", "cli", "commands", "comparison", "entry", "progress", "report"]

@@ -15,22 +15,9 @@ if TYPE_CHECKING:
     from sfc_pin.outputs import OutputSet
     from sfc_pin.simulation.imperfections import Imperfections
 
-__all__ = [
-    "IMPERFECTION_OPTIONS",
-    "OUTPUT_SUFFIXES",
-    "add_imperfections",
-    "add_quiet",
-    "add_robot",
-    "add_timing",
-    "count",
-    "imperfections_from_args",
-    "output_set",
-    "positive",
-    "wait_for_enter",
-    "warn",
-]
-
-
+__all__ = ["IMPERFECTION_OPTIONS", "OUTPUT_SUFFIXES", "add_imperfections", "add_quiet",
+           "add_robot", "add_timing", "count", "imperfections_from_args", "output_set",
+           "positive", "wait_for_enter", "warn"]
 
 #: What ``--quiet`` means on every command.
 QUIET_HELP = "print nothing but warnings and errors"
@@ -181,8 +168,7 @@ def _parsed(text: str | None, kind: Callable[[str], Any], field: str, what: str,
 
 
 def _numbers(text: str) -> tuple[float, ...]:
-    """A comma-separated list of numbers (how many it may hold is checked where it is
-    used)."""
+    """A comma-separated list of numbers (how many is checked where it is used)."""
     return tuple(float(x) for x in text.split(","))
 
 

@@ -1,5 +1,6 @@
 """The ``sfc-pin`` subcommands, one module each: ``add_parser(subparsers)`` declares it,
-``run(args) -> int`` runs it."""
+``run(args) -> int`` runs it, and ``NEEDS`` names the modules ``run`` imports, optional ones
+included, imported before it runs (:mod:`sfc_pin.app.needs`)."""
 
 from sfc_pin.app.commands import (
     bench,

@@ -5,12 +5,10 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from sfc_pin.app.arguments import add_quiet
+from sfc_pin.app.arguments import add_quiet, output_set
 
 __all__ = ["add_parser", "run"]
 
-
-#: Modules ``run`` imports, optional ones included: imported before it runs.
 NEEDS = ("sfc_pin.app.bench", "sfc_pin.campaign.bench", "mujoco", "distributed")
 
 
@@ -34,12 +32,9 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmarks, print the table, write the JSON."""
-    from sfc_pin import outputs
     from sfc_pin.app.bench import format_table, run_benchmarks
 
-    out = outputs.OutputSet()
-    if args.json is not None:
-        out.add(args.json, field="--json")
+    out = output_set(args, ("json",))
     results = run_benchmarks(quick=args.quick)
     if not args.quiet:
         print(format_table(results))

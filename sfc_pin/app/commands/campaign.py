@@ -48,7 +48,6 @@ def example_path(name: str) -> Path:
     return Path(str(resources.files("sfc_pin.campaign") / "examples" / f"{name}.toml"))
 
 
-#: Modules ``run`` imports, optional ones included: imported before it runs.
 NEEDS = ("sfc_pin.campaign.folder", "sfc_pin.campaign.summary", *DRAWING, "tqdm")
 
 

@@ -15,8 +15,6 @@ EPILOG = """examples:
   sfc-pin check --plot bank.png       phi of each joint as a heat map, failures hatched
 """
 
-
-#: Modules ``run`` imports, optional ones included: imported before it runs.
 NEEDS = ("sfc_pin.fuzzy.config", "sfc_pin.fuzzy.sectorial")
 
 

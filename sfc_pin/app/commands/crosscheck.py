@@ -1,12 +1,12 @@
-"""``sfc-pin crosscheck``: Pinocchio against MuJoCo on a robot (:mod:`sfc_pin.simulation.crosscheck`
-does the work)."""
+"""``sfc-pin crosscheck``: Pinocchio against MuJoCo on a robot
+(:mod:`sfc_pin.simulation.crosscheck` does the work)."""
 
 from __future__ import annotations
 
 import argparse
 from typing import Any
 
-from sfc_pin.app.arguments import add_quiet, add_robot, count, warn
+from sfc_pin.app.arguments import add_quiet, add_robot, count, output_set, warn
 from sfc_pin.simulation.crosscheck import crosscheck
 
 __all__ = ["EPILOG", "add_parser", "run"]
@@ -19,8 +19,6 @@ EPILOG = """examples:
 exit status: 0 the engines agree, 1 they disagree (a finding), 2 bad input
 """
 
-
-#: Modules ``run`` imports, optional ones included: imported before it runs.
 NEEDS = ("sfc_pin.simulation.crosscheck", "mujoco")
 
 
@@ -47,12 +45,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Run ``crosscheck``: 0 when the engines agree, 1 when they disagree; package errors
     (bad input) propagate to the caller, which exits with status 2."""
-    from sfc_pin import outputs
     from sfc_pin.model.loading import load_robot
 
-    out = outputs.OutputSet()
-    if args.json is not None:
-        out.add(args.json, field="--json")  # checked before the run
+    out = output_set(args, ("json",))  # checked before the run
     robot = load_robot(args.robot, lock_joints=args.lock, fixed_base=args.fixed_base)
     report = crosscheck(robot, args.samples, args.seed)
     if not args.quiet:

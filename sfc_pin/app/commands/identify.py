@@ -35,7 +35,6 @@ and report.json in --out, all or none.
 #: The imperfection options of ``track`` that identify takes for its closed loop.
 SHARED_OPTIONS = ("--encoder", "--extra-friction")
 
-#: Modules ``run`` imports, optional ones included: imported before it runs.
 NEEDS = ("sfc_pin.identify.pipeline", "sfc_pin.identify.files", "sfc_pin.identify.plot",
          *DRAWING)
 

@@ -64,8 +64,6 @@ LYAPUNOV_CAPTION = ("V of eq. (5) along the SFC's runs. On the ideal closed loop
                     "compensated) and torque clipping, the proof does not apply: V settles "
                     "at a level the friction sustains, rising and falling with it.")
 
-
-#: Modules ``run`` imports, optional ones included: imported before it runs.
 NEEDS = ("sfc_pin.runs.paper", "sfc_pin.app.comparison", *DRAWING)
 
 

@@ -9,8 +9,6 @@ from sfc_pin.app.arguments import add_quiet, warn
 
 __all__ = ["add_parser", "robot_rows", "run"]
 
-
-#: Modules ``run`` imports, optional ones included: imported before it runs.
 NEEDS = ("sfc_pin.model.loading", "sfc_pin.model.mismatch")
 
 

@@ -63,7 +63,6 @@ RUN_OPTIONS = ("lock", "fixed_base", "model", "trajectory", "waypoints", "cartes
 #: The largest ``--rerun`` file read [bytes] (a `track --json` record is a few tens of kB).
 MAX_RERUN_BYTES = 16 * 1024 * 1024
 
-#: Modules ``run`` imports, optional ones included: imported before it runs.
 NEEDS = ("sfc_pin.runs.execute", "sfc_pin.runs.prepare", "sfc_pin.app.report")
 
 
