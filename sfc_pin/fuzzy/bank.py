@@ -1,8 +1,6 @@
-"""The decoupled bank Phi(e, de) = [phi_1(e_1, de_1), ..., phi_n(e_n, de_n)] of paper eq. (3).
-
-A single (n,) evaluation, the controller's hot path, runs in the compiled kernel
-(``sfc_pin.kernels``) when it runs; otherwise, and for batches (T, n), every joint is
-evaluated together by the one NumPy evaluation of phi, :meth:`RuleGrid.interpolate`.
+"""The decoupled bank Phi(e, de) = [phi_1(e_1, de_1), ..., phi_n(e_n, de_n)] of paper eq. (3):
+one (n,) evaluation by the compiled kernel when it runs, batches (T, n) by
+:meth:`RuleGrid.interpolate`.
 """
 
 from __future__ import annotations

@@ -1,12 +1,6 @@
-"""Fuzzy banks from TOML files, and back.
-
-The file holds one table per joint, named as the robot names its joints::
-
-    [joints.shoulder]
-    error = [0.1222, 3.1416]        # p1, p2 [rad] (or [m])
-    error_rate = [0.7854, 3.1416]   # [rad/s] (or [m/s])
-    output = [48.87, 122.17]        # y1, y2 [rad/s^2] (or [m/s^2])
-    # rules = [[-2, -2, -1, 0, 0], ...]   # optional; Table 1 when absent
+"""Fuzzy banks from TOML files, and back: one table ``[joints.<name>]`` per joint with
+``error`` [rad] (or [m]), ``error_rate`` [rad/s] (or [m/s]), ``output`` [rad/s^2] (or [m/s^2])
+and an optional ``rules`` (Table 1 when absent). An example: docs/command-line.md.
 """
 
 from __future__ import annotations

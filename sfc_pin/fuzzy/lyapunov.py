@@ -1,8 +1,6 @@
-"""The Lyapunov function of the closed loop, eq. (5) of the paper.
-
-``V(e, e') = 1/2 e'^T e' + sum_i int_0^{e_i} phi_i(xi, 0) d xi``. With triangular
-memberships ``phi_i(., 0)`` is piecewise linear between the error breakpoints and constant
-beyond them, so the integral is evaluated exactly.
+"""The Lyapunov function of the closed loop, eq. (5) of the paper,
+``V(e, e') = 1/2 e'^T e' + sum_i int_0^{e_i} phi_i(xi, 0) d xi``, its integral exact
+(``phi_i(., 0)`` is piecewise linear, constant beyond the outer breakpoints).
 """
 
 from __future__ import annotations

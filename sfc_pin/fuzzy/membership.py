@@ -1,9 +1,6 @@
-"""Triangular membership functions over a symmetric partition (paper Sec. 5.1).
-
-A partition of one input with K breakpoints ``0 < p1 < ... < pK`` has N = 2K + 1 fuzzy sets
-centred at the nodes ``[-pK, ..., -p1, 0, p1, ..., pK]``. Each set is a triangle that peaks
-at its node and reaches zero at the neighbouring nodes, so that two adjacent memberships sum
-to one; the two outer sets are shoulders, held at one beyond ``-pK`` and ``+pK``.
+"""Triangular membership functions over a symmetric partition (paper Sec. 5.1): breakpoints
+``0 < p1 < ... < pK`` give 2K + 1 sets centred at ``[-pK, ..., -p1, 0, p1, ..., pK]``, each
+reaching zero at its neighbours' nodes (adjacent ones sum to one), the outer two shoulders.
 """
 
 from __future__ import annotations
@@ -16,14 +13,7 @@ from numpy.typing import ArrayLike
 
 from sfc_pin.errors import PartitionError
 
-__all__ = [
-    "Cell",
-    "NodeStack",
-    "cell",
-    "memberships",
-    "symmetric_nodes",
-    "validate_breakpoints",
-]
+__all__ = ["Cell", "NodeStack", "cell", "memberships", "symmetric_nodes", "validate_breakpoints"]
 
 
 class Cell(NamedTuple):

@@ -1,8 +1,5 @@
-"""Rule base and fuzzy inference of one joint: the two-input map phi(x1, x2) of paper eq. (8).
-
-Rule ``R^{l1 l2}`` reads "IF x1 is A1^{l1} AND x2 is A2^{l2} THEN y is B^{l1 l2}" (eq. (7)),
-with x1 the position error and x2 its rate. The rule table holds integer levels: level k
-selects the output singleton ``sign(k) * y_|k|`` (level 0 gives 0).
+"""Rule base and inference of one joint: the two-input map phi(x1, x2) of paper eq. (8), x1
+the position error and x2 its rate. Rule levels: level k selects ``sign(k) * y_|k|``.
 """
 
 from __future__ import annotations
@@ -146,13 +143,9 @@ class JointPartition:
 
 
 class RuleGrid:
-    """The singleton tables of n joints' phi on their node grids, evaluated together.
-
-    Because each input's memberships sum to one, the denominator of eq. (8) is 1 and phi is
-    the bilinear interpolation of the singleton table on the node grid, constant beyond the
-    outer nodes. :meth:`interpolate` evaluates it so in NumPy (the reference of the compiled
-    kernel, and the evaluation of batches); :attr:`compiled` is the compiled kernel's own
-    checked copy of the tables (a ``sfc_pin._kernels.Bank``), None when the kernels do not run.
+    """The singleton tables of n joints' phi on their node grids, evaluated together as
+    bilinear interpolation (eq. (8), docs/method.md#the-method): in NumPy by
+    :meth:`interpolate`, by the compiled kernel's copy :attr:`compiled` (None without it).
 
     Args:
         tables: Per joint (error nodes (N1,), rate nodes (N2,), singleton table (N1, N2)).
@@ -198,12 +191,8 @@ class RuleGrid:
 
 
 class SectorialFuzzyController:
-    """The map phi(x1, x2) of one joint, paper eq. (8).
-
-    Singleton fuzzification, product premise connective and inference, centre-average
-    defuzzifier. ``__call__`` evaluates it as the bilinear interpolation of the singleton table
-    (see :class:`RuleGrid`): two scalars by the compiled kernel when it runs, arrays in NumPy;
-    :meth:`evaluate_eq8` evaluates eq. (8) literally.
+    """The map phi(x1, x2) of one joint, paper eq. (8): ``__call__`` as the interpolation of
+    :class:`RuleGrid`, :meth:`evaluate_eq8` literally.
     """
 
     __slots__ = ("_grid", "_nodes1", "_nodes2", "_partition", "_table")

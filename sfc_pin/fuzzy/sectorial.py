@@ -1,22 +1,7 @@
-"""Exact check of the sectorial properties (paper Sec. 3) of each joint's phi.
-
-phi is bilinear on every cell of the node grid and constant, in each direction, beyond the
-outer nodes. Extending the grid with nodes at -inf and +inf (where phi keeps its boundary
-value) makes every cell of the plane a rectangle on which phi is bilinear, so the
-properties are decided exactly by cell corners:
-
-* a bilinear f on a closed rectangle is a convex combination of its corner values, so
-  f > 0 (f >= 0) on the whole cell iff it is at all four corners; where some corners are
-  zero and the rest positive, f vanishes exactly on those corners and on the edges joining
-  two of them;
-* 0 is a node, so ``phi(e, de) - phi(0, de)`` (Property 3, first inequality) is bilinear on
-  every cell and, on a cell touching e = 0, equals e times a function linear in de, which
-  the corners at e != 0 decide; likewise for ``phi(e, de) - phi(e, 0)`` in de;
-* the grid is symmetric, so Property 2 holds iff the node table is odd-symmetric;
-* ``phi(., 0)`` is piecewise linear and its zeros are found exactly.
-
-The results are the report objects of :mod:`sfc_pin.fuzzy.sectorial_report`, re-exported here;
-its docstring defines the regions and which axis each property excludes.
+"""Exact check of the sectorial properties (paper Sec. 3) of each joint's phi, decided by the
+corners of the cells of its node grid extended to +-inf
+(docs/method.md#deciding-the-properties-exactly). The report objects of
+:mod:`sfc_pin.fuzzy.sectorial_report` are re-exported here.
 """
 
 from __future__ import annotations
@@ -39,15 +24,8 @@ from sfc_pin.fuzzy.sectorial_report import (
     StabilityCondition,
 )
 
-__all__ = [
-    "JointReport",
-    "PropertyCheck",
-    "Region",
-    "SectorialReport",
-    "StabilityCondition",
-    "check_bank",
-    "check_partition",
-]
+__all__ = ["JointReport", "PropertyCheck", "Region", "SectorialReport", "StabilityCondition",
+           "check_bank", "check_partition"]
 
 Mode = Literal["positive", "nonnegative", "zero"]
 Label = Literal["all", "part"]

@@ -1,12 +1,6 @@
 """Report of the sectorial check (paper Sec. 3 and 4): frozen results and their output.
-
-Regions are closed rectangles ``e in [lo, hi]``, ``de in [lo, hi]`` in the joint's units
-([rad] and [rad/s], or [m] and [m/s]), with ``+-inf`` for unbounded sides; a region with
-``lo == hi`` is a segment or a point. For P3a, P4 and the sector condition the axis e = 0,
-for P3b the axis de = 0, is outside what the inequality asserts and is excluded from every
-region. ``everywhere`` says the property fails at every point of the region (off that
-axis); otherwise it fails on a part of it with non-empty interior. In ``to_dict`` unbounded
-sides are the strings ``"-inf"`` and ``"inf"`` (strict JSON has no infinities).
+Regions are closed rectangles in [rad] and [rad/s] (or [m] and [m/s]), sides possibly
+infinite; which axis each property excludes: docs/method.md#deciding-the-properties-exactly.
 """
 
 from __future__ import annotations
@@ -22,13 +16,7 @@ from numpy.typing import ArrayLike
 
 from sfc_pin.errors import UnknownNameError
 
-__all__ = [
-    "JointReport",
-    "PropertyCheck",
-    "Region",
-    "SectorialReport",
-    "StabilityCondition",
-]
+__all__ = ["JointReport", "PropertyCheck", "Region", "SectorialReport", "StabilityCondition"]
 
 
 def _json_float(value: float) -> float | str:

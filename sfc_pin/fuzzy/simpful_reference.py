@@ -1,9 +1,6 @@
-"""One joint's sectorial fuzzy controller built in the independent library simpful.
-
-A zero-order Sugeno system with product AND, triangular and shoulder memberships on the
-partition's nodes and one crisp output per rule: the same inference as eq. (8), computed by
-other code. The tests compare against it and ``sfc-pin bench`` times against it. Needs the
-``test`` extra (simpful).
+"""One joint's controller built in the independent library simpful (a zero-order Sugeno
+system, product AND, one crisp output per rule: eq. (8) by other code), for the tests and
+``sfc-pin bench``. Needs the ``test`` extra.
 """
 
 from __future__ import annotations

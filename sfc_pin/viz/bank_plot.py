@@ -1,11 +1,7 @@
-"""The picture of a fuzzy bank: each joint's phi(e, e') over the plane (``check --plot``).
-
-Per joint a heat map of phi [deg/s^2] (or [m/s^2]) over the error and its rate, on
-symmetric-log axes that are linear inside the first breakpoints (so the cells near the
-origin, where the closed loop spends its time, are as visible as the outer ones), with
-the breakpoints as dashed lines and, hatched, the regions where a property of paper Sec. 3
-or a condition of the Sec. 4 proof fails, as :func:`sfc_pin.fuzzy.sectorial.check_bank`
-decides them exactly.
+"""The picture of a fuzzy bank (``check --plot``): per joint a heat map of phi(e, e') on
+symmetric-log axes, the breakpoints dashed and, hatched, where a property of paper Sec. 3 or
+a condition of the Sec. 4 proof fails (:func:`sfc_pin.fuzzy.sectorial.check_bank`).
+Why these axes: docs/viewer.md#figures.
 """
 
 from __future__ import annotations

@@ -1,6 +1,5 @@
-"""Framing a motion: the box [m] its geometry fills, the camera placed to fit that box in the
-view (meshcat's default camera, a vertical field of view ``FOV`` [rad], azimuth and elevation
-in rad), the background, and a floor grid of lines under the box. Lengths are in metres.
+"""Framing a motion: the box [m] its geometry fills, meshcat's camera placed to fit it
+(vertical field of view ``FOV`` [rad]), the background, and a floor grid under the box.
 """
 
 from __future__ import annotations
@@ -53,18 +52,9 @@ def bounds(robot: Robot, configurations: Sequence[np.ndarray]) -> tuple[np.ndarr
 
 
 def aim_camera(vis: Any, lo: np.ndarray, hi: np.ndarray, front: np.ndarray) -> None:
-    """Aim meshcat's camera at the box ``[lo, hi]`` [m] and fit the box in the view.
-
-    The camera looks along the horizontal axis in which the box is thinnest (a planar arm is
-    seen face-on), from the side that ``front`` points to (the moving links, not the base).
-    The box leaves bands free at the top and the bottom of the view for the caption and the
-    legend (a view as wide as it is high, or wider, is assumed).
-
-    meshcat 0.3.2's orbit camera always looks at the world origin and lacks Pinocchio's
-    camera calls, so the scene under ``/meshcat`` is shifted to put the box's centre there
-    and the camera is placed through its scene node; meshcat's own grid and axes, which
-    would then float at an arbitrary height, are hidden (the floor grid replaces them).
-    """
+    """Aim meshcat's camera at the box ``[lo, hi]`` [m] and fit the box in the view, from
+    the side that ``front`` [m] points to; the scene is shifted to centre the box (why:
+    docs/viewer.md#framing)."""
     centre, extent = 0.5 * (lo + hi), hi - lo
     if extent[1] <= extent[0]:
         axis, side = np.array([0.0, -1.0, 0.0]), np.array([1.0, 0.0, 0.0])

@@ -1,7 +1,5 @@
-"""What a view says in words: the caption (robot, controller, payload [kg]), the legend of the
-paths and the ghost, and, live, those and the clock (``t = x.xx s``) drawn as PNG panels on
-planes in front of meshcat's camera (``HUD_ROOT``, at ``_HUD_DISTANCE`` [m], about one
-pixel of the panel per pixel of an 800 px high view).
+"""What a view says in words: the caption (robot, controller, payload [kg]), the legend, and,
+live, those and the clock drawn as PNG panels in front of meshcat's camera (``HUD_ROOT``).
 """
 
 from __future__ import annotations

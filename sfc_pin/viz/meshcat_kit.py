@@ -1,9 +1,6 @@
-"""meshcat as the views use it: its geometry, animation and transformation modules,
-Pinocchio's meshcat visualizer module, three small classes the package adds to meshcat's, a
-window recording the commands of a replay page, and colours and materials.
-
-meshcat is imported only when :func:`kit` is first called. Lengths are in metres, matrices
-are 4x4 homogeneous transforms.
+"""meshcat as the views use it: its modules and Pinocchio's meshcat visualizer, three small
+classes added to meshcat's, a window recording a replay page's commands, colours and
+materials. meshcat is imported only when :func:`kit` is first called.
 """
 
 from __future__ import annotations
@@ -35,8 +32,7 @@ def kit() -> Any:
     from pinocchio.visualize import meshcat_visualizer as pinviz
 
     class IndexedMesh(mg.TriangularMeshGeometry):
-        """meshcat's triangle mesh, its indices 16-bit where they fit: meshcat packs 32-bit
-        ones only, which would make the Panda's page a third larger."""
+        """meshcat's triangle mesh, its indices 16-bit where they fit (meshcat: 32-bit)."""
 
         def lower(self, object_data: Any) -> dict[str, Any]:
             data: dict[str, Any] = super().lower(object_data)
@@ -48,9 +44,7 @@ def kit() -> Any:
 
     class Group(mg.Object):
         """Meshes (and groups of them) as one meshcat object, each geometry and material
-        lowered once however many meshes draw it. meshcat's Object holds one geometry and one
-        material and each ``set_object`` carries its own copy: the robot, the ghost's skin and
-        its outline would send every mesh three times. ``children`` are groups or
+        lowered once however many meshes draw it. ``children`` are groups or
         (geometry, material, matrix, render order) of meshes."""
 
         def __init__(self, children: Sequence[Any], name: str = "",
@@ -98,14 +92,8 @@ def kit() -> Any:
 
 
 class Recorder:
-    """A meshcat window keeping the commands sent to it, lowered, for a page to replay.
-
-    meshcat names each geometry, material, texture, image and object by a fresh uuid
-    (``meshcat.geometry.SceneElement``); the recorder renames each to the next number of its
-    own counter (``00000000-0000-0000-0000-000000000001``, ...) in the order its commands
-    name them, so that the same commands give the same page. A uuid keeps its number across
-    commands.
-    """
+    """A meshcat window keeping the commands sent to it, lowered, each uuid renamed to its
+    number in order of first use (docs/viewer.md#the-replay-page)."""
 
     def __init__(self) -> None:
         self.commands: list[dict[str, Any]] = []

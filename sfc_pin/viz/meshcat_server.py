@@ -1,13 +1,7 @@
-"""A meshcat server process and the client connected to it, stopped however the program ends.
-
-A meshcat server is a separate process. :func:`start_meshcat` returns a :class:`MeshcatServer`
-that stops it on ``close()`` or at the end of a ``with`` block, and at interpreter exit for
-servers still running. On Linux the server is also tied to the life of the thread that
-started it (``PR_SET_PDEATHSIG``): a parent killed by SIGKILL takes its server with it.
-This module installs no signal handler: a program that wants SIGTERM to stop its servers
-turns it into an exception (the ``sfc-pin`` command line does), so that ``with`` blocks and
-``close()`` run. meshcat (the ``viz`` extra) is imported only when :func:`meshcat_modules`
-runs.
+"""A meshcat server process and the client connected to it, stopped however the program ends
+(``close()``, a ``with`` block, interpreter exit, or on Linux its parent's death); no signal
+handler is installed (docs/viewer.md#the-server). meshcat (the ``viz`` extra) is imported
+only when :func:`meshcat_modules` runs.
 """
 
 from __future__ import annotations
@@ -25,12 +19,7 @@ from typing import Any
 
 from sfc_pin.errors import MissingDependencyError, ViewerError
 
-__all__ = [
-    "STOP_TIMEOUT",
-    "MeshcatServer",
-    "meshcat_modules",
-    "start_meshcat"
-]
+__all__ = ["STOP_TIMEOUT", "MeshcatServer", "meshcat_modules", "start_meshcat"]
 
 STOP_TIMEOUT = 5.0
 """How long a server may take to exit after SIGTERM before it is killed [s]."""
@@ -96,9 +85,8 @@ def _watch_exit() -> None:
 
 
 def _die_with_parent(parent: int) -> Any:
-    """A ``preexec_fn`` for the server: on Linux, ask the kernel to send SIGTERM to the
-    child when the thread that started it dies, and exit at once if the parent is already
-    gone. None elsewhere (the server then relies on ``close()`` and ``atexit``)."""
+    """A ``preexec_fn`` that makes the server get SIGTERM when the thread that started it
+    dies, and exit if ``parent`` is already gone; None off Linux."""
     if not sys.platform.startswith("linux"):
         return None
     import ctypes
@@ -201,9 +189,7 @@ class MeshcatServer:
 
 
 def _window(mods: Any, zmq_url: str, proc: subprocess.Popen[bytes]) -> Any:
-    """A meshcat window connected to the server at ``zmq_url``, made as
-    ``ViewerWindow(zmq_url, start_server=False)`` makes it but without the two lines its
-    constructor prints to the process's standard output (a library prints nothing)."""
+    """``ViewerWindow(zmq_url, start_server=False)`` without the two lines it prints."""
     window = object.__new__(mods.meshcat.visualizer.ViewerWindow)
     window.server_proc = proc
     window.zmq_url = zmq_url

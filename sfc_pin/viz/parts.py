@@ -1,12 +1,7 @@
-"""The robot's parts as meshcat draws them: each visual geometry of the robot as meshcat
-geometry (Pinocchio's triangles, a mesh file's own colours read by trimesh, Pinocchio's
-primitive shapes), the meshes and materials of the robot and of its ghost, and each part's
-world placement at a configuration by ``pin.forwardKinematics`` and
-``pin.updateGeometryPlacements``.
-
-The ghost is a translucent green skin plus a green outline (the part grown by a margin, its
-back faces drawn), so that it shows even where the robot tracks it exactly. Lengths are in
-metres, configurations in the model's units (rad for revolute joints), placements 4x4.
+"""The robot's parts as meshcat draws them: each visual geometry as meshcat geometry, the
+meshes and materials of the robot and of its ghost, and each part's world placement (4x4)
+at a configuration. Lengths in [m]. The ghost's look and the mesh colours:
+docs/viewer.md#the-robot-and-its-ghost.
 """
 
 from __future__ import annotations
@@ -71,12 +66,9 @@ class Part:
 
 def _file_triangles(obj: pin.GeometryObject,
                     reference: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """A mesh file's triangles with each face's RGBA colour [0-255], read by trimesh, or None.
-
-    Pinocchio keeps no colour of a mesh file's own; the file is read where the URDF gives the
-    mesh none, and kept only when its bounding box is that of the triangles Pinocchio loaded
-    (``reference``), so that units and axes agree.
-    """
+    """A mesh file's triangles with each face's RGBA colour [0-255], read by trimesh, or None
+    (the URDF gives the mesh a colour, or its box is not that of ``reference``, the triangles
+    Pinocchio loaded [m])."""
     if obj.overrideMaterial or Path(obj.meshPath).suffix.lower() not in _COLOURED_FORMATS:
         return None
     trimesh_log = logging.getLogger("trimesh")
@@ -203,13 +195,8 @@ def robot_meshes(part: Part) -> list[tuple[Any, ...]]:
 
 
 def ghost_meshes(part: Part, margin: float) -> list[tuple[Any, ...]]:
-    """The ghost's outline and skin of a part.
-
-    The skin is the robot's surface in translucent green, pushed back in depth so that where
-    it coincides with the robot the robot shows in its own colours; the outline (the shape
-    grown by ``margin`` [m], its back faces drawn) is a green rim around the robot's
-    silhouette there, and around the ghost's where the two part.
-    """
+    """The ghost's outline (the part grown by ``margin`` [m], back faces) and skin of a part,
+    as (geometry, material, matrix, render order)."""
     mg = kit().mg
     skin = phong(GHOST_RGBA, part.flat, emissive=hex_colour(np.asarray(GHOST_RGBA[:3]) * 0.35),
                  side=FRONT, depthWrite=False, polygonOffset=True, polygonOffsetFactor=2.0,

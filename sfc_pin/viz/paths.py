@@ -1,8 +1,6 @@
-"""The tip's paths: the world positions [m] of a frame along a motion by Pinocchio's forward
-kinematics, the samples a polyline keeps to stay within a tolerance [m] of them
-(Ramer-Douglas-Peucker), and the tubes drawing the desired and the actual path (meshcat's
-lines are one pixel wide in WebGL). Lengths are in metres, configurations in the model's
-units (rad for revolute joints).
+"""The tip's paths: a frame's world positions [m] along a motion, the samples a polyline
+keeps to stay within a tolerance [m] of them (Ramer-Douglas-Peucker), and the tubes that draw
+the desired and the actual path (docs/viewer.md#the-tips-paths).
 """
 
 from __future__ import annotations

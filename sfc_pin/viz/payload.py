@@ -1,6 +1,5 @@
-"""The payload a replay draws: a sphere of its radius [m] about its centre of mass [m] at its
-frame, moved with that frame by ``pin.framesForwardKinematics`` and shown at the samples
-where its mass [kg] is positive.
+"""The payload a replay draws: a sphere [m] about its centre of mass at its frame, shown at
+the samples where its mass [kg] is positive.
 """
 
 from __future__ import annotations

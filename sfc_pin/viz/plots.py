@@ -1,11 +1,9 @@
 """Figures of closed-loop runs (matplotlib, imported only here; extra ``viz``).
 
-Angles are drawn in degrees, the paper's unit, prismatic positions in [m]; torques in [N m]
-(forces in [N]) with the limits drawn. Legends sit outside the axes, so they hide no data
-and no limit line. Every function returns its matplotlib figure. Given a ``path`` it writes
-the PNG there and closes the figure (its axes can still be read, nothing stays open);
-without one the figure stays open, for the caller to show, save or close
-(``pyplot().close(fig)``).
+Angles in [deg], prismatic positions in [m], torques in [N m] (forces in [N]) with their
+limits; legends sit outside the axes. Every function returns its figure: given a ``path`` it
+writes the PNG there and closes the figure; without one the figure stays open (close it
+with ``pyplot().close(fig)``).
 """
 
 from __future__ import annotations
@@ -145,14 +143,10 @@ LEVEL_SETS = 6
 
 
 class EnergyCoordinate:
-    """The error of one joint as the speed whose kinetic energy is its potential in V of
-    eq. (5): ``x(e) = sign(e) sqrt(2 P(e))``, ``P(e) = int_0^e phi(xi, 0) d xi`` [rad/s] or
-    [m/s]. In the plane (x, e') a joint's part of V, ``e'^2 / 2 + P(e)``, is
-    ``(x^2 + e'^2) / 2``: its level sets are circles about the origin.
-
-    A table of ``x`` over ``e`` reaching ``|x| >= reach`` on both sides, increasing (P is
-    increasing in ``|e|`` where ``phi(e, 0)`` has the sign of ``e``, as in a sectorial
-    bank), maps either way by interpolation.
+    """One joint's error as ``x(e) = sign(e) sqrt(2 P(e))`` [rad/s] or [m/s],
+    ``P(e) = int_0^e phi(xi, 0) d xi``, in whose plane (x, e') the joint's part of V of
+    eq. (5) has circles for level sets (docs/viewer.md#figures). A table of x over e,
+    reaching ``|x| >= reach`` on both sides, maps either way by interpolation.
     """
 
     def __init__(self, lyapunov: LyapunovFunction, joint: int, reach: float) -> None:
@@ -221,15 +215,9 @@ def _energy_panel(ax: Any, result: SimulationResult, i: int, lyapunov: LyapunovF
 
 def plot_phase(result: SimulationResult, path: FigurePath = None, title: str = "",
                lyapunov: LyapunovFunction | None = None, caption: str = "") -> Any:
-    """Per joint, the error e against its rate e'.
-
-    With ``lyapunov`` (only for a run where V of eq. (5) is a Lyapunov function: the SFC on
-    the ideal closed loop, no friction, no clipping) each joint is drawn in the plane
-    (x, e') of :class:`EnergyCoordinate`, where that joint's part of V is
-    ``(x^2 + e'^2) / 2``: its level sets are circles, drawn at equally spaced radii up to
-    the largest the run reaches, and the error itself is read on the top axis. (In the
-    plane (e, e') those level sets reach speeds far beyond the run's and read as vertical
-    lines.)
+    """Per joint, the error e against its rate e'; with ``lyapunov`` (a run where V of
+    eq. (5) is a Lyapunov function: the SFC on the ideal closed loop) in the plane (x, e') of
+    :class:`EnergyCoordinate`, with V's level sets as circles and e on the top axis.
     """
     plt = pyplot()
     scale, units = _scale(result)

@@ -1,20 +1,8 @@
-"""What a meshcat view of a motion holds, and the two views that draw it: the robot, its ghost
-(:mod:`sfc_pin.viz.parts`), the tip's paths (:mod:`sfc_pin.viz.paths`), the floor and the
-camera (:mod:`sfc_pin.viz.framing`), a held payload (replay, :mod:`sfc_pin.viz.payload`) and,
-live, a caption, legend and clock on the camera (:mod:`sfc_pin.viz.hud`).
-
-All is drawn with meshcat's visualizer API (``vis[path].set_object``, ``set_transform``,
-``set_property``, ``meshcat.animation.Animation``) and geometry, the shapes from Pinocchio's
-visualizer (``loadPrimitive``, ``loadMesh``), placed by ``pin.forwardKinematics`` and
-``pin.updateGeometryPlacements``. The live view (:class:`LiveScene`) drives a server's
-visualizer; the replay page (:func:`replay_commands`) records the same calls, each object
-numbered in the order drawn (:class:`~sfc_pin.viz.meshcat_kit.Recorder`), so that the same
-motion gives the same commands. Times are in s, lengths in m, configurations in the model's
-units (rad for revolute joints).
-
-``MeshcatVisualizer.loadViewerModel`` is not used: it sends each mesh file whole for every
-robot (about 15 MB for the Panda, twice with a ghost); a mesh here is Pinocchio's loaded
-triangles, sent once per page. meshcat is imported only when a scene is built.
+"""What a meshcat view of a motion holds, and the two views that draw it: the live view
+(:class:`LiveScene`, driving a server's visualizer) and the replay page
+(:func:`replay_commands`, the same calls recorded). Times in [s], lengths in [m],
+configurations in the model's units. The scene and why meshes are sent by hand:
+docs/viewer.md#the-scene.
 """
 
 from __future__ import annotations
@@ -93,13 +81,9 @@ def _draw_statics(vis: Any, robot: Robot, t: np.ndarray, q: np.ndarray,
 def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndarray | None,
                     frames: np.ndarray, fps: float, frame: str | None = None,
                     payload: PayloadBody | None = None) -> list[dict[str, Any]]:
-    """The meshcat commands of a replay page (lowered), the animation last.
-
-    Both robots are one object at ``/meshcat/robots``: a group ``r<i>`` per part of the
-    robot and ``g<i>`` per part of the ghost, sharing each geometry. The animation moves those
-    groups: one keyframe per entry of ``frames`` (sample indices), at the frame grid of
-    ``fps`` [1/s] except the last, which is at the last sample's time. A ``payload`` is a
-    sphere at ``/meshcat/payload``, moved with its frame and shown only while held.
+    """The meshcat commands of a replay page (lowered), the animation last: one keyframe per
+    entry of ``frames`` (sample indices) at the frame grid of ``fps`` [1/s], the last at the
+    last sample's time. The page's objects: docs/viewer.md#the-replay-page.
     """
     mc = kit()
     recorder = Recorder()
@@ -137,14 +121,9 @@ def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndar
 
 
 class LiveScene:
-    """The robot, its ghost, the paths, the floor, the caption, the legend and the clock,
-    loaded into a live meshcat scene (replacing what a previous scene loaded);
-    :meth:`display` places the robots at a sample and shows its time.
-
-    The robot's parts are nodes ``/meshcat/robot/visuals/<geometry name>``, the ghost's
-    ``/meshcat/ghost/visuals/<geometry name>``; the caption, legend and clock are PNG images
-    on planes that are children of the camera (``HUD_ROOT``), each node's ``text`` property
-    holding its text, for a program reading the scene.
+    """The scene of a motion loaded into a live meshcat view (replacing what a previous scene
+    loaded); :meth:`display` places the robots at a sample and shows its time. Its nodes:
+    docs/viewer.md#the-live-view.
     """
 
     def __init__(self, vis: Any, robot: Robot, t: np.ndarray, q: np.ndarray,

@@ -1,26 +1,8 @@
-"""Show a robot's motion in meshcat: live in a browser, or as a self-contained HTML replay.
-
-Both views draw the same scene (:mod:`sfc_pin.viz.scene`): the robot under ``/meshcat/robot``
-and, when a desired motion is given, its "ghost" under ``/meshcat/ghost`` (a translucent green
-skin and outline that stay visible where the robot tracks it exactly), the tip frame's desired
-path (green) and actual path (magenta), a floor grid, and a caption (robot, controller,
-payload), legend and clock, through meshcat's visualizer API. The replay page records those
-meshcat commands and replays them offline with meshcat's own viewer script; it holds both
-robots as one object sharing each mesh, animated by a ``meshcat.animation.Animation``, and its
-caption, legend and clock are HTML over the view. meshcat (the ``viz`` extra) is
-imported only when a function of this module, of the scene's modules or of
-:mod:`sfc_pin.viz.meshcat_server` runs.
-
-A meshcat server is a separate process. :func:`start_meshcat` returns a :class:`MeshcatServer`
-that stops it on ``close()`` or at the end of a ``with`` block, and at interpreter exit for
-servers still running; on Linux a server also dies with its parent
-(:mod:`sfc_pin.viz.meshcat_server`). Writing a replay page starts no server.
-
-The constants of the server and the scene are importable from here; they are read by (and
-set in) :mod:`sfc_pin.viz.meshcat_server` and the scene's modules: :mod:`sfc_pin.viz.parts`
-(robot and ghost), :mod:`sfc_pin.viz.paths`, :mod:`sfc_pin.viz.framing` (floor, camera),
-:mod:`sfc_pin.viz.hud` (caption, legend, clock), :mod:`sfc_pin.viz.payload` and
-:mod:`sfc_pin.viz.scene`.
+"""Show a robot's motion in meshcat: live in a browser (:func:`show_motion`) or as a
+self-contained HTML replay page (:func:`replay_html`). Both draw the scene of
+:mod:`sfc_pin.viz.scene`; the scene's and the server's constants are importable from here.
+meshcat (the ``viz`` extra) is imported only when a function runs. What the views draw and
+why: docs/viewer.md.
 """
 
 from __future__ import annotations
@@ -56,28 +38,10 @@ from sfc_pin.viz.payload import PAYLOAD_ROOT, PayloadBody
 from sfc_pin.viz.scene import GHOST_ROOT, REPLAY_ROOT, ROBOT_ROOT, LiveScene, replay_commands
 
 __all__ = [
-    "ACTUAL_PATH_RGB",
-    "BACKGROUND_RGB",
-    "DESIRED_PATH_RGB",
-    "GHOST_OUTLINE",
-    "GHOST_RGBA",
-    "GHOST_ROOT",
-    "HUD_ROOT",
-    "LIVE_FPS",
-    "PATHS_ROOT",
-    "PAYLOAD_ROOT",
-    "REPLAY_ROOT",
-    "ROBOT_ROOT",
-    "STOP_TIMEOUT",
-    "MeshcatServer",
-    "PayloadBody",
-    "caption_text",
-    "hex_colour",
-    "path_indices",
-    "replay_html",
-    "show_motion",
-    "start_meshcat",
-    "tip_positions",
+    "ACTUAL_PATH_RGB", "BACKGROUND_RGB", "DESIRED_PATH_RGB", "GHOST_OUTLINE", "GHOST_RGBA",
+    "GHOST_ROOT", "HUD_ROOT", "LIVE_FPS", "PATHS_ROOT", "PAYLOAD_ROOT", "REPLAY_ROOT",
+    "ROBOT_ROOT", "STOP_TIMEOUT", "MeshcatServer", "PayloadBody", "caption_text", "hex_colour",
+    "path_indices", "replay_html", "show_motion", "start_meshcat", "tip_positions",
     "write_replay_html",
 ]
 
@@ -127,13 +91,8 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
                 q_ghost: npt.ArrayLike | None = None, speed: float = 1.0, *,
                 frame: str | None = None, controller: str | None = None,
                 payload: float | str | None = None) -> int:
-    """Play a motion live in ``server``'s scene at ``speed`` times real time.
-
-    The scene shows the robot, the ghost of the desired motion, the tip's desired and actual
-    paths, a floor grid, and a panel on the camera with the caption (robot, controller,
-    payload), the legend and the clock (``t = x.xx s``). It replaces what a previous call
-    loaded; the camera is aimed at the whole motion. Open ``server.url`` in a browser to
-    watch.
+    """Play a motion live in ``server``'s scene at ``speed`` times real time, replacing what
+    a previous call loaded (what is drawn: docs/viewer.md). Open ``server.url`` to watch.
 
     Args:
         server: A running server from :func:`start_meshcat`.
@@ -182,11 +141,8 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
                 payload_body: PayloadBody | None = None) -> str:
     """A self-contained HTML page replaying a motion (offline, no network needed).
 
-    The page shows what :func:`show_motion` does; its caption, legend and clock are HTML
-    over the view. The animation keeps one sample per frame at ``fps`` (the first and the
-    last sample always); the robot and its ghost share each mesh, sent once as binary
-    arrays (16-bit indices where they fit). The same arguments give the same page, byte
-    for byte: meshcat's objects are numbered in the order they are drawn.
+    It shows what :func:`show_motion` does, keeping one sample per frame at ``fps`` (the
+    first and the last always). The same arguments give the same page, byte for byte.
 
     Args:
         robot: The robot to draw.
