@@ -1,6 +1,5 @@
-"""What the user describes: robots (URDF loading, joints, dynamics terms), their
-friction, perturbed copies of them, and desired trajectories.
-"""
+"""What the user describes: robots, their friction, perturbed copies, desired trajectories
+(docs/models.md)."""
 
 __all__ = [
     "cartesian", "friction", "friction_file", "loading", "mismatch", "robot", "trajectory",

@@ -1,16 +1,9 @@
 """Frame paths turned into joint trajectories by differential inverse kinematics (Pink).
 
-:class:`CartesianTrajectory` takes poses of one frame of a robot (positions [m], optionally
-orientations as unit quaternions (w, x, y, z)) at given times, interpolates them, and follows
-them with Pink's differential IK (``pink.solve_ik``, QP solver ``daqp``, the URDF's
-configuration and velocity limits) at a fine step; the joint path is then an
-:class:`~sfc_pin.model.trajectory.ArrayTrajectory`. The IK residual, the frame's error along
-the joint path by forward kinematics, is reported and bounded.
-
-:func:`frame_errors` gives that error for any joint path (run metrics use it).
-
-Pink, qpsolvers and daqp are optional dependencies imported when a path is built
-(``pip install 'sfc_pin[motion]'``); :func:`frame_errors` needs Pinocchio only.
+:class:`CartesianTrajectory` follows interpolated poses of one frame with Pink's IK (QP solver
+``daqp``) and gives an :class:`~sfc_pin.model.trajectory.ArrayTrajectory`; :func:`frame_errors`
+gives a frame's error along any joint path (Pinocchio only). Pink, qpsolvers and daqp are
+optional (``pip install 'sfc_pin[motion]'``). More: docs/models.md#cartesian-paths.
 """
 
 from __future__ import annotations
@@ -30,8 +23,10 @@ from sfc_pin.model.trajectory import (
     ArrayTrajectory,
     DesiredMotion,
     Trajectory,
+    _as_float,
     _check_times,
     _columns_problem,
+    _finite,
     _read_table,
     default_start,
 )
@@ -55,9 +50,8 @@ _START_ITERATIONS = 2000
 _START_STEP = 0.01
 #: Share of the posture error the posture task corrects per IK step.
 _POSTURE_GAIN = 0.01
-#: Tikhonov damping of Pink's QP [cost^2 / (rad/s)^2]: Pink's default 1e-12 leaves the null
-#: space of a redundant arm so ill-conditioned that the QP's rounding shows as an alternating
-#: joint acceleration of ~0.1 rad/s^2; 1e-8 removes it and leaves the residual unchanged.
+#: Tikhonov damping of Pink's QP [cost^2 / (rad/s)^2] (why not Pink's 1e-12:
+#: docs/models.md#cartesian-paths).
 _DAMPING = 1e-8
 
 Interpolation = Literal["spline", "rest"]
@@ -161,31 +155,13 @@ def _import_pink() -> Any:
 class CartesianTrajectory(Trajectory):
     """A joint trajectory making a robot frame follow poses given at times.
 
-    The poses are interpolated (``interpolation``):
-
-    - ``"spline"`` (default): positions by a C2 cubic spline with zero velocity at the first
-      and last pose (clamped), orientations by SciPy's C2 rotation spline
-      (``RotationSpline``); suits a densely sampled path;
-    - ``"rest"``: straight lines and shortest-arc rotations from each pose to the next with a
-      minimum-jerk time law (``10 s^3 - 15 s^4 + 6 s^5``), at rest at every given pose;
-      suits a few corners (a square is a square).
-
-    The frame is first brought onto the first pose from ``q0`` by iterating Pink's IK; the
-    path is then followed by Pink's differential IK (a frame task, the URDF's configuration
-    and velocity limits, QP solver daqp, Tikhonov damping 1e-8) at steps of at most
-    ``ik_step`` that fall on every given time. The joint path is an :class:`ArrayTrajectory`
-    (cubic spline, not-a-knot, through the IK samples); before the first time the start is
-    held, after the last the end.
-
-    By default the IK is the minimum-norm one: the joints rest where the frame rests, but a
-    redundant arm (the Panda) need not come back to its start posture on a closed path.
-    ``posture_cost > 0`` adds a posture task pulling towards the start posture in the null
-    space (a first-order pull with a time constant of 100 IK steps, 0.1 s at 1 ms), at the
-    price of some joint motion where the frame rests and a small leak into the frame's error
-    (about 1e-7 m at 1e-3).
-
-    Without ``orientations`` only the frame's position is controlled (the frame task's
-    target then turns with the frame, so that its error is the plain position error).
+    Interpolation ``"spline"`` (default): a clamped C2 cubic spline of positions and SciPy's
+    ``RotationSpline``; ``"rest"``: straight lines and shortest-arc rotations with a
+    minimum-jerk time law, at rest at every pose. The frame is brought onto the first pose
+    from ``q0``, then follows the path by Pink's differential IK at steps of at most
+    ``ik_step`` falling on every given time; the joint path is an :class:`ArrayTrajectory`
+    through the IK samples, held outside the poses' times. Without ``orientations`` only the
+    position is controlled. Details: docs/models.md#cartesian-paths.
 
     Args:
         robot: The robot.
@@ -199,8 +175,8 @@ class CartesianTrajectory(Trajectory):
         ik_step: Largest IK step [s] (default IK_STEP = 1 ms).
         tolerance: Largest position residual accepted [m] (default 1 mm).
         orientation_tolerance: Largest orientation residual accepted [rad] (default 1e-3).
-        posture_cost: Weight of a posture task relative to the frame task; 0 (default):
-            none, the IK is the minimum-norm one.
+        posture_cost: Weight of a posture task pulling towards the start posture, relative
+            to the frame task; 0 (default): none, the IK is the minimum-norm one.
 
     Attributes:
         ik_residual: :class:`IkResidual`, the largest errors over the IK samples.
@@ -232,21 +208,21 @@ class CartesianTrajectory(Trajectory):
         self.frame = frame  # the robot is not kept: a copy pickles small
         self._fid = robot.frame_id(frame)
         self.nv = robot.nv
-        t = _floats(times, "times")
+        t = _as_float(times, "times")
         if t.ndim != 1 or t.size < 2:
             raise TrajectoryError(f"times: expected a 1-D array of at least 2 times, got "
                                   f"shape {t.shape}")
         n = t.size
         _finite(t[:, None], "times", ["t"])
         _check_times(t, lambda k: f"times: pose {k}")
-        p = _floats(positions, "positions")
+        p = _as_float(positions, "positions")
         if p.shape != (n, 3):
             raise TrajectoryError(f"positions: expected shape ({n}, 3) (x, y, z [m] per time), "
                                   f"got {p.shape}")
         _finite(p, "positions", ["x", "y", "z"])
         quats: np.ndarray | None = None
         if orientations is not None:
-            quats = _floats(orientations, "orientations")
+            quats = _as_float(orientations, "orientations")
             if quats.shape != (n, 4):
                 raise TrajectoryError(f"orientations: expected shape ({n}, 4) (quaternions "
                                       f"w, x, y, z), got {quats.shape}")
@@ -281,7 +257,7 @@ class CartesianTrajectory(Trajectory):
             self._rotvecs = ((rotations[:-1].inv() * rotations[1:]).as_rotvec()
                              if rotations is not None else None)
 
-        start = default_start(robot) if q0 is None else _floats(q0, "q0")
+        start = default_start(robot) if q0 is None else _as_float(q0, "q0")
         if start.shape != (robot.nv,):
             raise TrajectoryError(f"q0: expected {robot.nv} joint positions, got shape "
                                   f"{start.shape}")
@@ -496,21 +472,6 @@ class CartesianTrajectory(Trajectory):
 
     #: The CSV file the poses came from (:meth:`from_csv`), else None.
     path: str | None = None
-
-
-def _floats(value: npt.ArrayLike, label: str) -> np.ndarray:
-    try:
-        return np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise TrajectoryError(f"{label}: expected numbers: {exc}") from exc
-
-
-def _finite(values: np.ndarray, label: str, columns: list[str]) -> None:
-    bad = np.argwhere(~np.isfinite(values))
-    if bad.size:
-        k, c = (int(x) for x in bad[0])
-        raise TrajectoryError(f"{label}: row {k}, {columns[c]}: non-finite value "
-                              f"{values[k, c]}")
 
 
 def _xyz(p: np.ndarray) -> str:

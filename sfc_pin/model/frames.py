@@ -1,10 +1,6 @@
-"""Frames by name, where URDF parsers give one name to several frames.
-
-Pinocchio's URDF parser makes a frame for every joint and every link; a fixed joint named
-like the link it carries (the Z1's ``gripperStator``) gives two frames of one name, and
-``Model.getFrameId`` then raises a ValueError. :func:`frame_id` resolves such a name to the
-link's (BODY) frame; the two sit at the same place. Libraries that take frame names (Pink)
-get a model from :func:`with_unique_frame_names` instead.
+"""Frames by name, where URDF parsers give one name to several frames (a fixed joint named
+like the link it carries): :func:`frame_id` picks the link's frame, :func:`with_unique_frame_names`
+renames the others. Why: docs/models.md#frames.
 """
 
 from __future__ import annotations

@@ -1,13 +1,7 @@
 """Joint friction, the paper's "unmodelled dynamics": viscous, Coulomb and static.
 
-Per joint ``i`` the friction torque opposing the motion is ``fv_i v_i`` (smooth, integrated
-with the rigid body) plus a dry part: while the joint slides it is
-``fc + (fs - fc) exp(-(v / vs)^2)`` (Coulomb with a Stribeck rise to the break-away value
-``fs`` at low speed); while it sticks it takes any value up to ``fs`` needed to hold the joint
-at rest (stick/slip, resolved by
-:mod:`sfc_pin.simulation.native_plant`). The break-away value may differ with
-the direction of motion, and it may be below the Coulomb value (the CICESE arm's elbow was
-identified so); the formula holds either way.
+Per joint: ``fv v`` plus, while sliding, ``fc + (fs - fc) exp(-(v / vs)^2)`` (Stribeck), while
+sticking up to ``fs``; ``fs`` per direction (docs/models.md#friction).
 """
 
 from __future__ import annotations

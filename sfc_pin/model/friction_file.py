@@ -1,17 +1,8 @@
 """The break-away part of a robot's joint friction, read from a sidecar TOML beside its URDF.
 
-URDF's ``<dynamics damping= friction=>`` gives viscous and Coulomb friction only. A robot
-whose joints also have a static (break-away) friction above or below Coulomb, possibly
-different per direction, carries it in ``NAME.friction.toml`` next to ``NAME.urdf``::
-
-    stribeck_velocity = 0.05     # [rad/s] or [m/s], optional (default 0.05)
-
-    [joints.shoulder]
-    static_pos = 10.75           # break-away friction against + motion [N m] or [N]
-    static_neg = 12.00           # against - motion [N m] or [N]
-
-:func:`sfc_pin.load_robot` reads it when it exists; joints it leaves out break away at
-their Coulomb value.
+``NAME.friction.toml`` next to ``NAME.urdf``: an optional ``stribeck_velocity`` [rad/s] or
+[m/s] and ``[joints.NAME]`` tables of ``static_pos`` and ``static_neg`` [N m] or [N]; read by
+:func:`sfc_pin.load_robot` when it exists (format: docs/models.md#friction).
 """
 
 from __future__ import annotations

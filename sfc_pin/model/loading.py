@@ -1,17 +1,9 @@
 """Load a robot from a URDF file or an example-robot-data name into a :class:`Robot`.
 
-The file is read and parsed once. The XML tree is first refused for what Pinocchio's URDF
-parser (urdfdom) would report only on the process's standard error
-(:func:`urdf_checks.check_urdf`), so that it is only given files it reads without a message;
-what Pinocchio refuses itself is one RobotError line with its message, and the physics of the
-model it builds is checked on that model (:func:`urdf_checks.check_model`). Mesh files that
-cannot be found are left out of the visual and collision models with a warning. The same
-tree, serialised once, gives Pinocchio's model and its visual and collision geometry
-(``pin.buildModelFromXML``, ``pin.buildGeomFromUrdfString``); the two geometry builds share
-one Coal ``CachedMeshLoader``, so a mesh file both name is parsed once.
-
-Loading has no effect outside its result: no file descriptor, stream, signal or global
-setting is touched, so it is safe in threads (Dask workers) and their logs keep flowing.
+The file is read and parsed once, checked (:mod:`sfc_pin.model.urdf_checks`), and its tree,
+serialised once, gives Pinocchio's model and geometry; meshes that cannot be found are left
+out with a warning. Loading touches no file descriptor, stream, signal or global setting (safe
+in threads). Steps: docs/models.md#loading.
 """
 
 from __future__ import annotations

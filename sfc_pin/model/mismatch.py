@@ -1,8 +1,5 @@
-"""Model mismatch: robots whose inertial parameters differ from a nominal one.
-
-The tracking laws assume perfect knowledge of M, C and g. A plant built from a robot these
-functions return (any plant built from a :class:`Robot`) lets a simulation show how much
-error that assumption costs; the controller keeps the nominal robot.
+"""Model mismatch: robots whose inertial parameters differ from a nominal one, for plants
+that show what the nominal model's error costs (docs/models.md#robots).
 """
 
 from __future__ import annotations

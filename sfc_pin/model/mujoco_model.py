@@ -1,43 +1,11 @@
 """The MuJoCo model of a :class:`sfc_pin.Robot`, built with ``MjSpec`` from its Pinocchio model.
 
-The model is built from ``robot.model`` (after locks, welding and any perturbation such as a
-payload or a mass scaling), not recompiled from the URDF: one MuJoCo body per Pinocchio
-joint, placed by ``jointPlacements``, carrying that joint's ``inertias`` entry (the links
-Pinocchio merged into it, payload included) as an explicit inertial, with a hinge or slide
-joint along the joint's motion axis. A perturbed robot therefore gives a perturbed MuJoCo
-model, and meshes never matter: the bodies have no geometry (so no collision, and no
-``package://`` or Collada ``.dae`` mesh to resolve or convert), only the joint dynamics are
-simulated. What MuJoCo computes from this tree (mass matrix, bias forces, forward dynamics,
-integration) is its own.
-
-Per joint: a ``motor`` actuator with gear 1 whose force range is the effort limit; the
-joint's armature [kg m^2]; its position limits as MuJoCo's joint ``range`` when it has finite
-ones (``lower < upper``) and ``limits`` is on (see below); viscous
-friction as ``damping`` [N m s/rad] and Coulomb friction as ``frictionloss`` [N m]. MuJoCo's
-dry friction is a soft constraint with one level: no break-away value above Coulomb and no
-Stribeck curve. Its softness makes a joint held by friction creep at about
-``(1 - d) a0 / b`` [rad/s] (``d`` the impedance, ``a0`` the acceleration the torque would
-give, ``b = 1 / timestep`` the reference damping); :data:`FRICTION_SOLIMP` puts ``d`` at
-MuJoCo's largest value and :data:`FRICTION_SOLREF` the time constant at its safe minimum of
-two steps, which keeps the creep near ``1e-4 a0 timestep``.
-
-MuJoCo's joint limits are soft constraints: a joint driven into its limit goes past it.
-:data:`LIMIT_SOLREF` and :data:`LIMIT_SOLIMP` make the limit as stiff as MuJoCo safely offers,
-critically damped (an impact with no rebound, like the native plant's inelastic stop), the
-settings of the friction constraint. Then, as measured (``tests/test_joint_limits.py``):
-
-- on impact at speed ``v`` [rad/s] the joint overshoots by about half to one step's travel,
-  ``0.5 to 0.9 v timestep`` [rad] (the arm under full torque at 1 ms: 0.010 rad at the
-  shoulder's 19 rad/s, 0.039 rad at the elbow's 44 rad/s);
-- resting on the limit, pushed by a torque that alone would accelerate it by ``a0``
-  [rad/s^2], it sits ``4 d (1 - d) a0 timestep^2`` past it, about ``4e-4 a0 timestep^2``
-  (``d`` = 0.9999 the impedance; 3e-8 rad and 7e-8 rad for the arm at 1 ms).
-
-MuJoCo's default limit settings (time constant 0.02 s, impedance 0.9 to 0.95) would give
-0.13 rad and 0.33 rad on those impacts, and 1.4e-3 rad and 3.4e-3 rad at rest.
-
-Continuous joints are one angle in MuJoCo (``qpos``) and ``(cos, sin)`` in Pinocchio; the
-plant converts with :meth:`Robot.joint_positions` and :meth:`Robot.configuration`.
+Built from ``robot.model`` (after locks, welding, payload or mass scaling), not from the URDF:
+one body per Pinocchio joint with that joint's inertia and no geometry, a hinge or slide joint,
+a ``motor`` within the effort limit, the armature, viscous friction as ``damping``, Coulomb
+friction as ``frictionloss`` (no break-away, no Stribeck curve), the position limits as a
+stiff ``range``. Continuous joints are one angle in MuJoCo, ``(cos, sin)`` in Pinocchio.
+The constraint settings and what they give: docs/models.md#the-mujoco-model.
 """
 
 from __future__ import annotations
@@ -66,21 +34,15 @@ __all__ = ["FRICTION_SOLIMP", "FRICTION_SOLREF", "INERTIA_FLOOR", "INTEGRATORS",
 #: Impedance of the friction constraint: (dmin, dmax, width [rad], midpoint, power); 0.9999
 #: is MuJoCo's largest impedance, the stiffest friction it offers.
 FRICTION_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
-#: Reference of the friction constraint: (time constant [s], damping ratio). MuJoCo raises
-#: a time constant below two steps to two steps (``refsafe``), so this one, below any step
-#: the plant uses, means "two steps" whatever the step.
+#: Reference of the friction constraint: (time constant [s], damping ratio); MuJoCo raises a
+#: time constant below two steps to two steps (``refsafe``): "two steps" whatever the step.
 FRICTION_SOLREF = (1e-9, 1.0)
-
 #: Impedance of the joint-limit constraint (as :data:`FRICTION_SOLIMP`): the stiffest.
 LIMIT_SOLIMP = FRICTION_SOLIMP
-#: Reference of the joint-limit constraint (as :data:`FRICTION_SOLREF`): a time constant of
-#: two steps whatever the step, damping ratio 1 (critically damped: no rebound).
+#: Reference of the joint-limit constraint: two steps, critically damped (no rebound).
 LIMIT_SOLREF = FRICTION_SOLREF
-
-#: Smallest mass and principal moment of inertia a body gets, relative to the largest of any
-#: body: MuJoCo refuses a body with zero mass or a zero moment (a massless link between two
-#: joints, a point mass), which Pinocchio accepts while the joint's subtree moves mass. The
-#: floor changes M(q) by about this much relative to its largest entry (a few ulp).
+#: Smallest mass and principal moment of a body, relative to the largest of any body (MuJoCo
+#: refuses zero ones; Pinocchio accepts them): changes M(q) by a few ulp.
 INERTIA_FLOOR = 1e-15
 #: Absolute lower bound of that floor [kg] and [kg m^2]: ten times MuJoCo's mjMINVAL.
 MINIMUM_INERTIA = 1e-14
@@ -113,9 +75,10 @@ class InertiaChange:
     used: float
 
 
-def _floor(model: pin.Model) -> tuple[float, float]:
-    """The (mass [kg], principal moment [kg m^2]) floor of ``model``'s bodies."""
-    inertias = list(model.inertias)[1:]
+def inertia_floor(robot: Robot) -> tuple[float, float]:
+    """The (mass [kg], principal moment [kg m^2]) floor of ``robot``'s MuJoCo bodies (see
+    :data:`INERTIA_FLOOR`)."""
+    inertias = list(robot.model.inertias)[1:]
     return (max(INERTIA_FLOOR * max(i.mass for i in inertias), MINIMUM_INERTIA),
             max(INERTIA_FLOOR * max(float(np.linalg.eigvalsh(i.inertia).max())
                                     for i in inertias), MINIMUM_INERTIA))
@@ -127,7 +90,7 @@ def inertia_changes(robot: Robot) -> tuple[InertiaChange, ...]:
     model = robot.model
     if model.njoints < 2:
         return ()
-    mass, moment = _floor(model)
+    mass, moment = inertia_floor(robot)
     changes: list[InertiaChange] = []
     for jid in range(1, model.njoints):
         inertia = model.inertias[jid]
@@ -182,22 +145,18 @@ def _axis(model: pin.Model, jid: int) -> tuple[bool, np.ndarray]:
 
 def _set_inertial(body: mujoco.MjsBody, inertia: pin.Inertia,
                   floor: tuple[float, float]) -> None:
-    """Give ``body`` the mass [kg], centre of mass [m] and rotational inertia [kg m^2] of
-    ``inertia``, the mass and the principal moments raised to ``floor`` (mass [kg], moment
-    [kg m^2]) where they are smaller."""
-    rot = np.asarray(inertia.inertia, dtype=float)
+    """Give ``body`` the inertia :func:`principal_inertial` gives, its full rotational
+    inertia [kg m^2] where no principal moment is below the floor."""
+    mass, lever, quat, moments = principal_inertial(inertia, floor)
     body.explicitinertial = True
-    body.mass = max(float(inertia.mass), floor[0])
-    body.ipos = np.asarray(inertia.lever, dtype=float)
-    moments, axes = np.linalg.eigh(rot)
+    body.mass = mass
+    body.ipos = lever
     if moments.min() > floor[1]:
+        rot = np.asarray(inertia.inertia, dtype=float)
         body.fullinertia = [rot[0, 0], rot[1, 1], rot[2, 2], rot[0, 1], rot[0, 2], rot[1, 2]]
         return
-    if np.linalg.det(axes) < 0:
-        axes[:, 0] = -axes[:, 0]
-    quat = pin.Quaternion(axes)
-    body.iquat = [quat.w, quat.x, quat.y, quat.z]
-    body.inertia = np.maximum(moments, floor[1])
+    body.iquat = quat
+    body.inertia = moments
 
 
 def principal_inertial(inertia: pin.Inertia, floor: tuple[float, float]
@@ -216,15 +175,9 @@ def principal_inertial(inertia: pin.Inertia, floor: tuple[float, float]
             np.array([quat.w, quat.x, quat.y, quat.z]), np.maximum(moments, floor[1]))
 
 
-def inertia_floor(robot: Robot) -> tuple[float, float]:
-    """The (mass [kg], principal moment [kg m^2]) floor of ``robot``'s MuJoCo bodies (see
-    :data:`INERTIA_FLOOR`)."""
-    return _floor(robot.model)
-
-
 def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: float = 1e-3,
                 integrator: str = "rk4", limits: bool = True) -> mujoco.MjSpec:
-    """The MuJoCo specification of ``robot`` (see the module docstring).
+    """The MuJoCo specification of ``robot`` (docs/models.md#the-mujoco-model).
 
     Args:
         robot: The robot, possibly perturbed (its ``model.inertias`` are used as they are).
@@ -243,8 +196,7 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
     """
     if integrator not in INTEGRATORS:
         raise SettingsError(f"unknown integrator {integrator!r}; integrators are: "
-                                      f"{', '.join(INTEGRATORS)}", field="integrator",
-                                      value=integrator)
+                            f"{', '.join(INTEGRATORS)}", field="integrator", value=integrator)
     number("timestep", timestep, low=0, above=True, unit="[s]")
     if friction is not None and friction.n != robot.nv:
         raise SettingsError(f"friction has {friction.n} joints, the robot {robot.name!r} has "
@@ -257,14 +209,12 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
     spec.option.timestep = float(timestep)
     spec.option.integrator = INTEGRATORS[integrator]
     spec.option.gravity = np.asarray(model.gravity.linear, dtype=float)
-    # no contacts (the bodies have no geometry anyway); no silent reset of a diverging
-    # state, so that the simulator sees the divergence as the native plant shows it; no
-    # constraint islands (a fixed-base robot is one tree: finding them only costs time)
+    # no contacts, no reset of a diverging state, no islands: docs/models.md#the-mujoco-model
     spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT
                                     | mujoco.mjtDisableBit.mjDSBL_AUTORESET
                                     | mujoco.mjtDisableBit.mjDSBL_ISLAND)
     bodies = {0: spec.worldbody}
-    floor = _floor(model)
+    floor = inertia_floor(robot)
     for jid in range(1, model.njoints):
         name = model.names[jid]
         placement = model.jointPlacements[jid]

@@ -1,10 +1,8 @@
 """A fixed-base robot model on Pinocchio: joint information and the rigid-body terms.
 
-:class:`Robot` wraps a Pinocchio model whose every joint has one degree of freedom
-(revolute, prismatic or continuous). Configurations ``q`` have size ``nq`` (a continuous
-joint takes two entries, cos and sin), velocities and accelerations have size ``nv`` (one per
-joint). Joint positions in a joint's own unit, [rad] or [m], have size ``nv`` too; convert
-with :meth:`Robot.configuration` and :meth:`Robot.joint_positions`.
+Configurations ``q`` have size ``nq`` (a continuous joint takes cos and sin), velocities,
+accelerations and joint positions ([rad] or [m]) size ``nv``; :meth:`Robot.configuration`
+and :meth:`Robot.joint_positions` convert (docs/models.md#robots).
 """
 
 from __future__ import annotations
@@ -76,10 +74,8 @@ class JointInfo:
 class Robot:
     """A fixed-base robot: Pinocchio model, geometry models and joint information.
 
-    Frozen: its attributes cannot be reassigned (``FrozenInstanceError``) and its reference
-    posture is a read-only array; a changed robot is a new one (``dataclasses.replace``, or
-    the functions of ``mismatch``). Its Pinocchio model is shared, not copied: edit a copy
-    (``pin.Model(robot.model)``) and build a new Robot from it.
+    Frozen (``FrozenInstanceError``; the reference posture is read-only); its Pinocchio model
+    is shared, not copied: docs/models.md#robots.
 
     Attributes:
         name: Robot name (URDF ``<robot name>`` or the example-robot-data name).
@@ -144,12 +140,8 @@ class Robot:
     def tip_frame(self) -> str:
         """The robot's tip: the last frame of its longest kinematic chain (found once).
 
-        The longest chain ends at the joint with the most joints between it and the base;
-        among the frames that joint carries, the tip is the one farthest from the joint's
-        origin, a body frame before a fixed-joint frame at the same place (e.g. the arm's
-        ``tool`` frame 0.45 m beyond the elbow, the Panda's ``panda_hand_tcp`` when its
-        fingers are locked). SettingsError (field ``payload_frame``) for a robot without a
-        moving joint.
+        How it is chosen: docs/models.md#robots. SettingsError (field ``payload_frame``) for a
+        robot without a moving joint.
         """
         model = self.model
         if model.njoints < 2:
@@ -227,10 +219,7 @@ class Robot:
                                          np.asarray(q_d, float)))
 
     def mass_matrix(self, q: npt.ArrayLike) -> np.ndarray:
-        """Inertia matrix M(q) [kg m^2] (CRBA), symmetric, shape (nv, nv).
-
-        Pinocchio's Python binding fills both triangles (the C++ call fills the upper one).
-        """
+        """Inertia matrix M(q) [kg m^2] (CRBA), symmetric (both triangles), shape (nv, nv)."""
         return np.array(pin.crba(self.model, self.data, np.asarray(q, float)))
 
     def coriolis_matrix(self, q: npt.ArrayLike, v: npt.ArrayLike) -> np.ndarray:

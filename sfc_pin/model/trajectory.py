@@ -1,21 +1,11 @@
 """Desired joint trajectories: time [s] -> positions, velocities, accelerations.
 
-Every trajectory is vectorised over time and returns joint positions in each joint's own
-unit ([rad] or [m], size nv, so that a continuous joint is one angle); the simulator turns
-them into configurations with :meth:`sfc_pin.Robot.configuration`.
-
-- :class:`StepSineTrajectory`: ``q = c + s(t) (step + B sin(w t))`` with
-  ``s(t) = 1 - exp(-alpha t^3)``, the structure of the paper's eq. (9);
-  :func:`paper_trajectory` is eq. (9) itself and :func:`default_trajectory` a family that fits
-  any robot's limits.
-- :class:`CsvTrajectory`: positions from a CSV file, derivatives from a cubic spline.
-- :class:`ArrayTrajectory`: positions (and optionally velocities, accelerations) sampled at
-  given times, interpolated by a spline.
-- :func:`check_limits`: a trajectory checked densely over a run's whole time span against
-  the robot's position and velocity limits (and an acceleration limit when given).
-
-Jerk-limited joint motions through waypoints are in :mod:`sfc_pin.model.waypoints`, frame
-paths turned into joint motions by inverse kinematics in :mod:`sfc_pin.model.cartesian`.
+Vectorised over time; positions in each joint's own unit ([rad] or [m], size nv: a continuous
+joint is one angle; :meth:`sfc_pin.Robot.configuration` makes configurations). Here:
+:class:`StepSineTrajectory` (the paper's eq. (9) structure, :func:`paper_trajectory`,
+:func:`default_trajectory`), :class:`CsvTrajectory`, :class:`ArrayTrajectory` and
+:func:`check_limits`; waypoints in :mod:`sfc_pin.model.waypoints`, frame paths in
+:mod:`sfc_pin.model.cartesian`. More: docs/models.md#trajectories.
 """
 
 from __future__ import annotations
@@ -177,13 +167,10 @@ def default_trajectory(robot: Robot, start: npt.ArrayLike | None = None, *,
                        scale: float = 1.0) -> StepSineTrajectory:
     """A step plus a sinusoid per joint, inside the robot's position and velocity limits.
 
-    From ``start`` (joint positions [rad] or [m]; default :func:`default_start`) each joint
-    steps by ``scale`` times a quarter of its range towards the side with more room, then
-    oscillates with ``scale`` times an eighth of the range at a frequency [rad/s] near
-    ``2 pi / period`` [s], lowered where the sinusoid's peak velocity would exceed half the
-    limit; the step's rise rate ``alpha`` [1/s^3] is lowered so that the step and the
-    sinusoid together stay within 90 % of the velocity limit.
-    Joints get slightly different frequencies so that the motion is not periodic in phase.
+    From ``start`` (joint positions [rad] or [m]; default :func:`default_start`), a step of
+    ``scale`` times a quarter of the range, a sinusoid of ``scale`` times an eighth at about
+    ``2 pi / period`` [rad/s] (``period`` [s]), the rise rate ``alpha`` [1/s^3] lowered to
+    keep within the velocity limit (docs/models.md#trajectories). ``0 < scale <= 1``.
     """
     n = robot.nv
     lo, hi = position_range(robot)
@@ -275,7 +262,8 @@ def _read_csv(path: str, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _check_limits(path: str, q: np.ndarray, robot: Robot) -> None:
-    """Raise TrajectoryError naming the first joint whose positions leave its limits."""
+    """Raise TrajectoryError naming the first joint whose positions leave its limits (the
+    line of a CSV file ``path``)."""
     for i, j in enumerate(robot.joints):
         if j.lower is None or j.upper is None:
             continue
@@ -293,18 +281,9 @@ def _check_limits(path: str, q: np.ndarray, robot: Robot) -> None:
 class ArrayTrajectory(Trajectory):
     """A joint motion sampled at times ``t``, interpolated between the samples.
 
-    Between the samples:
-
-    - positions only: a C2 cubic spline through the positions with not-a-knot ends (as
-      :class:`CsvTrajectory`); velocity and acceleration are its first and second
-      derivatives, so the motion need not start or end at rest;
-    - positions and velocities: a C1 cubic Hermite spline through both; the acceleration
-      is its second derivative (piecewise linear, it may jump at the samples);
-    - positions, velocities and accelerations: a C2 quintic Hermite spline through all
-      three.
-
-    Before ``t[0]`` the first position is held at rest, after ``t[-1]`` the last one (the
-    velocity drops to zero there if the given motion does not end at rest).
+    Positions only: a C2 cubic spline, not-a-knot (``kind`` "cubic"); with velocities: a C1
+    cubic Hermite spline ("hermite"); with accelerations too: a C2 quintic Hermite spline
+    ("quintic"). Before ``t[0]`` and after ``t[-1]`` the end positions are held at rest.
 
     Args:
         t: Times [s], shape (T,), T >= 2, strictly increasing (at least MIN_TIME_STEP
@@ -329,9 +308,6 @@ class ArrayTrajectory(Trajectory):
             raise TrajectoryError(f"t: expected a 1-D array of times, got shape {tt.shape}")
         if tt.size < 2:
             raise TrajectoryError(f"t: expected at least 2 samples, got {tt.size}")
-        bad = np.flatnonzero(~np.isfinite(tt))
-        if bad.size:
-            raise TrajectoryError(f"t: row {bad[0]}: non-finite time {tt[bad[0]]}")
         _check_times(tt, lambda k: f"t: row {k}", "t")
         qq = _as_float(q, "q")
         if qq.ndim != 2 or qq.shape[0] != tt.size or qq.shape[1] < 1:
@@ -355,11 +331,7 @@ class ArrayTrajectory(Trajectory):
                                           f"{arr.shape}")
                 arrays[label] = arr
         for label, arr in arrays.items():
-            bad2 = np.argwhere(~np.isfinite(arr))
-            if bad2.size:
-                k, i = (int(x) for x in bad2[0])
-                raise TrajectoryError(f"{label}: row {k}, joint {self.names[i]!r}: non-finite "
-                                      f"value {arr[k, i]}")
+            _finite(arr, label, [f"joint {n!r}" for n in self.names])
         self.t = tt
         self.t_start, self.t_end = float(tt[0]), float(tt[-1])
         self._start, self._end = qq[0].copy(), qq[-1].copy()
@@ -393,9 +365,21 @@ def _as_float(value: npt.ArrayLike, label: str) -> np.ndarray:
         raise TrajectoryError(f"{label}: expected numbers: {exc}") from exc
 
 
+def _finite(values: np.ndarray, label: str, columns: list[str]) -> None:
+    """Raise TrajectoryError naming the row and column of the first non-finite value."""
+    bad = np.argwhere(~np.isfinite(values))
+    if bad.size:
+        k, c = (int(x) for x in bad[0])
+        raise TrajectoryError(f"{label}: row {k}, {columns[c]}: non-finite value "
+                              f"{values[k, c]}")
+
+
 def _check_times(t: np.ndarray, where: Callable[[int], str], label: str = "time") -> None:
-    """Raise TrajectoryError unless the finite times ``t`` increase strictly, at least
-    MIN_TIME_STEP apart, within +/- MAX_TIME; ``where(k)`` names sample k ("line 3")."""
+    """Raise TrajectoryError unless the times ``t`` are finite and increase strictly, at
+    least MIN_TIME_STEP apart, within +/- MAX_TIME; ``where(k)`` names sample k ("line 3")."""
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise TrajectoryError(f"{where(int(bad[0]))}: non-finite time {t[bad[0]]}")
     dt = np.diff(t)
     if np.any(dt <= 0):
         k = int(np.flatnonzero(dt <= 0)[0]) + 1
@@ -412,8 +396,8 @@ def _check_times(t: np.ndarray, where: Callable[[int], str], label: str = "time"
                               f"+/- {MAX_TIME:g} s")
 
 
-#: A field a message may show: a short name or number. Anything else (a line of a file the
-#: user did not mean to give, a password file's) is described, never echoed.
+#: A field a message may show: a short name or number; anything else is described, never
+#: echoed (a line of a file not meant to be given).
 _SHOWN = re.compile(r"[A-Za-z0-9_.+-]{1,64}")
 
 
@@ -436,12 +420,9 @@ def _columns_problem(columns: Sequence[str], expected: Sequence[str],
 
 
 def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.ndarray]:
-    """The header (stripped names) and the finite numeric rows of a CSV file.
-
-    Raises RobotFileNotFoundError for a missing file, TrajectoryError for one that is not a
-    regular file or has more than MAX_CSV_BYTES (:func:`sfc_pin.files.read_input`), and
-    TrajectoryError naming the line (counted from 1, the header being line 1) and the column
-    of a bad field. Row k of the data is line k + 2.
+    """The header (stripped names) and the finite numeric rows of a CSV file (row k is line
+    k + 2). Raises RobotFileNotFoundError for a missing file, TrajectoryError for one that is
+    not a regular file or beyond MAX_CSV_BYTES, or naming the line and column of a bad field.
     """
     path = os.fspath(path)
     raw = read_input(path, what=what, limit=MAX_CSV_BYTES, error=TrajectoryError)
@@ -551,18 +532,19 @@ def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
             return np.where(np.isfinite(limit), tolerance * np.maximum(1.0, np.abs(limit)),
                             0.0)
 
-    bounds = {"upper": upper + slack(upper), "lower": lower - slack(lower),
+    # each check is values > bound, the lower limit's as -q > -(lower - slack)
+    bounds = {"upper": upper + slack(upper), "lower": -(lower - slack(lower)),
               "velocity": vmax + slack(vmax), "acceleration": amax + slack(amax)}
+    limits = {"upper": upper, "lower": lower, "velocity": vmax, "acceleration": amax}
     times = np.linspace(0.0, float(duration), n)
     for start in range(0, n, _CHECK_CHUNK):
         tc = times[start:start + _CHECK_CHUNK]
         m = trajectory(tc)
         values = {"upper": m.q, "lower": -m.q, "velocity": np.abs(m.v),
-                  "acceleration": np.abs(m.a)}  # each checked as values > bound
+                  "acceleration": np.abs(m.a)}
         found: list[tuple[int, int, int]] = []  # (sample, check, joint)
         for c, kind in enumerate(bounds):
-            bound = -bounds[kind] if kind == "lower" else bounds[kind]
-            out = values[kind] > bound
+            out = values[kind] > bounds[kind]
             if out.any():
                 k, i = np.argwhere(out)[0]  # earliest sample, then the first joint
                 found.append((int(k), c, int(i)))
@@ -571,22 +553,15 @@ def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
         k, c, i = min(found)
         kind = list(bounds)[c]
         j = joints[i]
-        bound_i = -bounds[kind][i] if kind == "lower" else bounds[kind][i]
-        outside = values[kind][:, i] > bound_i
+        outside = values[kind][:, i] > bounds[kind][i]
         end = outside.size if outside[k:].all() else k + int(np.argmin(outside[k:]))
         peak = k + int(np.argmax(values[kind][k:end, i]))  # worst of the first excursion
         signed = {"upper": m.q, "lower": m.q, "velocity": m.v, "acceleration": m.a}[kind]
-        reached, unit = signed[peak, i], j.unit
-        if kind in ("upper", "lower"):
-            limit = upper[i] if kind == "upper" else lower[i]
-            what = f"{reached:.6g} {unit}"
-            beyond = f"its {kind} limit {limit:.6g} {unit}"
-        elif kind == "velocity":
-            what = f"a velocity of {reached:.6g} {unit}/s"
-            beyond = f"its velocity limit {vmax[i]:.6g} {unit}/s"
-        else:
-            what = f"an acceleration of {reached:.6g} {unit}/s^2"
-            beyond = f"the acceleration limit {amax[i]:.6g} {unit}/s^2"
+        noun, unit = {"velocity": ("a velocity of ", f"{j.unit}/s"),
+                      "acceleration": ("an acceleration of ", f"{j.unit}/s^2")
+                      }.get(kind, ("", j.unit))
+        owner = "the" if kind == "acceleration" else "its"
         since = "" if peak == k else f" (first beyond it at t = {tc[k]:.6g} s)"
-        raise TrajectoryError(f"joint {j.name!r} reaches {what} at t = {tc[peak]:.6g} s, "
-                              f"beyond {beyond}{since}")
+        raise TrajectoryError(f"joint {j.name!r} reaches {noun}{signed[peak, i]:.6g} {unit} at "
+                              f"t = {tc[peak]:.6g} s, beyond {owner} {kind} limit "
+                              f"{limits[kind][i]:.6g} {unit}{since}")

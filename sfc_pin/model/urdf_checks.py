@@ -1,38 +1,7 @@
-"""URDF checks around Pinocchio's parser: what urdfdom would report is refused before it sees
-the file, what Pinocchio refuses itself is left to it, the physics is checked on the model.
-
-What Pinocchio (4.1, with urdfdom 6 and tinyxml2 11) does with a bad file, in
-``buildModelFromXML``, ``buildModelFromUrdf`` and the geometry builds alike:
-
-- It refuses, with a ``ValueError`` that says only "The XML stream does not contain a valid
-  URDF model." (or "Unable to parse URDF"), malformed XML, nesting deeper than 500, a missing
-  ``<robot>`` or robot name, a version other than 1.0 to 1.2, no link, unnamed or repeated
-  links, joints or materials, unknown joint types, missing or unknown parent and child links,
-  two roots, a bad number anywhere in a joint, a revolute or prismatic joint without
-  ``<limit>``, a ``<limit>`` without effort or velocity, an empty ``<dynamics>``, URDF 1.2's
-  limit rules. urdfdom prints the reason on the process's standard error (file descriptor 2,
-  from C++), and only there.
-- It prints the reason the same way and drops the element: a link's ``<inertial>`` with a bad
-  number (``nan``, ``1e999``, ``0x10``, ``"23.9 "``, ``"0,0,1"``) or without ``<mass>``,
-  ``<inertia>`` or one of its six moments (the link then has no mass); a visual or collision
-  with a bad origin or shape, none or an unknown one, non-positive sizes in URDF 1.2; a
-  material's colour outside [0, 1] or without rgba.
-- It refuses with its own message, printing nothing, a negative effort, velocity or friction
-  ("Some components of min_effort are greater than max_effort").
-- It loads silently a negative mass or damping, a non-physical inertia, a lower position
-  limit above the upper one (before URDF 1.2), a zero axis (a joint that moves nothing), a
-  zero quaternion (read as no rotation) and links not below the root (left out of the model).
-
-Pinocchio's exception never carries urdfdom's reason, and capturing descriptor 2 around the
-parse would be process-wide: another thread's writes (a Dask worker's log) would be swallowed
-meanwhile, and the loader leaves descriptor 2 alone (parsing in a child process instead would
-cost a process per load). So :func:`check_urdf` refuses on the XML
-tree each file urdfdom would report, in one RobotError naming the link or joint, the element
-and the attribute, and urdfdom never sees such a file; numbers are read as urdfdom reads them
-(C locale: no ``nan``, ``inf``, hexadecimal, ``_`` or trailing spaces; vectors separated by
-spaces). Pinocchio's own refusals pass through the loader as one RobotError line.
-:func:`check_model` checks the physics of the model Pinocchio builds; the zero quaternion and
-the links left out leave no trace in the model, so :func:`check_urdf` refuses them.
+"""URDF checks around Pinocchio's parser: what urdfdom would report only on standard error is
+refused on the XML tree (:func:`check_urdf`), what Pinocchio refuses itself is left to it, the
+physics is checked on the model (:func:`check_model`). What Pinocchio does with a bad file, and
+why the tree is checked: docs/models.md#urdf-checks.
 """
 
 from __future__ import annotations

@@ -1,15 +1,8 @@
 """Jerk-limited joint motions through waypoints, computed by Ruckig.
 
-:class:`WaypointTrajectory` moves a robot's joints from waypoint to waypoint along a
-time-optimal (or timed) jerk-limited profile within the URDF's velocity limits and stated
-acceleration and jerk limits, sampled exactly (``ruckig.Trajectory.at_time``) at any time.
-
-Ruckig's own intermediate waypoints need its cloud API in the free (community) version
-(``Ruckig(dofs, dt, max_waypoints)`` sends the problem to a server): they are not used. The
-motion is a chain of one Ruckig segment per pair of successive waypoints: rest-to-rest by
-default, or, with ``through=True``, passing the intermediate waypoints at velocities chosen
-here (see :class:`WaypointTrajectory`). Ruckig is an optional dependency, imported when a
-trajectory is built (``pip install 'sfc_pin[motion]'``).
+:class:`WaypointTrajectory` chains one Ruckig segment per pair of successive waypoints,
+time-optimal or timed, sampled exactly (``ruckig.Trajectory.at_time``). Ruckig is optional
+(``pip install 'sfc_pin[motion]'``). Why segments are chained: docs/models.md#waypoints.
 """
 
 from __future__ import annotations
@@ -27,6 +20,8 @@ from sfc_pin.model.trajectory import (
     DEFAULT_VELOCITY_LIMIT,
     DesiredMotion,
     Trajectory,
+    _as_float,
+    _check_limits,
     _check_times,
     _columns_problem,
     _read_table,
@@ -88,24 +83,12 @@ class WaypointTrajectory(Trajectory):
     - ``max_acceleration``, default ``DEFAULT_MAX_ACCELERATION`` (2 rad/s^2, 1 m/s^2);
     - ``max_jerk``, default ``DEFAULT_MAX_JERK`` (10 rad/s^3, 5 m/s^3).
 
-    Each segment (waypoint k to k + 1) is one Ruckig trajectory. By default it is
-    rest-to-rest (zero velocity and acceleration at every waypoint) and phase-synchronised
-    (a straight line in joint space) when Ruckig can. Without ``times`` every segment is
-    time-optimal; with ``times`` segment k lasts exactly ``times[k + 1] - times[k]`` (Ruckig's
-    minimum duration, joints time-synchronised), and a time shorter than the time-optimal
-    segment is refused.
-
-    With ``through=True`` the intermediate waypoints are passed without stopping (Ruckig's
-    own waypoints need its cloud API; here the segments are chained): a joint passes a
-    waypoint at zero velocity where it reverses or stops there, else, in its direction of
-    travel, at the smaller of the mean speeds of its two neighbouring segments (those of the
-    given times, or of the time-optimal rest-to-rest segments); the acceleration at a
-    waypoint is zero. Each segment is then time-optimal (or timed) between those states. The
-    motion may overshoot a waypoint between them; it is refused if it leaves a joint's
-    position limits (Ruckig's exact position extrema are checked).
-
-    Before the first waypoint's time the first waypoint is held, after the last the last one,
-    at rest.
+    Segments are rest-to-rest by default (phase-synchronised: a straight line in joint space
+    when Ruckig can); without ``times`` each is time-optimal, with ``times`` segment k lasts
+    ``times[k + 1] - times[k]`` (a time below the time-optimal one is refused). With
+    ``through=True`` the intermediate waypoints are passed at the velocities of
+    docs/models.md#waypoints, and a motion that leaves a position limit is refused. Outside
+    the waypoint times the end waypoints are held at rest.
 
     Args:
         robot: The robot whose joints move.
@@ -143,11 +126,125 @@ class WaypointTrajectory(Trajectory):
                  max_jerk: npt.ArrayLike | None = None,
                  through: bool = False,
                  velocities: npt.ArrayLike | None = None) -> None:
-        self._build(robot, waypoints, times, max_velocity, max_acceleration, max_jerk,
-                    through, velocities)
+        ruckig = import_ruckig()
+        self.nv = nv = robot.nv
+        self.through = bool(through)
+        names = robot.joint_names
+        units = [j.unit for j in robot.joints]
+        w = _as_float(waypoints, "waypoints")
+        if w.ndim != 2 or w.shape[1] != nv or w.shape[0] < 2:
+            raise TrajectoryError(f"waypoints: expected shape (N, {nv}) with N >= 2 (one row "
+                                  f"per waypoint, one column per joint of {robot.name!r}), "
+                                  f"got {w.shape}")
+        bad = np.argwhere(~np.isfinite(w))
+        if bad.size:
+            k, i = (int(x) for x in bad[0])
+            raise TrajectoryError(f"waypoint {k}: joint {names[i]!r}: non-finite value "
+                                  f"{w[k, i]}")
+        for i, j in enumerate(robot.joints):
+            if j.lower is None or j.upper is None:
+                continue
+            out = np.flatnonzero((w[:, i] < j.lower) | (w[:, i] > j.upper))
+            if out.size:
+                k = int(out[0])
+                raise TrajectoryError(f"waypoint {k}: joint {j.name!r} at {w[k, i]:.6g} "
+                                      f"{j.unit}, outside its limits [{j.lower:.6g}, "
+                                      f"{j.upper:.6g}] {j.unit}")
+        urdf_v = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit]
+                           for j in robot.joints])
+        vmax = _per_joint(max_velocity, urdf_v, "max_velocity",
+                          [f"{u}/s" for u in units], robot)
+        above = np.flatnonzero(vmax > urdf_v * (1 + 1e-12))
+        if above.size:
+            i = int(above[0])
+            raise TrajectoryError(f"max_velocity: joint {names[i]!r}: {vmax[i]:.6g} "
+                                  f"{units[i]}/s is beyond its velocity limit "
+                                  f"{urdf_v[i]:.6g} {units[i]}/s")
+        amax = _per_joint(max_acceleration,
+                          np.array([DEFAULT_MAX_ACCELERATION[u] for u in units]),
+                          "max_acceleration", [f"{u}/s^2" for u in units], robot)
+        jmax = _per_joint(max_jerk, np.array([DEFAULT_MAX_JERK[u] for u in units]),
+                          "max_jerk", [f"{u}/s^3" for u in units], robot)
+        given: np.ndarray | None = None
+        if times is not None:
+            given = _as_float(times, "times")
+            if given.shape != (w.shape[0],):
+                raise TrajectoryError(f"times: expected {w.shape[0]} times (one per "
+                                      f"waypoint), got shape {given.shape}")
+            _check_times(given, lambda k: f"times: waypoint {k}", "time")
+        self.max_velocity, self.max_acceleration, self.max_jerk = vmax, amax, jmax
+        self.waypoints = w
 
-    # Ruckig's trajectories cannot be pickled: a copy recomputes them from the segments'
-    # inputs (Ruckig is deterministic), without the robot.
+        otg = ruckig.Ruckig(nv)
+        zero = np.zeros(nv)
+
+        def segment(k: int, v0: np.ndarray, v1: np.ndarray, minimum: float | None) -> Any:
+            return self._segment(ruckig, otg, k, v0, v1, minimum)
+
+        nseg = w.shape[0] - 1
+        rest_segments = [segment(k, zero, zero, None) for k in range(nseg)]
+        optimal = np.array([s.duration for s in rest_segments])
+        via = np.zeros_like(w)
+        if velocities is not None:
+            via = self._given_velocities(velocities, w.shape[0], vmax, robot)
+            self.through = bool(via.any())
+        elif self.through and nseg > 1:
+            span = np.diff(given) if given is not None else optimal
+            d = np.diff(w, axis=0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                mean = np.where(span[:, None] > 0, np.abs(d) / span[:, None], 0.0)
+            same = d[:-1] * d[1:] > 0
+            via[1:-1] = np.where(same, np.sign(d[1:]) * np.minimum(mean[:-1], mean[1:]), 0.0)
+            via[1:-1] = np.clip(via[1:-1], -vmax, vmax)
+        self.via_velocities = via
+
+        segments = []
+        plan: list[tuple[np.ndarray, np.ndarray, float | None]] = []  # segment inputs
+        for k in range(nseg):
+            minimum: float | None = None
+            fastest = (rest_segments[k] if not (via[k].any() or via[k + 1].any())
+                       else segment(k, via[k], via[k + 1], None))
+            seg = fastest
+            if given is not None:
+                span_k = float(given[k + 1] - given[k])
+                if span_k < fastest.duration - DURATION_TOLERANCE:
+                    i = int(np.argmax(fastest.independent_min_durations))
+                    raise TrajectoryError(
+                        f"segment {k} (waypoint {k} to {k + 1}) is given {span_k:.6g} s, but "
+                        f"the limits need at least {fastest.duration:.6g} s (joint "
+                        f"{names[i]!r}: velocity {vmax[i]:.6g} {units[i]}/s, acceleration "
+                        f"{amax[i]:.6g} {units[i]}/s^2, jerk {jmax[i]:.6g} {units[i]}/s^3)")
+                minimum = max(span_k, fastest.duration)
+                seg = segment(k, via[k], via[k + 1], minimum)
+                if abs(seg.duration - span_k) > max(DURATION_TOLERANCE,
+                                                    fastest.duration - span_k):
+                    raise TrajectoryError(
+                        f"segment {k} (waypoint {k} to {k + 1}): Ruckig cannot make it last "
+                        f"{span_k:.6g} s (it takes {seg.duration:.6g} s with the passing "
+                        "velocities); change the times or use through=False")
+            segments.append(seg)
+            plan.append((via[k].copy(), via[k + 1].copy(), minimum))
+        self._segments, self._plan = segments, plan
+        durations = np.array([s.duration for s in segments])
+        self.waypoint_times = (given.copy() if given is not None
+                               else np.concatenate([[0.0], np.cumsum(durations)]))
+        self._starts = self.waypoint_times[:-1]
+        self.t_start, self.t_end = float(self.waypoint_times[0]), float(self.waypoint_times[-1])
+        for k, seg in enumerate(segments):
+            for i, ext in enumerate(seg.position_extrema):
+                j = robot.joints[i]
+                for side, value, at, limit in (("lower", ext.min, ext.t_min, j.lower),
+                                               ("upper", ext.max, ext.t_max, j.upper)):
+                    if limit is None or (value >= limit - 1e-12 if side == "lower"
+                                         else value <= limit + 1e-12):
+                        continue
+                    raise TrajectoryError(
+                        f"segment {k} (waypoint {k} to {k + 1}): joint {j.name!r} reaches "
+                        f"{value:.6g} {j.unit} at t = {self._starts[k] + at:.6g} s, beyond "
+                        f"its {side} limit {limit:.6g} {j.unit}; use through=False or move "
+                        "the waypoint")
+
+    # Ruckig's trajectories cannot be pickled: a copy recomputes them from their inputs.
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k != "_segments"}
 
@@ -186,148 +283,10 @@ class WaypointTrajectory(Trajectory):
                                   f"trajectory ({result})")
         return traj
 
-    def _build(self, robot: Robot, waypoints: npt.ArrayLike, times: npt.ArrayLike | None,
-               max_velocity: npt.ArrayLike | None, max_acceleration: npt.ArrayLike | None,
-               max_jerk: npt.ArrayLike | None, through: bool,
-               velocities: npt.ArrayLike | None) -> None:
-        ruckig = import_ruckig()
-        self.nv = nv = robot.nv
-        self.through = bool(through)
-        names = robot.joint_names
-        units = [j.unit for j in robot.joints]
-        try:
-            w = np.array(waypoints, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise TrajectoryError(f"waypoints: expected numbers: {exc}") from exc
-        if w.ndim != 2 or w.shape[1] != nv or w.shape[0] < 2:
-            raise TrajectoryError(f"waypoints: expected shape (N, {nv}) with N >= 2 (one row "
-                                  f"per waypoint, one column per joint of {robot.name!r}), "
-                                  f"got {w.shape}")
-        bad = np.argwhere(~np.isfinite(w))
-        if bad.size:
-            k, i = (int(x) for x in bad[0])
-            raise TrajectoryError(f"waypoint {k}: joint {names[i]!r}: non-finite value "
-                                  f"{w[k, i]}")
-        for i, j in enumerate(robot.joints):
-            if j.lower is None or j.upper is None:
-                continue
-            out = np.flatnonzero((w[:, i] < j.lower) | (w[:, i] > j.upper))
-            if out.size:
-                k = int(out[0])
-                raise TrajectoryError(f"waypoint {k}: joint {j.name!r} at {w[k, i]:.6g} "
-                                      f"{j.unit}, outside its limits [{j.lower:.6g}, "
-                                      f"{j.upper:.6g}] {j.unit}")
-        urdf_v = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit]
-                           for j in robot.joints])
-        vmax = _per_joint(max_velocity, urdf_v, "max_velocity",
-                          [f"{u}/s" for u in units], robot)
-        above = np.flatnonzero(vmax > urdf_v * (1 + 1e-12))
-        if above.size:
-            i = int(above[0])
-            raise TrajectoryError(f"max_velocity: joint {names[i]!r}: {vmax[i]:.6g} "
-                                  f"{units[i]}/s is beyond its velocity limit "
-                                  f"{urdf_v[i]:.6g} {units[i]}/s")
-        amax = _per_joint(max_acceleration,
-                          np.array([DEFAULT_MAX_ACCELERATION[u] for u in units]),
-                          "max_acceleration", [f"{u}/s^2" for u in units], robot)
-        jmax = _per_joint(max_jerk, np.array([DEFAULT_MAX_JERK[u] for u in units]),
-                          "max_jerk", [f"{u}/s^3" for u in units], robot)
-        given: np.ndarray | None = None
-        if times is not None:
-            try:
-                given = np.array(times, dtype=float)
-            except (TypeError, ValueError) as exc:
-                raise TrajectoryError(f"times: expected numbers: {exc}") from exc
-            if given.shape != (w.shape[0],):
-                raise TrajectoryError(f"times: expected {w.shape[0]} times (one per "
-                                      f"waypoint), got shape {given.shape}")
-            nonfinite = np.flatnonzero(~np.isfinite(given))
-            if nonfinite.size:
-                raise TrajectoryError(f"times: waypoint {nonfinite[0]}: non-finite time "
-                                      f"{given[nonfinite[0]]}")
-            _check_times(given, lambda k: f"times: waypoint {k}", "time")
-        self.max_velocity, self.max_acceleration, self.max_jerk = vmax, amax, jmax
-        self.waypoints = w
-
-        otg = ruckig.Ruckig(nv)
-        zero = np.zeros(nv)
-
-        def segment(k: int, v0: np.ndarray, v1: np.ndarray, minimum: float | None) -> Any:
-            return self._segment(ruckig, otg, k, v0, v1, minimum)
-
-        nseg = w.shape[0] - 1
-        rest_segments = [segment(k, zero, zero, None) for k in range(nseg)]
-        optimal = np.array([s.duration for s in rest_segments])
-        via = np.zeros_like(w)
-        if velocities is not None:
-            via = self._given_velocities(velocities, w.shape[0], vmax, robot)
-            self.through = bool(via.any())
-        elif self.through and nseg > 1:
-            span = np.diff(given) if given is not None else optimal
-            d = np.diff(w, axis=0)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                mean = np.where(span[:, None] > 0, np.abs(d) / span[:, None], 0.0)
-            same = d[:-1] * d[1:] > 0
-            via[1:-1] = np.where(same, np.sign(d[1:]) * np.minimum(mean[:-1], mean[1:]), 0.0)
-            via[1:-1] = np.clip(via[1:-1], -vmax, vmax)
-        self.via_velocities = via
-
-        segments = []
-        plan: list[tuple[np.ndarray, np.ndarray, float | None]] = []  # segment inputs
-        for k in range(nseg):
-            minimum: float | None = None
-            if given is None:
-                seg = (rest_segments[k] if not (via[k].any() or via[k + 1].any())
-                       else segment(k, via[k], via[k + 1], None))
-            else:
-                span_k = float(given[k + 1] - given[k])
-                fastest = (rest_segments[k] if not (via[k].any() or via[k + 1].any())
-                           else segment(k, via[k], via[k + 1], None))
-                if span_k < fastest.duration - DURATION_TOLERANCE:
-                    i = int(np.argmax(fastest.independent_min_durations))
-                    raise TrajectoryError(
-                        f"segment {k} (waypoint {k} to {k + 1}) is given {span_k:.6g} s, but "
-                        f"the limits need at least {fastest.duration:.6g} s (joint "
-                        f"{names[i]!r}: velocity {vmax[i]:.6g} {units[i]}/s, acceleration "
-                        f"{amax[i]:.6g} {units[i]}/s^2, jerk {jmax[i]:.6g} {units[i]}/s^3)")
-                minimum = max(span_k, fastest.duration)
-                seg = segment(k, via[k], via[k + 1], minimum)
-                if abs(seg.duration - span_k) > max(DURATION_TOLERANCE,
-                                                    fastest.duration - span_k):
-                    raise TrajectoryError(
-                        f"segment {k} (waypoint {k} to {k + 1}): Ruckig cannot make it last "
-                        f"{span_k:.6g} s (it takes {seg.duration:.6g} s with the passing "
-                        "velocities); change the times or use through=False")
-            segments.append(seg)
-            plan.append((via[k].copy(), via[k + 1].copy(), minimum))
-        self._segments, self._plan = segments, plan
-        durations = np.array([s.duration for s in segments])
-        t0 = float(given[0]) if given is not None else 0.0
-        self.waypoint_times = (given.copy() if given is not None
-                               else t0 + np.concatenate([[0.0], np.cumsum(durations)]))
-        self._starts = self.waypoint_times[:-1]
-        self.t_start, self.t_end = float(self.waypoint_times[0]), float(self.waypoint_times[-1])
-        for k, seg in enumerate(segments):
-            for i, ext in enumerate(seg.position_extrema):
-                j = robot.joints[i]
-                for side, value, at, limit in (("lower", ext.min, ext.t_min, j.lower),
-                                               ("upper", ext.max, ext.t_max, j.upper)):
-                    if limit is None or (value >= limit - 1e-12 if side == "lower"
-                                         else value <= limit + 1e-12):
-                        continue
-                    raise TrajectoryError(
-                        f"segment {k} (waypoint {k} to {k + 1}): joint {j.name!r} reaches "
-                        f"{value:.6g} {j.unit} at t = {self._starts[k] + at:.6g} s, beyond "
-                        f"its {side} limit {limit:.6g} {j.unit}; use through=False or move "
-                        "the waypoint")
-
     @staticmethod
     def _given_velocities(velocities: npt.ArrayLike, n: int, vmax: np.ndarray,
                           robot: Robot) -> np.ndarray:
-        try:
-            via = np.array(velocities, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise TrajectoryError(f"velocities: expected numbers: {exc}") from exc
+        via = _as_float(velocities, "velocities")
         if via.shape != (n, robot.nv):
             raise TrajectoryError(f"velocities: expected shape ({n}, {robot.nv}) like the "
                                   f"waypoints, got {via.shape}")
@@ -386,15 +345,7 @@ class WaypointTrajectory(Trajectory):
                               "before it is never run (the robot starts where the motion is "
                               "at 0 s)", NegativeWaypointTimeWarning, stacklevel=2)
         q = data[:, [header.index(n) for n in names]]
-        for i, j in enumerate(robot.joints):
-            if j.lower is None or j.upper is None:
-                continue
-            out = np.flatnonzero((q[:, i] < j.lower) | (q[:, i] > j.upper))
-            if out.size:
-                k = int(out[0])
-                raise TrajectoryError(f"{os.fspath(path)}: joint {j.name!r} at line {k + 2} "
-                                      f"is at {q[k, i]:.6g} {j.unit}, outside its limits "
-                                      f"[{j.lower:.6g}, {j.upper:.6g}]")
+        _check_limits(os.fspath(path), q, robot)
         trajectory = cls(robot, q, times=times, **options)
         trajectory.path = os.fspath(path)
         return trajectory
