@@ -1,19 +1,6 @@
-"""Campaign benchmarks for ``sfc-pin bench``: engines against each other in the same run.
-
-- ``campaign_parallel_efficiency``: the wall time of a campaign with one job over ``jobs``
-  times its wall time on a pool of ``jobs`` processes (1.0: perfect scaling);
-- ``dask_vs_process_wall_ratio``: the same campaign on a local Dask cluster of ``jobs``
-  workers (started and shut down inside the timing) over the process pool's wall time.
-
-- ``machine_parallel_efficiency``: the same ratio for a bare CPU loop run once, then in
-  ``jobs`` processes at the same time: what the machine gives at that moment (on a shared
-  machine it can be far below 1, and the campaign's efficiency cannot exceed it).
-
-The campaign: the UR5 and the Panda, the SFC and computed torque, every factor but the
-delay varied, runs of 2 s (QUICK_RUN_DURATION in the quick benchmark). Each wall time [s]
-covers the engine from start to shutdown and the rows written to a real ``runs.csv``; the
-robots are prepared once before the timings, as the command does before it starts an
-engine. The pool's and Dask's walls are medians of CAMPAIGN_REPEAT timings taken in turns.
+"""Campaign benchmarks for ``sfc-pin bench``: the engines against each other in the same
+run (``campaign_parallel_efficiency``, ``dask_vs_process_wall_ratio``) and what the machine
+gives (``machine_parallel_efficiency``); what each measures: docs/campaigns.md#benchmarks.
 """
 
 from __future__ import annotations
@@ -36,9 +23,7 @@ __all__ = ["BENCH_GOALS", "CAMPAIGN_REPEAT", "QUICK_RUN_DURATION", "QUICK_SPIN",
 #: Iterations of the bare CPU loop of :func:`machine_parallel_efficiency` (about 1 s).
 SPIN = 8_000_000
 
-#: The quick benchmark's loop (about 0.1 s) and the length of its campaign's runs [s]: its
-#: 40 runs then take a few seconds of simulation on one core, and the engines' fixed costs
-#: (a pool's and a Dask cluster's start) are still measured as the full benchmark does.
+#: The quick benchmark's loop (about 0.1 s) and the length of its campaign's runs [s].
 QUICK_SPIN = SPIN // 8
 QUICK_RUN_DURATION = 0.25
 
@@ -103,15 +88,10 @@ def machine_parallel_efficiency(jobs: int = 2, count: int = SPIN) -> float:
 
 
 def campaign_benchmarks(quick: bool = False, jobs: int = 2) -> dict[str, Any]:
-    """Both campaign measures (and the walls they come from [s]); ``quick``: 40 runs of
-    QUICK_RUN_DURATION instead of 400 of 2 s (the start of a Dask cluster, about 1 s, is a
-    fixed cost the full campaign amortises), one timing of each engine instead of three and
-    a shorter machine probe (QUICK_SPIN).
-
-    The pool and the Dask cluster are timed in turns (pool, Dask, pool, Dask, ...), and the
-    medians are compared, so that a change in the machine's speed between timings (on a
-    shared machine, often 10-20 %) falls on both engines alike.
-    """
+    """Both campaign measures (and the walls they come from [s]), the pool and the Dask
+    cluster timed in turns and their medians compared; ``quick``: 40 runs of
+    QUICK_RUN_DURATION instead of 400 of 2 s, one timing of each engine instead of
+    CAMPAIGN_REPEAT and a shorter machine probe (QUICK_SPIN)."""
     spec = bench_campaign(10, QUICK_RUN_DURATION) if quick else bench_campaign(100)
     repeat = 1 if quick else CAMPAIGN_REPEAT
     check_campaign(spec)  # prepares the robots, as the command does
@@ -139,15 +119,3 @@ def campaign_benchmarks(quick: bool = False, jobs: int = 2) -> dict[str, Any]:
         out.update(campaign_dask_s=None, dask_vs_process_wall_ratio=None)
     return out
 
-
-if __name__ == "__main__":
-    import argparse
-
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true",
-                        help=f"40 runs of {QUICK_RUN_DURATION:g} s instead of 400 of 2 s")
-    args = parser.parse_args()
-    for key, value in campaign_benchmarks(quick=args.quick).items():
-        shown = "n/a" if value is None else (f"{value:.3f}" if isinstance(value, float)
-                                             else str(value))
-        print(f"{key:32s}{shown:>10s}   {BENCH_GOALS.get(key, '')}")

@@ -1,11 +1,6 @@
-"""The paired design: the factor values of sample i from (seed, robot, i) only.
-
-Each factor has its own random stream, seeded by the campaign seed, the robot's name, the
-sample number and the factor's name; nothing else (not the controller, the engine, the
-order in which runs complete, or which other factors vary) enters. So every controller of a
-sample meets the same perturbed plant (common random numbers) and comparisons are paired.
-A factor the campaign does not vary holds the value of the robot's run (``[run]``, or the
-robot's own key).
+"""The paired design: the factor values of sample i from (seed, robot, i) only, one random
+stream per factor (docs/campaigns.md#the-paired-design); a factor the campaign does not
+vary holds the value of the robot's run.
 """
 
 from __future__ import annotations
@@ -68,13 +63,7 @@ class SampleFactors:
 
     def values(self) -> dict[str, float | int | str | None]:
         """The factor values by name (the result columns), signs left out."""
-        return {"payload": self.payload, "mass_scale": self.mass_scale,
-                "friction_scale": self.friction_scale, "initial_error": self.initial_error,
-                "encoder": self.encoder, "delay": self.delay,
-                "payload_schedule": self.payload_schedule, "model": self.model,
-                "extra_friction": self.extra_friction, "jitter": self.jitter,
-                "drop_rate": self.drop_rate, "velocity_estimator": self.velocity_estimator,
-                **dict(self.varied)}
+        return {**{name: getattr(self, name) for name in FACTORS}, **dict(self.varied)}
 
     def start_offset(self) -> np.ndarray:
         """The starting error added to the trajectory's start [rad] or [m], shape (nv,)."""

@@ -1,36 +1,11 @@
 """Where the runs execute: this process, a local process pool, or a Dask cluster.
 
-Every engine receives the pending runs cut into batches (large ones first, so that the
-per-task overhead stays small against the simulations, then smaller ones down to single runs,
-so that no worker idles at the end behind another's large batch) and hands each finished
-batch's rows to a callback in the calling process, which writes them; the rows do not
-depend on the engine, the number of workers or the order in which batches finish.
-
-- ``process``: ``jobs`` worker processes, started from a fork server that has imported the
-  run code (nothing is forked from this multi-threaded process), each given the robots
-  prepared by the campaign check; ``jobs = 1`` runs in the calling process. Each worker is
-  a ``concurrent.futures`` pool of one, so that a worker that dies (SIGKILL, the
-  out-of-memory killer) names the batch it ran: its runs are run again one at a time, a run
-  that kills its worker there too becomes a ``failed`` row naming the cause, and the
-  campaign goes on with a new worker.
-- ``dask``: a local Dask cluster of ``jobs`` single-threaded worker processes, started and
-  shut down here, or, with ``scheduler``, a running cluster (``tcp://HOST:PORT``, whose
-  handshake must come within ``CONNECT_TIMEOUT``). Dask is the optional extra
-  ``cluster`` and is imported only in this module's Dask engine. The local workers start
-  from the fork server too, with Dask imported there. For this local cluster only, the
-  start method and ``LOCAL_CLUSTER_CONFIG`` take precedence over the user's Dask
-  configuration; a running cluster is used as it was started. A batch whose task Dask
-  gives up on (its workers died, ``KilledWorker``) becomes ``failed`` rows, one lost with a
-  dead worker (or with the robots scattered to the workers, then sent again) is submitted
-  again up to ``DASK_RESUBMITS`` times; a scheduler that goes away mid-run stops the
-  campaign with a :class:`~sfc_pin.errors.CampaignError` (the rows written are kept).
-
-:func:`open_engine` starts an engine (connects, waits for workers) before anything is
-written, so that a campaign that cannot start leaves no file behind; :func:`run_campaign`
-starts one and runs the keys on it.
-
-On an interrupt (Ctrl-C, SIGTERM turned into ``KeyboardInterrupt`` by the command line) the
-workers are stopped before the exception goes on; rows already handed over are on disk.
+Every engine runs the pending runs in batches (:func:`batches`) and hands each finished
+batch's rows to a callback in the calling process; the rows do not depend on the engine,
+the number of workers or the order in which batches finish. :func:`open_engine` starts an
+engine before anything is written; :func:`run_campaign` starts one and runs the keys on it.
+On an interrupt the workers are stopped before the exception goes on.
+How each engine works, and why: docs/campaigns.md#engines.
 """
 
 from __future__ import annotations
@@ -70,36 +45,28 @@ __all__ = ["BATCHES_PER_WORKER", "DASK_RESUBMITS", "ENGINES", "FORK_SERVER_PRELO
 
 #: The engine names ``--engine`` accepts.
 ENGINES = ("process", "dask")
-#: A batch holds 1 / (BATCHES_PER_WORKER x workers) of the runs still to cut (guided
-#: scheduling: large batches first, single runs at the end).
+#: A batch holds 1 / (BATCHES_PER_WORKER x workers) of the runs still to cut.
 BATCHES_PER_WORKER = 2
 #: Largest number of runs in one batch (rows reach the file at least this often).
 MAX_BATCH = 32
-#: Most workers per core of this machine ``jobs`` may ask for (:func:`max_jobs`): more
-#: only share the cores and multiply the memory.
+#: Most workers per core of this machine ``jobs`` may ask for (:func:`max_jobs`).
 JOBS_PER_CPU = 4
 #: Seconds to wait for a Dask scheduler to answer (its handshake, then the client's).
 CONNECT_TIMEOUT = 10.0
 #: Address schemes of a running Dask scheduler that the engine accepts.
 SCHEDULER_SCHEMES = ("tcp",)
-
 #: Seconds to wait for the first worker of a running cluster.
 WORKER_TIMEOUT = 60.0
-
 #: Modules the fork server of the workers imports before it forks them.
 FORK_SERVER_PRELOAD = ("sfc_pin.fork_server",)
-
-#: Dask settings of the local cluster: its workers run long CPU-bound tasks and nobody
-#: watches a dashboard, so the periodic bookkeeping that would take CPU from them (a
-#: statistical profiler every 10 ms, event-loop checks every 20 ms, memory checks every
-#: 100 ms, system samples every 500 ms) runs rarely or not at all.
+#: Dask settings of the local cluster: its periodic bookkeeping turned down or off (why:
+#: docs/campaigns.md#engines); each worker leaves Ctrl-C to the calling process.
 LOCAL_CLUSTER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
     "distributed.admin.system-monitor.interval": "5s",
     "distributed.admin.system-monitor.gil.enabled": False,
     "distributed.worker.memory.monitor-interval": "1s",
-    # each worker, as it starts, leaves Ctrl-C to the calling process like a pool worker
     "distributed.worker.preload": ["sfc_pin.campaign.worker_start"],
 }
 
@@ -110,13 +77,9 @@ Engine = Callable[[Sequence[RunKey], RowSink], None]
 
 
 def batches(keys: Sequence[RunKey], workers: int) -> list[list[RunKey]]:
-    """``keys`` cut into consecutive batches that shrink towards the end.
-
-    Each batch takes 1 / (BATCHES_PER_WORKER x ``workers``) of the runs still to cut, at
-    most MAX_BATCH and at least one: the first batches are large (little per-task overhead)
-    and the last hold a run or two, so that no worker sits idle for long while another
-    finishes a large batch.
-    """
+    """``keys`` cut into consecutive batches that shrink towards the end: each takes
+    1 / (BATCHES_PER_WORKER x ``workers``) of the runs still to cut, at most MAX_BATCH and
+    at least one."""
     parts: list[list[RunKey]] = []
     share = BATCHES_PER_WORKER * max(workers, 1)
     start = 0
@@ -188,9 +151,8 @@ def check_engine(engine: str, jobs: int, scheduler: str | None = None) -> None:
 
 
 def require_dask() -> None:
-    """Refuse the Dask engine unless ``dask[distributed]`` is installed; it is looked up,
-    not imported (the import, about 0.3 s, overlaps with the start of the local cluster's
-    fork server).
+    """Refuse the Dask engine unless ``dask[distributed]`` is installed (looked up, not
+    imported).
 
     Raises:
         MissingDependencyError: naming the extra ``cluster``.
@@ -240,10 +202,8 @@ def open_engine(spec: CampaignSpec, *, engine: str = "process", jobs: int = 1,
 
 
 def worker_signals() -> None:
-    """A worker's signals: Ctrl-C (SIGINT) is left to the calling process, which stops the
-    workers; SIGTERM, with which it stops them, ends a worker at once and quietly (a forked
-    worker would otherwise inherit the command's handler, which raises an interrupt);
-    SIGHUP, sent with the terminal's hang-up to the whole group, is left to the caller."""
+    """A worker's signals: SIGINT and SIGHUP left to the calling process, which stops the
+    workers; SIGTERM, with which it stops them, ends a worker at once and quietly."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if hasattr(signal, "SIGHUP"):
@@ -284,9 +244,8 @@ def _cause(exitcode: int | None) -> str:
 
 class _Lane:
     """One worker process, running one batch at a time: a ``ProcessPoolExecutor`` of one
-    worker, so that a worker that dies names the batch it ran (the executor's own
-    bookkeeping says only that *a* worker of the pool died). Started from the fork server
-    (:func:`start_method`), never forked from this process."""
+    worker (so that a worker that dies names the batch it ran), started from the fork
+    server (:func:`start_method`)."""
 
     def __init__(self, spec: CampaignSpec, contexts: dict[Any, Any]) -> None:
         self.spec = spec
@@ -296,9 +255,8 @@ class _Lane:
         self.process: multiprocessing.process.BaseProcess | None = None
 
     def submit(self, batch: list[RunKey]) -> concurrent.futures.Future[list[CampaignRow]]:
-        """Run ``batch`` on the worker. The first call starts the worker, with a stop signal
-        held meanwhile (one raised while the fork server is being sent the worker's
-        set-up would leave a half-started worker printing a traceback).
+        """Run ``batch`` on the worker; the first call starts the worker, with a stop signal
+        held meanwhile.
 
         Raises:
             BrokenProcessPool: the worker died since its last batch.
@@ -325,16 +283,15 @@ class _Lane:
         self.executor.shutdown(wait=True, cancel_futures=True)
 
 
-#: Breaks in a row (workers that died before their batch finished, no batch finishing in
-#: between) after which the campaign stops, per worker: workers killed while idle.
+#: Breaks in a row per worker (workers that died, no batch finishing in between) after
+#: which the campaign stops.
 POOL_BREAKS = 3
 
 
 def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int) -> None:
-    """Run ``keys`` on ``jobs`` worker processes. A worker that dies (SIGKILL, the
-    out-of-memory killer) takes its batch with it: each run of that batch is run again
-    alone, and a run whose worker dies there too becomes a ``failed`` row naming why; the
-    campaign goes on with a new worker."""
+    """Run ``keys`` on ``jobs`` worker processes. The runs of a batch whose worker dies are
+    run again alone; a run whose worker dies there too becomes a ``failed`` row naming
+    why; the campaign goes on with a new worker."""
     contexts = prepared_contexts(spec)
     queue: list[tuple[list[RunKey], bool]] = [(b, False) for b in batches(keys, jobs)]
     queue.reverse()  # popped from the end: in order
@@ -404,12 +361,8 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int) 
 
 def _probe_scheduler(address: str, timeout: float) -> None:
     """Connect to ``address`` (``tcp://HOST:PORT``) and read the first frame header a Dask
-    server sends on a new connection (its handshake), within ``timeout`` seconds.
-
-    Dask's own client does not serve here: ``Client(address, timeout=...)`` and
-    ``distributed.comm.connect`` wait for ever on a server that accepts and never speaks
-    (their timeout covers the TCP connection, not the handshake), and read an HTTP reply as
-    frame lengths (a MemoryError for exabytes). So the first eight bytes are read here.
+    server sends on a new connection (its handshake), within ``timeout`` [s]. Why not
+    Dask's client: docs/campaigns.md#engines.
 
     Raises:
         CampaignError: nothing listens, nothing is said in time, or what is said is not
@@ -463,9 +416,8 @@ def _dask(spec: CampaignSpec, jobs: int, scheduler: str | None) -> Iterator[Engi
     except ImportError as exc:
         raise MissingDependencyError("dask[distributed]", "cluster") from exc
     cluster = None
-    quiet = _QuietDask() if address is not None else contextlib.nullcontext()
+    quieted = _quiet_dask() if address is not None else []
     try:
-        quiet.__enter__()
         if address is None:
             with dask.config.set({**LOCAL_CLUSTER_CONFIG,
                                   "distributed.worker.multiprocessing-method": method}):
@@ -499,29 +451,25 @@ def _dask(spec: CampaignSpec, jobs: int, scheduler: str | None) -> Iterator[Engi
     finally:
         if cluster is not None:
             cluster.close()
-        quiet.__exit__(None, None, None)
-
-
-class _QuietDask:
-    """Dask's client-side log lines (a reconnection that fails, with its traceback) left
-    out while a running cluster is used: what goes wrong reaches the caller as an error."""
-
-    def __enter__(self) -> None:
-        import distributed  # noqa: F401 - its loggers exist once it is imported
-
-        names = [n for n in logging.root.manager.loggerDict
-                 if n == "distributed" or n.startswith("distributed.")]
-        self.loggers = [(logger, logger.disabled) for logger in map(logging.getLogger, names)]
-        for logger, _ in self.loggers:
-            logger.disabled = True
-
-    def __exit__(self, *exc: object) -> None:
-        for logger, disabled in self.loggers:
+        for logger, disabled in quieted:
             logger.disabled = disabled
 
 
-#: Times a Dask task that failed for a reason other than its own (its worker, or the robots
-#: scattered to the workers, lost) is submitted again before its runs become ``failed``.
+def _quiet_dask() -> list[tuple[logging.Logger, bool]]:
+    """Disable Dask's client-side loggers while a running cluster is used (what goes wrong
+    reaches the caller as an error); returns each with its former state."""
+    import distributed  # noqa: F401 - its loggers exist once it is imported
+
+    names = [n for n in logging.root.manager.loggerDict
+             if n == "distributed" or n.startswith("distributed.")]
+    loggers = [(logger, logger.disabled) for logger in map(logging.getLogger, names)]
+    for logger, _ in loggers:
+        logger.disabled = True
+    return loggers
+
+
+#: Times a Dask task lost with a dead worker (or its scattered robots) is submitted again
+#: before its runs become ``failed``.
 DASK_RESUBMITS = 2
 
 
@@ -579,8 +527,9 @@ def _dask_run(client: Any, spec: CampaignSpec, contexts: Any, keys: Sequence[Run
 
 def start_method(*extra: str) -> str:
     """Start the fork server that every worker process is forked from (once per process,
-    with this package's run code and the modules ``extra`` imported in it); returns the
-    start method for the workers ("spawn" where there is no fork server)."""
+    with this package's run code and the modules ``extra`` imported in it, SIGHUP blocked:
+    docs/campaigns.md#engines); returns the start method for the workers ("spawn" where
+    there is no fork server)."""
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return "spawn"
     from multiprocessing import forkserver
@@ -588,9 +537,6 @@ def start_method(*extra: str) -> str:
     # the list takes effect only if this process has no fork server yet
     multiprocessing.get_context("forkserver").set_forkserver_preload(
         [*FORK_SERVER_PRELOAD, *extra])
-    # started with SIGHUP blocked, which they keep: a hang-up sent to the whole group then
-    # stops this process (which stops the workers), not the fork server or multiprocessing's
-    # resource tracker (which ignore SIGINT and SIGTERM only, and would die with tracebacks)
     hup = {signal.SIGHUP} if hasattr(signal, "SIGHUP") else set()
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, hup)
     # the server ends when this process is gone, even while it imports (sfc_pin.fork_server)

@@ -1,28 +1,6 @@
-"""A whole campaign from Python: its runs into a folder, then its summary and figures.
-
-:func:`run_campaign_folder` is what ``sfc-pin campaign`` does, without the command line: it
-checks the campaign (robots, controllers, plant, the size of a run against the memory)
-before anything runs, takes the folder (one campaign process at a time), starts the engine,
-opens or resumes ``DIR/runs.csv``, runs the pending runs, and writes ``summary.json`` and
-the figures::
-
-    from sfc_pin.campaign import load_campaign, run_campaign_folder
-
-    spec = load_campaign("my.toml")
-    outcome = run_campaign_folder(spec, "out/my", jobs=2)
-    print(outcome.summary["robots"])
-
-``DIR/campaign.json`` records the campaign and the SHA-256 of every input file (each robot's
-URDF, the one an example-robot-data name resolves to included, and its friction sidecar; a
-trajectory CSV; a bank TOML): a resume with another campaign or a changed file is refused,
-naming it, and so is a kept row that is not its run's (its robot, controller, sample and
-factors as the plan gives them, its status and numbers readable as a
-:class:`~sfc_pin.campaign.row.CampaignRow`).
-
-A campaign that fails before its first row (a scheduler that cannot be reached, an
-interrupt) leaves no file behind in a folder it started; interrupted (``KeyboardInterrupt``)
-later, it stops the workers and lets the exception go on: the rows written so far stay in
-``runs.csv`` and ``resume=True`` completes the campaign.
+"""A whole campaign from Python (:func:`run_campaign_folder`, what ``sfc-pin campaign``
+does): its runs into a folder, then its summary and figures
+(docs/campaigns.md#the-folder-and-resuming).
 """
 
 from __future__ import annotations

@@ -1,12 +1,6 @@
-"""One line of ``runs.csv`` as a typed value, and its one text form.
-
-A :class:`CampaignRow` holds a run's key, its factor values, its verdict and its metrics.
-:meth:`CampaignRow.to_csv` gives the cells ``runs.csv`` holds (floats as ``repr``, the same
-characters in every process; an absent value as the empty string) and
-:meth:`CampaignRow.from_csv` reads them back, refusing a malformed cell with a
-:class:`~sfc_pin.errors.CampaignError` naming its column; a row read back equals the row
-written.
-"""
+"""One line of ``runs.csv`` as a typed value (:class:`CampaignRow`), and its one text form:
+:meth:`CampaignRow.to_csv` and :meth:`CampaignRow.from_csv`; a row read back equals the row
+written."""
 
 from __future__ import annotations
 
@@ -45,50 +39,45 @@ _T = TypeVar("_T")
 
 @dataclass(frozen=True, kw_only=True)
 class CampaignRow:
-    """The result of one run (one line of ``runs.csv``, fields in column order).
+    """The result of one run (one line of ``runs.csv``, fields in column order). A factor's
+    field is None when not known (a ``failed`` run).
 
     Attributes:
         run_id: ``robot/controller/sample`` with the sample zero-padded to 6 digits.
         robot: The robot's campaign name.
         controller: The controller's registry name.
         sample: The sample number (0-based).
-        payload: The payload at the payload frame [kg]; None when not known (a ``failed`` run).
-        mass_scale: Factor on every body's mass and inertia; None when not known.
-        friction_scale: Factor on every friction coefficient; None when not known.
-        initial_error: Size of the starting error on every joint [rad] or [m]; None when
-            not known.
-        encoder: Encoder counts per revolution, :data:`IDEAL` for ideal sensing; None when
-            not known.
-        delay: Measurement delay [samples]; None when not known.
+        payload: The payload at the payload frame [kg].
+        mass_scale: Factor on every body's mass and inertia.
+        friction_scale: Factor on every friction coefficient.
+        initial_error: Size of the starting error on every joint [rad] or [m].
+        encoder: Encoder counts per revolution, :data:`IDEAL` for ideal sensing.
+        delay: Measurement delay [samples].
         payload_schedule: Payload events ``T:KG[,T:KG...]`` ([s]:[kg], at the tip frame),
-            :data:`NO_EVENTS` for none; None when not known.
+            :data:`NO_EVENTS` for none.
         model: The level of the ``model`` factor: the controllers' model (a robot name or
             an absolute URDF path), or :data:`~sfc_pin.campaign.spec.ROBOT_ITSELF` for the
             robot itself and when the campaign does not vary it (then the robot's ``model``
-            key, if any, applies); None when not known.
+            key, if any, applies).
         extra_friction: Friction the model does not know on every joint, ``C,V`` (Coulomb
-            [N m], viscous [N m s/rad]); None when not known.
-        jitter: Largest delay of a sample's torque [s]; None when not known.
-        drop_rate: Probability that a sample's torque is missed; None when not known.
+            [N m], viscous [N m s/rad]).
+        jitter: Largest delay of a sample's torque [s].
+        drop_rate: Probability that a sample's torque is missed.
         velocity_estimator: The encoder's velocity estimator, :data:`IDEAL` for ideal
-            sensing; None when not known.
+            sensing.
         status: The run's verdict (:data:`STATUSES`).
         message: Why it is not ok, on one line (whitespace runs become one space).
         rms_error_rel: The largest joint's RMS error over its position range; NaN where
-            the run gave none.
-        rms_error: The largest joint's RMS error [rad] or [m] (``error_unit``); NaN where
-            absent.
-        max_error: The largest joint's largest error [rad] or [m]; NaN where absent.
-        error_unit: The joints' units, sorted and joined by ``|`` (``rad``, ``m``,
-            ``m|rad``); empty where absent.
+            the run gave none (likewise the metrics below; ``error_unit`` empty).
+        rms_error: The largest joint's RMS error [rad] or [m] (``error_unit``).
+        max_error: The largest joint's largest error [rad] or [m].
+        error_unit: The joints' units, sorted and joined by ``|`` (``rad``, ``m``, ``m|rad``).
         peak_torque_ratio: The largest peak torque over its limit, over the joints with a
-            finite limit; NaN where absent.
-        saturated_fraction: Fraction of the samples with a torque over its limit; NaN where
-            absent.
+            finite limit.
+        saturated_fraction: Fraction of the samples with a torque over its limit.
         wall_s: Wall time of the run [s], kept to 0.1 ms (as written).
-        varied: The values of the varied fields of the run that are not named factors,
-            (name, value) in the campaign's order: their columns follow
-            ``velocity_estimator`` (:func:`columns`).
+        varied: The varied fields of the run that are not named factors, (name, value) in
+            the campaign's order (their columns: :func:`columns`).
     """
 
     run_id: str
@@ -161,9 +150,8 @@ class CampaignRow:
 
     def to_csv(self, names: Sequence[str] | None = None) -> dict[str, str]:
         """The cells of the row by column (``names``, default :data:`COLUMNS`; a campaign's
-        are :func:`columns`), as ``runs.csv``
-        holds them: floats as ``repr``, integers in decimal, NaN and None as the empty
-        string, ``wall_s`` [s] with 4 decimals."""
+        are :func:`columns`) as ``runs.csv`` holds them (:func:`format_value`; ``wall_s``
+        [s] with 4 decimals)."""
         cells = {c: format_value(self.factor(c) if c not in COLUMNS else getattr(self, c))
                  for c in (COLUMNS if names is None else names)}
         cells["wall_s"] = "" if math.isnan(self.wall_s) else f"{self.wall_s:.4f}"

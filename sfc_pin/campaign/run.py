@@ -1,12 +1,8 @@
 """One campaign run: (robot, controller, sample) -> one result row, whatever happens.
 
-The robot, its trajectory, start and fuzzy bank are prepared once per process
-(:func:`robot_context`); each run then builds the sample's perturbed plant (payload, mass and
-friction errors, :mod:`sfc_pin.campaign.design`), the controller on the nominal model, the
-sensor, and simulates. A run that diverges or fails becomes a row with that status and the
-reason; no exception escapes :func:`run_one`. A row is a
-:class:`~sfc_pin.campaign.row.CampaignRow`, whose text form is the same characters in every
-process.
+The robot is prepared once per process (:func:`robot_context`); each run builds the
+sample's perturbed plant (:mod:`sfc_pin.campaign.design`), the controller and the sensor,
+and simulates. No exception escapes :func:`run_one`: a run that diverges or fails is a row.
 """
 
 from __future__ import annotations
@@ -14,7 +10,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any, cast
 
@@ -32,8 +28,7 @@ from sfc_pin.simulation.payload_schedule import parse_schedule
 __all__ = ["COLUMNS", "METRIC_COLUMNS", "CampaignWarning", "ContextKey", "RobotContext",
            "RunKey", "Sensing", "adopt_contexts", "check_campaign", "key_run",
            "meaningless_keys", "model_levels", "plan", "planned_factors", "prepared_contexts",
-           "robot_context", "run_batch", "run_one", "sample_run",
-           "sensing_levels"]
+           "robot_context", "run_batch", "run_one", "sample_run", "sensing_levels"]
 
 
 @dataclass(frozen=True, order=True)
@@ -78,14 +73,17 @@ def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
     """Every robot of ``spec`` prepared (with each of its models, for each controller and
     each sensing whose default design differs), by key: what an engine ships to workers
     that did not inherit them (plain picklable data, a few hundred kB per robot)."""
-    out: dict[ContextKey, RobotContext] = {}
+    return {context_key(_context_spec(spec, *level)): robot_context(spec, *level)
+            for level in _context_levels(spec)}
+
+
+def _context_levels(spec: CampaignSpec) -> Iterator[tuple[RobotEntry, str | None, str, Sensing]]:
+    """(entry, model, controller, sensing) of every context the runs of ``spec`` use."""
     for entry in spec.robots:
         for model in model_levels(spec, entry):
             for name in spec.controllers:
                 for sensing in sensing_levels(spec, entry):
-                    run = _context_spec(spec, entry, model, name, sensing)
-                    out[context_key(run)] = robot_context(spec, entry, model, name, sensing)
-    return out
+                    yield entry, model, name, sensing
 
 
 #: ``robot_context``'s default: the entry's own model.
@@ -148,12 +146,8 @@ def check_campaign(spec: CampaignSpec) -> None:
     """Refuse, before anything runs, what the robots cannot do (the file's names are
     checked as it is read): robots that do not load, trajectories or banks that do not
     fit. Prepares every robot (cached)."""
-    for entry in spec.robots:
-        for model in model_levels(spec, entry):
-            for name in spec.controllers:
-                for sensing in sensing_levels(spec, entry):
-                    build(_context_spec(spec, entry, model, name, sensing),
-                          robot_context(spec, entry, model, name, sensing))
+    for level in _context_levels(spec):
+        build(_context_spec(spec, *level), robot_context(spec, *level))
     for message in meaningless_keys(spec):
         warnings.warn(message, CampaignWarning, stacklevel=2)
 
@@ -228,7 +222,8 @@ def run_one(spec: CampaignSpec, key: RunKey) -> CampaignRow:
         model = factors.model if spec.factor("model") is not None else _ENTRY_MODEL
         context = robot_context(spec, entry, model, key.controller,
                                 (factors.encoder, factors.velocity_estimator))
-        row = _judged(row, _simulate(spec, entry, context, factors, key.controller))
+        run = sample_run(spec, entry, factors, key.controller)
+        row = _judged(row, execute(run, context=context, label=lambda s: s.controller))
     except SimulationError as exc:
         row = replace(row, status="diverged", message=str(exc))
     except Exception as exc:  # a failing run is a row, never an aborted campaign
@@ -270,12 +265,6 @@ def key_run(spec: CampaignSpec, key: RunKey) -> RunSpec:
     entry = next(e for e in spec.robots if e.name == key.robot)
     return sample_run(spec, entry, planned_factors(spec, key.robot, key.sample),
                       key.controller)
-
-
-def _simulate(spec: CampaignSpec, entry: RobotEntry, context: RobotContext,
-              factors: SampleFactors, controller: str) -> RunOutcome:
-    return execute(sample_run(spec, entry, factors, controller), context=context,
-                   label=lambda s: s.controller)
 
 
 def run_batch(spec: CampaignSpec, keys: Sequence[RunKey],

@@ -1,17 +1,9 @@
-"""The campaign file (TOML): a base run, the robots and controllers, and what varies.
+"""The campaign file (TOML): a base run ``[run]``, the robots and controllers, and what
+varies (``[vary]``); the format: docs/campaigns.md.
 
-A campaign runs ``runs`` Monte Carlo samples per robot; each sample is one perturbed plant
-that every controller meets. ``[run]`` is a :class:`~sfc_pin.runs.spec.RunSpec` in the
-names and forms of :meth:`~sfc_pin.runs.spec.RunSpec.to_dict` (what ``sfc-pin track
---json`` records under ``run``) but ``robot`` and ``controller``, read by
-:meth:`~sfc_pin.runs.spec.RunSpec.from_dict`; a ``[robots.NAME]`` table overrides its keys
-for that robot; ``[vary]`` holds the factors of :data:`FACTORS` and any other field of the
-run. :func:`load_campaign` reads a file into a validated :class:`CampaignSpec`,
-:func:`parse_campaign` a parsed document. Unknown keys, the keys of the former flat form,
-bad values, empty ranges and low > high raise a :class:`~sfc_pin.errors.CampaignError`
-naming the key, and so does a campaign too large to run (more than :data:`MAX_ROWS` rows,
-runs of more than the simulator's ``MAX_SAMPLES`` samples or :data:`MAX_STEPS` steps) or
-whose name is not a plain folder name.
+:func:`load_campaign` reads a file into a validated :class:`CampaignSpec`,
+:func:`parse_campaign` a parsed document; what is refused raises a
+:class:`~sfc_pin.errors.CampaignError` naming the key.
 """
 
 from __future__ import annotations
@@ -197,8 +189,7 @@ class CampaignSpec:
 
     def with_changes(self, **changes: Any) -> CampaignSpec:
         """A copy with some fields replaced (validated again)."""
-        data = {**self.__dict__, **changes}
-        return CampaignSpec(**data)
+        return replace(self, **changes)
 
     def __post_init__(self) -> None:
         if not self.robots:

@@ -1,17 +1,6 @@
-"""``DIR/runs.csv``: one line per run, appended, flushed and synced as runs finish.
-
-Each row is written with one ``write`` of the whole line, its newline last, then flushed
-and synced to disk, so that a process killed at any moment leaves complete lines followed
-by at most one torn line (no final newline). :func:`open_store` with ``resume`` keeps the
-complete lines byte for byte, cuts a torn last line (that run is redone) and says which runs
-are done; without ``resume`` it refuses a folder that is not empty. ``DIR/campaign.json``
-records the campaign (and the hashes of its input files), so that a folder is never
-resumed with another campaign or changed inputs; every kept line is checked (its run id,
-its cells read as a :class:`~sfc_pin.campaign.row.CampaignRow`, and what a ``check_row``
-function says of that row) before anything runs.
-
-:func:`lock_folder` makes a folder one process's at a time: ``DIR/.sfc-pin.lock`` is held
-with ``flock`` while a campaign writes there, and a second writer is refused at once.
+"""``DIR/runs.csv``: one line per run, appended, flushed and synced as runs finish
+(:func:`open_store`, resumable), and the folder's lock (:func:`lock_folder`). How a killed
+campaign resumes: docs/campaigns.md#the-folder-and-resuming.
 """
 
 from __future__ import annotations
@@ -42,7 +31,6 @@ LOCK_FILE = ".sfc-pin.lock"
 
 #: ``check_row(row)``: why a kept row is not the row of its run id, or None when it is.
 RowCheck = Callable[[CampaignRow], "str | None"]
-
 
 
 def format_row(values: Sequence[str]) -> str:

@@ -1,11 +1,6 @@
-"""What a campaign found: ``summary.json``, a terminal table and the figures.
-
-Everything is computed from the rows of ``runs.csv``
-(:class:`~sfc_pin.campaign.row.CampaignRow`) sorted by run id, so it is the same whichever
-engine ran them. Errors are the rows' ``rms_error_rel`` (the largest joint's RMS error over
-its position range) and ``rms_error`` (the largest joint's RMS error in its unit, [rad] or
-[m]); the table shows angles in degrees. matplotlib is imported only by
-:func:`write_figures`.
+"""What a campaign found: ``summary.json``, a terminal table and the figures, from the rows
+of ``runs.csv`` sorted by run id (the same whichever engine ran them); the table shows
+angles in degrees. matplotlib is imported only by :func:`write_figures`.
 """
 
 from __future__ import annotations
@@ -70,13 +65,10 @@ def _paired(rows: Sequence[CampaignRow], a: str, b: str) -> dict[str, Any]:
 
 
 def summarize(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, Any]:
-    """The campaign summary (plain data, JSON-ready).
-
-    ``robots``: per robot and controller the counts and statistics of
-    :func:`_cell`; ``paired``: per robot each pair of controllers compared sample by sample
-    (``median_difference`` of rms_error_rel, a minus b); ``by_level``: for each factor
-    given as levels, the same statistics per level.
-    """
+    """The campaign summary (plain data, JSON-ready): ``robots``, per robot and controller
+    the counts and statistics of :func:`_cell`; ``paired``, per robot each pair of
+    controllers compared sample by sample (``median_difference`` of rms_error_rel, a minus
+    b); ``by_level``, for each factor given as levels, the same statistics per level."""
     ordered = sorted(rows, key=lambda r: r.run_id)
     out: dict[str, Any] = {"campaign": spec.name, "seed": spec.seed,
                            "planned_runs": spec.runs * len(spec.robots) * len(spec.controllers),
@@ -269,13 +261,9 @@ def _log_scale_if_positive(ax: Any, values: Sequence[float]) -> None:
 
 
 def _explained(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, float]:
-    """Per varied factor, the share of the spread of log10 rms_error_rel (judged runs)
-    that it explains within each robot and controller: the correlation ratio adjusted for
-    the groups' number, ``1 - [SS_w / (N - G)] / [SS_c / (N - C)]``, where SS_c is the
-    spread about each robot and controller's mean (C such cells), SS_w the spread about the
-    mean of each cell and factor group (G nonempty ones), groups being the factor's levels
-    (binned as on the axes) or, for a range, up to ten equally filled bins; 0 when the
-    factor explains no more than chance, never below."""
+    """Per varied factor, the share (0 to 1) of the spread of log10 rms_error_rel (judged
+    runs) that it explains within each robot and controller: an adjusted correlation ratio
+    (definition: docs/campaigns.md#the-summary-and-figures)."""
     judged = [r for r in _judged(rows) if r.rms_error_rel > 0]
     varied = [f for f in spec.factors if f.kind != "fixed"]
     if len(judged) < 3:
