@@ -27,11 +27,8 @@ SPARE_TORQUE = 0.5
 
 __all__ = ["BANKLESS_LAWS", "BuiltRun", "RunOutcome", "build", "execute", "start_offset"]
 
-#: The laws :func:`build` makes without the fuzzy bank (``control/registry.py``: ``ctc``
-#: takes its own gains or the design's fixed near-origin frequency, ``ctc-adaptive`` its
-#: Lambda and kd): a bank or a design payload changes nothing for them. ``ctc-bounded`` and
-#: ``ctc-matched`` take the bank's near-origin gains (and bound), which the design payload
-#: sizes.
+#: The laws :func:`build` makes without the fuzzy bank: a bank or a design payload changes
+#: nothing for them (``ctc-bounded`` and ``ctc-matched`` take the bank's gains and bound).
 BANKLESS_LAWS: frozenset[str] = frozenset({"ctc", "ctc-adaptive"})
 
 
@@ -129,11 +126,10 @@ class RunOutcome:
         return None if history is None else np.asarray(history, dtype=float)
 
     def estimate_histories(self) -> dict[str, np.ndarray]:
-        """The adaptive law's estimates each sample used, by NPZ name:
-        ``payload_estimate_kg`` (samples,), and where estimated ``com_estimate_m``
-        (samples, 3; the payload frame's axes) and ``friction_estimate`` (samples, 2, nv:
-        ``[:, 0]`` viscous [N m s/rad], ``[:, 1]`` Coulomb [N m]; N s/m and N on a
-        prismatic joint); empty for a law that estimates nothing."""
+        """The adaptive law's estimates each sample used, by NPZ name: ``payload_estimate_kg``
+        [kg], and where estimated ``com_estimate_m`` (samples, 3) [m] and
+        ``friction_estimate`` (samples, 2, nv: viscous [N m s/rad], Coulomb [N m]); empty
+        for a law that estimates nothing."""
         mass = self.payload_estimate
         if mass is None:
             return {}
@@ -147,12 +143,9 @@ class RunOutcome:
 
     def adaptive_record(self) -> dict[str, Any] | None:
         """The JSON record of what the adaptive law estimated (None for a law that
-        estimates nothing): its ``parameter`` in words and units, ``frame``,
-        ``initial_kg``, the final estimate (:meth:`ParameterEstimate.to_dict
-        <sfc_pin.control.parameter_estimate.ParameterEstimate.to_dict>`: ``final_kg`` [kg],
-        ``final_com_m`` [m] when the centre of mass is estimated, ``friction`` per joint
-        ``{"viscous", "coulomb"}`` [N m s/rad], [N m] when friction is), and
-        ``frozen_samples``."""
+        estimates nothing): ``parameter`` in words, ``frame``, ``initial_kg``, the final
+        estimate (``ParameterEstimate.to_dict``: ``final_kg`` [kg], ``final_com_m`` [m],
+        ``friction`` [N m s/rad], [N m]) and ``frozen_samples``."""
         mass = self.payload_estimate
         if mass is None:
             return None
@@ -171,9 +164,9 @@ class RunOutcome:
 
     @property
     def warning(self) -> str | None:
-        """One line saying why the verdict is not ``ok`` (None when it is), and, when a law
-        that estimates nothing leaves a joint beyond tolerance with torque to spare (its peak
-        below :data:`SPARE_TORQUE` of its limit), which law would estimate the load."""
+        """One line saying why the verdict is not ``ok`` (None when it is), naming the law
+        that estimates the load when one that does not leaves a joint beyond tolerance with
+        its peak torque below :data:`SPARE_TORQUE` of its limit."""
         line = self.judgement.warning(self.result.joint_names, self.result.units,
                                       self.metrics)
         if line is None or self.spec.controller in ESTIMATING_LAWS:
@@ -224,9 +217,9 @@ class RunOutcome:
         return out
 
     def frame_record(self) -> dict[str, Any]:
-        """For a Cartesian motion, the frame's errors over the metrics' window by forward
-        kinematics: position RMS and largest [mm], orientation RMS [deg] (where poses hold
-        orientations), and the IK residual [mm]; empty otherwise."""
+        """For a Cartesian motion, the frame's errors over the metrics' window: position RMS
+        and largest [mm], orientation RMS [deg] (None without orientations), IK residual
+        [mm]; empty otherwise."""
         from sfc_pin.model.cartesian import CartesianTrajectory, frame_errors
 
         traj, frame = self.context.trajectory, self.spec.frame

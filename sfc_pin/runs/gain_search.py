@@ -50,8 +50,7 @@ class GainSearch:
         objective: Sum over joints of the RMS error over ``t >= transient`` [rad] at (kp, kv).
         critical_objective: The same at the critically damped gains [rad].
         transient: Start of the window the objective measures [s].
-        runs: Runs made, bisection included (a gain set tried again counts again, though
-            it is not simulated again).
+        runs: Runs made, bisection included (a gain set tried again counts again).
         budget: Runs the compass search was allowed.
     """
 
@@ -82,9 +81,8 @@ def ctc_run(robot: Robot, plant: Plant, trajectory: Trajectory, settings: Simula
             actuator: Actuator | None = None, stop: StopCondition | None = None,
             label: str = "computed torque", q0: np.ndarray | None = None,
             events: Sequence[LinkInertiaChange] = ()) -> SimulationResult:
-    """One computed-torque run with gains kp [1/s^2], kv [1/s] (controller on ``robot``)
-    from ``q0`` [rad] or [m] (default the trajectory's start), the plant's ``events`` (a
-    payload schedule) applied."""
+    """One computed-torque run on ``robot``'s model with gains kp [1/s^2], kv [1/s] from
+    ``q0`` [rad] or [m] (default the trajectory's start), the plant's ``events`` applied."""
     ctrl = ComputedTorqueController(robot, kp, kv)
     return simulate(plant, ctrl, trajectory, settings, sensor=sensor, actuator=actuator,
                     stop=stop, label=label, q0=q0, events=events)
@@ -97,14 +95,8 @@ _BOUND_MARGIN = 1e-9
 
 
 class _Counter:
-    """Feasibility-checked runs, counted, each gain set simulated once.
-
-    The runs are deterministic (every plant, sensor and actuator is reset, its random
-    streams reseeded, at a run's start), so a gain set tried again is answered from the
-    first run of it, and counts as a run again: the search, its count and its budget are
-    those of simulating every trial. A compass trial can also end early, once the error it
-    has summed so far makes its objective exceed the best one (the sums only grow, so it
-    could not have been an improvement)."""
+    """Feasibility-checked runs, counted, each gain set simulated once; a compass trial ends
+    early once its summed error exceeds the best (docs/real-conditions.md#gain-search)."""
 
     def __init__(self, robot: Robot, plant: Plant, trajectory: Trajectory,
                  settings: SimulationSettings, sensor: Sensor | None,
@@ -113,10 +105,8 @@ class _Counter:
                  transient: float | None = None) -> None:
         settings = dataclasses.replace(settings, saturate=True)
         self.args = (robot, plant, trajectory, settings)
-        self.sensor = sensor
-        self.actuator = actuator
-        self.q0 = q0
-        self.events = tuple(events)
+        self.options = {"sensor": sensor, "actuator": actuator, "q0": q0,
+                        "events": tuple(events)}
         self.transient = transient
         self.saturated = stop_on_saturation(plant.effort_limit)
         self.limit: list[float] = np.array(plant.effort_limit, dtype=float).tolist()
@@ -167,27 +157,22 @@ class _Counter:
 
         return stop, cut
 
-    def _key(self, kp: np.ndarray, kv: np.ndarray) -> bytes:
-        return (np.asarray(kp, dtype=float).tobytes() + b"|"
-                + np.asarray(kv, dtype=float).tobytes())
-
     def __call__(self, kp: np.ndarray, kv: np.ndarray,
                  bound: float = float("inf")) -> float | None:
-        """The run's objective (:func:`_objective` over ``t >= transient``), None when a
-        sample saturates, inf when it is above ``bound`` (the run then ends early)."""
+        """The run's summed RMS error over ``t >= transient`` [rad], None when a sample
+        saturates, inf when it is above ``bound`` (the run then ends early)."""
         self.runs += 1
-        key = self._key(kp, kv)
+        key = np.asarray(kp, dtype=float).tobytes() + b"|" + np.asarray(kv, dtype=float).tobytes()
         if key in self.done:
             return self.done[key]
         if key in self.cut and bound <= self.cut[key]:
             return float("inf")
         stop, cut = self._stop(bound)
-        res = ctc_run(*self.args, kp, kv, sensor=self.sensor, actuator=self.actuator,
-                      stop=stop, q0=self.q0, events=self.events)
+        res = ctc_run(*self.args, kp, kv, stop=stop, **self.options)
         if cut[0]:
             self.cut[key] = bound
             return float("inf")
-        value = _objective(res, self.transient) if res.completed else None
+        value = float(np.sum(res.metrics(self.transient).rms_error)) if res.completed else None
         self.done[key] = value
         return value
 
@@ -226,10 +211,6 @@ def critically_damped_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
     run = _Counter(robot, plant, trajectory, settings, sensor, actuator, q0)
     omega = _bisect_omega(run, robot.nv)
     return omega, run.runs
-
-
-def _objective(result: SimulationResult, transient: float | None) -> float:
-    return float(np.sum(result.metrics(transient).rms_error))
 
 
 def search_ctc_gains(robot: Robot, plant: Plant, trajectory: Trajectory,

@@ -41,11 +41,10 @@ class RobotContext:
         bank: The fuzzy bank, in the robot's joint order.
         design: The default design the bank came from (or filled the file's gaps), if any.
         friction: The nominal friction (the model's: what friction compensation adds).
-        span: Position range of each joint [rad] or [m] (its limits, or the default range of
-            a joint without them).
+        span: Position range of each joint [rad] or [m].
         notes: What was assumed or changed, one sentence each.
         plant_robot: The robot the plant simulates (before the imperfections); None: the
-            nominal ``robot`` (no separate model). :attr:`simulated` resolves it.
+            nominal ``robot``.
         plant_friction: Its friction; None: ``friction``.
     """
 
@@ -74,10 +73,9 @@ class RobotContext:
 def resolve_motion(robot: Robot, word: str, duration: float, **design: Any
                    ) -> tuple[Trajectory, np.ndarray, BankDesign | None, tuple[str, ...]]:
     """The motion named by ``word`` over ``duration`` [s], its start [rad] or [m], the
-    default design fitted to it (``default`` only) and its notes: ``default`` (the default
-    family, starting on the trajectory), ``paper`` (eq. (9), 2 joints, starting at rest
-    hanging, as in the paper's experiment) or a CSV path (starting on it). ``design``: the
-    keywords of :func:`sfc_pin.control.design.design_bank` (dt, payload, noise)."""
+    default design fitted to it (``default`` only) and its notes: ``default``, ``paper``
+    (eq. (9), 2 joints, from rest hanging) or a CSV path. ``design``: the keywords of
+    :func:`sfc_pin.control.design.design_bank`."""
     if word == "default":
         fitted = default_motion(robot, duration, **design)
         return fitted.trajectory, fitted.start, fitted.design, fitted.notes
@@ -95,8 +93,7 @@ def resolve_motion(robot: Robot, word: str, duration: float, **design: Any
 
 def resolve_file_motion(robot: Robot, spec: RunSpec
                         ) -> tuple[Trajectory, np.ndarray, None, tuple[str, ...]]:
-    """The waypoint or Cartesian motion of ``spec``'s CSV file, its start [rad] or [m] and
-    its notes (the IK residual of a Cartesian path)."""
+    """The waypoint or Cartesian motion of ``spec``'s CSV, its start [rad] or [m], notes."""
     if spec.trajectory_kind == "waypoints":
         from sfc_pin.model.waypoints import WaypointTrajectory
 
@@ -117,9 +114,8 @@ def resolve_bank(robot: Robot, word: str, trajectory: Trajectory, duration: floa
                  design: BankDesign | None = None, **options: Any
                  ) -> tuple[SectorialFuzzyBank, BankDesign | None]:
     """The fuzzy bank named by ``word`` and the design behind it: ``design`` (the default
-    design for ``trajectory`` over ``duration`` [s]; ``design`` when already made),
-    ``paper`` (Sec. 6, 2 joints) or a TOML file of partitions (joints it leaves out take the
-    default design)."""
+    design over ``duration`` [s], or ``design`` when made), ``paper`` (Sec. 6, 2 joints) or
+    a TOML file of partitions (joints it leaves out take the default design)."""
     if word == "paper":
         if robot.nv != 2:
             raise SettingsError(f"the paper's bank is for 2 joints; robot {robot.name!r} has "
@@ -156,16 +152,15 @@ ContextKey = tuple[object, ...]
 
 
 def design_payload(spec: RunSpec) -> float | None:
-    """The payload [kg] ``spec``'s default design is sized for: the stated one, else (None)
-    the heaviest the motion can carry, but none for a law that estimates it online."""
+    """The payload [kg] ``spec``'s default design is sized for (None: the heaviest; 0 for a
+    law that estimates it online)."""
     if spec.design_payload is None and spec.controller in ESTIMATING_LAWS:
         return 0.0
     return spec.design_payload
 
 
 def design_noise(spec: RunSpec) -> SensorNoise | None:
-    """What ``spec``'s sensor leaves in the measured state, which its default design is
-    told (None: exact)."""
+    """The noise of ``spec``'s sensor, which its default design is told (None: exact)."""
     return spec.imperfections.sensor(spec.dt).noise
 
 
@@ -178,12 +173,8 @@ def context_key(spec: RunSpec) -> ContextKey:
 
 
 def check_same_joints(robot: Robot, model: Robot) -> None:
-    """Refuse a controller's ``model`` whose joints (names, order, kinds) are not those of
-    the simulated ``robot``.
-
-    Raises:
-        SettingsError: the first joint that differs, or the counts (``field="model"``).
-    """
+    """Refuse (SettingsError, ``field="model"``) a controller's ``model`` whose joints
+    (names, order, kinds) are not those of the simulated ``robot``."""
     ours = [(j.name, j.kind) for j in robot.joints]
     theirs = [(j.name, j.kind) for j in model.joints]
     if ours == theirs:
@@ -202,8 +193,7 @@ def check_same_joints(robot: Robot, model: Robot) -> None:
 
 
 def load_model(spec: RunSpec) -> Robot | None:
-    """The controller's model ``spec.model`` loaded with the robot's locks (its default
-    locks when none are given) and base, without geometry; None without a model."""
+    """``spec.model`` loaded with the robot's locks and base, no geometry; None without."""
     if spec.model is None:
         return None
     from sfc_pin.model.loading import default_locks, load_robot
@@ -215,14 +205,11 @@ def load_model(spec: RunSpec) -> Robot | None:
 
 
 def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
-    """The robot, motion and bank of ``spec``, checked (``robot``: the loaded robot, when the
-    caller has it; otherwise it is loaded without its geometry, which runs do not need). With
-    a ``spec.model``, the model is loaded too and must have the robot's joints
-    (:func:`check_same_joints`); the motion, the design, the bank and the nominal friction
-    are the model's, the plant's robot and friction the robot's. A bank read from a file
-    must meet the stability conditions unless ``spec.allow_unstable``, whichever law runs.
-    A friction scale on a robot without friction warns
-    (:class:`~sfc_pin.simulation.imperfections.FrictionScaleWarning`)."""
+    """The robot (``robot`` when loaded, else loaded without geometry), motion and bank of
+    ``spec``, checked. With a ``spec.model`` the motion, design, bank and nominal friction
+    are the model's (:func:`check_same_joints`), the plant's the robot's. A bank from a
+    file must meet the stability conditions unless ``spec.allow_unstable``; a friction
+    scale on a robot without friction warns (``FrictionScaleWarning``)."""
     if robot is None:
         from sfc_pin.model.loading import load_robot
 

@@ -29,9 +29,7 @@ DEFAULT_TOLERANCE_M = 0.01
 #: Trajectories named by a word (anything else is a CSV path).
 TrajectoryWord = Literal["default", "paper"]
 TRAJECTORY_WORDS: tuple[str, ...] = get_args(TrajectoryWord)
-#: How a trajectory file is read: joint positions interpolated by a spline, waypoints
-#: joined by jerk-limited segments (ruckig), or end-effector poses turned into joint
-#: motion by differential IK (pink).
+#: How a trajectory file is read (:attr:`RunSpec.trajectory_kind`).
 TrajectoryKind = Literal["joints", "waypoints", "cartesian"]
 TRAJECTORY_KINDS: tuple[str, ...] = get_args(TrajectoryKind)
 #: Banks named by a word (anything else is a TOML path): the default design, the paper's.
@@ -74,25 +72,21 @@ class RunSpec:
 
     Attributes:
         robot: The robot and its locks: what the plant simulates.
-        model: The controller's model of it, a URDF path or a robot name
-            (:func:`sfc_pin.model.loading.load_robot`), loaded with the robot's locks and
-            base: M, C and g of the laws, the nominal friction of ``compensate_friction``,
-            the default design, the motion and the adaptive laws' nominal model. It must
-            have the robot's joints (names, order, kinds). None: the robot itself.
+        model: The controller's model of it (URDF path or robot name, loaded with the
+            robot's locks and base; the robot's joints, names, order and kinds): the laws'
+            dynamics, nominal friction, design and motion. None: the robot itself.
         controller: The law (:func:`sfc_pin.control.registry.controller_names`).
         trajectory: ``default`` (the robot's default motion), ``paper`` (eq. (9), 2 joints)
             or a CSV path of ``t,<joint>,...`` [s], [rad] or [m].
-        trajectory_kind: How a CSV is read: ``joints`` (a spline through the rows),
-            ``waypoints`` (a header of joint names, an optional ``t``; ruckig's jerk-limited
-            segments) or ``cartesian`` (``t,x,y,z[,qw,qx,qy,qz]`` poses of ``frame`` [s],
-            [m]; pink's differential IK).
+        trajectory_kind: How a CSV is read: ``joints`` (a spline), ``waypoints`` (ruckig's
+            jerk-limited segments) or ``cartesian`` (``t,x,y,z[,qw,qx,qy,qz]`` poses of
+            ``frame`` [s], [m]; pink's differential IK).
         frame: The frame of a ``cartesian`` trajectory (its errors are reported too).
         bank: The fuzzy bank of the laws that use one: ``design`` (the default design for
             the motion), ``paper`` (Sec. 6, 2 joints) or a TOML path of partitions.
-        design_payload: The unknown payload [kg] at the payload frame (the imperfections'
-            frame, or the tip frame) the default design sizes its bounds to reject (0:
-            none); None for the heaviest the motion can carry within the torque limits (no
-            payload for the laws that estimate it online).
+        design_payload: The payload [kg] at the payload frame the default design's bounds
+            reject; None for the heaviest the motion can carry within the torque limits (0
+            for the laws that estimate it online).
         kp: Position gains [1/s^2] of ``ctc``: one for every joint or one per joint; empty
             for the law's default.
         kv: Velocity gains [1/s] of ``ctc``, likewise.
@@ -103,8 +97,7 @@ class RunSpec:
         compensate_friction: Add the robot's nominal friction at the desired velocity to
             the law's torque (:mod:`sfc_pin.control.friction_compensation`).
         estimate_friction: Whether ``sfc-adaptive`` and ``ctc-adaptive`` estimate each
-            joint's viscous and Coulomb friction online (ignored by the other laws, which
-            estimate nothing).
+            joint's viscous and Coulomb friction online (the other laws ignore it).
         estimate_com: Whether they estimate the payload's centre of mass too (refused for
             the other laws).
         limits: Whether the plant has hard stops at the URDF's joint position limits.
@@ -113,8 +106,7 @@ class RunSpec:
             one value for every joint with alternating sign (+, -, +, ...), or one per joint.
         duration: Length of the run [s].
         dt: Control sample period [s].
-        substeps: Plant integration steps per sample, 1 to
-            :data:`~sfc_pin.simulation.budget.MAX_SUBSTEPS` (10,000), and at most
+        substeps: Plant integration steps per sample, 1 to 10,000, at most
             :data:`~sfc_pin.simulation.budget.MAX_STEPS` in the whole run.
         saturate: Clip the torques to the effort limits.
         transient: Start of the metrics' window [s]; None for the second half of the run.
@@ -225,8 +217,7 @@ class RunSpec:
         return replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain data (JSON-ready), read back by :meth:`from_dict`; the imperfections as
-        the constructor's fields."""
+        """Plain data (JSON-ready), read back by :meth:`from_dict`."""
         data = asdict(self)
         data["robot"] = {"source": self.robot.source, "lock": None if self.robot.lock is None
                          else list(self.robot.lock), "fixed_base": self.robot.fixed_base}
@@ -240,10 +231,9 @@ class RunSpec:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
-        """The spec that :meth:`to_dict` wrote (what ``track --json`` records and
-        ``--rerun`` reads, and a campaign's ``[run]`` table): a field left out takes its
-        default (``imperfections`` likewise, field by field); unknown fields are refused,
-        an imperfection's error is named ``imperfections.FIELD``."""
+        """The spec that :meth:`to_dict` wrote (also a campaign's ``[run]`` table): a field
+        left out takes its default (``imperfections`` field by field); unknown fields are
+        refused, an imperfection's error is named ``imperfections.FIELD``."""
         if not isinstance(data, Mapping):
             raise _fail("run", "expected a table of the run's fields", type(data).__name__)
         known = {f for f in cls.__dataclass_fields__}

@@ -18,8 +18,7 @@ __all__ = ["LOST_FACTOR", "PEAK_FACTOR", "SATURATION_LIMIT", "Judgement", "Reaso
 LOST_FACTOR = 4.0
 #: How many tolerances the largest error over the window may reach in an ``ok`` run.
 PEAK_FACTOR = LOST_FACTOR
-#: Largest share of samples (0 to 1) at which some joint's commanded torque may pass its
-#: limit in an ``ok`` run.
+#: Largest share of samples (0 to 1) at which some joint's torque may pass its limit (ok).
 SATURATION_LIMIT = 0.05
 
 
@@ -36,13 +35,12 @@ class Reason:
     """One criterion a run that is not ``ok`` meets.
 
     Attributes:
-        kind: ``ended_early``, ``rms_error`` (RMS error over the tolerance), ``peak_error``
-            (largest error over the tolerance) or ``saturated`` (share of saturated samples).
+        kind: ``ended_early``, ``rms_error``, ``peak_error`` or ``saturated``.
         verdict: The verdict this criterion gives (degraded or lost).
         value: The run's value: errors in tolerances, the saturated share from 0 to 1, 0
             for an early end.
         limit: The value beyond which the criterion is met, in the same unit.
-        joint: Index of the joint (the worst one) for an error; None otherwise.
+        joint: Index of the (worst) joint for an error; None otherwise.
     """
 
     kind: str
@@ -69,12 +67,11 @@ class Judgement:
         ratio: Each joint's RMS error over its tolerance (read-only).
         worst: Index of the joint with the largest ratio.
         completed: Whether the run reached its end.
-        peak_ratio: Each joint's largest error over the window, over its tolerance
-            (read-only).
-        saturated: Share of the run's samples (0 to 1) at which some joint's commanded
-            torque passed its limit.
-        reasons: The criteria the run meets (empty for ``ok``), in the order: ended early,
-            RMS error, peak error, saturated.
+        peak_ratio: Each joint's largest error over its tolerance (read-only).
+        saturated: Share of the samples (0 to 1) at which some joint's torque passed its
+            limit.
+        reasons: The criteria the run meets (empty for ``ok``): ended early, RMS error, peak
+            error, saturated.
     """
 
     verdict: Verdict
@@ -87,8 +84,8 @@ class Judgement:
     reasons: tuple[Reason, ...] = ()
 
     def to_dict(self, joint_names: tuple[str, ...], units: tuple[str, ...]) -> dict[str, object]:
-        """The JSON record: the verdict and its reasons, each joint's tolerance (degrees for
-        rotational joints, metres otherwise) and its RMS and largest error over it."""
+        """The JSON record: verdict, reasons, each joint's tolerance ([deg] or [m]) and its
+        RMS and largest error over it."""
         shown = [math.degrees(t) if u == "rad" else float(t)
                  for t, u in zip(self.tolerance, units, strict=True)]
 
@@ -109,8 +106,8 @@ class Judgement:
         return ", ".join(r.kind.replace("_", " ") for r in self.reasons)
 
     def summary(self) -> str:
-        """One line for a report: the verdict, the worst joint's RMS and largest error in
-        tolerances, the saturated share, and the limits they are judged by."""
+        """One line: the verdict, the worst RMS and largest errors in tolerances, the
+        saturated share, and their limits."""
         rms = float(self.ratio.max(initial=0.0))
         peak = float(self.peak_ratio.max(initial=0.0))
         why = self.why
@@ -122,9 +119,8 @@ class Judgement:
 
     def warning(self, joint_names: tuple[str, ...], units: tuple[str, ...],
                 metrics: TrackingMetrics) -> str | None:
-        """One line when the verdict is not ``ok`` (None when it is): each reason, the joints
-        named, the errors in degrees (metres for a prismatic joint) over the window of
-        ``metrics``."""
+        """One line when the verdict is not ``ok`` (None when it is): each reason, errors in
+        [deg] ([m] on a prismatic joint) over the window of ``metrics``."""
         if self.verdict is Verdict.OK:
             return None
         window = f"over t >= {metrics.transient:.3g} s"
