@@ -6,6 +6,7 @@ does): its runs into a folder, then its summary and figures
 from __future__ import annotations
 
 import ast
+import functools
 import multiprocessing
 import os
 import sys
@@ -17,7 +18,6 @@ from typing import Any
 
 from sfc_pin.campaign.engines import check_engine, open_engine, require_dask
 from sfc_pin.campaign.row import (
-    STATUSES,
     CampaignRow,
     FactorValue,
     columns,
@@ -38,7 +38,7 @@ from sfc_pin.errors import CampaignError, MissingDependencyError, SettingsError
 from sfc_pin.runs.inputs import file_entry
 from sfc_pin.runs.spec import BANK_WORDS, TRAJECTORY_WORDS
 
-__all__ = ["STATUSES", "SUMMARY_FILE", "CampaignOutcome", "Progress", "campaign_record",
+__all__ = ["SUMMARY_FILE", "CampaignOutcome", "Progress", "campaign_record",
            "check_run_sizes", "row_check", "run_campaign_folder"]
 
 #: The summary's file name in the campaign folder.
@@ -155,8 +155,6 @@ def _finish(spec: CampaignSpec, folder: Path, repaired: bool, kept: int,
     summary = summarize(spec, rows)
     written = [folder / RUNS_FILE, folder / SUMMARY_FILE]
     skipped = None if plots else "not asked for"
-    # the summary and the figures are one set: an interrupt while they are drawn leaves
-    # neither (runs.csv, complete, resumes into both)
     with outputs.OutputSet() as out:
         out.add(folder / SUMMARY_FILE, field="summary")
         out.write_json(folder / SUMMARY_FILE, summary)
@@ -168,12 +166,9 @@ def _finish(spec: CampaignSpec, folder: Path, repaired: bool, kept: int,
                            figures_skipped=skipped, repaired=repaired, resumed_runs=kept)
 
 
-# --- sizes --------------------------------------------------------------------------------
-
 def check_run_sizes(spec: CampaignSpec) -> None:
-    """Refuse a campaign one of whose runs needs more memory than the machine has (the
-    simulator's own check, :func:`sfc_pin.simulation.budget.check_run_size`, on each
-    robot's joints), before any run starts. Needs the robots prepared
+    """Refuse a campaign one of whose runs needs more memory than the machine has
+    (:func:`sfc_pin.simulation.budget.check_run_size`). Needs the robots prepared
     (:func:`~sfc_pin.campaign.run.check_campaign`).
 
     Raises:
@@ -191,17 +186,10 @@ def check_run_sizes(spec: CampaignSpec) -> None:
                                 field="run.duration", value=duration) from exc
 
 
-# --- the record of the campaign and its inputs ---------------------------------------------
-
 def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
-    """What ``DIR/campaign.json`` holds: the campaign (``spec.to_dict()``) and, by role, the
-    path and SHA-256 of each input file: ``robot NAME`` (the URDF the robot was loaded
-    from, an example-robot-data name's included), ``robot NAME friction`` (its friction
-    sidecar, when there is one), ``model NAME`` and ``model NAME friction`` likewise for a
-    robot's controller model (``model level K of NAME`` for the K-th level of a varied
-    ``model`` factor), ``trajectory`` (a CSV) and ``bank`` (a TOML; ``trajectory NAME``,
-    ``bank NAME`` where a robot's own differs from the first robot's). Needs the
-    robots prepared (:func:`~sfc_pin.campaign.run.check_campaign`)."""
+    """What ``DIR/campaign.json`` holds: the campaign (``spec.to_dict()``) and, by role
+    (docs/campaigns.md#the-folder-and-resuming), the path and SHA-256 of each input file.
+    Needs the robots prepared (:func:`~sfc_pin.campaign.run.check_campaign`)."""
     from sfc_pin.model.friction_file import sidecar_path
 
     inputs: dict[str, dict[str, str]] = {}
@@ -236,19 +224,11 @@ def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
 def row_check(spec: CampaignSpec) -> RowCheck:
     """A check of a kept row against the plan: its robot, controller and sample those of
     its run id, its factor values those :func:`~sfc_pin.campaign.run.planned_factors`
-    gives (absent allowed in a ``failed`` row); its status and numbers are checked as it is
-    read (:meth:`~sfc_pin.campaign.row.CampaignRow.from_csv`). Needs the robots
-    prepared."""
-    factors: dict[tuple[str, int], dict[str, FactorValue]] = {}
+    gives (absent allowed in a ``failed`` row). Needs the robots prepared."""
 
+    @functools.lru_cache(maxsize=100_000)
     def expected(robot: str, sample: int) -> dict[str, FactorValue]:
-        values = factors.get((robot, sample))
-        if values is None:
-            values = factor_values(planned_factors(spec, robot, sample))
-            if len(factors) > 100_000:
-                factors.clear()
-            factors[(robot, sample)] = values
-        return values
+        return factor_values(planned_factors(spec, robot, sample))
 
     def check(row: CampaignRow) -> str | None:
         robot, controller, sample = row.run_id.rsplit("/", 2)
@@ -267,8 +247,6 @@ def row_check(spec: CampaignSpec) -> RowCheck:
 
     return check
 
-
-# --- a local Dask cluster from a script ---------------------------------------------------
 
 _GUARD_HINT = ("put the call under `if __name__ == \"__main__\":`, since each worker of a "
                "local Dask cluster imports the script again, or use engine=\"process\"")

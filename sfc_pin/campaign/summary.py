@@ -17,6 +17,7 @@ import numpy as np
 
 from sfc_pin import outputs
 from sfc_pin.campaign.row import (
+    STATUSES,
     CampaignRow,
     FactorValue,
     factor_text,
@@ -42,11 +43,7 @@ def _stat(values: Sequence[float], q: float) -> float | None:
 def _cell(rows: Sequence[CampaignRow]) -> dict[str, Any]:
     ok = [r for r in rows if r.judged]
     rel = [r.rms_error_rel for r in ok]
-    return {"runs": len(rows), "ok": sum(r.status == "ok" for r in rows),
-            "degraded": sum(r.status == "degraded" for r in rows),
-            "lost": sum(r.status == "lost" for r in rows),
-            "diverged": sum(r.status == "diverged" for r in rows),
-            "failed": sum(r.status == "failed" for r in rows),
+    return {"runs": len(rows), **{s: sum(r.status == s for r in rows) for s in STATUSES},
             "median_rms_error_rel": _stat(rel, 50), "p95_rms_error_rel": _stat(rel, 95),
             "median_rms_error": _stat([r.rms_error for r in ok], 50),
             "error_unit": ok[0].error_unit if ok else None,
@@ -175,8 +172,6 @@ _LAW_COLOURS = ("tab:blue", "tab:green", "tab:purple", "tab:brown", "tab:pink", 
 #: The marker of a point of the scatter plots per status (colour shows a factor there).
 _SHAPES = {"ok": ("o", "ok"), "degraded": ("s", "degraded (error over the tolerance)"),
            "lost": ("X", "lost (error over 4 x the tolerance)")}
-#: Statuses of runs without metrics: counted in words.
-_NO_METRICS = ("diverged", "failed")
 
 
 def _axis_label(name: str, rows: Sequence[CampaignRow]) -> str:
@@ -380,15 +375,12 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
             ax.set_title(f"{robot if len(robot) < 30 else _slug(robot)}: {len(mine)} runs"
                          + (f"\n{total}" if total else ""), fontsize=9)
             ax.grid(True, alpha=0.3, axis="y")
-    handles, texts = axes[0][0].get_legend_handles_labels()
-    extra = [ax.get_legend_handles_labels() for ax in axes.flat[1:]]
-    for h, t in extra:
-        for hh, tt in zip(h, t, strict=True):
-            if tt not in texts:
-                handles.append(hh)
-                texts.append(tt)
-    fig.legend(handles, texts, loc="outside lower center", ncol=min(len(texts), 4),
-               fontsize=8, frameon=False)
+    legend: dict[str, Any] = {}
+    for ax in axes.flat:
+        for handle, text in zip(*ax.get_legend_handles_labels(), strict=True):
+            legend.setdefault(text, handle)
+    fig.legend(list(legend.values()), list(legend), loc="outside lower center",
+               ncol=min(len(legend), 4), fontsize=8, frameon=False)
     note = ("boxes: quartiles, whiskers 5 to 95 % of the judged runs; beside each box its "
             "marked runs, above it the counts of its runs not plainly ok (diverged and failed "
             "runs have no error to draw)")
