@@ -140,16 +140,10 @@ class OutputSet:
         self._targets.setdefault(target.real, target)
         return target.path
 
-    def __contains__(self, path: object) -> bool:
-        return isinstance(path, (str, os.PathLike)) and self._key(path) in self._targets
-
-    def _key(self, path: PathLike) -> Path:
-        return Path(os.path.realpath(os.fspath(path)))
-
     def path(self, path: PathLike) -> Path:
         """A temporary path to write the file for target ``path`` (added before); the same
         name is returned each time. Its suffix is the target's, for writers that read it."""
-        key = self._key(path)
+        key = Path(os.path.realpath(os.fspath(path)))
         target = self._targets.get(key)
         if target is None:
             raise OutputError(f"{os.fspath(path)} was not added to the output set",

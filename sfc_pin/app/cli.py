@@ -1,18 +1,10 @@
-"""The ``sfc-pin`` command line.
-
-Every subcommand prints a one-line ``error: ...`` and exits with status 2 on bad input, and
-writes its output files only when it succeeds: all of them, checked before the run and moved
-into place together at its end (:class:`sfc_pin.outputs.OutputSet`). Each subcommand lives in
-its own module of :mod:`sfc_pin.app.commands`; this module assembles the parser and runs the
-chosen one.
-
-A stop (Ctrl-C, SIGTERM, SIGHUP; :mod:`sfc_pin.stops`) that arrives while the command
-imports what it needs is raised once the imports are over; from then on it unwinds the
-command like Ctrl-C: staged files are removed, a meshcat server and pool workers are
-stopped, and the exit status is 128 + the signal number (130 for Ctrl-C). Output into a
-closed pipe (``sfc-pin robots | head -3``) ends the command quietly with status 141, as
-SIGPIPE would.
-Warnings are printed as one ``warning: ...`` line each.
+"""The ``sfc-pin`` command line: the parser of every subcommand of
+:mod:`sfc_pin.app.commands`, and :func:`main`, which runs the chosen one. Bad input is one
+``error: ...`` line and status 2; output files are all or none
+(:class:`sfc_pin.outputs.OutputSet`); a stop (Ctrl-C, SIGTERM, SIGHUP; :mod:`sfc_pin.stops`)
+unwinds the command like Ctrl-C and exits with 128 + the signal number; output into a closed
+pipe (``sfc-pin robots | head -3``) ends it quietly with 141, as SIGPIPE would; warnings are
+one ``warning: ...`` line each. See docs/reliability.md.
 """
 
 from __future__ import annotations
@@ -36,7 +28,6 @@ __all__ = ["EXIT_BAD_INPUT", "EXIT_BROKEN_PIPE", "build_parser", "main", "versio
 EXIT_BAD_INPUT = 2
 #: Exit status when standard output was closed by its reader: 128 + SIGPIPE.
 EXIT_BROKEN_PIPE = 128 + 13
-
 
 
 def _one_line(message: Warning | str, category: type[Warning], filename: str, lineno: int,

@@ -8,11 +8,8 @@ import argparse
 
 __all__ = ["DRAWING", "OPTION_NEEDS", "needs"]
 
-#: What drawing a figure imports, for a command that draws to import before stop signals are
-#: raised (:mod:`sfc_pin.stops`): pyplot pulls in the compiled parts of matplotlib, and the
-#: Agg backend its own. A stop that arrives while a compiled module starts (one that imports
-#: NumPy, as matplotlib's do) becomes that import's "initialization failed", a traceback
-#: instead of the stop, when the backend is left to load at the first figure.
+#: What drawing a figure imports, pyplot and the Agg backend included, for a command that
+#: draws to import with stops held (why: docs/command-line.md#held-imports).
 DRAWING = ("sfc_pin.viz.plots", "matplotlib", "matplotlib.pyplot",
            "matplotlib.backends.backend_agg")
 

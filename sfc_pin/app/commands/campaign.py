@@ -1,12 +1,9 @@
-"""``sfc-pin campaign``: run a campaign file, resumable, on a process pool or Dask.
-
-:func:`add_parser` adds the subcommand to an ``argparse`` subparsers object and
-:func:`run` executes it.
-"""
+"""``sfc-pin campaign``: run a campaign file, resumable, on a process pool or Dask."""
 
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from importlib import resources
@@ -16,6 +13,7 @@ from typing import Any
 from sfc_pin.app.arguments import add_quiet, count
 from sfc_pin.app.needs import DRAWING
 from sfc_pin.errors import CampaignError
+from sfc_pin.stops import Terminated
 
 __all__ = ["EPILOG", "add_parser", "example_names", "example_path", "run"]
 
@@ -114,8 +112,6 @@ class _Bar:
 def _max_jobs() -> int:
     """The cap on --jobs (:func:`sfc_pin.campaign.engines.max_jobs`, without importing the
     engines to build the parser)."""
-    import os
-
     return JOBS_PER_CPU * (os.cpu_count() or 1)
 
 
@@ -127,7 +123,6 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin.campaign.spec import load_campaign
     from sfc_pin.campaign.store import RUNS_FILE, read_rows
     from sfc_pin.campaign.summary import format_table
-    from sfc_pin.stops import Terminated
 
     if (args.file is None) == (args.example is None):
         raise CampaignError("give a campaign FILE.toml or --example NAME (one of them)",

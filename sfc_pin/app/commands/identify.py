@@ -18,6 +18,7 @@ from sfc_pin.app.arguments import (
 )
 from sfc_pin.app.needs import DRAWING
 from sfc_pin.control.registry import controller_names
+from sfc_pin.errors import SettingsError
 
 __all__ = ["EPILOG", "NEEDS", "add_parser", "run"]
 
@@ -102,7 +103,6 @@ def add_parser(sub: Any) -> None:
 
 
 def _measurement(args: argparse.Namespace) -> Any:
-    from sfc_pin.errors import SettingsError
     from sfc_pin.identify.acquisition import Measurement
 
     given = [flag for flag, value in (("--encoder", args.encoder),
@@ -135,7 +135,6 @@ def _table(result: Any) -> str:
 def run(args: argparse.Namespace) -> int:
     """Identify, print the table, write the files."""
     from sfc_pin.app.progress import StderrProgress
-    from sfc_pin.errors import SettingsError
     from sfc_pin.identify.files import output_set, write_files
     from sfc_pin.identify.pipeline import identify
     from sfc_pin.identify.processing import ProcessingSettings

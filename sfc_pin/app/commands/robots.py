@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import warnings
 from typing import Any
 
 from sfc_pin.app.arguments import add_quiet, warn
+from sfc_pin.errors import RobotError, SfcPinError
 
 __all__ = ["add_parser", "robot_rows", "run"]
 
@@ -29,9 +31,6 @@ def add_parser(sub: Any) -> None:
 def robot_rows() -> list[tuple[str, str, str, str, str, str]]:
     """(name, joints, base, tip frame, source, note) per robot name: a robot that does not
     load has "-" for its joints and tip frame, and the reason in its note."""
-    import warnings
-
-    from sfc_pin.errors import RobotError, SfcPinError
     from sfc_pin.model.loading import BUILTIN_ROBOTS, load_robot, robot_names
     from sfc_pin.model.mismatch import tip_frame
 

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
 from typing import Any
 
 from sfc_pin.app.arguments import (
@@ -19,13 +21,8 @@ from sfc_pin.app.arguments import (
     warn,
 )
 from sfc_pin.control.registry import controller_names
-from sfc_pin.runs.spec import (
-    BANK_WORDS,
-    DEFAULT_TOLERANCE,
-    DEFAULT_TOLERANCE_M,
-    RobotSpec,
-    RunSpec,
-)
+from sfc_pin.errors import SettingsError
+from sfc_pin.runs.spec import BANK_WORDS, DEFAULT_TOLERANCE, DEFAULT_TOLERANCE_M, RobotSpec, RunSpec
 from sfc_pin.simulation.budget import MAX_SUBSTEPS
 from sfc_pin.simulation.plants import plant_names
 
@@ -55,11 +52,8 @@ OUTPUT_OPTIONS = ("json", "npz", "plot", "html")
 RUN_OPTIONS = ("lock", "fixed_base", "model", "trajectory", "waypoints", "cartesian", "frame",
                "controller", "sfc", "design_payload", "allow_unstable", "kp", "kv", "plant",
                "duration", "dt", "no_friction", "compensate_friction", "no_limits",
-               "no_estimate_friction", "estimate_com",
-               "substeps", "initial_error", "tolerance",
+               "no_estimate_friction", "estimate_com", "substeps", "initial_error", "tolerance",
                *(flag[2:].replace("-", "_") for flag, _, _ in IMPERFECTION_OPTIONS))
-
-
 #: The largest ``--rerun`` file read [bytes] (a `track --json` record is a few tens of kB).
 MAX_RERUN_BYTES = 16 * 1024 * 1024
 
@@ -156,8 +150,7 @@ def add_parser(sub: Any) -> None:
     tr.add_argument("--initial-error", type=_angles, metavar="RAD[,RAD...]",
                     help="start this far from the motion [rad] or [m]: one value for every "
                          "joint with alternating sign, or one per joint")
-    tr.add_argument("--tolerance", type=positive,
-                    metavar="DEG",
+    tr.add_argument("--tolerance", type=positive, metavar="DEG",
                     help="RMS error a rotational joint may keep over the metrics' window and "
                          "be 'ok' (beyond it 'degraded', beyond 4 times it 'lost'; prismatic "
                          f"joints: {DEFAULT_TOLERANCE_M:g} m) (default "
@@ -194,14 +187,10 @@ def _rerun_spec(path: str, accept_changed: bool) -> RunSpec:
     """The run recorded under ``run`` in the JSON file ``path``, its input files checked
     against the SHA-256 recorded under ``inputs`` (a changed one is refused, or run with a
     warning when ``accept_changed``)."""
-    import json
-
-    from sfc_pin.errors import SettingsError
     from sfc_pin.files import read_input
     from sfc_pin.runs.inputs import changed_inputs
 
-    data = read_input(path, what="--rerun file",
-                      limit=MAX_RERUN_BYTES, error=SettingsError)
+    data = read_input(path, what="--rerun file", limit=MAX_RERUN_BYTES, error=SettingsError)
     try:
         record = json.loads(data.decode("utf-8"))
     except RecursionError:
@@ -230,9 +219,6 @@ def _rerun_spec(path: str, accept_changed: bool) -> RunSpec:
 def _motion(args: argparse.Namespace) -> dict[str, Any]:
     """The RunSpec fields of the motion options (one of --trajectory, --waypoints,
     --cartesian with --frame), a file as an absolute path."""
-    import os
-
-    from sfc_pin.errors import SettingsError
     from sfc_pin.runs.spec import TRAJECTORY_WORDS
 
     given = [name for name in ("trajectory", "waypoints", "cartesian")
@@ -262,9 +248,6 @@ def given_run_options(args: argparse.Namespace) -> list[str]:
 def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
     """The run the options of ``track`` describe (or the one ``--rerun`` names); paths as
     absolute paths, options left out as RunSpec's defaults."""
-    import os
-
-    from sfc_pin.errors import SettingsError
     from sfc_pin.model.loading import robot_file
 
     if args.rerun is not None:
