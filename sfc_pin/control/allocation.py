@@ -1,14 +1,7 @@
-"""Output bounds of a fuzzy bank by linear programming, and the torque a payload adds.
-
-Each joint ``j``'s fuzzy output is bounded by ``y2_j`` [rad/s^2] or [m/s^2]. Along the desired
-trajectory (samples ``t``, ``q = q_d``, ``v = v_d``) the a-priori torque bound is
-
-    |tau_i(t)| <= sum_j |M_ij(t)| (|a_d,j(t)| + y2_j) + |h_i(t)|      (h = C v + g)
-
-and must stay within ``margin * limit_i`` for every joint ``i`` with an effort limit.
-:func:`allocate_output_bounds` chooses the ``y2`` by two linear programs (see its docstring);
-:func:`payload_torque_bound` gives the torque a point payload adds, to put into ``base`` as an
-uncertainty torque or to turn into a ``demand``.
+"""Output bounds of a fuzzy bank by linear programming (:func:`allocate_output_bounds`: the
+a-priori torque bound ``sum_j |M_ij| (|a_d,j| + y2_j) + |C v + g|_i`` within ``margin`` of
+every effort limit along the trajectory), and the torque a point payload adds
+(:func:`payload_torque`). The programs: docs/control.md#torque-allocation.
 """
 
 from __future__ import annotations
@@ -208,20 +201,10 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
     ``margin`` of every effort limit, shared fairly between the joints.
 
     Constraints, for every sample ``t`` and every joint ``i`` with a finite limit:
-    ``sum_j abs_m[t, i, j] y2_j <= margin limit_i - base[t, i]`` and ``y2_j >= 0``. A joint
-    without a limit gets ``y2 = unlimited``, a constant in the rows of the limited joints.
-
-    Objective: each limited joint's bound is normalised by its own headroom ``yhat_j``, the
-    largest y2_j it could have alone (the other limited joints' y2 at 0):
-    ``yhat_j = min over t, i of slack[t, i] / abs_m[t, i, j]``. Stage 1 maximises the
-    smallest ``y2_j / yhat_j`` (max-min fairness, a linear program with an auxiliary
-    variable); stage 2, keeping every ``y2_j / yhat_j`` at least stage 1's value (less 1e-9),
-    maximises ``sum_j y2_j / yhat_j``, so that no bound can rise without lowering another.
-    Fair in shares, not in rad/s^2: a joint with little headroom (a shoulder carrying the
-    arm) can end below the largest common y2, while light joints rise far above it; give a
-    ``floor`` to keep every bound above a value.
-    Both are solved by ``scipy.optimize.linprog`` (HiGHS) on the rows that can bind (rows
-    with ``sum_j abs_m[t, i, j] yhat_j <= slack[t, i]`` cannot, and duplicates are dropped).
+    ``sum_j abs_m[t, i, j] y2_j <= margin limit_i - base[t, i]`` and ``y2_j >= 0``; a joint
+    without a limit gets ``y2 = unlimited``. Stage 1 maximises the smallest share
+    ``y2_j / yhat_j`` of each joint's own headroom, stage 2 their sum with none below stage
+    1's (``scipy.optimize.linprog``, HiGHS; docs/control.md#torque-allocation).
 
     Args:
         abs_m: ``|M(q_d(t))|``, shape (T, n, n) [kg m^2].

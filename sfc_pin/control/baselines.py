@@ -1,14 +1,7 @@
-"""Computed-torque baselines built from the fuzzy bank in use, for a like-for-like comparison.
-
-Both take their gains from the bank's near-origin slopes, per joint ``j``:
-``Kp_j = y1_j / p1_j`` of the error [1/s^2] and ``Kv_j = y1_j / p1_j`` of the error rate
-[1/s], which is the slope of phi_j at the origin along each axis under Table 1. For the
-paper's bank (Sec. 6) that is 400 and 6000 1/s^2, 62.2 and 33.3 1/s.
-
-- :class:`BoundedComputedTorqueController` (``ctc-bounded``): the PD outer loop clipped to
-  the bank's outer bound ``y2_j``, so the law asks for no more acceleration than the SFC can;
-- :class:`MatchedComputedTorqueController` (``ctc-matched``): the same gains with no outer
-  bound; only the actuators clip.
+"""Computed-torque baselines with the fuzzy bank's near-origin gains (:func:`bank_gains`),
+for a like-for-like comparison: :class:`BoundedComputedTorqueController` (``ctc-bounded``,
+clipped to the bank's outer bound) and :class:`MatchedComputedTorqueController`
+(``ctc-matched``, no bound). See docs/control.md#tracking-laws.
 """
 
 from __future__ import annotations
@@ -20,9 +13,9 @@ from sfc_pin.control.laws import (
     ComputedTorqueController,
     LawOptions,
     TrackingController,
+    _check_bank,
     _gains,
 )
-from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.robot import Robot
 
@@ -39,13 +32,6 @@ def bank_gains(bank: SectorialFuzzyBank) -> tuple[np.ndarray, np.ndarray, np.nda
     kv = np.array([p.output[0] / p.error_rate[0] for p in parts])
     bound = np.array([p.output[-1] for p in parts])
     return kp, kv, bound
-
-
-def _check_size(robot: Robot, bank: SectorialFuzzyBank) -> None:
-    if bank.n != robot.nv:
-        raise SettingsError(f"the fuzzy bank has {bank.n} joints, the robot {robot.name!r} "
-                            f"has {robot.nv}: {', '.join(robot.joint_names)}",
-                            field="bank", value=bank.n)
 
 
 class BoundedComputedTorqueController(TrackingController):
@@ -74,7 +60,7 @@ class BoundedComputedTorqueController(TrackingController):
     def from_bank(cls, robot: Robot, bank: SectorialFuzzyBank) -> BoundedComputedTorqueController:
         """The law with the bank's near-origin gains and its outer bound y2
         (:func:`bank_gains`)."""
-        _check_size(robot, bank)
+        _check_bank(robot, bank)
         return cls(robot, *bank_gains(bank))
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
@@ -101,6 +87,6 @@ class MatchedComputedTorqueController(ComputedTorqueController):
     @classmethod
     def from_bank(cls, robot: Robot, bank: SectorialFuzzyBank) -> MatchedComputedTorqueController:
         """The law with the bank's near-origin gains (:func:`bank_gains`)."""
-        _check_size(robot, bank)
+        _check_bank(robot, bank)
         kp, kv, _ = bank_gains(bank)
         return cls(robot, kp, kv)

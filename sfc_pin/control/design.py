@@ -1,33 +1,9 @@
 """A default sectorial fuzzy design for any robot, from its inertia, effort and velocity
-limits and the control period.
-
-Per joint ``j``, with Table 1 and two breakpoints per input (``p2 = 8 p1`` for the error,
-``p2 = 4 p1`` for its rate):
-
-- **outer bound y2_j** [rad/s^2]: Phi is bounded by y2, so along the trajectory (taking
-  ``q = q_d``, ``v = v_d``) ``|tau_i| <= sum_j |M_ij| (|a_d,j| + y2_j) + |C v + g|_i``, linear
-  in the y2_j. The y2 are the solution of a linear program over the trajectory's samples
-  (:func:`sfc_pin.control.allocation.allocate_output_bounds`): every bound at least
-  ``MIN_OUTPUT``, each joint's share of its own headroom as large as the others allow. A
-  stated ``payload`` [kg] adds a demand: with a large error and a zero error rate Table 1
-  gives y1, so y1_j (and so ``y2_j >= y1_j / INNER_OUTPUT_MAX``) at least
-  ``PAYLOAD_DEMAND_FACTOR`` times the acceleration error the payload's torque causes,
-  ``|M^-1 J^T m (a_p - g)|_j``; a larger y1 closes a large error faster. When the
-  feed-forward alone breaks the bound, the design says so and falls back to
-  ``FALLBACK_OUTPUT``; a joint without an effort limit gets ``UNLIMITED_OUTPUT``.
-- **closing speed**: with a large error Table 1's flat entries hold the output at y2 until the
-  error rate reaches the rate breakpoint p1, so p1 of the rate is the speed at which a large
-  error closes: ``CLOSING_SHARE`` of the joint's velocity limit (``CLOSING_SPEED`` where the
-  URDF gives none).
-- **near-origin gains**: a PD of natural frequency omega and damping ratio zeta,
-  ``y1 / p1(rate) = 2 zeta omega`` and ``y1 / p1(error) = omega^2``, critically damped
-  (zeta = 1) with omega chosen for the sample period by ``omega dt = OMEGA_DT`` (at most
-  ``MAX_OMEGA``) and checked against the divergence of the sampled loop (spectral radius of
-  its zero-order-hold discretisation). Where ``y1 = 2 zeta omega p1(rate)`` would pass
-  ``INNER_OUTPUT_MAX y2``, the closing speed gives way; below ``MIN_CLOSING`` zeta is
-  lowered to keep it (not below ``MIN_DAMPING``), then omega (not below ``MIN_OMEGA``).
-- the friction's break-away values are noted: the error the inner gains need to overcome
-  them near the origin.
+limits and the control period: per joint, Table 1 with two breakpoints per input
+(``p2 = 8 p1`` for the error, ``p2 = 4 p1`` for its rate), an outer bound y2 from a linear
+program over the trajectory (:func:`sfc_pin.control.allocation.allocate_output_bounds`),
+raised to reject a payload, a closing speed from the velocity limit and critically damped
+near-origin gains for the sample period. The rules: docs/control.md#bank-design.
 """
 
 from __future__ import annotations
@@ -71,8 +47,7 @@ MAX_OMEGA, MIN_OMEGA = 60.0, 10.0
 #: Smallest near-origin damping ratio of the design (1: critically damped).
 MIN_DAMPING = 0.5
 #: Closing speed [rad/s] or [m/s] below which the damping ratio, then omega, is lowered to
-#: keep it: a 0.8 rad start error closes in about 2 s, at the price of a less damped (then
-#: softer) loop near the origin on joints with little headroom.
+#: keep it.
 MIN_CLOSING = 0.4
 #: Share of each effort limit the a-priori torque bound may use.
 DEFAULT_MARGIN = 0.9
@@ -87,10 +62,8 @@ PAYLOAD_DEMAND_FACTOR = 1.5
 ERROR_SPREAD, RATE_SPREAD = 8.0, 4.0
 #: Trajectory samples used for the bound.
 BOUND_SAMPLES = 400
-#: Standard deviations of the torque noise (about 95 % of the samples at 2) that must fit in
-#: the margin below a limit for a payload's bound to pass the joint's own headroom. Set from
-#: the UR5 (5 kg) and the Panda (3 kg) at 1024 and 4096 counts, with and without a 2-sample
-#: delay and 20 % heavier links: 1 loses the UR5 at 1024 counts, 3 degrades it delayed.
+#: Standard deviations of the torque noise that must fit in the margin below a limit for a
+#: payload's bound to pass the joint's own headroom (a tuned constant, docs/method.md).
 NOISE_SIGMAS = 2.0
 #: How the allocation's note on an unmet demand begins.
 _UNMET_NOTE = "the demanded output bound is not met"
@@ -192,13 +165,6 @@ def _sampled_pd_radius(kp: float, kv: float, dt: float) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(a))))
 
 
-def _closing_speed(robot: Robot, share: float, speed: float) -> np.ndarray:
-    """Per joint, the speed [rad/s] or [m/s] at which a large error closes: ``share`` of the
-    URDF's velocity limit, or ``speed`` where it gives none."""
-    return np.array([share * j.velocity_limit if j.velocity_limit else speed
-                     for j in robot.joints])
-
-
 def carried_payload(robot: Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, frame: str,
                     margin: float = DEFAULT_MARGIN, per_kg: np.ndarray | None = None) -> float:
     """The heaviest point mass [kg] at ``frame`` that the motion ``(q, v, a)`` (shapes
@@ -266,6 +232,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                             f"speed > 0, got {closing_share}, {closing_speed}",
                             field="closing_share", value=(closing_share, closing_speed))
     n = robot.nv
+    w_top = min(MAX_OMEGA, OMEGA_DT / dt) if omega is None else float(omega)
     t = np.linspace(0.0, duration, BOUND_SAMPLES)
     desired = trajectory(t)
     q = robot.configuration(desired.q)
@@ -296,8 +263,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
             demand = np.maximum(demand, np.abs(np.linalg.solve(m, disturbance[k])))
             holding = np.maximum(holding, np.abs(m @ desired.a[k] + h + disturbance[k]))
     limit = robot.effort_limit
-    # Table 1's row of a large error gives y1 at a zero error rate: y1 is what holds a
-    # large error against the payload, so the demand is on y1 (and y2 >= y1 / 0.8)
+    # the demand is on y1, what Table 1 gives a large error at zero rate (y2 >= y1 / 0.8)
     held = PAYLOAD_DEMAND_FACTOR * demand
     alloc = allocate_output_bounds(abs_m, base, limit, margin=margin, floor=MIN_OUTPUT,
                                    demand=held / INNER_OUTPUT_MAX if payload > 0
@@ -314,13 +280,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                      f"output bound y2 = {FALLBACK_OUTPUT:g} per s^2, the run reports the "
                      "joints that saturate")
     if payload > 0 and not alloc.demand_met:
-        # the demands do not fit together under the worst case of every output at its bound
-        # at once. Each joint still gets its demand: all of it when the motion carrying the
-        # payload fits the limits (the torque that holds the payload is then the payload's
-        # own, not every output at its bound at once), else that of the heaviest payload
-        # that fits (the demand is linear in the mass) or as far as its own headroom allows.
-        # Beyond its own headroom a bound lets the sensor's noise through: only where the
-        # torque noise the gains pass fits in the margin kept below the limit.
+        # each joint still gets its demand, as far as docs/control.md#bank-design says
         short = [i for i in alloc.unmet_joints if np.isfinite(limit[i])]
         rows = np.isfinite(limit)
         fits = bool(np.all(holding[rows] <= margin * limit[rows] * (1.0 + 1e-9)))
@@ -328,7 +288,6 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         headroom_only = np.minimum(held / INNER_OUTPUT_MAX, own)
         beyond = held / INNER_OUTPUT_MAX if fits else np.maximum(
             headroom_only, held * min(heaviest / payload, 1.0) / INNER_OUTPUT_MAX)
-        w_top = min(MAX_OMEGA, OMEGA_DT / dt) if omega is None else float(omega)
         quiet = noise_torque(abs_m, noise, w_top) <= (1.0 - margin) * limit
         y2[short] = np.maximum(y2[short], np.where(quiet, beyond, headroom_only)[short])
         whole = [names[i] for i in short if quiet[i]]
@@ -351,11 +310,11 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         notes.append(f"the bounds are sized for an unknown payload of up to {payload:.3g} kg "
                      f"at {frame}, the heaviest the motion can carry inside "
                      f"{margin:.0%} of the torque limits")
-    w = (min(MAX_OMEGA, OMEGA_DT / dt) if omega is None else float(omega)) * np.ones(n)
-    closing = _closing_speed(robot, closing_share, closing_speed)
-    # y1 = kv p1(rate) with kv = 2 zeta omega and p1(rate) the closing speed, at most
-    # INNER_OUTPUT_MAX y2: the closing speed gives way first; below MIN_CLOSING the
-    # damping ratio is lowered (not below MIN_DAMPING), then omega (not below MIN_OMEGA)
+    w = w_top * np.ones(n)
+    closing = np.array([closing_share * j.velocity_limit if j.velocity_limit else closing_speed
+                        for j in robot.joints])  # [rad/s] or [m/s]: a large error closes
+    # y1 = 2 zeta omega p1(rate) <= INNER_OUTPUT_MAX y2: the closing speed gives way first,
+    # then zeta, then omega
     room = INNER_OUTPUT_MAX * y2 / 2.0  # zeta omega p1(rate) at y1 = 0.8 y2
     zeta = np.clip(room / (w * MIN_CLOSING), MIN_DAMPING, 1.0)
     w = np.where(room / (zeta * w) < MIN_CLOSING,

@@ -1,18 +1,9 @@
-"""Friction feed-forward: any law plus the model's friction at the desired velocity.
-
-The paper's law compensates the rigid body only; the joint friction is the "unmodelled
-dynamics" its proof bounds. Where a robot's friction is large next to its link inertias
-(URDFs with 1 N m of Coulomb friction on a wrist of 1e-4 kg m^2 and no rotor inertia), no
-bounded feedback overcomes it, and industrial controllers add the friction they know:
-
-    tau = tau_law + fv v_d + fc tanh(v_d / vs)
-
-with the nominal viscous ``fv`` [N m s/rad] and Coulomb ``fc`` [N m] coefficients and the
-Stribeck speed ``vs`` [rad/s] of :class:`sfc_pin.model.friction.Friction` as the smoothing
-speed. It is evaluated at the desired velocity, not the measured one, so that measurement
-noise does not chatter the sign. It does not cancel the break-away (static) friction, nor
-the friction at a speed the motion does not ask for; the law's feedback keeps those. The
-stability proof of the law does not cover the sum.
+"""Friction feed-forward: any law plus the model's friction at the desired velocity,
+``tau = tau_law + fv v_d + fc tanh(v_d / vs)`` with the nominal viscous ``fv`` [N m s/rad]
+and Coulomb ``fc`` [N m] coefficients and the Stribeck speed ``vs`` [rad/s] of
+:class:`sfc_pin.model.friction.Friction`. The break-away friction stays with the law's
+feedback, and the law's stability proof does not cover the sum
+(docs/control.md#friction-compensation).
 """
 
 from __future__ import annotations

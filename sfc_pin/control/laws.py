@@ -221,10 +221,7 @@ class SFCTrackingController(TrackingController):
     label = "sectorial fuzzy"
 
     def __init__(self, robot: Robot, bank: SectorialFuzzyBank) -> None:
-        if bank.n != robot.nv:
-            raise SettingsError(f"the fuzzy bank has {bank.n} joints, the robot {robot.name!r} "
-                                f"has {robot.nv}: {', '.join(robot.joint_names)}",
-                                field="bank", value=bank.n)
+        _check_bank(robot, bank)
         super().__init__(robot)
         self.bank = bank
         if native is not None and self._compiled_feedback(SFCTrackingController):
@@ -272,6 +269,14 @@ class ComputedTorqueController(TrackingController):
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """Kp e + Kv e' [rad/s^2]."""
         return self.kp * e + self.kv * de
+
+
+def _check_bank(robot: Robot, bank: SectorialFuzzyBank) -> None:
+    """SettingsError (field ``bank``) unless the bank has one partition per joint."""
+    if bank.n != robot.nv:
+        raise SettingsError(f"the fuzzy bank has {bank.n} joints, the robot {robot.name!r} "
+                            f"has {robot.nv}: {', '.join(robot.joint_names)}",
+                            field="bank", value=bank.n)
 
 
 def _gains(name: str, value: npt.ArrayLike, robot: Robot) -> np.ndarray:

@@ -1,32 +1,18 @@
 """The adaptive laws' per-sample arithmetic around their RNEA calls, compiled or in NumPy.
 
-Each law's step is its Pinocchio calls plus one or two calls of its estimator handle
+Each law's step is its Pinocchio calls plus calls of its estimator handle
 (:data:`estimator_new`): the compiled ``Estimator`` (``sfc_pin._kernels``) when the kernels
 run, else :class:`EstimatorNumpy`, chosen once at import (:mod:`sfc_pin.kernels`). The
-functions below are the arithmetic of a step in NumPy: :class:`EstimatorNumpy`'s, and the
-definition the compiled handle is tested against. They and the handles refuse bad arguments
-with :class:`sfc_pin.errors.SettingsError` naming the function and the argument.
+functions below are that arithmetic in NumPy, the definition the compiled handle is tested
+against: ``payload_step_numpy`` (``sfc-adaptive``'s terms), ``slotine_inputs_numpy`` and
+``slotine_torque_numpy`` (``ctc-adaptive``'s stacked RNEA inputs, then its torque), and
+``adapt_update_numpy`` (both laws' projected update). They and the handles refuse bad
+arguments with :class:`sfc_pin.errors.SettingsError` naming the function and the argument.
 
-The estimated parameters are one vector ``theta = [payload (p), fv (n), fc (n)]``: the
-payload's mass [kg] (p = 1) or its mass and first moments ``m c`` [kg m] in the frame's axes
-(p = 4), then each joint's viscous [N m s/rad] and Coulomb [N m] friction (absent when the law
-estimates no friction). Their regressor is the payload's p columns, given as RNEA results,
-and per joint the desired velocity ``v_d`` and its smooth sign ``tanh(v_d / width)``.
-
-- ``payload_step_numpy``: ``sfc-adaptive``'s sliding variable, ``Y' sat(s)`` and ``tau + Y theta``;
-- ``slotine_inputs_numpy`` and ``slotine_torque_numpy``: ``ctc-adaptive``'s inputs of its RNEA on
-  stacked copies of the robot, and its torque and ``Y's`` from that RNEA's result
-  (:class:`sfc_pin.control.adaptive.AdaptiveComputedTorqueController` gives the identity);
-- ``adapt_update_numpy``: both laws' projected update of ``theta``;
-- :data:`estimator_new`: a handle built once per law with its parameters, bounds, gains and
-  history (the compiled ``Estimator``, or :class:`EstimatorNumpy`), whose step does the
-  above with only the sample's arrays: ``sfc_step`` (``payload_step_numpy``'s terms then the
-  update), ``ctc_inputs`` and ``ctc_torque`` (``slotine_inputs_numpy``'s,
-  ``slotine_torque_numpy``'s then the update). Passing the law's 18 or so arrays to each
-  kernel call cost as much as the kernels' arithmetic.
-
-Units: errors [rad], velocities [rad/s], accelerations [rad/s^2], torques [N m], masses [kg],
-gains [1/s].
+``theta = [payload (p), fv (n), fc (n)]`` as in :mod:`sfc_pin.control.parameter_estimate`
+(the friction absent when not estimated). Units: errors [rad], velocities [rad/s],
+accelerations [rad/s^2], torques [N m], masses [kg], gains [1/s]. The step's algebra:
+docs/control.md#estimator-kernels.
 """
 
 from __future__ import annotations
@@ -68,12 +54,18 @@ def _columns(function: str, n: int, y: np.ndarray, theta: np.ndarray,
     p = size // n if n > 0 and size > 0 and size % n == 0 else 0
     if p == 0:
         vector(function, "y", y, n)  # words the refusal of a size that is no multiple of n
+    return p, _with_friction(function, n, p, theta, g)
+
+
+def _with_friction(function: str, n: int, p: int, theta: np.ndarray, g: np.ndarray) -> bool:
+    """Whether ``theta`` (p or p + 2 n values, ``g`` the same) carries each joint's friction;
+    SettingsError otherwise."""
     P = np.shape(theta)[0] if np.ndim(theta) == 1 else -1
     if P not in (p, p + 2 * n):
         vector(function, "theta", theta, p + 2 * n)
     vector(function, "theta", theta, P)
     vector(function, "g", g, P)
-    return p, P > p
+    return P > p
 
 
 def _width(function: str, width: Any) -> float:
@@ -109,23 +101,15 @@ def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit:
                        v_d: np.ndarray, theta: np.ndarray, width: float, zone: np.ndarray,
                        g: np.ndarray) -> tuple[float, float, int]:
     """The estimated terms of a ``sfc-adaptive`` sample (n joints, p payload columns):
+    ``s = clip(lam e + (v_d - v), -bound, bound)`` [rad/s] written to ``s``; the columns
+    ``Y_0 = y[:n]``, ``Y_k = y[k n:(k + 1) n] - Y_0`` and, when ``theta`` has ``p + 2 n``
+    values, each joint's ``v_d`` and ``tanh(v_d / width)`` (``width`` [rad/s] > 0);
+    ``tau += Y theta`` in place (``tau`` [N m] the nominal torque); ``g`` = ``Y' s``, each
+    joint's friction entries with ``s_j`` shrunk towards 0 by ``zone_j`` [rad/s].
 
-    - ``s = clip(lam e + (v_d - v), -bound, bound)`` [rad/s] (NaN stays NaN), written to ``s``;
-    - the regressor's columns: ``Y_0 = y[:n]`` and ``Y_k = y[k n:(k + 1) n] - Y_0`` for
-      ``k >= 1`` (a first moment's column is given as the RNEA of its parameters plus the unit
-      mass's, which Pinocchio's inertias can hold), and, when ``theta`` has ``p + 2 n``
-      values, each joint's ``v_d`` and ``tanh(v_d / width)`` at the desired velocity
-      (``width`` [rad/s] > 0);
-    - ``tau += sum_k theta_k Y_k + fv * v_d + fc * tanh(v_d / width)`` in place (``tau`` [N m] the
-      nominal torque, ``theta = [payload (p), fv (n), fc (n)]``), ``g`` = the regressor's
-      transpose times ``s`` (same size as ``theta``), each joint's friction entries times
-      ``s_j`` shrunk towards 0 by ``zone_j`` [rad/s] (a dead zone per joint:
-      ``sign(s_j) max(|s_j| - zone_j, 0)``);
-    - returns ``(sum(g), s's, clipped)`` with ``clipped`` the torque clip's result for the
-      new ``tau`` against ``limit`` [N m] (1 some value beyond, 0 none, -1 a NaN).
-
-    ``lam`` [1/s] finite, ``bound``, ``limit`` and ``zone`` >= 0 (inf allowed); SettingsError
-    otherwise.
+    Returns ``(sum(g), s's, clipped)``, ``clipped`` the torque clip's result for the new
+    ``tau`` against ``limit`` [N m] (1 some value beyond, 0 none, -1 a NaN). ``lam`` [1/s]
+    finite, ``bound``, ``limit`` and ``zone`` >= 0 (inf allowed); SettingsError otherwise.
     """
     fn = "payload_step"
     n = np.shape(s)[0] if np.ndim(s) == 1 else -1
@@ -146,17 +130,11 @@ def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit:
 def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.ndarray,
                          lam: np.ndarray, kd: np.ndarray, euclidean: int, q: np.ndarray,
                          d: np.ndarray, v: np.ndarray, v_d: np.ndarray, a_d: np.ndarray) -> None:
-    """The inputs of ``ctc-adaptive``'s RNEA on ``2 (p + 1)`` stacked copies
-    ``A, B_0..B_{p-1}, C, D_0..D_{p-1}`` of the robot (p the payload's columns, read from the
-    size of ``v4``: ``2 (p + 1) n``), written to ``q4``,
-    ``v4``, ``a4``, and its sliding variable, written to ``s``.
-
-    With ``e = d - q`` when ``euclidean`` is 1 (``q`` and ``d = q_d`` of size n), else
-    ``e = d`` (``d`` the error from ``pin.difference``): ``v_r = v_d + lam e``,
-    ``s = lam e + (v_d - v)``, ``a_r = a_d + lam (v_d - v)``; ``q4`` holds ``q`` per copy,
-    ``v4`` ``x1 = v + v_r/8`` for the first half and ``x2 = sqrt2 (v - v_r/8)`` for the
-    second, ``a4 = [(a_r + kd s)/2, a_r/2 (p times), 0 (p + 1 times)]``. ``lam``, ``kd``
-    [1/s] finite.
+    """The inputs ``q4``, ``v4``, ``a4`` of ``ctc-adaptive``'s RNEA on ``2 (p + 1)`` stacked
+    copies of the robot (p read from the size of ``v4``, ``2 (p + 1) n``) and its sliding
+    variable ``s = lam e + (v_d - v)`` [rad/s], written in place; ``e = d - q`` when
+    ``euclidean`` is 1 (``d = q_d``), else ``e = d`` (from ``pin.difference``). ``lam``,
+    ``kd`` [1/s] finite.
     """
     fn = "slotine_inputs"
     if isinstance(euclidean, bool) or euclidean not in (0, 1):
@@ -199,15 +177,11 @@ def _halves(function: str, r: Any, n: int) -> int:
 def slotine_torque_numpy(s: np.ndarray, limit: np.ndarray, r: np.ndarray, theta: np.ndarray,
                          w: np.ndarray, width: float, zone: np.ndarray,
                          g: np.ndarray) -> tuple[float, float, int]:
-    """From the stacked RNEA's result ``r = [rA, rB_0..rB_{p-1}, rC, rD_0..rD_{p-1}]``
-    (size ``2 (p + 1) n``), the columns
-    ``Y'_k = 2 (rB_k + rD_k)`` [N m / kg], ``Y_0 = Y'_0`` and ``Y_k = Y'_k - Y'_0`` for
-    ``k >= 1``, then ``tau = (2 rA - rC) + sum_k theta_k Y_k`` plus each joint's friction at
-    the velocity ``w`` (the desired one) when ``theta`` has ``p + 2 n`` values (as
-    :func:`payload_step_numpy`), written to
-    ``r[:n]``; ``g`` the regressor's transpose times ``s`` (the friction's shrunk by
-    ``zone``, as :func:`payload_step_numpy`); returns ``(sum(g), s's, clipped)``,
-    ``clipped`` the torque clip's result for ``tau`` against ``limit`` (>= 0, inf allowed).
+    """From the stacked RNEA's result ``r`` (size ``2 (p + 1) n``), ``ctc-adaptive``'s torque
+    [N m] written to ``r[:n]``, with the friction's columns at the velocity ``w`` [rad/s],
+    and ``g = Y' s`` (the friction's shrunk by ``zone``, as :func:`payload_step_numpy`);
+    returns ``(sum(g), s's, clipped)``, ``clipped`` the torque clip's result for ``tau``
+    against ``limit`` [N m] (>= 0, inf allowed).
     """
     fn = "slotine_torque"
     n = np.shape(s)[0] if np.ndim(s) == 1 else -1
@@ -218,18 +192,14 @@ def slotine_torque_numpy(s: np.ndarray, limit: np.ndarray, r: np.ndarray, theta:
     vector(fn, "w", w, n)
     vector(fn, "zone", zone, n)
     p = half - 1
-    P = np.shape(theta)[0] if np.ndim(theta) == 1 else -1
-    if P not in (p, p + 2 * n):
-        vector(fn, "theta", theta, p + 2 * n)
-    vector(fn, "theta", theta, P)
-    vector(fn, "g", g, P)
+    friction = _with_friction(fn, n, p, theta, g)
     _check(fn, limit=(limit, ">= 0"), zone=(zone, ">= 0"))
     width_ = _width(fn, width)
     blocks = r.reshape(2 * half, n)
     raw = [2.0 * (blocks[1 + k] + blocks[half + 1 + k]) for k in range(p)]
     cols = [raw[0]] + [col - raw[0] for col in raw[1:]]
     tau = 2.0 * blocks[0] - blocks[half]
-    total = _estimated_terms(tau, g, cols, s, w, theta, width_, zone, P > p)
+    total = _estimated_terms(tau, g, cols, s, w, theta, width_, zone, friction)
     r[:n] = tau
     return total, float(s @ s), clip_verdict(r[:n], limit)
 
@@ -286,8 +256,7 @@ def _number(function: str, name: str, x: Any, finite: bool) -> float:
 
 class EstimatorNumpy:
     """NumPy twin of the compiled ``Estimator`` (``estimator_new``): an adaptive law's
-    parameters copied once, its estimate ``theta`` and sliding variable ``s`` the caller's
-    arrays (written in place), and the history of ``theta`` its own.
+    parameters copied once, ``theta`` and ``s`` the caller's arrays (written in place).
 
     Args (as the compiled ``estimator_new``): ``theta`` (P,) and ``s`` (n,) float64, written;
     ``lam``, ``kd`` [1/s] finite, ``bound`` [rad/s] (sfc-adaptive's sat of s; inf for none),
@@ -402,7 +371,7 @@ class EstimatorNumpy:
         """:func:`payload_step_numpy` with the handle's parameters, then the update."""
         if self._stacks is not None:
             raise SettingsError("Estimator.sfc_step: self: expected an estimator built for this "
-                             "step, received ctc-adaptive's", field="self", value=None)
+                                "step, received ctc-adaptive's", field="self", value=None)
         c = self._c
         total, ss, clipped = payload_step_numpy(self._s, c["lam"], c["bound"], c["limit"], tau,
                                                 y, e, v, v_d, self._theta, self._width,
@@ -414,7 +383,7 @@ class EstimatorNumpy:
         """:func:`slotine_inputs_numpy` into the handle's ``q4``, ``v4``, ``a4`` and ``s``."""
         if self._stacks is None:
             raise SettingsError("Estimator.ctc_inputs: self: expected an estimator built for "
-                             "this step, received sfc-adaptive's", field="self", value=None)
+                                "this step, received sfc-adaptive's", field="self", value=None)
         slotine_inputs_numpy(*self._stacks, self._s, self._c["lam"], self._c["kd"],
                              self._euclidean, q, d, v, v_d, a_d)
 
@@ -422,7 +391,7 @@ class EstimatorNumpy:
         """:func:`slotine_torque_numpy` (``tau`` into ``r[:n]``), then the update."""
         if self._stacks is None:
             raise SettingsError("Estimator.ctc_torque: self: expected an estimator built for "
-                             "this step, received sfc-adaptive's", field="self", value=None)
+                                "this step, received sfc-adaptive's", field="self", value=None)
         c = self._c
         total, ss, clipped = slotine_torque_numpy(self._s, c["limit"], r, self._theta, v_d,
                                                   self._width, c["zone"], self._g)

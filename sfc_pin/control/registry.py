@@ -1,16 +1,10 @@
 """The tracking laws by name: what ``--controller`` and campaign files accept.
 
-Each law's class carries its name and label (:attr:`~sfc_pin.control.laws.TrackingController.name`)
-and builds itself from the robot model it compensates, the fuzzy bank in use and the run's
-:class:`~sfc_pin.control.laws.LawOptions` (``from_options``): the SFC
-runs the bank; ``ctc`` takes its gains from the caller or from the default design's
-near-origin frequency; ``ctc-bounded`` and ``ctc-matched`` take the bank's near-origin gains
-(and ``ctc-bounded`` its outer bound), see :mod:`sfc_pin.control.baselines`;
-``sfc-adaptive`` and ``ctc-adaptive`` estimate online an unknown payload's mass at a frame,
-each joint's viscous and Coulomb friction (``estimate_friction``, on by default) and, if
-asked, the payload's centre of mass (``estimate_com``), see :mod:`sfc_pin.control.adaptive`.
-The other laws estimate nothing: ``estimate_friction`` means nothing to them and is ignored,
-``estimate_com=True`` is refused (:class:`~sfc_pin.errors.SettingsError` naming the field).
+Each law's class carries its name and label and builds itself from the robot, the fuzzy bank
+in use and the run's :class:`~sfc_pin.control.laws.LawOptions` (``from_options``). Only
+``sfc-adaptive`` and ``ctc-adaptive`` estimate (:mod:`sfc_pin.control.adaptive`); the others
+ignore ``estimate_friction`` and refuse ``estimate_com=True`` (a
+:class:`~sfc_pin.errors.SettingsError` naming the field).
 """
 
 from __future__ import annotations
@@ -39,8 +33,7 @@ from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 
 __all__ = ["ESTIMATING_LAWS", "LAWS", "LAW_LABELS", "LawName", "LawOptions", "check_estimates",
-           "check_gains",
-           "controller_names", "make_controller"]
+           "check_gains", "controller_names", "make_controller"]
 
 #: The names of the laws.
 LawName = Literal["sfc", "ctc", "ctc-bounded", "ctc-matched", "sfc-adaptive", "ctc-adaptive"]
