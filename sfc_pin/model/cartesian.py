@@ -44,7 +44,7 @@ POSITION_TOLERANCE = 1e-3
 ORIENTATION_TOLERANCE = 1e-3
 #: How far from 1 the norm of a given quaternion may be (it is then normalised).
 QUATERNION_SLACK = 1e-2
-#: Convergence of the IK onto the first pose: [m] and [rad], and the iterations allowed.
+#: Convergence of the IK onto the first pose: [m] and [rad], the iterations, the step [s].
 _START_TOLERANCE = 1e-10
 _START_ITERATIONS = 2000
 _START_STEP = 0.01
@@ -90,10 +90,10 @@ def _angles(r_target: np.ndarray, r: np.ndarray) -> np.ndarray:
     return np.asarray(np.arctan2(0.5 * np.linalg.norm(skew, axis=1), 0.5 * (trace - 1.0)))
 
 
-def _frame_poses(robot: Robot, fid: int, configurations: np.ndarray,
-                 data: pin.Data | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _frame_poses(robot: Robot, fid: int, configurations: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
     model = robot.model
-    data = model.createData() if data is None else data
+    data = model.createData()
     n = configurations.shape[0]
     p, r = np.empty((n, 3)), np.empty((n, 3, 3))
     for k in range(n):
@@ -188,9 +188,9 @@ class CartesianTrajectory(Trajectory):
         MissingDependencyError: pin-pink, qpsolvers or daqp missing (extra ``motion``).
         SettingsError: More than MAX_IK_STEPS IK steps.
         FrameNotFound: A frame the robot does not have (the message lists its frames).
-        TrajectoryError: Bad arrays, a first pose out of reach, or a
-            residual beyond the tolerance (a pose out of reach, a path too fast for the
-            velocity limits): the message gives the time, the error and the target.
+        TrajectoryError: Bad arrays, a first pose out of reach, a residual beyond the
+            tolerance (a pose out of reach, a path too fast for the velocity limits): the
+            message gives the time, the error and the target.
     """
 
     def __init__(self, robot: Robot, frame: str, times: npt.ArrayLike,
@@ -281,16 +281,14 @@ class CartesianTrajectory(Trajectory):
         target_p, target_r = self._targets(grid)
 
         clock = _time.perf_counter()
-        # Pink caches its limits on the model (a copy) and finds frames by name (unique)
+        # a copy: Pink caches its limits on the model and finds frames by (unique) names
         model = with_unique_frame_names(robot.model)
         configuration = pink.Configuration(model, model.createData(),
                                            robot.configuration(start))
         oriented = quats is not None
 
         def target(k: int) -> pin.SE3:
-            # Without orientations the target turns with the frame: Pink's error (the SE(3)
-            # log in the frame) is then the plain position error, free of the coupling (and
-            # the singularity at a half turn) a fixed target orientation would bring.
+            # without orientations the target turns with the frame (docs/models.md)
             rotation = (target_r[k] if target_r is not None
                         else configuration.get_transform_frame_to_world(frame).rotation)
             return pin.SE3(rotation, target_p[k])

@@ -25,23 +25,17 @@ from sfc_pin.files import read_input
 from sfc_pin.model.friction_file import StaticFriction, read_static_friction, sidecar_path
 from sfc_pin.model.robot import JointInfo, JointKind, Robot
 from sfc_pin.model.urdf_checks import (
-    INERTIA_TOLERANCE,
-    MAX_URDF_DEPTH,
-    URDF_JOINT_TYPES,
     NoEffortLimitWarning,
     NonPhysicalInertiaWarning,
     check_model,
     check_urdf,
 )
 
-__all__ = ["ARM_URDF", "BUILTIN_ROBOTS", "DEFAULT_LOCKS", "INERTIA_TOLERANCE",
-           "MAX_URDF_BYTES", "MAX_URDF_DEPTH", "URDF_JOINT_TYPES", "MimicJointWarning",
-           "MissingMeshWarning",
-           "NoEffortLimitWarning", "NonPhysicalInertiaWarning", "default_locks",
-           "example_robot_names", "load_robot", "robot_file", "robot_names"]
+__all__ = ["ARM_URDF", "BUILTIN_ROBOTS", "DEFAULT_LOCKS", "MAX_URDF_BYTES", "MimicJointWarning",
+           "MissingMeshWarning", "NoEffortLimitWarning", "NonPhysicalInertiaWarning",
+           "default_locks", "example_robot_names", "load_robot", "robot_file", "robot_names"]
 
-#: The paper's CICESE two-link arm, name "cicese_arm2": package data (``sfc_pin/data/urdf``
-#: links to the repository's ``urdf/`` folder and is copied into wheels).
+#: The paper's CICESE two-link arm, name "cicese_arm2" (package data, copied into wheels).
 ARM_URDF = Path(__file__).resolve().parents[1] / "data" / "urdf" / "cicese_arm2.urdf"
 BUILTIN_ROBOTS = {"cicese_arm2": ARM_URDF}
 
@@ -53,8 +47,6 @@ _KINDS: dict[str, JointKind] = {
     "PX": "prismatic", "PY": "prismatic", "PZ": "prismatic", "PrismaticUnaligned": "prismatic",
 }
 _FLOATING = ("FreeFlyer", "Planar")
-
-
 #: Largest URDF file read [bytes].
 MAX_URDF_BYTES = 64 * 1024 * 1024
 
@@ -158,8 +150,7 @@ def load_robot(source: str | os.PathLike[str], *,
     xml = _pinocchio_xml(path, root, package_dirs)
     with _pinocchio_errors(path):
         model = pin.buildModelFromXML(xml)
-    # inertias that break the triangle inequality: not for example-robot-data robots, which
-    # ship some and which their user cannot edit
+    # inertias that break the triangle inequality: warned about for files only (docs/models.md)
     check_model(path, model, warn_inertia=name is None)
     visual, collision = _geometry(path, model, xml, package_dirs, geometry)
     reference = _reference_posture(model, srdf)
@@ -192,7 +183,7 @@ def _geometry(path: Path, model: pin.Model, xml: str, package_dirs: list[str],
     unless ``geometry``)."""
     if not geometry:
         return pin.GeometryModel(), pin.GeometryModel()
-    meshes = _mesh_loader()  # one for both: a mesh both name is read once
+    meshes = _mesh_loader()
     with _pinocchio_errors(path):
         visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL,
                                              package_dirs=package_dirs, mesh_loader=meshes)
@@ -213,10 +204,8 @@ def _pinocchio_errors(path: Path) -> Iterator[None]:
 
 
 def _mesh_loader() -> object | None:
-    """A new Coal mesh loader that keeps what it reads (``CachedMeshLoader``): given to the
-    visual and the collision build of one robot, each mesh file is parsed once (most links
-    name the same mesh for both). None when Pinocchio has no Coal (Pinocchio then uses its
-    own loader)."""
+    """A new Coal ``CachedMeshLoader`` for the visual and collision builds of one robot (each
+    mesh parsed once); None without Coal (Pinocchio then uses its own loader)."""
     try:
         import coal
     except ImportError:

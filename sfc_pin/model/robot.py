@@ -36,13 +36,12 @@ class JointInfo:
         idx_q: First index of the joint in the configuration vector.
         idx_v: Index of the joint in velocity vectors.
         effort_limit: Actuator limit [N m] or [N]; None when the URDF gives none (0 or inf).
-        lower: Lower position limit [rad] or [m]; None for a continuous or unlimited joint.
-        upper: Upper position limit [rad] or [m]; None for a continuous or unlimited joint.
+        lower, upper: Position limits [rad] or [m]; None for a continuous or unlimited joint.
         velocity_limit: [rad/s] or [m/s]; None when the URDF gives none.
         damping: Viscous friction coefficient [N m s/rad] or [N s/m].
         friction: Coulomb friction [N m] or [N].
-        static_pos: Break-away friction against + motion [N m] or [N]; None: the Coulomb
-            value (the robot's friction sidecar file gives it, see ``friction_file``).
+        static_pos: Break-away friction against + motion [N m] or [N] (from the friction
+            sidecar file); None: Coulomb.
         static_neg: Break-away friction against - motion [N m] or [N]; None: Coulomb.
     """
 
@@ -103,7 +102,6 @@ class Robot:
     _idx_q: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        # Frozen: the derived attributes are set once, here, through object.__setattr__.
         set_ = object.__setattr__
         set_(self, "joints", tuple(self.joints))
         if self.reference is not None:
@@ -153,11 +151,6 @@ class Robot:
             round(float(np.linalg.norm(model.frames[fid].placement.translation)), 9),
             model.frames[fid].type == pin.FrameType.BODY, fid))
         return str(model.frames[best].name)
-
-    @property
-    def rotational(self) -> np.ndarray:
-        """Boolean mask of the joints whose position is an angle."""
-        return np.array([j.is_rotational for j in self.joints], dtype=bool)
 
     def frame_names(self, *, moving: bool = False) -> tuple[str, ...]:
         """The names of the robot's frames, each once (``universe`` left out); with
@@ -239,10 +232,9 @@ class Robot:
                                  np.asarray(v, float), np.asarray(a, float)))
 
     def check_inertia(self, q: npt.ArrayLike | None = None) -> None:
-        """Raise RobotError (``field="inertia"``, ``value`` and ``joints`` the joints) when
-        M(q) is (numerically) singular at configuration ``q`` (default neutral): some joints
-        move no mass and forward dynamics is undefined. The message names them and the
-        remedy."""
+        """Raise RobotError (``field="inertia"``, ``value`` the joints) when M(q) is singular
+        at configuration ``q`` (default neutral): some joints move no mass; the message names
+        them and the remedy."""
         qa = self.neutral() if q is None else np.asarray(q, dtype=float)
         m = self.mass_matrix(qa)
         if not np.all(np.isfinite(m)):

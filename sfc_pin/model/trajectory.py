@@ -204,13 +204,10 @@ def default_trajectory(robot: Robot, start: npt.ArrayLike | None = None, *,
 class CsvTrajectory(Trajectory):
     """Joint positions from a CSV file ``t,<joint>,...``; derivatives from a cubic spline.
 
-    Columns may come in any order; all the robot's joints must be present. Beyond the last
-    time the last position is held at rest.
-
     Args:
-        path: CSV file with a header row; times [s], positions [rad] or [m].
-        robot: The robot whose joints the columns name; positions are checked against its
-            limits.
+        path: CSV file with a header row (every joint of the robot, in any order); times
+            [s], positions [rad] or [m]; the last position is held at rest after it.
+        robot: The robot whose joints the columns name, whose limits the positions obey.
     """
 
     def __init__(self, path: str | os.PathLike[str], robot: Robot) -> None:
@@ -233,8 +230,7 @@ class CsvTrajectory(Trajectory):
         return DesiredMotion(t=tt, q=q, v=v, a=a)
 
 
-#: Smallest time between two rows of a trajectory CSV [s] (closer rows make the spline's
-#: derivatives overflow).
+#: Smallest time between two rows of a trajectory CSV [s] (closer: the spline overflows).
 MIN_TIME_STEP = 1e-6
 #: Largest time a trajectory CSV may give [s] (about 30 years).
 MAX_TIME = 1e9
@@ -273,9 +269,6 @@ def _check_limits(path: str, q: np.ndarray, robot: Robot) -> None:
             raise TrajectoryError(f"{path}: joint {j.name!r} at line {k + 2} is at "
                                   f"{q[k, i]:.6g} {j.unit}, outside its limits "
                                   f"[{j.lower:.6g}, {j.upper:.6g}]")
-
-
-# --- trajectories from arrays -----------------------------------------------------------
 
 
 class ArrayTrajectory(Trajectory):
@@ -463,14 +456,11 @@ def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.
     return header, data
 
 
-# --- limits over a whole run ------------------------------------------------------------
-
 #: Largest step between the samples :func:`check_limits` takes [s].
 CHECK_STEP = 1e-3
 #: Fewest samples :func:`check_limits` takes over a run.
 CHECK_MIN_SAMPLES = 2001
-#: Most samples :func:`check_limits` takes by default (beyond about 5.5 h of motion the step
-#: grows over CHECK_STEP).
+#: Most samples :func:`check_limits` takes by default (beyond 5.5 h the step grows).
 CHECK_MAX_SAMPLES = 20_000_001
 _CHECK_CHUNK = 100_000
 
@@ -481,12 +471,10 @@ def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
                  tolerance: float = 1e-9) -> None:
     """Check a trajectory over a run's whole time span, ``0 <= t <= duration``.
 
-    The trajectory is sampled at ``samples`` evenly spaced times (default: a step of at most
-    CHECK_STEP = 1 ms, at least CHECK_MIN_SAMPLES, at most CHECK_MAX_SAMPLES) and its
-    positions checked against the URDF's position limits, its velocities against the URDF's
-    velocity limits and, when ``acceleration_limit`` is given, its accelerations against it.
-    Joints without a limit in the URDF are not checked for it. A value counts as beyond a
-    limit when it exceeds it by more than ``tolerance`` times max(1, |limit|).
+    Sampled at ``samples`` evenly spaced times (default: a step of at most CHECK_STEP, at
+    least CHECK_MIN_SAMPLES, at most CHECK_MAX_SAMPLES), against the URDF's position and
+    velocity limits (where it gives them) and ``acceleration_limit``; beyond a limit is
+    beyond it by more than ``tolerance`` times max(1, |limit|).
 
     Args:
         trajectory: The desired motion, ``nv`` joints like the robot's.
@@ -497,10 +485,9 @@ def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
         tolerance: Relative slack for rounding (default 1e-9).
 
     Raises:
-        TrajectoryError: At the first violation in time, naming the joint, the value reached
-            (the peak of the excursion), the limit and the times, e.g. "joint 'elbow'
-            reaches 3.3 rad at t = 1.25 s, beyond its upper limit 3.14159 rad (first beyond
-            it at t = 1.2 s)".
+        TrajectoryError: At the first violation in time, naming the joint, the peak of the
+            excursion, the limit and the times ("joint 'elbow' reaches 3.3 rad at t = 1.25 s,
+            beyond its upper limit 3.14159 rad (first beyond it at t = 1.2 s)").
     """
     if trajectory.nv != robot.nv:
         raise TrajectoryError(f"the trajectory has {trajectory.nv} joints, robot "

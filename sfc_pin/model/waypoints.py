@@ -37,14 +37,13 @@ DEFAULT_MAX_ACCELERATION = {"rad": 2.0, "m": 1.0}
 DEFAULT_MAX_JERK = {"rad": 10.0, "m": 5.0}
 #: Most waypoints (rows) a waypoint file may hold: each is a time-optimal segment to plan.
 MAX_WAYPOINTS = 10_000
-#: How much shorter than the time-optimal segment a given segment may be [s] (rounding of
-#: the times), and how far Ruckig's timed segment may be from the time asked for.
+#: How much shorter than the time-optimal segment a given one may be, and how far Ruckig's
+#: timed segment may be from the time asked for [s].
 DURATION_TOLERANCE = 1e-9
 
 
 class NegativeWaypointTimeWarning(UserWarning):
-    """A waypoint file whose ``t`` column starts below 0 s: a run starts at 0 s, so the
-    motion before 0 s is never run."""
+    """A waypoint file whose ``t`` column starts below 0 s (never run: a run starts at 0 s)."""
 
 
 def import_ruckig() -> Any:
@@ -76,13 +75,6 @@ def _per_joint(value: npt.ArrayLike | None, default: np.ndarray, label: str,
 class WaypointTrajectory(Trajectory):
     """A jerk-limited joint motion through waypoints (Ruckig, exactly sampled).
 
-    The joints move from each waypoint to the next within, per joint:
-
-    - the velocity limit of the URDF, or ``DEFAULT_VELOCITY_LIMIT`` (2 rad/s, 0.5 m/s) for a
-      joint without one; ``max_velocity`` may lower it (not raise it beyond the URDF's);
-    - ``max_acceleration``, default ``DEFAULT_MAX_ACCELERATION`` (2 rad/s^2, 1 m/s^2);
-    - ``max_jerk``, default ``DEFAULT_MAX_JERK`` (10 rad/s^3, 5 m/s^3).
-
     Segments are rest-to-rest by default (phase-synchronised: a straight line in joint space
     when Ruckig can); without ``times`` each is time-optimal, with ``times`` segment k lasts
     ``times[k + 1] - times[k]`` (a time below the time-optimal one is refused). With
@@ -96,9 +88,12 @@ class WaypointTrajectory(Trajectory):
             position limits.
         times: Time of each waypoint [s], shape (N,), strictly increasing; None: the motion
             starts at t = 0 and is time-optimal.
-        max_velocity: [rad/s] or [m/s], a scalar or one per joint; None: the URDF's.
-        max_acceleration: [rad/s^2] or [m/s^2], a scalar or one per joint.
-        max_jerk: [rad/s^3] or [m/s^3], a scalar or one per joint.
+        max_velocity: [rad/s] or [m/s], a scalar or one per joint, at most the URDF's; None:
+            the URDF's, or DEFAULT_VELOCITY_LIMIT (2 rad/s, 0.5 m/s) where it gives none.
+        max_acceleration: [rad/s^2] or [m/s^2], a scalar or one per joint; None:
+            DEFAULT_MAX_ACCELERATION (2 rad/s^2, 1 m/s^2).
+        max_jerk: [rad/s^3] or [m/s^3], a scalar or one per joint; None: DEFAULT_MAX_JERK
+            (10 rad/s^3, 5 m/s^3).
         through: Pass the intermediate waypoints without stopping.
         velocities: Velocity [rad/s] or [m/s] at each waypoint, shape (N, nv), zero at the
             first and last, within ``max_velocity``; overrides ``through``'s choice.
