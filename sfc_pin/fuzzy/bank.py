@@ -6,6 +6,7 @@ one (n,) evaluation by the compiled kernel when it runs, batches (T, n) by
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -17,14 +18,10 @@ from sfc_pin.kernels import native
 __all__ = ["PAPER_PARTITIONS_DEG", "SectorialFuzzyBank"]
 
 PAPER_PARTITIONS_DEG: tuple[JointPartition, JointPartition] = (
-    JointPartition(
-        error=(7.0, 180.0), error_rate=(45.0, 180.0), output=(2800.0, 7000.0),
-        rules=TABLE_1, name="shoulder",
-    ),
-    JointPartition(
-        error=(0.5, 90.0), error_rate=(90.0, 180.0), output=(3000.0, 6000.0),
-        rules=TABLE_1, name="elbow",
-    ),
+    JointPartition(error=(7.0, 180.0), error_rate=(45.0, 180.0), output=(2800.0, 7000.0),
+                   rules=TABLE_1, name="shoulder"),
+    JointPartition(error=(0.5, 90.0), error_rate=(90.0, 180.0), output=(3000.0, 6000.0),
+                   rules=TABLE_1, name="elbow"),
 )
 """Partitions of paper Sec. 6 as printed: [deg], [deg/s], [deg/s^2]."""
 
@@ -37,29 +34,23 @@ class SectorialFuzzyBank:
     def __init__(self, partitions: Sequence[JointPartition]) -> None:
         parts = tuple(partitions)
         if len(parts) == 0:
-            raise PartitionError(
-                "a bank needs at least one joint partition, received none",
-                field="partitions", value=parts,
-            )
+            raise PartitionError("a bank needs at least one joint partition, received none",
+                                 field="partitions", value=parts)
         for k, part in enumerate(parts):
             if not isinstance(part, JointPartition):
                 raise PartitionError(
                     f"partition {k}: expected a JointPartition, received {type(part).__name__}",
-                    field="partitions", value=part,
-                )
+                    field="partitions", value=part)
         names = tuple(p.name for p in parts)
         if any(not name for name in names):
             raise PartitionError(
                 f"every partition of a bank needs a name, received names {list(names)}",
-                field="name", value=names,
-            )
+                field="name", value=names)
         duplicates = sorted({name for name in names if names.count(name) > 1})
         if duplicates:
-            raise PartitionError(
-                f"joint names must be unique, received {list(names)} "
-                f"(repeated: {', '.join(duplicates)})",
-                field="name", value=names,
-            )
+            raise PartitionError(f"joint names must be unique, received {list(names)} "
+                                 f"(repeated: {', '.join(duplicates)})",
+                                 field="name", value=names)
         self._partitions = parts
         self._names = names
         self._controllers = tuple(SectorialFuzzyController(p) for p in parts)
@@ -70,23 +61,14 @@ class SectorialFuzzyBank:
     def paper(cls, names: Sequence[str] = ("shoulder", "elbow")) -> SectorialFuzzyBank:
         """The bank of paper Sec. 6 in SI units: every breakpoint and singleton in radians."""
         if len(names) != len(PAPER_PARTITIONS_DEG):
-            raise PartitionError(
-                f"the paper's bank has {len(PAPER_PARTITIONS_DEG)} joints, "
-                f"received {len(names)} names: {list(names)}",
-                field="names", value=tuple(names),
-            )
-        return cls(
-            [
-                JointPartition(
-                    error=tuple(np.deg2rad(p.error).tolist()),
-                    error_rate=tuple(np.deg2rad(p.error_rate).tolist()),
-                    output=tuple(np.deg2rad(p.output).tolist()),
-                    rules=p.rules,
-                    name=name,
-                )
-                for p, name in zip(PAPER_PARTITIONS_DEG, names, strict=True)
-            ]
-        )
+            raise PartitionError(f"the paper's bank has {len(PAPER_PARTITIONS_DEG)} joints, "
+                                 f"received {len(names)} names: {list(names)}",
+                                 field="names", value=tuple(names))
+        return cls([JointPartition(error=tuple(np.deg2rad(p.error).tolist()),
+                                   error_rate=tuple(np.deg2rad(p.error_rate).tolist()),
+                                   output=tuple(np.deg2rad(p.output).tolist()), rules=p.rules,
+                                   name=name)
+                    for p, name in zip(PAPER_PARTITIONS_DEG, names, strict=True)])
 
     @property
     def n(self) -> int:
@@ -120,14 +102,9 @@ class SectorialFuzzyBank:
         if len(names) != self.n:
             raise PartitionError(
                 f"expected {self.n} names (one per joint), received {len(names)}: {list(names)}",
-                field="names", value=names,
-            )
-        return SectorialFuzzyBank(
-            [
-                JointPartition(p.error, p.error_rate, p.output, p.rules, name)
-                for p, name in zip(self._partitions, names, strict=True)
-            ]
-        )
+                field="names", value=names)
+        return SectorialFuzzyBank([replace(p, name=name)
+                                   for p, name in zip(self._partitions, names, strict=True)])
 
     @property
     def grid(self) -> RuleGrid:
@@ -148,8 +125,7 @@ class SectorialFuzzyBank:
             raise PartitionError(
                 f"bank inputs: expected e and de of the same shape (n,) or (T, n) with "
                 f"n = {n}, received shapes {x.shape} and {y.shape}",
-                field="inputs", value=(x.shape, y.shape),
-            )
+                field="inputs", value=(x.shape, y.shape))
         handle = self._grid.compiled
         if handle is not None and x.ndim == 1:
             return native.bank_eval(  # type: ignore[union-attr]

@@ -10,6 +10,7 @@ import math
 import re
 import sys
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -55,16 +56,12 @@ def _read(path: str | Path) -> tuple[str, dict[str, Any]]:
         raise SettingsError(f"{where}: invalid TOML: values nested too deep") from exc
     unknown = sorted(set(document) - {"joints"})
     if unknown:
-        raise SettingsError(
-            f"{where}: unknown top-level key(s) {', '.join(map(repr, unknown))}; "
-            f"expected only 'joints' (tables [joints.<name>])"
-        )
+        raise SettingsError(f"{where}: unknown top-level key(s) {', '.join(map(repr, unknown))}; "
+                            f"expected only 'joints' (tables [joints.<name>])")
     joints = document.get("joints", {})
     if not isinstance(joints, dict):
-        raise SettingsError(
-            f"{where}: 'joints' must be a table of [joints.<name>] tables, "
-            f"received {type(joints).__name__}"
-        )
+        raise SettingsError(f"{where}: 'joints' must be a table of [joints.<name>] tables, "
+                            f"received {type(joints).__name__}")
     if len(joints) > MAX_JOINTS:
         raise SettingsError(f"{where}: {len(joints):,} joints; a bank file holds at most "
                           f"{MAX_JOINTS}")
@@ -81,8 +78,7 @@ def _numbers(where: str, joint: str, field: str, value: Any) -> tuple[float, ...
     if not isinstance(value, list) or len(value) == 0:
         raise SettingsError(
             f"{where}: joint {joint!r}: field {field!r} must be a non-empty list of numbers, "
-            f"received {value!r}"
-        )
+            f"received {value!r}")
     if len(value) > MAX_FIELD_LENGTH:
         raise SettingsError(f"{where}: joint {joint!r}: field {field!r} has {len(value)} "
                           f"numbers; at most {MAX_FIELD_LENGTH}")
@@ -90,13 +86,11 @@ def _numbers(where: str, joint: str, field: str, value: Any) -> tuple[float, ...
         if isinstance(item, bool) or not isinstance(item, (int, float)):
             raise SettingsError(
                 f"{where}: joint {joint!r}: field {field!r} must be a list of numbers, "
-                f"received {value!r}"
-            )
+                f"received {value!r}")
         if not (isinstance(item, int) or math.isfinite(item)) or abs(item) > MAX_MAGNITUDE:
             raise SettingsError(
                 f"{where}: joint {joint!r}: field {field!r}: {item!r} is not a finite number "
-                f"of magnitude at most {MAX_MAGNITUDE:g}"
-            )
+                f"of magnitude at most {MAX_MAGNITUDE:g}")
     return tuple(float(item) for item in value)
 
 
@@ -105,62 +99,48 @@ def _rules(where: str, joint: str, value: Any) -> tuple[tuple[int, ...], ...]:
             isinstance(row, list) and len(row) > MAX_FIELD_LENGTH for row in value)):
         raise PartitionError(
             f"field 'rules': more than {MAX_FIELD_LENGTH} rows or columns (in {where})",
-            joint=joint, field="rules", value=len(value),
-        )
+            joint=joint, field="rules", value=len(value))
     if not isinstance(value, list) or not all(isinstance(row, list) for row in value):
-        raise PartitionError(
-            f"field 'rules': expected a list of rows (lists of integer levels), "
-            f"received {value!r} (in {where})",
-            joint=joint, field="rules", value=value,
-        )
+        raise PartitionError(f"field 'rules': expected a list of rows (lists of integer levels), "
+                             f"received {value!r} (in {where})",
+                             joint=joint, field="rules", value=value)
     for row in value:
         for level in row:
             if isinstance(level, bool) or not isinstance(level, int):
-                raise PartitionError(
-                    f"field 'rules': expected integer levels, received {level!r} "
-                    f"in row {row!r} (in {where})",
-                    joint=joint, field="rules", value=value,
-                )
+                raise PartitionError(f"field 'rules': expected integer levels, received {level!r} "
+                                     f"in row {row!r} (in {where})",
+                                     joint=joint, field="rules", value=value)
     return tuple(tuple(row) for row in value)
 
 
 def _partition(where: str, name: str, table: Any) -> JointPartition:
     if not isinstance(table, dict):
-        raise SettingsError(
-            f"{where}: joint {name!r} must be a table [joints.{name}], "
-            f"received {type(table).__name__}"
-        )
+        raise SettingsError(f"{where}: joint {name!r} must be a table [joints.{name}], "
+                            f"received {type(table).__name__}")
     unknown = sorted(set(table) - set(_FIELDS))
     if unknown:
         raise SettingsError(
             f"{where}: joint {name!r}: unknown key(s) {', '.join(map(repr, unknown))}; "
-            f"valid keys are: {', '.join(_FIELDS)}"
-        )
+            f"valid keys are: {', '.join(_FIELDS)}")
     missing = [field for field in _NUMBER_FIELDS if field not in table]
     if missing:
         raise SettingsError(
             f"{where}: joint {name!r}: missing field(s) {', '.join(map(repr, missing))}; "
-            f"required are: {', '.join(_NUMBER_FIELDS)}"
-        )
+            f"required are: {', '.join(_NUMBER_FIELDS)}")
     values = {field: _numbers(where, name, field, table[field]) for field in _NUMBER_FIELDS}
     rules = _rules(where, name, table["rules"]) if "rules" in table else TABLE_1
     try:
         return JointPartition(
             error=values["error"], error_rate=values["error_rate"], output=values["output"],
-            rules=rules, name=name,
-        )
+            rules=rules, name=name)
     except PartitionError as exc:  # same error, told where it comes from
         message = str(exc.args[0]).removeprefix(f"joint {name!r}: ")
-        raise type(exc)(
-            f"{message} (in {where})", joint=exc.joint, field=exc.field, value=exc.value
-        ) from None
+        raise type(exc)(f"{message} (in {where})", joint=exc.joint, field=exc.field,
+                        value=exc.value) from None
 
 
-def load_bank_toml(
-    path: str | Path,
-    joint_names: Sequence[str],
-    defaults: Mapping[str, JointPartition] | None = None,
-) -> SectorialFuzzyBank:
+def load_bank_toml(path: str | Path, joint_names: Sequence[str],
+                   defaults: Mapping[str, JointPartition] | None = None) -> SectorialFuzzyBank:
     """A bank for the joints ``joint_names`` (robot order) read from the TOML file ``path``.
 
     A joint absent from the file takes ``defaults[name]`` (renamed to ``name``); without a
@@ -178,26 +158,13 @@ def load_bank_toml(
     if missing:
         raise SettingsError(
             f"{where}: no partition for joint(s) {', '.join(missing)} and no default; "
-            f"add a [joints.<name>] table for each"
-        )
-    partitions = []
-    for name in names:
-        if name in joints:
-            partitions.append(_partition(where, name, joints[name]))
-        else:
-            d = defaults[name]
-            partitions.append(JointPartition(d.error, d.error_rate, d.output, d.rules, name))
-    return SectorialFuzzyBank(partitions)
+            f"add a [joints.<name>] table for each")
+    return SectorialFuzzyBank([_partition(where, name, joints[name]) if name in joints
+                               else replace(defaults[name], name=name) for name in names])
 
 
 def _key(name: str) -> str:
     return name if _BARE_KEY.match(name) else json.dumps(name)
-
-
-def _float(value: float) -> str:
-    if not math.isfinite(value):  # pragma: no cover - partitions are validated finite
-        raise SettingsError(f"cannot write the non-finite value {value!r} to TOML")
-    return repr(float(value))
 
 
 def bank_to_toml(bank: SectorialFuzzyBank) -> str:
@@ -208,7 +175,7 @@ def bank_to_toml(bank: SectorialFuzzyBank) -> str:
             lines.append("")
         lines.append(f"[joints.{_key(part.name)}]")
         for field in _NUMBER_FIELDS:
-            values = ", ".join(_float(v) for v in getattr(part, field))
+            values = ", ".join(repr(float(v)) for v in getattr(part, field))
             lines.append(f"{field} = [{values}]")
         rows = ",\n".join(f"    [{', '.join(str(level) for level in row)}]" for row in part.rules)
         lines.append(f"rules = [\n{rows},\n]")

@@ -22,13 +22,12 @@ class LyapunovFunction:
         self._values: list[np.ndarray] = []
         self._cumulative: list[np.ndarray] = []
         for ctrl, part in zip(bank.controllers, bank.partitions, strict=True):
-            p = np.asarray(part.error, dtype=float)
-            nodes = np.concatenate([-p[::-1], [0.0], p])
+            nodes = part.error_nodes
             values = np.asarray(ctrl(nodes, np.zeros_like(nodes)), dtype=float)
             # integral from 0 to each node of the piecewise-linear phi(., 0)
             seg = 0.5 * (values[1:] + values[:-1]) * np.diff(nodes)
             cum = np.concatenate([[0.0], np.cumsum(seg)])
-            cum -= cum[p.size]
+            cum -= cum[len(part.error)]
             self._nodes.append(nodes)
             self._values.append(values)
             self._cumulative.append(cum)

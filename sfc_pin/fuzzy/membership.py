@@ -25,42 +25,29 @@ class Cell(NamedTuple):
     """Weight of the right node, in ``[0, 1]``; 0 or 1 outside the outer nodes (clamping)."""
 
 
-def validate_breakpoints(
-    values: Sequence[float] | ArrayLike,
-    *,
-    joint: str | None = None,
-    field: str = "breakpoints",
-    symbol: str = "p",
-) -> tuple[float, ...]:
+def validate_breakpoints(values: Sequence[float] | ArrayLike, *, joint: str | None = None,
+                         field: str = "breakpoints", symbol: str = "p") -> tuple[float, ...]:
     """Return ``values`` as a tuple of floats, checked to be finite, > 0, strictly increasing.
 
     ``symbol`` names the values in messages (``p`` for breakpoints, ``y`` for singletons).
     """
+
+    def fail(message: str) -> PartitionError:
+        return PartitionError(f"field {field!r}: {message}", joint=joint, field=field,
+                              value=values)
+
     try:
         array = np.asarray(values, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise PartitionError(
-            f"field {field!r}: expected a sequence of numbers, received {values!r}",
-            joint=joint, field=field, value=values,
-        ) from exc
+        raise fail(f"expected a sequence of numbers, received {values!r}") from exc
     if array.ndim != 1 or array.size == 0:
-        raise PartitionError(
-            f"field {field!r}: expected a non-empty 1-D sequence ({symbol}1, {symbol}2, ...), "
-            f"received {values!r}",
-            joint=joint, field=field, value=values,
-        )
+        raise fail(f"expected a non-empty 1-D sequence ({symbol}1, {symbol}2, ...), "
+                   f"received {values!r}")
     if not np.all(np.isfinite(array)):
-        raise PartitionError(
-            f"field {field!r}: expected finite values, received {tuple(array.tolist())}",
-            joint=joint, field=field, value=values,
-        )
+        raise fail(f"expected finite values, received {tuple(array.tolist())}")
     if array[0] <= 0.0 or np.any(np.diff(array) <= 0.0):
-        raise PartitionError(
-            f"field {field!r}: expected 0 < {symbol}1 < {symbol}2 < ... (strictly increasing, "
-            "positive), "
-            f"received {tuple(array.tolist())}",
-            joint=joint, field=field, value=values,
-        )
+        raise fail(f"expected 0 < {symbol}1 < {symbol}2 < ... (strictly increasing, positive), "
+                   f"received {tuple(array.tolist())}")
     return tuple(float(v) for v in array)
 
 
@@ -80,8 +67,7 @@ def _check_nodes(nodes: ArrayLike) -> np.ndarray:
         raise PartitionError(
             f"nodes: expected at least two finite, strictly increasing values, received "
             f"{n.tolist()}",
-            field="nodes", value=n.tolist(),
-        )
+            field="nodes", value=n.tolist())
     return n
 
 

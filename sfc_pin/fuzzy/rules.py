@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from sfc_pin.errors import PartitionError
-from sfc_pin.fuzzy.membership import NodeStack, memberships, validate_breakpoints
+from sfc_pin.fuzzy.membership import NodeStack, memberships, symmetric_nodes, validate_breakpoints
 from sfc_pin.kernels import native
 
 __all__ = ["TABLE_1", "JointPartition", "RuleGrid", "SectorialFuzzyController"]
@@ -60,20 +60,14 @@ def _validate_rules(
     if widths[0] % 2 == 0:
         raise fail(f"expected an odd number of columns, received {widths[0]}")
     if len(table) != n_rows:
-        raise fail(
-            f"expected {n_rows} rows (2 * len(error) + 1), received {len(table)}"
-        )
+        raise fail(f"expected {n_rows} rows (2 * len(error) + 1), received {len(table)}")
     if widths[0] != n_cols:
-        raise fail(
-            f"expected {n_cols} columns (2 * len(error_rate) + 1), received {widths[0]}"
-        )
+        raise fail(f"expected {n_cols} columns (2 * len(error_rate) + 1), received {widths[0]}")
     for r, row in enumerate(table):
         for c, level in enumerate(row):
             if abs(level) > n_levels:
-                raise fail(
-                    f"row {r}, column {c}: expected a level in [-{n_levels}, {n_levels}] "
-                    f"(len(output) = {n_levels}), received {level}"
-                )
+                raise fail(f"row {r}, column {c}: expected a level in [-{n_levels}, {n_levels}] "
+                           f"(len(output) = {n_levels}), received {level}")
     return tuple(table)
 
 
@@ -96,17 +90,14 @@ class JointPartition:
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
-            raise PartitionError(
-                f"field 'name': expected a string, received {self.name!r}",
-                field="name", value=self.name,
-            )
+            raise PartitionError(f"field 'name': expected a string, received {self.name!r}",
+                                 field="name", value=self.name)
         joint = self.name or None
         error = validate_breakpoints(self.error, joint=joint, field="error")
         error_rate = validate_breakpoints(self.error_rate, joint=joint, field="error_rate")
         output = validate_breakpoints(self.output, joint=joint, field="output", symbol="y")
         rules = _validate_rules(
-            self.rules, 2 * len(error) + 1, 2 * len(error_rate) + 1, len(output), joint
-        )
+            self.rules, 2 * len(error) + 1, 2 * len(error_rate) + 1, len(output), joint)
         object.__setattr__(self, "error", error)
         object.__setattr__(self, "error_rate", error_rate)
         object.__setattr__(self, "output", output)
@@ -120,20 +111,17 @@ class JointPartition:
     @property
     def error_nodes(self) -> np.ndarray:
         """Nodes ``[-pK, ..., 0, ..., pK]`` of the error sets [rad] or [m]."""
-        p = np.asarray(self.error)
-        return np.concatenate((-p[::-1], [0.0], p))
+        return symmetric_nodes(self.error)
 
     @property
     def error_rate_nodes(self) -> np.ndarray:
         """Nodes of the error-rate sets [rad/s] or [m/s]."""
-        p = np.asarray(self.error_rate)
-        return np.concatenate((-p[::-1], [0.0], p))
+        return symmetric_nodes(self.error_rate)
 
     @property
     def singletons(self) -> np.ndarray:
         """Output singletons ``[-yK, ..., -y1, 0, y1, ..., yK]`` [rad/s^2] or [m/s^2]."""
-        y = np.asarray(self.output)
-        return np.concatenate((-y[::-1], [0.0], y))
+        return symmetric_nodes(self.output)
 
     @property
     def table(self) -> np.ndarray:
@@ -199,10 +187,8 @@ class SectorialFuzzyController:
 
     def __init__(self, partition: JointPartition) -> None:
         if not isinstance(partition, JointPartition):
-            raise PartitionError(
-                f"expected a JointPartition, received {type(partition).__name__}",
-                field="partition", value=partition,
-            )
+            raise PartitionError(f"expected a JointPartition, received {type(partition).__name__}",
+                                 field="partition", value=partition)
         self._partition = partition
         self._nodes1 = _readonly(partition.error_nodes)
         self._nodes2 = _readonly(partition.error_rate_nodes)

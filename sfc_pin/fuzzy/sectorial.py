@@ -137,11 +137,8 @@ def _merge_areas(grid: _Grid, labels: Mapping[tuple[int, int], Label]) -> list[R
             open_rects.setdefault(key, i)
     rects.sort()
     return [
-        Region(
-            e=(float(grid.a[i0]), float(grid.a[i1 + 1])),
-            de=(float(grid.b[j0]), float(grid.b[j1 + 1])),
-            everywhere=label == "all",
-        )
+        Region(e=(float(grid.a[i0]), float(grid.a[i1 + 1])),
+               de=(float(grid.b[j0]), float(grid.b[j1 + 1])), everywhere=label == "all")
         for i0, i1, j0, j1, label in rects
     ]
 
@@ -194,10 +191,8 @@ def _regions(grid: _Grid, failures: _Failures) -> list[Region]:
 
 def _p1(grid: _Grid) -> PropertyCheck:
     value = grid.t[grid.ca, grid.cb]
-    return PropertyCheck(
-        name="P1", statement="phi(0, 0) = 0", holds=bool(value == 0.0),
-        violations=() if value == 0.0 else (Region((0.0, 0.0), (0.0, 0.0), True),),
-    )
+    return PropertyCheck(name="P1", statement="phi(0, 0) = 0", holds=bool(value == 0.0),
+                         violations=() if value == 0.0 else (Region((0.0, 0.0), (0.0, 0.0), True),))
 
 
 def _p2(grid: _Grid) -> PropertyCheck:
@@ -207,10 +202,8 @@ def _p2(grid: _Grid) -> PropertyCheck:
         return odd[i : i + 2, j : j + 2]
 
     regions = _regions(grid, _scan(grid, corners, "zero"))
-    return PropertyCheck(
-        name="P2", statement="phi(e, de) = -phi(-e, -de)", holds=not regions,
-        violations=tuple(regions),
-    )
+    return PropertyCheck(name="P2", statement="phi(e, de) = -phi(-e, -de)", holds=not regions,
+                         violations=tuple(regions))
 
 
 def _p3_failures(grid: _Grid, axis: str, mode: Mode) -> _Failures:
@@ -237,12 +230,10 @@ def _p3_failures(grid: _Grid, axis: str, mode: Mode) -> _Failures:
         return _scan(grid, corners, mode)
     swapped = _Grid(a=grid.b, b=grid.a, t=grid.t.T, ca=grid.cb, cb=grid.ca)
     flipped = _scan(swapped, corners, mode)
-    return _Failures(
-        labels={(j, i): label for (i, j), label in flipped.labels.items()},
-        e_edges={(j, i) for i, j in flipped.de_edges},
-        de_edges={(j, i) for i, j in flipped.e_edges},
-        points={(j, i) for i, j in flipped.points},
-    )
+    return _Failures(labels={(j, i): label for (i, j), label in flipped.labels.items()},
+                     e_edges={(j, i) for i, j in flipped.de_edges},
+                     de_edges={(j, i) for i, j in flipped.e_edges},
+                     points={(j, i) for i, j in flipped.points})
 
 
 def _bounds(grid: _Grid, axis: str) -> tuple[float, float]:
@@ -268,8 +259,7 @@ def _p3(grid: _Grid, axis: str) -> PropertyCheck:
     bound, smallest = _bounds(grid, axis)
     return PropertyCheck(
         name="P3a" if axis == "e" else "P3b", statement=statement, holds=not regions,
-        violations=tuple(regions), excluded_axis=axis, bound=bound, smallest_bound=smallest,
-    )
+        violations=tuple(regions), excluded_axis=axis, bound=bound, smallest_bound=smallest)
 
 
 def _axis_zeros(grid: _Grid) -> list[Region]:
@@ -299,10 +289,8 @@ def _axis_zeros(grid: _Grid) -> list[Region]:
 
 def _p4(grid: _Grid) -> PropertyCheck:
     regions = _axis_zeros(grid)
-    return PropertyCheck(
-        name="P4", statement="phi(e, 0) = 0  =>  e = 0", holds=not regions,
-        violations=tuple(regions), excluded_axis="e",
-    )
+    return PropertyCheck(name="P4", statement="phi(e, 0) = 0  =>  e = 0", holds=not regions,
+                         violations=tuple(regions), excluded_axis="e")
 
 
 def _sector(grid: _Grid) -> list[Region]:
@@ -329,9 +317,8 @@ def _sector(grid: _Grid) -> list[Region]:
             merged.append((lo, hi, every))
     out = [Region((lo, hi), (0.0, 0.0), every) for lo, hi, every in merged]
     for x in sorted(set(points)):
-        if math.isfinite(x) and x != 0.0 and not any(
-            lo <= x <= hi and every for lo, hi, every in merged
-        ):
+        covered = any(lo <= x <= hi and every for lo, hi, every in merged)
+        if math.isfinite(x) and x != 0.0 and not covered:
             out.append(Region((x, x), (0.0, 0.0), True))
     return out
 
@@ -343,11 +330,9 @@ def check_partition(partition: JointPartition) -> JointReport:
     sector = tuple(_sector(grid))
     strict = tuple(_regions(grid, _p3_failures(grid, "de", "positive")))
     conditions = (
-        StabilityCondition(
-            name="P1", statement="phi(0, 0) = 0",
-            used_for="the origin is an equilibrium of the closed loop, eq. (4)",
-            holds=p1.holds, violations=p1.violations,
-        ),
+        StabilityCondition(name="P1", statement="phi(0, 0) = 0",
+                           used_for="the origin is an equilibrium of the closed loop, eq. (4)",
+                           holds=p1.holds, violations=p1.violations),
         StabilityCondition(
             name="sector",
             statement="e phi(e, 0) > 0 for all e != 0, phi(e, 0) not tending to 0 as |e| -> inf",
@@ -358,13 +343,11 @@ def check_partition(partition: JointPartition) -> JointReport:
         StabilityCondition(
             name="P3b-lower", statement="de [phi(e, de) - phi(e, 0)] >= 0 for all (e, de)",
             used_for="dV/dt <= 0 along the closed loop, eq. (6)",
-            holds=p3b.holds, violations=p3b.violations,
-        ),
+            holds=p3b.holds, violations=p3b.violations),
         StabilityCondition(
             name="P4", statement="phi(e, 0) = 0  =>  e = 0",
             used_for="Krasovskii-LaSalle: the origin is the only invariant set in {de = 0}",
-            holds=p4.holds, violations=p4.violations,
-        ),
+            holds=p4.holds, violations=p4.violations),
         StabilityCondition(
             name="P3b-strict", statement="de [phi(e, de) - phi(e, 0)] > 0 for all de != 0",
             used_for="the paper's identification {dV/dt = 0} = {de = 0}; without it LaSalle "
@@ -375,8 +358,7 @@ def check_partition(partition: JointPartition) -> JointReport:
     properties = {"P1": p1, "P2": p2, "P3a": p3a, "P3b": p3b, "P4": p4}
     return JointReport(
         name=partition.name, properties=MappingProxyType(properties), conditions=conditions,
-        lam=float(p3a.bound or 0.0), gamma=float(p3b.bound or 0.0),
-    )
+        lam=float(p3a.bound or 0.0), gamma=float(p3b.bound or 0.0))
 
 
 def check_bank(bank: SectorialFuzzyBank) -> SectorialReport:

@@ -48,8 +48,7 @@ class Region:
         x = np.asarray(e, dtype=float)
         y = np.asarray(de, dtype=float)
         return np.asarray(
-            (x >= self.e[0]) & (x <= self.e[1]) & (y >= self.de[0]) & (y <= self.de[1])
-        )
+            (x >= self.e[0]) & (x <= self.e[1]) & (y >= self.de[0]) & (y <= self.de[1]))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form; infinite bounds as ``"-inf"`` / ``"inf"``."""
