@@ -31,8 +31,7 @@ __all__ = ["DEFAULT_ACCELERATION_LIMIT", "Excitation", "ExcitationLimits",
 DEFAULT_ACCELERATION_LIMIT = {"rad": 8.0, "m": 2.0}
 #: Samples per period on which candidates are scaled to their limits.
 GRID = 1024
-#: Share of the scale that touches the limits on the grid that a candidate takes (room for
-#: the peaks between grid points).
+#: Share of the scale that touches the limits on the grid that a candidate takes.
 GRID_SHARE = 0.99
 #: Sample period of the final check [s].
 CHECK_STEP = 1e-3
@@ -44,12 +43,11 @@ class ExcitationLimits:
 
     Attributes:
         position_margin: Share of each joint's range kept free at both ends (0 to 0.5).
-        velocity_share: Share of the URDF's velocity limit (or of
-            ``DEFAULT_VELOCITY_LIMIT`` when it gives none), in (0, 1].
+        velocity_share: Share of the URDF's velocity limit (or ``DEFAULT_VELOCITY_LIMIT``),
+            in (0, 1].
         acceleration: Acceleration limit of every rotational joint [rad/s^2] (prismatic
             joints: ``DEFAULT_ACCELERATION_LIMIT["m"]`` [m/s^2] scaled alike).
-        torque_share: Share of the effort limits the nominal model's torques may reach, in
-            (0, 1] (room for the feedback that tracks the motion).
+        torque_share: Share of the effort limits the nominal torques may reach, in (0, 1].
     """
 
     position_margin: float = 0.05
@@ -109,11 +107,6 @@ class FourierExcitation(Trajectory):
         self.omega = 2.0 * math.pi / self.period
         self._l = np.arange(1, self.a.shape[1] + 1)
 
-    @property
-    def harmonics(self) -> int:
-        """Number of harmonics L."""
-        return int(self.a.shape[1])
-
     def __call__(self, t: npt.ArrayLike) -> DesiredMotion:
         tt = np.atleast_1d(np.asarray(t, dtype=float))
         wl = self.omega * self._l
@@ -136,8 +129,7 @@ class Excitation:
 
     Attributes:
         trajectory: The Fourier series.
-        condition: Condition number of the base regressor over one period (samples of
-            :data:`GRID`, every sixteenth).
+        condition: Condition number of the base regressor over one period (64 samples).
         peak_torque_share: Largest nominal torque over its effort limit, per joint.
         limits: What it was kept inside.
     """
@@ -146,15 +138,6 @@ class Excitation:
     condition: float
     peak_torque_share: np.ndarray
     limits: ExcitationLimits = field(default_factory=ExcitationLimits)
-
-
-def _rest_start(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Coefficients with the first harmonic set so that v(0) = 0 and a(0) = 0."""
-    a, b = a.copy(), b.copy()
-    harmonic = np.arange(1, a.shape[1] + 1)
-    a[:, 0] = -a[:, 1:].sum(axis=1)
-    b[:, 0] = -(b[:, 1:] * harmonic[1:]).sum(axis=1)
-    return a, b
 
 
 class _Designer:
@@ -184,7 +167,8 @@ class _Designer:
         a = np.zeros((nv, L))
         b = np.zeros((nv, L))
         a[:, 1:], b[:, 1:] = x[:, 1:L], x[:, L:]
-        a, b = _rest_start(a, b)
+        a[:, 0] = -a[:, 1:].sum(axis=1)  # the first harmonic makes v(0) = a(0) = 0
+        b[:, 0] = -(b[:, 1:] * np.arange(2, L + 1)).sum(axis=1)
         # the series with unit scale on the grid (as FourierExcitation computes it)
         q = self.sin @ (a / self.wl).T - self.cos @ (b / self.wl).T
         v = self.cos @ a.T + self.sin @ b.T
@@ -210,8 +194,7 @@ class _Designer:
         series = self.series(x)
         y = self.regressor(series, self.score_times)
         yb = y[:, self.base.columns]
-        # cond(Y) = sqrt(cond(Y^T Y)): the Gram's eigenvalues cost a fraction of an SVD,
-        # and conditions up to 1e7 keep their digits
+        # cond(Y) = sqrt(cond(Y^T Y)), from the Gram's eigenvalues (cheaper than an SVD)
         w = np.linalg.eigvalsh(yb.T @ yb)
         if w[0] <= 1e-14 * w[-1]:
             return 1e3

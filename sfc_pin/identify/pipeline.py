@@ -44,18 +44,18 @@ class Identification:
     """An identified robot.
 
     Attributes:
-        robot: The nominal robot (its URDF is what the identified one is written over).
+        robot: The nominal robot (whose URDF the identified one is written over).
         layout: Names and places of the full parameters.
         base: The base parameters and how they were found.
         fit: The weighted least-squares fit of the base parameters.
         consistent: The physically consistent full parameters.
         nominal: The URDF's full parameters (its friction, zero offsets).
-        excitation: The excitation the fit's data follow (None for a log).
-        held_out: The held-out excitation (None for a log).
+        excitation: The excitations of the fitted and held-out data (None for a log).
+        held_out: See ``excitation``.
         validation: Torque prediction on held-out data.
         duration: Length of the fitted data [s].
         samples: Fitting samples after decimation.
-        truth: The truth's full parameters, when the data came from one; else None.
+        truth: The truth's full parameters when the data came from one, else None.
         seconds: Wall time of each step [s].
     """
 
@@ -86,9 +86,8 @@ class Identification:
         return Friction(tuple(p[self.layout.viscous]), coulomb, coulomb, coulomb)
 
     def base_error(self) -> np.ndarray | None:
-        """Relative error of the fitted base parameters against the truth's, per base
-        parameter, ``|beta - beta_true| / max(|beta_true|, 1e-3 max |beta_true|)``; None
-        without a truth."""
+        """Per base parameter ``|beta - beta_true| / max(|beta_true|, 1e-3 max |beta_true|)``;
+        None without a truth."""
         if self.truth is None:
             return None
         true = self.base.of(self.truth)
@@ -108,17 +107,13 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
 
     Args:
         robot: The nominal robot: a loaded :class:`Robot`, a URDF path or a robot name.
-        truth: A URDF of the same joints to take data on (closed loop, or exact with
-            ``measurement.exact``); give it or ``log``.
-        log: A recording (NPZ of ``track --npz``, or a CSV ``t, q_<joint>..., tau_<joint>...``).
-        validation_log: A held-out recording for ``log``; without it the last quarter of
-            ``log`` is held out.
-        held_torques: The logs' torques are held over each sample period (commanded ones,
-            what the package's simulations record); False: measured at their sample times
-            (a torque sensor's).
-        measurement: How data are taken on ``truth`` (default: closed loop, ``ctc``, exact
-            measurements).
-        duration: Length of the data on ``truth`` [s] (the held-out run is as long).
+        truth: A URDF of the same joints to take data on; give it or ``log``.
+        log: A recording (:func:`~sfc_pin.identify.recording.read_log`).
+        validation_log: A held-out recording for ``log`` (default its last quarter).
+        held_torques: The logs' torques are held over each sample period (commanded);
+            False: measured at their sample times (a torque sensor's).
+        measurement: How data are taken on ``truth`` (default :class:`Measurement`).
+        duration: Length of the data on ``truth`` [s], and of the held-out run.
         period: Period of the excitation [s].
         harmonics: Harmonics of the excitation per joint.
         seed: Seed of the excitation (the held-out one has ``seed + 1``) and of the noise.
@@ -128,11 +123,11 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
         lock: Joints locked when ``robot`` is loaded here (None: its default locks).
         fixed_base: Weld a floating root to the world when ``robot`` is loaded here.
         step: Called with each step's name as it starts.
-        progress: Called as each closed-loop run on ``truth`` goes
-            (:func:`sfc_pin.simulation.simulator.simulate`'s).
+        progress: Called as each closed-loop run on ``truth`` goes.
 
     Raises:
-        SettingsError: neither or both of ``truth`` and ``log``.
+        SettingsError: neither or both of ``truth`` and ``log``, or a validation log
+            without a log.
         RobotError: a truth whose joints are not the robot's.
     """
     from sfc_pin.model.loading import load_robot
@@ -175,7 +170,6 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
             excitation = design_excitation(nominal_robot, base, period=period,
                                            harmonics=harmonics, seed=seed, restarts=restarts,
                                            evaluations=evaluations)
-            # held out: another seed, one optimisation (it need not be the best excitation)
             held_out = design_excitation(nominal_robot, base, period=period,
                                          harmonics=harmonics, seed=seed + 1, restarts=1,
                                          evaluations=max(1, evaluations // 2))

@@ -29,8 +29,8 @@ class Recording:
         torques: Joint torques [N m] or [N], shape (T, nv).
         velocities: Joint velocities [rad/s] or [m/s], shape (T, nv), or None.
         joint_names: The joints, in column order.
-        held: Whether each torque is held over its sample period (a commanded torque, as the
-            simulations record) rather than measured at its sample time.
+        held: Whether each torque is held over its sample period (commanded) rather than
+            measured at its sample time.
     """
 
     t: np.ndarray
@@ -79,16 +79,15 @@ class Recording:
     def split(self, share: float) -> tuple[Recording, Recording]:
         """The first ``share`` of the samples and the rest."""
         k = round(share * self.t.size)
-        parts = []
-        for sl in (slice(0, k), slice(k, None)):
-            parts.append(Recording(self.t[sl], self.positions[sl], self.torques[sl],
-                                   None if self.velocities is None else self.velocities[sl],
-                                   self.joint_names, self.held))
-        return parts[0], parts[1]
+        head, tail = (Recording(self.t[sl], self.positions[sl], self.torques[sl],
+                                None if self.velocities is None else self.velocities[sl],
+                                self.joint_names, self.held)
+                      for sl in (slice(0, k), slice(k, None)))
+        return head, tail
 
 
-def _columns(names: tuple[str, ...], header: list[str], robot: Robot,
-             prefixes: tuple[str, ...], path: str, required: bool) -> list[int] | None:
+def _columns(names: tuple[str, ...], robot: Robot, prefixes: tuple[str, ...], path: str,
+             required: bool) -> list[int] | None:
     out = []
     for joint in robot.joint_names:
         index = next((names.index(f"{p}{joint}") for p in prefixes if f"{p}{joint}" in names),
@@ -130,9 +129,9 @@ def read_log(path: str | os.PathLike[str], robot: Robot, *, held: bool = True) -
     if "t" not in names:
         raise SettingsError(f"{text}: no column t; a log's header names t, q_<joint>, "
                           "tau_<joint>", field="log", value=text)
-    q = _columns(names, header, robot, ("q_", "positions_"), text, True)
-    tau = _columns(names, header, robot, ("tau_",), text, True)
-    v = _columns(names, header, robot, ("v_",), text, False)
+    q = _columns(names, robot, ("q_", "positions_"), text, True)
+    tau = _columns(names, robot, ("tau_",), text, True)
+    v = _columns(names, robot, ("v_",), text, False)
     assert q is not None and tau is not None
     return Recording(data[:, names.index("t")], data[:, q], data[:, tau],
                      None if v is None else data[:, v], robot.joint_names, held)

@@ -30,27 +30,22 @@ def report(result: Identification) -> dict[str, Any]:
     index = {name: k for k, name in enumerate(result.base.names)}
     std = fit.std
 
-    def joint_values(part: slice) -> dict[str, float]:
-        return dict(zip(lay.joints, map(float, p[part]), strict=True))
+    def per_joint(values: np.ndarray) -> dict[str, float]:
+        return dict(zip(lay.joints, map(float, values), strict=True))
 
     def joint_std(kind: str) -> dict[str, float | None]:
-        out: dict[str, float | None] = {}
-        for j in lay.joints:
-            k = index.get(f"{j}.{kind}")
-            out[j] = None if k is None else float(std[k])
-        return out
+        keys = {j: index.get(f"{j}.{kind}") for j in lay.joints}
+        return {j: None if k is None else float(std[k]) for j, k in keys.items()}
 
     validation = result.validation
     record: dict[str, Any] = {
         "robot": result.robot.name, "joints": list(lay.joints),
         "units": {"torque": "N m (N on a prismatic joint)", "viscous": "N m s/rad",
                   "coulomb": "N m", "mass": "kg", "length": "m", "inertia": "kg m^2"},
-        "parameters": {"links": _links(result), "viscous": joint_values(lay.viscous),
-                       "coulomb": joint_values(lay.coulomb),
-                       "offset": joint_values(lay.offset)},
-        "standard_deviations": {"viscous": joint_std("viscous"),
-                                "coulomb": joint_std("coulomb"),
-                                "offset": joint_std("offset")},
+        "parameters": {"links": _links(result), "viscous": per_joint(p[lay.viscous]),
+                       "coulomb": per_joint(p[lay.coulomb]), "offset": per_joint(p[lay.offset])},
+        "standard_deviations": {kind: joint_std(kind)
+                                for kind in ("viscous", "coulomb", "offset")},
         "base_parameters": {
             "count": result.base.count, "method": result.base.method,
             "rank_tolerance": result.base.tolerance, "names": list(result.base.names),
@@ -58,8 +53,7 @@ def report(result: Identification) -> dict[str, Any]:
             "consistent_values": result.base.of(p).tolist()},
         "fit": {"condition_number": fit.condition, "rows": fit.rows,
                 "samples": result.samples, "duration_s": result.duration,
-                "joint_residual_std": dict(zip(lay.joints, map(float, fit.joint_std),
-                                               strict=True))},
+                "joint_residual_std": per_joint(fit.joint_std)},
         "physical_consistency": {
             "method": "log-Cholesky parameters of every body (pseudo-inertia positive "
                       "definite) by scipy.optimize.least_squares on the base parameters' "
@@ -72,19 +66,9 @@ def report(result: Identification) -> dict[str, Any]:
             else "the validation log, or the last quarter of the log",
             "compared": "measured torques low-passed as the positions are, where the joint "
                         "slides",
-            "rms_torque": dict(zip(lay.joints, map(float, validation.rms_torque),
-                                   strict=True)),
-            "nominal_rms_torque": dict(zip(lay.joints,
-                                           map(float, validation.nominal_rms_torque),
-                                           strict=True)),
-            "relative_rms_torque": dict(zip(lay.joints,
-                                            map(float, validation.relative_rms_torque),
-                                            strict=True)),
-            "nominal_relative_rms_torque": dict(zip(
-                lay.joints, map(float, validation.nominal_relative_rms_torque),
-                strict=True)),
-            "unfiltered_rms_torque": dict(zip(
-                lay.joints, map(float, validation.unfiltered_rms_torque), strict=True))},
+            **{name: per_joint(getattr(validation, name))
+               for name in ("rms_torque", "nominal_rms_torque", "relative_rms_torque",
+                            "nominal_relative_rms_torque", "unfiltered_rms_torque")}},
         "seconds": result.seconds,
     }
     if result.excitation is not None:

@@ -104,9 +104,8 @@ def urdf_with_parameters(robot: Robot, parameters: npt.ArrayLike) -> str:
     for name, joint in joints.items():
         if joint.get("type") in MOVING and name not in moving:
             joint.set("type", "fixed")  # a locked joint, at zero
-            for tag in ("mimic",):
-                for element in joint.findall(tag):
-                    joint.remove(element)
+            for element in joint.findall("mimic"):
+                joint.remove(element)
     for i, name in enumerate(robot.joint_names):
         found = joints.get(name)
         child = None if found is None else found.find("child")
