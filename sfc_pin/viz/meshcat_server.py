@@ -71,17 +71,9 @@ def _stop_process(proc: subprocess.Popen[bytes] | None, timeout: float = STOP_TI
 
 
 def _stop_all_servers() -> None:
-    """Stop every server still running."""
+    """Stop every server still running; registered with atexit by the first server."""
     for server in list(_SERVERS):
         server.close()
-
-
-def _watch_exit() -> None:
-    """Stop the servers still running at interpreter exit."""
-    global _atexit_registered
-    if not _atexit_registered:
-        atexit.register(_stop_all_servers)
-        _atexit_registered = True
 
 
 def _die_with_parent(parent: int) -> Any:
@@ -106,10 +98,9 @@ def _spawn_server() -> tuple[subprocess.Popen[bytes], str]:
     returns the process and its zmq address."""
     from meshcat.servers.zmqserver import match_zmq_url
 
-    env = dict(os.environ)
     proc = subprocess.Popen([sys.executable, "-u", "-m", "meshcat.servers.zmqserver"],
                             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, env=env, start_new_session=True,
+                            stderr=subprocess.PIPE, start_new_session=True,
                             preexec_fn=_die_with_parent(os.getpid()))
     assert proc.stdout is not None
     try:
@@ -204,6 +195,7 @@ def start_meshcat() -> MeshcatServer:
 
     Use it as a context manager, or call ``close()``: the server is a separate process.
     """
+    global _atexit_registered
     mods = meshcat_modules()
     proc, zmq_url = _spawn_server()
     try:
@@ -216,5 +208,7 @@ def start_meshcat() -> MeshcatServer:
     server = MeshcatServer(vis)
     with _lock:
         _SERVERS.add(server)
-        _watch_exit()
+        if not _atexit_registered:
+            atexit.register(_stop_all_servers)
+            _atexit_registered = True
     return server

@@ -259,10 +259,6 @@ def plot_lyapunov(results: Sequence[SimulationResult], lyapunov: LyapunovFunctio
     return save_figure(fig, path, caption)
 
 
-def _window_label(start: float, settled: bool) -> str:
-    return f"t >= {start:g} s" + (" (settled: second half)" if settled else "")
-
-
 def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = None,
                     transient: float = 2.0, *, settled_from: float | None = None,
                     title: str = "") -> Any:
@@ -292,7 +288,7 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = Non
         ax = axes[0][i]
         top = 0.0
         for start, is_settled, color, offset in windows:
-            window = _window_label(start, is_settled)
+            window = f"t >= {start:g} s" + (" (settled: second half)" if is_settled else "")
             rms = np.array([m.rms_error[i] * scale[i] for m in metrics[start]])
             peak = np.array([m.max_error[i] * scale[i] for m in metrics[start]])
             y = rows + offset
@@ -402,8 +398,7 @@ def plot_tracking(result: SimulationResult, path: FigurePath = None,
         ax_t.set_ylabel(f"torque [{_effort_unit(result, i)}]", fontsize=8)
         for ax in (ax_q, ax_e, ax_t):
             ax.grid(alpha=0.3)
-        if row == 0:
-            for ax in (ax_q, ax_e, ax_t):
+            if row == 0:
                 ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.02), ncol=2,
                           borderaxespad=0.0, frameon=False)
     for ax in axes[-1]:

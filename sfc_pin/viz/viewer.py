@@ -14,7 +14,6 @@ import html
 import os
 import secrets
 import time
-from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -176,7 +175,7 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
     tip = tip_frame(robot) if frame is None else frame
     caption = caption_text(robot.name, controller, payload)
     legend = "\n".join(
-        f'<li><span class="sfc-swatch sfc-{kind}" style="--c: {_css(colour)}"></span>'
+        f'<li><span class="sfc-swatch sfc-{kind}" style="--c: #{hex_colour(colour):06x}"></span>'
         f"{html.escape(text)}</li>" for kind, text, colour in legend_entries(tip, qg is not None))
     urls = ",\n".join(
         '"data:application/octet-binary;base64,'
@@ -185,10 +184,6 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
                         duration=f"{ta[-1] - ta[0]:.2f}", t0=repr(float(ta[0])),
                         start=f"{ta[0]:.2f}", legend=legend, viewer_js=_viewer_js(),
                         commands=urls)
-
-
-def _css(rgb: Sequence[float]) -> str:
-    return f"#{hex_colour(rgb):06x}"
 
 
 @functools.cache
