@@ -12,11 +12,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = [
-    "CampaignError", "FrameNotFound", "MissingDependencyError", "OutputError", "PartitionError",
-    "RobotError", "RobotFileNotFoundError", "SettingsError", "SfcPinError", "SimulationError",
-    "TrajectoryError", "UnknownNameError", "ViewerError",
-]
+__all__ = ["CampaignError", "FrameNotFound", "MissingDependencyError", "OutputError",
+           "PartitionError", "RobotError", "RobotFileNotFoundError", "SettingsError", "SfcPinError",
+           "SimulationError", "TrajectoryError", "UnknownNameError", "ViewerError"]
 
 
 class SfcPinError(Exception):

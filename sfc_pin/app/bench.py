@@ -1,16 +1,10 @@
 """Benchmarks behind ``sfc-pin bench``: ratios to baselines measured in the same run.
 
-- ``speedup_vs_simpful``: one joint's fuzzy evaluation against simpful's Sugeno inference on
-  the same rule base and inputs;
-- ``*_step_us`` and ``*_step_ratio_vs_rnea``: the controller step ``torque(q, v, q_d, v_d,
-  a_d)`` against one bare ``pin.rnea`` on the same model;
-- ``sim_realtime_factor`` and ``sim_floor_ratio``: the paper's reference run against a bare
-  loop making the same Pinocchio calls (``rnea``, ``aba``, ``computeMinverse`` for the steps
-  that resolved stick/slip, and ``difference`` where the run makes it: with the NumPy
-  references; the compiled closed loop takes ``q_d - q``) on the same model;
-- ``scaling``: the controller step on generated serial chains of 2 to 64 joints.
-
-Each timing is repeated; the median and the minimum are reported (times in [us] or [s]).
+One joint's fuzzy evaluation against simpful's Sugeno inference on the same rules and inputs,
+the controller step against one bare ``pin.rnea``, the paper's reference run against a bare
+loop making the same Pinocchio calls (docs/performance.md), and the step on generated serial
+chains of 2 to 64 joints. Each timing is repeated; the median and the minimum are reported
+(times in [us] or [s]).
 """
 
 from __future__ import annotations
@@ -42,11 +36,9 @@ from sfc_pin.model.trajectory import paper_trajectory
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
-__all__ = [
-    "CHAIN_SIZES", "GOALS", "PLANT_CALLS", "Timing", "chain_urdf", "controller_step",
-    "format_table", "run_benchmarks", "scaling", "simpful_speedup", "simulation", "time_against",
-    "time_call"
-]
+__all__ = ["CHAIN_SIZES", "GOALS", "PLANT_CALLS", "Timing", "chain_urdf", "controller_step",
+           "format_table", "run_benchmarks", "scaling", "simpful_speedup", "simulation",
+           "time_against", "time_call"]
 
 #: The Pinocchio functions whose calls the native plant counts in its stats.
 PLANT_CALLS = ("aba", "computeMinverse")

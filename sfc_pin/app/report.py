@@ -39,10 +39,9 @@ def metrics_table(results: Sequence[SimulationResult], transient: float | None =
     for result in results:
         m = result.metrics(transient)
         for i, name in enumerate(result.joint_names):
-            scale, unit = (180 / np.pi, "deg") if result.units[i] == "rad" else (1.0, "m")
-            lim = m.torque_limit[i]
-            torque_unit = "N m" if result.units[i] == "rad" else "N"
-            rel = m.relative_rms_error[i]
+            scale, unit, torque_unit = ((180 / np.pi, "deg", "N m") if result.units[i] == "rad"
+                                        else (1.0, "m", "N"))
+            lim, rel = m.torque_limit[i], m.relative_rms_error[i]
             lines.append(f"{result.controller:{label}s}{name:{joint}s}"
                          f"{_cell(m.rms_error[i] * scale, 11)} {unit:3s}"
                          f"{(_cell(rel, 10) if np.isfinite(rel) else '         -')}"

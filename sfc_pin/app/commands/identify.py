@@ -150,9 +150,8 @@ def run(args: argparse.Namespace) -> int:
         raise SettingsError(f"--torque-noise: expected a standard deviation >= 0 [N m], got "
                             f"{args.torque_noise}", field="torque_noise")
     measurement = _measurement(args)
-    out = output_set(args.out, plot=not args.no_plot,
-                     excitation=args.truth is not None)  # checked before the work
-
+    # checked before the work
+    out = output_set(args.out, plot=not args.no_plot, excitation=args.truth is not None)
     live = not args.quiet and sys.stderr.isatty()  # a progress line only on a terminal
 
     def step(name: str) -> None:
@@ -162,10 +161,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = identify(args.robot, truth=args.truth, log=args.log,
                           validation_log=args.validate, held_torques=not args.sampled_torques,
-                          measurement=measurement,
-                          duration=args.duration, period=args.period,
-                          harmonics=args.harmonics, seed=args.seed,
-                          evaluations=args.evaluations,
+                          measurement=measurement, duration=args.duration, period=args.period,
+                          harmonics=args.harmonics, seed=args.seed, evaluations=args.evaluations,
                           processing=ProcessingSettings(cutoff_hz=args.cutoff),
                           lock=None if args.lock is None else tuple(args.lock),
                           fixed_base=args.fixed_base, step=step,
