@@ -32,17 +32,15 @@ class SampleFactors:
         delay: Measurement delay [samples].
         payload_schedule: Payload events ``T:KG[,T:KG...]`` at the tip frame; None for none.
         model: The controllers' model (a robot name or an absolute URDF path) when the
-            campaign varies it; None for the robot's own (its entry's ``model``, or itself).
+            campaign varies it; None for the robot's own.
         extra_friction: Friction the model does not know on every joint, ``C,V`` (Coulomb
-            [N m], viscous [N m s/rad]; :func:`~sfc_pin.campaign.spec.friction_text`).
+            [N m], viscous [N m s/rad]).
         jitter: Largest delay of a sample's torque [s].
         drop_rate: Probability that a sample's torque is missed.
         velocity_estimator: The encoder's velocity estimator; None for ideal sensing.
-        actuator_seed: Seed of the jitter's and the drops' draws (an integer >= 0), from
-            (seed, robot, sample) like the factors: every controller of a sample misses the
-            same samples.
-        varied: The varied fields of the run that are not named factors, (name, value) in
-            the campaign's order.
+        actuator_seed: Seed (>= 0) of the jitter's and the drops' draws, the same for
+            every controller of a sample.
+        varied: The varied fields of the run that are not named factors, (name, value).
     """
 
     payload: float

@@ -222,8 +222,6 @@ def failed_row(spec: CampaignSpec, key: RunKey, message: str,
         return row
 
 
-# --- process pool -----------------------------------------------------------------------
-
 def _pool_worker_start(contexts: dict[Any, Any]) -> None:
     """A pool worker's set-up: its signals, and the robots prepared by the caller."""
     worker_signals()
@@ -356,8 +354,6 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int) 
         for lane in lanes:
             lane.stop()
 
-
-# --- Dask ---------------------------------------------------------------------------------
 
 def _probe_scheduler(address: str, timeout: float) -> None:
     """Connect to ``address`` (``tcp://HOST:PORT``) and read the first frame header a Dask

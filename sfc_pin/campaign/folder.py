@@ -120,7 +120,7 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
                                check_row=row_check(spec), columns=columns(spec.varied_fields))
             pending = [k for k in keys if k.run_id not in store.done]
             kept = len(keys) - len(pending)
-            report = progress if progress is not None else _no_progress
+            report = progress if progress is not None else lambda done, total: None
             try:
                 report(kept, len(keys))
 
@@ -140,10 +140,6 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
         raise
     lock.release()
     return outcome
-
-
-def _no_progress(done: int, total: int) -> None:
-    """No progress report."""
 
 
 def _finish(spec: CampaignSpec, folder: Path, repaired: bool, kept: int,

@@ -70,9 +70,8 @@ def model_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[str | None, ...
 
 
 def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
-    """Every robot of ``spec`` prepared (with each of its models, for each controller and
-    each sensing whose default design differs), by key: what an engine ships to workers
-    that did not inherit them (plain picklable data, a few hundred kB per robot)."""
+    """Every robot of ``spec`` prepared (each model, controller and sensing), by key: what an
+    engine ships to its workers (picklable, a few hundred kB per robot)."""
     return {context_key(_context_spec(spec, *level)): robot_context(spec, *level)
             for level in _context_levels(spec)}
 
@@ -96,8 +95,7 @@ Sensing = tuple[int | None, str | None]
 def sensing_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[Sensing, ...]:
     """The sensings the samples of ``entry`` may have (the ``encoder`` and
     ``velocity_estimator`` factors' levels, else the run's; an encoder's estimator its
-    default when neither gives one): the default design is told the sensor's noise, as
-    ``track`` tells it."""
+    default when neither gives one), each of which the default design is told."""
     from sfc_pin.simulation.sensing import DEFAULT_VELOCITY_ESTIMATOR
 
     encoder, estimator = spec.factor("encoder"), spec.factor("velocity_estimator")
@@ -129,10 +127,9 @@ def robot_context(spec: CampaignSpec, entry: RobotEntry,
                   controller: str | None = None,
                   sensing: Sensing = (None, None)) -> RobotContext:
     """The prepared robot of ``entry`` (with the controllers' ``model``, default the
-    entry's) for ``controller`` (default the first: the default design a law gets depends
-    on whether it estimates the payload, :func:`sfc_pin.runs.prepare.design_payload`) and
-    the sample's ``sensing`` (the design is told its noise; default ideal), computed once
-    per process (workers are given them, :func:`adopt_contexts`)."""
+    entry's) for ``controller`` (default the first: :func:`sfc_pin.runs.prepare.design_payload`)
+    and the sample's ``sensing`` (default ideal), computed once per process
+    (:func:`adopt_contexts`)."""
     run = _context_spec(spec, entry, model, controller, sensing)
     key = context_key(run)
     context = _CONTEXTS.get(key)
@@ -143,9 +140,8 @@ def robot_context(spec: CampaignSpec, entry: RobotEntry,
 
 
 def check_campaign(spec: CampaignSpec) -> None:
-    """Refuse, before anything runs, what the robots cannot do (the file's names are
-    checked as it is read): robots that do not load, trajectories or banks that do not
-    fit. Prepares every robot (cached)."""
+    """Refuse, before anything runs, robots that do not load and trajectories or banks that
+    do not fit; warn of keys that change nothing. Prepares every robot (cached)."""
     for level in _context_levels(spec):
         build(_context_spec(spec, *level), robot_context(spec, *level))
     for message in meaningless_keys(spec):
@@ -159,9 +155,8 @@ class CampaignWarning(UserWarning):
 def meaningless_keys(spec: CampaignSpec) -> list[str]:
     """One sentence per key or factor of ``spec`` that changes nothing: a ``design_payload``
     when no controller runs a fuzzy bank, a ``velocity_estimator`` factor when no sample has
-    an encoder, a ``friction_scale`` factor or
-    ``compensate_friction`` on a robot whose URDF (or model's) has no friction. Needs the
-    robots prepared (:func:`check_campaign`)."""
+    an encoder, a ``friction_scale`` factor or ``compensate_friction`` on a robot whose URDF
+    (or model's) has no friction. Needs the robots prepared (:func:`check_campaign`)."""
     out = []
     if any(e.run["design_payload"] is not None for e in spec.robots) and \
             all(c in BANKLESS_LAWS for c in spec.controllers):

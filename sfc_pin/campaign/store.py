@@ -314,22 +314,17 @@ def _recover(runs: Path, columns: tuple[str, ...], planned: Collection[str],
         if len(fields) != len(columns) or fields[0] not in planned or fields[0] in done:
             raise CampaignError(f"--resume: {runs} line {number} is not a row of this "
                                 f"campaign: {line.strip()[:80]!r}", field="out")
-        why = _why_not(dict(zip(columns, fields, strict=True)), check_row)
+        try:
+            row = CampaignRow.from_csv(dict(zip(columns, fields, strict=True)))
+        except CampaignError as exc:
+            why: str | None = str(exc)
+        else:
+            why = None if check_row is None else check_row(row)
         if why is not None:
             raise CampaignError(f"--resume: {runs} line {number} is not the row of run "
                                 f"{fields[0]!r}: {why}", field="out")
         done.add(fields[0])
     return done, repaired
-
-
-def _why_not(cells: dict[str, str], check_row: RowCheck | None) -> str | None:
-    """Why ``cells`` are not a row of their run: a cell that does not read, or what
-    ``check_row`` says of the row; None when they are."""
-    try:
-        row = CampaignRow.from_csv(cells)
-    except CampaignError as exc:
-        return str(exc)
-    return None if check_row is None else check_row(row)
 
 
 def read_rows(path: str | os.PathLike[str]) -> list[CampaignRow]:
