@@ -96,12 +96,10 @@ def base_parameters(robot: Robot, seed: int = 0,
     k = scipy.linalg.solve_triangular(r[:rank, :rank], r[:rank, rank:])
     k = k / scale[columns][:, None] * scale[dependent][None, :]
     k[np.abs(k) < 1e-12 * max(1.0, float(np.abs(k).max(initial=0.0)))] = 0.0
-    names = []
-    for i, col in enumerate(columns):
-        extra = " + ..." if np.any(k[i] != 0) else ""
-        names.append(layout.names[col] + extra)
+    names = tuple(layout.names[col] + (" + ..." if np.any(k[i] != 0) else "")
+                  for i, col in enumerate(columns))
     return BaseParameters(
-        columns=columns, dependent=dependent, combination=k, names=tuple(names),
+        columns=columns, dependent=dependent, combination=k, names=names,
         tolerance=tolerance,
         method=(f"QR with column pivoting of the regressor stacked over {samples} random "
                 f"states (columns scaled to unit norm, those below {ZERO_COLUMN:g} of the "

@@ -62,22 +62,22 @@ def fit_base(y_base: npt.ArrayLike, tau: npt.ArrayLike, sliding: npt.ArrayLike,
     if y.shape[0] < y.shape[1]:
         raise SettingsError(f"{y.shape[0]} torque rows for {y.shape[1]} base parameters: "
                             "record a longer or richer motion", field="tau", value=y.shape[0])
+
+    def joint_rms(residual: np.ndarray) -> np.ndarray:
+        return np.array([np.sqrt(np.mean(residual[joint == i] ** 2)) if np.any(joint == i)
+                         else 0.0 for i in range(nv)])
+
     beta = np.linalg.lstsq(y, t, rcond=None)[0]
-    residual = t - y @ beta
-    sigma = np.array([np.sqrt(np.mean(residual[joint == i] ** 2)) if np.any(joint == i)
-                      else 0.0 for i in range(nv)])
     floor = 1e-9 * max(float(np.sqrt(np.mean(t**2))), 1e-300)
-    sigma = np.maximum(sigma, floor)
+    sigma = np.maximum(joint_rms(t - y @ beta), floor)
     w = 1.0 / sigma[joint]
     yw = y * w[:, None]
     beta = np.linalg.lstsq(yw, t * w, rcond=None)[0]
     residual = t - y @ beta
     dof = max(y.shape[0] - y.shape[1], 1)
-    # the weights are estimates: scale the covariance by the weighted residual's variance
     scale = float(np.sum((residual * w) ** 2) / dof)
     _u, s, vt = np.linalg.svd(yw, full_matrices=False)
     covariance = (vt.T / s**2) @ vt * scale
-    joint_std = np.array([np.sqrt(np.mean(residual[joint == i] ** 2)) if np.any(joint == i)
-                          else 0.0 for i in range(nv)])
     return BaseFit(beta=beta, covariance=covariance, std=np.sqrt(np.diag(covariance)),
-                   joint_std=joint_std, rows=int(y.shape[0]), condition=float(s[0] / s[-1]))
+                   joint_std=joint_rms(residual), rows=int(y.shape[0]),
+                   condition=float(s[0] / s[-1]))

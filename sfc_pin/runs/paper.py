@@ -44,12 +44,11 @@ class ExperimentOutcome:
     """Every law's run of the reference experiment.
 
     Attributes:
-        outcomes: Each law's run and verdict, keyed as :data:`CONTROLLERS`: the same
-            :class:`sfc_pin.runs.execute.RunOutcome` that ``track`` reports, over
-            ``t >= TRANSIENT`` against the default tolerance.
+        outcomes: Each law's :class:`~sfc_pin.runs.execute.RunOutcome` (over
+            ``t >= TRANSIENT``), keyed as :data:`CONTROLLERS`.
         search: The computed-torque gain search.
-        ideal_sfc: The SFC on the ideal closed loop (nominal plant without friction, no
-            torque clipping, exact measurement): where V of eq. (5) applies.
+        ideal_sfc: The SFC on the ideal closed loop (no friction, clipping or sensor
+            error): where V of eq. (5) applies.
         wall_time: Wall-clock time of the whole experiment, search included [s].
     """
 
@@ -89,11 +88,6 @@ class ExperimentOutcome:
         return self.outcomes["sfc"].context.bank
 
     @property
-    def imperfections(self) -> Imperfections:
-        """What the plant and the measurement differed by."""
-        return self.outcomes["sfc"].spec.imperfections
-
-    @property
     def sfc(self) -> SimulationResult:
         """The sectorial fuzzy controller's run."""
         return self.runs["sfc"]
@@ -107,11 +101,6 @@ class ExperimentOutcome:
     def kp(self) -> np.ndarray:
         """Searched computed-torque position gains [1/s^2]."""
         return self.search.kp
-
-    @property
-    def kv(self) -> np.ndarray:
-        """Searched computed-torque velocity gains [1/s]."""
-        return self.search.kv
 
     @property
     def settled_from(self) -> float:
@@ -130,11 +119,9 @@ class ExperimentOutcome:
         return self.runs[name].metrics(self.settled_from)
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON summary. Per law, the record ``track --json`` writes
-        (:meth:`RunOutcome.to_dict`: the run's spec, SI metrics over t >= 2 s, verdict,
-        design or gains), with the errors also in degrees, the settled window's and the
-        gains kp [1/s^2] and kv [1/s] where there are; then the experiment's window, timing,
-        gain search and imperfections."""
+        """The JSON summary: per law the record ``track --json`` writes, with the errors in
+        [deg] over both windows and the gains kp [1/s^2], kv [1/s] where there are; then the
+        windows, timing, gain search and imperfections."""
         deg = np.ones(self.sfc.error.shape[1], dtype=bool)
         out: dict[str, Any] = {}
         gains = self.gains
@@ -186,9 +173,7 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
                    bank="paper", plant=plant, imperfections=imp, duration=duration, dt=dt,
                    transient=TRANSIENT if TRANSIENT < duration else None)
     context = prepare(base)
-    robot, trajectory = context.robot, context.trajectory
     built = build(base, context)
-    settings = base.settings
     outcomes: dict[str, RunOutcome] = {}
 
     def run(name: str, spec: RunSpec) -> None:
@@ -196,9 +181,9 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
                                  progress=progress if name == "sfc" else None)
 
     run("sfc", base)
-    search = search_ctc_gains(robot, built.plant, trajectory, settings, transient=TRANSIENT,
-                              budget=budget, sensor=built.sensor, actuator=built.actuator,
-                              q0=built.q0, events=built.events)
+    search = search_ctc_gains(context.robot, built.plant, context.trajectory, base.settings,
+                              transient=TRANSIENT, budget=budget, sensor=built.sensor,
+                              actuator=built.actuator, q0=built.q0, events=built.events)
     for name, kp, kv in (("ctc", search.kp, search.kv),
                          ("ctc-critical", search.critical_kp, search.critical_kv)):
         run(name, base.with_changes(controller="ctc", kp=tuple(kp), kv=tuple(kv)))
