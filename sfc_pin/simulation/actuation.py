@@ -1,21 +1,9 @@
-"""How each sample's torque reaches the robot: late, or not at all.
+"""How each sample's torque reaches the robot: late (jitter), or not at all (drops).
 
-The simulator holds each sample's torque over its period (zero-order hold). A real torque
-interface applies a command some time after its sample and now and then misses one; an
-:class:`Actuator` passed to :func:`sfc_pin.simulation.simulator.simulate` does both:
-
-- **jitter** ``S`` [s], ``0 <= S < dt``: the torque of sample k takes effect ``d_k`` after
-  the sample, ``d_k`` uniform in ``[0, S]``; over ``[t_k, t_k + d_k)`` the plant integrates
-  the torque applied before, over ``[t_k + d_k, t_k + dt)`` the new one;
-- **drop rate** ``P``, ``0 <= P < 1``: sample k is missed with probability P, and the robot
-  keeps the torque it applied before (zero before the first applied sample) over the whole
-  period; the controller does not know.
-
-Both are seeded and drawn independently, one number per sample whether it is used or not:
-``numpy.random.default_rng((seed, 1))`` draws the uniform ``u_k`` of the drops (sample k is
-missed when ``u_k < P``) and ``numpy.random.default_rng((seed, 2))`` the uniform ``w_k`` of
-the delays (``d_k = S w_k``). So the missed samples do not depend on the jitter, nor the
-delays on the drop rate.
+Sample k's torque takes effect ``S w_k`` [s] after the sample (the torque before is held
+until then), or with probability P it is missed (the torque before, zero at first, is kept);
+``w_k`` and the drops' ``u_k`` come from ``default_rng((seed, 2))`` and ``((seed, 1))``, one
+uniform number per sample each. See docs/simulation.md.
 """
 
 from __future__ import annotations
@@ -26,6 +14,7 @@ import numpy as np
 
 from sfc_pin.errors import SettingsError
 from sfc_pin.simulation.plant import Plant
+from sfc_pin.values import integer
 
 __all__ = ["DRAW_BLOCK", "Actuator", "check_jitter"]
 
@@ -57,7 +46,7 @@ class Actuator:
         jitter: Largest delay S [s] of a sample's torque, >= 0 and below the sample period
             (checked by :meth:`reset`).
         drop_rate: Probability P that a sample is missed, in [0, 1).
-        seed: Seed of the two random streams (the module docstring), an integer >= 0.
+        seed: Seed of the two random streams, an integer >= 0.
 
     Attributes:
         dropped: Samples missed since the last :meth:`reset`.
@@ -66,10 +55,7 @@ class Actuator:
     def __init__(self, jitter: float = 0.0, drop_rate: float = 0.0, seed: int = 0) -> None:
         self.jitter = _checked("jitter [s]", "jitter", jitter, np.inf, "the sample period")
         self.drop_rate = _checked("drop rate", "drop_rate", drop_rate, 1.0, "1")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise SettingsError(f"seed: expected an integer >= 0, got {seed!r}", field="seed",
-                                value=seed)
-        self.seed = int(seed)
+        self.seed = integer("seed", seed, low=0)
         self.dropped = 0
         self._dt = 0.0
         self._held = np.zeros(0)

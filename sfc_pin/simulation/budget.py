@@ -1,11 +1,5 @@
-"""How much memory a run needs, checked before anything is allocated.
-
-A run records its state at every control sample and evaluates the desired motion for all
-samples at once, so its memory grows with ``duration / dt`` and the number of joints.
-:func:`check_run_size` refuses a run above :data:`MAX_SAMPLES` samples, or one whose
-estimate exceeds the memory the system has available, with a one-line message saying how
-much it would need.
-"""
+"""How much memory a run needs (it records every sample), checked before anything is
+allocated."""
 
 from __future__ import annotations
 
@@ -16,8 +10,7 @@ __all__ = ["BYTES_PER_VALUE", "MAX_SAMPLES", "MAX_STEPS", "MAX_SUBSTEPS", "avail
 
 #: Most control samples one run may have (a 5.5 h run at the default 1 ms period).
 MAX_SAMPLES = 20_000_000
-#: Most plant integration steps per control sample a run may ask for (the native plant
-#: takes up to 64 of its own where a light link's damping needs them).
+#: Most plant integration steps per control sample a run may ask for.
 MAX_SUBSTEPS = 10_000
 #: Most plant integration steps of one run (samples x substeps).
 MAX_STEPS = 200_000_000

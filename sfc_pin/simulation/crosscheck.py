@@ -1,29 +1,10 @@
 """Pinocchio against MuJoCo: the work behind ``sfc-pin crosscheck``
 (:mod:`sfc_pin.app.commands.crosscheck`).
 
-At seeded random states inside the joint limits, the two engines' mass matrices M(q), bias
-forces ``C(q, v) v + g(q)`` and forward dynamics (Pinocchio's ABA against MuJoCo's ``qacc_smooth``,
-its acceleration without constraints; the model has no friction, limit or contact) are
-compared. Each comparison
-gives the largest relative error over the samples, a sample's error being
-``max |x_mujoco - x_pinocchio| / max |x_pinocchio|``. Both engines see the same kinematic
-tree and inertial parameters (:mod:`sfc_pin.model.mujoco_model`); everything they compute
-from them is their own.
-
-M(q) and the bias must agree within :data:`TOLERANCE`. The accelerations solve
-``M(q) a = tau - C v - g``, so two correct engines differ there by up to about
-``cond(M) eps``: at a state where M(q) is ill-conditioned (a robot whose Euler-angle joint
-triples pass near gimbal lock inside their limits, such as example-robot-data's ``human``,
-reaches cond(M) ~ 1e7) the forward-dynamics tolerance of that state is raised to
-``CONDITION_FACTOR cond(M) eps`` when this exceeds TOLERANCE, and the report says so. Beyond
-:data:`MAX_CONDITION` that allowance means nothing (at cond(M) ~ 1e13 it passes any
-acceleration): such a robot is refused as too ill-conditioned to compare
-(:class:`~sfc_pin.errors.RobotError`, naming the joints that move almost no
-mass), as is one whose M(q) is singular, which ``track`` refuses too.
-
-MuJoCo needs every body to have a positive mass and principal moments: where the robot has
-less, its MuJoCo model uses the inertia floor (:func:`sfc_pin.model.mujoco_model.inertia_changes`),
-and the report names the bodies it changed.
+At seeded random states inside the joint limits the engines' M(q), bias ``C(q, v) v + g(q)``
+and forward dynamics (ABA against MuJoCo's ``qacc_smooth``) are compared, each as the
+largest relative error ``max |x_mujoco - x_pinocchio| / max |x_pinocchio|`` over the
+states. Tolerances: docs/simulation.md#the-cross-check.
 """
 
 from __future__ import annotations
@@ -40,18 +21,12 @@ from sfc_pin.model.robot import Robot
 __all__ = ["CONDITION_FACTOR", "MAX_CONDITION", "MAX_SAMPLES", "TOLERANCE", "CrosscheckReport",
            "crosscheck", "random_states"]
 
-#: Largest relative error at which the engines agree. Both compute in double precision
-#: with different algorithms (MuJoCo's composite rigid body and sparse factorisation,
-#: Pinocchio's CRBA and ABA), so they agree to a few ulp times the condition of M; the
-#: mass and inertia floor of the MuJoCo model (``INERTIA_FLOOR``, 1e-12) stays below it.
+#: Largest relative error at which the engines agree.
 TOLERANCE = 1e-8
-#: Constant of the forward-dynamics allowance ``CONDITION_FACTOR cond(M) eps`` (a
-#: backward-stable solve errs by a modest multiple of cond(M) eps; measured below 100 on
-#: every example-robot-data robot).
+#: Constant of the forward-dynamics allowance ``CONDITION_FACTOR cond(M) eps``.
 CONDITION_FACTOR = 1000.0
 EPS = float(np.finfo(float).eps)
-#: Largest cond(M) at which the forward dynamics are compared: there the allowance
-#: CONDITION_FACTOR cond(M) eps is about 2e-3; beyond it, it soon allows any error.
+#: Largest cond(M) at which the forward dynamics are compared.
 MAX_CONDITION = 1e10
 #: Position range [rad] of revolute joints without limits and of continuous joints.
 FREE_ANGLE = np.pi
@@ -77,8 +52,8 @@ class CrosscheckReport:
             tolerance (TOLERANCE, or CONDITION_FACTOR cond(M) eps when larger).
         condition: Largest condition number of M(q) over the states.
         tolerance: Largest relative error at which the engines agree.
-        model_changes: Where the MuJoCo model differs from the robot (bodies raised to the
-            inertia floor), on one line; empty when it does not.
+        model_changes: The bodies the MuJoCo model raised to the inertia floor, on one line;
+            empty for none.
     """
 
     robot: str
@@ -152,10 +127,9 @@ def _check_count(value: Any, name: str, minimum: int, maximum: int | None = None
 
 def random_states(robot: Robot, samples: int,
                   seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``samples`` seeded random states inside the limits: joint positions [rad] or [m]
-    (uniform within the position limits; +-FREE_ANGLE or +-FREE_TRAVEL without), velocities
-    (within the velocity limits, else +-FREE_SPEED) and torques (within the effort limits,
-    else +-FREE_EFFORT), each of shape (samples, nv)."""
+    """``samples`` seeded random states, uniform within the limits (the FREE_* ranges where
+    there are none): joint positions [rad] or [m], velocities [rad/s] and torques [N m],
+    each of shape (samples, nv)."""
     n = _check_count(samples, "samples", 1, MAX_SAMPLES)
     rng = np.random.default_rng(_check_count(seed, "seed", 0))
     lo, hi, vmax = [], [], []
@@ -232,8 +206,7 @@ def crosscheck(robot: Robot, samples: int = 100, seed: int = 0,
 
 
 def _weak_joints(robot: Robot, m: np.ndarray | None) -> list[str]:
-    """The joints along M's eigenvectors of smallest eigenvalues (what moves almost no
-    mass)."""
+    """The joints along M's eigenvectors of smallest eigenvalues (moving almost no mass)."""
     if m is None or not np.all(np.isfinite(m)):
         return []
     w, vec = np.linalg.eigh(m)

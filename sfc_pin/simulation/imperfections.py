@@ -1,12 +1,7 @@
 """The imperfections of a real robot, as one value applied to the plant side of a run.
 
-:class:`Imperfections` gathers a payload at a frame, a mass and inertia error, a friction
-error and friction the model does not know, encoder quantisation with an estimated state
-(a Kalman filter per joint, or a filtered difference), a measurement delay, and torques
-applied late or missed (:mod:`sfc_pin.simulation.actuation`). It perturbs only what the
-plant simulates and what the controller measures: the controller is always built on the
-nominal robot. Every plant built from the perturbed :class:`Robot` (the native
-one, or any other engine that reads the robot's model) sees the same perturbation.
+They perturb only what the plant simulates and what the controller measures; the
+controller is always built on the nominal robot.
 """
 
 from __future__ import annotations
@@ -43,6 +38,7 @@ from sfc_pin.simulation.sensing import (
     EncoderSensor,
     IdealSensor,
     Sensor,
+    check_delay,
     check_velocity_estimator,
 )
 from sfc_pin.values import integer, is_number, number
@@ -50,14 +46,13 @@ from sfc_pin.values import integer, is_number, number
 __all__ = ["MAX_PAYLOAD", "MAX_SCALE", "FrictionScaleWarning", "Imperfections"]
 
 
-#: Largest payload [kg], and the range of the mass and friction scales, a plant may be given:
-#: beyond them the dynamics leave double precision (a mass scale of 1e300 overflows M).
+#: Largest payload [kg], and the range of the mass and friction scales (beyond them the
+#: dynamics leave double precision).
 MAX_PAYLOAD, MAX_SCALE = 1e5, 1e6
 
 
 class FrictionScaleWarning(UserWarning):
-    """A friction scale other than 1 on a robot whose model has no friction: it scales
-    nothing (``extra_friction`` adds friction the model does not know)."""
+    """A friction scale other than 1 on a robot whose model has no friction: a no-op."""
 
 
 def _extra_friction(value: Any) -> tuple[float, float]:
@@ -91,36 +86,28 @@ class Imperfections:
     Attributes:
         payload: Mass [kg] carried at ``payload_frame``, >= 0 (before the first event of a
             ``payload_schedule``).
-        payload_frame: Frame the payload is held at; None for the robot's tip frame (the end
-            of its longest chain, :func:`sfc_pin.model.mismatch.tip_frame`).
+        payload_frame: Frame the payload is held at; None for the robot's tip frame
+            (:func:`sfc_pin.model.mismatch.tip_frame`).
         payload_com: The payload's centre of mass in ``payload_frame`` [m] (x, y, z).
-        payload_radius: The payload is a solid sphere of this radius [m] about its centre
-            of mass (rotational inertia ``2/5 m r^2``), >= 0; 0 is a point mass.
-        payload_schedule: Payload events ``((t [s], mass [kg]), ...)``: from each time on
-            the payload has that mass (times >= 0 and increasing, masses >= 0;
-            :mod:`sfc_pin.simulation.payload_schedule`); empty for a fixed payload.
+        payload_radius: Radius [m] of the payload as a solid sphere, >= 0; 0 is a point mass.
+        payload_schedule: Payload events ``((t [s], mass [kg]), ...)``
+            (:mod:`sfc_pin.simulation.payload_schedule`); empty for a fixed payload.
         mass_scale: Every link's mass and rotational inertia times this, > 0.
         friction_scale: Every friction coefficient times this, >= 0.
-        extra_friction: Friction the model does not know, on every joint: (Coulomb [N m],
-            viscous [N m s/rad]) ([N] and [N s/m] on a prismatic joint), each >= 0, one
-            number for Coulomb alone; added to the plant's friction (after the scale) and
-            never to the controller's model or its friction compensation.
-        encoder: Encoder counts per revolution (an integer >= 2), or None for exact positions
-            and velocities.
+        extra_friction: Friction the model does not know, on every joint, added to the
+            plant's only (after the scale): (Coulomb [N m], viscous [N m s/rad]), each >= 0,
+            one number for Coulomb alone.
+        encoder: Encoder counts per revolution (an integer >= 2), or None for exact state.
         velocity_cutoff: Cut-off of the filtered difference's velocity filter [Hz], > 0; None
-            for the default (:data:`sfc_pin.simulation.sensing.DEFAULT_VELOCITY_CUTOFF`).
-            Only with an encoder and the ``difference`` estimator.
-        velocity_estimator: How the encoder's positions become the measured state, one of
-            :data:`sfc_pin.simulation.sensing.VELOCITY_ESTIMATORS`: ``kalman`` (a Kalman
-            filter per joint) or ``difference`` (the filtered backward difference). None
-            resolves, with an encoder, to ``difference`` when ``velocity_cutoff`` is given
-            and ``kalman`` otherwise. Only with an encoder.
-        delay: The controller sees each measurement this many samples late, an integer >= 0
-            and at most :data:`~sfc_pin.simulation.budget.MAX_SAMPLES`.
-        jitter: Each sample's torque takes effect a random time in [0, jitter] [s] after
-            the sample, >= 0 and below the sample period (checked by the run).
-        drop_rate: Each sample is missed with this probability, in [0, 1): the robot keeps
-            the torque it applied before.
+            for the default. Only with an encoder and the ``difference`` estimator.
+        velocity_estimator: ``kalman`` or ``difference``
+            (:data:`~sfc_pin.simulation.sensing.VELOCITY_ESTIMATORS`); None resolves, with an
+            encoder, to ``difference`` when ``velocity_cutoff`` is given, else ``kalman``.
+        delay: Measurement delay in samples, an integer >= 0 and at most
+            :data:`~sfc_pin.simulation.budget.MAX_SAMPLES`.
+        jitter: Each sample's torque takes effect up to this late [s], >= 0 and below the
+            sample period (checked by the run).
+        drop_rate: Probability that a sample is missed (the torque before is kept), in [0, 1).
         seed: Seed of the jitter's and the drops' random draws, an integer >= 0.
     """
 
@@ -172,14 +159,11 @@ class Imperfections:
                 "velocity cut-off [Hz]", self.velocity_cutoff, low=0, above=True,
                 field="velocity_cutoff"))
         self._resolve_estimator()
-        d = self.delay
-        if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 0:
-            raise SettingsError(f"delay: expected a whole number of samples >= 0, got {d!r}",
-                                field="delay", value=d)
+        d = check_delay(self.delay)
         if d > MAX_SAMPLES:
             raise SettingsError(f"delay: at most {MAX_SAMPLES:,} samples (the most a run has), "
                                 f"got {d:,}", field="delay", value=d)
-        object.__setattr__(self, "delay", int(d))
+        object.__setattr__(self, "delay", d)
         checked = Actuator(self.jitter, self.drop_rate, self.seed)  # its checks, its values
         for name in ("jitter", "drop_rate", "seed"):
             object.__setattr__(self, name, getattr(checked, name))
@@ -204,12 +188,6 @@ class Imperfections:
         object.__setattr__(self, "velocity_estimator", name)
 
     @property
-    def perturbs_model(self) -> bool:
-        """Whether the plant's inertial model differs from the nominal one (at some time)."""
-        return self.payload > 0 or self.mass_scale != 1.0 or any(
-            m > 0 for _, m in self.payload_schedule)
-
-    @property
     def initial_payload(self) -> float:
         """The payload's mass [kg] at the start of the run: the schedule's at 0 s, or
         ``payload``."""
@@ -221,9 +199,9 @@ class Imperfections:
                 else sphere_inertia(mass, self.payload_radius)}
 
     def payload_changes(self, robot: Robot) -> tuple[LinkInertiaChange, ...]:
-        """The events of ``payload_schedule`` after the start, as changes of the plant built
-        from :meth:`apply_to_robot` of ``robot``: at each, the carrying joint's body is the
-        robot's (masses scaled) plus the payload of the event's mass."""
+        """The events of ``payload_schedule`` after 0 s, as changes of the plant built from
+        :meth:`apply_to_robot` of ``robot`` (the carrying body, masses scaled, plus the
+        payload of the event's mass)."""
         later = [(t, m) for t, m in self.payload_schedule if t > 0]
         if not later:
             return ()
@@ -241,11 +219,6 @@ class Imperfections:
         """Whether the plant has friction the model does not know (``extra_friction``)."""
         return any(self.extra_friction)
 
-    @property
-    def ideal_sensor(self) -> bool:
-        """Whether the controller measures the true state at once."""
-        return self.encoder is None and self.delay == 0
-
     def actuator(self) -> Actuator | None:
         """How each sample's torque reaches the plant: late or missed, or None when every
         torque is applied at once."""
@@ -255,9 +228,9 @@ class Imperfections:
 
     def apply_to_robot(self, robot: Robot) -> Robot:
         """The plant's robot at the start of the run: ``robot`` with the masses scaled, then
-        the payload (:attr:`initial_payload`) added (the same object when neither applies;
-        a new one, the plant's own, whenever there is a schedule). An unknown payload frame
-        is refused even for a zero payload."""
+        the payload (:attr:`initial_payload`) added (the same object when neither applies,
+        a new one whenever there is a schedule). An unknown payload frame is refused even
+        for a zero payload."""
         out = robot
         if self.mass_scale != 1.0:
             out = with_scaled_masses(out, self.mass_scale)

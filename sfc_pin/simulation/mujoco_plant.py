@@ -1,32 +1,8 @@
 """The MuJoCo plant: an independent physics engine behind the plant interface.
 
-The robot the plant is given (possibly perturbed: a payload, scaled masses) becomes a MuJoCo
-model through :func:`sfc_pin.model.mujoco_model.mujoco_model`; each control sample sets the
-motors' controls to the held torque and takes ``substeps`` MuJoCo steps of
-``dt / substeps`` [s]. MuJoCo computes its own mass matrix, bias forces and forward
-dynamics; only the kinematic tree and the inertial parameters come from the robot.
-
-Integrators (``integrator=``):
-
-- ``"rk4"`` (default): MuJoCo's classical Runge-Kutta 4, the native plant's scheme, so that
-  a difference between the plants is the physics, not the integration error. Viscous
-  damping is explicit in it, like in the native plant.
-- ``"implicitfast"``: first-order semi-implicit Euler with implicit damping, MuJoCo's
-  recommended default for stiff models; faster per step, less accurate at the same step.
-
-Coulomb friction is MuJoCo's ``frictionloss`` (one level, no break-away value above it, no
-Stribeck curve); see :mod:`sfc_pin.model.mujoco_model` for its constraint settings.
-
-An inertia change (:meth:`MujocoPlant.set_link_inertia`, a payload event) writes the body's
-new mass, centre of mass and principal axes and moments into the compiled model and calls
-``mj_setConst`` (on a scratch ``MjData``, so the state is kept) for the constants that
-depend on them.
-
-Joint position limits (``limits=True``, the default) are MuJoCo's joint limits, soft
-constraints made as stiff as MuJoCo safely allows and critically damped: unlike the native
-plant's rigid stop, a joint pushed into its limit goes slightly past it (see
-:mod:`sfc_pin.model.mujoco_model`), and :attr:`~MujocoPlant.limit_hits` counts the samples
-that end with a joint at or beyond a limit.
+The robot (possibly perturbed) becomes a MuJoCo model (:mod:`sfc_pin.model.mujoco_model`);
+each sample sets the motors to the held torque and takes ``substeps`` MuJoCo steps. Its
+integrators, friction, inertia changes and soft limits: docs/simulation.md#the-mujoco-plant.
 """
 
 from __future__ import annotations
@@ -37,11 +13,10 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.mujoco_model import inertia_floor, mujoco, mujoco_model, principal_inertial
 from sfc_pin.model.robot import Robot
-from sfc_pin.simulation.plant import Plant, on_stop, stop_bounds
+from sfc_pin.simulation.plant import Plant, check_friction, check_substeps, on_stop, stop_bounds
 
 __all__ = ["MujocoPlant"]
 
@@ -64,14 +39,8 @@ class MujocoPlant(Plant):
     def __init__(self, robot: Robot, friction: Friction | None = None, *, substeps: int = 1,
                  integrator: str = "rk4", limits: bool = True) -> None:
         super().__init__(robot, limits=limits)
-        if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
-            raise SettingsError(f"substeps: expected an integer >= 1, got {substeps}",
-                                field="substeps", value=substeps)
-        if friction is not None and friction.n != robot.nv:
-            raise SettingsError(f"friction has {friction.n} joints, the robot "
-                                f"{robot.name!r} has {robot.nv}", field="friction",
-                                value=friction.n)
-        self.substeps = int(substeps)
+        self.substeps = check_substeps(substeps)
+        check_friction(friction, robot)
         self.integrator = integrator
         self.friction = friction
         self.model = mujoco_model(robot, friction, integrator=integrator, limits=limits)
@@ -79,17 +48,12 @@ class MujocoPlant(Plant):
         self._euclidean = robot.nq == robot.nv
         self._dt = -1.0
         self._steps = 0
-        # MuJoCo's arrays are views of its buffers: taken once, they stay valid
         self._qpos, self._qvel, self._ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
-        # the limited joints' MuJoCo positions (one per joint: hinges and slides) and bounds;
-        # None when no joint is limited (nothing to count)
         limited = self.limited
         self._stops = stop_bounds(np.flatnonzero(limited), self._lower[limited],
                                   self._upper[limited]) if limited.any() else None
-        #: The inertia floor of the model's bodies, worked out at the first inertia change.
-        self._floor: tuple[float, float] | None = None
-        #: The built inertial of each body :meth:`set_link_inertia` changed (mass, centre
-        #: of mass, principal axes, moments), restored by :meth:`reset`.
+        self._floor: tuple[float, float] | None = None  # at the first inertia change
+        #: The built (mass, com, axes, moments) of each changed body, for :meth:`reset`.
         self._built_bodies: dict[int, tuple[float, np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
@@ -131,12 +95,7 @@ class MujocoPlant(Plant):
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
         """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv),
-        every body with the inertia it was built with.
-
-        Raises:
-            SettingsError: wrong sizes, or (with limits) a joint outside its
-                limits.
-        """
+        every body as built; SettingsError as :meth:`Plant.checked_state`."""
         qa, va = self.checked_state(q, v)
         for body, built in self._built_bodies.items():  # the bodies as built
             self._set_body(body, *built)

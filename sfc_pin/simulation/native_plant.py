@@ -1,49 +1,8 @@
-"""The simulated robot: rigid-body dynamics by ABA plus friction, one step at a time.
+"""The native plant: Pinocchio's ABA, RK4 with stick/slip friction, rigid position stops.
 
-A step of length ``h`` [s] under a held torque integrates
-``M(q) q'' + C q' + g = tau - fv q' - f_dry`` with classical Runge-Kutta 4 (configurations
-advanced with ``pin.integrate``, so continuous joints work). The dry friction is set-valued
-at rest, so a step is taken in one of two ways:
-
-- every joint sliding: the sliding friction (Coulomb with the Stribeck rise, at the start
-  velocity) is a constant torque within RK4; the step is kept if no joint's velocity changes
-  sign during it;
-- otherwise (a joint at rest, stopping or reversing): RK4 without dry friction, then the
-  dry friction as an impulse over the step: for each joint the value in
-  ``[-fs_neg, fs_pos]`` that stops it if one exists (stick), else the sliding bound (slip),
-  solved jointly for coupled joints by projected Gauss-Seidel on ``M^-1`` (a time-stepping
-  scheme for set-valued friction, first order in ``h``).
-
-Without dry friction the step is plain RK4. With the compiled kernels (``sfc_pin.kernels``)
-and no continuous joint, the whole step runs in C (``plant_step``), which makes the same
-Pinocchio calls (``pin.aba``, ``pin.computeMinverse``) through the Python functions it was
-given; :meth:`PinocchioPlant.reference_step` is its NumPy reference, and the path for
-configurations with continuous joints (``pin.integrate``). Which of the two a plant uses is
-fixed when it is built, and said by its :attr:`~PinocchioPlant.description`.
-
-Joint position limits (``limits=True``, the default) are rigid, inelastic stops, applied after
-each step (compiled or NumPy, which stay as they are): when a step ends with joints at or
-beyond their stops (one comparison of the limited joints' positions per step,
-:func:`~sfc_pin.simulation.plant.on_stop`; nothing more when none is), the stops act as an
-impact with zero restitution through ``M^-1`` at the step's end state:
-
-- velocities: the impulse ``lambda >= 0`` per joint on its stop that leaves none of them
-  moving outward, ``v+ = v - M^-1 S lambda`` (a small complementarity problem, solved by
-  projected Gauss-Seidel like the friction); a joint the stop pushes ends exactly at rest,
-  and the other joints feel the impact through the coupling in ``M^-1`` (momentum
-  conserved, as in the impact of rigid links), not only the joint that hit;
-- positions: the same projection of the overshoot, ``q+ = q - M^-1 S mu`` (mass-weighted:
-  to first order in the step, where the joints would be had the impact happened when the
-  joint reached the stop), then every limited joint is put exactly within its limits.
-
-Resting against a stop, this makes each step's reaction the constraint torque to first order
-in ``h``, like the friction's time stepping. It is not a simultaneous solution of the stops
-with the dry friction (the friction is resolved within the step, the stops after it), nor
-an event-located impact (the step is not split at the instant of contact). A per-joint
-stop (zero the joint's outward velocity, leave the others) would cost no ``M^-1`` but lose
-the reaction on the other joints: a coupled arm hitting an elbow stop would keep its
-shoulder's free motion. The ``M^-1`` costs one ``pin.computeMinverse`` per step at a stop
-(counted in :meth:`PinocchioPlant.stats` as ``stop_impulses``).
+Each step is compiled (``sfc_pin.kernels``, no continuous joint) or in NumPy
+(:meth:`PinocchioPlant.reference_step`); :attr:`~PinocchioPlant.description` says which.
+The step and the stops: docs/simulation.md#the-native-plants-step.
 """
 from __future__ import annotations
 
@@ -56,11 +15,10 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import SettingsError
 from sfc_pin.kernels import native
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
-from sfc_pin.simulation.plant import Plant, on_stop, stop_bounds
+from sfc_pin.simulation.plant import Plant, check_friction, check_substeps, on_stop, stop_bounds
 
 __all__ = ["MAX_VISCOUS_STEPS", "PGS_ITERATIONS", "PGS_TOLERANCE", "VISCOUS_STEP_LIMIT",
            "PinocchioPlant", "StiffFrictionWarning"]
@@ -68,19 +26,15 @@ __all__ = ["MAX_VISCOUS_STEPS", "PGS_ITERATIONS", "PGS_TOLERANCE", "VISCOUS_STEP
 PGS_ITERATIONS = 30
 PGS_TOLERANCE = 1e-12  # [N m]
 #: Largest h lambda an RK4 step may take, lambda the largest eigenvalue of M^-1 D (D the
-#: viscous friction) [1/s]: RK4 is stable up to 2.79 on the negative real axis; half of
-#: that leaves room for M changing along the motion.
+#: viscous friction) [1/s] (half RK4's stability interval, 2.79).
 VISCOUS_STEP_LIMIT = 1.4
-#: Most RK4 steps per sample the viscous rule may ask for: a robot that needs more (a link
-#: of almost no inertia against its damping) is left to diverge, and the run says so,
-#: instead of running for ever.
+#: Most RK4 steps per sample the viscous rule may ask for (beyond, the run may diverge).
 MAX_VISCOUS_STEPS = 64
 
 
 class StiffFrictionWarning(UserWarning):
-    """The viscous friction of a light link needs more RK4 steps per sample than
-    :data:`MAX_VISCOUS_STEPS`: the plant's step is outside RK4's stability interval for that
-    mode (raised once per run; ``substeps`` takes as many as it needs)."""
+    """A light link's viscous friction needs more RK4 steps per sample than
+    :data:`MAX_VISCOUS_STEPS` (once per run; ``substeps`` takes as many as it needs)."""
 
 
 class PinocchioPlant(Plant):
@@ -90,12 +44,9 @@ class PinocchioPlant(Plant):
         robot: The plant's own model (it may differ from the controller's).
         friction: Friction of its joints; None for none (``Friction.of(robot)`` gives the
             robot's own).
-        substeps: RK4 steps per control sample, >= 1; more are taken where the viscous
-            friction of a light link would make the step unstable (``h lambda`` above
-            :data:`VISCOUS_STEP_LIMIT`, lambda the largest eigenvalue of ``M^-1 D`` at the
-            start of the run).
-        limits: Whether the joints with finite URDF position limits have rigid, inelastic
-            stops there (see the module docstring); False: no stop, today's motion.
+        substeps: RK4 steps per control sample, >= 1; more where a light link's viscous
+            friction needs them (:meth:`steps_per_sample`).
+        limits: Rigid, inelastic stops at the joints' finite URDF position limits.
     """
 
     name = "native"
@@ -103,61 +54,44 @@ class PinocchioPlant(Plant):
     def __init__(self, robot: Robot, friction: Friction | None = None, *,
                  substeps: int = 1, limits: bool = True) -> None:
         super().__init__(robot, limits=limits)
-        if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
-            raise SettingsError(f"substeps: expected an integer >= 1, got {substeps}",
-                                field="substeps", value=substeps)
-        self.substeps = int(substeps)
+        self.substeps = check_substeps(substeps)
+        check_friction(friction, robot)
         self.model = robot.model
         self.data = robot.model.createData()
         self.friction = friction if friction is not None else Friction.none(robot.nv)
-        if self.friction.n != robot.nv:
-            raise SettingsError(f"friction has {self.friction.n} joints, the robot "
-                                f"{robot.name!r} has {robot.nv}", field="friction",
-                                value=self.friction.n)
         self._q = robot.neutral()
         self._v = np.zeros(robot.nv)
         self._fv = np.asarray(self.friction.viscous)
-        #: lambda of :meth:`steps_per_sample` [1/s], from the start of the run, and the
-        #: joint its mode moves most.
+        #: lambda of :meth:`steps_per_sample` [1/s] and the joint its mode moves most.
         self._viscous_rate, self._viscous_joint = 0.0, 0
         self._steps_for: tuple[float, int] = (-1.0, 0)  # (dt [s], its steps per sample)
-        #: Whether this run has warned that the step cap binds (StiffFrictionWarning).
         self._warned_cap = False
         self._dry = self.friction.has_dry
         self._euclidean = robot.nq == robot.nv
-        #: Largest |v| [rad/s] after the last step; inf when the state is not finite.
-        self._speed = 0.0
+        self._speed = 0.0  # largest |v| [rad/s] after the last step; inf if not finite
         self._in_loop = False
-        #: Counters of the NumPy step: steps, those that took the friction impulse (an M^-1),
-        #: and those that first tried sliding RK4 and redid it (four more ABA calls).
+        #: The NumPy step's counters (see :meth:`stats`).
         self._steps = self._impulse_steps = self._redone_steps = 0
-        #: The compiled step's handle (its own copy of the friction, its workspace), or None
-        #: for the NumPy step.
-        self._handle = self._new_handle()
+        self._handle = self._new_handle()  # the compiled step's, or None for the NumPy step
         #: Whether :attr:`model` is the plant's own copy (taken at the first
         #: :meth:`set_link_inertia`), and the compiled step's counters before it.
         self._owns_model = False
         self._carried: dict[str, int] = {}
-        #: The built inertia of each joint :meth:`set_link_inertia` changed, restored by
-        #: :meth:`reset`.
-        self._built_inertias: dict[int, pin.Inertia] = {}
+        self._built_inertias: dict[int, pin.Inertia] = {}  # restored by :meth:`reset`
         limited = self.limited
-        #: Whether any joint has a stop; then the limited joints' velocity and configuration
-        #: indices, and their bounds [rad] or [m].
+        #: The limited joints' velocity and configuration indices and bounds [rad] or [m].
         self._stops = bool(limited.any())
         self._stop_v = np.flatnonzero(limited)
         self._stop_q = np.array([robot.joints[j].idx_q for j in self._stop_v], dtype=int)
         self._stop_lower, self._stop_upper = self._lower[limited], self._upper[limited]
-        #: (configuration index, lower, upper) of the limited joints, for :func:`on_stop`
         self._bounds = stop_bounds(self._stop_q, self._stop_lower, self._stop_upper)
-        #: The same as rows of lower and upper bounds per coordinate, NaN where free, for
+        #: The bounds as rows (lower, upper) per coordinate, NaN where free, for
         #: :meth:`closed_loop` (None without stops).
         self._box: np.ndarray | None = None
         if self._stops and self._euclidean:
             self._box = np.full((2, robot.nq), np.nan)
             self._box[:, self._stop_q] = self._stop_lower, self._stop_upper
-        #: Steps whose stops took an M^-1 (a joint beyond its stop or moving out of it).
-        self._stop_impulses = 0
+        self._stop_impulses = 0  # steps whose stops took an M^-1
 
     def _new_handle(self) -> Any:
         """The compiled step's handle on :attr:`model` and :attr:`data`, or None for the
@@ -171,16 +105,11 @@ class PinocchioPlant(Plant):
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
         """From now on, the body of Pinocchio joint ``joint`` has ``inertia`` (in the joint's
-        frame); the state and the counters are kept. The plant changes its own copy of the
-        model, taken at the first change (:attr:`robot` then holds it too), so the robot it
-        was built from is left as it was; the steps per sample the viscous friction needs
-        are worked out again. :meth:`reset` gives the body its built inertia back."""
+        frame); the state and the counters are kept. Changes the plant's own copy of the
+        model (:attr:`robot` then holds it); :meth:`reset` restores the built inertia."""
         self.check_link(joint, inertia)
         if not self._owns_model:
-            self._carried = {k: v for k, v in self.stats().items()
-                             if k in ("impulse_steps", "redone_steps", "aba",
-                                      "computeMinverse", "steps")} \
-                if self._handle is not None else {}
+            self._carried = self._compiled_counts() if self._handle is not None else {}
             self.model = pin.Model(self.model)
             self.data = self.model.createData()
             self.robot = dataclasses.replace(self.robot, model=self.model)
@@ -204,12 +133,7 @@ class PinocchioPlant(Plant):
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
         """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv),
-        every body with the inertia it was built with.
-
-        Raises:
-            SettingsError: wrong sizes, or (with limits) a joint outside its
-                limits.
-        """
+        every body as built; SettingsError as :meth:`Plant.checked_state`."""
         qa, va = self.checked_state(q, v)
         for joint, inertia in self._built_inertias.items():  # the bodies as built
             self.model.inertias[joint] = inertia
@@ -228,8 +152,7 @@ class PinocchioPlant(Plant):
 
     def _rate(self, q: np.ndarray) -> tuple[float, int]:
         """The largest eigenvalue of ``M(q)^-1 D`` [1/s], D the viscous friction (0 without
-        it): the fastest decay the viscous friction gives a joint; and the joint that mode
-        moves most."""
+        it), and the joint that mode moves most."""
         if not np.any(self._fv > 0):
             return 0.0, 0
         minv = np.triu(pin.computeMinverse(self.model, self.data, q))
@@ -289,13 +212,9 @@ class PinocchioPlant(Plant):
                     record: tuple[np.ndarray, ...], limit: np.ndarray, start: int, end: int,
                     dt: float, max_speed: float, stop: Callable[[int, np.ndarray], bool] | None
                     ) -> tuple[int, str | None] | None:
-        """The samples in one call of the compiled ``plant_run`` (see
-        :meth:`Plant.closed_loop`), with the compiled step; None for the NumPy step and for a
-        subclass with its own :meth:`advance`. It makes the calls of :meth:`advance` and of the
-        law's torque, but for ``pin.difference``, which is ``q_d - q`` here; the stops go
-        through :meth:`_stop` as in :meth:`advance`. :attr:`q` and :attr:`v` are the handle's
-        state throughout, so that ``stop`` reads sample k's state there, as it does under
-        :meth:`advance`."""
+        """The samples in one call of the compiled ``plant_run`` (:meth:`Plant.closed_loop`);
+        None for the NumPy step and for a subclass with its own :meth:`advance`. The stops go
+        through :meth:`_stop`; :attr:`q` and :attr:`v` are the handle's state throughout."""
         handle = self._handle
         if handle is None or type(self).advance is not PinocchioPlant.advance:
             return None
@@ -313,8 +232,8 @@ class PinocchioPlant(Plant):
 
     def _stop_sample(self, q: np.ndarray, v: np.ndarray,
                      last: bool) -> tuple[np.ndarray, np.ndarray]:
-        """The stops after a step of :meth:`closed_loop` that ended on one: (q, v) after
-        them; on a sample's ``last`` step, its joints on a stop are counted."""
+        """(q, v) after the stops of a :meth:`closed_loop` step; counted on a sample's
+        ``last`` step."""
         q, v = self._stop(q, v)
         if last:
             self._count_hits(q)
@@ -332,12 +251,8 @@ class PinocchioPlant(Plant):
 
     @property
     def speed(self) -> float:
-        """Largest |v| [rad/s] after the last step; inf when the state is not finite (read
-        from the state itself while :meth:`closed_loop` runs, for a stop condition)."""
-        if self._in_loop:
-            v = self._v
-            return float(np.abs(v).max(initial=0.0)) if np.all(np.isfinite(v)) else np.inf
-        return self._speed
+        """Largest |v| [rad/s] after the last step; inf when the state is not finite."""
+        return _max_speed(self._v) if self._in_loop else self._speed
 
     def stats(self) -> dict[str, int]:
         """Since the last reset: the steps taken (``steps``), those that resolved stick/slip
@@ -346,18 +261,21 @@ class PinocchioPlant(Plant):
         included) and, when the plant has stops, the steps whose stops took an M^-1
         (``stop_impulses``) and the samples ended on a stop, summed over the joints
         (``limit_hits``)."""
-        h = self._handle
         stops = {"stop_impulses": self._stop_impulses,
                  "limit_hits": int(self._limit_hits.sum())} if self._stops else {}
-        if h is not None:
-            done = {"impulse_steps": h.impulse_steps, "redone_steps": h.redone_steps,
-                    "aba": h.aba_calls, "computeMinverse": h.minverse_calls, "steps": h.steps}
+        if self._handle is not None:
             carried = self._carried
-            return {**({k: v + carried.get(k, 0) for k, v in done.items()} if carried
-                       else done), **stops}
+            return {**{k: v + carried.get(k, 0) for k, v in self._compiled_counts().items()},
+                    **stops}
         return {"impulse_steps": self._impulse_steps, "redone_steps": self._redone_steps,
                 "aba": 4 * (self._steps + self._redone_steps),
                 "computeMinverse": self._impulse_steps, "steps": self._steps, **stops}
+
+    def _compiled_counts(self) -> dict[str, int]:
+        """The compiled step's counters since its last reset."""
+        h = self._handle
+        return {"impulse_steps": h.impulse_steps, "redone_steps": h.redone_steps,
+                "aba": h.aba_calls, "computeMinverse": h.minverse_calls, "steps": h.steps}
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations [rad/s^2] under torque ``tau`` and viscous friction (ABA)."""
@@ -379,8 +297,7 @@ class PinocchioPlant(Plant):
 
     def _free_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                    h: float) -> tuple[np.ndarray, np.ndarray]:
-        """One step before the stops, compiled (the state is then the handle's rows) or
-        NumPy."""
+        """One step before the stops, compiled (returning the handle's rows) or NumPy."""
         handle = self._handle
         if handle is None:
             return self.reference_step(q, v, tau, h)
@@ -414,11 +331,8 @@ class PinocchioPlant(Plant):
 
     def _stop(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The stops after a step that ended with joints at or beyond them: (q, v) as new
-        arrays, or the same ones when the joints on a stop are all at rest or moving away.
-
-        The velocity impulse and the position projection through M^-1 of the module
-        docstring, then every limited joint put within its limits with no velocity out of
-        them (a no-op but for round-off and a joint the projection pushed over its stop)."""
+        arrays, or the same ones when those joints rest or move away. Method:
+        docs/simulation.md#the-native-plants-step."""
         iq, lower, upper = self._stop_q, self._stop_lower, self._stop_upper
         x = q[iq]
         side = (x >= upper).astype(float) - (x <= lower)  # +1 upper stop, -1 lower, 0 free
@@ -450,8 +364,7 @@ class PinocchioPlant(Plant):
         w = v_new[self._stop_v]
         v_new[self._stop_v] = np.where(((x >= upper) & (w > 0)) | ((x <= lower) & (w < 0)),
                                        0.0, w)
-        self._speed = float(np.abs(v_new).max(initial=0.0)) if np.all(
-            np.isfinite(v_new)) else np.inf
+        self._speed = _max_speed(v_new)
         return q_new, v_new
 
     def _rk4(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
@@ -499,14 +412,9 @@ class PinocchioPlant(Plant):
 def damped_delassus(minv: np.ndarray, viscous: np.ndarray, h: float) -> np.ndarray:
     """``P(X) M^-1`` with ``X = h M^-1 D`` and ``P(X) = I - X/2 + X^2/6 - X^3/24``, for the
     inverse inertia ``minv`` [1/(kg m^2)], the viscous coefficients ``viscous`` (D, [N m s/rad])
-    and the step ``h`` [s]: ``h P(X) M^-1`` is the velocity change [rad/s] of an RK4 step under
-    a unit held torque with the viscous friction acting, so the dry friction's impulse is
-    solved through the same damped dynamics as the free step (a stick decision on ``h M^-1``
-    alone holds a joint whose torque exceeds its break-away value when ``h D / M`` is not
-    small). Symmetric like ``minv``; ``minv`` itself when there is no viscous friction, and
-    when the product is not positive definite: that happens exactly where an eigenvalue of
-    ``X`` leaves RK4's stability interval (``h lambda > 2.78``), where the step itself is
-    unstable and the run is left to report it."""
+    and the step ``h`` [s]: ``h P(X) M^-1`` is an RK4 step's velocity change [rad/s] under a
+    unit held torque with the viscous friction acting. ``minv`` itself without viscous
+    friction or when the product is not positive definite (``h lambda > 2.78``)."""
     if not np.any(viscous):
         return minv
     x = h * minv * viscous[None, :]
@@ -522,8 +430,7 @@ def damped_delassus(minv: np.ndarray, viscous: np.ndarray, h: float) -> np.ndarr
 
 def _stop_lcp(a: np.ndarray, w: np.ndarray) -> np.ndarray:
     """The ``lam >= 0`` with ``u = w - a lam <= 0`` and ``lam . u = 0`` (``a`` symmetric
-    positive definite, one row per joint on a stop): by projected Gauss-Seidel, exact in one
-    sweep for one joint."""
+    positive definite), by projected Gauss-Seidel."""
     lam = np.zeros(w.size)
     if w.size == 1:
         lam[0] = max(w[0] / a[0, 0], 0.0)
@@ -537,3 +444,8 @@ def _stop_lcp(a: np.ndarray, w: np.ndarray) -> np.ndarray:
         if change <= 1e-15 * max(float(np.abs(lam).max()), 1e-300):
             break
     return lam
+
+
+def _max_speed(v: np.ndarray) -> float:
+    """Largest |v| [rad/s] (0 for none); inf when ``v`` is not finite."""
+    return float(np.abs(v).max(initial=0.0)) if np.all(np.isfinite(v)) else np.inf

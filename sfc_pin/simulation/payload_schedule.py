@@ -1,17 +1,8 @@
 """Payload events: the payload's mass changing during a run (picked up, put down).
 
-A schedule is a tuple of events ``(t, mass)``: from time ``t`` [s] on, the payload at the
-payload frame has ``mass`` [kg] (times non-negative and increasing, masses finite and
->= 0). The command line writes it ``T:KG[,T:KG...]`` (``0:0,3:5,8:0`` picks up 5 kg at 3 s
-and puts it down at 8 s). Before the first event the payload is the fixed one
-(:attr:`~sfc_pin.simulation.imperfections.Imperfections.payload`).
-
-The plant carries the payload as part of the body of the joint that holds the frame; at an
-event the simulator gives the plant that body's new inertia
-(:class:`~sfc_pin.simulation.plant.LinkInertiaChange`, :meth:`Plant.set_link_inertia`),
-at the first control sample at or after the event's time. The joint velocities are
-continuous across it: the mass appears moving with the frame, as a payload already moving
-with the gripper when it closes. The controller is not told.
+A schedule is a tuple of events ``(t, mass)``: from time ``t`` [s] on, the payload has
+``mass`` [kg]; the command line writes it ``T:KG[,T:KG...]``. How the plants apply it:
+docs/simulation.md#payloads-a-body-and-events.
 """
 
 from __future__ import annotations

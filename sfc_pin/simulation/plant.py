@@ -1,26 +1,9 @@
 """What a simulated robot is to the closed loop: the plant interface.
 
-A plant owns its physics and its state. The simulator resets it to an initial state, then at
-every control sample reads its state, and advances it over one sample period under the torque
-the controller chose, held constant (zero-order hold). Implementations:
-
-- :class:`sfc_pin.simulation.native_plant.PinocchioPlant`: Pinocchio's ABA, RK4, stick/slip
-  friction with break-away and Stribeck parts;
-- a MuJoCo plant (optional extra), an independent physics engine.
-
-Configurations follow the package's conventions (those of :class:`sfc_pin.Robot`): ``q`` has
-size ``nq`` (a continuous joint is (cos, sin)), velocities have size ``nv``.
-
-Joint position limits: a plant built with ``limits=True`` gives each joint with finite URDF
-position limits (``lower < upper``; continuous joints and joints without limits are free) a
-hard stop there, refuses to start outside them (:meth:`Plant.checked_state`), and counts in
-:attr:`Plant.limit_hits` the samples that end with a joint at or beyond one of its stops.
-How hard a stop is depends on the engine (see each plant).
-
-Inertia changes: :meth:`Plant.set_link_inertia` gives one joint's body another inertia in
-the middle of a run (a payload picked up or put down,
-:mod:`sfc_pin.simulation.payload_schedule`); the state is kept. The simulator applies a
-:class:`LinkInertiaChange` at its time.
+A plant owns its physics and state; the simulator resets it, then each sample reads its
+state and advances it over one period under a held torque. ``q`` has size ``nq`` (a
+continuous joint is (cos, sin)), velocities size ``nv``. Stops and inertia changes:
+docs/simulation.md#the-plant-interface.
 """
 
 from __future__ import annotations
@@ -35,9 +18,11 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from sfc_pin.errors import SettingsError
+from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 
-__all__ = ["LinkInertiaChange", "Plant", "on_stop", "stop_bounds"]
+__all__ = ["LinkInertiaChange", "Plant", "check_friction", "check_substeps", "on_stop",
+           "stop_bounds"]
 
 
 @dataclass(frozen=True)
@@ -70,14 +55,12 @@ class Plant(ABC):
 
     def __init__(self, robot: Robot, *, limits: bool = False) -> None:
         self.robot = robot
-        #: Whether the plant enforces the joints' position limits (hard stops).
         self.limits = bool(limits)
         lower = np.array([-np.inf if j.lower is None else j.lower for j in robot.joints])
         upper = np.array([np.inf if j.upper is None else j.upper for j in robot.joints])
         free = ~(np.isfinite(lower) & np.isfinite(upper) & (lower < upper))
         lower[free], upper[free] = -np.inf, np.inf
         self._lower, self._upper = lower, upper
-        #: Per joint, the samples since the last reset that ended at or beyond a stop.
         self._limit_hits = np.zeros(robot.nv, dtype=np.int64)
 
     @property
@@ -93,21 +76,18 @@ class Plant(ABC):
     @property
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper position limits [rad] or [m] (size nv, new arrays): the URDF's
-        where they are finite with lower < upper, -inf and inf elsewhere (whether or not the
-        plant enforces them: see :attr:`limits`)."""
+        where finite with lower < upper, -inf and inf elsewhere (enforced or not)."""
         return self._lower.copy(), self._upper.copy()
 
     @property
     def limited(self) -> np.ndarray:
-        """Boolean mask (size nv) of the joints with a stop: finite limits, and the plant
-        enforces limits."""
+        """Boolean mask (size nv) of the joints with a stop (finite limits, enforced)."""
         return np.isfinite(self._lower) & self.limits
 
     @property
     def limit_hits(self) -> np.ndarray:
-        """Per joint (size nv, int, a copy): the control samples since the last
-        :meth:`reset` that ended with the joint at or beyond one of its stops; zeros for a
-        plant without limits."""
+        """Per joint (size nv, int, a copy): the samples since the last :meth:`reset` that
+        ended with the joint at or beyond a stop."""
         return self._limit_hits.copy()
 
     @property
@@ -141,24 +121,21 @@ class Plant(ABC):
                     dt: float, max_speed: float, stop: Callable[[int, np.ndarray], bool] | None
                     ) -> tuple[int, str | None] | None:
         """Samples ``start`` to ``end - 1`` of the closed loop in one compiled call, or None
-        when the plant has none (the simulator then advances it a sample at a time, as here).
+        when the plant has none (the simulator then advances it a sample at a time).
 
-        Per sample ``k``: the state into ``record[0][k]``, ``record[1][k]`` (``record``: the
-        (samples, nv) arrays of q, v, the asked torque and the applied one); the law's torque
-        ``rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d))`` (``law``, from
-        :meth:`~sfc_pin.control.laws.TrackingController.euclidean_law`; ``desired``: the
-        arrays q_d, v_d [rad/s], a_d [rad/s^2]) into ``record[2][k]``, clipped to
-        ``+-limit`` [N m] into ``record[3][k]``; ``stop(k, record[2][k])`` if given; the plant
-        advanced over ``dt`` [s] under it. Returns the samples recorded and why the loop
-        ended early: None (it ran to ``end``), ``"refused"`` (the law refused sample k's
-        inputs or its torque is NaN: nothing of sample k is kept), ``"stop"`` or
-        ``"diverged"`` (a speed >= ``max_speed`` [rad/s] or a state not finite)."""
+        Per sample ``k``: q, v into ``record[0][k]``, ``record[1][k]``; the law's torque
+        (``law`` from :meth:`~sfc_pin.control.laws.TrackingController.euclidean_law`,
+        ``desired`` the arrays q_d, v_d [rad/s], a_d [rad/s^2]) into ``record[2][k]``,
+        clipped to ``+-limit`` [N m] into ``record[3][k]``; ``stop(k, record[2][k])``; the
+        plant advanced over ``dt`` [s]. Returns the samples recorded and why the loop ended
+        early: None, ``"refused"`` (the law refused sample k or its torque is NaN: nothing
+        of it kept), ``"stop"`` or ``"diverged"`` (a speed >= ``max_speed`` [rad/s] or a
+        state not finite)."""
         return None
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
         """From now on, the body of Pinocchio joint ``joint`` has the spatial ``inertia``
-        (in the joint's frame); the state is kept. A plant that cannot change its model
-        during a run raises SettingsError (the native and MuJoCo plants can)."""
+        (in the joint's frame); the state is kept. SettingsError where not supported."""
         raise SettingsError(f"the {self.name} plant cannot change a body's inertia during a "
                             "run (a payload schedule)", field="payload_schedule",
                             value=self.name)
@@ -178,13 +155,11 @@ class Plant(ABC):
                                 f">= 0, got {inertia!r}", field="inertia", value=inertia)
 
     def checked_state(self, q: npt.ArrayLike, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """``q`` and ``v`` as new float arrays, refused unless of sizes nq and nv and, when
-        the plant enforces limits, with every limited joint within its limits (bounds
-        included); for :meth:`reset`.
+        """``q`` and ``v`` as new float arrays, for :meth:`reset`.
 
         Raises:
-            SettingsError: a wrong size, or a joint outside its limits (the message
-                names it, its position and its limits).
+            SettingsError: not of sizes nq and nv, or (with limits) a joint outside its
+                limits (bounds included).
         """
         qa = np.array(q, dtype=float)
         va = np.array(v, dtype=float)
@@ -198,8 +173,8 @@ class Plant(ABC):
         return qa, va
 
     def check_limits(self, q: np.ndarray) -> None:
-        """Raise SettingsError when configuration ``q`` (size nq) puts a limited
-        joint outside its limits (bounds included: a start on a stop is accepted)."""
+        """Raise SettingsError when configuration ``q`` (size nq) puts a limited joint
+        outside its limits (a start on a stop is accepted)."""
         for j, info in enumerate(self.robot.joints):
             lo, hi = self._lower[j], self._upper[j]
             x = float(q[info.idx_q])
@@ -246,9 +221,8 @@ def stop_bounds(index: npt.ArrayLike, lower: npt.ArrayLike,
 
 def on_stop(q: np.ndarray, bounds: tuple[tuple[int, float, float], ...]) -> bool:
     """Whether some entry ``q[index]`` is at or beyond its ``lower`` or ``upper`` bound
-    (``bounds`` from :func:`stop_bounds`; NaN is not). The check every step makes: in plain
-    Python, cheaper than NumPy's comparisons for the joint counts of arms (below a
-    microsecond for a few joints)."""
+    (``bounds`` from :func:`stop_bounds`; NaN is not). Plain Python: cheaper than NumPy for a
+    few joints."""
     x = q.tolist()
     for i, lo, hi in bounds:
         xi = x[i]
@@ -256,3 +230,17 @@ def on_stop(q: np.ndarray, bounds: tuple[tuple[int, float, float], ...]) -> bool
             return True
     return False
 
+
+def check_substeps(substeps: int) -> int:
+    """``substeps`` as an int, refused (SettingsError) unless an integer >= 1."""
+    if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
+        raise SettingsError(f"substeps: expected an integer >= 1, got {substeps}",
+                            field="substeps", value=substeps)
+    return int(substeps)
+
+
+def check_friction(friction: Friction | None, robot: Robot) -> None:
+    """Refuse (SettingsError) a ``friction`` whose joint count is not the robot's."""
+    if friction is not None and friction.n != robot.nv:
+        raise SettingsError(f"friction has {friction.n} joints, the robot {robot.name!r} has "
+                            f"{robot.nv}", field="friction", value=friction.n)

@@ -1,8 +1,6 @@
-"""The plants by name: what ``--plant`` and campaign files accept.
+"""The plants by name: what ``--plant`` and campaign files accept (``native``, ``mujoco``).
 
-``native`` is the package's own Pinocchio plant, ``mujoco`` the MuJoCo engine (the
-``mujoco`` extra; without it, asking for it raises MissingDependencyError). Engines that are
-optional extras are imported only when asked for, so ``import sfc_pin`` stays light.
+Engines that are optional extras are imported only when asked for.
 """
 
 from __future__ import annotations

@@ -1,10 +1,6 @@
 """How a run recovers from events (a payload picked up or put down): per event, the largest
-error until the next one and the time until the error is back within a bound for good.
-
-:func:`event_recovery` reads a run's record (its sample times and position errors) and the
-events' times; it measures, it does not simulate. ``scripts/payload_events.py`` prints it
-for the payload schedules of ``docs/simulation.md``.
-"""
+error until the next one and the time until the error is back within a bound for good
+(measured on a run's record; ``scripts/payload_events.py`` prints it)."""
 
 from __future__ import annotations
 

@@ -1,12 +1,7 @@
 """What the controller measures: ideal state, encoders with an estimated velocity, late.
 
-A sensor sees the plant's joint positions [rad] or [m] once per control sample and returns
-the measured joint positions and velocities [rad/s] or [m/s]. An :class:`EncoderSensor`
-quantises the positions and estimates the state from them (a Kalman filter per joint by
-default, or a filtered backward difference); its :attr:`Sensor.noise` says how much error
-the quantisation leaves, so that a law can size its dead zone from it.
-:class:`DelayedSensor` wraps any sensor so that the controller sees its measurement a whole
-number of samples late.
+A sensor maps the plant's joint positions [rad] or [m] and velocities [rad/s] or [m/s] to
+the measured ones, once per control sample.
 """
 
 from __future__ import annotations
@@ -20,10 +15,11 @@ import scipy.linalg
 
 from sfc_pin.control.noise import SensorNoise
 from sfc_pin.errors import SettingsError
+from sfc_pin.values import integer
 
 __all__ = ["DEFAULT_VELOCITY_CUTOFF", "DEFAULT_VELOCITY_ESTIMATOR", "KALMAN_JERK_DENSITY",
            "VELOCITY_ESTIMATORS", "DelayedSensor", "EncoderSensor", "IdealSensor", "Sensor",
-           "check_velocity_estimator", "kalman_bandwidth",
+           "check_delay", "check_velocity_estimator", "kalman_bandwidth",
            "velocity_estimator_names"]
 
 #: Default cut-off of the filtered difference's velocity filter [Hz].
@@ -32,9 +28,8 @@ DEFAULT_VELOCITY_CUTOFF = 200.0
 VELOCITY_ESTIMATORS = ("kalman", "difference")
 #: The estimator an encoder uses unless told otherwise.
 DEFAULT_VELOCITY_ESTIMATOR = "kalman"
-#: Spectral density of the white jerk the Kalman estimator assumes [rad^2/s^5]: a property
-#: of the motion, the same for every robot and encoder; with 4096 counts per revolution at
-#: 1 ms it gives a bandwidth of 200 rad/s (:func:`kalman_bandwidth`).
+#: Spectral density of the white jerk the Kalman estimator assumes [rad^2/s^5], the same for
+#: every robot and encoder (200 rad/s bandwidth at 4096 counts and 1 ms).
 KALMAN_JERK_DENSITY = 1.25e4
 
 
@@ -85,10 +80,8 @@ def velocity_estimator_names() -> tuple[str, ...]:
 
 def kalman_bandwidth(resolution: float, dt: float) -> float:
     """The Kalman estimator's bandwidth ``omega_c = (S_j / r)^(1/6)`` [rad/s] for an encoder
-    of resolution ``q`` [rad] sampled every ``dt`` [s]: ``r = q^2 dt / 12`` [rad^2 s] is the
-    quantisation's spectral density (its variance ``q^2 / 12`` spread over the sample
-    period) and ``S_j`` the jerk's, :data:`KALMAN_JERK_DENSITY`. The estimator's poles lie
-    near a third-order Butterworth circle of that radius."""
+    of resolution [rad] sampled every ``dt`` [s]: ``r = resolution^2 dt / 12`` [rad^2 s],
+    ``S_j`` = :data:`KALMAN_JERK_DENSITY`."""
     return float((KALMAN_JERK_DENSITY / (resolution**2 * dt / 12.0)) ** (1.0 / 6.0))
 
 
@@ -112,25 +105,10 @@ def _kalman(resolution: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.nd
 class EncoderSensor(Sensor):
     """Quantised positions, and the position and velocity an estimator makes of them.
 
-    The encoder rounds each joint position to its resolution ``q = 2 pi / counts_per_rev``
-    [rad]. ``estimator`` names what the controller is given:
-
-    - ``"kalman"`` (the default): a steady-state Kalman filter per joint on a
-      constant-acceleration model, ``x = (p, v, a)`` driven by white jerk, the quantisation
-      taken as white measurement noise of variance ``q^2 / 12`` [rad^2]. Tuning rule, the same
-      for every robot: the measurement's variance is ``q^2 / 12``, the white jerk's spectral
-      density is the fixed ``S_j`` = :data:`KALMAN_JERK_DENSITY` [rad^2/s^5] (the process
-      noise, discretised exactly over ``dt``), so the bandwidth ``omega_c = (12 S_j /
-      (q^2 dt))^(1/6)`` [rad/s] (:func:`kalman_bandwidth`) follows from the resolution and
-      the sample period alone: 200 rad/s at 4096 counts and 1 ms, 126 rad/s at 1024, 504 at
-      65536. In the continuous-time limit its steady-state
-      errors then have variances ``2 r omega_c`` [rad^2] (position) and ``3 r omega_c^3``
-      [rad^2/s^2] (velocity), ``r = q^2 dt / 12``; it follows constant-acceleration motion
-      without lag, and its velocity lags the true one by a phase of about
-      ``(omega / omega_c)^3`` [rad] at ``omega`` (a first-order filter: ``omega / omega_c``).
-      The estimate is the filtered position and velocity;
-    - ``"difference"``: the quantised positions and their backward difference, through a
-      first-order filter of cut-off ``cutoff_hz``.
+    Positions are rounded to ``q = 2 pi / counts_per_rev`` [rad]; ``estimator`` is
+    ``"kalman"`` (a steady-state Kalman filter per joint on a constant-acceleration model
+    driven by white jerk) or ``"difference"`` (the backward difference through a first-order
+    filter of cut-off ``cutoff_hz``). Tuning and accuracy: docs/method.md#imperfections.
 
     Args:
         counts_per_rev: Encoder counts per revolution, an integer >= 2; a prismatic joint's
@@ -147,10 +125,7 @@ class EncoderSensor(Sensor):
     estimator: str = DEFAULT_VELOCITY_ESTIMATOR
 
     def __post_init__(self) -> None:
-        cpr = self.counts_per_rev
-        if isinstance(cpr, bool) or not isinstance(cpr, (int, np.integer)) or cpr < 2:
-            raise SettingsError(f"encoder counts per revolution: expected an integer >= 2, got "
-                                f"{cpr!r}", field="encoder", value=cpr)
+        integer("encoder counts per revolution", self.counts_per_rev, low=2, field="encoder")
         if not (np.isfinite(self.dt) and self.dt > 0):
             raise SettingsError(f"dt: expected > 0 [s], got {self.dt}", field="dt",
                                 value=self.dt)
@@ -176,10 +151,8 @@ class EncoderSensor(Sensor):
     @property
     def noise(self) -> SensorNoise:
         """The steady-state error the quantisation leaves in the estimates: the Kalman
-        filter's own covariance, or for the difference the quantised position's
-        ``q / sqrt 12`` [rad] and, the quantisation error taken as white, the filtered
-        difference's ``(q / sqrt 12) (g / dt) sqrt(2 / (2 - g))`` [rad/s] (``g`` the
-        first-order filter's gain per sample)."""
+        filter's covariance, or ``q / sqrt 12`` [rad] and ``(q / sqrt 12) (g / dt)
+        sqrt(2 / (2 - g))`` [rad/s] for the difference (``g`` its filter's gain)."""
         q, dt = self.resolution, self.dt
         if self._kalman:
             return SensorNoise(q, dt, float(np.sqrt(self._covariance[0, 0])),
@@ -221,12 +194,18 @@ def check_velocity_estimator(name: object) -> str:
     return name
 
 
+def check_delay(samples: object) -> int:
+    """``samples`` as an int, refused (SettingsError) unless a whole number >= 0."""
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
+        raise SettingsError(f"delay: expected a whole number of samples >= 0, got "
+                            f"{samples!r}", field="delay", value=samples)
+    return int(samples)
+
+
 class DelayedSensor(Sensor):
     """Another sensor's measurement, ``samples`` control samples late.
 
-    Until ``samples`` measurements have been taken the controller sees the first one (the
-    initial state as the inner sensor measured it). With ``samples = 0`` it is the inner
-    sensor itself.
+    Until ``samples`` measurements have been taken the controller sees the first one.
 
     Args:
         inner: The sensor whose measurements are delayed.
@@ -234,12 +213,8 @@ class DelayedSensor(Sensor):
     """
 
     def __init__(self, inner: Sensor, samples: int) -> None:
-        if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or \
-                samples < 0:
-            raise SettingsError(f"delay: expected a whole number of samples >= 0, got "
-                                f"{samples!r}", field="delay", value=samples)
         self.inner = inner
-        self.samples = int(samples)
+        self.samples = check_delay(samples)
         self._queue: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=self.samples + 1)
 
     def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:

@@ -1,10 +1,8 @@
 """Closed-loop simulation: sampled control, zero-order hold, saturation, any plant.
 
-At each sample ``t_k = k dt`` the sensor measures the plant, the controller computes a
-torque from the measurement and the desired motion, the torque is clipped to the effort
-limits and held while the plant integrates over ``[t_k, t_k + dt)``; an
-:class:`~sfc_pin.simulation.actuation.Actuator` applies it late or misses it instead. The
-plant is anything implementing :class:`sfc_pin.simulation.plant.Plant`.
+At each sample ``t_k = k dt`` the sensor measures the plant, the controller's torque is
+clipped to the effort limits and held over ``[t_k, t_k + dt)`` (or applied late or missed
+by an :class:`~sfc_pin.simulation.actuation.Actuator`).
 """
 
 from __future__ import annotations
@@ -80,8 +78,7 @@ class SimulationSettings:
 
 def stop_on_saturation(limit: npt.ArrayLike) -> StopCondition:
     """A stop condition: end the run at the first sample whose commanded torque exceeds
-    ``limit`` [N m] on any joint (used by gain searches). Checked on plain floats: on an arm
-    of a few joints NumPy's reduction costs more than the rest of a sample."""
+    ``limit`` [N m] on any joint (gain searches). Plain floats: cheaper than NumPy here."""
     lim = np.array(limit, dtype=float).tolist()
 
     def stop(k: int, tau_cmd: np.ndarray) -> bool:
@@ -158,9 +155,8 @@ def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
 
 def _samples(run: _Run, stop: StopCondition | None, progress: Progress | None,
              start: int = 0, end: int | None = None) -> tuple[int, str | None, bool]:
-    """:func:`_loop`'s samples, in one :meth:`Plant.closed_loop` call per stretch between
-    two progress calls when the plant and the law have one and the sensor is ideal with no
-    actuator (a sample the law refuses goes through :func:`_loop`, which words why)."""
+    """:func:`_loop`'s samples, by :meth:`Plant.closed_loop` between progress calls where
+    the plant and law allow it (docs/simulation.md#the-plant-interface)."""
     law = run.controller.euclidean_law() if run.sensor.ideal and run.actuator is None else None
     last, k = len(run.t) if end is None else end, start
     while law is not None and k < last:
@@ -227,10 +223,9 @@ def _loop(run: _Run, stop: StopCondition | None, progress: Progress | None,
 
 def event_samples(events: Sequence[LinkInertiaChange], dt: float,
                   samples: int) -> list[tuple[int, LinkInertiaChange]]:
-    """Each change of ``events`` with the sample it is applied before: the first sample
-    ``k`` with ``k dt`` at or after its time (to 1e-9 of a sample, so that 3 s is sample
-    3000 at 1 ms whatever the round-off), in time order; changes at or after the run's
-    ``samples`` are left out.
+    """Each change of ``events`` with the sample it is applied before: the first ``k`` with
+    ``k dt`` [s] at or after its time (to 1e-9 of a sample), in time order; changes at or
+    after the run's ``samples`` are left out.
 
     Raises:
         SettingsError: a change whose time is not a finite number >= 0 [s].
@@ -248,8 +243,8 @@ def event_samples(events: Sequence[LinkInertiaChange], dt: float,
 
 def _run_with_events(run: _Run, stop: StopCondition | None, progress: Progress | None,
                      events: Sequence[LinkInertiaChange]) -> tuple[int, str | None]:
-    """The samples, the plant's inertia changed before the samples the events fall on;
-    returns (samples recorded, why the run ended early or None)."""
+    """The samples, the plant's inertia changed before each event's sample; returns (samples
+    recorded, why the run ended early or None)."""
     start = 0
     for k, event in event_samples(events, run.settings.dt, len(run.t)):
         if k > start:
@@ -263,8 +258,7 @@ def _run_with_events(run: _Run, stop: StopCondition | None, progress: Progress |
 
 
 def _fastest_joint(plant: Plant) -> int:
-    """Index of the first joint whose speed is beyond DIVERGENCE_SPEED or not finite (0
-    when none is)."""
+    """Index of the first joint whose speed is not below DIVERGENCE_SPEED (0 when none)."""
     bad = ~(np.abs(plant.v) < DIVERGENCE_SPEED)
     return int(np.flatnonzero(bad)[0]) if bad.any() else 0
 
@@ -295,16 +289,14 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
         v0: Initial joint velocities [rad/s] (size nv); default zero.
         sensor: What the controller measures (default: the true state). It is reset here.
         actuator: How each sample's torque reaches the plant, late or missed (default: at
-            once, every sample). It is reset here; the result's ``tau`` is then the torque
-            each sample ends with (the one held from before when a sample is missed).
+            once). It is reset here; the result's ``tau`` is the torque each sample ends
+            with.
         stop: Ends the run early (``completed`` False, no error) when it returns True.
         label: Name of the controller in the result; default its class name.
-        progress: Called with (samples done, samples in all) as the run goes and at its
-            end; the library prints nothing itself.
-        events: Changes of the plant's bodies during the run (a payload picked up or put
-            down, :mod:`sfc_pin.simulation.payload_schedule`), each applied before the
-            first sample at or after its time (:func:`event_samples`); the controller is
-            not told.
+        progress: Called with (samples done, samples in all) as the run goes and at its end.
+        events: Changes of the plant's bodies during the run (payload events), each before
+            the first sample at or after its time (:func:`event_samples`); the controller
+            is not told.
 
     Raises:
         SimulationError: The state became non-finite or diverged; ``.result`` holds the run
