@@ -1,26 +1,14 @@
-"""Adaptive tracking laws: an unknown payload at a frame (its mass, and its centre of mass if
-asked) and each joint's friction, estimated online (:mod:`sfc_pin.control.parameter_estimate`
-holds the parameters, their gains, bounds and noise rules).
+"""Adaptive tracking laws, built on the NOMINAL robot: an unknown payload at a frame (its
+mass, and its centre of mass if asked) and each joint's friction, estimated online
+(:mod:`sfc_pin.control.parameter_estimate`): :class:`AdaptiveComputedTorqueController`
+(``ctc-adaptive``, Slotine and Li's law) and :class:`AdaptiveSFCController` (``sfc-adaptive``,
+the paper's law (2) on the estimated model).
 
-- :class:`AdaptiveComputedTorqueController` (``ctc-adaptive``): Slotine and Li's law;
-- :class:`AdaptiveSFCController` (``sfc-adaptive``): the paper's law (2) on the model with the
-  estimated payload, and a certainty-equivalence update of the estimate.
-
-Both are built on the NOMINAL robot (the plant may carry a point mass at one frame,
-:func:`sfc_pin.model.mismatch.with_payload`), integrate the estimate once per control sample
-(explicit Euler over the period given to :meth:`reset`) and project it onto its bounded set
-(``mass_bounds``, the friction's bounds, the centre of mass's radius). Neither knows the
-actuator clip: by default the estimate is frozen at a sample whose commanded torque exceeds
-the effort limit on some joint; ``freeze_when_saturated=False`` updates regardless. Told a
-sensor ``noise`` (:class:`sfc_pin.control.noise.SensorNoise`), they size a dead zone, a
-leakage and lower gains from it; without noise all are off.
-
-Proven: the projection keeps the estimate within its bounds whatever the noise; for
-``ctc-adaptive`` with a bounded torque disturbance (noise, friction) and the dead zone or the
-leakage on, ``s`` and the estimate error are uniformly ultimately bounded. Not proven: that
-the estimate converges to the payload under noise, anything for ``sfc-adaptive`` beyond the
-projection's bound, the sampled and clipped loop. Derivations and proofs:
-docs/control.md#adaptive-laws.
+Both integrate the estimate once per control sample (explicit Euler over the period given to
+:meth:`reset`), project it onto its bounded set and, unless ``freeze_when_saturated=False``,
+freeze it at a sample whose commanded torque exceeds an effort limit. Told a sensor ``noise``
+they add a dead zone and a leakage and lower their gains. What each class docstring says is
+proven is derived in docs/control.md#adaptive-laws.
 """
 
 from __future__ import annotations

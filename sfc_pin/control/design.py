@@ -200,7 +200,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                 friction: Friction | None = None, noise: SensorNoise | None = None
                 ) -> BankDesign:
     """Default partitions for ``robot`` tracking ``trajectory`` over ``duration`` [s] at the
-    control period ``dt`` [s] (see the module docstring for the rules).
+    control period ``dt`` [s] (the rules: docs/control.md#bank-design).
 
     Args:
         omega: Near-origin natural frequency [rad/s]; None for ``OMEGA_DT / dt`` capped at

@@ -1,12 +1,8 @@
-"""Motion-tracking control laws with full rigid-body compensation.
-
-Both laws have the form ``tau = M(q) [a_d + u(e, e')] + C(q, v) v + g(q)`` with
-``e = q_d - q`` (through ``pin.difference``) and ``e' = v_d - v``, which is one RNEA call at
-the acceleration ``a_d + u``:
-
-- :class:`SFCTrackingController`, the paper's eq. (2), ``u = Phi(e, e')`` from a bank of
-  sectorial fuzzy controllers;
-- :class:`ComputedTorqueController`, the fixed-gain baseline, ``u = Kp e + Kv e'``.
+"""Motion-tracking control laws with full rigid-body compensation,
+``tau = M(q) [a_d + u(e, e')] + C(q, v) v + g(q)`` (one RNEA call) with ``e = q_d - q``
+(through ``pin.difference``) and ``e' = v_d - v``: :class:`SFCTrackingController` (the
+paper's eq. (2), ``u = Phi(e, e')``) and :class:`ComputedTorqueController`
+(``u = Kp e + Kv e'``).
 """
 
 from __future__ import annotations
@@ -46,9 +42,11 @@ class LawOptions:
         kv: Velocity gains [1/s] of a computed-torque law; None for its default.
         frame: The frame an unknown payload sits at, for the adaptive laws (None: the tip
             frame).
-        noise: What the sensor's resolution leaves in the measurement, from which the
-            adaptive laws size their dead zone, leakage and gain; None for exact measurements.
-        estimate_friction: Whether the adaptive laws estimate each joint's friction.
+        noise: What the sensor's resolution leaves in the measurement
+            (:attr:`sfc_pin.simulation.sensing.Sensor.noise`), from which the adaptive laws
+            size their dead zone, leakage and gain; None for exact measurements.
+        estimate_friction: Whether the adaptive laws estimate each joint's viscous and
+            Coulomb friction.
         estimate_com: Whether the adaptive laws estimate the payload's centre of mass.
     """
 

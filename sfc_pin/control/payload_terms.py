@@ -292,9 +292,8 @@ class EstimatorNumpy:
             vector(fn, "theta", theta, p + 2 * n)
         per_joint = {"lam": lam, "bound": bound, "kd": kd, "limit": limit, "zone": zone}
         copies = {name: vector(fn, name, x, n).copy() for name, x in per_joint.items()}
-        for name in ("gains", "theta0", "lo", "hi"):
-            copies[name] = vector(fn, name, {"gains": gains, "theta0": theta0, "lo": lo,
-                                             "hi": hi}[name], P).copy()
+        for name, x in (("gains", gains), ("theta0", theta0), ("lo", lo), ("hi", hi)):
+            copies[name] = vector(fn, name, x, P).copy()
         _check(fn, lam=(copies["lam"], "finite"), bound=(copies["bound"], ">= 0"),
                kd=(copies["kd"], "finite"), limit=(copies["limit"], ">= 0"),
                zone=(copies["zone"], ">= 0"))
@@ -311,7 +310,8 @@ class EstimatorNumpy:
         self._freeze, self._euclidean = bool(freeze), int(euclidean)
         # the update's own checks (gains, bounds, radius against P) on zero gains
         self._gain_dt, self._leak_dt, self._g = np.zeros(P), 0.0, np.zeros(P)
-        self._check_update(copies["gains"])
+        adapt_update_numpy(theta.copy(), self._g, copies["gains"], 0.0, copies["theta0"],
+                           copies["lo"], copies["hi"], self._radius)
         stacks = (q4, v4, a4)
         if any(x is None for x in stacks) and not all(x is None for x in stacks):
             raise SettingsError(f"{fn}: q4: expected q4, v4 and a4 all arrays or all None",
@@ -320,11 +320,6 @@ class EstimatorNumpy:
         self._rows: list[np.ndarray] = []
         #: Samples whose update was skipped for a clipped torque since the last reset.
         self.saturated_samples = 0
-
-    def _check_update(self, gains: np.ndarray) -> None:
-        c = self._c
-        adapt_update_numpy(self._theta.copy(), self._g, gains, 0.0, c["theta0"], c["lo"],
-                           c["hi"], self._radius)
 
     @property
     def size(self) -> int:

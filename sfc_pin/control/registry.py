@@ -81,10 +81,8 @@ def controller_names() -> tuple[str, ...]:
 
 
 def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
-                    kp: npt.ArrayLike | None = None,
-                    kv: npt.ArrayLike | None = None,
-                    frame: str | None = None,
-                    compensate: Friction | None = None,
+                    kp: npt.ArrayLike | None = None, kv: npt.ArrayLike | None = None,
+                    frame: str | None = None, compensate: Friction | None = None,
                     noise: SensorNoise | None = None, estimate_friction: bool = True,
                     estimate_com: bool = False) -> TrackingController:
     """The law called ``name`` on ``robot`` with the fuzzy ``bank`` in use.
@@ -93,20 +91,12 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
         name: One of :func:`controller_names`.
         robot: The controller's model of the robot.
         bank: The fuzzy bank (one partition per joint).
-        kp: Position gains [1/s^2] of a computed-torque law; None for its default.
-        kv: Velocity gains [1/s] of a computed-torque law; None for its default.
-        frame: The frame an unknown payload sits at, for the adaptive laws (None: the
-            tip frame).
+        kp, kv, frame, noise, estimate_friction, estimate_com: as in :class:`LawOptions`
+            (``estimate_friction`` ignored and ``estimate_com`` refused by the laws that
+            estimate nothing).
         compensate: A friction model whose feed-forward at the desired velocity is added
             to the law's torque (:mod:`sfc_pin.control.friction_compensation`); None for
             the law alone.
-        noise: What the sensor's resolution leaves in the measurement
-            (:attr:`sfc_pin.simulation.sensing.Sensor.noise`), from which the adaptive laws
-            size their dead zone, leakage and gain; None for exact measurements.
-        estimate_friction: Whether the adaptive laws estimate each joint's viscous and
-            Coulomb friction (ignored by the laws that estimate nothing).
-        estimate_com: Whether the adaptive laws estimate the payload's centre of mass
-            (refused for the laws that estimate nothing).
 
     Raises:
         UnknownNameError: ``name`` is not a known law.
