@@ -110,9 +110,8 @@ def load_robot(source: str | os.PathLike[str], *,
             the robot's :data:`DEFAULT_LOCKS` (the Panda's fingers), ``()`` locks nothing.
         fixed_base: Weld a floating root (a free-flyer the loader adds, or a URDF floating
             joint) to the world instead of refusing the robot.
-        geometry: Load the visual and collision geometry (its meshes: most of the load
-            time); without it the robot simulates and controls the same but cannot be
-            shown (``visual_model`` and ``collision_model`` are None).
+        geometry: Load the visual and collision geometry (most of the load time); without
+            it ``visual_model`` and ``collision_model`` are None (the robot cannot be shown).
 
     Returns:
         The robot, with one degree of freedom per remaining joint.
@@ -229,9 +228,8 @@ def _first_line(exc: Exception) -> str:
 def _lock_mimics(name: str, mimics: Mapping[str, str],
                  lock_joints: Iterable[str] | Mapping[str, float]
                  ) -> Iterable[str] | Mapping[str, float]:
-    """``lock_joints`` with every mimic joint of the model left free added (held at zero),
-    with a warning: mimic coupling is not modelled, and a free mimic joint would be actuated
-    on its own."""
+    """``lock_joints`` with every free mimic joint added (held at zero), with a warning:
+    mimic coupling is not modelled."""
     locked = dict(lock_joints) if isinstance(lock_joints, Mapping) else dict.fromkeys(
         lock_joints, 0.0)
     free = [j for j in mimics if j not in locked]
@@ -362,9 +360,8 @@ def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
              collision: pin.GeometryModel, lock_joints: Iterable[str] | Mapping[str, float],
              fixed_base: bool, reference: np.ndarray | None = None
              ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, np.ndarray | None]:
-    """Lock the requested joints (and a floating root when ``fixed_base``): the reduced
-    model and geometry, and the reference configuration of the full model restricted to
-    it."""
+    """Lock the requested joints (and a floating root when ``fixed_base``): the reduced model
+    and geometry, and the full model's reference configuration restricted to it."""
     names = list(model.names)[1:]
     locked = dict(lock_joints) if isinstance(lock_joints, Mapping) else dict.fromkeys(
         lock_joints, 0.0)

@@ -164,8 +164,7 @@ def principal_inertial(inertia: pin.Inertia, floor: tuple[float, float]
     """What a compiled MuJoCo body holds of ``inertia``: mass [kg], centre of mass [m],
     the orientation of its principal axes (quaternion w, x, y, z) and its principal moments
     [kg m^2], the mass and moments raised to ``floor`` (mass [kg], moment [kg m^2]) where
-    they are smaller. For changing a compiled model's body (``body_mass``, ``body_ipos``,
-    ``body_iquat``, ``body_inertia``)."""
+    they are smaller (``body_mass``, ``body_ipos``, ``body_iquat``, ``body_inertia``)."""
     rot = np.asarray(inertia.inertia, dtype=float)
     moments, axes = np.linalg.eigh(0.5 * (rot + rot.T))
     if np.linalg.det(axes) < 0:
@@ -181,18 +180,15 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
 
     Args:
         robot: The robot, possibly perturbed (its ``model.inertias`` are used as they are).
-        friction: Joint friction: viscous -> ``damping``, Coulomb -> ``frictionloss``; its
-            break-away and Stribeck parts have no MuJoCo equivalent and are dropped. None
-            for none.
+        friction: Joint friction (viscous -> ``damping``, Coulomb -> ``frictionloss``, the
+            break-away and Stribeck parts dropped), or None for none.
         timestep: Integration step [s], > 0.
         integrator: One of :data:`INTEGRATORS`.
-        limits: Whether the joints with finite position limits (``lower < upper``) get them
-            as MuJoCo's ``range`` (with :data:`LIMIT_SOLREF` and :data:`LIMIT_SOLIMP`);
-            False: no joint is limited.
+        limits: Whether joints with finite position limits get them as MuJoCo's ``range``
+            (:data:`LIMIT_SOLREF`, :data:`LIMIT_SOLIMP`).
 
     Raises:
-        SettingsError: Unknown integrator or invalid timestep.
-        SettingsError: Friction of the wrong size.
+        SettingsError: Unknown integrator, invalid timestep, friction of the wrong size.
     """
     if integrator not in INTEGRATORS:
         raise SettingsError(f"unknown integrator {integrator!r}; integrators are: "
@@ -260,10 +256,9 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
 def mujoco_model(robot: Robot, friction: Friction | None = None, *, timestep: float = 1e-3,
                  integrator: str = "rk4", limits: bool = True,
                  warn: bool = True) -> mujoco.MjModel:
-    """The compiled MuJoCo model of ``robot`` (arguments of :func:`mujoco_spec`). With
-    ``warn``, an :class:`InertiaFloorWarning` says once per robot and process which bodies
-    the inertia floor changed (:func:`inertia_changes`): what a simulation on the model
-    runs is not quite the robot.
+    """The compiled MuJoCo model of ``robot`` (arguments of :func:`mujoco_spec`); with
+    ``warn``, an :class:`InertiaFloorWarning` once per robot and process names the bodies the
+    inertia floor changed (:func:`inertia_changes`).
 
     Raises:
         SettingsError: as :func:`mujoco_spec`; RobotError: MuJoCo refuses the model (its

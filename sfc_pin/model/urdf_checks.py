@@ -24,11 +24,10 @@ __all__ = ["INERTIA_TOLERANCE", "MAX_URDF_DEPTH", "URDF_JOINT_TYPES", "URDF_VERS
 URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 #: URDF versions (``<robot version=...>``, default 1.0) that Pinocchio's urdfdom reads.
 URDF_VERSIONS = ((1, 0), (1, 1), (1, 2))
-#: Deepest element nesting accepted in a URDF (real files nest about 5 deep; ElementTree
-#: serialises the tree for Pinocchio recursively, and tinyxml2 refuses beyond 500).
+#: Deepest element nesting accepted in a URDF (docs/models.md#urdf-checks).
 MAX_URDF_DEPTH = 32
-#: Most negative principal moment of inertia accepted, with a warning, as rounding in a
-#: URDF [kg m^2] (and relative to the largest moment); beyond it the file is refused.
+#: Most negative principal moment accepted (with a warning) as rounding [kg m^2], also
+#: relative to the largest moment; beyond it the file is refused.
 INERTIA_TOLERANCE = 1e-6
 
 #: A number as urdfdom reads one (``std::istream >> double`` in the C locale, to the end).
@@ -94,13 +93,11 @@ def check_urdf(path: Path, root: ET.Element) -> dict[str, str]:
 
 
 def check_model(path: Path, model: pin.Model, warn_inertia: bool = True) -> None:
-    """Refuse, in one RobotError, Pinocchio's ``model`` of URDF file ``path`` when it holds
-    what urdfdom and Pinocchio load silently: a negative mass [kg] or a clearly non-physical
-    inertia [kg m^2] of a link (see :func:`_physical`; a moving link with the links fixed to
-    it, which Pinocchio merges into one body), a joint with a zero axis, a lower position limit
-    above the upper one [rad] or [m], a negative damping [N m s/rad] or [N s/m]. Warn about
-    joints without an effort limit and (``warn_inertia``) about inertias that break the
-    triangle inequality."""
+    """Refuse, in one RobotError, Pinocchio's ``model`` of URDF file ``path`` holding what
+    urdfdom and Pinocchio load silently: a negative mass [kg] or a clearly non-physical
+    inertia [kg m^2] of a link (:func:`_physical`), a zero axis, a lower position limit above
+    the upper one [rad] or [m], a negative damping [N m s/rad] or [N s/m]. Warn about joints
+    without an effort limit and (``warn_inertia``) inertias breaking the triangle inequality."""
     odd = list(dict.fromkeys(name for name, inertia in _link_inertias(model)
                              if not _physical(path, name, inertia)))
     unlimited = []
@@ -151,11 +148,9 @@ def _link_inertias(model: pin.Model) -> Iterator[tuple[str, pin.Inertia]]:
 
 
 def _physical(path: Path, name: str, inertia: pin.Inertia) -> bool:
-    """Refuse a negative mass, or a rotational inertia with a clearly negative principal
-    moment (below ``-INERTIA_TOLERANCE`` relative and absolute); returns False for one that
-    is not physical only within that margin or that breaks the triangle inequality (one
-    principal moment above the sum of the other two), which CAD exports often do and which
-    keeps the mass matrix positive definite."""
+    """Refuse a negative mass, or a principal moment below ``-INERTIA_TOLERANCE`` (relative
+    and absolute); False for an inertia non-physical only within that margin or breaking the
+    triangle inequality (CAD exports often do; M stays positive definite)."""
     if inertia.mass < 0:
         raise RobotError(f"{path}: link {name!r} has mass {inertia.mass:g} kg: expected a "
                          "mass >= 0 [kg]")
