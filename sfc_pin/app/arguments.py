@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import math
 import select
 import sys
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from sfc_pin.errors import SettingsError
-from sfc_pin.values import describe, number
+from sfc_pin.values import describe
 
 if TYPE_CHECKING:
     from sfc_pin.outputs import OutputSet
@@ -42,11 +43,9 @@ def positive(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    try:
-        return number("", value, low=0, above=True)
-    except SettingsError:
-        raise argparse.ArgumentTypeError(f"expected {describe(low=0, above=True)}, "
-                                         f"got {text}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected {describe(low=0, above=True)}, got {text}")
+    return value
 
 
 def count(text: str) -> int:

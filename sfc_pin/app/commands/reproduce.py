@@ -96,35 +96,28 @@ def _figures(outcome: Any, paths: dict[str, Path]) -> None:
     close each one."""
     from sfc_pin.fuzzy.lyapunov import LyapunovFunction
     from sfc_pin.runs.paper import TRANSIENT
-    from sfc_pin.viz.plots import (
-        plot_comparison,
-        plot_errors,
-        plot_lyapunov,
-        plot_phase,
-        plot_torque,
-        pyplot,
-    )
+    from sfc_pin.viz import plots
 
     lyap = LyapunovFunction(outcome.bank)
     for name, path in paths.items():
         which, what, joint = PAPER_FIGURES[name]
         res = outcome.ideal_sfc if which == "ideal" else outcome.runs.get(which)
         if what == "errors":
-            fig = plot_errors(res, path, transient=TRANSIENT)
+            fig = plots.plot_errors(res, path, transient=TRANSIENT)
         elif what == "torque":
             assert joint is not None
-            fig = plot_torque(res, joint, path)
+            fig = plots.plot_torque(res, joint, path)
         elif what == "phase" and which == "ideal":
-            fig = plot_phase(res, path, lyapunov=lyap, caption=IDEAL_CAPTION)
+            fig = plots.plot_phase(res, path, lyapunov=lyap, caption=IDEAL_CAPTION)
         elif what == "phase":
-            fig = plot_phase(res, path, caption=PHASE_CAPTION[which])
+            fig = plots.plot_phase(res, path, caption=PHASE_CAPTION[which])
         elif what == "lyapunov":
-            fig = plot_lyapunov([outcome.ideal_sfc, res], lyap, path,
-                                caption=LYAPUNOV_CAPTION)
+            fig = plots.plot_lyapunov([outcome.ideal_sfc, res], lyap, path,
+                                      caption=LYAPUNOV_CAPTION)
         else:
-            fig = plot_comparison(outcome.runs, path, TRANSIENT,
-                                  settled_from=outcome.settled_from)
-        pyplot().close(fig)
+            fig = plots.plot_comparison(outcome.runs, path, TRANSIENT,
+                                        settled_from=outcome.settled_from)
+        plots.pyplot().close(fig)
 
 
 def run(args: argparse.Namespace) -> int:

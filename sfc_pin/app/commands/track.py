@@ -350,12 +350,13 @@ def run(args: argparse.Namespace) -> int:
 
     out = output_set(args, OUTPUT_OPTIONS)
     viewer: Any = None
+    plots: Any = None
     if args.meshcat or args.html:
         from sfc_pin.viz import viewer  # fail early when meshcat is missing
     if args.plot:
-        from sfc_pin.viz.plots import pyplot
+        from sfc_pin.viz import plots
 
-        pyplot()
+        plots.pyplot()  # fail early when matplotlib is missing
     spec = run_spec_from_args(args)
     robot = load_robot(spec.robot.source, lock_joints=spec.robot.lock,
                        fixed_base=spec.robot.fixed_base,
@@ -392,11 +393,9 @@ def run(args: argparse.Namespace) -> int:
         if args.npz is not None:
             result.save_npz(out.path(args.npz), outcome.estimate_histories())
         if args.plot is not None:
-            from sfc_pin.viz.plots import plot_tracking
-
-            plot_tracking(result, out.path(args.plot),
-                          imperfections=spec.imperfections.to_dict(robot),
-                          window_start=spec.window_start)
+            plots.plot_tracking(result, out.path(args.plot),
+                                imperfections=spec.imperfections.to_dict(robot),
+                                window_start=spec.window_start)
         if args.html is not None:
             viewer.write_replay_html(out.path(args.html), robot, result.t, result.q,
                                      result.q_d_config, controller=result.controller,
