@@ -18,39 +18,30 @@ class LyapunovFunction:
 
     def __init__(self, bank: SectorialFuzzyBank) -> None:
         self.bank = bank
-        self._nodes: list[np.ndarray] = []
-        self._values: list[np.ndarray] = []
-        self._cumulative: list[np.ndarray] = []
+        self._tables: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         for ctrl, part in zip(bank.controllers, bank.partitions, strict=True):
             nodes = part.error_nodes
             values = np.asarray(ctrl(nodes, np.zeros_like(nodes)), dtype=float)
             # integral from 0 to each node of the piecewise-linear phi(., 0)
             seg = 0.5 * (values[1:] + values[:-1]) * np.diff(nodes)
             cum = np.concatenate([[0.0], np.cumsum(seg)])
-            cum -= cum[len(part.error)]
-            self._nodes.append(nodes)
-            self._values.append(values)
-            self._cumulative.append(cum)
+            self._tables.append((nodes, values, cum - cum[len(part.error)]))
 
     def potential(self, e: npt.ArrayLike) -> np.ndarray:
         """``sum_i int_0^{e_i} phi_i(xi, 0) d xi`` per row of ``e`` ((n,) or (T, n))."""
-        ea = np.asarray(e, dtype=float)
-        return self.joint_potential(ea).sum(axis=-1)
+        return self.joint_potential(e).sum(axis=-1)
 
     def joint_potential(self, e: npt.ArrayLike) -> np.ndarray:
         """Each joint's ``int_0^{e_i} phi_i(xi, 0) d xi``, same shape as ``e``."""
         ea = np.asarray(e, dtype=float)
         out = np.empty_like(ea)
-        tables = zip(self._nodes, self._values, self._cumulative, strict=True)
-        for i, (x, y, c) in enumerate(tables):
+        for i, (x, y, c) in enumerate(self._tables):
             ei = ea[..., i]
             k = np.clip(np.searchsorted(x, ei) - 1, 0, x.size - 2)
-            inside_lo = np.maximum(ei, x[0])
-            xe = np.minimum(inside_lo, x[-1])
-            x0 = x[k]
+            xe = np.minimum(np.maximum(ei, x[0]), x[-1])
             slope = (y[k + 1] - y[k]) / (x[k + 1] - x[k])
-            yx = y[k] + slope * (xe - x0)
-            val = c[k] + 0.5 * (y[k] + yx) * (xe - x0)
+            yx = y[k] + slope * (xe - x[k])
+            val = c[k] + 0.5 * (y[k] + yx) * (xe - x[k])
             # beyond the outer breakpoints phi(., 0) is constant
             val = val + np.where(ei > x[-1], y[-1] * (ei - x[-1]), 0.0)
             val = val + np.where(ei < x[0], y[0] * (ei - x[0]), 0.0)

@@ -27,10 +27,8 @@ class Cell(NamedTuple):
 
 def validate_breakpoints(values: Sequence[float] | ArrayLike, *, joint: str | None = None,
                          field: str = "breakpoints", symbol: str = "p") -> tuple[float, ...]:
-    """Return ``values`` as a tuple of floats, checked to be finite, > 0, strictly increasing.
-
-    ``symbol`` names the values in messages (``p`` for breakpoints, ``y`` for singletons).
-    """
+    """Return ``values`` as a tuple of floats, checked to be finite, > 0, strictly increasing;
+    ``symbol`` names them in messages (``p`` for breakpoints, ``y`` for singletons)."""
 
     def fail(message: str) -> PartitionError:
         return PartitionError(f"field {field!r}: {message}", joint=joint, field=field,
@@ -52,10 +50,8 @@ def validate_breakpoints(values: Sequence[float] | ArrayLike, *, joint: str | No
 
 
 def symmetric_nodes(breakpoints: Sequence[float] | ArrayLike) -> np.ndarray:
-    """Nodes ``[-pK, ..., -p1, 0, p1, ..., pK]`` of the partition with breakpoints ``p``.
-
-    Units are those of the breakpoints ([rad] or [m] for the error, per second for its rate).
-    """
+    """Nodes ``[-pK, ..., -p1, 0, p1, ..., pK]`` of the partition with breakpoints ``p``, in
+    the breakpoints' units ([rad] or [m] for the error, per second for its rate)."""
     p = np.asarray(validate_breakpoints(breakpoints), dtype=float)
     return np.concatenate((-p[::-1], [0.0], p))
 

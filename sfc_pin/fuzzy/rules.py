@@ -230,11 +230,8 @@ class SectorialFuzzyController:
     def __call__(self, e: ArrayLike, de: ArrayLike) -> np.ndarray: ...
 
     def __call__(self, e: ArrayLike, de: ArrayLike) -> np.ndarray | float:
-        """phi(e, de) [rad/s^2] for error e [rad] and rate de [rad/s]; arrays broadcast.
-
-        Two Python (or NumPy) scalars give a float; anything else an array of the broadcast
-        shape.
-        """
+        """phi(e, de) [rad/s^2] for error e [rad] and rate de [rad/s]: a float for two Python
+        (or NumPy float) scalars, otherwise an array of the broadcast shape."""
         if isinstance(e, (float, int)) and isinstance(de, (float, int)):
             handle = self._grid.compiled
             if handle is not None:

@@ -27,10 +27,8 @@ def _json_float(value: float) -> float | str:
 
 @dataclass(frozen=True)
 class Region:
-    """Closed rectangle ``e in [e[0], e[1]]``, ``de in [de[0], de[1]]`` of a joint's plane.
-
-    Units: [rad] and [rad/s] (or [m] and [m/s]); sides may be infinite.
-    """
+    """Closed rectangle ``e in [e[0], e[1]]``, ``de in [de[0], de[1]]`` of a joint's plane,
+    in [rad] and [rad/s] (or [m] and [m/s]); sides may be infinite."""
 
     e: tuple[float, float]
     de: tuple[float, float]

@@ -121,11 +121,8 @@ def _spawn_server() -> tuple[subprocess.Popen[bytes], str]:
 
 
 class MeshcatServer:
-    """A running meshcat server and a client connected to it; a context manager.
-
-    Attributes:
-        vis: The ``meshcat.Visualizer`` client, rooted at ``/meshcat``.
-    """
+    """A running meshcat server and its client ``vis`` (a ``meshcat.Visualizer`` rooted at
+    ``/meshcat``); a context manager."""
 
     def __init__(self, vis: Any) -> None:
         self.vis = vis
@@ -191,10 +188,8 @@ def _window(mods: Any, zmq_url: str, proc: subprocess.Popen[bytes]) -> Any:
 
 
 def start_meshcat() -> MeshcatServer:
-    """Start a meshcat server on free ports and connect a client to it.
-
-    Use it as a context manager, or call ``close()``: the server is a separate process.
-    """
+    """Start a meshcat server (a separate process) on free ports and connect a client to
+    it; use it as a context manager, or call ``close()``."""
     global _atexit_registered
     mods = meshcat_modules()
     proc, zmq_url = _spawn_server()

@@ -103,16 +103,13 @@ def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndar
                           for i in frames])
         for k, part in enumerate(parts):
             name = f"{prefix}{part.index}"
-            meshes = (robot_meshes(part) if prefix == "r"
-                      else ghost_meshes(part, motion.margin))
+            meshes = robot_meshes(part) if prefix == "r" else ghost_meshes(part, motion.margin)
             groups.append(mc.Group(meshes, name=name, matrix=scaled(poses[0, k], part)))
-            for prop, kind, values in (
-                    ("position", "vector3", [mc.animation.js_position(m) for m in poses[:, k]]),
-                    ("quaternion", "quaternion",
-                     [mc.animation.js_quaternion(m) for m in poses[:, k]])):
+            for prop, kind, js in (("position", "vector3", mc.animation.js_position),
+                                   ("quaternion", "quaternion", mc.animation.js_quaternion)):
                 clip.tracks[f"{name}.{prop}"] = mc.ChildTrack(
                     f"{name}.{prop}", kind, [float(x) for x in times],
-                    [[float(x) for x in v] for v in values])
+                    [[float(x) for x in js(m)] for m in poses[:, k]])
     vis[REPLAY_ROOT].set_object(mc.Group(groups, name=REPLAY_ROOT))
     if payload is not None:
         draw_payload(vis, anim, robot, q, frames, times, payload, motion.size)

@@ -275,11 +275,8 @@ def write_replay_html(path: str | os.PathLike[str], robot: Robot, t: npt.ArrayLi
                       controller: str | None = None,
                       payload: float | str | None = None,
                       payload_body: PayloadBody | None = None) -> Path:
-    """Write :func:`replay_html` to ``path`` atomically; a failure leaves no file.
-
-    Returns:
-        The path written.
-    """
+    """Write :func:`replay_html` to ``path`` atomically (a failure leaves no file); returns
+    the path written."""
     target = Path(path)
     page = replay_html(robot, t, q, q_ghost, fps=fps, frame=frame, controller=controller,
                        payload=payload, payload_body=payload_body)
