@@ -9,6 +9,7 @@ import tempfile
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 
 from sfc_pin.errors import SettingsError
 from sfc_pin.identify.excitation import FourierExcitation, write_excitation_csv
@@ -66,14 +67,11 @@ def record_truth(truth: Robot, nominal: Robot, excitation: FourierExcitation,
         motion = excitation(t)
         friction = imp.friction(truth, Friction.of(truth))
         data = truth.model.createData()
-        import pinocchio as pin
-
         config = truth.configuration(motion.q)
         tau = np.array([pin.rnea(truth.model, data, config[k], motion.v[k], motion.a[k])
                         for k in range(t.size)]) + friction.torque(motion.v)
         positions = motion.q
         velocities: np.ndarray | None = np.array(motion.v)
-        held = False
     else:
         from sfc_pin.runs.execute import execute
         from sfc_pin.runs.spec import RobotSpec, RunSpec
@@ -90,10 +88,9 @@ def record_truth(truth: Robot, nominal: Robot, excitation: FourierExcitation,
             result = execute(spec, progress=progress).result
         t, positions, tau = result.t, np.array(result.positions), np.array(result.tau)
         velocities = np.array(result.v)
-        held = True
     if imp.encoder is not None:
         positions = EncoderSensor(imp.encoder, measurement.dt).quantise(positions)
         velocities = None
-    rng = np.random.default_rng(seed)
-    tau = tau + measurement.torque_noise * rng.standard_normal(tau.shape)
-    return Recording(t, positions, tau, velocities, truth.joint_names, held=held)
+    tau = tau + measurement.torque_noise * np.random.default_rng(seed).standard_normal(tau.shape)
+    return Recording(t, positions, tau, velocities, truth.joint_names,
+                     held=not measurement.exact)

@@ -5,6 +5,7 @@ prior toward the URDF. Method: docs/identify.md#physical-consistency."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -118,16 +119,13 @@ def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
         raise SettingsError("consistent_parameters: shapes of beta, covariance and nominal do "
                             "not match the layout", field="beta")
     theta0 = np.concatenate([_start(nom[10 * i:10 * i + 10]) for i in range(nb)])
-    rest0 = nom[layout.n_inertial:]
-    x0 = np.concatenate([theta0, np.maximum(rest0, 0.0)])
+    x0 = np.concatenate([theta0, np.maximum(nom[layout.n_inertial:], 0.0)])
     lower = np.full(x0.size, -np.inf)
     lower[10 * nb:10 * nb + 2 * nb] = 0.0  # viscous and Coulomb friction >= 0
+
     def full(x: np.ndarray) -> np.ndarray:
         inertial = [from_log_cholesky(x[10 * i:10 * i + 10]) for i in range(nb)]
         return np.concatenate([*inertial, x[10 * nb:]])
-
-    to_base = base.matrix(n)
-    target = b
 
     def residual(x: np.ndarray) -> np.ndarray:
         return np.concatenate([to_base @ full(x) - target,
@@ -143,25 +141,23 @@ def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
                                         np.full(n - 10 * nb, 1.0 / FRICTION_SPREAD)]))
         return np.vstack([to_base @ dfull, prior])
 
+    options: dict[str, Any] = {"jac": jacobian, "x_scale": "jac", "xtol": TOLERANCE,
+                               "ftol": TOLERANCE, "gtol": TOLERANCE,
+                               "max_nfev": MAX_EVALUATIONS}
     x, evaluations = x0, 0
     big = max(float(np.abs(b).max()), 1.0)
     for spread in (*CONTINUATION, COVARIANCE_FLOOR):
-        # the data's weight raised in stages (each solve starts from the last): in one
-        # step from the URDF, weights 1e10 times the prior's stall the solver far off
+        # the data's weight raised in stages, each from the last (docs/identify.md)
         floor = spread * np.maximum(np.abs(b), spread * big)
         w, u = np.linalg.eigh(0.5 * (cov + cov.T) + np.diag(floor**2))
         root = (u / np.sqrt(w)).T  # root^T root = (cov + floor^2)^-1
         to_base, target = root @ base.matrix(n), root @ b
-        solution = scipy.optimize.least_squares(residual, x, jac=jacobian, method="lm",
-                                                x_scale="jac", xtol=TOLERANCE,
-                                                ftol=TOLERANCE, gtol=TOLERANCE,
-                                                max_nfev=MAX_EVALUATIONS)
+        solution = scipy.optimize.least_squares(residual, x, method="lm", **options)
         x, evaluations = solution.x, evaluations + int(solution.nfev)
         if np.any(x[10 * nb:12 * nb] < 0):  # friction >= 0: solve again within the bounds
-            solution = scipy.optimize.least_squares(
-                residual, np.maximum(x, lower), jac=jacobian, bounds=(lower, np.inf),
-                method="trf", x_scale="jac", xtol=TOLERANCE, ftol=TOLERANCE, gtol=TOLERANCE,
-                max_nfev=MAX_EVALUATIONS)
+            solution = scipy.optimize.least_squares(residual, np.maximum(x, lower),
+                                                    bounds=(lower, np.inf), method="trf",
+                                                    **options)
             x, evaluations = solution.x, evaluations + int(solution.nfev)
         if floor.max() ** 2 <= np.diag(cov).min():
             break  # the data's own spread is reached

@@ -105,8 +105,8 @@ class _Counter:
                  transient: float | None = None) -> None:
         settings = dataclasses.replace(settings, saturate=True)
         self.args = (robot, plant, trajectory, settings)
-        self.options = {"sensor": sensor, "actuator": actuator, "q0": q0,
-                        "events": tuple(events)}
+        self.options: dict[str, Any] = {"sensor": sensor, "actuator": actuator, "q0": q0,
+                                        "events": tuple(events)}
         self.transient = transient
         self.saturated = stop_on_saturation(plant.effort_limit)
         self.limit: list[float] = np.array(plant.effort_limit, dtype=float).tolist()
