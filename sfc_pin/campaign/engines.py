@@ -107,14 +107,18 @@ def check_scheduler(scheduler: str) -> str:
     match = re.fullmatch(r"(?:([A-Za-z][A-Za-z0-9+.-]*)://)?(.*)", text)
     scheme = (match.group(1) or "tcp").lower() if match else ""
     if scheme not in SCHEDULER_SCHEMES:
-        raise CampaignError(f"--scheduler: the {scheme}:// scheme is not supported; give "
-                            "tcp://HOST:PORT", field="scheduler", value=scheduler)
+        raise _scheduler_error(f"the {scheme}:// scheme is not supported; give tcp://HOST:PORT",
+                               scheduler)
     rest = match.group(2) if match else ""
     host, port = _host_port(rest)
     if host is None or port is None:
-        raise CampaignError(f"--scheduler: expected tcp://HOST:PORT, got {scheduler!r}",
-                            field="scheduler", value=scheduler)
+        raise _scheduler_error(f"expected tcp://HOST:PORT, got {scheduler!r}", scheduler)
     return f"tcp://{rest}"
+
+
+def _scheduler_error(text: str, value: Any) -> CampaignError:
+    """``--scheduler: text`` as a CampaignError of ``--scheduler`` (its ``value``)."""
+    return CampaignError(f"--scheduler: {text}", field="scheduler", value=value)
 
 
 def _host_port(text: str) -> tuple[str | None, int | None]:
@@ -366,7 +370,7 @@ def _probe_scheduler(address: str, timeout: float) -> None:
     """
     host, port = _host_port(address.split("://", 1)[1])
     assert host is not None and port is not None
-    where = f"--scheduler: cannot reach a Dask scheduler at {address}"
+    where = f"cannot reach a Dask scheduler at {address}"
     deadline = time.monotonic() + timeout
     try:
         with socket.create_connection((host, port), timeout=timeout) as conn:
@@ -378,19 +382,17 @@ def _probe_scheduler(address: str, timeout: float) -> None:
                 conn.settimeout(left)
                 chunk = conn.recv(8 - len(data))
                 if not chunk:
-                    raise CampaignError(f"{where}: the server closed the connection without "
-                                        "a Dask handshake", field="scheduler", value=address)
+                    raise _scheduler_error(f"{where}: the server closed the connection "
+                                           "without a Dask handshake", address)
                 data += chunk
     except TimeoutError as exc:
-        raise CampaignError(f"{where}: no Dask handshake within {timeout:g} s (is it a Dask "
-                            "scheduler?)", field="scheduler", value=address) from exc
+        raise _scheduler_error(f"{where}: no Dask handshake within {timeout:g} s (is it a "
+                               "Dask scheduler?)", address) from exc
     except OSError as exc:
-        raise CampaignError(f"{where}: {exc.strerror or exc}", field="scheduler",
-                            value=address) from exc
+        raise _scheduler_error(f"{where}: {exc.strerror or exc}", address) from exc
     (frames,) = struct.unpack("<Q", data)
     if not 0 < frames < 1024:  # a handshake is one message of a few frames
-        raise CampaignError(f"{where}: the server does not speak Dask's protocol",
-                            field="scheduler", value=address)
+        raise _scheduler_error(f"{where}: the server does not speak Dask's protocol", address)
 
 
 def _scheduler_lost(client: Any) -> bool:
@@ -429,9 +431,8 @@ def _dask(spec: CampaignSpec, jobs: int, scheduler: str | None) -> Iterator[Engi
                                       f"{CONNECT_TIMEOUT:g}s"}):
                     client = Client(address, timeout=CONNECT_TIMEOUT)
             except (OSError, TimeoutError, ValueError) as exc:  # Dask's words, on one line
-                raise CampaignError(f"--scheduler: cannot reach a Dask scheduler at "
-                                    f"{scheduler} within {CONNECT_TIMEOUT:g} s: {exc}",
-                                    field="scheduler", value=scheduler) from exc
+                raise _scheduler_error(f"cannot reach a Dask scheduler at {scheduler} within "
+                                       f"{CONNECT_TIMEOUT:g} s: {exc}", scheduler) from exc
         try:
             workers = jobs if address is None else _cluster_workers(client, scheduler or "")
             # the robots prepared here, sent once to every worker (no files needed there)
@@ -495,11 +496,10 @@ def _dask_run(client: Any, spec: CampaignSpec, contexts: Any, keys: Sequence[Run
                                               f"ran it: {exc}") for key in batch]
             except Exception as exc:
                 if scheduler is not None and _scheduler_lost(client):
-                    raise CampaignError(
-                        f"--scheduler: the Dask scheduler at {scheduler} went away ({done} "
-                        f"of the {len(keys)} runs to do were written); the rows written "
-                        "are kept and --resume completes the campaign", field="scheduler",
-                        value=scheduler) from exc
+                    raise _scheduler_error(
+                        f"the Dask scheduler at {scheduler} went away ({done} of the "
+                        f"{len(keys)} runs to do were written); the rows written are kept and "
+                        "--resume completes the campaign", scheduler) from exc
                 if _scheduler_lost(client):
                     raise
                 # its worker, or the robots sent to the workers, went with a dead worker
@@ -554,8 +554,7 @@ def _cluster_workers(client: object, scheduler: str) -> int:
     try:
         client.wait_for_workers(1, timeout=WORKER_TIMEOUT)  # type: ignore[attr-defined]
     except TimeoutError as exc:
-        raise CampaignError(f"--scheduler: no Dask worker joined {scheduler} within "
-                            f"{WORKER_TIMEOUT:g} s", field="scheduler",
-                            value=scheduler) from exc
+        raise _scheduler_error(f"no Dask worker joined {scheduler} within "
+                               f"{WORKER_TIMEOUT:g} s", scheduler) from exc
     info = client.scheduler_info()  # type: ignore[attr-defined]
     return max(1, len(info.get("workers", {})))

@@ -193,15 +193,13 @@ class CampaignSpec:
 
     def __post_init__(self) -> None:
         if not self.robots:
-            raise CampaignError("robots: expected at least one robot", field="robots")
+            raise _error("robots", "expected at least one robot")
         if not self.controllers:
-            raise CampaignError("controllers: expected at least one controller",
-                                field="controllers")
+            raise _error("controllers", "expected at least one controller")
         _check_controllers(self.controllers)
         names = [r.name for r in self.robots]
         if len(set(names)) != len(names):
-            raise CampaignError(f"robots: names repeat in {names}", field="robots",
-                                value=names)
+            raise _error("robots", f"names repeat in {names}", names)
         _check_name(self.name)
         _check_sizes(self)
 
@@ -209,28 +207,25 @@ class CampaignSpec:
 def _check_controllers(controllers: tuple[str, ...]) -> None:
     """Controllers are registry names, each once."""
     if len(set(controllers)) != len(controllers):
-        raise CampaignError(f"controllers: names repeat in {list(controllers)}",
-                            field="controllers", value=list(controllers))
+        raise _error("controllers", f"names repeat in {list(controllers)}", list(controllers))
     known = controller_names()
     for name in controllers:
         if name not in known:
-            raise CampaignError(f"controllers: unknown controller {name!r}; controllers are: "
-                                f"{', '.join(known)}", field="controllers", value=name)
+            raise _error("controllers", f"unknown controller {name!r}; controllers are: "
+                         f"{', '.join(known)}", name)
 
 
 def _check_name(name: Any) -> None:
     """A campaign name names the folder ``out/<name>``: one plain path component."""
     if not isinstance(name, str) or not name:
-        raise CampaignError(f"name: expected a non-empty string, got {name!r}", field="name",
-                            value=name)
+        raise _error("name", f"expected a non-empty string, got {name!r}", name)
     bad = next((c for c in name if not c.isprintable()), None)
     if bad is not None:
-        raise CampaignError(f"name: expected printable characters, got {bad!r} in "
-                            f"{name[:40]!r}", field="name", value=name)
+        raise _error("name", f"expected printable characters, got {bad!r} in {name[:40]!r}",
+                     name)
     if "/" in name or "\\" in name or name in (".", "..") or len(name.encode()) > 200:
-        raise CampaignError(f"name: expected a plain name (it names the folder out/<name>): "
-                            f"no '/', no '\\', not '.' or '..', at most 200 bytes; got "
-                            f"{name[:60]!r}", field="name", value=name)
+        raise _error("name", "expected a plain name (it names the folder out/<name>): no '/', "
+                     f"no '\\', not '.' or '..', at most 200 bytes; got {name[:60]!r}", name)
 
 
 def _check_sizes(spec: CampaignSpec) -> None:
@@ -238,9 +233,9 @@ def _check_sizes(spec: CampaignSpec) -> None:
     run would fail; RunSpec refuses too many integration steps)."""
     rows = spec.runs * len(spec.robots) * len(spec.controllers)
     if rows > MAX_ROWS:
-        raise CampaignError(f"runs: {spec.runs:,} runs x {len(spec.robots)} robot(s) x "
-                            f"{len(spec.controllers)} controller(s) = {rows:,} rows; at most "
-                            f"{MAX_ROWS:,} rows are allowed", field="runs", value=spec.runs)
+        raise _error("runs", f"{spec.runs:,} runs x {len(spec.robots)} robot(s) x "
+                     f"{len(spec.controllers)} controller(s) = {rows:,} rows; at most "
+                     f"{MAX_ROWS:,} rows are allowed", spec.runs)
     for entry in spec.robots:
         duration, dt = entry.run["duration"], entry.run["dt"]
         samples = duration / dt
@@ -280,7 +275,7 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
                                 field=key)
     for key in ("runs", "robots", "controllers"):
         if key not in document:
-            raise CampaignError(f"{key}: missing (required)", field=key)
+            raise _error(key, "missing (required)")
     controllers = tuple(_string_list(document["controllers"], "controllers"))
     _check_controllers(controllers)
     run = _run_table(document.get("run", {}), folder, "run")
@@ -309,8 +304,7 @@ def _run_table(table: Any, folder: Path, where: str) -> dict[str, Any]:
     fields, its relative paths (trajectory, bank, model) made absolute against
     ``folder``."""
     if not isinstance(table, dict):
-        raise CampaignError(f"{where}: expected a table of the run's keys, got "
-                            f"{_kind(table)}", field=where, value=table)
+        raise _error(where, f"expected a table of the run's keys, got {_kind(table)}", table)
     unknown = sorted(set(table) - set(RUN_KEYS))
     if unknown:
         given = {"robot": "the robots come from robots", "controller":
@@ -346,7 +340,7 @@ def _run_spec(data: Mapping[str, Any], where: str) -> RunSpec:
 def _named(exc: SettingsError, where: str) -> CampaignError:
     """``exc`` (a RunSpec's error) said of the key ``where.FIELD``."""
     if not exc.field:
-        return CampaignError(f"{where}: {exc}", field=where, value=exc.value)
+        return _error(where, str(exc), exc.value)
     own = exc.field in _IMPERFECTIONS and exc.field not in RUN_KEYS  # RunSpec's jitter check
     name = f"{where}.{'imperfections.' * own}{exc.field}"
     text = str(exc)
@@ -363,8 +357,8 @@ def _robots(value: Any, folder: Path, run: dict[str, Any],
     elif isinstance(value, dict) and value:
         tables = value
     else:
-        raise CampaignError(f"robots: expected a list of names or a table [robots.NAME], got "
-                            f"{value!r}", field="robots", value=value)
+        raise _error("robots", f"expected a list of names or a table [robots.NAME], got "
+                     f"{value!r}", value)
     if ("kp" in run or "kv" in run) and "ctc" not in controllers:
         raise CampaignError("run.kp, run.kv: the gains of the ctc law, and no controller is "
                             "ctc", field="run.kp", value=run.get("kp"))
@@ -375,8 +369,8 @@ def _robots(value: Any, folder: Path, run: dict[str, Any],
     for name, options in tables.items():
         where = f"robots.{name}"
         if not isinstance(options, dict):
-            raise CampaignError(f"{where}: expected a table (lock, fixed_base and keys of "
-                                f"[run]), got {_kind(options)}", field=where, value=options)
+            raise _error(where, "expected a table (lock, fixed_base and keys of [run]), got "
+                         f"{_kind(options)}", options)
         for key in options:
             if key not in (*_ROBOT_KEYS, *RUN_KEYS):
                 raise CampaignError(_moved(key, f"{where}.", f"{where}.{{}}") or
@@ -433,13 +427,17 @@ def field_value(run: RunSpec, name: str) -> Any:
 def _string_list(value: Any, key: str) -> list[str]:
     if not isinstance(value, list) or not value or \
             not all(isinstance(x, str) and x for x in value):
-        raise CampaignError(f"{key}: expected a non-empty list of names, got {value!r}",
-                            field=key, value=value)
+        raise _error(key, f"expected a non-empty list of names, got {value!r}", value)
     return list(value)
 
 
 def _kind(value: Any) -> str:
     return "boolean" if isinstance(value, bool) else type(value).__name__
+
+
+def _error(where: str, text: str, value: Any = None) -> CampaignError:
+    """``where: text`` as a CampaignError naming the key ``where`` (its ``value``)."""
+    return CampaignError(f"{where}: {text}", field=where, value=value)
 
 
 def _robot_source(folder: Path, name: str) -> str:
@@ -455,7 +453,7 @@ def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
     other fields in file order, each level checked by RunSpec on every robot's run under
     every controller."""
     if not isinstance(vary, dict):
-        raise CampaignError(f"vary: expected a table, got {_kind(vary)}", field="vary")
+        raise _error("vary", f"expected a table, got {_kind(vary)}")
     flat: dict[str, Any] = {}
     for key, value in vary.items():
         if key == "imperfections" and isinstance(value, dict):
@@ -469,30 +467,28 @@ def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
             raise CampaignError(f"vary: unknown factor(s) {name!r}; factors are: "
                                 f"{', '.join(FACTORS)}, and the keys of [run]", field=where)
         if name != short and short in FACTORS:
-            raise CampaignError(f"{where}: a named factor; vary it as vary.{short}",
-                                field=where)
+            raise _error(where, f"a named factor; vary it as vary.{short}")
         why = "the robot is prepared with it: motion, bank, default design" \
             if name in _PREPARED else "a value per joint, or a table" \
             if name in (*_PER_JOINT, "imperfections") else None
         if name == "imperfections.seed":
-            raise CampaignError(f"{where}: not a factor (each sample's own, drawn from the "
-                                "campaign's seed)", field=where)
+            raise _error(where, "not a factor (each sample's own, drawn from the campaign's "
+                         "seed)")
         if why is not None:
-            raise CampaignError(f"{where}: not a factor ({why}); give it in [run] "
-                                f"(run.{name})", field=where)
+            raise _error(where, f"not a factor ({why}); give it in [run] (run.{name})")
     runs = [entry.spec(c) for entry in robots for c in controllers]
 
     def level(name: str, x: Any) -> Any:
         where, key = f"vary.{name}", PLAIN.get(name, name)
         if isinstance(x, (list, dict)):
-            raise CampaignError(f"{where}: expected single values (numbers, true or false, "
-                                f"names) as levels, got {x!r}", field=where, value=x)
+            raise _error(where, "expected single values (numbers, true or false, names) as "
+                         f"levels, got {x!r}", x)
         held = x
         for run in runs:
             try:
                 held = field_value(with_field(run, key, x), key)
             except SettingsError as exc:
-                raise CampaignError(f"{where}: {exc}", field=where, value=x) from None
+                raise _error(where, str(exc), x) from None
         return held
 
     def ranged(name: str) -> bool:
@@ -520,21 +516,18 @@ def _factor(name: str, value: Any, check: Callable[[str, Any], Any], ranged: boo
             return _levels(name, value["levels"], check)
         if set(value) == {"low", "high"}:
             return _range(name, [value["low"], value["high"]], check, ranged)
-        raise CampaignError(f"{where}: expected a table {{levels = [...]}} or "
-                            f"{{low = ..., high = ...}}, got keys {sorted(value)}",
-                            field=where, value=value)
+        raise _error(where, "expected a table {levels = [...]} or {low = ..., high = ...}, "
+                     f"got keys {sorted(value)}", value)
     if isinstance(value, list):
         if not value:
-            raise CampaignError(f"{where}: empty list; expected [low, high] or levels "
-                                f"({FACTORS.get(name, 'values of the field')})", field=where,
-                                value=value)
+            raise _error(where, "empty list; expected [low, high] or levels "
+                         f"({FACTORS.get(name, 'values of the field')})", value)
         numeric = not any(isinstance(x, (str, bool)) for x in value)
         if len(value) == 2 and numeric and ranged:
             return _range(name, value, check, ranged)
         if len(value) < 3 and numeric and ranged:
-            raise CampaignError(f"{where}: expected [low, high], 3+ levels or "
-                                f"{{levels = [...]}}, got {value!r}", field=where,
-                                value=value)
+            raise _error(where, "expected [low, high], 3+ levels or {levels = [...]}, got "
+                         f"{value!r}", value)
         return _levels(name, value, check)
     fixed = _levels(name, [value], check)
     return Factor(name, "fixed", levels=fixed.levels)
@@ -554,10 +547,10 @@ def friction_level(x: Any) -> tuple[float, float]:
         values: Any = tuple(float(p) for p in x.split(",")) if isinstance(x, str) else x
         return Imperfections(extra_friction=values).extra_friction
     except SettingsError as exc:
-        raise CampaignError(f"{where}: {exc}", field=where, value=x) from None
+        raise _error(where, str(exc), x) from None
     except ValueError:
-        raise CampaignError(f"{where}: expected 'C,V' (Coulomb [N m], viscous [N m s/rad]) "
-                            f"or a Coulomb number, got {x!r}", field=where, value=x) from None
+        raise _error(where, "expected 'C,V' (Coulomb [N m], viscous [N m s/rad]) or a Coulomb "
+                     f"number, got {x!r}", x) from None
 
 
 def _special(name: str, x: Any, folder: Path) -> float | int | str | None:
@@ -581,24 +574,21 @@ def _special(name: str, x: Any, folder: Path) -> float | int | str | None:
         try:
             return format_schedule(parse_schedule(x, max_mass=MAX_PAYLOAD))
         except SettingsError as exc:
-            raise CampaignError(f"{where}: {exc}", field=where, value=x) from None
+            raise _error(where, str(exc), x) from None
     if name in ("encoder", "initial_error") and not isinstance(x, bool) and \
             isinstance(x, (int, float)) and math.isfinite(x) and x >= 0 and \
             (name == "initial_error" or (float(x).is_integer() and x >= 2)):
         return int(x) if name == "encoder" else float(x)
-    raise CampaignError(f"{where}: {x!r} is not a level: expected {FACTORS[name]}",
-                        field=where, value=x)
+    raise _error(where, f"{x!r} is not a level: expected {FACTORS[name]}", x)
 
 
 def _levels(name: str, values: Any, check: Callable[[str, Any], Any]) -> Factor:
     where = f"vary.{name}"
     if not isinstance(values, list) or not values:
-        raise CampaignError(f"{where}: expected a non-empty list of levels, got {values!r}",
-                            field=where, value=values)
+        raise _error(where, f"expected a non-empty list of levels, got {values!r}", values)
     levels = tuple(check(name, x) for x in values)
     if len(set(levels)) != len(levels):
-        raise CampaignError(f"{where}: levels repeat in {values!r}", field=where,
-                            value=values)
+        raise _error(where, f"levels repeat in {values!r}", values)
     return Factor(name, "levels", levels=levels)
 
 
@@ -606,16 +596,14 @@ def _range(name: str, bounds: list[Any], check: Callable[[str, Any], Any],
            ranged: bool) -> Factor:
     where = f"vary.{name}"
     if not ranged:
-        raise CampaignError(f"{where}: expected levels, not a range "
-                            f"({FACTORS.get(name, 'a field that is not a real number')})",
-                            field=where, value=bounds)
+        raise _error(where, "expected levels, not a range "
+                     f"({FACTORS.get(name, 'a field that is not a real number')})", bounds)
     low, high = (check(name, x) for x in bounds)
     if not isinstance(low, (int, float)) or not isinstance(high, (int, float)):
-        raise CampaignError(f"{where}: expected numbers as the range's ends, got {bounds!r}",
-                            field=where, value=bounds)
+        raise _error(where, f"expected numbers as the range's ends, got {bounds!r}", bounds)
     if low > high:
-        raise CampaignError(f"{where}: low > high in {bounds!r}", field=where, value=bounds)
+        raise _error(where, f"low > high in {bounds!r}", bounds)
     if low == high:
-        raise CampaignError(f"{where}: empty range {bounds!r}; give one number for a fixed "
-                            "value", field=where, value=bounds)
+        raise _error(where, f"empty range {bounds!r}; give one number for a fixed value",
+                     bounds)
     return Factor(name, "range", low=float(low), high=float(high))

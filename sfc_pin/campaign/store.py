@@ -33,6 +33,11 @@ LOCK_FILE = ".sfc-pin.lock"
 RowCheck = Callable[[CampaignRow], "str | None"]
 
 
+def _out_error(message: str) -> CampaignError:
+    """A CampaignError of the output folder (``field="out"``)."""
+    return CampaignError(message, field="out")
+
+
 def format_row(values: Sequence[str]) -> str:
     """One CSV line, newline included."""
     buffer = io.StringIO()
@@ -88,30 +93,26 @@ def lock_folder(folder: str | os.PathLike[str]) -> FolderLock:
     """
     out = Path(folder)
     if out.exists() and not out.is_dir():
-        raise CampaignError(f"--out: {out} is a file, not a folder", field="out")
+        raise _out_error(f"--out: {out} is a file, not a folder")
     created = [p for p in (out, *out.parents) if not p.exists()]
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise CampaignError(f"--out: cannot create {out}: {exc.strerror or exc}",
-                            field="out") from exc
+        raise _out_error(f"--out: cannot create {out}: {exc.strerror or exc}") from exc
     path = out / LOCK_FILE
     for _ in range(10):  # the lock file may be replaced between open and flock: again
         try:
             fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
         except OSError as exc:
-            raise CampaignError(f"--out: cannot create {path}: {exc.strerror or exc}",
-                                field="out") from exc
+            raise _out_error(f"--out: cannot create {path}: {exc.strerror or exc}") from exc
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as exc:
             os.close(fd)
             if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                raise CampaignError(f"--out: cannot lock {path}: {exc.strerror or exc}",
-                                    field="out") from exc
-            raise CampaignError(f"--out: {out} is in use by another campaign{_holder(path)}; "
-                                "wait for it to end, or use another folder",
-                                field="out") from None
+                raise _out_error(f"--out: cannot lock {path}: {exc.strerror or exc}") from exc
+            raise _out_error(f"--out: {out} is in use by another campaign{_holder(path)}; wait "
+                             "for it to end, or use another folder") from None
         try:
             same = os.fstat(fd).st_ino == os.stat(path).st_ino
         except FileNotFoundError:
@@ -122,7 +123,7 @@ def lock_folder(folder: str | os.PathLike[str]) -> FolderLock:
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
         return FolderLock(out, created, fd)
-    raise CampaignError(f"--out: cannot lock {path}: it keeps being replaced", field="out")
+    raise _out_error(f"--out: cannot lock {path}: it keeps being replaced")
 
 
 @contextlib.contextmanager
@@ -131,11 +132,10 @@ def _reading(path: Path, what: str) -> Iterator[None]:
     try:
         yield
     except UnicodeDecodeError as exc:
-        raise CampaignError(f"--resume: {path} is not a UTF-8 text file ({what}): byte "
-                            f"{exc.start} cannot be decoded", field="out") from exc
+        raise _out_error(f"--resume: {path} is not a UTF-8 text file ({what}): byte "
+                         f"{exc.start} cannot be decoded") from exc
     except OSError as exc:
-        raise CampaignError(f"--resume: cannot read {path}: {exc.strerror or exc}",
-                            field="out") from exc
+        raise _out_error(f"--resume: cannot read {path}: {exc.strerror or exc}") from exc
 
 
 @dataclass
@@ -197,16 +197,16 @@ def _check_record(out: Path, record: Path, campaign: dict[str, Any]) -> None:
     try:
         held = json.loads(text)
     except (ValueError, RecursionError) as exc:
-        raise CampaignError(f"--resume: {record} is not a campaign record (not JSON); "
-                            "use another folder", field="out") from exc
+        raise _out_error(f"--resume: {record} is not a campaign record (not JSON); use "
+                         "another folder") from exc
     wanted = json.loads(_campaign_record(campaign))
     if held == wanted:
         return
     if isinstance(held, dict) and isinstance(wanted, dict) and "inputs" in wanted:
         if "inputs" not in held:
-            raise CampaignError(f"--resume: {out} was written by an older sfc-pin, whose "
-                                f"{CAMPAIGN_FILE} records no input hashes; run the campaign "
-                                "again in another folder", field="out")
+            raise _out_error(f"--resume: {out} was written by an older sfc-pin, whose "
+                             f"{CAMPAIGN_FILE} records no input hashes; run the campaign "
+                             "again in another folder")
         if held.get("campaign") == wanted.get("campaign"):
             before, now = held.get("inputs"), wanted["inputs"]
             if isinstance(before, dict):
@@ -214,14 +214,13 @@ def _check_record(out: Path, record: Path, campaign: dict[str, Any]) -> None:
                     old = before.get(role)
                     if old != entry:
                         path = entry.get("path") if isinstance(entry, dict) else None
-                        raise CampaignError(
+                        raise _out_error(
                             f"--resume: the {role} file {path} changed since the campaign "
                             f"started (its sha256 differs from the one {CAMPAIGN_FILE} "
-                            "records); restore it or use another folder", field="out")
-            raise CampaignError(f"--resume: {out} records other input files; use another "
-                                "folder", field="out")
-    raise CampaignError(f"--resume: {out} holds another campaign (its {CAMPAIGN_FILE} "
-                        "differs from this file's); use another folder", field="out")
+                            "records); restore it or use another folder")
+            raise _out_error(f"--resume: {out} records other input files; use another folder")
+    raise _out_error(f"--resume: {out} holds another campaign (its {CAMPAIGN_FILE} differs "
+                     "from this file's); use another folder")
 
 
 def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
@@ -247,19 +246,19 @@ def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
     """
     out = Path(folder)
     if out.exists() and not out.is_dir():
-        raise CampaignError(f"--out: {out} is a file, not a folder", field="out")
+        raise _out_error(f"--out: {out} is a file, not a folder")
     runs = out / RUNS_FILE
     record = out / CAMPAIGN_FILE
     if not resume and out.exists() and any(p.name != LOCK_FILE for p in out.iterdir()):
-        raise CampaignError(f"--out: {out} is not empty; give --resume to continue the "
-                            "campaign it holds, or another folder", field="out")
+        raise _out_error(f"--out: {out} is not empty; give --resume to continue the campaign "
+                         "it holds, or another folder")
     header = format_row(columns)
     created: list[Path] = []
     if resume and record.exists():
         _check_record(out, record, campaign)
     elif resume and runs.exists() and runs.stat().st_size > 0:
-        raise CampaignError(f"--resume: {out} has {RUNS_FILE} but no {CAMPAIGN_FILE}; it "
-                            "was not written by this command", field="out")
+        raise _out_error(f"--resume: {out} has {RUNS_FILE} but no {CAMPAIGN_FILE}; it was "
+                         "not written by this command")
     else:
         outputs.write_text(record, _campaign_record(campaign))
         created.append(record)
@@ -299,21 +298,20 @@ def _recover(runs: Path, columns: tuple[str, ...], planned: Collection[str],
         try:
             line = chunk.decode("utf-8", errors="strict")
         except UnicodeDecodeError as exc:
-            raise CampaignError(f"--resume: {runs} line {number} is not UTF-8 text (byte "
-                                f"{exc.start} of the line cannot be decoded)",
-                                field="out") from exc
+            raise _out_error(f"--resume: {runs} line {number} is not UTF-8 text (byte "
+                             f"{exc.start} of the line cannot be decoded)") from exc
         if number == 1:
             if line + "\n" != header:
-                raise CampaignError(f"--resume: {runs} has another header; expected the "
-                                    f"columns {header.strip()}", field="out")
+                raise _out_error(f"--resume: {runs} has another header; expected the columns "
+                                 f"{header.strip()}")
             continue
         try:
             fields = next(csv.reader([line + "\n"]), [])
         except csv.Error:  # a NUL byte, an unclosed quote
             fields = []
         if len(fields) != len(columns) or fields[0] not in planned or fields[0] in done:
-            raise CampaignError(f"--resume: {runs} line {number} is not a row of this "
-                                f"campaign: {line.strip()[:80]!r}", field="out")
+            raise _out_error(f"--resume: {runs} line {number} is not a row of this campaign: "
+                             f"{line.strip()[:80]!r}")
         try:
             row = CampaignRow.from_csv(dict(zip(columns, fields, strict=True)))
         except CampaignError as exc:
@@ -321,8 +319,8 @@ def _recover(runs: Path, columns: tuple[str, ...], planned: Collection[str],
         else:
             why = None if check_row is None else check_row(row)
         if why is not None:
-            raise CampaignError(f"--resume: {runs} line {number} is not the row of run "
-                                f"{fields[0]!r}: {why}", field="out")
+            raise _out_error(f"--resume: {runs} line {number} is not the row of run "
+                             f"{fields[0]!r}: {why}")
         done.add(fields[0])
     return done, repaired
 
