@@ -1,23 +1,12 @@
 """What the adaptive laws estimate, and the rules they estimate it by.
 
-The parameter vector is ``theta = [payload (p), fv (n), fc (n)]``: the payload's mass ``m``
-[kg] (p = 1), or its mass and first moments ``h = m c`` [kg m] in the frame's axes (p = 4,
-``estimate_com=True``, the body a point mass at ``c``), then each joint's viscous ``fv``
-[N m s/rad] and Coulomb ``fc`` [N m] friction (``N s/m`` and ``N`` on a prismatic joint;
-``estimate_friction=True``, the default), the friction torque taken as
-``fv v + fc tanh(v / width)`` at the desired velocity ``v_d``. The payload's columns are
-linearised at the estimate's centre of mass, relinearised when it moves more than
-:data:`COM_RELINEARISE`; each is the RNEA of a model whose only inertial parameters are the
-column's (:func:`column_parameters`).
-
-The rules, for every parameter alike: gains that make each error decay at about the law's
-rate (:func:`adaptation_gain`, :func:`moment_gain`, :func:`friction_gains`); under
-measurement noise a dead zone, a leakage towards the initial values and lower gains
-(:func:`noise_dead_zone`, :data:`LEAKAGE_SHARE`, :func:`noise_gain_factor`,
-:func:`friction_dead_zone`); after each update the projection onto a bounded, physically
-consistent set: ``mass_bounds``, ``|c| <= com_radius`` and ``0 <= fv <= fv_max``,
-``0 <= fc <= fc_max`` (:func:`friction_bounds`). Derivations and the measurements behind
-the constants: docs/control.md#estimated-parameters.
+The parameter vector is ``theta = [payload (p), fv (n), fc (n)]``: the payload's mass [kg]
+(p = 1), or its mass and first moments ``m c`` [kg m] in the frame's axes (p = 4,
+``estimate_com``), then each joint's viscous [N m s/rad] and Coulomb [N m] friction
+(``estimate_friction``). The rules: gains that make each error decay at about the law's
+rate, a dead zone, a leakage and lower gains under measurement noise, and the projection onto
+a bounded, physically consistent set after each update. Derivations and the measurements
+behind the constants: docs/control.md#estimated-parameters and docs/control.md#noise-rules.
 """
 
 from __future__ import annotations
@@ -456,10 +445,7 @@ class ParameterEstimator:
     @property
     def estimates(self) -> ParameterEstimate:
         """Everything the law estimates, as the next sample uses it."""
-        return self._named(self._theta)
-
-    def _named(self, theta: np.ndarray) -> ParameterEstimate:
-        n, p = self.robot.nv, self._p
+        theta, n, p = self._theta, self.robot.nv, self._p
         m = float(theta[0])
         com = (theta[1:4] / m if m > 0 else np.zeros(3)) if p == 4 else None
         fv = theta[p:p + n].copy() if self.estimates_friction else None
