@@ -17,12 +17,6 @@ __all__ = ["payload_inertia", "sphere_inertia", "tip_frame",
            "with_payload", "with_scaled_masses"]
 
 
-def _copy(robot: Robot, model: pin.Model, suffix: str) -> Robot:
-    """The robot with another model (a Robot is frozen: a new one, every other field
-    kept)."""
-    return dataclasses.replace(robot, model=model, source=f"{robot.source} ({suffix})")
-
-
 def tip_frame(robot: Robot) -> str:
     """The robot's tip frame (:attr:`sfc_pin.model.robot.Robot.tip_frame`, found once per
     robot)."""
@@ -35,16 +29,19 @@ def sphere_inertia(mass: float, radius: float) -> np.ndarray:
     return np.full(3, 0.4 * float(mass) * float(radius) ** 2)
 
 
-def _rotational(inertia: npt.ArrayLike | None) -> np.ndarray:
+def _floats(value: npt.ArrayLike) -> np.ndarray:
+    """``value`` as a float array; an empty one where it is not numbers (refused by shape)."""
+    try:
+        return np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        return np.full(0, np.nan)
+
+
+def _rotational(inertia: npt.ArrayLike) -> np.ndarray:
     """``inertia`` as a 3x3 matrix [kg m^2]: 3 principal moments (a diagonal) or a
     symmetric positive semi-definite 3x3 matrix whose principal moments satisfy the triangle
-    inequality (a rigid body's); zero for None (a point mass)."""
-    if inertia is None:
-        return np.zeros((3, 3))
-    try:
-        i = np.array(inertia, dtype=float)
-    except (TypeError, ValueError):
-        i = np.full(0, np.nan)
+    inequality (a rigid body's)."""
+    i = _floats(inertia)
     if i.shape == (3,):
         i = np.diag(i)
     ok = i.shape == (3, 3) and bool(np.all(np.isfinite(i)))
@@ -75,10 +72,7 @@ def payload_inertia(robot: Robot, mass: float, frame: str | None = None, *,
                             f"{mass}", field="payload", value=mass)
     name = tip_frame(robot) if frame is None else frame
     fid = robot.frame_id(name, moving=True, what="payload frame", field="payload_frame")
-    try:
-        c = np.array(com, dtype=float)
-    except (TypeError, ValueError):
-        c = np.full(0, np.nan)
+    c = _floats(com)
     if c.shape != (3,) or not np.all(np.isfinite(c)):
         raise SettingsError(f"payload centre of mass: expected 3 finite values [m], got "
                             f"{com!r}", field="payload_com", value=com)
@@ -117,8 +111,8 @@ def with_payload(robot: Robot, mass: float, frame: str | None = None,
     jid, body = payload_inertia(robot, mass, frame, com=where, inertia=inertia)
     model = pin.Model(robot.model)
     model.inertias[jid] = model.inertias[jid] + body
-    name = tip_frame(robot) if frame is None else frame
-    return _copy(robot, model, f"+{mass:g} kg at {name}")
+    suffix = f"+{mass:g} kg at {tip_frame(robot) if frame is None else frame}"
+    return dataclasses.replace(robot, model=model, source=f"{robot.source} ({suffix})")
 
 
 def with_scaled_masses(robot: Robot, factor: float) -> Robot:
@@ -132,4 +126,4 @@ def with_scaled_masses(robot: Robot, factor: float) -> Robot:
         inertia = model.inertias[jid]
         model.inertias[jid] = pin.Inertia(inertia.mass * factor, inertia.lever,
                                           inertia.inertia * factor)
-    return _copy(robot, model, f"masses x{factor:g}")
+    return dataclasses.replace(robot, model=model, source=f"{robot.source} (masses x{factor:g})")
