@@ -126,9 +126,8 @@ IMPERFECTION_OPTIONS = (
     ("--mass-scale", "X", "every link's mass and rotational inertia times X (> 0)"),
     ("--friction-scale", "X", "every friction coefficient times X (>= 0)"),
     ("--extra-friction", "COULOMB[,VISCOUS]",
-     "friction the model does not know on every joint, Coulomb [N m] and viscous "
-     "[N m s/rad] (>= 0): the plant's alone, never the controller's or "
-     "--compensate-friction's"),
+     "friction the model does not know on every joint, Coulomb [N m] and viscous [N m s/rad] (>= "
+     "0): the plant's alone, never the controller's or --compensate-friction's"),
     ("--encoder", "CPR", "quantised positions, CPR counts per revolution (>= 2), and the "
                          "state estimated from them (--velocity-estimator)"),
     ("--velocity-estimator", "NAME", "how the encoder's positions become the measured state: "

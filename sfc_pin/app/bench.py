@@ -239,8 +239,7 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
     number, repeat = (2000, 3) if quick else (20000, 7)
     cicese = load_robot("cicese_arm2")
     panda = load_robot("panda", lock_joints=["panda_finger_joint1", "panda_finger_joint2"])
-    c = controller_step(cicese, SectorialFuzzyBank.paper(names=cicese.joint_names), number,
-                        repeat)
+    c = controller_step(cicese, SectorialFuzzyBank.paper(names=cicese.joint_names), number, repeat)
     p = controller_step(panda, _uniform_bank(panda), number, repeat)
     adaptive = {law: controller_step(panda, _uniform_bank(panda), number, repeat, law)
                 for law in ("sfc-adaptive", "ctc-adaptive")}
@@ -282,10 +281,9 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
 
 def format_table(results: dict[str, Any]) -> str:
     """The benchmark results as a terminal table with the goals."""
-    keys = ["speedup_vs_simpful", "cicese_step_us", "cicese_step_ratio_vs_rnea",
-            "panda_step_us", "panda_step_ratio_vs_rnea",
-            "panda_sfc_adaptive_step_ratio_vs_rnea", "panda_ctc_adaptive_step_ratio_vs_rnea",
-            "panda_design_s", "sim_realtime_factor",
+    keys = ["speedup_vs_simpful", "cicese_step_us", "cicese_step_ratio_vs_rnea", "panda_step_us",
+            "panda_step_ratio_vs_rnea", "panda_sfc_adaptive_step_ratio_vs_rnea",
+            "panda_ctc_adaptive_step_ratio_vs_rnea", "panda_design_s", "sim_realtime_factor",
             "sim_floor_ratio", "mujoco_sim_realtime_factor", "mujoco_vs_native_wall_ratio",
             "mujoco_implicitfast_vs_native_wall_ratio", "campaign_parallel_efficiency",
             "machine_parallel_efficiency", "dask_vs_process_wall_ratio", "identify_60s_s"]

@@ -1,9 +1,7 @@
-"""How runs are reported in the terminal: the table of runs (the JSON record of a run is
-:meth:`sfc_pin.runs.execute.RunOutcome.to_dict`).
-
-One path for every command: ``track`` reports one run, ``reproduce`` several controllers on
-the same robot. Errors are shown in degrees for rotational joints and in metres for
-prismatic ones; JSON keeps SI units unless asked for degrees (keys then end in ``_deg``).
+"""The table of runs in the terminal, for every command (``track`` one run, ``reproduce``
+several controllers on one robot): errors in degrees for rotational joints, metres for
+prismatic ones. The JSON record of a run, :meth:`sfc_pin.runs.execute.RunOutcome.to_dict`,
+keeps SI units unless asked for degrees (keys then end in ``_deg``).
 """
 
 from __future__ import annotations

@@ -44,21 +44,19 @@ def add_parser(sub: Any) -> None:
     """Declare ``identify`` on the subparsers ``sub``."""
     parser = sub.add_parser(
         "identify", help="identify a robot's link inertias and joint friction",
-        description="Design an exciting trajectory (a Fourier series inside the joint "
-                    "limits, conditioned for the base regressor), take data on a robot "
-                    "given as the truth (closed loop, with an encoder, extra friction and "
-                    "torque noise) or read a log, fit the base parameters by weighted least "
-                    "squares, make every link physically consistent, and validate the "
-                    "torque prediction on held-out data.",
+        description="Design an exciting trajectory (a Fourier series inside the joint limits, "
+                    "conditioned for the base regressor), take data on a robot given as the truth "
+                    "(closed loop, with an encoder, extra friction and torque noise) or read a "
+                    "log, fit the base parameters by weighted least squares, make every link "
+                    "physically consistent, and validate the torque prediction on held-out data.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_robot(parser)
     data = parser.add_argument_group("data", "give --truth or --log")
     data.add_argument("--truth", metavar="TRUTH.urdf",
                       help="a URDF of the robot's joints to take data on (the real robot)")
     data.add_argument("--exact", action="store_true",
-                      help="with --truth, record its inverse dynamics along the excitation "
-                           "(no simulation: noise-free data up to --encoder and "
-                           "--torque-noise)")
+                      help="with --truth, record its inverse dynamics along the excitation (no "
+                           "simulation: noise-free data up to --encoder and --torque-noise)")
     data.add_argument("--log", metavar="FILE",
                       help="a recording: the NPZ of `track --npz`, or a CSV t,q_<joint>..., "
                            "tau_<joint>... (v_<joint> optional)")
@@ -66,8 +64,7 @@ def add_parser(sub: Any) -> None:
                       help="with --log, its torques are measured at their sample times (a "
                            "torque sensor), not commands held over each sample period")
     data.add_argument("--validate", metavar="FILE",
-                      help="with --log, a held-out recording (default: the log's last "
-                           "quarter)")
+                      help="with --log, a held-out recording (default: the log's last quarter)")
     for flag, metavar, text in IMPERFECTION_OPTIONS:  # track's own, on the truth
         if flag in SHARED_OPTIONS:
             data.add_argument(flag, metavar=metavar, help=f"with --truth: {text}")

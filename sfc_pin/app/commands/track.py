@@ -85,9 +85,8 @@ def add_parser(sub: Any) -> None:
                          "are MODEL's, the plant simulates ROBOT; MODEL must have ROBOT's "
                          "joints (names, order, kinds) (default: ROBOT itself)")
     tr.add_argument("--trajectory", metavar="default|paper|FILE.csv",
-                    help="desired motion: the default step plus sinusoid inside the joint "
-                         "limits, the paper's eq. (9), or a CSV t,<joint>,... (default: "
-                         "default)")
+                    help="desired motion: the default step plus sinusoid inside the joint limits, "
+                         "the paper's eq. (9), or a CSV t,<joint>,... (default: default)")
     tr.add_argument("--waypoints", metavar="FILE.csv",
                     help="the motion through joint waypoints: a header of joint names, an "
                          "optional t column [s], one row per waypoint [rad] or [m]; "
@@ -293,9 +292,7 @@ def meaningless_options(spec: RunSpec, context: Any) -> list[str]:
     """One sentence per option of ``spec`` that changes nothing or contradicts another, on
     the prepared ``context`` (:class:`~sfc_pin.runs.prepare.RobotContext`): a design payload
     or bank for a law without a fuzzy bank, friction compensation of a model without
-    friction, or of a plant without friction (``--no-friction``: the run is well defined,
-    the law adds the model's friction to a plant that has none, so a warning and not an
-    error). The run still records them as given."""
+    friction or of a plant without friction (docs/command-line.md). The run records them."""
     from sfc_pin.control.registry import ESTIMATING_LAWS
     from sfc_pin.runs.execute import BANKLESS_LAWS
 
