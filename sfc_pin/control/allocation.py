@@ -164,12 +164,12 @@ def _cutting_planes(c: np.ndarray, rows: np.ndarray, extra: tuple[np.ndarray, np
         active[worst] = True
 
 
-def _solve(b_rows: np.ndarray, lower: np.ndarray) -> tuple[np.ndarray, float] | None:
+def _solve(b_rows: np.ndarray, lower: np.ndarray) -> np.ndarray | None:
     """Both stages in normalised variables ``x_j = y2_j / yhat_j`` on rows ``B x <= 1``,
     ``lower <= x <= 1``; None when infeasible."""
     k = lower.size
     if b_rows.shape[0] == 0:  # every joint at its own headroom fits at once
-        return np.ones(k), 1.0
+        return np.ones(k)
     # start from the rows that set each headroom and those with the largest sums
     active = np.zeros(b_rows.shape[0], dtype=bool)
     active[np.argmax(b_rows, axis=0)] = True
@@ -187,8 +187,7 @@ def _solve(b_rows: np.ndarray, lower: np.ndarray) -> tuple[np.ndarray, float] | 
     floor = np.maximum(lower, share - _STAGE_TOLERANCE)
     second, _ = _cutting_planes(-np.ones(k), b_rows, (np.zeros((0, k)), np.zeros(0)),
                                 [(float(lo), 1.0) for lo in floor], active)
-    x = first[:k] if second is None else second
-    return x, share
+    return first[:k] if second is None else second
 
 
 def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt.ArrayLike, *,
@@ -252,7 +251,6 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
     share = float("nan")
     feasible = True
     bad_rows: list[tuple[int, int]] = []
-    demand_met = True
     short: list[int] = []
     if free.size:
         notes.append(f"no effort limit for {_joints(free, names)}: output bound "
@@ -298,7 +296,7 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
                 binding = scaled[scaled.sum(axis=1) > 1.0 + 1e-12]
                 binding = np.unique(binding, axis=0)
                 lower = np.zeros(cols.size)
-                result: tuple[np.ndarray, float] | None = None
+                result: np.ndarray | None = None
                 if need is not None:
                     lower = need[cols] / yhat[open_]
                     if np.all(lower <= 1.0):
@@ -308,8 +306,7 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
                 if result is None:  # cannot happen: x = 0 is feasible
                     raise SettingsError("the output-bound linear program failed",
                                         field="output_bound", value=None)
-                x, share = result
-                x = np.clip(x, 0.0, 1.0)
+                x = np.clip(result, 0.0, 1.0)
                 worst_row = float(np.max(scaled @ x, initial=0.0))
                 if worst_row > 1.0:  # solver tolerance: shrink onto the feasible set
                     x = x / worst_row
@@ -321,7 +318,6 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
     over = limited & (peak > margin * lim * (1.0 + _CHECK_TOLERANCE))
     if need is not None:
         short = [int(j) for j in np.flatnonzero(y2 < need * (1.0 - _CHECK_TOLERANCE))]
-        demand_met = not short
         if short:
             notes.append(f"the demanded output bound is not met for {_joints(short, names)} "
                          f"(y2 {', '.join(f'{y2[j]:.3g}' for j in short)} < demand "
@@ -329,7 +325,7 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
     unmet = sorted(set(np.flatnonzero(over).tolist()) | set(short))
     return Allocation(output_bound=y2, predicted_peak=peak, feasible=feasible,
                       unmet_joints=tuple(unmet), headroom=headroom, notes=tuple(notes),
-                      fair_share=share if feasible else float("nan"), demand_met=demand_met,
+                      fair_share=share if feasible else float("nan"), demand_met=not short,
                       infeasible_rows=tuple(bad_rows))
 
 

@@ -69,10 +69,9 @@ class LawOptions:
 class TrackingController(ABC):
     """Feedback linearising tracking law; subclasses give the outer-loop term ``u(e, e')``.
 
-    The controller keeps its own Pinocchio data, so it never disturbs another user of the
-    same model (a simulated plant, a viewer). A law that ``--controller`` can name has its
-    :attr:`name` and :attr:`label` and is built by :meth:`from_options`
-    (:mod:`sfc_pin.control.registry` lists them).
+    It keeps its own Pinocchio data, so it never disturbs another user of the same model. A
+    law ``--controller`` can name has a :attr:`name` and a :attr:`label` and is built by
+    :meth:`from_options` (:mod:`sfc_pin.control.registry`).
     """
 
     #: The law's name on the command line, in campaign files and results ("" for none).
@@ -86,11 +85,10 @@ class TrackingController(ABC):
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
-        #: The outer loop of :meth:`torque`: the compiled kernel of the law when the kernels
-        #: run (set by subclasses), else :meth:`_outer_numpy`. Chosen once, here.
+        #: The outer loop of :meth:`torque`: the law's compiled kernel (set by subclasses when
+        #: the kernels run), else :meth:`_outer_numpy`.
         self._outer: OuterLoop = self._outer_numpy
-        #: What :meth:`euclidean_law` gives as the outer loop: :attr:`_outer`, or the compiled
-        #: bank whose ``sfc_accel`` it is (then evaluated without a call).
+        #: The compiled bank :meth:`euclidean_law` gives instead of :attr:`_outer` (or None).
         self._loop_outer: Any = None
         self._q_shape = (robot.nq,)
         #: The sample period of the current run [s] (set by :meth:`reset`).
@@ -111,9 +109,8 @@ class TrackingController(ABC):
         return cls.from_bank(robot, bank)
 
     def reset(self, dt: float) -> None:
-        """Start a run sampled every ``dt`` [s] (kept as :attr:`dt`): laws with state (an
-        adaptive estimate) also set it to its initial value here; the simulator calls it
-        before the first sample."""
+        """Start a run sampled every ``dt`` [s] (kept as :attr:`dt`; laws with state reset it
+        here). The simulator calls it before the first sample."""
         self.dt = float(dt)
 
     def _compiled_feedback(self, owner: type) -> bool:
@@ -171,21 +168,19 @@ class TrackingController(ABC):
 
     def euclidean_law(self) -> tuple[Any, Callable[..., np.ndarray], Any, Any] | None:
         """``(outer, rnea, model, data)`` such that :meth:`torque` is
-        ``rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d))`` on a configuration of
-        ``nq == nv`` (where ``pin.difference(q, q_d)`` is ``q_d - q``): the law for a compiled
-        closed loop (``PinocchioPlant.closed_loop``); ``outer`` is the outer loop, or the
-        compiled bank of the SFC's (a ``_kernels.Bank``, for ``sfc_accel``). None for a
-        configuration with continuous joints, and for a law whose :meth:`torque` is its own."""
+        ``rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d))`` when ``nq == nv``, for a
+        compiled closed loop (``PinocchioPlant.closed_loop``); ``outer`` is the outer loop or
+        the SFC's compiled bank (a ``_kernels.Bank``). None for a configuration with
+        continuous joints, and for a law whose :meth:`torque` is its own."""
         if self.model.nq != self.model.nv or type(self).torque is not TrackingController.torque:
             return None
         outer = self._outer if self._loop_outer is None else self._loop_outer
         return outer, pin.rnea, self.model, self.data
 
     def _refused(self, exc: Exception, *args: Any) -> np.ndarray:
-        """The torque [N m] of the arguments of :meth:`torque` that its fast path refused
-        (``exc``): float64 arrays with strides are served through contiguous copies (the
-        compiled kernels read contiguous memory only); anything else raises the SettingsError
-        naming the first bad argument."""
+        """The torque [N m] of arguments of :meth:`torque` its fast path refused (``exc``):
+        strided float64 arrays through contiguous copies, else the SettingsError naming the
+        first bad argument."""
         if all(isinstance(x, np.ndarray) and x.dtype == np.float64 for x in args) \
                 and not all(x.flags.c_contiguous for x in args):
             return self.torque(*(np.ascontiguousarray(x) for x in args))
