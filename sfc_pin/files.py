@@ -3,7 +3,8 @@
 Every path the package reads (a URDF, a motion CSV, a bank or friction TOML, a campaign file,
 a rerun JSON) goes through :func:`read_input`: a FIFO, a device, a directory or a file larger
 than its kind ever is gets one line, and no read blocks or runs out of memory (the path is
-checked, opened without blocking, and checked again on the open descriptor).
+checked, opened without blocking, and checked again on the open descriptor, as the file may
+have been replaced in between).
 """
 
 from __future__ import annotations

@@ -6,10 +6,10 @@ when anything fails or is interrupted first, the staged files are removed and no
 touched. A regular file or a new name in an existing folder is replaced atomically (a
 temporary file beside it, then ``os.replace``); a symbolic link is followed (the link stays a
 link); a character device or a FIFO (``/dev/null``, a named pipe) is written in place at
-commit; a folder, a block device, a socket, a missing parent folder or one where files cannot
-be created is refused with :class:`OutputError`. JSON never holds NaN or Infinity (``null``).
-Library code installs no signal handler (the ``sfc-pin`` command line turns SIGTERM into an
-exception that cleans up as Ctrl-C does).
+commit; a folder, a block device, a socket, or a parent folder that is missing, not a folder
+or where files cannot be created is refused with :class:`OutputError`. JSON never holds NaN
+or Infinity (``null``). Library code installs no signal handler (the ``sfc-pin`` command line
+turns SIGTERM into an exception that cleans up as Ctrl-C does).
 """
 
 from __future__ import annotations

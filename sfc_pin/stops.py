@@ -83,8 +83,8 @@ def hold_from_start() -> None:
 @contextlib.contextmanager
 def handled_stops() -> Iterator[None]:
     """Inside the block the stop signals raise (in the main thread, those still at their
-    default action: a host program's handlers stay); the old handlers come back after, and
-    signals held since :func:`hold_from_start` get back the ones they had before it."""
+    default action: a host program's handlers stay); the old handlers come back after.
+    Signals held since :func:`hold_from_start` keep this handler, then get back their own."""
     saved: dict[int, Any] = {}
     if threading.current_thread() is threading.main_thread():
         saved.update(_before_start)
