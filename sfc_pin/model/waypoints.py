@@ -7,6 +7,7 @@ time-optimal or timed, sampled exactly (``ruckig.Trajectory.at_time``). Ruckig i
 
 from __future__ import annotations
 
+import functools
 import os
 import warnings
 from typing import Any
@@ -170,12 +171,8 @@ class WaypointTrajectory(Trajectory):
         self.max_velocity, self.max_acceleration, self.max_jerk = vmax, amax, jmax
         self.waypoints = w
 
-        otg = ruckig.Ruckig(nv)
+        segment = functools.partial(self._segment, ruckig, ruckig.Ruckig(nv))
         zero = np.zeros(nv)
-
-        def segment(k: int, v0: np.ndarray, v1: np.ndarray, minimum: float | None) -> Any:
-            return self._segment(ruckig, otg, k, v0, v1, minimum)
-
         nseg = w.shape[0] - 1
         rest_segments = [segment(k, zero, zero, None) for k in range(nseg)]
         optimal = np.array([s.duration for s in rest_segments])
