@@ -14,18 +14,17 @@ import numpy as np
 
 from sfc_pin.errors import SettingsError
 from sfc_pin.simulation.plant import Plant
-from sfc_pin.values import integer
+from sfc_pin.values import integer, is_number
 
 __all__ = ["DRAW_BLOCK", "Actuator", "check_jitter"]
 
-#: Uniform numbers drawn at a time per stream (the sequence is that of one draw per sample).
+#: Uniform numbers drawn at a time per stream (the same sequence as one per sample).
 DRAW_BLOCK = 1024
 
 
 def _checked(label: str, field: str, value: Any, upper: float, bound: str) -> float:
     """``value`` as a float in ``[0, upper)``, else SettingsError naming ``field``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not 0.0 <= float(value) < upper:
+    if not is_number(value) or not 0.0 <= float(value) < upper:
         raise SettingsError(f"{label}: expected a number >= 0 and below {bound}, got "
                             f"{value!r}", field=field, value=value)
     return float(value)
@@ -33,7 +32,7 @@ def _checked(label: str, field: str, value: Any, upper: float, bound: str) -> fl
 
 def check_jitter(jitter: float, dt: float) -> None:
     """Refuse (SettingsError) a ``jitter`` [s] that is not below the sample period ``dt``
-    [s]: a torque may be late, never a whole sample late."""
+    [s]."""
     if not jitter < dt:
         raise SettingsError(f"jitter [s]: expected below the sample period {dt:g} s, got "
                             f"{jitter:g} s", field="jitter", value=jitter)

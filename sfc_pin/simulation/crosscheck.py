@@ -17,6 +17,7 @@ import pinocchio as pin
 
 from sfc_pin.errors import RobotError, SettingsError
 from sfc_pin.model.robot import Robot
+from sfc_pin.values import integer
 
 __all__ = ["CONDITION_FACTOR", "MAX_CONDITION", "MAX_SAMPLES", "TOLERANCE", "CrosscheckReport",
            "crosscheck", "random_states"]
@@ -112,17 +113,8 @@ class CrosscheckReport:
         return "\n".join(lines)
 
 
-#: Most random states a cross-check compares (each costs a few Pinocchio and MuJoCo calls).
+#: Most random states a cross-check compares.
 MAX_SAMPLES = 1_000_000
-
-
-def _check_count(value: Any, name: str, minimum: int, maximum: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum \
-            or (maximum is not None and value > maximum):
-        top = "" if maximum is None else f" and <= {maximum:,}"
-        raise SettingsError(f"{name}: expected an integer >= {minimum}{top}, got {value!r}",
-                            field=name, value=value)
-    return int(value)
 
 
 def random_states(robot: Robot, samples: int,
@@ -130,8 +122,12 @@ def random_states(robot: Robot, samples: int,
     """``samples`` seeded random states, uniform within the limits (the FREE_* ranges where
     there are none): joint positions [rad] or [m], velocities [rad/s] and torques [N m],
     each of shape (samples, nv)."""
-    n = _check_count(samples, "samples", 1, MAX_SAMPLES)
-    rng = np.random.default_rng(_check_count(seed, "seed", 0))
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) \
+            or not 1 <= samples <= MAX_SAMPLES:
+        raise SettingsError(f"samples: expected an integer >= 1 and <= {MAX_SAMPLES:,}, got "
+                            f"{samples!r}", field="samples", value=samples)
+    n = int(samples)
+    rng = np.random.default_rng(integer("seed", seed, low=0))
     lo, hi, vmax = [], [], []
     for j in robot.joints:
         free = FREE_ANGLE if j.is_rotational else FREE_TRAVEL

@@ -104,7 +104,7 @@ class MujocoPlant(Plant):
         self._qpos[:] = qa if self._euclidean else self.robot.joint_positions(qa)
         self._qvel[:] = va
         self._steps = 0
-        self._clear_limit_hits()
+        self._limit_hits.fill(0)
 
     def advance(self, tau: np.ndarray, dt: float) -> None:
         """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (size nv); counts

@@ -145,7 +145,7 @@ class PinocchioPlant(Plant):
         self._viscous_rate, self._viscous_joint = self._rate(qa) if finite else (0.0, 0)
         self._warned_cap = False
         self._steps_for = (-1.0, 0)
-        self._clear_limit_hits()
+        self._limit_hits.fill(0)
         self._carried = {}
         if self._handle is not None:
             native.plant_reset(self._handle)  # type: ignore[union-attr]
@@ -393,16 +393,7 @@ class PinocchioPlant(Plant):
         if np.all(v_new * v_free > 0):
             return dv, None  # every joint keeps sliding the same way
         g = h * minv
-        for _ in range(PGS_ITERATIONS):
-            change = 0.0
-            for i in range(f.size):
-                # velocity of joint i with every friction but its own
-                w = v_free[i] - (g[i] @ f - g[i, i] * f[i])
-                fi = min(max(w / g[i, i], -neg[i]), pos[i])
-                change = max(change, abs(fi - f[i]))
-                f[i] = fi
-            if change < PGS_TOLERANCE:
-                break
+        _pgs(g, v_free, f, -neg, pos, lambda change: change < PGS_TOLERANCE)
         dv = -(g @ f)
         stuck = (f > -neg) & (f < pos)
         dv[stuck] = -v_free[stuck]  # a sticking joint is exactly at rest
@@ -435,15 +426,24 @@ def _stop_lcp(a: np.ndarray, w: np.ndarray) -> np.ndarray:
     if w.size == 1:
         lam[0] = max(w[0] / a[0, 0], 0.0)
         return lam
+    _pgs(a, w, lam, np.zeros(w.size), np.full(w.size, np.inf),
+         lambda change: change <= 1e-15 * max(float(np.abs(lam).max()), 1e-300))
+    return lam
+
+
+def _pgs(a: np.ndarray, w: np.ndarray, x: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+         converged: Callable[[float], bool]) -> None:
+    """Projected Gauss-Seidel on ``a x = w`` with ``lower <= x <= upper`` (``x`` updated in
+    place), until ``converged(largest change of a sweep)`` or :data:`PGS_ITERATIONS`."""
     for _ in range(PGS_ITERATIONS):
         change = 0.0
         for i in range(w.size):
-            li = max((w[i] - (a[i] @ lam - a[i, i] * lam[i])) / a[i, i], 0.0)
-            change = max(change, abs(li - lam[i]))
-            lam[i] = li
-        if change <= 1e-15 * max(float(np.abs(lam).max()), 1e-300):
+            # entry i's solution with every other entry held
+            xi = min(max((w[i] - (a[i] @ x - a[i, i] * x[i])) / a[i, i], lower[i]), upper[i])
+            change = max(change, abs(xi - x[i]))
+            x[i] = xi
+        if converged(change):
             break
-    return lam
 
 
 def _max_speed(v: np.ndarray) -> float:

@@ -10,9 +10,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
-
 from sfc_pin.errors import SettingsError
+from sfc_pin.values import is_number
 
 __all__ = ["MAX_EVENTS", "PayloadSchedule", "check_schedule", "format_schedule",
            "mass_at", "parse_schedule"]
@@ -29,9 +28,8 @@ def _fail(message: str, value: Any) -> SettingsError:
 
 
 def check_schedule(value: Any, *, max_mass: float = math.inf) -> PayloadSchedule:
-    """``value`` (pairs ``(t [s], mass [kg])``, e.g. read back from JSON as lists) as a
-    checked schedule: times finite, >= 0 and strictly increasing, masses finite, >= 0 and
-    at most ``max_mass`` [kg].
+    """``value`` (pairs ``(t [s], mass [kg])``, lists too) as a checked schedule: times
+    finite, >= 0 and increasing, masses finite, >= 0 and at most ``max_mass`` [kg].
 
     Raises:
         SettingsError: the first event that is not one (``field="payload_schedule"``).
@@ -43,10 +41,7 @@ def check_schedule(value: Any, *, max_mass: float = math.inf) -> PayloadSchedule
     events: list[tuple[float, float]] = []
     for event in value:
         if isinstance(event, (str, bytes)) or not isinstance(event, (list, tuple)) \
-                or len(event) != 2 or not all(
-                    not isinstance(x, bool) and isinstance(x, (int, float, np.integer,
-                                                               np.floating))
-                    for x in event):
+                or len(event) != 2 or not all(is_number(x) for x in event):
             raise _fail(f"expected (time [s], mass [kg]) pairs of numbers, got {event!r}",
                         value)
         t, mass = float(event[0]), float(event[1])

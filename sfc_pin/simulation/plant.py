@@ -30,10 +30,9 @@ class LinkInertiaChange:
     """From ``time`` on, the body of Pinocchio joint ``joint`` has ``inertia``.
 
     Attributes:
-        time: When [s]; the simulator applies it at the first sample at or after it.
-        joint: The Pinocchio joint index (1 to ``model.njoints - 1``) whose body changes.
-        inertia: The body's whole new spatial inertia in the joint's frame (mass [kg],
-            centre of mass [m], rotational inertia about it [kg m^2]).
+        time: When [s]; applied at the first sample at or after it.
+        joint: The Pinocchio joint index (1 to ``model.njoints - 1``).
+        inertia: The body's new spatial inertia in the joint's frame ([kg], [m], [kg m^2]).
     """
 
     time: float
@@ -45,9 +44,8 @@ class Plant(ABC):
     """A simulated robot advanced one control sample at a time under a held torque.
 
     Attributes:
-        robot: The plant's own model of the robot: its joints (in velocity order), effort
-            limits and configuration conventions. Its inertial parameters may differ from the
-            controller's model (a payload, a mass error).
+        robot: The plant's own model of the robot (its inertial parameters may differ from
+            the controller's).
     """
 
     #: Short name of the implementation, recorded in results ("native", "mujoco").
@@ -106,8 +104,7 @@ class Plant(ABC):
 
     def advance_late(self, held: np.ndarray, tau: np.ndarray, delay: float, dt: float) -> None:
         """Integrate over ``dt`` [s]: under ``held`` [N m] for the first ``delay`` [s]
-        (``0 <= delay < dt``), then under ``tau`` [N m] (both float64, size nv); one sample
-        for :attr:`limit_hits` (only its end counts)."""
+        (``0 <= delay < dt``), then under ``tau`` [N m]; one sample for :attr:`limit_hits`."""
         if not delay > 0:
             self.advance(tau, dt)
             return
@@ -141,8 +138,8 @@ class Plant(ABC):
                             value=self.name)
 
     def check_link(self, joint: int, inertia: pin.Inertia) -> None:
-        """Refuse a ``joint`` that is no moving joint of the plant's model, or an inertia
-        that is not a :class:`pinocchio.Inertia` with a finite, non-negative mass."""
+        """Refuse (SettingsError) a ``joint`` that is no moving joint of the model, or an
+        inertia that is not a :class:`pinocchio.Inertia` of finite mass >= 0."""
         model = self.robot.model
         if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) \
                 or not 1 <= joint < model.njoints:
@@ -206,14 +203,10 @@ class Plant(ABC):
         """Counters of the work done since the last :meth:`reset` (implementation-defined)."""
         return {}
 
-    def _clear_limit_hits(self) -> None:
-        """Zero :attr:`limit_hits` (for :meth:`reset`)."""
-        self._limit_hits.fill(0)
-
 
 def stop_bounds(index: npt.ArrayLike, lower: npt.ArrayLike,
                 upper: npt.ArrayLike) -> tuple[tuple[int, float, float], ...]:
-    """``(index, lower, upper)`` per limited joint, as plain numbers for :func:`on_stop`."""
+    """``(index, lower, upper)`` per limited joint, plain numbers for :func:`on_stop`."""
     return tuple(zip(np.asarray(index, dtype=int).tolist(),
                      np.asarray(lower, dtype=float).tolist(),
                      np.asarray(upper, dtype=float).tolist(), strict=True))

@@ -5,7 +5,6 @@ Engines that are optional extras are imported only when asked for.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Literal, get_args
 
 from sfc_pin.errors import SettingsError
@@ -13,29 +12,10 @@ from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.plant import Plant
 
-__all__ = ["PlantFactory", "PlantName", "make_plant", "plant_names"]
+__all__ = ["PlantName", "make_plant", "plant_names"]
 
 #: The names of the plants.
 PlantName = Literal["native", "mujoco"]
-
-#: ``factory(robot, friction, substeps, limits)``; friction None for a friction-free plant.
-PlantFactory = Callable[[Robot, "Friction | None", int, bool], Plant]
-
-
-def _native(robot: Robot, friction: Friction | None, substeps: int, limits: bool) -> Plant:
-    from sfc_pin.simulation.native_plant import PinocchioPlant
-
-    return PinocchioPlant(robot, friction, substeps=substeps, limits=limits)
-
-
-def _mujoco(robot: Robot, friction: Friction | None, substeps: int, limits: bool) -> Plant:
-    # raises MissingDependencyError("mujoco", "mujoco") when the extra is missing
-    from sfc_pin.simulation.mujoco_plant import MujocoPlant
-
-    return MujocoPlant(robot, friction, substeps=substeps, limits=limits)
-
-
-_FACTORIES: dict[str, PlantFactory] = {"native": _native, "mujoco": _mujoco}
 
 
 def plant_names() -> tuple[str, ...]:
@@ -58,8 +38,13 @@ def make_plant(name: str, robot: Robot, friction: Friction | None = None, *,
         SettingsError: ``name`` is not a known plant.
         MissingDependencyError: the plant's engine (an optional extra) is not installed.
     """
-    factory = _FACTORIES.get(name)
-    if factory is None:
-        raise SettingsError(f"unknown plant {name!r}; plants are: {', '.join(_FACTORIES)}",
-                            field="plant", value=name)
-    return factory(robot, friction, substeps, limits)
+    if name == "native":
+        from sfc_pin.simulation.native_plant import PinocchioPlant
+
+        return PinocchioPlant(robot, friction, substeps=substeps, limits=limits)
+    if name == "mujoco":
+        from sfc_pin.simulation.mujoco_plant import MujocoPlant  # MissingDependencyError
+
+        return MujocoPlant(robot, friction, substeps=substeps, limits=limits)
+    raise SettingsError(f"unknown plant {name!r}; plants are: {', '.join(plant_names())}",
+                        field="plant", value=name)

@@ -19,9 +19,7 @@ __all__ = ["SimulationResult", "TrackingMetrics", "tracking_metrics"]
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """A closed-loop run sampled at the control period.
-
-    Row k holds the state measured at ``t[k]`` and the torque held over
+    """A closed-loop run: row k holds the state at ``t[k]`` and the torque held over
     ``[t[k], t[k] + dt)``. Arrays are read-only.
 
     Attributes:
@@ -30,7 +28,7 @@ class SimulationResult:
         positions: True joint positions [rad] or [m], shape (T, nv).
         v: True joint velocities [rad/s] or [m/s], shape (T, nv).
         q_d: Desired joint positions [rad] or [m], shape (T, nv).
-        q_d_config: Desired configurations, shape (T, nq) (what a viewer's ghost shows).
+        q_d_config: Desired configurations, shape (T, nq).
         v_d: Desired joint velocities [rad/s] or [m/s], shape (T, nv).
         error: Position error q_d - q through ``pin.difference`` [rad] or [m], (T, nv).
         tau_cmd: Torques the controller asked for [N m] or [N], shape (T, nv).
@@ -43,13 +41,9 @@ class SimulationResult:
         robot: Name of the robot.
         plant: Name of the plant that simulated the run ("native", "mujoco").
         completed: False when the run stopped early (a stop condition or divergence).
-        joint_range: Each joint's position range [rad] or [m] (its limits, or the default
-            range of a joint without them): the scale of the relative error; NaN where
-            unknown.
-        plant_stats: The plant's counters over the run (read-only mapping; for the native
-            plant ``impulse_steps``: steps that resolved stick/slip with an M^-1,
-            ``redone_steps``: sliding steps redone, ``aba`` and ``computeMinverse``: the
-            Pinocchio calls made).
+        joint_range: Each joint's position range [rad] or [m], the scale of the relative
+            error; NaN where unknown.
+        plant_stats: The plant's counters over the run (read-only; :meth:`Plant.stats`).
     """
 
     t: np.ndarray
@@ -97,8 +91,7 @@ class SimulationResult:
         if len(self.joint_names) != nv or len(self.units) != nv or \
                 self.torque_limit.shape != (nv,) or np.asarray(self.joint_range).shape != (nv,):
             raise SettingsError(f"joint_names, units, torque_limit, joint_range: expected {nv} "
-                                "each",
-                                field="joint_names")
+                                "each", field="joint_names")
         object.__setattr__(self, "joint_names", tuple(self.joint_names))
         object.__setattr__(self, "units", tuple(self.units))
         object.__setattr__(self, "plant_stats", MappingProxyType(dict(self.plant_stats)))
@@ -153,15 +146,13 @@ class TrackingMetrics:
         transient: Start of the evaluation window [s].
         rms_error: RMS position error over the window [rad] or [m].
         max_error: Largest |error| over the window [rad] or [m].
-        relative_rms_error: rms_error over the joint's position range (its limits, or the
-            default range of a joint without them): the share of its travel the error
-            takes; NaN where the range is unknown (never inf).
+        relative_rms_error: rms_error over the joint's position range; NaN where the range
+            is unknown (never inf).
         peak_torque: Largest |applied torque| over the whole run [N m] or [N].
         torque_limit: Effort limits [N m] or [N]; inf where none.
-        saturated_fraction: Per joint, the share of the run's samples whose commanded torque
-            exceeded that joint's limit.
-        saturated_any: The share of the run's samples at which some joint's commanded
-            torque exceeded its limit.
+        saturated_fraction: Per joint, the share of samples whose commanded torque exceeded
+            the limit.
+        saturated_any: The share of samples at which some joint's did.
     """
 
     transient: float
@@ -179,21 +170,17 @@ class TrackingMetrics:
         def listed(x: np.ndarray) -> list[float | None]:
             return [float(v) if np.isfinite(v) else None for v in x]
 
-        out: dict[str, Any] = {}
         if degrees is None:
-            out["rms_error"] = listed(self.rms_error)
-            out["max_error"] = listed(self.max_error)
+            arrays = {"rms_error": self.rms_error, "max_error": self.max_error}
         else:
             scale = np.where(degrees, 180.0 / np.pi, 1.0)
-            out["rms_error_deg"] = listed(self.rms_error * scale)
-            out["max_error_deg"] = listed(self.max_error * scale)
-        out["relative_rms_error"] = listed(self.relative_rms_error)
-        out["peak_torque"] = listed(self.peak_torque)
-        out["torque_limit"] = listed(self.torque_limit)
-        out["saturated_fraction"] = listed(self.saturated_fraction)
-        out["saturated_any"] = float(self.saturated_any)
-        out["transient_s"] = self.transient
-        return out
+            arrays = {"rms_error_deg": self.rms_error * scale,
+                      "max_error_deg": self.max_error * scale}
+        arrays |= {"relative_rms_error": self.relative_rms_error,
+                   "peak_torque": self.peak_torque, "torque_limit": self.torque_limit,
+                   "saturated_fraction": self.saturated_fraction}
+        return {**{key: listed(x) for key, x in arrays.items()},
+                "saturated_any": float(self.saturated_any), "transient_s": self.transient}
 
 
 def tracking_metrics(result: SimulationResult, transient: float | None = None) -> TrackingMetrics:

@@ -102,10 +102,8 @@ class _Run:
     t: np.ndarray
     desired: DesiredMotion
     qd_config: np.ndarray
-    rec_q: np.ndarray
-    rec_v: np.ndarray
-    rec_cmd: np.ndarray
-    rec_tau: np.ndarray
+    #: The recorded q, v, asked torque and applied torque, one row per sample.
+    record: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     limit: np.ndarray
     #: q_d, v_d and a_d as C-contiguous arrays (samples, nv), for :meth:`Plant.closed_loop`.
     law_inputs: tuple[np.ndarray, ...]
@@ -147,8 +145,8 @@ def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
     qd_config = robot.configuration(desired.q)
     return _Run(plant=plant, controller=controller, sensor=sensor, actuator=actuator,
                 settings=settings, t=t, desired=desired, qd_config=qd_config,
-                rec_q=np.empty((steps, robot.nq)), rec_v=np.empty((steps, n)),
-                rec_cmd=np.empty((steps, n)), rec_tau=np.empty((steps, n)), limit=limit,
+                record=(np.empty((steps, robot.nq)), np.empty((steps, n)),
+                        np.empty((steps, n)), np.empty((steps, n))), limit=limit,
                 law_inputs=tuple(np.ascontiguousarray(x, dtype=float)
                                  for x in (qd_config, desired.v, desired.a)))
 
@@ -162,9 +160,8 @@ def _samples(run: _Run, stop: StopCondition | None, progress: Progress | None,
     while law is not None and k < last:
         # through the next sample that reports progress (k % PROGRESS_EVERY == 0)
         upto = last if progress is None else min(last, -(-k // PROGRESS_EVERY) * PROGRESS_EVERY + 1)
-        ran = run.plant.closed_loop(law, run.law_inputs, (run.rec_q, run.rec_v, run.rec_cmd,
-                                    run.rec_tau), run.limit, k, upto, run.settings.dt,
-                                    DIVERGENCE_SPEED, stop)
+        ran = run.plant.closed_loop(law, run.law_inputs, run.record, run.limit, k, upto,
+                                    run.settings.dt, DIVERGENCE_SPEED, stop)
         if ran is None:
             break
         k, why = ran
@@ -191,13 +188,14 @@ def _loop(run: _Run, stop: StopCondition | None, progress: Progress | None,
     torque, advance, dt, limit = run.controller.torque, plant.advance, run.settings.dt, run.limit
     actuator = run.actuator
     last = len(run.t) if end is None else end
+    rec_q, rec_v, rec_cmd, rec_tau = run.record
     rows = zip(run.qd_config[start:last], run.desired.v[start:last],
-               run.desired.a[start:last], run.rec_tau[start:last], run.rec_cmd[start:last],
+               run.desired.a[start:last], rec_tau[start:last], rec_cmd[start:last],
                strict=True)  # row views
     for k, (qd_k, vd_k, ad_k, tau, cmd) in enumerate(rows, start):
         q, v = plant.q, plant.v
-        run.rec_q[k] = q
-        run.rec_v[k] = v
+        rec_q[k] = q
+        rec_v[k] = v
         if not sensor.ideal:
             pm, v = sensor.measure(q if euclidean else robot.joint_positions(q), v)
             q = pm if euclidean else robot.configuration(pm)
@@ -304,10 +302,7 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
     """
     s = settings if settings is not None else SimulationSettings()
     run = _setup(plant, controller, trajectory, s, q0, v0, sensor, actuator)
-    if events:
-        k, failure = _run_with_events(run, stop, progress, events)
-    else:
-        k, failure, _ = _samples(run, stop, progress)
+    k, failure = _run_with_events(run, stop, progress, events)
     if progress is not None:
         progress(k, len(run.t))
     result = _record(run, k, label, completed=k == len(run.t) and failure is None)
@@ -319,16 +314,17 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
 
 def _record(run: _Run, k: int, label: str | None, completed: bool) -> SimulationResult:
     robot = run.plant.robot
-    q, qd = run.rec_q[:k], run.qd_config[:k]
+    rec_q, rec_v, rec_cmd, rec_tau = run.record
+    q, qd = rec_q[:k], run.qd_config[:k]
     if robot.nq == robot.nv:
         error = qd - q
     else:
         error = np.array([robot.difference(a, b) for a, b in zip(q, qd, strict=True)])
         error = error.reshape(k, robot.nv)
     return SimulationResult(
-        t=run.t[:k], q=q, positions=robot.joint_positions(q), v=run.rec_v[:k],
+        t=run.t[:k], q=q, positions=robot.joint_positions(q), v=rec_v[:k],
         q_d=run.desired.q[:k], q_d_config=qd, v_d=run.desired.v[:k], error=error,
-        tau_cmd=run.rec_cmd[:k], tau=run.rec_tau[:k], joint_names=robot.joint_names,
+        tau_cmd=rec_cmd[:k], tau=rec_tau[:k], joint_names=robot.joint_names,
         units=tuple(j.unit for j in robot.joints), torque_limit=robot.effort_limit,
         dt=run.settings.dt, controller=label or type(run.controller).__name__,
         robot=robot.name, plant=run.plant.name, completed=completed,
