@@ -1,26 +1,10 @@
 /*
- * Compiled hot path of sfc_pin: the fuzzy bank Phi (paper eq. 8 evaluated as the bilinear
- * interpolation of each joint's singleton table), the outer-loop accelerations of the two
- * tracking laws, one step of the native plant (RK4 with viscous friction plus the dry-friction
- * impulse) and its closed loop with a tracking law (plant_run: the samples of a run, the law's
- * RNEA and the plant's stops through the callables it is given), the torque clip of a control
- * sample, and the estimated terms and the projected update of the adaptive laws' steps, and the
- * adaptive laws' estimator handle (one call per step with only the sample's arrays).
- *
- * The NumPy references these are tested against: sfc_pin.fuzzy.rules.interpolate (Phi),
- * TrackingController.acceleration (the laws), PinocchioPlant.reference_step (the plant; the
- * simulator's sample loop for plant_run), sfc_pin.kernels.clip_numpy (the clip) and the twins
- * in sfc_pin.control.payload_terms (the adaptive laws' payload terms).
- *
- * Safety rules, kept by every entry point:
- * - each argument is checked before any pointer into it is formed: arrays by the buffer
- *   protocol (float64, C-contiguous, the exact ndim and shape, writable for outputs), numbers
- *   for type, finiteness and range; what is refused raises sfc_pin.errors.SettingsError naming
- *   the function, the argument and the value received;
- * - what outlives a call (a bank's tables, a plant's parameters and workspace) lives in an
- *   opaque handle built once from validated inputs and copied into the handle's own memory;
- *   the handle types cannot be created or subclassed from Python;
- * - sizes are products and sums checked against overflow before allocating.
+ * Compiled hot path of sfc_pin: the fuzzy bank Phi, the outer-loop accelerations of the two
+ * tracking laws, one step of the native plant and its closed loop with a tracking law
+ * (plant_run), the torque clip of a control sample and the adaptive laws' estimator handle.
+ * The NumPy twins these are tested against, and the safety rules every entry point keeps
+ * (arguments checked before any pointer into them is formed, what outlives a call copied into
+ * an opaque handle, sizes checked against overflow): docs/performance.md#the-compiled-kernels.
  *
  * Units are the callers': [rad], [rad/s], [rad/s^2], [N m], [s].
  */
@@ -43,21 +27,19 @@ static PyObject *SettingsError = NULL;
 
 enum { E_BANK_NEW, E_BANK_EVAL, E_PHI, E_SFC_ACCEL, E_PD_ACCEL, E_PLANT_NEW, E_PLANT_STEP,
        E_PLANT_RESET, E_CLIP, E_ESTIMATOR_NEW, E_ESTIMATOR_INPUTS, E_ESTIMATOR_STEP,
-       E_PLANT_RUN, N_ENTRIES };
+       E_PLANT_RUN, N_ENTRIES, E_UNCOUNTED = N_ENTRIES };
 static const char *const entry_names[N_ENTRIES] = {
     "bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel", "plant_new", "plant_step",
     "plant_reset", "clip", "estimator_new", "estimator_inputs", "estimator_step", "plant_run"};
-/* Completed calls of each entry point since import (what `calls()` reports). */
-static unsigned long long ncalls[N_ENTRIES];
+/* Completed calls of each entry point since import (what `calls()` reports); the last slot
+ * counts the calls no entry reports. */
+static unsigned long long ncalls[N_ENTRIES + 1];
 
 /* ------------------------------------------------------------------------- errors */
 
-/* Raise SettingsError("<fn>: <arg>: <message>", field=arg, value=value); returns -1. */
-static int fail(const char *fn, const char *arg, PyObject *value, const char *fmt, ...) {
-    va_list va;
-    va_start(va, fmt);
+static int fail_v(const char *fn, const char *arg, PyObject *value, const char *fmt,
+                  va_list va) {
     PyObject *detail = PyUnicode_FromFormatV(fmt, va);
-    va_end(va);
     if (detail == NULL) return -1;
     PyObject *msg = PyUnicode_FromFormat("%s: %s: %U", fn, arg, detail);
     Py_DECREF(detail);
@@ -78,6 +60,27 @@ static int fail(const char *fn, const char *arg, PyObject *value, const char *fm
     return -1;
 }
 
+/* Raise SettingsError("<fn>: <arg>: <message>", field=arg, value=value); returns -1. */
+static int fail(const char *fn, const char *arg, PyObject *value, const char *fmt, ...) {
+    va_list va;
+    va_start(va, fmt);
+    fail_v(fn, arg, value, fmt, va);
+    va_end(va);
+    return -1;
+}
+
+/* fail() with an integer as the offending value. */
+static int fail_size(const char *fn, const char *arg, Py_ssize_t x, const char *fmt, ...) {
+    PyObject *value = PyLong_FromSsize_t(x);
+    if (value == NULL) return -1;
+    va_list va;
+    va_start(va, fmt);
+    fail_v(fn, arg, value, fmt, va);
+    va_end(va);
+    Py_DECREF(value);
+    return -1;
+}
+
 /* fail() with a float as the offending value (shown with %R in fmt). */
 static int fail_double(const char *fn, const char *arg, double x, const char *fmt) {
     PyObject *value = PyFloat_FromDouble(x);
@@ -87,47 +90,63 @@ static int fail_double(const char *fn, const char *arg, double x, const char *fm
     return -1;
 }
 
-/* Index of the first value of x[0..n-1] that is NaN or infinite, or -1. */
-static Py_ssize_t first_not_finite(const double *x, Py_ssize_t n) {
-    for (Py_ssize_t i = 0; i < n; i++)
-        if (!isfinite(x[i])) return i;
-    return -1;
-}
-
-/* The outer loop's result at joint j is not finite: one of its inputs holds NaN or inf. */
-static PyObject *not_finite(const char *fn, Py_ssize_t j) {
-    PyObject *value = PyLong_FromSsize_t(j);
-    if (value == NULL) return NULL;
-    fail(fn, "out", value, "the acceleration of joint %R is not finite: e, v, v_d or a_d "
-         "holds NaN or inf", value);
-    Py_DECREF(value);
-    return NULL;
-}
+/* fail_size()'s format when the outer loop's result at a joint is not finite. */
+#define NOT_FINITE "the acceleration of joint %zd is not finite: e, v, v_d or a_d holds NaN or inf"
 
 static int check_nargs(const char *fn, Py_ssize_t nargs, Py_ssize_t expected,
                        const char *signature) {
     if (nargs == expected) return 0;
-    PyObject *value = PyLong_FromSsize_t(nargs);
-    if (value == NULL) return -1;
-    fail(fn, "arguments", value, "expected %zd arguments %s, received %zd", expected, signature,
-         nargs);
-    Py_DECREF(value);
-    return -1;
+    return fail_size(fn, "arguments", nargs, "expected %zd arguments %s, received %zd", expected,
+                     signature, nargs);
 }
+
+/* Entry point `name` of the module (ENTRY) or of an Estimator (METHOD): checks the count of
+ * arguments, counts completed calls in ncalls[entry]; its body sees fn, args (and self). */
+#define ENTRY(name, entry, count, signature)                                                    \
+    static PyObject *name##_body(const char *fn, PyObject *const *args);                         \
+    static PyObject *py_##name(PyObject *Py_UNUSED(module), PyObject *const *args,               \
+                               Py_ssize_t nargs) {                                               \
+        if (check_nargs(#name, nargs, count, signature) < 0) return NULL;                        \
+        PyObject *result = name##_body(#name, args);                                             \
+        if (result != NULL) ncalls[entry]++;                                                     \
+        return result;                                                                           \
+    }                                                                                            \
+    static PyObject *name##_body(const char *fn, PyObject *const *args)
+
+#define METHOD(name, entry, count, signature)                                                   \
+    static PyObject *name##_body(EstimatorObject *self, const char *fn, PyObject *const *args);  \
+    static PyObject *estimator_##name(EstimatorObject *self, PyObject *const *args,              \
+                                      Py_ssize_t nargs) {                                        \
+        if (check_nargs("Estimator." #name, nargs, count, signature) < 0) return NULL;           \
+        PyObject *result = name##_body(self, "Estimator." #name, args);                          \
+        if (result != NULL) ncalls[entry]++;                                                     \
+        return result;                                                                           \
+    }                                                                                            \
+    static PyObject *name##_body(EstimatorObject *self, const char *fn, PyObject *const *args)
+
+#define FASTCALL(f) (PyCFunction)(void (*)(void))(f), METH_FASTCALL
+#define SIZE_MEMBER(type, name, doc) {#name, T_PYSSIZET, offsetof(type, name), READONLY, doc}
 
 /* ------------------------------------------------------------------------- numbers */
 
-/* A finite float (ints accepted, bools refused), > lo (lo_open) or >= lo. */
-static int get_double(const char *fn, const char *arg, PyObject *obj, double lo, int lo_open,
-                      double *out) {
-    if (PyBool_Check(obj) || !(PyFloat_Check(obj) || PyLong_Check(obj))) {
+/* Any number as a float (ints accepted, bools refused; NaN and inf allowed). */
+static int get_input(const char *fn, const char *arg, PyObject *obj, double *out) {
+    if (PyBool_Check(obj) || !(PyFloat_Check(obj) || PyLong_Check(obj)))
         return fail(fn, arg, obj, "expected a number, received %s", Py_TYPE(obj)->tp_name);
-    }
     double x = PyFloat_AsDouble(obj);
     if (x == -1.0 && PyErr_Occurred()) {
         PyErr_Clear();
         return fail(fn, arg, obj, "expected a float, received %R", obj);
     }
+    *out = x;
+    return 0;
+}
+
+/* A finite number, > lo (lo_open) or >= lo. */
+static int get_double(const char *fn, const char *arg, PyObject *obj, double lo, int lo_open,
+                      double *out) {
+    double x;
+    if (get_input(fn, arg, obj, &x) < 0) return -1;
     if (!isfinite(x) || x < lo || (lo_open && x == lo)) {
         PyObject *bound = PyFloat_FromDouble(lo);
         if (bound == NULL) return -1;
@@ -140,34 +159,30 @@ static int get_double(const char *fn, const char *arg, PyObject *obj, double lo,
     return 0;
 }
 
-/* Any float (NaN and inf allowed: an input whose output is then NaN or clamped). */
-static int get_input(const char *fn, const char *arg, PyObject *obj, double *out) {
-    if (PyBool_Check(obj) || !(PyFloat_Check(obj) || PyLong_Check(obj))) {
-        return fail(fn, arg, obj, "expected a number, received %s", Py_TYPE(obj)->tp_name);
-    }
-    double x = PyFloat_AsDouble(obj);
-    if (x == -1.0 && PyErr_Occurred()) {
-        PyErr_Clear();
-        return fail(fn, arg, obj, "expected a float, received %R", obj);
-    }
-    *out = x;
-    return 0;
-}
-
 /* An integer (bools refused) in [lo, hi]. */
 static int get_index(const char *fn, const char *arg, PyObject *obj, Py_ssize_t lo,
                      Py_ssize_t hi, Py_ssize_t *out) {
-    if (PyBool_Check(obj) || !PyLong_Check(obj)) {
+    if (PyBool_Check(obj) || !PyLong_Check(obj))
         return fail(fn, arg, obj, "expected an integer, received %s", Py_TYPE(obj)->tp_name);
-    }
     int overflow = 0;
     long long x = PyLong_AsLongLongAndOverflow(obj, &overflow);
     if (x == -1 && PyErr_Occurred()) return -1;
-    if (overflow || x < lo || x > hi) {
+    if (overflow || x < lo || x > hi)
         return fail(fn, arg, obj, "expected an integer in [%zd, %zd], received %R", lo, hi, obj);
-    }
     *out = (Py_ssize_t)x;
     return 0;
+}
+
+/* What first_bad() asks of each value. */
+enum { FINITE = 1, NON_NEGATIVE = 2 };
+
+/* The index of the first of x[0..n-1] that is not as `want` asks (FINITE, NON_NEGATIVE: NaN
+ * fails both), or -1. */
+static Py_ssize_t first_bad(const double *x, Py_ssize_t n, int want) {
+    for (Py_ssize_t i = 0; i < n; i++)
+        if (((want & FINITE) && !isfinite(x[i])) || ((want & NON_NEGATIVE) && !(x[i] >= 0)))
+            return i;
+    return -1;
 }
 
 /* -------------------------------------------------------------------------- arrays */
@@ -205,15 +220,14 @@ static PyObject *shape_tuple(const Py_buffer *view) {
 
 /*
  * Acquire obj as a float64, C-contiguous array of `ndim` dimensions (1 or 2) and shape
- * (d0[, d1]); a negative d0 or d1 accepts any size >= 2 there (the caller checks it). With
+ * (d0[, d1]); a negative d0 or d1 accepts any size there (the caller checks it). With
  * `writable` the buffer must accept writes. On success the caller releases `view`.
  */
 static int get_array(const char *fn, const char *arg, PyObject *obj, int ndim, Py_ssize_t d0,
                      Py_ssize_t d1, int writable, Py_buffer *view) {
-    if (!PyObject_CheckBuffer(obj)) {
+    if (!PyObject_CheckBuffer(obj))
         return fail(fn, arg, (PyObject *)Py_TYPE(obj), "expected a float64 array, received %s",
                     Py_TYPE(obj)->tp_name);
-    }
     if (PyObject_GetBuffer(obj, view, PyBUF_RECORDS_RO) < 0) {
         PyErr_Clear();
         return fail(fn, arg, (PyObject *)Py_TYPE(obj),
@@ -223,23 +237,19 @@ static int get_array(const char *fn, const char *arg, PyObject *obj, int ndim, P
     int rc = 0;
     if (!is_float64(view)) {
         PyObject *f = PyUnicode_FromString(view->format != NULL ? view->format : "B");
-        if (f != NULL) {
-            rc = fail(fn, arg, f, "expected float64 values, received format %R", f);
-            Py_DECREF(f);
-        } else rc = -1;
+        rc = f == NULL ? -1 : fail(fn, arg, f, "expected float64 values, received format %R", f);
+        Py_XDECREF(f);
     } else if (view->ndim != ndim || view->shape[0] != (d0 < 0 ? view->shape[0] : d0) ||
                (ndim == 2 && view->shape[1] != (d1 < 0 ? view->shape[1] : d1))) {
         PyObject *shape = shape_tuple(view);
         if (shape == NULL) rc = -1;
-        else if (ndim == 1 && d0 >= 0)
-            rc = fail(fn, arg, shape, "expected shape (%zd,), received shape %R", d0, shape);
+        else if (d0 < 0 || (ndim == 2 && d1 < 0))
+            rc = fail(fn, arg, shape, "expected a %d-D array, received shape %R", ndim, shape);
         else if (ndim == 1)
-            rc = fail(fn, arg, shape, "expected a 1-D array, received shape %R", shape);
-        else if (d0 >= 0 && d1 >= 0)
+            rc = fail(fn, arg, shape, "expected shape (%zd,), received shape %R", d0, shape);
+        else
             rc = fail(fn, arg, shape, "expected shape (%zd, %zd), received shape %R", d0, d1,
                       shape);
-        else
-            rc = fail(fn, arg, shape, "expected a 2-D array, received shape %R", shape);
         Py_XDECREF(shape);
     } else if (!PyBuffer_IsContiguous(view, 'C') || !holds_shape(view)) {
         rc = fail(fn, arg, NULL, "expected a C-contiguous array, received a strided one");
@@ -252,11 +262,12 @@ static int get_array(const char *fn, const char *arg, PyObject *obj, int ndim, P
 
 #define DATA(view) ((double *)(view).buf)
 
-static void release(Py_buffer *views, int count) {
-    for (int k = 0; k < count; k++) PyBuffer_Release(&views[k]);
+static void release(Py_buffer *views, Py_ssize_t count) {
+    for (Py_ssize_t k = 0; k < count; k++) PyBuffer_Release(&views[k]);
 }
 
-/* Acquire `count` arrays of shape (n,); bit k of `writable` marks argument k as an output. */
+/* Acquire `count` arrays of shape (n,) (n < 0: the first one's length, any); bit k of
+ * `writable` marks argument k as an output. */
 static int get_vectors(const char *fn, const char *const *names, PyObject *const *objs,
                        int count, Py_ssize_t n, unsigned writable, Py_buffer *views) {
     for (int k = 0; k < count; k++) {
@@ -264,6 +275,7 @@ static int get_vectors(const char *fn, const char *const *names, PyObject *const
             release(views, k);
             return -1;
         }
+        n = views[0].shape[0];
     }
     return 0;
 }
@@ -290,7 +302,7 @@ static void bank_dealloc(BankObject *self) {
 }
 
 static PyMemberDef bank_members[] = {
-    {"n", T_PYSSIZET, offsetof(BankObject, n), READONLY, "Number of joints."},
+    SIZE_MEMBER(BankObject, n, "Number of joints."),
     {NULL, 0, 0, 0, NULL},
 };
 
@@ -342,74 +354,75 @@ static int check_nodes(const char *fn, const char *arg, PyObject *obj, const Py_
     return 0;
 }
 
+/* Acquire joint j's (nodes_e, nodes_r, table) from item into v[0..2], checked; on failure
+ * none is held. */
+static int get_joint(const char *fn, Py_ssize_t j, PyObject *item, Py_buffer *v) {
+    if (!PyList_Check(item) && !PyTuple_Check(item))
+        return fail(fn, "tables", item, "joint %zd: expected (nodes_e, nodes_r, table), "
+                    "received %s", j, Py_TYPE(item)->tp_name);
+    PyObject *triple = PySequence_Tuple(item);
+    if (triple == NULL) return -1;
+    int held = 0;
+    if (PyTuple_GET_SIZE(triple) != 3) {
+        fail(fn, "tables", item, "joint %zd: expected 3 arrays (nodes_e, nodes_r, table), "
+             "received %zd", j, PyTuple_GET_SIZE(triple));
+        goto fail;
+    }
+    PyObject *ne = PyTuple_GET_ITEM(triple, 0), *nr = PyTuple_GET_ITEM(triple, 1),
+             *tb = PyTuple_GET_ITEM(triple, 2);
+    if (get_array(fn, "nodes_e", ne, 1, -1, 0, 0, &v[0]) < 0) goto fail;
+    held = 1;
+    if (get_array(fn, "nodes_r", nr, 1, -1, 0, 0, &v[1]) < 0) goto fail;
+    held = 2;
+    Py_ssize_t m1 = v[0].shape[0], m2 = v[1].shape[0];
+    if (m1 < 2 || m2 < 2) {
+        PyObject *sizes = Py_BuildValue("(nn)", m1, m2);
+        fail(fn, "tables", sizes, "joint %zd: expected at least 2 nodes per input, received %R",
+             j, sizes);
+        Py_XDECREF(sizes);
+        goto fail;
+    }
+    if (check_nodes(fn, "nodes_e", ne, &v[0]) < 0 || check_nodes(fn, "nodes_r", nr, &v[1]) < 0)
+        goto fail;
+    if (get_array(fn, "table", tb, 2, m1, m2, 0, &v[2]) < 0) goto fail;
+    held = 3;
+    if (first_bad(DATA(v[2]), m1 * m2, FINITE) >= 0) { /* the buffer holds m1 * m2 values */
+        fail(fn, "table", tb, "joint %zd: expected finite values, received %R", j, tb);
+        goto fail;
+    }
+    Py_DECREF(triple); /* the views hold the arrays */
+    return 0;
+fail:
+    release(v, held);
+    Py_DECREF(triple);
+    return -1;
+}
+
 /* bank_new(tables) -> Bank, tables a sequence of (nodes_e, nodes_r, table) per joint. */
-static PyObject *py_bank_new(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
-    static const char *fn = "bank_new";
-    if (check_nargs(fn, nargs, 1, "(tables)") < 0) return NULL;
+ENTRY(bank_new, E_BANK_NEW, 1, "(tables)") {
     if (!PyList_Check(args[0]) && !PyTuple_Check(args[0]))
         return fail(fn, "tables", args[0], "expected a list of (nodes_e, nodes_r, table), "
                     "received %s", Py_TYPE(args[0])->tp_name), NULL;
     PyObject *tables = PySequence_Tuple(args[0]); /* a copy: no change during the checks */
     if (tables == NULL) return NULL;
-    Py_ssize_t n = PyTuple_GET_SIZE(tables);
-    PyObject *result = NULL, *items = NULL;
+    Py_ssize_t n = PyTuple_GET_SIZE(tables), held = 0, total = 0, j = 0;
+    PyObject *result = NULL;
     Py_buffer *views = NULL;
-    Py_ssize_t held = 0, total = 0;
     if (n < 1 || n > PY_SSIZE_T_MAX / (Py_ssize_t)(3 * sizeof(Py_buffer))) {
         fail(fn, "tables", tables, "expected at least one joint's tables, received %zd", n);
         goto done;
     }
-    items = PyTuple_New(n);
     views = PyMem_Calloc((size_t)(3 * n), sizeof(Py_buffer));
-    if (items == NULL || views == NULL) { PyErr_NoMemory(); goto done; }
-    for (Py_ssize_t j = 0; j < n; j++) {
-        PyObject *item = PyTuple_GET_ITEM(tables, j);
-        if (!PyList_Check(item) && !PyTuple_Check(item)) {
-            fail(fn, "tables", item, "joint %zd: expected (nodes_e, nodes_r, table), received %s",
-                 j, Py_TYPE(item)->tp_name);
-            goto done;
-        }
-        PyObject *triple = PySequence_Tuple(item);
-        if (triple == NULL) goto done;
-        PyTuple_SET_ITEM(items, j, triple);
-        if (PyTuple_GET_SIZE(triple) != 3) {
-            fail(fn, "tables", item, "joint %zd: expected 3 arrays (nodes_e, nodes_r, table), "
-                 "received %zd", j, PyTuple_GET_SIZE(triple));
-            goto done;
-        }
-        Py_buffer *v = views + 3 * j;
-        PyObject *ne = PyTuple_GET_ITEM(triple, 0), *nr = PyTuple_GET_ITEM(triple, 1),
-                 *tb = PyTuple_GET_ITEM(triple, 2);
-        if (get_array(fn, "nodes_e", ne, 1, -1, 0, 0, &v[0]) < 0) goto done;
-        held++;
-        if (get_array(fn, "nodes_r", nr, 1, -1, 0, 0, &v[1]) < 0) goto done;
-        held++;
-        Py_ssize_t m1 = v[0].shape[0], m2 = v[1].shape[0];
-        if (m1 < 2 || m2 < 2) {
-            PyObject *sizes = Py_BuildValue("(nn)", m1, m2);
-            fail(fn, "tables", sizes, "joint %zd: expected at least 2 nodes per input, "
-                 "received %R", j, sizes);
-            Py_XDECREF(sizes);
-            goto done;
-        }
-        if (check_nodes(fn, "nodes_e", ne, &v[0]) < 0 || check_nodes(fn, "nodes_r", nr, &v[1]) < 0)
-            goto done;
-        if (get_array(fn, "table", tb, 2, m1, m2, 0, &v[2]) < 0) goto done;
-        held++;
-        const double *t = DATA(v[2]);
-        for (Py_ssize_t k = 0; k < m1 * m2; k++) /* m1 * m2 values exist: the buffer holds them */
-            if (!isfinite(t[k])) {
-                fail(fn, "table", tb, "joint %zd: expected finite values, received %R", j, tb);
-                goto done;
-            }
-        Py_ssize_t size = m1 * m2;
-        if (size > PY_SSIZE_T_MAX - m1 - m2 || total > PY_SSIZE_T_MAX - (size + m1 + m2)) {
-            fail(fn, "tables", tables, "the tables are too large");
-            goto done;
-        }
-        total += size + m1 + m2;
+    if (views == NULL) { PyErr_NoMemory(); goto done; }
+    for (; j < n; j++) {
+        if (get_joint(fn, j, PyTuple_GET_ITEM(tables, j), views + 3 * j) < 0) goto done;
+        held += 3;
+        Py_ssize_t m1 = views[3 * j].shape[0], m2 = views[3 * j + 1].shape[0];
+        Py_ssize_t size = m1 * m2 + m1 + m2; /* each term a buffer's count of values */
+        if (total > PY_SSIZE_T_MAX - size) break;
+        total += size;
     }
-    if (total > PY_SSIZE_T_MAX / (Py_ssize_t)sizeof(double)) {
+    if (j < n || total > PY_SSIZE_T_MAX / (Py_ssize_t)sizeof(double)) {
         fail(fn, "tables", tables, "the tables are too large");
         goto done;
     }
@@ -424,27 +437,22 @@ static PyObject *py_bank_new(PyObject *Py_UNUSED(self), PyObject *const *args, P
         goto done;
     }
     double *p = bank->values;
-    for (Py_ssize_t j = 0; j < n; j++) {
-        Py_buffer *v = views + 3 * j;
-        joint_table *jt = &bank->joints[j];
-        jt->m1 = v[0].shape[0];
-        jt->m2 = v[1].shape[0];
-        memcpy(p, v[0].buf, (size_t)jt->m1 * sizeof(double));
-        jt->nodes_e = p;
-        p += jt->m1;
-        memcpy(p, v[1].buf, (size_t)jt->m2 * sizeof(double));
-        jt->nodes_r = p;
-        p += jt->m2;
-        memcpy(p, v[2].buf, (size_t)(jt->m1 * jt->m2) * sizeof(double));
-        jt->table = p;
-        p += jt->m1 * jt->m2;
+    for (j = 0; j < n; j++) {
+        const Py_buffer *v = views + 3 * j;
+        joint_table *t = &bank->joints[j];
+        const double **data[3] = {&t->nodes_e, &t->nodes_r, &t->table};
+        t->m1 = v[0].shape[0];
+        t->m2 = v[1].shape[0];
+        for (int a = 0; a < 3; a++) {
+            memcpy(p, v[a].buf, (size_t)v[a].len);
+            *data[a] = p;
+            p += v[a].len / (Py_ssize_t)sizeof(double);
+        }
     }
     result = (PyObject *)bank;
-    ncalls[E_BANK_NEW]++;
 done:
-    for (Py_ssize_t k = 0; k < held; k++) PyBuffer_Release(&views[k]);
+    release(views, held);
     PyMem_Free(views);
-    Py_XDECREF(items);
     Py_DECREF(tables);
     return result;
 }
@@ -458,34 +466,29 @@ static int get_bank(const char *fn, PyObject *obj, BankObject **bank) {
 }
 
 /* bank_eval(bank, e, de, out) -> out: out_j = phi_j(e_j, de_j), all of shape (n,). */
-static PyObject *py_bank_eval(PyObject *Py_UNUSED(self), PyObject *const *args,
-                              Py_ssize_t nargs) {
-    static const char *fn = "bank_eval";
+ENTRY(bank_eval, E_BANK_EVAL, 4, "(bank, e, de, out)") {
     static const char *const names[] = {"e", "de", "out"};
-    BankObject *bank;
+    BankObject *bank = NULL;
     Py_buffer v[3];
-    if (check_nargs(fn, nargs, 4, "(bank, e, de, out)") < 0 || get_bank(fn, args[0], &bank) < 0 ||
+    if (get_bank(fn, args[0], &bank) < 0 ||
         get_vectors(fn, names, args + 1, 3, bank->n, 4u, v) < 0)
         return NULL;
     const double *e = DATA(v[0]), *de = DATA(v[1]);
     double *out = DATA(v[2]);
     for (Py_ssize_t j = 0; j < bank->n; j++) out[j] = joint_phi(&bank->joints[j], e[j], de[j]);
     release(v, 3);
-    ncalls[E_BANK_EVAL]++;
     return Py_NewRef(args[3]);
 }
 
 /* phi(bank, j, e, de) -> float: joint j's phi at scalar inputs. */
-static PyObject *py_phi(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
-    static const char *fn = "phi";
-    BankObject *bank;
+ENTRY(phi, E_PHI, 4, "(bank, j, e, de)") {
+    BankObject *bank = NULL;
     Py_ssize_t j;
     double e, de;
-    if (check_nargs(fn, nargs, 4, "(bank, j, e, de)") < 0 || get_bank(fn, args[0], &bank) < 0 ||
+    if (get_bank(fn, args[0], &bank) < 0 ||
         get_index(fn, "j", args[1], 0, bank->n - 1, &j) < 0 ||
         get_input(fn, "e", args[2], &e) < 0 || get_input(fn, "de", args[3], &de) < 0)
         return NULL;
-    ncalls[E_PHI]++;
     return PyFloat_FromDouble(joint_phi(&bank->joints[j], e, de));
 }
 
@@ -503,51 +506,38 @@ static Py_ssize_t sfc_outer(const BankObject *bank, double *out, const double *e
 }
 
 /* sfc_accel(bank, out, e, v, v_d, a_d) -> out = a_d + Phi(e, v_d - v), all of shape (n,). */
-static PyObject *py_sfc_accel(PyObject *Py_UNUSED(self), PyObject *const *args,
-                              Py_ssize_t nargs) {
-    static const char *fn = "sfc_accel";
+ENTRY(sfc_accel, E_SFC_ACCEL, 6, "(bank, out, e, v, v_d, a_d)") {
     static const char *const names[] = {"out", "e", "v", "v_d", "a_d"};
-    BankObject *bank;
+    BankObject *bank = NULL;
     Py_buffer b[5];
-    if (check_nargs(fn, nargs, 6, "(bank, out, e, v, v_d, a_d)") < 0 ||
-        get_bank(fn, args[0], &bank) < 0 || get_vectors(fn, names, args + 1, 5, bank->n, 1u, b) < 0)
+    if (get_bank(fn, args[0], &bank) < 0 ||
+        get_vectors(fn, names, args + 1, 5, bank->n, 1u, b) < 0)
         return NULL;
     Py_ssize_t bad = sfc_outer(bank, DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]));
     release(b, 5);
-    if (bad >= 0) return not_finite(fn, bad);
-    ncalls[E_SFC_ACCEL]++;
+    if (bad >= 0) return fail_size(fn, "out", bad, NOT_FINITE, bad), NULL;
     return Py_NewRef(args[1]);
 }
 
 /* pd_accel(kp, kv, out, e, v, v_d, a_d) -> out = a_d + kp e + kv (v_d - v), shape (n,). */
-static PyObject *py_pd_accel(PyObject *Py_UNUSED(self), PyObject *const *args,
-                             Py_ssize_t nargs) {
-    static const char *fn = "pd_accel";
+ENTRY(pd_accel, E_PD_ACCEL, 7, "(kp, kv, out, e, v, v_d, a_d)") {
     static const char *const names[] = {"kp", "kv", "out", "e", "v", "v_d", "a_d"};
     Py_buffer b[7];
-    if (check_nargs(fn, nargs, 7, "(kp, kv, out, e, v, v_d, a_d)") < 0) return NULL;
-    if (get_array(fn, names[0], args[0], 1, -1, 0, 0, &b[0]) < 0) return NULL;
+    if (get_vectors(fn, names, args, 7, -1, 4u, b) < 0) return NULL;
     Py_ssize_t n = b[0].shape[0];
-    PyBuffer_Release(&b[0]);
-    if (get_vectors(fn, names, args, 7, n, 4u, b) < 0) return NULL;
     for (int k = 0; k < 2; k++)
-        for (Py_ssize_t i = 0; i < n; i++)
-            if (!isfinite(DATA(b[k])[i])) {
-                fail(fn, names[k], args[k], "expected finite gains, received %R", args[k]);
-                release(b, 7);
-                return NULL;
-            }
+        if (first_bad(DATA(b[k]), n, FINITE) >= 0) {
+            fail(fn, names[k], args[k], "expected finite gains, received %R", args[k]);
+            release(b, 7);
+            return NULL;
+        }
     const double *kp = DATA(b[0]), *kv = DATA(b[1]);
     double *out = DATA(b[2]);
     const double *e = DATA(b[3]), *v = DATA(b[4]), *vd = DATA(b[5]), *ad = DATA(b[6]);
-    for (Py_ssize_t i = 0; i < n; i++) {
-        double a = ad[i] + kp[i] * e[i] + kv[i] * (vd[i] - v[i]);
-        out[i] = a;
-    }
-    Py_ssize_t bad = first_not_finite(out, n);
+    for (Py_ssize_t i = 0; i < n; i++) out[i] = ad[i] + kp[i] * e[i] + kv[i] * (vd[i] - v[i]);
+    Py_ssize_t bad = first_bad(out, n, FINITE);
     release(b, 7);
-    if (bad >= 0) return not_finite(fn, bad);
-    ncalls[E_PD_ACCEL]++;
+    if (bad >= 0) return fail_size(fn, "out", bad, NOT_FINITE, bad), NULL;
     return Py_NewRef(args[2]);
 }
 
@@ -555,9 +545,10 @@ static PyObject *py_pd_accel(PyObject *Py_UNUSED(self), PyObject *const *args,
 
 /*
  * The rows of a plant's workspace, a (ROWS, n) NumPy array the handle creates and owns: the
- * stage inputs handed to the acceleration callable and the state after a step. Python sees
- * them only as read-only row views (Plant.q and Plant.v are QN and VN). E, VD, AD are the law's
- * inputs in plant_run's closed loop, A its acceleration when the law is a Bank.
+ * RK4 stages' inputs handed to the acceleration callable (stage s in rows 3 s to 3 s + 2) and
+ * the state after a step. Python sees them only as read-only row views (Plant.q and Plant.v
+ * are QN and VN). E, VD, AD are the law's inputs in plant_run's closed loop, A its
+ * acceleration when the law is a Bank.
  */
 enum { RQ, RV, RT1, RQ2, RV2, RT2, RQ3, RV3, RT3, RQ4, RV4, RT4, RQN, RVN, RE, RVD, RAD, RA,
        ROWS };
@@ -574,7 +565,6 @@ typedef struct {
     PyObject *model, *data;
     PyObject *work;           /* the workspace array; its buffer is held: no resize, no free */
     Py_buffer view;
-    int held;
     int busy;                 /* a step is running (refuses re-entry from a callable) */
     PyObject *rows[ROWS];     /* read-only views of the workspace rows */
     double *mem;              /* PRIVATE * n + 4 n * n doubles */
@@ -596,7 +586,7 @@ static int plant_traverse(PlantObject *self, visitproc visit, void *arg) {
 
 static void plant_dealloc(PlantObject *self) {
     PyObject_GC_UnTrack(self);
-    if (self->held) PyBuffer_Release(&self->view);
+    PyBuffer_Release(&self->view); /* a no-op when not held */
     for (int r = 0; r < ROWS; r++) Py_CLEAR(self->rows[r]);
     Py_CLEAR(self->work);
     Py_CLEAR(self->aba);
@@ -607,31 +597,27 @@ static void plant_dealloc(PlantObject *self) {
     PyObject_GC_Del(self);
 }
 
-static PyObject *plant_q(PlantObject *self, void *Py_UNUSED(closure)) {
-    return Py_NewRef(self->rows[RQN]);
-}
-
-static PyObject *plant_v(PlantObject *self, void *Py_UNUSED(closure)) {
-    return Py_NewRef(self->rows[RVN]);
+/* The view of the workspace row `closure` (RQN, RVN). */
+static PyObject *plant_row(PlantObject *self, void *closure) {
+    return Py_NewRef(self->rows[(Py_intptr_t)closure]);
 }
 
 static PyGetSetDef plant_getset[] = {
-    {"q", (getter)plant_q, NULL, "Configuration after the last step (read-only view).", NULL},
-    {"v", (getter)plant_v, NULL, "Velocity [rad/s] after the last step (read-only view).", NULL},
+    {"q", (getter)plant_row, NULL, "Configuration after the last step (read-only view).",
+     (void *)(Py_intptr_t)RQN},
+    {"v", (getter)plant_row, NULL, "Velocity [rad/s] after the last step (read-only view).",
+     (void *)(Py_intptr_t)RVN},
     {NULL, NULL, NULL, NULL, NULL},
 };
 
 static PyMemberDef plant_members[] = {
-    {"n", T_PYSSIZET, offsetof(PlantObject, n), READONLY, "Number of joints."},
-    {"steps", T_PYSSIZET, offsetof(PlantObject, steps), READONLY, "Steps taken."},
-    {"impulse_steps", T_PYSSIZET, offsetof(PlantObject, impulse_steps), READONLY,
-     "Steps that resolved stick/slip with an M^-1."},
-    {"redone_steps", T_PYSSIZET, offsetof(PlantObject, redone_steps), READONLY,
-     "Sliding steps redone because a joint stopped or reversed."},
-    {"aba_calls", T_PYSSIZET, offsetof(PlantObject, aba_calls), READONLY,
-     "Calls of the acceleration callable."},
-    {"minverse_calls", T_PYSSIZET, offsetof(PlantObject, minverse_calls), READONLY,
-     "Calls of the M^-1 callable."},
+    SIZE_MEMBER(PlantObject, n, "Number of joints."),
+    SIZE_MEMBER(PlantObject, steps, "Steps taken."),
+    SIZE_MEMBER(PlantObject, impulse_steps, "Steps that resolved stick/slip with an M^-1."),
+    SIZE_MEMBER(PlantObject, redone_steps,
+                "Sliding steps redone because a joint stopped or reversed."),
+    SIZE_MEMBER(PlantObject, aba_calls, "Calls of the acceleration callable."),
+    SIZE_MEMBER(PlantObject, minverse_calls, "Calls of the M^-1 callable."),
     {NULL, 0, 0, 0, NULL},
 };
 
@@ -683,44 +669,29 @@ static int callback(PlantObject *p, PyObject *fn, const char *what, int nrows, c
     return call_into("plant_step", fn, args, (size_t)(2 + nrows), what, ndim, p->n, out);
 }
 
-static int accel(PlantObject *p, int rq, int rv, int rt, double *out) {
-    const int rows[3] = {rq, rv, rt};
-    p->aba_calls++;
-    return callback(p, p->aba, "aba result", 3, rows, 1, out);
-}
-
 /* RK4 of the smooth dynamics under the stage torque PTAU: v_new into VN, dq into PDQ; sets
  * *kept when no joint's velocity changed sign. */
 static int rk4(PlantObject *p, double h, int *kept) {
     Py_ssize_t n = p->n;
     const double *q = ROW(p, RQ), *v = ROW(p, RV), *tau = PRIV(p, PTAU), *fv = PRIV(p, PFV);
-    double *a1 = PRIV(p, PA1), *a2 = PRIV(p, PA2), *a3 = PRIV(p, PA3), *a4 = PRIV(p, PA4);
-    double *t1 = ROW(p, RT1);
-    double *q2 = ROW(p, RQ2), *v2 = ROW(p, RV2), *t2 = ROW(p, RT2);
-    double *q3 = ROW(p, RQ3), *v3 = ROW(p, RV3), *t3 = ROW(p, RT3);
-    double *q4 = ROW(p, RQ4), *v4 = ROW(p, RV4), *t4 = ROW(p, RT4);
-    double *vn = ROW(p, RVN), *dq = PRIV(p, PDQ);
-    double half = 0.5 * h, k = h / 6.0;
-    for (Py_ssize_t i = 0; i < n; i++) t1[i] = tau[i] - fv[i] * v[i];
-    if (accel(p, RQ, RV, RT1, a1) < 0) return -1;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        q2[i] = q[i] + half * v[i];
-        v2[i] = v[i] + half * a1[i];
-        t2[i] = tau[i] - fv[i] * v2[i];
+    const double reach[3] = {0.5 * h, 0.5 * h, h}; /* of stages 2, 3, 4 from the start */
+    for (int s = 0; s < 4; s++) {
+        double *qs = ROW(p, 3 * s), *vs = ROW(p, 3 * s + 1), *ts = ROW(p, 3 * s + 2);
+        if (s > 0) { /* from the previous stage's velocity and acceleration */
+            const double *vp = ROW(p, 3 * s - 2), *ap = PRIV(p, PA1 + s - 1);
+            for (Py_ssize_t i = 0; i < n; i++) {
+                qs[i] = q[i] + reach[s - 1] * vp[i];
+                vs[i] = v[i] + reach[s - 1] * ap[i];
+            }
+        }
+        for (Py_ssize_t i = 0; i < n; i++) ts[i] = tau[i] - fv[i] * vs[i];
+        const int rows[3] = {3 * s, 3 * s + 1, 3 * s + 2};
+        p->aba_calls++;
+        if (callback(p, p->aba, "aba result", 3, rows, 1, PRIV(p, PA1 + s)) < 0) return -1;
     }
-    if (accel(p, RQ2, RV2, RT2, a2) < 0) return -1;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        q3[i] = q[i] + half * v2[i];
-        v3[i] = v[i] + half * a2[i];
-        t3[i] = tau[i] - fv[i] * v3[i];
-    }
-    if (accel(p, RQ3, RV3, RT3, a3) < 0) return -1;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        q4[i] = q[i] + h * v3[i];
-        v4[i] = v[i] + h * a3[i];
-        t4[i] = tau[i] - fv[i] * v4[i];
-    }
-    if (accel(p, RQ4, RV4, RT4, a4) < 0) return -1;
+    const double *a1 = PRIV(p, PA1), *a2 = PRIV(p, PA2), *a3 = PRIV(p, PA3), *a4 = PRIV(p, PA4);
+    const double *v2 = ROW(p, RV2), *v3 = ROW(p, RV3), *v4 = ROW(p, RV4);
+    double *vn = ROW(p, RVN), *dq = PRIV(p, PDQ), k = h / 6.0;
     *kept = 1;
     for (Py_ssize_t i = 0; i < n; i++) {
         vn[i] = v[i] + k * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
@@ -730,12 +701,6 @@ static int rk4(PlantObject *p, double h, int *kept) {
     return 0;
 }
 
-/*
- * The dry friction of a step as an impulse, applied to VN and PDQ: per joint a friction in
- * [-neg, pos] (Stribeck bounds at the start velocity) that stops the joint if it can (stick),
- * else the bound (slip); coupled joints by projected Gauss-Seidel on h M^-1. A sticking joint
- * ends exactly at rest, having moved h/2 v over the step.
- */
 /* c = a b for n x n row-major matrices. */
 static void matmul(Py_ssize_t n, const double *a, const double *b, double *c) {
     for (Py_ssize_t i = 0; i < n; i++)
@@ -746,13 +711,27 @@ static void matmul(Py_ssize_t n, const double *a, const double *b, double *c) {
         }
 }
 
+/* out = d I - x / div for n x n matrices (out may be x). */
+static void diagonal_minus(Py_ssize_t n, double d, const double *x, double div, double *out) {
+    for (Py_ssize_t k = 0; k < n * n; k++) out[k] = -x[k] / div;
+    for (Py_ssize_t i = 0; i < n; i++) out[i * n + i] += d;
+}
+
+/* Row i of the n x n matrix g times f. */
+static inline double row_dot(const double *g, const double *f, Py_ssize_t n, Py_ssize_t i) {
+    double s = 0.0;
+    for (Py_ssize_t j = 0; j < n; j++) s += g[i * n + j] * f[j];
+    return s;
+}
+
 /*
  * g = M^-1 becomes P(X) M^-1 with X = h M^-1 D (D the viscous coefficients) and
  * P(X) = I - X/2 + X^2/6 - X^3/24: h P(X) M^-1 is the velocity change of an RK4 step under a
- * unit held torque with the viscous friction acting, so the dry friction's impulse is solved
- * through the same damped dynamics the free step used (a stick decision that ignored the
- * damping would hold a joint whose torque exceeds its break-away value). No-op without
- * viscous friction, and where that product is not positive definite (see below).
+ * unit held torque with the viscous friction acting, so that the impulse is solved through the
+ * damped dynamics the free step used (docs/performance.md#the-compiled-kernels). No-op without
+ * viscous friction, and where that product is not positive definite (some eigenvalue of X
+ * beyond RK4's stability interval, h lambda >= 2.78: the step itself is unstable, and g is left
+ * as M^-1 for the run to report).
  */
 static void damp_delassus(PlantObject *p, double h, double *g) {
     Py_ssize_t n = p->n, nn = n * n;
@@ -763,19 +742,13 @@ static void damp_delassus(PlantObject *p, double h, double *g) {
     double *x = g + nn, *a = g + 2 * nn, *b = g + 3 * nn;
     for (Py_ssize_t i = 0; i < n; i++)
         for (Py_ssize_t j = 0; j < n; j++) x[i * n + j] = h * g[i * n + j] * fv[j];
-    for (Py_ssize_t k = 0; k < nn; k++) a[k] = -x[k] / 24.0;
-    for (Py_ssize_t i = 0; i < n; i++) a[i * n + i] += 1.0 / 6.0;
+    diagonal_minus(n, 1.0 / 6.0, x, 24.0, a);
     matmul(n, x, a, b);
-    for (Py_ssize_t k = 0; k < nn; k++) b[k] = -b[k];
-    for (Py_ssize_t i = 0; i < n; i++) b[i * n + i] += 0.5;
+    diagonal_minus(n, 0.5, b, 1.0, b);
     matmul(n, x, b, a);
-    for (Py_ssize_t k = 0; k < nn; k++) a[k] = -a[k];
-    for (Py_ssize_t i = 0; i < n; i++) a[i * n + i] += 1.0;
+    diagonal_minus(n, 1.0, a, 1.0, a);
     matmul(n, a, g, b);
-    /* Cholesky of b's upper triangle, in a: P(X) M^-1 is positive definite exactly while
-     * every eigenvalue of X is inside RK4's stability interval (h lambda < 2.78); beyond it
-     * the step itself is unstable and g is left as M^-1, for the run to report. */
-    for (Py_ssize_t j = 0; j < n; j++) {
+    for (Py_ssize_t j = 0; j < n; j++) { /* Cholesky of b's upper triangle, in a */
         double d = b[j * n + j];
         for (Py_ssize_t k = 0; k < j; k++) d -= a[k * n + j] * a[k * n + j];
         if (!(d > 0.0)) return;
@@ -789,6 +762,12 @@ static void damp_delassus(PlantObject *p, double h, double *g) {
     memcpy(g, b, (size_t)nn * sizeof(double));
 }
 
+/*
+ * The dry friction of a step as an impulse, applied to VN and PDQ: per joint a friction in
+ * [-neg, pos] (Stribeck bounds at the start velocity) that stops the joint if it can (stick),
+ * else the bound (slip); coupled joints by projected Gauss-Seidel on h M^-1 (damped by
+ * damp_delassus). A sticking joint ends exactly at rest, having moved h/2 v over the step.
+ */
 static int impulse(PlantObject *p, double h) {
     Py_ssize_t n = p->n;
     const double *v0 = ROW(p, RV);
@@ -806,9 +785,7 @@ static int impulse(PlantObject *p, double h) {
     }
     int reversal = 0;
     for (Py_ssize_t i = 0; i < n; i++) {
-        double s = 0.0;
-        for (Py_ssize_t j = 0; j < n; j++) s += g[i * n + j] * f[j];
-        dv[i] = -h * s;
+        dv[i] = -h * row_dot(g, f, n, i);
         if (!((vfree[i] + dv[i]) * vfree[i] > 0)) reversal = 1;
     }
     if (reversal) {
@@ -816,8 +793,7 @@ static int impulse(PlantObject *p, double h) {
         for (Py_ssize_t it = 0; it < p->iterations; it++) {
             double change = 0.0;
             for (Py_ssize_t i = 0; i < n; i++) {
-                double s = 0.0, gii = g[i * n + i];
-                for (Py_ssize_t j = 0; j < n; j++) s += g[i * n + j] * f[j];
+                double s = row_dot(g, f, n, i), gii = g[i * n + i];
                 double fi = (vfree[i] - (s - gii * f[i])) / gii; /* joint i's own friction */
                 if (-neg[i] > fi) fi = -neg[i];
                 if (pos[i] < fi) fi = pos[i];
@@ -827,11 +803,7 @@ static int impulse(PlantObject *p, double h) {
             }
             if (change < p->tol) break;
         }
-        for (Py_ssize_t i = 0; i < n; i++) {
-            double s = 0.0;
-            for (Py_ssize_t j = 0; j < n; j++) s += g[i * n + j] * f[j];
-            dv[i] = -s;
-        }
+        for (Py_ssize_t i = 0; i < n; i++) dv[i] = -row_dot(g, f, n, i);
     }
     for (Py_ssize_t i = 0; i < n; i++) {
         int stuck = reversal && f[i] > -neg[i] && f[i] < pos[i];
@@ -843,17 +815,35 @@ static int impulse(PlantObject *p, double h) {
     return 0;
 }
 
-/*
- * plant_new(aba, minverse, model, data, viscous, coulomb, static_pos, static_neg,
- *           stribeck_velocity, iterations, tolerance) -> Plant
- */
-static PyObject *py_plant_new(PyObject *Py_UNUSED(self), PyObject *const *args,
-                              Py_ssize_t nargs) {
-    static const char *fn = "plant_new";
+/* Create p's workspace array and its read-only row views; -1 with an error set. */
+static int plant_workspace(PlantObject *p, const char *fn) {
+    PyObject *numpy = PyImport_ImportModule("numpy");
+    if (numpy == NULL) return -1;
+    p->work = PyObject_CallMethod(numpy, "zeros", "((nn))", (Py_ssize_t)ROWS, p->n);
+    Py_DECREF(numpy);
+    if (p->work == NULL || get_array(fn, "workspace", p->work, 2, ROWS, p->n, 1, &p->view) < 0)
+        return -1;
+    for (int r = 0; r < ROWS; r++) {
+        PyObject *row = PySequence_GetItem(p->work, r);
+        if (row == NULL) return -1;
+        p->rows[r] = row;
+        PyObject *flags = PyObject_GetAttrString(row, "flags");
+        int rc = flags == NULL ? -1 : PyObject_SetAttrString(flags, "writeable", Py_False);
+        Py_XDECREF(flags);
+        if (rc < 0) return -1;
+        Py_buffer rb; /* the view must be exactly row r of the held buffer */
+        if (get_array(fn, "workspace row", row, 1, p->n, 0, 0, &rb) < 0) return -1;
+        int same = rb.buf == (void *)ROW(p, r);
+        PyBuffer_Release(&rb);
+        if (!same) return fail(fn, "workspace row", row, "is not a view of the workspace");
+    }
+    return 0;
+}
+
+/* -> Plant: the friction parameters (n,) finite >= 0, the callables and a new workspace. */
+ENTRY(plant_new, E_PLANT_NEW, 11, "(aba, minverse, model, data, viscous, coulomb, static_pos, "
+      "static_neg, stribeck_velocity, iterations, tolerance)") {
     static const char *const names[] = {"viscous", "coulomb", "static_pos", "static_neg"};
-    if (check_nargs(fn, nargs, 11, "(aba, minverse, model, data, viscous, coulomb, static_pos, "
-                    "static_neg, stribeck_velocity, iterations, tolerance)") < 0)
-        return NULL;
     for (int k = 0; k < 2; k++)
         if (!PyCallable_Check(args[k]))
             return fail(fn, k == 0 ? "aba" : "minverse", args[k], "expected a callable, "
@@ -868,41 +858,30 @@ static PyObject *py_plant_new(PyObject *Py_UNUSED(self), PyObject *const *args,
     if (get_array(fn, names[0], args[4], 1, -1, 0, 0, &b[0]) < 0) return NULL;
     Py_ssize_t n = b[0].shape[0];
     PyBuffer_Release(&b[0]);
-    if (n < 1 || n > MAX_JOINTS) {
-        PyObject *value = PyLong_FromSsize_t(n);
-        fail(fn, "viscous", value, "expected 1 to %d joints, received %zd", MAX_JOINTS, n);
-        Py_XDECREF(value);
-        return NULL;
-    }
+    if (n < 1 || n > MAX_JOINTS)
+        return fail_size(fn, "viscous", n, "expected 1 to %d joints, received %zd", MAX_JOINTS,
+                         n), NULL;
     if (get_vectors(fn, names, args + 4, 4, n, 0u, b) < 0) return NULL;
     for (int k = 0; k < 4; k++)
-        for (Py_ssize_t i = 0; i < n; i++) {
-            double x = DATA(b[k])[i];
-            if (!isfinite(x) || x < 0) {
-                fail(fn, names[k], args[4 + k], "expected finite values >= 0, received %R",
-                     args[4 + k]);
-                release(b, 4);
-                return NULL;
-            }
+        if (first_bad(DATA(b[k]), n, FINITE | NON_NEGATIVE) >= 0) {
+            fail(fn, names[k], args[4 + k], "expected finite values >= 0, received %R",
+                 args[4 + k]);
+            release(b, 4);
+            return NULL;
         }
     PlantObject *p = PyObject_GC_New(PlantObject, &PlantType);
     if (p == NULL) { release(b, 4); return NULL; }
     /* every field set before anything can fail, so that dealloc is safe */
+    memset((char *)p + sizeof(PyObject), 0, sizeof(PlantObject) - sizeof(PyObject));
     p->n = n;
     p->aba = Py_NewRef(args[0]);
     p->minverse = Py_NewRef(args[1]);
     p->model = Py_NewRef(args[2]);
     p->data = Py_NewRef(args[3]);
-    p->work = NULL;
-    p->held = 0;
-    p->busy = 0;
-    for (int r = 0; r < ROWS; r++) p->rows[r] = NULL;
     p->vs = vs;
     p->tol = tol;
     p->iterations = iterations;
-    p->steps = p->impulse_steps = p->redone_steps = p->aba_calls = p->minverse_calls = 0;
     p->mem = PyMem_Calloc((size_t)(PRIVATE * n + 4 * n * n), sizeof(double)); /* n <= MAX_JOINTS */
-    p->dry = 0;
     for (int k = 0; p->mem != NULL && k < 4; k++) {
         memcpy(PRIV(p, PFV + k), b[k].buf, (size_t)n * sizeof(double));
         for (Py_ssize_t i = 0; k > 0 && i < n; i++)
@@ -910,33 +889,12 @@ static PyObject *py_plant_new(PyObject *Py_UNUSED(self), PyObject *const *args,
     }
     release(b, 4);
     PyObject_GC_Track(p);
-    if (p->mem == NULL) { PyErr_NoMemory(); goto fail; }
-    PyObject *numpy = PyImport_ImportModule("numpy");
-    if (numpy == NULL) goto fail;
-    p->work = PyObject_CallMethod(numpy, "zeros", "((nn))", (Py_ssize_t)ROWS, n);
-    Py_DECREF(numpy);
-    if (p->work == NULL) goto fail;
-    if (get_array(fn, "workspace", p->work, 2, ROWS, n, 1, &p->view) < 0) goto fail;
-    p->held = 1;
-    for (int r = 0; r < ROWS; r++) {
-        PyObject *row = PySequence_GetItem(p->work, r);
-        if (row == NULL) goto fail;
-        p->rows[r] = row;
-        PyObject *flags = PyObject_GetAttrString(row, "flags");
-        int rc = flags == NULL ? -1 : PyObject_SetAttrString(flags, "writeable", Py_False);
-        Py_XDECREF(flags);
-        if (rc < 0) goto fail;
-        Py_buffer rb; /* the view must be exactly row r of the held buffer */
-        if (get_array(fn, "workspace row", row, 1, n, 0, 0, &rb) < 0) goto fail;
-        int same = rb.buf == (void *)ROW(p, r);
-        PyBuffer_Release(&rb);
-        if (!same) { fail(fn, "workspace row", row, "is not a view of the workspace"); goto fail; }
+    if (p->mem == NULL) PyErr_NoMemory();
+    if (p->mem == NULL || plant_workspace(p, fn) < 0) {
+        Py_DECREF(p);
+        return NULL;
     }
-    ncalls[E_PLANT_NEW]++;
     return (PyObject *)p;
-fail:
-    Py_DECREF(p);
-    return NULL;
 }
 
 static int get_plant(const char *fn, PyObject *obj, PlantObject **plant) {
@@ -997,15 +955,12 @@ static double state_speed(const PlantObject *p) {
 
 /* plant_step(plant, q, v, tau, h) -> speed: one step of h [s] under the held torque tau; the
  * state lands in plant.q, plant.v; speed is max |v| after it, inf when not finite. */
-static PyObject *py_plant_step(PyObject *Py_UNUSED(self), PyObject *const *args,
-                               Py_ssize_t nargs) {
-    static const char *fn = "plant_step";
+ENTRY(plant_step, E_PLANT_STEP, 5, "(plant, q, v, tau, h)") {
     static const char *const names[] = {"q", "v", "tau"};
-    PlantObject *p;
+    PlantObject *p = NULL;
     double h;
     Py_buffer b[3];
-    if (check_nargs(fn, nargs, 5, "(plant, q, v, tau, h)") < 0 || get_plant(fn, args[0], &p) < 0 ||
-        get_double(fn, "h", args[4], 0.0, 1, &h) < 0 ||
+    if (get_plant(fn, args[0], &p) < 0 || get_double(fn, "h", args[4], 0.0, 1, &h) < 0 ||
         get_vectors(fn, names, args + 1, 3, p->n, 0u, b) < 0)
         return NULL;
     size_t bytes = (size_t)p->n * sizeof(double);
@@ -1016,30 +971,18 @@ static PyObject *py_plant_step(PyObject *Py_UNUSED(self), PyObject *const *args,
     p->busy = 1;
     int rc = step(p, h);
     p->busy = 0;
-    if (rc < 0) return NULL;
-    ncalls[E_PLANT_STEP]++;
-    return PyFloat_FromDouble(state_speed(p));
+    return rc < 0 ? NULL : PyFloat_FromDouble(state_speed(p));
 }
 
 /* plant_reset(plant): the counters back to zero. */
-static PyObject *py_plant_reset(PyObject *Py_UNUSED(self), PyObject *const *args,
-                                Py_ssize_t nargs) {
-    static const char *fn = "plant_reset";
-    PlantObject *p;
-    if (check_nargs(fn, nargs, 1, "(plant)") < 0 || get_plant(fn, args[0], &p) < 0) return NULL;
+ENTRY(plant_reset, E_PLANT_RESET, 1, "(plant)") {
+    PlantObject *p = NULL;
+    if (get_plant(fn, args[0], &p) < 0) return NULL;
     p->steps = p->impulse_steps = p->redone_steps = p->aba_calls = p->minverse_calls = 0;
-    ncalls[E_PLANT_RESET]++;
     Py_RETURN_NONE;
 }
 
 /* ---------------------------------------------------------------------------- clip */
-
-/* Whether any of x[0..n-1] fails `ok` (finite, or >= 0): the index of the first, or -1. */
-static Py_ssize_t first_bad(const double *x, Py_ssize_t n, int finite) {
-    for (Py_ssize_t i = 0; i < n; i++)
-        if (finite ? !isfinite(x[i]) : !(x[i] >= 0)) return i;
-    return -1;
-}
 
 /* The torque clip's verdict `state` (0 none clipped, 1 some, -1 a NaN: sticky) after the
  * value t against its limit lim >= 0. */
@@ -1053,18 +996,14 @@ static int clip_verdict(int state, double t, double lim) {
  * cmd = x and out = clip(x, -limit, limit), or out = x when a value is NaN. limit >= 0 (inf
  * allowed), all of shape (n,).
  */
-static PyObject *py_clip(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs) {
-    static const char *fn = "clip";
+ENTRY(clip, E_CLIP, 4, "(out, cmd, x, limit)") {
     static const char *const names[] = {"out", "cmd", "x", "limit"};
     Py_buffer b[4];
-    if (check_nargs(fn, nargs, 4, "(out, cmd, x, limit)") < 0) return NULL;
-    if (get_array(fn, names[0], args[0], 1, -1, 0, 1, &b[0]) < 0) return NULL;
+    if (get_vectors(fn, names, args, 4, -1, 3u, b) < 0) return NULL;
     Py_ssize_t n = b[0].shape[0];
-    PyBuffer_Release(&b[0]);
-    if (get_vectors(fn, names, args, 4, n, 3u, b) < 0) return NULL;
     double *out = DATA(b[0]), *cmd = DATA(b[1]);
     const double *x = DATA(b[2]), *limit = DATA(b[3]);
-    Py_ssize_t bad = first_bad(limit, n, 0);
+    Py_ssize_t bad = first_bad(limit, n, NON_NEGATIVE);
     if (bad >= 0) {
         fail_double(fn, "limit", limit[bad], "expected limits >= 0 (inf allowed), received %R");
         release(b, 4);
@@ -1079,7 +1018,6 @@ static PyObject *py_clip(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ss
     }
     if (result < 0) memmove(out, cmd, (size_t)n * sizeof(double));
     release(b, 4);
-    ncalls[E_CLIP]++;
     return PyLong_FromLong(result);
 }
 
@@ -1167,12 +1105,12 @@ static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, do
 
 /*
  * plant_run(plant, q, v, law, desired, record, limit, bounds, start, end, steps, h, max_speed,
- *           on_stop, stop) -> (k, status, speed): the closed loop of samples start to end - 1 from the
- * state (q, v) of a Euclidean configuration. Per sample k: the state into record[0][k] and
- * record[1][k] (record: the (T, n) arrays q, v, asked and applied torque); the law's torque
- * rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d)), law = (outer, rnea, model, data) (outer
- * a callable, or a Bank: then sfc_accel's outer loop, its refusal status 1) and
- * desired the (T, n) arrays (q_d, v_d, a_d), into record[2][k], clipped to +-limit into
+ *           on_stop, stop) -> (k, status, speed): the closed loop of samples start to end - 1
+ * from the state (q, v) of a Euclidean configuration. Per sample k: the state into
+ * record[0][k] and record[1][k] (record: the (T, n) arrays q, v, asked and applied torque);
+ * the law's torque rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d)), law = (outer, rnea,
+ * model, data) (outer a callable, or a Bank: then sfc_accel's outer loop, its refusal status 1)
+ * and desired the (T, n) arrays (q_d, v_d, a_d), into record[2][k], clipped to +-limit into
  * record[3][k]; stop(k, record[2][k]) when stop is not None; `steps` plant steps of h [s] under
  * it, each ending at or beyond bounds ((2, n): lower, upper; NaN where free; or None) handed
  * to on_stop(q, v, last step) -> (q, v); then max |v| against max_speed. k is the samples
@@ -1180,17 +1118,13 @@ static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, do
  * nothing of it kept), 2 stop asked, 3 diverged (max |v| >= max_speed, or not finite); speed
  * that of plant_step for the state the loop ends with.
  */
-static PyObject *py_plant_run(PyObject *Py_UNUSED(self), PyObject *const *args,
-                              Py_ssize_t nargs) {
-    static const char *fn = "plant_run";
+ENTRY(plant_run, E_PLANT_RUN, 15, "(plant, q, v, law, desired, record, limit, bounds, start, "
+      "end, steps, h, max_speed, on_stop, stop)") {
     static const char *const names[] = {"q", "v", "limit"};
     static const char *const arrays[] = {"desired", "desired", "desired", "record", "record",
                                          "record", "record", "bounds"};
-    PlantObject *p;
-    if (check_nargs(fn, nargs, 15, "(plant, q, v, law, desired, record, limit, bounds, start, "
-                    "end, steps, h, max_speed, on_stop, stop)") < 0 ||
-        get_plant(fn, args[0], &p) < 0)
-        return NULL;
+    PlantObject *p = NULL;
+    if (get_plant(fn, args[0], &p) < 0) return NULL;
     PyObject *law = args[3];
     PyObject *outer = PyTuple_Check(law) && PyTuple_GET_SIZE(law) == 4 ? PyTuple_GET_ITEM(law, 0)
                                                                        : NULL;
@@ -1225,10 +1159,10 @@ static PyObject *py_plant_run(PyObject *Py_UNUSED(self), PyObject *const *args,
             goto done;
         else if (T < 0) T = b[held].shape[0];
     if (get_vectors(fn, names + 2, args + 6, 1, n, 0u, &b[held]) < 0) goto done;
-    held++;
-    Py_ssize_t bad = first_bad(DATA(b[held - 1]), n, 0);
+    const double *limit = DATA(b[held++]);
+    Py_ssize_t bad = first_bad(limit, n, NON_NEGATIVE);
     if (bad >= 0) {
-        fail_double(fn, "limit", DATA(b[held - 1])[bad], "expected limits >= 0, received %R");
+        fail_double(fn, "limit", limit[bad], "expected limits >= 0, received %R");
         goto done;
     }
     if (get_index(fn, "start", args[8], 0, T, &start) < 0 ||
@@ -1245,140 +1179,16 @@ static PyObject *py_plant_run(PyObject *Py_UNUSED(self), PyObject *const *args,
     int status = 0;
     Py_ssize_t k = start;
     for (; k < end && status == 0; k++) {
-        status = run_sample(p, &PyTuple_GET_ITEM(law, 0), d, r, objs[5], DATA(b[held - 1]),
+        status = run_sample(p, &PyTuple_GET_ITEM(law, 0), d, r, objs[5], limit,
                             with_bounds ? DATA(b[9]) : NULL, k, steps, h, max_speed, args[13],
                             args[14]);
         if (status == 1) break; /* sample k is not kept */
     }
     p->busy = 0;
-    if (status >= 0) {
-        result = Py_BuildValue("(nid)", k, status, state_speed(p));
-        ncalls[E_PLANT_RUN]++;
-    }
+    if (status >= 0) result = Py_BuildValue("(nid)", k, status, state_speed(p));
 done:
-    release(b, (int)held);
+    release(b, held);
     return result;
-}
-
-/* The friction torque and g entries of joint i (n joints, p payload columns) at the
- * velocity vi (the desired velocity), g's with si shrunk towards 0 by zone. */
-static inline double friction_terms(Py_ssize_t i, Py_ssize_t n, Py_ssize_t p, double vi,
-                                    double si, double width, double zone, const double *theta,
-                                    double *g) {
-    double sign = tanh(vi / width);
-    double shrunk = si > zone ? si - zone : si < -zone ? si + zone : 0.0 * si;
-    g[p + i] = vi * shrunk;
-    g[p + n + i] = sign * shrunk;
-    return theta[p + i] * vi + theta[p + n + i] * sign;
-}
-
-/*
- * sfc-adaptive's estimated terms (control/payload_terms.py's payload_step_numpy is their
- * definition and NumPy twin): s, tau += Y theta, g = Y's, their sum, s's and the clip's
- * verdict, on checked arrays (P = p or p + 2 n values in theta and g).
- */
-static void payload_core(Py_ssize_t P, Py_ssize_t n, Py_ssize_t p, int friction,
-                         const double *lam, const double *bound, const double *limit,
-                         double *tau, const double *y, const double *e, const double *v,
-                         const double *vd, const double *theta, double width, const double *zone,
-                         double *g, double *s, double *total_out, double *ss_out, int *clipped_out) {
-    double ss = 0.0, total = 0.0;
-    int clipped = 0;
-    for (Py_ssize_t k = 0; k < p; k++) g[k] = 0.0;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        double raw = lam[i] * e[i] + (vd[i] - v[i]), si = raw, t = tau[i];
-        if (raw > bound[i]) si = bound[i];
-        else if (raw < -bound[i]) si = -bound[i];
-        ss += si * si;
-        for (Py_ssize_t k = 0; k < p; k++) {
-            double yk = k == 0 ? y[i] : y[k * n + i] - y[i];
-            t += theta[k] * yk;
-            g[k] += yk * si;
-        }
-        if (friction)
-            t += friction_terms(i, n, p, vd[i], si, width, zone[i], theta, g);
-        clipped = clip_verdict(clipped, t, limit[i]);
-        s[i] = si;
-        tau[i] = t;
-    }
-    for (Py_ssize_t k = 0; k < P; k++) total += g[k];
-    *total_out = total;
-    *ss_out = ss;
-    *clipped_out = clipped;
-}
-
-/* ctc-adaptive's stacked RNEA inputs (payload_terms.slotine_inputs_numpy, their definition
- * and twin) on checked arrays: half = p + 1 copies per half. */
-static void inputs_core(Py_ssize_t n, Py_ssize_t nq, Py_ssize_t half, int euclidean,
-                        const double *lam, const double *kd, const double *q, const double *d,
-                        const double *v, const double *vd, const double *ad, double *s,
-                        double *q4, double *v4, double *a4) {
-    const double sqrt2 = 1.4142135623730951;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        double e = euclidean ? d[i] - q[i] : d[i], rate = vd[i] - v[i];
-        double vr = vd[i] + lam[i] * e, si = lam[i] * e + rate, ar = ad[i] + lam[i] * rate;
-        double x1 = v[i] + 0.125 * vr, x2 = sqrt2 * (v[i] - 0.125 * vr);
-        s[i] = si;
-        for (Py_ssize_t k = 0; k < half; k++) {
-            v4[k * n + i] = x1;
-            v4[(half + k) * n + i] = x2;
-            a4[k * n + i] = k == 0 ? 0.5 * (ar + kd[i] * si) : 0.5 * ar;
-            a4[(half + k) * n + i] = 0.0;
-        }
-    }
-    for (Py_ssize_t k = 0; k < 2 * half; k++)
-        memmove(q4 + k * nq, q, (size_t)nq * sizeof(double));
-}
-
-/* ctc-adaptive's torque and update terms from its stacked RNEA's result
- * (payload_terms.slotine_torque_numpy, their definition and twin) on checked arrays (r of
- * 2 (p + 1) n values). */
-static void torque_core(Py_ssize_t P, Py_ssize_t n, Py_ssize_t p, int friction,
-                        const double *s, const double *limit, double *r, const double *theta,
-                        const double *w, double width, const double *zone, double *g,
-                        double *total_out, double *ss_out, int *clipped_out) {
-    Py_ssize_t half = p + 1;
-    double ss = 0.0, total = 0.0;
-    int clipped = 0;
-    for (Py_ssize_t k = 0; k < p; k++) g[k] = 0.0;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        double y0 = 2.0 * (r[n + i] + r[(half + 1) * n + i]);
-        double t = 2.0 * r[i] - r[half * n + i];
-        for (Py_ssize_t k = 0; k < p; k++) {
-            double yk = k == 0 ? y0
-                               : 2.0 * (r[(1 + k) * n + i] + r[(half + 1 + k) * n + i]) - y0;
-            t += theta[k] * yk;
-            g[k] += yk * s[i];
-        }
-        if (friction)
-            t += friction_terms(i, n, p, w[i], s[i], width, zone[i], theta, g);
-        ss += s[i] * s[i];
-        clipped = clip_verdict(clipped, t, limit[i]);
-        r[i] = t;
-    }
-    for (Py_ssize_t k = 0; k < P; k++) total += g[k];
-    *total_out = total;
-    *ss_out = ss;
-    *clipped_out = clipped;
-}
-
-/* The adaptive laws' projected update (payload_terms.adapt_update_numpy, its definition and
- * twin) on checked arrays of P values. */
-static void adapt_core(Py_ssize_t P, double *theta, const double *g, const double *gain,
-                       double leak, const double *theta0, const double *lo, const double *hi,
-                       double radius) {
-    for (Py_ssize_t i = 0; i < P; i++) {
-        double x = theta[i] + (gain[i] * g[i] - leak * (theta[i] - theta0[i]));
-        theta[i] = x < lo[i] ? lo[i] : x > hi[i] ? hi[i] : x;
-    }
-    if (isfinite(radius)) {
-        double norm = sqrt(theta[1] * theta[1] + theta[2] * theta[2] + theta[3] * theta[3]);
-        double top = radius * (theta[0] > 0 ? theta[0] : 0.0);
-        if (norm > top) {
-            double scale = top / norm;
-            for (int k = 1; k < 4; k++) theta[k] *= scale;
-        }
-    }
 }
 
 /* calls() -> dict: completed calls of each entry point since import. */
@@ -1397,8 +1207,6 @@ static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored
     return d;
 }
 
-#define FASTCALL(f) (PyCFunction)(void (*)(void))(f), METH_FASTCALL
-
 /* ------------------------------------------------------------- adaptive estimator */
 
 /*
@@ -1408,7 +1216,8 @@ static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored
  * copied once at estimator_new; the estimate theta and the sliding variable s are the
  * caller's arrays, whose buffers the handle holds (no resize, no free while it lives), as are
  * ctc-adaptive's stacked RNEA inputs q4, v4, a4; the history of theta is the handle's own.
- * A step then passes only the sample's arrays.
+ * A step then passes only the sample's arrays. The NumPy twins of its arithmetic, and their
+ * definitions, are in control/payload_terms.py (named below).
  */
 typedef struct {
     PyObject_HEAD
@@ -1424,142 +1233,226 @@ typedef struct {
 } EstimatorObject;
 
 static void estimator_dealloc(EstimatorObject *self) {
-    PyBuffer_Release(&self->theta);
+    PyBuffer_Release(&self->theta); /* each a no-op when not held */
     PyBuffer_Release(&self->s);
-    if (self->stacked) {
-        PyBuffer_Release(&self->q4);
-        PyBuffer_Release(&self->v4);
-        PyBuffer_Release(&self->a4);
-    }
+    PyBuffer_Release(&self->q4);
+    PyBuffer_Release(&self->v4);
+    PyBuffer_Release(&self->a4);
     PyMem_Free(self->mem);
     PyMem_Free(self->rows);
     PyObject_Free(self);
 }
 
+/* The adaptive laws' projected update (adapt_update_numpy) of theta. */
+static void adapt_core(EstimatorObject *est) {
+    double *theta = DATA(est->theta), leak = est->leak_dt, radius = est->radius;
+    const double *g = est->g, *gain = est->gain_dt, *theta0 = est->theta0, *lo = est->lo,
+                 *hi = est->hi;
+    for (Py_ssize_t i = 0; i < est->P; i++) {
+        double x = theta[i] + (gain[i] * g[i] - leak * (theta[i] - theta0[i]));
+        theta[i] = x < lo[i] ? lo[i] : x > hi[i] ? hi[i] : x;
+    }
+    if (isfinite(radius)) {
+        double norm = sqrt(theta[1] * theta[1] + theta[2] * theta[2] + theta[3] * theta[3]);
+        double top = radius * (theta[0] > 0 ? theta[0] : 0.0);
+        if (norm > top) {
+            double scale = top / norm;
+            for (int k = 1; k < 4; k++) theta[k] *= scale;
+        }
+    }
+}
+
 /* Record the estimate this sample used, then the projected update unless frozen (clipped
- * with freeze, or s's below the dead zone's square); 0 (nothing recorded) when total is not
- * finite, -1 with MemoryError. */
-static int estimator_record(EstimatorObject *e, double total, double ss, int clipped) {
-    if (!isfinite(total)) return 0;
-    double *theta = DATA(e->theta);
+ * with freeze, or s's below the dead zone's square): True; False (nothing recorded) when the
+ * sum of g, total, is not finite; NULL with MemoryError. */
+static PyObject *estimator_record(EstimatorObject *e, double total, double ss, int clipped) {
+    if (!isfinite(total)) Py_RETURN_FALSE;
     if (e->samples == e->capacity) {
         Py_ssize_t cap = e->capacity < 1024 ? 1024 : 2 * e->capacity;
-        if (cap > PY_SSIZE_T_MAX / 8 / e->P) { PyErr_NoMemory(); return -1; }
+        if (cap > PY_SSIZE_T_MAX / 8 / e->P) return PyErr_NoMemory();
         double *rows = PyMem_Realloc(e->rows, (size_t)(cap * e->P) * sizeof(double));
-        if (rows == NULL) { PyErr_NoMemory(); return -1; }
+        if (rows == NULL) return PyErr_NoMemory();
         e->rows = rows;
         e->capacity = cap;
     }
-    memcpy(e->rows + e->samples * e->P, theta, (size_t)e->P * sizeof(double));
+    memcpy(e->rows + e->samples * e->P, DATA(e->theta), (size_t)e->P * sizeof(double));
     e->samples++;
     if (e->freeze && clipped > 0) e->saturated_samples++;
-    else if (e->dead_zone == 0.0 || ss >= e->dead_zone * e->dead_zone)
-        adapt_core(e->P, theta, e->g, e->gain_dt, e->leak_dt, e->theta0, e->lo, e->hi,
-                   e->radius);
-    return 1;
+    else if (e->dead_zone == 0.0 || ss >= e->dead_zone * e->dead_zone) adapt_core(e);
+    Py_RETURN_TRUE;
+}
+
+/* The friction torque and g entries of joint i (n joints, p payload columns) at the
+ * velocity vi (the desired velocity), g's with si shrunk towards 0 by zone. */
+static inline double friction_terms(Py_ssize_t i, Py_ssize_t n, Py_ssize_t p, double vi,
+                                    double si, double width, double zone, const double *theta,
+                                    double *g) {
+    double sign = tanh(vi / width);
+    double shrunk = si > zone ? si - zone : si < -zone ? si + zone : 0.0 * si;
+    g[p + i] = vi * shrunk;
+    g[p + n + i] = sign * shrunk;
+    return theta[p + i] * vi + theta[p + n + i] * sign;
+}
+
+static double sum(const double *x, Py_ssize_t count) {
+    double total = 0.0;
+    for (Py_ssize_t k = 0; k < count; k++) total += x[k];
+    return total;
+}
+
+/* sfc-adaptive's estimated terms (payload_step_numpy): s, tau += Y theta, g = Y's; then
+ * estimator_record. */
+static PyObject *payload_core(EstimatorObject *est, double *tau, const double *y,
+                              const double *e, const double *v, const double *vd) {
+    Py_ssize_t n = est->n, p = est->p;
+    int friction = est->friction;
+    double width = est->width, *g = est->g, *s = DATA(est->s);
+    const double *lam = est->lam, *bound = est->bound, *limit = est->limit, *zone = est->zone,
+                 *theta = DATA(est->theta);
+    double ss = 0.0;
+    int clipped = 0;
+    for (Py_ssize_t k = 0; k < p; k++) g[k] = 0.0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double raw = lam[i] * e[i] + (vd[i] - v[i]), si = raw, t = tau[i];
+        if (raw > bound[i]) si = bound[i];
+        else if (raw < -bound[i]) si = -bound[i];
+        ss += si * si;
+        for (Py_ssize_t k = 0; k < p; k++) {
+            double yk = k == 0 ? y[i] : y[k * n + i] - y[i];
+            t += theta[k] * yk;
+            g[k] += yk * si;
+        }
+        if (friction) t += friction_terms(i, n, p, vd[i], si, width, zone[i], theta, g);
+        clipped = clip_verdict(clipped, t, limit[i]);
+        s[i] = si;
+        tau[i] = t;
+    }
+    return estimator_record(est, sum(g, est->P), ss, clipped);
+}
+
+/* ctc-adaptive's stacked RNEA inputs (slotine_inputs_numpy) into q4, v4, a4 and s. */
+static void inputs_core(const EstimatorObject *est, const double *q, const double *d,
+                        const double *v, const double *vd, const double *ad) {
+    const double sqrt2 = 1.4142135623730951;
+    Py_ssize_t n = est->n, nq = est->nq, half = est->half;
+    int euclidean = est->euclidean;
+    const double *lam = est->lam, *kd = est->kd;
+    double *s = DATA(est->s), *q4 = DATA(est->q4), *v4 = DATA(est->v4), *a4 = DATA(est->a4);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double e = euclidean ? d[i] - q[i] : d[i], rate = vd[i] - v[i];
+        double vr = vd[i] + lam[i] * e, si = lam[i] * e + rate, ar = ad[i] + lam[i] * rate;
+        double x1 = v[i] + 0.125 * vr, x2 = sqrt2 * (v[i] - 0.125 * vr);
+        s[i] = si;
+        for (Py_ssize_t k = 0; k < half; k++) {
+            v4[k * n + i] = x1;
+            v4[(half + k) * n + i] = x2;
+            a4[k * n + i] = k == 0 ? 0.5 * (ar + kd[i] * si) : 0.5 * ar;
+            a4[(half + k) * n + i] = 0.0;
+        }
+    }
+    for (Py_ssize_t k = 0; k < 2 * half; k++)
+        memmove(q4 + k * nq, q, (size_t)nq * sizeof(double));
+}
+
+/* ctc-adaptive's torque and update terms from its stacked RNEA's result r of 2 (p + 1) n
+ * values (slotine_torque_numpy): tau into r[:n], g = Y's; then estimator_record. */
+static PyObject *torque_core(EstimatorObject *est, double *r, const double *w) {
+    Py_ssize_t n = est->n, p = est->p, half = p + 1;
+    int friction = est->friction;
+    double width = est->width, *g = est->g;
+    const double *s = DATA(est->s), *limit = est->limit, *zone = est->zone,
+                 *theta = DATA(est->theta);
+    double ss = 0.0;
+    int clipped = 0;
+    for (Py_ssize_t k = 0; k < p; k++) g[k] = 0.0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double y0 = 2.0 * (r[n + i] + r[(half + 1) * n + i]);
+        double t = 2.0 * r[i] - r[half * n + i];
+        for (Py_ssize_t k = 0; k < p; k++) {
+            double yk = k == 0 ? y0
+                               : 2.0 * (r[(1 + k) * n + i] + r[(half + 1 + k) * n + i]) - y0;
+            t += theta[k] * yk;
+            g[k] += yk * s[i];
+        }
+        if (friction) t += friction_terms(i, n, p, w[i], s[i], width, zone[i], theta, g);
+        ss += s[i] * s[i];
+        clipped = clip_verdict(clipped, t, limit[i]);
+        r[i] = t;
+    }
+    return estimator_record(est, sum(g, est->P), ss, clipped);
+}
+
+/* SettingsError unless the estimator was built for ctc-adaptive's step (stacked) or for
+ * sfc-adaptive's. */
+static int check_kind(const char *fn, const EstimatorObject *e, int stacked) {
+    if (e->stacked == stacked) return 0;
+    return fail(fn, "self", NULL, "expected an estimator built for this step, received %s",
+                e->stacked ? "ctc-adaptive's" : "sfc-adaptive's");
 }
 
 /* sfc_step(tau, y, e, v, v_d) -> bool: payload_step_numpy's terms with the handle's parameters
  * (s, tau += Y theta, g = Y's), then estimator_record. */
-static PyObject *estimator_sfc_step(EstimatorObject *self, PyObject *const *args,
-                                    Py_ssize_t nargs) {
-    static const char *fn = "Estimator.sfc_step";
+METHOD(sfc_step, E_ESTIMATOR_STEP, 5, "(tau, y, e, v, v_d)") {
     static const char *const names[] = {"tau", "e", "v", "v_d"};
-    Py_buffer b[4], by;
-    if (check_nargs(fn, nargs, 5, "(tau, y, e, v, v_d)") < 0) return NULL;
-    if (self->stacked) {
-        fail(fn, "self", NULL, "expected an estimator built for this step, received ctc-adaptive's");
-        return NULL;
-    }
     PyObject *vecs[4] = {args[0], args[2], args[3], args[4]};
-    if (get_vectors(fn, names, vecs, 4, self->n, 1u, b) < 0) return NULL;
+    Py_buffer b[4], by;
+    if (check_kind(fn, self, 0) < 0 || get_vectors(fn, names, vecs, 4, self->n, 1u, b) < 0)
+        return NULL;
     if (get_array(fn, "y", args[1], 1, self->p * self->n, 0, 0, &by) < 0) {
         release(b, 4);
         return NULL;
     }
-    double total, ss;
-    int clipped;
-    payload_core(self->P, self->n, self->p, self->friction, self->lam, self->bound, self->limit,
-                 DATA(b[0]), DATA(by), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(self->theta),
-                 self->width, self->zone, self->g, DATA(self->s), &total, &ss, &clipped);
+    PyObject *result = payload_core(self, DATA(b[0]), DATA(by), DATA(b[1]), DATA(b[2]),
+                                    DATA(b[3]));
     PyBuffer_Release(&by);
     release(b, 4);
-    int rc = estimator_record(self, total, ss, clipped);
-    if (rc < 0) return NULL;
-    ncalls[E_ESTIMATOR_STEP]++;
-    return PyBool_FromLong(rc);
+    return result;
 }
 
 /* ctc_inputs(q, d, v, v_d, a_d): slotine_inputs_numpy's results into the held q4, v4, a4 and s. */
-static PyObject *estimator_ctc_inputs(EstimatorObject *self, PyObject *const *args,
-                                      Py_ssize_t nargs) {
-    static const char *fn = "Estimator.ctc_inputs";
+METHOD(ctc_inputs, E_ESTIMATOR_INPUTS, 5, "(q, d, v, v_d, a_d)") {
     static const char *const names[] = {"d", "v", "v_d", "a_d"};
     Py_buffer b[4], bq;
-    if (check_nargs(fn, nargs, 5, "(q, d, v, v_d, a_d)") < 0) return NULL;
-    if (!self->stacked) {
-        fail(fn, "self", NULL, "expected an estimator built for this step, received sfc-adaptive's");
+    if (check_kind(fn, self, 1) < 0 || get_array(fn, "q", args[0], 1, self->nq, 0, 0, &bq) < 0)
         return NULL;
-    }
-    if (get_array(fn, "q", args[0], 1, self->nq, 0, 0, &bq) < 0) return NULL;
     if (get_vectors(fn, names, args + 1, 4, self->n, 0u, b) < 0) {
         PyBuffer_Release(&bq);
         return NULL;
     }
-    inputs_core(self->n, self->nq, self->half, self->euclidean, self->lam, self->kd, DATA(bq),
-                DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(self->s), DATA(self->q4),
-                DATA(self->v4), DATA(self->a4));
+    inputs_core(self, DATA(bq), DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]));
     release(b, 4);
     PyBuffer_Release(&bq);
-    ncalls[E_ESTIMATOR_INPUTS]++;
     Py_RETURN_NONE;
 }
 
 /* ctc_torque(r, v_d) -> bool: slotine_torque_numpy's terms into r[:n] (tau), then
  * estimator_record. */
-static PyObject *estimator_ctc_torque(EstimatorObject *self, PyObject *const *args,
-                                      Py_ssize_t nargs) {
-    static const char *fn = "Estimator.ctc_torque";
+METHOD(ctc_torque, E_ESTIMATOR_STEP, 2, "(r, v_d)") {
     Py_buffer br, bw;
-    if (check_nargs(fn, nargs, 2, "(r, v_d)") < 0) return NULL;
-    if (!self->stacked) {
-        fail(fn, "self", NULL, "expected an estimator built for this step, received sfc-adaptive's");
+    if (check_kind(fn, self, 1) < 0 ||
+        get_array(fn, "r", args[0], 1, 2 * self->half * self->n, 0, 1, &br) < 0)
         return NULL;
-    }
-    if (get_array(fn, "r", args[0], 1, 2 * self->half * self->n, 0, 1, &br) < 0) return NULL;
     if (get_array(fn, "v_d", args[1], 1, self->n, 0, 0, &bw) < 0) {
         PyBuffer_Release(&br);
         return NULL;
     }
-    double total, ss;
-    int clipped;
-    torque_core(self->P, self->n, self->p, self->friction, DATA(self->s), self->limit,
-                DATA(br), DATA(self->theta), DATA(bw), self->width, self->zone, self->g,
-                &total, &ss, &clipped);
+    PyObject *result = torque_core(self, DATA(br), DATA(bw));
     PyBuffer_Release(&bw);
     PyBuffer_Release(&br);
-    int rc = estimator_record(self, total, ss, clipped);
-    if (rc < 0) return NULL;
-    ncalls[E_ESTIMATOR_STEP]++;
-    return PyBool_FromLong(rc);
+    return result;
 }
 
 /* reset(dt, leak_dt): gain_dt = gains dt, the leak's share per sample, theta = theta0, the
  * history and the saturated count cleared. */
-static PyObject *estimator_reset(EstimatorObject *self, PyObject *const *args,
-                                 Py_ssize_t nargs) {
-    static const char *fn = "Estimator.reset";
+METHOD(reset, E_UNCOUNTED, 2, "(dt, leak_dt)") {
     double dt, leak;
-    if (check_nargs(fn, nargs, 2, "(dt, leak_dt)") < 0) return NULL;
-    if (get_double(fn, "dt", args[0], 0.0, 1, &dt) < 0) return NULL;
-    if (get_double(fn, "leak_dt", args[1], 0.0, 0, &leak) < 0) return NULL;
-    for (Py_ssize_t k = 0; k < self->P; k++) {
-        double x = self->gains[k] * dt;
-        if (!isfinite(x)) {
-            fail_double(fn, "dt", dt, "expected gains times dt finite, received dt %R");
-            return NULL;
-        }
-    }
+    if (get_double(fn, "dt", args[0], 0.0, 1, &dt) < 0 ||
+        get_double(fn, "leak_dt", args[1], 0.0, 0, &leak) < 0)
+        return NULL;
+    for (Py_ssize_t k = 0; k < self->P; k++)
+        if (!isfinite(self->gains[k] * dt))
+            return fail_double(fn, "dt", dt, "expected gains times dt finite, received dt %R"),
+                   NULL;
     for (Py_ssize_t k = 0; k < self->P; k++) {
         self->gain_dt[k] = self->gains[k] * dt;
         DATA(self->theta)[k] = self->theta0[k];
@@ -1578,8 +1471,8 @@ static PyObject *estimator_history(EstimatorObject *self, PyObject *Py_UNUSED(ig
 
 static PyMethodDef estimator_methods[] = {
     {"sfc_step", FASTCALL(estimator_sfc_step),
-     "sfc_step(tau, y, e, v, v_d) -> bool: payload_step_numpy's terms with the handle's parameters, "
-     "then the recorded, projected update (False: not finite, nothing recorded)."},
+     "sfc_step(tau, y, e, v, v_d) -> bool: payload_step_numpy's terms with the handle's "
+     "parameters, then the recorded, projected update (False: not finite, nothing recorded)."},
     {"ctc_inputs", FASTCALL(estimator_ctc_inputs),
      "ctc_inputs(q, d, v, v_d, a_d): slotine_inputs_numpy's into the held q4, v4, a4 and s."},
     {"ctc_torque", FASTCALL(estimator_ctc_torque),
@@ -1592,12 +1485,11 @@ static PyMethodDef estimator_methods[] = {
 };
 
 static PyMemberDef estimator_members[] = {
-    {"n", T_PYSSIZET, offsetof(EstimatorObject, n), READONLY, "Number of joints."},
+    SIZE_MEMBER(EstimatorObject, n, "Number of joints."),
     {"size", T_PYSSIZET, offsetof(EstimatorObject, P), READONLY, "Estimated parameters P."},
-    {"samples", T_PYSSIZET, offsetof(EstimatorObject, samples), READONLY,
-     "Samples recorded since the last reset."},
-    {"saturated_samples", T_PYSSIZET, offsetof(EstimatorObject, saturated_samples), READONLY,
-     "Samples whose update was skipped for a clipped torque since the last reset."},
+    SIZE_MEMBER(EstimatorObject, samples, "Samples recorded since the last reset."),
+    SIZE_MEMBER(EstimatorObject, saturated_samples,
+                "Samples whose update was skipped for a clipped torque since the last reset."),
     {NULL, 0, 0, 0, NULL},
 };
 
@@ -1612,6 +1504,82 @@ static PyTypeObject EstimatorType = {
     .tp_members = estimator_members,
 };
 
+/* Fill the zeroed handle e from estimator_new's arguments, the scalars p, width, radius,
+ * dead_zone, freeze and euclidean already checked; -1 with an error set. */
+static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *args,
+                          Py_ssize_t p) {
+    static const char *const vnames[] = {"lam", "bound", "kd", "limit", "zone"};
+    static const char *const pnames[] = {"gains", "theta0", "lo", "hi"};
+    Py_buffer bv[5], bp[4];
+    if (get_array(fn, "s", args[1], 1, -1, 0, 1, &e->s) < 0) return -1;
+    Py_ssize_t n = e->s.shape[0];
+    if (n < 1 || n > MAX_JOINTS)
+        return fail(fn, "s", NULL, "expected 1 to %d joints, received %zd", MAX_JOINTS, n);
+    if (get_array(fn, "theta", args[0], 1, -1, 0, 1, &e->theta) < 0) return -1;
+    Py_ssize_t P = e->theta.shape[0];
+    e->n = n;
+    e->P = P;
+    e->friction = P == p + 2 * n;
+    if (P != p && P != p + 2 * n) {
+        Py_buffer t; /* the refusal worded as get_array words a shape */
+        if (get_array(fn, "theta", args[0], 1, p + 2 * n, 0, 1, &t) == 0) PyBuffer_Release(&t);
+        return -1;
+    }
+    if (isfinite(e->radius) && P < 4)
+        return fail(fn, "radius", args[13], "expected inf for a theta of %zd values, received %R",
+                    P, args[13]);
+    e->mem = PyMem_Calloc((size_t)(5 * n + 6 * P), sizeof(double));
+    if (e->mem == NULL) {
+        PyErr_NoMemory();
+        return -1;
+    }
+    double **vecs[5] = {&e->lam, &e->bound, &e->kd, &e->limit, &e->zone};
+    for (int k = 0; k < 5; k++) *vecs[k] = e->mem + k * n;
+    double **pars[4] = {&e->gains, &e->theta0, &e->lo, &e->hi};
+    for (int k = 0; k < 4; k++) *pars[k] = e->mem + 5 * n + k * P;
+    e->gain_dt = e->mem + 5 * n + 4 * P;
+    e->g = e->mem + 5 * n + 5 * P;
+    if (get_vectors(fn, vnames, args + 2, 5, n, 0u, bv) < 0) return -1;
+    if (get_vectors(fn, pnames, args + 7, 4, P, 0u, bp) < 0) {
+        release(bv, 5);
+        return -1;
+    }
+    for (int k = 0; k < 5; k++) memcpy(*vecs[k], DATA(bv[k]), (size_t)n * sizeof(double));
+    for (int k = 0; k < 4; k++) memcpy(*pars[k], DATA(bp[k]), (size_t)P * sizeof(double));
+    release(bp, 4);
+    release(bv, 5);
+    for (int k = 0; k < 5; k++) {
+        int finite = k == 0 || k == 2;
+        Py_ssize_t bad = first_bad(*vecs[k], n, finite ? FINITE : NON_NEGATIVE);
+        if (bad >= 0)
+            return fail_double(fn, vnames[k], (*vecs[k])[bad],
+                               finite ? "expected finite gains, received %R"
+                                      : "expected values >= 0 (inf allowed), received %R");
+    }
+    for (Py_ssize_t i = 0; i < P; i++) {
+        if (!(isfinite(e->gains[i]) && e->gains[i] >= 0))
+            return fail_double(fn, "gains", e->gains[i], "expected finite gains >= 0, received %R");
+        if (!(e->lo[i] <= e->hi[i]))
+            return fail_double(fn, "lo", e->lo[i], "expected bounds lo <= hi, received %R");
+    }
+    int none = (args[17] == Py_None) + (args[18] == Py_None) + (args[19] == Py_None);
+    if (none != 0 && none != 3)
+        return fail(fn, "q4", NULL, "expected q4, v4 and a4 all arrays or all None");
+    if (none == 3) return 0;
+    Py_ssize_t copies = 2 * e->half;
+    if (get_array(fn, "v4", args[18], 1, copies * n, 0, 1, &e->v4) < 0 ||
+        get_array(fn, "a4", args[19], 1, copies * n, 0, 1, &e->a4) < 0 ||
+        get_array(fn, "q4", args[17], 1, -1, 0, 1, &e->q4) < 0)
+        return -1;
+    Py_ssize_t size = e->q4.shape[0];
+    e->stacked = 1;
+    e->nq = size / copies;
+    if (size % copies != 0 || e->nq < 1 || (e->euclidean && e->nq != n))
+        return fail(fn, "q4", NULL, "expected a multiple of %zd values (%zd when euclidean), "
+                    "received %zd", copies, copies * n, size);
+    return 0;
+}
+
 /*
  * estimator_new(theta, s, lam, bound, kd, limit, zone, gains, theta0, lo, hi, p, width,
  * radius, dead_zone, freeze, euclidean, q4, v4, a4) -> Estimator.
@@ -1621,17 +1589,10 @@ static PyTypeObject EstimatorType = {
  * freeze and euclidean 0 or 1; q4, v4, a4 all None (sfc-adaptive) or writable arrays of
  * 2 (p + 1) nq, 2 (p + 1) n, 2 (p + 1) n values (ctc-adaptive; nq = n when euclidean).
  */
-static PyObject *py_estimator_new(PyObject *Py_UNUSED(self), PyObject *const *args,
-                                  Py_ssize_t nargs) {
-    static const char *fn = "estimator_new";
-    static const char *const vnames[] = {"lam", "bound", "kd", "limit", "zone"};
-    static const char *const pnames[] = {"gains", "theta0", "lo", "hi"};
-    Py_buffer bv[5], bp[4];
+ENTRY(estimator_new, E_ESTIMATOR_NEW, 20, "(theta, s, lam, bound, kd, limit, zone, gains, "
+      "theta0, lo, hi, p, width, radius, dead_zone, freeze, euclidean, q4, v4, a4)") {
     Py_ssize_t p, freeze, euclidean;
     double width, radius, dead_zone;
-    if (check_nargs(fn, nargs, 20, "(theta, s, lam, bound, kd, limit, zone, gains, theta0, lo, "
-                    "hi, p, width, radius, dead_zone, freeze, euclidean, q4, v4, a4)") < 0)
-        return NULL;
     if (get_index(fn, "p", args[11], 1, 4, &p) < 0 ||
         get_double(fn, "width", args[12], 0.0, 1, &width) < 0 ||
         get_input(fn, "radius", args[13], &radius) < 0 ||
@@ -1639,142 +1600,28 @@ static PyObject *py_estimator_new(PyObject *Py_UNUSED(self), PyObject *const *ar
         get_index(fn, "freeze", args[15], 0, 1, &freeze) < 0 ||
         get_index(fn, "euclidean", args[16], 0, 1, &euclidean) < 0)
         return NULL;
-    if (!(radius >= 0)) {
-        fail(fn, "radius", args[13], "expected a number >= 0, received %R", args[13]);
-        return NULL;
-    }
+    if (!(radius >= 0))
+        return fail(fn, "radius", args[13], "expected a number >= 0, received %R", args[13]),
+               NULL;
     EstimatorObject *e = PyObject_New(EstimatorObject, &EstimatorType);
     if (e == NULL) return NULL;
-    e->mem = NULL;
-    e->rows = NULL;
-    e->samples = e->capacity = e->saturated_samples = 0;
-    e->stacked = 0;
-    e->leak_dt = 0.0;
-    /* theta and s are acquired first: on any failure below the handle is released whole */
-    if (get_array(fn, "s", args[1], 1, -1, 0, 1, &e->s) < 0) {
-        PyObject_Free(e);
-        return NULL;
-    }
-    Py_ssize_t n = e->s.shape[0];
-    if (n < 1 || n > MAX_JOINTS) {
-        PyBuffer_Release(&e->s);
-        PyObject_Free(e);
-        fail(fn, "s", NULL, "expected 1 to %d joints, received %zd", MAX_JOINTS, n);
-        return NULL;
-    }
-    if (get_array(fn, "theta", args[0], 1, -1, 0, 1, &e->theta) < 0) {
-        PyBuffer_Release(&e->s);
-        PyObject_Free(e);
-        return NULL;
-    }
-    Py_ssize_t P = e->theta.shape[0];
-    e->n = n;
+    /* every field zero (no buffer held) before anything can fail, so that dealloc is safe */
+    memset((char *)e + sizeof(PyObject), 0, sizeof(EstimatorObject) - sizeof(PyObject));
     e->p = p;
-    e->P = P;
     e->half = p + 1;
-    e->friction = P == p + 2 * n;
     e->width = width;
     e->radius = radius;
     e->dead_zone = dead_zone;
     e->freeze = (int)freeze;
     e->euclidean = (int)euclidean;
-    PyObject *self_obj = (PyObject *)e;
-    if (P != p && P != p + 2 * n) {
-        Py_buffer t;
-        if (get_array(fn, "theta", args[0], 1, p + 2 * n, 0, 1, &t) == 0) PyBuffer_Release(&t);
-        Py_DECREF(self_obj);
+    if (estimator_init(e, fn, args, p) < 0) {
+        Py_DECREF(e);
         return NULL;
     }
-    if (isfinite(radius) && P < 4) {
-        fail(fn, "radius", args[13], "expected inf for a theta of %zd values, received %R", P,
-             args[13]);
-        Py_DECREF(self_obj);
-        return NULL;
-    }
-    e->mem = PyMem_Calloc((size_t)(5 * n + 6 * P), sizeof(double));
-    if (e->mem == NULL) {
-        Py_DECREF(self_obj);
-        return PyErr_NoMemory();
-    }
-    double **vecs[5] = {&e->lam, &e->bound, &e->kd, &e->limit, &e->zone};
-    for (int k = 0; k < 5; k++) *vecs[k] = e->mem + k * n;
-    double **pars[4] = {&e->gains, &e->theta0, &e->lo, &e->hi};
-    for (int k = 0; k < 4; k++) *pars[k] = e->mem + 5 * n + k * P;
-    e->gain_dt = e->mem + 5 * n + 4 * P;
-    e->g = e->mem + 5 * n + 5 * P;
-    if (get_vectors(fn, vnames, args + 2, 5, n, 0u, bv) < 0) {
-        Py_DECREF(self_obj);
-        return NULL;
-    }
-    if (get_vectors(fn, pnames, args + 7, 4, P, 0u, bp) < 0) {
-        release(bv, 5);
-        Py_DECREF(self_obj);
-        return NULL;
-    }
-    for (int k = 0; k < 5; k++) memcpy(*vecs[k], DATA(bv[k]), (size_t)n * sizeof(double));
-    for (int k = 0; k < 4; k++) memcpy(*pars[k], DATA(bp[k]), (size_t)P * sizeof(double));
-    release(bp, 4);
-    release(bv, 5);
-    for (int k = 0; k < 5; k++) {
-        int finite = k == 0 || k == 2;
-        Py_ssize_t bad = first_bad(*vecs[k], n, finite);
-        if (bad >= 0) {
-            fail_double(fn, vnames[k], (*vecs[k])[bad],
-                        finite ? "expected finite gains, received %R"
-                               : "expected values >= 0 (inf allowed), received %R");
-            Py_DECREF(self_obj);
-            return NULL;
-        }
-    }
-    for (Py_ssize_t i = 0; i < P; i++) {
-        if (!(isfinite(e->gains[i]) && e->gains[i] >= 0)) {
-            fail_double(fn, "gains", e->gains[i], "expected finite gains >= 0, received %R");
-            Py_DECREF(self_obj);
-            return NULL;
-        }
-        if (!(e->lo[i] <= e->hi[i])) {
-            fail_double(fn, "lo", e->lo[i], "expected bounds lo <= hi, received %R");
-            Py_DECREF(self_obj);
-            return NULL;
-        }
-    }
-    int none = (args[17] == Py_None) + (args[18] == Py_None) + (args[19] == Py_None);
-    if (none != 0 && none != 3) {
-        fail(fn, "q4", NULL, "expected q4, v4 and a4 all arrays or all None");
-        Py_DECREF(self_obj);
-        return NULL;
-    }
-    if (none == 0) {
-        Py_ssize_t copies = 2 * e->half;
-        if (get_array(fn, "v4", args[18], 1, copies * n, 0, 1, &e->v4) < 0) {
-            Py_DECREF(self_obj);
-            return NULL;
-        }
-        if (get_array(fn, "a4", args[19], 1, copies * n, 0, 1, &e->a4) < 0) {
-            PyBuffer_Release(&e->v4);
-            Py_DECREF(self_obj);
-            return NULL;
-        }
-        if (get_array(fn, "q4", args[17], 1, -1, 0, 1, &e->q4) < 0) {
-            PyBuffer_Release(&e->v4);
-            PyBuffer_Release(&e->a4);
-            Py_DECREF(self_obj);
-            return NULL;
-        }
-        Py_ssize_t size = e->q4.shape[0];
-        e->stacked = 1;
-        e->nq = size / copies;
-        if (size % copies != 0 || e->nq < 1 || (euclidean && e->nq != n)) {
-            fail(fn, "q4", NULL, "expected a multiple of %zd values (%zd when euclidean), "
-                 "received %zd", copies, copies * n, size);
-            Py_DECREF(self_obj);
-            return NULL;
-        }
-    }
-    ncalls[E_ESTIMATOR_NEW]++;
-    return self_obj;
+    return (PyObject *)e;
 }
 
+/* ------------------------------------------------------------------------- module */
 
 static PyMethodDef methods[] = {
     {"bank_new", FASTCALL(py_bank_new),
