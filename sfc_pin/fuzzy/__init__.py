@@ -3,7 +3,5 @@ its TOML form, the exact sectorial-property check and V of eq. (5). Depends on n
 else in the package but its errors and kernels.
 """
 
-__all__ = [
-    "bank", "config", "lyapunov", "membership", "rules", "sectorial", "sectorial_report",
-    "simpful_reference"
-]
+__all__ = ["bank", "config", "lyapunov", "membership", "rules", "sectorial", "sectorial_report",
+           "simpful_reference"]

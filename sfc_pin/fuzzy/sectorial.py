@@ -6,6 +6,7 @@ corners of the cells of its node grid extended to +-inf
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -61,9 +62,7 @@ def _classify(c: np.ndarray, mode: Mode) -> tuple[Label | None, list[tuple[int, 
     if mode == "zero":
         if np.all(c == 0.0):
             return None, []
-        if np.all(c > 0.0) or np.all(c < 0.0):
-            return "all", []
-        return "part", []
+        return ("all" if np.all(c > 0.0) or np.all(c < 0.0) else "part"), []
     if mode == "nonnegative":
         if np.all(c >= 0.0):
             return None, []
@@ -117,18 +116,11 @@ def _merge_areas(grid: _Grid, labels: Mapping[tuple[int, int], Label]) -> list[R
     rects: list[tuple[int, int, int, int, Label]] = []
     for i in range(n_i + 1):
         runs: list[tuple[int, int, Label]] = []
-        if i < n_i:
-            j = 0
-            while j < n_j:
-                label = labels.get((i, j))
-                if label is None:
-                    j += 1
-                    continue
-                j1 = j
-                while j1 + 1 < n_j and labels.get((i, j1 + 1)) == label:
-                    j1 += 1
-                runs.append((j, j1, label))
-                j = j1 + 1
+        row = [labels.get((i, j)) for j in range(n_j)] if i < n_i else []
+        for label, group in itertools.groupby(range(len(row)), key=row.__getitem__):
+            js = list(group)
+            if label is not None:
+                runs.append((js[0], js[-1], label))
         current = set(runs)
         for key in list(open_rects):
             if key not in current:

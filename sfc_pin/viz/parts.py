@@ -20,10 +20,8 @@ from sfc_pin.errors import ViewerError
 from sfc_pin.model.robot import Robot
 from sfc_pin.viz.meshcat_kit import BACK, FRONT, hex_colour, kit, phong
 
-__all__ = [
-    "GHOST_EDGE_RGBA", "GHOST_OUTLINE", "GHOST_RGBA", "Part", "ghost_meshes", "local_box",
-    "placements", "robot_meshes", "scaled", "visual_model", "visual_parts"
-]
+__all__ = ["GHOST_EDGE_RGBA", "GHOST_OUTLINE", "GHOST_RGBA", "Part", "ghost_meshes", "local_box",
+           "placements", "robot_meshes", "scaled", "visual_model", "visual_parts"]
 
 GHOST_RGBA = (0.12, 0.78, 0.28, 0.42)
 """Colour and opacity of the ghost's skin, drawn over the robot where the two coincide."""

@@ -144,14 +144,8 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
     first and the last always). The same arguments give the same page, byte for byte.
 
     Args:
-        robot: The robot to draw.
-        t: Sample times [s], shape (T,), non-decreasing.
-        q: Configurations, shape (T, nq).
-        q_ghost: Desired configurations drawn as the ghost, shape (T, nq).
+        robot, t, q, q_ghost, frame, controller, payload: As for :func:`show_motion`.
         fps: Frame rate of the baked animation [1/s]; the page plays in real time.
-        frame: The frame whose paths are drawn (default the robot's tip frame).
-        controller: The controller's name, for the caption.
-        payload: The payload [kg] or its schedule (``T:KG,...``), for the caption.
         payload_body: The payload drawn (a sphere at its frame, shown while held, its mass
             given per sample of ``t``); None draws none.
 
