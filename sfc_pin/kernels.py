@@ -1,16 +1,10 @@
 """The compiled hot path (``sfc_pin._kernels``): whether it runs is decided once, here.
 
-The kernels are a C extension built at install time. At import this module loads it unless
-``SFC_PIN_PURE=1`` is set in the environment or the extension was not built; :data:`COMPILED`
-says which, and :func:`describe` says it in one line (``sfc-pin bench`` and
-``sfc-pin --version`` print it). Every caller binds its implementation once from that choice:
-there is no per-call fallback, and an argument the compiled code refuses raises
-:class:`sfc_pin.errors.SettingsError` instead of being served by the NumPy code.
-
-The NumPy references of the kernels live beside their laws (``fuzzy.rules.interpolate``,
-``TrackingController.acceleration``, ``PinocchioPlant.reference_step``; the closed loop
-``plant_run``'s is the simulator's sample loop); the one kernel with no other home, the torque
-clip, has its NumPy twin here.
+At import this module loads the C extension unless ``SFC_PIN_PURE=1`` is set or the extension
+was not built; :data:`COMPILED` says which, :func:`describe` says it in one line. Every caller
+binds its implementation once from that choice: there is no per-call fallback, and an argument
+the compiled code refuses raises :class:`sfc_pin.errors.SettingsError`. The kernels' NumPy
+twins: docs/performance.md#the-compiled-kernels; the torque clip's is here.
 """
 
 from __future__ import annotations
