@@ -2,6 +2,4 @@
 design for any robot, and the laws by name. Reads fuzzy and model, never simulation.
 """
 
-__all__ = [
-    "baselines", "design", "laws", "registry"
-]
+__all__ = ["baselines", "design", "laws", "registry"]

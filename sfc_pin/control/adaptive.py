@@ -206,13 +206,11 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
     desired velocity ``v_d``) and ``K_D(q) = kd M(q)``; in the error it is the PD outer loop
     ``a_d + kd Lambda e + (kd + Lambda) e'`` (:meth:`feedback`).
 
-    Proven (a payload-only mismatch, the torque applied as computed, continuous time):
-    ``V = 1/2 s' M_p s + theta~' Gamma^-1 theta~ / 2`` has ``V' = -kd s' M s + s'd`` with
-    ``d`` the plant friction's difference from its estimate's form, so ``s -> 0`` without
-    friction and ``s`` ultimately bounded with it; with noise and the dead zone or the
-    leakage on, ``s`` and ``theta~`` are uniformly ultimately bounded. Not proven: convergence
-    of the estimate under noise, the sampled and clipped loop. Proof and the fast path (one
-    RNEA call on stacked copies of the robot): docs/control.md#ctc-adaptive.
+    Proven (payload-only mismatch, torque applied as computed, continuous time):
+    ``V = 1/2 s' M_p s + theta~' Gamma^-1 theta~ / 2`` decreases and ``s -> 0``; under a bounded
+    disturbance (friction, noise) with the dead zone or the leakage, ``s`` and ``theta~`` are
+    uniformly ultimately bounded. Not proven: convergence of the estimate under noise, the
+    sampled and clipped loop. Proof and fast path: docs/control.md#ctc-adaptive.
 
     Args:
         robot: The nominal robot model (no payload).
@@ -352,11 +350,10 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
     (``initial_mass = m``, ``gamma = 0``, no friction estimated) the torque IS the paper's law
     on the true robot.
 
-    Proven (the paper): with the model exact, ``V(e, e')`` of eq. (5) decreases and the
-    errors converge to zero, which covers this law with ``theta_hat = theta``. The adaptive
-    part is a certainty-equivalence extension, not covered by a proof: inside the bank's
-    innermost cell, with one ``H`` for every joint and slow motion, it is a positive real
-    loop; outside it ``sat`` only bounds the update. Argument: docs/control.md#sfc-adaptive.
+    Proven (the paper): with the model exact (``theta_hat = theta``) ``V(e, e')`` of eq. (5)
+    decreases and the errors converge to zero; the projection bounds the estimate. Not
+    proven: the adaptive part, a certainty-equivalence extension (a positive real loop only
+    inside the innermost cell, for slow motion). Argument: docs/control.md#sfc-adaptive.
 
     Args:
         robot: The nominal robot model (no payload).
@@ -397,8 +394,7 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
                             (SFC_NOISE_HALF_GAIN, SFC_NOISE_GAIN_POWER))
         n, nq, p = robot.nv, robot.nq, self._p
         # the payload's columns: one model per column, stacked when there are several
-        self._unit_model = _stacked(self.model, _column_models(robot, self._fid,
-                                                               self._columns()))
+        self._unit_model = _stacked(self.model, _column_models(robot, self._fid, self._columns()))
         self._unit_data = self._unit_model.createData()
         self._column_slots = [(self._unit_model, 0, 1.0)]
         self._tiled = (np.empty((p, nq)), np.empty((p, n)), np.empty((p, n)))

@@ -339,12 +339,8 @@ def payload_torque_bound(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: np
 def payload_torque(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
                    frame: str, mass: float) -> np.ndarray:
     """``J_p(q)^T m (a_p - g)`` per sample and joint [N m] or [N]: the torque a point mass
-    ``mass`` [kg] at the origin of ``frame`` adds along the motion ``(q, v, a)``.
-
-    ``J_p`` is the frame origin's linear Jacobian and ``a_p`` its classical linear
-    acceleration, both in world axes (``LOCAL_WORLD_ALIGNED``); ``g`` is
-    ``robot.model.gravity.linear``. The torque is linear in the mass; it is what RNEA of
-    :func:`sfc_pin.model.mismatch.with_payload` adds to that of ``robot``.
+    ``mass`` [kg] at the origin of ``frame`` adds along the motion ``(q, v, a)``, ``J_p``
+    and ``a_p`` in world axes (docs/control.md#torque-allocation).
 
     Args:
         robot: The nominal robot.

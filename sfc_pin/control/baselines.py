@@ -19,8 +19,7 @@ from sfc_pin.control.laws import (
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.robot import Robot
 
-__all__ = ["BoundedComputedTorqueController", "MatchedComputedTorqueController",
-           "bank_gains"]
+__all__ = ["BoundedComputedTorqueController", "MatchedComputedTorqueController", "bank_gains"]
 
 
 def bank_gains(bank: SectorialFuzzyBank) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

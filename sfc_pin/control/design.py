@@ -89,8 +89,7 @@ def low_gravity_posture(robot: Robot, start: np.ndarray) -> np.ndarray:
         return np.asarray(g)[rows] / limit[rows]
 
     def jacobian(x: np.ndarray) -> np.ndarray:
-        dg = pin.computeGeneralizedGravityDerivatives(robot.model, data,
-                                                      robot.configuration(x))
+        dg = pin.computeGeneralizedGravityDerivatives(robot.model, data, robot.configuration(x))
         return np.asarray(dg)[rows] / limit[rows, None]
 
     x0 = np.clip(start, lo, hi)
@@ -217,8 +216,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
             payload demand beyond its own headroom (see :func:`noise_torque`).
     """
     if omega is not None and not (np.isfinite(omega) and omega > 0):
-        raise SettingsError(f"omega: expected > 0 [rad/s], got {omega}", field="omega",
-                            value=omega)
+        raise SettingsError(f"omega: expected > 0 [rad/s], got {omega}", field="omega", value=omega)
     if not (np.isfinite(dt) and dt > 0):
         raise SettingsError(f"dt: expected > 0 [s], got {dt}", field="dt", value=dt)
     if not 0 < margin <= 1:
@@ -332,8 +330,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                      f"loop sampled every {dt:g} s diverge (spectral radius {radius:.3g})")
     if friction is not None:
         m0 = np.diag(abs_m[0])
-        stuck = np.maximum(friction.static_pos, friction.static_neg) / np.maximum(
-            m0 * w**2, 1e-12)
+        stuck = np.maximum(friction.static_pos, friction.static_neg) / np.maximum(m0 * w**2, 1e-12)
         worst = int(np.argmax(stuck))
         if stuck[worst] > 0:
             notes.append(f"the break-away friction of {names[worst]} needs an error of about "

@@ -91,8 +91,7 @@ def _at_start(robot: Robot, fid: int) -> tuple[np.ndarray, np.ndarray, float]:
     pin.computeJointJacobians(model, data, q)
     pin.updateFramePlacements(model, data)
     # reshaped: Pinocchio gives a robot of one joint a flat Jacobian of 6
-    jac = np.reshape(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED),
-                     (6, model.nv))
+    jac = np.reshape(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED), (6, model.nv))
     minv = np.linalg.inv(np.reshape(pin.crba(model, data, q), (model.nv, model.nv)))
     return jac, minv, float(model.gravity.linear @ model.gravity.linear)
 
@@ -394,8 +393,7 @@ class ParameterEstimator:
                 np.ascontiguousarray(self.friction_zone), self.gains, self._theta0,
                 self._lo, self._hi, self._p, self.friction_width, self.com_radius,
                 self.dead_zone, int(self.freeze_when_saturated), int(euclidean), *stacks)
-        self._estimator = (estimator_new if factory is None else factory)(
-            *self._estimator_args)
+        self._estimator = (estimator_new if factory is None else factory)(*self._estimator_args)
         return self._estimator
 
     def _columns(self) -> np.ndarray:

@@ -159,8 +159,7 @@ def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.n
     x1, x2 = v + 0.125 * v_r, _SQRT2 * (v - 0.125 * v_r)
     q4[:] = np.tile(q, 2 * half)
     v4[:] = np.concatenate([np.tile(x1, half), np.tile(x2, half)])
-    a4[:] = np.concatenate([0.5 * (a_r + kd * s), np.tile(0.5 * a_r, half - 1),
-                            np.zeros(half * n)])
+    a4[:] = np.concatenate([0.5 * (a_r + kd * s), np.tile(0.5 * a_r, half - 1), np.zeros(half * n)])
 
 
 def _halves(function: str, r: Any, n: int) -> int:
@@ -400,5 +399,4 @@ class EstimatorNumpy:
 #: ``estimator_new(theta, s, lam, bound, kd, limit, zone, gains, theta0, lo, hi, p, width,
 #: radius, dead_zone, freeze, euclidean, q4, v4, a4)``: the compiled ``Estimator`` or
 #: :class:`EstimatorNumpy`.
-estimator_new: Callable[..., Any] = (
-    native.estimator_new if native is not None else EstimatorNumpy)
+estimator_new: Callable[..., Any] = native.estimator_new if native is not None else EstimatorNumpy
