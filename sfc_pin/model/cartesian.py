@@ -363,8 +363,7 @@ class CartesianTrajectory(Trajectory):
                  target_p: np.ndarray, position_error: np.ndarray,
                  orientation_error: np.ndarray | None,
                  tolerance: float, orientation_tolerance: float) -> str:
-        """The message of a residual beyond tolerance at IK sample k, with the joints at a
-        position or velocity limit there."""
+        """The message of a residual beyond tolerance at IK sample k (joints at a limit named)."""
         oriented = orientation_error is not None
 
         def error(n: int) -> str:
@@ -395,8 +394,7 @@ class CartesianTrajectory(Trajectory):
                 "out of reach, or the path too fast for the joint velocity limits")
 
     def _targets(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """Interpolated target positions (T, 3) and rotation matrices (T, 3, 3) or None,
-        held before the first and after the last pose."""
+        """Target positions (T, 3) and rotation matrices (T, 3, 3) or None, held outside."""
         from scipy.spatial.transform import Rotation
 
         tc = np.clip(t, self.t_start, self.t_end)

@@ -84,8 +84,7 @@ def default_locks(source: str | os.PathLike[str]) -> tuple[str, ...]:
 
 
 def robot_file(source: str | os.PathLike[str]) -> Path | None:
-    """The URDF file ``source`` names, as an absolute path (links kept); None for a robot
-    name (``cicese_arm2``, an example-robot-data name)."""
+    """The URDF file ``source`` names, as an absolute path (links kept); None for a name."""
     text = os.fspath(source)
     if text in BUILTIN_ROBOTS or not _names_a_file(text):
         return None
@@ -178,8 +177,7 @@ def _positions(joints: tuple[JointInfo, ...], q: np.ndarray) -> np.ndarray:
 
 def _geometry(path: Path, model: pin.Model, xml: str, package_dirs: list[str],
               geometry: bool = True) -> tuple[pin.GeometryModel, pin.GeometryModel]:
-    """The visual and collision geometry of ``model`` from the checked URDF text (empty
-    unless ``geometry``)."""
+    """The visual and collision geometry from the checked URDF text (empty unless ``geometry``)."""
     if not geometry:
         return pin.GeometryModel(), pin.GeometryModel()
     meshes = _mesh_loader()
@@ -228,8 +226,7 @@ def _first_line(exc: Exception) -> str:
 def _lock_mimics(name: str, mimics: Mapping[str, str],
                  lock_joints: Iterable[str] | Mapping[str, float]
                  ) -> Iterable[str] | Mapping[str, float]:
-    """``lock_joints`` with every free mimic joint added (held at zero), with a warning:
-    mimic coupling is not modelled."""
+    """``lock_joints`` and every free mimic joint at zero, with a warning (mimics not modelled)."""
     locked = dict(lock_joints) if isinstance(lock_joints, Mapping) else dict.fromkeys(
         lock_joints, 0.0)
     free = [j for j in mimics if j not in locked]
@@ -301,8 +298,7 @@ def _example_robot(name: str) -> tuple[Path, list[str], bool, tuple[Path, str] |
 
 
 def _checked_urdf(path: Path) -> tuple[ET.Element, dict[str, str]]:
-    """The URDF's XML tree, read and parsed once and checked; and its mimic joints, each
-    with the joint it follows."""
+    """The URDF's XML tree, read once and checked, and its mimic joints (-> the joint followed)."""
     data = read_input(path, what="URDF file", limit=MAX_URDF_BYTES, error=RobotError)
     try:
         root = ET.fromstring(data)

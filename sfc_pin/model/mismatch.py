@@ -18,8 +18,7 @@ __all__ = ["payload_inertia", "sphere_inertia", "tip_frame",
 
 
 def tip_frame(robot: Robot) -> str:
-    """The robot's tip frame (:attr:`sfc_pin.model.robot.Robot.tip_frame`, found once per
-    robot)."""
+    """The robot's tip frame, :attr:`sfc_pin.model.robot.Robot.tip_frame` (found once)."""
     return robot.tip_frame
 
 

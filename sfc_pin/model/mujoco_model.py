@@ -54,8 +54,7 @@ INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4,
 
 
 class InertiaFloorWarning(UserWarning):
-    """The MuJoCo model raised a body's mass or principal moments to the inertia floor: it
-    simulates a (slightly) changed robot."""
+    """The MuJoCo model raised a body's mass or principal moments to the inertia floor."""
 
 
 @dataclass(frozen=True)
@@ -76,8 +75,7 @@ class InertiaChange:
 
 
 def inertia_floor(robot: Robot) -> tuple[float, float]:
-    """The (mass [kg], principal moment [kg m^2]) floor of ``robot``'s MuJoCo bodies (see
-    :data:`INERTIA_FLOOR`)."""
+    """The (mass [kg], principal moment [kg m^2]) floor of ``robot``'s MuJoCo bodies."""
     inertias = list(robot.model.inertias)[1:]
     return (max(INERTIA_FLOOR * max(i.mass for i in inertias), MINIMUM_INERTIA),
             max(INERTIA_FLOOR * max(float(np.linalg.eigvalsh(i.inertia).max())
@@ -145,8 +143,7 @@ def _axis(model: pin.Model, jid: int) -> tuple[bool, np.ndarray]:
 
 def _set_inertial(body: mujoco.MjsBody, inertia: pin.Inertia,
                   floor: tuple[float, float]) -> None:
-    """Give ``body`` the inertia :func:`principal_inertial` gives, its full rotational
-    inertia [kg m^2] where no principal moment is below the floor."""
+    """Give ``body`` :func:`principal_inertial`'s inertia, the full one where none is floored."""
     mass, lever, quat, moments = principal_inertial(inertia, floor)
     body.explicitinertial = True
     body.mass = mass

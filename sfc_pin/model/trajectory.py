@@ -258,8 +258,7 @@ def _read_csv(path: str, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _check_limits(path: str, q: np.ndarray, robot: Robot) -> None:
-    """Raise TrajectoryError naming the first joint whose positions leave its limits (the
-    line of a CSV file ``path``)."""
+    """Raise TrajectoryError naming the first joint whose positions leave its limits (CSV)."""
     for i, j in enumerate(robot.joints):
         if j.lower is None or j.upper is None:
             continue

@@ -239,8 +239,7 @@ def _check_origin(path: Path, where: str, origin: ET.Element, version: tuple[int
 
 
 def _check_link(path: Path, link: ET.Element, version: tuple[int, int]) -> None:
-    """A link's origins, inertial (a ``<mass>`` and an ``<inertia>``, their numbers),
-    visuals and collisions."""
+    """A link's origins, inertial (``<mass>``, ``<inertia>``), visuals and collisions."""
     where = f"link {link.get('name')!r}"
     for origin in link.iter("origin"):
         _check_origin(path, where, origin, version)
@@ -261,8 +260,7 @@ def _check_link(path: Path, link: ET.Element, version: tuple[int, int]) -> None:
 
 
 def _check_joint(path: Path, joint: ET.Element, version: tuple[int, int]) -> None:
-    """A joint's elements: the numbers urdfdom reads, the attributes and elements it
-    requires."""
+    """A joint's elements: the numbers urdfdom reads, the attributes and elements it requires."""
     where = f"joint {joint.get('name')!r}"
     kind = joint.get("type")
     for tag, kinds in _JOINT_ELEMENTS.items():
@@ -315,8 +313,7 @@ def _check_limit(path: Path, where: str, kind: str, limit: ET.Element,
 
 
 def _names(path: Path, elements: list[ET.Element], tag: str) -> list[str]:
-    """The names of the robot's ``<tag>`` elements (links, joints, materials): each given,
-    each once."""
+    """The names of the robot's ``<tag>`` elements (links, joints, materials), each once."""
     names = []
     for number, element in enumerate(elements, 1):
         name = element.get("name")
