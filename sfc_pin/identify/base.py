@@ -83,8 +83,7 @@ def base_parameters(robot: Robot, seed: int = 0,
     samples = max(STATES_PER_PARAMETER * layout.size // robot.nv, 20)
     y = regressor(robot, *random_states(robot, samples, seed))
     norms = np.linalg.norm(y, axis=0)
-    # a column of round-off alone (a first moment along the axis of the joint's own rotation
-    # that no other joint turns) is zero, not scaled up to look independent
+    # a column of round-off alone is zero, not scaled up to look independent
     live = norms > ZERO_COLUMN * norms.max()
     scale = np.where(live, norms, 1.0)
     _, r, pivots = scipy.linalg.qr(np.where(live, y / scale, 0.0), mode="economic",

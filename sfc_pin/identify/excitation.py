@@ -207,25 +207,13 @@ def design_excitation(robot: Robot, base: BaseParameters, *, period: float = 10.
                       limits: ExcitationLimits | None = None,
                       friction: Friction | None = None, evaluations: int = 500
                       ) -> Excitation:
-    """An excitation for ``robot``: the free coefficients minimise the base regressor's
-    condition number (Powell, seeded starts), each candidate scaled to its limits, then the
-    motion scaled to keep the nominal torques in their share; checked at 1 ms.
-
-    Args:
-        robot: The nominal robot (its limits, and its model for the torques).
-        base: Its base parameters (which columns to condition).
-        period: Period of the series [s].
-        harmonics: Harmonics per joint, L >= 2.
-        seed: Seed of the random starts.
-        restarts: Number of local optimisations, each from the best of four random starts.
-        limits: What it may use of each joint (default :class:`ExcitationLimits`).
-        friction: Friction of the nominal model for the torque check (default the URDF's).
-        evaluations: Largest number of objective evaluations per local optimisation (each
-            a regressor over 64 samples).
-
-    Raises:
-        TrajectoryError: no scaling of the best series stays inside the torque limits.
-    """
+    """An excitation for the nominal ``robot`` (its limits; its model and ``friction``,
+    default the URDF's, for the torques) conditioning ``base``'s columns: ``harmonics``
+    (>= 2) per joint of a ``period`` [s] series whose free coefficients minimise the
+    condition number, by ``restarts`` Powell searches of at most ``evaluations`` each from
+    the best of four starts seeded by ``seed``; each candidate scaled to ``limits`` (default
+    :class:`ExcitationLimits`), then the motion to keep the nominal torques in their share.
+    Raises TrajectoryError when no scaling stays inside the torque limits."""
     if isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 2:
         raise SettingsError(f"harmonics: expected an integer >= 2, got {harmonics!r}",
                             field="harmonics", value=harmonics)

@@ -11,6 +11,7 @@ import numpy as np
 
 from sfc_pin.control.laws import TrackingController
 from sfc_pin.control.registry import ESTIMATING_LAWS, LAW_LABELS, make_controller
+from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.runs.prepare import RobotContext, prepare
 from sfc_pin.runs.spec import RunSpec
@@ -40,8 +41,6 @@ def start_offset(initial_error: tuple[float, ...], nv: int) -> np.ndarray:
     if len(initial_error) == 1:
         return initial_error[0] * np.where(np.arange(nv) % 2 == 0, 1.0, -1.0)
     if len(initial_error) != nv:
-        from sfc_pin.errors import SettingsError
-
         raise SettingsError(f"initial_error: expected one value or {nv} (one per joint), got "
                             f"{len(initial_error)}", field="initial_error",
                             value=list(initial_error))
@@ -244,16 +243,9 @@ def execute(spec: RunSpec, *, context: RobotContext | None = None,
             progress: Progress | None = None,
             label: Callable[[RunSpec], str] | None = None) -> RunOutcome:
     """Prepare (unless ``context`` is given), build, simulate and judge ``spec``.
-
-    Args:
-        spec: The run.
-        context: A prepared context for ``spec`` (:func:`sfc_pin.runs.prepare.prepare`).
-        progress: Called as the run goes (see :func:`sfc_pin.simulation.simulator.simulate`).
-        label: The controller's name in the result; default its registry label.
-
-    Raises:
-        SimulationError: the run diverged (``.result`` holds it up to then).
-    """
+    ``progress`` is called as the run goes; ``label`` names the controller in the result
+    (default its registry label). Raises SimulationError when the run diverges (its
+    ``.result`` holds it up to then)."""
     ctx = context if context is not None else prepare(spec)
     run = build(spec, ctx)
     name = label(spec) if label is not None else LAW_LABELS[spec.controller]

@@ -118,8 +118,7 @@ class _Counter:
         self.plant = plant
         self.window: tuple[int, float, list[list[float]]] | None = None
         if transient is not None and plant.robot.nq == plant.robot.nv:
-            # the error's window and desired positions as the simulator and the metrics
-            # compute them (error = q_d - q, t >= transient)
+            # the window and desired positions as the metrics compute them (e = q_d - q)
             t = np.arange(settings.samples) * settings.dt
             inside = t >= float(transient)
             if not inside.any():

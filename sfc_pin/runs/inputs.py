@@ -27,13 +27,9 @@ MAX_HASHED_BYTES = MAX_CSV_BYTES
 
 
 def sha256(path: str | os.PathLike[str], what: str = "input file") -> str:
-    """The SHA-256 of the regular file ``path`` (``what`` names it in errors), as hex digits.
-
-    Raises:
-        RobotFileNotFoundError: no such file.
-        SettingsError: a directory, FIFO, device or socket, or a file larger than
-            :data:`MAX_HASHED_BYTES` (:func:`sfc_pin.files.read_input`).
-    """
+    """The SHA-256 of the regular file ``path`` (``what`` names it in errors), as hex digits;
+    RobotFileNotFoundError when missing, SettingsError for a directory, FIFO, device or
+    socket, or a file larger than :data:`MAX_HASHED_BYTES`."""
     data = read_input(path, what=what, limit=MAX_HASHED_BYTES, error=SettingsError)
     return hashlib.sha256(data).hexdigest()
 

@@ -154,16 +154,10 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
                          imperfections: Imperfections | None = None,
                          plant: PlantName = "native", budget: int = DEFAULT_BUDGET,
                          progress: Progress | None = None) -> ExperimentOutcome:
-    """Run the reference experiment for every law (durations [s]).
-
-    Args:
-        duration: Length of each run [s].
-        dt: Control sample period [s].
-        imperfections: Plant and measurement perturbations (default none).
-        plant: Name of the plant (:func:`sfc_pin.simulation.plants.plant_names`).
-        budget: Runs the computed-torque compass search may make.
-        progress: Called as the SFC run goes (see :func:`sfc_pin.simulation.simulate`).
-    """
+    """Run the reference experiment for every law: each run ``duration`` [s] sampled every
+    ``dt`` [s] on ``plant``, with ``imperfections`` (default none); ``budget``: runs the
+    compass search may make (an integer >= 0, else SettingsError); ``progress`` is called
+    as the SFC run goes."""
     start = time.perf_counter()
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
         raise SettingsError(f"gain search budget: expected a whole number of runs "

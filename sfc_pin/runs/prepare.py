@@ -97,17 +97,15 @@ def resolve_file_motion(robot: Robot, spec: RunSpec
     if spec.trajectory_kind == "waypoints":
         from sfc_pin.model.waypoints import WaypointTrajectory
 
-        traj: Trajectory = WaypointTrajectory.from_csv(spec.trajectory, robot)
-        notes: tuple[str, ...] = ()
-    else:
-        from sfc_pin.model.cartesian import CartesianTrajectory
+        traj = WaypointTrajectory.from_csv(spec.trajectory, robot)
+        return traj, traj(0.0).q[0], None, ()
+    from sfc_pin.model.cartesian import CartesianTrajectory
 
-        assert spec.frame is not None  # RunSpec checks it
-        cart = CartesianTrajectory.from_csv(spec.trajectory, robot, spec.frame)
-        notes = (f"differential IK of the {spec.frame} path: largest residual "
-                 f"{1e3 * cart.ik_residual.position:.3g} mm",)
-        traj = cart
-    return traj, traj(0.0).q[0], None, notes
+    assert spec.frame is not None  # RunSpec checks it
+    cart = CartesianTrajectory.from_csv(spec.trajectory, robot, spec.frame)
+    notes = (f"differential IK of the {spec.frame} path: largest residual "
+             f"{1e3 * cart.ik_residual.position:.3g} mm",)
+    return cart, cart(0.0).q[0], None, notes
 
 
 def resolve_bank(robot: Robot, word: str, trajectory: Trajectory, duration: float,
@@ -167,8 +165,7 @@ def design_noise(spec: RunSpec) -> SensorNoise | None:
 def context_key(spec: RunSpec) -> ContextKey:
     """The fields of ``spec`` that :func:`prepare` reads."""
     return (spec.robot, spec.model, spec.trajectory, spec.trajectory_kind, spec.frame, spec.bank,
-            spec.duration, spec.dt,
-            design_payload(spec), spec.imperfections.payload_frame,
+            spec.duration, spec.dt, design_payload(spec), spec.imperfections.payload_frame,
             design_noise(spec))
 
 
