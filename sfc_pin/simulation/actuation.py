@@ -42,8 +42,7 @@ class Actuator:
     """Applies each sample's torque to the plant, late by a random delay, or not at all.
 
     Args:
-        jitter: Largest delay S [s] of a sample's torque, >= 0 and below the sample period
-            (checked by :meth:`reset`).
+        jitter: Largest delay S [s] of a sample's torque, >= 0 and below the sample period.
         drop_rate: Probability P that a sample is missed, in [0, 1).
         seed: Seed of the two random streams, an integer >= 0.
 
@@ -63,12 +62,8 @@ class Actuator:
         self._i = DRAW_BLOCK
 
     def reset(self, nv: int, dt: float) -> None:
-        """Start a run of ``nv`` joints sampled every ``dt`` [s]: no torque applied yet, the
-        random streams from their seed.
-
-        Raises:
-            SettingsError: the jitter is not below ``dt``.
-        """
+        """Start a run of ``nv`` joints sampled every ``dt`` [s], no torque applied yet, the
+        streams from their seed; SettingsError when the jitter is not below ``dt``."""
         check_jitter(self.jitter, dt)
         self._dt = float(dt)
         self._held = np.zeros(nv)

@@ -30,9 +30,7 @@ def run_bytes(samples: int, nq: int, nv: int) -> int:
 
 def check_steps(samples: float, substeps: int) -> None:
     """Raise :class:`SettingsError` when ``substeps`` is above :data:`MAX_SUBSTEPS` or a run
-    of ``samples`` control samples would take more than :data:`MAX_STEPS` plant steps (a
-    run above :data:`MAX_SAMPLES` is left to :func:`check_run_size`, which says how much
-    memory it would need)."""
+    of ``samples`` (at most :data:`MAX_SAMPLES`) would take more than :data:`MAX_STEPS`."""
     if substeps > MAX_SUBSTEPS:
         raise SettingsError(f"substeps: at most {MAX_SUBSTEPS:,}, got {substeps:,}",
                             field="substeps", value=substeps)
@@ -67,10 +65,9 @@ def _size(n: float) -> str:
 
 def check_run_size(samples: int, nq: int, nv: int, *, available: int | None = None,
                    duration: float | None = None, dt: float | None = None) -> int:
-    """The estimated bytes of a run (:func:`run_bytes`); raise :class:`SettingsError` when
-    it has more than :data:`MAX_SAMPLES` samples or needs more than ``available`` bytes
-    (default: :func:`available_memory`). ``duration`` and ``dt`` [s], when given, are named
-    in the message."""
+    """The estimated bytes of a run (:func:`run_bytes`); raise :class:`SettingsError` above
+    :data:`MAX_SAMPLES` samples or ``available`` bytes (default :func:`available_memory`),
+    naming ``duration`` and ``dt`` [s] when given."""
     need = run_bytes(samples, nq, nv)
     what = (f"a run of {duration:g} s at dt = {dt:g} s" if duration is not None and
             dt is not None else "a run")

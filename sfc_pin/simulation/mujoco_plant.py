@@ -26,12 +26,10 @@ class MujocoPlant(Plant):
 
     Args:
         robot: The plant's own model (it may differ from the controller's).
-        friction: Joint friction (viscous -> damping, Coulomb -> frictionloss; break-away and
-            Stribeck parts dropped); None for none.
-        substeps: MuJoCo steps per control sample, >= 1; the timestep is ``dt / substeps``.
+        friction: Joint friction (viscous as damping, Coulomb as frictionloss); None for none.
+        substeps: MuJoCo steps per control sample, >= 1 (timestep ``dt / substeps`` [s]).
         integrator: ``"rk4"`` or ``"implicitfast"`` (or ``"euler"``).
-        limits: Whether the joints with finite URDF position limits are limited in MuJoCo
-            (soft stops); False: no limit, today's motion.
+        limits: MuJoCo joint limits (soft stops) at the finite URDF position limits.
     """
 
     name = "mujoco"
@@ -58,8 +56,7 @@ class MujocoPlant(Plant):
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
         """From now on, the body of Pinocchio joint ``joint`` has ``inertia`` (in the joint's
-        frame; the mass and moments kept above the model's inertia floor); the state is
-        kept. :meth:`reset` gives the body its built inertia back."""
+        frame, above the inertia floor), the state kept; :meth:`reset` restores it."""
         self.check_link(joint, inertia)
         body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY,
                                  self.robot.model.names[joint])
@@ -75,7 +72,7 @@ class MujocoPlant(Plant):
     def _set_body(self, body: int, mass: float, com: np.ndarray, axes: np.ndarray,
                   moments: np.ndarray) -> None:
         """Give the compiled ``body`` mass [kg], centre of mass [m], principal axes
-        (quaternion) and moments [kg m^2], and work out the constants that depend on them."""
+        (quaternion) and moments [kg m^2], then ``mj_setConst``."""
         self.model.body_mass[body] = mass
         self.model.body_ipos[body] = com
         self.model.body_iquat[body] = axes
@@ -133,8 +130,7 @@ class MujocoPlant(Plant):
 
     @property
     def q(self) -> np.ndarray:
-        """Current configuration (size nq; MuJoCo's ``qpos`` buffer when no joint is
-        continuous, valid until the next advance)."""
+        """Current configuration (size nq; MuJoCo's ``qpos`` buffer without continuous joints)."""
         qpos = self._qpos
         return qpos if self._euclidean else self.robot.configuration(qpos)
 
@@ -149,8 +145,7 @@ class MujocoPlant(Plant):
         return float(self.model.opt.timestep)
 
     def stats(self) -> dict[str, int]:
-        """Since the last reset: MuJoCo steps taken (``steps``) and, when the plant has
-        limits, the samples ended at or beyond one, summed over the joints (``limit_hits``)."""
+        """Since the last reset: MuJoCo ``steps`` and, with limits, ``limit_hits`` (summed)."""
         if self._stops is None:
             return {"steps": self._steps}
         return {"steps": self._steps, "limit_hits": int(self._limit_hits.sum())}

@@ -42,8 +42,7 @@ class PinocchioPlant(Plant):
 
     Args:
         robot: The plant's own model (it may differ from the controller's).
-        friction: Friction of its joints; None for none (``Friction.of(robot)`` gives the
-            robot's own).
+        friction: Friction of its joints (``Friction.of(robot)``); None for none.
         substeps: RK4 steps per control sample, >= 1; more where a light link's viscous
             friction needs them (:meth:`steps_per_sample`).
         limits: Rigid, inelastic stops at the joints' finite URDF position limits.
@@ -94,8 +93,7 @@ class PinocchioPlant(Plant):
         self._stop_impulses = 0  # steps whose stops took an M^-1
 
     def _new_handle(self) -> Any:
-        """The compiled step's handle on :attr:`model` and :attr:`data`, or None for the
-        NumPy step."""
+        """The compiled step's handle on :attr:`model`, or None for the NumPy step."""
         fr = self.friction
         return native.plant_new(
             pin.aba, pin.computeMinverse, self.model, self.data, np.array(fr.viscous),
@@ -163,9 +161,8 @@ class PinocchioPlant(Plant):
         return float(values[-1]), int(np.argmax(np.abs(mode)))
 
     def steps_per_sample(self, dt: float) -> int:
-        """RK4 steps this run takes per sample of ``dt`` [s]: ``substeps``, or more where
-        the viscous friction needs them (:data:`VISCOUS_STEP_LIMIT`), at most
-        :data:`MAX_VISCOUS_STEPS` unless ``substeps`` asks for more."""
+        """RK4 steps per sample of ``dt`` [s]: ``substeps``, or more where the viscous friction
+        needs them (:data:`VISCOUS_STEP_LIMIT`, at most :data:`MAX_VISCOUS_STEPS`)."""
         need = self._viscous_rate * float(dt) / VISCOUS_STEP_LIMIT
         if need <= self.substeps:
             return self.substeps
@@ -190,7 +187,7 @@ class PinocchioPlant(Plant):
 
     def advance(self, tau: np.ndarray, dt: float) -> None:
         """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (float64, size nv),
-        the stops applied after each step; counts the joints the sample ends on a stop."""
+        the stops after each step; counts the joints the sample ends on a stop."""
         steps = self._steps_of(dt)
         h = float(dt) / steps
         q, v, at_stop = self._q, self._v, False
@@ -255,12 +252,9 @@ class PinocchioPlant(Plant):
         return _max_speed(self._v) if self._in_loop else self._speed
 
     def stats(self) -> dict[str, int]:
-        """Since the last reset: the steps taken (``steps``), those that resolved stick/slip
-        with an M^-1 (``impulse_steps``), the sliding steps redone (``redone_steps``), the
-        Pinocchio calls the steps made (``aba``, ``computeMinverse``; the stops' M^-1 not
-        included) and, when the plant has stops, the steps whose stops took an M^-1
-        (``stop_impulses``) and the samples ended on a stop, summed over the joints
-        (``limit_hits``)."""
+        """Since the last reset: ``steps``, ``impulse_steps`` (stick/slip through an M^-1),
+        ``redone_steps``, the steps' Pinocchio calls ``aba`` and ``computeMinverse`` and, with
+        stops, ``stop_impulses`` and ``limit_hits`` (summed over the joints)."""
         stops = {"stop_impulses": self._stop_impulses,
                  "limit_hits": int(self._limit_hits.sum())} if self._stops else {}
         if self._handle is not None:
@@ -286,9 +280,8 @@ class PinocchioPlant(Plant):
 
     def step(self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike,
              h: float) -> tuple[np.ndarray, np.ndarray]:
-        """State (q, v) after ``h`` [s] under the held torque ``tau`` [N m] (new arrays), by
-        the plant's step (compiled or NumPy, as :attr:`description` says), then its stops
-        (not counted in :attr:`limit_hits`, which counts samples)."""
+        """State (q, v) after ``h`` [s] under the held torque ``tau`` [N m] (new arrays): the
+        plant's step, then its stops (not counted in :attr:`limit_hits`)."""
         qa, va, ta = (np.ascontiguousarray(x, dtype=float) for x in (q, v, tau))
         q_new, v_new = (np.array(x) for x in self._free_step(qa, va, ta, h))
         if self._stops and on_stop(q_new, self._bounds):
@@ -306,8 +299,7 @@ class PinocchioPlant(Plant):
 
     def reference_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                        h: float) -> tuple[np.ndarray, np.ndarray]:
-        """One step in NumPy: the reference of the compiled step, and the path for
-        configurations with continuous joints (``pin.integrate``)."""
+        """One step in NumPy: the compiled step's reference, and the continuous joints' path."""
         self._steps += 1
         sliding = self._dry and bool(np.all(v != 0))
         if sliding:
