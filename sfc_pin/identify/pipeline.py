@@ -78,13 +78,6 @@ class Identification:
         """The identified full parameters (physically consistent)."""
         return self.consistent.parameters
 
-    @property
-    def friction(self) -> Friction:
-        """The identified friction (viscous and Coulomb)."""
-        p = self.parameters
-        coulomb = tuple(p[self.layout.coulomb])
-        return Friction(tuple(p[self.layout.viscous]), coulomb, coulomb, coulomb)
-
     def base_error(self) -> np.ndarray | None:
         """Per base parameter ``|beta - beta_true| / max(|beta_true|, 1e-3 max |beta_true|)``;
         None without a truth."""
