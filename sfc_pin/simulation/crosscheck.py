@@ -157,12 +157,7 @@ def crosscheck(robot: Robot, samples: int = 100, seed: int = 0,
             refuses it), or cond(M) exceeds MAX_CONDITION at a state: too ill-conditioned to
             compare (``field="inertia"``, ``value`` the joints moving almost no mass).
     """
-    from sfc_pin.model.mujoco_model import (
-        describe_changes,
-        inertia_changes,
-        mujoco,
-        mujoco_model,
-    )
+    from sfc_pin.model.mujoco_model import describe_changes, inertia_changes, mujoco, mujoco_model
 
     positions, velocities, torques = random_states(robot, samples, seed)
     robot.check_inertia()

@@ -13,34 +13,14 @@ from typing import Any
 import numpy as np
 
 from sfc_pin.errors import SettingsError
+from sfc_pin.model import mismatch
 from sfc_pin.model.friction import Friction
-from sfc_pin.model.mismatch import (
-    payload_inertia,
-    sphere_inertia,
-    tip_frame,
-    with_payload,
-    with_scaled_masses,
-)
 from sfc_pin.model.robot import Robot
+from sfc_pin.simulation import payload_schedule as schedules
+from sfc_pin.simulation import sensing
 from sfc_pin.simulation.actuation import Actuator
 from sfc_pin.simulation.budget import MAX_SAMPLES
-from sfc_pin.simulation.payload_schedule import (
-    PayloadSchedule,
-    check_schedule,
-    format_schedule,
-    mass_at,
-)
 from sfc_pin.simulation.plant import LinkInertiaChange
-from sfc_pin.simulation.sensing import (
-    DEFAULT_VELOCITY_CUTOFF,
-    DEFAULT_VELOCITY_ESTIMATOR,
-    DelayedSensor,
-    EncoderSensor,
-    IdealSensor,
-    Sensor,
-    check_delay,
-    check_velocity_estimator,
-)
 from sfc_pin.values import integer, is_number, number
 
 __all__ = ["MAX_PAYLOAD", "MAX_SCALE", "FrictionScaleWarning", "Imperfections"]
@@ -115,7 +95,7 @@ class Imperfections:
     payload_frame: str | None = None
     payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
     payload_radius: float = 0.0
-    payload_schedule: PayloadSchedule = ()
+    payload_schedule: schedules.PayloadSchedule = ()
     mass_scale: float = 1.0
     friction_scale: float = 1.0
     extra_friction: tuple[float, float] = (0.0, 0.0)
@@ -140,7 +120,7 @@ class Imperfections:
         object.__setattr__(self, "payload_radius", number(
             "payload radius [m]", self.payload_radius, low=0, high=MAX_PAYLOAD,
             field="payload_radius"))
-        object.__setattr__(self, "payload_schedule", check_schedule(
+        object.__setattr__(self, "payload_schedule", schedules.check_schedule(
             self.payload_schedule, max_mass=MAX_PAYLOAD))
         if self.payload_frame is not None and not isinstance(self.payload_frame, str):
             raise SettingsError(f"payload frame: expected a frame name, got "
@@ -159,7 +139,7 @@ class Imperfections:
                 "velocity cut-off [Hz]", self.velocity_cutoff, low=0, above=True,
                 field="velocity_cutoff"))
         self._resolve_estimator()
-        d = check_delay(self.delay)
+        d = sensing.check_delay(self.delay)
         if d > MAX_SAMPLES:
             raise SettingsError(f"delay: at most {MAX_SAMPLES:,} samples (the most a run has), "
                                 f"got {d:,}", field="delay", value=d)
@@ -179,8 +159,8 @@ class Imperfections:
             return
         if name is None:
             name = "difference" if self.velocity_cutoff is not None else \
-                DEFAULT_VELOCITY_ESTIMATOR
-        check_velocity_estimator(name)
+                sensing.DEFAULT_VELOCITY_ESTIMATOR
+        sensing.check_velocity_estimator(name)
         if self.velocity_cutoff is not None and name != "difference":
             raise SettingsError(f"velocity cut-off: only with the difference estimator (the "
                                 f"{name} estimator has no cut-off)", field="velocity_cutoff",
@@ -191,12 +171,12 @@ class Imperfections:
     def initial_payload(self) -> float:
         """The payload's mass [kg] at the start of the run: the schedule's at 0 s, or
         ``payload``."""
-        return mass_at(self.payload_schedule, 0.0, self.payload)
+        return schedules.mass_at(self.payload_schedule, 0.0, self.payload)
 
     def _payload_keywords(self, mass: float) -> dict[str, Any]:
         """The body of a payload of ``mass`` [kg] as :func:`with_payload` takes it."""
         return {"com": self.payload_com, "inertia": None if self.payload_radius == 0.0
-                else sphere_inertia(mass, self.payload_radius)}
+                else mismatch.sphere_inertia(mass, self.payload_radius)}
 
     def payload_changes(self, robot: Robot) -> tuple[LinkInertiaChange, ...]:
         """The events of ``payload_schedule`` after 0 s, as changes of the plant built from
@@ -205,12 +185,12 @@ class Imperfections:
         later = [(t, m) for t, m in self.payload_schedule if t > 0]
         if not later:
             return ()
-        base = with_scaled_masses(robot, self.mass_scale) if self.mass_scale != 1.0 \
-            else robot
+        scaled = self.mass_scale != 1.0
+        base = mismatch.with_scaled_masses(robot, self.mass_scale) if scaled else robot
         changes = []
         for t, mass in later:
-            joint, body = payload_inertia(base, mass, self.payload_frame,
-                                          **self._payload_keywords(mass))
+            joint, body = mismatch.payload_inertia(base, mass, self.payload_frame,
+                                                   **self._payload_keywords(mass))
             changes.append(LinkInertiaChange(t, joint, base.model.inertias[joint] + body))
         return tuple(changes)
 
@@ -233,10 +213,11 @@ class Imperfections:
         for a zero payload."""
         out = robot
         if self.mass_scale != 1.0:
-            out = with_scaled_masses(out, self.mass_scale)
+            out = mismatch.with_scaled_masses(out, self.mass_scale)
         mass = self.initial_payload
         if mass > 0 or self.payload_frame is not None or self.payload_schedule:
-            out = with_payload(out, mass, self.payload_frame, **self._payload_keywords(mass))
+            out = mismatch.with_payload(out, mass, self.payload_frame,
+                                        **self._payload_keywords(mass))
         return out
 
     def friction(self, robot: Robot, base: Friction | None = None) -> Friction:
@@ -256,14 +237,16 @@ class Imperfections:
                           "friction the model does not know (Imperfections.friction_scale, "
                           "extra_friction)", FrictionScaleWarning, stacklevel=3)
 
-    def sensor(self, dt: float) -> Sensor:
+    def sensor(self, dt: float) -> sensing.Sensor:
         """What the controller measures at sample period ``dt`` [s]: the true state, or the
         encoder, each ``delay`` samples late."""
-        inner: Sensor = IdealSensor() if self.encoder is None else EncoderSensor(
-            counts_per_rev=self.encoder, dt=dt,
-            cutoff_hz=self.velocity_cutoff if self.velocity_cutoff is not None else
-            DEFAULT_VELOCITY_CUTOFF, estimator=str(self.velocity_estimator))
-        return inner if self.delay == 0 else DelayedSensor(inner, self.delay)
+        inner: sensing.Sensor = sensing.IdealSensor()
+        if self.encoder is not None:
+            cutoff = self.velocity_cutoff
+            inner = sensing.EncoderSensor(
+                counts_per_rev=self.encoder, dt=dt, estimator=str(self.velocity_estimator),
+                cutoff_hz=sensing.DEFAULT_VELOCITY_CUTOFF if cutoff is None else cutoff)
+        return inner if self.delay == 0 else sensing.DelayedSensor(inner, self.delay)
 
     def to_dict(self, robot: Robot | None = None) -> dict[str, Any]:
         """JSON form, every imperfection named with its unit; given the robot, the payload
@@ -271,14 +254,14 @@ class Imperfections:
         frame = self.payload_frame
         if frame is None and robot is not None and (self.payload > 0
                                                      or self.payload_schedule):
-            frame = tip_frame(robot)
+            frame = mismatch.tip_frame(robot)
         cutoff = self.velocity_cutoff
         if cutoff is None and self.velocity_estimator == "difference":
-            cutoff = DEFAULT_VELOCITY_CUTOFF
+            cutoff = sensing.DEFAULT_VELOCITY_CUTOFF
         return {"payload_kg": self.payload, "payload_frame": frame,
                 "payload_com_m": list(self.payload_com),
                 "payload_radius_m": self.payload_radius,
-                "payload_schedule": format_schedule(self.payload_schedule) or None,
+                "payload_schedule": schedules.format_schedule(self.payload_schedule) or None,
                 "mass_scale": self.mass_scale, "friction_scale": self.friction_scale,
                 "extra_coulomb_nm": self.extra_friction[0],
                 "extra_viscous_nms": self.extra_friction[1], "encoder_cpr": self.encoder,

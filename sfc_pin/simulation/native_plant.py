@@ -18,7 +18,8 @@ import pinocchio as pin
 from sfc_pin.kernels import native
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
-from sfc_pin.simulation.plant import Plant, check_friction, check_substeps, on_stop, stop_bounds
+from sfc_pin.simulation import plant
+from sfc_pin.simulation.plant import Plant, on_stop, stop_bounds
 
 __all__ = ["MAX_VISCOUS_STEPS", "PGS_ITERATIONS", "PGS_TOLERANCE", "VISCOUS_STEP_LIMIT",
            "PinocchioPlant", "StiffFrictionWarning"]
@@ -53,8 +54,8 @@ class PinocchioPlant(Plant):
     def __init__(self, robot: Robot, friction: Friction | None = None, *,
                  substeps: int = 1, limits: bool = True) -> None:
         super().__init__(robot, limits=limits)
-        self.substeps = check_substeps(substeps)
-        check_friction(friction, robot)
+        self.substeps = plant.check_substeps(substeps)
+        plant.check_friction(friction, robot)
         self.model = robot.model
         self.data = robot.model.createData()
         self.friction = friction if friction is not None else Friction.none(robot.nv)
@@ -249,7 +250,7 @@ class PinocchioPlant(Plant):
     @property
     def speed(self) -> float:
         """Largest |v| [rad/s] after the last step; inf when the state is not finite."""
-        return _max_speed(self._v) if self._in_loop else self._speed
+        return plant.max_speed(self._v) if self._in_loop else self._speed
 
     def stats(self) -> dict[str, int]:
         """Since the last reset: ``steps``, ``impulse_steps`` (stick/slip through an M^-1),
@@ -356,7 +357,7 @@ class PinocchioPlant(Plant):
         w = v_new[self._stop_v]
         v_new[self._stop_v] = np.where(((x >= upper) & (w > 0)) | ((x <= lower) & (w < 0)),
                                        0.0, w)
-        self._speed = _max_speed(v_new)
+        self._speed = plant.max_speed(v_new)
         return q_new, v_new
 
     def _rk4(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
@@ -436,8 +437,3 @@ def _pgs(a: np.ndarray, w: np.ndarray, x: np.ndarray, lower: np.ndarray, upper: 
             x[i] = xi
         if converged(change):
             break
-
-
-def _max_speed(v: np.ndarray) -> float:
-    """Largest |v| [rad/s] (0 for none); inf when ``v`` is not finite."""
-    return float(np.abs(v).max(initial=0.0)) if np.all(np.isfinite(v)) else np.inf

@@ -21,8 +21,8 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 
-__all__ = ["LinkInertiaChange", "Plant", "check_friction", "check_substeps", "on_stop",
-           "stop_bounds"]
+__all__ = ["LinkInertiaChange", "Plant", "check_friction", "check_substeps", "max_speed",
+           "on_stop", "stop_bounds"]
 
 
 @dataclass(frozen=True)
@@ -195,13 +195,16 @@ class Plant(ABC):
     @property
     def speed(self) -> float:
         """Largest |v| [rad/s] or [m/s] of the current state; inf when it is not finite."""
-        v = self.v
-        return float(np.abs(v).max()) if np.all(np.isfinite(v)) and v.size else (
-            0.0 if v.size == 0 else np.inf)
+        return max_speed(self.v)
 
     def stats(self) -> Mapping[str, int]:
         """Counters of the work done since the last :meth:`reset` (implementation-defined)."""
         return {}
+
+
+def max_speed(v: np.ndarray) -> float:
+    """Largest |v| [rad/s] (0 for none); inf when ``v`` is not finite."""
+    return float(np.abs(v).max(initial=0.0)) if np.all(np.isfinite(v)) else np.inf
 
 
 def stop_bounds(index: npt.ArrayLike, lower: npt.ArrayLike,
