@@ -75,9 +75,16 @@ def test_sigterm_sweep_on_track(tmp_path, delay):
 def test_sighup_and_sigint_sweep_on_track(tmp_path, delay, signum):
     """SIGHUP and Ctrl-C likewise: 129 and 130. (Ctrl-C while the package itself is first
     imported, before the command runs, is Python's own KeyboardInterrupt: its traceback,
-    and the status of a death by SIGINT.)"""
+    and the status of a death by SIGINT; while the interpreter itself starts, Python's fatal
+    error.)"""
     status, took, err = _stopped([SFC_PIN, "track", "cicese_arm2", "--duration", "600",
                                   "--quiet"], delay, signum, tmp_path)
+    if "Fatal Python error: init_import_site" in err:
+        # Ctrl-C on a loaded machine while the interpreter still imports its site module:
+        # Python's own fatal error, before any of the package's code (or its handlers) ran
+        assert signum == signal.SIGINT and status != 0, err
+        assert "/sfc_pin/" not in err, err
+        return
     assert status == 128 + signum, (delay, err)
     assert took < STOP_WITHIN
     if "Traceback" in err:
