@@ -14,7 +14,7 @@ import numpy as np
 from sfc_pin import outputs
 from sfc_pin.errors import SettingsError
 
-__all__ = ["SimulationResult", "TrackingMetrics", "tracking_metrics"]
+__all__ = ["SimulationResult", "TrackingMetrics"]
 
 
 @dataclass(frozen=True)
@@ -103,7 +103,24 @@ class SimulationResult:
 
     def metrics(self, transient: float | None = None) -> TrackingMetrics:
         """Per-joint metrics over ``t >= transient`` [s] (default: the second half)."""
-        return tracking_metrics(self, transient)
+        t = self.t
+        start = 0.5 * (t[0] + t[-1]) if transient is None else float(transient)
+        window = t >= start
+        if not window.any():
+            window = np.ones_like(t, dtype=bool)
+        e = self.error[window]
+        rms = np.sqrt(np.mean(e**2, axis=0))
+        span = np.asarray(self.joint_range)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            relative = np.where(span > 0, rms / span, np.nan)
+        limit = self.torque_limit
+        over = np.abs(self.tau_cmd) > limit
+        return TrackingMetrics(transient=start, rms_error=rms, max_error=np.abs(e).max(axis=0),
+                               relative_rms_error=relative,
+                               peak_torque=np.abs(self.tau).max(axis=0), torque_limit=limit,
+                               saturated_fraction=np.mean(over, axis=0),
+                               saturated_any=float(np.mean(np.any(over, axis=1)))
+                               if over.size else 0.0)
 
     def save_npz(self, path: str | os.PathLike[str],
                  extra: Mapping[str, np.ndarray] | None = None) -> None:
@@ -182,24 +199,3 @@ class TrackingMetrics:
         return {**{key: listed(x) for key, x in arrays.items()},
                 "saturated_any": float(self.saturated_any), "transient_s": self.transient}
 
-
-def tracking_metrics(result: SimulationResult, transient: float | None = None) -> TrackingMetrics:
-    """Metrics of a run over ``t >= transient`` [s]; default the second half of the run."""
-    t = result.t
-    start = 0.5 * (t[0] + t[-1]) if transient is None else float(transient)
-    window = t >= start
-    if not window.any():
-        window = np.ones_like(t, dtype=bool)
-    e = result.error[window]
-    rms = np.sqrt(np.mean(e**2, axis=0))
-    span = np.asarray(result.joint_range)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        relative = np.where(span > 0, rms / span, np.nan)
-    limit = result.torque_limit
-    over = np.abs(result.tau_cmd) > limit
-    return TrackingMetrics(transient=start, rms_error=rms, max_error=np.abs(e).max(axis=0),
-                           relative_rms_error=relative,
-                           peak_torque=np.abs(result.tau).max(axis=0), torque_limit=limit,
-                           saturated_fraction=np.mean(over, axis=0),
-                           saturated_any=float(np.mean(np.any(over, axis=1))) if over.size
-                           else 0.0)
