@@ -68,11 +68,9 @@ class Samples:
         a: Joint accelerations [rad/s^2] or [m/s^2], shape (K, nv).
         tau: Measured torques [N m] or [N], shape (K, nv) (filtered when the settings say).
         tau_raw: The measured torques as recorded, shape (K, nv) [N m] or [N].
-        coulomb: The Coulomb regressor column ``sign(v)``, filtered as the torques are,
-            shape (K, nv).
-        sliding: Where a joint slides, shape (K, nv): its speed stays at or above
-            :data:`~sfc_pin.identify.fit.STICTION_SPEED` within :data:`STICK_REACH`
-            periods of the cut-off either side; elsewhere its dry friction is unknown.
+        coulomb: The Coulomb column ``sign(v)``, filtered as the torques are, shape (K, nv).
+        sliding: Where a joint slides, shape (K, nv): its speed >= ``STICTION_SPEED`` within
+            :data:`STICK_REACH` periods of the cut-off either side.
     """
 
     t: np.ndarray

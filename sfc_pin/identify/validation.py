@@ -29,8 +29,7 @@ class Validation:
         relative_rms_torque: ``rms_torque`` over the RMS of the measured torque.
         nominal_relative_rms_torque: ``nominal_rms_torque`` over the same.
         unfiltered_rms_torque: Per joint RMS of the recorded (unfiltered) torques minus the
-            prediction [N m]: with the measurement's noise and what a feedback law adds at
-            frequencies the positions do not resolve.
+            prediction [N m] (with the noise and the feedback's encoder-driven torque).
     """
 
     t: np.ndarray
