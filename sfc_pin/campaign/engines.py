@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import functools
 import importlib.util
 import logging
 import multiprocessing
@@ -199,10 +200,7 @@ def open_engine(spec: CampaignSpec, *, engine: str = "process", jobs: int = 1,
 
         yield serial
     else:
-        def pool(keys: Sequence[RunKey], sink: RowSink) -> None:
-            _pool(spec, keys, sink, jobs)
-
-        yield pool
+        yield functools.partial(_pool, spec, jobs=jobs)
 
 
 def worker_signals() -> None:
@@ -230,18 +228,6 @@ def _pool_worker_start(contexts: dict[Any, Any]) -> None:
     """A pool worker's set-up: its signals, and the robots prepared by the caller."""
     worker_signals()
     adopt_contexts(contexts)
-
-
-def _cause(exitcode: int | None) -> str:
-    """Why a worker process ended, from its exit code."""
-    if exitcode is not None and exitcode < 0:
-        name = signal.Signals(-exitcode).name if -exitcode in signal.valid_signals() else ""
-        why = " (the out-of-memory killer, or another process, killed it)" \
-            if -exitcode == signal.SIGKILL else ""
-        return f"its worker process died by signal {-exitcode} {name}{why}".replace("  ", " ")
-    if exitcode is not None:
-        return f"its worker process exited with status {exitcode}"
-    return "its worker process died"
 
 
 class _Lane:
@@ -272,10 +258,18 @@ class _Lane:
         return future
 
     def cause(self) -> str:
-        """Why the worker died (after a break)."""
+        """Why the worker died (after a break), from its exit code."""
         if self.process is not None:
             self.process.join(timeout=10)
-        return _cause(None if self.process is None else self.process.exitcode)
+        exitcode = None if self.process is None else self.process.exitcode
+        if exitcode is not None and exitcode < 0:
+            name = signal.Signals(-exitcode).name if -exitcode in signal.valid_signals() else ""
+            why = " (the out-of-memory killer, or another process, killed it)" \
+                if -exitcode == signal.SIGKILL else ""
+            return f"its worker process died by signal {-exitcode} {name}{why}".replace("  ", " ")
+        if exitcode is not None:
+            return f"its worker process exited with status {exitcode}"
+        return "its worker process died"
 
     def stop(self) -> None:
         """End the worker at once (SIGTERM) and wait for it."""
@@ -290,7 +284,7 @@ class _Lane:
 POOL_BREAKS = 3
 
 
-def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, jobs: int) -> None:
+def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *, jobs: int) -> None:
     """Run ``keys`` on ``jobs`` worker processes. The runs of a batch whose worker dies are
     run again alone; a run whose worker dies there too becomes a ``failed`` row naming
     why; the campaign goes on with a new worker."""
@@ -437,11 +431,8 @@ def _dask(spec: CampaignSpec, jobs: int, scheduler: str | None) -> Iterator[Engi
             workers = jobs if address is None else _cluster_workers(client, scheduler or "")
             # the robots prepared here, sent once to every worker (no files needed there)
             [contexts] = client.scatter([prepared_contexts(spec)], broadcast=True)
-
-            def run(keys: Sequence[RunKey], sink: RowSink) -> None:
-                _dask_run(client, spec, contexts, keys, sink, workers, scheduler)
-
-            yield run
+            yield functools.partial(_dask_run, client, spec, contexts, workers=workers,
+                                    scheduler=scheduler)
         finally:
             with contextlib.suppress(Exception):
                 client.close(timeout=CONNECT_TIMEOUT)

@@ -14,9 +14,8 @@ from sfc_pin.campaign.design import SampleFactors
 from sfc_pin.campaign.spec import FACTORS, ROBOT_ITSELF, RUN_FIELDS
 from sfc_pin.errors import CampaignError
 
-__all__ = ["COLUMNS", "IDEAL", "JUDGED", "METRIC_COLUMNS", "NO_EVENTS", "STATUSES",
-           "CampaignRow", "FactorValue", "Status", "columns", "factor_text", "factor_value",
-           "factor_values", "format_value"]
+__all__ = ["COLUMNS", "IDEAL", "JUDGED", "NO_EVENTS", "STATUSES", "CampaignRow", "FactorValue",
+           "Status", "columns", "factor_text", "factor_value", "factor_values", "format_value"]
 
 #: A run's verdict: judged (ok, degraded, lost), or ended without metrics.
 Status = Literal["ok", "degraded", "lost", "diverged", "failed"]
@@ -228,11 +227,6 @@ def _field_cell(text: str) -> FactorValue:
         except ValueError:
             pass
     return text or None
-
-
-#: The metrics of a row, after the factors and the status.
-METRIC_COLUMNS = ("rms_error_rel", "rms_error", "max_error", "error_unit",
-                  "peak_torque_ratio", "saturated_fraction")
 
 
 def _read(column: str, text: str, kind: Callable[[str], _T]) -> _T:

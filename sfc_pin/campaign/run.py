@@ -17,7 +17,7 @@ from typing import Any, cast
 import numpy as np
 
 from sfc_pin.campaign.design import SampleFactors, sample_factors
-from sfc_pin.campaign.row import COLUMNS, METRIC_COLUMNS, CampaignRow, Status
+from sfc_pin.campaign.row import COLUMNS, CampaignRow, Status
 from sfc_pin.campaign.spec import PLAIN, CampaignSpec, RobotEntry, friction_level, with_field
 from sfc_pin.errors import SimulationError
 from sfc_pin.runs.execute import BANKLESS_LAWS, RunOutcome, build, execute
@@ -25,10 +25,10 @@ from sfc_pin.runs.prepare import ContextKey, RobotContext, context_key, prepare
 from sfc_pin.runs.spec import RunSpec
 from sfc_pin.simulation.payload_schedule import parse_schedule
 
-__all__ = ["COLUMNS", "METRIC_COLUMNS", "CampaignWarning", "ContextKey", "RobotContext",
-           "RunKey", "Sensing", "adopt_contexts", "check_campaign", "key_run",
-           "meaningless_keys", "model_levels", "plan", "planned_factors", "prepared_contexts",
-           "robot_context", "run_batch", "run_one", "sample_run", "sensing_levels"]
+__all__ = ["COLUMNS", "CampaignWarning", "ContextKey", "RobotContext", "RunKey", "Sensing",
+           "adopt_contexts", "check_campaign", "key_run", "meaningless_keys", "model_levels",
+           "plan", "planned_factors", "prepared_contexts", "robot_context", "run_batch", "run_one",
+           "sample_run", "sensing_levels"]
 
 
 @dataclass(frozen=True, order=True)
@@ -211,8 +211,7 @@ def run_one(spec: CampaignSpec, key: RunKey) -> CampaignRow:
     row = key.row()
     try:
         entry = next(e for e in spec.robots if e.name == key.robot)
-        nv = robot_context(spec, entry).robot.nv
-        factors = sample_factors(spec, key.robot, key.sample, nv)
+        factors = planned_factors(spec, key.robot, key.sample)
         row = row.with_factors(factors)
         model = factors.model if spec.factor("model") is not None else _ENTRY_MODEL
         context = robot_context(spec, entry, model, key.controller,

@@ -20,7 +20,7 @@ from sfc_pin.control.registry import controller_names
 from sfc_pin.errors import CampaignError, SettingsError
 from sfc_pin.files import read_input
 from sfc_pin.runs.spec import BANK_WORDS, TRAJECTORY_WORDS, RunSpec
-from sfc_pin.simulation.budget import MAX_SAMPLES, MAX_STEPS, MAX_SUBSTEPS
+from sfc_pin.simulation.budget import MAX_SAMPLES
 from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.values import integer
 
@@ -29,10 +29,9 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["FACTORS", "MAX_CAMPAIGN_BYTES", "MAX_ROWS", "MAX_STEPS", "MAX_SUBSTEPS", "PLAIN",
-           "ROBOT_ITSELF", "RUN_FIELDS", "RUN_KEYS", "CampaignSpec", "Factor", "RobotEntry",
-           "field_value", "friction_level", "friction_text", "load_campaign", "parse_campaign",
-           "with_field"]
+__all__ = ["FACTORS", "MAX_CAMPAIGN_BYTES", "MAX_ROWS", "PLAIN", "ROBOT_ITSELF", "RUN_FIELDS",
+           "RUN_KEYS", "CampaignSpec", "Factor", "RobotEntry", "field_value", "friction_level",
+           "friction_text", "load_campaign", "parse_campaign", "with_field"]
 
 #: The named factors a ``[vary]`` table may hold, in the order of the result columns, with
 #: their unit and what a value must be (each also a key of ``[run]``: its value where the
