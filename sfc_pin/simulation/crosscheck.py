@@ -50,7 +50,7 @@ class CrosscheckReport:
         bias: Largest relative error of C(q, v) v + g(q).
         forward_dynamics: Largest relative error of the joint accelerations.
         forward_dynamics_ok: Whether each state's acceleration error is within its
-            tolerance (TOLERANCE, or CONDITION_FACTOR cond(M) eps when larger).
+            tolerance (the larger of TOLERANCE and CONDITION_FACTOR cond(M) eps).
         condition: Largest condition number of M(q) over the states.
         tolerance: Largest relative error at which the engines agree.
         model_changes: The bodies the MuJoCo model raised to the inertia floor, on one line;

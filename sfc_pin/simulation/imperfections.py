@@ -64,8 +64,7 @@ class Imperfections:
     """What differs between the real robot and the controller's model.
 
     Attributes:
-        payload: Mass [kg] carried at ``payload_frame``, >= 0 (before the first event of a
-            ``payload_schedule``).
+        payload: Mass [kg] carried at ``payload_frame``, >= 0 (before any scheduled event).
         payload_frame: Frame the payload is held at; None for the robot's tip frame
             (:func:`sfc_pin.model.mismatch.tip_frame`).
         payload_com: The payload's centre of mass in ``payload_frame`` [m] (x, y, z).
@@ -78,15 +77,14 @@ class Imperfections:
             plant's only (after the scale): (Coulomb [N m], viscous [N m s/rad]), each >= 0,
             one number for Coulomb alone.
         encoder: Encoder counts per revolution (an integer >= 2), or None for exact state.
-        velocity_cutoff: Cut-off of the filtered difference's velocity filter [Hz], > 0; None
-            for the default. Only with an encoder and the ``difference`` estimator.
+        velocity_cutoff: The difference estimator's velocity filter cut-off [Hz], > 0; None
+            for the default. Only with an encoder and that estimator.
         velocity_estimator: ``kalman`` or ``difference``
             (:data:`~sfc_pin.simulation.sensing.VELOCITY_ESTIMATORS`); None resolves, with an
             encoder, to ``difference`` when ``velocity_cutoff`` is given, else ``kalman``.
         delay: Measurement delay in samples, an integer >= 0 and at most
             :data:`~sfc_pin.simulation.budget.MAX_SAMPLES`.
-        jitter: Each sample's torque takes effect up to this late [s], >= 0 and below the
-            sample period (checked by the run).
+        jitter: Each sample's torque takes effect up to this late [s], >= 0, below dt.
         drop_rate: Probability that a sample is missed (the torque before is kept), in [0, 1).
         seed: Seed of the jitter's and the drops' random draws, an integer >= 0.
     """
@@ -169,8 +167,7 @@ class Imperfections:
 
     @property
     def initial_payload(self) -> float:
-        """The payload's mass [kg] at the start of the run: the schedule's at 0 s, or
-        ``payload``."""
+        """The payload's mass [kg] at the start: the schedule's at 0 s, or ``payload``."""
         return schedules.mass_at(self.payload_schedule, 0.0, self.payload)
 
     def _payload_keywords(self, mass: float) -> dict[str, Any]:
@@ -200,8 +197,7 @@ class Imperfections:
         return any(self.extra_friction)
 
     def actuator(self) -> Actuator | None:
-        """How each sample's torque reaches the plant: late or missed, or None when every
-        torque is applied at once."""
+        """How each sample's torque reaches the plant (late or missed); None: at once."""
         if self.jitter == 0.0 and self.drop_rate == 0.0:
             return None
         return Actuator(self.jitter, self.drop_rate, self.seed)
@@ -230,7 +226,7 @@ class Imperfections:
 
     def check_friction_scale(self, robot: Robot, friction: Friction) -> None:
         """Warn (:class:`FrictionScaleWarning`) when ``friction_scale`` is not 1 and
-        ``friction``, the robot's own, is zero on every joint: the scale changes nothing."""
+        ``friction``, the robot's own, is zero on every joint."""
         if self.friction_scale != 1.0 and friction.is_zero:
             warnings.warn(f"--friction-scale {self.friction_scale:g} is a no-op: "
                           f"{robot.name}'s URDF has no friction; --extra-friction adds "

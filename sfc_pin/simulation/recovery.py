@@ -35,10 +35,9 @@ class EventRecovery:
 
 def event_recovery(t: npt.ArrayLike, error: npt.ArrayLike, times: Sequence[float],
                    bound: float) -> tuple[EventRecovery, ...]:
-    """Per event time of ``times`` [s] (increasing), the recovery of the run whose samples
-    at ``t`` [s] (increasing, shape (N,)) have position errors ``error`` (shape (N, nv),
-    [rad] or [m]) back under ``bound`` (same unit, > 0): the span of an event is its
-    samples from its time to the next event's time (or the last sample).
+    """Per event time of ``times`` [s] (increasing), the recovery under ``bound`` ([rad] or
+    [m], > 0) of the run sampled at ``t`` [s] (increasing, shape (N,)) with position errors
+    ``error`` (shape (N, nv)), over the samples from the event to the next one.
 
     Raises:
         SettingsError: shapes that do not match, times not increasing, a bound not > 0.

@@ -282,13 +282,11 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
         controller: The control law, built on its own model of the robot.
         trajectory: Desired joint motion.
         settings: Sampling (defaults: 10 s at 1 ms with saturation).
-        q0: Initial joint positions [rad] or [m] (size nv); default the trajectory's start,
-            ``trajectory(0).q``.
+        q0: Initial joint positions [rad] or [m] (size nv); default ``trajectory(0).q``.
         v0: Initial joint velocities [rad/s] (size nv); default zero.
         sensor: What the controller measures (default: the true state). It is reset here.
         actuator: How each sample's torque reaches the plant, late or missed (default: at
-            once). It is reset here; the result's ``tau`` is the torque each sample ends
-            with.
+            once). It is reset here; the result's ``tau`` is the torque each sample ends with.
         stop: Ends the run early (``completed`` False, no error) when it returns True.
         label: Name of the controller in the result; default its class name.
         progress: Called with (samples done, samples in all) as the run goes and at its end.
