@@ -1,5 +1,5 @@
 """Recordings made on a robot given as the truth: in closed loop, or from its inverse
-dynamics (docs/identify.md#the-steps-sfc_pinidentify, Data)."""
+dynamics (docs/identify.md#data)."""
 
 from __future__ import annotations
 

@@ -208,8 +208,7 @@ def critically_damped_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
     keeping every commanded torque inside its limit over the run from ``q0`` [rad] or [m]
     (default the trajectory's start); returns (w, runs)."""
     run = _Counter(robot, plant, trajectory, settings, sensor, actuator, q0)
-    omega = _bisect_omega(run, robot.nv)
-    return omega, run.runs
+    return _bisect_omega(run, robot.nv), run.runs
 
 
 def search_ctc_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
