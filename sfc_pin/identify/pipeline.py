@@ -19,12 +19,7 @@ from sfc_pin.identify.excitation import Excitation, design_excitation
 from sfc_pin.identify.fit import BaseFit, fit_base
 from sfc_pin.identify.processing import ProcessingSettings, process
 from sfc_pin.identify.recording import read_log
-from sfc_pin.identify.regressor import (
-    ParameterLayout,
-    layout_of,
-    nominal_parameters,
-    regressor,
-)
+from sfc_pin.identify.regressor import ParameterLayout, layout_of, nominal_parameters, regressor
 from sfc_pin.identify.validation import Validation, validate
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot

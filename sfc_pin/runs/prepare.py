@@ -17,13 +17,7 @@ from sfc_pin.errors import SettingsError, TrajectoryError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
-from sfc_pin.model.trajectory import (
-    CsvTrajectory,
-    Trajectory,
-    check_limits,
-    paper_trajectory,
-    position_range,
-)
+from sfc_pin.model.trajectory import CsvTrajectory, Trajectory, check_limits, paper_trajectory
 from sfc_pin.runs.spec import TRAJECTORY_WORDS, RunSpec
 
 __all__ = ["ContextKey", "RobotContext", "check_same_joints", "context_key", "load_model",
@@ -41,7 +35,6 @@ class RobotContext:
         bank: The fuzzy bank, in the robot's joint order.
         design: The default design the bank came from (or filled the file's gaps), if any.
         friction: The nominal friction (the model's: what friction compensation adds).
-        span: Position range of each joint [rad] or [m].
         notes: What was assumed or changed, one sentence each.
         plant_robot: The robot the plant simulates (before the imperfections); None: the
             nominal ``robot``.
@@ -54,7 +47,6 @@ class RobotContext:
     bank: SectorialFuzzyBank
     design: BankDesign | None
     friction: Friction
-    span: np.ndarray
     notes: tuple[str, ...] = ()
     plant_robot: Robot | None = None
     plant_friction: Friction | None = None
@@ -237,11 +229,9 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     if spec.bank not in ("design", "paper"):
         check_stability(bank, spec.bank, spec.allow_unstable)
     all_notes = (*notes, *(n for n in (design.notes if design else ()) if n not in notes))
-    lo, hi = position_range(nominal)
     start = np.array(start, dtype=float)
     start.flags.writeable = False
     return RobotContext(robot=nominal, trajectory=trajectory, start=start, bank=bank,
-                        design=design, friction=friction, span=hi - lo,
-                        notes=tuple(all_notes),
+                        design=design, friction=friction, notes=tuple(all_notes),
                         plant_robot=None if model is None else robot,
                         plant_friction=None if model is None else plant_friction)
