@@ -227,15 +227,13 @@ def design_excitation(robot: Robot, base: BaseParameters, *, period: float = 10.
     size = robot.nv * (2 * harmonics - 1)
     best_x, best = None, math.inf
     for _ in range(max(1, int(restarts))):
-        starts = [rng.normal(0.0, 1.0, size) for _ in range(4)]
-        x0 = min(starts, key=designer.score)
+        x0 = min([rng.normal(0.0, 1.0, size) for _ in range(4)], key=designer.score)
         found = scipy.optimize.minimize(designer.score, x0, method="Powell",
                                         options={"maxfev": max(1, int(evaluations))})
         if found.fun < best:
             best_x, best = found.x, float(found.fun)
     assert best_x is not None
-    series = designer.series(best_x)
-    series = _inside_torques(designer, series)
+    series = _inside_torques(designer, designer.series(best_x))
     y = designer.regressor(series, designer.score_times)
     s = np.linalg.svd(y[:, base.columns], compute_uv=False)
     check_excitation(series, robot, lim, designer.nominal)
@@ -280,13 +278,12 @@ def check_excitation(series: FourierExcitation, robot: Robot, limits: Excitation
     check_limits(series, robot, series.period, samples=times.size,
                  acceleration_limit=bounds["acceleration"])
     m = series(times)
-    slack = 1e-9
     for name, value, bound in (("position", m.q, bounds["upper"]),
                                ("position", -m.q, -bounds["lower"]),
                                ("velocity", np.abs(m.v), bounds["velocity"]),
                                ("torque", np.abs((regressor(robot, m.q, m.v, m.a) @ nominal)
                                                  .reshape(-1, robot.nv)), bounds["torque"])):
-        over = value > bound + slack * np.maximum(1.0, np.abs(bound))
+        over = value > bound + 1e-9 * np.maximum(1.0, np.abs(bound))
         if over.any():
             k, i = (int(x) for x in np.argwhere(over)[0])
             raise TrajectoryError(f"excitation: joint {robot.joint_names[i]!r} beyond its "

@@ -229,14 +229,13 @@ class RunOutcome:
         positions, orientations = traj.target(t[window])
         position, angle = frame_errors(self.context.simulated, frame, self.result.q[window],
                                        positions, orientations)
-        record: dict[str, Any] = {
+        return {
             "frame": frame,
             "frame_position_rms_mm": 1e3 * float(np.sqrt(np.mean(position**2))),
             "frame_position_max_mm": 1e3 * float(np.max(position)),
             "frame_orientation_rms_deg": None if angle is None else
             float(np.degrees(np.sqrt(np.mean(angle**2)))),
             "ik_residual_mm": 1e3 * float(traj.ik_residual.position)}
-        return record
 
 
 def execute(spec: RunSpec, *, context: RobotContext | None = None,
