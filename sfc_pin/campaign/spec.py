@@ -100,8 +100,7 @@ class Factor:
         high: Upper end of a range, else None.
         levels: The levels of a ``levels`` or ``fixed`` factor (a field's as RunSpec holds
             them); None stands for ideal sensing in ``encoder`` and for no events in
-            ``payload_schedule`` (whose levels are schedules as
-            :func:`~sfc_pin.simulation.payload_schedule.format_schedule` writes them).
+            ``payload_schedule`` (whose levels are canonical schedule text).
     """
 
     name: str
@@ -118,10 +117,8 @@ class RobotEntry:
     Attributes:
         name: The name or path as the campaign file gives it (the label of its rows).
         run: The robot's run as :meth:`~sfc_pin.runs.spec.RunSpec.to_dict` gives it, without
-            ``controller``: ``[run]`` with the robot's own keys, paths absolute (its robot
-            the name, or the path made absolute against the campaign file's folder), every
-            field present; what each sample of it perturbs (a varied factor overrides its
-            field). ``kp`` and ``kv`` are the ``ctc`` law's gains.
+            ``controller``: ``[run]`` with the robot's own keys, paths absolute, every field
+            present; what each sample perturbs. ``kp`` and ``kv`` are the ``ctc`` law's.
     """
 
     name: str

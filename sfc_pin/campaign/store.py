@@ -227,8 +227,7 @@ def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
                planned: Collection[str], *, resume: bool,
                check_row: RowCheck | None = None,
                columns: Sequence[str] = COLUMNS) -> RunStore:
-    """Open (or create) ``folder/runs.csv`` (``columns``, default
-    :data:`~sfc_pin.campaign.row.COLUMNS`) for appending.
+    """Open (or create) ``folder/runs.csv`` for appending.
 
     Args:
         folder: The output folder.
@@ -237,7 +236,8 @@ def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
         resume: Continue the campaign the folder holds; otherwise the folder must be empty
             (but for its lock file) or absent.
         check_row: Says why a kept row (read as a CampaignRow) is not its run's, or None.
-        columns: The columns of the campaign's rows (:func:`~sfc_pin.campaign.row.columns`).
+        columns: The columns of the campaign's rows (:func:`~sfc_pin.campaign.row.columns`;
+            default :data:`~sfc_pin.campaign.row.COLUMNS`).
 
     Raises:
         CampaignError: a non-empty folder without ``resume``, another campaign's folder,
