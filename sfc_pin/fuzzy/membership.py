@@ -31,8 +31,7 @@ def validate_breakpoints(values: Sequence[float] | ArrayLike, *, joint: str | No
     ``symbol`` names them in messages (``p`` for breakpoints, ``y`` for singletons)."""
 
     def fail(message: str) -> PartitionError:
-        return PartitionError(f"field {field!r}: {message}", joint=joint, field=field,
-                              value=values)
+        return PartitionError(f"field {field!r}: {message}", joint=joint, field=field, value=values)
 
     try:
         array = np.asarray(values, dtype=float)

@@ -89,8 +89,7 @@ def plot_bank(bank: SectorialFuzzyBank, path: FigurePath = None, *,
             ax.axvline(x * s, color="k", ls="--", lw=0.6, alpha=0.7)
         for y in part.error_rate_nodes:
             ax.axhline(y * s, color="k", ls="--", lw=0.6, alpha=0.7)
-        ax.set_xticks(part.error_nodes * s, [f"{v:.3g}" for v in part.error_nodes * s],
-                      fontsize=8)
+        ax.set_xticks(part.error_nodes * s, [f"{v:.3g}" for v in part.error_nodes * s], fontsize=8)
         ax.set_yticks(part.error_rate_nodes * s,
                       [f"{v:.3g}" for v in part.error_rate_nodes * s], fontsize=8)
         ax.minorticks_off()

@@ -14,8 +14,7 @@ from sfc_pin.model.robot import Robot
 from sfc_pin.viz.meshcat_kit import hex_colour, kit
 from sfc_pin.viz.parts import local_box, visual_model
 
-__all__ = ["BACKGROUND_RGB", "FLOOR_RGB", "FLOOR_ROOT", "FOV", "aim_camera", "bounds",
-           "draw_floor"]
+__all__ = ["BACKGROUND_RGB", "FLOOR_RGB", "FLOOR_ROOT", "FOV", "aim_camera", "bounds", "draw_floor"]
 
 FLOOR_ROOT = "floor"
 """Scene node (under ``/meshcat``) of the floor grid."""

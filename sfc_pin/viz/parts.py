@@ -119,8 +119,7 @@ def _mesh_part(index: int, obj: pin.GeometryObject) -> Part | None:
         face_rgba = np.tile(rgba.astype(np.uint8), (len(faces), 1))
     unique, inverse = np.unique(vertices.astype(np.float32), axis=0, return_inverse=True)
     faces = inverse.reshape(-1)[faces]
-    palette, which, counts = np.unique(face_rgba, axis=0, return_inverse=True,
-                                       return_counts=True)
+    palette, which, counts = np.unique(face_rgba, axis=0, return_inverse=True, return_counts=True)
     which = which.reshape(-1)
     if len(palette) > _MAX_COLOURS:
         palette, which = palette[[int(np.argmax(counts))]], np.zeros(len(faces), dtype=int)
@@ -188,8 +187,7 @@ def visual_parts(robot: Robot) -> list[Part]:
 def robot_meshes(part: Part) -> list[tuple[Any, ...]]:
     """The robot's meshes of a part: (geometry, material, matrix, render order) of each
     of its colours."""
-    return [(geometry, phong(rgba, part.flat), part.intrinsic, 0)
-            for geometry, rgba in part.pieces]
+    return [(geometry, phong(rgba, part.flat), part.intrinsic, 0) for geometry, rgba in part.pieces]
 
 
 def ghost_meshes(part: Part, margin: float) -> list[tuple[Any, ...]]:

@@ -30,8 +30,7 @@ __all__ = ["EnergyCoordinate", "FigurePath", "describe_imperfections", "plain_lo
 FigurePath = str | os.PathLike[str] | None
 
 #: Keyword arguments that put a legend to the right of its axes.
-OUTSIDE = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0,
-           "fontsize": 8}
+OUTSIDE = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0, "fontsize": 8}
 
 
 def pyplot() -> Any:
@@ -66,9 +65,8 @@ def _unit_label(units: Sequence[str]) -> str:
     return shown[0] if len(shown) == 1 else " or ".join(shown)
 
 
-def _effort_unit(result: SimulationResult, joint: int | None = None) -> str:
-    units = result.units if joint is None else (result.units[joint],)
-    return _unit_label(["N m" if u == "rad" else "N" for u in units])
+def _effort_unit(result: SimulationResult, joint: int) -> str:
+    return "N m" if result.units[joint] == "rad" else "N"
 
 
 def save_figure(fig: Any, path: FigurePath, caption: str = "") -> Any:
@@ -81,11 +79,8 @@ def save_figure(fig: Any, path: FigurePath, caption: str = "") -> Any:
     if path is None:
         return fig
 
-    def write(tmp: Any) -> None:
-        fig.savefig(tmp, dpi=110, format="png")
-
     try:
-        outputs.write_with(path, write)
+        outputs.write_with(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     finally:  # closed even when the write fails
         pyplot().close(fig)
     return fig
@@ -127,8 +122,7 @@ def plot_torque(result: SimulationResult, joint: int, path: FigurePath = None,
     limit = result.torque_limit[joint]
     if np.isfinite(limit):
         for s in (-1, 1):
-            ax.axhline(s * limit, color="r", ls="--", lw=1.0,
-                       label="limit" if s > 0 else None)
+            ax.axhline(s * limit, color="r", ls="--", lw=1.0, label="limit" if s > 0 else None)
         ax.set_ylim(-1.12 * limit, 1.12 * limit)
     ax.set_xlabel("time [s]")
     ax.set_ylabel(f"torque [{_effort_unit(result, joint)}]")
@@ -193,8 +187,7 @@ def _energy_panel(ax: Any, result: SimulationResult, i: int, lyapunov: LyapunovF
     grid_e[..., i] = coord.error(gx)
     v = 0.5 * gy**2 + lyapunov.joint_potential(grid_e)[..., i]  # V_i itself, not x^2/2
     radii = radius * np.arange(1, LEVEL_SETS + 1) / LEVEL_SETS
-    ax.contour(gx * scale, gy * scale, v, levels=0.5 * radii**2, colors="0.6",
-               linewidths=0.8)
+    ax.contour(gx * scale, gy * scale, v, levels=0.5 * radii**2, colors="0.6", linewidths=0.8)
     ax.plot([], [], color="0.6", lw=0.8, label="level sets of V_i (circles)")
     ax.plot(path_x * scale, de * scale, lw=0.8, color="C0", label="run")
     ax.plot(path_x[0] * scale, de[0] * scale, "o", color="C3", label="start")
@@ -229,10 +222,8 @@ def plot_phase(result: SimulationResult, path: FigurePath = None, title: str = "
         if lyapunov is not None:
             _energy_panel(ax, result, i, lyapunov, float(scale[i]), units[i])
         else:
-            ax.plot(e[:, i] * scale[i], de[:, i] * scale[i], lw=0.7, color="C0",
-                    label="run")
-            ax.plot(e[0, i] * scale[i], de[0, i] * scale[i], "o", color="C3",
-                    label="start")
+            ax.plot(e[:, i] * scale[i], de[:, i] * scale[i], lw=0.7, color="C0", label="run")
+            ax.plot(e[0, i] * scale[i], de[0, i] * scale[i], "o", color="C3", label="start")
             ax.set_xlabel(f"e [{units[i]}]")
             ax.set_ylabel(f"e' [{units[i]}/s]")
         ax.set_title(f"{result.joint_names[i]}")
@@ -272,8 +263,7 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = Non
     scale, units = _scale(first)
     names = first.joint_names
     labels = list(runs)
-    settled = 0.5 * float(first.t[-1] + first.dt) if settled_from is None else \
-        float(settled_from)
+    settled = 0.5 * float(first.t[-1] + first.dt) if settled_from is None else float(settled_from)
     windows = [(float(transient), False, "C0", 0.17)]
     if abs(settled - float(transient)) > 0.5 * first.dt:
         windows.append((settled, True, "C1", -0.17))
@@ -294,8 +284,7 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = Non
             y = rows + offset
             ax.hlines(y, rms, peak, color=color, lw=1.0, alpha=0.6)
             ax.plot(rms, y, "o", color=color, ms=6, ls="none", label=f"RMS, {window}")
-            ax.plot(peak, y, "D", mfc="none", mec=color, ms=6, ls="none",
-                    label=f"max, {window}")
+            ax.plot(peak, y, "D", mfc="none", mec=color, ms=6, ls="none", label=f"max, {window}")
             for yi, r, p in zip(y, rms, peak, strict=True):
                 ax.annotate(f"{r:.2g} / {p:.2g}", (p, yi), xytext=(6, 0),
                             textcoords="offset points", va="center", fontsize=7,
@@ -369,8 +358,7 @@ def plot_tracking(result: SimulationResult, path: FigurePath = None,
     plt = pyplot()
     scale, units = _scale(result)
     idx = list(range(len(result.joint_names))) if joints is None else list(joints)
-    start = 0.5 * float(result.t[0] + result.t[-1]) if window_start is None else \
-        float(window_start)
+    start = 0.5 * float(result.t[0] + result.t[-1]) if window_start is None else float(window_start)
     window = result.t >= start
     fig, axes = plt.subplots(len(idx), 3, figsize=(14, 2.0 * len(idx) + 1.4),
                              layout="constrained", squeeze=False, sharex=True)
@@ -378,8 +366,7 @@ def plot_tracking(result: SimulationResult, path: FigurePath = None,
         ax_q, ax_e, ax_t = axes[row]
         ax_q.plot(result.t, result.q_d[:, i] * scale[i], lw=1.0, ls="--", color="0.4",
                   label="desired")
-        ax_q.plot(result.t, result.positions[:, i] * scale[i], lw=0.8, color="C0",
-                  label="actual")
+        ax_q.plot(result.t, result.positions[:, i] * scale[i], lw=0.8, color="C0", label="actual")
         ax_q.set_ylabel(f"{result.joint_names[i]}\nposition [{units[i]}]", fontsize=8)
         ax_e.axvspan(start, result.t[-1], color="0.92", zorder=0,
                      label=f"metrics' window t >= {start:g} s")

@@ -74,8 +74,7 @@ def _draw_statics(vis: Any, robot: Robot, t: np.ndarray, q: np.ndarray,
     draw_floor(vis, lo, hi)
     draw_paths(vis, actual, desired, size)
     ghosts = [p for p in parts if p.moving] if q_ghost is not None else []
-    return _Motion(frame=frame, parts=parts, ghosts=ghosts, margin=GHOST_OUTLINE * size,
-                   size=size)
+    return _Motion(frame=frame, parts=parts, ghosts=ghosts, margin=GHOST_OUTLINE * size, size=size)
 
 
 def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndarray | None,
@@ -99,8 +98,7 @@ def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndar
     for prefix, configurations, parts in (("r", q, motion.parts), ("g", q_ghost, motion.ghosts)):
         if configurations is None or not parts:
             continue
-        poses = np.array([placements(robot, parts, configurations[int(i)], data)
-                          for i in frames])
+        poses = np.array([placements(robot, parts, configurations[int(i)], data) for i in frames])
         for k, part in enumerate(parts):
             name = f"{prefix}{part.index}"
             meshes = robot_meshes(part) if prefix == "r" else ghost_meshes(part, motion.margin)

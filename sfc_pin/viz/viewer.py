@@ -162,8 +162,7 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
     if payload_body is not None and np.shape(payload_body.mass) != ta.shape:
         raise SettingsError(f"payload_body.mass must have one mass [kg] per sample, shape "
                             f"{ta.shape}; got {np.shape(payload_body.mass)}", field="payload_body")
-    commands = replay_commands(robot, ta, qa, qg, frames, fps, frame=frame,
-                               payload=payload_body)
+    commands = replay_commands(robot, ta, qa, qg, frames, fps, frame=frame, payload=payload_body)
     from sfc_pin.model.mismatch import tip_frame
 
     tip = tip_frame(robot) if frame is None else frame
