@@ -5,11 +5,12 @@ angles in degrees. matplotlib is imported only by :func:`write_figures`.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import re
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -120,10 +121,8 @@ def format_table(summary: dict[str, Any]) -> str:
         for c, s in cells.items():
             peak = s["median_peak_torque_ratio"]
             lines.append(f"{robot:{rw}s}{c:{cw}s}{s['ok']:>5d} / {s['runs']:<4d}"
-                         f"{s['degraded']:>9d}{s['lost']:>6d}"
-                         f"{s['diverged']:>9d}{s['failed']:>7d}"
-                         f"{rel(s['median_rms_error_rel']):>16s}"
-                         f"{rel(s['p95_rms_error_rel']):>13s}"
+                         f"{s['degraded']:>9d}{s['lost']:>6d}{s['diverged']:>9d}{s['failed']:>7d}"
+                         f"{rel(s['median_rms_error_rel']):>16s}{rel(s['p95_rms_error_rel']):>13s}"
                          f"{_error_text(s['median_rms_error'], s['error_unit']):>17s}"
                          f"{rel(peak):>13s}{s['saturated_runs']:>10d}")
     for robot, pairs in summary["paired"].items():
@@ -516,29 +515,19 @@ def write_figures(spec: CampaignSpec, rows: Sequence[CampaignRow], folder: str |
     from sfc_pin.viz.plots import pyplot
 
     plt = pyplot()
-    out = Path(folder)
-    written = []
-    fig = _errors_figure(spec, rows)
-    try:
-        written.append(_save(fig, out / "errors.png", into))
-    finally:
-        plt.close(fig)
     shares = _explained(spec, rows)
-    for factor in spec.factors:
-        if factor.kind == "fixed":
-            continue
-        fig = _factor_figure(spec, rows, factor, shares)
+    figures: list[tuple[str, Callable[[], Any]]] = [
+        ("errors.png", functools.partial(_errors_figure, spec, rows))]
+    figures += [(f"error_vs_{f.name}.png", functools.partial(_factor_figure, spec, rows, f, shares))
+                for f in spec.factors if f.kind != "fixed"]
+    written = []
+    for name, draw in figures:
+        fig = draw()
         try:
-            written.append(_save(fig, out / f"error_vs_{factor.name}.png", into))
+            path = Path(folder) / name
+            into.add(path, field="figure")
+            into.write_with(path, functools.partial(fig.savefig, dpi=110, format="png"))
+            written.append(path)
         finally:
             plt.close(fig)
     return written
-
-
-def _save(fig: Any, path: Path, into: outputs.OutputSet) -> Path:
-    def write(tmp: Any) -> None:
-        fig.savefig(tmp, dpi=110, format="png")
-
-    into.add(path, field="figure")
-    into.write_with(path, write)
-    return path
