@@ -41,9 +41,8 @@ def _validate_rules(
 
     if isinstance(rules, (str, bytes)) or not isinstance(rules, (Sequence, np.ndarray)):
         raise fail(f"expected a table (sequence of rows) of integer levels, received {rules!r}")
-    rows = list(rules)
     table: list[tuple[int, ...]] = []
-    for r, row in enumerate(rows):
+    for r, row in enumerate(rules):
         if isinstance(row, (str, bytes)) or not isinstance(row, (Sequence, np.ndarray)):
             raise fail(f"row {r}: expected a sequence of integer levels, received {row!r}")
         levels: list[int] = []
