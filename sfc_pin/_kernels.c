@@ -102,28 +102,34 @@ static int check_nargs(const char *fn, Py_ssize_t nargs, Py_ssize_t expected,
 
 /* Entry point `name` of the module (ENTRY) or of an Estimator (METHOD): checks the count of
  * arguments, counts completed calls in ncalls[entry]; its body sees fn, args (and self). */
-#define ENTRY(name, entry, count, signature)                                                    \
-    static PyObject *name##_body(const char *fn, PyObject *const *args);                         \
-    static PyObject *py_##name(PyObject *Py_UNUSED(module), PyObject *const *args,               \
-                               Py_ssize_t nargs) {                                               \
-        if (check_nargs(#name, nargs, count, signature) < 0) return NULL;                        \
-        PyObject *result = name##_body(#name, args);                                             \
-        if (result != NULL) ncalls[entry]++;                                                     \
-        return result;                                                                           \
-    }                                                                                            \
-    static PyObject *name##_body(const char *fn, PyObject *const *args)
+#define ENTRY(name, entry, count, signature)                                                       \
+    static inline Py_ALWAYS_INLINE PyObject *name##_body(const char *fn,                           \
+                                                         PyObject *const *args);                   \
+    static PyObject *py_##name(PyObject *Py_UNUSED(module), PyObject *const *args,                 \
+                               Py_ssize_t nargs) {                                                 \
+        if (check_nargs(#name, nargs, count, signature) < 0) return NULL;                          \
+        PyObject *result = name##_body(#name, args);                                               \
+        if (result != NULL) ncalls[entry]++;                                                       \
+        return result;                                                                             \
+    }                                                                                              \
+    static inline PyObject *name##_body(const char *fn, PyObject *const *args)
 
-#define METHOD(name, entry, count, signature)                                                   \
-    static PyObject *name##_body(EstimatorObject *self, const char *fn, PyObject *const *args);  \
-    static PyObject *estimator_##name(EstimatorObject *self, PyObject *const *args,              \
-                                      Py_ssize_t nargs) {                                        \
-        if (check_nargs("Estimator." #name, nargs, count, signature) < 0) return NULL;           \
-        PyObject *result = name##_body(self, "Estimator." #name, args);                          \
-        if (result != NULL) ncalls[entry]++;                                                     \
-        return result;                                                                           \
-    }                                                                                            \
-    static PyObject *name##_body(EstimatorObject *self, const char *fn, PyObject *const *args)
+#define METHOD(name, entry, count, signature)                                                      \
+    static inline Py_ALWAYS_INLINE PyObject *name##_body(EstimatorObject *self, const char *fn,    \
+                                                         PyObject *const *args);                   \
+    static PyObject *estimator_##name(EstimatorObject *self, PyObject *const *args,                \
+                                      Py_ssize_t nargs) {                                          \
+        if (check_nargs("Estimator." #name, nargs, count, signature) < 0) return NULL;             \
+        PyObject *result = name##_body(self, "Estimator." #name, args);                            \
+        if (result != NULL) ncalls[entry]++;                                                       \
+        return result;                                                                             \
+    }                                                                                              \
+    static inline PyObject *name##_body(EstimatorObject *self, const char *fn,                     \
+                                        PyObject *const *args)
 
+#ifndef Py_ALWAYS_INLINE /* Python < 3.11 */
+#define Py_ALWAYS_INLINE
+#endif
 #define FASTCALL(f) (PyCFunction)(void (*)(void))(f), METH_FASTCALL
 #define SIZE_MEMBER(type, name, doc) {#name, T_PYSSIZET, offsetof(type, name), READONLY, doc}
 
@@ -266,8 +272,7 @@ static void release(Py_buffer *views, Py_ssize_t count) {
     for (Py_ssize_t k = 0; k < count; k++) PyBuffer_Release(&views[k]);
 }
 
-/* Acquire `count` arrays of shape (n,) (n < 0: the first one's length, any); bit k of
- * `writable` marks argument k as an output. */
+/* Acquire `count` arrays of shape (n,); bit k of `writable` marks argument k as an output. */
 static int get_vectors(const char *fn, const char *const *names, PyObject *const *objs,
                        int count, Py_ssize_t n, unsigned writable, Py_buffer *views) {
     for (int k = 0; k < count; k++) {
@@ -275,9 +280,19 @@ static int get_vectors(const char *fn, const char *const *names, PyObject *const
             release(views, k);
             return -1;
         }
-        n = views[0].shape[0];
     }
     return 0;
+}
+
+/* get_vectors() with n the length of the first array, any. */
+static int get_sized(const char *fn, const char *const *names, PyObject *const *objs, int count,
+                     unsigned writable, Py_buffer *views) {
+    if (get_array(fn, names[0], objs[0], 1, -1, 0, writable & 1u, &views[0]) < 0) return -1;
+    if (get_vectors(fn, names + 1, objs + 1, count - 1, views[0].shape[0], writable >> 1,
+                    views + 1) == 0)
+        return 0;
+    PyBuffer_Release(&views[0]);
+    return -1;
 }
 
 /* --------------------------------------------------------------------- fuzzy bank */
@@ -523,7 +538,7 @@ ENTRY(sfc_accel, E_SFC_ACCEL, 6, "(bank, out, e, v, v_d, a_d)") {
 ENTRY(pd_accel, E_PD_ACCEL, 7, "(kp, kv, out, e, v, v_d, a_d)") {
     static const char *const names[] = {"kp", "kv", "out", "e", "v", "v_d", "a_d"};
     Py_buffer b[7];
-    if (get_vectors(fn, names, args, 7, -1, 4u, b) < 0) return NULL;
+    if (get_sized(fn, names, args, 7, 4u, b) < 0) return NULL;
     Py_ssize_t n = b[0].shape[0];
     for (int k = 0; k < 2; k++)
         if (first_bad(DATA(b[k]), n, FINITE) >= 0) {
@@ -669,29 +684,44 @@ static int callback(PlantObject *p, PyObject *fn, const char *what, int nrows, c
     return call_into("plant_step", fn, args, (size_t)(2 + nrows), what, ndim, p->n, out);
 }
 
+static int accel(PlantObject *p, int rq, int rv, int rt, double *out) {
+    const int rows[3] = {rq, rv, rt};
+    p->aba_calls++;
+    return callback(p, p->aba, "aba result", 3, rows, 1, out);
+}
+
 /* RK4 of the smooth dynamics under the stage torque PTAU: v_new into VN, dq into PDQ; sets
  * *kept when no joint's velocity changed sign. */
 static int rk4(PlantObject *p, double h, int *kept) {
     Py_ssize_t n = p->n;
     const double *q = ROW(p, RQ), *v = ROW(p, RV), *tau = PRIV(p, PTAU), *fv = PRIV(p, PFV);
-    const double reach[3] = {0.5 * h, 0.5 * h, h}; /* of stages 2, 3, 4 from the start */
-    for (int s = 0; s < 4; s++) {
-        double *qs = ROW(p, 3 * s), *vs = ROW(p, 3 * s + 1), *ts = ROW(p, 3 * s + 2);
-        if (s > 0) { /* from the previous stage's velocity and acceleration */
-            const double *vp = ROW(p, 3 * s - 2), *ap = PRIV(p, PA1 + s - 1);
-            for (Py_ssize_t i = 0; i < n; i++) {
-                qs[i] = q[i] + reach[s - 1] * vp[i];
-                vs[i] = v[i] + reach[s - 1] * ap[i];
-            }
-        }
-        for (Py_ssize_t i = 0; i < n; i++) ts[i] = tau[i] - fv[i] * vs[i];
-        const int rows[3] = {3 * s, 3 * s + 1, 3 * s + 2};
-        p->aba_calls++;
-        if (callback(p, p->aba, "aba result", 3, rows, 1, PRIV(p, PA1 + s)) < 0) return -1;
+    double *a1 = PRIV(p, PA1), *a2 = PRIV(p, PA2), *a3 = PRIV(p, PA3), *a4 = PRIV(p, PA4);
+    double *t1 = ROW(p, RT1);
+    double *q2 = ROW(p, RQ2), *v2 = ROW(p, RV2), *t2 = ROW(p, RT2);
+    double *q3 = ROW(p, RQ3), *v3 = ROW(p, RV3), *t3 = ROW(p, RT3);
+    double *q4 = ROW(p, RQ4), *v4 = ROW(p, RV4), *t4 = ROW(p, RT4);
+    double *vn = ROW(p, RVN), *dq = PRIV(p, PDQ);
+    double half = 0.5 * h, k = h / 6.0;
+    for (Py_ssize_t i = 0; i < n; i++) t1[i] = tau[i] - fv[i] * v[i];
+    if (accel(p, RQ, RV, RT1, a1) < 0) return -1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        q2[i] = q[i] + half * v[i];
+        v2[i] = v[i] + half * a1[i];
+        t2[i] = tau[i] - fv[i] * v2[i];
     }
-    const double *a1 = PRIV(p, PA1), *a2 = PRIV(p, PA2), *a3 = PRIV(p, PA3), *a4 = PRIV(p, PA4);
-    const double *v2 = ROW(p, RV2), *v3 = ROW(p, RV3), *v4 = ROW(p, RV4);
-    double *vn = ROW(p, RVN), *dq = PRIV(p, PDQ), k = h / 6.0;
+    if (accel(p, RQ2, RV2, RT2, a2) < 0) return -1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        q3[i] = q[i] + half * v2[i];
+        v3[i] = v[i] + half * a2[i];
+        t3[i] = tau[i] - fv[i] * v3[i];
+    }
+    if (accel(p, RQ3, RV3, RT3, a3) < 0) return -1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        q4[i] = q[i] + h * v3[i];
+        v4[i] = v[i] + h * a3[i];
+        t4[i] = tau[i] - fv[i] * v4[i];
+    }
+    if (accel(p, RQ4, RV4, RT4, a4) < 0) return -1;
     *kept = 1;
     for (Py_ssize_t i = 0; i < n; i++) {
         vn[i] = v[i] + k * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
@@ -999,7 +1029,7 @@ static int clip_verdict(int state, double t, double lim) {
 ENTRY(clip, E_CLIP, 4, "(out, cmd, x, limit)") {
     static const char *const names[] = {"out", "cmd", "x", "limit"};
     Py_buffer b[4];
-    if (get_vectors(fn, names, args, 4, -1, 3u, b) < 0) return NULL;
+    if (get_sized(fn, names, args, 4, 3u, b) < 0) return NULL;
     Py_ssize_t n = b[0].shape[0];
     double *out = DATA(b[0]), *cmd = DATA(b[1]);
     const double *x = DATA(b[2]), *limit = DATA(b[3]);
