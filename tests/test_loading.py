@@ -108,6 +108,15 @@ def test_lock_joints_at_a_position_changes_gravity():
     assert not np.isclose(bent.gravity(q)[0], straight.gravity(q)[0])
 
 
+def test_lock_joints_read_once_from_an_iterator():
+    """A generator of joint names locks the same joints as a list (it was used up by the
+    mimic-joint check and locked nothing)."""
+    listed = sfc_pin.load_robot(ARM_URDF, lock_joints=["elbow"], geometry=False)
+    generated = sfc_pin.load_robot(ARM_URDF, lock_joints=(j for j in ["elbow"]),
+                                   geometry=False)
+    assert listed.joint_names == generated.joint_names == ("shoulder",)
+
+
 def test_lock_unknown_joint_lists_joints():
     """Locking a joint the robot lacks names the valid joints."""
     with pytest.raises(errors.UnknownNameError,

@@ -124,6 +124,9 @@ def load_robot(source: str | os.PathLike[str], *,
     text = os.fspath(source)
     if lock_joints is None:
         lock_joints = default_locks(text)
+    # read once: an iterator given as lock_joints is used up by its first reading
+    locks: Mapping[str, float] = (dict(lock_joints) if isinstance(lock_joints, Mapping)
+                                  else dict.fromkeys(lock_joints, 0.0))
     floating_root = False
     srdf = None
     if text in BUILTIN_ROBOTS:
@@ -152,11 +155,11 @@ def load_robot(source: str | os.PathLike[str], *,
     check_model(path, model, warn_inertia=name is None)
     visual, collision = _geometry(path, model, xml, package_dirs, geometry)
     reference = _reference_posture(model, srdf)
-    lock_joints = _lock_mimics(robot_name, {j: f for j, f in mimics.items()
-                                            if j in model.names}, lock_joints)
+    locks = _lock_mimics(robot_name, {j: f for j, f in mimics.items() if j in model.names},
+                         locks)
     full_names = list(model.names)[1:]
     model, visual, collision, reference = _reduced(robot_name, model, visual, collision,
-                                                   lock_joints, fixed_base, reference)
+                                                   locks, fixed_base, reference)
     joints = _joint_infos(model)
     stribeck = Robot.stribeck_velocity
     sidecar = sidecar_path(path)
@@ -223,15 +226,13 @@ def _first_line(exc: Exception) -> str:
     return lines[0] if lines else type(exc).__name__
 
 
-def _lock_mimics(name: str, mimics: Mapping[str, str],
-                 lock_joints: Iterable[str] | Mapping[str, float]
-                 ) -> Iterable[str] | Mapping[str, float]:
-    """``lock_joints`` and every free mimic joint at zero, with a warning (mimics not modelled)."""
-    locked = dict(lock_joints) if isinstance(lock_joints, Mapping) else dict.fromkeys(
-        lock_joints, 0.0)
+def _lock_mimics(name: str, mimics: Mapping[str, str], locked: Mapping[str, float]
+                 ) -> Mapping[str, float]:
+    """``locked`` (joint: position [rad or m]) and every free mimic joint at zero, with a
+    warning (mimics not modelled)."""
     free = [j for j in mimics if j not in locked]
     if not free:
-        return lock_joints
+        return locked
     pairs = ", ".join(f"{j} (follows {mimics[j]})" for j in free)
     warnings.warn(f"robot {name!r}: mimic joint(s) {pairs} locked at 0: mimic coupling is not "
                   "modelled", MimicJointWarning, stacklevel=3)
@@ -353,14 +354,13 @@ def _resolve_mesh(filename: str, base: Path, package_dirs: list[str]) -> str | N
 
 
 def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
-             collision: pin.GeometryModel, lock_joints: Iterable[str] | Mapping[str, float],
+             collision: pin.GeometryModel, locked: Mapping[str, float],
              fixed_base: bool, reference: np.ndarray | None = None
              ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, np.ndarray | None]:
-    """Lock the requested joints (and a floating root when ``fixed_base``): the reduced model
-    and geometry, and the full model's reference configuration restricted to it."""
+    """Lock the requested joints (joint: position [rad or m]; and a floating root when
+    ``fixed_base``): the reduced model and geometry, and the full model's reference
+    configuration restricted to it."""
     names = list(model.names)[1:]
-    locked = dict(lock_joints) if isinstance(lock_joints, Mapping) else dict.fromkeys(
-        lock_joints, 0.0)
     for joint in locked:
         if joint not in names:
             raise UnknownNameError(f"joint {joint!r} not found (lock_joints); joints are: "
