@@ -28,6 +28,7 @@ from sfc_pin.identify.regressor import layout_of, nominal_parameters, regressor
 from sfc_pin.identify.truth import truth_urdf
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.loading import load_robot
+from sfc_pin.simulation.imperfections import Imperfections
 
 from .conftest import sfc_pin_cli
 
@@ -87,6 +88,19 @@ def test_noise_free_data_recover_the_base_parameters(arm, truth, exact_result):
     assert exact_result.base_error().max() < 1e-6
     assert exact_result.validation.rms_torque.max() < 1e-6
     assert exact_result.validation.nominal_rms_torque.min() > 0.1  # the URDF is off
+
+
+def test_the_truth_reported_carries_the_scaled_friction(arm, truth):
+    """Data taken with the truth's friction doubled: the parameters reported as the truth
+    carry the doubled friction (those the data were taken with), so exact data give them
+    back (the URDF's own friction was reported when no friction was added)."""
+    doubled = Measurement(exact=True, imperfections=Imperfections(friction_scale=2.0))
+    result = sfc_pin.identify(arm, truth=truth[0], measurement=doubled, **QUICK)
+    nv = arm.nv
+    friction = slice(10 * nv, 12 * nv)  # viscous [N m s/rad], then Coulomb [N m]
+    assert np.abs(truth[1][friction]).min() > 0
+    assert np.allclose(result.truth[friction], 2.0 * truth[1][friction], rtol=1e-12)
+    assert result.base_error().max() < 1e-6
 
 
 def test_identified_links_are_physically_consistent(exact_result):

@@ -21,7 +21,6 @@ from sfc_pin.identify.processing import ProcessingSettings, process
 from sfc_pin.identify.recording import read_log
 from sfc_pin.identify.regressor import ParameterLayout, layout_of, nominal_parameters, regressor
 from sfc_pin.identify.validation import Validation, validate
-from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.simulator import Progress
 
@@ -194,8 +193,6 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
         robot=nominal_robot, layout=layout, base=base, fit=fit, consistent=consistent,
         nominal=nominal, excitation=excitation, held_out=held_out, validation=validation,
         duration=float(fitted.t[-1] - fitted.t[0]), samples=int(samples.t.size),
-        truth=None if truth_robot is None else nominal_parameters(truth_robot)
-        if meas.imperfections.extra_friction == (0.0, 0.0)
-        else nominal_parameters(truth_robot, meas.imperfections.friction(
-            truth_robot, Friction.of(truth_robot))),
+        truth=None if truth_robot is None else nominal_parameters(
+            truth_robot, meas.imperfections.friction(truth_robot)),
         seconds=seconds)
