@@ -81,6 +81,8 @@ def test_tiny_campaign_reads_into_validated_fields(tmp_path):
                                                        r"law, and no controller is ctc"),
     ({"robots": {"ur5": {"imperfections": {"drop_rate": 1.0}}}},
      r"robots.ur5.imperfections.drop_rate: "),
+    ({"robots": {"ur5": {"kv": [10.0] * 6}}, "controllers": ["sfc"]},
+     r"robots.ur5.kp, robots.ur5.kv: the gains of the ctc law, and no controller is ctc"),
 ])
 def test_bad_fields_are_refused_naming_the_key(tmp_path, change, match):
     """Each malformed field raises CampaignError whose message names it."""

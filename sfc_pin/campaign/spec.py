@@ -355,9 +355,7 @@ def _robots(value: Any, folder: Path, run: dict[str, Any],
     else:
         raise _error("robots", f"expected a list of names or a table [robots.NAME], got "
                      f"{value!r}", value)
-    if ("kp" in run or "kv" in run) and "ctc" not in controllers:
-        raise CampaignError("run.kp, run.kv: the gains of the ctc law, and no controller is "
-                            "ctc", field="run.kp", value=run.get("kp"))
+    _check_gains(run, "run", controllers)
     first = next(iter(tables))
     for controller in controllers:  # the [run] table's own errors, named run.FIELD
         _run_spec(_for(run, first, {}, controller), "run")
@@ -377,6 +375,7 @@ def _robots(value: Any, folder: Path, run: dict[str, Any],
                  "fixed_base": options.get("fixed_base", False)}
         own = _run_table({k: v for k, v in options.items() if k not in _ROBOT_KEYS},
                          folder, where)
+        _check_gains(own, where, controllers)
         merged = {**run, **own}
         if isinstance(run.get("imperfections"), dict) and \
                 isinstance(own.get("imperfections"), dict):
@@ -389,6 +388,14 @@ def _robots(value: Any, folder: Path, run: dict[str, Any],
             data.update(kp=list(ctc.kp), kv=list(ctc.kv))
         entries.append(RobotEntry(name, data))
     return tuple(entries)
+
+
+def _check_gains(table: Mapping[str, Any], where: str, controllers: tuple[str, ...]) -> None:
+    """Refuse ``kp`` or ``kv`` in ``table`` (``[run]`` or a robot's) when no controller is
+    ``ctc``, the one law that reads them."""
+    if ("kp" in table or "kv" in table) and "ctc" not in controllers:
+        raise CampaignError(f"{where}.kp, {where}.kv: the gains of the ctc law, and no "
+                            "controller is ctc", field=f"{where}.kp", value=table.get("kp"))
 
 
 def _for(run: Mapping[str, Any], name: str, robot: Mapping[str, Any],
