@@ -273,8 +273,9 @@ static void release(Py_buffer *views, Py_ssize_t count) {
 }
 
 /* Acquire `count` arrays of shape (n,); bit k of `writable` marks argument k as an output. */
-static int get_vectors(const char *fn, const char *const *names, PyObject *const *objs,
-                       int count, Py_ssize_t n, unsigned writable, Py_buffer *views) {
+static inline Py_ALWAYS_INLINE int get_vectors(const char *fn, const char *const *names,
+                                               PyObject *const *objs, int count, Py_ssize_t n,
+                                               unsigned writable, Py_buffer *views) {
     for (int k = 0; k < count; k++) {
         if (get_array(fn, names[k], objs[k], 1, n, 0, (writable >> k) & 1u, &views[k]) < 0) {
             release(views, k);
