@@ -19,7 +19,7 @@ import numpy as np
 
 from sfc_pin.errors import SettingsError
 
-__all__ = ["describe", "integer", "is_number", "number", "numbers"]
+__all__ = ["describe", "flag", "integer", "is_number", "number", "numbers"]
 
 
 def is_number(x: Any) -> bool:
@@ -74,6 +74,15 @@ def numbers(name: str, values: Any, *, low: float | None = None, above: bool = F
         raise error(f"{name}: expected {what}, got {values!r}", field=field or name,
                     value=values)
     return tuple(float(x) for x in items)
+
+
+def flag(name: str, value: Any, *, numpy: bool = False) -> bool:
+    """``value`` as a bool: ``True`` or ``False`` (or a NumPy bool, with ``numpy``), never a
+    number or a string."""
+    if not isinstance(value, (bool, np.bool_) if numpy else bool):
+        raise SettingsError(f"{name}: expected true or false, got {value!r}", field=name,
+                            value=value)
+    return bool(value)
 
 
 def integer(name: str, value: Any, *, low: int | None = None,

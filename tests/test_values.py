@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sfc_pin.errors import CampaignError, SettingsError
-from sfc_pin.values import describe, integer, is_number, number, numbers
+from sfc_pin.values import describe, flag, integer, is_number, number, numbers
 
 
 def test_numbers_are_real_and_not_booleans():
@@ -68,6 +68,31 @@ def test_integer_refuses_floats_and_booleans():
             integer("runs", x, low=1)
     with pytest.raises(SettingsError, match=r"^n: expected an integer, got 1.5$"):
         integer("n", 1.5)
+
+
+def test_flag_is_true_or_false_and_a_numpy_bool_only_where_asked():
+    assert flag("saturate", True) is True and flag("saturate", False) is False
+    assert flag("estimate_com", np.bool_(True), numpy=True) is True
+    for x in (1, 0, "yes", None, np.bool_(False)):
+        with pytest.raises(SettingsError, match=r"^saturate: expected true or false, got ") \
+                as info:
+            flag("saturate", x)
+        assert info.value.field == "saturate" and info.value.value is x
+
+
+def test_a_laws_flags_are_refused_as_a_runs(arm):
+    """An adaptive law's estimate flags are refused with the words RunSpec uses for them."""
+    from sfc_pin.control.adaptive import AdaptiveSFCController
+    from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+    from sfc_pin.runs.spec import RobotSpec, RunSpec
+
+    bank = SectorialFuzzyBank.paper(names=arm.joint_names)
+    with pytest.raises(SettingsError) as from_law:
+        AdaptiveSFCController(arm, bank, estimate_com="yes")
+    with pytest.raises(SettingsError) as from_spec:
+        RunSpec(robot=RobotSpec("cicese_arm2"), controller="sfc-adaptive", estimate_com="yes")
+    assert str(from_law.value) == str(from_spec.value)
+    assert str(from_law.value) == "estimate_com: expected true or false, got 'yes'"
 
 
 def test_a_laws_gains_are_checked_as_a_runs(arm):

@@ -25,7 +25,7 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.model.mismatch import tip_frame
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import default_start
-from sfc_pin.values import number
+from sfc_pin.values import flag, number
 
 __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTION_BOUND_SHARE",
            "FRICTION_BOUND_UNLIMITED", "FRICTION_RATE_SHARE", "FRICTION_SIGN_SIGMAS",
@@ -305,11 +305,8 @@ class ParameterEstimator:
         if noise is not None and not isinstance(noise, SensorNoise):
             raise SettingsError(f"noise: expected a SensorNoise or None, got {noise!r}",
                                 field="noise", value=noise)
-        for name, flag in (("estimate_friction", estimate_friction),
-                           ("estimate_com", estimate_com)):
-            if not isinstance(flag, (bool, np.bool_)):
-                raise SettingsError(f"{name}: expected True or False, got {flag!r}",
-                                    field=name, value=flag)
+        flag("estimate_friction", estimate_friction, numpy=True)
+        flag("estimate_com", estimate_com, numpy=True)
         #: The sensor noise the defaults were sized for (None: exact measurements).
         self.noise = noise
         factor = noise_gain_factor(noise, self.lam, *noise_gain)

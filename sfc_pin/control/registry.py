@@ -31,6 +31,7 @@ from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
+from sfc_pin.values import flag
 
 __all__ = ["ESTIMATING_LAWS", "LAWS", "LAW_LABELS", "LawName", "LawOptions", "check_estimates",
            "check_gains", "controller_names", "make_controller"]
@@ -58,11 +59,8 @@ if tuple(LAWS) != get_args(LawName):
 def check_estimates(name: str, estimate_friction: object, estimate_com: object) -> None:
     """SettingsError unless both flags are True or False and ``estimate_com`` is asked only of
     a law that estimates (:data:`ESTIMATING_LAWS`); the field names the offending flag."""
-    for field, flag in (("estimate_friction", estimate_friction),
-                        ("estimate_com", estimate_com)):
-        if not isinstance(flag, bool):
-            raise SettingsError(f"{field}: expected true or false, got {flag!r}", field=field,
-                                value=flag)
+    flag("estimate_friction", estimate_friction)
+    flag("estimate_com", estimate_com)
     if estimate_com and name not in ESTIMATING_LAWS:
         raise SettingsError(f"estimate_com: {name} estimates nothing; the payload's centre of "
                             f"mass is estimated by {' and '.join(sorted(ESTIMATING_LAWS))}",

@@ -15,7 +15,7 @@ from sfc_pin.simulation.budget import check_steps
 from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.plants import PlantName, plant_names
 from sfc_pin.simulation.simulator import SimulationSettings
-from sfc_pin.values import integer, number, numbers
+from sfc_pin.values import flag, integer, number, numbers
 
 __all__ = ["BANK_WORDS", "DEFAULT_TOLERANCE", "DEFAULT_TOLERANCE_M", "TRAJECTORY_KINDS",
            "TRAJECTORY_WORDS", "BankWord", "RobotSpec", "RunSpec", "TrajectoryKind",
@@ -62,8 +62,7 @@ class RobotSpec:
             if isinstance(self.lock, str) or not all(isinstance(j, str) for j in self.lock):
                 raise _fail("lock", "expected a list of joint names", self.lock)
             object.__setattr__(self, "lock", tuple(self.lock))
-        if not isinstance(self.fixed_base, bool):
-            raise _fail("fixed_base", "expected true or false", self.fixed_base)
+        flag("fixed_base", self.fixed_base)
 
 
 @dataclass(frozen=True)
@@ -171,8 +170,7 @@ class RunSpec:
             raise _fail("frame", "expected a frame name", self.frame)
         for name in ("allow_unstable", "friction", "compensate_friction", "limits",
                      "saturate", "estimate_friction", "estimate_com"):
-            if not isinstance(getattr(self, name), bool):
-                raise _fail(name, "expected true or false", getattr(self, name))
+            flag(name, getattr(self, name))
         check_estimates(self.controller, self.estimate_friction, self.estimate_com)
         for name in ("kp", "kv"):
             object.__setattr__(self, name, numbers(name, getattr(self, name), low=0, above=True))
