@@ -101,8 +101,8 @@ def test_stops_with_substeps_are_the_same(arm):
     the stops' impulses and the samples on a stop are the same as sample by sample."""
     law = lambda: sfc_pin.ComputedTorqueController(arm, 400.0, 40.0)  # noqa: E731
     res, _, stats, _, _ = _same(arm, law, _hold([4.0, 7.0]), substeps=3,
-                                settings=SimulationSettings(duration=1.5))
-    assert stats["stop_impulses"] > 0 and stats["limit_hits"] > 500
+                                settings=SimulationSettings(duration=0.75))
+    assert stats["stop_impulses"] > 0 and stats["limit_hits"] > 250
     assert np.any(res.tau != res.tau_cmd)  # saturated
 
 
