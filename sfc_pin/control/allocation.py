@@ -62,8 +62,9 @@ class Allocation:
             unlimited joints' y2 fixed) [rad/s^2] or [m/s^2]; inf for a joint whose y2 enters
             no limited row, nan on the limited joints when not feasible (read-only).
         notes: What the allocation assumed or found, one sentence each, joints by index.
-        fair_share: Stage 1's value, the smallest ``y2_j / yhat_j`` over the limited joints
-            with finite, positive headroom; nan when there is none or when not feasible.
+        fair_share: The smallest ``y2_j / yhat_j`` of the allocation over the limited joints
+            with finite, positive headroom (stage 1's value within the solver's tolerance);
+            nan when there is none or when not feasible.
         demand_met: Whether every demanded y2 is met (True when no demand was given).
         infeasible_rows: ``(sample, joint)`` pairs whose slack is negative at ``y2 = 0``.
     """
