@@ -419,9 +419,12 @@ def test_live_view_shows_robot_paths_caption_and_a_running_clock(browser, tmp_pa
         player.start()
         try:
             first = browser.wait_for(hud_text("clock"), 20.0)
-            time.sleep(1.0)
-            moving = json.loads(browser.evaluate(robot_pose_and_clock()))
-            later = moving["clock"]
+            # The poses and clocks the browser holds while the motion plays, read until one
+            # is at least 1 s before the end (a loaded browser may work through the frames in
+            # a burst after the scene, so one read a fixed time later can be the last frame).
+            samples = [json.loads(browser.evaluate(robot_pose_and_clock()))]
+            while player.is_alive() and not any(_before(x["clock"], 4.0) for x in samples):
+                samples.append(json.loads(browser.evaluate(robot_pose_and_clock())))
             mid = browser.screenshot(tmp_path / "live-mid.png")
         finally:
             player.join(60.0)
@@ -434,8 +437,8 @@ def test_live_view_shows_robot_paths_caption_and_a_running_clock(browser, tmp_pa
         legend = browser.evaluate(hud_text("legend"))
     assert server.proc.poll() is not None and process_gone(pid)
     clock = re.compile(r"t = (\d+\.\d\d) s")
-    assert first and clock.fullmatch(first) and clock.fullmatch(later)
-    assert 0.0 <= float(clock.fullmatch(first).group(1)) < float(clock.fullmatch(later).group(1))
+    assert first and clock.fullmatch(first)
+    assert 0.0 <= float(clock.fullmatch(first).group(1)) < 5.0
     assert end_clock, "the clock did not stop at the motion's end"
     assert caption == "cicese_arm2 · sectorial fuzzy · payload 0.5 kg"
     assert legend.split("\n") == ["desired tip path (tool)", "actual tip path (tool)",
@@ -445,8 +448,16 @@ def test_live_view_shows_robot_paths_caption_and_a_running_clock(browser, tmp_pa
             assert colour_mask(shot, colour).sum() > least, f"no {colour} in the live view"
         top = shot[: HEIGHT // 8, WIDTH // 3: 2 * WIDTH // 3]
         assert (top.max(axis=2) < 90).sum() > 200, "no caption text at the top of the view"
-    # The pose the browser holds while the clock runs differs from the last one (read from its
-    # scene, not from a screenshot, which under load may be taken after the motion's end).
+    # The pose the browser holds at least 1 s before the end differs from the last one (read
+    # from its scene, not from a screenshot, which under load may be taken after the end).
+    moving = next((x for x in samples if _before(x["clock"], 4.0)), None)
+    assert moving is not None, f"no frame before 4 s was seen: {[x['clock'] for x in samples]}"
     assert len(moving["matrices"]) == len(ended["matrices"]) > 1
     assert np.abs(np.subtract(moving["matrices"], ended["matrices"])).max() > 1e-3, \
         "the robot did not move"
+
+
+def _before(text: str | None, seconds: float) -> bool:
+    """Whether the live view's clock ``text`` ("t = 1.23 s") reads at most ``seconds``."""
+    found = re.fullmatch(r"t = (\d+\.\d\d) s", text or "")
+    return found is not None and float(found.group(1)) <= seconds
