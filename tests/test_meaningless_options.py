@@ -103,16 +103,17 @@ def test_waypoints_before_zero_seconds(tmp_path):
 
 
 def test_campaign_keys_that_change_nothing(disc):
-    """A design payload when every law is bankless, a friction_scale factor and
-    compensate_friction on a robot without friction: one sentence each, warned by the
-    campaign's checks as CampaignWarning; none for the arm, which has friction."""
+    """A design payload when every law is bankless (one sentence per robot given it), a
+    friction_scale factor and compensate_friction on a robot without friction (one sentence
+    each, none for the arm, which has friction), warned by the campaign's checks as
+    CampaignWarning."""
     spec = parse_campaign({"runs": 1, "robots": [disc, str(ARM_URDF)], "controllers": ["ctc"],
                            "run": {"duration": 0.5, "design_payload": 1.0,
                                    "compensate_friction": True},
                            "vary": {"friction_scale": [0.5, 2]}})
     expected = [
-        "design_payload is a no-op: ctc use no fuzzy bank (sfc, sfc-adaptive, ctc-bounded "
-        "and ctc-matched do)",
+        *(f"design_payload is a no-op on {name}: ctc uses no fuzzy bank (sfc, sfc-adaptive, "
+          "ctc-bounded and ctc-matched do)" for name in (disc, str(ARM_URDF))),
         f"vary.friction_scale is a no-op on {disc}: its URDF has no friction; "
         "vary.extra_friction adds friction the model does not know",
         f"compensate_friction is a no-op on {disc}: its URDF has no friction (it adds the "

@@ -158,10 +158,11 @@ def meaningless_keys(spec: CampaignSpec) -> list[str]:
     an encoder, a ``friction_scale`` factor or ``compensate_friction`` on a robot whose URDF
     (or model's) has no friction. Needs the robots prepared (:func:`check_campaign`)."""
     out = []
-    if any(e.run["design_payload"] is not None for e in spec.robots) and \
-            all(c in BANKLESS_LAWS for c in spec.controllers):
-        out.append(f"design_payload is a no-op: {', '.join(spec.controllers)} use no fuzzy "
-                   "bank (sfc, sfc-adaptive, ctc-bounded and ctc-matched do)")
+    if all(c in BANKLESS_LAWS for c in spec.controllers):
+        laws = ", ".join(spec.controllers) + (" uses" if len(spec.controllers) == 1 else " use")
+        out += [f"design_payload is a no-op on {entry.name}: {laws} no fuzzy bank (sfc, "
+                "sfc-adaptive, ctc-bounded and ctc-matched do)"
+                for entry in spec.robots if entry.run["design_payload"] is not None]
     encoder, estimator = spec.factor("encoder"), spec.factor("velocity_estimator")
     if estimator is not None and (encoder is None or all(x is None for x in encoder.levels)):
         out.append("vary.velocity_estimator is a no-op: no sample has an encoder "
