@@ -2,4 +2,7 @@
 reports and benchmarks. The top of the data flow; nothing imports it but ``__main__``.
 """
 
-__all__ = ["arguments", "bench", "cli", "commands", "comparison", "entry", "progress", "report"]
+__all__ = [
+    "arguments", "bench", "bench_mujoco", "cli", "commands", "comparison", "entry", "needs",
+    "progress", "report"
+]

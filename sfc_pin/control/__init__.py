@@ -2,4 +2,7 @@
 design for any robot, and the laws by name. Reads fuzzy and model, never simulation.
 """
 
-__all__ = ["baselines", "design", "laws", "registry"]
+__all__ = [
+    "adaptive", "allocation", "baselines", "design", "friction_compensation", "laws", "noise",
+    "parameter_estimate", "payload_terms", "registry"
+]

@@ -2,6 +2,6 @@
 (docs/models.md)."""
 
 __all__ = [
-    "cartesian", "friction", "friction_file", "loading", "mismatch", "robot", "trajectory",
-    "urdf_checks", "waypoints"
+    "cartesian", "frames", "friction", "friction_file", "loading", "mismatch", "mujoco_model",
+    "robot", "trajectory", "urdf_checks", "waypoints"
 ]

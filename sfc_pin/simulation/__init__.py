@@ -3,6 +3,6 @@ simulator and its result. Reads control and model; nothing here reads app or viz
 """
 
 __all__ = [
-    "crosscheck", "imperfections", "native_plant", "plant", "plants", "result", "sensing",
-    "simulator"
+    "actuation", "budget", "crosscheck", "imperfections", "mujoco_plant", "native_plant",
+    "payload_schedule", "plant", "plants", "recovery", "result", "sensing", "simulator"
 ]
