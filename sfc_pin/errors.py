@@ -13,8 +13,8 @@ from collections.abc import Sequence
 from typing import Any
 
 __all__ = ["CampaignError", "FrameNotFound", "MissingDependencyError", "OutputError",
-           "PartitionError", "RobotError", "RobotFileNotFoundError", "SettingsError", "SfcPinError",
-           "SimulationError", "TrajectoryError", "UnknownNameError", "ViewerError"]
+           "RobotError", "RobotFileNotFoundError", "SettingsError", "SfcPinError",
+           "SimulationError", "UnknownNameError", "ViewerError"]
 
 
 class SfcPinError(Exception):
@@ -30,10 +30,18 @@ class SfcPinError(Exception):
 class SettingsError(SfcPinError, ValueError):
     """A value the package cannot use, wherever it comes from: a setting or parameter
     (simulation settings, gains, bank size, design, friction, plant perturbation, sensor), a
-    run or input larger than the package accepts (the message says how much it would need), a
-    call argument of the wrong shape, type or value (the compiled kernels' included), or a
-    configuration file that cannot be read or has wrong fields (a bank TOML, a friction
-    sidecar, a rerun JSON)."""
+    fuzzy partition or rule table, a desired trajectory (arrays, CSV, waypoints, Cartesian
+    path, excitation), a run or input larger than the package accepts (the message says how
+    much it would need), a call argument of the wrong shape, type or value (the compiled
+    kernels' included), or a configuration file that cannot be read or has wrong fields (a
+    bank TOML, a friction sidecar, a rerun JSON). ``joint``, when given, names the joint the
+    value belongs to and prefixes the message (``joint 'j': ...``)."""
+
+    def __init__(self, message: str = "", *, joint: str | None = None,
+                 field: str | None = None, value: Any = None) -> None:
+        prefix = f"joint {joint!r}: " if joint is not None else ""
+        super().__init__(prefix + message, field=field, value=value)
+        self.joint = joint
 
 
 class RobotError(SfcPinError, ValueError):
@@ -82,21 +90,6 @@ class RobotFileNotFoundError(SfcPinError, FileNotFoundError):
     def __init__(self, path: str, what: str = "file", *, field: str | None = None) -> None:
         super().__init__(f"{what} not found: {path}", field=field, value=path)
         self.path = path
-
-
-class PartitionError(SfcPinError, ValueError):
-    """An invalid fuzzy partition (breakpoints, output singletons) or rule table (not
-    odd-sized, levels beyond the singletons); ``joint`` names the joint it belongs to."""
-
-    def __init__(self, message: str = "", *, joint: str | None = None,
-                 field: str | None = None, value: Any = None) -> None:
-        prefix = f"joint {joint!r}: " if joint is not None else ""
-        super().__init__(prefix + message, field=field, value=value)
-        self.joint = joint
-
-
-class TrajectoryError(SfcPinError, ValueError):
-    """An invalid desired trajectory (non-finite values, time not increasing, ...)."""
 
 
 class SimulationError(SfcPinError, RuntimeError):

@@ -62,8 +62,6 @@ ERRORS = {
     "UnknownNameError": LookupError,
     "FrameNotFound": LookupError,
     "RobotFileNotFoundError": FileNotFoundError,
-    "PartitionError": ValueError,
-    "TrajectoryError": ValueError,
     "SimulationError": RuntimeError,
     "OutputError": OSError,
     "MissingDependencyError": ImportError,
@@ -85,6 +83,9 @@ def test_the_package_has_about_ten_public_errors_each_with_a_builtin():
     than Exception."""
     classes = _error_classes()
     assert sorted(cls.__name__ for cls in classes) == sorted(ERRORS)
+    aliases = [name for name, obj in vars(errors).items() if obj in classes
+               and name != obj.__name__]
+    assert not aliases, aliases
     assert len(classes) <= 15
     public = {n for n in sfc_pin.__all__ if n.endswith("Error")}
     assert public == {"SfcPinError"} and set(ERRORS) == set(errors.__all__)
@@ -133,14 +134,18 @@ def test_every_error_carries_field_and_value_and_prints_its_message(name):
 
 
 def test_errors_keep_their_own_attributes():
-    """The attributes beyond field and value: known names, the joint of a partition, the
-    joints of a singular inertia matrix, where a simulation stopped."""
+    """The attributes beyond field and value: known names, the joint a setting belongs to
+    (a partition's), the joints of a singular inertia matrix, where a simulation stopped."""
     err = errors.UnknownNameError("unknown robot 'x'", field="robot", value="x",
                                   known=("a", "b"))
     assert err.known == ["a", "b"] and isinstance(err, LookupError)
     assert str(err) == "unknown robot 'x'"
-    part = errors.PartitionError("field 'rules': bad", joint="j", field="rules", value=3)
+    part = errors.SettingsError("field 'rules': bad", joint="j", field="rules", value=3)
     assert str(part) == "joint 'j': field 'rules': bad" and part.joint == "j"
+    assert (part.field, part.value, part.args) == ("rules", 3, ("joint 'j': field 'rules': bad",))
+    assert errors.SettingsError("dt: bad").joint is None
+    campaign = errors.CampaignError("bad", joint="j", field="run.kp")
+    assert (str(campaign), campaign.joint, campaign.field) == ("joint 'j': bad", "j", "run.kp")
     robot = errors.RobotError("singular", field="inertia", value=["a", "b"])
     assert robot.joints == ["a", "b"] and errors.RobotError("no URDF").joints == []
     sim = errors.SimulationError("diverged", 1.5, "elbow", result=None)
@@ -155,8 +160,7 @@ def test_errors_subclass_the_matching_builtins():
     assert issubclass(errors.RobotFileNotFoundError, FileNotFoundError)
     assert issubclass(errors.UnknownNameError, LookupError)
     assert not issubclass(errors.UnknownNameError, KeyError)  # KeyError quotes its message
-    for err in (errors.RobotError, errors.PartitionError, errors.TrajectoryError,
-                errors.SettingsError):
+    for err in (errors.RobotError, errors.SettingsError, errors.CampaignError):
         assert issubclass(err, ValueError) and issubclass(err, sfc_pin.SfcPinError)
     assert not issubclass(errors.SettingsError, MemoryError)
     assert issubclass(errors.MissingDependencyError, ImportError)

@@ -7,7 +7,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from sfc_pin.errors import PartitionError
+from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import PAPER_PARTITIONS_DEG, SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition, SectorialFuzzyController
 
@@ -169,7 +169,7 @@ def test_bank_construction_errors(
 ) -> None:
     """Bad banks are refused with messages that say what was expected and received."""
     part = JointPartition((1.0, 2.0), (1.0, 2.0), (1.0, 2.0), name="j")
-    with pytest.raises(PartitionError, match=match):
+    with pytest.raises(SettingsError, match=match):
         build(part)
 
 
@@ -181,7 +181,7 @@ def test_bank_construction_errors(
 def test_bank_rejects_wrong_shapes(e: np.ndarray, de: np.ndarray) -> None:
     """Inputs must both have shape (n,) or (..., n); a (1,) input is not broadcast."""
     bank = SectorialFuzzyBank.paper()
-    with pytest.raises(PartitionError, match=r"expected e and de of the same shape .* n = 2"):
+    with pytest.raises(SettingsError, match=r"expected e and de of the same shape .* n = 2"):
         bank(e, de)
 
 

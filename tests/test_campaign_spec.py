@@ -8,7 +8,7 @@ import pytest
 
 from sfc_pin.campaign.run import check_campaign
 from sfc_pin.campaign.spec import load_campaign, parse_campaign
-from sfc_pin.errors import CampaignError, SettingsError, TrajectoryError, UnknownNameError
+from sfc_pin.errors import CampaignError, SettingsError, UnknownNameError
 from sfc_pin.runs.spec import RunSpec
 from tests.conftest import ROOT
 from tests.test_campaign_support import TINY, campaign, tiny, toml_text, write_campaign
@@ -92,7 +92,7 @@ def test_bad_fields_are_refused_naming_the_key(tmp_path, change, match):
 
 @pytest.mark.parametrize(("change", "error", "match"), [
     ({"robots": ["no_such_robot"]}, UnknownNameError, r"unknown robot 'no_such_robot'"),
-    ({"robots": ["ur5"], "trajectory": "paper"}, TrajectoryError, r"eq. \(9\), is for 2 joints"),
+    ({"robots": ["ur5"], "trajectory": "paper"}, SettingsError, r"eq. \(9\), is for 2 joints"),
     ({"robots": ["ur5"], "bank": "paper"}, SettingsError, r"the paper's bank is for 2 joints"),
 ])
 def test_names_the_registries_do_not_know_are_refused(tmp_path, change, error, match):

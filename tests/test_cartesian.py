@@ -141,14 +141,14 @@ def test_unreachable_point_is_refused(panda, ur5):
     for robot, frame in ((panda, "panda_hand_tcp"), (ur5, "tool0")):
         c, _ = _pose(robot, frame)
         far = c / np.linalg.norm(c) * 1.5
-        with pytest.raises(errors.TrajectoryError,
+        with pytest.raises(errors.SettingsError,
                            match=rf"frame '{frame}' cannot follow its path within the IK "
                                  r"tolerance 1 mm: at t = [\d.]+ s it is 1\.\d+ mm from its "
                                  r"target .* at worst, at t = [\d.]+ s, \d+\.?\d* mm from its "
                                  r"target"
                                  r" .*out of reach"):
             CartesianTrajectory(robot, frame, [0.0, 2.0], [c, far])
-        with pytest.raises(errors.TrajectoryError,
+        with pytest.raises(errors.SettingsError,
                            match=rf"the first pose .* is out of reach of frame '{frame}'"):
             CartesianTrajectory(robot, frame, [0.0, 2.0], [far, c])
 
@@ -160,7 +160,7 @@ def test_too_fast_path_is_refused_and_tolerance_is_an_argument(panda):
     frame = "panda_hand_tcp"
     c, _ = _pose(panda, frame)
     line = [c, c + np.array([0.0, 0.2, 0.0])]
-    with pytest.raises(errors.TrajectoryError, match=r"at its velocity limit"):
+    with pytest.raises(errors.SettingsError, match=r"at its velocity limit"):
         CartesianTrajectory(panda, frame, [0.0, 0.05], line)
     loose = CartesianTrajectory(panda, frame, [0.0, 0.05], line, tolerance=0.5)
     assert 1e-3 < loose.ik_residual.position < 0.2
@@ -202,9 +202,9 @@ def test_frame_errors_against_known_offsets(panda):
     (([0.0, 1.0], np.zeros((2, 3))), {"tolerance": 0.0}, r"tolerance: expected a positive"),
 ])
 def test_bad_inputs_are_refused(panda, args, kwargs, match):
-    """Bad times, positions, quaternions, options and start postures give TrajectoryErrors
+    """Bad times, positions, quaternions, options and start postures give SettingsErrors
     naming the argument, the row and the coordinate."""
-    with pytest.raises(errors.TrajectoryError, match=match):
+    with pytest.raises(errors.SettingsError, match=match):
         CartesianTrajectory(panda, "panda_hand_tcp", *args, **kwargs)
 
 
@@ -258,8 +258,8 @@ def test_from_csv_matches_the_arrays(panda, tmp_path):
      r"line 3: the quaternion \(qw, qx, qy, qz\) has norm 2"),
 ])
 def test_from_csv_validation(panda, tmp_path, text, match):
-    """Each kind of bad Cartesian CSV gives a TrajectoryError naming the line or column."""
-    with pytest.raises(errors.TrajectoryError, match=match):
+    """Each kind of bad Cartesian CSV gives a SettingsError naming the line or column."""
+    with pytest.raises(errors.SettingsError, match=match):
         CartesianTrajectory.from_csv(_write(tmp_path, text), panda, "panda_hand_tcp")
 
 

@@ -9,7 +9,7 @@ import re
 
 import pytest
 
-from sfc_pin.errors import RobotFileNotFoundError, SettingsError, TrajectoryError
+from sfc_pin.errors import RobotFileNotFoundError, SettingsError
 from sfc_pin.files import file_kind, read_input
 
 from .conftest import sfc_pin_cli
@@ -32,8 +32,8 @@ def specials(tmp_path):
 def test_a_regular_file_is_read_whole(specials):
     """A regular file within the limit comes back byte for byte; at exactly the limit too."""
     data = specials["plain"].read_bytes()
-    assert read_input(specials["plain"], what="x", limit=100, error=TrajectoryError) == data
-    assert read_input(specials["plain"], what="x", limit=len(data), error=TrajectoryError) \
+    assert read_input(specials["plain"], what="x", limit=100, error=SettingsError) == data
+    assert read_input(specials["plain"], what="x", limit=len(data), error=SettingsError) \
         == data
 
 
@@ -51,8 +51,8 @@ def test_what_is_not_a_regular_file_is_refused_without_blocking(specials, name, 
 def test_a_device_is_refused_and_not_read():
     """``/dev/zero`` (endless) is refused as a character device before any byte is read."""
     assert file_kind(os.stat("/dev/zero").st_mode) == "a character device"
-    with pytest.raises(TrajectoryError, match=r"/dev/zero is a character device"):
-        read_input("/dev/zero", what="trajectory file", limit=10, error=TrajectoryError)
+    with pytest.raises(SettingsError, match=r"/dev/zero is a character device"):
+        read_input("/dev/zero", what="trajectory file", limit=10, error=SettingsError)
 
 
 def test_a_file_beyond_its_limit_is_refused(tmp_path):
@@ -60,14 +60,14 @@ def test_a_file_beyond_its_limit_is_refused(tmp_path):
     big = tmp_path / "big.csv"
     with big.open("wb") as handle:
         handle.truncate(1 << 30)
-    with pytest.raises(TrajectoryError, match=r"is larger than 1,048,576 bytes"):
-        read_input(big, what="trajectory file", limit=1 << 20, error=TrajectoryError)
+    with pytest.raises(SettingsError, match=r"is larger than 1,048,576 bytes"):
+        read_input(big, what="trajectory file", limit=1 << 20, error=SettingsError)
 
 
 def test_a_missing_file_is_not_found(tmp_path):
     """A path that does not exist is the package's FileNotFoundError, naming what it is."""
     with pytest.raises(RobotFileNotFoundError, match=r"^motion file not found: .*absent$"):
-        read_input(tmp_path / "absent", what="motion file", limit=10, error=TrajectoryError)
+        read_input(tmp_path / "absent", what="motion file", limit=10, error=SettingsError)
 
 
 @pytest.mark.parametrize("option", [["--trajectory"], ["--waypoints"],

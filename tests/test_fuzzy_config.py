@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sfc_pin.errors import PartitionError, RobotFileNotFoundError, SettingsError, UnknownNameError
+from sfc_pin.errors import RobotFileNotFoundError, SettingsError, UnknownNameError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.config import bank_to_toml, load_bank_toml, toml_joint_names
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition
@@ -108,6 +108,11 @@ def test_missing_file(tmp_path: Path) -> None:
         toml_joint_names(path)
 
 
+#: The cases of test_bad_files whose values make no valid partition (the joint's error).
+_PARTITION_CASES = frozenset({"p1>=p2", "zero-rate", "negative-output", "even-table",
+                              "level-beyond-outputs", "float-level", "flat-rules"})
+
+
 @pytest.mark.parametrize(
     ("text", "error", "match"),
     [
@@ -129,39 +134,42 @@ def test_missing_file(tmp_path: Path) -> None:
         ("joints = 3\n", SettingsError, r"'joints' must be a table"),
         ("[joints]\nshoulder = 3\n", SettingsError, r"joint 'shoulder' must be a table"),
         ("[joints.shoulder]\nerror = [2, 1]\nerror_rate = [1, 2]\noutput = [1, 2]\n",
-         PartitionError, r"^joint 'shoulder': field 'error': expected 0 < p1 < p2 .* received "
+         SettingsError, r"^joint 'shoulder': field 'error': expected 0 < p1 < p2 .* received "
                          r"\(2\.0, 1\.0\) \(in .*bank.toml\)$"),
         ("[joints.shoulder]\nerror = [1, 2]\nerror_rate = [0, 2]\noutput = [1, 2]\n",
-         PartitionError, r"joint 'shoulder': field 'error_rate': .*positive"),
+         SettingsError, r"joint 'shoulder': field 'error_rate': .*positive"),
         ("[joints.shoulder]\nerror = [1, 2]\nerror_rate = [1, 2]\noutput = [-1, 2]\n",
-         PartitionError, r"joint 'shoulder': field 'output': expected 0 < y1 < y2"),
+         SettingsError, r"joint 'shoulder': field 'output': expected 0 < y1 < y2"),
         ("[joints.shoulder]\nerror = [1, 2]\nerror_rate = [1, 2]\noutput = [1, 2]\n"
          "rules = [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]]\n",
-         PartitionError, r"joint 'shoulder': field 'rules': expected an odd number of rows"),
+         SettingsError, r"joint 'shoulder': field 'rules': expected an odd number of rows"),
         ("[joints.shoulder]\nerror = [1, 2]\nerror_rate = [1, 2]\noutput = [1, 2]\n"
          "rules = [[0, 0, 3, 0, 0], [0, 0, 0, 0, 0], [0, 0, 0, 0, 0], [0, 0, 0, 0, 0], "
          "[0, 0, 0, 0, 0]]\n",
-         PartitionError, r"joint 'shoulder': field 'rules': row 0, column 2: expected a level "
+         SettingsError, r"joint 'shoulder': field 'rules': row 0, column 2: expected a level "
                          r"in \[-2, 2\]"),
         ("[joints.shoulder]\nerror = [1, 2]\nerror_rate = [1, 2]\noutput = [1, 2]\n"
          "rules = [[0, 0, 1.5, 0, 0]]\n",
-         PartitionError, r"joint 'shoulder': field 'rules': expected integer levels, received "
+         SettingsError, r"joint 'shoulder': field 'rules': expected integer levels, received "
                          r"1\.5"),
         ("[joints.shoulder]\nerror = [1, 2]\nerror_rate = [1, 2]\noutput = [1, 2]\n"
          "rules = [1, 2]\n",
-         PartitionError, r"field 'rules': expected a list of rows"),
+         SettingsError, r"joint 'shoulder': field 'rules': expected a list of rows"),
     ],
     ids=["syntax", "unknown-key", "missing-field", "non-number", "not-a-list", "bool",
          "top-level-key", "joints-not-table", "joint-not-table", "p1>=p2", "zero-rate",
          "negative-output", "even-table", "level-beyond-outputs", "float-level", "flat-rules"],
 )
-def test_bad_files(tmp_path: Path, text: str, error: type, match: str) -> None:
-    """Each kind of bad file gives its own one-line error naming the joint and the field."""
+def test_bad_files(request: pytest.FixtureRequest, tmp_path: Path, text: str, error: type,
+                   match: str) -> None:
+    """Each kind of bad file gives its own one-line error naming the joint and the field;
+    an error of a partition's values carries its joint (``joint``, the message's prefix)."""
     with pytest.raises(error, match=match) as info:
         load_bank_toml(_write(tmp_path, text), ["shoulder"])
     assert "\n" not in str(info.value)
-    if isinstance(info.value, PartitionError):
-        assert info.value.joint == "shoulder"
+    partition = request.node.callspec.id in _PARTITION_CASES
+    assert getattr(info.value, "joint", None) == ("shoulder" if partition else None)
+    assert str(info.value).startswith("joint 'shoulder': ") == partition
 
 
 def test_loaded_bank_evaluates(tmp_path: Path) -> None:

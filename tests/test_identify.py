@@ -162,7 +162,7 @@ def test_excitation_stays_inside_every_limit_over_its_whole_span(arm):
 def test_an_excitation_beyond_a_limit_is_refused(arm):
     """check_excitation names a series that leaves the velocity limit."""
     fast = FourierExcitation(2.0, np.zeros(2), [[50.0, -50.0], [0.0, 0.0]], np.zeros((2, 2)))
-    with pytest.raises(sfc_pin.errors.TrajectoryError, match="shoulder"):
+    with pytest.raises(sfc_pin.errors.SettingsError, match="shoulder"):
         check_excitation(fast, arm, ExcitationLimits(), nominal_parameters(arm))
 
 

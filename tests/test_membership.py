@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sfc_pin.errors import PartitionError
+from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.membership import NodeStack, cell, memberships, symmetric_nodes
 
 NODES = symmetric_nodes((0.5, 2.0))
@@ -42,7 +42,7 @@ def test_symmetric_nodes_layout() -> None:
 )
 def test_symmetric_nodes_rejects_bad_breakpoints(breakpoints: object, match: str) -> None:
     """Breakpoints must be finite, positive and strictly increasing."""
-    with pytest.raises(PartitionError, match=match):
+    with pytest.raises(SettingsError, match=match):
         symmetric_nodes(breakpoints)  # type: ignore[arg-type]
 
 
@@ -121,13 +121,13 @@ def test_node_stack_rows_of_different_sizes() -> None:
 
 def test_node_stack_rejects_bad_rows() -> None:
     """Every row must hold finite, strictly increasing nodes."""
-    with pytest.raises(PartitionError, match=r"finite, strictly increasing"):
+    with pytest.raises(SettingsError, match=r"finite, strictly increasing"):
         NodeStack([NODES, [0.0, np.inf]])
-    with pytest.raises(PartitionError, match=r"at least one input"):
+    with pytest.raises(SettingsError, match=r"at least one input"):
         NodeStack([])
 
 
 def test_bad_nodes_rejected() -> None:
     """Nodes that are not strictly increasing are refused with the values received."""
-    with pytest.raises(PartitionError, match=r"strictly increasing values, received \[0\.0, 0\.0"):
+    with pytest.raises(SettingsError, match=r"strictly increasing values, received \[0\.0, 0\.0"):
         memberships(0.0, [0.0, 0.0, 1.0])

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from sfc_pin.errors import PartitionError
+from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition, SectorialFuzzyController
 from sfc_pin.fuzzy.simpful_reference import simpful_phi, simpful_system
 
@@ -80,33 +80,33 @@ def test_table_values_follow_levels() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "error", "match"),
     [
-        ({"error": (3.0, 1.0)}, PartitionError,
+        ({"error": (3.0, 1.0)}, SettingsError,
          r"joint 'j': field 'error': expected 0 < p1 < p2 < .*received \(3\.0, 1\.0\)"),
-        ({"error": (0.0, 1.0)}, PartitionError, r"joint 'j': field 'error': .*positive"),
-        ({"error_rate": (1.0, 1.0)}, PartitionError, r"field 'error_rate': expected 0 < p1"),
-        ({"error_rate": (1.0, float("nan"))}, PartitionError,
+        ({"error": (0.0, 1.0)}, SettingsError, r"joint 'j': field 'error': .*positive"),
+        ({"error_rate": (1.0, 1.0)}, SettingsError, r"field 'error_rate': expected 0 < p1"),
+        ({"error_rate": (1.0, float("nan"))}, SettingsError,
          r"field 'error_rate': expected finite values"),
-        ({"output": (40.0, 10.0)}, PartitionError,
+        ({"output": (40.0, 10.0)}, SettingsError,
          r"joint 'j': field 'output': expected 0 < y1 < y2 < .*received \(40\.0, 10\.0\)"),
-        ({"output": (-1.0, 10.0)}, PartitionError, r"field 'output'"),
-        ({"rules": TABLE_1[:4]}, PartitionError,
+        ({"output": (-1.0, 10.0)}, SettingsError, r"field 'output'"),
+        ({"rules": TABLE_1[:4]}, SettingsError,
          r"joint 'j': field 'rules': expected an odd number of rows, received 4"),
-        ({"rules": tuple(row[:4] for row in TABLE_1)}, PartitionError,
+        ({"rules": tuple(row[:4] for row in TABLE_1)}, SettingsError,
          r"expected an odd number of columns, received 4"),
-        ({"rules": (*TABLE_1[:4], (0, 0, 0))}, PartitionError,
+        ({"rules": (*TABLE_1[:4], (0, 0, 0))}, SettingsError,
          r"expected a rectangular table, received rows of lengths \[3, 5\]"),
-        ({"rules": TABLE_1[:3]}, PartitionError,
+        ({"rules": TABLE_1[:3]}, SettingsError,
          r"expected 5 rows \(2 \* len\(error\) \+ 1\), received 3"),
-        ({"rules": tuple(row[1:4] for row in TABLE_1)}, PartitionError,
+        ({"rules": tuple(row[1:4] for row in TABLE_1)}, SettingsError,
          r"expected 5 columns \(2 \* len\(error_rate\) \+ 1\), received 3"),
-        ({"rules": ((0, 0, 0, 0, 3), *TABLE_1[1:])}, PartitionError,
+        ({"rules": ((0, 0, 0, 0, 3), *TABLE_1[1:])}, SettingsError,
          r"row 0, column 4: expected a level in \[-2, 2\] \(len\(output\) = 2\), received 3"),
-        ({"rules": ((0, 0, 0.5, 0, 0), *TABLE_1[1:])}, PartitionError,
+        ({"rules": ((0, 0, 0.5, 0, 0), *TABLE_1[1:])}, SettingsError,
          r"row 0, column 2: expected an integer level, received 0\.5"),
-        ({"rules": ((True, 0, 0, 0, 0), *TABLE_1[1:])}, PartitionError,
+        ({"rules": ((True, 0, 0, 0, 0), *TABLE_1[1:])}, SettingsError,
          r"expected an integer level, received True"),
-        ({"rules": "table"}, PartitionError, r"expected a table"),
-        ({"name": 3}, PartitionError, r"field 'name': expected a string, received 3"),
+        ({"rules": "table"}, SettingsError, r"expected a table"),
+        ({"name": 3}, SettingsError, r"field 'name': expected a string, received 3"),
     ],
 )
 def test_partition_validation_messages(kwargs: dict[str, Any], error: type, match: str) -> None:
@@ -118,7 +118,7 @@ def test_partition_validation_messages(kwargs: dict[str, Any], error: type, matc
     base.update(kwargs)
     with pytest.raises(error, match=match) as info:
         JointPartition(**base)
-    assert isinstance(info.value, PartitionError)
+    assert isinstance(info.value, SettingsError)
     if "name" not in kwargs:
         assert info.value.joint == "j"
         assert info.value.field == next(iter(kwargs))

@@ -93,8 +93,8 @@ def test_csv_trajectory_interpolates_and_differentiates(arm, tmp_path):
      "line 3, column 'shoulder': expected a number, got 'zero'"),
 ])
 def test_csv_validation(arm, tmp_path, text, match):
-    """Each kind of bad CSV gives a TrajectoryError that says where and what."""
-    with pytest.raises(errors.TrajectoryError, match=match):
+    """Each kind of bad CSV gives a SettingsError that says where and what."""
+    with pytest.raises(errors.SettingsError, match=match):
         CsvTrajectory(_write(tmp_path, text), arm)
 
 
@@ -122,9 +122,9 @@ def test_csv_with_byte_order_mark_accepted(arm, tmp_path):
 
 
 def test_csv_with_a_byte_that_is_not_utf8(arm, tmp_path):
-    """A byte that is not UTF-8 is a TrajectoryError naming its line, not a decode error."""
+    """A byte that is not UTF-8 is a SettingsError naming its line, not a decode error."""
     path = _csv(tmp_path, b"t,shoulder,elbow\n0,0.1,0.2\n1,0.3\xff,0.4\n")
-    with pytest.raises(errors.TrajectoryError, match=r"line 3: byte 0xff is not UTF-8"):
+    with pytest.raises(errors.SettingsError, match=r"line 3: byte 0xff is not UTF-8"):
         CsvTrajectory(path, arm)
 
 
@@ -135,7 +135,7 @@ def test_csv_rows_too_close_in_time(arm, tmp_path):
     path = _csv(tmp_path, b"t,shoulder,elbow\n0,0,0\n1e-300,0.1,0.1\n1,0.2,0.2\n")
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no overflow warning on the way
-        with pytest.raises(errors.TrajectoryError,
+        with pytest.raises(errors.SettingsError,
                            match=r"line 3: t = 1e-300 s .* at least 1e-06 s apart"):
             CsvTrajectory(path, arm)
 
@@ -143,7 +143,7 @@ def test_csv_rows_too_close_in_time(arm, tmp_path):
 def test_csv_time_beyond_range(arm, tmp_path):
     """Times far beyond any run are refused with the line."""
     path = _csv(tmp_path, b"t,shoulder,elbow\n0,0,0\n1e300,0.1,0.1\n")
-    with pytest.raises(errors.TrajectoryError, match=r"line 3: t = 1e\+300 s; times must lie"):
+    with pytest.raises(errors.SettingsError, match=r"line 3: t = 1e\+300 s; times must lie"):
         CsvTrajectory(path, arm)
 
 
@@ -227,9 +227,9 @@ _Q = np.zeros((3, 2))
     ((_T, [["a", "b"]] * 3), {}, r"q: expected numbers"),
 ])
 def test_array_trajectory_refuses_bad_arrays(args, kwargs, match):
-    """Each kind of bad array gives a TrajectoryError that names the array, the row and the
+    """Each kind of bad array gives a SettingsError that names the array, the row and the
     joint."""
-    with pytest.raises(errors.TrajectoryError, match=match):
+    with pytest.raises(errors.SettingsError, match=match):
         ArrayTrajectory(*args, **kwargs)
 
 
@@ -244,7 +244,7 @@ def test_check_limits_catches_a_spline_overshoot_between_rows(arm, tmp_path):
     traj = CsvTrajectory(path, arm)
     rows = traj(np.arange(5.0)).q[:, 0]
     assert rows.max() <= 3.1416  # the samples themselves are fine
-    with pytest.raises(errors.TrajectoryError,
+    with pytest.raises(errors.SettingsError,
                        match=r"joint 'shoulder' reaches 3\.17\d* rad at t = 2\.55\d* s, beyond "
                              r"its upper limit 3\.1416 rad \(first beyond it at t = 2\.27\d* "
                              r"s\)"):
@@ -262,7 +262,7 @@ def test_check_limits_sees_a_narrow_excursion():
     q[55, 2] = 3.15  # t = 5.5 s; the elbow's limit is pi
     traj = ArrayTrajectory(t, q, np.zeros_like(q), names=robot.joint_names)
     check_limits(traj, robot, 10.0, samples=11)  # 1 s steps miss it
-    with pytest.raises(errors.TrajectoryError,
+    with pytest.raises(errors.SettingsError,
                        match=r"joint 'elbow_joint' reaches 3\.15 rad at t = 5\.5 s, beyond its "
                              r"upper limit 3\.14159 rad \(first beyond it at t = 5\.48\d* s\)"):
         check_limits(traj, robot, 10.0)
@@ -276,14 +276,14 @@ def test_check_limits_velocity_and_acceleration(arm):
     traj = ArrayTrajectory(t, q)
     check_limits(traj, arm, 3.0)
     check_limits(traj, arm, 3.0, acceleration_limit=[3.0, 1.0])
-    with pytest.raises(errors.TrajectoryError,
+    with pytest.raises(errors.SettingsError,
                        match=r"joint 'shoulder' reaches an acceleration of -?\d\.\d+ rad/s\^2 at "
                              r"t = [\d.]+ s, beyond the acceleration limit 1 rad/s\^2"):
         check_limits(traj, arm, 3.0, acceleration_limit=1.0)
     fast = ArrayTrajectory(t, 4.0 * q)  # shoulder: 4 rad/s peak, limit 6.2832; elbow fine
     check_limits(fast, arm, 3.0)
     faster = ArrayTrajectory(t, 14.0 * q)  # 14 rad/s > 6.2832
-    with pytest.raises(errors.TrajectoryError,
+    with pytest.raises(errors.SettingsError,
                        match=r"joint 'shoulder' reaches a velocity of 1[34](\.\d+)? rad/s at t = "
                              r"0 s, beyond its velocity limit 6\.2832 rad/s"):
         check_limits(faster, arm, 3.0)
@@ -293,9 +293,9 @@ def test_check_limits_accepts_the_default_family_and_refuses_bad_arguments(arm):
     """The default trajectory passes over 20 s; a wrong number of joints, a bad duration or
     a bad acceleration limit are refused."""
     check_limits(default_trajectory(arm), arm, 20.0)
-    with pytest.raises(errors.TrajectoryError, match="the trajectory has 7 joints"):
+    with pytest.raises(errors.SettingsError, match="the trajectory has 7 joints"):
         check_limits(default_trajectory(sfc_pin.load_robot("panda", geometry=False)), arm, 1.0)
-    with pytest.raises(errors.TrajectoryError, match="duration: expected a positive"):
+    with pytest.raises(errors.SettingsError, match="duration: expected a positive"):
         check_limits(default_trajectory(arm), arm, float("nan"))
-    with pytest.raises(errors.TrajectoryError, match="acceleration_limit: expected positive"):
+    with pytest.raises(errors.SettingsError, match="acceleration_limit: expected positive"):
         check_limits(default_trajectory(arm), arm, 1.0, acceleration_limit=[1.0, -1.0])

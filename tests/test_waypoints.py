@@ -133,12 +133,12 @@ def test_too_short_times_are_refused(panda):
     time is accepted."""
     w = np.array([[0.0, -0.5, 0.0, -2.0, 0.0, 1.5, 0.5], [0.8, 0.3, -0.5, -1.0, 0.6, 2.5, -0.5]])
     fastest = WaypointTrajectory(panda, w).t_end
-    with pytest.raises(errors.TrajectoryError,
+    with pytest.raises(errors.SettingsError,
                        match=r"segment 0 \(waypoint 0 to 1\) is given 1 s, but the limits need "
                              r"at least 1\.\d+ s \(joint 'panda_joint\d': velocity 2\.\d+ rad/s, "
                              r"acceleration 2 rad/s\^2, jerk 10 rad/s\^3\)"):
         WaypointTrajectory(panda, w, times=[0.0, 1.0])
-    with pytest.raises(errors.TrajectoryError, match=r"is given"):
+    with pytest.raises(errors.SettingsError, match=r"is given"):
         WaypointTrajectory(panda, w, times=[0.0, 0.99 * fastest])
     exact = WaypointTrajectory(panda, w, times=[0.0, fastest])
     assert abs(exact.t_end - fastest) < 1e-12
@@ -180,9 +180,9 @@ def test_joints_without_velocity_limit_use_the_default():
      r"velocities: expected shape \(2, 2\)"),
 ])
 def test_bad_waypoints_are_refused(arm, args, kwargs, match):
-    """Bad waypoints, times and limits give TrajectoryErrors naming the waypoint and the
+    """Bad waypoints, times and limits give SettingsErrors naming the waypoint and the
     joint."""
-    with pytest.raises(errors.TrajectoryError, match=match):
+    with pytest.raises(errors.SettingsError, match=match):
         WaypointTrajectory(arm, args, **kwargs)
 
 
@@ -191,7 +191,7 @@ def test_overshoot_beyond_a_position_limit_is_refused(arm):
     refused by Ruckig's exact position extrema, naming the segment, the joint and the limit;
     rest-to-rest it is fine."""
     w = [[0.0, 0.0], [3.1, 0.0], [0.0, 0.0]]
-    with pytest.raises(errors.TrajectoryError,
+    with pytest.raises(errors.SettingsError,
                        match=r"segment 0 \(waypoint 0 to 1\): joint 'shoulder' reaches "
                              r"3\.[2-9]\d* rad at t = [\d.]+ s, beyond its upper limit 3\.1416 "
                              r"rad; use through=False"):
@@ -248,8 +248,8 @@ def test_from_csv_with_and_without_times(arm, tmp_path):
     ("shoulder,elbow\n0,0\n1,x\n", r"line 3, column 'elbow': expected a number, got 'x'"),
 ])
 def test_from_csv_validation(arm, tmp_path, text, match):
-    """Each kind of bad waypoint CSV gives a TrajectoryError naming the line or column."""
-    with pytest.raises(errors.TrajectoryError, match=match):
+    """Each kind of bad waypoint CSV gives a SettingsError naming the line or column."""
+    with pytest.raises(errors.SettingsError, match=match):
         WaypointTrajectory.from_csv(_write(tmp_path, text), arm)
 
 

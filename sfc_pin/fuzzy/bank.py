@@ -11,7 +11,7 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sfc_pin.errors import PartitionError
+from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition, RuleGrid, SectorialFuzzyController
 from sfc_pin.kernels import native
 
@@ -34,23 +34,23 @@ class SectorialFuzzyBank:
     def __init__(self, partitions: Sequence[JointPartition]) -> None:
         parts = tuple(partitions)
         if len(parts) == 0:
-            raise PartitionError("a bank needs at least one joint partition, received none",
-                                 field="partitions", value=parts)
+            raise SettingsError("a bank needs at least one joint partition, received none",
+                                field="partitions", value=parts)
         for k, part in enumerate(parts):
             if not isinstance(part, JointPartition):
-                raise PartitionError(
+                raise SettingsError(
                     f"partition {k}: expected a JointPartition, received {type(part).__name__}",
                     field="partitions", value=part)
         names = tuple(p.name for p in parts)
         if any(not name for name in names):
-            raise PartitionError(
+            raise SettingsError(
                 f"every partition of a bank needs a name, received names {list(names)}",
                 field="name", value=names)
         duplicates = sorted({name for name in names if names.count(name) > 1})
         if duplicates:
-            raise PartitionError(f"joint names must be unique, received {list(names)} "
-                                 f"(repeated: {', '.join(duplicates)})",
-                                 field="name", value=names)
+            raise SettingsError(f"joint names must be unique, received {list(names)} "
+                                f"(repeated: {', '.join(duplicates)})",
+                                field="name", value=names)
         self._partitions = parts
         self._names = names
         self._controllers = tuple(SectorialFuzzyController(p) for p in parts)
@@ -61,9 +61,9 @@ class SectorialFuzzyBank:
     def paper(cls, names: Sequence[str] = ("shoulder", "elbow")) -> SectorialFuzzyBank:
         """The bank of paper Sec. 6 in SI units: every breakpoint and singleton in radians."""
         if len(names) != len(PAPER_PARTITIONS_DEG):
-            raise PartitionError(f"the paper's bank has {len(PAPER_PARTITIONS_DEG)} joints, "
-                                 f"received {len(names)} names: {list(names)}",
-                                 field="names", value=tuple(names))
+            raise SettingsError(f"the paper's bank has {len(PAPER_PARTITIONS_DEG)} joints, "
+                                f"received {len(names)} names: {list(names)}",
+                                field="names", value=tuple(names))
         return cls([JointPartition(error=tuple(np.deg2rad(p.error).tolist()),
                                    error_rate=tuple(np.deg2rad(p.error_rate).tolist()),
                                    output=tuple(np.deg2rad(p.output).tolist()), rules=p.rules,
@@ -100,7 +100,7 @@ class SectorialFuzzyBank:
         """The same partitions under new joint names (one per joint, unique)."""
         names = tuple(names)
         if len(names) != self.n:
-            raise PartitionError(
+            raise SettingsError(
                 f"expected {self.n} names (one per joint), received {len(names)}: {list(names)}",
                 field="names", value=names)
         return SectorialFuzzyBank([replace(p, name=name)
@@ -122,7 +122,7 @@ class SectorialFuzzyBank:
         y = np.asarray(de, dtype=float)
         n = len(self._partitions)
         if x.shape != y.shape or x.ndim < 1 or x.shape[-1] != n:
-            raise PartitionError(
+            raise SettingsError(
                 f"bank inputs: expected e and de of the same shape (n,) or (T, n) with "
                 f"n = {n}, received shapes {x.shape} and {y.shape}",
                 field="inputs", value=(x.shape, y.shape))

@@ -14,7 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.errors import PartitionError, SettingsError, UnknownNameError
+from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.files import read_input
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import TABLE_1, JointPartition
@@ -97,19 +97,19 @@ def _numbers(where: str, joint: str, field: str, value: Any) -> tuple[float, ...
 def _rules(where: str, joint: str, value: Any) -> tuple[tuple[int, ...], ...]:
     if isinstance(value, list) and (len(value) > MAX_FIELD_LENGTH or any(
             isinstance(row, list) and len(row) > MAX_FIELD_LENGTH for row in value)):
-        raise PartitionError(
+        raise SettingsError(
             f"field 'rules': more than {MAX_FIELD_LENGTH} rows or columns (in {where})",
             joint=joint, field="rules", value=len(value))
     if not isinstance(value, list) or not all(isinstance(row, list) for row in value):
-        raise PartitionError(f"field 'rules': expected a list of rows (lists of integer levels), "
-                             f"received {value!r} (in {where})",
-                             joint=joint, field="rules", value=value)
+        raise SettingsError(f"field 'rules': expected a list of rows (lists of integer levels), "
+                            f"received {value!r} (in {where})",
+                            joint=joint, field="rules", value=value)
     for row in value:
         for level in row:
             if isinstance(level, bool) or not isinstance(level, int):
-                raise PartitionError(f"field 'rules': expected integer levels, received {level!r} "
-                                     f"in row {row!r} (in {where})",
-                                     joint=joint, field="rules", value=value)
+                raise SettingsError(f"field 'rules': expected integer levels, received {level!r} "
+                                    f"in row {row!r} (in {where})",
+                                    joint=joint, field="rules", value=value)
     return tuple(tuple(row) for row in value)
 
 
@@ -133,10 +133,10 @@ def _partition(where: str, name: str, table: Any) -> JointPartition:
         return JointPartition(
             error=values["error"], error_rate=values["error_rate"], output=values["output"],
             rules=rules, name=name)
-    except PartitionError as exc:  # same error, told where it comes from
+    except SettingsError as exc:  # same error, told where it comes from
         message = str(exc.args[0]).removeprefix(f"joint {name!r}: ")
-        raise type(exc)(f"{message} (in {where})", joint=exc.joint, field=exc.field,
-                        value=exc.value) from None
+        raise SettingsError(f"{message} (in {where})", joint=exc.joint, field=exc.field,
+                            value=exc.value) from None
 
 
 def load_bank_toml(path: str | Path, joint_names: Sequence[str],

@@ -11,7 +11,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sfc_pin.errors import PartitionError
+from sfc_pin.errors import SettingsError
 
 __all__ = ["Cell", "NodeStack", "cell", "memberships", "symmetric_nodes", "validate_breakpoints"]
 
@@ -30,8 +30,8 @@ def validate_breakpoints(values: Sequence[float] | ArrayLike, *, joint: str | No
     """Return ``values`` as a tuple of floats, checked to be finite, > 0, strictly increasing;
     ``symbol`` names them in messages (``p`` for breakpoints, ``y`` for singletons)."""
 
-    def fail(message: str) -> PartitionError:
-        return PartitionError(f"field {field!r}: {message}", joint=joint, field=field, value=values)
+    def fail(message: str) -> SettingsError:
+        return SettingsError(f"field {field!r}: {message}", joint=joint, field=field, value=values)
 
     try:
         array = np.asarray(values, dtype=float)
@@ -59,7 +59,7 @@ def _check_nodes(nodes: ArrayLike) -> np.ndarray:
     n = np.asarray(nodes, dtype=float)
     if (n.ndim != 1 or n.size < 2 or not np.all(np.isfinite(n))
             or not np.all(np.diff(n) > 0.0)):
-        raise PartitionError(
+        raise SettingsError(
             f"nodes: expected at least two finite, strictly increasing values, received "
             f"{n.tolist()}",
             field="nodes", value=n.tolist())
@@ -95,8 +95,8 @@ class NodeStack:
     def __init__(self, rows: Sequence[ArrayLike]) -> None:
         checked = [_check_nodes(r) for r in rows]
         if not checked:
-            raise PartitionError("nodes: expected at least one input's nodes, received none",
-                                 field="nodes", value=list(rows))
+            raise SettingsError("nodes: expected at least one input's nodes, received none",
+                                field="nodes", value=list(rows))
         size = max(r.size for r in checked)
         nodes = np.stack([np.pad(r, (0, size - r.size), mode="edge") for r in checked])
         nodes.setflags(write=False)

@@ -12,7 +12,7 @@ from typing import Any, overload
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sfc_pin.errors import PartitionError
+from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.membership import NodeStack, memberships, symmetric_nodes, validate_breakpoints
 from sfc_pin.kernels import native
 
@@ -36,8 +36,8 @@ def _readonly(array: np.ndarray) -> np.ndarray:
 def _validate_rules(
     rules: Any, n_rows: int, n_cols: int, n_levels: int, joint: str | None
 ) -> tuple[tuple[int, ...], ...]:
-    def fail(message: str) -> PartitionError:
-        return PartitionError(f"field 'rules': {message}", joint=joint, field="rules", value=rules)
+    def fail(message: str) -> SettingsError:
+        return SettingsError(f"field 'rules': {message}", joint=joint, field="rules", value=rules)
 
     if isinstance(rules, (str, bytes)) or not isinstance(rules, (Sequence, np.ndarray)):
         raise fail(f"expected a table (sequence of rows) of integer levels, received {rules!r}")
@@ -89,8 +89,8 @@ class JointPartition:
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
-            raise PartitionError(f"field 'name': expected a string, received {self.name!r}",
-                                 field="name", value=self.name)
+            raise SettingsError(f"field 'name': expected a string, received {self.name!r}",
+                                field="name", value=self.name)
         joint = self.name or None
         error = validate_breakpoints(self.error, joint=joint, field="error")
         error_rate = validate_breakpoints(self.error_rate, joint=joint, field="error_rate")
@@ -186,8 +186,8 @@ class SectorialFuzzyController:
 
     def __init__(self, partition: JointPartition) -> None:
         if not isinstance(partition, JointPartition):
-            raise PartitionError(f"expected a JointPartition, received {type(partition).__name__}",
-                                 field="partition", value=partition)
+            raise SettingsError(f"expected a JointPartition, received {type(partition).__name__}",
+                                field="partition", value=partition)
         self._partition = partition
         self._nodes1 = _readonly(partition.error_nodes)
         self._nodes2 = _readonly(partition.error_rate_nodes)

@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.optimize
 
-from sfc_pin.errors import SettingsError, TrajectoryError
+from sfc_pin.errors import SettingsError
 from sfc_pin.identify.base import BaseParameters
 from sfc_pin.identify.regressor import nominal_parameters, regressor
 from sfc_pin.model.friction import Friction
@@ -97,12 +97,12 @@ class FourierExcitation(Trajectory):
         self.a = np.array(a, dtype=float, ndmin=2)
         self.b = np.array(b, dtype=float, ndmin=2)
         if not (math.isfinite(self.period) and self.period > 0):
-            raise TrajectoryError(f"period: expected a positive time [s], got {period}")
+            raise SettingsError(f"period: expected a positive time [s], got {period}")
         if self.a.shape != self.b.shape or self.a.shape[0] != self.offset.size:
-            raise TrajectoryError(f"a, b: expected shapes ({self.offset.size}, L) each, got "
-                                  f"{self.a.shape} and {self.b.shape}")
+            raise SettingsError(f"a, b: expected shapes ({self.offset.size}, L) each, got "
+                                f"{self.a.shape} and {self.b.shape}")
         if not all(np.all(np.isfinite(x)) for x in (self.offset, self.a, self.b)):
-            raise TrajectoryError("excitation: expected finite coefficients")
+            raise SettingsError("excitation: expected finite coefficients")
         self.nv = self.offset.size
         self.omega = 2.0 * math.pi / self.period
         self._l = np.arange(1, self.a.shape[1] + 1)
@@ -213,7 +213,7 @@ def design_excitation(robot: Robot, base: BaseParameters, *, period: float = 10.
     condition number, by ``restarts`` Powell searches of at most ``evaluations`` each from
     the best of four starts seeded by ``seed``; each candidate scaled to ``limits`` (default
     :class:`ExcitationLimits`), then the motion to keep the nominal torques in their share.
-    Raises TrajectoryError when no scaling stays inside the torque limits."""
+    Raises SettingsError when no scaling stays inside the torque limits."""
     if isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 2:
         raise SettingsError(f"harmonics: expected an integer >= 2, got {harmonics!r}",
                             field="harmonics", value=harmonics)
@@ -260,8 +260,8 @@ def _inside_torques(designer: _Designer, series: FourierExcitation) -> FourierEx
         return series
     lo, hi = 0.0, 1.0
     if not fits(lo):
-        raise TrajectoryError("the nominal model's torques at rest at the excitation's "
-                              "offsets exceed the allowed share of the effort limits")
+        raise SettingsError("the nominal model's torques at rest at the excitation's "
+                            "offsets exceed the allowed share of the effort limits")
     for _ in range(30):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if fits(mid) else (lo, mid)
@@ -270,7 +270,7 @@ def _inside_torques(designer: _Designer, series: FourierExcitation) -> FourierEx
 
 def check_excitation(series: FourierExcitation, robot: Robot, limits: ExcitationLimits,
                      nominal: np.ndarray) -> None:
-    """Raise TrajectoryError unless ``series`` keeps inside ``limits`` (and the URDF's) at
+    """Raise SettingsError unless ``series`` keeps inside ``limits`` (and the URDF's) at
     1 ms over a whole period: positions, velocities, accelerations and the torques the
     nominal full parameters ``nominal`` give."""
     bounds = limits.bounds(robot)
@@ -286,8 +286,8 @@ def check_excitation(series: FourierExcitation, robot: Robot, limits: Excitation
         over = value > bound + 1e-9 * np.maximum(1.0, np.abs(bound))
         if over.any():
             k, i = (int(x) for x in np.argwhere(over)[0])
-            raise TrajectoryError(f"excitation: joint {robot.joint_names[i]!r} beyond its "
-                                  f"{name} limit at t = {times[k]:.3f} s")
+            raise SettingsError(f"excitation: joint {robot.joint_names[i]!r} beyond its "
+                                f"{name} limit at t = {times[k]:.3f} s")
 
 
 def write_excitation_csv(series: FourierExcitation, robot: Robot, duration: float,

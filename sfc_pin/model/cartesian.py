@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from sfc_pin.errors import MissingDependencyError, SettingsError, TrajectoryError
+from sfc_pin.errors import MissingDependencyError, SettingsError
 from sfc_pin.model.frames import with_unique_frame_names
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import (
@@ -74,8 +74,8 @@ def _rotations(orientations: np.ndarray, n: int) -> np.ndarray:
     if orientations.shape == (n, 3, 3):
         return orientations
     if orientations.shape != (n, 4):
-        raise TrajectoryError(f"orientations: expected shape ({n}, 4), quaternions (w, x, y, "
-                              f"z), or ({n}, 3, 3), got {orientations.shape}")
+        raise SettingsError(f"orientations: expected shape ({n}, 4), quaternions (w, x, y, "
+                            f"z), or ({n}, 3, 3), got {orientations.shape}")
     from scipy.spatial.transform import Rotation
 
     return np.asarray(Rotation.from_quat(orientations[:, [1, 2, 3, 0]]).as_matrix())
@@ -125,10 +125,10 @@ def frame_errors(robot: Robot, frame: str, q_path: npt.ArrayLike, positions: npt
     q = np.atleast_2d(np.asarray(q_path, dtype=float))
     n = q.shape[0]
     if q.shape != (n, robot.nv):
-        raise TrajectoryError(f"q_path: expected shape (T, {robot.nv}), got {q.shape}")
+        raise SettingsError(f"q_path: expected shape (T, {robot.nv}), got {q.shape}")
     target = np.asarray(positions, dtype=float)
     if target.shape != (n, 3):
-        raise TrajectoryError(f"positions: expected shape ({n}, 3), got {target.shape}")
+        raise SettingsError(f"positions: expected shape ({n}, 3), got {target.shape}")
     p, r = _frame_poses(robot, fid, robot.configuration(q))
     position_error = np.linalg.norm(p - target, axis=1)
     if orientations is None:
@@ -188,7 +188,7 @@ class CartesianTrajectory(Trajectory):
         MissingDependencyError: pin-pink, qpsolvers or daqp missing (extra ``motion``).
         SettingsError: More than MAX_IK_STEPS IK steps.
         FrameNotFound: A frame the robot does not have (the message lists its frames).
-        TrajectoryError: Bad arrays, a first pose out of reach, a residual beyond the
+        SettingsError: Bad arrays, a first pose out of reach, a residual beyond the
             tolerance (a pose out of reach, a path too fast for the velocity limits): the
             message gives the time, the error and the target.
     """
@@ -210,40 +210,40 @@ class CartesianTrajectory(Trajectory):
         self.nv = robot.nv
         t = _as_float(times, "times")
         if t.ndim != 1 or t.size < 2:
-            raise TrajectoryError(f"times: expected a 1-D array of at least 2 times, got "
-                                  f"shape {t.shape}")
+            raise SettingsError(f"times: expected a 1-D array of at least 2 times, got "
+                                f"shape {t.shape}")
         n = t.size
         _finite(t[:, None], "times", ["t"])
         _check_times(t, lambda k: f"times: pose {k}")
         p = _as_float(positions, "positions")
         if p.shape != (n, 3):
-            raise TrajectoryError(f"positions: expected shape ({n}, 3) (x, y, z [m] per time), "
-                                  f"got {p.shape}")
+            raise SettingsError(f"positions: expected shape ({n}, 3) (x, y, z [m] per time), "
+                                f"got {p.shape}")
         _finite(p, "positions", ["x", "y", "z"])
         quats: np.ndarray | None = None
         if orientations is not None:
             quats = _as_float(orientations, "orientations")
             if quats.shape != (n, 4):
-                raise TrajectoryError(f"orientations: expected shape ({n}, 4) (quaternions "
-                                      f"w, x, y, z), got {quats.shape}")
+                raise SettingsError(f"orientations: expected shape ({n}, 4) (quaternions "
+                                    f"w, x, y, z), got {quats.shape}")
             _finite(quats, "orientations", ["qw", "qx", "qy", "qz"])
             norms = np.linalg.norm(quats, axis=1)
             bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_SLACK)
             if bad.size:
                 k = int(bad[0])
-                raise TrajectoryError(f"orientations: pose {k}: the quaternion (w, x, y, z) = "
-                                      f"{quats[k].tolist()} has norm {norms[k]:.6g}; expected a "
-                                      f"unit quaternion")
+                raise SettingsError(f"orientations: pose {k}: the quaternion (w, x, y, z) = "
+                                    f"{quats[k].tolist()} has norm {norms[k]:.6g}; expected a "
+                                    f"unit quaternion")
             quats = quats / norms[:, None]
         if interpolation not in ("spline", "rest"):
-            raise TrajectoryError(f"interpolation: expected 'spline' or 'rest', got "
-                                  f"{interpolation!r}")
+            raise SettingsError(f"interpolation: expected 'spline' or 'rest', got "
+                                f"{interpolation!r}")
         for label, value in (("ik_step", ik_step), ("tolerance", tolerance),
                              ("orientation_tolerance", orientation_tolerance)):
             if not (math.isfinite(value) and value > 0):
-                raise TrajectoryError(f"{label}: expected a positive number, got {value}")
+                raise SettingsError(f"{label}: expected a positive number, got {value}")
         if not (math.isfinite(posture_cost) and posture_cost >= 0):
-            raise TrajectoryError(f"posture_cost: expected a number >= 0, got {posture_cost}")
+            raise SettingsError(f"posture_cost: expected a number >= 0, got {posture_cost}")
         self.times, self.positions, self.orientations = t, p, quats
         self.interpolation = interpolation
         self.t_start, self.t_end = float(t[0]), float(t[-1])
@@ -259,14 +259,14 @@ class CartesianTrajectory(Trajectory):
 
         start = default_start(robot) if q0 is None else _as_float(q0, "q0")
         if start.shape != (robot.nv,):
-            raise TrajectoryError(f"q0: expected {robot.nv} joint positions, got shape "
-                                  f"{start.shape}")
+            raise SettingsError(f"q0: expected {robot.nv} joint positions, got shape "
+                                f"{start.shape}")
         _finite(start[None], "q0", list(robot.joint_names))
         for i, j in enumerate(robot.joints):
             if j.lower is not None and j.upper is not None and not (
                     j.lower <= start[i] <= j.upper):
-                raise TrajectoryError(f"q0: joint {j.name!r} at {start[i]:.6g} {j.unit}, "
-                                      f"outside its limits [{j.lower:.6g}, {j.upper:.6g}]")
+                raise SettingsError(f"q0: joint {j.name!r} at {start[i]:.6g} {j.unit}, "
+                                    f"outside its limits [{j.lower:.6g}, {j.upper:.6g}]")
 
         # the IK grid: steps of at most ik_step falling on every given time
         steps = np.maximum(1, np.ceil(np.diff(t) / ik_step - 1e-9))
@@ -308,7 +308,7 @@ class CartesianTrajectory(Trajectory):
         error = reach.compute_error(configuration)
         if (np.linalg.norm(error[:3]) > tolerance
                 or (oriented and np.linalg.norm(error[3:]) > orientation_tolerance)):
-            raise TrajectoryError(
+            raise SettingsError(
                 f"the first pose (t = {t[0]:.6g} s, position {_xyz(p[0])} m) is out of reach "
                 f"of frame {frame!r}: from q0 the IK gets within {np.linalg.norm(error[:3]):.4g}"
                 " m" + (f" and {np.linalg.norm(error[3:]):.4g} rad" if oriented else "")
@@ -346,9 +346,9 @@ class CartesianTrajectory(Trajectory):
             over |= orientation_error > orientation_tolerance
         if over.any():
             k = int(np.argmax(over))
-            raise TrajectoryError(self._refusal(robot, k, grid, q_path, target_p, position_error,
-                                                orientation_error, tolerance,
-                                                orientation_tolerance))
+            raise SettingsError(self._refusal(robot, k, grid, q_path, target_p, position_error,
+                                              orientation_error, tolerance,
+                                              orientation_tolerance))
         self._joint = ArrayTrajectory(grid, q_path, names=robot.joint_names)
 
     @staticmethod
@@ -357,7 +357,7 @@ class CartesianTrajectory(Trajectory):
             return np.asarray(pink.solve_ik(configuration, tasks, dt, solver="daqp",
                                             damping=_DAMPING))
         except pink.PinkError as exc:
-            raise TrajectoryError(f"the differential IK failed: {exc}") from exc
+            raise SettingsError(f"the differential IK failed: {exc}") from exc
 
     def _refusal(self, robot: Robot, k: int, grid: np.ndarray, q_path: np.ndarray,
                  target_p: np.ndarray, position_error: np.ndarray,
@@ -436,7 +436,7 @@ class CartesianTrajectory(Trajectory):
 
         Raises:
             RobotFileNotFoundError: The file does not exist.
-            TrajectoryError: Other or missing columns, a bad or non-finite field, fewer than
+            SettingsError: Other or missing columns, a bad or non-finite field, fewer than
                 two rows, times that do not increase strictly (the message names the line).
         """
         where = os.fspath(path)
@@ -446,11 +446,11 @@ class CartesianTrajectory(Trajectory):
         expected = position_cols + (quaternion_cols if has_q else [])
         if sorted(header) != sorted(expected):
             problem = _columns_problem(header, expected, "columns")
-            raise TrajectoryError(f"{where}: {problem}; expected the columns "
-                                  "t,x,y,z and optionally qw,qx,qy,qz")
+            raise SettingsError(f"{where}: {problem}; expected the columns "
+                                "t,x,y,z and optionally qw,qx,qy,qz")
         if data.shape[0] < 2:
-            raise TrajectoryError(f"{where}: expected at least 2 rows of data, got "
-                                  f"{data.shape[0]}")
+            raise SettingsError(f"{where}: expected at least 2 rows of data, got "
+                                f"{data.shape[0]}")
         t = data[:, header.index("t")]
         _check_times(t, lambda k: f"{where}: line {k + 2}", "t")
         p = data[:, [header.index(c) for c in "xyz"]]
@@ -460,8 +460,8 @@ class CartesianTrajectory(Trajectory):
             bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_SLACK)
             if bad.size:
                 k = int(bad[0])
-                raise TrajectoryError(f"{where}: line {k + 2}: the quaternion (qw, qx, qy, qz) "
-                                      f"has norm {norms[k]:.6g}; expected a unit quaternion")
+                raise SettingsError(f"{where}: line {k + 2}: the quaternion (qw, qx, qy, qz) "
+                                    f"has norm {norms[k]:.6g}; expected a unit quaternion")
         trajectory = cls(robot, frame, t, p, quats, **options)
         trajectory.path = where
         return trajectory

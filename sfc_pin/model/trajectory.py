@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from sfc_pin.errors import TrajectoryError
+from sfc_pin.errors import SettingsError
 from sfc_pin.files import read_input
 from sfc_pin.model.robot import Robot
 
@@ -54,14 +54,14 @@ class DesiredMotion:
         arrays = {name: np.array(getattr(self, name), dtype=float) for name in "qva"}
         shape = arrays["q"].shape
         if len(shape) != 2 or shape[0] != t.size:
-            raise TrajectoryError(f"desired motion: expected q of shape ({t.size}, nv), got "
-                                  f"{shape}")
+            raise SettingsError(f"desired motion: expected q of shape ({t.size}, nv), got "
+                                f"{shape}")
         for name, value in arrays.items():
             if value.shape != shape:
-                raise TrajectoryError(f"desired motion: {name} has shape {value.shape}, q "
-                                      f"{shape}")
+                raise SettingsError(f"desired motion: {name} has shape {value.shape}, q "
+                                    f"{shape}")
             if not np.all(np.isfinite(value)):
-                raise TrajectoryError(f"desired motion: {name} has non-finite values")
+                raise SettingsError(f"desired motion: {name} has non-finite values")
         for name, value in (("t", t), *arrays.items()):
             value.flags.writeable = False
             object.__setattr__(self, name, value)
@@ -97,9 +97,9 @@ class StepSineTrajectory(Trajectory):
         names = ("center", "step", "amplitude", "omega", "alpha")
         for name, value in zip(names, arrays, strict=True):
             if not np.all(np.isfinite(value)):
-                raise TrajectoryError(f"{name}: expected finite values, got {value.tolist()}")
+                raise SettingsError(f"{name}: expected finite values, got {value.tolist()}")
         if np.any(self.alpha <= 0):
-            raise TrajectoryError(f"alpha: expected positive values, got {self.alpha.tolist()}")
+            raise SettingsError(f"alpha: expected positive values, got {self.alpha.tolist()}")
         self.nv = self.center.size
 
     def __call__(self, t: npt.ArrayLike) -> DesiredMotion:
@@ -176,13 +176,13 @@ def default_trajectory(robot: Robot, start: npt.ArrayLike | None = None, *,
     lo, hi = position_range(robot)
     vmax = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit] for j in robot.joints])
     if not 0 < scale <= 1:
-        raise TrajectoryError(f"scale: expected 0 < scale <= 1, got {scale}")
+        raise SettingsError(f"scale: expected 0 < scale <= 1, got {scale}")
     q0 = default_start(robot) if start is None else np.asarray(start, dtype=float)
     if q0.shape != (n,):
-        raise TrajectoryError(f"start: expected {n} joint positions, got shape {q0.shape}")
+        raise SettingsError(f"start: expected {n} joint positions, got shape {q0.shape}")
     if np.any(q0 < lo) or np.any(q0 > hi):
         bad = [robot.joint_names[i] for i in np.flatnonzero((q0 < lo) | (q0 > hi))]
-        raise TrajectoryError(f"start: outside the position limits of {', '.join(bad)}")
+        raise SettingsError(f"start: outside the position limits of {', '.join(bad)}")
     span = hi - lo
     room_up, room_down = hi - q0, q0 - lo
     step = np.where(room_up >= room_down, 1.0, -1.0) * 0.25 * scale * span
@@ -243,13 +243,13 @@ def _read_csv(path: str, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     header, data = _read_table(path, "trajectory file")
     names = list(robot.joint_names)
     if not header or header[0] != "t":
-        raise TrajectoryError(f"{path}: the first column must be 't', got {_shown(header[0])}")
+        raise SettingsError(f"{path}: the first column must be 't', got {_shown(header[0])}")
     cols = header[1:]
     problem = _columns_problem(cols, names)
     if problem:
-        raise TrajectoryError(f"{path}: {problem}; joints are: {', '.join(names)}")
+        raise SettingsError(f"{path}: {problem}; joints are: {', '.join(names)}")
     if data.shape[0] < 2:
-        raise TrajectoryError(f"{path}: expected at least 2 rows of data, got {data.shape[0]}")
+        raise SettingsError(f"{path}: expected at least 2 rows of data, got {data.shape[0]}")
     t = data[:, 0]
     _check_times(t, lambda k: f"{path}: line {k + 2}")
     q = data[:, [1 + cols.index(n) for n in names]]
@@ -258,16 +258,16 @@ def _read_csv(path: str, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _check_limits(path: str, q: np.ndarray, robot: Robot) -> None:
-    """Raise TrajectoryError naming the first joint whose positions leave its limits (CSV)."""
+    """Raise SettingsError naming the first joint whose positions leave its limits (CSV)."""
     for i, j in enumerate(robot.joints):
         if j.lower is None or j.upper is None:
             continue
         out = (q[:, i] < j.lower) | (q[:, i] > j.upper)
         if out.any():
             k = int(np.flatnonzero(out)[0])
-            raise TrajectoryError(f"{path}: joint {j.name!r} at line {k + 2} is at "
-                                  f"{q[k, i]:.6g} {j.unit}, outside its limits "
-                                  f"[{j.lower:.6g}, {j.upper:.6g}]")
+            raise SettingsError(f"{path}: joint {j.name!r} at line {k + 2} is at "
+                                f"{q[k, i]:.6g} {j.unit}, outside its limits "
+                                f"[{j.lower:.6g}, {j.upper:.6g}]")
 
 
 class ArrayTrajectory(Trajectory):
@@ -286,7 +286,7 @@ class ArrayTrajectory(Trajectory):
         names: Joint names, one per column, for the error messages (default "column i").
 
     Raises:
-        TrajectoryError: A wrong shape, a non-finite value (the message names the row,
+        SettingsError: A wrong shape, a non-finite value (the message names the row,
             counted from 0, and the joint), times that do not increase strictly.
     """
 
@@ -297,30 +297,30 @@ class ArrayTrajectory(Trajectory):
 
         tt = _as_float(t, "t")
         if tt.ndim != 1:
-            raise TrajectoryError(f"t: expected a 1-D array of times, got shape {tt.shape}")
+            raise SettingsError(f"t: expected a 1-D array of times, got shape {tt.shape}")
         if tt.size < 2:
-            raise TrajectoryError(f"t: expected at least 2 samples, got {tt.size}")
+            raise SettingsError(f"t: expected at least 2 samples, got {tt.size}")
         _check_times(tt, lambda k: f"t: row {k}", "t")
         qq = _as_float(q, "q")
         if qq.ndim != 2 or qq.shape[0] != tt.size or qq.shape[1] < 1:
-            raise TrajectoryError(f"q: expected shape (T, nv) with T = {tt.size} rows (one per "
-                                  f"time) and nv >= 1 joints, got {qq.shape}")
+            raise SettingsError(f"q: expected shape (T, nv) with T = {tt.size} rows (one per "
+                                f"time) and nv >= 1 joints, got {qq.shape}")
         self.nv = qq.shape[1]
         if names is not None and len(names) != self.nv:
-            raise TrajectoryError(f"names: expected {self.nv} joint names (one per column of "
-                                  f"q), got {len(names)}")
+            raise SettingsError(f"names: expected {self.nv} joint names (one per column of "
+                                f"q), got {len(names)}")
         self.names = (tuple(str(n) for n in names) if names is not None
                       else tuple(f"column {i}" for i in range(self.nv)))
         if a is not None and v is None:
-            raise TrajectoryError("a: accelerations given without velocities; give v too "
-                                  "(or neither)")
+            raise SettingsError("a: accelerations given without velocities; give v too "
+                                "(or neither)")
         arrays = {"q": qq}
         for label, value in (("v", v), ("a", a)):
             if value is not None:
                 arr = _as_float(value, label)
                 if arr.shape != qq.shape:
-                    raise TrajectoryError(f"{label}: expected shape {qq.shape} like q, got "
-                                          f"{arr.shape}")
+                    raise SettingsError(f"{label}: expected shape {qq.shape} like q, got "
+                                        f"{arr.shape}")
                 arrays[label] = arr
         for label, arr in arrays.items():
             _finite(arr, label, [f"joint {n!r}" for n in self.names])
@@ -354,38 +354,38 @@ def _as_float(value: npt.ArrayLike, label: str) -> np.ndarray:
     try:
         return np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise TrajectoryError(f"{label}: expected numbers: {exc}") from exc
+        raise SettingsError(f"{label}: expected numbers: {exc}") from exc
 
 
 def _finite(values: np.ndarray, label: str, columns: list[str]) -> None:
-    """Raise TrajectoryError naming the row and column of the first non-finite value."""
+    """Raise SettingsError naming the row and column of the first non-finite value."""
     bad = np.argwhere(~np.isfinite(values))
     if bad.size:
         k, c = (int(x) for x in bad[0])
-        raise TrajectoryError(f"{label}: row {k}, {columns[c]}: non-finite value "
-                              f"{values[k, c]}")
+        raise SettingsError(f"{label}: row {k}, {columns[c]}: non-finite value "
+                            f"{values[k, c]}")
 
 
 def _check_times(t: np.ndarray, where: Callable[[int], str], label: str = "time") -> None:
-    """Raise TrajectoryError unless the times ``t`` are finite and increase strictly, at
+    """Raise SettingsError unless the times ``t`` are finite and increase strictly, at
     least MIN_TIME_STEP apart, within +/- MAX_TIME; ``where(k)`` names sample k ("line 3")."""
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
-        raise TrajectoryError(f"{where(int(bad[0]))}: non-finite time {t[bad[0]]}")
+        raise SettingsError(f"{where(int(bad[0]))}: non-finite time {t[bad[0]]}")
     dt = np.diff(t)
     if np.any(dt <= 0):
         k = int(np.flatnonzero(dt <= 0)[0]) + 1
-        raise TrajectoryError(f"{where(k)}: {label} must increase strictly; t = {t[k]:.6g} s "
-                              f"follows t = {t[k - 1]:.6g} s")
+        raise SettingsError(f"{where(k)}: {label} must increase strictly; t = {t[k]:.6g} s "
+                            f"follows t = {t[k - 1]:.6g} s")
     if np.any(dt < MIN_TIME_STEP):
         k = int(np.flatnonzero(dt < MIN_TIME_STEP)[0]) + 1
-        raise TrajectoryError(f"{where(k)}: t = {t[k]:.6g} s is only {dt[k - 1]:.3g} s after "
-                              f"{t[k - 1]:.6g} s; samples must be at least "
-                              f"{MIN_TIME_STEP:g} s apart")
+        raise SettingsError(f"{where(k)}: t = {t[k]:.6g} s is only {dt[k - 1]:.3g} s after "
+                            f"{t[k - 1]:.6g} s; samples must be at least "
+                            f"{MIN_TIME_STEP:g} s apart")
     if np.abs(t).max() > MAX_TIME:
         k = int(np.argmax(np.abs(t)))
-        raise TrajectoryError(f"{where(k)}: t = {t[k]:.6g} s; times must lie within "
-                              f"+/- {MAX_TIME:g} s")
+        raise SettingsError(f"{where(k)}: t = {t[k]:.6g} s; times must lie within "
+                            f"+/- {MAX_TIME:g} s")
 
 
 #: A field a message may show: a short name or number; anything else is described, never
@@ -413,11 +413,11 @@ def _columns_problem(columns: Sequence[str], expected: Sequence[str],
 
 def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.ndarray]:
     """The header (stripped names) and the finite numeric rows of a CSV file (row k is line
-    k + 2). Raises RobotFileNotFoundError for a missing file, TrajectoryError for one that is
+    k + 2). Raises RobotFileNotFoundError for a missing file, SettingsError for one that is
     not a regular file or beyond MAX_CSV_BYTES, or naming the line and column of a bad field.
     """
     path = os.fspath(path)
-    raw = read_input(path, what=what, limit=MAX_CSV_BYTES, error=TrajectoryError)
+    raw = read_input(path, what=what, limit=MAX_CSV_BYTES, error=SettingsError)
     try:
         # utf-8-sig: a byte-order mark, as spreadsheets write, is accepted and dropped
         text = raw.decode("utf-8-sig")
@@ -425,33 +425,33 @@ def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.
                 if r and any(c.strip() for c in r)]
     except UnicodeDecodeError as exc:
         line = raw[:exc.start].count(b"\n") + 1
-        raise TrajectoryError(f"{path}: line {line}: byte 0x{raw[exc.start]:02x} is not "
-                              "UTF-8 text") from exc
+        raise SettingsError(f"{path}: line {line}: byte 0x{raw[exc.start]:02x} is not "
+                            "UTF-8 text") from exc
     except (OSError, csv.Error) as exc:
-        raise TrajectoryError(f"{path}: cannot read the file: {exc}") from exc
+        raise SettingsError(f"{path}: cannot read the file: {exc}") from exc
     if not rows:
-        raise TrajectoryError(f"{path}: empty file; expected a header row")
+        raise SettingsError(f"{path}: empty file; expected a header row")
     header = [h.strip() for h in rows[0]]
     if len(set(header)) != len(header):
         dup = sorted({h for h in header if header.count(h) > 1})
-        raise TrajectoryError(f"{path}: duplicate columns {', '.join(map(_shown, dup))}")
+        raise SettingsError(f"{path}: duplicate columns {', '.join(map(_shown, dup))}")
     data = np.empty((len(rows) - 1, len(header)))
     for k, row in enumerate(rows[1:]):
         if len(row) != len(header):
-            raise TrajectoryError(f"{path}: line {k + 2} has {len(row)} fields, expected "
-                                  f"{len(header)}")
+            raise SettingsError(f"{path}: line {k + 2} has {len(row)} fields, expected "
+                                f"{len(header)}")
         for c, cell in enumerate(row):
             try:
                 data[k, c] = float(cell)
             except ValueError:
-                raise TrajectoryError(f"{path}: line {k + 2}, column {_shown(header[c])}: "
-                                      f"expected a number, got {_shown(cell.strip())}"
-                                      ) from None
+                raise SettingsError(f"{path}: line {k + 2}, column {_shown(header[c])}: "
+                                    f"expected a number, got {_shown(cell.strip())}"
+                                    ) from None
     bad = np.argwhere(~np.isfinite(data))
     if bad.size:
         k, c = (int(x) for x in bad[0])
-        raise TrajectoryError(f"{path}: line {k + 2}, column {header[c]!r}: non-finite value "
-                              f"{data[k, c]}")
+        raise SettingsError(f"{path}: line {k + 2}, column {header[c]!r}: non-finite value "
+                            f"{data[k, c]}")
     return header, data
 
 
@@ -484,22 +484,22 @@ def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
         tolerance: Relative slack for rounding (default 1e-9).
 
     Raises:
-        TrajectoryError: At the first violation in time, naming the joint, the peak of the
+        SettingsError: At the first violation in time, naming the joint, the peak of the
             excursion, the limit and the times ("joint 'elbow' reaches 3.3 rad at t = 1.25 s,
             beyond its upper limit 3.14159 rad (first beyond it at t = 1.2 s)").
     """
     if trajectory.nv != robot.nv:
-        raise TrajectoryError(f"the trajectory has {trajectory.nv} joints, robot "
-                              f"{robot.name!r} {robot.nv}")
+        raise SettingsError(f"the trajectory has {trajectory.nv} joints, robot "
+                            f"{robot.name!r} {robot.nv}")
     if not (math.isfinite(duration) and duration > 0):
-        raise TrajectoryError(f"duration: expected a positive, finite time [s], got {duration}")
+        raise SettingsError(f"duration: expected a positive, finite time [s], got {duration}")
     if samples is None:
         n = min(max(CHECK_MIN_SAMPLES, math.ceil(duration / CHECK_STEP) + 1),
                 CHECK_MAX_SAMPLES)
     else:
         n = int(samples)
         if n < 2:
-            raise TrajectoryError(f"samples: expected at least 2, got {samples}")
+            raise SettingsError(f"samples: expected at least 2, got {samples}")
     joints = robot.joints
     lower = np.array([-np.inf if j.lower is None else j.lower for j in joints])
     upper = np.array([np.inf if j.upper is None else j.upper for j in joints])
@@ -510,8 +510,8 @@ def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
         amax = np.broadcast_to(np.asarray(acceleration_limit, dtype=float),
                                (robot.nv,)).copy()
         if np.any(np.isnan(amax)) or np.any(amax <= 0):
-            raise TrajectoryError(f"acceleration_limit: expected positive values, got "
-                                  f"{amax.tolist()}")
+            raise SettingsError(f"acceleration_limit: expected positive values, got "
+                                f"{amax.tolist()}")
 
     def slack(limit: np.ndarray) -> np.ndarray:
         with np.errstate(invalid="ignore"):
@@ -548,6 +548,6 @@ def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
                       }.get(kind, ("", j.unit))
         owner = "the" if kind == "acceleration" else "its"
         since = "" if peak == k else f" (first beyond it at t = {tc[k]:.6g} s)"
-        raise TrajectoryError(f"joint {j.name!r} reaches {noun}{signed[peak, i]:.6g} {unit} at "
-                              f"t = {tc[peak]:.6g} s, beyond {owner} {kind} limit "
-                              f"{limits[kind][i]:.6g} {unit}{since}")
+        raise SettingsError(f"joint {j.name!r} reaches {noun}{signed[peak, i]:.6g} {unit} at "
+                            f"t = {tc[peak]:.6g} s, beyond {owner} {kind} limit "
+                            f"{limits[kind][i]:.6g} {unit}{since}")

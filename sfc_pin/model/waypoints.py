@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from sfc_pin.errors import MissingDependencyError, TrajectoryError
+from sfc_pin.errors import MissingDependencyError, SettingsError
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import (
     DEFAULT_VELOCITY_LIMIT,
@@ -63,13 +63,13 @@ def _per_joint(value: npt.ArrayLike | None, default: np.ndarray, label: str,
     arr = np.broadcast_to(np.asarray(value, dtype=float), (robot.nv,)).copy() \
         if np.ndim(value) == 0 else np.asarray(value, dtype=float)
     if arr.shape != (robot.nv,):
-        raise TrajectoryError(f"{label}: expected a scalar or {robot.nv} values (one per "
-                              f"joint), got shape {arr.shape}")
+        raise SettingsError(f"{label}: expected a scalar or {robot.nv} values (one per "
+                            f"joint), got shape {arr.shape}")
     bad = np.flatnonzero(~np.isfinite(arr) | (arr <= 0))
     if bad.size:
         i = int(bad[0])
-        raise TrajectoryError(f"{label}: joint {robot.joint_names[i]!r}: expected a positive, "
-                              f"finite limit [{unit[i]}], got {arr[i]}")
+        raise SettingsError(f"{label}: joint {robot.joint_names[i]!r}: expected a positive, "
+                            f"finite limit [{unit[i]}], got {arr[i]}")
     return arr
 
 
@@ -107,7 +107,7 @@ class WaypointTrajectory(Trajectory):
 
     Raises:
         MissingDependencyError: ruckig is not installed (extra ``motion``).
-        TrajectoryError: Bad waypoints or times (the message names the waypoint and the
+        SettingsError: Bad waypoints or times (the message names the waypoint and the
             joint), a segment too short for the limits, a motion beyond position limits.
     """
 
@@ -129,23 +129,23 @@ class WaypointTrajectory(Trajectory):
         units = [j.unit for j in robot.joints]
         w = _as_float(waypoints, "waypoints")
         if w.ndim != 2 or w.shape[1] != nv or w.shape[0] < 2:
-            raise TrajectoryError(f"waypoints: expected shape (N, {nv}) with N >= 2 (one row "
-                                  f"per waypoint, one column per joint of {robot.name!r}), "
-                                  f"got {w.shape}")
+            raise SettingsError(f"waypoints: expected shape (N, {nv}) with N >= 2 (one row "
+                                f"per waypoint, one column per joint of {robot.name!r}), "
+                                f"got {w.shape}")
         bad = np.argwhere(~np.isfinite(w))
         if bad.size:
             k, i = (int(x) for x in bad[0])
-            raise TrajectoryError(f"waypoint {k}: joint {names[i]!r}: non-finite value "
-                                  f"{w[k, i]}")
+            raise SettingsError(f"waypoint {k}: joint {names[i]!r}: non-finite value "
+                                f"{w[k, i]}")
         for i, j in enumerate(robot.joints):
             if j.lower is None or j.upper is None:
                 continue
             out = np.flatnonzero((w[:, i] < j.lower) | (w[:, i] > j.upper))
             if out.size:
                 k = int(out[0])
-                raise TrajectoryError(f"waypoint {k}: joint {j.name!r} at {w[k, i]:.6g} "
-                                      f"{j.unit}, outside its limits [{j.lower:.6g}, "
-                                      f"{j.upper:.6g}] {j.unit}")
+                raise SettingsError(f"waypoint {k}: joint {j.name!r} at {w[k, i]:.6g} "
+                                    f"{j.unit}, outside its limits [{j.lower:.6g}, "
+                                    f"{j.upper:.6g}] {j.unit}")
         urdf_v = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit]
                            for j in robot.joints])
         vmax = _per_joint(max_velocity, urdf_v, "max_velocity",
@@ -153,9 +153,9 @@ class WaypointTrajectory(Trajectory):
         above = np.flatnonzero(vmax > urdf_v * (1 + 1e-12))
         if above.size:
             i = int(above[0])
-            raise TrajectoryError(f"max_velocity: joint {names[i]!r}: {vmax[i]:.6g} "
-                                  f"{units[i]}/s is beyond its velocity limit "
-                                  f"{urdf_v[i]:.6g} {units[i]}/s")
+            raise SettingsError(f"max_velocity: joint {names[i]!r}: {vmax[i]:.6g} "
+                                f"{units[i]}/s is beyond its velocity limit "
+                                f"{urdf_v[i]:.6g} {units[i]}/s")
         amax = _per_joint(max_acceleration,
                           np.array([DEFAULT_MAX_ACCELERATION[u] for u in units]),
                           "max_acceleration", [f"{u}/s^2" for u in units], robot)
@@ -165,8 +165,8 @@ class WaypointTrajectory(Trajectory):
         if times is not None:
             given = _as_float(times, "times")
             if given.shape != (w.shape[0],):
-                raise TrajectoryError(f"times: expected {w.shape[0]} times (one per "
-                                      f"waypoint), got shape {given.shape}")
+                raise SettingsError(f"times: expected {w.shape[0]} times (one per "
+                                    f"waypoint), got shape {given.shape}")
             _check_times(given, lambda k: f"times: waypoint {k}", "time")
         self.max_velocity, self.max_acceleration, self.max_jerk = vmax, amax, jmax
         self.waypoints = w
@@ -201,7 +201,7 @@ class WaypointTrajectory(Trajectory):
                 span_k = float(given[k + 1] - given[k])
                 if span_k < fastest.duration - DURATION_TOLERANCE:
                     i = int(np.argmax(fastest.independent_min_durations))
-                    raise TrajectoryError(
+                    raise SettingsError(
                         f"segment {k} (waypoint {k} to {k + 1}) is given {span_k:.6g} s, but "
                         f"the limits need at least {fastest.duration:.6g} s (joint "
                         f"{names[i]!r}: velocity {vmax[i]:.6g} {units[i]}/s, acceleration "
@@ -210,7 +210,7 @@ class WaypointTrajectory(Trajectory):
                 seg = segment(k, via[k], via[k + 1], minimum)
                 if abs(seg.duration - span_k) > max(DURATION_TOLERANCE,
                                                     fastest.duration - span_k):
-                    raise TrajectoryError(
+                    raise SettingsError(
                         f"segment {k} (waypoint {k} to {k + 1}): Ruckig cannot make it last "
                         f"{span_k:.6g} s (it takes {seg.duration:.6g} s with the passing "
                         "velocities); change the times or use through=False")
@@ -230,7 +230,7 @@ class WaypointTrajectory(Trajectory):
                     if limit is None or (value >= limit - 1e-12 if side == "lower"
                                          else value <= limit + 1e-12):
                         continue
-                    raise TrajectoryError(
+                    raise SettingsError(
                         f"segment {k} (waypoint {k} to {k + 1}): joint {j.name!r} reaches "
                         f"{value:.6g} {j.unit} at t = {self._starts[k] + at:.6g} s, beyond "
                         f"its {side} limit {limit:.6g} {j.unit}; use through=False or move "
@@ -268,11 +268,11 @@ class WaypointTrajectory(Trajectory):
         try:
             result = otg.calculate(inp, traj)
         except RuntimeError as exc:
-            raise TrajectoryError(f"segment {k} (waypoint {k} to {k + 1}): Ruckig failed: "
-                                  f"{exc}") from exc
+            raise SettingsError(f"segment {k} (waypoint {k} to {k + 1}): Ruckig failed: "
+                                f"{exc}") from exc
         if result not in (ruckig.Result.Working, ruckig.Result.Finished):
-            raise TrajectoryError(f"segment {k} (waypoint {k} to {k + 1}): Ruckig found no "
-                                  f"trajectory ({result})")
+            raise SettingsError(f"segment {k} (waypoint {k} to {k + 1}): Ruckig found no "
+                                f"trajectory ({result})")
         return traj
 
     @staticmethod
@@ -280,18 +280,18 @@ class WaypointTrajectory(Trajectory):
                           robot: Robot) -> np.ndarray:
         via = _as_float(velocities, "velocities")
         if via.shape != (n, robot.nv):
-            raise TrajectoryError(f"velocities: expected shape ({n}, {robot.nv}) like the "
-                                  f"waypoints, got {via.shape}")
+            raise SettingsError(f"velocities: expected shape ({n}, {robot.nv}) like the "
+                                f"waypoints, got {via.shape}")
         bad = np.argwhere(~np.isfinite(via) | (np.abs(via) > vmax))
         if bad.size:
             k, i = (int(x) for x in bad[0])
             j = robot.joints[i]
-            raise TrajectoryError(f"velocities: waypoint {k}: joint {j.name!r}: expected a "
-                                  f"finite velocity within +/- {vmax[i]:.6g} {j.unit}/s, got "
-                                  f"{via[k, i]}")
+            raise SettingsError(f"velocities: waypoint {k}: joint {j.name!r}: expected a "
+                                f"finite velocity within +/- {vmax[i]:.6g} {j.unit}/s, got "
+                                f"{via[k, i]}")
         if via[0].any() or via[-1].any():
-            raise TrajectoryError("velocities: the first and last waypoints must be at rest "
-                                  "(zero velocity)")
+            raise SettingsError("velocities: the first and last waypoints must be at rest "
+                                "(zero velocity)")
         return via
 
     @classmethod
@@ -305,27 +305,27 @@ class WaypointTrajectory(Trajectory):
 
         Raises:
             RobotFileNotFoundError: The file does not exist.
-            TrajectoryError: Unknown or missing joints, a bad or non-finite field, fewer
+            SettingsError: Unknown or missing joints, a bad or non-finite field, fewer
                 than two rows or more than :data:`MAX_WAYPOINTS`, times that do not increase
                 strictly (the message names the line).
         """
         if "times" in options:
-            raise TrajectoryError("from_csv: the times come from the file's 't' column")
+            raise SettingsError("from_csv: the times come from the file's 't' column")
         header, data = _read_table(path, "waypoint file")
         names = list(robot.joint_names)
         cols = [h for h in header if h != "t"]
         problem = _columns_problem(cols, names)
         if problem:
-            raise TrajectoryError(f"{os.fspath(path)}: {problem}; the joints of "
-                                  f"{robot.name!r} are: {', '.join(names)}")
+            raise SettingsError(f"{os.fspath(path)}: {problem}; the joints of "
+                                f"{robot.name!r} are: {', '.join(names)}")
         if data.shape[0] < 2:
-            raise TrajectoryError(f"{os.fspath(path)}: expected at least 2 waypoints (rows), "
-                                  f"got {data.shape[0]}")
+            raise SettingsError(f"{os.fspath(path)}: expected at least 2 waypoints (rows), "
+                                f"got {data.shape[0]}")
         if data.shape[0] > MAX_WAYPOINTS:
-            raise TrajectoryError(f"{os.fspath(path)}: {data.shape[0]:,} waypoints; at most "
-                                  f"{MAX_WAYPOINTS:,} are read (a motion sampled finer is a "
-                                  "trajectory CSV, t,<joint>,...)", field="waypoints",
-                                  value=data.shape[0])
+            raise SettingsError(f"{os.fspath(path)}: {data.shape[0]:,} waypoints; at most "
+                                f"{MAX_WAYPOINTS:,} are read (a motion sampled finer is a "
+                                "trajectory CSV, t,<joint>,...)", field="waypoints",
+                                value=data.shape[0])
         times = None
         if "t" in header:
             times = data[:, header.index("t")]

@@ -13,7 +13,7 @@ import numpy as np
 from sfc_pin.control.design import BankDesign, default_motion, design_bank
 from sfc_pin.control.noise import SensorNoise
 from sfc_pin.control.registry import ESTIMATING_LAWS
-from sfc_pin.errors import SettingsError, TrajectoryError
+from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
@@ -73,12 +73,12 @@ def resolve_motion(robot: Robot, word: str, duration: float, **design: Any
         return fitted.trajectory, fitted.start, fitted.design, fitted.notes
     if word == "paper":
         if robot.nv != 2:
-            raise TrajectoryError(f"the paper's trajectory, eq. (9), is for 2 joints; robot "
-                                  f"{robot.name!r} has {robot.nv}")
+            raise SettingsError(f"the paper's trajectory, eq. (9), is for 2 joints; robot "
+                                f"{robot.name!r} has {robot.nv}")
         return paper_trajectory(), np.zeros(2), None, ()
     if not word.lower().endswith(".csv") and not os.path.exists(word):
-        raise TrajectoryError(f"unknown trajectory {word!r}; expected "
-                              f"{', '.join(TRAJECTORY_WORDS)} or a CSV file")
+        raise SettingsError(f"unknown trajectory {word!r}; expected "
+                            f"{', '.join(TRAJECTORY_WORDS)} or a CSV file")
     traj = CsvTrajectory(word, robot)
     return traj, traj(0.0).q[0], None, ()
 
