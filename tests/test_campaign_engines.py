@@ -3,19 +3,25 @@ Dask cluster; resume after SIGKILL of the process group; Ctrl-C stops the worker
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import pytest
 
-from sfc_pin.campaign.engines import LOCAL_CLUSTER_CONFIG, MAX_BATCH, batches
+from sfc_pin.campaign import engines
+from sfc_pin.campaign.engines import LOCAL_CLUSTER_CONFIG, MAX_BATCH, batches, check_engine
 from sfc_pin.campaign.run import RunKey
 from sfc_pin.campaign.store import read_rows
+from sfc_pin.errors import CampaignError
 from tests.conftest import require
 from tests.test_campaign_support import LONG, campaign, rows_without_wall, write_campaign
 
@@ -106,18 +112,114 @@ def test_running_dask_scheduler_and_worker(reference, tmp_path):
     assert worker is not None and worker.returncode is not None
 
 
-def test_unreachable_scheduler_is_a_one_line_error(reference, tmp_path, capsys):
-    """Nothing listens at the address: status 2 and `error: --scheduler: cannot reach`."""
-    path, _ = reference
-    import socket
+class _Server:
+    """A TCP server on 127.0.0.1 in a thread that is not Dask: on each connection it says
+    nothing (``silent``), answers as HTTP does (``http``) or closes it at once (``close``)."""
 
-    with socket.socket() as s:  # a free loopback port, closed again
+    def __init__(self, kind: str) -> None:
+        self.socket = socket.socket()
+        self.socket.bind(("127.0.0.1", 0))
+        self.socket.listen(8)
+        self.kind = kind
+        self.connections: list[socket.socket] = []
+        self.thread = threading.Thread(target=self._serve, daemon=True)
+        self.thread.start()
+
+    @property
+    def address(self) -> str:
+        return f"tcp://127.0.0.1:{self.socket.getsockname()[1]}"
+
+    def _serve(self) -> None:
+        while True:
+            try:
+                conn, _ = self.socket.accept()
+            except OSError:  # closed
+                return
+            if self.kind == "close":
+                conn.close()
+                continue
+            self.connections.append(conn)
+            if self.kind == "http":
+                conn.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")
+
+    def close(self) -> None:
+        with contextlib.suppress(OSError):
+            self.socket.shutdown(socket.SHUT_RDWR)  # wakes the accept up (Linux)
+        self.socket.close()
+        self.thread.join(timeout=PATIENCE)
+        for conn in self.connections:
+            conn.close()
+
+
+def _closed_port() -> str:
+    """The address of a loopback port nothing listens on (bound, then closed again)."""
+    with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    status = campaign(str(path), "--out", str(tmp_path / "o"), "--scheduler",
-                      f"tcp://127.0.0.1:{port}", "--quiet")
-    assert status == 2
-    assert "error: --scheduler: cannot reach a Dask scheduler" in capsys.readouterr().err
+        return f"tcp://127.0.0.1:{s.getsockname()[1]}"
+
+
+@pytest.mark.parametrize(("kind", "fragment"), [
+    ("silent", "no Dask handshake within 1 s (is it a Dask scheduler?)"),
+    ("http", "the server does not speak Dask's protocol"),
+    ("close", "the server closed the connection without a Dask handshake"),
+    ("none", "nothing accepted a connection within 1 s"),
+    ("name", ""),  # the resolver's words
+])
+def test_a_scheduler_that_is_not_dask_is_one_line(tmp_path, capfd, monkeypatch, kind,
+                                                   fragment):
+    """--scheduler at a server that says nothing, answers HTTP, closes the connection at once,
+    at a port nothing listens on, or at a name that does not resolve: status 2 and one line
+    on stderr, from the file descriptor (no log line or traceback of asyncio or Dask),
+    naming the address and why; within a bound of the connection timeout, before any
+    file."""
+    require("distributed")
+    monkeypatch.setattr(engines, "CONNECT_TIMEOUT", 1.0)
+    server = _Server(kind) if kind in ("silent", "http", "close") else None
+    address = server.address if server is not None else \
+        _closed_port() if kind == "none" else "tcp://no-such-host.invalid:8786"
+    path = write_campaign(tmp_path, robots=["cicese_arm2"])  # no warning of its own
+    began = time.monotonic()
+    try:
+        status = campaign(str(path), "--out", str(tmp_path / "o"), "--scheduler", address,
+                          "--quiet")
+    finally:
+        if server is not None:
+            server.close()
+    took = time.monotonic() - began
+    err = capfd.readouterr().err
+    assert status == 2, err
+    assert err.count("\n") == 1 and err.endswith("\n"), err
+    assert err.startswith(f"error: --scheduler: cannot reach a Dask scheduler at {address}: "
+                          f"{fragment}"), err
+    assert kind != "name" or "within" not in err, err  # at once, not after the retries
+    assert took < PATIENCE  # a bound (the waits are 1 s and 2 s), not a timing
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_scheduler_probe_runs_beside_a_running_event_loop():
+    """Called from a coroutine (a notebook's cell runs in an event loop), the probe of a
+    server that answers HTTP still refuses it with the one-line error."""
+    require("distributed")
+    server = _Server("http")
+
+    async def cell() -> None:
+        engines._probe_scheduler(server.address, 1.0)
+
+    try:
+        with pytest.raises(CampaignError, match="does not speak Dask's protocol"):
+            asyncio.run(cell())
+    finally:
+        server.close()
+
+
+def test_the_scheduler_address_is_checked_into_the_clients_form():
+    """check_engine gives the address the client takes (a bare HOST:PORT as tcp://), None
+    without a scheduler, and refuses a scheduler without the Dask engine."""
+    assert check_engine("dask", 1, "127.0.0.1:8786") == "tcp://127.0.0.1:8786"
+    assert check_engine("dask", 1, " tcp://[::1]:8786 ") == "tcp://[::1]:8786"
+    assert check_engine("dask", 1) is None and check_engine("process", 2) is None
+    with pytest.raises(CampaignError, match=r"^--scheduler: only with --engine dask$"):
+        check_engine("process", 1, "tcp://127.0.0.1:8786")
 
 
 def _longer_campaign(folder: Path) -> Path:

@@ -10,6 +10,7 @@ How each engine works, and why: docs/campaigns.md#engines.
 
 from __future__ import annotations
 
+import asyncio
 import concurrent.futures
 import contextlib
 import functools
@@ -20,9 +21,8 @@ import os
 import re
 import signal
 import socket
-import struct
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Coroutine, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
@@ -52,7 +52,8 @@ BATCHES_PER_WORKER = 2
 MAX_BATCH = 32
 #: Most workers per core of this machine ``jobs`` may ask for (:func:`max_jobs`).
 JOBS_PER_CPU = 4
-#: Seconds to wait for a Dask scheduler to answer (its handshake, then the client's).
+#: Seconds to wait for a Dask scheduler: for a connection, then as long again for its
+#: handshake; then for the client's.
 CONNECT_TIMEOUT = 10.0
 #: Address schemes of a running Dask scheduler that the engine accepts.
 SCHEDULER_SCHEMES = ("tcp",)
@@ -132,9 +133,12 @@ def _host_port(text: str) -> tuple[str | None, int | None]:
     return (host, port) if 0 < port < 65536 else (host, None)
 
 
-def check_engine(engine: str, jobs: int, scheduler: str | None = None) -> None:
+def check_engine(engine: str, jobs: int, scheduler: str | None = None) -> str | None:
     """Refuse an unknown ``engine``, ``jobs`` < 1 or above :func:`max_jobs`, or a
     ``scheduler`` without Dask or with an address that is not ``tcp://HOST:PORT``.
+
+    Returns:
+        The scheduler's address as the client takes it (:func:`check_scheduler`), or None.
 
     Raises:
         CampaignError: naming the option (``--engine``, ``--jobs``, ``--scheduler``).
@@ -149,10 +153,11 @@ def check_engine(engine: str, jobs: int, scheduler: str | None = None) -> None:
         raise CampaignError(f"--jobs: at most {max_jobs()} ({JOBS_PER_CPU} per core of the "
                             f"{os.cpu_count() or 1} of this machine), got {jobs}",
                             field="jobs", value=jobs)
-    if scheduler is not None and engine != "dask":
+    if scheduler is None:
+        return None
+    if engine != "dask":
         raise CampaignError("--scheduler: only with --engine dask", field="scheduler")
-    if scheduler is not None:
-        check_scheduler(scheduler)
+    return check_scheduler(scheduler)
 
 
 def require_dask() -> None:
@@ -189,9 +194,9 @@ def open_engine(spec: CampaignSpec, *, engine: str = "process", jobs: int = 1,
     Raises:
         CampaignError, MissingDependencyError: as :func:`run_campaign`, before the block.
     """
-    check_engine(engine, jobs, scheduler)
+    address = check_engine(engine, jobs, scheduler)
     if engine == "dask":
-        with _dask(spec, jobs, scheduler) as run:
+        with _dask(spec, jobs, address) as run:
             yield run
     elif jobs == 1:
         def serial(keys: Sequence[RunKey], sink: RowSink) -> None:
@@ -354,39 +359,51 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *, jobs: in
 
 
 def _probe_scheduler(address: str, timeout: float) -> None:
-    """Connect to ``address`` (``tcp://HOST:PORT``) and read the first frame header a Dask
-    server sends on a new connection (its handshake), within ``timeout`` [s]. Why not
-    Dask's client: docs/campaigns.md#engines.
+    """Open a connection to ``address`` with Dask's own ``distributed.comm.connect`` and close
+    it: the server must answer Dask's handshake. The connection is given ``timeout`` [s]
+    (Dask retries a refused one until then), the handshake as long again. Why:
+    docs/campaigns.md#engines.
 
     Raises:
-        CampaignError: nothing listens, nothing is said in time, or what is said is not
-            Dask's framing.
+        CampaignError: the name does not resolve, nothing accepts a connection in time, the
+            server closes it or says nothing in time, or what it says is not Dask's protocol.
     """
-    host, port = _host_port(address.split("://", 1)[1])
-    assert host is not None and port is not None
+    from distributed.comm import CommClosedError, connect, resolve_address
+
+    async def handshake() -> None:
+        comm = await asyncio.wait_for(connect(address, timeout=timeout), 2 * timeout)
+        await comm.close()
+
     where = f"cannot reach a Dask scheduler at {address}"
-    deadline = time.monotonic() + timeout
     try:
-        with socket.create_connection((host, port), timeout=timeout) as conn:
-            data = b""
-            while len(data) < 8:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    raise TimeoutError
-                conn.settimeout(left)
-                chunk = conn.recv(8 - len(data))
-                if not chunk:
-                    raise _scheduler_error(f"{where}: the server closed the connection "
-                                           "without a Dask handshake", address)
-                data += chunk
-    except TimeoutError as exc:
+        resolve_address(address)  # a name that does not resolve: now, not after the retries
+        _run_async(handshake)
+    except TimeoutError as exc:  # ours: connected, then no handshake
         raise _scheduler_error(f"{where}: no Dask handshake within {timeout:g} s (is it a "
                                "Dask scheduler?)", address) from exc
-    except OSError as exc:
+    except CommClosedError as exc:
+        raise _scheduler_error(f"{where}: the server closed the connection without a Dask "
+                               "handshake", address) from exc
+    except socket.gaierror as exc:
         raise _scheduler_error(f"{where}: {exc.strerror or exc}", address) from exc
-    (frames,) = struct.unpack("<Q", data)
-    if not 0 < frames < 1024:  # a handshake is one message of a few frames
-        raise _scheduler_error(f"{where}: the server does not speak Dask's protocol", address)
+    except OSError as exc:  # Dask's, once its retries of a refused connection ran out
+        raise _scheduler_error(f"{where}: nothing accepted a connection within {timeout:g} s",
+                               address) from exc
+    except Exception as exc:  # an HTTP reply read as frame lengths: a MemoryError...
+        raise _scheduler_error(f"{where}: the server does not speak Dask's protocol",
+                               address) from exc
+
+
+def _run_async(main: Callable[[], Coroutine[Any, Any, None]]) -> None:
+    """Run the coroutine function ``main`` in an event loop of its own (in a thread of its
+    own when this thread runs a loop, as a notebook does)."""
+    try:
+        asyncio.get_running_loop()
+    except RuntimeError:
+        asyncio.run(main())
+        return
+    with concurrent.futures.ThreadPoolExecutor(1) as thread:
+        thread.submit(asyncio.run, main()).result()
 
 
 def _scheduler_lost(client: Any) -> bool:
@@ -395,13 +412,12 @@ def _scheduler_lost(client: Any) -> bool:
 
 
 @contextlib.contextmanager
-def _dask(spec: CampaignSpec, jobs: int, scheduler: str | None) -> Iterator[Engine]:
+def _dask(spec: CampaignSpec, jobs: int, address: str | None) -> Iterator[Engine]:
+    """The Dask engine on a local cluster (``address`` None) or on the running scheduler at
+    ``address`` (checked: :func:`check_engine`)."""
     require_dask()
-    address = None if scheduler is None else check_scheduler(scheduler)
-    if address is not None:
-        _probe_scheduler(address, CONNECT_TIMEOUT)
     # started before Dask is imported here, so that its imports and this one overlap
-    method = start_method("distributed") if scheduler is None else None
+    method = start_method("distributed") if address is None else None
     try:
         import dask
         from dask.distributed import Client, LocalCluster
@@ -420,19 +436,20 @@ def _dask(spec: CampaignSpec, jobs: int, scheduler: str | None) -> Iterator[Engi
                                        silence_logs=logging.CRITICAL)
             client = Client(cluster, timeout=CONNECT_TIMEOUT)
         else:
+            _probe_scheduler(address, CONNECT_TIMEOUT)
             try:
                 with dask.config.set({"distributed.comm.timeouts.connect":
                                       f"{CONNECT_TIMEOUT:g}s"}):
                     client = Client(address, timeout=CONNECT_TIMEOUT)
             except (OSError, TimeoutError, ValueError) as exc:  # Dask's words, on one line
-                raise _scheduler_error(f"cannot reach a Dask scheduler at {scheduler} within "
-                                       f"{CONNECT_TIMEOUT:g} s: {exc}", scheduler) from exc
+                raise _scheduler_error(f"cannot reach a Dask scheduler at {address} within "
+                                       f"{CONNECT_TIMEOUT:g} s: {exc}", address) from exc
         try:
-            workers = jobs if address is None else _cluster_workers(client, scheduler or "")
+            workers = jobs if address is None else _cluster_workers(client, address)
             # the robots prepared here, sent once to every worker (no files needed there)
             [contexts] = client.scatter([prepared_contexts(spec)], broadcast=True)
             yield functools.partial(_dask_run, client, spec, contexts, workers=workers,
-                                    scheduler=scheduler)
+                                    scheduler=address)
         finally:
             with contextlib.suppress(Exception):
                 client.close(timeout=CONNECT_TIMEOUT)
