@@ -1615,7 +1615,7 @@ static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *a
  * estimator_new(theta, s, lam, bound, kd, limit, zone, gains, theta0, lo, hi, p, width,
  * radius, dead_zone, freeze, euclidean, q4, v4, a4) -> Estimator.
  * theta (P,) and s (n,) writable, held; lam, kd finite, bound, limit, zone >= 0 (inf allowed),
- * all (n,); gains finite >= 0, theta0, lo <= hi (P,), P = p or p + 2 n, p in [1, 4];
+ * all (n,); gains finite >= 0, theta0, lo <= hi (P,), P = p or p + 2 n, p in [1, 10];
  * width > 0, radius >= 0 (inf: no moments; finite needs P >= 4), dead_zone >= 0 finite,
  * freeze and euclidean 0 or 1; q4, v4, a4 all None (sfc-adaptive) or writable arrays of
  * 2 (p + 1) nq, 2 (p + 1) n, 2 (p + 1) n values (ctc-adaptive; nq = n when euclidean).
@@ -1624,7 +1624,7 @@ ENTRY(estimator_new, E_ESTIMATOR_NEW, 20, "(theta, s, lam, bound, kd, limit, zon
       "theta0, lo, hi, p, width, radius, dead_zone, freeze, euclidean, q4, v4, a4)") {
     Py_ssize_t p, freeze, euclidean;
     double width, radius, dead_zone;
-    if (get_index(fn, "p", args[11], 1, 4, &p) < 0 ||
+    if (get_index(fn, "p", args[11], 1, 10, &p) < 0 ||
         get_double(fn, "width", args[12], 0.0, 1, &width) < 0 ||
         get_input(fn, "radius", args[13], &radius) < 0 ||
         get_double(fn, "dead_zone", args[14], 0.0, 0, &dead_zone) < 0 ||

@@ -1,5 +1,6 @@
 """Adaptive tracking laws, built on the NOMINAL robot: an unknown payload at a frame (its
-mass, and its centre of mass if asked) and each joint's friction, estimated online
+mass, and its centre of mass or its 10 inertial parameters if asked) and each joint's
+friction, estimated online
 (:mod:`sfc_pin.control.parameter_estimate`): :class:`AdaptiveComputedTorqueController`
 (``ctc-adaptive``, Slotine and Li's law) and :class:`AdaptiveSFCController` (``sfc-adaptive``,
 the paper's law (2) on the estimated model).
@@ -40,6 +41,7 @@ from sfc_pin.control.parameter_estimate import (
     noise_gain_factor,
     sliding_noise,
 )
+from sfc_pin.control.payload_terms import INERTIA_COLUMNS
 from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.robot import Robot
@@ -110,7 +112,8 @@ def estimate_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayL
                        v_r: npt.ArrayLike, a_r: npt.ArrayLike, com: npt.ArrayLike = (0, 0, 0),
                        estimate_com: bool = False, estimate_friction: bool = True,
                        width: float = FRICTION_SIGN_VELOCITY,
-                       w: npt.ArrayLike | None = None) -> np.ndarray:
+                       w: npt.ArrayLike | None = None,
+                       estimate_inertia: bool = False) -> np.ndarray:
     """The regressor of the adaptive laws' parameters, shape (nv, P): the payload's columns
     ``M_k a_r + C_k(q, v) v_r + g_k`` of a model holding only column k's parameters,
     linearised at ``com`` [m] (:func:`sfc_pin.control.parameter_estimate.column_parameters`;
@@ -130,13 +133,15 @@ def estimate_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayL
         estimate_friction: Append the 2 nv friction columns.
         width: Smooth sign's width [rad/s].
         w: Velocity [rad/s] of the friction columns; None for ``v_r``.
+        estimate_inertia: Ten payload columns (the exact ones of the 10 inertial
+            parameters; ``com`` unused).
     """
     fid = robot.frame_id(frame, moving=True, what="payload frame")
+    p = INERTIA_COLUMNS if estimate_inertia else 4 if estimate_com else 1
     qa, va = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
     vr, ar = np.asarray(v_r, dtype=float), np.asarray(a_r, dtype=float)
     raw = []
-    for inertias, _ in _column_models(robot, fid, column_parameters(com, 4 if estimate_com
-                                                                    else 1)):
+    for inertias, _ in _column_models(robot, fid, column_parameters(com, p)):
         model = pin.Model(robot.model)
         for i, inertia in enumerate(inertias):
             model.inertias[i] = inertia
@@ -238,6 +243,9 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
         estimate_com: Estimate the payload's centre of mass too (its first moments; off by
             default: it stacks six more copies of the robot in the RNEA call).
         com_radius: Bound [m] of the centre of mass's distance from the frame's origin.
+        estimate_inertia: Estimate the payload's 10 inertial parameters (implies
+            ``estimate_com``; 22 stacked copies, and the estimate projected onto physical
+            bodies after each update: docs/control.md#estimated-parameters).
 
     Raises:
         SettingsError: a gain, bound or initial mass that is not valid (``field`` names it).
@@ -254,7 +262,8 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
                  initial_mass: float = 0.0, freeze_when_saturated: bool = True,
                  dead_zone: float | None = None, leakage: float | None = None,
                  noise: SensorNoise | None = None, estimate_friction: bool = True,
-                 estimate_com: bool = False, com_radius: float = DEFAULT_COM_RADIUS) -> None:
+                 estimate_com: bool = False, com_radius: float = DEFAULT_COM_RADIUS,
+                 estimate_inertia: bool = False) -> None:
         TrackingController.__init__(self, robot)
         rates = noise_rate_factor(noise, robot.nv)
         self.lam = _gains("lam", rates * DEFAULT_LAMBDA if lam is None else lam, robot)
@@ -265,7 +274,8 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
                                 value=self.kd.tolist())
         self._init_estimate(robot, frame, gamma, self.kd, DEFAULT_ADAPTATION_RATE, mass_bounds,
                             initial_mass, freeze_when_saturated, dead_zone, leakage, noise,
-                            estimate_friction, estimate_com, com_radius)
+                            estimate_friction, estimate_com, com_radius,
+                            estimate_inertia=estimate_inertia)
         n, nq, p = robot.nv, robot.nq, self._p
         nominal = (list(self.model.inertias), np.asarray(self.model.armature))
         columns = self._columns()
@@ -295,7 +305,7 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
         options.check_gains(cls)
         return cls(robot, frame=options.frame, noise=options.noise,
                    estimate_friction=options.estimate_friction,
-                   estimate_com=options.estimate_com)
+                   estimate_com=options.estimate_com, estimate_inertia=options.estimate_inertia)
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """``kd Lambda e + (kd + Lambda) e'`` [rad/s^2]: the outer loop of the law, exact
@@ -310,7 +320,7 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
         law's frame and linearisation)."""
         return estimate_regressor(self.robot, self.frame, q, v, v_r, a_r, self._com_lin,
                                   self.estimates_com, self.estimates_friction,
-                                  self.friction_width, v_d)
+                                  self.friction_width, v_d, self.estimates_inertia)
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:
@@ -326,6 +336,8 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
                          v, v_d, a_d)
             r = self._rnea()
             recorded = self._terms(r, v_d)
+            if self._p == INERTIA_COLUMNS:
+                self._project_inertia()
         except (AttributeError, TypeError, ValueError) as exc:
             return self._refused(exc, q, v, q_d, v_d, a_d)
         if not recorded:
@@ -365,9 +377,10 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
             :func:`adaptation_gain` with stiffness ``Kp / Lambda`` and
             :data:`DEFAULT_SFC_ADAPTATION_RATE`.
         mass_bounds, initial_mass, freeze_when_saturated, dead_zone, leakage, noise,
-        estimate_friction, estimate_com, com_radius: as for
+        estimate_friction, estimate_com, com_radius, estimate_inertia: as for
             :class:`AdaptiveComputedTorqueController` (the dead zone applies to ``sat(s)``;
-            ``estimate_com`` runs the payload's four columns as four stacked copies).
+            ``estimate_com`` runs the payload's four columns as four stacked copies,
+            ``estimate_inertia`` its ten as ten).
 
     Raises:
         SettingsError: the bank's size differs from the robot's, or a gain, bound or initial
@@ -384,14 +397,14 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
                  freeze_when_saturated: bool = True, dead_zone: float | None = None,
                  leakage: float | None = None, noise: SensorNoise | None = None,
                  estimate_friction: bool = True, estimate_com: bool = False,
-                 com_radius: float = DEFAULT_COM_RADIUS) -> None:
+                 com_radius: float = DEFAULT_COM_RADIUS, estimate_inertia: bool = False) -> None:
         SFCTrackingController.__init__(self, robot, bank)
         kp, kv, _ = bank_gains(bank)
         self.lam = _gains("lam", 0.5 * kv if lam is None else lam, robot)
         self._init_estimate(robot, frame, gamma, kp / self.lam, DEFAULT_SFC_ADAPTATION_RATE,
                             mass_bounds, initial_mass, freeze_when_saturated, dead_zone,
                             leakage, noise, estimate_friction, estimate_com, com_radius,
-                            (SFC_NOISE_HALF_GAIN, SFC_NOISE_GAIN_POWER))
+                            (SFC_NOISE_HALF_GAIN, SFC_NOISE_GAIN_POWER), estimate_inertia)
         n, nq, p = robot.nv, robot.nq, self._p
         # the payload's columns: one model per column, stacked when there are several
         self._unit_model = _stacked(self.model, _column_models(robot, self._fid, self._columns()))
@@ -417,7 +430,7 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
         options.check_gains(cls)
         return cls(robot, bank, frame=options.frame, noise=options.noise,
                    estimate_friction=options.estimate_friction,
-                   estimate_com=options.estimate_com)
+                   estimate_com=options.estimate_com, estimate_inertia=options.estimate_inertia)
 
     def _column_torques(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """The payload's columns' RNEA at ``(q, v, a)``, stacked (size p nv)."""
@@ -435,7 +448,7 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
         ``v_d`` [rad/s] (:func:`estimate_regressor`)."""
         return estimate_regressor(self.robot, self.frame, q, v, v, a, self._com_lin,
                                   self.estimates_com, self.estimates_friction,
-                                  self.friction_width, v_d)
+                                  self.friction_width, v_d, self.estimates_inertia)
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:
@@ -452,6 +465,8 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
             tau = pin.rnea(self.model, self.data, q, v, a)
             y = self._column_torques(q, v, a)
             recorded = self._payload_terms(tau, y, e, v, v_d)
+            if self._p == INERTIA_COLUMNS:
+                self._project_inertia()
         except (AttributeError, TypeError, ValueError) as exc:
             return self._refused(exc, q, v, q_d, v_d, a_d)
         if not recorded:

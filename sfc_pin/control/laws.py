@@ -48,6 +48,8 @@ class LawOptions:
         estimate_friction: Whether the adaptive laws estimate each joint's viscous and
             Coulomb friction.
         estimate_com: Whether the adaptive laws estimate the payload's centre of mass.
+        estimate_inertia: Whether they estimate its 10 inertial parameters (implies
+            ``estimate_com``).
     """
 
     kp: npt.ArrayLike | None = None
@@ -56,6 +58,7 @@ class LawOptions:
     noise: SensorNoise | None = None
     estimate_friction: bool = True
     estimate_com: bool = False
+    estimate_inertia: bool = False
 
     def check_gains(self, law: type[TrackingController]) -> None:
         """SettingsError (field ``kp``) when gains were given to ``law`` and it takes none

@@ -2,7 +2,9 @@
 
 The parameter vector is ``theta = [payload (p), fv (n), fc (n)]``: the payload's mass [kg]
 (p = 1), or its mass and first moments ``m c`` [kg m] in the frame's axes (p = 4,
-``estimate_com``), then each joint's viscous [N m s/rad] and Coulomb [N m] friction
+``estimate_com``), or its 10 inertial parameters (p = 10, ``estimate_inertia``: those and
+its rotational inertia about the frame's origin [kg m^2], Pinocchio's order), then each
+joint's viscous [N m s/rad] and Coulomb [N m] friction
 (``estimate_friction``). The rules: gains that make each error decay at about the law's
 rate, a dead zone, a leakage and lower gains under measurement noise, and the projection onto
 a bounded, physically consistent set after each update. Derivations and the measurements
@@ -20,7 +22,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from sfc_pin.control.noise import SensorNoise
-from sfc_pin.control.payload_terms import estimator_new
+from sfc_pin.control.payload_terms import INERTIA_COLUMNS, estimator_new, project_inertia_numpy
 from sfc_pin.errors import SettingsError
 from sfc_pin.model.mismatch import tip_frame
 from sfc_pin.model.robot import Robot
@@ -30,11 +32,12 @@ from sfc_pin.values import flag, number
 __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTION_BOUND_SHARE",
            "FRICTION_BOUND_UNLIMITED", "FRICTION_RATE_SHARE", "FRICTION_SIGN_SIGMAS",
            "FRICTION_SIGN_VELOCITY", "FRICTION_VELOCITY_SCALE", "FRICTION_ZONE_SIGMAS",
-           "LEAKAGE_SHARE", "MOMENT_RATE_FACTOR", "NOISE_HALF_GAIN", "SFC_NOISE_GAIN_POWER",
+           "INERTIA_ACCELERATION_SCALE", "INERTIA_RATE_FACTOR", "LEAKAGE_SHARE",
+           "MOMENT_RATE_FACTOR", "NOISE_HALF_GAIN", "SFC_NOISE_GAIN_POWER",
            "SFC_NOISE_HALF_GAIN", "ParameterEstimate",
            "adaptation_gain", "column_parameters", "friction_bounds", "friction_dead_zone",
-           "friction_gains", "friction_sign_width", "moment_gain", "noise_dead_zone",
-           "noise_gain_factor", "sliding_noise"]
+           "friction_gains", "friction_sign_width", "inertia_gain", "moment_gain",
+           "noise_dead_zone", "noise_gain_factor", "sliding_noise"]
 
 #: How many standard deviations of the sliding variable's measurement noise the automatic
 #: dead zone spans (:func:`noise_dead_zone`).
@@ -68,6 +71,11 @@ FRICTION_RATE_SHARE = 1.0
 FRICTION_VELOCITY_SCALE = 1.0
 #: The first moments' adaptation rate as a multiple of the law's (:func:`moment_gain`).
 MOMENT_RATE_FACTOR = 5.0
+#: The frame's angular acceleration [rad/s^2] the rotational inertia's gains are sized for
+#: (:func:`inertia_gain`).
+INERTIA_ACCELERATION_SCALE = 10.0
+#: The rotational inertia's adaptation rate as a multiple of the law's (:func:`inertia_gain`).
+INERTIA_RATE_FACTOR = 1.0
 #: Default bound [m] of the estimated centre of mass's distance from the frame's origin.
 DEFAULT_COM_RADIUS = 0.3
 #: How far [m] the estimated centre of mass moves before the columns are linearised again.
@@ -120,6 +128,26 @@ def moment_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float)
         SettingsError: the frame does not turn with the joints (no moment can be estimated).
     """
     return _gain(robot, frame, stiffness, rate, angular=True)
+
+
+def inertia_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float) -> float:
+    """The adaptation gain of each rotational inertia parameter [kg m^2] (``I'`` [kg m^2/s]
+    per unit of ``Y_I' s`` [1/s^3]), as :func:`moment_gain` with
+    ``A^2 tr(J_w M^-1 J_w') / 9``, ``A`` = :data:`INERTIA_ACCELERATION_SCALE` [rad/s^2].
+    Derivation: docs/control.md#adaptation-gains.
+
+    Raises:
+        SettingsError: the frame does not turn with the joints (no inertia can be estimated).
+    """
+    rate = number("rate", rate, low=0, above=True, unit="[1/s]")
+    k = _stiffness(stiffness)
+    jac, minv, _ = _at_start(robot, robot.frame_id(frame, moving=True, what="payload frame"))
+    mobility = INERTIA_ACCELERATION_SCALE**2 * float(np.trace(jac[3:] @ minv @ jac[3:].T)) / 9
+    if not mobility > 1e-12:
+        raise SettingsError(f"frame {frame!r}: it does not turn with the joints of robot "
+                            f"{robot.name!r}, so the payload's inertia cannot be estimated",
+                            field="estimate_inertia", value=True)
+    return float(rate * float(np.mean(k)) / mobility)
 
 
 def _gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float,
@@ -221,9 +249,12 @@ def column_parameters(c: npt.ArrayLike, p: int) -> np.ndarray:
     """The payload's regressor columns as dynamic parameters (Pinocchio's order: mass [kg],
     first moments [kg m], inertia about the frame's origin [kg m^2]; frame axes), shape
     (p, 10), linearised at the centre of mass ``c`` [m]: column 0 the mass's, columns 1-3
-    (p = 4) each first moment's plus column 0's. Derivation:
+    (p = 4) each first moment's plus column 0's; for p = 10 the exact columns (``c``
+    unused), column 0 the unit mass ``e_0`` and column k ``e_0 + e_k``. Derivation:
     docs/control.md#estimated-parameters.
     """
+    if p == INERTIA_COLUMNS:
+        return np.eye(10)[0] + np.vstack([np.zeros(10), np.eye(10)[1:]])
     cl = np.asarray(c, dtype=float)
     base = -((cl @ cl) * np.eye(3) - np.outer(cl, cl))
     rows = [np.concatenate([[1.0], np.zeros(3), _vech(base)])]
@@ -233,6 +264,20 @@ def column_parameters(c: npt.ArrayLike, p: int) -> np.ndarray:
             d = 2.0 * cl[k] * np.eye(3) - (np.outer(ek, cl) + np.outer(cl, ek))
             rows.append(np.concatenate([[1.0], ek, _vech(base + d)]))
     return np.array(rows)
+
+
+def _about_com(rows: np.ndarray) -> np.ndarray:
+    """Per row of 10 dynamic parameters (Pinocchio's order), the rotational inertia about the
+    centre of mass [kg m^2], shape (rows, 3, 3): ``I_o - m (|c|^2 1 - c c')``, ``c = h / m``
+    (``I_o`` itself where ``m`` is 0)."""
+    m, i = rows[:, 0], rows[:, 4:10]
+    out = np.stack([i[:, [0, 1, 3]], i[:, [1, 2, 4]], i[:, [3, 4, 5]]], axis=1)
+    safe = np.where(m > 0, m, 1.0)
+    c = np.where((m > 0)[:, None], rows[:, 1:4] / safe[:, None], 0.0)
+    shift = np.einsum("k,kij->kij", np.where(m > 0, m, 0.0),
+                      np.einsum("ki,ki->k", c, c)[:, None, None] * np.eye(3)
+                      - np.einsum("ki,kj->kij", c, c))
+    return out - shift
 
 
 def column_inertia(robot: Robot, fid: int, parameters: np.ndarray) -> pin.Inertia:
@@ -253,6 +298,8 @@ class ParameterEstimate:
         viscous: Per joint viscous friction [N m s/rad] ([N s/m] prismatic); None when not
             estimated.
         coulomb: Per joint Coulomb friction [N m] ([N]); None when not estimated.
+        inertia: The payload's rotational inertia about its centre of mass, in the frame's
+            axes [kg m^2] (3 x 3); None when not estimated.
     """
 
     frame: str
@@ -260,13 +307,17 @@ class ParameterEstimate:
     com: np.ndarray | None
     viscous: np.ndarray | None
     coulomb: np.ndarray | None
+    inertia: np.ndarray | None = None
 
     def to_dict(self, joint_names: tuple[str, ...] | list[str]) -> dict[str, Any]:
-        """The JSON record: ``final_kg``, ``final_com_m`` (when estimated) and ``friction``
-        per joint ``{"viscous": [N m s/rad], "coulomb": [N m]}`` (when estimated)."""
+        """The JSON record: ``final_kg``, ``final_com_m`` (when estimated),
+        ``final_inertia_kg_m2`` (3 x 3 rows, null when not estimated) and ``friction`` per
+        joint ``{"viscous": [N m s/rad], "coulomb": [N m]}`` (when estimated)."""
         out: dict[str, Any] = {"final_kg": self.mass}
         if self.com is not None:
             out["final_com_m"] = [float(x) for x in self.com]
+        out["final_inertia_kg_m2"] = None if self.inertia is None else \
+            [[float(x) for x in row] for row in self.inertia]
         if self.viscous is not None and self.coulomb is not None:
             out["friction"] = {name: {"viscous": float(fv), "coulomb": float(fc)}
                                for name, fv, fc in zip(joint_names, self.viscous,
@@ -299,7 +350,8 @@ class ParameterEstimator:
                        dead_zone: float | None, leakage: float | None,
                        noise: SensorNoise | None, estimate_friction: bool,
                        estimate_com: bool, com_radius: float,
-                       noise_gain: tuple[float, float] = (NOISE_HALF_GAIN, 1.0)) -> None:
+                       noise_gain: tuple[float, float] = (NOISE_HALF_GAIN, 1.0),
+                       estimate_inertia: bool = False) -> None:
         self.frame = tip_frame(robot) if frame is None else frame
         self._fid = robot.frame_id(self.frame, moving=True, what="payload frame")
         if noise is not None and not isinstance(noise, SensorNoise):
@@ -307,6 +359,8 @@ class ParameterEstimator:
                                 field="noise", value=noise)
         flag("estimate_friction", estimate_friction, numpy=True)
         flag("estimate_com", estimate_com, numpy=True)
+        flag("estimate_inertia", estimate_inertia, numpy=True)
+        estimate_com = bool(estimate_com or estimate_inertia)
         #: The sensor noise the defaults were sized for (None: exact measurements).
         self.noise = noise
         factor = noise_gain_factor(noise, self.lam, *noise_gain)
@@ -334,11 +388,13 @@ class ParameterEstimator:
         self.freeze_when_saturated = bool(freeze_when_saturated)
         self._limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
         n = robot.nv
-        self._p = 4 if estimate_com else 1
+        self._p = INERTIA_COLUMNS if estimate_inertia else 4 if estimate_com else 1
         #: Whether each joint's friction is estimated.
         self.estimates_friction = bool(estimate_friction)
         #: Whether the payload's centre of mass is estimated.
         self.estimates_com = bool(estimate_com)
+        #: Whether the payload's rotational inertia is estimated (its 10 parameters).
+        self.estimates_inertia = bool(estimate_inertia)
         gains, lows, highs = [self.gamma], [lo], [hi]
         #: The bound [m] of the centre of mass's distance from the frame's origin.
         self.com_radius = math.inf
@@ -348,6 +404,11 @@ class ParameterEstimator:
                       * factor] * 3
             lows += [-math.inf] * 3
             highs += [math.inf] * 3
+        if estimate_inertia:
+            gains += [inertia_gain(robot, self.frame, stiffness, INERTIA_RATE_FACTOR * rate)
+                      * factor] * 6
+            lows += [-math.inf] * 6
+            highs += [math.inf] * 6
         #: Width [rad/s] of the Coulomb columns' smooth sign.
         self.friction_width = friction_sign_width(noise)
         #: Per joint dead zone [rad/s] of the friction's update (read-only).
@@ -360,7 +421,8 @@ class ParameterEstimator:
             lows += [0.0] * (2 * n)
             highs += [*fv_max, *fc_max]
         #: The adaptation gain of each estimated parameter (mass [kg s^2/m^2], then the
-        #: moments', then the viscous and Coulomb friction's per joint), read-only.
+        #: moments', the rotational inertia's, then the viscous and Coulomb friction's per
+        #: joint), read-only.
         self.gains = np.array(gains, dtype=float)
         self.gains.flags.writeable = False
         self._lo, self._hi = np.array(lows), np.array(highs)
@@ -417,6 +479,15 @@ class ParameterEstimator:
             self._com_lin[:] = 0.0
             self._set_columns()
 
+    def _project_inertia(self) -> None:
+        """The 10 inertial parameters of the estimate the next sample uses projected onto
+        the physical bodies within ``com_radius`` of the frame's origin, in place
+        (:func:`~sfc_pin.control.payload_terms.project_inertia_numpy`; a no-op on an estimate
+        already there, such as one the update left unchanged)."""
+        theta = self._theta
+        theta[:INERTIA_COLUMNS] = project_inertia_numpy(theta[:INERTIA_COLUMNS],
+                                                        *self.mass_bounds, self.com_radius)
+
     def _relinearise(self) -> None:
         """Linearise the payload's columns again at the estimate's centre of mass when it has
         moved more than :data:`COM_RELINEARISE` from the last one."""
@@ -442,15 +513,16 @@ class ParameterEstimator:
         """Everything the law estimates, as the next sample uses it."""
         theta, n, p = self._theta, self.robot.nv, self._p
         m = float(theta[0])
-        com = (theta[1:4] / m if m > 0 else np.zeros(3)) if p == 4 else None
         fv = theta[p:p + n].copy() if self.estimates_friction else None
         fc = theta[p + n:p + 2 * n].copy() if self.estimates_friction else None
-        return ParameterEstimate(self.frame, m, com, fv, fc)
+        com = (theta[1:4] / m if m > 0 else np.zeros(3)) if p >= 4 else None
+        inertia = _about_com(theta[None, :10])[0] if p == INERTIA_COLUMNS else None
+        return ParameterEstimate(self.frame, m, com, fv, fc, inertia)
 
     @property
     def parameter_history(self) -> np.ndarray:
         """The estimated parameters each sample's torque used since the last reset, shape
-        (samples, P): ``[mass, (m c), fv..., fc...]`` (a new array)."""
+        (samples, P): ``[mass, (m c), (I about the origin), fv..., fc...]`` (a new array)."""
         rows = np.frombuffer(self._estimator.history(), dtype=float)
         return rows.reshape(-1, self.gains.size).copy()
 
@@ -464,11 +536,20 @@ class ParameterEstimator:
     def com_history(self) -> np.ndarray | None:
         """The centre of mass estimate [m] (frame axes) each sample used, shape (samples, 3);
         None when not estimated (0 where the mass estimate is 0)."""
-        if self._p != 4:
+        if self._p < 4:
             return None
         rows = self.parameter_history
         m = rows[:, :1]
         return np.divide(rows[:, 1:4], m, out=np.zeros_like(rows[:, 1:4]), where=m > 0)
+
+    @property
+    def inertia_history(self) -> np.ndarray | None:
+        """The rotational inertia estimate [kg m^2] each sample used, about the estimated
+        centre of mass in the frame's axes, shape (samples, 3, 3); None when not estimated
+        (about the origin where the mass estimate is 0)."""
+        if self._p != INERTIA_COLUMNS:
+            return None
+        return _about_com(self.parameter_history[:, :INERTIA_COLUMNS])
 
     @property
     def friction_history(self) -> np.ndarray | None:

@@ -6,7 +6,8 @@ run, else :class:`EstimatorNumpy`, chosen once at import (:mod:`sfc_pin.kernels`
 functions below are that arithmetic in NumPy, the definition the compiled handle is tested
 against: ``payload_step_numpy`` (``sfc-adaptive``'s terms), ``slotine_inputs_numpy`` and
 ``slotine_torque_numpy`` (``ctc-adaptive``'s stacked RNEA inputs, then its torque), and
-``adapt_update_numpy`` (both laws' projected update). They and the handles refuse bad
+``adapt_update_numpy`` (both laws' projected update; the laws estimating the 10 inertial
+parameters then apply ``project_inertia_numpy``). They and the handles refuse bad
 arguments with :class:`sfc_pin.errors.SettingsError` naming the function and the argument.
 
 ``theta = [payload (p), fv (n), fc (n)]`` as in :mod:`sfc_pin.control.parameter_estimate`
@@ -29,8 +30,13 @@ from sfc_pin.kernels import clip_verdict, native, vector
 #: The most joints an estimator serves (the compiled kernels' MAX_JOINTS).
 MAX_JOINTS = 4096
 
-__all__ = ["EstimatorNumpy", "adapt_update_numpy", "estimator_new", "payload_step_numpy",
+__all__ = ["INERTIA_COLUMNS", "EstimatorNumpy", "adapt_update_numpy", "estimator_new",
+           "payload_step_numpy", "project_inertia_numpy", "pseudo_inertia",
            "slotine_inputs_numpy", "slotine_torque_numpy"]
+
+#: The payload's column count p when its 10 inertial parameters are estimated (the most
+#: columns a handle takes).
+INERTIA_COLUMNS = 10
 
 _SQRT2 = math.sqrt(2.0)
 
@@ -212,8 +218,9 @@ def adapt_update_numpy(theta: np.ndarray, g: np.ndarray, gain_dt: np.ndarray, le
 
     then, when ``radius`` [m] is finite, the first moments ``h = theta[1:4]`` [kg m] scaled
     into ``|h| <= radius theta[0]`` (a centre of mass within ``radius`` of the frame's
-    origin). ``gain_dt`` (the gains times the sample period) >= 0 and finite, ``leak_dt`` [1]
-    a finite number >= 0, ``lo <= hi`` (infinite allowed), ``radius`` >= 0 (inf: no moments).
+    origin).
+    ``gain_dt`` (the gains times the sample period) >= 0 and finite, ``leak_dt`` [1] a
+    finite number >= 0, ``lo <= hi`` (infinite allowed), ``radius`` >= 0 (inf: no moments).
     """
     fn = "adapt_update"
     P = np.shape(theta)[0] if np.ndim(theta) == 1 else -1
@@ -245,6 +252,54 @@ def adapt_update_numpy(theta: np.ndarray, g: np.ndarray, gain_dt: np.ndarray, le
             theta[1:4] = h * (top / norm)
 
 
+def pseudo_inertia(parameters: np.ndarray) -> np.ndarray:
+    """The 4 x 4 pseudo-inertia ``J = [[tr(I)/2 1 - I, h], [h', m]]`` [kg m^2, kg m, kg] of
+    10 dynamic parameters in Pinocchio's order ``[m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``
+    (``I`` about the frame's origin); a body is physical iff ``J >= 0``."""
+    m, h, i = parameters[0], parameters[1:4], parameters[4:10]
+    inertia = np.array([[i[0], i[1], i[3]], [i[1], i[2], i[4]], [i[3], i[4], i[5]]])
+    out = np.empty((4, 4))
+    out[:3, :3] = 0.5 * np.trace(inertia) * np.eye(3) - inertia
+    out[:3, 3] = out[3, :3] = h
+    out[3, 3] = m
+    return out
+
+
+def _parameters(j: np.ndarray) -> np.ndarray:
+    """The 10 dynamic parameters of a pseudo-inertia (:func:`pseudo_inertia`'s inverse)."""
+    sigma = 0.5 * (j[:3, :3] + j[:3, :3].T)
+    i = np.trace(sigma) * np.eye(3) - sigma
+    return np.array([j[3, 3], *(0.5 * (j[:3, 3] + j[3, :3])), i[0, 0], i[0, 1], i[1, 1],
+                     i[0, 2], i[1, 2], i[2, 2]])
+
+
+def project_inertia_numpy(parameters: np.ndarray, low: float, high: float,
+                          radius: float) -> np.ndarray:
+    """10 dynamic parameters (:func:`pseudo_inertia`'s order) made physical, a new array:
+    the pseudo-inertia's negative eigenvalues set to 0, then the mass brought into
+    ``low <= m <= high`` [kg] (above: ``J`` scaled as a whole; below: the missing mass
+    added at the frame's origin), then the body shrunk about the origin into the ball of
+    ``radius`` [m] (``tr(Sigma) <= radius^2 m``, hence ``|h| <= radius m``; inf: not).
+    Each step keeps ``J >= 0``; parameters already in the set (eigenvalues down to -1e-12
+    of the largest) come back unchanged (docs/control.md#estimated-parameters)."""
+    j = pseudo_inertia(parameters)
+    values, vectors = np.linalg.eigh(j)
+    out = np.array(parameters, dtype=float)
+    if values[0] < -1e-12 * max(values[-1], 0.0):
+        out = _parameters((vectors * np.maximum(values, 0.0)) @ vectors.T)
+    if out[0] > high:
+        out *= high / out[0]
+    elif out[0] < low:
+        out[0] = low
+    spread = 0.5 * (out[4] + out[6] + out[9])  # tr(Sigma) = tr(I) / 2 [kg m^2]
+    top = radius**2 * max(float(out[0]), 0.0)
+    if math.isfinite(radius) and spread > top:
+        shrink = top / spread  # J -> D J D, D = diag(sqrt(shrink) 1, 1)
+        out[1:4] *= math.sqrt(shrink)
+        out[4:10] *= shrink
+    return out
+
+
 def _number(function: str, name: str, x: Any, finite: bool) -> float:
     ok = isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
     if not ok or math.isnan(x) or (finite and not math.isfinite(x)):
@@ -261,10 +316,11 @@ class EstimatorNumpy:
     ``lam``, ``kd`` [1/s] finite, ``bound`` [rad/s] (sfc-adaptive's sat of s; inf for none),
     ``limit`` [N m] and ``zone`` [rad/s] >= 0, all (n,); ``gains`` (the adaptation gains,
     finite >= 0), ``theta0``, ``lo <= hi`` (P,), with P = p or p + 2 n; ``p`` the payload's
-    columns (1 to 4); ``width`` [rad/s] > 0; ``radius`` [m] >= 0 (inf: no moments);
-    ``dead_zone`` [rad/s] >= 0 of ``|s|``; ``freeze`` 1 to skip the update at a clipped
-    sample; ``euclidean`` 1 when ``e = q_d - q``; ``q4``, ``v4``, ``a4`` ctc-adaptive's
-    stacked RNEA inputs (written by :meth:`ctc_inputs`), or all None (sfc-adaptive).
+    columns (1 to 10; the laws use 1, 4 or 10); ``width`` [rad/s] > 0; ``radius`` [m] >= 0
+    (inf: no moments); ``dead_zone`` [rad/s] >= 0 of ``|s|``; ``freeze`` 1 to skip the
+    update at a clipped sample; ``euclidean`` 1 when ``e = q_d - q``; ``q4``, ``v4``,
+    ``a4`` ctc-adaptive's stacked RNEA inputs (written by :meth:`ctc_inputs`), or all None
+    (sfc-adaptive).
     """
 
     def __init__(self, theta: np.ndarray, s: np.ndarray, lam: np.ndarray, bound: np.ndarray,
@@ -281,7 +337,7 @@ class EstimatorNumpy:
         P = np.shape(theta)[0] if isinstance(theta, np.ndarray) and theta.ndim == 1 else -1
         vector(fn, "theta", theta, P)
         for name, flag in (("p", p), ("freeze", freeze), ("euclidean", euclidean)):
-            top = 4 if name == "p" else 1
+            top = INERTIA_COLUMNS if name == "p" else 1
             if isinstance(flag, bool) or not isinstance(flag, (int, np.integer)) or not (
                     (1 if name == "p" else 0) <= flag <= top):
                 raise SettingsError(f"{fn}: {name}: expected an integer in "

@@ -3,7 +3,7 @@
 Each law's class carries its name and label and builds itself from the robot, the fuzzy bank
 in use and the run's :class:`~sfc_pin.control.laws.LawOptions` (``from_options``). Only
 ``sfc-adaptive`` and ``ctc-adaptive`` estimate (:mod:`sfc_pin.control.adaptive`); the others
-ignore ``estimate_friction`` and refuse ``estimate_com=True`` (a
+ignore ``estimate_friction`` and refuse ``estimate_com=True`` and ``estimate_inertia=True`` (a
 :class:`~sfc_pin.errors.SettingsError` naming the field).
 """
 
@@ -56,15 +56,20 @@ if tuple(LAWS) != get_args(LawName):
     raise AssertionError("the registry's laws disagree with LawName")  # pragma: no cover
 
 
-def check_estimates(name: str, estimate_friction: object, estimate_com: object) -> None:
-    """SettingsError unless both flags are True or False and ``estimate_com`` is asked only of
-    a law that estimates (:data:`ESTIMATING_LAWS`); the field names the offending flag."""
+def check_estimates(name: str, estimate_friction: object, estimate_com: object,
+                    estimate_inertia: object = False) -> None:
+    """SettingsError unless the flags are True or False and ``estimate_com`` and
+    ``estimate_inertia`` are asked only of a law that estimates (:data:`ESTIMATING_LAWS`);
+    the field names the offending flag."""
     flag("estimate_friction", estimate_friction)
     flag("estimate_com", estimate_com)
-    if estimate_com and name not in ESTIMATING_LAWS:
-        raise SettingsError(f"estimate_com: {name} estimates nothing; the payload's centre of "
-                            f"mass is estimated by {' and '.join(sorted(ESTIMATING_LAWS))}",
-                            field="estimate_com", value=True)
+    flag("estimate_inertia", estimate_inertia)
+    for field, what, asked in (("estimate_com", "centre of mass", estimate_com),
+                               ("estimate_inertia", "inertia", estimate_inertia)):
+        if asked and name not in ESTIMATING_LAWS:
+            raise SettingsError(f"{field}: {name} estimates nothing; the payload's {what} "
+                                f"is estimated by {' and '.join(sorted(ESTIMATING_LAWS))}",
+                                field=field, value=True)
 
 
 def check_gains(name: str, kp: object, kv: object) -> None:
@@ -82,16 +87,17 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
                     kp: npt.ArrayLike | None = None, kv: npt.ArrayLike | None = None,
                     frame: str | None = None, compensate: Friction | None = None,
                     noise: SensorNoise | None = None, estimate_friction: bool = True,
-                    estimate_com: bool = False) -> TrackingController:
+                    estimate_com: bool = False,
+                    estimate_inertia: bool = False) -> TrackingController:
     """The law called ``name`` on ``robot`` with the fuzzy ``bank`` in use.
 
     Args:
         name: One of :func:`controller_names`.
         robot: The controller's model of the robot.
         bank: The fuzzy bank (one partition per joint).
-        kp, kv, frame, noise, estimate_friction, estimate_com: as in :class:`LawOptions`
-            (``estimate_friction`` ignored and ``estimate_com`` refused by the laws that
-            estimate nothing).
+        kp, kv, frame, noise, estimate_friction, estimate_com, estimate_inertia: as in
+            :class:`LawOptions` (``estimate_friction`` ignored, ``estimate_com`` and
+            ``estimate_inertia`` refused by the laws that estimate nothing).
         compensate: A friction model whose feed-forward at the desired velocity is added
             to the law's torque (:mod:`sfc_pin.control.friction_compensation`); None for
             the law alone.
@@ -99,16 +105,17 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
     Raises:
         UnknownNameError: ``name`` is not a known law.
         SettingsError: gains given to a law that has none, invalid gains, or
-            ``estimate_com`` for a law that estimates nothing (``field`` names it).
+            ``estimate_com`` or ``estimate_inertia`` for a law that estimates nothing
+            (``field`` names it).
     """
     cls = LAWS.get(name)
     if cls is None:
         raise UnknownNameError(f"unknown controller {name!r}; controllers are: "
                                f"{', '.join(LAWS)}", field="controller", value=name,
                                known=list(LAWS))
-    check_estimates(name, estimate_friction, estimate_com)
+    check_estimates(name, estimate_friction, estimate_com, estimate_inertia)
     law = cls.from_options(robot, bank, LawOptions(kp, kv, frame, noise, estimate_friction,
-                                                   estimate_com))
+                                                   estimate_com, estimate_inertia))
     if compensate is None:
         return law
     from sfc_pin.control.friction_compensation import FrictionCompensated

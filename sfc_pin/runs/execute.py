@@ -82,7 +82,8 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
                                  compensate=context.friction if spec.compensate_friction
                                  else None, noise=sensor.noise,
                                  estimate_friction=spec.estimate_friction,
-                                 estimate_com=spec.estimate_com)
+                                 estimate_com=spec.estimate_com,
+                                 estimate_inertia=spec.estimate_inertia)
     # the extra friction is the plant's alone: the law and its compensation keep the model's
     simulated = context.simulated
     friction = (imp.friction(simulated, context.simulated_friction if spec.friction else
@@ -126,14 +127,16 @@ class RunOutcome:
 
     def estimate_histories(self) -> dict[str, np.ndarray]:
         """The adaptive law's estimates each sample used, by NPZ name: ``payload_estimate_kg``
-        [kg], and where estimated ``com_estimate_m`` (samples, 3) [m] and
-        ``friction_estimate`` (samples, 2, nv: viscous [N m s/rad], Coulomb [N m]); empty
-        for a law that estimates nothing."""
+        [kg], and where estimated ``com_estimate_m`` (samples, 3) [m],
+        ``inertia_estimate_kg_m2`` (samples, 3, 3) [kg m^2] (about the estimated centre of
+        mass, frame axes) and ``friction_estimate`` (samples, 2, nv: viscous [N m s/rad],
+        Coulomb [N m]); empty for a law that estimates nothing."""
         mass = self.payload_estimate
         if mass is None:
             return {}
         out = {"payload_estimate_kg": mass}
         for name, attribute in (("com_estimate_m", "com_history"),
+                                ("inertia_estimate_kg_m2", "inertia_history"),
                                 ("friction_estimate", "friction_history")):
             history = getattr(self.controller, attribute, None)
             if history is not None:
@@ -144,7 +147,8 @@ class RunOutcome:
         """The JSON record of what the adaptive law estimated (None for a law that
         estimates nothing): ``parameter`` in words, ``frame``, ``initial_kg``, the final
         estimate (``ParameterEstimate.to_dict``: ``final_kg`` [kg], ``final_com_m`` [m],
-        ``friction`` [N m s/rad], [N m]) and ``frozen_samples``."""
+        ``final_inertia_kg_m2`` [kg m^2], ``friction`` [N m s/rad], [N m]) and
+        ``frozen_samples``."""
         mass = self.payload_estimate
         if mass is None:
             return None
@@ -155,6 +159,8 @@ class RunOutcome:
         words = ["payload mass [kg]"]
         if "final_com_m" in final:
             words.append("its centre of mass in the frame [m]")
+        if final.get("final_inertia_kg_m2") is not None:
+            words.append("its rotational inertia about the centre of mass [kg m^2]")
         if "friction" in final:
             words.append("each joint's viscous [N m s/rad] and Coulomb [N m] friction")
         return {"parameter": ", ".join(words), "frame": getattr(law, "frame", None),

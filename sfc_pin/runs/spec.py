@@ -99,6 +99,8 @@ class RunSpec:
             joint's viscous and Coulomb friction online (the other laws ignore it).
         estimate_com: Whether they estimate the payload's centre of mass too (refused for
             the other laws).
+        estimate_inertia: Whether they estimate the payload's 10 inertial parameters
+            (implies ``estimate_com``; refused for the other laws).
         limits: Whether the plant has hard stops at the URDF's joint position limits.
         imperfections: What the real robot and its sensing differ by.
         initial_error: Start error added to the motion's start [rad] or [m]: empty for none,
@@ -129,6 +131,7 @@ class RunSpec:
     compensate_friction: bool = False
     estimate_friction: bool = True
     estimate_com: bool = False
+    estimate_inertia: bool = False
     limits: bool = True
     imperfections: Imperfections = field(default_factory=Imperfections)
     initial_error: tuple[float, ...] = ()
@@ -169,9 +172,10 @@ class RunSpec:
         if self.frame is not None and (not isinstance(self.frame, str) or not self.frame):
             raise _fail("frame", "expected a frame name", self.frame)
         for name in ("allow_unstable", "friction", "compensate_friction", "limits",
-                     "saturate", "estimate_friction", "estimate_com"):
+                     "saturate", "estimate_friction", "estimate_com", "estimate_inertia"):
             flag(name, getattr(self, name))
-        check_estimates(self.controller, self.estimate_friction, self.estimate_com)
+        check_estimates(self.controller, self.estimate_friction, self.estimate_com,
+                        self.estimate_inertia)
         for name in ("kp", "kv"):
             object.__setattr__(self, name, numbers(name, getattr(self, name), low=0, above=True))
         if self.design_payload is not None:

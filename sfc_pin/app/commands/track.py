@@ -52,7 +52,8 @@ OUTPUT_OPTIONS = ("json", "npz", "plot", "html")
 RUN_OPTIONS = ("lock", "fixed_base", "model", "trajectory", "waypoints", "cartesian", "frame",
                "controller", "sfc", "design_payload", "allow_unstable", "kp", "kv", "plant",
                "duration", "dt", "no_friction", "compensate_friction", "no_limits",
-               "no_estimate_friction", "estimate_com", "substeps", "initial_error", "tolerance",
+               "no_estimate_friction", "estimate_com", "estimate_inertia", "substeps",
+               "initial_error", "tolerance",
                *(flag[2:].replace("-", "_") for flag, _, _ in IMPERFECTION_OPTIONS))
 #: The largest ``--rerun`` file read [bytes] (a `track --json` record is a few tens of kB).
 MAX_RERUN_BYTES = 16 * 1024 * 1024
@@ -130,6 +131,9 @@ def add_parser(sub: Any) -> None:
                          "viscous and Coulomb friction")
     tr.add_argument("--estimate-com", action="store_true",
                     help="the adaptive laws also estimate the payload's centre of mass")
+    tr.add_argument("--estimate-inertia", action="store_true",
+                    help="the adaptive laws estimate the payload's 10 inertial parameters "
+                         "(mass, centre of mass, rotational inertia)")
     tr.add_argument("--substeps", type=int, metavar="N",
                     help="plant integration steps per control sample, at least (default 1, "
                          f"at most {MAX_SUBSTEPS:,}; the native plant takes more of its own "
@@ -285,7 +289,7 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
         allow_unstable=args.allow_unstable, friction=not args.no_friction,
         compensate_friction=args.compensate_friction, limits=not args.no_limits,
         estimate_friction=not args.no_estimate_friction, estimate_com=args.estimate_com,
-        imperfections=imperfections_from_args(args))
+        estimate_inertia=args.estimate_inertia, imperfections=imperfections_from_args(args))
 
 
 def meaningless_options(spec: RunSpec, context: Any) -> list[str]:
