@@ -95,13 +95,12 @@ def test_server_start_failure_is_a_package_error(monkeypatch):
         meshcat_server.start_meshcat()
 
 
-_DRAW_AFTER_THE_HELD_IMPORTS = textwrap.dedent("""
+_DRAW_AFTER_THE_DRAWING_IMPORTS = textwrap.dedent("""
     import sys
-    from sfc_pin.app.cli import build_parser
-    from sfc_pin.app.needs import needs
+    from sfc_pin.app.needs import DRAWING
     from sfc_pin.stops import import_quietly
 
-    import_quietly(needs(build_parser().parse_args(sys.argv[2:])))
+    import_quietly(DRAWING)
     def compiled():
         return {n for n, m in list(sys.modules.items())
                 if str(getattr(m, "__file__", "")).endswith((".so", ".pyd"))}
@@ -118,18 +117,32 @@ _DRAW_AFTER_THE_HELD_IMPORTS = textwrap.dedent("""
     print(sorted(compiled() - before))
 """)
 
+#: The commands that draw, each by its own path to the drawing imports: its module's NEEDS
+#: (reproduce, campaign, identify) or the --plot option (track, check).
+DRAWING_COMMANDS = [["reproduce"], ["campaign", "--example", "arm-payload"],
+                    ["identify", "cicese_arm2"], ["track", "cicese_arm2", "--plot", "t.png"],
+                    ["check", "paper", "--plot", "b.png"]]
 
-@pytest.mark.parametrize("command", [["reproduce"], ["campaign", "--example", "arm-payload"],
-                                     ["identify", "cicese_arm2"],
-                                     ["track", "cicese_arm2", "--plot", "t.png"],
-                                     ["check", "paper", "--plot", "b.png"]])
-def test_drawing_starts_no_compiled_module_after_the_held_imports(tmp_path, command):
-    """A command that draws imports matplotlib's compiled parts while stops are held: drawing
-    a figure afterwards starts no compiled module. (A SIGTERM that arrived while the Agg
+
+@pytest.mark.parametrize("command", DRAWING_COMMANDS)
+def test_commands_that_draw_hold_the_drawing_imports(command):
+    """Every command that draws imports all of DRAWING with stops held (its held imports,
+    sfc_pin.app.needs, include the whole tuple)."""
+    from sfc_pin.app.cli import build_parser
+    from sfc_pin.app.needs import DRAWING, needs
+
+    held = needs(build_parser().parse_args(command))
+    assert set(DRAWING) <= set(held), sorted(set(DRAWING) - set(held))
+
+
+def test_drawing_starts_no_compiled_module_after_the_drawing_imports(tmp_path):
+    """Once DRAWING is imported, drawing a figure starts no compiled module; a command's
+    held imports include DRAWING (the test above) and importing more only leaves less to
+    start, so no command that draws starts one either. (A SIGTERM that arrived while the Agg
     backend's started at the first figure came out as its ImportError "initialization
     failed", a traceback and status 1, from `reproduce`.)"""
-    proc = subprocess.run([sys.executable, "-c", _DRAW_AFTER_THE_HELD_IMPORTS,
-                           str(tmp_path / "f.png"), *command],
+    proc = subprocess.run([sys.executable, "-c", _DRAW_AFTER_THE_DRAWING_IMPORTS,
+                           str(tmp_path / "f.png")],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]", proc.stdout
