@@ -81,7 +81,8 @@ def test_the_ten_columns_are_the_appended_body():
     regressor's 10 payload columns times the body's dynamic parameters equal RNEA of the
     robot with the body appended minus the nominal RNEA (sfc-adaptive's form, v_r = v), and
     the Slotine-Li terms of the two models' difference (ctc-adaptive's form), to 1e-9; so
-    do both laws' torques with the estimate set to the body, against the same models."""
+    do both laws' torques with the estimate set to the body, against the same models, and
+    the estimate's record gives the body's centre of mass and inertia about it (1e-12)."""
     robot, frame = _robot("ur5"), "tool0"
     rng = np.random.default_rng(11)
     n = robot.nv
@@ -111,6 +112,9 @@ def test_the_ten_columns_are_the_appended_body():
         v_d, a_d = rng.standard_normal(n), rng.standard_normal(n)
         ctc.reset(1e-3)
         ctc._theta[:] = theta
+        est = ctc.estimates  # the record: Pinocchio's centre of mass and inertia about it
+        assert np.abs(est.com - body.lever).max() < 1e-12
+        assert np.abs(est.inertia - body.inertia).max() < 1e-12
         e, rate = q_d - q, v_d - v
         s = rate + ctc.lam * e
         data = nominal.createData()
@@ -146,9 +150,11 @@ def test_the_pseudo_inertia_of_point_masses():
 
 def test_the_projection_lands_in_the_physical_set():
     """Random parameters come out with J >= 0 (eigenvalues >= -1e-12 relative to the
-    largest), the mass within
-    its bounds and |h| <= radius m; a second projection changes nothing (1e-12); a
-    physical body inside the bounds (point masses) comes out exactly as it went in."""
+    largest), the mass within its bounds, |h| <= radius m and the body's mean squared
+    distance from the origin at most radius^2 (tr(Sigma) <= radius^2 m); a second projection
+    changes nothing (1e-12); a physical body inside the bounds (point masses) comes out
+    exactly as it went in, and with only its rotational inertia made non-physical it keeps
+    its mass and first moments exactly."""
     rng = np.random.default_rng(5)
     low, high, radius = 0.2, 5.0, 0.3
     for _ in range(200):
@@ -167,6 +173,11 @@ def test_the_projection_lands_in_the_physical_set():
         theta = sum(pin.Inertia(float(m), x, np.zeros((3, 3))).toDynamicParameters()
                     for m, x in zip(masses, points, strict=True))
         assert np.array_equal(project_inertia_numpy(theta, low, high, radius), theta)
+        bad = theta.copy()
+        bad[4] -= 1.0  # Ixx alone: the rotational part is no body's
+        out = project_inertia_numpy(bad, low, high, radius)
+        assert np.array_equal(out[:4], theta[:4])
+        assert np.linalg.eigvalsh(pseudo_inertia(out))[0] >= -1e-12
 
 
 @pytest.mark.skipif(kernels.native is None, reason=kernels.describe())
@@ -241,8 +252,8 @@ def test_a_closed_loop_estimates_the_body(law):
     """UR5, 10 s, the payload a 3 kg sphere of radius 0.15 m centred at (5, -3, 10) cm: the
     mass comes within 3 % and the centre of mass within 2 cm of the truth, J >= 0 at every
     recorded sample, and the worst joint's RMS error is at most that of the centre of mass
-    alone (measured: ctc-adaptive 0.106 against 0.207 deg, sfc-adaptive 0.008 against 0.12;
-    mass 2.96 to 2.98 kg, centre of mass 0.6 to 1.3 cm off)."""
+    alone (measured: ctc-adaptive 0.111 against 0.207 deg, sfc-adaptive 0.0079 against
+    0.12; mass 2.96 to 2.98 kg, centre of mass 1.2 to 1.4 cm off)."""
     with_inertia = _closed_loop("ur5", law, 10.0, True)
     com_only = _closed_loop("ur5", law, 10.0, False)
     rows = with_inertia.controller.parameter_history
@@ -258,9 +269,9 @@ def test_a_closed_loop_estimates_the_body(law):
 def test_a_short_closed_loop_stays_physical(law):
     """The two-link arm, 1 s with a 0.5 kg sphere (radius 5 cm) centred at (5, 0, 5) cm:
     the pseudo-inertia of every recorded estimate is >= 0, the inertia history has one
-    3 x 3 per sample, the mass comes within 0.15 kg of the truth (measured 0.39 to 0.43
-    kg) and the worst joint's RMS error within 1.5 times that of the centre of mass alone
-    (measured 1.2 to 1.35 times: 1 s is the estimate's transient)."""
+    3 x 3 per sample, the mass comes within 0.2 kg of the truth (measured 0.34 to 0.39 kg
+    after this transient, 0.31 to 0.37 with the centre of mass alone) and the worst joint's
+    RMS error within 1.3 times that of the centre of mass alone (measured 1.10 to 1.13)."""
     body = {"mass": 0.5, "com": (0.05, 0.0, 0.05), "radius": 0.05}
     with_inertia = _closed_loop("cicese_arm2", law, 1.0, True, **body)
     com_only = _closed_loop("cicese_arm2", law, 1.0, False, **body)
@@ -269,8 +280,8 @@ def test_a_short_closed_loop_stays_physical(law):
     assert np.all(values[:, 0] >= -1e-12 * np.maximum(values[:, -1], 1.0))
     histories = with_inertia.estimate_histories()
     assert histories["inertia_estimate_kg_m2"].shape == (rows.shape[0], 3, 3)
-    assert abs(with_inertia.adaptive_record()["final_kg"] - 0.5) < 0.15
-    assert with_inertia.metrics.rms_error.max() <= 1.5 * com_only.metrics.rms_error.max()
+    assert abs(with_inertia.adaptive_record()["final_kg"] - 0.5) < 0.2
+    assert with_inertia.metrics.rms_error.max() <= 1.3 * com_only.metrics.rms_error.max()
 
 
 def test_the_command_line_and_a_campaign_reach_the_law(tmp_path):

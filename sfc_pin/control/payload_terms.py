@@ -265,39 +265,66 @@ def pseudo_inertia(parameters: np.ndarray) -> np.ndarray:
     return out
 
 
-def _parameters(j: np.ndarray) -> np.ndarray:
-    """The 10 dynamic parameters of a pseudo-inertia (:func:`pseudo_inertia`'s inverse)."""
-    sigma = 0.5 * (j[:3, :3] + j[:3, :3].T)
-    i = np.trace(sigma) * np.eye(3) - sigma
-    return np.array([j[3, 3], *(0.5 * (j[:3, 3] + j[3, :3])), i[0, 0], i[0, 1], i[1, 1],
-                     i[0, 2], i[1, 2], i[2, 2]])
+def _second_moment(x: list[float], m: float) -> list[list[float]]:
+    """``S = Sigma - h h' / m`` of 10 dynamic parameters (``Sigma`` alone when ``m <= 0``)."""
+    _, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = x
+    h = (hx, hy, hz) if m > 0 else (0.0, 0.0, 0.0)
+    w = 1.0 / m if m > 0 else 0.0
+    sigma = ((-ixx + iyy + izz) / 2, -ixy, -ixz), (-ixy, (ixx - iyy + izz) / 2, -iyz), \
+        (-ixz, -iyz, (ixx + iyy - izz) / 2)
+    return [[sigma[a][b] - h[a] * h[b] * w for b in range(3)] for a in range(3)]
+
+
+def _physical(x: list[float], low: float, high: float, radius: float) -> bool:
+    """Whether 10 dynamic parameters are in :func:`project_inertia_numpy`'s set with a
+    positive mass, by the principal minors of ``S`` (plain floats: the common case, an
+    estimate the update left inside, without an eigendecomposition)."""
+    m, hx, hy, hz = x[:4]
+    h2 = hx * hx + hy * hy + hz * hz
+    if not (m > 0 and max(low, 0.0) <= m <= high) or h2 > (radius * m) ** 2:
+        return False
+    (sxx, sxy, sxz), (_, syy, syz), (_, _, szz) = _second_moment(x, m)
+    minors = (sxx, syy, szz, sxx * syy - sxy * sxy, sxx * szz - sxz * sxz,
+              syy * szz - syz * syz, sxx * (syy * szz - syz * syz)
+              - sxy * (sxy * szz - syz * sxz) + sxz * (sxy * syz - syy * sxz))
+    return min(minors) >= 0.0 and sxx + syy + szz <= radius**2 * m - h2 / m
 
 
 def project_inertia_numpy(parameters: np.ndarray, low: float, high: float,
                           radius: float) -> np.ndarray:
     """10 dynamic parameters (:func:`pseudo_inertia`'s order) made physical, a new array:
-    the pseudo-inertia's negative eigenvalues set to 0, then the mass brought into
-    ``low <= m <= high`` [kg] (above: ``J`` scaled as a whole; below: the missing mass
-    added at the frame's origin), then the body shrunk about the origin into the ball of
-    ``radius`` [m] (``tr(Sigma) <= radius^2 m``, hence ``|h| <= radius m``; inf: not).
-    Each step keeps ``J >= 0``; parameters already in the set (eigenvalues down to -1e-12
-    of the largest) come back unchanged (docs/control.md#estimated-parameters)."""
-    j = pseudo_inertia(parameters)
-    values, vectors = np.linalg.eigh(j)
-    out = np.array(parameters, dtype=float)
-    if values[0] < -1e-12 * max(values[-1], 0.0):
-        out = _parameters((vectors * np.maximum(values, 0.0)) @ vectors.T)
-    if out[0] > high:
-        out *= high / out[0]
-    elif out[0] < low:
-        out[0] = low
-    spread = 0.5 * (out[4] + out[6] + out[9])  # tr(Sigma) = tr(I) / 2 [kg m^2]
-    top = radius**2 * max(float(out[0]), 0.0)
-    if math.isfinite(radius) and spread > top:
-        shrink = top / spread  # J -> D J D, D = diag(sqrt(shrink) 1, 1)
-        out[1:4] *= math.sqrt(shrink)
-        out[4:10] *= shrink
-    return out
+    the mass clipped into ``[max(low, 0), high]`` [kg], the first moments ``h`` shrunk into
+    ``|h| <= radius m`` [m], and the body's second moment about its centre of mass
+    (``J``'s Schur complement ``S = Sigma - h h' / m``, kept through the first two steps)
+    made positive semidefinite, its eigenvalues clipped at 0, then scaled down until the
+    body's mean squared distance from the frame's origin is at most ``radius^2``
+    (``tr(Sigma) <= radius^2 m``; inf: no such bound); ``J >= 0`` then holds. Parameters
+    already in the set come back unchanged. Rationale: docs/control.md#estimated-parameters.
+    """
+    x = np.asarray(parameters, dtype=float).tolist()
+    if _physical(x, low, high, radius):
+        return np.array(x)
+    m0 = x[0]
+    own = _second_moment(x, m0)
+    m = min(max(m0, low, 0.0), high)
+    h = x[1:4] if m0 > 0 else [0.0, 0.0, 0.0]
+    norm, top = math.sqrt(sum(c * c for c in h)), radius * m
+    if norm > top:
+        h = [c * top / norm for c in h]
+    values, vectors = np.linalg.eigh(np.array(own))
+    values = np.maximum(values, 0.0)
+    point = sum(c * c for c in h) / m if m > 0 else 0.0  # tr(h h' / m) [kg m^2]
+    room = max(radius**2 * m - point, 0.0) if math.isfinite(radius) else math.inf
+    spread = float(values.sum())
+    if spread > room:
+        values *= room / spread
+    (sxx, sxy, sxz), (_, syy, syz), (_, _, szz) = ((vectors * values) @ vectors.T).tolist()
+    w = 1.0 / m if m > 0 else 0.0
+    hx, hy, hz = h
+    sxx, syy, szz = sxx + hx * hx * w, syy + hy * hy * w, szz + hz * hz * w
+    sxy, sxz, syz = sxy + hx * hy * w, sxz + hx * hz * w, syz + hy * hz * w
+    trace = sxx + syy + szz  # I = tr(Sigma) 1 - Sigma
+    return np.array([m, hx, hy, hz, trace - sxx, -sxy, trace - syy, -sxz, -syz, trace - szz])
 
 
 def _number(function: str, name: str, x: Any, finite: bool) -> float:
