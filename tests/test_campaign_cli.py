@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from sfc_pin.campaign.bench import bench_campaign, engine_wall, machine_parallel_efficiency
+from sfc_pin.campaign.bench import engine_wall, machine_parallel_efficiency
 from sfc_pin.campaign.run import check_campaign
 from tests.conftest import sfc_pin_cli
 from tests.test_campaign_support import CHEAP_VARY, campaign, write_campaign
@@ -80,11 +80,24 @@ def test_dask_engine_without_dask_names_the_extra(tmp_path, monkeypatch, capsys)
     assert not (tmp_path / "o").exists()
 
 
-def test_engine_wall_runs_the_whole_campaign():
-    """The benchmark's timing runs every run of its campaign (it raises otherwise)."""
-    spec = bench_campaign(1, duration=0.5)
+def test_engine_wall_runs_the_whole_campaign(tmp_path, monkeypatch):
+    """The benchmark's timing runs every run of its campaign, and raises when a row is
+    missing. (On the benchmark's own campaign, on the pool and on Dask, ``bench --quick``
+    runs it: tests/test_bench.py; here the arm's 2 x 3 short runs on one job.)"""
+    from sfc_pin.campaign import bench, load_campaign
+    from sfc_pin.errors import CampaignError
+
+    spec = load_campaign(write_campaign(tmp_path, robots=["cicese_arm2"], runs=3))
     check_campaign(spec)
-    assert engine_wall(spec, "process", 2) > 0.0
+    assert engine_wall(spec, "process", 1) > 0.0
+    real = bench.run_campaign
+
+    def one_row_lost(spec, keys, sink, **options):
+        return real(spec, keys[1:], sink, **options)
+
+    monkeypatch.setattr(bench, "run_campaign", one_row_lost)
+    with pytest.raises(CampaignError, match="process: 5 of 6 rows"):
+        engine_wall(spec, "process", 1)
 
 
 def test_machine_baseline_is_a_ratio_of_two_timings():
