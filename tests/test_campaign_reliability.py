@@ -522,12 +522,15 @@ def test_names_and_deep_files_are_one_line_errors(tmp_path, capsys, monkeypatch,
     assert sorted(p.name for p in tmp_path.parent.iterdir()) == before
 
 
+#: SIGHUP on both engines; SIGTERM (and Ctrl-C), which stop a campaign through the same
+#: handler, on both engines in tests/test_campaign_engines.py
+#: (test_interrupt_stops_the_workers_and_leaves_a_valid_file).
 @pytest.mark.parametrize(("engine", "signum"), [
-    ("process", signal.SIGTERM), ("process", signal.SIGHUP), ("dask", signal.SIGHUP)])
-def test_sigterm_and_sighup_during_a_campaign(tmp_path, engine, signum):
-    """SIGTERM or SIGHUP to the campaign's process group half-way: status 128 + N (143,
-    129), a message naming the signal and no traceback (on Dask, neither from the fork
-    server nor multiprocessing's resource tracker), complete lines."""
+    ("process", signal.SIGHUP), ("dask", signal.SIGHUP)])
+def test_sighup_during_a_campaign(tmp_path, engine, signum):
+    """SIGHUP to the campaign's process group half-way: status 129, a message naming the
+    signal and no traceback or warning (on Dask, neither from the fork server nor
+    multiprocessing's resource tracker), complete lines, no process of the group left."""
     if engine == "dask":
         require("distributed")
     path = write_campaign(tmp_path, **LONG)
