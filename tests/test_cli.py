@@ -406,11 +406,6 @@ def test_reproduce_records_imperfections(tmp_path):
     assert "imperfections: payload_kg = 0.1" in proc.stdout
 
 
-def _script(name: str, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(ROOT / "scripts" / name), *args],
-                          capture_output=True, text=True, timeout=600)
-
-
 @pytest.mark.slow
 def test_scripts_run_as_they_are(tmp_path):
     """The example scripts run with their short-run flags and print what they promise: the
@@ -418,73 +413,74 @@ def test_scripts_run_as_they_are(tmp_path):
     line per joint of the tracked robot, the campaign's per-controller and paired lines
     with its rows on disk, and the hold-any-robot table (the UR5 at 5 kg: held by the SFC
     whose design was told the payload and by the one whose default design is sized for the
-    heaviest payload its motion can carry); --help shows the module docstring (the five
-    scripts' --help run one after the other in one interpreter)."""
-    proc = _script("reproduce_paper.py", "--duration", "3")
-    assert proc.returncode == 0, proc.stderr
+    heaviest payload its motion can carry); --help shows the module docstring. The scripts
+    run one after the other in one interpreter, each as ``python SCRIPT ARGS`` runs it."""
+    out = tmp_path / "campaign"
+    runs = _scripts(["reproduce_paper.py", "--duration", "3"],
+                    ["track.py", "cicese_arm2", "--duration", "0.6", "--payload", "0.2"],
+                    ["campaign.py", "--runs", "2", "--duration", "0.5", "--out", str(out),
+                     "--jobs", "1"],
+                    ["hold_any_robot.py", "--quick"],
+                    ["panda_square.py", "--quick", "--out", str(tmp_path)],
+                    *([name, "--help"] for name in SCRIPTS))
+    for name, (status, _, err) in zip([*SCRIPTS, *SCRIPTS], runs, strict=True):
+        assert status == 0, (name, err)
+    stdout = [text for _, text, _ in runs]
     rms = {line.split("  ")[0]: [float(x) for x in
                                   line.split("RMS error [deg]:")[1].split("peak")[0].split(",")]
-           for line in proc.stdout.splitlines()}
+           for line in stdout[0].splitlines()}
     assert rms["sectorial fuzzy"][1] * 10 < rms["computed torque"][1]
-    proc = _script("track.py", "cicese_arm2", "--duration", "0.6", "--payload", "0.2")
-    assert proc.returncode == 0, proc.stderr
-    lines = proc.stdout.strip().splitlines()
+    lines = stdout[1].strip().splitlines()
     assert len(lines) == 2 and all("RMS error" in line for line in lines)
-    out = tmp_path / "campaign"
-    proc = _script("campaign.py", "--runs", "2", "--duration", "0.5", "--out", str(out),
-                   "--jobs", "1")
-    assert proc.returncode == 0, proc.stderr
-    lines = proc.stdout.strip().splitlines()
+    lines = stdout[2].strip().splitlines()
     assert [line.split()[:3] for line in lines[:2]] == [["sfc", "ok", "2/2,"],
                                                         ["ctc", "ok", "2/2,"]]
     assert lines[2].startswith("paired over 2 plants: sfc better in")
     assert len(read_rows(out / "runs.csv")) == 4 and (out / "summary.json").is_file()
-    proc = _script("hold_any_robot.py", "--quick")
-    assert proc.returncode == 0, proc.stderr
     cells = {line.split(" | ")[2]: line.split(" | ")[-1].strip(" |")
-             for line in proc.stdout.splitlines()[2:]}
+             for line in stdout[3].splitlines()[2:]}
     assert set(cells) == {"sfc (design told)", "sfc (not told)", "sfc-adaptive", "ctc",
                           "ctc-adaptive"}
     assert cells["sfc (design told)"] == "ok" and cells["sfc (not told)"] == "ok"
-    proc = _script("panda_square.py", "--quick", "--out", str(tmp_path))
-    assert proc.returncode == 0, proc.stderr
     errors = {line.split()[0]: float(line.split("RMS ")[1].split(" mm")[0])
-              for line in proc.stdout.splitlines()[1:]}
+              for line in stdout[4].splitlines()[1:]}
     assert set(errors) == {"sfc", "sfc-adaptive", "ctc", "ctc-adaptive"}
     assert errors["sfc-adaptive"] < errors["sfc"] and (tmp_path / "square.csv").is_file()
-    helps = _scripts_help("reproduce_paper.py", "track.py", "campaign.py",
-                          "hold_any_robot.py", "panda_square.py")
-    for name, (status, text) in helps.items():
+    for name, (status, text, _) in zip(SCRIPTS, runs[5:], strict=True):
         assert status == 0 and "through the Python API" in text, (name, status, text)
 
 
-#: Runs each script named on its command line as ``python SCRIPT --help`` would (as
-#: ``__main__``, its folder first on sys.path, argv ``[SCRIPT, "--help"]``), one after the
-#: other in one interpreter, and prints one JSON line per script: its exit status and stdout.
-_HELP_RUNNER = """
+#: The example scripts of scripts/ that test_scripts_run_as_they_are runs.
+SCRIPTS = ("reproduce_paper.py", "track.py", "campaign.py", "hold_any_robot.py",
+           "panda_square.py")
+
+#: Runs each script given (a JSON list of [SCRIPT, ARG...]) as ``python SCRIPT ARG...``
+#: would (as ``__main__``, its folder first on sys.path, its own argv), one after the other
+#: in one interpreter, and prints one JSON line per script: its exit status, stdout, stderr.
+_RUNNER = """
 import contextlib, io, json, os, runpy, sys
-for path in sys.argv[1:]:
-    out, status = io.StringIO(), 0
-    sys.argv, sys.path[0] = [path, "--help"], os.path.dirname(path)
-    with contextlib.redirect_stdout(out):
+for path, *args in json.loads(sys.argv[1]):
+    out, err, status = io.StringIO(), io.StringIO(), 0
+    sys.argv, sys.path[0] = [path, *args], os.path.dirname(path)
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         try:
             runpy.run_path(path, run_name="__main__")
         except SystemExit as exc:
             status = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-    print(json.dumps([status, out.getvalue()]))
+    print(json.dumps([status, out.getvalue(), err.getvalue()]), flush=True)
 """
 
 
-def _scripts_help(*names: str) -> dict[str, tuple[int, str]]:
-    """Each script's ``--help``: (exit status, stdout), the scripts run in one process."""
-    proc = subprocess.run([sys.executable, "-c", _HELP_RUNNER,
-                           *(str(ROOT / "scripts" / name) for name in names)],
-                          capture_output=True, text=True, timeout=600)
+def _scripts(*argvs: list[str]) -> list[tuple[int, str, str]]:
+    """Each script of scripts/ run with its arguments (``[name, arg, ...]``), the scripts
+    run in one process: (exit status, stdout, stderr) of each."""
+    runs = [[str(ROOT / "scripts" / name), *args] for name, *args in argvs]
+    proc = subprocess.run([sys.executable, "-c", _RUNNER, json.dumps(runs)],
+                          capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
-    assert len(lines) == len(names), proc.stdout
-    return {name: (json.loads(line)[0], json.loads(line)[1])
-            for name, line in zip(names, lines, strict=True)}
+    assert len(lines) == len(argvs), proc.stdout
+    return [(int(status), out, err) for status, out, err in map(json.loads, lines)]
 
 
 @pytest.mark.slow  # a new interpreter per choice: the slow tier
