@@ -250,10 +250,10 @@ def _closed_loop(robot: str, law: str, duration: float, inertia: bool, mass: flo
 @pytest.mark.parametrize("law", ["ctc-adaptive", "sfc-adaptive"])
 def test_a_closed_loop_estimates_the_body(law):
     """UR5, 10 s, the payload a 3 kg sphere of radius 0.15 m centred at (5, -3, 10) cm: the
-    mass comes within 3 % and the centre of mass within 2 cm of the truth, J >= 0 at every
+    mass comes within 3 % and the centre of mass within 1.5 cm of the truth, J >= 0 at every
     recorded sample, and the worst joint's RMS error is at most that of the centre of mass
-    alone (measured: ctc-adaptive 0.111 against 0.207 deg, sfc-adaptive 0.0079 against
-    0.12; mass 2.96 to 2.98 kg, centre of mass 1.2 to 1.4 cm off)."""
+    alone (measured: ctc-adaptive 0.124 against 0.207 deg, sfc-adaptive 0.0078 against
+    0.12; mass 2.94 to 2.97 kg, centre of mass 0.6 to 0.7 cm off)."""
     with_inertia = _closed_loop("ur5", law, 10.0, True)
     com_only = _closed_loop("ur5", law, 10.0, False)
     rows = with_inertia.controller.parameter_history
@@ -261,7 +261,7 @@ def test_a_closed_loop_estimates_the_body(law):
     assert np.all(values[:, 0] >= -1e-12 * np.maximum(values[:, -1], 1.0))
     record = with_inertia.adaptive_record()
     assert abs(record["final_kg"] - 3.0) < 0.09
-    assert np.linalg.norm(np.subtract(record["final_com_m"], (0.05, -0.03, 0.1))) < 0.02
+    assert np.linalg.norm(np.subtract(record["final_com_m"], (0.05, -0.03, 0.1))) < 0.015
     assert with_inertia.metrics.rms_error.max() <= com_only.metrics.rms_error.max()
 
 

@@ -73,7 +73,7 @@ FRICTION_VELOCITY_SCALE = 1.0
 MOMENT_RATE_FACTOR = 5.0
 #: The frame's angular acceleration [rad/s^2] the rotational inertia's gains are sized for
 #: (:func:`inertia_gain`).
-INERTIA_ACCELERATION_SCALE = 10.0
+INERTIA_ACCELERATION_SCALE = 30.0
 #: The rotational inertia's adaptation rate as a multiple of the law's (:func:`inertia_gain`).
 INERTIA_RATE_FACTOR = 1.0
 #: Default bound [m] of the estimated centre of mass's distance from the frame's origin.
