@@ -218,9 +218,8 @@ def adapt_update_numpy(theta: np.ndarray, g: np.ndarray, gain_dt: np.ndarray, le
 
     then, when ``radius`` [m] is finite, the first moments ``h = theta[1:4]`` [kg m] scaled
     into ``|h| <= radius theta[0]`` (a centre of mass within ``radius`` of the frame's
-    origin).
-    ``gain_dt`` (the gains times the sample period) >= 0 and finite, ``leak_dt`` [1] a
-    finite number >= 0, ``lo <= hi`` (infinite allowed), ``radius`` >= 0 (inf: no moments).
+    origin). ``gain_dt`` (the gains times the sample period) >= 0 and finite, ``leak_dt`` [1]
+    a finite number >= 0, ``lo <= hi`` (infinite allowed), ``radius`` >= 0 (inf: no moments).
     """
     fn = "adapt_update"
     P = np.shape(theta)[0] if np.ndim(theta) == 1 else -1
@@ -307,7 +306,7 @@ def project_inertia_numpy(parameters: np.ndarray, low: float, high: float,
     m0 = x[0]
     own = _second_moment(x, m0)
     m = min(max(m0, low, 0.0), high)
-    h = x[1:4] if m0 > 0 else [0.0, 0.0, 0.0]
+    h = x[1:4] if m0 > 0 and m > 0 else [0.0, 0.0, 0.0]
     norm, top = math.sqrt(sum(c * c for c in h)), radius * m
     if norm > top:
         h = [c * top / norm for c in h]
