@@ -214,7 +214,7 @@ def test_the_compiled_handle_takes_ten_columns(stacked):
 def test_the_laws_estimate_ten_parameters(arm):
     """With estimate_inertia both laws estimate 10 payload parameters (the centre of mass
     implied), with one gain for the six inertia parameters; a law that estimates nothing
-    refuses it, naming the field."""
+    refuses it, naming the field; RunSpec keeps the flag through JSON (absent: False)."""
     bank = SectorialFuzzyBank.paper()
     for law in ("sfc-adaptive", "ctc-adaptive"):
         ctrl = make_controller(law, arm, bank, estimate_inertia=True)
@@ -230,6 +230,12 @@ def test_the_laws_estimate_ten_parameters(arm):
     with pytest.raises(SettingsError, match=r"^estimate_inertia: expected true or false"):
         RunSpec(robot=RobotSpec("cicese_arm2"), controller="sfc-adaptive",
                 estimate_inertia="yes")
+    spec = RunSpec(robot=RobotSpec("cicese_arm2"), controller="ctc-adaptive",
+                   estimate_inertia=True)
+    data = json.loads(json.dumps(spec.to_dict()))
+    assert data["estimate_inertia"] is True and RunSpec.from_dict(data) == spec
+    del data["estimate_inertia"]  # a record written before the option: not estimated
+    assert RunSpec.from_dict(data).estimate_inertia is False
 
 
 def _closed_loop(robot: str, law: str, duration: float, inertia: bool, mass: float = 3.0,
