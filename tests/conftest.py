@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
 import signal
 import subprocess
@@ -74,6 +75,35 @@ def sfc_pin_cli(*args: str, cwd: Path | None = None, stdin: str | None = None,
         os.chdir(here)
     return subprocess.CompletedProcess(["sfc-pin", *args], status, out.getvalue(),
                                        err.getvalue())
+
+
+#: Runs each script given (a JSON list of [SCRIPT, ARG...]) as ``python SCRIPT ARG...``
+#: would (as ``__main__``, its folder first on sys.path, its own argv), one after the other
+#: in one interpreter, and prints one JSON line per script: its exit status, stdout, stderr.
+_SCRIPT_RUNNER = """
+import contextlib, io, json, os, runpy, sys
+for path, *args in json.loads(sys.argv[1]):
+    out, err, status = io.StringIO(), io.StringIO(), 0
+    sys.argv, sys.path[0] = [path, *args], os.path.dirname(path)
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            runpy.run_path(path, run_name="__main__")
+        except SystemExit as exc:
+            status = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    print(json.dumps([status, out.getvalue(), err.getvalue()]), flush=True)
+"""
+
+
+def run_scripts(*argvs: list[str]) -> list[tuple[int, str, str]]:
+    """Each script of scripts/ run with its arguments (``[name, arg, ...]``), the scripts
+    run in one process: (exit status, stdout, stderr) of each."""
+    runs = [[str(ROOT / "scripts" / name), *args] for name, *args in argvs]
+    proc = subprocess.run([sys.executable, "-c", _SCRIPT_RUNNER, json.dumps(runs)],
+                          capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert len(lines) == len(argvs), proc.stdout
+    return [(int(status), out, err) for status, out, err in map(json.loads, lines)]
 
 
 @pytest.fixture(scope="session")

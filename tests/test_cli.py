@@ -19,7 +19,7 @@ from sfc_pin.app.commands.reproduce import PAPER_FIGURES
 from sfc_pin.campaign.store import read_rows
 from sfc_pin.runs.paper import run_paper_experiment
 
-from .conftest import ARM_URDF, ROOT, sfc_pin_cli
+from .conftest import ARM_URDF, run_scripts, sfc_pin_cli
 
 #: ``sfc-pin ARGS`` in this process (most tests), or in a new one (``run_process``).
 run = sfc_pin_cli
@@ -416,13 +416,13 @@ def test_scripts_run_as_they_are(tmp_path):
     heaviest payload its motion can carry); --help shows the module docstring. The scripts
     run one after the other in one interpreter, each as ``python SCRIPT ARGS`` runs it."""
     out = tmp_path / "campaign"
-    runs = _scripts(["reproduce_paper.py", "--duration", "3"],
-                    ["track.py", "cicese_arm2", "--duration", "0.6", "--payload", "0.2"],
-                    ["campaign.py", "--runs", "2", "--duration", "0.5", "--out", str(out),
-                     "--jobs", "1"],
-                    ["hold_any_robot.py", "--quick"],
-                    ["panda_square.py", "--quick", "--out", str(tmp_path)],
-                    *([name, "--help"] for name in SCRIPTS))
+    runs = run_scripts(["reproduce_paper.py", "--duration", "3"],
+                       ["track.py", "cicese_arm2", "--duration", "0.6", "--payload", "0.2"],
+                       ["campaign.py", "--runs", "2", "--duration", "0.5", "--out", str(out),
+                        "--jobs", "1"],
+                       ["hold_any_robot.py", "--quick"],
+                       ["panda_square.py", "--quick", "--out", str(tmp_path)],
+                       *([name, "--help"] for name in SCRIPTS))
     for name, (status, _, err) in zip([*SCRIPTS, *SCRIPTS], runs, strict=True):
         assert status == 0, (name, err)
     stdout = [text for _, text, _ in runs]
@@ -453,35 +453,6 @@ def test_scripts_run_as_they_are(tmp_path):
 #: The example scripts of scripts/ that test_scripts_run_as_they_are runs.
 SCRIPTS = ("reproduce_paper.py", "track.py", "campaign.py", "hold_any_robot.py",
            "panda_square.py")
-
-#: Runs each script given (a JSON list of [SCRIPT, ARG...]) as ``python SCRIPT ARG...``
-#: would (as ``__main__``, its folder first on sys.path, its own argv), one after the other
-#: in one interpreter, and prints one JSON line per script: its exit status, stdout, stderr.
-_RUNNER = """
-import contextlib, io, json, os, runpy, sys
-for path, *args in json.loads(sys.argv[1]):
-    out, err, status = io.StringIO(), io.StringIO(), 0
-    sys.argv, sys.path[0] = [path, *args], os.path.dirname(path)
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            runpy.run_path(path, run_name="__main__")
-        except SystemExit as exc:
-            status = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-    print(json.dumps([status, out.getvalue(), err.getvalue()]), flush=True)
-"""
-
-
-def _scripts(*argvs: list[str]) -> list[tuple[int, str, str]]:
-    """Each script of scripts/ run with its arguments (``[name, arg, ...]``), the scripts
-    run in one process: (exit status, stdout, stderr) of each."""
-    runs = [[str(ROOT / "scripts" / name), *args] for name, *args in argvs]
-    proc = subprocess.run([sys.executable, "-c", _RUNNER, json.dumps(runs)],
-                          capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stderr
-    lines = proc.stdout.splitlines()
-    assert len(lines) == len(argvs), proc.stdout
-    return [(int(status), out, err) for status, out, err in map(json.loads, lines)]
-
 
 @pytest.mark.slow  # a new interpreter per choice: the slow tier
 @pytest.mark.parametrize("pure", ["0", "1"])

@@ -108,20 +108,18 @@ def test_identified_model_tracks_like_the_truth_in_closed_loop(tmp_path):
         assert error["identified"] <= 1.2 * error["truth"], (law, error)
 
 
-@pytest.mark.parametrize("script", ["identify_robots.py", "identify_closed_loop.py"])
-def test_scripts_run_as_they_are(script):
+def test_scripts_run_as_they_are():
     """The identification scripts run with --quick on the arm and print a header and one
-    row per case (two data kinds, or two laws)."""
-    import subprocess
-    import sys
-    from pathlib import Path
+    row per case (two data kinds, or two laws); both run in one interpreter, each as
+    ``python SCRIPT --quick cicese_arm2`` runs it."""
+    from tests.conftest import run_scripts
 
-    path = Path(__file__).resolve().parent.parent / "scripts" / script
-    done = subprocess.run([sys.executable, str(path), "--quick", "cicese_arm2"],
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr
-    rows = [line for line in done.stdout.splitlines() if line.startswith("cicese_arm2 |")]
-    assert len(rows) == 2 and done.stdout.startswith("robot |")
+    runs = run_scripts(["identify_robots.py", "--quick", "cicese_arm2"],
+                       ["identify_closed_loop.py", "--quick", "cicese_arm2"])
+    for status, out, err in runs:
+        assert status == 0, err
+        rows = [line for line in out.splitlines() if line.startswith("cicese_arm2 |")]
+        assert len(rows) == 2 and out.startswith("robot |")
 
 
 def test_make_truth_script_writes_a_loadable_truth(tmp_path):
