@@ -33,11 +33,11 @@ __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTIO
            "FRICTION_BOUND_UNLIMITED", "FRICTION_RATE_SHARE", "FRICTION_SIGN_SIGMAS",
            "FRICTION_SIGN_VELOCITY", "FRICTION_VELOCITY_SCALE", "FRICTION_ZONE_SIGMAS",
            "INERTIA_ACCELERATION_SCALE", "INERTIA_RATE_FACTOR", "LEAKAGE_SHARE",
-           "MOMENT_RATE_FACTOR", "NOISE_HALF_GAIN", "SFC_NOISE_GAIN_POWER",
+           "MOMENT_NOISE_HALF", "MOMENT_RATE_FACTOR", "NOISE_HALF_GAIN", "SFC_NOISE_GAIN_POWER",
            "SFC_NOISE_HALF_GAIN", "ParameterEstimate",
            "adaptation_gain", "column_parameters", "friction_bounds", "friction_dead_zone",
            "friction_gains", "friction_sign_width", "inertia_gain", "moment_gain",
-           "noise_dead_zone", "noise_gain_factor", "sliding_noise"]
+           "moment_noise_factor", "noise_dead_zone", "noise_gain_factor", "sliding_noise"]
 
 #: How many standard deviations of the sliding variable's measurement noise the automatic
 #: dead zone spans (:func:`noise_dead_zone`).
@@ -71,6 +71,9 @@ FRICTION_RATE_SHARE = 1.0
 FRICTION_VELOCITY_SCALE = 1.0
 #: The first moments' adaptation rate as a multiple of the law's (:func:`moment_gain`).
 MOMENT_RATE_FACTOR = 5.0
+#: The sliding-variable noise [rad/s] at which the first moments' and the rotational inertia's
+#: gains are halved on top of the other gains' noise factor (:func:`moment_noise_factor`).
+MOMENT_NOISE_HALF = 0.035
 #: The frame's angular acceleration [rad/s^2] the rotational inertia's gains are sized for
 #: (:func:`inertia_gain`).
 INERTIA_ACCELERATION_SCALE = 30.0
@@ -222,6 +225,16 @@ def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike,
     return 1.0 / (1.0 + (sliding_noise(noise, lam) / half) ** power)
 
 
+def moment_noise_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
+    """What the first moments' and the rotational inertia's automatic gains are multiplied
+    by under measurement noise, on top of :func:`noise_gain_factor`:
+    ``1 / (1 + (sigma_s / MOMENT_NOISE_HALF)^2)``, ``sigma_s`` [rad/s] the
+    :func:`sliding_noise` (1 without noise). Why: docs/control.md#noise-rules."""
+    if noise is None:
+        return 1.0
+    return 1.0 / (1.0 + (sliding_noise(noise, lam) / MOMENT_NOISE_HALF) ** 2)
+
+
 def friction_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> np.ndarray:
     """Per joint, the dead zone [rad/s] of the friction's update: ``s_j`` is shrunk towards 0
     by :data:`FRICTION_ZONE_SIGMAS` times ``sqrt(sigma_v^2 + Lambda_j^2 sigma_p^2)``, the
@@ -364,6 +377,7 @@ class ParameterEstimator:
         #: The sensor noise the defaults were sized for (None: exact measurements).
         self.noise = noise
         factor = noise_gain_factor(noise, self.lam, *noise_gain)
+        moments = factor * moment_noise_factor(noise, self.lam)
         if gamma is None:
             gamma = adaptation_gain(robot, self.frame, stiffness, rate) * factor
         self.gamma = number("gamma", gamma, low=0, unit="[kg s^2/m^2]")
@@ -401,12 +415,12 @@ class ParameterEstimator:
         if estimate_com:
             self.com_radius = number("com_radius", com_radius, low=0, above=True, unit="[m]")
             gains += [moment_gain(robot, self.frame, stiffness, MOMENT_RATE_FACTOR * rate)
-                      * factor] * 3
+                      * moments] * 3
             lows += [-math.inf] * 3
             highs += [math.inf] * 3
         if estimate_inertia:
             gains += [inertia_gain(robot, self.frame, stiffness, INERTIA_RATE_FACTOR * rate)
-                      * factor] * 6
+                      * moments] * 6
             lows += [-math.inf] * 6
             highs += [math.inf] * 6
         #: Width [rad/s] of the Coulomb columns' smooth sign.
