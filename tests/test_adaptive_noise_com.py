@@ -37,19 +37,28 @@ def test_the_moments_factor_is_its_formula_from_the_step_and_the_period():
     ``sigma_v = q / (sqrt 6 dt)`` (two independent roundings over one period), so on n
     joints ``sigma_s^2 = sum_j q^2 / (6 dt^2) + Lambda_j^2 q^2 / 12``, and the moments' and
     the inertia's gains are the noiseless ones times the gain factor times
-    ``1 / (1 + (sigma_s / 0.035)^2)``; without noise exactly the noiseless ones."""
+    ``max(1 / (1 + (sigma_s / 0.035)^2), 1 / 25)``; without noise exactly the noiseless
+    ones. The Kalman estimator's noise at 4096 counts (the same formula with its
+    ``sigma_p``, ``sigma_v``) lies above the floor, 1024 counts below it."""
     robot = load_robot("ur5")
     counts, dt = 4096, 1e-3
     noise = EncoderSensor(counts, dt, cutoff_hz=None, estimator="difference").noise
     q = 2.0 * math.pi / counts
     lam = np.full(robot.nv, 20.0)
     sigma = math.sqrt(sum(q**2 / (6.0 * dt**2) + x**2 * q**2 / 12.0 for x in lam))
-    expected = 1.0 / (1.0 + (sigma / 0.035) ** 2)
-    assert MOMENT_NOISE_HALF == 0.035
+    expected = max(1.0 / (1.0 + (sigma / 0.035) ** 2), 1.0 / 25.0)
+    assert MOMENT_NOISE_HALF == 0.035 and MOMENT_RATE_FACTOR == 5.0
     assert moment_noise_factor(noise, lam) == pytest.approx(expected, rel=1e-12)
     assert moment_noise_factor(None, lam) == 1.0
-    # 4096 counts at 1 ms through the unfiltered difference, 6 joints: sigma_s = 1.53 rad/s
-    assert 1.5 < sigma < 1.56 and expected < 1e-3
+    # 4096 counts at 1 ms through the unfiltered difference, 6 joints: sigma_s = 1.53 rad/s,
+    # far beyond the floor's 0.17 rad/s
+    assert 1.5 < sigma < 1.56 and expected == 1.0 / 25.0
+    for counts, above in ((4096, True), (1024, False)):
+        kalman = EncoderSensor(counts, dt).noise
+        s2 = sum(kalman.velocity_std**2 + x**2 * kalman.position_std**2 for x in lam)
+        curve = 1.0 / (1.0 + s2 / 0.035**2)
+        assert (curve > 1.0 / 25.0) == above
+        assert moment_noise_factor(kalman, lam) == pytest.approx(max(curve, 0.04), rel=1e-12)
     told = AdaptiveComputedTorqueController(robot, lam=20.0, kd=20.0, noise=noise,
                                             estimate_inertia=True)
     exact = AdaptiveComputedTorqueController(robot, lam=20.0, kd=20.0, estimate_inertia=True)

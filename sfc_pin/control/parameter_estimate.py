@@ -33,8 +33,8 @@ __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTIO
            "FRICTION_BOUND_UNLIMITED", "FRICTION_RATE_SHARE", "FRICTION_SIGN_SIGMAS",
            "FRICTION_SIGN_VELOCITY", "FRICTION_VELOCITY_SCALE", "FRICTION_ZONE_SIGMAS",
            "INERTIA_ACCELERATION_SCALE", "INERTIA_RATE_FACTOR", "LEAKAGE_SHARE",
-           "MOMENT_NOISE_HALF", "MOMENT_RATE_FACTOR", "NOISE_HALF_GAIN", "SFC_NOISE_GAIN_POWER",
-           "SFC_NOISE_HALF_GAIN", "ParameterEstimate",
+           "MOMENT_NOISE_FLOOR", "MOMENT_NOISE_HALF", "MOMENT_RATE_FACTOR", "NOISE_HALF_GAIN",
+           "SFC_NOISE_GAIN_POWER", "SFC_NOISE_HALF_GAIN", "ParameterEstimate",
            "adaptation_gain", "column_parameters", "friction_bounds", "friction_dead_zone",
            "friction_gains", "friction_sign_width", "inertia_gain", "moment_gain",
            "moment_noise_factor", "noise_dead_zone", "noise_gain_factor", "sliding_noise"]
@@ -74,6 +74,9 @@ MOMENT_RATE_FACTOR = 5.0
 #: The sliding-variable noise [rad/s] at which the first moments' and the rotational inertia's
 #: gains are halved on top of the other gains' noise factor (:func:`moment_noise_factor`).
 MOMENT_NOISE_HALF = 0.035
+#: The least that factor falls to: the moments then adapt at 1 / MOMENT_RATE_FACTOR of the
+#: law's rate instead of MOMENT_RATE_FACTOR times it.
+MOMENT_NOISE_FLOOR = 1.0 / MOMENT_RATE_FACTOR**2
 #: The frame's angular acceleration [rad/s^2] the rotational inertia's gains are sized for
 #: (:func:`inertia_gain`).
 INERTIA_ACCELERATION_SCALE = 30.0
@@ -228,11 +231,12 @@ def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike,
 def moment_noise_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
     """What the first moments' and the rotational inertia's automatic gains are multiplied
     by under measurement noise, on top of :func:`noise_gain_factor`:
-    ``1 / (1 + (sigma_s / MOMENT_NOISE_HALF)^2)``, ``sigma_s`` [rad/s] the
-    :func:`sliding_noise` (1 without noise). Why: docs/control.md#noise-rules."""
+    ``max(1 / (1 + (sigma_s / MOMENT_NOISE_HALF)^2), MOMENT_NOISE_FLOOR)``, ``sigma_s``
+    [rad/s] the :func:`sliding_noise` (1 without noise). Why: docs/control.md#noise-rules."""
     if noise is None:
         return 1.0
-    return 1.0 / (1.0 + (sliding_noise(noise, lam) / MOMENT_NOISE_HALF) ** 2)
+    return max(1.0 / (1.0 + (sliding_noise(noise, lam) / MOMENT_NOISE_HALF) ** 2),
+               MOMENT_NOISE_FLOOR)
 
 
 def friction_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> np.ndarray:
