@@ -273,14 +273,15 @@ def test_resume_after_sigkill_of_the_process_group(tmp_path):
     assert rows_without_wall(out / "runs.csv") == rows_without_wall(straight / "runs.csv")
 
 
+#: SIGTERM on the pool is swept over five moments in test_signal_timing.py; both engines
+#: take the one stop handler, so the pool's SIGINT and Dask's two signals cover the rest.
 @pytest.mark.parametrize(("engine", "signum"), [
-    ("process", signal.SIGINT), ("process", signal.SIGTERM), ("dask", signal.SIGINT),
-    ("dask", signal.SIGTERM)])
+    ("process", signal.SIGINT), ("dask", signal.SIGINT), ("dask", signal.SIGTERM)])
 def test_interrupt_stops_the_workers_and_leaves_a_valid_file(tmp_path, engine, signum):
     """Ctrl-C (SIGINT to the process group) or SIGTERM half-way: exit status 128 + the
     signal (130, 143), no process of the group left (on Dask: nor its workers or the fork
-    server they come from), every line of runs.csv complete, and the message says how to
-    resume."""
+    server they come from), every line of runs.csv complete, no traceback, error or warning
+    of a worker, and the message says how to resume."""
     if engine == "dask":
         require("distributed")
     path = _longer_campaign(tmp_path)
@@ -289,6 +290,7 @@ def test_interrupt_stops_the_workers_and_leaves_a_valid_file(tmp_path, engine, s
     assert status == 128 + signum, err
     assert b"--resume completes the campaign" in err
     assert b"Traceback" not in err and b"ERROR" not in err, err  # workers end quietly
+    assert b"Warning" not in err, err
     data = (out / "runs.csv").read_bytes()
     assert data.endswith(b"\n")
     assert 10 <= _rows(out) < 80
