@@ -279,7 +279,7 @@ def test_no_server_outlives_its_program(ending):
         prog.stdout.close()
     expected = {"exit": 0, "sigterm": -signal.SIGTERM, "sighup": -signal.SIGHUP}[ending]
     assert returncode == expected
-    deadline = time.monotonic() + 5.0
+    deadline = time.monotonic() + 30.0  # a bound on a loaded machine, not a timing
     while not process_gone(pid) and time.monotonic() < deadline:
         time.sleep(0.05)
     if not process_gone(pid):
