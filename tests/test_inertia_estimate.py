@@ -19,7 +19,7 @@ from sfc_pin.control.adaptive import (
     AdaptiveSFCController,
     estimate_regressor,
 )
-from sfc_pin.control.payload_terms import EstimatorNumpy, project_inertia_numpy, pseudo_inertia
+from sfc_pin.control.payload_terms import EstimatorNumpy, _second_moment, project_inertia_numpy
 from sfc_pin.control.registry import make_controller
 from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
@@ -138,14 +138,23 @@ def _point_masses_j(masses: np.ndarray, points: np.ndarray) -> np.ndarray:
     return np.einsum("i,ij,ik->jk", masses, ext, ext)
 
 
+def pseudo_inertia(theta: np.ndarray) -> np.ndarray:
+    """Pinocchio's 4 x 4 pseudo-inertia of 10 dynamic parameters."""
+    return pin.PseudoInertia.FromDynamicParameters(np.asarray(theta, dtype=float)).toMatrix()
+
+
 def test_the_pseudo_inertia_of_point_masses():
-    """pseudo_inertia of the summed dynamic parameters of point masses (Pinocchio's
-    ``Inertia(m, x, 0)``) is ``sum m_i [x_i; 1][x_i; 1]'`` (1e-12)."""
+    """The pseudo-inertia of the summed dynamic parameters of point masses (Pinocchio's
+    ``Inertia(m, x, 0)``) is ``sum m_i [x_i; 1][x_i; 1]'`` (1e-12), and the projection's
+    second moment about the centre of mass is its Schur complement ``Sigma - h h' / m``."""
     rng = np.random.default_rng(3)
     masses, points = rng.uniform(0.1, 2.0, 5), rng.uniform(-0.3, 0.3, (5, 3))
     theta = sum(pin.Inertia(float(m), x, np.zeros((3, 3))).toDynamicParameters()
                 for m, x in zip(masses, points, strict=True))
-    assert np.abs(pseudo_inertia(theta) - _point_masses_j(masses, points)).max() < 1e-12
+    j = pseudo_inertia(theta)
+    assert np.abs(j - _point_masses_j(masses, points)).max() < 1e-12
+    schur = j[:3, :3] - np.outer(j[:3, 3], j[:3, 3]) / j[3, 3]
+    assert np.abs(np.array(_second_moment(theta.tolist(), theta[0])) - schur).max() < 1e-12
 
 
 def test_the_projection_lands_in_the_physical_set():

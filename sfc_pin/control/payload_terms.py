@@ -31,8 +31,8 @@ from sfc_pin.kernels import clip_verdict, native, vector
 MAX_JOINTS = 4096
 
 __all__ = ["INERTIA_COLUMNS", "EstimatorNumpy", "adapt_update_numpy", "estimator_new",
-           "payload_step_numpy", "project_inertia_numpy", "pseudo_inertia",
-           "slotine_inputs_numpy", "slotine_torque_numpy"]
+           "payload_step_numpy", "project_inertia_numpy", "slotine_inputs_numpy",
+           "slotine_torque_numpy"]
 
 #: The payload's column count p when its 10 inertial parameters are estimated (the most
 #: columns a handle takes).
@@ -251,19 +251,6 @@ def adapt_update_numpy(theta: np.ndarray, g: np.ndarray, gain_dt: np.ndarray, le
             theta[1:4] = h * (top / norm)
 
 
-def pseudo_inertia(parameters: np.ndarray) -> np.ndarray:
-    """The 4 x 4 pseudo-inertia ``J = [[tr(I)/2 1 - I, h], [h', m]]`` [kg m^2, kg m, kg] of
-    10 dynamic parameters in Pinocchio's order ``[m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``
-    (``I`` about the frame's origin); a body is physical iff ``J >= 0``."""
-    m, h, i = parameters[0], parameters[1:4], parameters[4:10]
-    inertia = np.array([[i[0], i[1], i[3]], [i[1], i[2], i[4]], [i[3], i[4], i[5]]])
-    out = np.empty((4, 4))
-    out[:3, :3] = 0.5 * np.trace(inertia) * np.eye(3) - inertia
-    out[:3, 3] = out[3, :3] = h
-    out[3, 3] = m
-    return out
-
-
 def _second_moment(x: list[float], m: float) -> list[list[float]]:
     """``S = Sigma - h h' / m`` of 10 dynamic parameters (``Sigma`` alone when ``m <= 0``)."""
     _, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = x
@@ -291,10 +278,12 @@ def _physical(x: list[float], low: float, high: float, radius: float) -> bool:
 
 def project_inertia_numpy(parameters: np.ndarray, low: float, high: float,
                           radius: float) -> np.ndarray:
-    """10 dynamic parameters (:func:`pseudo_inertia`'s order) made physical, a new array:
+    """10 dynamic parameters (Pinocchio's order ``[m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``, ``I``
+    about the frame's origin) made physical, a new array:
     the mass clipped into ``[max(low, 0), high]`` [kg], the first moments ``h`` shrunk into
     ``|h| <= radius m`` [m], and the body's second moment about its centre of mass
-    (``J``'s Schur complement ``S = Sigma - h h' / m``, kept through the first two steps)
+    (the Schur complement ``S = Sigma - h h' / m`` of the pseudo-inertia
+    ``J = [[Sigma, h], [h', m]]``, ``pin.PseudoInertia``, kept through the first two steps)
     made positive semidefinite, its eigenvalues clipped at 0, then scaled down until the
     body's mean squared distance from the frame's origin is at most ``radius^2``
     (``tr(Sigma) <= radius^2 m``; inf: no such bound); ``J >= 0`` then holds. Parameters
@@ -330,7 +319,7 @@ def _number(function: str, name: str, x: Any, finite: bool) -> float:
     ok = isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
     if not ok or math.isnan(x) or (finite and not math.isfinite(x)):
         raise SettingsError(f"{function}: {name}: expected a {'finite ' if finite else ''}number, "
-                         f"received {x!r}", field=name, value=x)
+                            f"received {x!r}", field=name, value=x)
     return float(x)
 
 
