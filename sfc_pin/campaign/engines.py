@@ -386,12 +386,29 @@ def _probe_scheduler(address: str, timeout: float) -> None:
                                "handshake", address) from exc
     except socket.gaierror as exc:
         raise _scheduler_error(f"{where}: {exc.strerror or exc}", address) from exc
-    except OSError as exc:  # Dask's, once its retries of a refused connection ran out
+    except OSError as exc:  # Dask's, once its retries ran out
+        if _closed_by_peer(exc.__cause__):  # connected each time, and closed at once
+            raise _scheduler_error(f"{where}: the server closed the connection without a "
+                                   "Dask handshake", address) from exc
         raise _scheduler_error(f"{where}: nothing accepted a connection within {timeout:g} s",
                                address) from exc
     except Exception as exc:  # an HTTP reply read as frame lengths: a MemoryError...
         raise _scheduler_error(f"{where}: the server does not speak Dask's protocol",
                                address) from exc
+
+
+def _closed_by_peer(exc: BaseException | None) -> bool:
+    """Whether Dask's last failed attempt ``exc`` connected and was then closed by the server:
+    a ``CommClosedError`` that no refused connection caused."""
+    from distributed.comm import CommClosedError
+
+    if not isinstance(exc, CommClosedError):
+        return False
+    while exc is not None:
+        if isinstance(exc, ConnectionRefusedError):
+            return False
+        exc = exc.__cause__ or exc.__context__
+    return True
 
 
 def _run_async(main: Callable[[], Coroutine[Any, Any, None]]) -> None:
