@@ -16,10 +16,14 @@ from sfc_pin.control.design import (
     INNER_OUTPUT_MAX,
     MIN_CLOSING,
     PAYLOAD_DEMAND_FACTOR,
+    STIFF_COUNTS,
+    STIFF_ERROR,
+    STIFF_OMEGA_DT,
     _sampled_pd_radius,
     carried_payload,
     default_motion,
     design_bank,
+    stiff_omega,
 )
 from sfc_pin.runs.execute import execute
 from sfc_pin.runs.spec import RobotSpec, RunSpec
@@ -115,9 +119,12 @@ def test_sampling_rule_and_closing_speed():
     URDF's velocity limit unless a payload demand raised y1."""
     robot = sfc_pin.load_robot("panda", geometry=False)
     for dt, top in ((1e-3, 60.0), (2e-3, 30.0)):
-        design = default_motion(robot, 10.0, dt=dt).design
+        design = default_motion(robot, 10.0, dt=dt, stiffen=False).design
         assert design.omega.max() <= top + 1e-9
         assert _sampled_pd_radius(top**2, 2 * top, dt) < 1.0
+        stiff = default_motion(robot, 10.0, dt=dt).design  # light joints up to 0.15 / dt
+        assert design.omega.max() < stiff.omega.max() <= STIFF_OMEGA_DT / dt + 1e-9
+        assert _sampled_pd_radius((STIFF_OMEGA_DT / dt)**2, 2 * STIFF_OMEGA_DT / dt, dt) < 1.0
     assert _sampled_pd_radius(3000.0**2, 6000.0, 1e-3) > 1.0
     design = design_bank(robot, default_motion(robot, 10.0).trajectory, 10.0, payload=0.0)
     vmax = np.array([j.velocity_limit for j in robot.joints])
@@ -260,3 +267,59 @@ def test_a_coarse_encoder_keeps_the_payload_bounds_within_their_headroom(tmp_pat
     bank.write_text(bank_to_toml(exact.bank))
     blind = execute(spec.with_changes(bank=str(bank)))
     assert blind.metrics.saturated_any > 0.2
+
+
+def _motion_inertia(robot, motion, samples=50):
+    """|M(q_d(t))| at ``samples`` instants of ``motion``'s trajectory over 10 s [kg m^2]."""
+    data = robot.model.createData()
+    q = motion.trajectory(np.linspace(0.0, 10.0, samples)).q
+    return np.array([np.abs(pin.crba(robot.model, data, qk)) for qk in q])
+
+
+@pytest.mark.parametrize("encoder", [None, 4096, 1024])
+def test_light_joints_get_the_stiffness_their_limit_sets_within_the_noise(encoder):
+    """stiff_omega on the Panda's motion: every limited joint gets at least the base omega and
+    at most 0.15 / dt; a joint raised above the base reaches exactly the torque stiffness
+    min_t M_jj omega^2 = 10 % of its limit per STIFF_ERROR (or per STIFF_COUNTS counts when
+    coarser), unless a cap holds it, where the noise its gains pass reaches some joint's
+    10 % budget; below every cap no joint's budget is passed."""
+    from sfc_pin.control.design import NOISE_SIGMAS
+    from sfc_pin.simulation.sensing import EncoderSensor
+
+    robot = sfc_pin.load_robot("panda", geometry=False)
+    abs_m = _motion_inertia(robot, default_motion(robot, 10.0, stiffen=False))
+    limit = robot.effort_limit
+    noise = None if encoder is None else EncoderSensor(encoder, 1e-3).noise
+    w = stiff_omega(abs_m, limit, DEFAULT_MARGIN, 1e-3, noise, 60.0)
+    assert np.all(w >= 60.0) and np.all(w <= 150.0 + 1e-9)
+    budget = (1 - DEFAULT_MARGIN) * limit
+    error = STIFF_ERROR if noise is None else max(STIFF_ERROR, STIFF_COUNTS * noise.resolution)
+    light = np.diagonal(abs_m, axis1=1, axis2=2).min(axis=0)
+    for j in np.flatnonzero(w > 60.0 + 1e-9):
+        passed = 0.0 if noise is None else NOISE_SIGMAS * math.hypot(
+            w[j]**2 * noise.position_std, 2 * w[j] * noise.velocity_std) * \
+            np.max(abs_m[:, :, j], axis=0) / budget
+        assert np.all(passed <= 1 + 1e-9)
+        stiffness = light[j] * w[j]**2 * error / budget[j]
+        assert stiffness == pytest.approx(1.0, rel=1e-9) or \
+            w[j] == pytest.approx(150.0, rel=1e-9) or np.max(passed) == pytest.approx(1.0)
+    assert np.any(w > 60.0 + 1e-9)  # the hand's last joint, 0.007 kg m^2 against 12 N m
+
+
+def test_the_stiff_light_joints_hold_friction_the_model_does_not_know(tmp_path):
+    """The Panda with 3 kg at its TCP it is not told and 1 N m + 0.5 N m s/rad of friction on
+    every joint its model does not know: the default design (light joints stiffened) is ok
+    within 2 deg, the same design without the stiffening leaves the last joint beyond 5 deg."""
+    from sfc_pin.fuzzy.config import bank_to_toml
+
+    spec = RunSpec(robot=RobotSpec("panda"), imperfections=Imperfections(
+        payload=3.0, payload_frame="panda_hand_tcp", extra_friction=(1.0, 0.5)))
+    held = execute(spec)
+    assert held.judgement.verdict.value == "ok"
+    assert math.degrees(held.metrics.rms_error.max()) < 2.0
+    soft = default_motion(held.context.robot, spec.duration, payload_frame="panda_hand_tcp",
+                          stiffen=False).design
+    bank = tmp_path / "soft.toml"
+    bank.write_text(bank_to_toml(soft.bank))
+    loose = execute(spec.with_changes(bank=str(bank)))
+    assert math.degrees(loose.metrics.rms_error[-1]) > 5.0

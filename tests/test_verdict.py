@@ -147,12 +147,12 @@ def test_track_prints_the_verdict_line_and_one_warning(capsys):
 
 
 def test_a_load_with_torque_to_spare_names_the_law_that_estimates_it():
-    """The UR5 under 3 N m + 2 N m s/rad of friction its model does not know: the default
-    bank leaves the light last joint beyond tolerance at a fifth of its limit, and the
+    """The Panda under 3 N m + 2 N m s/rad of friction its model does not know: the default
+    bank leaves the light last joint beyond tolerance at under half its limit, and the
     warning names sfc-adaptive, which then holds the same run; a joint beyond tolerance at
     its limit (the arm's saturating ctc above) gets no such hint."""
     unknown = Imperfections(extra_friction=(3.0, 2.0))
-    fixed = execute(RunSpec(robot=RobotSpec("ur5"), duration=4.0, imperfections=unknown))
+    fixed = execute(RunSpec(robot=RobotSpec("panda"), duration=4.0, imperfections=unknown))
     assert fixed.judgement.verdict is not Verdict.OK
     j = fixed.judgement.worst
     assert fixed.metrics.peak_torque[j] < 0.5 * fixed.metrics.torque_limit[j]
@@ -160,7 +160,7 @@ def test_a_load_with_torque_to_spare_names_the_law_that_estimates_it():
     assert f"joint '{fixed.result.joint_names[j]}' used " in fixed.warning
     assert "which --controller sfc-adaptive estimates" in fixed.warning
     assert fixed.warning.endswith(f"(verdict {fixed.judgement.verdict.value})")
-    adaptive = execute(RunSpec(robot=RobotSpec("ur5"), duration=4.0, imperfections=unknown,
+    adaptive = execute(RunSpec(robot=RobotSpec("panda"), duration=4.0, imperfections=unknown,
                                controller="sfc-adaptive"))
     assert adaptive.judgement.verdict is Verdict.OK and adaptive.warning is None
     saturating = execute(RunSpec(robot=ARM, controller="ctc", kp=(2000.0, 2000.0),

@@ -44,6 +44,16 @@ DEFAULT_OMEGA = 30.0
 OMEGA_DT = 0.06
 #: Largest and smallest near-origin natural frequency of the design [rad/s].
 MAX_OMEGA, MIN_OMEGA = 60.0, 10.0
+#: Largest omega dt a light joint's near-origin gains may reach to be stiff enough
+#: (150 rad/s at 1 ms; the sampled loop's spectral radius is 0.89 there).
+STIFF_OMEGA_DT = 0.15
+#: The error [rad] at which a joint's near-origin feedback should reach the margin's share
+#: of its effort limit (0.5 deg): the torque stiffness that holds a friction or a load the
+#: model does not know on a light link.
+STIFF_ERROR = np.radians(0.5)
+#: ... or at this many quantisation steps of the sensor, when more: a stiffness that acts
+#: on single counts passes the quantisation to the torque.
+STIFF_COUNTS = 8.0
 #: Smallest near-origin damping ratio of the design (1: critically damped).
 MIN_DAMPING = 0.5
 #: Closing speed [rad/s] or [m/s] below which the damping ratio, then omega, is lowered to
@@ -155,6 +165,33 @@ def noise_torque(abs_m: np.ndarray, noise: SensorNoise | None, omega: float) -> 
     return NOISE_SIGMAS * sigma * np.max(np.diagonal(abs_m, axis1=1, axis2=2), axis=0)
 
 
+def stiff_omega(abs_m: np.ndarray, limit: np.ndarray, margin: float, dt: float,
+                noise: SensorNoise | None, omega: float) -> np.ndarray:
+    """Per joint, the near-origin natural frequency [rad/s] that makes its torque stiffness
+    ``min_t M_jj(t) omega_j^2`` reach ``(1 - margin) limit_j / STIFF_ERROR`` [N m/rad], at
+    least ``omega`` and at most ``STIFF_OMEGA_DT / dt``, and no higher than the sensor's
+    ``noise`` allows (the torque noise of :func:`noise_torque` inside the margin below the
+    limit). A joint without a limit keeps ``omega``. ``abs_m``: ``|M|`` along the motion,
+    shape (T, n, n) [kg m^2]."""
+    light = np.diagonal(abs_m, axis1=1, axis2=2).min(axis=0)
+    limited = np.isfinite(limit)
+    rows = limited & (light > 0)
+    budget = (1.0 - margin) * np.where(limited, limit, 0.0)
+    error = STIFF_ERROR if noise is None else max(STIFF_ERROR, STIFF_COUNTS * noise.resolution)
+    need = np.sqrt(budget / (error * np.where(rows, light, 1.0)))
+    top = np.full(limit.shape, max(STIFF_OMEGA_DT / dt, omega))
+    if noise is not None:  # joint j's noise reaches every limited joint i through |M_ij|
+        with np.errstate(divide="ignore"):
+            room = np.min(budget[limited, None] / abs_m.max(axis=0)[limited], axis=0)
+        sigma_q, sigma_v = NOISE_SIGMAS * noise.position_std, NOISE_SIGMAS * noise.velocity_std
+        # the largest w with hypot(w^2 sigma_q, 2 w sigma_v) <= room: a quadratic in w^2
+        b = (2.0 * sigma_v) ** 2
+        w2 = (-b + np.sqrt(b * b + 4.0 * sigma_q**2 * room**2)) / (2.0 * sigma_q**2) \
+            if sigma_q > 0 else room**2 / max(b, 1e-300)
+        top = np.minimum(top, np.sqrt(w2))
+    return np.where(rows, np.maximum(omega, np.minimum(need, top)), omega)
+
+
 def _sampled_pd_radius(kp: float, kv: float, dt: float) -> float:
     """Spectral radius of the error dynamics ``e'' = -kp e - kv e'`` [1/s^2], [1/s] with the
     feedback sampled every ``dt`` [s] and held (exact zero-order hold of a double
@@ -196,8 +233,8 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                 dt: float = 1e-3, omega: float | None = None, margin: float = DEFAULT_MARGIN,
                 payload: float | None = None, payload_frame: str | None = None,
                 closing_share: float = CLOSING_SHARE, closing_speed: float = CLOSING_SPEED,
-                friction: Friction | None = None, noise: SensorNoise | None = None
-                ) -> BankDesign:
+                friction: Friction | None = None, noise: SensorNoise | None = None,
+                stiffen: bool = True) -> BankDesign:
     """Default partitions for ``robot`` tracking ``trajectory`` over ``duration`` [s] at the
     control period ``dt`` [s] (the rules: docs/control.md#bank-design).
 
@@ -214,6 +251,9 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         noise: What the sensor leaves in the measured state (None: exact): a joint whose
             near-origin gains would pass more torque noise than the margin keeps gets no
             payload demand beyond its own headroom (see :func:`noise_torque`).
+        stiffen: Raise a light joint's near-origin gains to the torque stiffness of
+            :func:`stiff_omega` (for a law that does not estimate what the model lacks; off
+            with an explicit ``omega``).
     """
     if omega is not None and not (np.isfinite(omega) and omega > 0):
         raise SettingsError(f"omega: expected > 0 [rad/s], got {omega}", field="omega", value=omega)
@@ -308,7 +348,9 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         notes.append(f"the bounds are sized for an unknown payload of up to {payload:.3g} kg "
                      f"at {frame}, the heaviest the motion can carry inside "
                      f"{margin:.0%} of the torque limits")
-    w = w_top * np.ones(n)
+    w = stiff_omega(abs_m, limit, margin, dt, noise, w_top) if stiffen and omega is None \
+        else w_top * np.ones(n)
+    w_cap = w.copy()
     closing = np.array([closing_share * j.velocity_limit if j.velocity_limit else closing_speed
                         for j in robot.joints])  # [rad/s] or [m/s]: a large error closes
     # y1 = 2 zeta omega p1(rate) <= INNER_OUTPUT_MAX y2: the closing speed gives way first,
@@ -317,7 +359,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     zeta = np.clip(room / (w * MIN_CLOSING), MIN_DAMPING, 1.0)
     w = np.where(room / (zeta * w) < MIN_CLOSING,
                  np.maximum(room / (zeta * MIN_CLOSING), MIN_OMEGA), w)
-    w = np.minimum(w, MAX_OMEGA if omega is None else float(omega))
+    w = np.minimum(w, w_cap)
     closing = np.minimum(closing, room / (zeta * w))
     # a payload's demand raises y1 (within 0.8 y2), the closing speed with it
     y1 = np.maximum(2.0 * zeta * w * closing, np.minimum(held, INNER_OUTPUT_MAX * y2))
@@ -384,14 +426,14 @@ class DefaultMotion:
 @one_blas_thread()
 def default_motion(robot: Robot, duration: float, *, dt: float = 1e-3,
                    payload: float | None = None, payload_frame: str | None = None,
-                   noise: SensorNoise | None = None) -> DefaultMotion:
+                   noise: SensorNoise | None = None, stiffen: bool = True) -> DefaultMotion:
     """The largest default trajectory (scale from DEFAULT_SCALES) over ``duration`` [s] whose
     default design at the period ``dt`` [s] meets the a-priori torque bound with
     y2 >= MIN_OUTPUT; when none does from the robot's default start, the same from a
     low-gravity posture; else the smallest one. The design is then sized for an unknown
     ``payload`` [kg] at ``payload_frame`` (None: the heaviest the motion can carry, see
-    :func:`design_bank`) and the sensor's ``noise`` on that same motion: a payload changes
-    the bank, never the motion."""
+    :func:`design_bank`) and the sensor's ``noise`` on that same motion, light joints
+    stiffened when ``stiffen``: a payload changes the bank, never the motion."""
     first = default_start(robot)
     for start in (first, None):
         if start is None:  # computed only when the robot's own start does not fit
@@ -406,7 +448,7 @@ def default_motion(robot: Robot, duration: float, *, dt: float = 1e-3,
         break
     # the motion is the nominal design's: a payload, stated or carried, never changes it
     design = design_bank(robot, traj, duration, dt=dt, payload=payload,
-                         payload_frame=payload_frame, noise=noise)
+                         payload_frame=payload_frame, noise=noise, stiffen=stiffen)
     notes = list(design.notes)
     if scale < 1.0:
         notes.insert(0, f"default trajectory scaled by {scale:g} to fit the torque limits")

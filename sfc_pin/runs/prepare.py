@@ -158,7 +158,7 @@ def context_key(spec: RunSpec) -> ContextKey:
     """The fields of ``spec`` that :func:`prepare` reads."""
     return (spec.robot, spec.model, spec.trajectory, spec.trajectory_kind, spec.frame, spec.bank,
             spec.duration, spec.dt, design_payload(spec), spec.imperfections.payload_frame,
-            design_noise(spec))
+            design_noise(spec), spec.controller not in ESTIMATING_LAWS)
 
 
 def check_same_joints(robot: Robot, model: Robot) -> None:
@@ -216,7 +216,7 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     friction = plant_friction if model is None else Friction.of(model)
     options = {"dt": spec.dt, "payload": design_payload(spec),
                "payload_frame": spec.imperfections.payload_frame,
-               "noise": design_noise(spec)}
+               "noise": design_noise(spec), "stiffen": spec.controller not in ESTIMATING_LAWS}
     if spec.trajectory_kind == "joints":
         trajectory, start, fitted, notes = resolve_motion(nominal, spec.trajectory,
                                                           spec.duration, **options)
