@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["CampaignError", "FrameNotFound", "MissingDependencyError", "OutputError",
+__all__ = ["FrameNotFound", "MissingDependencyError", "OutputError",
            "RobotError", "RobotFileNotFoundError", "SettingsError", "SfcPinError",
            "SimulationError", "UnknownNameError", "ViewerError"]
 
@@ -118,11 +118,6 @@ class MissingDependencyError(SfcPinError, ImportError):
                          f"`pip install 'sfc_pin[{extra}]'`", field=field, value=value)
         self.package = package
         self.extra = extra
-
-
-class CampaignError(SettingsError):
-    """A campaign that cannot run: a wrong campaign file (``field`` names the key), an output
-    folder that does not match it, or an engine that cannot be reached."""
 
 
 class ViewerError(SfcPinError, RuntimeError):

@@ -4,7 +4,7 @@ A run's fields (:class:`sfc_pin.runs.spec.RunSpec`), a plant's imperfections
 (:class:`sfc_pin.simulation.imperfections.Imperfections`), a campaign file's keys and the
 command line's numbers are checked by these functions, so that one value is refused the same
 way wherever it comes from. Each returns the value as a Python ``float``, ``int`` or tuple of
-floats, or raises ``error`` (default :class:`~sfc_pin.errors.SettingsError`) with the one-line
+floats, or raises :class:`~sfc_pin.errors.SettingsError` with the one-line
 message ``"{name}: expected {what}, got {value!r}"``, ``field`` (default ``name``) and the
 ``value`` received. Booleans are not numbers here. Units are the caller's: ``unit`` only
 names them in the message (e.g. ``"[s]"``).
@@ -52,27 +52,25 @@ def _inside(x: float, low: float | None, above: bool, high: float | None) -> boo
 
 
 def number(name: str, value: Any, *, low: float | None = None, above: bool = False,
-           high: float | None = None, unit: str = "", error: type[SettingsError] = SettingsError,
-           field: str | None = None) -> float:
+           high: float | None = None, unit: str = "", field: str | None = None) -> float:
     """``value`` as a float: a finite number, ``>= low`` (``> low`` with ``above``) and
     ``<= high`` where given."""
     if not is_number(value) or not _inside(float(value), low, above, high):
         what = describe(low=low, above=above, high=high, unit=unit)
-        raise error(f"{name}: expected {what}, got {value!r}", field=field or name,
-                    value=value)
+        raise SettingsError(f"{name}: expected {what}, got {value!r}", field=field or name,
+                            value=value)
     return float(value)
 
 
 def numbers(name: str, values: Any, *, low: float | None = None, above: bool = False,
-            unit: str = "", error: type[SettingsError] = SettingsError,
-            field: str | None = None) -> tuple[float, ...]:
+            unit: str = "", field: str | None = None) -> tuple[float, ...]:
     """``values`` (one number, or a list, tuple or 1-D array of them) as a tuple of floats,
     each as :func:`number` asks."""
     items = values if isinstance(values, (list, tuple, np.ndarray)) else (values,)
     if not all(is_number(x) and _inside(float(x), low, above, None) for x in items):
         what = describe(low=low, above=above, unit=unit, many=True)
-        raise error(f"{name}: expected {what}, got {values!r}", field=field or name,
-                    value=values)
+        raise SettingsError(f"{name}: expected {what}, got {values!r}", field=field or name,
+                            value=values)
     return tuple(float(x) for x in items)
 
 
@@ -86,12 +84,12 @@ def flag(name: str, value: Any, *, numpy: bool = False) -> bool:
 
 
 def integer(name: str, value: Any, *, low: int | None = None,
-            error: type[SettingsError] = SettingsError, field: str | None = None) -> int:
+            field: str | None = None) -> int:
     """``value`` as an int: an integer (a Python or NumPy one, not a float), ``>= low``
     where given."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
             or (low is not None and value < low):
         what = "an integer" if low is None else f"an integer >= {low}"
-        raise error(f"{name}: expected {what}, got {value!r}", field=field or name,
-                    value=value)
+        raise SettingsError(f"{name}: expected {what}, got {value!r}", field=field or name,
+                            value=value)
     return int(value)

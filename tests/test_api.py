@@ -57,7 +57,6 @@ def test_every_module_names_its_public_api(module):
 ERRORS = {
     "SfcPinError": Exception,
     "SettingsError": ValueError,
-    "CampaignError": ValueError,
     "RobotError": ValueError,
     "UnknownNameError": LookupError,
     "FrameNotFound": LookupError,
@@ -144,15 +143,12 @@ def test_errors_keep_their_own_attributes():
     assert str(part) == "joint 'j': field 'rules': bad" and part.joint == "j"
     assert (part.field, part.value, part.args) == ("rules", 3, ("joint 'j': field 'rules': bad",))
     assert errors.SettingsError("dt: bad").joint is None
-    campaign = errors.CampaignError("bad", joint="j", field="run.kp")
-    assert (str(campaign), campaign.joint, campaign.field) == ("joint 'j': bad", "j", "run.kp")
     robot = errors.RobotError("singular", field="inertia", value=["a", "b"])
     assert robot.joints == ["a", "b"] and errors.RobotError("no URDF").joints == []
     sim = errors.SimulationError("diverged", 1.5, "elbow", result=None)
     assert (sim.time, sim.joint, sim.result, sim.field) == (1.5, "elbow", None, None)
     out = errors.OutputError("cannot write /x: a folder", field="out", value="/x")
     assert str(out) == "cannot write /x: a folder" and out.errno is None
-    assert issubclass(errors.CampaignError, errors.SettingsError)
 
 
 def test_errors_subclass_the_matching_builtins():
@@ -160,7 +156,7 @@ def test_errors_subclass_the_matching_builtins():
     assert issubclass(errors.RobotFileNotFoundError, FileNotFoundError)
     assert issubclass(errors.UnknownNameError, LookupError)
     assert not issubclass(errors.UnknownNameError, KeyError)  # KeyError quotes its message
-    for err in (errors.RobotError, errors.SettingsError, errors.CampaignError):
+    for err in (errors.RobotError, errors.SettingsError):
         assert issubclass(err, ValueError) and issubclass(err, sfc_pin.SfcPinError)
     assert not issubclass(errors.SettingsError, MemoryError)
     assert issubclass(errors.MissingDependencyError, ImportError)

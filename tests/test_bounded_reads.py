@@ -9,7 +9,7 @@ import os
 import pytest
 
 from sfc_pin.campaign.spec import load_campaign
-from sfc_pin.errors import CampaignError, SettingsError
+from sfc_pin.errors import SettingsError
 from sfc_pin.runs.inputs import file_entry, sha256
 
 from .conftest import sfc_pin_cli
@@ -59,10 +59,10 @@ def test_campaign_refuses_what_is_not_a_regular_file(special, tmp_path):
 
 @pytest.mark.parametrize("special", list(KINDS), indirect=True)
 def test_python_readers_raise_the_package_errors(special):
-    """From Python: the campaign loader raises CampaignError, the hash SettingsError, each
+    """From Python: the campaign loader raises SettingsError, the hash SettingsError, each
     naming the path and what it is."""
     path, kind = special
-    with pytest.raises(CampaignError, match=f"is {kind}, not a regular file; expected a "
+    with pytest.raises(SettingsError, match=f"is {kind}, not a regular file; expected a "
                                             "campaign file"):
         load_campaign(path)
     with pytest.raises(SettingsError, match=f"is {kind}, not a regular file; expected a "

@@ -85,7 +85,7 @@ def test_engine_wall_runs_the_whole_campaign(tmp_path, monkeypatch):
     missing. (On the benchmark's own campaign, on the pool and on Dask, ``bench --quick``
     runs it: tests/test_bench.py; here the arm's 2 x 3 short runs on one job.)"""
     from sfc_pin.campaign import bench, load_campaign
-    from sfc_pin.errors import CampaignError
+    from sfc_pin.errors import SettingsError
 
     spec = load_campaign(write_campaign(tmp_path, robots=["cicese_arm2"], runs=3))
     check_campaign(spec)
@@ -96,7 +96,7 @@ def test_engine_wall_runs_the_whole_campaign(tmp_path, monkeypatch):
         return real(spec, keys[1:], sink, **options)
 
     monkeypatch.setattr(bench, "run_campaign", one_row_lost)
-    with pytest.raises(CampaignError, match="process: 5 of 6 rows"):
+    with pytest.raises(SettingsError, match="process: 5 of 6 rows"):
         engine_wall(spec, "process", 1)
 
 

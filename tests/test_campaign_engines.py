@@ -21,7 +21,7 @@ from sfc_pin.campaign import engines
 from sfc_pin.campaign.engines import LOCAL_CLUSTER_CONFIG, MAX_BATCH, batches, check_engine
 from sfc_pin.campaign.run import RunKey
 from sfc_pin.campaign.store import read_rows
-from sfc_pin.errors import CampaignError
+from sfc_pin.errors import SettingsError
 from tests.conftest import require
 from tests.test_campaign_support import LONG, campaign, rows_without_wall, write_campaign
 
@@ -206,7 +206,7 @@ def test_the_scheduler_probe_runs_beside_a_running_event_loop():
         engines._probe_scheduler(server.address, 1.0)
 
     try:
-        with pytest.raises(CampaignError, match="does not speak Dask's protocol"):
+        with pytest.raises(SettingsError, match="does not speak Dask's protocol"):
             asyncio.run(cell())
     finally:
         server.close()
@@ -218,7 +218,7 @@ def test_the_scheduler_address_is_checked_into_the_clients_form():
     assert check_engine("dask", 1, "127.0.0.1:8786") == "tcp://127.0.0.1:8786"
     assert check_engine("dask", 1, " tcp://[::1]:8786 ") == "tcp://[::1]:8786"
     assert check_engine("dask", 1) is None and check_engine("process", 2) is None
-    with pytest.raises(CampaignError, match=r"^--scheduler: only with --engine dask$"):
+    with pytest.raises(SettingsError, match=r"^--scheduler: only with --engine dask$"):
         check_engine("process", 1, "tcp://127.0.0.1:8786")
 
 

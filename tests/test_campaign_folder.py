@@ -8,7 +8,7 @@ import pytest
 
 from sfc_pin.campaign import CampaignOutcome, load_campaign, run_campaign_folder
 from sfc_pin.campaign.store import read_rows
-from sfc_pin.errors import CampaignError
+from sfc_pin.errors import SettingsError
 from tests.conftest import copy_of
 from tests.test_campaign_support import rows_without_wall, write_campaign
 
@@ -60,9 +60,9 @@ def test_resuming_a_complete_folder_runs_nothing(finished_campaign, tmp_path):
     ({"jobs": 0}, "expected an integer >= 1"),
 ])
 def test_bad_arguments_raise_before_any_file(tmp_path, kwargs, message):
-    """A bad engine, scheduler or job count is a CampaignError, and nothing is written."""
+    """A bad engine, scheduler or job count is a SettingsError, and nothing is written."""
     spec = load_campaign(write_campaign(tmp_path))
-    with pytest.raises(CampaignError, match=message):
+    with pytest.raises(SettingsError, match=message):
         run_campaign_folder(spec, tmp_path / "o", **kwargs)
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
 
@@ -72,6 +72,6 @@ def test_a_used_folder_needs_resume(tmp_path):
     spec = load_campaign(write_campaign(tmp_path))
     (tmp_path / "o").mkdir()
     (tmp_path / "o" / "mine.txt").write_text("keep")
-    with pytest.raises(CampaignError):
+    with pytest.raises(SettingsError):
         run_campaign_folder(spec, tmp_path / "o", jobs=1)
     assert [p.name for p in (tmp_path / "o").iterdir()] == ["mine.txt"]

@@ -19,7 +19,7 @@ import pytest
 from sfc_pin.campaign import engines, load_campaign, run_campaign_folder
 from sfc_pin.campaign.run import plan, run_batch
 from sfc_pin.campaign.store import LOCK_FILE, lock_folder, read_rows
-from sfc_pin.errors import CampaignError, SettingsError
+from sfc_pin.errors import SettingsError
 from tests.conftest import ARM_URDF, require
 from tests.test_campaign_support import LONG, campaign, toml_text, write_campaign
 
@@ -82,7 +82,7 @@ def test_a_held_folder_refuses_a_second_writer(tmp_path, capsys):
             _one_line_error(capsys.readouterr().err,
                             f"is in use by another campaign (process {os.getpid()})")
             assert [p.name for p in out.iterdir()] == [LOCK_FILE]
-        with pytest.raises(CampaignError, match="in use by another campaign"):
+        with pytest.raises(SettingsError, match="in use by another campaign"):
             run_campaign_folder(load_campaign(path), out, jobs=1, plots=False)
     finally:
         lock.release()
@@ -313,12 +313,12 @@ def test_a_changed_bank_or_trajectory_file_is_named(tmp_path):
 
     open_store(tmp_path, record("aa", "bb"), set(), resume=False).close()
     open_store(tmp_path, record("aa", "bb"), set(), resume=True).close()
-    with pytest.raises(CampaignError, match=r"the bank file /data/bank.toml changed"):
+    with pytest.raises(SettingsError, match=r"the bank file /data/bank.toml changed"):
         open_store(tmp_path, record("ab", "bb"), set(), resume=True)
-    with pytest.raises(CampaignError, match=r"the trajectory file /data/motion.csv changed"):
+    with pytest.raises(SettingsError, match=r"the trajectory file /data/motion.csv changed"):
         open_store(tmp_path, record("aa", "bc"), set(), resume=True)
     other = {**record("aa", "bb"), "campaign": {"name": "y"}}
-    with pytest.raises(CampaignError, match=r"holds another campaign"):
+    with pytest.raises(SettingsError, match=r"holds another campaign"):
         open_store(tmp_path, other, set(), resume=True)
 
 
@@ -366,7 +366,7 @@ def test_tampered_row_message_names_the_cell(finished, tmp_path):
     lines = text.splitlines(keepends=True)
     lines[2] = lines[2].replace(",ok,", ",great,", 1)
     (copy / "runs.csv").write_text("".join(lines))
-    with pytest.raises(CampaignError, match=r"line 3 is not the row of run .*status 'great'"):
+    with pytest.raises(SettingsError, match=r"line 3 is not the row of run .*status 'great'"):
         run_campaign_folder(load_campaign(path), copy, jobs=1, resume=True)
 
 
@@ -567,7 +567,7 @@ print("finished")
 
 def test_a_local_dask_cluster_from_an_unguarded_script(tmp_path):
     """A script that starts a local Dask cluster at its top level, without a __main__
-    guard: a CampaignError saying where to put the guard, before any worker or file."""
+    guard: a SettingsError saying where to put the guard, before any worker or file."""
     require("distributed")
     path = write_campaign(tmp_path, **SMALL)
     script = tmp_path / "unguarded.py"
@@ -576,7 +576,7 @@ def test_a_local_dask_cluster_from_an_unguarded_script(tmp_path):
                           timeout=PATIENCE, cwd=ROOT)
     assert proc.returncode == 1 and "finished" not in proc.stdout
     last = proc.stderr.strip().splitlines()[-1]
-    assert last.startswith("sfc_pin.errors.CampaignError: engine='dask'"), proc.stderr
+    assert last.startswith("sfc_pin.errors.SettingsError: engine='dask'"), proc.stderr
     assert 'if __name__ == "__main__":' in last and "line 3" in last
     assert not (tmp_path / "o").exists()
 

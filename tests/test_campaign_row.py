@@ -14,7 +14,7 @@ from sfc_pin.campaign.row import COLUMNS, IDEAL, STATUSES, CampaignRow
 from sfc_pin.campaign.run import RunKey, check_campaign, plan
 from sfc_pin.campaign.spec import parse_campaign
 from sfc_pin.campaign.store import RUNS_FILE, format_row, open_store, read_rows
-from sfc_pin.errors import CampaignError
+from sfc_pin.errors import SettingsError
 from tests.test_campaign_support import TINY
 
 #: The header of runs.csv (the columns and their order are part of the file's format).
@@ -93,9 +93,9 @@ def test_rows_that_differ_are_not_equal():
     ("status", "great", "status 'great' is none of ok, degraded, lost, diverged, failed"),
 ])
 def test_a_malformed_cell_is_refused_naming_its_column(column, text, fragment):
-    """A number, integer or status that does not read: CampaignError naming the column."""
+    """A number, integer or status that does not read: SettingsError naming the column."""
     cells = {**_rows()[0].to_csv(), column: text}
-    with pytest.raises(CampaignError, match=re.escape(fragment)) as caught:
+    with pytest.raises(SettingsError, match=re.escape(fragment)) as caught:
         CampaignRow.from_csv(cells)
     assert caught.value.field == column and caught.value.value == text
 
@@ -103,10 +103,10 @@ def test_a_malformed_cell_is_refused_naming_its_column(column, text, fragment):
 def test_a_missing_or_unknown_column_is_refused():
     """Cells without a column, or with one runs.csv does not have, are refused by name."""
     cells = _rows()[0].to_csv()
-    with pytest.raises(CampaignError, match="delay: no such cell") as caught:
+    with pytest.raises(SettingsError, match="delay: no such cell") as caught:
         CampaignRow.from_csv({c: v for c, v in cells.items() if c != "delay"})
     assert caught.value.field == "delay"
-    with pytest.raises(CampaignError, match=r"colour: not a column of runs\.csv"):
+    with pytest.raises(SettingsError, match=r"colour: not a column of runs\.csv"):
         CampaignRow.from_csv({**cells, "colour": "red"})
 
 
@@ -142,5 +142,5 @@ def test_rows_read_back_from_a_real_runs_csv_are_the_rows_written(tmp_path):
     lines = runs.read_text().splitlines(keepends=True)
     lines[2] = lines[2].replace(",ok,", ",fine,", 1)
     runs.write_text("".join(lines))
-    with pytest.raises(CampaignError, match=r"runs.csv line 3: status 'fine' is none of"):
+    with pytest.raises(SettingsError, match=r"runs.csv line 3: status 'fine' is none of"):
         read_rows(runs)

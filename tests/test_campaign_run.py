@@ -94,7 +94,7 @@ def test_a_campaign_tracks_waypoints(tmp_path):
     """trajectory_kind = "waypoints" reads the CSV as joint waypoints (ruckig's segments from
     rest to rest): the run starts on the first waypoint and is judged; a kind the runs do not
     read, or a frame without a Cartesian trajectory, is refused by name."""
-    from sfc_pin.errors import CampaignError
+    from sfc_pin.errors import SettingsError
 
     path = tmp_path / "w.csv"
     path.write_text("shoulder,elbow\n0.0,0.0\n0.4,-0.3\n0.0,0.0\n")
@@ -104,8 +104,8 @@ def test_a_campaign_tracks_waypoints(tmp_path):
     row = run_one(spec, RunKey("cicese_arm2", "sfc", 0))
     assert row.status in ("ok", "degraded", "lost"), row.message
     assert row.rms_error < 0.05
-    with pytest.raises(CampaignError, match=r"run.trajectory_kind: expected one of joints"):
+    with pytest.raises(SettingsError, match=r"run.trajectory_kind: expected one of joints"):
         parse_campaign(tiny(trajectory=str(path), trajectory_kind="spline"))
-    with pytest.raises(CampaignError, match=r"run.frame: a cartesian trajectory needs the "
+    with pytest.raises(SettingsError, match=r"run.frame: a cartesian trajectory needs the "
                                             r"frame it moves"):
         parse_campaign(tiny(trajectory=str(path), frame="tool"))

@@ -8,7 +8,7 @@ import pytest
 
 from sfc_pin.campaign.run import check_campaign
 from sfc_pin.campaign.spec import load_campaign, parse_campaign
-from sfc_pin.errors import CampaignError, SettingsError, UnknownNameError
+from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.runs.spec import RunSpec
 from tests.conftest import ROOT
 from tests.test_campaign_support import TINY, campaign, tiny, toml_text, write_campaign
@@ -29,7 +29,7 @@ def test_tiny_campaign_reads_into_validated_fields(tmp_path):
     run = spec.robots[0].spec("sfc")
     assert (run.plant, run.trajectory, run.bank, run.duration) == ("native", "default",
                                                                     "design", 0.5)
-    assert isinstance(CampaignError("x"), SettingsError)
+    assert isinstance(SettingsError("x"), SettingsError)
 
 
 @pytest.mark.parametrize(("change", "match"), [
@@ -85,8 +85,8 @@ def test_tiny_campaign_reads_into_validated_fields(tmp_path):
      r"robots.ur5.kp, robots.ur5.kv: the gains of the ctc law, and no controller is ctc"),
 ])
 def test_bad_fields_are_refused_naming_the_key(tmp_path, change, match):
-    """Each malformed field raises CampaignError whose message names it."""
-    with pytest.raises(CampaignError, match=match):
+    """Each malformed field raises SettingsError whose message names it."""
+    with pytest.raises(SettingsError, match=match):
         parse_campaign(tiny(**change), base=tmp_path)
 
 
@@ -176,7 +176,7 @@ def test_ctc_gains_from_the_file_reach_the_law(tmp_path):
     default = parse_campaign(tiny(**arm), base=tmp_path)
     key = RunKey(spec.robots[0].name, "ctc", 0)
     assert run_one(spec, key).rms_error != run_one(default, key).rms_error
-    with pytest.raises(CampaignError, match=r"run\.kp: expected finite numbers > 0"):
+    with pytest.raises(SettingsError, match=r"run\.kp: expected finite numbers > 0"):
         parse_campaign(tiny(kp=[33.0, -1.0]), base=tmp_path)
 
 
@@ -195,7 +195,7 @@ def test_compensate_friction_reaches_every_run(tmp_path):
     assert isinstance(build(run, prepare(run)).controller, FrictionCompensated)
     plain = parse_campaign(TINY, base=tmp_path)
     assert not base_spec(plain, plain.robots[0]).compensate_friction
-    with pytest.raises(CampaignError, match=r"run.compensate_friction: expected true or "
+    with pytest.raises(SettingsError, match=r"run.compensate_friction: expected true or "
                                             r"false"):
         parse_campaign(tiny(compensate_friction="yes"), base=tmp_path)
 
@@ -271,7 +271,7 @@ def test_the_former_flat_keys_are_refused_saying_where_they_go(tmp_path, capsys,
                                                                line):
     """A key of the former form (top level, or a robot table's short imperfection) is one
     line naming the key and its place now, status 2 on the command line."""
-    with pytest.raises(CampaignError, match=re.escape(line)) as caught:
+    with pytest.raises(SettingsError, match=re.escape(line)) as caught:
         parse_campaign({**TINY, **document}, base=tmp_path)
     assert str(caught.value) == line
     path = tmp_path / "old.toml"

@@ -6,7 +6,7 @@ import pytest
 
 from sfc_pin.campaign.run import COLUMNS
 from sfc_pin.campaign.store import open_store, read_rows
-from sfc_pin.errors import CampaignError
+from sfc_pin.errors import SettingsError
 from tests.conftest import copy_of
 from tests.test_campaign_support import campaign, rows_without_wall, write_campaign
 
@@ -74,10 +74,10 @@ def test_a_corrupt_complete_line_is_refused(tmp_path):
     header = ",".join(COLUMNS) + "\n"
     (tmp_path / "runs.csv").write_text(header + "garbage,1,2\n")
     (tmp_path / "campaign.json").write_text('{\n  "a": 1\n}\n')
-    with pytest.raises(CampaignError, match=r"line 2 is not a row of this campaign"):
+    with pytest.raises(SettingsError, match=r"line 2 is not a row of this campaign"):
         open_store(tmp_path, {"a": 1}, {"x/sfc/000000"}, resume=True)
     (tmp_path / "runs.csv").write_text("run_id,other\n")
-    with pytest.raises(CampaignError, match=r"has another header"):
+    with pytest.raises(SettingsError, match=r"has another header"):
         open_store(tmp_path, {"a": 1}, set(), resume=True)
 
 

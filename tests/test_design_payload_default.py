@@ -10,7 +10,7 @@ import pytest
 from sfc_pin.campaign.run import RunKey, key_run, robot_context
 from sfc_pin.campaign.spec import parse_campaign
 from sfc_pin.control.design import design_bank
-from sfc_pin.errors import CampaignError
+from sfc_pin.errors import SettingsError
 from sfc_pin.runs.prepare import prepare
 from sfc_pin.runs.spec import RobotSpec, RunSpec
 
@@ -50,8 +50,8 @@ def test_absent_key_gives_each_law_the_bank_track_gives_it():
 
 
 def test_a_negative_design_payload_is_refused():
-    """A design payload below 0 kg is a CampaignError naming the key."""
-    with pytest.raises(CampaignError,
+    """A design payload below 0 kg is a SettingsError naming the key."""
+    with pytest.raises(SettingsError,
                        match=r"^run.design_payload: expected a finite number >= 0 \[kg\]"):
         parse_campaign({**DOC, "run": {**DOC["run"], "design_payload": -1}})
 

@@ -119,7 +119,7 @@ def test_campaign_model_key_reaches_every_run(tmp_path):
     arm, ur5 = spec.robots
     assert arm.model == str(heavy.resolve()) and ur5.model == "ur5"
     assert base_spec(spec, arm).model == str(heavy.resolve())
-    with pytest.raises(sfc_pin.errors.CampaignError, match=r"robots.ur5.model: expected a "
+    with pytest.raises(sfc_pin.errors.SettingsError, match=r"robots.ur5.model: expected a "
                                                            r"URDF path or a robot name"):
         parse_campaign({"runs": 1, "controllers": ["sfc"], "robots": {"ur5": {"model": 3}}})
 

@@ -205,7 +205,7 @@ def test_campaign_factor_runs_the_drawn_schedule(tmp_path):
     from sfc_pin.campaign.run import RunKey, run_one
     from sfc_pin.campaign.spec import parse_campaign
     from sfc_pin.campaign.store import format_row, read_rows
-    from sfc_pin.errors import CampaignError
+    from sfc_pin.errors import SettingsError
 
     document = {"runs": 4, "robots": ["cicese_arm2"], "controllers": ["ctc"],
                 "run": {"duration": 0.3}, "vary": {"payload_schedule": ["none", "0:0, 0.10:8"]}}
@@ -221,7 +221,7 @@ def test_campaign_factor_runs_the_drawn_schedule(tmp_path):
     errors = {r.payload_schedule: r.rms_error for r in rows}
     assert errors["0:0,0.1:8"] > 2 * errors["none"]
     for bad in (["0:0,x"], [[0, 1], [1, 2]], {"low": 0, "high": 1}):
-        with pytest.raises(CampaignError, match=r"vary\.payload_schedule"):
+        with pytest.raises(SettingsError, match=r"vary\.payload_schedule"):
             parse_campaign({**document, "vary": {"payload_schedule": bad}})
 
 

@@ -10,7 +10,7 @@ import pytest
 from sfc_pin.campaign.design import sample_factors
 from sfc_pin.campaign.run import sample_run
 from sfc_pin.campaign.spec import parse_campaign
-from sfc_pin.errors import CampaignError
+from sfc_pin.errors import SettingsError
 
 from .conftest import sfc_pin_cli
 
@@ -131,8 +131,8 @@ def test_a_factor_not_varied_records_the_key_in_its_row():
      r"^robots\.cicese_arm2\.imperfections\.jitter: "),
 ])
 def test_bad_values_are_refused_naming_the_factor_or_key(top, where):
-    """A bad level or key value is one CampaignError whose message starts with its name."""
-    with pytest.raises(CampaignError, match=where):
+    """A bad level or key value is one SettingsError whose message starts with its name."""
+    with pytest.raises(SettingsError, match=where):
         _spec(**top)
 
 

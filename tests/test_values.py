@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from sfc_pin.errors import CampaignError, SettingsError
+from sfc_pin.errors import SettingsError
 from sfc_pin.values import describe, flag, integer, is_number, number, numbers
 
 
@@ -44,9 +44,9 @@ def test_messages_name_the_bounds_and_unit():
         number("dt", 0, low=0, above=True, unit="[s]")
 
 
-def test_error_class_and_field_are_the_callers():
-    with pytest.raises(CampaignError) as info:
-        number("duration", -1.0, low=0, above=True, error=CampaignError, field="run.duration")
+def test_the_field_is_the_callers():
+    with pytest.raises(SettingsError) as info:
+        number("duration", -1.0, low=0, above=True, field="run.duration")
     assert info.value.field == "run.duration" and info.value.value == -1.0
 
 

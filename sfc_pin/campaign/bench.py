@@ -14,7 +14,7 @@ from sfc_pin.campaign.engines import require_dask, run_campaign, start_method, w
 from sfc_pin.campaign.run import check_campaign, plan
 from sfc_pin.campaign.spec import CampaignSpec, parse_campaign
 from sfc_pin.campaign.store import open_store
-from sfc_pin.errors import CampaignError, MissingDependencyError
+from sfc_pin.errors import MissingDependencyError, SettingsError
 
 __all__ = ["BENCH_GOALS", "CAMPAIGN_REPEAT", "QUICK_RUN_DURATION", "QUICK_SPIN",
            "bench_campaign", "campaign_benchmarks", "engine_wall",
@@ -59,7 +59,7 @@ def engine_wall(spec: CampaignSpec, engine: str, jobs: int) -> float:
             store.close()
         wall = time.perf_counter() - start
         if len(store.done) != len(keys):
-            raise CampaignError(f"{engine}: {len(store.done)} of {len(keys)} rows")
+            raise SettingsError(f"{engine}: {len(store.done)} of {len(keys)} rows")
     return wall
 
 

@@ -35,7 +35,7 @@ from sfc_pin.campaign.run import (
     run_batch,
 )
 from sfc_pin.campaign.spec import CampaignSpec
-from sfc_pin.errors import CampaignError, MissingDependencyError
+from sfc_pin.errors import MissingDependencyError, SettingsError
 from sfc_pin.fork_server import STARTER_VARIABLE
 from sfc_pin.stops import held_stops
 
@@ -102,7 +102,7 @@ def check_scheduler(scheduler: str) -> str:
     a bare ``HOST:PORT`` is taken as tcp).
 
     Raises:
-        CampaignError: another scheme (``tls://``, ``ucx://``, ``ws://``, ``inproc://``...)
+        SettingsError: another scheme (``tls://``, ``ucx://``, ``ws://``, ``inproc://``...)
             or an address without a host and a port.
     """
     text = scheduler.strip() if isinstance(scheduler, str) else ""
@@ -118,9 +118,9 @@ def check_scheduler(scheduler: str) -> str:
     return f"tcp://{rest}"
 
 
-def _scheduler_error(text: str, value: Any) -> CampaignError:
-    """``--scheduler: text`` as a CampaignError of ``--scheduler`` (its ``value``)."""
-    return CampaignError(f"--scheduler: {text}", field="scheduler", value=value)
+def _scheduler_error(text: str, value: Any) -> SettingsError:
+    """``--scheduler: text`` as a SettingsError of ``--scheduler`` (its ``value``)."""
+    return SettingsError(f"--scheduler: {text}", field="scheduler", value=value)
 
 
 def _host_port(text: str) -> tuple[str | None, int | None]:
@@ -141,22 +141,22 @@ def check_engine(engine: str, jobs: int, scheduler: str | None = None) -> str | 
         The scheduler's address as the client takes it (:func:`check_scheduler`), or None.
 
     Raises:
-        CampaignError: naming the option (``--engine``, ``--jobs``, ``--scheduler``).
+        SettingsError: naming the option (``--engine``, ``--jobs``, ``--scheduler``).
     """
     if engine not in ENGINES:
-        raise CampaignError(f"--engine: unknown engine {engine!r}; engines are: "
+        raise SettingsError(f"--engine: unknown engine {engine!r}; engines are: "
                             f"{', '.join(ENGINES)}", field="engine", value=engine)
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise CampaignError(f"--jobs: expected an integer >= 1, got {jobs!r}", field="jobs",
+        raise SettingsError(f"--jobs: expected an integer >= 1, got {jobs!r}", field="jobs",
                             value=jobs)
     if jobs > max_jobs():
-        raise CampaignError(f"--jobs: at most {max_jobs()} ({JOBS_PER_CPU} per core of the "
+        raise SettingsError(f"--jobs: at most {max_jobs()} ({JOBS_PER_CPU} per core of the "
                             f"{os.cpu_count() or 1} of this machine), got {jobs}",
                             field="jobs", value=jobs)
     if scheduler is None:
         return None
     if engine != "dask":
-        raise CampaignError("--scheduler: only with --engine dask", field="scheduler")
+        raise SettingsError("--scheduler: only with --engine dask", field="scheduler")
     return check_scheduler(scheduler)
 
 
@@ -177,7 +177,7 @@ def run_campaign(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *,
     """Run ``keys`` on ``engine`` with ``jobs`` workers and give the rows to ``sink``.
 
     Raises:
-        CampaignError: an unknown engine, a bad ``jobs``, a scheduler that cannot be
+        SettingsError: an unknown engine, a bad ``jobs``, a scheduler that cannot be
             reached or goes away.
         MissingDependencyError: the Dask engine without ``dask[distributed]``.
     """
@@ -192,7 +192,7 @@ def open_engine(spec: CampaignSpec, *, engine: str = "process", jobs: int = 1,
     to them) and yield the function that runs keys on it; stopped on leaving.
 
     Raises:
-        CampaignError, MissingDependencyError: as :func:`run_campaign`, before the block.
+        SettingsError, MissingDependencyError: as :func:`run_campaign`, before the block.
     """
     address = check_engine(engine, jobs, scheduler)
     if engine == "dask":
@@ -307,7 +307,7 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *, jobs: in
         nonlocal breaks
         breaks += 1
         if breaks >= POOL_BREAKS * max(len(lanes), 1):
-            raise CampaignError(f"--jobs: the workers of the process pool were killed {breaks} "
+            raise SettingsError(f"--jobs: the workers of the process pool were killed {breaks} "
                                 "times in a row before they finished a run; the rows written "
                                 "are kept and --resume completes the campaign", field="jobs",
                                 value=jobs)
@@ -365,7 +365,7 @@ def _probe_scheduler(address: str, timeout: float) -> None:
     docs/campaigns.md#engines.
 
     Raises:
-        CampaignError: the name does not resolve, nothing accepts a connection in time, the
+        SettingsError: the name does not resolve, nothing accepts a connection in time, the
             server closes it or says nothing in time, or what it says is not Dask's protocol.
     """
     from distributed.comm import CommClosedError, connect, resolve_address

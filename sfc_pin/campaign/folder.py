@@ -34,7 +34,7 @@ from sfc_pin.campaign.run import (
 from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.campaign.store import RUNS_FILE, RowCheck, lock_folder, open_store, read_rows
 from sfc_pin.campaign.summary import summarize, write_figures
-from sfc_pin.errors import CampaignError, MissingDependencyError, SettingsError
+from sfc_pin.errors import MissingDependencyError, SettingsError
 from sfc_pin.runs.inputs import file_entry
 from sfc_pin.runs.spec import BANK_WORDS, TRAJECTORY_WORDS
 
@@ -92,7 +92,7 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
         plots: Draw the figures (``False``: the rows and the summary only).
 
     Raises:
-        CampaignError: A bad engine, ``jobs`` or scheduler, a robot or controller that
+        SettingsError: A bad engine, ``jobs`` or scheduler, a robot or controller that
             cannot run, a non-empty folder without ``resume``, another campaign's folder or
             changed input files, a folder another campaign is writing, a local Dask cluster
             started from a script's top level without a ``__main__`` guard.
@@ -213,7 +213,7 @@ def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
                     first = value == spec.robots[0].run[key]
                     inputs[key if first else f"{key} {entry.name}"] = file_entry(value)
     except OSError as exc:
-        raise CampaignError(f"cannot read an input file of the campaign: {exc}") from exc
+        raise SettingsError(f"cannot read an input file of the campaign: {exc}") from exc
     return {"campaign": spec.to_dict(), "inputs": inputs}
 
 
@@ -254,10 +254,10 @@ def _refuse_unguarded_main() -> None:
     and its start inside such a worker.
 
     Raises:
-        CampaignError: saying where to put the guard.
+        SettingsError: saying where to put the guard.
     """
     if getattr(multiprocessing.current_process(), "_inheriting", False):
-        raise CampaignError("engine='dask': the campaign is being started again while a "
+        raise SettingsError("engine='dask': the campaign is being started again while a "
                             f"worker process imports the main script; {_GUARD_HINT}",
                             field="engine", value="dask")
     main = sys.modules.get("__main__")
@@ -266,7 +266,7 @@ def _refuse_unguarded_main() -> None:
         return  # -c, -m, an interactive session or a notebook: nothing imports it again
     line = _main_line(main)
     if line is not None and not _guarded(Path(path), line):
-        raise CampaignError(f"engine='dask': {path} starts the campaign at its top level "
+        raise SettingsError(f"engine='dask': {path} starts the campaign at its top level "
                             f"(line {line}); {_GUARD_HINT}", field="engine", value="dask")
 
 

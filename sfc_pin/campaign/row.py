@@ -12,7 +12,7 @@ from typing import Any, Final, Literal, TypeVar, cast, get_args
 
 from sfc_pin.campaign.design import SampleFactors
 from sfc_pin.campaign.spec import FACTORS, ROBOT_ITSELF, RUN_FIELDS
-from sfc_pin.errors import CampaignError
+from sfc_pin.errors import SettingsError
 
 __all__ = ["COLUMNS", "IDEAL", "JUDGED", "NO_EVENTS", "STATUSES", "CampaignRow", "FactorValue",
            "Status", "columns", "factor_text", "factor_value", "factor_values", "format_value"]
@@ -135,7 +135,7 @@ class CampaignRow:
         if name in RUN_FIELDS and name not in FACTORS:
             return dict(self.varied).get(name)
         if name not in FACTORS:
-            raise CampaignError(f"unknown factor {name!r}; factors are: {', '.join(FACTORS)} "
+            raise SettingsError(f"unknown factor {name!r}; factors are: {', '.join(FACTORS)} "
                                 "and the fields of the run", field="factor", value=name)
         value: FactorValue = getattr(self, name)
         return value
@@ -161,18 +161,18 @@ class CampaignRow:
         """The row whose cells (by column, as :meth:`to_csv` gives them) are ``cells``.
 
         Raises:
-            CampaignError: a column missing or unknown, a number, integer or status that
+            SettingsError: a column missing or unknown, a number, integer or status that
                 does not read (``field`` names the column).
         """
         for column in COLUMNS:
             if cells.get(column) is None:
-                raise CampaignError(f"{column}: no such cell in the row", field=column)
+                raise SettingsError(f"{column}: no such cell in the row", field=column)
         extra = [str(c) for c in cells if c not in COLUMNS and c not in RUN_FIELDS]
         if extra:
-            raise CampaignError(f"{extra[0]}: not a column of runs.csv", field=extra[0])
+            raise SettingsError(f"{extra[0]}: not a column of runs.csv", field=extra[0])
         status = cells["status"]
         if status not in STATUSES:
-            raise CampaignError(f"status {status!r} is none of {', '.join(STATUSES)}",
+            raise SettingsError(f"status {status!r} is none of {', '.join(STATUSES)}",
                                 field="status", value=status)
 
         def number(column: str) -> float:
@@ -230,12 +230,12 @@ def _field_cell(text: str) -> FactorValue:
 
 
 def _read(column: str, text: str, kind: Callable[[str], _T]) -> _T:
-    """``text`` read as a ``kind`` (float or int), or a CampaignError naming ``column``."""
+    """``text`` read as a ``kind`` (float or int), or a SettingsError naming ``column``."""
     try:
         return kind(text)
     except ValueError:
         what = "a number" if kind is float else "an integer"
-        raise CampaignError(f"{column} is {text!r}, not {what}", field=column,
+        raise SettingsError(f"{column} is {text!r}, not {what}", field=column,
                             value=text) from None
 
 

@@ -3,7 +3,7 @@ varies (``[vary]``); the format: docs/campaigns.md.
 
 :func:`load_campaign` reads a file into a validated :class:`CampaignSpec`,
 :func:`parse_campaign` a parsed document; what is refused raises a
-:class:`~sfc_pin.errors.CampaignError` naming the key.
+:class:`~sfc_pin.errors.SettingsError` naming the key.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from sfc_pin.control.registry import controller_names
-from sfc_pin.errors import CampaignError, SettingsError
+from sfc_pin.errors import SettingsError
 from sfc_pin.files import read_input
 from sfc_pin.runs.spec import BANK_WORDS, TRAJECTORY_WORDS, RunSpec
 from sfc_pin.simulation.budget import MAX_SAMPLES
@@ -236,7 +236,7 @@ def _check_sizes(spec: CampaignSpec) -> None:
         duration, dt = entry.run["duration"], entry.run["dt"]
         samples = duration / dt
         if not samples <= MAX_SAMPLES:
-            raise CampaignError(f"run.duration, run.dt: a run of {duration:g} s at dt = "
+            raise SettingsError(f"run.duration, run.dt: a run of {duration:g} s at dt = "
                                 f"{dt:g} s has {samples:.4g} samples; at most "
                                 f"{MAX_SAMPLES:,} are allowed (shorten the runs or raise dt)",
                                 field="run.dt", value=dt)
@@ -248,15 +248,15 @@ def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
     (robots, trajectory, bank, model) are taken from the file's folder."""
     file = Path(path)
     data = read_input(file, what="campaign file", limit=MAX_CAMPAIGN_BYTES,
-                      error=CampaignError)
+                      error=SettingsError)
     try:
         document = tomllib.loads(data.decode("utf-8"))
     except tomllib.TOMLDecodeError as exc:
-        raise CampaignError(f"{path}: invalid TOML: {exc}") from exc
+        raise SettingsError(f"{path}: invalid TOML: {exc}") from exc
     except RecursionError as exc:
-        raise CampaignError(f"{path}: invalid TOML: nested too deeply") from exc
+        raise SettingsError(f"{path}: invalid TOML: nested too deeply") from exc
     except UnicodeDecodeError as exc:
-        raise CampaignError(f"{path}: byte {exc.start} is not UTF-8 text") from exc
+        raise SettingsError(f"{path}: byte {exc.start} is not UTF-8 text") from exc
     return parse_campaign(document, base=file.resolve().parent, default_name=file.stem)
 
 
@@ -266,7 +266,7 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
     folder = Path(base)
     for key in document:
         if key not in _TOP_KEYS:
-            raise CampaignError(_moved(key, "", "a key of [run] (run.{})") or
+            raise SettingsError(_moved(key, "", "a key of [run] (run.{})") or
                                 f"unknown key(s) {key!r}; keys are: {', '.join(_TOP_KEYS)}",
                                 field=key)
     for key in ("runs", "robots", "controllers"):
@@ -278,9 +278,8 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
     robots = _robots(document["robots"], folder, run, controllers)
     factors = _factors(document.get("vary", {}), folder, robots, controllers)
     return CampaignSpec(name=document.get("name", default_name),
-                        seed=integer("seed", document.get("seed", 0), low=0,
-                                     error=CampaignError),
-                        runs=integer("runs", document["runs"], low=1, error=CampaignError),
+                        seed=integer("seed", document.get("seed", 0), low=0),
+                        runs=integer("runs", document["runs"], low=1),
                         robots=robots, controllers=controllers, factors=factors)
 
 
@@ -305,7 +304,7 @@ def _run_table(table: Any, folder: Path, where: str) -> dict[str, Any]:
     if unknown:
         given = {"robot": "the robots come from robots", "controller":
                  "the controllers come from controllers"}.get(unknown[0], "unknown key")
-        raise CampaignError(f"{where}.{unknown[0]}: {given}; keys are: {', '.join(RUN_KEYS)}",
+        raise SettingsError(f"{where}.{unknown[0]}: {given}; keys are: {', '.join(RUN_KEYS)}",
                             field=f"{where}.{unknown[0]}", value=table[unknown[0]])
     out = dict(table)
     if isinstance(out.get("imperfections"), dict):
@@ -316,7 +315,7 @@ def _run_table(table: Any, folder: Path, where: str) -> dict[str, Any]:
             path = Path(value) if os.path.isabs(value) else folder / value
             if not path.is_file():
                 what = "a CSV file" if key == "trajectory" else "a TOML file of partitions"
-                raise CampaignError(f"{where}.{key}: {value!r} is not a file; expected "
+                raise SettingsError(f"{where}.{key}: {value!r} is not a file; expected "
                                     f"{', '.join(map(repr, words))} or {what}",
                                     field=f"{where}.{key}", value=value)
             out[key] = str(path.resolve())
@@ -326,14 +325,14 @@ def _run_table(table: Any, folder: Path, where: str) -> dict[str, Any]:
 
 
 def _run_spec(data: Mapping[str, Any], where: str) -> RunSpec:
-    """``RunSpec.from_dict(data)``, its error a CampaignError naming ``where.FIELD``."""
+    """``RunSpec.from_dict(data)``, its error a SettingsError naming ``where.FIELD``."""
     try:
         return RunSpec.from_dict(data)
     except SettingsError as exc:
         raise _named(exc, where) from None
 
 
-def _named(exc: SettingsError, where: str) -> CampaignError:
+def _named(exc: SettingsError, where: str) -> SettingsError:
     """``exc`` (a RunSpec's error) said of the key ``where.FIELD``."""
     if not exc.field:
         return _error(where, str(exc), exc.value)
@@ -341,8 +340,8 @@ def _named(exc: SettingsError, where: str) -> CampaignError:
     name = f"{where}.{'imperfections.' * own}{exc.field}"
     text = str(exc)
     if not own and text.startswith(f"{exc.field}:"):
-        return CampaignError(f"{where}.{text}", field=name, value=exc.value)
-    return CampaignError(f"{name}: {text}", field=name, value=exc.value)
+        return SettingsError(f"{where}.{text}", field=name, value=exc.value)
+    return SettingsError(f"{name}: {text}", field=name, value=exc.value)
 
 
 def _robots(value: Any, folder: Path, run: dict[str, Any],
@@ -367,7 +366,7 @@ def _robots(value: Any, folder: Path, run: dict[str, Any],
                          f"{_kind(options)}", options)
         for key in options:
             if key not in (*_ROBOT_KEYS, *RUN_KEYS):
-                raise CampaignError(_moved(key, f"{where}.", f"{where}.{{}}") or
+                raise SettingsError(_moved(key, f"{where}.", f"{where}.{{}}") or
                                     f"{where}: unknown key(s) {key!r}; keys are: "
                                     f"{', '.join(_ROBOT_KEYS)} and those of [run]",
                                     field=f"{where}.{key}")
@@ -394,7 +393,7 @@ def _check_gains(table: Mapping[str, Any], where: str, controllers: tuple[str, .
     """Refuse ``kp`` or ``kv`` in ``table`` (``[run]`` or a robot's) when no controller is
     ``ctc``, the one law that reads them."""
     if ("kp" in table or "kv" in table) and "ctc" not in controllers:
-        raise CampaignError(f"{where}.kp, {where}.kv: the gains of the ctc law, and no "
+        raise SettingsError(f"{where}.kp, {where}.kv: the gains of the ctc law, and no "
                             "controller is ctc", field=f"{where}.kp", value=table.get("kp"))
 
 
@@ -438,9 +437,9 @@ def _kind(value: Any) -> str:
     return "boolean" if isinstance(value, bool) else type(value).__name__
 
 
-def _error(where: str, text: str, value: Any = None) -> CampaignError:
-    """``where: text`` as a CampaignError naming the key ``where`` (its ``value``)."""
-    return CampaignError(f"{where}: {text}", field=where, value=value)
+def _error(where: str, text: str, value: Any = None) -> SettingsError:
+    """``where: text`` as a SettingsError naming the key ``where`` (its ``value``)."""
+    return SettingsError(f"{where}: {text}", field=where, value=value)
 
 
 def _robot_source(folder: Path, name: str) -> str:
@@ -467,7 +466,7 @@ def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
         where = f"vary.{name}"
         short = name.split(".", 1)[-1]
         if name not in FACTORS and name not in RUN_FIELDS:
-            raise CampaignError(f"vary: unknown factor(s) {name!r}; factors are: "
+            raise SettingsError(f"vary: unknown factor(s) {name!r}; factors are: "
                                 f"{', '.join(FACTORS)}, and the keys of [run]", field=where)
         if name != short and short in FACTORS:
             raise _error(where, f"a named factor; vary it as vary.{short}")

@@ -19,7 +19,7 @@ from typing import IO, Any
 
 from sfc_pin import outputs
 from sfc_pin.campaign.row import COLUMNS, CampaignRow
-from sfc_pin.errors import CampaignError
+from sfc_pin.errors import SettingsError
 
 __all__ = ["CAMPAIGN_FILE", "LOCK_FILE", "RUNS_FILE", "FolderLock", "RowCheck", "RunStore",
            "format_row", "lock_folder", "open_store", "read_rows"]
@@ -33,9 +33,9 @@ LOCK_FILE = ".sfc-pin.lock"
 RowCheck = Callable[[CampaignRow], "str | None"]
 
 
-def _out_error(message: str) -> CampaignError:
-    """A CampaignError of the output folder (``field="out"``)."""
-    return CampaignError(message, field="out")
+def _out_error(message: str) -> SettingsError:
+    """A SettingsError of the output folder (``field="out"``)."""
+    return SettingsError(message, field="out")
 
 
 def format_row(values: Sequence[str]) -> str:
@@ -87,7 +87,7 @@ def lock_folder(folder: str | os.PathLike[str]) -> FolderLock:
     """Make ``folder`` (created if missing) this process's until :meth:`FolderLock.release`.
 
     Raises:
-        CampaignError: ``folder`` is a file, or another process holds it (a campaign is
+        SettingsError: ``folder`` is a file, or another process holds it (a campaign is
             running into it).
         OutputError: it cannot be created.
     """
@@ -128,7 +128,7 @@ def lock_folder(folder: str | os.PathLike[str]) -> FolderLock:
 
 @contextlib.contextmanager
 def _reading(path: Path, what: str) -> Iterator[None]:
-    """Turn a file that cannot be read or decoded into a one-line CampaignError."""
+    """Turn a file that cannot be read or decoded into a one-line SettingsError."""
     try:
         yield
     except UnicodeDecodeError as exc:
@@ -240,7 +240,7 @@ def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
             default :data:`~sfc_pin.campaign.row.COLUMNS`).
 
     Raises:
-        CampaignError: a non-empty folder without ``resume``, another campaign's folder,
+        SettingsError: a non-empty folder without ``resume``, another campaign's folder,
             changed input files, a file whose header or complete lines are not this
             campaign's (the line named).
     """
@@ -314,7 +314,7 @@ def _recover(runs: Path, columns: tuple[str, ...], planned: Collection[str],
                              f"{line.strip()[:80]!r}")
         try:
             row = CampaignRow.from_csv(dict(zip(columns, fields, strict=True)))
-        except CampaignError as exc:
+        except SettingsError as exc:
             why: str | None = str(exc)
         else:
             why = None if check_row is None else check_row(row)
@@ -329,7 +329,7 @@ def read_rows(path: str | os.PathLike[str]) -> list[CampaignRow]:
     """The complete rows of a ``runs.csv`` (a torn last line left out).
 
     Raises:
-        CampaignError: a row whose cells do not read (its line and column named).
+        SettingsError: a row whose cells do not read (its line and column named).
     """
     text = Path(path).read_text(encoding="utf-8")
     text = text[:text.rfind("\n") + 1]
@@ -338,7 +338,7 @@ def read_rows(path: str | os.PathLike[str]) -> list[CampaignRow]:
     for cells in reader:
         try:
             rows.append(CampaignRow.from_csv(cells))
-        except CampaignError as exc:
-            raise CampaignError(f"{path} line {reader.line_num}: {exc}", field=exc.field,
+        except SettingsError as exc:
+            raise SettingsError(f"{path} line {reader.line_num}: {exc}", field=exc.field,
                                 value=exc.value) from exc
     return rows

@@ -12,7 +12,7 @@ from typing import Any
 
 from sfc_pin.app.arguments import add_quiet, count
 from sfc_pin.app.needs import DRAWING
-from sfc_pin.errors import CampaignError
+from sfc_pin.errors import SettingsError
 from sfc_pin.stops import Terminated
 
 __all__ = ["EPILOG", "add_parser", "example_names", "example_path", "run"]
@@ -41,7 +41,7 @@ def example_names() -> list[str]:
 def example_path(name: str) -> Path:
     """The path of the shipped campaign file ``name``."""
     if name not in example_names():
-        raise CampaignError(f"--example: unknown example {name!r}; examples are: "
+        raise SettingsError(f"--example: unknown example {name!r}; examples are: "
                             f"{', '.join(example_names())}", field="example", value=name)
     return Path(str(resources.files("sfc_pin.campaign") / "examples" / f"{name}.toml"))
 
@@ -125,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin.campaign.summary import format_table
 
     if (args.file is None) == (args.example is None):
-        raise CampaignError("give a campaign FILE.toml or --example NAME (one of them)",
+        raise SettingsError("give a campaign FILE.toml or --example NAME (one of them)",
                             field="file")
     engine = args.engine or ("dask" if args.scheduler else "process")
     spec = load_campaign(example_path(args.example) if args.example else args.file)
