@@ -18,12 +18,15 @@ import sfc_pin
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# A shell starts a background job with Ctrl-C ignored (``.ci/run`` runs the slow tier beside
-# the fast one); the command line rightly leaves an ignored signal alone, so the tests that
-# send Ctrl-C to the processes they start give this session Python's own handler back, which
-# its children then start with.
+# A shell starts a background job with Ctrl-C ignored, and nohup starts a command with
+# SIGHUP ignored; the command line rightly leaves an ignored signal alone, so the tests that
+# send these signals to the processes they start give this session Python's own handlers
+# back, which its children then start with.
 if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
+for _stop in (signal.SIGHUP, signal.SIGTERM):
+    if signal.getsignal(_stop) is signal.SIG_IGN:
+        signal.signal(_stop, signal.SIG_DFL)
 ARM_URDF = ROOT / "urdf" / "cicese_arm2.urdf"
 
 

@@ -52,11 +52,22 @@ def test_process_pool_gives_the_rows_of_one_job(reference, tmp_path):
     assert len(rows_without_wall(rows)) == 8
 
 
-def test_local_dask_cluster_gives_the_rows_of_one_job(reference, tmp_path):
-    """--engine dask (a local cluster of 2 workers, shut down afterwards): the same rows."""
+def test_local_dask_cluster_gives_the_rows_of_one_job(reference, tmp_path, capfd):
+    """--engine dask (a local cluster of 2 workers, shut down afterwards): the same rows,
+    and no word from Dask on stderr while another program holds Dask's default HTTP port
+    (8787, where a second cluster's scheduler would warn that it moved)."""
     path, rows = reference
-    assert campaign(str(path), "--out", str(tmp_path / "o"), "--engine", "dask", "--jobs",
-                    "2", "--quiet", "--no-plots") == 0
+    with socket.socket() as held:
+        try:
+            held.bind(("127.0.0.1", 8787))
+            held.listen(1)
+        except OSError:  # held already: the same condition
+            pass
+        capfd.readouterr()
+        assert campaign(str(path), "--out", str(tmp_path / "o"), "--engine", "dask", "--jobs",
+                        "2", "--quiet", "--no-plots") == 0
+        err = capfd.readouterr().err
+    assert "8787" not in err and "HTTP" not in err, err
     assert rows_without_wall(tmp_path / "o" / "runs.csv") == rows_without_wall(rows)
 
 

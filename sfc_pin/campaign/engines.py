@@ -448,8 +448,11 @@ def _dask(spec: CampaignSpec, jobs: int, address: str | None) -> Iterator[Engine
                                   "distributed.worker.multiprocessing-method": method}):
                 # failures reach the caller as exceptions; workers stopped on an interrupt
                 # are not worth Dask's log lines
+                # no dashboard, and the scheduler's HTTP routes on a free port rather than
+                # on 8787, which another cluster may hold (Dask then warns)
                 cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
                                        host="127.0.0.1", dashboard_address=None,
+                                       scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                                        silence_logs=logging.CRITICAL)
             client = Client(cluster, timeout=CONNECT_TIMEOUT)
         else:
