@@ -75,7 +75,7 @@ def noise_rate_factor(noise: SensorNoise | None, nv: int) -> float:
 
 #: Rate [1/s] at which ``ctc-adaptive``'s default gain makes the estimate error decay under
 #: gravity alone (:func:`adaptation_gain`).
-DEFAULT_ADAPTATION_RATE = 2.0
+DEFAULT_ADAPTATION_RATE = 6.0
 #: The same for ``sfc-adaptive`` [1/s], whose actual rate is below the one asked
 #: (docs/control.md#adaptation-gains).
 DEFAULT_SFC_ADAPTATION_RATE = 6.0
