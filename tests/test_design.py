@@ -317,6 +317,8 @@ def test_the_stiff_light_joints_hold_friction_the_model_does_not_know(tmp_path):
     held = execute(spec)
     assert held.judgement.verdict.value == "ok"
     assert math.degrees(held.metrics.rms_error.max()) < 2.0
+    [note] = [n for n in held.context.notes if n.startswith("light joints stiffened")]
+    assert "panda_joint7 (" in note and "panda_joint1" not in note
     soft = default_motion(held.context.robot, spec.duration, payload_frame="panda_hand_tcp",
                           stiffen=False).design
     bank = tmp_path / "soft.toml"
