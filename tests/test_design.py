@@ -201,15 +201,16 @@ def test_a_payload_beyond_every_joint_still_gives_a_finite_bank():
 def test_a_stated_payload_changes_the_bank_not_the_motion():
     """The xArm7's default motion is the same whether its design is told a payload heavier
     than the one it is sized for untold or not (it is fitted on the nominal design), while
-    the told design's bounds are larger."""
+    the told design's outputs (y1, y2) are no smaller and some larger (its stiffened joints'
+    y2 are their own headroom either way)."""
     robot = sfc_pin.load_robot("xarm7", geometry=False)
     plain = default_motion(robot, 10.0)
     told = default_motion(robot, 10.0, payload=plain.design.payload + 1.0)
     assert told.scale == plain.scale
     t = np.linspace(0.0, 10.0, 101)
     np.testing.assert_array_equal(told.trajectory(t).q, plain.trajectory(t).q)
-    assert np.all(told.design.output_bound >= plain.design.output_bound - 1e-9)
-    assert np.any(told.design.output_bound > plain.design.output_bound)
+    outputs = [np.array([p.output for p in m.design.bank.partitions]) for m in (plain, told)]
+    assert np.all(outputs[1] >= outputs[0] - 1e-9) and np.any(outputs[1] > outputs[0] + 1e-9)
 
 
 def test_near_origin_gains_keep_their_rule():
@@ -325,3 +326,37 @@ def test_the_stiff_light_joints_hold_friction_the_model_does_not_know(tmp_path):
     bank.write_text(bank_to_toml(soft.bank))
     loose = execute(spec.with_changes(bank=str(bank)))
     assert math.degrees(loose.metrics.rms_error[-1]) > 5.0
+
+
+def test_stiffened_joints_take_their_own_headroom_with_an_exact_sensor():
+    """On the Panda's motion: with an exact sensor each stiffened joint's outer bound y2 is at
+    least its headroom alone (the largest y2 within the margin with every other output at 0:
+    the torque bound rebuilt here from |M| along the motion), the unstiffened joints keep
+    the allocation's; with a 4096-count encoder none is raised beyond the allocation. And
+    the Panda under 3 N m + 2 N m s/rad of unknown friction, 3 kg untold, is not lost."""
+    robot = sfc_pin.load_robot("panda", geometry=False)
+    exact = default_motion(robot, 10.0).design
+    soft = default_motion(robot, 10.0, stiffen=False).design
+    from sfc_pin.simulation.sensing import EncoderSensor
+
+    coarse = default_motion(robot, 10.0, noise=EncoderSensor(4096, 1e-3).noise).design
+    plain = default_motion(robot, 10.0, noise=EncoderSensor(4096, 1e-3).noise,
+                           stiffen=False).design
+    raised = exact.omega > soft.omega + 1e-9
+    assert raised[-1] and not raised[:4].any()
+    data = robot.model.createData()
+    desired = default_motion(robot, 10.0).trajectory(np.linspace(0.0, 10.0, 400))
+    limit = robot.effort_limit
+    headroom = np.full(robot.nv, np.inf)
+    for qk, vk, ak in zip(desired.q, desired.v, desired.a, strict=True):
+        m = np.abs(pin.crba(robot.model, data, qk))
+        m = np.triu(m) + np.triu(m, 1).T
+        base = m @ np.abs(ak) + np.abs(pin.nonLinearEffects(robot.model, data, qk, vk))
+        slack = DEFAULT_MARGIN * limit - base
+        headroom = np.minimum(headroom, np.min(slack[:, None] / m, axis=0))
+    np.testing.assert_array_less(headroom[raised] * (1 - 1e-3), exact.output_bound[raised])
+    np.testing.assert_allclose(exact.output_bound[~raised], soft.output_bound[~raised])
+    np.testing.assert_allclose(coarse.output_bound, plain.output_bound)
+    run = execute(RunSpec(robot=RobotSpec("panda"), imperfections=Imperfections(
+        payload=3.0, payload_frame="panda_hand_tcp", extra_friction=(3.0, 2.0))))
+    assert run.judgement.verdict.value == "degraded"

@@ -351,10 +351,14 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     w = stiff_omega(abs_m, limit, margin, dt, noise, w_top) if stiffen and omega is None \
         else w_top * np.ones(n)
     w_cap = w.copy()
-    stiff = [f"{names[j]} ({w[j]:.3g} rad/s)" for j in range(n) if w[j] > w_top * (1 + 1e-9)]
+    raised = w > w_top * (1 + 1e-9)
+    stiff = [f"{names[j]} ({w[j]:.3g} rad/s)" for j in np.flatnonzero(raised)]
     if stiff:
         notes.append(f"light joints stiffened against loads the model does not know: "
                      f"{', '.join(stiff)} near the origin, the others at most {w_top:.3g} rad/s")
+    if noise is None and raised.any():  # exact sensing: each its own headroom as its bound
+        own = np.where(raised & np.isfinite(alloc.headroom), alloc.headroom, 0.0)
+        y2 = np.maximum(y2, own)
     closing = np.array([closing_share * j.velocity_limit if j.velocity_limit else closing_speed
                         for j in robot.joints])  # [rad/s] or [m/s]: a large error closes
     # y1 = 2 zeta omega p1(rate) <= INNER_OUTPUT_MAX y2: the closing speed gives way first,
