@@ -217,7 +217,7 @@ def test_lyapunov_function_of_ctc_adaptive_decreases():
 @pytest.mark.slow
 def test_lyapunov_function_eq5_along_sfc_adaptive_runs():
     """V of eq. (5) along Panda runs from a 0.05 rad offset with 3 kg at the tip, no clip,
-    the default design told no payload:
+    the default design told no payload, as the adaptive law gets it (unstiffened):
     with the payload known (the paper's theorem) V never rises by more than 2e-5 V(0) in a
     sample (measured 1.8e-7 V(0), the sampling's error); with it estimated from 0 (not
     proven) V never exceeds 1.003 V(0) (measured 1 + 3.1e-5; 1.7e-4 on the UR5) and ends
@@ -225,7 +225,7 @@ def test_lyapunov_function_eq5_along_sfc_adaptive_runs():
     V grows to several times V(0) (measured 6.8 V(0))."""
     robot = _robot("panda")
     mass = 3.0
-    bank = design_bank(robot, default_trajectory(robot), 10.0, payload=0.0).bank
+    bank = design_bank(robot, default_trajectory(robot), 10.0, payload=0.0, stiffen=False).bank
     lyap = LyapunovFunction(bank)
 
     def v_along(ctrl):
@@ -460,7 +460,7 @@ def test_noise_no_longer_drives_the_estimate_to_its_bound():
     from sfc_pin.simulation.sensing import EncoderSensor
 
     robot = _robot("ur5")
-    bank = design_bank(robot, default_trajectory(robot), 10.0, payload=0.0).bank
+    bank = design_bank(robot, default_trajectory(robot), 10.0, payload=0.0, stiffen=False).bank
     plant_robot = with_payload(robot, 5.0, "tool0")
     start = default_start(robot)
     traj = default_trajectory(robot, start)

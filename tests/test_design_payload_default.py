@@ -37,11 +37,13 @@ def test_the_key_reaches_every_run_as_given(given, expected):
 def test_absent_key_gives_each_law_the_bank_track_gives_it():
     """Without the key, sfc's bank is the one ``track cicese_arm2`` prepares (sized for a
     payload, so larger than the unsized design's), sfc-adaptive's is the design sized for no
-    payload (design_bank(..., payload=0)), as track gives the adaptive laws."""
+    payload and not stiffened (design_bank(..., payload=0, stiffen=False)), as track gives
+    the adaptive laws."""
     spec = parse_campaign(DOC)
     entry = spec.robots[0]
     track = prepare(RunSpec(robot=RobotSpec("cicese_arm2"), duration=1.0))
-    unsized = design_bank(track.robot, track.trajectory, 1.0, dt=1e-3, payload=0.0).bank
+    unsized = design_bank(track.robot, track.trajectory, 1.0, dt=1e-3, payload=0.0,
+                          stiffen=False).bank
     sfc = _outputs(robot_context(spec, entry, controller="sfc").bank)
     adaptive = _outputs(robot_context(spec, entry, controller="sfc-adaptive").bank)
     np.testing.assert_array_equal(sfc, _outputs(track.bank))
