@@ -44,16 +44,6 @@ def _vectors_in(n: int) -> list[object]:
     ]
 
 
-def _one_value_hostile() -> list[object]:
-    """:func:`_vectors_in` of one value less the views a one-value array cannot tell from
-    a contiguous one (a step over one element is no stride)."""
-    def one_float(x: object) -> bool:
-        return (isinstance(x, (np.ndarray, memoryview)) and np.asarray(x).shape == (1,)
-                and np.asarray(x).dtype == np.float64)
-
-    return [x for x in _vectors_in(1) if not one_float(x)] + [np.ones(2)]
-
-
 def _read_only(n: int) -> np.ndarray:
     a = np.zeros(n)
     a.setflags(write=False)
