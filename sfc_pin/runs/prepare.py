@@ -154,11 +154,17 @@ def design_noise(spec: RunSpec) -> SensorNoise | None:
     return spec.imperfections.sensor(spec.dt).noise
 
 
+def design_stiffen(spec: RunSpec) -> bool:
+    """Whether ``spec``'s default design stiffens light joints: for a law that estimates
+    nothing (:func:`sfc_pin.control.design.stiff_omega`)."""
+    return spec.controller not in ESTIMATING_LAWS
+
+
 def context_key(spec: RunSpec) -> ContextKey:
     """The fields of ``spec`` that :func:`prepare` reads."""
     return (spec.robot, spec.model, spec.trajectory, spec.trajectory_kind, spec.frame, spec.bank,
             spec.duration, spec.dt, design_payload(spec), spec.imperfections.payload_frame,
-            design_noise(spec), spec.controller not in ESTIMATING_LAWS)
+            design_noise(spec), design_stiffen(spec))
 
 
 def check_same_joints(robot: Robot, model: Robot) -> None:
@@ -216,7 +222,7 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     friction = plant_friction if model is None else Friction.of(model)
     options = {"dt": spec.dt, "payload": design_payload(spec),
                "payload_frame": spec.imperfections.payload_frame,
-               "noise": design_noise(spec), "stiffen": spec.controller not in ESTIMATING_LAWS}
+               "noise": design_noise(spec), "stiffen": design_stiffen(spec)}
     if spec.trajectory_kind == "joints":
         trajectory, start, fitted, notes = resolve_motion(nominal, spec.trajectory,
                                                           spec.duration, **options)
