@@ -45,14 +45,18 @@ _held: int | None = None
 #: is still to be taken over by the first :func:`held_stops` block.
 _before_start: dict[int, Any] = {}
 _from_start = False
+#: The last stop raised inside :func:`handled_stops`: still set when the block ends without
+#: it, the exception was swallowed where it landed (a ``__del__``, a finaliser).
+_raised: int | None = None
 
 
 def _on_stop(signum: int, frame: types.FrameType | None) -> None:
     """The handler of every stop signal: note it while the imports run, else raise it."""
-    global _held
+    global _held, _raised
     if _holding:
         _held = signum if _held is None else _held
         return
+    _raised = signum
     raise stop_exception(signum)
 
 
@@ -84,7 +88,10 @@ def hold_from_start() -> None:
 def handled_stops() -> Iterator[None]:
     """Inside the block the stop signals raise (in the main thread, those still at their
     default action: a host program's handlers stay); the old handlers come back after.
-    Signals held since :func:`hold_from_start` keep this handler, then get back their own."""
+    Signals held since :func:`hold_from_start` keep this handler, then get back their own.
+    A stop whose exception was swallowed where it landed (Python ignores an exception
+    raised in a ``__del__``) is raised again when the block ends."""
+    global _raised
     saved: dict[int, Any] = {}
     if threading.current_thread() is threading.main_thread():
         saved.update(_before_start)
@@ -92,9 +99,13 @@ def handled_stops() -> Iterator[None]:
         for signum in STOP_SIGNALS:
             if signum not in saved and _default(signum):
                 saved[signum] = signal.signal(signum, _on_stop)
+    _raised = None
     try:
         yield
+        if _raised is not None:
+            raise stop_exception(_raised)
     finally:
+        _raised = None
         for signum, old in saved.items():
             signal.signal(signum, old)
 
