@@ -4,6 +4,7 @@ every kept cell), the Dask scheduler's handshake and loss, and the one-line erro
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -90,25 +91,43 @@ def test_a_held_folder_refuses_a_second_writer(tmp_path, capsys):
     assert not (out / LOCK_FILE).exists() and _rows(out) == 6
 
 
+def _lock_holder(out: Path, pids: set[int]) -> int:
+    """The pid in ``pids`` that the folder's lock file names, once it names one."""
+    end = time.monotonic() + PATIENCE
+    while time.monotonic() < end:
+        with contextlib.suppress(OSError):
+            text = (out / LOCK_FILE).read_text().strip()
+            if text.isdigit() and int(text) in pids:
+                return int(text)
+        time.sleep(0.005)
+    raise AssertionError("gave up waiting for a campaign to take the folder")
+
+
 @pytest.mark.parametrize("resume", [False, True])
 def test_two_campaigns_at_once_on_one_folder(tmp_path, resume):
     """Two processes started together on one empty folder (both fresh, or both --resume):
     one completes (status 0), the other is refused with one line (status 2), and the file
-    holds each run once."""
+    holds each run once. The winner is paused (SIGSTOP) as soon as the lock file names it,
+    until the other has ended: the two runs overlap however fast either one is."""
     path = write_campaign(tmp_path, **LONG)
     out = tmp_path / "out"
     extra = ("--resume",) if resume else ()
     first, second = (_start(path, out, "--jobs", "1", *extra) for _ in range(2))
+    processes = {p.pid: p for p in (first, second)}
     try:
-        results = [p.communicate(timeout=PATIENCE) for p in (first, second)]
+        holder = _lock_holder(out, set(processes))
+        os.killpg(holder, signal.SIGSTOP)
+        try:
+            loser = next(p for pid, p in processes.items() if pid != holder)
+            _, loser_err = loser.communicate(timeout=PATIENCE)
+        finally:
+            os.killpg(holder, signal.SIGCONT)
+        processes[holder].communicate(timeout=PATIENCE)
     finally:
         _stop(first)
         _stop(second)
-    statuses = sorted([first.returncode, second.returncode])
-    assert statuses == [0, 2], results
-    err = next(e for p, (_, e) in zip((first, second), results, strict=True)
-               if p.returncode == 2)
-    _one_line_error(err, "is in use by another campaign")
+    assert (processes[holder].returncode, loser.returncode) == (0, 2), loser_err
+    _one_line_error(loser_err, "is in use by another campaign")
     ids = [r.run_id for r in read_rows(out / "runs.csv")]
     assert len(ids) == len(set(ids)) == 80
 
