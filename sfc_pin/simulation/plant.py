@@ -1,9 +1,6 @@
-"""What a simulated robot is to the closed loop: the plant interface.
-
-A plant owns its physics and state; the simulator resets it, then each sample reads its
-state and advances it over one period under a held torque. ``q`` has size ``nq`` (a
-continuous joint is (cos, sin)), velocities size ``nv``. Stops and inertia changes:
-docs/simulation.md#the-plant-interface.
+"""The plant interface: a robot's physics and state, advanced one sample at a time under a
+held torque. ``q`` has size ``nq`` (a continuous joint is (cos, sin)), velocities size ``nv``.
+Stops and inertia changes: docs/simulation.md#the-plant-interface.
 """
 
 from __future__ import annotations
@@ -120,14 +117,13 @@ class Plant(ABC):
         """Samples ``start`` to ``end - 1`` of the closed loop in one compiled call, or None
         when the plant has none (the simulator then advances it a sample at a time).
 
-        Per sample ``k``: q, v into ``record[0][k]``, ``record[1][k]``; the law's torque
-        (``law`` from :meth:`~sfc_pin.control.laws.TrackingController.euclidean_law`,
-        ``desired`` the arrays q_d, v_d [rad/s], a_d [rad/s^2]) into ``record[2][k]``,
-        clipped to ``+-limit`` [N m] into ``record[3][k]``; ``stop(k, record[2][k])``; the
-        plant advanced over ``dt`` [s]. Returns the samples recorded and why the loop ended
-        early: None, ``"refused"`` (the law refused sample k or its torque is NaN: nothing
-        of it kept), ``"stop"`` or ``"diverged"`` (a speed >= ``max_speed`` [rad/s] or a
-        state not finite)."""
+        Per sample ``k``: q, v into ``record[0][k]``, ``record[1][k]``; the torque of ``law``
+        (:meth:`~sfc_pin.control.laws.TrackingController.euclidean_law`; ``desired`` is q_d,
+        v_d [rad/s], a_d [rad/s^2]) into ``record[2][k]``, clipped to ``+-limit`` [N m] into
+        ``record[3][k]``; ``stop(k, record[2][k])``; the plant advanced over ``dt`` [s].
+        Returns the samples recorded and why the loop ended early: None, ``"refused"`` (the
+        law refused sample k or its torque is NaN: nothing of it kept), ``"stop"`` or
+        ``"diverged"`` (a speed >= ``max_speed`` [rad/s] or a state not finite)."""
         return None
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
@@ -152,14 +148,9 @@ class Plant(ABC):
                                 f">= 0, got {inertia!r}", field="inertia", value=inertia)
 
     def checked_state(self, q: npt.ArrayLike, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """``q`` and ``v`` as new float arrays, for :meth:`reset`.
-
-        Raises:
-            SettingsError: not of sizes nq and nv, or (with limits) a joint outside its
-                limits (bounds included).
-        """
-        qa = np.array(q, dtype=float)
-        va = np.array(v, dtype=float)
+        """``q`` and ``v`` as new float arrays, for :meth:`reset`; SettingsError when not of
+        sizes nq and nv, or (with limits) as :meth:`check_limits`."""
+        qa, va = np.array(q, dtype=float), np.array(v, dtype=float)
         if qa.shape != (self.robot.nq,) or va.shape != (self.robot.nv,):
             raise SettingsError(
                 f"initial state: expected q of {self.robot.nq} and v of {self.robot.nv} "
@@ -172,8 +163,7 @@ class Plant(ABC):
     def check_limits(self, q: np.ndarray) -> None:
         """Raise SettingsError when configuration ``q`` (size nq) puts a limited joint
         outside its limits (a start on a stop is accepted)."""
-        for j, info in enumerate(self.robot.joints):
-            lo, hi = self._lower[j], self._upper[j]
+        for info, lo, hi in zip(self.robot.joints, self._lower, self._upper, strict=True):
             x = float(q[info.idx_q])
             if np.isfinite(lo) and not lo <= x <= hi and not np.isnan(x):
                 raise SettingsError(

@@ -1,8 +1,8 @@
 """Closed-loop simulation: sampled control, zero-order hold, saturation, any plant.
 
-At each sample ``t_k = k dt`` the sensor measures the plant, the controller's torque is
-clipped to the effort limits and held over ``[t_k, t_k + dt)`` (or applied late or missed
-by an :class:`~sfc_pin.simulation.actuation.Actuator`).
+At each sample ``t_k = k dt`` the sensor measures the plant and the controller's torque,
+clipped to the effort limits, is held over ``[t_k, t_k + dt)`` (or applied late or missed by
+an :class:`~sfc_pin.simulation.actuation.Actuator`).
 """
 
 from __future__ import annotations
@@ -98,12 +98,12 @@ class _Run:
     controller: TrackingController
     sensor: Sensor
     actuator: Actuator | None
-    settings: SimulationSettings
+    dt: float
     t: np.ndarray
     desired: DesiredMotion
     qd_config: np.ndarray
     #: The recorded q, v, asked torque and applied torque, one row per sample.
-    record: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    record: tuple[np.ndarray, ...]
     limit: np.ndarray
     #: q_d, v_d and a_d as C-contiguous arrays (samples, nv), for :meth:`Plant.closed_loop`.
     law_inputs: tuple[np.ndarray, ...]
@@ -118,8 +118,7 @@ def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
         raise SettingsError(
             f"plant has {n} joints, controller {controller.robot.nv}, trajectory "
             f"{trajectory.nv}", field="joints", value=(n, controller.robot.nv, trajectory.nv))
-    positions0 = (np.array(trajectory(np.zeros(1)).q[0], dtype=float) if q0 is None
-                  else np.array(q0, dtype=float))
+    positions0 = np.array(trajectory(np.zeros(1)).q[0] if q0 is None else q0, dtype=float)
     v = np.zeros(n) if v0 is None else np.array(v0, dtype=float)
     if positions0.shape != (n,) or v.shape != (n,):
         raise SettingsError(f"q0, v0: expected {n} values each, got shapes "
@@ -141,57 +140,52 @@ def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
     check_run_size(steps, robot.nq, n, duration=settings.duration, dt=settings.dt)
     t = np.arange(steps) * settings.dt
     desired = trajectory(t)
-    limit = plant.effort_limit if settings.saturate else np.full(n, np.inf)
     qd_config = robot.configuration(desired.q)
-    return _Run(plant=plant, controller=controller, sensor=sensor, actuator=actuator,
-                settings=settings, t=t, desired=desired, qd_config=qd_config,
-                record=(np.empty((steps, robot.nq)), np.empty((steps, n)),
-                        np.empty((steps, n)), np.empty((steps, n))), limit=limit,
+    return _Run(plant, controller, sensor, actuator, settings.dt, t, desired, qd_config,
+                record=tuple(np.empty((steps, m)) for m in (robot.nq, n, n, n)),
+                limit=plant.effort_limit if settings.saturate else np.full(n, np.inf),
                 law_inputs=tuple(np.ascontiguousarray(x, dtype=float)
                                  for x in (qd_config, desired.v, desired.a)))
 
 
-def _samples(run: _Run, stop: StopCondition | None, progress: Progress | None,
-             start: int = 0, end: int | None = None) -> tuple[int, str | None, bool]:
+def _samples(run: _Run, stop: StopCondition | None, progress: Progress | None, start: int,
+             end: int) -> tuple[int, str | None, bool]:
     """:func:`_loop`'s samples, by :meth:`Plant.closed_loop` between progress calls where
     the plant and law allow it (docs/simulation.md#the-plant-interface)."""
     law = run.controller.euclidean_law() if run.sensor.ideal and run.actuator is None else None
-    last, k = len(run.t) if end is None else end, start
-    while law is not None and k < last:
+    k = start
+    while law is not None and k < end:
         # through the next sample that reports progress (k % PROGRESS_EVERY == 0)
-        upto = last if progress is None else min(last, -(-k // PROGRESS_EVERY) * PROGRESS_EVERY + 1)
+        upto = end if progress is None else min(end, -(-k // PROGRESS_EVERY) * PROGRESS_EVERY + 1)
         ran = run.plant.closed_loop(law, run.law_inputs, run.record, run.limit, k, upto,
-                                    run.settings.dt, DIVERGENCE_SPEED, stop)
+                                    run.dt, DIVERGENCE_SPEED, stop)
         if ran is None:
             break
         k, why = ran
         if why == "refused":
-            done, failure, early = _loop(run, stop, progress, k, k + 1)
+            k, failure, early = _loop(run, stop, progress, k, k + 1)
             if early:
-                return done, failure, True
-            k = done
+                return k, failure, True
         elif why == "stop":
             return k, None, True
         elif why == "diverged":
-            return k, _divergence(run.plant, float(run.t[k - 1] + run.settings.dt)), True
+            return k, _divergence(run.plant, float(run.t[k - 1] + run.dt)), True
         elif progress is not None and not (k - 1) % PROGRESS_EVERY:
             progress(k - 1, len(run.t))
     return _loop(run, stop, progress, k, end)
 
 
-def _loop(run: _Run, stop: StopCondition | None, progress: Progress | None,
-          start: int = 0, end: int | None = None) -> tuple[int, str | None, bool]:
-    """Run the samples ``start`` to ``end`` (default the last); returns (samples recorded,
-    why the run ended early or None, whether it ended before ``end``)."""
+def _loop(run: _Run, stop: StopCondition | None, progress: Progress | None, start: int,
+          end: int) -> tuple[int, str | None, bool]:
+    """Run the samples ``start`` to ``end - 1``; returns (samples recorded, why the run ended
+    early or None, whether it ended before ``end``)."""
     plant, sensor, robot = run.plant, run.sensor, run.plant.robot
     euclidean = robot.nq == robot.nv
-    torque, advance, dt, limit = run.controller.torque, plant.advance, run.settings.dt, run.limit
+    torque, advance, dt, limit = run.controller.torque, plant.advance, run.dt, run.limit
     actuator = run.actuator
-    last = len(run.t) if end is None else end
     rec_q, rec_v, rec_cmd, rec_tau = run.record
-    rows = zip(run.qd_config[start:last], run.desired.v[start:last],
-               run.desired.a[start:last], rec_tau[start:last], rec_cmd[start:last],
-               strict=True)  # row views
+    rows = zip(run.qd_config[start:end], run.desired.v[start:end], run.desired.a[start:end],
+               rec_tau[start:end], rec_cmd[start:end], strict=True)  # row views
     for k, (qd_k, vd_k, ad_k, tau, cmd) in enumerate(rows, start):
         q, v = plant.q, plant.v
         rec_q[k] = q
@@ -216,7 +210,7 @@ def _loop(run: _Run, stop: StopCondition | None, progress: Progress | None,
             return k + 1, _divergence(plant, float(run.t[k] + dt)), True
         if progress is not None and not k % PROGRESS_EVERY:
             progress(k, len(run.t))
-    return last, None, False
+    return end, None, False
 
 
 def event_samples(events: Sequence[LinkInertiaChange], dt: float,
@@ -244,21 +238,18 @@ def _run_with_events(run: _Run, stop: StopCondition | None, progress: Progress |
     """The samples, the plant's inertia changed before each event's sample; returns (samples
     recorded, why the run ended early or None)."""
     start = 0
-    for k, event in event_samples(events, run.settings.dt, len(run.t)):
-        if k > start:
-            done, failure, early = _samples(run, stop, progress, start, k)
-            if early:
-                return done, failure
-            start = k
+    for k, event in event_samples(events, run.dt, len(run.t)):
+        done, failure, early = _samples(run, stop, progress, start, k)
+        if early:
+            return done, failure
         run.plant.set_link_inertia(event.joint, event.inertia)
-    done, failure, _ = _samples(run, stop, progress, start)
-    return done, failure
+        start = k
+    return _samples(run, stop, progress, start, len(run.t))[:2]
 
 
 def _fastest_joint(plant: Plant) -> int:
     """Index of the first joint whose speed is not below DIVERGENCE_SPEED (0 when none)."""
-    bad = ~(np.abs(plant.v) < DIVERGENCE_SPEED)
-    return int(np.flatnonzero(bad)[0]) if bad.any() else 0
+    return int(np.argmax(~(np.abs(plant.v) < DIVERGENCE_SPEED)))
 
 
 def _divergence(plant: Plant, when: float) -> str:
@@ -314,17 +305,14 @@ def _record(run: _Run, k: int, label: str | None, completed: bool) -> Simulation
     robot = run.plant.robot
     rec_q, rec_v, rec_cmd, rec_tau = run.record
     q, qd = rec_q[:k], run.qd_config[:k]
-    if robot.nq == robot.nv:
-        error = qd - q
-    else:
-        error = np.array([robot.difference(a, b) for a, b in zip(q, qd, strict=True)])
-        error = error.reshape(k, robot.nv)
+    error = qd - q if robot.nq == robot.nv else np.array(
+        [robot.difference(a, b) for a, b in zip(q, qd, strict=True)]).reshape(k, robot.nv)
     return SimulationResult(
         t=run.t[:k], q=q, positions=robot.joint_positions(q), v=rec_v[:k],
         q_d=run.desired.q[:k], q_d_config=qd, v_d=run.desired.v[:k], error=error,
         tau_cmd=rec_cmd[:k], tau=rec_tau[:k], joint_names=robot.joint_names,
         units=tuple(j.unit for j in robot.joints), torque_limit=robot.effort_limit,
-        dt=run.settings.dt, controller=label or type(run.controller).__name__,
+        dt=run.dt, controller=label or type(run.controller).__name__,
         robot=robot.name, plant=run.plant.name, completed=completed,
         joint_range=np.ptp(np.stack(position_range(robot)), axis=0),
         plant_stats=dict(run.plant.stats()))
