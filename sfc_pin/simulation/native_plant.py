@@ -1,8 +1,7 @@
 """The native plant: Pinocchio's ABA, RK4 with stick/slip friction, rigid position stops.
 
 Each step is compiled (``sfc_pin.kernels``, no continuous joint) or in NumPy
-(:meth:`PinocchioPlant.reference_step`); :attr:`~PinocchioPlant.description` says which.
-The step and the stops: docs/simulation.md#the-native-plants-step.
+(:meth:`PinocchioPlant.reference_step`). Method: docs/simulation.md#the-native-plants-step.
 """
 from __future__ import annotations
 
@@ -59,8 +58,7 @@ class PinocchioPlant(Plant):
         self.model = robot.model
         self.data = robot.model.createData()
         self.friction = friction if friction is not None else Friction.none(robot.nv)
-        self._q = robot.neutral()
-        self._v = np.zeros(robot.nv)
+        self._q, self._v = robot.neutral(), np.zeros(robot.nv)
         self._fv = np.asarray(self.friction.viscous)
         #: lambda of :meth:`steps_per_sample` [1/s] and the joint its mode moves most.
         self._viscous_rate, self._viscous_joint = 0.0, 0
@@ -70,11 +68,11 @@ class PinocchioPlant(Plant):
         self._euclidean = robot.nq == robot.nv
         self._speed = 0.0  # largest |v| [rad/s] after the last step; inf if not finite
         self._in_loop = False
-        #: The NumPy step's counters (see :meth:`stats`).
-        self._steps = self._impulse_steps = self._redone_steps = 0
+        #: Counters of :meth:`stats`: the NumPy step's, and the steps whose stops took an M^-1.
+        self._steps = self._impulse_steps = self._redone_steps = self._stop_impulses = 0
         self._handle = self._new_handle()  # the compiled step's, or None for the NumPy step
-        #: Whether :attr:`model` is the plant's own copy (taken at the first
-        #: :meth:`set_link_inertia`), and the compiled step's counters before it.
+        #: Whether :attr:`model` is the plant's own copy (from the first
+        #: :meth:`set_link_inertia`) and the compiled step's counters before it.
         self._owns_model = False
         self._carried: dict[str, int] = {}
         self._built_inertias: dict[int, pin.Inertia] = {}  # restored by :meth:`reset`
@@ -85,13 +83,11 @@ class PinocchioPlant(Plant):
         self._stop_q = np.array([robot.joints[j].idx_q for j in self._stop_v], dtype=int)
         self._stop_lower, self._stop_upper = self._lower[limited], self._upper[limited]
         self._bounds = stop_bounds(self._stop_q, self._stop_lower, self._stop_upper)
-        #: The bounds as rows (lower, upper) per coordinate, NaN where free, for
-        #: :meth:`closed_loop` (None without stops).
+        #: Rows (lower, upper) per coordinate, NaN where free, for :meth:`closed_loop`.
         self._box: np.ndarray | None = None
         if self._stops and self._euclidean:
             self._box = np.full((2, robot.nq), np.nan)
             self._box[:, self._stop_q] = self._stop_lower, self._stop_upper
-        self._stop_impulses = 0  # steps whose stops took an M^-1
 
     def _new_handle(self) -> Any:
         """The compiled step's handle on :attr:`model`, or None for the NumPy step."""
@@ -103,8 +99,7 @@ class PinocchioPlant(Plant):
         ) if native is not None and self._euclidean else None
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
-        """From now on, the body of Pinocchio joint ``joint`` has ``inertia`` (in the joint's
-        frame); the state and the counters are kept. Changes the plant's own copy of the
+        """:meth:`Plant.set_link_inertia`, the counters kept, on the plant's own copy of the
         model (:attr:`robot` then holds it); :meth:`reset` restores the built inertia."""
         self.check_link(joint, inertia)
         if not self._owns_model:
@@ -122,7 +117,6 @@ class PinocchioPlant(Plant):
 
     @property
     def description(self) -> str:
-        """What the plant models."""
         dry = "stick/slip dry friction (break-away, Stribeck)" if self._dry else "no dry friction"
         step = "compiled step" if self._handle is not None else "NumPy step"
         stops = (f", inelastic stops at the position limits of {self._stop_v.size} joint(s)"
@@ -131,10 +125,9 @@ class PinocchioPlant(Plant):
                 f"{dry}{stops} ({step})")
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
-        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv),
-        every body as built; SettingsError as :meth:`Plant.checked_state`."""
+        """:meth:`Plant.reset`, every body as built; SettingsError as :meth:`checked_state`."""
         qa, va = self.checked_state(q, v)
-        for joint, inertia in self._built_inertias.items():  # the bodies as built
+        for joint, inertia in self._built_inertias.items():
             self.model.inertias[joint] = inertia
         self._built_inertias.clear()
         self._q, self._v = qa, va
@@ -181,28 +174,24 @@ class PinocchioPlant(Plant):
         return max(self.substeps, min(steps, MAX_VISCOUS_STEPS))
 
     def _steps_of(self, dt: float) -> int:
-        """:meth:`steps_per_sample` of ``dt`` [s], worked out once per sample period."""
+        """:meth:`steps_per_sample` of ``dt`` [s], once per sample period."""
         if dt != self._steps_for[0]:
             self._steps_for = (dt, self.steps_per_sample(dt))
         return self._steps_for[1]
 
     def advance(self, tau: np.ndarray, dt: float) -> None:
-        """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (float64, size nv),
-        the stops after each step; counts the joints the sample ends on a stop."""
+        """:meth:`Plant.advance` (``tau`` float64), the stops after each step."""
         steps = self._steps_of(dt)
         h = float(dt) / steps
-        q, v, at_stop = self._q, self._v, False
-        for _ in range(steps):
+        q, v = self._q, self._v
+        for i in range(steps):
             q, v = self._free_step(q, v, tau, h)
-            at_stop = self._stops and on_stop(q, self._bounds)
-            if at_stop:
-                q, v = self._stop(q, v)
+            if self._stops and on_stop(q, self._bounds):
+                q, v = self._stop_sample(q, v, i == steps - 1)
         self._q, self._v = q, v
-        if at_stop:  # the last step ended on a stop: which joints the sample ends on
-            self._count_hits(q)
 
     def _count_hits(self, q: np.ndarray) -> None:
-        """Count in :attr:`limit_hits` the joints at or beyond a stop in ``q``."""
+        """Count in :attr:`limit_hits` the joints of ``q`` at or beyond a stop."""
         x = q[self._stop_q]
         self._limit_hits[self._stop_v] += (x >= self._stop_upper) | (x <= self._stop_lower)
 
@@ -210,9 +199,9 @@ class PinocchioPlant(Plant):
                     record: tuple[np.ndarray, ...], limit: np.ndarray, start: int, end: int,
                     dt: float, max_speed: float, stop: Callable[[int, np.ndarray], bool] | None
                     ) -> tuple[int, str | None] | None:
-        """The samples in one call of the compiled ``plant_run`` (:meth:`Plant.closed_loop`);
-        None for the NumPy step and for a subclass with its own :meth:`advance`. The stops go
-        through :meth:`_stop`; :attr:`q` and :attr:`v` are the handle's state throughout."""
+        """:meth:`Plant.closed_loop` by the compiled ``plant_run``; None for the NumPy step and
+        for a subclass with its own :meth:`advance`. The stops go through :meth:`_stop`;
+        :attr:`q` and :attr:`v` are the handle's state throughout."""
         handle = self._handle
         if handle is None or type(self).advance is not PinocchioPlant.advance:
             return None
@@ -230,8 +219,7 @@ class PinocchioPlant(Plant):
 
     def _stop_sample(self, q: np.ndarray, v: np.ndarray,
                      last: bool) -> tuple[np.ndarray, np.ndarray]:
-        """(q, v) after the stops of a :meth:`closed_loop` step; counted on a sample's
-        ``last`` step."""
+        """(q, v) after the stops of a step; counted on a sample's ``last`` step."""
         q, v = self._stop(q, v)
         if last:
             self._count_hits(q)
@@ -239,12 +227,10 @@ class PinocchioPlant(Plant):
 
     @property
     def q(self) -> np.ndarray:
-        """Current configuration (the plant's buffer, valid until the next advance)."""
         return self._q
 
     @property
     def v(self) -> np.ndarray:
-        """Current velocity [rad/s] (the plant's buffer, valid until the next advance)."""
         return self._v
 
     @property
@@ -267,7 +253,6 @@ class PinocchioPlant(Plant):
                 "computeMinverse": self._impulse_steps, "steps": self._steps, **stops}
 
     def _compiled_counts(self) -> dict[str, int]:
-        """The compiled step's counters since its last reset."""
         h = self._handle
         return {"impulse_steps": h.impulse_steps, "redone_steps": h.redone_steps,
                 "aba": h.aba_calls, "computeMinverse": h.minverse_calls, "steps": h.steps}
@@ -291,7 +276,7 @@ class PinocchioPlant(Plant):
 
     def _free_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                    h: float) -> tuple[np.ndarray, np.ndarray]:
-        """One step before the stops, compiled (returning the handle's rows) or NumPy."""
+        """One step before the stops, compiled (the handle's rows) or NumPy."""
         handle = self._handle
         if handle is None:
             return self.reference_step(q, v, tau, h)
@@ -318,14 +303,12 @@ class PinocchioPlant(Plant):
                 if stuck is not None:
                     dq[stuck] = 0.5 * h * v[stuck]  # decelerates to rest within the step
         q_new = self._advance(q, dq)
-        finite = np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_new))
-        self._speed = float(np.abs(v_new).max()) if finite else np.inf
+        self._speed = plant.max_speed(v_new) if np.all(np.isfinite(q_new)) else np.inf
         return q_new, v_new
 
     def _stop(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The stops after a step that ended with joints at or beyond them: (q, v) as new
-        arrays, or the same ones when those joints rest or move away. Method:
-        docs/simulation.md#the-native-plants-step."""
+        arrays, or the same ones when those joints rest or move away."""
         iq, lower, upper = self._stop_q, self._stop_lower, self._stop_upper
         x = q[iq]
         side = (x >= upper).astype(float) - (x <= lower)  # +1 upper stop, -1 lower, 0 free

@@ -24,15 +24,12 @@ class SimulationResult:
 
     Attributes:
         t: Sample times [s], shape (T,).
-        q: True configurations, shape (T, nq).
-        positions: True joint positions [rad] or [m], shape (T, nv).
-        v: True joint velocities [rad/s] or [m/s], shape (T, nv).
-        q_d: Desired joint positions [rad] or [m], shape (T, nv).
-        q_d_config: Desired configurations, shape (T, nq).
-        v_d: Desired joint velocities [rad/s] or [m/s], shape (T, nv).
+        q, q_d_config: True and desired configurations, shape (T, nq).
+        positions, q_d: True and desired joint positions [rad] or [m], shape (T, nv).
+        v, v_d: True and desired joint velocities [rad/s] or [m/s], shape (T, nv).
         error: Position error q_d - q through ``pin.difference`` [rad] or [m], (T, nv).
-        tau_cmd: Torques the controller asked for [N m] or [N], shape (T, nv).
-        tau: Torques applied after saturation [N m] or [N], shape (T, nv).
+        tau_cmd, tau: Torques the controller asked for, and applied after saturation [N m]
+            or [N], shape (T, nv).
         joint_names: Joint names, in column order.
         units: Each joint's position unit, "rad" or "m".
         torque_limit: Effort limits [N m] or [N]; inf where none.
@@ -128,16 +125,11 @@ class SimulationResult:
         ``extra`` arrays (e.g. an adaptive law's estimate per sample) beside them."""
         arrays: dict[str, Any] = {name: getattr(self, name) for name in self._ARRAYS}
         arrays |= dict(extra or {})
-
-        def write(tmp: Any) -> None:
-            with open(tmp, "wb") as f:
-                arrays.update(joint_names=np.array(self.joint_names),
-                              units=np.array(self.units), dt=self.dt,
-                              controller=self.controller, robot=self.robot, plant=self.plant,
-                              completed=self.completed)
-                np.savez(f, **arrays)
-
-        outputs.write_with(path, write)
+        arrays.update(joint_names=np.array(self.joint_names), units=np.array(self.units),
+                      dt=self.dt, controller=self.controller, robot=self.robot,
+                      plant=self.plant, completed=self.completed)
+        with outputs.atomic_path(path) as tmp, open(tmp, "wb") as f:
+            np.savez(f, **arrays)
 
     def save_csv(self, path: str | os.PathLike[str]) -> None:
         """One row per sample: t, then per joint q, q_d, error, v, v_d, tau_cmd, tau."""
@@ -145,14 +137,8 @@ class SimulationResult:
         header = ["t"] + [f"{c}_{j}" for j in self.joint_names for c in cols]
         stacked = np.column_stack([self.t] + [getattr(self, c)[:, i] for i in
                                               range(len(self.joint_names)) for c in cols])
-
-        def write(tmp: Any) -> None:
-            with open(tmp, "w", newline="") as f:
-                w = csv.writer(f)
-                w.writerow(header)
-                w.writerows(stacked.tolist())
-
-        outputs.write_with(path, write)
+        with outputs.atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
+            csv.writer(f).writerows([header, *stacked.tolist()])
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,5 @@
-"""What the controller measures: ideal state, encoders with an estimated velocity, late.
-
-A sensor maps the plant's joint positions [rad] or [m] and velocities [rad/s] or [m/s] to
-the measured ones, once per control sample.
-"""
+"""What the controller measures, once per control sample: the true joint positions [rad] or
+[m] and velocities [rad/s] or [m/s], an encoder's estimate of them, or either late."""
 
 from __future__ import annotations
 
@@ -64,12 +61,10 @@ class IdealSensor(Sensor):
 
     def measure(self, positions: np.ndarray,
                 velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The true (positions, velocities)."""
         return positions, velocities
 
     @property
     def ideal(self) -> bool:
-        """True."""
         return True
 
 
@@ -103,12 +98,10 @@ def _kalman(resolution: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.nd
 
 @dataclass
 class EncoderSensor(Sensor):
-    """Quantised positions, and the position and velocity an estimator makes of them.
-
-    Positions are rounded to ``q = 2 pi / counts_per_rev`` [rad]; ``estimator`` is
-    ``"kalman"`` (a steady-state Kalman filter per joint on a constant-acceleration model
-    driven by white jerk) or ``"difference"`` (the backward difference through a first-order
-    filter of cut-off ``cutoff_hz``). Tuning and accuracy: docs/method.md#imperfections.
+    """Positions rounded to ``q = 2 pi / counts_per_rev`` [rad], and an estimator's position
+    and velocity from them: ``"kalman"`` (a steady-state Kalman filter per joint on a
+    constant-acceleration model driven by white jerk) or ``"difference"`` (the backward
+    difference through a first-order filter). Tuning: docs/method.md#imperfections.
 
     Args:
         counts_per_rev: Encoder counts per revolution, an integer >= 2; a prismatic joint's
@@ -140,9 +133,7 @@ class EncoderSensor(Sensor):
         self._kalman = self.estimator == "kalman"
         if self._kalman:
             self._f, self._k, self._covariance = _kalman(self.resolution, self.dt)
-        self._state = np.zeros((3, 0))
-        self._last = np.zeros(0)
-        self._vel = np.zeros(0)
+        self.reset(np.zeros(0), np.zeros(0))
 
     def quantise(self, positions: np.ndarray) -> np.ndarray:
         """Positions rounded to the encoder's resolution [rad]."""
@@ -203,9 +194,8 @@ def check_delay(samples: object) -> int:
 
 
 class DelayedSensor(Sensor):
-    """Another sensor's measurement, ``samples`` control samples late.
-
-    Until ``samples`` measurements have been taken the controller sees the first one.
+    """Another sensor's measurement, ``samples`` control samples late (the first one until
+    ``samples`` have been taken).
 
     Args:
         inner: The sensor whose measurements are delayed.
