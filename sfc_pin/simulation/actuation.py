@@ -31,8 +31,7 @@ def _checked(label: str, field: str, value: Any, upper: float, bound: str) -> fl
 
 
 def check_jitter(jitter: float, dt: float) -> None:
-    """Refuse (SettingsError) a ``jitter`` [s] that is not below the sample period ``dt``
-    [s]."""
+    """Refuse (SettingsError) a ``jitter`` [s] not below the sample period ``dt`` [s]."""
     if not jitter < dt:
         raise SettingsError(f"jitter [s]: expected below the sample period {dt:g} s, got "
                             f"{jitter:g} s", field="jitter", value=jitter)

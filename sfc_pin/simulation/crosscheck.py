@@ -1,10 +1,7 @@
-"""Pinocchio against MuJoCo: the work behind ``sfc-pin crosscheck``
-(:mod:`sfc_pin.app.commands.crosscheck`).
-
-At seeded random states inside the joint limits the engines' M(q), bias ``C(q, v) v + g(q)``
-and forward dynamics (ABA against MuJoCo's ``qacc_smooth``) are compared, each as the
-largest relative error ``max |x_mujoco - x_pinocchio| / max |x_pinocchio|`` over the
-states. Tolerances: docs/simulation.md#the-cross-check.
+"""Pinocchio against MuJoCo (``sfc-pin crosscheck``): M(q), the bias ``C(q, v) v + g(q)`` and
+the forward dynamics (ABA against MuJoCo's ``qacc_smooth``) at seeded random states inside
+the joint limits, each as the largest ``max |x_mujoco - x_pinocchio| / max |x_pinocchio|``
+over the states. Tolerances: docs/simulation.md#the-cross-check.
 """
 
 from __future__ import annotations
@@ -43,12 +40,9 @@ class CrosscheckReport:
     """The largest relative errors between the engines over the samples.
 
     Attributes:
-        robot: Robot name.
-        samples: Number of random states.
-        seed: Seed of the random states.
-        mass_matrix: Largest relative error of M(q).
-        bias: Largest relative error of C(q, v) v + g(q).
-        forward_dynamics: Largest relative error of the joint accelerations.
+        robot, samples, seed: Robot name, number of random states and their seed.
+        mass_matrix, bias, forward_dynamics: Largest relative errors of M(q), of
+            C(q, v) v + g(q) and of the joint accelerations.
         forward_dynamics_ok: Whether each state's acceleration error is within its
             tolerance (the larger of TOLERANCE and CONDITION_FACTOR cond(M) eps).
         condition: Largest condition number of M(q) over the states.

@@ -1,11 +1,10 @@
-"""The imperfections of a real robot, as one value applied to the plant side of a run.
-
-They perturb only what the plant simulates and what the controller measures; the
-controller is always built on the nominal robot.
-"""
+"""The imperfections of a real robot, as one value applied to the plant side of a run: they
+perturb only what the plant simulates and what the controller measures, never the nominal
+robot the controller is built on."""
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -106,45 +105,40 @@ class Imperfections:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "payload", number("payload mass [kg]", self.payload, low=0,
-                                                   high=MAX_PAYLOAD, field="payload"))
-        object.__setattr__(self, "mass_scale", number("mass scale", self.mass_scale,
-                                                      low=1.0 / MAX_SCALE, high=MAX_SCALE,
-                                                      field="mass_scale"))
-        object.__setattr__(self, "friction_scale", number(
-            "friction scale", self.friction_scale, low=0, field="friction_scale"))
-        object.__setattr__(self, "extra_friction", _extra_friction(self.extra_friction))
-        object.__setattr__(self, "payload_com", _com(self.payload_com))
-        object.__setattr__(self, "payload_radius", number(
-            "payload radius [m]", self.payload_radius, low=0, high=MAX_PAYLOAD,
-            field="payload_radius"))
-        object.__setattr__(self, "payload_schedule", schedules.check_schedule(
-            self.payload_schedule, max_mass=MAX_PAYLOAD))
+        put = functools.partial(object.__setattr__, self)
+        for name, label, low, high in (("payload", "payload mass [kg]", 0, MAX_PAYLOAD),
+                                       ("mass_scale", "mass scale", 1.0 / MAX_SCALE, MAX_SCALE),
+                                       ("friction_scale", "friction scale", 0, None)):
+            put(name, number(label, getattr(self, name), low=low, high=high, field=name))
+        put("extra_friction", _extra_friction(self.extra_friction))
+        put("payload_com", _com(self.payload_com))
+        put("payload_radius", number("payload radius [m]", self.payload_radius, low=0,
+                                     high=MAX_PAYLOAD, field="payload_radius"))
+        put("payload_schedule", schedules.check_schedule(self.payload_schedule,
+                                                         max_mass=MAX_PAYLOAD))
         if self.payload_frame is not None and not isinstance(self.payload_frame, str):
             raise SettingsError(f"payload frame: expected a frame name, got "
                                 f"{self.payload_frame!r}", field="payload_frame",
                                 value=self.payload_frame)
-        cpr = self.encoder
-        if cpr is not None:
-            cpr = integer("encoder counts per revolution", cpr, low=2, field="encoder")
-            object.__setattr__(self, "encoder", cpr)
+        if self.encoder is not None:
+            put("encoder", integer("encoder counts per revolution", self.encoder, low=2,
+                                   field="encoder"))
         if self.velocity_cutoff is not None:
-            if cpr is None:
+            if self.encoder is None:
                 raise SettingsError("velocity cut-off: only with an encoder (the ideal sensor "
                                     "measures the true velocity)", field="velocity_cutoff",
                                     value=self.velocity_cutoff)
-            object.__setattr__(self, "velocity_cutoff", number(
-                "velocity cut-off [Hz]", self.velocity_cutoff, low=0, above=True,
-                field="velocity_cutoff"))
+            put("velocity_cutoff", number("velocity cut-off [Hz]", self.velocity_cutoff, low=0,
+                                          above=True, field="velocity_cutoff"))
         self._resolve_estimator()
         d = sensing.check_delay(self.delay)
         if d > MAX_SAMPLES:
             raise SettingsError(f"delay: at most {MAX_SAMPLES:,} samples (the most a run has), "
                                 f"got {d:,}", field="delay", value=d)
-        object.__setattr__(self, "delay", d)
+        put("delay", d)
         checked = Actuator(self.jitter, self.drop_rate, self.seed)  # its checks, its values
         for name in ("jitter", "drop_rate", "seed"):
-            object.__setattr__(self, name, getattr(checked, name))
+            put(name, getattr(checked, name))
 
     def _resolve_estimator(self) -> None:
         """Check ``velocity_estimator`` and resolve None to the encoder's default."""
@@ -198,9 +192,8 @@ class Imperfections:
 
     def actuator(self) -> Actuator | None:
         """How each sample's torque reaches the plant (late or missed); None: at once."""
-        if self.jitter == 0.0 and self.drop_rate == 0.0:
-            return None
-        return Actuator(self.jitter, self.drop_rate, self.seed)
+        active = self.jitter or self.drop_rate
+        return Actuator(self.jitter, self.drop_rate, self.seed) if active else None
 
     def apply_to_robot(self, robot: Robot) -> Robot:
         """The plant's robot at the start of the run: ``robot`` with the masses scaled, then

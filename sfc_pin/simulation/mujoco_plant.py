@@ -55,8 +55,8 @@ class MujocoPlant(Plant):
         self._built_bodies: dict[int, tuple[float, np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
-        """From now on, the body of Pinocchio joint ``joint`` has ``inertia`` (in the joint's
-        frame, above the inertia floor), the state kept; :meth:`reset` restores it."""
+        """:meth:`Plant.set_link_inertia`, kept above the inertia floor; :meth:`reset`
+        restores the built body."""
         self.check_link(joint, inertia)
         body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY,
                                  self.robot.model.names[joint])
@@ -81,7 +81,6 @@ class MujocoPlant(Plant):
 
     @property
     def description(self) -> str:
-        """What the plant models."""
         fr = self.friction
         dry = ("Coulomb friction as frictionloss (no break-away, no Stribeck)"
                if fr is not None and any(fr.coulomb) else "no dry friction")
@@ -91,10 +90,9 @@ class MujocoPlant(Plant):
                 f"per sample, viscous damping, {dry}{stops}")
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
-        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv),
-        every body as built; SettingsError as :meth:`Plant.checked_state`."""
+        """:meth:`Plant.reset`, every body as built; SettingsError as :meth:`checked_state`."""
         qa, va = self.checked_state(q, v)
-        for body, built in self._built_bodies.items():  # the bodies as built
+        for body, built in self._built_bodies.items():
             self._set_body(body, *built)
         self._built_bodies.clear()
         mujoco.mj_resetData(self.model, self.data)
@@ -104,8 +102,7 @@ class MujocoPlant(Plant):
         self._limit_hits.fill(0)
 
     def advance(self, tau: np.ndarray, dt: float) -> None:
-        """Integrate over ``dt`` [s] under the held torque ``tau`` [N m] (size nv); counts
-        the joints the sample ends at or beyond a limit."""
+        """:meth:`Plant.advance`, counting the joints the sample ends at or beyond a limit."""
         if dt != self._dt:
             self.model.opt.timestep = dt / self.substeps
             self._dt = dt
@@ -146,7 +143,6 @@ class MujocoPlant(Plant):
 
     def stats(self) -> dict[str, int]:
         """Since the last reset: MuJoCo ``steps`` and, with limits, ``limit_hits`` (summed)."""
-        if self._stops is None:
-            return {"steps": self._steps}
-        return {"steps": self._steps, "limit_hits": int(self._limit_hits.sum())}
+        hits = {} if self._stops is None else {"limit_hits": int(self._limit_hits.sum())}
+        return {"steps": self._steps, **hits}
 

@@ -1,7 +1,5 @@
-"""Payload events: the payload's mass changing during a run (picked up, put down).
-
-A schedule is a tuple of events ``(t, mass)``: from time ``t`` [s] on, the payload has
-``mass`` [kg]; the command line writes it ``T:KG[,T:KG...]``. How the plants apply it:
+"""Payload events: from time ``t`` [s] on, the payload has ``mass`` [kg] (picked up, put
+down); the command line writes a schedule ``T:KG[,T:KG...]``. How the plants apply it:
 docs/simulation.md#payloads-a-body-and-events.
 """
 
@@ -29,11 +27,8 @@ def _fail(message: str, value: Any) -> SettingsError:
 
 def check_schedule(value: Any, *, max_mass: float = math.inf) -> PayloadSchedule:
     """``value`` (pairs ``(t [s], mass [kg])``, lists too) as a checked schedule: times
-    finite, >= 0 and increasing, masses finite, >= 0 and at most ``max_mass`` [kg].
-
-    Raises:
-        SettingsError: the first event that is not one (``field="payload_schedule"``).
-    """
+    finite, >= 0 and increasing, masses finite, >= 0 and at most ``max_mass`` [kg]; else a
+    SettingsError on the first event that is not one (``field="payload_schedule"``)."""
     if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
         raise _fail(f"expected a list of (time [s], mass [kg]) pairs, got {value!r}", value)
     if len(value) > MAX_EVENTS:
@@ -59,19 +54,13 @@ def check_schedule(value: Any, *, max_mass: float = math.inf) -> PayloadSchedule
 
 
 def parse_schedule(text: str, *, max_mass: float = math.inf) -> PayloadSchedule:
-    """The schedule written ``T:KG[,T:KG...]`` [s], [kg], checked as
-    :func:`check_schedule`.
-
-    Raises:
-        SettingsError: an event that is not ``T:KG`` with numbers, or a bad schedule.
-    """
+    """The schedule written ``T:KG[,T:KG...]`` [s], [kg], checked as :func:`check_schedule`;
+    SettingsError for an event that is not ``T:KG`` with numbers."""
     events = []
     for item in text.split(","):
-        parts = item.split(":")
         try:
-            if len(parts) != 2:
-                raise ValueError(item)
-            events.append((float(parts[0]), float(parts[1])))
+            t, mass = item.split(":")
+            events.append((float(t), float(mass)))
         except ValueError:
             raise _fail(f"expected T:KG[,T:KG...] (time [s]:mass [kg]), got {item.strip()!r} "
                         f"in {text!r}", text) from None
@@ -86,9 +75,4 @@ def format_schedule(events: PayloadSchedule) -> str:
 def mass_at(events: PayloadSchedule, t: float, before: float) -> float:
     """The payload's mass [kg] at time ``t`` [s]: the last event's at or before ``t``, or
     ``before`` [kg] ahead of the first event."""
-    mass = before
-    for when, m in events:
-        if when > t:
-            break
-        mass = m
-    return mass
+    return next((m for when, m in reversed(events) if when <= t), before)
