@@ -72,14 +72,12 @@ def check_run_size(samples: int, nq: int, nv: int, *, available: int | None = No
     what = (f"a run of {duration:g} s at dt = {dt:g} s" if duration is not None and
             dt is not None else "a run")
     if samples > MAX_SAMPLES:
-        raise SettingsError(
-            f"{what} has {samples:.4g} samples and would need about {_size(need)}; at most "
-            f"{MAX_SAMPLES:,} samples are allowed (shorten the run or raise dt)",
-            field="samples", value=samples)
+        raise SettingsError(f"{what} has {samples:.4g} samples and would need about "
+                            f"{_size(need)}; at most {MAX_SAMPLES:,} samples are allowed "
+                            "(shorten the run or raise dt)", field="samples", value=samples)
     free = available_memory() if available is None else available
     if free is not None and need > free:
-        raise SettingsError(
-            f"{what} ({samples:,} samples) would need about {_size(need)}, but only "
-            f"{_size(free)} of memory is available (shorten the run or raise dt)",
-            field="samples", value=samples)
+        raise SettingsError(f"{what} ({samples:,} samples) would need about {_size(need)}, "
+                            f"but only {_size(free)} of memory is available (shorten the run "
+                            "or raise dt)", field="samples", value=samples)
     return need

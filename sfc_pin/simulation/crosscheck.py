@@ -70,8 +70,7 @@ class CrosscheckReport:
     @property
     def ok(self) -> bool:
         """Whether every error is within its tolerance."""
-        return (max(self.mass_matrix, self.bias) <= self.tolerance
-                and self.forward_dynamics_ok)
+        return max(self.mass_matrix, self.bias) <= self.tolerance and self.forward_dynamics_ok
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON summary."""
@@ -208,5 +207,4 @@ def _ill_conditioned(robot: Robot, condition: float, m: np.ndarray | None) -> st
              if joints else "")
     return (f"robot {robot.name!r} is too ill-conditioned to compare the engines: cond(M) "
             f"reaches {condition:.3g} at a state inside its limits, above {MAX_CONDITION:.0e}, "
-            "where two correct engines' accelerations may differ by up to cond(M) eps"
-            f"{which}")
+            f"where two correct engines' accelerations may differ by up to cond(M) eps{which}")

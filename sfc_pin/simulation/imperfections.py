@@ -39,9 +39,9 @@ def _extra_friction(value: Any) -> tuple[float, float]:
     alone; each finite and >= 0."""
     items = tuple(value) if isinstance(value, (list, tuple, np.ndarray)) else (value,)
     if not 1 <= len(items) <= 2:
-        raise SettingsError(f"extra friction: expected COULOMB[,VISCOUS] (one or two "
-                            f"numbers, N m and N m s/rad), got {value!r}",
-                            field="extra_friction", value=value)
+        raise SettingsError(f"extra friction: expected COULOMB[,VISCOUS] (one or two numbers, "
+                            f"N m and N m s/rad), got {value!r}", field="extra_friction",
+                            value=value)
     coulomb, viscous = (number(f"extra friction {name}", x, low=0, field="extra_friction")
                         for name, x in zip(("Coulomb [N m]", "viscous [N m s/rad]"),
                                            (*items, 0.0)[:2], strict=True))
@@ -117,9 +117,8 @@ class Imperfections:
         put("payload_schedule", schedules.check_schedule(self.payload_schedule,
                                                          max_mass=MAX_PAYLOAD))
         if self.payload_frame is not None and not isinstance(self.payload_frame, str):
-            raise SettingsError(f"payload frame: expected a frame name, got "
-                                f"{self.payload_frame!r}", field="payload_frame",
-                                value=self.payload_frame)
+            raise SettingsError(f"payload frame: expected a frame name, got {self.payload_frame!r}",
+                                field="payload_frame", value=self.payload_frame)
         if self.encoder is not None:
             put("encoder", integer("encoder counts per revolution", self.encoder, low=2,
                                    field="encoder"))
@@ -145,9 +144,9 @@ class Imperfections:
         name = self.velocity_estimator
         if self.encoder is None:
             if name is not None:
-                raise SettingsError("velocity estimator: only with an encoder (the ideal "
-                                    "sensor measures the true velocity)",
-                                    field="velocity_estimator", value=name)
+                raise SettingsError("velocity estimator: only with an encoder (the ideal sensor "
+                                    "measures the true velocity)", field="velocity_estimator",
+                                    value=name)
             return
         if name is None:
             name = "difference" if self.velocity_cutoff is not None else \
@@ -241,15 +240,13 @@ class Imperfections:
         """JSON form, every imperfection named with its unit; given the robot, the payload
         frame is resolved (the tip frame when none was chosen)."""
         frame = self.payload_frame
-        if frame is None and robot is not None and (self.payload > 0
-                                                     or self.payload_schedule):
+        if frame is None and robot is not None and (self.payload > 0 or self.payload_schedule):
             frame = mismatch.tip_frame(robot)
         cutoff = self.velocity_cutoff
         if cutoff is None and self.velocity_estimator == "difference":
             cutoff = sensing.DEFAULT_VELOCITY_CUTOFF
         return {"payload_kg": self.payload, "payload_frame": frame,
-                "payload_com_m": list(self.payload_com),
-                "payload_radius_m": self.payload_radius,
+                "payload_com_m": list(self.payload_com), "payload_radius_m": self.payload_radius,
                 "payload_schedule": schedules.format_schedule(self.payload_schedule) or None,
                 "mass_scale": self.mass_scale, "friction_scale": self.friction_scale,
                 "extra_coulomb_nm": self.extra_friction[0],

@@ -169,8 +169,8 @@ class PinocchioPlant(Plant):
                 f"{self._viscous_rate:.3g} 1/s, which needs {steps} RK4 steps per "
                 f"{float(dt) * 1e3:g} ms sample; the plant takes {MAX_VISCOUS_STEPS}, a step "
                 "outside RK4's stability interval for that joint: give substeps="
-                f"{steps} (--substeps; slower) or a shorter sample period", StiffFrictionWarning,
-                stacklevel=3)
+                f"{steps} (--substeps; slower) or a shorter sample period",
+                StiffFrictionWarning, stacklevel=3)
         return max(self.substeps, min(steps, MAX_VISCOUS_STEPS))
 
     def _steps_of(self, dt: float) -> int:
@@ -338,8 +338,7 @@ class PinocchioPlant(Plant):
         x = q_new[iq]
         q_new[iq] = np.minimum(np.maximum(x, lower), upper)
         w = v_new[self._stop_v]
-        v_new[self._stop_v] = np.where(((x >= upper) & (w > 0)) | ((x <= lower) & (w < 0)),
-                                       0.0, w)
+        v_new[self._stop_v] = np.where(((x >= upper) & (w > 0)) | ((x <= lower) & (w < 0)), 0.0, w)
         self._speed = plant.max_speed(v_new)
         return q_new, v_new
 

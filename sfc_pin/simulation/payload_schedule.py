@@ -21,8 +21,7 @@ MAX_EVENTS = 10_000
 
 
 def _fail(message: str, value: Any) -> SettingsError:
-    return SettingsError(f"payload schedule: {message}", field="payload_schedule",
-                         value=value)
+    return SettingsError(f"payload schedule: {message}", field="payload_schedule", value=value)
 
 
 def check_schedule(value: Any, *, max_mass: float = math.inf) -> PayloadSchedule:
@@ -37,15 +36,12 @@ def check_schedule(value: Any, *, max_mass: float = math.inf) -> PayloadSchedule
     for event in value:
         if isinstance(event, (str, bytes)) or not isinstance(event, (list, tuple)) \
                 or len(event) != 2 or not all(is_number(x) for x in event):
-            raise _fail(f"expected (time [s], mass [kg]) pairs of numbers, got {event!r}",
-                        value)
+            raise _fail(f"expected (time [s], mass [kg]) pairs of numbers, got {event!r}", value)
         t, mass = float(event[0]), float(event[1])
         if not (math.isfinite(t) and t >= 0):
-            raise _fail(f"event time: expected a finite number >= 0 [s], got {event[0]!r}",
-                        value)
+            raise _fail(f"event time: expected a finite number >= 0 [s], got {event[0]!r}", value)
         if events and not t > events[-1][0]:
-            raise _fail(f"event times must increase, got {t:g} s after {events[-1][0]:g} s",
-                        value)
+            raise _fail(f"event times must increase, got {t:g} s after {events[-1][0]:g} s", value)
         if not (math.isfinite(mass) and 0 <= mass <= max_mass):
             raise _fail(f"mass at {t:g} s: expected a finite number >= 0 and at most "
                         f"{max_mass:g} [kg], got {event[1]!r}", value)

@@ -130,8 +130,7 @@ class Plant(ABC):
         """From now on, the body of Pinocchio joint ``joint`` has the spatial ``inertia``
         (in the joint's frame); the state is kept. SettingsError where not supported."""
         raise SettingsError(f"the {self.name} plant cannot change a body's inertia during a "
-                            "run (a payload schedule)", field="payload_schedule",
-                            value=self.name)
+                            "run (a payload schedule)", field="payload_schedule", value=self.name)
 
     def check_link(self, joint: int, inertia: pin.Inertia) -> None:
         """Refuse (SettingsError) a ``joint`` that is no moving joint of the model, or an
@@ -140,8 +139,7 @@ class Plant(ABC):
         if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) \
                 or not 1 <= joint < model.njoints:
             raise SettingsError(f"link inertia: expected a joint index 1 to "
-                                f"{model.njoints - 1}, got {joint!r}", field="joint",
-                                value=joint)
+                                f"{model.njoints - 1}, got {joint!r}", field="joint", value=joint)
         if not isinstance(inertia, pin.Inertia) or not (np.isfinite(inertia.mass)
                                                         and inertia.mass >= 0):
             raise SettingsError(f"link inertia: expected a pinocchio.Inertia of finite mass "
@@ -152,10 +150,9 @@ class Plant(ABC):
         sizes nq and nv, or (with limits) as :meth:`check_limits`."""
         qa, va = np.array(q, dtype=float), np.array(v, dtype=float)
         if qa.shape != (self.robot.nq,) or va.shape != (self.robot.nv,):
-            raise SettingsError(
-                f"initial state: expected q of {self.robot.nq} and v of {self.robot.nv} "
-                f"values, got shapes {qa.shape} and {va.shape}", field="state",
-                value=(qa.shape, va.shape))
+            raise SettingsError(f"initial state: expected q of {self.robot.nq} and v of "
+                                f"{self.robot.nv} values, got shapes {qa.shape} and {va.shape}",
+                                field="state", value=(qa.shape, va.shape))
         if self.limits:
             self.check_limits(qa)
         return qa, va
@@ -200,8 +197,7 @@ def max_speed(v: np.ndarray) -> float:
 def stop_bounds(index: npt.ArrayLike, lower: npt.ArrayLike,
                 upper: npt.ArrayLike) -> tuple[tuple[int, float, float], ...]:
     """``(index, lower, upper)`` per limited joint, plain numbers for :func:`on_stop`."""
-    return tuple(zip(np.asarray(index, dtype=int).tolist(),
-                     np.asarray(lower, dtype=float).tolist(),
+    return tuple(zip(np.asarray(index, dtype=int).tolist(), np.asarray(lower, dtype=float).tolist(),
                      np.asarray(upper, dtype=float).tolist(), strict=True))
 
 

@@ -80,8 +80,7 @@ class SimulationResult:
                 raise SettingsError(f"{name}: expected shape ({samples}, {nv}), got "
                                     f"{getattr(self, name).shape}", field=name)
         if self.t.shape != (samples,):
-            raise SettingsError(f"t: expected shape ({samples},), got {self.t.shape}",
-                                field="t")
+            raise SettingsError(f"t: expected shape ({samples},), got {self.t.shape}", field="t")
         if self.q.shape[0] != samples or self.q_d_config.shape != self.q.shape:
             raise SettingsError(f"q, q_d_config: expected ({samples}, nq) each, got "
                                 f"{self.q.shape} and {self.q_d_config.shape}", field="q")

@@ -120,8 +120,7 @@ class EncoderSensor(Sensor):
     def __post_init__(self) -> None:
         integer("encoder counts per revolution", self.counts_per_rev, low=2, field="encoder")
         if not (np.isfinite(self.dt) and self.dt > 0):
-            raise SettingsError(f"dt: expected > 0 [s], got {self.dt}", field="dt",
-                                value=self.dt)
+            raise SettingsError(f"dt: expected > 0 [s], got {self.dt}", field="dt", value=self.dt)
         cut = self.cutoff_hz
         if cut is not None and (isinstance(cut, bool) or not (np.isfinite(cut) and cut > 0)):
             raise SettingsError(f"velocity cut-off: expected a finite number > 0 [Hz], got "

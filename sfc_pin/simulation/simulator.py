@@ -64,8 +64,7 @@ class SimulationSettings:
             object.__setattr__(self, name, float(value))
         if not (np.isfinite(self.duration) and self.duration > 0):
             raise SettingsError(f"duration: expected a positive number of seconds, "
-                                f"got {self.duration}", field="duration",
-                                value=self.duration)
+                                f"got {self.duration}", field="duration", value=self.duration)
         if not (np.isfinite(self.dt) and 0 < self.dt <= self.duration):
             raise SettingsError(f"dt: expected 0 < dt <= duration [s], got {self.dt}",
                                 field="dt", value=self.dt)
@@ -121,13 +120,11 @@ def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
     positions0 = np.array(trajectory(np.zeros(1)).q[0] if q0 is None else q0, dtype=float)
     v = np.zeros(n) if v0 is None else np.array(v0, dtype=float)
     if positions0.shape != (n,) or v.shape != (n,):
-        raise SettingsError(f"q0, v0: expected {n} values each, got shapes "
-                            f"{positions0.shape}, {v.shape}", field="q0",
-                            value=(positions0.shape, v.shape))
+        raise SettingsError(f"q0, v0: expected {n} values each, got shapes {positions0.shape}, "
+                            f"{v.shape}", field="q0", value=(positions0.shape, v.shape))
     if not (np.all(np.isfinite(positions0)) and np.all(np.isfinite(v))):
-        raise SettingsError(f"q0, v0: expected finite values, got "
-                            f"{positions0.tolist()}, {v.tolist()}", field="q0",
-                            value=(positions0.tolist(), v.tolist()))
+        raise SettingsError(f"q0, v0: expected finite values, got {positions0.tolist()}, "
+                            f"{v.tolist()}", field="q0", value=(positions0.tolist(), v.tolist()))
     q = robot.configuration(positions0)
     robot.check_inertia(q)
     plant.reset(q, v)
@@ -260,11 +257,10 @@ def _divergence(plant: Plant, when: float) -> str:
 
 
 def simulate(plant: Plant, controller: TrackingController, trajectory: Trajectory,
-             settings: SimulationSettings | None = None, *,
-             q0: npt.ArrayLike | None = None, v0: npt.ArrayLike | None = None,
-             sensor: Sensor | None = None, actuator: Actuator | None = None,
-             stop: StopCondition | None = None, label: str | None = None,
-             progress: Progress | None = None,
+             settings: SimulationSettings | None = None, *, q0: npt.ArrayLike | None = None,
+             v0: npt.ArrayLike | None = None, sensor: Sensor | None = None,
+             actuator: Actuator | None = None, stop: StopCondition | None = None,
+             label: str | None = None, progress: Progress | None = None,
              events: Sequence[LinkInertiaChange] = ()) -> SimulationResult:
     """Run the closed loop and return its record.
 
@@ -308,11 +304,10 @@ def _record(run: _Run, k: int, label: str | None, completed: bool) -> Simulation
     error = qd - q if robot.nq == robot.nv else np.array(
         [robot.difference(a, b) for a, b in zip(q, qd, strict=True)]).reshape(k, robot.nv)
     return SimulationResult(
-        t=run.t[:k], q=q, positions=robot.joint_positions(q), v=rec_v[:k],
-        q_d=run.desired.q[:k], q_d_config=qd, v_d=run.desired.v[:k], error=error,
-        tau_cmd=rec_cmd[:k], tau=rec_tau[:k], joint_names=robot.joint_names,
-        units=tuple(j.unit for j in robot.joints), torque_limit=robot.effort_limit,
-        dt=run.dt, controller=label or type(run.controller).__name__,
-        robot=robot.name, plant=run.plant.name, completed=completed,
-        joint_range=np.ptp(np.stack(position_range(robot)), axis=0),
-        plant_stats=dict(run.plant.stats()))
+        t=run.t[:k], q=q, positions=robot.joint_positions(q), v=rec_v[:k], q_d=run.desired.q[:k],
+        q_d_config=qd, v_d=run.desired.v[:k], error=error, tau_cmd=rec_cmd[:k], tau=rec_tau[:k],
+        joint_names=robot.joint_names, units=tuple(j.unit for j in robot.joints),
+        torque_limit=robot.effort_limit, dt=run.dt,
+        controller=label or type(run.controller).__name__, robot=robot.name,
+        plant=run.plant.name, completed=completed, plant_stats=dict(run.plant.stats()),
+        joint_range=np.ptp(np.stack(position_range(robot)), axis=0))
