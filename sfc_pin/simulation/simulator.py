@@ -17,7 +17,7 @@ import numpy.typing as npt
 from sfc_pin.control.laws import TrackingController
 from sfc_pin.errors import SettingsError, SimulationError
 from sfc_pin.kernels import clip as _clip
-from sfc_pin.model.trajectory import DesiredMotion, Trajectory, position_range
+from sfc_pin.model.trajectory import Trajectory, position_range
 from sfc_pin.simulation.actuation import Actuator
 from sfc_pin.simulation.budget import check_run_size
 from sfc_pin.simulation.plant import LinkInertiaChange, Plant
@@ -89,60 +89,51 @@ def stop_on_saturation(limit: npt.ArrayLike) -> StopCondition:
     return stop
 
 
-@dataclass
 class _Run:
-    """The arrays and pieces of one run, set up before its loop."""
+    """The arrays and pieces of one run, set up (the plant, sensor, controller and actuator
+    reset) before its loop."""
 
-    plant: Plant
-    controller: TrackingController
-    sensor: Sensor
-    actuator: Actuator | None
-    dt: float
-    t: np.ndarray
-    desired: DesiredMotion
-    qd_config: np.ndarray
-    #: The recorded q, v, asked torque and applied torque, one row per sample.
-    record: tuple[np.ndarray, ...]
-    limit: np.ndarray
-    #: q_d, v_d and a_d as C-contiguous arrays (samples, nv), for :meth:`Plant.closed_loop`.
-    law_inputs: tuple[np.ndarray, ...]
-
-
-def _setup(plant: Plant, controller: TrackingController, trajectory: Trajectory,
-           settings: SimulationSettings, q0: npt.ArrayLike | None, v0: npt.ArrayLike | None,
-           sensor: Sensor | None, actuator: Actuator | None) -> _Run:
-    robot = plant.robot
-    n = robot.nv
-    if controller.robot.nv != n or trajectory.nv != n:
-        raise SettingsError(
-            f"plant has {n} joints, controller {controller.robot.nv}, trajectory "
-            f"{trajectory.nv}", field="joints", value=(n, controller.robot.nv, trajectory.nv))
-    positions0 = np.array(trajectory(np.zeros(1)).q[0] if q0 is None else q0, dtype=float)
-    v = np.zeros(n) if v0 is None else np.array(v0, dtype=float)
-    if positions0.shape != (n,) or v.shape != (n,):
-        raise SettingsError(f"q0, v0: expected {n} values each, got shapes {positions0.shape}, "
-                            f"{v.shape}", field="q0", value=(positions0.shape, v.shape))
-    if not (np.all(np.isfinite(positions0)) and np.all(np.isfinite(v))):
-        raise SettingsError(f"q0, v0: expected finite values, got {positions0.tolist()}, "
-                            f"{v.tolist()}", field="q0", value=(positions0.tolist(), v.tolist()))
-    q = robot.configuration(positions0)
-    robot.check_inertia(q)
-    plant.reset(q, v)
-    sensor = sensor if sensor is not None else IdealSensor()
-    sensor.reset(positions0, v)
-    controller.reset(settings.dt)
-    if actuator is not None:
-        actuator.reset(n, settings.dt)
-    steps = settings.samples
-    check_run_size(steps, robot.nq, n, duration=settings.duration, dt=settings.dt)
-    t = np.arange(steps) * settings.dt
-    desired = trajectory(t)
-    qd_config = robot.configuration(desired.q)
-    return _Run(plant, controller, sensor, actuator, settings.dt, t, desired, qd_config,
-                record=tuple(np.empty((steps, m)) for m in (robot.nq, n, n, n)),
-                limit=plant.effort_limit if settings.saturate else np.full(n, np.inf),
-                law_inputs=tuple(np.ascontiguousarray(x, dtype=float)
-                                 for x in (qd_config, desired.v, desired.a)))
+    def __init__(self, plant: Plant, controller: TrackingController, trajectory: Trajectory,
+                 settings: SimulationSettings, q0: npt.ArrayLike | None,
+                 v0: npt.ArrayLike | None, sensor: Sensor | None,
+                 actuator: Actuator | None) -> None:
+        robot = plant.robot
+        n = robot.nv
+        if controller.robot.nv != n or trajectory.nv != n:
+            raise SettingsError(
+                f"plant has {n} joints, controller {controller.robot.nv}, trajectory "
+                f"{trajectory.nv}", field="joints", value=(n, controller.robot.nv, trajectory.nv))
+        positions0 = np.array(trajectory(np.zeros(1)).q[0] if q0 is None else q0, dtype=float)
+        v = np.zeros(n) if v0 is None else np.array(v0, dtype=float)
+        if positions0.shape != (n,) or v.shape != (n,):
+            raise SettingsError(f"q0, v0: expected {n} values each, got shapes "
+                                f"{positions0.shape}, {v.shape}", field="q0",
+                                value=(positions0.shape, v.shape))
+        if not (np.all(np.isfinite(positions0)) and np.all(np.isfinite(v))):
+            raise SettingsError(f"q0, v0: expected finite values, got {positions0.tolist()}, "
+                                f"{v.tolist()}", field="q0",
+                                value=(positions0.tolist(), v.tolist()))
+        q = robot.configuration(positions0)
+        robot.check_inertia(q)
+        plant.reset(q, v)
+        self.sensor = sensor if sensor is not None else IdealSensor()
+        self.sensor.reset(positions0, v)
+        controller.reset(settings.dt)
+        if actuator is not None:
+            actuator.reset(n, settings.dt)
+        self.plant, self.controller, self.actuator = plant, controller, actuator
+        steps = settings.samples
+        check_run_size(steps, robot.nq, n, duration=settings.duration, dt=settings.dt)
+        self.dt = settings.dt
+        self.t = np.arange(steps) * settings.dt
+        self.desired = trajectory(self.t)
+        self.qd_config = robot.configuration(self.desired.q)
+        #: The recorded q, v, asked torque and applied torque, one row per sample.
+        self.record = tuple(np.empty((steps, m)) for m in (robot.nq, n, n, n))
+        self.limit = plant.effort_limit if settings.saturate else np.full(n, np.inf)
+        #: q_d, v_d and a_d as C-contiguous arrays (samples, nv), for :meth:`Plant.closed_loop`.
+        self.law_inputs = tuple(np.ascontiguousarray(x, dtype=float)
+                                for x in (self.qd_config, self.desired.v, self.desired.a))
 
 
 def _samples(run: _Run, stop: StopCondition | None, progress: Progress | None, start: int,
@@ -286,7 +277,7 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
             up to that sample.
     """
     s = settings if settings is not None else SimulationSettings()
-    run = _setup(plant, controller, trajectory, s, q0, v0, sensor, actuator)
+    run = _Run(plant, controller, trajectory, s, q0, v0, sensor, actuator)
     k, failure = _run_with_events(run, stop, progress, events)
     if progress is not None:
         progress(k, len(run.t))
