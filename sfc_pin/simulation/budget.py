@@ -42,8 +42,7 @@ def check_steps(samples: float, substeps: int) -> None:
 
 
 def available_memory() -> int | None:
-    """Memory the system can give without swapping [bytes] (Linux ``MemAvailable``), or
-    None where it is not known."""
+    """Memory available without swapping [bytes] (Linux ``MemAvailable``); None if unknown."""
     try:
         with open("/proc/meminfo") as f:
             for line in f:

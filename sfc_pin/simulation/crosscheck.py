@@ -171,9 +171,8 @@ def crosscheck(robot: Robot, samples: int = 100, seed: int = 0,
         mujoco.mj_fullM(mj, data, m_mj)
         m_pin = np.array(pin.crba(model, pdata, q))
         bias = np.array(pin.rnea(model, pdata, q, v, np.zeros(robot.nv)))
-        acc = np.array(pin.aba(model, pdata, q, v, tau))
         worst = np.maximum(worst, (_relative(m_mj, m_pin), _relative(data.qfrc_bias, bias)))
-        fd = _relative(data.qacc_smooth, acc)
+        fd = _relative(data.qacc_smooth, np.array(pin.aba(model, pdata, q, v, tau)))
         cond = float(np.linalg.cond(m_pin))
         if not cond <= condition:  # a NaN or infinite cond counts as the worst
             worst_m = m_pin

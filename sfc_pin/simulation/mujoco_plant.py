@@ -55,8 +55,7 @@ class MujocoPlant(Plant):
         self._built_bodies: dict[int, tuple[float, np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
-        """:meth:`Plant.set_link_inertia`, kept above the inertia floor; :meth:`reset`
-        restores the built body."""
+        """:meth:`Plant.set_link_inertia`, above the inertia floor; :meth:`reset` undoes it."""
         self.check_link(joint, inertia)
         body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY,
                                  self.robot.model.names[joint])

@@ -71,8 +71,7 @@ class PinocchioPlant(Plant):
         #: Counters of :meth:`stats`: the NumPy step's, and the steps whose stops took an M^-1.
         self._steps = self._impulse_steps = self._redone_steps = self._stop_impulses = 0
         self._handle = self._new_handle()  # the compiled step's, or None for the NumPy step
-        #: Whether :attr:`model` is the plant's own copy (from the first
-        #: :meth:`set_link_inertia`) and the compiled step's counters before it.
+        #: Whether :attr:`model` is the plant's own copy, and the compiled counters before it.
         self._owns_model = False
         self._carried: dict[str, int] = {}
         self._built_inertias: dict[int, pin.Inertia] = {}  # restored by :meth:`reset`

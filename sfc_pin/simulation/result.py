@@ -146,8 +146,7 @@ class TrackingMetrics:
 
     Attributes:
         transient: Start of the evaluation window [s].
-        rms_error: RMS position error over the window [rad] or [m].
-        max_error: Largest |error| over the window [rad] or [m].
+        rms_error, max_error: RMS and largest |position error| over the window [rad] or [m].
         relative_rms_error: rms_error over the joint's position range; NaN where the range
             is unknown (never inf).
         peak_torque: Largest |applied torque| over the whole run [N m] or [N].

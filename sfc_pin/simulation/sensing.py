@@ -160,8 +160,7 @@ class EncoderSensor(Sensor):
 
     def measure(self, positions: np.ndarray,
                 velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The estimated positions [rad] and velocities [rad/s] from this sample's quantised
-        positions (new arrays)."""
+        """The estimated positions [rad] and velocities [rad/s] (new arrays)."""
         p = self.quantise(positions)
         if self._kalman:
             x = self._f @ self._state
@@ -175,8 +174,7 @@ class EncoderSensor(Sensor):
 
 
 def check_velocity_estimator(name: object) -> str:
-    """``name`` if it is one of :data:`VELOCITY_ESTIMATORS`, else a SettingsError listing
-    them."""
+    """``name`` if one of :data:`VELOCITY_ESTIMATORS`, else a SettingsError listing them."""
     if not isinstance(name, str) or name not in VELOCITY_ESTIMATORS:
         raise SettingsError(f"velocity estimator {name!r} unknown; estimators are: "
                             f"{', '.join(VELOCITY_ESTIMATORS)}", field="velocity_estimator",
