@@ -1,8 +1,6 @@
-"""The MuJoCo plant: an independent physics engine behind the plant interface.
-
-The robot (possibly perturbed) becomes a MuJoCo model (:mod:`sfc_pin.model.mujoco_model`);
-each sample sets the motors to the held torque and takes ``substeps`` MuJoCo steps. Its
-integrators, friction, inertia changes and soft limits: docs/simulation.md#the-mujoco-plant.
+"""The MuJoCo plant, an independent engine: the robot (possibly perturbed) as a MuJoCo model
+(:mod:`sfc_pin.model.mujoco_model`), each sample ``substeps`` MuJoCo steps under the held
+torque. Integrators, friction, inertia changes, soft limits: docs/simulation.md#the-mujoco-plant.
 """
 
 from __future__ import annotations

@@ -1,7 +1,5 @@
-"""The plants by name: what ``--plant`` and campaign files accept (``native``, ``mujoco``).
-
-Engines that are optional extras are imported only when asked for.
-"""
+"""The plants by name, as ``--plant`` and campaign files accept them (``native``,
+``mujoco``); engines that are optional extras are imported only when asked for."""
 
 from __future__ import annotations
 
