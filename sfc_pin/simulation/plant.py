@@ -202,9 +202,8 @@ def stop_bounds(index: npt.ArrayLike, lower: npt.ArrayLike,
 
 
 def on_stop(q: np.ndarray, bounds: tuple[tuple[int, float, float], ...]) -> bool:
-    """Whether some entry ``q[index]`` is at or beyond its ``lower`` or ``upper`` bound
-    (``bounds`` from :func:`stop_bounds`; NaN is not). Plain Python: cheaper than NumPy for a
-    few joints."""
+    """Whether some ``q[index]`` is at or beyond its ``lower`` or ``upper`` bound (``bounds``
+    from :func:`stop_bounds`; NaN is not), in plain Python: cheaper than NumPy for few joints."""
     x = q.tolist()
     for i, lo, hi in bounds:
         xi = x[i]
