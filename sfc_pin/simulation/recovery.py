@@ -58,8 +58,7 @@ def event_recovery(t: npt.ArrayLike, error: npt.ArrayLike, times: Sequence[float
                             field="bound", value=bound)
     worst = e.max(axis=1, initial=0.0)
     out = []
-    for i, when in enumerate(events):
-        end = events[i + 1] if i + 1 < len(events) else math.inf
+    for when, end in zip(events, [*events[1:], math.inf], strict=True):
         span = np.flatnonzero((ts >= when) & (ts < end))
         if span.size == 0:
             out.append(EventRecovery(when, math.nan, None))
