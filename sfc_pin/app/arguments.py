@@ -17,8 +17,8 @@ if TYPE_CHECKING:
     from sfc_pin.simulation.imperfections import Imperfections
 
 __all__ = ["IMPERFECTION_OPTIONS", "OUTPUT_SUFFIXES", "add_imperfections", "add_quiet",
-           "add_robot", "add_timing", "count", "imperfections_from_args", "output_set",
-           "positive", "wait_for_enter", "warn"]
+           "add_robot", "add_timing", "converted", "count", "imperfections_from_args",
+           "numbers", "output_set", "positive", "wait_for_enter", "warn"]
 
 #: What ``--quiet`` means on every command.
 QUIET_HELP = "print nothing but warnings and errors"
@@ -37,12 +37,17 @@ def warn(message: str, file: Any = None) -> None:
     print(f"warning: {message}", file=sys.stderr if file is None else file)
 
 
+def converted(text: str, kind: Callable[[str], Any], what: str) -> Any:
+    """``kind(text)`` for an argparse type; a ValueError becomes "expected ``what``"."""
+    try:
+        return kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+
+
 def positive(text: str) -> float:
     """argparse type: a finite number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    value = converted(text, float, "a number")
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"expected {describe(low=0, above=True)}, got {text}")
     return value
@@ -50,10 +55,7 @@ def positive(text: str) -> float:
 
 def count(text: str) -> int:
     """argparse type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    value = converted(text, int, "an integer")
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
     return value
@@ -165,7 +167,7 @@ def _parsed(text: str | None, kind: Callable[[str], Any], field: str, what: str,
                             field=field, value=text) from None
 
 
-def _numbers(text: str) -> tuple[float, ...]:
+def numbers(text: str) -> tuple[float, ...]:
     """A comma-separated list of numbers (how many is checked where it is used)."""
     return tuple(float(x) for x in text.split(","))
 
@@ -178,7 +180,7 @@ def imperfections_from_args(args: argparse.Namespace) -> Imperfections:
     return Imperfections(
         payload=_parsed(args.payload, float, "payload", "a mass in kg", 0.0),
         payload_frame=args.payload_frame,
-        payload_com=_parsed(args.payload_com, _numbers, "payload_com", "X,Y,Z in m",
+        payload_com=_parsed(args.payload_com, numbers, "payload_com", "X,Y,Z in m",
                             (0.0, 0.0, 0.0)),
         payload_radius=_parsed(args.payload_radius, float, "payload_radius", "a length in m",
                                0.0),
@@ -186,7 +188,7 @@ def imperfections_from_args(args: argparse.Namespace) -> Imperfections:
         parse_schedule(args.payload_schedule),
         mass_scale=_parsed(args.mass_scale, float, "mass_scale", "a number", 1.0),
         friction_scale=_parsed(args.friction_scale, float, "friction_scale", "a number", 1.0),
-        extra_friction=_parsed(args.extra_friction, _numbers, "extra_friction",
+        extra_friction=_parsed(args.extra_friction, numbers, "extra_friction",
                                "COULOMB[,VISCOUS] in N m and N m s/rad", (0.0, 0.0)),
         encoder=_parsed(args.encoder, int, "encoder", "a whole number of counts", None),
         velocity_cutoff=_parsed(args.velocity_cutoff, float, "velocity_cutoff",

@@ -1,20 +1,19 @@
-"""Benchmarks behind ``sfc-pin bench``: ratios to baselines measured in the same run.
-
-One joint's fuzzy evaluation against simpful's Sugeno inference on the same rules and inputs,
-the controller step against one bare ``pin.rnea``, the paper's reference run against a bare
-loop making the same Pinocchio calls (docs/performance.md), and the step on generated serial
-chains of 2 to 64 joints. Each timing is repeated; the median and the minimum are reported
-(times in [us] or [s]).
+"""Benchmarks behind ``sfc-pin bench``, as ratios to baselines measured in the same run: one
+joint's fuzzy evaluation against simpful's Sugeno inference on the same rules and inputs, the
+controller step against one bare ``pin.rnea``, the paper's reference run against a bare loop
+making the same Pinocchio calls (docs/performance.md), and the step on generated serial chains
+of 2 to 64 joints. Each timing is repeated; the median and the minimum are reported (times in
+[us] or [s]).
 """
 
 from __future__ import annotations
 
-import os
 import statistics
 import tempfile
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -198,9 +197,8 @@ def scaling(number: int, repeat: int) -> list[dict[str, float]]:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in CHAIN_SIZES:
-            path = os.path.join(tmp, f"chain{n}.urdf")
-            with open(path, "w") as f:
-                f.write(chain_urdf(n))
+            path = Path(tmp, f"chain{n}.urdf")
+            path.write_text(chain_urdf(n))
             robot = load_robot(path)
             r = controller_step(robot, _uniform_bank(robot), number, repeat)
             rows.append({"dof": n, "step_us": r["step_us"], "rnea_us": r["rnea_us"]})
@@ -220,12 +218,11 @@ def identify_seconds(duration: float = 60.0) -> float:
     series = FourierExcitation(10.0, [0.3, 0.5], [[0.0, 0.4, -0.4], [0.5, -0.3, -0.2]],
                                [[0.6, -0.1, -0.1333], [0.2, 0.2, -0.2]])
     with tempfile.TemporaryDirectory(prefix="sfc-pin-bench.") as folder:
-        truth = os.path.join(folder, "truth.urdf")
-        with open(truth, "w", encoding="utf-8") as handle:
-            handle.write(truth_urdf(arm, 1)[0])
+        truth = Path(folder, "truth.urdf")
+        truth.write_text(truth_urdf(arm, 1)[0], encoding="utf-8")
         rec = record_truth(load_robot(truth, lock_joints=(), geometry=False), arm, series,
                            duration, Measurement(exact=True))
-        log = os.path.join(folder, "log.npz")
+        log = Path(folder, "log.npz")
         assert rec.velocities is not None  # exact data, no encoder
         np.savez(log, t=rec.t, positions=rec.positions, v=rec.velocities, tau=rec.torques,
                  joint_names=np.array(rec.joint_names))
@@ -239,36 +236,30 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
     number, repeat = (2000, 3) if quick else (20000, 7)
     cicese = load_robot("cicese_arm2")
     panda = load_robot("panda", lock_joints=["panda_finger_joint1", "panda_finger_joint2"])
-    c = controller_step(cicese, SectorialFuzzyBank.paper(names=cicese.joint_names), number, repeat)
-    p = controller_step(panda, _uniform_bank(panda), number, repeat)
-    adaptive = {law: controller_step(panda, _uniform_bank(panda), number, repeat, law)
-                for law in ("sfc-adaptive", "ctc-adaptive")}
+    out: dict[str, Any] = {"compiled_kernels": COMPILED, "kernels": describe()}
+    for name, robot, bank in (
+            ("cicese", cicese, SectorialFuzzyBank.paper(names=cicese.joint_names)),
+            ("panda", panda, _uniform_bank(panda))):
+        r = controller_step(robot, bank, number, repeat)
+        out.update({f"{name}_step_us": r["step_us"], f"{name}_rnea_us": r["rnea_us"],
+                    f"{name}_step_ratio_vs_rnea": r["ratio"]})
+    for law in ("sfc-adaptive", "ctc-adaptive"):
+        r = controller_step(panda, _uniform_bank(panda), number, repeat, law)
+        out[f"panda_{law.replace('-', '_')}_step_ratio_vs_rnea"] = r["ratio"]
     design = time_call(lambda: default_motion(panda, 10.0), 1, 1 if quick else 3)
+    out["panda_design_s"] = design.median
     sim = simulation(2.0 if quick else 10.0, 1 if quick else 3)
-    out: dict[str, Any] = {
-        "compiled_kernels": COMPILED, "kernels": describe(),
-        "cicese_step_us": c["step_us"], "cicese_rnea_us": c["rnea_us"],
-        "cicese_step_ratio_vs_rnea": c["ratio"],
-        "panda_step_us": p["step_us"], "panda_rnea_us": p["rnea_us"],
-        "panda_step_ratio_vs_rnea": p["ratio"],
-        "panda_sfc_adaptive_step_ratio_vs_rnea": adaptive["sfc-adaptive"]["ratio"],
-        "panda_ctc_adaptive_step_ratio_vs_rnea": adaptive["ctc-adaptive"]["ratio"],
-        "panda_design_s": design.median,
-        "sim_realtime_factor": sim["realtime_factor"], "sim_floor_ratio": sim["floor_ratio"],
-        "sim_wall_s": sim["wall_s"], "sim_floor_s": sim["floor_s"],
-        "sim_impulse_steps": sim["impulse_steps"], "sim_redone_steps": sim["redone_steps"],
-    }
+    out.update({f"sim_{key}": sim[key] for key in ("realtime_factor", "floor_ratio", "wall_s",
+                                                     "floor_s", "impulse_steps", "redone_steps")})
     try:
         s = simpful_speedup(max(20, number // 100), repeat)
         out.update(speedup_vs_simpful=s["speedup"], phi_us=s["ours_us"],
                    simpful_us=s["simpful_us"])
     except ImportError:
         out["speedup_vs_simpful"] = None
-    rows = scaling(number // 4, repeat)
-    out["scaling"] = rows
-    dof = np.log([r["dof"] for r in rows])
+    out["scaling"] = rows = scaling(number // 4, repeat)
     step = np.log([r["step_us"] for r in rows])
-    out["scaling_exponent"] = float(np.polyfit(dof, step, 1)[0])
+    out["scaling_exponent"] = float(np.polyfit(np.log(CHAIN_SIZES), step, 1)[0])
     try:
         out.update(mujoco_simulation(2.0 if quick else 10.0, 1 if quick else 3))
     except MissingDependencyError:

@@ -1,8 +1,6 @@
-"""The MuJoCo plant's speed on the reference run, against the native plant in the same run.
-
-The reference run (the paper's arm, its friction, the paper's bank, eq. (9), 1 ms samples)
-is simulated on the native plant and on the MuJoCo plant with each integrator, the runs
-interleaved so that the machine's load affects them alike; medians over the repeats.
+"""The MuJoCo plant's speed on the reference run (the paper's arm, its friction, the paper's
+bank, eq. (9), 1 ms samples) against the native plant's, the runs interleaved so that the
+machine's load affects them alike; medians over the repeats.
 """
 
 from __future__ import annotations
@@ -25,17 +23,11 @@ __all__ = ["mujoco_simulation"]
 
 
 def mujoco_simulation(duration: float = 10.0, repeat: int = 3) -> dict[str, float]:
-    """Wall times of the reference run of ``duration`` [s] on each plant, ``repeat`` times.
-
-    Returns:
-        ``mujoco_sim_realtime_factor`` (simulated over wall time, MuJoCo RK4, the default),
-        ``mujoco_vs_native_wall_ratio`` (its wall time over the native plant's), the same
-        ratio for ``implicitfast`` (``mujoco_implicitfast_vs_native_wall_ratio``) and the
-        median wall times [s] (``native_wall_s``, ``mujoco_wall_s``,
-        ``mujoco_implicitfast_wall_s``).
-
-    Raises:
-        MissingDependencyError: MuJoCo is not installed.
+    """Wall times of the reference run of ``duration`` [s] on each plant, ``repeat`` times:
+    ``mujoco_sim_realtime_factor`` (simulated over wall time, MuJoCo RK4, the default),
+    ``mujoco_vs_native_wall_ratio`` and ``mujoco_implicitfast_vs_native_wall_ratio`` (wall
+    times over the native plant's) and the median wall times [s] (``native_wall_s``,
+    ``mujoco_wall_s``, ``mujoco_implicitfast_wall_s``). MissingDependencyError without MuJoCo.
     """
     from sfc_pin.simulation.mujoco_plant import MujocoPlant
 

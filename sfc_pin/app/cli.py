@@ -1,10 +1,8 @@
-"""The ``sfc-pin`` command line: the parser of every subcommand of
-:mod:`sfc_pin.app.commands`, and :func:`main`, which runs the chosen one. Bad input is one
-``error: ...`` line and status 2; output files are all or none
-(:class:`sfc_pin.outputs.OutputSet`); a stop (Ctrl-C, SIGTERM, SIGHUP; :mod:`sfc_pin.stops`)
-unwinds the command like Ctrl-C and exits with 128 + the signal number; output into a closed
-pipe (``sfc-pin robots | head -3``) ends it quietly with 141, as SIGPIPE would; warnings are
-one ``warning: ...`` line each. See docs/reliability.md.
+"""The ``sfc-pin`` parser of every subcommand of :mod:`sfc_pin.app.commands`, and :func:`main`,
+which runs the chosen one. Bad input is one ``error: ...`` line; output files are all or none
+(:class:`sfc_pin.outputs.OutputSet`); a stop (:mod:`sfc_pin.stops`) unwinds the command like
+Ctrl-C; a closed output pipe (``sfc-pin robots | head -3``) ends it quietly, as SIGPIPE would;
+warnings are one ``warning: ...`` line each. See docs/reliability.md.
 """
 
 from __future__ import annotations

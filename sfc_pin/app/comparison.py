@@ -10,15 +10,9 @@ import numpy as np
 from sfc_pin.app.report import metrics_table
 from sfc_pin.runs.paper import CONTROLLERS, TRANSIENT, ExperimentOutcome
 from sfc_pin.runs.spec import DEFAULT_TOLERANCE
-from sfc_pin.runs.verdict import Judgement
 from sfc_pin.simulation.imperfections import Imperfections
 
 __all__ = ["comparison_table"]
-
-
-def _why(judgement: Judgement) -> str:
-    """The verdict's reasons in parentheses ("" for an ok run)."""
-    return f" ({judgement.why})" if judgement.why else ""
 
 
 def comparison_table(outcome: ExperimentOutcome) -> str:
@@ -35,11 +29,12 @@ def comparison_table(outcome: ExperimentOutcome) -> str:
         f"{j}: {np.rad2deg(p.output[-1]):.0f} deg/s^2"
         for j, p in zip(names, outcome.bank.partitions, strict=True)))
     if outcome.verdicts:
+        why = {k: outcome.outcomes[k].judgement.why for k in outcome.verdicts}  # "" when ok
         rows.append(f"verdicts (RMS and largest error over t >= "
                     f"{min(TRANSIENT, outcome.settled_from):g} s against "
                     f"{math.degrees(DEFAULT_TOLERANCE):g} deg per joint, saturated samples; "
                     "runs/verdict.py): " + ", ".join(
-                        f"{CONTROLLERS[k]} {v}{_why(outcome.outcomes[k].judgement)}"
+                        f"{CONTROLLERS[k]} {v}" + (f" ({why[k]})" if why[k] else "")
                         for k, v in outcome.verdicts.items()))
     rows.append(f"gain search: {outcome.search.runs} runs (budget {outcome.search.budget} "
                 f"beyond the bisection), no sample saturating; wall time "

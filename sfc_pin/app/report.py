@@ -1,7 +1,6 @@
 """The table of runs in the terminal, for every command (``track`` one run, ``reproduce``
-several controllers on one robot): errors in degrees for rotational joints, metres for
-prismatic ones. The JSON record of a run, :meth:`sfc_pin.runs.execute.RunOutcome.to_dict`,
-keeps SI units unless asked for degrees (keys then end in ``_deg``).
+several controllers on one robot); the JSON record of a run
+(:meth:`sfc_pin.runs.execute.RunOutcome.to_dict`) keeps SI units unless asked for degrees.
 """
 
 from __future__ import annotations

@@ -17,7 +17,8 @@ from sfc_pin.stops import Terminated
 
 __all__ = ["EPILOG", "add_parser", "example_names", "example_path", "run"]
 
-#: Most --jobs per core (:data:`sfc_pin.campaign.engines.JOBS_PER_CPU`).
+#: Most --jobs per core (:data:`sfc_pin.campaign.engines.JOBS_PER_CPU`, not imported to build
+#: the parser).
 JOBS_PER_CPU = 4
 
 EPILOG = """examples:
@@ -67,7 +68,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                         help="output folder (default: out/<campaign name>)")
     parser.add_argument("--jobs", type=count, default=None, metavar="N",
                         help="worker processes (default: the machine's cores; at most "
-                             f"{JOBS_PER_CPU} per core, {_max_jobs()} here)")
+                             f"{JOBS_PER_CPU} per core, "
+                             f"{JOBS_PER_CPU * (os.cpu_count() or 1)} here)")
     parser.add_argument("--engine", choices=("process", "dask"), default=None,
                         help="local process pool (default) or Dask")
     parser.add_argument("--scheduler", metavar="ADDRESS",
@@ -107,12 +109,6 @@ class _Bar:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
-
-
-def _max_jobs() -> int:
-    """The cap on --jobs (:func:`sfc_pin.campaign.engines.max_jobs`, without importing the
-    engines to build the parser)."""
-    return JOBS_PER_CPU * (os.cpu_count() or 1)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -45,16 +45,16 @@ PHASE_CAPTION = {
             "are not drawn; see phase_sfc_ideal.png and lyapunov.png."),
     "ctc": ("Error against error rate along the run. V of eq. (5) belongs to the sectorial fuzzy "
             "controller's closed loop and says nothing about this one, so it is not drawn."),
+    "ideal": ("The SFC on the ideal closed loop (no friction, no torque clipping, exact "
+              "measurement), where V of eq. (5) is a Lyapunov function. Axes: per joint, its part "
+              "of V, V_i = e'^2/2 + P(e) with P(e) = int_0^e phi_i(xi, 0) d xi, in energy "
+              "coordinates: horizontally x = sign(e) sqrt(2 P(e)), the error written as the speed "
+              "whose kinetic energy equals its potential, vertically the error rate e', both in "
+              "deg/s on equal scales; the top axis reads the error e itself in degrees. There V_i "
+              "= (x^2 + e'^2)/2, so its level sets are the grey circles (equally spaced radii up "
+              "to the start's), and the path crosses them inwards. In the plane (e, e') they would "
+              "reach rates far beyond the run's and read as vertical lines."),
 }
-IDEAL_CAPTION = ("The SFC on the ideal closed loop (no friction, no torque clipping, exact "
-                 "measurement), where V of eq. (5) is a Lyapunov function. Axes: per joint, its "
-                 "part of V, V_i = e'^2/2 + P(e) with P(e) = int_0^e phi_i(xi, 0) d xi, in energy "
-                 "coordinates: horizontally x = sign(e) sqrt(2 P(e)), the error written as the "
-                 "speed whose kinetic energy equals its potential, vertically the error rate e', "
-                 "both in deg/s on equal scales; the top axis reads the error e itself in degrees. "
-                 "There V_i = (x^2 + e'^2)/2, so its level sets are the grey circles (equally "
-                 "spaced radii up to the start's), and the path crosses them inwards. In the plane "
-                 "(e, e') they would reach rates far beyond the run's and read as vertical lines.")
 LYAPUNOV_CAPTION = ("V of eq. (5) along the SFC's runs. On the ideal closed loop (no friction, "
                     "no clipping; only the 1 ms sample-and-hold differs from eq. (4)) it "
                     "falls by several decades to the floor the sampling leaves, and "
@@ -105,10 +105,9 @@ def _figures(outcome: Any, paths: dict[str, Path]) -> None:
         elif what == "torque":
             assert joint is not None
             fig = plots.plot_torque(res, joint, path)
-        elif what == "phase" and which == "ideal":
-            fig = plots.plot_phase(res, path, lyapunov=lyap, caption=IDEAL_CAPTION)
         elif what == "phase":
-            fig = plots.plot_phase(res, path, caption=PHASE_CAPTION[which])
+            fig = plots.plot_phase(res, path, lyapunov=lyap if which == "ideal" else None,
+                                   caption=PHASE_CAPTION[which])
         elif what == "lyapunov":
             fig = plots.plot_lyapunov([outcome.ideal_sfc, res], lyap, path,
                                       caption=LYAPUNOV_CAPTION)

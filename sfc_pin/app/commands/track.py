@@ -14,7 +14,9 @@ from sfc_pin.app.arguments import (
     add_quiet,
     add_robot,
     add_timing,
+    converted,
     imperfections_from_args,
+    numbers,
     output_set,
     positive,
     wait_for_enter,
@@ -165,10 +167,7 @@ def add_parser(sub: Any) -> None:
 
 def _mass(text: str) -> float:
     """argparse type: a finite mass >= 0 [kg]."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a mass in kg, got {text!r}") from None
+    value = converted(text, float, "a mass in kg")
     if not (math.isfinite(value) and value >= 0):
         raise argparse.ArgumentTypeError(f"expected a finite mass >= 0 [kg], got {text}")
     return value
@@ -176,11 +175,7 @@ def _mass(text: str) -> float:
 
 def _angles(text: str) -> tuple[float, ...]:
     """argparse type: comma-separated finite numbers."""
-    try:
-        values = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected numbers separated by commas, got "
-                                         f"{text!r}") from None
+    values = converted(text, numbers, "numbers separated by commas")
     if not all(math.isfinite(x) for x in values):
         raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
     return values
