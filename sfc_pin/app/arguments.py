@@ -156,20 +156,21 @@ def add_imperfections(parser: argparse.ArgumentParser) -> None:
         group.add_argument(flag, metavar=metavar, help=text)
 
 
-def _parsed(text: str | None, kind: Callable[[str], Any], field: str, what: str,
-            default: Any) -> Any:
-    if text is None:
-        return default
-    try:
-        return kind(text)
-    except ValueError:
-        raise SettingsError(f"--{field.replace('_', '-')}: expected {what}, got {text!r}",
-                            field=field, value=text) from None
-
-
 def numbers(text: str) -> tuple[float, ...]:
     """A comma-separated list of numbers (how many is checked where it is used)."""
     return tuple(float(x) for x in text.split(","))
+
+
+#: How each imperfection option given is read, and what a bad one must be; one left out keeps
+#: Imperfections' default (--payload-frame and --velocity-estimator are names, taken as given).
+_READ: dict[str, tuple[Callable[[str], Any], str]] = {
+    "payload": (float, "a mass in kg"), "payload_com": (numbers, "X,Y,Z in m"),
+    "payload_radius": (float, "a length in m"), "mass_scale": (float, "a number"),
+    "friction_scale": (float, "a number"),
+    "extra_friction": (numbers, "COULOMB[,VISCOUS] in N m and N m s/rad"),
+    "encoder": (int, "a whole number of counts"), "velocity_cutoff": (float, "a frequency in Hz"),
+    "delay": (int, "a whole number of samples"), "jitter": (float, "a time in s"),
+    "drop_rate": (float, "a probability"), "seed": (int, "a whole number")}
 
 
 def imperfections_from_args(args: argparse.Namespace) -> Imperfections:
@@ -177,24 +178,17 @@ def imperfections_from_args(args: argparse.Namespace) -> Imperfections:
     from sfc_pin.simulation.imperfections import Imperfections
     from sfc_pin.simulation.payload_schedule import parse_schedule
 
-    return Imperfections(
-        payload=_parsed(args.payload, float, "payload", "a mass in kg", 0.0),
-        payload_frame=args.payload_frame,
-        payload_com=_parsed(args.payload_com, numbers, "payload_com", "X,Y,Z in m",
-                            (0.0, 0.0, 0.0)),
-        payload_radius=_parsed(args.payload_radius, float, "payload_radius", "a length in m",
-                               0.0),
-        payload_schedule=() if args.payload_schedule is None else
-        parse_schedule(args.payload_schedule),
-        mass_scale=_parsed(args.mass_scale, float, "mass_scale", "a number", 1.0),
-        friction_scale=_parsed(args.friction_scale, float, "friction_scale", "a number", 1.0),
-        extra_friction=_parsed(args.extra_friction, numbers, "extra_friction",
-                               "COULOMB[,VISCOUS] in N m and N m s/rad", (0.0, 0.0)),
-        encoder=_parsed(args.encoder, int, "encoder", "a whole number of counts", None),
-        velocity_cutoff=_parsed(args.velocity_cutoff, float, "velocity_cutoff",
-                                "a frequency in Hz", None),
-        velocity_estimator=args.velocity_estimator,
-        delay=_parsed(args.delay, int, "delay", "a whole number of samples", 0),
-        jitter=_parsed(args.jitter, float, "jitter", "a time in s", 0.0),
-        drop_rate=_parsed(args.drop_rate, float, "drop_rate", "a probability", 0.0),
-        seed=_parsed(args.seed, int, "seed", "a whole number", 0))
+    given: dict[str, Any] = {}
+    for flag, _, _ in IMPERFECTION_OPTIONS:
+        name = flag[2:].replace("-", "_")
+        text = getattr(args, name)
+        kind, what = _READ.get(name, (str, "a name"))
+        if text is not None and name == "payload_schedule":
+            given[name] = parse_schedule(text)
+        elif text is not None:
+            try:
+                given[name] = kind(text)
+            except ValueError:
+                raise SettingsError(f"{flag}: expected {what}, got {text!r}", field=name,
+                                    value=text) from None
+    return Imperfections(**given)
