@@ -160,9 +160,8 @@ def simulation(duration: float, repeat: int) -> dict[str, float]:
 def _floor_loop(robot: Robot, samples: int, calls: Mapping[str, int], *,
                 difference: bool) -> float:
     """Wall time [s] of a bare loop making the run's Pinocchio calls: per sample the
-    controller's ``rnea`` (and its ``difference`` when ``difference``), and the plant's own
-    calls as its counters report them (``aba``, ``computeMinverse``), spread over the
-    samples."""
+    controller's ``rnea`` (and its ``difference`` when ``difference``), then as many of the
+    plant's own calls as its counters report for the run (``aba``, ``computeMinverse``)."""
     m, d = robot.model, robot.model.createData()
     q, v, q_d, _, a = _state(robot, 2)
     plant_calls = [(getattr(pin, name), count) for name, count in calls.items()
