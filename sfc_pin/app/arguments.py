@@ -174,14 +174,15 @@ _READ: dict[str, tuple[Callable[[str], Any], str]] = {
 
 
 def imperfections_from_args(args: argparse.Namespace) -> Imperfections:
-    """The :class:`Imperfections` the options of :func:`add_imperfections` name."""
+    """The :class:`Imperfections` the options of :func:`add_imperfections` name (one the
+    command does not take is left out)."""
     from sfc_pin.simulation.imperfections import Imperfections
     from sfc_pin.simulation.payload_schedule import parse_schedule
 
     given: dict[str, Any] = {}
     for flag, _, _ in IMPERFECTION_OPTIONS:
         name = flag[2:].replace("-", "_")
-        text = getattr(args, name)
+        text = getattr(args, name, None)
         kind, what = _READ.get(name, (str, "a name"))
         if text is not None and name == "payload_schedule":
             given[name] = parse_schedule(text)

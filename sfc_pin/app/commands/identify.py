@@ -93,10 +93,7 @@ def add_parser(sub: Any) -> None:
                         help="output folder (default out/identify)")
     parser.add_argument("--no-plot", action="store_true", help="write no torques.png")
     add_quiet(parser, "no progress and no table")
-    # the imperfections identify does not take, as imperfections_from_args reads them
-    parser.set_defaults(func=run, needs=NEEDS, **{
-        flag[2:].replace("-", "_"): None for flag, _, _ in IMPERFECTION_OPTIONS
-        if flag not in SHARED_OPTIONS and flag != "--seed"})
+    parser.set_defaults(func=run, needs=NEEDS)
 
 
 def _measurement(args: argparse.Namespace) -> Any:
