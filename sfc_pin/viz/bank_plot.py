@@ -32,15 +32,13 @@ def _axis(p: tuple[float, ...]) -> np.ndarray:
     return np.unique(np.concatenate([-far[::-1], inner, far]))
 
 
-def _draw(ax: Any, region: Region, scale_e: float, scale_d: float, lim_e: float,
-          lim_d: float, style: dict[str, Any]) -> None:
+def _draw(ax: Any, region: Region, scale: float, lim_e: float, lim_d: float,
+          style: dict[str, Any]) -> None:
+    """A failure region in display units (``scale`` times), its infinite sides at the limits."""
     from matplotlib.patches import Rectangle
 
-    def clip(v: float, lim: float, s: float) -> float:
-        return max(-lim, min(lim, v * s)) if math.isfinite(v) else (lim if v > 0 else -lim)
-
-    e0, e1 = (clip(v, lim_e, scale_e) for v in region.e)
-    d0, d1 = (clip(v, lim_d, scale_d) for v in region.de)
+    e0, e1 = np.clip(np.multiply(region.e, scale), -lim_e, lim_e)
+    d0, d1 = np.clip(np.multiply(region.de, scale), -lim_d, lim_d)
     if region.kind == "area":
         ax.add_patch(Rectangle((e0, d0), e1 - e0, d1 - d0, fill=False, lw=1.2,
                                hatch=style["hatch"], edgecolor=style["color"]))
@@ -80,18 +78,15 @@ def plot_bank(bank: SectorialFuzzyBank, path: FigurePath = None, *,
         bound = float(part.output[-1]) * s
         mesh = ax.pcolormesh(ge * s, gd * s, phi, shading="auto", cmap="RdBu_r",
                              vmin=-bound, vmax=bound, rasterized=True)
-        ax.set_xscale("symlog", linthresh=part.error[0] * s, linscale=1.0)
-        ax.set_yscale("symlog", linthresh=part.error_rate[0] * s, linscale=1.0)
         lim_e, lim_d = e[-1] * s, d[-1] * s
-        ax.set_xlim(-lim_e, lim_e)
-        ax.set_ylim(-lim_d, lim_d)
-        for x in part.error_nodes:
-            ax.axvline(x * s, color="k", ls="--", lw=0.6, alpha=0.7)
-        for y in part.error_rate_nodes:
-            ax.axhline(y * s, color="k", ls="--", lw=0.6, alpha=0.7)
-        ax.set_xticks(part.error_nodes * s, [f"{v:.3g}" for v in part.error_nodes * s], fontsize=8)
-        ax.set_yticks(part.error_rate_nodes * s,
-                      [f"{v:.3g}" for v in part.error_rate_nodes * s], fontsize=8)
+        for axis, p, nodes, lim, line in (("x", part.error, part.error_nodes, lim_e, ax.axvline),
+                                          ("y", part.error_rate, part.error_rate_nodes, lim_d,
+                                           ax.axhline)):
+            getattr(ax, f"set_{axis}scale")("symlog", linthresh=p[0] * s, linscale=1.0)
+            getattr(ax, f"set_{axis}lim")(-lim, lim)
+            for v in nodes * s:
+                line(v, color="k", ls="--", lw=0.6, alpha=0.7)
+            getattr(ax, f"set_{axis}ticks")(nodes * s, [f"{v:.3g}" for v in nodes * s], fontsize=8)
         ax.minorticks_off()
         ax.plot([], [], color="k", ls="--", lw=0.6, label="breakpoints")
         failing = [(k, p.violations) for k, p in joint.properties.items() if not p.holds]
@@ -100,7 +95,7 @@ def plot_bank(bank: SectorialFuzzyBank, path: FigurePath = None, *,
         for k, (name, regions) in enumerate(failing):
             style = {"hatch": _HATCHES[k % len(_HATCHES)], "color": f"C{(k + 2) % 10}"}
             for region in regions:
-                _draw(ax, region, s, s, lim_e, lim_d, style)
+                _draw(ax, region, s, lim_e, lim_d, style)
             ax.plot([], [], color=style["color"], lw=2.5, label=f"{name} fails")
         ax.set_xlabel(f"error e [{unit}] (ticks at the breakpoints; linear inside p1, "
                       "log beyond)", fontsize=8)

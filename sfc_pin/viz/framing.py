@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from typing import Any
 
@@ -39,8 +40,7 @@ def bounds(robot: Robot, configurations: Sequence[np.ndarray]) -> tuple[np.ndarr
     fixed = np.array([obj.parentJoint == 0 for obj in geoms.geometryObjects])
     lo, hi, front = np.full(3, np.inf), np.full(3, -np.inf), np.zeros(3)
     for k, q in enumerate(configurations):
-        pin.forwardKinematics(robot.model, data[0], q)
-        pin.updateGeometryPlacements(robot.model, data[0], geoms, data[1])
+        pin.updateGeometryPlacements(robot.model, data[0], geoms, data[1], q)
         for i, corners in enumerate(boxes):
             world = corners @ data[1].oMg[i].rotation.T + data[1].oMg[i].translation
             lo, hi = np.minimum(lo, world.min(axis=0)), np.maximum(hi, world.max(axis=0))
@@ -66,8 +66,7 @@ def aim_camera(vis: Any, lo: np.ndarray, hi: np.ndarray, front: np.ndarray) -> N
     right = np.cross(-u, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right)
     up = np.cross(right, -u)
-    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                        for z in (lo[2], hi[2])]) - centre
+    corners = np.array(list(itertools.product(*zip(lo, hi, strict=True)))) - centre
     tan = np.tan(FOV / 2.0)
     distance = max(float(np.max(corners @ u + np.abs(corners @ right) / (_FILL * tan))),
                    float(np.max(corners @ u + np.abs(corners @ up) / (_FILL_HEIGHT * tan))), 0.3)

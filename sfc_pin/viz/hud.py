@@ -40,13 +40,10 @@ def caption_text(robot: str, controller: str | None = None,
 def legend_entries(frame: str | None, ghost: bool) -> list[tuple[str, str, tuple[float, ...]]]:
     """The legend: (kind, text, colour) of each path and of the ghost."""
     tip = f" ({frame})" if frame else ""
-    entries: list[tuple[str, str, tuple[float, ...]]] = []
-    if ghost:
-        entries.append(("line", f"desired tip path{tip}", DESIRED_PATH_RGB))
-    entries.append(("line", f"actual tip path{tip}", ACTUAL_PATH_RGB))
-    if ghost:
-        entries.append(("ghost", "ghost: desired configuration", GHOST_RGBA))
-    return entries
+    entries = [("line", f"desired tip path{tip}", DESIRED_PATH_RGB),
+               ("line", f"actual tip path{tip}", ACTUAL_PATH_RGB),
+               ("ghost", "ghost: desired configuration", GHOST_RGBA)]
+    return entries if ghost else entries[1:2]
 
 
 def hud_image(lines: Sequence[tuple[str, str, tuple[float, ...] | None]], font_size: int,
@@ -63,18 +60,16 @@ def hud_image(lines: Sequence[tuple[str, str, tuple[float, ...] | None]], font_s
     except TypeError:  # Pillow < 10.1: a bitmap font of one size
         font = bold = ImageFont.load_default()
     row, pad, swatch = int(font_size * 1.55), int(font_size * 0.6), int(2.6 * font_size)
+    fonts = [bold if kind in ("title", "clock") else font for kind, _, _ in lines]
     measure = ImageDraw.Draw(Image.new("RGBA", (1, 1)))
-
-    def text_font(kind: str) -> Any:
-        return bold if kind in ("title", "clock") else font
-
-    widths = [int(measure.textlength(text, font=text_font(kind)))
-              + (swatch if kind in ("line", "ghost") else 0) for kind, text, _ in lines]
+    widths = [int(measure.textlength(text, font=face))
+              + (swatch if kind in ("line", "ghost") else 0)
+              for (kind, text, _), face in zip(lines, fonts, strict=True)]
     width = max(width, max(widths, default=0) + 2 * pad)
     width += width % 2
     image = Image.new("RGBA", (width, 2 * pad + row * len(lines)), (255, 255, 255, 215))
     draw = ImageDraw.Draw(image)
-    for k, (kind, text, colour) in enumerate(lines):
+    for k, ((kind, text, colour), face) in enumerate(zip(lines, fonts, strict=True)):
         y, x = pad + k * row, pad
         if kind in ("line", "ghost") and colour is not None:
             rgb = tuple(round(255 * c) for c in colour[:3])
@@ -85,8 +80,7 @@ def hud_image(lines: Sequence[tuple[str, str, tuple[float, ...] | None]], font_s
                 draw.rectangle([x, y + 4, x + 2 * font_size, y + row - 6],
                                fill=(*rgb, 140), outline=(*rgb, 255), width=2)
             x += swatch
-        draw.text((x, y + row // 2), text, font=text_font(kind), fill=(25, 25, 25, 255),
-                  anchor="lm")
+        draw.text((x, y + row // 2), text, font=face, fill=(25, 25, 25, 255), anchor="lm")
     buffer = io.BytesIO()
     image.save(buffer, format="PNG")
     return buffer.getvalue(), image.width, image.height

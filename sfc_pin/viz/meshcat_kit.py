@@ -1,6 +1,6 @@
-"""meshcat as the views use it: its modules and Pinocchio's meshcat visualizer, three small
-classes added to meshcat's, a window recording a replay page's commands, colours and
-materials. meshcat is imported only when :func:`kit` is first called.
+"""meshcat as the views use it: its modules, Pinocchio's meshcat visualizer, three classes
+added to meshcat's (docs/viewer.md#the-scene), a window recording a replay page's commands,
+colours and materials.
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ FRONT, BACK = 0, 1  # three.js's sides of a face
 
 @functools.cache
 def kit() -> Any:
-    """meshcat, Pinocchio's meshcat visualizer module and the three small classes the package
-    adds to meshcat's (defined on first use: meshcat is imported only when a scene is built)."""
+    """meshcat, Pinocchio's meshcat visualizer module and the three classes added to meshcat's,
+    defined on first use: meshcat is imported only when a scene is built."""
     mods = meshcat_modules()  # MissingDependencyError without them
     import meshcat.animation as animation
     import meshcat.geometry as mg
@@ -101,28 +101,20 @@ class Recorder:
 
     def send(self, command: Any) -> None:
         lowered = command.lower()
-        self._number(lowered)
+        self._renamed(lowered, number=True)  # all numbered first: a reference may come first
         self.commands.append(self._renamed(lowered))
 
-    def _number(self, data: Any) -> None:
-        """Give each uuid of ``data`` (a ``uuid`` entry of any of its dicts) its number."""
+    def _renamed(self, data: Any, number: bool = False) -> Any:
+        """``data`` with every uuid, where it is named and where it is referred to, replaced
+        by its number; with ``number``, each uuid it names (a ``uuid`` entry of any of its
+        dicts) given the next number first, unless it has one."""
         if isinstance(data, dict):
             own = data.get("uuid")
-            if isinstance(own, str) and own not in self._ids:
+            if number and isinstance(own, str) and own not in self._ids:
                 self._ids[own] = str(uuidlib.UUID(int=len(self._ids) + 1))
-            for value in data.values():
-                self._number(value)
-        elif isinstance(data, list):
-            for value in data:
-                self._number(value)
-
-    def _renamed(self, data: Any) -> Any:
-        """``data`` with every uuid, where it is named and where it is referred to,
-        replaced by its number."""
-        if isinstance(data, dict):
-            return {key: self._renamed(value) for key, value in data.items()}
+            return {key: self._renamed(value, number) for key, value in data.items()}
         if isinstance(data, list):
-            return [self._renamed(value) for value in data]
+            return [self._renamed(value, number) for value in data]
         if isinstance(data, str):
             return self._ids.get(data, data)
         return data

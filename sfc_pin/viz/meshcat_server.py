@@ -1,7 +1,6 @@
-"""A meshcat server process and the client connected to it, stopped however the program ends
-(``close()``, a ``with`` block, interpreter exit, or on Linux its parent's death); no signal
-handler is installed (docs/viewer.md#the-server). meshcat (the ``viz`` extra) is imported
-only when :func:`meshcat_modules` runs.
+"""A meshcat server process and its client, stopped however the program ends (``close()``, a
+``with`` block, interpreter exit, on Linux its parent's death); no signal handler is installed
+(docs/viewer.md#the-server). meshcat is imported only when :func:`meshcat_modules` runs.
 """
 
 from __future__ import annotations
@@ -36,9 +35,7 @@ def meshcat_modules() -> types.SimpleNamespace:
         from pinocchio.visualize import MeshcatVisualizer
     except ImportError as exc:
         raise MissingDependencyError("meshcat", extra="viz") from exc
-    return types.SimpleNamespace(meshcat=meshcat, animation=meshcat.animation,
-                                 commands=meshcat.commands, geometry=meshcat.geometry,
-                                 umsgpack=umsgpack, Visualizer=MeshcatVisualizer)
+    return types.SimpleNamespace(meshcat=meshcat, umsgpack=umsgpack, Visualizer=MeshcatVisualizer)
 
 
 _SERVERS: weakref.WeakSet[MeshcatServer] = weakref.WeakSet()

@@ -1,11 +1,11 @@
 """The robot's parts as meshcat draws them: each visual geometry as meshcat geometry, the
-meshes and materials of the robot and of its ghost, and each part's world placement (4x4)
-at a configuration. Lengths in [m]. The ghost's look and the mesh colours:
-docs/viewer.md#the-robot-and-its-ghost.
+meshes and materials of the robot and of its ghost, each part's world placement (4x4) at a
+configuration; lengths in [m]. Why they look so: docs/viewer.md#the-robot-and-its-ghost.
 """
 
 from __future__ import annotations
 
+import itertools
 import logging
 import warnings
 from collections.abc import Sequence
@@ -160,8 +160,7 @@ def local_box(obj: pin.GeometryObject) -> np.ndarray:
         lo, hi = np.asarray(geom.aabb_local.min_), np.asarray(geom.aabb_local.max_)
     except (AttributeError, RuntimeError):
         lo, hi = np.full(3, -0.05), np.full(3, 0.05)
-    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                     for z in (lo[2], hi[2])])
+    return np.array(list(itertools.product(*zip(lo, hi, strict=True))))
 
 
 def visual_model(robot: Robot) -> pin.GeometryModel:
@@ -209,9 +208,7 @@ def ghost_meshes(part: Part, margin: float) -> list[tuple[Any, ...]]:
 def placements(robot: Robot, parts: Sequence[Part], q: np.ndarray,
                data: tuple[Any, Any]) -> list[np.ndarray]:
     """Each part's world placement at ``q`` (4x4, no mesh scale)."""
-    model, geoms = robot.model, visual_model(robot)
-    pin.forwardKinematics(model, data[0], q)
-    pin.updateGeometryPlacements(model, data[0], geoms, data[1])
+    pin.updateGeometryPlacements(robot.model, data[0], visual_model(robot), data[1], q)
     return [np.array(data[1].oMg[part.index].homogeneous) for part in parts]
 
 

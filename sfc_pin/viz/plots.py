@@ -1,9 +1,7 @@
-"""Figures of closed-loop runs (matplotlib, imported only here; extra ``viz``).
-
-Angles in [deg], prismatic positions in [m], torques in [N m] (forces in [N]) with their
-limits; legends sit outside the axes. Every function returns its figure: given a ``path`` it
-writes the PNG there and closes the figure; without one the figure stays open (close it
-with ``pyplot().close(fig)``).
+"""Figures of closed-loop runs (matplotlib, imported only here; extra ``viz``): angles in
+[deg], prismatic positions in [m], torques in [N m] (forces in [N]) with their limits, legends
+outside the axes. Each function returns its figure: given a ``path`` it writes the PNG there
+and closes it; without one the figure stays open (close it with ``pyplot().close(fig)``).
 """
 
 from __future__ import annotations
@@ -60,13 +58,17 @@ def _scale(result: SimulationResult) -> tuple[np.ndarray, list[str]]:
     return np.where(rot, 180.0 / np.pi, 1.0), ["deg" if r else "m" for r in rot]
 
 
-def _unit_label(units: Sequence[str]) -> str:
-    shown = sorted(set(units))
-    return shown[0] if len(shown) == 1 else " or ".join(shown)
-
-
-def _effort_unit(result: SimulationResult, joint: int) -> str:
-    return "N m" if result.units[joint] == "rad" else "N"
+def _torque_panel(ax: Any, result: SimulationResult, joint: int, limit_lw: float,
+                  **label: Any) -> None:
+    """A joint's applied torque [N m] (force [N]) against time, its limit dashed both ways;
+    ``label``: the y label's text properties."""
+    ax.plot(result.t, result.tau[:, joint], lw=0.8, color="C0", label="applied")
+    limit = result.torque_limit[joint]
+    if np.isfinite(limit):
+        for s in (1, -1):
+            ax.axhline(s * limit, color="r", ls="--", lw=limit_lw, label="limit" if s > 0 else None)
+    unit = "N m" if result.units[joint] == "rad" else "N"
+    ax.set_ylabel(f"torque [{unit}]", **label)
 
 
 def save_figure(fig: Any, path: FigurePath, caption: str = "") -> Any:
@@ -78,7 +80,6 @@ def save_figure(fig: Any, path: FigurePath, caption: str = "") -> Any:
                       ha="left", color="0.25")
     if path is None:
         return fig
-
     try:
         outputs.write_with(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     finally:  # closed even when the write fails
@@ -96,7 +97,7 @@ def plot_errors(result: SimulationResult, path: FigurePath = None, title: str = 
     start = 0.5 * (result.t[0] + result.t[-1]) if transient is None else float(transient)
     window = result.t >= start
     fig, (ax, late) = plt.subplots(2, 1, figsize=(8, 5.6), layout="constrained")
-    unit = _unit_label(units)
+    unit = " or ".join(sorted(set(units)))
     for i, name in enumerate(result.joint_names):
         ax.plot(result.t, result.error[:, i] * scale[i], lw=1.0, label=name)
         late.plot(result.t[window], result.error[window, i] * scale[i], lw=1.0, label=name)
@@ -118,14 +119,11 @@ def plot_torque(result: SimulationResult, joint: int, path: FigurePath = None,
     """One joint's applied torque against time with its limit (Figs. 5, 6, 8, 9)."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 3.2), layout="constrained")
-    ax.plot(result.t, result.tau[:, joint], lw=0.8, label="applied")
+    _torque_panel(ax, result, joint, 1.0)
     limit = result.torque_limit[joint]
     if np.isfinite(limit):
-        for s in (-1, 1):
-            ax.axhline(s * limit, color="r", ls="--", lw=1.0, label="limit" if s > 0 else None)
         ax.set_ylim(-1.12 * limit, 1.12 * limit)
     ax.set_xlabel("time [s]")
-    ax.set_ylabel(f"torque [{_effort_unit(result, joint)}]")
     ax.set_title(title or f"{result.controller}: torque of {result.joint_names[joint]}")
     ax.grid(alpha=0.3)
     ax.legend(**OUTSIDE)
@@ -161,12 +159,15 @@ class EnergyCoordinate:
         keep = np.concatenate([[True], np.diff(x) > 0])  # strictly increasing for interp
         self.e, self.x = e[keep], x[keep]
 
-    def of(self, e: np.ndarray) -> np.ndarray:
-        """x(e) exactly, from V's potential (e in [rad] or [m])."""
+    def _potential(self, e: np.ndarray) -> np.ndarray:
+        """P(e), the joint's potential in V (e in [rad] or [m])."""
         grid = np.zeros((*np.shape(e), self.lyapunov.bank.n))
         grid[..., self.joint] = e
-        potential = self.lyapunov.joint_potential(grid)[..., self.joint]
-        return np.sign(e) * np.sqrt(2.0 * np.maximum(potential, 0.0))
+        return self.lyapunov.joint_potential(grid)[..., self.joint]
+
+    def of(self, e: np.ndarray) -> np.ndarray:
+        """x(e) exactly, from V's potential (e in [rad] or [m])."""
+        return np.sign(e) * np.sqrt(2.0 * np.maximum(self._potential(e), 0.0))
 
     def error(self, x: np.ndarray) -> np.ndarray:
         """e(x), the inverse, by interpolation in the table."""
@@ -177,15 +178,12 @@ def _energy_panel(ax: Any, result: SimulationResult, i: int, lyapunov: LyapunovF
                   scale: float, unit: str) -> None:
     """One joint's path in the plane (x(e), e') with the level sets of its part of V."""
     e, de = result.error[:, i], result.error_rate[:, i]
-    n = len(result.joint_names)
     path_x = EnergyCoordinate(lyapunov, i, 0.0).of(e)
     radius = float(np.sqrt(path_x**2 + de**2).max()) + 1e-12
     reach = 1.15 * radius
     coord = EnergyCoordinate(lyapunov, i, reach)
     gx, gy = np.meshgrid(np.linspace(-reach, reach, 301), np.linspace(-reach, reach, 301))
-    grid_e = np.zeros((*gx.shape, n))
-    grid_e[..., i] = coord.error(gx)
-    v = 0.5 * gy**2 + lyapunov.joint_potential(grid_e)[..., i]  # V_i itself, not x^2/2
+    v = 0.5 * gy**2 + coord._potential(coord.error(gx))  # V_i itself, not x^2/2
     radii = radius * np.arange(1, LEVEL_SETS + 1) / LEVEL_SETS
     ax.contour(gx * scale, gy * scale, v, levels=0.5 * radii**2, colors="0.6", linewidths=0.8)
     ax.plot([], [], color="0.6", lw=0.8, label="level sets of V_i (circles)")
@@ -264,9 +262,8 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = Non
     names = first.joint_names
     labels = list(runs)
     settled = 0.5 * float(first.t[-1] + first.dt) if settled_from is None else float(settled_from)
-    windows = [(float(transient), False, "C0", 0.17)]
     if abs(settled - float(transient)) > 0.5 * first.dt:
-        windows.append((settled, True, "C1", -0.17))
+        windows = [(float(transient), False, "C0", 0.17), (settled, True, "C1", -0.17)]
     else:
         windows = [(float(transient), True, "C0", 0.0)]
     metrics = {start: [runs[k].metrics(start) for k in labels] for start, *_ in windows}
@@ -274,8 +271,7 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = Non
     n = len(names)
     fig, axes = plt.subplots(1, n, figsize=(5.4 * n + 2.6, 0.75 * len(labels) + 2.4),
                              layout="constrained", squeeze=False)
-    for i, joint in enumerate(names):
-        ax = axes[0][i]
+    for i, (ax, joint) in enumerate(zip(axes[0], names, strict=True)):
         top = 0.0
         for start, is_settled, color, offset in windows:
             window = f"t >= {start:g} s" + (" (settled: second half)" if is_settled else "")
@@ -287,8 +283,7 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = Non
             ax.plot(peak, y, "D", mfc="none", mec=color, ms=6, ls="none", label=f"max, {window}")
             for yi, r, p in zip(y, rms, peak, strict=True):
                 ax.annotate(f"{r:.2g} / {p:.2g}", (p, yi), xytext=(6, 0),
-                            textcoords="offset points", va="center", fontsize=7,
-                            color=color)
+                            textcoords="offset points", va="center", fontsize=7, color=color)
             top = max(top, float(np.nanmax(peak)) if peak.size else 0.0)
         ax.set_xlim(0.0, 1.3 * top if top > 0 else 1.0)
         ax.set_ylim(-0.6, len(labels) - 0.4)
@@ -327,12 +322,12 @@ def describe_imperfections(record: Mapping[str, Any] | None) -> str:
     default = Imperfections().to_dict()
     parts = []
     for key, value in record.items():
-        if key == "payload_frame" or value == default.get(key) or value is None:
+        # not news: the payload's frame (said with its mass), the encoder's default filter
+        # and its default estimator
+        if (key == "payload_frame" or value == default.get(key) or value is None
+                or (key == "velocity_cutoff_hz" and record.get("encoder_cpr") is not None)
+                or (key == "velocity_estimator" and value == DEFAULT_VELOCITY_ESTIMATOR)):
             continue
-        if key == "velocity_cutoff_hz" and record.get("encoder_cpr") is not None:
-            continue  # the encoder's default filter, not news
-        if key == "velocity_estimator" and value == DEFAULT_VELOCITY_ESTIMATOR:
-            continue  # the encoder's default estimator
         word, unit = _IMPERFECTION_TEXT.get(key, (key, ""))
         text = f"{word} {value:g}" if isinstance(value, (int, float)) else f"{word} {value}"
         if key == "payload_kg" and record.get("payload_frame"):
@@ -377,12 +372,7 @@ def plot_tracking(result: SimulationResult, path: FigurePath = None,
                           xycoords="axes fraction", ha="right", va="top", fontsize=7,
                           bbox={"fc": "white", "ec": "none", "alpha": 0.8})
         ax_e.set_ylabel(f"error [{units[i]}]", fontsize=8)
-        ax_t.plot(result.t, result.tau[:, i], lw=0.8, color="C0", label="applied")
-        limit = result.torque_limit[i]
-        if np.isfinite(limit):
-            ax_t.axhline(limit, color="r", ls="--", lw=0.8, label="limit")
-            ax_t.axhline(-limit, color="r", ls="--", lw=0.8)
-        ax_t.set_ylabel(f"torque [{_effort_unit(result, i)}]", fontsize=8)
+        _torque_panel(ax_t, result, i, 0.8, fontsize=8)
         for ax in (ax_q, ax_e, ax_t):
             ax.grid(alpha=0.3)
             if row == 0:

@@ -1,24 +1,22 @@
 """Show a robot's motion in meshcat: live in a browser (:func:`show_motion`) or as a
-self-contained HTML replay page (:func:`replay_html`). Both draw the scene of
-:mod:`sfc_pin.viz.scene`; the scene's and the server's constants are importable from here.
-meshcat (the ``viz`` extra) is imported only when a function runs. What the views draw and
-why: docs/viewer.md.
+self-contained HTML replay page (:func:`replay_html`), both drawing :mod:`sfc_pin.viz.scene`,
+whose constants and the server's are importable from here. meshcat (the ``viz`` extra) is
+imported only when a function runs. What the views draw and why: docs/viewer.md.
 """
 
 from __future__ import annotations
 
 import base64
-import contextlib
 import functools
 import html
 import os
-import secrets
 import time
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
+from sfc_pin import outputs
 from sfc_pin.errors import SettingsError, ViewerError
 from sfc_pin.model.robot import Robot
 from sfc_pin.viz.framing import BACKGROUND_RGB
@@ -120,17 +118,14 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
     frames, tick = 1, 0
     while True:
         elapsed = time.perf_counter() - start
-        now = ta[0] + elapsed * speed
-        last = now >= ta[-1]
-        i = ta.size - 1 if last else int(np.searchsorted(ta, now, side="right") - 1)
-        scene.display(max(i, 0))
+        # the last sample at or before the playback time (the last once it is reached)
+        i = int(np.searchsorted(ta, ta[0] + elapsed * speed, side="right")) - 1
+        scene.display(i)
         frames += 1
-        if last:
+        if i == ta.size - 1:
             return frames
         tick = max(tick + 1, int(elapsed / period) + 1)
-        delay = start + tick * period - time.perf_counter()
-        if delay > 0.0:
-            time.sleep(delay)
+        time.sleep(max(start + tick * period - time.perf_counter(), 0.0))
 
 
 def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
@@ -270,17 +265,7 @@ def write_replay_html(path: str | os.PathLike[str], robot: Robot, t: npt.ArrayLi
                       payload_body: PayloadBody | None = None) -> Path:
     """Write :func:`replay_html` to ``path`` atomically (a failure leaves no file); returns
     the path written."""
-    target = Path(path)
-    page = replay_html(robot, t, q, q_ghost, fps=fps, frame=frame, controller=controller,
-                       payload=payload, payload_body=payload_body)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    try:
-        with open(tmp, "x", encoding="utf-8") as f:
-            f.write(page)
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    return target
+    outputs.write_text(path, replay_html(robot, t, q, q_ghost, fps=fps, frame=frame,
+                                         controller=controller, payload=payload,
+                                         payload_body=payload_body))
+    return Path(path)
