@@ -37,29 +37,17 @@ _log = logging.getLogger(__name__)
 
 @dataclass
 class Part:
-    """One visual geometry of the robot, as meshcat geometry.
+    """One visual geometry of the robot, as meshcat geometry."""
 
-    Attributes:
-        index: Its index in the robot's visual model.
-        name: Its name there.
-        moving: Whether a moving joint carries it (only those have a ghost).
-        pieces: (meshcat geometry, RGBA) of each of its colours.
-        flat: Whether it is drawn with flat shading (a triangle mesh sent without normals).
-        scale: The geometry object's ``meshScale``, applied on its node.
-        intrinsic: The shape's own placement in its node (three.js cylinders stand on y).
-        centre: Centre of its bounding box in its node's unscaled frame [m].
-        extent: Size of that box [m].
-    """
-
-    index: int
-    name: str
-    moving: bool
-    pieces: list[tuple[Any, tuple[float, ...]]]
-    flat: bool
-    scale: np.ndarray
-    intrinsic: np.ndarray
-    centre: np.ndarray
-    extent: np.ndarray
+    index: int  # in the robot's visual model
+    name: str  # there
+    moving: bool  # whether a moving joint carries it (only those have a ghost)
+    pieces: list[tuple[Any, tuple[float, ...]]]  # (meshcat geometry, RGBA) of each colour
+    flat: bool  # drawn with flat shading (a triangle mesh sent without normals)
+    scale: np.ndarray  # the geometry object's ``meshScale``, applied on its node
+    intrinsic: np.ndarray  # the shape's own placement in its node (three.js cylinders stand on y)
+    centre: np.ndarray  # of its bounding box in its node's unscaled frame [m]
+    extent: np.ndarray  # size of that box [m]
 
 
 def _file_triangles(obj: pin.GeometryObject,

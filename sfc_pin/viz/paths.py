@@ -1,6 +1,5 @@
-"""The tip's paths: a frame's world positions [m] along a motion, the samples a polyline
-keeps to stay within a tolerance [m] of them (Ramer-Douglas-Peucker), and the tubes that draw
-the desired and the actual path (docs/viewer.md#the-tips-paths).
+"""The tip's paths: a frame's world positions [m] along a motion, the samples a polyline keeps
+to stay within a tolerance [m] of them, the tubes that draw them (docs/viewer.md#the-tips-paths).
 """
 
 from __future__ import annotations
@@ -32,17 +31,14 @@ _TUBE_SIDES = 6
 def tip_positions(robot: Robot, q: np.ndarray, frame: str | None = None) -> np.ndarray:
     """World positions [m] of ``frame`` (default the robot's tip frame) at each row of ``q``,
     by Pinocchio's forward kinematics; shape (T, 3)."""
-    from sfc_pin.model.mismatch import tip_frame
-
     model = robot.model
-    fid = robot.frame_id(tip_frame(robot) if frame is None else frame)
+    fid = robot.frame_id(robot.tip_frame if frame is None else frame)
     data = model.createData()
-    qa = np.asarray(q, dtype=float)
-    out = np.empty((qa.shape[0], 3))
-    for k in range(qa.shape[0]):
-        pin.forwardKinematics(model, data, qa[k])
-        out[k] = pin.updateFramePlacement(model, data, fid).translation
-    return out
+    out = []
+    for qk in np.asarray(q, dtype=float):
+        pin.forwardKinematics(model, data, qk)
+        out.append(np.array(pin.updateFramePlacement(model, data, fid).translation))
+    return np.array(out).reshape(-1, 3)
 
 
 def path_indices(points: np.ndarray, tolerance: float,
@@ -84,9 +80,9 @@ def _tube(points: np.ndarray, radius: float,
     tangents = np.gradient(points, axis=0) if n > 1 else np.array([[1.0, 0.0, 0.0]])
     normals, binormals = np.empty((n, 3)), np.empty((n, 3))
     previous_t, previous_n = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
-    for k in range(n):
-        norm = np.linalg.norm(tangents[k])
-        t = previous_t if norm < 1e-12 else tangents[k] / norm
+    for k, tangent in enumerate(tangents):
+        norm = np.linalg.norm(tangent)
+        t = previous_t if norm < 1e-12 else tangent / norm
         nk = previous_n - (previous_n @ t) * t
         if np.linalg.norm(nk) < 1e-6:
             axis = np.eye(3)[int(np.argmin(np.abs(t)))]

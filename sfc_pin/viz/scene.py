@@ -1,8 +1,7 @@
 """What a meshcat view of a motion holds, and the two views that draw it: the live view
-(:class:`LiveScene`, driving a server's visualizer) and the replay page
-(:func:`replay_commands`, the same calls recorded). Times in [s], lengths in [m],
-configurations in the model's units. The scene and why meshes are sent by hand:
-docs/viewer.md#the-scene.
+(:class:`LiveScene`, driving a server's visualizer) and the replay page (:func:`replay_commands`,
+the same calls recorded). Times in [s], lengths in [m], configurations in the model's units;
+why meshes are sent by hand: docs/viewer.md#the-scene.
 """
 
 from __future__ import annotations
@@ -57,18 +56,15 @@ class _Motion:
 def _draw_statics(vis: Any, robot: Robot, t: np.ndarray, q: np.ndarray,
                   q_ghost: np.ndarray | None, frame: str | None) -> _Motion:
     """Draw the camera, the floor and the paths of a motion in ``vis``; its parts."""
-    from sfc_pin.model.mismatch import tip_frame
-
-    frame = tip_frame(robot) if frame is None else frame
+    frame = robot.tip_frame if frame is None else frame
     parts = visual_parts(robot)
     picks = np.unique(np.linspace(0, t.size - 1, min(t.size, _BOX_SAMPLES)).astype(int))
     boxes = [q[i] for i in picks] + ([] if q_ghost is None else [q_ghost[i] for i in picks])
     lo, hi, front = bounds(robot, boxes)
     actual = tip_positions(robot, q, frame)
     desired = None if q_ghost is None else tip_positions(robot, q_ghost, frame)
-    for path in (actual, desired):
-        if path is not None:
-            lo, hi = np.minimum(lo, path.min(axis=0)), np.maximum(hi, path.max(axis=0))
+    points = np.vstack([lo, hi, actual, *([] if desired is None else [desired])])
+    lo, hi = points.min(axis=0), points.max(axis=0)
     size = float(np.linalg.norm(hi - lo))
     aim_camera(vis, lo, hi, front)
     draw_floor(vis, lo, hi)

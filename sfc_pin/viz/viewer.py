@@ -158,9 +158,7 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
         raise SettingsError(f"payload_body.mass must have one mass [kg] per sample, shape "
                             f"{ta.shape}; got {np.shape(payload_body.mass)}", field="payload_body")
     commands = replay_commands(robot, ta, qa, qg, frames, fps, frame=frame, payload=payload_body)
-    from sfc_pin.model.mismatch import tip_frame
-
-    tip = tip_frame(robot) if frame is None else frame
+    tip = robot.tip_frame if frame is None else frame
     caption = caption_text(robot.name, controller, payload)
     legend = "\n".join(
         f'<li><span class="sfc-swatch sfc-{kind}" style="--c: #{hex_colour(colour):06x}"></span>'
