@@ -228,10 +228,7 @@ const sfcCommands = [
 {commands}
 ];
 function sfcBytes(url) {{
-    const text = atob(url.slice(url.indexOf(",") + 1));
-    const bytes = new Uint8Array(text.length);
-    for (let i = 0; i < text.length; i++) bytes[i] = text.charCodeAt(i);
-    return bytes;
+    return Uint8Array.from(atob(url.slice(url.indexOf(",") + 1)), (c) => c.charCodeAt(0));
 }}
 for (const url of sfcCommands) {{
     try {{
