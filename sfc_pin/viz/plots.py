@@ -144,16 +144,13 @@ class EnergyCoordinate:
     def __init__(self, lyapunov: LyapunovFunction, joint: int, reach: float) -> None:
         self.lyapunov, self.joint = lyapunov, joint
         part = lyapunov.bank.partitions[joint]
-        inner = float(part.error[0])
-        outer = float(part.error[-1])
+        inner, outer = float(part.error[0]), float(part.error[-1])
         for _ in range(64):  # beyond p2 P grows linearly, so this ends
             ends = self.of(np.array([-outer, outer]))
             if min(-ends[0], ends[1]) >= reach:
                 break
             outer *= 2.0
-        near = np.geomspace(inner * 1e-4, inner, 400)
-        far = np.linspace(inner, outer, 4000)
-        half = np.unique(np.concatenate([near, far]))
+        half = np.union1d(np.geomspace(inner * 1e-4, inner, 400), np.linspace(inner, outer, 4000))
         e = np.concatenate([-half[::-1], [0.0], half])
         x = self.of(e)
         keep = np.concatenate([[True], np.diff(x) > 0])  # strictly increasing for interp
@@ -322,12 +319,12 @@ def describe_imperfections(record: Mapping[str, Any] | None) -> str:
     default = Imperfections().to_dict()
     parts = []
     for key, value in record.items():
-        # not news: the payload's frame (said with its mass), the encoder's default filter
-        # and its default estimator
-        if (key == "payload_frame" or value == default.get(key) or value is None
-                or (key == "velocity_cutoff_hz" and record.get("encoder_cpr") is not None)
-                or (key == "velocity_estimator" and value == DEFAULT_VELOCITY_ESTIMATOR)):
+        if key == "payload_frame" or value == default.get(key) or value is None:
             continue
+        if key == "velocity_cutoff_hz" and record.get("encoder_cpr") is not None:
+            continue  # the encoder's default filter, not news
+        if key == "velocity_estimator" and value == DEFAULT_VELOCITY_ESTIMATOR:
+            continue  # the encoder's default estimator
         word, unit = _IMPERFECTION_TEXT.get(key, (key, ""))
         text = f"{word} {value:g}" if isinstance(value, (int, float)) else f"{word} {value}"
         if key == "payload_kg" and record.get("payload_frame"):

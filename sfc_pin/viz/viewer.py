@@ -65,9 +65,8 @@ def _motion(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
             raise SettingsError(f"{name} holds non-finite values", field=name)
         return arr
 
-    qa = configurations("q", q)
-    qg = None if q_ghost is None else configurations("q_ghost", q_ghost)
-    return ta, qa, qg
+    return ta, configurations("q", q), (None if q_ghost is None
+                                        else configurations("q_ghost", q_ghost))
 
 
 def _frame_samples(t: np.ndarray, fps: float) -> np.ndarray:
