@@ -1,7 +1,6 @@
 """The picture of a fuzzy bank (``check --plot``): per joint a heat map of phi(e, e') on
-symmetric-log axes, the breakpoints dashed and, hatched, where a property of paper Sec. 3 or
-a condition of the Sec. 4 proof fails (:func:`sfc_pin.fuzzy.sectorial.check_bank`).
-Why these axes: docs/viewer.md#figures.
+symmetric-log axes (why: docs/viewer.md#figures), the breakpoints dashed and, hatched, where
+a property of paper Sec. 3 or a condition of the Sec. 4 proof fails (:func:`check_bank`).
 """
 
 from __future__ import annotations
@@ -50,18 +49,10 @@ def _draw(ax: Any, region: Region, scale: float, lim_e: float, lim_d: float,
 
 def plot_bank(bank: SectorialFuzzyBank, path: FigurePath = None, *,
               degrees: bool = True, prismatic: Collection[str] = ()) -> Any:
-    """Draw the heat maps of every joint's phi with breakpoints and failure regions.
-
-    Args:
-        bank: The fuzzy bank.
-        path: PNG file to write (the figure is then closed); None to keep it open.
-        degrees: Show angles in [deg], [deg/s], [deg/s^2] (otherwise [rad], ...); joints
-            named in ``prismatic`` are always in [m], [m/s], [m/s^2].
-        prismatic: Names of prismatic joints.
-
-    Returns:
-        The matplotlib figure (closed once written to ``path``).
-    """
+    """The heat maps of every joint's phi of ``bank`` with breakpoints and failure regions: the
+    matplotlib figure, written to the PNG file ``path`` and closed (None: kept open).
+    ``degrees`` shows angles in [deg], [deg/s], [deg/s^2] (otherwise [rad], ...); the joints
+    named in ``prismatic`` are always in [m], [m/s], [m/s^2]."""
     plt = pyplot()
     report = check_bank(bank)
     n = bank.n

@@ -72,9 +72,8 @@ def _torque_panel(ax: Any, result: SimulationResult, joint: int, limit_lw: float
 
 
 def save_figure(fig: Any, path: FigurePath, caption: str = "") -> Any:
-    """Put ``caption`` wrapped under ``fig``; with a ``path`` write it there as a PNG
-    (atomically, usual permissions) and close it, written or not. Returns the figure (open
-    without a path)."""
+    """``fig`` with ``caption`` wrapped under it; with a ``path`` written there as a PNG
+    (atomically, usual permissions) and closed, written or not."""
     if caption:
         fig.supxlabel("\n".join(textwrap.wrap(caption, 120)), fontsize=8, x=0.01,
                       ha="left", color="0.25")
@@ -138,8 +137,7 @@ class EnergyCoordinate:
     """One joint's error as ``x(e) = sign(e) sqrt(2 P(e))`` [rad/s] or [m/s],
     ``P(e) = int_0^e phi(xi, 0) d xi``, in whose plane (x, e') the joint's part of V of
     eq. (5) has circles for level sets (docs/viewer.md#figures). A table of x over e,
-    reaching ``|x| >= reach`` on both sides, maps either way by interpolation.
-    """
+    reaching ``|x| >= reach`` on both sides, maps either way by interpolation."""
 
     def __init__(self, lyapunov: LyapunovFunction, joint: int, reach: float) -> None:
         self.lyapunov, self.joint = lyapunov, joint
@@ -205,8 +203,7 @@ def plot_phase(result: SimulationResult, path: FigurePath = None, title: str = "
                lyapunov: LyapunovFunction | None = None, caption: str = "") -> Any:
     """Per joint, the error e against its rate e'; with ``lyapunov`` (a run where V of
     eq. (5) is a Lyapunov function: the SFC on the ideal closed loop) in the plane (x, e') of
-    :class:`EnergyCoordinate`, with V's level sets as circles and e on the top axis.
-    """
+    :class:`EnergyCoordinate`, with V's level sets as circles and e on the top axis."""
     plt = pyplot()
     scale, units = _scale(result)
     n = len(result.joint_names)
@@ -340,13 +337,10 @@ def plot_tracking(result: SimulationResult, path: FigurePath = None,
                   imperfections: Mapping[str, Any] | None = None,
                   window_start: float | None = None) -> Any:
     """Per joint (one row each): desired and actual position, position error, and torque
-    with its limit.
-
-    The title names the robot, the law and the plant, the ``imperfections`` (a JSON record,
-    :func:`describe_imperfections`), ``title_details`` and the metrics' window
-    ``t >= window_start`` [s] (default the second half), which is shaded in the error
-    panels, each with its RMS error over it.
-    """
+    with its limit. The title names the robot, the law and the plant, the ``imperfections``
+    (a JSON record, :func:`describe_imperfections`), ``title_details`` and the metrics' window
+    ``t >= window_start`` [s] (default the second half), shaded in the error panels, each with
+    its RMS error over it."""
     plt = pyplot()
     scale, units = _scale(result)
     idx = list(range(len(result.joint_names))) if joints is None else list(joints)

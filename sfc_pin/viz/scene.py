@@ -78,8 +78,7 @@ def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndar
                     payload: PayloadBody | None = None) -> list[dict[str, Any]]:
     """The meshcat commands of a replay page (lowered), the animation last: one keyframe per
     entry of ``frames`` (sample indices) at the frame grid of ``fps`` [1/s], the last at the
-    last sample's time. The page's objects: docs/viewer.md#the-replay-page.
-    """
+    last sample's time. The page's objects: docs/viewer.md#the-replay-page."""
     mc = kit()
     recorder = Recorder()
     vis = mc.Visualizer(window=recorder)
@@ -113,9 +112,8 @@ def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndar
 
 class LiveScene:
     """The scene of a motion loaded into a live meshcat view (replacing what a previous scene
-    loaded); :meth:`display` places the robots at a sample and shows its time. Its nodes:
-    docs/viewer.md#the-live-view.
-    """
+    loaded); :meth:`display` places the robots at a sample and shows its time (its nodes:
+    docs/viewer.md#the-live-view)."""
 
     def __init__(self, vis: Any, robot: Robot, t: np.ndarray, q: np.ndarray,
                  q_ghost: np.ndarray | None, frame: str | None = None,

@@ -34,13 +34,11 @@ from sfc_pin.viz.paths import (
 from sfc_pin.viz.payload import PAYLOAD_ROOT, PayloadBody
 from sfc_pin.viz.scene import GHOST_ROOT, REPLAY_ROOT, ROBOT_ROOT, LiveScene, replay_commands
 
-__all__ = [
-    "ACTUAL_PATH_RGB", "BACKGROUND_RGB", "DESIRED_PATH_RGB", "GHOST_OUTLINE", "GHOST_RGBA",
-    "GHOST_ROOT", "HUD_ROOT", "LIVE_FPS", "PATHS_ROOT", "PAYLOAD_ROOT", "REPLAY_ROOT",
-    "ROBOT_ROOT", "STOP_TIMEOUT", "MeshcatServer", "PayloadBody", "caption_text", "hex_colour",
-    "path_indices", "replay_html", "show_motion", "start_meshcat", "tip_positions",
-    "write_replay_html",
-]
+__all__ = ["ACTUAL_PATH_RGB", "BACKGROUND_RGB", "DESIRED_PATH_RGB", "GHOST_OUTLINE", "GHOST_RGBA",
+           "GHOST_ROOT", "HUD_ROOT", "LIVE_FPS", "PATHS_ROOT", "PAYLOAD_ROOT", "REPLAY_ROOT",
+           "ROBOT_ROOT", "STOP_TIMEOUT", "MeshcatServer", "PayloadBody", "caption_text",
+           "hex_colour", "path_indices", "replay_html", "show_motion", "start_meshcat",
+           "tip_positions", "write_replay_html"]
 
 LIVE_FPS = 30.0
 """Frame rate of :func:`show_motion` [1/s]."""
@@ -73,8 +71,7 @@ def _frame_samples(t: np.ndarray, fps: float) -> np.ndarray:
     """Index of the sample shown at each frame of a replay at ``fps`` [1/s]: the last sample
     at or before the frame's time (a sample a rounding error late counts as on time), and
     the last sample after the last frame when it falls between two."""
-    duration = float(t[-1] - t[0])
-    n = int(np.floor(duration * fps + 1e-9)) + 1
+    n = int(np.floor(float(t[-1] - t[0]) * fps + 1e-9)) + 1
     times = t[0] + np.arange(n) / fps
     late = 1e-9 * max(1.0, abs(float(t[0])), abs(float(t[-1])))
     idx = np.clip(np.searchsorted(t, times + late, side="right") - 1, 0, t.size - 1)
