@@ -117,7 +117,7 @@ def _spawn_server() -> tuple[subprocess.Popen[bytes], str]:
         raise
 
 
-class MeshcatServer:
+class MeshcatServer(contextlib.AbstractContextManager["MeshcatServer"]):
     """A running meshcat server and its client ``vis`` (a ``meshcat.Visualizer`` rooted at
     ``/meshcat``); a context manager."""
 
@@ -157,9 +157,6 @@ class MeshcatServer:
         finally:
             with _lock:
                 _SERVERS.discard(self)
-
-    def __enter__(self) -> MeshcatServer:
-        return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
