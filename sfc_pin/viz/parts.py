@@ -180,12 +180,11 @@ def robot_meshes(part: Part) -> list[tuple[Any, ...]]:
 def ghost_meshes(part: Part, margin: float) -> list[tuple[Any, ...]]:
     """The ghost's outline (the part grown by ``margin`` [m], back faces) and skin of a part,
     as (geometry, material, matrix, render order)."""
-    mg = kit().mg
     skin = phong(GHOST_RGBA, part.flat, emissive=hex_colour(np.asarray(GHOST_RGBA[:3]) * 0.35),
                  side=FRONT, depthWrite=False, polygonOffset=True, polygonOffsetFactor=2.0,
                  polygonOffsetUnits=4.0)
-    edge = mg.MeshBasicMaterial(color=hex_colour(GHOST_EDGE_RGBA), side=BACK,
-                                opacity=GHOST_EDGE_RGBA[3], depthWrite=False)
+    edge = kit().mg.MeshBasicMaterial(color=hex_colour(GHOST_EDGE_RGBA), side=BACK,
+                                      opacity=GHOST_EDGE_RGBA[3], depthWrite=False)
     scale = 1.0 + 2.0 * margin / np.maximum(part.extent, margin)  # in the node's frame
     grow = np.diag([*scale, 1.0])
     grow[:3, 3] = (1.0 - scale) * part.centre

@@ -118,7 +118,6 @@ class LiveScene:
     def __init__(self, vis: Any, robot: Robot, t: np.ndarray, q: np.ndarray,
                  q_ghost: np.ndarray | None, frame: str | None = None,
                  caption: str | None = None) -> None:
-        mc = kit()
         self.vis, self.robot = vis, robot
         self.t, self.q, self.q_ghost = t, q, q_ghost
         for name in (ROBOT_ROOT, GHOST_ROOT, REPLAY_ROOT, PATHS_ROOT, FLOOR_ROOT, PAYLOAD_ROOT,
@@ -130,9 +129,9 @@ class LiveScene:
         self.robot_nodes = [vis[f"{ROBOT_ROOT}/visuals/{p.name}"] for p in self.parts]
         self.ghost_nodes = [vis[f"{GHOST_ROOT}/visuals/{p.name}"] for p in self.ghosts]
         for node, part in zip(self.robot_nodes, self.parts, strict=True):
-            node.set_object(mc.Group(robot_meshes(part)))
+            node.set_object(kit().Group(robot_meshes(part)))
         for node, part in zip(self.ghost_nodes, self.ghosts, strict=True):
-            node.set_object(mc.Group(ghost_meshes(part, motion.margin)))
+            node.set_object(kit().Group(ghost_meshes(part, motion.margin)))
         title = caption if caption is not None else caption_text(robot.name)
         self.hud = LiveHud(vis, title, legend_entries(motion.frame, q_ghost is not None))
         self.display(0)
