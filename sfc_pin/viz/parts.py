@@ -1,11 +1,11 @@
 """The robot's parts as meshcat draws them: each visual geometry as meshcat geometry, the
-meshes and materials of the robot and of its ghost, and each part's world placement (4x4)
-at a configuration. Lengths in [m]. The ghost's look and the mesh colours:
-docs/viewer.md#the-robot-and-its-ghost.
+meshes and materials of the robot and of its ghost, each part's world placement (4x4) at a
+configuration; lengths in [m]. Why they look so: docs/viewer.md#the-robot-and-its-ghost.
 """
 
 from __future__ import annotations
 
+import itertools
 import logging
 import warnings
 from collections.abc import Sequence
@@ -37,29 +37,17 @@ _log = logging.getLogger(__name__)
 
 @dataclass
 class Part:
-    """One visual geometry of the robot, as meshcat geometry.
+    """One visual geometry of the robot, as meshcat geometry."""
 
-    Attributes:
-        index: Its index in the robot's visual model.
-        name: Its name there.
-        moving: Whether a moving joint carries it (only those have a ghost).
-        pieces: (meshcat geometry, RGBA) of each of its colours.
-        flat: Whether it is drawn with flat shading (a triangle mesh sent without normals).
-        scale: The geometry object's ``meshScale``, applied on its node.
-        intrinsic: The shape's own placement in its node (three.js cylinders stand on y).
-        centre: Centre of its bounding box in its node's unscaled frame [m].
-        extent: Size of that box [m].
-    """
-
-    index: int
-    name: str
-    moving: bool
-    pieces: list[tuple[Any, tuple[float, ...]]]
-    flat: bool
-    scale: np.ndarray
-    intrinsic: np.ndarray
-    centre: np.ndarray
-    extent: np.ndarray
+    index: int  # in the robot's visual model
+    name: str  # there
+    moving: bool  # whether a moving joint carries it (only those have a ghost)
+    pieces: list[tuple[Any, tuple[float, ...]]]  # (meshcat geometry, RGBA) of each colour
+    flat: bool  # drawn with flat shading (a triangle mesh sent without normals)
+    scale: np.ndarray  # the geometry object's ``meshScale``, applied on its node
+    intrinsic: np.ndarray  # the shape's own placement in its node (three.js cylinders stand on y)
+    centre: np.ndarray  # of its bounding box in its node's unscaled frame [m]
+    extent: np.ndarray  # size of that box [m]
 
 
 def _file_triangles(obj: pin.GeometryObject,
@@ -160,8 +148,7 @@ def local_box(obj: pin.GeometryObject) -> np.ndarray:
         lo, hi = np.asarray(geom.aabb_local.min_), np.asarray(geom.aabb_local.max_)
     except (AttributeError, RuntimeError):
         lo, hi = np.full(3, -0.05), np.full(3, 0.05)
-    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                     for z in (lo[2], hi[2])])
+    return np.array(list(itertools.product(*zip(lo, hi, strict=True))))
 
 
 def visual_model(robot: Robot) -> pin.GeometryModel:
@@ -193,12 +180,11 @@ def robot_meshes(part: Part) -> list[tuple[Any, ...]]:
 def ghost_meshes(part: Part, margin: float) -> list[tuple[Any, ...]]:
     """The ghost's outline (the part grown by ``margin`` [m], back faces) and skin of a part,
     as (geometry, material, matrix, render order)."""
-    mg = kit().mg
     skin = phong(GHOST_RGBA, part.flat, emissive=hex_colour(np.asarray(GHOST_RGBA[:3]) * 0.35),
                  side=FRONT, depthWrite=False, polygonOffset=True, polygonOffsetFactor=2.0,
                  polygonOffsetUnits=4.0)
-    edge = mg.MeshBasicMaterial(color=hex_colour(GHOST_EDGE_RGBA), side=BACK,
-                                opacity=GHOST_EDGE_RGBA[3], depthWrite=False)
+    edge = kit().mg.MeshBasicMaterial(color=hex_colour(GHOST_EDGE_RGBA), side=BACK,
+                                      opacity=GHOST_EDGE_RGBA[3], depthWrite=False)
     scale = 1.0 + 2.0 * margin / np.maximum(part.extent, margin)  # in the node's frame
     grow = np.diag([*scale, 1.0])
     grow[:3, 3] = (1.0 - scale) * part.centre
@@ -209,9 +195,7 @@ def ghost_meshes(part: Part, margin: float) -> list[tuple[Any, ...]]:
 def placements(robot: Robot, parts: Sequence[Part], q: np.ndarray,
                data: tuple[Any, Any]) -> list[np.ndarray]:
     """Each part's world placement at ``q`` (4x4, no mesh scale)."""
-    model, geoms = robot.model, visual_model(robot)
-    pin.forwardKinematics(model, data[0], q)
-    pin.updateGeometryPlacements(model, data[0], geoms, data[1])
+    pin.updateGeometryPlacements(robot.model, data[0], visual_model(robot), data[1], q)
     return [np.array(data[1].oMg[part.index].homogeneous) for part in parts]
 
 

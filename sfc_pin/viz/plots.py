@@ -1,9 +1,7 @@
-"""Figures of closed-loop runs (matplotlib, imported only here; extra ``viz``).
-
-Angles in [deg], prismatic positions in [m], torques in [N m] (forces in [N]) with their
-limits; legends sit outside the axes. Every function returns its figure: given a ``path`` it
-writes the PNG there and closes the figure; without one the figure stays open (close it
-with ``pyplot().close(fig)``).
+"""Figures of closed-loop runs (matplotlib, imported only here; extra ``viz``): angles in
+[deg], prismatic positions in [m], torques in [N m] (forces in [N]) with their limits, legends
+outside the axes. Each function returns its figure: given a ``path`` it writes the PNG there
+and closes it; without one the figure stays open (close it with ``pyplot().close(fig)``).
 """
 
 from __future__ import annotations
@@ -60,25 +58,27 @@ def _scale(result: SimulationResult) -> tuple[np.ndarray, list[str]]:
     return np.where(rot, 180.0 / np.pi, 1.0), ["deg" if r else "m" for r in rot]
 
 
-def _unit_label(units: Sequence[str]) -> str:
-    shown = sorted(set(units))
-    return shown[0] if len(shown) == 1 else " or ".join(shown)
-
-
-def _effort_unit(result: SimulationResult, joint: int) -> str:
-    return "N m" if result.units[joint] == "rad" else "N"
+def _torque_panel(ax: Any, result: SimulationResult, joint: int, limit_lw: float,
+                  **label: Any) -> None:
+    """A joint's applied torque [N m] (force [N]) against time, its limit dashed both ways;
+    ``label``: the y label's text properties."""
+    ax.plot(result.t, result.tau[:, joint], lw=0.8, color="C0", label="applied")
+    limit = result.torque_limit[joint]
+    if np.isfinite(limit):
+        for s in (1, -1):
+            ax.axhline(s * limit, color="r", ls="--", lw=limit_lw, label="limit" if s > 0 else None)
+    unit = "N m" if result.units[joint] == "rad" else "N"
+    ax.set_ylabel(f"torque [{unit}]", **label)
 
 
 def save_figure(fig: Any, path: FigurePath, caption: str = "") -> Any:
-    """Put ``caption`` wrapped under ``fig``; with a ``path`` write it there as a PNG
-    (atomically, usual permissions) and close it, written or not. Returns the figure (open
-    without a path)."""
+    """``fig`` with ``caption`` wrapped under it; with a ``path`` written there as a PNG
+    (atomically, usual permissions) and closed, written or not."""
     if caption:
         fig.supxlabel("\n".join(textwrap.wrap(caption, 120)), fontsize=8, x=0.01,
                       ha="left", color="0.25")
     if path is None:
         return fig
-
     try:
         outputs.write_with(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     finally:  # closed even when the write fails
@@ -96,7 +96,7 @@ def plot_errors(result: SimulationResult, path: FigurePath = None, title: str = 
     start = 0.5 * (result.t[0] + result.t[-1]) if transient is None else float(transient)
     window = result.t >= start
     fig, (ax, late) = plt.subplots(2, 1, figsize=(8, 5.6), layout="constrained")
-    unit = _unit_label(units)
+    unit = " or ".join(sorted(set(units)))
     for i, name in enumerate(result.joint_names):
         ax.plot(result.t, result.error[:, i] * scale[i], lw=1.0, label=name)
         late.plot(result.t[window], result.error[window, i] * scale[i], lw=1.0, label=name)
@@ -118,14 +118,11 @@ def plot_torque(result: SimulationResult, joint: int, path: FigurePath = None,
     """One joint's applied torque against time with its limit (Figs. 5, 6, 8, 9)."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 3.2), layout="constrained")
-    ax.plot(result.t, result.tau[:, joint], lw=0.8, label="applied")
+    _torque_panel(ax, result, joint, 1.0)
     limit = result.torque_limit[joint]
     if np.isfinite(limit):
-        for s in (-1, 1):
-            ax.axhline(s * limit, color="r", ls="--", lw=1.0, label="limit" if s > 0 else None)
         ax.set_ylim(-1.12 * limit, 1.12 * limit)
     ax.set_xlabel("time [s]")
-    ax.set_ylabel(f"torque [{_effort_unit(result, joint)}]")
     ax.set_title(title or f"{result.controller}: torque of {result.joint_names[joint]}")
     ax.grid(alpha=0.3)
     ax.legend(**OUTSIDE)
@@ -140,33 +137,32 @@ class EnergyCoordinate:
     """One joint's error as ``x(e) = sign(e) sqrt(2 P(e))`` [rad/s] or [m/s],
     ``P(e) = int_0^e phi(xi, 0) d xi``, in whose plane (x, e') the joint's part of V of
     eq. (5) has circles for level sets (docs/viewer.md#figures). A table of x over e,
-    reaching ``|x| >= reach`` on both sides, maps either way by interpolation.
-    """
+    reaching ``|x| >= reach`` on both sides, maps either way by interpolation."""
 
     def __init__(self, lyapunov: LyapunovFunction, joint: int, reach: float) -> None:
         self.lyapunov, self.joint = lyapunov, joint
         part = lyapunov.bank.partitions[joint]
-        inner = float(part.error[0])
-        outer = float(part.error[-1])
+        inner, outer = float(part.error[0]), float(part.error[-1])
         for _ in range(64):  # beyond p2 P grows linearly, so this ends
             ends = self.of(np.array([-outer, outer]))
             if min(-ends[0], ends[1]) >= reach:
                 break
             outer *= 2.0
-        near = np.geomspace(inner * 1e-4, inner, 400)
-        far = np.linspace(inner, outer, 4000)
-        half = np.unique(np.concatenate([near, far]))
+        half = np.union1d(np.geomspace(inner * 1e-4, inner, 400), np.linspace(inner, outer, 4000))
         e = np.concatenate([-half[::-1], [0.0], half])
         x = self.of(e)
         keep = np.concatenate([[True], np.diff(x) > 0])  # strictly increasing for interp
         self.e, self.x = e[keep], x[keep]
 
-    def of(self, e: np.ndarray) -> np.ndarray:
-        """x(e) exactly, from V's potential (e in [rad] or [m])."""
+    def _potential(self, e: np.ndarray) -> np.ndarray:
+        """P(e), the joint's potential in V (e in [rad] or [m])."""
         grid = np.zeros((*np.shape(e), self.lyapunov.bank.n))
         grid[..., self.joint] = e
-        potential = self.lyapunov.joint_potential(grid)[..., self.joint]
-        return np.sign(e) * np.sqrt(2.0 * np.maximum(potential, 0.0))
+        return self.lyapunov.joint_potential(grid)[..., self.joint]
+
+    def of(self, e: np.ndarray) -> np.ndarray:
+        """x(e) exactly, from V's potential (e in [rad] or [m])."""
+        return np.sign(e) * np.sqrt(2.0 * np.maximum(self._potential(e), 0.0))
 
     def error(self, x: np.ndarray) -> np.ndarray:
         """e(x), the inverse, by interpolation in the table."""
@@ -177,15 +173,12 @@ def _energy_panel(ax: Any, result: SimulationResult, i: int, lyapunov: LyapunovF
                   scale: float, unit: str) -> None:
     """One joint's path in the plane (x(e), e') with the level sets of its part of V."""
     e, de = result.error[:, i], result.error_rate[:, i]
-    n = len(result.joint_names)
     path_x = EnergyCoordinate(lyapunov, i, 0.0).of(e)
     radius = float(np.sqrt(path_x**2 + de**2).max()) + 1e-12
     reach = 1.15 * radius
     coord = EnergyCoordinate(lyapunov, i, reach)
     gx, gy = np.meshgrid(np.linspace(-reach, reach, 301), np.linspace(-reach, reach, 301))
-    grid_e = np.zeros((*gx.shape, n))
-    grid_e[..., i] = coord.error(gx)
-    v = 0.5 * gy**2 + lyapunov.joint_potential(grid_e)[..., i]  # V_i itself, not x^2/2
+    v = 0.5 * gy**2 + coord._potential(coord.error(gx))  # V_i itself, not x^2/2
     radii = radius * np.arange(1, LEVEL_SETS + 1) / LEVEL_SETS
     ax.contour(gx * scale, gy * scale, v, levels=0.5 * radii**2, colors="0.6", linewidths=0.8)
     ax.plot([], [], color="0.6", lw=0.8, label="level sets of V_i (circles)")
@@ -210,8 +203,7 @@ def plot_phase(result: SimulationResult, path: FigurePath = None, title: str = "
                lyapunov: LyapunovFunction | None = None, caption: str = "") -> Any:
     """Per joint, the error e against its rate e'; with ``lyapunov`` (a run where V of
     eq. (5) is a Lyapunov function: the SFC on the ideal closed loop) in the plane (x, e') of
-    :class:`EnergyCoordinate`, with V's level sets as circles and e on the top axis.
-    """
+    :class:`EnergyCoordinate`, with V's level sets as circles and e on the top axis."""
     plt = pyplot()
     scale, units = _scale(result)
     n = len(result.joint_names)
@@ -264,9 +256,8 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = Non
     names = first.joint_names
     labels = list(runs)
     settled = 0.5 * float(first.t[-1] + first.dt) if settled_from is None else float(settled_from)
-    windows = [(float(transient), False, "C0", 0.17)]
     if abs(settled - float(transient)) > 0.5 * first.dt:
-        windows.append((settled, True, "C1", -0.17))
+        windows = [(float(transient), False, "C0", 0.17), (settled, True, "C1", -0.17)]
     else:
         windows = [(float(transient), True, "C0", 0.0)]
     metrics = {start: [runs[k].metrics(start) for k in labels] for start, *_ in windows}
@@ -274,8 +265,7 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = Non
     n = len(names)
     fig, axes = plt.subplots(1, n, figsize=(5.4 * n + 2.6, 0.75 * len(labels) + 2.4),
                              layout="constrained", squeeze=False)
-    for i, joint in enumerate(names):
-        ax = axes[0][i]
+    for i, (ax, joint) in enumerate(zip(axes[0], names, strict=True)):
         top = 0.0
         for start, is_settled, color, offset in windows:
             window = f"t >= {start:g} s" + (" (settled: second half)" if is_settled else "")
@@ -287,8 +277,7 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = Non
             ax.plot(peak, y, "D", mfc="none", mec=color, ms=6, ls="none", label=f"max, {window}")
             for yi, r, p in zip(y, rms, peak, strict=True):
                 ax.annotate(f"{r:.2g} / {p:.2g}", (p, yi), xytext=(6, 0),
-                            textcoords="offset points", va="center", fontsize=7,
-                            color=color)
+                            textcoords="offset points", va="center", fontsize=7, color=color)
             top = max(top, float(np.nanmax(peak)) if peak.size else 0.0)
         ax.set_xlim(0.0, 1.3 * top if top > 0 else 1.0)
         ax.set_ylim(-0.6, len(labels) - 0.4)
@@ -348,13 +337,10 @@ def plot_tracking(result: SimulationResult, path: FigurePath = None,
                   imperfections: Mapping[str, Any] | None = None,
                   window_start: float | None = None) -> Any:
     """Per joint (one row each): desired and actual position, position error, and torque
-    with its limit.
-
-    The title names the robot, the law and the plant, the ``imperfections`` (a JSON record,
-    :func:`describe_imperfections`), ``title_details`` and the metrics' window
-    ``t >= window_start`` [s] (default the second half), which is shaded in the error
-    panels, each with its RMS error over it.
-    """
+    with its limit. The title names the robot, the law and the plant, the ``imperfections``
+    (a JSON record, :func:`describe_imperfections`), ``title_details`` and the metrics' window
+    ``t >= window_start`` [s] (default the second half), shaded in the error panels, each with
+    its RMS error over it."""
     plt = pyplot()
     scale, units = _scale(result)
     idx = list(range(len(result.joint_names))) if joints is None else list(joints)
@@ -377,12 +363,7 @@ def plot_tracking(result: SimulationResult, path: FigurePath = None,
                           xycoords="axes fraction", ha="right", va="top", fontsize=7,
                           bbox={"fc": "white", "ec": "none", "alpha": 0.8})
         ax_e.set_ylabel(f"error [{units[i]}]", fontsize=8)
-        ax_t.plot(result.t, result.tau[:, i], lw=0.8, color="C0", label="applied")
-        limit = result.torque_limit[i]
-        if np.isfinite(limit):
-            ax_t.axhline(limit, color="r", ls="--", lw=0.8, label="limit")
-            ax_t.axhline(-limit, color="r", ls="--", lw=0.8)
-        ax_t.set_ylabel(f"torque [{_effort_unit(result, i)}]", fontsize=8)
+        _torque_panel(ax_t, result, i, 0.8, fontsize=8)
         for ax in (ax_q, ax_e, ax_t):
             ax.grid(alpha=0.3)
             if row == 0:

@@ -1,8 +1,7 @@
 """What a meshcat view of a motion holds, and the two views that draw it: the live view
-(:class:`LiveScene`, driving a server's visualizer) and the replay page
-(:func:`replay_commands`, the same calls recorded). Times in [s], lengths in [m],
-configurations in the model's units. The scene and why meshes are sent by hand:
-docs/viewer.md#the-scene.
+(:class:`LiveScene`, driving a server's visualizer) and the replay page (:func:`replay_commands`,
+the same calls recorded). Times in [s], lengths in [m], configurations in the model's units;
+why meshes are sent by hand: docs/viewer.md#the-scene.
 """
 
 from __future__ import annotations
@@ -57,18 +56,15 @@ class _Motion:
 def _draw_statics(vis: Any, robot: Robot, t: np.ndarray, q: np.ndarray,
                   q_ghost: np.ndarray | None, frame: str | None) -> _Motion:
     """Draw the camera, the floor and the paths of a motion in ``vis``; its parts."""
-    from sfc_pin.model.mismatch import tip_frame
-
-    frame = tip_frame(robot) if frame is None else frame
+    frame = robot.tip_frame if frame is None else frame
     parts = visual_parts(robot)
     picks = np.unique(np.linspace(0, t.size - 1, min(t.size, _BOX_SAMPLES)).astype(int))
     boxes = [q[i] for i in picks] + ([] if q_ghost is None else [q_ghost[i] for i in picks])
     lo, hi, front = bounds(robot, boxes)
     actual = tip_positions(robot, q, frame)
     desired = None if q_ghost is None else tip_positions(robot, q_ghost, frame)
-    for path in (actual, desired):
-        if path is not None:
-            lo, hi = np.minimum(lo, path.min(axis=0)), np.maximum(hi, path.max(axis=0))
+    points = np.vstack([lo, hi, actual, *([] if desired is None else [desired])])
+    lo, hi = points.min(axis=0), points.max(axis=0)
     size = float(np.linalg.norm(hi - lo))
     aim_camera(vis, lo, hi, front)
     draw_floor(vis, lo, hi)
@@ -82,8 +78,7 @@ def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndar
                     payload: PayloadBody | None = None) -> list[dict[str, Any]]:
     """The meshcat commands of a replay page (lowered), the animation last: one keyframe per
     entry of ``frames`` (sample indices) at the frame grid of ``fps`` [1/s], the last at the
-    last sample's time. The page's objects: docs/viewer.md#the-replay-page.
-    """
+    last sample's time. The page's objects: docs/viewer.md#the-replay-page."""
     mc = kit()
     recorder = Recorder()
     vis = mc.Visualizer(window=recorder)
@@ -117,14 +112,12 @@ def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndar
 
 class LiveScene:
     """The scene of a motion loaded into a live meshcat view (replacing what a previous scene
-    loaded); :meth:`display` places the robots at a sample and shows its time. Its nodes:
-    docs/viewer.md#the-live-view.
-    """
+    loaded); :meth:`display` places the robots at a sample and shows its time (its nodes:
+    docs/viewer.md#the-live-view)."""
 
     def __init__(self, vis: Any, robot: Robot, t: np.ndarray, q: np.ndarray,
                  q_ghost: np.ndarray | None, frame: str | None = None,
                  caption: str | None = None) -> None:
-        mc = kit()
         self.vis, self.robot = vis, robot
         self.t, self.q, self.q_ghost = t, q, q_ghost
         for name in (ROBOT_ROOT, GHOST_ROOT, REPLAY_ROOT, PATHS_ROOT, FLOOR_ROOT, PAYLOAD_ROOT,
@@ -136,9 +129,9 @@ class LiveScene:
         self.robot_nodes = [vis[f"{ROBOT_ROOT}/visuals/{p.name}"] for p in self.parts]
         self.ghost_nodes = [vis[f"{GHOST_ROOT}/visuals/{p.name}"] for p in self.ghosts]
         for node, part in zip(self.robot_nodes, self.parts, strict=True):
-            node.set_object(mc.Group(robot_meshes(part)))
+            node.set_object(kit().Group(robot_meshes(part)))
         for node, part in zip(self.ghost_nodes, self.ghosts, strict=True):
-            node.set_object(mc.Group(ghost_meshes(part, motion.margin)))
+            node.set_object(kit().Group(ghost_meshes(part, motion.margin)))
         title = caption if caption is not None else caption_text(robot.name)
         self.hud = LiveHud(vis, title, legend_entries(motion.frame, q_ghost is not None))
         self.display(0)

@@ -1,24 +1,22 @@
 """Show a robot's motion in meshcat: live in a browser (:func:`show_motion`) or as a
-self-contained HTML replay page (:func:`replay_html`). Both draw the scene of
-:mod:`sfc_pin.viz.scene`; the scene's and the server's constants are importable from here.
-meshcat (the ``viz`` extra) is imported only when a function runs. What the views draw and
-why: docs/viewer.md.
+self-contained HTML replay page (:func:`replay_html`), both drawing :mod:`sfc_pin.viz.scene`,
+whose constants and the server's are importable from here. meshcat (the ``viz`` extra) is
+imported only when a function runs. What the views draw and why: docs/viewer.md.
 """
 
 from __future__ import annotations
 
 import base64
-import contextlib
 import functools
 import html
 import os
-import secrets
 import time
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
+from sfc_pin import outputs
 from sfc_pin.errors import SettingsError, ViewerError
 from sfc_pin.model.robot import Robot
 from sfc_pin.viz.framing import BACKGROUND_RGB
@@ -36,13 +34,11 @@ from sfc_pin.viz.paths import (
 from sfc_pin.viz.payload import PAYLOAD_ROOT, PayloadBody
 from sfc_pin.viz.scene import GHOST_ROOT, REPLAY_ROOT, ROBOT_ROOT, LiveScene, replay_commands
 
-__all__ = [
-    "ACTUAL_PATH_RGB", "BACKGROUND_RGB", "DESIRED_PATH_RGB", "GHOST_OUTLINE", "GHOST_RGBA",
-    "GHOST_ROOT", "HUD_ROOT", "LIVE_FPS", "PATHS_ROOT", "PAYLOAD_ROOT", "REPLAY_ROOT",
-    "ROBOT_ROOT", "STOP_TIMEOUT", "MeshcatServer", "PayloadBody", "caption_text", "hex_colour",
-    "path_indices", "replay_html", "show_motion", "start_meshcat", "tip_positions",
-    "write_replay_html",
-]
+__all__ = ["ACTUAL_PATH_RGB", "BACKGROUND_RGB", "DESIRED_PATH_RGB", "GHOST_OUTLINE", "GHOST_RGBA",
+           "GHOST_ROOT", "HUD_ROOT", "LIVE_FPS", "PATHS_ROOT", "PAYLOAD_ROOT", "REPLAY_ROOT",
+           "ROBOT_ROOT", "STOP_TIMEOUT", "MeshcatServer", "PayloadBody", "caption_text",
+           "hex_colour", "path_indices", "replay_html", "show_motion", "start_meshcat",
+           "tip_positions", "write_replay_html"]
 
 LIVE_FPS = 30.0
 """Frame rate of :func:`show_motion` [1/s]."""
@@ -67,17 +63,15 @@ def _motion(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
             raise SettingsError(f"{name} holds non-finite values", field=name)
         return arr
 
-    qa = configurations("q", q)
-    qg = None if q_ghost is None else configurations("q_ghost", q_ghost)
-    return ta, qa, qg
+    return ta, configurations("q", q), (None if q_ghost is None
+                                        else configurations("q_ghost", q_ghost))
 
 
 def _frame_samples(t: np.ndarray, fps: float) -> np.ndarray:
     """Index of the sample shown at each frame of a replay at ``fps`` [1/s]: the last sample
     at or before the frame's time (a sample a rounding error late counts as on time), and
     the last sample after the last frame when it falls between two."""
-    duration = float(t[-1] - t[0])
-    n = int(np.floor(duration * fps + 1e-9)) + 1
+    n = int(np.floor(float(t[-1] - t[0]) * fps + 1e-9)) + 1
     times = t[0] + np.arange(n) / fps
     late = 1e-9 * max(1.0, abs(float(t[0])), abs(float(t[-1])))
     idx = np.clip(np.searchsorted(t, times + late, side="right") - 1, 0, t.size - 1)
@@ -120,17 +114,14 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
     frames, tick = 1, 0
     while True:
         elapsed = time.perf_counter() - start
-        now = ta[0] + elapsed * speed
-        last = now >= ta[-1]
-        i = ta.size - 1 if last else int(np.searchsorted(ta, now, side="right") - 1)
-        scene.display(max(i, 0))
+        # the last sample at or before the playback time (the last once it is reached)
+        i = int(np.searchsorted(ta, ta[0] + elapsed * speed, side="right")) - 1
+        scene.display(i)
         frames += 1
-        if last:
+        if i == ta.size - 1:
             return frames
         tick = max(tick + 1, int(elapsed / period) + 1)
-        delay = start + tick * period - time.perf_counter()
-        if delay > 0.0:
-            time.sleep(delay)
+        time.sleep(max(start + tick * period - time.perf_counter(), 0.0))
 
 
 def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
@@ -163,9 +154,7 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
         raise SettingsError(f"payload_body.mass must have one mass [kg] per sample, shape "
                             f"{ta.shape}; got {np.shape(payload_body.mass)}", field="payload_body")
     commands = replay_commands(robot, ta, qa, qg, frames, fps, frame=frame, payload=payload_body)
-    from sfc_pin.model.mismatch import tip_frame
-
-    tip = tip_frame(robot) if frame is None else frame
+    tip = robot.tip_frame if frame is None else frame
     caption = caption_text(robot.name, controller, payload)
     legend = "\n".join(
         f'<li><span class="sfc-swatch sfc-{kind}" style="--c: #{hex_colour(colour):06x}"></span>'
@@ -235,10 +224,7 @@ const sfcCommands = [
 {commands}
 ];
 function sfcBytes(url) {{
-    const text = atob(url.slice(url.indexOf(",") + 1));
-    const bytes = new Uint8Array(text.length);
-    for (let i = 0; i < text.length; i++) bytes[i] = text.charCodeAt(i);
-    return bytes;
+    return Uint8Array.from(atob(url.slice(url.indexOf(",") + 1)), (c) => c.charCodeAt(0));
 }}
 for (const url of sfcCommands) {{
     try {{
@@ -270,17 +256,7 @@ def write_replay_html(path: str | os.PathLike[str], robot: Robot, t: npt.ArrayLi
                       payload_body: PayloadBody | None = None) -> Path:
     """Write :func:`replay_html` to ``path`` atomically (a failure leaves no file); returns
     the path written."""
-    target = Path(path)
-    page = replay_html(robot, t, q, q_ghost, fps=fps, frame=frame, controller=controller,
-                       payload=payload, payload_body=payload_body)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    try:
-        with open(tmp, "x", encoding="utf-8") as f:
-            f.write(page)
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    return target
+    outputs.write_text(path, replay_html(robot, t, q, q_ghost, fps=fps, frame=frame,
+                                         controller=controller, payload=payload,
+                                         payload_body=payload_body))
+    return Path(path)
