@@ -1,15 +1,13 @@
-"""Frame paths turned into joint trajectories by differential inverse kinematics (Pink).
-
-:class:`CartesianTrajectory` follows interpolated poses of one frame with Pink's IK (QP solver
-``daqp``) and gives an :class:`~sfc_pin.model.trajectory.ArrayTrajectory`; :func:`frame_errors`
-gives a frame's error along any joint path (Pinocchio only). Pink, qpsolvers and daqp are
-optional (``pip install 'sfc_pin[motion]'``). More: docs/models.md#cartesian-paths.
+"""Frame paths turned into joint trajectories by Pink's differential IK (QP solver ``daqp``),
+and a frame's error along any joint path (Pinocchio only). Pink, qpsolvers and daqp are optional
+(``pip install 'sfc_pin[motion]'``). More: docs/models.md#cartesian-paths.
 """
 
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
@@ -27,6 +25,7 @@ from sfc_pin.model.trajectory import (
     _check_times,
     _columns_problem,
     _finite,
+    _outside,
     _read_table,
     default_start,
 )
@@ -186,11 +185,10 @@ class CartesianTrajectory(Trajectory):
 
     Raises:
         MissingDependencyError: pin-pink, qpsolvers or daqp missing (extra ``motion``).
-        SettingsError: More than MAX_IK_STEPS IK steps.
         FrameNotFound: A frame the robot does not have (the message lists its frames).
-        SettingsError: Bad arrays, a first pose out of reach, a residual beyond the
-            tolerance (a pose out of reach, a path too fast for the velocity limits): the
-            message gives the time, the error and the target.
+        SettingsError: Bad arrays, more than MAX_IK_STEPS IK steps, a first pose out of
+            reach, a residual beyond the tolerance (a pose out of reach, a path too fast for
+            the velocity limits): the message gives the time, the error and the target.
     """
 
     def __init__(self, robot: Robot, frame: str, times: npt.ArrayLike,
@@ -227,14 +225,9 @@ class CartesianTrajectory(Trajectory):
                 raise SettingsError(f"orientations: expected shape ({n}, 4) (quaternions "
                                     f"w, x, y, z), got {quats.shape}")
             _finite(quats, "orientations", ["qw", "qx", "qy", "qz"])
-            norms = np.linalg.norm(quats, axis=1)
-            bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_SLACK)
-            if bad.size:
-                k = int(bad[0])
-                raise SettingsError(f"orientations: pose {k}: the quaternion (w, x, y, z) = "
-                                    f"{quats[k].tolist()} has norm {norms[k]:.6g}; expected a "
-                                    f"unit quaternion")
-            quats = quats / norms[:, None]
+            given = quats
+            quats = quats / _norms(quats, lambda k: f"orientations: pose {k}: the quaternion "
+                                   f"(w, x, y, z) = {given[k].tolist()}")[:, None]
         if interpolation not in ("spline", "rest"):
             raise SettingsError(f"interpolation: expected 'spline' or 'rest', got "
                                 f"{interpolation!r}")
@@ -262,11 +255,10 @@ class CartesianTrajectory(Trajectory):
             raise SettingsError(f"q0: expected {robot.nv} joint positions, got shape "
                                 f"{start.shape}")
         _finite(start[None], "q0", list(robot.joint_names))
-        for i, j in enumerate(robot.joints):
-            if j.lower is not None and j.upper is not None and not (
-                    j.lower <= start[i] <= j.upper):
-                raise SettingsError(f"q0: joint {j.name!r} at {start[i]:.6g} {j.unit}, "
-                                    f"outside its limits [{j.lower:.6g}, {j.upper:.6g}]")
+        if (found := _outside(robot, start[None])) is not None:
+            j = robot.joints[found[1]]
+            raise SettingsError(f"q0: joint {j.name!r} at {start[found[1]]:.6g} {j.unit}, "
+                                f"outside its limits [{j.lower:.6g}, {j.upper:.6g}]")
 
         # the IK grid: steps of at most ik_step falling on every given time
         steps = np.maximum(1, np.ceil(np.diff(t) / ik_step - 1e-9))
@@ -296,23 +288,25 @@ class CartesianTrajectory(Trajectory):
         reach = pink.tasks.FrameTask(frame, position_cost=1.0,
                                      orientation_cost=1.0 if oriented else 0.0,
                                      lm_damping=1.0)
-        for _ in range(_START_ITERATIONS):
+
+        def gap() -> tuple[float, float]:
+            """The distance [m] and angle [rad] (0 without orientations) to the first pose."""
             reach.set_target(target(0))
             error = reach.compute_error(configuration)
-            if (np.linalg.norm(error[:3]) < _START_TOLERANCE
-                    and (not oriented or np.linalg.norm(error[3:]) < _START_TOLERANCE)):
+            return (float(np.linalg.norm(error[:3])),
+                    float(np.linalg.norm(error[3:])) if oriented else 0.0)
+
+        for _ in range(_START_ITERATIONS):
+            if max(gap()) < _START_TOLERANCE:
                 break
             velocity = self._solve(pink, configuration, [reach], _START_STEP)
             configuration.integrate_inplace(velocity, _START_STEP)
-        reach.set_target(target(0))
-        error = reach.compute_error(configuration)
-        if (np.linalg.norm(error[:3]) > tolerance
-                or (oriented and np.linalg.norm(error[3:]) > orientation_tolerance)):
+        miss, turn = gap()
+        if miss > tolerance or turn > orientation_tolerance:
             raise SettingsError(
                 f"the first pose (t = {t[0]:.6g} s, position {_xyz(p[0])} m) is out of reach "
-                f"of frame {frame!r}: from q0 the IK gets within {np.linalg.norm(error[:3]):.4g}"
-                " m" + (f" and {np.linalg.norm(error[3:]):.4g} rad" if oriented else "")
-                + " of it only")
+                f"of frame {frame!r}: from q0 the IK gets within {miss:.4g} m"
+                + (f" and {turn:.4g} rad" if oriented else "") + " of it only")
         task = pink.tasks.FrameTask(frame, position_cost=1.0,
                                     orientation_cost=1.0 if oriented else 0.0)
         tasks = [task]
@@ -456,18 +450,24 @@ class CartesianTrajectory(Trajectory):
         p = data[:, [header.index(c) for c in "xyz"]]
         quats = data[:, [header.index(c) for c in quaternion_cols]] if has_q else None
         if quats is not None:
-            norms = np.linalg.norm(quats, axis=1)
-            bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_SLACK)
-            if bad.size:
-                k = int(bad[0])
-                raise SettingsError(f"{where}: line {k + 2}: the quaternion (qw, qx, qy, qz) "
-                                    f"has norm {norms[k]:.6g}; expected a unit quaternion")
+            _norms(quats, lambda k: f"{where}: line {k + 2}: the quaternion (qw, qx, qy, qz)")
         trajectory = cls(robot, frame, t, p, quats, **options)
         trajectory.path = where
         return trajectory
 
     #: The CSV file the poses came from (:meth:`from_csv`), else None.
     path: str | None = None
+
+
+def _norms(quats: np.ndarray, which: Callable[[int], str]) -> np.ndarray:
+    """The norms of quaternions (N, 4); SettingsError for the first more than
+    QUATERNION_SLACK from 1, ``which(k)`` naming quaternion k."""
+    norms = np.linalg.norm(quats, axis=1)
+    bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_SLACK)
+    if bad.size:
+        k = int(bad[0])
+        raise SettingsError(f"{which(k)} has norm {norms[k]:.6g}; expected a unit quaternion")
+    return norms
 
 
 def _xyz(p: np.ndarray) -> str:

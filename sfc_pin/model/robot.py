@@ -1,8 +1,6 @@
 """A fixed-base robot model on Pinocchio: joint information and the rigid-body terms.
-
-Configurations ``q`` have size ``nq`` (a continuous joint takes cos and sin), velocities,
-accelerations and joint positions ([rad] or [m]) size ``nv``; :meth:`Robot.configuration`
-and :meth:`Robot.joint_positions` convert (docs/models.md#robots).
+Configurations ``q`` have size ``nq`` (a continuous joint takes cos and sin), velocities and
+joint positions ([rad] or [m]) size ``nv`` (docs/models.md#robots).
 """
 
 from __future__ import annotations
@@ -40,9 +38,8 @@ class JointInfo:
         velocity_limit: [rad/s] or [m/s]; None when the URDF gives none.
         damping: Viscous friction coefficient [N m s/rad] or [N s/m].
         friction: Coulomb friction [N m] or [N].
-        static_pos: Break-away friction against + motion [N m] or [N] (from the friction
-            sidecar file); None: Coulomb.
-        static_neg: Break-away friction against - motion [N m] or [N]; None: Coulomb.
+        static_pos, static_neg: Break-away friction against + and - motion [N m] or [N]
+            (from the friction sidecar file); None: Coulomb.
     """
 
     name: str
@@ -184,26 +181,19 @@ class Robot:
         if theta.shape[-1] != self.nv:
             raise SettingsError(f"positions: expected {self.nv} joint positions, got shape "
                                 f"{theta.shape}", field="positions", value=theta.shape)
-        if not self._continuous.any():
-            return theta.copy()
+        c, idx = self._continuous, self._idx_q
         q = np.zeros((*theta.shape[:-1], self.nq))
-        for j, info in enumerate(self.joints):
-            if info.kind == "continuous":
-                q[..., info.idx_q] = np.cos(theta[..., j])
-                q[..., info.idx_q + 1] = np.sin(theta[..., j])
-            else:
-                q[..., info.idx_q] = theta[..., j]
+        q[..., idx[~c]] = theta[..., ~c]
+        q[..., idx[c]] = np.cos(theta[..., c])
+        q[..., idx[c] + 1] = np.sin(theta[..., c])
         return q
 
     def joint_positions(self, q: npt.ArrayLike) -> np.ndarray:
         """Joint positions [..., nv] in [rad] or [m] from configuration(s) ``q`` [..., nq]."""
         qa = np.asarray(q, dtype=float)
-        if not self._continuous.any():
-            return qa.copy()
-        out = qa[..., self._idx_q].copy()
-        for j, info in enumerate(self.joints):
-            if info.kind == "continuous":
-                out[..., j] = np.arctan2(qa[..., info.idx_q + 1], qa[..., info.idx_q])
+        c, idx = self._continuous, self._idx_q
+        out = qa[..., idx]
+        out[..., c] = np.arctan2(qa[..., idx[c] + 1], qa[..., idx[c]])
         return out
 
     def difference(self, q: npt.ArrayLike, q_d: npt.ArrayLike) -> np.ndarray:

@@ -1,11 +1,8 @@
-"""Desired joint trajectories: time [s] -> positions, velocities, accelerations.
-
-Vectorised over time; positions in each joint's own unit ([rad] or [m], size nv: a continuous
-joint is one angle; :meth:`sfc_pin.Robot.configuration` makes configurations). Here:
-:class:`StepSineTrajectory` (the paper's eq. (9) structure, :func:`paper_trajectory`,
-:func:`default_trajectory`), :class:`CsvTrajectory`, :class:`ArrayTrajectory` and
-:func:`check_limits`; waypoints in :mod:`sfc_pin.model.waypoints`, frame paths in
-:mod:`sfc_pin.model.cartesian`. More: docs/models.md#trajectories.
+"""Desired joint trajectories: time [s] -> positions, velocities, accelerations, vectorised
+over time. Positions are in each joint's unit ([rad] or [m], size nv: a continuous joint is one
+angle; :meth:`sfc_pin.Robot.configuration` makes configurations). Waypoints:
+:mod:`sfc_pin.model.waypoints`; frame paths: :mod:`sfc_pin.model.cartesian`; more:
+docs/models.md#trajectories.
 """
 
 from __future__ import annotations
@@ -257,17 +254,24 @@ def _read_csv(path: str, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     return t, q
 
 
+def _outside(robot: Robot, q: np.ndarray) -> tuple[int, int] | None:
+    """(row, joint index) of the first position of ``q`` (T, nv) outside its joint's limits,
+    joint by joint; None when all are inside."""
+    for i, j in enumerate(robot.joints):
+        if j.lower is not None and j.upper is not None:
+            out = np.flatnonzero((q[:, i] < j.lower) | (q[:, i] > j.upper))
+            if out.size:
+                return int(out[0]), i
+    return None
+
+
 def _check_limits(path: str, q: np.ndarray, robot: Robot) -> None:
     """Raise SettingsError naming the first joint whose positions leave its limits (CSV)."""
-    for i, j in enumerate(robot.joints):
-        if j.lower is None or j.upper is None:
-            continue
-        out = (q[:, i] < j.lower) | (q[:, i] > j.upper)
-        if out.any():
-            k = int(np.flatnonzero(out)[0])
-            raise SettingsError(f"{path}: joint {j.name!r} at line {k + 2} is at "
-                                f"{q[k, i]:.6g} {j.unit}, outside its limits "
-                                f"[{j.lower:.6g}, {j.upper:.6g}]")
+    if (found := _outside(robot, q)) is not None:
+        k, i = found
+        j = robot.joints[i]
+        raise SettingsError(f"{path}: joint {j.name!r} at line {k + 2} is at {q[k, i]:.6g} "
+                            f"{j.unit}, outside its limits [{j.lower:.6g}, {j.upper:.6g}]")
 
 
 class ArrayTrajectory(Trajectory):
@@ -501,10 +505,6 @@ def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
         if n < 2:
             raise SettingsError(f"samples: expected at least 2, got {samples}")
     joints = robot.joints
-    lower = np.array([-np.inf if j.lower is None else j.lower for j in joints])
-    upper = np.array([np.inf if j.upper is None else j.upper for j in joints])
-    vmax = np.array([np.inf if j.velocity_limit is None else j.velocity_limit
-                     for j in joints])
     amax = np.full(robot.nv, np.inf)
     if acceleration_limit is not None:
         amax = np.broadcast_to(np.asarray(acceleration_limit, dtype=float),
@@ -512,42 +512,40 @@ def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
         if np.any(np.isnan(amax)) or np.any(amax <= 0):
             raise SettingsError(f"acceleration_limit: expected positive values, got "
                                 f"{amax.tolist()}")
-
-    def slack(limit: np.ndarray) -> np.ndarray:
+    limits = {"upper": np.array([np.inf if j.upper is None else j.upper for j in joints]),
+              "lower": np.array([-np.inf if j.lower is None else j.lower for j in joints]),
+              "velocity": np.array([np.inf if j.velocity_limit is None else j.velocity_limit
+                                    for j in joints]),
+              "acceleration": amax}
+    # each check is values > bound, the lower limit's as -q > -lower + slack
+    bounds = {}
+    for kind, limit in limits.items():
         with np.errstate(invalid="ignore"):
-            return np.where(np.isfinite(limit), tolerance * np.maximum(1.0, np.abs(limit)),
-                            0.0)
-
-    # each check is values > bound, the lower limit's as -q > -(lower - slack)
-    bounds = {"upper": upper + slack(upper), "lower": -(lower - slack(lower)),
-              "velocity": vmax + slack(vmax), "acceleration": amax + slack(amax)}
-    limits = {"upper": upper, "lower": lower, "velocity": vmax, "acceleration": amax}
+            slack = np.where(np.isfinite(limit), tolerance * np.maximum(1.0, np.abs(limit)),
+                             0.0)
+        bounds[kind] = (-limit if kind == "lower" else limit) + slack
     times = np.linspace(0.0, float(duration), n)
     for start in range(0, n, _CHECK_CHUNK):
         tc = times[start:start + _CHECK_CHUNK]
         m = trajectory(tc)
+        signed = {"upper": m.q, "lower": m.q, "velocity": m.v, "acceleration": m.a}
         values = {"upper": m.q, "lower": -m.q, "velocity": np.abs(m.v),
                   "acceleration": np.abs(m.a)}
-        found: list[tuple[int, int, int]] = []  # (sample, check, joint)
-        for c, kind in enumerate(bounds):
-            out = values[kind] > bounds[kind]
-            if out.any():
-                k, i = np.argwhere(out)[0]  # earliest sample, then the first joint
-                found.append((int(k), c, int(i)))
+        # (sample, check, joint, kind): the earliest sample, then the check, the first joint
+        found = [(int(k), c, int(i), kind) for c, kind in enumerate(bounds)
+                 for k, i in np.argwhere(values[kind] > bounds[kind])[:1]]
         if not found:
             continue
-        k, c, i = min(found)
-        kind = list(bounds)[c]
+        k, _, i, kind = min(found)
         j = joints[i]
         outside = values[kind][:, i] > bounds[kind][i]
         end = outside.size if outside[k:].all() else k + int(np.argmin(outside[k:]))
         peak = k + int(np.argmax(values[kind][k:end, i]))  # worst of the first excursion
-        signed = {"upper": m.q, "lower": m.q, "velocity": m.v, "acceleration": m.a}[kind]
         noun, unit = {"velocity": ("a velocity of ", f"{j.unit}/s"),
                       "acceleration": ("an acceleration of ", f"{j.unit}/s^2")
                       }.get(kind, ("", j.unit))
         owner = "the" if kind == "acceleration" else "its"
         since = "" if peak == k else f" (first beyond it at t = {tc[k]:.6g} s)"
-        raise SettingsError(f"joint {j.name!r} reaches {noun}{signed[peak, i]:.6g} {unit} at "
+        raise SettingsError(f"joint {j.name!r} reaches {noun}{signed[kind][peak, i]:.6g} {unit} at "
                             f"t = {tc[peak]:.6g} s, beyond {owner} {kind} limit "
                             f"{limits[kind][i]:.6g} {unit}{since}")

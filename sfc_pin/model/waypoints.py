@@ -25,6 +25,7 @@ from sfc_pin.model.trajectory import (
     _check_limits,
     _check_times,
     _columns_problem,
+    _outside,
     _read_table,
 )
 
@@ -137,15 +138,11 @@ class WaypointTrajectory(Trajectory):
             k, i = (int(x) for x in bad[0])
             raise SettingsError(f"waypoint {k}: joint {names[i]!r}: non-finite value "
                                 f"{w[k, i]}")
-        for i, j in enumerate(robot.joints):
-            if j.lower is None or j.upper is None:
-                continue
-            out = np.flatnonzero((w[:, i] < j.lower) | (w[:, i] > j.upper))
-            if out.size:
-                k = int(out[0])
-                raise SettingsError(f"waypoint {k}: joint {j.name!r} at {w[k, i]:.6g} "
-                                    f"{j.unit}, outside its limits [{j.lower:.6g}, "
-                                    f"{j.upper:.6g}] {j.unit}")
+        if (found := _outside(robot, w)) is not None:
+            k, i = found
+            j = robot.joints[i]
+            raise SettingsError(f"waypoint {k}: joint {j.name!r} at {w[k, i]:.6g} {j.unit}, "
+                                f"outside its limits [{j.lower:.6g}, {j.upper:.6g}] {j.unit}")
         urdf_v = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit]
                            for j in robot.joints])
         vmax = _per_joint(max_velocity, urdf_v, "max_velocity",
