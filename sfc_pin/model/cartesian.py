@@ -89,19 +89,6 @@ def _angles(r_target: np.ndarray, r: np.ndarray) -> np.ndarray:
     return np.asarray(np.arctan2(0.5 * np.linalg.norm(skew, axis=1), 0.5 * (trace - 1.0)))
 
 
-def _frame_poses(robot: Robot, fid: int, configurations: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    model = robot.model
-    data = model.createData()
-    n = configurations.shape[0]
-    p, r = np.empty((n, 3)), np.empty((n, 3, 3))
-    for k in range(n):
-        pin.forwardKinematics(model, data, configurations[k])
-        placement = pin.updateFramePlacement(model, data, fid)
-        p[k], r[k] = placement.translation, placement.rotation
-    return p, r
-
-
 def frame_errors(robot: Robot, frame: str, q_path: npt.ArrayLike, positions: npt.ArrayLike,
                  orientations: npt.ArrayLike | None = None
                  ) -> tuple[np.ndarray, np.ndarray | None]:
@@ -128,7 +115,13 @@ def frame_errors(robot: Robot, frame: str, q_path: npt.ArrayLike, positions: npt
     target = np.asarray(positions, dtype=float)
     if target.shape != (n, 3):
         raise SettingsError(f"positions: expected shape ({n}, 3), got {target.shape}")
-    p, r = _frame_poses(robot, fid, robot.configuration(q))
+    model = robot.model
+    data = model.createData()
+    p, r = np.empty((n, 3)), np.empty((n, 3, 3))
+    for k, configuration in enumerate(robot.configuration(q)):
+        pin.forwardKinematics(model, data, configuration)
+        placement = pin.updateFramePlacement(model, data, fid)
+        p[k], r[k] = placement.translation, placement.rotation
     position_error = np.linalg.norm(p - target, axis=1)
     if orientations is None:
         return position_error, None
@@ -204,7 +197,7 @@ class CartesianTrajectory(Trajectory):
 
         pink = _import_pink()
         self.frame = frame  # the robot is not kept: a copy pickles small
-        self._fid = robot.frame_id(frame)
+        robot.frame_id(frame)  # FrameNotFound before any other work
         self.nv = robot.nv
         t = _as_float(times, "times")
         if t.ndim != 1 or t.size < 2:
@@ -329,9 +322,8 @@ class CartesianTrajectory(Trajectory):
         if continuous.any():
             q_path[:, continuous] = np.unwrap(q_path[:, continuous], axis=0)
         self.t_ik, self.q_ik = grid, q_path
-        fp, fr = _frame_poses(robot, self._fid, configs)
-        position_error = np.linalg.norm(fp - target_p, axis=1)
-        orientation_error = _angles(target_r, fr) if target_r is not None else None
+        position_error, orientation_error = frame_errors(robot, frame, q_path, target_p,
+                                                         target_r)
         self.ik_residual = IkResidual(
             float(position_error.max()),
             float(orientation_error.max()) if orientation_error is not None else None)

@@ -1,8 +1,7 @@
-"""The break-away part of a robot's joint friction, read from a sidecar TOML beside its URDF.
-
-``NAME.friction.toml`` next to ``NAME.urdf``: an optional ``stribeck_velocity`` [rad/s] or
-[m/s] and ``[joints.NAME]`` tables of ``static_pos`` and ``static_neg`` [N m] or [N]; read by
-:func:`sfc_pin.load_robot` when it exists (format: docs/models.md#friction).
+"""The break-away part of a robot's joint friction, read by :func:`sfc_pin.load_robot` from
+``NAME.friction.toml`` beside ``NAME.urdf`` when it exists: an optional ``stribeck_velocity``
+[rad/s] or [m/s] and ``[joints.NAME]`` tables of ``static_pos`` and ``static_neg`` [N m] or [N]
+(docs/models.md#friction).
 """
 
 from __future__ import annotations

@@ -1,9 +1,7 @@
-"""Load a robot from a URDF file or an example-robot-data name into a :class:`Robot`.
-
-The file is read and parsed once, checked (:mod:`sfc_pin.model.urdf_checks`), and its tree,
-serialised once, gives Pinocchio's model and geometry; meshes that cannot be found are left
-out with a warning. Loading touches no file descriptor, stream, signal or global setting (safe
-in threads). Steps: docs/models.md#loading.
+"""Load a robot from a URDF file or an example-robot-data name into a :class:`Robot`: the file
+is read, parsed and checked once (:mod:`sfc_pin.model.urdf_checks`), its tree serialised once
+for Pinocchio's model and geometry, meshes not found left out with a warning. Loading touches
+no file descriptor, stream, signal or global setting (safe in threads): docs/models.md#loading.
 """
 
 from __future__ import annotations
@@ -166,16 +164,12 @@ def load_robot(source: str | os.PathLike[str], *,
     if sidecar.is_file():
         static = read_static_friction(sidecar, full_names)
         joints, stribeck = _with_static_friction(joints, static), static.stribeck_velocity
-    return Robot(name=robot_name, model=model, visual_model=visual if geometry else None,
-                 collision_model=collision if geometry else None,
-                 joints=joints, source=str(path), stribeck_velocity=stribeck,
-                 reference=None if reference is None else _positions(joints, reference))
-
-
-def _positions(joints: tuple[JointInfo, ...], q: np.ndarray) -> np.ndarray:
-    """Joint positions [rad] or [m] of configuration ``q`` (as Robot.joint_positions)."""
-    return np.array([np.arctan2(q[j.idx_q + 1], q[j.idx_q]) if j.kind == "continuous"
-                     else q[j.idx_q] for j in joints], dtype=float)
+    robot = Robot(name=robot_name, model=model, visual_model=visual if geometry else None,
+                  collision_model=collision if geometry else None,
+                  joints=joints, source=str(path), stribeck_velocity=stribeck)
+    if reference is None:
+        return robot
+    return dataclasses.replace(robot, reference=robot.joint_positions(reference))
 
 
 def _geometry(path: Path, model: pin.Model, xml: str, package_dirs: list[str],

@@ -1,11 +1,9 @@
-"""The MuJoCo model of a :class:`sfc_pin.Robot`, built with ``MjSpec`` from its Pinocchio model.
-
-Built from ``robot.model`` (after locks, welding, payload or mass scaling), not from the URDF:
-one body per Pinocchio joint with that joint's inertia and no geometry, a hinge or slide joint,
-a ``motor`` within the effort limit, the armature, viscous friction as ``damping``, Coulomb
-friction as ``frictionloss`` (no break-away, no Stribeck curve), the position limits as a
-stiff ``range``. Continuous joints are one angle in MuJoCo, ``(cos, sin)`` in Pinocchio.
-The constraint settings and what they give: docs/models.md#the-mujoco-model.
+"""The MuJoCo model of a :class:`sfc_pin.Robot`, built with ``MjSpec`` from ``robot.model``
+(after locks, welding, payload or mass scaling), not from the URDF: one body per joint with its
+inertia and no geometry, a hinge or slide joint, a ``motor`` within the effort limit, the
+armature, viscous friction as ``damping``, Coulomb friction as ``frictionloss`` (no break-away,
+no Stribeck curve), position limits as a stiff ``range``; a continuous joint is one angle
+(``(cos, sin)`` in Pinocchio). Constraint settings: docs/models.md#the-mujoco-model.
 """
 
 from __future__ import annotations
@@ -255,12 +253,9 @@ def mujoco_model(robot: Robot, friction: Friction | None = None, *, timestep: fl
                  warn: bool = True) -> mujoco.MjModel:
     """The compiled MuJoCo model of ``robot`` (arguments of :func:`mujoco_spec`); with
     ``warn``, an :class:`InertiaFloorWarning` once per robot and process names the bodies the
-    inertia floor changed (:func:`inertia_changes`).
-
-    Raises:
-        SettingsError: as :func:`mujoco_spec`; RobotError: MuJoCo refuses the model (its
-            message says why, e.g. a body whose inertia violates the triangle inequality).
-    """
+    inertia floor changed (:func:`inertia_changes`). Raises SettingsError as
+    :func:`mujoco_spec`, RobotError where MuJoCo refuses the model (its message says why, e.g.
+    a body whose inertia violates the triangle inequality)."""
     spec = mujoco_spec(robot, friction, timestep=timestep, integrator=integrator,
                        limits=limits)
     try:

@@ -1,7 +1,6 @@
 """URDF checks around Pinocchio's parser: what urdfdom would report only on standard error is
-refused on the XML tree (:func:`check_urdf`), what Pinocchio refuses itself is left to it, the
-physics is checked on the model (:func:`check_model`). What Pinocchio does with a bad file, and
-why the tree is checked: docs/models.md#urdf-checks.
+refused on the XML tree (:func:`check_urdf`), what Pinocchio refuses is left to it, the physics
+is checked on the model (:func:`check_model`). Why: docs/models.md#urdf-checks.
 """
 
 from __future__ import annotations

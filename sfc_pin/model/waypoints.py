@@ -57,10 +57,12 @@ def import_ruckig() -> Any:
     return ruckig
 
 
-def _per_joint(value: npt.ArrayLike | None, default: np.ndarray, label: str,
-               unit: list[str], robot: Robot) -> np.ndarray:
+def _per_joint(value: npt.ArrayLike | None, default: npt.ArrayLike, label: str, per: str,
+               robot: Robot) -> np.ndarray:
+    """A positive, finite limit per joint from ``value`` (a scalar or one per joint), in each
+    joint's unit ``per`` time (``"/s^2"``: [rad/s^2] or [m/s^2]); ``default`` when None."""
     if value is None:
-        return default.copy()
+        return np.array(default, dtype=float)
     arr = np.broadcast_to(np.asarray(value, dtype=float), (robot.nv,)).copy() \
         if np.ndim(value) == 0 else np.asarray(value, dtype=float)
     if arr.shape != (robot.nv,):
@@ -70,7 +72,7 @@ def _per_joint(value: npt.ArrayLike | None, default: np.ndarray, label: str,
     if bad.size:
         i = int(bad[0])
         raise SettingsError(f"{label}: joint {robot.joint_names[i]!r}: expected a positive, "
-                            f"finite limit [{unit[i]}], got {arr[i]}")
+                            f"finite limit [{robot.joints[i].unit}{per}], got {arr[i]}")
     return arr
 
 
@@ -145,19 +147,17 @@ class WaypointTrajectory(Trajectory):
                                 f"outside its limits [{j.lower:.6g}, {j.upper:.6g}] {j.unit}")
         urdf_v = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit]
                            for j in robot.joints])
-        vmax = _per_joint(max_velocity, urdf_v, "max_velocity",
-                          [f"{u}/s" for u in units], robot)
+        vmax = _per_joint(max_velocity, urdf_v, "max_velocity", "/s", robot)
         above = np.flatnonzero(vmax > urdf_v * (1 + 1e-12))
         if above.size:
             i = int(above[0])
             raise SettingsError(f"max_velocity: joint {names[i]!r}: {vmax[i]:.6g} "
                                 f"{units[i]}/s is beyond its velocity limit "
                                 f"{urdf_v[i]:.6g} {units[i]}/s")
-        amax = _per_joint(max_acceleration,
-                          np.array([DEFAULT_MAX_ACCELERATION[u] for u in units]),
-                          "max_acceleration", [f"{u}/s^2" for u in units], robot)
-        jmax = _per_joint(max_jerk, np.array([DEFAULT_MAX_JERK[u] for u in units]),
-                          "max_jerk", [f"{u}/s^3" for u in units], robot)
+        amax = _per_joint(max_acceleration, [DEFAULT_MAX_ACCELERATION[u] for u in units],
+                          "max_acceleration", "/s^2", robot)
+        jmax = _per_joint(max_jerk, [DEFAULT_MAX_JERK[u] for u in units], "max_jerk", "/s^3",
+                          robot)
         given: np.ndarray | None = None
         if times is not None:
             given = _as_float(times, "times")
