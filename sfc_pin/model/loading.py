@@ -236,12 +236,9 @@ def _lock_mimics(name: str, mimics: Mapping[str, str], locked: Mapping[str, floa
 def _with_static_friction(joints: tuple[JointInfo, ...], static: StaticFriction
                           ) -> tuple[JointInfo, ...]:
     """The joints with the sidecar's break-away friction."""
-    out = []
-    for joint in joints:
-        values = static.of(joint.name)
-        out.append(joint if values is None else
-                   dataclasses.replace(joint, static_pos=values[0], static_neg=values[1]))
-    return tuple(out)
+    return tuple(joint if (values := static.of(joint.name)) is None else
+                 dataclasses.replace(joint, static_pos=values[0], static_neg=values[1])
+                 for joint in joints)
 
 
 def _reference_posture(model: pin.Model, srdf: tuple[Path, str] | None) -> np.ndarray | None:
@@ -331,20 +328,17 @@ def _resolve_mesh(filename: str, base: Path, package_dirs: list[str]) -> str | N
     """Absolute path of a mesh file (links resolved), or None when it cannot be found.
     String paths (``os.path``): a robot names thousands of meshes."""
     if filename.startswith("package://"):
-        rest = filename[len("package://"):]
+        rest = filename.removeprefix("package://")
         candidates = [os.path.join(d, rest) for d in package_dirs]
         # package://NAME/... where NAME is the folder holding the URDF's package
         parts = rest.split("/", 1)
         if len(parts) == 2:
             candidates += [os.path.join(d, parts[1]) for d in package_dirs]
     elif filename.startswith("file://"):
-        candidates = [filename[len("file://"):]]
+        candidates = [filename.removeprefix("file://")]
     else:
         candidates = [os.path.join(base, filename)]
-    for c in candidates:
-        if os.path.isfile(c):
-            return os.path.realpath(c)
-    return None
+    return next((os.path.realpath(c) for c in candidates if os.path.isfile(c)), None)
 
 
 def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,

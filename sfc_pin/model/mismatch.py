@@ -92,9 +92,8 @@ def with_payload(robot: Robot, mass: float, frame: str | None = None,
         robot: The nominal robot.
         mass: Payload mass [kg], finite and >= 0.
         frame: Name of the frame the payload is held at; default :func:`tip_frame`.
-        offset: Position of its centre of mass in that frame [m] (default its origin); the
-            older name of ``com`` (give one of them).
-        com: Position of its centre of mass in that frame [m].
+        offset, com: Position of its centre of mass in that frame [m] (default its origin);
+            ``offset`` is the older name (give one of them).
         inertia: Its rotational inertia about its centre of mass, in the frame's axes
             [kg m^2]: 3 principal moments or a 3x3 matrix (e.g. :func:`sphere_inertia`);
             default zero (a point mass).

@@ -472,20 +472,18 @@ def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
                  samples: int | None = None,
                  acceleration_limit: npt.ArrayLike | None = None,
                  tolerance: float = 1e-9) -> None:
-    """Check a trajectory over a run's whole time span, ``0 <= t <= duration``.
-
-    Sampled at ``samples`` evenly spaced times (default: a step of at most CHECK_STEP, at
-    least CHECK_MIN_SAMPLES, at most CHECK_MAX_SAMPLES), against the URDF's position and
-    velocity limits (where it gives them) and ``acceleration_limit``; beyond a limit is
-    beyond it by more than ``tolerance`` times max(1, |limit|).
+    """Check a trajectory over a run's whole time span, ``0 <= t <= duration``, against the
+    URDF's position and velocity limits (where it gives them) and ``acceleration_limit``.
 
     Args:
         trajectory: The desired motion, ``nv`` joints like the robot's.
         robot: The robot whose limits apply.
         duration: End of the run [s], positive.
-        samples: Number of sample times, >= 2, or None for the default.
+        samples: Number of evenly spaced sample times, >= 2; None: a step of at most
+            CHECK_STEP, at least CHECK_MIN_SAMPLES, at most CHECK_MAX_SAMPLES.
         acceleration_limit: [rad/s^2] or [m/s^2], a scalar or one per joint (inf: none).
-        tolerance: Relative slack for rounding (default 1e-9).
+        tolerance: Slack for rounding: beyond a limit is beyond it by more than
+            ``tolerance`` times max(1, |limit|).
 
     Raises:
         SettingsError: At the first violation in time, naming the joint, the peak of the

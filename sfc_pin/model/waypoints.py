@@ -222,16 +222,15 @@ class WaypointTrajectory(Trajectory):
         for k, seg in enumerate(segments):
             for i, ext in enumerate(seg.position_extrema):
                 j = robot.joints[i]
-                for side, value, at, limit in (("lower", ext.min, ext.t_min, j.lower),
-                                               ("upper", ext.max, ext.t_max, j.upper)):
-                    if limit is None or (value >= limit - 1e-12 if side == "lower"
-                                         else value <= limit + 1e-12):
-                        continue
-                    raise SettingsError(
-                        f"segment {k} (waypoint {k} to {k + 1}): joint {j.name!r} reaches "
-                        f"{value:.6g} {j.unit} at t = {self._starts[k] + at:.6g} s, beyond "
-                        f"its {side} limit {limit:.6g} {j.unit}; use through=False or move "
-                        "the waypoint")
+                for side, value, at, limit, inward in (
+                        ("lower", ext.min, ext.t_min, j.lower, 1.0),
+                        ("upper", ext.max, ext.t_max, j.upper, -1.0)):
+                    if limit is not None and inward * (value - limit) < -1e-12:
+                        raise SettingsError(
+                            f"segment {k} (waypoint {k} to {k + 1}): joint {j.name!r} "
+                            f"reaches {value:.6g} {j.unit} at t = {self._starts[k] + at:.6g} "
+                            f"s, beyond its {side} limit {limit:.6g} {j.unit}; use "
+                            "through=False or move the waypoint")
 
     # Ruckig's trajectories cannot be pickled: a copy recomputes them from their inputs.
     def __getstate__(self) -> dict[str, Any]:
