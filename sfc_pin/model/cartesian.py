@@ -57,12 +57,8 @@ Interpolation = Literal["spline", "rest"]
 
 
 class IkResidual(NamedTuple):
-    """Largest frame error of an IK joint path against its targets.
-
-    Attributes:
-        position: [m].
-        orientation: [rad]; None when no orientation was asked for.
-    """
+    """Largest frame error of an IK joint path against its targets: ``position`` [m] and
+    ``orientation`` [rad] (None when no orientation was asked for)."""
 
     position: float
     orientation: float | None
@@ -92,20 +88,18 @@ def _angles(r_target: np.ndarray, r: np.ndarray) -> np.ndarray:
 def frame_errors(robot: Robot, frame: str, q_path: npt.ArrayLike, positions: npt.ArrayLike,
                  orientations: npt.ArrayLike | None = None
                  ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Per-sample error of a frame along a joint path, by forward kinematics (Pinocchio).
+    """Per-sample error of the robot's ``frame`` along a joint path, by forward kinematics.
 
     Args:
-        robot: The robot.
-        frame: Name of one of its frames.
         q_path: Joint positions [rad] or [m], shape (T, nv) (as in DesiredMotion.q).
         positions: Target positions of the frame in the world [m], shape (T, 3).
         orientations: Target orientations, (T, 4) unit quaternions (w, x, y, z) or (T, 3, 3)
             rotation matrices, or None.
 
     Returns:
-        The distance [m] of the frame from its target position, shape (T,), and the angle
-        [rad] of the rotation from its target orientation to its orientation, shape (T,)
-        (None without orientations).
+        The distance [m] of the frame from its target position (T,), and the angle [rad] of
+        the rotation from its target orientation to its orientation (T,), None without
+        orientations.
     """
     fid = robot.frame_id(frame)
     q = np.atleast_2d(np.asarray(q_path, dtype=float))
@@ -156,8 +150,7 @@ class CartesianTrajectory(Trajectory):
     position is controlled. Details: docs/models.md#cartesian-paths.
 
     Args:
-        robot: The robot.
-        frame: Name of the frame that follows the poses (e.g. "panda_hand_tcp", "tool0").
+        frame: Name of the robot's frame that follows the poses (e.g. "panda_hand_tcp").
         times: Times of the poses [s], shape (N,), N >= 2, strictly increasing.
         positions: Frame positions in the world [m], shape (N, 3).
         orientations: Unit quaternions (w, x, y, z), shape (N, 4), or None.
@@ -365,12 +358,12 @@ class CartesianTrajectory(Trajectory):
         notes = []
         for i, j in enumerate(robot.joints):
             q = q_path[k, i]
-            if j.lower is not None and q <= j.lower + 1e-3:
-                notes.append(f"joint {j.name!r} is at its lower limit")
-            if j.upper is not None and q >= j.upper - 1e-3:
-                notes.append(f"joint {j.name!r} is at its upper limit")
-            if j.velocity_limit is not None and abs(velocity[i]) >= 0.99 * j.velocity_limit:
-                notes.append(f"joint {j.name!r} is at its velocity limit")
+            reached = {"lower": j.lower is not None and q <= j.lower + 1e-3,
+                       "upper": j.upper is not None and q >= j.upper - 1e-3,
+                       "velocity": j.velocity_limit is not None
+                       and abs(velocity[i]) >= 0.99 * j.velocity_limit}
+            notes += [f"joint {j.name!r} is at its {limit} limit" for limit in reached
+                      if reached[limit]]
         there = f" (there {', '.join(notes)})" if notes else ""
         bound = f"{tolerance * 1e3:g} mm" + (f" / {orientation_tolerance:g} rad" if oriented
                                               else "")

@@ -12,6 +12,7 @@ import pinocchio as pin
 
 from sfc_pin.errors import SettingsError
 from sfc_pin.model.robot import Robot
+from sfc_pin.values import is_number
 
 __all__ = ["payload_inertia", "sphere_inertia", "tip_frame",
            "with_payload", "with_scaled_masses"]
@@ -65,8 +66,7 @@ def payload_inertia(robot: Robot, mass: float, frame: str | None = None, *,
     :func:`tip_frame`) and the payload's spatial inertia in that joint's frame (mass [kg],
     centre of mass [m], rotational inertia [kg m^2]), what :func:`with_payload` adds to the
     joint's inertia. Arguments as :func:`with_payload`."""
-    if isinstance(mass, bool) or not isinstance(mass, (int, float, np.integer, np.floating)) \
-            or not (np.isfinite(mass) and mass >= 0):
+    if not is_number(mass) or not (np.isfinite(mass) and mass >= 0):
         raise SettingsError(f"payload mass: expected a finite number >= 0 [kg], got "
                             f"{mass}", field="payload", value=mass)
     name = tip_frame(robot) if frame is None else frame

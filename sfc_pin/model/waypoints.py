@@ -307,35 +307,33 @@ class WaypointTrajectory(Trajectory):
         """
         if "times" in options:
             raise SettingsError("from_csv: the times come from the file's 't' column")
-        header, data = _read_table(path, "waypoint file")
+        where = os.fspath(path)
+        header, data = _read_table(where, "waypoint file")
         names = list(robot.joint_names)
-        cols = [h for h in header if h != "t"]
-        problem = _columns_problem(cols, names)
+        problem = _columns_problem([h for h in header if h != "t"], names)
         if problem:
-            raise SettingsError(f"{os.fspath(path)}: {problem}; the joints of "
-                                f"{robot.name!r} are: {', '.join(names)}")
-        if data.shape[0] < 2:
-            raise SettingsError(f"{os.fspath(path)}: expected at least 2 waypoints (rows), "
-                                f"got {data.shape[0]}")
-        if data.shape[0] > MAX_WAYPOINTS:
-            raise SettingsError(f"{os.fspath(path)}: {data.shape[0]:,} waypoints; at most "
-                                f"{MAX_WAYPOINTS:,} are read (a motion sampled finer is a "
-                                "trajectory CSV, t,<joint>,...)", field="waypoints",
-                                value=data.shape[0])
+            raise SettingsError(f"{where}: {problem}; the joints of {robot.name!r} are: "
+                                f"{', '.join(names)}")
+        rows = data.shape[0]
+        if rows < 2:
+            raise SettingsError(f"{where}: expected at least 2 waypoints (rows), got {rows}")
+        if rows > MAX_WAYPOINTS:
+            raise SettingsError(f"{where}: {rows:,} waypoints; at most {MAX_WAYPOINTS:,} are "
+                                "read (a motion sampled finer is a trajectory CSV, "
+                                "t,<joint>,...)", field="waypoints", value=rows)
         times = None
         if "t" in header:
             times = data[:, header.index("t")]
-            _check_times(times, lambda k: f"{os.fspath(path)}: line {k + 2}", "t")
+            _check_times(times, lambda k: f"{where}: line {k + 2}", "t")
             if times[0] < 0:
-                before = int(np.count_nonzero(times < 0))
-                warnings.warn(f"{os.fspath(path)}: {before} waypoint time(s) below 0 s (line 2 "
-                              f"at {times[0]:.6g} s): a run starts at 0 s, so the motion "
-                              "before it is never run (the robot starts where the motion is "
-                              "at 0 s)", NegativeWaypointTimeWarning, stacklevel=2)
+                warnings.warn(f"{where}: {np.count_nonzero(times < 0)} waypoint time(s) below "
+                              f"0 s (line 2 at {times[0]:.6g} s): a run starts at 0 s, so the "
+                              "motion before it is never run (the robot starts where the "
+                              "motion is at 0 s)", NegativeWaypointTimeWarning, stacklevel=2)
         q = data[:, [header.index(n) for n in names]]
-        _check_limits(os.fspath(path), q, robot)
+        _check_limits(where, q, robot)
         trajectory = cls(robot, q, times=times, **options)
-        trajectory.path = os.fspath(path)
+        trajectory.path = where
         return trajectory
 
     def __call__(self, t: npt.ArrayLike) -> DesiredMotion:
