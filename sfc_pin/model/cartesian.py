@@ -77,12 +77,11 @@ def _rotations(orientations: np.ndarray, n: int) -> np.ndarray:
 
 
 def _angles(r_target: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Rotation angles [rad] of r_target^T r, (T, 3, 3) each, accurate for small angles."""
-    e = np.einsum("tji,tjk->tik", r_target, r)
-    trace = np.trace(e, axis1=1, axis2=2)
-    skew = np.stack([e[:, 2, 1] - e[:, 1, 2], e[:, 0, 2] - e[:, 2, 0],
-                     e[:, 1, 0] - e[:, 0, 1]], axis=1)
-    return np.asarray(np.arctan2(0.5 * np.linalg.norm(skew, axis=1), 0.5 * (trace - 1.0)))
+    """Rotation angles [rad] of r_target^T r, (T, 3, 3) each (through a quaternion: accurate
+    for small angles)."""
+    from scipy.spatial.transform import Rotation
+
+    return np.asarray(Rotation.from_matrix(np.einsum("tji,tjk->tik", r_target, r)).magnitude())
 
 
 def frame_errors(robot: Robot, frame: str, q_path: npt.ArrayLike, positions: npt.ArrayLike,
