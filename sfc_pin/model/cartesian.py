@@ -205,13 +205,12 @@ class CartesianTrajectory(Trajectory):
         _finite(p, "positions", ["x", "y", "z"])
         quats: np.ndarray | None = None
         if orientations is not None:
-            quats = _as_float(orientations, "orientations")
-            if quats.shape != (n, 4):
+            given = _as_float(orientations, "orientations")
+            if given.shape != (n, 4):
                 raise SettingsError(f"orientations: expected shape ({n}, 4) (quaternions "
-                                    f"w, x, y, z), got {quats.shape}")
-            _finite(quats, "orientations", ["qw", "qx", "qy", "qz"])
-            given = quats
-            quats = quats / _norms(quats, lambda k: f"orientations: pose {k}: the quaternion "
+                                    f"w, x, y, z), got {given.shape}")
+            _finite(given, "orientations", ["qw", "qx", "qy", "qz"])
+            quats = given / _norms(given, lambda k: f"orientations: pose {k}: the quaternion "
                                    f"(w, x, y, z) = {given[k].tolist()}")[:, None]
         if interpolation not in ("spline", "rest"):
             raise SettingsError(f"interpolation: expected 'spline' or 'rest', got "
