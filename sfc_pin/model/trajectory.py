@@ -239,17 +239,16 @@ def _read_csv(path: str, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """Validated (t, q) from a trajectory CSV, columns in the robot's joint order."""
     header, data = _read_table(path, "trajectory file")
     names = list(robot.joint_names)
-    if not header or header[0] != "t":
+    if header[0] != "t":  # a header has a field: _read_table drops blank rows
         raise SettingsError(f"{path}: the first column must be 't', got {_shown(header[0])}")
-    cols = header[1:]
-    problem = _columns_problem(cols, names)
+    problem = _columns_problem(header[1:], names)
     if problem:
         raise SettingsError(f"{path}: {problem}; joints are: {', '.join(names)}")
     if data.shape[0] < 2:
         raise SettingsError(f"{path}: expected at least 2 rows of data, got {data.shape[0]}")
     t = data[:, 0]
     _check_times(t, lambda k: f"{path}: line {k + 2}")
-    q = data[:, [1 + cols.index(n) for n in names]]
+    q = data[:, [header.index(n) for n in names]]
     _check_limits(path, q, robot)
     return t, q
 
