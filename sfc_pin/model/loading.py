@@ -152,12 +152,12 @@ def load_robot(source: str | os.PathLike[str], *,
     # inertias that break the triangle inequality: warned about for files only (docs/models.md)
     check_model(path, model, warn_inertia=name is None)
     visual, collision = _geometry(path, model, xml, package_dirs, geometry)
-    reference = _reference_posture(model, srdf)
+    posture = _reference_posture(model, srdf)
     locks = _lock_mimics(robot_name, {j: f for j, f in mimics.items() if j in model.names},
                          locks)
     full_names = list(model.names)[1:]
-    model, visual, collision, reference = _reduced(robot_name, model, visual, collision,
-                                                   locks, fixed_base, reference)
+    model, visual, collision = _reduced(robot_name, model, visual, collision, locks,
+                                        fixed_base)
     joints = _joint_infos(model)
     stribeck = Robot.stribeck_velocity
     sidecar = sidecar_path(path)
@@ -167,9 +167,10 @@ def load_robot(source: str | os.PathLike[str], *,
     robot = Robot(name=robot_name, model=model, visual_model=visual if geometry else None,
                   collision_model=collision if geometry else None,
                   joints=joints, source=str(path), stribeck_velocity=stribeck)
-    if reference is None:
+    if posture is None:
         return robot
-    return dataclasses.replace(robot, reference=robot.joint_positions(reference))
+    reference = robot.joint_positions(model.referenceConfigurations[posture])
+    return dataclasses.replace(robot, reference=reference)
 
 
 def _geometry(path: Path, model: pin.Model, xml: str, package_dirs: list[str],
@@ -241,8 +242,10 @@ def _with_static_friction(joints: tuple[JointInfo, ...], static: StaticFriction
                  for joint in joints)
 
 
-def _reference_posture(model: pin.Model, srdf: tuple[Path, str] | None) -> np.ndarray | None:
-    """The SRDF's named reference configuration of the full model, if there is one."""
+def _reference_posture(model: pin.Model, srdf: tuple[Path, str] | None) -> str | None:
+    """Load the SRDF's reference configurations into ``model`` (``pin.buildReducedModel``
+    restricts them to the joints it keeps); the name of the robot's posture among them, or
+    None."""
     if srdf is None:
         return None
     path, posture = srdf
@@ -250,8 +253,7 @@ def _reference_posture(model: pin.Model, srdf: tuple[Path, str] | None) -> np.nd
         pin.loadReferenceConfigurations(model, str(path), False)
     except (RuntimeError, ValueError):
         return None
-    configs = model.referenceConfigurations
-    return np.array(configs[posture]) if posture in configs else None
+    return posture if posture in model.referenceConfigurations else None
 
 
 def _example_robot(name: str) -> tuple[Path, list[str], bool, tuple[Path, str] | None]:
@@ -342,12 +344,10 @@ def _resolve_mesh(filename: str, base: Path, package_dirs: list[str]) -> str | N
 
 
 def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
-             collision: pin.GeometryModel, locked: Mapping[str, float],
-             fixed_base: bool, reference: np.ndarray | None = None
-             ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, np.ndarray | None]:
+             collision: pin.GeometryModel, locked: Mapping[str, float], fixed_base: bool
+             ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
     """Lock the requested joints (joint: position [rad or m]; and a floating root when
-    ``fixed_base``): the reduced model and geometry, and the full model's reference
-    configuration restricted to it."""
+    ``fixed_base``): the reduced model and geometry."""
     names = list(model.names)[1:]
     for joint in locked:
         if joint not in names:
@@ -383,20 +383,12 @@ def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
             raise RobotError(
                 f"joint {jname!r} of robot {name!r} has type {short}; supported: revolute, "
                 "continuous, prismatic (lock it with lock_joints / --lock)")
-    full = model
     if ids:
         model, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids,
                                                            q_ref)
     if model.nv == 0:
         raise RobotError(f"robot {name!r} has no actuated joint left")
-    if reference is None:
-        return model, visual, collision, None
-    q = np.empty(model.nq)
-    for jid in range(1, model.njoints):
-        src = full.joints[full.getJointId(model.names[jid])]
-        dst = model.joints[jid]
-        q[dst.idx_q:dst.idx_q + dst.nq] = reference[src.idx_q:src.idx_q + src.nq]
-    return model, visual, collision, q
+    return model, visual, collision
 
 
 def _joint_infos(model: pin.Model) -> tuple[JointInfo, ...]:
