@@ -6,9 +6,7 @@ sticking up to ``fs``; ``fs`` per direction (docs/models.md#friction).
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -17,15 +15,6 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.model.robot import Robot
 
 __all__ = ["Friction"]
-
-_COEFFICIENTS = ("viscous", "coulomb", "static_pos", "static_neg")
-
-
-def _check_extra(value: float, what: str, field: str) -> None:
-    """Refuse a ``value`` that is not a finite number >= 0 (a bool is no number)."""
-    if isinstance(value, bool) or not (np.isfinite(value) and value >= 0):
-        raise SettingsError(f"{what}: expected a finite number >= 0, got {value}", field=field,
-                            value=value)
 
 
 @dataclass(frozen=True)
@@ -48,7 +37,7 @@ class Friction:
 
     def __post_init__(self) -> None:
         n = len(self.viscous)
-        for name in _COEFFICIENTS:
+        for name in ("viscous", "coulomb", "static_pos", "static_neg"):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (n,):
                 raise SettingsError(f"friction {name}: expected {n} values, got "
@@ -93,10 +82,13 @@ class Friction:
 
     def scaled(self, factor: float) -> Friction:
         """Every coefficient times ``factor`` (>= 0, finite); the Stribeck speed unchanged."""
-        _check_extra(factor, "friction scale", "friction_scale")
-        changes: dict[str, Any] = {name: tuple(factor * x for x in getattr(self, name))
-                                   for name in _COEFFICIENTS}
-        return dataclasses.replace(self, **changes)
+        if isinstance(factor, bool) or not (np.isfinite(factor) and factor >= 0):
+            raise SettingsError(f"friction scale: expected a finite number >= 0, got {factor}",
+                                field="friction_scale", value=factor)
+        def times(values: tuple[float, ...]) -> tuple[float, ...]:
+            return tuple(factor * x for x in values)
+        return Friction(times(self.viscous), times(self.coulomb), times(self.static_pos),
+                        times(self.static_neg), self.stribeck_velocity)
 
     @property
     def is_zero(self) -> bool:
@@ -108,11 +100,16 @@ class Friction:
         (added to the Coulomb and both break-away values, so the Stribeck rise is kept) and
         ``viscous`` [N m s/rad] or [N s/m] more of viscous friction; both finite, >= 0."""
         for name, x in (("coulomb", coulomb), ("viscous", viscous)):
-            _check_extra(x, f"extra {name} friction", "extra_friction")
-        extras = (viscous, coulomb, coulomb, coulomb)  # in _COEFFICIENTS' order
-        changes: dict[str, Any] = {name: tuple(x + extra for x in getattr(self, name))
-                                   for name, extra in zip(_COEFFICIENTS, extras, strict=True)}
-        return dataclasses.replace(self, **changes)
+            if isinstance(x, bool) or not (np.isfinite(x) and x >= 0):
+                raise SettingsError(f"extra {name} friction: expected a finite number >= 0, "
+                                    f"got {x}", field="extra_friction", value=x)
+
+        def more(values: tuple[float, ...], extra: float) -> tuple[float, ...]:
+            return tuple(x + extra for x in values)
+
+        return Friction(more(self.viscous, viscous), more(self.coulomb, coulomb),
+                        more(self.static_pos, coulomb), more(self.static_neg, coulomb),
+                        self.stribeck_velocity)
 
     def sliding_bound(self, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Largest dry friction against + and - motion at speed ``v`` [N m] (Stribeck)."""
