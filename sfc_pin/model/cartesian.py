@@ -1,15 +1,13 @@
-"""Frame paths turned into joint trajectories by differential inverse kinematics (Pink).
-
-:class:`CartesianTrajectory` follows interpolated poses of one frame with Pink's IK (QP solver
-``daqp``) and gives an :class:`~sfc_pin.model.trajectory.ArrayTrajectory`; :func:`frame_errors`
-gives a frame's error along any joint path (Pinocchio only). Pink, qpsolvers and daqp are
-optional (``pip install 'sfc_pin[motion]'``). More: docs/models.md#cartesian-paths.
+"""Frame paths turned into joint trajectories by Pink's differential IK (QP solver ``daqp``),
+and a frame's error along any joint path (Pinocchio only). Pink, qpsolvers and daqp are optional
+(``pip install 'sfc_pin[motion]'``). More: docs/models.md#cartesian-paths.
 """
 
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
@@ -27,6 +25,7 @@ from sfc_pin.model.trajectory import (
     _check_times,
     _columns_problem,
     _finite,
+    _outside,
     _read_table,
     default_start,
 )
@@ -58,12 +57,8 @@ Interpolation = Literal["spline", "rest"]
 
 
 class IkResidual(NamedTuple):
-    """Largest frame error of an IK joint path against its targets.
-
-    Attributes:
-        position: [m].
-        orientation: [rad]; None when no orientation was asked for.
-    """
+    """Largest frame error of an IK joint path against its targets: ``position`` [m] and
+    ``orientation`` [rad] (None when no orientation was asked for)."""
 
     position: float
     orientation: float | None
@@ -82,44 +77,28 @@ def _rotations(orientations: np.ndarray, n: int) -> np.ndarray:
 
 
 def _angles(r_target: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Rotation angles [rad] of r_target^T r, (T, 3, 3) each, accurate for small angles."""
-    e = np.einsum("tji,tjk->tik", r_target, r)
-    trace = np.trace(e, axis1=1, axis2=2)
-    skew = np.stack([e[:, 2, 1] - e[:, 1, 2], e[:, 0, 2] - e[:, 2, 0],
-                     e[:, 1, 0] - e[:, 0, 1]], axis=1)
-    return np.asarray(np.arctan2(0.5 * np.linalg.norm(skew, axis=1), 0.5 * (trace - 1.0)))
+    """Rotation angles [rad] of r_target^T r, (T, 3, 3) each (through a quaternion: accurate
+    for small angles)."""
+    from scipy.spatial.transform import Rotation
 
-
-def _frame_poses(robot: Robot, fid: int, configurations: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    model = robot.model
-    data = model.createData()
-    n = configurations.shape[0]
-    p, r = np.empty((n, 3)), np.empty((n, 3, 3))
-    for k in range(n):
-        pin.forwardKinematics(model, data, configurations[k])
-        placement = pin.updateFramePlacement(model, data, fid)
-        p[k], r[k] = placement.translation, placement.rotation
-    return p, r
+    return np.asarray(Rotation.from_matrix(np.einsum("tji,tjk->tik", r_target, r)).magnitude())
 
 
 def frame_errors(robot: Robot, frame: str, q_path: npt.ArrayLike, positions: npt.ArrayLike,
                  orientations: npt.ArrayLike | None = None
                  ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Per-sample error of a frame along a joint path, by forward kinematics (Pinocchio).
+    """Per-sample error of the robot's ``frame`` along a joint path, by forward kinematics.
 
     Args:
-        robot: The robot.
-        frame: Name of one of its frames.
         q_path: Joint positions [rad] or [m], shape (T, nv) (as in DesiredMotion.q).
         positions: Target positions of the frame in the world [m], shape (T, 3).
         orientations: Target orientations, (T, 4) unit quaternions (w, x, y, z) or (T, 3, 3)
             rotation matrices, or None.
 
     Returns:
-        The distance [m] of the frame from its target position, shape (T,), and the angle
-        [rad] of the rotation from its target orientation to its orientation, shape (T,)
-        (None without orientations).
+        The distance [m] of the frame from its target position (T,), and the angle [rad] of
+        the rotation from its target orientation to its orientation (T,), None without
+        orientations.
     """
     fid = robot.frame_id(frame)
     q = np.atleast_2d(np.asarray(q_path, dtype=float))
@@ -129,7 +108,13 @@ def frame_errors(robot: Robot, frame: str, q_path: npt.ArrayLike, positions: npt
     target = np.asarray(positions, dtype=float)
     if target.shape != (n, 3):
         raise SettingsError(f"positions: expected shape ({n}, 3), got {target.shape}")
-    p, r = _frame_poses(robot, fid, robot.configuration(q))
+    model = robot.model
+    data = model.createData()
+    p, r = np.empty((n, 3)), np.empty((n, 3, 3))
+    for k, configuration in enumerate(robot.configuration(q)):
+        pin.forwardKinematics(model, data, configuration)
+        placement = pin.updateFramePlacement(model, data, fid)
+        p[k], r[k] = placement.translation, placement.rotation
     position_error = np.linalg.norm(p - target, axis=1)
     if orientations is None:
         return position_error, None
@@ -164,8 +149,7 @@ class CartesianTrajectory(Trajectory):
     position is controlled. Details: docs/models.md#cartesian-paths.
 
     Args:
-        robot: The robot.
-        frame: Name of the frame that follows the poses (e.g. "panda_hand_tcp", "tool0").
+        frame: Name of the robot's frame that follows the poses (e.g. "panda_hand_tcp").
         times: Times of the poses [s], shape (N,), N >= 2, strictly increasing.
         positions: Frame positions in the world [m], shape (N, 3).
         orientations: Unit quaternions (w, x, y, z), shape (N, 4), or None.
@@ -186,11 +170,10 @@ class CartesianTrajectory(Trajectory):
 
     Raises:
         MissingDependencyError: pin-pink, qpsolvers or daqp missing (extra ``motion``).
-        SettingsError: More than MAX_IK_STEPS IK steps.
         FrameNotFound: A frame the robot does not have (the message lists its frames).
-        SettingsError: Bad arrays, a first pose out of reach, a residual beyond the
-            tolerance (a pose out of reach, a path too fast for the velocity limits): the
-            message gives the time, the error and the target.
+        SettingsError: Bad arrays, more than MAX_IK_STEPS IK steps, a first pose out of
+            reach, a residual beyond the tolerance (a pose out of reach, a path too fast for
+            the velocity limits): the message gives the time, the error and the target.
     """
 
     def __init__(self, robot: Robot, frame: str, times: npt.ArrayLike,
@@ -206,7 +189,7 @@ class CartesianTrajectory(Trajectory):
 
         pink = _import_pink()
         self.frame = frame  # the robot is not kept: a copy pickles small
-        self._fid = robot.frame_id(frame)
+        robot.frame_id(frame)  # FrameNotFound before any other work
         self.nv = robot.nv
         t = _as_float(times, "times")
         if t.ndim != 1 or t.size < 2:
@@ -222,19 +205,13 @@ class CartesianTrajectory(Trajectory):
         _finite(p, "positions", ["x", "y", "z"])
         quats: np.ndarray | None = None
         if orientations is not None:
-            quats = _as_float(orientations, "orientations")
-            if quats.shape != (n, 4):
+            given = _as_float(orientations, "orientations")
+            if given.shape != (n, 4):
                 raise SettingsError(f"orientations: expected shape ({n}, 4) (quaternions "
-                                    f"w, x, y, z), got {quats.shape}")
-            _finite(quats, "orientations", ["qw", "qx", "qy", "qz"])
-            norms = np.linalg.norm(quats, axis=1)
-            bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_SLACK)
-            if bad.size:
-                k = int(bad[0])
-                raise SettingsError(f"orientations: pose {k}: the quaternion (w, x, y, z) = "
-                                    f"{quats[k].tolist()} has norm {norms[k]:.6g}; expected a "
-                                    f"unit quaternion")
-            quats = quats / norms[:, None]
+                                    f"w, x, y, z), got {given.shape}")
+            _finite(given, "orientations", ["qw", "qx", "qy", "qz"])
+            quats = given / _norms(given, lambda k: f"orientations: pose {k}: the quaternion "
+                                   f"(w, x, y, z) = {given[k].tolist()}")[:, None]
         if interpolation not in ("spline", "rest"):
             raise SettingsError(f"interpolation: expected 'spline' or 'rest', got "
                                 f"{interpolation!r}")
@@ -262,11 +239,10 @@ class CartesianTrajectory(Trajectory):
             raise SettingsError(f"q0: expected {robot.nv} joint positions, got shape "
                                 f"{start.shape}")
         _finite(start[None], "q0", list(robot.joint_names))
-        for i, j in enumerate(robot.joints):
-            if j.lower is not None and j.upper is not None and not (
-                    j.lower <= start[i] <= j.upper):
-                raise SettingsError(f"q0: joint {j.name!r} at {start[i]:.6g} {j.unit}, "
-                                    f"outside its limits [{j.lower:.6g}, {j.upper:.6g}]")
+        if (found := _outside(robot, start[None])) is not None:
+            j = robot.joints[found[1]]
+            raise SettingsError(f"q0: joint {j.name!r} at {start[found[1]]:.6g} {j.unit}, "
+                                f"outside its limits [{j.lower:.6g}, {j.upper:.6g}]")
 
         # the IK grid: steps of at most ik_step falling on every given time
         steps = np.maximum(1, np.ceil(np.diff(t) / ik_step - 1e-9))
@@ -296,23 +272,25 @@ class CartesianTrajectory(Trajectory):
         reach = pink.tasks.FrameTask(frame, position_cost=1.0,
                                      orientation_cost=1.0 if oriented else 0.0,
                                      lm_damping=1.0)
-        for _ in range(_START_ITERATIONS):
+
+        def gap() -> tuple[float, float]:
+            """The distance [m] and angle [rad] (0 without orientations) to the first pose."""
             reach.set_target(target(0))
             error = reach.compute_error(configuration)
-            if (np.linalg.norm(error[:3]) < _START_TOLERANCE
-                    and (not oriented or np.linalg.norm(error[3:]) < _START_TOLERANCE)):
+            return (float(np.linalg.norm(error[:3])),
+                    float(np.linalg.norm(error[3:])) if oriented else 0.0)
+
+        for _ in range(_START_ITERATIONS):
+            if max(gap()) < _START_TOLERANCE:
                 break
             velocity = self._solve(pink, configuration, [reach], _START_STEP)
             configuration.integrate_inplace(velocity, _START_STEP)
-        reach.set_target(target(0))
-        error = reach.compute_error(configuration)
-        if (np.linalg.norm(error[:3]) > tolerance
-                or (oriented and np.linalg.norm(error[3:]) > orientation_tolerance)):
+        miss, turn = gap()
+        if miss > tolerance or turn > orientation_tolerance:
             raise SettingsError(
                 f"the first pose (t = {t[0]:.6g} s, position {_xyz(p[0])} m) is out of reach "
-                f"of frame {frame!r}: from q0 the IK gets within {np.linalg.norm(error[:3]):.4g}"
-                " m" + (f" and {np.linalg.norm(error[3:]):.4g} rad" if oriented else "")
-                + " of it only")
+                f"of frame {frame!r}: from q0 the IK gets within {miss:.4g} m"
+                + (f" and {turn:.4g} rad" if oriented else "") + " of it only")
         task = pink.tasks.FrameTask(frame, position_cost=1.0,
                                     orientation_cost=1.0 if oriented else 0.0)
         tasks = [task]
@@ -335,9 +313,8 @@ class CartesianTrajectory(Trajectory):
         if continuous.any():
             q_path[:, continuous] = np.unwrap(q_path[:, continuous], axis=0)
         self.t_ik, self.q_ik = grid, q_path
-        fp, fr = _frame_poses(robot, self._fid, configs)
-        position_error = np.linalg.norm(fp - target_p, axis=1)
-        orientation_error = _angles(target_r, fr) if target_r is not None else None
+        position_error, orientation_error = frame_errors(robot, frame, q_path, target_p,
+                                                         target_r)
         self.ik_residual = IkResidual(
             float(position_error.max()),
             float(orientation_error.max()) if orientation_error is not None else None)
@@ -379,12 +356,12 @@ class CartesianTrajectory(Trajectory):
         notes = []
         for i, j in enumerate(robot.joints):
             q = q_path[k, i]
-            if j.lower is not None and q <= j.lower + 1e-3:
-                notes.append(f"joint {j.name!r} is at its lower limit")
-            if j.upper is not None and q >= j.upper - 1e-3:
-                notes.append(f"joint {j.name!r} is at its upper limit")
-            if j.velocity_limit is not None and abs(velocity[i]) >= 0.99 * j.velocity_limit:
-                notes.append(f"joint {j.name!r} is at its velocity limit")
+            reached = {"lower": j.lower is not None and q <= j.lower + 1e-3,
+                       "upper": j.upper is not None and q >= j.upper - 1e-3,
+                       "velocity": j.velocity_limit is not None
+                       and abs(velocity[i]) >= 0.99 * j.velocity_limit}
+            notes += [f"joint {j.name!r} is at its {limit} limit" for limit in reached
+                      if reached[limit]]
         there = f" (there {', '.join(notes)})" if notes else ""
         bound = f"{tolerance * 1e3:g} mm" + (f" / {orientation_tolerance:g} rad" if oriented
                                               else "")
@@ -456,18 +433,24 @@ class CartesianTrajectory(Trajectory):
         p = data[:, [header.index(c) for c in "xyz"]]
         quats = data[:, [header.index(c) for c in quaternion_cols]] if has_q else None
         if quats is not None:
-            norms = np.linalg.norm(quats, axis=1)
-            bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_SLACK)
-            if bad.size:
-                k = int(bad[0])
-                raise SettingsError(f"{where}: line {k + 2}: the quaternion (qw, qx, qy, qz) "
-                                    f"has norm {norms[k]:.6g}; expected a unit quaternion")
+            _norms(quats, lambda k: f"{where}: line {k + 2}: the quaternion (qw, qx, qy, qz)")
         trajectory = cls(robot, frame, t, p, quats, **options)
         trajectory.path = where
         return trajectory
 
     #: The CSV file the poses came from (:meth:`from_csv`), else None.
     path: str | None = None
+
+
+def _norms(quats: np.ndarray, which: Callable[[int], str]) -> np.ndarray:
+    """The norms of quaternions (N, 4); SettingsError for the first more than
+    QUATERNION_SLACK from 1, ``which(k)`` naming quaternion k."""
+    norms = np.linalg.norm(quats, axis=1)
+    bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_SLACK)
+    if bad.size:
+        k = int(bad[0])
+        raise SettingsError(f"{which(k)} has norm {norms[k]:.6g}; expected a unit quaternion")
+    return norms
 
 
 def _xyz(p: np.ndarray) -> str:

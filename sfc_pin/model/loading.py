@@ -1,9 +1,7 @@
-"""Load a robot from a URDF file or an example-robot-data name into a :class:`Robot`.
-
-The file is read and parsed once, checked (:mod:`sfc_pin.model.urdf_checks`), and its tree,
-serialised once, gives Pinocchio's model and geometry; meshes that cannot be found are left
-out with a warning. Loading touches no file descriptor, stream, signal or global setting (safe
-in threads). Steps: docs/models.md#loading.
+"""Load a robot from a URDF file or an example-robot-data name into a :class:`Robot`: the file
+is read, parsed and checked once (:mod:`sfc_pin.model.urdf_checks`), its tree serialised once
+for Pinocchio's model and geometry, meshes not found left out with a warning. Loading touches
+no file descriptor, stream, signal or global setting (safe in threads): docs/models.md#loading.
 """
 
 from __future__ import annotations
@@ -154,28 +152,25 @@ def load_robot(source: str | os.PathLike[str], *,
     # inertias that break the triangle inequality: warned about for files only (docs/models.md)
     check_model(path, model, warn_inertia=name is None)
     visual, collision = _geometry(path, model, xml, package_dirs, geometry)
-    reference = _reference_posture(model, srdf)
+    posture = _reference_posture(model, srdf)
     locks = _lock_mimics(robot_name, {j: f for j, f in mimics.items() if j in model.names},
                          locks)
     full_names = list(model.names)[1:]
-    model, visual, collision, reference = _reduced(robot_name, model, visual, collision,
-                                                   locks, fixed_base, reference)
+    model, visual, collision = _reduced(robot_name, model, visual, collision, locks,
+                                        fixed_base)
     joints = _joint_infos(model)
     stribeck = Robot.stribeck_velocity
     sidecar = sidecar_path(path)
     if sidecar.is_file():
         static = read_static_friction(sidecar, full_names)
         joints, stribeck = _with_static_friction(joints, static), static.stribeck_velocity
-    return Robot(name=robot_name, model=model, visual_model=visual if geometry else None,
-                 collision_model=collision if geometry else None,
-                 joints=joints, source=str(path), stribeck_velocity=stribeck,
-                 reference=None if reference is None else _positions(joints, reference))
-
-
-def _positions(joints: tuple[JointInfo, ...], q: np.ndarray) -> np.ndarray:
-    """Joint positions [rad] or [m] of configuration ``q`` (as Robot.joint_positions)."""
-    return np.array([np.arctan2(q[j.idx_q + 1], q[j.idx_q]) if j.kind == "continuous"
-                     else q[j.idx_q] for j in joints], dtype=float)
+    robot = Robot(name=robot_name, model=model, visual_model=visual if geometry else None,
+                  collision_model=collision if geometry else None,
+                  joints=joints, source=str(path), stribeck_velocity=stribeck)
+    if posture is None:
+        return robot
+    reference = robot.joint_positions(model.referenceConfigurations[posture])
+    return dataclasses.replace(robot, reference=reference)
 
 
 def _geometry(path: Path, model: pin.Model, xml: str, package_dirs: list[str],
@@ -242,16 +237,15 @@ def _lock_mimics(name: str, mimics: Mapping[str, str], locked: Mapping[str, floa
 def _with_static_friction(joints: tuple[JointInfo, ...], static: StaticFriction
                           ) -> tuple[JointInfo, ...]:
     """The joints with the sidecar's break-away friction."""
-    out = []
-    for joint in joints:
-        values = static.of(joint.name)
-        out.append(joint if values is None else
-                   dataclasses.replace(joint, static_pos=values[0], static_neg=values[1]))
-    return tuple(out)
+    return tuple(joint if (values := static.of(joint.name)) is None else
+                 dataclasses.replace(joint, static_pos=values[0], static_neg=values[1])
+                 for joint in joints)
 
 
-def _reference_posture(model: pin.Model, srdf: tuple[Path, str] | None) -> np.ndarray | None:
-    """The SRDF's named reference configuration of the full model, if there is one."""
+def _reference_posture(model: pin.Model, srdf: tuple[Path, str] | None) -> str | None:
+    """Load the SRDF's reference configurations into ``model`` (``pin.buildReducedModel``
+    restricts them to the joints it keeps); the name of the robot's posture among them, or
+    None."""
     if srdf is None:
         return None
     path, posture = srdf
@@ -259,8 +253,7 @@ def _reference_posture(model: pin.Model, srdf: tuple[Path, str] | None) -> np.nd
         pin.loadReferenceConfigurations(model, str(path), False)
     except (RuntimeError, ValueError):
         return None
-    configs = model.referenceConfigurations
-    return np.array(configs[posture]) if posture in configs else None
+    return posture if posture in model.referenceConfigurations else None
 
 
 def _example_robot(name: str) -> tuple[Path, list[str], bool, tuple[Path, str] | None]:
@@ -337,29 +330,24 @@ def _resolve_mesh(filename: str, base: Path, package_dirs: list[str]) -> str | N
     """Absolute path of a mesh file (links resolved), or None when it cannot be found.
     String paths (``os.path``): a robot names thousands of meshes."""
     if filename.startswith("package://"):
-        rest = filename[len("package://"):]
+        rest = filename.removeprefix("package://")
         candidates = [os.path.join(d, rest) for d in package_dirs]
         # package://NAME/... where NAME is the folder holding the URDF's package
         parts = rest.split("/", 1)
         if len(parts) == 2:
             candidates += [os.path.join(d, parts[1]) for d in package_dirs]
     elif filename.startswith("file://"):
-        candidates = [filename[len("file://"):]]
+        candidates = [filename.removeprefix("file://")]
     else:
         candidates = [os.path.join(base, filename)]
-    for c in candidates:
-        if os.path.isfile(c):
-            return os.path.realpath(c)
-    return None
+    return next((os.path.realpath(c) for c in candidates if os.path.isfile(c)), None)
 
 
 def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
-             collision: pin.GeometryModel, locked: Mapping[str, float],
-             fixed_base: bool, reference: np.ndarray | None = None
-             ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, np.ndarray | None]:
+             collision: pin.GeometryModel, locked: Mapping[str, float], fixed_base: bool
+             ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
     """Lock the requested joints (joint: position [rad or m]; and a floating root when
-    ``fixed_base``): the reduced model and geometry, and the full model's reference
-    configuration restricted to it."""
+    ``fixed_base``): the reduced model and geometry."""
     names = list(model.names)[1:]
     for joint in locked:
         if joint not in names:
@@ -395,20 +383,12 @@ def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
             raise RobotError(
                 f"joint {jname!r} of robot {name!r} has type {short}; supported: revolute, "
                 "continuous, prismatic (lock it with lock_joints / --lock)")
-    full = model
     if ids:
         model, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids,
                                                            q_ref)
     if model.nv == 0:
         raise RobotError(f"robot {name!r} has no actuated joint left")
-    if reference is None:
-        return model, visual, collision, None
-    q = np.empty(model.nq)
-    for jid in range(1, model.njoints):
-        src = full.joints[full.getJointId(model.names[jid])]
-        dst = model.joints[jid]
-        q[dst.idx_q:dst.idx_q + dst.nq] = reference[src.idx_q:src.idx_q + src.nq]
-    return model, visual, collision, q
+    return model, visual, collision
 
 
 def _joint_infos(model: pin.Model) -> tuple[JointInfo, ...]:

@@ -12,6 +12,7 @@ import pinocchio as pin
 
 from sfc_pin.errors import SettingsError
 from sfc_pin.model.robot import Robot
+from sfc_pin.values import is_number
 
 __all__ = ["payload_inertia", "sphere_inertia", "tip_frame",
            "with_payload", "with_scaled_masses"]
@@ -65,8 +66,7 @@ def payload_inertia(robot: Robot, mass: float, frame: str | None = None, *,
     :func:`tip_frame`) and the payload's spatial inertia in that joint's frame (mass [kg],
     centre of mass [m], rotational inertia [kg m^2]), what :func:`with_payload` adds to the
     joint's inertia. Arguments as :func:`with_payload`."""
-    if isinstance(mass, bool) or not isinstance(mass, (int, float, np.integer, np.floating)) \
-            or not (np.isfinite(mass) and mass >= 0):
+    if not is_number(mass) or not (np.isfinite(mass) and mass >= 0):
         raise SettingsError(f"payload mass: expected a finite number >= 0 [kg], got "
                             f"{mass}", field="payload", value=mass)
     name = tip_frame(robot) if frame is None else frame
@@ -92,9 +92,8 @@ def with_payload(robot: Robot, mass: float, frame: str | None = None,
         robot: The nominal robot.
         mass: Payload mass [kg], finite and >= 0.
         frame: Name of the frame the payload is held at; default :func:`tip_frame`.
-        offset: Position of its centre of mass in that frame [m] (default its origin); the
-            older name of ``com`` (give one of them).
-        com: Position of its centre of mass in that frame [m].
+        offset, com: Position of its centre of mass in that frame [m] (default its origin);
+            ``offset`` is the older name (give one of them).
         inertia: Its rotational inertia about its centre of mass, in the frame's axes
             [kg m^2]: 3 principal moments or a 3x3 matrix (e.g. :func:`sphere_inertia`);
             default zero (a point mass).

@@ -25,6 +25,7 @@ from sfc_pin.model.trajectory import (
     _check_limits,
     _check_times,
     _columns_problem,
+    _outside,
     _read_table,
 )
 
@@ -56,10 +57,12 @@ def import_ruckig() -> Any:
     return ruckig
 
 
-def _per_joint(value: npt.ArrayLike | None, default: np.ndarray, label: str,
-               unit: list[str], robot: Robot) -> np.ndarray:
+def _per_joint(value: npt.ArrayLike | None, default: npt.ArrayLike, label: str, per: str,
+               robot: Robot) -> np.ndarray:
+    """A positive, finite limit per joint from ``value`` (a scalar or one per joint), in each
+    joint's unit ``per`` time (``"/s^2"``: [rad/s^2] or [m/s^2]); ``default`` when None."""
     if value is None:
-        return default.copy()
+        return np.array(default, dtype=float)
     arr = np.broadcast_to(np.asarray(value, dtype=float), (robot.nv,)).copy() \
         if np.ndim(value) == 0 else np.asarray(value, dtype=float)
     if arr.shape != (robot.nv,):
@@ -69,7 +72,7 @@ def _per_joint(value: npt.ArrayLike | None, default: np.ndarray, label: str,
     if bad.size:
         i = int(bad[0])
         raise SettingsError(f"{label}: joint {robot.joint_names[i]!r}: expected a positive, "
-                            f"finite limit [{unit[i]}], got {arr[i]}")
+                            f"finite limit [{robot.joints[i].unit}{per}], got {arr[i]}")
     return arr
 
 
@@ -137,30 +140,24 @@ class WaypointTrajectory(Trajectory):
             k, i = (int(x) for x in bad[0])
             raise SettingsError(f"waypoint {k}: joint {names[i]!r}: non-finite value "
                                 f"{w[k, i]}")
-        for i, j in enumerate(robot.joints):
-            if j.lower is None or j.upper is None:
-                continue
-            out = np.flatnonzero((w[:, i] < j.lower) | (w[:, i] > j.upper))
-            if out.size:
-                k = int(out[0])
-                raise SettingsError(f"waypoint {k}: joint {j.name!r} at {w[k, i]:.6g} "
-                                    f"{j.unit}, outside its limits [{j.lower:.6g}, "
-                                    f"{j.upper:.6g}] {j.unit}")
+        if (found := _outside(robot, w)) is not None:
+            k, i = found
+            j = robot.joints[i]
+            raise SettingsError(f"waypoint {k}: joint {j.name!r} at {w[k, i]:.6g} {j.unit}, "
+                                f"outside its limits [{j.lower:.6g}, {j.upper:.6g}] {j.unit}")
         urdf_v = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit]
                            for j in robot.joints])
-        vmax = _per_joint(max_velocity, urdf_v, "max_velocity",
-                          [f"{u}/s" for u in units], robot)
+        vmax = _per_joint(max_velocity, urdf_v, "max_velocity", "/s", robot)
         above = np.flatnonzero(vmax > urdf_v * (1 + 1e-12))
         if above.size:
             i = int(above[0])
             raise SettingsError(f"max_velocity: joint {names[i]!r}: {vmax[i]:.6g} "
                                 f"{units[i]}/s is beyond its velocity limit "
                                 f"{urdf_v[i]:.6g} {units[i]}/s")
-        amax = _per_joint(max_acceleration,
-                          np.array([DEFAULT_MAX_ACCELERATION[u] for u in units]),
-                          "max_acceleration", [f"{u}/s^2" for u in units], robot)
-        jmax = _per_joint(max_jerk, np.array([DEFAULT_MAX_JERK[u] for u in units]),
-                          "max_jerk", [f"{u}/s^3" for u in units], robot)
+        amax = _per_joint(max_acceleration, [DEFAULT_MAX_ACCELERATION[u] for u in units],
+                          "max_acceleration", "/s^2", robot)
+        jmax = _per_joint(max_jerk, [DEFAULT_MAX_JERK[u] for u in units], "max_jerk", "/s^3",
+                          robot)
         given: np.ndarray | None = None
         if times is not None:
             given = _as_float(times, "times")
@@ -225,16 +222,15 @@ class WaypointTrajectory(Trajectory):
         for k, seg in enumerate(segments):
             for i, ext in enumerate(seg.position_extrema):
                 j = robot.joints[i]
-                for side, value, at, limit in (("lower", ext.min, ext.t_min, j.lower),
-                                               ("upper", ext.max, ext.t_max, j.upper)):
-                    if limit is None or (value >= limit - 1e-12 if side == "lower"
-                                         else value <= limit + 1e-12):
-                        continue
-                    raise SettingsError(
-                        f"segment {k} (waypoint {k} to {k + 1}): joint {j.name!r} reaches "
-                        f"{value:.6g} {j.unit} at t = {self._starts[k] + at:.6g} s, beyond "
-                        f"its {side} limit {limit:.6g} {j.unit}; use through=False or move "
-                        "the waypoint")
+                for side, value, at, limit, inward in (
+                        ("lower", ext.min, ext.t_min, j.lower, 1.0),
+                        ("upper", ext.max, ext.t_max, j.upper, -1.0)):
+                    if limit is not None and inward * (value - limit) < -1e-12:
+                        raise SettingsError(
+                            f"segment {k} (waypoint {k} to {k + 1}): joint {j.name!r} "
+                            f"reaches {value:.6g} {j.unit} at t = {self._starts[k] + at:.6g} "
+                            f"s, beyond its {side} limit {limit:.6g} {j.unit}; use "
+                            "through=False or move the waypoint")
 
     # Ruckig's trajectories cannot be pickled: a copy recomputes them from their inputs.
     def __getstate__(self) -> dict[str, Any]:
@@ -311,35 +307,33 @@ class WaypointTrajectory(Trajectory):
         """
         if "times" in options:
             raise SettingsError("from_csv: the times come from the file's 't' column")
-        header, data = _read_table(path, "waypoint file")
+        where = os.fspath(path)
+        header, data = _read_table(where, "waypoint file")
         names = list(robot.joint_names)
-        cols = [h for h in header if h != "t"]
-        problem = _columns_problem(cols, names)
+        problem = _columns_problem([h for h in header if h != "t"], names)
         if problem:
-            raise SettingsError(f"{os.fspath(path)}: {problem}; the joints of "
-                                f"{robot.name!r} are: {', '.join(names)}")
-        if data.shape[0] < 2:
-            raise SettingsError(f"{os.fspath(path)}: expected at least 2 waypoints (rows), "
-                                f"got {data.shape[0]}")
-        if data.shape[0] > MAX_WAYPOINTS:
-            raise SettingsError(f"{os.fspath(path)}: {data.shape[0]:,} waypoints; at most "
-                                f"{MAX_WAYPOINTS:,} are read (a motion sampled finer is a "
-                                "trajectory CSV, t,<joint>,...)", field="waypoints",
-                                value=data.shape[0])
+            raise SettingsError(f"{where}: {problem}; the joints of {robot.name!r} are: "
+                                f"{', '.join(names)}")
+        rows = data.shape[0]
+        if rows < 2:
+            raise SettingsError(f"{where}: expected at least 2 waypoints (rows), got {rows}")
+        if rows > MAX_WAYPOINTS:
+            raise SettingsError(f"{where}: {rows:,} waypoints; at most {MAX_WAYPOINTS:,} are "
+                                "read (a motion sampled finer is a trajectory CSV, "
+                                "t,<joint>,...)", field="waypoints", value=rows)
         times = None
         if "t" in header:
             times = data[:, header.index("t")]
-            _check_times(times, lambda k: f"{os.fspath(path)}: line {k + 2}", "t")
+            _check_times(times, lambda k: f"{where}: line {k + 2}", "t")
             if times[0] < 0:
-                before = int(np.count_nonzero(times < 0))
-                warnings.warn(f"{os.fspath(path)}: {before} waypoint time(s) below 0 s (line 2 "
-                              f"at {times[0]:.6g} s): a run starts at 0 s, so the motion "
-                              "before it is never run (the robot starts where the motion is "
-                              "at 0 s)", NegativeWaypointTimeWarning, stacklevel=2)
+                warnings.warn(f"{where}: {np.count_nonzero(times < 0)} waypoint time(s) below "
+                              f"0 s (line 2 at {times[0]:.6g} s): a run starts at 0 s, so the "
+                              "motion before it is never run (the robot starts where the "
+                              "motion is at 0 s)", NegativeWaypointTimeWarning, stacklevel=2)
         q = data[:, [header.index(n) for n in names]]
-        _check_limits(os.fspath(path), q, robot)
+        _check_limits(where, q, robot)
         trajectory = cls(robot, q, times=times, **options)
-        trajectory.path = os.fspath(path)
+        trajectory.path = where
         return trajectory
 
     def __call__(self, t: npt.ArrayLike) -> DesiredMotion:
