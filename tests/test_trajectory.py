@@ -82,6 +82,15 @@ def test_csv_trajectory_interpolates_and_differentiates(arm, tmp_path):
     assert np.allclose(end.q[0], [q1[-1], q2[-1]]) and np.allclose(end.v, 0)
 
 
+def test_csv_starting_late_holds_its_first_row_before_it(arm, tmp_path):
+    """A CSV whose first row is at t = 1 s: before it the desired motion is that row at rest,
+    not the spline extrapolated (which runs off with the first segment's curvature)."""
+    path = _write(tmp_path, "t,shoulder,elbow\n1,0.2,-0.1\n1.5,0.8,0.3\n2,0.1,0.9\n")
+    early = CsvTrajectory(path, arm)(np.array([0.0, 0.5, 0.999]))
+    assert np.allclose(early.q, [0.2, -0.1]) and np.allclose(early.v, 0)
+    assert np.allclose(early.a, 0)
+
+
 @pytest.mark.parametrize("text,match", [
     ("t,shoulder,elbow\n0,0,0\n1,nan,0\n", "line 3, column 'shoulder': non-finite"),
     ("t,shoulder,elbow\n0,0,0\n1,0,0\n1,0,0\n", "line 4: time must increase strictly"),

@@ -203,7 +203,8 @@ class CsvTrajectory(Trajectory):
 
     Args:
         path: CSV file with a header row (every joint of the robot, in any order); times
-            [s], positions [rad] or [m]; the last position is held at rest after it.
+            [s], positions [rad] or [m]; the first position is held at rest before it, the
+            last after it.
         robot: The robot whose joints the columns name, whose limits the positions obey.
     """
 
@@ -213,15 +214,16 @@ class CsvTrajectory(Trajectory):
         self.path = os.fspath(path)
         self.nv = robot.nv
         t, q = _read_csv(self.path, robot)
-        self.t_end = float(t[-1])
+        self.t_start, self.t_end = float(t[0]), float(t[-1])
         self._spline = CubicSpline(t, q, axis=0)
-        self._end = q[-1].copy()
+        self._start, self._end = q[0].copy(), q[-1].copy()
 
     def __call__(self, t: npt.ArrayLike) -> DesiredMotion:
         tt = np.atleast_1d(np.asarray(t, dtype=float))
-        inside = (tt <= self.t_end)[:, None]
-        tc = np.minimum(tt, self.t_end)
-        q = np.where(inside, self._spline(tc), self._end)
+        inside = ((tt >= self.t_start) & (tt <= self.t_end))[:, None]
+        tc = np.clip(tt, self.t_start, self.t_end)
+        held = np.where((tt < self.t_start)[:, None], self._start, self._end)
+        q = np.where(inside, self._spline(tc), held)
         v = np.where(inside, self._spline(tc, 1), 0.0)
         a = np.where(inside, self._spline(tc, 2), 0.0)
         return DesiredMotion(t=tt, q=q, v=v, a=a)
