@@ -1,12 +1,13 @@
 """The paired design: the factor values of sample i from (seed, robot, i) only, one random
-stream per factor (docs/campaigns.md#the-paired-design); a factor the campaign does not
-vary holds the value of the robot's run.
+stream per factor (docs/campaigns.md#the-paired-design); a factor not varied holds the value
+of the robot's run.
 """
 
 from __future__ import annotations
 
 import zlib
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -23,16 +24,16 @@ class SampleFactors:
 
     Attributes:
         payload: The payload's mass at the payload frame [kg].
-        mass_scale: Factor on every body's mass and rotational inertia.
-        friction_scale: Factor on every friction coefficient.
-        initial_error: Size of the starting error [rad] or [m], on every joint (not
-            varied: the largest of the run's).
+        mass_scale, friction_scale: Factors on every body's mass and rotational inertia, on
+            every friction coefficient.
+        initial_error: Size of the starting error on every joint [rad] or [m] (not varied:
+            the largest of the run's).
         signs: Sign of the starting error per joint (+1 or -1), shape (nv,).
         encoder: Encoder counts per revolution; None for ideal sensing.
         delay: Measurement delay [samples].
         payload_schedule: Payload events ``T:KG[,T:KG...]`` at the tip frame; None for none.
-        model: The controllers' model (a robot name or an absolute URDF path) when the
-            campaign varies it; None for the robot's own.
+        model: The controllers' model (a robot name or an absolute URDF path) when varied;
+            None for the robot's own.
         extra_friction: Friction the model does not know on every joint, ``C,V`` (Coulomb
             [N m], viscous [N m s/rad]).
         jitter: Largest delay of a sample's torque [s].
@@ -78,9 +79,7 @@ def _stream(seed: int, robot: str, sample: int, what: str) -> np.random.Generato
         entropy=seed, spawn_key=(_key(robot), sample, _key(what))))
 
 
-def _draw(factor: Factor | None, rng: np.random.Generator) -> float | int | str | None:
-    if factor is None:
-        return None
+def _draw(factor: Factor, rng: np.random.Generator) -> float | int | str | None:
     if factor.kind == "range":
         assert factor.low is not None and factor.high is not None
         return float(rng.uniform(factor.low, factor.high))
@@ -93,13 +92,11 @@ def _nominal(entry: RobotEntry) -> dict[str, float | int | str | None]:
     """The named factors' values in ``entry``'s run (what a factor not varied holds)."""
     imp = entry.imperfections
     schedule = format_schedule(imp.payload_schedule) if imp.payload_schedule else None
-    return {"payload": imp.payload, "mass_scale": imp.mass_scale,
-            "friction_scale": imp.friction_scale,
+    own = ("payload", "mass_scale", "friction_scale", "encoder", "delay", "jitter",
+           "drop_rate", "velocity_estimator")
+    return {**{name: getattr(imp, name) for name in own}, "payload_schedule": schedule,
             "initial_error": max((abs(x) for x in entry.run["initial_error"]), default=0.0),
-            "encoder": imp.encoder, "delay": imp.delay, "payload_schedule": schedule,
-            "model": None, "extra_friction": friction_text(imp.extra_friction),
-            "jitter": imp.jitter, "drop_rate": imp.drop_rate,
-            "velocity_estimator": imp.velocity_estimator}
+            "model": None, "extra_friction": friction_text(imp.extra_friction)}
 
 
 def sample_factors(spec: CampaignSpec, robot: str, sample: int, nv: int) -> SampleFactors:
@@ -107,26 +104,21 @@ def sample_factors(spec: CampaignSpec, robot: str, sample: int, nv: int) -> Samp
     for a robot of ``nv`` joints."""
     entry = next(e for e in spec.robots if e.name == robot)
     nominal = _nominal(entry)
-    values = {name: nominal.get(name) if spec.factor(name) is None else
-              _draw(spec.factor(name), _stream(spec.seed, robot, sample, name))
+    values = {name: nominal.get(name) if (factor := spec.factor(name)) is None else
+              _draw(factor, _stream(spec.seed, robot, sample, name))
               for name in (*FACTORS, *spec.varied_fields)}
     signs = _stream(spec.seed, robot, sample, "initial_error_sign").choice((-1.0, 1.0), nv)
-    encoder, schedule, estimator = (values["encoder"], values["payload_schedule"],
-                                    values["velocity_estimator"])
-    actuator_seed = int(_stream(spec.seed, robot, sample, "actuator_seed").integers(2**31))
-    return SampleFactors(payload=float(values["payload"] or 0.0),
-                         mass_scale=float(values["mass_scale"] or 0.0),
-                         friction_scale=float(values["friction_scale"] or 0.0),
-                         initial_error=float(values["initial_error"] or 0.0),
-                         signs=tuple(float(s) for s in signs),
+    encoder, schedule, model = values["encoder"], values["payload_schedule"], values["model"]
+    numbers: dict[str, Any] = {name: float(values[name] or 0.0) for name in (
+        "payload", "mass_scale", "friction_scale", "initial_error", "jitter", "drop_rate")}
+    return SampleFactors(**numbers, signs=tuple(float(s) for s in signs),
                          encoder=None if encoder is None else int(encoder),
                          delay=int(values["delay"] or 0),
                          payload_schedule=None if schedule is None else str(schedule),
-                         model=None if values["model"] is None else str(values["model"]),
+                         model=None if model is None else str(model),
                          extra_friction=str(values["extra_friction"]),
-                         jitter=float(values["jitter"] or 0.0),
-                         drop_rate=float(values["drop_rate"] or 0.0),
                          velocity_estimator=None if encoder is None else
-                         str(estimator or DEFAULT_VELOCITY_ESTIMATOR),
-                         actuator_seed=actuator_seed,
+                         str(values["velocity_estimator"] or DEFAULT_VELOCITY_ESTIMATOR),
+                         actuator_seed=int(_stream(spec.seed, robot, sample,
+                                                   "actuator_seed").integers(2**31)),
                          varied=tuple((n, values[n]) for n in spec.varied_fields))

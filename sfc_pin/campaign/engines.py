@@ -1,11 +1,8 @@
-"""Where the runs execute: this process, a local process pool, or a Dask cluster.
-
-Every engine runs the pending runs in batches (:func:`batches`) and hands each finished
-batch's rows to a callback in the calling process; the rows do not depend on the engine,
-the number of workers or the order in which batches finish. :func:`open_engine` starts an
-engine before anything is written; :func:`run_campaign` starts one and runs the keys on it.
-On an interrupt the workers are stopped before the exception goes on.
-How each engine works, and why: docs/campaigns.md#engines.
+"""Where the runs execute: this process, a local process pool, or a Dask cluster (how each
+works, and why: docs/campaigns.md#engines). Each runs the pending runs in :func:`batches`
+and hands each finished batch's rows to a callback in the calling process; the rows do not
+depend on the engine, the workers or the order batches finish in. On an interrupt the
+workers are stopped before the exception goes on.
 """
 
 from __future__ import annotations
@@ -52,8 +49,8 @@ BATCHES_PER_WORKER = 2
 MAX_BATCH = 32
 #: Most workers per core of this machine ``jobs`` may ask for (:func:`max_jobs`).
 JOBS_PER_CPU = 4
-#: Seconds to wait for a Dask scheduler: for a connection, then as long again for its
-#: handshake; then for the client's.
+#: Seconds to wait for a Dask scheduler's connection, as long again for its handshake, then
+#: for the client's.
 CONNECT_TIMEOUT = 10.0
 #: Address schemes of a running Dask scheduler that the engine accepts.
 SCHEDULER_SCHEMES = ("tcp",)
@@ -61,7 +58,7 @@ SCHEDULER_SCHEMES = ("tcp",)
 WORKER_TIMEOUT = 60.0
 #: Modules the fork server of the workers imports before it forks them.
 FORK_SERVER_PRELOAD = ("sfc_pin.fork_server",)
-#: Dask settings of the local cluster: its periodic bookkeeping turned down or off (why:
+#: Dask settings of the local cluster: periodic bookkeeping down or off (why:
 #: docs/campaigns.md#engines); each worker leaves Ctrl-C to the calling process.
 LOCAL_CLUSTER_CONFIG = {
     "distributed.worker.profile.enabled": False,
@@ -79,9 +76,8 @@ Engine = Callable[[Sequence[RunKey], RowSink], None]
 
 
 def batches(keys: Sequence[RunKey], workers: int) -> list[list[RunKey]]:
-    """``keys`` cut into consecutive batches that shrink towards the end: each takes
-    1 / (BATCHES_PER_WORKER x ``workers``) of the runs still to cut, at most MAX_BATCH and
-    at least one."""
+    """``keys`` cut into consecutive batches, each 1 / (BATCHES_PER_WORKER x ``workers``) of
+    the runs still to cut (at least one, at most MAX_BATCH): they shrink towards the end."""
     parts: list[list[RunKey]] = []
     share = BATCHES_PER_WORKER * max(workers, 1)
     start = 0
@@ -98,22 +94,18 @@ def max_jobs() -> int:
 
 
 def check_scheduler(scheduler: str) -> str:
-    """The address of a running Dask scheduler as the client takes it (``tcp://HOST:PORT``;
-    a bare ``HOST:PORT`` is taken as tcp).
-
-    Raises:
-        SettingsError: another scheme (``tls://``, ``ucx://``, ``ws://``, ``inproc://``...)
-            or an address without a host and a port.
-    """
+    """A running Dask scheduler's address as the client takes it, ``tcp://HOST:PORT`` (a
+    bare ``HOST:PORT`` is tcp); a SettingsError for another scheme (``tls://``, ``ucx://``,
+    ``ws://``, ``inproc://``...) or an address without a host and a port."""
     text = scheduler.strip() if isinstance(scheduler, str) else ""
     match = re.fullmatch(r"(?:([A-Za-z][A-Za-z0-9+.-]*)://)?(.*)", text)
-    scheme = (match.group(1) or "tcp").lower() if match else ""
+    scheme, rest = ((match.group(1) or "tcp").lower(), match.group(2)) if match else ("", "")
     if scheme not in SCHEDULER_SCHEMES:
         raise _scheduler_error(f"the {scheme}:// scheme is not supported; give tcp://HOST:PORT",
                                scheduler)
-    rest = match.group(2) if match else ""
-    host, port = _host_port(rest)
-    if host is None or port is None:
+    # HOST:PORT or [IPV6]:PORT
+    port = re.fullmatch(r"\[[0-9A-Fa-f:.]+\]:(\d{1,5})|[^\s/:\[\]]+:(\d{1,5})", rest)
+    if not port or not 0 < int(port.group(1) or port.group(2)) < 65536:
         raise _scheduler_error(f"expected tcp://HOST:PORT, got {scheduler!r}", scheduler)
     return f"tcp://{rest}"
 
@@ -123,26 +115,10 @@ def _scheduler_error(text: str, value: Any) -> SettingsError:
     return SettingsError(f"--scheduler: {text}", field="scheduler", value=value)
 
 
-def _host_port(text: str) -> tuple[str | None, int | None]:
-    """(host, port) of ``HOST:PORT`` or ``[IPV6]:PORT``; None for a part that is missing."""
-    match = re.fullmatch(r"\[([0-9A-Fa-f:.]+)\]:(\d{1,5})|([^\s/:\[\]]+):(\d{1,5})", text)
-    if not match:
-        return None, None
-    host = match.group(1) or match.group(3)
-    port = int(match.group(2) or match.group(4))
-    return (host, port) if 0 < port < 65536 else (host, None)
-
-
 def check_engine(engine: str, jobs: int, scheduler: str | None = None) -> str | None:
     """Refuse an unknown ``engine``, ``jobs`` < 1 or above :func:`max_jobs`, or a
-    ``scheduler`` without Dask or with an address that is not ``tcp://HOST:PORT``.
-
-    Returns:
-        The scheduler's address as the client takes it (:func:`check_scheduler`), or None.
-
-    Raises:
-        SettingsError: naming the option (``--engine``, ``--jobs``, ``--scheduler``).
-    """
+    ``scheduler`` without Dask or not ``tcp://HOST:PORT``, by a SettingsError naming the
+    option; returns the scheduler's address (:func:`check_scheduler`) or None."""
     if engine not in ENGINES:
         raise SettingsError(f"--engine: unknown engine {engine!r}; engines are: "
                             f"{', '.join(ENGINES)}", field="engine", value=engine)
@@ -161,12 +137,8 @@ def check_engine(engine: str, jobs: int, scheduler: str | None = None) -> str | 
 
 
 def require_dask() -> None:
-    """Refuse the Dask engine unless ``dask[distributed]`` is installed (looked up, not
-    imported).
-
-    Raises:
-        MissingDependencyError: naming the extra ``cluster``.
-    """
+    """Refuse the Dask engine, by a MissingDependencyError naming the extra ``cluster``,
+    unless ``dask[distributed]`` is installed (looked up, not imported)."""
     if importlib.util.find_spec("distributed") is None:
         raise MissingDependencyError("dask[distributed]", "cluster")
 
@@ -174,13 +146,8 @@ def require_dask() -> None:
 def run_campaign(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *,
                  engine: str = "process", jobs: int = 1,
                  scheduler: str | None = None) -> None:
-    """Run ``keys`` on ``engine`` with ``jobs`` workers and give the rows to ``sink``.
-
-    Raises:
-        SettingsError: an unknown engine, a bad ``jobs``, a scheduler that cannot be
-            reached or goes away.
-        MissingDependencyError: the Dask engine without ``dask[distributed]``.
-    """
+    """Run ``keys`` on ``engine`` with ``jobs`` workers and give the rows to ``sink``;
+    raises as :func:`open_engine`, and a SettingsError for a scheduler that goes away."""
     with open_engine(spec, engine=engine, jobs=jobs, scheduler=scheduler) as run:
         run(keys, sink)
 
@@ -188,12 +155,10 @@ def run_campaign(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *,
 @contextlib.contextmanager
 def open_engine(spec: CampaignSpec, *, engine: str = "process", jobs: int = 1,
                 scheduler: str | None = None) -> Iterator[Engine]:
-    """Start ``engine`` (a Dask cluster made or reached, its workers there, the robots sent
-    to them) and yield the function that runs keys on it; stopped on leaving.
-
-    Raises:
-        SettingsError, MissingDependencyError: as :func:`run_campaign`, before the block.
-    """
+    """Start ``engine`` (a Dask cluster made or reached, the robots sent to its workers) and
+    yield the function that runs keys on it; stopped on leaving. Before the block, raises a
+    SettingsError (:func:`check_engine`, a scheduler that cannot be reached) or a
+    MissingDependencyError (Dask without ``dask[distributed]``)."""
     address = check_engine(engine, jobs, scheduler)
     if engine == "dask":
         with _dask(spec, jobs, address) as run:
@@ -219,9 +184,8 @@ def worker_signals() -> None:
 
 def failed_row(spec: CampaignSpec, key: RunKey, message: str,
                wall: float = 0.0) -> CampaignRow:
-    """The ``failed`` row of a run that gave no row of its own (its worker died), with its
-    factors as the plan gives them (none when they cannot be drawn) and ``wall`` its wall
-    time [s]."""
+    """The ``failed`` row of a run whose worker died, with its planned factors (none when
+    they cannot be drawn) and ``wall`` its wall time [s]."""
     row = key.row("failed", message, wall)
     try:
         return row.with_factors(planned_factors(spec, key.robot, key.sample))
@@ -236,9 +200,8 @@ def _pool_worker_start(contexts: dict[Any, Any]) -> None:
 
 
 class _Lane:
-    """One worker process, running one batch at a time: a ``ProcessPoolExecutor`` of one
-    worker (so that a worker that dies names the batch it ran), started from the fork
-    server (:func:`start_method`)."""
+    """One worker process from the fork server (:func:`start_method`), one batch at a time:
+    a ``ProcessPoolExecutor`` of one worker, so that a worker that dies names its batch."""
 
     def __init__(self, spec: CampaignSpec, contexts: dict[Any, Any]) -> None:
         self.spec = spec
@@ -248,12 +211,8 @@ class _Lane:
         self.process: multiprocessing.process.BaseProcess | None = None
 
     def submit(self, batch: list[RunKey]) -> concurrent.futures.Future[list[CampaignRow]]:
-        """Run ``batch`` on the worker; the first call starts the worker, with a stop signal
-        held meanwhile.
-
-        Raises:
-            BrokenProcessPool: the worker died since its last batch.
-        """
+        """Run ``batch`` on the worker (the first call starts it, a stop signal held
+        meanwhile); BrokenProcessPool if the worker died since its last batch."""
         if self.process is not None:
             return self.executor.submit(run_batch, self.spec, batch)
         with held_stops():
@@ -290,20 +249,19 @@ POOL_BREAKS = 3
 
 
 def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *, jobs: int) -> None:
-    """Run ``keys`` on ``jobs`` worker processes. The runs of a batch whose worker dies are
-    run again alone; a run whose worker dies there too becomes a ``failed`` row naming
-    why; the campaign goes on with a new worker."""
+    """Run ``keys`` on ``jobs`` worker processes. A batch whose worker dies is run again one
+    run at a time; a run whose worker dies again is a ``failed`` row naming why; a new
+    worker goes on."""
     contexts = prepared_contexts(spec)
-    queue: list[tuple[list[RunKey], bool]] = [(b, False) for b in batches(keys, jobs)]
-    queue.reverse()  # popped from the end: in order
+    # popped from the end: in order
+    queue: list[tuple[list[RunKey], bool]] = [(b, False) for b in reversed(batches(keys, jobs))]
     lanes: list[_Lane] = []
     running: dict[concurrent.futures.Future[list[CampaignRow]],
                   tuple[_Lane, list[RunKey], bool, float]] = {}
     breaks = 0
 
     def broke(lane: _Lane) -> _Lane:
-        """A new worker in place of ``lane``'s dead one; stops the campaign when workers
-        keep dying before they finish anything."""
+        """A new worker for ``lane``'s dead one; stops when workers keep dying idle."""
         nonlocal breaks
         breaks += 1
         if breaks >= POOL_BREAKS * max(len(lanes), 1):
@@ -359,15 +317,11 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *, jobs: in
 
 
 def _probe_scheduler(address: str, timeout: float) -> None:
-    """Open a connection to ``address`` with Dask's own ``distributed.comm.connect`` and close
-    it: the server must answer Dask's handshake. The connection is given ``timeout`` [s]
-    (Dask retries a refused one until then), the handshake as long again. Why:
-    docs/campaigns.md#engines.
-
-    Raises:
-        SettingsError: the name does not resolve, nothing accepts a connection in time, the
-            server closes it or says nothing in time, or what it says is not Dask's protocol.
-    """
+    """Connect to ``address`` with Dask's ``distributed.comm.connect`` and close: the server
+    must answer Dask's handshake (why: docs/campaigns.md#engines). The connection has
+    ``timeout`` [s] (Dask retries a refused one until then), the handshake as long again. A
+    SettingsError when the name does not resolve, nothing accepts in time, the server closes
+    or says nothing in time, or it does not speak Dask's protocol."""
     from distributed.comm import CommClosedError, connect, resolve_address
 
     async def handshake() -> None:
@@ -398,8 +352,8 @@ def _probe_scheduler(address: str, timeout: float) -> None:
 
 
 def _closed_by_peer(exc: BaseException | None) -> bool:
-    """Whether Dask's last failed attempt ``exc`` connected and was then closed by the server:
-    a ``CommClosedError`` that no refused connection caused."""
+    """Whether Dask's last failed attempt ``exc`` was closed by the server once connected: a
+    ``CommClosedError`` no refused connection caused."""
     from distributed.comm import CommClosedError
 
     if not isinstance(exc, CommClosedError):
@@ -412,8 +366,8 @@ def _closed_by_peer(exc: BaseException | None) -> bool:
 
 
 def _run_async(main: Callable[[], Coroutine[Any, Any, None]]) -> None:
-    """Run the coroutine function ``main`` in an event loop of its own (in a thread of its
-    own when this thread runs a loop, as a notebook does)."""
+    """Run the coroutine function ``main`` in a loop of its own (in another thread when this
+    one runs a loop, as a notebook does)."""
     try:
         asyncio.get_running_loop()
     except RuntimeError:
@@ -430,8 +384,8 @@ def _scheduler_lost(client: Any) -> bool:
 
 @contextlib.contextmanager
 def _dask(spec: CampaignSpec, jobs: int, address: str | None) -> Iterator[Engine]:
-    """The Dask engine on a local cluster (``address`` None) or on the running scheduler at
-    ``address`` (checked: :func:`check_engine`)."""
+    """The Dask engine on a local cluster (``address`` None) or the scheduler at
+    ``address`` (:func:`check_engine`)."""
     require_dask()
     # started before Dask is imported here, so that its imports and this one overlap
     method = start_method("distributed") if address is None else None
@@ -446,10 +400,9 @@ def _dask(spec: CampaignSpec, jobs: int, address: str | None) -> Iterator[Engine
         if address is None:
             with dask.config.set({**LOCAL_CLUSTER_CONFIG,
                                   "distributed.worker.multiprocessing-method": method}):
-                # failures reach the caller as exceptions; workers stopped on an interrupt
-                # are not worth Dask's log lines
-                # no dashboard, and the scheduler's HTTP routes on a free port rather than
-                # on 8787, which another cluster may hold (Dask then warns)
+                # no log lines: failures reach the caller as exceptions, and workers stopped
+                # on an interrupt are not worth them; no dashboard, the scheduler's HTTP
+                # routes on a free port (another cluster may hold 8787; Dask then warns)
                 cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
                                        host="127.0.0.1", dashboard_address=None,
                                        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
@@ -481,8 +434,8 @@ def _dask(spec: CampaignSpec, jobs: int, address: str | None) -> Iterator[Engine
 
 
 def _quiet_dask() -> list[tuple[logging.Logger, bool]]:
-    """Disable Dask's client-side loggers while a running cluster is used (what goes wrong
-    reaches the caller as an error); returns each with its former state."""
+    """Disable Dask's client-side loggers (what goes wrong reaches the caller as an error);
+    returns each with its former state."""
     import distributed  # noqa: F401 - its loggers exist once it is imported
 
     names = [n for n in logging.root.manager.loggerDict
@@ -550,10 +503,9 @@ def _dask_run(client: Any, spec: CampaignSpec, contexts: Any, keys: Sequence[Run
 
 
 def start_method(*extra: str) -> str:
-    """Start the fork server that every worker process is forked from (once per process,
-    with this package's run code and the modules ``extra`` imported in it, SIGHUP blocked:
-    docs/campaigns.md#engines); returns the start method for the workers ("spawn" where
-    there is no fork server)."""
+    """Start the fork server the workers are forked from (once per process, the run code and
+    the modules ``extra`` imported in it, SIGHUP blocked: docs/campaigns.md#engines);
+    returns the workers' start method ("spawn" where there is no fork server)."""
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return "spawn"
     from multiprocessing import forkserver

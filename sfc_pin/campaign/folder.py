@@ -1,6 +1,5 @@
-"""A whole campaign from Python (:func:`run_campaign_folder`, what ``sfc-pin campaign``
-does): its runs into a folder, then its summary and figures
-(docs/campaigns.md#the-folder-and-resuming).
+"""A whole campaign from Python, as ``sfc-pin campaign`` runs it: its runs into a folder,
+then its summary and figures (docs/campaigns.md#the-folder-and-resuming).
 """
 
 from __future__ import annotations
@@ -44,8 +43,8 @@ __all__ = ["SUMMARY_FILE", "CampaignOutcome", "Progress", "campaign_record",
 #: The summary's file name in the campaign folder.
 SUMMARY_FILE = "summary.json"
 
-#: ``progress(done, total)``: runs done (kept from before included) out of all the runs;
-#: called once before the first run and after each finished batch.
+#: ``progress(done, total)``: runs done (kept ones included) of all; called before the first
+#: run and after each finished batch.
 Progress = Callable[[int, int], None]
 
 
@@ -57,10 +56,8 @@ class CampaignOutcome:
         folder: The campaign folder.
         rows: Every row of ``runs.csv``, as read back.
         summary: The content of ``summary.json``.
-        written: The files written or completed: ``runs.csv``, ``summary.json`` and the
-            figures.
-        figures_skipped: Why there are no figures (matplotlib missing, or ``plots=False``),
-            or None.
+        written: The files written or completed: ``runs.csv``, ``summary.json``, figures.
+        figures_skipped: Why there are no figures (no matplotlib, ``plots=False``), or None.
         repaired: A torn last line of a resumed ``runs.csv`` was cut and its run redone.
         resumed_runs: Runs kept from an earlier, interrupted execution.
     """
@@ -93,10 +90,10 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
 
     Raises:
         SettingsError: A bad engine, ``jobs`` or scheduler, a robot or controller that
-            cannot run, a non-empty folder without ``resume``, another campaign's folder or
-            changed input files, a folder another campaign is writing, a local Dask cluster
-            started from a script's top level without a ``__main__`` guard.
-        SettingsError: A run that needs more memory than the machine has.
+            cannot run, a run that needs more memory than the machine has, a non-empty
+            folder without ``resume``, another campaign's folder or changed input files, a
+            folder another campaign is writing, a local Dask cluster started from a
+            script's top level without a ``__main__`` guard.
         MissingDependencyError: ``engine="dask"`` without ``dask[distributed]``.
         OutputError: The folder cannot be written.
         KeyboardInterrupt: Passed on once the workers are stopped; rows written are kept.
@@ -163,13 +160,9 @@ def _finish(spec: CampaignSpec, folder: Path, repaired: bool, kept: int,
 
 
 def check_run_sizes(spec: CampaignSpec) -> None:
-    """Refuse a campaign one of whose runs needs more memory than the machine has
-    (:func:`sfc_pin.simulation.budget.check_run_size`). Needs the robots prepared
-    (:func:`~sfc_pin.campaign.run.check_campaign`).
-
-    Raises:
-        SettingsError: naming the robot's duration and dt.
-    """
+    """Refuse, by a SettingsError naming the robot's duration and dt, a campaign whose runs
+    need more memory than the machine has (:func:`sfc_pin.simulation.budget.check_run_size`).
+    Needs the robots prepared (:func:`~sfc_pin.campaign.run.check_campaign`)."""
     from sfc_pin.simulation.budget import check_run_size
 
     for entry in spec.robots:
@@ -218,9 +211,9 @@ def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
 
 
 def row_check(spec: CampaignSpec) -> RowCheck:
-    """A check of a kept row against the plan: its robot, controller and sample those of
-    its run id, its factor values those :func:`~sfc_pin.campaign.run.planned_factors`
-    gives (absent allowed in a ``failed`` row). Needs the robots prepared."""
+    """A check of a kept row against the plan: robot, controller and sample those of its run
+    id, factors those of :func:`~sfc_pin.campaign.run.planned_factors` (or absent, in a
+    ``failed`` row). Needs the robots prepared."""
 
     @functools.lru_cache(maxsize=100_000)
     def expected(robot: str, sample: int) -> dict[str, FactorValue]:
@@ -249,13 +242,9 @@ _GUARD_HINT = ("put the call under `if __name__ == \"__main__\":`, since each wo
 
 
 def _refuse_unguarded_main() -> None:
-    """Refuse a local Dask cluster started from a script's top level without a
-    ``__main__`` guard (each worker would import the script and start the campaign again),
-    and its start inside such a worker.
-
-    Raises:
-        SettingsError: saying where to put the guard.
-    """
+    """Refuse, by a SettingsError saying where to put the guard, a local Dask cluster
+    started from a script's top level without a ``__main__`` guard (each worker would import
+    the script and start the campaign again), and its start inside such a worker."""
     if getattr(multiprocessing.current_process(), "_inheriting", False):
         raise SettingsError("engine='dask': the campaign is being started again while a "
                             f"worker process imports the main script; {_GUARD_HINT}",
@@ -281,8 +270,7 @@ def _main_line(main: types.ModuleType) -> int | None:
 
 
 def _guarded(path: Path, line: int) -> bool:
-    """Whether ``line`` of the script ``path`` is inside an ``if`` on ``__name__``; True
-    when the script cannot be read."""
+    """Whether ``line`` of ``path`` is inside an ``if`` on ``__name__`` (True: unreadable)."""
     try:
         tree = ast.parse(path.read_text(encoding="utf-8"))
     except (OSError, SyntaxError, ValueError, RecursionError):

@@ -1,6 +1,6 @@
-"""One line of ``runs.csv`` as a typed value (:class:`CampaignRow`), and its one text form:
-:meth:`CampaignRow.to_csv` and :meth:`CampaignRow.from_csv`; a row read back equals the row
-written."""
+"""One line of ``runs.csv`` as a typed value (:class:`CampaignRow`), and its one text form
+(:meth:`CampaignRow.to_csv`, :meth:`CampaignRow.from_csv`: a row read back equals the row
+written)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 import numbers
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields, replace
-from typing import Any, Final, Literal, TypeVar, cast, get_args
+from typing import Any, Final, Literal, TypeVar, get_args
 
 from sfc_pin.campaign.design import SampleFactors
 from sfc_pin.campaign.spec import FACTORS, ROBOT_ITSELF, RUN_FIELDS
@@ -43,40 +43,35 @@ class CampaignRow:
 
     Attributes:
         run_id: ``robot/controller/sample`` with the sample zero-padded to 6 digits.
-        robot: The robot's campaign name.
-        controller: The controller's registry name.
-        sample: The sample number (0-based).
+        robot, controller, sample: The robot's campaign name, the controller's registry
+            name, the sample number (0-based).
         payload: The payload at the payload frame [kg].
-        mass_scale: Factor on every body's mass and inertia.
-        friction_scale: Factor on every friction coefficient.
+        mass_scale, friction_scale: Factors on every body's mass and inertia, on every
+            friction coefficient.
         initial_error: Size of the starting error on every joint [rad] or [m].
         encoder: Encoder counts per revolution, :data:`IDEAL` for ideal sensing.
         delay: Measurement delay [samples].
         payload_schedule: Payload events ``T:KG[,T:KG...]`` ([s]:[kg], at the tip frame),
             :data:`NO_EVENTS` for none.
-        model: The level of the ``model`` factor: the controllers' model (a robot name or
-            an absolute URDF path), or :data:`~sfc_pin.campaign.spec.ROBOT_ITSELF` for the
-            robot itself and when the campaign does not vary it (then the robot's ``model``
-            key, if any, applies).
+        model: The ``model`` factor's level: the controllers' model (a robot name or an
+            absolute URDF path), or :data:`~sfc_pin.campaign.spec.ROBOT_ITSELF` for the robot
+            itself and when not varied (then the robot's ``model`` key, if any, applies).
         extra_friction: Friction the model does not know on every joint, ``C,V`` (Coulomb
             [N m], viscous [N m s/rad]).
         jitter: Largest delay of a sample's torque [s].
         drop_rate: Probability that a sample's torque is missed.
-        velocity_estimator: The encoder's velocity estimator, :data:`IDEAL` for ideal
-            sensing.
+        velocity_estimator: The encoder's velocity estimator, :data:`IDEAL` for ideal sensing.
         status: The run's verdict (:data:`STATUSES`).
         message: Why it is not ok, on one line (whitespace runs become one space).
         rms_error_rel: The largest joint's RMS error over its position range; NaN where
             the run gave none (likewise the metrics below; ``error_unit`` empty).
-        rms_error: The largest joint's RMS error [rad] or [m] (``error_unit``).
-        max_error: The largest joint's largest error [rad] or [m].
+        rms_error, max_error: The largest joint's RMS and largest error [rad] or [m].
         error_unit: The joints' units, sorted and joined by ``|`` (``rad``, ``m``, ``m|rad``).
-        peak_torque_ratio: The largest peak torque over its limit, over the joints with a
-            finite limit.
+        peak_torque_ratio: The largest peak torque over its limit (joints with a finite one).
         saturated_fraction: Fraction of the samples with a torque over its limit.
         wall_s: Wall time of the run [s], kept to 0.1 ms (as written).
-        varied: The varied fields of the run that are not named factors, (name, value) in
-            the campaign's order (their columns: :func:`columns`).
+        varied: The run's varied fields that are not named factors, (name, value) in the
+            campaign's order (their columns: :func:`columns`).
     """
 
     run_id: str
@@ -130,8 +125,8 @@ class CampaignRow:
         return self.status in JUDGED
 
     def factor(self, name: str) -> FactorValue:
-        """The value of the factor ``name`` (one of :data:`~sfc_pin.campaign.spec.FACTORS`,
-        in its unit there, or a varied field of the run; None where the row has none)."""
+        """The value of the factor ``name`` (of :data:`~sfc_pin.campaign.spec.FACTORS`, in its
+        unit there, or a varied field; None where the row has none)."""
         if name in RUN_FIELDS and name not in FACTORS:
             return dict(self.varied).get(name)
         if name not in FACTORS:
@@ -141,16 +136,15 @@ class CampaignRow:
         return value
 
     def with_factors(self, factors: SampleFactors) -> CampaignRow:
-        """This row with the factor values of ``factors`` (the sign of each joint's starting
-        error is not a column)."""
+        """This row with the factor values of ``factors`` (not the starting error's signs)."""
         values: dict[str, Any] = factor_values(factors)
         varied = tuple((name, values.pop(name)) for name, _ in factors.varied)
         return replace(self, **values, varied=varied)
 
     def to_csv(self, names: Sequence[str] | None = None) -> dict[str, str]:
-        """The cells of the row by column (``names``, default :data:`COLUMNS`; a campaign's
-        are :func:`columns`) as ``runs.csv`` holds them (:func:`format_value`; ``wall_s``
-        [s] with 4 decimals)."""
+        """The cells by column (``names``, default :data:`COLUMNS`; a campaign's:
+        :func:`columns`) as ``runs.csv`` holds them (:func:`format_value`; ``wall_s`` [s] to
+        4 decimals)."""
         cells = {c: format_value(self.factor(c) if c not in COLUMNS else getattr(self, c))
                  for c in (COLUMNS if names is None else names)}
         cells["wall_s"] = "" if math.isnan(self.wall_s) else f"{self.wall_s:.4f}"
@@ -158,12 +152,9 @@ class CampaignRow:
 
     @classmethod
     def from_csv(cls, cells: Mapping[str, str]) -> CampaignRow:
-        """The row whose cells (by column, as :meth:`to_csv` gives them) are ``cells``.
-
-        Raises:
-            SettingsError: a column missing or unknown, a number, integer or status that
-                does not read (``field`` names the column).
-        """
+        """The row whose cells (by column, as :meth:`to_csv` gives them) are ``cells``; a
+        SettingsError naming the column (``field``) missing or unknown, or a number, integer
+        or status that does not read."""
         for column in COLUMNS:
             if cells.get(column) is None:
                 raise SettingsError(f"{column}: no such cell in the row", field=column)
@@ -175,39 +166,25 @@ class CampaignRow:
             raise SettingsError(f"status {status!r} is none of {', '.join(STATUSES)}",
                                 field="status", value=status)
 
-        def number(column: str) -> float:
-            return math.nan if cells[column] == "" else _read(column, cells[column], float)
-
-        def scale(column: str) -> float | None:
-            return None if cells[column] == "" else _read(column, cells[column], float)
-
-        def count(column: str) -> int | None:
-            return None if cells[column] == "" else _read(column, cells[column], int)
-
-        return cls(run_id=cells["run_id"], robot=cells["robot"], controller=cells["controller"],
-                   sample=_read("sample", cells["sample"], int),
-                   payload=scale("payload"), mass_scale=scale("mass_scale"),
-                   friction_scale=scale("friction_scale"),
-                   initial_error=scale("initial_error"),
-                   encoder=IDEAL if cells["encoder"] == IDEAL else count("encoder"),
-                   delay=count("delay"),
-                   payload_schedule=cells["payload_schedule"] or None,
-                   model=cells["model"] or None,
-                   extra_friction=cells["extra_friction"] or None,
-                   jitter=scale("jitter"), drop_rate=scale("drop_rate"),
-                   velocity_estimator=cells["velocity_estimator"] or None,
-                   status=cast(Status, status),
-                   message=cells["message"], rms_error_rel=number("rms_error_rel"),
-                   rms_error=number("rms_error"), max_error=number("max_error"),
-                   error_unit=cells["error_unit"],
-                   peak_torque_ratio=number("peak_torque_ratio"),
-                   saturated_fraction=number("saturated_fraction"), wall_s=number("wall_s"),
-                   varied=tuple((str(c), _field_cell(v)) for c, v in cells.items()
-                                if c not in COLUMNS))
+        values: dict[str, Any] = {}
+        for column, kind in _KINDS.items():  # each read by its field's type
+            text = cells[column]
+            if kind in ("str", "Status") or (column == "encoder" and text == IDEAL):
+                values[column] = text
+            elif kind == "str | None" or (not text and kind.endswith("None")):
+                values[column] = text or None
+            elif not text and kind == "float":
+                values[column] = math.nan
+            else:
+                values[column] = _read(column, text, int if kind.startswith("int") else float)
+        return cls(**values, varied=tuple((str(c), _field_cell(v)) for c, v in cells.items()
+                                          if c not in COLUMNS))
 
 
 #: The columns of ``runs.csv``, in order: the fields of :class:`CampaignRow`.
 COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(CampaignRow) if f.name != "varied")
+#: Each column's field type, as annotated.
+_KINDS = {f.name: str(f.type) for f in fields(CampaignRow) if f.name in COLUMNS}
 
 
 def columns(varied: Sequence[str] = ()) -> tuple[str, ...]:

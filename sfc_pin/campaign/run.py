@@ -1,8 +1,6 @@
-"""One campaign run: (robot, controller, sample) -> one result row, whatever happens.
-
-The robot is prepared once per process (:func:`robot_context`); each run builds the
-sample's perturbed plant (:mod:`sfc_pin.campaign.design`), the controller and the sensor,
-and simulates. No exception escapes :func:`run_one`: a run that diverges or fails is a row.
+"""One campaign run: (robot, controller, sample) -> one result row, whatever happens. The
+robot is prepared once per process (:func:`robot_context`); each run builds the sample's
+perturbed plant (:mod:`sfc_pin.campaign.design`), controller and sensor, and simulates.
 """
 
 from __future__ import annotations
@@ -56,14 +54,14 @@ _CONTEXTS: dict[ContextKey, RobotContext] = {}
 
 def base_spec(spec: CampaignSpec, entry: RobotEntry,
               controller: str | None = None) -> RunSpec:
-    """The run of ``entry`` under ``controller`` (default the first) with nothing varied:
-    what every sample of it perturbs."""
+    """The run of ``entry`` under ``controller`` (default the first) that its samples
+    perturb."""
     return entry.spec(spec.controllers[0] if controller is None else controller)
 
 
 def model_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[str | None, ...]:
-    """The controllers' models the runs of ``entry`` use: the ``model`` factor's levels
-    (None: the robot itself), or the entry's own model when the campaign does not vary it."""
+    """The controllers' models of ``entry``'s runs: the ``model`` factor's levels (None: the
+    robot itself), or the entry's own model when not varied."""
     factor = spec.factor("model")
     return (entry.model,) if factor is None else tuple(
         None if level is None else str(level) for level in factor.levels)
@@ -71,7 +69,7 @@ def model_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[str | None, ...
 
 def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
     """Every robot of ``spec`` prepared (each model, controller and sensing), by key: what an
-    engine ships to its workers (picklable, a few hundred kB per robot)."""
+    engine ships to its workers (picklable, some hundred kB per robot)."""
     return {context_key(_context_spec(spec, *level)): robot_context(spec, *level)
             for level in _context_levels(spec)}
 
@@ -93,9 +91,9 @@ Sensing = tuple[int | None, str | None]
 
 
 def sensing_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[Sensing, ...]:
-    """The sensings the samples of ``entry`` may have (the ``encoder`` and
-    ``velocity_estimator`` factors' levels, else the run's; an encoder's estimator its
-    default when neither gives one), each of which the default design is told."""
+    """The sensings ``entry``'s samples may have, each told to the default design: the
+    ``encoder`` and ``velocity_estimator`` levels, else the run's (an encoder's estimator
+    its default when neither gives one)."""
     from sfc_pin.simulation.sensing import DEFAULT_VELOCITY_ESTIMATOR
 
     encoder, estimator = spec.factor("encoder"), spec.factor("velocity_estimator")
@@ -110,8 +108,8 @@ def sensing_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[Sensing, ...]
 
 def _context_spec(spec: CampaignSpec, entry: RobotEntry, model: str | None,
                   controller: str | None, sensing: Sensing) -> RunSpec:
-    """The run whose context (:func:`sfc_pin.runs.prepare.prepare`) the runs of ``entry``
-    under ``controller`` with the controllers' ``model`` and ``sensing`` share."""
+    """The run whose context (:func:`sfc_pin.runs.prepare.prepare`) ``entry``'s runs under
+    ``controller`` with the controllers' ``model`` and ``sensing`` share."""
     run = base_spec(spec, entry, controller)
     if model != _ENTRY_MODEL:
         run = run.with_changes(model=model)
@@ -126,17 +124,14 @@ def robot_context(spec: CampaignSpec, entry: RobotEntry,
                   model: str | None = _ENTRY_MODEL,
                   controller: str | None = None,
                   sensing: Sensing = (None, None)) -> RobotContext:
-    """The prepared robot of ``entry`` (with the controllers' ``model``, default the
-    entry's) for ``controller`` (default the first: :func:`sfc_pin.runs.prepare.design_payload`)
-    and the sample's ``sensing`` (default ideal), computed once per process
-    (:func:`adopt_contexts`)."""
+    """The prepared robot of ``entry`` (the controllers' ``model``, default the entry's) for
+    ``controller`` (default the first: :func:`sfc_pin.runs.prepare.design_payload`) and
+    ``sensing`` (default ideal), computed once per process (:func:`adopt_contexts`)."""
     run = _context_spec(spec, entry, model, controller, sensing)
     key = context_key(run)
-    context = _CONTEXTS.get(key)
-    if context is None:
-        context = prepare(run)
-        _CONTEXTS[key] = context
-    return context
+    if key not in _CONTEXTS:
+        _CONTEXTS[key] = prepare(run)
+    return _CONTEXTS[key]
 
 
 def check_campaign(spec: CampaignSpec) -> None:
@@ -153,10 +148,10 @@ class CampaignWarning(UserWarning):
 
 
 def meaningless_keys(spec: CampaignSpec) -> list[str]:
-    """One sentence per key or factor of ``spec`` that changes nothing: a ``design_payload``
-    when no controller runs a fuzzy bank, a ``velocity_estimator`` factor when no sample has
-    an encoder, a ``friction_scale`` factor or ``compensate_friction`` on a robot whose URDF
-    (or model's) has no friction. Needs the robots prepared (:func:`check_campaign`)."""
+    """A sentence per key or factor that changes nothing: ``design_payload`` when no
+    controller runs a fuzzy bank, a ``velocity_estimator`` factor when no sample has an
+    encoder, a ``friction_scale`` factor or ``compensate_friction`` on a robot whose URDF (or
+    model's) has no friction. Needs the robots prepared (:func:`check_campaign`)."""
     out = []
     if all(c in BANKLESS_LAWS for c in spec.controllers):
         laws = ", ".join(spec.controllers) + (" uses" if len(spec.controllers) == 1 else " use")
@@ -185,8 +180,7 @@ def plan(spec: CampaignSpec) -> list[RunKey]:
 
 
 def planned_factors(spec: CampaignSpec, robot: str, sample: int) -> SampleFactors:
-    """The factors of sample ``sample`` (0-based) of ``robot`` (its campaign name) as the
-    plan gives them (the robot prepared once per process)."""
+    """The factors of sample ``sample`` (0-based) of ``robot`` (its campaign name)."""
     entry = next(e for e in spec.robots if e.name == robot)
     return sample_factors(spec, robot, sample, robot_context(spec, entry).robot.nv)
 
@@ -206,8 +200,8 @@ def _judged(row: CampaignRow, outcome: RunOutcome) -> CampaignRow:
 
 
 def run_one(spec: CampaignSpec, key: RunKey) -> CampaignRow:
-    """The row of one run (``status`` the run's verdict, ok, degraded or lost, or diverged
-    or failed; ``wall_s`` its wall time [s])."""
+    """The row of one run (``status`` its verdict, or diverged or failed; ``wall_s`` its
+    wall time [s]); a run that diverges or fails is a row, not an exception."""
     began = time.perf_counter()
     row = key.row()
     try:
@@ -228,8 +222,8 @@ def run_one(spec: CampaignSpec, key: RunKey) -> CampaignRow:
 
 def sample_run(spec: CampaignSpec, entry: RobotEntry, factors: SampleFactors,
                controller: str) -> RunSpec:
-    """The run of ``controller`` on ``entry`` with the sample's ``factors`` in place of the
-    fields the campaign varies: what its row records."""
+    """The run of ``controller`` on ``entry`` with the sample's ``factors`` in the varied
+    fields: what its row records."""
     run = base_spec(spec, entry, controller)
     values = factors.values()
     imperfections: dict[str, Any] = {"seed": factors.actuator_seed}
@@ -256,7 +250,7 @@ def sample_run(spec: CampaignSpec, entry: RobotEntry, factors: SampleFactors,
 
 
 def key_run(spec: CampaignSpec, key: RunKey) -> RunSpec:
-    """The run of the plan's ``key`` (its robot prepared once per process)."""
+    """The run of the plan's ``key``."""
     entry = next(e for e in spec.robots if e.name == key.robot)
     return sample_run(spec, entry, planned_factors(spec, key.robot, key.sample),
                       key.controller)
@@ -264,8 +258,8 @@ def key_run(spec: CampaignSpec, key: RunKey) -> RunSpec:
 
 def run_batch(spec: CampaignSpec, keys: Sequence[RunKey],
               contexts: Mapping[ContextKey, RobotContext] | None = None) -> list[CampaignRow]:
-    """The rows of several runs, in the order given (what an engine's task computes);
-    ``contexts`` from :func:`prepared_contexts` spare a worker preparing the robots."""
+    """The rows of ``keys``' runs in order (an engine's task); ``contexts`` from
+    :func:`prepared_contexts` spare a worker preparing the robots."""
     adopt_contexts(contexts or {})
     return [run_one(spec, key) for key in keys]
 

@@ -1,13 +1,12 @@
 """The campaign file (TOML): a base run ``[run]``, the robots and controllers, and what
-varies (``[vary]``); the format: docs/campaigns.md.
-
-:func:`load_campaign` reads a file into a validated :class:`CampaignSpec`,
-:func:`parse_campaign` a parsed document; what is refused raises a
-:class:`~sfc_pin.errors.SettingsError` naming the key.
+varies (``[vary]``); the format: docs/campaigns.md. :func:`load_campaign` reads a file,
+:func:`parse_campaign` a parsed document, into a :class:`CampaignSpec`; what is refused
+raises a :class:`~sfc_pin.errors.SettingsError` naming the key.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import sys
@@ -92,15 +91,12 @@ class Factor:
     """How one factor is drawn for each sample.
 
     Attributes:
-        name: One of :data:`FACTORS`, or a field of the run (``imperfections.FIELD`` for an
-            imperfection).
+        name: One of :data:`FACTORS`, or a field of the run (``imperfections.FIELD``).
         kind: ``"range"`` (uniform on [low, high]), ``"levels"`` (one of ``levels``, each
             equally likely) or ``"fixed"`` (always ``levels[0]``).
-        low: Lower end of a range (in the factor's unit), else None.
-        high: Upper end of a range, else None.
-        levels: The levels of a ``levels`` or ``fixed`` factor (a field's as RunSpec holds
-            them); None stands for ideal sensing in ``encoder`` and for no events in
-            ``payload_schedule`` (whose levels are canonical schedule text).
+        low, high: The ends of a range (in the factor's unit), else None.
+        levels: The levels (a field's as RunSpec holds them); None is ideal sensing in
+            ``encoder``, no events in ``payload_schedule`` (levels: canonical schedule text).
     """
 
     name: str
@@ -158,8 +154,8 @@ class CampaignSpec:
         runs: Monte Carlo samples per robot, >= 1.
         robots: The robots with their runs, in file order.
         controllers: Controller names (registry names), in file order.
-        factors: The varied factors: those of :data:`FACTORS` in its order, then the
-            varied fields of the run in file order.
+        factors: The varied factors: those of :data:`FACTORS` in its order, then the run's
+            varied fields in file order.
     """
 
     name: str
@@ -175,8 +171,8 @@ class CampaignSpec:
 
     @property
     def varied_fields(self) -> tuple[str, ...]:
-        """The varied fields of the run that are not :data:`FACTORS` (their result
-        columns follow the named factors')."""
+        """The varied fields of the run that are not :data:`FACTORS` (their columns follow
+        the named factors')."""
         return tuple(f.name for f in self.factors if f.name not in FACTORS)
 
     def to_dict(self) -> dict[str, Any]:
@@ -225,8 +221,7 @@ def _check_name(name: Any) -> None:
 
 
 def _check_sizes(spec: CampaignSpec) -> None:
-    """Refuse a campaign too large to run: too many rows, runs of too many samples (every
-    run would fail; RunSpec refuses too many integration steps)."""
+    """Refuse too many rows, or runs of too many samples (RunSpec would refuse each)."""
     rows = spec.runs * len(spec.robots) * len(spec.controllers)
     if rows > MAX_ROWS:
         raise _error("runs", f"{spec.runs:,} runs x {len(spec.robots)} robot(s) x "
@@ -243,9 +238,8 @@ def _check_sizes(spec: CampaignSpec) -> None:
 
 
 def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
-    """Read and validate the campaign file ``path`` (a regular file of at most
-    :data:`MAX_CAMPAIGN_BYTES`, :func:`sfc_pin.files.read_input`); relative paths in it
-    (robots, trajectory, bank, model) are taken from the file's folder."""
+    """Read and validate the campaign file ``path`` (at most :data:`MAX_CAMPAIGN_BYTES`);
+    its relative paths (robots, trajectory, bank, model) are taken from its folder."""
     file = Path(path)
     data = read_input(file, what="campaign file", limit=MAX_CAMPAIGN_BYTES,
                       error=SettingsError)
@@ -284,8 +278,8 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
 
 
 def _moved(key: str, where: str, form: str) -> str | None:
-    """Where a key of the former flat form (``key`` in the table ``where``) now goes, in
-    one line; None for a key that never was one."""
+    """Where a key of the former flat form (``key`` in the table ``where``) now goes; None
+    for a key that never was one."""
     name = _RENAMED.get(key, key)
     if name in RUN_KEYS:
         return f"{where}{key}: now {form.format(name)}"
@@ -295,9 +289,8 @@ def _moved(key: str, where: str, form: str) -> str | None:
 
 
 def _run_table(table: Any, folder: Path, where: str) -> dict[str, Any]:
-    """The run's keys of ``table`` (``[run]`` or a robot's), checked against RunSpec's
-    fields, its relative paths (trajectory, bank, model) made absolute against
-    ``folder``."""
+    """``table`` (``[run]`` or a robot's) checked against RunSpec's fields, its relative
+    paths (trajectory, bank, model) made absolute against ``folder``."""
     if not isinstance(table, dict):
         raise _error(where, f"expected a table of the run's keys, got {_kind(table)}", table)
     unknown = sorted(set(table) - set(RUN_KEYS))
@@ -390,8 +383,7 @@ def _robots(value: Any, folder: Path, run: dict[str, Any],
 
 
 def _check_gains(table: Mapping[str, Any], where: str, controllers: tuple[str, ...]) -> None:
-    """Refuse ``kp`` or ``kv`` in ``table`` (``[run]`` or a robot's) when no controller is
-    ``ctc``, the one law that reads them."""
+    """Refuse ``kp`` or ``kv`` in ``table`` when no controller is ``ctc`` (none reads them)."""
     if ("kp" in table or "kv" in table) and "ctc" not in controllers:
         raise SettingsError(f"{where}.kp, {where}.kv: the gains of the ctc law, and no "
                             "controller is ctc", field=f"{where}.kp", value=table.get("kp"))
@@ -399,8 +391,8 @@ def _check_gains(table: Mapping[str, Any], where: str, controllers: tuple[str, .
 
 def _for(run: Mapping[str, Any], name: str, robot: Mapping[str, Any],
          controller: str) -> dict[str, Any]:
-    """``run`` as RunSpec.from_dict takes it for ``controller`` on ``robot`` (its
-    ``source`` default ``name``): the gains ``kp``, ``kv`` for ``ctc`` only."""
+    """``run`` for RunSpec.from_dict, ``controller`` on ``robot`` (``source`` default
+    ``name``): the gains ``kp``, ``kv`` for ``ctc`` only."""
     data = {**run, "robot": {"source": name, **robot}, "controller": controller}
     if controller != "ctc":
         data.pop("kp", None)
@@ -409,8 +401,8 @@ def _for(run: Mapping[str, Any], name: str, robot: Mapping[str, Any],
 
 
 def with_field(run: RunSpec, name: str, value: Any) -> RunSpec:
-    """``run`` with its field ``name`` (``imperfections.FIELD`` for an imperfection) set to
-    ``value``, validated by RunSpec; ``kp`` and ``kv`` only for ``ctc``."""
+    """``run`` with its field ``name`` (``imperfections.FIELD``) set to ``value``, validated
+    by RunSpec; ``kp`` and ``kv`` only for ``ctc``."""
     if name.startswith("imperfections."):
         imperfections = replace(run.imperfections, **{name.split(".", 1)[1]: value})
         return run.with_changes(imperfections=imperfections)
@@ -420,7 +412,7 @@ def with_field(run: RunSpec, name: str, value: Any) -> RunSpec:
 
 
 def field_value(run: RunSpec, name: str) -> Any:
-    """The value of ``run``'s field ``name`` (``imperfections.FIELD`` for an imperfection)."""
+    """The value of ``run``'s field ``name`` (``imperfections.FIELD``)."""
     if name.startswith("imperfections."):
         return getattr(run.imperfections, name.split(".", 1)[1])
     return getattr(run, name)
@@ -443,17 +435,16 @@ def _error(where: str, text: str, value: Any = None) -> SettingsError:
 
 
 def _robot_source(folder: Path, name: str) -> str:
-    """A name that is a file (relative to the campaign file or absolute) becomes an
-    absolute path; any other name is passed to the loader as it is."""
+    """A name that is a file (relative to ``folder``) as an absolute path; any other name
+    as it is (for the loader)."""
     path = Path(name) if os.path.isabs(name) else folder / name
     return str(path.resolve()) if "\0" not in name and path.is_file() else name
 
 
 def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
              controllers: tuple[str, ...]) -> tuple[Factor, ...]:
-    """The factors of ``vary``: the named ones in :data:`FACTORS` order, then the run's
-    other fields in file order, each level checked by RunSpec on every robot's run under
-    every controller."""
+    """The factors of ``vary`` (named ones in :data:`FACTORS` order, then fields in file
+    order), each level checked by RunSpec on every robot's run under every controller."""
     if not isinstance(vary, dict):
         raise _error("vary", f"expected a table, got {_kind(vary)}")
     flat: dict[str, Any] = {}
@@ -498,9 +489,7 @@ def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
         table = Imperfections if key.startswith("imperfections.") else RunSpec
         return "float" in str(table.__dataclass_fields__[key.split(".", 1)[-1]].type)
 
-    def special(name: str, x: Any) -> Any:
-        return _special(name, x, folder)
-
+    special = functools.partial(_special, folder=folder)
     named = tuple(_factor(n, flat[n], level if n in PLAIN else special,
                           ranged(n) if n in PLAIN else n == "initial_error")
                   for n in FACTORS if n in flat)
@@ -509,9 +498,9 @@ def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
 
 
 def _factor(name: str, value: Any, check: Callable[[str, Any], Any], ranged: bool) -> Factor:
-    """``[low, high]`` a uniform range (numbers, where ``ranged``); a list of 3+ values, of
-    strings, or ``{levels = [...]}`` levels; one value fixed; ``{low = , high = }`` a
-    range. ``check(name, x)`` checks a value and gives the level it is."""
+    """``[low, high]`` or ``{low = , high = }`` a range (numbers, where ``ranged``); 3+
+    values, strings or ``{levels = [...]}`` levels; one value fixed. ``check(name, x)``
+    gives the level a value is."""
     where = f"vary.{name}"
     if isinstance(value, dict):
         if set(value) == {"levels"}:
@@ -531,13 +520,12 @@ def _factor(name: str, value: Any, check: Callable[[str, Any], Any], ranged: boo
             raise _error(where, "expected [low, high], 3+ levels or {levels = [...]}, got "
                          f"{value!r}", value)
         return _levels(name, value, check)
-    fixed = _levels(name, [value], check)
-    return Factor(name, "fixed", levels=fixed.levels)
+    return replace(_levels(name, [value], check), kind="fixed")
 
 
 def friction_text(friction: tuple[float, float]) -> str:
-    """An extra friction (Coulomb [N m], viscous [N m s/rad]) as a level and a row hold it:
-    ``C,V`` with each number's ``repr`` (``1.0,0.5``)."""
+    """An extra friction (Coulomb [N m], viscous [N m s/rad]) as ``C,V`` with each number's
+    ``repr`` (``1.0,0.5``): how a level and a row hold it."""
     return f"{float(friction[0])!r},{float(friction[1])!r}"
 
 
@@ -556,8 +544,8 @@ def friction_level(x: Any) -> tuple[float, float]:
 
 
 def _special(name: str, x: Any, folder: Path) -> float | int | str | None:
-    """A level of the named factor ``name`` that is not a plain field (:data:`PLAIN`):
-    model paths made absolute against the file's ``folder``."""
+    """A level of a named factor not in :data:`PLAIN`; model paths made absolute against
+    ``folder``."""
     from sfc_pin.simulation.imperfections import MAX_PAYLOAD
     from sfc_pin.simulation.payload_schedule import format_schedule, parse_schedule
     from sfc_pin.simulation.sensing import velocity_estimator_names

@@ -1,6 +1,6 @@
-"""``DIR/runs.csv``: one line per run, appended, flushed and synced as runs finish
-(:func:`open_store`, resumable), and the folder's lock (:func:`lock_folder`). How a killed
-campaign resumes: docs/campaigns.md#the-folder-and-resuming.
+"""``DIR/runs.csv``, a line per run appended, flushed and synced as runs finish
+(:func:`open_store`), and the folder's lock (:func:`lock_folder`); how a killed campaign
+resumes: docs/campaigns.md#the-folder-and-resuming.
 """
 
 from __future__ import annotations
@@ -47,13 +47,8 @@ def format_row(values: Sequence[str]) -> str:
 
 @dataclass
 class FolderLock:
-    """A campaign folder held by this process (:func:`lock_folder`).
-
-    Attributes:
-        folder: The folder.
-        created: Folders created to hold it (the folder and missing parents, outermost
-            last): removed again by :meth:`release` with ``remove_created``, if empty.
-    """
+    """A campaign ``folder`` held by this process (:func:`lock_folder`); ``created``: the
+    folders made for it (it and missing parents, outermost last)."""
 
     folder: Path
     created: list[Path] = field(default_factory=list)
@@ -61,7 +56,7 @@ class FolderLock:
 
     def release(self, *, remove_created: bool = False) -> None:
         """Remove the lock file and let the folder go; with ``remove_created``, the folders
-        this lock created are removed too when nothing else is in them."""
+        this lock created too, those that are empty."""
         if self._fd is None:
             return
         with contextlib.suppress(OSError):
@@ -84,13 +79,9 @@ def _holder(path: Path) -> str:
 
 
 def lock_folder(folder: str | os.PathLike[str]) -> FolderLock:
-    """Make ``folder`` (created if missing) this process's until :meth:`FolderLock.release`.
-
-    Raises:
-        SettingsError: ``folder`` is a file, or another process holds it (a campaign is
-            running into it).
-        OutputError: it cannot be created.
-    """
+    """Make ``folder`` (created if missing) this process's until :meth:`FolderLock.release`;
+    a SettingsError when it is a file, cannot be made or locked, or another process (a
+    campaign running into it) holds it."""
     out = Path(folder)
     if out.exists() and not out.is_dir():
         raise _out_error(f"--out: {out} is a file, not a folder")
@@ -140,16 +131,10 @@ def _reading(path: Path, what: str) -> Iterator[None]:
 
 @dataclass
 class RunStore:
-    """The open ``runs.csv`` of a campaign.
-
-    Attributes:
-        path: The file.
-        done: Run ids whose rows the file holds.
-        repaired: Whether a torn last line was cut when the file was opened.
-        created: Files this store created (``campaign.json``, ``runs.csv``): what a campaign
-            that fails before its first row removes again.
-        columns: The file's columns (:func:`~sfc_pin.campaign.row.columns`).
-    """
+    """The open ``runs.csv`` ``path`` of a campaign: ``done`` the run ids it holds,
+    ``repaired`` whether a torn last line was cut on opening, ``created`` the files this store
+    made (``campaign.json``, ``runs.csv``; removed by a campaign that fails before its first
+    row), ``columns`` the file's (:func:`~sfc_pin.campaign.row.columns`)."""
 
     path: Path
     done: set[str]
@@ -159,8 +144,8 @@ class RunStore:
     _handle: IO[str] | None = None
 
     def append(self, rows: Iterable[CampaignRow]) -> None:
-        """Write rows (their :meth:`~sfc_pin.campaign.row.CampaignRow.to_csv` cells), each
-        flushed and synced before the next."""
+        """Write rows (:meth:`~sfc_pin.campaign.row.CampaignRow.to_csv`), each flushed and
+        synced before the next."""
         if self._handle is None:
             self._handle = self.path.open("a", encoding="utf-8", newline="")
         for row in rows:
@@ -190,8 +175,8 @@ def _campaign_record(campaign: dict[str, Any]) -> str:
 
 
 def _check_record(out: Path, record: Path, campaign: dict[str, Any]) -> None:
-    """Refuse a folder whose ``campaign.json`` is not ``campaign``: another campaign, or the
-    same with input files whose content changed (each named)."""
+    """Refuse a folder whose ``campaign.json`` is not ``campaign``: another campaign, or this
+    one with changed input files (each named)."""
     with _reading(record, "a campaign record"):
         text = record.read_text(encoding="utf-8")
     try:
@@ -233,16 +218,14 @@ def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
         folder: The output folder.
         campaign: The campaign as plain data (recorded; compared on resume).
         planned: Every run id of the campaign (rows of other ids are refused).
-        resume: Continue the campaign the folder holds; otherwise the folder must be empty
-            (but for its lock file) or absent.
-        check_row: Says why a kept row (read as a CampaignRow) is not its run's, or None.
-        columns: The columns of the campaign's rows (:func:`~sfc_pin.campaign.row.columns`;
-            default :data:`~sfc_pin.campaign.row.COLUMNS`).
+        resume: Continue the campaign the folder holds; else the folder must be absent or
+            empty (but for its lock file).
+        check_row: Says why a kept row is not its run's, or None.
+        columns: The columns of the rows (:func:`~sfc_pin.campaign.row.columns`).
 
     Raises:
         SettingsError: a non-empty folder without ``resume``, another campaign's folder,
-            changed input files, a file whose header or complete lines are not this
-            campaign's (the line named).
+            changed input files, a header or complete line not this campaign's (named).
     """
     out = Path(folder)
     if out.exists() and not out.is_dir():
@@ -326,11 +309,8 @@ def _recover(runs: Path, columns: tuple[str, ...], planned: Collection[str],
 
 
 def read_rows(path: str | os.PathLike[str]) -> list[CampaignRow]:
-    """The complete rows of a ``runs.csv`` (a torn last line left out).
-
-    Raises:
-        SettingsError: a row whose cells do not read (its line and column named).
-    """
+    """The complete rows of a ``runs.csv`` (a torn last line left out); a SettingsError
+    naming the line and column of a row whose cells do not read."""
     text = Path(path).read_text(encoding="utf-8")
     text = text[:text.rfind("\n") + 1]
     reader = csv.DictReader(io.StringIO(text))

@@ -1,6 +1,6 @@
-"""What a campaign found: ``summary.json``, a terminal table and the figures, from the rows
-of ``runs.csv`` sorted by run id (the same whichever engine ran them); the table shows
-angles in degrees. matplotlib is imported only by :func:`write_figures`.
+"""What a campaign found: ``summary.json``, a terminal table (angles in degrees) and the
+figures (matplotlib imported only there), from the rows of ``runs.csv`` sorted by run id
+(the same whichever engine ran them).
 """
 
 from __future__ import annotations
@@ -36,8 +36,12 @@ def _number(value: FactorValue) -> float:
     return float(value) if isinstance(value, (int, float)) else math.nan
 
 
+def _finite(values: Sequence[float]) -> list[float]:
+    return [v for v in values if math.isfinite(v)]
+
+
 def _stat(values: Sequence[float], q: float) -> float | None:
-    finite = [v for v in values if math.isfinite(v)]
+    finite = _finite(values)
     return float(np.percentile(finite, q)) if finite else None
 
 
@@ -68,30 +72,22 @@ def summarize(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, Any]
     controllers compared sample by sample (``median_difference`` of rms_error_rel, a minus
     b); ``by_level``, for each factor given as levels, the same statistics per level."""
     ordered = sorted(rows, key=lambda r: r.run_id)
-    out: dict[str, Any] = {"campaign": spec.name, "seed": spec.seed,
-                           "planned_runs": spec.runs * len(spec.robots) * len(spec.controllers),
-                           "rows": len(ordered), "robots": {}, "paired": {}, "by_level": {}}
-    for entry in spec.robots:
-        mine = [r for r in ordered if r.robot == entry.name]
-        out["robots"][entry.name] = {c: _cell([r for r in mine if r.controller == c])
-                                     for c in spec.controllers}
-        out["paired"][entry.name] = [_paired(mine, a, b) for a, b in
-                                     itertools.combinations(spec.controllers, 2)]
-    for factor in spec.factors:
-        if factor.kind != "levels":
-            continue
-        table: dict[str, Any] = {}
-        for entry in spec.robots:
-            table[entry.name] = {}
-            for c in spec.controllers:
-                mine = [r for r in ordered if r.robot == entry.name and r.controller == c]
-                table[entry.name][c] = {
-                    factor_text(factor.name, level): _cell(
-                        [r for r in mine
-                         if r.factor(factor.name) == factor_value(factor.name, level)])
-                    for level in factor.levels}
-        out["by_level"][factor.name] = table
-    return out
+    robots, laws = [e.name for e in spec.robots], spec.controllers
+    cells = {(robot, c): [r for r in ordered if r.robot == robot and r.controller == c]
+             for robot in robots for c in laws}
+
+    def by_level(name: str, levels: Sequence[Any]) -> dict[str, Any]:
+        return {robot: {c: {factor_text(name, level): _cell(
+            [r for r in cells[robot, c] if r.factor(name) == factor_value(name, level)])
+            for level in levels} for c in laws} for robot in robots}
+
+    return {"campaign": spec.name, "seed": spec.seed,
+            "planned_runs": spec.runs * len(robots) * len(laws), "rows": len(ordered),
+            "robots": {robot: {c: _cell(cells[robot, c]) for c in laws} for robot in robots},
+            "paired": {robot: [_paired([r for r in ordered if r.robot == robot], a, b)
+                               for a, b in itertools.combinations(laws, 2)] for robot in robots},
+            "by_level": {f.name: by_level(f.name, f.levels) for f in spec.factors
+                         if f.kind == "levels"}}
 
 
 def _error_text(value: float | None, unit: str | None) -> str:
@@ -141,8 +137,11 @@ def format_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(text).stem if "/" in text else text)
+def _short(robot: str) -> str:
+    """A robot's name for a title: a long one (a path) as a slug of its stem."""
+    if len(robot) < 30:
+        return robot
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(robot).stem if "/" in robot else robot)
 
 
 #: The factors on a figure's axis, in words and units.
@@ -237,18 +236,16 @@ def _mark_runs(ax: Any, x: Sequence[float], rows: Sequence[CampaignRow],
 
 def _counts_text(rows: Sequence[CampaignRow]) -> str:
     """``3 sat., 1 lost, 2 div.``: the runs of a cell that are not plainly ok."""
+    words = {"degraded": "degr.", "lost": "lost", "diverged": "div.", "failed": "fail."}
     counts = [(sum(_saturated(r) for r in rows if r.judged), "sat."),
-              (sum(r.status == "degraded" for r in rows), "degr."),
-              (sum(r.status == "lost" for r in rows), "lost"),
-              (sum(r.status == "diverged" for r in rows), "div."),
-              (sum(r.status == "failed" for r in rows), "fail.")]
+              *((sum(r.status == s for r in rows), word) for s, word in words.items())]
     return ", ".join(f"{n} {word}" for n, word in counts if n)
 
 
 def _log_scale_if_positive(ax: Any, values: Sequence[float]) -> None:
     from sfc_pin.viz.plots import plain_log_ticks
 
-    finite = [v for v in values if math.isfinite(v)]
+    finite = _finite(values)
     if finite and min(finite) > 0:
         ax.set_yscale("log")
         plain_log_ticks(ax.yaxis)
@@ -339,14 +336,11 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
                 positions = [x - 0.2 * width for x in slots]  # the marks to the right
                 data = [[r.rms_error_rel for r in b if r.judged] for b in by]
                 values += [v for d in data for v in d]
-                parts = ax.boxplot([d if d else [math.nan] for d in data],
-                                   positions=positions, widths=0.5 * width, whis=(5, 95),
-                                   patch_artist=True, zorder=3, showfliers=False,
-                                   manage_ticks=False)
-                for box in parts["boxes"]:
-                    box.set(facecolor=colour, alpha=0.35, edgecolor=colour)
-                for median in parts["medians"]:
-                    median.set(color=colour, lw=1.5)
+                ax.boxplot([d if d else [math.nan] for d in data], positions=positions,
+                           widths=0.5 * width, whis=(5, 95), patch_artist=True, zorder=3,
+                           showfliers=False, manage_ticks=False,
+                           boxprops={"facecolor": colour, "alpha": 0.35, "edgecolor": colour},
+                           medianprops={"color": colour, "lw": 1.5})
                 for pos, b in zip(slots, by, strict=True):
                     judged = [r for r in b if r.judged]
                     marked_x += [pos + 0.25 * width] * len(judged)
@@ -363,15 +357,12 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
                           rotation=30 if len(labels) > 6 else 0)
             ax.set_xlim(-0.6, len(labels) - 0.4)
             _log_scale_if_positive(ax, values)
-            lo, hi = ax.get_ylim()
-            if ax.get_yscale() == "log":
-                ax.set_ylim(lo, hi * 3.0)  # room for the counts above the boxes
-            else:
-                ax.set_ylim(lo, hi + 0.25 * (hi - lo))
+            lo, hi = ax.get_ylim()  # room for the counts above the boxes
+            ax.set_ylim(lo, hi * 3.0 if ax.get_yscale() == "log" else hi + 0.25 * (hi - lo))
             ax.set_xlabel("all samples" if factor is None else _axis_label(factor.name, rows))
             ax.set_ylabel(_ERROR_LABEL, fontsize=8)
             total = _counts_text(mine)
-            ax.set_title(f"{robot if len(robot) < 30 else _slug(robot)}: {len(mine)} runs"
+            ax.set_title(f"{_short(robot)}: {len(mine)} runs"
                          + (f"\n{total}" if total else ""), fontsize=9)
             ax.grid(True, alpha=0.3, axis="y")
     legend: dict[str, Any] = {}
@@ -415,8 +406,7 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
         colour_labels, colour_index = _level_groups(colour)
         norm = BoundaryNorm(np.arange(len(colour_labels) + 1) - 0.5, cmap.N)
     elif colour is not None:
-        known = [_number(r.factor(colour.name)) for r in judged]
-        finite = [v for v in known if math.isfinite(v)]
+        finite = _finite([_number(r.factor(colour.name)) for r in judged])
         norm = Normalize(min(finite, default=0.0), max(finite, default=1.0))
     fig, axes = plt.subplots(len(robots), len(controllers),
                              figsize=(2.6 + 3.8 * len(controllers), 1.4 + 3.0 * len(robots)),
@@ -462,7 +452,7 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
             ax.annotate(f"{len(cell)} runs" + (f": {counts}" if counts else ""),
                         (0.01, 0.99), xycoords="axes fraction", ha="left", va="top",
                         fontsize=7, bbox={"fc": "white", "ec": "none", "alpha": 0.8})
-            ax.set_title(f"{robot if len(robot) < 30 else _slug(robot)}, {c}", fontsize=9)
+            ax.set_title(f"{_short(robot)}, {c}", fontsize=9)
             ax.grid(True, alpha=0.3)
             if categorical:
                 ax.set_xticks(range(len(labels)), labels, fontsize=8,
@@ -473,8 +463,7 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
         ax.set_ylabel(_ERROR_LABEL, fontsize=8)
     _log_scale_if_positive(axes[0][0], values)
     if not categorical:
-        x_all = [_number(r.factor(factor.name)) for r in judged]
-        finite = [v for v in x_all if math.isfinite(v)]
+        finite = _finite([_number(r.factor(factor.name)) for r in judged])
         if finite and min(finite) > 0 and max(finite) > 50 * min(finite):
             axes[0][0].set_xscale("log")
     if mappable is not None and colour is not None:
