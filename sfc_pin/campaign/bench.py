@@ -35,8 +35,7 @@ BENCH_GOALS = {"campaign_parallel_efficiency": ">= 0.8", "dask_vs_process_wall_r
 
 
 def bench_campaign(samples: int, duration: float = 2.0) -> CampaignSpec:
-    """The benchmark campaign: 2 robots x 2 controllers x ``samples`` runs of ``duration``
-    [s]."""
+    """The benchmark campaign: 2 robots x 2 controllers x ``samples`` runs of ``duration`` [s]."""
     return parse_campaign({
         "name": "bench", "seed": 1, "runs": samples, "robots": ["ur5", "panda"],
         "controllers": ["sfc", "ctc"],
@@ -47,8 +46,7 @@ def bench_campaign(samples: int, duration: float = 2.0) -> CampaignSpec:
 
 
 def engine_wall(spec: CampaignSpec, engine: str, jobs: int) -> float:
-    """Wall time [s] of the whole campaign on ``engine`` with ``jobs`` workers, rows written
-    to a runs.csv in a temporary folder."""
+    """Wall time [s] of the campaign on ``engine`` with ``jobs`` workers, rows to a tmp folder."""
     keys = plan(spec)
     with tempfile.TemporaryDirectory() as folder:
         store = open_store(folder, spec.to_dict(), {k.run_id for k in keys}, resume=False)
@@ -112,10 +110,7 @@ def campaign_benchmarks(quick: bool = False, jobs: int = 2) -> dict[str, Any]:
                            "campaign_process_s": pool,
                            "campaign_parallel_efficiency": one / (jobs * pool),
                            "machine_parallel_efficiency": machine}
-    if "dask" in walls:
-        dask = statistics.median(walls["dask"])
-        out.update(campaign_dask_s=dask, dask_vs_process_wall_ratio=dask / pool)
-    else:
-        out.update(campaign_dask_s=None, dask_vs_process_wall_ratio=None)
-    return out
+    dask = statistics.median(walls["dask"]) if "dask" in walls else None
+    return {**out, "campaign_dask_s": dask,
+            "dask_vs_process_wall_ratio": None if dask is None else dask / pool}
 

@@ -100,8 +100,7 @@ def _nominal(entry: RobotEntry) -> dict[str, float | int | str | None]:
 
 
 def sample_factors(spec: CampaignSpec, robot: str, sample: int, nv: int) -> SampleFactors:
-    """The factors of sample ``sample`` (0-based) of robot ``robot`` (its campaign name),
-    for a robot of ``nv`` joints."""
+    """The factors of sample ``sample`` (0-based) of ``robot`` (campaign name), of ``nv`` joints."""
     entry = next(e for e in spec.robots if e.name == robot)
     nominal = _nominal(entry)
     values = {name: nominal.get(name) if (factor := spec.factor(name)) is None else

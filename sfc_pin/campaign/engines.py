@@ -335,13 +335,11 @@ def _probe_scheduler(address: str, timeout: float) -> None:
     except TimeoutError as exc:  # ours: connected, then no handshake
         raise _scheduler_error(f"{where}: no Dask handshake within {timeout:g} s (is it a "
                                "Dask scheduler?)", address) from exc
-    except CommClosedError as exc:
-        raise _scheduler_error(f"{where}: the server closed the connection without a Dask "
-                               "handshake", address) from exc
     except socket.gaierror as exc:
         raise _scheduler_error(f"{where}: {exc.strerror or exc}", address) from exc
-    except OSError as exc:  # Dask's, once its retries ran out
-        if _closed_by_peer(exc.__cause__):  # connected each time, and closed at once
+    except OSError as exc:  # a CommClosedError, or Dask's once its retries ran out
+        # closed once connected (each time, in Dask's retries)
+        if isinstance(exc, CommClosedError) or _closed_by_peer(exc.__cause__):
             raise _scheduler_error(f"{where}: the server closed the connection without a "
                                    "Dask handshake", address) from exc
         raise _scheduler_error(f"{where}: nothing accepted a connection within {timeout:g} s",
@@ -384,8 +382,7 @@ def _scheduler_lost(client: Any) -> bool:
 
 @contextlib.contextmanager
 def _dask(spec: CampaignSpec, jobs: int, address: str | None) -> Iterator[Engine]:
-    """The Dask engine on a local cluster (``address`` None) or the scheduler at
-    ``address`` (:func:`check_engine`)."""
+    """The Dask engine on a local cluster (``address`` None) or the scheduler at ``address``."""
     require_dask()
     # started before Dask is imported here, so that its imports and this one overlap
     method = start_method("distributed") if address is None else None

@@ -132,8 +132,7 @@ class CampaignRow:
         if name not in FACTORS:
             raise SettingsError(f"unknown factor {name!r}; factors are: {', '.join(FACTORS)} "
                                 "and the fields of the run", field="factor", value=name)
-        value: FactorValue = getattr(self, name)
-        return value
+        return getattr(self, name)
 
     def with_factors(self, factors: SampleFactors) -> CampaignRow:
         """This row with the factor values of ``factors`` (not the starting error's signs)."""
@@ -188,8 +187,7 @@ _KINDS = {f.name: str(f.type) for f in fields(CampaignRow) if f.name in COLUMNS}
 
 
 def columns(varied: Sequence[str] = ()) -> tuple[str, ...]:
-    """The columns of a campaign's ``runs.csv``: :data:`COLUMNS` with those of the
-    ``varied`` fields of the run after the named factors'."""
+    """A campaign's columns: :data:`COLUMNS`, the ``varied`` fields' after the named factors'."""
     at = COLUMNS.index("status")
     return (*COLUMNS[:at], *varied, *COLUMNS[at:])
 
@@ -236,14 +234,11 @@ def factor_value(name: str, value: float | int | str | None) -> FactorValue:
     """A factor value of the design (:mod:`~sfc_pin.campaign.design`, a factor's levels) as
     a row holds it: :data:`IDEAL` for an encoder that is not there (None), :data:`NO_EVENTS`
     for a payload schedule that is not there."""
-    if value is None and name in _ABSENT:
-        return _ABSENT[name]
-    return value
+    return _ABSENT.get(name) if value is None else value
 
 
 def factor_values(factors: SampleFactors) -> dict[str, FactorValue]:
-    """The factor values of a sample as a row holds them, by column (the sign of each
-    joint's starting error is not a column)."""
+    """A sample's factor values as a row holds them, by column (not the starting error's signs)."""
     return {name: factor_value(name, value) for name, value in factors.values().items()}
 
 

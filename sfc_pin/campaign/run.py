@@ -5,6 +5,7 @@ perturbed plant (:mod:`sfc_pin.campaign.design`), controller and sensor, and sim
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 import warnings
@@ -54,8 +55,7 @@ _CONTEXTS: dict[ContextKey, RobotContext] = {}
 
 def base_spec(spec: CampaignSpec, entry: RobotEntry,
               controller: str | None = None) -> RunSpec:
-    """The run of ``entry`` under ``controller`` (default the first) that its samples
-    perturb."""
+    """The run of ``entry`` under ``controller`` (default the first) that its samples perturb."""
     return entry.spec(spec.controllers[0] if controller is None else controller)
 
 
@@ -77,10 +77,9 @@ def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
 def _context_levels(spec: CampaignSpec) -> Iterator[tuple[RobotEntry, str | None, str, Sensing]]:
     """(entry, model, controller, sensing) of every context the runs of ``spec`` use."""
     for entry in spec.robots:
-        for model in model_levels(spec, entry):
-            for name in spec.controllers:
-                for sensing in sensing_levels(spec, entry):
-                    yield entry, model, name, sensing
+        for model, name, sensing in itertools.product(
+                model_levels(spec, entry), spec.controllers, sensing_levels(spec, entry)):
+            yield entry, model, name, sensing
 
 
 #: ``robot_context``'s default: the entry's own model.

@@ -136,8 +136,7 @@ class RobotEntry:
         return Imperfections(**self.run["imperfections"])
 
     def spec(self, controller: str) -> RunSpec:
-        """The run under ``controller``: the gains ``kp``, ``kv`` only for ``ctc`` (the
-        other laws take theirs from the fuzzy bank)."""
+        """The run under ``controller``: ``kp``, ``kv`` for ``ctc`` only (others: fuzzy bank)."""
         data = {**self.run, "controller": controller}
         if controller != "ctc":
             data.update(kp=[], kv=[])
@@ -171,8 +170,7 @@ class CampaignSpec:
 
     @property
     def varied_fields(self) -> tuple[str, ...]:
-        """The varied fields of the run that are not :data:`FACTORS` (their columns follow
-        the named factors')."""
+        """The run's varied fields not in :data:`FACTORS` (their columns follow the named ones)."""
         return tuple(f.name for f in self.factors if f.name not in FACTORS)
 
     def to_dict(self) -> dict[str, Any]:
@@ -278,8 +276,7 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
 
 
 def _moved(key: str, where: str, form: str) -> str | None:
-    """Where a key of the former flat form (``key`` in the table ``where``) now goes; None
-    for a key that never was one."""
+    """Where a key of the former flat form (``key`` in ``where``) now goes, or None."""
     name = _RENAMED.get(key, key)
     if name in RUN_KEYS:
         return f"{where}{key}: now {form.format(name)}"
@@ -317,24 +314,22 @@ def _run_table(table: Any, folder: Path, where: str) -> dict[str, Any]:
     return out
 
 
-def _run_spec(data: Mapping[str, Any], where: str) -> RunSpec:
-    """``RunSpec.from_dict(data)``, its error a SettingsError naming ``where.FIELD``."""
+def _run_spec(run: Mapping[str, Any], name: str, robot: Mapping[str, Any], controller: str,
+              where: str) -> RunSpec:
+    """``run`` as the RunSpec of ``controller`` on ``robot`` (``source`` default ``name``;
+    the gains ``kp``, ``kv`` for ``ctc`` only), its error said of the key ``where.FIELD``."""
+    data = {**{k: v for k, v in run.items() if controller == "ctc" or k not in ("kp", "kv")},
+            "robot": {"source": name, **robot}, "controller": controller}
     try:
         return RunSpec.from_dict(data)
     except SettingsError as exc:
-        raise _named(exc, where) from None
-
-
-def _named(exc: SettingsError, where: str) -> SettingsError:
-    """``exc`` (a RunSpec's error) said of the key ``where.FIELD``."""
-    if not exc.field:
-        return _error(where, str(exc), exc.value)
-    own = exc.field in _IMPERFECTIONS and exc.field not in RUN_KEYS  # RunSpec's jitter check
-    name = f"{where}.{'imperfections.' * own}{exc.field}"
-    text = str(exc)
-    if not own and text.startswith(f"{exc.field}:"):
-        return SettingsError(f"{where}.{text}", field=name, value=exc.value)
-    return SettingsError(f"{name}: {text}", field=name, value=exc.value)
+        if not exc.field:
+            raise _error(where, str(exc), exc.value) from None
+        own = exc.field in _IMPERFECTIONS and exc.field not in RUN_KEYS  # RunSpec's jitter check
+        field, text = f"{where}.{'imperfections.' * own}{exc.field}", str(exc)
+        plain = not own and text.startswith(f"{exc.field}:")
+        raise SettingsError(f"{where}.{text}" if plain else f"{field}: {text}", field=field,
+                            value=exc.value) from None
 
 
 def _robots(value: Any, folder: Path, run: dict[str, Any],
@@ -350,7 +345,7 @@ def _robots(value: Any, folder: Path, run: dict[str, Any],
     _check_gains(run, "run", controllers)
     first = next(iter(tables))
     for controller in controllers:  # the [run] table's own errors, named run.FIELD
-        _run_spec(_for(run, first, {}, controller), "run")
+        _run_spec(run, first, {}, controller, "run")
     entries = []
     for name, options in tables.items():
         where = f"robots.{name}"
@@ -372,12 +367,10 @@ def _robots(value: Any, folder: Path, run: dict[str, Any],
         if isinstance(run.get("imperfections"), dict) and \
                 isinstance(own.get("imperfections"), dict):
             merged["imperfections"] = {**run["imperfections"], **own["imperfections"]}
-        specs = [_run_spec(_for(merged, name, robot, c), where) for c in controllers]
-        data = specs[0].to_dict()
-        del data["controller"]
-        ctc = next((s for s, c in zip(specs, controllers, strict=True) if c == "ctc"), None)
-        if ctc is not None:
-            data.update(kp=list(ctc.kp), kv=list(ctc.kv))
+        specs = {c: _run_spec(merged, name, robot, c, where) for c in controllers}
+        data = {k: v for k, v in specs[controllers[0]].to_dict().items() if k != "controller"}
+        if "ctc" in specs:
+            data.update(kp=list(specs["ctc"].kp), kv=list(specs["ctc"].kv))
         entries.append(RobotEntry(name, data))
     return tuple(entries)
 
@@ -387,17 +380,6 @@ def _check_gains(table: Mapping[str, Any], where: str, controllers: tuple[str, .
     if ("kp" in table or "kv" in table) and "ctc" not in controllers:
         raise SettingsError(f"{where}.kp, {where}.kv: the gains of the ctc law, and no "
                             "controller is ctc", field=f"{where}.kp", value=table.get("kp"))
-
-
-def _for(run: Mapping[str, Any], name: str, robot: Mapping[str, Any],
-         controller: str) -> dict[str, Any]:
-    """``run`` for RunSpec.from_dict, ``controller`` on ``robot`` (``source`` default
-    ``name``): the gains ``kp``, ``kv`` for ``ctc`` only."""
-    data = {**run, "robot": {"source": name, **robot}, "controller": controller}
-    if controller != "ctc":
-        data.pop("kp", None)
-        data.pop("kv", None)
-    return data
 
 
 def with_field(run: RunSpec, name: str, value: Any) -> RunSpec:
@@ -435,8 +417,7 @@ def _error(where: str, text: str, value: Any = None) -> SettingsError:
 
 
 def _robot_source(folder: Path, name: str) -> str:
-    """A name that is a file (relative to ``folder``) as an absolute path; any other name
-    as it is (for the loader)."""
+    """A name that is a file (relative to ``folder``) as an absolute path, else as it is."""
     path = Path(name) if os.path.isabs(name) else folder / name
     return str(path.resolve()) if "\0" not in name and path.is_file() else name
 
@@ -544,8 +525,7 @@ def friction_level(x: Any) -> tuple[float, float]:
 
 
 def _special(name: str, x: Any, folder: Path) -> float | int | str | None:
-    """A level of a named factor not in :data:`PLAIN`; model paths made absolute against
-    ``folder``."""
+    """A level of a named factor not in :data:`PLAIN` (model paths made absolute)."""
     from sfc_pin.simulation.imperfections import MAX_PAYLOAD
     from sfc_pin.simulation.payload_schedule import format_schedule, parse_schedule
     from sfc_pin.simulation.sensing import velocity_estimator_names

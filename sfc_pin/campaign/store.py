@@ -144,8 +144,7 @@ class RunStore:
     _handle: IO[str] | None = None
 
     def append(self, rows: Iterable[CampaignRow]) -> None:
-        """Write rows (:meth:`~sfc_pin.campaign.row.CampaignRow.to_csv`), each flushed and
-        synced before the next."""
+        """Write rows (:meth:`CampaignRow.to_csv`), each flushed and synced before the next."""
         if self._handle is None:
             self._handle = self.path.open("a", encoding="utf-8", newline="")
         for row in rows:
@@ -196,8 +195,7 @@ def _check_record(out: Path, record: Path, campaign: dict[str, Any]) -> None:
             before, now = held.get("inputs"), wanted["inputs"]
             if isinstance(before, dict):
                 for role, entry in now.items():
-                    old = before.get(role)
-                    if old != entry:
+                    if before.get(role) != entry:
                         path = entry.get("path") if isinstance(entry, dict) else None
                         raise _out_error(
                             f"--resume: the {role} file {path} changed since the campaign "
@@ -235,7 +233,6 @@ def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
     if not resume and out.exists() and any(p.name != LOCK_FILE for p in out.iterdir()):
         raise _out_error(f"--out: {out} is not empty; give --resume to continue the campaign "
                          "it holds, or another folder")
-    header = format_row(columns)
     created: list[Path] = []
     if resume and record.exists():
         _check_record(out, record, campaign)
@@ -251,7 +248,7 @@ def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
         done, repaired = _recover(runs, tuple(columns), planned, check_row)
     else:
         with runs.open("w", encoding="utf-8", newline="") as handle:
-            handle.write(header)
+            handle.write(format_row(columns))
             handle.flush()
             os.fsync(handle.fileno())
         created.append(runs)

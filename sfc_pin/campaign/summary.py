@@ -31,8 +31,7 @@ __all__ = ["format_table", "summarize", "write_figures"]
 
 
 def _number(value: FactorValue) -> float:
-    """A factor value on an axis (in its unit): NaN where absent or not a number (an ideal
-    encoder)."""
+    """A factor value on an axis (its unit); NaN where absent or no number (an ideal encoder)."""
     return float(value) if isinstance(value, (int, float)) else math.nan
 
 
@@ -97,8 +96,7 @@ def _error_text(value: float | None, unit: str | None) -> str:
 
 
 def format_table(summary: dict[str, Any]) -> str:
-    """The summary for the terminal: per robot and controller, then the paired comparisons
-    and the tables by level."""
+    """The summary for the terminal: per robot and law, then the pairs and the tables by level."""
     names = list(summary["robots"]) or [""]
     laws = [c for cells in summary["robots"].values() for c in cells] or [""]
     rw, cw = max(7, *map(len, names)) + 2, max(12, *map(len, laws)) + 2
@@ -291,13 +289,6 @@ def _explained(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, flo
     return out
 
 
-def _colour_factor(spec: CampaignSpec, shares: dict[str, float],
-                   axis: str) -> Factor | None:
-    """The varied factor other than ``axis`` that explains most of the error's spread."""
-    others = [f for f in spec.factors if f.kind != "fixed" and f.name != axis]
-    return max(others, key=lambda f: shares.get(f.name, 0.0)) if others else None
-
-
 def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
     """``errors.png``: per robot (columns) and per factor given as levels (rows; one row
     over all samples when there is none), a box of rms_error_rel per level and controller,
@@ -365,10 +356,9 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
             ax.set_title(f"{_short(robot)}: {len(mine)} runs"
                          + (f"\n{total}" if total else ""), fontsize=9)
             ax.grid(True, alpha=0.3, axis="y")
-    legend: dict[str, Any] = {}
-    for ax in axes.flat:
-        for handle, text in zip(*ax.get_legend_handles_labels(), strict=True):
-            legend.setdefault(text, handle)
+    # one entry a label (the controllers' and the marks' look the same in every panel)
+    legend = {text: handle for ax in axes.flat
+              for handle, text in zip(*ax.get_legend_handles_labels(), strict=True)}
     fig.legend(list(legend.values()), list(legend), loc="outside lower center",
                ncol=min(len(legend), 4), fontsize=8, frameon=False)
     note = ("boxes: quartiles, whiskers 5 to 95 % of the judged runs; beside each box its "
@@ -397,7 +387,9 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
     numeric_levels = factor.kind == "levels" and len(dict.fromkeys(index)) > _MAX_GROUPS \
         and all(math.isfinite(_number(t)) for t in index)
     categorical = factor.kind == "levels" and not numeric_levels
-    colour = _colour_factor(spec, shares, factor.name)
+    # the other varied factor that explains most of the error's spread
+    others = [f for f in spec.factors if f.kind != "fixed" and f.name != factor.name]
+    colour = max(others, key=lambda f: shares.get(f.name, 0.0)) if others else None
     cmap = plt.get_cmap("viridis")
     norm: Any = None
     colour_labels: list[str] = []
