@@ -1,7 +1,6 @@
 """Robustness campaigns: paired Monte Carlo over robots, controllers and imperfections
-(docs/campaigns.md; the modules: docs/layout.md). :func:`run_campaign_folder` runs one into
-a folder from Python; :mod:`sfc_pin.app.commands.campaign` is ``sfc-pin campaign``.
-"""
+(docs/campaigns.md; the modules: docs/layout.md); ``sfc-pin campaign`` is
+:mod:`sfc_pin.app.commands.campaign`, :func:`run_campaign_folder` its Python form."""
 
 from __future__ import annotations
 

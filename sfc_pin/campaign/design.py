@@ -20,25 +20,14 @@ __all__ = ["SampleFactors", "sample_factors"]
 
 @dataclass(frozen=True)
 class SampleFactors:
-    """The perturbation of one sample.
+    """The perturbation of one sample: the named factors, as the fields of
+    :class:`~sfc_pin.campaign.row.CampaignRow` (payload [kg], initial_error [rad] or [m],
+    delay [samples], jitter [s], extra_friction ``C,V`` [N m], [N m s/rad]...) but None for
+    ideal sensing (``encoder``, ``velocity_estimator``), no payload events and the robot's
+    own model; ``initial_error`` is the largest of the run's when not varied.
 
     Attributes:
-        payload: The payload's mass at the payload frame [kg].
-        mass_scale, friction_scale: Factors on every body's mass and rotational inertia, on
-            every friction coefficient.
-        initial_error: Size of the starting error on every joint [rad] or [m] (not varied:
-            the largest of the run's).
         signs: Sign of the starting error per joint (+1 or -1), shape (nv,).
-        encoder: Encoder counts per revolution; None for ideal sensing.
-        delay: Measurement delay [samples].
-        payload_schedule: Payload events ``T:KG[,T:KG...]`` at the tip frame; None for none.
-        model: The controllers' model (a robot name or an absolute URDF path) when varied;
-            None for the robot's own.
-        extra_friction: Friction the model does not know on every joint, ``C,V`` (Coulomb
-            [N m], viscous [N m s/rad]).
-        jitter: Largest delay of a sample's torque [s].
-        drop_rate: Probability that a sample's torque is missed.
-        velocity_estimator: The encoder's velocity estimator; None for ideal sensing.
         actuator_seed: Seed (>= 0) of the jitter's and the drops' draws, the same for
             every controller of a sample.
         varied: The varied fields of the run that are not named factors, (name, value).

@@ -243,8 +243,7 @@ class _Lane:
         self.executor.shutdown(wait=True, cancel_futures=True)
 
 
-#: Breaks in a row per worker (workers that died, no batch finishing in between) after
-#: which the campaign stops.
+#: Workers dead in a row (no batch finishing in between), per worker, that stop the campaign.
 POOL_BREAKS = 3
 
 
@@ -443,8 +442,7 @@ def _quiet_dask() -> list[tuple[logging.Logger, bool]]:
     return loggers
 
 
-#: Times a Dask task lost with a dead worker (or its scattered robots) is submitted again
-#: before its runs become ``failed``.
+#: Resubmissions of a Dask task lost with a dead worker (or its robots) before it fails.
 DASK_RESUBMITS = 2
 
 

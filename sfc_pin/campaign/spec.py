@@ -57,27 +57,23 @@ FACTORS: dict[str, str] = {
 }
 #: The level of the ``model`` factor that is the robot itself.
 ROBOT_ITSELF = "robot"
-#: The named factors that are plain fields of the imperfections, each level checked by
-#: RunSpec as the field is.
+#: The named factors that are plain imperfection fields, each level checked by RunSpec.
 PLAIN = {n: f"imperfections.{n}" for n in ("payload", "mass_scale", "friction_scale",
                                              "delay", "jitter", "drop_rate")}
 #: The largest campaign file read [bytes].
 MAX_CAMPAIGN_BYTES = 1024 * 1024
 #: Most rows a campaign may have: runs x robots x controllers.
 MAX_ROWS = 1_000_000
-#: The keys of ``[run]`` (and of a robot's table): RunSpec's fields but the robot and the
-#: controller, which the campaign's ``robots`` and ``controllers`` give.
+#: The keys of ``[run]`` (and a robot's table): RunSpec's fields but robot and controller.
 RUN_KEYS = tuple(f for f in RunSpec.__dataclass_fields__ if f not in ("robot", "controller"))
 _IMPERFECTIONS = tuple(Imperfections.__dataclass_fields__)
-#: The fields of the run a ``[vary]`` key may name (``imperfections.FIELD`` for an
-#: imperfection).
+#: The run's fields a ``[vary]`` key may name (``imperfections.FIELD`` for an imperfection).
 RUN_FIELDS = (*RUN_KEYS, *(f"imperfections.{k}" for k in _IMPERFECTIONS))
 _TOP_KEYS = ("name", "seed", "runs", "robots", "controllers", "run", "vary")
 _ROBOT_KEYS = ("lock", "fixed_base")
 #: Keys of the former flat file whose field has another name in ``[run]``.
 _RENAMED = {"ctc_kp": "kp", "ctc_kv": "kv"}
-#: Fields the robot's preparation reads (motion, bank, default design): one value per
-#: robot, never varied.
+#: Fields the robot's preparation reads (motion, bank, default design): never varied.
 _PREPARED = ("trajectory", "trajectory_kind", "frame", "bank", "duration", "dt",
              "design_payload", "imperfections.payload_frame", "imperfections.velocity_cutoff")
 #: Fields of one value per joint, given in ``[run]`` (a factor's levels are single values).

@@ -104,16 +104,12 @@ def lock_folder(folder: str | os.PathLike[str]) -> FolderLock:
                 raise _out_error(f"--out: cannot lock {path}: {exc.strerror or exc}") from exc
             raise _out_error(f"--out: {out} is in use by another campaign{_holder(path)}; wait "
                              "for it to end, or use another folder") from None
-        try:
-            same = os.fstat(fd).st_ino == os.stat(path).st_ino
-        except FileNotFoundError:
-            same = False
-        if not same:  # released and removed by its holder meanwhile: take the new one
-            os.close(fd)
-            continue
-        os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()}\n".encode())
-        return FolderLock(out, created, fd)
+        with contextlib.suppress(FileNotFoundError):
+            if os.fstat(fd).st_ino == os.stat(path).st_ino:
+                os.ftruncate(fd, 0)
+                os.write(fd, f"{os.getpid()}\n".encode())
+                return FolderLock(out, created, fd)
+        os.close(fd)  # released and removed by its holder meanwhile: take the new one
     raise _out_error(f"--out: cannot lock {path}: it keeps being replaced")
 
 

@@ -113,12 +113,11 @@ def format_table(summary: dict[str, Any]) -> str:
 
     for robot, cells in summary["robots"].items():
         for c, s in cells.items():
-            peak = s["median_peak_torque_ratio"]
             lines.append(f"{robot:{rw}s}{c:{cw}s}{s['ok']:>5d} / {s['runs']:<4d}"
                          f"{s['degraded']:>9d}{s['lost']:>6d}{s['diverged']:>9d}{s['failed']:>7d}"
                          f"{rel(s['median_rms_error_rel']):>16s}{rel(s['p95_rms_error_rel']):>13s}"
                          f"{_error_text(s['median_rms_error'], s['error_unit']):>17s}"
-                         f"{rel(peak):>13s}{s['saturated_runs']:>10d}")
+                         f"{rel(s['median_peak_torque_ratio']):>13s}{s['saturated_runs']:>10d}")
     for robot, pairs in summary["paired"].items():
         for p in pairs:
             lines.append(f"{robot}: {p['a']} vs {p['b']} over {p['pairs']} paired samples: "
@@ -171,10 +170,9 @@ _SHAPES = {"ok": ("o", "ok"), "degraded": ("s", "degraded (error over the tolera
 
 
 def _axis_label(name: str, rows: Sequence[CampaignRow]) -> str:
-    label = _AXIS_LABELS.get(name, name.replace("_", " "))
     if name == "initial_error" and any("m" in r.error_unit.split("|") for r in rows):
-        label = "initial error [rad or m]"
-    return label
+        return "initial error [rad or m]"
+    return _AXIS_LABELS.get(name, name.replace("_", " "))
 
 
 def _groups(levels: Sequence[FactorValue]) -> tuple[list[str], dict[FactorValue, int]]:
@@ -211,8 +209,7 @@ def _judged(rows: Sequence[CampaignRow]) -> list[CampaignRow]:
 
 
 def _saturated(row: CampaignRow) -> bool:
-    value = row.saturated_fraction
-    return math.isfinite(value) and value > 0
+    return math.isfinite(row.saturated_fraction) and row.saturated_fraction > 0
 
 
 def _mark_runs(ax: Any, x: Sequence[float], rows: Sequence[CampaignRow],
@@ -226,10 +223,9 @@ def _mark_runs(ax: Any, x: Sequence[float], rows: Sequence[CampaignRow],
     for kind, style in _MARKS.items():
         pick = [k for k, r in enumerate(rows) if
                 (_saturated(r) if kind == "saturated" else r.status == kind)]
-        if not pick:
-            continue
-        ax.scatter([x[k] for k in pick], [y[k] for k in pick], zorder=1.5, alpha=0.7,
-                   **style)
+        if pick:
+            ax.scatter([x[k] for k in pick], [y[k] for k in pick], zorder=1.5, alpha=0.7,
+                       **style)
 
 
 def _counts_text(rows: Sequence[CampaignRow]) -> str:
@@ -269,7 +265,8 @@ def _explained(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, flo
         return float(np.sum((y - means) ** 2)), counts.size
 
     total, n_cells = within(cells)
-    bins = int(min(_RANGE_BINS, max(2, len(judged) // (5 * n_cells))))
+    n = len(judged)
+    bins = int(min(_RANGE_BINS, max(2, n // (5 * n_cells))))
     out: dict[str, float] = {}
     for factor in varied:
         if factor.kind == "levels":
@@ -281,10 +278,8 @@ def _explained(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, flo
                 if np.isfinite(x).any() else np.array([])
             group = np.searchsorted(edges, x)
         spread, groups = within(cells * (int(group.max()) + 1) + group)
-        n = len(judged)
-        share = 0.0
-        if total > 0 and n > groups:
-            share = 1.0 - (spread / (n - groups)) / (total / (n - n_cells))
+        share = 1.0 - (spread / (n - groups)) / (total / (n - n_cells)) \
+            if total > 0 and n > groups else 0.0
         out[factor.name] = max(0.0, min(1.0, share))
     return out
 
@@ -315,19 +310,18 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
             marked_x: list[float] = []
             marked: list[CampaignRow] = []
             for k, c in enumerate(controllers):
-                cell = [r for r in mine if r.controller == c]
                 by: list[list[CampaignRow]] = [[] for _ in labels]
-                for r in cell:
+                for r in (r for r in mine if r.controller == c):
                     g = 0 if factor is None else index.get(r.factor(factor.name), -1)
                     if g >= 0:
                         by[g].append(r)
                 colour = _LAW_COLOURS[k % len(_LAW_COLOURS)]
                 slots = [g + (k - 0.5 * (len(controllers) - 1)) * width
                          for g in range(len(labels))]
-                positions = [x - 0.2 * width for x in slots]  # the marks to the right
                 data = [[r.rms_error_rel for r in b if r.judged] for b in by]
                 values += [v for d in data for v in d]
-                ax.boxplot([d if d else [math.nan] for d in data], positions=positions,
+                ax.boxplot([d if d else [math.nan] for d in data],
+                           positions=[x - 0.2 * width for x in slots],  # the marks to the right
                            widths=0.5 * width, whis=(5, 95), patch_artist=True, zorder=3,
                            showfliers=False, manage_ticks=False,
                            boxprops={"facecolor": colour, "alpha": 0.35, "edgecolor": colour},

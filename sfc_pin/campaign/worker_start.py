@@ -9,7 +9,6 @@ __all__ = ["dask_setup"]
 
 
 def dask_setup(worker: object) -> None:
-    """Give the starting ``worker``'s process the signals of a process-pool worker
-    (:func:`~sfc_pin.campaign.engines.worker_signals`: Ctrl-C left to the calling process,
-    which stops the workers)."""
+    """Give the starting ``worker``'s process a pool worker's signals (Ctrl-C left to the
+    calling process, which stops the workers: :func:`~sfc_pin.campaign.engines.worker_signals`)."""
     worker_signals()
