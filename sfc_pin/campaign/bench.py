@@ -5,6 +5,7 @@ gives (``machine_parallel_efficiency``); what each measures: docs/campaigns.md#b
 
 from __future__ import annotations
 
+import multiprocessing
 import statistics
 import tempfile
 import time
@@ -73,8 +74,6 @@ def _spin(count: int) -> float:
 def machine_parallel_efficiency(jobs: int = 2, count: int = SPIN) -> float:
     """One bare loop's wall time over the wall time of ``jobs`` of them in ``jobs``
     processes at once (1.0: the machine gives ``jobs`` free cores)."""
-    import multiprocessing
-
     one = _spin(count)
     context = multiprocessing.get_context(start_method())
     with context.Pool(jobs, initializer=worker_signals) as pool:  # ends them by SIGTERM

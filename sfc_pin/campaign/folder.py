@@ -9,12 +9,13 @@ import functools
 import multiprocessing
 import os
 import sys
-import types
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from sfc_pin import outputs
 from sfc_pin.campaign.engines import check_engine, open_engine, require_dask
 from sfc_pin.campaign.row import (
     CampaignRow,
@@ -34,8 +35,10 @@ from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.campaign.store import RUNS_FILE, RowCheck, lock_folder, open_store, read_rows
 from sfc_pin.campaign.summary import summarize, write_figures
 from sfc_pin.errors import MissingDependencyError, SettingsError
+from sfc_pin.model.friction_file import sidecar_path
 from sfc_pin.runs.inputs import file_entry
 from sfc_pin.runs.spec import BANK_WORDS, TRAJECTORY_WORDS
+from sfc_pin.simulation.budget import check_run_size
 
 __all__ = ["SUMMARY_FILE", "CampaignOutcome", "Progress", "campaign_record",
            "check_run_sizes", "row_check", "run_campaign_folder"]
@@ -142,8 +145,6 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
 def _finish(spec: CampaignSpec, folder: Path, repaired: bool, kept: int,
             plots: bool) -> CampaignOutcome:
     """The summary and (with ``plots``) figures of the complete ``runs.csv`` in ``folder``."""
-    from sfc_pin import outputs
-
     rows = read_rows(folder / RUNS_FILE)
     summary = summarize(spec, rows)
     written = [folder / RUNS_FILE, folder / SUMMARY_FILE]
@@ -163,8 +164,6 @@ def check_run_sizes(spec: CampaignSpec) -> None:
     """Refuse, by a SettingsError naming the robot's duration and dt, a campaign whose runs
     need more memory than the machine has (:func:`sfc_pin.simulation.budget.check_run_size`).
     Needs the robots prepared (:func:`~sfc_pin.campaign.run.check_campaign`)."""
-    from sfc_pin.simulation.budget import check_run_size
-
     for entry in spec.robots:
         robot = robot_context(spec, entry).robot
         duration, dt = entry.run["duration"], entry.run["dt"]
@@ -179,8 +178,6 @@ def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
     """What ``DIR/campaign.json`` holds: the campaign (``spec.to_dict()``) and, by role
     (docs/campaigns.md#the-folder-and-resuming), the path and SHA-256 of each input file.
     Needs the robots prepared (:func:`~sfc_pin.campaign.run.check_campaign`)."""
-    from sfc_pin.model.friction_file import sidecar_path
-
     inputs: dict[str, dict[str, str]] = {}
     try:
         for entry in spec.robots:
@@ -253,20 +250,12 @@ def _refuse_unguarded_main() -> None:
     path = getattr(main, "__file__", None)
     if main is None or path is None or getattr(main, "__spec__", None) is not None:
         return  # -c, -m, an interactive session or a notebook: nothing imports it again
-    line = _main_line(main)
+    # the line of the main module's top-level code that is running now
+    line = next((n for frame, n in traceback.walk_stack(None) if
+                 frame.f_code.co_name == "<module>" and frame.f_globals is main.__dict__), None)
     if line is not None and not _guarded(Path(path), line):
         raise SettingsError(f"engine='dask': {path} starts the campaign at its top level "
                             f"(line {line}); {_GUARD_HINT}", field="engine", value="dask")
-
-
-def _main_line(main: types.ModuleType) -> int | None:
-    """The line of the main module's top-level code that is running now."""
-    frame = sys._getframe(1)
-    while frame is not None:
-        if frame.f_code.co_name == "<module>" and frame.f_globals is main.__dict__:
-            return frame.f_lineno
-        frame = frame.f_back  # type: ignore[assignment]
-    return None
 
 
 def _guarded(path: Path, line: int) -> bool:

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields, replace
-from typing import Any, Final, Literal, TypeVar, get_args
+from typing import Any, Final, Literal, get_args
 
 from sfc_pin.campaign.design import SampleFactors
 from sfc_pin.campaign.spec import FACTORS, ROBOT_ITSELF, RUN_FIELDS
@@ -33,7 +33,6 @@ _ABSENT = {"encoder": IDEAL, "payload_schedule": NO_EVENTS, "model": ROBOT_ITSEL
 #: A factor value as a row holds it (None: not known, in a ``failed`` row, or no events
 #: in ``payload_schedule``; a schedule as text).
 FactorValue = float | int | str | None
-_T = TypeVar("_T")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -175,7 +174,13 @@ class CampaignRow:
             elif not text and kind == "float":
                 values[column] = math.nan
             else:
-                values[column] = _read(column, text, int if kind.startswith("int") else float)
+                integer = kind.startswith("int")
+                try:
+                    values[column] = int(text) if integer else float(text)
+                except ValueError:
+                    raise SettingsError(f"{column} is {text!r}, not "
+                                        f"{'an integer' if integer else 'a number'}",
+                                        field=column, value=text) from None
         return cls(**values, varied=tuple((str(c), _field_cell(v)) for c, v in cells.items()
                                           if c not in COLUMNS))
 
@@ -202,16 +207,6 @@ def _field_cell(text: str) -> FactorValue:
         except ValueError:
             pass
     return text or None
-
-
-def _read(column: str, text: str, kind: Callable[[str], _T]) -> _T:
-    """``text`` read as a ``kind`` (float or int), or a SettingsError naming ``column``."""
-    try:
-        return kind(text)
-    except ValueError:
-        what = "a number" if kind is float else "an integer"
-        raise SettingsError(f"{column} is {text!r}, not {what}", field=column,
-                            value=text) from None
 
 
 def format_value(value: float | int | str | None) -> str:

@@ -23,6 +23,7 @@ from sfc_pin.runs.execute import BANKLESS_LAWS, RunOutcome, build, execute
 from sfc_pin.runs.prepare import ContextKey, RobotContext, context_key, prepare
 from sfc_pin.runs.spec import RunSpec
 from sfc_pin.simulation.payload_schedule import parse_schedule
+from sfc_pin.simulation.sensing import DEFAULT_VELOCITY_ESTIMATOR
 
 __all__ = ["COLUMNS", "CampaignWarning", "ContextKey", "RobotContext", "RunKey", "Sensing",
            "adopt_contexts", "check_campaign", "key_run", "meaningless_keys", "model_levels",
@@ -93,8 +94,6 @@ def sensing_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[Sensing, ...]
     """The sensings ``entry``'s samples may have, each told to the default design: the
     ``encoder`` and ``velocity_estimator`` levels, else the run's (an encoder's estimator
     its default when neither gives one)."""
-    from sfc_pin.simulation.sensing import DEFAULT_VELOCITY_ESTIMATOR
-
     encoder, estimator = spec.factor("encoder"), spec.factor("velocity_estimator")
     own = entry.imperfections
     encoders = (own.encoder,) if encoder is None else encoder.levels

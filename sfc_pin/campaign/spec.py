@@ -20,7 +20,9 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.files import read_input
 from sfc_pin.runs.spec import BANK_WORDS, TRAJECTORY_WORDS, RunSpec
 from sfc_pin.simulation.budget import MAX_SAMPLES
-from sfc_pin.simulation.imperfections import Imperfections
+from sfc_pin.simulation.imperfections import MAX_PAYLOAD, Imperfections
+from sfc_pin.simulation.payload_schedule import format_schedule, parse_schedule
+from sfc_pin.simulation.sensing import velocity_estimator_names
 from sfc_pin.values import integer
 
 if sys.version_info >= (3, 11):
@@ -522,10 +524,6 @@ def friction_level(x: Any) -> tuple[float, float]:
 
 def _special(name: str, x: Any, folder: Path) -> float | int | str | None:
     """A level of a named factor not in :data:`PLAIN` (model paths made absolute)."""
-    from sfc_pin.simulation.imperfections import MAX_PAYLOAD
-    from sfc_pin.simulation.payload_schedule import format_schedule, parse_schedule
-    from sfc_pin.simulation.sensing import velocity_estimator_names
-
     where, text = f"vary.{name}", isinstance(x, str) and x and "\0" not in x
     if name == "model" and text:
         return None if x == ROBOT_ITSELF else _robot_source(folder, x)
