@@ -49,8 +49,7 @@ BATCHES_PER_WORKER = 2
 MAX_BATCH = 32
 #: Most workers per core of this machine ``jobs`` may ask for (:func:`max_jobs`).
 JOBS_PER_CPU = 4
-#: Seconds to wait for a Dask scheduler's connection, as long again for its handshake, then
-#: for the client's.
+#: Seconds to wait for a Dask scheduler's connection, as long for its handshake, then the client's.
 CONNECT_TIMEOUT = 10.0
 #: Address schemes of a running Dask scheduler that the engine accepts.
 SCHEDULER_SCHEMES = ("tcp",)

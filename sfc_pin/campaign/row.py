@@ -210,9 +210,8 @@ def _field_cell(text: str) -> FactorValue:
 
 
 def format_value(value: float | int | str | None) -> str:
-    """A value as a cell holds it: ``repr`` of a float (the same text in every process), an
-    integer in decimal, true or false, a string as it is, None and NaN as the empty
-    string."""
+    """A value as a cell holds it: a float's ``repr`` (the same text in every process), an
+    integer in decimal, true or false, a string as it is, None and NaN as ``""``."""
     if value is None:
         return ""
     if isinstance(value, str):
@@ -226,9 +225,8 @@ def format_value(value: float | int | str | None) -> str:
 
 
 def factor_value(name: str, value: float | int | str | None) -> FactorValue:
-    """A factor value of the design (:mod:`~sfc_pin.campaign.design`, a factor's levels) as
-    a row holds it: :data:`IDEAL` for an encoder that is not there (None), :data:`NO_EVENTS`
-    for a payload schedule that is not there."""
+    """A factor value of the design (:mod:`~sfc_pin.campaign.design`, a level) as a row holds
+    it: None is :data:`IDEAL` for the encoder, :data:`NO_EVENTS` for the payload schedule."""
     return _ABSENT.get(name) if value is None else value
 
 

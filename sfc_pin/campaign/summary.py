@@ -176,10 +176,9 @@ def _axis_label(name: str, rows: Sequence[CampaignRow]) -> str:
 
 
 def _groups(levels: Sequence[FactorValue]) -> tuple[list[str], dict[FactorValue, int]]:
-    """Groups of the level values along an axis: each level its own, or, beyond
-    :data:`_MAX_GROUPS` levels, consecutive numeric levels binned (``lo-hi``) with any
-    other value (``ideal``) its own group. Returns the group labels and each level's
-    group."""
+    """The group labels along an axis and each level's group: each level its own, or, beyond
+    :data:`_MAX_GROUPS` levels, consecutive numeric levels binned (``lo-hi``) and any other
+    value (``ideal``) its own group."""
     unique = list(dict.fromkeys(levels))
     if len(unique) <= _MAX_GROUPS:
         return [format_value(t) for t in unique], {t: k for k, t in enumerate(unique)}
@@ -480,10 +479,9 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
 
 def write_figures(spec: CampaignSpec, rows: Sequence[CampaignRow], folder: str | Path, *,
                   into: outputs.OutputSet | None = None) -> list[Path]:
-    """``errors.png`` (:func:`_errors_figure`) and ``error_vs_<factor>.png``
-    (:func:`_factor_figure`) for each varied factor; returns the files written. They are
-    staged in ``into`` and written with the rest of that set, or, without it, written
-    together: all of them or none. Every figure is closed once drawn."""
+    """Write ``errors.png`` (:func:`_errors_figure`) and ``error_vs_<factor>.png``
+    (:func:`_factor_figure`) per varied factor, staged in ``into`` (else written together: all
+    or none), each closed once drawn; returns the files."""
     if into is None:
         with outputs.OutputSet() as own:
             return write_figures(spec, rows, folder, into=own)
