@@ -155,9 +155,8 @@ def run_campaign(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *,
 def open_engine(spec: CampaignSpec, *, engine: str = "process", jobs: int = 1,
                 scheduler: str | None = None) -> Iterator[Engine]:
     """Start ``engine`` (a Dask cluster made or reached, the robots sent to its workers) and
-    yield the function that runs keys on it; stopped on leaving. Before the block, raises a
-    SettingsError (:func:`check_engine`, a scheduler that cannot be reached) or a
-    MissingDependencyError (Dask without ``dask[distributed]``)."""
+    yield the function that runs keys on it, stopped on leaving; before the block, raises a
+    SettingsError (:func:`check_engine`, a scheduler out of reach) or MissingDependencyError."""
     address = check_engine(engine, jobs, scheduler)
     if engine == "dask":
         with _dask(spec, jobs, address) as run:

@@ -481,25 +481,46 @@ def _factor(name: str, value: Any, check: Callable[[str, Any], Any], ranged: boo
     values, strings or ``{levels = [...]}`` levels; one value fixed. ``check(name, x)``
     gives the level a value is."""
     where = f"vary.{name}"
+    kind: FactorKind = "levels"
     if isinstance(value, dict):
-        if set(value) == {"levels"}:
-            return _levels(name, value["levels"], check)
         if set(value) == {"low", "high"}:
-            return _range(name, [value["low"], value["high"]], check, ranged)
-        raise _error(where, "expected a table {levels = [...]} or {low = ..., high = ...}, "
-                     f"got keys {sorted(value)}", value)
-    if isinstance(value, list):
+            kind, value = "range", [value["low"], value["high"]]
+        elif set(value) == {"levels"}:
+            value = value["levels"]
+        else:
+            raise _error(where, "expected a table {levels = [...]} or {low = ..., high = ...}, "
+                         f"got keys {sorted(value)}", value)
+    elif isinstance(value, list):
         if not value:
             raise _error(where, "empty list; expected [low, high] or levels "
                          f"({FACTORS.get(name, 'values of the field')})", value)
         numeric = not any(isinstance(x, (str, bool)) for x in value)
-        if len(value) == 2 and numeric and ranged:
-            return _range(name, value, check, ranged)
         if len(value) < 3 and numeric and ranged:
-            raise _error(where, "expected [low, high], 3+ levels or {levels = [...]}, got "
-                         f"{value!r}", value)
-        return _levels(name, value, check)
-    return replace(_levels(name, [value], check), kind="fixed")
+            if len(value) != 2:
+                raise _error(where, "expected [low, high], 3+ levels or {levels = [...]}, "
+                             f"got {value!r}", value)
+            kind = "range"
+    else:
+        kind, value = "fixed", [value]
+    if kind == "range":
+        if not ranged:
+            raise _error(where, "expected levels, not a range "
+                         f"({FACTORS.get(name, 'a field that is not a real number')})", value)
+        low, high = (check(name, x) for x in value)
+        if not isinstance(low, (int, float)) or not isinstance(high, (int, float)):
+            raise _error(where, f"expected numbers as the range's ends, got {value!r}", value)
+        if low > high:
+            raise _error(where, f"low > high in {value!r}", value)
+        if low == high:
+            raise _error(where, f"empty range {value!r}; give one number for a fixed value",
+                         value)
+        return Factor(name, "range", low=float(low), high=float(high))
+    if not isinstance(value, list) or not value:
+        raise _error(where, f"expected a non-empty list of levels, got {value!r}", value)
+    levels = tuple(check(name, x) for x in value)
+    if len(set(levels)) != len(levels):
+        raise _error(where, f"levels repeat in {value!r}", value)
+    return Factor(name, kind, levels=levels)
 
 
 def friction_text(friction: tuple[float, float]) -> str:
@@ -544,30 +565,3 @@ def _special(name: str, x: Any, folder: Path) -> float | int | str | None:
             (name == "initial_error" or (float(x).is_integer() and x >= 2)):
         return int(x) if name == "encoder" else float(x)
     raise _error(where, f"{x!r} is not a level: expected {FACTORS[name]}", x)
-
-
-def _levels(name: str, values: Any, check: Callable[[str, Any], Any]) -> Factor:
-    where = f"vary.{name}"
-    if not isinstance(values, list) or not values:
-        raise _error(where, f"expected a non-empty list of levels, got {values!r}", values)
-    levels = tuple(check(name, x) for x in values)
-    if len(set(levels)) != len(levels):
-        raise _error(where, f"levels repeat in {values!r}", values)
-    return Factor(name, "levels", levels=levels)
-
-
-def _range(name: str, bounds: list[Any], check: Callable[[str, Any], Any],
-           ranged: bool) -> Factor:
-    where = f"vary.{name}"
-    if not ranged:
-        raise _error(where, "expected levels, not a range "
-                     f"({FACTORS.get(name, 'a field that is not a real number')})", bounds)
-    low, high = (check(name, x) for x in bounds)
-    if not isinstance(low, (int, float)) or not isinstance(high, (int, float)):
-        raise _error(where, f"expected numbers as the range's ends, got {bounds!r}", bounds)
-    if low > high:
-        raise _error(where, f"low > high in {bounds!r}", bounds)
-    if low == high:
-        raise _error(where, f"empty range {bounds!r}; give one number for a fixed value",
-                     bounds)
-    return Factor(name, "range", low=float(low), high=float(high))

@@ -213,9 +213,8 @@ def _saturated(row: CampaignRow) -> bool:
 
 def _mark_runs(ax: Any, x: Sequence[float], rows: Sequence[CampaignRow],
                spread: float = 0.0) -> None:
-    """One collection of markers per kind (:data:`_MARKS`) at the judged runs that
-    saturated, degraded or were lost, spread ``+-spread`` along x (deterministically) so
-    that they do not hide each other."""
+    """Markers per kind (:data:`_MARKS`) at the judged runs that saturated, degraded or were
+    lost, spread ``+-spread`` along x (deterministically) so that none hides another."""
     y = [r.rms_error_rel for r in rows]
     if spread:
         x = [v + spread * (((7919 * k) % 101) / 50.0 - 1.0) for k, v in enumerate(x)]
