@@ -1,6 +1,5 @@
-"""A whole campaign from Python (:func:`run_campaign_folder`, what ``sfc-pin campaign``
-does): its runs into a folder, then its summary and figures
-(docs/campaigns.md#the-folder-and-resuming).
+"""A whole campaign from Python, as ``sfc-pin campaign`` runs it: its runs into a folder,
+then its summary and figures (docs/campaigns.md#the-folder-and-resuming).
 """
 
 from __future__ import annotations
@@ -10,12 +9,13 @@ import functools
 import multiprocessing
 import os
 import sys
-import types
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from sfc_pin import outputs
 from sfc_pin.campaign.engines import check_engine, open_engine, require_dask
 from sfc_pin.campaign.row import (
     CampaignRow,
@@ -35,8 +35,10 @@ from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.campaign.store import RUNS_FILE, RowCheck, lock_folder, open_store, read_rows
 from sfc_pin.campaign.summary import summarize, write_figures
 from sfc_pin.errors import MissingDependencyError, SettingsError
+from sfc_pin.model.friction_file import sidecar_path
 from sfc_pin.runs.inputs import file_entry
 from sfc_pin.runs.spec import BANK_WORDS, TRAJECTORY_WORDS
+from sfc_pin.simulation.budget import check_run_size
 
 __all__ = ["SUMMARY_FILE", "CampaignOutcome", "Progress", "campaign_record",
            "check_run_sizes", "row_check", "run_campaign_folder"]
@@ -44,8 +46,8 @@ __all__ = ["SUMMARY_FILE", "CampaignOutcome", "Progress", "campaign_record",
 #: The summary's file name in the campaign folder.
 SUMMARY_FILE = "summary.json"
 
-#: ``progress(done, total)``: runs done (kept from before included) out of all the runs;
-#: called once before the first run and after each finished batch.
+#: ``progress(done, total)``: runs done (kept ones included) of all; called before the first
+#: run and after each finished batch.
 Progress = Callable[[int, int], None]
 
 
@@ -57,10 +59,8 @@ class CampaignOutcome:
         folder: The campaign folder.
         rows: Every row of ``runs.csv``, as read back.
         summary: The content of ``summary.json``.
-        written: The files written or completed: ``runs.csv``, ``summary.json`` and the
-            figures.
-        figures_skipped: Why there are no figures (matplotlib missing, or ``plots=False``),
-            or None.
+        written: The files written or completed: ``runs.csv``, ``summary.json``, figures.
+        figures_skipped: Why there are no figures (no matplotlib, ``plots=False``), or None.
         repaired: A torn last line of a resumed ``runs.csv`` was cut and its run redone.
         resumed_runs: Runs kept from an earlier, interrupted execution.
     """
@@ -93,10 +93,10 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
 
     Raises:
         SettingsError: A bad engine, ``jobs`` or scheduler, a robot or controller that
-            cannot run, a non-empty folder without ``resume``, another campaign's folder or
-            changed input files, a folder another campaign is writing, a local Dask cluster
-            started from a script's top level without a ``__main__`` guard.
-        SettingsError: A run that needs more memory than the machine has.
+            cannot run, a run that needs more memory than the machine has, a non-empty
+            folder without ``resume``, another campaign's folder or changed input files, a
+            folder another campaign is writing, a local Dask cluster started from a
+            script's top level without a ``__main__`` guard.
         MissingDependencyError: ``engine="dask"`` without ``dask[distributed]``.
         OutputError: The folder cannot be written.
         KeyboardInterrupt: Passed on once the workers are stopped; rows written are kept.
@@ -145,8 +145,6 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
 def _finish(spec: CampaignSpec, folder: Path, repaired: bool, kept: int,
             plots: bool) -> CampaignOutcome:
     """The summary and (with ``plots``) figures of the complete ``runs.csv`` in ``folder``."""
-    from sfc_pin import outputs
-
     rows = read_rows(folder / RUNS_FILE)
     summary = summarize(spec, rows)
     written = [folder / RUNS_FILE, folder / SUMMARY_FILE]
@@ -163,15 +161,9 @@ def _finish(spec: CampaignSpec, folder: Path, repaired: bool, kept: int,
 
 
 def check_run_sizes(spec: CampaignSpec) -> None:
-    """Refuse a campaign one of whose runs needs more memory than the machine has
-    (:func:`sfc_pin.simulation.budget.check_run_size`). Needs the robots prepared
-    (:func:`~sfc_pin.campaign.run.check_campaign`).
-
-    Raises:
-        SettingsError: naming the robot's duration and dt.
-    """
-    from sfc_pin.simulation.budget import check_run_size
-
+    """Refuse, by a SettingsError naming the robot's duration and dt, a campaign whose runs
+    need more memory than the machine has (:func:`sfc_pin.simulation.budget.check_run_size`).
+    Needs the robots prepared (:func:`~sfc_pin.campaign.run.check_campaign`)."""
     for entry in spec.robots:
         robot = robot_context(spec, entry).robot
         duration, dt = entry.run["duration"], entry.run["dt"]
@@ -186,8 +178,6 @@ def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
     """What ``DIR/campaign.json`` holds: the campaign (``spec.to_dict()``) and, by role
     (docs/campaigns.md#the-folder-and-resuming), the path and SHA-256 of each input file.
     Needs the robots prepared (:func:`~sfc_pin.campaign.run.check_campaign`)."""
-    from sfc_pin.model.friction_file import sidecar_path
-
     inputs: dict[str, dict[str, str]] = {}
     try:
         for entry in spec.robots:
@@ -218,9 +208,9 @@ def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
 
 
 def row_check(spec: CampaignSpec) -> RowCheck:
-    """A check of a kept row against the plan: its robot, controller and sample those of
-    its run id, its factor values those :func:`~sfc_pin.campaign.run.planned_factors`
-    gives (absent allowed in a ``failed`` row). Needs the robots prepared."""
+    """A check of a kept row against the plan: robot, controller and sample those of its run
+    id, factors those of :func:`~sfc_pin.campaign.run.planned_factors` (or absent, in a
+    ``failed`` row). Needs the robots prepared."""
 
     @functools.lru_cache(maxsize=100_000)
     def expected(robot: str, sample: int) -> dict[str, FactorValue]:
@@ -249,13 +239,9 @@ _GUARD_HINT = ("put the call under `if __name__ == \"__main__\":`, since each wo
 
 
 def _refuse_unguarded_main() -> None:
-    """Refuse a local Dask cluster started from a script's top level without a
-    ``__main__`` guard (each worker would import the script and start the campaign again),
-    and its start inside such a worker.
-
-    Raises:
-        SettingsError: saying where to put the guard.
-    """
+    """Refuse, by a SettingsError saying where to put the guard, a local Dask cluster
+    started from a script's top level without a ``__main__`` guard (each worker would import
+    the script and start the campaign again), and its start inside such a worker."""
     if getattr(multiprocessing.current_process(), "_inheriting", False):
         raise SettingsError("engine='dask': the campaign is being started again while a "
                             f"worker process imports the main script; {_GUARD_HINT}",
@@ -264,25 +250,16 @@ def _refuse_unguarded_main() -> None:
     path = getattr(main, "__file__", None)
     if main is None or path is None or getattr(main, "__spec__", None) is not None:
         return  # -c, -m, an interactive session or a notebook: nothing imports it again
-    line = _main_line(main)
+    # the line of the main module's top-level code that is running now
+    line = next((n for frame, n in traceback.walk_stack(None) if
+                 frame.f_code.co_name == "<module>" and frame.f_globals is main.__dict__), None)
     if line is not None and not _guarded(Path(path), line):
         raise SettingsError(f"engine='dask': {path} starts the campaign at its top level "
                             f"(line {line}); {_GUARD_HINT}", field="engine", value="dask")
 
 
-def _main_line(main: types.ModuleType) -> int | None:
-    """The line of the main module's top-level code that is running now."""
-    frame = sys._getframe(1)
-    while frame is not None:
-        if frame.f_code.co_name == "<module>" and frame.f_globals is main.__dict__:
-            return frame.f_lineno
-        frame = frame.f_back  # type: ignore[assignment]
-    return None
-
-
 def _guarded(path: Path, line: int) -> bool:
-    """Whether ``line`` of the script ``path`` is inside an ``if`` on ``__name__``; True
-    when the script cannot be read."""
+    """Whether ``line`` of ``path`` is inside an ``if`` on ``__name__`` (True: unreadable)."""
     try:
         tree = ast.parse(path.read_text(encoding="utf-8"))
     except (OSError, SyntaxError, ValueError, RecursionError):

@@ -1,13 +1,12 @@
 """The campaign file (TOML): a base run ``[run]``, the robots and controllers, and what
-varies (``[vary]``); the format: docs/campaigns.md.
-
-:func:`load_campaign` reads a file into a validated :class:`CampaignSpec`,
-:func:`parse_campaign` a parsed document; what is refused raises a
-:class:`~sfc_pin.errors.SettingsError` naming the key.
+varies (``[vary]``); the format: docs/campaigns.md. :func:`load_campaign` reads a file,
+:func:`parse_campaign` a parsed document, into a :class:`CampaignSpec`; what is refused
+raises a :class:`~sfc_pin.errors.SettingsError` naming the key.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import sys
@@ -21,7 +20,9 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.files import read_input
 from sfc_pin.runs.spec import BANK_WORDS, TRAJECTORY_WORDS, RunSpec
 from sfc_pin.simulation.budget import MAX_SAMPLES
-from sfc_pin.simulation.imperfections import Imperfections
+from sfc_pin.simulation.imperfections import MAX_PAYLOAD, Imperfections
+from sfc_pin.simulation.payload_schedule import format_schedule, parse_schedule
+from sfc_pin.simulation.sensing import velocity_estimator_names
 from sfc_pin.values import integer
 
 if sys.version_info >= (3, 11):
@@ -58,27 +59,23 @@ FACTORS: dict[str, str] = {
 }
 #: The level of the ``model`` factor that is the robot itself.
 ROBOT_ITSELF = "robot"
-#: The named factors that are plain fields of the imperfections, each level checked by
-#: RunSpec as the field is.
+#: The named factors that are plain imperfection fields, each level checked by RunSpec.
 PLAIN = {n: f"imperfections.{n}" for n in ("payload", "mass_scale", "friction_scale",
                                              "delay", "jitter", "drop_rate")}
 #: The largest campaign file read [bytes].
 MAX_CAMPAIGN_BYTES = 1024 * 1024
 #: Most rows a campaign may have: runs x robots x controllers.
 MAX_ROWS = 1_000_000
-#: The keys of ``[run]`` (and of a robot's table): RunSpec's fields but the robot and the
-#: controller, which the campaign's ``robots`` and ``controllers`` give.
+#: The keys of ``[run]`` (and a robot's table): RunSpec's fields but robot and controller.
 RUN_KEYS = tuple(f for f in RunSpec.__dataclass_fields__ if f not in ("robot", "controller"))
 _IMPERFECTIONS = tuple(Imperfections.__dataclass_fields__)
-#: The fields of the run a ``[vary]`` key may name (``imperfections.FIELD`` for an
-#: imperfection).
+#: The run's fields a ``[vary]`` key may name (``imperfections.FIELD`` for an imperfection).
 RUN_FIELDS = (*RUN_KEYS, *(f"imperfections.{k}" for k in _IMPERFECTIONS))
 _TOP_KEYS = ("name", "seed", "runs", "robots", "controllers", "run", "vary")
 _ROBOT_KEYS = ("lock", "fixed_base")
 #: Keys of the former flat file whose field has another name in ``[run]``.
 _RENAMED = {"ctc_kp": "kp", "ctc_kv": "kv"}
-#: Fields the robot's preparation reads (motion, bank, default design): one value per
-#: robot, never varied.
+#: Fields the robot's preparation reads (motion, bank, default design): never varied.
 _PREPARED = ("trajectory", "trajectory_kind", "frame", "bank", "duration", "dt",
              "design_payload", "imperfections.payload_frame", "imperfections.velocity_cutoff")
 #: Fields of one value per joint, given in ``[run]`` (a factor's levels are single values).
@@ -92,15 +89,12 @@ class Factor:
     """How one factor is drawn for each sample.
 
     Attributes:
-        name: One of :data:`FACTORS`, or a field of the run (``imperfections.FIELD`` for an
-            imperfection).
+        name: One of :data:`FACTORS`, or a field of the run (``imperfections.FIELD``).
         kind: ``"range"`` (uniform on [low, high]), ``"levels"`` (one of ``levels``, each
             equally likely) or ``"fixed"`` (always ``levels[0]``).
-        low: Lower end of a range (in the factor's unit), else None.
-        high: Upper end of a range, else None.
-        levels: The levels of a ``levels`` or ``fixed`` factor (a field's as RunSpec holds
-            them); None stands for ideal sensing in ``encoder`` and for no events in
-            ``payload_schedule`` (whose levels are canonical schedule text).
+        low, high: The ends of a range (in the factor's unit), else None.
+        levels: The levels (a field's as RunSpec holds them); None is ideal sensing in
+            ``encoder``, no events in ``payload_schedule`` (levels: canonical schedule text).
     """
 
     name: str
@@ -140,8 +134,7 @@ class RobotEntry:
         return Imperfections(**self.run["imperfections"])
 
     def spec(self, controller: str) -> RunSpec:
-        """The run under ``controller``: the gains ``kp``, ``kv`` only for ``ctc`` (the
-        other laws take theirs from the fuzzy bank)."""
+        """The run under ``controller``: ``kp``, ``kv`` for ``ctc`` only (others: fuzzy bank)."""
         data = {**self.run, "controller": controller}
         if controller != "ctc":
             data.update(kp=[], kv=[])
@@ -158,8 +151,8 @@ class CampaignSpec:
         runs: Monte Carlo samples per robot, >= 1.
         robots: The robots with their runs, in file order.
         controllers: Controller names (registry names), in file order.
-        factors: The varied factors: those of :data:`FACTORS` in its order, then the
-            varied fields of the run in file order.
+        factors: The varied factors: those of :data:`FACTORS` in its order, then the run's
+            varied fields in file order.
     """
 
     name: str
@@ -175,8 +168,7 @@ class CampaignSpec:
 
     @property
     def varied_fields(self) -> tuple[str, ...]:
-        """The varied fields of the run that are not :data:`FACTORS` (their result
-        columns follow the named factors')."""
+        """The run's varied fields not in :data:`FACTORS` (their columns follow the named ones)."""
         return tuple(f.name for f in self.factors if f.name not in FACTORS)
 
     def to_dict(self) -> dict[str, Any]:
@@ -225,8 +217,7 @@ def _check_name(name: Any) -> None:
 
 
 def _check_sizes(spec: CampaignSpec) -> None:
-    """Refuse a campaign too large to run: too many rows, runs of too many samples (every
-    run would fail; RunSpec refuses too many integration steps)."""
+    """Refuse too many rows, or runs of too many samples (RunSpec would refuse each)."""
     rows = spec.runs * len(spec.robots) * len(spec.controllers)
     if rows > MAX_ROWS:
         raise _error("runs", f"{spec.runs:,} runs x {len(spec.robots)} robot(s) x "
@@ -243,9 +234,8 @@ def _check_sizes(spec: CampaignSpec) -> None:
 
 
 def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
-    """Read and validate the campaign file ``path`` (a regular file of at most
-    :data:`MAX_CAMPAIGN_BYTES`, :func:`sfc_pin.files.read_input`); relative paths in it
-    (robots, trajectory, bank, model) are taken from the file's folder."""
+    """Read and validate the campaign file ``path`` (at most :data:`MAX_CAMPAIGN_BYTES`);
+    its relative paths (robots, trajectory, bank, model) are taken from its folder."""
     file = Path(path)
     data = read_input(file, what="campaign file", limit=MAX_CAMPAIGN_BYTES,
                       error=SettingsError)
@@ -284,8 +274,7 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
 
 
 def _moved(key: str, where: str, form: str) -> str | None:
-    """Where a key of the former flat form (``key`` in the table ``where``) now goes, in
-    one line; None for a key that never was one."""
+    """Where a key of the former flat form (``key`` in ``where``) now goes, or None."""
     name = _RENAMED.get(key, key)
     if name in RUN_KEYS:
         return f"{where}{key}: now {form.format(name)}"
@@ -295,9 +284,8 @@ def _moved(key: str, where: str, form: str) -> str | None:
 
 
 def _run_table(table: Any, folder: Path, where: str) -> dict[str, Any]:
-    """The run's keys of ``table`` (``[run]`` or a robot's), checked against RunSpec's
-    fields, its relative paths (trajectory, bank, model) made absolute against
-    ``folder``."""
+    """``table`` (``[run]`` or a robot's) checked against RunSpec's fields, its relative
+    paths (trajectory, bank, model) made absolute against ``folder``."""
     if not isinstance(table, dict):
         raise _error(where, f"expected a table of the run's keys, got {_kind(table)}", table)
     unknown = sorted(set(table) - set(RUN_KEYS))
@@ -324,24 +312,22 @@ def _run_table(table: Any, folder: Path, where: str) -> dict[str, Any]:
     return out
 
 
-def _run_spec(data: Mapping[str, Any], where: str) -> RunSpec:
-    """``RunSpec.from_dict(data)``, its error a SettingsError naming ``where.FIELD``."""
+def _run_spec(run: Mapping[str, Any], name: str, robot: Mapping[str, Any], controller: str,
+              where: str) -> RunSpec:
+    """``run`` as the RunSpec of ``controller`` on ``robot`` (``source`` default ``name``;
+    the gains ``kp``, ``kv`` for ``ctc`` only), its error said of the key ``where.FIELD``."""
+    data = {**{k: v for k, v in run.items() if controller == "ctc" or k not in ("kp", "kv")},
+            "robot": {"source": name, **robot}, "controller": controller}
     try:
         return RunSpec.from_dict(data)
     except SettingsError as exc:
-        raise _named(exc, where) from None
-
-
-def _named(exc: SettingsError, where: str) -> SettingsError:
-    """``exc`` (a RunSpec's error) said of the key ``where.FIELD``."""
-    if not exc.field:
-        return _error(where, str(exc), exc.value)
-    own = exc.field in _IMPERFECTIONS and exc.field not in RUN_KEYS  # RunSpec's jitter check
-    name = f"{where}.{'imperfections.' * own}{exc.field}"
-    text = str(exc)
-    if not own and text.startswith(f"{exc.field}:"):
-        return SettingsError(f"{where}.{text}", field=name, value=exc.value)
-    return SettingsError(f"{name}: {text}", field=name, value=exc.value)
+        if not exc.field:
+            raise _error(where, str(exc), exc.value) from None
+        own = exc.field in _IMPERFECTIONS and exc.field not in RUN_KEYS  # RunSpec's jitter check
+        field, text = f"{where}.{'imperfections.' * own}{exc.field}", str(exc)
+        plain = not own and text.startswith(f"{exc.field}:")
+        raise SettingsError(f"{where}.{text}" if plain else f"{field}: {text}", field=field,
+                            value=exc.value) from None
 
 
 def _robots(value: Any, folder: Path, run: dict[str, Any],
@@ -357,7 +343,7 @@ def _robots(value: Any, folder: Path, run: dict[str, Any],
     _check_gains(run, "run", controllers)
     first = next(iter(tables))
     for controller in controllers:  # the [run] table's own errors, named run.FIELD
-        _run_spec(_for(run, first, {}, controller), "run")
+        _run_spec(run, first, {}, controller, "run")
     entries = []
     for name, options in tables.items():
         where = f"robots.{name}"
@@ -379,38 +365,24 @@ def _robots(value: Any, folder: Path, run: dict[str, Any],
         if isinstance(run.get("imperfections"), dict) and \
                 isinstance(own.get("imperfections"), dict):
             merged["imperfections"] = {**run["imperfections"], **own["imperfections"]}
-        specs = [_run_spec(_for(merged, name, robot, c), where) for c in controllers]
-        data = specs[0].to_dict()
-        del data["controller"]
-        ctc = next((s for s, c in zip(specs, controllers, strict=True) if c == "ctc"), None)
-        if ctc is not None:
-            data.update(kp=list(ctc.kp), kv=list(ctc.kv))
+        specs = {c: _run_spec(merged, name, robot, c, where) for c in controllers}
+        data = {k: v for k, v in specs[controllers[0]].to_dict().items() if k != "controller"}
+        if "ctc" in specs:
+            data.update(kp=list(specs["ctc"].kp), kv=list(specs["ctc"].kv))
         entries.append(RobotEntry(name, data))
     return tuple(entries)
 
 
 def _check_gains(table: Mapping[str, Any], where: str, controllers: tuple[str, ...]) -> None:
-    """Refuse ``kp`` or ``kv`` in ``table`` (``[run]`` or a robot's) when no controller is
-    ``ctc``, the one law that reads them."""
+    """Refuse ``kp`` or ``kv`` in ``table`` when no controller is ``ctc`` (none reads them)."""
     if ("kp" in table or "kv" in table) and "ctc" not in controllers:
         raise SettingsError(f"{where}.kp, {where}.kv: the gains of the ctc law, and no "
                             "controller is ctc", field=f"{where}.kp", value=table.get("kp"))
 
 
-def _for(run: Mapping[str, Any], name: str, robot: Mapping[str, Any],
-         controller: str) -> dict[str, Any]:
-    """``run`` as RunSpec.from_dict takes it for ``controller`` on ``robot`` (its
-    ``source`` default ``name``): the gains ``kp``, ``kv`` for ``ctc`` only."""
-    data = {**run, "robot": {"source": name, **robot}, "controller": controller}
-    if controller != "ctc":
-        data.pop("kp", None)
-        data.pop("kv", None)
-    return data
-
-
 def with_field(run: RunSpec, name: str, value: Any) -> RunSpec:
-    """``run`` with its field ``name`` (``imperfections.FIELD`` for an imperfection) set to
-    ``value``, validated by RunSpec; ``kp`` and ``kv`` only for ``ctc``."""
+    """``run`` with its field ``name`` (``imperfections.FIELD``) set to ``value``, validated
+    by RunSpec; ``kp`` and ``kv`` only for ``ctc``."""
     if name.startswith("imperfections."):
         imperfections = replace(run.imperfections, **{name.split(".", 1)[1]: value})
         return run.with_changes(imperfections=imperfections)
@@ -420,7 +392,7 @@ def with_field(run: RunSpec, name: str, value: Any) -> RunSpec:
 
 
 def field_value(run: RunSpec, name: str) -> Any:
-    """The value of ``run``'s field ``name`` (``imperfections.FIELD`` for an imperfection)."""
+    """The value of ``run``'s field ``name`` (``imperfections.FIELD``)."""
     if name.startswith("imperfections."):
         return getattr(run.imperfections, name.split(".", 1)[1])
     return getattr(run, name)
@@ -443,17 +415,15 @@ def _error(where: str, text: str, value: Any = None) -> SettingsError:
 
 
 def _robot_source(folder: Path, name: str) -> str:
-    """A name that is a file (relative to the campaign file or absolute) becomes an
-    absolute path; any other name is passed to the loader as it is."""
+    """A name that is a file (relative to ``folder``) as an absolute path, else as it is."""
     path = Path(name) if os.path.isabs(name) else folder / name
     return str(path.resolve()) if "\0" not in name and path.is_file() else name
 
 
 def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
              controllers: tuple[str, ...]) -> tuple[Factor, ...]:
-    """The factors of ``vary``: the named ones in :data:`FACTORS` order, then the run's
-    other fields in file order, each level checked by RunSpec on every robot's run under
-    every controller."""
+    """The factors of ``vary`` (named ones in :data:`FACTORS` order, then fields in file
+    order), each level checked by RunSpec on every robot's run under every controller."""
     if not isinstance(vary, dict):
         raise _error("vary", f"expected a table, got {_kind(vary)}")
     flat: dict[str, Any] = {}
@@ -498,9 +468,7 @@ def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
         table = Imperfections if key.startswith("imperfections.") else RunSpec
         return "float" in str(table.__dataclass_fields__[key.split(".", 1)[-1]].type)
 
-    def special(name: str, x: Any) -> Any:
-        return _special(name, x, folder)
-
+    special = functools.partial(_special, folder=folder)
     named = tuple(_factor(n, flat[n], level if n in PLAIN else special,
                           ranged(n) if n in PLAIN else n == "initial_error")
                   for n in FACTORS if n in flat)
@@ -509,35 +477,55 @@ def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
 
 
 def _factor(name: str, value: Any, check: Callable[[str, Any], Any], ranged: bool) -> Factor:
-    """``[low, high]`` a uniform range (numbers, where ``ranged``); a list of 3+ values, of
-    strings, or ``{levels = [...]}`` levels; one value fixed; ``{low = , high = }`` a
-    range. ``check(name, x)`` checks a value and gives the level it is."""
+    """``[low, high]`` or ``{low = , high = }`` a range (numbers, where ``ranged``); 3+
+    values, strings or ``{levels = [...]}`` levels; one value fixed. ``check(name, x)``
+    gives the level a value is."""
     where = f"vary.{name}"
+    kind: FactorKind = "levels"
     if isinstance(value, dict):
-        if set(value) == {"levels"}:
-            return _levels(name, value["levels"], check)
         if set(value) == {"low", "high"}:
-            return _range(name, [value["low"], value["high"]], check, ranged)
-        raise _error(where, "expected a table {levels = [...]} or {low = ..., high = ...}, "
-                     f"got keys {sorted(value)}", value)
-    if isinstance(value, list):
+            kind, value = "range", [value["low"], value["high"]]
+        elif set(value) == {"levels"}:
+            value = value["levels"]
+        else:
+            raise _error(where, "expected a table {levels = [...]} or {low = ..., high = ...}, "
+                         f"got keys {sorted(value)}", value)
+    elif isinstance(value, list):
         if not value:
             raise _error(where, "empty list; expected [low, high] or levels "
                          f"({FACTORS.get(name, 'values of the field')})", value)
         numeric = not any(isinstance(x, (str, bool)) for x in value)
-        if len(value) == 2 and numeric and ranged:
-            return _range(name, value, check, ranged)
         if len(value) < 3 and numeric and ranged:
-            raise _error(where, "expected [low, high], 3+ levels or {levels = [...]}, got "
-                         f"{value!r}", value)
-        return _levels(name, value, check)
-    fixed = _levels(name, [value], check)
-    return Factor(name, "fixed", levels=fixed.levels)
+            if len(value) != 2:
+                raise _error(where, "expected [low, high], 3+ levels or {levels = [...]}, "
+                             f"got {value!r}", value)
+            kind = "range"
+    else:
+        kind, value = "fixed", [value]
+    if kind == "range":
+        if not ranged:
+            raise _error(where, "expected levels, not a range "
+                         f"({FACTORS.get(name, 'a field that is not a real number')})", value)
+        low, high = (check(name, x) for x in value)
+        if not isinstance(low, (int, float)) or not isinstance(high, (int, float)):
+            raise _error(where, f"expected numbers as the range's ends, got {value!r}", value)
+        if low > high:
+            raise _error(where, f"low > high in {value!r}", value)
+        if low == high:
+            raise _error(where, f"empty range {value!r}; give one number for a fixed value",
+                         value)
+        return Factor(name, "range", low=float(low), high=float(high))
+    if not isinstance(value, list) or not value:
+        raise _error(where, f"expected a non-empty list of levels, got {value!r}", value)
+    levels = tuple(check(name, x) for x in value)
+    if len(set(levels)) != len(levels):
+        raise _error(where, f"levels repeat in {value!r}", value)
+    return Factor(name, kind, levels=levels)
 
 
 def friction_text(friction: tuple[float, float]) -> str:
-    """An extra friction (Coulomb [N m], viscous [N m s/rad]) as a level and a row hold it:
-    ``C,V`` with each number's ``repr`` (``1.0,0.5``)."""
+    """An extra friction (Coulomb [N m], viscous [N m s/rad]) as ``C,V`` with each number's
+    ``repr`` (``1.0,0.5``): how a level and a row hold it."""
     return f"{float(friction[0])!r},{float(friction[1])!r}"
 
 
@@ -556,12 +544,7 @@ def friction_level(x: Any) -> tuple[float, float]:
 
 
 def _special(name: str, x: Any, folder: Path) -> float | int | str | None:
-    """A level of the named factor ``name`` that is not a plain field (:data:`PLAIN`):
-    model paths made absolute against the file's ``folder``."""
-    from sfc_pin.simulation.imperfections import MAX_PAYLOAD
-    from sfc_pin.simulation.payload_schedule import format_schedule, parse_schedule
-    from sfc_pin.simulation.sensing import velocity_estimator_names
-
+    """A level of a named factor not in :data:`PLAIN` (model paths made absolute)."""
     where, text = f"vary.{name}", isinstance(x, str) and x and "\0" not in x
     if name == "model" and text:
         return None if x == ROBOT_ITSELF else _robot_source(folder, x)
@@ -582,30 +565,3 @@ def _special(name: str, x: Any, folder: Path) -> float | int | str | None:
             (name == "initial_error" or (float(x).is_integer() and x >= 2)):
         return int(x) if name == "encoder" else float(x)
     raise _error(where, f"{x!r} is not a level: expected {FACTORS[name]}", x)
-
-
-def _levels(name: str, values: Any, check: Callable[[str, Any], Any]) -> Factor:
-    where = f"vary.{name}"
-    if not isinstance(values, list) or not values:
-        raise _error(where, f"expected a non-empty list of levels, got {values!r}", values)
-    levels = tuple(check(name, x) for x in values)
-    if len(set(levels)) != len(levels):
-        raise _error(where, f"levels repeat in {values!r}", values)
-    return Factor(name, "levels", levels=levels)
-
-
-def _range(name: str, bounds: list[Any], check: Callable[[str, Any], Any],
-           ranged: bool) -> Factor:
-    where = f"vary.{name}"
-    if not ranged:
-        raise _error(where, "expected levels, not a range "
-                     f"({FACTORS.get(name, 'a field that is not a real number')})", bounds)
-    low, high = (check(name, x) for x in bounds)
-    if not isinstance(low, (int, float)) or not isinstance(high, (int, float)):
-        raise _error(where, f"expected numbers as the range's ends, got {bounds!r}", bounds)
-    if low > high:
-        raise _error(where, f"low > high in {bounds!r}", bounds)
-    if low == high:
-        raise _error(where, f"empty range {bounds!r}; give one number for a fixed value",
-                     bounds)
-    return Factor(name, "range", low=float(low), high=float(high))

@@ -1,6 +1,6 @@
-"""What a campaign found: ``summary.json``, a terminal table and the figures, from the rows
-of ``runs.csv`` sorted by run id (the same whichever engine ran them); the table shows
-angles in degrees. matplotlib is imported only by :func:`write_figures`.
+"""What a campaign found: ``summary.json``, a terminal table (angles in degrees) and the
+figures (matplotlib imported only there), from the rows of ``runs.csv`` sorted by run id
+(the same whichever engine ran them).
 """
 
 from __future__ import annotations
@@ -31,13 +31,16 @@ __all__ = ["format_table", "summarize", "write_figures"]
 
 
 def _number(value: FactorValue) -> float:
-    """A factor value on an axis (in its unit): NaN where absent or not a number (an ideal
-    encoder)."""
+    """A factor value on an axis (its unit); NaN where absent or no number (an ideal encoder)."""
     return float(value) if isinstance(value, (int, float)) else math.nan
 
 
+def _finite(values: Sequence[float]) -> list[float]:
+    return [v for v in values if math.isfinite(v)]
+
+
 def _stat(values: Sequence[float], q: float) -> float | None:
-    finite = [v for v in values if math.isfinite(v)]
+    finite = _finite(values)
     return float(np.percentile(finite, q)) if finite else None
 
 
@@ -68,30 +71,22 @@ def summarize(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, Any]
     controllers compared sample by sample (``median_difference`` of rms_error_rel, a minus
     b); ``by_level``, for each factor given as levels, the same statistics per level."""
     ordered = sorted(rows, key=lambda r: r.run_id)
-    out: dict[str, Any] = {"campaign": spec.name, "seed": spec.seed,
-                           "planned_runs": spec.runs * len(spec.robots) * len(spec.controllers),
-                           "rows": len(ordered), "robots": {}, "paired": {}, "by_level": {}}
-    for entry in spec.robots:
-        mine = [r for r in ordered if r.robot == entry.name]
-        out["robots"][entry.name] = {c: _cell([r for r in mine if r.controller == c])
-                                     for c in spec.controllers}
-        out["paired"][entry.name] = [_paired(mine, a, b) for a, b in
-                                     itertools.combinations(spec.controllers, 2)]
-    for factor in spec.factors:
-        if factor.kind != "levels":
-            continue
-        table: dict[str, Any] = {}
-        for entry in spec.robots:
-            table[entry.name] = {}
-            for c in spec.controllers:
-                mine = [r for r in ordered if r.robot == entry.name and r.controller == c]
-                table[entry.name][c] = {
-                    factor_text(factor.name, level): _cell(
-                        [r for r in mine
-                         if r.factor(factor.name) == factor_value(factor.name, level)])
-                    for level in factor.levels}
-        out["by_level"][factor.name] = table
-    return out
+    robots, laws = [e.name for e in spec.robots], spec.controllers
+    cells = {(robot, c): [r for r in ordered if r.robot == robot and r.controller == c]
+             for robot in robots for c in laws}
+
+    def by_level(name: str, levels: Sequence[Any]) -> dict[str, Any]:
+        return {robot: {c: {factor_text(name, level): _cell(
+            [r for r in cells[robot, c] if r.factor(name) == factor_value(name, level)])
+            for level in levels} for c in laws} for robot in robots}
+
+    return {"campaign": spec.name, "seed": spec.seed,
+            "planned_runs": spec.runs * len(robots) * len(laws), "rows": len(ordered),
+            "robots": {robot: {c: _cell(cells[robot, c]) for c in laws} for robot in robots},
+            "paired": {robot: [_paired([r for r in ordered if r.robot == robot], a, b)
+                               for a, b in itertools.combinations(laws, 2)] for robot in robots},
+            "by_level": {f.name: by_level(f.name, f.levels) for f in spec.factors
+                         if f.kind == "levels"}}
 
 
 def _error_text(value: float | None, unit: str | None) -> str:
@@ -101,8 +96,7 @@ def _error_text(value: float | None, unit: str | None) -> str:
 
 
 def format_table(summary: dict[str, Any]) -> str:
-    """The summary for the terminal: per robot and controller, then the paired comparisons
-    and the tables by level."""
+    """The summary for the terminal: per robot and law, then the pairs and the tables by level."""
     names = list(summary["robots"]) or [""]
     laws = [c for cells in summary["robots"].values() for c in cells] or [""]
     rw, cw = max(7, *map(len, names)) + 2, max(12, *map(len, laws)) + 2
@@ -119,12 +113,11 @@ def format_table(summary: dict[str, Any]) -> str:
 
     for robot, cells in summary["robots"].items():
         for c, s in cells.items():
-            peak = s["median_peak_torque_ratio"]
             lines.append(f"{robot:{rw}s}{c:{cw}s}{s['ok']:>5d} / {s['runs']:<4d}"
                          f"{s['degraded']:>9d}{s['lost']:>6d}{s['diverged']:>9d}{s['failed']:>7d}"
                          f"{rel(s['median_rms_error_rel']):>16s}{rel(s['p95_rms_error_rel']):>13s}"
                          f"{_error_text(s['median_rms_error'], s['error_unit']):>17s}"
-                         f"{rel(peak):>13s}{s['saturated_runs']:>10d}")
+                         f"{rel(s['median_peak_torque_ratio']):>13s}{s['saturated_runs']:>10d}")
     for robot, pairs in summary["paired"].items():
         for p in pairs:
             lines.append(f"{robot}: {p['a']} vs {p['b']} over {p['pairs']} paired samples: "
@@ -141,8 +134,11 @@ def format_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(text).stem if "/" in text else text)
+def _short(robot: str) -> str:
+    """A robot's name for a title: a long one (a path) as a slug of its stem."""
+    if len(robot) < 30:
+        return robot
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(robot).stem if "/" in robot else robot)
 
 
 #: The factors on a figure's axis, in words and units.
@@ -174,17 +170,15 @@ _SHAPES = {"ok": ("o", "ok"), "degraded": ("s", "degraded (error over the tolera
 
 
 def _axis_label(name: str, rows: Sequence[CampaignRow]) -> str:
-    label = _AXIS_LABELS.get(name, name.replace("_", " "))
     if name == "initial_error" and any("m" in r.error_unit.split("|") for r in rows):
-        label = "initial error [rad or m]"
-    return label
+        return "initial error [rad or m]"
+    return _AXIS_LABELS.get(name, name.replace("_", " "))
 
 
 def _groups(levels: Sequence[FactorValue]) -> tuple[list[str], dict[FactorValue, int]]:
-    """Groups of the level values along an axis: each level its own, or, beyond
-    :data:`_MAX_GROUPS` levels, consecutive numeric levels binned (``lo-hi``) with any
-    other value (``ideal``) its own group. Returns the group labels and each level's
-    group."""
+    """The group labels along an axis and each level's group: each level its own, or, beyond
+    :data:`_MAX_GROUPS` levels, consecutive numeric levels binned (``lo-hi``) and any other
+    value (``ideal``) its own group."""
     unique = list(dict.fromkeys(levels))
     if len(unique) <= _MAX_GROUPS:
         return [format_value(t) for t in unique], {t: k for k, t in enumerate(unique)}
@@ -214,41 +208,36 @@ def _judged(rows: Sequence[CampaignRow]) -> list[CampaignRow]:
 
 
 def _saturated(row: CampaignRow) -> bool:
-    value = row.saturated_fraction
-    return math.isfinite(value) and value > 0
+    return math.isfinite(row.saturated_fraction) and row.saturated_fraction > 0
 
 
 def _mark_runs(ax: Any, x: Sequence[float], rows: Sequence[CampaignRow],
                spread: float = 0.0) -> None:
-    """One collection of markers per kind (:data:`_MARKS`) at the judged runs that
-    saturated, degraded or were lost, spread ``+-spread`` along x (deterministically) so
-    that they do not hide each other."""
+    """Markers per kind (:data:`_MARKS`) at the judged runs that saturated, degraded or were
+    lost, spread ``+-spread`` along x (deterministically) so that none hides another."""
     y = [r.rms_error_rel for r in rows]
     if spread:
         x = [v + spread * (((7919 * k) % 101) / 50.0 - 1.0) for k, v in enumerate(x)]
     for kind, style in _MARKS.items():
         pick = [k for k, r in enumerate(rows) if
                 (_saturated(r) if kind == "saturated" else r.status == kind)]
-        if not pick:
-            continue
-        ax.scatter([x[k] for k in pick], [y[k] for k in pick], zorder=1.5, alpha=0.7,
-                   **style)
+        if pick:
+            ax.scatter([x[k] for k in pick], [y[k] for k in pick], zorder=1.5, alpha=0.7,
+                       **style)
 
 
 def _counts_text(rows: Sequence[CampaignRow]) -> str:
     """``3 sat., 1 lost, 2 div.``: the runs of a cell that are not plainly ok."""
+    words = {"degraded": "degr.", "lost": "lost", "diverged": "div.", "failed": "fail."}
     counts = [(sum(_saturated(r) for r in rows if r.judged), "sat."),
-              (sum(r.status == "degraded" for r in rows), "degr."),
-              (sum(r.status == "lost" for r in rows), "lost"),
-              (sum(r.status == "diverged" for r in rows), "div."),
-              (sum(r.status == "failed" for r in rows), "fail.")]
+              *((sum(r.status == s for r in rows), word) for s, word in words.items())]
     return ", ".join(f"{n} {word}" for n, word in counts if n)
 
 
 def _log_scale_if_positive(ax: Any, values: Sequence[float]) -> None:
     from sfc_pin.viz.plots import plain_log_ticks
 
-    finite = [v for v in values if math.isfinite(v)]
+    finite = _finite(values)
     if finite and min(finite) > 0:
         ax.set_yscale("log")
         plain_log_ticks(ax.yaxis)
@@ -274,7 +263,8 @@ def _explained(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, flo
         return float(np.sum((y - means) ** 2)), counts.size
 
     total, n_cells = within(cells)
-    bins = int(min(_RANGE_BINS, max(2, len(judged) // (5 * n_cells))))
+    n = len(judged)
+    bins = int(min(_RANGE_BINS, max(2, n // (5 * n_cells))))
     out: dict[str, float] = {}
     for factor in varied:
         if factor.kind == "levels":
@@ -286,19 +276,10 @@ def _explained(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, flo
                 if np.isfinite(x).any() else np.array([])
             group = np.searchsorted(edges, x)
         spread, groups = within(cells * (int(group.max()) + 1) + group)
-        n = len(judged)
-        share = 0.0
-        if total > 0 and n > groups:
-            share = 1.0 - (spread / (n - groups)) / (total / (n - n_cells))
+        share = 1.0 - (spread / (n - groups)) / (total / (n - n_cells)) \
+            if total > 0 and n > groups else 0.0
         out[factor.name] = max(0.0, min(1.0, share))
     return out
-
-
-def _colour_factor(spec: CampaignSpec, shares: dict[str, float],
-                   axis: str) -> Factor | None:
-    """The varied factor other than ``axis`` that explains most of the error's spread."""
-    others = [f for f in spec.factors if f.kind != "fixed" and f.name != axis]
-    return max(others, key=lambda f: shares.get(f.name, 0.0)) if others else None
 
 
 def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
@@ -327,26 +308,22 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
             marked_x: list[float] = []
             marked: list[CampaignRow] = []
             for k, c in enumerate(controllers):
-                cell = [r for r in mine if r.controller == c]
                 by: list[list[CampaignRow]] = [[] for _ in labels]
-                for r in cell:
+                for r in (r for r in mine if r.controller == c):
                     g = 0 if factor is None else index.get(r.factor(factor.name), -1)
                     if g >= 0:
                         by[g].append(r)
                 colour = _LAW_COLOURS[k % len(_LAW_COLOURS)]
                 slots = [g + (k - 0.5 * (len(controllers) - 1)) * width
                          for g in range(len(labels))]
-                positions = [x - 0.2 * width for x in slots]  # the marks to the right
                 data = [[r.rms_error_rel for r in b if r.judged] for b in by]
                 values += [v for d in data for v in d]
-                parts = ax.boxplot([d if d else [math.nan] for d in data],
-                                   positions=positions, widths=0.5 * width, whis=(5, 95),
-                                   patch_artist=True, zorder=3, showfliers=False,
-                                   manage_ticks=False)
-                for box in parts["boxes"]:
-                    box.set(facecolor=colour, alpha=0.35, edgecolor=colour)
-                for median in parts["medians"]:
-                    median.set(color=colour, lw=1.5)
+                ax.boxplot([d if d else [math.nan] for d in data],
+                           positions=[x - 0.2 * width for x in slots],  # the marks to the right
+                           widths=0.5 * width, whis=(5, 95), patch_artist=True, zorder=3,
+                           showfliers=False, manage_ticks=False,
+                           boxprops={"facecolor": colour, "alpha": 0.35, "edgecolor": colour},
+                           medianprops={"color": colour, "lw": 1.5})
                 for pos, b in zip(slots, by, strict=True):
                     judged = [r for r in b if r.judged]
                     marked_x += [pos + 0.25 * width] * len(judged)
@@ -363,21 +340,17 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
                           rotation=30 if len(labels) > 6 else 0)
             ax.set_xlim(-0.6, len(labels) - 0.4)
             _log_scale_if_positive(ax, values)
-            lo, hi = ax.get_ylim()
-            if ax.get_yscale() == "log":
-                ax.set_ylim(lo, hi * 3.0)  # room for the counts above the boxes
-            else:
-                ax.set_ylim(lo, hi + 0.25 * (hi - lo))
+            lo, hi = ax.get_ylim()  # room for the counts above the boxes
+            ax.set_ylim(lo, hi * 3.0 if ax.get_yscale() == "log" else hi + 0.25 * (hi - lo))
             ax.set_xlabel("all samples" if factor is None else _axis_label(factor.name, rows))
             ax.set_ylabel(_ERROR_LABEL, fontsize=8)
             total = _counts_text(mine)
-            ax.set_title(f"{robot if len(robot) < 30 else _slug(robot)}: {len(mine)} runs"
+            ax.set_title(f"{_short(robot)}: {len(mine)} runs"
                          + (f"\n{total}" if total else ""), fontsize=9)
             ax.grid(True, alpha=0.3, axis="y")
-    legend: dict[str, Any] = {}
-    for ax in axes.flat:
-        for handle, text in zip(*ax.get_legend_handles_labels(), strict=True):
-            legend.setdefault(text, handle)
+    # one entry a label (the controllers' and the marks' look the same in every panel)
+    legend = {text: handle for ax in axes.flat
+              for handle, text in zip(*ax.get_legend_handles_labels(), strict=True)}
     fig.legend(list(legend.values()), list(legend), loc="outside lower center",
                ncol=min(len(legend), 4), fontsize=8, frameon=False)
     note = ("boxes: quartiles, whiskers 5 to 95 % of the judged runs; beside each box its "
@@ -406,7 +379,9 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
     numeric_levels = factor.kind == "levels" and len(dict.fromkeys(index)) > _MAX_GROUPS \
         and all(math.isfinite(_number(t)) for t in index)
     categorical = factor.kind == "levels" and not numeric_levels
-    colour = _colour_factor(spec, shares, factor.name)
+    # the other varied factor that explains most of the error's spread
+    others = [f for f in spec.factors if f.kind != "fixed" and f.name != factor.name]
+    colour = max(others, key=lambda f: shares.get(f.name, 0.0)) if others else None
     cmap = plt.get_cmap("viridis")
     norm: Any = None
     colour_labels: list[str] = []
@@ -415,8 +390,7 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
         colour_labels, colour_index = _level_groups(colour)
         norm = BoundaryNorm(np.arange(len(colour_labels) + 1) - 0.5, cmap.N)
     elif colour is not None:
-        known = [_number(r.factor(colour.name)) for r in judged]
-        finite = [v for v in known if math.isfinite(v)]
+        finite = _finite([_number(r.factor(colour.name)) for r in judged])
         norm = Normalize(min(finite, default=0.0), max(finite, default=1.0))
     fig, axes = plt.subplots(len(robots), len(controllers),
                              figsize=(2.6 + 3.8 * len(controllers), 1.4 + 3.0 * len(robots)),
@@ -462,7 +436,7 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
             ax.annotate(f"{len(cell)} runs" + (f": {counts}" if counts else ""),
                         (0.01, 0.99), xycoords="axes fraction", ha="left", va="top",
                         fontsize=7, bbox={"fc": "white", "ec": "none", "alpha": 0.8})
-            ax.set_title(f"{robot if len(robot) < 30 else _slug(robot)}, {c}", fontsize=9)
+            ax.set_title(f"{_short(robot)}, {c}", fontsize=9)
             ax.grid(True, alpha=0.3)
             if categorical:
                 ax.set_xticks(range(len(labels)), labels, fontsize=8,
@@ -473,8 +447,7 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
         ax.set_ylabel(_ERROR_LABEL, fontsize=8)
     _log_scale_if_positive(axes[0][0], values)
     if not categorical:
-        x_all = [_number(r.factor(factor.name)) for r in judged]
-        finite = [v for v in x_all if math.isfinite(v)]
+        finite = _finite([_number(r.factor(factor.name)) for r in judged])
         if finite and min(finite) > 0 and max(finite) > 50 * min(finite):
             axes[0][0].set_xscale("log")
     if mappable is not None and colour is not None:
@@ -505,10 +478,9 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
 
 def write_figures(spec: CampaignSpec, rows: Sequence[CampaignRow], folder: str | Path, *,
                   into: outputs.OutputSet | None = None) -> list[Path]:
-    """``errors.png`` (:func:`_errors_figure`) and ``error_vs_<factor>.png``
-    (:func:`_factor_figure`) for each varied factor; returns the files written. They are
-    staged in ``into`` and written with the rest of that set, or, without it, written
-    together: all of them or none. Every figure is closed once drawn."""
+    """Write ``errors.png`` (:func:`_errors_figure`) and ``error_vs_<factor>.png``
+    (:func:`_factor_figure`) per varied factor, staged in ``into`` (else written together: all
+    or none), each closed once drawn; returns the files."""
     if into is None:
         with outputs.OutputSet() as own:
             return write_figures(spec, rows, folder, into=own)
