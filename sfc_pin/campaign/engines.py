@@ -329,7 +329,7 @@ def _probe_scheduler(address: str, timeout: float) -> None:
     try:
         resolve_address(address)  # a name that does not resolve: now, not after the retries
         _run_async(handshake)
-    except TimeoutError as exc:  # ours: connected, then no handshake
+    except (TimeoutError, asyncio.TimeoutError) as exc:  # connected, no handshake (3.10: two)
         raise _scheduler_error(f"{where}: no Dask handshake within {timeout:g} s (is it a "
                                "Dask scheduler?)", address) from exc
     except socket.gaierror as exc:
@@ -526,7 +526,7 @@ def _cluster_workers(client: object, scheduler: str) -> int:
     """The number of workers of a running cluster, once at least one has joined."""
     try:
         client.wait_for_workers(1, timeout=WORKER_TIMEOUT)  # type: ignore[attr-defined]
-    except TimeoutError as exc:
+    except (TimeoutError, asyncio.TimeoutError) as exc:
         raise _scheduler_error(f"no Dask worker joined {scheduler} within "
                                f"{WORKER_TIMEOUT:g} s", scheduler) from exc
     info = client.scheduler_info()  # type: ignore[attr-defined]
