@@ -1,12 +1,10 @@
 /*
- * Compiled hot path of sfc_pin: the fuzzy bank Phi, the outer-loop accelerations of the two
- * tracking laws, one step of the native plant and its closed loop with a tracking law
- * (plant_run), the torque clip of a control sample and the adaptive laws' estimator handle.
- * The NumPy twins these are tested against, and the safety rules every entry point keeps
- * (arguments checked before any pointer into them is formed, what outlives a call copied into
- * an opaque handle, sizes checked against overflow): docs/performance.md#the-compiled-kernels.
- *
- * Units are the callers': [rad], [rad/s], [rad/s^2], [N m], [s].
+ * Compiled hot path of sfc_pin: the fuzzy bank Phi, the two tracking laws' outer-loop
+ * accelerations, the native plant's step and its closed loop with a law (plant_run), the torque
+ * clip and the adaptive laws' estimator handle. Their NumPy twins, and the safety rules every
+ * entry point keeps (arguments checked before any pointer into them is formed, what outlives a
+ * call copied into a handle, sizes checked against overflow): docs/performance.md#the-compiled-
+ * kernels. Units are the callers': [rad], [rad/s], [rad/s^2], [N m], [s].
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -37,30 +35,24 @@ static unsigned long long ncalls[N_ENTRIES + 1];
 
 /* ------------------------------------------------------------------------- errors */
 
+/* Raise SettingsError("<fn>: <arg>: <message>", field=arg, value=value); returns -1. */
 static int fail_v(const char *fn, const char *arg, PyObject *value, const char *fmt,
                   va_list va) {
     PyObject *detail = PyUnicode_FromFormatV(fmt, va);
-    if (detail == NULL) return -1;
-    PyObject *msg = PyUnicode_FromFormat("%s: %s: %U", fn, arg, detail);
-    Py_DECREF(detail);
-    if (msg == NULL) return -1;
-    PyObject *args = PyTuple_Pack(1, msg);
-    PyObject *kwargs = Py_BuildValue("{s:s,s:O}", "field", arg, "value",
-                                     value != NULL ? value : Py_None);
-    Py_DECREF(msg);
-    if (args != NULL && kwargs != NULL) {
-        PyObject *exc = PyObject_Call(SettingsError, args, kwargs);
-        if (exc != NULL) {
-            PyErr_SetObject((PyObject *)Py_TYPE(exc), exc);
-            Py_DECREF(exc);
-        }
-    }
+    PyObject *msg = detail == NULL ? NULL : PyUnicode_FromFormat("%s: %s: %U", fn, arg, detail);
+    PyObject *args = msg == NULL ? NULL : PyTuple_Pack(1, msg);
+    PyObject *kwargs = args == NULL ? NULL : Py_BuildValue("{s:s,s:O}", "field", arg, "value",
+                                                           value != NULL ? value : Py_None);
+    PyObject *exc = kwargs == NULL ? NULL : PyObject_Call(SettingsError, args, kwargs);
+    if (exc != NULL) PyErr_SetObject((PyObject *)Py_TYPE(exc), exc);
+    Py_XDECREF(detail);
+    Py_XDECREF(msg);
     Py_XDECREF(args);
     Py_XDECREF(kwargs);
+    Py_XDECREF(exc);
     return -1;
 }
 
-/* Raise SettingsError("<fn>: <arg>: <message>", field=arg, value=value); returns -1. */
 static int fail(const char *fn, const char *arg, PyObject *value, const char *fmt, ...) {
     va_list va;
     va_start(va, fmt);
@@ -84,9 +76,8 @@ static int fail_size(const char *fn, const char *arg, Py_ssize_t x, const char *
 /* fail() with a float as the offending value (shown with %R in fmt). */
 static int fail_double(const char *fn, const char *arg, double x, const char *fmt) {
     PyObject *value = PyFloat_FromDouble(x);
-    if (value == NULL) return -1;
-    fail(fn, arg, value, fmt, value);
-    Py_DECREF(value);
+    if (value != NULL) fail(fn, arg, value, fmt, value);
+    Py_XDECREF(value);
     return -1;
 }
 
@@ -100,37 +91,32 @@ static int check_nargs(const char *fn, Py_ssize_t nargs, Py_ssize_t expected,
                      signature, nargs);
 }
 
-/* Entry point `name` of the module (ENTRY) or of an Estimator (METHOD): checks the count of
- * arguments, counts completed calls in ncalls[entry]; its body sees fn, args (and self). */
-#define ENTRY(name, entry, count, signature)                                                       \
-    static inline Py_ALWAYS_INLINE PyObject *name##_body(const char *fn,                           \
-                                                         PyObject *const *args);                   \
-    static PyObject *py_##name(PyObject *Py_UNUSED(module), PyObject *const *args,                 \
-                               Py_ssize_t nargs) {                                                 \
-        if (check_nargs(#name, nargs, count, signature) < 0) return NULL;                          \
-        PyObject *result = name##_body(#name, args);                                               \
-        if (result != NULL) ncalls[entry]++;                                                       \
-        return result;                                                                             \
-    }                                                                                              \
-    static inline PyObject *name##_body(const char *fn, PyObject *const *args)
-
-#define METHOD(name, entry, count, signature)                                                      \
-    static inline Py_ALWAYS_INLINE PyObject *name##_body(EstimatorObject *self, const char *fn,    \
-                                                         PyObject *const *args);                   \
-    static PyObject *estimator_##name(EstimatorObject *self, PyObject *const *args,                \
-                                      Py_ssize_t nargs) {                                          \
-        if (check_nargs("Estimator." #name, nargs, count, signature) < 0) return NULL;             \
-        PyObject *result = name##_body(self, "Estimator." #name, args);                            \
-        if (result != NULL) ncalls[entry]++;                                                       \
-        return result;                                                                             \
-    }                                                                                              \
-    static inline PyObject *name##_body(EstimatorObject *self, const char *fn,                     \
-                                        PyObject *const *args)
+/*
+ * Entry point `name` of the module (ENTRY: py_<name>) or of an Estimator (METHOD:
+ * estimator_<name>), its docstring <name>_doc the name, signature and doc: checks the count of
+ * arguments, counts completed calls in ncalls[entry]; its body sees self, fn and args.
+ */
+#define CALLABLE(name, wrapper, label, Self, entry, count, signature, doc)                        \
+    static const char name##_doc[] = #name signature doc;                                         \
+    static inline Py_ALWAYS_INLINE PyObject *name##_body(Self *self, const char *fn,              \
+                                                         PyObject *const *args);                  \
+    static PyObject *wrapper(Self *self, PyObject *const *args, Py_ssize_t nargs) {               \
+        if (check_nargs(label, nargs, count, signature) < 0) return NULL;                         \
+        PyObject *result = name##_body(self, label, args);                                        \
+        if (result != NULL) ncalls[entry]++;                                                      \
+        return result;                                                                            \
+    }                                                                                             \
+    static inline PyObject *name##_body(Self *self, const char *fn, PyObject *const *args)
+#define ENTRY(name, ...) CALLABLE(name, py_##name, #name, PyObject, __VA_ARGS__)
+#define METHOD(name, ...)                                                                         \
+    CALLABLE(name, estimator_##name, "Estimator." #name, EstimatorObject, __VA_ARGS__)
+/* The method table's row of an ENTRY (prefix py_) or a METHOD (prefix estimator_). */
+#define DEF(prefix, name) {#name, (PyCFunction)(void (*)(void))(prefix##name), METH_FASTCALL, \
+                           name##_doc}
 
 #ifndef Py_ALWAYS_INLINE /* Python < 3.11 */
 #define Py_ALWAYS_INLINE
 #endif
-#define FASTCALL(f) (PyCFunction)(void (*)(void))(f), METH_FASTCALL
 #define SIZE_MEMBER(type, name, doc) {#name, T_PYSSIZET, offsetof(type, name), READONLY, doc}
 
 /* ------------------------------------------------------------------------- numbers */
@@ -272,28 +258,23 @@ static void release(Py_buffer *views, Py_ssize_t count) {
     for (Py_ssize_t k = 0; k < count; k++) PyBuffer_Release(&views[k]);
 }
 
-/* Acquire `count` arrays of shape (n,); bit k of `writable` marks argument k as an output. */
+/*
+ * Acquire `count` arrays, objs[k] of shape (sizes[k],), or (n,) each when sizes is NULL (n < 0:
+ * the first's, any); bit k of `writable` marks argument k as an output.
+ */
 static inline Py_ALWAYS_INLINE int get_vectors(const char *fn, const char *const *names,
-                                               PyObject *const *objs, int count, Py_ssize_t n,
+                                               PyObject *const *objs, int count,
+                                               const Py_ssize_t *sizes, Py_ssize_t n,
                                                unsigned writable, Py_buffer *views) {
     for (int k = 0; k < count; k++) {
-        if (get_array(fn, names[k], objs[k], 1, n, 0, (writable >> k) & 1u, &views[k]) < 0) {
+        if (get_array(fn, names[k], objs[k], 1, sizes != NULL ? sizes[k] : n, 0,
+                      (writable >> k) & 1u, &views[k]) < 0) {
             release(views, k);
             return -1;
         }
+        if (n < 0) n = views[k].shape[0];
     }
     return 0;
-}
-
-/* get_vectors() with n the length of the first array, any. */
-static int get_sized(const char *fn, const char *const *names, PyObject *const *objs, int count,
-                     unsigned writable, Py_buffer *views) {
-    if (get_array(fn, names[0], objs[0], 1, -1, 0, writable & 1u, &views[0]) < 0) return -1;
-    if (get_vectors(fn, names + 1, objs + 1, count - 1, views[0].shape[0], writable >> 1,
-                    views + 1) == 0)
-        return 0;
-    PyBuffer_Release(&views[0]);
-    return -1;
 }
 
 /* --------------------------------------------------------------------- fuzzy bank */
@@ -414,8 +395,9 @@ fail:
     return -1;
 }
 
-/* bank_new(tables) -> Bank, tables a sequence of (nodes_e, nodes_r, table) per joint. */
-ENTRY(bank_new, E_BANK_NEW, 1, "(tables)") {
+/* tables: a sequence of (nodes_e, nodes_r, table) per joint. */
+ENTRY(bank_new, E_BANK_NEW, 1, "(tables)",
+      " -> Bank: copy per joint (nodes_e, nodes_r, table), checked.") {
     if (!PyList_Check(args[0]) && !PyTuple_Check(args[0]))
         return fail(fn, "tables", args[0], "expected a list of (nodes_e, nodes_r, table), "
                     "received %s", Py_TYPE(args[0])->tp_name), NULL;
@@ -481,13 +463,13 @@ static int get_bank(const char *fn, PyObject *obj, BankObject **bank) {
     return 0;
 }
 
-/* bank_eval(bank, e, de, out) -> out: out_j = phi_j(e_j, de_j), all of shape (n,). */
-ENTRY(bank_eval, E_BANK_EVAL, 4, "(bank, e, de, out)") {
+ENTRY(bank_eval, E_BANK_EVAL, 4, "(bank, e, de, out)",
+      " -> out: out_j = phi_j(e_j, de_j), shape (n,).") {
     static const char *const names[] = {"e", "de", "out"};
     BankObject *bank = NULL;
     Py_buffer v[3];
     if (get_bank(fn, args[0], &bank) < 0 ||
-        get_vectors(fn, names, args + 1, 3, bank->n, 4u, v) < 0)
+        get_vectors(fn, names, args + 1, 3, NULL, bank->n, 4u, v) < 0)
         return NULL;
     const double *e = DATA(v[0]), *de = DATA(v[1]);
     double *out = DATA(v[2]);
@@ -496,8 +478,7 @@ ENTRY(bank_eval, E_BANK_EVAL, 4, "(bank, e, de, out)") {
     return Py_NewRef(args[3]);
 }
 
-/* phi(bank, j, e, de) -> float: joint j's phi at scalar inputs. */
-ENTRY(phi, E_PHI, 4, "(bank, j, e, de)") {
+ENTRY(phi, E_PHI, 4, "(bank, j, e, de)", " -> float: joint j's phi at scalars.") {
     BankObject *bank = NULL;
     Py_ssize_t j;
     double e, de;
@@ -521,13 +502,14 @@ static Py_ssize_t sfc_outer(const BankObject *bank, double *out, const double *e
     return bad;
 }
 
-/* sfc_accel(bank, out, e, v, v_d, a_d) -> out = a_d + Phi(e, v_d - v), all of shape (n,). */
-ENTRY(sfc_accel, E_SFC_ACCEL, 6, "(bank, out, e, v, v_d, a_d)") {
+/* All of shape (n,). */
+ENTRY(sfc_accel, E_SFC_ACCEL, 6, "(bank, out, e, v, v_d, a_d)",
+      " -> out = a_d + Phi(e, v_d - v).") {
     static const char *const names[] = {"out", "e", "v", "v_d", "a_d"};
     BankObject *bank = NULL;
     Py_buffer b[5];
     if (get_bank(fn, args[0], &bank) < 0 ||
-        get_vectors(fn, names, args + 1, 5, bank->n, 1u, b) < 0)
+        get_vectors(fn, names, args + 1, 5, NULL, bank->n, 1u, b) < 0)
         return NULL;
     Py_ssize_t bad = sfc_outer(bank, DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]));
     release(b, 5);
@@ -535,11 +517,12 @@ ENTRY(sfc_accel, E_SFC_ACCEL, 6, "(bank, out, e, v, v_d, a_d)") {
     return Py_NewRef(args[1]);
 }
 
-/* pd_accel(kp, kv, out, e, v, v_d, a_d) -> out = a_d + kp e + kv (v_d - v), shape (n,). */
-ENTRY(pd_accel, E_PD_ACCEL, 7, "(kp, kv, out, e, v, v_d, a_d)") {
+/* All of shape (n,). */
+ENTRY(pd_accel, E_PD_ACCEL, 7, "(kp, kv, out, e, v, v_d, a_d)",
+      " -> out = a_d + kp e + kv (v_d - v).") {
     static const char *const names[] = {"kp", "kv", "out", "e", "v", "v_d", "a_d"};
     Py_buffer b[7];
-    if (get_sized(fn, names, args, 7, 4u, b) < 0) return NULL;
+    if (get_vectors(fn, names, args, 7, NULL, -1, 4u, b) < 0) return NULL;
     Py_ssize_t n = b[0].shape[0];
     for (int k = 0; k < 2; k++)
         if (first_bad(DATA(b[k]), n, FINITE) >= 0) {
@@ -590,25 +573,22 @@ typedef struct {
     Py_ssize_t steps, impulse_steps, redone_steps, aba_calls, minverse_calls;
 } PlantObject;
 
+/* The references a plant holds besides its rows. */
+#define PLANT_REFS(p) {(p)->aba, (p)->minverse, (p)->model, (p)->data, (p)->work}
+
 static int plant_traverse(PlantObject *self, visitproc visit, void *arg) {
-    Py_VISIT(self->aba);
-    Py_VISIT(self->minverse);
-    Py_VISIT(self->model);
-    Py_VISIT(self->data);
-    Py_VISIT(self->work);
+    PyObject *refs[] = PLANT_REFS(self);
+    for (int k = 0; k < 5; k++) Py_VISIT(refs[k]);
     for (int r = 0; r < ROWS; r++) Py_VISIT(self->rows[r]);
     return 0;
 }
 
 static void plant_dealloc(PlantObject *self) {
+    PyObject *refs[] = PLANT_REFS(self);
     PyObject_GC_UnTrack(self);
     PyBuffer_Release(&self->view); /* a no-op when not held */
-    for (int r = 0; r < ROWS; r++) Py_CLEAR(self->rows[r]);
-    Py_CLEAR(self->work);
-    Py_CLEAR(self->aba);
-    Py_CLEAR(self->minverse);
-    Py_CLEAR(self->model);
-    Py_CLEAR(self->data);
+    for (int r = 0; r < ROWS; r++) Py_XDECREF(self->rows[r]);
+    for (int k = 4; k >= 0; k--) Py_XDECREF(refs[k]);
     PyMem_Free(self->mem);
     PyObject_GC_Del(self);
 }
@@ -677,52 +657,38 @@ static int call_into(const char *fn, PyObject *callable, PyObject *const *args, 
     return rc;
 }
 
-/* fn(model, data, rows...) into out (see call_into). */
-static int callback(PlantObject *p, PyObject *fn, const char *what, int nrows, const int *rows,
+/* fn(model, data, the rows first to first + nrows - 1) into out (see call_into). */
+static int callback(PlantObject *p, PyObject *fn, const char *what, int first, int nrows,
                     int ndim, double *out) {
     PyObject *args[5] = {p->model, p->data, NULL, NULL, NULL};
-    for (int k = 0; k < nrows; k++) args[2 + k] = p->rows[rows[k]];
+    for (int k = 0; k < nrows; k++) args[2 + k] = p->rows[first + k];
     return call_into("plant_step", fn, args, (size_t)(2 + nrows), what, ndim, p->n, out);
 }
 
-static int accel(PlantObject *p, int rq, int rv, int rt, double *out) {
-    const int rows[3] = {rq, rv, rt};
-    p->aba_calls++;
-    return callback(p, p->aba, "aba result", 3, rows, 1, out);
-}
-
 /* RK4 of the smooth dynamics under the stage torque PTAU: v_new into VN, dq into PDQ; sets
- * *kept when no joint's velocity changed sign. */
+ * *kept when no joint's velocity changed sign. Stage s's inputs are rows 3 s to 3 s + 2, its
+ * acceleration PA1 + s; it starts from stage s - 1's rate, at[s] h ahead. */
 static int rk4(PlantObject *p, double h, int *kept) {
+    static const double at[4] = {0.0, 0.5, 0.5, 1.0};
     Py_ssize_t n = p->n;
     const double *q = ROW(p, RQ), *v = ROW(p, RV), *tau = PRIV(p, PTAU), *fv = PRIV(p, PFV);
-    double *a1 = PRIV(p, PA1), *a2 = PRIV(p, PA2), *a3 = PRIV(p, PA3), *a4 = PRIV(p, PA4);
-    double *t1 = ROW(p, RT1);
-    double *q2 = ROW(p, RQ2), *v2 = ROW(p, RV2), *t2 = ROW(p, RT2);
-    double *q3 = ROW(p, RQ3), *v3 = ROW(p, RV3), *t3 = ROW(p, RT3);
-    double *q4 = ROW(p, RQ4), *v4 = ROW(p, RV4), *t4 = ROW(p, RT4);
-    double *vn = ROW(p, RVN), *dq = PRIV(p, PDQ);
-    double half = 0.5 * h, k = h / 6.0;
-    for (Py_ssize_t i = 0; i < n; i++) t1[i] = tau[i] - fv[i] * v[i];
-    if (accel(p, RQ, RV, RT1, a1) < 0) return -1;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        q2[i] = q[i] + half * v[i];
-        v2[i] = v[i] + half * a1[i];
-        t2[i] = tau[i] - fv[i] * v2[i];
+    const double *a1 = PRIV(p, PA1), *a2 = PRIV(p, PA2), *a3 = PRIV(p, PA3), *a4 = PRIV(p, PA4);
+    const double *v2 = ROW(p, RV2), *v3 = ROW(p, RV3), *v4 = ROW(p, RV4);
+    double *vn = ROW(p, RVN), *dq = PRIV(p, PDQ), k = h / 6.0;
+    for (int s = 0; s < 4; s++) {
+        double *vs = ROW(p, RV + 3 * s), *ts = ROW(p, RT1 + 3 * s);
+        if (s > 0) {
+            double *qs = ROW(p, RQ + 3 * s), d = at[s] * h;
+            const double *rate = ROW(p, RV + 3 * (s - 1)), *acc = PRIV(p, PA1 + s - 1);
+            for (Py_ssize_t i = 0; i < n; i++) {
+                qs[i] = q[i] + d * rate[i];
+                vs[i] = v[i] + d * acc[i];
+            }
+        }
+        for (Py_ssize_t i = 0; i < n; i++) ts[i] = tau[i] - fv[i] * vs[i];
+        p->aba_calls++;
+        if (callback(p, p->aba, "aba result", RQ + 3 * s, 3, 1, PRIV(p, PA1 + s)) < 0) return -1;
     }
-    if (accel(p, RQ2, RV2, RT2, a2) < 0) return -1;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        q3[i] = q[i] + half * v2[i];
-        v3[i] = v[i] + half * a2[i];
-        t3[i] = tau[i] - fv[i] * v3[i];
-    }
-    if (accel(p, RQ3, RV3, RT3, a3) < 0) return -1;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        q4[i] = q[i] + h * v3[i];
-        v4[i] = v[i] + h * a3[i];
-        t4[i] = tau[i] - fv[i] * v4[i];
-    }
-    if (accel(p, RQ4, RV4, RT4, a4) < 0) return -1;
     *kept = 1;
     for (Py_ssize_t i = 0; i < n; i++) {
         vn[i] = v[i] + k * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
@@ -805,9 +771,8 @@ static int impulse(PlantObject *p, double h) {
     double *vn = ROW(p, RVN), *dq = PRIV(p, PDQ);
     double *pos = PRIV(p, PPOS), *neg = PRIV(p, PNEG), *f = PRIV(p, PF), *dv = PRIV(p, PDV),
            *vfree = PRIV(p, PVFREE), *g = PRIV(p, PRIVATE);
-    const int rows[1] = {RQ};
     p->minverse_calls++;
-    if (callback(p, p->minverse, "computeMinverse result", 1, rows, 2, g) < 0) return -1;
+    if (callback(p, p->minverse, "computeMinverse result", RQ, 1, 2, g) < 0) return -1;
     damp_delassus(p, h, g);
     for (Py_ssize_t i = 0; i < n; i++) {
         stribeck(p, i, v0[i], &pos[i], &neg[i]);
@@ -871,9 +836,9 @@ static int plant_workspace(PlantObject *p, const char *fn) {
     return 0;
 }
 
-/* -> Plant: the friction parameters (n,) finite >= 0, the callables and a new workspace. */
+/* The friction parameters (n,) finite >= 0, the callables and a new workspace. */
 ENTRY(plant_new, E_PLANT_NEW, 11, "(aba, minverse, model, data, viscous, coulomb, static_pos, "
-      "static_neg, stribeck_velocity, iterations, tolerance)") {
+      "static_neg, stribeck_velocity, iterations, tolerance)", " -> Plant.") {
     static const char *const names[] = {"viscous", "coulomb", "static_pos", "static_neg"};
     for (int k = 0; k < 2; k++)
         if (!PyCallable_Check(args[k]))
@@ -892,7 +857,7 @@ ENTRY(plant_new, E_PLANT_NEW, 11, "(aba, minverse, model, data, viscous, coulomb
     if (n < 1 || n > MAX_JOINTS)
         return fail_size(fn, "viscous", n, "expected 1 to %d joints, received %zd", MAX_JOINTS,
                          n), NULL;
-    if (get_vectors(fn, names, args + 4, 4, n, 0u, b) < 0) return NULL;
+    if (get_vectors(fn, names, args + 4, 4, NULL, n, 0u, b) < 0) return NULL;
     for (int k = 0; k < 4; k++)
         if (first_bad(DATA(b[k]), n, FINITE | NON_NEGATIVE) >= 0) {
             fail(fn, names[k], args[4 + k], "expected finite values >= 0, received %R",
@@ -984,15 +949,16 @@ static double state_speed(const PlantObject *p) {
     return top;
 }
 
-/* plant_step(plant, q, v, tau, h) -> speed: one step of h [s] under the held torque tau; the
- * state lands in plant.q, plant.v; speed is max |v| after it, inf when not finite. */
-ENTRY(plant_step, E_PLANT_STEP, 5, "(plant, q, v, tau, h)") {
+/* A step of h [s] under the held torque tau; the state lands in plant.q, plant.v; speed is
+ * max |v| after it, inf when not finite. */
+ENTRY(plant_step, E_PLANT_STEP, 5, "(plant, q, v, tau, h)",
+      " -> speed: one RK4 + dry-friction step.") {
     static const char *const names[] = {"q", "v", "tau"};
     PlantObject *p = NULL;
     double h;
     Py_buffer b[3];
     if (get_plant(fn, args[0], &p) < 0 || get_double(fn, "h", args[4], 0.0, 1, &h) < 0 ||
-        get_vectors(fn, names, args + 1, 3, p->n, 0u, b) < 0)
+        get_vectors(fn, names, args + 1, 3, NULL, p->n, 0u, b) < 0)
         return NULL;
     size_t bytes = (size_t)p->n * sizeof(double);
     memmove(ROW(p, RQ), b[0].buf, bytes); /* q and v may be the plant's own rows */
@@ -1005,8 +971,7 @@ ENTRY(plant_step, E_PLANT_STEP, 5, "(plant, q, v, tau, h)") {
     return rc < 0 ? NULL : PyFloat_FromDouble(state_speed(p));
 }
 
-/* plant_reset(plant): the counters back to zero. */
-ENTRY(plant_reset, E_PLANT_RESET, 1, "(plant)") {
+ENTRY(plant_reset, E_PLANT_RESET, 1, "(plant)", ": zero its counters.") {
     PlantObject *p = NULL;
     if (get_plant(fn, args[0], &p) < 0) return NULL;
     p->steps = p->impulse_steps = p->redone_steps = p->aba_calls = p->minverse_calls = 0;
@@ -1022,15 +987,12 @@ static int clip_verdict(int state, double t, double lim) {
     return state == 0 && (t > lim || t < -lim) ? 1 : state;
 }
 
-/*
- * clip(out, cmd, x, limit) -> 1 when a value was clipped, 0 when none, -1 when some x is NaN:
- * cmd = x and out = clip(x, -limit, limit), or out = x when a value is NaN. limit >= 0 (inf
- * allowed), all of shape (n,).
- */
-ENTRY(clip, E_CLIP, 4, "(out, cmd, x, limit)") {
+/* out = x when a value is NaN; limit >= 0 (inf allowed), all of shape (n,). */
+ENTRY(clip, E_CLIP, 4, "(out, cmd, x, limit)",
+      " -> 1 clipped, 0 not, -1 NaN: cmd = x, out = clip(x, +-limit).") {
     static const char *const names[] = {"out", "cmd", "x", "limit"};
     Py_buffer b[4];
-    if (get_sized(fn, names, args, 4, 3u, b) < 0) return NULL;
+    if (get_vectors(fn, names, args, 4, NULL, -1, 3u, b) < 0) return NULL;
     Py_ssize_t n = b[0].shape[0];
     double *out = DATA(b[0]), *cmd = DATA(b[1]);
     const double *x = DATA(b[2]), *limit = DATA(b[3]);
@@ -1122,8 +1084,8 @@ static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, do
             fail("plant_run", "on_stop", state, "expected a (q, v) tuple, received %R", state);
         Py_buffer b[2];
         static const char *const names[] = {"on_stop q", "on_stop v"};
-        if (rc == 0 && get_vectors("plant_run", names, &PyTuple_GET_ITEM(state, 0), 2, n, 0u,
-                                   b) == 0) {
+        if (rc == 0 && get_vectors("plant_run", names, &PyTuple_GET_ITEM(state, 0), 2, NULL, n,
+                                   0u, b) == 0) {
             memmove(q, b[0].buf, bytes);
             memmove(v, b[1].buf, bytes);
             release(b, 2);
@@ -1135,22 +1097,21 @@ static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, do
 }
 
 /*
- * plant_run(plant, q, v, law, desired, record, limit, bounds, start, end, steps, h, max_speed,
- *           on_stop, stop) -> (k, status, speed): the closed loop of samples start to end - 1
- * from the state (q, v) of a Euclidean configuration. Per sample k: the state into
- * record[0][k] and record[1][k] (record: the (T, n) arrays q, v, asked and applied torque);
- * the law's torque rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d)), law = (outer, rnea,
- * model, data) (outer a callable, or a Bank: then sfc_accel's outer loop, its refusal status 1)
- * and desired the (T, n) arrays (q_d, v_d, a_d), into record[2][k], clipped to +-limit into
- * record[3][k]; stop(k, record[2][k]) when stop is not None; `steps` plant steps of h [s] under
- * it, each ending at or beyond bounds ((2, n): lower, upper; NaN where free; or None) handed
- * to on_stop(q, v, last step) -> (q, v); then max |v| against max_speed. k is the samples
- * recorded; status 0 all ran, 1 sample k was refused by the law (or its torque is NaN;
- * nothing of it kept), 2 stop asked, 3 diverged (max |v| >= max_speed, or not finite); speed
- * that of plant_step for the state the loop ends with.
+ * From the state (q, v) of a Euclidean configuration. Per sample k: the state into record[0][k]
+ * and record[1][k] (record: the (T, n) arrays q, v, asked and applied torque); the law's torque
+ * rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d)), law = (outer, rnea, model, data) (outer a
+ * callable, or a Bank: then sfc_accel's outer loop, its refusal status 1) and desired the (T, n)
+ * arrays (q_d, v_d, a_d), into record[2][k], clipped to +-limit into record[3][k]; stop(k,
+ * record[2][k]) when stop is not None; `steps` plant steps of h [s] under it, each ending at or
+ * beyond bounds ((2, n): lower, upper; NaN where free; or None) handed to on_stop(q, v, last step)
+ * -> (q, v); then max |v| against max_speed. k is the samples recorded; status 0 all ran, 1 sample
+ * k was refused by the law (or its torque is NaN; nothing of it kept), 2 stop asked, 3 diverged
+ * (max |v| >= max_speed, or not finite); speed that of plant_step for the state the loop ends
+ * with.
  */
 ENTRY(plant_run, E_PLANT_RUN, 15, "(plant, q, v, law, desired, record, limit, bounds, start, "
-      "end, steps, h, max_speed, on_stop, stop)") {
+      "end, steps, h, max_speed, on_stop, stop)",
+      " -> (k, status, speed): the closed loop of samples start to end - 1.") {
     static const char *const names[] = {"q", "v", "limit"};
     static const char *const arrays[] = {"desired", "desired", "desired", "record", "record",
                                          "record", "record", "bounds"};
@@ -1183,13 +1144,13 @@ ENTRY(plant_run, E_PLANT_RUN, 15, "(plant, q, v, law, desired, record, limit, bo
     Py_ssize_t n = p->n, held = 0, start, end, steps, T = -1;
     double h, max_speed;
     PyObject *result = NULL;
-    if (get_vectors(fn, names, args + 1, 2, n, 0u, b) < 0) return NULL;
+    if (get_vectors(fn, names, args + 1, 2, NULL, n, 0u, b) < 0) return NULL;
     held = 2;
     for (int k = 0; k < 7 + with_bounds; k++, held++)
         if (get_array(fn, arrays[k], objs[k], 2, k == 7 ? 2 : T, n, k >= 3 && k < 7, &b[held]) < 0)
             goto done;
         else if (T < 0) T = b[held].shape[0];
-    if (get_vectors(fn, names + 2, args + 6, 1, n, 0u, &b[held]) < 0) goto done;
+    if (get_vectors(fn, names + 2, args + 6, 1, NULL, n, 0u, &b[held]) < 0) goto done;
     const double *limit = DATA(b[held++]);
     Py_ssize_t bad = first_bad(limit, n, NON_NEGATIVE);
     if (bad >= 0) {
@@ -1252,12 +1213,12 @@ static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored
  */
 typedef struct {
     PyObject_HEAD
-    Py_ssize_t n, nq, p, P, half;
-    int friction, freeze, euclidean, stacked;
+    Py_ssize_t n, nq, p, P, half, freeze, euclidean;
+    int friction, stacked;
     double width, radius, dead_zone, leak_dt;
     Py_buffer theta, s, q4, v4, a4;   /* held; q4, v4, a4 only when stacked */
-    double *mem;                      /* lam, bound, kd, limit, zone (n); gains, gain_dt,
-                                         theta0, lo, hi, g (P) */
+    double *mem;                      /* lam, bound, kd, limit, zone (n); gains, theta0, lo,
+                                         hi, gain_dt, g (P) */
     double *lam, *bound, *kd, *limit, *zone, *gains, *gain_dt, *theta0, *lo, *hi, *g;
     double *rows;                     /* samples x P */
     Py_ssize_t samples, capacity, saturated_samples;
@@ -1421,61 +1382,52 @@ static int check_kind(const char *fn, const EstimatorObject *e, int stacked) {
                 e->stacked ? "ctc-adaptive's" : "sfc-adaptive's");
 }
 
-/* sfc_step(tau, y, e, v, v_d) -> bool: payload_step_numpy's terms with the handle's parameters
- * (s, tau += Y theta, g = Y's), then estimator_record. */
-METHOD(sfc_step, E_ESTIMATOR_STEP, 5, "(tau, y, e, v, v_d)") {
-    static const char *const names[] = {"tau", "e", "v", "v_d"};
-    PyObject *vecs[4] = {args[0], args[2], args[3], args[4]};
-    Py_buffer b[4], by;
-    if (check_kind(fn, self, 0) < 0 || get_vectors(fn, names, vecs, 4, self->n, 1u, b) < 0)
+/* payload_step_numpy's terms with the handle's parameters (s, tau += Y theta, g = Y's), then
+ * estimator_record. */
+METHOD(sfc_step, E_ESTIMATOR_STEP, 5, "(tau, y, e, v, v_d)",
+       " -> bool: payload_step_numpy's terms with the handle's parameters, then the recorded, "
+       "projected update (False: not finite, nothing recorded).") {
+    static const char *const names[] = {"tau", "e", "v", "v_d", "y"};
+    PyObject *objs[5] = {args[0], args[2], args[3], args[4], args[1]};
+    Py_ssize_t n = self->n, sizes[5] = {n, n, n, n, self->p * n};
+    Py_buffer b[5];
+    if (check_kind(fn, self, 0) < 0 || get_vectors(fn, names, objs, 5, sizes, 0, 1u, b) < 0)
         return NULL;
-    if (get_array(fn, "y", args[1], 1, self->p * self->n, 0, 0, &by) < 0) {
-        release(b, 4);
-        return NULL;
-    }
-    PyObject *result = payload_core(self, DATA(b[0]), DATA(by), DATA(b[1]), DATA(b[2]),
+    PyObject *result = payload_core(self, DATA(b[0]), DATA(b[4]), DATA(b[1]), DATA(b[2]),
                                     DATA(b[3]));
-    PyBuffer_Release(&by);
-    release(b, 4);
+    release(b, 5);
     return result;
 }
 
-/* ctc_inputs(q, d, v, v_d, a_d): slotine_inputs_numpy's results into the held q4, v4, a4 and s. */
-METHOD(ctc_inputs, E_ESTIMATOR_INPUTS, 5, "(q, d, v, v_d, a_d)") {
-    static const char *const names[] = {"d", "v", "v_d", "a_d"};
-    Py_buffer b[4], bq;
-    if (check_kind(fn, self, 1) < 0 || get_array(fn, "q", args[0], 1, self->nq, 0, 0, &bq) < 0)
+METHOD(ctc_inputs, E_ESTIMATOR_INPUTS, 5, "(q, d, v, v_d, a_d)",
+       ": slotine_inputs_numpy's into the held q4, v4, a4 and s.") {
+    static const char *const names[] = {"q", "d", "v", "v_d", "a_d"};
+    Py_ssize_t n = self->n, sizes[5] = {self->nq, n, n, n, n};
+    Py_buffer b[5];
+    if (check_kind(fn, self, 1) < 0 || get_vectors(fn, names, args, 5, sizes, 0, 0u, b) < 0)
         return NULL;
-    if (get_vectors(fn, names, args + 1, 4, self->n, 0u, b) < 0) {
-        PyBuffer_Release(&bq);
-        return NULL;
-    }
-    inputs_core(self, DATA(bq), DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]));
-    release(b, 4);
-    PyBuffer_Release(&bq);
+    inputs_core(self, DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]));
+    release(b, 5);
     Py_RETURN_NONE;
 }
 
-/* ctc_torque(r, v_d) -> bool: slotine_torque_numpy's terms into r[:n] (tau), then
- * estimator_record. */
-METHOD(ctc_torque, E_ESTIMATOR_STEP, 2, "(r, v_d)") {
-    Py_buffer br, bw;
-    if (check_kind(fn, self, 1) < 0 ||
-        get_array(fn, "r", args[0], 1, 2 * self->half * self->n, 0, 1, &br) < 0)
+/* slotine_torque_numpy's terms into r[:n] (tau), then estimator_record. */
+METHOD(ctc_torque, E_ESTIMATOR_STEP, 2, "(r, v_d)",
+       " -> bool: slotine_torque_numpy's terms into r[:n], then the update.") {
+    static const char *const names[] = {"r", "v_d"};
+    Py_ssize_t sizes[2] = {2 * self->half * self->n, self->n};
+    Py_buffer b[2];
+    if (check_kind(fn, self, 1) < 0 || get_vectors(fn, names, args, 2, sizes, 0, 1u, b) < 0)
         return NULL;
-    if (get_array(fn, "v_d", args[1], 1, self->n, 0, 0, &bw) < 0) {
-        PyBuffer_Release(&br);
-        return NULL;
-    }
-    PyObject *result = torque_core(self, DATA(br), DATA(bw));
-    PyBuffer_Release(&bw);
-    PyBuffer_Release(&br);
+    PyObject *result = torque_core(self, DATA(b[0]), DATA(b[1]));
+    release(b, 2);
     return result;
 }
 
-/* reset(dt, leak_dt): gain_dt = gains dt, the leak's share per sample, theta = theta0, the
- * history and the saturated count cleared. */
-METHOD(reset, E_UNCOUNTED, 2, "(dt, leak_dt)") {
+/* gain_dt = gains dt, the leak's share per sample, theta = theta0, the history and the
+ * saturated count cleared. */
+METHOD(reset, E_UNCOUNTED, 2, "(dt, leak_dt)",
+       ": gains times dt, theta = theta0, history cleared.") {
     double dt, leak;
     if (get_double(fn, "dt", args[0], 0.0, 1, &dt) < 0 ||
         get_double(fn, "leak_dt", args[1], 0.0, 0, &leak) < 0)
@@ -1501,15 +1453,10 @@ static PyObject *estimator_history(EstimatorObject *self, PyObject *Py_UNUSED(ig
 }
 
 static PyMethodDef estimator_methods[] = {
-    {"sfc_step", FASTCALL(estimator_sfc_step),
-     "sfc_step(tau, y, e, v, v_d) -> bool: payload_step_numpy's terms with the handle's "
-     "parameters, then the recorded, projected update (False: not finite, nothing recorded)."},
-    {"ctc_inputs", FASTCALL(estimator_ctc_inputs),
-     "ctc_inputs(q, d, v, v_d, a_d): slotine_inputs_numpy's into the held q4, v4, a4 and s."},
-    {"ctc_torque", FASTCALL(estimator_ctc_torque),
-     "ctc_torque(r, v_d) -> bool: slotine_torque_numpy's terms into r[:n], then the update."},
-    {"reset", FASTCALL(estimator_reset),
-     "reset(dt, leak_dt): gains times dt, theta = theta0, history cleared."},
+    DEF(estimator_, sfc_step),
+    DEF(estimator_, ctc_inputs),
+    DEF(estimator_, ctc_torque),
+    DEF(estimator_, reset),
     {"history", (PyCFunction)estimator_history, METH_NOARGS,
      "history() -> bytes: samples x P float64, the estimate each sample used."},
     {NULL, NULL, 0, NULL},
@@ -1535,13 +1482,22 @@ static PyTypeObject EstimatorType = {
     .tp_members = estimator_members,
 };
 
-/* Fill the zeroed handle e from estimator_new's arguments, the scalars p, width, radius,
- * dead_zone, freeze and euclidean already checked; -1 with an error set. */
-static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *args,
-                          Py_ssize_t p) {
-    static const char *const vnames[] = {"lam", "bound", "kd", "limit", "zone"};
-    static const char *const pnames[] = {"gains", "theta0", "lo", "hi"};
-    Py_buffer bv[5], bp[4];
+/* Fill the zeroed handle e from estimator_new's arguments; -1 with an error set. */
+static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *args) {
+    static const char *const names[] = {"lam", "bound", "kd", "limit", "zone", "gains", "theta0",
+                                        "lo", "hi"};
+    Py_buffer b[9];
+    if (get_index(fn, "p", args[11], 1, 10, &e->p) < 0 ||
+        get_double(fn, "width", args[12], 0.0, 1, &e->width) < 0 ||
+        get_input(fn, "radius", args[13], &e->radius) < 0 ||
+        get_double(fn, "dead_zone", args[14], 0.0, 0, &e->dead_zone) < 0 ||
+        get_index(fn, "freeze", args[15], 0, 1, &e->freeze) < 0 ||
+        get_index(fn, "euclidean", args[16], 0, 1, &e->euclidean) < 0)
+        return -1;
+    if (!(e->radius >= 0))
+        return fail(fn, "radius", args[13], "expected a number >= 0, received %R", args[13]);
+    Py_ssize_t p = e->p;
+    e->half = p + 1;
     if (get_array(fn, "s", args[1], 1, -1, 0, 1, &e->s) < 0) return -1;
     Py_ssize_t n = e->s.shape[0];
     if (n < 1 || n > MAX_JOINTS)
@@ -1564,26 +1520,23 @@ static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *a
         PyErr_NoMemory();
         return -1;
     }
-    double **vecs[5] = {&e->lam, &e->bound, &e->kd, &e->limit, &e->zone};
-    for (int k = 0; k < 5; k++) *vecs[k] = e->mem + k * n;
-    double **pars[4] = {&e->gains, &e->theta0, &e->lo, &e->hi};
-    for (int k = 0; k < 4; k++) *pars[k] = e->mem + 5 * n + k * P;
-    e->gain_dt = e->mem + 5 * n + 4 * P;
-    e->g = e->mem + 5 * n + 5 * P;
-    if (get_vectors(fn, vnames, args + 2, 5, n, 0u, bv) < 0) return -1;
-    if (get_vectors(fn, pnames, args + 7, 4, P, 0u, bp) < 0) {
-        release(bv, 5);
-        return -1;
+    double **vecs[9] = {&e->lam, &e->bound, &e->kd, &e->limit, &e->zone, &e->gains, &e->theta0,
+                        &e->lo, &e->hi};
+    const Py_ssize_t sizes[9] = {n, n, n, n, n, P, P, P, P};
+    if (get_vectors(fn, names, args + 2, 9, sizes, 0, 0u, b) < 0) return -1;
+    double *next = e->mem;
+    for (int k = 0; k < 9; k++) {
+        *vecs[k] = memcpy(next, b[k].buf, (size_t)b[k].len);
+        next += sizes[k];
     }
-    for (int k = 0; k < 5; k++) memcpy(*vecs[k], DATA(bv[k]), (size_t)n * sizeof(double));
-    for (int k = 0; k < 4; k++) memcpy(*pars[k], DATA(bp[k]), (size_t)P * sizeof(double));
-    release(bp, 4);
-    release(bv, 5);
+    e->gain_dt = next;
+    e->g = next + P;
+    release(b, 9);
     for (int k = 0; k < 5; k++) {
         int finite = k == 0 || k == 2;
         Py_ssize_t bad = first_bad(*vecs[k], n, finite ? FINITE : NON_NEGATIVE);
         if (bad >= 0)
-            return fail_double(fn, vnames[k], (*vecs[k])[bad],
+            return fail_double(fn, names[k], (*vecs[k])[bad],
                                finite ? "expected finite gains, received %R"
                                       : "expected values >= 0 (inf allowed), received %R");
     }
@@ -1612,8 +1565,6 @@ static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *a
 }
 
 /*
- * estimator_new(theta, s, lam, bound, kd, limit, zone, gains, theta0, lo, hi, p, width,
- * radius, dead_zone, freeze, euclidean, q4, v4, a4) -> Estimator.
  * theta (P,) and s (n,) writable, held; lam, kd finite, bound, limit, zone >= 0 (inf allowed),
  * all (n,); gains finite >= 0, theta0, lo <= hi (P,), P = p or p + 2 n, p in [1, 10];
  * width > 0, radius >= 0 (inf: no moments; finite needs P >= 4), dead_zone >= 0 finite,
@@ -1621,31 +1572,13 @@ static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *a
  * 2 (p + 1) nq, 2 (p + 1) n, 2 (p + 1) n values (ctc-adaptive; nq = n when euclidean).
  */
 ENTRY(estimator_new, E_ESTIMATOR_NEW, 20, "(theta, s, lam, bound, kd, limit, zone, gains, "
-      "theta0, lo, hi, p, width, radius, dead_zone, freeze, euclidean, q4, v4, a4)") {
-    Py_ssize_t p, freeze, euclidean;
-    double width, radius, dead_zone;
-    if (get_index(fn, "p", args[11], 1, 10, &p) < 0 ||
-        get_double(fn, "width", args[12], 0.0, 1, &width) < 0 ||
-        get_input(fn, "radius", args[13], &radius) < 0 ||
-        get_double(fn, "dead_zone", args[14], 0.0, 0, &dead_zone) < 0 ||
-        get_index(fn, "freeze", args[15], 0, 1, &freeze) < 0 ||
-        get_index(fn, "euclidean", args[16], 0, 1, &euclidean) < 0)
-        return NULL;
-    if (!(radius >= 0))
-        return fail(fn, "radius", args[13], "expected a number >= 0, received %R", args[13]),
-               NULL;
+      "theta0, lo, hi, p, width, radius, dead_zone, freeze, euclidean, q4, v4, a4)",
+      " -> Estimator.") {
     EstimatorObject *e = PyObject_New(EstimatorObject, &EstimatorType);
     if (e == NULL) return NULL;
     /* every field zero (no buffer held) before anything can fail, so that dealloc is safe */
     memset((char *)e + sizeof(PyObject), 0, sizeof(EstimatorObject) - sizeof(PyObject));
-    e->p = p;
-    e->half = p + 1;
-    e->width = width;
-    e->radius = radius;
-    e->dead_zone = dead_zone;
-    e->freeze = (int)freeze;
-    e->euclidean = (int)euclidean;
-    if (estimator_init(e, fn, args, p) < 0) {
+    if (estimator_init(e, fn, args) < 0) {
         Py_DECREF(e);
         return NULL;
     }
@@ -1655,30 +1588,17 @@ ENTRY(estimator_new, E_ESTIMATOR_NEW, 20, "(theta, s, lam, bound, kd, limit, zon
 /* ------------------------------------------------------------------------- module */
 
 static PyMethodDef methods[] = {
-    {"bank_new", FASTCALL(py_bank_new),
-     "bank_new(tables) -> Bank: copy per joint (nodes_e, nodes_r, table), checked."},
-    {"bank_eval", FASTCALL(py_bank_eval),
-     "bank_eval(bank, e, de, out) -> out: out_j = phi_j(e_j, de_j), shape (n,)."},
-    {"phi", FASTCALL(py_phi), "phi(bank, j, e, de) -> float: joint j's phi at scalars."},
-    {"sfc_accel", FASTCALL(py_sfc_accel),
-     "sfc_accel(bank, out, e, v, v_d, a_d) -> out = a_d + Phi(e, v_d - v)."},
-    {"pd_accel", FASTCALL(py_pd_accel),
-     "pd_accel(kp, kv, out, e, v, v_d, a_d) -> out = a_d + kp e + kv (v_d - v)."},
-    {"plant_new", FASTCALL(py_plant_new),
-     "plant_new(aba, minverse, model, data, viscous, coulomb, static_pos, static_neg, "
-     "stribeck_velocity, iterations, tolerance) -> Plant."},
-    {"plant_step", FASTCALL(py_plant_step),
-     "plant_step(plant, q, v, tau, h) -> speed: one RK4 + dry-friction step."},
-    {"plant_reset", FASTCALL(py_plant_reset), "plant_reset(plant): zero its counters."},
-    {"plant_run", FASTCALL(py_plant_run),
-     "plant_run(plant, q, v, law, desired, record, limit, bounds, start, end, steps, h, "
-     "max_speed, on_stop, stop) -> (k, status, speed): the closed loop of samples start to "
-     "end - 1."},
-    {"clip", FASTCALL(py_clip),
-     "clip(out, cmd, x, limit) -> 1 clipped, 0 not, -1 NaN: cmd = x, out = clip(x, +-limit)."},
-    {"estimator_new", FASTCALL(py_estimator_new),
-     "estimator_new(theta, s, lam, bound, kd, limit, zone, gains, theta0, lo, hi, p, width, "
-     "radius, dead_zone, freeze, euclidean, q4, v4, a4) -> Estimator."},
+    DEF(py_, bank_new),
+    DEF(py_, bank_eval),
+    DEF(py_, phi),
+    DEF(py_, sfc_accel),
+    DEF(py_, pd_accel),
+    DEF(py_, plant_new),
+    DEF(py_, plant_step),
+    DEF(py_, plant_reset),
+    DEF(py_, plant_run),
+    DEF(py_, clip),
+    DEF(py_, estimator_new),
     {"calls", (PyCFunction)py_calls, METH_NOARGS,
      "calls() -> dict: completed calls of each entry point since import."},
     {NULL, NULL, 0, NULL},
