@@ -665,30 +665,45 @@ static int callback(PlantObject *p, PyObject *fn, const char *what, int first, i
     return call_into("plant_step", fn, args, (size_t)(2 + nrows), what, ndim, p->n, out);
 }
 
+/* The acceleration of the RK4 stage whose inputs are the rows first (q), first + 1 (v) and
+ * first + 2 (tau), into out. */
+static int accel(PlantObject *p, int first, double *out) {
+    p->aba_calls++;
+    return callback(p, p->aba, "aba result", first, 3, 1, out);
+}
+
 /* RK4 of the smooth dynamics under the stage torque PTAU: v_new into VN, dq into PDQ; sets
- * *kept when no joint's velocity changed sign. Stage s's inputs are rows 3 s to 3 s + 2, its
- * acceleration PA1 + s; it starts from stage s - 1's rate, at[s] h ahead. */
+ * *kept when no joint's velocity changed sign. */
 static int rk4(PlantObject *p, double h, int *kept) {
-    static const double at[4] = {0.0, 0.5, 0.5, 1.0};
     Py_ssize_t n = p->n;
     const double *q = ROW(p, RQ), *v = ROW(p, RV), *tau = PRIV(p, PTAU), *fv = PRIV(p, PFV);
-    const double *a1 = PRIV(p, PA1), *a2 = PRIV(p, PA2), *a3 = PRIV(p, PA3), *a4 = PRIV(p, PA4);
-    const double *v2 = ROW(p, RV2), *v3 = ROW(p, RV3), *v4 = ROW(p, RV4);
-    double *vn = ROW(p, RVN), *dq = PRIV(p, PDQ), k = h / 6.0;
-    for (int s = 0; s < 4; s++) {
-        double *vs = ROW(p, RV + 3 * s), *ts = ROW(p, RT1 + 3 * s);
-        if (s > 0) {
-            double *qs = ROW(p, RQ + 3 * s), d = at[s] * h;
-            const double *rate = ROW(p, RV + 3 * (s - 1)), *acc = PRIV(p, PA1 + s - 1);
-            for (Py_ssize_t i = 0; i < n; i++) {
-                qs[i] = q[i] + d * rate[i];
-                vs[i] = v[i] + d * acc[i];
-            }
-        }
-        for (Py_ssize_t i = 0; i < n; i++) ts[i] = tau[i] - fv[i] * vs[i];
-        p->aba_calls++;
-        if (callback(p, p->aba, "aba result", RQ + 3 * s, 3, 1, PRIV(p, PA1 + s)) < 0) return -1;
+    double *a1 = PRIV(p, PA1), *a2 = PRIV(p, PA2), *a3 = PRIV(p, PA3), *a4 = PRIV(p, PA4);
+    double *t1 = ROW(p, RT1);
+    double *q2 = ROW(p, RQ2), *v2 = ROW(p, RV2), *t2 = ROW(p, RT2);
+    double *q3 = ROW(p, RQ3), *v3 = ROW(p, RV3), *t3 = ROW(p, RT3);
+    double *q4 = ROW(p, RQ4), *v4 = ROW(p, RV4), *t4 = ROW(p, RT4);
+    double *vn = ROW(p, RVN), *dq = PRIV(p, PDQ);
+    double half = 0.5 * h, k = h / 6.0;
+    for (Py_ssize_t i = 0; i < n; i++) t1[i] = tau[i] - fv[i] * v[i];
+    if (accel(p, RQ, a1) < 0) return -1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        q2[i] = q[i] + half * v[i];
+        v2[i] = v[i] + half * a1[i];
+        t2[i] = tau[i] - fv[i] * v2[i];
     }
+    if (accel(p, RQ2, a2) < 0) return -1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        q3[i] = q[i] + half * v2[i];
+        v3[i] = v[i] + half * a2[i];
+        t3[i] = tau[i] - fv[i] * v3[i];
+    }
+    if (accel(p, RQ3, a3) < 0) return -1;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        q4[i] = q[i] + h * v3[i];
+        v4[i] = v[i] + h * a3[i];
+        t4[i] = tau[i] - fv[i] * v4[i];
+    }
+    if (accel(p, RQ4, a4) < 0) return -1;
     *kept = 1;
     for (Py_ssize_t i = 0; i < n; i++) {
         vn[i] = v[i] + k * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
@@ -1186,15 +1201,10 @@ done:
 /* calls() -> dict: completed calls of each entry point since import. */
 static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored)) {
     PyObject *d = PyDict_New();
-    if (d == NULL) return NULL;
-    for (int k = 0; k < N_ENTRIES; k++) {
+    for (int k = 0; d != NULL && k < N_ENTRIES; k++) {
         PyObject *c = PyLong_FromUnsignedLongLong(ncalls[k]);
-        if (c == NULL || PyDict_SetItemString(d, entry_names[k], c) < 0) {
-            Py_XDECREF(c);
-            Py_DECREF(d);
-            return NULL;
-        }
-        Py_DECREF(c);
+        if (c == NULL || PyDict_SetItemString(d, entry_names[k], c) < 0) Py_CLEAR(d);
+        Py_XDECREF(c);
     }
     return d;
 }
@@ -1202,14 +1212,11 @@ static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored
 /* ------------------------------------------------------------- adaptive estimator */
 
 /*
- * An adaptive law's estimator: its parameters (Lambda, the sliding bound, kd, the effort
- * limit, the friction's dead zone per joint, the gains, theta0 and the bounds, the sign's
- * width, the moments' radius, the dead zone of |s|, whether to freeze at a clipped sample),
- * copied once at estimator_new; the estimate theta and the sliding variable s are the
- * caller's arrays, whose buffers the handle holds (no resize, no free while it lives), as are
- * ctc-adaptive's stacked RNEA inputs q4, v4, a4; the history of theta is the handle's own.
- * A step then passes only the sample's arrays. The NumPy twins of its arithmetic, and their
- * definitions, are in control/payload_terms.py (named below).
+ * An adaptive law's estimator: its parameters, copied once at estimator_new; the estimate theta,
+ * the sliding variable s and ctc-adaptive's stacked RNEA inputs q4, v4, a4 are the caller's
+ * arrays, whose buffers the handle holds (no resize, no free while it lives), so that a step
+ * passes only the sample's arrays; the history of theta is the handle's own. The NumPy twins of
+ * its arithmetic, and their definitions, are in control/payload_terms.py (named below).
  */
 typedef struct {
     PyObject_HEAD
@@ -1225,11 +1232,8 @@ typedef struct {
 } EstimatorObject;
 
 static void estimator_dealloc(EstimatorObject *self) {
-    PyBuffer_Release(&self->theta); /* each a no-op when not held */
-    PyBuffer_Release(&self->s);
-    PyBuffer_Release(&self->q4);
-    PyBuffer_Release(&self->v4);
-    PyBuffer_Release(&self->a4);
+    Py_buffer *held[] = {&self->theta, &self->s, &self->q4, &self->v4, &self->a4};
+    for (int k = 0; k < 5; k++) PyBuffer_Release(held[k]); /* a no-op when not held */
     PyMem_Free(self->mem);
     PyMem_Free(self->rows);
     PyObject_Free(self);
@@ -1382,8 +1386,6 @@ static int check_kind(const char *fn, const EstimatorObject *e, int stacked) {
                 e->stacked ? "ctc-adaptive's" : "sfc-adaptive's");
 }
 
-/* payload_step_numpy's terms with the handle's parameters (s, tau += Y theta, g = Y's), then
- * estimator_record. */
 METHOD(sfc_step, E_ESTIMATOR_STEP, 5, "(tau, y, e, v, v_d)",
        " -> bool: payload_step_numpy's terms with the handle's parameters, then the recorded, "
        "projected update (False: not finite, nothing recorded).") {
@@ -1411,7 +1413,6 @@ METHOD(ctc_inputs, E_ESTIMATOR_INPUTS, 5, "(q, d, v, v_d, a_d)",
     Py_RETURN_NONE;
 }
 
-/* slotine_torque_numpy's terms into r[:n] (tau), then estimator_record. */
 METHOD(ctc_torque, E_ESTIMATOR_STEP, 2, "(r, v_d)",
        " -> bool: slotine_torque_numpy's terms into r[:n], then the update.") {
     static const char *const names[] = {"r", "v_d"};

@@ -123,21 +123,17 @@ class ExperimentOutcome:
         [deg] over both windows and the gains kp [1/s^2], kv [1/s] where there are; then the
         windows, timing, gain search and imperfections."""
         deg = np.ones(self.sfc.error.shape[1], dtype=bool)
+        errors = ("rms_error_deg", "max_error_deg")
         out: dict[str, Any] = {}
         gains = self.gains
         for name, outcome in self.outcomes.items():
             d = outcome.to_dict()
             early = outcome.metrics.to_dict(degrees=deg)
-            d["rms_error_deg"], d["max_error_deg"] = early["rms_error_deg"], \
-                early["max_error_deg"]
             late = self.metrics(name, settled=True).to_dict(degrees=deg)
-            d["settled"] = {"from_s": late["transient_s"],
-                            "rms_error_deg": late["rms_error_deg"],
-                            "max_error_deg": late["max_error_deg"]}
+            d.update({key: early[key] for key in errors})
+            d["settled"] = {"from_s": late["transient_s"], **{key: late[key] for key in errors}}
             if name in gains:
-                kp, kv = gains[name]
-                d["kp"] = kp.tolist()
-                d["kv"] = kv.tolist()
+                d["kp"], d["kv"] = (gain.tolist() for gain in gains[name])
             out[name] = d
         out["ctc-bounded"]["bound_rad_per_s2"] = [p.output[-1] for p in self.bank.partitions]
         out.update({

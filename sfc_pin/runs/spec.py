@@ -41,6 +41,19 @@ def _fail(name: str, message: str, value: Any) -> SettingsError:
     return SettingsError(f"{name}: {message}, got {value!r}", field=name, value=value)
 
 
+def _check_text(name: str, value: Any, expected: str) -> None:
+    """Refuse a ``value`` that is not a non-empty string without NUL."""
+    if not isinstance(value, str) or not value or "\0" in value:
+        raise _fail(name, expected, value)
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with every tuple made a list, as JSON reads it back."""
+    if isinstance(value, dict):
+        return {key: _plain(item) for key, item in value.items()}
+    return [_plain(item) for item in value] if isinstance(value, tuple | list) else value
+
+
 @dataclass(frozen=True)
 class RobotSpec:
     """Which robot: what :func:`sfc_pin.model.loading.load_robot` is given.
@@ -56,8 +69,7 @@ class RobotSpec:
     fixed_base: bool = False
 
     def __post_init__(self) -> None:
-        if not isinstance(self.source, str) or not self.source or "\0" in self.source:
-            raise _fail("robot", "expected a URDF path or a robot name", self.source)
+        _check_text("robot", self.source, "expected a URDF path or a robot name")
         if self.lock is not None:
             if isinstance(self.lock, str) or not all(isinstance(j, str) for j in self.lock):
                 raise _fail("lock", "expected a list of joint names", self.lock)
@@ -146,20 +158,16 @@ class RunSpec:
     def __post_init__(self) -> None:
         if not isinstance(self.robot, RobotSpec):
             raise _fail("robot", "expected a RobotSpec", self.robot)
-        if self.controller not in controller_names():
-            raise SettingsError(f"controller: unknown law {self.controller!r}; laws are: "
-                                f"{', '.join(controller_names())}", field="controller",
-                                value=self.controller)
-        if self.plant not in plant_names():
-            raise SettingsError(f"plant: unknown plant {self.plant!r}; plants are: "
-                                f"{', '.join(plant_names())}", field="plant", value=self.plant)
-        if self.model is not None and (not isinstance(self.model, str) or not self.model
-                                       or "\0" in self.model):
-            raise _fail("model", "expected a URDF path or a robot name", self.model)
-        for name in ("trajectory", "bank"):
+        for name, word, known in (("controller", "law", controller_names()),
+                                  ("plant", "plant", plant_names())):
             value = getattr(self, name)
-            if not isinstance(value, str) or not value or "\0" in value:
-                raise _fail(name, "expected a word or a file path", value)
+            if value not in known:
+                raise SettingsError(f"{name}: unknown {word} {value!r}; {word}s are: "
+                                    f"{', '.join(known)}", field=name, value=value)
+        if self.model is not None:
+            _check_text("model", self.model, "expected a URDF path or a robot name")
+        for name in ("trajectory", "bank"):
+            _check_text(name, getattr(self, name), "expected a word or a file path")
         if self.trajectory_kind not in TRAJECTORY_KINDS:
             raise _fail("trajectory_kind", f"expected one of {', '.join(TRAJECTORY_KINDS)}",
                         self.trajectory_kind)
@@ -220,15 +228,7 @@ class RunSpec:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (JSON-ready), read back by :meth:`from_dict`."""
-        data = asdict(self)
-        data["robot"] = {"source": self.robot.source, "lock": None if self.robot.lock is None
-                         else list(self.robot.lock), "fixed_base": self.robot.fixed_base}
-        for name in ("kp", "kv", "initial_error"):
-            data[name] = list(data[name])
-        imp = self.imperfections
-        data["imperfections"]["extra_friction"] = list(imp.extra_friction)
-        data["imperfections"]["payload_com"] = list(imp.payload_com)
-        data["imperfections"]["payload_schedule"] = [list(e) for e in imp.payload_schedule]
+        data: dict[str, Any] = _plain(asdict(self))
         return data
 
     @classmethod
