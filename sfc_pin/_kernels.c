@@ -61,34 +61,30 @@ static int fail(const char *fn, const char *arg, PyObject *value, const char *fm
     return -1;
 }
 
-/* fail() with an integer as the offending value. */
-static int fail_size(const char *fn, const char *arg, Py_ssize_t x, const char *fmt, ...) {
-    PyObject *value = PyLong_FromSsize_t(x);
-    if (value == NULL) return -1;
+/* fail() with a value just created, whose reference it takes (NULL: its creation failed). */
+static int fail_new(const char *fn, const char *arg, PyObject *value, const char *fmt, ...) {
     va_list va;
     va_start(va, fmt);
-    fail_v(fn, arg, value, fmt, va);
+    if (value != NULL) fail_v(fn, arg, value, fmt, va);
     va_end(va);
-    Py_DECREF(value);
+    Py_XDECREF(value);
     return -1;
 }
 
 /* fail() with a float as the offending value (shown with %R in fmt). */
 static int fail_double(const char *fn, const char *arg, double x, const char *fmt) {
     PyObject *value = PyFloat_FromDouble(x);
-    if (value != NULL) fail(fn, arg, value, fmt, value);
-    Py_XDECREF(value);
-    return -1;
+    return fail_new(fn, arg, value, fmt, value);
 }
 
-/* fail_size()'s format when the outer loop's result at a joint is not finite. */
+/* The format when the outer loop's result at joint %zd is not finite. */
 #define NOT_FINITE "the acceleration of joint %zd is not finite: e, v, v_d or a_d holds NaN or inf"
 
 static int check_nargs(const char *fn, Py_ssize_t nargs, Py_ssize_t expected,
                        const char *signature) {
     if (nargs == expected) return 0;
-    return fail_size(fn, "arguments", nargs, "expected %zd arguments %s, received %zd", expected,
-                     signature, nargs);
+    return fail_new(fn, "arguments", PyLong_FromSsize_t(nargs),
+                    "expected %zd arguments %s, received %zd", expected, signature, nargs);
 }
 
 /*
@@ -513,7 +509,7 @@ ENTRY(sfc_accel, E_SFC_ACCEL, 6, "(bank, out, e, v, v_d, a_d)",
         return NULL;
     Py_ssize_t bad = sfc_outer(bank, DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]));
     release(b, 5);
-    if (bad >= 0) return fail_size(fn, "out", bad, NOT_FINITE, bad), NULL;
+    if (bad >= 0) return fail_new(fn, "out", PyLong_FromSsize_t(bad), NOT_FINITE, bad), NULL;
     return Py_NewRef(args[1]);
 }
 
@@ -536,7 +532,7 @@ ENTRY(pd_accel, E_PD_ACCEL, 7, "(kp, kv, out, e, v, v_d, a_d)",
     for (Py_ssize_t i = 0; i < n; i++) out[i] = ad[i] + kp[i] * e[i] + kv[i] * (vd[i] - v[i]);
     Py_ssize_t bad = first_bad(out, n, FINITE);
     release(b, 7);
-    if (bad >= 0) return fail_size(fn, "out", bad, NOT_FINITE, bad), NULL;
+    if (bad >= 0) return fail_new(fn, "out", PyLong_FromSsize_t(bad), NOT_FINITE, bad), NULL;
     return Py_NewRef(args[2]);
 }
 
@@ -870,8 +866,8 @@ ENTRY(plant_new, E_PLANT_NEW, 11, "(aba, minverse, model, data, viscous, coulomb
     Py_ssize_t n = b[0].shape[0];
     PyBuffer_Release(&b[0]);
     if (n < 1 || n > MAX_JOINTS)
-        return fail_size(fn, "viscous", n, "expected 1 to %d joints, received %zd", MAX_JOINTS,
-                         n), NULL;
+        return fail_new(fn, "viscous", PyLong_FromSsize_t(n), "expected 1 to %d joints, "
+                        "received %zd", MAX_JOINTS, n), NULL;
     if (get_vectors(fn, names, args + 4, 4, NULL, n, 0u, b) < 0) return NULL;
     for (int k = 0; k < 4; k++)
         if (first_bad(DATA(b[k]), n, FINITE | NON_NEGATIVE) >= 0) {
