@@ -223,11 +223,9 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     options = {"dt": spec.dt, "payload": design_payload(spec),
                "payload_frame": spec.imperfections.payload_frame,
                "noise": design_noise(spec), "stiffen": design_stiffen(spec)}
-    if spec.trajectory_kind == "joints":
-        trajectory, start, fitted, notes = resolve_motion(nominal, spec.trajectory,
-                                                          spec.duration, **options)
-    else:
-        trajectory, start, fitted, notes = resolve_file_motion(nominal, spec)
+    trajectory, start, fitted, notes = (
+        resolve_motion(nominal, spec.trajectory, spec.duration, **options)
+        if spec.trajectory_kind == "joints" else resolve_file_motion(nominal, spec))
     if spec.trajectory != "default":  # the default motion is made inside the limits
         check_limits(trajectory, nominal, spec.duration)
     bank, design = resolve_bank(nominal, spec.bank, trajectory, spec.duration, fitted,

@@ -238,7 +238,7 @@ class RunSpec:
         refused, an imperfection's error is named ``imperfections.FIELD``."""
         if not isinstance(data, Mapping):
             raise _fail("run", "expected a table of the run's fields", type(data).__name__)
-        known = {f for f in cls.__dataclass_fields__}
+        known = set(cls.__dataclass_fields__)
         unknown = sorted(set(data) - known)
         if unknown:
             raise SettingsError(f"run: unknown field(s) {', '.join(unknown)}; fields are: "
