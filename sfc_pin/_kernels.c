@@ -197,11 +197,10 @@ static int holds_shape(const Py_buffer *view) {
 
 static PyObject *shape_tuple(const Py_buffer *view) {
     PyObject *t = PyTuple_New(view->ndim);
-    if (t == NULL) return NULL;
-    for (int k = 0; k < view->ndim; k++) {
+    for (int k = 0; t != NULL && k < view->ndim; k++) {
         PyObject *d = PyLong_FromSsize_t(view->shape[k]);
-        if (d == NULL) { Py_DECREF(t); return NULL; }
-        PyTuple_SET_ITEM(t, k, d);
+        if (d == NULL) Py_CLEAR(t);
+        else PyTuple_SET_ITEM(t, k, d);
     }
     return t;
 }
