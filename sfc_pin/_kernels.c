@@ -283,13 +283,11 @@ typedef struct {
 typedef struct {
     PyObject_HEAD
     Py_ssize_t n;
-    joint_table *joints; /* n entries pointing into values */
-    double *values;      /* the copied nodes and tables */
+    joint_table *joints; /* n entries, then the copied nodes and tables they point into */
 } BankObject;
 
 static void bank_dealloc(BankObject *self) {
     PyMem_Free(self->joints);
-    PyMem_Free(self->values);
     PyObject_Free(self);
 }
 
@@ -422,14 +420,13 @@ ENTRY(bank_new, E_BANK_NEW, 1, "(tables)",
     BankObject *bank = PyObject_New(BankObject, &BankType);
     if (bank == NULL) goto done;
     bank->n = n;
-    bank->values = PyMem_Malloc((size_t)total * sizeof(double));
-    bank->joints = PyMem_Malloc((size_t)n * sizeof(joint_table));
-    if (bank->values == NULL || bank->joints == NULL) {
+    bank->joints = PyMem_Malloc((size_t)n * sizeof(joint_table) + (size_t)total * sizeof(double));
+    if (bank->joints == NULL) {
         Py_DECREF(bank);
         PyErr_NoMemory();
         goto done;
     }
-    double *p = bank->values;
+    double *p = (double *)(bank->joints + n);
     for (j = 0; j < n; j++) {
         const Py_buffer *v = views + 3 * j;
         joint_table *t = &bank->joints[j];
