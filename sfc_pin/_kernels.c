@@ -114,6 +114,17 @@ static int check_nargs(const char *fn, Py_ssize_t nargs, Py_ssize_t expected,
 #define Py_ALWAYS_INLINE
 #endif
 #define SIZE_MEMBER(type, name, doc) {#name, T_PYSSIZET, offsetof(type, name), READONLY, doc}
+/* The type sfc_pin._kernels.<Name> of Name##Object, freed by name##_dealloc; only <name>_new
+ * makes its handles. */
+#define HANDLE_TYPE(Name, name, flags, doc, ...)                                                  \
+    static PyTypeObject Name##Type = {                                                            \
+        PyVarObject_HEAD_INIT(NULL, 0)                                                            \
+        .tp_name = "sfc_pin._kernels." #Name,                                                     \
+        .tp_basicsize = sizeof(Name##Object),                                                     \
+        .tp_dealloc = (destructor)name##_dealloc,                                                 \
+        .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_DISALLOW_INSTANTIATION | (flags),             \
+        .tp_doc = doc,                                                                            \
+        __VA_ARGS__}
 
 /* ------------------------------------------------------------------------- numbers */
 
@@ -296,15 +307,8 @@ static PyMemberDef bank_members[] = {
     {NULL, 0, 0, 0, NULL},
 };
 
-static PyTypeObject BankType = {
-    PyVarObject_HEAD_INIT(NULL, 0)
-    .tp_name = "sfc_pin._kernels.Bank",
-    .tp_basicsize = sizeof(BankObject),
-    .tp_dealloc = (destructor)bank_dealloc,
-    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_DISALLOW_INSTANTIATION,
-    .tp_doc = "The copied, validated tables of n joints' phi (built by bank_new).",
-    .tp_members = bank_members,
-};
+HANDLE_TYPE(Bank, bank, 0, "The copied, validated tables of n joints' phi (built by bank_new).",
+            .tp_members = bank_members);
 
 /*
  * Cell of x on increasing nodes[0..m-1], clamped to the outer nodes: index i of the left node
@@ -609,17 +613,10 @@ static PyMemberDef plant_members[] = {
     {NULL, 0, 0, 0, NULL},
 };
 
-static PyTypeObject PlantType = {
-    PyVarObject_HEAD_INIT(NULL, 0)
-    .tp_name = "sfc_pin._kernels.Plant",
-    .tp_basicsize = sizeof(PlantObject),
-    .tp_dealloc = (destructor)plant_dealloc,
-    .tp_traverse = (traverseproc)plant_traverse,
-    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC | Py_TPFLAGS_DISALLOW_INSTANTIATION,
-    .tp_doc = "A plant's friction parameters, callables and workspace (built by plant_new).",
-    .tp_members = plant_members,
-    .tp_getset = plant_getset,
-};
+HANDLE_TYPE(Plant, plant, Py_TPFLAGS_HAVE_GC,
+            "A plant's friction parameters, callables and workspace (built by plant_new).",
+            .tp_traverse = (traverseproc)plant_traverse, .tp_members = plant_members,
+            .tp_getset = plant_getset);
 
 #define ROW(p, r) (DATA((p)->view) + (Py_ssize_t)(r) * (p)->n)
 #define PRIV(p, k) ((p)->mem + (Py_ssize_t)(k) * (p)->n)
@@ -1464,16 +1461,8 @@ static PyMemberDef estimator_members[] = {
     {NULL, 0, 0, 0, NULL},
 };
 
-static PyTypeObject EstimatorType = {
-    PyVarObject_HEAD_INIT(NULL, 0)
-    .tp_name = "sfc_pin._kernels.Estimator",
-    .tp_basicsize = sizeof(EstimatorObject),
-    .tp_dealloc = (destructor)estimator_dealloc,
-    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_DISALLOW_INSTANTIATION,
-    .tp_doc = "An adaptive law's estimator (built by estimator_new).",
-    .tp_methods = estimator_methods,
-    .tp_members = estimator_members,
-};
+HANDLE_TYPE(Estimator, estimator, 0, "An adaptive law's estimator (built by estimator_new).",
+            .tp_methods = estimator_methods, .tp_members = estimator_members);
 
 /* Fill the zeroed handle e from estimator_new's arguments; -1 with an error set. */
 static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *args) {
