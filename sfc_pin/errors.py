@@ -14,7 +14,7 @@ from typing import Any
 
 __all__ = ["FrameNotFound", "MissingDependencyError", "OutputError",
            "RobotError", "RobotFileNotFoundError", "SettingsError", "SfcPinError",
-           "SimulationError", "UnknownNameError", "ViewerError"]
+           "SimulationError", "UnknownNameError"]
 
 
 class SfcPinError(Exception):
@@ -47,7 +47,8 @@ class SettingsError(SfcPinError, ValueError):
 class RobotError(SfcPinError, ValueError):
     """A robot description the package cannot use: a URDF that cannot be parsed or is
     inconsistent, a floating base (``field="fixed_base"``), a joint type it does not handle,
-    a singular inertia matrix (``field="inertia"``, ``value`` the joints moving no mass)."""
+    a singular inertia matrix (``field="inertia"``, ``value`` the joints moving no mass), no
+    visual geometry where it is to be drawn (``field="geometry"``)."""
 
     @property
     def joints(self) -> list[str]:
@@ -105,8 +106,10 @@ class SimulationError(SfcPinError, RuntimeError):
 
 
 class OutputError(SfcPinError, OSError):
-    """An output file that cannot be written where asked (a folder, a missing parent folder,
-    a block device, a read-only place); ``field`` names the option, ``value`` the path."""
+    """An output the package cannot produce where asked: a file (a folder, a missing parent
+    folder, a block device, a read-only place; ``field`` names the option, ``value`` the
+    path) or the viewer (its meshcat server cannot be started or reached:
+    ``field="meshcat"``)."""
 
 
 class MissingDependencyError(SfcPinError, ImportError):
@@ -118,9 +121,3 @@ class MissingDependencyError(SfcPinError, ImportError):
                          f"`pip install 'sfc_pin[{extra}]'`", field=field, value=value)
         self.package = package
         self.extra = extra
-
-
-class ViewerError(SfcPinError, RuntimeError):
-    """The viewer cannot do what was asked (the meshcat server cannot be started, reached or
-    stopped, no geometry to show, a bad motion)."""
-

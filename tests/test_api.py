@@ -64,7 +64,6 @@ ERRORS = {
     "SimulationError": RuntimeError,
     "OutputError": OSError,
     "MissingDependencyError": ImportError,
-    "ViewerError": RuntimeError,
 }
 
 
@@ -162,7 +161,6 @@ def test_errors_subclass_the_matching_builtins():
     assert issubclass(errors.MissingDependencyError, ImportError)
     assert issubclass(errors.OutputError, OSError)
     assert issubclass(errors.SimulationError, RuntimeError)
-    assert issubclass(errors.ViewerError, RuntimeError)
 
 
 def test_import_is_light():

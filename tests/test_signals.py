@@ -86,13 +86,15 @@ def test_server_dies_with_a_parent_killed_by_sigkill():
 
 
 def test_server_start_failure_is_a_package_error(monkeypatch):
-    """A server that exits before giving its address raises ViewerError, not RuntimeError."""
-    from sfc_pin.errors import ViewerError
+    """A server that exits before giving its address raises OutputError (field "meshcat"),
+    not a bare RuntimeError."""
+    from sfc_pin.errors import OutputError
     from sfc_pin.viz import meshcat_server
 
     monkeypatch.setattr(meshcat_server.sys, "executable", "/bin/false")
-    with pytest.raises(ViewerError, match="exited with status 1"):
+    with pytest.raises(OutputError, match="exited with status 1") as raised:
         meshcat_server.start_meshcat()
+    assert raised.value.field == "meshcat"
 
 
 _DRAW_AFTER_THE_DRAWING_IMPORTS = textwrap.dedent("""

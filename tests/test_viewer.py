@@ -384,8 +384,8 @@ def test_show_motion_keeps_wall_clock_pace(server, arm):
 
 @pytest.mark.slow
 def test_show_motion_rejects_bad_arguments(server, arm):
-    """Bad speed, shapes or frame raise SettingsError naming the argument; a closed server
-    ViewerError."""
+    """Bad speed, shapes or frame raise SettingsError naming the argument, a closed server
+    too."""
     t, q, q_d = arm_motion()
     with pytest.raises(errors.SettingsError, match="speed must be a positive"):
         viewer.show_motion(server, arm, t, q, speed=0.0)
@@ -396,7 +396,7 @@ def test_show_motion_rejects_bad_arguments(server, arm):
         viewer.show_motion(server, arm, t, q, frame="nowhere")
     closed = viewer.start_meshcat()
     closed.close()
-    with pytest.raises(errors.ViewerError, match="running MeshcatServer"):
+    with pytest.raises(errors.SettingsError, match="running MeshcatServer"):
         viewer.show_motion(closed, arm, t, q)
 
 

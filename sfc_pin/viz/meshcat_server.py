@@ -16,7 +16,7 @@ import types
 import weakref
 from typing import Any
 
-from sfc_pin.errors import MissingDependencyError, ViewerError
+from sfc_pin.errors import MissingDependencyError, OutputError
 
 __all__ = ["STOP_TIMEOUT", "MeshcatServer", "meshcat_modules", "start_meshcat"]
 
@@ -107,8 +107,8 @@ def _spawn_server() -> tuple[subprocess.Popen[bytes], str]:
             if not raw and proc.poll() is not None:
                 _, err = proc.communicate()
                 last = (err.decode("utf-8", "replace").strip().splitlines() or [""])[-1]
-                raise ViewerError(f"the meshcat server exited with status {proc.returncode}"
-                                   + (f": {last}" if last else ""))
+                raise OutputError(f"the meshcat server exited with status {proc.returncode}"
+                                  + (f": {last}" if last else ""), field="meshcat")
             line = raw.decode("utf-8", "replace").strip()
         proc.stdout.readline()  # the web URL, asked again through zmq by the client
         return proc, str(match_zmq_url(line))
@@ -192,7 +192,8 @@ def start_meshcat() -> MeshcatServer:
     except BaseException as exc:
         _stop_process(proc)
         if isinstance(exc, Exception):
-            raise ViewerError(f"cannot connect to the meshcat server: {exc}") from exc
+            raise OutputError(f"cannot connect to the meshcat server: {exc}",
+                              field="meshcat") from exc
         raise
     server = MeshcatServer(vis)
     with _lock:

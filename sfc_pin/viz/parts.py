@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from sfc_pin.errors import ViewerError
+from sfc_pin.errors import RobotError
 from sfc_pin.model.robot import Robot
 from sfc_pin.viz.meshcat_kit import BACK, FRONT, hex_colour, kit, phong
 
@@ -152,9 +152,10 @@ def local_box(obj: pin.GeometryObject) -> np.ndarray:
 
 
 def visual_model(robot: Robot) -> pin.GeometryModel:
-    """The robot's visual model; ViewerError when it has none."""
+    """The robot's visual model; RobotError (``field="geometry"``) when it has none."""
     if robot.visual_model is None or robot.visual_model.ngeoms == 0:
-        raise ViewerError(f"robot {robot.name!r} has no visual geometry to show")
+        raise RobotError(f"robot {robot.name!r} has no visual geometry to show",
+                         field="geometry")
     return robot.visual_model
 
 
@@ -167,7 +168,8 @@ def visual_parts(robot: Robot) -> list[Part]:
         if part is not None:
             parts.append(part)
     if not parts:
-        raise ViewerError(f"robot {robot.name!r} has no visual geometry that can be drawn")
+        raise RobotError(f"robot {robot.name!r} has no visual geometry that can be drawn",
+                         field="geometry")
     return parts
 
 

@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sfc_pin import outputs
-from sfc_pin.errors import SettingsError, ViewerError
+from sfc_pin.errors import OutputError, SettingsError
 from sfc_pin.model.robot import Robot
 from sfc_pin.viz.framing import BACKGROUND_RGB
 from sfc_pin.viz.hud import HUD_ROOT, caption_text, legend_entries
@@ -102,7 +102,8 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
         The number of frames shown (about ``LIVE_FPS`` per second of wall-clock time).
     """
     if not isinstance(server, MeshcatServer) or server.closed:
-        raise ViewerError(f"server must be a running MeshcatServer; got {server!r}")
+        raise SettingsError(f"server must be a running MeshcatServer; got {server!r}",
+                            field="server", value=server)
     if not (np.isfinite(speed) and speed > 0.0):
         raise SettingsError(f"speed must be a positive number; got {speed!r}",
                             field="speed", value=speed)
@@ -176,7 +177,8 @@ def _viewer_js() -> str:
     try:
         return path.read_text(encoding="utf-8").replace("</script", "<\\/script")
     except OSError as exc:
-        raise ViewerError(f"cannot read meshcat's viewer script {path}: {exc}") from exc
+        raise OutputError(f"cannot read meshcat's viewer script {path}: {exc}",
+                          field="html", value=str(path)) from exc
 
 
 _PAGE = """<!DOCTYPE html>
