@@ -1,20 +1,19 @@
-"""Adaptive tracking laws, built on the NOMINAL robot: an unknown payload at a frame (its
-mass, and its centre of mass or its 10 inertial parameters if asked) and each joint's
-friction, estimated online
-(:mod:`sfc_pin.control.parameter_estimate`): :class:`AdaptiveComputedTorqueController`
-(``ctc-adaptive``, Slotine and Li's law) and :class:`AdaptiveSFCController` (``sfc-adaptive``,
-the paper's law (2) on the estimated model).
+"""Adaptive tracking laws on the NOMINAL robot, estimating online an unknown payload at a
+frame (its mass, and if asked its centre of mass or its 10 inertial parameters) and each
+joint's friction (:mod:`sfc_pin.control.parameter_estimate`):
+:class:`AdaptiveComputedTorqueController` (``ctc-adaptive``, Slotine and Li's law) and
+:class:`AdaptiveSFCController` (``sfc-adaptive``, the paper's law (2) on the estimated model).
 
-Both integrate the estimate once per control sample (explicit Euler over the period given to
+Both take one explicit Euler step of the estimate per sample (over the period given to
 :meth:`reset`), project it onto its bounded set and, unless ``freeze_when_saturated=False``,
 freeze it at a sample whose commanded torque exceeds an effort limit. Told a sensor ``noise``
-they add a dead zone and a leakage and lower their gains. What each class docstring says is
-proven is derived in docs/control.md#adaptive-laws.
+they add a dead zone and a leakage and lower their gains. What is proven of them:
+docs/control.md#adaptive-laws.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import partial
 
 import numpy as np
@@ -57,9 +56,8 @@ __all__ = ["DEAD_ZONE_SIGMAS", "DEFAULT_ADAPTATION_RATE", "DEFAULT_KD", "DEFAULT
 DEFAULT_LAMBDA = DEFAULT_OMEGA
 #: Default damping rate of ``ctc-adaptive`` [1/s]: ``K_D(q) = kd M(q)`` [N m s/rad].
 DEFAULT_KD = DEFAULT_OMEGA
-#: The sliding-variable noise [rad/s] (:func:`sliding_noise` at the default Lambda) at which
-#: ``ctc-adaptive``'s default Lambda and kd are halved (:func:`noise_rate_factor`; why:
-#: docs/control.md#noise-rules).
+#: The sliding-variable noise [rad/s] at the default Lambda that halves ``ctc-adaptive``'s
+#: default Lambda and kd (why: docs/control.md#noise-rules).
 NOISE_HALF_RATE = 0.32
 
 
@@ -84,17 +82,10 @@ DEFAULT_SFC_ADAPTATION_RATE = 6.0
 def payload_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayLike,
                       v_r: npt.ArrayLike, a_r: npt.ArrayLike) -> np.ndarray:
     """The payload's Slotine-Li regressor ``J' (J a_r + dJ(q, v) v_r - g0)`` [N m / kg], size
-    nv: ``J`` the frame's linear Jacobian (LOCAL_WORLD_ALIGNED), ``g0`` the gravity [m/s^2]
-    (docs/control.md#payload-regressor). NumPy reference of the laws' fast path.
-
-    Args:
-        robot: The nominal robot.
-        frame: Name of the frame the point mass sits at (its origin).
-        q: Configuration (size nq).
-        v: Velocity [rad/s] at which dJ is evaluated (size nv).
-        v_r: Reference velocity [rad/s] (size nv).
-        a_r: Reference acceleration [rad/s^2] (size nv).
-    """
+    nv, at the configuration ``q``, the velocity ``v`` [rad/s] of dJ and the reference
+    velocity ``v_r`` [rad/s] and acceleration ``a_r`` [rad/s^2]: ``J`` the linear Jacobian
+    (LOCAL_WORLD_ALIGNED) of the point mass at ``frame``'s origin, ``g0`` the gravity
+    [m/s^2] (docs/control.md#payload-regressor). NumPy reference of the laws' fast path."""
     model = robot.model
     fid = robot.frame_id(frame, moving=True, what="payload frame")
     data = model.createData()
@@ -114,28 +105,14 @@ def estimate_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayL
                        width: float = FRICTION_SIGN_VELOCITY,
                        w: npt.ArrayLike | None = None,
                        estimate_inertia: bool = False) -> np.ndarray:
-    """The regressor of the adaptive laws' parameters, shape (nv, P): the payload's columns
-    ``M_k a_r + C_k(q, v) v_r + g_k`` of a model holding only column k's parameters,
-    linearised at ``com`` [m] (:func:`sfc_pin.control.parameter_estimate.column_parameters`;
-    mass [N m / kg], then the first moments [N m / (kg m)]), then per joint ``w_j e_j`` and
-    ``tanh(w_j / width) e_j`` at the friction's velocity ``w``. NumPy reference of the laws'
-    fast path.
-
-    Args:
-        robot: The nominal robot.
-        frame: The payload's frame.
-        q: Configuration (size nq).
-        v: Measured velocity [rad/s] (C's argument and the friction's).
-        v_r: Reference velocity [rad/s] (size nv).
-        a_r: Reference acceleration [rad/s^2] (size nv).
-        com: Centre of mass [m] the moments' columns are linearised at (frame axes).
-        estimate_com: Four payload columns (mass and first moments) instead of one.
-        estimate_friction: Append the 2 nv friction columns.
-        width: Smooth sign's width [rad/s].
-        w: Velocity [rad/s] of the friction columns; None for ``v_r``.
-        estimate_inertia: Ten payload columns (the exact ones of the 10 inertial
-            parameters; ``com`` unused).
-    """
+    """The regressor of the adaptive laws' parameters, shape (nv, P), NumPy reference of
+    their fast path: the payload's columns ``M_k a_r + C_k(q, v) v_r + g_k`` of a model
+    holding only column k's parameters (:func:`column_parameters` at ``com`` [m], frame
+    axes: the mass's [N m / kg]; with ``estimate_com`` the first moments' [N m / (kg m)];
+    with ``estimate_inertia`` the 10 exact ones, ``com`` unused), then with
+    ``estimate_friction`` per joint ``w_j e_j`` and ``tanh(w_j / width) e_j``. ``v``
+    [rad/s] is C's argument, ``v_r`` [rad/s] and ``a_r`` [rad/s^2] the reference, ``w``
+    [rad/s] the friction's velocity (None: ``v_r``), ``width`` [rad/s] the smooth sign's."""
     fid = robot.frame_id(frame, moving=True, what="payload frame")
     p = INERTIA_COLUMNS if estimate_inertia else 4 if estimate_com else 1
     qa, va = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
@@ -160,9 +137,9 @@ def estimate_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayL
 
 def _column_models(robot: Robot, fid: int, columns: np.ndarray,
                    scale: float = 1.0) -> list[tuple[list[pin.Inertia], np.ndarray]]:
-    """Per payload column (dynamic parameters in the frame's axes, :func:`column_parameters`)
-    the inertias and armature of a model whose only inertial parameters are ``scale`` times
-    the column's, at the frame's parent joint."""
+    """Per payload column (dynamic parameters in the frame's axes) the inertias and armature
+    of a model whose only inertial parameters are ``scale`` times the column's, at the
+    frame's parent joint."""
     model = robot.model
     parent = model.frames[fid].parentJoint
     out = []
@@ -175,9 +152,9 @@ def _column_models(robot: Robot, fid: int, columns: np.ndarray,
 
 def _stacked(model: pin.Model, copies: Sequence[tuple[Sequence[pin.Inertia], np.ndarray]]
              ) -> pin.Model:
-    """One model holding independent copies of ``model``'s kinematic tree, each with its own
-    inertias and armature: one RNEA call on it evaluates every copy (copy k's configuration,
-    velocity and torque are the k-th blocks of nq and nv entries)."""
+    """One model holding independent copies of ``model``'s tree, each with its own inertias
+    and armature, so that one RNEA call evaluates them all (copy k's configuration, velocity
+    and torque the k-th blocks of nq and nv entries)."""
     out = pin.Model()
     out.gravity = model.gravity
     armature = []
@@ -196,56 +173,91 @@ def _stacked(model: pin.Model, copies: Sequence[tuple[Sequence[pin.Inertia], np.
     return out
 
 
-class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
-    """Slotine and Li's adaptive law for a payload at a frame and the joints' friction
-    (``ctc-adaptive``).
+#: The fields of :class:`LawOptions` the adaptive laws take.
+_ESTIMATES = ("frame", "noise", "estimate_friction", "estimate_com", "estimate_inertia")
 
-    With ``e = q_d - q`` (``pin.difference``), ``e' = v_d - v``, ``Lambda = lam``,
+
+class _AdaptiveLaw(ParameterEstimator, TrackingController):
+    """What both adaptive laws share: the options they take, and :meth:`torque` around the
+    law's own ``_step`` (its torque [N m], and whether the estimator recorded the sample)."""
+
+    _step: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                    tuple[np.ndarray, bool]]
+
+    @classmethod
+    def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
+                     options: LawOptions) -> TrackingController:
+        """The law at the options' frame, sized for their noise, estimating what they ask (no
+        gains: Lambda and kd are ctc-adaptive's own, 30 1/s without noise; sfc-adaptive's
+        come from ``bank``)."""
+        options.check_gains(cls)
+        on = (robot, bank) if issubclass(cls, SFCTrackingController) else (robot,)
+        return cls(*on, **{name: getattr(options, name) for name in _ESTIMATES})
+
+    def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
+               a_d: np.ndarray) -> np.ndarray:
+        """Joint torques [N m] of the law (a new array, size nv), then one update of the
+        estimate (recorded in :attr:`history`). Same arguments and errors as
+        :meth:`TrackingController.torque`."""
+        try:
+            if q.shape != self._q_shape or q_d.shape != self._q_shape:
+                raise ValueError("q, q_d: wrong shape")
+            if self._p == 4:
+                self._relinearise()
+            tau, recorded = self._step(q, v, q_d, v_d, a_d)
+            if self._p == INERTIA_COLUMNS:
+                self._project_inertia()
+        except (AttributeError, TypeError, ValueError) as exc:
+            return self._refused(exc, q, v, q_d, v_d, a_d)
+        if not recorded:
+            raise self._bad_input(q, v, q_d, v_d, a_d)
+        return tau
+
+
+class AdaptiveComputedTorqueController(_AdaptiveLaw):
+    """Slotine and Li's adaptive law for a payload at a frame and the joints' friction
+    (``ctc-adaptive``). With ``e = q_d - q`` (``pin.difference``), ``e' = v_d - v``:
 
         s = e' + Lambda e,  v_r = v_d + Lambda e,  a_r = a_d + Lambda e',
         tau = M(q) a_r + C(q, v) v_r + g(q) + Y(q, v, v_r, a_r) theta_hat + K_D(q) s,
         theta_hat' = Gamma Y(q, v, v_r, a_r)' s   (projected onto the bounded set),
 
-    ``M, C, g`` the nominal model's (``C`` Christoffel), ``Y`` the regressor of the estimated
-    parameters (:mod:`sfc_pin.control.parameter_estimate`; the friction's columns at the
-    desired velocity ``v_d``) and ``K_D(q) = kd M(q)``; in the error it is the PD outer loop
-    ``a_d + kd Lambda e + (kd + Lambda) e'`` (:meth:`feedback`).
+    ``M, C, g`` the nominal model's (``C`` Christoffel), ``Y`` the estimated parameters'
+    regressor (the friction's columns at ``v_d``), ``K_D(q) = kd M(q)``; in the error, the
+    PD ``a_d + kd Lambda e + (kd + Lambda) e'`` (:meth:`feedback`).
 
-    Proven (payload-only mismatch, torque applied as computed, continuous time):
-    ``V = 1/2 s' M_p s + theta~' Gamma^-1 theta~ / 2`` decreases and ``s -> 0``; under a bounded
-    disturbance (friction, noise) with the dead zone or the leakage, ``s`` and ``theta~`` are
-    uniformly ultimately bounded. Not proven: convergence of the estimate under noise, the
-    sampled and clipped loop. Proof and fast path: docs/control.md#ctc-adaptive.
+    Proven (payload-only mismatch, torque as computed, continuous time): ``s -> 0``, and
+    with the dead zone or the leakage ``s`` and ``theta~`` uniformly ultimately bounded under
+    a bounded disturbance. Not proven: the estimate's convergence under noise, the sampled
+    and clipped loop (docs/control.md#ctc-adaptive).
 
     Args:
         robot: The nominal robot model (no payload).
         frame: Frame whose origin carries the payload; default the robot's tip
             (:func:`sfc_pin.model.mismatch.tip_frame`).
         lam: Lambda [1/s], a scalar or one per joint, positive; None for 30 times
-            :func:`noise_rate_factor` of ``noise`` (30 without noise).
-        kd: Damping rate [1/s] of ``K_D(q) = kd M(q)`` [N m s/rad], one positive number
-            (None: as ``lam``; an array of equal values is accepted, not different ones: ``K_D``
-            must stay symmetric positive definite).
+            :func:`noise_rate_factor` of ``noise``.
+        kd: Damping rate [1/s] of ``K_D(q) = kd M(q)`` [N m s/rad], one positive value (an
+            array of equal ones accepted: ``K_D`` must stay symmetric); None: as ``lam``.
         gamma: Adaptation gain of the mass [kg s^2 / m^2], >= 0 (0: a fixed mass); None for
             :func:`adaptation_gain` with stiffness ``kd``. The other gains are automatic
             (:attr:`gains`).
-        mass_bounds: (low, high) [kg] the mass estimate is projected onto; default
-            (0, the robot's total mass).
+        mass_bounds: (low, high) [kg] of the mass estimate; default (0, the robot's mass).
         initial_mass: Mass estimate at the start of a run [kg], within the bounds.
         freeze_when_saturated: Skip the update at samples whose commanded torque exceeds
             the robot's effort limit on some joint.
-        dead_zone: Skip the update while ``|s| <`` this [rad/s] (0: never); None for
-            :func:`noise_dead_zone` of ``noise`` (0 without).
+        dead_zone: Skip the update while ``|s| <`` this [rad/s]; None for
+            :func:`noise_dead_zone` of ``noise``.
         leakage: Sigma-modification rate [1/s], >= 0; None for :data:`LEAKAGE_SHARE` of the
             adaptation rate with ``noise``, 0 without.
         noise: The sensor's noise the defaults are sized for; None for exact measurements.
-        estimate_friction: Estimate each joint's viscous and Coulomb friction (default).
-        estimate_com: Estimate the payload's centre of mass too (its first moments; off by
-            default: it stacks six more copies of the robot in the RNEA call).
+        estimate_friction: Estimate each joint's viscous and Coulomb friction.
+        estimate_com: Estimate the payload's first moments too (six more stacked copies of
+            the robot in the RNEA call).
         com_radius: Bound [m] of the centre of mass's distance from the frame's origin.
         estimate_inertia: Estimate the payload's 10 inertial parameters (implies
-            ``estimate_com``; 22 stacked copies, and the estimate projected onto physical
-            bodies after each update: docs/control.md#estimated-parameters).
+            ``estimate_com``; 22 stacked copies, the estimate projected onto physical bodies:
+            docs/control.md#estimated-parameters).
 
     Raises:
         SettingsError: a gain, bound or initial mass that is not valid (``field`` names it).
@@ -297,90 +309,58 @@ class AdaptiveComputedTorqueController(ParameterEstimator, TrackingController):
         self._rnea = partial(pin.rnea, self._stack, self._stack_data, q4, v4, a4)
         self._n = n
 
-    @classmethod
-    def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
-                     options: LawOptions) -> TrackingController:
-        """The law at the options' frame, sized for their noise, estimating what they ask
-        (no gains: Lambda and kd are its own, 30 1/s without noise)."""
-        options.check_gains(cls)
-        return cls(robot, frame=options.frame, noise=options.noise,
-                   estimate_friction=options.estimate_friction,
-                   estimate_com=options.estimate_com, estimate_inertia=options.estimate_inertia)
-
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
-        """``kd Lambda e + (kd + Lambda) e'`` [rad/s^2]: the outer loop of the law, exact
-        with the payload known (``torque`` adds ``C(q, v) s`` and the estimated terms, which
-        the error alone does not determine)."""
+        """``kd Lambda e + (kd + Lambda) e'`` [rad/s^2]: the law's outer loop, exact with the
+        payload known (``torque`` adds ``C(q, v) s`` and the estimated terms, which the error
+        alone does not determine)."""
         return self.kd * self.lam * e + (self.kd + self.lam) * de
 
     def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, v_r: npt.ArrayLike,
                   a_r: npt.ArrayLike, v_d: npt.ArrayLike) -> np.ndarray:
-        """The Slotine-Li regressor of the estimated parameters, shape (nv, P), the friction's
-        columns at the desired velocity ``v_d`` [rad/s] (:func:`estimate_regressor` at this
-        law's frame and linearisation)."""
+        """:func:`estimate_regressor` at this law's frame and linearisation, shape (nv, P),
+        the friction's columns at the desired velocity ``v_d`` [rad/s]."""
         return estimate_regressor(self.robot, self.frame, q, v, v_r, a_r, self._com_lin,
                                   self.estimates_com, self.estimates_friction,
                                   self.friction_width, v_d, self.estimates_inertia)
 
-    def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
-               a_d: np.ndarray) -> np.ndarray:
-        """Joint torques [N m] of the adaptive law (a new array, size nv), then one update
-        of the estimate (recorded in :attr:`history`). Same arguments and errors as
-        :meth:`TrackingController.torque`."""
-        try:
-            if q.shape != self._q_shape or q_d.shape != self._q_shape:
-                raise ValueError("q, q_d: wrong shape")
-            if self._p == 4:
-                self._relinearise()
-            self._inputs(q, q_d if self._euclidean else pin.difference(self.model, q, q_d),
-                         v, v_d, a_d)
-            r = self._rnea()
-            recorded = self._terms(r, v_d)
-            if self._p == INERTIA_COLUMNS:
-                self._project_inertia()
-        except (AttributeError, TypeError, ValueError) as exc:
-            return self._refused(exc, q, v, q_d, v_d, a_d)
-        if not recorded:
-            raise self._bad_input(q, v, q_d, v_d, a_d)
-        return r[:self._n]
+    def _step(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
+              a_d: np.ndarray) -> tuple[np.ndarray, bool]:
+        self._inputs(q, q_d if self._euclidean else pin.difference(self.model, q, q_d),
+                     v, v_d, a_d)
+        r = self._rnea()
+        return r[:self._n], self._terms(r, v_d)
 
 
-class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
+class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
     """The paper's law (2) on the model with an estimated payload and friction
-    (``sfc-adaptive``).
+    (``sfc-adaptive``):
 
-        tau = M_hat(q) [a_d + Phi(e, e')] + C_hat(q, v) v + g_hat(q) + F_hat(v)
-            = RNEA_nominal(q, v, a) + Y(q, v, v, a) theta_hat,   a = a_d + Phi(e, e'),
-        theta_hat' = Gamma Y(q, v, v, a)' sat(s),   s = e' + Lambda e   (projected onto the
-        bounded set),
+        tau = RNEA_nominal(q, v, a) + Y(q, v, v, a) theta_hat,   a = a_d + Phi(e, e'),
+        theta_hat' = Gamma Y(q, v, v, a)' sat(s),   s = e' + Lambda e   (projected),
 
-    ``Y`` the regressor of the estimated parameters (:mod:`sfc_pin.control.parameter_estimate`),
-    ``Lambda = Kv / 2`` per joint from the bank's near-origin gains
-    (:func:`sfc_pin.control.baselines.bank_gains`) unless ``lam`` is given, and ``sat``
-    clips each ``s_j`` to ``+/-(p1_rate + Lambda p1_error)``, its largest value inside the
-    bank's innermost cell (where ``Phi`` is the PD below). With the payload known and fixed
+    ``Lambda = Kv / 2`` from the bank's near-origin gains (:func:`bank_gains`) unless given,
+    ``sat`` clipping each ``s_j`` to ``+/-(p1_rate + Lambda p1_error)``, its largest value in
+    the bank's innermost cell (where ``Phi`` is a PD). With the payload known and fixed
     (``initial_mass = m``, ``gamma = 0``, no friction estimated) the torque IS the paper's law
     on the true robot.
 
-    Proven (the paper): with the model exact (``theta_hat = theta``) ``V(e, e')`` of eq. (5)
-    decreases and the errors converge to zero; the projection bounds the estimate. Not
-    proven: the adaptive part, a certainty-equivalence extension (a positive real loop only
-    inside the innermost cell, for slow motion). Argument: docs/control.md#sfc-adaptive.
+    Proven (the paper): with the model exact the errors converge to zero; the projection
+    bounds the estimate. Not proven: the adaptive part, a certainty-equivalence extension
+    (docs/control.md#sfc-adaptive).
 
     Args:
         robot: The nominal robot model (no payload).
         bank: One sectorial fuzzy controller per joint, in the robot's joint order.
         frame: Frame whose origin carries the payload; default the robot's tip.
-        lam: Lambda [1/s] of the sliding variable, a scalar or one per joint, positive;
-            None for half the bank's near-origin ``Kv``.
+        lam: Lambda [1/s], a scalar or one per joint, positive; None for half the bank's
+            near-origin ``Kv``.
         gamma: Adaptation gain of the mass [kg s^2 / m^2], >= 0; None for
             :func:`adaptation_gain` with stiffness ``Kp / Lambda`` and
             :data:`DEFAULT_SFC_ADAPTATION_RATE`.
         mass_bounds, initial_mass, freeze_when_saturated, dead_zone, leakage, noise,
         estimate_friction, estimate_com, com_radius, estimate_inertia: as for
             :class:`AdaptiveComputedTorqueController` (the dead zone applies to ``sat(s)``;
-            ``estimate_com`` runs the payload's four columns as four stacked copies,
-            ``estimate_inertia`` its ten as ten).
+            the payload's 4 or 10 columns run as as many stacked copies).
 
     Raises:
         SettingsError: the bank's size differs from the robot's, or a gain, bound or initial
@@ -415,22 +395,11 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
         self.sliding_bound = np.array([pt.error_rate[0] for pt in bank.partitions]) \
             + self.lam * np.array([pt.error[0] for pt in bank.partitions])
         self.sliding_bound.flags.writeable = False
-        #: ``payload_terms(tau, y, e, v, v_d) -> recorded``: sat(s) into ``self._s_sat``,
-        #: ``tau += Y theta`` in place and the estimate's update (the law's estimator handle,
-        #: :data:`sfc_pin.control.payload_terms.estimator_new`).
+        #: ``(tau, y, e, v, v_d) -> recorded``: sat(s) into ``self._s_sat``, ``tau += Y theta``
+        #: in place and the estimate's update.
         self._s_sat = np.empty(n)
         self._payload_terms = self._bind_estimator(self._s_sat, self.sliding_bound,
                                                    np.zeros(n)).sfc_step
-
-    @classmethod
-    def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
-                     options: LawOptions) -> TrackingController:
-        """The law on ``bank`` at the options' frame, sized for their noise, estimating what
-        they ask (no gains: they are the bank's)."""
-        options.check_gains(cls)
-        return cls(robot, bank, frame=options.frame, noise=options.noise,
-                   estimate_friction=options.estimate_friction,
-                   estimate_com=options.estimate_com, estimate_inertia=options.estimate_inertia)
 
     def _column_torques(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """The payload's columns' RNEA at ``(q, v, a)``, stacked (size p nv)."""
@@ -443,32 +412,15 @@ class AdaptiveSFCController(ParameterEstimator, SFCTrackingController):
 
     def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
                   v_d: npt.ArrayLike) -> np.ndarray:
-        """The regressor of the estimated parameters, shape (nv, P), as the law evaluates it:
-        the payload's columns at ``(q, v, v, a)`` and the friction's at the desired velocity
-        ``v_d`` [rad/s] (:func:`estimate_regressor`)."""
+        """The regressor as the law evaluates it, shape (nv, P): :func:`estimate_regressor`
+        with the payload's columns at ``(q, v, v, a)``, the friction's at ``v_d`` [rad/s]."""
         return estimate_regressor(self.robot, self.frame, q, v, v, a, self._com_lin,
                                   self.estimates_com, self.estimates_friction,
                                   self.friction_width, v_d, self.estimates_inertia)
 
-    def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
-               a_d: np.ndarray) -> np.ndarray:
-        """Joint torques [N m] of the law on the estimated model (a new array, size nv), then
-        one update of the estimate (recorded in :attr:`history`). Same arguments and errors
-        as :meth:`TrackingController.torque`."""
-        try:
-            if q.shape != self._q_shape or q_d.shape != self._q_shape:
-                raise ValueError("q, q_d: wrong shape")
-            if self._p == 4:
-                self._relinearise()
-            e = pin.difference(self.model, q, q_d)
-            a = self._outer(e, v, v_d, a_d)
-            tau = pin.rnea(self.model, self.data, q, v, a)
-            y = self._column_torques(q, v, a)
-            recorded = self._payload_terms(tau, y, e, v, v_d)
-            if self._p == INERTIA_COLUMNS:
-                self._project_inertia()
-        except (AttributeError, TypeError, ValueError) as exc:
-            return self._refused(exc, q, v, q_d, v_d, a_d)
-        if not recorded:
-            raise self._bad_input(q, v, q_d, v_d, a_d)
-        return tau
+    def _step(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
+              a_d: np.ndarray) -> tuple[np.ndarray, bool]:
+        e = pin.difference(self.model, q, q_d)
+        a = self._outer(e, v, v_d, a_d)
+        tau = pin.rnea(self.model, self.data, q, v, a)
+        return tau, self._payload_terms(tau, self._column_torques(q, v, a), e, v, v_d)

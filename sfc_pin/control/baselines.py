@@ -1,7 +1,6 @@
-"""Computed-torque baselines with the fuzzy bank's near-origin gains (:func:`bank_gains`),
-for a like-for-like comparison: :class:`BoundedComputedTorqueController` (``ctc-bounded``,
-clipped to the bank's outer bound) and :class:`MatchedComputedTorqueController`
-(``ctc-matched``, no bound). See docs/control.md#tracking-laws.
+"""Computed-torque baselines with the fuzzy bank's near-origin gains, for a like-for-like
+comparison: ``ctc-bounded`` (clipped to the bank's outer bound) and ``ctc-matched`` (no
+bound). See docs/control.md#tracking-laws.
 """
 
 from __future__ import annotations
@@ -35,15 +34,8 @@ def bank_gains(bank: SectorialFuzzyBank) -> tuple[np.ndarray, np.ndarray, np.nda
 
 class BoundedComputedTorqueController(TrackingController):
     """Computed torque with a clipped outer loop, ``u = clip(Kp e + Kv e', -y2, y2)`` per
-    joint: ``tau = M(q) [a_d + u] + C(q, v) v + g(q)``.
-
-    Args:
-        robot: The robot model the law compensates.
-        kp: Position gains [1/s^2], a scalar or one per joint, positive.
-        kv: Velocity gains [1/s], a scalar or one per joint, positive.
-        bound: Outer-loop bound y2 [rad/s^2] (or [m/s^2]), a scalar or one per joint,
-            positive.
-    """
+    joint: ``kp`` [1/s^2], ``kv`` [1/s] and the bound y2 [rad/s^2] (or [m/s^2]), each a
+    scalar or one per joint, positive."""
 
     name = "ctc-bounded"
     label = "computed torque, bounded"
@@ -57,8 +49,7 @@ class BoundedComputedTorqueController(TrackingController):
 
     @classmethod
     def from_bank(cls, robot: Robot, bank: SectorialFuzzyBank) -> BoundedComputedTorqueController:
-        """The law with the bank's near-origin gains and its outer bound y2
-        (:func:`bank_gains`)."""
+        """The law with the bank's near-origin gains and outer bound (:func:`bank_gains`)."""
         _check_bank(robot, bank)
         return cls(robot, *bank_gains(bank))
 
@@ -69,8 +60,7 @@ class BoundedComputedTorqueController(TrackingController):
 
 class MatchedComputedTorqueController(ComputedTorqueController):
     """Computed torque ``u = Kp e + Kv e'`` with the bank's near-origin gains and no outer
-    bound: ``tau = M(q) [a_d + Kp e + Kv e'] + C(q, v) v + g(q)``; only the actuators clip.
-    """
+    bound; only the actuators clip."""
 
     name = "ctc-matched"
     label = "computed torque, matched"

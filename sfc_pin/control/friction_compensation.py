@@ -1,9 +1,7 @@
-"""Friction feed-forward: any law plus the model's friction at the desired velocity,
-``tau = tau_law + fv v_d + fc tanh(v_d / vs)`` with the nominal viscous ``fv`` [N m s/rad]
-and Coulomb ``fc`` [N m] coefficients and the Stribeck speed ``vs`` [rad/s] of
-:class:`sfc_pin.model.friction.Friction`. The break-away friction stays with the law's
-feedback, and the law's stability proof does not cover the sum
-(docs/control.md#friction-compensation).
+"""Friction feed-forward: any law plus ``fv v_d + fc tanh(v_d / vs)``, the nominal viscous
+``fv`` [N m s/rad] and Coulomb ``fc`` [N m] friction at the desired velocity, ``vs`` [rad/s]
+the Stribeck speed. The break-away friction stays with the law's feedback; the law's
+stability proof does not cover the sum (docs/control.md#friction-compensation).
 """
 
 from __future__ import annotations
@@ -20,15 +18,8 @@ __all__ = ["FrictionCompensated"]
 
 
 class FrictionCompensated(TrackingController):
-    """``law`` with the nominal friction's feed-forward added to its torque.
-
-    Every attribute not defined here (gains, bank, adaptive estimate and history) is the
-    wrapped law's.
-
-    Attributes:
-        law: The compensated law.
-        friction: The friction model the feed-forward uses.
-    """
+    """``law`` with the feed-forward of the ``friction`` model added to its torque; every
+    other attribute (gains, bank, adaptive estimate and history) is the wrapped law's."""
 
     def __init__(self, law: TrackingController, friction: Friction) -> None:
         if friction.n != law.robot.nv:
@@ -60,8 +51,6 @@ class FrictionCompensated(TrackingController):
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:
-        """The wrapped law's torque [N m] plus :meth:`compensation` of ``v_d`` (same
-        arguments and errors as :meth:`TrackingController.torque`)."""
-        tau = self.law.torque(q, v, q_d, v_d, a_d)
-        tau += self.compensation(v_d)
-        return tau
+        """The wrapped law's torque [N m] plus :meth:`compensation` of ``v_d`` (arguments and
+        errors as :meth:`TrackingController.torque`)."""
+        return self.law.torque(q, v, q_d, v_d, a_d) + self.compensation(v_d)

@@ -1,8 +1,6 @@
-"""Motion-tracking control laws with full rigid-body compensation,
-``tau = M(q) [a_d + u(e, e')] + C(q, v) v + g(q)`` (one RNEA call) with ``e = q_d - q``
-(through ``pin.difference``) and ``e' = v_d - v``: :class:`SFCTrackingController` (the
-paper's eq. (2), ``u = Phi(e, e')``) and :class:`ComputedTorqueController`
-(``u = Kp e + Kv e'``).
+"""Tracking laws ``tau = M(q) [a_d + u(e, e')] + C(q, v) v + g(q)`` (one RNEA call),
+``e = q_d - q`` (``pin.difference``), ``e' = v_d - v``: :class:`SFCTrackingController` (the
+paper's eq. (2), ``u = Phi(e, e')``) and :class:`ComputedTorqueController` (``u = Kp e + Kv e'``).
 """
 
 from __future__ import annotations
@@ -38,18 +36,15 @@ class LawOptions:
     (:meth:`TrackingController.from_options`).
 
     Attributes:
-        kp: Position gains [1/s^2] of a computed-torque law; None for its default.
-        kv: Velocity gains [1/s] of a computed-torque law; None for its default.
-        frame: The frame an unknown payload sits at, for the adaptive laws (None: the tip
-            frame).
-        noise: What the sensor's resolution leaves in the measurement
-            (:attr:`sfc_pin.simulation.sensing.Sensor.noise`), from which the adaptive laws
-            size their dead zone, leakage and gain; None for exact measurements.
-        estimate_friction: Whether the adaptive laws estimate each joint's viscous and
-            Coulomb friction.
-        estimate_com: Whether the adaptive laws estimate the payload's centre of mass.
-        estimate_inertia: Whether they estimate its 10 inertial parameters (implies
-            ``estimate_com``).
+        kp, kv: Position [1/s^2] and velocity [1/s] gains of a computed-torque law; None for
+            its default.
+        frame: The frame of an unknown payload, for the adaptive laws (None: the tip frame).
+        noise: What the sensor leaves in the measurement
+            (:attr:`sfc_pin.simulation.sensing.Sensor.noise`), which the adaptive laws size
+            their dead zone, leakage and gain for; None for exact measurements.
+        estimate_friction, estimate_com, estimate_inertia: Whether the adaptive laws estimate
+            each joint's viscous and Coulomb friction, the payload's centre of mass, its 10
+            inertial parameters (implies ``estimate_com``).
     """
 
     kp: npt.ArrayLike | None = None
@@ -70,11 +65,9 @@ class LawOptions:
 
 
 class TrackingController(ABC):
-    """Feedback linearising tracking law; subclasses give the outer-loop term ``u(e, e')``.
-
-    It keeps its own Pinocchio data, so it never disturbs another user of the same model. A
-    law ``--controller`` can name has a :attr:`name` and a :attr:`label` and is built by
-    :meth:`from_options` (:mod:`sfc_pin.control.registry`).
+    """Feedback linearising tracking law; subclasses give the outer loop ``u(e, e')``. It keeps
+    its own Pinocchio data, never disturbing another user of the model. A law ``--controller``
+    names has a :attr:`name`, a :attr:`label` and :meth:`from_options`.
     """
 
     #: The law's name on the command line, in campaign files and results ("" for none).
@@ -88,8 +81,7 @@ class TrackingController(ABC):
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
-        #: The outer loop of :meth:`torque`: the law's compiled kernel (set by subclasses when
-        #: the kernels run), else :meth:`_outer_numpy`.
+        #: The outer loop of :meth:`torque`: the law's compiled kernel, else NumPy's.
         self._outer: OuterLoop = self._outer_numpy
         #: The compiled bank :meth:`euclidean_law` gives instead of :attr:`_outer` (or None).
         self._loop_outer: Any = None
@@ -105,20 +97,19 @@ class TrackingController(ABC):
     @classmethod
     def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
                      options: LawOptions) -> TrackingController:
-        """The law on ``robot`` with the fuzzy ``bank`` in use and the run's ``options``
-        (SettingsError for options the law does not take); by default :meth:`from_bank`,
-        refusing gains."""
+        """The law on ``robot`` with the fuzzy ``bank`` and the run's ``options`` (SettingsError
+        for options it does not take); by default :meth:`from_bank`, refusing gains."""
         options.check_gains(cls)
         return cls.from_bank(robot, bank)
 
     def reset(self, dt: float) -> None:
-        """Start a run sampled every ``dt`` [s] (kept as :attr:`dt`; laws with state reset it
-        here). The simulator calls it before the first sample."""
+        """Start a run sampled every ``dt`` [s] (:attr:`dt`; laws with state reset it here),
+        before the first sample."""
         self.dt = float(dt)
 
     def _compiled_feedback(self, owner: type) -> bool:
-        """Whether ``owner``'s compiled outer loop computes this law's :meth:`feedback`: a
-        subclass that overrides ``feedback`` runs its own (NumPy) one, compiled or not."""
+        """Whether ``owner``'s compiled outer loop computes this law's :meth:`feedback` (a
+        subclass overriding ``feedback`` runs its own in NumPy)."""
         return type(self).feedback is owner.feedback  # type: ignore[attr-defined]
 
     @abstractmethod
@@ -127,8 +118,8 @@ class TrackingController(ABC):
 
     def acceleration(self, q: npt.ArrayLike, v: npt.ArrayLike, q_d: npt.ArrayLike,
                      v_d: npt.ArrayLike, a_d: npt.ArrayLike) -> np.ndarray:
-        """Commanded acceleration ``a_d + u(e, e')`` [rad/s^2] (size nv), in NumPy: the
-        reference of the compiled outer loops."""
+        """Commanded acceleration ``a_d + u(e, e')`` [rad/s^2], the NumPy reference of the
+        compiled outer loops."""
         e = pin.difference(self.model, np.asarray(q, dtype=float), np.asarray(q_d, dtype=float))
         return np.asarray(a_d, dtype=float) + self.feedback(e, np.subtract(v_d, v))
 
@@ -148,18 +139,10 @@ class TrackingController(ABC):
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:
-        """Joint torques [N m] (or [N]) of the law, size nv (a new array).
-
-        Every argument is a float64 array; anything else raises
-        :class:`sfc_pin.errors.SettingsError` (from the outer loop too).
-
-        Args:
-            q: Measured configuration (size nq).
-            v: Measured velocity [rad/s] (size nv).
-            q_d: Desired configuration (size nq).
-            v_d: Desired velocity [rad/s] (size nv).
-            a_d: Desired acceleration [rad/s^2] (size nv).
-        """
+        """Joint torques [N m] (or [N]) of the law, size nv (a new array), from the measured
+        configuration ``q`` (size nq) and velocity ``v`` [rad/s], and the desired ``q_d``,
+        ``v_d`` [rad/s] and ``a_d`` [rad/s^2]; each a float64 array, anything else raises
+        :class:`sfc_pin.errors.SettingsError` (from the outer loop too)."""
         try:
             if q.shape != self._q_shape or q_d.shape != self._q_shape:
                 raise ValueError("q, q_d: wrong shape")
@@ -170,20 +153,18 @@ class TrackingController(ABC):
         return pin.rnea(self.model, self.data, q, v, a)
 
     def euclidean_law(self) -> tuple[Any, Callable[..., np.ndarray], Any, Any] | None:
-        """``(outer, rnea, model, data)`` such that :meth:`torque` is
-        ``rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d))`` when ``nq == nv``, for a
-        compiled closed loop (``PinocchioPlant.closed_loop``); ``outer`` is the outer loop or
-        the SFC's compiled bank (a ``_kernels.Bank``). None for a configuration with
-        continuous joints, and for a law whose :meth:`torque` is its own."""
+        """``(outer, rnea, model, data)`` with :meth:`torque` equal to
+        ``rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d))``, for a compiled closed loop
+        (``PinocchioPlant.closed_loop``; ``outer`` the outer loop or the SFC's compiled bank);
+        None when ``nq != nv`` and for a law whose :meth:`torque` is its own."""
         if self.model.nq != self.model.nv or type(self).torque is not TrackingController.torque:
             return None
         outer = self._outer if self._loop_outer is None else self._loop_outer
         return outer, pin.rnea, self.model, self.data
 
     def _refused(self, exc: Exception, *args: Any) -> np.ndarray:
-        """The torque [N m] of arguments of :meth:`torque` its fast path refused (``exc``):
-        strided float64 arrays through contiguous copies, else the SettingsError naming the
-        first bad argument."""
+        """The torque [N m] of arguments the fast path refused (``exc``): strided float64
+        arrays through contiguous copies, else the SettingsError naming the first bad one."""
         if all(isinstance(x, np.ndarray) and x.dtype == np.float64 for x in args) \
                 and not all(x.flags.c_contiguous for x in args):
             return self.torque(*(np.ascontiguousarray(x) for x in args))
@@ -191,7 +172,7 @@ class TrackingController(ABC):
 
     def _bad_input(self, *args: Any) -> SettingsError:
         """The package error naming the first argument of :meth:`torque` that is not a
-        finite float64 vector of its size (called once the fast path has refused them)."""
+        finite float64 vector of its size."""
         sizes = (self.model.nq, self.model.nv, self.model.nq, self.model.nv, self.model.nv)
         for name, x, n in zip(("q", "v", "q_d", "v_d", "a_d"), args, sizes, strict=True):
             if not isinstance(x, np.ndarray) or x.dtype != np.float64 or x.shape != (n,):
@@ -206,12 +187,8 @@ class TrackingController(ABC):
 
 
 class SFCTrackingController(TrackingController):
-    """The sectorial fuzzy tracking controller, eq. (2) of Santibanez, Kelly & Llama.
-
-    Args:
-        robot: The robot model the law compensates.
-        bank: One sectorial fuzzy controller per joint, in the robot's joint order.
-    """
+    """The sectorial fuzzy tracking controller, eq. (2) of Santibanez, Kelly & Llama, on
+    ``robot`` with ``bank``, one sectorial fuzzy controller per joint in its joint order."""
 
     name = "sfc"
     label = "sectorial fuzzy"
@@ -235,13 +212,8 @@ class SFCTrackingController(TrackingController):
 
 
 class ComputedTorqueController(TrackingController):
-    """Computed torque with fixed gains, ``u = Kp e + Kv e'``.
-
-    Args:
-        robot: The robot model the law compensates.
-        kp: Position gains [1/s^2], a scalar or one per joint, positive.
-        kv: Velocity gains [1/s], a scalar or one per joint, positive.
-    """
+    """Computed torque with fixed gains, ``u = Kp e + Kv e'``: ``kp`` [1/s^2] and ``kv``
+    [1/s], each a scalar or one per joint, positive."""
 
     name = "ctc"
     label = "computed torque"
@@ -257,8 +229,8 @@ class ComputedTorqueController(TrackingController):
     @classmethod
     def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
                      options: LawOptions) -> TrackingController:
-        """The law with the options' gains; the default ``Kp = omega^2``, ``Kv = 2 omega``
-        (critically damped at the default design's ``omega``, 900 1/s^2 and 60 1/s)."""
+        """The law with the options' gains, by default critically damped at
+        ``DEFAULT_OMEGA``: ``Kp = omega^2``, ``Kv = 2 omega`` (900 1/s^2 and 60 1/s)."""
         return cls(robot, DEFAULT_OMEGA**2 if options.kp is None else options.kp,
                    2.0 * DEFAULT_OMEGA if options.kv is None else options.kv)
 
@@ -276,8 +248,7 @@ def _check_bank(robot: Robot, bank: SectorialFuzzyBank) -> None:
 
 
 def _gains(name: str, value: npt.ArrayLike, robot: Robot) -> np.ndarray:
-    """Validated gain vector of size nv, read-only: one gain for every joint or one per
-    joint, each a finite number > 0 (:func:`sfc_pin.values.numbers`)."""
+    """Read-only gains of size nv from one for every joint or one per joint, each > 0."""
     gains = numbers(name, value, low=0, above=True)
     if len(gains) not in (1, robot.nv) or np.ndim(value) > 1:
         raise SettingsError(f"{name}: expected a scalar or {robot.nv} values, got shape "

@@ -1,6 +1,6 @@
-"""What a sensor leaves in the state a law is given: the noise description the adaptive
-laws size their dead zone and gain from (:mod:`sfc_pin.control.adaptive`), and which every
-sensor of :mod:`sfc_pin.simulation.sensing` reports."""
+"""What a sensor leaves in the state a law is given, as every sensor of
+:mod:`sfc_pin.simulation.sensing` reports it: the adaptive laws size their dead zone and
+gain from it."""
 
 from __future__ import annotations
 

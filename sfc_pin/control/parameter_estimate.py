@@ -1,14 +1,13 @@
 """What the adaptive laws estimate, and the rules they estimate it by.
 
-The parameter vector is ``theta = [payload (p), fv (n), fc (n)]``: the payload's mass [kg]
-(p = 1), or its mass and first moments ``m c`` [kg m] in the frame's axes (p = 4,
-``estimate_com``), or its 10 inertial parameters (p = 10, ``estimate_inertia``: those and
-its rotational inertia about the frame's origin [kg m^2], Pinocchio's order), then each
-joint's viscous [N m s/rad] and Coulomb [N m] friction
-(``estimate_friction``). The rules: gains that make each error decay at about the law's
-rate, a dead zone, a leakage and lower gains under measurement noise, and the projection onto
-a bounded, physically consistent set after each update. Derivations and the measurements
-behind the constants: docs/control.md#estimated-parameters and docs/control.md#noise-rules.
+``theta = [payload (p), fv (n), fc (n)]``: the payload's mass [kg] (p = 1), with its first
+moments ``m c`` [kg m] in the frame's axes (p = 4, ``estimate_com``), or its 10 inertial
+parameters (p = 10, ``estimate_inertia``: with the rotational inertia about the frame's
+origin [kg m^2], Pinocchio's order), then each joint's viscous [N m s/rad] and Coulomb [N m]
+friction (``estimate_friction``). Gains make each error decay at about the law's rate; under
+measurement noise a dead zone, a leakage and lower gains; after each update a projection
+onto a bounded, physical set. Derivations and the measured constants:
+docs/control.md#estimated-parameters and docs/control.md#noise-rules.
 """
 
 from __future__ import annotations
@@ -39,22 +38,18 @@ __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTIO
            "friction_gains", "friction_sign_width", "inertia_gain", "moment_gain",
            "moment_noise_factor", "noise_dead_zone", "noise_gain_factor", "sliding_noise"]
 
-#: How many standard deviations of the sliding variable's measurement noise the automatic
-#: dead zone spans (:func:`noise_dead_zone`).
+#: Standard deviations of the sliding variable's noise the automatic dead zone spans.
 DEAD_ZONE_SIGMAS = 1.0
-#: The leakage rate [1/s] of the estimate towards its initial value as a share of the
-#: adaptation rate, when the law is told a sensor noise.
+#: Leakage rate [1/s] towards the initial estimate, as a share of the adaptation rate, when
+#: the law is told a sensor noise.
 LEAKAGE_SHARE = 0.01
-#: The sliding-variable noise [rad/s] at which ctc-adaptive's automatic gains are halved
-#: (:func:`noise_gain_factor`).
+#: Sliding-variable noise [rad/s] that halves ctc-adaptive's automatic gains.
 NOISE_HALF_GAIN = 0.5
 #: The same for sfc-adaptive [rad/s], whose gains fall with the 4th power of the noise.
 SFC_NOISE_HALF_GAIN = 0.18
-#: How steeply sfc-adaptive's automatic gains fall with the noise (:func:`noise_gain_factor`;
-#: ctc-adaptive's power is 1).
+#: That power for sfc-adaptive (ctc-adaptive's is 1).
 SFC_NOISE_GAIN_POWER = 4.0
-#: How many standard deviations of a joint's sliding-variable noise its friction's dead zone
-#: spans (:func:`friction_dead_zone`).
+#: Standard deviations of a joint's sliding-variable noise its friction's dead zone spans.
 FRICTION_ZONE_SIGMAS = 1.0
 #: Width [rad/s] of the smooth sign ``tanh(v / width)`` of the Coulomb columns without noise.
 FRICTION_SIGN_VELOCITY = 0.01
@@ -65,28 +60,26 @@ FRICTION_SIGN_SIGMAS = 1.0
 FRICTION_BOUND_SHARE = 0.5
 #: The bound [N m] (and [N m s/rad]) of a joint without a finite effort limit.
 FRICTION_BOUND_UNLIMITED = 100.0
-#: The friction's adaptation rate as a share of the law's rate (:func:`friction_gains`).
+#: The friction's adaptation rate as a share of the law's rate.
 FRICTION_RATE_SHARE = 1.0
-#: The speed [rad/s] the viscous gains are sized for (:func:`friction_gains`).
+#: The speed [rad/s] the viscous gains are sized for.
 FRICTION_VELOCITY_SCALE = 1.0
-#: The first moments' adaptation rate as a multiple of the law's (:func:`moment_gain`).
+#: The first moments' adaptation rate as a multiple of the law's.
 MOMENT_RATE_FACTOR = 5.0
-#: The sliding-variable noise [rad/s] at which the first moments' and the rotational inertia's
-#: gains are halved on top of the other gains' noise factor (:func:`moment_noise_factor`).
+#: Sliding-variable noise [rad/s] that halves the first moments' and the rotational
+#: inertia's gains on top of the other gains' noise factor.
 MOMENT_NOISE_HALF = 0.035
 #: The least that factor falls to: the moments then adapt at 1 / MOMENT_RATE_FACTOR of the
 #: law's rate instead of MOMENT_RATE_FACTOR times it.
 MOMENT_NOISE_FLOOR = 1.0 / MOMENT_RATE_FACTOR**2
-#: The frame's angular acceleration [rad/s^2] the rotational inertia's gains are sized for
-#: (:func:`inertia_gain`).
+#: The frame's angular acceleration [rad/s^2] the rotational inertia's gains are sized for.
 INERTIA_ACCELERATION_SCALE = 30.0
-#: The rotational inertia's adaptation rate as a multiple of the law's (:func:`inertia_gain`).
+#: The rotational inertia's adaptation rate as a multiple of the law's.
 INERTIA_RATE_FACTOR = 1.0
 #: Default bound [m] of the estimated centre of mass's distance from the frame's origin.
 DEFAULT_COM_RADIUS = 0.3
 #: How far [m] the estimated centre of mass moves before the columns are linearised again.
 COM_RELINEARISE = 1e-3
-
 
 def _stiffness(stiffness: npt.ArrayLike) -> np.ndarray:
     k = np.asarray(stiffness, dtype=float)
@@ -203,10 +196,9 @@ def friction_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
 
 
 def sliding_noise(noise: SensorNoise, lam: npt.ArrayLike) -> float:
-    """The standard deviation [rad/s] of the Euclidean norm's worth of measurement noise in
-    the sliding variable ``s = e' + Lambda e``: per joint ``sigma_v^2 + Lambda_j^2 sigma_p^2``
-    (position and velocity errors taken as independent), summed over the joints, square
-    root. ``lam`` [1/s] one per joint."""
+    """The standard deviation [rad/s] of the measurement noise in the sliding variable
+    ``s = e' + Lambda e``, Euclidean norm over the joints of ``sigma_v^2 + Lambda_j^2
+    sigma_p^2`` (position and velocity errors taken as independent); ``lam`` [1/s] per joint."""
     lam2 = np.asarray(lam, dtype=float) ** 2
     return float(np.sqrt(np.sum(noise.velocity_std**2 + lam2 * noise.position_std**2)))
 
@@ -230,7 +222,7 @@ def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike,
 
 def moment_noise_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
     """What the first moments' and the rotational inertia's automatic gains are multiplied
-    by under measurement noise, on top of :func:`noise_gain_factor`:
+    by under measurement noise on top of :func:`noise_gain_factor`:
     ``max(1 / (1 + (sigma_s / MOMENT_NOISE_HALF)^2), MOMENT_NOISE_FLOOR)``, ``sigma_s``
     [rad/s] the :func:`sliding_noise` (1 without noise). Why: docs/control.md#noise-rules."""
     if noise is None:
@@ -313,10 +305,10 @@ class ParameterEstimate:
         mass: Payload mass [kg].
         com: The payload's centre of mass in the frame's axes [m]; None when not estimated.
         viscous: Per joint viscous friction [N m s/rad] ([N s/m] prismatic); None when not
-            estimated.
-        coulomb: Per joint Coulomb friction [N m] ([N]); None when not estimated.
-        inertia: The payload's rotational inertia about its centre of mass, in the frame's
-            axes [kg m^2] (3 x 3); None when not estimated.
+            estimated (as the others).
+        coulomb: Per joint Coulomb friction [N m] ([N]).
+        inertia: The payload's rotational inertia about its centre of mass, frame axes
+            [kg m^2] (3 x 3).
     """
 
     frame: str
@@ -327,9 +319,9 @@ class ParameterEstimate:
     inertia: np.ndarray | None = None
 
     def to_dict(self, joint_names: tuple[str, ...] | list[str]) -> dict[str, Any]:
-        """The JSON record: ``final_kg``, ``final_com_m`` (when estimated),
-        ``final_inertia_kg_m2`` (3 x 3 rows, null when not estimated) and ``friction`` per
-        joint ``{"viscous": [N m s/rad], "coulomb": [N m]}`` (when estimated)."""
+        """The JSON record: ``final_kg``, ``final_com_m`` (if estimated),
+        ``final_inertia_kg_m2`` (3 x 3 rows or null), ``friction`` (if estimated) per joint
+        ``{"viscous": [N m s/rad], "coulomb": [N m]}``."""
         out: dict[str, Any] = {"final_kg": self.mass}
         if self.com is not None:
             out["final_com_m"] = [float(x) for x in self.com]
@@ -343,11 +335,9 @@ class ParameterEstimate:
 
 
 class ParameterEstimator:
-    """State and rules shared by the adaptive laws (a mixin of a TrackingController): the
-    frame, the gains, the bounds, the estimate ``theta`` and its per-sample history.
-
-    Subclasses call :meth:`_init_estimate` and, for a centre of mass, list in
-    ``_column_slots`` the models holding the payload's columns (:meth:`_set_columns`)."""
+    """The adaptive laws' shared state (a mixin of a TrackingController): the frame, gains,
+    bounds, the estimate ``theta`` and its history. Subclasses call :meth:`_init_estimate`
+    and list in ``_column_slots`` the models holding the payload's columns."""
 
     robot: Robot
     model: pin.Model
@@ -374,9 +364,9 @@ class ParameterEstimator:
         if noise is not None and not isinstance(noise, SensorNoise):
             raise SettingsError(f"noise: expected a SensorNoise or None, got {noise!r}",
                                 field="noise", value=noise)
-        flag("estimate_friction", estimate_friction, numpy=True)
-        flag("estimate_com", estimate_com, numpy=True)
-        flag("estimate_inertia", estimate_inertia, numpy=True)
+        for name, value in (("estimate_friction", estimate_friction),
+                            ("estimate_com", estimate_com), ("estimate_inertia", estimate_inertia)):
+            flag(name, value, numpy=True)
         estimate_com = bool(estimate_com or estimate_inertia)
         #: The sensor noise the defaults were sized for (None: exact measurements).
         self.noise = noise
@@ -397,12 +387,11 @@ class ParameterEstimator:
                                 field="mass_bounds", value=bounds)
         self.mass_bounds = (lo, hi)
         self.initial_mass = number("initial_mass", initial_mass, low=lo, high=hi, unit="[kg]")
-        if dead_zone is None:
-            dead_zone = noise_dead_zone(noise, self.lam)
-        self.dead_zone = number("dead_zone", dead_zone, low=0, unit="[rad/s]")
-        if leakage is None:
-            leakage = 0.0 if noise is None else LEAKAGE_SHARE * rate
-        self.leakage = number("leakage", leakage, low=0, unit="[1/s]")
+        self.dead_zone = number("dead_zone", noise_dead_zone(noise, self.lam)
+                                if dead_zone is None else dead_zone, low=0, unit="[rad/s]")
+        auto_leakage = 0.0 if noise is None else LEAKAGE_SHARE * rate
+        self.leakage = number("leakage", auto_leakage if leakage is None else leakage, low=0,
+                              unit="[1/s]")
         self.freeze_when_saturated = bool(freeze_when_saturated)
         self._limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
         n = robot.nv
@@ -418,15 +407,13 @@ class ParameterEstimator:
         self.com_radius = math.inf
         if estimate_com:
             self.com_radius = number("com_radius", com_radius, low=0, above=True, unit="[m]")
-            gains += [moment_gain(robot, self.frame, stiffness, MOMENT_RATE_FACTOR * rate)
-                      * moments] * 3
-            lows += [-math.inf] * 3
-            highs += [math.inf] * 3
-        if estimate_inertia:
-            gains += [inertia_gain(robot, self.frame, stiffness, INERTIA_RATE_FACTOR * rate)
-                      * moments] * 6
-            lows += [-math.inf] * 6
-            highs += [math.inf] * 6
+        for estimated, gain, factor_, count in (
+                (estimate_com, moment_gain, MOMENT_RATE_FACTOR, 3),
+                (estimate_inertia, inertia_gain, INERTIA_RATE_FACTOR, 6)):
+            if estimated:  # unbounded: the projection keeps them physical
+                gains += [gain(robot, self.frame, stiffness, factor_ * rate) * moments] * count
+                lows += [-math.inf] * count
+                highs += [math.inf] * count
         #: Width [rad/s] of the Coulomb columns' smooth sign.
         self.friction_width = friction_sign_width(noise)
         #: Per joint dead zone [rad/s] of the friction's update (read-only).
@@ -457,12 +444,11 @@ class ParameterEstimator:
                         kd: np.ndarray | None = None, euclidean: int = 0,
                         stacks: tuple[np.ndarray | None, ...] = (None, None, None),
                         factory: Any = None) -> Any:
-        """Build the law's estimator handle (:data:`sfc_pin.control.payload_terms.
-        estimator_new`, or ``factory`` with the same arguments, such as its NumPy twin) over
-        this law's ``theta``, its sliding variable ``s`` [rad/s] and its parameters:
-        ``bound`` [rad/s] of sat(s) (inf for none), ``kd`` [1/s] (ctc-adaptive's), and
-        ctc-adaptive's stacked RNEA inputs. The handle copies the parameters: a later call
-        (``s`` and the rest omitted) builds another over the same arrays and values."""
+        """The law's estimator handle (:data:`~sfc_pin.control.payload_terms.estimator_new`,
+        or ``factory``, such as its NumPy twin) over ``theta``, the sliding variable ``s``
+        [rad/s], ``bound`` [rad/s] of sat(s) (inf for none), ``kd`` [1/s] and ctc-adaptive's
+        stacked RNEA inputs. A later call (arguments omitted) builds another over the same
+        arrays and values."""
         if not self._estimator_args:
             self._estimator_args = (
                 self._theta, s, self.lam, np.ascontiguousarray(bound, dtype=float),
@@ -478,8 +464,8 @@ class ParameterEstimator:
         return column_parameters(self._com_lin, self._p)
 
     def _set_columns(self) -> None:
-        """The models holding the payload's columns (:attr:`_column_slots`: a model, the copy
-        of column 0, the scale) get them at the current linearisation."""
+        """The models of :attr:`_column_slots` (a model, the copy of column 0, the scale) get
+        the payload's columns at the current linearisation."""
         parent = self.model.frames[self._fid].parentJoint
         for k, params in enumerate(self._columns()):
             for stack, first, scale in self._column_slots:
@@ -487,10 +473,9 @@ class ParameterEstimator:
                 stack.inertias[jid] = column_inertia(self.robot, self._fid, scale * params)
 
     def reset(self, dt: float) -> None:
-        """Start a run sampled every ``dt`` [s] (> 0): the estimate returns to its initial
-        value (``initial_mass``, the frame's origin, no friction) and the history is
-        cleared. Until the first reset the estimate is not updated (the law knows no sample
-        period)."""
+        """Start a run sampled every ``dt`` [s] (> 0): the estimate back to its initial value
+        (``initial_mass``, the frame's origin, no friction), the history cleared. Until the
+        first reset the estimate is not updated (the law knows no sample period)."""
         dt = number("reset: dt", dt, low=0, above=True, unit="[s]", field="dt")
         self._estimator.reset(dt, self.leakage * dt)
         if self._p == 4 and np.any(self._com_lin):
@@ -498,17 +483,16 @@ class ParameterEstimator:
             self._set_columns()
 
     def _project_inertia(self) -> None:
-        """The 10 inertial parameters of the estimate the next sample uses projected onto
-        the physical bodies within ``com_radius`` of the frame's origin, in place
-        (:func:`~sfc_pin.control.payload_terms.project_inertia_numpy`; a no-op on an estimate
-        already there, such as one the update left unchanged)."""
+        """The estimate's 10 inertial parameters projected in place onto the physical bodies
+        within ``com_radius`` of the frame's origin
+        (:func:`~sfc_pin.control.payload_terms.project_inertia_numpy`)."""
         theta = self._theta
         theta[:INERTIA_COLUMNS] = project_inertia_numpy(theta[:INERTIA_COLUMNS],
                                                         *self.mass_bounds, self.com_radius)
 
     def _relinearise(self) -> None:
-        """Linearise the payload's columns again at the estimate's centre of mass when it has
-        moved more than :data:`COM_RELINEARISE` from the last one."""
+        """Linearise the payload's columns again at the estimate's centre of mass once it has
+        moved :data:`COM_RELINEARISE` from the last one."""
         m = self._theta[0]
         c = self._theta[1:4] / m if m > 0 else np.zeros(3)
         if float(np.sum((c - self._com_lin) ** 2)) > COM_RELINEARISE**2:
@@ -517,8 +501,8 @@ class ParameterEstimator:
 
     @property
     def saturated_samples(self) -> int:
-        """Samples since the last reset whose update was skipped because the commanded
-        torque exceeded the effort limit (freeze_when_saturated)."""
+        """Samples since the last reset whose update was skipped for a commanded torque
+        beyond the effort limit (freeze_when_saturated)."""
         return int(self._estimator.saturated_samples)
 
     @property
@@ -539,21 +523,20 @@ class ParameterEstimator:
 
     @property
     def parameter_history(self) -> np.ndarray:
-        """The estimated parameters each sample's torque used since the last reset, shape
-        (samples, P): ``[mass, (m c), (I about the origin), fv..., fc...]`` (a new array)."""
+        """The parameters each sample's torque used since the last reset, shape (samples, P):
+        ``[mass, (m c), (I about the origin), fv..., fc...]`` (a new array)."""
         rows = np.frombuffer(self._estimator.history(), dtype=float)
         return rows.reshape(-1, self.gains.size).copy()
 
     @property
     def history(self) -> np.ndarray:
-        """The mass estimate [kg] each sample's torque used since the last reset, one per
-        call of :meth:`torque` (a new array)."""
+        """The mass estimate [kg] each call of :meth:`torque` used since the last reset."""
         return self.parameter_history[:, 0]
 
     @property
     def com_history(self) -> np.ndarray | None:
-        """The centre of mass estimate [m] (frame axes) each sample used, shape (samples, 3);
-        None when not estimated (0 where the mass estimate is 0)."""
+        """The centre of mass estimate [m] (frame axes) per sample, shape (samples, 3), 0
+        where the mass estimate is 0; None when not estimated."""
         if self._p < 4:
             return None
         rows = self.parameter_history
@@ -562,17 +545,17 @@ class ParameterEstimator:
 
     @property
     def inertia_history(self) -> np.ndarray | None:
-        """The rotational inertia estimate [kg m^2] each sample used, about the estimated
-        centre of mass in the frame's axes, shape (samples, 3, 3); None when not estimated
-        (about the origin where the mass estimate is 0)."""
+        """The rotational inertia estimate [kg m^2] per sample about the estimated centre of
+        mass (the origin where the mass is 0), frame axes, shape (samples, 3, 3); None when
+        not estimated."""
         if self._p != INERTIA_COLUMNS:
             return None
         return _about_com(self.parameter_history[:, :INERTIA_COLUMNS])
 
     @property
     def friction_history(self) -> np.ndarray | None:
-        """The friction estimate each sample used, shape (samples, 2, n): ``[:, 0]`` viscous
-        [N m s/rad], ``[:, 1]`` Coulomb [N m]; None when not estimated."""
+        """The friction estimate per sample, shape (samples, 2, n): viscous [N m s/rad], then
+        Coulomb [N m]; None when not estimated."""
         if not self.estimates_friction:
             return None
         n, p = self.robot.nv, self._p

@@ -1,19 +1,10 @@
-"""The adaptive laws' per-sample arithmetic around their RNEA calls, compiled or in NumPy.
-
-Each law's step is its Pinocchio calls plus calls of its estimator handle
-(:data:`estimator_new`): the compiled ``Estimator`` (``sfc_pin._kernels``) when the kernels
-run, else :class:`EstimatorNumpy`, chosen once at import (:mod:`sfc_pin.kernels`). The
-functions below are that arithmetic in NumPy, the definition the compiled handle is tested
-against: ``payload_step_numpy`` (``sfc-adaptive``'s terms), ``slotine_inputs_numpy`` and
-``slotine_torque_numpy`` (``ctc-adaptive``'s stacked RNEA inputs, then its torque), and
-``adapt_update_numpy`` (both laws' projected update; the laws estimating the 10 inertial
-parameters then apply ``project_inertia_numpy``). They and the handles refuse bad
+"""The adaptive laws' per-sample arithmetic around their RNEA calls: the estimator handle
+:data:`estimator_new` (the compiled ``Estimator`` when the kernels run, else
+:class:`EstimatorNumpy`) and the NumPy definitions it is tested against. Both refuse bad
 arguments with :class:`sfc_pin.errors.SettingsError` naming the function and the argument.
 
-``theta = [payload (p), fv (n), fc (n)]`` as in :mod:`sfc_pin.control.parameter_estimate`
-(the friction absent when not estimated). Units: errors [rad], velocities [rad/s],
-accelerations [rad/s^2], torques [N m], masses [kg], gains [1/s]. The step's algebra:
-docs/control.md#estimator-kernels.
+``theta = [payload (p), fv (n), fc (n)]`` (:mod:`sfc_pin.control.parameter_estimate`). Units:
+[rad], [rad/s], [rad/s^2], [N m], [kg], gains [1/s]. Algebra: docs/control.md#estimator-kernels.
 """
 
 from __future__ import annotations
@@ -34,8 +25,7 @@ __all__ = ["INERTIA_COLUMNS", "EstimatorNumpy", "adapt_update_numpy", "estimator
            "payload_step_numpy", "project_inertia_numpy", "slotine_inputs_numpy",
            "slotine_torque_numpy"]
 
-#: The payload's column count p when its 10 inertial parameters are estimated (the most
-#: columns a handle takes).
+#: The payload's column count p for its 10 inertial parameters (the most a handle takes).
 INERTIA_COLUMNS = 10
 
 _SQRT2 = math.sqrt(2.0)
@@ -106,17 +96,14 @@ def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit:
                        tau: np.ndarray, y: np.ndarray, e: np.ndarray, v: np.ndarray,
                        v_d: np.ndarray, theta: np.ndarray, width: float, zone: np.ndarray,
                        g: np.ndarray) -> tuple[float, float, int]:
-    """The estimated terms of a ``sfc-adaptive`` sample (n joints, p payload columns):
-    ``s = clip(lam e + (v_d - v), -bound, bound)`` [rad/s] written to ``s``; the columns
-    ``Y_0 = y[:n]``, ``Y_k = y[k n:(k + 1) n] - Y_0`` and, when ``theta`` has ``p + 2 n``
-    values, each joint's ``v_d`` and ``tanh(v_d / width)`` (``width`` [rad/s] > 0);
-    ``tau += Y theta`` in place (``tau`` [N m] the nominal torque); ``g`` = ``Y' s``, each
-    joint's friction entries with ``s_j`` shrunk towards 0 by ``zone_j`` [rad/s].
-
-    Returns ``(sum(g), s's, clipped)``, ``clipped`` the torque clip's result for the new
-    ``tau`` against ``limit`` [N m] (1 some value beyond, 0 none, -1 a NaN). ``lam`` [1/s]
-    finite, ``bound``, ``limit`` and ``zone`` >= 0 (inf allowed); SettingsError otherwise.
-    """
+    """A ``sfc-adaptive`` sample's estimated terms (n joints, p payload columns):
+    ``s = clip(lam e + (v_d - v), -bound, bound)`` [rad/s] into ``s``; columns ``Y_0 = y[:n]``,
+    ``Y_k = y[k n:(k + 1) n] - Y_0``, and with ``p + 2 n`` values of ``theta`` each joint's
+    ``v_d`` and ``tanh(v_d / width)`` (``width`` [rad/s] > 0); ``tau += Y theta`` in place
+    (``tau`` [N m] the nominal torque); ``g = Y' s``, the friction's with ``s_j`` shrunk
+    towards 0 by ``zone_j`` [rad/s]. Returns ``(sum(g), s's, clipped)``, ``clipped`` the
+    clip verdict of ``tau`` against ``limit`` [N m] (1 beyond, 0 none, -1 a NaN). ``lam``
+    [1/s] finite, ``bound``, ``limit``, ``zone`` >= 0 (inf allowed)."""
     fn = "payload_step"
     n = np.shape(s)[0] if np.ndim(s) == 1 else -1
     for name, x in (("s", s), ("lam", lam), ("bound", bound), ("limit", limit), ("tau", tau),
@@ -136,12 +123,10 @@ def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit:
 def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.ndarray,
                          lam: np.ndarray, kd: np.ndarray, euclidean: int, q: np.ndarray,
                          d: np.ndarray, v: np.ndarray, v_d: np.ndarray, a_d: np.ndarray) -> None:
-    """The inputs ``q4``, ``v4``, ``a4`` of ``ctc-adaptive``'s RNEA on ``2 (p + 1)`` stacked
-    copies of the robot (p read from the size of ``v4``, ``2 (p + 1) n``) and its sliding
-    variable ``s = lam e + (v_d - v)`` [rad/s], written in place; ``e = d - q`` when
-    ``euclidean`` is 1 (``d = q_d``), else ``e = d`` (from ``pin.difference``). ``lam``,
-    ``kd`` [1/s] finite.
-    """
+    """``ctc-adaptive``'s RNEA inputs ``q4``, ``v4``, ``a4`` on ``2 (p + 1)`` stacked copies
+    (p from the size of ``v4``) and ``s = lam e + (v_d - v)`` [rad/s], in place; ``e = d - q``
+    when ``euclidean`` is 1 (``d = q_d``), else ``e = d`` (``pin.difference``'s). ``lam``,
+    ``kd`` [1/s] finite."""
     fn = "slotine_inputs"
     if isinstance(euclidean, bool) or euclidean not in (0, 1):
         raise SettingsError(f"{fn}: euclidean: expected an integer in [0, 1], received "
@@ -182,12 +167,9 @@ def _halves(function: str, r: Any, n: int) -> int:
 def slotine_torque_numpy(s: np.ndarray, limit: np.ndarray, r: np.ndarray, theta: np.ndarray,
                          w: np.ndarray, width: float, zone: np.ndarray,
                          g: np.ndarray) -> tuple[float, float, int]:
-    """From the stacked RNEA's result ``r`` (size ``2 (p + 1) n``), ``ctc-adaptive``'s torque
-    [N m] written to ``r[:n]``, with the friction's columns at the velocity ``w`` [rad/s],
-    and ``g = Y' s`` (the friction's shrunk by ``zone``, as :func:`payload_step_numpy`);
-    returns ``(sum(g), s's, clipped)``, ``clipped`` the torque clip's result for ``tau``
-    against ``limit`` [N m] (>= 0, inf allowed).
-    """
+    """``ctc-adaptive``'s torque [N m] into ``r[:n]`` from the stacked RNEA's result ``r``
+    (size ``2 (p + 1) n``), the friction's columns at the velocity ``w`` [rad/s], and
+    ``g = Y' s``; returns what :func:`payload_step_numpy` does (``limit`` [N m] >= 0)."""
     fn = "slotine_torque"
     n = np.shape(s)[0] if np.ndim(s) == 1 else -1
     vector(fn, "s", s, n)
@@ -212,15 +194,11 @@ def slotine_torque_numpy(s: np.ndarray, limit: np.ndarray, r: np.ndarray, theta:
 def adapt_update_numpy(theta: np.ndarray, g: np.ndarray, gain_dt: np.ndarray, leak_dt: float,
                        theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                        radius: float) -> None:
-    """One projected Euler step of the adaptive laws' estimate, in place,
-
-        theta = clip(theta + gain_dt * g - leak_dt (theta - theta0), lo, hi),
-
-    then, when ``radius`` [m] is finite, the first moments ``h = theta[1:4]`` [kg m] scaled
-    into ``|h| <= radius theta[0]`` (a centre of mass within ``radius`` of the frame's
-    origin). ``gain_dt`` (the gains times the sample period) >= 0 and finite, ``leak_dt`` [1]
-    a finite number >= 0, ``lo <= hi`` (infinite allowed), ``radius`` >= 0 (inf: no moments).
-    """
+    """One projected Euler step in place,
+    ``theta = clip(theta + gain_dt * g - leak_dt (theta - theta0), lo, hi)``, then for a finite
+    ``radius`` [m] the first moments ``h = theta[1:4]`` [kg m] scaled into
+    ``|h| <= radius theta[0]``. ``gain_dt`` (gains times the period) finite >= 0, ``leak_dt``
+    [1] finite >= 0, ``lo <= hi`` (inf allowed), ``radius`` >= 0 (inf: no moments)."""
     fn = "adapt_update"
     P = np.shape(theta)[0] if np.ndim(theta) == 1 else -1
     for name, x in (("theta", theta), ("g", g), ("gain_dt", gain_dt), ("theta0", theta0),
@@ -263,8 +241,8 @@ def _second_moment(x: list[float], m: float) -> list[list[float]]:
 
 def _physical(x: list[float], low: float, high: float, radius: float) -> bool:
     """Whether 10 dynamic parameters are in :func:`project_inertia_numpy`'s set with a
-    positive mass, by the principal minors of ``S`` (plain floats: the common case, an
-    estimate the update left inside, without an eigendecomposition)."""
+    positive mass, by the principal minors of ``S`` (plain floats: no eigendecomposition in
+    the common case, an estimate the update left inside)."""
     m, hx, hy, hz = x[:4]
     h2 = hx * hx + hy * hy + hz * hz
     if not (m > 0 and max(low, 0.0) <= m <= high) or h2 > (radius * m) ** 2:
@@ -278,17 +256,12 @@ def _physical(x: list[float], low: float, high: float, radius: float) -> bool:
 
 def project_inertia_numpy(parameters: np.ndarray, low: float, high: float,
                           radius: float) -> np.ndarray:
-    """10 dynamic parameters (Pinocchio's order ``[m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``, ``I``
-    about the frame's origin) made physical, a new array:
-    the mass clipped into ``[max(low, 0), high]`` [kg], the first moments ``h`` shrunk into
-    ``|h| <= radius m`` [m], and the body's second moment about its centre of mass
-    (the Schur complement ``S = Sigma - h h' / m`` of the pseudo-inertia
-    ``J = [[Sigma, h], [h', m]]``, ``pin.PseudoInertia``, kept through the first two steps)
-    made positive semidefinite, its eigenvalues clipped at 0, then scaled down until the
-    body's mean squared distance from the frame's origin is at most ``radius^2``
-    (``tr(Sigma) <= radius^2 m``; inf: no such bound); ``J >= 0`` then holds. Parameters
-    already in the set come back unchanged. Rationale: docs/control.md#estimated-parameters.
-    """
+    """10 dynamic parameters (``[m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``, ``I`` about the frame's
+    origin) made physical, a new array: ``m`` clipped into ``[max(low, 0), high]`` [kg], ``h``
+    shrunk into ``|h| <= radius m`` [m], and ``S = Sigma - h h' / m`` (the pseudo-inertia's
+    Schur complement, kept through those steps) made positive semidefinite, then scaled
+    until ``tr(Sigma) <= radius^2 m`` (inf: no bound); ``J >= 0`` then holds. Parameters
+    already in the set come back unchanged. Why: docs/control.md#estimated-parameters."""
     x = np.asarray(parameters, dtype=float).tolist()
     if _physical(x, low, high, radius):
         return np.array(x)
@@ -324,19 +297,14 @@ def _number(function: str, name: str, x: Any, finite: bool) -> float:
 
 
 class EstimatorNumpy:
-    """NumPy twin of the compiled ``Estimator`` (``estimator_new``): an adaptive law's
-    parameters copied once, ``theta`` and ``s`` the caller's arrays (written in place).
-
-    Args (as the compiled ``estimator_new``): ``theta`` (P,) and ``s`` (n,) float64, written;
-    ``lam``, ``kd`` [1/s] finite, ``bound`` [rad/s] (sfc-adaptive's sat of s; inf for none),
-    ``limit`` [N m] and ``zone`` [rad/s] >= 0, all (n,); ``gains`` (the adaptation gains,
-    finite >= 0), ``theta0``, ``lo <= hi`` (P,), with P = p or p + 2 n; ``p`` the payload's
-    columns (1 to 10; the laws use 1, 4 or 10); ``width`` [rad/s] > 0; ``radius`` [m] >= 0
-    (inf: no moments); ``dead_zone`` [rad/s] >= 0 of ``|s|``; ``freeze`` 1 to skip the
-    update at a clipped sample; ``euclidean`` 1 when ``e = q_d - q``; ``q4``, ``v4``,
-    ``a4`` ctc-adaptive's stacked RNEA inputs (written by :meth:`ctc_inputs`), or all None
-    (sfc-adaptive).
-    """
+    """NumPy twin of the compiled ``Estimator``: a law's parameters copied once, ``theta`` (P,)
+    and ``s`` (n,) the caller's float64 arrays, written in place. ``lam``, ``kd`` [1/s]
+    finite, ``bound`` [rad/s] (sfc-adaptive's sat of s; inf for none), ``limit`` [N m] and
+    ``zone`` [rad/s] >= 0, all (n,); ``gains`` (finite >= 0), ``theta0``, ``lo <= hi`` (P,),
+    P = p or p + 2 n; ``p`` the payload's columns (1 to 10); ``width`` [rad/s] > 0;
+    ``radius`` [m] >= 0 (inf: no moments); ``dead_zone`` [rad/s] >= 0 of ``|s|``; ``freeze``
+    1 to skip the update at a clipped sample; ``euclidean`` 1 when ``e = q_d - q``; ``q4``,
+    ``v4``, ``a4`` ctc-adaptive's stacked RNEA inputs, or all None (sfc-adaptive)."""
 
     def __init__(self, theta: np.ndarray, s: np.ndarray, lam: np.ndarray, bound: np.ndarray,
                  kd: np.ndarray, limit: np.ndarray, zone: np.ndarray, gains: np.ndarray,
@@ -351,13 +319,12 @@ class EstimatorNumpy:
                              field="s", value=n)
         P = np.shape(theta)[0] if isinstance(theta, np.ndarray) and theta.ndim == 1 else -1
         vector(fn, "theta", theta, P)
-        for name, flag in (("p", p), ("freeze", freeze), ("euclidean", euclidean)):
-            top = INERTIA_COLUMNS if name == "p" else 1
-            if isinstance(flag, bool) or not isinstance(flag, (int, np.integer)) or not (
-                    (1 if name == "p" else 0) <= flag <= top):
-                raise SettingsError(f"{fn}: {name}: expected an integer in "
-                                 f"[{1 if name == 'p' else 0}, {top}], received {flag!r}",
-                                 field=name, value=flag)
+        for name, flag, low, top in (("p", p, 1, INERTIA_COLUMNS), ("freeze", freeze, 0, 1),
+                                     ("euclidean", euclidean, 0, 1)):
+            if isinstance(flag, bool) or not isinstance(flag, (int, np.integer)) \
+                    or not low <= flag <= top:
+                raise SettingsError(f"{fn}: {name}: expected an integer in [{low}, {top}], "
+                                    f"received {flag!r}", field=name, value=flag)
         if P not in (p, p + 2 * n):
             vector(fn, "theta", theta, p + 2 * n)
         per_joint = {"lam": lam, "bound": bound, "kd": kd, "limit": limit, "zone": zone}
@@ -372,11 +339,10 @@ class EstimatorNumpy:
         self._width = _width(fn, width)
         self._radius = _number(fn, "radius", radius, finite=False)
         self._dead_zone = _number(fn, "dead_zone", dead_zone, finite=True)
-        if self._radius < 0 or self._dead_zone < 0:
-            name = "radius" if self._radius < 0 else "dead_zone"
-            raise SettingsError(f"{fn}: {name}: expected a number >= 0, received "
-                             f"{radius if name == 'radius' else dead_zone!r}", field=name,
-                             value=radius if name == "radius" else dead_zone)
+        for name, number in (("radius", radius), ("dead_zone", dead_zone)):
+            if number < 0:
+                raise SettingsError(f"{fn}: {name}: expected a number >= 0, received "
+                                    f"{number!r}", field=name, value=number)
         self._freeze, self._euclidean = bool(freeze), int(euclidean)
         # the update's own checks (gains, bounds, radius against P) on zero gains
         self._gain_dt, self._leak_dt, self._g = np.zeros(P), 0.0, np.zeros(P)
@@ -417,9 +383,9 @@ class EstimatorNumpy:
         self.saturated_samples = 0
 
     def _record(self, total: float, ss: float, clipped: int) -> bool:
-        """Record the estimate this sample used, then the projected update unless frozen
-        (clipped with freeze, or ``s's`` below the dead zone's square); False (nothing
-        recorded) when ``total`` is not finite."""
+        """Record the estimate this sample used, then update it unless frozen (clipped with
+        freeze, or ``|s|`` in the dead zone); False (nothing recorded) for a ``total`` not
+        finite."""
         if not math.isfinite(total):
             return False
         self._rows.append(self._theta.copy())
@@ -431,12 +397,18 @@ class EstimatorNumpy:
                                c["lo"], c["hi"], self._radius)
         return True
 
+    def _built_for(self, method: str, ctc: bool) -> None:
+        """SettingsError unless the handle was built for ctc-adaptive's steps (``ctc``) or
+        for sfc-adaptive's."""
+        if (self._stacks is not None) != ctc:
+            raise SettingsError(f"Estimator.{method}: self: expected an estimator built for "
+                                f"this step, received {'sfc' if ctc else 'ctc'}-adaptive's",
+                                field="self", value=None)
+
     def sfc_step(self, tau: np.ndarray, y: np.ndarray, e: np.ndarray, v: np.ndarray,
                  v_d: np.ndarray) -> bool:
         """:func:`payload_step_numpy` with the handle's parameters, then the update."""
-        if self._stacks is not None:
-            raise SettingsError("Estimator.sfc_step: self: expected an estimator built for this "
-                                "step, received ctc-adaptive's", field="self", value=None)
+        self._built_for("sfc_step", ctc=False)
         c = self._c
         total, ss, clipped = payload_step_numpy(self._s, c["lam"], c["bound"], c["limit"], tau,
                                                 y, e, v, v_d, self._theta, self._width,
@@ -446,17 +418,14 @@ class EstimatorNumpy:
     def ctc_inputs(self, q: np.ndarray, d: np.ndarray, v: np.ndarray, v_d: np.ndarray,
                    a_d: np.ndarray) -> None:
         """:func:`slotine_inputs_numpy` into the handle's ``q4``, ``v4``, ``a4`` and ``s``."""
-        if self._stacks is None:
-            raise SettingsError("Estimator.ctc_inputs: self: expected an estimator built for "
-                                "this step, received sfc-adaptive's", field="self", value=None)
+        self._built_for("ctc_inputs", ctc=True)
+        assert self._stacks is not None
         slotine_inputs_numpy(*self._stacks, self._s, self._c["lam"], self._c["kd"],
                              self._euclidean, q, d, v, v_d, a_d)
 
     def ctc_torque(self, r: np.ndarray, v_d: np.ndarray) -> bool:
         """:func:`slotine_torque_numpy` (``tau`` into ``r[:n]``), then the update."""
-        if self._stacks is None:
-            raise SettingsError("Estimator.ctc_torque: self: expected an estimator built for "
-                                "this step, received sfc-adaptive's", field="self", value=None)
+        self._built_for("ctc_torque", ctc=True)
         c = self._c
         total, ss, clipped = slotine_torque_numpy(self._s, c["limit"], r, self._theta, v_d,
                                                   self._width, c["zone"], self._g)

@@ -1,10 +1,7 @@
-"""The tracking laws by name: what ``--controller`` and campaign files accept.
-
-Each law's class carries its name and label and builds itself from the robot, the fuzzy bank
-in use and the run's :class:`~sfc_pin.control.laws.LawOptions` (``from_options``). Only
-``sfc-adaptive`` and ``ctc-adaptive`` estimate (:mod:`sfc_pin.control.adaptive`); the others
-ignore ``estimate_friction`` and refuse ``estimate_com=True`` and ``estimate_inertia=True`` (a
-:class:`~sfc_pin.errors.SettingsError` naming the field).
+"""The tracking laws by name, as ``--controller`` and campaign files accept them; each
+class builds itself from the robot, the bank and the run's
+:class:`~sfc_pin.control.laws.LawOptions`. The laws that estimate nothing ignore
+``estimate_friction`` and refuse ``estimate_com`` and ``estimate_inertia``.
 """
 
 from __future__ import annotations
@@ -44,8 +41,8 @@ LAWS: Mapping[str, type[TrackingController]] = MappingProxyType({law.name: law f
     SFCTrackingController, ComputedTorqueController, BoundedComputedTorqueController,
     MatchedComputedTorqueController, AdaptiveSFCController, AdaptiveComputedTorqueController)})
 
-#: The laws that estimate an unknown payload online: their default bank is not sized for
-#: one (the estimate holds it; bounds sized for it would let sensor noise through).
+#: The laws that estimate an unknown payload online; their default bank is not sized for
+#: one (bounds sized for it would let sensor noise through).
 ESTIMATING_LAWS: frozenset[str] = frozenset({AdaptiveSFCController.name,
                                              AdaptiveComputedTorqueController.name})
 
@@ -58,9 +55,8 @@ if tuple(LAWS) != get_args(LawName):
 
 def check_estimates(name: str, estimate_friction: object, estimate_com: object,
                     estimate_inertia: object = False) -> None:
-    """SettingsError unless the flags are True or False and ``estimate_com`` and
-    ``estimate_inertia`` are asked only of a law that estimates (:data:`ESTIMATING_LAWS`);
-    the field names the offending flag."""
+    """SettingsError (the field names the flag) unless the flags are True or False and
+    ``estimate_com`` and ``estimate_inertia`` are asked only of :data:`ESTIMATING_LAWS`."""
     flag("estimate_friction", estimate_friction)
     flag("estimate_com", estimate_com)
     flag("estimate_inertia", estimate_inertia)
@@ -89,18 +85,11 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
                     noise: SensorNoise | None = None, estimate_friction: bool = True,
                     estimate_com: bool = False,
                     estimate_inertia: bool = False) -> TrackingController:
-    """The law called ``name`` on ``robot`` with the fuzzy ``bank`` in use.
-
-    Args:
-        name: One of :func:`controller_names`.
-        robot: The controller's model of the robot.
-        bank: The fuzzy bank (one partition per joint).
-        kp, kv, frame, noise, estimate_friction, estimate_com, estimate_inertia: as in
-            :class:`LawOptions` (``estimate_friction`` ignored, ``estimate_com`` and
-            ``estimate_inertia`` refused by the laws that estimate nothing).
-        compensate: A friction model whose feed-forward at the desired velocity is added
-            to the law's torque (:mod:`sfc_pin.control.friction_compensation`); None for
-            the law alone.
+    """The law ``name`` (one of :func:`controller_names`) on ``robot``, the controller's
+    model, with the fuzzy ``bank`` (one partition per joint); ``kp`` to
+    ``estimate_inertia`` as in :class:`LawOptions`. ``compensate``: a friction model whose
+    feed-forward at the desired velocity is added to the law's torque
+    (:mod:`sfc_pin.control.friction_compensation`); None for the law alone.
 
     Raises:
         UnknownNameError: ``name`` is not a known law.
