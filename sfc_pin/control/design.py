@@ -1,9 +1,8 @@
-"""A default sectorial fuzzy design for any robot, from its inertia, effort and velocity
-limits and the control period: per joint, Table 1 with two breakpoints per input
-(``p2 = 8 p1`` for the error, ``p2 = 4 p1`` for its rate), an outer bound y2 from a linear
-program over the trajectory (:func:`sfc_pin.control.allocation.allocate_output_bounds`),
-raised to reject a payload, a closing speed from the velocity limit and critically damped
-near-origin gains for the sample period. The rules: docs/control.md#bank-design.
+"""A default sectorial fuzzy design for any robot from its inertia, effort and velocity
+limits and the control period: per joint Table 1 with two breakpoints per input, an outer
+bound y2 from a linear program over the trajectory raised to reject a payload, a closing
+speed from the velocity limit and critically damped near-origin gains. The rules:
+docs/control.md#bank-design.
 """
 
 from __future__ import annotations
@@ -44,20 +43,18 @@ DEFAULT_OMEGA = 30.0
 OMEGA_DT = 0.06
 #: Largest and smallest near-origin natural frequency of the design [rad/s].
 MAX_OMEGA, MIN_OMEGA = 60.0, 10.0
-#: Largest omega dt a light joint's near-origin gains may reach to be stiff enough
-#: (150 rad/s at 1 ms; the sampled loop's spectral radius is 0.89 there).
+#: Largest omega dt of a light joint's stiffened gains (150 rad/s at 1 ms; the sampled
+#: loop's spectral radius is 0.89 there).
 STIFF_OMEGA_DT = 0.15
-#: The error [rad] at which a joint's near-origin feedback should reach the margin's share
-#: of its effort limit (0.5 deg): the torque stiffness that holds a friction or a load the
-#: model does not know on a light link.
+#: The error [rad] at which near-origin feedback should reach the margin's share of the
+#: effort limit (0.5 deg): the stiffness that holds a friction or a load the model lacks.
 STIFF_ERROR = np.radians(0.5)
-#: ... or at this many quantisation steps of the sensor, when more: a stiffness that acts
-#: on single counts passes the quantisation to the torque.
+#: ... or this many quantisation steps of the sensor, when more: a stiffness acting on
+#: single counts passes the quantisation to the torque.
 STIFF_COUNTS = 8.0
 #: Smallest near-origin damping ratio of the design (1: critically damped).
 MIN_DAMPING = 0.5
-#: Closing speed [rad/s] or [m/s] below which the damping ratio, then omega, is lowered to
-#: keep it.
+#: Closing speed [rad/s] or [m/s] kept by lowering the damping ratio, then omega.
 MIN_CLOSING = 0.4
 #: Share of each effort limit the a-priori torque bound may use.
 DEFAULT_MARGIN = 0.9
@@ -72,8 +69,8 @@ PAYLOAD_DEMAND_FACTOR = 1.5
 ERROR_SPREAD, RATE_SPREAD = 8.0, 4.0
 #: Trajectory samples used for the bound.
 BOUND_SAMPLES = 400
-#: Standard deviations of the torque noise that must fit in the margin below a limit for a
-#: payload's bound to pass the joint's own headroom (a tuned constant, docs/method.md).
+#: Standard deviations of torque noise that must fit in the margin below a limit for a
+#: payload's bound to pass the joint's own headroom (tuned, docs/method.md).
 NOISE_SIGMAS = 2.0
 #: How the allocation's note on an unmet demand begins.
 _UNMET_NOTE = "the demanded output bound is not met"
@@ -81,9 +78,9 @@ _UNMET_NOTE = "the demanded output bound is not met"
 
 @one_blas_thread()
 def low_gravity_posture(robot: Robot, start: np.ndarray) -> np.ndarray:
-    """Joint positions [rad] or [m] near ``start``, inside the limits, that minimise
-    ``sum_i (g_i(q) / limit_i)^2`` (analytic gravity derivatives): a posture the actuators
-    can hold when ``start`` asks more than a limit for gravity alone."""
+    """Joint positions [rad] or [m] near ``start``, inside the limits, minimising
+    ``sum_i (g_i(q) / limit_i)^2``: a posture the actuators can hold when ``start`` asks more
+    than a limit for gravity alone."""
     from scipy.optimize import least_squares
 
     limit = robot.effort_limit
@@ -117,8 +114,7 @@ class BankDesign:
         output_bound: y2 per joint [rad/s^2] or [m/s^2].
         predicted_peak: The a-priori bound of |tau_i| along the trajectory [N m] or [N].
         bound_met: Whether the bound stays inside ``margin`` of every limit.
-        unmet_joints: Joints whose bound exceeds its limit, or whose payload demand is
-            not met.
+        unmet_joints: Joints whose bound exceeds its limit or payload demand is unmet.
         notes: What the design assumed, one sentence each.
         omega: Near-origin natural frequency per joint [rad/s].
         damping: Near-origin damping ratio per joint (1: critically damped).
@@ -154,10 +150,10 @@ class BankDesign:
 
 def noise_torque(abs_m: np.ndarray, noise: SensorNoise | None, omega: float) -> np.ndarray:
     """Per joint j, NOISE_SIGMAS standard deviations of the torque noise [N m] or [N] that
-    critically damped near-origin gains of natural frequency ``omega`` [rad/s] pass from the
-    sensor's ``noise`` to joint j's own torque, ``k max_t |M_jj(t)| sigma_Phi`` with
-    ``sigma_Phi = hypot(omega^2 sigma_q, 2 omega sigma_v)`` [rad/s^2]; zero for an exact
-    sensor. ``abs_m``: ``|M|`` along the motion, shape (T, n, n) [kg m^2]."""
+    critically damped gains of natural frequency ``omega`` [rad/s] pass from the sensor's
+    ``noise`` to joint j's torque, ``k max_t |M_jj(t)| hypot(omega^2 sigma_q, 2 omega
+    sigma_v)``; zero for an exact sensor. ``abs_m``: ``|M|`` along the motion, (T, n, n)
+    [kg m^2]."""
     n = abs_m.shape[1]
     if noise is None:
         return np.zeros(n)
@@ -167,12 +163,10 @@ def noise_torque(abs_m: np.ndarray, noise: SensorNoise | None, omega: float) -> 
 
 def stiff_omega(abs_m: np.ndarray, limit: np.ndarray, margin: float, dt: float,
                 noise: SensorNoise | None, omega: float) -> np.ndarray:
-    """Per joint, the near-origin natural frequency [rad/s] that makes its torque stiffness
-    ``min_t M_jj(t) omega_j^2`` reach ``(1 - margin) limit_j / STIFF_ERROR`` [N m/rad], at
-    least ``omega`` and at most ``STIFF_OMEGA_DT / dt``, and no higher than the sensor's
-    ``noise`` allows (the torque noise of :func:`noise_torque` inside the margin below the
-    limit). A joint without a limit keeps ``omega``. ``abs_m``: ``|M|`` along the motion,
-    shape (T, n, n) [kg m^2]."""
+    """Per joint, the near-origin natural frequency [rad/s] whose torque stiffness
+    ``min_t M_jj(t) omega_j^2`` reaches ``(1 - margin) limit_j / STIFF_ERROR`` [N m/rad],
+    within ``[omega, STIFF_OMEGA_DT / dt]`` and with :func:`noise_torque` inside the margin
+    below the limit; ``omega`` for a joint without one. ``abs_m`` as there."""
     light = np.diagonal(abs_m, axis1=1, axis2=2).min(axis=0)
     limited = np.isfinite(limit)
     rows = limited & (light > 0)
@@ -193,9 +187,9 @@ def stiff_omega(abs_m: np.ndarray, limit: np.ndarray, margin: float, dt: float,
 
 
 def _sampled_pd_radius(kp: float, kv: float, dt: float) -> float:
-    """Spectral radius of the error dynamics ``e'' = -kp e - kv e'`` [1/s^2], [1/s] with the
-    feedback sampled every ``dt`` [s] and held (exact zero-order hold of a double
-    integrator): below 1 when the sampled loop converges."""
+    """Spectral radius of ``e'' = -kp e - kv e'`` [1/s^2], [1/s] with the feedback sampled
+    every ``dt`` [s] and held (a double integrator's exact zero-order hold): below 1 when the
+    sampled loop converges."""
     a = np.array([[1.0 - 0.5 * kp * dt**2, dt - 0.5 * kv * dt**2],
                   [-kp * dt, 1.0 - kv * dt]])
     return float(np.max(np.abs(np.linalg.eigvals(a))))
@@ -203,12 +197,11 @@ def _sampled_pd_radius(kp: float, kv: float, dt: float) -> float:
 
 def carried_payload(robot: Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, frame: str,
                     margin: float = DEFAULT_MARGIN, per_kg: np.ndarray | None = None) -> float:
-    """The heaviest point mass [kg] at ``frame`` that the motion ``(q, v, a)`` (shapes
-    (T, nq), (T, nv), (T, nv) [rad], [rad/s], [rad/s^2]) can carry with every limited
-    joint's inverse-dynamics torque inside ``margin`` of its limit at every sample: the torque
-    is affine in the mass, so each sample and joint bounds it. 0 when the motion alone
-    passes a limit; inf when no joint has a limit. ``per_kg``: :func:`payload_torque` of
-    1 kg along the motion [N m/kg], when already computed."""
+    """The heaviest point mass [kg] at ``frame`` the motion ``(q, v, a)`` ((T, nq), (T, nv),
+    (T, nv) [rad], [rad/s], [rad/s^2]) carries with every limited joint's torque inside
+    ``margin`` of its limit (the torque is affine in the mass); 0 when the motion alone
+    passes a limit, inf when no joint has one. ``per_kg``: :func:`payload_torque` of 1 kg
+    along the motion [N m/kg], when already computed."""
     limit = robot.effort_limit
     rows = np.isfinite(limit)
     if not rows.any():
@@ -236,35 +229,32 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                 friction: Friction | None = None, noise: SensorNoise | None = None,
                 stiffen: bool = True) -> BankDesign:
     """Default partitions for ``robot`` tracking ``trajectory`` over ``duration`` [s] at the
-    control period ``dt`` [s] (the rules: docs/control.md#bank-design).
+    control period ``dt`` [s] (docs/control.md#bank-design).
 
     Args:
         omega: Near-origin natural frequency [rad/s]; None for ``OMEGA_DT / dt`` capped at
             ``MAX_OMEGA``.
         margin: Share of each effort limit the a-priori torque bound may use.
         payload: Largest unknown payload [kg] at ``payload_frame`` (default the tip frame)
-            the bounds should reject (0: none); None for the heaviest the motion can carry
-            within ``margin`` of the limits (:func:`carried_payload`).
+            the bounds should reject (0: none); None for :func:`carried_payload`.
         closing_share: Share of each joint's velocity limit at which a large error closes.
         closing_speed: That speed [rad/s] or [m/s] for a joint whose URDF gives no limit.
         friction: The plant's friction, for the note on its break-away values.
         noise: What the sensor leaves in the measured state (None: exact): a joint whose
-            near-origin gains would pass more torque noise than the margin keeps gets no
-            payload demand beyond its own headroom (see :func:`noise_torque`).
-        stiffen: Raise a light joint's near-origin gains to the torque stiffness of
-            :func:`stiff_omega` (for a law that does not estimate what the model lacks; off
-            with an explicit ``omega``).
+            gains would pass more torque noise than the margin keeps gets no payload demand
+            beyond its own headroom (:func:`noise_torque`).
+        stiffen: Raise a light joint's gains to :func:`stiff_omega` (for a law that does not
+            estimate what the model lacks; off with an explicit ``omega``).
     """
-    if omega is not None and not (np.isfinite(omega) and omega > 0):
-        raise SettingsError(f"omega: expected > 0 [rad/s], got {omega}", field="omega", value=omega)
-    if not (np.isfinite(dt) and dt > 0):
-        raise SettingsError(f"dt: expected > 0 [s], got {dt}", field="dt", value=dt)
-    if not 0 < margin <= 1:
-        raise SettingsError(f"margin: expected 0 < margin <= 1, got {margin}", field="margin",
-                            value=margin)
-    if payload is not None and not (np.isfinite(payload) and payload >= 0):
-        raise SettingsError(f"payload: expected >= 0 [kg], got {payload}", field="payload",
-                            value=payload)
+    checks = (("omega", omega, omega is None or (np.isfinite(omega) and omega > 0), "> 0 [rad/s]"),
+              ("dt", dt, np.isfinite(dt) and dt > 0, "> 0 [s]"),
+              ("margin", margin, 0 < margin <= 1, "0 < margin <= 1"),
+              ("payload", payload, payload is None or (np.isfinite(payload) and payload >= 0),
+               ">= 0 [kg]"))
+    for name, value, ok, wanted in checks:
+        if not ok:
+            raise SettingsError(f"{name}: expected {wanted}, got {value}", field=name,
+                                value=value)
     if not 0 < closing_share <= 1 or not (np.isfinite(closing_speed) and closing_speed > 0):
         raise SettingsError(f"closing_share, closing_speed: expected 0 < share <= 1 and a "
                             f"speed > 0, got {closing_share}, {closing_speed}",
@@ -405,15 +395,9 @@ MIN_OUTPUT = 10.0
 
 @dataclass(frozen=True)
 class DefaultMotion:
-    """The default trajectory of a robot and the default design that fits it.
-
-    Attributes:
-        trajectory: The default step-plus-sinusoid trajectory.
-        start: Its start, joint positions [rad] or [m] (read-only).
-        design: The default fuzzy design for it.
-        scale: The shrink factor of the trajectory (1 = full size).
-        notes: What was assumed or changed, one sentence each.
-    """
+    """The default step-plus-sinusoid ``trajectory`` of a robot, its ``start`` [rad] or [m]
+    (read-only), its shrink factor ``scale`` (1 = full size), the default ``design`` that
+    fits it and the ``notes`` on what was assumed or changed, one sentence each."""
 
     trajectory: Trajectory
     start: np.ndarray
@@ -436,12 +420,10 @@ def default_motion(robot: Robot, duration: float, *, dt: float = 1e-3,
                    payload: float | None = None, payload_frame: str | None = None,
                    noise: SensorNoise | None = None, stiffen: bool = True) -> DefaultMotion:
     """The largest default trajectory (scale from DEFAULT_SCALES) over ``duration`` [s] whose
-    default design at the period ``dt`` [s] meets the a-priori torque bound with
-    y2 >= MIN_OUTPUT; when none does from the robot's default start, the same from a
-    low-gravity posture; else the smallest one. The design is then sized for an unknown
-    ``payload`` [kg] at ``payload_frame`` (None: the heaviest the motion can carry, see
-    :func:`design_bank`) and the sensor's ``noise`` on that same motion, light joints
-    stiffened when ``stiffen``: a payload changes the bank, never the motion."""
+    design at the period ``dt`` [s] meets the a-priori torque bound with y2 >= MIN_OUTPUT,
+    from the default start, else from a low-gravity posture, else the smallest. Its design
+    is then sized for ``payload``, ``payload_frame``, ``noise`` and ``stiffen`` as in
+    :func:`design_bank`: a payload changes the bank, never the motion."""
     first = default_start(robot)
     for start in (first, None):
         if start is None:  # computed only when the robot's own start does not fit
