@@ -233,31 +233,25 @@ class AdaptiveComputedTorqueController(_AdaptiveLaw):
 
     Args:
         robot: The nominal robot model (no payload).
-        frame: Frame whose origin carries the payload; default the robot's tip
-            (:func:`sfc_pin.model.mismatch.tip_frame`).
-        lam: Lambda [1/s], a scalar or one per joint, positive; None for 30 times
+        frame: Frame whose origin carries the payload; default the robot's tip.
+        lam: Lambda [1/s], a scalar or one per joint, > 0; None for 30 times
             :func:`noise_rate_factor` of ``noise``.
-        kd: Damping rate [1/s] of ``K_D(q) = kd M(q)`` [N m s/rad], one positive value (an
-            array of equal ones accepted: ``K_D`` must stay symmetric); None: as ``lam``.
+        kd: Damping rate [1/s], one value > 0 (``K_D`` must stay symmetric); None: as ``lam``.
         gamma: Adaptation gain of the mass [kg s^2 / m^2], >= 0 (0: a fixed mass); None for
-            :func:`adaptation_gain` with stiffness ``kd``. The other gains are automatic
-            (:attr:`gains`).
+            :func:`adaptation_gain` with stiffness ``kd``; the others are automatic.
         mass_bounds: (low, high) [kg] of the mass estimate; default (0, the robot's mass).
         initial_mass: Mass estimate at the start of a run [kg], within the bounds.
         freeze_when_saturated: Skip the update at samples whose commanded torque exceeds
-            the robot's effort limit on some joint.
+            an effort limit.
         dead_zone: Skip the update while ``|s| <`` this [rad/s]; None for
             :func:`noise_dead_zone` of ``noise``.
         leakage: Sigma-modification rate [1/s], >= 0; None for :data:`LEAKAGE_SHARE` of the
             adaptation rate with ``noise``, 0 without.
         noise: The sensor's noise the defaults are sized for; None for exact measurements.
-        estimate_friction: Estimate each joint's viscous and Coulomb friction.
-        estimate_com: Estimate the payload's first moments too (six more stacked copies of
-            the robot in the RNEA call).
+        estimate_friction, estimate_com, estimate_inertia: Estimate each joint's viscous and
+            Coulomb friction, the payload's first moments (six more stacked copies of the
+            robot), its 10 inertial parameters (22 copies, projected onto physical bodies).
         com_radius: Bound [m] of the centre of mass's distance from the frame's origin.
-        estimate_inertia: Estimate the payload's 10 inertial parameters (implies
-            ``estimate_com``; 22 stacked copies, the estimate projected onto physical bodies:
-            docs/control.md#estimated-parameters).
 
     Raises:
         SettingsError: a gain, bound or initial mass that is not valid (``field`` names it).
@@ -348,24 +342,11 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
     bounds the estimate. Not proven: the adaptive part, a certainty-equivalence extension
     (docs/control.md#sfc-adaptive).
 
-    Args:
-        robot: The nominal robot model (no payload).
-        bank: One sectorial fuzzy controller per joint, in the robot's joint order.
-        frame: Frame whose origin carries the payload; default the robot's tip.
-        lam: Lambda [1/s], a scalar or one per joint, positive; None for half the bank's
-            near-origin ``Kv``.
-        gamma: Adaptation gain of the mass [kg s^2 / m^2], >= 0; None for
-            :func:`adaptation_gain` with stiffness ``Kp / Lambda`` and
-            :data:`DEFAULT_SFC_ADAPTATION_RATE`.
-        mass_bounds, initial_mass, freeze_when_saturated, dead_zone, leakage, noise,
-        estimate_friction, estimate_com, com_radius, estimate_inertia: as for
-            :class:`AdaptiveComputedTorqueController` (the dead zone applies to ``sat(s)``;
-            the payload's 4 or 10 columns run as as many stacked copies).
-
-    Raises:
-        SettingsError: the bank's size differs from the robot's, or a gain, bound or initial
-            mass that is not valid.
-        UnknownNameError: a payload frame the robot does not have.
+    ``bank`` is one sectorial fuzzy controller per joint, in the robot's joint order; ``lam``
+    None for half the bank's near-origin ``Kv``; ``gamma`` None for :func:`adaptation_gain`
+    with stiffness ``Kp / Lambda``; the other arguments, and the errors, as for
+    :class:`AdaptiveComputedTorqueController` (the dead zone applies to ``sat(s)``), and a
+    SettingsError for a bank whose size differs from the robot's.
     """
 
     name = "sfc-adaptive"

@@ -1,7 +1,6 @@
-"""Output bounds of a fuzzy bank by linear programming (:func:`allocate_output_bounds`: the
-a-priori torque bound ``sum_j |M_ij| (|a_d,j| + y2_j) + |C v + g|_i`` within ``margin`` of
-every effort limit along the trajectory), and the torque a point payload adds
-(:func:`payload_torque`). The programs: docs/control.md#torque-allocation.
+"""Output bounds of a fuzzy bank by linear programming, keeping the a-priori torque bound
+``sum_j |M_ij| (|a_d,j| + y2_j) + |C v + g|_i`` within ``margin`` of every effort limit, and
+the torque a point payload adds. The programs: docs/control.md#torque-allocation.
 """
 
 from __future__ import annotations
@@ -28,15 +27,15 @@ FALLBACK_OUTPUT = 5.0
 _STAGE_TOLERANCE = 1e-9
 #: Relative tolerance of the reported checks (bound within margin, demand met).
 _CHECK_TOLERANCE = 1e-9
-#: HiGHS options: tight feasibility so that the solution meets the rows to ~1e-10.
+#: HiGHS options: the solution meets the rows to ~1e-10.
 _HIGHS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
 #: Broken rows added per round of constraint generation.
 _ROWS_PER_ROUND = 32
 
 
 def freeze_vectors(instance: object, names: tuple[str, ...], n: int) -> None:
-    """Set the fields ``names`` of the frozen dataclass ``instance`` to read-only float
-    copies, each of shape (n,), or raise SettingsError naming the field."""
+    """The fields ``names`` of the frozen dataclass ``instance`` as read-only float copies
+    of shape (n,), or SettingsError naming the field."""
     for name in names:
         value = np.array(getattr(instance, name), dtype=float)
         if value.shape != (n,):
@@ -51,21 +50,19 @@ class Allocation:
     """The outcome of :func:`allocate_output_bounds`.
 
     Attributes:
-        output_bound: y2 per joint [rad/s^2] or [m/s^2] (read-only).
-        predicted_peak: max over the samples of ``base + |M| y2`` per joint [N m] or [N]
-            (read-only).
+        output_bound: y2 per joint [rad/s^2] or [m/s^2] (read-only, as the other arrays).
+        predicted_peak: max over the samples of ``base + |M| y2`` per joint [N m] or [N].
         feasible: False when the feed-forward alone (``y2 = 0``) breaks ``margin`` of some
             limit; the limited joints then get the fallback bound.
-        unmet_joints: Indices of the joints whose bound exceeds ``margin`` of their limit, or
-            whose demanded y2 is not met.
-        headroom: yhat_j, the largest y2_j with every other limited joint's y2 at 0 (the
-            unlimited joints' y2 fixed) [rad/s^2] or [m/s^2]; inf for a joint whose y2 enters
-            no limited row, nan on the limited joints when not feasible (read-only).
-        notes: What the allocation assumed or found, one sentence each, joints by index.
-        fair_share: The smallest ``y2_j / yhat_j`` of the allocation over the limited joints
-            with finite, positive headroom (stage 1's value within the solver's tolerance);
-            nan when there is none or when not feasible.
-        demand_met: Whether every demanded y2 is met (True when no demand was given).
+        unmet_joints: The joints whose bound exceeds ``margin`` of their limit, or whose
+            demanded y2 is not met, by index.
+        headroom: yhat_j, the largest y2_j with the other limited joints' y2 at 0 [rad/s^2]
+            or [m/s^2]; inf for a joint whose y2 enters no limited row, nan on the limited
+            joints when not feasible.
+        notes: What the allocation assumed or found, one sentence each.
+        fair_share: The smallest ``y2_j / yhat_j`` over the limited joints with finite,
+            positive headroom (stage 1's value); nan when there is none or not feasible.
+        demand_met: Whether every demanded y2 is met (True when none was given).
         infeasible_rows: ``(sample, joint)`` pairs whose slack is negative at ``y2 = 0``.
     """
 
@@ -139,9 +136,8 @@ def _cutting_planes(c: np.ndarray, rows: np.ndarray, extra: tuple[np.ndarray, np
                     bounds: list[tuple[float, float]],
                     active: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
     """Minimise ``c z`` subject to ``rows z[:k] <= 1``, ``extra`` (``G z <= h``) and
-    ``bounds`` by constraint generation: solve on the ``active`` rows, add the rows the
-    solution breaks, repeat; the result meets every row, so it is optimal for all of them.
-    Returns the solution (None when infeasible) and the final active mask."""
+    ``bounds`` by constraint generation (solve on the ``active`` rows, add those the solution
+    breaks, repeat): the solution (None when infeasible) and the final active mask."""
     from scipy.optimize import linprog
 
     k = rows.shape[1]
@@ -197,32 +193,25 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
                            unlimited: float = UNLIMITED_OUTPUT,
                            fallback: float = FALLBACK_OUTPUT,
                            names: Sequence[str] | None = None) -> Allocation:
-    """Output bounds y2 [rad/s^2] or [m/s^2] that keep the a-priori torque bound inside
-    ``margin`` of every effort limit, shared fairly between the joints.
-
-    Constraints, for every sample ``t`` and every joint ``i`` with a finite limit:
-    ``sum_j abs_m[t, i, j] y2_j <= margin limit_i - base[t, i]`` and ``y2_j >= 0``; a joint
-    without a limit gets ``y2 = unlimited``. Stage 1 maximises the smallest share
-    ``y2_j / yhat_j`` of each joint's own headroom, stage 2 their sum with none below stage
-    1's (``scipy.optimize.linprog``, HiGHS; docs/control.md#torque-allocation).
+    """Output bounds y2 [rad/s^2] or [m/s^2] keeping the a-priori torque bound inside
+    ``margin`` of every effort limit, shared fairly: for every sample ``t`` and joint ``i``
+    with a finite limit ``sum_j abs_m[t, i, j] y2_j <= margin limit_i - base[t, i]``,
+    ``y2_j >= 0``. Stage 1 maximises the smallest share ``y2_j / yhat_j`` of each joint's own
+    headroom, stage 2 their sum with none below stage 1's (HiGHS).
 
     Args:
         abs_m: ``|M(q_d(t))|``, shape (T, n, n) [kg m^2].
         base: ``|M| |a_d| + |h|`` plus any uncertainty torque, shape (T, n) [N m] or [N].
         limit: Effort limits, shape (n,) [N m] or [N]; inf for a joint without one.
         margin: Share of each limit the bound may use, 0 < margin <= 1.
-        floor: Smallest y2 accepted on every joint, one number or shape (n,) [rad/s^2] or
-            [m/s^2] (e.g. ``MIN_OUTPUT``); treated exactly as a demand, the two combined by
-            their larger value.
-        demand: Smallest y2 each joint needs, shape (n,) [rad/s^2] or [m/s^2] (e.g. to
-            reject a payload's gravity). Added as ``y2_j >= demand_j``; when that cannot be
-            met the allocation is made without it and ``unmet_joints`` lists the joints that
-            fall short (a joint without a limit keeps ``unlimited`` and is listed when its
-            demand is larger).
-        unlimited: y2 of a joint without a limit, or whose y2 enters no limited row
-            [rad/s^2] or [m/s^2].
-        fallback: y2 of the limited joints when the feed-forward alone breaks the bound
-            [rad/s^2] or [m/s^2].
+        floor: Smallest y2 on every joint, one number or (n,) (e.g. ``MIN_OUTPUT``): a
+            demand, the two combined by their larger value.
+        demand: Smallest y2 each joint needs, shape (n,) (e.g. to reject a payload's
+            gravity); when ``y2_j >= demand_j`` cannot be met the allocation is made without
+            it and ``unmet_joints`` lists the joints that fall short (an unlimited joint
+            among them when its demand exceeds ``unlimited``).
+        unlimited: y2 of a joint without a limit, or whose y2 enters no limited row.
+        fallback: y2 of the limited joints when the feed-forward alone breaks the bound.
         names: The joints' names, for the notes (default their indices).
 
     Raises:
@@ -332,31 +321,21 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
 
 def payload_torque_bound(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
                          frame: str, mass: float) -> np.ndarray:
-    """``|J_p(q)^T m (a_p - g)|`` per sample and joint [N m] or [N]: the magnitude of
-    :func:`payload_torque`, which bounds that of every mass in ``[0, mass]``."""
+    """``|J_p(q)^T m (a_p - g)|`` per sample and joint [N m] or [N], :func:`payload_torque`'s
+    magnitude, which bounds that of every mass in ``[0, mass]``."""
     return np.abs(payload_torque(robot, q, v, a, frame, mass))
 
 
 def payload_torque(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
                    frame: str, mass: float) -> np.ndarray:
-    """``J_p(q)^T m (a_p - g)`` per sample and joint [N m] or [N]: the torque a point mass
-    ``mass`` [kg] at the origin of ``frame`` adds along the motion ``(q, v, a)``, ``J_p``
-    and ``a_p`` in world axes (docs/control.md#torque-allocation).
-
-    Args:
-        robot: The nominal robot.
-        q: Configurations, shape (T, nq) or (nq,) (see :meth:`Robot.configuration`).
-        v: Joint velocities, shape (T, nv) or (nv,) [rad/s] or [m/s].
-        a: Joint accelerations, shape (T, nv) or (nv,) [rad/s^2] or [m/s^2].
-        frame: Name of a frame of ``robot.model`` carried by a moving joint.
-        mass: Largest payload mass [kg], finite and >= 0.
-
-    Returns:
-        Shape (T, nv), or (nv,) for a single sample.
+    """``J_p(q)^T m (a_p - g)``, shape (T, nv) or (nv,) for a single sample [N m] or [N]:
+    the torque a point mass ``mass`` [kg] (finite, >= 0) at the origin of ``frame`` (carried
+    by a moving joint) adds along the motion: configurations ``q`` (T, nq) or (nq,),
+    velocities ``v`` [rad/s] and accelerations ``a`` [rad/s^2] (T, nv) or (nv,); ``J_p`` and
+    ``a_p`` in world axes (docs/control.md#torque-allocation).
 
     Raises:
-        UnknownNameError: an unknown frame (``field="payload_frame"``, the message lists the
-            frames).
+        UnknownNameError: an unknown frame (``field="payload_frame"``, listing the frames).
         SettingsError: a bad mass (``field="payload"``), arrays of the wrong shape or with
             non-finite values.
     """

@@ -108,36 +108,24 @@ def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike,
     """The adaptation gain gamma [kg s^2 / m^2] that makes the mass estimate's error decay at
     about ``rate`` [1/s] under gravity alone: ``gamma = rate k / (|g0|^2 tr(J M^-1 J') / 3)``
     at the robot's default start, ``J`` the frame's linear Jacobian, ``k`` [1/s] the mean of
-    ``stiffness`` (``kd`` for ``ctc-adaptive``, ``Kp / Lambda`` for ``sfc-adaptive``).
-    Derivation: docs/control.md#adaptation-gains.
-
-    Raises:
-        SettingsError: the frame does not move with the joints (its mass cannot be estimated),
-            or a rate or stiffness that is not positive.
-    """
+    ``stiffness`` (``kd`` for ``ctc-adaptive``, ``Kp / Lambda`` for ``sfc-adaptive``); a
+    SettingsError for a frame that does not move with the joints, or a rate or stiffness
+    not positive. Derivation: docs/control.md#adaptation-gains."""
     return _gain(robot, frame, stiffness, rate, angular=False)
 
 
 def moment_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float) -> float:
     """The adaptation gain of each first moment ``h_i = m c_i`` [kg m] (``h_i'`` [kg m/s] per
     unit of ``Y_h' s`` [m/s^3]), as :func:`adaptation_gain` with
-    ``(2/9) |g0|^2 tr(J_w M^-1 J_w')`` (``J_w`` the frame's angular Jacobian).
-
-    Raises:
-        SettingsError: the frame does not turn with the joints (no moment can be estimated).
-    """
+    ``(2/9) |g0|^2 tr(J_w M^-1 J_w')`` (``J_w`` the angular Jacobian; SettingsError for a
+    frame that does not turn with the joints)."""
     return _gain(robot, frame, stiffness, rate, angular=True)
 
 
 def inertia_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float) -> float:
     """The adaptation gain of each rotational inertia parameter [kg m^2] (``I'`` [kg m^2/s]
-    per unit of ``Y_I' s`` [1/s^3]), as :func:`moment_gain` with
-    ``A^2 tr(J_w M^-1 J_w') / 9``, ``A`` = :data:`INERTIA_ACCELERATION_SCALE` [rad/s^2].
-    Derivation: docs/control.md#adaptation-gains.
-
-    Raises:
-        SettingsError: the frame does not turn with the joints (no inertia can be estimated).
-    """
+    per unit of ``Y_I' s`` [1/s^3]), as :func:`moment_gain` with ``A^2 tr(J_w M^-1 J_w') / 9``,
+    ``A`` = :data:`INERTIA_ACCELERATION_SCALE` [rad/s^2]."""
     rate = number("rate", rate, low=0, above=True, unit="[1/s]")
     k = _stiffness(stiffness)
     jac, minv, _ = _at_start(robot, robot.frame_id(frame, moving=True, what="payload frame"))
@@ -171,11 +159,9 @@ def _gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float,
 
 def friction_gains(robot: Robot, stiffness: npt.ArrayLike,
                    rate: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per joint, the gains of the viscous [N m s^2/rad^3] and the Coulomb [N m/rad]
-    estimate: ``gamma_c = rate k_j / (M^-1)_jj`` at the default start and
-    ``gamma_v = gamma_c / FRICTION_VELOCITY_SCALE^2``, ``rate`` [1/s], ``k_j`` [1/s] the
-    joint's stiffness (one value for all, or one per joint). Derivation:
-    docs/control.md#adaptation-gains."""
+    """Per joint, the gains of the viscous [N m s^2/rad^3] and Coulomb [N m/rad] estimates:
+    ``gamma_c = rate k_j / (M^-1)_jj`` at the default start, ``gamma_v = gamma_c /
+    FRICTION_VELOCITY_SCALE^2``; ``rate`` [1/s], ``k_j`` [1/s] the stiffness (one or per joint)."""
     rate = number("rate", rate, low=0, above=True, unit="[1/s]")
     k = np.broadcast_to(_stiffness(stiffness), (robot.nv,))
     model = robot.model
@@ -186,9 +172,9 @@ def friction_gains(robot: Robot, stiffness: npt.ArrayLike,
 
 
 def friction_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """The largest viscous [N m s/rad] and Coulomb [N m] friction an estimate may reach per
-    joint: :data:`FRICTION_BOUND_SHARE` of the effort limit (per 1 rad/s for the viscous),
-    :data:`FRICTION_BOUND_UNLIMITED` where the limit is not finite."""
+    """Per joint the largest viscous [N m s/rad] and Coulomb [N m] friction estimate:
+    :data:`FRICTION_BOUND_SHARE` of the effort limit (per 1 rad/s for the viscous), else
+    :data:`FRICTION_BOUND_UNLIMITED`."""
     limit = np.asarray(robot.effort_limit, dtype=float)
     top = np.where(np.isfinite(limit) & (limit > 0), FRICTION_BOUND_SHARE * limit,
                    FRICTION_BOUND_UNLIMITED)
@@ -211,18 +197,17 @@ def noise_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
 
 def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike,
                       half: float = NOISE_HALF_GAIN, power: float = 1.0) -> float:
-    """What the automatic adaptation gains are multiplied by under measurement noise,
-    ``1 / (1 + (sigma_s / half)^power)`` with ``sigma_s`` [rad/s] the :func:`sliding_noise`
-    and ``half`` [rad/s] the noise that halves them (1 without noise). ctc-adaptive uses the
-    defaults, sfc-adaptive :data:`SFC_NOISE_HALF_GAIN` and :data:`SFC_NOISE_GAIN_POWER`."""
+    """The automatic adaptation gains' factor under measurement noise,
+    ``1 / (1 + (sigma_s / half)^power)``, ``sigma_s`` [rad/s] the :func:`sliding_noise`,
+    ``half`` [rad/s] the noise that halves them (1 without noise); sfc-adaptive's are
+    :data:`SFC_NOISE_HALF_GAIN` and :data:`SFC_NOISE_GAIN_POWER`."""
     if noise is None:
         return 1.0
     return 1.0 / (1.0 + (sliding_noise(noise, lam) / half) ** power)
 
 
 def moment_noise_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
-    """What the first moments' and the rotational inertia's automatic gains are multiplied
-    by under measurement noise on top of :func:`noise_gain_factor`:
+    """The first moments' and rotational inertia's factor on top of :func:`noise_gain_factor`:
     ``max(1 / (1 + (sigma_s / MOMENT_NOISE_HALF)^2), MOMENT_NOISE_FLOOR)``, ``sigma_s``
     [rad/s] the :func:`sliding_noise` (1 without noise). Why: docs/control.md#noise-rules."""
     if noise is None:
@@ -232,9 +217,9 @@ def moment_noise_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
 
 
 def friction_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> np.ndarray:
-    """Per joint, the dead zone [rad/s] of the friction's update: ``s_j`` is shrunk towards 0
-    by :data:`FRICTION_ZONE_SIGMAS` times ``sqrt(sigma_v^2 + Lambda_j^2 sigma_p^2)``, the
-    joint's share of :func:`sliding_noise`; zeros without noise."""
+    """Per joint, the dead zone [rad/s] ``s_j`` is shrunk by in the friction's update:
+    :data:`FRICTION_ZONE_SIGMAS` times ``sqrt(sigma_v^2 + Lambda_j^2 sigma_p^2)``; zeros
+    without noise."""
     lam = np.asarray(lam, dtype=float)
     if noise is None:
         return np.zeros(lam.shape)
@@ -255,13 +240,11 @@ def _vech(s: np.ndarray) -> np.ndarray:
 
 
 def column_parameters(c: npt.ArrayLike, p: int) -> np.ndarray:
-    """The payload's regressor columns as dynamic parameters (Pinocchio's order: mass [kg],
-    first moments [kg m], inertia about the frame's origin [kg m^2]; frame axes), shape
-    (p, 10), linearised at the centre of mass ``c`` [m]: column 0 the mass's, columns 1-3
-    (p = 4) each first moment's plus column 0's; for p = 10 the exact columns (``c``
-    unused), column 0 the unit mass ``e_0`` and column k ``e_0 + e_k``. Derivation:
-    docs/control.md#estimated-parameters.
-    """
+    """The payload's regressor columns as dynamic parameters (Pinocchio's order, frame axes:
+    [kg], [kg m], inertia about the origin [kg m^2]), shape (p, 10), linearised at the
+    centre of mass ``c`` [m]: column 0 the mass's, columns 1-3 (p = 4) each first moment's
+    plus column 0's; for p = 10 exact, ``e_0`` and ``e_0 + e_k``
+    (docs/control.md#estimated-parameters)."""
     if p == INERTIA_COLUMNS:
         return np.eye(10)[0] + np.vstack([np.zeros(10), np.eye(10)[1:]])
     cl = np.asarray(c, dtype=float)
@@ -276,9 +259,8 @@ def column_parameters(c: npt.ArrayLike, p: int) -> np.ndarray:
 
 
 def _about_com(rows: np.ndarray) -> np.ndarray:
-    """Per row of 10 dynamic parameters (Pinocchio's order), the rotational inertia about the
-    centre of mass [kg m^2], shape (rows, 3, 3): ``I_o - m (|c|^2 1 - c c')``, ``c = h / m``
-    (``I_o`` itself where ``m`` is 0)."""
+    """Per row of 10 dynamic parameters, the rotational inertia [kg m^2] about the centre of
+    mass, (rows, 3, 3): ``I_o - m (|c|^2 1 - c c')``, ``c = h / m`` (``I_o`` where m is 0)."""
     m, i = rows[:, 0], rows[:, 4:10]
     out = np.stack([i[:, [0, 1, 3]], i[:, [1, 2, 4]], i[:, [3, 4, 5]]], axis=1)
     safe = np.where(m > 0, m, 1.0)
@@ -290,26 +272,18 @@ def _about_com(rows: np.ndarray) -> np.ndarray:
 
 
 def column_inertia(robot: Robot, fid: int, parameters: np.ndarray) -> pin.Inertia:
-    """The inertia of dynamic parameters given in frame ``fid``'s axes, expressed in its
-    parent joint's frame (not necessarily a physical one)."""
+    """Dynamic parameters in frame ``fid``'s axes as an inertia in its parent joint's frame
+    (not necessarily a physical one)."""
     frame = robot.model.frames[fid]
     return frame.placement.act(pin.Inertia.FromDynamicParameters(np.asarray(parameters)))
 
 
 @dataclass(frozen=True)
 class ParameterEstimate:
-    """An adaptive law's estimate at one instant.
-
-    Attributes:
-        frame: The frame the payload sits at.
-        mass: Payload mass [kg].
-        com: The payload's centre of mass in the frame's axes [m]; None when not estimated.
-        viscous: Per joint viscous friction [N m s/rad] ([N s/m] prismatic); None when not
-            estimated (as the others).
-        coulomb: Per joint Coulomb friction [N m] ([N]).
-        inertia: The payload's rotational inertia about its centre of mass, frame axes
-            [kg m^2] (3 x 3).
-    """
+    """An adaptive law's estimate at one instant: the payload's ``frame``, ``mass`` [kg],
+    centre of mass ``com`` [m] and rotational ``inertia`` about it [kg m^2] (3 x 3), both in
+    the frame's axes, and per joint ``viscous`` [N m s/rad] ([N s/m]) and ``coulomb`` [N m]
+    ([N]) friction; None for what is not estimated."""
 
     frame: str
     mass: float
