@@ -1,14 +1,9 @@
-"""Adaptive tracking laws on the NOMINAL robot, estimating online an unknown payload at a
-frame (its mass, and if asked its centre of mass or its 10 inertial parameters) and each
-joint's friction (:mod:`sfc_pin.control.parameter_estimate`):
-:class:`AdaptiveComputedTorqueController` (``ctc-adaptive``, Slotine and Li's law) and
-:class:`AdaptiveSFCController` (``sfc-adaptive``, the paper's law (2) on the estimated model).
-
-Both take one explicit Euler step of the estimate per sample (over the period given to
-:meth:`reset`), project it onto its bounded set and, unless ``freeze_when_saturated=False``,
-freeze it at a sample whose commanded torque exceeds an effort limit. Told a sensor ``noise``
-they add a dead zone and a leakage and lower their gains. What is proven of them:
-docs/control.md#adaptive-laws.
+"""Adaptive laws on the NOMINAL robot, estimating an unknown payload at a frame (its mass,
+if asked its centre of mass or its 10 inertial parameters) and each joint's friction online:
+``ctc-adaptive`` (Slotine and Li) and ``sfc-adaptive`` (the paper's law (2) on the estimated
+model). Each sample, one explicit Euler step of the estimate, projected onto its bounded
+set, frozen when the torque exceeds a limit (``freeze_when_saturated``); under a told sensor
+``noise``, a dead zone, a leakage and lower gains. Proofs: docs/control.md#adaptive-laws.
 """
 
 from __future__ import annotations
@@ -178,8 +173,8 @@ _ESTIMATES = ("frame", "noise", "estimate_friction", "estimate_com", "estimate_i
 
 
 class _AdaptiveLaw(ParameterEstimator, TrackingController):
-    """What both adaptive laws share: the options they take, and :meth:`torque` around the
-    law's own ``_step`` (its torque [N m], and whether the estimator recorded the sample)."""
+    """Both adaptive laws' options and :meth:`torque`, around the law's own ``_step`` (its
+    torque [N m], and whether the estimator recorded the sample)."""
 
     _step: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
                     tuple[np.ndarray, bool]]
@@ -187,9 +182,8 @@ class _AdaptiveLaw(ParameterEstimator, TrackingController):
     @classmethod
     def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
                      options: LawOptions) -> TrackingController:
-        """The law at the options' frame, sized for their noise, estimating what they ask (no
-        gains: Lambda and kd are ctc-adaptive's own, 30 1/s without noise; sfc-adaptive's
-        come from ``bank``)."""
+        """The law at the options' frame, sized for their noise, estimating what they ask; no
+        gains (ctc-adaptive's own, sfc-adaptive's the bank's)."""
         options.check_gains(cls)
         on = (robot, bank) if issubclass(cls, SFCTrackingController) else (robot,)
         return cls(*on, **{name: getattr(options, name) for name in _ESTIMATES})
@@ -226,10 +220,9 @@ class AdaptiveComputedTorqueController(_AdaptiveLaw):
     regressor (the friction's columns at ``v_d``), ``K_D(q) = kd M(q)``; in the error, the
     PD ``a_d + kd Lambda e + (kd + Lambda) e'`` (:meth:`feedback`).
 
-    Proven (payload-only mismatch, torque as computed, continuous time): ``s -> 0``, and
-    with the dead zone or the leakage ``s`` and ``theta~`` uniformly ultimately bounded under
-    a bounded disturbance. Not proven: the estimate's convergence under noise, the sampled
-    and clipped loop (docs/control.md#ctc-adaptive).
+    Proven (payload-only mismatch, torque as computed, continuous time): ``s -> 0``; with
+    the dead zone or leakage, ``s`` and ``theta~`` ultimately bounded under a bounded
+    disturbance. Not proven: the sampled, clipped loop, convergence under noise.
 
     Args:
         robot: The nominal robot model (no payload).
@@ -241,10 +234,8 @@ class AdaptiveComputedTorqueController(_AdaptiveLaw):
             :func:`adaptation_gain` with stiffness ``kd``; the others are automatic.
         mass_bounds: (low, high) [kg] of the mass estimate; default (0, the robot's mass).
         initial_mass: Mass estimate at the start of a run [kg], within the bounds.
-        freeze_when_saturated: Skip the update at samples whose commanded torque exceeds
-            an effort limit.
-        dead_zone: Skip the update while ``|s| <`` this [rad/s]; None for
-            :func:`noise_dead_zone` of ``noise``.
+        freeze_when_saturated: Skip the update where the torque exceeds an effort limit.
+        dead_zone: Skip it while ``|s| <`` this [rad/s]; None for :func:`noise_dead_zone`.
         leakage: Sigma-modification rate [1/s], >= 0; None for :data:`LEAKAGE_SHARE` of the
             adaptation rate with ``noise``, 0 without.
         noise: The sensor's noise the defaults are sized for; None for exact measurements.
@@ -253,9 +244,8 @@ class AdaptiveComputedTorqueController(_AdaptiveLaw):
             robot), its 10 inertial parameters (22 copies, projected onto physical bodies).
         com_radius: Bound [m] of the centre of mass's distance from the frame's origin.
 
-    Raises:
-        SettingsError: a gain, bound or initial mass that is not valid (``field`` names it).
-        UnknownNameError: a payload frame the robot does not have.
+    Raises SettingsError for a gain, bound or initial mass not valid (``field`` names it),
+    UnknownNameError for a payload frame the robot does not have.
     """
 
     name = "ctc-adaptive"
@@ -285,8 +275,8 @@ class AdaptiveComputedTorqueController(_AdaptiveLaw):
         n, nq, p = robot.nv, robot.nq, self._p
         nominal = (list(self.model.inertias), np.asarray(self.model.armature))
         columns = self._columns()
-        # copies A, C: the nominal robot; B_k: column k's parameters, D_k: -1/2 times them
-        # (nothing else), so that Y_k = 2 B_k + 2 D_k
+        # copies A, C: the nominal robot; B_k, D_k: column k's parameters and -1/2 times them,
+        # so that Y_k = 2 B_k + 2 D_k
         self._stack = _stacked(self.model, [nominal, *_column_models(robot, self._fid, columns),
                                             nominal,
                                             *_column_models(robot, self._fid, columns, -0.5)])
@@ -304,9 +294,8 @@ class AdaptiveComputedTorqueController(_AdaptiveLaw):
         self._n = n
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
-        """``kd Lambda e + (kd + Lambda) e'`` [rad/s^2]: the law's outer loop, exact with the
-        payload known (``torque`` adds ``C(q, v) s`` and the estimated terms, which the error
-        alone does not determine)."""
+        """``kd Lambda e + (kd + Lambda) e'`` [rad/s^2], exact with the payload known (``torque``
+        adds ``C(q, v) s`` and the estimated terms)."""
         return self.kd * self.lam * e + (self.kd + self.lam) * de
 
     def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, v_r: npt.ArrayLike,
@@ -338,15 +327,13 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
     (``initial_mass = m``, ``gamma = 0``, no friction estimated) the torque IS the paper's law
     on the true robot.
 
-    Proven (the paper): with the model exact the errors converge to zero; the projection
-    bounds the estimate. Not proven: the adaptive part, a certainty-equivalence extension
-    (docs/control.md#sfc-adaptive).
+    Proven (the paper): with the model exact the errors converge to zero. Not proven: the
+    adaptive part, a certainty-equivalence extension.
 
-    ``bank`` is one sectorial fuzzy controller per joint, in the robot's joint order; ``lam``
-    None for half the bank's near-origin ``Kv``; ``gamma`` None for :func:`adaptation_gain`
-    with stiffness ``Kp / Lambda``; the other arguments, and the errors, as for
-    :class:`AdaptiveComputedTorqueController` (the dead zone applies to ``sat(s)``), and a
-    SettingsError for a bank whose size differs from the robot's.
+    ``bank``: one sectorial fuzzy controller per joint (SettingsError for another size);
+    ``lam`` None for half its near-origin ``Kv``; ``gamma`` None for :func:`adaptation_gain`
+    with stiffness ``Kp / Lambda``; the rest as :class:`AdaptiveComputedTorqueController`'s
+    (the dead zone on ``sat(s)``).
     """
 
     name = "sfc-adaptive"
@@ -376,8 +363,7 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         self.sliding_bound = np.array([pt.error_rate[0] for pt in bank.partitions]) \
             + self.lam * np.array([pt.error[0] for pt in bank.partitions])
         self.sliding_bound.flags.writeable = False
-        #: ``(tau, y, e, v, v_d) -> recorded``: sat(s) into ``self._s_sat``, ``tau += Y theta``
-        #: in place and the estimate's update.
+        #: ``(tau, y, e, v, v_d) -> recorded``: sat(s), ``tau += Y theta`` and the update.
         self._s_sat = np.empty(n)
         self._payload_terms = self._bind_estimator(self._s_sat, self.sliding_bound,
                                                    np.zeros(n)).sfc_step

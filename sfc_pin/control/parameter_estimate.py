@@ -315,13 +315,6 @@ class ParameterEstimator:
 
     robot: Robot
     model: pin.Model
-    frame: str
-    gamma: float
-    mass_bounds: tuple[float, float]
-    initial_mass: float
-    freeze_when_saturated: bool
-    dead_zone: float
-    leakage: float
     lam: np.ndarray
 
     def _init_estimate(self, robot: Robot, frame: str | None, gamma: float | None,
