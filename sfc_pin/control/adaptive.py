@@ -35,7 +35,7 @@ from sfc_pin.control.parameter_estimate import (
     noise_gain_factor,
     sliding_noise,
 )
-from sfc_pin.control.payload_terms import INERTIA_COLUMNS
+from sfc_pin.control.payload_terms import INERTIA_COLUMNS, project_inertia_numpy
 from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.robot import Robot
@@ -199,8 +199,10 @@ class _AdaptiveLaw(ParameterEstimator, TrackingController):
             if self._p == 4:
                 self._relinearise()
             tau, recorded = self._step(q, v, q_d, v_d, a_d)
-            if self._p == INERTIA_COLUMNS:
-                self._project_inertia()
+            if self._p == INERTIA_COLUMNS:  # onto the physical bodies within com_radius
+                theta = self._theta
+                theta[:INERTIA_COLUMNS] = project_inertia_numpy(
+                    theta[:INERTIA_COLUMNS], *self.mass_bounds, self.com_radius)
         except (AttributeError, TypeError, ValueError) as exc:
             return self._refused(exc, q, v, q_d, v_d, a_d)
         if not recorded:
@@ -368,15 +370,6 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         self._payload_terms = self._bind_estimator(self._s_sat, self.sliding_bound,
                                                    np.zeros(n)).sfc_step
 
-    def _column_torques(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """The payload's columns' RNEA at ``(q, v, a)``, stacked (size p nv)."""
-        if self._p == 1:
-            return pin.rnea(self._unit_model, self._unit_data, q, v, a)
-        qs, vs, as_ = self._tiled
-        qs[:], vs[:], as_[:] = q, v, a
-        return pin.rnea(self._unit_model, self._unit_data, qs.reshape(-1), vs.reshape(-1),
-                        as_.reshape(-1))
-
     def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
                   v_d: npt.ArrayLike) -> np.ndarray:
         """The regressor as the law evaluates it, shape (nv, P): :func:`estimate_regressor`
@@ -390,4 +383,11 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         e = pin.difference(self.model, q, q_d)
         a = self._outer(e, v, v_d, a_d)
         tau = pin.rnea(self.model, self.data, q, v, a)
-        return tau, self._payload_terms(tau, self._column_torques(q, v, a), e, v, v_d)
+        if self._p == 1:  # the payload's columns' RNEA, stacked (size p nv)
+            y = pin.rnea(self._unit_model, self._unit_data, q, v, a)
+        else:
+            qs, vs, as_ = self._tiled
+            qs[:], vs[:], as_[:] = q, v, a
+            y = pin.rnea(self._unit_model, self._unit_data, qs.reshape(-1), vs.reshape(-1),
+                         as_.reshape(-1))
+        return tau, self._payload_terms(tau, y, e, v, v_d)

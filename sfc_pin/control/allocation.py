@@ -144,9 +144,7 @@ def _cutting_planes(c: np.ndarray, rows: np.ndarray, extra: tuple[np.ndarray, np
     g, h = extra
     while True:
         sub = rows[active]
-        a_ub = np.zeros((sub.shape[0] + g.shape[0], c.size))
-        a_ub[:sub.shape[0], :k] = sub
-        a_ub[sub.shape[0]:] = g
+        a_ub = np.vstack([np.pad(sub, ((0, 0), (0, c.size - k))), g])
         b_ub = np.concatenate([np.ones(sub.shape[0]), h])
         res = linprog(c, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs", options=_HIGHS)
         if res.status != 0:
@@ -283,8 +281,7 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
                 cols = rows[open_]
                 keep = flat_s > 0
                 scaled = flat_a[keep][:, open_] * (yhat[open_] / flat_s[keep, None])
-                binding = scaled[scaled.sum(axis=1) > 1.0 + 1e-12]
-                binding = np.unique(binding, axis=0)
+                binding = np.unique(scaled[scaled.sum(axis=1) > 1.0 + 1e-12], axis=0)
                 lower = np.zeros(cols.size)
                 result: np.ndarray | None = None
                 if need is not None:

@@ -26,12 +26,7 @@ from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import JointPartition
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
-from sfc_pin.model.trajectory import (
-    Trajectory,
-    default_start,
-    default_trajectory,
-    position_range,
-)
+from sfc_pin.model.trajectory import Trajectory, default_start, default_trajectory, position_range
 
 __all__ = ["DEFAULT_MARGIN", "DEFAULT_OMEGA", "DEFAULT_SCALES", "MIN_OUTPUT", "BankDesign",
            "DefaultMotion", "carried_payload", "default_motion", "design_bank",

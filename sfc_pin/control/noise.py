@@ -11,14 +11,9 @@ __all__ = ["SensorNoise"]
 
 @dataclass(frozen=True)
 class SensorNoise:
-    """What a sensor's quantisation alone leaves in its estimates, in steady state.
-
-    Attributes:
-        resolution: Quantisation step q [rad] (or [m]).
-        dt: Sample period [s].
-        position_std: Standard deviation of the position estimate's error [rad].
-        velocity_std: Standard deviation of the velocity estimate's error [rad/s].
-    """
+    """What a sensor's quantisation alone leaves in its estimates in steady state: its step
+    ``resolution`` [rad] (or [m]), sample period ``dt`` [s], and the standard deviations
+    ``position_std`` [rad] and ``velocity_std`` [rad/s] of the estimates' errors."""
 
     resolution: float
     dt: float

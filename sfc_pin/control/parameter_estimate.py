@@ -21,7 +21,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from sfc_pin.control.noise import SensorNoise
-from sfc_pin.control.payload_terms import INERTIA_COLUMNS, estimator_new, project_inertia_numpy
+from sfc_pin.control.payload_terms import INERTIA_COLUMNS, estimator_new
 from sfc_pin.errors import SettingsError
 from sfc_pin.model.mismatch import tip_frame
 from sfc_pin.model.robot import Robot
@@ -448,14 +448,6 @@ class ParameterEstimator:
         if self._p == 4 and np.any(self._com_lin):
             self._com_lin[:] = 0.0
             self._set_columns()
-
-    def _project_inertia(self) -> None:
-        """The estimate's 10 inertial parameters projected in place onto the physical bodies
-        within ``com_radius`` of the frame's origin
-        (:func:`~sfc_pin.control.payload_terms.project_inertia_numpy`)."""
-        theta = self._theta
-        theta[:INERTIA_COLUMNS] = project_inertia_numpy(theta[:INERTIA_COLUMNS],
-                                                        *self.mass_bounds, self.com_radius)
 
     def _relinearise(self) -> None:
         """Linearise the payload's columns again at the estimate's centre of mass once it has
