@@ -66,11 +66,9 @@ def noise_rate_factor(noise: SensorNoise | None, nv: int) -> float:
     return 1.0 / (1.0 + (sigma / NOISE_HALF_RATE) ** 4)
 
 
-#: Rate [1/s] at which ``ctc-adaptive``'s default gain makes the estimate error decay under
-#: gravity alone (:func:`adaptation_gain`).
+#: Rate [1/s] of ``ctc-adaptive``'s default gain: the estimate error's under gravity alone.
 DEFAULT_ADAPTATION_RATE = 6.0
-#: The same for ``sfc-adaptive`` [1/s], whose actual rate is below the one asked
-#: (docs/control.md#adaptation-gains).
+#: The same for ``sfc-adaptive`` [1/s] (its actual rate is lower: docs/control.md).
 DEFAULT_SFC_ADAPTATION_RATE = 6.0
 
 

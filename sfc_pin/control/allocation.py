@@ -53,17 +53,15 @@ class Allocation:
         output_bound: y2 per joint [rad/s^2] or [m/s^2] (read-only, as the other arrays).
         predicted_peak: max over the samples of ``base + |M| y2`` per joint [N m] or [N].
         feasible: False when the feed-forward alone (``y2 = 0``) breaks ``margin`` of some
-            limit; the limited joints then get the fallback bound.
+            limit (at the ``infeasible_rows``, ``(sample, joint)`` pairs); the limited
+            joints then get the fallback bound.
         unmet_joints: The joints whose bound exceeds ``margin`` of their limit, or whose
-            demanded y2 is not met, by index.
-        headroom: yhat_j, the largest y2_j with the other limited joints' y2 at 0 [rad/s^2]
-            or [m/s^2]; inf for a joint whose y2 enters no limited row, nan on the limited
-            joints when not feasible.
+            demanded y2 is not met (then not ``demand_met``), by index.
+        headroom: yhat_j, the largest y2_j with the other limited joints' y2 at 0; inf for a
+            joint whose y2 enters no limited row, nan on the limited ones when not feasible.
         notes: What the allocation assumed or found, one sentence each.
         fair_share: The smallest ``y2_j / yhat_j`` over the limited joints with finite,
             positive headroom (stage 1's value); nan when there is none or not feasible.
-        demand_met: Whether every demanded y2 is met (True when none was given).
-        infeasible_rows: ``(sample, joint)`` pairs whose slack is negative at ``y2 = 0``.
     """
 
     output_bound: np.ndarray

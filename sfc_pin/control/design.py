@@ -55,8 +55,7 @@ MIN_CLOSING = 0.4
 DEFAULT_MARGIN = 0.9
 #: Largest y1 / y2 of the design.
 INNER_OUTPUT_MAX = 0.8
-#: Share of the velocity limit at which a large error closes, and the speed [rad/s] or
-#: [m/s] used where the URDF gives no velocity limit.
+#: Share of the velocity limit a large error closes at; the speed [rad/s] or [m/s] without one.
 CLOSING_SHARE, CLOSING_SPEED = 0.5, 1.0
 #: How many times the payload's acceleration error the outer bound must be.
 PAYLOAD_DEMAND_FACTOR = 1.5
@@ -102,19 +101,13 @@ def low_gravity_posture(robot: Robot, start: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class BankDesign:
-    """The outcome of :func:`design_bank`.
-
-    Attributes:
-        bank: The fuzzy bank, in the robot's joint order.
-        output_bound: y2 per joint [rad/s^2] or [m/s^2].
-        predicted_peak: The a-priori bound of |tau_i| along the trajectory [N m] or [N].
-        bound_met: Whether the bound stays inside ``margin`` of every limit.
-        unmet_joints: Joints whose bound exceeds its limit or payload demand is unmet.
-        notes: What the design assumed, one sentence each.
-        omega: Near-origin natural frequency per joint [rad/s].
-        damping: Near-origin damping ratio per joint (1: critically damped).
-        closing_speed: Speed at which a large error closes, per joint [rad/s] or [m/s].
-        payload: The payload [kg] the bounds were sized to reject.
+    """The outcome of :func:`design_bank`: the ``bank`` (the robot's joint order), per joint
+    its ``output_bound`` y2 [rad/s^2] or [m/s^2], the a-priori bound of |tau_i| along the
+    trajectory ``predicted_peak`` [N m] or [N], the near-origin ``omega`` [rad/s] and
+    ``damping`` ratio (1: critical), the ``closing_speed`` of a large error [rad/s] or
+    [m/s]; ``bound_met`` whether the bound stays inside ``margin`` of every limit,
+    ``unmet_joints`` those whose bound exceeds it or whose payload demand is unmet, the
+    ``payload`` [kg] the bounds reject, and ``notes`` on what was assumed, one sentence each.
     """
 
     bank: SectorialFuzzyBank
@@ -232,12 +225,11 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         margin: Share of each effort limit the a-priori torque bound may use.
         payload: Largest unknown payload [kg] at ``payload_frame`` (default the tip frame)
             the bounds should reject (0: none); None for :func:`carried_payload`.
-        closing_share: Share of each joint's velocity limit at which a large error closes.
-        closing_speed: That speed [rad/s] or [m/s] for a joint whose URDF gives no limit.
+        closing_share: Share of each joint's velocity limit at which a large error closes,
+            ``closing_speed`` [rad/s] or [m/s] for a joint whose URDF gives no limit.
         friction: The plant's friction, for the note on its break-away values.
-        noise: What the sensor leaves in the measured state (None: exact): a joint whose
-            gains would pass more torque noise than the margin keeps gets no payload demand
-            beyond its own headroom (:func:`noise_torque`).
+        noise: The sensor's (None: exact): a joint whose gains would pass more torque noise
+            than the margin keeps gets no payload demand beyond its headroom.
         stiffen: Raise a light joint's gains to :func:`stiff_omega` (for a law that does not
             estimate what the model lacks; off with an explicit ``omega``).
     """

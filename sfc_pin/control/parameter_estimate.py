@@ -40,8 +40,7 @@ __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTIO
 
 #: Standard deviations of the sliding variable's noise the automatic dead zone spans.
 DEAD_ZONE_SIGMAS = 1.0
-#: Leakage rate [1/s] towards the initial estimate, as a share of the adaptation rate, when
-#: the law is told a sensor noise.
+#: Leakage rate [1/s] towards the initial estimate under noise, a share of the adaptation rate.
 LEAKAGE_SHARE = 0.01
 #: Sliding-variable noise [rad/s] that halves ctc-adaptive's automatic gains.
 NOISE_HALF_GAIN = 0.5
@@ -66,11 +65,9 @@ FRICTION_RATE_SHARE = 1.0
 FRICTION_VELOCITY_SCALE = 1.0
 #: The first moments' adaptation rate as a multiple of the law's.
 MOMENT_RATE_FACTOR = 5.0
-#: Sliding-variable noise [rad/s] that halves the first moments' and the rotational
-#: inertia's gains on top of the other gains' noise factor.
+#: Sliding-variable noise [rad/s] halving the moments' and inertia's gains beyond the others'.
 MOMENT_NOISE_HALF = 0.035
-#: The least that factor falls to: the moments then adapt at 1 / MOMENT_RATE_FACTOR of the
-#: law's rate instead of MOMENT_RATE_FACTOR times it.
+#: That factor's floor: the moments then adapt at 1 / MOMENT_RATE_FACTOR of the law's rate.
 MOMENT_NOISE_FLOOR = 1.0 / MOMENT_RATE_FACTOR**2
 #: The frame's angular acceleration [rad/s^2] the rotational inertia's gains are sized for.
 INERTIA_ACCELERATION_SCALE = 30.0
@@ -363,11 +360,10 @@ class ParameterEstimator:
         self._limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
         n = robot.nv
         self._p = INERTIA_COLUMNS if estimate_inertia else 4 if estimate_com else 1
-        #: Whether each joint's friction is estimated.
+        #: Whether each joint's friction, the payload's centre of mass and its rotational
+        #: inertia (its 10 parameters) are estimated.
         self.estimates_friction = bool(estimate_friction)
-        #: Whether the payload's centre of mass is estimated.
         self.estimates_com = bool(estimate_com)
-        #: Whether the payload's rotational inertia is estimated (its 10 parameters).
         self.estimates_inertia = bool(estimate_inertia)
         gains, lows, highs = [self.gamma], [lo], [hi]
         #: The bound [m] of the centre of mass's distance from the frame's origin.
@@ -392,9 +388,8 @@ class ParameterEstimator:
             gains += [*(fv_gain * factor), *(fc_gain * factor)]
             lows += [0.0] * (2 * n)
             highs += [*fv_max, *fc_max]
-        #: The adaptation gain of each estimated parameter (mass [kg s^2/m^2], then the
-        #: moments', the rotational inertia's, then the viscous and Coulomb friction's per
-        #: joint), read-only.
+        #: The adaptation gain of each estimated parameter, read-only (mass [kg s^2/m^2], the
+        #: moments', the inertia's, then each joint's viscous and Coulomb friction's).
         self.gains = np.array(gains, dtype=float)
         self.gains.flags.writeable = False
         self._lo, self._hi = np.array(lows), np.array(highs)

@@ -17,6 +17,7 @@ import numpy as np
 
 from sfc_pin.errors import SettingsError
 from sfc_pin.kernels import clip_verdict, native, vector
+from sfc_pin.values import is_number
 
 #: The most joints an estimator serves (the compiled kernels' MAX_JOINTS).
 MAX_JOINTS = 4096
@@ -65,8 +66,7 @@ def _with_friction(function: str, n: int, p: int, theta: np.ndarray, g: np.ndarr
 
 
 def _width(function: str, width: Any) -> float:
-    ok = isinstance(width, (int, float, np.integer, np.floating)) and not isinstance(width, bool)
-    if not ok or not (math.isfinite(width) and width > 0):
+    if not is_number(width) or not (math.isfinite(width) and width > 0):
         raise SettingsError(f"{function}: width: expected a finite speed > 0, received {width!r}",
                             field="width", value=width)
     return float(width)
@@ -289,8 +289,7 @@ def project_inertia_numpy(parameters: np.ndarray, low: float, high: float,
 
 
 def _number(function: str, name: str, x: Any, finite: bool) -> float:
-    ok = isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
-    if not ok or math.isnan(x) or (finite and not math.isfinite(x)):
+    if not is_number(x) or math.isnan(x) or (finite and not math.isfinite(x)):
         raise SettingsError(f"{function}: {name}: expected a {'finite ' if finite else ''}number, "
                             f"received {x!r}", field=name, value=x)
     return float(x)
@@ -334,8 +333,7 @@ class EstimatorNumpy:
         _check(fn, lam=(copies["lam"], "finite"), bound=(copies["bound"], ">= 0"),
                kd=(copies["kd"], "finite"), limit=(copies["limit"], ">= 0"),
                zone=(copies["zone"], ">= 0"))
-        self._theta, self._s, self._p, self._n = theta, s, int(p), n
-        self._c = copies
+        self._theta, self._s, self._p, self._n, self._c = theta, s, int(p), n, copies
         self._width = _width(fn, width)
         self._radius = _number(fn, "radius", radius, finite=False)
         self._dead_zone = _number(fn, "dead_zone", dead_zone, finite=True)
