@@ -210,10 +210,9 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
         fallback: y2 of the limited joints when the feed-forward alone breaks the bound.
         names: The joints' names, for the notes (default their indices).
 
-    Raises:
-        SettingsError: arrays of the wrong shape, non-finite or negative values, a margin
-            outside (0, 1], a bad ``demand`` or ``floor``, a non-positive ``unlimited`` or
-            ``fallback``.
+    Raises SettingsError for arrays of the wrong shape, non-finite or negative values, a
+    margin outside (0, 1], a bad ``demand`` or ``floor``, a non-positive ``unlimited`` or
+    ``fallback``.
     """
     m, b, lim, need = _validate(abs_m, base, limit, margin, demand)
     if floor is not None:
@@ -329,10 +328,9 @@ def payload_torque(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.Arra
     velocities ``v`` [rad/s] and accelerations ``a`` [rad/s^2] (T, nv) or (nv,); ``J_p`` and
     ``a_p`` in world axes (docs/control.md#torque-allocation).
 
-    Raises:
-        UnknownNameError: an unknown frame (``field="payload_frame"``, listing the frames).
-        SettingsError: a bad mass (``field="payload"``), arrays of the wrong shape or with
-            non-finite values.
+    Raises UnknownNameError for an unknown frame (``field="payload_frame"``, listing the
+    frames), SettingsError for a bad mass (``field="payload"``), arrays of the wrong shape
+    or not finite.
     """
     model = robot.model
     fid = robot.frame_id(frame, moving=True, what="payload frame", field="payload_frame")

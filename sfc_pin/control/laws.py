@@ -32,19 +32,12 @@ OuterLoop = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarra
 
 @dataclass(frozen=True)
 class LawOptions:
-    """What a run gives a law besides the robot and the fuzzy bank
-    (:meth:`TrackingController.from_options`).
-
-    Attributes:
-        kp, kv: Position [1/s^2] and velocity [1/s] gains of a computed-torque law; None for
-            its default.
-        frame: The frame of an unknown payload, for the adaptive laws (None: the tip frame).
-        noise: What the sensor leaves in the measurement
-            (:attr:`sfc_pin.simulation.sensing.Sensor.noise`), which the adaptive laws size
-            their dead zone, leakage and gain for; None for exact measurements.
-        estimate_friction, estimate_com, estimate_inertia: Whether the adaptive laws estimate
-            each joint's viscous and Coulomb friction, the payload's centre of mass, its 10
-            inertial parameters (implies ``estimate_com``).
+    """What a run gives a law besides the robot and the fuzzy bank: a computed-torque law's
+    position ``kp`` [1/s^2] and velocity ``kv`` [1/s] gains (None: its default); for the
+    adaptive laws the ``frame`` of an unknown payload (None: the tip frame), the sensor's
+    ``noise`` they size their dead zone, leakage and gain for (None: exact measurements), and
+    whether they estimate each joint's friction, the payload's centre of mass and its 10
+    inertial parameters (``estimate_inertia`` implies ``estimate_com``).
     """
 
     kp: npt.ArrayLike | None = None

@@ -89,13 +89,10 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
     model, with the fuzzy ``bank`` (one partition per joint); ``kp`` to
     ``estimate_inertia`` as in :class:`LawOptions`. ``compensate``: a friction model whose
     feed-forward at the desired velocity is added to the law's torque
-    (:mod:`sfc_pin.control.friction_compensation`); None for the law alone.
-
-    Raises:
-        UnknownNameError: ``name`` is not a known law.
-        SettingsError: gains given to a law that has none, invalid gains, or
-            ``estimate_com`` or ``estimate_inertia`` for a law that estimates nothing
-            (``field`` names it).
+    (:mod:`sfc_pin.control.friction_compensation`); None for the law alone. Raises
+    UnknownNameError for an unknown ``name``; SettingsError (``field`` names it) for gains
+    given to a law that has none, invalid gains, or an estimate asked of a law that
+    estimates nothing.
     """
     cls = LAWS.get(name)
     if cls is None:
