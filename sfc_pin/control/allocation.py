@@ -233,10 +233,8 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
     notes: list[str] = []
     y2 = np.full(n, unlimited)
     headroom = np.full(n, np.inf)
-    share = float("nan")
-    feasible = True
+    share = float("nan")  # stays nan when not feasible
     bad_rows: list[tuple[int, int]] = []
-    short: list[int] = []
     if free.size:
         notes.append(f"no effort limit for {_joints(free, names)}: output bound "
                      f"y2 = {unlimited:g} per s^2")
@@ -245,7 +243,6 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
         a = m[:, rows][:, :, rows]  # (T, rows, limited joints)
         slack = cap - b[:, rows] - m[:, rows][:, :, free] @ y2[free]
         if np.any(slack < 0):
-            feasible = False
             t_bad, i_bad = np.nonzero(slack < 0)
             bad_rows = [(int(t), int(rows[i])) for t, i in zip(t_bad, i_bad, strict=True)]
             joints = np.unique(rows[i_bad])
@@ -300,6 +297,7 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
                              "headroom, and no bound can rise without lowering another")
     peak = np.max(b + np.einsum("tij,j->ti", m, y2), axis=0)
     over = limited & (peak > margin * lim * (1.0 + _CHECK_TOLERANCE))
+    short: list[int] = []
     if need is not None:
         short = [int(j) for j in np.flatnonzero(y2 < need * (1.0 - _CHECK_TOLERANCE))]
         if short:
@@ -307,10 +305,9 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
                          f"(y2 {', '.join(f'{y2[j]:.3g}' for j in short)} < demand "
                          f"{', '.join(f'{need[j]:.3g}' for j in short)} per s^2)")
     unmet = sorted(set(np.flatnonzero(over).tolist()) | set(short))
-    return Allocation(output_bound=y2, predicted_peak=peak, feasible=feasible,
+    return Allocation(output_bound=y2, predicted_peak=peak, feasible=not bad_rows,
                       unmet_joints=tuple(unmet), headroom=headroom, notes=tuple(notes),
-                      fair_share=share if feasible else float("nan"), demand_met=not short,
-                      infeasible_rows=tuple(bad_rows))
+                      fair_share=share, demand_met=not short, infeasible_rows=tuple(bad_rows))
 
 
 def payload_torque_bound(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,

@@ -408,10 +408,9 @@ class EstimatorNumpy:
         """:func:`payload_step_numpy` with the handle's parameters, then the update."""
         self._built_for("sfc_step", ctc=False)
         c = self._c
-        total, ss, clipped = payload_step_numpy(self._s, c["lam"], c["bound"], c["limit"], tau,
+        return self._record(*payload_step_numpy(self._s, c["lam"], c["bound"], c["limit"], tau,
                                                 y, e, v, v_d, self._theta, self._width,
-                                                c["zone"], self._g)
-        return self._record(total, ss, clipped)
+                                                c["zone"], self._g))
 
     def ctc_inputs(self, q: np.ndarray, d: np.ndarray, v: np.ndarray, v_d: np.ndarray,
                    a_d: np.ndarray) -> None:
@@ -424,10 +423,8 @@ class EstimatorNumpy:
     def ctc_torque(self, r: np.ndarray, v_d: np.ndarray) -> bool:
         """:func:`slotine_torque_numpy` (``tau`` into ``r[:n]``), then the update."""
         self._built_for("ctc_torque", ctc=True)
-        c = self._c
-        total, ss, clipped = slotine_torque_numpy(self._s, c["limit"], r, self._theta, v_d,
-                                                  self._width, c["zone"], self._g)
-        return self._record(total, ss, clipped)
+        return self._record(*slotine_torque_numpy(self._s, self._c["limit"], r, self._theta, v_d,
+                                                  self._width, self._c["zone"], self._g))
 
     def history(self) -> bytes:
         """The estimate each recorded sample used, samples x P float64 values."""
