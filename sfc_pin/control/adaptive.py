@@ -60,10 +60,7 @@ def noise_rate_factor(noise: SensorNoise | None, nv: int) -> float:
     """What ``ctc-adaptive``'s default Lambda and kd [1/s] are multiplied by under
     measurement noise: ``1 / (1 + (sigma_s / NOISE_HALF_RATE)^4)``, ``sigma_s`` [rad/s] the
     :func:`sliding_noise` at the default Lambda over ``nv`` joints; 1 without noise."""
-    if noise is None:
-        return 1.0
-    sigma = sliding_noise(noise, np.full(nv, DEFAULT_LAMBDA))
-    return 1.0 / (1.0 + (sigma / NOISE_HALF_RATE) ** 4)
+    return noise_gain_factor(noise, np.full(nv, DEFAULT_LAMBDA), NOISE_HALF_RATE, 4)
 
 
 #: Rate [1/s] of ``ctc-adaptive``'s default gain: the estimate error's under gravity alone.

@@ -108,7 +108,7 @@ def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike,
     ``stiffness`` (``kd`` for ``ctc-adaptive``, ``Kp / Lambda`` for ``sfc-adaptive``); a
     SettingsError for a frame that does not move with the joints, or a rate or stiffness
     not positive. Derivation: docs/control.md#adaptation-gains."""
-    return _gain(robot, frame, stiffness, rate, angular=False)
+    return _gain(robot, frame, stiffness, rate, "mass")
 
 
 def moment_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float) -> float:
@@ -116,34 +116,33 @@ def moment_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float)
     unit of ``Y_h' s`` [m/s^3]), as :func:`adaptation_gain` with
     ``(2/9) |g0|^2 tr(J_w M^-1 J_w')`` (``J_w`` the angular Jacobian; SettingsError for a
     frame that does not turn with the joints)."""
-    return _gain(robot, frame, stiffness, rate, angular=True)
+    return _gain(robot, frame, stiffness, rate, "com")
 
 
 def inertia_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float) -> float:
     """The adaptation gain of each rotational inertia parameter [kg m^2] (``I'`` [kg m^2/s]
     per unit of ``Y_I' s`` [1/s^3]), as :func:`moment_gain` with ``A^2 tr(J_w M^-1 J_w') / 9``,
     ``A`` = :data:`INERTIA_ACCELERATION_SCALE` [rad/s^2]."""
-    rate = number("rate", rate, low=0, above=True, unit="[1/s]")
-    k = _stiffness(stiffness)
-    jac, minv, _ = _at_start(robot, robot.frame_id(frame, moving=True, what="payload frame"))
-    mobility = INERTIA_ACCELERATION_SCALE**2 * float(np.trace(jac[3:] @ minv @ jac[3:].T)) / 9
-    if not mobility > 1e-12:
-        raise SettingsError(f"frame {frame!r}: it does not turn with the joints of robot "
-                            f"{robot.name!r}, so the payload's inertia cannot be estimated",
-                            field="estimate_inertia", value=True)
-    return float(rate * float(np.mean(k)) / mobility)
+    return _gain(robot, frame, stiffness, rate, "inertia")
 
 
-def _gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float,
-          angular: bool) -> float:
-    """:func:`moment_gain` when ``angular``, else :func:`adaptation_gain`."""
+def _gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float, kind: str) -> float:
+    """The gain of the payload's ``kind`` of parameters: "mass" (:func:`adaptation_gain`),
+    "com" (:func:`moment_gain`) or "inertia" (:func:`inertia_gain`)."""
     rate = number("rate", rate, low=0, above=True, unit="[1/s]")
     k = _stiffness(stiffness)
     jac, minv, g2 = _at_start(robot, robot.frame_id(frame, moving=True, what="payload frame"))
-    rows = jac[3:] if angular else jac[:3]
+    rows = jac[:3] if kind == "mass" else jac[3:]
     trace = float(np.trace(rows @ minv @ rows.T))
-    mobility = 2.0 / 9.0 * trace if angular else trace / 3.0  # [1/kg] for the mass
-    if (not mobility > 1e-12 or not g2 > 0) and angular:
+    if kind == "inertia":
+        mobility = INERTIA_ACCELERATION_SCALE**2 * trace / 9
+        if not mobility > 1e-12:
+            raise SettingsError(f"frame {frame!r}: it does not turn with the joints of robot "
+                                f"{robot.name!r}, so the payload's inertia cannot be estimated",
+                                field="estimate_inertia", value=True)
+        return float(rate * float(np.mean(k)) / mobility)
+    mobility = 2.0 / 9.0 * trace if kind == "com" else trace / 3.0  # [1/kg] for the mass
+    if (not mobility > 1e-12 or not g2 > 0) and kind == "com":
         raise SettingsError(f"frame {frame!r}: it does not turn with the joints of robot "
                             f"{robot.name!r} (or the model has no gravity), so its centre of "
                             "mass cannot be estimated", field="estimate_com", value=True)
@@ -207,10 +206,7 @@ def moment_noise_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
     """The first moments' and rotational inertia's factor on top of :func:`noise_gain_factor`:
     ``max(1 / (1 + (sigma_s / MOMENT_NOISE_HALF)^2), MOMENT_NOISE_FLOOR)``, ``sigma_s``
     [rad/s] the :func:`sliding_noise` (1 without noise). Why: docs/control.md#noise-rules."""
-    if noise is None:
-        return 1.0
-    return max(1.0 / (1.0 + (sliding_noise(noise, lam) / MOMENT_NOISE_HALF) ** 2),
-               MOMENT_NOISE_FLOOR)
+    return max(noise_gain_factor(noise, lam, MOMENT_NOISE_HALF, 2), MOMENT_NOISE_FLOOR)
 
 
 def friction_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> np.ndarray:
