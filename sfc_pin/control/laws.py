@@ -49,8 +49,7 @@ class LawOptions:
     estimate_inertia: bool = False
 
     def check_gains(self, law: type[TrackingController]) -> None:
-        """SettingsError (field ``kp``) when gains were given to ``law`` and it takes none
-        (:attr:`TrackingController.gains_from`)."""
+        """SettingsError (field ``kp``) for gains given to a ``law`` that takes none."""
         if law.gains_from is not None and (self.kp is not None or self.kv is not None):
             raise SettingsError(f"kp, kv: {law.name} takes its gains from {law.gains_from}; "
                                 "give them only to the fixed-gain computed-torque controller "
@@ -96,8 +95,7 @@ class TrackingController(ABC):
         return cls.from_bank(robot, bank)
 
     def reset(self, dt: float) -> None:
-        """Start a run sampled every ``dt`` [s] (:attr:`dt`; laws with state reset it here),
-        before the first sample."""
+        """Start a run sampled every ``dt`` [s] (:attr:`dt`; laws with state reset it here)."""
         self.dt = float(dt)
 
     def _compiled_feedback(self, owner: type) -> bool:
@@ -111,8 +109,7 @@ class TrackingController(ABC):
 
     def acceleration(self, q: npt.ArrayLike, v: npt.ArrayLike, q_d: npt.ArrayLike,
                      v_d: npt.ArrayLike, a_d: npt.ArrayLike) -> np.ndarray:
-        """Commanded acceleration ``a_d + u(e, e')`` [rad/s^2], the NumPy reference of the
-        compiled outer loops."""
+        """Commanded acceleration ``a_d + u(e, e')`` [rad/s^2], the compiled loops' reference."""
         e = pin.difference(self.model, np.asarray(q, dtype=float), np.asarray(q_d, dtype=float))
         return np.asarray(a_d, dtype=float) + self.feedback(e, np.subtract(v_d, v))
 
@@ -164,8 +161,7 @@ class TrackingController(ABC):
         raise self._bad_input(*args) from exc
 
     def _bad_input(self, *args: Any) -> SettingsError:
-        """The package error naming the first argument of :meth:`torque` that is not a
-        finite float64 vector of its size."""
+        """The error naming the first argument of :meth:`torque` not a finite float64 vector."""
         sizes = (self.model.nq, self.model.nv, self.model.nq, self.model.nv, self.model.nv)
         for name, x, n in zip(("q", "v", "q_d", "v_d", "a_d"), args, sizes, strict=True):
             if not isinstance(x, np.ndarray) or x.dtype != np.float64 or x.shape != (n,):

@@ -45,8 +45,7 @@ def _check(function: str, **arrays: tuple[np.ndarray, str]) -> None:
 
 def _columns(function: str, n: int, y: np.ndarray, theta: np.ndarray,
              g: np.ndarray) -> tuple[int, bool]:
-    """The payload's column count p of ``y`` (p n values) and whether ``theta`` (p or
-    p + 2 n values, ``g`` the same) carries each joint's friction; SettingsError otherwise."""
+    """The payload's column count p of ``y`` (p n values), and :func:`_with_friction`."""
     size = np.shape(y)[0] if np.ndim(y) == 1 else -1
     p = size // n if n > 0 and size > 0 and size % n == 0 else 0
     if p == 0:
@@ -154,8 +153,7 @@ def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.n
 
 
 def _halves(function: str, r: Any, n: int) -> int:
-    """``p + 1`` for a stacked vector of ``2 (p + 1) n`` values (p >= 1); SettingsError
-    otherwise."""
+    """``p + 1`` for a stacked vector of ``2 (p + 1) n`` values (p >= 1), else SettingsError."""
     size = np.shape(r)[0] if isinstance(r, np.ndarray) and r.ndim == 1 else -1
     half = size // (2 * n) if n > 0 and size > 0 and size % (2 * n) == 0 else 0
     if half < 2:
@@ -382,8 +380,7 @@ class EstimatorNumpy:
 
     def _record(self, total: float, ss: float, clipped: int) -> bool:
         """Record the estimate this sample used, then update it unless frozen (clipped with
-        freeze, or ``|s|`` in the dead zone); False (nothing recorded) for a ``total`` not
-        finite."""
+        freeze, or ``|s|`` in the dead zone); False, recording nothing, for a non-finite total."""
         if not math.isfinite(total):
             return False
         self._rows.append(self._theta.copy())
@@ -396,8 +393,7 @@ class EstimatorNumpy:
         return True
 
     def _built_for(self, method: str, ctc: bool) -> None:
-        """SettingsError unless the handle was built for ctc-adaptive's steps (``ctc``) or
-        for sfc-adaptive's."""
+        """SettingsError unless the handle was built for this law's step (``ctc``: ctc-adaptive)."""
         if (self._stacks is not None) != ctc:
             raise SettingsError(f"Estimator.{method}: self: expected an estimator built for "
                                 f"this step, received {'sfc' if ctc else 'ctc'}-adaptive's",
