@@ -72,10 +72,9 @@ DEFAULT_SFC_ADAPTATION_RATE = 6.0
 def payload_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayLike,
                       v_r: npt.ArrayLike, a_r: npt.ArrayLike) -> np.ndarray:
     """The payload's Slotine-Li regressor ``J' (J a_r + dJ(q, v) v_r - g0)`` [N m / kg], size
-    nv, at the configuration ``q``, the velocity ``v`` [rad/s] of dJ and the reference
-    velocity ``v_r`` [rad/s] and acceleration ``a_r`` [rad/s^2]: ``J`` the linear Jacobian
-    (LOCAL_WORLD_ALIGNED) of the point mass at ``frame``'s origin, ``g0`` the gravity
-    [m/s^2] (docs/control.md#payload-regressor). NumPy reference of the laws' fast path."""
+    nv, at ``q``, dJ's velocity ``v`` [rad/s], the reference ``v_r`` [rad/s] and ``a_r``
+    [rad/s^2]: ``J`` the linear Jacobian (LOCAL_WORLD_ALIGNED) of a point mass at ``frame``'s
+    origin, ``g0`` the gravity [m/s^2]. NumPy reference of the laws' fast path."""
     model = robot.model
     fid = robot.frame_id(frame, moving=True, what="payload frame")
     data = model.createData()
@@ -127,9 +126,8 @@ def estimate_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayL
 
 def _column_models(robot: Robot, fid: int, columns: np.ndarray,
                    scale: float = 1.0) -> list[tuple[list[pin.Inertia], np.ndarray]]:
-    """Per payload column (dynamic parameters in the frame's axes) the inertias and armature
-    of a model whose only inertial parameters are ``scale`` times the column's, at the
-    frame's parent joint."""
+    """Per payload column (frame axes), the inertias of a model holding only ``scale`` times
+    its parameters, at the frame's parent joint, and its (zero) armature."""
     model = robot.model
     parent = model.frames[fid].parentJoint
     out = []
@@ -180,8 +178,8 @@ class _AdaptiveLaw(ParameterEstimator, TrackingController):
         """The law at the options' frame, sized for their noise, estimating what they ask; no
         gains (ctc-adaptive's own, sfc-adaptive's the bank's)."""
         options.check_gains(cls)
-        on = (robot, bank) if issubclass(cls, SFCTrackingController) else (robot,)
-        return cls(*on, **{name: getattr(options, name) for name in _ESTIMATES})
+        positional = (robot, bank) if issubclass(cls, SFCTrackingController) else (robot,)
+        return cls(*positional, **{name: getattr(options, name) for name in _ESTIMATES})
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:
@@ -222,24 +220,23 @@ class AdaptiveComputedTorqueController(_AdaptiveLaw):
     disturbance. Not proven: the sampled, clipped loop, convergence under noise.
 
     Args:
-        robot: The nominal robot model (no payload).
-        frame: Frame whose origin carries the payload; default the robot's tip.
+        robot: The nominal robot model (no payload); ``frame`` carries the payload at its
+            origin (default the robot's tip).
         lam: Lambda [1/s], a scalar or one per joint, > 0; None for 30 times
             :func:`noise_rate_factor` of ``noise``.
         kd: Damping rate [1/s], one value > 0 (``K_D`` must stay symmetric); None: as ``lam``.
         gamma: Adaptation gain of the mass [kg s^2 / m^2], >= 0 (0: a fixed mass); None for
             :func:`adaptation_gain` with stiffness ``kd``; the others are automatic.
-        mass_bounds: (low, high) [kg] of the mass estimate; default (0, the robot's mass).
-        initial_mass: Mass estimate at the start of a run [kg], within the bounds.
-        freeze_when_saturated: Skip the update where the torque exceeds an effort limit.
-        dead_zone: Skip it while ``|s| <`` this [rad/s]; None for :func:`noise_dead_zone`.
+        mass_bounds: (low, high) [kg] of the mass estimate (default 0 and the robot's mass),
+            ``initial_mass`` [kg] within them.
+        freeze_when_saturated: Skip the update where the torque exceeds an effort limit;
+            ``dead_zone`` while ``|s| <`` it [rad/s] (None: :func:`noise_dead_zone`).
         leakage: Sigma-modification rate [1/s], >= 0; None for :data:`LEAKAGE_SHARE` of the
-            adaptation rate with ``noise``, 0 without.
-        noise: The sensor's noise the defaults are sized for; None for exact measurements.
+            adaptation rate with ``noise`` (the sensor's, None for exact), 0 without.
         estimate_friction, estimate_com, estimate_inertia: Estimate each joint's viscous and
             Coulomb friction, the payload's first moments (six more stacked copies of the
-            robot), its 10 inertial parameters (22 copies, projected onto physical bodies).
-        com_radius: Bound [m] of the centre of mass's distance from the frame's origin.
+            robot) within ``com_radius`` [m] of the origin, its 10 inertial parameters (22
+            copies, projected onto physical bodies).
 
     Raises SettingsError for a gain, bound or initial mass not valid (``field`` names it),
     UnknownNameError for a payload frame the robot does not have.

@@ -72,9 +72,8 @@ _UNMET_NOTE = "the demanded output bound is not met"
 
 @one_blas_thread()
 def low_gravity_posture(robot: Robot, start: np.ndarray) -> np.ndarray:
-    """Joint positions [rad] or [m] near ``start``, inside the limits, minimising
-    ``sum_i (g_i(q) / limit_i)^2``: a posture the actuators can hold when ``start`` asks more
-    than a limit for gravity alone."""
+    """Joint positions [rad] or [m] near ``start``, within the limits, minimising
+    ``sum_i (g_i(q) / limit_i)^2``: a posture to hold when ``start`` needs more for gravity."""
     from scipy.optimize import least_squares
 
     limit = robot.effort_limit
@@ -140,8 +139,7 @@ def noise_torque(abs_m: np.ndarray, noise: SensorNoise | None, omega: float) -> 
     """Per joint j, NOISE_SIGMAS standard deviations of the torque noise [N m] or [N] that
     critically damped gains of natural frequency ``omega`` [rad/s] pass from the sensor's
     ``noise`` to joint j's torque, ``k max_t |M_jj(t)| hypot(omega^2 sigma_q, 2 omega
-    sigma_v)``; zero for an exact sensor. ``abs_m``: ``|M|`` along the motion, (T, n, n)
-    [kg m^2]."""
+    sigma_v)`` (0 for an exact sensor); ``abs_m``: ``|M|`` along the motion [kg m^2]."""
     n = abs_m.shape[1]
     if noise is None:
         return np.zeros(n)
@@ -175,9 +173,8 @@ def stiff_omega(abs_m: np.ndarray, limit: np.ndarray, margin: float, dt: float,
 
 
 def _sampled_pd_radius(kp: float, kv: float, dt: float) -> float:
-    """Spectral radius of ``e'' = -kp e - kv e'`` [1/s^2], [1/s] with the feedback sampled
-    every ``dt`` [s] and held (a double integrator's exact zero-order hold): below 1 when the
-    sampled loop converges."""
+    """Spectral radius of ``e'' = -kp e - kv e'`` [1/s^2], [1/s] fed back every ``dt`` [s]
+    with an exact zero-order hold: below 1 when the sampled loop converges."""
     a = np.array([[1.0 - 0.5 * kp * dt**2, dt - 0.5 * kv * dt**2],
                   [-kp * dt, 1.0 - kv * dt]])
     return float(np.max(np.abs(np.linalg.eigvals(a))))
