@@ -194,9 +194,7 @@ def carried_payload(robot: Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, f
     data = robot.model.createData()
     nominal = np.array([pin.rnea(robot.model, data, qk, vk, ak)
                         for qk, vk, ak in zip(q, v, a, strict=True)])[:, rows]
-    if per_kg is None:
-        per_kg = payload_torque(robot, q, v, a, frame, 1.0)
-    per_kg = per_kg[:, rows]
+    per_kg = (payload_torque(robot, q, v, a, frame, 1.0) if per_kg is None else per_kg)[:, rows]
     cap = margin * limit[rows]
     if np.any(np.abs(nominal) > cap):
         return 0.0
@@ -284,9 +282,8 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     names = robot.joint_names
     notes = list(alloc.notes)
     y2 = np.array(alloc.output_bound, dtype=float)
-    bound_met = alloc.feasible
     unmet = tuple(names[i] for i in alloc.unmet_joints)
-    if not bound_met:
+    if not alloc.feasible:
         notes.append("the a-priori torque bound cannot be met: the feed-forward alone "
                      f"exceeds {margin:.0%} of the limit of {', '.join(unmet) or 'some joint'}; "
                      f"output bound y2 = {FALLBACK_OUTPUT:g} per s^2, the run reports the "
@@ -366,7 +363,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                             output=(float(y1[j]), float(y2[j])), name=names[j])
              for j in range(n)]
     return BankDesign(bank=SectorialFuzzyBank(parts), output_bound=y2, predicted_peak=peak,
-                      bound_met=bound_met, unmet_joints=unmet, notes=tuple(notes),
+                      bound_met=alloc.feasible, unmet_joints=unmet, notes=tuple(notes),
                       omega=w, closing_speed=closing, damping=zeta, payload=payload)
 
 
