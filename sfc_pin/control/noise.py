@@ -1,6 +1,6 @@
-"""What a sensor leaves in the state a law is given: the noise description the adaptive
-laws size their dead zone and gain from (:mod:`sfc_pin.control.adaptive`), and which every
-sensor of :mod:`sfc_pin.simulation.sensing` reports."""
+"""What a sensor leaves in the state a law is given, as every sensor of
+:mod:`sfc_pin.simulation.sensing` reports it: the adaptive laws size their dead zone and
+gain from it."""
 
 from __future__ import annotations
 
@@ -11,14 +11,9 @@ __all__ = ["SensorNoise"]
 
 @dataclass(frozen=True)
 class SensorNoise:
-    """What a sensor's quantisation alone leaves in its estimates, in steady state.
-
-    Attributes:
-        resolution: Quantisation step q [rad] (or [m]).
-        dt: Sample period [s].
-        position_std: Standard deviation of the position estimate's error [rad].
-        velocity_std: Standard deviation of the velocity estimate's error [rad/s].
-    """
+    """What a sensor's quantisation alone leaves in its estimates in steady state: its step
+    ``resolution`` [rad] (or [m]), sample period ``dt`` [s], and the standard deviations
+    ``position_std`` [rad] and ``velocity_std`` [rad/s] of the estimates' errors."""
 
     resolution: float
     dt: float

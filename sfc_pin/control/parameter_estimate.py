@@ -1,14 +1,13 @@
 """What the adaptive laws estimate, and the rules they estimate it by.
 
-The parameter vector is ``theta = [payload (p), fv (n), fc (n)]``: the payload's mass [kg]
-(p = 1), or its mass and first moments ``m c`` [kg m] in the frame's axes (p = 4,
-``estimate_com``), or its 10 inertial parameters (p = 10, ``estimate_inertia``: those and
-its rotational inertia about the frame's origin [kg m^2], Pinocchio's order), then each
-joint's viscous [N m s/rad] and Coulomb [N m] friction
-(``estimate_friction``). The rules: gains that make each error decay at about the law's
-rate, a dead zone, a leakage and lower gains under measurement noise, and the projection onto
-a bounded, physically consistent set after each update. Derivations and the measurements
-behind the constants: docs/control.md#estimated-parameters and docs/control.md#noise-rules.
+``theta = [payload (p), fv (n), fc (n)]``: the payload's mass [kg] (p = 1), with its first
+moments ``m c`` [kg m] in the frame's axes (p = 4, ``estimate_com``), or its 10 inertial
+parameters (p = 10, ``estimate_inertia``: with the rotational inertia about the frame's
+origin [kg m^2], Pinocchio's order), then each joint's viscous [N m s/rad] and Coulomb [N m]
+friction (``estimate_friction``). Gains make each error decay at about the law's rate; under
+measurement noise a dead zone, a leakage and lower gains; after each update a projection
+onto a bounded, physical set. Derivations and the measured constants:
+docs/control.md#estimated-parameters and docs/control.md#noise-rules.
 """
 
 from __future__ import annotations
@@ -22,7 +21,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from sfc_pin.control.noise import SensorNoise
-from sfc_pin.control.payload_terms import INERTIA_COLUMNS, estimator_new, project_inertia_numpy
+from sfc_pin.control.payload_terms import INERTIA_COLUMNS, estimator_new
 from sfc_pin.errors import SettingsError
 from sfc_pin.model.mismatch import tip_frame
 from sfc_pin.model.robot import Robot
@@ -39,22 +38,17 @@ __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTIO
            "friction_gains", "friction_sign_width", "inertia_gain", "moment_gain",
            "moment_noise_factor", "noise_dead_zone", "noise_gain_factor", "sliding_noise"]
 
-#: How many standard deviations of the sliding variable's measurement noise the automatic
-#: dead zone spans (:func:`noise_dead_zone`).
+#: Standard deviations of the sliding variable's noise the automatic dead zone spans.
 DEAD_ZONE_SIGMAS = 1.0
-#: The leakage rate [1/s] of the estimate towards its initial value as a share of the
-#: adaptation rate, when the law is told a sensor noise.
+#: Leakage rate [1/s] towards the initial estimate under noise, a share of the adaptation rate.
 LEAKAGE_SHARE = 0.01
-#: The sliding-variable noise [rad/s] at which ctc-adaptive's automatic gains are halved
-#: (:func:`noise_gain_factor`).
+#: Sliding-variable noise [rad/s] that halves ctc-adaptive's automatic gains.
 NOISE_HALF_GAIN = 0.5
 #: The same for sfc-adaptive [rad/s], whose gains fall with the 4th power of the noise.
 SFC_NOISE_HALF_GAIN = 0.18
-#: How steeply sfc-adaptive's automatic gains fall with the noise (:func:`noise_gain_factor`;
-#: ctc-adaptive's power is 1).
+#: That power for sfc-adaptive (ctc-adaptive's is 1).
 SFC_NOISE_GAIN_POWER = 4.0
-#: How many standard deviations of a joint's sliding-variable noise its friction's dead zone
-#: spans (:func:`friction_dead_zone`).
+#: Standard deviations of a joint's sliding-variable noise its friction's dead zone spans.
 FRICTION_ZONE_SIGMAS = 1.0
 #: Width [rad/s] of the smooth sign ``tanh(v / width)`` of the Coulomb columns without noise.
 FRICTION_SIGN_VELOCITY = 0.01
@@ -65,28 +59,24 @@ FRICTION_SIGN_SIGMAS = 1.0
 FRICTION_BOUND_SHARE = 0.5
 #: The bound [N m] (and [N m s/rad]) of a joint without a finite effort limit.
 FRICTION_BOUND_UNLIMITED = 100.0
-#: The friction's adaptation rate as a share of the law's rate (:func:`friction_gains`).
+#: The friction's adaptation rate as a share of the law's rate.
 FRICTION_RATE_SHARE = 1.0
-#: The speed [rad/s] the viscous gains are sized for (:func:`friction_gains`).
+#: The speed [rad/s] the viscous gains are sized for.
 FRICTION_VELOCITY_SCALE = 1.0
-#: The first moments' adaptation rate as a multiple of the law's (:func:`moment_gain`).
+#: The first moments' adaptation rate as a multiple of the law's.
 MOMENT_RATE_FACTOR = 5.0
-#: The sliding-variable noise [rad/s] at which the first moments' and the rotational inertia's
-#: gains are halved on top of the other gains' noise factor (:func:`moment_noise_factor`).
+#: Sliding-variable noise [rad/s] halving the moments' and inertia's gains beyond the others'.
 MOMENT_NOISE_HALF = 0.035
-#: The least that factor falls to: the moments then adapt at 1 / MOMENT_RATE_FACTOR of the
-#: law's rate instead of MOMENT_RATE_FACTOR times it.
+#: That factor's floor: the moments then adapt at 1 / MOMENT_RATE_FACTOR of the law's rate.
 MOMENT_NOISE_FLOOR = 1.0 / MOMENT_RATE_FACTOR**2
-#: The frame's angular acceleration [rad/s^2] the rotational inertia's gains are sized for
-#: (:func:`inertia_gain`).
+#: The frame's angular acceleration [rad/s^2] the rotational inertia's gains are sized for.
 INERTIA_ACCELERATION_SCALE = 30.0
-#: The rotational inertia's adaptation rate as a multiple of the law's (:func:`inertia_gain`).
+#: The rotational inertia's adaptation rate as a multiple of the law's.
 INERTIA_RATE_FACTOR = 1.0
 #: Default bound [m] of the estimated centre of mass's distance from the frame's origin.
 DEFAULT_COM_RADIUS = 0.3
 #: How far [m] the estimated centre of mass moves before the columns are linearised again.
 COM_RELINEARISE = 1e-3
-
 
 def _stiffness(stiffness: npt.ArrayLike) -> np.ndarray:
     k = np.asarray(stiffness, dtype=float)
@@ -115,57 +105,44 @@ def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike,
     """The adaptation gain gamma [kg s^2 / m^2] that makes the mass estimate's error decay at
     about ``rate`` [1/s] under gravity alone: ``gamma = rate k / (|g0|^2 tr(J M^-1 J') / 3)``
     at the robot's default start, ``J`` the frame's linear Jacobian, ``k`` [1/s] the mean of
-    ``stiffness`` (``kd`` for ``ctc-adaptive``, ``Kp / Lambda`` for ``sfc-adaptive``).
-    Derivation: docs/control.md#adaptation-gains.
-
-    Raises:
-        SettingsError: the frame does not move with the joints (its mass cannot be estimated),
-            or a rate or stiffness that is not positive.
-    """
-    return _gain(robot, frame, stiffness, rate, angular=False)
+    ``stiffness`` (``kd`` for ``ctc-adaptive``, ``Kp / Lambda`` for ``sfc-adaptive``); a
+    SettingsError for a frame that does not move with the joints, or a rate or stiffness
+    not positive. Derivation: docs/control.md#adaptation-gains."""
+    return _gain(robot, frame, stiffness, rate, "mass")
 
 
 def moment_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float) -> float:
     """The adaptation gain of each first moment ``h_i = m c_i`` [kg m] (``h_i'`` [kg m/s] per
     unit of ``Y_h' s`` [m/s^3]), as :func:`adaptation_gain` with
-    ``(2/9) |g0|^2 tr(J_w M^-1 J_w')`` (``J_w`` the frame's angular Jacobian).
-
-    Raises:
-        SettingsError: the frame does not turn with the joints (no moment can be estimated).
-    """
-    return _gain(robot, frame, stiffness, rate, angular=True)
+    ``(2/9) |g0|^2 tr(J_w M^-1 J_w')`` (``J_w`` the angular Jacobian; SettingsError for a
+    frame that does not turn with the joints)."""
+    return _gain(robot, frame, stiffness, rate, "com")
 
 
 def inertia_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float) -> float:
     """The adaptation gain of each rotational inertia parameter [kg m^2] (``I'`` [kg m^2/s]
-    per unit of ``Y_I' s`` [1/s^3]), as :func:`moment_gain` with
-    ``A^2 tr(J_w M^-1 J_w') / 9``, ``A`` = :data:`INERTIA_ACCELERATION_SCALE` [rad/s^2].
-    Derivation: docs/control.md#adaptation-gains.
-
-    Raises:
-        SettingsError: the frame does not turn with the joints (no inertia can be estimated).
-    """
-    rate = number("rate", rate, low=0, above=True, unit="[1/s]")
-    k = _stiffness(stiffness)
-    jac, minv, _ = _at_start(robot, robot.frame_id(frame, moving=True, what="payload frame"))
-    mobility = INERTIA_ACCELERATION_SCALE**2 * float(np.trace(jac[3:] @ minv @ jac[3:].T)) / 9
-    if not mobility > 1e-12:
-        raise SettingsError(f"frame {frame!r}: it does not turn with the joints of robot "
-                            f"{robot.name!r}, so the payload's inertia cannot be estimated",
-                            field="estimate_inertia", value=True)
-    return float(rate * float(np.mean(k)) / mobility)
+    per unit of ``Y_I' s`` [1/s^3]), as :func:`moment_gain` with ``A^2 tr(J_w M^-1 J_w') / 9``,
+    ``A`` = :data:`INERTIA_ACCELERATION_SCALE` [rad/s^2]."""
+    return _gain(robot, frame, stiffness, rate, "inertia")
 
 
-def _gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float,
-          angular: bool) -> float:
-    """:func:`moment_gain` when ``angular``, else :func:`adaptation_gain`."""
+def _gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float, kind: str) -> float:
+    """The gain of the payload's ``kind`` of parameters: "mass" (:func:`adaptation_gain`),
+    "com" (:func:`moment_gain`) or "inertia" (:func:`inertia_gain`)."""
     rate = number("rate", rate, low=0, above=True, unit="[1/s]")
     k = _stiffness(stiffness)
     jac, minv, g2 = _at_start(robot, robot.frame_id(frame, moving=True, what="payload frame"))
-    rows = jac[3:] if angular else jac[:3]
+    rows = jac[:3] if kind == "mass" else jac[3:]
     trace = float(np.trace(rows @ minv @ rows.T))
-    mobility = 2.0 / 9.0 * trace if angular else trace / 3.0  # [1/kg] for the mass
-    if (not mobility > 1e-12 or not g2 > 0) and angular:
+    if kind == "inertia":
+        mobility = INERTIA_ACCELERATION_SCALE**2 * trace / 9
+        if not mobility > 1e-12:
+            raise SettingsError(f"frame {frame!r}: it does not turn with the joints of robot "
+                                f"{robot.name!r}, so the payload's inertia cannot be estimated",
+                                field="estimate_inertia", value=True)
+        return float(rate * float(np.mean(k)) / mobility)
+    mobility = 2.0 / 9.0 * trace if kind == "com" else trace / 3.0  # [1/kg] for the mass
+    if (not mobility > 1e-12 or not g2 > 0) and kind == "com":
         raise SettingsError(f"frame {frame!r}: it does not turn with the joints of robot "
                             f"{robot.name!r} (or the model has no gravity), so its centre of "
                             "mass cannot be estimated", field="estimate_com", value=True)
@@ -178,11 +155,9 @@ def _gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float,
 
 def friction_gains(robot: Robot, stiffness: npt.ArrayLike,
                    rate: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per joint, the gains of the viscous [N m s^2/rad^3] and the Coulomb [N m/rad]
-    estimate: ``gamma_c = rate k_j / (M^-1)_jj`` at the default start and
-    ``gamma_v = gamma_c / FRICTION_VELOCITY_SCALE^2``, ``rate`` [1/s], ``k_j`` [1/s] the
-    joint's stiffness (one value for all, or one per joint). Derivation:
-    docs/control.md#adaptation-gains."""
+    """Per joint, the gains of the viscous [N m s^2/rad^3] and Coulomb [N m/rad] estimates:
+    ``gamma_c = rate k_j / (M^-1)_jj`` at the default start, ``gamma_v = gamma_c /
+    FRICTION_VELOCITY_SCALE^2``; ``rate`` [1/s], ``k_j`` [1/s] the stiffness (one or per joint)."""
     rate = number("rate", rate, low=0, above=True, unit="[1/s]")
     k = np.broadcast_to(_stiffness(stiffness), (robot.nv,))
     model = robot.model
@@ -193,9 +168,9 @@ def friction_gains(robot: Robot, stiffness: npt.ArrayLike,
 
 
 def friction_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """The largest viscous [N m s/rad] and Coulomb [N m] friction an estimate may reach per
-    joint: :data:`FRICTION_BOUND_SHARE` of the effort limit (per 1 rad/s for the viscous),
-    :data:`FRICTION_BOUND_UNLIMITED` where the limit is not finite."""
+    """Per joint the largest viscous [N m s/rad] and Coulomb [N m] friction estimate:
+    :data:`FRICTION_BOUND_SHARE` of the effort limit (per 1 rad/s for the viscous), else
+    :data:`FRICTION_BOUND_UNLIMITED`."""
     limit = np.asarray(robot.effort_limit, dtype=float)
     top = np.where(np.isfinite(limit) & (limit > 0), FRICTION_BOUND_SHARE * limit,
                    FRICTION_BOUND_UNLIMITED)
@@ -203,10 +178,9 @@ def friction_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
 
 
 def sliding_noise(noise: SensorNoise, lam: npt.ArrayLike) -> float:
-    """The standard deviation [rad/s] of the Euclidean norm's worth of measurement noise in
-    the sliding variable ``s = e' + Lambda e``: per joint ``sigma_v^2 + Lambda_j^2 sigma_p^2``
-    (position and velocity errors taken as independent), summed over the joints, square
-    root. ``lam`` [1/s] one per joint."""
+    """The standard deviation [rad/s] of the measurement noise in the sliding variable
+    ``s = e' + Lambda e``, Euclidean norm over the joints of ``sigma_v^2 + Lambda_j^2
+    sigma_p^2`` (position and velocity errors taken as independent); ``lam`` [1/s] per joint."""
     lam2 = np.asarray(lam, dtype=float) ** 2
     return float(np.sqrt(np.sum(noise.velocity_std**2 + lam2 * noise.position_std**2)))
 
@@ -219,30 +193,26 @@ def noise_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
 
 def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike,
                       half: float = NOISE_HALF_GAIN, power: float = 1.0) -> float:
-    """What the automatic adaptation gains are multiplied by under measurement noise,
-    ``1 / (1 + (sigma_s / half)^power)`` with ``sigma_s`` [rad/s] the :func:`sliding_noise`
-    and ``half`` [rad/s] the noise that halves them (1 without noise). ctc-adaptive uses the
-    defaults, sfc-adaptive :data:`SFC_NOISE_HALF_GAIN` and :data:`SFC_NOISE_GAIN_POWER`."""
+    """The automatic adaptation gains' factor under measurement noise,
+    ``1 / (1 + (sigma_s / half)^power)``, ``sigma_s`` [rad/s] the :func:`sliding_noise`,
+    ``half`` [rad/s] the noise that halves them (1 without noise); sfc-adaptive's are
+    :data:`SFC_NOISE_HALF_GAIN` and :data:`SFC_NOISE_GAIN_POWER`."""
     if noise is None:
         return 1.0
     return 1.0 / (1.0 + (sliding_noise(noise, lam) / half) ** power)
 
 
 def moment_noise_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
-    """What the first moments' and the rotational inertia's automatic gains are multiplied
-    by under measurement noise, on top of :func:`noise_gain_factor`:
+    """The first moments' and rotational inertia's factor on top of :func:`noise_gain_factor`:
     ``max(1 / (1 + (sigma_s / MOMENT_NOISE_HALF)^2), MOMENT_NOISE_FLOOR)``, ``sigma_s``
     [rad/s] the :func:`sliding_noise` (1 without noise). Why: docs/control.md#noise-rules."""
-    if noise is None:
-        return 1.0
-    return max(1.0 / (1.0 + (sliding_noise(noise, lam) / MOMENT_NOISE_HALF) ** 2),
-               MOMENT_NOISE_FLOOR)
+    return max(noise_gain_factor(noise, lam, MOMENT_NOISE_HALF, 2), MOMENT_NOISE_FLOOR)
 
 
 def friction_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> np.ndarray:
-    """Per joint, the dead zone [rad/s] of the friction's update: ``s_j`` is shrunk towards 0
-    by :data:`FRICTION_ZONE_SIGMAS` times ``sqrt(sigma_v^2 + Lambda_j^2 sigma_p^2)``, the
-    joint's share of :func:`sliding_noise`; zeros without noise."""
+    """Per joint, the dead zone [rad/s] ``s_j`` is shrunk by in the friction's update:
+    :data:`FRICTION_ZONE_SIGMAS` times ``sqrt(sigma_v^2 + Lambda_j^2 sigma_p^2)``; zeros
+    without noise."""
     lam = np.asarray(lam, dtype=float)
     if noise is None:
         return np.zeros(lam.shape)
@@ -263,13 +233,11 @@ def _vech(s: np.ndarray) -> np.ndarray:
 
 
 def column_parameters(c: npt.ArrayLike, p: int) -> np.ndarray:
-    """The payload's regressor columns as dynamic parameters (Pinocchio's order: mass [kg],
-    first moments [kg m], inertia about the frame's origin [kg m^2]; frame axes), shape
-    (p, 10), linearised at the centre of mass ``c`` [m]: column 0 the mass's, columns 1-3
-    (p = 4) each first moment's plus column 0's; for p = 10 the exact columns (``c``
-    unused), column 0 the unit mass ``e_0`` and column k ``e_0 + e_k``. Derivation:
-    docs/control.md#estimated-parameters.
-    """
+    """The payload's regressor columns as dynamic parameters (Pinocchio's order, frame axes:
+    [kg], [kg m], inertia about the origin [kg m^2]), shape (p, 10), linearised at the
+    centre of mass ``c`` [m]: column 0 the mass's, columns 1-3 (p = 4) each first moment's
+    plus column 0's; for p = 10 exact, ``e_0`` and ``e_0 + e_k``
+    (docs/control.md#estimated-parameters)."""
     if p == INERTIA_COLUMNS:
         return np.eye(10)[0] + np.vstack([np.zeros(10), np.eye(10)[1:]])
     cl = np.asarray(c, dtype=float)
@@ -284,9 +252,8 @@ def column_parameters(c: npt.ArrayLike, p: int) -> np.ndarray:
 
 
 def _about_com(rows: np.ndarray) -> np.ndarray:
-    """Per row of 10 dynamic parameters (Pinocchio's order), the rotational inertia about the
-    centre of mass [kg m^2], shape (rows, 3, 3): ``I_o - m (|c|^2 1 - c c')``, ``c = h / m``
-    (``I_o`` itself where ``m`` is 0)."""
+    """Per row of 10 dynamic parameters, the rotational inertia [kg m^2] about the centre of
+    mass, (rows, 3, 3): ``I_o - m (|c|^2 1 - c c')``, ``c = h / m`` (``I_o`` where m is 0)."""
     m, i = rows[:, 0], rows[:, 4:10]
     out = np.stack([i[:, [0, 1, 3]], i[:, [1, 2, 4]], i[:, [3, 4, 5]]], axis=1)
     safe = np.where(m > 0, m, 1.0)
@@ -298,26 +265,18 @@ def _about_com(rows: np.ndarray) -> np.ndarray:
 
 
 def column_inertia(robot: Robot, fid: int, parameters: np.ndarray) -> pin.Inertia:
-    """The inertia of dynamic parameters given in frame ``fid``'s axes, expressed in its
-    parent joint's frame (not necessarily a physical one)."""
+    """Dynamic parameters in frame ``fid``'s axes as an inertia in its parent joint's frame
+    (not necessarily a physical one)."""
     frame = robot.model.frames[fid]
     return frame.placement.act(pin.Inertia.FromDynamicParameters(np.asarray(parameters)))
 
 
 @dataclass(frozen=True)
 class ParameterEstimate:
-    """An adaptive law's estimate at one instant.
-
-    Attributes:
-        frame: The frame the payload sits at.
-        mass: Payload mass [kg].
-        com: The payload's centre of mass in the frame's axes [m]; None when not estimated.
-        viscous: Per joint viscous friction [N m s/rad] ([N s/m] prismatic); None when not
-            estimated.
-        coulomb: Per joint Coulomb friction [N m] ([N]); None when not estimated.
-        inertia: The payload's rotational inertia about its centre of mass, in the frame's
-            axes [kg m^2] (3 x 3); None when not estimated.
-    """
+    """An adaptive law's estimate at one instant: the payload's ``frame``, ``mass`` [kg],
+    centre of mass ``com`` [m] and rotational ``inertia`` about it [kg m^2] (3 x 3), both in
+    the frame's axes, and per joint ``viscous`` [N m s/rad] ([N s/m]) and ``coulomb`` [N m]
+    ([N]) friction; None for what is not estimated."""
 
     frame: str
     mass: float
@@ -327,9 +286,9 @@ class ParameterEstimate:
     inertia: np.ndarray | None = None
 
     def to_dict(self, joint_names: tuple[str, ...] | list[str]) -> dict[str, Any]:
-        """The JSON record: ``final_kg``, ``final_com_m`` (when estimated),
-        ``final_inertia_kg_m2`` (3 x 3 rows, null when not estimated) and ``friction`` per
-        joint ``{"viscous": [N m s/rad], "coulomb": [N m]}`` (when estimated)."""
+        """The JSON record: ``final_kg``, ``final_com_m`` (if estimated),
+        ``final_inertia_kg_m2`` (3 x 3 rows or null), ``friction`` (if estimated) per joint
+        ``{"viscous": [N m s/rad], "coulomb": [N m]}``."""
         out: dict[str, Any] = {"final_kg": self.mass}
         if self.com is not None:
             out["final_com_m"] = [float(x) for x in self.com]
@@ -343,21 +302,12 @@ class ParameterEstimate:
 
 
 class ParameterEstimator:
-    """State and rules shared by the adaptive laws (a mixin of a TrackingController): the
-    frame, the gains, the bounds, the estimate ``theta`` and its per-sample history.
-
-    Subclasses call :meth:`_init_estimate` and, for a centre of mass, list in
-    ``_column_slots`` the models holding the payload's columns (:meth:`_set_columns`)."""
+    """The adaptive laws' shared state (a mixin of a TrackingController): the frame, gains,
+    bounds, the estimate ``theta`` and its history. Subclasses call :meth:`_init_estimate`
+    and list in ``_column_slots`` the models holding the payload's columns."""
 
     robot: Robot
     model: pin.Model
-    frame: str
-    gamma: float
-    mass_bounds: tuple[float, float]
-    initial_mass: float
-    freeze_when_saturated: bool
-    dead_zone: float
-    leakage: float
     lam: np.ndarray
 
     def _init_estimate(self, robot: Robot, frame: str | None, gamma: float | None,
@@ -374,9 +324,9 @@ class ParameterEstimator:
         if noise is not None and not isinstance(noise, SensorNoise):
             raise SettingsError(f"noise: expected a SensorNoise or None, got {noise!r}",
                                 field="noise", value=noise)
-        flag("estimate_friction", estimate_friction, numpy=True)
-        flag("estimate_com", estimate_com, numpy=True)
-        flag("estimate_inertia", estimate_inertia, numpy=True)
+        for name, value in (("estimate_friction", estimate_friction),
+                            ("estimate_com", estimate_com), ("estimate_inertia", estimate_inertia)):
+            flag(name, value, numpy=True)
         estimate_com = bool(estimate_com or estimate_inertia)
         #: The sensor noise the defaults were sized for (None: exact measurements).
         self.noise = noise
@@ -397,36 +347,32 @@ class ParameterEstimator:
                                 field="mass_bounds", value=bounds)
         self.mass_bounds = (lo, hi)
         self.initial_mass = number("initial_mass", initial_mass, low=lo, high=hi, unit="[kg]")
-        if dead_zone is None:
-            dead_zone = noise_dead_zone(noise, self.lam)
-        self.dead_zone = number("dead_zone", dead_zone, low=0, unit="[rad/s]")
-        if leakage is None:
-            leakage = 0.0 if noise is None else LEAKAGE_SHARE * rate
-        self.leakage = number("leakage", leakage, low=0, unit="[1/s]")
+        self.dead_zone = number("dead_zone", noise_dead_zone(noise, self.lam)
+                                if dead_zone is None else dead_zone, low=0, unit="[rad/s]")
+        auto_leakage = 0.0 if noise is None else LEAKAGE_SHARE * rate
+        self.leakage = number("leakage", auto_leakage if leakage is None else leakage, low=0,
+                              unit="[1/s]")
         self.freeze_when_saturated = bool(freeze_when_saturated)
         self._limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
         n = robot.nv
         self._p = INERTIA_COLUMNS if estimate_inertia else 4 if estimate_com else 1
-        #: Whether each joint's friction is estimated.
+        #: Whether each joint's friction, the payload's centre of mass and its rotational
+        #: inertia (its 10 parameters) are estimated.
         self.estimates_friction = bool(estimate_friction)
-        #: Whether the payload's centre of mass is estimated.
         self.estimates_com = bool(estimate_com)
-        #: Whether the payload's rotational inertia is estimated (its 10 parameters).
         self.estimates_inertia = bool(estimate_inertia)
         gains, lows, highs = [self.gamma], [lo], [hi]
         #: The bound [m] of the centre of mass's distance from the frame's origin.
         self.com_radius = math.inf
         if estimate_com:
             self.com_radius = number("com_radius", com_radius, low=0, above=True, unit="[m]")
-            gains += [moment_gain(robot, self.frame, stiffness, MOMENT_RATE_FACTOR * rate)
-                      * moments] * 3
-            lows += [-math.inf] * 3
-            highs += [math.inf] * 3
-        if estimate_inertia:
-            gains += [inertia_gain(robot, self.frame, stiffness, INERTIA_RATE_FACTOR * rate)
-                      * moments] * 6
-            lows += [-math.inf] * 6
-            highs += [math.inf] * 6
+        for estimated, gain, factor_, count in (
+                (estimate_com, moment_gain, MOMENT_RATE_FACTOR, 3),
+                (estimate_inertia, inertia_gain, INERTIA_RATE_FACTOR, 6)):
+            if estimated:  # unbounded: the projection keeps them physical
+                gains += [gain(robot, self.frame, stiffness, factor_ * rate) * moments] * count
+                lows += [-math.inf] * count
+                highs += [math.inf] * count
         #: Width [rad/s] of the Coulomb columns' smooth sign.
         self.friction_width = friction_sign_width(noise)
         #: Per joint dead zone [rad/s] of the friction's update (read-only).
@@ -438,9 +384,8 @@ class ParameterEstimator:
             gains += [*(fv_gain * factor), *(fc_gain * factor)]
             lows += [0.0] * (2 * n)
             highs += [*fv_max, *fc_max]
-        #: The adaptation gain of each estimated parameter (mass [kg s^2/m^2], then the
-        #: moments', the rotational inertia's, then the viscous and Coulomb friction's per
-        #: joint), read-only.
+        #: The adaptation gain of each estimated parameter, read-only (mass [kg s^2/m^2], the
+        #: moments', the inertia's, then each joint's viscous and Coulomb friction's).
         self.gains = np.array(gains, dtype=float)
         self.gains.flags.writeable = False
         self._lo, self._hi = np.array(lows), np.array(highs)
@@ -457,12 +402,11 @@ class ParameterEstimator:
                         kd: np.ndarray | None = None, euclidean: int = 0,
                         stacks: tuple[np.ndarray | None, ...] = (None, None, None),
                         factory: Any = None) -> Any:
-        """Build the law's estimator handle (:data:`sfc_pin.control.payload_terms.
-        estimator_new`, or ``factory`` with the same arguments, such as its NumPy twin) over
-        this law's ``theta``, its sliding variable ``s`` [rad/s] and its parameters:
-        ``bound`` [rad/s] of sat(s) (inf for none), ``kd`` [1/s] (ctc-adaptive's), and
-        ctc-adaptive's stacked RNEA inputs. The handle copies the parameters: a later call
-        (``s`` and the rest omitted) builds another over the same arrays and values."""
+        """The law's estimator handle (:data:`~sfc_pin.control.payload_terms.estimator_new`,
+        or ``factory``, such as its NumPy twin) over ``theta``, the sliding variable ``s``
+        [rad/s], ``bound`` [rad/s] of sat(s) (inf for none), ``kd`` [1/s] and ctc-adaptive's
+        stacked RNEA inputs. A later call (arguments omitted) builds another over the same
+        arrays and values."""
         if not self._estimator_args:
             self._estimator_args = (
                 self._theta, s, self.lam, np.ascontiguousarray(bound, dtype=float),
@@ -478,8 +422,8 @@ class ParameterEstimator:
         return column_parameters(self._com_lin, self._p)
 
     def _set_columns(self) -> None:
-        """The models holding the payload's columns (:attr:`_column_slots`: a model, the copy
-        of column 0, the scale) get them at the current linearisation."""
+        """The models of :attr:`_column_slots` (a model, the copy of column 0, the scale) get
+        the payload's columns at the current linearisation."""
         parent = self.model.frames[self._fid].parentJoint
         for k, params in enumerate(self._columns()):
             for stack, first, scale in self._column_slots:
@@ -487,28 +431,18 @@ class ParameterEstimator:
                 stack.inertias[jid] = column_inertia(self.robot, self._fid, scale * params)
 
     def reset(self, dt: float) -> None:
-        """Start a run sampled every ``dt`` [s] (> 0): the estimate returns to its initial
-        value (``initial_mass``, the frame's origin, no friction) and the history is
-        cleared. Until the first reset the estimate is not updated (the law knows no sample
-        period)."""
+        """Start a run sampled every ``dt`` [s] (> 0): the estimate back to its initial value
+        (``initial_mass``, the frame's origin, no friction), the history cleared. Until the
+        first reset the estimate is not updated (the law knows no sample period)."""
         dt = number("reset: dt", dt, low=0, above=True, unit="[s]", field="dt")
         self._estimator.reset(dt, self.leakage * dt)
         if self._p == 4 and np.any(self._com_lin):
             self._com_lin[:] = 0.0
             self._set_columns()
 
-    def _project_inertia(self) -> None:
-        """The 10 inertial parameters of the estimate the next sample uses projected onto
-        the physical bodies within ``com_radius`` of the frame's origin, in place
-        (:func:`~sfc_pin.control.payload_terms.project_inertia_numpy`; a no-op on an estimate
-        already there, such as one the update left unchanged)."""
-        theta = self._theta
-        theta[:INERTIA_COLUMNS] = project_inertia_numpy(theta[:INERTIA_COLUMNS],
-                                                        *self.mass_bounds, self.com_radius)
-
     def _relinearise(self) -> None:
-        """Linearise the payload's columns again at the estimate's centre of mass when it has
-        moved more than :data:`COM_RELINEARISE` from the last one."""
+        """Linearise the payload's columns again at the estimate's centre of mass once it has
+        moved :data:`COM_RELINEARISE` from the last one."""
         m = self._theta[0]
         c = self._theta[1:4] / m if m > 0 else np.zeros(3)
         if float(np.sum((c - self._com_lin) ** 2)) > COM_RELINEARISE**2:
@@ -517,8 +451,8 @@ class ParameterEstimator:
 
     @property
     def saturated_samples(self) -> int:
-        """Samples since the last reset whose update was skipped because the commanded
-        torque exceeded the effort limit (freeze_when_saturated)."""
+        """Samples since the last reset whose update was skipped for a commanded torque
+        beyond the effort limit (freeze_when_saturated)."""
         return int(self._estimator.saturated_samples)
 
     @property
@@ -539,21 +473,20 @@ class ParameterEstimator:
 
     @property
     def parameter_history(self) -> np.ndarray:
-        """The estimated parameters each sample's torque used since the last reset, shape
-        (samples, P): ``[mass, (m c), (I about the origin), fv..., fc...]`` (a new array)."""
+        """The parameters each sample's torque used since the last reset, shape (samples, P):
+        ``[mass, (m c), (I about the origin), fv..., fc...]`` (a new array)."""
         rows = np.frombuffer(self._estimator.history(), dtype=float)
         return rows.reshape(-1, self.gains.size).copy()
 
     @property
     def history(self) -> np.ndarray:
-        """The mass estimate [kg] each sample's torque used since the last reset, one per
-        call of :meth:`torque` (a new array)."""
+        """The mass estimate [kg] each call of :meth:`torque` used since the last reset."""
         return self.parameter_history[:, 0]
 
     @property
     def com_history(self) -> np.ndarray | None:
-        """The centre of mass estimate [m] (frame axes) each sample used, shape (samples, 3);
-        None when not estimated (0 where the mass estimate is 0)."""
+        """The centre of mass estimate [m] (frame axes) per sample, shape (samples, 3), 0
+        where the mass estimate is 0; None when not estimated."""
         if self._p < 4:
             return None
         rows = self.parameter_history
@@ -562,17 +495,17 @@ class ParameterEstimator:
 
     @property
     def inertia_history(self) -> np.ndarray | None:
-        """The rotational inertia estimate [kg m^2] each sample used, about the estimated
-        centre of mass in the frame's axes, shape (samples, 3, 3); None when not estimated
-        (about the origin where the mass estimate is 0)."""
+        """The rotational inertia estimate [kg m^2] per sample about the estimated centre of
+        mass (the origin where the mass is 0), frame axes, shape (samples, 3, 3); None when
+        not estimated."""
         if self._p != INERTIA_COLUMNS:
             return None
         return _about_com(self.parameter_history[:, :INERTIA_COLUMNS])
 
     @property
     def friction_history(self) -> np.ndarray | None:
-        """The friction estimate each sample used, shape (samples, 2, n): ``[:, 0]`` viscous
-        [N m s/rad], ``[:, 1]`` Coulomb [N m]; None when not estimated."""
+        """The friction estimate per sample, shape (samples, 2, n): viscous [N m s/rad], then
+        Coulomb [N m]; None when not estimated."""
         if not self.estimates_friction:
             return None
         n, p = self.robot.nv, self._p
