@@ -92,15 +92,14 @@ class JointPartition:
             raise SettingsError(f"field 'name': expected a string, received {self.name!r}",
                                 field="name", value=self.name)
         joint = self.name or None
-        error = validate_breakpoints(self.error, joint=joint, field="error")
-        error_rate = validate_breakpoints(self.error_rate, joint=joint, field="error_rate")
-        output = validate_breakpoints(self.output, joint=joint, field="output", symbol="y")
-        rules = _validate_rules(
-            self.rules, 2 * len(error) + 1, 2 * len(error_rate) + 1, len(output), joint)
-        object.__setattr__(self, "error", error)
-        object.__setattr__(self, "error_rate", error_rate)
-        object.__setattr__(self, "output", output)
-        object.__setattr__(self, "rules", rules)
+        checked: dict[str, Any] = {
+            field: validate_breakpoints(getattr(self, field), joint=joint, field=field, symbol=s)
+            for field, s in (("error", "p"), ("error_rate", "p"), ("output", "y"))}
+        checked["rules"] = _validate_rules(self.rules, 2 * len(checked["error"]) + 1,
+                                           2 * len(checked["error_rate"]) + 1,
+                                           len(checked["output"]), joint)
+        for field, value in checked.items():
+            object.__setattr__(self, field, value)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -142,19 +141,16 @@ class RuleGrid:
 
     def __init__(self, tables: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
         self._tables = tuple(tuple(np.array(a, dtype=float) for a in t) for t in tables)
-        self._error = NodeStack([t[0] for t in tables])
-        self._rate = NodeStack([t[1] for t in tables])
+        self._error = NodeStack([t[0] for t in self._tables])
+        self._rate = NodeStack([t[1] for t in self._tables])
         n1, n2 = self._error.nodes.shape[1], self._rate.nodes.shape[1]
         # shorter tables padded like their nodes, with rows and columns never selected
-        stack = np.stack([np.pad(np.asarray(t, dtype=float),
-                                 ((0, n1 - np.shape(t)[0]), (0, n2 - np.shape(t)[1])),
-                                 mode="edge") for _, _, t in tables])
+        stack = np.stack([np.pad(t, ((0, n1 - t.shape[0]), (0, n2 - t.shape[1])), mode="edge")
+                          for _, _, t in self._tables])
         self._flat = _readonly(stack.ravel())
         self._stride = n2
         self._base = np.arange(len(tables)) * (n1 * n2)
-        self._compiled = (native.bank_new([tuple(np.ascontiguousarray(a, dtype=float)
-                                                 for a in t) for t in tables])
-                          if native is not None else None)
+        self._compiled = native.bank_new(list(self._tables)) if native is not None else None
 
     def __reduce__(self) -> tuple[Any, ...]:
         """Pickled as its tables (the compiled copy is rebuilt where it is unpickled)."""

@@ -1,17 +1,15 @@
-"""Exact check of the sectorial properties (paper Sec. 3) of each joint's phi, decided by the
-corners of the cells of its node grid extended to +-inf
-(docs/method.md#deciding-the-properties-exactly). The report objects of
-:mod:`sfc_pin.fuzzy.sectorial_report` are re-exported here.
-"""
+"""Exact check of the sectorial properties (paper Sec. 3) of each joint's phi, by the corners
+of the cells of its node grid extended to +-inf (docs/method.md#deciding-the-properties-exactly).
+Re-exports the report objects of :mod:`sfc_pin.fuzzy.sectorial_report`."""
 
 from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -30,9 +28,7 @@ __all__ = ["JointReport", "PropertyCheck", "Region", "SectorialReport", "Stabili
 
 Mode = Literal["positive", "nonnegative", "zero"]
 Label = Literal["all", "part"]
-
-
-# --- the cell calculus -------------------------------------------------------------------
+Piece = tuple[Label | None, list[float]]
 
 
 @dataclass
@@ -178,54 +174,29 @@ def _regions(grid: _Grid, failures: _Failures) -> list[Region]:
     return regions + segments + points
 
 
-# --- the properties ----------------------------------------------------------------------
-
-
-def _p1(grid: _Grid) -> PropertyCheck:
-    value = grid.t[grid.ca, grid.cb]
-    return PropertyCheck(name="P1", statement="phi(0, 0) = 0", holds=bool(value == 0.0),
-                         violations=() if value == 0.0 else (Region((0.0, 0.0), (0.0, 0.0), True),))
-
-
-def _p2(grid: _Grid) -> PropertyCheck:
-    odd = grid.t + grid.t[::-1, ::-1]  # phi(e, de) + phi(-e, -de) at the nodes
-
-    def corners(i: int, j: int) -> np.ndarray:
-        return odd[i : i + 2, j : j + 2]
-
-    regions = _regions(grid, _scan(grid, corners, "zero"))
-    return PropertyCheck(name="P2", statement="phi(e, de) = -phi(-e, -de)", holds=not regions,
-                         violations=tuple(regions))
+def _check(name: str, statement: str, regions: Sequence[Region], **bounds: Any) -> PropertyCheck:
+    return PropertyCheck(name=name, statement=statement, holds=not regions,
+                         violations=tuple(regions), **bounds)
 
 
 def _p3_failures(grid: _Grid, axis: str, mode: Mode) -> _Failures:
     """P3a (axis "e") or P3b (axis "de"): sign(x) [phi - phi(x = 0)] checked cell by cell."""
-    if axis == "e":
-        diff = grid.t - grid.t[grid.ca, :][np.newaxis, :]
-        nodes, centre = grid.a, grid.ca
-    else:
-        diff = (grid.t - grid.t[:, grid.cb][:, np.newaxis]).T
-        nodes, centre = grid.b, grid.cb
+    e = axis == "e"
+    diff = grid.t - (grid.t[grid.ca, :][np.newaxis, :] if e else grid.t[:, grid.cb][:, np.newaxis])
+    nodes, centre = (grid.a, grid.ca) if e else (grid.b, grid.cb)
 
     def corners(i: int, j: int) -> np.ndarray:
         c = diff[i : i + 2, j : j + 2].copy()
-        sign = 1.0 if nodes[i] >= 0.0 else -1.0
+        k, along = (i, c) if e else (j, c.T)
         # on a cell touching the axis, diff = x * (linear in the other input): the
         # corners on the axis take the far corners' values
-        if i == centre:
-            c[0] = c[1]
-        elif i + 1 == centre:
-            c[1] = c[0]
-        return sign * c
+        if k == centre:
+            along[0] = along[1]
+        elif k + 1 == centre:
+            along[1] = along[0]
+        return (1.0 if nodes[k] >= 0.0 else -1.0) * c
 
-    if axis == "e":
-        return _scan(grid, corners, mode)
-    swapped = _Grid(a=grid.b, b=grid.a, t=grid.t.T, ca=grid.cb, cb=grid.ca)
-    flipped = _scan(swapped, corners, mode)
-    return _Failures(labels={(j, i): label for (i, j), label in flipped.labels.items()},
-                     e_edges={(j, i) for i, j in flipped.de_edges},
-                     de_edges={(j, i) for i, j in flipped.e_edges},
-                     points={(j, i) for i, j in flipped.points})
+    return _scan(grid, corners, mode)
 
 
 def _bounds(grid: _Grid, axis: str) -> tuple[float, float]:
@@ -240,69 +211,33 @@ def _bounds(grid: _Grid, axis: str) -> tuple[float, float]:
     return float(slopes.max()), max(0.0, float(ratios.max()))
 
 
+_P3: dict[str, tuple[str, str, Mode]] = {
+    "e": ("P3a", "0 < e [phi(e, de) - phi(0, de)] <= lambda e^2", "positive"),
+    "de": ("P3b", "0 <= de [phi(e, de) - phi(e, 0)] <= gamma de^2", "nonnegative"),
+}
+
+
 def _p3(grid: _Grid, axis: str) -> PropertyCheck:
-    if axis == "e":
-        statement = "0 < e [phi(e, de) - phi(0, de)] <= lambda e^2"
-        failures = _p3_failures(grid, "e", "positive")
-    else:
-        statement = "0 <= de [phi(e, de) - phi(e, 0)] <= gamma de^2"
-        failures = _p3_failures(grid, "de", "nonnegative")
-    regions = _regions(grid, failures)
+    name, statement, mode = _P3[axis]
     bound, smallest = _bounds(grid, axis)
-    return PropertyCheck(
-        name="P3a" if axis == "e" else "P3b", statement=statement, holds=not regions,
-        violations=tuple(regions), excluded_axis=axis, bound=bound, smallest_bound=smallest)
+    return _check(name, statement, _regions(grid, _p3_failures(grid, axis, mode)),
+                  excluded_axis=axis, bound=bound, smallest_bound=smallest)
 
 
-def _axis_zeros(grid: _Grid) -> list[Region]:
-    """Zeros of the piecewise-linear phi(., 0) at e != 0: points and intervals."""
+def _on_axis(grid: _Grid, piece: Callable[[float, float, float, float], Piece]) -> list[Region]:
+    """Failure regions on the axis de = 0 of a property of phi(., 0) at e != 0 (piecewise
+    linear, constant beyond the outer nodes): ``piece(lo, hi, phi(lo, 0), phi(hi, 0))`` labels
+    each piece [lo, hi] and names its failing points; pieces of one label are merged."""
     a, z = grid.a, grid.t[:, grid.cb]
-    intervals: list[tuple[float, float]] = []
-    points: list[float] = []
-    for k in range(len(a) - 1):
-        lo, hi, zl, zh = float(a[k]), float(a[k + 1]), float(z[k]), float(z[k + 1])
-        if zl == 0.0 and zh == 0.0:
-            if intervals and intervals[-1][1] == lo:
-                intervals[-1] = (intervals[-1][0], hi)
-            else:
-                intervals.append((lo, hi))
-        elif zl == 0.0 and math.isfinite(lo):
-            points.append(lo)
-        elif zh == 0.0 and math.isfinite(hi):
-            points.append(hi)
-        elif zl * zh < 0.0:  # finite piece: linear sign change
-            points.append(lo + (hi - lo) * zl / (zl - zh))
-    out = [Region((lo, hi), (0.0, 0.0), True) for lo, hi in intervals]
-    for x in sorted(set(points)):
-        if x != 0.0 and not any(lo <= x <= hi for lo, hi in intervals):
-            out.append(Region((x, x), (0.0, 0.0), True))
-    return out
-
-
-def _p4(grid: _Grid) -> PropertyCheck:
-    regions = _axis_zeros(grid)
-    return PropertyCheck(name="P4", statement="phi(e, 0) = 0  =>  e = 0", holds=not regions,
-                         violations=tuple(regions), excluded_axis="e")
-
-
-def _sector(grid: _Grid) -> list[Region]:
-    """Where e phi(e, 0) > 0 fails at e != 0 (phi(., 0) piecewise linear, constant outside)."""
-    a, z = grid.a, grid.t[:, grid.cb]
-    labels: list[tuple[float, float, bool]] = []
-    points: list[float] = []
-    for k in range(len(a) - 1):
-        sign = 1.0 if a[k] >= 0.0 else -1.0
-        fl, fh = sign * float(z[k]), sign * float(z[k + 1])
-        if fl > 0.0 and fh > 0.0:
-            continue
-        if fl <= 0.0 and fh <= 0.0:
-            labels.append((float(a[k]), float(a[k + 1]), True))
-        elif fl < 0.0 or fh < 0.0:
-            labels.append((float(a[k]), float(a[k + 1]), False))
-        else:
-            points.append(float(a[k] if fl == 0.0 else a[k + 1]))
     merged: list[tuple[float, float, bool]] = []
-    for lo, hi, every in labels:
+    points: list[float] = []
+    for k in range(len(a) - 1):
+        lo, hi = float(a[k]), float(a[k + 1])
+        label, at = piece(lo, hi, float(z[k]), float(z[k + 1]))
+        points += at
+        if label is None:
+            continue
+        every = label == "all"
         if merged and merged[-1][1] == lo and merged[-1][2] == every:
             merged[-1] = (merged[-1][0], hi, every)
         else:
@@ -315,39 +250,61 @@ def _sector(grid: _Grid) -> list[Region]:
     return out
 
 
+def _zero_piece(lo: float, hi: float, zl: float, zh: float) -> Piece:
+    """P4: phi(., 0) = 0 on all the piece, at an end, or where it changes sign."""
+    if zl == 0.0 and zh == 0.0:
+        return "all", []
+    if zl * zh < 0.0:  # finite piece: linear sign change
+        return None, [lo + (hi - lo) * zl / (zl - zh)]
+    return None, [x for x, z in ((lo, zl), (hi, zh)) if z == 0.0]
+
+
+def _sector_piece(lo: float, hi: float, zl: float, zh: float) -> Piece:
+    """The sector condition: e phi(e, 0) > 0 fails."""
+    sign = 1.0 if lo >= 0.0 else -1.0
+    label, zeros = _classify(sign * np.array([[zl], [zh]]), "positive")
+    return label, [(lo, hi)[i] for i, _ in zeros]
+
+
 def check_partition(partition: JointPartition) -> JointReport:
     """Properties 1-4 and the Sec. 4 stability conditions of one joint, decided exactly."""
     grid = _Grid.of(partition)
-    p1, p2, p3a, p3b, p4 = _p1(grid), _p2(grid), _p3(grid, "e"), _p3(grid, "de"), _p4(grid)
-    sector = tuple(_sector(grid))
-    strict = tuple(_regions(grid, _p3_failures(grid, "de", "positive")))
+    odd = grid.t + grid.t[::-1, ::-1]  # phi(e, de) + phi(-e, -de) at the nodes
+    origin = [Region((0.0, 0.0), (0.0, 0.0), True)] if grid.t[grid.ca, grid.cb] != 0.0 else []
+    p1 = _check("P1", "phi(0, 0) = 0", origin)
+    p3a, p3b = _p3(grid, "e"), _p3(grid, "de")
+    p4 = _check("P4", "phi(e, 0) = 0  =>  e = 0", _on_axis(grid, _zero_piece),
+                excluded_axis="e")
+    properties = {
+        "P1": p1,
+        "P2": _check("P2", "phi(e, de) = -phi(-e, -de)", _regions(
+            grid, _scan(grid, lambda i, j: odd[i : i + 2, j : j + 2], "zero"))),
+        "P3a": p3a, "P3b": p3b, "P4": p4,
+    }
+
+    def condition(name: str, statement: str, used_for: str, regions: Sequence[Region],
+                  required: bool = True) -> StabilityCondition:
+        return StabilityCondition(name=name, statement=statement, used_for=used_for,
+                                  holds=not regions, violations=tuple(regions),
+                                  required=required)
+
     conditions = (
-        StabilityCondition(name="P1", statement="phi(0, 0) = 0",
-                           used_for="the origin is an equilibrium of the closed loop, eq. (4)",
-                           holds=p1.holds, violations=p1.violations),
-        StabilityCondition(
-            name="sector",
-            statement="e phi(e, 0) > 0 for all e != 0, phi(e, 0) not tending to 0 as |e| -> inf",
-            used_for="V of eq. (5) positive definite and radially unbounded; the paper takes "
-                     "it from P1 and P3a at de = 0",
-            holds=not sector, violations=sector,
-        ),
-        StabilityCondition(
-            name="P3b-lower", statement="de [phi(e, de) - phi(e, 0)] >= 0 for all (e, de)",
-            used_for="dV/dt <= 0 along the closed loop, eq. (6)",
-            holds=p3b.holds, violations=p3b.violations),
-        StabilityCondition(
-            name="P4", statement="phi(e, 0) = 0  =>  e = 0",
-            used_for="Krasovskii-LaSalle: the origin is the only invariant set in {de = 0}",
-            holds=p4.holds, violations=p4.violations),
-        StabilityCondition(
-            name="P3b-strict", statement="de [phi(e, de) - phi(e, 0)] > 0 for all de != 0",
-            used_for="the paper's identification {dV/dt = 0} = {de = 0}; without it LaSalle "
-                     "needs no closed orbit of e'' = -phi(e, 0) to lie in {dV/dt = 0}",
-            holds=not strict, violations=strict, required=False,
-        ),
+        condition("P1", p1.statement,
+                  "the origin is an equilibrium of the closed loop, eq. (4)", p1.violations),
+        condition("sector",
+                  "e phi(e, 0) > 0 for all e != 0, phi(e, 0) not tending to 0 as |e| -> inf",
+                  "V of eq. (5) positive definite and radially unbounded; the paper takes it "
+                  "from P1 and P3a at de = 0", _on_axis(grid, _sector_piece)),
+        condition("P3b-lower", "de [phi(e, de) - phi(e, 0)] >= 0 for all (e, de)",
+                  "dV/dt <= 0 along the closed loop, eq. (6)", p3b.violations),
+        condition("P4", p4.statement,
+                  "Krasovskii-LaSalle: the origin is the only invariant set in {de = 0}",
+                  p4.violations),
+        condition("P3b-strict", "de [phi(e, de) - phi(e, 0)] > 0 for all de != 0",
+                  "the paper's identification {dV/dt = 0} = {de = 0}; without it LaSalle "
+                  "needs no closed orbit of e'' = -phi(e, 0) to lie in {dV/dt = 0}",
+                  _regions(grid, _p3_failures(grid, "de", "positive")), required=False),
     )
-    properties = {"P1": p1, "P2": p2, "P3a": p3a, "P3b": p3b, "P4": p4}
     return JointReport(
         name=partition.name, properties=MappingProxyType(properties), conditions=conditions,
         lam=float(p3a.bound or 0.0), gamma=float(p3b.bound or 0.0))

@@ -20,9 +20,7 @@ __all__ = ["JointReport", "PropertyCheck", "Region", "SectorialReport", "Stabili
 
 
 def _json_float(value: float) -> float | str:
-    if math.isinf(value):
-        return "inf" if value > 0 else "-inf"
-    return float(value)
+    return str(float(value)) if math.isinf(value) else float(value)
 
 
 @dataclass(frozen=True)
@@ -102,14 +100,9 @@ class StabilityCondition:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
-        return {
-            "name": self.name,
-            "statement": self.statement,
-            "used_for": self.used_for,
-            "holds": self.holds,
-            "required": self.required,
-            "violations": [r.to_dict() for r in self.violations],
-        }
+        keys = ("name", "statement", "used_for", "holds", "required")
+        return {**{k: getattr(self, k) for k in keys},
+                "violations": [r.to_dict() for r in self.violations]}
 
 
 @dataclass(frozen=True)
@@ -186,19 +179,16 @@ class SectorialReport:
         joints named in ``prismatic``, always in [m] and [m/s])."""
         lines: list[str] = ["Sectorial properties of the fuzzy bank (paper Sec. 3 and 4)"]
         for joint in self.joints:
-            scale = 180.0 / math.pi if degrees and joint.name not in prismatic else 1.0
-            if joint.name in prismatic:
-                units = "e in m, de in m/s"
-            else:
-                units = "e in deg, de in deg/s" if degrees else "e in rad, de in rad/s"
-            lines.append("")
-            lines.append(f"joint {joint.name!r} ({units})")
+            in_degrees = degrees and joint.name not in prismatic
+            scale = 180.0 / math.pi if in_degrees else 1.0
+            units = ("e in deg, de in deg/s" if in_degrees else "e in m, de in m/s"
+                     if joint.name in prismatic else "e in rad, de in rad/s")
+            lines += ["", f"joint {joint.name!r} ({units})"]
             for key, prop in joint.properties.items():
                 verdict = "holds" if prop.holds else "FAILS"
                 line = f"  {key:<4} {prop.statement:<52} {verdict}"
                 if prop.bound is not None:
-                    symbol = "lambda" if key == "P3a" else "gamma"
-                    unit = "1/s^2" if key == "P3a" else "1/s"
+                    symbol, unit = ("lambda", "1/s^2") if key == "P3a" else ("gamma", "1/s")
                     line += (f"   {symbol} = {prop.bound:.6g} {unit} "
                              f"(smallest: {prop.smallest_bound:.6g})")
                 lines.append(line)
