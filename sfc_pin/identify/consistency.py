@@ -76,11 +76,10 @@ def from_log_cholesky(theta: npt.ArrayLike) -> np.ndarray:
 def _start(dynamic: np.ndarray) -> np.ndarray:
     """Log-Cholesky parameters of a body's nominal values, or of a small body at its
     origin when those are not consistent."""
-    if is_consistent(dynamic):
-        return log_cholesky(dynamic)
-    mass, inertia = EMPTY_BODY
-    small = pin.Inertia(mass, np.zeros(3), inertia * np.eye(3)).toDynamicParameters()
-    return log_cholesky(small)
+    if not is_consistent(dynamic):
+        mass, inertia = EMPTY_BODY
+        dynamic = pin.Inertia(mass, np.zeros(3), inertia * np.eye(3)).toDynamicParameters()
+    return log_cholesky(dynamic)
 
 
 @dataclass(frozen=True)
@@ -142,8 +141,7 @@ def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
         return np.vstack([to_base @ dfull, prior])
 
     options: dict[str, Any] = {"jac": jacobian, "x_scale": "jac", "xtol": TOLERANCE,
-                               "ftol": TOLERANCE, "gtol": TOLERANCE,
-                               "max_nfev": MAX_EVALUATIONS}
+                               "ftol": TOLERANCE, "gtol": TOLERANCE, "max_nfev": MAX_EVALUATIONS}
     x, evaluations = x0, 0
     big = max(float(np.abs(b).max()), 1.0)
     for spread in (*CONTINUATION, COVARIANCE_FLOOR):
@@ -162,8 +160,7 @@ def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
         if floor.max() ** 2 <= np.diag(cov).min():
             break  # the data's own spread is reached
     p = full(x)
-    mismatch = base.of(p) - b
-    scale = np.maximum(np.abs(b), 1.0)
     eig = min(pseudo_inertia_eigenvalues(p[10 * i:10 * i + 10])[0] for i in range(nb))
-    return ConsistentFit(parameters=p, base_residual=float(np.max(np.abs(mismatch) / scale)),
+    mismatch = np.abs(base.of(p) - b) / np.maximum(np.abs(b), 1.0)
+    return ConsistentFit(parameters=p, base_residual=float(np.max(mismatch)),
                          min_eigenvalue=float(eig), iterations=evaluations)

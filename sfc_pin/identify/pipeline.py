@@ -131,9 +131,8 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
     clock = [time.perf_counter()]
 
     def lap(name: str) -> None:
-        now = time.perf_counter()
-        seconds[name] = now - clock[0]
-        clock[0] = now
+        clock.append(time.perf_counter())
+        seconds[name] = clock[-1] - clock[-2]
 
     with one_blas_thread():
         nominal_robot = robot if isinstance(robot, Robot) else load_robot(
@@ -154,18 +153,16 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
         excitation = held_out = None
         if truth_robot is not None:
             tell("excitation")
-            excitation = design_excitation(nominal_robot, base, period=period,
-                                           harmonics=harmonics, seed=seed, restarts=restarts,
-                                           evaluations=evaluations)
-            held_out = design_excitation(nominal_robot, base, period=period,
-                                         harmonics=harmonics, seed=seed + 1, restarts=1,
-                                         evaluations=max(1, evaluations // 2))
+            excitation, held_out = (
+                design_excitation(nominal_robot, base, period=period, harmonics=harmonics,
+                                  seed=seed + k, restarts=runs, evaluations=budget)
+                for k, runs, budget in ((0, restarts, evaluations),
+                                        (1, 1, max(1, evaluations // 2))))
             lap("excitation")
             tell("data")
-            fitted = record_truth(truth_robot, nominal_robot, excitation.trajectory, duration,
-                                  meas, seed=seed, progress=progress)
-            other = record_truth(truth_robot, nominal_robot, held_out.trajectory, duration,
-                                 meas, seed=seed + 1, progress=progress)
+            fitted, other = (record_truth(truth_robot, nominal_robot, x.trajectory, duration,
+                                          meas, seed=seed + k, progress=progress)
+                             for k, x in enumerate((excitation, held_out)))
             lap("data")
         else:
             assert log is not None

@@ -86,22 +86,6 @@ class Recording:
         return head, tail
 
 
-def _columns(names: tuple[str, ...], robot: Robot, prefixes: tuple[str, ...], path: str,
-             required: bool) -> list[int] | None:
-    out = []
-    for joint in robot.joint_names:
-        index = next((names.index(f"{p}{joint}") for p in prefixes if f"{p}{joint}" in names),
-                     None)
-        if index is None:
-            if not required:
-                return None
-            raise SettingsError(f"{path}: no column {prefixes[0]}{joint}; a log's header names "
-                              "t, q_<joint>, tau_<joint> (v_<joint> optional) for the joints "
-                              f"{', '.join(robot.joint_names)}", field="log", value=path)
-        out.append(index)
-    return out
-
-
 def read_log(path: str | os.PathLike[str], robot: Robot, *, held: bool = True) -> Recording:
     """The recording in file ``path``, columns in ``robot``'s joint order: the NPZ of ``track
     --npz`` (``t``, ``positions``, ``v``, ``tau``, ``joint_names``) or a CSV with ``t`` and per
@@ -125,16 +109,21 @@ def read_log(path: str | os.PathLike[str], robot: Robot, *, held: bool = True) -
         header, data = _read_table(text, "log file")
     except ValueError as exc:
         raise SettingsError(str(exc), field="log", value=text) from None
-    names = tuple(header)
-    if "t" not in names:
+    if "t" not in header:
         raise SettingsError(f"{text}: no column t; a log's header names t, q_<joint>, "
                           "tau_<joint>", field="log", value=text)
-    q = _columns(names, robot, ("q_", "positions_"), text, True)
-    tau = _columns(names, robot, ("tau_",), text, True)
-    v = _columns(names, robot, ("v_",), text, False)
-    assert q is not None and tau is not None
-    return Recording(data[:, names.index("t")], data[:, q], data[:, tau],
-                     None if v is None else data[:, v], robot.joint_names, held)
+    columns = {prefixes[0]: [next((header.index(p + j) for p in prefixes if p + j in header), -1)
+                             for j in robot.joint_names]
+               for prefixes in (("q_", "positions_"), ("tau_",), ("v_",))}
+    for prefix in ("q_", "tau_"):
+        if -1 in columns[prefix]:
+            joint = robot.joint_names[columns[prefix].index(-1)]
+            raise SettingsError(f"{text}: no column {prefix}{joint}; a log's header names "
+                              "t, q_<joint>, tau_<joint> (v_<joint> optional) for the joints "
+                              f"{', '.join(robot.joint_names)}", field="log", value=text)
+    v = None if -1 in columns["v_"] else data[:, columns["v_"]]
+    return Recording(data[:, header.index("t")], data[:, columns["q_"]],
+                     data[:, columns["tau_"]], v, robot.joint_names, held)
 
 
 def _read_npz(path: str, robot: Robot, held: bool) -> Recording:
