@@ -1,6 +1,5 @@
-"""The decoupled bank Phi(e, de) = [phi_1(e_1, de_1), ..., phi_n(e_n, de_n)] of paper eq. (3):
-one (n,) evaluation by the compiled kernel when it runs, batches (T, n) by
-:meth:`RuleGrid.interpolate`.
+"""The decoupled bank Phi(e, de) = [phi_1(e_1, de_1), ..., phi_n(e_n, de_n)] of paper eq. (3): one
+(n,) evaluation by the compiled kernel when it runs, batches (T, n) by :meth:`RuleGrid.interpolate`.
 """
 
 from __future__ import annotations
@@ -64,10 +63,8 @@ class SectorialFuzzyBank:
             raise SettingsError(f"the paper's bank has {len(PAPER_PARTITIONS_DEG)} joints, "
                                 f"received {len(names)} names: {list(names)}",
                                 field="names", value=tuple(names))
-        return cls([JointPartition(error=tuple(np.deg2rad(p.error).tolist()),
-                                   error_rate=tuple(np.deg2rad(p.error_rate).tolist()),
-                                   output=tuple(np.deg2rad(p.output).tolist()), rules=p.rules,
-                                   name=name)
+        return cls([replace(p, name=name, **{f: tuple(np.deg2rad(getattr(p, f)).tolist())
+                                             for f in ("error", "error_rate", "output")})
                     for p, name in zip(PAPER_PARTITIONS_DEG, names, strict=True)])
 
     @property
@@ -118,8 +115,7 @@ class SectorialFuzzyBank:
         input makes its own joint's output NaN; infinite inputs are clamped like finite ones
         beyond the outer nodes.
         """
-        x = np.asarray(e, dtype=float)
-        y = np.asarray(de, dtype=float)
+        x, y = np.asarray(e, dtype=float), np.asarray(de, dtype=float)
         n = len(self._partitions)
         if x.shape != y.shape or x.ndim < 1 or x.shape[-1] != n:
             raise SettingsError(

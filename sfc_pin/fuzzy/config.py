@@ -1,7 +1,6 @@
-"""Fuzzy banks from TOML files, and back: one table ``[joints.<name>]`` per joint with
-``error`` [rad] (or [m]), ``error_rate`` [rad/s] (or [m/s]), ``output`` [rad/s^2] (or [m/s^2])
-and an optional ``rules`` (Table 1 when absent). An example: docs/command-line.md.
-"""
+"""Fuzzy banks from TOML files, and back: one table ``[joints.<name>]`` per joint with ``error``
+[rad] (or [m]), ``error_rate`` [rad/s] (or [m/s]), ``output`` [rad/s^2] (or [m/s^2]) and an optional
+``rules`` (Table 1 when absent). An example: docs/command-line.md."""
 
 from __future__ import annotations
 

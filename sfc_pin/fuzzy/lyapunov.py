@@ -1,7 +1,6 @@
 """The Lyapunov function of the closed loop, eq. (5) of the paper,
 ``V(e, e') = 1/2 e'^T e' + sum_i int_0^{e_i} phi_i(xi, 0) d xi``, its integral exact
-(``phi_i(., 0)`` is piecewise linear, constant beyond the outer breakpoints).
-"""
+(``phi_i(., 0)`` is piecewise linear, constant beyond the outer breakpoints)."""
 
 from __future__ import annotations
 
@@ -43,12 +42,10 @@ class LyapunovFunction:
             yx = y[k] + slope * (xe - x[k])
             val = c[k] + 0.5 * (y[k] + yx) * (xe - x[k])
             # beyond the outer breakpoints phi(., 0) is constant
-            val = val + np.where(ei > x[-1], y[-1] * (ei - x[-1]), 0.0)
-            val = val + np.where(ei < x[0], y[0] * (ei - x[0]), 0.0)
-            out[..., i] = val
+            out[..., i] = (val + np.where(ei > x[-1], y[-1] * (ei - x[-1]), 0.0)
+                           + np.where(ei < x[0], y[0] * (ei - x[0]), 0.0))
         return out
 
     def __call__(self, e: npt.ArrayLike, de: npt.ArrayLike) -> np.ndarray:
         """V(e, e') per row; e [rad] or [m], e' [rad/s] or [m/s]."""
-        dea = np.asarray(de, dtype=float)
-        return 0.5 * np.sum(dea**2, axis=-1) + self.potential(e)
+        return 0.5 * np.sum(np.asarray(de, dtype=float) ** 2, axis=-1) + self.potential(e)

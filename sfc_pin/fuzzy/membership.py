@@ -1,7 +1,6 @@
 """Triangular membership functions over a symmetric partition (paper Sec. 5.1): breakpoints
-``0 < p1 < ... < pK`` give 2K + 1 sets centred at ``[-pK, ..., -p1, 0, p1, ..., pK]``, each
-reaching zero at its neighbours' nodes (adjacent ones sum to one), the outer two shoulders.
-"""
+``0 < p1 < ... < pK`` give 2K + 1 sets centred at ``[-pK, ..., -p1, 0, p1, ..., pK]``, each reaching
+zero at its neighbours' nodes (adjacent ones sum to one), the outer two shoulders."""
 
 from __future__ import annotations
 
@@ -76,8 +75,7 @@ def memberships(x: ArrayLike, nodes: ArrayLike) -> np.ndarray:
     n = _check_nodes(nodes)
     xa = np.asarray(x, dtype=float)[..., np.newaxis]
     width = np.diff(n)
-    rise = np.ones(xa.shape[:-1] + n.shape)
-    fall = np.ones(xa.shape[:-1] + n.shape)
+    rise, fall = np.ones((2, *xa.shape[:-1], n.size))
     rise[..., 1:] = (xa - n[:-1]) / width
     fall[..., :-1] = (n[1:] - xa) / width
     return np.clip(np.minimum(rise, fall), 0.0, 1.0)

@@ -1,6 +1,5 @@
-"""Rule base and inference of one joint: the two-input map phi(x1, x2) of paper eq. (8), x1
-the position error and x2 its rate. Rule levels: level k selects ``sign(k) * y_|k|``.
-"""
+"""Rule base and inference of one joint: the two-input map phi(x1, x2) of paper eq. (8), x1 the
+position error and x2 its rate. Rule levels: level k selects ``sign(k) * y_|k|``."""
 
 from __future__ import annotations
 
@@ -175,8 +174,7 @@ class RuleGrid:
 
 class SectorialFuzzyController:
     """The map phi(x1, x2) of one joint, paper eq. (8): ``__call__`` as the interpolation of
-    :class:`RuleGrid`, :meth:`evaluate_eq8` literally.
-    """
+    :class:`RuleGrid`, :meth:`evaluate_eq8` literally."""
 
     __slots__ = ("_grid", "_nodes1", "_nodes2", "_partition", "_table")
 

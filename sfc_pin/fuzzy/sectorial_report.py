@@ -1,7 +1,6 @@
-"""Report of the sectorial check (paper Sec. 3 and 4): frozen results and their output.
-Regions are closed rectangles in [rad] and [rad/s] (or [m] and [m/s]), sides possibly
-infinite; which axis each property excludes: docs/method.md#deciding-the-properties-exactly.
-"""
+"""Report of the sectorial check (paper Sec. 3 and 4): frozen results and their output. Regions are
+closed rectangles in [rad] and [rad/s] (or [m] and [m/s]), sides possibly infinite; which axis each
+property excludes: docs/method.md#deciding-the-properties-exactly."""
 
 from __future__ import annotations
 

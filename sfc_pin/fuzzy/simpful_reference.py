@@ -1,7 +1,6 @@
-"""One joint's controller built in the independent library simpful (a zero-order Sugeno
-system, product AND, one crisp output per rule: eq. (8) by other code), for the tests and
-``sfc-pin bench``. Needs the ``test`` extra.
-"""
+"""One joint's controller built in the independent library simpful (a zero-order Sugeno system,
+product AND, one crisp output per rule: eq. (8) by other code), for the tests and ``sfc-pin bench``.
+Needs the ``test`` extra."""
 
 from __future__ import annotations
 

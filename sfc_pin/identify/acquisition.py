@@ -34,8 +34,7 @@ class Measurement:
         torque_noise: Standard deviation of the measured torques' white noise [N m], >= 0.
         controller: The law that tracks the excitation (a ``track --controller`` name).
         dt: Sample period [s].
-        exact: Record the truth's inverse dynamics along the excitation instead of a closed
-            loop.
+        exact: Record the truth's inverse dynamics along the excitation instead of a closed loop.
     """
 
     imperfections: Imperfections = field(default_factory=Imperfections)
@@ -57,10 +56,9 @@ class Measurement:
 def record_truth(truth: Robot, nominal: Robot, excitation: FourierExcitation,
                  duration: float, measurement: Measurement, *, seed: int = 0,
                  progress: Progress | None = None) -> Recording:
-    """A recording of ``truth`` following ``excitation`` for ``duration`` [s]: in closed
-    loop with ``nominal`` as the controller's model, or exact (``measurement.exact``);
-    encoder positions (then no velocities) when there is one; ``seed`` seeds the torque
-    noise [N m]."""
+    """A recording of ``truth`` following ``excitation`` for ``duration`` [s]: in closed loop with
+    ``nominal`` as the controller's model, or exact (``measurement.exact``); encoder positions (then
+    no velocities) when there is one; ``seed`` seeds the torque noise [N m]."""
     imp = measurement.imperfections
     if measurement.exact:
         t = np.arange(0.0, duration + measurement.dt / 2, measurement.dt)

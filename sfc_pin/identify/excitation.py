@@ -296,9 +296,6 @@ def write_excitation_csv(series: FourierExcitation, robot: Robot, duration: floa
     ``t,<joint>,...`` (what ``track --trajectory`` reads) at ``path`` (not atomic: give a
     staged path of an :class:`~sfc_pin.outputs.OutputSet`)."""
     times = np.arange(0.0, duration + step / 2, step)
-    q = series(times).q
-    header = ",".join(["t", *robot.joint_names])
-    rows = np.column_stack([times, q])
     with open(path, "w", encoding="utf-8", newline="") as handle:
-        handle.write(header + "\n")
-        np.savetxt(handle, rows, delimiter=",", fmt="%.17g")
+        np.savetxt(handle, np.column_stack([times, series(times).q]), delimiter=",",
+                   fmt="%.17g", header=",".join(["t", *robot.joint_names]), comments="")

@@ -30,11 +30,10 @@ def output_set(folder: str | os.PathLike[str], *, plot: bool = True,
         raise OutputError(f"--out: {os.fspath(folder)} is not a folder", field="--out",
                           value=os.fspath(folder))
     out = OutputSet()
+    left_out = {"torques.png": not plot, "excitation.csv": not excitation}
     for name in FILES:
-        if (name == "torques.png" and not plot) or (name == "excitation.csv" and
-                                                    not excitation):
-            continue
-        out.add(path / name, field=f"--out {name}", make_parents=True)
+        if not left_out.get(name):
+            out.add(path / name, field=f"--out {name}", make_parents=True)
     return out
 
 

@@ -25,8 +25,7 @@ class BaseFit:
         beta: The base parameters (SI units of their columns).
         covariance: Their covariance, shape (r, r).
         std: Their standard deviations.
-        joint_std: Each joint's residual standard deviation [N m] or [N] (its weight's
-            inverse).
+        joint_std: Each joint's residual standard deviation [N m] or [N] (its weight's inverse).
         rows: Rows fitted (samples times joints, slow rows left out).
         condition: Condition number of the weighted base regressor.
     """

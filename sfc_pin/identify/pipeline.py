@@ -97,8 +97,8 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
         truth: A URDF of the same joints to take data on; give it or ``log``.
         log: A recording (:func:`~sfc_pin.identify.recording.read_log`).
         validation_log: A held-out recording for ``log`` (default its last quarter).
-        held_torques: The logs' torques are held over each sample period (commanded);
-            False: measured at their sample times (a torque sensor's).
+        held_torques: The logs' torques are held over each sample period (commanded); False:
+            measured at their sample times (a torque sensor's).
         measurement: How data are taken on ``truth`` (default :class:`Measurement`).
         duration: Length of the data on ``truth`` [s], and of the held-out run.
         period: Period of the excitation [s].
@@ -113,8 +113,7 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
         progress: Called as each closed-loop run on ``truth`` goes.
 
     Raises:
-        SettingsError: neither or both of ``truth`` and ``log``, or a validation log
-            without a log.
+        SettingsError: neither or both of ``truth`` and ``log``, or a validation log without a log.
         RobotError: a truth whose joints are not the robot's.
     """
     from sfc_pin.model.loading import load_robot

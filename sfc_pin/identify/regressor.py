@@ -87,9 +87,8 @@ def inertial_parameters(model: pin.Model) -> np.ndarray:
 
 
 def nominal_parameters(robot: Robot, friction: Friction | None = None) -> np.ndarray:
-    """The full parameter vector of ``robot`` as its URDF gives it: inertial parameters,
-    then viscous and Coulomb friction (``friction``, default the robot's own), then zero
-    offsets."""
+    """The full parameter vector of ``robot`` as its URDF gives it: inertial parameters, then
+    viscous and Coulomb friction (``friction``, default the robot's own), then zero offsets."""
     fr = Friction.of(robot) if friction is None else friction
     return np.concatenate([inertial_parameters(robot.model), fr.viscous, fr.coulomb,
                            np.zeros(robot.nv)])

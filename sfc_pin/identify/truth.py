@@ -85,7 +85,6 @@ def perturbed_parameters(robot: Robot, seed: int = 0,
 
 def truth_urdf(robot: Robot, seed: int = 0, change: TruthPerturbation | None = None
                ) -> tuple[str, np.ndarray]:
-    """The URDF text of a truth drawn from ``robot`` with ``seed``, and its full
-    parameters."""
+    """The URDF text of a truth drawn from ``robot`` with ``seed``, and its full parameters."""
     p = perturbed_parameters(robot, seed, change)
     return urdf_with_parameters(robot, p), p

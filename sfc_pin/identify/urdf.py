@@ -33,9 +33,8 @@ def _set_inertial(link: ET.Element, dynamic: np.ndarray) -> None:
                   rpy="0 0 0")
     ET.SubElement(inertial, "mass", value=_number(inertia.mass))
     i = np.asarray(inertia.inertia)
-    ET.SubElement(inertial, "inertia", ixx=_number(i[0, 0]), ixy=_number(i[0, 1]),
-                  ixz=_number(i[0, 2]), iyy=_number(i[1, 1]), iyz=_number(i[1, 2]),
-                  izz=_number(i[2, 2]))
+    ET.SubElement(inertial, "inertia", {f"i{'xyz'[m]}{'xyz'[n]}": _number(i[m, n])
+                                        for m in range(3) for n in range(m, 3)})
     inertial.tail = link.text
     link.insert(0, inertial)
 
@@ -121,11 +120,9 @@ def urdf_with_parameters(robot: Robot, parameters: npt.ArrayLike) -> str:
             joint.remove(old)
         ET.SubElement(joint, "dynamics", damping=_number(viscous[i]),
                       friction=_number(coulomb[i]))
-    folder = source.parent
     for mesh in root.iter("mesh"):
-        filename = mesh.get("filename")
-        if filename:
-            mesh.set("filename", _absolute_mesh(filename, folder))
+        if mesh.get("filename"):
+            mesh.set("filename", _absolute_mesh(str(mesh.get("filename")), source.parent))
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
