@@ -69,8 +69,7 @@ def _read(path: str | Path) -> tuple[str, dict[str, Any]]:
 
 def toml_joint_names(path: str | Path) -> list[str]:
     """Joint names of a bank file, in the order they appear in it."""
-    _, joints = _read(path)
-    return list(joints)
+    return list(_read(path)[1])
 
 
 def _numbers(where: str, joint: str, field: str, value: Any) -> tuple[float, ...]:

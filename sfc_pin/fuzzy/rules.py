@@ -239,6 +239,4 @@ class SectorialFuzzyController:
         mu1 = memberships(x, self._nodes1)
         mu2 = memberships(y, self._nodes2)
         firing = mu1[..., :, np.newaxis] * mu2[..., np.newaxis, :]  # product premise, eq. (8)
-        numerator = (firing * self._table).sum(axis=(-2, -1))
-        denominator = firing.sum(axis=(-2, -1))
-        return np.asarray(numerator / denominator)
+        return np.asarray((firing * self._table).sum(axis=(-2, -1)) / firing.sum(axis=(-2, -1)))

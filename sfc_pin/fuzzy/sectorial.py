@@ -56,18 +56,14 @@ def _classify(c: np.ndarray, mode: Mode) -> tuple[Label | None, list[tuple[int, 
     on a subset with interior) and, when f > 0 fails only on the boundary, its zero corners.
     """
     if mode == "zero":
-        if np.all(c == 0.0):
-            return None, []
-        return ("all" if np.all(c > 0.0) or np.all(c < 0.0) else "part"), []
-    if mode == "nonnegative":
-        if np.all(c >= 0.0):
-            return None, []
-        return ("all" if np.all(c < 0.0) else "part"), []
-    if np.all(c > 0.0):
-        return None, []
-    if np.all(c <= 0.0):
-        return "all", []
-    if np.any(c < 0.0):
+        holds, everywhere = np.all(c == 0.0), np.all(c > 0.0) or np.all(c < 0.0)
+    elif mode == "nonnegative":
+        holds, everywhere = np.all(c >= 0.0), np.all(c < 0.0)
+    else:
+        holds, everywhere = np.all(c > 0.0), np.all(c <= 0.0)
+    if holds or everywhere:
+        return (None if holds else "all"), []
+    if mode != "positive" or np.any(c < 0.0):
         return "part", []
     zeros = [(int(i), int(j)) for i, j in zip(*np.nonzero(c == 0.0), strict=True)]
     return None, zeros

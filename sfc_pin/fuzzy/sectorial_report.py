@@ -40,10 +40,9 @@ class Region:
 
     def contains(self, e: ArrayLike, de: ArrayLike) -> np.ndarray:
         """Whether the points (e, de) lie in the closed region."""
-        x = np.asarray(e, dtype=float)
-        y = np.asarray(de, dtype=float)
-        return np.asarray(
-            (x >= self.e[0]) & (x <= self.e[1]) & (y >= self.de[0]) & (y <= self.de[1]))
+        x, y = np.asarray(e, dtype=float), np.asarray(de, dtype=float)
+        (e0, e1), (d0, d1) = self.e, self.de
+        return np.asarray((x >= e0) & (x <= e1) & (y >= d0) & (y <= d1))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form; infinite bounds as ``"-inf"`` / ``"inf"``."""

@@ -44,8 +44,7 @@ class Identification:
         fit: The weighted least-squares fit of the base parameters.
         consistent: The physically consistent full parameters.
         nominal: The URDF's full parameters (its friction, zero offsets).
-        excitation: The excitations of the fitted and held-out data (None for a log).
-        held_out: See ``excitation``.
+        excitation, held_out: The excitations of the fitted and held-out data (None for a log).
         validation: Torque prediction on held-out data.
         duration: Length of the fitted data [s].
         samples: Fitting samples after decimation.
@@ -123,9 +122,9 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
                             field="truth")
     if validation_log is not None and log is None:
         raise SettingsError("identify: a validation log goes with a log", field="validation_log")
-    tell = step if step is not None else (lambda name: None)
-    settings = processing if processing is not None else ProcessingSettings()
-    meas = measurement if measurement is not None else Measurement()
+    tell = step or (lambda name: None)
+    settings = processing or ProcessingSettings()
+    meas = measurement or Measurement()
     seconds: dict[str, float] = {}
     clock = [time.perf_counter()]
 

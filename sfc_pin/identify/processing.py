@@ -94,7 +94,7 @@ def process(recording: Recording, settings: ProcessingSettings | None = None) ->
     """The fitting samples of ``recording``: zero-phase low-pass, Savitzky-Golay derivatives,
     held samples moved to their middle, ends dropped, decimated; SettingsError when it is
     too short for the filter's ends."""
-    s = settings if settings is not None else ProcessingSettings()
+    s = settings or ProcessingSettings()
     dt = recording.dt
     fs = 1.0 / dt
     window = 2 * max(3, round(0.005 * fs)) + 1  # about 10 ms, at least 7 samples
@@ -112,8 +112,7 @@ def process(recording: Recording, settings: ProcessingSettings | None = None) ->
         return np.asarray(scipy.signal.sosfiltfilt(sos, x, axis=0))
 
     def derivative(x: np.ndarray) -> np.ndarray:
-        return np.asarray(scipy.signal.savgol_filter(x, window, 4, deriv=1, delta=dt,
-                                                     axis=0))
+        return np.asarray(scipy.signal.savgol_filter(x, window, 4, deriv=1, delta=dt, axis=0))
 
     q = low_pass(recording.positions)
     v = derivative(q) if recording.velocities is None else low_pass(recording.velocities)
@@ -124,14 +123,12 @@ def process(recording: Recording, settings: ProcessingSettings | None = None) ->
         t = t + 0.5 * dt
     step = max(1, round(fs / s.rate_hz))
     keep = slice(edge, recording.t.size - edge, step)
-    if recording.held if s.filter_torques is None else s.filter_torques:
-        tau, coulomb = low_pass(recording.torques), low_pass(np.sign(v))
-    else:
-        tau, coulomb = np.array(recording.torques), np.sign(v)
+    filtered = recording.held if s.filter_torques is None else s.filter_torques
+    smooth = low_pass if filtered else np.array
+    tau, coulomb = smooth(recording.torques), smooth(np.sign(v))
     reach = math.ceil(STICK_REACH / (s.cutoff_hz * dt))
     slow = (np.abs(v) < STICTION_SPEED).astype(float)
     spread = scipy.ndimage.maximum_filter1d(slow, 2 * reach + 1, axis=0) > 0
     return Samples(t=t[keep].copy(), q=q[keep].copy(), v=v[keep].copy(), a=a[keep].copy(),
                    tau=tau[keep].copy(), tau_raw=np.array(recording.torques[keep]),
-                   coulomb=coulomb[keep].copy(),
-                   sliding=~spread[keep])
+                   coulomb=coulomb[keep].copy(), sliding=~spread[keep])
