@@ -73,22 +73,17 @@ def toml_joint_names(path: str | Path) -> list[str]:
 
 
 def _numbers(where: str, joint: str, field: str, value: Any) -> tuple[float, ...]:
+    at = f"{where}: joint {joint!r}: field {field!r}"
     if not isinstance(value, list) or len(value) == 0:
-        raise SettingsError(
-            f"{where}: joint {joint!r}: field {field!r} must be a non-empty list of numbers, "
-            f"received {value!r}")
+        raise SettingsError(f"{at} must be a non-empty list of numbers, received {value!r}")
     if len(value) > MAX_FIELD_LENGTH:
-        raise SettingsError(f"{where}: joint {joint!r}: field {field!r} has {len(value)} "
-                          f"numbers; at most {MAX_FIELD_LENGTH}")
+        raise SettingsError(f"{at} has {len(value)} numbers; at most {MAX_FIELD_LENGTH}")
     for item in value:
         if isinstance(item, bool) or not isinstance(item, (int, float)):
-            raise SettingsError(
-                f"{where}: joint {joint!r}: field {field!r} must be a list of numbers, "
-                f"received {value!r}")
+            raise SettingsError(f"{at} must be a list of numbers, received {value!r}")
         if not (isinstance(item, int) or math.isfinite(item)) or abs(item) > MAX_MAGNITUDE:
-            raise SettingsError(
-                f"{where}: joint {joint!r}: field {field!r}: {item!r} is not a finite number "
-                f"of magnitude at most {MAX_MAGNITUDE:g}")
+            raise SettingsError(f"{at}: {item!r} is not a finite number of magnitude at most "
+                                f"{MAX_MAGNITUDE:g}")
     return tuple(float(item) for item in value)
 
 
@@ -128,9 +123,7 @@ def _partition(where: str, name: str, table: Any) -> JointPartition:
     values = {field: _numbers(where, name, field, table[field]) for field in _NUMBER_FIELDS}
     rules = _rules(where, name, table["rules"]) if "rules" in table else TABLE_1
     try:
-        return JointPartition(
-            error=values["error"], error_rate=values["error_rate"], output=values["output"],
-            rules=rules, name=name)
+        return JointPartition(**values, rules=rules, name=name)
     except SettingsError as exc:  # same error, told where it comes from
         message = str(exc.args[0]).removeprefix(f"joint {name!r}: ")
         raise SettingsError(f"{message} (in {where})", joint=exc.joint, field=exc.field,

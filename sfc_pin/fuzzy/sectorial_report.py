@@ -190,8 +190,8 @@ class SectorialReport:
                     line += (f"   {symbol} = {prop.bound:.6g} {unit} "
                              f"(smallest: {prop.smallest_bound:.6g})")
                 lines.append(line)
-                for region in prop.violations:
-                    lines.append("         " + _describe(region, scale, prop.excluded_axis))
+                lines += ["         " + _describe(region, scale, prop.excluded_axis)
+                          for region in prop.violations]
             verdict = "HOLD" if joint.stability_conditions_hold else "DO NOT HOLD"
             lines.append(f"  conditions used by the stability proof (Sec. 4): {verdict}")
             for cond in joint.conditions:
@@ -201,15 +201,10 @@ class SectorialReport:
                 lines.extend(textwrap.wrap(f"({cond.used_for})", width=96,
                                            initial_indent=" " * 20, subsequent_indent=" " * 21))
                 axis = "e" if cond.name in ("sector", "P4") else "de"
-                for region in cond.violations:
-                    lines.append(f"{'':<20}" + _describe(region, scale, axis))
-        lines.append("")
-        if self.stability_conditions_hold:
-            lines.append("the conditions of the Sec. 4 stability proof hold for every joint")
-        else:
-            failing = [j.name for j in self.joints if not j.stability_conditions_hold]
-            lines.append("the conditions of the Sec. 4 stability proof do NOT hold for: "
-                         + ", ".join(failing))
+                lines += [" " * 20 + _describe(region, scale, axis) for region in cond.violations]
+        failing = [j.name for j in self.joints if not j.stability_conditions_hold]
+        verdict = f"do NOT hold for: {', '.join(failing)}" if failing else "hold for every joint"
+        lines += ["", f"the conditions of the Sec. 4 stability proof {verdict}"]
         return "\n".join(lines)
 
 

@@ -32,8 +32,7 @@ def simpful_system(part: JointPartition) -> Any:
     names = {}
     for var, nodes in (("err", part.error_nodes), ("rate", part.error_rate_nodes)):
         n = nodes.tolist()
-        terms = _terms(len(n))
-        names[var] = terms
+        names[var] = terms = _terms(len(n))
         sets = []
         for k, term in enumerate(terms):
             if k == 0:  # left shoulder: 1 up to -pK, then down to 0 at the next node

@@ -225,15 +225,13 @@ def design_excitation(robot: Robot, base: BaseParameters, *, period: float = 10.
                          Friction.of(robot) if friction is None else friction)
     rng = np.random.default_rng(seed)
     size = robot.nv * (2 * harmonics - 1)
-    best_x, best = None, math.inf
+    found = []
     for _ in range(max(1, int(restarts))):
         x0 = min([rng.normal(0.0, 1.0, size) for _ in range(4)], key=designer.score)
-        found = scipy.optimize.minimize(designer.score, x0, method="Powell",
-                                        options={"maxfev": max(1, int(evaluations))})
-        if found.fun < best:
-            best_x, best = found.x, float(found.fun)
-    assert best_x is not None
-    series = _inside_torques(designer, designer.series(best_x))
+        found.append(scipy.optimize.minimize(designer.score, x0, method="Powell",
+                                             options={"maxfev": max(1, int(evaluations))}))
+    best = min(found, key=lambda result: float(result.fun))
+    series = _inside_torques(designer, designer.series(best.x))
     y = designer.regressor(series, designer.score_times)
     s = np.linalg.svd(y[:, base.columns], compute_uv=False)
     check_excitation(series, robot, lim, designer.nominal)

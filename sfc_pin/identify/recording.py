@@ -44,9 +44,8 @@ class Recording:
         t = np.array(self.t, dtype=float).reshape(-1)
         names = tuple(str(n) for n in self.joint_names)
         shape = (t.size, len(names))
-        arrays = {"positions": self.positions, "torques": self.torques}
-        if self.velocities is not None:
-            arrays["velocities"] = self.velocities
+        arrays = {name: getattr(self, name) for name in ("positions", "torques", "velocities")
+                  if getattr(self, name) is not None}
         for name, value in arrays.items():
             arr = np.array(value, dtype=float)
             if arr.shape != shape:

@@ -106,14 +106,13 @@ def regressor(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike
     if qa.shape[1:] != (nv,) or va.shape != qa.shape or aa.shape != qa.shape:
         raise SettingsError(f"q, v, a: expected shapes (T, {nv}) each, got {qa.shape}, "
                             f"{va.shape}, {aa.shape}", field="q")
-    model = robot.model
-    dat = model.createData() if data is None else data
+    dat = robot.model.createData() if data is None else data
     config = robot.configuration(qa)
     samples = qa.shape[0]
     out = np.zeros((samples, nv, 13 * nv))
     for k in range(samples):
-        out[k, :, :10 * nv] = pin.computeJointTorqueRegressor(model, dat, config[k], va[k],
-                                                              aa[k])
+        out[k, :, :10 * nv] = pin.computeJointTorqueRegressor(robot.model, dat, config[k],
+                                                              va[k], aa[k])
     eye = np.eye(nv)
     out[:, :, 10 * nv:11 * nv] = va[:, :, None] * eye
     dry = np.sign(va) if coulomb is None else np.asarray(coulomb, dtype=float).reshape(va.shape)
