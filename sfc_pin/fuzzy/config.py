@@ -160,14 +160,11 @@ def _key(name: str) -> str:
 
 def bank_to_toml(bank: SectorialFuzzyBank) -> str:
     """The bank in the format of :func:`load_bank_toml` (floats written to full precision)."""
-    lines: list[str] = []
+    tables = []
     for part in bank.partitions:
-        if lines:
-            lines.append("")
-        lines.append(f"[joints.{_key(part.name)}]")
-        for field in _NUMBER_FIELDS:
-            values = ", ".join(repr(float(v)) for v in getattr(part, field))
-            lines.append(f"{field} = [{values}]")
+        numbers = [f"{field} = [{', '.join(repr(float(v)) for v in getattr(part, field))}]"
+                   for field in _NUMBER_FIELDS]
         rows = ",\n".join(f"    [{', '.join(str(level) for level in row)}]" for row in part.rules)
-        lines.append(f"rules = [\n{rows},\n]")
-    return "\n".join(lines) + "\n"
+        table = [f"[joints.{_key(part.name)}]", *numbers, f"rules = [\n{rows},\n]"]
+        tables.append("\n".join(table))
+    return "\n\n".join(tables) + "\n"

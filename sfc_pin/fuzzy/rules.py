@@ -91,14 +91,11 @@ class JointPartition:
             raise SettingsError(f"field 'name': expected a string, received {self.name!r}",
                                 field="name", value=self.name)
         joint = self.name or None
-        checked: dict[str, Any] = {
-            field: validate_breakpoints(getattr(self, field), joint=joint, field=field, symbol=s)
-            for field, s in (("error", "p"), ("error_rate", "p"), ("output", "y"))}
-        checked["rules"] = _validate_rules(self.rules, 2 * len(checked["error"]) + 1,
-                                           2 * len(checked["error_rate"]) + 1,
-                                           len(checked["output"]), joint)
-        for field, value in checked.items():
-            object.__setattr__(self, field, value)
+        for field, symbol in (("error", "p"), ("error_rate", "p"), ("output", "y")):
+            object.__setattr__(self, field, validate_breakpoints(
+                getattr(self, field), joint=joint, field=field, symbol=symbol))
+        rules = _validate_rules(self.rules, *self.shape, len(self.output), joint)
+        object.__setattr__(self, "rules", rules)
 
     @property
     def shape(self) -> tuple[int, int]:

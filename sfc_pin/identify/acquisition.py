@@ -16,7 +16,6 @@ from sfc_pin.identify.excitation import FourierExcitation, write_excitation_csv
 from sfc_pin.identify.recording import Recording
 from sfc_pin.identify.regressor import nominal_parameters
 from sfc_pin.identify.urdf import write_urdf
-from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.sensing import EncoderSensor
@@ -63,11 +62,10 @@ def record_truth(truth: Robot, nominal: Robot, excitation: FourierExcitation,
     if measurement.exact:
         t = np.arange(0.0, duration + measurement.dt / 2, measurement.dt)
         motion = excitation(t)
-        friction = imp.friction(truth, Friction.of(truth))
         data = truth.model.createData()
         config = truth.configuration(motion.q)
         tau = np.array([pin.rnea(truth.model, data, config[k], motion.v[k], motion.a[k])
-                        for k in range(t.size)]) + friction.torque(motion.v)
+                        for k in range(t.size)]) + imp.friction(truth).torque(motion.v)
         positions = motion.q
         velocities: np.ndarray | None = np.array(motion.v)
     else:

@@ -144,7 +144,7 @@ class _Designer:
     """Turns a vector of free coefficients into a feasible series, and scores it."""
 
     def __init__(self, robot: Robot, base: BaseParameters, period: float, harmonics: int,
-                 limits: ExcitationLimits, friction: Friction) -> None:
+                 limits: ExcitationLimits, friction: Friction | None) -> None:
         self.robot, self.base, self.period, self.harmonics = robot, base, period, harmonics
         self.bounds = limits.bounds(robot)
         self.nominal = nominal_parameters(robot, friction)
@@ -221,8 +221,7 @@ def design_excitation(robot: Robot, base: BaseParameters, *, period: float = 10.
         raise SettingsError(f"period: expected a positive time [s], got {period!r}",
                             field="period", value=period)
     lim = limits if limits is not None else ExcitationLimits()
-    designer = _Designer(robot, base, period, harmonics, lim,
-                         Friction.of(robot) if friction is None else friction)
+    designer = _Designer(robot, base, period, harmonics, lim, friction)
     rng = np.random.default_rng(seed)
     size = robot.nv * (2 * harmonics - 1)
     found = []

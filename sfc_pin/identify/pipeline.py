@@ -158,9 +158,9 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
                                         (1, 1, max(1, evaluations // 2))))
             lap("excitation")
             tell("data")
-            fitted, other = (record_truth(truth_robot, nominal_robot, x.trajectory, duration,
-                                          meas, seed=seed + k, progress=progress)
-                             for k, x in enumerate((excitation, held_out)))
+            fitted, other = (record_truth(truth_robot, nominal_robot, design.trajectory,
+                                          duration, meas, seed=seed + k, progress=progress)
+                             for k, design in enumerate((excitation, held_out)))
             lap("data")
         else:
             assert log is not None

@@ -10,7 +10,6 @@ import pinocchio as pin
 from sfc_pin.errors import SettingsError
 from sfc_pin.identify.regressor import layout_of, nominal_parameters
 from sfc_pin.identify.urdf import urdf_with_parameters
-from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 
 __all__ = ["TruthPerturbation", "perturbed_parameters", "truth_urdf"]
@@ -75,7 +74,7 @@ def perturbed_parameters(robot: Robot, seed: int = 0,
     c = change if change is not None else TruthPerturbation()
     rng = np.random.default_rng(seed)
     layout = layout_of(robot)
-    p = nominal_parameters(robot, Friction.of(robot))
+    p = nominal_parameters(robot)
     for j in range(1, robot.model.njoints):
         p[10 * (j - 1):10 * j] = _body(robot.model.inertias[j], rng, c)
     p[layout.coulomb] += rng.uniform(*c.coulomb, robot.nv)

@@ -54,16 +54,11 @@ def _absolute_mesh(filename: str, folder: Path) -> str:
     can be found from ``folder`` and its ancestors; unchanged otherwise."""
     if filename.startswith("file://"):
         return filename
-    if filename.startswith("package://"):
-        rest = filename[len("package://"):]
-        tail = rest.split("/", 1)[-1]
-        for ancestor in (folder, *folder.parents):
-            for candidate in (ancestor / rest, ancestor / tail):
-                if candidate.is_file():
-                    return str(candidate.resolve())
-        return filename
-    candidate = folder / filename
-    return str(candidate.resolve()) if candidate.is_file() else filename
+    rest = filename.removeprefix("package://")
+    tail = rest.split("/", 1)[-1]
+    candidates = ([folder / filename] if rest == filename else
+                  [path for up in (folder, *folder.parents) for path in (up / rest, up / tail)])
+    return next((str(path.resolve()) for path in candidates if path.is_file()), filename)
 
 
 def urdf_with_parameters(robot: Robot, parameters: npt.ArrayLike) -> str:
