@@ -178,12 +178,12 @@ def _check(name: str, statement: str, regions: Sequence[Region], **bounds: Any) 
 def _p3_failures(grid: _Grid, axis: str, mode: Mode) -> _Failures:
     """P3a (axis "e") or P3b (axis "de"): sign(x) [phi - phi(x = 0)] checked cell by cell."""
     on_e = axis == "e"
-    diff = grid.t - (grid.t[grid.ca, :][np.newaxis, :] if on_e else grid.t[:, grid.cb][:, None])
+    diff = grid.t - (grid.t[grid.ca, :][None, :] if on_e else grid.t[:, grid.cb][:, None])
     nodes, centre = (grid.a, grid.ca) if on_e else (grid.b, grid.cb)
 
     def corners(i: int, j: int) -> np.ndarray:
         c = diff[i : i + 2, j : j + 2].copy()
-        k, along = (i, c) if on_e else (j, c.T)
+        k, along = (i, c) if on_e else (j, c.T)  # along: the corners, checked axis first
         # on a cell touching the axis, diff = x * (linear in the other input): the
         # corners on the axis take the far corners' values
         if k == centre:
