@@ -1,7 +1,6 @@
-"""Fuzzy banks from TOML files, and back: one table ``[joints.<name>]`` per joint with
-``error`` [rad] (or [m]), ``error_rate`` [rad/s] (or [m/s]), ``output`` [rad/s^2] (or [m/s^2])
-and an optional ``rules`` (Table 1 when absent). An example: docs/command-line.md.
-"""
+"""Fuzzy banks from TOML files, and back: one table ``[joints.<name>]`` per joint with ``error``
+[rad] (or [m]), ``error_rate`` [rad/s] (or [m/s]), ``output`` [rad/s^2] (or [m/s^2]) and an optional
+``rules`` (Table 1 when absent). An example: docs/command-line.md."""
 
 from __future__ import annotations
 
@@ -70,27 +69,21 @@ def _read(path: str | Path) -> tuple[str, dict[str, Any]]:
 
 def toml_joint_names(path: str | Path) -> list[str]:
     """Joint names of a bank file, in the order they appear in it."""
-    _, joints = _read(path)
-    return list(joints)
+    return list(_read(path)[1])
 
 
 def _numbers(where: str, joint: str, field: str, value: Any) -> tuple[float, ...]:
+    at = f"{where}: joint {joint!r}: field {field!r}"
     if not isinstance(value, list) or len(value) == 0:
-        raise SettingsError(
-            f"{where}: joint {joint!r}: field {field!r} must be a non-empty list of numbers, "
-            f"received {value!r}")
+        raise SettingsError(f"{at} must be a non-empty list of numbers, received {value!r}")
     if len(value) > MAX_FIELD_LENGTH:
-        raise SettingsError(f"{where}: joint {joint!r}: field {field!r} has {len(value)} "
-                          f"numbers; at most {MAX_FIELD_LENGTH}")
+        raise SettingsError(f"{at} has {len(value)} numbers; at most {MAX_FIELD_LENGTH}")
     for item in value:
         if isinstance(item, bool) or not isinstance(item, (int, float)):
-            raise SettingsError(
-                f"{where}: joint {joint!r}: field {field!r} must be a list of numbers, "
-                f"received {value!r}")
+            raise SettingsError(f"{at} must be a list of numbers, received {value!r}")
         if not (isinstance(item, int) or math.isfinite(item)) or abs(item) > MAX_MAGNITUDE:
-            raise SettingsError(
-                f"{where}: joint {joint!r}: field {field!r}: {item!r} is not a finite number "
-                f"of magnitude at most {MAX_MAGNITUDE:g}")
+            raise SettingsError(f"{at}: {item!r} is not a finite number of magnitude at most "
+                                f"{MAX_MAGNITUDE:g}")
     return tuple(float(item) for item in value)
 
 
@@ -130,9 +123,7 @@ def _partition(where: str, name: str, table: Any) -> JointPartition:
     values = {field: _numbers(where, name, field, table[field]) for field in _NUMBER_FIELDS}
     rules = _rules(where, name, table["rules"]) if "rules" in table else TABLE_1
     try:
-        return JointPartition(
-            error=values["error"], error_rate=values["error_rate"], output=values["output"],
-            rules=rules, name=name)
+        return JointPartition(**values, rules=rules, name=name)
     except SettingsError as exc:  # same error, told where it comes from
         message = str(exc.args[0]).removeprefix(f"joint {name!r}: ")
         raise SettingsError(f"{message} (in {where})", joint=exc.joint, field=exc.field,
@@ -169,14 +160,11 @@ def _key(name: str) -> str:
 
 def bank_to_toml(bank: SectorialFuzzyBank) -> str:
     """The bank in the format of :func:`load_bank_toml` (floats written to full precision)."""
-    lines: list[str] = []
+    tables = []
     for part in bank.partitions:
-        if lines:
-            lines.append("")
-        lines.append(f"[joints.{_key(part.name)}]")
-        for field in _NUMBER_FIELDS:
-            values = ", ".join(repr(float(v)) for v in getattr(part, field))
-            lines.append(f"{field} = [{values}]")
+        numbers = [f"{field} = [{', '.join(repr(float(v)) for v in getattr(part, field))}]"
+                   for field in _NUMBER_FIELDS]
         rows = ",\n".join(f"    [{', '.join(str(level) for level in row)}]" for row in part.rules)
-        lines.append(f"rules = [\n{rows},\n]")
-    return "\n".join(lines) + "\n"
+        table = [f"[joints.{_key(part.name)}]", *numbers, f"rules = [\n{rows},\n]"]
+        tables.append("\n".join(table))
+    return "\n\n".join(tables) + "\n"

@@ -1,6 +1,5 @@
-"""Rule base and inference of one joint: the two-input map phi(x1, x2) of paper eq. (8), x1
-the position error and x2 its rate. Rule levels: level k selects ``sign(k) * y_|k|``.
-"""
+"""Rule base and inference of one joint: the two-input map phi(x1, x2) of paper eq. (8), x1 the
+position error and x2 its rate. Rule levels: level k selects ``sign(k) * y_|k|``."""
 
 from __future__ import annotations
 
@@ -92,14 +91,10 @@ class JointPartition:
             raise SettingsError(f"field 'name': expected a string, received {self.name!r}",
                                 field="name", value=self.name)
         joint = self.name or None
-        error = validate_breakpoints(self.error, joint=joint, field="error")
-        error_rate = validate_breakpoints(self.error_rate, joint=joint, field="error_rate")
-        output = validate_breakpoints(self.output, joint=joint, field="output", symbol="y")
-        rules = _validate_rules(
-            self.rules, 2 * len(error) + 1, 2 * len(error_rate) + 1, len(output), joint)
-        object.__setattr__(self, "error", error)
-        object.__setattr__(self, "error_rate", error_rate)
-        object.__setattr__(self, "output", output)
+        for field, symbol in (("error", "p"), ("error_rate", "p"), ("output", "y")):
+            object.__setattr__(self, field, validate_breakpoints(
+                getattr(self, field), joint=joint, field=field, symbol=symbol))
+        rules = _validate_rules(self.rules, *self.shape, len(self.output), joint)
         object.__setattr__(self, "rules", rules)
 
     @property
@@ -142,19 +137,16 @@ class RuleGrid:
 
     def __init__(self, tables: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
         self._tables = tuple(tuple(np.array(a, dtype=float) for a in t) for t in tables)
-        self._error = NodeStack([t[0] for t in tables])
-        self._rate = NodeStack([t[1] for t in tables])
+        self._error = NodeStack([t[0] for t in self._tables])
+        self._rate = NodeStack([t[1] for t in self._tables])
         n1, n2 = self._error.nodes.shape[1], self._rate.nodes.shape[1]
         # shorter tables padded like their nodes, with rows and columns never selected
-        stack = np.stack([np.pad(np.asarray(t, dtype=float),
-                                 ((0, n1 - np.shape(t)[0]), (0, n2 - np.shape(t)[1])),
-                                 mode="edge") for _, _, t in tables])
+        stack = np.stack([np.pad(t, ((0, n1 - t.shape[0]), (0, n2 - t.shape[1])), mode="edge")
+                          for _, _, t in self._tables])
         self._flat = _readonly(stack.ravel())
         self._stride = n2
         self._base = np.arange(len(tables)) * (n1 * n2)
-        self._compiled = (native.bank_new([tuple(np.ascontiguousarray(a, dtype=float)
-                                                 for a in t) for t in tables])
-                          if native is not None else None)
+        self._compiled = native.bank_new(list(self._tables)) if native is not None else None
 
     def __reduce__(self) -> tuple[Any, ...]:
         """Pickled as its tables (the compiled copy is rebuilt where it is unpickled)."""
@@ -179,8 +171,7 @@ class RuleGrid:
 
 class SectorialFuzzyController:
     """The map phi(x1, x2) of one joint, paper eq. (8): ``__call__`` as the interpolation of
-    :class:`RuleGrid`, :meth:`evaluate_eq8` literally.
-    """
+    :class:`RuleGrid`, :meth:`evaluate_eq8` literally."""
 
     __slots__ = ("_grid", "_nodes1", "_nodes2", "_partition", "_table")
 
@@ -245,6 +236,4 @@ class SectorialFuzzyController:
         mu1 = memberships(x, self._nodes1)
         mu2 = memberships(y, self._nodes2)
         firing = mu1[..., :, np.newaxis] * mu2[..., np.newaxis, :]  # product premise, eq. (8)
-        numerator = (firing * self._table).sum(axis=(-2, -1))
-        denominator = firing.sum(axis=(-2, -1))
-        return np.asarray(numerator / denominator)
+        return np.asarray((firing * self._table).sum(axis=(-2, -1)) / firing.sum(axis=(-2, -1)))

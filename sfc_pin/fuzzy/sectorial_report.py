@@ -1,7 +1,6 @@
-"""Report of the sectorial check (paper Sec. 3 and 4): frozen results and their output.
-Regions are closed rectangles in [rad] and [rad/s] (or [m] and [m/s]), sides possibly
-infinite; which axis each property excludes: docs/method.md#deciding-the-properties-exactly.
-"""
+"""Report of the sectorial check (paper Sec. 3 and 4): frozen results and their output. Regions are
+closed rectangles in [rad] and [rad/s] (or [m] and [m/s]), sides possibly infinite; which axis each
+property excludes: docs/method.md#deciding-the-properties-exactly."""
 
 from __future__ import annotations
 
@@ -20,9 +19,7 @@ __all__ = ["JointReport", "PropertyCheck", "Region", "SectorialReport", "Stabili
 
 
 def _json_float(value: float) -> float | str:
-    if math.isinf(value):
-        return "inf" if value > 0 else "-inf"
-    return float(value)
+    return str(float(value)) if math.isinf(value) else float(value)
 
 
 @dataclass(frozen=True)
@@ -43,10 +40,9 @@ class Region:
 
     def contains(self, e: ArrayLike, de: ArrayLike) -> np.ndarray:
         """Whether the points (e, de) lie in the closed region."""
-        x = np.asarray(e, dtype=float)
-        y = np.asarray(de, dtype=float)
-        return np.asarray(
-            (x >= self.e[0]) & (x <= self.e[1]) & (y >= self.de[0]) & (y <= self.de[1]))
+        x, y = np.asarray(e, dtype=float), np.asarray(de, dtype=float)
+        (e0, e1), (d0, d1) = self.e, self.de
+        return np.asarray((x >= e0) & (x <= e1) & (y >= d0) & (y <= d1))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form; infinite bounds as ``"-inf"`` / ``"inf"``."""
@@ -102,14 +98,9 @@ class StabilityCondition:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
-        return {
-            "name": self.name,
-            "statement": self.statement,
-            "used_for": self.used_for,
-            "holds": self.holds,
-            "required": self.required,
-            "violations": [r.to_dict() for r in self.violations],
-        }
+        keys = ("name", "statement", "used_for", "holds", "required")
+        return {**{k: getattr(self, k) for k in keys},
+                "violations": [r.to_dict() for r in self.violations]}
 
 
 @dataclass(frozen=True)
@@ -186,24 +177,21 @@ class SectorialReport:
         joints named in ``prismatic``, always in [m] and [m/s])."""
         lines: list[str] = ["Sectorial properties of the fuzzy bank (paper Sec. 3 and 4)"]
         for joint in self.joints:
-            scale = 180.0 / math.pi if degrees and joint.name not in prismatic else 1.0
-            if joint.name in prismatic:
-                units = "e in m, de in m/s"
-            else:
-                units = "e in deg, de in deg/s" if degrees else "e in rad, de in rad/s"
-            lines.append("")
-            lines.append(f"joint {joint.name!r} ({units})")
+            in_degrees = degrees and joint.name not in prismatic
+            scale = 180.0 / math.pi if in_degrees else 1.0
+            units = ("e in deg, de in deg/s" if in_degrees else "e in m, de in m/s"
+                     if joint.name in prismatic else "e in rad, de in rad/s")
+            lines += ["", f"joint {joint.name!r} ({units})"]
             for key, prop in joint.properties.items():
                 verdict = "holds" if prop.holds else "FAILS"
                 line = f"  {key:<4} {prop.statement:<52} {verdict}"
                 if prop.bound is not None:
-                    symbol = "lambda" if key == "P3a" else "gamma"
-                    unit = "1/s^2" if key == "P3a" else "1/s"
+                    symbol, unit = ("lambda", "1/s^2") if key == "P3a" else ("gamma", "1/s")
                     line += (f"   {symbol} = {prop.bound:.6g} {unit} "
                              f"(smallest: {prop.smallest_bound:.6g})")
                 lines.append(line)
-                for region in prop.violations:
-                    lines.append("         " + _describe(region, scale, prop.excluded_axis))
+                lines += ["         " + _describe(region, scale, prop.excluded_axis)
+                          for region in prop.violations]
             verdict = "HOLD" if joint.stability_conditions_hold else "DO NOT HOLD"
             lines.append(f"  conditions used by the stability proof (Sec. 4): {verdict}")
             for cond in joint.conditions:
@@ -213,15 +201,10 @@ class SectorialReport:
                 lines.extend(textwrap.wrap(f"({cond.used_for})", width=96,
                                            initial_indent=" " * 20, subsequent_indent=" " * 21))
                 axis = "e" if cond.name in ("sector", "P4") else "de"
-                for region in cond.violations:
-                    lines.append(f"{'':<20}" + _describe(region, scale, axis))
-        lines.append("")
-        if self.stability_conditions_hold:
-            lines.append("the conditions of the Sec. 4 stability proof hold for every joint")
-        else:
-            failing = [j.name for j in self.joints if not j.stability_conditions_hold]
-            lines.append("the conditions of the Sec. 4 stability proof do NOT hold for: "
-                         + ", ".join(failing))
+                lines += [" " * 20 + _describe(region, scale, axis) for region in cond.violations]
+        failing = [j.name for j in self.joints if not j.stability_conditions_hold]
+        verdict = f"do NOT hold for: {', '.join(failing)}" if failing else "hold for every joint"
+        lines += ["", f"the conditions of the Sec. 4 stability proof {verdict}"]
         return "\n".join(lines)
 
 

@@ -16,7 +16,6 @@ from sfc_pin.identify.excitation import FourierExcitation, write_excitation_csv
 from sfc_pin.identify.recording import Recording
 from sfc_pin.identify.regressor import nominal_parameters
 from sfc_pin.identify.urdf import write_urdf
-from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.sensing import EncoderSensor
@@ -34,8 +33,7 @@ class Measurement:
         torque_noise: Standard deviation of the measured torques' white noise [N m], >= 0.
         controller: The law that tracks the excitation (a ``track --controller`` name).
         dt: Sample period [s].
-        exact: Record the truth's inverse dynamics along the excitation instead of a closed
-            loop.
+        exact: Record the truth's inverse dynamics along the excitation instead of a closed loop.
     """
 
     imperfections: Imperfections = field(default_factory=Imperfections)
@@ -57,19 +55,17 @@ class Measurement:
 def record_truth(truth: Robot, nominal: Robot, excitation: FourierExcitation,
                  duration: float, measurement: Measurement, *, seed: int = 0,
                  progress: Progress | None = None) -> Recording:
-    """A recording of ``truth`` following ``excitation`` for ``duration`` [s]: in closed
-    loop with ``nominal`` as the controller's model, or exact (``measurement.exact``);
-    encoder positions (then no velocities) when there is one; ``seed`` seeds the torque
-    noise [N m]."""
+    """A recording of ``truth`` following ``excitation`` for ``duration`` [s]: in closed loop with
+    ``nominal`` as the controller's model, or exact (``measurement.exact``); encoder positions (then
+    no velocities) when there is one; ``seed`` seeds the torque noise [N m]."""
     imp = measurement.imperfections
     if measurement.exact:
         t = np.arange(0.0, duration + measurement.dt / 2, measurement.dt)
         motion = excitation(t)
-        friction = imp.friction(truth, Friction.of(truth))
         data = truth.model.createData()
         config = truth.configuration(motion.q)
         tau = np.array([pin.rnea(truth.model, data, config[k], motion.v[k], motion.a[k])
-                        for k in range(t.size)]) + friction.torque(motion.v)
+                        for k in range(t.size)]) + imp.friction(truth).torque(motion.v)
         positions = motion.q
         velocities: np.ndarray | None = np.array(motion.v)
     else:

@@ -144,7 +144,7 @@ class _Designer:
     """Turns a vector of free coefficients into a feasible series, and scores it."""
 
     def __init__(self, robot: Robot, base: BaseParameters, period: float, harmonics: int,
-                 limits: ExcitationLimits, friction: Friction) -> None:
+                 limits: ExcitationLimits, friction: Friction | None) -> None:
         self.robot, self.base, self.period, self.harmonics = robot, base, period, harmonics
         self.bounds = limits.bounds(robot)
         self.nominal = nominal_parameters(robot, friction)
@@ -221,19 +221,16 @@ def design_excitation(robot: Robot, base: BaseParameters, *, period: float = 10.
         raise SettingsError(f"period: expected a positive time [s], got {period!r}",
                             field="period", value=period)
     lim = limits if limits is not None else ExcitationLimits()
-    designer = _Designer(robot, base, period, harmonics, lim,
-                         Friction.of(robot) if friction is None else friction)
+    designer = _Designer(robot, base, period, harmonics, lim, friction)
     rng = np.random.default_rng(seed)
     size = robot.nv * (2 * harmonics - 1)
-    best_x, best = None, math.inf
+    found = []
     for _ in range(max(1, int(restarts))):
         x0 = min([rng.normal(0.0, 1.0, size) for _ in range(4)], key=designer.score)
-        found = scipy.optimize.minimize(designer.score, x0, method="Powell",
-                                        options={"maxfev": max(1, int(evaluations))})
-        if found.fun < best:
-            best_x, best = found.x, float(found.fun)
-    assert best_x is not None
-    series = _inside_torques(designer, designer.series(best_x))
+        found.append(scipy.optimize.minimize(designer.score, x0, method="Powell",
+                                             options={"maxfev": max(1, int(evaluations))}))
+    best = min(found, key=lambda result: float(result.fun))
+    series = _inside_torques(designer, designer.series(best.x))
     y = designer.regressor(series, designer.score_times)
     s = np.linalg.svd(y[:, base.columns], compute_uv=False)
     check_excitation(series, robot, lim, designer.nominal)
@@ -296,9 +293,6 @@ def write_excitation_csv(series: FourierExcitation, robot: Robot, duration: floa
     ``t,<joint>,...`` (what ``track --trajectory`` reads) at ``path`` (not atomic: give a
     staged path of an :class:`~sfc_pin.outputs.OutputSet`)."""
     times = np.arange(0.0, duration + step / 2, step)
-    q = series(times).q
-    header = ",".join(["t", *robot.joint_names])
-    rows = np.column_stack([times, q])
     with open(path, "w", encoding="utf-8", newline="") as handle:
-        handle.write(header + "\n")
-        np.savetxt(handle, rows, delimiter=",", fmt="%.17g")
+        np.savetxt(handle, np.column_stack([times, series(times).q]), delimiter=",",
+                   fmt="%.17g", header=",".join(["t", *robot.joint_names]), comments="")

@@ -44,8 +44,7 @@ class Identification:
         fit: The weighted least-squares fit of the base parameters.
         consistent: The physically consistent full parameters.
         nominal: The URDF's full parameters (its friction, zero offsets).
-        excitation: The excitations of the fitted and held-out data (None for a log).
-        held_out: See ``excitation``.
+        excitation, held_out: The excitations of the fitted and held-out data (None for a log).
         validation: Torque prediction on held-out data.
         duration: Length of the fitted data [s].
         samples: Fitting samples after decimation.
@@ -97,8 +96,8 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
         truth: A URDF of the same joints to take data on; give it or ``log``.
         log: A recording (:func:`~sfc_pin.identify.recording.read_log`).
         validation_log: A held-out recording for ``log`` (default its last quarter).
-        held_torques: The logs' torques are held over each sample period (commanded);
-            False: measured at their sample times (a torque sensor's).
+        held_torques: The logs' torques are held over each sample period (commanded); False:
+            measured at their sample times (a torque sensor's).
         measurement: How data are taken on ``truth`` (default :class:`Measurement`).
         duration: Length of the data on ``truth`` [s], and of the held-out run.
         period: Period of the excitation [s].
@@ -113,8 +112,7 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
         progress: Called as each closed-loop run on ``truth`` goes.
 
     Raises:
-        SettingsError: neither or both of ``truth`` and ``log``, or a validation log
-            without a log.
+        SettingsError: neither or both of ``truth`` and ``log``, or a validation log without a log.
         RobotError: a truth whose joints are not the robot's.
     """
     from sfc_pin.model.loading import load_robot
@@ -124,16 +122,15 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
                             field="truth")
     if validation_log is not None and log is None:
         raise SettingsError("identify: a validation log goes with a log", field="validation_log")
-    tell = step if step is not None else (lambda name: None)
-    settings = processing if processing is not None else ProcessingSettings()
-    meas = measurement if measurement is not None else Measurement()
+    tell = step or (lambda name: None)
+    settings = processing or ProcessingSettings()
+    meas = measurement or Measurement()
     seconds: dict[str, float] = {}
     clock = [time.perf_counter()]
 
     def lap(name: str) -> None:
-        now = time.perf_counter()
-        seconds[name] = now - clock[0]
-        clock[0] = now
+        clock.append(time.perf_counter())
+        seconds[name] = clock[-1] - clock[-2]
 
     with one_blas_thread():
         nominal_robot = robot if isinstance(robot, Robot) else load_robot(
@@ -154,18 +151,16 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
         excitation = held_out = None
         if truth_robot is not None:
             tell("excitation")
-            excitation = design_excitation(nominal_robot, base, period=period,
-                                           harmonics=harmonics, seed=seed, restarts=restarts,
-                                           evaluations=evaluations)
-            held_out = design_excitation(nominal_robot, base, period=period,
-                                         harmonics=harmonics, seed=seed + 1, restarts=1,
-                                         evaluations=max(1, evaluations // 2))
+            excitation, held_out = (
+                design_excitation(nominal_robot, base, period=period, harmonics=harmonics,
+                                  seed=seed + k, restarts=runs, evaluations=budget)
+                for k, runs, budget in ((0, restarts, evaluations),
+                                        (1, 1, max(1, evaluations // 2))))
             lap("excitation")
             tell("data")
-            fitted = record_truth(truth_robot, nominal_robot, excitation.trajectory, duration,
-                                  meas, seed=seed, progress=progress)
-            other = record_truth(truth_robot, nominal_robot, held_out.trajectory, duration,
-                                 meas, seed=seed + 1, progress=progress)
+            fitted, other = (record_truth(truth_robot, nominal_robot, design.trajectory,
+                                          duration, meas, seed=seed + k, progress=progress)
+                             for k, design in enumerate((excitation, held_out)))
             lap("data")
         else:
             assert log is not None
