@@ -53,7 +53,8 @@ JOBS_PER_CPU = 4
 CONNECT_TIMEOUT = 10.0
 #: Address schemes of a running Dask scheduler that the engine accepts.
 SCHEDULER_SCHEMES = ("tcp",)
-#: Seconds to wait for the first worker of a running cluster.
+#: Seconds to wait for the first worker of a running cluster (or, after workers died, for
+#: one of them to run again).
 WORKER_TIMEOUT = 60.0
 #: Modules the fork server of the workers imports before it forks them.
 FORK_SERVER_PRELOAD = ("sfc_pin.fork_server",)
@@ -453,7 +454,9 @@ def _dask_run(client: Any, spec: CampaignSpec, contexts: Any, keys: Sequence[Run
 
     def submit(batch: list[RunKey]) -> Any:
         if getattr(scattered[0], "status", "finished") != "finished":  # lost with workers
-            [scattered[0]] = client.scatter([prepared_contexts(spec)], broadcast=True)
+            # sent again once a worker runs: the nannies may still be restarting them all
+            [scattered[0]] = client.scatter([prepared_contexts(spec)], broadcast=True,
+                                            timeout=WORKER_TIMEOUT)
         return client.submit(run_batch, spec, batch, scattered[0], pure=False)
 
     futures = {submit(batch): batch for batch in batches(keys, workers)}
