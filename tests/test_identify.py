@@ -140,6 +140,25 @@ def test_fit_weights_and_leaves_out_rows_of_joints_that_stick(arm):
     assert np.allclose(fit.beta, base.of(p), rtol=1e-8, atol=1e-9)
 
 
+@pytest.mark.parametrize("case", ["repeated column", "no motion", "zero torques"])
+def test_fit_refuses_a_motion_that_leaves_a_parameter_free(arm, case):
+    """A regressor of lower rank than its columns (a column repeated, or a motion that moves
+    nothing: every column zero) is a SettingsError naming the rank, not NumPy's LinAlgError
+    or an infinite covariance; zero torques on a full-rank motion fit to zero."""
+    base = base_parameters(arm)
+    q, v, a = random_states(arm, 60, seed=2)
+    y = regressor(arm, q, v, a)[:, base.columns]
+    tau = np.zeros((60, 2))
+    if case == "zero torques":
+        fit = fit_base(y, tau, np.ones_like(tau, dtype=bool), 2)
+        assert np.all(np.isfinite(fit.covariance)) and np.allclose(fit.beta, 0.0)
+        return
+    y = np.column_stack([y, y[:, 0]]) if case == "repeated column" else np.zeros_like(y)
+    expected = y.shape[1] - 1 if case == "repeated column" else 0
+    with pytest.raises(SettingsError, match=f"excites {expected} of the {y.shape[1]} base"):
+        fit_base(y, tau, np.ones_like(tau, dtype=bool), 2)
+
+
 def test_excitation_stays_inside_every_limit_over_its_whole_span(arm):
     """The designed excitation stays within its position, velocity, acceleration and
     torque limits at 0.1 ms over a whole period (ten times finer than its own check), and

@@ -61,13 +61,21 @@ def fit_base(y_base: npt.ArrayLike, tau: npt.ArrayLike, sliding: npt.ArrayLike,
     if y.shape[0] < y.shape[1]:
         raise SettingsError(f"{y.shape[0]} torque rows for {y.shape[1]} base parameters: "
                             "record a longer or richer motion", field="tau", value=y.shape[0])
+    # numerical rank as NumPy's matrix_rank has it: a parameter the motion leaves free has
+    # an infinite variance, which no consistency step can weigh
+    singular = np.linalg.svd(y, compute_uv=False)
+    rank = int(np.sum(singular > singular[0] * max(y.shape) * np.finfo(float).eps))
+    if not np.all(np.isfinite(singular)) or rank < y.shape[1]:
+        raise SettingsError(f"the motion excites {rank} of the {y.shape[1]} base parameters "
+                            "(its regressor is rank-deficient): record a longer or richer "
+                            "motion", field="tau", value=rank)
 
     def joint_rms(residual: np.ndarray) -> np.ndarray:
         return np.array([np.sqrt(np.mean(residual[joint == i] ** 2)) if np.any(joint == i)
                          else 0.0 for i in range(nv)])
 
     beta = np.linalg.lstsq(y, t, rcond=None)[0]
-    floor = 1e-9 * max(float(np.sqrt(np.mean(t**2))), 1e-300)
+    floor = max(1e-9 * float(np.sqrt(np.mean(t**2))), 1e-12)  # [N m]: zero torques too
     sigma = np.maximum(joint_rms(t - y @ beta), floor)
     w = 1.0 / sigma[joint]
     yw = y * w[:, None]
