@@ -185,6 +185,18 @@ def test_an_excitation_beyond_a_limit_is_refused(arm):
         check_excitation(fast, arm, ExcitationLimits(), nominal_parameters(arm))
 
 
+@pytest.mark.parametrize("args,field", [
+    ((0.0, [0.0], [[0.1]], [[0.1]]), "period"),
+    ((1.0, [0.0], [[0.1, 0.2]], [[0.1]]), "a"),
+    ((1.0, [0.0], [[np.nan]], [[0.1]]), "excitation"),
+])
+def test_a_bad_fourier_series_names_its_field(args, field):
+    """FourierExcitation's refusals say which argument is at fault (``field``)."""
+    with pytest.raises(sfc_pin.errors.SettingsError) as raised:
+        FourierExcitation(*args)
+    assert raised.value.field == field
+
+
 def test_fourier_derivatives_match_finite_differences():
     """The series' velocity and acceleration are its position's time derivatives (central
     differences, to 1e-6)."""

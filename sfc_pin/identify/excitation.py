@@ -97,12 +97,14 @@ class FourierExcitation(Trajectory):
         self.a = np.array(a, dtype=float, ndmin=2)
         self.b = np.array(b, dtype=float, ndmin=2)
         if not (math.isfinite(self.period) and self.period > 0):
-            raise SettingsError(f"period: expected a positive time [s], got {period}")
+            raise SettingsError(f"period: expected a positive time [s], got {period}",
+                                field="period", value=period)
         if self.a.shape != self.b.shape or self.a.shape[0] != self.offset.size:
             raise SettingsError(f"a, b: expected shapes ({self.offset.size}, L) each, got "
-                                f"{self.a.shape} and {self.b.shape}")
+                                f"{self.a.shape} and {self.b.shape}", field="a",
+                                value=(self.a.shape, self.b.shape))
         if not all(np.all(np.isfinite(x)) for x in (self.offset, self.a, self.b)):
-            raise SettingsError("excitation: expected finite coefficients")
+            raise SettingsError("excitation: expected finite coefficients", field="excitation")
         self.nv = self.offset.size
         self.omega = 2.0 * math.pi / self.period
         self._l = np.arange(1, self.a.shape[1] + 1)
@@ -258,7 +260,8 @@ def _inside_torques(designer: _Designer, series: FourierExcitation) -> FourierEx
     lo, hi = 0.0, 1.0
     if not fits(lo):
         raise SettingsError("the nominal model's torques at rest at the excitation's "
-                            "offsets exceed the allowed share of the effort limits")
+                            "offsets exceed the allowed share of the effort limits",
+                            field="torque_share")
     for _ in range(30):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if fits(mid) else (lo, mid)
@@ -284,7 +287,7 @@ def check_excitation(series: FourierExcitation, robot: Robot, limits: Excitation
         if over.any():
             k, i = (int(x) for x in np.argwhere(over)[0])
             raise SettingsError(f"excitation: joint {robot.joint_names[i]!r} beyond its "
-                                f"{name} limit at t = {times[k]:.3f} s")
+                                f"{name} limit at t = {times[k]:.3f} s", field=name)
 
 
 def write_excitation_csv(series: FourierExcitation, robot: Robot, duration: float,
