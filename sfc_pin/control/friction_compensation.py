@@ -53,4 +53,6 @@ class FrictionCompensated(TrackingController):
                a_d: np.ndarray) -> np.ndarray:
         """The wrapped law's torque [N m] plus :meth:`compensation` of ``v_d`` (arguments and
         errors as :meth:`TrackingController.torque`)."""
-        return self.law.torque(q, v, q_d, v_d, a_d) + self.compensation(v_d)
+        tau = self.law.torque(q, v, q_d, v_d, a_d)  # a new array: added to in place
+        tau += self.compensation(v_d)
+        return tau

@@ -61,14 +61,6 @@ def fit_base(y_base: npt.ArrayLike, tau: npt.ArrayLike, sliding: npt.ArrayLike,
     if y.shape[0] < y.shape[1]:
         raise SettingsError(f"{y.shape[0]} torque rows for {y.shape[1]} base parameters: "
                             "record a longer or richer motion", field="tau", value=y.shape[0])
-    # numerical rank as NumPy's matrix_rank has it: a parameter the motion leaves free has
-    # an infinite variance, which no consistency step can weigh
-    singular = np.linalg.svd(y, compute_uv=False)
-    rank = int(np.sum(singular > singular[0] * max(y.shape) * np.finfo(float).eps))
-    if not np.all(np.isfinite(singular)) or rank < y.shape[1]:
-        raise SettingsError(f"the motion excites {rank} of the {y.shape[1]} base parameters "
-                            "(its regressor is rank-deficient): record a longer or richer "
-                            "motion", field="tau", value=rank)
 
     def joint_rms(residual: np.ndarray) -> np.ndarray:
         return np.array([np.sqrt(np.mean(residual[joint == i] ** 2)) if np.any(joint == i)
@@ -84,6 +76,13 @@ def fit_base(y_base: npt.ArrayLike, tau: npt.ArrayLike, sliding: npt.ArrayLike,
     dof = max(y.shape[0] - y.shape[1], 1)
     scale = float(np.sum((residual * w) ** 2) / dof)
     _u, s, vt = np.linalg.svd(yw, full_matrices=False)
+    # numerical rank as NumPy's matrix_rank has it: a parameter the motion leaves free has
+    # an infinite variance, which no consistency step can weigh
+    rank = int(np.sum(s > s[0] * max(yw.shape) * np.finfo(float).eps))
+    if rank < y.shape[1]:
+        raise SettingsError(f"the motion excites {rank} of the {y.shape[1]} base parameters "
+                            "(its regressor is rank-deficient): record a longer or richer "
+                            "motion", field="tau", value=rank)
     covariance = (vt.T / s**2) @ vt * scale
     return BaseFit(beta=beta, covariance=covariance, std=np.sqrt(np.diag(covariance)),
                    joint_std=joint_rms(residual), rows=int(y.shape[0]),
