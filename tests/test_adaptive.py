@@ -278,8 +278,9 @@ def test_reset_history_freeze_and_dead_zone():
     q_d = q + 1e-4
     ctrl.torque(q, z, q_d, z, z)
     assert ctrl.estimate == 0.5  # no sample period yet
+    assert ctrl.dt == 0.0
     ctrl.reset(1e-3)
-    assert ctrl.history.size == 0
+    assert ctrl.history.size == 0 and ctrl.dt == 1e-3  # the law's sample period too
     ctrl.torque(q, z, q_d, z, z)
     assert ctrl.saturated_samples == 0
     assert ctrl.estimate != 0.5 and ctrl.history.tolist() == [0.5]

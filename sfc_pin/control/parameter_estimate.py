@@ -436,6 +436,7 @@ class ParameterEstimator:
         first reset the estimate is not updated (the law knows no sample period)."""
         dt = number("reset: dt", dt, low=0, above=True, unit="[s]", field="dt")
         self._estimator.reset(dt, self.leakage * dt)
+        super().reset(dt)  # type: ignore[misc]  # the law's own (its dt)
         if self._p == 4 and np.any(self._com_lin):
             self._com_lin[:] = 0.0
             self._set_columns()
