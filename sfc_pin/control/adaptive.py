@@ -162,7 +162,8 @@ def _stacked(model: pin.Model, copies: Sequence[tuple[Sequence[pin.Inertia], np.
 
 
 #: The fields of :class:`LawOptions` the adaptive laws take.
-_ESTIMATES = ("frame", "noise", "estimate_friction", "estimate_com", "estimate_inertia")
+_ESTIMATES = ("frame", "noise", "estimate_friction", "estimate_com", "estimate_inertia",
+              "mass_bounds")
 
 
 class _AdaptiveLaw(ParameterEstimator, TrackingController):

@@ -30,7 +30,7 @@ from sfc_pin.model.trajectory import Trajectory, default_start, default_trajecto
 
 __all__ = ["DEFAULT_MARGIN", "DEFAULT_OMEGA", "DEFAULT_SCALES", "MIN_OUTPUT", "BankDesign",
            "DefaultMotion", "carried_payload", "default_motion", "design_bank",
-           "low_gravity_posture"]
+           "low_gravity_posture", "motion_payload"]
 
 #: Natural frequency [rad/s] of the default fixed-gain computed-torque law (``ctc``).
 DEFAULT_OMEGA = 30.0
@@ -202,6 +202,20 @@ def carried_payload(robot: Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, f
         room = np.where(per_kg > 0, (cap - nominal) / per_kg,
                         np.where(per_kg < 0, (cap + nominal) / -per_kg, np.inf))
     return float(np.min(room))
+
+
+def motion_payload(robot: Robot, trajectory: Trajectory, duration: float,
+                   frame: str | None = None, margin: float = DEFAULT_MARGIN) -> float:
+    """:func:`carried_payload` [kg] at ``frame`` (None: the tip frame) of ``trajectory``
+    sampled at ``BOUND_SAMPLES`` instants over ``duration`` [s], as :func:`design_bank`
+    samples it; inf when it is not positive and finite (no limited joint, or the motion
+    alone passes ``margin`` of a limit)."""
+    from sfc_pin.model.mismatch import tip_frame
+
+    desired = trajectory(np.linspace(0.0, duration, BOUND_SAMPLES))
+    heaviest = carried_payload(robot, robot.configuration(desired.q), desired.v, desired.a,
+                               tip_frame(robot) if frame is None else frame, margin)
+    return heaviest if 0.0 < heaviest < np.inf else float("inf")
 
 
 @one_blas_thread()

@@ -37,7 +37,8 @@ class LawOptions:
     adaptive laws the ``frame`` of an unknown payload (None: the tip frame), the sensor's
     ``noise`` they size their dead zone, leakage and gain for (None: exact measurements), and
     whether they estimate each joint's friction, the payload's centre of mass and its 10
-    inertial parameters (``estimate_inertia`` implies ``estimate_com``).
+    inertial parameters (``estimate_inertia`` implies ``estimate_com``), and the (low, high)
+    ``mass_bounds`` [kg] of their payload estimate (None: their default).
     """
 
     kp: npt.ArrayLike | None = None
@@ -47,6 +48,7 @@ class LawOptions:
     estimate_friction: bool = True
     estimate_com: bool = False
     estimate_inertia: bool = False
+    mass_bounds: tuple[float, float] | None = None
 
     def check_gains(self, law: type[TrackingController]) -> None:
         """SettingsError (field ``kp``) for gains given to a ``law`` that takes none."""

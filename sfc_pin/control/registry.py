@@ -83,11 +83,11 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
                     kp: npt.ArrayLike | None = None, kv: npt.ArrayLike | None = None,
                     frame: str | None = None, compensate: Friction | None = None,
                     noise: SensorNoise | None = None, estimate_friction: bool = True,
-                    estimate_com: bool = False,
-                    estimate_inertia: bool = False) -> TrackingController:
+                    estimate_com: bool = False, estimate_inertia: bool = False,
+                    mass_bounds: tuple[float, float] | None = None) -> TrackingController:
     """The law ``name`` (one of :func:`controller_names`) on ``robot``, the controller's
     model, with the fuzzy ``bank`` (one partition per joint); ``kp`` to
-    ``estimate_inertia`` as in :class:`LawOptions`. ``compensate``: a friction model whose
+    ``mass_bounds`` as in :class:`LawOptions`. ``compensate``: a friction model whose
     feed-forward at the desired velocity is added to the law's torque
     (:mod:`sfc_pin.control.friction_compensation`); None for the law alone. Raises
     UnknownNameError for an unknown ``name``; SettingsError (``field`` names it) for gains
@@ -101,7 +101,7 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
                                known=list(LAWS))
     check_estimates(name, estimate_friction, estimate_com, estimate_inertia)
     law = cls.from_options(robot, bank, LawOptions(kp, kv, frame, noise, estimate_friction,
-                                                   estimate_com, estimate_inertia))
+                                                   estimate_com, estimate_inertia, mass_bounds))
     if compensate is None:
         return law
     from sfc_pin.control.friction_compensation import FrictionCompensated

@@ -83,7 +83,9 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
                                  else None, noise=sensor.noise,
                                  estimate_friction=spec.estimate_friction,
                                  estimate_com=spec.estimate_com,
-                                 estimate_inertia=spec.estimate_inertia)
+                                 estimate_inertia=spec.estimate_inertia,
+                                 mass_bounds=None if not np.isfinite(context.mass_bound)
+                                 else (0.0, context.mass_bound))
     # the extra friction is the plant's alone: the law and its compensation keep the model's
     simulated = context.simulated
     friction = (imp.friction(simulated, context.simulated_friction if spec.friction else

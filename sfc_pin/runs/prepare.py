@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from sfc_pin.control.design import BankDesign, default_motion, design_bank
+from sfc_pin.control.design import BankDesign, default_motion, design_bank, motion_payload
 from sfc_pin.control.noise import SensorNoise
 from sfc_pin.control.registry import ESTIMATING_LAWS
 from sfc_pin.errors import SettingsError
@@ -39,6 +39,10 @@ class RobotContext:
         plant_robot: The robot the plant simulates (before the imperfections); None: the
             nominal ``robot``.
         plant_friction: Its friction; None: ``friction``.
+        mass_bound: The upper bound [kg] of an adaptive law's payload estimate: the heaviest
+            payload the motion carries at the payload frame inside 90 % of the torque limits
+            (:func:`sfc_pin.control.design.motion_payload`); inf for a law that estimates
+            nothing, or a motion without such a payload (the law's own default then).
     """
 
     robot: Robot
@@ -50,6 +54,7 @@ class RobotContext:
     notes: tuple[str, ...] = ()
     plant_robot: Robot | None = None
     plant_friction: Friction | None = None
+    mass_bound: float = float("inf")
 
     @property
     def simulated(self) -> Robot:
@@ -235,7 +240,11 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     all_notes = (*notes, *(n for n in (design.notes if design else ()) if n not in notes))
     start = np.array(start, dtype=float)
     start.flags.writeable = False
+    mass_bound = motion_payload(nominal, trajectory, spec.duration,
+                                spec.imperfections.payload_frame) \
+        if spec.controller in ESTIMATING_LAWS else float("inf")
     return RobotContext(robot=nominal, trajectory=trajectory, start=start, bank=bank,
                         design=design, friction=friction, notes=tuple(all_notes),
                         plant_robot=None if model is None else robot,
-                        plant_friction=None if model is None else plant_friction)
+                        plant_friction=None if model is None else plant_friction,
+                        mass_bound=mass_bound)
