@@ -126,17 +126,21 @@ def _warn_changes(robot: Robot) -> None:
                   f"raised {describe_changes(changes)}", InertiaFloorWarning, stacklevel=3)
 
 
-def _axis(model: pin.Model, jid: int) -> tuple[bool, np.ndarray]:
-    """Whether joint ``jid`` rotates, and its unit axis in its own frame (from the joint's
-    motion subspace ``S``: angular part for a revolute joint, linear for a prismatic one)."""
-    joint = model.joints[jid]
-    data = joint.createData()
-    q0 = np.asarray(pin.neutral(model))[joint.idx_q:joint.idx_q + joint.nq]
-    joint.calc(data, q0)
-    s = np.asarray(data.S, dtype=float).ravel()
-    rotates = bool(np.linalg.norm(s[3:]) > 0.0)
-    axis = s[3:] if rotates else s[:3]
-    return rotates, axis / np.linalg.norm(axis)
+def _axes(model: pin.Model) -> list[tuple[bool, np.ndarray]]:
+    """Per joint 1 to njoints - 1, whether it rotates and its unit axis in its own frame: its
+    motion subspace ``S``, the column of its own velocity in its LOCAL Jacobian at the
+    neutral configuration (angular part for a revolute joint, linear for a prismatic one)."""
+    data = model.createData()
+    pin.computeJointJacobians(model, data, pin.neutral(model))
+    out = []
+    for jid in range(1, model.njoints):
+        # reshaped: Pinocchio gives a robot of one joint a flat Jacobian of 6
+        jac = np.reshape(pin.getJointJacobian(model, data, jid, pin.LOCAL), (6, model.nv))
+        s = np.array(jac[:, model.joints[jid].idx_v], dtype=float)
+        rotates = bool(np.linalg.norm(s[3:]) > 0.0)
+        axis = s[3:] if rotates else s[:3]
+        out.append((rotates, axis / np.linalg.norm(axis)))
+    return out
 
 
 def _set_inertial(body: mujoco.MjsBody, inertia: pin.Inertia,
@@ -206,6 +210,7 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
                                     | mujoco.mjtDisableBit.mjDSBL_ISLAND)
     bodies = {0: spec.worldbody}
     floor = inertia_floor(robot)
+    axes = _axes(model)
     for jid in range(1, model.njoints):
         name = model.names[jid]
         placement = model.jointPlacements[jid]
@@ -215,7 +220,7 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
             quat=[quat.w, quat.x, quat.y, quat.z])
         _set_inertial(body, model.inertias[jid], floor)
         bodies[jid] = body
-        rotates, axis = _axis(model, jid)
+        rotates, axis = axes[jid - 1]
         iv = model.joints[jid].idx_v
         joint = body.add_joint(name=name, axis=axis, type=mujoco.mjtJoint.mjJNT_HINGE
                                if rotates else mujoco.mjtJoint.mjJNT_SLIDE)
