@@ -56,13 +56,14 @@ def test_a_motion_without_a_limited_joint_gives_no_bound():
 
 @pytest.mark.parametrize("law", ["sfc-adaptive", "ctc-adaptive"])
 def test_an_adaptive_run_bounds_its_estimate_by_the_motion(law):
-    """A run's adaptive law gets (0, the motion's payload) as its mass bounds; a law that
-    estimates nothing gets no bound."""
+    """A run's adaptive law gets (0, the motion's payload) as its mass bounds, and its notes
+    say so; a law that estimates nothing gets no bound."""
     imp = Imperfections(payload=3.0, payload_frame="panda_hand_tcp")
     spec = RunSpec(robot=RobotSpec("panda"), controller=law, imperfections=imp, duration=2.0)
     context = prepare(spec)
     expected = motion_payload(context.robot, context.trajectory, 2.0, "panda_hand_tcp")
     assert context.mass_bound == pytest.approx(expected, rel=1e-12) and expected > 3.0
+    assert f"the payload estimate is bounded by {expected:.3g} kg" in " ".join(context.notes)
     outcome = execute(spec.with_changes(duration=0.05))
     assert outcome.controller.mass_bounds[1] == pytest.approx(
         motion_payload(context.robot, outcome.context.trajectory, 0.05, "panda_hand_tcp"))

@@ -243,6 +243,9 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     mass_bound = motion_payload(nominal, trajectory, spec.duration,
                                 spec.imperfections.payload_frame) \
         if spec.controller in ESTIMATING_LAWS else float("inf")
+    if np.isfinite(mass_bound):
+        all_notes += (f"the payload estimate is bounded by {mass_bound:.3g} kg, the heaviest "
+                      "payload the motion carries inside 90% of the torque limits",)
     return RobotContext(robot=nominal, trajectory=trajectory, start=start, bank=bank,
                         design=design, friction=friction, notes=tuple(all_notes),
                         plant_robot=None if model is None else robot,
