@@ -4,14 +4,12 @@ Dask cluster; resume after SIGKILL of the process group; Ctrl-C stops the worker
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import json
 import os
 import signal
 import socket
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -23,7 +21,13 @@ from sfc_pin.campaign.run import RunKey
 from sfc_pin.campaign.store import read_rows
 from sfc_pin.errors import SettingsError
 from tests.conftest import require
-from tests.test_campaign_support import LONG, campaign, rows_without_wall, write_campaign
+from tests.test_campaign_support import (
+    LONG,
+    NotDaskServer,
+    campaign,
+    rows_without_wall,
+    write_campaign,
+)
 
 #: Processes, signals, sweeps: the slow tier.
 pytestmark = pytest.mark.slow
@@ -123,45 +127,6 @@ def test_running_dask_scheduler_and_worker(reference, tmp_path):
     assert worker is not None and worker.returncode is not None
 
 
-class _Server:
-    """A TCP server on 127.0.0.1 in a thread that is not Dask: on each connection it says
-    nothing (``silent``), answers as HTTP does (``http``) or closes it at once (``close``)."""
-
-    def __init__(self, kind: str) -> None:
-        self.socket = socket.socket()
-        self.socket.bind(("127.0.0.1", 0))
-        self.socket.listen(8)
-        self.kind = kind
-        self.connections: list[socket.socket] = []
-        self.thread = threading.Thread(target=self._serve, daemon=True)
-        self.thread.start()
-
-    @property
-    def address(self) -> str:
-        return f"tcp://127.0.0.1:{self.socket.getsockname()[1]}"
-
-    def _serve(self) -> None:
-        while True:
-            try:
-                conn, _ = self.socket.accept()
-            except OSError:  # closed
-                return
-            if self.kind == "close":
-                conn.close()
-                continue
-            self.connections.append(conn)
-            if self.kind == "http":
-                conn.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")
-
-    def close(self) -> None:
-        with contextlib.suppress(OSError):
-            self.socket.shutdown(socket.SHUT_RDWR)  # wakes the accept up (Linux)
-        self.socket.close()
-        self.thread.join(timeout=PATIENCE)
-        for conn in self.connections:
-            conn.close()
-
-
 def _closed_port() -> str:
     """The address of a loopback port nothing listens on (bound, then closed again)."""
     with socket.socket() as s:
@@ -185,7 +150,7 @@ def test_a_scheduler_that_is_not_dask_is_one_line(tmp_path, capfd, monkeypatch, 
     file."""
     require("distributed")
     monkeypatch.setattr(engines, "CONNECT_TIMEOUT", 1.0)
-    server = _Server(kind) if kind in ("silent", "http", "close") else None
+    server = NotDaskServer(kind) if kind in ("silent", "http", "close") else None
     address = server.address if server is not None else \
         _closed_port() if kind == "none" else "tcp://no-such-host.invalid:8786"
     path = write_campaign(tmp_path, robots=["cicese_arm2"])  # no warning of its own
@@ -211,7 +176,7 @@ def test_the_scheduler_probe_runs_beside_a_running_event_loop():
     """Called from a coroutine (a notebook's cell runs in an event loop), the probe of a
     server that answers HTTP still refuses it with the one-line error."""
     require("distributed")
-    server = _Server("http")
+    server = NotDaskServer("http")
 
     async def cell() -> None:
         engines._probe_scheduler(server.address, 1.0)

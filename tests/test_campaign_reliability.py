@@ -8,10 +8,8 @@ import contextlib
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -22,7 +20,7 @@ from sfc_pin.campaign.run import plan, run_batch
 from sfc_pin.campaign.store import LOCK_FILE, lock_folder, read_rows
 from sfc_pin.errors import SettingsError
 from tests.conftest import ARM_URDF, require
-from tests.test_campaign_support import LONG, campaign, toml_text, write_campaign
+from tests.test_campaign_support import LONG, NotDaskServer, campaign, toml_text, write_campaign
 
 #: Processes, signals, sweeps: the slow tier.
 pytestmark = pytest.mark.slow
@@ -407,50 +405,17 @@ def test_resume_over_bytes_that_are_not_utf8(finished, tmp_path, capsys, where):
 
 # --- 5. the Dask scheduler ------------------------------------------------------------------
 
-class _SilentServer:
-    """A TCP server in a thread that accepts connections and never answers (or, with
-    ``greeting``, says that and nothing more)."""
-
-    def __init__(self, greeting: bytes = b"") -> None:
-        self.socket = socket.socket()
-        self.socket.bind(("127.0.0.1", 0))
-        self.socket.listen(8)
-        self.greeting = greeting
-        self.connections: list[socket.socket] = []
-        self.thread = threading.Thread(target=self._serve, daemon=True)
-        self.thread.start()
-
-    @property
-    def address(self) -> str:
-        return f"tcp://127.0.0.1:{self.socket.getsockname()[1]}"
-
-    def _serve(self) -> None:
-        while True:
-            try:
-                conn, _ = self.socket.accept()
-            except OSError:
-                return
-            self.connections.append(conn)
-            if self.greeting:
-                conn.sendall(self.greeting)
-
-    def close(self) -> None:
-        self.socket.close()
-        for conn in self.connections:
-            conn.close()
-
-
-@pytest.mark.parametrize(("greeting", "fragment"), [
-    (b"", "no Dask handshake within 1 s"),
-    (b"HTTP/1.1 400 Bad Request\r\n\r\n", "does not speak Dask's protocol"),
+@pytest.mark.parametrize(("kind", "fragment"), [
+    ("silent", "no Dask handshake within 1 s"),
+    ("http", "does not speak Dask's protocol"),
 ])
 def test_a_scheduler_that_is_not_dask_is_refused_in_time(tmp_path, capsys, monkeypatch,
-                                                         greeting, fragment):
+                                                         kind, fragment):
     """--scheduler at a server that accepts and never answers, or answers as HTTP does: a
     one-line error within the handshake timeout, and no file or folder left behind."""
     require("distributed")
     monkeypatch.setattr(engines, "CONNECT_TIMEOUT", 1.0)
-    server = _SilentServer(greeting)
+    server = NotDaskServer(kind)
     try:
         path = write_campaign(tmp_path, **SMALL)
         began = time.monotonic()

@@ -1,9 +1,13 @@
-"""Helpers of the campaign tests (no tests here): tiny campaign files and row comparisons."""
+"""Helpers of the campaign tests (no tests here): tiny campaign files, row comparisons and a
+TCP server that is not a Dask scheduler."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
+import socket
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -82,3 +86,45 @@ def rows_without_wall(path: Path) -> list[list[str]]:
     header = next(reader)
     wall = header.index("wall_s")
     return sorted([v for i, v in enumerate(row) if i != wall] for row in reader)
+
+#: How long [s] a server's thread may take to end once its socket is shut down.
+SERVER_JOIN = 120.0
+
+
+class NotDaskServer:
+    """A TCP server on 127.0.0.1 in a thread that is not Dask: on each connection it says
+    nothing (``silent``), answers as HTTP does (``http``) or closes it at once (``close``)."""
+
+    def __init__(self, kind: str) -> None:
+        self.socket = socket.socket()
+        self.socket.bind(("127.0.0.1", 0))
+        self.socket.listen(8)
+        self.kind = kind
+        self.connections: list[socket.socket] = []
+        self.thread = threading.Thread(target=self._serve, daemon=True)
+        self.thread.start()
+
+    @property
+    def address(self) -> str:
+        return f"tcp://127.0.0.1:{self.socket.getsockname()[1]}"
+
+    def _serve(self) -> None:
+        while True:
+            try:
+                conn, _ = self.socket.accept()
+            except OSError:  # closed
+                return
+            if self.kind == "close":
+                conn.close()
+                continue
+            self.connections.append(conn)
+            if self.kind == "http":
+                conn.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")
+
+    def close(self) -> None:
+        with contextlib.suppress(OSError):
+            self.socket.shutdown(socket.SHUT_RDWR)  # wakes the accept up (Linux)
+        self.socket.close()
+        self.thread.join(timeout=SERVER_JOIN)
+        for conn in self.connections:
+            conn.close()
