@@ -85,6 +85,28 @@ def test_diverging_run_is_stopped_with_partial_result(arm):
     assert err.result.t.size == round(err.time / 1e-3)
 
 
+def test_a_diverged_run_pickles_with_its_partial_record(arm):
+    """A SimulationError crosses process boundaries with its record: unpickled, the message,
+    time, joint and every array and plant count are the same, and the arrays stay
+    read-only (a mapping proxy in the record could not be pickled before)."""
+    import pickle
+
+    ctc = sfc_pin.ComputedTorqueController(arm, 4e6, 1e4)
+    with pytest.raises(errors.SimulationError) as info:
+        simulate(_plant(arm, False), ctc, paper_trajectory(),
+                 SimulationSettings(duration=5.0, **IDEAL), q0=np.zeros(2))
+    err = info.value
+    copy = pickle.loads(pickle.dumps(err))
+    assert str(copy) == str(err) and (copy.time, copy.joint) == (err.time, err.joint)
+    res, back = err.result, copy.result
+    assert back.completed is False and dict(back.plant_stats) == dict(res.plant_stats)
+    for name in res._ARRAYS:
+        assert np.array_equal(getattr(back, name), getattr(res, name), equal_nan=True)
+        assert not getattr(back, name).flags.writeable
+    assert (back.joint_names, back.units, back.controller) == (res.joint_names, res.units,
+                                                               res.controller)
+
+
 def test_encoder_quantisation_and_filtered_velocity(arm):
     """Measured positions are multiples of 2 pi / counts; tracking still converges."""
     sensor = EncoderSensor(counts_per_rev=2**16, dt=1e-3, cutoff_hz=100.0)

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import csv
+import functools
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from types import MappingProxyType
 from typing import Any
 
@@ -91,6 +92,14 @@ class SimulationResult:
         object.__setattr__(self, "joint_names", tuple(self.joint_names))
         object.__setattr__(self, "units", tuple(self.units))
         object.__setattr__(self, "plant_stats", MappingProxyType(dict(self.plant_stats)))
+
+    def __reduce__(self) -> tuple[Any, tuple[()]]:
+        """Pickled as its fields (``plant_stats`` as a dict, which a mapping proxy cannot be),
+        rebuilt and checked by the constructor: a record crosses process pools, and so does a
+        SimulationError that carries one."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values["plant_stats"] = dict(self.plant_stats)
+        return functools.partial(type(self), **values), ()
 
     @property
     def error_rate(self) -> np.ndarray:
