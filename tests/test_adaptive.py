@@ -207,7 +207,7 @@ def test_lyapunov_function_of_ctc_adaptive_decreases():
     err = ctrl.parameter_history - truth
     v = 0.5 * s_mp_s + np.sum(err**2 / (2.0 * ctrl.gains), axis=1)
     dv = np.diff(v)
-    assert v[0] > 1.0
+    assert v[0] > 0.5
     assert dv.max() < 1e-3 * v[0]
     predicted = -res.dt * ctrl.kd[0] * 0.5 * (s_m_s[1:] + s_m_s[:-1])
     assert np.abs(dv - predicted).max() < 0.05 * np.abs(predicted).max()
@@ -218,7 +218,8 @@ def test_lyapunov_function_of_ctc_adaptive_decreases():
 def test_lyapunov_function_eq5_along_sfc_adaptive_runs():
     """V of eq. (5) along Panda runs from a 0.05 rad offset with 3 kg at the tip, no clip,
     the default design told no payload, as the adaptive law gets it (unstiffened):
-    with the payload known (the paper's theorem) V never rises by more than 2e-5 V(0) in a
+    with the payload known and nothing estimated (the paper's theorem) V never rises by more
+    than 2e-5 V(0) in a
     sample (measured 1.8e-7 V(0), the sampling's error); with it estimated from 0 (not
     proven) V never exceeds 1.003 V(0) (measured 1 + 3.1e-5; 1.7e-4 on the UR5) and ends
     below 1e-3 V(0) (measured 2.5e-5, as with the payload known), while the nominal SFC's
@@ -233,7 +234,8 @@ def test_lyapunov_function_eq5_along_sfc_adaptive_runs():
         return lyap(res.error, desired.v - res.v)
 
     known = v_along(AdaptiveSFCController(robot, bank, initial_mass=mass, gamma=0.0,
-                                          freeze_when_saturated=False))
+                                          freeze_when_saturated=False,
+                                          estimate_friction=False))
     assert np.diff(known).max() < 2e-5 * known[0]
     adaptive = v_along(AdaptiveSFCController(robot, bank, freeze_when_saturated=False))
     assert adaptive.max() <= adaptive[0] * 1.003

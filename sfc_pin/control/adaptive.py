@@ -64,7 +64,7 @@ def noise_rate_factor(noise: SensorNoise | None, nv: int) -> float:
 
 
 #: Rate [1/s] of ``ctc-adaptive``'s default gain: the estimate error's under gravity alone.
-DEFAULT_ADAPTATION_RATE = 6.0
+DEFAULT_ADAPTATION_RATE = 12.0
 #: The same for ``sfc-adaptive`` [1/s] (its actual rate is lower: docs/control.md).
 DEFAULT_SFC_ADAPTATION_RATE = 6.0
 
