@@ -15,7 +15,7 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.runs.prepare import RobotContext, prepare
 from sfc_pin.runs.spec import RunSpec
-from sfc_pin.runs.verdict import Judgement, judge
+from sfc_pin.runs.verdict import SATURATION_LIMIT, Judgement, judge
 from sfc_pin.simulation.actuation import Actuator
 from sfc_pin.simulation.plant import LinkInertiaChange, Plant
 from sfc_pin.simulation.plants import make_plant
@@ -173,10 +173,20 @@ class RunOutcome:
     def warning(self) -> str | None:
         """One line saying why the verdict is not ``ok`` (None when it is), naming the law
         that estimates the load when one that does not leaves a joint beyond tolerance with
-        its peak torque below :data:`SPARE_TORQUE` of its limit."""
+        its peak torque below :data:`SPARE_TORQUE` of its limit, and ``ctc-adaptive`` when
+        ``sfc-adaptive`` from a start error saturates more than the verdict allows
+        (docs/real-conditions.md: the mass estimate overshoots while the torque is clipped)."""
         line = self.judgement.warning(self.result.joint_names, self.result.units,
                                       self.metrics)
-        if line is None or self.spec.controller in ESTIMATING_LAWS:
+        if line is None:
+            return line
+        if self.spec.controller == "sfc-adaptive" and any(self.spec.initial_error) \
+                and self.metrics.saturated_any > SATURATION_LIMIT:
+            head, verdict, tail = line.rpartition(" (verdict ")
+            return (f"{head}; from a start error sfc-adaptive's payload estimate overshoots "
+                    "while the torque is clipped: --controller ctc-adaptive, or a smaller "
+                    f"--initial-error, may hold the run{verdict}{tail}")
+        if self.spec.controller in ESTIMATING_LAWS:
             return line
         j = self.judgement.worst
         peak, limit = float(self.metrics.peak_torque[j]), float(self.metrics.torque_limit[j])
