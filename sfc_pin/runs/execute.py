@@ -171,34 +171,39 @@ class RunOutcome:
 
     @property
     def warning(self) -> str | None:
-        """One line saying why the verdict is not ``ok`` (None when it is), naming the law
-        that estimates the load when one that does not leaves a joint beyond tolerance with
-        its peak torque below :data:`SPARE_TORQUE` of its limit, and ``ctc-adaptive`` when
-        ``sfc-adaptive`` from a start error saturates more than the verdict allows
-        (docs/real-conditions.md: the mass estimate overshoots while the torque is clipped)."""
+        """One line saying why the verdict is not ``ok`` (None when it is), ending with
+        :meth:`_hint` where there is one, before the verdict."""
         line = self.judgement.warning(self.result.joint_names, self.result.units,
                                       self.metrics)
-        if line is None:
+        hint = None if line is None else self._hint()
+        if line is None or hint is None:
             return line
+        head, verdict, tail = line.rpartition(" (verdict ")
+        return f"{head}; {hint}{verdict}{tail}"
+
+    def _hint(self) -> str | None:
+        """What would hold a run that is not ok, where it is known: ``ctc-adaptive`` when
+        ``sfc-adaptive`` from a start error saturates more than the verdict allows
+        (docs/real-conditions.md: the mass estimate overshoots while the torque is clipped);
+        ``sfc-adaptive`` when a law that estimates nothing leaves a joint beyond tolerance
+        with its peak torque below :data:`SPARE_TORQUE` of its limit."""
         if self.spec.controller == "sfc-adaptive" and any(self.spec.initial_error) \
                 and self.metrics.saturated_any > SATURATION_LIMIT:
-            head, verdict, tail = line.rpartition(" (verdict ")
-            return (f"{head}; from a start error sfc-adaptive's payload estimate overshoots "
-                    "while the torque is clipped: --controller ctc-adaptive, or a smaller "
-                    f"--initial-error, may hold the run{verdict}{tail}")
+            return ("from a start error sfc-adaptive's payload estimate overshoots while the "
+                    "torque is clipped: --controller ctc-adaptive, or a smaller "
+                    "--initial-error, may hold the run")
         if self.spec.controller in ESTIMATING_LAWS:
-            return line
+            return None
         j = self.judgement.worst
         peak, limit = float(self.metrics.peak_torque[j]), float(self.metrics.torque_limit[j])
         if not (self.judgement.ratio[j] > 1.0 and np.isfinite(limit)
                 and peak < SPARE_TORQUE * limit):
-            return line
+            return None
         unit = "N m" if self.result.units[j] == "rad" else "N"
-        head, verdict, tail = line.rpartition(" (verdict ")
-        return (f"{head}; joint {self.result.joint_names[j]!r} used {peak:.3g} of its "
-                f"{limit:g} {unit}: a load the model does not know (friction or a payload) "
-                "beyond the bank's bound, which --controller sfc-adaptive estimates (a payload "
-                f"and each joint's friction){verdict}{tail}")
+        return (f"joint {self.result.joint_names[j]!r} used {peak:.3g} of its {limit:g} "
+                f"{unit}: a load the model does not know (friction or a payload) beyond the "
+                "bank's bound, which --controller sfc-adaptive estimates (a payload and each "
+                "joint's friction)")
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON record of the run: the spec (``run``), identity, metrics in joint units
