@@ -877,3 +877,20 @@ def test_friction_scale_without_friction_warns_and_imperfections_rerun(capsys, t
     assert _track(capsys, "--rerun", str(first), "--json", str(again), "--quiet")[0] == 0
     rerun = json.loads(again.read_text())
     assert rerun["run"] == record["run"] and rerun["rms_error"] == record["rms_error"]
+
+
+@pytest.mark.parametrize(("args", "pattern"), [
+    (("track", "ur5", "--duration", "abc"), r"^error: sfc-pin track: argument --duration: "
+                                            r"invalid float value: 'abc'"),
+    (("track", "ur5", "--initial-error", "nan"), r"--initial-error: expected finite numbers"),
+    (("track", "ur5", "--controller", "foo"), r"invalid choice: 'foo'"),
+    (("track", "ur5", "--bogus"), r"^error: sfc-pin: unrecognized arguments: --bogus"),
+    ((), r"required: COMMAND \(see sfc-pin --help\)$"),
+])
+def test_arguments_the_parser_refuses_are_one_error_line(args, pattern):
+    """What argparse itself refuses (a bad type, a bad choice, an unknown option, no
+    command) is one 'error:' line naming the command and its --help, exit status 2, without
+    argparse's usage block."""
+    proc = run(*args)
+    assert_bad_input(proc, pattern)
+    assert "usage:" not in proc.stderr

@@ -14,7 +14,7 @@ import signal
 import sys
 import warnings
 from collections.abc import Sequence
-from typing import TextIO
+from typing import NoReturn, TextIO
 
 from sfc_pin.app.needs import needs
 from sfc_pin.errors import SfcPinError
@@ -58,11 +58,20 @@ def version_text() -> str:
     return f"sfc-pin {__version__}, hot path: {describe()}"
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser (its subcommands' too) refusing bad arguments with one
+    ``error:`` line and exit status 2, instead of its usage block first."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"error: {self.prog}: {_flat(message)} (see {self.prog} "
+                                  "--help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``sfc-pin`` with all its subcommands."""
     from sfc_pin.app.commands import COMMANDS
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="sfc-pin",
         description="Sectorial fuzzy motion-tracking control (Santibanez, Kelly & Llama) for "
                     "any fixed-base robot, on Pinocchio.")
