@@ -199,7 +199,8 @@ def test_frame_errors_against_known_offsets(panda):
     (([0.0, 1.0], np.zeros((2, 3))), {"interpolation": "cubic"}, r"interpolation: expected"),
     (([0.0, 1.0], np.zeros((2, 3))), {"q0": np.zeros(7)},
      r"q0: joint 'panda_joint4' at 0 rad, outside its limits"),
-    (([0.0, 1.0], np.zeros((2, 3))), {"tolerance": 0.0}, r"tolerance: expected a positive"),
+    (([0.0, 1.0], np.zeros((2, 3))), {"tolerance": 0.0},
+     r"tolerance: expected a finite number > 0"),
 ])
 def test_bad_inputs_are_refused(panda, args, kwargs, match):
     """Bad times, positions, quaternions, options and start postures give SettingsErrors
@@ -252,7 +253,7 @@ def test_from_csv_matches_the_arrays(panda, tmp_path):
     ("t,x,y,z,w\n0,0,0,0,0\n1,0,0,0,0\n", r"unknown columns w"),
     ("t,x,y,z,qw\n0,0,0,0,1\n1,0,0,0,1\n", r"missing columns qx, qy, qz"),
     ("t,x,y,z\n0,0,0,0\n", r"at least 2 rows"),
-    ("t,x,y,z\n0,0,0,0\n0,0,0,0\n", r"line 3: t must increase strictly"),
+    ("t,x,y,z\n0,0,0,0\n0,0,0,0\n", r"line 3: time must increase strictly"),
     ("t,x,y,z\n0,0,0,0\n1,0,inf,0\n", r"line 3, column 'y': non-finite value inf"),
     ("t,x,y,z,qw,qx,qy,qz\n0,0,0,0,1,0,0,0\n1,0,0,0,2,0,0,0\n",
      r"line 3: the quaternion \(qw, qx, qy, qz\) has norm 2"),

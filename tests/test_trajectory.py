@@ -96,7 +96,7 @@ def test_csv_starting_late_holds_its_first_row_before_it(arm, tmp_path):
     ("t,shoulder,elbow\n0,0,0\n1,0,0\n1,0,0\n", "line 4: time must increase strictly"),
     ("t,shoulder,wrist\n0,0,0\n1,0,0\n", "unknown columns wrist; missing joints elbow"),
     ("time,shoulder,elbow\n0,0,0\n1,0,0\n", "first column must be 't'"),
-    ("t,shoulder,elbow\n0,0,0\n1,0,7.0\n", "joint 'elbow' at line 3 is at 7 rad, outside"),
+    ("t,shoulder,elbow\n0,0,0\n1,0,7.0\n", "line 3: joint 'elbow' at 7 rad, outside its limits"),
     ("t,shoulder,elbow\n0,0,0\n", "at least 2 rows"),
     ("t,shoulder,elbow\n0,0,0\n1,zero,0\n",
      "line 3, column 'shoulder': expected a number, got 'zero'"),

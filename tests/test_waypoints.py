@@ -241,9 +241,9 @@ def test_from_csv_with_and_without_times(arm, tmp_path):
     ("shoulder,wrist\n0,0\n1,0\n", r"unknown columns wrist; missing joints elbow"),
     ("shoulder,elbow\n0,0\n1,nan\n", r"line 3, column 'elbow': non-finite value nan"),
     ("t,shoulder,elbow\n0,0,0\n2,1,0\n1,0,0\n",
-     r"line 4: t must increase strictly; t = 1 s follows t = 2 s"),
-    ("t,shoulder,elbow\n0,0,0\n", r"at least 2 waypoints"),
-    ("shoulder,elbow\n0,0\n5,0\n", r"joint 'shoulder' at line 3 is at 5 rad, outside"),
+     r"line 4: time must increase strictly; t = 1 s follows t = 2 s"),
+    ("t,shoulder,elbow\n0,0,0\n", r"at least 2 rows of data"),
+    ("shoulder,elbow\n0,0\n5,0\n", r"line 3: joint 'shoulder' at 5 rad, outside its limits"),
     ("shoulder,elbow,elbow\n0,0,0\n1,0,0\n", r"duplicate columns 'elbow'"),
     ("shoulder,elbow\n0,0\n1,x\n", r"line 3, column 'elbow': expected a number, got 'x'"),
 ])

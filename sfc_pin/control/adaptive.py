@@ -54,6 +54,10 @@ DEFAULT_KD = DEFAULT_OMEGA
 #: The sliding-variable noise [rad/s] at the default Lambda that halves ``ctc-adaptive``'s
 #: default Lambda and kd (why: docs/control.md#noise-rules).
 NOISE_HALF_RATE = 0.32
+#: Rate [1/s] of ``ctc-adaptive``'s default gain: the estimate error's under gravity alone.
+DEFAULT_ADAPTATION_RATE = 12.0
+#: The same for ``sfc-adaptive`` [1/s] (its actual rate is lower: docs/control.md).
+DEFAULT_SFC_ADAPTATION_RATE = 6.0
 
 
 def noise_rate_factor(noise: SensorNoise | None, nv: int) -> float:
@@ -61,12 +65,6 @@ def noise_rate_factor(noise: SensorNoise | None, nv: int) -> float:
     measurement noise: ``1 / (1 + (sigma_s / NOISE_HALF_RATE)^4)``, ``sigma_s`` [rad/s] the
     :func:`sliding_noise` at the default Lambda over ``nv`` joints; 1 without noise."""
     return noise_gain_factor(noise, np.full(nv, DEFAULT_LAMBDA), NOISE_HALF_RATE, 4)
-
-
-#: Rate [1/s] of ``ctc-adaptive``'s default gain: the estimate error's under gravity alone.
-DEFAULT_ADAPTATION_RATE = 12.0
-#: The same for ``sfc-adaptive`` [1/s] (its actual rate is lower: docs/control.md).
-DEFAULT_SFC_ADAPTATION_RATE = 6.0
 
 
 def payload_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayLike,
@@ -94,14 +92,12 @@ def estimate_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayL
                        width: float = FRICTION_SIGN_VELOCITY,
                        w: npt.ArrayLike | None = None,
                        estimate_inertia: bool = False) -> np.ndarray:
-    """The regressor of the adaptive laws' parameters, shape (nv, P), NumPy reference of
-    their fast path: the payload's columns ``M_k a_r + C_k(q, v) v_r + g_k`` of a model
-    holding only column k's parameters (:func:`column_parameters` at ``com`` [m], frame
-    axes: the mass's [N m / kg]; with ``estimate_com`` the first moments' [N m / (kg m)];
-    with ``estimate_inertia`` the 10 exact ones, ``com`` unused), then with
-    ``estimate_friction`` per joint ``w_j e_j`` and ``tanh(w_j / width) e_j``. ``v``
-    [rad/s] is C's argument, ``v_r`` [rad/s] and ``a_r`` [rad/s^2] the reference, ``w``
-    [rad/s] the friction's velocity (None: ``v_r``), ``width`` [rad/s] the smooth sign's."""
+    """The adaptive laws' regressor, shape (nv, P), NumPy reference of their fast path: the
+    payload's columns ``M_k a_r + C_k(q, v) v_r + g_k`` of a model holding only column k's
+    parameters (:func:`column_parameters` at ``com`` [m]: the mass's [N m / kg], with
+    ``estimate_com`` the first moments' [N m / (kg m)], with ``estimate_inertia`` the 10
+    exact ones), then with ``estimate_friction`` per joint ``w_j e_j`` and ``tanh(w_j /
+    width) e_j``; ``v``, ``v_r``, ``w`` (None: ``v_r``), ``width`` [rad/s], ``a_r`` [rad/s^2]."""
     fid = robot.frame_id(frame, moving=True, what="payload frame")
     p = INERTIA_COLUMNS if estimate_inertia else 4 if estimate_com else 1
     qa, va = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
@@ -126,8 +122,8 @@ def estimate_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayL
 
 def _column_models(robot: Robot, fid: int, columns: np.ndarray,
                    scale: float = 1.0) -> list[tuple[list[pin.Inertia], np.ndarray]]:
-    """Per payload column (frame axes), the inertias of a model holding only ``scale`` times
-    its parameters, at the frame's parent joint, and its (zero) armature."""
+    """Per payload column, the inertias of a model holding only ``scale`` times its
+    parameters, at the frame's parent joint, and its (zero) armature."""
     model = robot.model
     parent = model.frames[fid].parentJoint
     out = []
@@ -141,12 +137,10 @@ def _column_models(robot: Robot, fid: int, columns: np.ndarray,
 def _stacked(model: pin.Model, copies: Sequence[tuple[Sequence[pin.Inertia], np.ndarray]]
              ) -> pin.Model:
     """One model holding independent copies of ``model``'s tree, each with its own inertias
-    and armature, so that one RNEA call evaluates them all (copy k's configuration, velocity
-    and torque the k-th blocks of nq and nv entries)."""
+    and armature: one RNEA call evaluates them all (copy k the k-th blocks of nq, nv)."""
     out = pin.Model()
     out.gravity = model.gravity
-    armature = []
-    for k, (inertias, arm) in enumerate(copies):
+    for k, (inertias, _) in enumerate(copies):
         ids = {0: 0}
         for i in range(1, model.njoints):
             jid = out.addJoint(ids[model.parents[i]], model.joints[i], model.jointPlacements[i],
@@ -156,8 +150,7 @@ def _stacked(model: pin.Model, copies: Sequence[tuple[Sequence[pin.Inertia], np.
             if (out.joints[jid].idx_q - k * model.nq != model.joints[i].idx_q
                     or out.joints[jid].idx_v - k * model.nv != model.joints[i].idx_v):
                 raise AssertionError("stacked model: joint order differs from the model's")
-        armature.append(np.asarray(arm, dtype=float))
-    out.armature = np.concatenate(armature)
+    out.armature = np.concatenate([np.asarray(arm, dtype=float) for _, arm in copies])
     return out
 
 
@@ -167,8 +160,7 @@ _ESTIMATES = ("frame", "noise", "estimate_friction", "estimate_com", "estimate_i
 
 
 class _AdaptiveLaw(ParameterEstimator, TrackingController):
-    """Both adaptive laws' options and :meth:`torque`, around the law's own ``_step`` (its
-    torque [N m], and whether the estimator recorded the sample)."""
+    """Both adaptive laws' :meth:`torque` around their ``_step`` (torque [N m], recorded)."""
 
     _step: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
                     tuple[np.ndarray, bool]]
@@ -182,11 +174,18 @@ class _AdaptiveLaw(ParameterEstimator, TrackingController):
         positional = (robot, bank) if issubclass(cls, SFCTrackingController) else (robot,)
         return cls(*positional, **{name: getattr(options, name) for name in _ESTIMATES})
 
+    def _regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, v_r: npt.ArrayLike,
+                   a_r: npt.ArrayLike, v_d: npt.ArrayLike) -> np.ndarray:
+        """:func:`estimate_regressor` at this law's frame and linearisation, shape (nv, P),
+        the friction's columns at the desired velocity ``v_d`` [rad/s]."""
+        return estimate_regressor(self.robot, self.frame, q, v, v_r, a_r, self._com_lin,
+                                  self.estimates_com, self.estimates_friction,
+                                  self.friction_width, v_d, self.estimates_inertia)
+
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:
-        """Joint torques [N m] of the law (a new array, size nv), then one update of the
-        estimate (recorded in :attr:`history`). Same arguments and errors as
-        :meth:`TrackingController.torque`."""
+        """:meth:`TrackingController.torque`'s [N m], then one update of the estimate
+        (recorded in :attr:`history`)."""
         try:
             if q.shape != self._q_shape or q_d.shape != self._q_shape:
                 raise ValueError("q, q_d: wrong shape")
@@ -212,35 +211,26 @@ class AdaptiveComputedTorqueController(_AdaptiveLaw):
         tau = M(q) a_r + C(q, v) v_r + g(q) + Y(q, v, v_r, a_r) theta_hat + K_D(q) s,
         theta_hat' = Gamma Y(q, v, v_r, a_r)' s   (projected onto the bounded set),
 
-    ``M, C, g`` the nominal model's (``C`` Christoffel), ``Y`` the estimated parameters'
-    regressor (the friction's columns at ``v_d``), ``K_D(q) = kd M(q)``; in the error, the
-    PD ``a_d + kd Lambda e + (kd + Lambda) e'`` (:meth:`feedback`).
+    ``M, C, g`` the nominal model's (``C`` Christoffel), ``Y`` the regressor (the friction's
+    columns at ``v_d``), ``K_D(q) = kd M(q)``. Proven (payload-only mismatch, torque as
+    computed, continuous time): ``s -> 0``; with the dead zone or leakage, ``s`` and
+    ``theta~`` ultimately bounded under a bounded disturbance. Not proven: the sampled,
+    clipped loop, convergence under noise.
 
-    Proven (payload-only mismatch, torque as computed, continuous time): ``s -> 0``; with
-    the dead zone or leakage, ``s`` and ``theta~`` ultimately bounded under a bounded
-    disturbance. Not proven: the sampled, clipped loop, convergence under noise.
-
-    Args:
-        robot: The nominal robot model (no payload); ``frame`` carries the payload at its
-            origin (default the robot's tip).
-        lam: Lambda [1/s], a scalar or one per joint, > 0; None for 30 times
-            :func:`noise_rate_factor` of ``noise``.
-        kd: Damping rate [1/s], one value > 0 (``K_D`` must stay symmetric); None: as ``lam``.
-        gamma: Adaptation gain of the mass [kg s^2 / m^2], >= 0 (0: a fixed mass); None for
-            :func:`adaptation_gain` with stiffness ``kd``; the others are automatic.
-        mass_bounds: (low, high) [kg] of the mass estimate (default 0 and the robot's mass),
-            ``initial_mass`` [kg] within them.
-        freeze_when_saturated: Skip the update where the torque exceeds an effort limit;
-            ``dead_zone`` while ``|s| <`` it [rad/s] (None: :func:`noise_dead_zone`).
-        leakage: Sigma-modification rate [1/s], >= 0; None for :data:`LEAKAGE_SHARE` of the
-            adaptation rate with ``noise`` (the sensor's, None for exact), 0 without.
-        estimate_friction, estimate_com, estimate_inertia: Estimate each joint's viscous and
-            Coulomb friction, the payload's first moments (six more stacked copies of the
-            robot) within ``com_radius`` [m] of the origin, its 10 inertial parameters (22
-            copies, projected onto physical bodies).
-
-    Raises SettingsError for a gain, bound or initial mass not valid (``field`` names it),
-    UnknownNameError for a payload frame the robot does not have.
+    ``robot`` is the nominal model (no payload), ``frame`` carries the payload at its origin
+    (None: the tip). ``lam`` Lambda [1/s] (> 0, one or per joint) and ``kd`` [1/s] (one
+    value: ``K_D`` must stay symmetric), None for 30 times :func:`noise_rate_factor`.
+    ``gamma`` the mass's gain [kg s^2 / m^2] (>= 0, 0: a fixed mass; None:
+    :func:`adaptation_gain` with stiffness ``kd``; the others' are automatic).
+    ``mass_bounds`` (low, high) [kg] (None: 0 and the robot's mass) hold ``initial_mass``
+    [kg]. ``freeze_when_saturated`` skips the update where the torque exceeds an effort
+    limit, ``dead_zone`` [rad/s] while ``|s|`` is below it (None: :func:`noise_dead_zone`);
+    ``leakage`` [1/s] the sigma-modification (None: :data:`LEAKAGE_SHARE` of the adaptation
+    rate under ``noise``, 0 without). ``estimate_friction``, ``estimate_com`` (six more
+    stacked copies of the robot; the moments within ``com_radius`` [m] of the origin) and
+    ``estimate_inertia`` (22 copies, projected onto physical bodies) say what is estimated.
+    SettingsError for a value not valid (``field`` names it), UnknownNameError for a frame
+    the robot does not have.
     """
 
     name = "ctc-adaptive"
@@ -295,11 +285,8 @@ class AdaptiveComputedTorqueController(_AdaptiveLaw):
 
     def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, v_r: npt.ArrayLike,
                   a_r: npt.ArrayLike, v_d: npt.ArrayLike) -> np.ndarray:
-        """:func:`estimate_regressor` at this law's frame and linearisation, shape (nv, P),
-        the friction's columns at the desired velocity ``v_d`` [rad/s]."""
-        return estimate_regressor(self.robot, self.frame, q, v, v_r, a_r, self._com_lin,
-                                  self.estimates_com, self.estimates_friction,
-                                  self.friction_width, v_d, self.estimates_inertia)
+        """The regressor as the law evaluates it at ``(q, v, v_r, a_r)`` (:meth:`_regressor`)."""
+        return self._regressor(q, v, v_r, a_r, v_d)
 
     def _step(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
               a_d: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -310,25 +297,21 @@ class AdaptiveComputedTorqueController(_AdaptiveLaw):
 
 
 class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
-    """The paper's law (2) on the model with an estimated payload and friction
-    (``sfc-adaptive``):
+    """The paper's law (2) on the model with an estimated payload and friction (``sfc-adaptive``):
 
         tau = RNEA_nominal(q, v, a) + Y(q, v, v, a) theta_hat,   a = a_d + Phi(e, e'),
         theta_hat' = Gamma Y(q, v, v, a)' sat(s),   s = e' + Lambda e   (projected),
 
-    ``Lambda = Kv / 2`` from the bank's near-origin gains (:func:`bank_gains`) unless given,
-    ``sat`` clipping each ``s_j`` to ``+/-(p1_rate + Lambda p1_error)``, its largest value in
-    the bank's innermost cell (where ``Phi`` is a PD). With the payload known and fixed
-    (``initial_mass = m``, ``gamma = 0``, no friction estimated) the torque IS the paper's law
-    on the true robot.
+    ``sat`` clipping each ``s_j`` to ``+/-(p1_rate + Lambda p1_error)`` [rad/s], its largest
+    value in the bank's innermost cell (where ``Phi`` is a PD). With the payload known and
+    fixed (``initial_mass = m``, ``gamma = 0``, no friction estimated) the torque IS the
+    paper's law on the true robot. Proven (the paper): with the model exact the errors
+    converge to zero. Not proven: the adaptive part, a certainty-equivalence extension.
 
-    Proven (the paper): with the model exact the errors converge to zero. Not proven: the
-    adaptive part, a certainty-equivalence extension.
-
-    ``bank``: one sectorial fuzzy controller per joint (SettingsError for another size);
-    ``lam`` None for half its near-origin ``Kv``; ``gamma`` None for :func:`adaptation_gain`
-    with stiffness ``Kp / Lambda``; the rest as :class:`AdaptiveComputedTorqueController`'s
-    (the dead zone on ``sat(s)``).
+    ``bank`` has one partition per joint (else SettingsError); ``lam`` None for half its
+    near-origin ``Kv`` (:func:`bank_gains`); ``gamma`` None for :func:`adaptation_gain` with
+    stiffness ``Kp / Lambda``; the rest as :class:`AdaptiveComputedTorqueController`'s (the
+    dead zone on ``sat(s)``).
     """
 
     name = "sfc-adaptive"
@@ -365,11 +348,8 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
 
     def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
                   v_d: npt.ArrayLike) -> np.ndarray:
-        """The regressor as the law evaluates it, shape (nv, P): :func:`estimate_regressor`
-        with the payload's columns at ``(q, v, v, a)``, the friction's at ``v_d`` [rad/s]."""
-        return estimate_regressor(self.robot, self.frame, q, v, v, a, self._com_lin,
-                                  self.estimates_com, self.estimates_friction,
-                                  self.friction_width, v_d, self.estimates_inertia)
+        """The regressor as the law evaluates it, at ``(q, v, v, a)`` (:meth:`_regressor`)."""
+        return self._regressor(q, v, v, a, v_d)
 
     def _step(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
               a_d: np.ndarray) -> tuple[np.ndarray, bool]:

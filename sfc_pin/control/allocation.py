@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -38,25 +39,29 @@ def freeze_vectors(instance: object, names: tuple[str, ...], n: int) -> None:
     of shape (n,), or SettingsError naming the field."""
     for name in names:
         value = np.array(getattr(instance, name), dtype=float)
-        if value.shape != (n,):
-            raise SettingsError(f"{name}: expected {n} values, got shape {value.shape}",
-                                field=name, value=value.shape)
+        _refuse(value.shape == (n,), name, f"{n} values, got shape {value.shape}", value.shape)
         value.flags.writeable = False
         object.__setattr__(instance, name, value)
 
 
+def _refuse(ok: Any, name: str, wanted: str, value: Any) -> None:
+    """SettingsError ``"{name}: expected {wanted}"`` (field ``name``) unless ``ok``."""
+    if not ok:
+        raise SettingsError(f"{name}: expected {wanted}", field=name, value=value)
+
+
 @dataclass(frozen=True)
 class Allocation:
-    """The outcome of :func:`allocate_output_bounds`.
+    """The outcome of :func:`allocate_output_bounds`; arrays read-only, joints by index.
 
     Attributes:
-        output_bound: y2 per joint [rad/s^2] or [m/s^2] (read-only, as the other arrays).
+        output_bound: y2 per joint [rad/s^2] or [m/s^2].
         predicted_peak: max over the samples of ``base + |M| y2`` per joint [N m] or [N].
         feasible: False when the feed-forward alone (``y2 = 0``) breaks ``margin`` of some
             limit (at the ``infeasible_rows``, ``(sample, joint)`` pairs); the limited
             joints then get the fallback bound.
         unmet_joints: The joints whose bound exceeds ``margin`` of their limit, or whose
-            demanded y2 is not met (then not ``demand_met``), by index.
+            demanded y2 is not met (then not ``demand_met``).
         headroom: yhat_j, the largest y2_j with the other limited joints' y2 at 0; inf for a
             joint whose y2 enters no limited row, nan on the limited ones when not feasible.
         notes: What the allocation assumed or found, one sentence each.
@@ -97,36 +102,28 @@ def _validate(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt.ArrayLike, m
               demand: npt.ArrayLike | None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                      np.ndarray | None]:
     lim = np.array(limit, dtype=float)
-    if lim.ndim != 1 or lim.size == 0:
-        raise SettingsError(f"limit: expected one effort limit per joint [N m], got shape "
-                            f"{lim.shape}", field="limit", value=lim.shape)
+    _refuse(lim.ndim == 1 and lim.size > 0, "limit",
+            f"one effort limit per joint [N m], got shape {lim.shape}", lim.shape)
     n = lim.size
-    if np.any(np.isnan(lim)) or np.any(lim <= 0):
-        raise SettingsError(f"limit: expected effort limits > 0 [N m] (inf for none), got "
-                            f"{lim.tolist()}", field="limit", value=lim.tolist())
+    _refuse(not np.any(np.isnan(lim)) and not np.any(lim <= 0), "limit",
+            f"effort limits > 0 [N m] (inf for none), got {lim.tolist()}", lim.tolist())
     m = np.array(abs_m, dtype=float)
-    if m.ndim != 3 or m.shape[0] == 0 or m.shape[1:] != (n, n):
-        raise SettingsError(f"abs_m: expected shape (T, {n}, {n}) with T >= 1, got {m.shape}",
-                            field="abs_m", value=m.shape)
-    if not np.all(np.isfinite(m)) or np.any(m < 0):
-        raise SettingsError("abs_m: expected finite values >= 0 (|M(q_d(t))|) [kg m^2]",
-                            field="abs_m", value=m.shape)
+    _refuse(m.ndim == 3 and m.shape[0] > 0 and m.shape[1:] == (n, n), "abs_m",
+            f"shape (T, {n}, {n}) with T >= 1, got {m.shape}", m.shape)
+    _refuse(np.all(np.isfinite(m)) and not np.any(m < 0), "abs_m",
+            "finite values >= 0 (|M(q_d(t))|) [kg m^2]", m.shape)
     b = np.array(base, dtype=float)
-    if b.shape != (m.shape[0], n):
-        raise SettingsError(f"base: expected shape ({m.shape[0]}, {n}), got {b.shape}",
-                            field="base", value=b.shape)
-    if not np.all(np.isfinite(b)) or np.any(b < 0):
-        raise SettingsError("base: expected finite torque bounds >= 0 [N m]", field="base",
-                            value=b.shape)
-    if isinstance(margin, bool) or not (np.isfinite(margin) and 0 < margin <= 1):
-        raise SettingsError(f"margin: expected 0 < margin <= 1, got {margin}", field="margin",
-                            value=margin)
+    _refuse(b.shape == (m.shape[0], n), "base", f"shape ({m.shape[0]}, {n}), got {b.shape}",
+            b.shape)
+    _refuse(np.all(np.isfinite(b)) and not np.any(b < 0), "base",
+            "finite torque bounds >= 0 [N m]", b.shape)
+    _refuse(not isinstance(margin, bool) and np.isfinite(margin) and 0 < margin <= 1, "margin",
+            f"0 < margin <= 1, got {margin}", margin)
     if demand is None:
         return m, b, lim, None
     d = np.array(demand, dtype=float)
-    if d.shape != (n,) or not np.all(np.isfinite(d)) or np.any(d < 0):
-        raise SettingsError(f"demand: expected {n} finite values >= 0 [rad/s^2], got "
-                            f"{d.tolist()}", field="demand", value=d.tolist())
+    _refuse(d.shape == (n,) and np.all(np.isfinite(d)) and not np.any(d < 0), "demand",
+            f"{n} finite values >= 0 [rad/s^2], got {d.tolist()}", d.tolist())
     return m, b, lim, d
 
 
@@ -189,39 +186,29 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
                            unlimited: float = UNLIMITED_OUTPUT,
                            fallback: float = FALLBACK_OUTPUT,
                            names: Sequence[str] | None = None) -> Allocation:
-    """Output bounds y2 [rad/s^2] or [m/s^2] keeping the a-priori torque bound inside
-    ``margin`` of every effort limit, shared fairly: for every sample ``t`` and joint ``i``
-    with a finite limit ``sum_j abs_m[t, i, j] y2_j <= margin limit_i - base[t, i]``,
-    ``y2_j >= 0``. Stage 1 maximises the smallest share ``y2_j / yhat_j`` of each joint's own
+    """Output bounds y2 [rad/s^2] or [m/s^2] with, for every sample ``t`` and joint ``i`` with
+    a finite limit, ``sum_j abs_m[t, i, j] y2_j <= margin limit_i - base[t, i]``,
+    ``y2_j >= 0``: stage 1 maximises the smallest share ``y2_j / yhat_j`` of each joint's own
     headroom, stage 2 their sum with none below stage 1's (HiGHS).
 
-    Args:
-        abs_m: ``|M(q_d(t))|``, shape (T, n, n) [kg m^2].
-        base: ``|M| |a_d| + |h|`` plus any uncertainty torque, shape (T, n) [N m] or [N].
-        limit: Effort limits, shape (n,) [N m] or [N]; inf for a joint without one.
-        margin: Share of each limit the bound may use, 0 < margin <= 1.
-        floor: Smallest y2 on every joint, one number or (n,) (e.g. ``MIN_OUTPUT``): a
-            demand, the two combined by their larger value.
-        demand: Smallest y2 each joint needs, shape (n,) (e.g. to reject a payload's
-            gravity); when ``y2_j >= demand_j`` cannot be met the allocation is made without
-            it and ``unmet_joints`` lists the joints that fall short (an unlimited joint
-            among them when its demand exceeds ``unlimited``).
-        unlimited: y2 of a joint without a limit, or whose y2 enters no limited row.
-        fallback: y2 of the limited joints when the feed-forward alone breaks the bound.
-        names: The joints' names, for the notes (default their indices).
-
-    Raises SettingsError for arrays of the wrong shape, non-finite or negative values, a
-    margin outside (0, 1], a bad ``demand`` or ``floor``, a non-positive ``unlimited`` or
-    ``fallback``.
+    ``abs_m`` is ``|M(q_d(t))|`` (T, n, n) [kg m^2]; ``base`` ``|M| |a_d| + |h|`` plus any
+    uncertainty torque (T, n) [N m] or [N]; ``limit`` (n,) [N m] or [N], inf for none;
+    ``margin`` in (0, 1]. ``floor`` (one number or (n,), e.g. ``MIN_OUTPUT``) and ``demand``
+    ((n,), e.g. to reject a payload) are smallest y2, combined by their larger value; when
+    they cannot be met the allocation is made without them and ``unmet_joints`` lists the
+    joints short of them (an unlimited joint among them when its demand exceeds
+    ``unlimited``). ``unlimited``: y2 of a joint without a limit or whose y2 enters no
+    limited row; ``fallback``: that of the limited joints when the feed-forward alone breaks
+    the bound; ``names`` for the notes (default the indices). SettingsError for arrays of
+    the wrong shape, non-finite or negative, a margin outside (0, 1], a bad ``demand`` or
+    ``floor``, a non-positive ``unlimited`` or ``fallback``.
     """
     m, b, lim, need = _validate(abs_m, base, limit, margin, demand)
     if floor is not None:
         low = np.array(floor, dtype=float)
-        if low.ndim > 1 or low.size not in (1, lim.size) or not np.all(np.isfinite(low)) \
-                or np.any(low < 0):
-            raise SettingsError(f"floor: expected a finite number >= 0 or {lim.size} of them "
-                                f"[rad/s^2], got {low.tolist()}", field="floor",
-                                value=low.tolist())
+        _refuse(low.ndim <= 1 and low.size in (1, lim.size) and np.all(np.isfinite(low))
+                and not np.any(low < 0), "floor", f"a finite number >= 0 or {lim.size} of "
+                f"them [rad/s^2], got {low.tolist()}", low.tolist())
         low = np.broadcast_to(low.reshape(-1), lim.shape)
         need = low.copy() if need is None else np.maximum(need, low)
     unlimited = number("unlimited", unlimited, low=0, above=True, unit="[rad/s^2]")
@@ -312,8 +299,8 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
 
 def payload_torque_bound(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
                          frame: str, mass: float) -> np.ndarray:
-    """``|J_p(q)^T m (a_p - g)|`` per sample and joint [N m] or [N], :func:`payload_torque`'s
-    magnitude, which bounds that of every mass in ``[0, mass]``."""
+    """:func:`payload_torque`'s magnitude [N m] or [N], which bounds that of every mass in
+    ``[0, mass]``."""
     return np.abs(payload_torque(robot, q, v, a, frame, mass))
 
 
@@ -325,9 +312,8 @@ def payload_torque(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.Arra
     velocities ``v`` [rad/s] and accelerations ``a`` [rad/s^2] (T, nv) or (nv,); ``J_p`` and
     ``a_p`` in world axes (docs/control.md#torque-allocation).
 
-    Raises UnknownNameError for an unknown frame (``field="payload_frame"``, listing the
-    frames), SettingsError for a bad mass (``field="payload"``), arrays of the wrong shape
-    or not finite.
+    UnknownNameError for an unknown frame (``field="payload_frame"``), SettingsError for a
+    bad mass (``field="payload"``), arrays of the wrong shape or not finite.
     """
     model = robot.model
     fid = robot.frame_id(frame, moving=True, what="payload frame", field="payload_frame")
@@ -341,11 +327,10 @@ def payload_torque(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.Arra
     aa = np.atleast_2d(np.array(a, dtype=float))
     nq, nv = robot.nq, robot.nv
     for name, arr, size in (("q", qa, nq), ("v", va, nv), ("a", aa, nv)):
-        if arr.ndim != 2 or arr.shape != (qa.shape[0], size) or (single and arr.shape[0] != 1):
-            raise SettingsError(f"{name}: expected shape ({qa.shape[0]}, {size}), got "
-                                f"{np.shape(arr)}", field=name, value=np.shape(arr))
-        if not np.all(np.isfinite(arr)):
-            raise SettingsError(f"{name}: expected finite values", field=name, value=arr.shape)
+        _refuse(arr.ndim == 2 and arr.shape == (qa.shape[0], size)
+                and not (single and arr.shape[0] != 1), name,
+                f"shape ({qa.shape[0]}, {size}), got {np.shape(arr)}", np.shape(arr))
+        _refuse(np.all(np.isfinite(arr)), name, "finite values", arr.shape)
     data = model.createData()
     gravity = np.asarray(model.gravity.linear, dtype=float)
     out = np.empty((qa.shape[0], nv))

@@ -26,10 +26,9 @@ def bank_gains(bank: SectorialFuzzyBank) -> tuple[np.ndarray, np.ndarray, np.nda
     ``(Kp [1/s^2], Kv [1/s], y2 [rad/s^2])`` with ``Kp = y1 / p1`` of the error,
     ``Kv = y1 / p1`` of the rate and ``y2`` the largest output singleton."""
     parts = bank.partitions
-    kp = np.array([p.output[0] / p.error[0] for p in parts])
-    kv = np.array([p.output[0] / p.error_rate[0] for p in parts])
-    bound = np.array([p.output[-1] for p in parts])
-    return kp, kv, bound
+    return (np.array([p.output[0] / p.error[0] for p in parts]),
+            np.array([p.output[0] / p.error_rate[0] for p in parts]),
+            np.array([p.output[-1] for p in parts]))
 
 
 class BoundedComputedTorqueController(TrackingController):
@@ -77,5 +76,4 @@ class MatchedComputedTorqueController(ComputedTorqueController):
     def from_bank(cls, robot: Robot, bank: SectorialFuzzyBank) -> MatchedComputedTorqueController:
         """The law with the bank's near-origin gains (:func:`bank_gains`)."""
         _check_bank(robot, bank)
-        kp, kv, _ = bank_gains(bank)
-        return cls(robot, kp, kv)
+        return cls(robot, *bank_gains(bank)[:2])

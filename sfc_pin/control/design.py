@@ -25,8 +25,10 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.fuzzy.rules import JointPartition
 from sfc_pin.model.friction import Friction
+from sfc_pin.model.mismatch import tip_frame
 from sfc_pin.model.robot import Robot
 from sfc_pin.model.trajectory import Trajectory, default_start, default_trajectory, position_range
+from sfc_pin.values import number
 
 __all__ = ["DEFAULT_MARGIN", "DEFAULT_OMEGA", "DEFAULT_SCALES", "MIN_OUTPUT", "BankDesign",
            "DefaultMotion", "carried_payload", "default_motion", "design_bank",
@@ -38,14 +40,12 @@ DEFAULT_OMEGA = 30.0
 OMEGA_DT = 0.06
 #: Largest and smallest near-origin natural frequency of the design [rad/s].
 MAX_OMEGA, MIN_OMEGA = 60.0, 10.0
-#: Largest omega dt of a light joint's stiffened gains (150 rad/s at 1 ms; the sampled
-#: loop's spectral radius is 0.89 there).
+#: Largest omega dt of a light joint's stiffened gains (150 rad/s at 1 ms, spectral radius 0.89).
 STIFF_OMEGA_DT = 0.15
 #: The error [rad] at which near-origin feedback should reach the margin's share of the
 #: effort limit (0.5 deg): the stiffness that holds a friction or a load the model lacks.
 STIFF_ERROR = np.radians(0.5)
-#: ... or this many quantisation steps of the sensor, when more: a stiffness acting on
-#: single counts passes the quantisation to the torque.
+#: ... or this many quantisation steps of the sensor, when more (docs/control.md#bank-design).
 STIFF_COUNTS = 8.0
 #: Smallest near-origin damping ratio of the design (1: critically damped).
 MIN_DAMPING = 0.5
@@ -63,8 +63,8 @@ PAYLOAD_DEMAND_FACTOR = 1.5
 ERROR_SPREAD, RATE_SPREAD = 8.0, 4.0
 #: Trajectory samples used for the bound.
 BOUND_SAMPLES = 400
-#: Standard deviations of torque noise that must fit in the margin below a limit for a
-#: payload's bound to pass the joint's own headroom (tuned, docs/method.md).
+#: Standard deviations of torque noise that must fit in the margin for a payload's bound to
+#: pass the joint's own headroom (tuned, docs/method.md).
 NOISE_SIGMAS = 2.0
 #: How the allocation's note on an unmet demand begins.
 _UNMET_NOTE = "the demanded output bound is not met"
@@ -101,13 +101,11 @@ def low_gravity_posture(robot: Robot, start: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class BankDesign:
     """The outcome of :func:`design_bank`: the ``bank`` (the robot's joint order), per joint
-    its ``output_bound`` y2 [rad/s^2] or [m/s^2], the a-priori bound of |tau_i| along the
-    trajectory ``predicted_peak`` [N m] or [N], the near-origin ``omega`` [rad/s] and
-    ``damping`` ratio (1: critical), the ``closing_speed`` of a large error [rad/s] or
-    [m/s]; ``bound_met`` whether the bound stays inside ``margin`` of every limit,
-    ``unmet_joints`` those whose bound exceeds it or whose payload demand is unmet, the
-    ``payload`` [kg] the bounds reject, and ``notes`` on what was assumed, one sentence each.
-    """
+    ``output_bound`` y2 [rad/s^2] or [m/s^2], the a-priori bound ``predicted_peak`` of |tau_i|
+    [N m] or [N], near-origin ``omega`` [rad/s] and ``damping`` ratio, ``closing_speed``
+    [rad/s] or [m/s]; ``bound_met`` (the bound inside ``margin`` of every limit),
+    ``unmet_joints`` (beyond it, or payload demand unmet), the ``payload`` [kg] the bounds
+    reject and ``notes``, one sentence each."""
 
     bank: SectorialFuzzyBank
     output_bound: np.ndarray
@@ -137,9 +135,9 @@ class BankDesign:
 
 def noise_torque(abs_m: np.ndarray, noise: SensorNoise | None, omega: float) -> np.ndarray:
     """Per joint j, NOISE_SIGMAS standard deviations of the torque noise [N m] or [N] that
-    critically damped gains of natural frequency ``omega`` [rad/s] pass from the sensor's
-    ``noise`` to joint j's torque, ``k max_t |M_jj(t)| hypot(omega^2 sigma_q, 2 omega
-    sigma_v)`` (0 for an exact sensor); ``abs_m``: ``|M|`` along the motion [kg m^2]."""
+    critically damped gains of ``omega`` [rad/s] pass from the sensor's ``noise``,
+    ``k max_t |M_jj(t)| hypot(omega^2 sigma_q, 2 omega sigma_v)`` (0 for an exact sensor);
+    ``abs_m`` is ``|M|`` along the motion [kg m^2]."""
     n = abs_m.shape[1]
     if noise is None:
         return np.zeros(n)
@@ -207,11 +205,8 @@ def carried_payload(robot: Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, f
 def motion_payload(robot: Robot, trajectory: Trajectory, duration: float,
                    frame: str | None = None, margin: float = DEFAULT_MARGIN) -> float:
     """:func:`carried_payload` [kg] at ``frame`` (None: the tip frame) of ``trajectory``
-    sampled at ``BOUND_SAMPLES`` instants over ``duration`` [s], as :func:`design_bank`
-    samples it; inf when it is not positive and finite (no limited joint, or the motion
-    alone passes ``margin`` of a limit)."""
-    from sfc_pin.model.mismatch import tip_frame
-
+    sampled as :func:`design_bank` samples it over ``duration`` [s]; inf when it is not
+    positive and finite (no limited joint, or the motion alone passes ``margin`` of a limit)."""
     desired = trajectory(np.linspace(0.0, duration, BOUND_SAMPLES))
     heaviest = carried_payload(robot, robot.configuration(desired.q), desired.v, desired.a,
                                tip_frame(robot) if frame is None else frame, margin)
@@ -226,35 +221,26 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                 friction: Friction | None = None, noise: SensorNoise | None = None,
                 stiffen: bool = True) -> BankDesign:
     """Default partitions for ``robot`` tracking ``trajectory`` over ``duration`` [s] at the
-    control period ``dt`` [s] (docs/control.md#bank-design).
-
-    Args:
-        omega: Near-origin natural frequency [rad/s]; None for ``OMEGA_DT / dt`` capped at
-            ``MAX_OMEGA``.
-        margin: Share of each effort limit the a-priori torque bound may use.
-        payload: Largest unknown payload [kg] at ``payload_frame`` (default the tip frame)
-            the bounds should reject (0: none); None for :func:`carried_payload`.
-        closing_share: Share of each joint's velocity limit at which a large error closes,
-            ``closing_speed`` [rad/s] or [m/s] for a joint whose URDF gives no limit.
-        friction: The plant's friction, for the note on its break-away values.
-        noise: The sensor's (None: exact): a joint whose gains would pass more torque noise
-            than the margin keeps gets no payload demand beyond its headroom.
-        stiffen: Raise a light joint's gains to :func:`stiff_omega` (for a law that does not
-            estimate what the model lacks; off with an explicit ``omega``).
-    """
-    checks = (("omega", omega, omega is None or (np.isfinite(omega) and omega > 0), "> 0 [rad/s]"),
-              ("dt", dt, np.isfinite(dt) and dt > 0, "> 0 [s]"),
-              ("margin", margin, 0 < margin <= 1, "0 < margin <= 1"),
-              ("payload", payload, payload is None or (np.isfinite(payload) and payload >= 0),
-               ">= 0 [kg]"))
-    for name, value, ok, wanted in checks:
-        if not ok:
-            raise SettingsError(f"{name}: expected {wanted}, got {value}", field=name,
-                                value=value)
-    if not 0 < closing_share <= 1 or not (np.isfinite(closing_speed) and closing_speed > 0):
-        raise SettingsError(f"closing_share, closing_speed: expected 0 < share <= 1 and a "
-                            f"speed > 0, got {closing_share}, {closing_speed}",
-                            field="closing_share", value=(closing_share, closing_speed))
+    control period ``dt`` [s] (docs/control.md#bank-design): near-origin ``omega`` [rad/s]
+    (None: ``OMEGA_DT / dt``, at most ``MAX_OMEGA``); the share ``margin`` of each effort
+    limit the a-priori bound may use; the largest unknown ``payload`` [kg] at
+    ``payload_frame`` (None: the tip) the bounds reject (0: none; None:
+    :func:`carried_payload`); a large error closes at ``closing_share`` of the velocity limit
+    (``closing_speed`` [rad/s] or [m/s] without one); the plant's ``friction`` for the note on
+    its break-away values; the sensor's ``noise`` (None: exact), beyond which a joint's
+    payload demand keeps to its headroom; ``stiffen`` to raise light joints' gains to
+    :func:`stiff_omega` (for a law that does not estimate what the model lacks; off with an
+    explicit ``omega``)."""
+    if omega is not None:
+        number("omega", omega, low=0, above=True, unit="[rad/s]")
+    number("dt", dt, low=0, above=True, unit="[s]")
+    if isinstance(margin, bool) or not 0 < margin <= 1:
+        raise SettingsError(f"margin: expected 0 < margin <= 1, got {margin}", field="margin",
+                            value=margin)
+    if payload is not None:
+        number("payload", payload, low=0, unit="[kg]")
+    number("closing_share", closing_share, low=0, above=True, high=1)
+    number("closing_speed", closing_speed, low=0, above=True, unit="[rad/s] or [m/s]")
     n = robot.nv
     w_top = min(MAX_OMEGA, OMEGA_DT / dt) if omega is None else float(omega)
     t = np.linspace(0.0, duration, BOUND_SAMPLES)
@@ -267,8 +253,6 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     disturbance = None
     carried, heaviest = payload is None, 0.0
     if payload is None or payload > 0:
-        from sfc_pin.model.mismatch import tip_frame
-
         frame = payload_frame if payload_frame is not None else tip_frame(robot)
         unit = payload_torque(robot, q, desired.v, desired.a, frame, 1.0)  # [N m/kg]
         heaviest = carried_payload(robot, q, desired.v, desired.a, frame, margin, unit)
@@ -414,11 +398,10 @@ class DefaultMotion:
 def default_motion(robot: Robot, duration: float, *, dt: float = 1e-3,
                    payload: float | None = None, payload_frame: str | None = None,
                    noise: SensorNoise | None = None, stiffen: bool = True) -> DefaultMotion:
-    """The largest default trajectory (scale from DEFAULT_SCALES) over ``duration`` [s] whose
-    design at the period ``dt`` [s] meets the a-priori torque bound with y2 >= MIN_OUTPUT,
-    from the default start, else from a low-gravity posture, else the smallest. Its design
-    is then sized for ``payload``, ``payload_frame``, ``noise`` and ``stiffen`` as in
-    :func:`design_bank`: a payload changes the bank, never the motion."""
+    """The largest default trajectory (DEFAULT_SCALES) over ``duration`` [s] whose design at
+    the period ``dt`` [s] meets the a-priori bound with y2 >= MIN_OUTPUT, from the default
+    start, else a low-gravity posture, else the smallest; its design then sized as
+    :func:`design_bank`'s for the other arguments (a payload changes the bank, not the motion)."""
     first = default_start(robot)
     for start in (first, None):
         if start is None:  # computed only when the robot's own start does not fit

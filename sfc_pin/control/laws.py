@@ -32,13 +32,11 @@ OuterLoop = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarra
 
 @dataclass(frozen=True)
 class LawOptions:
-    """What a run gives a law besides the robot and the fuzzy bank: a computed-torque law's
-    position ``kp`` [1/s^2] and velocity ``kv`` [1/s] gains (None: its default); for the
-    adaptive laws the ``frame`` of an unknown payload (None: the tip frame), the sensor's
-    ``noise`` they size their dead zone, leakage and gain for (None: exact measurements), and
-    whether they estimate each joint's friction, the payload's centre of mass and its 10
-    inertial parameters (``estimate_inertia`` implies ``estimate_com``), and the (low, high)
-    ``mass_bounds`` [kg] of their payload estimate (None: their default).
+    """What a run gives a law besides the robot and the bank: a computed-torque law's gains
+    ``kp`` [1/s^2] and ``kv`` [1/s] (None: its default); for the adaptive laws the payload's
+    ``frame`` (None: the tip), the sensor ``noise`` they are sized for (None: exact), what they
+    estimate (``estimate_inertia`` implies ``estimate_com``) and the (low, high)
+    ``mass_bounds`` [kg] of the payload estimate (None: their default).
     """
 
     kp: npt.ArrayLike | None = None
@@ -60,9 +58,8 @@ class LawOptions:
 
 class TrackingController(ABC):
     """Feedback linearising tracking law; subclasses give the outer loop ``u(e, e')``. It keeps
-    its own Pinocchio data, never disturbing another user of the model. A law ``--controller``
-    names has a :attr:`name`, a :attr:`label` and :meth:`from_options`.
-    """
+    its own Pinocchio data; a law ``--controller`` names has a :attr:`name`, a :attr:`label`
+    and :meth:`from_options`."""
 
     #: The law's name on the command line, in campaign files and results ("" for none).
     name: ClassVar[str] = ""
@@ -118,10 +115,10 @@ class TrackingController(ABC):
     def _outer_numpy(self, e: np.ndarray, v: np.ndarray, v_d: np.ndarray,
                      a_d: np.ndarray) -> np.ndarray:
         n, name = self.robot.nv, type(self).__name__
-        vector(name, "v", v, n)
-        vector(name, "v_d", v_d, n)
+        for arg, x in (("v", v), ("v_d", v_d), ("a_d", a_d)):
+            vector(name, arg, x, n)
         rate = v_d - v
-        out = vector(name, "a_d", a_d, n) + self.feedback(e, rate)
+        out = a_d + self.feedback(e, rate)
         finite = np.isfinite(out) & np.isfinite(e) & np.isfinite(rate)
         if not np.all(finite):  # the contract of the compiled outer loops
             j = int(np.flatnonzero(~finite)[0])
@@ -132,9 +129,8 @@ class TrackingController(ABC):
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:
         """Joint torques [N m] (or [N]) of the law, size nv (a new array), from the measured
-        configuration ``q`` (size nq) and velocity ``v`` [rad/s], and the desired ``q_d``,
-        ``v_d`` [rad/s] and ``a_d`` [rad/s^2]; each a float64 array, anything else raises
-        :class:`sfc_pin.errors.SettingsError` (from the outer loop too)."""
+        ``q`` (size nq) and ``v`` [rad/s] and the desired ``q_d``, ``v_d`` [rad/s] and ``a_d``
+        [rad/s^2], each a float64 array (else :class:`sfc_pin.errors.SettingsError`)."""
         try:
             if q.shape != self._q_shape or q_d.shape != self._q_shape:
                 raise ValueError("q, q_d: wrong shape")
@@ -220,8 +216,8 @@ class ComputedTorqueController(TrackingController):
     @classmethod
     def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
                      options: LawOptions) -> TrackingController:
-        """The law with the options' gains, by default critically damped at
-        ``DEFAULT_OMEGA``: ``Kp = omega^2``, ``Kv = 2 omega`` (900 1/s^2 and 60 1/s)."""
+        """The law with the options' gains, by default ``Kp = DEFAULT_OMEGA^2``, ``Kv = 2
+        DEFAULT_OMEGA`` (900 1/s^2 and 60 1/s: critically damped)."""
         return cls(robot, DEFAULT_OMEGA**2 if options.kp is None else options.kp,
                    2.0 * DEFAULT_OMEGA if options.kv is None else options.kv)
 

@@ -1,12 +1,9 @@
-"""What the adaptive laws estimate, and the rules they estimate it by.
-
-``theta = [payload (p), fv (n), fc (n)]``: the payload's mass [kg] (p = 1), with its first
+"""What the adaptive laws estimate, and the rules they estimate it by:
+``theta = [payload (p), fv (n), fc (n)]``, the payload's mass [kg] (p = 1), with its first
 moments ``m c`` [kg m] in the frame's axes (p = 4, ``estimate_com``), or its 10 inertial
-parameters (p = 10, ``estimate_inertia``: with the rotational inertia about the frame's
-origin [kg m^2], Pinocchio's order), then each joint's viscous [N m s/rad] and Coulomb [N m]
-friction (``estimate_friction``). Gains make each error decay at about the law's rate; under
-measurement noise a dead zone, a leakage and lower gains; after each update a projection
-onto a bounded, physical set. Derivations and the measured constants:
+parameters (p = 10, ``estimate_inertia``; the rotational inertia about the frame's origin
+[kg m^2], Pinocchio's order), then each joint's viscous [N m s/rad] and Coulomb [N m]
+friction (``estimate_friction``). Derivations and the measured constants:
 docs/control.md#estimated-parameters and docs/control.md#noise-rules.
 """
 
@@ -78,6 +75,16 @@ DEFAULT_COM_RADIUS = 0.3
 #: How far [m] the estimated centre of mass moves before the columns are linearised again.
 COM_RELINEARISE = 1e-3
 
+#: Per kind of gain, the end of the message refusing a frame it cannot be sized at, its field
+#: and value.
+_UNSIZED = {"mass": ("move with the joints of robot {} (or the model has no gravity), so the "
+                     "automatic adaptation gain is undefined; give gamma", "gamma", None),
+            "com": ("turn with the joints of robot {} (or the model has no gravity), so its "
+                    "centre of mass cannot be estimated", "estimate_com", True),
+            "inertia": ("turn with the joints of robot {}, so the payload's inertia cannot be "
+                        "estimated", "estimate_inertia", True)}
+
+
 def _stiffness(stiffness: npt.ArrayLike) -> np.ndarray:
     k = np.asarray(stiffness, dtype=float)
     if k.size == 0 or not np.all(np.isfinite(k)) or np.any(k <= 0):
@@ -86,70 +93,59 @@ def _stiffness(stiffness: npt.ArrayLike) -> np.ndarray:
     return k
 
 
-def _at_start(robot: Robot, fid: int) -> tuple[np.ndarray, np.ndarray, float]:
-    """The frame's 6 x nv Jacobian (LOCAL_WORLD_ALIGNED, linear rows first), the inverse
-    inertia matrix [1/(kg m^2)] at the robot's default start, and ``|g0|^2`` [m^2/s^4]."""
+def _inverse_inertia(robot: Robot) -> np.ndarray:
+    """The inverse inertia matrix [1/(kg m^2)] at the robot's default start."""
     model = robot.model
-    data = model.createData()
     q = robot.configuration(default_start(robot))
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    # reshaped: Pinocchio gives a robot of one joint a flat Jacobian of 6
-    jac = np.reshape(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED), (6, model.nv))
-    minv = np.linalg.inv(np.reshape(pin.crba(model, data, q), (model.nv, model.nv)))
-    return jac, minv, float(model.gravity.linear @ model.gravity.linear)
+    return np.linalg.inv(np.reshape(pin.crba(model, model.createData(), q), (model.nv, model.nv)))
 
 
 def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike,
                     rate: float = 2.0) -> float:
-    """The adaptation gain gamma [kg s^2 / m^2] that makes the mass estimate's error decay at
-    about ``rate`` [1/s] under gravity alone: ``gamma = rate k / (|g0|^2 tr(J M^-1 J') / 3)``
-    at the robot's default start, ``J`` the frame's linear Jacobian, ``k`` [1/s] the mean of
-    ``stiffness`` (``kd`` for ``ctc-adaptive``, ``Kp / Lambda`` for ``sfc-adaptive``); a
-    SettingsError for a frame that does not move with the joints, or a rate or stiffness
-    not positive. Derivation: docs/control.md#adaptation-gains."""
+    """The gain gamma [kg s^2 / m^2] making the mass estimate's error decay at about ``rate``
+    [1/s] under gravity alone: ``rate k / (|g0|^2 tr(J M^-1 J') / 3)`` at the default start,
+    ``J`` the frame's linear Jacobian, ``k`` [1/s] the mean ``stiffness`` (``kd``, or ``Kp /
+    Lambda`` for ``sfc-adaptive``); SettingsError for a frame that does not move with the
+    joints, a rate or stiffness not positive (docs/control.md#adaptation-gains)."""
     return _gain(robot, frame, stiffness, rate, "mass")
 
 
 def moment_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float) -> float:
-    """The adaptation gain of each first moment ``h_i = m c_i`` [kg m] (``h_i'`` [kg m/s] per
-    unit of ``Y_h' s`` [m/s^3]), as :func:`adaptation_gain` with
-    ``(2/9) |g0|^2 tr(J_w M^-1 J_w')`` (``J_w`` the angular Jacobian; SettingsError for a
-    frame that does not turn with the joints)."""
+    """The gain of each first moment ``h_i = m c_i`` [kg m] ([kg m/s] per [m/s^3] of ``Y_h'
+    s``), as :func:`adaptation_gain` with ``(2/9) |g0|^2 tr(J_w M^-1 J_w')``, ``J_w`` the
+    angular Jacobian (SettingsError for a frame that does not turn with the joints)."""
     return _gain(robot, frame, stiffness, rate, "com")
 
 
 def inertia_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float) -> float:
-    """The adaptation gain of each rotational inertia parameter [kg m^2] (``I'`` [kg m^2/s]
-    per unit of ``Y_I' s`` [1/s^3]), as :func:`moment_gain` with ``A^2 tr(J_w M^-1 J_w') / 9``,
-    ``A`` = :data:`INERTIA_ACCELERATION_SCALE` [rad/s^2]."""
+    """The gain of each rotational inertia parameter [kg m^2] ([kg m^2/s] per [1/s^3] of ``Y_I'
+    s``), as :func:`moment_gain` with ``A^2 tr(J_w M^-1 J_w') / 9``, ``A`` =
+    :data:`INERTIA_ACCELERATION_SCALE` [rad/s^2]."""
     return _gain(robot, frame, stiffness, rate, "inertia")
 
 
 def _gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float, kind: str) -> float:
-    """The gain of the payload's ``kind`` of parameters: "mass" (:func:`adaptation_gain`),
-    "com" (:func:`moment_gain`) or "inertia" (:func:`inertia_gain`)."""
+    """The gain of the payload's ``kind`` of parameters: "mass", "com" or "inertia"."""
     rate = number("rate", rate, low=0, above=True, unit="[1/s]")
     k = _stiffness(stiffness)
-    jac, minv, g2 = _at_start(robot, robot.frame_id(frame, moving=True, what="payload frame"))
-    rows = jac[:3] if kind == "mass" else jac[3:]
-    trace = float(np.trace(rows @ minv @ rows.T))
-    if kind == "inertia":
-        mobility = INERTIA_ACCELERATION_SCALE**2 * trace / 9
-        if not mobility > 1e-12:
-            raise SettingsError(f"frame {frame!r}: it does not turn with the joints of robot "
-                                f"{robot.name!r}, so the payload's inertia cannot be estimated",
-                                field="estimate_inertia", value=True)
-        return float(rate * float(np.mean(k)) / mobility)
-    mobility = 2.0 / 9.0 * trace if kind == "com" else trace / 3.0  # [1/kg] for the mass
-    if (not mobility > 1e-12 or not g2 > 0) and kind == "com":
-        raise SettingsError(f"frame {frame!r}: it does not turn with the joints of robot "
-                            f"{robot.name!r} (or the model has no gravity), so its centre of "
-                            "mass cannot be estimated", field="estimate_com", value=True)
+    fid = robot.frame_id(frame, moving=True, what="payload frame")
+    model = robot.model
+    data = model.createData()
+    pin.computeJointJacobians(model, data, robot.configuration(default_start(robot)))
+    pin.updateFramePlacements(model, data)
+    # reshaped: Pinocchio gives a robot of one joint a flat Jacobian of 6
+    jac = np.reshape(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED), (6, model.nv))
+    rows = jac[:3] if kind == "mass" else jac[3:]  # linear rows first
+    trace = float(np.trace(rows @ _inverse_inertia(robot) @ rows.T))
+    if kind == "inertia":  # no gravity in it: g2 = 1
+        mobility, g2 = INERTIA_ACCELERATION_SCALE**2 * trace / 9, 1.0
+    else:  # [1/kg] for the mass
+        mobility = 2.0 / 9.0 * trace if kind == "com" else trace / 3.0
+        g2 = float(model.gravity.linear @ model.gravity.linear)  # [m^2/s^4]
     if not mobility > 1e-12 or not g2 > 0:
-        raise SettingsError(f"frame {frame!r}: it does not move with the joints of robot "
-                            f"{robot.name!r} (or the model has no gravity), so the automatic "
-                            "adaptation gain is undefined; give gamma", field="gamma", value=None)
+        what, field, value = _UNSIZED[kind]
+        raise SettingsError(f"frame {frame!r}: it does not {what.format(repr(robot.name))}",
+                            field=field, value=value)
     return float(rate * float(np.mean(k)) / (g2 * mobility))
 
 
@@ -160,10 +156,7 @@ def friction_gains(robot: Robot, stiffness: npt.ArrayLike,
     FRICTION_VELOCITY_SCALE^2``; ``rate`` [1/s], ``k_j`` [1/s] the stiffness (one or per joint)."""
     rate = number("rate", rate, low=0, above=True, unit="[1/s]")
     k = np.broadcast_to(_stiffness(stiffness), (robot.nv,))
-    model = robot.model
-    q = robot.configuration(default_start(robot))
-    minv = np.diag(np.linalg.inv(pin.crba(model, model.createData(), q)))
-    coulomb = rate * k / minv
+    coulomb = rate * k / np.diag(_inverse_inertia(robot))
     return coulomb / FRICTION_VELOCITY_SCALE**2, coulomb
 
 
@@ -177,12 +170,16 @@ def friction_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     return top / 1.0, top
 
 
+def _joint_noise(noise: SensorNoise, lam: npt.ArrayLike) -> np.ndarray:
+    """Per joint the variance [rad^2/s^2] ``sigma_v^2 + Lambda_j^2 sigma_p^2`` of the sliding
+    variable's noise (position and velocity errors taken as independent)."""
+    return noise.velocity_std**2 + np.asarray(lam, dtype=float) ** 2 * noise.position_std**2
+
+
 def sliding_noise(noise: SensorNoise, lam: npt.ArrayLike) -> float:
-    """The standard deviation [rad/s] of the measurement noise in the sliding variable
-    ``s = e' + Lambda e``, Euclidean norm over the joints of ``sigma_v^2 + Lambda_j^2
-    sigma_p^2`` (position and velocity errors taken as independent); ``lam`` [1/s] per joint."""
-    lam2 = np.asarray(lam, dtype=float) ** 2
-    return float(np.sqrt(np.sum(noise.velocity_std**2 + lam2 * noise.position_std**2)))
+    """The noise's standard deviation [rad/s] in the sliding variable ``s = e' + Lambda e``,
+    over all joints (``lam`` [1/s] per joint)."""
+    return float(np.sqrt(np.sum(_joint_noise(noise, lam))))
 
 
 def noise_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
@@ -193,30 +190,26 @@ def noise_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
 
 def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike,
                       half: float = NOISE_HALF_GAIN, power: float = 1.0) -> float:
-    """The automatic adaptation gains' factor under measurement noise,
-    ``1 / (1 + (sigma_s / half)^power)``, ``sigma_s`` [rad/s] the :func:`sliding_noise`,
-    ``half`` [rad/s] the noise that halves them (1 without noise); sfc-adaptive's are
-    :data:`SFC_NOISE_HALF_GAIN` and :data:`SFC_NOISE_GAIN_POWER`."""
+    """The automatic gains' factor under noise, ``1 / (1 + (sigma_s / half)^power)``,
+    ``sigma_s`` [rad/s] the :func:`sliding_noise`, ``half`` [rad/s] the noise halving them (1
+    without noise; sfc-adaptive's :data:`SFC_NOISE_HALF_GAIN`, :data:`SFC_NOISE_GAIN_POWER`)."""
     if noise is None:
         return 1.0
     return 1.0 / (1.0 + (sliding_noise(noise, lam) / half) ** power)
 
 
 def moment_noise_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
-    """The first moments' and rotational inertia's factor on top of :func:`noise_gain_factor`:
-    ``max(1 / (1 + (sigma_s / MOMENT_NOISE_HALF)^2), MOMENT_NOISE_FLOOR)``, ``sigma_s``
-    [rad/s] the :func:`sliding_noise` (1 without noise). Why: docs/control.md#noise-rules."""
+    """The moments' and inertia's factor on top of :func:`noise_gain_factor`: it, with
+    :data:`MOMENT_NOISE_HALF` [rad/s] and power 2, at least :data:`MOMENT_NOISE_FLOOR`."""
     return max(noise_gain_factor(noise, lam, MOMENT_NOISE_HALF, 2), MOMENT_NOISE_FLOOR)
 
 
 def friction_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> np.ndarray:
-    """Per joint, the dead zone [rad/s] ``s_j`` is shrunk by in the friction's update:
-    :data:`FRICTION_ZONE_SIGMAS` times ``sqrt(sigma_v^2 + Lambda_j^2 sigma_p^2)``; zeros
-    without noise."""
-    lam = np.asarray(lam, dtype=float)
+    """Per joint the dead zone [rad/s] of the friction's update: :data:`FRICTION_ZONE_SIGMAS`
+    standard deviations of :func:`_joint_noise`; zeros without noise."""
     if noise is None:
-        return np.zeros(lam.shape)
-    return FRICTION_ZONE_SIGMAS * np.sqrt(noise.velocity_std**2 + lam**2 * noise.position_std**2)
+        return np.zeros(np.shape(lam))
+    return FRICTION_ZONE_SIGMAS * np.sqrt(_joint_noise(noise, lam))
 
 
 def friction_sign_width(noise: SensorNoise | None) -> float:
@@ -234,10 +227,9 @@ def _vech(s: np.ndarray) -> np.ndarray:
 
 def column_parameters(c: npt.ArrayLike, p: int) -> np.ndarray:
     """The payload's regressor columns as dynamic parameters (Pinocchio's order, frame axes:
-    [kg], [kg m], inertia about the origin [kg m^2]), shape (p, 10), linearised at the
-    centre of mass ``c`` [m]: column 0 the mass's, columns 1-3 (p = 4) each first moment's
-    plus column 0's; for p = 10 exact, ``e_0`` and ``e_0 + e_k``
-    (docs/control.md#estimated-parameters)."""
+    [kg], [kg m], inertia about the origin [kg m^2]), shape (p, 10), linearised at the centre
+    of mass ``c`` [m]: the mass's, then (p = 4) each first moment's plus the mass's; for p =
+    10 exact, ``e_0`` and ``e_0 + e_k`` (docs/control.md#estimated-parameters)."""
     if p == INERTIA_COLUMNS:
         return np.eye(10)[0] + np.vstack([np.zeros(10), np.eye(10)[1:]])
     cl = np.asarray(c, dtype=float)
@@ -254,14 +246,12 @@ def column_parameters(c: npt.ArrayLike, p: int) -> np.ndarray:
 def _about_com(rows: np.ndarray) -> np.ndarray:
     """Per row of 10 dynamic parameters, the rotational inertia [kg m^2] about the centre of
     mass, (rows, 3, 3): ``I_o - m (|c|^2 1 - c c')``, ``c = h / m`` (``I_o`` where m is 0)."""
-    m, i = rows[:, 0], rows[:, 4:10]
-    out = np.stack([i[:, [0, 1, 3]], i[:, [1, 2, 4]], i[:, [3, 4, 5]]], axis=1)
-    safe = np.where(m > 0, m, 1.0)
-    c = np.where((m > 0)[:, None], rows[:, 1:4] / safe[:, None], 0.0)
-    shift = np.einsum("k,kij->kij", np.where(m > 0, m, 0.0),
+    m, heavy = rows[:, 0], rows[:, 0] > 0
+    c = np.where(heavy[:, None], rows[:, 1:4] / np.where(heavy, m, 1.0)[:, None], 0.0)
+    shift = np.einsum("k,kij->kij", np.where(heavy, m, 0.0),
                       np.einsum("ki,ki->k", c, c)[:, None, None] * np.eye(3)
                       - np.einsum("ki,kj->kij", c, c))
-    return out - shift
+    return rows[:, 4:10][:, [[0, 1, 3], [1, 2, 4], [3, 4, 5]]] - shift
 
 
 def column_inertia(robot: Robot, fid: int, parameters: np.ndarray) -> pin.Inertia:
@@ -273,10 +263,10 @@ def column_inertia(robot: Robot, fid: int, parameters: np.ndarray) -> pin.Inerti
 
 @dataclass(frozen=True)
 class ParameterEstimate:
-    """An adaptive law's estimate at one instant: the payload's ``frame``, ``mass`` [kg],
-    centre of mass ``com`` [m] and rotational ``inertia`` about it [kg m^2] (3 x 3), both in
-    the frame's axes, and per joint ``viscous`` [N m s/rad] ([N s/m]) and ``coulomb`` [N m]
-    ([N]) friction; None for what is not estimated."""
+    """An adaptive law's estimate: the payload's ``frame``, ``mass`` [kg], centre of mass
+    ``com`` [m] and rotational ``inertia`` about it [kg m^2] (frame axes), per joint
+    ``viscous`` [N m s/rad] ([N s/m]) and ``coulomb`` [N m] ([N]) friction; None for what is
+    not estimated."""
 
     frame: str
     mass: float
@@ -286,9 +276,9 @@ class ParameterEstimate:
     inertia: np.ndarray | None = None
 
     def to_dict(self, joint_names: tuple[str, ...] | list[str]) -> dict[str, Any]:
-        """The JSON record: ``final_kg``, ``final_com_m`` (if estimated),
-        ``final_inertia_kg_m2`` (3 x 3 rows or null), ``friction`` (if estimated) per joint
-        ``{"viscous": [N m s/rad], "coulomb": [N m]}``."""
+        """The JSON record: ``final_kg``, ``final_com_m`` (if estimated), ``final_inertia_kg_m2``
+        (3 x 3 rows or null), ``friction`` (if estimated) per joint ``{"viscous": [N m s/rad],
+        "coulomb": [N m]}``."""
         out: dict[str, Any] = {"final_kg": self.mass}
         if self.com is not None:
             out["final_com_m"] = [float(x) for x in self.com]
@@ -324,10 +314,12 @@ class ParameterEstimator:
         if noise is not None and not isinstance(noise, SensorNoise):
             raise SettingsError(f"noise: expected a SensorNoise or None, got {noise!r}",
                                 field="noise", value=noise)
-        for name, value in (("estimate_friction", estimate_friction),
-                            ("estimate_com", estimate_com), ("estimate_inertia", estimate_inertia)):
-            flag(name, value, numpy=True)
-        estimate_com = bool(estimate_com or estimate_inertia)
+        #: Whether each joint's friction, the payload's centre of mass and its rotational
+        #: inertia (its 10 parameters) are estimated.
+        self.estimates_friction = flag("estimate_friction", estimate_friction, numpy=True)
+        self.estimates_com = flag("estimate_com", estimate_com, numpy=True)
+        self.estimates_inertia = flag("estimate_inertia", estimate_inertia, numpy=True)
+        self.estimates_com |= self.estimates_inertia
         #: The sensor noise the defaults were sized for (None: exact measurements).
         self.noise = noise
         factor = noise_gain_factor(noise, self.lam, *noise_gain)
@@ -335,8 +327,8 @@ class ParameterEstimator:
         if gamma is None:
             gamma = adaptation_gain(robot, self.frame, stiffness, rate) * factor
         self.gamma = number("gamma", gamma, low=0, unit="[kg s^2/m^2]")
-        total = float(sum(inertia.mass for inertia in robot.model.inertias))
-        bounds = (0.0, total) if mass_bounds is None else mass_bounds
+        bounds = (0.0, float(sum(inertia.mass for inertia in robot.model.inertias))) \
+            if mass_bounds is None else mass_bounds
         try:
             lo, hi = (float(b) for b in bounds)
         except (TypeError, ValueError) as exc:
@@ -354,21 +346,15 @@ class ParameterEstimator:
                               unit="[1/s]")
         self.freeze_when_saturated = bool(freeze_when_saturated)
         self._limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
-        n = robot.nv
-        self._p = INERTIA_COLUMNS if estimate_inertia else 4 if estimate_com else 1
-        #: Whether each joint's friction, the payload's centre of mass and its rotational
-        #: inertia (its 10 parameters) are estimated.
-        self.estimates_friction = bool(estimate_friction)
-        self.estimates_com = bool(estimate_com)
-        self.estimates_inertia = bool(estimate_inertia)
+        self._p = INERTIA_COLUMNS if self.estimates_inertia else 4 if self.estimates_com else 1
         gains, lows, highs = [self.gamma], [lo], [hi]
         #: The bound [m] of the centre of mass's distance from the frame's origin.
         self.com_radius = math.inf
-        if estimate_com:
+        if self.estimates_com:
             self.com_radius = number("com_radius", com_radius, low=0, above=True, unit="[m]")
         for estimated, gain, factor_, count in (
-                (estimate_com, moment_gain, MOMENT_RATE_FACTOR, 3),
-                (estimate_inertia, inertia_gain, INERTIA_RATE_FACTOR, 6)):
+                (self.estimates_com, moment_gain, MOMENT_RATE_FACTOR, 3),
+                (self.estimates_inertia, inertia_gain, INERTIA_RATE_FACTOR, 6)):
             if estimated:  # unbounded: the projection keeps them physical
                 gains += [gain(robot, self.frame, stiffness, factor_ * rate) * moments] * count
                 lows += [-math.inf] * count
@@ -378,11 +364,11 @@ class ParameterEstimator:
         #: Per joint dead zone [rad/s] of the friction's update (read-only).
         self.friction_zone = friction_dead_zone(noise, self.lam)
         self.friction_zone.flags.writeable = False
-        if estimate_friction:
+        if self.estimates_friction:
             fv_gain, fc_gain = friction_gains(robot, stiffness, FRICTION_RATE_SHARE * rate)
             fv_max, fc_max = friction_bounds(robot)
             gains += [*(fv_gain * factor), *(fc_gain * factor)]
-            lows += [0.0] * (2 * n)
+            lows += [0.0] * (2 * robot.nv)
             highs += [*fv_max, *fc_max]
         #: The adaptation gain of each estimated parameter, read-only (mass [kg s^2/m^2], the
         #: moments', the inertia's, then each joint's viscous and Coulomb friction's).
@@ -402,11 +388,10 @@ class ParameterEstimator:
                         kd: np.ndarray | None = None, euclidean: int = 0,
                         stacks: tuple[np.ndarray | None, ...] = (None, None, None),
                         factory: Any = None) -> Any:
-        """The law's estimator handle (:data:`~sfc_pin.control.payload_terms.estimator_new`,
-        or ``factory``, such as its NumPy twin) over ``theta``, the sliding variable ``s``
-        [rad/s], ``bound`` [rad/s] of sat(s) (inf for none), ``kd`` [1/s] and ctc-adaptive's
-        stacked RNEA inputs. A later call (arguments omitted) builds another over the same
-        arrays and values."""
+        """The law's estimator handle (:data:`~sfc_pin.control.payload_terms.estimator_new`, or
+        ``factory``) over ``theta``, the sliding variable ``s`` [rad/s], ``bound`` [rad/s] of
+        sat(s) (inf for none), ``kd`` [1/s] and ctc-adaptive's stacked RNEA inputs; a later
+        call (arguments omitted) builds another over the same arrays."""
         if not self._estimator_args:
             self._estimator_args = (
                 self._theta, s, self.lam, np.ascontiguousarray(bound, dtype=float),
@@ -431,9 +416,8 @@ class ParameterEstimator:
                 stack.inertias[jid] = column_inertia(self.robot, self._fid, scale * params)
 
     def reset(self, dt: float) -> None:
-        """Start a run sampled every ``dt`` [s] (> 0): the estimate back to its initial value
-        (``initial_mass``, the frame's origin, no friction), the history cleared. Until the
-        first reset the estimate is not updated (the law knows no sample period)."""
+        """Start a run sampled every ``dt`` [s] (> 0): the estimate back to its initial value,
+        the history cleared (before the first reset the estimate is not updated)."""
         dt = number("reset: dt", dt, low=0, above=True, unit="[s]", field="dt")
         self._estimator.reset(dt, self.leakage * dt)
         super().reset(dt)  # type: ignore[misc]  # the law's own (its dt)
@@ -509,5 +493,4 @@ class ParameterEstimator:
         Coulomb [N m]; None when not estimated."""
         if not self.estimates_friction:
             return None
-        n, p = self.robot.nv, self._p
-        return self.parameter_history[:, p:].reshape(-1, 2, n)
+        return self.parameter_history[:, self._p:].reshape(-1, 2, self.robot.nv)

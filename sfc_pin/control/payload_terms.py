@@ -19,49 +19,72 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.kernels import clip_verdict, native, vector
 from sfc_pin.values import is_number
 
-#: The most joints an estimator serves (the compiled kernels' MAX_JOINTS).
-MAX_JOINTS = 4096
-
 __all__ = ["INERTIA_COLUMNS", "EstimatorNumpy", "adapt_update_numpy", "estimator_new",
            "payload_step_numpy", "project_inertia_numpy", "slotine_inputs_numpy",
            "slotine_torque_numpy"]
 
+#: The most joints an estimator serves (the compiled kernels' MAX_JOINTS).
+MAX_JOINTS = 4096
 #: The payload's column count p for its 10 inertial parameters (the most a handle takes).
 INERTIA_COLUMNS = 10
 
 _SQRT2 = math.sqrt(2.0)
 
 
+def _size(x: Any) -> int:
+    """The length of a 1-D array, else -1 (for the :func:`vector` check to refuse)."""
+    return x.shape[0] if isinstance(x, np.ndarray) and x.ndim == 1 else -1
+
+
+def _refuse(function: str, name: str, x: np.ndarray, ok: Any, wanted: str) -> None:
+    """SettingsError for the first value of ``x`` where ``ok`` is False."""
+    if not np.all(ok):
+        bad = float(x[~ok][0])
+        raise SettingsError(f"{function}: {name}: expected {wanted}, received {bad!r}",
+                            field=name, value=bad)
+
+
 def _check(function: str, **arrays: tuple[np.ndarray, str]) -> None:
-    """SettingsError for the first array whose values break its rule: "finite" or ">= 0"."""
+    """:func:`_refuse` for the first array whose values break its rule: "finite" or ">= 0"."""
     for name, (x, rule) in arrays.items():
-        ok = np.isfinite(x) if rule == "finite" else x >= 0
-        if not np.all(ok):
-            bad = float(x[~ok][0])
-            wanted = "finite gains" if rule == "finite" else "values >= 0 (inf allowed)"
-            raise SettingsError(f"{function}: {name}: expected {wanted}, received {bad!r}",
-                                field=name, value=bad)
+        finite = rule == "finite"
+        _refuse(function, name, x, np.isfinite(x) if finite else x >= 0,
+                "finite gains" if finite else "values >= 0 (inf allowed)")
 
 
-def _columns(function: str, n: int, y: np.ndarray, theta: np.ndarray,
-             g: np.ndarray) -> tuple[int, bool]:
-    """The payload's column count p of ``y`` (p n values), and :func:`_with_friction`."""
-    size = np.shape(y)[0] if np.ndim(y) == 1 else -1
-    p = size // n if n > 0 and size > 0 and size % n == 0 else 0
-    if p == 0:
-        vector(function, "y", y, n)  # words the refusal of a size that is no multiple of n
-    return p, _with_friction(function, n, p, theta, g)
+def _number(function: str, name: str, x: Any, finite: bool) -> float:
+    if not is_number(x) or math.isnan(x) or (finite and not math.isfinite(x)):
+        raise SettingsError(f"{function}: {name}: expected a {'finite ' if finite else ''}number, "
+                            f"received {x!r}", field=name, value=x)
+    return float(x)
+
+
+def _not_negative(function: str, **numbers: float) -> None:
+    """SettingsError for the first of ``numbers`` (already :func:`_number`'s) below 0."""
+    for name, x in numbers.items():
+        if x < 0:
+            raise SettingsError(f"{function}: {name}: expected a number >= 0, received {x!r}",
+                                field=name, value=x)
 
 
 def _with_friction(function: str, n: int, p: int, theta: np.ndarray, g: np.ndarray) -> bool:
     """Whether ``theta`` (p or p + 2 n values, ``g`` the same) carries each joint's friction;
     SettingsError otherwise."""
-    P = np.shape(theta)[0] if np.ndim(theta) == 1 else -1
+    P = _size(theta)
     if P not in (p, p + 2 * n):
         vector(function, "theta", theta, p + 2 * n)
     vector(function, "theta", theta, P)
     vector(function, "g", g, P)
     return P > p
+
+
+def _halves(function: str, name: str, r: Any, n: int) -> int:
+    """``p + 1`` for a stacked vector of ``2 (p + 1) n`` values (p >= 1), else SettingsError."""
+    size = _size(r)
+    half = size // (2 * n) if n > 0 and size > 0 and size % (2 * n) == 0 else 0
+    if half < 2:
+        vector(function, name, r, 4 * n)
+    return half
 
 
 def _width(function: str, width: Any) -> float:
@@ -71,14 +94,16 @@ def _width(function: str, width: Any) -> float:
     return float(width)
 
 
-def _estimated_terms(tau: np.ndarray, g: np.ndarray, cols: list[np.ndarray], s: np.ndarray,
+def _estimated_terms(tau: np.ndarray, g: np.ndarray, raw: list[np.ndarray], s: np.ndarray,
                      v: np.ndarray, theta: np.ndarray, width: float, zone: np.ndarray,
                      friction: bool) -> float:
-    """``tau += sum_k theta_k Y_k`` (+ each joint's friction at the velocity ``v``), ``g`` the
-    regressor's transpose times ``s`` (the friction's times ``s`` shrunk by ``zone`` per
-    joint); returns the sum of ``g`` (finite when every term is)."""
-    p = len(cols)
-    for k, col in enumerate(cols):
+    """``tau += sum_k theta_k Y_k`` (``Y_0 = raw[0]``, ``Y_k = raw[k] - raw[0]``; + each
+    joint's friction at the velocity ``v``), ``g`` the regressor's transpose times ``s`` (the
+    friction's times ``s`` shrunk by ``zone`` per joint); returns the sum of ``g`` (finite
+    when every term is)."""
+    p = len(raw)
+    for k, col in enumerate(raw):
+        col = col if k == 0 else col - raw[0]
         tau += theta[k] * col
         g[k] = float(col @ s)
     if friction:
@@ -95,27 +120,30 @@ def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit:
                        tau: np.ndarray, y: np.ndarray, e: np.ndarray, v: np.ndarray,
                        v_d: np.ndarray, theta: np.ndarray, width: float, zone: np.ndarray,
                        g: np.ndarray) -> tuple[float, float, int]:
-    """A ``sfc-adaptive`` sample's estimated terms (n joints, p payload columns):
-    ``s = clip(lam e + (v_d - v), -bound, bound)`` [rad/s] into ``s``; columns ``Y_0 = y[:n]``,
-    ``Y_k = y[k n:(k + 1) n] - Y_0``, and with ``p + 2 n`` values of ``theta`` each joint's
-    ``v_d`` and ``tanh(v_d / width)`` (``width`` [rad/s] > 0); ``tau += Y theta`` in place
-    (``tau`` [N m] the nominal torque); ``g = Y' s``, the friction's with ``s_j`` shrunk
-    towards 0 by ``zone_j`` [rad/s]. Returns ``(sum(g), s's, clipped)``, ``clipped`` the
-    clip verdict of ``tau`` against ``limit`` [N m] (1 beyond, 0 none, -1 a NaN). ``lam``
-    [1/s] finite, ``bound``, ``limit``, ``zone`` >= 0 (inf allowed)."""
+    """A ``sfc-adaptive`` sample's estimated terms (n joints, p payload columns in ``y``):
+    ``s = clip(lam e + (v_d - v), -bound, bound)`` [rad/s]; ``tau += Y theta`` in place
+    (:func:`_estimated_terms`, ``tau`` [N m] the nominal torque, the friction at ``v_d``
+    when ``theta`` has ``p + 2 n`` values, ``width`` [rad/s] > 0) and ``g = Y' s``. Returns
+    ``(sum(g), s's, clipped)``, ``clipped`` the clip verdict of ``tau`` against ``limit``
+    [N m] (1 beyond, 0 none, -1 a NaN). ``lam`` [1/s] finite; ``bound``, ``limit``, ``zone``
+    [rad/s] >= 0 (inf allowed)."""
     fn = "payload_step"
-    n = np.shape(s)[0] if np.ndim(s) == 1 else -1
+    n = _size(s)
     for name, x in (("s", s), ("lam", lam), ("bound", bound), ("limit", limit), ("tau", tau),
                     ("e", e), ("v", v), ("v_d", v_d), ("zone", zone)):
         vector(fn, name, x, n)
-    p, friction = _columns(fn, n, y, theta, g)
+    size = _size(y)
+    p = size // n if n > 0 and size > 0 and size % n == 0 else 0
+    if p == 0:
+        vector(fn, "y", y, n)  # words the refusal of a size that is no multiple of n
+    friction = _with_friction(fn, n, p, theta, g)
     _check(fn, lam=(lam, "finite"), bound=(bound, ">= 0"), limit=(limit, ">= 0"),
            zone=(zone, ">= 0"))
     w = _width(fn, width)
     raw = lam * e + (v_d - v)
     s[:] = np.where(raw > bound, bound, np.where(raw < -bound, -bound, raw))
-    cols = [y[:n]] + [y[k * n:(k + 1) * n] - y[:n] for k in range(1, p)]
-    total = _estimated_terms(tau, g, cols, s, v_d, theta, w, zone, friction)
+    total = _estimated_terms(tau, g, [y[k * n:(k + 1) * n] for k in range(p)], s, v_d, theta,
+                             w, zone, friction)
     return total, float(s @ s), clip_verdict(tau, limit)
 
 
@@ -129,14 +157,14 @@ def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.n
     fn = "slotine_inputs"
     if isinstance(euclidean, bool) or euclidean not in (0, 1):
         raise SettingsError(f"{fn}: euclidean: expected an integer in [0, 1], received "
-                         f"{euclidean!r}", field="euclidean", value=euclidean)
-    n = np.shape(s)[0] if np.ndim(s) == 1 else -1
+                            f"{euclidean!r}", field="euclidean", value=euclidean)
+    n = _size(s)
     for name, x in (("s", s), ("lam", lam), ("kd", kd), ("d", d), ("v", v), ("v_d", v_d),
                     ("a_d", a_d)):
         vector(fn, name, x, n)
-    nq = n if euclidean else (np.shape(q)[0] if np.ndim(q) == 1 else -1)
+    nq = n if euclidean else _size(q)
     vector(fn, "q", q, nq)
-    half = _halves(fn, v4, n)
+    half = _halves(fn, "v4", v4, n)
     for name, x, size in (("q4", q4, 2 * half * nq), ("v4", v4, 2 * half * n),
                           ("a4", a4, 2 * half * n)):
         vector(fn, name, x, size)
@@ -152,16 +180,6 @@ def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.n
     a4[:] = np.concatenate([0.5 * (a_r + kd * s), np.tile(0.5 * a_r, half - 1), np.zeros(half * n)])
 
 
-def _halves(function: str, r: Any, n: int) -> int:
-    """``p + 1`` for a stacked vector of ``2 (p + 1) n`` values (p >= 1), else SettingsError."""
-    size = np.shape(r)[0] if isinstance(r, np.ndarray) and r.ndim == 1 else -1
-    half = size // (2 * n) if n > 0 and size > 0 and size % (2 * n) == 0 else 0
-    if half < 2:
-        name = "v4" if function == "slotine_inputs" else "r"
-        vector(function, name, r, 4 * n)
-    return half
-
-
 def slotine_torque_numpy(s: np.ndarray, limit: np.ndarray, r: np.ndarray, theta: np.ndarray,
                          w: np.ndarray, width: float, zone: np.ndarray,
                          g: np.ndarray) -> tuple[float, float, int]:
@@ -169,22 +187,20 @@ def slotine_torque_numpy(s: np.ndarray, limit: np.ndarray, r: np.ndarray, theta:
     (size ``2 (p + 1) n``), the friction's columns at the velocity ``w`` [rad/s], and
     ``g = Y' s``; returns what :func:`payload_step_numpy` does (``limit`` [N m] >= 0)."""
     fn = "slotine_torque"
-    n = np.shape(s)[0] if np.ndim(s) == 1 else -1
+    n = _size(s)
     vector(fn, "s", s, n)
     vector(fn, "limit", limit, n)
-    half = _halves(fn, r, n)
-    vector(fn, "r", r, 2 * half * n)
-    vector(fn, "w", w, n)
-    vector(fn, "zone", zone, n)
+    half = _halves(fn, "r", r, n)
+    for name, x, size in (("r", r, 2 * half * n), ("w", w, n), ("zone", zone, n)):
+        vector(fn, name, x, size)
     p = half - 1
     friction = _with_friction(fn, n, p, theta, g)
     _check(fn, limit=(limit, ">= 0"), zone=(zone, ">= 0"))
     width_ = _width(fn, width)
     blocks = r.reshape(2 * half, n)
     raw = [2.0 * (blocks[1 + k] + blocks[half + 1 + k]) for k in range(p)]
-    cols = [raw[0]] + [col - raw[0] for col in raw[1:]]
     tau = 2.0 * blocks[0] - blocks[half]
-    total = _estimated_terms(tau, g, cols, s, w, theta, width_, zone, friction)
+    total = _estimated_terms(tau, g, raw, s, w, theta, width_, zone, friction)
     r[:n] = tau
     return total, float(s @ s), clip_verdict(r[:n], limit)
 
@@ -198,24 +214,15 @@ def adapt_update_numpy(theta: np.ndarray, g: np.ndarray, gain_dt: np.ndarray, le
     ``|h| <= radius theta[0]``. ``gain_dt`` (gains times the period) finite >= 0, ``leak_dt``
     [1] finite >= 0, ``lo <= hi`` (inf allowed), ``radius`` >= 0 (inf: no moments)."""
     fn = "adapt_update"
-    P = np.shape(theta)[0] if np.ndim(theta) == 1 else -1
+    P = _size(theta)
     for name, x in (("theta", theta), ("g", g), ("gain_dt", gain_dt), ("theta0", theta0),
                     ("lo", lo), ("hi", hi)):
         vector(fn, name, x, P)
-    if not np.all(np.isfinite(gain_dt) & (gain_dt >= 0)):
-        bad = float(gain_dt[~(np.isfinite(gain_dt) & (gain_dt >= 0))][0])
-        raise SettingsError(f"{fn}: gain_dt: expected finite gains >= 0, received {bad!r}",
-                         field="gain_dt", value=bad)
-    if not np.all(lo <= hi):
-        bad = float(lo[~(lo <= hi)][0])
-        raise SettingsError(f"{fn}: lo: expected bounds lo <= hi, received {bad!r}", field="lo",
-                         value=bad)
+    _refuse(fn, "gain_dt", gain_dt, np.isfinite(gain_dt) & (gain_dt >= 0), "finite gains >= 0")
+    _refuse(fn, "lo", lo, lo <= hi, "bounds lo <= hi")
     leak = _number(fn, "leak_dt", leak_dt, finite=True)
     rad = _number(fn, "radius", radius, finite=False)
-    if rad < 0 or leak < 0:
-        name, bad_x = ("radius", rad) if rad < 0 else ("leak_dt", leak)
-        raise SettingsError(f"{fn}: {name}: expected a number >= 0, received {bad_x!r}",
-                         field=name, value=bad_x)
+    _not_negative(fn, radius=rad, leak_dt=leak)
     if math.isfinite(rad) and P < 4:
         vector(fn, "theta", theta, 4)
     step = gain_dt * g - leak * (theta - theta0)
@@ -286,22 +293,14 @@ def project_inertia_numpy(parameters: np.ndarray, low: float, high: float,
     return np.array([m, hx, hy, hz, trace - sxx, -sxy, trace - syy, -sxz, -syz, trace - szz])
 
 
-def _number(function: str, name: str, x: Any, finite: bool) -> float:
-    if not is_number(x) or math.isnan(x) or (finite and not math.isfinite(x)):
-        raise SettingsError(f"{function}: {name}: expected a {'finite ' if finite else ''}number, "
-                            f"received {x!r}", field=name, value=x)
-    return float(x)
-
-
 class EstimatorNumpy:
-    """NumPy twin of the compiled ``Estimator``: a law's parameters copied once, ``theta`` (P,)
-    and ``s`` (n,) the caller's float64 arrays, written in place. ``lam``, ``kd`` [1/s]
-    finite, ``bound`` [rad/s] (sfc-adaptive's sat of s; inf for none), ``limit`` [N m] and
-    ``zone`` [rad/s] >= 0, all (n,); ``gains`` (finite >= 0), ``theta0``, ``lo <= hi`` (P,),
-    P = p or p + 2 n; ``p`` the payload's columns (1 to 10); ``width`` [rad/s] > 0;
-    ``radius`` [m] >= 0 (inf: no moments); ``dead_zone`` [rad/s] >= 0 of ``|s|``; ``freeze``
-    1 to skip the update at a clipped sample; ``euclidean`` 1 when ``e = q_d - q``; ``q4``,
-    ``v4``, ``a4`` ctc-adaptive's stacked RNEA inputs, or all None (sfc-adaptive)."""
+    """NumPy twin of the compiled ``Estimator``: parameters copied once, ``theta`` (P,) and
+    ``s`` (n,) the caller's, written in place. ``lam``, ``kd`` [1/s] finite, ``bound`` [rad/s]
+    (sat of s; inf for none), ``limit`` [N m], ``zone`` [rad/s] >= 0, all (n,); ``gains``
+    (finite >= 0), ``theta0``, ``lo <= hi`` (P = p or p + 2 n); ``p`` in 1..10; ``width``
+    [rad/s] > 0; ``radius`` [m] >= 0 (inf: no moments); ``dead_zone`` [rad/s] >= 0 of
+    ``|s|``; ``freeze`` 1 to skip a clipped sample's update; ``euclidean`` 1 when ``e = q_d -
+    q``; ``q4``, ``v4``, ``a4`` ctc-adaptive's stacked RNEA inputs, or all None."""
 
     def __init__(self, theta: np.ndarray, s: np.ndarray, lam: np.ndarray, bound: np.ndarray,
                  kd: np.ndarray, limit: np.ndarray, zone: np.ndarray, gains: np.ndarray,
@@ -309,12 +308,12 @@ class EstimatorNumpy:
                  radius: float, dead_zone: float, freeze: int, euclidean: int,
                  q4: np.ndarray | None, v4: np.ndarray | None, a4: np.ndarray | None) -> None:
         fn = "estimator_new"
-        n = np.shape(s)[0] if isinstance(s, np.ndarray) and s.ndim == 1 else -1
+        n = _size(s)
         vector(fn, "s", s, n)
         if not 1 <= n <= MAX_JOINTS:
             raise SettingsError(f"{fn}: s: expected 1 to {MAX_JOINTS} joints, received {n}",
-                             field="s", value=n)
-        P = np.shape(theta)[0] if isinstance(theta, np.ndarray) and theta.ndim == 1 else -1
+                                field="s", value=n)
+        P = _size(theta)
         vector(fn, "theta", theta, P)
         for name, flag, low, top in (("p", p, 1, INERTIA_COLUMNS), ("freeze", freeze, 0, 1),
                                      ("euclidean", euclidean, 0, 1)):
@@ -324,30 +323,26 @@ class EstimatorNumpy:
                                     f"received {flag!r}", field=name, value=flag)
         if P not in (p, p + 2 * n):
             vector(fn, "theta", theta, p + 2 * n)
-        per_joint = {"lam": lam, "bound": bound, "kd": kd, "limit": limit, "zone": zone}
-        copies = {name: vector(fn, name, x, n).copy() for name, x in per_joint.items()}
-        for name, x in (("gains", gains), ("theta0", theta0), ("lo", lo), ("hi", hi)):
-            copies[name] = vector(fn, name, x, P).copy()
-        _check(fn, lam=(copies["lam"], "finite"), bound=(copies["bound"], ">= 0"),
-               kd=(copies["kd"], "finite"), limit=(copies["limit"], ">= 0"),
-               zone=(copies["zone"], ">= 0"))
-        self._theta, self._s, self._p, self._n, self._c = theta, s, int(p), n, copies
+        c = {name: vector(fn, name, x, n).copy() for name, x in (
+            ("lam", lam), ("bound", bound), ("kd", kd), ("limit", limit), ("zone", zone))}
+        c.update((name, vector(fn, name, x, P).copy()) for name, x in (
+            ("gains", gains), ("theta0", theta0), ("lo", lo), ("hi", hi)))
+        _check(fn, lam=(c["lam"], "finite"), bound=(c["bound"], ">= 0"),
+               kd=(c["kd"], "finite"), limit=(c["limit"], ">= 0"), zone=(c["zone"], ">= 0"))
+        self._theta, self._s, self._c = theta, s, c
         self._width = _width(fn, width)
         self._radius = _number(fn, "radius", radius, finite=False)
         self._dead_zone = _number(fn, "dead_zone", dead_zone, finite=True)
-        for name, number in (("radius", radius), ("dead_zone", dead_zone)):
-            if number < 0:
-                raise SettingsError(f"{fn}: {name}: expected a number >= 0, received "
-                                    f"{number!r}", field=name, value=number)
+        _not_negative(fn, radius=radius, dead_zone=dead_zone)
         self._freeze, self._euclidean = bool(freeze), int(euclidean)
         # the update's own checks (gains, bounds, radius against P) on zero gains
         self._gain_dt, self._leak_dt, self._g = np.zeros(P), 0.0, np.zeros(P)
-        adapt_update_numpy(theta.copy(), self._g, copies["gains"], 0.0, copies["theta0"],
-                           copies["lo"], copies["hi"], self._radius)
+        adapt_update_numpy(theta.copy(), self._g, c["gains"], 0.0, c["theta0"], c["lo"],
+                           c["hi"], self._radius)
         stacks = (q4, v4, a4)
         if any(x is None for x in stacks) and not all(x is None for x in stacks):
             raise SettingsError(f"{fn}: q4: expected q4, v4 and a4 all arrays or all None",
-                             field="q4", value=None)
+                                field="q4", value=None)
         self._stacks = None if q4 is None or v4 is None or a4 is None else (q4, v4, a4)
         self._rows: list[np.ndarray] = []
         #: Samples whose update was skipped for a clipped torque since the last reset.
@@ -371,7 +366,7 @@ class EstimatorNumpy:
         leak = _number(fn, "leak_dt", leak_dt, finite=True)
         if not dt_ > 0 or leak < 0:
             raise SettingsError(f"{fn}: dt, leak_dt: expected dt > 0 and leak_dt >= 0, received "
-                             f"{dt!r}, {leak_dt!r}", field="dt", value=dt)
+                                f"{dt!r}, {leak_dt!r}", field="dt", value=dt)
         self._gain_dt = self._c["gains"] * dt_
         self._leak_dt = leak
         self._theta[:] = self._c["theta0"]

@@ -1,8 +1,7 @@
-"""The tracking laws by name, as ``--controller`` and campaign files accept them; each
-class builds itself from the robot, the bank and the run's
-:class:`~sfc_pin.control.laws.LawOptions`. The laws that estimate nothing ignore
-``estimate_friction`` and refuse ``estimate_com`` and ``estimate_inertia``.
-"""
+"""The tracking laws by name, as ``--controller`` and campaign files accept them, each built
+from the robot, the bank and the run's :class:`~sfc_pin.control.laws.LawOptions`; the laws
+that estimate nothing ignore ``estimate_friction`` and refuse ``estimate_com`` and
+``estimate_inertia``."""
 
 from __future__ import annotations
 
@@ -57,9 +56,9 @@ def check_estimates(name: str, estimate_friction: object, estimate_com: object,
                     estimate_inertia: object = False) -> None:
     """SettingsError (the field names the flag) unless the flags are True or False and
     ``estimate_com`` and ``estimate_inertia`` are asked only of :data:`ESTIMATING_LAWS`."""
-    flag("estimate_friction", estimate_friction)
-    flag("estimate_com", estimate_com)
-    flag("estimate_inertia", estimate_inertia)
+    for field, value in (("estimate_friction", estimate_friction),
+                         ("estimate_com", estimate_com), ("estimate_inertia", estimate_inertia)):
+        flag(field, value)
     for field, what, asked in (("estimate_com", "centre of mass", estimate_com),
                                ("estimate_inertia", "inertia", estimate_inertia)):
         if asked and name not in ESTIMATING_LAWS:
@@ -86,14 +85,12 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
                     estimate_com: bool = False, estimate_inertia: bool = False,
                     mass_bounds: tuple[float, float] | None = None) -> TrackingController:
     """The law ``name`` (one of :func:`controller_names`) on ``robot``, the controller's
-    model, with the fuzzy ``bank`` (one partition per joint); ``kp`` to
-    ``mass_bounds`` as in :class:`LawOptions`. ``compensate``: a friction model whose
-    feed-forward at the desired velocity is added to the law's torque
-    (:mod:`sfc_pin.control.friction_compensation`); None for the law alone. Raises
-    UnknownNameError for an unknown ``name``; SettingsError (``field`` names it) for gains
+    model, with the fuzzy ``bank`` (one partition per joint); ``kp`` to ``mass_bounds`` as in
+    :class:`LawOptions`; ``compensate`` a friction model whose feed-forward at the desired
+    velocity is added to the torque (:mod:`sfc_pin.control.friction_compensation`). Raises
+    UnknownNameError for an unknown ``name``, SettingsError (``field`` names it) for gains
     given to a law that has none, invalid gains, or an estimate asked of a law that
-    estimates nothing.
-    """
+    estimates nothing."""
     cls = LAWS.get(name)
     if cls is None:
         raise UnknownNameError(f"unknown controller {name!r}; controllers are: "

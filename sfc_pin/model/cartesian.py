@@ -5,7 +5,6 @@ and a frame's error along any joint path (Pinocchio only). Pink, qpsolvers and d
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Callable
 from typing import Any, Literal, NamedTuple
@@ -22,13 +21,13 @@ from sfc_pin.model.trajectory import (
     DesiredMotion,
     Trajectory,
     _as_float,
+    _check_inside,
     _check_times,
-    _columns_problem,
     _finite,
-    _outside,
-    _read_table,
+    _read_columns,
     default_start,
 )
+from sfc_pin.values import number
 
 __all__ = ["IK_STEP", "MAX_IK_STEPS", "ORIENTATION_TOLERANCE", "POSITION_TOLERANCE",
            "QUATERNION_SLACK", "CartesianTrajectory", "IkResidual", "frame_errors"]
@@ -62,26 +61,6 @@ class IkResidual(NamedTuple):
 
     position: float
     orientation: float | None
-
-
-def _rotations(orientations: np.ndarray, n: int) -> np.ndarray:
-    """(n, 3, 3) rotation matrices from (n, 4) quaternions (w, x, y, z) or (n, 3, 3)."""
-    if orientations.shape == (n, 3, 3):
-        return orientations
-    if orientations.shape != (n, 4):
-        raise SettingsError(f"orientations: expected shape ({n}, 4), quaternions (w, x, y, "
-                            f"z), or ({n}, 3, 3), got {orientations.shape}")
-    from scipy.spatial.transform import Rotation
-
-    return np.asarray(Rotation.from_quat(orientations[:, [1, 2, 3, 0]]).as_matrix())
-
-
-def _angles(r_target: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Rotation angles [rad] of r_target^T r, (T, 3, 3) each (through a quaternion: accurate
-    for small angles)."""
-    from scipy.spatial.transform import Rotation
-
-    return np.asarray(Rotation.from_matrix(np.einsum("tji,tjk->tik", r_target, r)).magnitude())
 
 
 def frame_errors(robot: Robot, frame: str, q_path: npt.ArrayLike, positions: npt.ArrayLike,
@@ -118,13 +97,21 @@ def frame_errors(robot: Robot, frame: str, q_path: npt.ArrayLike, positions: npt
     position_error = np.linalg.norm(p - target, axis=1)
     if orientations is None:
         return position_error, None
-    r_target = _rotations(np.asarray(orientations, dtype=float), n)
-    return position_error, _angles(r_target, r)
+    from scipy.spatial.transform import Rotation
+
+    goal = np.asarray(orientations, dtype=float)
+    if goal.shape == (n, 4):
+        goal = Rotation.from_quat(goal[:, [1, 2, 3, 0]]).as_matrix()
+    elif goal.shape != (n, 3, 3):
+        raise SettingsError(f"orientations: expected shape ({n}, 4), quaternions (w, x, y, "
+                            f"z), or ({n}, 3, 3), got {goal.shape}")
+    # the angle of goal^T r, through a quaternion: accurate for small angles
+    relative = Rotation.from_matrix(np.einsum("tji,tjk->tik", goal, r))
+    return position_error, np.asarray(relative.magnitude())
 
 
 def _import_pink() -> Any:
     try:
-        import pink
         import pink.tasks
     except ImportError as exc:
         raise MissingDependencyError("pin-pink", "motion") from exc
@@ -182,7 +169,7 @@ class CartesianTrajectory(Trajectory):
                  ik_step: float = IK_STEP, tolerance: float = POSITION_TOLERANCE,
                  orientation_tolerance: float = ORIENTATION_TOLERANCE,
                  posture_cost: float = 0.0) -> None:
-        import time as _time
+        import time
 
         from scipy.interpolate import CubicSpline
         from scipy.spatial.transform import Rotation, RotationSpline
@@ -196,7 +183,6 @@ class CartesianTrajectory(Trajectory):
             raise SettingsError(f"times: expected a 1-D array of at least 2 times, got "
                                 f"shape {t.shape}")
         n = t.size
-        _finite(t[:, None], "times", ["t"])
         _check_times(t, lambda k: f"times: pose {k}")
         p = _as_float(positions, "positions")
         if p.shape != (n, 3):
@@ -217,32 +203,26 @@ class CartesianTrajectory(Trajectory):
                                 f"{interpolation!r}")
         for label, value in (("ik_step", ik_step), ("tolerance", tolerance),
                              ("orientation_tolerance", orientation_tolerance)):
-            if not (math.isfinite(value) and value > 0):
-                raise SettingsError(f"{label}: expected a positive number, got {value}")
-        if not (math.isfinite(posture_cost) and posture_cost >= 0):
-            raise SettingsError(f"posture_cost: expected a number >= 0, got {posture_cost}")
+            number(label, value, low=0, above=True)
+        number("posture_cost", posture_cost, low=0)
         self.times, self.positions, self.orientations = t, p, quats
         self.interpolation = interpolation
         self.t_start, self.t_end = float(t[0]), float(t[-1])
-        rotations = (Rotation.from_quat(quats[:, [1, 2, 3, 0]]) if quats is not None
-                     else None)
+        rotations = None if quats is None else Rotation.from_quat(quats[:, [1, 2, 3, 0]])
         if interpolation == "spline":
             self._pspline = CubicSpline(t, p, axis=0, bc_type="clamped")
-            self._rspline = RotationSpline(t, rotations) if rotations is not None else None
+            self._rspline = None if rotations is None else RotationSpline(t, rotations)
         else:
             self._rotations = rotations
-            self._rotvecs = ((rotations[:-1].inv() * rotations[1:]).as_rotvec()
-                             if rotations is not None else None)
+            self._rotvecs = (None if rotations is None
+                             else (rotations[:-1].inv() * rotations[1:]).as_rotvec())
 
         start = default_start(robot) if q0 is None else _as_float(q0, "q0")
         if start.shape != (robot.nv,):
             raise SettingsError(f"q0: expected {robot.nv} joint positions, got shape "
                                 f"{start.shape}")
         _finite(start[None], "q0", list(robot.joint_names))
-        if (found := _outside(robot, start[None])) is not None:
-            j = robot.joints[found[1]]
-            raise SettingsError(f"q0: joint {j.name!r} at {start[found[1]]:.6g} {j.unit}, "
-                                f"outside its limits [{j.lower:.6g}, {j.upper:.6g}]")
+        _check_inside(robot, start[None], lambda k: "q0")
 
         # the IK grid: steps of at most ik_step falling on every given time
         steps = np.maximum(1, np.ceil(np.diff(t) / ik_step - 1e-9))
@@ -251,17 +231,16 @@ class CartesianTrajectory(Trajectory):
                                 f"{steps.sum():.0f} IK steps of {ik_step:g} s; at most "
                                 f"{MAX_IK_STEPS:,} are taken: raise ik_step or shorten the path",
                                 field="ik_step", value=ik_step)
-        steps = steps.astype(int)
-        grid = np.concatenate([np.linspace(t[k], t[k + 1], steps[k] + 1)[:-1]
+        grid = np.concatenate([np.linspace(t[k], t[k + 1], int(steps[k]) + 1)[:-1]
                                for k in range(n - 1)] + [t[-1:]])
         target_p, target_r = self._targets(grid)
 
-        clock = _time.perf_counter()
+        clock = time.perf_counter()
         # a copy: Pink caches its limits on the model and finds frames by (unique) names
         model = with_unique_frame_names(robot.model)
         configuration = pink.Configuration(model, model.createData(),
                                            robot.configuration(start))
-        oriented = quats is not None
+        turn = 1.0 if quats is not None else 0.0
 
         def target(k: int) -> pin.SE3:
             # without orientations the target turns with the frame (docs/models.md)
@@ -269,30 +248,30 @@ class CartesianTrajectory(Trajectory):
                         else configuration.get_transform_frame_to_world(frame).rotation)
             return pin.SE3(rotation, target_p[k])
 
-        reach = pink.tasks.FrameTask(frame, position_cost=1.0,
-                                     orientation_cost=1.0 if oriented else 0.0,
-                                     lm_damping=1.0)
+        def step(tasks: list[Any], dt: float) -> None:
+            try:
+                velocity = pink.solve_ik(configuration, tasks, dt, solver="daqp",
+                                         damping=_DAMPING)
+            except pink.PinkError as exc:
+                raise SettingsError(f"the differential IK failed: {exc}") from exc
+            configuration.integrate_inplace(np.asarray(velocity), dt)
 
-        def gap() -> tuple[float, float]:
-            """The distance [m] and angle [rad] (0 without orientations) to the first pose."""
+        reach = pink.tasks.FrameTask(frame, position_cost=1.0, orientation_cost=turn,
+                                     lm_damping=1.0)
+        for i in range(_START_ITERATIONS + 1):
+            # the distance [m] and angle [rad] (0 without orientations) to the first pose
             reach.set_target(target(0))
             error = reach.compute_error(configuration)
-            return (float(np.linalg.norm(error[:3])),
-                    float(np.linalg.norm(error[3:])) if oriented else 0.0)
-
-        for _ in range(_START_ITERATIONS):
-            if max(gap()) < _START_TOLERANCE:
+            gap = float(np.linalg.norm(error[:3])), turn * float(np.linalg.norm(error[3:]))
+            if max(gap) < _START_TOLERANCE or i == _START_ITERATIONS:
                 break
-            velocity = self._solve(pink, configuration, [reach], _START_STEP)
-            configuration.integrate_inplace(velocity, _START_STEP)
-        miss, turn = gap()
-        if miss > tolerance or turn > orientation_tolerance:
+            step([reach], _START_STEP)
+        if gap[0] > tolerance or gap[1] > orientation_tolerance:
             raise SettingsError(
                 f"the first pose (t = {t[0]:.6g} s, position {_xyz(p[0])} m) is out of reach "
-                f"of frame {frame!r}: from q0 the IK gets within {miss:.4g} m"
-                + (f" and {turn:.4g} rad" if oriented else "") + " of it only")
-        task = pink.tasks.FrameTask(frame, position_cost=1.0,
-                                    orientation_cost=1.0 if oriented else 0.0)
+                f"of frame {frame!r}: from q0 the IK gets within {gap[0]:.4g} m"
+                + (f" and {gap[1]:.4g} rad" if turn else "") + " of it only")
+        task = pink.tasks.FrameTask(frame, position_cost=1.0, orientation_cost=turn)
         tasks = [task]
         if posture_cost > 0:
             posture = pink.tasks.PostureTask(cost=posture_cost, gain=_POSTURE_GAIN)
@@ -301,74 +280,27 @@ class CartesianTrajectory(Trajectory):
         configs = np.empty((grid.size, robot.nq))
         configs[0] = configuration.q
         for k in range(1, grid.size):
-            dt = float(grid[k] - grid[k - 1])
             task.set_target(target(k))
-            velocity = self._solve(pink, configuration, tasks, dt)
-            configuration.integrate_inplace(velocity, dt)
+            step(tasks, float(grid[k] - grid[k - 1]))
             configs[k] = configuration.q
-        self.build_time = _time.perf_counter() - clock
+        self.build_time = time.perf_counter() - clock
 
         q_path = robot.joint_positions(configs)
         continuous = np.array([j.kind == "continuous" for j in robot.joints])
-        if continuous.any():
-            q_path[:, continuous] = np.unwrap(q_path[:, continuous], axis=0)
+        q_path[:, continuous] = np.unwrap(q_path[:, continuous], axis=0)
         self.t_ik, self.q_ik = grid, q_path
-        position_error, orientation_error = frame_errors(robot, frame, q_path, target_p,
-                                                         target_r)
-        self.ik_residual = IkResidual(
-            float(position_error.max()),
-            float(orientation_error.max()) if orientation_error is not None else None)
-        over = position_error > tolerance
-        if orientation_error is not None:
-            over |= orientation_error > orientation_tolerance
+        position, angle = frame_errors(robot, frame, q_path, target_p, target_r)
+        self.ik_residual = IkResidual(float(position.max()),
+                                      None if angle is None else float(angle.max()))
+        over, score = position > tolerance, position / tolerance
+        if angle is not None:
+            over |= angle > orientation_tolerance
+            score = np.maximum(score, angle / orientation_tolerance)
         if over.any():
-            k = int(np.argmax(over))
-            raise SettingsError(self._refusal(robot, k, grid, q_path, target_p, position_error,
-                                              orientation_error, tolerance,
-                                              orientation_tolerance))
+            raise SettingsError(_refusal(robot, frame, grid, q_path, target_p, position, angle,
+                                         int(np.argmax(over)), int(np.argmax(score)),
+                                         (tolerance, orientation_tolerance)))
         self._joint = ArrayTrajectory(grid, q_path, names=robot.joint_names)
-
-    @staticmethod
-    def _solve(pink: Any, configuration: Any, tasks: list[Any], dt: float) -> np.ndarray:
-        try:
-            return np.asarray(pink.solve_ik(configuration, tasks, dt, solver="daqp",
-                                            damping=_DAMPING))
-        except pink.PinkError as exc:
-            raise SettingsError(f"the differential IK failed: {exc}") from exc
-
-    def _refusal(self, robot: Robot, k: int, grid: np.ndarray, q_path: np.ndarray,
-                 target_p: np.ndarray, position_error: np.ndarray,
-                 orientation_error: np.ndarray | None,
-                 tolerance: float, orientation_tolerance: float) -> str:
-        """The message of a residual beyond tolerance at IK sample k (joints at a limit named)."""
-        oriented = orientation_error is not None
-
-        def error(n: int) -> str:
-            return (f"{position_error[n] * 1e3:.4g} mm"
-                    + (f" and {orientation_error[n]:.4g} rad" if orientation_error is not None
-                       else "") + f" from its target {_xyz(target_p[n])} m")
-
-        score = position_error / tolerance
-        if orientation_error is not None:
-            score = np.maximum(score, orientation_error / orientation_tolerance)
-        w = int(np.argmax(score))
-        velocity = np.gradient(q_path, grid, axis=0)[k]
-        notes = []
-        for i, j in enumerate(robot.joints):
-            q = q_path[k, i]
-            reached = {"lower": j.lower is not None and q <= j.lower + 1e-3,
-                       "upper": j.upper is not None and q >= j.upper - 1e-3,
-                       "velocity": j.velocity_limit is not None
-                       and abs(velocity[i]) >= 0.99 * j.velocity_limit}
-            notes += [f"joint {j.name!r} is at its {limit} limit" for limit in reached
-                      if reached[limit]]
-        there = f" (there {', '.join(notes)})" if notes else ""
-        bound = f"{tolerance * 1e3:g} mm" + (f" / {orientation_tolerance:g} rad" if oriented
-                                              else "")
-        worst = "" if w == k else f"; at worst, at t = {grid[w]:.6g} s, {error(w)}"
-        return (f"frame {self.frame!r} cannot follow its path within the IK tolerance "
-                f"{bound}: at t = {grid[k]:.6g} s it is {error(k)}{there}{worst}; the pose is "
-                "out of reach, or the path too fast for the joint velocity limits")
 
     def _targets(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """Target positions (T, 3) and rotation matrices (T, 3, 3) or None, held outside."""
@@ -417,21 +349,13 @@ class CartesianTrajectory(Trajectory):
                 two rows, times that do not increase strictly (the message names the line).
         """
         where = os.fspath(path)
-        header, data = _read_table(where, "Cartesian path file")
-        position_cols, quaternion_cols = ["t", "x", "y", "z"], ["qw", "qx", "qy", "qz"]
-        has_q = any(c in header for c in quaternion_cols)
-        expected = position_cols + (quaternion_cols if has_q else [])
-        if sorted(header) != sorted(expected):
-            problem = _columns_problem(header, expected, "columns")
-            raise SettingsError(f"{where}: {problem}; expected the columns "
-                                "t,x,y,z and optionally qw,qx,qy,qz")
-        if data.shape[0] < 2:
-            raise SettingsError(f"{where}: expected at least 2 rows of data, got "
-                                f"{data.shape[0]}")
-        t = data[:, header.index("t")]
-        _check_times(t, lambda k: f"{where}: line {k + 2}", "t")
-        p = data[:, [header.index(c) for c in "xyz"]]
-        quats = data[:, [header.index(c) for c in quaternion_cols]] if has_q else None
+        quaternion = ("qw", "qx", "qy", "qz")
+        columns = _read_columns(where, "Cartesian path file", ("t", "x", "y", "z"),
+                                "expected the columns t,x,y,z and optionally qw,qx,qy,qz",
+                                optional=quaternion, noun="columns")
+        t, p = columns["t"], np.column_stack([columns[c] for c in "xyz"])
+        quats = (np.column_stack([columns[c] for c in quaternion]) if "qw" in columns
+                 else None)
         if quats is not None:
             _norms(quats, lambda k: f"{where}: line {k + 2}: the quaternion (qw, qx, qy, qz)")
         trajectory = cls(robot, frame, t, p, quats, **options)
@@ -440,6 +364,35 @@ class CartesianTrajectory(Trajectory):
 
     #: The CSV file the poses came from (:meth:`from_csv`), else None.
     path: str | None = None
+
+
+def _refusal(robot: Robot, frame: str, grid: np.ndarray, q_path: np.ndarray,
+             target_p: np.ndarray, position: np.ndarray, angle: np.ndarray | None, k: int,
+             w: int, tolerances: tuple[float, float]) -> str:
+    """The message of IK residuals (``position`` [m], ``angle`` [rad]) beyond the
+    ``tolerances`` ([m], [rad]): at IK sample ``k``, the first beyond (the joints at a limit
+    there named), and ``w``, the worst."""
+
+    def error(n: int) -> str:
+        turn = "" if angle is None else f" and {angle[n]:.4g} rad"
+        return f"{position[n] * 1e3:.4g} mm{turn} from its target {_xyz(target_p[n])} m"
+
+    velocity = np.gradient(q_path, grid, axis=0)[k]
+    notes = []
+    for i, j in enumerate(robot.joints):
+        reached = {"lower": j.lower is not None and q_path[k, i] <= j.lower + 1e-3,
+                   "upper": j.upper is not None and q_path[k, i] >= j.upper - 1e-3,
+                   "velocity": j.velocity_limit is not None
+                   and abs(velocity[i]) >= 0.99 * j.velocity_limit}
+        notes += [f"joint {j.name!r} is at its {limit} limit" for limit, at in reached.items()
+                  if at]
+    there = f" (there {', '.join(notes)})" if notes else ""
+    bound = f"{tolerances[0] * 1e3:g} mm" + ("" if angle is None else
+                                              f" / {tolerances[1]:g} rad")
+    worst = "" if w == k else f"; at worst, at t = {grid[w]:.6g} s, {error(w)}"
+    return (f"frame {frame!r} cannot follow its path within the IK tolerance {bound}: at "
+            f"t = {grid[k]:.6g} s it is {error(k)}{there}{worst}; the pose is out of reach, "
+            "or the path too fast for the joint velocity limits")
 
 
 def _norms(quats: np.ndarray, which: Callable[[int], str]) -> np.ndarray:

@@ -6,15 +6,20 @@ sticking up to ``fs``; ``fs`` per direction (docs/models.md#friction).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from sfc_pin.errors import SettingsError
 from sfc_pin.model.robot import Robot
+from sfc_pin.values import number
 
 __all__ = ["Friction"]
+
+_COEFFICIENTS = ("viscous", "coulomb", "static_pos", "static_neg")
 
 
 @dataclass(frozen=True)
@@ -37,7 +42,7 @@ class Friction:
 
     def __post_init__(self) -> None:
         n = len(self.viscous)
-        for name in ("viscous", "coulomb", "static_pos", "static_neg"):
+        for name in _COEFFICIENTS:
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (n,):
                 raise SettingsError(f"friction {name}: expected {n} values, got "
@@ -72,23 +77,18 @@ class Friction:
         """The robot's own friction: the URDF's ``<dynamics damping= friction=>`` (viscous and
         Coulomb) and the break-away values of its friction sidecar file (Coulomb where it
         gives none)."""
-        fc = tuple(j.friction for j in robot.joints)
-        return cls(viscous=tuple(j.damping for j in robot.joints), coulomb=fc,
-                   static_pos=tuple(c if j.static_pos is None else j.static_pos
-                                    for c, j in zip(fc, robot.joints, strict=True)),
-                   static_neg=tuple(c if j.static_neg is None else j.static_neg
-                                    for c, j in zip(fc, robot.joints, strict=True)),
-                   stribeck_velocity=robot.stribeck_velocity)
+        joints = robot.joints
+        return cls(tuple(j.damping for j in joints), tuple(j.friction for j in joints),
+                   tuple(j.friction if j.static_pos is None else j.static_pos for j in joints),
+                   tuple(j.friction if j.static_neg is None else j.static_neg for j in joints),
+                   robot.stribeck_velocity)
 
     def scaled(self, factor: float) -> Friction:
         """Every coefficient times ``factor`` (>= 0, finite); the Stribeck speed unchanged."""
-        if isinstance(factor, bool) or not (np.isfinite(factor) and factor >= 0):
-            raise SettingsError(f"friction scale: expected a finite number >= 0, got {factor}",
-                                field="friction_scale", value=factor)
-        def times(values: tuple[float, ...]) -> tuple[float, ...]:
-            return tuple(factor * x for x in values)
-        return Friction(times(self.viscous), times(self.coulomb), times(self.static_pos),
-                        times(self.static_neg), self.stribeck_velocity)
+        number("friction scale", factor, low=0, field="friction_scale")
+        changes: dict[str, Any] = {name: tuple(factor * x for x in getattr(self, name))
+                                   for name in _COEFFICIENTS}
+        return dataclasses.replace(self, **changes)
 
     @property
     def is_zero(self) -> bool:
@@ -100,16 +100,11 @@ class Friction:
         (added to the Coulomb and both break-away values, so the Stribeck rise is kept) and
         ``viscous`` [N m s/rad] or [N s/m] more of viscous friction; both finite, >= 0."""
         for name, x in (("coulomb", coulomb), ("viscous", viscous)):
-            if isinstance(x, bool) or not (np.isfinite(x) and x >= 0):
-                raise SettingsError(f"extra {name} friction: expected a finite number >= 0, "
-                                    f"got {x}", field="extra_friction", value=x)
-
-        def more(values: tuple[float, ...], extra: float) -> tuple[float, ...]:
-            return tuple(x + extra for x in values)
-
-        return Friction(more(self.viscous, viscous), more(self.coulomb, coulomb),
-                        more(self.static_pos, coulomb), more(self.static_neg, coulomb),
-                        self.stribeck_velocity)
+            number(f"extra {name} friction", x, low=0, field="extra_friction")
+        extra = dict(zip(_COEFFICIENTS, (viscous, coulomb, coulomb, coulomb), strict=True))
+        changes: dict[str, Any] = {name: tuple(x + more for x in getattr(self, name))
+                                   for name, more in extra.items()}
+        return dataclasses.replace(self, **changes)
 
     def sliding_bound(self, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Largest dry friction against + and - motion at speed ``v`` [N m] (Stribeck)."""

@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from sfc_pin.errors import RobotError, RobotFileNotFoundError, UnknownNameError
 from sfc_pin.files import read_input
-from sfc_pin.model.friction_file import StaticFriction, read_static_friction, sidecar_path
+from sfc_pin.model.friction_file import read_static_friction, sidecar_path
 from sfc_pin.model.robot import JointInfo, JointKind, Robot
 from sfc_pin.model.urdf_checks import (
     NoEffortLimitWarning,
@@ -138,7 +138,16 @@ def load_robot(source: str | os.PathLike[str], *,
     else:
         path, package_dirs, floating_root, srdf = _example_robot(text)
         name = text
-    root, mimics = _checked_urdf(path)
+    data = read_input(path, what="URDF file", limit=MAX_URDF_BYTES, error=RobotError)
+    try:
+        root = ET.fromstring(data)
+    except ET.ParseError as exc:
+        raise RobotError(f"{path}: malformed XML: {exc}") from exc
+    except ValueError as exc:  # an encoding the XML parser cannot read
+        raise RobotError(f"{path}: cannot read the file: {exc}") from exc
+    if root.tag != "robot":
+        raise RobotError(f"{path}: the root element is <{root.tag}>, expected <robot>")
+    mimics = check_urdf(path, root)
     robot_name = name or root.get("name") or path.stem
     if floating_root and not fixed_base:
         raise RobotError(
@@ -151,10 +160,20 @@ def load_robot(source: str | os.PathLike[str], *,
         model = pin.buildModelFromXML(xml)
     # inertias that break the triangle inequality: warned about for files only (docs/models.md)
     check_model(path, model, warn_inertia=name is None)
-    visual, collision = _geometry(path, model, xml, package_dirs, geometry)
+    visual, collision = pin.GeometryModel(), pin.GeometryModel()
+    if geometry:
+        meshes = _mesh_loader()
+        with _pinocchio_errors(path):
+            visual, collision = (pin.buildGeomFromUrdfString(
+                model, xml, kind, package_dirs=package_dirs, mesh_loader=meshes)
+                for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION))
     posture = _reference_posture(model, srdf)
-    locks = _lock_mimics(robot_name, {j: f for j, f in mimics.items() if j in model.names},
-                         locks)
+    free = [j for j in mimics if j in model.names and j not in locks]
+    if free:
+        pairs = ", ".join(f"{j} (follows {mimics[j]})" for j in free)
+        warnings.warn(f"robot {robot_name!r}: mimic joint(s) {pairs} locked at 0: mimic "
+                      "coupling is not modelled", MimicJointWarning, stacklevel=2)
+        locks = {**locks, **dict.fromkeys(free, 0.0)}
     full_names = list(model.names)[1:]
     model, visual, collision = _reduced(robot_name, model, visual, collision, locks,
                                         fixed_base)
@@ -163,7 +182,9 @@ def load_robot(source: str | os.PathLike[str], *,
     sidecar = sidecar_path(path)
     if sidecar.is_file():
         static = read_static_friction(sidecar, full_names)
-        joints, stribeck = _with_static_friction(joints, static), static.stribeck_velocity
+        joints = tuple(j if (f := static.of(j.name)) is None else
+                       dataclasses.replace(j, static_pos=f[0], static_neg=f[1]) for j in joints)
+        stribeck = static.stribeck_velocity
     robot = Robot(name=robot_name, model=model, visual_model=visual if geometry else None,
                   collision_model=collision if geometry else None,
                   joints=joints, source=str(path), stribeck_velocity=stribeck)
@@ -173,29 +194,19 @@ def load_robot(source: str | os.PathLike[str], *,
     return dataclasses.replace(robot, reference=reference)
 
 
-def _geometry(path: Path, model: pin.Model, xml: str, package_dirs: list[str],
-              geometry: bool = True) -> tuple[pin.GeometryModel, pin.GeometryModel]:
-    """The visual and collision geometry from the checked URDF text (empty unless ``geometry``)."""
-    if not geometry:
-        return pin.GeometryModel(), pin.GeometryModel()
-    meshes = _mesh_loader()
-    with _pinocchio_errors(path):
-        visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL,
-                                             package_dirs=package_dirs, mesh_loader=meshes)
-        collision = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.COLLISION,
-                                                package_dirs=package_dirs, mesh_loader=meshes)
-    return visual, collision
-
-
 @contextlib.contextmanager
 def _pinocchio_errors(path: Path) -> Iterator[None]:
     """What Pinocchio refuses in a checked URDF (a negative effort, velocity or friction; a
-    mesh file that cannot be read) raised as one RobotError line with its message."""
+    mesh file that cannot be read) raised as one RobotError line with its message: the
+    ``message:`` part when it has one (``From file: ... message: Could not load ...``)."""
     try:
         yield
     except (RuntimeError, ValueError) as exc:
-        raise RobotError(f"{path}: Pinocchio cannot build the model: {_first_line(exc)}"
-                         ) from exc
+        lines = [line.strip() for line in str(exc).strip().splitlines() if line.strip()]
+        said = next(("; ".join([line.removeprefix("message:").strip(), *lines[i + 1:]])
+                     for i, line in enumerate(lines) if line.startswith("message:")),
+                    lines[0] if lines else type(exc).__name__)
+        raise RobotError(f"{path}: Pinocchio cannot build the model: {said}") from exc
 
 
 def _mesh_loader() -> object | None:
@@ -209,37 +220,6 @@ def _mesh_loader() -> object | None:
         except ImportError:
             return None
     return coal.CachedMeshLoader()
-
-
-def _first_line(exc: Exception) -> str:
-    """One line saying what a Pinocchio (or Coal mesh loader) exception says: its
-    ``message:`` part when it has one (``From file: ... message: Could not load ...``)."""
-    lines = [line.strip() for line in str(exc).strip().splitlines() if line.strip()]
-    for i, line in enumerate(lines):
-        if line.startswith("message:"):
-            return "; ".join([line.removeprefix("message:").strip(), *lines[i + 1:]])
-    return lines[0] if lines else type(exc).__name__
-
-
-def _lock_mimics(name: str, mimics: Mapping[str, str], locked: Mapping[str, float]
-                 ) -> Mapping[str, float]:
-    """``locked`` (joint: position [rad or m]) and every free mimic joint at zero, with a
-    warning (mimics not modelled)."""
-    free = [j for j in mimics if j not in locked]
-    if not free:
-        return locked
-    pairs = ", ".join(f"{j} (follows {mimics[j]})" for j in free)
-    warnings.warn(f"robot {name!r}: mimic joint(s) {pairs} locked at 0: mimic coupling is not "
-                  "modelled", MimicJointWarning, stacklevel=3)
-    return {**locked, **dict.fromkeys(free, 0.0)}
-
-
-def _with_static_friction(joints: tuple[JointInfo, ...], static: StaticFriction
-                          ) -> tuple[JointInfo, ...]:
-    """The joints with the sidecar's break-away friction."""
-    return tuple(joint if (values := static.of(joint.name)) is None else
-                 dataclasses.replace(joint, static_pos=values[0], static_neg=values[1])
-                 for joint in joints)
 
 
 def _reference_posture(model: pin.Model, srdf: tuple[Path, str] | None) -> str | None:
@@ -289,20 +269,6 @@ def _example_robot(name: str) -> tuple[Path, list[str], bool, tuple[Path, str] |
         if srdf_path.is_file():
             srdf = (srdf_path, str(loader.ref_posture))
     return path, [str(Path(root).resolve()), share], bool(loader.free_flyer), srdf
-
-
-def _checked_urdf(path: Path) -> tuple[ET.Element, dict[str, str]]:
-    """The URDF's XML tree, read once and checked, and its mimic joints (-> the joint followed)."""
-    data = read_input(path, what="URDF file", limit=MAX_URDF_BYTES, error=RobotError)
-    try:
-        root = ET.fromstring(data)
-    except ET.ParseError as exc:
-        raise RobotError(f"{path}: malformed XML: {exc}") from exc
-    except ValueError as exc:  # an encoding the XML parser cannot read
-        raise RobotError(f"{path}: cannot read the file: {exc}") from exc
-    if root.tag != "robot":
-        raise RobotError(f"{path}: the root element is <{root.tag}>, expected <robot>")
-    return root, check_urdf(path, root)
 
 
 def _pinocchio_xml(path: Path, root: ET.Element, package_dirs: list[str]) -> str:
@@ -392,21 +358,23 @@ def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
 
 
 def _joint_infos(model: pin.Model) -> tuple[JointInfo, ...]:
-    """Joint information read from the model's limits, damping and friction."""
+    """Joint information read from the model's limits, damping and friction; an effort or
+    velocity limit that is not finite and positive, and a position range that is not finite
+    and non-empty, are None."""
+    def given(value: float) -> float | None:
+        return float(value) if np.isfinite(value) and value > 0 else None
+
     infos = []
     for jid in range(1, model.njoints):
         jmodel = model.joints[jid]
         kind = _KINDS[jmodel.shortname().removeprefix("JointModel")]
         iq, iv = jmodel.idx_q, jmodel.idx_v
-        effort = float(model.effortLimit[iv])
-        vel = float(model.velocityLimit[iv])
         lower, upper = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
         limited = kind != "continuous" and np.isfinite(lower) and np.isfinite(upper) \
             and upper > lower
         infos.append(JointInfo(
             name=model.names[jid], kind=kind, idx_q=iq, idx_v=iv,
-            effort_limit=effort if np.isfinite(effort) and effort > 0 else None,
-            lower=lower if limited else None, upper=upper if limited else None,
-            velocity_limit=vel if np.isfinite(vel) and vel > 0 else None,
+            effort_limit=given(model.effortLimit[iv]), lower=lower if limited else None,
+            upper=upper if limited else None, velocity_limit=given(model.velocityLimit[iv]),
             damping=float(model.damping[iv]), friction=float(model.friction[iv])))
     return tuple(infos)

@@ -12,7 +12,7 @@ import pinocchio as pin
 
 from sfc_pin.errors import SettingsError
 from sfc_pin.model.robot import Robot
-from sfc_pin.values import is_number
+from sfc_pin.values import number
 
 __all__ = ["payload_inertia", "sphere_inertia", "tip_frame",
            "with_payload", "with_scaled_masses"]
@@ -66,9 +66,7 @@ def payload_inertia(robot: Robot, mass: float, frame: str | None = None, *,
     :func:`tip_frame`) and the payload's spatial inertia in that joint's frame (mass [kg],
     centre of mass [m], rotational inertia [kg m^2]), what :func:`with_payload` adds to the
     joint's inertia. Arguments as :func:`with_payload`."""
-    if not is_number(mass) or not (np.isfinite(mass) and mass >= 0):
-        raise SettingsError(f"payload mass: expected a finite number >= 0 [kg], got "
-                            f"{mass}", field="payload", value=mass)
+    number("payload mass", mass, low=0, unit="[kg]", field="payload")
     name = tip_frame(robot) if frame is None else frame
     fid = robot.frame_id(name, moving=True, what="payload frame", field="payload_frame")
     c = _floats(com)
@@ -116,9 +114,7 @@ def with_payload(robot: Robot, mass: float, frame: str | None = None,
 def with_scaled_masses(robot: Robot, factor: float) -> Robot:
     """The robot with every body's mass and rotational inertia times ``factor`` (finite,
     > 0); centres of mass unchanged."""
-    if isinstance(factor, bool) or not (np.isfinite(factor) and factor > 0):
-        raise SettingsError(f"mass scale: expected a finite number > 0, got {factor}",
-                            field="mass_scale", value=factor)
+    number("mass scale", factor, low=0, above=True, field="mass_scale")
     model = pin.Model(robot.model)
     for jid in range(1, model.njoints):
         inertia = model.inertias[jid]

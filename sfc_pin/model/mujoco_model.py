@@ -224,10 +224,8 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
         iv = model.joints[jid].idx_v
         joint = body.add_joint(name=name, axis=axis, type=mujoco.mjtJoint.mjJNT_HINGE
                                if rotates else mujoco.mjtJoint.mjJNT_SLIDE)
-        info = robot.joints[iv]
-        lower, upper = info.lower, info.upper
-        if limits and lower is not None and upper is not None and np.isfinite(lower) \
-                and np.isfinite(upper) and lower < upper:
+        lower, upper = robot.joints[iv].lower, robot.joints[iv].upper  # finite, lower < upper
+        if limits and lower is not None and upper is not None:
             joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
             joint.range = [lower, upper]
             joint.solref_limit = LIMIT_SOLREF
@@ -245,11 +243,9 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
         actuator.set_to_motor()
         limit = robot.effort_limit[iv]
         actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        actuator.forcelimited = mujoco.mjtLimited(int(np.isfinite(limit)))  # false or true
         if np.isfinite(limit):
-            actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
             actuator.forcerange = [-limit, limit]
-        else:
-            actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
     return spec
 
 

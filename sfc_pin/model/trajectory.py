@@ -144,7 +144,7 @@ def position_range(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
 def default_start(robot: Robot) -> np.ndarray:
     """Start of the default trajectory [rad] or [m]: the robot's reference posture when it
     has one inside its limits, else zero moved inside the limits (by 10 % of the range)."""
-    if robot.reference is not None and _inside(robot, robot.reference):
+    if robot.reference is not None and _outside(robot, robot.reference[None]) is None:
         return robot.reference.copy()
     q0 = np.zeros(robot.nv)
     for i, j in enumerate(robot.joints):
@@ -152,11 +152,6 @@ def default_start(robot: Robot) -> np.ndarray:
             pad = 0.1 * (j.upper - j.lower)
             q0[i] = min(max(0.0, j.lower + pad), j.upper - pad)
     return q0
-
-
-def _inside(robot: Robot, q: np.ndarray) -> bool:
-    return all(j.lower is None or j.upper is None or j.lower <= x <= j.upper
-               for j, x in zip(robot.joints, q, strict=True))
 
 
 def default_trajectory(robot: Robot, start: npt.ArrayLike | None = None, *,
@@ -198,37 +193,6 @@ def default_trajectory(robot: Robot, start: npt.ArrayLike | None = None, *,
                               alpha=np.minimum(alpha, rate))
 
 
-class CsvTrajectory(Trajectory):
-    """Joint positions from a CSV file ``t,<joint>,...``; derivatives from a cubic spline.
-
-    Args:
-        path: CSV file with a header row (every joint of the robot, in any order); times
-            [s], positions [rad] or [m]; the first position is held at rest before it, the
-            last after it.
-        robot: The robot whose joints the columns name, whose limits the positions obey.
-    """
-
-    def __init__(self, path: str | os.PathLike[str], robot: Robot) -> None:
-        from scipy.interpolate import CubicSpline
-
-        self.path = os.fspath(path)
-        self.nv = robot.nv
-        t, q = _read_csv(self.path, robot)
-        self.t_start, self.t_end = float(t[0]), float(t[-1])
-        self._spline = CubicSpline(t, q, axis=0)
-        self._start, self._end = q[0].copy(), q[-1].copy()
-
-    def __call__(self, t: npt.ArrayLike) -> DesiredMotion:
-        tt = np.atleast_1d(np.asarray(t, dtype=float))
-        inside = ((tt >= self.t_start) & (tt <= self.t_end))[:, None]
-        tc = np.clip(tt, self.t_start, self.t_end)
-        held = np.where((tt < self.t_start)[:, None], self._start, self._end)
-        q = np.where(inside, self._spline(tc), held)
-        v = np.where(inside, self._spline(tc, 1), 0.0)
-        a = np.where(inside, self._spline(tc, 2), 0.0)
-        return DesiredMotion(t=tt, q=q, v=v, a=a)
-
-
 #: Smallest time between two rows of a trajectory CSV [s] (closer: the spline overflows).
 MIN_TIME_STEP = 1e-6
 #: Largest time a trajectory CSV may give [s] (about 30 years).
@@ -237,27 +201,9 @@ MAX_TIME = 1e9
 MAX_CSV_BYTES = 512 * 1024 * 1024
 
 
-def _read_csv(path: str, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """Validated (t, q) from a trajectory CSV, columns in the robot's joint order."""
-    header, data = _read_table(path, "trajectory file")
-    names = list(robot.joint_names)
-    if header[0] != "t":  # a header has a field: _read_table drops blank rows
-        raise SettingsError(f"{path}: the first column must be 't', got {_shown(header[0])}")
-    problem = _columns_problem(header[1:], names)
-    if problem:
-        raise SettingsError(f"{path}: {problem}; joints are: {', '.join(names)}")
-    if data.shape[0] < 2:
-        raise SettingsError(f"{path}: expected at least 2 rows of data, got {data.shape[0]}")
-    t = data[:, 0]
-    _check_times(t, lambda k: f"{path}: line {k + 2}")
-    q = data[:, [header.index(n) for n in names]]
-    _check_limits(path, q, robot)
-    return t, q
-
-
 def _outside(robot: Robot, q: np.ndarray) -> tuple[int, int] | None:
-    """(row, joint index) of the first position of ``q`` (T, nv) outside its joint's limits,
-    joint by joint; None when all are inside."""
+    """(row, joint index) of the first position of ``q`` (T, nv) [rad] or [m] outside its
+    joint's limits, joint by joint; None when all are inside."""
     for i, j in enumerate(robot.joints):
         if j.lower is not None and j.upper is not None:
             out = np.flatnonzero((q[:, i] < j.lower) | (q[:, i] > j.upper))
@@ -266,13 +212,14 @@ def _outside(robot: Robot, q: np.ndarray) -> tuple[int, int] | None:
     return None
 
 
-def _check_limits(path: str, q: np.ndarray, robot: Robot) -> None:
-    """Raise SettingsError naming the first joint whose positions leave its limits (CSV)."""
+def _check_inside(robot: Robot, q: np.ndarray, where: Callable[[int], str]) -> None:
+    """Raise SettingsError naming the first joint whose positions ``q`` (T, nv) [rad] or [m]
+    leave its limits; ``where(k)`` names row k ("waypoint 3", "traj.csv: line 5")."""
     if (found := _outside(robot, q)) is not None:
         k, i = found
         j = robot.joints[i]
-        raise SettingsError(f"{path}: joint {j.name!r} at line {k + 2} is at {q[k, i]:.6g} "
-                            f"{j.unit}, outside its limits [{j.lower:.6g}, {j.upper:.6g}]")
+        raise SettingsError(f"{where(k)}: joint {j.name!r} at {q[k, i]:.6g} {j.unit}, outside "
+                            f"its limits [{j.lower:.6g}, {j.upper:.6g}] {j.unit}")
 
 
 class ArrayTrajectory(Trajectory):
@@ -355,6 +302,27 @@ class ArrayTrajectory(Trajectory):
         return DesiredMotion(t=tt, q=q, v=v, a=a)
 
 
+class CsvTrajectory(ArrayTrajectory):
+    """Joint positions from a CSV file ``t,<joint>,...``: an :class:`ArrayTrajectory` of
+    positions only (a not-a-knot cubic spline), the first position held at rest before it,
+    the last after it.
+
+    Args:
+        path: CSV file with a header row (``t`` first, then every joint of the robot in any
+            order); times [s], positions [rad] or [m] inside the joints' limits.
+        robot: The robot whose joints the columns name.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], robot: Robot) -> None:
+        self.path = os.fspath(path)
+        names = robot.joint_names
+        columns = _read_columns(self.path, "trajectory file", ["t", *names],
+                                f"joints are: {', '.join(names)}", first="t")
+        q = np.column_stack([columns[n] for n in names])
+        _check_inside(robot, q, lambda k: f"{self.path}: line {k + 2}")
+        super().__init__(columns["t"], q, names=names)
+
+
 def _as_float(value: npt.ArrayLike, label: str) -> np.ndarray:
     try:
         return np.array(value, dtype=float)
@@ -405,17 +373,6 @@ def _shown(field: str, quote: bool = True) -> str:
     return repr(field) if quote else field
 
 
-def _columns_problem(columns: Sequence[str], expected: Sequence[str],
-                     missing_word: str = "joints") -> str | None:
-    """What is wrong with a CSV header's ``columns`` against the ``expected`` ones
-    ("unknown columns a; missing joints b"), or None when they match as sets."""
-    unknown = [_shown(c, quote=False) for c in columns if c not in expected]
-    missing = [n for n in expected if n not in columns]
-    parts = ([f"unknown columns {', '.join(unknown)}"] if unknown else []) + (
-        [f"missing {missing_word} {', '.join(missing)}"] if missing else [])
-    return "; ".join(parts) or None
-
-
 def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.ndarray]:
     """The header (stripped names) and the finite numeric rows of a CSV file (row k is line
     k + 2). Raises RobotFileNotFoundError for a missing file, SettingsError for one that is
@@ -458,6 +415,32 @@ def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.
         raise SettingsError(f"{path}: line {k + 2}, column {header[c]!r}: non-finite value "
                             f"{data[k, c]}")
     return header, data
+
+
+def _read_columns(path: str, what: str, expected: Sequence[str], known: str, *,
+                  optional: Sequence[str] = (), first: str | None = None,
+                  noun: str = "joints") -> dict[str, np.ndarray]:
+    """The columns of a CSV file (:func:`_read_table`) by name: exactly ``expected`` and,
+    when the header names any of them, all of ``optional`` (else "missing ``noun`` ...;
+    ``known``"); ``first`` the first column; at least 2 rows; the times of a column ``t``
+    [s] as :func:`_check_times` asks, named by their line."""
+    header, data = _read_table(path, what)
+    if first is not None and header[0] != first:  # a header has a field: no blank rows
+        raise SettingsError(f"{path}: the first column must be {first!r}, got "
+                            f"{_shown(header[0])}")
+    expected = [*expected, *(optional if set(optional) & set(header) else ())]
+    unknown = [_shown(c, quote=False) for c in header if c not in expected]
+    missing = [n for n in expected if n not in header]
+    problems = ([f"unknown columns {', '.join(unknown)}"] if unknown else []) + (
+        [f"missing {noun} {', '.join(missing)}"] if missing else [])
+    if problems:
+        raise SettingsError(f"{path}: {'; '.join(problems)}; {known}")
+    if data.shape[0] < 2:
+        raise SettingsError(f"{path}: expected at least 2 rows of data, got {data.shape[0]}")
+    columns = dict(zip(header, data.T, strict=True))
+    if "t" in columns:
+        _check_times(columns["t"], lambda k: f"{path}: line {k + 2}")
+    return columns
 
 
 #: Largest step between the samples :func:`check_limits` takes [s].
@@ -511,40 +494,34 @@ def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
         if np.any(np.isnan(amax)) or np.any(amax <= 0):
             raise SettingsError(f"acceleration_limit: expected positive values, got "
                                 f"{amax.tolist()}")
-    limits = {"upper": np.array([np.inf if j.upper is None else j.upper for j in joints]),
-              "lower": np.array([-np.inf if j.lower is None else j.lower for j in joints]),
-              "velocity": np.array([np.inf if j.velocity_limit is None else j.velocity_limit
-                                    for j in joints]),
-              "acceleration": amax}
+    kinds = ("upper", "lower", "velocity", "acceleration")
+    limits = np.array([[np.inf if j.upper is None else j.upper for j in joints],
+                       [-np.inf if j.lower is None else j.lower for j in joints],
+                       [np.inf if j.velocity_limit is None else j.velocity_limit
+                        for j in joints], amax])
     # each check is values > bound, the lower limit's as -q > -lower + slack
-    bounds = {}
-    for kind, limit in limits.items():
-        with np.errstate(invalid="ignore"):
-            slack = np.where(np.isfinite(limit), tolerance * np.maximum(1.0, np.abs(limit)),
-                             0.0)
-        bounds[kind] = (-limit if kind == "lower" else limit) + slack
+    with np.errstate(invalid="ignore"):
+        slack = np.where(np.isfinite(limits), tolerance * np.maximum(1.0, np.abs(limits)), 0.0)
+    bounds = np.array([1.0, -1.0, 1.0, 1.0])[:, None] * limits + slack
     times = np.linspace(0.0, float(duration), n)
     for start in range(0, n, _CHECK_CHUNK):
         tc = times[start:start + _CHECK_CHUNK]
         m = trajectory(tc)
-        signed = {"upper": m.q, "lower": m.q, "velocity": m.v, "acceleration": m.a}
-        values = {"upper": m.q, "lower": -m.q, "velocity": np.abs(m.v),
-                  "acceleration": np.abs(m.a)}
-        # (sample, check, joint, kind): the earliest sample, then the check, the first joint
-        found = [(int(k), c, int(i), kind) for c, kind in enumerate(bounds)
-                 for k, i in np.argwhere(values[kind] > bounds[kind])[:1]]
-        if not found:
+        values = np.stack([m.q, -m.q, np.abs(m.v), np.abs(m.a)], axis=1)  # (T, check, joint)
+        beyond = values > bounds
+        if not beyond.any():
             continue
-        k, _, i, kind = min(found)
-        j = joints[i]
-        outside = values[kind][:, i] > bounds[kind][i]
+        # the earliest sample, then the first check, then the first joint
+        k, c, i = (int(x) for x in np.argwhere(beyond)[0])
+        kind, j, outside = kinds[c], joints[i], beyond[:, c, i]
         end = outside.size if outside[k:].all() else k + int(np.argmin(outside[k:]))
-        peak = k + int(np.argmax(values[kind][k:end, i]))  # worst of the first excursion
+        peak = k + int(np.argmax(values[k:end, c, i]))  # worst of the first excursion
         noun, unit = {"velocity": ("a velocity of ", f"{j.unit}/s"),
                       "acceleration": ("an acceleration of ", f"{j.unit}/s^2")
                       }.get(kind, ("", j.unit))
         owner = "the" if kind == "acceleration" else "its"
         since = "" if peak == k else f" (first beyond it at t = {tc[k]:.6g} s)"
-        raise SettingsError(f"joint {j.name!r} reaches {noun}{signed[kind][peak, i]:.6g} {unit} at "
+        value = (m.q, m.q, m.v, m.a)[c][peak, i]
+        raise SettingsError(f"joint {j.name!r} reaches {noun}{value:.6g} {unit} at "
                             f"t = {tc[peak]:.6g} s, beyond {owner} {kind} limit "
-                            f"{limits[kind][i]:.6g} {unit}{since}")
+                            f"{limits[c, i]:.6g} {unit}{since}")

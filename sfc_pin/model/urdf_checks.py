@@ -60,6 +60,8 @@ _JOINT_ELEMENTS = {"origin": None, "axis": ("revolute", "continuous", "prismatic
                    "dynamics": None, "mimic": None, "safety_controller": None,
                    "calibration": None}
 
+Version = tuple[int, int]
+
 
 class NonPhysicalInertiaWarning(UserWarning):
     """A link inertia that no body can have (triangle inequality, a tiny negative moment),
@@ -74,20 +76,23 @@ def check_urdf(path: Path, root: ET.Element) -> dict[str, str]:
     """Refuse, in one RobotError, a parsed URDF ``root`` of file ``path`` that urdfdom would
     report on standard error, or whose zero quaternion or links not below the root it would
     load silently; returns its mimic joints, each with the joint it follows."""
-    _check_depth(path, root)
-    version = _check_robot(path, root)
-    for material in root.findall("material"):
-        _check_material(path, None, material)
-    _names(path, root.findall("material"), "material")
-    for link in root.findall("link"):
-        _check_link(path, link, version)
-    mimics: dict[str, str] = {}
-    for joint in root.findall("joint"):
-        _check_joint(path, joint, version)
-        mimic = joint.find("mimic")
-        if mimic is not None:
-            mimics[str(joint.get("name"))] = str(mimic.get("joint"))
-    _check_structure(path, root)
+    try:
+        _check_depth(root)
+        version = _check_robot(root)
+        materials = root.findall("material")
+        for material in materials:
+            _check_material(None, material)
+        _names(materials, "material")
+        for link in root.findall("link"):
+            _check_link(link, version)
+        mimics: dict[str, str] = {}
+        for joint in root.findall("joint"):
+            _check_joint(joint, version)
+            if (mimic := joint.find("mimic")) is not None:
+                mimics[str(joint.get("name"))] = str(mimic.get("joint"))
+        _check_structure(root)
+    except RobotError as exc:
+        raise RobotError(f"{path}: {exc}") from None
     return mimics
 
 
@@ -97,27 +102,30 @@ def check_model(path: Path, model: pin.Model, warn_inertia: bool = True) -> None
     inertia [kg m^2] of a link (:func:`_physical`), a zero axis, a lower position limit above
     the upper one [rad] or [m], a negative damping [N m s/rad] or [N s/m]. Warn about joints
     without an effort limit and (``warn_inertia``) inertias breaking the triangle inequality."""
-    odd = list(dict.fromkeys(name for name, inertia in _link_inertias(model)
-                             if not _physical(path, name, inertia)))
-    unlimited = []
-    for jid in range(1, model.njoints):
-        joint, name = model.joints[jid], model.names[jid]
-        if joint.nv != 1:  # planar and floating joints: refused or welded by the loader
-            continue
-        axis = getattr(joint.extract(), "axis", None)
-        if axis is not None and not np.any(axis):
-            raise RobotError(f"{path}: joint {name!r} has a zero <axis>: it moves nothing; "
-                             "expected a non-zero axis")
-        iq, iv = joint.idx_q, joint.idx_v
-        lower, upper = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
-        if joint.nq == 1 and lower > upper:
-            raise RobotError(f"{path}: joint {name!r} has its lower limit {lower:g} above "
-                             f"its upper limit {upper:g} [rad or m]")
-        if model.damping[iv] < 0:
-            raise RobotError(f"{path}: joint {name!r} has damping {model.damping[iv]:g}: "
-                             "expected a value >= 0 [N m s/rad or N s/m]")
-        if not 0 < model.effortLimit[iv] < np.inf:
-            unlimited.append(name)
+    try:
+        odd = list(dict.fromkeys(name for name, inertia in _link_inertias(model)
+                                 if not _physical(name, inertia)))
+        unlimited = []
+        for jid in range(1, model.njoints):
+            joint, name = model.joints[jid], model.names[jid]
+            if joint.nv != 1:  # planar and floating joints: refused or welded by the loader
+                continue
+            axis = getattr(joint.extract(), "axis", None)
+            if axis is not None and not np.any(axis):
+                raise RobotError(f"joint {name!r} has a zero <axis>: it moves nothing; "
+                                 "expected a non-zero axis")
+            iq, iv = joint.idx_q, joint.idx_v
+            lower, upper = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
+            if joint.nq == 1 and lower > upper:
+                raise RobotError(f"joint {name!r} has its lower limit {lower:g} above its "
+                                 f"upper limit {upper:g} [rad or m]")
+            if model.damping[iv] < 0:
+                raise RobotError(f"joint {name!r} has damping {model.damping[iv]:g}: expected "
+                                 "a value >= 0 [N m s/rad or N s/m]")
+            if not 0 < model.effortLimit[iv] < np.inf:
+                unlimited.append(name)
+    except RobotError as exc:
+        raise RobotError(f"{path}: {exc}") from None
     if unlimited:
         warnings.warn(f"{path.name}: joint(s) {', '.join(unlimited)} have no effort limit "
                       "(effort=\"0\" or no <limit>): their torques are never clipped",
@@ -132,12 +140,11 @@ def _link_inertias(model: pin.Model) -> Iterator[tuple[str, pin.Inertia]]:
     """Each link's inertia as the model holds it, named: the links fixed to their parent
     first (their frame, or the root link's own, keeps the inertia as written), then the body
     of each moving joint (its link with the links fixed to it: Pinocchio merges them)."""
-    frames = model.frames
     moving = []
-    for frame in frames:
+    for frame in model.frames:
         if frame.type != pin.FrameType.BODY:
             continue
-        parent = frames[frame.parentFrame]
+        parent = model.frames[frame.parentFrame]
         if parent.type == pin.FrameType.JOINT:
             moving.append((frame.name, model.inertias[frame.parentJoint]))
         else:
@@ -146,50 +153,52 @@ def _link_inertias(model: pin.Model) -> Iterator[tuple[str, pin.Inertia]]:
     yield from moving
 
 
-def _physical(path: Path, name: str, inertia: pin.Inertia) -> bool:
+def _physical(name: str, inertia: pin.Inertia) -> bool:
     """Refuse a negative mass, or a principal moment below ``-INERTIA_TOLERANCE`` (relative
     and absolute); False for an inertia non-physical only within that margin or breaking the
     triangle inequality (CAD exports often do; M stays positive definite)."""
     if inertia.mass < 0:
-        raise RobotError(f"{path}: link {name!r} has mass {inertia.mass:g} kg: expected a "
-                         "mass >= 0 [kg]")
+        raise RobotError(f"link {name!r} has mass {inertia.mass:g} kg: expected a mass >= 0 "
+                         "[kg]")
     principal = np.linalg.eigvalsh(np.asarray(inertia.inertia))
     tol = INERTIA_TOLERANCE * (1.0 + float(np.abs(principal).max()))
     if principal.min() < -tol:
-        raise RobotError(f"{path}: link {name!r} has a negative principal moment of inertia "
+        raise RobotError(f"link {name!r} has a negative principal moment of inertia "
                          f"{principal.min():.6g} kg m^2: not a physical inertia")
     a, b, c = principal
     return bool(a >= -tol * 1e-6 and c <= a + b + tol * 1e-6)
 
 
-def _check_depth(path: Path, root: ET.Element) -> None:
-    """Refuse elements nested deeper than MAX_URDF_DEPTH (walked without recursion)."""
-    stack = [(root, 1)]
-    while stack:
-        element, depth = stack.pop()
+def _check_depth(root: ET.Element) -> None:
+    """Refuse elements nested deeper than MAX_URDF_DEPTH (walked level by level, without
+    recursion)."""
+    level = [root]
+    for depth in range(1, MAX_URDF_DEPTH + 2):
+        if not level:
+            return
         if depth > MAX_URDF_DEPTH:
-            raise RobotError(f"{path}: elements nested more than {MAX_URDF_DEPTH} deep (at "
-                             f"<{element.tag}>); a URDF nests about 5 deep")
-        stack.extend((child, depth + 1) for child in element)
+            raise RobotError(f"elements nested more than {MAX_URDF_DEPTH} deep (at "
+                             f"<{level[0].tag}>); a URDF nests about 5 deep")
+        level = [child for element in level for child in element]
 
 
-def _check_robot(path: Path, root: ET.Element) -> tuple[int, int]:
+def _check_robot(root: ET.Element) -> Version:
     """The ``<robot>`` element's name and version; returns the version."""
     if root.get("name") is None:
-        raise RobotError(f"{path}: invalid URDF structure: a required attribute 'name' is "
-                         "missing from <robot>")
+        raise RobotError("invalid URDF structure: a required attribute 'name' is missing from "
+                         "<robot>")
     text = root.get("version")
     if text is None:
         return (1, 0)
     match = _VERSION.fullmatch(text)
     version = (int(match[1]), int(match[2])) if match else (0, 0)
     if version not in URDF_VERSIONS:
-        raise RobotError(f"{path}: <robot> version={text!r}: expected one of "
+        raise RobotError(f"<robot> version={text!r}: expected one of "
                          f"{', '.join(f'{a}.{b}' for a, b in URDF_VERSIONS)}")
     return version
 
 
-def _numbers(path: Path, where: str, element: ET.Element, attribute: str, count: int
+def _numbers(where: str, element: ET.Element, attribute: str, count: int
              ) -> np.ndarray | None:
     """The ``count`` finite numbers of an attribute, or None when it is absent; RobotError
     naming the element and attribute otherwise. One number is the whole text; several are
@@ -201,222 +210,195 @@ def _numbers(path: Path, where: str, element: ET.Element, attribute: str, count:
     values = np.array([float(p) for p in pieces]) \
         if all(_NUMBER.fullmatch(p) for p in pieces) else np.array([])
     if values.size != count or not np.all(np.isfinite(values)):
-        raise RobotError(f"{path}: {where} <{element.tag}> {attribute}={text!r}: expected "
-                         f"{count} finite number{'s' if count > 1 else ''}")
+        raise RobotError(f"{where} <{element.tag}> {attribute}={text!r}: expected {count} "
+                         f"finite number{'s' if count > 1 else ''}")
     return values
 
 
-def _check_element(path: Path, where: str, element: ET.Element, version: tuple[int, int]
+def _check_element(where: str, element: ET.Element, version: Version
                    ) -> dict[str, np.ndarray]:
     """The attributes urdfdom requires of ``element`` and the numbers it reads there (by the
-    element's tag and the URDF version); returns the numbers given."""
-    for attribute in _REQUIRED.get(element.tag, ()):
+    element's tag and the URDF version); returns the numbers given. An ``<origin>``: xyz and
+    rpy, or (URDF 1.1 on) a non-zero quaternion quat_xyzw instead (urdfdom reads a zero one
+    silently as no rotation)."""
+    tag = element.tag
+    for attribute in _REQUIRED.get(tag, ()):
         if element.get(attribute) is None:
-            raise RobotError(f"{path}: {where} <{element.tag}> has no {attribute} attribute; "
-                             "URDF requires it")
-    counts = dict(_NUMBERS.get(element.tag, {}))
+            raise RobotError(f"{where} <{tag}> has no {attribute} attribute; URDF requires it")
+    counts = dict(_NUMBERS.get(tag, {}))
     for since, added in _NUMBERS_SINCE.items():
         if version >= since:
-            counts.update(added.get(element.tag, {}))
-    values = {a: _numbers(path, where, element, a, n) for a, n in counts.items()}
-    return {a: v for a, v in values.items() if v is not None}
+            counts.update(added.get(tag, {}))
+    values = {a: v for a, n in counts.items()
+              if (v := _numbers(where, element, a, n)) is not None}
+    if "quat_xyzw" in values:
+        if element.get("rpy") is not None:
+            raise RobotError(f"{where} <origin> has both rpy and quat_xyzw; give one "
+                             "orientation")
+        if not np.any(values["quat_xyzw"]):
+            raise RobotError(f"{where} <origin> quat_xyzw={element.get('quat_xyzw')!r}: "
+                             "expected a non-zero quaternion")
+    return values
 
 
-def _check_origin(path: Path, where: str, origin: ET.Element, version: tuple[int, int]
-                  ) -> None:
-    """An ``<origin>``: xyz and rpy, or (URDF 1.1 on) a non-zero quaternion quat_xyzw
-    instead (urdfdom reads a zero one silently as no rotation)."""
-    quat = _check_element(path, where, origin, version).get("quat_xyzw")
-    if quat is None:
-        return
-    if origin.get("rpy") is not None:
-        raise RobotError(f"{path}: {where} <origin> has both rpy and quat_xyzw; give one "
-                         "orientation")
-    if not np.any(quat):
-        raise RobotError(f"{path}: {where} <origin> quat_xyzw={origin.get('quat_xyzw')!r}: "
-                         "expected a non-zero quaternion")
-
-
-def _check_link(path: Path, link: ET.Element, version: tuple[int, int]) -> None:
+def _check_link(link: ET.Element, version: Version) -> None:
     """A link's origins, inertial (``<mass>``, ``<inertia>``), visuals and collisions."""
     where = f"link {link.get('name')!r}"
     for origin in link.iter("origin"):
-        _check_origin(path, where, origin, version)
-    inertial = link.find("inertial")
-    if inertial is not None:
+        _check_element(where, origin, version)
+    for inertial in link.findall("inertial")[:1]:
         for tag in ("mass", "inertia"):
-            element = inertial.find(tag)
-            if element is None:
-                raise RobotError(f"{path}: {where} <inertial> has no <{tag}>; URDF requires "
-                                 "one")
-            _check_element(path, where, element, version)
+            if (element := inertial.find(tag)) is None:
+                raise RobotError(f"{where} <inertial> has no <{tag}>; URDF requires one")
+            _check_element(where, element, version)
     for tag in ("visual", "collision"):
         for element in link.findall(tag):
-            _check_geometry(path, where, element, version)
+            _check_geometry(where, element, version)
             material = element.find("material")
             if tag == "visual" and material is not None:
-                _check_material(path, where, material)
+                _check_material(where, material)
 
 
-def _check_joint(path: Path, joint: ET.Element, version: tuple[int, int]) -> None:
-    """A joint's elements: the numbers urdfdom reads, the attributes and elements it requires."""
+def _check_joint(joint: ET.Element, version: Version) -> None:
+    """A joint's elements: the numbers urdfdom reads, the attributes and elements it requires;
+    a ``<limit>``: its numbers, effort and velocity; from URDF 1.2 on, both position limits
+    on revolute and prismatic joints, lower <= upper, and acceleration, deceleration and jerk
+    >= 0."""
     where = f"joint {joint.get('name')!r}"
     kind = joint.get("type")
     for tag, kinds in _JOINT_ELEMENTS.items():
-        if kinds is not None and kind not in kinds:
-            continue
-        for element in joint.findall(tag):
-            if tag == "origin":
-                _check_origin(path, where, element, version)
-            else:
-                _check_element(path, where, element, version)
+        if kinds is None or kind in kinds:
+            for element in joint.findall(tag):
+                _check_element(where, element, version)
     dynamics = joint.find("dynamics")
     if dynamics is not None and dynamics.get("damping") is None \
             and dynamics.get("friction") is None:
-        raise RobotError(f"{path}: {where} <dynamics> has neither damping nor friction; "
-                         "URDF requires one of them")
+        raise RobotError(f"{where} <dynamics> has neither damping nor friction; URDF requires "
+                         "one of them")
     limit = joint.find("limit")
     if limit is None:
         if kind in ("revolute", "prismatic"):
-            raise RobotError(f"{path}: {where} of type {kind} has no <limit>; "
-                             "URDF requires one (lower, upper, effort, velocity)")
-    elif kind in URDF_JOINT_TYPES:  # an unknown type is refused as such
-        _check_limit(path, where, kind, limit, version)
-
-
-def _check_limit(path: Path, where: str, kind: str, limit: ET.Element,
-                 version: tuple[int, int]) -> None:
-    """A ``<limit>``: its numbers, effort and velocity; from URDF 1.2 on, both position
-    limits on revolute and prismatic joints, lower <= upper, and acceleration, deceleration
-    and jerk >= 0."""
-    values = _check_element(path, where, limit, version)
+            raise RobotError(f"{where} of type {kind} has no <limit>; URDF requires one "
+                             "(lower, upper, effort, velocity)")
+        return
+    if kind not in URDF_JOINT_TYPES:  # refused as such
+        return
+    values = _check_element(where, limit, version)
     absent = [a for a in ("effort", "velocity") if a not in values]
     if absent:
-        raise RobotError(f"{path}: {where} <limit> has no {' and no '.join(absent)} "
-                         "attribute; URDF requires effort and velocity")
+        raise RobotError(f"{where} <limit> has no {' and no '.join(absent)} attribute; URDF "
+                         "requires effort and velocity")
     if version < (1, 2):
         return
-    if kind in ("revolute", "prismatic"):
-        for attribute in ("lower", "upper"):
-            if attribute not in values:
-                raise RobotError(f"{path}: {where} <limit> has no {attribute} attribute; URDF "
-                                 "1.2 requires lower and upper on revolute and prismatic "
-                                 "joints")
+    for attribute in ("lower", "upper"):
+        if kind in ("revolute", "prismatic") and attribute not in values:
+            raise RobotError(f"{where} <limit> has no {attribute} attribute; URDF 1.2 requires "
+                             "lower and upper on revolute and prismatic joints")
     for attribute in ("acceleration", "deceleration", "jerk"):
         if attribute in values and values[attribute][0] < 0:
-            raise RobotError(f"{path}: {where} <limit> {attribute}="
-                             f"{limit.get(attribute)!r}: expected a value >= 0")
+            raise RobotError(f"{where} <limit> {attribute}={limit.get(attribute)!r}: expected "
+                             "a value >= 0")
     if "lower" in values and "upper" in values and values["lower"][0] > values["upper"][0]:
-        raise RobotError(f"{path}: {where} <limit> lower={limit.get('lower')!r} is above "
+        raise RobotError(f"{where} <limit> lower={limit.get('lower')!r} is above "
                          f"upper={limit.get('upper')!r}")
 
 
-def _names(path: Path, elements: list[ET.Element], tag: str) -> list[str]:
+def _names(elements: list[ET.Element], tag: str) -> list[str]:
     """The names of the robot's ``<tag>`` elements (links, joints, materials), each once."""
     names = []
     for number, element in enumerate(elements, 1):
-        name = element.get("name")
-        if name is None:
-            raise RobotError(f"{path}: invalid URDF structure: a required attribute 'name' is "
-                             f"missing from <{tag}> number {number}")
+        if (name := element.get("name")) is None:
+            raise RobotError(f"invalid URDF structure: a required attribute 'name' is missing "
+                             f"from <{tag}> number {number}")
         names.append(name)
     dup = sorted(n for n, count in Counter(names).items() if count > 1)
     if dup:
-        raise RobotError(f"{path}: duplicate {tag} names: {', '.join(dup)}")
+        raise RobotError(f"duplicate {tag} names: {', '.join(dup)}")
     return names
 
 
-def _check_material(path: Path, where: str | None, material: ET.Element) -> None:
+def _check_material(where: str | None, material: ET.Element) -> None:
     """A ``<material>``, of the robot (``where`` None) or in a visual of ``where``: a name,
     color components in [0, 1]; one of the robot needs a color or a texture file (one in a
     visual may only name a material)."""
     prefix = "" if where is None else f"{where} "
-    name = material.get("name")
-    if name is None:
-        raise RobotError(f"{path}: {prefix}<material> has no name attribute; URDF requires "
-                         "one")
+    if (name := material.get("name")) is None:
+        raise RobotError(f"{prefix}<material> has no name attribute; URDF requires one")
     color = material.find("color")
     rgba = None if color is None else color.get("rgba")
-    if rgba is not None:
-        pieces = [p for p in rgba.split(" ") if p]
-        if not all(_NUMBER.fullmatch(p) and 0.0 <= float(p) <= 1.0 for p in pieces):
-            raise RobotError(f"{path}: {prefix}material {name!r} <color> rgba={rgba!r}: "
-                             "expected 4 numbers in [0, 1] (red, green, blue, alpha)")
+    if rgba is not None and not all(_NUMBER.fullmatch(p) and 0.0 <= float(p) <= 1.0
+                                    for p in rgba.split(" ") if p):
+        raise RobotError(f"{prefix}material {name!r} <color> rgba={rgba!r}: expected 4 numbers "
+                         "in [0, 1] (red, green, blue, alpha)")
     texture = material.find("texture")
     if where is None and rgba is None and (texture is None or texture.get("filename") is None):
-        raise RobotError(f"{path}: material {name!r} has no <color rgba=...> and no <texture "
+        raise RobotError(f"material {name!r} has no <color rgba=...> and no <texture "
                          "filename=...>; URDF requires one")
 
 
-def _check_geometry(path: Path, where: str, element: ET.Element, version: tuple[int, int]
-                    ) -> None:
+def _check_geometry(where: str, element: ET.Element, version: Version) -> None:
     """A visual's or collision's ``<geometry>``: one known shape with its dimensions (> 0
     from URDF 1.2 on). A ``<mesh>`` without a filename is left to the loader, which leaves
     out meshes it cannot find."""
     tag = element.tag
     geometry = element.find("geometry")
     if geometry is None:
-        raise RobotError(f"{path}: {where} <{tag}> has no <geometry>; URDF requires one")
+        raise RobotError(f"{where} <{tag}> has no <geometry>; URDF requires one")
     if len(geometry) == 0:
-        raise RobotError(f"{path}: {where} <{tag}> <geometry> is empty; expected a box, "
-                         "cylinder, sphere or mesh")
+        raise RobotError(f"{where} <{tag}> <geometry> is empty; expected a box, cylinder, "
+                         "sphere or mesh")
     shape = geometry[0]
     known = [s for s in _SHAPES if s != "capsule" or version >= (1, 1)]
     if shape.tag not in known:
-        raise RobotError(f"{path}: {where} <{tag}> has an unknown shape <{shape.tag}>; "
-                         f"URDF {version[0]}.{version[1]} shapes are: {', '.join(known)}")
-    values = _check_element(path, where, shape, version)
-    if shape.tag == "mesh" or version < (1, 2):
-        return
+        raise RobotError(f"{where} <{tag}> has an unknown shape <{shape.tag}>; URDF "
+                         f"{version[0]}.{version[1]} shapes are: {', '.join(known)}")
+    values = _check_element(where, shape, version)
     for attribute, value in values.items():
-        if not np.all(value > 0):
-            raise RobotError(f"{path}: {where} <{shape.tag}> {attribute}="
-                             f"{shape.get(attribute)!r}: expected dimensions > 0 [m]")
+        if shape.tag != "mesh" and version >= (1, 2) and not np.all(value > 0):
+            raise RobotError(f"{where} <{shape.tag}> {attribute}={shape.get(attribute)!r}: "
+                             "expected dimensions > 0 [m]")
 
 
-def _check_structure(path: Path, root: ET.Element) -> None:
+def _check_structure(root: ET.Element) -> None:
     """Check the kinematic tree: named links and joints, each name once, known joint
     types, parent and child links that exist, one root, every link below it."""
-    links = _names(path, root.findall("link"), "link")
+    links = _names(root.findall("link"), "link")
     if not links:
-        raise RobotError(f"{path}: the robot has no <link>")
+        raise RobotError("the robot has no <link>")
     known = set(links)
-    children: dict[str, str] = {}
+    parent_of: dict[str, str] = {}  # child link: its joint
     below: dict[str, list[str]] = {}
     joints = root.findall("joint")
-    for name, joint in zip(_names(path, joints, "joint"), joints, strict=True):
+    for name, joint in zip(_names(joints, "joint"), joints, strict=True):
         kind = joint.get("type")
         if kind not in URDF_JOINT_TYPES:
-            raise RobotError(f"{path}: joint {name!r} has unknown type {kind!r}; "
-                             f"types are: {', '.join(URDF_JOINT_TYPES)}")
-        ends: dict[str, str] = {}
-        for role in ("parent", "child"):
-            end = joint.find(role)
-            link = None if end is None else end.get("link")
+            raise RobotError(f"joint {name!r} has unknown type {kind!r}; types are: "
+                             f"{', '.join(URDF_JOINT_TYPES)}")
+        ends = [None if (end := joint.find(role)) is None else end.get("link")
+                for role in ("parent", "child")]
+        for role, link in zip(("parent", "child"), ends, strict=True):
             if link is None:
-                raise RobotError(f"{path}: joint {name!r} has no <{role} link=...>; URDF "
-                                 "requires a parent and a child link")
+                raise RobotError(f"joint {name!r} has no <{role} link=...>; URDF requires a "
+                                 "parent and a child link")
             if link not in known:
-                raise RobotError(f"{path}: joint {name!r} names {role} link {link!r}, "
-                                 "which does not exist")
-            ends[role] = link
-        child = ends["child"]
-        if child in children:
-            raise RobotError(f"{path}: link {child!r} is the child of two joints, "
-                             f"{children[child]!r} and {name!r}")
-        children[child] = name
-        below.setdefault(ends["parent"], []).append(child)
-    roots = [n for n in links if n not in children]
+                raise RobotError(f"joint {name!r} names {role} link {link!r}, which does not "
+                                 "exist")
+        parent, child = str(ends[0]), str(ends[1])
+        if child in parent_of:
+            raise RobotError(f"link {child!r} is the child of two joints, "
+                             f"{parent_of[child]!r} and {name!r}")
+        parent_of[child] = name
+        below.setdefault(parent, []).append(child)
+    roots = [n for n in links if n not in parent_of]
     if len(roots) != 1:
-        raise RobotError(f"{path}: expected one root link, found {len(roots)}"
+        raise RobotError(f"expected one root link, found {len(roots)}"
                          + (f": {', '.join(roots)}" if roots else " (the joints form a cycle)"))
     reached, stack = {roots[0]}, [roots[0]]
     while stack:
-        for child in below.get(stack.pop(), []):
-            if child not in reached:
-                reached.add(child)
-                stack.append(child)
+        fresh = [c for c in below.get(stack.pop(), []) if c not in reached]
+        reached.update(fresh)
+        stack += fresh
     if len(reached) != len(links):
         apart = [n for n in links if n not in reached]
-        raise RobotError(f"{path}: link(s) {', '.join(apart)} are not below the root link "
+        raise RobotError(f"link(s) {', '.join(apart)} are not below the root link "
                          f"{roots[0]!r} (the joints form a cycle)")

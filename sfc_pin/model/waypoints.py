@@ -22,11 +22,9 @@ from sfc_pin.model.trajectory import (
     DesiredMotion,
     Trajectory,
     _as_float,
-    _check_limits,
+    _check_inside,
     _check_times,
-    _columns_problem,
-    _outside,
-    _read_table,
+    _read_columns,
 )
 
 __all__ = ["DEFAULT_MAX_ACCELERATION", "DEFAULT_MAX_JERK", "DURATION_TOLERANCE",
@@ -140,11 +138,7 @@ class WaypointTrajectory(Trajectory):
             k, i = (int(x) for x in bad[0])
             raise SettingsError(f"waypoint {k}: joint {names[i]!r}: non-finite value "
                                 f"{w[k, i]}")
-        if (found := _outside(robot, w)) is not None:
-            k, i = found
-            j = robot.joints[i]
-            raise SettingsError(f"waypoint {k}: joint {j.name!r} at {w[k, i]:.6g} {j.unit}, "
-                                f"outside its limits [{j.lower:.6g}, {j.upper:.6g}] {j.unit}")
+        _check_inside(robot, w, lambda k: f"waypoint {k}")
         urdf_v = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit]
                            for j in robot.joints])
         vmax = _per_joint(max_velocity, urdf_v, "max_velocity", "/s", robot)
@@ -175,7 +169,19 @@ class WaypointTrajectory(Trajectory):
         optimal = np.array([s.duration for s in rest_segments])
         via = np.zeros_like(w)
         if velocities is not None:
-            via = self._given_velocities(velocities, w.shape[0], vmax, robot)
+            via = _as_float(velocities, "velocities")
+            if via.shape != w.shape:
+                raise SettingsError(f"velocities: expected shape {w.shape} like the "
+                                    f"waypoints, got {via.shape}")
+            bad = np.argwhere(~np.isfinite(via) | (np.abs(via) > vmax))
+            if bad.size:
+                k, i = (int(x) for x in bad[0])
+                raise SettingsError(f"velocities: waypoint {k}: joint {names[i]!r}: expected "
+                                    f"a finite velocity within +/- {vmax[i]:.6g} "
+                                    f"{units[i]}/s, got {via[k, i]}")
+            if via[0].any() or via[-1].any():
+                raise SettingsError("velocities: the first and last waypoints must be at rest "
+                                    "(zero velocity)")
             self.through = bool(via.any())
         elif self.through and nseg > 1:
             span = np.diff(given) if given is not None else optimal
@@ -220,8 +226,7 @@ class WaypointTrajectory(Trajectory):
         self._starts = self.waypoint_times[:-1]
         self.t_start, self.t_end = float(self.waypoint_times[0]), float(self.waypoint_times[-1])
         for k, seg in enumerate(segments):
-            for i, ext in enumerate(seg.position_extrema):
-                j = robot.joints[i]
+            for j, ext in zip(robot.joints, seg.position_extrema, strict=True):
                 for side, value, at, limit, inward in (
                         ("lower", ext.min, ext.t_min, j.lower, 1.0),
                         ("upper", ext.max, ext.t_max, j.upper, -1.0)):
@@ -271,25 +276,6 @@ class WaypointTrajectory(Trajectory):
                                 f"trajectory ({result})")
         return traj
 
-    @staticmethod
-    def _given_velocities(velocities: npt.ArrayLike, n: int, vmax: np.ndarray,
-                          robot: Robot) -> np.ndarray:
-        via = _as_float(velocities, "velocities")
-        if via.shape != (n, robot.nv):
-            raise SettingsError(f"velocities: expected shape ({n}, {robot.nv}) like the "
-                                f"waypoints, got {via.shape}")
-        bad = np.argwhere(~np.isfinite(via) | (np.abs(via) > vmax))
-        if bad.size:
-            k, i = (int(x) for x in bad[0])
-            j = robot.joints[i]
-            raise SettingsError(f"velocities: waypoint {k}: joint {j.name!r}: expected a "
-                                f"finite velocity within +/- {vmax[i]:.6g} {j.unit}/s, got "
-                                f"{via[k, i]}")
-        if via[0].any() or via[-1].any():
-            raise SettingsError("velocities: the first and last waypoints must be at rest "
-                                "(zero velocity)")
-        return via
-
     @classmethod
     def from_csv(cls, path: str | os.PathLike[str], robot: Robot,
                  **options: Any) -> WaypointTrajectory:
@@ -308,30 +294,22 @@ class WaypointTrajectory(Trajectory):
         if "times" in options:
             raise SettingsError("from_csv: the times come from the file's 't' column")
         where = os.fspath(path)
-        header, data = _read_table(where, "waypoint file")
-        names = list(robot.joint_names)
-        problem = _columns_problem([h for h in header if h != "t"], names)
-        if problem:
-            raise SettingsError(f"{where}: {problem}; the joints of {robot.name!r} are: "
-                                f"{', '.join(names)}")
-        rows = data.shape[0]
-        if rows < 2:
-            raise SettingsError(f"{where}: expected at least 2 waypoints (rows), got {rows}")
+        names = robot.joint_names
+        columns = _read_columns(where, "waypoint file", names, f"the joints of {robot.name!r} "
+                                f"are: {', '.join(names)}", optional=("t",))
+        rows = columns[names[0]].size
         if rows > MAX_WAYPOINTS:
             raise SettingsError(f"{where}: {rows:,} waypoints; at most {MAX_WAYPOINTS:,} are "
                                 "read (a motion sampled finer is a trajectory CSV, "
                                 "t,<joint>,...)", field="waypoints", value=rows)
-        times = None
-        if "t" in header:
-            times = data[:, header.index("t")]
-            _check_times(times, lambda k: f"{where}: line {k + 2}", "t")
-            if times[0] < 0:
-                warnings.warn(f"{where}: {np.count_nonzero(times < 0)} waypoint time(s) below "
-                              f"0 s (line 2 at {times[0]:.6g} s): a run starts at 0 s, so the "
-                              "motion before it is never run (the robot starts where the "
-                              "motion is at 0 s)", NegativeWaypointTimeWarning, stacklevel=2)
-        q = data[:, [header.index(n) for n in names]]
-        _check_limits(where, q, robot)
+        times = columns.get("t")
+        if times is not None and times[0] < 0:
+            warnings.warn(f"{where}: {np.count_nonzero(times < 0)} waypoint time(s) below 0 s "
+                          f"(line 2 at {times[0]:.6g} s): a run starts at 0 s, so the motion "
+                          "before it is never run (the robot starts where the motion is at "
+                          "0 s)", NegativeWaypointTimeWarning, stacklevel=2)
+        q = np.column_stack([columns[n] for n in names])
+        _check_inside(robot, q, lambda k: f"{where}: line {k + 2}")
         trajectory = cls(robot, q, times=times, **options)
         trajectory.path = where
         return trajectory

@@ -53,23 +53,17 @@ class Actuator:
         self.jitter = _checked("jitter [s]", "jitter", jitter, np.inf, "the sample period")
         self.drop_rate = _checked("drop rate", "drop_rate", drop_rate, 1.0, "1")
         self.seed = integer("seed", seed, low=0)
-        self.dropped = 0
-        self._dt = 0.0
-        self._held = np.zeros(0)
+        self.dropped, self._dt, self._i = 0, 0.0, DRAW_BLOCK
+        self._held = self._u = self._w = np.zeros(0)
         self._drops = self._delays = np.random.default_rng(0)
-        self._u = self._w = np.zeros(0)
-        self._i = DRAW_BLOCK
 
     def reset(self, nv: int, dt: float) -> None:
         """Start a run of ``nv`` joints sampled every ``dt`` [s], no torque applied yet, the
         streams from their seed; SettingsError when the jitter is not below ``dt``."""
         check_jitter(self.jitter, dt)
-        self._dt = float(dt)
-        self._held = np.zeros(nv)
+        self._dt, self._held, self._i, self.dropped = float(dt), np.zeros(nv), DRAW_BLOCK, 0
         self._drops = np.random.default_rng((self.seed, 1))
         self._delays = np.random.default_rng((self.seed, 2))
-        self._i = DRAW_BLOCK
-        self.dropped = 0
 
     def advance(self, plant: Plant, tau: np.ndarray) -> None:
         """Advance ``plant`` over one sample period under the sample's torque ``tau`` [N m]

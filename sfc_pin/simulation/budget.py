@@ -3,6 +3,8 @@ allocated."""
 
 from __future__ import annotations
 
+import contextlib
+
 from sfc_pin.errors import SettingsError
 
 __all__ = ["BYTES_PER_VALUE", "MAX_SAMPLES", "MAX_STEPS", "MAX_SUBSTEPS", "available_memory",
@@ -43,23 +45,22 @@ def check_steps(samples: float, substeps: int) -> None:
 
 def available_memory() -> int | None:
     """Memory available without swapping [bytes] (Linux ``MemAvailable``); None if unknown."""
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        return None
+    with contextlib.suppress(OSError, ValueError, IndexError), open("/proc/meminfo") as f:
+        for line in f:
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
     return None
 
 
 def _size(n: float) -> str:
     """``n`` bytes in binary units, e.g. '7.28 TiB'."""
-    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
-        if n < 1024 or unit == "PiB":
-            return f"{n:.3g} {unit}" if unit != "B" else f"{int(n)} B"
+    if n < 1024:
+        return f"{int(n)} B"
+    for unit in ("KiB", "MiB", "GiB", "TiB"):
         n /= 1024
-    raise AssertionError("unreachable")
+        if n < 1024:
+            return f"{n:.3g} {unit}"
+    return f"{n / 1024:.3g} PiB"
 
 
 def check_run_size(samples: int, nq: int, nv: int, *, available: int | None = None,

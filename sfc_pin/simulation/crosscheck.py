@@ -26,13 +26,11 @@ CONDITION_FACTOR = 1000.0
 EPS = float(np.finfo(float).eps)
 #: Largest cond(M) at which the forward dynamics are compared.
 MAX_CONDITION = 1e10
-#: Position range [rad] of revolute joints without limits and of continuous joints.
-FREE_ANGLE = np.pi
-#: Position range [m] of prismatic joints without limits.
-FREE_TRAVEL = 1.0
-#: Speed [rad/s] or [m/s] and torque [N m] or [N] ranges where the URDF gives no limit.
-FREE_SPEED = 1.0
-FREE_EFFORT = 10.0
+#: Ranges where the URDF gives no limit: +-position of revolute and continuous joints [rad]
+#: and of prismatic joints [m], +-speed [rad/s] or [m/s], +-torque [N m] or [N].
+FREE_ANGLE, FREE_TRAVEL, FREE_SPEED, FREE_EFFORT = np.pi, 1.0, 1.0, 10.0
+#: Most random states a cross-check compares.
+MAX_SAMPLES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -83,20 +81,19 @@ class CrosscheckReport:
 
     def format(self) -> str:
         """A table of the errors against the tolerance, and the verdict."""
-        fd_tol = self.forward_dynamics_tolerance
-        rows = [("mass matrix M(q)", self.mass_matrix, self.tolerance,
-                 self.mass_matrix <= self.tolerance),
-                ("bias C(q, v) v + g(q)", self.bias, self.tolerance, self.bias <= self.tolerance),
-                ("forward dynamics (ABA vs qacc)", self.forward_dynamics, fd_tol,
-                 self.forward_dynamics_ok)]
+        fd_tol, tol = self.forward_dynamics_tolerance, self.tolerance
         lines = [f"Pinocchio vs MuJoCo on {self.robot!r}, {self.samples} random states "
                  f"(seed {self.seed})"]
         if self.model_changes:
             lines.append(f"the MuJoCo model differs from the robot (inertia floor): "
                          f"{self.model_changes}")
         lines.append(f"{'quantity':32s} {'max rel. error':>14s} {'tolerance':>10s}")
-        for label, err, tol, ok in rows:
-            lines.append(f"{label:32s} {err:14.3e} {tol:10.1e}" + ("" if ok else "  DISAGREE"))
+        for label, err, bound, ok in (
+                ("mass matrix M(q)", self.mass_matrix, tol, self.mass_matrix <= tol),
+                ("bias C(q, v) v + g(q)", self.bias, tol, self.bias <= tol),
+                ("forward dynamics (ABA vs qacc)", self.forward_dynamics, fd_tol,
+                 self.forward_dynamics_ok)):
+            lines.append(f"{label:32s} {err:14.3e} {bound:10.1e}" + ("" if ok else "  DISAGREE"))
         if fd_tol > self.tolerance:
             lines.append(f"M(q) reaches cond {self.condition:.3g}: the forward-dynamics "
                          f"tolerance of such states is {CONDITION_FACTOR:g} cond(M) eps "
@@ -104,10 +101,6 @@ class CrosscheckReport:
         lines.append("the engines agree" if self.ok else
                      "finding: the engines disagree beyond the tolerance")
         return "\n".join(lines)
-
-
-#: Most random states a cross-check compares.
-MAX_SAMPLES = 1_000_000
 
 
 def random_states(robot: Robot, samples: int,
@@ -179,8 +172,14 @@ def crosscheck(robot: Robot, samples: int = 100, seed: int = 0,
         fd_ok = fd_ok and fd <= max(tolerance, CONDITION_FACTOR * cond * EPS)
         fd_worst, condition = max(fd_worst, fd), max(condition, cond)
     if not condition <= MAX_CONDITION:
-        raise RobotError(_ill_conditioned(robot, condition, worst_m), field="inertia",
-                         value=_weak_joints(robot, worst_m))
+        joints = _weak_joints(robot, worst_m)
+        which = (f"; joints {', '.join(joints)} move almost no mass there: lock them (--lock)"
+                 if joints else "")
+        raise RobotError(
+            f"robot {robot.name!r} is too ill-conditioned to compare the engines: cond(M) "
+            f"reaches {condition:.3g} at a state inside its limits, above {MAX_CONDITION:.0e}, "
+            f"where two correct engines' accelerations may differ by up to cond(M) eps{which}",
+            field="inertia", value=joints)
     return CrosscheckReport(robot=robot.name, samples=int(samples), seed=int(seed),
                             mass_matrix=float(worst[0]), bias=float(worst[1]),
                             forward_dynamics=fd_worst, forward_dynamics_ok=bool(fd_ok),
@@ -199,11 +198,3 @@ def _weak_joints(robot: Robot, m: np.ndarray | None) -> list[str]:
     weak = np.abs(vec[:, small]).max(axis=1)
     return [robot.joint_names[i] for i in np.flatnonzero(weak > 0.1)]
 
-
-def _ill_conditioned(robot: Robot, condition: float, m: np.ndarray | None) -> str:
-    joints = _weak_joints(robot, m)
-    which = (f"; joints {', '.join(joints)} move almost no mass there: lock them (--lock)"
-             if joints else "")
-    return (f"robot {robot.name!r} is too ill-conditioned to compare the engines: cond(M) "
-            f"reaches {condition:.3g} at a state inside its limits, above {MAX_CONDITION:.0e}, "
-            f"where two correct engines' accelerations may differ by up to cond(M) eps{which}")

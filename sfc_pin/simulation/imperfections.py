@@ -34,10 +34,14 @@ class FrictionScaleWarning(UserWarning):
     """A friction scale other than 1 on a robot whose model has no friction: a no-op."""
 
 
+def _items(value: Any) -> tuple[Any, ...]:
+    return tuple(value) if isinstance(value, (list, tuple, np.ndarray)) else (value,)
+
+
 def _extra_friction(value: Any) -> tuple[float, float]:
     """``extra_friction`` as (Coulomb [N m], viscous [N m s/rad]): one number is Coulomb
     alone; each finite and >= 0."""
-    items = tuple(value) if isinstance(value, (list, tuple, np.ndarray)) else (value,)
+    items = _items(value)
     if not 1 <= len(items) <= 2:
         raise SettingsError(f"extra friction: expected COULOMB[,VISCOUS] (one or two numbers, "
                             f"N m and N m s/rad), got {value!r}", field="extra_friction",
@@ -50,12 +54,11 @@ def _extra_friction(value: Any) -> tuple[float, float]:
 
 def _com(value: Any) -> tuple[float, float, float]:
     """``payload_com`` as three finite numbers [m]."""
-    items = tuple(value) if isinstance(value, (list, tuple, np.ndarray)) else (value,)
+    items = _items(value)
     if len(items) != 3 or not all(is_number(x) and np.isfinite(x) for x in items):
         raise SettingsError(f"payload centre of mass: expected X,Y,Z (three finite numbers, "
                             f"m), got {value!r}", field="payload_com", value=value)
-    x, y, z = (float(v) for v in items)
-    return x, y, z
+    return float(items[0]), float(items[1]), float(items[2])
 
 
 @dataclass(frozen=True)
@@ -129,7 +132,21 @@ class Imperfections:
                                     value=self.velocity_cutoff)
             put("velocity_cutoff", number("velocity cut-off [Hz]", self.velocity_cutoff, low=0,
                                           above=True, field="velocity_cutoff"))
-        self._resolve_estimator()
+        estimator = self.velocity_estimator
+        if self.encoder is None and estimator is not None:
+            raise SettingsError("velocity estimator: only with an encoder (the ideal sensor "
+                                "measures the true velocity)", field="velocity_estimator",
+                                value=estimator)
+        if self.encoder is not None:  # the estimator checked, None resolved to its default
+            if estimator is None:
+                estimator = "difference" if self.velocity_cutoff is not None else \
+                    sensing.DEFAULT_VELOCITY_ESTIMATOR
+            sensing.check_velocity_estimator(estimator)
+            if self.velocity_cutoff is not None and estimator != "difference":
+                raise SettingsError(f"velocity cut-off: only with the difference estimator "
+                                    f"(the {estimator} estimator has no cut-off)",
+                                    field="velocity_cutoff", value=self.velocity_cutoff)
+            put("velocity_estimator", estimator)
         d = sensing.check_delay(self.delay)
         if d > MAX_SAMPLES:
             raise SettingsError(f"delay: at most {MAX_SAMPLES:,} samples (the most a run has), "
@@ -138,25 +155,6 @@ class Imperfections:
         checked = Actuator(self.jitter, self.drop_rate, self.seed)  # its checks, its values
         for name in ("jitter", "drop_rate", "seed"):
             put(name, getattr(checked, name))
-
-    def _resolve_estimator(self) -> None:
-        """Check ``velocity_estimator`` and resolve None to the encoder's default."""
-        name = self.velocity_estimator
-        if self.encoder is None:
-            if name is not None:
-                raise SettingsError("velocity estimator: only with an encoder (the ideal sensor "
-                                    "measures the true velocity)", field="velocity_estimator",
-                                    value=name)
-            return
-        if name is None:
-            name = "difference" if self.velocity_cutoff is not None else \
-                sensing.DEFAULT_VELOCITY_ESTIMATOR
-        sensing.check_velocity_estimator(name)
-        if self.velocity_cutoff is not None and name != "difference":
-            raise SettingsError(f"velocity cut-off: only with the difference estimator (the "
-                                f"{name} estimator has no cut-off)", field="velocity_cutoff",
-                                value=self.velocity_cutoff)
-        object.__setattr__(self, "velocity_estimator", name)
 
     @property
     def initial_payload(self) -> float:
@@ -175,8 +173,8 @@ class Imperfections:
         later = [(t, m) for t, m in self.payload_schedule if t > 0]
         if not later:
             return ()
-        scaled = self.mass_scale != 1.0
-        base = mismatch.with_scaled_masses(robot, self.mass_scale) if scaled else robot
+        base = mismatch.with_scaled_masses(robot, self.mass_scale) if self.mass_scale != 1.0 \
+            else robot
         changes = []
         for t, mass in later:
             joint, body = mismatch.payload_inertia(base, mass, self.payload_frame,

@@ -14,9 +14,12 @@ import pinocchio as pin
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.mujoco_model import inertia_floor, mujoco, mujoco_model, principal_inertial
 from sfc_pin.model.robot import Robot
-from sfc_pin.simulation.plant import Plant, check_friction, check_substeps, on_stop, stop_bounds
+from sfc_pin.simulation.plant import Plant, on_stop
 
 __all__ = ["MujocoPlant"]
+
+#: The ``mjModel`` fields of a body's inertia: mass, centre of mass, principal axes, moments.
+_BODY = ("body_mass", "body_ipos", "body_iquat", "body_inertia")
 
 
 class MujocoPlant(Plant):
@@ -34,23 +37,19 @@ class MujocoPlant(Plant):
 
     def __init__(self, robot: Robot, friction: Friction | None = None, *, substeps: int = 1,
                  integrator: str = "rk4", limits: bool = True) -> None:
-        super().__init__(robot, limits=limits)
-        self.substeps = check_substeps(substeps)
-        check_friction(friction, robot)
+        super().__init__(robot, friction, substeps=substeps, limits=limits)
         self.integrator = integrator
         self.friction = friction
         self.model = mujoco_model(robot, friction, integrator=integrator, limits=limits)
         self.data = mujoco.MjData(self.model)
         self._euclidean = robot.nq == robot.nv
-        self._dt = -1.0
-        self._steps = 0
+        self._dt, self._steps = -1.0, 0
         self._qpos, self._qvel, self._ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
-        limited = self.limited
-        self._stops = stop_bounds(np.flatnonzero(limited), self._lower[limited],
-                                  self._upper[limited]) if limited.any() else None
+        limited = np.flatnonzero(self.limited)
+        self._stops = self._stop_bounds(limited) if limited.size else None
         self._floor: tuple[float, float] | None = None  # at the first inertia change
         #: The built (mass, com, axes, moments) of each changed body, for :meth:`reset`.
-        self._built_bodies: dict[int, tuple[float, np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._built_bodies: dict[int, tuple[np.ndarray, ...]] = {}
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
         """:meth:`Plant.set_link_inertia`, above the inertia floor; :meth:`reset` undoes it."""
@@ -59,21 +58,15 @@ class MujocoPlant(Plant):
                                  self.robot.model.names[joint])
         if self._floor is None:
             self._floor = inertia_floor(self.robot)
-        mass, com, axes, moments = principal_inertial(inertia, self._floor)
-        m = self.model
-        self._built_bodies.setdefault(body, (float(m.body_mass[body]), m.body_ipos[body].copy(),
-                                             m.body_iquat[body].copy(),
-                                             m.body_inertia[body].copy()))
-        self._set_body(body, mass, com, axes, moments)
+        self._built_bodies.setdefault(body, tuple(np.copy(getattr(self.model, name)[body])
+                                                  for name in _BODY))
+        self._set_body(body, *principal_inertial(inertia, self._floor))
 
-    def _set_body(self, body: int, mass: float, com: np.ndarray, axes: np.ndarray,
-                  moments: np.ndarray) -> None:
-        """Give the compiled ``body`` mass [kg], centre of mass [m], principal axes
-        (quaternion) and moments [kg m^2], then ``mj_setConst``."""
-        self.model.body_mass[body] = mass
-        self.model.body_ipos[body] = com
-        self.model.body_iquat[body] = axes
-        self.model.body_inertia[body] = moments
+    def _set_body(self, body: int, *values: float | np.ndarray) -> None:
+        """Give the compiled ``body`` the values of :data:`_BODY`: mass [kg], centre of mass
+        [m], principal axes (quaternion) and moments [kg m^2], then ``mj_setConst``."""
+        for name, value in zip(_BODY, values, strict=True):
+            getattr(self.model, name)[body] = value
         mujoco.mj_setConst(self.model, mujoco.MjData(self.model))
 
     @property

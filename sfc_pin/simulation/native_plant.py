@@ -18,7 +18,7 @@ from sfc_pin.kernels import native
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 from sfc_pin.simulation import plant
-from sfc_pin.simulation.plant import Plant, on_stop, stop_bounds
+from sfc_pin.simulation.plant import Plant, on_stop
 
 __all__ = ["MAX_VISCOUS_STEPS", "PGS_ITERATIONS", "PGS_TOLERANCE", "VISCOUS_STEP_LIMIT",
            "PinocchioPlant", "StiffFrictionWarning"]
@@ -52,36 +52,30 @@ class PinocchioPlant(Plant):
 
     def __init__(self, robot: Robot, friction: Friction | None = None, *,
                  substeps: int = 1, limits: bool = True) -> None:
-        super().__init__(robot, limits=limits)
-        self.substeps = plant.check_substeps(substeps)
-        plant.check_friction(friction, robot)
-        self.model = robot.model
-        self.data = robot.model.createData()
+        super().__init__(robot, friction, substeps=substeps, limits=limits)
+        self.model, self.data = robot.model, robot.model.createData()
         self.friction = friction if friction is not None else Friction.none(robot.nv)
         self._q, self._v = robot.neutral(), np.zeros(robot.nv)
         self._fv = np.asarray(self.friction.viscous)
         #: lambda of :meth:`steps_per_sample` [1/s] and the joint its mode moves most.
         self._viscous_rate, self._viscous_joint = 0.0, 0
         self._steps_for: tuple[float, int] = (-1.0, 0)  # (dt [s], its steps per sample)
-        self._warned_cap = False
+        self._warned_cap = self._in_loop = self._owns_model = False
         self._dry = self.friction.has_dry
         self._euclidean = robot.nq == robot.nv
         self._speed = 0.0  # largest |v| [rad/s] after the last step; inf if not finite
-        self._in_loop = False
         #: Counters of :meth:`stats`: the NumPy step's, and the steps whose stops took an M^-1.
         self._steps = self._impulse_steps = self._redone_steps = self._stop_impulses = 0
         self._handle = self._new_handle()  # the compiled step's, or None for the NumPy step
-        #: Whether :attr:`model` is the plant's own copy, and the compiled counters before it.
-        self._owns_model = False
+        #: The compiled counters before :attr:`model` became the plant's own copy.
         self._carried: dict[str, int] = {}
         self._built_inertias: dict[int, pin.Inertia] = {}  # restored by :meth:`reset`
-        limited = self.limited
         #: The limited joints' velocity and configuration indices and bounds [rad] or [m].
-        self._stops = bool(limited.any())
-        self._stop_v = np.flatnonzero(limited)
+        self._stop_v = np.flatnonzero(self.limited)
+        self._stops = bool(self._stop_v.size)
         self._stop_q = np.array([robot.joints[j].idx_q for j in self._stop_v], dtype=int)
-        self._stop_lower, self._stop_upper = self._lower[limited], self._upper[limited]
-        self._bounds = stop_bounds(self._stop_q, self._stop_lower, self._stop_upper)
+        self._stop_lower, self._stop_upper = self._lower[self._stop_v], self._upper[self._stop_v]
+        self._bounds = self._stop_bounds(self._stop_q)
         #: Rows (lower, upper) per coordinate, NaN where free, for :meth:`closed_loop`.
         self._box: np.ndarray | None = None
         if self._stops and self._euclidean:
@@ -131,13 +125,11 @@ class PinocchioPlant(Plant):
         self._built_inertias.clear()
         self._q, self._v = qa, va
         finite = np.all(np.isfinite(qa)) and np.all(np.isfinite(va))
-        self._speed = float(np.abs(va).max(initial=0.0)) if finite else np.inf
+        self._speed = plant.max_speed(va) if finite else np.inf
         self._steps = self._impulse_steps = self._redone_steps = self._stop_impulses = 0
         self._viscous_rate, self._viscous_joint = self._rate(qa) if finite else (0.0, 0)
-        self._warned_cap = False
-        self._steps_for = (-1.0, 0)
+        self._warned_cap, self._steps_for, self._carried = False, (-1.0, 0), {}
         self._limit_hits.fill(0)
-        self._carried = {}
         if self._handle is not None:
             native.plant_reset(self._handle)  # type: ignore[union-attr]
 
@@ -189,18 +181,13 @@ class PinocchioPlant(Plant):
                 q, v = self._stop_sample(q, v, i == steps - 1)
         self._q, self._v = q, v
 
-    def _count_hits(self, q: np.ndarray) -> None:
-        """Count in :attr:`limit_hits` the joints of ``q`` at or beyond a stop."""
-        x = q[self._stop_q]
-        self._limit_hits[self._stop_v] += (x >= self._stop_upper) | (x <= self._stop_lower)
-
     def closed_loop(self, law: tuple[Any, ...], desired: tuple[np.ndarray, ...],
                     record: tuple[np.ndarray, ...], limit: np.ndarray, start: int, end: int,
                     dt: float, max_speed: float, stop: Callable[[int, np.ndarray], bool] | None
                     ) -> tuple[int, str | None] | None:
-        """:meth:`Plant.closed_loop` by the compiled ``plant_run``; None for the NumPy step and
-        for a subclass with its own :meth:`advance`. The stops go through :meth:`_stop`;
-        :attr:`q` and :attr:`v` are the handle's state throughout."""
+        """:meth:`Plant.closed_loop` by the compiled ``plant_run`` (its stops through
+        :meth:`_stop`, :attr:`q` and :attr:`v` its state); None for the NumPy step and for a
+        subclass with its own :meth:`advance`."""
         handle = self._handle
         if handle is None or type(self).advance is not PinocchioPlant.advance:
             return None
@@ -218,10 +205,12 @@ class PinocchioPlant(Plant):
 
     def _stop_sample(self, q: np.ndarray, v: np.ndarray,
                      last: bool) -> tuple[np.ndarray, np.ndarray]:
-        """(q, v) after the stops of a step; counted on a sample's ``last`` step."""
+        """(q, v) after the stops of a step; counted in :attr:`limit_hits` on a sample's
+        ``last`` step."""
         q, v = self._stop(q, v)
         if last:
-            self._count_hits(q)
+            x = q[self._stop_q]
+            self._limit_hits[self._stop_v] += (x >= self._stop_upper) | (x <= self._stop_lower)
         return q, v
 
     @property
@@ -244,12 +233,12 @@ class PinocchioPlant(Plant):
         stops = {"stop_impulses": self._stop_impulses,
                  "limit_hits": int(self._limit_hits.sum())} if self._stops else {}
         if self._handle is not None:
-            carried = self._carried
-            return {**{k: v + carried.get(k, 0) for k, v in self._compiled_counts().items()},
-                    **stops}
-        return {"impulse_steps": self._impulse_steps, "redone_steps": self._redone_steps,
-                "aba": 4 * (self._steps + self._redone_steps),
-                "computeMinverse": self._impulse_steps, "steps": self._steps, **stops}
+            counts = {k: v + self._carried.get(k, 0) for k, v in self._compiled_counts().items()}
+        else:
+            counts = {"impulse_steps": self._impulse_steps, "redone_steps": self._redone_steps,
+                      "aba": 4 * (self._steps + self._redone_steps),
+                      "computeMinverse": self._impulse_steps, "steps": self._steps}
+        return counts | stops
 
     def _compiled_counts(self) -> dict[str, int]:
         h = self._handle

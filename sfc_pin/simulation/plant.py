@@ -18,8 +18,7 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 
-__all__ = ["LinkInertiaChange", "Plant", "check_friction", "check_substeps", "max_speed",
-           "on_stop", "stop_bounds"]
+__all__ = ["LinkInertiaChange", "Plant", "max_speed", "on_stop"]
 
 
 @dataclass(frozen=True)
@@ -40,17 +39,27 @@ class LinkInertiaChange:
 class Plant(ABC):
     """A simulated robot advanced one control sample at a time under a held torque.
 
-    Attributes:
+    Args:
         robot: The plant's own model of the robot (its inertial parameters may differ from
-            the controller's).
+            the controller's), kept as :attr:`robot`.
+        friction: Its joints' friction, for the subclass; refused (SettingsError) unless of
+            the robot's joint count.
+        substeps: Integration steps per control sample, refused unless an integer >= 1.
+        limits: Stops at the joints' finite URDF position limits.
     """
 
     #: Short name of the implementation, recorded in results ("native", "mujoco").
     name: str = "plant"
 
-    def __init__(self, robot: Robot, *, limits: bool = False) -> None:
-        self.robot = robot
-        self.limits = bool(limits)
+    def __init__(self, robot: Robot, friction: Friction | None = None, *, substeps: int = 1,
+                 limits: bool = False) -> None:
+        if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
+            raise SettingsError(f"substeps: expected an integer >= 1, got {substeps}",
+                                field="substeps", value=substeps)
+        if friction is not None and friction.n != robot.nv:
+            raise SettingsError(f"friction has {friction.n} joints, the robot {robot.name!r} "
+                                f"has {robot.nv}", field="friction", value=friction.n)
+        self.robot, self.substeps, self.limits = robot, int(substeps), bool(limits)
         lower = np.array([-np.inf if j.lower is None else j.lower for j in robot.joints])
         upper = np.array([np.inf if j.upper is None else j.upper for j in robot.joints])
         free = ~(np.isfinite(lower) & np.isfinite(upper) & (lower < upper))
@@ -78,6 +87,13 @@ class Plant(ABC):
     def limited(self) -> np.ndarray:
         """Boolean mask (size nv) of the joints with a stop (finite limits, enforced)."""
         return np.isfinite(self._lower) & self.limits
+
+    def _stop_bounds(self, index: np.ndarray) -> tuple[tuple[int, float, float], ...]:
+        """``(index, lower, upper)`` per :attr:`limited` joint, ``index`` its coordinate, in
+        plain numbers for :func:`on_stop`."""
+        limited = self.limited
+        return tuple(zip(index.astype(int).tolist(), self._lower[limited].tolist(),
+                         self._upper[limited].tolist(), strict=True))
 
     @property
     def limit_hits(self) -> np.ndarray:
@@ -194,16 +210,10 @@ def max_speed(v: np.ndarray) -> float:
     return float(np.abs(v).max(initial=0.0)) if np.all(np.isfinite(v)) else np.inf
 
 
-def stop_bounds(index: npt.ArrayLike, lower: npt.ArrayLike,
-                upper: npt.ArrayLike) -> tuple[tuple[int, float, float], ...]:
-    """``(index, lower, upper)`` per limited joint, plain numbers for :func:`on_stop`."""
-    return tuple(zip(np.asarray(index, dtype=int).tolist(), np.asarray(lower, dtype=float).tolist(),
-                     np.asarray(upper, dtype=float).tolist(), strict=True))
-
-
 def on_stop(q: np.ndarray, bounds: tuple[tuple[int, float, float], ...]) -> bool:
     """Whether some ``q[index]`` is at or beyond its ``lower`` or ``upper`` bound (``bounds``
-    from :func:`stop_bounds`; NaN is not), in plain Python: cheaper than NumPy for few joints."""
+    from :meth:`Plant._stop_bounds`; NaN is not), in plain Python: cheaper than NumPy for few
+    joints."""
     x = q.tolist()
     for i, lo, hi in bounds:
         xi = x[i]
@@ -211,17 +221,3 @@ def on_stop(q: np.ndarray, bounds: tuple[tuple[int, float, float], ...]) -> bool
             return True
     return False
 
-
-def check_substeps(substeps: int) -> int:
-    """``substeps`` as an int, refused (SettingsError) unless an integer >= 1."""
-    if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
-        raise SettingsError(f"substeps: expected an integer >= 1, got {substeps}",
-                            field="substeps", value=substeps)
-    return int(substeps)
-
-
-def check_friction(friction: Friction | None, robot: Robot) -> None:
-    """Refuse (SettingsError) a ``friction`` whose joint count is not the robot's."""
-    if friction is not None and friction.n != robot.nv:
-        raise SettingsError(f"friction has {friction.n} joints, the robot {robot.name!r} has "
-                            f"{robot.nv}", field="friction", value=friction.n)

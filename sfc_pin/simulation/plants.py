@@ -23,14 +23,8 @@ def plant_names() -> tuple[str, ...]:
 
 def make_plant(name: str, robot: Robot, friction: Friction | None = None, *,
                substeps: int = 1, limits: bool = True) -> Plant:
-    """The plant called ``name`` simulating ``robot`` (its own model, possibly perturbed).
-
-    Args:
-        name: One of :func:`plant_names`.
-        robot: The plant's model of the robot.
-        friction: Joint friction; None for none.
-        substeps: Integration steps per control sample, >= 1.
-        limits: Hard stops at the URDF's joint position limits.
+    """The plant called ``name`` (one of :func:`plant_names`) simulating ``robot`` (its own
+    model, possibly perturbed), with the other arguments as :class:`Plant` takes them.
 
     Raises:
         SettingsError: ``name`` is not a known plant.

@@ -76,12 +76,11 @@ class SimulationResult:
             arr.flags.writeable = False
             object.__setattr__(self, name, arr)
         samples, nv = self.positions.shape if self.positions.ndim == 2 else (-1, -1)
-        for name in ("v", "q_d", "v_d", "error", "tau_cmd", "tau"):
-            if getattr(self, name).shape != (samples, nv):
-                raise SettingsError(f"{name}: expected shape ({samples}, {nv}), got "
+        shapes = dict.fromkeys(("v", "q_d", "v_d", "error", "tau_cmd", "tau"), (samples, nv))
+        for name, shape in (shapes | {"t": (samples,)}).items():
+            if getattr(self, name).shape != shape:
+                raise SettingsError(f"{name}: expected shape {shape}, got "
                                     f"{getattr(self, name).shape}", field=name)
-        if self.t.shape != (samples,):
-            raise SettingsError(f"t: expected shape ({samples},), got {self.t.shape}", field="t")
         if self.q.shape[0] != samples or self.q_d_config.shape != self.q.shape:
             raise SettingsError(f"q, q_d_config: expected ({samples}, nq) each, got "
                                 f"{self.q.shape} and {self.q_d_config.shape}", field="q")
@@ -89,8 +88,8 @@ class SimulationResult:
                 self.torque_limit.shape != (nv,) or np.asarray(self.joint_range).shape != (nv,):
             raise SettingsError(f"joint_names, units, torque_limit, joint_range: expected {nv} "
                                 "each", field="joint_names")
-        object.__setattr__(self, "joint_names", tuple(self.joint_names))
-        object.__setattr__(self, "units", tuple(self.units))
+        for name in ("joint_names", "units"):
+            object.__setattr__(self, name, tuple(getattr(self, name)))
         object.__setattr__(self, "plant_stats", MappingProxyType(dict(self.plant_stats)))
 
     def __reduce__(self) -> tuple[Any, tuple[()]]:

@@ -12,7 +12,7 @@ import scipy.linalg
 
 from sfc_pin.control.noise import SensorNoise
 from sfc_pin.errors import SettingsError
-from sfc_pin.values import integer
+from sfc_pin.values import integer, number
 
 __all__ = ["DEFAULT_VELOCITY_CUTOFF", "DEFAULT_VELOCITY_ESTIMATOR", "KALMAN_JERK_DENSITY",
            "VELOCITY_ESTIMATORS", "DelayedSensor", "EncoderSensor", "IdealSensor", "Sensor",
@@ -33,6 +33,9 @@ KALMAN_JERK_DENSITY = 1.25e4
 class Sensor(ABC):
     """A measurement model, stateful across the samples of one run."""
 
+    #: Whether the measurement is the true state.
+    ideal = False
+
     @abstractmethod
     def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:
         """Start a run at the given joint positions and velocities."""
@@ -43,11 +46,6 @@ class Sensor(ABC):
         """Measured (positions, velocities) from the true ones."""
 
     @property
-    def ideal(self) -> bool:
-        """Whether the measurement is the true state."""
-        return False
-
-    @property
     def noise(self) -> SensorNoise | None:
         """The error the measurement's resolution leaves in it (None: exact)."""
         return None
@@ -56,16 +54,14 @@ class Sensor(ABC):
 class IdealSensor(Sensor):
     """The true joint positions and velocities."""
 
+    ideal = True
+
     def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:
         """Nothing to reset."""
 
     def measure(self, positions: np.ndarray,
                 velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return positions, velocities
-
-    @property
-    def ideal(self) -> bool:
-        return True
 
 
 def velocity_estimator_names() -> tuple[str, ...]:
@@ -119,12 +115,10 @@ class EncoderSensor(Sensor):
 
     def __post_init__(self) -> None:
         integer("encoder counts per revolution", self.counts_per_rev, low=2, field="encoder")
-        if not (np.isfinite(self.dt) and self.dt > 0):
-            raise SettingsError(f"dt: expected > 0 [s], got {self.dt}", field="dt", value=self.dt)
-        cut = self.cutoff_hz
-        if cut is not None and (isinstance(cut, bool) or not (np.isfinite(cut) and cut > 0)):
-            raise SettingsError(f"velocity cut-off: expected a finite number > 0 [Hz], got "
-                                f"{cut!r}", field="velocity_cutoff", value=cut)
+        number("dt", self.dt, low=0, above=True, unit="[s]")
+        if self.cutoff_hz is not None:
+            number("velocity cut-off", self.cutoff_hz, low=0, above=True, unit="[Hz]",
+                   field="velocity_cutoff")
         check_velocity_estimator(self.estimator)
         self.resolution = 2.0 * np.pi / int(self.counts_per_rev)
         tau = 0.0 if self.cutoff_hz is None else 1.0 / (2.0 * np.pi * self.cutoff_hz)
@@ -192,7 +186,7 @@ def check_delay(samples: object) -> int:
 
 class DelayedSensor(Sensor):
     """Another sensor's measurement, ``samples`` control samples late (the first one until
-    ``samples`` have been taken).
+    ``samples`` have been taken); :attr:`ideal` when no delay is added to an ideal sensor.
 
     Args:
         inner: The sensor whose measurements are delayed.
@@ -202,6 +196,7 @@ class DelayedSensor(Sensor):
     def __init__(self, inner: Sensor, samples: int) -> None:
         self.inner = inner
         self.samples = check_delay(samples)
+        self.ideal = self.samples == 0 and inner.ideal
         self._queue: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=self.samples + 1)
 
     def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:
@@ -222,8 +217,3 @@ class DelayedSensor(Sensor):
     def noise(self) -> SensorNoise | None:
         """The inner sensor's noise (the delay adds none)."""
         return self.inner.noise
-
-    @property
-    def ideal(self) -> bool:
-        """Whether no delay is added to an ideal sensor."""
-        return self.samples == 0 and self.inner.ideal

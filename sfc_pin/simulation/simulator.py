@@ -23,6 +23,7 @@ from sfc_pin.simulation.budget import check_run_size
 from sfc_pin.simulation.plant import LinkInertiaChange, Plant
 from sfc_pin.simulation.result import SimulationResult
 from sfc_pin.simulation.sensing import IdealSensor, Sensor
+from sfc_pin.values import is_number
 
 __all__ = ["DIVERGENCE_SPEED", "PROGRESS_EVERY", "Progress", "SimulationSettings",
            "StopCondition", "event_samples", "simulate", "stop_on_saturation"]
@@ -30,8 +31,8 @@ __all__ = ["DIVERGENCE_SPEED", "PROGRESS_EVERY", "Progress", "SimulationSettings
 #: A speed above which the state is taken to have diverged [rad/s] or [m/s].
 DIVERGENCE_SPEED = 1e4
 
-#: ``stop(k, tau_cmd)``: whether to end the run after sample ``k``, given the torque the
-#: controller asked for [N m] (before clipping).
+#: ``stop(k, tau_cmd)``: whether to end the run after sample ``k``, given the torque [N m]
+#: the controller asked for (before clipping).
 StopCondition = Callable[[int, np.ndarray], bool]
 
 #: ``progress(done, total)``: samples simulated so far and in all; called every
@@ -58,9 +59,9 @@ class SimulationSettings:
     def __post_init__(self) -> None:
         for name in ("duration", "dt"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
-                raise SettingsError(f"{name}: expected a number of seconds, got "
-                                    f"{value!r}", field=name, value=value)
+            if not is_number(value):
+                raise SettingsError(f"{name}: expected a number of seconds, got {value!r}",
+                                    field=name, value=value)
             object.__setattr__(self, name, float(value))
         if not (np.isfinite(self.duration) and self.duration > 0):
             raise SettingsError(f"duration: expected a positive number of seconds, "
@@ -221,26 +222,13 @@ def event_samples(events: Sequence[LinkInertiaChange], dt: float,
     return out
 
 
-def _run_with_events(run: _Run, stop: StopCondition | None, progress: Progress | None,
-                     events: Sequence[LinkInertiaChange]) -> tuple[int, str | None]:
-    """The samples, the plant's inertia changed before each event's sample; returns (samples
-    recorded, why the run ended early or None)."""
-    start = 0
-    for k, event in event_samples(events, run.dt, len(run.t)):
-        done, failure, early = _samples(run, stop, progress, start, k)
-        if early:
-            return done, failure
-        run.plant.set_link_inertia(event.joint, event.inertia)
-        start = k
-    return _samples(run, stop, progress, start, len(run.t))[:2]
-
-
 def _fastest_joint(plant: Plant) -> int:
     """Index of the first joint whose speed is not below DIVERGENCE_SPEED (0 when none)."""
     return int(np.argmax(~(np.abs(plant.v) < DIVERGENCE_SPEED)))
 
 
 def _divergence(plant: Plant, when: float) -> str:
+    """Why the run ended at ``when`` [s], its state diverged."""
     j = _fastest_joint(plant)
     value = "non-finite" if not np.isfinite(plant.v[j]) else f"{plant.v[j]:.3g}"
     return (f"simulation diverged at t = {when:.4g} s: joint {plant.joint_names[j]!r} "
@@ -278,7 +266,15 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
     """
     s = settings if settings is not None else SimulationSettings()
     run = _Run(plant, controller, trajectory, s, q0, v0, sensor, actuator)
-    k, failure = _run_with_events(run, stop, progress, events)
+    start, early = 0, False
+    for k, event in event_samples(events, run.dt, len(run.t)):  # the inertia changed before k
+        k, failure, early = _samples(run, stop, progress, start, k)
+        if early:
+            break
+        run.plant.set_link_inertia(event.joint, event.inertia)
+        start = k
+    if not early:
+        k, failure, _ = _samples(run, stop, progress, start, len(run.t))
     if progress is not None:
         progress(k, len(run.t))
     result = _record(run, k, label, completed=k == len(run.t) and failure is None)
