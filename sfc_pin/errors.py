@@ -1,10 +1,7 @@
-"""Exception hierarchy of sfc_pin.
-
-Every error the package raises derives from :class:`SfcPinError` and from the builtin
-exception that matches it, so that ``except ValueError`` keeps working for callers that do
-not know the package. Every error has a one-line message, and ``field`` and ``value``
-attributes (keyword arguments, default None): ``field`` names the setting, argument, key or
-option at fault, ``value`` holds what was received.
+"""Exception hierarchy of sfc_pin: every error derives from :class:`SfcPinError` and from the
+builtin exception that matches it (``except ValueError`` keeps working), has a one-line
+message, ``field`` (the setting, argument, key or option at fault) and ``value`` (what was
+received; both keyword arguments, default None).
 """
 
 from __future__ import annotations
@@ -28,14 +25,12 @@ class SfcPinError(Exception):
 
 
 class SettingsError(SfcPinError, ValueError):
-    """A value the package cannot use, wherever it comes from: a setting or parameter
-    (simulation settings, gains, bank size, design, friction, plant perturbation, sensor), a
-    fuzzy partition or rule table, a desired trajectory (arrays, CSV, waypoints, Cartesian
-    path, excitation), a run or input larger than the package accepts (the message says how
-    much it would need), a call argument of the wrong shape, type or value (the compiled
-    kernels' included), or a configuration file that cannot be read or has wrong fields (a
-    bank TOML, a friction sidecar, a rerun JSON). ``joint``, when given, names the joint the
-    value belongs to and prefixes the message (``joint 'j': ...``)."""
+    """A value the package cannot use, wherever it comes from: a setting, a parameter, a
+    fuzzy partition, a desired trajectory, a call argument of the wrong shape, type or value
+    (the compiled kernels' too), a run or input larger than accepted (the message says how
+    much it would need), a configuration file (bank TOML, friction sidecar, rerun JSON) that
+    cannot be read or has wrong fields. ``joint`` names the joint the value belongs to and
+    prefixes the message (``joint 'j': ...``)."""
 
     def __init__(self, message: str = "", *, joint: str | None = None,
                  field: str | None = None, value: Any = None) -> None:
@@ -48,7 +43,7 @@ class RobotError(SfcPinError, ValueError):
     """A robot description the package cannot use: a URDF that cannot be parsed or is
     inconsistent, a floating base (``field="fixed_base"``), a joint type it does not handle,
     a singular inertia matrix (``field="inertia"``, ``value`` the joints moving no mass), no
-    visual geometry where it is to be drawn (``field="geometry"``)."""
+    visual geometry to draw (``field="geometry"``)."""
 
     @property
     def joints(self) -> list[str]:
@@ -67,9 +62,8 @@ class UnknownNameError(SfcPinError, LookupError):
 
 
 class FrameNotFound(UnknownNameError):
-    """A frame name the robot does not have: ``value`` is the name, ``known`` (and
-    ``frames``) the frames it has, ``robot`` its name. Raised by
-    :meth:`sfc_pin.model.robot.Robot.frame_id` alone."""
+    """A frame name the robot does not have (from :meth:`sfc_pin.model.robot.Robot.frame_id`
+    alone): ``value`` is the name, ``known`` (and ``frames``) the frames, ``robot`` its name."""
 
     def __init__(self, name: Any, frames: Sequence[str], *, robot: str = "",
                  what: str = "frame", field: str | None = "frame") -> None:
@@ -107,9 +101,8 @@ class SimulationError(SfcPinError, RuntimeError):
 
 class OutputError(SfcPinError, OSError):
     """An output the package cannot produce where asked: a file (a folder, a missing parent
-    folder, a block device, a read-only place; ``field`` names the option, ``value`` the
-    path) or the viewer (its meshcat server cannot be started or reached:
-    ``field="meshcat"``)."""
+    folder, a block device, a read-only place; ``field`` the option, ``value`` the path) or
+    the viewer (its meshcat server cannot be started or reached: ``field="meshcat"``)."""
 
 
 class MissingDependencyError(SfcPinError, ImportError):

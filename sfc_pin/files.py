@@ -1,10 +1,9 @@
 """Reading an input file the user named: a regular file only, never more than a stated size.
 
-Every path the package reads (a URDF, a motion CSV, a bank or friction TOML, a campaign file,
-a rerun JSON) goes through :func:`read_input`: a FIFO, a device, a directory or a file larger
-than its kind ever is gets one line, and no read blocks or runs out of memory (the path is
-checked, opened without blocking, and checked again on the open descriptor, as the file may
-have been replaced in between).
+Every path the package reads (URDF, motion CSV, bank or friction TOML, campaign file, rerun
+JSON) goes through :func:`read_input`: a FIFO, a device, a directory or a file larger than its
+kind ever is gets one line, and no read blocks or runs out of memory (the path is checked,
+opened without blocking, and checked again on the descriptor, as it may have been replaced).
 """
 
 from __future__ import annotations
@@ -22,8 +21,8 @@ _KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
 
 
 def file_kind(mode: int) -> str | None:
-    """What a file of ``st_mode`` ``mode`` is when it is not a regular file ("a directory",
-    "a FIFO", ...); None for a regular file."""
+    """What a file of ``st_mode`` ``mode`` is ("a directory", "a FIFO", ...); None for a
+    regular file."""
     if stat.S_ISREG(mode):
         return None
     return next((name for test, name in _KINDS if test(mode)), "not a regular file")
@@ -31,19 +30,10 @@ def file_kind(mode: int) -> str | None:
 
 def read_input(path: str | os.PathLike[str], *, what: str, limit: int,
                error: type[SfcPinError]) -> bytes:
-    """The bytes of the regular file ``path``, at most ``limit`` bytes.
-
-    Args:
-        path: The file to read.
-        what: What the file is, for the messages ("trajectory file", "URDF").
-        limit: The largest size accepted [bytes].
-        error: The package error raised for a file that cannot be read as one.
-
-    Raises:
-        RobotFileNotFoundError: no such file.
-        error: a directory, FIFO, device or socket; a file larger than ``limit``; a file
-            that cannot be read (permissions, I/O), each with one line naming the path.
-    """
+    """The bytes of the regular file ``path`` (``what`` it is, for the messages: "URDF"),
+    at most ``limit`` [bytes]. Raises RobotFileNotFoundError when there is no such file, and
+    ``error`` (one line naming the path) for a directory, FIFO, device or socket, a file
+    larger than ``limit`` or one that cannot be read (permissions, I/O)."""
     where = os.fspath(path)
     try:
         kind = file_kind(os.stat(where).st_mode)

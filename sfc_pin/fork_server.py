@@ -1,9 +1,8 @@
 """What the campaign's fork server imports first (:func:`sfc_pin.campaign.engines.
-start_method`): the run code, watched. While it imports, a thread ends the fork server at
-once when the process that started it (named in :data:`STARTER_VARIABLE`) is gone, so that a
-stopped command leaves no process holding its output pipe; the thread is stopped before the
-module returns, as the fork server forks its workers single-threaded. Why:
-docs/command-line.md#the-fork-servers-watch.
+start_method`): the run code, watched. While it imports, a thread ends the fork server once
+the process that started it (:data:`STARTER_VARIABLE`) is gone, so that a stopped command
+leaves no process holding its output pipe; the thread ends before the module returns (the
+server forks its workers single-threaded). Why: docs/command-line.md#the-fork-servers-watch.
 """
 
 from __future__ import annotations

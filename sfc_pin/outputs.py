@@ -1,15 +1,13 @@
 """Output files written as one transaction: all of a command's files, or none of them.
 
-An :class:`OutputSet` checks every target before any work is done, stages each file under a
-temporary name and moves them all into place together at the end (:meth:`OutputSet.commit`);
-when anything fails or is interrupted first, the staged files are removed and no target is
-touched. A regular file or a new name in an existing folder is replaced atomically (a
-temporary file beside it, then ``os.replace``); a symbolic link is followed (the link stays a
-link); a character device or a FIFO (``/dev/null``, a named pipe) is written in place at
-commit; a folder, a block device, a socket, or a parent folder that is missing, not a folder
-or where files cannot be created is refused with :class:`OutputError`. JSON never holds NaN
-or Infinity (``null``). Library code installs no signal handler (the ``sfc-pin`` command line
-turns SIGTERM into an exception that cleans up as Ctrl-C does).
+An :class:`OutputSet` checks every target before any work, stages each file under a temporary
+name and moves them all into place at the end; a failure or interrupt first removes the staged
+files and touches no target. A regular file (or a new name) is replaced atomically (a temporary
+file beside it, then ``os.replace``); a symbolic link is followed; a character device or a FIFO
+is written in place at commit; a folder, a block device, a socket, or a parent folder that is
+missing, not a folder or not writable is refused with :class:`OutputError`. JSON never holds
+NaN or Infinity (``null``). No signal handler is installed here (the command line turns
+SIGTERM into an exception that cleans up as Ctrl-C does).
 """
 
 from __future__ import annotations
@@ -48,11 +46,8 @@ class _Target:
 
 def check_target(path: PathLike, *, field: str = "output", make_parents: bool = False
                  ) -> _Target:
-    """Check that ``path`` can receive an output file; raise :class:`OutputError` if not.
-
-    ``make_parents`` accepts missing parent folders (created at commit) as long as the
-    nearest existing ancestor is a folder.
-    """
+    """Check that ``path`` can receive an output file (:class:`OutputError` if not);
+    ``make_parents`` accepts missing parent folders under an existing one."""
     text = os.fspath(path)
     if not text:
         raise OutputError(f"{field}: empty path", field=field, value=text)
@@ -80,18 +75,13 @@ def check_target(path: PathLike, *, field: str = "output", make_parents: bool = 
             raise OutputError(f"{field}: {text} is neither a regular file, a character device "
                               "nor a FIFO", field=field, value=text)
     folder = real.parent
-    if not folder.is_dir():
-        ancestor = folder
-        while not ancestor.exists() and ancestor != ancestor.parent:
-            ancestor = ancestor.parent
-        if ancestor.is_dir() and make_parents:
-            _probe(ancestor, text, field)
-            return _Target(given, real, in_place=False)
-        what = "does not exist" if not folder.exists() and ancestor.is_dir() else \
-            "is not a folder" if folder.exists() else f"is under {ancestor}, which is not a folder"
+    ancestor = next(p for p in (folder, *folder.parents) if p.exists())
+    if not ancestor.is_dir() or (ancestor != folder and not make_parents):
+        what = "does not exist" if ancestor.is_dir() else "is not a folder" \
+            if ancestor == folder else f"is under {ancestor}, which is not a folder"
         raise OutputError(f"{field}: cannot write {text}: the folder {folder} {what}",
                           field=field, value=text)
-    _probe(folder, text, field)
+    _probe(ancestor, text, field)
     return _Target(given, real, in_place=False)
 
 
@@ -107,13 +97,9 @@ def _probe(folder: Path, text: str, field: str) -> None:
 
 
 class OutputSet:
-    """A set of output files written together; a context manager.
-
-    ``add`` every target first (it is checked at once), then write each file to the path
-    that :meth:`path` returns (or with :meth:`write_text`, :meth:`write_json`,
-    :meth:`write_with`); leaving the ``with`` block normally commits, an exception
-    (KeyboardInterrupt included) discards.
-    """
+    """A set of output files written together; a context manager: ``add`` every target
+    first (checked at once), then write each file to :meth:`path` (or with the ``write_*``
+    methods); leaving the block normally commits, an exception (Ctrl-C too) discards."""
 
     def __init__(self) -> None:
         self._targets: dict[Path, _Target] = {}
@@ -125,10 +111,9 @@ class OutputSet:
 
     def add(self, path: PathLike, *, field: str = "output", make_parents: bool = False,
             suffixes: tuple[str, ...] = ()) -> Path:
-        """Check ``path`` and add it to the set; returns it as a Path. The same file added
-        twice for one ``field`` (by two names, or through a link) is one target; for two
-        fields (``--json`` and ``--npz`` on one file) it is refused. ``suffixes``, when
-        given, are the file name endings the writer can make (``(".png",)``)."""
+        """Check ``path`` and add it to the set; returns it as a Path. One file added twice
+        for one ``field`` (by two names, or a link) is one target, for two fields refused.
+        ``suffixes``: the file name endings the writer can make (``(".png",)``), if any."""
         target = check_target(path, field=field, make_parents=make_parents)
         if suffixes and target.path.suffix.lower() not in suffixes:
             raise OutputError(f"{field}: {os.fspath(path)}: expected a file name ending in "
@@ -141,8 +126,8 @@ class OutputSet:
         return target.path
 
     def path(self, path: PathLike) -> Path:
-        """A temporary path to write the file for target ``path`` (added before); the same
-        name is returned each time. Its suffix is the target's, for writers that read it."""
+        """The temporary path (the same each time, with the target's suffix) to write the
+        file for target ``path`` (added before)."""
         key = Path(os.path.realpath(os.fspath(path)))
         target = self._targets.get(key)
         if target is None:
@@ -150,9 +135,19 @@ class OutputSet:
                               field="output", value=os.fspath(path))
         if key in self._staged:
             return self._staged[key]
-        folder = self._scratch_folder() if target.in_place else key.parent
-        if not target.in_place and not folder.is_dir():
-            self._make_folder(folder, target)
+        folder = key.parent
+        if target.in_place:  # staged in a scratch folder, removed whole with what it holds
+            self._scratch = self._scratch or Path(tempfile.mkdtemp(prefix="sfc-pin-out."))
+            folder = self._scratch
+        elif not folder.is_dir():  # the missing folders are removed again by discard
+            missing = [p for p in (folder, *folder.parents) if not p.exists()]
+            try:
+                folder.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise OutputError(f"cannot create the folder {folder} for {target.path}: "
+                                  f"{exc.strerror or exc}", field="output",
+                                  value=str(target.path)) from exc
+            self._created.extend(missing)
         try:
             fd, tmp = tempfile.mkstemp(prefix=f".{key.name}.", suffix=key.suffix, dir=folder)
         except OSError as exc:
@@ -161,27 +156,6 @@ class OutputSet:
         os.close(fd)
         self._staged[key] = Path(tmp)
         return Path(tmp)
-
-    def _make_folder(self, folder: Path, target: _Target) -> None:
-        """Create ``folder`` and its missing parents; remembered so that discard removes
-        them again (when still empty)."""
-        missing = []
-        probe = folder
-        while not probe.exists():
-            missing.append(probe)
-            probe = probe.parent
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise OutputError(f"cannot create the folder {folder} for {target.path}: "
-                              f"{exc.strerror or exc}", field="output",
-                              value=str(target.path)) from exc
-        self._created.extend(missing)
-
-    def _scratch_folder(self) -> Path:
-        if self._scratch is None:
-            self._scratch = Path(tempfile.mkdtemp(prefix="sfc-pin-out."))
-        return self._scratch
 
     def write_text(self, path: PathLike, text: str) -> None:
         """Stage ``text`` (UTF-8) for target ``path``."""
@@ -196,12 +170,9 @@ class OutputSet:
         writer(self.path(path))
 
     def commit(self) -> list[Path]:
-        """Move every staged file into place; returns the targets written, as given.
-
-        Targets written in place (devices, FIFOs) go first, as they are the ones that can
-        fail; the renames follow. An interrupt during the renames is held until they are
-        done, so that the set is complete.
-        """
+        """Move every staged file into place; returns the targets written, as given. Those
+        written in place (devices, FIFOs), which can fail, go first; an interrupt during the
+        renames that follow is held until they are done, so that the set is complete."""
         if self._done:
             raise OutputError("the output set was already committed or discarded")
         missing = [str(t.path) for k, t in self._targets.items() if k not in self._staged]
@@ -214,14 +185,12 @@ class OutputSet:
                 if self._targets[key].in_place:
                     with open(tmp, "rb") as src, open(key, "wb") as dst:
                         shutil.copyfileobj(src, dst)
-        except OSError as exc:
+        except BaseException as exc:  # an interrupt too, while a FIFO waits for its reader
             self.discard()
+            if not isinstance(exc, OSError):
+                raise
             raise OutputError(f"cannot write {exc.filename or 'an output'}: "
-                              f"{exc.strerror or exc}", field="output",
-                              value=exc.filename) from exc
-        except BaseException:  # an interrupt while a FIFO waits for its reader
-            self.discard()
-            raise
+                              f"{exc.strerror or exc}", field="output", value=exc.filename) from exc
         pending: BaseException | None = None
         written = []
         for key, tmp in self._staged.items():
@@ -272,14 +241,10 @@ def _replace(tmp: Path, key: Path) -> None:
     try:
         os.chmod(tmp, stat.S_IMODE(os.stat(key).st_mode))
     except FileNotFoundError:
-        os.chmod(tmp, 0o666 & ~_umask())
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
     os.replace(tmp, key)
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 @contextmanager

@@ -1,10 +1,10 @@
 """Stop signals of the command line: Ctrl-C (SIGINT), SIGTERM and SIGHUP.
 
-While a command imports what it will use (:func:`held_stops`), a stop is only noted, and
-raised as soon as the imports are over; then one plain handler raises :class:`Terminated`
-(SIGTERM, SIGHUP) or KeyboardInterrupt (SIGINT) in the main thread, so that the command
-unwinds as for Ctrl-C and exits with 128 + the signal number. No thread re-sends a signal,
-nothing is forked from this process. Why: docs/command-line.md#held-imports.
+While a command imports what it will use (:func:`held_stops`) a stop is only noted, and
+raised once the imports are over; otherwise one plain handler raises :class:`Terminated`
+(SIGTERM, SIGHUP) or KeyboardInterrupt (SIGINT) in the main thread: the command unwinds as for
+Ctrl-C and exits with 128 + the signal number. No thread re-sends a signal, nothing is forked.
+Why: docs/command-line.md#held-imports.
 """
 
 from __future__ import annotations
@@ -67,10 +67,9 @@ def _default(signum: int) -> bool:
 
 
 def hold_from_start() -> None:
-    """Hold the stop signals from now on (what the ``sfc-pin`` console script calls first):
-    a stop during the first imports is raised by the first :func:`held_stops` block, never
-    from inside an import. Only signals still at their default action are taken, and none
-    outside the main thread."""
+    """Hold the stop signals from now on (the console script's first call): a stop during the
+    first imports is raised by the first :func:`held_stops` block, never inside an import.
+    Only signals still at their default action are taken, none outside the main thread."""
     global _holding, _from_start
     if threading.current_thread() is not threading.main_thread():
         return  # signals are the host's
@@ -87,10 +86,9 @@ def hold_from_start() -> None:
 @contextlib.contextmanager
 def handled_stops() -> Iterator[None]:
     """Inside the block the stop signals raise (in the main thread, those still at their
-    default action: a host program's handlers stay); the old handlers come back after.
-    Signals held since :func:`hold_from_start` keep this handler, then get back their own.
-    A stop whose exception was swallowed where it landed (Python ignores an exception
-    raised in a ``__del__``) is raised again when the block ends."""
+    default action: a host program's handlers stay), the old handlers back after; signals
+    held since :func:`hold_from_start` keep this handler, then get back their own. A stop
+    whose exception was swallowed where it landed (a ``__del__``) is raised again at the end."""
     global _raised
     saved: dict[int, Any] = {}
     if threading.current_thread() is threading.main_thread():
@@ -128,8 +126,8 @@ def held_stops() -> Iterator[None]:
 
 
 def import_quietly(modules: Iterable[str]) -> None:
-    """Import ``modules`` now, those that are not installed left out (the command that
-    needs one says which extra brings it)."""
+    """Import ``modules`` now, leaving out those not installed (the command that needs one
+    says which extra brings it)."""
     for name in modules:
         with contextlib.suppress(ImportError):
             importlib.import_module(name)

@@ -1,13 +1,9 @@
-"""What a plain value given to the package must be, checked in one place.
-
-A run's fields (:class:`sfc_pin.runs.spec.RunSpec`), a plant's imperfections
-(:class:`sfc_pin.simulation.imperfections.Imperfections`), a campaign file's keys and the
-command line's numbers are checked by these functions, so that one value is refused the same
-way wherever it comes from. Each returns the value as a Python ``float``, ``int`` or tuple of
-floats, or raises :class:`~sfc_pin.errors.SettingsError` with the one-line
-message ``"{name}: expected {what}, got {value!r}"``, ``field`` (default ``name``) and the
-``value`` received. Booleans are not numbers here. Units are the caller's: ``unit`` only
-names them in the message (e.g. ``"[s]"``).
+"""What a plain value given to the package must be, checked in one place, so that a value is
+refused the same way wherever it comes from (a run's fields, imperfections, a campaign file,
+the command line). Each function returns the value as a Python ``float``, ``int`` or tuple of
+floats, or raises :class:`~sfc_pin.errors.SettingsError` with the one-line message
+``"{name}: expected {what}, got {value!r}"``, ``field`` (default ``name``) and the ``value``.
+Booleans are not numbers here. Units are the caller's: ``unit`` only names them (``"[s]"``).
 """
 
 from __future__ import annotations
@@ -24,7 +20,7 @@ __all__ = ["describe", "flag", "integer", "is_number", "number", "numbers"]
 
 def is_number(x: Any) -> bool:
     """Whether ``x`` is a real number (an int, a float or a NumPy scalar of either, not a
-    boolean); it may still be nan or infinite."""
+    boolean), nan and infinities included."""
     return not isinstance(x, (bool, np.bool_)) and isinstance(
         x, (int, float, np.integer, np.floating))
 
@@ -53,8 +49,7 @@ def _inside(x: float, low: float | None, above: bool, high: float | None) -> boo
 
 def number(name: str, value: Any, *, low: float | None = None, above: bool = False,
            high: float | None = None, unit: str = "", field: str | None = None) -> float:
-    """``value`` as a float: a finite number, ``>= low`` (``> low`` with ``above``) and
-    ``<= high`` where given."""
+    """``value`` as a float: finite, ``>= low`` (``> low`` with ``above``), ``<= high``."""
     if not is_number(value) or not _inside(float(value), low, above, high):
         what = describe(low=low, above=above, high=high, unit=unit)
         raise SettingsError(f"{name}: expected {what}, got {value!r}", field=field or name,
@@ -75,8 +70,7 @@ def numbers(name: str, values: Any, *, low: float | None = None, above: bool = F
 
 
 def flag(name: str, value: Any, *, numpy: bool = False) -> bool:
-    """``value`` as a bool: ``True`` or ``False`` (or a NumPy bool, with ``numpy``), never a
-    number or a string."""
+    """``value`` as a bool: ``True`` or ``False`` (or a NumPy bool, with ``numpy``)."""
     if not isinstance(value, (bool, np.bool_) if numpy else bool):
         raise SettingsError(f"{name}: expected true or false, got {value!r}", field=name,
                             value=value)
@@ -85,8 +79,7 @@ def flag(name: str, value: Any, *, numpy: bool = False) -> bool:
 
 def integer(name: str, value: Any, *, low: int | None = None,
             field: str | None = None) -> int:
-    """``value`` as an int: an integer (a Python or NumPy one, not a float), ``>= low``
-    where given."""
+    """``value`` as an int: a Python or NumPy integer (not a float), ``>= low``."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
             or (low is not None and value < low):
         what = "an integer" if low is None else f"an integer >= {low}"

@@ -2,5 +2,4 @@
 reports and benchmarks. The top of the data flow; nothing imports it but ``__main__``.
 """
 
-__all__ = ["arguments", "bench", "bench_mujoco", "cli", "commands", "comparison", "entry",
-           "needs", "progress", "report"]
+__all__ = ["arguments", "bench", "bench_mujoco", "cli", "commands", "entry", "needs", "report"]

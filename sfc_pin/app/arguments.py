@@ -25,15 +25,13 @@ QUIET_HELP = "print nothing but warnings and errors"
 
 
 def add_quiet(parser: argparse.ArgumentParser, detail: str = "") -> None:
-    """The ``--quiet`` option, worded alike on every command (``detail``: what it leaves
-    out there, in parentheses)."""
+    """The ``--quiet`` option, worded alike on every command (``detail``: what it omits)."""
     parser.add_argument("--quiet", action="store_true",
                         help=QUIET_HELP + (f" ({detail})" if detail else ""))
 
 
 def warn(message: str, file: Any = None) -> None:
-    """One ``warning:`` line on ``file`` (default stderr), printed with or without
-    ``--quiet``."""
+    """One ``warning:`` line on ``file`` (default stderr), ``--quiet`` or not."""
     print(f"warning: {message}", file=sys.stderr if file is None else file)
 
 
@@ -66,9 +64,9 @@ OUTPUT_SUFFIXES = {"plot": (".png",)}
 
 
 def output_set(args: argparse.Namespace, options: tuple[str, ...]) -> OutputSet:
-    """The output set of the output ``options`` given in ``args`` (``json``, ``plot``
-    ...), each checked as ``--OPTION``: two naming one file, or a plot not ending in
-    ``.png``, are refused before anything runs."""
+    """The output set of the output ``options`` given in ``args`` (``json``, ``plot`` ...),
+    each checked as ``--OPTION`` before anything runs (one file for two, a plot not ending
+    in ``.png``: refused)."""
     from sfc_pin.outputs import OutputSet
 
     out = OutputSet()
@@ -80,8 +78,8 @@ def output_set(args: argparse.Namespace, options: tuple[str, ...]) -> OutputSet:
 
 
 def add_robot(parser: argparse.ArgumentParser, *, optional: bool = False) -> None:
-    """ROBOT, --lock and --fixed-base: which robot, as ``load_robot`` takes them (ROBOT may
-    be left out when ``optional``: the command then finds it elsewhere)."""
+    """ROBOT (may be left out when ``optional``), --lock and --fixed-base, as ``load_robot``
+    takes them."""
     parser.add_argument("robot", metavar="ROBOT", nargs="?" if optional else None,
                         help="URDF path or robot name")
     parser.add_argument("--lock", nargs="+", metavar="JOINT",
@@ -91,8 +89,8 @@ def add_robot(parser: argparse.ArgumentParser, *, optional: bool = False) -> Non
 
 
 def add_timing(parser: argparse.ArgumentParser, *, defaults: bool = True) -> None:
-    """--duration and --dt [s], validated by the simulation settings; without
-    ``defaults`` they are None when not given (the command applies the defaults)."""
+    """--duration and --dt [s], checked by the simulation settings (None when not given,
+    without ``defaults``)."""
     parser.add_argument("--duration", type=float, default=10.0 if defaults else None,
                         metavar="S", help="length of the run [s] (default 10)")
     parser.add_argument("--dt", type=float, default=1e-3 if defaults else None, metavar="S",
@@ -148,8 +146,7 @@ IMPERFECTION_OPTIONS = (
 
 def add_imperfections(parser: argparse.ArgumentParser) -> None:
     """The imperfection options (plant and measurement only; the controller keeps the
-    nominal model). Values are checked by :func:`imperfections_from_args`, so that a bad
-    one gets the usual one-line error."""
+    nominal model), read and checked by :func:`imperfections_from_args`."""
     group = parser.add_argument_group(
         "imperfections", "what the real robot has and the controller's model does not")
     for flag, metavar, text in IMPERFECTION_OPTIONS:
@@ -174,8 +171,7 @@ _READ: dict[str, tuple[Callable[[str], Any], str]] = {
 
 
 def imperfections_from_args(args: argparse.Namespace) -> Imperfections:
-    """The :class:`Imperfections` the options of :func:`add_imperfections` name (one the
-    command does not take is left out)."""
+    """The :class:`Imperfections` the options of :func:`add_imperfections` given name."""
     from sfc_pin.simulation.imperfections import Imperfections
     from sfc_pin.simulation.payload_schedule import parse_schedule
 

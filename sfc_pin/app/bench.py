@@ -1,9 +1,8 @@
 """Benchmarks behind ``sfc-pin bench``, as ratios to baselines measured in the same run: one
-joint's fuzzy evaluation against simpful's Sugeno inference on the same rules and inputs, the
-controller step against one bare ``pin.rnea``, the paper's reference run against a bare loop
-making the same Pinocchio calls (docs/performance.md), and the step on generated serial chains
-of 2 to 64 joints. Each timing is repeated; the median and the minimum are reported (times in
-[us] or [s]).
+joint's fuzzy evaluation against simpful's on the same rules and inputs, the controller step
+against a bare ``pin.rnea``, the reference run against a bare loop of the same Pinocchio calls
+(docs/performance.md), the step on serial chains of 2 to 64 joints. Each timing is repeated:
+median and minimum, in [us] or [s].
 """
 
 from __future__ import annotations
@@ -11,7 +10,8 @@ from __future__ import annotations
 import statistics
 import tempfile
 import time
-from collections.abc import Callable, Mapping
+import timeit
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,10 +19,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from sfc_pin.app.bench_mujoco import mujoco_simulation
+from sfc_pin.app.bench_mujoco import mujoco_simulation, reference_run
 from sfc_pin.campaign.bench import BENCH_GOALS, QUICK_RUN_DURATION, campaign_benchmarks
 from sfc_pin.control.design import default_motion
-from sfc_pin.control.laws import SFCTrackingController
 from sfc_pin.control.registry import make_controller
 from sfc_pin.errors import MissingDependencyError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
@@ -31,9 +30,8 @@ from sfc_pin.kernels import COMPILED, describe
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.loading import load_robot
 from sfc_pin.model.robot import Robot
-from sfc_pin.model.trajectory import paper_trajectory
 from sfc_pin.simulation.native_plant import PinocchioPlant
-from sfc_pin.simulation.simulator import SimulationSettings, simulate
+from sfc_pin.simulation.simulator import SimulationSettings
 
 __all__ = ["CHAIN_SIZES", "GOALS", "PLANT_CALLS", "Timing", "chain_urdf", "controller_step",
            "format_table", "run_benchmarks", "scaling", "simpful_speedup", "simulation",
@@ -60,15 +58,13 @@ class Timing:
     minimum: float
 
 
+def _timing(samples: Sequence[float]) -> Timing:
+    return Timing(statistics.median(samples), min(samples))
+
+
 def time_call(fn: Callable[[], Any], number: int, repeat: int) -> Timing:
     """Per-call wall time of ``fn`` over ``repeat`` batches of ``number`` calls [s]."""
-    samples = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        for _ in range(number):
-            fn()
-        samples.append((time.perf_counter() - start) / number)
-    return Timing(statistics.median(samples), min(samples))
+    return _timing([t / number for t in timeit.repeat(fn, number=number, repeat=repeat)])
 
 
 def time_against(fn: Callable[[], Any], base: Callable[[], Any], number: int,
@@ -76,11 +72,10 @@ def time_against(fn: Callable[[], Any], base: Callable[[], Any], number: int,
     """Per-call timings [s] of ``fn`` and ``base``, measured in alternating batches of
     ``number`` calls (``repeat`` each), so that a change in the machine's speed during the
     measurement affects both alike."""
-    pairs = [(time_call(fn, number, 1).median, time_call(base, number, 1).median)
-             for _ in range(repeat)]
+    pairs = [(timeit.timeit(fn, number=number) / number,
+              timeit.timeit(base, number=number) / number) for _ in range(repeat)]
     fns, bases = zip(*pairs, strict=True)
-    return (Timing(statistics.median(fns), min(fns)),
-            Timing(statistics.median(bases), min(bases)))
+    return _timing(fns), _timing(bases)
 
 
 def _state(robot: Robot, seed: int) -> tuple[np.ndarray, ...]:
@@ -139,15 +134,11 @@ def simpful_speedup(number: int, repeat: int) -> dict[str, float]:
 def simulation(duration: float, repeat: int) -> dict[str, float]:
     """The reference run's realtime factor and its ratio to the bare Pinocchio loop."""
     robot = load_robot("cicese_arm2")
-    bank = SectorialFuzzyBank.paper(names=robot.joint_names)
     settings = SimulationSettings(duration=duration)
     walls, floors = [], []
     for _ in range(repeat):
-        ctrl = SFCTrackingController(robot, bank)
-        plant = PinocchioPlant(robot, Friction.of(robot))
-        start = time.perf_counter()
-        result = simulate(plant, ctrl, paper_trajectory(), settings, q0=np.zeros(2))
-        walls.append(time.perf_counter() - start)
+        wall, result = reference_run(PinocchioPlant(robot, Friction.of(robot)), settings)
+        walls.append(wall)
         floors.append(_floor_loop(robot, settings.samples, result.plant_stats,
                                   difference=not COMPILED))
     wall, floor = statistics.median(walls), statistics.median(floors)

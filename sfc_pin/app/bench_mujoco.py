@@ -17,9 +17,19 @@ from sfc_pin.model.loading import load_robot
 from sfc_pin.model.trajectory import paper_trajectory
 from sfc_pin.simulation.native_plant import PinocchioPlant
 from sfc_pin.simulation.plant import Plant
+from sfc_pin.simulation.result import SimulationResult
 from sfc_pin.simulation.simulator import SimulationSettings, simulate
 
-__all__ = ["mujoco_simulation"]
+__all__ = ["mujoco_simulation", "reference_run"]
+
+
+def reference_run(plant: Plant, settings: SimulationSettings) -> tuple[float, SimulationResult]:
+    """Wall time [s] and result of the reference run on ``plant`` (of the paper's arm)."""
+    robot = plant.robot
+    ctrl = SFCTrackingController(robot, SectorialFuzzyBank.paper(names=robot.joint_names))
+    start = time.perf_counter()
+    result = simulate(plant, ctrl, paper_trajectory(), settings, q0=np.zeros(2))
+    return time.perf_counter() - start, result
 
 
 def mujoco_simulation(duration: float = 10.0, repeat: int = 3) -> dict[str, float]:
@@ -33,7 +43,6 @@ def mujoco_simulation(duration: float = 10.0, repeat: int = 3) -> dict[str, floa
 
     robot = load_robot("cicese_arm2")
     friction = Friction.of(robot)
-    bank = SectorialFuzzyBank.paper(names=robot.joint_names)
     settings = SimulationSettings(duration=duration)
     plants: dict[str, Plant] = {
         "native": PinocchioPlant(robot, friction),
@@ -42,10 +51,7 @@ def mujoco_simulation(duration: float = 10.0, repeat: int = 3) -> dict[str, floa
     walls: dict[str, list[float]] = {name: [] for name in plants}
     for _ in range(repeat):
         for name, plant in plants.items():
-            ctrl = SFCTrackingController(robot, bank)
-            start = time.perf_counter()
-            simulate(plant, ctrl, paper_trajectory(), settings, q0=np.zeros(2))
-            walls[name].append(time.perf_counter() - start)
+            walls[name].append(reference_run(plant, settings)[0])
     wall = {name: statistics.median(w) for name, w in walls.items()}
     return {"mujoco_sim_realtime_factor": duration / wall["mujoco"],
             "mujoco_vs_native_wall_ratio": wall["mujoco"] / wall["native"],

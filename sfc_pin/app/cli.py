@@ -1,8 +1,7 @@
 """The ``sfc-pin`` parser of every subcommand of :mod:`sfc_pin.app.commands`, and :func:`main`,
-which runs the chosen one. Bad input is one ``error: ...`` line; output files are all or none
-(:class:`sfc_pin.outputs.OutputSet`); a stop (:mod:`sfc_pin.stops`) unwinds the command like
-Ctrl-C; a closed output pipe (``sfc-pin robots | head -3``) ends it quietly, as SIGPIPE would;
-warnings are one ``warning: ...`` line each. See docs/reliability.md.
+which runs the chosen one: bad input is one ``error: ...`` line, a warning one ``warning:
+...`` line; output files are all or none; a stop (:mod:`sfc_pin.stops`) unwinds the command
+like Ctrl-C; a closed output pipe ends it quietly, as SIGPIPE would (docs/reliability.md).
 """
 
 from __future__ import annotations
@@ -42,8 +41,7 @@ def _flat(text: str) -> str:
 
 
 def _silence_stdout() -> None:
-    """Point standard output at /dev/null, so that the final flush of a closed pipe does
-    not fail again at exit."""
+    """Point standard output at /dev/null: the final flush of a closed pipe fails no more."""
     with contextlib.suppress(OSError, ValueError):
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
@@ -59,8 +57,8 @@ def version_text() -> str:
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse's parser (its subcommands' too) refusing bad arguments with one
-    ``error:`` line and exit status 2, instead of its usage block first."""
+    """argparse's parser (its subcommands' too) refusing bad arguments with one ``error:``
+    line and exit status 2, without its usage block."""
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_BAD_INPUT, f"error: {self.prog}: {_flat(message)} (see {self.prog} "

@@ -1,17 +1,19 @@
-"""The table of runs in the terminal, for every command (``track`` one run, ``reproduce``
-several controllers on one robot); the JSON record of a run
-(:meth:`sfc_pin.runs.execute.RunOutcome.to_dict`) keeps SI units unless asked for degrees.
+"""What the commands show on the terminal: the table of runs (``track`` one run,
+``reproduce`` several controllers on one robot; the JSON record keeps SI units) and the
+progress of a long simulation.
 """
 
 from __future__ import annotations
 
+import sys
+import time
 from collections.abc import Sequence
 
 import numpy as np
 
 from sfc_pin.simulation.result import SimulationResult
 
-__all__ = ["metrics_table"]
+__all__ = ["StderrProgress", "metrics_table"]
 
 
 def _cell(value: float, width: int) -> str:
@@ -52,3 +54,27 @@ def metrics_table(results: Sequence[SimulationResult], transient: float | None =
     if saturated:
         lines.append("torque limits reached by: " + ", ".join(saturated))
     return "\n".join(lines)
+
+
+class StderrProgress:
+    """``progress(done, total)`` printing a percentage on stderr, only once a run has lasted
+    more than a second (durations [s])."""
+
+    def __init__(self) -> None:
+        self.start = time.perf_counter()
+        self.shown = False
+        self.last = self.start
+
+    def __call__(self, done: int, total: int) -> None:
+        now = time.perf_counter()
+        if done >= total:
+            if self.shown:
+                print(f"\r  simulated in {now - self.start:.1f} s   ", file=sys.stderr,
+                      flush=True)
+            self.start, self.shown = now, False  # ready for the next run
+            return
+        if now - self.start > 1.0 and now - self.last > 0.5:
+            self.last = now
+            self.shown = True
+            print(f"\r  simulating {100.0 * done / total:5.1f} %", end="", file=sys.stderr,
+                  flush=True)

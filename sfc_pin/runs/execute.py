@@ -34,8 +34,7 @@ BANKLESS_LAWS: frozenset[str] = frozenset({"ctc", "ctc-adaptive"})
 
 
 def start_offset(initial_error: tuple[float, ...], nv: int) -> np.ndarray:
-    """The start error [rad] or [m] of ``initial_error``: none, one value with alternating
-    sign (+, -, +, ...) or one per joint."""
+    """The start error [rad] or [m] of ``initial_error`` (:attr:`RunSpec.initial_error`)."""
     if not initial_error:
         return np.zeros(nv)
     if len(initial_error) == 1:
@@ -49,16 +48,10 @@ def start_offset(initial_error: tuple[float, ...], nv: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class BuiltRun:
-    """The pieces of one run, ready for :func:`sfc_pin.simulation.simulator.simulate`.
-
-    Attributes:
-        controller: The law, on the nominal model.
-        plant: The simulated robot, with the imperfections.
-        sensor: What the controller measures.
-        q0: Start positions [rad] or [m].
-        actuator: How the torques reach the plant (late, missed); None for at once.
-        events: The plant's payload events (its inertia changes during the run).
-    """
+    """The pieces of one run for :func:`sfc_pin.simulation.simulator.simulate`: the law on
+    the nominal model, the plant with the imperfections, the sensor, the start positions
+    ``q0`` [rad] or [m], the actuator (late or missed torques; None: at once) and the
+    plant's payload events (its inertia changes during the run)."""
 
     controller: TrackingController
     plant: Plant
@@ -100,17 +93,10 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """A run and its judgement.
-
-    Attributes:
-        spec: What was run.
-        context: The robot, motion and bank it ran with.
-        result: The closed-loop record.
-        metrics: Its metrics over ``t >= spec.window_start``.
-        judgement: Its verdict against the spec's tolerance.
-        controller: The law as it ran (its gains, its bank).
-        limit_hits: Per joint, the samples that ended on a position stop.
-    """
+    """A run (``spec``, on ``context``), its closed-loop ``result``, its ``metrics`` over
+    ``t >= spec.window_start``, its ``judgement`` against the spec's tolerance, the
+    ``controller`` as it ran (gains, bank) and per joint the samples that ended on a
+    position stop (``limit_hits``)."""
 
     spec: RunSpec
     context: RobotContext
@@ -133,17 +119,11 @@ class RunOutcome:
         ``inertia_estimate_kg_m2`` (samples, 3, 3) [kg m^2] (about the estimated centre of
         mass, frame axes) and ``friction_estimate`` (samples, 2, nv: viscous [N m s/rad],
         Coulomb [N m]); empty for a law that estimates nothing."""
-        mass = self.payload_estimate
-        if mass is None:
-            return {}
-        out = {"payload_estimate_kg": mass}
-        for name, attribute in (("com_estimate_m", "com_history"),
-                                ("inertia_estimate_kg_m2", "inertia_history"),
-                                ("friction_estimate", "friction_history")):
-            history = getattr(self.controller, attribute, None)
-            if history is not None:
-                out[name] = np.asarray(history, dtype=float)
-        return out
+        attributes = {"payload_estimate_kg": "history", "com_estimate_m": "com_history",
+                      "inertia_estimate_kg_m2": "inertia_history",
+                      "friction_estimate": "friction_history"}
+        return {name: np.asarray(history, dtype=float) for name, attribute in attributes.items()
+                if (history := getattr(self.controller, attribute, None)) is not None}
 
     def adaptive_record(self) -> dict[str, Any] | None:
         """The JSON record of what the adaptive law estimated (None for a law that
@@ -158,21 +138,19 @@ class RunOutcome:
         named = getattr(law, "estimates", None)
         final = {"final_kg": float(law.estimate)} if named is None else \
             named.to_dict(self.result.joint_names)
-        words = ["payload mass [kg]"]
-        if "final_com_m" in final:
-            words.append("its centre of mass in the frame [m]")
-        if final.get("final_inertia_kg_m2") is not None:
-            words.append("its rotational inertia about the centre of mass [kg m^2]")
-        if "friction" in final:
-            words.append("each joint's viscous [N m s/rad] and Coulomb [N m] friction")
+        words = ["payload mass [kg]", *(text for key, text in (
+            ("final_com_m", "its centre of mass in the frame [m]"),
+            ("final_inertia_kg_m2", "its rotational inertia about the centre of mass [kg m^2]"),
+            ("friction", "each joint's viscous [N m s/rad] and Coulomb [N m] friction"))
+            if final.get(key) is not None)]
         return {"parameter": ", ".join(words), "frame": getattr(law, "frame", None),
                 "initial_kg": float(mass[0]) if mass.size else None, **final,
                 "frozen_samples": int(getattr(law, "saturated_samples", 0))}
 
     @property
     def warning(self) -> str | None:
-        """One line saying why the verdict is not ``ok`` (None when it is), ending with
-        :meth:`_hint` where there is one, before the verdict."""
+        """One line saying why the verdict is not ``ok`` (None when it is), with
+        :meth:`_hint` where there is one before the verdict."""
         line = self.judgement.warning(self.result.joint_names, self.result.units,
                                       self.metrics)
         hint = None if line is None else self._hint()

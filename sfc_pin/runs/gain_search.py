@@ -40,19 +40,11 @@ FIRST_STEP, MIN_STEP = 2.0, 1.05
 
 @dataclass(frozen=True)
 class GainSearch:
-    """The outcome of :func:`search_ctc_gains`.
-
-    Attributes:
-        kp: Position gains found [1/s^2], per joint.
-        kv: Velocity gains found [1/s], per joint.
-        critical_kp: Largest critically damped position gains [1/s^2] (``w^2``).
-        critical_kv: Their velocity gains [1/s] (``2 w``).
-        objective: Sum over joints of the RMS error over ``t >= transient`` [rad] at (kp, kv).
-        critical_objective: The same at the critically damped gains [rad].
-        transient: Start of the window the objective measures [s].
-        runs: Runs made, bisection included (a gain set tried again counts again).
-        budget: Runs the compass search was allowed.
-    """
+    """The outcome of :func:`search_ctc_gains`: the gains found, ``kp`` [1/s^2] and ``kv``
+    [1/s] per joint, the largest critically damped ones (``w^2``, ``2 w``), the objective
+    (sum over joints of the RMS error over ``t >= transient`` [rad]) at each, the window's
+    start ``transient`` [s], the ``runs`` made (bisection included; a gain set tried again
+    counts again) and the ``budget`` the compass search was allowed."""
 
     kp: np.ndarray
     kv: np.ndarray
@@ -99,14 +91,11 @@ class _Counter:
     early once its summed error exceeds the best (docs/real-conditions.md#gain-search)."""
 
     def __init__(self, robot: Robot, plant: Plant, trajectory: Trajectory,
-                 settings: SimulationSettings, sensor: Sensor | None,
-                 actuator: Actuator | None, q0: np.ndarray | None,
-                 events: Sequence[LinkInertiaChange] = (),
-                 transient: float | None = None) -> None:
+                 settings: SimulationSettings, transient: float | None = None,
+                 **options: Any) -> None:
         settings = dataclasses.replace(settings, saturate=True)
         self.args = (robot, plant, trajectory, settings)
-        self.options: dict[str, Any] = {"sensor": sensor, "actuator": actuator, "q0": q0,
-                                        "events": tuple(events)}
+        self.options = options  # ctc_run's sensor, actuator, q0, events
         self.transient = transient
         self.saturated = stop_on_saturation(plant.effort_limit)
         self.limit: list[float] = np.array(plant.effort_limit, dtype=float).tolist()
@@ -207,7 +196,7 @@ def critically_damped_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
     """Largest natural frequencies w [rad/s] per joint with ``kp = w^2``, ``kv = 2 w``
     keeping every commanded torque inside its limit over the run from ``q0`` [rad] or [m]
     (default the trajectory's start); returns (w, runs)."""
-    run = _Counter(robot, plant, trajectory, settings, sensor, actuator, q0)
+    run = _Counter(robot, plant, trajectory, settings, sensor=sensor, actuator=actuator, q0=q0)
     return _bisect_omega(run, robot.nv), run.runs
 
 
@@ -221,8 +210,8 @@ def search_ctc_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
     saturating, by a compass search from the critically damped gains within ``budget``
     runs (docs/real-conditions.md#gain-search), each run starting at ``q0`` [rad] or [m]
     (default the trajectory's start), the plant's ``events`` (a payload schedule) applied."""
-    run = _Counter(robot, plant, trajectory, settings, sensor, actuator, q0, events,
-                   transient)
+    run = _Counter(robot, plant, trajectory, settings, transient, sensor=sensor,
+                   actuator=actuator, q0=q0, events=tuple(events))
     n = robot.nv
     omega = _bisect_omega(run, n)
     critical = np.concatenate([omega**2, 2.0 * omega])

@@ -1,7 +1,6 @@
 """The files a run reads, by role (``trajectory``, ``bank``, ``robot``, ``robot friction``,
-``model``, ``model friction``): their paths and SHA-256, recorded by ``track --json`` and
-checked again by ``--rerun``; each hashed from the bytes :func:`sfc_pin.files.read_input`
-returns."""
+``model``, ``model friction``): their paths and SHA-256 (of the bytes
+:func:`sfc_pin.files.read_input` returns), recorded by ``track --json``, checked by ``--rerun``."""
 
 from __future__ import annotations
 
@@ -27,22 +26,19 @@ MAX_HASHED_BYTES = MAX_CSV_BYTES
 
 
 def sha256(path: str | os.PathLike[str], what: str = "input file") -> str:
-    """The SHA-256 of the regular file ``path`` (``what`` names it in errors), as hex digits;
-    RobotFileNotFoundError when missing, SettingsError for a directory, FIFO, device or
-    socket, or a file larger than :data:`MAX_HASHED_BYTES`."""
+    """The SHA-256 of the regular file ``path`` as hex digits (errors as
+    :func:`~sfc_pin.files.read_input`'s, ``what`` naming it, at :data:`MAX_HASHED_BYTES`)."""
     data = read_input(path, what=what, limit=MAX_HASHED_BYTES, error=SettingsError)
     return hashlib.sha256(data).hexdigest()
 
 
 def file_entry(path: str | os.PathLike[str], what: str = "input file") -> dict[str, str]:
-    """``{"path": path, "sha256": ...}``: what a record holds of one input file (``what``
-    names it in errors, :func:`sha256`)."""
+    """``{"path": path, "sha256": ...}``: what a record holds of one input file."""
     return {"path": os.fspath(path), "sha256": sha256(path, what)}
 
 
 def input_files(spec: RunSpec) -> dict[str, Path]:
-    """The files ``spec`` reads, by role, as absolute paths (relative ones taken from the
-    current folder)."""
+    """The files ``spec`` reads, by role, as absolute paths."""
     files: dict[str, Path] = {}
     if spec.trajectory not in TRAJECTORY_WORDS:
         files["trajectory"] = Path(os.path.abspath(spec.trajectory))
@@ -64,9 +60,8 @@ def record_inputs(spec: RunSpec) -> dict[str, dict[str, str]]:
 
 def changed_inputs(spec: RunSpec, recorded: Any, *, record: str) -> list[str]:
     """The files ``spec`` reads whose path and SHA-256 are not those the ``recorded`` inputs
-    (:func:`record_inputs` of the run, as read back from the file ``record``) hold, each as
-    ``"the ROLE file PATH"``; a file that is missing raises
-    :class:`~sfc_pin.errors.RobotFileNotFoundError` naming its role and ``record``."""
+    (:func:`record_inputs` as read back from the file ``record``) hold, each as ``"the ROLE
+    file PATH"``; a missing one raises RobotFileNotFoundError naming its role and ``record``."""
     entries = recorded if isinstance(recorded, Mapping) else {}
     changed = []
     for role, path in input_files(spec).items():

@@ -22,10 +22,11 @@ from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.plants import PlantName
 from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
 from sfc_pin.simulation.simulator import Progress
+from sfc_pin.values import integer
 
 __all__ = ["CONTROLLERS", "TRANSIENT", "ExperimentOutcome", "run_paper_experiment"]
 
-#: Errors are evaluated after this initial transient [s] (reference setup; see above).
+#: Errors are evaluated after this initial transient [s] (the reference setup).
 TRANSIENT = 2.0
 
 #: The laws of the comparison: JSON key (the law's registry name; ``ctc-critical`` is
@@ -41,16 +42,11 @@ CONTROLLERS: Mapping[str, str] = MappingProxyType({
 
 @dataclass(frozen=True)
 class ExperimentOutcome:
-    """Every law's run of the reference experiment.
-
-    Attributes:
-        outcomes: Each law's :class:`~sfc_pin.runs.execute.RunOutcome` (over
-            ``t >= TRANSIENT``), keyed as :data:`CONTROLLERS`.
-        search: The computed-torque gain search.
-        ideal_sfc: The SFC on the ideal closed loop (no friction, clipping or sensor
-            error): where V of eq. (5) applies.
-        wall_time: Wall-clock time of the whole experiment, search included [s].
-    """
+    """Every law's run of the reference experiment: each law's
+    :class:`~sfc_pin.runs.execute.RunOutcome` over ``t >= TRANSIENT`` (``outcomes``, keyed
+    as :data:`CONTROLLERS`), the computed-torque gain ``search``, the SFC on the ideal
+    closed loop (no friction, clipping or sensor error: where V of eq. (5) applies) and the
+    whole experiment's ``wall_time`` [s]."""
 
     outcomes: Mapping[str, RunOutcome]
     search: GainSearch
@@ -151,13 +147,10 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
                          plant: PlantName = "native", budget: int = DEFAULT_BUDGET,
                          progress: Progress | None = None) -> ExperimentOutcome:
     """Run the reference experiment for every law: each run ``duration`` [s] sampled every
-    ``dt`` [s] on ``plant``, with ``imperfections`` (default none); ``budget``: runs the
-    compass search may make (an integer >= 0, else SettingsError); ``progress`` is called
-    as the SFC run goes."""
+    ``dt`` [s] on ``plant`` with ``imperfections`` (default none); ``budget``: runs the
+    compass search may make (an integer >= 0); ``progress``: of the SFC run."""
     start = time.perf_counter()
-    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
-        raise SettingsError(f"gain search budget: expected a whole number of runs "
-                            f">= 0, got {budget!r}", field="budget", value=budget)
+    integer("gain search budget", budget, low=0, field="budget")
     imp = imperfections if imperfections is not None else Imperfections()
     base = RunSpec(robot=RobotSpec(str(ARM_URDF)), controller="sfc", trajectory="paper",
                    bank="paper", plant=plant, imperfections=imp, duration=duration, dt=dt,

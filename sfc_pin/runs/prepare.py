@@ -11,7 +11,6 @@ from typing import Any
 import numpy as np
 
 from sfc_pin.control.design import BankDesign, default_motion, design_bank, motion_payload
-from sfc_pin.control.noise import SensorNoise
 from sfc_pin.control.registry import ESTIMATING_LAWS
 from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
@@ -28,17 +27,15 @@ class RobotContext:
     """What every run on one robot, motion and bank shares.
 
     Attributes:
-        robot: The nominal robot: the controllers' model (the spec's ``model``, or the
-            robot itself).
+        robot: The nominal robot: the controllers' model (``spec.model``, or the robot).
         trajectory: The desired motion.
         start: Where the motion starts, joint positions [rad] or [m] (read-only).
         bank: The fuzzy bank, in the robot's joint order.
         design: The default design the bank came from (or filled the file's gaps), if any.
         friction: The nominal friction (the model's: what friction compensation adds).
         notes: What was assumed or changed, one sentence each.
-        plant_robot: The robot the plant simulates (before the imperfections); None: the
-            nominal ``robot``.
-        plant_friction: Its friction; None: ``friction``.
+        plant_robot, plant_friction: The robot the plant simulates (before the
+            imperfections) and its friction; None: ``robot``, ``friction``.
         mass_bound: The upper bound [kg] of an adaptive law's payload estimate: the heaviest
             payload the motion carries at the payload frame inside 90 % of the torque limits
             (:func:`sfc_pin.control.design.motion_payload`); inf for a law that estimates
@@ -67,42 +64,40 @@ class RobotContext:
         return self.friction if self.plant_friction is None else self.plant_friction
 
 
-def resolve_motion(robot: Robot, word: str, duration: float, **design: Any
+def resolve_motion(robot: Robot, spec: RunSpec, **design: Any
                    ) -> tuple[Trajectory, np.ndarray, BankDesign | None, tuple[str, ...]]:
-    """The motion named by ``word`` over ``duration`` [s], its start [rad] or [m], the
-    default design fitted to it (``default`` only) and its notes: ``default``, ``paper``
-    (eq. (9), 2 joints, from rest hanging) or a CSV path. ``design``: the keywords of
-    :func:`sfc_pin.control.design.design_bank`."""
+    """``spec``'s motion over its duration [s], its start [rad] or [m], the default design
+    fitted to it (``default`` only) and its notes: ``default``, ``paper`` (eq. (9), 2
+    joints, from rest hanging) or a CSV of joints, waypoints or Cartesian poses.
+    ``design``: the keywords of :func:`sfc_pin.control.design.design_bank`."""
+    word, kind = spec.trajectory, spec.trajectory_kind
+    traj: Trajectory
+    notes: tuple[str, ...] = ()
     if word == "default":
-        fitted = default_motion(robot, duration, **design)
+        fitted = default_motion(robot, spec.duration, **design)
         return fitted.trajectory, fitted.start, fitted.design, fitted.notes
     if word == "paper":
         if robot.nv != 2:
             raise SettingsError(f"the paper's trajectory, eq. (9), is for 2 joints; robot "
                                 f"{robot.name!r} has {robot.nv}")
         return paper_trajectory(), np.zeros(2), None, ()
-    if not word.lower().endswith(".csv") and not os.path.exists(word):
-        raise SettingsError(f"unknown trajectory {word!r}; expected "
-                            f"{', '.join(TRAJECTORY_WORDS)} or a CSV file")
-    traj = CsvTrajectory(word, robot)
-    return traj, traj(0.0).q[0], None, ()
-
-
-def resolve_file_motion(robot: Robot, spec: RunSpec
-                        ) -> tuple[Trajectory, np.ndarray, None, tuple[str, ...]]:
-    """The waypoint or Cartesian motion of ``spec``'s CSV, its start [rad] or [m], notes."""
-    if spec.trajectory_kind == "waypoints":
+    if kind == "waypoints":
         from sfc_pin.model.waypoints import WaypointTrajectory
 
-        traj = WaypointTrajectory.from_csv(spec.trajectory, robot)
-        return traj, traj(0.0).q[0], None, ()
-    from sfc_pin.model.cartesian import CartesianTrajectory
+        traj = WaypointTrajectory.from_csv(word, robot)
+    elif kind == "cartesian":
+        from sfc_pin.model.cartesian import CartesianTrajectory
 
-    assert spec.frame is not None  # RunSpec checks it
-    cart = CartesianTrajectory.from_csv(spec.trajectory, robot, spec.frame)
-    notes = (f"differential IK of the {spec.frame} path: largest residual "
-             f"{1e3 * cart.ik_residual.position:.3g} mm",)
-    return cart, cart(0.0).q[0], None, notes
+        assert spec.frame is not None  # RunSpec checks it
+        cart = CartesianTrajectory.from_csv(word, robot, spec.frame)
+        traj, notes = cart, (f"differential IK of the {spec.frame} path: largest residual "
+                             f"{1e3 * cart.ik_residual.position:.3g} mm",)
+    elif not word.lower().endswith(".csv") and not os.path.exists(word):
+        raise SettingsError(f"unknown trajectory {word!r}; expected "
+                            f"{', '.join(TRAJECTORY_WORDS)} or a CSV file")
+    else:
+        traj = CsvTrajectory(word, robot)
+    return traj, traj(0.0).q[0], None, notes
 
 
 def resolve_bank(robot: Robot, word: str, trajectory: Trajectory, duration: float,
@@ -146,30 +141,21 @@ def check_stability(bank: SectorialFuzzyBank, source: str, allow: bool) -> None:
 ContextKey = tuple[object, ...]
 
 
-def design_payload(spec: RunSpec) -> float | None:
-    """The payload [kg] ``spec``'s default design is sized for (None: the heaviest; 0 for a
-    law that estimates it online)."""
-    if spec.design_payload is None and spec.controller in ESTIMATING_LAWS:
-        return 0.0
-    return spec.design_payload
-
-
-def design_noise(spec: RunSpec) -> SensorNoise | None:
-    """The noise of ``spec``'s sensor, which its default design is told (None: exact)."""
-    return spec.imperfections.sensor(spec.dt).noise
-
-
-def design_stiffen(spec: RunSpec) -> bool:
-    """Whether ``spec``'s default design stiffens light joints: for a law that estimates
-    nothing (:func:`sfc_pin.control.design.stiff_omega`)."""
-    return spec.controller not in ESTIMATING_LAWS
+def _design_options(spec: RunSpec) -> dict[str, Any]:
+    """The keywords of ``spec``'s default design (:func:`sfc_pin.control.design.design_bank`):
+    the payload [kg] it is sized for (None: the heaviest; 0 for a law that estimates it
+    online), its frame, the sensor's noise (None: exact) and whether light joints are
+    stiffened (for a law that estimates nothing: :func:`sfc_pin.control.design.stiff_omega`)."""
+    estimating = spec.controller in ESTIMATING_LAWS
+    return {"dt": spec.dt, "payload": 0.0 if spec.design_payload is None and estimating
+            else spec.design_payload, "payload_frame": spec.imperfections.payload_frame,
+            "noise": spec.imperfections.sensor(spec.dt).noise, "stiffen": not estimating}
 
 
 def context_key(spec: RunSpec) -> ContextKey:
     """The fields of ``spec`` that :func:`prepare` reads."""
     return (spec.robot, spec.model, spec.trajectory, spec.trajectory_kind, spec.frame, spec.bank,
-            spec.duration, spec.dt, design_payload(spec), spec.imperfections.payload_frame,
-            design_noise(spec), design_stiffen(spec))
+            spec.duration, *_design_options(spec).values())
 
 
 def check_same_joints(robot: Robot, model: Robot) -> None:
@@ -198,8 +184,7 @@ def load_model(spec: RunSpec) -> Robot | None:
         return None
     from sfc_pin.model.loading import default_locks, load_robot
 
-    locks = spec.robot.lock if spec.robot.lock is not None else \
-        default_locks(spec.robot.source)
+    locks = default_locks(spec.robot.source) if spec.robot.lock is None else spec.robot.lock
     return load_robot(spec.model, lock_joints=locks, fixed_base=spec.robot.fixed_base,
                       geometry=False)
 
@@ -207,9 +192,9 @@ def load_model(spec: RunSpec) -> Robot | None:
 def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     """The robot (``robot`` when loaded, else loaded without geometry), motion and bank of
     ``spec``, checked. With a ``spec.model`` the motion, design, bank and nominal friction
-    are the model's (:func:`check_same_joints`), the plant's the robot's. A bank from a
-    file must meet the stability conditions unless ``spec.allow_unstable``; a friction
-    scale on a robot without friction warns (``FrictionScaleWarning``)."""
+    are the model's (:func:`check_same_joints`), the plant's the robot's. A bank file must
+    meet the stability conditions unless ``spec.allow_unstable``; a friction scale on a
+    robot without friction warns (``FrictionScaleWarning``)."""
     if robot is None:
         from sfc_pin.model.loading import load_robot
 
@@ -225,12 +210,8 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
         model.check_inertia()
     nominal = robot if model is None else model
     friction = plant_friction if model is None else Friction.of(model)
-    options = {"dt": spec.dt, "payload": design_payload(spec),
-               "payload_frame": spec.imperfections.payload_frame,
-               "noise": design_noise(spec), "stiffen": design_stiffen(spec)}
-    trajectory, start, fitted, notes = (
-        resolve_motion(nominal, spec.trajectory, spec.duration, **options)
-        if spec.trajectory_kind == "joints" else resolve_file_motion(nominal, spec))
+    options = _design_options(spec)
+    trajectory, start, fitted, notes = resolve_motion(nominal, spec, **options)
     if spec.trajectory != "default":  # the default motion is made inside the limits
         check_limits(trajectory, nominal, spec.duration)
     bank, design = resolve_bank(nominal, spec.bank, trajectory, spec.duration, fitted,

@@ -83,48 +83,43 @@ class RunSpec:
 
     Attributes:
         robot: The robot and its locks: what the plant simulates.
-        model: The controller's model of it (URDF path or robot name, loaded with the
-            robot's locks and base; the robot's joints, names, order and kinds): the laws'
-            dynamics, nominal friction, design and motion. None: the robot itself.
+        model: The controller's model of it (URDF path or robot name with the robot's locks
+            and base, and its joints): the laws' dynamics, nominal friction, design and
+            motion. None: the robot itself.
         controller: The law (:func:`sfc_pin.control.registry.controller_names`).
-        trajectory: ``default`` (the robot's default motion), ``paper`` (eq. (9), 2 joints)
-            or a CSV path of ``t,<joint>,...`` [s], [rad] or [m].
+        trajectory: ``default``, ``paper`` (eq. (9), 2 joints) or a CSV path of
+            ``t,<joint>,...`` [s], [rad] or [m].
         trajectory_kind: How a CSV is read: ``joints`` (a spline), ``waypoints`` (ruckig's
             jerk-limited segments) or ``cartesian`` (``t,x,y,z[,qw,qx,qy,qz]`` poses of
             ``frame`` [s], [m]; pink's differential IK).
         frame: The frame of a ``cartesian`` trajectory (its errors are reported too).
-        bank: The fuzzy bank of the laws that use one: ``design`` (the default design for
-            the motion), ``paper`` (Sec. 6, 2 joints) or a TOML path of partitions.
+        bank: ``design`` (the default design for the motion), ``paper`` (Sec. 6, 2 joints)
+            or a TOML path of partitions.
         design_payload: The payload [kg] at the payload frame the default design's bounds
-            reject; None for the heaviest the motion can carry within the torque limits (0
+            reject; None for the heaviest the motion carries within the torque limits (0
             for the laws that estimate it online).
-        kp: Position gains [1/s^2] of ``ctc``: one for every joint or one per joint; empty
+        kp, kv: Gains of ``ctc`` [1/s^2], [1/s]: one for every joint or one per joint; empty
             for the law's default.
-        kv: Velocity gains [1/s] of ``ctc``, likewise.
-        allow_unstable: Run a bank from a file that fails the stability conditions (with a
-            warning) instead of refusing it.
+        allow_unstable: Run a bank file that fails the stability conditions (warning).
         plant: The simulated physics (:func:`sfc_pin.simulation.plants.plant_names`).
         friction: Whether the plant has the robot's friction.
-        compensate_friction: Add the robot's nominal friction at the desired velocity to
-            the law's torque (:mod:`sfc_pin.control.friction_compensation`).
-        estimate_friction: Whether ``sfc-adaptive`` and ``ctc-adaptive`` estimate each
-            joint's viscous and Coulomb friction online (the other laws ignore it).
-        estimate_com: Whether they estimate the payload's centre of mass too (refused for
-            the other laws).
-        estimate_inertia: Whether they estimate the payload's 10 inertial parameters
-            (implies ``estimate_com``; refused for the other laws).
+        compensate_friction: Add the nominal friction at the desired velocity to the law's
+            torque (:mod:`sfc_pin.control.friction_compensation`).
+        estimate_friction, estimate_com, estimate_inertia: What the adaptive laws estimate
+            besides the payload's mass: each joint's viscous and Coulomb friction, the
+            payload's centre of mass, its 10 inertial parameters (implies the centre of
+            mass); the last two are refused for the other laws.
         limits: Whether the plant has hard stops at the URDF's joint position limits.
         imperfections: What the real robot and its sensing differ by.
-        initial_error: Start error added to the motion's start [rad] or [m]: empty for none,
-            one value for every joint with alternating sign (+, -, +, ...), or one per joint.
-        duration: Length of the run [s].
-        dt: Control sample period [s].
+        initial_error: Start error [rad] or [m]: empty for none, one value for every joint
+            with alternating sign (+, -, +, ...), or one per joint.
+        duration, dt: Length of the run and control sample period [s].
         substeps: Plant integration steps per sample, 1 to 10,000, at most
             :data:`~sfc_pin.simulation.budget.MAX_STEPS` in the whole run.
         saturate: Clip the torques to the effort limits.
         transient: Start of the metrics' window [s]; None for the second half of the run.
-        tolerance: RMS error [rad] a rotational joint may keep and be ``ok``.
-        tolerance_m: RMS error [m] a prismatic joint may keep and be ``ok``.
+        tolerance, tolerance_m: RMS error a rotational [rad] or prismatic [m] joint may keep
+            and be ``ok``.
     """
 
     robot: RobotSpec
@@ -156,6 +151,9 @@ class RunSpec:
     tolerance_m: float = DEFAULT_TOLERANCE_M
 
     def __post_init__(self) -> None:
+        def put(name: str, value: Any) -> None:  # a checked value, on the frozen instance
+            object.__setattr__(self, name, value)
+
         if not isinstance(self.robot, RobotSpec):
             raise _fail("robot", "expected a RobotSpec", self.robot)
         for name, word, known in (("controller", "law", controller_names()),
@@ -177,45 +175,43 @@ class RunSpec:
         if (self.trajectory_kind == "cartesian") != (self.frame is not None):
             raise _fail("frame", "a cartesian trajectory needs the frame it moves, and only "
                                  "it takes one", self.frame)
-        if self.frame is not None and (not isinstance(self.frame, str) or not self.frame):
-            raise _fail("frame", "expected a frame name", self.frame)
+        if self.frame is not None:
+            _check_text("frame", self.frame, "expected a frame name")
         for name in ("allow_unstable", "friction", "compensate_friction", "limits",
                      "saturate", "estimate_friction", "estimate_com", "estimate_inertia"):
             flag(name, getattr(self, name))
         check_estimates(self.controller, self.estimate_friction, self.estimate_com,
                         self.estimate_inertia)
         for name in ("kp", "kv"):
-            object.__setattr__(self, name, numbers(name, getattr(self, name), low=0, above=True))
+            put(name, numbers(name, getattr(self, name), low=0, above=True))
         if self.design_payload is not None:
-            object.__setattr__(self, "design_payload",
-                               number("design_payload", self.design_payload, low=0, unit="[kg]"))
+            put("design_payload", number("design_payload", self.design_payload, low=0,
+                                         unit="[kg]"))
         check_gains(self.controller, self.kp or None, self.kv or None)
-        object.__setattr__(self, "initial_error",
-                           numbers("initial_error", self.initial_error))
+        put("initial_error", numbers("initial_error", self.initial_error))
         if not isinstance(self.imperfections, Imperfections):
             raise _fail("imperfections", "expected an Imperfections", self.imperfections)
         settings = SimulationSettings(duration=self.duration, dt=self.dt,
                                       saturate=self.saturate)
-        object.__setattr__(self, "duration", settings.duration)
-        object.__setattr__(self, "dt", settings.dt)
-        object.__setattr__(self, "_settings", settings)
-        object.__setattr__(self, "substeps", integer("substeps", self.substeps, low=1))
+        put("duration", settings.duration)
+        put("dt", settings.dt)
+        put("_settings", settings)
+        put("substeps", integer("substeps", self.substeps, low=1))
         check_steps(self.duration / self.dt, self.substeps)
         if self.transient is not None:
             start = number("transient", self.transient, low=0, unit="[s]")
             if start >= self.duration:
                 raise _fail("transient", f"expected 0 <= transient < duration "
                                          f"({self.duration:g} s)", self.transient)
-            object.__setattr__(self, "transient", start)
+            put("transient", start)
         for name in ("tolerance", "tolerance_m"):
-            object.__setattr__(self, name, number(name, getattr(self, name), low=0, above=True))
+            put(name, number(name, getattr(self, name), low=0, above=True))
         check_jitter(self.imperfections.jitter, self.dt)
 
     @property
     def settings(self) -> SimulationSettings:
         """The sampling of the run (built once, by the checks)."""
-        settings: SimulationSettings = self.__dict__["_settings"]
-        return settings
+        return self.__dict__["_settings"]
 
     @property
     def window_start(self) -> float:
@@ -228,8 +224,7 @@ class RunSpec:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (JSON-ready), read back by :meth:`from_dict`."""
-        data: dict[str, Any] = _plain(asdict(self))
-        return data
+        return _plain(asdict(self))
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
@@ -249,9 +244,6 @@ class RunSpec:
             raise _fail("robot", "expected a table of source, lock, fixed_base", robot)
         values["robot"] = RobotSpec(**robot)
         values["imperfections"] = _imperfections(values.get("imperfections", {}))
-        for name in ("kp", "kv", "initial_error"):
-            if name in values and isinstance(values[name], list):
-                values[name] = tuple(values[name])
         return cls(**values)
 
 

@@ -32,16 +32,11 @@ class Verdict(str, Enum):
 
 @dataclass(frozen=True)
 class Reason:
-    """One criterion a run that is not ``ok`` meets.
-
-    Attributes:
-        kind: ``ended_early``, ``rms_error``, ``peak_error`` or ``saturated``.
-        verdict: The verdict this criterion gives (degraded or lost).
-        value: The run's value: errors in tolerances, the saturated share from 0 to 1, 0
-            for an early end.
-        limit: The value beyond which the criterion is met, in the same unit.
-        joint: Index of the (worst) joint for an error; None otherwise.
-    """
+    """One criterion a run that is not ``ok`` meets: its ``kind`` (``ended_early``,
+    ``rms_error``, ``peak_error`` or ``saturated``), the ``verdict`` it gives, the run's
+    ``value`` (errors in tolerances, the saturated share from 0 to 1, 0 for an early end),
+    the ``limit`` beyond which it is met (same unit) and the (worst) ``joint``'s index for
+    an error (else None)."""
 
     kind: str
     verdict: Verdict
@@ -59,19 +54,16 @@ class Reason:
 
 @dataclass(frozen=True)
 class Judgement:
-    """A verdict and what it rests on.
+    """A verdict and what it rests on (arrays read-only).
 
     Attributes:
-        verdict: ok, degraded or lost.
-        tolerance: Each joint's tolerance on its error [rad] or [m] (read-only).
-        ratio: Each joint's RMS error over its tolerance (read-only).
+        tolerance: Each joint's tolerance on its error [rad] or [m].
+        ratio, peak_ratio: Each joint's RMS and largest error over its tolerance.
         worst: Index of the joint with the largest ratio.
         completed: Whether the run reached its end.
-        peak_ratio: Each joint's largest error over its tolerance (read-only).
         saturated: Share of the samples (0 to 1) at which some joint's torque passed its
             limit.
-        reasons: The criteria the run meets (empty for ``ok``): ended early, RMS error, peak
-            error, saturated.
+        reasons: The criteria the run meets (empty for ``ok``).
     """
 
     verdict: Verdict

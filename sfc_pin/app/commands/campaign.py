@@ -93,9 +93,9 @@ class _Bar:
         self.bar: Any = None
 
     def __call__(self, done: int, total: int) -> None:
-        if not self.enabled:
-            return
-        if self.bar is None:
+        if self.bar is not None:
+            self.bar.update(done - self.bar.n)
+        elif self.enabled:
             try:
                 from tqdm import tqdm
             except ImportError:
@@ -103,8 +103,6 @@ class _Bar:
                 return
             self.bar = tqdm(total=total, initial=done, unit="run", file=sys.stderr,
                             smoothing=0.1, dynamic_ncols=True)
-        else:
-            self.bar.update(done - self.bar.n)
 
     def close(self) -> None:
         if self.bar is not None:

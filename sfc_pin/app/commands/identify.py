@@ -37,7 +37,7 @@ and report.json in --out, all or none.
 SHARED_OPTIONS = ("--encoder", "--extra-friction")
 
 NEEDS = ("sfc_pin.identify.pipeline", "sfc_pin.identify.files", "sfc_pin.identify.plot",
-         *DRAWING)
+         "sfc_pin.app.report", *DRAWING)
 
 
 def add_parser(sub: Any) -> None:
@@ -128,7 +128,7 @@ def _table(result: Any) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Identify, print the table, write the files."""
-    from sfc_pin.app.progress import StderrProgress
+    from sfc_pin.app.report import StderrProgress
     from sfc_pin.identify.files import output_set, write_files
     from sfc_pin.identify.pipeline import identify
     from sfc_pin.identify.processing import ProcessingSettings

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +17,7 @@ from sfc_pin.app.arguments import (
 from sfc_pin.app.needs import DRAWING
 from sfc_pin.simulation.plants import plant_names
 
-__all__ = ["PAPER_FIGURES", "add_parser", "run"]
+__all__ = ["PAPER_FIGURES", "add_parser", "comparison_table", "run"]
 
 EPILOG = """examples:
   sfc-pin reproduce                          10 s reference run, figures in out/paper
@@ -62,7 +63,7 @@ LYAPUNOV_CAPTION = ("V of eq. (5) along the SFC's runs. On the ideal closed loop
                     "compensated) and torque clipping, the proof does not apply: V settles "
                     "at a level the friction sustains, rising and falling with it.")
 
-NEEDS = ("sfc_pin.runs.paper", "sfc_pin.app.comparison", *DRAWING)
+NEEDS = ("sfc_pin.runs.paper", "sfc_pin.app.report", *DRAWING)
 
 
 def add_parser(sub: Any) -> None:
@@ -117,11 +118,49 @@ def _figures(outcome: Any, paths: dict[str, Path]) -> None:
         plots.pyplot().close(fig)
 
 
+def comparison_table(outcome: Any) -> str:
+    """The terminal report of the :class:`~sfc_pin.runs.paper.ExperimentOutcome`: every
+    law's metrics over ``t >= TRANSIENT`` and over the settled window (the shared run
+    table), the gains [1/s^2], [1/s], the bound [deg/s^2], the search and the verdicts."""
+    from sfc_pin.app.report import metrics_table
+    from sfc_pin.runs.paper import CONTROLLERS, TRANSIENT
+    from sfc_pin.runs.spec import DEFAULT_TOLERANCE
+    from sfc_pin.simulation.imperfections import Imperfections
+
+    runs = list(outcome.runs.values())
+    rows = [metrics_table(runs, TRANSIENT), "", metrics_table(runs, outcome.settled_from), ""]
+    names = outcome.sfc.joint_names
+    for key, (kp, kv) in outcome.gains.items():
+        gains = ", ".join(f"{j}: kp = {p:.1f} 1/s^2, kv = {v:.2f} 1/s"
+                          for j, p, v in zip(names, kp, kv, strict=True))
+        rows.append(f"{CONTROLLERS[key]} gains: {gains}")
+    rows.append("bound of CTC bounded (the bank's y2): " + ", ".join(
+        f"{j}: {math.degrees(p.output[-1]):.0f} deg/s^2"
+        for j, p in zip(names, outcome.bank.partitions, strict=True)))
+    if outcome.verdicts:
+        why = {k: outcome.outcomes[k].judgement.why for k in outcome.verdicts}  # "" when ok
+        rows.append(f"verdicts (RMS and largest error over t >= "
+                    f"{min(TRANSIENT, outcome.settled_from):g} s against "
+                    f"{math.degrees(DEFAULT_TOLERANCE):g} deg per joint, saturated samples; "
+                    "runs/verdict.py): " + ", ".join(
+                        f"{CONTROLLERS[k]} {v}" + (f" ({why[k]})" if why[k] else "")
+                        for k, v in outcome.verdicts.items()))
+    rows.append(f"gain search: {outcome.search.runs} runs (budget {outcome.search.budget} "
+                f"beyond the bisection), no sample saturating; wall time "
+                f"{outcome.wall_time:.1f} s")
+    default = Imperfections().to_dict()
+    sfc = outcome.outcomes["sfc"]
+    record = sfc.spec.imperfections.to_dict(sfc.context.robot)
+    changed = {k: v for k, v in record.items() if v != default[k]}
+    if changed:
+        rows.append("imperfections: " + ", ".join(f"{k} = {v}" for k, v in changed.items()))
+    return "\n".join(rows)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the experiment, print the comparison, write figures and summaries."""
     from sfc_pin import outputs
-    from sfc_pin.app.comparison import comparison_table
-    from sfc_pin.app.progress import StderrProgress
+    from sfc_pin.app.report import StderrProgress
     from sfc_pin.runs.paper import CONTROLLERS, run_paper_experiment
     from sfc_pin.simulation.simulator import SimulationSettings
 

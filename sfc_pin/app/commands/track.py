@@ -48,9 +48,8 @@ cicese_arm2, or an example-robot-data name (sfc-pin robots lists them).
 
 #: The options that name output files, all written together at the end of a run.
 OUTPUT_OPTIONS = ("json", "npz", "plot", "html")
-#: The options that describe the run (``--rerun`` takes all of them from its file). Their
-#: defaults are None or False, so that a given one is told from one left out; RunSpec's
-#: own defaults fill in the others.
+#: The options that describe the run (``--rerun`` takes them from its file), None or False
+#: when left out (RunSpec's defaults fill them in).
 RUN_OPTIONS = ("lock", "fixed_base", "model", "trajectory", "waypoints", "cartesian", "frame",
                "controller", "sfc", "design_payload", "allow_unstable", "kp", "kv", "plant",
                "duration", "dt", "no_friction", "compensate_friction", "no_limits",
@@ -74,49 +73,44 @@ def add_parser(sub: Any) -> None:
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_robot(tr, optional=True)
     tr.add_argument("--rerun", metavar="RUN.json",
-                    help="rerun the run a `track --json` file records (robot, locks, motion, "
-                         "law, bank or gains, imperfections, plant, timing, tolerance); give "
-                         "no ROBOT and no run option, the output options still apply; an "
-                         "input file missing or changed since is refused")
+                    help="rerun the run a `track --json` file records (no ROBOT and no run "
+                         "option; the output options apply); an input file missing or "
+                         "changed since is refused")
     tr.add_argument("--rerun-changed", action="store_true",
-                    help="with --rerun, run an input file (motion, bank, URDF) that changed "
-                         "since the JSON was written as it is now, with a warning")
+                    help="with --rerun, run an input file (motion, bank, URDF) changed since "
+                         "as it is now, with a warning")
     tr.add_argument("--model", metavar="MODEL",
-                    help="the controller's model of ROBOT, a URDF path or a robot name, with "
-                         "ROBOT's locks: the laws' M, C and g, --compensate-friction's "
-                         "friction, the default design and the adaptive laws' nominal model "
-                         "are MODEL's, the plant simulates ROBOT; MODEL must have ROBOT's "
-                         "joints (names, order, kinds) (default: ROBOT itself)")
+                    help="the controller's model of ROBOT (URDF path or robot name, ROBOT's "
+                         "locks and joints): the laws' M, C, g, friction, design and nominal "
+                         "model are MODEL's, the plant simulates ROBOT (default: ROBOT)")
     tr.add_argument("--trajectory", metavar="default|paper|FILE.csv",
                     help="desired motion: the default step plus sinusoid inside the joint limits, "
                          "the paper's eq. (9), or a CSV t,<joint>,... (default: default)")
     tr.add_argument("--waypoints", metavar="FILE.csv",
-                    help="the motion through joint waypoints: a header of joint names, an "
-                         "optional t column [s], one row per waypoint [rad] or [m]; "
-                         "jerk-limited, time-optimal segments at rest between waypoints "
-                         "(ruckig; the motion extra)")
+                    help="the motion through joint waypoints (a header of joint names, an "
+                         "optional t column [s], one row each [rad] or [m]): jerk-limited, "
+                         "time-optimal segments at rest between them (ruckig; motion extra)")
     tr.add_argument("--cartesian", metavar="FILE.csv",
                     help="the motion of --frame through poses t,x,y,z[,qw,qx,qy,qz] [s], [m], "
                          "turned into joint motion by differential IK with the URDF's limits "
                          "(pink; the motion extra); the frame's errors are reported")
     tr.add_argument("--frame", metavar="NAME", help="the frame --cartesian moves")
     tr.add_argument("--controller", choices=controller_names(),
-                    help="sectorial fuzzy (default), fixed-gain computed torque (ctc), "
-                         "computed torque with the fuzzy bank's near-origin gains, its outer "
-                         "loop clipped to the bank's bound (ctc-bounded) or not "
-                         "(ctc-matched), or either law estimating an unknown payload's mass "
-                         "at the payload frame online (sfc-adaptive, ctc-adaptive)")
+                    help="sectorial fuzzy (default), fixed-gain computed torque (ctc), at the "
+                         "bank's near-origin gains, its outer loop clipped to the bank's bound "
+                         "(ctc-bounded) or not (ctc-matched), or either law estimating an "
+                         "unknown payload's mass at the payload frame online (sfc-adaptive, "
+                         "ctc-adaptive)")
     tr.add_argument("--sfc", metavar="CONFIG.toml|paper",
                     help="fuzzy partitions from a TOML file (joints left out take the default "
                          "design), or 'paper' for the paper's bank")
-    tr.add_argument("--design-payload", type=_mass, metavar="KG",
-                    help="size the default design's bounds to reject an unknown payload of up "
-                         "to KG at the payload frame, 0 for none (default: the heaviest the "
-                         "motion can carry within the torque limits; none for the adaptive "
-                         "laws, which estimate it)")
+    tr.add_argument("--design-payload", type=float, metavar="KG",
+                    help="size the default design's bounds to reject a payload of up to KG "
+                         "at the payload frame (default: the heaviest the motion carries "
+                         "within the torque limits; 0 for the adaptive laws)")
     tr.add_argument("--allow-unstable", action="store_true",
-                    help="run a --sfc bank that fails the conditions of the stability proof "
-                         "(sfc-pin check shows where); it is refused otherwise")
+                    help="run a --sfc bank failing the stability proof's conditions (sfc-pin "
+                         "check shows where), refused otherwise")
     tr.add_argument("--kp", type=positive, help="computed-torque kp [1/s^2]")
     tr.add_argument("--kv", type=positive, help="computed-torque kv [1/s]")
     tr.add_argument("--plant", choices=plant_names(),
@@ -124,13 +118,12 @@ def add_parser(sub: Any) -> None:
     add_timing(tr, defaults=False)
     tr.add_argument("--no-friction", action="store_true", help="a friction-free plant")
     tr.add_argument("--compensate-friction", action="store_true",
-                    help="add the robot's nominal friction (the URDF's damping and friction) "
-                         "at the desired velocity to the law's torque")
+                    help="add the URDF's damping and friction at the desired velocity to the "
+                         "law's torque")
     tr.add_argument("--no-limits", action="store_true",
                     help="no hard stops at the URDF's joint position limits")
     tr.add_argument("--no-estimate-friction", action="store_true",
-                    help="the adaptive laws estimate the payload alone, not each joint's "
-                         "viscous and Coulomb friction")
+                    help="the adaptive laws estimate no joint's viscous and Coulomb friction")
     tr.add_argument("--estimate-com", action="store_true",
                     help="the adaptive laws also estimate the payload's centre of mass")
     tr.add_argument("--estimate-inertia", action="store_true",
@@ -141,8 +134,7 @@ def add_parser(sub: Any) -> None:
                          f"at most {MAX_SUBSTEPS:,}; the native plant takes more of its own "
                          "where a light link's damping needs them, up to 64)")
     tr.add_argument("--meshcat", action="store_true",
-                    help="play the motion in meshcat (prints the URL; desired motion as a "
-                         "translucent ghost)")
+                    help="play the motion in meshcat (prints the URL; the desired one a ghost)")
     tr.add_argument("--speed", type=positive, default=1.0,
                     help="playback speed for --meshcat (default 1 = real time)")
     tr.add_argument("--no-wait", action="store_true",
@@ -156,21 +148,13 @@ def add_parser(sub: Any) -> None:
                     help="start this far from the motion [rad] or [m]: one value for every "
                          "joint with alternating sign, or one per joint")
     tr.add_argument("--tolerance", type=positive, metavar="DEG",
-                    help="RMS error a rotational joint may keep over the metrics' window and "
-                         "be 'ok' (beyond it 'degraded', beyond 4 times it 'lost'; prismatic "
-                         f"joints: {DEFAULT_TOLERANCE_M:g} m) (default "
+                    help="RMS error over the metrics' window of an 'ok' rotational joint "
+                         "(beyond: 'degraded', beyond 4 times: 'lost'; prismatic joints: "
+                         f"{DEFAULT_TOLERANCE_M:g} m) (default "
                          f"{math.degrees(DEFAULT_TOLERANCE):g})")
     add_quiet(tr)
     add_imperfections(tr)
     tr.set_defaults(func=run, needs=NEEDS)
-
-
-def _mass(text: str) -> float:
-    """argparse type: a finite mass >= 0 [kg]."""
-    value = converted(text, float, "a mass in kg")
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"expected a finite mass >= 0 [kg], got {text}")
-    return value
 
 
 def _angles(text: str) -> tuple[float, ...]:
@@ -183,8 +167,8 @@ def _angles(text: str) -> tuple[float, ...]:
 
 def _rerun_spec(path: str, accept_changed: bool) -> RunSpec:
     """The run recorded under ``run`` in the JSON file ``path``, its input files checked
-    against the SHA-256 recorded under ``inputs`` (a changed one is refused, or run with a
-    warning when ``accept_changed``)."""
+    against the SHA-256 under ``inputs`` (a changed one refused, or warned of when
+    ``accept_changed``)."""
     from sfc_pin.files import read_input
     from sfc_pin.runs.inputs import changed_inputs
 
@@ -215,8 +199,7 @@ def _rerun_spec(path: str, accept_changed: bool) -> RunSpec:
 
 
 def _motion(args: argparse.Namespace) -> dict[str, Any]:
-    """The RunSpec fields of the motion options (one of --trajectory, --waypoints,
-    --cartesian with --frame), a file as an absolute path."""
+    """The RunSpec fields of the motion option given (a file as an absolute path)."""
     from sfc_pin.runs.spec import TRAJECTORY_WORDS
 
     given = [name for name in ("trajectory", "waypoints", "cartesian")
@@ -244,8 +227,7 @@ def given_run_options(args: argparse.Namespace) -> list[str]:
 
 
 def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
-    """The run the options of ``track`` describe (or the one ``--rerun`` names); paths as
-    absolute paths, options left out as RunSpec's defaults."""
+    """The run ``track``'s options describe (or ``--rerun`` names), paths absolute."""
     from sfc_pin.model.loading import robot_file
 
     if args.rerun is not None:
@@ -288,10 +270,9 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
 
 
 def meaningless_options(spec: RunSpec, context: Any) -> list[str]:
-    """One sentence per option of ``spec`` that changes nothing or contradicts another, on
-    the prepared ``context`` (:class:`~sfc_pin.runs.prepare.RobotContext`): a design payload
-    or bank for a law without a fuzzy bank, friction compensation of a model without
-    friction or of a plant without friction (docs/command-line.md). The run records them."""
+    """One sentence per option of ``spec`` that changes nothing or contradicts another on
+    the prepared ``context`` (:class:`~sfc_pin.runs.prepare.RobotContext`; the list:
+    docs/command-line.md)."""
     from sfc_pin.control.registry import ESTIMATING_LAWS
     from sfc_pin.runs.execute import BANKLESS_LAWS
 
@@ -318,9 +299,8 @@ def meaningless_options(spec: RunSpec, context: Any) -> list[str]:
 
 
 def _payload_body(imp: Any, robot: Any, t: Any) -> Any:
-    """The payload the replay draws, None without one: a sphere of the payload's radius [m]
-    about its centre of mass at its frame, and its mass [kg] at each time of ``t`` [s]
-    (the schedule's, as the plants apply it)."""
+    """The payload the replay draws (None without one): a sphere of its radius [m] about
+    its centre of mass at its frame, its mass [kg] at each time of ``t`` [s]."""
     if imp.payload <= 0.0 and not any(m > 0.0 for _, m in imp.payload_schedule):
         return None
     import numpy as np
@@ -336,8 +316,7 @@ def _payload_body(imp: Any, robot: Any, t: Any) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Build the run from the arguments, simulate it, report it, show it."""
-    from sfc_pin.app.progress import StderrProgress
-    from sfc_pin.app.report import metrics_table
+    from sfc_pin.app.report import StderrProgress, metrics_table
     from sfc_pin.model.loading import load_robot
     from sfc_pin.runs.execute import execute
     from sfc_pin.runs.inputs import record_inputs
