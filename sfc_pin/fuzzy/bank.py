@@ -48,8 +48,7 @@ class SectorialFuzzyBank:
         duplicates = sorted({name for name in names if names.count(name) > 1})
         if duplicates:
             raise SettingsError(f"joint names must be unique, received {list(names)} "
-                                f"(repeated: {', '.join(duplicates)})",
-                                field="name", value=names)
+                                f"(repeated: {', '.join(duplicates)})", field="name", value=names)
         self._partitions = parts
         self._names = names
         self._controllers = tuple(SectorialFuzzyController(p) for p in parts)
@@ -109,11 +108,9 @@ class SectorialFuzzyBank:
         return self._grid
 
     def __call__(self, e: ArrayLike, de: ArrayLike) -> np.ndarray:
-        """Phi(e, de) [rad/s^2] for errors e [rad] and rates de [rad/s] of shape (n,) or (T, n).
-
-        Returns an array of the same shape. Prismatic joints use [m], [m/s], [m/s^2]. A NaN
-        input makes its own joint's output NaN; infinite inputs are clamped like finite ones
-        beyond the outer nodes.
+        """Phi(e, de) [rad/s^2] for errors e [rad] and rates de [rad/s] of shape (n,) or (T, n),
+        of the same shape; prismatic joints in [m], [m/s], [m/s^2]. A NaN input makes its own
+        joint's output NaN; infinite inputs are clamped like finite ones beyond the outer nodes.
         """
         x, y = np.asarray(e, dtype=float), np.asarray(de, dtype=float)
         n = len(self._partitions)

@@ -132,18 +132,15 @@ def _partition(where: str, name: str, table: Any) -> JointPartition:
 
 def load_bank_toml(path: str | Path, joint_names: Sequence[str],
                    defaults: Mapping[str, JointPartition] | None = None) -> SectorialFuzzyBank:
-    """A bank for the joints ``joint_names`` (robot order) read from the TOML file ``path``.
-
-    A joint absent from the file takes ``defaults[name]`` (renamed to ``name``); without a
-    default it is an error, as is a joint in the file that ``joint_names`` does not list.
-    """
+    """A bank for the joints ``joint_names`` (robot order) read from the TOML file ``path``: a
+    joint absent from the file takes ``defaults[name]`` (renamed to ``name``); without a default
+    it is an error, as is a joint in the file that ``joint_names`` does not list."""
     where, joints = _read(path)
     names = list(joint_names)
     for name in joints:
         if name not in names:
             raise UnknownNameError(f"joint {name!r} not found (in {where}); joints are: "
-                                   f"{', '.join(names)}", field="joints", value=name,
-                                   known=names)
+                                   f"{', '.join(names)}", field="joints", value=name, known=names)
     defaults = dict(defaults or {})
     missing = [name for name in names if name not in joints and name not in defaults]
     if missing:

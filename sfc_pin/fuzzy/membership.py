@@ -56,8 +56,7 @@ def symmetric_nodes(breakpoints: Sequence[float] | ArrayLike) -> np.ndarray:
 
 def _check_nodes(nodes: ArrayLike) -> np.ndarray:
     n = np.asarray(nodes, dtype=float)
-    if (n.ndim != 1 or n.size < 2 or not np.all(np.isfinite(n))
-            or not np.all(np.diff(n) > 0.0)):
+    if (n.ndim != 1 or n.size < 2 or not np.all(np.isfinite(n)) or not np.all(np.diff(n) > 0.0)):
         raise SettingsError(
             f"nodes: expected at least two finite, strictly increasing values, received "
             f"{n.tolist()}",
@@ -66,12 +65,9 @@ def _check_nodes(nodes: ArrayLike) -> np.ndarray:
 
 
 def memberships(x: ArrayLike, nodes: ArrayLike) -> np.ndarray:
-    """Membership degrees of ``x`` in each triangular set centred at ``nodes``.
-
-    ``x`` has any shape (same units as ``nodes``); the result has shape ``x.shape + (N,)``.
-    The triangles are evaluated literally, ``max(0, min(rise, fall))``, with the outer sets
-    held at one beyond the outer nodes.
-    """
+    """Membership degrees, shape ``x.shape + (N,)``, of ``x`` (any shape, the units of
+    ``nodes``) in each triangular set centred at ``nodes``: the triangles evaluated literally,
+    ``max(0, min(rise, fall))``, the outer sets held at one beyond the outer nodes."""
     n = _check_nodes(nodes)
     xa = np.asarray(x, dtype=float)[..., np.newaxis]
     width = np.diff(n)
@@ -82,11 +78,9 @@ def memberships(x: ArrayLike, nodes: ArrayLike) -> np.ndarray:
 
 
 class NodeStack:
-    """The nodes of n inputs, validated once, for locating many inputs on them at once.
-
-    Row k holds input k's strictly increasing, finite nodes; shorter rows are padded to the
-    longest by repeating their last node, which :meth:`cell` never selects.
-    """
+    """The nodes of n inputs, validated once, for locating many inputs on them at once: row k
+    holds input k's strictly increasing, finite nodes; shorter rows are padded to the longest
+    by repeating their last node, which :meth:`cell` never selects."""
 
     __slots__ = ("_base", "_first", "_flat", "_inner", "_last", "_nodes")
 
@@ -112,11 +106,9 @@ class NodeStack:
 
     def cell(self, x: ArrayLike) -> Cell:
         """Cell index and weight of ``x`` (shape (..., n), input k in column k) on each
-        input's nodes, clamped to its outer nodes.
-
-        The index counts the interior nodes strictly below x, so a padded row never selects
-        its repeated last node; a NaN input gives index 0 and a NaN weight.
-        """
+        input's nodes, clamped to its outer nodes. The index counts the interior nodes strictly
+        below x, so a padded row never selects its repeated last node; a NaN input gives index
+        0 and a NaN weight."""
         xc = np.minimum(np.maximum(np.asarray(x, dtype=float), self._first), self._last)
         index = (xc[..., np.newaxis] > self._inner).sum(axis=-1)
         at = self._base + index
@@ -125,11 +117,9 @@ class NodeStack:
 
 
 def cell(x: ArrayLike, nodes: ArrayLike) -> Cell:
-    """Cell index and weight of ``x`` (any shape) on ``nodes``, clamped to the outer nodes.
-
-    Piecewise-linear interpolation of node values ``v`` is then
-    ``(1 - weight) * v[idx] + weight * v[idx + 1]``; with ``memberships`` it holds that
-    ``memberships(x)[idx] == 1 - weight`` and ``memberships(x)[idx + 1] == weight``.
+    """Cell index and weight of ``x`` (any shape) on ``nodes``, clamped to the outer nodes:
+    piecewise-linear interpolation of node values ``v`` is ``(1 - weight) * v[idx] + weight *
+    v[idx + 1]``; ``memberships(x)[idx] == 1 - weight``, ``memberships(x)[idx + 1] == weight``.
     """
     index, weight = NodeStack([nodes]).cell(np.asarray(x, dtype=float)[..., np.newaxis])
     return Cell(idx=index[..., 0], weight=weight[..., 0])

@@ -32,9 +32,8 @@ def _readonly(array: np.ndarray) -> np.ndarray:
     return array
 
 
-def _validate_rules(
-    rules: Any, n_rows: int, n_cols: int, n_levels: int, joint: str | None
-) -> tuple[tuple[int, ...], ...]:
+def _validate_rules(rules: Any, n_rows: int, n_cols: int, n_levels: int,
+                    joint: str | None) -> tuple[tuple[int, ...], ...]:
     def fail(message: str) -> SettingsError:
         return SettingsError(f"field 'rules': {message}", joint=joint, field="rules", value=rules)
 
@@ -44,12 +43,10 @@ def _validate_rules(
     for r, row in enumerate(rules):
         if isinstance(row, (str, bytes)) or not isinstance(row, (Sequence, np.ndarray)):
             raise fail(f"row {r}: expected a sequence of integer levels, received {row!r}")
-        levels: list[int] = []
         for c, level in enumerate(row):
             if isinstance(level, (bool, np.bool_)) or not isinstance(level, numbers.Integral):
                 raise fail(f"row {r}, column {c}: expected an integer level, received {level!r}")
-            levels.append(int(level))
-        table.append(tuple(levels))
+        table.append(tuple(int(level) for level in row))
     if len(table) == 0 or len(table) % 2 == 0:
         raise fail(f"expected an odd number of rows, received {len(table)}")
     widths = sorted({len(row) for row in table})
@@ -71,14 +68,12 @@ def _validate_rules(
 
 @dataclass(frozen=True)
 class JointPartition:
-    """Fuzzy partitions and rule table of one joint's controller phi (paper Sec. 5).
-
-    ``error`` are the breakpoints ``(p1, p2, ...)`` of the position error [rad] (or [m] for a
+    """Fuzzy partitions and rule table of one joint's controller phi (paper Sec. 5): ``error``
+    are the breakpoints ``(p1, p2, ...)`` of the position error [rad] (or [m] for a
     prismatic joint), ``error_rate`` those of its rate [rad/s] (or [m/s]), ``output`` the
     positive output singletons ``(y1, y2, ...)`` [rad/s^2] (or [m/s^2]). ``rules`` is the
     table of levels, rows for the error sets ``-K1..K1``, columns for the rate sets
-    ``-K2..K2``; level k means the singleton ``sign(k) * y_|k|``.
-    """
+    ``-K2..K2``; level k means the singleton ``sign(k) * y_|k|``."""
 
     error: tuple[float, ...]
     error_rate: tuple[float, ...]
@@ -128,10 +123,7 @@ class RuleGrid:
     """The singleton tables of n joints' phi on their node grids, evaluated together as
     bilinear interpolation (eq. (8), docs/method.md#the-method): in NumPy by
     :meth:`interpolate`, by the compiled kernel's copy :attr:`compiled` (None without it).
-
-    Args:
-        tables: Per joint (error nodes (N1,), rate nodes (N2,), singleton table (N1, N2)).
-    """
+    ``tables``: per joint (error nodes (N1,), rate nodes (N2,), singleton table (N1, N2))."""
 
     __slots__ = ("_base", "_compiled", "_error", "_flat", "_rate", "_stride", "_tables")
 

@@ -50,11 +50,9 @@ class _Grid:
 
 
 def _classify(c: np.ndarray, mode: Mode) -> tuple[Label | None, list[tuple[int, int]]]:
-    """Failure of ``f > 0`` / ``f >= 0`` / ``f == 0`` on a cell with 2x2 corner values c.
-
-    Returns the label (None: holds on the closed cell; "all": fails everywhere; "part": fails
-    on a subset with interior) and, when f > 0 fails only on the boundary, its zero corners.
-    """
+    """Failure of ``f > 0`` / ``f >= 0`` / ``f == 0`` on a cell with 2x2 corner values c: the
+    label (None: holds on the closed cell; "all": fails everywhere; "part": fails on a subset
+    with interior) and, when f > 0 fails only on the boundary, its zero corners."""
     if mode == "zero":
         holds, everywhere = np.all(c == 0.0), np.all(c > 0.0) or np.all(c < 0.0)
     elif mode == "nonnegative":
@@ -128,13 +126,9 @@ def _merge_areas(grid: _Grid, labels: Mapping[tuple[int, int], Label]) -> list[R
 
 
 def _runs(indices: list[int]) -> list[tuple[int, int]]:
-    runs: list[tuple[int, int]] = []
-    for k in sorted(indices):
-        if runs and k == runs[-1][1] + 1:
-            runs[-1] = (runs[-1][0], k)
-        else:
-            runs.append((k, k))
-    return runs
+    """(first, last) of each run of consecutive integers among distinct ``indices``."""
+    groups = itertools.groupby(enumerate(sorted(indices)), key=lambda pair: pair[1] - pair[0])
+    return [(run[0][1], run[-1][1]) for run in (list(group) for _, group in groups)]
 
 
 def _regions(grid: _Grid, failures: _Failures) -> list[Region]:
@@ -142,31 +136,21 @@ def _regions(grid: _Grid, failures: _Failures) -> list[Region]:
     regions = _merge_areas(grid, failures.labels)
     full = {key for key, label in failures.labels.items() if label == "all"}
     a, b = grid.a, grid.b
-    e_edges = {
-        (i, jj) for i, jj in failures.e_edges
-        if math.isfinite(b[jj]) and not ({(i, jj - 1), (i, jj)} & full)
-    }
-    de_edges = {
-        (ii, j) for ii, j in failures.de_edges
-        if math.isfinite(a[ii]) and not ({(ii - 1, j), (ii, j)} & full)
-    }
-    segments: list[Region] = []
-    for jj in sorted({jj for _, jj in e_edges}):
-        for i0, i1 in _runs([i for i, k in e_edges if k == jj]):
-            segments.append(Region(e=(float(a[i0]), float(a[i1 + 1])),
-                                   de=(float(b[jj]), float(b[jj])), everywhere=True))
-    for ii in sorted({ii for ii, _ in de_edges}):
-        for j0, j1 in _runs([j for k, j in de_edges if k == ii]):
-            segments.append(Region(e=(float(a[ii]), float(a[ii])),
-                                   de=(float(b[j0]), float(b[j1 + 1])), everywhere=True))
-    points: list[Region] = []
-    for ii, jj in sorted(failures.points):
-        if not (math.isfinite(a[ii]) and math.isfinite(b[jj])):
-            continue
-        around = {(ii - 1, jj - 1), (ii - 1, jj), (ii, jj - 1), (ii, jj)}
-        if around & full or any(bool(s.contains(a[ii], b[jj])) for s in segments):
-            continue
-        points.append(Region(e=(float(a[ii]),) * 2, de=(float(b[jj]),) * 2, everywhere=True))
+    e_edges = {(i, jj) for i, jj in failures.e_edges
+               if math.isfinite(b[jj]) and not ({(i, jj - 1), (i, jj)} & full)}
+    de_edges = {(ii, j) for ii, j in failures.de_edges
+                if math.isfinite(a[ii]) and not ({(ii - 1, j), (ii, j)} & full)}
+    segments = [Region(e=(float(a[i0]), float(a[i1 + 1])), de=(float(b[jj]),) * 2, everywhere=True)
+                for jj in sorted({jj for _, jj in e_edges})
+                for i0, i1 in _runs([i for i, k in e_edges if k == jj])]
+    segments += [Region(e=(float(a[ii]),) * 2, de=(float(b[j0]), float(b[j1 + 1])), everywhere=True)
+                 for ii in sorted({ii for ii, _ in de_edges})
+                 for j0, j1 in _runs([j for k, j in de_edges if k == ii])]
+    points = [Region(e=(float(a[ii]),) * 2, de=(float(b[jj]),) * 2, everywhere=True)
+              for ii, jj in sorted(failures.points)
+              if math.isfinite(a[ii]) and math.isfinite(b[jj])
+              and not {(ii - 1, jj - 1), (ii - 1, jj), (ii, jj - 1), (ii, jj)} & full
+              and not any(bool(s.contains(a[ii], b[jj])) for s in segments)]
     return regions + segments + points
 
 
@@ -269,38 +253,28 @@ def check_partition(partition: JointPartition) -> JointReport:
     origin = [Region((0.0, 0.0), (0.0, 0.0), True)] if grid.t[grid.ca, grid.cb] != 0.0 else []
     p1 = _check("P1", "phi(0, 0) = 0", origin)
     p3a, p3b = _p3(grid, "e"), _p3(grid, "de")
-    p4 = _check("P4", "phi(e, 0) = 0  =>  e = 0", _on_axis(grid, _zero_piece),
-                excluded_axis="e")
+    p4 = _check("P4", "phi(e, 0) = 0  =>  e = 0", _on_axis(grid, _zero_piece), excluded_axis="e")
     properties = {
         "P1": p1,
         "P2": _check("P2", "phi(e, de) = -phi(-e, -de)", _regions(
             grid, _scan(grid, lambda i, j: odd[i : i + 2, j : j + 2], "zero"))),
         "P3a": p3a, "P3b": p3b, "P4": p4,
     }
-
-    def condition(name: str, statement: str, used_for: str, regions: Sequence[Region],
-                  required: bool = True) -> StabilityCondition:
-        return StabilityCondition(name=name, statement=statement, used_for=used_for,
-                                  holds=not regions, violations=tuple(regions),
-                                  required=required)
-
-    conditions = (
-        condition("P1", p1.statement,
-                  "the origin is an equilibrium of the closed loop, eq. (4)", p1.violations),
-        condition("sector",
-                  "e phi(e, 0) > 0 for all e != 0, phi(e, 0) not tending to 0 as |e| -> inf",
-                  "V of eq. (5) positive definite and radially unbounded; the paper takes it "
-                  "from P1 and P3a at de = 0", _on_axis(grid, _sector_piece)),
-        condition("P3b-lower", "de [phi(e, de) - phi(e, 0)] >= 0 for all (e, de)",
-                  "dV/dt <= 0 along the closed loop, eq. (6)", p3b.violations),
-        condition("P4", p4.statement,
-                  "Krasovskii-LaSalle: the origin is the only invariant set in {de = 0}",
-                  p4.violations),
-        condition("P3b-strict", "de [phi(e, de) - phi(e, 0)] > 0 for all de != 0",
-                  "the paper's identification {dV/dt = 0} = {de = 0}; without it LaSalle "
-                  "needs no closed orbit of e'' = -phi(e, 0) to lie in {dV/dt = 0}",
-                  _regions(grid, _p3_failures(grid, "de", "positive")), required=False),
-    )
+    conditions = tuple(StabilityCondition(n, s, u, not r, tuple(r), req) for n, s, u, r, req in (
+        ("P1", p1.statement, "the origin is an equilibrium of the closed loop, eq. (4)",
+         p1.violations, True),
+        ("sector", "e phi(e, 0) > 0 for all e != 0, phi(e, 0) not tending to 0 as |e| -> inf",
+         "V of eq. (5) positive definite and radially unbounded; the paper takes it from P1 "
+         "and P3a at de = 0", _on_axis(grid, _sector_piece), True),
+        ("P3b-lower", "de [phi(e, de) - phi(e, 0)] >= 0 for all (e, de)",
+         "dV/dt <= 0 along the closed loop, eq. (6)", p3b.violations, True),
+        ("P4", p4.statement,
+         "Krasovskii-LaSalle: the origin is the only invariant set in {de = 0}", p4.violations,
+         True),
+        ("P3b-strict", "de [phi(e, de) - phi(e, 0)] > 0 for all de != 0",
+         "the paper's identification {dV/dt = 0} = {de = 0}; without it LaSalle needs no "
+         "closed orbit of e'' = -phi(e, 0) to lie in {dV/dt = 0}",
+         _regions(grid, _p3_failures(grid, "de", "positive")), False)))
     return JointReport(
         name=partition.name, properties=MappingProxyType(properties), conditions=conditions,
         lam=float(p3a.bound or 0.0), gamma=float(p3b.bound or 0.0))

@@ -11,7 +11,6 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from sfc_pin.errors import SettingsError
 from sfc_pin.identify.excitation import FourierExcitation, write_excitation_csv
 from sfc_pin.identify.recording import Recording
 from sfc_pin.identify.regressor import nominal_parameters
@@ -20,36 +19,24 @@ from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.sensing import EncoderSensor
 from sfc_pin.simulation.simulator import Progress
+from sfc_pin.values import number
 
 __all__ = ["Measurement", "record_truth"]
 
 
 @dataclass(frozen=True)
 class Measurement:
-    """How data are taken on a truth.
+    """How data are taken on a truth."""
 
-    Attributes:
-        imperfections: The closed loop's imperfections (encoder, extra friction, seed ...).
-        torque_noise: Standard deviation of the measured torques' white noise [N m], >= 0.
-        controller: The law that tracks the excitation (a ``track --controller`` name).
-        dt: Sample period [s].
-        exact: Record the truth's inverse dynamics along the excitation instead of a closed loop.
-    """
-
-    imperfections: Imperfections = field(default_factory=Imperfections)
-    torque_noise: float = 0.0
-    controller: str = "ctc"
-    dt: float = 1e-3
-    exact: bool = False
+    imperfections: Imperfections = field(default_factory=Imperfections)  # encoder, friction...
+    torque_noise: float = 0.0  # std of the measured torques' white noise [N m], >= 0
+    controller: str = "ctc"  # the law tracking the excitation (a ``track --controller`` name)
+    dt: float = 1e-3  # sample period [s]
+    exact: bool = False  # record the truth's inverse dynamics along it, not a closed loop
 
     def __post_init__(self) -> None:
-        noise = self.torque_noise
-        if isinstance(noise, bool) or not (math.isfinite(noise) and noise >= 0):
-            raise SettingsError(f"torque noise: expected a standard deviation >= 0 [N m], "
-                                f"got {noise!r}", field="torque_noise", value=noise)
-        if not (math.isfinite(self.dt) and self.dt > 0):
-            raise SettingsError(f"dt: expected > 0 [s], got {self.dt!r}", field="dt",
-                                value=self.dt)
+        number("torque_noise", self.torque_noise, low=0, unit="[N m]")
+        number("dt", self.dt, low=0, above=True, unit="[s]")
 
 
 def record_truth(truth: Robot, nominal: Robot, excitation: FourierExcitation,
@@ -88,5 +75,4 @@ def record_truth(truth: Robot, nominal: Robot, excitation: FourierExcitation,
         positions = EncoderSensor(imp.encoder, measurement.dt).quantise(positions)
         velocities = None
     tau = tau + measurement.torque_noise * np.random.default_rng(seed).standard_normal(tau.shape)
-    return Recording(t, positions, tau, velocities, truth.joint_names,
-                     held=not measurement.exact)
+    return Recording(t, positions, tau, velocities, truth.joint_names, held=not measurement.exact)

@@ -25,24 +25,15 @@ STATES_PER_PARAMETER = 4
 
 @dataclass(frozen=True)
 class BaseParameters:
-    """The base parameters of a robot's full parameter vector.
+    """The base parameters of a robot's full parameter vector (SI units of their columns)."""
 
-    Attributes:
-        columns: Indices of the full parameters kept as base columns (in pivot order).
-        dependent: Indices of the other full parameters.
-        combination: ``K``, shape (r, n - r): ``beta = p[columns] + K p[dependent]``.
-        names: A readable name per base parameter: its leading full parameter, with
-            ``+ ...`` when others are combined into it.
-        tolerance: The rank tolerance used (relative pivot size).
-        method: How they were found, in words.
-    """
-
-    columns: np.ndarray
-    dependent: np.ndarray
-    combination: np.ndarray
+    columns: np.ndarray  # indices of the full parameters kept as base columns (pivot order)
+    dependent: np.ndarray  # indices of the other full parameters
+    combination: np.ndarray  # K, shape (r, n - r): beta = p[columns] + K p[dependent]
     names: tuple[str, ...]
-    tolerance: float
-    method: str
+    """A name per base parameter: its leading full parameter, ``+ ...`` when others join it."""
+    tolerance: float  # the rank tolerance used (relative pivot size)
+    method: str  # how they were found, in words
 
     @property
     def count(self) -> int:

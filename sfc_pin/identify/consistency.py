@@ -84,20 +84,14 @@ def _start(dynamic: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ConsistentFit:
-    """Full parameters, every body physically consistent.
+    """Full parameters, every body physically consistent."""
 
-    Attributes:
-        parameters: The full parameter vector (inertial, viscous, Coulomb, offsets).
-        base_residual: Largest relative difference between their base parameters and the
-            fitted ones, ``|B p - beta| / max(|beta|, 1)``.
-        min_eigenvalue: Smallest pseudo-inertia eigenvalue over the bodies [kg m^2].
-        iterations: Evaluations least_squares made.
-    """
-
-    parameters: np.ndarray
+    parameters: np.ndarray  # the full parameter vector (inertial, viscous, Coulomb, offsets)
     base_residual: float
-    min_eigenvalue: float
-    iterations: int
+    """Largest relative difference of their base parameters from the fitted ones,
+    ``|B p - beta| / max(|beta|, 1)``."""
+    min_eigenvalue: float  # smallest pseudo-inertia eigenvalue over the bodies [kg m^2]
+    iterations: int  # evaluations least_squares made
 
 
 def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
@@ -105,11 +99,8 @@ def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
                           nominal: npt.ArrayLike) -> ConsistentFit:
     """The physically consistent full parameters closest to the fitted base parameters
     ``beta`` (covariance ``covariance``) and, where the data leave them free, to the
-    nominal full parameters ``nominal``; friction kept >= 0.
-
-    Raises:
-        SettingsError: shapes that do not match ``layout`` and ``base``.
-    """
+    nominal full parameters ``nominal``; friction kept >= 0. SettingsError for shapes that
+    do not match ``layout`` and ``base``."""
     b = np.asarray(beta, dtype=float)
     cov = np.asarray(covariance, dtype=float)
     nom = np.asarray(nominal, dtype=float)

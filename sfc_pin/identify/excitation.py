@@ -23,6 +23,7 @@ from sfc_pin.model.trajectory import (
     check_limits,
     position_range,
 )
+from sfc_pin.values import integer, number
 
 __all__ = ["DEFAULT_ACCELERATION_LIMIT", "Excitation", "ExcitationLimits",
            "FourierExcitation", "design_excitation", "write_excitation_csv"]
@@ -39,21 +40,14 @@ CHECK_STEP = 1e-3
 
 @dataclass(frozen=True)
 class ExcitationLimits:
-    """What an excitation may use of each joint.
+    """What an excitation may use of each joint."""
 
-    Attributes:
-        position_margin: Share of each joint's range kept free at both ends (0 to 0.5).
-        velocity_share: Share of the URDF's velocity limit (or ``DEFAULT_VELOCITY_LIMIT``),
-            in (0, 1].
-        acceleration: Acceleration limit of every rotational joint [rad/s^2] (prismatic
-            joints: ``DEFAULT_ACCELERATION_LIMIT["m"]`` [m/s^2] scaled alike).
-        torque_share: Share of the effort limits the nominal torques may reach, in (0, 1].
-    """
-
-    position_margin: float = 0.05
-    velocity_share: float = 0.8
+    position_margin: float = 0.05  # share of each joint's range kept free at both ends, [0, 0.5)
+    velocity_share: float = 0.8  # of the URDF's velocity limit (or DEFAULT_VELOCITY_LIMIT), (0, 1]
     acceleration: float = DEFAULT_ACCELERATION_LIMIT["rad"]
-    torque_share: float = 0.7
+    """Acceleration limit of every rotational joint [rad/s^2] (prismatic joints:
+    ``DEFAULT_ACCELERATION_LIMIT["m"]`` [m/s^2] scaled alike)."""
+    torque_share: float = 0.7  # share of the effort limits the nominal torques may reach, (0, 1]
 
     def __post_init__(self) -> None:
         checks = {"position_margin": 0 <= self.position_margin < 0.5,
@@ -81,24 +75,15 @@ class ExcitationLimits:
 
 class FourierExcitation(Trajectory):
     """Per joint ``q_i(t) = q0_i + sum_l (a_il / (l w)) sin(l w t) - (b_il / (l w)) cos(l w t)``,
-    ``l = 1 .. L``, ``w = 2 pi / period``.
-
-    Args:
-        period: Period ``2 pi / w`` [s].
-        offset: ``q0``, shape (nv,) [rad] or [m].
-        a: Sine coefficients, shape (nv, L) [rad/s] or [m/s].
-        b: Cosine coefficients, shape (nv, L) [rad/s] or [m/s].
-    """
+    ``l = 1 .. L``, ``w = 2 pi / period`` (``period`` [s]): ``offset`` q0 of shape (nv,) [rad]
+    or [m], sine and cosine coefficients ``a`` and ``b`` of shape (nv, L) [rad/s] or [m/s]."""
 
     def __init__(self, period: float, offset: npt.ArrayLike, a: npt.ArrayLike,
                  b: npt.ArrayLike) -> None:
-        self.period = float(period)
+        self.period = number("period", period, low=0, above=True, unit="[s]")
         self.offset = np.array(offset, dtype=float).reshape(-1)
         self.a = np.array(a, dtype=float, ndmin=2)
         self.b = np.array(b, dtype=float, ndmin=2)
-        if not (math.isfinite(self.period) and self.period > 0):
-            raise SettingsError(f"period: expected a positive time [s], got {period}",
-                                field="period", value=period)
         if self.a.shape != self.b.shape or self.a.shape[0] != self.offset.size:
             raise SettingsError(f"a, b: expected shapes ({self.offset.size}, L) each, got "
                                 f"{self.a.shape} and {self.b.shape}", field="a",
@@ -127,19 +112,12 @@ class FourierExcitation(Trajectory):
 
 @dataclass(frozen=True)
 class Excitation:
-    """A designed excitation.
-
-    Attributes:
-        trajectory: The Fourier series.
-        condition: Condition number of the base regressor over one period (64 samples).
-        peak_torque_share: Largest nominal torque over its effort limit, per joint.
-        limits: What it was kept inside.
-    """
+    """A designed excitation."""
 
     trajectory: FourierExcitation
-    condition: float
-    peak_torque_share: np.ndarray
-    limits: ExcitationLimits = field(default_factory=ExcitationLimits)
+    condition: float  # of the base regressor over one period (64 samples)
+    peak_torque_share: np.ndarray  # largest nominal torque over its effort limit, per joint
+    limits: ExcitationLimits = field(default_factory=ExcitationLimits)  # what it kept inside
 
 
 class _Designer:
@@ -153,10 +131,6 @@ class _Designer:
         self.times = np.linspace(0.0, period, GRID, endpoint=False)
         self.score_times = self.times[::16]
         self.data = robot.model.createData()
-        # the harmonics on the grid, once: what scaling a candidate reads
-        self.wl = 2.0 * math.pi / period * np.arange(1, harmonics + 1)
-        phase = self.times[:, None] * self.wl[None, :]
-        self.sin, self.cos = np.sin(phase), np.cos(phase)
 
     def series(self, x: np.ndarray) -> FourierExcitation:
         """The series of free vector ``x`` (per joint: offset in [-1, 1] of the free range,
@@ -171,10 +145,8 @@ class _Designer:
         a[:, 1:], b[:, 1:] = x[:, 1:L], x[:, L:]
         a[:, 0] = -a[:, 1:].sum(axis=1)  # the first harmonic makes v(0) = a(0) = 0
         b[:, 0] = -(b[:, 1:] * np.arange(2, L + 1)).sum(axis=1)
-        # the series with unit scale on the grid (as FourierExcitation computes it)
-        q = self.sin @ (a / self.wl).T - self.cos @ (b / self.wl).T
-        v = self.cos @ a.T + self.sin @ b.T
-        acc = -self.sin @ (a * self.wl).T + self.cos @ (b * self.wl).T
+        unit = FourierExcitation(self.period, np.zeros(nv), a, b)(self.times)  # on the grid
+        q, v, acc = unit.q, unit.v, unit.a
         with np.errstate(divide="ignore", invalid="ignore"):
             room = np.minimum(np.where(q.max(0) > 0, (hi - offset) / q.max(0), np.inf),
                               np.where(q.min(0) < 0, (lo - offset) / q.min(0), np.inf))
@@ -216,12 +188,8 @@ def design_excitation(robot: Robot, base: BaseParameters, *, period: float = 10.
     the best of four starts seeded by ``seed``; each candidate scaled to ``limits`` (default
     :class:`ExcitationLimits`), then the motion to keep the nominal torques in their share.
     Raises SettingsError when no scaling stays inside the torque limits."""
-    if isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 2:
-        raise SettingsError(f"harmonics: expected an integer >= 2, got {harmonics!r}",
-                            field="harmonics", value=harmonics)
-    if not (math.isfinite(period) and period > 0):
-        raise SettingsError(f"period: expected a positive time [s], got {period!r}",
-                            field="period", value=period)
+    integer("harmonics", harmonics, low=2)
+    number("period", period, low=0, above=True, unit="[s]")
     lim = limits if limits is not None else ExcitationLimits()
     designer = _Designer(robot, base, period, harmonics, lim, friction)
     rng = np.random.default_rng(seed)

@@ -19,36 +19,21 @@ STICTION_SPEED = 0.05
 
 @dataclass(frozen=True)
 class BaseFit:
-    """The base parameters fitted to torques.
+    """The base parameters fitted to torques (SI units of their columns)."""
 
-    Attributes:
-        beta: The base parameters (SI units of their columns).
-        covariance: Their covariance, shape (r, r).
-        std: Their standard deviations.
-        joint_std: Each joint's residual standard deviation [N m] or [N] (its weight's inverse).
-        rows: Rows fitted (samples times joints, slow rows left out).
-        condition: Condition number of the weighted base regressor.
-    """
-
-    beta: np.ndarray
-    covariance: np.ndarray
-    std: np.ndarray
-    joint_std: np.ndarray
-    rows: int
-    condition: float
+    beta: np.ndarray  # the base parameters
+    covariance: np.ndarray  # their covariance, shape (r, r)
+    std: np.ndarray  # their standard deviations
+    joint_std: np.ndarray  # each joint's residual std [N m] or [N] (its weight's inverse)
+    rows: int  # rows fitted (samples times joints, slow rows left out)
+    condition: float  # condition number of the weighted base regressor
 
 
 def fit_base(y_base: npt.ArrayLike, tau: npt.ArrayLike, sliding: npt.ArrayLike,
              nv: int) -> BaseFit:
-    """Fit the base parameters to measured torques.
-
-    Args:
-        y_base: Base regressor, shape (T nv, r), rows ordered sample by sample.
-        tau: Measured torques, shape (T, nv) [N m] or [N].
-        sliding: Which rows to fit, shape (T, nv): where each joint slides
-            (:attr:`sfc_pin.identify.processing.Samples.sliding`).
-        nv: Number of joints.
-    """
+    """Fit the base parameters to measured torques ``tau`` (T, nv) [N m] or [N] with the base
+    regressor ``y_base`` (T nv, r), rows sample by sample, on the rows where ``sliding``
+    (T, nv), where each joint slides (:attr:`sfc_pin.identify.processing.Samples.sliding`)."""
     y = np.asarray(y_base, dtype=float)
     t = np.asarray(tau, dtype=float).reshape(-1)
     keep = np.asarray(sliding, dtype=bool).reshape(-1)

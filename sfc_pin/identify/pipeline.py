@@ -1,5 +1,5 @@
-"""``identify``: from a robot and its data to an identified, physically consistent model
-(the steps: docs/identify.md#the-steps-sfc_pinidentify)."""
+"""``identify``: from a robot and its data to an identified, physically consistent model, its
+torque prediction on held-out data (the steps: docs/identify.md#the-steps-sfc_pinidentify)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
 from sfc_pin.blas_threads import one_blas_thread
 from sfc_pin.errors import RobotError, SettingsError
@@ -17,14 +18,13 @@ from sfc_pin.identify.base import BaseParameters, base_parameters
 from sfc_pin.identify.consistency import ConsistentFit, consistent_parameters
 from sfc_pin.identify.excitation import Excitation, design_excitation
 from sfc_pin.identify.fit import BaseFit, fit_base
-from sfc_pin.identify.processing import ProcessingSettings, process
+from sfc_pin.identify.processing import ProcessingSettings, Samples, process
 from sfc_pin.identify.recording import read_log
 from sfc_pin.identify.regressor import ParameterLayout, layout_of, nominal_parameters, regressor
-from sfc_pin.identify.validation import Validation, validate
 from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.simulator import Progress
 
-__all__ = ["HELD_OUT_SHARE", "Identification", "Step", "identify"]
+__all__ = ["HELD_OUT_SHARE", "Identification", "Step", "Validation", "identify", "validate"]
 
 #: Share of a single log held out for validation (its end) when no validation log is given.
 HELD_OUT_SHARE = 0.25
@@ -34,37 +34,65 @@ Step = Callable[[str], None]
 
 
 @dataclass(frozen=True)
+class Validation:
+    """Measured and predicted torques [N m] or [N] on held-out samples (K of them), and
+    per joint RMS differences over the sliding samples."""
+
+    t: np.ndarray  # times [s], shape (K,)
+    measured: np.ndarray  # measured torques, shape (K, nv)
+    predicted: np.ndarray  # the identified model's torques, shape (K, nv)
+    nominal: np.ndarray  # the URDF's own torques, shape (K, nv)
+    rms_torque: np.ndarray  # of measured minus predicted
+    nominal_rms_torque: np.ndarray  # of measured minus the URDF's
+    relative_rms_torque: np.ndarray  # rms_torque over the RMS of the measured torque
+    nominal_relative_rms_torque: np.ndarray  # nominal_rms_torque over the same
+    unfiltered_rms_torque: np.ndarray
+    """Of the recorded (unfiltered) torques minus the prediction (with the noise and the
+    feedback's encoder-driven torque)."""
+
+
+def _rms(x: np.ndarray, sliding: np.ndarray) -> np.ndarray:
+    """Per joint RMS of ``x`` over the sliding samples [N m]."""
+    count = np.maximum(sliding.sum(axis=0), 1)
+    return np.asarray(np.sqrt(np.sum(np.where(sliding, x, 0.0) ** 2, axis=0) / count))
+
+
+def validate(robot: Robot, samples: Samples, identified: npt.ArrayLike,
+             nominal: npt.ArrayLike) -> Validation:
+    """Compare the torques that the full parameters ``identified`` and ``nominal`` predict
+    at the held-out ``samples`` with the measured ones, where each joint slides (as in the
+    fit: its dry friction is unknown where it sticks)."""
+    y = regressor(robot, samples.q, samples.v, samples.a, coulomb=samples.coulomb)
+    predicted = (y @ np.asarray(identified, dtype=float)).reshape(-1, robot.nv)
+    urdf = (y @ np.asarray(nominal, dtype=float)).reshape(-1, robot.nv)
+    sliding = samples.sliding
+    scale = np.maximum(_rms(samples.tau, sliding), 1e-300)
+    rms = _rms(samples.tau - predicted, sliding)
+    nominal_rms = _rms(samples.tau - urdf, sliding)
+    return Validation(t=samples.t, measured=samples.tau, predicted=predicted, nominal=urdf,
+                      rms_torque=rms, nominal_rms_torque=nominal_rms,
+                      relative_rms_torque=rms / scale,
+                      nominal_relative_rms_torque=nominal_rms / scale,
+                      unfiltered_rms_torque=_rms(samples.tau_raw - predicted, sliding))
+
+
+@dataclass(frozen=True)
 class Identification:
-    """An identified robot.
+    """An identified robot."""
 
-    Attributes:
-        robot: The nominal robot (whose URDF the identified one is written over).
-        layout: Names and places of the full parameters.
-        base: The base parameters and how they were found.
-        fit: The weighted least-squares fit of the base parameters.
-        consistent: The physically consistent full parameters.
-        nominal: The URDF's full parameters (its friction, zero offsets).
-        excitation, held_out: The excitations of the fitted and held-out data (None for a log).
-        validation: Torque prediction on held-out data.
-        duration: Length of the fitted data [s].
-        samples: Fitting samples after decimation.
-        truth: The truth's full parameters when the data came from one, else None.
-        seconds: Wall time of each step [s].
-    """
-
-    robot: Robot
-    layout: ParameterLayout
-    base: BaseParameters
-    fit: BaseFit
-    consistent: ConsistentFit
-    nominal: np.ndarray
-    excitation: Excitation | None
-    held_out: Excitation | None
-    validation: Validation
-    duration: float
-    samples: int
-    truth: np.ndarray | None = None
-    seconds: dict[str, float] = field(default_factory=dict)
+    robot: Robot  # the nominal robot (whose URDF the identified one is written over)
+    layout: ParameterLayout  # names and places of the full parameters
+    base: BaseParameters  # the base parameters and how they were found
+    fit: BaseFit  # the weighted least-squares fit of the base parameters
+    consistent: ConsistentFit  # the physically consistent full parameters
+    nominal: np.ndarray  # the URDF's full parameters (its friction, zero offsets)
+    excitation: Excitation | None  # of the fitted data (None for a log)
+    held_out: Excitation | None  # of the held-out data (None for a log)
+    validation: Validation  # torque prediction on held-out data
+    duration: float  # length of the fitted data [s]
+    samples: int  # fitting samples after decimation
+    truth: np.ndarray | None = None  # the truth's full parameters when data came from one
+    seconds: dict[str, float] = field(default_factory=dict)  # wall time of each step [s]
 
     @property
     def parameters(self) -> np.ndarray:
@@ -93,27 +121,25 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
 
     Args:
         robot: The nominal robot: a loaded :class:`Robot`, a URDF path or a robot name.
-        truth: A URDF of the same joints to take data on; give it or ``log``.
-        log: A recording (:func:`~sfc_pin.identify.recording.read_log`).
+        truth, log: One of the two: a URDF of the same joints to take data on, or a
+            recording (:func:`~sfc_pin.identify.recording.read_log`).
         validation_log: A held-out recording for ``log`` (default its last quarter).
         held_torques: The logs' torques are held over each sample period (commanded); False:
             measured at their sample times (a torque sensor's).
         measurement: How data are taken on ``truth`` (default :class:`Measurement`).
         duration: Length of the data on ``truth`` [s], and of the held-out run.
-        period: Period of the excitation [s].
-        harmonics: Harmonics of the excitation per joint.
+        period, harmonics: The excitation's period [s] and harmonics per joint.
         seed: Seed of the excitation (the held-out one has ``seed + 1``) and of the noise.
-        restarts: Local optimisations of each excitation.
-        evaluations: Objective evaluations per local optimisation.
+        restarts, evaluations: Local optimisations of each excitation, objective evaluations
+            of each.
         processing: Filtering and decimation (default :class:`ProcessingSettings`).
-        lock: Joints locked when ``robot`` is loaded here (None: its default locks).
-        fixed_base: Weld a floating root to the world when ``robot`` is loaded here.
-        step: Called with each step's name as it starts.
-        progress: Called as each closed-loop run on ``truth`` goes.
+        lock, fixed_base: When ``robot`` is loaded here, the joints locked (None: its default
+            locks), and whether a floating root is welded to the world.
+        step, progress: Told each step's name as it starts; each closed-loop run on ``truth``
+            as it goes.
 
-    Raises:
-        SettingsError: neither or both of ``truth`` and ``log``, or a validation log without a log.
-        RobotError: a truth whose joints are not the robot's.
+    SettingsError for neither or both of ``truth`` and ``log``, or a validation log without a
+    log; RobotError for a truth whose joints are not the robot's.
     """
     from sfc_pin.model.loading import load_robot
 
@@ -161,16 +187,13 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
             fitted, other = (record_truth(truth_robot, nominal_robot, design.trajectory,
                                           duration, meas, seed=seed + k, progress=progress)
                              for k, design in enumerate((excitation, held_out)))
-            lap("data")
         else:
             assert log is not None
             tell("data")
             fitted = read_log(log, nominal_robot, held=held_torques)
-            if validation_log is not None:
-                other = read_log(validation_log, nominal_robot, held=held_torques)
-            else:
-                fitted, other = fitted.split(1.0 - HELD_OUT_SHARE)
-            lap("data")
+            fitted, other = ((fitted, read_log(validation_log, nominal_robot, held=held_torques))
+                             if validation_log is not None else fitted.split(1.0 - HELD_OUT_SHARE))
+        lap("data")
         tell("fit")
         samples = process(fitted, settings)
         y = regressor(nominal_robot, samples.q, samples.v, samples.a,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 
 from sfc_pin.identify.pipeline import Identification
-from sfc_pin.viz.plots import pyplot
+from sfc_pin.viz.plots import pyplot, save_figure
 
 __all__ = ["plot_torques"]
 
@@ -30,5 +30,4 @@ def plot_torques(result: Identification, path: str | os.PathLike[str]) -> None:
     axes[-1, 0].set_xlabel("t [s]")
     fig.suptitle(f"{result.robot.name}: held-out torques, measured and predicted")
     fig.tight_layout()
-    fig.savefig(os.fspath(path), dpi=110, format="png")
-    plt.close(fig)
+    save_figure(fig, path)

@@ -23,22 +23,15 @@ STICK_REACH = 2.0
 
 @dataclass(frozen=True)
 class ProcessingSettings:
-    """How a recording becomes fitting samples.
+    """How a recording becomes fitting samples."""
 
-    Attributes:
-        cutoff_hz: Cut-off of the positions' low-pass [Hz] (none at or above Nyquist).
-        order: Order of the Butterworth filter (run twice: twice the roll-off).
-        rate_hz: Sample rate after decimation [Hz].
-        edge_s: Time dropped at each end [s]; None for five periods of the cut-off.
-        filter_torques: Low-pass the torques (and the Coulomb column) with the positions'
-            filter; None: when they are held (docs/identify.md#processing).
-    """
-
-    cutoff_hz: float = 10.0
-    order: int = 4
-    rate_hz: float = 200.0
-    edge_s: float | None = None
+    cutoff_hz: float = 10.0  # cut-off of the positions' low-pass [Hz] (none at or above Nyquist)
+    order: int = 4  # of the Butterworth filter (run twice: twice the roll-off)
+    rate_hz: float = 200.0  # sample rate after decimation [Hz]
+    edge_s: float | None = None  # time dropped at each end [s]; None: 5 periods of the cut-off
     filter_torques: bool | None = None
+    """Low-pass the torques (and the Coulomb column) with the positions' filter; None: when
+    they are held (docs/identify.md#processing)."""
 
     def __post_init__(self) -> None:
         for name in ("cutoff_hz", "rate_hz"):
@@ -47,9 +40,8 @@ class ProcessingSettings:
                 not 1 <= self.order <= 8:
             raise SettingsError(f"order: expected an integer from 1 to 8, got {self.order!r}",
                                 field="order", value=self.order)
-        if self.edge_s is not None and not (math.isfinite(self.edge_s) and self.edge_s >= 0):
-            raise SettingsError(f"edge_s: expected a time >= 0 [s], got {self.edge_s!r}",
-                                field="edge_s", value=self.edge_s)
+        if self.edge_s is not None:
+            number("edge_s", self.edge_s, low=0, unit="[s]")
 
     @property
     def edge(self) -> float:
@@ -59,28 +51,18 @@ class ProcessingSettings:
 
 @dataclass(frozen=True)
 class Samples:
-    """States and torques at the fitting instants.
+    """States and torques at the fitting instants: ``t`` of shape (K,), the others (K, nv)."""
 
-    Attributes:
-        t: Times [s], shape (K,).
-        q: Joint positions [rad] or [m], shape (K, nv).
-        v: Joint velocities [rad/s] or [m/s], shape (K, nv).
-        a: Joint accelerations [rad/s^2] or [m/s^2], shape (K, nv).
-        tau: Measured torques [N m] or [N], shape (K, nv) (filtered when the settings say).
-        tau_raw: The measured torques as recorded, shape (K, nv) [N m] or [N].
-        coulomb: The Coulomb column ``sign(v)``, filtered as the torques are, shape (K, nv).
-        sliding: Where a joint slides, shape (K, nv): its speed >= ``STICTION_SPEED`` within
-            :data:`STICK_REACH` periods of the cut-off either side.
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    tau: np.ndarray
-    tau_raw: np.ndarray
-    coulomb: np.ndarray
+    t: np.ndarray  # times [s]
+    q: np.ndarray  # joint positions [rad] or [m]
+    v: np.ndarray  # joint velocities [rad/s] or [m/s]
+    a: np.ndarray  # joint accelerations [rad/s^2] or [m/s^2]
+    tau: np.ndarray  # measured torques [N m] or [N] (filtered when the settings say)
+    tau_raw: np.ndarray  # the measured torques as recorded [N m] or [N]
+    coulomb: np.ndarray  # the Coulomb column sign(v), filtered as the torques are
     sliding: np.ndarray
+    """Where a joint slides: its speed >= ``STICTION_SPEED`` within :data:`STICK_REACH`
+    periods of the cut-off either side."""
 
 
 def _midpoints(x: np.ndarray) -> np.ndarray:

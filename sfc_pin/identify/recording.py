@@ -21,24 +21,14 @@ SAMPLING_TOLERANCE = 1e-6
 
 @dataclass(frozen=True)
 class Recording:
-    """Joint positions and torques at a constant sample period.
+    """Joint positions and torques at a constant sample period: ``t`` (T,), the others (T, nv)."""
 
-    Attributes:
-        t: Sample times [s], shape (T,), evenly spaced.
-        positions: Joint positions [rad] or [m], shape (T, nv).
-        torques: Joint torques [N m] or [N], shape (T, nv).
-        velocities: Joint velocities [rad/s] or [m/s], shape (T, nv), or None.
-        joint_names: The joints, in column order.
-        held: Whether each torque is held over its sample period (commanded) rather than
-            measured at its sample time.
-    """
-
-    t: np.ndarray
-    positions: np.ndarray
-    torques: np.ndarray
-    velocities: np.ndarray | None
-    joint_names: tuple[str, ...]
-    held: bool = True
+    t: np.ndarray  # sample times [s], evenly spaced
+    positions: np.ndarray  # joint positions [rad] or [m]
+    torques: np.ndarray  # joint torques [N m] or [N]
+    velocities: np.ndarray | None  # joint velocities [rad/s] or [m/s], or None
+    joint_names: tuple[str, ...]  # the joints, in column order
+    held: bool = True  # each torque held over its sample period (commanded), not sampled
 
     def __post_init__(self) -> None:
         t = np.array(self.t, dtype=float).reshape(-1)
@@ -90,13 +80,9 @@ def read_log(path: str | os.PathLike[str], robot: Robot, *, held: bool = True) -
     --npz`` (``t``, ``positions``, ``v``, ``tau``, ``joint_names``) or a CSV with ``t`` and per
     joint ``q_<joint>`` (or ``positions_<joint>``), ``tau_<joint>``, optionally ``v_<joint>``
     (other columns ignored). ``held``: its torques are held over each sample period
-    (commanded), else measured at their sample times.
-
-    Raises:
-        RobotFileNotFoundError: no such file.
-        SettingsError: not such a log (missing columns or keys, joints that are not the
-            robot's), non-finite values, or times not evenly spaced.
-    """
+    (commanded), else measured at their sample times. RobotFileNotFoundError without the
+    file; SettingsError for another file (missing columns or keys, joints not the robot's),
+    non-finite values, or times not evenly spaced."""
     text = os.fspath(path)
     if not os.path.exists(text):
         raise RobotFileNotFoundError(text, "log file")

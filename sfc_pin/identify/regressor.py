@@ -26,16 +26,10 @@ INERTIAL_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "
 
 @dataclass(frozen=True)
 class ParameterLayout:
-    """Where each parameter sits in the full parameter vector.
+    """Where each parameter sits in the full parameter vector."""
 
-    Attributes:
-        joints: Joint names, in velocity order (one moving body per joint).
-        names: Every parameter's name, ``<joint>.<name>`` (``m``, ``mcx`` ... ``Izz``,
-            ``viscous``, ``coulomb``, ``offset``).
-    """
-
-    joints: tuple[str, ...]
-    names: tuple[str, ...]
+    joints: tuple[str, ...]  # in velocity order (one moving body per joint)
+    names: tuple[str, ...]  # <joint>.<name>: m, mcx ... Izz, viscous, coulomb, offset
 
     @property
     def nv(self) -> int:

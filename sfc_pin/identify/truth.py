@@ -11,36 +11,27 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.identify.regressor import layout_of, nominal_parameters
 from sfc_pin.identify.urdf import urdf_with_parameters
 from sfc_pin.model.robot import Robot
+from sfc_pin.values import number
 
 __all__ = ["TruthPerturbation", "perturbed_parameters", "truth_urdf"]
 
 
 @dataclass(frozen=True)
 class TruthPerturbation:
-    """How far a truth is from its URDF.
+    """How far a truth is from its URDF."""
 
-    Attributes:
-        mass: Largest relative change of a body's mass.
-        com: Largest displacement of a body's centre of mass [m].
-        inertia: Largest relative change of a principal moment of inertia.
-        coulomb: Range of the Coulomb friction added to each joint [N m].
-        viscous: Range of the viscous friction added to each joint [N m s/rad].
-    """
-
-    mass: float = 0.3
-    com: float = 0.03
-    inertia: float = 0.3
-    coulomb: tuple[float, float] = (0.5, 3.0)
-    viscous: tuple[float, float] = (0.2, 2.0)
+    mass: float = 0.3  # largest relative change of a body's mass
+    com: float = 0.03  # largest displacement of a body's centre of mass [m]
+    inertia: float = 0.3  # largest relative change of a principal moment of inertia
+    coulomb: tuple[float, float] = (0.5, 3.0)  # range of the Coulomb friction added [N m]
+    viscous: tuple[float, float] = (0.2, 2.0)  # range of the viscous friction added [N m s/rad]
 
     def __post_init__(self) -> None:
         for name in ("mass", "inertia"):
             if not 0 <= getattr(self, name) < 1:
                 raise SettingsError(f"truth {name}: expected a share in [0, 1), got "
                                     f"{getattr(self, name)!r}", field=name)
-        if not self.com >= 0:
-            raise SettingsError(f"truth com: expected >= 0 [m], got {self.com!r}",
-                                field="com")
+        number("truth com", self.com, low=0, unit="[m]", field="com")
         for name in ("coulomb", "viscous"):
             lo, hi = getattr(self, name)
             if not 0 <= lo <= hi:

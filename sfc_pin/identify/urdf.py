@@ -67,11 +67,8 @@ def urdf_with_parameters(robot: Robot, parameters: npt.ArrayLike) -> str:
     in place of its links' inertias and its joints' friction: each moving body in its child
     link (links fixed to it emptied), ``<dynamics damping= friction=>`` [N m s/rad], [N m],
     locked joints made fixed, mesh paths absolute, so that the file alone is the model.
-
-    Raises:
-        RobotError: the source URDF cannot be read or lacks a joint of the robot.
-        SettingsError: ``parameters`` of the wrong size, or negative friction.
-    """
+    RobotError when the source URDF cannot be read or lacks a joint of the robot,
+    SettingsError for ``parameters`` of the wrong size or negative friction."""
     layout = layout_of(robot)
     p = np.asarray(parameters, dtype=float)
     if p.shape != (layout.size,) or not np.all(np.isfinite(p)):

@@ -3,4 +3,4 @@ and robots (imported only when used; extra ``viz``). The views: docs/viewer.md.
 """
 
 __all__ = ["bank_plot", "framing", "hud", "meshcat_kit", "meshcat_server", "parts", "paths",
-           "payload", "plots", "scene", "viewer"]
+           "plots", "scene", "viewer"]

@@ -12,8 +12,7 @@ from typing import Any
 import numpy as np
 
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
-from sfc_pin.fuzzy.sectorial import check_bank
-from sfc_pin.fuzzy.sectorial_report import Region
+from sfc_pin.fuzzy.sectorial import Region, check_bank
 from sfc_pin.viz.plots import OUTSIDE, FigurePath, pyplot, save_figure
 
 __all__ = ["plot_bank"]

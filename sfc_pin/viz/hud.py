@@ -103,8 +103,7 @@ class LiveHud:
                     "\n".join(text for _, text, _ in legend))
         self._clock = ""
 
-    def _panel(self, name: str, png: bytes, width: int, height: int, y: float,
-               text: str) -> None:
+    def _panel(self, name: str, png: bytes, width: int, height: int, y: float, text: str) -> None:
         """A camera-facing plane showing ``png`` at about one pixel per pixel, centred at
         height ``y`` (HUD units, from the middle of the view), drawn over the scene."""
         mg = kit().mg

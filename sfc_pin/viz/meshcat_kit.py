@@ -132,5 +132,4 @@ def phong(rgba: Sequence[float], flat: bool, **extra: Any) -> Any:
     a mesh sent without normals."""
     opacity = float(rgba[3]) if len(rgba) > 3 else 1.0
     return kit().mg.MeshPhongMaterial(color=hex_colour(rgba), opacity=opacity,
-                                      specular=0x202020, shininess=30.0, flatShading=flat,
-                                      **extra)
+                                      specular=0x202020, shininess=30.0, flatShading=flat, **extra)

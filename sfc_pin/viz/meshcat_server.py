@@ -40,7 +40,6 @@ def meshcat_modules() -> types.SimpleNamespace:
 
 _SERVERS: weakref.WeakSet[MeshcatServer] = weakref.WeakSet()
 _lock = threading.RLock()  # re-entrant: __del__ may close a server inside
-_atexit_registered = False
 _PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
 
 
@@ -68,7 +67,7 @@ def _stop_process(proc: subprocess.Popen[bytes] | None, timeout: float = STOP_TI
 
 
 def _stop_all_servers() -> None:
-    """Stop every server still running; registered with atexit by the first server."""
+    """Stop every server still running (at exit)."""
     for server in list(_SERVERS):
         server.close()
 
@@ -184,7 +183,6 @@ def _window(mods: Any, zmq_url: str, proc: subprocess.Popen[bytes]) -> Any:
 def start_meshcat() -> MeshcatServer:
     """Start a meshcat server (a separate process) on free ports and connect a client to
     it; use it as a context manager, or call ``close()``."""
-    global _atexit_registered
     mods = meshcat_modules()
     proc, zmq_url = _spawn_server()
     try:
@@ -198,7 +196,6 @@ def start_meshcat() -> MeshcatServer:
     server = MeshcatServer(vis)
     with _lock:
         _SERVERS.add(server)
-        if not _atexit_registered:
-            atexit.register(_stop_all_servers)
-            _atexit_registered = True
+        atexit.unregister(_stop_all_servers)  # one registration, the latest: run before zmq's
+        atexit.register(_stop_all_servers)
     return server

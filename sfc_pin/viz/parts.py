@@ -154,8 +154,7 @@ def local_box(obj: pin.GeometryObject) -> np.ndarray:
 def visual_model(robot: Robot) -> pin.GeometryModel:
     """The robot's visual model; RobotError (``field="geometry"``) when it has none."""
     if robot.visual_model is None or robot.visual_model.ngeoms == 0:
-        raise RobotError(f"robot {robot.name!r} has no visual geometry to show",
-                         field="geometry")
+        raise RobotError(f"robot {robot.name!r} has no visual geometry to show", field="geometry")
     return robot.visual_model
 
 

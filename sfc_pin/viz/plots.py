@@ -100,16 +100,14 @@ def plot_errors(result: SimulationResult, path: FigurePath = None, title: str = 
     for i, name in enumerate(result.joint_names):
         ax.plot(result.t, result.error[:, i] * scale[i], lw=1.0, label=name)
         late.plot(result.t[window], result.error[window, i] * scale[i], lw=1.0, label=name)
+    ax.axvspan(start, result.t[-1], color="0.9", zorder=0, label=f"t >= {start:g} s")
+    ax.set(ylabel=f"error q_d - q [{unit}]", title=title or f"{result.controller}: position errors")
+    late.set_ylabel(f"error, t >= {start:g} s [{unit}]")
     for a in (ax, late):
         a.axhline(0.0, color="k", lw=0.5)
         a.set_xlabel("time [s]")
         a.grid(alpha=0.3)
-    ax.axvspan(start, result.t[-1], color="0.9", zorder=0, label=f"t >= {start:g} s")
-    ax.set_ylabel(f"error q_d - q [{unit}]")
-    late.set_ylabel(f"error, t >= {start:g} s [{unit}]")
-    ax.set_title(title or f"{result.controller}: position errors")
-    ax.legend(**OUTSIDE)
-    late.legend(**OUTSIDE)
+        a.legend(**OUTSIDE)
     return save_figure(fig, path)
 
 
@@ -122,8 +120,8 @@ def plot_torque(result: SimulationResult, joint: int, path: FigurePath = None,
     limit = result.torque_limit[joint]
     if np.isfinite(limit):
         ax.set_ylim(-1.12 * limit, 1.12 * limit)
-    ax.set_xlabel("time [s]")
-    ax.set_title(title or f"{result.controller}: torque of {result.joint_names[joint]}")
+    ax.set(xlabel="time [s]",
+           title=title or f"{result.controller}: torque of {result.joint_names[joint]}")
     ax.grid(alpha=0.3)
     ax.legend(**OUTSIDE)
     return save_figure(fig, path)
@@ -185,11 +183,10 @@ def _energy_panel(ax: Any, result: SimulationResult, i: int, lyapunov: LyapunovF
     ax.plot(path_x * scale, de * scale, lw=0.8, color="C0", label="run")
     ax.plot(path_x[0] * scale, de[0] * scale, "o", color="C3", label="start")
     ax.plot(path_x[-1] * scale, de[-1] * scale, "s", color="k", ms=4, label="end")
-    ax.set_xlim(-reach * scale, reach * scale)
-    ax.set_ylim(-reach * scale, reach * scale)
+    lim = (-reach * scale, reach * scale)
+    ax.set(xlim=lim, ylim=lim, xlabel=f"x = sign(e) sqrt(2 P(e)) [{unit}/s]",
+           ylabel=f"e' [{unit}/s]")
     ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel(f"x = sign(e) sqrt(2 P(e)) [{unit}/s]")
-    ax.set_ylabel(f"e' [{unit}/s]")
     top = ax.secondary_xaxis("top", functions=(lambda x: coord.error(x / scale) * scale,
                                                lambda e: coord.of(e / scale) * scale))
     # the error at evenly spaced x (P grows like e^2 near 0 and like |e| beyond p2)
@@ -216,8 +213,7 @@ def plot_phase(result: SimulationResult, path: FigurePath = None, title: str = "
         else:
             ax.plot(e[:, i] * scale[i], de[:, i] * scale[i], lw=0.7, color="C0", label="run")
             ax.plot(e[0, i] * scale[i], de[0, i] * scale[i], "o", color="C3", label="start")
-            ax.set_xlabel(f"e [{units[i]}]")
-            ax.set_ylabel(f"e' [{units[i]}/s]")
+            ax.set(xlabel=f"e [{units[i]}]", ylabel=f"e' [{units[i]}/s]")
         ax.set_title(f"{result.joint_names[i]}")
         ax.grid(alpha=0.3)
     axes[0][-1].legend(**OUTSIDE)
@@ -234,9 +230,8 @@ def plot_lyapunov(results: Sequence[SimulationResult], lyapunov: LyapunovFunctio
     for res in results:
         v = lyapunov(res.error, res.error_rate)
         ax.semilogy(res.t, np.maximum(v, 1e-16), lw=0.9, label=res.controller)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("V(e, e') of eq. (5) [rad^2/s^2]")
-    ax.set_title(title or "Lyapunov function of the SFC along the runs")
+    ax.set(xlabel="time [s]", ylabel="V(e, e') of eq. (5) [rad^2/s^2]",
+           title=title or "Lyapunov function of the SFC along the runs")
     ax.grid(alpha=0.3, which="both")
     ax.legend(**OUTSIDE)
     return save_figure(fig, path, caption)
@@ -279,11 +274,9 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = Non
                 ax.annotate(f"{r:.2g} / {p:.2g}", (p, yi), xytext=(6, 0),
                             textcoords="offset points", va="center", fontsize=7, color=color)
             top = max(top, float(np.nanmax(peak)) if peak.size else 0.0)
-        ax.set_xlim(0.0, 1.3 * top if top > 0 else 1.0)
-        ax.set_ylim(-0.6, len(labels) - 0.4)
+        ax.set(xlim=(0.0, 1.3 * top if top > 0 else 1.0), ylim=(-0.6, len(labels) - 0.4),
+               xlabel=f"position error [{units[i]}] (RMS / max written beside)", title=joint)
         ax.set_yticks(rows, [runs[k].controller for k in labels], fontsize=8)
-        ax.set_xlabel(f"position error [{units[i]}] (RMS / max written beside)")
-        ax.set_title(joint)
         ax.grid(alpha=0.3, axis="x")
         shares = [100 * m.saturated_fraction[i] for m in metrics[windows[0][0]]]
         right = ax.twinx()

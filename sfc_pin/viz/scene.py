@@ -1,7 +1,7 @@
 """What a meshcat view of a motion holds, and the two views that draw it: the live view
 (:class:`LiveScene`, driving a server's visualizer) and the replay page (:func:`replay_commands`,
-the same calls recorded). Times in [s], lengths in [m], configurations in the model's units;
-why meshes are sent by hand: docs/viewer.md#the-scene.
+the same calls recorded, with the payload if any). Times in [s], lengths in [m], masses in [kg],
+configurations in the model's units; why meshes are sent by hand: docs/viewer.md#the-scene.
 """
 
 from __future__ import annotations
@@ -10,11 +10,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from sfc_pin.model.robot import Robot
 from sfc_pin.viz.framing import FLOOR_ROOT, aim_camera, bounds, draw_floor
 from sfc_pin.viz.hud import HUD_ROOT, LiveHud, caption_text, legend_entries
-from sfc_pin.viz.meshcat_kit import Recorder, kit
+from sfc_pin.viz.meshcat_kit import Recorder, kit, phong
 from sfc_pin.viz.parts import (
     GHOST_OUTLINE,
     Part,
@@ -26,10 +27,9 @@ from sfc_pin.viz.parts import (
     visual_parts,
 )
 from sfc_pin.viz.paths import PATHS_ROOT, draw_paths, tip_positions
-from sfc_pin.viz.payload import PAYLOAD_ROOT, PayloadBody, draw_payload
 
-__all__ = ["GHOST_ROOT", "REPLAY_ROOT", "ROBOT_ROOT", "LiveScene", "PayloadBody", "caption_text",
-           "replay_commands"]
+__all__ = ["GHOST_ROOT", "PAYLOAD_RGB", "PAYLOAD_ROOT", "REPLAY_ROOT", "ROBOT_ROOT", "LiveScene",
+           "PayloadBody", "caption_text", "draw_payload", "replay_commands"]
 
 ROBOT_ROOT = "robot"
 """Scene node (under ``/meshcat``) of the robot in the live view."""
@@ -37,7 +37,24 @@ GHOST_ROOT = "ghost"
 """Scene node (under ``/meshcat``) of the ghost showing the desired configuration (live)."""
 REPLAY_ROOT = "robots"
 """Scene node (under ``/meshcat``) of the replay page's one object holding both robots."""
+PAYLOAD_ROOT = "payload"
+"""Scene node (under ``/meshcat``) of the replay's payload body."""
+PAYLOAD_RGB = (0.96, 0.62, 0.04)
+"""Colour of the payload's body (amber), drawn while it is held."""
 _BOX_SAMPLES = 60  # configurations sampled to bound the motion
+_PAYLOAD_MARKER = 0.02  # radius of a point payload's marker [fraction of the motion's size]
+
+
+@dataclass(frozen=True)
+class PayloadBody:
+    """A payload as a replay draws it: a sphere about ``com`` [m] (x, y, z in ``frame``) of
+    ``radius`` [m] (0, a point mass: a marker of 2 % of the motion's size), shown at the
+    samples where ``mass`` [kg, one entry per sample] is positive."""
+
+    frame: str
+    com: tuple[float, float, float]
+    radius: float
+    mass: np.ndarray
 
 
 @dataclass
@@ -108,6 +125,28 @@ def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndar
         draw_payload(vis, anim, robot, q, frames, times, payload, motion.size)
     vis.set_animation(anim, play=True, repetitions=1)
     return recorder.commands
+
+
+def draw_payload(vis: Any, anim: Any, robot: Robot, q: np.ndarray, frames: np.ndarray,
+                 times: np.ndarray, body: PayloadBody, size: float) -> None:
+    """The payload's sphere at ``/meshcat/payload``, moved with its frame and shown while
+    held by ``anim`` (keyframes at ``times`` [frames] of the samples ``frames``)."""
+    model = robot.model
+    fid = robot.frame_id(body.frame, moving=True, what="payload frame", field="payload_frame")
+    data = model.createData()
+    held = np.asarray(body.mass, dtype=float)[np.asarray(frames, dtype=int)] > 0.0
+    node = vis[PAYLOAD_ROOT]
+    radius = body.radius if body.radius > 0.0 else _PAYLOAD_MARKER * size
+    node.set_object(kit().mg.Sphere(float(radius)), phong(PAYLOAD_RGB, False))
+    for k, (i, time) in enumerate(zip(frames, times, strict=True)):
+        pin.framesForwardKinematics(model, data, q[int(i)])
+        centre = data.oMf[fid].act(np.asarray(body.com, dtype=float))
+        if k == 0:
+            node["<object>"].set_property("position", [float(c) for c in centre])
+            node["<object>"].set_property("visible", bool(held[0]))
+        at = anim.at_frame(vis, float(time))[PAYLOAD_ROOT]
+        at.set_transform(kit().tf.translation_matrix(centre))
+        at.set_property("visible", "boolean", bool(held[k]))
 
 
 class LiveScene:

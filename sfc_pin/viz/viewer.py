@@ -12,6 +12,7 @@ import html
 import os
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -19,6 +20,7 @@ import numpy.typing as npt
 from sfc_pin import outputs
 from sfc_pin.errors import OutputError, SettingsError
 from sfc_pin.model.robot import Robot
+from sfc_pin.viz import scene
 from sfc_pin.viz.framing import BACKGROUND_RGB
 from sfc_pin.viz.hud import HUD_ROOT, caption_text, legend_entries
 from sfc_pin.viz.meshcat_kit import hex_colour
@@ -31,8 +33,7 @@ from sfc_pin.viz.paths import (
     path_indices,
     tip_positions,
 )
-from sfc_pin.viz.payload import PAYLOAD_ROOT, PayloadBody
-from sfc_pin.viz.scene import GHOST_ROOT, REPLAY_ROOT, ROBOT_ROOT, LiveScene, replay_commands
+from sfc_pin.viz.scene import GHOST_ROOT, PAYLOAD_ROOT, REPLAY_ROOT, ROBOT_ROOT, PayloadBody
 
 __all__ = ["ACTUAL_PATH_RGB", "BACKGROUND_RGB", "DESIRED_PATH_RGB", "GHOST_OUTLINE", "GHOST_RGBA",
            "GHOST_ROOT", "HUD_ROOT", "LIVE_FPS", "PATHS_ROOT", "PAYLOAD_ROOT", "REPLAY_ROOT",
@@ -84,22 +85,13 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
                 q_ghost: npt.ArrayLike | None = None, speed: float = 1.0, *,
                 frame: str | None = None, controller: str | None = None,
                 payload: float | str | None = None) -> int:
-    """Play a motion live in ``server``'s scene at ``speed`` times real time, replacing what
-    a previous call loaded (what is drawn: docs/viewer.md). Open ``server.url`` to watch.
-
-    Args:
-        server: A running server from :func:`start_meshcat`.
-        robot: The robot to draw.
-        t: Sample times [s], shape (T,), non-decreasing.
-        q: Configurations, shape (T, nq).
-        q_ghost: Desired configurations drawn as the ghost, shape (T, nq).
-        speed: Playback rate (1 is real time, 2 twice as fast).
-        frame: The frame whose paths are drawn (default the robot's tip frame).
-        controller: The controller's name, for the caption.
-        payload: The payload [kg] or its schedule (``T:KG,...``), for the caption.
-
-    Returns:
-        The number of frames shown (about ``LIVE_FPS`` per second of wall-clock time).
+    """Play a motion live in ``server``'s scene (running, from :func:`start_meshcat`) at
+    ``speed`` times real time, replacing what a previous call loaded (what is drawn:
+    docs/viewer.md); open ``server.url`` to watch. ``t``: sample times [s], shape (T,),
+    non-decreasing; ``q`` and ``q_ghost`` (the desired motion, drawn as the ghost):
+    configurations (T, nq); ``frame``: the frame whose paths are drawn (default the tip
+    frame); ``controller`` and ``payload`` [kg] (or its schedule ``T:KG,...``): for the
+    caption. Returns the number of frames shown (about ``LIVE_FPS`` per wall-clock second).
     """
     if not isinstance(server, MeshcatServer) or server.closed:
         raise SettingsError(f"server must be a running MeshcatServer; got {server!r}",
@@ -108,7 +100,7 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
         raise SettingsError(f"speed must be a positive number; got {speed!r}",
                             field="speed", value=speed)
     ta, qa, qg = _motion(robot, t, q, q_ghost)
-    scene = LiveScene(server.vis, robot, ta, qa, qg, frame=frame,
+    live = scene.LiveScene(server.vis, robot, ta, qa, qg, frame=frame,
                       caption=caption_text(robot.name, controller, payload))
     period = 1.0 / LIVE_FPS
     start = time.perf_counter()
@@ -117,7 +109,7 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
         elapsed = time.perf_counter() - start
         # the last sample at or before the playback time (the last once it is reached)
         i = int(np.searchsorted(ta, ta[0] + elapsed * speed, side="right")) - 1
-        scene.display(i)
+        live.display(i)
         frames += 1
         if i == ta.size - 1:
             return frames
@@ -128,22 +120,12 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
 def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
                 q_ghost: npt.ArrayLike | None = None, fps: float = 30.0, *,
                 frame: str | None = None, controller: str | None = None,
-                payload: float | str | None = None,
-                payload_body: PayloadBody | None = None) -> str:
-    """A self-contained HTML page replaying a motion (offline, no network needed).
-
-    It shows what :func:`show_motion` does, keeping one sample per frame at ``fps`` (the
-    first and the last always). The same arguments give the same page, byte for byte.
-
-    Args:
-        robot, t, q, q_ghost, frame, controller, payload: As for :func:`show_motion`.
-        fps: Frame rate of the baked animation [1/s]; the page plays in real time.
-        payload_body: The payload drawn (a sphere at its frame, shown while held, its mass
-            given per sample of ``t``); None draws none.
-
-    Returns:
-        The page (about 1 MB for primitive shapes' 1 s, 4 MB for the Panda's 10 s); it
-        starts playing once loaded.
+                payload: float | str | None = None, payload_body: PayloadBody | None = None) -> str:
+    """A self-contained HTML page (offline; about 1 MB for primitive shapes' 1 s, 4 MB for
+    the Panda's 10 s) replaying what :func:`show_motion` shows (same arguments), one sample
+    per frame at ``fps`` [1/s] (the first and the last always), playing in real time once
+    loaded; ``payload_body``: the payload drawn (a sphere at its frame, shown while held, its
+    mass given per sample of ``t``), None for none. The same arguments give the same bytes.
     """
     if not (np.isfinite(fps) and fps > 0.0):
         raise SettingsError(f"fps must be a positive number [1/s]; got {fps!r}", field="fps",
@@ -154,7 +136,8 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
     if payload_body is not None and np.shape(payload_body.mass) != ta.shape:
         raise SettingsError(f"payload_body.mass must have one mass [kg] per sample, shape "
                             f"{ta.shape}; got {np.shape(payload_body.mass)}", field="payload_body")
-    commands = replay_commands(robot, ta, qa, qg, frames, fps, frame=frame, payload=payload_body)
+    commands = scene.replay_commands(robot, ta, qa, qg, frames, fps, frame=frame,
+                                     payload=payload_body)
     tip = robot.tip_frame if frame is None else frame
     caption = caption_text(robot.name, controller, payload)
     legend = "\n".join(
@@ -165,8 +148,7 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
         + base64.b64encode(mods.umsgpack.packb(c)).decode("ascii") + '"' for c in commands)
     return _PAGE.format(title=html.escape(f"{caption} - replay"), caption=html.escape(caption),
                         duration=f"{ta[-1] - ta[0]:.2f}", t0=repr(float(ta[0])),
-                        start=f"{ta[0]:.2f}", legend=legend, viewer_js=_viewer_js(),
-                        commands=urls)
+                        start=f"{ta[0]:.2f}", legend=legend, viewer_js=_viewer_js(), commands=urls)
 
 
 @functools.cache
@@ -250,15 +232,8 @@ requestAnimationFrame(sfcTick);
 """
 
 
-def write_replay_html(path: str | os.PathLike[str], robot: Robot, t: npt.ArrayLike,
-                      q: npt.ArrayLike, q_ghost: npt.ArrayLike | None = None,
-                      fps: float = 30.0, *, frame: str | None = None,
-                      controller: str | None = None,
-                      payload: float | str | None = None,
-                      payload_body: PayloadBody | None = None) -> Path:
-    """Write :func:`replay_html` to ``path`` atomically (a failure leaves no file); returns
-    the path written."""
-    outputs.write_text(path, replay_html(robot, t, q, q_ghost, fps=fps, frame=frame,
-                                         controller=controller, payload=payload,
-                                         payload_body=payload_body))
+def write_replay_html(path: str | os.PathLike[str], *args: Any, **kwargs: Any) -> Path:
+    """Write :func:`replay_html` of ``args`` and ``kwargs`` to ``path`` atomically (a failure
+    leaves no file); returns the path written."""
+    outputs.write_text(path, replay_html(*args, **kwargs))
     return Path(path)
