@@ -20,18 +20,13 @@ __all__ = ["SampleFactors", "sample_factors"]
 
 @dataclass(frozen=True)
 class SampleFactors:
-    """The perturbation of one sample: the named factors, as the fields of
+    """The perturbation of one sample: the named factors as the fields of
     :class:`~sfc_pin.campaign.row.CampaignRow` (payload [kg], initial_error [rad] or [m],
-    delay [samples], jitter [s], extra_friction ``C,V`` [N m], [N m s/rad]...) but None for
-    ideal sensing (``encoder``, ``velocity_estimator``), no payload events and the robot's
-    own model; ``initial_error`` is the largest of the run's when not varied.
-
-    Attributes:
-        signs: Sign of the starting error per joint (+1 or -1), shape (nv,).
-        actuator_seed: Seed (>= 0) of the jitter's and the drops' draws, the same for
-            every controller of a sample.
-        varied: The varied fields of the run that are not named factors, (name, value).
-    """
+    delay [samples], jitter [s]...) but None for ideal sensing, no payload events and the
+    robot's own model (``initial_error`` the largest of the run's when not varied); the
+    ``signs`` (+1 or -1) of the starting error per joint, shape (nv,); the ``actuator_seed``
+    (>= 0) of the jitter's and the drops' draws (every controller of a sample has it); the
+    ``varied`` fields that are not named factors, (name, value)."""
 
     payload: float
     mass_scale: float
@@ -89,24 +84,17 @@ def _nominal(entry: RobotEntry) -> dict[str, float | int | str | None]:
 
 
 def sample_factors(spec: CampaignSpec, robot: str, sample: int, nv: int) -> SampleFactors:
-    """The factors of sample ``sample`` (0-based) of ``robot`` (campaign name), of ``nv`` joints."""
+    """The factors of sample ``sample`` (0-based) of ``robot`` (campaign name), of ``nv`` joints
+    (levels and nominal values are already typed: RunSpec checked them)."""
     entry = next(e for e in spec.robots if e.name == robot)
     nominal = _nominal(entry)
-    values = {name: nominal.get(name) if (factor := spec.factor(name)) is None else
-              _draw(factor, _stream(spec.seed, robot, sample, name))
-              for name in (*FACTORS, *spec.varied_fields)}
+    values: dict[str, Any] = {name: nominal.get(name) if (factor := spec.factor(name)) is None else
+                              _draw(factor, _stream(spec.seed, robot, sample, name))
+                              for name in (*FACTORS, *spec.varied_fields)}
     signs = _stream(spec.seed, robot, sample, "initial_error_sign").choice((-1.0, 1.0), nv)
-    encoder, schedule, model = values["encoder"], values["payload_schedule"], values["model"]
-    numbers: dict[str, Any] = {name: float(values[name] or 0.0) for name in (
-        "payload", "mass_scale", "friction_scale", "initial_error", "jitter", "drop_rate")}
-    return SampleFactors(**numbers, signs=tuple(float(s) for s in signs),
-                         encoder=None if encoder is None else int(encoder),
-                         delay=int(values["delay"] or 0),
-                         payload_schedule=None if schedule is None else str(schedule),
-                         model=None if model is None else str(model),
-                         extra_friction=str(values["extra_friction"]),
-                         velocity_estimator=None if encoder is None else
-                         str(values["velocity_estimator"] or DEFAULT_VELOCITY_ESTIMATOR),
-                         actuator_seed=int(_stream(spec.seed, robot, sample,
-                                                   "actuator_seed").integers(2**31)),
+    estimator = None if values["encoder"] is None else \
+        values["velocity_estimator"] or DEFAULT_VELOCITY_ESTIMATOR
+    seed = int(_stream(spec.seed, robot, sample, "actuator_seed").integers(2**31))
+    return SampleFactors(**{**{n: values[n] for n in FACTORS}, "velocity_estimator": estimator},
+                         signs=tuple(signs.tolist()), actuator_seed=seed,
                          varied=tuple((n, values[n]) for n in spec.varied_fields))

@@ -1,9 +1,7 @@
-"""Where the runs execute: this process, a local process pool, or a Dask cluster (how each
-works, and why: docs/campaigns.md#engines). Each runs the pending runs in :func:`batches`
-and hands each finished batch's rows to a callback in the calling process; the rows do not
-depend on the engine, the workers or the order batches finish in. On an interrupt the
-workers are stopped before the exception goes on.
-"""
+"""Where the runs execute: this process, a local process pool or a Dask cluster (how and
+why: docs/campaigns.md#engines), each batch's rows handed to a callback in the calling
+process (the rows depend on neither the engine nor the order); an interrupt stops the
+workers before it goes on."""
 
 from __future__ import annotations
 
@@ -35,6 +33,7 @@ from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.errors import MissingDependencyError, SettingsError
 from sfc_pin.fork_server import STARTER_VARIABLE
 from sfc_pin.stops import held_stops
+from sfc_pin.values import integer
 
 __all__ = ["BATCHES_PER_WORKER", "DASK_RESUBMITS", "ENGINES", "FORK_SERVER_PRELOAD", "JOBS_PER_CPU",
            "LOCAL_CLUSTER_CONFIG", "MAX_BATCH", "SCHEDULER_SCHEMES", "Engine", "RowSink",
@@ -79,8 +78,7 @@ def batches(keys: Sequence[RunKey], workers: int) -> list[list[RunKey]]:
     """``keys`` cut into consecutive batches, each 1 / (BATCHES_PER_WORKER x ``workers``) of
     the runs still to cut (at least one, at most MAX_BATCH): they shrink towards the end."""
     parts: list[list[RunKey]] = []
-    share = BATCHES_PER_WORKER * max(workers, 1)
-    start = 0
+    start, share = 0, BATCHES_PER_WORKER * max(workers, 1)
     while start < len(keys):
         size = max(1, min(MAX_BATCH, (len(keys) - start) // share))
         parts.append(list(keys[start:start + size]))
@@ -111,7 +109,6 @@ def check_scheduler(scheduler: str) -> str:
 
 
 def _scheduler_error(text: str, value: Any) -> SettingsError:
-    """``--scheduler: text`` as a SettingsError of ``--scheduler`` (its ``value``)."""
     return SettingsError(f"--scheduler: {text}", field="scheduler", value=value)
 
 
@@ -122,10 +119,7 @@ def check_engine(engine: str, jobs: int, scheduler: str | None = None) -> str | 
     if engine not in ENGINES:
         raise SettingsError(f"--engine: unknown engine {engine!r}; engines are: "
                             f"{', '.join(ENGINES)}", field="engine", value=engine)
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise SettingsError(f"--jobs: expected an integer >= 1, got {jobs!r}", field="jobs",
-                            value=jobs)
-    if jobs > max_jobs():
+    if integer("--jobs", jobs, low=1, field="jobs") > max_jobs():
         raise SettingsError(f"--jobs: at most {max_jobs()} ({JOBS_PER_CPU} per core of the "
                             f"{os.cpu_count() or 1} of this machine), got {jobs}",
                             field="jobs", value=jobs)
@@ -146,8 +140,8 @@ def require_dask() -> None:
 def run_campaign(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *,
                  engine: str = "process", jobs: int = 1,
                  scheduler: str | None = None) -> None:
-    """Run ``keys`` on ``engine`` with ``jobs`` workers and give the rows to ``sink``;
-    raises as :func:`open_engine`, and a SettingsError for a scheduler that goes away."""
+    """Run ``keys`` on ``engine`` with ``jobs`` workers, the rows to ``sink``; raises as
+    :func:`open_engine`, and a SettingsError for a scheduler that goes away."""
     with open_engine(spec, engine=engine, jobs=jobs, scheduler=scheduler) as run:
         run(keys, sink)
 
@@ -193,7 +187,6 @@ def failed_row(spec: CampaignSpec, key: RunKey, message: str,
 
 
 def _pool_worker_start(contexts: dict[Any, Any]) -> None:
-    """A pool worker's set-up: its signals, and the robots prepared by the caller."""
     worker_signals()
     adopt_contexts(contexts)
 
@@ -210,8 +203,8 @@ class _Lane:
         self.process: multiprocessing.process.BaseProcess | None = None
 
     def submit(self, batch: list[RunKey]) -> concurrent.futures.Future[list[CampaignRow]]:
-        """Run ``batch`` on the worker (the first call starts it, a stop signal held
-        meanwhile); BrokenProcessPool if the worker died since its last batch."""
+        """Run ``batch`` on the worker (the first call starts it, stops held meanwhile);
+        BrokenProcessPool if the worker died since its last batch."""
         if self.process is not None:
             return self.executor.submit(run_batch, self.spec, batch)
         with held_stops():
@@ -222,9 +215,10 @@ class _Lane:
 
     def cause(self) -> str:
         """Why the worker died (after a break), from its exit code."""
+        exitcode = None
         if self.process is not None:
             self.process.join(timeout=10)
-        exitcode = None if self.process is None else self.process.exitcode
+            exitcode = self.process.exitcode
         if exitcode is not None and exitcode < 0:
             name = signal.Signals(-exitcode).name if -exitcode in signal.valid_signals() else ""
             why = " (the out-of-memory killer, or another process, killed it)" \
@@ -247,11 +241,10 @@ POOL_BREAKS = 3
 
 
 def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *, jobs: int) -> None:
-    """Run ``keys`` on ``jobs`` worker processes. A batch whose worker dies is run again one
-    run at a time; a run whose worker dies again is a ``failed`` row naming why; a new
-    worker goes on."""
+    """Run ``keys`` on ``jobs`` worker processes; a new worker goes on from a dead one, whose
+    batch is run again a run at a time (a run whose worker dies again is a ``failed`` row)."""
     contexts = prepared_contexts(spec)
-    # popped from the end: in order
+    # (batch, run alone), popped from the end: in order
     queue: list[tuple[list[RunKey], bool]] = [(b, False) for b in reversed(batches(keys, jobs))]
     lanes: list[_Lane] = []
     running: dict[concurrent.futures.Future[list[CampaignRow]],
@@ -273,7 +266,6 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *, jobs: in
         return fresh
 
     def feed(lane: _Lane) -> None:
-        """Give ``lane`` the next batch, if any."""
         while queue:
             batch, alone = queue[-1]
             try:
@@ -299,14 +291,13 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *, jobs: in
                     sink(future.result())
                 elif not isinstance(error, BrokenProcessPool):
                     raise error
+                elif alone:
+                    sink([failed_row(spec, batch[0], f"the run was lost twice: {lane.cause()} "
+                                     "while it ran (retried once, alone)",
+                                     time.perf_counter() - began)])
+                    lane = broke(lane)
                 else:
-                    if alone:
-                        sink([failed_row(spec, batch[0], f"the run was lost twice: "
-                                                         f"{lane.cause()} while it ran "
-                                                         "(retried once, alone)",
-                                         time.perf_counter() - began)])
-                    else:
-                        queue.extend(([key], True) for key in reversed(batch))
+                    queue.extend(([key], True) for key in reversed(batch))
                     lane = broke(lane)
                 feed(lane)
     finally:
@@ -315,11 +306,11 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *, jobs: in
 
 
 def _probe_scheduler(address: str, timeout: float) -> None:
-    """Connect to ``address`` with Dask's ``distributed.comm.connect`` and close: the server
-    must answer Dask's handshake (why: docs/campaigns.md#engines). The connection has
-    ``timeout`` [s] (Dask retries a refused one until then), the handshake as long again. A
-    SettingsError when the name does not resolve, nothing accepts in time, the server closes
-    or says nothing in time, or it does not speak Dask's protocol."""
+    """Connect to ``address`` with ``distributed.comm.connect`` and close: the server must
+    answer Dask's handshake (why: docs/campaigns.md#engines). The connection has ``timeout``
+    [s] (Dask retries a refused one until then), the handshake as long again. A SettingsError
+    when the name does not resolve, nothing accepts in time, the server closes or says
+    nothing in time, or it does not speak Dask's protocol."""
     from distributed.comm import CommClosedError, connect, resolve_address
 
     async def handshake() -> None:
@@ -348,8 +339,8 @@ def _probe_scheduler(address: str, timeout: float) -> None:
 
 
 def _closed_by_peer(exc: BaseException | None) -> bool:
-    """Whether Dask's last failed attempt ``exc`` was closed by the server once connected: a
-    ``CommClosedError`` no refused connection caused."""
+    """Whether Dask's last failed attempt ``exc`` is a ``CommClosedError`` no refused
+    connection caused (the server closed it once connected)."""
     from distributed.comm import CommClosedError
 
     if not isinstance(exc, CommClosedError):
@@ -362,19 +353,13 @@ def _closed_by_peer(exc: BaseException | None) -> bool:
 
 
 def _run_async(main: Callable[[], Coroutine[Any, Any, None]]) -> None:
-    """Run the coroutine function ``main`` in a loop of its own (in another thread when this
-    one runs a loop, as a notebook does)."""
-    try:
-        asyncio.get_running_loop()
-    except RuntimeError:
-        asyncio.run(main())
-        return
+    """Run the coroutine function ``main`` in a loop of its own, in a thread of its own (this
+    one may run a loop, as a notebook does)."""
     with concurrent.futures.ThreadPoolExecutor(1) as thread:
         thread.submit(asyncio.run, main()).result()
 
 
 def _scheduler_lost(client: Any) -> bool:
-    """Whether the client has lost its scheduler."""
     return str(getattr(client, "status", "")) not in ("running", "Status.running")
 
 
@@ -429,8 +414,8 @@ def _dask(spec: CampaignSpec, jobs: int, address: str | None) -> Iterator[Engine
 
 
 def _quiet_dask() -> list[tuple[logging.Logger, bool]]:
-    """Disable Dask's client-side loggers (what goes wrong reaches the caller as an error);
-    returns each with its former state."""
+    """Disable Dask's client-side loggers (errors reach the caller); returns each with its
+    former state."""
     import distributed  # noqa: F401 - its loggers exist once it is imported
 
     names = [n for n in logging.root.manager.loggerDict
@@ -499,9 +484,9 @@ def _dask_run(client: Any, spec: CampaignSpec, contexts: Any, keys: Sequence[Run
 
 
 def start_method(*extra: str) -> str:
-    """Start the fork server the workers are forked from (once per process, the run code and
-    the modules ``extra`` imported in it, SIGHUP blocked: docs/campaigns.md#engines);
-    returns the workers' start method ("spawn" where there is no fork server)."""
+    """Start the fork server the workers are forked from (once per process; it imports the
+    run code and ``extra``, SIGHUP blocked: docs/campaigns.md#engines); returns the workers'
+    start method ("spawn" where there is no fork server)."""
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return "spawn"
     from multiprocessing import forkserver

@@ -32,7 +32,7 @@ from sfc_pin.campaign.run import (
     robot_context,
 )
 from sfc_pin.campaign.spec import CampaignSpec
-from sfc_pin.campaign.store import RUNS_FILE, RowCheck, lock_folder, open_store, read_rows
+from sfc_pin.campaign.store import RUNS_FILE, RowCheck, RunStore, lock_folder, open_store, read_rows
 from sfc_pin.campaign.summary import summarize, write_figures
 from sfc_pin.errors import MissingDependencyError, SettingsError
 from sfc_pin.model.friction_file import sidecar_path
@@ -53,17 +53,11 @@ Progress = Callable[[int, int], None]
 
 @dataclass(frozen=True)
 class CampaignOutcome:
-    """A finished campaign.
-
-    Attributes:
-        folder: The campaign folder.
-        rows: Every row of ``runs.csv``, as read back.
-        summary: The content of ``summary.json``.
-        written: The files written or completed: ``runs.csv``, ``summary.json``, figures.
-        figures_skipped: Why there are no figures (no matplotlib, ``plots=False``), or None.
-        repaired: A torn last line of a resumed ``runs.csv`` was cut and its run redone.
-        resumed_runs: Runs kept from an earlier, interrupted execution.
-    """
+    """A finished campaign: its ``folder``, every row of ``runs.csv`` as read back, the
+    ``summary`` (``summary.json``), the files ``written`` or completed (``runs.csv``,
+    ``summary.json``, figures), why there are no figures (no matplotlib, ``plots=False``) or
+    None, whether a torn last line of a resumed ``runs.csv`` was ``repaired`` (cut, its run
+    redone), and the ``resumed_runs`` kept from an earlier, interrupted execution."""
 
     folder: Path
     rows: list[CampaignRow]
@@ -78,25 +72,19 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
                         engine: str = "process", jobs: int | None = None,
                         scheduler: str | None = None, resume: bool = False,
                         progress: Progress | None = None, plots: bool = True) -> CampaignOutcome:
-    """Run ``spec`` into the folder ``out`` and write its summary and figures.
-
-    Args:
-        spec: The campaign (:func:`~sfc_pin.campaign.load_campaign`).
-        out: Its folder; it must be empty or absent unless ``resume``.
-        engine: ``"process"`` (a local process pool) or ``"dask"``.
-        jobs: Workers (default: the machine's cores; at most
-            :func:`~sfc_pin.campaign.engines.max_jobs`); on a running Dask cluster, its own.
-        scheduler: ``tcp://HOST:PORT`` of a running Dask scheduler (``engine="dask"``).
-        resume: Complete the campaign ``out`` holds (its rows are kept byte for byte).
-        progress: Called with (runs done, runs in all) as rows arrive.
-        plots: Draw the figures (``False``: the rows and the summary only).
+    """Run ``spec`` into the folder ``out`` (empty or absent unless ``resume``, which
+    completes the campaign it holds, its rows kept byte for byte) and write its summary and
+    (with ``plots``) figures. ``engine`` is ``"process"`` or ``"dask"`` (a running cluster at
+    ``scheduler``, ``tcp://HOST:PORT``, else a local one), with ``jobs`` workers (default the
+    machine's cores, at most :func:`~sfc_pin.campaign.engines.max_jobs`; a running cluster
+    has its own); ``progress`` is called with (runs done, runs in all) as rows arrive.
 
     Raises:
         SettingsError: A bad engine, ``jobs`` or scheduler, a robot or controller that
-            cannot run, a run that needs more memory than the machine has, a non-empty
-            folder without ``resume``, another campaign's folder or changed input files, a
-            folder another campaign is writing, a local Dask cluster started from a
-            script's top level without a ``__main__`` guard.
+            cannot run, a run that needs more memory than the machine has, a folder that is
+            not empty without ``resume``, another campaign's or changed input files, a folder
+            another campaign is writing, a local Dask cluster started from a script's top
+            level without a ``__main__`` guard.
         MissingDependencyError: ``engine="dask"`` without ``dask[distributed]``.
         OutputError: The folder cannot be written.
         KeyboardInterrupt: Passed on once the workers are stopped; rows written are kept.
@@ -120,12 +108,11 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
                                check_row=row_check(spec), columns=columns(spec.varied_fields))
             pending = [k for k in keys if k.run_id not in store.done]
             kept = len(keys) - len(pending)
-            report = progress if progress is not None else lambda done, total: None
+            report = progress or (lambda done, total: None)
             try:
                 report(kept, len(keys))
 
-                def sink(rows: list[CampaignRow]) -> None:
-                    assert store is not None
+                def sink(rows: list[CampaignRow], store: RunStore = store) -> None:
                     store.append(rows)
                     report(len(store.done), len(keys))
 

@@ -37,39 +37,34 @@ FactorValue = float | int | str | None
 
 @dataclass(frozen=True, kw_only=True)
 class CampaignRow:
-    """The result of one run (one line of ``runs.csv``, fields in column order). A factor's
+    """The result of one run: a line of ``runs.csv``, fields in column order; a factor's
     field is None when not known (a ``failed`` run).
 
     Attributes:
-        run_id: ``robot/controller/sample`` with the sample zero-padded to 6 digits.
-        robot, controller, sample: The robot's campaign name, the controller's registry
-            name, the sample number (0-based).
-        payload: The payload at the payload frame [kg].
-        mass_scale, friction_scale: Factors on every body's mass and inertia, on every
-            friction coefficient.
+        run_id: ``robot/controller/sample``, the sample zero-padded to 6 digits; robot,
+            controller, sample: the robot's campaign name, the law, the sample (0-based).
+        payload: At the payload frame [kg]; mass_scale, friction_scale: factors on every
+            body's mass and inertia, on every friction coefficient.
         initial_error: Size of the starting error on every joint [rad] or [m].
-        encoder: Encoder counts per revolution, :data:`IDEAL` for ideal sensing.
-        delay: Measurement delay [samples].
-        payload_schedule: Payload events ``T:KG[,T:KG...]`` ([s]:[kg], at the tip frame),
-            :data:`NO_EVENTS` for none.
-        model: The ``model`` factor's level: the controllers' model (a robot name or an
-            absolute URDF path), or :data:`~sfc_pin.campaign.spec.ROBOT_ITSELF` for the robot
-            itself and when not varied (then the robot's ``model`` key, if any, applies).
+        encoder: Counts per revolution, :data:`IDEAL` for ideal sensing.
+        delay: Measurement delay [samples]; jitter: largest delay of a sample's torque [s];
+            drop_rate: probability that a sample's torque is missed.
+        payload_schedule: Events ``T:KG[,T:KG...]`` ([s]:[kg]), :data:`NO_EVENTS` for none.
+        model: The ``model`` factor's level (a robot name or an absolute URDF path), or
+            :data:`~sfc_pin.campaign.spec.ROBOT_ITSELF` (also when not varied: then the
+            robot's ``model`` key, if any, applies).
         extra_friction: Friction the model does not know on every joint, ``C,V`` (Coulomb
             [N m], viscous [N m s/rad]).
-        jitter: Largest delay of a sample's torque [s].
-        drop_rate: Probability that a sample's torque is missed.
         velocity_estimator: The encoder's velocity estimator, :data:`IDEAL` for ideal sensing.
-        status: The run's verdict (:data:`STATUSES`).
-        message: Why it is not ok, on one line (whitespace runs become one space).
-        rms_error_rel: The largest joint's RMS error over its position range; NaN where
-            the run gave none (likewise the metrics below; ``error_unit`` empty).
+        status: The verdict (:data:`STATUSES`); message: why it is not ok, on one line.
+        rms_error_rel: The largest joint's RMS error over its position range; NaN where the
+            run gave none (likewise the metrics below; ``error_unit`` then empty).
         rms_error, max_error: The largest joint's RMS and largest error [rad] or [m].
         error_unit: The joints' units, sorted and joined by ``|`` (``rad``, ``m``, ``m|rad``).
         peak_torque_ratio: The largest peak torque over its limit (joints with a finite one).
         saturated_fraction: Fraction of the samples with a torque over its limit.
         wall_s: Wall time of the run [s], kept to 0.1 ms (as written).
-        varied: The run's varied fields that are not named factors, (name, value) in the
+        varied: The varied fields that are not named factors, (name, value) in the
             campaign's order (their columns: :func:`columns`).
     """
 

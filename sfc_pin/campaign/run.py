@@ -54,6 +54,10 @@ class RunKey:
 _CONTEXTS: dict[ContextKey, RobotContext] = {}
 
 
+def _entry(spec: CampaignSpec, robot: str) -> RobotEntry:
+    return next(e for e in spec.robots if e.name == robot)
+
+
 def base_spec(spec: CampaignSpec, entry: RobotEntry,
               controller: str | None = None) -> RunSpec:
     """The run of ``entry`` under ``controller`` (default the first) that its samples perturb."""
@@ -78,9 +82,8 @@ def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
 def _context_levels(spec: CampaignSpec) -> Iterator[tuple[RobotEntry, str | None, str, Sensing]]:
     """(entry, model, controller, sensing) of every context the runs of ``spec`` use."""
     for entry in spec.robots:
-        for model, name, sensing in itertools.product(
-                model_levels(spec, entry), spec.controllers, sensing_levels(spec, entry)):
-            yield entry, model, name, sensing
+        yield from ((entry, *level) for level in itertools.product(
+            model_levels(spec, entry), spec.controllers, sensing_levels(spec, entry)))
 
 
 #: ``robot_context``'s default: the entry's own model.
@@ -111,10 +114,9 @@ def _context_spec(spec: CampaignSpec, entry: RobotEntry, model: str | None,
     run = base_spec(spec, entry, controller)
     if model != _ENTRY_MODEL:
         run = run.with_changes(model=model)
-    encoder, estimator = sensing
-    if (encoder, estimator) != (run.imperfections.encoder, run.imperfections.velocity_estimator):
+    if sensing != (run.imperfections.encoder, run.imperfections.velocity_estimator):
         run = run.with_changes(imperfections=replace(
-            run.imperfections, encoder=encoder, velocity_estimator=estimator))
+            run.imperfections, encoder=sensing[0], velocity_estimator=sensing[1]))
     return run
 
 
@@ -179,8 +181,7 @@ def plan(spec: CampaignSpec) -> list[RunKey]:
 
 def planned_factors(spec: CampaignSpec, robot: str, sample: int) -> SampleFactors:
     """The factors of sample ``sample`` (0-based) of ``robot`` (its campaign name)."""
-    entry = next(e for e in spec.robots if e.name == robot)
-    return sample_factors(spec, robot, sample, robot_context(spec, entry).robot.nv)
+    return sample_factors(spec, robot, sample, robot_context(spec, _entry(spec, robot)).robot.nv)
 
 
 def _judged(row: CampaignRow, outcome: RunOutcome) -> CampaignRow:
@@ -203,7 +204,7 @@ def run_one(spec: CampaignSpec, key: RunKey) -> CampaignRow:
     began = time.perf_counter()
     row = key.row()
     try:
-        entry = next(e for e in spec.robots if e.name == key.robot)
+        entry = _entry(spec, key.robot)
         factors = planned_factors(spec, key.robot, key.sample)
         row = row.with_factors(factors)
         model = factors.model if spec.factor("model") is not None else _ENTRY_MODEL
@@ -249,9 +250,8 @@ def sample_run(spec: CampaignSpec, entry: RobotEntry, factors: SampleFactors,
 
 def key_run(spec: CampaignSpec, key: RunKey) -> RunSpec:
     """The run of the plan's ``key``."""
-    entry = next(e for e in spec.robots if e.name == key.robot)
-    return sample_run(spec, entry, planned_factors(spec, key.robot, key.sample),
-                      key.controller)
+    return sample_run(spec, _entry(spec, key.robot),
+                      planned_factors(spec, key.robot, key.sample), key.controller)
 
 
 def run_batch(spec: CampaignSpec, keys: Sequence[RunKey],

@@ -1,7 +1,8 @@
-"""The campaign file (TOML): a base run ``[run]``, the robots and controllers, and what
-varies (``[vary]``); the format: docs/campaigns.md. :func:`load_campaign` reads a file,
-:func:`parse_campaign` a parsed document, into a :class:`CampaignSpec`; what is refused
-raises a :class:`~sfc_pin.errors.SettingsError` naming the key.
+"""The campaign file (TOML, docs/campaigns.md): a base run ``[run]`` (a RunSpec, read by
+:meth:`RunSpec.from_dict` as ``--rerun`` reads one), the robots and controllers, and the
+factors ``[vary]`` varies. :func:`load_campaign` reads a file, :func:`parse_campaign` a parsed
+document, into a :class:`CampaignSpec`; what is refused raises a
+:class:`~sfc_pin.errors.SettingsError` naming the key.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from sfc_pin.simulation.budget import MAX_SAMPLES
 from sfc_pin.simulation.imperfections import MAX_PAYLOAD, Imperfections
 from sfc_pin.simulation.payload_schedule import format_schedule, parse_schedule
 from sfc_pin.simulation.sensing import velocity_estimator_names
-from sfc_pin.values import integer
+from sfc_pin.values import integer, is_number
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -86,16 +87,11 @@ FactorKind = Literal["range", "levels", "fixed"]
 
 @dataclass(frozen=True)
 class Factor:
-    """How one factor is drawn for each sample.
-
-    Attributes:
-        name: One of :data:`FACTORS`, or a field of the run (``imperfections.FIELD``).
-        kind: ``"range"`` (uniform on [low, high]), ``"levels"`` (one of ``levels``, each
-            equally likely) or ``"fixed"`` (always ``levels[0]``).
-        low, high: The ends of a range (in the factor's unit), else None.
-        levels: The levels (a field's as RunSpec holds them); None is ideal sensing in
-            ``encoder``, no events in ``payload_schedule`` (levels: canonical schedule text).
-    """
+    """How one factor (of :data:`FACTORS`, or a field ``imperfections.FIELD`` of the run) is
+    drawn for each sample: ``range`` uniform on [``low``, ``high``] (the factor's unit),
+    ``levels`` one of ``levels`` (equally likely), ``fixed`` always ``levels[0]``. Levels are
+    as RunSpec holds them; None is ideal sensing in ``encoder``, no events in
+    ``payload_schedule`` (whose levels are canonical schedule text)."""
 
     name: str
     kind: FactorKind
@@ -106,14 +102,9 @@ class Factor:
 
 @dataclass(frozen=True)
 class RobotEntry:
-    """One robot of the campaign.
-
-    Attributes:
-        name: The name or path as the campaign file gives it (the label of its rows).
-        run: The robot's run as :meth:`~sfc_pin.runs.spec.RunSpec.to_dict` gives it, without
-            ``controller``: ``[run]`` with the robot's own keys, paths absolute, every field
-            present; what each sample perturbs. ``kp`` and ``kv`` are the ``ctc`` law's.
-    """
+    """One robot: ``name`` as the file gives it (its rows' label) and ``run``, the robot's run
+    as :meth:`RunSpec.to_dict` gives it without ``controller`` (``[run]`` with the robot's own
+    keys, paths absolute, every field present, ``kp`` and ``kv`` the ``ctc`` law's)."""
 
     name: str
     run: dict[str, Any]
@@ -130,7 +121,7 @@ class RobotEntry:
 
     @property
     def imperfections(self) -> Imperfections:
-        """What the robot's real conditions are where the campaign varies nothing."""
+        """The robot's real conditions where the campaign varies nothing."""
         return Imperfections(**self.run["imperfections"])
 
     def spec(self, controller: str) -> RunSpec:
@@ -143,17 +134,10 @@ class RobotEntry:
 
 @dataclass(frozen=True)
 class CampaignSpec:
-    """A validated campaign.
-
-    Attributes:
-        name: Campaign name.
-        seed: Seed of the paired design (an integer >= 0).
-        runs: Monte Carlo samples per robot, >= 1.
-        robots: The robots with their runs, in file order.
-        controllers: Controller names (registry names), in file order.
-        factors: The varied factors: those of :data:`FACTORS` in its order, then the run's
-            varied fields in file order.
-    """
+    """A validated campaign: its ``name``, the ``seed`` (>= 0) of the paired design, ``runs``
+    Monte Carlo samples per robot (>= 1), the ``robots`` and ``controllers`` (registry names)
+    in file order, and the varied ``factors``: those of :data:`FACTORS` in its order, then
+    the run's varied fields in file order."""
 
     name: str
     seed: int
@@ -182,18 +166,29 @@ class CampaignSpec:
     def __post_init__(self) -> None:
         if not self.robots:
             raise _error("robots", "expected at least one robot")
-        if not self.controllers:
-            raise _error("controllers", "expected at least one controller")
         _check_controllers(self.controllers)
         names = [r.name for r in self.robots]
         if len(set(names)) != len(names):
             raise _error("robots", f"names repeat in {names}", names)
         _check_name(self.name)
-        _check_sizes(self)
+        rows = self.runs * len(self.robots) * len(self.controllers)
+        if rows > MAX_ROWS:
+            raise _error("runs", f"{self.runs:,} runs x {len(self.robots)} robot(s) x "
+                         f"{len(self.controllers)} controller(s) = {rows:,} rows; at most "
+                         f"{MAX_ROWS:,} rows are allowed", self.runs)
+        for entry in self.robots:  # RunSpec checks the steps only up to MAX_SAMPLES
+            duration, dt = entry.run["duration"], entry.run["dt"]
+            if not duration / dt <= MAX_SAMPLES:
+                raise SettingsError(f"run.duration, run.dt: a run of {duration:g} s at dt = "
+                                    f"{dt:g} s has {duration / dt:.4g} samples; at most "
+                                    f"{MAX_SAMPLES:,} are allowed (shorten the runs or raise "
+                                    "dt)", field="run.dt", value=dt)
 
 
 def _check_controllers(controllers: tuple[str, ...]) -> None:
-    """Controllers are registry names, each once."""
+    """Controllers are registry names, each once, at least one."""
+    if not controllers:
+        raise _error("controllers", "expected at least one controller")
     if len(set(controllers)) != len(controllers):
         raise _error("controllers", f"names repeat in {list(controllers)}", list(controllers))
     known = controller_names()
@@ -214,23 +209,6 @@ def _check_name(name: Any) -> None:
     if "/" in name or "\\" in name or name in (".", "..") or len(name.encode()) > 200:
         raise _error("name", "expected a plain name (it names the folder out/<name>): no '/', "
                      f"no '\\', not '.' or '..', at most 200 bytes; got {name[:60]!r}", name)
-
-
-def _check_sizes(spec: CampaignSpec) -> None:
-    """Refuse too many rows, or runs of too many samples (RunSpec would refuse each)."""
-    rows = spec.runs * len(spec.robots) * len(spec.controllers)
-    if rows > MAX_ROWS:
-        raise _error("runs", f"{spec.runs:,} runs x {len(spec.robots)} robot(s) x "
-                     f"{len(spec.controllers)} controller(s) = {rows:,} rows; at most "
-                     f"{MAX_ROWS:,} rows are allowed", spec.runs)
-    for entry in spec.robots:
-        duration, dt = entry.run["duration"], entry.run["dt"]
-        samples = duration / dt
-        if not samples <= MAX_SAMPLES:
-            raise SettingsError(f"run.duration, run.dt: a run of {duration:g} s at dt = "
-                                f"{dt:g} s has {samples:.4g} samples; at most "
-                                f"{MAX_SAMPLES:,} are allowed (shorten the runs or raise dt)",
-                                field="run.dt", value=dt)
 
 
 def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
@@ -266,11 +244,11 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
     _check_controllers(controllers)
     run = _run_table(document.get("run", {}), folder, "run")
     robots = _robots(document["robots"], folder, run, controllers)
-    factors = _factors(document.get("vary", {}), folder, robots, controllers)
     return CampaignSpec(name=document.get("name", default_name),
                         seed=integer("seed", document.get("seed", 0), low=0),
-                        runs=integer("runs", document["runs"], low=1),
-                        robots=robots, controllers=controllers, factors=factors)
+                        runs=integer("runs", document["runs"], low=1), robots=robots,
+                        controllers=controllers,
+                        factors=_factors(document.get("vary", {}), folder, robots, controllers))
 
 
 def _moved(key: str, where: str, form: str) -> str | None:
@@ -284,8 +262,9 @@ def _moved(key: str, where: str, form: str) -> str | None:
 
 
 def _run_table(table: Any, folder: Path, where: str) -> dict[str, Any]:
-    """``table`` (``[run]`` or a robot's) checked against RunSpec's fields, its relative
-    paths (trajectory, bank, model) made absolute against ``folder``."""
+    """``table`` (``[run]`` or a robot's) with only RunSpec's keys, its relative paths
+    (trajectory, bank, model) made absolute against ``folder``; its values are RunSpec's to
+    check (:func:`_run_spec`)."""
     if not isinstance(table, dict):
         raise _error(where, f"expected a table of the run's keys, got {_kind(table)}", table)
     unknown = sorted(set(table) - set(RUN_KEYS))
@@ -300,7 +279,7 @@ def _run_table(table: Any, folder: Path, where: str) -> dict[str, Any]:
     for key, words in (("trajectory", TRAJECTORY_WORDS), ("bank", BANK_WORDS)):
         value = out.get(key)
         if isinstance(value, str) and value and "\0" not in value and value not in words:
-            path = Path(value) if os.path.isabs(value) else folder / value
+            path = folder / value
             if not path.is_file():
                 what = "a CSV file" if key == "trajectory" else "a TOML file of partitions"
                 raise SettingsError(f"{where}.{key}: {value!r} is not a file; expected "
@@ -315,7 +294,7 @@ def _run_table(table: Any, folder: Path, where: str) -> dict[str, Any]:
 def _run_spec(run: Mapping[str, Any], name: str, robot: Mapping[str, Any], controller: str,
               where: str) -> RunSpec:
     """``run`` as the RunSpec of ``controller`` on ``robot`` (``source`` default ``name``;
-    the gains ``kp``, ``kv`` for ``ctc`` only), its error said of the key ``where.FIELD``."""
+    ``kp``, ``kv`` for ``ctc`` only), its error said of the key ``where.FIELD``."""
     data = {**{k: v for k, v in run.items() if controller == "ctc" or k not in ("kp", "kv")},
             "robot": {"source": name, **robot}, "controller": controller}
     try:
@@ -324,10 +303,9 @@ def _run_spec(run: Mapping[str, Any], name: str, robot: Mapping[str, Any], contr
         if not exc.field:
             raise _error(where, str(exc), exc.value) from None
         own = exc.field in _IMPERFECTIONS and exc.field not in RUN_KEYS  # RunSpec's jitter check
-        field, text = f"{where}.{'imperfections.' * own}{exc.field}", str(exc)
-        plain = not own and text.startswith(f"{exc.field}:")
-        raise SettingsError(f"{where}.{text}" if plain else f"{field}: {text}", field=field,
-                            value=exc.value) from None
+        text = str(exc) if own else str(exc).removeprefix(f"{exc.field}: ")
+        field = f"{where}.{'imperfections.' * own}{exc.field}"
+        raise SettingsError(f"{field}: {text}", field=field, value=exc.value) from None
 
 
 def _robots(value: Any, folder: Path, run: dict[str, Any],
@@ -341,9 +319,8 @@ def _robots(value: Any, folder: Path, run: dict[str, Any],
         raise _error("robots", f"expected a list of names or a table [robots.NAME], got "
                      f"{value!r}", value)
     _check_gains(run, "run", controllers)
-    first = next(iter(tables))
     for controller in controllers:  # the [run] table's own errors, named run.FIELD
-        _run_spec(run, first, {}, controller, "run")
+        _run_spec(run, next(iter(tables)), {}, controller, "run")
     entries = []
     for name, options in tables.items():
         where = f"robots.{name}"
@@ -416,7 +393,7 @@ def _error(where: str, text: str, value: Any = None) -> SettingsError:
 
 def _robot_source(folder: Path, name: str) -> str:
     """A name that is a file (relative to ``folder``) as an absolute path, else as it is."""
-    path = Path(name) if os.path.isabs(name) else folder / name
+    path = folder / name
     return str(path.resolve()) if "\0" not in name and path.is_file() else name
 
 
@@ -433,34 +410,33 @@ def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
         else:
             flat[key] = value
     for name in flat:
-        where = f"vary.{name}"
-        short = name.split(".", 1)[-1]
+        where, short = f"vary.{name}", name.split(".", 1)[-1]
         if name not in FACTORS and name not in RUN_FIELDS:
             raise SettingsError(f"vary: unknown factor(s) {name!r}; factors are: "
                                 f"{', '.join(FACTORS)}, and the keys of [run]", field=where)
         if name != short and short in FACTORS:
             raise _error(where, f"a named factor; vary it as vary.{short}")
-        why = "the robot is prepared with it: motion, bank, default design" \
-            if name in _PREPARED else "a value per joint, or a table" \
-            if name in (*_PER_JOINT, "imperfections") else None
         if name == "imperfections.seed":
             raise _error(where, "not a factor (each sample's own, drawn from the campaign's "
                          "seed)")
+        why = "the robot is prepared with it: motion, bank, default design" \
+            if name in _PREPARED else "a value per joint, or a table" \
+            if name in (*_PER_JOINT, "imperfections") else None
         if why is not None:
             raise _error(where, f"not a factor ({why}); give it in [run] (run.{name})")
     runs = [entry.spec(c) for entry in robots for c in controllers]
 
     def level(name: str, x: Any) -> Any:
-        where, key = f"vary.{name}", PLAIN.get(name, name)
+        key = PLAIN.get(name, name)
         if isinstance(x, (list, dict)):
-            raise _error(where, "expected single values (numbers, true or false, names) as "
-                         f"levels, got {x!r}", x)
+            raise _error(f"vary.{name}", "expected single values (numbers, true or false, "
+                         f"names) as levels, got {x!r}", x)
         held = x
         for run in runs:
             try:
                 held = field_value(with_field(run, key, x), key)
             except SettingsError as exc:
-                raise _error(where, str(exc), x) from None
+                raise _error(f"vary.{name}", str(exc), x) from None
         return held
 
     def ranged(name: str) -> bool:
@@ -472,8 +448,8 @@ def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
     named = tuple(_factor(n, flat[n], level if n in PLAIN else special,
                           ranged(n) if n in PLAIN else n == "initial_error")
                   for n in FACTORS if n in flat)
-    other = tuple(_factor(n, v, level, ranged(n)) for n, v in flat.items() if n not in FACTORS)
-    return named + other
+    return named + tuple(_factor(n, v, level, ranged(n)) for n, v in flat.items()
+                         if n not in FACTORS)
 
 
 def _factor(name: str, value: Any, check: Callable[[str, Any], Any], ranged: bool) -> Factor:
@@ -545,23 +521,23 @@ def friction_level(x: Any) -> tuple[float, float]:
 
 def _special(name: str, x: Any, folder: Path) -> float | int | str | None:
     """A level of a named factor not in :data:`PLAIN` (model paths made absolute)."""
-    where, text = f"vary.{name}", isinstance(x, str) and x and "\0" not in x
+    text = isinstance(x, str) and x and "\0" not in x
     if name == "model" and text:
         return None if x == ROBOT_ITSELF else _robot_source(folder, x)
     if name == "velocity_estimator" and x in velocity_estimator_names():
         return str(x)
     if name == "extra_friction":
         return friction_text(friction_level(x))
-    if (name in ("payload_schedule", "encoder") and x == "none") or \
-            (name == "encoder" and x == "ideal"):
+    if (name, x) in (("payload_schedule", "none"), ("encoder", "none"), ("encoder", "ideal")):
         return None
     if name == "payload_schedule" and text:
         try:
             return format_schedule(parse_schedule(x, max_mass=MAX_PAYLOAD))
         except SettingsError as exc:
-            raise _error(where, str(exc), x) from None
-    if name in ("encoder", "initial_error") and not isinstance(x, bool) and \
-            isinstance(x, (int, float)) and math.isfinite(x) and x >= 0 and \
-            (name == "initial_error" or (float(x).is_integer() and x >= 2)):
-        return int(x) if name == "encoder" else float(x)
-    raise _error(where, f"{x!r} is not a level: expected {FACTORS[name]}", x)
+            raise _error(f"vary.{name}", str(exc), x) from None
+    if is_number(x) and math.isfinite(x) and x >= 0:
+        if name == "initial_error":
+            return float(x)
+        if name == "encoder" and float(x).is_integer() and x >= 2:
+            return int(x)
+    raise _error(f"vary.{name}", f"{x!r} is not a level: expected {FACTORS[name]}", x)

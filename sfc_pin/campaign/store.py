@@ -1,7 +1,6 @@
 """``DIR/runs.csv``, a line per run appended, flushed and synced as runs finish
 (:func:`open_store`), and the folder's lock (:func:`lock_folder`); how a killed campaign
-resumes: docs/campaigns.md#the-folder-and-resuming.
-"""
+resumes: docs/campaigns.md#the-folder-and-resuming."""
 
 from __future__ import annotations
 
@@ -34,8 +33,12 @@ RowCheck = Callable[[CampaignRow], "str | None"]
 
 
 def _out_error(message: str) -> SettingsError:
-    """A SettingsError of the output folder (``field="out"``)."""
     return SettingsError(message, field="out")
+
+
+def _not_a_folder(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise _out_error(f"--out: {out} is a file, not a folder")
 
 
 def format_row(values: Sequence[str]) -> str:
@@ -43,6 +46,11 @@ def format_row(values: Sequence[str]) -> str:
     buffer = io.StringIO()
     csv.writer(buffer, lineterminator="\n").writerow(values)
     return buffer.getvalue()
+
+
+def _synced(handle: IO[Any]) -> None:
+    handle.flush()
+    os.fsync(handle.fileno())
 
 
 @dataclass
@@ -83,8 +91,7 @@ def lock_folder(folder: str | os.PathLike[str]) -> FolderLock:
     a SettingsError when it is a file, cannot be made or locked, or another process (a
     campaign running into it) holds it."""
     out = Path(folder)
-    if out.exists() and not out.is_dir():
-        raise _out_error(f"--out: {out} is a file, not a folder")
+    _not_a_folder(out)
     created = [p for p in (out, *out.parents) if not p.exists()]
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -147,8 +154,7 @@ class RunStore:
             if row.run_id in self.done:
                 continue  # an engine that ran a task twice: keep the first row
             self._handle.write(format_row(list(row.to_csv(self.columns).values())))
-            self._handle.flush()
-            os.fsync(self._handle.fileno())
+            _synced(self._handle)
             self.done.add(row.run_id)
 
     def close(self) -> None:
@@ -206,24 +212,13 @@ def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
                planned: Collection[str], *, resume: bool,
                check_row: RowCheck | None = None,
                columns: Sequence[str] = COLUMNS) -> RunStore:
-    """Open (or create) ``folder/runs.csv`` for appending.
-
-    Args:
-        folder: The output folder.
-        campaign: The campaign as plain data (recorded; compared on resume).
-        planned: Every run id of the campaign (rows of other ids are refused).
-        resume: Continue the campaign the folder holds; else the folder must be absent or
-            empty (but for its lock file).
-        check_row: Says why a kept row is not its run's, or None.
-        columns: The columns of the rows (:func:`~sfc_pin.campaign.row.columns`).
-
-    Raises:
-        SettingsError: a non-empty folder without ``resume``, another campaign's folder,
-            changed input files, a header or complete line not this campaign's (named).
-    """
+    """Open (or create) ``folder/runs.csv`` of the rows' ``columns`` for appending, recording
+    ``campaign`` (plain data) in ``campaign.json``; with ``resume``, the campaign the folder
+    holds goes on (``campaign`` must be the record, every kept line one of the ``planned``
+    run ids that ``check_row`` accepts), else the folder must be absent or empty (but for
+    its lock file). A SettingsError says which of these fails (the line named)."""
     out = Path(folder)
-    if out.exists() and not out.is_dir():
-        raise _out_error(f"--out: {out} is a file, not a folder")
+    _not_a_folder(out)
     runs = out / RUNS_FILE
     record = out / CAMPAIGN_FILE
     if not resume and out.exists() and any(p.name != LOCK_FILE for p in out.iterdir()):
@@ -245,8 +240,7 @@ def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
     else:
         with runs.open("w", encoding="utf-8", newline="") as handle:
             handle.write(format_row(columns))
-            handle.flush()
-            os.fsync(handle.fileno())
+            _synced(handle)
         created.append(runs)
     return RunStore(path=runs, done=done, repaired=repaired, created=tuple(created),
                     columns=tuple(columns))
@@ -263,8 +257,7 @@ def _recover(runs: Path, columns: tuple[str, ...], planned: Collection[str],
     if repaired:
         with runs.open("r+b") as handle:
             handle.truncate(end)
-            handle.flush()
-            os.fsync(handle.fileno())
+            _synced(handle)
         data = data[:end]
     if not data:  # killed before the header was complete
         runs.write_text(header, encoding="utf-8")

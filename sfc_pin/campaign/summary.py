@@ -52,7 +52,7 @@ def _cell(rows: Sequence[CampaignRow]) -> dict[str, Any]:
             "median_rms_error": _stat([r.rms_error for r in ok], 50),
             "error_unit": ok[0].error_unit if ok else None,
             "median_peak_torque_ratio": _stat([r.peak_torque_ratio for r in ok], 50),
-            "saturated_runs": sum(r.saturated_fraction > 0 for r in ok)}
+            "saturated_runs": sum(_saturated(r) for r in ok)}
 
 
 def _paired(rows: Sequence[CampaignRow], a: str, b: str) -> dict[str, Any]:
@@ -95,6 +95,10 @@ def _error_text(value: float | None, unit: str | None) -> str:
     return f"{value * 180 / math.pi:.3g} deg" if unit == "rad" else f"{value:.3g} {unit}"
 
 
+def _rel(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3g}"
+
+
 def format_table(summary: dict[str, Any]) -> str:
     """The summary for the terminal: per robot and law, then the pairs and the tables by level."""
     names = list(summary["robots"]) or [""]
@@ -107,30 +111,26 @@ def format_table(summary: dict[str, Any]) -> str:
              f"{'lost':>6s}{'diverged':>9s}{'failed':>7s}{'median rel. RMS':>16s}"
              f"{'p95 rel. RMS':>13s}{'median RMS error':>17s}{'peak / limit':>13s}"
              f"{'saturated':>10s}"]
-
-    def rel(x: float | None) -> str:
-        return "-" if x is None else f"{x:.3g}"
-
     for robot, cells in summary["robots"].items():
         for c, s in cells.items():
             lines.append(f"{robot:{rw}s}{c:{cw}s}{s['ok']:>5d} / {s['runs']:<4d}"
                          f"{s['degraded']:>9d}{s['lost']:>6d}{s['diverged']:>9d}{s['failed']:>7d}"
-                         f"{rel(s['median_rms_error_rel']):>16s}{rel(s['p95_rms_error_rel']):>13s}"
+                         f"{_rel(s['median_rms_error_rel']):>16s}"
+                         f"{_rel(s['p95_rms_error_rel']):>13s}"
                          f"{_error_text(s['median_rms_error'], s['error_unit']):>17s}"
-                         f"{rel(s['median_peak_torque_ratio']):>13s}{s['saturated_runs']:>10d}")
+                         f"{_rel(s['median_peak_torque_ratio']):>13s}{s['saturated_runs']:>10d}")
     for robot, pairs in summary["paired"].items():
-        for p in pairs:
-            lines.append(f"{robot}: {p['a']} vs {p['b']} over {p['pairs']} paired samples: "
-                         f"{p['a']} better in {p['a_wins']}, {p['b']} in {p['b_wins']}, "
-                         f"median difference of rel. RMS {rel(p['median_difference'])}")
+        lines += [f"{robot}: {p['a']} vs {p['b']} over {p['pairs']} paired samples: {p['a']} "
+                  f"better in {p['a_wins']}, {p['b']} in {p['b_wins']}, median difference of "
+                  f"rel. RMS {_rel(p['median_difference'])}" for p in pairs]
     for factor, table in summary["by_level"].items():
         for robot, cells in table.items():
             levels = list(next(iter(cells.values())))
             lines.append(f"{robot}, median RMS error by {factor}: " + " | ".join(levels))
-            for c, by in cells.items():
-                lines.append(f"  {c:14s}" + " | ".join(
-                    _error_text(by[level]["median_rms_error"], by[level]["error_unit"]) +
-                    f" ({by[level]['saturated_runs']} sat)" for level in levels))
+            lines += [f"  {c:14s}" + " | ".join(
+                _error_text(by[level]["median_rms_error"], by[level]["error_unit"]) +
+                f" ({by[level]['saturated_runs']} sat)" for level in levels)
+                for c, by in cells.items()]
     return "\n".join(lines)
 
 
@@ -175,11 +175,11 @@ def _axis_label(name: str, rows: Sequence[CampaignRow]) -> str:
     return _AXIS_LABELS.get(name, name.replace("_", " "))
 
 
-def _groups(levels: Sequence[FactorValue]) -> tuple[list[str], dict[FactorValue, int]]:
-    """The group labels along an axis and each level's group: each level its own, or, beyond
-    :data:`_MAX_GROUPS` levels, consecutive numeric levels binned (``lo-hi``) and any other
-    value (``ideal``) its own group."""
-    unique = list(dict.fromkeys(levels))
+def _level_groups(factor: Factor) -> tuple[list[str], dict[FactorValue, int]]:
+    """The group labels of ``factor``'s levels along an axis and each level's group: each
+    level its own, or, beyond :data:`_MAX_GROUPS` levels, consecutive numeric levels binned
+    (``lo-hi``) and any other value (``ideal``) its own group."""
+    unique = list(dict.fromkeys(factor_value(factor.name, v) for v in factor.levels))
     if len(unique) <= _MAX_GROUPS:
         return [format_value(t) for t in unique], {t: k for k, t in enumerate(unique)}
     values = {t: _number(t) for t in unique}
@@ -199,25 +199,19 @@ def _groups(levels: Sequence[FactorValue]) -> tuple[list[str], dict[FactorValue,
     return labels, index
 
 
-def _level_groups(factor: Factor) -> tuple[list[str], dict[FactorValue, int]]:
-    return _groups([factor_value(factor.name, v) for v in factor.levels])
-
-
 def _judged(rows: Sequence[CampaignRow]) -> list[CampaignRow]:
     return sorted((r for r in rows if r.judged), key=lambda r: r.run_id)
 
 
 def _saturated(row: CampaignRow) -> bool:
-    return math.isfinite(row.saturated_fraction) and row.saturated_fraction > 0
+    return row.saturated_fraction > 0  # False for NaN
 
 
-def _mark_runs(ax: Any, x: Sequence[float], rows: Sequence[CampaignRow],
-               spread: float = 0.0) -> None:
+def _mark_runs(ax: Any, x: Sequence[float], rows: Sequence[CampaignRow], spread: float) -> None:
     """Markers per kind (:data:`_MARKS`) at the judged runs that saturated, degraded or were
     lost, spread ``+-spread`` along x (deterministically) so that none hides another."""
     y = [r.rms_error_rel for r in rows]
-    if spread:
-        x = [v + spread * (((7919 * k) % 101) / 50.0 - 1.0) for k, v in enumerate(x)]
+    x = [v + spread * (((7919 * k) % 101) / 50.0 - 1.0) for k, v in enumerate(x)]
     for kind, style in _MARKS.items():
         pick = [k for k, r in enumerate(rows) if
                 (_saturated(r) if kind == "saturated" else r.status == kind)]
@@ -232,6 +226,10 @@ def _counts_text(rows: Sequence[CampaignRow]) -> str:
     counts = [(sum(_saturated(r) for r in rows if r.judged), "sat."),
               *((sum(r.status == s for r in rows), word) for s, word in words.items())]
     return ", ".join(f"{n} {word}" for n, word in counts if n)
+
+
+def _level_ticks(ax: Any, labels: Sequence[str]) -> None:
+    ax.set_xticks(range(len(labels)), labels, fontsize=8, rotation=30 if len(labels) > 6 else 0)
 
 
 def _log_scale_if_positive(ax: Any, values: Sequence[float]) -> None:
@@ -282,14 +280,20 @@ def _explained(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, flo
     return out
 
 
+def _subplots(rows: int, columns: int, width: float, height: float, **options: Any) -> Any:
+    """A figure of ``rows`` x ``columns`` panels (an array even of one), ``width`` x
+    ``height`` [in]."""
+    from sfc_pin.viz.plots import pyplot
+
+    return pyplot().subplots(rows, columns, figsize=(width, height), squeeze=False,
+                             layout="constrained", **options)
+
+
 def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
     """``errors.png``: per robot (columns) and per factor given as levels (rows; one row
     over all samples when there is none), a box of rms_error_rel per level and controller,
     with the saturated, degraded and lost runs marked and the runs of each box that are
     not plainly ok counted above it (diverged and failed runs have no error to draw)."""
-    from sfc_pin.viz.plots import pyplot
-
-    plt = pyplot()
     ordered = sorted(rows, key=lambda r: r.run_id)
     robots = [e.name for e in spec.robots]
     split: list[Factor | None] = [f for f in spec.factors if f.kind == "levels"] or [None]
@@ -297,14 +301,12 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
     width = 0.8 / len(controllers)
     groups = [_level_groups(f) if f is not None else (["all samples"], {}) for f in split]
     boxes = max(len(g[0]) for g in groups) * len(controllers)
-    fig, axes = plt.subplots(len(split), len(robots),
-                             figsize=(2.4 + max(4.0, 0.42 * boxes + 1.2) * len(robots),
-                                      1.2 + 3.4 * len(split)),
-                             squeeze=False, layout="constrained")
+    fig, axes = _subplots(len(split), len(robots),
+                          2.4 + max(4.0, 0.42 * boxes + 1.2) * len(robots), 1.2 + 3.4 * len(split))
     for row_axes, factor, (labels, index) in zip(axes, split, groups, strict=True):
         for ax, robot in zip(row_axes, robots, strict=True):
             mine = [r for r in ordered if r.robot == robot]
-            values = []
+            values: list[float] = []
             marked_x: list[float] = []
             marked: list[CampaignRow] = []
             for k, c in enumerate(controllers):
@@ -336,8 +338,7 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
                                     fontsize=6, color="0.2")
                 ax.plot([], [], "s", color=colour, alpha=0.5, label=c)
             _mark_runs(ax, marked_x, marked, 0.15 * width)
-            ax.set_xticks(range(len(labels)), labels, fontsize=8,
-                          rotation=30 if len(labels) > 6 else 0)
+            _level_ticks(ax, labels)
             ax.set_xlim(-0.6, len(labels) - 0.4)
             _log_scale_if_positive(ax, values)
             lo, hi = ax.get_ylim()  # room for the counts above the boxes
@@ -367,37 +368,30 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
     of every judged run against ``factor``, coloured by the other factor that explains
     most of the error's spread (:func:`_explained`), saturated and lost runs marked."""
     from matplotlib.colors import BoundaryNorm, Normalize
+    from matplotlib.lines import Line2D
 
-    from sfc_pin.viz.plots import pyplot
-
-    plt = pyplot()
     shares = _explained(spec, rows) if shares is None else shares
     judged = _judged(rows)
-    robots = [e.name for e in spec.robots]
-    controllers = list(spec.controllers)
+    robots, controllers = [e.name for e in spec.robots], list(spec.controllers)
     labels, index = _level_groups(factor) if factor.kind == "levels" else ([], {})
-    numeric_levels = factor.kind == "levels" and len(dict.fromkeys(index)) > _MAX_GROUPS \
-        and all(math.isfinite(_number(t)) for t in index)
-    categorical = factor.kind == "levels" and not numeric_levels
-    # the other varied factor that explains most of the error's spread
+    categorical = factor.kind == "levels" and not (len(dict.fromkeys(index)) > _MAX_GROUPS
+                                                   and all(math.isfinite(_number(t))
+                                                           for t in index))
     others = [f for f in spec.factors if f.kind != "fixed" and f.name != factor.name]
     colour = max(others, key=lambda f: shares.get(f.name, 0.0)) if others else None
-    cmap = plt.get_cmap("viridis")
     norm: Any = None
     colour_labels: list[str] = []
     colour_index: dict[FactorValue, int] = {}
     if colour is not None and colour.kind == "levels":
         colour_labels, colour_index = _level_groups(colour)
-        norm = BoundaryNorm(np.arange(len(colour_labels) + 1) - 0.5, cmap.N)
+        norm = BoundaryNorm(np.arange(len(colour_labels) + 1) - 0.5, 256)
     elif colour is not None:
         finite = _finite([_number(r.factor(colour.name)) for r in judged])
         norm = Normalize(min(finite, default=0.0), max(finite, default=1.0))
-    fig, axes = plt.subplots(len(robots), len(controllers),
-                             figsize=(2.6 + 3.8 * len(controllers), 1.4 + 3.0 * len(robots)),
-                             squeeze=False, sharex=True, sharey=True, layout="constrained")
+    fig, axes = _subplots(len(robots), len(controllers), 2.6 + 3.8 * len(controllers),
+                          1.4 + 3.0 * len(robots), sharex=True, sharey=True)
     jitter = np.random.default_rng(0)
     mappable = None
-    values = [r.rms_error_rel for r in judged]
     for row_axes, robot in zip(axes, robots, strict=True):
         for ax, c in zip(row_axes, controllers, strict=True):
             mine = [r for r in judged if r.robot == robot and r.controller == c]
@@ -420,13 +414,10 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
                 pick = status == kind
                 if not pick.any():
                     continue
-                style: dict[str, Any] = {"marker": marker, "s": size, "alpha": 0.8,
-                                         "edgecolors": "none"}
-                if col is None:
-                    ax.scatter(x[pick], y[pick], color="C0", **style)
-                else:
-                    mappable = ax.scatter(x[pick], y[pick], c=col[pick], cmap=cmap, norm=norm,
-                                          plotnonfinite=True, **style)
+                style: dict[str, Any] = {"color": "C0"} if col is None else {
+                    "c": col[pick], "cmap": "viridis", "norm": norm, "plotnonfinite": True}
+                mappable = ax.scatter(x[pick], y[pick], marker=marker, s=size, alpha=0.8,
+                                      edgecolors="none", **style)
                 ring = pick & saturated
                 if ring.any():
                     ax.scatter(x[ring], y[ring], marker=marker, s=size, facecolors="none",
@@ -439,13 +430,12 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
             ax.set_title(f"{_short(robot)}, {c}", fontsize=9)
             ax.grid(True, alpha=0.3)
             if categorical:
-                ax.set_xticks(range(len(labels)), labels, fontsize=8,
-                              rotation=30 if len(labels) > 6 else 0)
+                _level_ticks(ax, labels)
     for ax in axes[-1]:
         ax.set_xlabel(_axis_label(factor.name, rows))
     for ax in axes[:, 0]:
         ax.set_ylabel(_ERROR_LABEL, fontsize=8)
-    _log_scale_if_positive(axes[0][0], values)
+    _log_scale_if_positive(axes[0][0], [r.rms_error_rel for r in judged])
     if not categorical:
         finite = _finite([_number(r.factor(factor.name)) for r in judged])
         if finite and min(finite) > 0 and max(finite) > 50 * min(finite):
@@ -455,10 +445,7 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
         bar.set_label(f"colour: {_axis_label(colour.name, rows)}")
         if colour_labels:
             step = max(1, len(colour_labels) // _MAX_GROUPS)
-            bar.set_ticks(range(0, len(colour_labels), step),
-                          labels=colour_labels[::step])
-    from matplotlib.lines import Line2D
-
+            bar.set_ticks(range(0, len(colour_labels), step), labels=colour_labels[::step])
     handles = [Line2D([], [], marker=m, ls="none", color="0.5", label=text)
                for m, text in _SHAPES.values()]
     handles.append(Line2D([], [], marker="o", ls="none", color="0.5", mec="tab:red",
@@ -486,7 +473,6 @@ def write_figures(spec: CampaignSpec, rows: Sequence[CampaignRow], folder: str |
             return write_figures(spec, rows, folder, into=own)
     from sfc_pin.viz.plots import pyplot
 
-    plt = pyplot()
     shares = _explained(spec, rows)
     figures: list[tuple[str, Callable[[], Any]]] = [
         ("errors.png", functools.partial(_errors_figure, spec, rows))]
@@ -501,5 +487,5 @@ def write_figures(spec: CampaignSpec, rows: Sequence[CampaignRow], folder: str |
             into.write_with(path, functools.partial(fig.savefig, dpi=110, format="png"))
             written.append(path)
         finally:
-            plt.close(fig)
+            pyplot().close(fig)
     return written
