@@ -1,11 +1,9 @@
-/*
- * Compiled hot path of sfc_pin: the fuzzy bank Phi, the two tracking laws' outer-loop
+/* Compiled hot path of sfc_pin: the fuzzy bank Phi, the two tracking laws' outer-loop
  * accelerations, the native plant's step and its closed loop with a law (plant_run), the torque
  * clip and the adaptive laws' estimator handle. Their NumPy twins, and the safety rules every
  * entry point keeps (arguments checked before any pointer into them is formed, what outlives a
  * call copied into a handle, sizes checked against overflow): docs/performance.md#the-compiled-
- * kernels. Units are the callers': [rad], [rad/s], [rad/s^2], [N m], [s].
- */
+ * kernels. Units are the callers': [rad], [rad/s], [rad/s^2], [N m], [s]. */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <structmember.h>
@@ -35,41 +33,30 @@ static unsigned long long ncalls[N_ENTRIES + 1];
 
 /* ------------------------------------------------------------------------- errors */
 
-/* Raise SettingsError("<fn>: <arg>: <message>", field=arg, value=value); returns -1. */
-static int fail_v(const char *fn, const char *arg, PyObject *value, const char *fmt,
-                  va_list va) {
-    PyObject *detail = PyUnicode_FromFormatV(fmt, va);
-    PyObject *msg = detail == NULL ? NULL : PyUnicode_FromFormat("%s: %s: %U", fn, arg, detail);
-    PyObject *args = msg == NULL ? NULL : PyTuple_Pack(1, msg);
+/* Raise SettingsError("<fn>: <arg>: <message>", field=arg, value=value or None); returns -1.
+ * With `steal` it takes value's reference (NULL: its creation failed, with an error set). */
+static int fail_x(int steal, const char *fn, const char *arg, PyObject *value, const char *fmt,
+                  ...) {
+    va_list va;
+    va_start(va, fmt);
+    PyObject *detail = steal && value == NULL ? NULL : PyUnicode_FromFormatV(fmt, va);
+    va_end(va);
+    PyObject *args = detail == NULL ? NULL : Py_BuildValue("(N)", PyUnicode_FromFormat(
+                                                               "%s: %s: %U", fn, arg, detail));
     PyObject *kwargs = args == NULL ? NULL : Py_BuildValue("{s:s,s:O}", "field", arg, "value",
                                                            value != NULL ? value : Py_None);
     PyObject *exc = kwargs == NULL ? NULL : PyObject_Call(SettingsError, args, kwargs);
     if (exc != NULL) PyErr_SetObject((PyObject *)Py_TYPE(exc), exc);
     Py_XDECREF(detail);
-    Py_XDECREF(msg);
     Py_XDECREF(args);
     Py_XDECREF(kwargs);
     Py_XDECREF(exc);
+    if (steal) Py_XDECREF(value);
     return -1;
 }
 
-static int fail(const char *fn, const char *arg, PyObject *value, const char *fmt, ...) {
-    va_list va;
-    va_start(va, fmt);
-    fail_v(fn, arg, value, fmt, va);
-    va_end(va);
-    return -1;
-}
-
-/* fail() with a value just created, whose reference it takes (NULL: its creation failed). */
-static int fail_new(const char *fn, const char *arg, PyObject *value, const char *fmt, ...) {
-    va_list va;
-    va_start(va, fmt);
-    if (value != NULL) fail_v(fn, arg, value, fmt, va);
-    va_end(va);
-    Py_XDECREF(value);
-    return -1;
-}
+#define fail(...) fail_x(0, __VA_ARGS__)
+#define fail_new(...) fail_x(1, __VA_ARGS__)
 
 /* fail() with a float as the offending value (shown with %R in fmt). */
 static int fail_double(const char *fn, const char *arg, double x, const char *fmt) {
@@ -80,29 +67,36 @@ static int fail_double(const char *fn, const char *arg, double x, const char *fm
 /* The format when the outer loop's result at joint %zd is not finite. */
 #define NOT_FINITE "the acceleration of joint %zd is not finite: e, v, v_d or a_d holds NaN or inf"
 
-static int check_nargs(const char *fn, Py_ssize_t nargs, Py_ssize_t expected,
-                       const char *signature) {
-    if (nargs == expected) return 0;
-    return fail_new(fn, "arguments", PyLong_FromSsize_t(nargs),
-                    "expected %zd arguments %s, received %zd", expected, signature, nargs);
-}
-
-/*
- * Entry point `name` of the module (ENTRY: py_<name>) or of an Estimator (METHOD:
- * estimator_<name>), its docstring <name>_doc the name, signature and doc: checks the count of
- * arguments, counts completed calls in ncalls[entry]; its body sees self, fn and args.
- */
-#define CALLABLE(name, wrapper, label, Self, entry, count, signature, doc)                        \
+#ifndef Py_ALWAYS_INLINE /* Python < 3.11 */
+#define Py_ALWAYS_INLINE
+#endif
+#ifdef __GNUC__
+#define MAY_BE_UNUSED __attribute__((unused)) /* a body need not use self or held */
+#else
+#define MAY_BE_UNUSED
+#endif
+/* Entry point `name` of the module (ENTRY: py_<name>) or of an Estimator (METHOD:
+ * estimator_<name>), docstring <name>_doc: checks the count of arguments, counts completed calls
+ * in ncalls[entry]; its body sees self, fn, args and `held`, the views it takes, released on
+ * return. */
+#define CALLABLE(name, wrapper, label, Self, entry, expected, signature, doc)                     \
     static const char name##_doc[] = #name signature doc;                                         \
     static inline Py_ALWAYS_INLINE PyObject *name##_body(Self *self, const char *fn,              \
-                                                         PyObject *const *args);                  \
+                                                         PyObject *const *args, views *held);     \
     static PyObject *wrapper(Self *self, PyObject *const *args, Py_ssize_t nargs) {               \
-        if (check_nargs(label, nargs, count, signature) < 0) return NULL;                         \
-        PyObject *result = name##_body(self, label, args);                                        \
+        if (nargs != expected)                                                                    \
+            return fail_new(label, "arguments", PyLong_FromSsize_t(nargs),                        \
+                            "expected %zd arguments %s, received %zd", (Py_ssize_t)(expected),    \
+                            signature, nargs), NULL;                                              \
+        views held;                                                                               \
+        held.count = 0;                                                                           \
+        PyObject *result = name##_body(self, label, args, &held);                                 \
+        release(&held);                                                                           \
         if (result != NULL) ncalls[entry]++;                                                      \
         return result;                                                                            \
     }                                                                                             \
-    static inline PyObject *name##_body(Self *self, const char *fn, PyObject *const *args)
+    static inline PyObject *name##_body(Self *self MAY_BE_UNUSED, const char *fn,                 \
+                                        PyObject *const *args, views *held MAY_BE_UNUSED)
 #define ENTRY(name, ...) CALLABLE(name, py_##name, #name, PyObject, __VA_ARGS__)
 #define METHOD(name, ...)                                                                         \
     CALLABLE(name, estimator_##name, "Estimator." #name, EstimatorObject, __VA_ARGS__)
@@ -110,9 +104,6 @@ static int check_nargs(const char *fn, Py_ssize_t nargs, Py_ssize_t expected,
 #define DEF(prefix, name) {#name, (PyCFunction)(void (*)(void))(prefix##name), METH_FASTCALL, \
                            name##_doc}
 
-#ifndef Py_ALWAYS_INLINE /* Python < 3.11 */
-#define Py_ALWAYS_INLINE
-#endif
 #define SIZE_MEMBER(type, name, doc) {#name, T_PYSSIZET, offsetof(type, name), READONLY, doc}
 /* The type sfc_pin._kernels.<Name> of Name##Object, freed by name##_dealloc; only <name>_new
  * makes its handles. */
@@ -132,30 +123,19 @@ static int check_nargs(const char *fn, Py_ssize_t nargs, Py_ssize_t expected,
 static int get_input(const char *fn, const char *arg, PyObject *obj, double *out) {
     if (PyBool_Check(obj) || !(PyFloat_Check(obj) || PyLong_Check(obj)))
         return fail(fn, arg, obj, "expected a number, received %s", Py_TYPE(obj)->tp_name);
-    double x = PyFloat_AsDouble(obj);
-    if (x == -1.0 && PyErr_Occurred()) {
-        PyErr_Clear();
-        return fail(fn, arg, obj, "expected a float, received %R", obj);
-    }
-    *out = x;
-    return 0;
+    *out = PyFloat_AsDouble(obj);
+    if (*out != -1.0 || !PyErr_Occurred()) return 0;
+    PyErr_Clear();
+    return fail(fn, arg, obj, "expected a float, received %R", obj);
 }
 
-/* A finite number, > lo (lo_open) or >= lo. */
-static int get_double(const char *fn, const char *arg, PyObject *obj, double lo, int lo_open,
+/* A finite number, > 0 (positive) or >= 0. */
+static int get_double(const char *fn, const char *arg, PyObject *obj, int positive,
                       double *out) {
-    double x;
-    if (get_input(fn, arg, obj, &x) < 0) return -1;
-    if (!isfinite(x) || x < lo || (lo_open && x == lo)) {
-        PyObject *bound = PyFloat_FromDouble(lo);
-        if (bound == NULL) return -1;
-        fail(fn, arg, obj, "expected a finite number %s %R, received %R", lo_open ? ">" : ">=",
-             bound, obj);
-        Py_DECREF(bound);
-        return -1;
-    }
-    *out = x;
-    return 0;
+    if (get_input(fn, arg, obj, out) < 0) return -1;
+    if (isfinite(*out) && *out >= 0 && !(positive && *out == 0)) return 0;
+    return fail(fn, arg, obj, "expected a finite number %s 0.0, received %R", positive ? ">" : ">=",
+                obj);
 }
 
 /* An integer (bools refused) in [lo, hi]. */
@@ -186,23 +166,20 @@ static Py_ssize_t first_bad(const double *x, Py_ssize_t n, int want) {
 
 /* -------------------------------------------------------------------------- arrays */
 
+/* Whether the buffer holds float64 values in the machine's byte order. */
 static int is_float64(const Py_buffer *view) {
     const char *f = view->format;
-    if (view->itemsize != 8 || f == NULL) return 0;
-    if (f[0] == '@' || f[0] == '=') f++;
-#if PY_BIG_ENDIAN
-    else if (f[0] == '>' || f[0] == '!') f++;
-#else
-    else if (f[0] == '<') f++;
-#endif
+    if (f == NULL || view->itemsize != 8) return 0;
+    if (f[0] == '@' || f[0] == '=' || f[0] == (PY_BIG_ENDIAN ? '>' : '<') ||
+        (PY_BIG_ENDIAN && f[0] == '!'))
+        f++;
     return f[0] == 'd' && f[1] == '\0';
 }
 
 /* Whether the buffer's length is that of its (1-D or 2-D) shape, computed without overflow. */
 static int holds_shape(const Py_buffer *view) {
     Py_ssize_t count = view->shape[0], cols = view->ndim == 2 ? view->shape[1] : 1;
-    if (count < 0 || cols < 0) return 0;
-    if (cols != 0 && count > PY_SSIZE_T_MAX / 8 / cols) return 0;
+    if (count < 0 || cols < 0 || (cols != 0 && count > PY_SSIZE_T_MAX / 8 / cols)) return 0;
     return view->len == 8 * count * cols;
 }
 
@@ -216,11 +193,9 @@ static PyObject *shape_tuple(const Py_buffer *view) {
     return t;
 }
 
-/*
- * Acquire obj as a float64, C-contiguous array of `ndim` dimensions (1 or 2) and shape
- * (d0[, d1]); a negative d0 or d1 accepts any size there (the caller checks it). With
- * `writable` the buffer must accept writes. On success the caller releases `view`.
- */
+/* Acquire obj as a float64, C-contiguous array of `ndim` dimensions (1 or 2) and shape (d0[, d1]),
+ * writable if asked; a negative d0 or d1 accepts any size there (the caller checks it). On
+ * success the caller releases `view`. */
 static int get_array(const char *fn, const char *arg, PyObject *obj, int ndim, Py_ssize_t d0,
                      Py_ssize_t d1, int writable, Py_buffer *view) {
     if (!PyObject_CheckBuffer(obj))
@@ -235,20 +210,17 @@ static int get_array(const char *fn, const char *arg, PyObject *obj, int ndim, P
     int rc = 0;
     if (!is_float64(view)) {
         PyObject *f = PyUnicode_FromString(view->format != NULL ? view->format : "B");
-        rc = f == NULL ? -1 : fail(fn, arg, f, "expected float64 values, received format %R", f);
-        Py_XDECREF(f);
+        rc = fail_new(fn, arg, f, "expected float64 values, received format %R", f);
     } else if (view->ndim != ndim || view->shape[0] != (d0 < 0 ? view->shape[0] : d0) ||
                (ndim == 2 && view->shape[1] != (d1 < 0 ? view->shape[1] : d1))) {
         PyObject *shape = shape_tuple(view);
-        if (shape == NULL) rc = -1;
-        else if (d0 < 0 || (ndim == 2 && d1 < 0))
-            rc = fail(fn, arg, shape, "expected a %d-D array, received shape %R", ndim, shape);
+        if (d0 < 0 || (ndim == 2 && d1 < 0))
+            rc = fail_new(fn, arg, shape, "expected a %d-D array, received shape %R", ndim, shape);
         else if (ndim == 1)
-            rc = fail(fn, arg, shape, "expected shape (%zd,), received shape %R", d0, shape);
+            rc = fail_new(fn, arg, shape, "expected shape (%zd,), received shape %R", d0, shape);
         else
-            rc = fail(fn, arg, shape, "expected shape (%zd, %zd), received shape %R", d0, d1,
-                      shape);
-        Py_XDECREF(shape);
+            rc = fail_new(fn, arg, shape, "expected shape (%zd, %zd), received shape %R", d0, d1,
+                          shape);
     } else if (!PyBuffer_IsContiguous(view, 'C') || !holds_shape(view)) {
         rc = fail(fn, arg, NULL, "expected a C-contiguous array, received a strided one");
     } else if (writable && view->readonly) {
@@ -260,44 +232,59 @@ static int get_array(const char *fn, const char *arg, PyObject *obj, int ndim, P
 
 #define DATA(view) ((double *)(view).buf)
 
-static void release(Py_buffer *views, Py_ssize_t count) {
-    for (Py_ssize_t k = 0; k < count; k++) PyBuffer_Release(&views[k]);
+/* The arrays an entry point holds (at most plant_run's 11), released when it returns. */
+typedef struct {
+    int count;
+    Py_buffer b[11];
+} views;
+
+static void release(views *v) {
+    while (v->count > 0) PyBuffer_Release(&v->b[--v->count]);
 }
 
-/*
- * Acquire `count` arrays, objs[k] of shape (sizes[k],), or (n,) each when sizes is NULL (n < 0:
- * the first's, any); bit k of `writable` marks argument k as an output.
- */
-static inline Py_ALWAYS_INLINE int get_vectors(const char *fn, const char *const *names,
-                                               PyObject *const *objs, int count,
-                                               const Py_ssize_t *sizes, Py_ssize_t n,
-                                               unsigned writable, Py_buffer *views) {
+/* get_array into v's next view: that view, or NULL with an error set. */
+static inline Py_ALWAYS_INLINE Py_buffer *take(views *v, const char *fn, const char *arg,
+                                               PyObject *obj, int ndim, Py_ssize_t d0,
+                                               Py_ssize_t d1, int writable) {
+    if (get_array(fn, arg, obj, ndim, d0, d1, writable, &v->b[v->count]) < 0) return NULL;
+    return &v->b[v->count++];
+}
+
+/* take() `count` arrays, objs[k] of shape (sizes[k],), or (n,) each when sizes is NULL (n < 0:
+ * the first's, any); bit k of `writable` marks argument k as an output. The first, or NULL. */
+static inline Py_ALWAYS_INLINE Py_buffer *take_vectors(views *v, const char *fn,
+                                                       const char *const *names,
+                                                       PyObject *const *objs, int count,
+                                                       const Py_ssize_t *sizes, Py_ssize_t n,
+                                                       unsigned writable) {
+    Py_buffer *first = &v->b[v->count];
     for (int k = 0; k < count; k++) {
-        if (get_array(fn, names[k], objs[k], 1, sizes != NULL ? sizes[k] : n, 0,
-                      (writable >> k) & 1u, &views[k]) < 0) {
-            release(views, k);
-            return -1;
-        }
-        if (n < 0) n = views[k].shape[0];
+        Py_buffer *b = take(v, fn, names[k], objs[k], 1, sizes != NULL ? sizes[k] : n, 0,
+                            (writable >> k) & 1u);
+        if (b == NULL) return NULL;
+        if (n < 0) n = b->shape[0];
     }
-    return 0;
+    return first;
 }
 
 /* --------------------------------------------------------------------- fuzzy bank */
 
-/* One joint's phi: increasing nodes of the error (m1) and of its rate (m2), table m1 x m2. */
+/* One joint's phi: increasing nodes of the error (m1) and of its rate (m2), table m1 x m2, in
+ * one allocation at nodes_e. */
 typedef struct {
     Py_ssize_t m1, m2;
-    const double *nodes_e, *nodes_r, *table;
+    double *nodes_e, *nodes_r, *table;
 } joint_table;
 
 typedef struct {
     PyObject_HEAD
     Py_ssize_t n;
-    joint_table *joints; /* n entries, then the copied nodes and tables they point into */
+    joint_table *joints;
 } BankObject;
 
 static void bank_dealloc(BankObject *self) {
+    for (Py_ssize_t j = 0; self->joints != NULL && j < self->n; j++)
+        PyMem_Free(self->joints[j].nodes_e);
     PyMem_Free(self->joints);
     PyObject_Free(self);
 }
@@ -310,11 +297,9 @@ static PyMemberDef bank_members[] = {
 HANDLE_TYPE(Bank, bank, 0, "The copied, validated tables of n joints' phi (built by bank_new).",
             .tp_members = bank_members);
 
-/*
- * Cell of x on increasing nodes[0..m-1], clamped to the outer nodes: index i of the left node
+/* Cell of x on increasing nodes[0..m-1], clamped to the outer nodes: index i of the left node
  * (the number of interior nodes below x) and weight w of the right one, as
- * sfc_pin.fuzzy.membership.NodeStack.cell computes them.
- */
+ * sfc_pin.fuzzy.membership.NodeStack.cell computes them. */
 static inline void locate(const double *nodes, Py_ssize_t m, double x, Py_ssize_t *i,
                           double *w) {
     if (x <= nodes[0]) { *i = 0; *w = 0.0; return; }
@@ -338,58 +323,60 @@ static inline double joint_phi(const joint_table *t, double x, double y) {
     return (1.0 - u) * s0 + u * s1;
 }
 
-static int check_nodes(const char *fn, const char *arg, PyObject *obj, const Py_buffer *view) {
-    const double *x = DATA(*view);
-    for (Py_ssize_t k = 0; k < view->shape[0]; k++) {
-        if (!isfinite(x[k])) return fail(fn, arg, obj, "expected finite nodes, received %R", obj);
-        if (k > 0 && !(x[k] > x[k - 1]))
-            return fail(fn, arg, obj, "expected strictly increasing nodes, received %R", obj);
-    }
-    return 0;
-}
-
-/* Acquire joint j's (nodes_e, nodes_r, table) from item into v[0..2], checked; on failure
- * none is held. */
-static int get_joint(const char *fn, Py_ssize_t j, PyObject *item, Py_buffer *v) {
+/* Joint j's (nodes_e, nodes_r, table) from item, checked, copied into t. */
+static int copy_joint(const char *fn, Py_ssize_t j, PyObject *item, joint_table *t) {
+    static const char *const names[] = {"nodes_e", "nodes_r", "table"};
     if (!PyList_Check(item) && !PyTuple_Check(item))
         return fail(fn, "tables", item, "joint %zd: expected (nodes_e, nodes_r, table), "
                     "received %s", j, Py_TYPE(item)->tp_name);
     PyObject *triple = PySequence_Tuple(item);
     if (triple == NULL) return -1;
-    int held = 0;
+    PyObject *const *a = &PyTuple_GET_ITEM(triple, 0);
+    views v;
+    v.count = 0;
+    int rc = -1;
     if (PyTuple_GET_SIZE(triple) != 3) {
         fail(fn, "tables", item, "joint %zd: expected 3 arrays (nodes_e, nodes_r, table), "
              "received %zd", j, PyTuple_GET_SIZE(triple));
-        goto fail;
+        goto done;
     }
-    PyObject *ne = PyTuple_GET_ITEM(triple, 0), *nr = PyTuple_GET_ITEM(triple, 1),
-             *tb = PyTuple_GET_ITEM(triple, 2);
-    if (get_array(fn, "nodes_e", ne, 1, -1, 0, 0, &v[0]) < 0) goto fail;
-    held = 1;
-    if (get_array(fn, "nodes_r", nr, 1, -1, 0, 0, &v[1]) < 0) goto fail;
-    held = 2;
-    Py_ssize_t m1 = v[0].shape[0], m2 = v[1].shape[0];
+    Py_buffer *b = v.b;
+    for (int k = 0; k < 2; k++)
+        if (take(&v, fn, names[k], a[k], 1, -1, 0, 0) == NULL) goto done;
+    Py_ssize_t m1 = b[0].shape[0], m2 = b[1].shape[0];
     if (m1 < 2 || m2 < 2) {
         PyObject *sizes = Py_BuildValue("(nn)", m1, m2);
-        fail(fn, "tables", sizes, "joint %zd: expected at least 2 nodes per input, received %R",
-             j, sizes);
-        Py_XDECREF(sizes);
-        goto fail;
+        fail_new(fn, "tables", sizes, "joint %zd: expected at least 2 nodes per input, "
+                 "received %R", j, sizes);
+        goto done;
     }
-    if (check_nodes(fn, "nodes_e", ne, &v[0]) < 0 || check_nodes(fn, "nodes_r", nr, &v[1]) < 0)
-        goto fail;
-    if (get_array(fn, "table", tb, 2, m1, m2, 0, &v[2]) < 0) goto fail;
-    held = 3;
-    if (first_bad(DATA(v[2]), m1 * m2, FINITE) >= 0) { /* the buffer holds m1 * m2 values */
-        fail(fn, "table", tb, "joint %zd: expected finite values, received %R", j, tb);
-        goto fail;
+    for (int k = 0; k < 2; k++)
+        for (Py_ssize_t i = 0; i < b[k].shape[0]; i++)
+            if (!isfinite(DATA(b[k])[i]) || (i > 0 && !(DATA(b[k])[i] > DATA(b[k])[i - 1]))) {
+                fail(fn, names[k], a[k], isfinite(DATA(b[k])[i]) ? "expected strictly increasing "
+                     "nodes, received %R" : "expected finite nodes, received %R", a[k]);
+                goto done;
+            }
+    if (take(&v, fn, names[2], a[2], 2, m1, m2, 0) == NULL) goto done;
+    size_t bytes = (size_t)b[0].len + (size_t)b[1].len; /* each < PY_SSIZE_T_MAX */
+    if (first_bad(DATA(b[2]), m1 * m2, FINITE) >= 0) /* the buffer holds m1 * m2 values */
+        fail(fn, "table", a[2], "joint %zd: expected finite values, received %R", j, a[2]);
+    else if (bytes > (size_t)(PY_SSIZE_T_MAX - b[2].len))
+        fail(fn, "tables", item, "the tables are too large");
+    else if ((t->nodes_e = PyMem_Malloc(bytes + (size_t)b[2].len)) == NULL)
+        PyErr_NoMemory();
+    else {
+        t->m1 = m1;
+        t->m2 = m2;
+        t->nodes_r = (double *)memcpy(t->nodes_e, b[0].buf, (size_t)b[0].len) + m1;
+        t->table = (double *)memcpy(t->nodes_r, b[1].buf, (size_t)b[1].len) + m2;
+        memcpy(t->table, b[2].buf, (size_t)b[2].len);
+        rc = 0;
     }
-    Py_DECREF(triple); /* the views hold the arrays */
-    return 0;
-fail:
-    release(v, held);
-    Py_DECREF(triple);
-    return -1;
+done:
+    release(&v);
+    Py_DECREF(triple); /* the views held the arrays */
+    return rc;
 }
 
 /* tables: a sequence of (nodes_e, nodes_r, table) per joint. */
@@ -400,55 +387,21 @@ ENTRY(bank_new, E_BANK_NEW, 1, "(tables)",
                     "received %s", Py_TYPE(args[0])->tp_name), NULL;
     PyObject *tables = PySequence_Tuple(args[0]); /* a copy: no change during the checks */
     if (tables == NULL) return NULL;
-    Py_ssize_t n = PyTuple_GET_SIZE(tables), held = 0, total = 0, j = 0;
-    PyObject *result = NULL;
-    Py_buffer *views = NULL;
-    if (n < 1 || n > PY_SSIZE_T_MAX / (Py_ssize_t)(3 * sizeof(Py_buffer))) {
+    Py_ssize_t n = PyTuple_GET_SIZE(tables);
+    BankObject *bank = NULL;
+    if (n < 1 || n > PY_SSIZE_T_MAX / (Py_ssize_t)sizeof(joint_table))
         fail(fn, "tables", tables, "expected at least one joint's tables, received %zd", n);
-        goto done;
+    else if ((bank = PyObject_New(BankObject, &BankType)) != NULL) {
+        bank->n = n;
+        bank->joints = PyMem_Calloc((size_t)n, sizeof(joint_table)); /* dealloc frees each */
+        if (bank->joints == NULL) PyErr_NoMemory();
+        for (Py_ssize_t j = 0; bank != NULL && j < n; j++)
+            if (bank->joints == NULL ||
+                copy_joint(fn, j, PyTuple_GET_ITEM(tables, j), &bank->joints[j]) < 0)
+                Py_CLEAR(bank);
     }
-    views = PyMem_Calloc((size_t)(3 * n), sizeof(Py_buffer));
-    if (views == NULL) { PyErr_NoMemory(); goto done; }
-    for (; j < n; j++) {
-        if (get_joint(fn, j, PyTuple_GET_ITEM(tables, j), views + 3 * j) < 0) goto done;
-        held += 3;
-        Py_ssize_t m1 = views[3 * j].shape[0], m2 = views[3 * j + 1].shape[0];
-        Py_ssize_t size = m1 * m2 + m1 + m2; /* each term a buffer's count of values */
-        if (total > PY_SSIZE_T_MAX - size) break;
-        total += size;
-    }
-    if (j < n || total > PY_SSIZE_T_MAX / (Py_ssize_t)sizeof(double)) {
-        fail(fn, "tables", tables, "the tables are too large");
-        goto done;
-    }
-    BankObject *bank = PyObject_New(BankObject, &BankType);
-    if (bank == NULL) goto done;
-    bank->n = n;
-    bank->joints = PyMem_Malloc((size_t)n * sizeof(joint_table) + (size_t)total * sizeof(double));
-    if (bank->joints == NULL) {
-        Py_DECREF(bank);
-        PyErr_NoMemory();
-        goto done;
-    }
-    double *p = (double *)(bank->joints + n);
-    for (j = 0; j < n; j++) {
-        const Py_buffer *v = views + 3 * j;
-        joint_table *t = &bank->joints[j];
-        const double **data[3] = {&t->nodes_e, &t->nodes_r, &t->table};
-        t->m1 = v[0].shape[0];
-        t->m2 = v[1].shape[0];
-        for (int a = 0; a < 3; a++) {
-            memcpy(p, v[a].buf, (size_t)v[a].len);
-            *data[a] = p;
-            p += v[a].len / (Py_ssize_t)sizeof(double);
-        }
-    }
-    result = (PyObject *)bank;
-done:
-    release(views, held);
-    PyMem_Free(views);
     Py_DECREF(tables);
-    return result;
+    return (PyObject *)bank;
 }
 
 static int get_bank(const char *fn, PyObject *obj, BankObject **bank) {
@@ -463,14 +416,13 @@ ENTRY(bank_eval, E_BANK_EVAL, 4, "(bank, e, de, out)",
       " -> out: out_j = phi_j(e_j, de_j), shape (n,).") {
     static const char *const names[] = {"e", "de", "out"};
     BankObject *bank = NULL;
-    Py_buffer v[3];
+    Py_buffer *v;
     if (get_bank(fn, args[0], &bank) < 0 ||
-        get_vectors(fn, names, args + 1, 3, NULL, bank->n, 4u, v) < 0)
+        (v = take_vectors(held, fn, names, args + 1, 3, NULL, bank->n, 4u)) == NULL)
         return NULL;
     const double *e = DATA(v[0]), *de = DATA(v[1]);
     double *out = DATA(v[2]);
     for (Py_ssize_t j = 0; j < bank->n; j++) out[j] = joint_phi(&bank->joints[j], e[j], de[j]);
-    release(v, 3);
     return Py_NewRef(args[3]);
 }
 
@@ -503,12 +455,11 @@ ENTRY(sfc_accel, E_SFC_ACCEL, 6, "(bank, out, e, v, v_d, a_d)",
       " -> out = a_d + Phi(e, v_d - v).") {
     static const char *const names[] = {"out", "e", "v", "v_d", "a_d"};
     BankObject *bank = NULL;
-    Py_buffer b[5];
+    Py_buffer *b;
     if (get_bank(fn, args[0], &bank) < 0 ||
-        get_vectors(fn, names, args + 1, 5, NULL, bank->n, 1u, b) < 0)
+        (b = take_vectors(held, fn, names, args + 1, 5, NULL, bank->n, 1u)) == NULL)
         return NULL;
     Py_ssize_t bad = sfc_outer(bank, DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]));
-    release(b, 5);
     if (bad >= 0) return fail_new(fn, "out", PyLong_FromSsize_t(bad), NOT_FINITE, bad), NULL;
     return Py_NewRef(args[1]);
 }
@@ -517,34 +468,28 @@ ENTRY(sfc_accel, E_SFC_ACCEL, 6, "(bank, out, e, v, v_d, a_d)",
 ENTRY(pd_accel, E_PD_ACCEL, 7, "(kp, kv, out, e, v, v_d, a_d)",
       " -> out = a_d + kp e + kv (v_d - v).") {
     static const char *const names[] = {"kp", "kv", "out", "e", "v", "v_d", "a_d"};
-    Py_buffer b[7];
-    if (get_vectors(fn, names, args, 7, NULL, -1, 4u, b) < 0) return NULL;
+    Py_buffer *b = take_vectors(held, fn, names, args, 7, NULL, -1, 4u);
+    if (b == NULL) return NULL;
     Py_ssize_t n = b[0].shape[0];
     for (int k = 0; k < 2; k++)
-        if (first_bad(DATA(b[k]), n, FINITE) >= 0) {
-            fail(fn, names[k], args[k], "expected finite gains, received %R", args[k]);
-            release(b, 7);
-            return NULL;
-        }
+        if (first_bad(DATA(b[k]), n, FINITE) >= 0)
+            return fail(fn, names[k], args[k], "expected finite gains, received %R", args[k]), NULL;
     const double *kp = DATA(b[0]), *kv = DATA(b[1]);
     double *out = DATA(b[2]);
     const double *e = DATA(b[3]), *v = DATA(b[4]), *vd = DATA(b[5]), *ad = DATA(b[6]);
     for (Py_ssize_t i = 0; i < n; i++) out[i] = ad[i] + kp[i] * e[i] + kv[i] * (vd[i] - v[i]);
     Py_ssize_t bad = first_bad(out, n, FINITE);
-    release(b, 7);
     if (bad >= 0) return fail_new(fn, "out", PyLong_FromSsize_t(bad), NOT_FINITE, bad), NULL;
     return Py_NewRef(args[2]);
 }
 
 /* --------------------------------------------------------------------- plant step */
 
-/*
- * The rows of a plant's workspace, a (ROWS, n) NumPy array the handle creates and owns: the
+/* The rows of a plant's workspace, a (ROWS, n) NumPy array the handle creates and owns: the
  * RK4 stages' inputs handed to the acceleration callable (stage s in rows 3 s to 3 s + 2) and
  * the state after a step. Python sees them only as read-only row views (Plant.q and Plant.v
  * are QN and VN). E, VD, AD are the law's inputs in plant_run's closed loop, A its
- * acceleration when the law is a Bank.
- */
+ * acceleration when the law is a Bank. */
 enum { RQ, RV, RT1, RQ2, RV2, RT2, RQ3, RV3, RT3, RQ4, RV4, RT4, RQN, RVN, RE, RVD, RAD, RA,
        ROWS };
 
@@ -589,20 +534,13 @@ static void plant_dealloc(PlantObject *self) {
     PyObject_GC_Del(self);
 }
 
-/* The view of the workspace row `closure` (RQN, RVN). */
-static PyObject *plant_row(PlantObject *self, void *closure) {
-    return Py_NewRef(self->rows[(Py_intptr_t)closure]);
-}
-
-static PyGetSetDef plant_getset[] = {
-    {"q", (getter)plant_row, NULL, "Configuration after the last step (read-only view).",
-     (void *)(Py_intptr_t)RQN},
-    {"v", (getter)plant_row, NULL, "Velocity [rad/s] after the last step (read-only view).",
-     (void *)(Py_intptr_t)RVN},
-    {NULL, NULL, NULL, NULL, NULL},
-};
+/* The workspace row r's view, a read-only member `name`. */
+#define ROW_MEMBER(name, r, doc)                                                                  \
+    {name, T_OBJECT, offsetof(PlantObject, rows) + (r) * sizeof(PyObject *), READONLY, doc}
 
 static PyMemberDef plant_members[] = {
+    ROW_MEMBER("q", RQN, "Configuration after the last step (read-only view)."),
+    ROW_MEMBER("v", RVN, "Velocity [rad/s] after the last step (read-only view)."),
     SIZE_MEMBER(PlantObject, n, "Number of joints."),
     SIZE_MEMBER(PlantObject, steps, "Steps taken."),
     SIZE_MEMBER(PlantObject, impulse_steps, "Steps that resolved stick/slip with an M^-1."),
@@ -615,8 +553,7 @@ static PyMemberDef plant_members[] = {
 
 HANDLE_TYPE(Plant, plant, Py_TPFLAGS_HAVE_GC,
             "A plant's friction parameters, callables and workspace (built by plant_new).",
-            .tp_traverse = (traverseproc)plant_traverse, .tp_members = plant_members,
-            .tp_getset = plant_getset);
+            .tp_traverse = (traverseproc)plant_traverse, .tp_members = plant_members);
 
 #define ROW(p, r) (DATA((p)->view) + (Py_ssize_t)(r) * (p)->n)
 #define PRIV(p, k) ((p)->mem + (Py_ssize_t)(k) * (p)->n)
@@ -646,53 +583,40 @@ static int call_into(const char *fn, PyObject *callable, PyObject *const *args, 
     return rc;
 }
 
-/* fn(model, data, the rows first to first + nrows - 1) into out (see call_into). */
-static int callback(PlantObject *p, PyObject *fn, const char *what, int first, int nrows,
-                    int ndim, double *out) {
+/* fn(model, data, the rows first to first + nrows - 1) into out (see call_into), counted. */
+static int callback(PlantObject *p, PyObject *fn, Py_ssize_t *calls, const char *what, int first,
+                    int nrows, int ndim, double *out) {
     PyObject *args[5] = {p->model, p->data, NULL, NULL, NULL};
     for (int k = 0; k < nrows; k++) args[2 + k] = p->rows[first + k];
+    (*calls)++;
     return call_into("plant_step", fn, args, (size_t)(2 + nrows), what, ndim, p->n, out);
 }
 
-/* The acceleration of the RK4 stage whose inputs are the rows first (q), first + 1 (v) and
- * first + 2 (tau), into out. */
-static int accel(PlantObject *p, int first, double *out) {
-    p->aba_calls++;
-    return callback(p, p->aba, "aba result", first, 3, 1, out);
-}
+/* The acceleration of the RK4 stage whose (q, v, tau) are the rows first to first + 2. */
+#define ACCEL(p, first, out) callback(p, (p)->aba, &(p)->aba_calls, "aba result", first, 3, 1, out)
 
 /* RK4 of the smooth dynamics under the stage torque PTAU: v_new into VN, dq into PDQ; sets
- * *kept when no joint's velocity changed sign. */
+ * *kept when no joint's velocity changed sign. Stage s's acceleration is PA1 + s. */
 static int rk4(PlantObject *p, double h, int *kept) {
     Py_ssize_t n = p->n;
     const double *q = ROW(p, RQ), *v = ROW(p, RV), *tau = PRIV(p, PTAU), *fv = PRIV(p, PFV);
-    double *a1 = PRIV(p, PA1), *a2 = PRIV(p, PA2), *a3 = PRIV(p, PA3), *a4 = PRIV(p, PA4);
     double *t1 = ROW(p, RT1);
-    double *q2 = ROW(p, RQ2), *v2 = ROW(p, RV2), *t2 = ROW(p, RT2);
-    double *q3 = ROW(p, RQ3), *v3 = ROW(p, RV3), *t3 = ROW(p, RT3);
-    double *q4 = ROW(p, RQ4), *v4 = ROW(p, RV4), *t4 = ROW(p, RT4);
-    double *vn = ROW(p, RVN), *dq = PRIV(p, PDQ);
-    double half = 0.5 * h, k = h / 6.0;
     for (Py_ssize_t i = 0; i < n; i++) t1[i] = tau[i] - fv[i] * v[i];
-    if (accel(p, RQ, a1) < 0) return -1;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        q2[i] = q[i] + half * v[i];
-        v2[i] = v[i] + half * a1[i];
-        t2[i] = tau[i] - fv[i] * v2[i];
+    for (int s = 0; s < 3; s++) { /* stage s's acceleration, then stage s + 1's inputs */
+        const double *vs = ROW(p, 3 * s + 1), *as = PRIV(p, PA1 + s);
+        double *qn = ROW(p, 3 * s + 3), *vn = ROW(p, 3 * s + 4), *tn = ROW(p, 3 * s + 5);
+        double c = s == 2 ? h : 0.5 * h;
+        if (ACCEL(p, 3 * s, PRIV(p, PA1 + s)) < 0) return -1;
+        for (Py_ssize_t i = 0; i < n; i++) {
+            qn[i] = q[i] + c * vs[i];
+            vn[i] = v[i] + c * as[i];
+            tn[i] = tau[i] - fv[i] * vn[i];
+        }
     }
-    if (accel(p, RQ2, a2) < 0) return -1;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        q3[i] = q[i] + half * v2[i];
-        v3[i] = v[i] + half * a2[i];
-        t3[i] = tau[i] - fv[i] * v3[i];
-    }
-    if (accel(p, RQ3, a3) < 0) return -1;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        q4[i] = q[i] + h * v3[i];
-        v4[i] = v[i] + h * a3[i];
-        t4[i] = tau[i] - fv[i] * v4[i];
-    }
-    if (accel(p, RQ4, a4) < 0) return -1;
+    if (ACCEL(p, RQ4, PRIV(p, PA4)) < 0) return -1;
+    const double *a1 = PRIV(p, PA1), *a2 = PRIV(p, PA2), *a3 = PRIV(p, PA3), *a4 = PRIV(p, PA4);
+    const double *v2 = ROW(p, RV2), *v3 = ROW(p, RV3), *v4 = ROW(p, RV4);
+    double *vn = ROW(p, RVN), *dq = PRIV(p, PDQ), k = h / 6.0;
     *kept = 1;
     for (Py_ssize_t i = 0; i < n; i++) {
         vn[i] = v[i] + k * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
@@ -725,15 +649,13 @@ static inline double row_dot(const double *g, const double *f, Py_ssize_t n, Py_
     return s;
 }
 
-/*
- * g = M^-1 becomes P(X) M^-1 with X = h M^-1 D (D the viscous coefficients) and
+/* g = M^-1 becomes P(X) M^-1 with X = h M^-1 D (D the viscous coefficients) and
  * P(X) = I - X/2 + X^2/6 - X^3/24: h P(X) M^-1 is the velocity change of an RK4 step under a
  * unit held torque with the viscous friction acting, so that the impulse is solved through the
  * damped dynamics the free step used (docs/performance.md#the-compiled-kernels). No-op without
  * viscous friction, and where that product is not positive definite (some eigenvalue of X
  * beyond RK4's stability interval, h lambda >= 2.78: the step itself is unstable, and g is left
- * as M^-1 for the run to report).
- */
+ * as M^-1 for the run to report). */
 static void damp_delassus(PlantObject *p, double h, double *g) {
     Py_ssize_t n = p->n, nn = n * n;
     const double *fv = PRIV(p, PFV);
@@ -763,20 +685,18 @@ static void damp_delassus(PlantObject *p, double h, double *g) {
     memcpy(g, b, (size_t)nn * sizeof(double));
 }
 
-/*
- * The dry friction of a step as an impulse, applied to VN and PDQ: per joint a friction in
+/* The dry friction of a step as an impulse, applied to VN and PDQ: per joint a friction in
  * [-neg, pos] (Stribeck bounds at the start velocity) that stops the joint if it can (stick),
  * else the bound (slip); coupled joints by projected Gauss-Seidel on h M^-1 (damped by
- * damp_delassus). A sticking joint ends exactly at rest, having moved h/2 v over the step.
- */
+ * damp_delassus). A sticking joint ends exactly at rest, having moved h/2 v over the step. */
 static int impulse(PlantObject *p, double h) {
     Py_ssize_t n = p->n;
     const double *v0 = ROW(p, RV);
     double *vn = ROW(p, RVN), *dq = PRIV(p, PDQ);
     double *pos = PRIV(p, PPOS), *neg = PRIV(p, PNEG), *f = PRIV(p, PF), *dv = PRIV(p, PDV),
            *vfree = PRIV(p, PVFREE), *g = PRIV(p, PRIVATE);
-    p->minverse_calls++;
-    if (callback(p, p->minverse, "computeMinverse result", RQ, 1, 2, g) < 0) return -1;
+    if (callback(p, p->minverse, &p->minverse_calls, "computeMinverse result", RQ, 1, 2, g) < 0)
+        return -1;
     damp_delassus(p, h, g);
     for (Py_ssize_t i = 0; i < n; i++) {
         stribeck(p, i, v0[i], &pos[i], &neg[i]);
@@ -815,27 +735,56 @@ static int impulse(PlantObject *p, double h) {
     return 0;
 }
 
-/* Create p's workspace array and its read-only row views; -1 with an error set. */
-static int plant_workspace(PlantObject *p, const char *fn) {
+/* Fill the zeroed handle p from plant_new's arguments, then create its workspace array (read-only
+ * once its buffer is held) and the row views; -1 with an error set. */
+static int plant_init(PlantObject *p, const char *fn, PyObject *const *args, views *held) {
+    static const char *const names[] = {"viscous", "coulomb", "static_pos", "static_neg"};
+    for (int k = 0; k < 2; k++)
+        if (!PyCallable_Check(args[k]))
+            return fail(fn, k == 0 ? "aba" : "minverse", args[k], "expected a callable, "
+                        "received %s", Py_TYPE(args[k])->tp_name);
+    if (get_double(fn, "stribeck_velocity", args[8], 1, &p->vs) < 0 ||
+        get_index(fn, "iterations", args[9], 1, MAX_ITERATIONS, &p->iterations) < 0 ||
+        get_double(fn, "tolerance", args[10], 0, &p->tol) < 0)
+        return -1;
+    Py_buffer *b = take(held, fn, names[0], args[4], 1, -1, 0, 0);
+    if (b == NULL) return -1;
+    Py_ssize_t n = p->n = b->shape[0];
+    if (n < 1 || n > MAX_JOINTS)
+        return fail_new(fn, "viscous", PyLong_FromSsize_t(n), "expected 1 to %d joints, "
+                        "received %zd", MAX_JOINTS, n);
+    if (take_vectors(held, fn, names + 1, args + 5, 3, NULL, n, 0u) == NULL) return -1;
+    for (int k = 0; k < 4; k++)
+        if (first_bad(DATA(b[k]), n, FINITE | NON_NEGATIVE) >= 0)
+            return fail(fn, names[k], args[4 + k], "expected finite values >= 0, received %R",
+                        args[4 + k]);
+    p->aba = Py_NewRef(args[0]);
+    p->minverse = Py_NewRef(args[1]);
+    p->model = Py_NewRef(args[2]);
+    p->data = Py_NewRef(args[3]);
+    /* n <= MAX_JOINTS */
+    if ((p->mem = PyMem_Calloc((size_t)(PRIVATE * n + 4 * n * n), sizeof(double))) == NULL)
+        return PyErr_NoMemory(), -1;
+    for (int k = 0; k < 4; k++) memcpy(PRIV(p, PFV + k), b[k].buf, (size_t)n * sizeof(double));
+    for (Py_ssize_t i = 0; i < 3 * n; i++) /* Coulomb or break-away friction */
+        p->dry |= PRIV(p, PFC)[i] != 0.0;
     PyObject *numpy = PyImport_ImportModule("numpy");
     if (numpy == NULL) return -1;
-    p->work = PyObject_CallMethod(numpy, "zeros", "((nn))", (Py_ssize_t)ROWS, p->n);
+    p->work = PyObject_CallMethod(numpy, "zeros", "((nn))", (Py_ssize_t)ROWS, n);
     Py_DECREF(numpy);
-    if (p->work == NULL || get_array(fn, "workspace", p->work, 2, ROWS, p->n, 1, &p->view) < 0)
+    if (p->work == NULL || get_array(fn, "workspace", p->work, 2, ROWS, n, 1, &p->view) < 0)
         return -1;
+    PyObject *done = PyObject_CallMethod(p->work, "setflags", "(O)", Py_False);
+    if (done == NULL) return -1;
+    Py_DECREF(done);
     for (int r = 0; r < ROWS; r++) {
-        PyObject *row = PySequence_GetItem(p->work, r);
-        if (row == NULL) return -1;
-        p->rows[r] = row;
-        PyObject *flags = PyObject_GetAttrString(row, "flags");
-        int rc = flags == NULL ? -1 : PyObject_SetAttrString(flags, "writeable", Py_False);
-        Py_XDECREF(flags);
-        if (rc < 0) return -1;
         Py_buffer rb; /* the view must be exactly row r of the held buffer */
-        if (get_array(fn, "workspace row", row, 1, p->n, 0, 0, &rb) < 0) return -1;
+        if ((p->rows[r] = PySequence_GetItem(p->work, r)) == NULL ||
+            get_array(fn, "workspace row", p->rows[r], 1, n, 0, 0, &rb) < 0)
+            return -1;
         int same = rb.buf == (void *)ROW(p, r);
         PyBuffer_Release(&rb);
-        if (!same) return fail(fn, "workspace row", row, "is not a view of the workspace");
+        if (!same) return fail(fn, "workspace row", p->rows[r], "is not a view of the workspace");
     }
     return 0;
 }
@@ -843,57 +792,8 @@ static int plant_workspace(PlantObject *p, const char *fn) {
 /* The friction parameters (n,) finite >= 0, the callables and a new workspace. */
 ENTRY(plant_new, E_PLANT_NEW, 11, "(aba, minverse, model, data, viscous, coulomb, static_pos, "
       "static_neg, stribeck_velocity, iterations, tolerance)", " -> Plant.") {
-    static const char *const names[] = {"viscous", "coulomb", "static_pos", "static_neg"};
-    for (int k = 0; k < 2; k++)
-        if (!PyCallable_Check(args[k]))
-            return fail(fn, k == 0 ? "aba" : "minverse", args[k], "expected a callable, "
-                        "received %s", Py_TYPE(args[k])->tp_name), NULL;
-    double vs, tol;
-    Py_ssize_t iterations;
-    if (get_double(fn, "stribeck_velocity", args[8], 0.0, 1, &vs) < 0 ||
-        get_index(fn, "iterations", args[9], 1, MAX_ITERATIONS, &iterations) < 0 ||
-        get_double(fn, "tolerance", args[10], 0.0, 0, &tol) < 0)
-        return NULL;
-    Py_buffer b[4];
-    if (get_array(fn, names[0], args[4], 1, -1, 0, 0, &b[0]) < 0) return NULL;
-    Py_ssize_t n = b[0].shape[0];
-    PyBuffer_Release(&b[0]);
-    if (n < 1 || n > MAX_JOINTS)
-        return fail_new(fn, "viscous", PyLong_FromSsize_t(n), "expected 1 to %d joints, "
-                        "received %zd", MAX_JOINTS, n), NULL;
-    if (get_vectors(fn, names, args + 4, 4, NULL, n, 0u, b) < 0) return NULL;
-    for (int k = 0; k < 4; k++)
-        if (first_bad(DATA(b[k]), n, FINITE | NON_NEGATIVE) >= 0) {
-            fail(fn, names[k], args[4 + k], "expected finite values >= 0, received %R",
-                 args[4 + k]);
-            release(b, 4);
-            return NULL;
-        }
-    PlantObject *p = PyObject_GC_New(PlantObject, &PlantType);
-    if (p == NULL) { release(b, 4); return NULL; }
-    /* every field set before anything can fail, so that dealloc is safe */
-    memset((char *)p + sizeof(PyObject), 0, sizeof(PlantObject) - sizeof(PyObject));
-    p->n = n;
-    p->aba = Py_NewRef(args[0]);
-    p->minverse = Py_NewRef(args[1]);
-    p->model = Py_NewRef(args[2]);
-    p->data = Py_NewRef(args[3]);
-    p->vs = vs;
-    p->tol = tol;
-    p->iterations = iterations;
-    p->mem = PyMem_Calloc((size_t)(PRIVATE * n + 4 * n * n), sizeof(double)); /* n <= MAX_JOINTS */
-    for (int k = 0; p->mem != NULL && k < 4; k++) {
-        memcpy(PRIV(p, PFV + k), b[k].buf, (size_t)n * sizeof(double));
-        for (Py_ssize_t i = 0; k > 0 && i < n; i++)
-            if (DATA(b[k])[i] != 0.0) p->dry = 1; /* Coulomb or break-away friction */
-    }
-    release(b, 4);
-    PyObject_GC_Track(p);
-    if (p->mem == NULL) PyErr_NoMemory();
-    if (p->mem == NULL || plant_workspace(p, fn) < 0) {
-        Py_DECREF(p);
-        return NULL;
-    }
+    PlantObject *p = (PlantObject *)PyType_GenericAlloc(&PlantType, 0); /* zeroed, tracked */
+    if (p != NULL && plant_init(p, fn, args, held) < 0) Py_CLEAR(p);
     return (PyObject *)p;
 }
 
@@ -960,15 +860,15 @@ ENTRY(plant_step, E_PLANT_STEP, 5, "(plant, q, v, tau, h)",
     static const char *const names[] = {"q", "v", "tau"};
     PlantObject *p = NULL;
     double h;
-    Py_buffer b[3];
-    if (get_plant(fn, args[0], &p) < 0 || get_double(fn, "h", args[4], 0.0, 1, &h) < 0 ||
-        get_vectors(fn, names, args + 1, 3, NULL, p->n, 0u, b) < 0)
+    Py_buffer *b;
+    if (get_plant(fn, args[0], &p) < 0 || get_double(fn, "h", args[4], 1, &h) < 0 ||
+        (b = take_vectors(held, fn, names, args + 1, 3, NULL, p->n, 0u)) == NULL)
         return NULL;
     size_t bytes = (size_t)p->n * sizeof(double);
     memmove(ROW(p, RQ), b[0].buf, bytes); /* q and v may be the plant's own rows */
     memmove(ROW(p, RV), b[1].buf, bytes);
     memmove(PRIV(p, PTAU0), b[2].buf, bytes);
-    release(b, 3); /* copied: nothing the callables do can touch them now */
+    release(held); /* copied: nothing the callables do can touch them now */
     p->busy = 1;
     int rc = step(p, h);
     p->busy = 0;
@@ -995,17 +895,14 @@ static int clip_verdict(int state, double t, double lim) {
 ENTRY(clip, E_CLIP, 4, "(out, cmd, x, limit)",
       " -> 1 clipped, 0 not, -1 NaN: cmd = x, out = clip(x, +-limit).") {
     static const char *const names[] = {"out", "cmd", "x", "limit"};
-    Py_buffer b[4];
-    if (get_vectors(fn, names, args, 4, NULL, -1, 3u, b) < 0) return NULL;
-    Py_ssize_t n = b[0].shape[0];
+    Py_buffer *b = take_vectors(held, fn, names, args, 4, NULL, -1, 3u);
+    if (b == NULL) return NULL;
+    Py_ssize_t n = b[0].shape[0], bad = first_bad(DATA(b[3]), n, NON_NEGATIVE);
     double *out = DATA(b[0]), *cmd = DATA(b[1]);
     const double *x = DATA(b[2]), *limit = DATA(b[3]);
-    Py_ssize_t bad = first_bad(limit, n, NON_NEGATIVE);
-    if (bad >= 0) {
-        fail_double(fn, "limit", limit[bad], "expected limits >= 0 (inf allowed), received %R");
-        release(b, 4);
-        return NULL;
-    }
+    if (bad >= 0)
+        return fail_double(fn, "limit", limit[bad], "expected limits >= 0 (inf allowed), "
+                           "received %R"), NULL;
     int result = 0;
     for (Py_ssize_t i = 0; i < n; i++) {
         double xi = x[i], lim = limit[i]; /* read before cmd or out may alias x */
@@ -1014,16 +911,13 @@ ENTRY(clip, E_CLIP, 4, "(out, cmd, x, limit)",
         out[i] = xi > lim ? lim : xi < -lim ? -lim : xi;
     }
     if (result < 0) memmove(out, cmd, (size_t)n * sizeof(double));
-    release(b, 4);
     return PyLong_FromLong(result);
 }
 
 /* ----------------------------------------------------------------- closed loop */
 
-/*
- * One sample k of plant_run: 0 done, 1 the law refused its inputs (or its torque is NaN),
- * 2 stop asked, 3 diverged, -1 an error set.
- */
+/* One sample k of plant_run: 0 done, 1 the law refused its inputs (or its torque is NaN),
+ * 2 stop asked, 3 diverged, -1 an error set. */
 static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, double *const *r,
                       PyObject *cmd_rows, const double *limit, const double *bounds,
                       Py_ssize_t k, Py_ssize_t steps, double h, double max_speed,
@@ -1064,11 +958,9 @@ static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, do
     }
     if (verdict < 0) return 1;
     if (stop != Py_None) {
-        PyObject *row = PySequence_GetItem(cmd_rows, k), *index = PyLong_FromSsize_t(k);
-        PyObject *stop_args[2] = {index, row};
-        PyObject *asked = row && index ? PyObject_Vectorcall(stop, stop_args, 2, NULL) : NULL;
+        PyObject *row = PySequence_GetItem(cmd_rows, k);
+        PyObject *asked = row == NULL ? NULL : PyObject_CallFunction(stop, "nO", k, row);
         Py_XDECREF(row);
-        Py_XDECREF(index);
         int yes = asked == NULL ? -1 : PyObject_IsTrue(asked);
         Py_XDECREF(asked);
         if (yes != 0) return yes < 0 ? -1 : 2;
@@ -1084,24 +976,25 @@ static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, do
         PyObject *stop_args[3] = {p->rows[RQN], p->rows[RVN], s == steps - 1 ? Py_True : Py_False};
         PyObject *state = PyObject_Vectorcall(on_stop, stop_args, 3, NULL);
         if (state == NULL) return -1;
-        rc = PyTuple_Check(state) && PyTuple_GET_SIZE(state) == 2 ? 0 :
-            fail("plant_run", "on_stop", state, "expected a (q, v) tuple, received %R", state);
-        Py_buffer b[2];
         static const char *const names[] = {"on_stop q", "on_stop v"};
-        if (rc == 0 && get_vectors("plant_run", names, &PyTuple_GET_ITEM(state, 0), 2, NULL, n,
-                                   0u, b) == 0) {
+        views held;
+        held.count = 0;
+        Py_buffer *b = NULL;
+        if (!PyTuple_Check(state) || PyTuple_GET_SIZE(state) != 2)
+            fail("plant_run", "on_stop", state, "expected a (q, v) tuple, received %R", state);
+        else if ((b = take_vectors(&held, "plant_run", names, &PyTuple_GET_ITEM(state, 0), 2,
+                                   NULL, n, 0u)) != NULL) {
             memmove(q, b[0].buf, bytes);
             memmove(v, b[1].buf, bytes);
-            release(b, 2);
-        } else rc = -1;
+        }
+        release(&held);
         Py_DECREF(state);
-        if (rc < 0) return -1;
+        if (b == NULL) return -1;
     }
     return state_speed(p) < max_speed ? 0 : 3;
 }
 
-/*
- * From the state (q, v) of a Euclidean configuration. Per sample k: the state into record[0][k]
+/* From the state (q, v) of a Euclidean configuration. Per sample k: the state into record[0][k]
  * and record[1][k] (record: the (T, n) arrays q, v, asked and applied torque); the law's torque
  * rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d)), law = (outer, rnea, model, data) (outer a
  * callable, or a Bank: then sfc_accel's outer loop, its refusal status 1) and desired the (T, n)
@@ -1111,14 +1004,11 @@ static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, do
  * -> (q, v); then max |v| against max_speed. k is the samples recorded; status 0 all ran, 1 sample
  * k was refused by the law (or its torque is NaN; nothing of it kept), 2 stop asked, 3 diverged
  * (max |v| >= max_speed, or not finite); speed that of plant_step for the state the loop ends
- * with.
- */
+ * with. */
 ENTRY(plant_run, E_PLANT_RUN, 15, "(plant, q, v, law, desired, record, limit, bounds, start, "
       "end, steps, h, max_speed, on_stop, stop)",
       " -> (k, status, speed): the closed loop of samples start to end - 1.") {
-    static const char *const names[] = {"q", "v", "limit"};
-    static const char *const arrays[] = {"desired", "desired", "desired", "record", "record",
-                                         "record", "record", "bounds"};
+    static const char *const names[] = {"q", "v"};
     PlantObject *p = NULL;
     if (get_plant(fn, args[0], &p) < 0) return NULL;
     PyObject *law = args[3];
@@ -1131,8 +1021,8 @@ ENTRY(plant_run, E_PLANT_RUN, 15, "(plant, q, v, law, desired, record, limit, bo
                     "data), received %R", law), NULL;
     for (int k = 4; k < 6; k++)
         if (!PyTuple_Check(args[k]) || PyTuple_GET_SIZE(args[k]) != k - 1)
-            return fail(fn, arrays[3 * (k - 4)], args[k], "expected a tuple of %d arrays, "
-                        "received %R", k - 1, args[k]), NULL;
+            return fail(fn, k == 4 ? "desired" : "record", args[k], "expected a tuple of %d "
+                        "arrays, received %R", k - 1, args[k]), NULL;
     int with_bounds = args[7] != Py_None;
     for (int k = 13; k < 15; k++)
         if (args[k] != Py_None && !PyCallable_Check(args[k]))
@@ -1140,51 +1030,45 @@ ENTRY(plant_run, E_PLANT_RUN, 15, "(plant, q, v, law, desired, record, limit, bo
                         "received %s", Py_TYPE(args[k])->tp_name), NULL;
     if (with_bounds && args[13] == Py_None)
         return fail(fn, "on_stop", args[13], "expected a callable with bounds"), NULL;
-    Py_buffer b[11];
-    PyObject *objs[8] = {PyTuple_GET_ITEM(args[4], 0), PyTuple_GET_ITEM(args[4], 1),
-                         PyTuple_GET_ITEM(args[4], 2), PyTuple_GET_ITEM(args[5], 0),
-                         PyTuple_GET_ITEM(args[5], 1), PyTuple_GET_ITEM(args[5], 2),
-                         PyTuple_GET_ITEM(args[5], 3), args[7]};
-    Py_ssize_t n = p->n, held = 0, start, end, steps, T = -1;
-    double h, max_speed;
-    PyObject *result = NULL;
-    if (get_vectors(fn, names, args + 1, 2, NULL, n, 0u, b) < 0) return NULL;
-    held = 2;
-    for (int k = 0; k < 7 + with_bounds; k++, held++)
-        if (get_array(fn, arrays[k], objs[k], 2, k == 7 ? 2 : T, n, k >= 3 && k < 7, &b[held]) < 0)
-            goto done;
-        else if (T < 0) T = b[held].shape[0];
-    if (get_vectors(fn, names + 2, args + 6, 1, NULL, n, 0u, &b[held]) < 0) goto done;
-    const double *limit = DATA(b[held++]);
-    Py_ssize_t bad = first_bad(limit, n, NON_NEGATIVE);
-    if (bad >= 0) {
-        fail_double(fn, "limit", limit[bad], "expected limits >= 0, received %R");
-        goto done;
+    Py_ssize_t n = p->n, start, end, steps, T = -1;
+    double h, max_speed, *d[3], *r[4];
+    Py_buffer *b = take_vectors(held, fn, names, args + 1, 2, NULL, n, 0u), *bounds = NULL;
+    if (b == NULL) return NULL;
+    for (int k = 0; k < 7 + with_bounds; k++) { /* desired's 3, record's 4, bounds */
+        PyObject *obj = k < 7 ? PyTuple_GET_ITEM(args[k < 3 ? 4 : 5], k < 3 ? k : k - 3) : args[7];
+        const char *arg = k < 3 ? "desired" : k < 7 ? "record" : "bounds";
+        Py_buffer *a = take(held, fn, arg, obj, 2, k == 7 ? 2 : T, n, k >= 3 && k < 7);
+        if (a == NULL) return NULL;
+        if (T < 0) T = a->shape[0];
+        if (k < 3) d[k] = DATA(*a);
+        else if (k < 7) r[k - 3] = DATA(*a);
+        else bounds = a;
     }
+    Py_buffer *lim = take(held, fn, "limit", args[6], 1, n, 0, 0);
+    if (lim == NULL) return NULL;
+    const double *limit = DATA(*lim);
+    Py_ssize_t bad = first_bad(limit, n, NON_NEGATIVE);
+    if (bad >= 0)
+        return fail_double(fn, "limit", limit[bad], "expected limits >= 0, received %R"), NULL;
     if (get_index(fn, "start", args[8], 0, T, &start) < 0 ||
         get_index(fn, "end", args[9], start, T, &end) < 0 ||
         get_index(fn, "steps", args[10], 1, PY_SSIZE_T_MAX, &steps) < 0 ||
-        get_double(fn, "h", args[11], 0.0, 1, &h) < 0 ||
-        get_double(fn, "max_speed", args[12], 0.0, 1, &max_speed) < 0)
-        goto done;
-    double *const d[3] = {DATA(b[2]), DATA(b[3]), DATA(b[4])};
-    double *const r[4] = {DATA(b[5]), DATA(b[6]), DATA(b[7]), DATA(b[8])};
+        get_double(fn, "h", args[11], 1, &h) < 0 ||
+        get_double(fn, "max_speed", args[12], 1, &max_speed) < 0)
+        return NULL;
     memmove(ROW(p, RQN), DATA(b[0]), (size_t)n * sizeof(double)); /* q may be the row itself */
     memmove(ROW(p, RVN), DATA(b[1]), (size_t)n * sizeof(double));
     p->busy = 1;
     int status = 0;
     Py_ssize_t k = start;
     for (; k < end && status == 0; k++) {
-        status = run_sample(p, &PyTuple_GET_ITEM(law, 0), d, r, objs[5], limit,
-                            with_bounds ? DATA(b[9]) : NULL, k, steps, h, max_speed, args[13],
-                            args[14]);
+        status = run_sample(p, &PyTuple_GET_ITEM(law, 0), d, r, PyTuple_GET_ITEM(args[5], 2),
+                            limit, bounds != NULL ? DATA(*bounds) : NULL, k, steps, h,
+                            max_speed, args[13], args[14]);
         if (status == 1) break; /* sample k is not kept */
     }
     p->busy = 0;
-    if (status >= 0) result = Py_BuildValue("(nid)", k, status, state_speed(p));
-done:
-    release(b, held);
-    return result;
+    return status < 0 ? NULL : Py_BuildValue("(nid)", k, status, state_speed(p));
 }
 
 /* calls() -> dict: completed calls of each entry point since import. */
@@ -1200,13 +1084,11 @@ static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored
 
 /* ------------------------------------------------------------- adaptive estimator */
 
-/*
- * An adaptive law's estimator: its parameters, copied once at estimator_new; the estimate theta,
+/* An adaptive law's estimator: its parameters, copied once at estimator_new; the estimate theta,
  * the sliding variable s and ctc-adaptive's stacked RNEA inputs q4, v4, a4 are the caller's
  * arrays, whose buffers the handle holds (no resize, no free while it lives), so that a step
  * passes only the sample's arrays; the history of theta is the handle's own. The NumPy twins of
- * its arithmetic, and their definitions, are in control/payload_terms.py (named below).
- */
+ * its arithmetic, and their definitions, are in control/payload_terms.py (named below). */
 typedef struct {
     PyObject_HEAD
     Py_ssize_t n, nq, p, P, half, freeze, euclidean;
@@ -1267,52 +1149,56 @@ static PyObject *estimator_record(EstimatorObject *e, double total, double ss, i
     Py_RETURN_TRUE;
 }
 
-/* The friction torque and g entries of joint i (n joints, p payload columns) at the
- * velocity vi (the desired velocity), g's with si shrunk towards 0 by zone. */
-static inline double friction_terms(Py_ssize_t i, Py_ssize_t n, Py_ssize_t p, double vi,
-                                    double si, double width, double zone, const double *theta,
-                                    double *g) {
-    double sign = tanh(vi / width);
-    double shrunk = si > zone ? si - zone : si < -zone ? si + zone : 0.0 * si;
-    g[p + i] = vi * shrunk;
-    g[p + n + i] = sign * shrunk;
-    return theta[p + i] * vi + theta[p + n + i] * sign;
+/* Column k of the regressor at joint i: y's, or 2 (copies 1 + k and half + 1 + k) of the stacked
+ * RNEA result y (slotine_torque_numpy). Y's column k > 0 is this less column 0. */
+static inline double column(const EstimatorObject *est, int stacked, const double *y,
+                            Py_ssize_t k, Py_ssize_t i) {
+    Py_ssize_t n = est->n;
+    if (!stacked) return y[k * n + i];
+    return 2.0 * (y[(1 + k) * n + i] + y[(est->half + 1 + k) * n + i]);
 }
 
-static double sum(const double *x, Py_ssize_t count) {
-    double total = 0.0;
-    for (Py_ssize_t k = 0; k < count; k++) total += x[k];
-    return total;
-}
-
-/* sfc-adaptive's estimated terms (payload_step_numpy): s, tau += Y theta, g = Y's; then
- * estimator_record. */
-static PyObject *payload_core(EstimatorObject *est, double *tau, const double *y,
-                              const double *e, const double *v, const double *vd) {
-    Py_ssize_t n = est->n, p = est->p;
-    int friction = est->friction;
-    double width = est->width, *g = est->g, *s = DATA(est->s);
+/* The adaptive laws' estimated terms: tau += Y theta, g = Y's, plus each joint's friction
+ * torque and g entries at the desired velocity w (g's with s shrunk towards 0 by zone); then
+ * estimator_record. sfc-adaptive (payload_step_numpy): s = clip(lam e + w - v, +-bound) into
+ * the held s, y its regressor. ctc-adaptive (stacked, slotine_torque_numpy): tau = y the stacked
+ * RNEA result, tau[:n] starting from 2 y's copy 0 less its copy half, s held from ctc_inputs.
+ * Each joint's values are read before its tau is written (the arrays may alias). */
+static inline Py_ALWAYS_INLINE PyObject *estimate(EstimatorObject *est, int stacked, double *tau,
+                                                  const double *y, const double *e,
+                                                  const double *v, const double *w) {
+    Py_ssize_t n = est->n, p = est->p, half = est->half;
+    int clipped = 0;
+    double width = est->width, *g = est->g, *s = DATA(est->s), ss = 0.0, total = 0.0;
     const double *lam = est->lam, *bound = est->bound, *limit = est->limit, *zone = est->zone,
                  *theta = DATA(est->theta);
-    double ss = 0.0;
-    int clipped = 0;
     for (Py_ssize_t k = 0; k < p; k++) g[k] = 0.0;
     for (Py_ssize_t i = 0; i < n; i++) {
-        double raw = lam[i] * e[i] + (vd[i] - v[i]), si = raw, t = tau[i];
-        if (raw > bound[i]) si = bound[i];
-        else if (raw < -bound[i]) si = -bound[i];
-        ss += si * si;
+        double si = s[i], t = stacked ? 2.0 * tau[i] - y[half * n + i] : tau[i];
+        if (!stacked) {
+            double raw = lam[i] * e[i] + (w[i] - v[i]);
+            si = raw > bound[i] ? bound[i] : raw < -bound[i] ? -bound[i] : raw;
+        }
+        double y0 = column(est, stacked, y, 0, i);
         for (Py_ssize_t k = 0; k < p; k++) {
-            double yk = k == 0 ? y[i] : y[k * n + i] - y[i];
+            double yk = k == 0 ? y0 : column(est, stacked, y, k, i) - y0;
             t += theta[k] * yk;
             g[k] += yk * si;
         }
-        if (friction) t += friction_terms(i, n, p, vd[i], si, width, zone[i], theta, g);
+        if (est->friction) {
+            double sign = tanh(w[i] / width);
+            double shrunk = si > zone[i] ? si - zone[i] : si < -zone[i] ? si + zone[i] : 0.0 * si;
+            g[p + i] = w[i] * shrunk;
+            g[p + n + i] = sign * shrunk;
+            t += theta[p + i] * w[i] + theta[p + n + i] * sign;
+        }
+        ss += si * si;
         clipped = clip_verdict(clipped, t, limit[i]);
-        s[i] = si;
+        if (!stacked) s[i] = si;
         tau[i] = t;
     }
-    return estimator_record(est, sum(g, est->P), ss, clipped);
+    for (Py_ssize_t k = 0; k < est->P; k++) total += g[k];
+    return estimator_record(est, total, ss, clipped);
 }
 
 /* ctc-adaptive's stacked RNEA inputs (slotine_inputs_numpy) into q4, v4, a4 and s. */
@@ -1339,36 +1225,7 @@ static void inputs_core(const EstimatorObject *est, const double *q, const doubl
         memmove(q4 + k * nq, q, (size_t)nq * sizeof(double));
 }
 
-/* ctc-adaptive's torque and update terms from its stacked RNEA's result r of 2 (p + 1) n
- * values (slotine_torque_numpy): tau into r[:n], g = Y's; then estimator_record. */
-static PyObject *torque_core(EstimatorObject *est, double *r, const double *w) {
-    Py_ssize_t n = est->n, p = est->p, half = p + 1;
-    int friction = est->friction;
-    double width = est->width, *g = est->g;
-    const double *s = DATA(est->s), *limit = est->limit, *zone = est->zone,
-                 *theta = DATA(est->theta);
-    double ss = 0.0;
-    int clipped = 0;
-    for (Py_ssize_t k = 0; k < p; k++) g[k] = 0.0;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        double y0 = 2.0 * (r[n + i] + r[(half + 1) * n + i]);
-        double t = 2.0 * r[i] - r[half * n + i];
-        for (Py_ssize_t k = 0; k < p; k++) {
-            double yk = k == 0 ? y0
-                               : 2.0 * (r[(1 + k) * n + i] + r[(half + 1 + k) * n + i]) - y0;
-            t += theta[k] * yk;
-            g[k] += yk * s[i];
-        }
-        if (friction) t += friction_terms(i, n, p, w[i], s[i], width, zone[i], theta, g);
-        ss += s[i] * s[i];
-        clipped = clip_verdict(clipped, t, limit[i]);
-        r[i] = t;
-    }
-    return estimator_record(est, sum(g, est->P), ss, clipped);
-}
-
-/* SettingsError unless the estimator was built for ctc-adaptive's step (stacked) or for
- * sfc-adaptive's. */
+/* SettingsError unless the estimator was built for ctc-adaptive's step (stacked) or not. */
 static int check_kind(const char *fn, const EstimatorObject *e, int stacked) {
     if (e->stacked == stacked) return 0;
     return fail(fn, "self", NULL, "expected an estimator built for this step, received %s",
@@ -1378,27 +1235,24 @@ static int check_kind(const char *fn, const EstimatorObject *e, int stacked) {
 METHOD(sfc_step, E_ESTIMATOR_STEP, 5, "(tau, y, e, v, v_d)",
        " -> bool: payload_step_numpy's terms with the handle's parameters, then the recorded, "
        "projected update (False: not finite, nothing recorded).") {
-    static const char *const names[] = {"tau", "e", "v", "v_d", "y"};
-    PyObject *objs[5] = {args[0], args[2], args[3], args[4], args[1]};
-    Py_ssize_t n = self->n, sizes[5] = {n, n, n, n, self->p * n};
-    Py_buffer b[5];
-    if (check_kind(fn, self, 0) < 0 || get_vectors(fn, names, objs, 5, sizes, 0, 1u, b) < 0)
+    static const char *const names[] = {"tau", "y", "e", "v", "v_d"};
+    Py_ssize_t n = self->n, sizes[5] = {n, self->p * n, n, n, n};
+    Py_buffer *b;
+    if (check_kind(fn, self, 0) < 0 ||
+        (b = take_vectors(held, fn, names, args, 5, sizes, 0, 1u)) == NULL)
         return NULL;
-    PyObject *result = payload_core(self, DATA(b[0]), DATA(b[4]), DATA(b[1]), DATA(b[2]),
-                                    DATA(b[3]));
-    release(b, 5);
-    return result;
+    return estimate(self, 0, DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]));
 }
 
 METHOD(ctc_inputs, E_ESTIMATOR_INPUTS, 5, "(q, d, v, v_d, a_d)",
        ": slotine_inputs_numpy's into the held q4, v4, a4 and s.") {
     static const char *const names[] = {"q", "d", "v", "v_d", "a_d"};
     Py_ssize_t n = self->n, sizes[5] = {self->nq, n, n, n, n};
-    Py_buffer b[5];
-    if (check_kind(fn, self, 1) < 0 || get_vectors(fn, names, args, 5, sizes, 0, 0u, b) < 0)
+    Py_buffer *b;
+    if (check_kind(fn, self, 1) < 0 ||
+        (b = take_vectors(held, fn, names, args, 5, sizes, 0, 0u)) == NULL)
         return NULL;
     inputs_core(self, DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]));
-    release(b, 5);
     Py_RETURN_NONE;
 }
 
@@ -1406,12 +1260,11 @@ METHOD(ctc_torque, E_ESTIMATOR_STEP, 2, "(r, v_d)",
        " -> bool: slotine_torque_numpy's terms into r[:n], then the update.") {
     static const char *const names[] = {"r", "v_d"};
     Py_ssize_t sizes[2] = {2 * self->half * self->n, self->n};
-    Py_buffer b[2];
-    if (check_kind(fn, self, 1) < 0 || get_vectors(fn, names, args, 2, sizes, 0, 1u, b) < 0)
+    Py_buffer *b;
+    if (check_kind(fn, self, 1) < 0 ||
+        (b = take_vectors(held, fn, names, args, 2, sizes, 0, 1u)) == NULL)
         return NULL;
-    PyObject *result = torque_core(self, DATA(b[0]), DATA(b[1]));
-    release(b, 2);
-    return result;
+    return estimate(self, 1, DATA(b[0]), DATA(b[0]), NULL, NULL, DATA(b[1]));
 }
 
 /* gain_dt = gains dt, the leak's share per sample, theta = theta0, the history and the
@@ -1419,8 +1272,8 @@ METHOD(ctc_torque, E_ESTIMATOR_STEP, 2, "(r, v_d)",
 METHOD(reset, E_UNCOUNTED, 2, "(dt, leak_dt)",
        ": gains times dt, theta = theta0, history cleared.") {
     double dt, leak;
-    if (get_double(fn, "dt", args[0], 0.0, 1, &dt) < 0 ||
-        get_double(fn, "leak_dt", args[1], 0.0, 0, &leak) < 0)
+    if (get_double(fn, "dt", args[0], 1, &dt) < 0 ||
+        get_double(fn, "leak_dt", args[1], 0, &leak) < 0)
         return NULL;
     for (Py_ssize_t k = 0; k < self->P; k++)
         if (!isfinite(self->gains[k] * dt))
@@ -1465,69 +1318,57 @@ HANDLE_TYPE(Estimator, estimator, 0, "An adaptive law's estimator (built by esti
             .tp_methods = estimator_methods, .tp_members = estimator_members);
 
 /* Fill the zeroed handle e from estimator_new's arguments; -1 with an error set. */
-static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *args) {
+static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *args,
+                          views *held) {
     static const char *const names[] = {"lam", "bound", "kd", "limit", "zone", "gains", "theta0",
                                         "lo", "hi"};
-    Py_buffer b[9];
+    static const int want[] = {FINITE, NON_NEGATIVE, FINITE, NON_NEGATIVE, NON_NEGATIVE,
+                               FINITE | NON_NEGATIVE, 0, 0, 0};
+    static const char *const rule[] = {"", "expected finite gains, received %R",
+                                       "expected values >= 0 (inf allowed), received %R",
+                                       "expected finite gains >= 0, received %R"};
     if (get_index(fn, "p", args[11], 1, 10, &e->p) < 0 ||
-        get_double(fn, "width", args[12], 0.0, 1, &e->width) < 0 ||
+        get_double(fn, "width", args[12], 1, &e->width) < 0 ||
         get_input(fn, "radius", args[13], &e->radius) < 0 ||
-        get_double(fn, "dead_zone", args[14], 0.0, 0, &e->dead_zone) < 0 ||
+        get_double(fn, "dead_zone", args[14], 0, &e->dead_zone) < 0 ||
         get_index(fn, "freeze", args[15], 0, 1, &e->freeze) < 0 ||
         get_index(fn, "euclidean", args[16], 0, 1, &e->euclidean) < 0)
         return -1;
     if (!(e->radius >= 0))
         return fail(fn, "radius", args[13], "expected a number >= 0, received %R", args[13]);
-    Py_ssize_t p = e->p;
-    e->half = p + 1;
     if (get_array(fn, "s", args[1], 1, -1, 0, 1, &e->s) < 0) return -1;
-    Py_ssize_t n = e->s.shape[0];
+    Py_ssize_t p = e->p, n = e->n = e->s.shape[0], P;
     if (n < 1 || n > MAX_JOINTS)
         return fail(fn, "s", NULL, "expected 1 to %d joints, received %zd", MAX_JOINTS, n);
     if (get_array(fn, "theta", args[0], 1, -1, 0, 1, &e->theta) < 0) return -1;
-    Py_ssize_t P = e->theta.shape[0];
-    e->n = n;
-    e->P = P;
-    e->friction = P == p + 2 * n;
+    P = e->P = e->theta.shape[0];
     if (P != p && P != p + 2 * n) {
-        Py_buffer t; /* the refusal worded as get_array words a shape */
-        if (get_array(fn, "theta", args[0], 1, p + 2 * n, 0, 1, &t) == 0) PyBuffer_Release(&t);
-        return -1;
+        PyObject *shape = Py_BuildValue("(n)", P);
+        return fail_new(fn, "theta", shape, "expected shape (%zd,), received shape %R", p + 2 * n,
+                        shape);
     }
     if (isfinite(e->radius) && P < 4)
         return fail(fn, "radius", args[13], "expected inf for a theta of %zd values, received %R",
                     P, args[13]);
-    e->mem = PyMem_Calloc((size_t)(5 * n + 6 * P), sizeof(double));
-    if (e->mem == NULL) {
-        PyErr_NoMemory();
-        return -1;
-    }
-    double **vecs[9] = {&e->lam, &e->bound, &e->kd, &e->limit, &e->zone, &e->gains, &e->theta0,
-                        &e->lo, &e->hi};
     const Py_ssize_t sizes[9] = {n, n, n, n, n, P, P, P, P};
-    if (get_vectors(fn, names, args + 2, 9, sizes, 0, 0u, b) < 0) return -1;
-    double *next = e->mem;
+    Py_buffer *b = take_vectors(held, fn, names, args + 2, 9, sizes, 0, 0u);
+    if (b == NULL) return -1;
     for (int k = 0; k < 9; k++) {
-        *vecs[k] = memcpy(next, b[k].buf, (size_t)b[k].len);
-        next += sizes[k];
+        Py_ssize_t bad = first_bad(DATA(b[k]), sizes[k], want[k]);
+        if (bad >= 0) return fail_double(fn, names[k], DATA(b[k])[bad], rule[want[k]]);
     }
+    for (Py_ssize_t i = 0; i < P; i++)
+        if (!(DATA(b[7])[i] <= DATA(b[8])[i]))
+            return fail_double(fn, "lo", DATA(b[7])[i], "expected bounds lo <= hi, received %R");
+    if ((e->mem = PyMem_Calloc((size_t)(5 * n + 6 * P), sizeof(double))) == NULL)
+        return PyErr_NoMemory(), -1;
+    double **vecs[9] = {&e->lam, &e->bound, &e->kd, &e->limit, &e->zone, &e->gains, &e->theta0,
+                        &e->lo, &e->hi}, *next = e->mem;
+    for (int k = 0; k < 9; next += sizes[k++]) *vecs[k] = memcpy(next, b[k].buf, (size_t)b[k].len);
     e->gain_dt = next;
     e->g = next + P;
-    release(b, 9);
-    for (int k = 0; k < 5; k++) {
-        int finite = k == 0 || k == 2;
-        Py_ssize_t bad = first_bad(*vecs[k], n, finite ? FINITE : NON_NEGATIVE);
-        if (bad >= 0)
-            return fail_double(fn, names[k], (*vecs[k])[bad],
-                               finite ? "expected finite gains, received %R"
-                                      : "expected values >= 0 (inf allowed), received %R");
-    }
-    for (Py_ssize_t i = 0; i < P; i++) {
-        if (!(isfinite(e->gains[i]) && e->gains[i] >= 0))
-            return fail_double(fn, "gains", e->gains[i], "expected finite gains >= 0, received %R");
-        if (!(e->lo[i] <= e->hi[i]))
-            return fail_double(fn, "lo", e->lo[i], "expected bounds lo <= hi, received %R");
-    }
+    e->half = p + 1;
+    e->friction = P == p + 2 * n;
     int none = (args[17] == Py_None) + (args[18] == Py_None) + (args[19] == Py_None);
     if (none != 0 && none != 3)
         return fail(fn, "q4", NULL, "expected q4, v4 and a4 all arrays or all None");
@@ -1546,24 +1387,16 @@ static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *a
     return 0;
 }
 
-/*
- * theta (P,) and s (n,) writable, held; lam, kd finite, bound, limit, zone >= 0 (inf allowed),
+/* theta (P,) and s (n,) writable, held; lam, kd finite, bound, limit, zone >= 0 (inf allowed),
  * all (n,); gains finite >= 0, theta0, lo <= hi (P,), P = p or p + 2 n, p in [1, 10];
  * width > 0, radius >= 0 (inf: no moments; finite needs P >= 4), dead_zone >= 0 finite,
  * freeze and euclidean 0 or 1; q4, v4, a4 all None (sfc-adaptive) or writable arrays of
- * 2 (p + 1) nq, 2 (p + 1) n, 2 (p + 1) n values (ctc-adaptive; nq = n when euclidean).
- */
+ * 2 (p + 1) nq, 2 (p + 1) n, 2 (p + 1) n values (ctc-adaptive; nq = n when euclidean). */
 ENTRY(estimator_new, E_ESTIMATOR_NEW, 20, "(theta, s, lam, bound, kd, limit, zone, gains, "
       "theta0, lo, hi, p, width, radius, dead_zone, freeze, euclidean, q4, v4, a4)",
       " -> Estimator.") {
-    EstimatorObject *e = PyObject_New(EstimatorObject, &EstimatorType);
-    if (e == NULL) return NULL;
-    /* every field zero (no buffer held) before anything can fail, so that dealloc is safe */
-    memset((char *)e + sizeof(PyObject), 0, sizeof(EstimatorObject) - sizeof(PyObject));
-    if (estimator_init(e, fn, args) < 0) {
-        Py_DECREF(e);
-        return NULL;
-    }
+    EstimatorObject *e = (EstimatorObject *)PyType_GenericAlloc(&EstimatorType, 0); /* zeroed */
+    if (e != NULL && estimator_init(e, fn, args, held) < 0) Py_CLEAR(e);
     return (PyObject *)e;
 }
 

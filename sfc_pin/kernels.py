@@ -30,8 +30,6 @@ def _load() -> tuple[ModuleType | None, str]:
     return _kernels, ""
 
 
-native: ModuleType | None
-_reason: str
 native, _reason = _load()
 
 #: Whether the compiled kernels run (decided at import; see :func:`describe`).
