@@ -144,8 +144,8 @@ def test_fast_torque_is_the_slotine_li_law(name, com):
 
 @pytest.mark.parametrize("name", ["ur5", "arm", "panda", "double_pendulum_continuous"])
 def test_sfc_adaptive_with_the_payload_known_is_the_paper_law(name):
-    """With initial_mass = the true payload, gamma = 0 and no friction estimated,
-    sfc-adaptive's torque is
+    """With initial_mass = the true payload, gamma = 0, no friction estimated and no start
+    blend, sfc-adaptive's torque is
     SFCTrackingController's on the robot carrying it, to 1e-9, and the estimate stays."""
     robot = _robot(name)
     n = robot.nv
@@ -153,7 +153,8 @@ def test_sfc_adaptive_with_the_payload_known_is_the_paper_law(name):
         robot, default_trajectory(robot), 10.0).bank
     mass = 1.7
     ctrl = AdaptiveSFCController(robot, bank, initial_mass=mass, gamma=0.0,
-                                 mass_bounds=(0.0, 10.0), estimate_friction=False)
+                                 mass_bounds=(0.0, 10.0), estimate_friction=False,
+                                 blend_start=False)
     ctrl.reset(1e-3)
     oracle = SFCTrackingController(with_payload(robot, mass, tip_frame(robot)), bank)
     for q, v, q_d, v_d, a_d in _states(robot, seed=5):

@@ -3,7 +3,6 @@ and the reasons the JSON, the table line and the warning give."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -167,20 +166,3 @@ def test_a_load_with_torque_to_spare_names_the_law_that_estimates_it():
     saturating = execute(RunSpec(robot=ARM, controller="ctc", kp=(2000.0, 2000.0),
                                  kv=(90.0, 90.0), initial_error=(0.4,), duration=1.0))
     assert saturating.warning is not None and "sfc-adaptive" not in saturating.warning
-
-
-def test_sfc_adaptive_lost_from_a_start_error_names_ctc_adaptive():
-    """The UR5 carrying 5 kg it is not told, every joint 0.05 rad off: sfc-adaptive saturates
-    past the verdict's share and is lost, and its warning names ctc-adaptive, which then
-    holds the same run; the same record without the start error gets no such hint."""
-    start = {"robot": RobotSpec("ur5"), "duration": 4.0, "initial_error": (0.05,),
-             "imperfections": Imperfections(payload=5.0, payload_frame="tool0")}
-    lost = execute(RunSpec(controller="sfc-adaptive", **start))
-    assert lost.judgement.verdict is Verdict.LOST
-    assert lost.metrics.saturated_any > SATURATION_LIMIT
-    assert lost.warning is not None and "--controller ctc-adaptive" in lost.warning
-    assert lost.warning.endswith("(verdict lost)")
-    held = execute(RunSpec(controller="ctc-adaptive", **start))
-    assert held.judgement.verdict is Verdict.OK and held.warning is None
-    unstarted = dataclasses.replace(lost, spec=lost.spec.with_changes(initial_error=(0.0,)))
-    assert unstarted.warning is not None and "ctc-adaptive" not in unstarted.warning

@@ -4,5 +4,5 @@ design for any robot, and the laws by name. Reads fuzzy and model, never simulat
 
 __all__ = [
     "adaptive", "allocation", "baselines", "design", "friction_compensation", "laws", "noise",
-    "parameter_estimate", "payload_terms", "registry"
+    "parameter_estimate", "payload_terms", "registry", "start_blend"
 ]

@@ -36,9 +36,11 @@ from sfc_pin.control.parameter_estimate import (
     sliding_noise,
 )
 from sfc_pin.control.payload_terms import INERTIA_COLUMNS, project_inertia_numpy
+from sfc_pin.control.start_blend import StartBlend
 from sfc_pin.errors import SettingsError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.robot import Robot
+from sfc_pin.values import flag
 
 __all__ = ["DEAD_ZONE_SIGMAS", "DEFAULT_ADAPTATION_RATE", "DEFAULT_KD", "DEFAULT_LAMBDA",
            "DEFAULT_SFC_ADAPTATION_RATE", "LEAKAGE_SHARE", "NOISE_HALF_GAIN", "NOISE_HALF_RATE",
@@ -311,7 +313,9 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
     ``bank`` has one partition per joint (else SettingsError); ``lam`` None for half its
     near-origin ``Kv`` (:func:`bank_gains`); ``gamma`` None for :func:`adaptation_gain` with
     stiffness ``Kp / Lambda``; the rest as :class:`AdaptiveComputedTorqueController`'s (the
-    dead zone on ``sat(s)``).
+    dead zone on ``sat(s)``). With ``blend_start``, a start error beyond the bank's innermost
+    cell is faded out of the reference along a :class:`StartBlend` (the desired motion is
+    tracked exactly once it is over).
     """
 
     name = "sfc-adaptive"
@@ -323,8 +327,16 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
                  freeze_when_saturated: bool = True, dead_zone: float | None = None,
                  leakage: float | None = None, noise: SensorNoise | None = None,
                  estimate_friction: bool = True, estimate_com: bool = False,
-                 com_radius: float = DEFAULT_COM_RADIUS, estimate_inertia: bool = False) -> None:
+                 com_radius: float = DEFAULT_COM_RADIUS, estimate_inertia: bool = False,
+                 blend_start: bool = True) -> None:
         SFCTrackingController.__init__(self, robot, bank)
+        self.blend_start = flag("blend_start", blend_start, numpy=True)
+        parts = bank.partitions
+        self._cell = (np.array([pt.error[0] for pt in parts]),
+                      np.array([pt.output[0] for pt in parts]))
+        #: The start error's blend of the current run (None before its first sample).
+        self.start_blend: StartBlend | None = None
+        self._sample = 0
         kp, kv, _ = bank_gains(bank)
         self.lam = _gains("lam", 0.5 * kv if lam is None else lam, robot)
         self._init_estimate(robot, frame, gamma, kp / self.lam, DEFAULT_SFC_ADAPTATION_RATE,
@@ -351,8 +363,27 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         """The regressor as the law evaluates it, at ``(q, v, v, a)`` (:meth:`_regressor`)."""
         return self._regressor(q, v, v, a, v_d)
 
+    def reset(self, dt: float) -> None:
+        """Start a run sampled every ``dt`` [s]: the estimate and the start's blend anew."""
+        super().reset(dt)
+        self.start_blend, self._sample = None, 0
+
+    def _reference(self, q: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
+                   a_d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The desired motion less this sample's share of the start error's blend."""
+        if self.start_blend is None:
+            self.start_blend = StartBlend.sized(pin.difference(self.model, q, q_d), *self._cell)
+        offsets = self.start_blend.offsets(self._sample * self.dt)
+        self._sample += 1
+        if offsets is None:
+            return q_d, v_d, a_d
+        de, dv, da = offsets
+        return pin.integrate(self.model, q_d, -de), v_d - dv, a_d - da
+
     def _step(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
               a_d: np.ndarray) -> tuple[np.ndarray, bool]:
+        if self.blend_start:
+            q_d, v_d, a_d = self._reference(q, q_d, v_d, a_d)
         e = pin.difference(self.model, q, q_d)
         a = self._outer(e, v, v_d, a_d)
         tau = pin.rnea(self.model, self.data, q, v, a)

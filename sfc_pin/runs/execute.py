@@ -15,7 +15,7 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.runs.prepare import RobotContext, prepare
 from sfc_pin.runs.spec import RunSpec
-from sfc_pin.runs.verdict import SATURATION_LIMIT, Judgement, judge
+from sfc_pin.runs.verdict import Judgement, judge
 from sfc_pin.simulation.actuation import Actuator
 from sfc_pin.simulation.plant import LinkInertiaChange, Plant
 from sfc_pin.simulation.plants import make_plant
@@ -129,12 +129,14 @@ class RunOutcome:
         """The JSON record of what the adaptive law estimated (None for a law that
         estimates nothing): ``parameter`` in words, ``frame``, ``initial_kg``, the final
         estimate (``ParameterEstimate.to_dict``: ``final_kg`` [kg], ``final_com_m`` [m],
-        ``final_inertia_kg_m2`` [kg m^2], ``friction`` [N m s/rad], [N m]) and
-        ``frozen_samples``."""
+        ``final_inertia_kg_m2`` [kg m^2], ``friction`` [N m s/rad], [N m]),
+        ``frozen_samples`` and ``start_blend_s`` [s] (sfc-adaptive's
+        :class:`~sfc_pin.control.start_blend.StartBlend`, 0 for none; None for the other law)."""
         mass = self.payload_estimate
         if mass is None:
             return None
         law: Any = self.controller  # an adaptive law (or one wrapped for compensation)
+        blend = getattr(law, "start_blend", None)
         named = getattr(law, "estimates", None)
         final = {"final_kg": float(law.estimate)} if named is None else \
             named.to_dict(self.result.joint_names)
@@ -145,7 +147,8 @@ class RunOutcome:
             if final.get(key) is not None)]
         return {"parameter": ", ".join(words), "frame": getattr(law, "frame", None),
                 "initial_kg": float(mass[0]) if mass.size else None, **final,
-                "frozen_samples": int(getattr(law, "saturated_samples", 0))}
+                "frozen_samples": int(getattr(law, "saturated_samples", 0)),
+                "start_blend_s": None if blend is None else blend.duration}
 
     @property
     def warning(self) -> str | None:
@@ -160,16 +163,9 @@ class RunOutcome:
         return f"{head}; {hint}{verdict}{tail}"
 
     def _hint(self) -> str | None:
-        """What would hold a run that is not ok, where it is known: ``ctc-adaptive`` when
-        ``sfc-adaptive`` from a start error saturates more than the verdict allows
-        (docs/real-conditions.md: the mass estimate overshoots while the torque is clipped);
-        ``sfc-adaptive`` when a law that estimates nothing leaves a joint beyond tolerance
-        with its peak torque below :data:`SPARE_TORQUE` of its limit."""
-        if self.spec.controller == "sfc-adaptive" and any(self.spec.initial_error) \
-                and self.metrics.saturated_any > SATURATION_LIMIT:
-            return ("from a start error sfc-adaptive's payload estimate overshoots while the "
-                    "torque is clipped: --controller ctc-adaptive, or a smaller "
-                    "--initial-error, may hold the run")
+        """What would hold a run that is not ok, where it is known: ``sfc-adaptive`` when a
+        law that estimates nothing leaves a joint beyond tolerance with its peak torque below
+        :data:`SPARE_TORQUE` of its limit."""
         if self.spec.controller in ESTIMATING_LAWS:
             return None
         j = self.judgement.worst
