@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import time
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import pytest
@@ -160,6 +161,27 @@ def test_a_run_that_kills_its_worker_becomes_a_failed_row(tmp_path, monkeypatch)
     before = (tmp_path / "o" / "runs.csv").read_bytes()
     again = run_campaign_folder(spec, tmp_path / "o", jobs=2, resume=True, plots=False)
     assert again.resumed_runs == 6 and (tmp_path / "o" / "runs.csv").read_bytes() == before
+
+
+def _dying_batch(spec, batch, contexts=None):
+    """A batch whose worker dies by SIGKILL at once."""
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def test_a_dead_workers_signal_is_read_every_time(monkeypatch):
+    """Forty workers killed by SIGKILL, each named by its signal: the exit code is read once
+    the executor's own thread has joined the worker (two readers of the fork server's pipe
+    at once leave one with EOF, status 255: about 1 in 60 on a busy machine before)."""
+    monkeypatch.setattr(engines, "run_batch", _dying_batch)
+    causes = []
+    for _ in range(40):
+        lane = engines._Lane(None, {})
+        future = lane.submit([])
+        with pytest.raises(BrokenProcessPool):
+            future.result(timeout=PATIENCE)
+        causes.append(lane.cause())
+        lane.stop()
+    assert all("signal 9 SIGKILL" in c for c in causes), sorted(set(causes))
 
 
 def _children(pid: int) -> list[int]:

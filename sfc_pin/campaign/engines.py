@@ -214,9 +214,13 @@ class _Lane:
         return future
 
     def cause(self) -> str:
-        """Why the worker died (after a break), from its exit code."""
+        """Why the worker died (after a break), from its exit code, read once the executor's
+        own thread has joined the worker: a fork server's worker reports its exit code once,
+        on a pipe, and a second reader at the same time gets EOF, which multiprocessing
+        reports as status 255."""
         exitcode = None
         if self.process is not None:
+            self.executor.shutdown(wait=True, cancel_futures=True)
             self.process.join(timeout=10)
             exitcode = self.process.exitcode
         if exitcode is not None and exitcode < 0:
