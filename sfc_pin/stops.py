@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import importlib
 import signal
+import sys
 import threading
 import types
 from collections.abc import Iterable, Iterator
@@ -48,16 +49,27 @@ _from_start = False
 #: The last stop raised inside :func:`handled_stops`: still set when the block ends without
 #: it, the exception was swallowed where it landed (a ``__del__``, a finaliser).
 _raised: int | None = None
+#: That stop's exception, which Python reports as "Exception ignored" where it swallows it.
+_raised_exception: BaseException | None = None
 
 
 def _on_stop(signum: int, frame: types.FrameType | None) -> None:
     """The handler of every stop signal: note it while the imports run, else raise it."""
-    global _held, _raised
+    global _held, _raised, _raised_exception
     if _holding:
         _held = signum if _held is None else _held
         return
-    _raised = signum
-    raise stop_exception(signum)
+    _raised, _raised_exception = signum, stop_exception(signum)
+    raise _raised_exception
+
+
+def _quiet_about_stops(hook: Any) -> Any:
+    """``sys.unraisablehook`` that stays silent on the stop :func:`_on_stop` raised (a
+    finaliser swallowed it; :func:`handled_stops` raises it again) and passes the rest on."""
+    def quiet(unraisable: Any) -> None:
+        if _raised_exception is None or unraisable.exc_value is not _raised_exception:
+            hook(unraisable)
+    return quiet
 
 
 def _default(signum: int) -> bool:
@@ -88,24 +100,30 @@ def handled_stops() -> Iterator[None]:
     """Inside the block the stop signals raise (in the main thread, those still at their
     default action: a host program's handlers stay), the old handlers back after; signals
     held since :func:`hold_from_start` keep this handler, then get back their own. A stop
-    whose exception was swallowed where it landed (a ``__del__``) is raised again at the end."""
-    global _raised
+    whose exception was swallowed where it landed (a ``__del__``) is raised again at the end,
+    without Python's "Exception ignored" report of it (``sys.unraisablehook`` for the block)."""
+    global _raised, _raised_exception
     saved: dict[int, Any] = {}
-    if threading.current_thread() is threading.main_thread():
+    hook = sys.unraisablehook
+    main = threading.current_thread() is threading.main_thread()
+    if main:
         saved.update(_before_start)
         _before_start.clear()
         for signum in STOP_SIGNALS:
             if signum not in saved and _default(signum):
                 saved[signum] = signal.signal(signum, _on_stop)
-    _raised = None
+        sys.unraisablehook = _quiet_about_stops(hook)
+    _raised = _raised_exception = None
     try:
         yield
         if _raised is not None:
             raise stop_exception(_raised)
     finally:
-        _raised = None
+        _raised = _raised_exception = None
         for signum, old in saved.items():
             signal.signal(signum, old)
+        if main:
+            sys.unraisablehook = hook
 
 
 @contextlib.contextmanager
