@@ -47,27 +47,26 @@ _held: int | None = None
 _before_start: dict[int, Any] = {}
 _from_start = False
 #: The last stop raised inside :func:`handled_stops`: still set when the block ends without
-#: it, the exception was swallowed where it landed (a ``__del__``, a finaliser).
-_raised: int | None = None
-#: That stop's exception, which Python reports as "Exception ignored" where it swallows it.
-_raised_exception: BaseException | None = None
+#: it, the exception was swallowed where it landed (a ``__del__``, a finaliser), which
+#: Python reports as "Exception ignored".
+_raised: BaseException | None = None
 
 
 def _on_stop(signum: int, frame: types.FrameType | None) -> None:
     """The handler of every stop signal: note it while the imports run, else raise it."""
-    global _held, _raised, _raised_exception
+    global _held, _raised
     if _holding:
         _held = signum if _held is None else _held
         return
-    _raised, _raised_exception = signum, stop_exception(signum)
-    raise _raised_exception
+    _raised = stop_exception(signum)
+    raise _raised
 
 
 def _quiet_about_stops(hook: Any) -> Any:
     """``sys.unraisablehook`` that stays silent on the stop :func:`_on_stop` raised (a
     finaliser swallowed it; :func:`handled_stops` raises it again) and passes the rest on."""
     def quiet(unraisable: Any) -> None:
-        if _raised_exception is None or unraisable.exc_value is not _raised_exception:
+        if _raised is None or unraisable.exc_value is not _raised:
             hook(unraisable)
     return quiet
 
@@ -102,7 +101,7 @@ def handled_stops() -> Iterator[None]:
     held since :func:`hold_from_start` keep this handler, then get back their own. A stop
     whose exception was swallowed where it landed (a ``__del__``) is raised again at the end,
     without Python's "Exception ignored" report of it (``sys.unraisablehook`` for the block)."""
-    global _raised, _raised_exception
+    global _raised
     saved: dict[int, Any] = {}
     hook = sys.unraisablehook
     main = threading.current_thread() is threading.main_thread()
@@ -113,13 +112,13 @@ def handled_stops() -> Iterator[None]:
             if signum not in saved and _default(signum):
                 saved[signum] = signal.signal(signum, _on_stop)
         sys.unraisablehook = _quiet_about_stops(hook)
-    _raised = _raised_exception = None
+    _raised = None
     try:
         yield
         if _raised is not None:
-            raise stop_exception(_raised)
+            raise _raised
     finally:
-        _raised = _raised_exception = None
+        _raised = None
         for signum, old in saved.items():
             signal.signal(signum, old)
         if main:

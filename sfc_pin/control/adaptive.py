@@ -351,7 +351,7 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         self._tiled = (np.empty((p, nq)), np.empty((p, n)), np.empty((p, n)))
         #: The bound of sat(s) per joint [rad/s]: s at the corner of the innermost cell.
         self.sliding_bound = np.array([pt.error_rate[0] for pt in bank.partitions]) \
-            + self.lam * np.array([pt.error[0] for pt in bank.partitions])
+            + self.lam * self._cell[0]
         self.sliding_bound.flags.writeable = False
         #: ``(tau, y, e, v, v_d) -> recorded``: sat(s), ``tau += Y theta`` and the update.
         self._s_sat = np.empty(n)
