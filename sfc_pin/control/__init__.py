@@ -1,8 +1,4 @@
-"""The tracking laws (eq. (2) and the computed-torque baselines), the default fuzzy
-design for any robot, and the laws by name. Reads fuzzy and model, never simulation.
-"""
+"""The tracking laws, the default fuzzy design for any robot, and the laws by name."""
 
-__all__ = [
-    "adaptive", "allocation", "baselines", "design", "friction_compensation", "laws", "noise",
-    "parameter_estimate", "payload_terms", "registry", "start_blend"
-]
+__all__ = ["adaptive", "allocation", "baselines", "design", "friction_compensation", "laws",
+           "noise", "parameter_estimate", "payload_terms", "registry", "start_blend"]

@@ -1,10 +1,6 @@
-"""Adaptive laws on the NOMINAL robot, estimating an unknown payload at a frame (its mass,
-if asked its centre of mass or its 10 inertial parameters) and each joint's friction online:
-``ctc-adaptive`` (Slotine and Li) and ``sfc-adaptive`` (the paper's law (2) on the estimated
-model). Each sample, one explicit Euler step of the estimate, projected onto its bounded
-set, frozen when the torque exceeds a limit (``freeze_when_saturated``); under a told sensor
-``noise``, a dead zone, a leakage and lower gains. Proofs: docs/control.md#adaptive-laws.
-"""
+"""Adaptive laws on the NOMINAL robot estimating an unknown payload at a frame (mass, centre
+of mass or 10 inertial parameters) and each joint's friction online: ``ctc-adaptive`` (Slotine
+and Li) and ``sfc-adaptive`` (law (2) on the estimated model). See docs/control.md#adaptive-laws."""
 
 from __future__ import annotations
 
@@ -48,13 +44,11 @@ __all__ = ["DEAD_ZONE_SIGMAS", "DEFAULT_ADAPTATION_RATE", "DEFAULT_KD", "DEFAULT
            "estimate_regressor", "noise_dead_zone", "noise_gain_factor", "noise_rate_factor",
            "payload_regressor", "sliding_noise"]
 
-#: Default Lambda of ``ctc-adaptive`` [1/s]: with ``kd`` the law's outer loop is the PD
-#: ``Kp = lam kd``, ``Kv = lam + kd`` (900 1/s^2 and 60 1/s, the ``ctc`` defaults).
+#: Default Lambda of ``ctc-adaptive`` [1/s] (with ``kd``, the ``ctc`` defaults' PD).
 DEFAULT_LAMBDA = DEFAULT_OMEGA
 #: Default damping rate of ``ctc-adaptive`` [1/s]: ``K_D(q) = kd M(q)`` [N m s/rad].
 DEFAULT_KD = DEFAULT_OMEGA
-#: The sliding-variable noise [rad/s] at the default Lambda that halves ``ctc-adaptive``'s
-#: default Lambda and kd (why: docs/control.md#noise-rules).
+#: Noise [rad/s] of ``s`` halving ``ctc-adaptive``'s default Lambda and kd (noise rules).
 NOISE_HALF_RATE = 0.32
 #: Rate [1/s] of ``ctc-adaptive``'s default gain: the estimate error's under gravity alone.
 DEFAULT_ADAPTATION_RATE = 12.0
@@ -63,18 +57,14 @@ DEFAULT_SFC_ADAPTATION_RATE = 6.0
 
 
 def noise_rate_factor(noise: SensorNoise | None, nv: int) -> float:
-    """What ``ctc-adaptive``'s default Lambda and kd [1/s] are multiplied by under
-    measurement noise: ``1 / (1 + (sigma_s / NOISE_HALF_RATE)^4)``, ``sigma_s`` [rad/s] the
-    :func:`sliding_noise` at the default Lambda over ``nv`` joints; 1 without noise."""
+    """The factor [1] on ``ctc-adaptive``'s default Lambda and kd under ``noise`` (noise rules)."""
     return noise_gain_factor(noise, np.full(nv, DEFAULT_LAMBDA), NOISE_HALF_RATE, 4)
 
 
 def payload_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayLike,
                       v_r: npt.ArrayLike, a_r: npt.ArrayLike) -> np.ndarray:
     """The payload's Slotine-Li regressor ``J' (J a_r + dJ(q, v) v_r - g0)`` [N m / kg], size
-    nv, at ``q``, dJ's velocity ``v`` [rad/s], the reference ``v_r`` [rad/s] and ``a_r``
-    [rad/s^2]: ``J`` the linear Jacobian (LOCAL_WORLD_ALIGNED) of a point mass at ``frame``'s
-    origin, ``g0`` the gravity [m/s^2]. NumPy reference of the laws' fast path."""
+    nv, ``v``, ``v_r`` [rad/s], ``a_r`` [rad/s^2] (docs/control.md#payload-regressor)."""
     model = robot.model
     fid = robot.frame_id(frame, moving=True, what="payload frame")
     data = model.createData()
@@ -91,15 +81,12 @@ def payload_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayLi
 def estimate_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayLike,
                        v_r: npt.ArrayLike, a_r: npt.ArrayLike, com: npt.ArrayLike = (0, 0, 0),
                        estimate_com: bool = False, estimate_friction: bool = True,
-                       width: float = FRICTION_SIGN_VELOCITY,
-                       w: npt.ArrayLike | None = None,
+                       width: float = FRICTION_SIGN_VELOCITY, w: npt.ArrayLike | None = None,
                        estimate_inertia: bool = False) -> np.ndarray:
     """The adaptive laws' regressor, shape (nv, P), NumPy reference of their fast path: the
-    payload's columns ``M_k a_r + C_k(q, v) v_r + g_k`` of a model holding only column k's
-    parameters (:func:`column_parameters` at ``com`` [m]: the mass's [N m / kg], with
-    ``estimate_com`` the first moments' [N m / (kg m)], with ``estimate_inertia`` the 10
-    exact ones), then with ``estimate_friction`` per joint ``w_j e_j`` and ``tanh(w_j /
-    width) e_j``; ``v``, ``v_r``, ``w`` (None: ``v_r``), ``width`` [rad/s], ``a_r`` [rad/s^2]."""
+    payload's columns (:func:`column_parameters` at ``com`` [m]; [N m / kg], [N m / (kg m)]),
+    then with ``estimate_friction`` per joint ``w_j e_j`` and ``tanh(w_j / width) e_j``; ``v``,
+    ``v_r``, ``w`` (None: ``v_r``), ``width`` [rad/s], ``a_r`` [rad/s^2]."""
     fid = robot.frame_id(frame, moving=True, what="payload frame")
     p = INERTIA_COLUMNS if estimate_inertia else 4 if estimate_com else 1
     qa, va = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
@@ -124,13 +111,11 @@ def estimate_regressor(robot: Robot, frame: str, q: npt.ArrayLike, v: npt.ArrayL
 
 def _column_models(robot: Robot, fid: int, columns: np.ndarray,
                    scale: float = 1.0) -> list[tuple[list[pin.Inertia], np.ndarray]]:
-    """Per payload column, the inertias of a model holding only ``scale`` times its
-    parameters, at the frame's parent joint, and its (zero) armature."""
-    model = robot.model
-    parent = model.frames[fid].parentJoint
+    """Per payload column, a model's inertias holding ``scale`` times it, and zero armature."""
+    parent = robot.model.frames[fid].parentJoint
     out = []
     for params in columns:
-        inertias = [pin.Inertia.Zero() for _ in range(model.njoints)]
+        inertias = [pin.Inertia.Zero() for _ in range(robot.model.njoints)]
         inertias[parent] = column_inertia(robot, fid, scale * params)
         out.append((inertias, np.zeros(robot.nv)))
     return out
@@ -138,8 +123,7 @@ def _column_models(robot: Robot, fid: int, columns: np.ndarray,
 
 def _stacked(model: pin.Model, copies: Sequence[tuple[Sequence[pin.Inertia], np.ndarray]]
              ) -> pin.Model:
-    """One model holding independent copies of ``model``'s tree, each with its own inertias
-    and armature: one RNEA call evaluates them all (copy k the k-th blocks of nq, nv)."""
+    """One model holding independent copies of ``model``'s tree, for one RNEA call."""
     out = pin.Model()
     out.gravity = model.gravity
     for k, (inertias, _) in enumerate(copies):
@@ -156,11 +140,6 @@ def _stacked(model: pin.Model, copies: Sequence[tuple[Sequence[pin.Inertia], np.
     return out
 
 
-#: The fields of :class:`LawOptions` the adaptive laws take.
-_ESTIMATES = ("frame", "noise", "estimate_friction", "estimate_com", "estimate_inertia",
-              "mass_bounds")
-
-
 class _AdaptiveLaw(ParameterEstimator, TrackingController):
     """Both adaptive laws' :meth:`torque` around their ``_step`` (torque [N m], recorded)."""
 
@@ -170,24 +149,23 @@ class _AdaptiveLaw(ParameterEstimator, TrackingController):
     @classmethod
     def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
                      options: LawOptions) -> TrackingController:
-        """The law at the options' frame, sized for their noise, estimating what they ask; no
-        gains (ctc-adaptive's own, sfc-adaptive's the bank's)."""
+        """The law at the options' frame and noise, estimating what they ask; no gains."""
         options.check_gains(cls)
         positional = (robot, bank) if issubclass(cls, SFCTrackingController) else (robot,)
-        return cls(*positional, **{name: getattr(options, name) for name in _ESTIMATES})
+        names = ("frame", "noise", "estimate_friction", "estimate_com", "estimate_inertia",
+                 "mass_bounds")
+        return cls(*positional, **{name: getattr(options, name) for name in names})
 
     def _regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, v_r: npt.ArrayLike,
                    a_r: npt.ArrayLike, v_d: npt.ArrayLike) -> np.ndarray:
-        """:func:`estimate_regressor` at this law's frame and linearisation, shape (nv, P),
-        the friction's columns at the desired velocity ``v_d`` [rad/s]."""
+        """:func:`estimate_regressor` of this law, the friction at ``v_d`` [rad/s]."""
         return estimate_regressor(self.robot, self.frame, q, v, v_r, a_r, self._com_lin,
                                   self.estimates_com, self.estimates_friction,
                                   self.friction_width, v_d, self.estimates_inertia)
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:
-        """:meth:`TrackingController.torque`'s [N m], then one update of the estimate
-        (recorded in :attr:`history`)."""
+        """:meth:`TrackingController.torque`'s [N m], then one update of the estimate."""
         try:
             if q.shape != self._q_shape or q_d.shape != self._q_shape:
                 raise ValueError("q, q_d: wrong shape")
@@ -207,46 +185,27 @@ class _AdaptiveLaw(ParameterEstimator, TrackingController):
 
 class AdaptiveComputedTorqueController(_AdaptiveLaw):
     """Slotine and Li's adaptive law for a payload at a frame and the joints' friction
-    (``ctc-adaptive``). With ``e = q_d - q`` (``pin.difference``), ``e' = v_d - v``:
+    (``ctc-adaptive``; law, proof, fast path: docs/control.md#ctc-adaptive).
 
-        s = e' + Lambda e,  v_r = v_d + Lambda e,  a_r = a_d + Lambda e',
-        tau = M(q) a_r + C(q, v) v_r + g(q) + Y(q, v, v_r, a_r) theta_hat + K_D(q) s,
-        theta_hat' = Gamma Y(q, v, v_r, a_r)' s   (projected onto the bounded set),
-
-    ``M, C, g`` the nominal model's (``C`` Christoffel), ``Y`` the regressor (the friction's
-    columns at ``v_d``), ``K_D(q) = kd M(q)``. Proven (payload-only mismatch, torque as
-    computed, continuous time): ``s -> 0``; with the dead zone or leakage, ``s`` and
-    ``theta~`` ultimately bounded under a bounded disturbance. Not proven: the sampled,
-    clipped loop, convergence under noise.
-
-    ``robot`` is the nominal model (no payload), ``frame`` carries the payload at its origin
-    (None: the tip). ``lam`` Lambda [1/s] (> 0, one or per joint) and ``kd`` [1/s] (one
-    value: ``K_D`` must stay symmetric), None for 30 times :func:`noise_rate_factor`.
-    ``gamma`` the mass's gain [kg s^2 / m^2] (>= 0, 0: a fixed mass; None:
-    :func:`adaptation_gain` with stiffness ``kd``; the others' are automatic).
-    ``mass_bounds`` (low, high) [kg] (None: 0 and the robot's mass) hold ``initial_mass``
-    [kg]. ``freeze_when_saturated`` skips the update where the torque exceeds an effort
-    limit, ``dead_zone`` [rad/s] while ``|s|`` is below it (None: :func:`noise_dead_zone`);
-    ``leakage`` [1/s] the sigma-modification (None: :data:`LEAKAGE_SHARE` of the adaptation
-    rate under ``noise``, 0 without). ``estimate_friction``, ``estimate_com`` (six more
-    stacked copies of the robot; the moments within ``com_radius`` [m] of the origin) and
-    ``estimate_inertia`` (22 copies, projected onto physical bodies) say what is estimated.
-    SettingsError for a value not valid (``field`` names it), UnknownNameError for a frame
-    the robot does not have.
-    """
+    ``frame`` carries the payload (None: the tip). ``lam`` [1/s] (one or per joint) and ``kd``
+    [1/s] (one), None for 30 times :func:`noise_rate_factor`; ``gamma`` the mass's gain [kg s^2
+    / m^2] (None: :func:`adaptation_gain`); ``mass_bounds`` (low, high) [kg] hold
+    ``initial_mass`` [kg]; ``freeze_when_saturated`` skips the update at a clipped torque,
+    ``dead_zone`` [rad/s] while ``|s|`` is below it, ``leakage`` [1/s] (None: automatic);
+    ``estimate_*`` say what is estimated, ``com_radius`` [m] bounds the centre of mass.
+    SettingsError for a value not valid, UnknownNameError for an unknown frame."""
 
     name = "ctc-adaptive"
     label = "computed torque, adaptive"
     gains_from = "its own defaults (Lambda = kd = 30 1/s)"
 
-    def __init__(self, robot: Robot, *, frame: str | None = None,
-                 lam: npt.ArrayLike | None = None, kd: npt.ArrayLike | None = None,
-                 gamma: float | None = None, mass_bounds: tuple[float, float] | None = None,
-                 initial_mass: float = 0.0, freeze_when_saturated: bool = True,
-                 dead_zone: float | None = None, leakage: float | None = None,
-                 noise: SensorNoise | None = None, estimate_friction: bool = True,
-                 estimate_com: bool = False, com_radius: float = DEFAULT_COM_RADIUS,
-                 estimate_inertia: bool = False) -> None:
+    def __init__(self, robot: Robot, *, frame: str | None = None, lam: npt.ArrayLike | None = None,
+                 kd: npt.ArrayLike | None = None, gamma: float | None = None,
+                 mass_bounds: tuple[float, float] | None = None, initial_mass: float = 0.0,
+                 freeze_when_saturated: bool = True, dead_zone: float | None = None,
+                 leakage: float | None = None, noise: SensorNoise | None = None,
+                 estimate_friction: bool = True, estimate_com: bool = False,
+                 com_radius: float = DEFAULT_COM_RADIUS, estimate_inertia: bool = False) -> None:
         TrackingController.__init__(self, robot)
         rates = noise_rate_factor(noise, robot.nv)
         self.lam = _gains("lam", rates * DEFAULT_LAMBDA if lam is None else lam, robot)
@@ -262,8 +221,7 @@ class AdaptiveComputedTorqueController(_AdaptiveLaw):
         n, nq, p = robot.nv, robot.nq, self._p
         nominal = (list(self.model.inertias), np.asarray(self.model.armature))
         columns = self._columns()
-        # copies A, C: the nominal robot; B_k, D_k: column k's parameters and -1/2 times them,
-        # so that Y_k = 2 B_k + 2 D_k
+        # copies A, C nominal; B_k, D_k column k and -1/2 times it: Y_k = 2 B_k + 2 D_k
         self._stack = _stacked(self.model, [nominal, *_column_models(robot, self._fid, columns),
                                             nominal,
                                             *_column_models(robot, self._fid, columns, -0.5)])
@@ -281,14 +239,11 @@ class AdaptiveComputedTorqueController(_AdaptiveLaw):
         self._n = n
 
     def feedback(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
-        """``kd Lambda e + (kd + Lambda) e'`` [rad/s^2], exact with the payload known (``torque``
-        adds ``C(q, v) s`` and the estimated terms)."""
+        """``kd Lambda e + (kd + Lambda) e'`` [rad/s^2] (``torque`` adds the estimated terms)."""
         return self.kd * self.lam * e + (self.kd + self.lam) * de
 
-    def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, v_r: npt.ArrayLike,
-                  a_r: npt.ArrayLike, v_d: npt.ArrayLike) -> np.ndarray:
-        """The regressor as the law evaluates it at ``(q, v, v_r, a_r)`` (:meth:`_regressor`)."""
-        return self._regressor(q, v, v_r, a_r, v_d)
+    #: The regressor as the law evaluates it at ``(q, v, v_r, a_r, v_d)`` (:meth:`_regressor`).
+    regressor = _AdaptiveLaw._regressor
 
     def _step(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
               a_d: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -299,24 +254,10 @@ class AdaptiveComputedTorqueController(_AdaptiveLaw):
 
 
 class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
-    """The paper's law (2) on the model with an estimated payload and friction (``sfc-adaptive``):
-
-        tau = RNEA_nominal(q, v, a) + Y(q, v, v, a) theta_hat,   a = a_d + Phi(e, e'),
-        theta_hat' = Gamma Y(q, v, v, a)' sat(s),   s = e' + Lambda e   (projected),
-
-    ``sat`` clipping each ``s_j`` to ``+/-(p1_rate + Lambda p1_error)`` [rad/s], its largest
-    value in the bank's innermost cell (where ``Phi`` is a PD). With the payload known and
-    fixed (``initial_mass = m``, ``gamma = 0``, no friction estimated) the torque IS the
-    paper's law on the true robot. Proven (the paper): with the model exact the errors
-    converge to zero. Not proven: the adaptive part, a certainty-equivalence extension.
-
-    ``bank`` has one partition per joint (else SettingsError); ``lam`` None for half its
-    near-origin ``Kv`` (:func:`bank_gains`); ``gamma`` None for :func:`adaptation_gain` with
-    stiffness ``Kp / Lambda``; the rest as :class:`AdaptiveComputedTorqueController`'s (the
-    dead zone on ``sat(s)``). With ``blend_start``, a start error beyond the bank's innermost
-    cell is faded out of the reference along a :class:`StartBlend` (the desired motion is
-    tracked exactly once it is over).
-    """
+    """The paper's law (2) on the model with an estimated payload and friction
+    (``sfc-adaptive``; docs/control.md#sfc-adaptive). ``lam`` [1/s] None for half the bank's
+    near-origin ``Kv``; the rest as :class:`AdaptiveComputedTorqueController`'s;
+    ``blend_start`` fades a start error out of the reference (:class:`StartBlend`)."""
 
     name = "sfc-adaptive"
     label = "sectorial fuzzy, adaptive"
@@ -344,14 +285,12 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
                             leakage, noise, estimate_friction, estimate_com, com_radius,
                             (SFC_NOISE_HALF_GAIN, SFC_NOISE_GAIN_POWER), estimate_inertia)
         n, nq, p = robot.nv, robot.nq, self._p
-        # the payload's columns: one model per column, stacked when there are several
         self._unit_model = _stacked(self.model, _column_models(robot, self._fid, self._columns()))
         self._unit_data = self._unit_model.createData()
         self._column_slots = [(self._unit_model, 0, 1.0)]
         self._tiled = (np.empty((p, nq)), np.empty((p, n)), np.empty((p, n)))
         #: The bound of sat(s) per joint [rad/s]: s at the corner of the innermost cell.
-        self.sliding_bound = np.array([pt.error_rate[0] for pt in bank.partitions]) \
-            + self.lam * self._cell[0]
+        self.sliding_bound = np.array([pt.error_rate[0] for pt in parts]) + self.lam * self._cell[0]
         self.sliding_bound.flags.writeable = False
         #: ``(tau, y, e, v, v_d) -> recorded``: sat(s), ``tau += Y theta`` and the update.
         self._s_sat = np.empty(n)
@@ -387,7 +326,7 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         e = pin.difference(self.model, q, q_d)
         a = self._outer(e, v, v_d, a_d)
         tau = pin.rnea(self.model, self.data, q, v, a)
-        if self._p == 1:  # the payload's columns' RNEA, stacked (size p nv)
+        if self._p == 1:  # the columns' RNEA, stacked (size p nv)
             y = pin.rnea(self._unit_model, self._unit_data, q, v, a)
         else:
             qs, vs, as_ = self._tiled

@@ -1,7 +1,5 @@
-"""Output bounds of a fuzzy bank by linear programming, keeping the a-priori torque bound
-``sum_j |M_ij| (|a_d,j| + y2_j) + |C v + g|_i`` within ``margin`` of every effort limit, and
-the torque a point payload adds. The programs: docs/control.md#torque-allocation.
-"""
+"""Output bounds of a fuzzy bank by linear programming within ``margin`` of every effort limit,
+and the torque a point payload adds (docs/control.md#torque-allocation)."""
 
 from __future__ import annotations
 
@@ -35,8 +33,7 @@ _ROWS_PER_ROUND = 32
 
 
 def freeze_vectors(instance: object, names: tuple[str, ...], n: int) -> None:
-    """The fields ``names`` of the frozen dataclass ``instance`` as read-only float copies
-    of shape (n,), or SettingsError naming the field."""
+    """The fields ``names`` as read-only float copies of shape (n,), else SettingsError."""
     for name in names:
         value = np.array(getattr(instance, name), dtype=float)
         _refuse(value.shape == (n,), name, f"{n} values, got shape {value.shape}", value.shape)
@@ -52,22 +49,13 @@ def _refuse(ok: Any, name: str, wanted: str, value: Any) -> None:
 
 @dataclass(frozen=True)
 class Allocation:
-    """The outcome of :func:`allocate_output_bounds`; arrays read-only, joints by index.
-
-    Attributes:
-        output_bound: y2 per joint [rad/s^2] or [m/s^2].
-        predicted_peak: max over the samples of ``base + |M| y2`` per joint [N m] or [N].
-        feasible: False when the feed-forward alone (``y2 = 0``) breaks ``margin`` of some
-            limit (at the ``infeasible_rows``, ``(sample, joint)`` pairs); the limited
-            joints then get the fallback bound.
-        unmet_joints: The joints whose bound exceeds ``margin`` of their limit, or whose
-            demanded y2 is not met (then not ``demand_met``).
-        headroom: yhat_j, the largest y2_j with the other limited joints' y2 at 0; inf for a
-            joint whose y2 enters no limited row, nan on the limited ones when not feasible.
-        notes: What the allocation assumed or found, one sentence each.
-        fair_share: The smallest ``y2_j / yhat_j`` over the limited joints with finite,
-            positive headroom (stage 1's value); nan when there is none or not feasible.
-    """
+    """The outcome of :func:`allocate_output_bounds`; arrays read-only, joints by index:
+    ``output_bound`` y2 [rad/s^2] or [m/s^2]; ``predicted_peak`` max over the samples of
+    ``base + |M| y2`` [N m] or [N]; ``feasible`` False when the feed-forward alone breaks the
+    bound (at the ``infeasible_rows``, ``(sample, joint)``); ``unmet_joints`` beyond the
+    bound or short of their demand (then not ``demand_met``); ``headroom`` yhat_j [rad/s^2]
+    (inf for a joint on no limited row, nan when not feasible); ``notes``; ``fair_share``
+    stage 1's smallest ``y2_j / yhat_j`` (nan when none). docs/control.md#torque-allocation."""
 
     output_bound: np.ndarray
     predicted_peak: np.ndarray
@@ -98,35 +86,6 @@ def _joints(idx: npt.ArrayLike, names: Sequence[str] | None) -> str:
     return ("joint " if len(items) == 1 else "joints ") + ", ".join(items)
 
 
-def _validate(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt.ArrayLike, margin: float,
-              demand: npt.ArrayLike | None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                     np.ndarray | None]:
-    lim = np.array(limit, dtype=float)
-    _refuse(lim.ndim == 1 and lim.size > 0, "limit",
-            f"one effort limit per joint [N m], got shape {lim.shape}", lim.shape)
-    n = lim.size
-    _refuse(not np.any(np.isnan(lim)) and not np.any(lim <= 0), "limit",
-            f"effort limits > 0 [N m] (inf for none), got {lim.tolist()}", lim.tolist())
-    m = np.array(abs_m, dtype=float)
-    _refuse(m.ndim == 3 and m.shape[0] > 0 and m.shape[1:] == (n, n), "abs_m",
-            f"shape (T, {n}, {n}) with T >= 1, got {m.shape}", m.shape)
-    _refuse(np.all(np.isfinite(m)) and not np.any(m < 0), "abs_m",
-            "finite values >= 0 (|M(q_d(t))|) [kg m^2]", m.shape)
-    b = np.array(base, dtype=float)
-    _refuse(b.shape == (m.shape[0], n), "base", f"shape ({m.shape[0]}, {n}), got {b.shape}",
-            b.shape)
-    _refuse(np.all(np.isfinite(b)) and not np.any(b < 0), "base",
-            "finite torque bounds >= 0 [N m]", b.shape)
-    _refuse(not isinstance(margin, bool) and np.isfinite(margin) and 0 < margin <= 1, "margin",
-            f"0 < margin <= 1, got {margin}", margin)
-    if demand is None:
-        return m, b, lim, None
-    d = np.array(demand, dtype=float)
-    _refuse(d.shape == (n,) and np.all(np.isfinite(d)) and not np.any(d < 0), "demand",
-            f"{n} finite values >= 0 [rad/s^2], got {d.tolist()}", d.tolist())
-    return m, b, lim, d
-
-
 def _cutting_planes(c: np.ndarray, rows: np.ndarray, extra: tuple[np.ndarray, np.ndarray],
                     bounds: list[tuple[float, float]],
                     active: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
@@ -155,8 +114,7 @@ def _cutting_planes(c: np.ndarray, rows: np.ndarray, extra: tuple[np.ndarray, np
 
 
 def _solve(b_rows: np.ndarray, lower: np.ndarray) -> np.ndarray | None:
-    """Both stages in normalised variables ``x_j = y2_j / yhat_j`` on rows ``B x <= 1``,
-    ``lower <= x <= 1``; None when infeasible."""
+    """Both stages in ``x_j = y2_j / yhat_j``, ``lower <= x <= 1``; None when infeasible."""
     k = lower.size
     if b_rows.shape[0] == 0:  # every joint at its own headroom fits at once
         return np.ones(k)
@@ -182,28 +140,41 @@ def _solve(b_rows: np.ndarray, lower: np.ndarray) -> np.ndarray | None:
 
 def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt.ArrayLike, *,
                            margin: float = 0.9, floor: npt.ArrayLike | None = None,
-                           demand: npt.ArrayLike | None = None,
-                           unlimited: float = UNLIMITED_OUTPUT,
+                           demand: npt.ArrayLike | None = None, unlimited: float = UNLIMITED_OUTPUT,
                            fallback: float = FALLBACK_OUTPUT,
                            names: Sequence[str] | None = None) -> Allocation:
-    """Output bounds y2 [rad/s^2] or [m/s^2] with, for every sample ``t`` and joint ``i`` with
-    a finite limit, ``sum_j abs_m[t, i, j] y2_j <= margin limit_i - base[t, i]``,
-    ``y2_j >= 0``: stage 1 maximises the smallest share ``y2_j / yhat_j`` of each joint's own
-    headroom, stage 2 their sum with none below stage 1's (HiGHS).
+    """Output bounds y2 [rad/s^2] or [m/s^2] with ``sum_j abs_m[t, i, j] y2_j <= margin limit_i
+    - base[t, i]`` for every sample and limited joint, fairest first, then largest
+    (docs/control.md#torque-allocation).
 
-    ``abs_m`` is ``|M(q_d(t))|`` (T, n, n) [kg m^2]; ``base`` ``|M| |a_d| + |h|`` plus any
-    uncertainty torque (T, n) [N m] or [N]; ``limit`` (n,) [N m] or [N], inf for none;
-    ``margin`` in (0, 1]. ``floor`` (one number or (n,), e.g. ``MIN_OUTPUT``) and ``demand``
-    ((n,), e.g. to reject a payload) are smallest y2, combined by their larger value; when
-    they cannot be met the allocation is made without them and ``unmet_joints`` lists the
-    joints short of them (an unlimited joint among them when its demand exceeds
-    ``unlimited``). ``unlimited``: y2 of a joint without a limit or whose y2 enters no
-    limited row; ``fallback``: that of the limited joints when the feed-forward alone breaks
-    the bound; ``names`` for the notes (default the indices). SettingsError for arrays of
-    the wrong shape, non-finite or negative, a margin outside (0, 1], a bad ``demand`` or
-    ``floor``, a non-positive ``unlimited`` or ``fallback``.
-    """
-    m, b, lim, need = _validate(abs_m, base, limit, margin, demand)
+    ``abs_m`` ``|M(q_d(t))|`` (T, n, n) [kg m^2]; ``base`` (T, n) [N m] or [N]; ``limit`` (n,)
+    [N m] or [N], inf for none; ``margin`` in (0, 1]. ``floor`` (one or (n,)) and ``demand``
+    ((n,)) are smallest y2 [rad/s^2], when unmet listed in ``unmet_joints``. ``unlimited``
+    [rad/s^2]: y2 of a joint on no limited row; ``fallback`` [rad/s^2]: that of the limited
+    joints when the feed-forward alone breaks the bound; ``names`` for the notes.
+    SettingsError for arrays of the wrong shape, non-finite or negative, or a bad number."""
+    lim = np.array(limit, dtype=float)
+    _refuse(lim.ndim == 1 and lim.size > 0, "limit",
+            f"one effort limit per joint [N m], got shape {lim.shape}", lim.shape)
+    n = lim.size
+    _refuse(not np.any(np.isnan(lim)) and not np.any(lim <= 0), "limit",
+            f"effort limits > 0 [N m] (inf for none), got {lim.tolist()}", lim.tolist())
+    m = np.array(abs_m, dtype=float)
+    _refuse(m.ndim == 3 and m.shape[0] > 0 and m.shape[1:] == (n, n), "abs_m",
+            f"shape (T, {n}, {n}) with T >= 1, got {m.shape}", m.shape)
+    _refuse(np.all(np.isfinite(m)) and not np.any(m < 0), "abs_m",
+            "finite values >= 0 (|M(q_d(t))|) [kg m^2]", m.shape)
+    b = np.array(base, dtype=float)
+    _refuse(b.shape == (m.shape[0], n), "base", f"shape ({m.shape[0]}, {n}), got {b.shape}",
+            b.shape)
+    _refuse(np.all(np.isfinite(b)) and not np.any(b < 0), "base",
+            "finite torque bounds >= 0 [N m]", b.shape)
+    _refuse(not isinstance(margin, bool) and np.isfinite(margin) and 0 < margin <= 1, "margin",
+            f"0 < margin <= 1, got {margin}", margin)
+    need = None if demand is None else np.array(demand, dtype=float)
+    if need is not None:
+        _refuse(need.shape == (n,) and np.all(np.isfinite(need)) and not np.any(need < 0),
+                "demand", f"{n} finite values >= 0 [rad/s^2], got {need.tolist()}", need.tolist())
     if floor is not None:
         low = np.array(floor, dtype=float)
         _refuse(low.ndim <= 1 and low.size in (1, lim.size) and np.all(np.isfinite(low))
@@ -213,14 +184,13 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
         need = low.copy() if need is None else np.maximum(need, low)
     unlimited = number("unlimited", unlimited, low=0, above=True, unit="[rad/s^2]")
     fallback = number("fallback", fallback, low=0, above=True, unit="[rad/s^2]")
-    n = lim.size
     limited = np.isfinite(lim)
     rows = np.flatnonzero(limited)
     free = np.flatnonzero(~limited)
     notes: list[str] = []
     y2 = np.full(n, unlimited)
     headroom = np.full(n, np.inf)
-    share = float("nan")  # stays nan when not feasible
+    share = float("nan")
     bad_rows: list[tuple[int, int]] = []
     if free.size:
         notes.append(f"no effort limit for {_joints(free, names)}: output bound "
@@ -263,7 +233,6 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
                 keep = flat_s > 0
                 scaled = flat_a[keep][:, open_] * (yhat[open_] / flat_s[keep, None])
                 binding = np.unique(scaled[scaled.sum(axis=1) > 1.0 + 1e-12], axis=0)
-                lower = np.zeros(cols.size)
                 result: np.ndarray | None = None
                 if need is not None:
                     lower = need[cols] / yhat[open_]
@@ -299,22 +268,16 @@ def allocate_output_bounds(abs_m: npt.ArrayLike, base: npt.ArrayLike, limit: npt
 
 def payload_torque_bound(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
                          frame: str, mass: float) -> np.ndarray:
-    """:func:`payload_torque`'s magnitude [N m] or [N], which bounds that of every mass in
-    ``[0, mass]``."""
+    """:func:`payload_torque`'s magnitude [N m] or [N], a bound for every mass up to it."""
     return np.abs(payload_torque(robot, q, v, a, frame, mass))
 
 
 def payload_torque(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
                    frame: str, mass: float) -> np.ndarray:
-    """``J_p(q)^T m (a_p - g)``, shape (T, nv) or (nv,) for a single sample [N m] or [N]:
-    the torque a point mass ``mass`` [kg] (finite, >= 0) at the origin of ``frame`` (carried
-    by a moving joint) adds along the motion: configurations ``q`` (T, nq) or (nq,),
-    velocities ``v`` [rad/s] and accelerations ``a`` [rad/s^2] (T, nv) or (nv,); ``J_p`` and
-    ``a_p`` in world axes (docs/control.md#torque-allocation).
-
-    UnknownNameError for an unknown frame (``field="payload_frame"``), SettingsError for a
-    bad mass (``field="payload"``), arrays of the wrong shape or not finite.
-    """
+    """``J_p(q)^T m (a_p - g)`` [N m] or [N], shape (T, nv) or (nv,): the torque a point mass
+    ``mass`` [kg] at ``frame``'s origin adds along ``q`` (T, nq) or (nq,), ``v`` [rad/s] and
+    ``a`` [rad/s^2] (docs/control.md#torque-allocation). UnknownNameError for an unknown frame,
+    SettingsError for a bad mass or arrays of the wrong shape or not finite."""
     model = robot.model
     fid = robot.frame_id(frame, moving=True, what="payload frame", field="payload_frame")
     if isinstance(mass, bool) or not (np.isfinite(mass) and mass >= 0):

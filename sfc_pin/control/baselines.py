@@ -1,7 +1,5 @@
-"""Computed-torque baselines with the fuzzy bank's near-origin gains, for a like-for-like
-comparison: ``ctc-bounded`` (clipped to the bank's outer bound) and ``ctc-matched`` (no
-bound). See docs/control.md#tracking-laws.
-"""
+"""Computed-torque baselines with the fuzzy bank's near-origin gains, ``ctc-bounded`` and
+``ctc-matched`` (docs/control.md#tracking-laws)."""
 
 from __future__ import annotations
 
@@ -32,9 +30,7 @@ def bank_gains(bank: SectorialFuzzyBank) -> tuple[np.ndarray, np.ndarray, np.nda
 
 
 class BoundedComputedTorqueController(TrackingController):
-    """Computed torque with a clipped outer loop, ``u = clip(Kp e + Kv e', -y2, y2)`` per
-    joint: ``kp`` [1/s^2], ``kv`` [1/s] and the bound y2 [rad/s^2] (or [m/s^2]), each a
-    scalar or one per joint, positive."""
+    """``u = clip(Kp e + Kv e', -y2, y2)``, ``kp`` [1/s^2], ``kv`` [1/s], y2 [rad/s^2] per joint."""
 
     name = "ctc-bounded"
     label = "computed torque, bounded"
@@ -58,8 +54,7 @@ class BoundedComputedTorqueController(TrackingController):
 
 
 class MatchedComputedTorqueController(ComputedTorqueController):
-    """Computed torque ``u = Kp e + Kv e'`` with the bank's near-origin gains and no outer
-    bound; only the actuators clip."""
+    """Computed torque ``u = Kp e + Kv e'`` with the bank's near-origin gains and no bound."""
 
     name = "ctc-matched"
     label = "computed torque, matched"

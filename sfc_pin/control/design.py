@@ -1,9 +1,5 @@
 """A default sectorial fuzzy design for any robot from its inertia, effort and velocity
-limits and the control period: per joint Table 1 with two breakpoints per input, an outer
-bound y2 from a linear program over the trajectory raised to reject a payload, a closing
-speed from the velocity limit and critically damped near-origin gains. The rules:
-docs/control.md#bank-design.
-"""
+limits and the control period (docs/control.md#bank-design)."""
 
 from __future__ import annotations
 
@@ -42,8 +38,7 @@ OMEGA_DT = 0.06
 MAX_OMEGA, MIN_OMEGA = 60.0, 10.0
 #: Largest omega dt of a light joint's stiffened gains (150 rad/s at 1 ms, spectral radius 0.89).
 STIFF_OMEGA_DT = 0.15
-#: The error [rad] at which near-origin feedback should reach the margin's share of the
-#: effort limit (0.5 deg): the stiffness that holds a friction or a load the model lacks.
+#: The error [rad] at which near-origin feedback reaches the margin's share of the limit.
 STIFF_ERROR = np.radians(0.5)
 #: ... or this many quantisation steps of the sensor, when more (docs/control.md#bank-design).
 STIFF_COUNTS = 8.0
@@ -63,8 +58,7 @@ PAYLOAD_DEMAND_FACTOR = 1.5
 ERROR_SPREAD, RATE_SPREAD = 8.0, 4.0
 #: Trajectory samples used for the bound.
 BOUND_SAMPLES = 400
-#: Standard deviations of torque noise that must fit in the margin for a payload's bound to
-#: pass the joint's own headroom (tuned, docs/method.md).
+#: Standard deviations of torque noise that must fit in the margin (tuned, docs/method.md).
 NOISE_SIGMAS = 2.0
 #: How the allocation's note on an unmet demand begins.
 _UNMET_NOTE = "the demanded output bound is not met"
@@ -72,8 +66,7 @@ _UNMET_NOTE = "the demanded output bound is not met"
 
 @one_blas_thread()
 def low_gravity_posture(robot: Robot, start: np.ndarray) -> np.ndarray:
-    """Joint positions [rad] or [m] near ``start``, within the limits, minimising
-    ``sum_i (g_i(q) / limit_i)^2``: a posture to hold when ``start`` needs more for gravity."""
+    """Positions [rad] or [m] near ``start`` minimising ``sum_i (g_i(q) / limit_i)^2``."""
     from scipy.optimize import least_squares
 
     limit = robot.effort_limit
@@ -100,12 +93,10 @@ def low_gravity_posture(robot: Robot, start: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class BankDesign:
-    """The outcome of :func:`design_bank`: the ``bank`` (the robot's joint order), per joint
-    ``output_bound`` y2 [rad/s^2] or [m/s^2], the a-priori bound ``predicted_peak`` of |tau_i|
-    [N m] or [N], near-origin ``omega`` [rad/s] and ``damping`` ratio, ``closing_speed``
-    [rad/s] or [m/s]; ``bound_met`` (the bound inside ``margin`` of every limit),
-    ``unmet_joints`` (beyond it, or payload demand unmet), the ``payload`` [kg] the bounds
-    reject and ``notes``, one sentence each."""
+    """The outcome of :func:`design_bank`: the ``bank``, per joint ``output_bound`` y2 [rad/s^2]
+    or [m/s^2], the a-priori bound ``predicted_peak`` of |tau_i| [N m] or [N], near-origin
+    ``omega`` [rad/s] and ``damping`` ratio, ``closing_speed`` [rad/s] or [m/s]; ``bound_met``,
+    ``unmet_joints``, the ``payload`` [kg] the bounds reject and ``notes``."""
 
     bank: SectorialFuzzyBank
     output_bound: np.ndarray
@@ -134,10 +125,8 @@ class BankDesign:
 
 
 def noise_torque(abs_m: np.ndarray, noise: SensorNoise | None, omega: float) -> np.ndarray:
-    """Per joint j, NOISE_SIGMAS standard deviations of the torque noise [N m] or [N] that
-    critically damped gains of ``omega`` [rad/s] pass from the sensor's ``noise``,
-    ``k max_t |M_jj(t)| hypot(omega^2 sigma_q, 2 omega sigma_v)`` (0 for an exact sensor);
-    ``abs_m`` is ``|M|`` along the motion [kg m^2]."""
+    """Per joint, NOISE_SIGMAS standard deviations of the torque noise [N m] or [N] that gains
+    of ``omega`` [rad/s] pass from ``noise`` (0 for none); ``abs_m`` ``|M|`` [kg m^2]."""
     n = abs_m.shape[1]
     if noise is None:
         return np.zeros(n)
@@ -147,10 +136,8 @@ def noise_torque(abs_m: np.ndarray, noise: SensorNoise | None, omega: float) -> 
 
 def stiff_omega(abs_m: np.ndarray, limit: np.ndarray, margin: float, dt: float,
                 noise: SensorNoise | None, omega: float) -> np.ndarray:
-    """Per joint, the near-origin natural frequency [rad/s] whose torque stiffness
-    ``min_t M_jj(t) omega_j^2`` reaches ``(1 - margin) limit_j / STIFF_ERROR`` [N m/rad],
-    within ``[omega, STIFF_OMEGA_DT / dt]`` and with :func:`noise_torque` inside the margin
-    below the limit; ``omega`` for a joint without one. ``abs_m`` as there."""
+    """Per joint, the near-origin natural frequency [rad/s], at least ``omega`` [rad/s], that
+    stiffens a light joint (docs/control.md#bank-design); ``dt`` [s], ``abs_m`` [kg m^2]."""
     light = np.diagonal(abs_m, axis1=1, axis2=2).min(axis=0)
     limited = np.isfinite(limit)
     rows = limited & (light > 0)
@@ -171,8 +158,7 @@ def stiff_omega(abs_m: np.ndarray, limit: np.ndarray, margin: float, dt: float,
 
 
 def _sampled_pd_radius(kp: float, kv: float, dt: float) -> float:
-    """Spectral radius of ``e'' = -kp e - kv e'`` [1/s^2], [1/s] fed back every ``dt`` [s]
-    with an exact zero-order hold: below 1 when the sampled loop converges."""
+    """Spectral radius of the PD ``kp`` [1/s^2], ``kv`` [1/s] sampled every ``dt`` [s]."""
     a = np.array([[1.0 - 0.5 * kp * dt**2, dt - 0.5 * kv * dt**2],
                   [-kp * dt, 1.0 - kv * dt]])
     return float(np.max(np.abs(np.linalg.eigvals(a))))
@@ -180,11 +166,10 @@ def _sampled_pd_radius(kp: float, kv: float, dt: float) -> float:
 
 def carried_payload(robot: Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, frame: str,
                     margin: float = DEFAULT_MARGIN, per_kg: np.ndarray | None = None) -> float:
-    """The heaviest point mass [kg] at ``frame`` the motion ``(q, v, a)`` ((T, nq), (T, nv),
-    (T, nv) [rad], [rad/s], [rad/s^2]) carries with every limited joint's torque inside
-    ``margin`` of its limit (the torque is affine in the mass); 0 when the motion alone
-    passes a limit, inf when no joint has one. ``per_kg``: :func:`payload_torque` of 1 kg
-    along the motion [N m/kg], when already computed."""
+    """The heaviest point mass [kg] at ``frame`` the motion ``(q, v, a)`` ([rad], [rad/s],
+    [rad/s^2], T rows) carries with every limited torque inside ``margin`` of its limit; 0 when
+    the motion alone passes one, inf when no joint has one. ``per_kg`` [N m/kg]: precomputed
+    :func:`payload_torque` of 1 kg."""
     limit = robot.effort_limit
     rows = np.isfinite(limit)
     if not rows.any():
@@ -204,9 +189,7 @@ def carried_payload(robot: Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, f
 
 def motion_payload(robot: Robot, trajectory: Trajectory, duration: float,
                    frame: str | None = None, margin: float = DEFAULT_MARGIN) -> float:
-    """:func:`carried_payload` [kg] at ``frame`` (None: the tip frame) of ``trajectory``
-    sampled as :func:`design_bank` samples it over ``duration`` [s]; inf when it is not
-    positive and finite (no limited joint, or the motion alone passes ``margin`` of a limit)."""
+    """:func:`carried_payload` [kg] of ``trajectory`` over ``duration`` [s]; inf if not finite."""
     desired = trajectory(np.linspace(0.0, duration, BOUND_SAMPLES))
     heaviest = carried_payload(robot, robot.configuration(desired.q), desired.v, desired.a,
                                tip_frame(robot) if frame is None else frame, margin)
@@ -222,15 +205,11 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                 stiffen: bool = True) -> BankDesign:
     """Default partitions for ``robot`` tracking ``trajectory`` over ``duration`` [s] at the
     control period ``dt`` [s] (docs/control.md#bank-design): near-origin ``omega`` [rad/s]
-    (None: ``OMEGA_DT / dt``, at most ``MAX_OMEGA``); the share ``margin`` of each effort
-    limit the a-priori bound may use; the largest unknown ``payload`` [kg] at
-    ``payload_frame`` (None: the tip) the bounds reject (0: none; None:
-    :func:`carried_payload`); a large error closes at ``closing_share`` of the velocity limit
-    (``closing_speed`` [rad/s] or [m/s] without one); the plant's ``friction`` for the note on
-    its break-away values; the sensor's ``noise`` (None: exact), beyond which a joint's
-    payload demand keeps to its headroom; ``stiffen`` to raise light joints' gains to
-    :func:`stiff_omega` (for a law that does not estimate what the model lacks; off with an
-    explicit ``omega``)."""
+    (None: ``OMEGA_DT / dt``, at most ``MAX_OMEGA``); the share ``margin`` of each limit; the
+    unknown ``payload`` [kg] at ``payload_frame`` (None: the tip) to reject (None:
+    :func:`carried_payload`); ``closing_share`` of the velocity limit (``closing_speed``
+    [rad/s] or [m/s] without one); the ``friction`` to note; the sensor's ``noise``;
+    ``stiffen`` for :func:`stiff_omega` (off with an explicit ``omega``)."""
     if omega is not None:
         number("omega", omega, low=0, above=True, unit="[rad/s]")
     number("dt", dt, low=0, above=True, unit="[s]")
@@ -286,8 +265,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                      f"exceeds {margin:.0%} of the limit of {', '.join(unmet) or 'some joint'}; "
                      f"output bound y2 = {FALLBACK_OUTPUT:g} per s^2, the run reports the "
                      "joints that saturate")
-    if payload > 0 and not alloc.demand_met:
-        # each joint still gets its demand, as far as docs/control.md#bank-design says
+    if payload > 0 and not alloc.demand_met:  # as far as docs/control.md#bank-design says
         short = [i for i in alloc.unmet_joints if np.isfinite(limit[i])]
         rows = np.isfinite(limit)
         fits = bool(np.all(holding[rows] <= margin * limit[rows] * (1.0 + 1e-9)))
@@ -329,9 +307,8 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         own = np.where(raised & np.isfinite(alloc.headroom), alloc.headroom, 0.0)
         y2 = np.maximum(y2, own)
     closing = np.array([closing_share * j.velocity_limit if j.velocity_limit else closing_speed
-                        for j in robot.joints])  # [rad/s] or [m/s]: a large error closes
-    # y1 = 2 zeta omega p1(rate) <= INNER_OUTPUT_MAX y2: the closing speed gives way first,
-    # then zeta, then omega
+                        for j in robot.joints])  # [rad/s] or [m/s]
+    # y1 = 2 zeta omega p1(rate) <= 0.8 y2: the closing speed gives way, then zeta, then omega
     room = INNER_OUTPUT_MAX * y2 / 2.0  # zeta omega p1(rate) at y1 = 0.8 y2
     zeta = np.clip(room / (w * MIN_CLOSING), MIN_DAMPING, 1.0)
     w = np.where(room / (zeta * w) < MIN_CLOSING,
@@ -374,9 +351,7 @@ MIN_OUTPUT = 10.0
 
 @dataclass(frozen=True)
 class DefaultMotion:
-    """The default step-plus-sinusoid ``trajectory`` of a robot, its ``start`` [rad] or [m]
-    (read-only), its shrink factor ``scale`` (1 = full size), the default ``design`` that
-    fits it and the ``notes`` on what was assumed or changed, one sentence each."""
+    """A default ``trajectory``, its ``start`` [rad] or [m], ``scale``, ``design`` and ``notes``."""
 
     trajectory: Trajectory
     start: np.ndarray
@@ -398,14 +373,11 @@ class DefaultMotion:
 def default_motion(robot: Robot, duration: float, *, dt: float = 1e-3,
                    payload: float | None = None, payload_frame: str | None = None,
                    noise: SensorNoise | None = None, stiffen: bool = True) -> DefaultMotion:
-    """The largest default trajectory (DEFAULT_SCALES) over ``duration`` [s] whose design at
-    the period ``dt`` [s] meets the a-priori bound with y2 >= MIN_OUTPUT, from the default
-    start, else a low-gravity posture, else the smallest; its design then sized as
-    :func:`design_bank`'s for the other arguments (a payload changes the bank, not the motion)."""
+    """The largest default trajectory over ``duration`` [s] whose design at the period ``dt``
+    [s] fits (docs/control.md#bank-design), its design then sized for the other arguments."""
     first = default_start(robot)
     for start in (first, None):
-        if start is None:  # computed only when the robot's own start does not fit
-            start = low_gravity_posture(robot, first)
+        start = low_gravity_posture(robot, first) if start is None else start
         for scale in DEFAULT_SCALES:
             traj = default_trajectory(robot, start, scale=scale)
             design = design_bank(robot, traj, duration, dt=dt, payload=0.0)

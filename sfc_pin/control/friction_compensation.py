@@ -1,8 +1,5 @@
-"""Friction feed-forward: any law plus ``fv v_d + fc tanh(v_d / vs)``, the nominal viscous
-``fv`` [N m s/rad] and Coulomb ``fc`` [N m] friction at the desired velocity, ``vs`` [rad/s]
-the Stribeck speed. The break-away friction stays with the law's feedback; the law's
-stability proof does not cover the sum (docs/control.md#friction-compensation).
-"""
+"""Friction feed-forward: any law plus ``fv v_d + fc tanh(v_d / vs)``, ``fv`` [N m s/rad],
+``fc`` [N m], ``vs`` [rad/s] (docs/control.md#friction-compensation)."""
 
 from __future__ import annotations
 
@@ -18,8 +15,7 @@ __all__ = ["FrictionCompensated"]
 
 
 class FrictionCompensated(TrackingController):
-    """``law`` with the feed-forward of the ``friction`` model added to its torque; every
-    other attribute (gains, bank, adaptive estimate and history) is the wrapped law's."""
+    """``law`` plus the ``friction`` model's feed-forward; other attributes are the law's."""
 
     def __init__(self, law: TrackingController, friction: Friction) -> None:
         if friction.n != law.robot.nv:
@@ -51,8 +47,7 @@ class FrictionCompensated(TrackingController):
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:
-        """The wrapped law's torque [N m] plus :meth:`compensation` of ``v_d`` (arguments and
-        errors as :meth:`TrackingController.torque`)."""
+        """The wrapped law's torque [N m] plus :meth:`compensation` of ``v_d`` [rad/s]."""
         tau = self.law.torque(q, v, q_d, v_d, a_d)  # a new array: added to in place
         tau += self.compensation(v_d)
         return tau

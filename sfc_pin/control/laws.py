@@ -1,7 +1,5 @@
-"""Tracking laws ``tau = M(q) [a_d + u(e, e')] + C(q, v) v + g(q)`` (one RNEA call),
-``e = q_d - q`` (``pin.difference``), ``e' = v_d - v``: :class:`SFCTrackingController` (the
-paper's eq. (2), ``u = Phi(e, e')``) and :class:`ComputedTorqueController` (``u = Kp e + Kv e'``).
-"""
+"""Tracking laws ``tau = M(q) [a_d + u(e, e')] + C(q, v) v + g(q)``, one RNEA call: the SFC
+(eq. (2)) and fixed-gain computed torque (docs/control.md#tracking-laws)."""
 
 from __future__ import annotations
 
@@ -32,12 +30,9 @@ OuterLoop = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarra
 
 @dataclass(frozen=True)
 class LawOptions:
-    """What a run gives a law besides the robot and the bank: a computed-torque law's gains
-    ``kp`` [1/s^2] and ``kv`` [1/s] (None: its default); for the adaptive laws the payload's
-    ``frame`` (None: the tip), the sensor ``noise`` they are sized for (None: exact), what they
-    estimate (``estimate_inertia`` implies ``estimate_com``) and the (low, high)
-    ``mass_bounds`` [kg] of the payload estimate (None: their default).
-    """
+    """What a run gives a law besides the robot and the bank: ``kp`` [1/s^2] and ``kv`` [1/s]
+    (None: the default); for the adaptive laws the payload's ``frame`` (None: the tip), the
+    sensor ``noise``, what they estimate and the (low, high) ``mass_bounds`` [kg]."""
 
     kp: npt.ArrayLike | None = None
     kv: npt.ArrayLike | None = None
@@ -57,9 +52,7 @@ class LawOptions:
 
 
 class TrackingController(ABC):
-    """Feedback linearising tracking law; subclasses give the outer loop ``u(e, e')``. It keeps
-    its own Pinocchio data; a law ``--controller`` names has a :attr:`name`, a :attr:`label`
-    and :meth:`from_options`."""
+    """Feedback linearising tracking law; subclasses give the outer loop ``u(e, e')``."""
 
     #: The law's name on the command line, in campaign files and results ("" for none).
     name: ClassVar[str] = ""
@@ -88,8 +81,7 @@ class TrackingController(ABC):
     @classmethod
     def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
                      options: LawOptions) -> TrackingController:
-        """The law on ``robot`` with the fuzzy ``bank`` and the run's ``options`` (SettingsError
-        for options it does not take); by default :meth:`from_bank`, refusing gains."""
+        """The law with ``bank`` and the run's ``options``; by default :meth:`from_bank`."""
         options.check_gains(cls)
         return cls.from_bank(robot, bank)
 
@@ -98,8 +90,7 @@ class TrackingController(ABC):
         self.dt = float(dt)
 
     def _compiled_feedback(self, owner: type) -> bool:
-        """Whether ``owner``'s compiled outer loop computes this law's :meth:`feedback` (a
-        subclass overriding ``feedback`` runs its own in NumPy)."""
+        """Whether ``owner``'s compiled outer loop computes this law's :meth:`feedback`."""
         return type(self).feedback is owner.feedback  # type: ignore[attr-defined]
 
     @abstractmethod
@@ -128,31 +119,28 @@ class TrackingController(ABC):
 
     def torque(self, q: np.ndarray, v: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                a_d: np.ndarray) -> np.ndarray:
-        """Joint torques [N m] (or [N]) of the law, size nv (a new array), from the measured
-        ``q`` (size nq) and ``v`` [rad/s] and the desired ``q_d``, ``v_d`` [rad/s] and ``a_d``
-        [rad/s^2], each a float64 array (else :class:`sfc_pin.errors.SettingsError`)."""
+        """Joint torques [N m] (or [N]), a new array, from the measured ``q``, ``v`` [rad/s] and
+        the desired ``q_d``, ``v_d`` [rad/s], ``a_d`` [rad/s^2], float64 (else SettingsError)."""
         try:
             if q.shape != self._q_shape or q_d.shape != self._q_shape:
                 raise ValueError("q, q_d: wrong shape")
             e = pin.difference(self.model, q, q_d)
             a = self._outer(e, v, v_d, a_d)
-        except (AttributeError, TypeError, ValueError) as exc:  # no array; Pinocchio's or
-            return self._refused(exc, q, v, q_d, v_d, a_d)  # the outer loop's refusal
+        except (AttributeError, TypeError, ValueError) as exc:
+            return self._refused(exc, q, v, q_d, v_d, a_d)
         return pin.rnea(self.model, self.data, q, v, a)
 
     def euclidean_law(self) -> tuple[Any, Callable[..., np.ndarray], Any, Any] | None:
-        """``(outer, rnea, model, data)`` with :meth:`torque` equal to
-        ``rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d))``, for a compiled closed loop
-        (``PinocchioPlant.closed_loop``; ``outer`` the outer loop or the SFC's compiled bank);
-        None when ``nq != nv`` and for a law whose :meth:`torque` is its own."""
+        """``(outer, rnea, model, data)`` with :meth:`torque` equal to ``rnea(model, data, q, v,
+        outer(q_d - q, v, v_d, a_d))``, for a compiled closed loop; None when ``nq != nv`` or
+        for a law whose :meth:`torque` is its own."""
         if self.model.nq != self.model.nv or type(self).torque is not TrackingController.torque:
             return None
         outer = self._outer if self._loop_outer is None else self._loop_outer
         return outer, pin.rnea, self.model, self.data
 
     def _refused(self, exc: Exception, *args: Any) -> np.ndarray:
-        """The torque [N m] of arguments the fast path refused (``exc``): strided float64
-        arrays through contiguous copies, else the SettingsError naming the first bad one."""
+        """The torque [N m] through contiguous copies of strided arrays, else SettingsError."""
         if all(isinstance(x, np.ndarray) and x.dtype == np.float64 for x in args) \
                 and not all(x.flags.c_contiguous for x in args):
             return self.torque(*(np.ascontiguousarray(x) for x in args))
@@ -174,8 +162,7 @@ class TrackingController(ABC):
 
 
 class SFCTrackingController(TrackingController):
-    """The sectorial fuzzy tracking controller, eq. (2) of Santibanez, Kelly & Llama, on
-    ``robot`` with ``bank``, one sectorial fuzzy controller per joint in its joint order."""
+    """The sectorial fuzzy tracking controller, eq. (2) of Santibanez, Kelly & Llama."""
 
     name = "sfc"
     label = "sectorial fuzzy"
@@ -199,8 +186,7 @@ class SFCTrackingController(TrackingController):
 
 
 class ComputedTorqueController(TrackingController):
-    """Computed torque with fixed gains, ``u = Kp e + Kv e'``: ``kp`` [1/s^2] and ``kv``
-    [1/s], each a scalar or one per joint, positive."""
+    """Computed torque ``u = Kp e + Kv e'``, ``kp`` [1/s^2], ``kv`` [1/s] (scalar or per joint)."""
 
     name = "ctc"
     label = "computed torque"
@@ -216,8 +202,7 @@ class ComputedTorqueController(TrackingController):
     @classmethod
     def from_options(cls, robot: Robot, bank: SectorialFuzzyBank,
                      options: LawOptions) -> TrackingController:
-        """The law with the options' gains, by default ``Kp = DEFAULT_OMEGA^2``, ``Kv = 2
-        DEFAULT_OMEGA`` (900 1/s^2 and 60 1/s: critically damped)."""
+        """The law with the options' gains, by default 900 1/s^2 and 60 1/s."""
         return cls(robot, DEFAULT_OMEGA**2 if options.kp is None else options.kp,
                    2.0 * DEFAULT_OMEGA if options.kv is None else options.kv)
 

@@ -1,6 +1,4 @@
-"""What a sensor leaves in the state a law is given, as every sensor of
-:mod:`sfc_pin.simulation.sensing` reports it: the adaptive laws size their dead zone and
-gain from it."""
+"""What a sensor leaves in the state a law is given (:mod:`sfc_pin.simulation.sensing`)."""
 
 from __future__ import annotations
 

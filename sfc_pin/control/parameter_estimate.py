@@ -1,11 +1,5 @@
-"""What the adaptive laws estimate, and the rules they estimate it by:
-``theta = [payload (p), fv (n), fc (n)]``, the payload's mass [kg] (p = 1), with its first
-moments ``m c`` [kg m] in the frame's axes (p = 4, ``estimate_com``), or its 10 inertial
-parameters (p = 10, ``estimate_inertia``; the rotational inertia about the frame's origin
-[kg m^2], Pinocchio's order), then each joint's viscous [N m s/rad] and Coulomb [N m]
-friction (``estimate_friction``). Derivations and the measured constants:
-docs/control.md#estimated-parameters and docs/control.md#noise-rules.
-"""
+"""What the adaptive laws estimate, ``theta = [payload (p), fv (n), fc (n)]``, and the rules
+they estimate it by: docs/control.md#estimated-parameters and docs/control.md#noise-rules."""
 
 from __future__ import annotations
 
@@ -30,10 +24,10 @@ __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTIO
            "FRICTION_SIGN_VELOCITY", "FRICTION_VELOCITY_SCALE", "FRICTION_ZONE_SIGMAS",
            "INERTIA_ACCELERATION_SCALE", "INERTIA_RATE_FACTOR", "LEAKAGE_SHARE",
            "MOMENT_NOISE_FLOOR", "MOMENT_NOISE_HALF", "MOMENT_RATE_FACTOR", "NOISE_HALF_GAIN",
-           "SFC_NOISE_GAIN_POWER", "SFC_NOISE_HALF_GAIN", "ParameterEstimate",
-           "adaptation_gain", "column_parameters", "friction_bounds", "friction_dead_zone",
-           "friction_gains", "friction_sign_width", "inertia_gain", "moment_gain",
-           "moment_noise_factor", "noise_dead_zone", "noise_gain_factor", "sliding_noise"]
+           "SFC_NOISE_GAIN_POWER", "SFC_NOISE_HALF_GAIN", "ParameterEstimate", "adaptation_gain",
+           "column_parameters", "friction_bounds", "friction_dead_zone", "friction_gains",
+           "friction_sign_width", "inertia_gain", "moment_gain", "moment_noise_factor",
+           "noise_dead_zone", "noise_gain_factor", "sliding_noise"]
 
 #: Standard deviations of the sliding variable's noise the automatic dead zone spans.
 DEAD_ZONE_SIGMAS = 1.0
@@ -75,8 +69,7 @@ DEFAULT_COM_RADIUS = 0.3
 #: How far [m] the estimated centre of mass moves before the columns are linearised again.
 COM_RELINEARISE = 1e-3
 
-#: Per kind of gain, the end of the message refusing a frame it cannot be sized at, its field
-#: and value.
+#: Per kind of gain, the end of the message refusing a frame, its field and value.
 _UNSIZED = {"mass": ("move with the joints of robot {} (or the model has no gravity), so the "
                      "automatic adaptation gain is undefined; give gamma", "gamma", None),
             "com": ("turn with the joints of robot {} (or the model has no gravity), so its "
@@ -100,27 +93,20 @@ def _inverse_inertia(robot: Robot) -> np.ndarray:
     return np.linalg.inv(np.reshape(pin.crba(model, model.createData(), q), (model.nv, model.nv)))
 
 
-def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike,
-                    rate: float = 2.0) -> float:
+def adaptation_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float = 2.0) -> float:
     """The gain gamma [kg s^2 / m^2] making the mass estimate's error decay at about ``rate``
-    [1/s] under gravity alone: ``rate k / (|g0|^2 tr(J M^-1 J') / 3)`` at the default start,
-    ``J`` the frame's linear Jacobian, ``k`` [1/s] the mean ``stiffness`` (``kd``, or ``Kp /
-    Lambda`` for ``sfc-adaptive``); SettingsError for a frame that does not move with the
-    joints, a rate or stiffness not positive (docs/control.md#adaptation-gains)."""
+    [1/s] under gravity, ``stiffness`` [1/s] (docs/control.md#adaptation-gains); SettingsError
+    for a frame that does not move with the joints, a rate or stiffness not positive."""
     return _gain(robot, frame, stiffness, rate, "mass")
 
 
 def moment_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float) -> float:
-    """The gain of each first moment ``h_i = m c_i`` [kg m] ([kg m/s] per [m/s^3] of ``Y_h'
-    s``), as :func:`adaptation_gain` with ``(2/9) |g0|^2 tr(J_w M^-1 J_w')``, ``J_w`` the
-    angular Jacobian (SettingsError for a frame that does not turn with the joints)."""
+    """The gain of each first moment [kg m] ([kg s^2]), as :func:`adaptation_gain`."""
     return _gain(robot, frame, stiffness, rate, "com")
 
 
 def inertia_gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float) -> float:
-    """The gain of each rotational inertia parameter [kg m^2] ([kg m^2/s] per [1/s^3] of ``Y_I'
-    s``), as :func:`moment_gain` with ``A^2 tr(J_w M^-1 J_w') / 9``, ``A`` =
-    :data:`INERTIA_ACCELERATION_SCALE` [rad/s^2]."""
+    """The gain of each rotational inertia parameter [kg m^2 s^2], as :func:`moment_gain`."""
     return _gain(robot, frame, stiffness, rate, "inertia")
 
 
@@ -151,9 +137,7 @@ def _gain(robot: Robot, frame: str, stiffness: npt.ArrayLike, rate: float, kind:
 
 def friction_gains(robot: Robot, stiffness: npt.ArrayLike,
                    rate: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per joint, the gains of the viscous [N m s^2/rad^3] and Coulomb [N m/rad] estimates:
-    ``gamma_c = rate k_j / (M^-1)_jj`` at the default start, ``gamma_v = gamma_c /
-    FRICTION_VELOCITY_SCALE^2``; ``rate`` [1/s], ``k_j`` [1/s] the stiffness (one or per joint)."""
+    """Per joint, the viscous [N m s^2/rad^3] and Coulomb [N m/rad] gains (adaptation gains)."""
     rate = number("rate", rate, low=0, above=True, unit="[1/s]")
     k = np.broadcast_to(_stiffness(stiffness), (robot.nv,))
     coulomb = rate * k / np.diag(_inverse_inertia(robot))
@@ -161,9 +145,7 @@ def friction_gains(robot: Robot, stiffness: npt.ArrayLike,
 
 
 def friction_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """Per joint the largest viscous [N m s/rad] and Coulomb [N m] friction estimate:
-    :data:`FRICTION_BOUND_SHARE` of the effort limit (per 1 rad/s for the viscous), else
-    :data:`FRICTION_BOUND_UNLIMITED`."""
+    """Per joint the largest viscous [N m s/rad] and Coulomb [N m] friction estimate."""
     limit = np.asarray(robot.effort_limit, dtype=float)
     top = np.where(np.isfinite(limit) & (limit > 0), FRICTION_BOUND_SHARE * limit,
                    FRICTION_BOUND_UNLIMITED)
@@ -171,75 +153,65 @@ def friction_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _joint_noise(noise: SensorNoise, lam: npt.ArrayLike) -> np.ndarray:
-    """Per joint the variance [rad^2/s^2] ``sigma_v^2 + Lambda_j^2 sigma_p^2`` of the sliding
-    variable's noise (position and velocity errors taken as independent)."""
+    """Per joint the variance [rad^2/s^2] ``sigma_v^2 + Lambda_j^2 sigma_p^2`` of ``s``'s noise."""
     return noise.velocity_std**2 + np.asarray(lam, dtype=float) ** 2 * noise.position_std**2
 
 
 def sliding_noise(noise: SensorNoise, lam: npt.ArrayLike) -> float:
-    """The noise's standard deviation [rad/s] in the sliding variable ``s = e' + Lambda e``,
-    over all joints (``lam`` [1/s] per joint)."""
+    """The noise's standard deviation [rad/s] in ``s = e' + Lambda e`` (``lam`` [1/s])."""
     return float(np.sqrt(np.sum(_joint_noise(noise, lam))))
 
 
 def noise_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
-    """The automatic dead zone [rad/s]: :data:`DEAD_ZONE_SIGMAS` times
-    :func:`sliding_noise`, below which ``|s|`` is taken for noise; 0 without noise."""
+    """The automatic dead zone [rad/s] of ``|s|``: DEAD_ZONE_SIGMAS :func:`sliding_noise`."""
     return 0.0 if noise is None else DEAD_ZONE_SIGMAS * sliding_noise(noise, lam)
 
 
 def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike,
                       half: float = NOISE_HALF_GAIN, power: float = 1.0) -> float:
-    """The automatic gains' factor under noise, ``1 / (1 + (sigma_s / half)^power)``,
-    ``sigma_s`` [rad/s] the :func:`sliding_noise`, ``half`` [rad/s] the noise halving them (1
-    without noise; sfc-adaptive's :data:`SFC_NOISE_HALF_GAIN`, :data:`SFC_NOISE_GAIN_POWER`)."""
+    """The gains' factor ``1 / (1 + (sigma_s / half)^power)``, ``half`` [rad/s]; 1 if exact."""
     if noise is None:
         return 1.0
     return 1.0 / (1.0 + (sliding_noise(noise, lam) / half) ** power)
 
 
 def moment_noise_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
-    """The moments' and inertia's factor on top of :func:`noise_gain_factor`: it, with
-    :data:`MOMENT_NOISE_HALF` [rad/s] and power 2, at least :data:`MOMENT_NOISE_FLOOR`."""
+    """The moments' and inertia's factor on top of :func:`noise_gain_factor` (noise rules)."""
     return max(noise_gain_factor(noise, lam, MOMENT_NOISE_HALF, 2), MOMENT_NOISE_FLOOR)
 
 
 def friction_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> np.ndarray:
-    """Per joint the dead zone [rad/s] of the friction's update: :data:`FRICTION_ZONE_SIGMAS`
-    standard deviations of :func:`_joint_noise`; zeros without noise."""
+    """Per joint the dead zone [rad/s] of the friction's update; zeros without noise."""
     if noise is None:
         return np.zeros(np.shape(lam))
     return FRICTION_ZONE_SIGMAS * np.sqrt(_joint_noise(noise, lam))
 
 
 def friction_sign_width(noise: SensorNoise | None) -> float:
-    """Width [rad/s] of the Coulomb columns' smooth sign: :data:`FRICTION_SIGN_VELOCITY`, or
-    :data:`FRICTION_SIGN_SIGMAS` standard deviations of the velocity estimate if wider."""
+    """Width [rad/s] of the Coulomb columns' smooth sign (docs/control.md#noise-rules)."""
     if noise is None:
         return FRICTION_SIGN_VELOCITY
     return max(FRICTION_SIGN_VELOCITY, FRICTION_SIGN_SIGMAS * float(noise.velocity_std))
 
 
-def _vech(s: np.ndarray) -> np.ndarray:
-    """Pinocchio's order of a symmetric matrix's entries: xx, xy, yy, xz, yz, zz."""
-    return np.array([s[0, 0], s[0, 1], s[1, 1], s[0, 2], s[1, 2], s[2, 2]])
+#: Pinocchio's order of a symmetric matrix's entries: xx, xy, yy, xz, yz, zz.
+_VECH = ([0, 0, 1, 0, 1, 2], [0, 1, 1, 2, 2, 2])
 
 
 def column_parameters(c: npt.ArrayLike, p: int) -> np.ndarray:
-    """The payload's regressor columns as dynamic parameters (Pinocchio's order, frame axes:
-    [kg], [kg m], inertia about the origin [kg m^2]), shape (p, 10), linearised at the centre
-    of mass ``c`` [m]: the mass's, then (p = 4) each first moment's plus the mass's; for p =
-    10 exact, ``e_0`` and ``e_0 + e_k`` (docs/control.md#estimated-parameters)."""
+    """The payload's regressor columns as dynamic parameters ([kg], [kg m], [kg m^2], frame
+    axes), shape (p, 10), linearised at the centre of mass ``c`` [m]
+    (docs/control.md#estimated-parameters)."""
     if p == INERTIA_COLUMNS:
         return np.eye(10)[0] + np.vstack([np.zeros(10), np.eye(10)[1:]])
     cl = np.asarray(c, dtype=float)
     base = -((cl @ cl) * np.eye(3) - np.outer(cl, cl))
-    rows = [np.concatenate([[1.0], np.zeros(3), _vech(base)])]
+    rows = [np.concatenate([[1.0], np.zeros(3), base[_VECH]])]
     if p == 4:
         for k in range(3):
             ek = np.eye(3)[k]
             d = 2.0 * cl[k] * np.eye(3) - (np.outer(ek, cl) + np.outer(cl, ek))
-            rows.append(np.concatenate([[1.0], ek, _vech(base + d)]))
+            rows.append(np.concatenate([[1.0], ek, (base + d)[_VECH]]))
     return np.array(rows)
 
 
@@ -255,18 +227,16 @@ def _about_com(rows: np.ndarray) -> np.ndarray:
 
 
 def column_inertia(robot: Robot, fid: int, parameters: np.ndarray) -> pin.Inertia:
-    """Dynamic parameters in frame ``fid``'s axes as an inertia in its parent joint's frame
-    (not necessarily a physical one)."""
+    """Dynamic parameters in frame ``fid``'s axes as an inertia in its parent joint's frame."""
     frame = robot.model.frames[fid]
     return frame.placement.act(pin.Inertia.FromDynamicParameters(np.asarray(parameters)))
 
 
 @dataclass(frozen=True)
 class ParameterEstimate:
-    """An adaptive law's estimate: the payload's ``frame``, ``mass`` [kg], centre of mass
-    ``com`` [m] and rotational ``inertia`` about it [kg m^2] (frame axes), per joint
-    ``viscous`` [N m s/rad] ([N s/m]) and ``coulomb`` [N m] ([N]) friction; None for what is
-    not estimated."""
+    """An adaptive law's estimate: the payload's ``frame``, ``mass`` [kg], ``com`` [m], ``inertia``
+    about it [kg m^2], per joint ``viscous`` [N m s/rad] and ``coulomb`` [N m]; None if not
+    estimated."""
 
     frame: str
     mass: float
@@ -276,9 +246,8 @@ class ParameterEstimate:
     inertia: np.ndarray | None = None
 
     def to_dict(self, joint_names: tuple[str, ...] | list[str]) -> dict[str, Any]:
-        """The JSON record: ``final_kg``, ``final_com_m`` (if estimated), ``final_inertia_kg_m2``
-        (3 x 3 rows or null), ``friction`` (if estimated) per joint ``{"viscous": [N m s/rad],
-        "coulomb": [N m]}``."""
+        """The JSON record: ``final_kg``, ``final_com_m``, ``final_inertia_kg_m2`` (3 x 3 or
+        null), ``friction`` per joint ``{"viscous": [N m s/rad], "coulomb": [N m]}``."""
         out: dict[str, Any] = {"final_kg": self.mass}
         if self.com is not None:
             out["final_com_m"] = [float(x) for x in self.com]
@@ -292,20 +261,16 @@ class ParameterEstimate:
 
 
 class ParameterEstimator:
-    """The adaptive laws' shared state (a mixin of a TrackingController): the frame, gains,
-    bounds, the estimate ``theta`` and its history. Subclasses call :meth:`_init_estimate`
-    and list in ``_column_slots`` the models holding the payload's columns."""
+    """The adaptive laws' shared state (a TrackingController mixin): gains, bounds, estimate."""
 
     robot: Robot
     model: pin.Model
     lam: np.ndarray
 
     def _init_estimate(self, robot: Robot, frame: str | None, gamma: float | None,
-                       stiffness: np.ndarray, rate: float,
-                       mass_bounds: tuple[float, float] | None,
-                       initial_mass: float, freeze_when_saturated: bool,
-                       dead_zone: float | None, leakage: float | None,
-                       noise: SensorNoise | None, estimate_friction: bool,
+                       stiffness: np.ndarray, rate: float, mass_bounds: tuple[float, float] | None,
+                       initial_mass: float, freeze_when_saturated: bool, dead_zone: float | None,
+                       leakage: float | None, noise: SensorNoise | None, estimate_friction: bool,
                        estimate_com: bool, com_radius: float,
                        noise_gain: tuple[float, float] = (NOISE_HALF_GAIN, 1.0),
                        estimate_inertia: bool = False) -> None:
@@ -314,8 +279,7 @@ class ParameterEstimator:
         if noise is not None and not isinstance(noise, SensorNoise):
             raise SettingsError(f"noise: expected a SensorNoise or None, got {noise!r}",
                                 field="noise", value=noise)
-        #: Whether each joint's friction, the payload's centre of mass and its rotational
-        #: inertia (its 10 parameters) are estimated.
+        #: Whether the friction, the centre of mass and the 10 inertial parameters are estimated.
         self.estimates_friction = flag("estimate_friction", estimate_friction, numpy=True)
         self.estimates_com = flag("estimate_com", estimate_com, numpy=True)
         self.estimates_inertia = flag("estimate_inertia", estimate_inertia, numpy=True)
@@ -341,17 +305,15 @@ class ParameterEstimator:
         self.initial_mass = number("initial_mass", initial_mass, low=lo, high=hi, unit="[kg]")
         self.dead_zone = number("dead_zone", noise_dead_zone(noise, self.lam)
                                 if dead_zone is None else dead_zone, low=0, unit="[rad/s]")
-        auto_leakage = 0.0 if noise is None else LEAKAGE_SHARE * rate
-        self.leakage = number("leakage", auto_leakage if leakage is None else leakage, low=0,
-                              unit="[1/s]")
+        self.leakage = number("leakage", (0.0 if noise is None else LEAKAGE_SHARE * rate)
+                              if leakage is None else leakage, low=0, unit="[1/s]")
         self.freeze_when_saturated = bool(freeze_when_saturated)
         self._limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
         self._p = INERTIA_COLUMNS if self.estimates_inertia else 4 if self.estimates_com else 1
         gains, lows, highs = [self.gamma], [lo], [hi]
         #: The bound [m] of the centre of mass's distance from the frame's origin.
-        self.com_radius = math.inf
-        if self.estimates_com:
-            self.com_radius = number("com_radius", com_radius, low=0, above=True, unit="[m]")
+        self.com_radius = number("com_radius", com_radius, low=0, above=True, unit="[m]") \
+            if self.estimates_com else math.inf
         for estimated, gain, factor_, count in (
                 (self.estimates_com, moment_gain, MOMENT_RATE_FACTOR, 3),
                 (self.estimates_inertia, inertia_gain, INERTIA_RATE_FACTOR, 6)):
@@ -370,8 +332,7 @@ class ParameterEstimator:
             gains += [*(fv_gain * factor), *(fc_gain * factor)]
             lows += [0.0] * (2 * robot.nv)
             highs += [*fv_max, *fc_max]
-        #: The adaptation gain of each estimated parameter, read-only (mass [kg s^2/m^2], the
-        #: moments', the inertia's, then each joint's viscous and Coulomb friction's).
+        #: The adaptation gain of each estimated parameter, read-only (units as the functions').
         self.gains = np.array(gains, dtype=float)
         self.gains.flags.writeable = False
         self._lo, self._hi = np.array(lows), np.array(highs)
@@ -389,9 +350,8 @@ class ParameterEstimator:
                         stacks: tuple[np.ndarray | None, ...] = (None, None, None),
                         factory: Any = None) -> Any:
         """The law's estimator handle (:data:`~sfc_pin.control.payload_terms.estimator_new`, or
-        ``factory``) over ``theta``, the sliding variable ``s`` [rad/s], ``bound`` [rad/s] of
-        sat(s) (inf for none), ``kd`` [1/s] and ctc-adaptive's stacked RNEA inputs; a later
-        call (arguments omitted) builds another over the same arrays."""
+        ``factory``) over ``theta``, ``s`` [rad/s], ``bound`` [rad/s] of sat(s), ``kd`` [1/s]
+        and the stacked RNEA inputs; a later call reuses the first call's arrays."""
         if not self._estimator_args:
             self._estimator_args = (
                 self._theta, s, self.lam, np.ascontiguousarray(bound, dtype=float),
@@ -407,8 +367,7 @@ class ParameterEstimator:
         return column_parameters(self._com_lin, self._p)
 
     def _set_columns(self) -> None:
-        """The models of :attr:`_column_slots` (a model, the copy of column 0, the scale) get
-        the payload's columns at the current linearisation."""
+        """The payload's columns at the current linearisation into :attr:`_column_slots`."""
         parent = self.model.frames[self._fid].parentJoint
         for k, params in enumerate(self._columns()):
             for stack, first, scale in self._column_slots:
@@ -416,8 +375,7 @@ class ParameterEstimator:
                 stack.inertias[jid] = column_inertia(self.robot, self._fid, scale * params)
 
     def reset(self, dt: float) -> None:
-        """Start a run sampled every ``dt`` [s] (> 0): the estimate back to its initial value,
-        the history cleared (before the first reset the estimate is not updated)."""
+        """Start a run sampled every ``dt`` [s] (> 0): the estimate and its history anew."""
         dt = number("reset: dt", dt, low=0, above=True, unit="[s]", field="dt")
         self._estimator.reset(dt, self.leakage * dt)
         super().reset(dt)  # type: ignore[misc]  # the law's own (its dt)
@@ -426,8 +384,7 @@ class ParameterEstimator:
             self._set_columns()
 
     def _relinearise(self) -> None:
-        """Linearise the payload's columns again at the estimate's centre of mass once it has
-        moved :data:`COM_RELINEARISE` from the last one."""
+        """Linearise the columns again once the centre of mass moved :data:`COM_RELINEARISE`."""
         m = self._theta[0]
         c = self._theta[1:4] / m if m > 0 else np.zeros(3)
         if float(np.sum((c - self._com_lin) ** 2)) > COM_RELINEARISE**2:
@@ -436,8 +393,7 @@ class ParameterEstimator:
 
     @property
     def saturated_samples(self) -> int:
-        """Samples since the last reset whose update was skipped for a commanded torque
-        beyond the effort limit (freeze_when_saturated)."""
+        """Samples since the last reset whose update was skipped for a clipped torque."""
         return int(self._estimator.saturated_samples)
 
     @property
@@ -458,8 +414,7 @@ class ParameterEstimator:
 
     @property
     def parameter_history(self) -> np.ndarray:
-        """The parameters each sample's torque used since the last reset, shape (samples, P):
-        ``[mass, (m c), (I about the origin), fv..., fc...]`` (a new array)."""
+        """The parameters each sample's torque used since the last reset, (samples, P), a copy."""
         rows = np.frombuffer(self._estimator.history(), dtype=float)
         return rows.reshape(-1, self.gains.size).copy()
 
@@ -470,8 +425,7 @@ class ParameterEstimator:
 
     @property
     def com_history(self) -> np.ndarray | None:
-        """The centre of mass estimate [m] (frame axes) per sample, shape (samples, 3), 0
-        where the mass estimate is 0; None when not estimated."""
+        """The centre of mass estimate [m] per sample, (samples, 3); None if not estimated."""
         if self._p < 4:
             return None
         rows = self.parameter_history
@@ -480,17 +434,14 @@ class ParameterEstimator:
 
     @property
     def inertia_history(self) -> np.ndarray | None:
-        """The rotational inertia estimate [kg m^2] per sample about the estimated centre of
-        mass (the origin where the mass is 0), frame axes, shape (samples, 3, 3); None when
-        not estimated."""
+        """The inertia [kg m^2] about the centre of mass per sample; None if not estimated."""
         if self._p != INERTIA_COLUMNS:
             return None
         return _about_com(self.parameter_history[:, :INERTIA_COLUMNS])
 
     @property
     def friction_history(self) -> np.ndarray | None:
-        """The friction estimate per sample, shape (samples, 2, n): viscous [N m s/rad], then
-        Coulomb [N m]; None when not estimated."""
+        """Per sample viscous [N m s/rad], Coulomb [N m], (samples, 2, n); None if not estimated."""
         if not self.estimates_friction:
             return None
         return self.parameter_history[:, self._p:].reshape(-1, 2, self.robot.nv)

@@ -1,11 +1,7 @@
 """The adaptive laws' per-sample arithmetic around their RNEA calls: the estimator handle
-:data:`estimator_new` (the compiled ``Estimator`` when the kernels run, else
-:class:`EstimatorNumpy`) and the NumPy definitions it is tested against. Both refuse bad
-arguments with :class:`sfc_pin.errors.SettingsError` naming the function and the argument.
-
-``theta = [payload (p), fv (n), fc (n)]`` (:mod:`sfc_pin.control.parameter_estimate`). Units:
-[rad], [rad/s], [rad/s^2], [N m], [kg], gains [1/s]. Algebra: docs/control.md#estimator-kernels.
-"""
+:data:`estimator_new` (compiled, else :class:`EstimatorNumpy`) and the NumPy definitions it is
+tested against; both raise SettingsError naming the function and the argument. Units: [rad],
+[rad/s], [rad/s^2], [N m], [kg], gains [1/s]. Algebra: docs/control.md#estimator-kernels."""
 
 from __future__ import annotations
 
@@ -68,8 +64,7 @@ def _not_negative(function: str, **numbers: float) -> None:
 
 
 def _with_friction(function: str, n: int, p: int, theta: np.ndarray, g: np.ndarray) -> bool:
-    """Whether ``theta`` (p or p + 2 n values, ``g`` the same) carries each joint's friction;
-    SettingsError otherwise."""
+    """Whether ``theta`` (p or p + 2 n values, ``g`` too) carries friction; else SettingsError."""
     P = _size(theta)
     if P not in (p, p + 2 * n):
         vector(function, "theta", theta, p + 2 * n)
@@ -97,10 +92,8 @@ def _width(function: str, width: Any) -> float:
 def _estimated_terms(tau: np.ndarray, g: np.ndarray, raw: list[np.ndarray], s: np.ndarray,
                      v: np.ndarray, theta: np.ndarray, width: float, zone: np.ndarray,
                      friction: bool) -> float:
-    """``tau += sum_k theta_k Y_k`` (``Y_0 = raw[0]``, ``Y_k = raw[k] - raw[0]``; + each
-    joint's friction at the velocity ``v``), ``g`` the regressor's transpose times ``s`` (the
-    friction's times ``s`` shrunk by ``zone`` per joint); returns the sum of ``g`` (finite
-    when every term is)."""
+    """``tau += Y theta`` [N m] (``Y_k = raw[k] - raw[0]``, the friction at ``v`` [rad/s]) and
+    ``g = Y' s`` (the friction's on ``s`` shrunk by ``zone``); returns the sum of ``g``."""
     p = len(raw)
     for k, col in enumerate(raw):
         col = col if k == 0 else col - raw[0]
@@ -120,13 +113,10 @@ def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit:
                        tau: np.ndarray, y: np.ndarray, e: np.ndarray, v: np.ndarray,
                        v_d: np.ndarray, theta: np.ndarray, width: float, zone: np.ndarray,
                        g: np.ndarray) -> tuple[float, float, int]:
-    """A ``sfc-adaptive`` sample's estimated terms (n joints, p payload columns in ``y``):
-    ``s = clip(lam e + (v_d - v), -bound, bound)`` [rad/s]; ``tau += Y theta`` in place
-    (:func:`_estimated_terms`, ``tau`` [N m] the nominal torque, the friction at ``v_d``
-    when ``theta`` has ``p + 2 n`` values, ``width`` [rad/s] > 0) and ``g = Y' s``. Returns
-    ``(sum(g), s's, clipped)``, ``clipped`` the clip verdict of ``tau`` against ``limit``
-    [N m] (1 beyond, 0 none, -1 a NaN). ``lam`` [1/s] finite; ``bound``, ``limit``, ``zone``
-    [rad/s] >= 0 (inf allowed)."""
+    """A ``sfc-adaptive`` sample's estimated terms: ``s = clip(lam e + (v_d - v), -bound,
+    bound)`` [rad/s], ``tau += Y theta`` [N m] in place, ``g = Y' s``; returns ``(sum(g), s's,
+    clipped)``, the clip verdict of ``tau`` against ``limit`` [N m]. ``lam`` [1/s] finite;
+    ``bound``, ``zone``, ``width`` [rad/s] (docs/control.md#estimator-kernels)."""
     fn = "payload_step"
     n = _size(s)
     for name, x in (("s", s), ("lam", lam), ("bound", bound), ("limit", limit), ("tau", tau),
@@ -150,9 +140,8 @@ def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit:
 def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.ndarray,
                          lam: np.ndarray, kd: np.ndarray, euclidean: int, q: np.ndarray,
                          d: np.ndarray, v: np.ndarray, v_d: np.ndarray, a_d: np.ndarray) -> None:
-    """``ctc-adaptive``'s RNEA inputs ``q4``, ``v4``, ``a4`` on ``2 (p + 1)`` stacked copies
-    (p from the size of ``v4``) and ``s = lam e + (v_d - v)`` [rad/s], in place; ``e = d - q``
-    when ``euclidean`` is 1 (``d = q_d``), else ``e = d`` (``pin.difference``'s). ``lam``,
+    """``ctc-adaptive``'s RNEA inputs ``q4``, ``v4``, ``a4`` on ``2 (p + 1)`` stacked copies and
+    ``s`` [rad/s], in place; ``e = d - q`` when ``euclidean`` is 1, else ``e = d``; ``lam``,
     ``kd`` [1/s] finite."""
     fn = "slotine_inputs"
     if isinstance(euclidean, bool) or euclidean not in (0, 1):
@@ -183,9 +172,8 @@ def slotine_inputs_numpy(q4: np.ndarray, v4: np.ndarray, a4: np.ndarray, s: np.n
 def slotine_torque_numpy(s: np.ndarray, limit: np.ndarray, r: np.ndarray, theta: np.ndarray,
                          w: np.ndarray, width: float, zone: np.ndarray,
                          g: np.ndarray) -> tuple[float, float, int]:
-    """``ctc-adaptive``'s torque [N m] into ``r[:n]`` from the stacked RNEA's result ``r``
-    (size ``2 (p + 1) n``), the friction's columns at the velocity ``w`` [rad/s], and
-    ``g = Y' s``; returns what :func:`payload_step_numpy` does (``limit`` [N m] >= 0)."""
+    """``ctc-adaptive``'s torque [N m] into ``r[:n]`` from the stacked RNEA's ``r``, the friction
+    at ``w`` [rad/s], and ``g = Y' s``; returns as :func:`payload_step_numpy` (``limit`` [N m])."""
     fn = "slotine_torque"
     n = _size(s)
     vector(fn, "s", s, n)
@@ -206,13 +194,10 @@ def slotine_torque_numpy(s: np.ndarray, limit: np.ndarray, r: np.ndarray, theta:
 
 
 def adapt_update_numpy(theta: np.ndarray, g: np.ndarray, gain_dt: np.ndarray, leak_dt: float,
-                       theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                       radius: float) -> None:
-    """One projected Euler step in place,
-    ``theta = clip(theta + gain_dt * g - leak_dt (theta - theta0), lo, hi)``, then for a finite
-    ``radius`` [m] the first moments ``h = theta[1:4]`` [kg m] scaled into
-    ``|h| <= radius theta[0]``. ``gain_dt`` (gains times the period) finite >= 0, ``leak_dt``
-    [1] finite >= 0, ``lo <= hi`` (inf allowed), ``radius`` >= 0 (inf: no moments)."""
+                       theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray, radius: float) -> None:
+    """One projected Euler step in place, ``theta = clip(theta + gain_dt * g - leak_dt (theta -
+    theta0), lo, hi)``, then the moments ``theta[1:4]`` [kg m] scaled into ``|h| <= radius
+    theta[0]`` (``radius`` [m], inf: none); ``gain_dt``, ``leak_dt`` [1] finite >= 0."""
     fn = "adapt_update"
     P = _size(theta)
     for name, x in (("theta", theta), ("g", g), ("gain_dt", gain_dt), ("theta0", theta0),
@@ -245,9 +230,7 @@ def _second_moment(x: list[float], m: float) -> list[list[float]]:
 
 
 def _physical(x: list[float], low: float, high: float, radius: float) -> bool:
-    """Whether 10 dynamic parameters are in :func:`project_inertia_numpy`'s set with a
-    positive mass, by the principal minors of ``S`` (plain floats: no eigendecomposition in
-    the common case, an estimate the update left inside)."""
+    """Whether 10 dynamic parameters are in :func:`project_inertia_numpy`'s set (plain floats)."""
     m, hx, hy, hz = x[:4]
     h2 = hx * hx + hy * hy + hz * hz
     if not (m > 0 and max(low, 0.0) <= m <= high) or h2 > (radius * m) ** 2:
@@ -261,12 +244,10 @@ def _physical(x: list[float], low: float, high: float, radius: float) -> bool:
 
 def project_inertia_numpy(parameters: np.ndarray, low: float, high: float,
                           radius: float) -> np.ndarray:
-    """10 dynamic parameters (``[m, h, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]``, ``I`` about the frame's
-    origin) made physical, a new array: ``m`` clipped into ``[max(low, 0), high]`` [kg], ``h``
-    shrunk into ``|h| <= radius m`` [m], and ``S = Sigma - h h' / m`` (the pseudo-inertia's
-    Schur complement, kept through those steps) made positive semidefinite, then scaled
-    until ``tr(Sigma) <= radius^2 m`` (inf: no bound); ``J >= 0`` then holds. Parameters
-    already in the set come back unchanged. Why: docs/control.md#estimated-parameters."""
+    """10 dynamic parameters ([kg], [kg m], [kg m^2] about the frame's origin) made physical, a
+    new array: ``m`` into ``[max(low, 0), high]`` [kg], ``|h| <= radius m`` (``radius`` [m]),
+    ``S`` positive semidefinite with ``tr(Sigma) <= radius^2 m``; parameters in the set come
+    back unchanged (docs/control.md#estimated-parameters)."""
     x = np.asarray(parameters, dtype=float).tolist()
     if _physical(x, low, high, radius):
         return np.array(x)
@@ -295,12 +276,10 @@ def project_inertia_numpy(parameters: np.ndarray, low: float, high: float,
 
 class EstimatorNumpy:
     """NumPy twin of the compiled ``Estimator``: parameters copied once, ``theta`` (P,) and
-    ``s`` (n,) the caller's, written in place. ``lam``, ``kd`` [1/s] finite, ``bound`` [rad/s]
-    (sat of s; inf for none), ``limit`` [N m], ``zone`` [rad/s] >= 0, all (n,); ``gains``
-    (finite >= 0), ``theta0``, ``lo <= hi`` (P = p or p + 2 n); ``p`` in 1..10; ``width``
-    [rad/s] > 0; ``radius`` [m] >= 0 (inf: no moments); ``dead_zone`` [rad/s] >= 0 of
-    ``|s|``; ``freeze`` 1 to skip a clipped sample's update; ``euclidean`` 1 when ``e = q_d -
-    q``; ``q4``, ``v4``, ``a4`` ctc-adaptive's stacked RNEA inputs, or all None."""
+    ``s`` (n,) the caller's, written in place. ``lam``, ``kd`` [1/s], ``bound`` [rad/s],
+    ``limit`` [N m], ``zone`` [rad/s], all (n,); ``gains``, ``theta0``, ``lo``, ``hi`` (P,);
+    ``p`` in 1..10; ``width``, ``dead_zone`` [rad/s]; ``radius`` [m]; ``freeze``,
+    ``euclidean`` 0 or 1; ``q4``, ``v4``, ``a4`` ctc-adaptive's stacked RNEA inputs, or None."""
 
     def __init__(self, theta: np.ndarray, s: np.ndarray, lam: np.ndarray, bound: np.ndarray,
                  kd: np.ndarray, limit: np.ndarray, zone: np.ndarray, gains: np.ndarray,
@@ -359,8 +338,7 @@ class EstimatorNumpy:
         return len(self._rows)
 
     def reset(self, dt: float, leak_dt: float) -> None:
-        """Gains times ``dt`` [s], the leak's share per sample ``leak_dt``, ``theta = theta0``,
-        the history and the saturated count cleared."""
+        """Gains times ``dt`` [s], leak ``leak_dt`` [1], ``theta = theta0``, counts cleared."""
         fn = "Estimator.reset"
         dt_ = _number(fn, "dt", dt, finite=True)
         leak = _number(fn, "leak_dt", leak_dt, finite=True)
@@ -374,8 +352,7 @@ class EstimatorNumpy:
         self.saturated_samples = 0
 
     def _record(self, total: float, ss: float, clipped: int) -> bool:
-        """Record the estimate this sample used, then update it unless frozen (clipped with
-        freeze, or ``|s|`` in the dead zone); False, recording nothing, for a non-finite total."""
+        """Record the estimate this sample used, update it unless frozen; False if not finite."""
         if not math.isfinite(total):
             return False
         self._rows.append(self._theta.copy())
@@ -422,7 +399,5 @@ class EstimatorNumpy:
         return np.array(self._rows, dtype=float).reshape(len(self._rows), self.size).tobytes()
 
 
-#: ``estimator_new(theta, s, lam, bound, kd, limit, zone, gains, theta0, lo, hi, p, width,
-#: radius, dead_zone, freeze, euclidean, q4, v4, a4)``: the compiled ``Estimator`` or
-#: :class:`EstimatorNumpy`.
+#: The compiled ``Estimator`` or :class:`EstimatorNumpy` (the same arguments).
 estimator_new: Callable[..., Any] = native.estimator_new if native is not None else EstimatorNumpy

@@ -1,7 +1,5 @@
 """The tracking laws by name, as ``--controller`` and campaign files accept them, each built
-from the robot, the bank and the run's :class:`~sfc_pin.control.laws.LawOptions`; the laws
-that estimate nothing ignore ``estimate_friction`` and refuse ``estimate_com`` and
-``estimate_inertia``."""
+from the robot, the bank and the run's :class:`~sfc_pin.control.laws.LawOptions`."""
 
 from __future__ import annotations
 
@@ -40,8 +38,7 @@ LAWS: Mapping[str, type[TrackingController]] = MappingProxyType({law.name: law f
     SFCTrackingController, ComputedTorqueController, BoundedComputedTorqueController,
     MatchedComputedTorqueController, AdaptiveSFCController, AdaptiveComputedTorqueController)})
 
-#: The laws that estimate an unknown payload online; their default bank is not sized for
-#: one (bounds sized for it would let sensor noise through).
+#: The laws that estimate an unknown payload online (their default bank is not sized for one).
 ESTIMATING_LAWS: frozenset[str] = frozenset({AdaptiveSFCController.name,
                                              AdaptiveComputedTorqueController.name})
 
@@ -54,8 +51,7 @@ if tuple(LAWS) != get_args(LawName):
 
 def check_estimates(name: str, estimate_friction: object, estimate_com: object,
                     estimate_inertia: object = False) -> None:
-    """SettingsError (the field names the flag) unless the flags are True or False and
-    ``estimate_com`` and ``estimate_inertia`` are asked only of :data:`ESTIMATING_LAWS`."""
+    """SettingsError unless the flags are booleans and asked only of :data:`ESTIMATING_LAWS`."""
     for field, value in (("estimate_friction", estimate_friction),
                          ("estimate_com", estimate_com), ("estimate_inertia", estimate_inertia)):
         flag(field, value)
@@ -68,8 +64,7 @@ def check_estimates(name: str, estimate_friction: object, estimate_com: object,
 
 
 def check_gains(name: str, kp: object, kv: object) -> None:
-    """SettingsError (field ``kp``) when gains (not None) were given to the law ``name``
-    and it takes its own (:attr:`~sfc_pin.control.laws.TrackingController.gains_from`)."""
+    """SettingsError (field ``kp``) for gains given to the law ``name`` that takes its own."""
     LawOptions(kp, kv).check_gains(LAWS[name])  # type: ignore[arg-type]
 
 
@@ -84,13 +79,10 @@ def make_controller(name: str, robot: Robot, bank: SectorialFuzzyBank, *,
                     noise: SensorNoise | None = None, estimate_friction: bool = True,
                     estimate_com: bool = False, estimate_inertia: bool = False,
                     mass_bounds: tuple[float, float] | None = None) -> TrackingController:
-    """The law ``name`` (one of :func:`controller_names`) on ``robot``, the controller's
-    model, with the fuzzy ``bank`` (one partition per joint); ``kp`` to ``mass_bounds`` as in
-    :class:`LawOptions`; ``compensate`` a friction model whose feed-forward at the desired
-    velocity is added to the torque (:mod:`sfc_pin.control.friction_compensation`). Raises
-    UnknownNameError for an unknown ``name``, SettingsError (``field`` names it) for gains
-    given to a law that has none, invalid gains, or an estimate asked of a law that
-    estimates nothing."""
+    """The law ``name`` (:func:`controller_names`) on ``robot`` with the fuzzy ``bank``; ``kp``
+    to ``mass_bounds`` as in :class:`LawOptions`; ``compensate`` a friction model whose
+    feed-forward is added (:mod:`sfc_pin.control.friction_compensation`). UnknownNameError for
+    an unknown ``name``, SettingsError (``field`` names it) for gains or estimates refused."""
     cls = LAWS.get(name)
     if cls is None:
         raise UnknownNameError(f"unknown controller {name!r}; controllers are: "

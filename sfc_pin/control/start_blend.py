@@ -1,12 +1,6 @@
 """The reference ``sfc-adaptive`` tracks from a start error beyond the bank's innermost cell:
-the desired motion with the start error faded out along a quintic, slow enough that its
-acceleration keeps within the innermost cell's output (docs/control.md#start-blend).
-
-Why: from such a start error the bank's outer cells and the payload still unknown ask for
-torque the motors do not have, and the estimate, driven by an error the payload does not
-cause, overshoots while the torque is clipped. Along the blend the error stays in the cell
-where ``Phi`` is a PD and the estimate learns only the payload.
-"""
+the desired motion with the start error faded out along a quintic (why and how:
+docs/control.md#start-blend)."""
 
 from __future__ import annotations
 
@@ -24,10 +18,8 @@ QUINTIC_PEAK = 10.0 * math.sqrt(3.0) / 3.0
 
 @dataclass(frozen=True)
 class StartBlend:
-    """The start error ``error`` (size nv, [rad] or [m], ``q_d(0) - q(0)`` in the tangent
-    space) faded out over ``duration`` [s] (0: no blend): the reference is ``q_d - h(t / T)
-    error`` with ``h`` the quintic from 1 to 0 whose first two derivatives vanish at both
-    ends."""
+    """The start error ``error`` (size nv, [rad] or [m], ``q_d(0) - q(0)``) faded out over
+    ``duration`` [s] (0: no blend): the reference is ``q_d - h(t / T) error``."""
 
     error: np.ndarray
     duration: float
@@ -35,10 +27,8 @@ class StartBlend:
     @classmethod
     def sized(cls, error: np.ndarray, cell_error: np.ndarray,
               cell_output: np.ndarray) -> StartBlend:
-        """The blend of ``error`` [rad] whose acceleration ``|h''| |error_j|`` stays within
-        each joint's ``cell_output`` [rad/s^2] (the innermost cell's output singleton), or no
-        blend when every ``|error_j|`` is within ``cell_error`` [rad] (the innermost cell's
-        error node)."""
+        """The blend of ``error`` [rad] whose acceleration keeps within ``cell_output``
+        [rad/s^2]; none when every ``|error_j|`` is within ``cell_error`` [rad]."""
         size = np.abs(error)
         if not np.any(size > cell_error):
             return cls(np.zeros_like(size), 0.0)
@@ -46,8 +36,7 @@ class StartBlend:
         return cls(np.array(error, dtype=float), duration)
 
     def offsets(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """``(h, h', h'') error`` at time ``t`` [s] after the start ([rad], [rad/s],
-        [rad/s^2]), to subtract from the desired motion; None once the blend is over."""
+        """``(h, h', h'') error`` [rad], [rad/s], [rad/s^2] at ``t`` [s]; None once it is over."""
         if not t < self.duration:
             return None
         x, T = t / self.duration, self.duration
