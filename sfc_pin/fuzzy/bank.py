@@ -1,6 +1,5 @@
-"""The decoupled bank Phi(e, de) = [phi_1(e_1, de_1), ..., phi_n(e_n, de_n)] of paper eq. (3): one
-(n,) evaluation by the compiled kernel when it runs, batches (T, n) by :meth:`RuleGrid.interpolate`.
-"""
+"""The decoupled bank Phi(e, de) = [phi_1(e_1, de_1), ..., phi_n(e_n, de_n)] of paper eq. (3):
+one (n,) evaluation by the compiled kernel when it runs, batches (T, n) by the NumPy grid."""
 
 from __future__ import annotations
 
@@ -37,14 +36,12 @@ class SectorialFuzzyBank:
                                 field="partitions", value=parts)
         for k, part in enumerate(parts):
             if not isinstance(part, JointPartition):
-                raise SettingsError(
-                    f"partition {k}: expected a JointPartition, received {type(part).__name__}",
-                    field="partitions", value=part)
+                raise SettingsError(f"partition {k}: expected a JointPartition, received "
+                                    f"{type(part).__name__}", field="partitions", value=part)
         names = tuple(p.name for p in parts)
         if any(not name for name in names):
-            raise SettingsError(
-                f"every partition of a bank needs a name, received names {list(names)}",
-                field="name", value=names)
+            raise SettingsError(f"every partition of a bank needs a name, received names "
+                                f"{list(names)}", field="name", value=names)
         duplicates = sorted({name for name in names if names.count(name) > 1})
         if duplicates:
             raise SettingsError(f"joint names must be unique, received {list(names)} "
@@ -96,9 +93,8 @@ class SectorialFuzzyBank:
         """The same partitions under new joint names (one per joint, unique)."""
         names = tuple(names)
         if len(names) != self.n:
-            raise SettingsError(
-                f"expected {self.n} names (one per joint), received {len(names)}: {list(names)}",
-                field="names", value=names)
+            raise SettingsError(f"expected {self.n} names (one per joint), received "
+                                f"{len(names)}: {list(names)}", field="names", value=names)
         return SectorialFuzzyBank([replace(p, name=name)
                                    for p, name in zip(self._partitions, names, strict=True)])
 
@@ -108,17 +104,14 @@ class SectorialFuzzyBank:
         return self._grid
 
     def __call__(self, e: ArrayLike, de: ArrayLike) -> np.ndarray:
-        """Phi(e, de) [rad/s^2] for errors e [rad] and rates de [rad/s] of shape (n,) or (T, n),
-        of the same shape; prismatic joints in [m], [m/s], [m/s^2]. A NaN input makes its own
-        joint's output NaN; infinite inputs are clamped like finite ones beyond the outer nodes.
-        """
+        """Phi(e, de) [rad/s^2] ([m/s^2]) of errors e [rad] ([m]) and rates de [rad/s] ([m/s]),
+        shape (n,) or (T, n): NaN in a joint gives NaN there, infinite inputs are clamped."""
         x, y = np.asarray(e, dtype=float), np.asarray(de, dtype=float)
         n = len(self._partitions)
         if x.shape != y.shape or x.ndim < 1 or x.shape[-1] != n:
-            raise SettingsError(
-                f"bank inputs: expected e and de of the same shape (n,) or (T, n) with "
-                f"n = {n}, received shapes {x.shape} and {y.shape}",
-                field="inputs", value=(x.shape, y.shape))
+            raise SettingsError(f"bank inputs: expected e and de of the same shape (n,) or (T, n) "
+                                f"with n = {n}, received shapes {x.shape} and {y.shape}",
+                                field="inputs", value=(x.shape, y.shape))
         handle = self._grid.compiled
         if handle is not None and x.ndim == 1:
             return native.bank_eval(  # type: ignore[union-attr]

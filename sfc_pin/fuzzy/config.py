@@ -1,6 +1,5 @@
-"""Fuzzy banks from TOML files, and back: one table ``[joints.<name>]`` per joint with ``error``
-[rad] (or [m]), ``error_rate`` [rad/s] (or [m/s]), ``output`` [rad/s^2] (or [m/s^2]) and an optional
-``rules`` (Table 1 when absent). An example: docs/command-line.md."""
+"""Fuzzy banks from TOML files and back: per joint ``[joints.<name>]`` with ``error`` [rad] ([m]),
+``error_rate`` [rad/s], ``output`` [rad/s^2], optional ``rules`` (docs/command-line.md)."""
 
 from __future__ import annotations
 
@@ -32,8 +31,7 @@ MAX_TOML_BYTES = 1024 * 1024
 MAX_JOINTS = 1024
 #: Most numbers in one field (breakpoints or output singletons) and rows in a rule table.
 MAX_FIELD_LENGTH = 64
-#: Largest magnitude of a breakpoint or singleton, in its unit ([rad], [rad/s],
-#: [rad/s^2] or the [m] ones): beyond it the sectorial check would overflow.
+#: Largest |breakpoint| or |singleton| in its unit ([rad], [rad/s]...): the check would overflow.
 MAX_MAGNITUDE = 1e12
 
 _NUMBER_FIELDS = ("error", "error_rate", "output")
@@ -90,9 +88,8 @@ def _numbers(where: str, joint: str, field: str, value: Any) -> tuple[float, ...
 def _rules(where: str, joint: str, value: Any) -> tuple[tuple[int, ...], ...]:
     if isinstance(value, list) and (len(value) > MAX_FIELD_LENGTH or any(
             isinstance(row, list) and len(row) > MAX_FIELD_LENGTH for row in value)):
-        raise SettingsError(
-            f"field 'rules': more than {MAX_FIELD_LENGTH} rows or columns (in {where})",
-            joint=joint, field="rules", value=len(value))
+        raise SettingsError(f"field 'rules': more than {MAX_FIELD_LENGTH} rows or columns (in "
+                            f"{where})", joint=joint, field="rules", value=len(value))
     if not isinstance(value, list) or not all(isinstance(row, list) for row in value):
         raise SettingsError(f"field 'rules': expected a list of rows (lists of integer levels), "
                             f"received {value!r} (in {where})",
@@ -112,9 +109,9 @@ def _partition(where: str, name: str, table: Any) -> JointPartition:
                             f"received {type(table).__name__}")
     unknown = sorted(set(table) - set(_FIELDS))
     if unknown:
-        raise SettingsError(
-            f"{where}: joint {name!r}: unknown key(s) {', '.join(map(repr, unknown))}; "
-            f"valid keys are: {', '.join(_FIELDS)}")
+        raise SettingsError(f"{where}: joint {name!r}: unknown key(s) "
+                            f"{', '.join(map(repr, unknown))}; valid keys are: "
+                            f"{', '.join(_FIELDS)}")
     missing = [field for field in _NUMBER_FIELDS if field not in table]
     if missing:
         raise SettingsError(
@@ -132,9 +129,8 @@ def _partition(where: str, name: str, table: Any) -> JointPartition:
 
 def load_bank_toml(path: str | Path, joint_names: Sequence[str],
                    defaults: Mapping[str, JointPartition] | None = None) -> SectorialFuzzyBank:
-    """A bank for the joints ``joint_names`` (robot order) read from the TOML file ``path``: a
-    joint absent from the file takes ``defaults[name]`` (renamed to ``name``); without a default
-    it is an error, as is a joint in the file that ``joint_names`` does not list."""
+    """A bank for ``joint_names`` (robot order) from the TOML file ``path``, a joint it lacks taken
+    from ``defaults`` (renamed); a joint without either, or not in ``joint_names``, is an error."""
     where, joints = _read(path)
     names = list(joint_names)
     for name in joints:
@@ -144,24 +140,19 @@ def load_bank_toml(path: str | Path, joint_names: Sequence[str],
     defaults = dict(defaults or {})
     missing = [name for name in names if name not in joints and name not in defaults]
     if missing:
-        raise SettingsError(
-            f"{where}: no partition for joint(s) {', '.join(missing)} and no default; "
-            f"add a [joints.<name>] table for each")
+        raise SettingsError(f"{where}: no partition for joint(s) {', '.join(missing)} and no "
+                            "default; add a [joints.<name>] table for each")
     return SectorialFuzzyBank([_partition(where, name, joints[name]) if name in joints
                                else replace(defaults[name], name=name) for name in names])
-
-
-def _key(name: str) -> str:
-    return name if _BARE_KEY.match(name) else json.dumps(name)
 
 
 def bank_to_toml(bank: SectorialFuzzyBank) -> str:
     """The bank in the format of :func:`load_bank_toml` (floats written to full precision)."""
     tables = []
     for part in bank.partitions:
+        key = part.name if _BARE_KEY.match(part.name) else json.dumps(part.name)
         numbers = [f"{field} = [{', '.join(repr(float(v)) for v in getattr(part, field))}]"
                    for field in _NUMBER_FIELDS]
         rows = ",\n".join(f"    [{', '.join(str(level) for level in row)}]" for row in part.rules)
-        table = [f"[joints.{_key(part.name)}]", *numbers, f"rules = [\n{rows},\n]"]
-        tables.append("\n".join(table))
+        tables.append("\n".join([f"[joints.{key}]", *numbers, f"rules = [\n{rows},\n]"]))
     return "\n\n".join(tables) + "\n"

@@ -1,6 +1,5 @@
-"""The Lyapunov function of the closed loop, eq. (5) of the paper,
-``V(e, e') = 1/2 e'^T e' + sum_i int_0^{e_i} phi_i(xi, 0) d xi``, its integral exact
-(``phi_i(., 0)`` is piecewise linear, constant beyond the outer breakpoints)."""
+"""The closed loop's Lyapunov function, paper eq. (5), ``V(e, e') = 1/2 e'^T e' + sum_i int_0^{e_i}
+phi_i(xi, 0) d xi``, integrated exactly (phi_i(., 0) is piecewise linear)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,5 @@
-"""Triangular membership functions over a symmetric partition (paper Sec. 5.1): breakpoints
-``0 < p1 < ... < pK`` give 2K + 1 sets centred at ``[-pK, ..., -p1, 0, p1, ..., pK]``, each reaching
-zero at its neighbours' nodes (adjacent ones sum to one), the outer two shoulders."""
+"""Triangular memberships over a symmetric partition (paper Sec. 5.1): breakpoints 0 < p1 < ... < pK
+give 2K + 1 sets centred at [-pK, ..., 0, ..., pK], zero at their neighbours', outer: shoulders."""
 
 from __future__ import annotations
 
@@ -18,10 +17,8 @@ __all__ = ["Cell", "NodeStack", "cell", "memberships", "symmetric_nodes", "valid
 class Cell(NamedTuple):
     """Position of inputs on a node grid: ``value = (1 - weight) v[idx] + weight v[idx + 1]``."""
 
-    idx: np.ndarray
-    """Index of the left node of the cell holding each input, in ``[0, N - 2]``."""
-    weight: np.ndarray
-    """Weight of the right node, in ``[0, 1]``; 0 or 1 outside the outer nodes (clamping)."""
+    idx: np.ndarray  # index of the left node of the cell holding each input, in [0, N - 2]
+    weight: np.ndarray  # weight of the right node, in [0, 1]; 0 or 1 beyond the outer nodes
 
 
 def validate_breakpoints(values: Sequence[float] | ArrayLike, *, joint: str | None = None,
@@ -56,18 +53,15 @@ def symmetric_nodes(breakpoints: Sequence[float] | ArrayLike) -> np.ndarray:
 
 def _check_nodes(nodes: ArrayLike) -> np.ndarray:
     n = np.asarray(nodes, dtype=float)
-    if (n.ndim != 1 or n.size < 2 or not np.all(np.isfinite(n)) or not np.all(np.diff(n) > 0.0)):
-        raise SettingsError(
-            f"nodes: expected at least two finite, strictly increasing values, received "
-            f"{n.tolist()}",
-            field="nodes", value=n.tolist())
+    if n.ndim != 1 or n.size < 2 or not np.all(np.isfinite(n)) or not np.all(np.diff(n) > 0.0):
+        raise SettingsError("nodes: expected at least two finite, strictly increasing values, "
+                            f"received {n.tolist()}", field="nodes", value=n.tolist())
     return n
 
 
 def memberships(x: ArrayLike, nodes: ArrayLike) -> np.ndarray:
-    """Membership degrees, shape ``x.shape + (N,)``, of ``x`` (any shape, the units of
-    ``nodes``) in each triangular set centred at ``nodes``: the triangles evaluated literally,
-    ``max(0, min(rise, fall))``, the outer sets held at one beyond the outer nodes."""
+    """Degrees, shape ``x.shape + (N,)``, of ``x`` (the units of ``nodes``) in each set centred at
+    ``nodes``, literally ``max(0, min(rise, fall))``, the outer sets one beyond the outer nodes."""
     n = _check_nodes(nodes)
     xa = np.asarray(x, dtype=float)[..., np.newaxis]
     width = np.diff(n)
@@ -78,9 +72,8 @@ def memberships(x: ArrayLike, nodes: ArrayLike) -> np.ndarray:
 
 
 class NodeStack:
-    """The nodes of n inputs, validated once, for locating many inputs on them at once: row k
-    holds input k's strictly increasing, finite nodes; shorter rows are padded to the longest
-    by repeating their last node, which :meth:`cell` never selects."""
+    """The nodes of n inputs, validated once, to locate many inputs at once: row k holds input k's
+    nodes, shorter rows padded by repeating their last node (which :meth:`cell` never selects)."""
 
     __slots__ = ("_base", "_first", "_flat", "_inner", "_last", "_nodes")
 
@@ -105,10 +98,9 @@ class NodeStack:
         return self._nodes
 
     def cell(self, x: ArrayLike) -> Cell:
-        """Cell index and weight of ``x`` (shape (..., n), input k in column k) on each
-        input's nodes, clamped to its outer nodes. The index counts the interior nodes strictly
-        below x, so a padded row never selects its repeated last node; a NaN input gives index
-        0 and a NaN weight."""
+        """Cell index and weight of ``x`` (shape (..., n), input k in column k) on each input's
+        nodes, clamped to the outer ones; the index counts the interior nodes strictly below x
+        (a padded row never selects its repeated last node): NaN gives index 0, weight NaN."""
         xc = np.minimum(np.maximum(np.asarray(x, dtype=float), self._first), self._last)
         index = (xc[..., np.newaxis] > self._inner).sum(axis=-1)
         at = self._base + index
@@ -117,9 +109,7 @@ class NodeStack:
 
 
 def cell(x: ArrayLike, nodes: ArrayLike) -> Cell:
-    """Cell index and weight of ``x`` (any shape) on ``nodes``, clamped to the outer nodes:
-    piecewise-linear interpolation of node values ``v`` is ``(1 - weight) * v[idx] + weight *
-    v[idx + 1]``; ``memberships(x)[idx] == 1 - weight``, ``memberships(x)[idx + 1] == weight``.
-    """
+    """Cell index and weight of ``x`` (any shape, the units of ``nodes``) on ``nodes``, clamped
+    to the outer nodes: ``memberships(x)[idx] == 1 - weight``, ``[idx + 1] == weight``."""
     index, weight = NodeStack([nodes]).cell(np.asarray(x, dtype=float)[..., np.newaxis])
     return Cell(idx=index[..., 0], weight=weight[..., 0])

@@ -68,12 +68,9 @@ def _validate_rules(rules: Any, n_rows: int, n_cols: int, n_levels: int,
 
 @dataclass(frozen=True)
 class JointPartition:
-    """Fuzzy partitions and rule table of one joint's controller phi (paper Sec. 5): ``error``
-    are the breakpoints ``(p1, p2, ...)`` of the position error [rad] (or [m] for a
-    prismatic joint), ``error_rate`` those of its rate [rad/s] (or [m/s]), ``output`` the
-    positive output singletons ``(y1, y2, ...)`` [rad/s^2] (or [m/s^2]). ``rules`` is the
-    table of levels, rows for the error sets ``-K1..K1``, columns for the rate sets
-    ``-K2..K2``; level k means the singleton ``sign(k) * y_|k|``."""
+    """One joint's partitions and rules (paper Sec. 5): breakpoints ``error`` [rad] ([m] if
+    prismatic) and ``error_rate`` [rad/s] ([m/s]), singletons ``output`` [rad/s^2] ([m/s^2]);
+    ``rules``: levels, rows the error sets -K1..K1, columns the rate sets -K2..K2."""
 
     error: tuple[float, ...]
     error_rate: tuple[float, ...]
@@ -120,10 +117,9 @@ class JointPartition:
 
 
 class RuleGrid:
-    """The singleton tables of n joints' phi on their node grids, evaluated together as
-    bilinear interpolation (eq. (8), docs/method.md#the-method): in NumPy by
-    :meth:`interpolate`, by the compiled kernel's copy :attr:`compiled` (None without it).
-    ``tables``: per joint (error nodes (N1,), rate nodes (N2,), singleton table (N1, N2))."""
+    """n joints' phi as bilinear interpolation of their singleton tables (eq. (8),
+    docs/method.md#the-method), in NumPy and in the compiled kernel; ``tables``: per joint
+    (error nodes (N1,) [rad], rate nodes (N2,) [rad/s], singletons (N1, N2) [rad/s^2])."""
 
     __slots__ = ("_base", "_compiled", "_error", "_flat", "_rate", "_stride", "_tables")
 

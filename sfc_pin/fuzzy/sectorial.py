@@ -1,6 +1,5 @@
-"""Exact check of the sectorial properties (paper Sec. 3) of each joint's phi, by the corners
-of the cells of its node grid extended to +-inf (docs/method.md#deciding-the-properties-exactly).
-Re-exports the report objects of :mod:`sfc_pin.fuzzy.sectorial_report`."""
+"""Exact check of each joint's sectorial properties (paper Sec. 3) on its node grid extended to inf
+(docs/method.md#deciding-the-properties-exactly); re-exports the report objects."""
 
 from __future__ import annotations
 
@@ -50,9 +49,9 @@ class _Grid:
 
 
 def _classify(c: np.ndarray, mode: Mode) -> tuple[Label | None, list[tuple[int, int]]]:
-    """Failure of ``f > 0`` / ``f >= 0`` / ``f == 0`` on a cell with 2x2 corner values c: the
-    label (None: holds on the closed cell; "all": fails everywhere; "part": fails on a subset
-    with interior) and, when f > 0 fails only on the boundary, its zero corners."""
+    """Failure of ``f > 0`` / ``f >= 0`` / ``f == 0`` on a cell of 2x2 corner values c: label
+    (None: holds on the closed cell, "all": fails everywhere, "part": on a subset with interior)
+    and, when f > 0 fails only on the boundary, its zero corners."""
     if mode == "zero":
         holds, everywhere = np.all(c == 0.0), np.all(c > 0.0) or np.all(c < 0.0)
     elif mode == "nonnegative":
@@ -63,8 +62,7 @@ def _classify(c: np.ndarray, mode: Mode) -> tuple[Label | None, list[tuple[int, 
         return (None if holds else "all"), []
     if mode != "positive" or np.any(c < 0.0):
         return "part", []
-    zeros = [(int(i), int(j)) for i, j in zip(*np.nonzero(c == 0.0), strict=True)]
-    return None, zeros
+    return None, [(int(i), int(j)) for i, j in zip(*np.nonzero(c == 0.0), strict=True)]
 
 
 @dataclass
@@ -168,8 +166,7 @@ def _p3_failures(grid: _Grid, axis: str, mode: Mode) -> _Failures:
     def corners(i: int, j: int) -> np.ndarray:
         c = diff[i : i + 2, j : j + 2].copy()
         k, along = (i, c) if on_e else (j, c.T)  # along: the corners, checked axis first
-        # on a cell touching the axis, diff = x * (linear in the other input): the
-        # corners on the axis take the far corners' values
+        # touching the axis, diff = x * (linear in the other input): take the far corners
         if k == centre:
             along[0] = along[1]
         elif k + 1 == centre:
@@ -179,18 +176,6 @@ def _p3_failures(grid: _Grid, axis: str, mode: Mode) -> _Failures:
     return _scan(grid, corners, mode)
 
 
-def _bounds(grid: _Grid, axis: str) -> tuple[float, float]:
-    """(largest |slope|, smallest valid constant) for P3a (axis "e") or P3b (axis "de")."""
-    inner = grid.t[1:-1, 1:-1]
-    nodes = grid.a[1:-1] if axis == "e" else grid.b[1:-1]
-    table = inner if axis == "e" else inner.T
-    centre = (len(nodes) - 1) // 2
-    slopes = np.abs(np.diff(table, axis=0)) / np.diff(nodes)[:, np.newaxis]
-    mask = np.arange(len(nodes)) != centre
-    ratios = (table[mask] - table[centre][np.newaxis, :]) / nodes[mask][:, np.newaxis]
-    return float(slopes.max()), max(0.0, float(ratios.max()))
-
-
 _P3: dict[str, tuple[str, str, Mode]] = {
     "e": ("P3a", "0 < e [phi(e, de) - phi(0, de)] <= lambda e^2", "positive"),
     "de": ("P3b", "0 <= de [phi(e, de) - phi(e, 0)] <= gamma de^2", "nonnegative"),
@@ -198,16 +183,24 @@ _P3: dict[str, tuple[str, str, Mode]] = {
 
 
 def _p3(grid: _Grid, axis: str) -> PropertyCheck:
+    """P3a (axis "e") or P3b (axis "de"), bound the largest |slope| and smallest_bound the
+    smallest valid constant."""
     name, statement, mode = _P3[axis]
-    bound, smallest = _bounds(grid, axis)
+    inner = grid.t[1:-1, 1:-1]
+    nodes = grid.a[1:-1] if axis == "e" else grid.b[1:-1]
+    table = inner if axis == "e" else inner.T
+    centre = (len(nodes) - 1) // 2
+    slopes = np.abs(np.diff(table, axis=0)) / np.diff(nodes)[:, np.newaxis]
+    mask = np.arange(len(nodes)) != centre
+    ratios = (table[mask] - table[centre][np.newaxis, :]) / nodes[mask][:, np.newaxis]
     return _check(name, statement, _regions(grid, _p3_failures(grid, axis, mode)),
-                  excluded_axis=axis, bound=bound, smallest_bound=smallest)
+                  excluded_axis=axis, bound=float(slopes.max()),
+                  smallest_bound=max(0.0, float(ratios.max())))
 
 
 def _on_axis(grid: _Grid, piece: Callable[[float, float, float, float], Piece]) -> list[Region]:
-    """Failure regions on the axis de = 0 of a property of phi(., 0) at e != 0 (piecewise
-    linear, constant beyond the outer nodes): ``piece(lo, hi, phi(lo, 0), phi(hi, 0))`` labels
-    each piece [lo, hi] and names its failing points; pieces of one label are merged."""
+    """Failure regions on de = 0 of a property of phi(., 0) at e != 0: ``piece(lo, hi, phi(lo, 0),
+    phi(hi, 0))`` labels each piece and names its failing points; alike pieces merged."""
     a, z = grid.a, grid.t[:, grid.cb]
     merged: list[tuple[float, float, bool]] = []
     points: list[float] = []
@@ -254,12 +247,9 @@ def check_partition(partition: JointPartition) -> JointReport:
     p1 = _check("P1", "phi(0, 0) = 0", origin)
     p3a, p3b = _p3(grid, "e"), _p3(grid, "de")
     p4 = _check("P4", "phi(e, 0) = 0  =>  e = 0", _on_axis(grid, _zero_piece), excluded_axis="e")
-    properties = {
-        "P1": p1,
-        "P2": _check("P2", "phi(e, de) = -phi(-e, -de)", _regions(
-            grid, _scan(grid, lambda i, j: odd[i : i + 2, j : j + 2], "zero"))),
-        "P3a": p3a, "P3b": p3b, "P4": p4,
-    }
+    p2 = _check("P2", "phi(e, de) = -phi(-e, -de)", _regions(
+        grid, _scan(grid, lambda i, j: odd[i : i + 2, j : j + 2], "zero")))
+    properties = {"P1": p1, "P2": p2, "P3a": p3a, "P3b": p3b, "P4": p4}
     conditions = tuple(StabilityCondition(n, s, u, not r, tuple(r), req) for n, s, u, r, req in (
         ("P1", p1.statement, "the origin is an equilibrium of the closed loop, eq. (4)",
          p1.violations, True),

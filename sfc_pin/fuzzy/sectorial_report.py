@@ -1,13 +1,12 @@
-"""Report of the sectorial check (paper Sec. 3 and 4): frozen results and their output. Regions are
-closed rectangles in [rad] and [rad/s] (or [m] and [m/s]), sides possibly infinite; which axis each
-property excludes: docs/method.md#deciding-the-properties-exactly."""
+"""Report of the sectorial check (paper Sec. 3 and 4): frozen results, their JSON and text; which
+axis each property excludes: docs/method.md#deciding-the-properties-exactly."""
 
 from __future__ import annotations
 
 import math
 import textwrap
 from collections.abc import Collection, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -29,8 +28,7 @@ class Region:
 
     e: tuple[float, float]
     de: tuple[float, float]
-    everywhere: bool
-    """True: the property fails at every point of the region; False: on a part of it."""
+    everywhere: bool  # True: the property fails at every point of the region; False: on a part
 
     @property
     def kind(self) -> str:
@@ -46,12 +44,8 @@ class Region:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form; infinite bounds as ``"-inf"`` / ``"inf"``."""
-        return {
-            "e": [_json_float(self.e[0]), _json_float(self.e[1])],
-            "de": [_json_float(self.de[0]), _json_float(self.de[1])],
-            "everywhere": self.everywhere,
-            "kind": self.kind,
-        }
+        return {"e": [_json_float(v) for v in self.e], "de": [_json_float(v) for v in self.de],
+                "everywhere": self.everywhere, "kind": self.kind}
 
 
 @dataclass(frozen=True)
@@ -62,20 +56,15 @@ class PropertyCheck:
     statement: str
     holds: bool
     violations: tuple[Region, ...] = ()
-    excluded_axis: str | None = None
-    """``"e"`` or ``"de"``: the axis (e = 0 or de = 0) that the property does not assert."""
-    bound: float | None = None
-    """P3a: lambda [1/s^2], P3b: gamma [1/s], as the largest |slope| of phi over the cells."""
-    smallest_bound: float | None = None
-    """P3a/P3b: the smallest constant for which the upper inequality holds."""
+    excluded_axis: str | None = None  # "e" or "de": the axis (e = 0 or de = 0) not asserted
+    bound: float | None = None  # P3a: lambda [1/s^2], P3b: gamma [1/s]: largest |slope| of phi
+    smallest_bound: float | None = None  # the smallest one for which the upper inequality holds
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
-        out: dict[str, Any] = {
-            "holds": self.holds,
-            "violations": [r.to_dict() for r in self.violations],
-            "statement": self.statement,
-        }
+        out: dict[str, Any] = {"holds": self.holds,
+                               "violations": [r.to_dict() for r in self.violations],
+                               "statement": self.statement}
         if self.excluded_axis is not None:
             out["excluded"] = f"{self.excluded_axis} = 0"
         if self.bound is not None:
@@ -93,8 +82,7 @@ class StabilityCondition:
     used_for: str
     holds: bool
     violations: tuple[Region, ...] = ()
-    required: bool = True
-    """False for conditions reported for information, not needed by the proof's conclusion."""
+    required: bool = True  # False: reported for information, not needed by the proof
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
@@ -110,10 +98,8 @@ class JointReport:
     name: str
     properties: Mapping[str, PropertyCheck]
     conditions: tuple[StabilityCondition, ...]
-    lam: float = field(default=math.nan)
-    """lambda of Property 3 [1/s^2] (largest |d phi / d e| over the cells)."""
-    gamma: float = field(default=math.nan)
-    """gamma of Property 3 [1/s] (largest |d phi / d de| over the cells)."""
+    lam: float = math.nan  # lambda of Property 3 [1/s^2]: largest |d phi / d e| over the cells
+    gamma: float = math.nan  # gamma of Property 3 [1/s]: largest |d phi / d de| over the cells
 
     @property
     def stability_conditions_hold(self) -> bool:
@@ -127,15 +113,12 @@ class JointReport:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
-        return {
-            "name": self.name,
-            "properties": {key: p.to_dict() for key, p in self.properties.items()},
-            "stability_conditions_hold": self.stability_conditions_hold,
-            "stability_conditions": [c.to_dict() for c in self.conditions],
-            "all_properties_hold": self.all_properties_hold,
-            "lambda": self.lam,
-            "gamma": self.gamma,
-        }
+        return {"name": self.name,
+                "properties": {key: p.to_dict() for key, p in self.properties.items()},
+                "stability_conditions_hold": self.stability_conditions_hold,
+                "stability_conditions": [c.to_dict() for c in self.conditions],
+                "all_properties_hold": self.all_properties_hold, "lambda": self.lam,
+                "gamma": self.gamma}
 
 
 @dataclass(frozen=True)
@@ -164,13 +147,11 @@ class SectorialReport:
 
     def to_dict(self) -> dict[str, Any]:
         """``{"joints": [{"name", "properties": {"P1": {"holds", "violations"}, ...}, ...}]}``."""
-        return {
-            "joints": [j.to_dict() for j in self.joints],
-            "stability_conditions_hold": self.stability_conditions_hold,
-            "all_properties_hold": self.all_properties_hold,
-            "units": "joint units: rad, rad/s (m, m/s for prismatic joints); "
-                     "infinite bounds as '-inf'/'inf'",
-        }
+        return {"joints": [j.to_dict() for j in self.joints],
+                "stability_conditions_hold": self.stability_conditions_hold,
+                "all_properties_hold": self.all_properties_hold,
+                "units": "joint units: rad, rad/s (m, m/s for prismatic joints); "
+                         "infinite bounds as '-inf'/'inf'"}
 
     def format(self, degrees: bool = True, prismatic: Collection[str] = ()) -> str:
         """A readable report; e and de in [deg] and [deg/s] when ``degrees`` (except the

@@ -1,6 +1,5 @@
-"""One joint's controller built in the independent library simpful (a zero-order Sugeno system,
-product AND, one crisp output per rule: eq. (8) by other code), for the tests and ``sfc-pin bench``.
-Needs the ``test`` extra."""
+"""One joint's controller in the independent library simpful (zero-order Sugeno, product AND:
+eq. (8) by other code), for the tests and ``sfc-pin bench``; needs the ``test`` extra."""
 
 from __future__ import annotations
 

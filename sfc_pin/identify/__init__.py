@@ -1,8 +1,5 @@
-"""Dynamic identification of a fixed-base robot: link inertias and joint friction.
-
-:func:`identify` runs the steps (docs/identify.md#the-steps-sfc_pinidentify). The package
-module is callable like it: ``sfc_pin.identify(...)``, even once a submodule is imported.
-"""
+"""Dynamic identification of a fixed-base robot's link inertias and joint friction: the package
+is callable as :func:`identify` (docs/identify.md#the-steps-sfc_pinidentify)."""
 
 from __future__ import annotations
 

@@ -30,8 +30,7 @@ class BaseParameters:
     columns: np.ndarray  # indices of the full parameters kept as base columns (pivot order)
     dependent: np.ndarray  # indices of the other full parameters
     combination: np.ndarray  # K, shape (r, n - r): beta = p[columns] + K p[dependent]
-    names: tuple[str, ...]
-    """A name per base parameter: its leading full parameter, ``+ ...`` when others join it."""
+    names: tuple[str, ...]  # per base parameter its leading full one, "+ ..." if others join
     tolerance: float  # the rank tolerance used (relative pivot size)
     method: str  # how they were found, in words
 
@@ -55,8 +54,8 @@ class BaseParameters:
 
 def random_states(robot: Robot, samples: int, seed: int = 0
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``samples`` random joint positions [rad] or [m] inside the ranges, velocities and
-    accelerations up to each joint's velocity limit (per second, for accelerations)."""
+    """``samples`` random joint positions [rad] or [m] in the ranges, velocities [rad/s] and
+    accelerations [rad/s^2] up to each joint's velocity limit (per second)."""
     rng = np.random.default_rng(seed)
     lo, hi = position_range(robot)
     vmax = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit] for j in robot.joints])
@@ -68,8 +67,7 @@ def random_states(robot: Robot, samples: int, seed: int = 0
 
 def base_parameters(robot: Robot, seed: int = 0,
                     tolerance: float = RANK_TOLERANCE) -> BaseParameters:
-    """The base parameters of ``robot`` (QR with column pivoting of the regressor stacked
-    over random states; ``tolerance``: relative pivot size of the rank)."""
+    """The base parameters of ``robot``; ``tolerance``: relative pivot size of the rank."""
     layout = layout_of(robot)
     samples = max(STATES_PER_PARAMETER * layout.size // robot.nv, 20)
     y = regressor(robot, *random_states(robot, samples, seed))
@@ -89,8 +87,7 @@ def base_parameters(robot: Robot, seed: int = 0,
     names = tuple(layout.names[col] + (" + ..." if np.any(k[i] != 0) else "")
                   for i, col in enumerate(columns))
     return BaseParameters(
-        columns=columns, dependent=dependent, combination=k, names=names,
-        tolerance=tolerance,
+        columns=columns, dependent=dependent, combination=k, names=names, tolerance=tolerance,
         method=(f"QR with column pivoting of the regressor stacked over {samples} random "
                 f"states (columns scaled to unit norm, those below {ZERO_COLUMN:g} of the "
                 f"largest taken as zero), rank = pivots above {tolerance:g} times the "

@@ -1,6 +1,5 @@
-"""Physically consistent link parameters that match the fitted base parameters: every body's
-log-Cholesky parameters (pseudo-inertia positive definite) by least squares, with a weak
-prior toward the URDF. Method: docs/identify.md#physical-consistency."""
+"""Physically consistent link parameters matching the fitted base parameters, by least squares on
+log-Cholesky parameters (method: docs/identify.md#physical-consistency)."""
 
 from __future__ import annotations
 
@@ -19,22 +18,19 @@ from sfc_pin.identify.regressor import ParameterLayout
 __all__ = ["PRIOR_SPREAD", "ConsistentFit", "consistent_parameters", "from_log_cholesky",
            "is_consistent", "log_cholesky", "pseudo_inertia_eigenvalues"]
 
-#: Spread of the prior toward the URDF in log-Cholesky coordinates (log of mass and
-#: lengths, lengths [m] off the diagonal).
+#: Spread of the prior toward the URDF in log-Cholesky coordinates (logs; [m] off the diagonal).
 PRIOR_SPREAD = 1.0
 #: Spread of the prior on friction [N m s/rad], [N m] and offsets [N m].
 FRICTION_SPREAD = 10.0
-#: Relative floor on the base parameters' standard deviations, so that noise-free data
-#: (zero covariance) keep a finite weight.
+#: Relative floor on the base parameters' standard deviations (noise-free data keep a weight).
 COVARIANCE_FLOOR = 1e-10
-#: The relative floors on the base parameters' spread of the stages before the last
-#: (whose floor is COVARIANCE_FLOOR), while they are above the data's own spread.
+#: The relative floors of the stages before the last (COVARIANCE_FLOOR), while above the data's.
 CONTINUATION = (1e-2, 1e-4, 1e-6, 1e-8)
 #: Most residual evaluations of one solve.
 MAX_EVALUATIONS = 400
 #: least_squares' tolerances (ftol, xtol, gtol).
 TOLERANCE = 1e-12
-#: Smallest mass [kg] and rotational inertia [kg m^2] a body without inertia starts from.
+#: Start of a body whose URDF values are inconsistent: mass [kg], rotational inertia [kg m^2].
 EMPTY_BODY = (1e-3, 1e-6)
 
 
@@ -50,9 +46,8 @@ def is_consistent(dynamic: npt.ArrayLike) -> bool:
 
 
 def log_cholesky(dynamic: npt.ArrayLike) -> np.ndarray:
-    """The log-Cholesky parameters (``pin.LogCholeskyParameters`` order: ``alpha, d1, d2,
-    d3, s12, s23, s13, t1, t2, t3``) of ten consistent inertial parameters; an inconsistent
-    body raises SettingsError."""
+    """The log-Cholesky parameters (``pin.LogCholeskyParameters`` order: alpha, d1, d2, d3, s12,
+    s23, s13, t1, t2, t3) of ten consistent inertial parameters, else SettingsError."""
     j = pin.PseudoInertia.FromDynamicParameters(np.asarray(dynamic, dtype=float)).toMatrix()
     flip = np.eye(4)[::-1]
     try:
@@ -73,23 +68,12 @@ def from_log_cholesky(theta: npt.ArrayLike) -> np.ndarray:
                       .toDynamicParameters())
 
 
-def _start(dynamic: np.ndarray) -> np.ndarray:
-    """Log-Cholesky parameters of a body's nominal values, or of a small body at its
-    origin when those are not consistent."""
-    if not is_consistent(dynamic):
-        mass, inertia = EMPTY_BODY
-        dynamic = pin.Inertia(mass, np.zeros(3), inertia * np.eye(3)).toDynamicParameters()
-    return log_cholesky(dynamic)
-
-
 @dataclass(frozen=True)
 class ConsistentFit:
     """Full parameters, every body physically consistent."""
 
     parameters: np.ndarray  # the full parameter vector (inertial, viscous, Coulomb, offsets)
-    base_residual: float
-    """Largest relative difference of their base parameters from the fitted ones,
-    ``|B p - beta| / max(|beta|, 1)``."""
+    base_residual: float  # largest |B p - beta| / max(|beta|, 1) over the base parameters
     min_eigenvalue: float  # smallest pseudo-inertia eigenvalue over the bodies [kg m^2]
     iterations: int  # evaluations least_squares made
 
@@ -97,18 +81,16 @@ class ConsistentFit:
 def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
                           beta: npt.ArrayLike, covariance: npt.ArrayLike,
                           nominal: npt.ArrayLike) -> ConsistentFit:
-    """The physically consistent full parameters closest to the fitted base parameters
-    ``beta`` (covariance ``covariance``) and, where the data leave them free, to the
-    nominal full parameters ``nominal``; friction kept >= 0. SettingsError for shapes that
-    do not match ``layout`` and ``base``."""
-    b = np.asarray(beta, dtype=float)
-    cov = np.asarray(covariance, dtype=float)
-    nom = np.asarray(nominal, dtype=float)
+    """Consistent full parameters nearest ``beta`` (of ``covariance``), and ``nominal`` where the
+    data leave them free, friction >= 0; SettingsError for shapes not of ``layout``, ``base``."""
+    b, cov, nom = (np.asarray(x, dtype=float) for x in (beta, covariance, nominal))
     nb, n = layout.nv, layout.size
     if nom.shape != (n,) or b.shape != (base.count,) or cov.shape != (b.size, b.size):
         raise SettingsError("consistent_parameters: shapes of beta, covariance and nominal do "
                             "not match the layout", field="beta")
-    theta0 = np.concatenate([_start(nom[10 * i:10 * i + 10]) for i in range(nb)])
+    empty = pin.Inertia(EMPTY_BODY[0], np.zeros(3), EMPTY_BODY[1] * np.eye(3)).toDynamicParameters()
+    bodies = [nom[10 * i:10 * i + 10] for i in range(nb)]
+    theta0 = np.concatenate([log_cholesky(d if is_consistent(d) else empty) for d in bodies])
     x0 = np.concatenate([theta0, np.maximum(nom[layout.n_inertial:], 0.0)])
     lower = np.full(x0.size, -np.inf)
     lower[10 * nb:10 * nb + 2 * nb] = 0.0  # viscous and Coulomb friction >= 0

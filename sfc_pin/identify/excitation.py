@@ -44,9 +44,7 @@ class ExcitationLimits:
 
     position_margin: float = 0.05  # share of each joint's range kept free at both ends, [0, 0.5)
     velocity_share: float = 0.8  # of the URDF's velocity limit (or DEFAULT_VELOCITY_LIMIT), (0, 1]
-    acceleration: float = DEFAULT_ACCELERATION_LIMIT["rad"]
-    """Acceleration limit of every rotational joint [rad/s^2] (prismatic joints:
-    ``DEFAULT_ACCELERATION_LIMIT["m"]`` [m/s^2] scaled alike)."""
+    acceleration: float = DEFAULT_ACCELERATION_LIMIT["rad"]  # [rad/s^2]; [m/s^2] scaled alike
     torque_share: float = 0.7  # share of the effort limits the nominal torques may reach, (0, 1]
 
     def __post_init__(self) -> None:
@@ -65,8 +63,7 @@ class ExcitationLimits:
         ``acceleration`` and ``torque`` limits (inf where none)."""
         lo, hi = position_range(robot)
         pad = self.position_margin * (hi - lo)
-        vmax = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit]
-                         for j in robot.joints])
+        vmax = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit] for j in robot.joints])
         amax = np.array([self.acceleration * DEFAULT_ACCELERATION_LIMIT[j.unit]
                          / DEFAULT_ACCELERATION_LIMIT["rad"] for j in robot.joints])
         return {"lower": lo + pad, "upper": hi - pad, "velocity": self.velocity_share * vmax,
@@ -82,8 +79,7 @@ class FourierExcitation(Trajectory):
                  b: npt.ArrayLike) -> None:
         self.period = number("period", period, low=0, above=True, unit="[s]")
         self.offset = np.array(offset, dtype=float).reshape(-1)
-        self.a = np.array(a, dtype=float, ndmin=2)
-        self.b = np.array(b, dtype=float, ndmin=2)
+        self.a, self.b = (np.array(x, dtype=float, ndmin=2) for x in (a, b))
         if self.a.shape != self.b.shape or self.a.shape[0] != self.offset.size:
             raise SettingsError(f"a, b: expected shapes ({self.offset.size}, L) each, got "
                                 f"{self.a.shape} and {self.b.shape}", field="a",
@@ -140,8 +136,7 @@ class _Designer:
         lo, hi = self.bounds["lower"], self.bounds["upper"]
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         offset = mid + 0.9 * half * np.tanh(x[:, 0])
-        a = np.zeros((nv, L))
-        b = np.zeros((nv, L))
+        a, b = np.zeros((2, nv, L))
         a[:, 1:], b[:, 1:] = x[:, 1:L], x[:, L:]
         a[:, 0] = -a[:, 1:].sum(axis=1)  # the first harmonic makes v(0) = a(0) = 0
         b[:, 0] = -(b[:, 1:] * np.arange(2, L + 1)).sum(axis=1)
@@ -181,13 +176,10 @@ def design_excitation(robot: Robot, base: BaseParameters, *, period: float = 10.
                       limits: ExcitationLimits | None = None,
                       friction: Friction | None = None, evaluations: int = 500
                       ) -> Excitation:
-    """An excitation for the nominal ``robot`` (its limits; its model and ``friction``,
-    default the URDF's, for the torques) conditioning ``base``'s columns: ``harmonics``
-    (>= 2) per joint of a ``period`` [s] series whose free coefficients minimise the
-    condition number, by ``restarts`` Powell searches of at most ``evaluations`` each from
-    the best of four starts seeded by ``seed``; each candidate scaled to ``limits`` (default
-    :class:`ExcitationLimits`), then the motion to keep the nominal torques in their share.
-    Raises SettingsError when no scaling stays inside the torque limits."""
+    """An excitation of ``harmonics`` (>= 2) per joint over ``period`` [s] conditioning ``base``'s
+    columns for the nominal ``robot`` (its ``friction``, default the URDF's) inside ``limits``:
+    ``restarts`` Powell searches of ``evaluations`` from starts seeded by ``seed``
+    (docs/identify.md#excitation); SettingsError when no scaling keeps the torques inside."""
     integer("harmonics", harmonics, low=2)
     number("period", period, low=0, above=True, unit="[s]")
     lim = limits if limits is not None else ExcitationLimits()
@@ -215,8 +207,8 @@ def _scaled(series: FourierExcitation, factor: float) -> FourierExcitation:
 
 
 def _inside_torques(designer: _Designer, series: FourierExcitation) -> FourierExcitation:
-    """``series`` scaled about its offsets (by bisection) until the nominal torques stay in
-    their share of the effort limits at 1 ms over a period."""
+    """``series`` scaled about its offsets (bisection) until the nominal torques stay in their
+    share of the effort limits at 1 ms over a period."""
     times = np.arange(0.0, series.period, CHECK_STEP)
 
     def fits(factor: float) -> bool:
@@ -238,9 +230,8 @@ def _inside_torques(designer: _Designer, series: FourierExcitation) -> FourierEx
 
 def check_excitation(series: FourierExcitation, robot: Robot, limits: ExcitationLimits,
                      nominal: np.ndarray) -> None:
-    """Raise SettingsError unless ``series`` keeps inside ``limits`` (and the URDF's) at
-    1 ms over a whole period: positions, velocities, accelerations and the torques the
-    nominal full parameters ``nominal`` give."""
+    """SettingsError unless ``series`` keeps inside ``limits`` and the URDF's at 1 ms over a period:
+    positions, velocities, accelerations and the torques of full parameters ``nominal``."""
     bounds = limits.bounds(robot)
     times = np.arange(0.0, series.period + CHECK_STEP / 2, CHECK_STEP)
     check_limits(series, robot, series.period, samples=times.size,
@@ -260,9 +251,8 @@ def check_excitation(series: FourierExcitation, robot: Robot, limits: Excitation
 
 def write_excitation_csv(series: FourierExcitation, robot: Robot, duration: float,
                          path: str | os.PathLike[str], step: float = 0.002) -> None:
-    """Write ``series`` over ``[0, duration]`` [s] every ``step`` [s] as a trajectory CSV
-    ``t,<joint>,...`` (what ``track --trajectory`` reads) at ``path`` (not atomic: give a
-    staged path of an :class:`~sfc_pin.outputs.OutputSet`)."""
+    """Write ``series`` over [0, ``duration``] [s] every ``step`` [s] as a ``track --trajectory``
+    CSV ``t,<joint>,...`` at ``path`` (not atomic: give an OutputSet's staged path)."""
     times = np.arange(0.0, duration + step / 2, step)
     with open(path, "w", encoding="utf-8", newline="") as handle:
         np.savetxt(handle, np.column_stack([times, series(times).q]), delimiter=",",

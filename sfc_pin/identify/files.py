@@ -1,7 +1,5 @@
-"""The files of an identification, written all or none (:class:`sfc_pin.outputs.OutputSet`):
-``identified.urdf``, ``excitation.csv`` (when an excitation was designed: data taken on a
-truth), ``torques.png`` and ``report.json`` (:func:`report`: parameters, their spread, the fit
-and the held-out validation; SI units, torques [N m] or [N]) in one folder."""
+"""The files of an identification in one folder, all or none: ``identified.urdf``,
+``excitation.csv`` (data on a truth), ``torques.png``, ``report.json`` (SI units)."""
 
 from __future__ import annotations
 
@@ -26,9 +24,8 @@ FILES = ("identified.urdf", "excitation.csv", "torques.png", "report.json")
 
 def output_set(folder: str | os.PathLike[str], *, plot: bool = True,
                excitation: bool = True) -> OutputSet:
-    """The output set of ``folder`` (created at commit when missing), every target checked
-    now: a folder that is a file is refused with OutputError. ``plot``: with
-    ``torques.png``; ``excitation``: with ``excitation.csv``."""
+    """The output set of ``folder`` (created at commit), every target checked now (OutputError
+    for a file); ``plot``: with ``torques.png``, ``excitation``: with ``excitation.csv``."""
     path = Path(folder)
     if path.exists() and not path.is_dir():
         raise OutputError(f"--out: {os.fspath(folder)} is not a folder", field="--out",
@@ -60,22 +57,17 @@ def write_files(result: Identification, out: OutputSet, folder: str | os.PathLik
         out.write_json(path / "report.json", report(result))
 
 
-def _links(result: Identification) -> dict[str, Any]:
-    out = {}
-    p = result.parameters
-    for i, joint in enumerate(result.layout.joints):
-        body = pin.Inertia.FromDynamicParameters(p[10 * i:10 * i + 10])
-        out[joint] = {"mass_kg": float(body.mass), "com_m": np.asarray(body.lever).tolist(),
-                      "inertia_about_com_kg_m2": np.asarray(body.inertia).tolist(),
-                      "dynamic_parameters": p[10 * i:10 * i + 10].tolist()}
-    return out
-
-
 def report(result: Identification) -> dict[str, Any]:
     """The record ``report.json`` holds."""
     lay, p, fit = result.layout, result.parameters, result.fit
     index = {name: k for k, name in enumerate(result.base.names)}
     std = fit.std
+    links = {}
+    for i, joint in enumerate(lay.joints):
+        body = pin.Inertia.FromDynamicParameters(p[10 * i:10 * i + 10])
+        links[joint] = {"mass_kg": float(body.mass), "com_m": np.asarray(body.lever).tolist(),
+                        "inertia_about_com_kg_m2": np.asarray(body.inertia).tolist(),
+                        "dynamic_parameters": p[10 * i:10 * i + 10].tolist()}
 
     def per_joint(values: np.ndarray) -> dict[str, float]:
         return dict(zip(lay.joints, map(float, values), strict=True))
@@ -89,7 +81,7 @@ def report(result: Identification) -> dict[str, Any]:
         "robot": result.robot.name, "joints": list(lay.joints),
         "units": {"torque": "N m (N on a prismatic joint)", "viscous": "N m s/rad",
                   "coulomb": "N m", "mass": "kg", "length": "m", "inertia": "kg m^2"},
-        "parameters": {"links": _links(result), "viscous": per_joint(p[lay.viscous]),
+        "parameters": {"links": links, "viscous": per_joint(p[lay.viscous]),
                        "coulomb": per_joint(p[lay.coulomb]), "offset": per_joint(p[lay.offset])},
         "standard_deviations": {kind: joint_std(kind)
                                 for kind in ("viscous", "coulomb", "offset")},

@@ -12,8 +12,7 @@ from sfc_pin.errors import SettingsError
 
 __all__ = ["STICTION_SPEED", "BaseFit", "fit_base"]
 
-#: Joint speed [rad/s] or [m/s] below which a sample's row of that joint is not fitted (in
-#: closed loop a joint sticks at its reversals, and the filtered speed near them is smeared).
+#: Joint speed [rad/s] or [m/s] below which its rows are not fitted (docs/identify.md#fit).
 STICTION_SPEED = 0.05
 
 
@@ -31,9 +30,8 @@ class BaseFit:
 
 def fit_base(y_base: npt.ArrayLike, tau: npt.ArrayLike, sliding: npt.ArrayLike,
              nv: int) -> BaseFit:
-    """Fit the base parameters to measured torques ``tau`` (T, nv) [N m] or [N] with the base
-    regressor ``y_base`` (T nv, r), rows sample by sample, on the rows where ``sliding``
-    (T, nv), where each joint slides (:attr:`sfc_pin.identify.processing.Samples.sliding`)."""
+    """Fit the base parameters to torques ``tau`` (T, nv) [N m] or [N] by the base regressor
+    ``y_base`` (T nv, r) on the rows where ``sliding`` (T, nv) (:attr:`Samples.sliding`)."""
     y = np.asarray(y_base, dtype=float)
     t = np.asarray(tau, dtype=float).reshape(-1)
     keep = np.asarray(sliding, dtype=bool).reshape(-1)
@@ -61,8 +59,7 @@ def fit_base(y_base: npt.ArrayLike, tau: npt.ArrayLike, sliding: npt.ArrayLike,
     dof = max(y.shape[0] - y.shape[1], 1)
     scale = float(np.sum((residual * w) ** 2) / dof)
     _u, s, vt = np.linalg.svd(yw, full_matrices=False)
-    # numerical rank as NumPy's matrix_rank has it: a parameter the motion leaves free has
-    # an infinite variance, which no consistency step can weigh
+    # matrix_rank's rank: a parameter the motion leaves free has an infinite variance
     rank = int(np.sum(s > s[0] * max(yw.shape) * np.finfo(float).eps))
     if rank < y.shape[1]:
         raise SettingsError(f"the motion excites {rank} of the {y.shape[1]} base parameters "

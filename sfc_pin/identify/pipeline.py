@@ -1,5 +1,5 @@
-"""``identify``: from a robot and its data to an identified, physically consistent model, its
-torque prediction on held-out data (the steps: docs/identify.md#the-steps-sfc_pinidentify)."""
+"""``identify``: from a robot and its data to a physically consistent model and its torques on
+held-out data (docs/identify.md#the-steps-sfc_pinidentify)."""
 
 from __future__ import annotations
 
@@ -46,9 +46,7 @@ class Validation:
     nominal_rms_torque: np.ndarray  # of measured minus the URDF's
     relative_rms_torque: np.ndarray  # rms_torque over the RMS of the measured torque
     nominal_relative_rms_torque: np.ndarray  # nominal_rms_torque over the same
-    unfiltered_rms_torque: np.ndarray
-    """Of the recorded (unfiltered) torques minus the prediction (with the noise and the
-    feedback's encoder-driven torque)."""
+    unfiltered_rms_torque: np.ndarray  # of the torques as recorded (noise and all) minus predicted
 
 
 def _rms(x: np.ndarray, sliding: np.ndarray) -> np.ndarray:
@@ -59,9 +57,8 @@ def _rms(x: np.ndarray, sliding: np.ndarray) -> np.ndarray:
 
 def validate(robot: Robot, samples: Samples, identified: npt.ArrayLike,
              nominal: npt.ArrayLike) -> Validation:
-    """Compare the torques that the full parameters ``identified`` and ``nominal`` predict
-    at the held-out ``samples`` with the measured ones, where each joint slides (as in the
-    fit: its dry friction is unknown where it sticks)."""
+    """The torques of full parameters ``identified`` and ``nominal`` at the held-out ``samples``
+    against the measured ones where each joint slides (where it sticks, its friction is unknown)."""
     y = regressor(robot, samples.q, samples.v, samples.a, coulomb=samples.coulomb)
     predicted = (y @ np.asarray(identified, dtype=float)).reshape(-1, robot.nv)
     urdf = (y @ np.asarray(nominal, dtype=float)).reshape(-1, robot.nv)
@@ -121,22 +118,17 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
 
     Args:
         robot: The nominal robot: a loaded :class:`Robot`, a URDF path or a robot name.
-        truth, log: One of the two: a URDF of the same joints to take data on, or a
-            recording (:func:`~sfc_pin.identify.recording.read_log`).
+        truth, log: One of: a URDF of the same joints to take data on, or a log (:func:`read_log`).
         validation_log: A held-out recording for ``log`` (default its last quarter).
-        held_torques: The logs' torques are held over each sample period (commanded); False:
-            measured at their sample times (a torque sensor's).
+        held_torques: The logs' torques are held over each sample (commanded), else sampled.
         measurement: How data are taken on ``truth`` (default :class:`Measurement`).
         duration: Length of the data on ``truth`` [s], and of the held-out run.
         period, harmonics: The excitation's period [s] and harmonics per joint.
         seed: Seed of the excitation (the held-out one has ``seed + 1``) and of the noise.
-        restarts, evaluations: Local optimisations of each excitation, objective evaluations
-            of each.
+        restarts, evaluations: Powell searches of each excitation, evaluations of each.
         processing: Filtering and decimation (default :class:`ProcessingSettings`).
-        lock, fixed_base: When ``robot`` is loaded here, the joints locked (None: its default
-            locks), and whether a floating root is welded to the world.
-        step, progress: Told each step's name as it starts; each closed-loop run on ``truth``
-            as it goes.
+        lock, fixed_base: If ``robot`` is loaded here: joints locked (None: default), root welded.
+        step, progress: Told each step's name as it starts; each run on ``truth`` as it goes.
 
     SettingsError for neither or both of ``truth`` and ``log``, or a validation log without a
     log; RobotError for a truth whose joints are not the robot's.

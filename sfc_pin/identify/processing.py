@@ -16,8 +16,7 @@ from sfc_pin.values import number
 
 __all__ = ["STICK_REACH", "ProcessingSettings", "Samples", "process"]
 
-#: How long around a slow sample a joint's rows are left out, in periods of the cut-off: the
-#: filter's reach, and the jerk with which a joint leaves a stick.
+#: How long around a slow sample its joint's rows are left out [periods of the cut-off].
 STICK_REACH = 2.0
 
 
@@ -29,9 +28,7 @@ class ProcessingSettings:
     order: int = 4  # of the Butterworth filter (run twice: twice the roll-off)
     rate_hz: float = 200.0  # sample rate after decimation [Hz]
     edge_s: float | None = None  # time dropped at each end [s]; None: 5 periods of the cut-off
-    filter_torques: bool | None = None
-    """Low-pass the torques (and the Coulomb column) with the positions' filter; None: when
-    they are held (docs/identify.md#processing)."""
+    filter_torques: bool | None = None  # low-pass torques, Coulomb column too; None: when held
 
     def __post_init__(self) -> None:
         for name in ("cutoff_hz", "rate_hz"):
@@ -60,9 +57,7 @@ class Samples:
     tau: np.ndarray  # measured torques [N m] or [N] (filtered when the settings say)
     tau_raw: np.ndarray  # the measured torques as recorded [N m] or [N]
     coulomb: np.ndarray  # the Coulomb column sign(v), filtered as the torques are
-    sliding: np.ndarray
-    """Where a joint slides: its speed >= ``STICTION_SPEED`` within :data:`STICK_REACH`
-    periods of the cut-off either side."""
+    sliding: np.ndarray  # speed >= STICTION_SPEED within STICK_REACH cut-off periods each side
 
 
 def _midpoints(x: np.ndarray) -> np.ndarray:
@@ -73,9 +68,8 @@ def _midpoints(x: np.ndarray) -> np.ndarray:
 
 
 def process(recording: Recording, settings: ProcessingSettings | None = None) -> Samples:
-    """The fitting samples of ``recording``: zero-phase low-pass, Savitzky-Golay derivatives,
-    held samples moved to their middle, ends dropped, decimated; SettingsError when it is
-    too short for the filter's ends."""
+    """The fitting samples of ``recording``: low-passed, derived, held samples moved to their
+    middle, ends dropped, decimated; SettingsError when too short for the filter's ends."""
     s = settings or ProcessingSettings()
     dt = recording.dt
     fs = 1.0 / dt

@@ -76,13 +76,10 @@ class Recording:
 
 
 def read_log(path: str | os.PathLike[str], robot: Robot, *, held: bool = True) -> Recording:
-    """The recording in file ``path``, columns in ``robot``'s joint order: the NPZ of ``track
-    --npz`` (``t``, ``positions``, ``v``, ``tau``, ``joint_names``) or a CSV with ``t`` and per
-    joint ``q_<joint>`` (or ``positions_<joint>``), ``tau_<joint>``, optionally ``v_<joint>``
-    (other columns ignored). ``held``: its torques are held over each sample period
-    (commanded), else measured at their sample times. RobotFileNotFoundError without the
-    file; SettingsError for another file (missing columns or keys, joints not the robot's),
-    non-finite values, or times not evenly spaced."""
+    """The recording in ``path`` in ``robot``'s joint order: ``track --npz``'s NPZ, or a CSV of
+    ``t``, per joint ``q_<joint>`` (or ``positions_<joint>``), ``tau_<joint>``, optional
+    ``v_<joint>``; ``held``: torques held over each sample (commanded), else sampled.
+    RobotFileNotFoundError without the file, SettingsError for a malformed one."""
     text = os.fspath(path)
     if not os.path.exists(text):
         raise RobotFileNotFoundError(text, "log file")

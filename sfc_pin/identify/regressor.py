@@ -1,9 +1,5 @@
-"""The identification model: joint torques linear in the parameters, ``tau = Y(q, v, a) p``.
-
-Per moving body ten columns in ``pin.Inertia.toDynamicParameters`` order (:data:`INERTIAL_NAMES`,
-about the body frame's origin), then per joint viscous ``v``, Coulomb ``sign(v)`` and a torque
-offset column. Rotor inertia is left out (docs/identify.md#the-steps-sfc_pinidentify).
-"""
+"""The identification model ``tau = Y(q, v, a) p``: ten columns per moving body, then per joint
+viscous, Coulomb and offset columns (docs/identify.md#the-steps-sfc_pinidentify)."""
 
 from __future__ import annotations
 
@@ -74,8 +70,7 @@ def layout_of(robot: Robot) -> ParameterLayout:
 
 
 def inertial_parameters(model: pin.Model) -> np.ndarray:
-    """The ten inertial parameters of every moving body of ``model``, stacked [kg], [kg m],
-    [kg m^2]."""
+    """The ten inertial parameters [kg], [kg m], [kg m^2] of every moving body, stacked."""
     return np.concatenate([model.inertias[j].toDynamicParameters()
                            for j in range(1, model.njoints)])
 
@@ -91,10 +86,9 @@ def nominal_parameters(robot: Robot, friction: Friction | None = None) -> np.nda
 def regressor(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
               data: pin.Data | None = None, coulomb: npt.ArrayLike | None = None
               ) -> np.ndarray:
-    """The stacked regressor at samples of joint positions ``q`` [rad] or [m], velocities
-    ``v`` and accelerations ``a`` (each (T, nv)): shape (T nv, size), row ``k nv + i`` the
-    torque of joint ``i`` at sample ``k``. ``coulomb`` (T, nv), when given, replaces the
-    Coulomb columns ``sign(v)`` (filtered data: the sign filtered as the torques are)."""
+    """The stacked regressor (T nv, size), row ``k nv + i`` joint ``i`` at sample ``k``, of joint
+    positions ``q`` [rad] or [m], velocities ``v`` [rad/s] and accelerations ``a`` [rad/s^2],
+    each (T, nv); ``coulomb`` (T, nv) replaces the Coulomb columns ``sign(v)`` when given."""
     qa, va, aa = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, v, a))
     nv = robot.nv
     if qa.shape[1:] != (nv,) or va.shape != qa.shape or aa.shape != qa.shape:

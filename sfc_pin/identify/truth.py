@@ -39,35 +39,29 @@ class TruthPerturbation:
                                     f"{(lo, hi)!r}", field=name)
 
 
-def _body(inertia: pin.Inertia, rng: np.random.Generator, change: TruthPerturbation
-          ) -> np.ndarray:
-    mass = inertia.mass * (1.0 + rng.uniform(-change.mass, change.mass))
-    direction = rng.normal(size=3)
-    direction /= np.linalg.norm(direction)
-    lever = np.asarray(inertia.lever) + change.com * rng.uniform() * direction
-    moments, axes = np.linalg.eigh(np.asarray(inertia.inertia))
-    for _ in range(100):
-        new = moments * (1.0 + rng.uniform(-change.inertia, change.inertia, 3))
-        if all(new[i] <= new[(i + 1) % 3] + new[(i + 2) % 3] for i in range(3)):
-            break
-    else:
-        new = moments
-    about_com = axes @ np.diag(new) @ axes.T
-    return np.asarray(pin.Inertia(mass, lever, about_com).toDynamicParameters())
-
-
 def perturbed_parameters(robot: Robot, seed: int = 0,
                          change: TruthPerturbation | None = None) -> np.ndarray:
-    """The full parameters (:mod:`sfc_pin.identify.regressor` layout, zero offsets) of a
-    truth drawn from ``robot``'s URDF with ``seed``: per body the mass, centre of mass [m]
-    and principal moments changed (kept physical, axes kept), per joint Coulomb [N m] and
-    viscous [N m s/rad] friction added (:class:`TruthPerturbation`)."""
+    """The full parameters (zero offsets) of a truth drawn from ``robot`` with ``seed``: bodies
+    and friction [N m], [N m s/rad] changed as ``change`` says (default TruthPerturbation())."""
     c = change if change is not None else TruthPerturbation()
     rng = np.random.default_rng(seed)
     layout = layout_of(robot)
     p = nominal_parameters(robot)
     for j in range(1, robot.model.njoints):
-        p[10 * (j - 1):10 * j] = _body(robot.model.inertias[j], rng, c)
+        inertia = robot.model.inertias[j]
+        mass = inertia.mass * (1.0 + rng.uniform(-c.mass, c.mass))
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        lever = np.asarray(inertia.lever) + c.com * rng.uniform() * direction
+        moments, axes = np.linalg.eigh(np.asarray(inertia.inertia))
+        for _ in range(100):
+            new = moments * (1.0 + rng.uniform(-c.inertia, c.inertia, 3))
+            if all(new[i] <= new[(i + 1) % 3] + new[(i + 2) % 3] for i in range(3)):
+                break
+        else:
+            new = moments  # no draw kept the triangle inequality: the moments unchanged
+        about_com = axes @ np.diag(new) @ axes.T
+        p[10 * (j - 1):10 * j] = pin.Inertia(mass, lever, about_com).toDynamicParameters()
     p[layout.coulomb] += rng.uniform(*c.coulomb, robot.nv)
     p[layout.viscous] += rng.uniform(*c.viscous, robot.nv)
     return p

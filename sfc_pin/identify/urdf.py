@@ -29,8 +29,7 @@ def _set_inertial(link: ET.Element, dynamic: np.ndarray) -> None:
     for old in link.findall("inertial"):
         link.remove(old)
     inertial = ET.Element("inertial")
-    ET.SubElement(inertial, "origin", xyz=" ".join(map(_number, inertia.lever)),
-                  rpy="0 0 0")
+    ET.SubElement(inertial, "origin", xyz=" ".join(map(_number, inertia.lever)), rpy="0 0 0")
     ET.SubElement(inertial, "mass", value=_number(inertia.mass))
     i = np.asarray(inertia.inertia)
     ET.SubElement(inertial, "inertia", {f"i{'xyz'[m]}{'xyz'[n]}": _number(i[m, n])
@@ -62,13 +61,9 @@ def _absolute_mesh(filename: str, folder: Path) -> str:
 
 
 def urdf_with_parameters(robot: Robot, parameters: npt.ArrayLike) -> str:
-    """The text of ``robot``'s URDF (``robot.source``) with the full parameters
-    ``parameters`` (:mod:`sfc_pin.identify.regressor` layout; offsets are not written)
-    in place of its links' inertias and its joints' friction: each moving body in its child
-    link (links fixed to it emptied), ``<dynamics damping= friction=>`` [N m s/rad], [N m],
-    locked joints made fixed, mesh paths absolute, so that the file alone is the model.
-    RobotError when the source URDF cannot be read or lacks a joint of the robot,
-    SettingsError for ``parameters`` of the wrong size or negative friction."""
+    """``robot.source``'s text with the full ``parameters`` as inertias and ``<dynamics damping=
+    friction=>`` [N m s/rad], [N m] (docs/identify.md#the-steps-sfc_pinidentify); RobotError for
+    an unreadable URDF or a missing joint, SettingsError for bad ``parameters``."""
     layout = layout_of(robot)
     p = np.asarray(parameters, dtype=float)
     if p.shape != (layout.size,) or not np.all(np.isfinite(p)):
