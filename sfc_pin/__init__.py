@@ -1,16 +1,9 @@
 """sfc_pin: sectorial fuzzy motion-tracking control for any manipulator, on Pinocchio.
 
 The controller of Santibanez, Kelly & Llama, ``tau = M(q) [qdd_d + Phi(e, e')] + C q' + g``,
-for any fixed-base robot a URDF describes. SI units throughout: [rad], [m], [rad/s],
-[rad/s^2], [N m], [s].
-
-The names below are the package's front: a robot, a run and its outcome, the bank, the
-laws, the plant and the simulator. Each family's other names live in its subpackage
-(``sfc_pin.control``, ``sfc_pin.fuzzy``, ``sfc_pin.model``, ``sfc_pin.runs``,
-``sfc_pin.simulation``, ``sfc_pin.campaign``, ``sfc_pin.viz``; errors in
-``sfc_pin.errors``). Each name is loaded from its module on first use (PEP 562), so that
-``import sfc_pin`` imports neither NumPy nor Pinocchio.
-"""
+for any fixed-base robot a URDF describes; SI units throughout ([rad], [m], [s], [N m]).
+The names below are the package's front, each loaded on first use (PEP 562: ``import
+sfc_pin`` imports neither NumPy nor Pinocchio); the rest live in the subpackages."""
 
 from __future__ import annotations
 
@@ -19,7 +12,6 @@ from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-#: Where each top-level name lives.
 _HOMES: dict[str, tuple[str, ...]] = {
     "sfc_pin.control.design": ("design_bank",),
     "sfc_pin.control.laws": ("ComputedTorqueController", "SFCTrackingController",
@@ -45,7 +37,7 @@ _HOMES: dict[str, tuple[str, ...]] = {
 }
 _MODULE_OF = {name: module for module, names in _HOMES.items() for name in names}
 
-#: The subpackages and modules reachable as attributes (``sfc_pin.errors``).
+#: The subpackages and modules reachable as attributes.
 _SUBMODULES = ("app", "campaign", "control", "errors", "fuzzy", "kernels", "model", "outputs",
                "runs", "simulation", "stops", "viz")
 

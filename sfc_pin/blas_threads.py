@@ -1,8 +1,5 @@
-"""One BLAS thread for the package's small dense problems (tens to a few hundred rows: the
-default design, identification), which OpenBLAS's thread per core makes many times slower on a
-shared machine (docs/command-line.md#one-blas-thread); through threadpoolctl when installed
-(the ``identify`` and ``test`` extras). Results are the same either way.
-"""
+"""One BLAS thread for the package's small dense problems (docs/command-line.md#one-blas-thread),
+through threadpoolctl when installed (the ``identify`` and ``test`` extras); same results."""
 
 from __future__ import annotations
 
@@ -14,8 +11,7 @@ __all__ = ["one_blas_thread"]
 
 @contextlib.contextmanager
 def one_blas_thread() -> Iterator[None]:
-    """Within it, one BLAS thread for NumPy's and SciPy's libraries (SciPy's loaded first: a
-    limit reaches only the libraries loaded when it is set). Usable as a decorator."""
+    """Within it, one BLAS thread for NumPy's and SciPy's libraries; usable as a decorator."""
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:

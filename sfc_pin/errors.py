@@ -1,8 +1,5 @@
-"""Exception hierarchy of sfc_pin: every error derives from :class:`SfcPinError` and from the
-builtin exception that matches it (``except ValueError`` keeps working), has a one-line
-message, ``field`` (the setting, argument, key or option at fault) and ``value`` (what was
-received; both keyword arguments, default None).
-"""
+"""Exception hierarchy of sfc_pin: each error is an :class:`SfcPinError` and the matching
+builtin, with a one-line message, ``field`` and ``value`` (docs/reliability.md)."""
 
 from __future__ import annotations
 
@@ -25,12 +22,7 @@ class SfcPinError(Exception):
 
 
 class SettingsError(SfcPinError, ValueError):
-    """A value the package cannot use, wherever it comes from: a setting, a parameter, a
-    fuzzy partition, a desired trajectory, a call argument of the wrong shape, type or value
-    (the compiled kernels' too), a run or input larger than accepted (the message says how
-    much it would need), a configuration file (bank TOML, friction sidecar, rerun JSON) that
-    cannot be read or has wrong fields. ``joint`` names the joint the value belongs to and
-    prefixes the message (``joint 'j': ...``)."""
+    """A value the package cannot use; ``joint`` prefixes the message (``joint 'j': ...``)."""
 
     def __init__(self, message: str = "", *, joint: str | None = None,
                  field: str | None = None, value: Any = None) -> None:
@@ -40,10 +32,7 @@ class SettingsError(SfcPinError, ValueError):
 
 
 class RobotError(SfcPinError, ValueError):
-    """A robot description the package cannot use: a URDF that cannot be parsed or is
-    inconsistent, a floating base (``field="fixed_base"``), a joint type it does not handle,
-    a singular inertia matrix (``field="inertia"``, ``value`` the joints moving no mass), no
-    visual geometry to draw (``field="geometry"``)."""
+    """A robot description the package cannot use (``field``: "fixed_base", "inertia", ...)."""
 
     @property
     def joints(self) -> list[str]:
@@ -52,8 +41,7 @@ class RobotError(SfcPinError, ValueError):
 
 
 class UnknownNameError(SfcPinError, LookupError):
-    """A name that is not known (a robot, a joint, a controller, a frame): ``value`` is the
-    name, ``known`` the valid names the message lists (or counts)."""
+    """A name that is not known: ``value`` is the name, ``known`` the valid names."""
 
     def __init__(self, message: str = "", *, field: str | None = None, value: Any = None,
                  known: Sequence[str] = ()) -> None:
@@ -62,8 +50,7 @@ class UnknownNameError(SfcPinError, LookupError):
 
 
 class FrameNotFound(UnknownNameError):
-    """A frame name the robot does not have (from :meth:`sfc_pin.model.robot.Robot.frame_id`
-    alone): ``value`` is the name, ``known`` (and ``frames``) the frames, ``robot`` its name."""
+    """A frame the robot does not have: ``value`` the name, ``frames`` its frames, ``robot``."""
 
     def __init__(self, name: Any, frames: Sequence[str], *, robot: str = "",
                  what: str = "frame", field: str | None = "frame") -> None:
@@ -79,8 +66,7 @@ class FrameNotFound(UnknownNameError):
 
 
 class RobotFileNotFoundError(SfcPinError, FileNotFoundError):
-    """A file that does not exist (a robot description, a configuration or motion file);
-    ``value`` and ``path`` hold its path."""
+    """A file that does not exist; ``value`` and ``path`` hold its path."""
 
     def __init__(self, path: str, what: str = "file", *, field: str | None = None) -> None:
         super().__init__(f"{what} not found: {path}", field=field, value=path)
@@ -88,8 +74,7 @@ class RobotFileNotFoundError(SfcPinError, FileNotFoundError):
 
 
 class SimulationError(SfcPinError, RuntimeError):
-    """A simulation stopped because its state became non-finite or diverged, at ``time``
-    [s] on ``joint``; ``result`` holds the run up to the last good sample."""
+    """A run that diverged at ``time`` [s] on ``joint``; ``result``: it to its last good sample."""
 
     def __init__(self, message: str = "", time: float | None = None, joint: str | None = None,
                  result: Any = None, *, field: str | None = None, value: Any = None) -> None:
@@ -100,9 +85,7 @@ class SimulationError(SfcPinError, RuntimeError):
 
 
 class OutputError(SfcPinError, OSError):
-    """An output the package cannot produce where asked: a file (a folder, a missing parent
-    folder, a block device, a read-only place; ``field`` the option, ``value`` the path) or
-    the viewer (its meshcat server cannot be started or reached: ``field="meshcat"``)."""
+    """An output that cannot be produced where asked (``field``: the option, or "meshcat")."""
 
 
 class MissingDependencyError(SfcPinError, ImportError):

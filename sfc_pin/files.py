@@ -1,10 +1,5 @@
-"""Reading an input file the user named: a regular file only, never more than a stated size.
-
-Every path the package reads (URDF, motion CSV, bank or friction TOML, campaign file, rerun
-JSON) goes through :func:`read_input`: a FIFO, a device, a directory or a file larger than its
-kind ever is gets one line, and no read blocks or runs out of memory (the path is checked,
-opened without blocking, and checked again on the descriptor, as it may have been replaced).
-"""
+"""Reading an input file the user named (every path the package reads): a regular file only,
+never more than a stated size, never a read that blocks (docs/reliability.md, **Limits**)."""
 
 from __future__ import annotations
 
@@ -21,8 +16,7 @@ _KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
 
 
 def file_kind(mode: int) -> str | None:
-    """What a file of ``st_mode`` ``mode`` is ("a directory", "a FIFO", ...); None for a
-    regular file."""
+    """What a file of ``st_mode`` ``mode`` is ("a directory", ...); None for a regular file."""
     if stat.S_ISREG(mode):
         return None
     return next((name for test, name in _KINDS if test(mode)), "not a regular file")
@@ -30,14 +24,13 @@ def file_kind(mode: int) -> str | None:
 
 def read_input(path: str | os.PathLike[str], *, what: str, limit: int,
                error: type[SfcPinError]) -> bytes:
-    """The bytes of the regular file ``path`` (``what`` it is, for the messages: "URDF"),
-    at most ``limit`` [bytes]. Raises RobotFileNotFoundError when there is no such file, and
-    ``error`` (one line naming the path) for a directory, FIFO, device or socket, a file
-    larger than ``limit`` or one that cannot be read (permissions, I/O)."""
+    """The bytes of the regular file ``path`` (``what`` it is: "URDF"), at most ``limit``
+    [bytes]; RobotFileNotFoundError when missing, ``error`` for any other file or failure.
+    The path is checked, opened without blocking and checked again on the descriptor."""
     where = os.fspath(path)
     try:
         kind = file_kind(os.stat(where).st_mode)
-        if kind is None:  # opened without blocking, checked again on the descriptor
+        if kind is None:
             fd = os.open(where, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
             with os.fdopen(fd, "rb") as handle:
                 info = os.fstat(handle.fileno())

@@ -1,9 +1,6 @@
-"""What the campaign's fork server imports first (:func:`sfc_pin.campaign.engines.
-start_method`): the run code, watched. While it imports, a thread ends the fork server once
-the process that started it (:data:`STARTER_VARIABLE`) is gone, so that a stopped command
-leaves no process holding its output pipe; the thread ends before the module returns (the
-server forks its workers single-threaded). Why: docs/command-line.md#the-fork-servers-watch.
-"""
+"""What the campaign's fork server imports first: the run code, while a thread ends the
+server once its starter (:data:`STARTER_VARIABLE`) is gone; the thread ends before the module
+returns. Why: docs/command-line.md#the-fork-servers-watch."""
 
 from __future__ import annotations
 
@@ -17,8 +14,7 @@ __all__ = ["RUN_CODE", "STARTER_VARIABLE", "WATCH_PERIOD"]
 RUN_CODE = ("sfc_pin.campaign.run",)
 #: How often the thread checks that the starting process is alive [s].
 WATCH_PERIOD = 0.05
-#: The environment variable in which the starting process gives its process id (the fork
-#: server may start after its starter is gone, when its parent is no longer the starter).
+#: The environment variable in which the starting process gives its process id.
 STARTER_VARIABLE = "SFC_PIN_FORK_SERVER_STARTER"
 
 _starter = os.environ.get(STARTER_VARIABLE, "")
@@ -26,8 +22,7 @@ _imported = threading.Event()
 
 
 def _watch() -> None:
-    """End this process (without clean-up: it has nothing to keep) once its starter is gone
-    and the imports are not over."""
+    """End this process (no clean-up: it has nothing to keep) once its starter is gone."""
     while True:
         if str(os.getppid()) != _starter:
             os._exit(0)

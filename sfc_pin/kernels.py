@@ -1,11 +1,6 @@
-"""The compiled hot path (``sfc_pin._kernels``): whether it runs is decided once, here.
-
-At import this module loads the C extension unless ``SFC_PIN_PURE=1`` is set or the extension
-was not built; :data:`COMPILED` says which, :func:`describe` says it in one line. Every caller
-binds its implementation once from that choice: there is no per-call fallback, and an argument
-the compiled code refuses raises :class:`sfc_pin.errors.SettingsError`. The kernels' NumPy
-twins: docs/performance.md#the-compiled-kernels; the torque clip's is here.
-"""
+"""The compiled hot path (``sfc_pin._kernels``), chosen once at import: the C extension unless
+``SFC_PIN_PURE=1`` or it is not built. No per-call fallback; an argument the compiled code
+refuses raises SettingsError. The NumPy twins: docs/performance.md#the-compiled-kernels."""
 
 from __future__ import annotations
 
@@ -47,8 +42,7 @@ _FLOAT64 = np.dtype(np.float64)
 
 
 def vector(function: str, argument: str, x: Any, n: int) -> np.ndarray:
-    """``x`` if it is a float64 array of shape (n,), else SettingsError: the argument check of
-    the NumPy twins, worded as the compiled kernels word theirs."""
+    """``x`` if it is a float64 array of shape (n,), else SettingsError worded as in C."""
     if not isinstance(x, np.ndarray) or (x.dtype is not _FLOAT64 and x.dtype != _FLOAT64):
         kind = x.dtype if isinstance(x, np.ndarray) else type(x).__name__
         raise SettingsError(f"{function}: {argument}: expected a float64 array, received {kind}",
@@ -60,9 +54,8 @@ def vector(function: str, argument: str, x: Any, n: int) -> np.ndarray:
 
 
 def clip_numpy(out: np.ndarray, cmd: np.ndarray, x: np.ndarray, limit: np.ndarray) -> int:
-    """NumPy twin of the compiled ``clip``: ``cmd = x`` and ``out = clip(x, -limit, limit)``
-    (torques [N m], limits >= 0, inf allowed); returns 1 when a value was clipped, 0 when none,
-    -1 when some x is NaN (``out`` then holds x). A negative or NaN limit raises SettingsError."""
+    """NumPy twin of the compiled ``clip``: ``cmd = x``, ``out = clip(x, -limit, limit)`` [N m];
+    returns :func:`clip_verdict` (``out`` holds x on -1). A limit < 0 or NaN: SettingsError."""
     n = np.shape(out)[0] if np.ndim(out) == 1 else -1
     for name, a in (("out", out), ("cmd", cmd), ("x", x), ("limit", limit)):
         vector("clip", name, a, n)
@@ -80,10 +73,9 @@ def clip_numpy(out: np.ndarray, cmd: np.ndarray, x: np.ndarray, limit: np.ndarra
 
 
 def clip_verdict(x: np.ndarray, limit: np.ndarray) -> int:
-    """The torque clip's result for ``x`` [N m] against ``limit`` (>= 0): 1 when some
-    ``|x| > limit``, 0 when none, -1 when some x is NaN."""
+    """1 when some ``|x| > limit`` [N m], 0 when none, -1 when some x is NaN."""
     return -1 if np.isnan(x).any() else int(bool(np.any(np.abs(x) > limit)))
 
 
-#: ``clip(out, cmd, x, limit) -> int``: the compiled clip, or its NumPy twin (see above).
+#: ``clip(out, cmd, x, limit) -> int``: the compiled clip, or its NumPy twin.
 clip = native.clip if native is not None else clip_numpy

@@ -1,14 +1,7 @@
-"""Output files written as one transaction: all of a command's files, or none of them.
-
-An :class:`OutputSet` checks every target before any work, stages each file under a temporary
-name and moves them all into place at the end; a failure or interrupt first removes the staged
-files and touches no target. A regular file (or a new name) is replaced atomically (a temporary
-file beside it, then ``os.replace``); a symbolic link is followed; a character device or a FIFO
-is written in place at commit; a folder, a block device, a socket, or a parent folder that is
-missing, not a folder or not writable is refused with :class:`OutputError`. JSON never holds
-NaN or Infinity (``null``). No signal handler is installed here (the command line turns
-SIGTERM into an exception that cleans up as Ctrl-C does).
-"""
+"""Output files written as one transaction: all of a command's files, or none of them
+(docs/reliability.md, **Output files**). An :class:`OutputSet` checks every target first,
+stages each file under a temporary name and moves them all into place at the end; a failure
+or interrupt removes the staged files. JSON never holds NaN or Infinity (``null``)."""
 
 from __future__ import annotations
 
@@ -36,8 +29,7 @@ PathLike = str | os.PathLike[str]
 
 @dataclass(frozen=True)
 class _Target:
-    """Where a staged file goes: ``path`` as given, ``real`` with links followed, and
-    whether it is written in place (a character device or a FIFO)."""
+    """Where a staged file goes: ``path`` as given, ``real`` (links followed), ``in_place``."""
 
     path: Path
     real: Path
@@ -46,8 +38,7 @@ class _Target:
 
 def check_target(path: PathLike, *, field: str = "output", make_parents: bool = False
                  ) -> _Target:
-    """Check that ``path`` can receive an output file (:class:`OutputError` if not);
-    ``make_parents`` accepts missing parent folders under an existing one."""
+    """Check that ``path`` can receive an output file (``make_parents``: missing parents ok)."""
     text = os.fspath(path)
     if not text:
         raise OutputError(f"{field}: empty path", field=field, value=text)
@@ -81,25 +72,19 @@ def check_target(path: PathLike, *, field: str = "output", make_parents: bool = 
             if ancestor == folder else f"is under {ancestor}, which is not a folder"
         raise OutputError(f"{field}: cannot write {text}: the folder {folder} {what}",
                           field=field, value=text)
-    _probe(ancestor, text, field)
+    try:  # a probe: a file can be made there
+        fd, tmp = tempfile.mkstemp(prefix=".sfc-pin-probe.", dir=ancestor)
+    except OSError as exc:
+        raise OutputError(f"{field}: cannot write {text}: no file can be created in "
+                          f"{ancestor} ({exc.strerror or exc})", field=field, value=text) from exc
+    os.close(fd)
+    os.unlink(tmp)
     return _Target(given, real, in_place=False)
 
 
-def _probe(folder: Path, text: str, field: str) -> None:
-    """Create and remove a temporary file in ``folder``: proves files can be made there."""
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=".sfc-pin-probe.", dir=folder)
-    except OSError as exc:
-        raise OutputError(f"{field}: cannot write {text}: no file can be created in {folder} "
-                          f"({exc.strerror or exc})", field=field, value=text) from exc
-    os.close(fd)
-    os.unlink(tmp)
-
-
 class OutputSet:
-    """A set of output files written together; a context manager: ``add`` every target
-    first (checked at once), then write each file to :meth:`path` (or with the ``write_*``
-    methods); leaving the block normally commits, an exception (Ctrl-C too) discards."""
+    """Output files written together: ``add`` every target first, then write each to
+    :meth:`path` (or a ``write_*`` method); leaving the block commits, an exception discards."""
 
     def __init__(self) -> None:
         self._targets: dict[Path, _Target] = {}
@@ -111,9 +96,8 @@ class OutputSet:
 
     def add(self, path: PathLike, *, field: str = "output", make_parents: bool = False,
             suffixes: tuple[str, ...] = ()) -> Path:
-        """Check ``path`` and add it to the set; returns it as a Path. One file added twice
-        for one ``field`` (by two names, or a link) is one target, for two fields refused.
-        ``suffixes``: the file name endings the writer can make (``(".png",)``), if any."""
+        """Check ``path`` and add it (returned as a Path); one file for two ``field``s is
+        refused. ``suffixes``: the file name endings the writer can make (``(".png",)``)."""
         target = check_target(path, field=field, make_parents=make_parents)
         if suffixes and target.path.suffix.lower() not in suffixes:
             raise OutputError(f"{field}: {os.fspath(path)}: expected a file name ending in "
@@ -126,8 +110,7 @@ class OutputSet:
         return target.path
 
     def path(self, path: PathLike) -> Path:
-        """The temporary path (the same each time, with the target's suffix) to write the
-        file for target ``path`` (added before)."""
+        """The temporary path (the same each time, with its suffix) for target ``path``."""
         key = Path(os.path.realpath(os.fspath(path)))
         target = self._targets.get(key)
         if target is None:
@@ -170,9 +153,7 @@ class OutputSet:
         writer(self.path(path))
 
     def commit(self) -> list[Path]:
-        """Move every staged file into place; returns the targets written, as given. Those
-        written in place (devices, FIFOs), which can fail, go first; an interrupt during the
-        renames that follow is held until they are done, so that the set is complete."""
+        """Move every staged file into place (in-place ones first); returns the targets."""
         if self._done:
             raise OutputError("the output set was already committed or discarded")
         missing = [str(t.path) for k, t in self._targets.items() if k not in self._staged]
@@ -249,8 +230,7 @@ def _replace(tmp: Path, key: Path) -> None:
 
 @contextmanager
 def atomic_path(path: PathLike) -> Iterator[Path]:
-    """Yield a temporary path for ``path``; put it in place only on success (one file).
-    Missing parent folders are created (and removed again on failure)."""
+    """Yield a temporary path for ``path``, put in place only on success (parents made)."""
     with OutputSet() as out:
         out.add(path, make_parents=True)
         yield out.path(path)

@@ -1,11 +1,7 @@
-"""Stop signals of the command line: Ctrl-C (SIGINT), SIGTERM and SIGHUP.
-
-While a command imports what it will use (:func:`held_stops`) a stop is only noted, and
-raised once the imports are over; otherwise one plain handler raises :class:`Terminated`
-(SIGTERM, SIGHUP) or KeyboardInterrupt (SIGINT) in the main thread: the command unwinds as for
-Ctrl-C and exits with 128 + the signal number. No thread re-sends a signal, nothing is forked.
-Why: docs/command-line.md#held-imports.
-"""
+"""Stop signals of the command line: Ctrl-C (SIGINT), SIGTERM and SIGHUP. While a command
+imports what it will use (:func:`held_stops`) a stop is only noted, raised once the imports
+are over; otherwise a plain handler raises :class:`Terminated` (SIGTERM, SIGHUP) or
+KeyboardInterrupt in the main thread. Why: docs/command-line.md#held-imports."""
 
 from __future__ import annotations
 
@@ -39,16 +35,13 @@ def stop_exception(signum: int) -> KeyboardInterrupt:
     return KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
 
 
-#: Whether a stop is only noted (while :func:`held_stops` runs), and the first one noted.
+#: Whether a stop is only noted (in :func:`held_stops`), and the first one noted.
 _holding = False
 _held: int | None = None
-#: The handlers the stop signals had before :func:`hold_from_start`, and whether its hold
-#: is still to be taken over by the first :func:`held_stops` block.
+#: The handlers before :func:`hold_from_start`, and whether its hold awaits the first block.
 _before_start: dict[int, Any] = {}
 _from_start = False
-#: The last stop raised inside :func:`handled_stops`: still set when the block ends without
-#: it, the exception was swallowed where it landed (a ``__del__``, a finaliser), which
-#: Python reports as "Exception ignored".
+#: The last stop raised in :func:`handled_stops`; still set at the end if it was swallowed.
 _raised: BaseException | None = None
 
 
@@ -62,15 +55,6 @@ def _on_stop(signum: int, frame: types.FrameType | None) -> None:
     raise _raised
 
 
-def _quiet_about_stops(hook: Any) -> Any:
-    """``sys.unraisablehook`` that stays silent on the stop :func:`_on_stop` raised (a
-    finaliser swallowed it; :func:`handled_stops` raises it again) and passes the rest on."""
-    def quiet(unraisable: Any) -> None:
-        if _raised is None or unraisable.exc_value is not _raised:
-            hook(unraisable)
-    return quiet
-
-
 def _default(signum: int) -> bool:
     """Whether ``signum`` still has the action it starts with (not set by a host program)."""
     current = signal.getsignal(signum)
@@ -78,9 +62,8 @@ def _default(signum: int) -> bool:
 
 
 def hold_from_start() -> None:
-    """Hold the stop signals from now on (the console script's first call): a stop during the
-    first imports is raised by the first :func:`held_stops` block, never inside an import.
-    Only signals still at their default action are taken, none outside the main thread."""
+    """Hold the stop signals (still at their default action, main thread only) until the first
+    :func:`held_stops` block ends: the console script's first call."""
     global _holding, _from_start
     if threading.current_thread() is not threading.main_thread():
         return  # signals are the host's
@@ -96,22 +79,25 @@ def hold_from_start() -> None:
 
 @contextlib.contextmanager
 def handled_stops() -> Iterator[None]:
-    """Inside the block the stop signals raise (in the main thread, those still at their
-    default action: a host program's handlers stay), the old handlers back after; signals
-    held since :func:`hold_from_start` keep this handler, then get back their own. A stop
-    whose exception was swallowed where it landed (a ``__del__``) is raised again at the end,
-    without Python's "Exception ignored" report of it (``sys.unraisablehook`` for the block)."""
+    """Inside the block the stop signals still at their default action raise (main thread
+    only), the old handlers back after; a stop swallowed where it landed (a ``__del__``) is
+    raised again at the end, without Python's "Exception ignored" report."""
     global _raised
     saved: dict[int, Any] = {}
     hook = sys.unraisablehook
     main = threading.current_thread() is threading.main_thread()
+
+    def quiet(unraisable: Any) -> None:  # silent on the stop _on_stop raised
+        if _raised is None or unraisable.exc_value is not _raised:
+            hook(unraisable)
+
     if main:
         saved.update(_before_start)
         _before_start.clear()
         for signum in STOP_SIGNALS:
             if signum not in saved and _default(signum):
                 saved[signum] = signal.signal(signum, _on_stop)
-        sys.unraisablehook = _quiet_about_stops(hook)
+        sys.unraisablehook = quiet
     _raised = None
     try:
         yield
@@ -127,8 +113,7 @@ def handled_stops() -> Iterator[None]:
 
 @contextlib.contextmanager
 def held_stops() -> Iterator[None]:
-    """Inside the block a stop signal is noted, not raised; the first one noted is raised
-    when the block ends (also in place of an exception leaving it)."""
+    """Inside the block a stop is noted; the first one is raised when it ends."""
     global _holding, _held, _from_start
     outer = _holding and not _from_start  # the first block takes over the hold from start
     _from_start = False
@@ -143,8 +128,7 @@ def held_stops() -> Iterator[None]:
 
 
 def import_quietly(modules: Iterable[str]) -> None:
-    """Import ``modules`` now, leaving out those not installed (the command that needs one
-    says which extra brings it)."""
+    """Import ``modules`` now, leaving out those not installed."""
     for name in modules:
         with contextlib.suppress(ImportError):
             importlib.import_module(name)

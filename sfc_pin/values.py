@@ -1,10 +1,7 @@
-"""What a plain value given to the package must be, checked in one place, so that a value is
-refused the same way wherever it comes from (a run's fields, imperfections, a campaign file,
-the command line). Each function returns the value as a Python ``float``, ``int`` or tuple of
-floats, or raises :class:`~sfc_pin.errors.SettingsError` with the one-line message
-``"{name}: expected {what}, got {value!r}"``, ``field`` (default ``name``) and the ``value``.
-Booleans are not numbers here. Units are the caller's: ``unit`` only names them (``"[s]"``).
-"""
+"""What a plain value given to the package must be, checked in one place: each function
+returns it as a ``float``, ``int`` or tuple of floats, or raises SettingsError
+``"{name}: expected {what}, got {value!r}"`` (``field`` default ``name``). Booleans are not
+numbers here. Units are the caller's: ``unit`` only names them (``"[s]"``)."""
 
 from __future__ import annotations
 
@@ -19,16 +16,14 @@ __all__ = ["describe", "flag", "integer", "is_number", "number", "numbers"]
 
 
 def is_number(x: Any) -> bool:
-    """Whether ``x`` is a real number (an int, a float or a NumPy scalar of either, not a
-    boolean), nan and infinities included."""
+    """Whether ``x`` is an int, a float or a NumPy scalar of either (not a bool; nan too)."""
     return not isinstance(x, (bool, np.bool_)) and isinstance(
         x, (int, float, np.integer, np.floating))
 
 
 def describe(*, low: float | None = None, above: bool = False, high: float | None = None,
              unit: str = "", many: bool = False) -> str:
-    """What a number must be, in words: ``"a finite number > 0 [s]"``, ``"finite numbers
-    >= 0"``, ``"a finite number between 1e-06 and 1e+06"``."""
+    """What a number must be, in words: ``"a finite number > 0 [s]"``, ``"finite numbers >= 0"``."""
     what = "finite numbers" if many else "a finite number"
     if low is not None and high is not None:
         what += f" between {low:g} and {high:g}"
@@ -59,8 +54,7 @@ def number(name: str, value: Any, *, low: float | None = None, above: bool = Fal
 
 def numbers(name: str, values: Any, *, low: float | None = None, above: bool = False,
             unit: str = "", field: str | None = None) -> tuple[float, ...]:
-    """``values`` (one number, or a list, tuple or 1-D array of them) as a tuple of floats,
-    each as :func:`number` asks."""
+    """``values`` (a number, list, tuple or 1-D array) as floats, each as in :func:`number`."""
     items = values if isinstance(values, (list, tuple, np.ndarray)) else (values,)
     if not all(is_number(x) and _inside(float(x), low, above, None) for x in items):
         what = describe(low=low, above=above, unit=unit, many=True)

@@ -59,14 +59,12 @@ def count(text: str) -> int:
     return value
 
 
-#: The file name endings an output option's writer can make (matplotlib writes by suffix).
+#: The file name endings an output option's writer can make.
 OUTPUT_SUFFIXES = {"plot": (".png",)}
 
 
 def output_set(args: argparse.Namespace, options: tuple[str, ...]) -> OutputSet:
-    """The output set of the output ``options`` given in ``args`` (``json``, ``plot`` ...),
-    each checked as ``--OPTION`` before anything runs (one file for two, a plot not ending
-    in ``.png``: refused)."""
+    """The output set of the output ``options`` given in ``args``, checked as ``--OPTION``."""
     from sfc_pin.outputs import OutputSet
 
     out = OutputSet()
@@ -78,8 +76,7 @@ def output_set(args: argparse.Namespace, options: tuple[str, ...]) -> OutputSet:
 
 
 def add_robot(parser: argparse.ArgumentParser, *, optional: bool = False) -> None:
-    """ROBOT (may be left out when ``optional``), --lock and --fixed-base, as ``load_robot``
-    takes them."""
+    """ROBOT (may be left out when ``optional``), --lock and --fixed-base."""
     parser.add_argument("robot", metavar="ROBOT", nargs="?" if optional else None,
                         help="URDF path or robot name")
     parser.add_argument("--lock", nargs="+", metavar="JOINT",
@@ -89,8 +86,7 @@ def add_robot(parser: argparse.ArgumentParser, *, optional: bool = False) -> Non
 
 
 def add_timing(parser: argparse.ArgumentParser, *, defaults: bool = True) -> None:
-    """--duration and --dt [s], checked by the simulation settings (None when not given,
-    without ``defaults``)."""
+    """--duration and --dt [s] (None when not given, without ``defaults``)."""
     parser.add_argument("--duration", type=float, default=10.0 if defaults else None,
                         metavar="S", help="length of the run [s] (default 10)")
     parser.add_argument("--dt", type=float, default=1e-3 if defaults else None, metavar="S",
@@ -98,8 +94,8 @@ def add_timing(parser: argparse.ArgumentParser, *, defaults: bool = True) -> Non
 
 
 def wait_for_enter(prompt: str) -> None:
-    """Wait for a line (or end of input) on stdin, polling so that signals (Ctrl-C,
-    SIGTERM) are handled at once even when the kernel delivers them to another thread."""
+    """Wait for a line (or end of input) on stdin, polling so that signals are handled at
+    once even when the kernel delivers them to another thread."""
     print(prompt, end="", flush=True)
     stream = sys.stdin
     if stream is None or stream.closed:
@@ -145,8 +141,7 @@ IMPERFECTION_OPTIONS = (
 
 
 def add_imperfections(parser: argparse.ArgumentParser) -> None:
-    """The imperfection options (plant and measurement only; the controller keeps the
-    nominal model), read and checked by :func:`imperfections_from_args`."""
+    """The imperfection options, read by :func:`imperfections_from_args`."""
     group = parser.add_argument_group(
         "imperfections", "what the real robot has and the controller's model does not")
     for flag, metavar, text in IMPERFECTION_OPTIONS:
@@ -158,8 +153,7 @@ def numbers(text: str) -> tuple[float, ...]:
     return tuple(float(x) for x in text.split(","))
 
 
-#: How each imperfection option given is read, and what a bad one must be; one left out keeps
-#: Imperfections' default (--payload-frame and --velocity-estimator are names, taken as given).
+#: How each imperfection option given is read, and what a bad one must be (else a name).
 _READ: dict[str, tuple[Callable[[str], Any], str]] = {
     "payload": (float, "a mass in kg"), "payload_com": (numbers, "X,Y,Z in m"),
     "payload_radius": (float, "a length in m"), "mass_scale": (float, "a number"),

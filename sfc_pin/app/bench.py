@@ -1,9 +1,5 @@
-"""Benchmarks behind ``sfc-pin bench``, as ratios to baselines measured in the same run: one
-joint's fuzzy evaluation against simpful's on the same rules and inputs, the controller step
-against a bare ``pin.rnea``, the reference run against a bare loop of the same Pinocchio calls
-(docs/performance.md), the step on serial chains of 2 to 64 joints. Each timing is repeated:
-median and minimum, in [us] or [s].
-"""
+"""Benchmarks behind ``sfc-pin bench``, as ratios to baselines measured in the same run
+(docs/performance.md); each timing repeated: median and minimum, in [us] or [s]."""
 
 from __future__ import annotations
 
@@ -41,7 +37,7 @@ __all__ = ["CHAIN_SIZES", "GOALS", "PLANT_CALLS", "Timing", "chain_urdf", "contr
 PLANT_CALLS = ("aba", "computeMinverse")
 #: Chain sizes of the scaling benchmark.
 CHAIN_SIZES = (2, 4, 8, 16, 32, 64)
-#: The goals of the performance issue, printed beside the measurements.
+#: The performance goals, printed beside the measurements.
 GOALS = {"speedup_vs_simpful": ">= 1000", "cicese_step_ratio_vs_rnea": "<= 3",
          "panda_step_ratio_vs_rnea": "<= 2.5", "sim_realtime_factor": ">= 50",
          "sim_floor_ratio": "<= 2", "mujoco_vs_native_wall_ratio": "<= 1",
@@ -69,9 +65,8 @@ def time_call(fn: Callable[[], Any], number: int, repeat: int) -> Timing:
 
 def time_against(fn: Callable[[], Any], base: Callable[[], Any], number: int,
                  repeat: int) -> tuple[Timing, Timing]:
-    """Per-call timings [s] of ``fn`` and ``base``, measured in alternating batches of
-    ``number`` calls (``repeat`` each), so that a change in the machine's speed during the
-    measurement affects both alike."""
+    """Per-call timings [s] of ``fn`` and ``base`` in alternating batches of ``number`` calls
+    (``repeat`` each): a change in the machine's speed affects both alike."""
     pairs = [(timeit.timeit(fn, number=number) / number,
               timeit.timeit(base, number=number) / number) for _ in range(repeat)]
     fns, bases = zip(*pairs, strict=True)
@@ -94,8 +89,7 @@ def _uniform_bank(robot: Robot) -> SectorialFuzzyBank:
 
 def controller_step(robot: Robot, bank: SectorialFuzzyBank, number: int,
                     repeat: int, law: str = "sfc") -> dict[str, float]:
-    """The step of the law named ``law`` (default the SFC) and a bare RNEA on ``robot``
-    [us], timed in alternating batches, and the ratio of their medians."""
+    """The step of the law ``law`` and a bare RNEA on ``robot`` [us], and their ratio."""
     ctrl = make_controller(law, robot, bank)
     ctrl.reset(1e-3)
     q, v, q_d, v_d, a_d = _state(robot, 1)
@@ -150,9 +144,8 @@ def simulation(duration: float, repeat: int) -> dict[str, float]:
 
 def _floor_loop(robot: Robot, samples: int, calls: Mapping[str, int], *,
                 difference: bool) -> float:
-    """Wall time [s] of a bare loop making the run's Pinocchio calls: per sample the
-    controller's ``rnea`` (and its ``difference`` when ``difference``), then as many of the
-    plant's own calls as its counters report for the run (``aba``, ``computeMinverse``)."""
+    """Wall time [s] of a bare loop of the run's Pinocchio calls: per sample ``rnea`` (and
+    ``difference``), then the plant's calls its counters report (:data:`PLANT_CALLS`)."""
     m, d = robot.model, robot.model.createData()
     q, v, q_d, _, a = _state(robot, 2)
     plant_calls = [(getattr(pin, name), count) for name, count in calls.items()
@@ -196,9 +189,8 @@ def scaling(number: int, repeat: int) -> list[dict[str, float]]:
 
 
 def identify_seconds(duration: float = 60.0) -> float:
-    """Wall time [s] of ``sfc_pin.identify`` on a log of ``duration`` [s] at 1 kHz (the
-    paper's arm, exact data of a seeded truth along a fixed Fourier series, read from NPZ):
-    reading, filtering, the fit, physical consistency and the held-out quarter."""
+    """Wall time [s] of ``sfc_pin.identify`` on an NPZ log of ``duration`` [s] at 1 kHz (the
+    paper's arm, exact data of a seeded truth along a fixed Fourier series)."""
     from sfc_pin.identify.acquisition import Measurement, record_truth
     from sfc_pin.identify.excitation import FourierExcitation
     from sfc_pin.identify.pipeline import identify

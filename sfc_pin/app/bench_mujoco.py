@@ -1,7 +1,5 @@
-"""The MuJoCo plant's speed on the reference run (the paper's arm, its friction, the paper's
-bank, eq. (9), 1 ms samples) against the native plant's, the runs interleaved so that the
-machine's load affects them alike; medians over the repeats.
-"""
+"""The MuJoCo plant's speed on the reference run against the native plant's, the runs
+interleaved so that the machine's load affects them alike; medians over the repeats."""
 
 from __future__ import annotations
 
@@ -24,7 +22,7 @@ __all__ = ["mujoco_simulation", "reference_run"]
 
 
 def reference_run(plant: Plant, settings: SimulationSettings) -> tuple[float, SimulationResult]:
-    """Wall time [s] and result of the reference run on ``plant`` (of the paper's arm)."""
+    """Wall time [s] and result of the reference run (the paper's bank, eq. (9)) on ``plant``."""
     robot = plant.robot
     ctrl = SFCTrackingController(robot, SectorialFuzzyBank.paper(names=robot.joint_names))
     start = time.perf_counter()
@@ -33,12 +31,9 @@ def reference_run(plant: Plant, settings: SimulationSettings) -> tuple[float, Si
 
 
 def mujoco_simulation(duration: float = 10.0, repeat: int = 3) -> dict[str, float]:
-    """Wall times of the reference run of ``duration`` [s] on each plant, ``repeat`` times:
-    ``mujoco_sim_realtime_factor`` (simulated over wall time, MuJoCo RK4, the default),
-    ``mujoco_vs_native_wall_ratio`` and ``mujoco_implicitfast_vs_native_wall_ratio`` (wall
-    times over the native plant's) and the median wall times [s] (``native_wall_s``,
-    ``mujoco_wall_s``, ``mujoco_implicitfast_wall_s``). MissingDependencyError without MuJoCo.
-    """
+    """The reference run of ``duration`` [s] on each plant, ``repeat`` times: MuJoCo's (RK4)
+    realtime factor, the MuJoCo (RK4, implicitfast) to native wall-time ratios and the median
+    wall times [s]. MissingDependencyError without MuJoCo."""
     from sfc_pin.simulation.mujoco_plant import MujocoPlant
 
     robot = load_robot("cicese_arm2")

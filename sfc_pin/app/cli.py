@@ -1,8 +1,6 @@
-"""The ``sfc-pin`` parser of every subcommand of :mod:`sfc_pin.app.commands`, and :func:`main`,
-which runs the chosen one: bad input is one ``error: ...`` line, a warning one ``warning:
-...`` line; output files are all or none; a stop (:mod:`sfc_pin.stops`) unwinds the command
-like Ctrl-C; a closed output pipe ends it quietly, as SIGPIPE would (docs/reliability.md).
-"""
+"""The ``sfc-pin`` parser of every subcommand and :func:`main`, which runs the chosen one: bad
+input is one ``error:`` line, a warning one ``warning:`` line, a stop unwinds the command like
+Ctrl-C, a closed output pipe ends it quietly (docs/reliability.md)."""
 
 from __future__ import annotations
 
@@ -40,14 +38,6 @@ def _flat(text: str) -> str:
     return "; ".join(part.strip() for part in text.strip().splitlines() if part.strip())
 
 
-def _silence_stdout() -> None:
-    """Point standard output at /dev/null: the final flush of a closed pipe fails no more."""
-    with contextlib.suppress(OSError, ValueError):
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        os.close(devnull)
-
-
 def version_text() -> str:
     """``sfc-pin --version``: the version and which hot path runs."""
     from sfc_pin import __version__
@@ -57,8 +47,7 @@ def version_text() -> str:
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse's parser (its subcommands' too) refusing bad arguments with one ``error:``
-    line and exit status 2, without its usage block."""
+    """argparse's parser refusing bad arguments with one ``error:`` line and status 2."""
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_BAD_INPUT, f"error: {self.prog}: {_flat(message)} (see {self.prog} "
@@ -81,8 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``sfc-pin``; returns the exit status (0 success, 2 bad input, 128 + N for
-    signal N, 141 for a closed output pipe)."""
+    """Run ``sfc-pin``; returns the exit status (0, 2 bad input, 128 + N for signal N)."""
     try:
         with handled_stops(), warnings.catch_warnings():
             warnings.showwarning = _one_line
@@ -92,8 +80,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             status = int(args.func(args))
             sys.stdout.flush()
             return status
-    except BrokenPipeError:
-        _silence_stdout()
+    except BrokenPipeError:  # stdout to /dev/null: the final flush of the pipe fails no more
+        with contextlib.suppress(OSError, ValueError):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            os.close(devnull)
         return EXIT_BROKEN_PIPE
     except (SfcPinError, OSError, MemoryError) as exc:
         # OSError: a file the command reads or writes; MemoryError: more than the machine has

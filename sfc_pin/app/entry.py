@@ -1,7 +1,6 @@
-"""The ``sfc-pin`` console script and ``python -m sfc_pin``: stop signals are held from the
-first line, before the command line's modules are imported, so that Ctrl-C or SIGTERM during
-those imports ends the command with its message and 130 / 143 like any later stop
-(:mod:`sfc_pin.stops`). Importing :mod:`sfc_pin.app.cli` from a program holds nothing."""
+"""The ``sfc-pin`` console script and ``python -m sfc_pin``: stop signals held from the first
+line, before the command line's modules are imported (docs/command-line.md#held-imports).
+Importing :mod:`sfc_pin.app.cli` from a program holds nothing."""
 
 from sfc_pin.stops import hold_from_start
 

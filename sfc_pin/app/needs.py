@@ -1,6 +1,5 @@
-"""What a command imports before stop signals are raised (:mod:`sfc_pin.stops`): its own
-modules (``NEEDS`` of its module) and those its options call for. Held imports: a stop that
-arrives during them is raised once they are over, never from inside a library's import."""
+"""What a command imports with stop signals held (docs/command-line.md#held-imports): its own
+modules (``NEEDS`` of its module) and those its options call for."""
 
 from __future__ import annotations
 
@@ -8,8 +7,7 @@ import argparse
 
 __all__ = ["DRAWING", "OPTION_NEEDS", "needs"]
 
-#: What drawing a figure imports, pyplot and the Agg backend included, for a command that
-#: draws to import with stops held (why: docs/command-line.md#held-imports).
+#: What drawing a figure imports, pyplot and the Agg backend included.
 DRAWING = ("sfc_pin.viz.plots", "matplotlib", "matplotlib.pyplot",
            "matplotlib.backends.backend_agg")
 
@@ -27,8 +25,7 @@ OPTION_NEEDS: dict[str, tuple[str, ...]] = {
 
 
 def needs(args: argparse.Namespace) -> list[str]:
-    """The modules the command ``args`` will import: its own (``NEEDS`` of its module) and
-    those its options call for (:data:`OPTION_NEEDS`)."""
+    """The modules the command ``args`` will import: its ``needs`` and :data:`OPTION_NEEDS`'."""
     given = vars(args)
     modules = list(given.get("needs", ()))
     for option, names in OPTION_NEEDS.items():

@@ -1,7 +1,4 @@
-"""What the commands show on the terminal: the table of runs (``track`` one run,
-``reproduce`` several controllers on one robot; the JSON record keeps SI units) and the
-progress of a long simulation.
-"""
+"""What the commands show on the terminal: the table of runs and a long simulation's progress."""
 
 from __future__ import annotations
 
@@ -17,16 +14,14 @@ __all__ = ["StderrProgress", "metrics_table"]
 
 
 def _cell(value: float, width: int) -> str:
-    """``value`` in ``width`` characters and four significant digits, always after a space
-    (large errors never run into the next column)."""
+    """``value`` in ``width`` characters, four significant digits, always after a space."""
     return " " + f"{value:.4g}".rjust(width - 1)
 
 
 def metrics_table(results: Sequence[SimulationResult], transient: float | None = None) -> str:
-    """A table of the runs' metrics, one row per run and joint, for the terminal: RMS and
-    largest error (degrees for rotational joints, metres for prismatic ones), the RMS error
-    as a share of the joint's range, the peak torque against its limit and the share of
-    samples whose command exceeded the limit."""
+    """The runs' metrics, a row per run and joint: RMS and largest error [deg] or [m], RMS
+    error / joint range, peak torque and limit [N m] or [N], saturated samples [%], from
+    ``transient`` [s]."""
     first = results[0].metrics(transient)
     label = max(12, *(len(r.controller) + 2 for r in results))
     joint = max(7, *(len(j) + 2 for r in results for j in r.joint_names))
@@ -57,8 +52,7 @@ def metrics_table(results: Sequence[SimulationResult], transient: float | None =
 
 
 class StderrProgress:
-    """``progress(done, total)`` printing a percentage on stderr, only once a run has lasted
-    more than a second (durations [s])."""
+    """``progress(done, total)`` printing a percentage on stderr once a run lasts over 1 s."""
 
     def __init__(self) -> None:
         self.start = time.perf_counter()

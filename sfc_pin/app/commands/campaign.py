@@ -17,8 +17,7 @@ from sfc_pin.stops import Terminated
 
 __all__ = ["EPILOG", "add_parser", "example_names", "example_path", "run"]
 
-#: Most --jobs per core (:data:`sfc_pin.campaign.engines.JOBS_PER_CPU`, not imported to build
-#: the parser).
+#: Most --jobs per core (``sfc_pin.campaign.engines.JOBS_PER_CPU``, not imported here).
 JOBS_PER_CPU = 4
 
 EPILOG = """examples:
@@ -85,8 +84,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 class _Bar:
-    """Progress as a tqdm bar on stderr (runs done, rate, time left), made at the first
-    report; no bar when quiet, when stderr is not a terminal, or without tqdm."""
+    """Progress as a tqdm bar on stderr, if not quiet, on a terminal and with tqdm."""
 
     def __init__(self, quiet: bool) -> None:
         self.enabled = not quiet and sys.stderr.isatty()

@@ -48,10 +48,8 @@ def run(args: argparse.Namespace) -> int:
         from sfc_pin.viz.plots import pyplot
 
         pyplot()  # fail early when matplotlib is missing
-    if args.config is None:
-        bank = SectorialFuzzyBank.paper()
-    else:
-        bank = load_bank_toml(args.config, toml_joint_names(args.config))
+    bank = (SectorialFuzzyBank.paper() if args.config is None
+            else load_bank_toml(args.config, toml_joint_names(args.config)))
     report = check_bank(bank)
     with out:
         if args.json is not None:

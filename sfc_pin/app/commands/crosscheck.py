@@ -1,5 +1,4 @@
-"""``sfc-pin crosscheck``: Pinocchio against MuJoCo on a robot
-(:mod:`sfc_pin.simulation.crosscheck` does the work)."""
+"""``sfc-pin crosscheck``: Pinocchio against MuJoCo (:mod:`sfc_pin.simulation.crosscheck`)."""
 
 from __future__ import annotations
 
@@ -43,8 +42,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``crosscheck``: 0 when the engines agree, 1 when they disagree; package errors
-    (bad input) propagate to the caller, which exits with status 2."""
+    """Run ``crosscheck``: 0 when the engines agree, 1 when they disagree (bad input raises)."""
     from sfc_pin.model.loading import load_robot
 
     out = output_set(args, ("json",))  # checked before the run

@@ -1,5 +1,4 @@
-"""``sfc-pin identify``: identify a robot's link inertias and joint friction
-(:mod:`sfc_pin.identify` does the work)."""
+"""``sfc-pin identify``: a robot's link inertias and joint friction (:mod:`sfc_pin.identify`)."""
 
 from __future__ import annotations
 
@@ -115,10 +114,8 @@ def _measurement(args: argparse.Namespace) -> Any:
 def _table(result: Any) -> str:
     v = result.validation
     lines = [f"{result.robot.name}: {result.base.count} base parameters, condition number "
-             f"{result.fit.condition:.3g}, {result.samples} samples over "
-             f"{result.duration:.3g} s",
-             f"{'joint':<24} {'viscous':>10} {'coulomb':>10} {'rms [N m]':>11} "
-             f"{'URDF rms':>11}"]
+             f"{result.fit.condition:.3g}, {result.samples} samples over {result.duration:.3g} s",
+             f"{'joint':<24} {'viscous':>10} {'coulomb':>10} {'rms [N m]':>11} {'URDF rms':>11}"]
     lay, p = result.layout, result.parameters
     for i, joint in enumerate(lay.joints):
         lines.append(f"{joint:<24} {p[lay.viscous][i]:>10.4g} {p[lay.coulomb][i]:>10.4g} "

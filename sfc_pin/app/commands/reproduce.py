@@ -91,8 +91,7 @@ def add_parser(sub: Any) -> None:
 
 
 def _figures(outcome: Any, paths: dict[str, Path]) -> None:
-    """Draw the figures named in ``paths`` (the keys of PAPER_FIGURES) to their paths, and
-    close each one."""
+    """Draw the figures named in ``paths`` (keys of PAPER_FIGURES) to their paths, closed."""
     from sfc_pin.fuzzy.lyapunov import LyapunovFunction
     from sfc_pin.runs.paper import TRANSIENT
     from sfc_pin.viz import plots
@@ -119,9 +118,8 @@ def _figures(outcome: Any, paths: dict[str, Path]) -> None:
 
 
 def comparison_table(outcome: Any) -> str:
-    """The terminal report of the :class:`~sfc_pin.runs.paper.ExperimentOutcome`: every
-    law's metrics over ``t >= TRANSIENT`` and over the settled window (the shared run
-    table), the gains [1/s^2], [1/s], the bound [deg/s^2], the search and the verdicts."""
+    """The terminal report of the experiment's ``outcome``: every law's metrics from
+    TRANSIENT and from the settled window, gains [1/s^2], [1/s], bound [deg/s^2], verdicts."""
     from sfc_pin.app.report import metrics_table
     from sfc_pin.runs.paper import CONTROLLERS, TRANSIENT
     from sfc_pin.runs.spec import DEFAULT_TOLERANCE
@@ -145,9 +143,8 @@ def comparison_table(outcome: Any) -> str:
                     "runs/verdict.py): " + ", ".join(
                         f"{CONTROLLERS[k]} {v}" + (f" ({why[k]})" if why[k] else "")
                         for k, v in outcome.verdicts.items()))
-    rows.append(f"gain search: {outcome.search.runs} runs (budget {outcome.search.budget} "
-                f"beyond the bisection), no sample saturating; wall time "
-                f"{outcome.wall_time:.1f} s")
+    rows.append(f"gain search: {outcome.search.runs} runs (budget {outcome.search.budget} beyond "
+                f"the bisection), no sample saturating; wall time {outcome.wall_time:.1f} s")
     default = Imperfections().to_dict()
     sfc = outcome.outcomes["sfc"]
     record = sfc.spec.imperfections.to_dict(sfc.context.robot)
@@ -167,9 +164,8 @@ def run(args: argparse.Namespace) -> int:
     SimulationSettings(duration=args.duration, dt=args.dt)  # validate before any work
     out_dir = Path(args.out)
     files = outputs.OutputSet()
-    figures = {} if args.no_plots else {name: files.add(out_dir / name, field="--out",
-                                                       make_parents=True)
-                                        for name in PAPER_FIGURES}
+    figures = {} if args.no_plots else {
+        name: files.add(out_dir / name, field="--out", make_parents=True) for name in PAPER_FIGURES}
     summary_path = files.add(out_dir / "summary.json", field="--out", make_parents=True)
     if args.json is not None:
         files.add(args.json, field="--json")
@@ -196,8 +192,7 @@ def run(args: argparse.Namespace) -> int:
         files.write_json(summary_path, summary)
         if args.json is not None:
             files.write_json(args.json, summary)
-    written = [*figures.values(), summary_path] + ([] if args.json is None else
-                                                   [Path(args.json)])
+    written = [*figures.values(), summary_path, *([] if args.json is None else [Path(args.json)])]
     if not args.quiet:
         print("wrote " + ", ".join(str(p) for p in written))
     return 0

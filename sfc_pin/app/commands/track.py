@@ -49,7 +49,7 @@ cicese_arm2, or an example-robot-data name (sfc-pin robots lists them).
 #: The options that name output files, all written together at the end of a run.
 OUTPUT_OPTIONS = ("json", "npz", "plot", "html")
 #: The options that describe the run (``--rerun`` takes them from its file), None or False
-#: when left out (RunSpec's defaults fill them in).
+#: when left out.
 RUN_OPTIONS = ("lock", "fixed_base", "model", "trajectory", "waypoints", "cartesian", "frame",
                "controller", "sfc", "design_payload", "allow_unstable", "kp", "kv", "plant",
                "duration", "dt", "no_friction", "compensate_friction", "no_limits",
@@ -98,9 +98,8 @@ def add_parser(sub: Any) -> None:
     tr.add_argument("--controller", choices=controller_names(),
                     help="sectorial fuzzy (default), fixed-gain computed torque (ctc), at the "
                          "bank's near-origin gains, its outer loop clipped to the bank's bound "
-                         "(ctc-bounded) or not (ctc-matched), or either law estimating an "
-                         "unknown payload's mass at the payload frame online (sfc-adaptive, "
-                         "ctc-adaptive)")
+                         "(ctc-bounded) or not (ctc-matched), or either law estimating an unknown "
+                         "payload's mass at the payload frame online (sfc-adaptive, ctc-adaptive)")
     tr.add_argument("--sfc", metavar="CONFIG.toml|paper",
                     help="fuzzy partitions from a TOML file (joints left out take the default "
                          "design), or 'paper' for the paper's bank")
@@ -166,9 +165,8 @@ def _angles(text: str) -> tuple[float, ...]:
 
 
 def _rerun_spec(path: str, accept_changed: bool) -> RunSpec:
-    """The run recorded under ``run`` in the JSON file ``path``, its input files checked
-    against the SHA-256 under ``inputs`` (a changed one refused, or warned of when
-    ``accept_changed``)."""
+    """The run recorded in the JSON file ``path``, its input files checked against their
+    SHA-256 (a changed one refused, or warned of when ``accept_changed``)."""
     from sfc_pin.files import read_input
     from sfc_pin.runs.inputs import changed_inputs
 
@@ -193,8 +191,7 @@ def _rerun_spec(path: str, accept_changed: bool) -> RunSpec:
                           "SHA-256 differs); --rerun-changed runs it as it is now",
                           field="inputs", value=changed)
     for what in changed:
-        warn(f"--rerun-changed: {what} is not the one {path} records; running it as it "
-             "is now")
+        warn(f"--rerun-changed: {what} is not the one {path} records; running it as it is now")
     return spec
 
 
@@ -271,8 +268,7 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
 
 def meaningless_options(spec: RunSpec, context: Any) -> list[str]:
     """One sentence per option of ``spec`` that changes nothing or contradicts another on
-    the prepared ``context`` (:class:`~sfc_pin.runs.prepare.RobotContext`; the list:
-    docs/command-line.md)."""
+    the prepared ``context`` (a RobotContext; the list: docs/command-line.md)."""
     from sfc_pin.control.registry import ESTIMATING_LAWS
     from sfc_pin.runs.execute import BANKLESS_LAWS
 
@@ -299,8 +295,8 @@ def meaningless_options(spec: RunSpec, context: Any) -> list[str]:
 
 
 def _payload_body(imp: Any, robot: Any, t: Any) -> Any:
-    """The payload the replay draws (None without one): a sphere of its radius [m] about
-    its centre of mass at its frame, its mass [kg] at each time of ``t`` [s]."""
+    """The payload the replay draws (None without one): its sphere [m] at its frame, its mass
+    [kg] at each time of ``t`` [s]."""
     if imp.payload <= 0.0 and not any(m > 0.0 for _, m in imp.payload_schedule):
         return None
     import numpy as np
