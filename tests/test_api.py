@@ -11,6 +11,7 @@ import pytest
 
 import sfc_pin
 from sfc_pin import errors
+from sfc_pin.stops import handled_stops, held_stops
 
 MODULES = sorted(m.name for m in pkgutil.walk_packages(sfc_pin.__path__, "sfc_pin.")
                  if not m.name.endswith("__main__") and m.name != "sfc_pin._kernels")
@@ -47,6 +48,11 @@ def test_every_module_names_its_public_api(module):
         mod = importlib.import_module(module)
     except errors.MissingDependencyError:
         pytest.skip(f"{module} needs an optional extra")
+    if module == "sfc_pin.app.entry":  # its import holds the stop signals until the first
+        with held_stops():  # blocks of a command end, as the console script's would
+            pass
+        with handled_stops():
+            pass
     assert hasattr(mod, "__all__"), module
     missing = [n for n in mod.__all__ if not hasattr(mod, n)
                and importlib.util.find_spec(f"{module}.{n}") is None]
