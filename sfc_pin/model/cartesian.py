@@ -1,7 +1,5 @@
-"""Frame paths turned into joint trajectories by Pink's differential IK (QP solver ``daqp``),
-and a frame's error along any joint path (Pinocchio only). Pink, qpsolvers and daqp are optional
-(``pip install 'sfc_pin[motion]'``). More: docs/models.md#cartesian-paths.
-"""
+"""Frame paths turned into joint trajectories by Pink's differential IK (optional extra
+``motion``), and a frame's error along a joint path (docs/models.md#cartesian-paths)."""
 
 from __future__ import annotations
 
@@ -48,8 +46,7 @@ _START_ITERATIONS = 2000
 _START_STEP = 0.01
 #: Share of the posture error the posture task corrects per IK step.
 _POSTURE_GAIN = 0.01
-#: Tikhonov damping of Pink's QP [cost^2 / (rad/s)^2] (why not Pink's 1e-12:
-#: docs/models.md#cartesian-paths).
+#: Tikhonov damping of Pink's QP [cost^2 / (rad/s)^2]; why: docs/models.md#cartesian-paths.
 _DAMPING = 1e-8
 
 Interpolation = Literal["spline", "rest"]
@@ -64,21 +61,11 @@ class IkResidual(NamedTuple):
 
 
 def frame_errors(robot: Robot, frame: str, q_path: npt.ArrayLike, positions: npt.ArrayLike,
-                 orientations: npt.ArrayLike | None = None
-                 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Per-sample error of the robot's ``frame`` along a joint path, by forward kinematics.
-
-    Args:
-        q_path: Joint positions [rad] or [m], shape (T, nv) (as in DesiredMotion.q).
-        positions: Target positions of the frame in the world [m], shape (T, 3).
-        orientations: Target orientations, (T, 4) unit quaternions (w, x, y, z) or (T, 3, 3)
-            rotation matrices, or None.
-
-    Returns:
-        The distance [m] of the frame from its target position (T,), and the angle [rad] of
-        the rotation from its target orientation to its orientation (T,), None without
-        orientations.
-    """
+                 orientations: npt.ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """Per-sample error of the robot's ``frame`` along a joint path ``q_path`` [rad] or [m]
+    (T, nv), by forward kinematics, against target ``positions`` in the world [m] (T, 3) and
+    ``orientations`` ((T, 4) unit quaternions w, x, y, z, (T, 3, 3) matrices, or None): the
+    distance [m] (T,) and the angle [rad] (T,) from the targets (None without orientations)."""
     fid = robot.frame_id(frame)
     q = np.atleast_2d(np.asarray(q_path, dtype=float))
     n = q.shape[0]
@@ -125,42 +112,29 @@ def _import_pink() -> Any:
 
 
 class CartesianTrajectory(Trajectory):
-    """A joint trajectory making a robot frame follow poses given at times.
-
-    Interpolation ``"spline"`` (default): a clamped C2 cubic spline of positions and SciPy's
-    ``RotationSpline``; ``"rest"``: straight lines and shortest-arc rotations with a
-    minimum-jerk time law, at rest at every pose. The frame is brought onto the first pose
-    from ``q0``, then follows the path by Pink's differential IK at steps of at most
-    ``ik_step`` falling on every given time; the joint path is an :class:`ArrayTrajectory`
-    through the IK samples, held outside the poses' times. Without ``orientations`` only the
-    position is controlled. Details: docs/models.md#cartesian-paths.
+    """A joint trajectory making a robot frame follow poses given at times, by Pink's
+    differential IK at steps of at most ``ik_step`` (an :class:`ArrayTrajectory` through the
+    IK samples, held outside the poses' times); how: docs/models.md#cartesian-paths.
 
     Args:
         frame: Name of the robot's frame that follows the poses (e.g. "panda_hand_tcp").
-        times: Times of the poses [s], shape (N,), N >= 2, strictly increasing.
-        positions: Frame positions in the world [m], shape (N, 3).
-        orientations: Unit quaternions (w, x, y, z), shape (N, 4), or None.
-        q0: Joint positions [rad] or [m] the IK starts from (inside the position limits);
-            default :func:`~sfc_pin.model.trajectory.default_start`.
-        interpolation: ``"spline"`` or ``"rest"``.
-        ik_step: Largest IK step [s] (default IK_STEP = 1 ms).
-        tolerance: Largest position residual accepted [m] (default 1 mm).
-        orientation_tolerance: Largest orientation residual accepted [rad] (default 1e-3).
-        posture_cost: Weight of a posture task pulling towards the start posture, relative
-            to the frame task; 0 (default): none, the IK is the minimum-norm one.
+        times, positions, orientations: Times of the poses [s] (N,), N >= 2, increasing;
+            frame positions in the world [m] (N, 3); unit quaternions w, x, y, z (N, 4) or None.
+        q0: Joint positions [rad] or [m] the IK starts from (within limits); default
+            :func:`~sfc_pin.model.trajectory.default_start`.
+        interpolation: ``"spline"`` (C2) or ``"rest"`` (minimum-jerk, at rest at each pose).
+        ik_step, tolerance, orientation_tolerance: Largest IK step [s], position and
+            orientation residuals accepted [m], [rad].
+        posture_cost: Weight of a posture task towards the start posture, relative to the
+            frame task; 0 (default): none (minimum-norm IK).
 
     Attributes:
         ik_residual: :class:`IkResidual`, the largest errors over the IK samples.
-        t_ik, q_ik: IK sample times [s] (T,) and joint positions (T, nv).
-        t_start, t_end: First and last pose times [s].
-        build_time: Wall time the IK took [s].
+        t_ik, q_ik: IK sample times [s] (T,) and joint positions [rad] or [m] (T, nv).
+        t_start, t_end, build_time: First and last pose times, wall time of the IK [s].
 
-    Raises:
-        MissingDependencyError: pin-pink, qpsolvers or daqp missing (extra ``motion``).
-        FrameNotFound: A frame the robot does not have (the message lists its frames).
-        SettingsError: Bad arrays, more than MAX_IK_STEPS IK steps, a first pose out of
-            reach, a residual beyond the tolerance (a pose out of reach, a path too fast for
-            the velocity limits): the message gives the time, the error and the target.
+    Raises MissingDependencyError (extra ``motion``), FrameNotFound, or SettingsError: bad
+    arrays, more than MAX_IK_STEPS IK steps, a pose out of reach (naming time, error, target).
     """
 
     def __init__(self, robot: Robot, frame: str, times: npt.ArrayLike,
@@ -219,8 +193,7 @@ class CartesianTrajectory(Trajectory):
 
         start = default_start(robot) if q0 is None else _as_float(q0, "q0")
         if start.shape != (robot.nv,):
-            raise SettingsError(f"q0: expected {robot.nv} joint positions, got shape "
-                                f"{start.shape}")
+            raise SettingsError(f"q0: expected {robot.nv} joint positions, got shape {start.shape}")
         _finite(start[None], "q0", list(robot.joint_names))
         _check_inside(robot, start[None], lambda k: "q0")
 
@@ -238,8 +211,7 @@ class CartesianTrajectory(Trajectory):
         clock = time.perf_counter()
         # a copy: Pink caches its limits on the model and finds frames by (unique) names
         model = with_unique_frame_names(robot.model)
-        configuration = pink.Configuration(model, model.createData(),
-                                           robot.configuration(start))
+        configuration = pink.Configuration(model, model.createData(), robot.configuration(start))
         turn = 1.0 if quats is not None else 0.0
 
         def target(k: int) -> pin.SE3:
@@ -250,8 +222,7 @@ class CartesianTrajectory(Trajectory):
 
         def step(tasks: list[Any], dt: float) -> None:
             try:
-                velocity = pink.solve_ik(configuration, tasks, dt, solver="daqp",
-                                         damping=_DAMPING)
+                velocity = pink.solve_ik(configuration, tasks, dt, solver="daqp", damping=_DAMPING)
             except pink.PinkError as exc:
                 raise SettingsError(f"the differential IK failed: {exc}") from exc
             configuration.integrate_inplace(np.asarray(velocity), dt)
@@ -308,10 +279,8 @@ class CartesianTrajectory(Trajectory):
 
         tc = np.clip(t, self.t_start, self.t_end)
         if self.interpolation == "spline":
-            pos = np.asarray(self._pspline(tc))
-            rot = (np.asarray(self._rspline(tc).as_matrix()) if self._rspline is not None
-                   else None)
-            return pos, rot
+            return np.asarray(self._pspline(tc)), (
+                None if self._rspline is None else np.asarray(self._rspline(tc).as_matrix()))
         k = np.clip(np.searchsorted(self.times, tc, side="right") - 1, 0, self.times.size - 2)
         tau = (tc - self.times[k]) / (self.times[k + 1] - self.times[k])
         s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
@@ -340,22 +309,15 @@ class CartesianTrajectory(Trajectory):
     def from_csv(cls, path: str | os.PathLike[str], robot: Robot, frame: str,
                  **options: Any) -> CartesianTrajectory:
         """Poses from a CSV file with the columns ``t,x,y,z`` (times [s], positions [m]) and
-        optionally ``qw,qx,qy,qz`` (a unit quaternion per row), in any order; ``options`` go
-        to the constructor.
-
-        Raises:
-            RobotFileNotFoundError: The file does not exist.
-            SettingsError: Other or missing columns, a bad or non-finite field, fewer than
-                two rows, times that do not increase strictly (the message names the line).
-        """
+        optionally ``qw,qx,qy,qz`` (a unit quaternion), in any order; ``options`` go to the
+        constructor. RobotFileNotFoundError, or SettingsError naming the line."""
         where = os.fspath(path)
         quaternion = ("qw", "qx", "qy", "qz")
         columns = _read_columns(where, "Cartesian path file", ("t", "x", "y", "z"),
                                 "expected the columns t,x,y,z and optionally qw,qx,qy,qz",
                                 optional=quaternion, noun="columns")
         t, p = columns["t"], np.column_stack([columns[c] for c in "xyz"])
-        quats = (np.column_stack([columns[c] for c in quaternion]) if "qw" in columns
-                 else None)
+        quats = (np.column_stack([columns[c] for c in quaternion]) if "qw" in columns else None)
         if quats is not None:
             _norms(quats, lambda k: f"{where}: line {k + 2}: the quaternion (qw, qx, qy, qz)")
         trajectory = cls(robot, frame, t, p, quats, **options)
@@ -369,9 +331,8 @@ class CartesianTrajectory(Trajectory):
 def _refusal(robot: Robot, frame: str, grid: np.ndarray, q_path: np.ndarray,
              target_p: np.ndarray, position: np.ndarray, angle: np.ndarray | None, k: int,
              w: int, tolerances: tuple[float, float]) -> str:
-    """The message of IK residuals (``position`` [m], ``angle`` [rad]) beyond the
-    ``tolerances`` ([m], [rad]): at IK sample ``k``, the first beyond (the joints at a limit
-    there named), and ``w``, the worst."""
+    """The message of IK residuals (``position`` [m], ``angle`` [rad]) beyond ``tolerances``
+    ([m], [rad]) at IK sample ``k`` (naming joints at a limit) and ``w``, the worst."""
 
     def error(n: int) -> str:
         turn = "" if angle is None else f" and {angle[n]:.4g} rad"
@@ -387,8 +348,7 @@ def _refusal(robot: Robot, frame: str, grid: np.ndarray, q_path: np.ndarray,
         notes += [f"joint {j.name!r} is at its {limit} limit" for limit, at in reached.items()
                   if at]
     there = f" (there {', '.join(notes)})" if notes else ""
-    bound = f"{tolerances[0] * 1e3:g} mm" + ("" if angle is None else
-                                              f" / {tolerances[1]:g} rad")
+    bound = f"{tolerances[0] * 1e3:g} mm" + ("" if angle is None else f" / {tolerances[1]:g} rad")
     worst = "" if w == k else f"; at worst, at t = {grid[w]:.6g} s, {error(w)}"
     return (f"frame {frame!r} cannot follow its path within the IK tolerance {bound}: at "
             f"t = {grid[k]:.6g} s it is {error(k)}{there}{worst}; the pose is out of reach, "
@@ -396,8 +356,8 @@ def _refusal(robot: Robot, frame: str, grid: np.ndarray, q_path: np.ndarray,
 
 
 def _norms(quats: np.ndarray, which: Callable[[int], str]) -> np.ndarray:
-    """The norms of quaternions (N, 4); SettingsError for the first more than
-    QUATERNION_SLACK from 1, ``which(k)`` naming quaternion k."""
+    """The norms of quaternions (N, 4); SettingsError, ``which(k)`` naming it, for the first
+    more than QUATERNION_SLACK from 1."""
     norms = np.linalg.norm(quats, axis=1)
     bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_SLACK)
     if bad.size:

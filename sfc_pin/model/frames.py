@@ -1,7 +1,5 @@
-"""Frames by name, where URDF parsers give one name to several frames (a fixed joint named
-like the link it carries): :func:`frame_id` picks the link's frame, :func:`with_unique_frame_names`
-renames the others. Why: docs/models.md#frames.
-"""
+"""Frames by name, where URDF parsers give one name to several frames (docs/models.md#frames):
+:func:`frame_id` picks the link's frame, :func:`with_unique_frame_names` renames the others."""
 
 from __future__ import annotations
 
@@ -21,9 +19,8 @@ def frame_id(model: pin.Model, name: str) -> int:
 
 
 def with_unique_frame_names(model: pin.Model) -> pin.Model:
-    """A copy of ``model`` in which every frame name is unique: a name shared by several
-    frames stays with the one :func:`frame_id` picks, the others become ``"NAME (TYPE)"``
-    (e.g. ``"gripperStator (FIXED_JOINT)"``). Placements, parents and order are kept."""
+    """A copy of ``model`` with unique frame names: a shared name stays with the frame
+    :func:`frame_id` picks, the others become ``"NAME (TYPE)"``, all else kept."""
     out = pin.Model(model)
     for i, f in enumerate(model.frames):
         if frame_id(model, f.name) != i:

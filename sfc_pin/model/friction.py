@@ -1,8 +1,5 @@
-"""Joint friction, the paper's "unmodelled dynamics": viscous, Coulomb and static.
-
-Per joint: ``fv v`` plus, while sliding, ``fc + (fs - fc) exp(-(v / vs)^2)`` (Stribeck), while
-sticking up to ``fs``; ``fs`` per direction (docs/models.md#friction).
-"""
+"""Joint friction, the paper's "unmodelled dynamics": viscous, Coulomb and static, with a
+Stribeck curve (docs/models.md#friction)."""
 
 from __future__ import annotations
 
@@ -27,10 +24,8 @@ class Friction:
     """Friction parameters of n joints.
 
     Attributes:
-        viscous: Viscous coefficients fv [N m s/rad] or [N s/m].
-        coulomb: Coulomb (sliding) friction fc [N m] or [N].
-        static_pos: Break-away friction fs for motion in the + direction [N m] or [N].
-        static_neg: Break-away friction fs for motion in the - direction [N m] or [N].
+        viscous, coulomb: Viscous fv [N m s/rad] or [N s/m], Coulomb fc [N m] or [N].
+        static_pos, static_neg: Break-away friction fs against + and - motion [N m] or [N].
         stribeck_velocity: Speed vs over which the friction falls from fs to fc [rad/s].
     """
 
@@ -74,9 +69,8 @@ class Friction:
 
     @classmethod
     def of(cls, robot: Robot) -> Friction:
-        """The robot's own friction: the URDF's ``<dynamics damping= friction=>`` (viscous and
-        Coulomb) and the break-away values of its friction sidecar file (Coulomb where it
-        gives none)."""
+        """The robot's own friction: the URDF's viscous and Coulomb values and its sidecar's
+        break-away ones (Coulomb where it gives none)."""
         joints = robot.joints
         return cls(tuple(j.damping for j in joints), tuple(j.friction for j in joints),
                    tuple(j.friction if j.static_pos is None else j.static_pos for j in joints),
@@ -96,9 +90,8 @@ class Friction:
         return not (any(self.viscous) or self.has_dry)
 
     def plus(self, coulomb: float, viscous: float) -> Friction:
-        """This friction and, on every joint, ``coulomb`` [N m] or [N] more of dry friction
-        (added to the Coulomb and both break-away values, so the Stribeck rise is kept) and
-        ``viscous`` [N m s/rad] or [N s/m] more of viscous friction; both finite, >= 0."""
+        """This friction plus, on every joint, ``coulomb`` [N m] or [N] of dry friction (on
+        Coulomb and break-away) and ``viscous`` [N m s/rad] or [N s/m]; both finite, >= 0."""
         for name, x in (("coulomb", coulomb), ("viscous", viscous)):
             number(f"extra {name} friction", x, low=0, field="extra_friction")
         extra = dict(zip(_COEFFICIENTS, (viscous, coulomb, coulomb, coulomb), strict=True))

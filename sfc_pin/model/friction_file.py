@@ -1,8 +1,5 @@
-"""The break-away part of a robot's joint friction, read by :func:`sfc_pin.load_robot` from
-``NAME.friction.toml`` beside ``NAME.urdf`` when it exists: an optional ``stribeck_velocity``
-[rad/s] or [m/s] and ``[joints.NAME]`` tables of ``static_pos`` and ``static_neg`` [N m] or [N]
-(docs/models.md#friction).
-"""
+"""The friction sidecar ``NAME.friction.toml`` beside ``NAME.urdf``: the break-away part of
+a robot's joint friction, read by :func:`sfc_pin.load_robot` (docs/models.md#friction)."""
 
 from __future__ import annotations
 
@@ -20,8 +17,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["DEFAULT_STRIBECK_VELOCITY", "StaticFriction", "read_static_friction",
-           "sidecar_path"]
+__all__ = ["DEFAULT_STRIBECK_VELOCITY", "StaticFriction", "read_static_friction", "sidecar_path"]
 
 #: Largest friction sidecar read [bytes] (a few lines per joint).
 MAX_FRICTION_BYTES = 1 << 20
@@ -33,12 +29,8 @@ _JOINT_KEYS = ("static_pos", "static_neg")
 
 @dataclass(frozen=True)
 class StaticFriction:
-    """Break-away friction of some joints.
-
-    Attributes:
-        joints: Joint name -> (static_pos, static_neg) [N m] or [N].
-        stribeck_velocity: Stribeck speed [rad/s] or [m/s], > 0.
-    """
+    """Break-away friction of some ``joints``, name -> (static_pos, static_neg) [N m] or [N],
+    and the Stribeck speed ``stribeck_velocity`` [rad/s] or [m/s], > 0."""
 
     joints: tuple[tuple[str, tuple[float, float]], ...]
     stribeck_velocity: float = DEFAULT_STRIBECK_VELOCITY
@@ -87,7 +79,6 @@ def read_static_friction(path: str | Path, joint_names: list[str]) -> StaticFric
         if not isinstance(table, dict) or set(table) != set(_JOINT_KEYS):
             raise SettingsError(f"{where}: joints.{name}: expected exactly the keys "
                               f"{', '.join(_JOINT_KEYS)}")
-        joints.append((name, (_number(where, f"joints.{name}.static_pos", table["static_pos"]),
-                               _number(where, f"joints.{name}.static_neg",
-                                       table["static_neg"]))))
+        pos, neg = (_number(where, f"joints.{name}.{key}", table[key]) for key in _JOINT_KEYS)
+        joints.append((name, (pos, neg)))
     return StaticFriction(joints=tuple(joints), stribeck_velocity=float(vs))

@@ -1,8 +1,5 @@
-"""Load a robot from a URDF file or an example-robot-data name into a :class:`Robot`: the file
-is read, parsed and checked once (:mod:`sfc_pin.model.urdf_checks`), its tree serialised once
-for Pinocchio's model and geometry, meshes not found left out with a warning. Loading touches
-no file descriptor, stream, signal or global setting (safe in threads): docs/models.md#loading.
-"""
+"""Load a robot from a URDF file or an example-robot-data name into a :class:`Robot`, reading,
+parsing and checking the file once (docs/models.md#loading)."""
 
 from __future__ import annotations
 
@@ -69,8 +66,7 @@ def robot_names() -> list[str]:
     return sorted(BUILTIN_ROBOTS) + example_robot_names()
 
 
-#: Joints locked by default, per robot name (grippers): what ``load_robot(name)`` and the
-#: command line lock unless told otherwise.
+#: Joints locked by default (grippers), per robot name, by load_robot and the command line.
 DEFAULT_LOCKS: dict[str, tuple[str, ...]] = {
     "panda": ("panda_finger_joint1", "panda_finger_joint2"),
 }
@@ -101,23 +97,16 @@ def load_robot(source: str | os.PathLike[str], *,
 
     Args:
         source: A URDF path, ``"cicese_arm2"`` (the paper's arm), or an example-robot-data
-            name such as ``"panda"`` or ``"ur5"``.
-        lock_joints: Joints held fixed (removed from the model); a mapping gives the position
-            [rad] or [m] at which each is held, otherwise at zero. None (the default) locks
-            the robot's :data:`DEFAULT_LOCKS` (the Panda's fingers), ``()`` locks nothing.
-        fixed_base: Weld a floating root (a free-flyer the loader adds, or a URDF floating
-            joint) to the world instead of refusing the robot.
-        geometry: Load the visual and collision geometry (most of the load time); without
-            it ``visual_model`` and ``collision_model`` are None (the robot cannot be shown).
+            name such as ``"panda"``.
+        lock_joints: Joints held fixed (removed); a mapping gives the position [rad] or [m]
+            of each, else zero. None: :data:`DEFAULT_LOCKS`; ``()`` locks nothing.
+        fixed_base: Weld a floating root to the world instead of refusing the robot.
+        geometry: Load the visual and collision geometry (most of the load time; without,
+            they are None).
 
-    Returns:
-        The robot, with one degree of freedom per remaining joint.
-
-    Raises:
-        RobotFileNotFoundError: no such file.
-        UnknownNameError: an unknown robot name, or a joint to lock the robot does not have.
-        RobotError: a URDF that cannot be used, a floating base without ``fixed_base``
-            (``field="fixed_base"``), a joint type the controller does not handle.
+    Raises RobotFileNotFoundError, UnknownNameError (a robot name, a joint to lock), or
+    RobotError: a URDF that cannot be used, a floating base without ``fixed_base``
+    (``field="fixed_base"``), an unsupported joint type.
     """
     text = os.fspath(source)
     if lock_joints is None:
@@ -167,7 +156,11 @@ def load_robot(source: str | os.PathLike[str], *,
             visual, collision = (pin.buildGeomFromUrdfString(
                 model, xml, kind, package_dirs=package_dirs, mesh_loader=meshes)
                 for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION))
-    posture = _reference_posture(model, srdf)
+    posture = None  # the SRDF's reference posture (buildReducedModel keeps its joints)
+    if srdf is not None:
+        with contextlib.suppress(RuntimeError, ValueError):
+            pin.loadReferenceConfigurations(model, str(srdf[0]), False)
+            posture = srdf[1] if srdf[1] in model.referenceConfigurations else None
     free = [j for j in mimics if j in model.names and j not in locks]
     if free:
         pairs = ", ".join(f"{j} (follows {mimics[j]})" for j in free)
@@ -175,8 +168,7 @@ def load_robot(source: str | os.PathLike[str], *,
                       "coupling is not modelled", MimicJointWarning, stacklevel=2)
         locks = {**locks, **dict.fromkeys(free, 0.0)}
     full_names = list(model.names)[1:]
-    model, visual, collision = _reduced(robot_name, model, visual, collision, locks,
-                                        fixed_base)
+    model, visual, collision = _reduced(robot_name, model, visual, collision, locks, fixed_base)
     joints = _joint_infos(model)
     stribeck = Robot.stribeck_velocity
     sidecar = sidecar_path(path)
@@ -196,9 +188,8 @@ def load_robot(source: str | os.PathLike[str], *,
 
 @contextlib.contextmanager
 def _pinocchio_errors(path: Path) -> Iterator[None]:
-    """What Pinocchio refuses in a checked URDF (a negative effort, velocity or friction; a
-    mesh file that cannot be read) raised as one RobotError line with its message: the
-    ``message:`` part when it has one (``From file: ... message: Could not load ...``)."""
+    """What Pinocchio refuses in a checked URDF raised as one RobotError line with its message
+    (its ``message:`` part when it has one)."""
     try:
         yield
     except (RuntimeError, ValueError) as exc:
@@ -210,8 +201,7 @@ def _pinocchio_errors(path: Path) -> Iterator[None]:
 
 
 def _mesh_loader() -> object | None:
-    """A new Coal ``CachedMeshLoader`` for the visual and collision builds of one robot (each
-    mesh parsed once); None without Coal (Pinocchio then uses its own loader)."""
+    """A new Coal ``CachedMeshLoader`` for one robot's geometry builds; None without Coal."""
     try:
         import coal
     except ImportError:
@@ -220,20 +210,6 @@ def _mesh_loader() -> object | None:
         except ImportError:
             return None
     return coal.CachedMeshLoader()
-
-
-def _reference_posture(model: pin.Model, srdf: tuple[Path, str] | None) -> str | None:
-    """Load the SRDF's reference configurations into ``model`` (``pin.buildReducedModel``
-    restricts them to the joints it keeps); the name of the robot's posture among them, or
-    None."""
-    if srdf is None:
-        return None
-    path, posture = srdf
-    try:
-        pin.loadReferenceConfigurations(model, str(path), False)
-    except (RuntimeError, ValueError):
-        return None
-    return posture if posture in model.referenceConfigurations else None
 
 
 def _example_robot(name: str) -> tuple[Path, list[str], bool, tuple[Path, str] | None]:
@@ -272,8 +248,8 @@ def _example_robot(name: str) -> tuple[Path, list[str], bool, tuple[Path, str] |
 
 
 def _pinocchio_xml(path: Path, root: ET.Element, package_dirs: list[str]) -> str:
-    """The checked tree as the text Pinocchio reads: mesh paths made absolute, the visuals
-    and collisions whose mesh cannot be found removed (with a warning). Edits ``root``."""
+    """The checked tree (edited) as the text Pinocchio reads: mesh paths absolute, meshes not
+    found removed with a warning."""
     for link in root.findall("link"):
         for tag in ("visual", "collision"):
             for element in list(link.findall(tag)):
@@ -293,8 +269,8 @@ def _pinocchio_xml(path: Path, root: ET.Element, package_dirs: list[str]) -> str
 
 
 def _resolve_mesh(filename: str, base: Path, package_dirs: list[str]) -> str | None:
-    """Absolute path of a mesh file (links resolved), or None when it cannot be found.
-    String paths (``os.path``): a robot names thousands of meshes."""
+    """Absolute path of a mesh file (links resolved), or None when it cannot be found;
+    ``os.path``, as a robot names thousands of meshes."""
     if filename.startswith("package://"):
         rest = filename.removeprefix("package://")
         candidates = [os.path.join(d, rest) for d in package_dirs]
@@ -312,8 +288,8 @@ def _resolve_mesh(filename: str, base: Path, package_dirs: list[str]) -> str | N
 def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
              collision: pin.GeometryModel, locked: Mapping[str, float], fixed_base: bool
              ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
-    """Lock the requested joints (joint: position [rad or m]; and a floating root when
-    ``fixed_base``): the reduced model and geometry."""
+    """The model and geometry with ``locked`` joints (position [rad or m]) and a floating root
+    (``fixed_base``) removed."""
     names = list(model.names)[1:]
     for joint in locked:
         if joint not in names:
@@ -341,8 +317,7 @@ def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
             ids.append(jid)
         elif jname in locked:
             if jmodel.nq != 1:
-                raise RobotError(f"joint {jname!r} ({short}) cannot be locked at a "
-                                 "scalar position")
+                raise RobotError(f"joint {jname!r} ({short}) cannot be locked at a scalar position")
             q_ref[jmodel.idx_q] = locked[jname]
             ids.append(jid)
         elif short not in _KINDS:
@@ -350,17 +325,15 @@ def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
                 f"joint {jname!r} of robot {name!r} has type {short}; supported: revolute, "
                 "continuous, prismatic (lock it with lock_joints / --lock)")
     if ids:
-        model, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids,
-                                                           q_ref)
+        model, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids, q_ref)
     if model.nv == 0:
         raise RobotError(f"robot {name!r} has no actuated joint left")
     return model, visual, collision
 
 
 def _joint_infos(model: pin.Model) -> tuple[JointInfo, ...]:
-    """Joint information read from the model's limits, damping and friction; an effort or
-    velocity limit that is not finite and positive, and a position range that is not finite
-    and non-empty, are None."""
+    """Joint information from the model; limits not finite and positive (a position range
+    not finite and non-empty) are None."""
     def given(value: float) -> float | None:
         return float(value) if np.isfinite(value) and value > 0 else None
 

@@ -1,6 +1,5 @@
-"""Model mismatch: robots whose inertial parameters differ from a nominal one, for plants
-that show what the nominal model's error costs (docs/models.md#robots).
-"""
+"""Model mismatch: robots whose inertial parameters differ from a nominal one
+(docs/models.md#robots)."""
 
 from __future__ import annotations
 
@@ -14,8 +13,7 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.model.robot import Robot
 from sfc_pin.values import number
 
-__all__ = ["payload_inertia", "sphere_inertia", "tip_frame",
-           "with_payload", "with_scaled_masses"]
+__all__ = ["payload_inertia", "sphere_inertia", "tip_frame", "with_payload", "with_scaled_masses"]
 
 
 def tip_frame(robot: Robot) -> str:
@@ -24,8 +22,8 @@ def tip_frame(robot: Robot) -> str:
 
 
 def sphere_inertia(mass: float, radius: float) -> np.ndarray:
-    """The principal moments [kg m^2] of a solid sphere of ``mass`` [kg] and ``radius``
-    [m] about its centre: ``2/5 m r^2`` on each axis (zero for a point mass, radius 0)."""
+    """The principal moments ``2/5 m r^2`` [kg m^2] of a solid sphere of ``mass`` [kg] and
+    ``radius`` [m] about its centre."""
     return np.full(3, 0.4 * float(mass) * float(radius) ** 2)
 
 
@@ -38,9 +36,8 @@ def _floats(value: npt.ArrayLike) -> np.ndarray:
 
 
 def _rotational(inertia: npt.ArrayLike) -> np.ndarray:
-    """``inertia`` as a 3x3 matrix [kg m^2]: 3 principal moments (a diagonal) or a
-    symmetric positive semi-definite 3x3 matrix whose principal moments satisfy the triangle
-    inequality (a rigid body's)."""
+    """``inertia`` [kg m^2], 3 principal moments or a rigid body's 3x3 matrix, as a 3x3
+    matrix."""
     i = _floats(inertia)
     if i.shape == (3,):
         i = np.diag(i)
@@ -62,10 +59,9 @@ def _rotational(inertia: npt.ArrayLike) -> np.ndarray:
 def payload_inertia(robot: Robot, mass: float, frame: str | None = None, *,
                     com: npt.ArrayLike = (0.0, 0.0, 0.0),
                     inertia: npt.ArrayLike | None = None) -> tuple[int, pin.Inertia]:
-    """The payload as a body: the index of the joint that carries ``frame`` (default
-    :func:`tip_frame`) and the payload's spatial inertia in that joint's frame (mass [kg],
-    centre of mass [m], rotational inertia [kg m^2]), what :func:`with_payload` adds to the
-    joint's inertia. Arguments as :func:`with_payload`."""
+    """The joint carrying ``frame`` and the payload's spatial inertia in its frame (mass
+    [kg], centre of mass [m], rotational inertia [kg m^2]): what :func:`with_payload` adds
+    (same arguments)."""
     number("payload mass", mass, low=0, unit="[kg]", field="payload")
     name = tip_frame(robot) if frame is None else frame
     fid = robot.frame_id(name, moving=True, what="payload frame", field="payload_frame")
@@ -83,22 +79,17 @@ def payload_inertia(robot: Robot, mass: float, frame: str | None = None, *,
 def with_payload(robot: Robot, mass: float, frame: str | None = None,
                  offset: npt.ArrayLike | None = None, *, com: npt.ArrayLike | None = None,
                  inertia: npt.ArrayLike | None = None) -> Robot:
-    """The robot carrying a payload [kg] at a frame: a point mass by default, a rigid body
-    with ``inertia``.
+    """The robot carrying a payload of ``mass`` [kg] (finite, >= 0) at ``frame`` (default
+    :func:`tip_frame`): a point mass, or a rigid body with ``inertia``.
 
     Args:
-        robot: The nominal robot.
-        mass: Payload mass [kg], finite and >= 0.
-        frame: Name of the frame the payload is held at; default :func:`tip_frame`.
         offset, com: Position of its centre of mass in that frame [m] (default its origin);
             ``offset`` is the older name (give one of them).
         inertia: Its rotational inertia about its centre of mass, in the frame's axes
-            [kg m^2]: 3 principal moments or a 3x3 matrix (e.g. :func:`sphere_inertia`);
-            default zero (a point mass).
+            [kg m^2]: 3 principal moments or a 3x3 matrix (e.g. :func:`sphere_inertia`).
 
-    Raises:
-        SettingsError: a negative or non-finite mass, a bad centre of mass or inertia.
-        FrameNotFound: an unknown frame (the message lists the frames).
+    Raises SettingsError for a bad mass, centre of mass or inertia, FrameNotFound for an
+    unknown frame.
     """
     if offset is not None and com is not None:
         raise SettingsError("payload: give its centre of mass as com or offset, not both",

@@ -1,10 +1,5 @@
-"""The MuJoCo model of a :class:`sfc_pin.Robot`, built with ``MjSpec`` from ``robot.model``
-(after locks, welding, payload or mass scaling), not from the URDF: one body per joint with its
-inertia and no geometry, a hinge or slide joint, a ``motor`` within the effort limit, the
-armature, viscous friction as ``damping``, Coulomb friction as ``frictionloss`` (no break-away,
-no Stribeck curve), position limits as a stiff ``range``; a continuous joint is one angle
-(``(cos, sin)`` in Pinocchio). Constraint settings: docs/models.md#the-mujoco-model.
-"""
+"""The MuJoCo model of a :class:`sfc_pin.Robot`, built with ``MjSpec`` from ``robot.model``: one
+body per joint, no geometry (what it holds and why: docs/models.md#the-mujoco-model)."""
 
 from __future__ import annotations
 
@@ -29,18 +24,15 @@ __all__ = ["FRICTION_SOLIMP", "FRICTION_SOLREF", "INERTIA_FLOOR", "INTEGRATORS",
            "InertiaFloorWarning", "describe_changes", "inertia_changes", "inertia_floor",
            "mujoco_model", "mujoco_spec", "principal_inertial"]
 
-#: Impedance of the friction constraint: (dmin, dmax, width [rad], midpoint, power); 0.9999
-#: is MuJoCo's largest impedance, the stiffest friction it offers.
+#: Impedance of the friction constraint, the stiffest: (dmin, dmax, width [rad], midpoint, power).
 FRICTION_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
-#: Reference of the friction constraint: (time constant [s], damping ratio); MuJoCo raises a
-#: time constant below two steps to two steps (``refsafe``): "two steps" whatever the step.
+#: Reference of the friction constraint: (time constant [s], damping ratio), two steps (refsafe).
 FRICTION_SOLREF = (1e-9, 1.0)
 #: Impedance of the joint-limit constraint (as :data:`FRICTION_SOLIMP`): the stiffest.
 LIMIT_SOLIMP = FRICTION_SOLIMP
 #: Reference of the joint-limit constraint: two steps, critically damped (no rebound).
 LIMIT_SOLREF = FRICTION_SOLREF
-#: Smallest mass and principal moment of a body, relative to the largest of any body (MuJoCo
-#: refuses zero ones; Pinocchio accepts them): changes M(q) by a few ulp.
+#: Smallest mass and principal moment of a body relative to the largest (MuJoCo refuses zero).
 INERTIA_FLOOR = 1e-15
 #: Absolute lower bound of that floor [kg] and [kg m^2]: ten times MuJoCo's mjMINVAL.
 MINIMUM_INERTIA = 1e-14
@@ -57,14 +49,9 @@ class InertiaFloorWarning(UserWarning):
 
 @dataclass(frozen=True)
 class InertiaChange:
-    """A body whose inertia the MuJoCo model raised to the floor.
-
-    Attributes:
-        body: The body (its joint's name).
-        quantity: ``"mass"`` [kg] or ``"principal moments"`` [kg m^2].
-        given: The robot's value (the smallest moment for the moments).
-        used: The floor the MuJoCo model uses instead.
-    """
+    """A body (named ``body`` after its joint) whose ``quantity``, ``"mass"`` [kg] or
+    ``"principal moments"`` [kg m^2], the MuJoCo model raised from ``given`` (the smallest
+    moment) to ``used``, the floor."""
 
     body: str
     quantity: str
@@ -94,14 +81,13 @@ def inertia_changes(robot: Robot) -> tuple[InertiaChange, ...]:
             changes.append(InertiaChange(model.names[jid], "mass", float(inertia.mass), mass))
         smallest = float(np.linalg.eigvalsh(np.asarray(inertia.inertia, dtype=float)).min())
         if not smallest > moment:
-            changes.append(InertiaChange(model.names[jid], "principal moments", smallest,
-                                         moment))
+            changes.append(InertiaChange(model.names[jid], "principal moments", smallest, moment))
     return tuple(changes)
 
 
 def describe_changes(changes: tuple[InertiaChange, ...], most: int = 4) -> str:
-    """The changes on one line: ``body 'elbow' mass 0 -> 2.4e-14 kg; ...``, the first
-    ``most`` of them and how many more."""
+    """The first ``most`` changes on one line (``body 'elbow' mass 0 -> 2.4e-14 kg; ...``)
+    and how many more."""
     units = {"mass": "kg", "principal moments": "kg m^2"}
     text = "; ".join(f"body {c.body!r} {c.quantity} {c.given:.3g} -> {c.used:.3g} "
                      f"{units[c.quantity]}" for c in changes[:most])
@@ -114,56 +100,11 @@ def describe_changes(changes: tuple[InertiaChange, ...], most: int = 4) -> str:
 _WARNED: set[tuple[str, tuple[InertiaChange, ...]]] = set()
 
 
-def _warn_changes(robot: Robot) -> None:
-    """Warn once per robot and process that its MuJoCo model has floored inertias."""
-    changes = inertia_changes(robot)
-    key = (robot.name, changes)
-    if not changes or key in _WARNED:
-        return
-    _WARNED.add(key)
-    warnings.warn(f"MuJoCo simulates a changed robot {robot.name!r}: MuJoCo needs every body "
-                  "to have a positive mass and principal moments, so the inertia floor "
-                  f"raised {describe_changes(changes)}", InertiaFloorWarning, stacklevel=3)
-
-
-def _axes(model: pin.Model) -> list[tuple[bool, np.ndarray]]:
-    """Per joint 1 to njoints - 1, whether it rotates and its unit axis in its own frame: its
-    motion subspace ``S``, the column of its own velocity in its LOCAL Jacobian at the
-    neutral configuration (angular part for a revolute joint, linear for a prismatic one)."""
-    data = model.createData()
-    pin.computeJointJacobians(model, data, pin.neutral(model))
-    out = []
-    for jid in range(1, model.njoints):
-        # reshaped: Pinocchio gives a robot of one joint a flat Jacobian of 6
-        jac = np.reshape(pin.getJointJacobian(model, data, jid, pin.LOCAL), (6, model.nv))
-        s = np.array(jac[:, model.joints[jid].idx_v], dtype=float)
-        rotates = bool(np.linalg.norm(s[3:]) > 0.0)
-        axis = s[3:] if rotates else s[:3]
-        out.append((rotates, axis / np.linalg.norm(axis)))
-    return out
-
-
-def _set_inertial(body: mujoco.MjsBody, inertia: pin.Inertia,
-                  floor: tuple[float, float]) -> None:
-    """Give ``body`` :func:`principal_inertial`'s inertia, the full one where none is floored."""
-    mass, lever, quat, moments = principal_inertial(inertia, floor)
-    body.explicitinertial = True
-    body.mass = mass
-    body.ipos = lever
-    if moments.min() > floor[1]:
-        rot = np.asarray(inertia.inertia, dtype=float)
-        body.fullinertia = [rot[0, 0], rot[1, 1], rot[2, 2], rot[0, 1], rot[0, 2], rot[1, 2]]
-        return
-    body.iquat = quat
-    body.inertia = moments
-
-
 def principal_inertial(inertia: pin.Inertia, floor: tuple[float, float]
                        ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
     """What a compiled MuJoCo body holds of ``inertia``: mass [kg], centre of mass [m],
-    the orientation of its principal axes (quaternion w, x, y, z) and its principal moments
-    [kg m^2], the mass and moments raised to ``floor`` (mass [kg], moment [kg m^2]) where
-    they are smaller (``body_mass``, ``body_ipos``, ``body_iquat``, ``body_inertia``)."""
+    principal axes (quaternion w, x, y, z) and moments [kg m^2], mass and moments raised to
+    ``floor`` (mass [kg], moment [kg m^2])."""
     rot = np.asarray(inertia.inertia, dtype=float)
     moments, axes = np.linalg.eigh(0.5 * (rot + rot.T))
     if np.linalg.det(axes) < 0:
@@ -179,15 +120,11 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
 
     Args:
         robot: The robot, possibly perturbed (its ``model.inertias`` are used as they are).
-        friction: Joint friction (viscous -> ``damping``, Coulomb -> ``frictionloss``, the
-            break-away and Stribeck parts dropped), or None for none.
-        timestep: Integration step [s], > 0.
-        integrator: One of :data:`INTEGRATORS`.
-        limits: Whether joints with finite position limits get them as MuJoCo's ``range``
-            (:data:`LIMIT_SOLREF`, :data:`LIMIT_SOLIMP`).
+        friction: Joint friction (viscous and Coulomb only), or None for none.
+        timestep, integrator: Integration step [s], > 0; one of :data:`INTEGRATORS`.
+        limits: Whether finite position limits become MuJoCo's ``range``.
 
-    Raises:
-        SettingsError: Unknown integrator, invalid timestep, friction of the wrong size.
+    Raises SettingsError for an unknown integrator, bad timestep, friction of the wrong size.
     """
     if integrator not in INTEGRATORS:
         raise SettingsError(f"unknown integrator {integrator!r}; integrators are: "
@@ -210,7 +147,8 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
                                     | mujoco.mjtDisableBit.mjDSBL_ISLAND)
     bodies = {0: spec.worldbody}
     floor = inertia_floor(robot)
-    axes = _axes(model)
+    data = model.createData()  # each joint's axis: its column of its LOCAL Jacobian at neutral
+    pin.computeJointJacobians(model, data, pin.neutral(model))
     for jid in range(1, model.njoints):
         name = model.names[jid]
         placement = model.jointPlacements[jid]
@@ -218,12 +156,25 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
         body = bodies[model.parents[jid]].add_body(
             name=name, pos=np.asarray(placement.translation, dtype=float),
             quat=[quat.w, quat.x, quat.y, quat.z])
-        _set_inertial(body, model.inertias[jid], floor)
+        mass, lever, iquat, moments = principal_inertial(model.inertias[jid], floor)
+        body.explicitinertial = True
+        body.mass = mass
+        body.ipos = lever
+        if moments.min() > floor[1]:  # none floored: the full inertia
+            rot = np.asarray(model.inertias[jid].inertia, dtype=float)
+            body.fullinertia = [rot[0, 0], rot[1, 1], rot[2, 2], rot[0, 1], rot[0, 2], rot[1, 2]]
+        else:
+            body.iquat = iquat
+            body.inertia = moments
         bodies[jid] = body
-        rotates, axis = axes[jid - 1]
         iv = model.joints[jid].idx_v
-        joint = body.add_joint(name=name, axis=axis, type=mujoco.mjtJoint.mjJNT_HINGE
-                               if rotates else mujoco.mjtJoint.mjJNT_SLIDE)
+        # reshaped: Pinocchio gives a robot of one joint a flat Jacobian of 6
+        jac = np.reshape(pin.getJointJacobian(model, data, jid, pin.LOCAL), (6, model.nv))
+        s = np.array(jac[:, iv], dtype=float)
+        rotates = bool(np.linalg.norm(s[3:]) > 0.0)
+        axis = s[3:] if rotates else s[:3]
+        kind = mujoco.mjtJoint.mjJNT_HINGE if rotates else mujoco.mjtJoint.mjJNT_SLIDE
+        joint = body.add_joint(name=name, axis=axis / np.linalg.norm(axis), type=kind)
         lower, upper = robot.joints[iv].lower, robot.joints[iv].upper  # finite, lower < upper
         if limits and lower is not None and upper is not None:
             joint.limited = mujoco.mjtLimited.mjLIMITED_TRUE
@@ -238,8 +189,7 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
             joint.frictionloss = friction.coulomb[iv]
             joint.solref_friction = FRICTION_SOLREF
             joint.solimp_friction = FRICTION_SOLIMP
-        actuator = spec.add_actuator(name=name, target=name,
-                                     trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        actuator = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         actuator.set_to_motor()
         limit = robot.effort_limit[iv]
         actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
@@ -250,20 +200,22 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
 
 
 def mujoco_model(robot: Robot, friction: Friction | None = None, *, timestep: float = 1e-3,
-                 integrator: str = "rk4", limits: bool = True,
-                 warn: bool = True) -> mujoco.MjModel:
+                 integrator: str = "rk4", limits: bool = True, warn: bool = True) -> mujoco.MjModel:
     """The compiled MuJoCo model of ``robot`` (arguments of :func:`mujoco_spec`); with
-    ``warn``, an :class:`InertiaFloorWarning` once per robot and process names the bodies the
-    inertia floor changed (:func:`inertia_changes`). Raises SettingsError as
-    :func:`mujoco_spec`, RobotError where MuJoCo refuses the model (its message says why, e.g.
-    a body whose inertia violates the triangle inequality)."""
-    spec = mujoco_spec(robot, friction, timestep=timestep, integrator=integrator,
-                       limits=limits)
+    ``warn``, an :class:`InertiaFloorWarning` once per robot and process names the floored
+    bodies. SettingsError as :func:`mujoco_spec`, RobotError (MuJoCo's reason) for a model
+    MuJoCo refuses."""
+    spec = mujoco_spec(robot, friction, timestep=timestep, integrator=integrator, limits=limits)
     try:
         compiled = spec.compile()
     except ValueError as exc:
         raise RobotError(f"MuJoCo cannot compile robot {robot.name!r}: "
                         f"{str(exc).strip().splitlines()[0]}") from exc
-    if warn:
-        _warn_changes(robot)
+    changes = inertia_changes(robot) if warn else ()
+    if changes and (key := (robot.name, changes)) not in _WARNED:
+        _WARNED.add(key)
+        warnings.warn(f"MuJoCo simulates a changed robot {robot.name!r}: MuJoCo needs every "
+                      "body to have a positive mass and principal moments, so the inertia "
+                      f"floor raised {describe_changes(changes)}", InertiaFloorWarning,
+                      stacklevel=2)
     return compiled

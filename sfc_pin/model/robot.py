@@ -1,7 +1,5 @@
-"""A fixed-base robot model on Pinocchio: joint information and the rigid-body terms.
-Configurations ``q`` have size ``nq`` (a continuous joint takes cos and sin), velocities and
-joint positions ([rad] or [m]) size ``nv`` (docs/models.md#robots).
-"""
+"""A fixed-base robot model on Pinocchio: joint information and the rigid-body terms
+(configurations of size ``nq``, velocities of size ``nv``: docs/models.md#robots)."""
 
 from __future__ import annotations
 
@@ -29,17 +27,12 @@ class JointInfo:
     """One actuated joint of a robot.
 
     Attributes:
-        name: Joint name, as in the URDF.
-        kind: ``"revolute"``, ``"prismatic"`` or ``"continuous"``.
-        idx_q: First index of the joint in the configuration vector.
-        idx_v: Index of the joint in velocity vectors.
-        effort_limit: Actuator limit [N m] or [N]; None when the URDF gives none (0 or inf).
+        name, kind: Joint name (as in the URDF); ``"revolute"``, ``"prismatic"``, ``"continuous"``.
+        idx_q, idx_v: First index of the joint in configurations; its index in velocities.
+        effort_limit, velocity_limit: [N m] or [N], [rad/s] or [m/s]; None if the URDF has none.
         lower, upper: Position limits [rad] or [m]; None for a continuous or unlimited joint.
-        velocity_limit: [rad/s] or [m/s]; None when the URDF gives none.
-        damping: Viscous friction coefficient [N m s/rad] or [N s/m].
-        friction: Coulomb friction [N m] or [N].
-        static_pos, static_neg: Break-away friction against + and - motion [N m] or [N]
-            (from the friction sidecar file); None: Coulomb.
+        damping, friction: Viscous [N m s/rad] or [N s/m] and Coulomb [N m] or [N] friction.
+        static_pos, static_neg: Break-away friction against +, - motion [N m] or [N]; None: Coulomb.
     """
 
     name: str
@@ -68,22 +61,16 @@ class JointInfo:
 
 @dataclass(frozen=True, eq=False)
 class Robot:
-    """A fixed-base robot: Pinocchio model, geometry models and joint information.
-
-    Frozen (``FrozenInstanceError``; the reference posture is read-only); its Pinocchio model
-    is shared, not copied: docs/models.md#robots.
+    """A fixed-base robot: Pinocchio model, geometry models and joint information; frozen,
+    its model shared, not copied (docs/models.md#robots).
 
     Attributes:
-        name: Robot name (URDF ``<robot name>`` or the example-robot-data name).
-        model: Pinocchio model (fixed base, one degree of freedom per joint).
-        visual_model: Visual geometry, or None.
-        collision_model: Collision geometry, or None.
+        name, source: Robot name (URDF ``<robot name>`` or example-robot-data); its URDF path.
+        model, visual_model, collision_model: Pinocchio model (one degree of freedom per
+            joint); geometry, or None.
         joints: Actuated joints in velocity order.
-        source: Where the model came from (a URDF path).
-        reference: A reference posture, joint positions [rad] or [m] (an example robot's
-            SRDF posture), or None.
-        stribeck_velocity: Speed over which dry friction falls from break-away to Coulomb
-            [rad/s] or [m/s].
+        reference: A reference posture [rad] or [m] (an example robot's SRDF one), or None.
+        stribeck_velocity: Speed [rad/s] or [m/s] over which dry friction falls to Coulomb.
     """
 
     name: str
@@ -128,16 +115,12 @@ class Robot:
     @property
     def effort_limit(self) -> np.ndarray:
         """Actuator limits [N m] or [N]; inf where the URDF gives none."""
-        return np.array([np.inf if j.effort_limit is None else j.effort_limit
-                         for j in self.joints])
+        return np.array([np.inf if j.effort_limit is None else j.effort_limit for j in self.joints])
 
     @cached_property
     def tip_frame(self) -> str:
-        """The robot's tip: the last frame of its longest kinematic chain (found once).
-
-        How it is chosen: docs/models.md#robots. SettingsError (field ``payload_frame``) for a
-        robot without a moving joint.
-        """
+        """The robot's tip, the last frame of its longest chain (docs/models.md#robots);
+        SettingsError (field ``payload_frame``) for a robot without a moving joint."""
         model = self.model
         if model.njoints < 2:
             raise SettingsError(f"robot {self.name!r} has no moving joint to carry a payload",
@@ -158,14 +141,9 @@ class Robot:
 
     def frame_id(self, name: str, *, moving: bool = False, what: str = "frame",
                  field: str = "frame") -> int:
-        """The index of the frame ``name``: the link's (BODY) frame where several frames share
-        the name (:func:`sfc_pin.model.frames.frame_id`); with ``moving``, one carried by a
-        moving joint.
-
-        Raises:
-            FrameNotFound: no such frame; it names ``what`` is at fault (e.g. ``"payload
-                frame"``), ``field``, and lists the frames looked among.
-        """
+        """The index of the frame ``name`` (:func:`sfc_pin.model.frames.frame_id`); with
+        ``moving``, one carried by a moving joint. FrameNotFound naming ``what`` (e.g.
+        ``"payload frame"``) and ``field``, listing the frames, where there is none."""
         frames = self.frame_names(moving=moving)
         if not isinstance(name, str) or name not in frames:
             raise FrameNotFound(name, frames, robot=self.name, what=what, field=field)
@@ -198,8 +176,7 @@ class Robot:
 
     def difference(self, q: npt.ArrayLike, q_d: npt.ArrayLike) -> np.ndarray:
         """Configuration error ``q_d - q`` [nv] in [rad] or [m], through ``pin.difference``."""
-        return np.asarray(pin.difference(self.model, np.asarray(q, float),
-                                         np.asarray(q_d, float)))
+        return np.asarray(pin.difference(self.model, np.asarray(q, float), np.asarray(q_d, float)))
 
     def mass_matrix(self, q: npt.ArrayLike) -> np.ndarray:
         """Inertia matrix M(q) [kg m^2] (CRBA), symmetric (both triangles), shape (nv, nv)."""
@@ -212,19 +189,16 @@ class Robot:
 
     def gravity(self, q: npt.ArrayLike) -> np.ndarray:
         """Generalised gravity g(q) [N m] or [N]."""
-        return np.array(pin.computeGeneralizedGravity(self.model, self.data,
-                                                      np.asarray(q, float)))
+        return np.array(pin.computeGeneralizedGravity(self.model, self.data, np.asarray(q, float)))
 
-    def inverse_dynamics(self, q: npt.ArrayLike, v: npt.ArrayLike,
-                         a: npt.ArrayLike) -> np.ndarray:
+    def inverse_dynamics(self, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike) -> np.ndarray:
         """Joint torques M(q) a + C(q, v) v + g(q) [N m] by RNEA (no friction)."""
         return np.array(pin.rnea(self.model, self.data, np.asarray(q, float),
                                  np.asarray(v, float), np.asarray(a, float)))
 
     def check_inertia(self, q: npt.ArrayLike | None = None) -> None:
-        """Raise RobotError (``field="inertia"``, ``value`` the joints) when M(q) is singular
-        at configuration ``q`` (default neutral): some joints move no mass; the message names
-        them and the remedy."""
+        """Raise RobotError (``field="inertia"``, ``value`` the joints, named) when M(q) is
+        singular at configuration ``q`` (default neutral): some joints move no mass."""
         qa = self.neutral() if q is None else np.asarray(q, dtype=float)
         m = self.mass_matrix(qa)
         if not np.all(np.isfinite(m)):

@@ -1,9 +1,6 @@
-"""Desired joint trajectories: time [s] -> positions, velocities, accelerations, vectorised
-over time. Positions are in each joint's unit ([rad] or [m], size nv: a continuous joint is one
-angle; :meth:`sfc_pin.Robot.configuration` makes configurations). Waypoints:
-:mod:`sfc_pin.model.waypoints`; frame paths: :mod:`sfc_pin.model.cartesian`; more:
-docs/models.md#trajectories.
-"""
+"""Desired joint trajectories, vectorised over time [s]: positions [rad] or [m] (size nv),
+velocities, accelerations (docs/models.md#trajectories); waypoints and frame paths are in
+:mod:`sfc_pin.model.waypoints` and :mod:`sfc_pin.model.cartesian`."""
 
 from __future__ import annotations
 
@@ -32,14 +29,8 @@ __all__ = ["CHECK_MAX_SAMPLES", "CHECK_MIN_SAMPLES", "CHECK_STEP", "DEFAULT_VELO
 
 @dataclass(frozen=True)
 class DesiredMotion:
-    """Desired motion sampled at times ``t``.
-
-    Attributes:
-        t: Times [s], shape (T,).
-        q: Joint positions [rad] or [m], shape (T, nv).
-        v: Joint velocities [rad/s] or [m/s], shape (T, nv).
-        a: Joint accelerations [rad/s^2] or [m/s^2], shape (T, nv).
-    """
+    """Desired motion at times ``t`` [s] (T,): joint positions ``q`` [rad] or [m], velocities
+    ``v`` [rad/s] or [m/s], accelerations ``a`` [rad/s^2] or [m/s^2], each (T, nv)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -51,12 +42,10 @@ class DesiredMotion:
         arrays = {name: np.array(getattr(self, name), dtype=float) for name in "qva"}
         shape = arrays["q"].shape
         if len(shape) != 2 or shape[0] != t.size:
-            raise SettingsError(f"desired motion: expected q of shape ({t.size}, nv), got "
-                                f"{shape}")
+            raise SettingsError(f"desired motion: expected q of shape ({t.size}, nv), got {shape}")
         for name, value in arrays.items():
             if value.shape != shape:
-                raise SettingsError(f"desired motion: {name} has shape {value.shape}, q "
-                                    f"{shape}")
+                raise SettingsError(f"desired motion: {name} has shape {value.shape}, q {shape}")
             if not np.all(np.isfinite(value)):
                 raise SettingsError(f"desired motion: {name} has non-finite values")
         for name, value in (("t", t), *arrays.items()):
@@ -75,26 +64,19 @@ class Trajectory(ABC):
 
 
 class StepSineTrajectory(Trajectory):
-    """``q = c + s(t) (step + B sin(w t))``, ``s = 1 - exp(-alpha t^3)``, per joint.
-
-    Args:
-        center: Positions c at t = 0 [rad] or [m].
-        step: Step added as s(t) rises to one [rad] or [m].
-        amplitude: Sinusoid amplitude B [rad] or [m].
-        omega: Sinusoid frequency w [rad/s].
-        alpha: Rise rate of s(t) [1/s^3], positive.
-    """
+    """``q = c + s(t) (step + B sin(w t))``, ``s = 1 - exp(-alpha t^3)``, per joint: the
+    positions ``center`` c at t = 0, ``step`` and ``amplitude`` B [rad] or [m], the frequency
+    ``omega`` w [rad/s] and the rise rate ``alpha`` [1/s^3], positive."""
 
     def __init__(self, center: npt.ArrayLike, step: npt.ArrayLike, amplitude: npt.ArrayLike,
                  omega: npt.ArrayLike, alpha: npt.ArrayLike) -> None:
         arrays = np.broadcast_arrays(*(np.atleast_1d(np.asarray(x, dtype=float))
                                        for x in (center, step, amplitude, omega, alpha)))
-        self.center, self.step, self.amplitude, self.omega, self.alpha = (
-            a.copy() for a in arrays)
-        names = ("center", "step", "amplitude", "omega", "alpha")
-        for name, value in zip(names, arrays, strict=True):
+        for name, value in zip(("center", "step", "amplitude", "omega", "alpha"), arrays,
+                               strict=True):
             if not np.all(np.isfinite(value)):
                 raise SettingsError(f"{name}: expected finite values, got {value.tolist()}")
+        self.center, self.step, self.amplitude, self.omega, self.alpha = (a.copy() for a in arrays)
         if np.any(self.alpha <= 0):
             raise SettingsError(f"alpha: expected positive values, got {self.alpha.tolist()}")
         self.nv = self.center.size
@@ -134,10 +116,8 @@ DEFAULT_VELOCITY_LIMIT = {"rad": 2.0, "m": 0.5}
 def position_range(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper joint positions [rad] or [m] the default family stays in: the URDF
     limits, or +/- UNLIMITED_RANGE for a joint without them."""
-    lo = np.array([-UNLIMITED_RANGE[j.unit] if j.lower is None else j.lower
-                   for j in robot.joints])
-    hi = np.array([UNLIMITED_RANGE[j.unit] if j.upper is None else j.upper
-                   for j in robot.joints])
+    lo = np.array([-UNLIMITED_RANGE[j.unit] if j.lower is None else j.lower for j in robot.joints])
+    hi = np.array([UNLIMITED_RANGE[j.unit] if j.upper is None else j.upper for j in robot.joints])
     return lo, hi
 
 
@@ -154,16 +134,12 @@ def default_start(robot: Robot) -> np.ndarray:
     return q0
 
 
-def default_trajectory(robot: Robot, start: npt.ArrayLike | None = None, *,
-                       period: float = 4.0, alpha: float = 2.0,
-                       scale: float = 1.0) -> StepSineTrajectory:
-    """A step plus a sinusoid per joint, inside the robot's position and velocity limits.
-
-    From ``start`` (joint positions [rad] or [m]; default :func:`default_start`), a step of
-    ``scale`` times a quarter of the range, a sinusoid of ``scale`` times an eighth at about
-    ``2 pi / period`` [rad/s] (``period`` [s]), the rise rate ``alpha`` [1/s^3] lowered to
-    keep within the velocity limit (docs/models.md#trajectories). ``0 < scale <= 1``.
-    """
+def default_trajectory(robot: Robot, start: npt.ArrayLike | None = None, *, period: float = 4.0,
+                       alpha: float = 2.0, scale: float = 1.0) -> StepSineTrajectory:
+    """A step plus a sinusoid per joint inside the robot's limits (docs/models.md#trajectories)
+    from ``start`` [rad] or [m] (default :func:`default_start`): sizes ``0 < scale <= 1`` times
+    a quarter and an eighth of the range, about ``2 pi / period`` [rad/s] (``period`` [s]),
+    the rise rate ``alpha`` [1/s^3] lowered to keep within the velocity limit."""
     n = robot.nv
     lo, hi = position_range(robot)
     vmax = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit] for j in robot.joints])
@@ -179,9 +155,8 @@ def default_trajectory(robot: Robot, start: npt.ArrayLike | None = None, *,
     room_up, room_down = hi - q0, q0 - lo
     step = np.where(room_up >= room_down, 1.0, -1.0) * 0.25 * scale * span
     step = np.clip(step, -0.45 * room_down, 0.45 * room_up)
-    amplitude = np.minimum(scale * span / 8.0,
-                           0.9 * np.minimum(hi - (q0 + step), (q0 + step) - lo))
-    amplitude = np.maximum(amplitude, 0.0)
+    amplitude = np.maximum(np.minimum(scale * span / 8.0,
+                                      0.9 * np.minimum(hi - (q0 + step), (q0 + step) - lo)), 0.0)
     omega = 2.0 * np.pi / period * (1.0 + 0.1 * np.arange(n) / max(n, 1))
     with np.errstate(divide="ignore"):
         omega = np.minimum(omega, np.where(amplitude > 0, VELOCITY_SHARE * vmax / amplitude,
@@ -223,23 +198,19 @@ def _check_inside(robot: Robot, q: np.ndarray, where: Callable[[int], str]) -> N
 
 
 class ArrayTrajectory(Trajectory):
-    """A joint motion sampled at times ``t``, interpolated between the samples.
-
-    Positions only: a C2 cubic spline, not-a-knot (``kind`` "cubic"); with velocities: a C1
-    cubic Hermite spline ("hermite"); with accelerations too: a C2 quintic Hermite spline
-    ("quintic"). Before ``t[0]`` and after ``t[-1]`` the end positions are held at rest.
+    """A joint motion sampled at times ``t``, interpolated between the samples: ``kind``
+    "cubic" (positions only, not-a-knot), "hermite" (with v) or "quintic" (with v and a), the
+    end positions held at rest outside ``t`` (docs/models.md#trajectories).
 
     Args:
         t: Times [s], shape (T,), T >= 2, strictly increasing (at least MIN_TIME_STEP
             apart, within +/- MAX_TIME).
-        q: Joint positions [rad] or [m], shape (T, nv).
-        v: Joint velocities [rad/s] or [m/s], shape (T, nv), or None.
-        a: Joint accelerations [rad/s^2] or [m/s^2], shape (T, nv), or None (only with v).
+        q, v, a: Joint positions [rad] or [m], velocities [rad/s] or [m/s] (or None) and
+            accelerations [rad/s^2] or [m/s^2] (or None; only with v), shape (T, nv).
         names: Joint names, one per column, for the error messages (default "column i").
 
-    Raises:
-        SettingsError: A wrong shape, a non-finite value (the message names the row,
-            counted from 0, and the joint), times that do not increase strictly.
+    Raises SettingsError for a wrong shape, a non-finite value (naming the row from 0 and the
+    joint), times that do not increase strictly.
     """
 
     def __init__(self, t: npt.ArrayLike, q: npt.ArrayLike, v: npt.ArrayLike | None = None,
@@ -297,21 +268,14 @@ class ArrayTrajectory(Trajectory):
         tc = np.clip(tt, self.t_start, self.t_end)
         q = np.where(before, self._start, np.where(after, self._end, self._spline(tc)))
         moving = ~(before | after)
-        v = np.where(moving, self._spline(tc, 1), 0.0)
-        a = np.where(moving, self._spline(tc, 2), 0.0)
+        v, a = (np.where(moving, self._spline(tc, order), 0.0) for order in (1, 2))
         return DesiredMotion(t=tt, q=q, v=v, a=a)
 
 
 class CsvTrajectory(ArrayTrajectory):
-    """Joint positions from a CSV file ``t,<joint>,...``: an :class:`ArrayTrajectory` of
-    positions only (a not-a-knot cubic spline), the first position held at rest before it,
-    the last after it.
-
-    Args:
-        path: CSV file with a header row (``t`` first, then every joint of the robot in any
-            order); times [s], positions [rad] or [m] inside the joints' limits.
-        robot: The robot whose joints the columns name.
-    """
+    """Joint positions from a CSV file ``t,<joint>,...`` (header ``t`` first, then every joint
+    of ``robot`` in any order; times [s], positions [rad] or [m] inside the limits) at
+    ``path``: an :class:`ArrayTrajectory` of positions only."""
 
     def __init__(self, path: str | os.PathLike[str], robot: Robot) -> None:
         self.path = os.fspath(path)
@@ -335,8 +299,7 @@ def _finite(values: np.ndarray, label: str, columns: list[str]) -> None:
     bad = np.argwhere(~np.isfinite(values))
     if bad.size:
         k, c = (int(x) for x in bad[0])
-        raise SettingsError(f"{label}: row {k}, {columns[c]}: non-finite value "
-                            f"{values[k, c]}")
+        raise SettingsError(f"{label}: row {k}, {columns[c]}: non-finite value {values[k, c]}")
 
 
 def _check_times(t: np.ndarray, where: Callable[[int], str], label: str = "time") -> None:
@@ -361,8 +324,7 @@ def _check_times(t: np.ndarray, where: Callable[[int], str], label: str = "time"
                             f"+/- {MAX_TIME:g} s")
 
 
-#: A field a message may show: a short name or number; anything else is described, never
-#: echoed (a line of a file not meant to be given).
+#: A field a message may show, a short name or number (docs/models.md#trajectories).
 _SHOWN = re.compile(r"[A-Za-z0-9_.+-]{1,64}")
 
 
@@ -375,9 +337,7 @@ def _shown(field: str, quote: bool = True) -> str:
 
 def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.ndarray]:
     """The header (stripped names) and the finite numeric rows of a CSV file (row k is line
-    k + 2). Raises RobotFileNotFoundError for a missing file, SettingsError for one that is
-    not a regular file or beyond MAX_CSV_BYTES, or naming the line and column of a bad field.
-    """
+    k + 2); RobotFileNotFoundError, or SettingsError for a bad file or field (named)."""
     path = os.fspath(path)
     raw = read_input(path, what=what, limit=MAX_CSV_BYTES, error=SettingsError)
     try:
@@ -407,8 +367,7 @@ def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.
                 data[k, c] = float(cell)
             except ValueError:
                 raise SettingsError(f"{path}: line {k + 2}, column {_shown(header[c])}: "
-                                    f"expected a number, got {_shown(cell.strip())}"
-                                    ) from None
+                                    f"expected a number, got {_shown(cell.strip())}") from None
     bad = np.argwhere(~np.isfinite(data))
     if bad.size:
         k, c = (int(x) for x in bad[0])
@@ -420,14 +379,12 @@ def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.
 def _read_columns(path: str, what: str, expected: Sequence[str], known: str, *,
                   optional: Sequence[str] = (), first: str | None = None,
                   noun: str = "joints") -> dict[str, np.ndarray]:
-    """The columns of a CSV file (:func:`_read_table`) by name: exactly ``expected`` and,
-    when the header names any of them, all of ``optional`` (else "missing ``noun`` ...;
-    ``known``"); ``first`` the first column; at least 2 rows; the times of a column ``t``
-    [s] as :func:`_check_times` asks, named by their line."""
+    """The columns of a CSV file (:func:`_read_table`) by name: exactly ``expected`` and all
+    of ``optional`` if any (else "missing ``noun`` ...; ``known``"), ``first`` first, at
+    least 2 rows; a column ``t`` [s] checked by :func:`_check_times`."""
     header, data = _read_table(path, what)
     if first is not None and header[0] != first:  # a header has a field: no blank rows
-        raise SettingsError(f"{path}: the first column must be {first!r}, got "
-                            f"{_shown(header[0])}")
+        raise SettingsError(f"{path}: the first column must be {first!r}, got {_shown(header[0])}")
     expected = [*expected, *(optional if set(optional) & set(header) else ())]
     unknown = [_shown(c, quote=False) for c in header if c not in expected]
     missing = [n for n in expected if n not in header]
@@ -453,26 +410,19 @@ _CHECK_CHUNK = 100_000
 
 
 def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
-                 samples: int | None = None,
-                 acceleration_limit: npt.ArrayLike | None = None,
+                 samples: int | None = None, acceleration_limit: npt.ArrayLike | None = None,
                  tolerance: float = 1e-9) -> None:
-    """Check a trajectory over a run's whole time span, ``0 <= t <= duration``, against the
-    URDF's position and velocity limits (where it gives them) and ``acceleration_limit``.
+    """Check ``trajectory`` (nv joints like ``robot``) over ``0 <= t <= duration`` [s] against
+    the URDF's position and velocity limits (where given) and ``acceleration_limit``.
 
     Args:
-        trajectory: The desired motion, ``nv`` joints like the robot's.
-        robot: The robot whose limits apply.
-        duration: End of the run [s], positive.
-        samples: Number of evenly spaced sample times, >= 2; None: a step of at most
-            CHECK_STEP, at least CHECK_MIN_SAMPLES, at most CHECK_MAX_SAMPLES.
+        samples: Evenly spaced sample times, >= 2; None: a step of at most CHECK_STEP [s],
+            CHECK_MIN_SAMPLES to CHECK_MAX_SAMPLES of them.
         acceleration_limit: [rad/s^2] or [m/s^2], a scalar or one per joint (inf: none).
-        tolerance: Slack for rounding: beyond a limit is beyond it by more than
-            ``tolerance`` times max(1, |limit|).
+        tolerance: Beyond a limit is beyond it by more than ``tolerance`` max(1, |limit|).
 
-    Raises:
-        SettingsError: At the first violation in time, naming the joint, the peak of the
-            excursion, the limit and the times ("joint 'elbow' reaches 3.3 rad at t = 1.25 s,
-            beyond its upper limit 3.14159 rad (first beyond it at t = 1.2 s)").
+    Raises SettingsError at the first violation in time, naming the joint, the excursion's
+    peak, the limit and the times.
     """
     if trajectory.nv != robot.nv:
         raise SettingsError(f"the trajectory has {trajectory.nv} joints, robot "
@@ -480,8 +430,7 @@ def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
     if not (math.isfinite(duration) and duration > 0):
         raise SettingsError(f"duration: expected a positive, finite time [s], got {duration}")
     if samples is None:
-        n = min(max(CHECK_MIN_SAMPLES, math.ceil(duration / CHECK_STEP) + 1),
-                CHECK_MAX_SAMPLES)
+        n = min(max(CHECK_MIN_SAMPLES, math.ceil(duration / CHECK_STEP) + 1), CHECK_MAX_SAMPLES)
     else:
         n = int(samples)
         if n < 2:
@@ -489,8 +438,7 @@ def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
     joints = robot.joints
     amax = np.full(robot.nv, np.inf)
     if acceleration_limit is not None:
-        amax = np.broadcast_to(np.asarray(acceleration_limit, dtype=float),
-                               (robot.nv,)).copy()
+        amax = np.broadcast_to(np.asarray(acceleration_limit, dtype=float), (robot.nv,)).copy()
         if np.any(np.isnan(amax)) or np.any(amax <= 0):
             raise SettingsError(f"acceleration_limit: expected positive values, got "
                                 f"{amax.tolist()}")

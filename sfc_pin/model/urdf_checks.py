@@ -1,7 +1,5 @@
-"""URDF checks around Pinocchio's parser: what urdfdom would report only on standard error is
-refused on the XML tree (:func:`check_urdf`), what Pinocchio refuses is left to it, the physics
-is checked on the model (:func:`check_model`). Why: docs/models.md#urdf-checks.
-"""
+"""URDF checks around Pinocchio's parser: on the XML tree (:func:`check_urdf`) and on the model
+(:func:`check_model`); why: docs/models.md#urdf-checks."""
 
 from __future__ import annotations
 
@@ -25,8 +23,7 @@ URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", 
 URDF_VERSIONS = ((1, 0), (1, 1), (1, 2))
 #: Deepest element nesting accepted in a URDF (docs/models.md#urdf-checks).
 MAX_URDF_DEPTH = 32
-#: Most negative principal moment accepted (with a warning) as rounding [kg m^2], also
-#: relative to the largest moment; beyond it the file is refused.
+#: Most negative principal moment accepted (warned about) [kg m^2], also relative to the largest.
 INERTIA_TOLERANCE = 1e-6
 
 #: A number as urdfdom reads one (``std::istream >> double`` in the C locale, to the end).
@@ -54,11 +51,9 @@ _REQUIRED = {"mass": ("value",), "inertia": _INERTIA, "box": ("size",),
              "cylinder": ("radius", "length"), "sphere": ("radius",),
              "capsule": ("radius", "length"), "safety_controller": ("k_velocity",),
              "mimic": ("joint",)}
-#: Where urdfdom reads those elements in a joint, by joint type (None: every type; a
-#: ``<limit>``: see _check_limit).
+#: Where urdfdom reads those elements in a joint, by joint type (None: every type).
 _JOINT_ELEMENTS = {"origin": None, "axis": ("revolute", "continuous", "prismatic", "planar"),
-                   "dynamics": None, "mimic": None, "safety_controller": None,
-                   "calibration": None}
+                   **dict.fromkeys(("dynamics", "mimic", "safety_controller", "calibration"))}
 
 Version = tuple[int, int]
 
@@ -97,11 +92,10 @@ def check_urdf(path: Path, root: ET.Element) -> dict[str, str]:
 
 
 def check_model(path: Path, model: pin.Model, warn_inertia: bool = True) -> None:
-    """Refuse, in one RobotError, Pinocchio's ``model`` of URDF file ``path`` holding what
-    urdfdom and Pinocchio load silently: a negative mass [kg] or a clearly non-physical
-    inertia [kg m^2] of a link (:func:`_physical`), a zero axis, a lower position limit above
-    the upper one [rad] or [m], a negative damping [N m s/rad] or [N s/m]. Warn about joints
-    without an effort limit and (``warn_inertia``) inertias breaking the triangle inequality."""
+    """Refuse, in one RobotError, Pinocchio's ``model`` of URDF ``path`` holding what loads
+    silently: a negative mass [kg], a clearly non-physical inertia [kg m^2], a zero axis,
+    lower limit above upper [rad] or [m], negative damping [N m s/rad] or [N s/m]. Warn about
+    joints without an effort limit and (``warn_inertia``) non-physical inertias."""
     try:
         odd = list(dict.fromkeys(name for name, inertia in _link_inertias(model)
                                  if not _physical(name, inertia)))
@@ -137,9 +131,8 @@ def check_model(path: Path, model: pin.Model, warn_inertia: bool = True) -> None
 
 
 def _link_inertias(model: pin.Model) -> Iterator[tuple[str, pin.Inertia]]:
-    """Each link's inertia as the model holds it, named: the links fixed to their parent
-    first (their frame, or the root link's own, keeps the inertia as written), then the body
-    of each moving joint (its link with the links fixed to it: Pinocchio merges them)."""
+    """Each link's inertia as the model holds it, named: links fixed to their parent first
+    (their frame keeps it as written), then each moving joint's body (merged by Pinocchio)."""
     moving = []
     for frame in model.frames:
         if frame.type != pin.FrameType.BODY:
@@ -154,12 +147,10 @@ def _link_inertias(model: pin.Model) -> Iterator[tuple[str, pin.Inertia]]:
 
 
 def _physical(name: str, inertia: pin.Inertia) -> bool:
-    """Refuse a negative mass, or a principal moment below ``-INERTIA_TOLERANCE`` (relative
-    and absolute); False for an inertia non-physical only within that margin or breaking the
-    triangle inequality (CAD exports often do; M stays positive definite)."""
+    """Refuse a negative mass or a principal moment below ``-INERTIA_TOLERANCE``; False for an
+    inertia non-physical within that margin or by the triangle inequality (CAD exports)."""
     if inertia.mass < 0:
-        raise RobotError(f"link {name!r} has mass {inertia.mass:g} kg: expected a mass >= 0 "
-                         "[kg]")
+        raise RobotError(f"link {name!r} has mass {inertia.mass:g} kg: expected a mass >= 0 [kg]")
     principal = np.linalg.eigvalsh(np.asarray(inertia.inertia))
     tol = INERTIA_TOLERANCE * (1.0 + float(np.abs(principal).max()))
     if principal.min() < -tol:
@@ -170,16 +161,13 @@ def _physical(name: str, inertia: pin.Inertia) -> bool:
 
 
 def _check_depth(root: ET.Element) -> None:
-    """Refuse elements nested deeper than MAX_URDF_DEPTH (walked level by level, without
-    recursion)."""
+    """Refuse elements nested deeper than MAX_URDF_DEPTH (walked level by level)."""
     level = [root]
-    for depth in range(1, MAX_URDF_DEPTH + 2):
-        if not level:
-            return
-        if depth > MAX_URDF_DEPTH:
-            raise RobotError(f"elements nested more than {MAX_URDF_DEPTH} deep (at "
-                             f"<{level[0].tag}>); a URDF nests about 5 deep")
+    for _ in range(MAX_URDF_DEPTH):
         level = [child for element in level for child in element]
+    if level:
+        raise RobotError(f"elements nested more than {MAX_URDF_DEPTH} deep (at "
+                         f"<{level[0].tag}>); a URDF nests about 5 deep")
 
 
 def _check_robot(root: ET.Element) -> Version:
@@ -198,11 +186,9 @@ def _check_robot(root: ET.Element) -> Version:
     return version
 
 
-def _numbers(where: str, element: ET.Element, attribute: str, count: int
-             ) -> np.ndarray | None:
-    """The ``count`` finite numbers of an attribute, or None when it is absent; RobotError
-    naming the element and attribute otherwise. One number is the whole text; several are
-    separated by spaces."""
+def _numbers(where: str, element: ET.Element, attribute: str, count: int) -> np.ndarray | None:
+    """The ``count`` finite numbers (separated by spaces) of an attribute, or None when it is
+    absent; RobotError naming the element and attribute otherwise."""
     text = element.get(attribute)
     if text is None:
         return None
@@ -215,12 +201,9 @@ def _numbers(where: str, element: ET.Element, attribute: str, count: int
     return values
 
 
-def _check_element(where: str, element: ET.Element, version: Version
-                   ) -> dict[str, np.ndarray]:
-    """The attributes urdfdom requires of ``element`` and the numbers it reads there (by the
-    element's tag and the URDF version); returns the numbers given. An ``<origin>``: xyz and
-    rpy, or (URDF 1.1 on) a non-zero quaternion quat_xyzw instead (urdfdom reads a zero one
-    silently as no rotation)."""
+def _check_element(where: str, element: ET.Element, version: Version) -> dict[str, np.ndarray]:
+    """Check the attributes urdfdom requires of ``element`` and reads there (by tag and
+    version, an ``<origin>``'s quat_xyzw non-zero); returns the numbers given."""
     tag = element.tag
     for attribute in _REQUIRED.get(tag, ()):
         if element.get(attribute) is None:
@@ -229,12 +212,10 @@ def _check_element(where: str, element: ET.Element, version: Version
     for since, added in _NUMBERS_SINCE.items():
         if version >= since:
             counts.update(added.get(tag, {}))
-    values = {a: v for a, n in counts.items()
-              if (v := _numbers(where, element, a, n)) is not None}
+    values = {a: v for a, n in counts.items() if (v := _numbers(where, element, a, n)) is not None}
     if "quat_xyzw" in values:
         if element.get("rpy") is not None:
-            raise RobotError(f"{where} <origin> has both rpy and quat_xyzw; give one "
-                             "orientation")
+            raise RobotError(f"{where} <origin> has both rpy and quat_xyzw; give one orientation")
         if not np.any(values["quat_xyzw"]):
             raise RobotError(f"{where} <origin> quat_xyzw={element.get('quat_xyzw')!r}: "
                              "expected a non-zero quaternion")
@@ -254,16 +235,13 @@ def _check_link(link: ET.Element, version: Version) -> None:
     for tag in ("visual", "collision"):
         for element in link.findall(tag):
             _check_geometry(where, element, version)
-            material = element.find("material")
-            if tag == "visual" and material is not None:
+            if tag == "visual" and (material := element.find("material")) is not None:
                 _check_material(where, material)
 
 
 def _check_joint(joint: ET.Element, version: Version) -> None:
-    """A joint's elements: the numbers urdfdom reads, the attributes and elements it requires;
-    a ``<limit>``: its numbers, effort and velocity; from URDF 1.2 on, both position limits
-    on revolute and prismatic joints, lower <= upper, and acceleration, deceleration and jerk
-    >= 0."""
+    """A joint's elements: the numbers urdfdom reads, the attributes and elements it requires
+    (a ``<limit>``'s effort and velocity; URDF 1.2's limit rules)."""
     where = f"joint {joint.get('name')!r}"
     kind = joint.get("type")
     for tag, kinds in _JOINT_ELEMENTS.items():
@@ -271,8 +249,7 @@ def _check_joint(joint: ET.Element, version: Version) -> None:
             for element in joint.findall(tag):
                 _check_element(where, element, version)
     dynamics = joint.find("dynamics")
-    if dynamics is not None and dynamics.get("damping") is None \
-            and dynamics.get("friction") is None:
+    if dynamics is not None and not {"damping", "friction"} & dynamics.attrib.keys():
         raise RobotError(f"{where} <dynamics> has neither damping nor friction; URDF requires "
                          "one of them")
     limit = joint.find("limit")
@@ -318,9 +295,8 @@ def _names(elements: list[ET.Element], tag: str) -> list[str]:
 
 
 def _check_material(where: str | None, material: ET.Element) -> None:
-    """A ``<material>``, of the robot (``where`` None) or in a visual of ``where``: a name,
-    color components in [0, 1]; one of the robot needs a color or a texture file (one in a
-    visual may only name a material)."""
+    """A ``<material>`` of the robot (``where`` None) or in a visual of ``where``: a name,
+    colour components in [0, 1]; the robot's need a colour or a texture file."""
     prefix = "" if where is None else f"{where} "
     if (name := material.get("name")) is None:
         raise RobotError(f"{prefix}<material> has no name attribute; URDF requires one")
@@ -337,9 +313,8 @@ def _check_material(where: str | None, material: ET.Element) -> None:
 
 
 def _check_geometry(where: str, element: ET.Element, version: Version) -> None:
-    """A visual's or collision's ``<geometry>``: one known shape with its dimensions (> 0
-    from URDF 1.2 on). A ``<mesh>`` without a filename is left to the loader, which leaves
-    out meshes it cannot find."""
+    """A visual's or collision's ``<geometry>``: one known shape with its dimensions [m] (> 0
+    from URDF 1.2 on); a ``<mesh>`` without a filename is left to the loader."""
     tag = element.tag
     geometry = element.find("geometry")
     if geometry is None:
@@ -360,8 +335,8 @@ def _check_geometry(where: str, element: ET.Element, version: Version) -> None:
 
 
 def _check_structure(root: ET.Element) -> None:
-    """Check the kinematic tree: named links and joints, each name once, known joint
-    types, parent and child links that exist, one root, every link below it."""
+    """Check the kinematic tree: links and joints named once, known joint types, existing
+    parent and child links, one root, every link below it."""
     links = _names(root.findall("link"), "link")
     if not links:
         raise RobotError("the robot has no <link>")
@@ -381,8 +356,7 @@ def _check_structure(root: ET.Element) -> None:
                 raise RobotError(f"joint {name!r} has no <{role} link=...>; URDF requires a "
                                  "parent and a child link")
             if link not in known:
-                raise RobotError(f"joint {name!r} names {role} link {link!r}, which does not "
-                                 "exist")
+                raise RobotError(f"joint {name!r} names {role} link {link!r}, which does not exist")
         parent, child = str(ends[0]), str(ends[1])
         if child in parent_of:
             raise RobotError(f"link {child!r} is the child of two joints, "

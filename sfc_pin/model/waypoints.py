@@ -1,9 +1,6 @@
-"""Jerk-limited joint motions through waypoints, computed by Ruckig.
-
-:class:`WaypointTrajectory` chains one Ruckig segment per pair of successive waypoints,
-time-optimal or timed, sampled exactly (``ruckig.Trajectory.at_time``). Ruckig is optional
-(``pip install 'sfc_pin[motion]'``). Why segments are chained: docs/models.md#waypoints.
-"""
+"""Jerk-limited joint motions through waypoints: one Ruckig segment per pair of waypoints,
+sampled exactly; Ruckig is optional (``pip install 'sfc_pin[motion]'``). Why segments are
+chained: docs/models.md#waypoints."""
 
 from __future__ import annotations
 
@@ -37,8 +34,7 @@ DEFAULT_MAX_ACCELERATION = {"rad": 2.0, "m": 1.0}
 DEFAULT_MAX_JERK = {"rad": 10.0, "m": 5.0}
 #: Most waypoints (rows) a waypoint file may hold: each is a time-optimal segment to plan.
 MAX_WAYPOINTS = 10_000
-#: How much shorter than the time-optimal segment a given one may be, and how far Ruckig's
-#: timed segment may be from the time asked for [s].
+#: Slack [s] of a given segment below the time-optimal one, and of Ruckig's timed one.
 DURATION_TOLERANCE = 1e-9
 
 
@@ -57,8 +53,8 @@ def import_ruckig() -> Any:
 
 def _per_joint(value: npt.ArrayLike | None, default: npt.ArrayLike, label: str, per: str,
                robot: Robot) -> np.ndarray:
-    """A positive, finite limit per joint from ``value`` (a scalar or one per joint), in each
-    joint's unit ``per`` time (``"/s^2"``: [rad/s^2] or [m/s^2]); ``default`` when None."""
+    """A positive, finite limit per joint from ``value`` (a scalar or one per joint) in each
+    joint's unit ``per`` time (``"/s^2"``: [rad/s^2] or [m/s^2]); ``default`` for None."""
     if value is None:
         return np.array(default, dtype=float)
     arr = np.broadcast_to(np.asarray(value, dtype=float), (robot.nv,)).copy() \
@@ -75,41 +71,27 @@ def _per_joint(value: npt.ArrayLike | None, default: npt.ArrayLike, label: str, 
 
 
 class WaypointTrajectory(Trajectory):
-    """A jerk-limited joint motion through waypoints (Ruckig, exactly sampled).
-
-    Segments are rest-to-rest by default (phase-synchronised: a straight line in joint space
-    when Ruckig can); without ``times`` each is time-optimal, with ``times`` segment k lasts
-    ``times[k + 1] - times[k]`` (a time below the time-optimal one is refused). With
-    ``through=True`` the intermediate waypoints are passed at the velocities of
-    docs/models.md#waypoints, and a motion that leaves a position limit is refused. Outside
-    the waypoint times the end waypoints are held at rest.
+    """A jerk-limited joint motion through waypoints, rest-to-rest by default (a straight line
+    in joint space where Ruckig can), time-optimal or timed by ``times``, the end waypoints
+    held at rest outside them; ``through``: docs/models.md#waypoints.
 
     Args:
-        robot: The robot whose joints move.
-        waypoints: Joint positions [rad] or [m], shape (N, nv), N >= 2, inside the URDF's
-            position limits.
-        times: Time of each waypoint [s], shape (N,), strictly increasing; None: the motion
-            starts at t = 0 and is time-optimal.
-        max_velocity: [rad/s] or [m/s], a scalar or one per joint, at most the URDF's; None:
-            the URDF's, or DEFAULT_VELOCITY_LIMIT (2 rad/s, 0.5 m/s) where it gives none.
-        max_acceleration: [rad/s^2] or [m/s^2], a scalar or one per joint; None:
-            DEFAULT_MAX_ACCELERATION (2 rad/s^2, 1 m/s^2).
-        max_jerk: [rad/s^3] or [m/s^3], a scalar or one per joint; None: DEFAULT_MAX_JERK
-            (10 rad/s^3, 5 m/s^3).
+        waypoints: Joint positions [rad] or [m] of ``robot``, (N, nv), N >= 2, within limits.
+        times: Time of each waypoint [s], (N,), strictly increasing; None: time-optimal from 0.
+        max_velocity, max_acceleration, max_jerk: Limits [rad/s], [rad/s^2], [rad/s^3] (or
+            [m/s]...), scalars or one per joint; default the URDF's velocity limit (at most
+            it; else DEFAULT_VELOCITY_LIMIT), DEFAULT_MAX_ACCELERATION, DEFAULT_MAX_JERK.
         through: Pass the intermediate waypoints without stopping.
-        velocities: Velocity [rad/s] or [m/s] at each waypoint, shape (N, nv), zero at the
-            first and last, within ``max_velocity``; overrides ``through``'s choice.
+        velocities: Velocity [rad/s] or [m/s] at each waypoint, (N, nv), zero at the ends,
+            within ``max_velocity``; overrides ``through``'s choice.
 
     Attributes:
-        waypoint_times: Time at which each waypoint is reached [s], shape (N,).
-        t_start, t_end: First and last waypoint times [s].
+        waypoint_times, t_start, t_end: Each waypoint's time (N,), the first, the last [s].
         max_velocity, max_acceleration, max_jerk: The limits used, per joint.
-        via_velocities: Velocity at each waypoint [rad/s] or [m/s], shape (N, nv).
+        via_velocities: Velocity at each waypoint [rad/s] or [m/s], (N, nv).
 
-    Raises:
-        MissingDependencyError: ruckig is not installed (extra ``motion``).
-        SettingsError: Bad waypoints or times (the message names the waypoint and the
-            joint), a segment too short for the limits, a motion beyond position limits.
+    Raises MissingDependencyError without ruckig (extra ``motion``), SettingsError for bad
+    waypoints or times (named), a segment too short for the limits, a motion beyond limits.
     """
 
     #: The CSV file the waypoints came from (:meth:`from_csv`), else None.
@@ -117,11 +99,9 @@ class WaypointTrajectory(Trajectory):
     _plan: list[tuple[np.ndarray, np.ndarray, float | None]]
 
     def __init__(self, robot: Robot, waypoints: npt.ArrayLike, *,
-                 times: npt.ArrayLike | None = None,
-                 max_velocity: npt.ArrayLike | None = None,
+                 times: npt.ArrayLike | None = None, max_velocity: npt.ArrayLike | None = None,
                  max_acceleration: npt.ArrayLike | None = None,
-                 max_jerk: npt.ArrayLike | None = None,
-                 through: bool = False,
+                 max_jerk: npt.ArrayLike | None = None, through: bool = False,
                  velocities: npt.ArrayLike | None = None) -> None:
         ruckig = import_ruckig()
         self.nv = nv = robot.nv
@@ -136,8 +116,7 @@ class WaypointTrajectory(Trajectory):
         bad = np.argwhere(~np.isfinite(w))
         if bad.size:
             k, i = (int(x) for x in bad[0])
-            raise SettingsError(f"waypoint {k}: joint {names[i]!r}: non-finite value "
-                                f"{w[k, i]}")
+            raise SettingsError(f"waypoint {k}: joint {names[i]!r}: non-finite value {w[k, i]}")
         _check_inside(robot, w, lambda k: f"waypoint {k}")
         urdf_v = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit]
                            for j in robot.joints])
@@ -150,8 +129,7 @@ class WaypointTrajectory(Trajectory):
                                 f"{urdf_v[i]:.6g} {units[i]}/s")
         amax = _per_joint(max_acceleration, [DEFAULT_MAX_ACCELERATION[u] for u in units],
                           "max_acceleration", "/s^2", robot)
-        jmax = _per_joint(max_jerk, [DEFAULT_MAX_JERK[u] for u in units], "max_jerk", "/s^3",
-                          robot)
+        jmax = _per_joint(max_jerk, [DEFAULT_MAX_JERK[u] for u in units], "max_jerk", "/s^3", robot)
         given: np.ndarray | None = None
         if times is not None:
             given = _as_float(times, "times")
@@ -211,8 +189,7 @@ class WaypointTrajectory(Trajectory):
                         f"{amax[i]:.6g} {units[i]}/s^2, jerk {jmax[i]:.6g} {units[i]}/s^3)")
                 minimum = max(span_k, fastest.duration)
                 seg = segment(k, via[k], via[k + 1], minimum)
-                if abs(seg.duration - span_k) > max(DURATION_TOLERANCE,
-                                                    fastest.duration - span_k):
+                if abs(seg.duration - span_k) > max(DURATION_TOLERANCE, fastest.duration - span_k):
                     raise SettingsError(
                         f"segment {k} (waypoint {k} to {k + 1}): Ruckig cannot make it last "
                         f"{span_k:.6g} s (it takes {seg.duration:.6g} s with the passing "
@@ -250,7 +227,7 @@ class WaypointTrajectory(Trajectory):
 
     def _segment(self, ruckig: Any, otg: Any, k: int, v0: np.ndarray, v1: np.ndarray,
                  minimum: float | None) -> Any:
-        """Ruckig's trajectory from waypoint k at velocity v0 to waypoint k + 1 at v1, both
+        """Ruckig's trajectory from waypoint k at velocity v0 to k + 1 at v1 [rad/s] or [m/s],
         at zero acceleration, time-optimal or lasting ``minimum`` [s]."""
         nv, w = self.nv, self.waypoints
         inp = ruckig.InputParameter(nv)
@@ -279,18 +256,10 @@ class WaypointTrajectory(Trajectory):
     @classmethod
     def from_csv(cls, path: str | os.PathLike[str], robot: Robot,
                  **options: Any) -> WaypointTrajectory:
-        """Waypoints from a CSV file: a header of the robot's joint names (any order, all of
-        them) and optionally a column ``t`` of waypoint times [s]; one row per waypoint, in
-        [rad] or [m]. Without ``t`` the motion is time-optimal from t = 0. ``options`` go to
-        the constructor (``max_acceleration``, ``max_jerk``, ``max_velocity``,
-        ``through``).
-
-        Raises:
-            RobotFileNotFoundError: The file does not exist.
-            SettingsError: Unknown or missing joints, a bad or non-finite field, fewer
-                than two rows or more than :data:`MAX_WAYPOINTS`, times that do not increase
-                strictly (the message names the line).
-        """
+        """Waypoints [rad] or [m] from a CSV file, one row each: a header of all the robot's
+        joints (any order) and optionally ``t``, waypoint times [s] (without: time-optimal
+        from t = 0); ``options`` go to the constructor. RobotFileNotFoundError, or
+        SettingsError naming the line (bad columns, fields, times; 2 to MAX_WAYPOINTS rows)."""
         if "times" in options:
             raise SettingsError("from_csv: the times come from the file's 't' column")
         where = os.fspath(path)
@@ -316,9 +285,7 @@ class WaypointTrajectory(Trajectory):
 
     def __call__(self, t: npt.ArrayLike) -> DesiredMotion:
         tt = np.atleast_1d(np.asarray(t, dtype=float))
-        q = np.empty((tt.size, self.nv))
-        v = np.zeros((tt.size, self.nv))
-        a = np.zeros((tt.size, self.nv))
+        q, v, a = (np.zeros((tt.size, self.nv)) for _ in range(3))
         before = tt <= self.t_start
         after = tt >= self.t_end
         q[before] = self.waypoints[0]
