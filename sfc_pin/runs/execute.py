@@ -48,10 +48,8 @@ def start_offset(initial_error: tuple[float, ...], nv: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class BuiltRun:
-    """The pieces of one run for :func:`sfc_pin.simulation.simulator.simulate`: the law on
-    the nominal model, the plant with the imperfections, the sensor, the start positions
-    ``q0`` [rad] or [m], the actuator (late or missed torques; None: at once) and the
-    plant's payload events (its inertia changes during the run)."""
+    """The pieces of one run for :func:`~sfc_pin.simulation.simulator.simulate`: law, plant,
+    sensor, start ``q0`` [rad] or [m], actuator (None: at once) and payload events."""
 
     controller: TrackingController
     plant: Plant
@@ -70,15 +68,12 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
     robot = context.robot
     imp = spec.imperfections
     sensor = imp.sensor(spec.dt)
-    controller = make_controller(spec.controller, robot, context.bank, kp=_gain(spec.kp),
-                                 kv=_gain(spec.kv), frame=imp.payload_frame,
-                                 compensate=context.friction if spec.compensate_friction
-                                 else None, noise=sensor.noise,
-                                 estimate_friction=spec.estimate_friction,
-                                 estimate_com=spec.estimate_com,
-                                 estimate_inertia=spec.estimate_inertia,
-                                 mass_bounds=None if not np.isfinite(context.mass_bound)
-                                 else (0.0, context.mass_bound))
+    controller = make_controller(
+        spec.controller, robot, context.bank, kp=_gain(spec.kp), kv=_gain(spec.kv),
+        frame=imp.payload_frame, compensate=context.friction if spec.compensate_friction else None,
+        noise=sensor.noise, estimate_friction=spec.estimate_friction,
+        estimate_com=spec.estimate_com, estimate_inertia=spec.estimate_inertia,
+        mass_bounds=None if not np.isfinite(context.mass_bound) else (0.0, context.mass_bound))
     # the extra friction is the plant's alone: the law and its compensation keep the model's
     simulated = context.simulated
     friction = (imp.friction(simulated, context.simulated_friction if spec.friction else
@@ -93,10 +88,9 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """A run (``spec``, on ``context``), its closed-loop ``result``, its ``metrics`` over
-    ``t >= spec.window_start``, its ``judgement`` against the spec's tolerance, the
-    ``controller`` as it ran (gains, bank) and per joint the samples that ended on a
-    position stop (``limit_hits``)."""
+    """A run (``spec`` on ``context``): its ``result``, ``metrics`` over ``t >=
+    spec.window_start`` [s], ``judgement``, ``controller`` as it ran and per joint the
+    samples that ended on a position stop (``limit_hits``)."""
 
     spec: RunSpec
     context: RobotContext
@@ -108,17 +102,15 @@ class RunOutcome:
 
     @property
     def payload_estimate(self) -> np.ndarray | None:
-        """The adaptive law's payload estimate [kg] used at each sample (None for a law that
-        estimates nothing)."""
+        """The adaptive law's payload estimate [kg] at each sample (None: estimates nothing)."""
         history = getattr(self.controller, "history", None)
         return None if history is None else np.asarray(history, dtype=float)
 
     def estimate_histories(self) -> dict[str, np.ndarray]:
-        """The adaptive law's estimates each sample used, by NPZ name: ``payload_estimate_kg``
-        [kg], and where estimated ``com_estimate_m`` (samples, 3) [m],
-        ``inertia_estimate_kg_m2`` (samples, 3, 3) [kg m^2] (about the estimated centre of
-        mass, frame axes) and ``friction_estimate`` (samples, 2, nv: viscous [N m s/rad],
-        Coulomb [N m]); empty for a law that estimates nothing."""
+        """The adaptive law's estimates per sample, by NPZ name: ``payload_estimate_kg`` [kg],
+        where estimated ``com_estimate_m`` [m], ``inertia_estimate_kg_m2`` [kg m^2] (about
+        the estimated centre of mass) and ``friction_estimate`` (samples, 2, nv: viscous
+        [N m s/rad], Coulomb [N m]); empty for a law that estimates nothing."""
         attributes = {"payload_estimate_kg": "history", "com_estimate_m": "com_history",
                       "inertia_estimate_kg_m2": "inertia_history",
                       "friction_estimate": "friction_history"}
@@ -126,12 +118,10 @@ class RunOutcome:
                 if (history := getattr(self.controller, attribute, None)) is not None}
 
     def adaptive_record(self) -> dict[str, Any] | None:
-        """The JSON record of what the adaptive law estimated (None for a law that
-        estimates nothing): ``parameter`` in words, ``frame``, ``initial_kg``, the final
-        estimate (``ParameterEstimate.to_dict``: ``final_kg`` [kg], ``final_com_m`` [m],
-        ``final_inertia_kg_m2`` [kg m^2], ``friction`` [N m s/rad], [N m]),
-        ``frozen_samples`` and ``start_blend_s`` [s] (sfc-adaptive's
-        :class:`~sfc_pin.control.start_blend.StartBlend`, 0 for none; None for the other law)."""
+        """The JSON record of the adaptive law's estimates (None: estimates nothing):
+        ``parameter`` in words, ``frame``, ``initial_kg`` [kg], the final estimate
+        (``final_kg`` [kg], ``final_com_m`` [m], ``final_inertia_kg_m2`` [kg m^2],
+        ``friction`` [N m s/rad], [N m]), ``frozen_samples`` and ``start_blend_s`` [s]."""
         mass = self.payload_estimate
         if mass is None:
             return None
@@ -152,36 +142,26 @@ class RunOutcome:
 
     @property
     def warning(self) -> str | None:
-        """One line saying why the verdict is not ``ok`` (None when it is), with
-        :meth:`_hint` where there is one before the verdict."""
-        line = self.judgement.warning(self.result.joint_names, self.result.units,
-                                      self.metrics)
-        hint = None if line is None else self._hint()
-        if line is None or hint is None:
+        """One line saying why the verdict is not ``ok`` (None when it is), before the verdict
+        a hint to ``sfc-adaptive`` when a law that estimates nothing leaves a joint beyond
+        tolerance with its peak torque below :data:`SPARE_TORQUE` of its limit."""
+        line = self.judgement.warning(self.result.joint_names, self.result.units, self.metrics)
+        if line is None or self.spec.controller in ESTIMATING_LAWS:
             return line
-        head, verdict, tail = line.rpartition(" (verdict ")
-        return f"{head}; {hint}{verdict}{tail}"
-
-    def _hint(self) -> str | None:
-        """What would hold a run that is not ok, where it is known: ``sfc-adaptive`` when a
-        law that estimates nothing leaves a joint beyond tolerance with its peak torque below
-        :data:`SPARE_TORQUE` of its limit."""
-        if self.spec.controller in ESTIMATING_LAWS:
-            return None
         j = self.judgement.worst
         peak, limit = float(self.metrics.peak_torque[j]), float(self.metrics.torque_limit[j])
         if not (self.judgement.ratio[j] > 1.0 and np.isfinite(limit)
                 and peak < SPARE_TORQUE * limit):
-            return None
+            return line
         unit = "N m" if self.result.units[j] == "rad" else "N"
-        return (f"joint {self.result.joint_names[j]!r} used {peak:.3g} of its {limit:g} "
-                f"{unit}: a load the model does not know (friction or a payload) beyond the "
-                "bank's bound, which --controller sfc-adaptive estimates (a payload and each "
-                "joint's friction)")
+        head, verdict, tail = line.rpartition(" (verdict ")
+        return (f"{head}; joint {self.result.joint_names[j]!r} used {peak:.3g} of its "
+                f"{limit:g} {unit}: a load the model does not know (friction or a payload) "
+                "beyond the bank's bound, which --controller sfc-adaptive estimates (a payload "
+                f"and each joint's friction){verdict}{tail}")
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON record of the run: the spec (``run``), identity, metrics in joint units
-        (SI), the verdict, the bank or gains used, the imperfections and the notes."""
+        """The JSON record: spec, identity, metrics (SI), verdict, bank, gains, imperfections."""
         from sfc_pin.fuzzy.config import bank_to_toml
 
         result, robot = self.result, self.context.simulated
@@ -192,15 +172,13 @@ class RunOutcome:
             "controller": result.controller, "law": self.spec.controller,
             "plant": result.plant, "duration_s": self.spec.duration, "dt_s": result.dt,
             "completed": result.completed, **self.metrics.to_dict(),
-            "limit_hits": dict(zip(result.joint_names, map(int, self.limit_hits),
-                                   strict=True)),
+            "limit_hits": dict(zip(result.joint_names, map(int, self.limit_hits), strict=True)),
             **self.judgement.to_dict(result.joint_names, result.units)}
         gains = {name: np.asarray(getattr(self.controller, name)).tolist()
                  for name in ("kp", "kv", "bound") if hasattr(self.controller, name)}
         if gains:
             out["gains"] = gains
-        adaptive = self.adaptive_record()
-        if adaptive is not None:
+        if (adaptive := self.adaptive_record()) is not None:
             out["adaptive"] = adaptive
         bank = self.context.bank
         out["design"] = {
@@ -214,8 +192,7 @@ class RunOutcome:
 
     def frame_record(self) -> dict[str, Any]:
         """For a Cartesian motion, the frame's errors over the metrics' window: position RMS
-        and largest [mm], orientation RMS [deg] (None without orientations), IK residual
-        [mm]; empty otherwise."""
+        and largest [mm], orientation RMS [deg] (or None), IK residual [mm]; else empty."""
         from sfc_pin.model.cartesian import CartesianTrajectory, frame_errors
 
         traj, frame = self.context.trajectory, self.spec.frame
@@ -238,10 +215,9 @@ class RunOutcome:
 def execute(spec: RunSpec, *, context: RobotContext | None = None,
             progress: Progress | None = None,
             label: Callable[[RunSpec], str] | None = None) -> RunOutcome:
-    """Prepare (unless ``context`` is given), build, simulate and judge ``spec``.
-    ``progress`` is called as the run goes; ``label`` names the controller in the result
-    (default its registry label). Raises SimulationError when the run diverges (its
-    ``.result`` holds it up to then)."""
+    """Prepare (unless ``context`` is given), build, simulate and judge ``spec``; ``label``
+    names the controller (default its registry label). SimulationError (its ``.result`` up
+    to then) when the run diverges."""
     ctx = context if context is not None else prepare(spec)
     run = build(spec, ctx)
     name = label(spec) if label is not None else LAW_LABELS[spec.controller]

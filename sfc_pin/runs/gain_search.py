@@ -41,10 +41,9 @@ FIRST_STEP, MIN_STEP = 2.0, 1.05
 @dataclass(frozen=True)
 class GainSearch:
     """The outcome of :func:`search_ctc_gains`: the gains found, ``kp`` [1/s^2] and ``kv``
-    [1/s] per joint, the largest critically damped ones (``w^2``, ``2 w``), the objective
-    (sum over joints of the RMS error over ``t >= transient`` [rad]) at each, the window's
-    start ``transient`` [s], the ``runs`` made (bisection included; a gain set tried again
-    counts again) and the ``budget`` the compass search was allowed."""
+    [1/s] per joint, the largest critically damped ones, the objective at each (summed RMS
+    error over ``t >= transient`` [s], in [rad]), the ``runs`` made (a repeat counts again)
+    and the compass search's ``budget``."""
 
     kp: np.ndarray
     kv: np.ndarray
@@ -75,9 +74,9 @@ def ctc_run(robot: Robot, plant: Plant, trajectory: Trajectory, settings: Simula
             events: Sequence[LinkInertiaChange] = ()) -> SimulationResult:
     """One computed-torque run on ``robot``'s model with gains kp [1/s^2], kv [1/s] from
     ``q0`` [rad] or [m] (default the trajectory's start), the plant's ``events`` applied."""
-    ctrl = ComputedTorqueController(robot, kp, kv)
-    return simulate(plant, ctrl, trajectory, settings, sensor=sensor, actuator=actuator,
-                    stop=stop, label=label, q0=q0, events=events)
+    return simulate(plant, ComputedTorqueController(robot, kp, kv), trajectory, settings,
+                    sensor=sensor, actuator=actuator, stop=stop, label=label, q0=q0,
+                    events=events)
 
 
 #: Samples between two checks of a compass run's error against the best so far.
@@ -100,10 +99,8 @@ class _Counter:
         self.saturated = stop_on_saturation(plant.effort_limit)
         self.limit: list[float] = np.array(plant.effort_limit, dtype=float).tolist()
         self.runs = 0
-        #: gain set -> its objective (None: a sample saturates)
-        self.done: dict[bytes, float | None] = {}
-        #: gain set -> the bound its run was cut at (its objective is above it)
-        self.cut: dict[bytes, float] = {}
+        self.done: dict[bytes, float | None] = {}  # gain set -> objective (None: saturates)
+        self.cut: dict[bytes, float] = {}  # gain set -> the bound its run was cut at
         self.plant = plant
         self.window: tuple[int, float, list[list[float]]] | None = None
         if transient is not None and plant.robot.nq == plant.robot.nv:
@@ -117,12 +114,10 @@ class _Counter:
             self.window = (first, 1.0 / int(inside.sum()), desired.tolist())
 
     def _stop(self, bound: float) -> tuple[StopCondition, list[bool]]:
-        saturated, plant = self.saturated, self.plant
-        cut = [False]
+        plant, cut = self.plant, [False]
         if self.window is None or not bound < float("inf"):
-            return saturated, cut
-        first, inv_n, desired = self.window
-        lim = self.limit
+            return self.saturated, cut
+        (first, inv_n, desired), lim = self.window, self.limit
         sums = [0.0] * len(lim)
         above = bound * (1.0 + _BOUND_MARGIN)
         joints = range(len(sums))
@@ -207,9 +202,8 @@ def search_ctc_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
                      q0: np.ndarray | None = None,
                      events: Sequence[LinkInertiaChange] = ()) -> GainSearch:
     """Per-joint kp, kv minimising the RMS error after ``transient`` [s] with no sample
-    saturating, by a compass search from the critically damped gains within ``budget``
-    runs (docs/real-conditions.md#gain-search), each run starting at ``q0`` [rad] or [m]
-    (default the trajectory's start), the plant's ``events`` (a payload schedule) applied."""
+    saturating, by a compass search from the critically damped gains within ``budget`` runs
+    (docs/real-conditions.md#gain-search), each from ``q0`` [rad] or [m] with ``events``."""
     run = _Counter(robot, plant, trajectory, settings, transient, sensor=sensor,
                    actuator=actuator, q0=q0, events=tuple(events))
     n = robot.nv

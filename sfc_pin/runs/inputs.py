@@ -1,6 +1,5 @@
 """The files a run reads, by role (``trajectory``, ``bank``, ``robot``, ``robot friction``,
-``model``, ``model friction``): their paths and SHA-256 (of the bytes
-:func:`sfc_pin.files.read_input` returns), recorded by ``track --json``, checked by ``--rerun``."""
+``model``, ``model friction``): paths and SHA-256 (``track --json``; ``--rerun`` checks)."""
 
 from __future__ import annotations
 
@@ -66,8 +65,7 @@ def changed_inputs(spec: RunSpec, recorded: Any, *, record: str) -> list[str]:
     changed = []
     for role, path in input_files(spec).items():
         if not path.exists():
-            raise RobotFileNotFoundError(str(path), f"{role} file named by {record}",
-                                         field=role)
+            raise RobotFileNotFoundError(str(path), f"{role} file named by {record}", field=role)
         if entries.get(role) != file_entry(path, f"{role} file named by {record}"):
             changed.append(f"the {role} file {path}")
     return changed

@@ -32,21 +32,15 @@ TRANSIENT = 2.0
 #: The laws of the comparison: JSON key (the law's registry name; ``ctc-critical`` is
 #: ``ctc`` at the critically damped gains) -> label in tables and figures.
 CONTROLLERS: Mapping[str, str] = MappingProxyType({
-    "sfc": "SFC (paper)",
-    "ctc": "CTC searched",
-    "ctc-critical": "CTC crit. damped",
-    "ctc-bounded": "CTC bounded",
-    "ctc-matched": "CTC matched",
-})
+    "sfc": "SFC (paper)", "ctc": "CTC searched", "ctc-critical": "CTC crit. damped",
+    "ctc-bounded": "CTC bounded", "ctc-matched": "CTC matched"})
 
 
 @dataclass(frozen=True)
 class ExperimentOutcome:
-    """Every law's run of the reference experiment: each law's
-    :class:`~sfc_pin.runs.execute.RunOutcome` over ``t >= TRANSIENT`` (``outcomes``, keyed
-    as :data:`CONTROLLERS`), the computed-torque gain ``search``, the SFC on the ideal
-    closed loop (no friction, clipping or sensor error: where V of eq. (5) applies) and the
-    whole experiment's ``wall_time`` [s]."""
+    """Every law's :class:`~sfc_pin.runs.execute.RunOutcome` over ``t >= TRANSIENT`` [s]
+    (``outcomes``, keyed as :data:`CONTROLLERS`), the gain ``search``, the SFC on the ideal
+    closed loop (where V of eq. (5) applies) and the experiment's ``wall_time`` [s]."""
 
     outcomes: Mapping[str, RunOutcome]
     search: GainSearch
@@ -75,8 +69,7 @@ class ExperimentOutcome:
     @property
     def verdicts(self) -> Mapping[str, str]:
         """Each law's verdict (:mod:`sfc_pin.runs.verdict`)."""
-        return MappingProxyType({k: o.judgement.verdict.value
-                                 for k, o in self.outcomes.items()})
+        return MappingProxyType({k: o.judgement.verdict.value for k, o in self.outcomes.items()})
 
     @property
     def bank(self) -> SectorialFuzzyBank:
@@ -115,9 +108,8 @@ class ExperimentOutcome:
         return self.runs[name].metrics(self.settled_from)
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON summary: per law the record ``track --json`` writes, with the errors in
-        [deg] over both windows and the gains kp [1/s^2], kv [1/s] where there are; then the
-        windows, timing, gain search and imperfections."""
+        """The JSON summary: per law the ``track --json`` record, errors in [deg] over both
+        windows, gains kp [1/s^2], kv [1/s]; then windows [s], timing, search, imperfections."""
         deg = np.ones(self.sfc.error.shape[1], dtype=bool)
         errors = ("rms_error_deg", "max_error_deg")
         out: dict[str, Any] = {}
@@ -133,8 +125,7 @@ class ExperimentOutcome:
             out[name] = d
         out["ctc-bounded"]["bound_rad_per_s2"] = [p.output[-1] for p in self.bank.partitions]
         out.update({
-            "transient_s": TRANSIENT, "settled_from_s": self.settled_from,
-            "plant": self.sfc.plant,
+            "transient_s": TRANSIENT, "settled_from_s": self.settled_from, "plant": self.sfc.plant,
             "duration_s": self.duration, "dt_s": self.sfc.dt, "wall_time_s": self.wall_time,
             "gain_search": self.search.to_dict(), "gain_search_runs": self.search.runs,
             "imperfections": out["sfc"]["imperfections"],
@@ -146,9 +137,9 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
                          imperfections: Imperfections | None = None,
                          plant: PlantName = "native", budget: int = DEFAULT_BUDGET,
                          progress: Progress | None = None) -> ExperimentOutcome:
-    """Run the reference experiment for every law: each run ``duration`` [s] sampled every
-    ``dt`` [s] on ``plant`` with ``imperfections`` (default none); ``budget``: runs the
-    compass search may make (an integer >= 0); ``progress``: of the SFC run."""
+    """Run the reference experiment for every law: runs of ``duration`` [s] sampled every
+    ``dt`` [s] on ``plant`` with ``imperfections``; ``budget``: the compass search's runs
+    (an integer >= 0); ``progress``: of the SFC run."""
     start = time.perf_counter()
     integer("gain search budget", budget, low=0, field="budget")
     imp = imperfections if imperfections is not None else Imperfections()

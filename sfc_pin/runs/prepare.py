@@ -27,19 +27,15 @@ class RobotContext:
     """What every run on one robot, motion and bank shares.
 
     Attributes:
-        robot: The nominal robot: the controllers' model (``spec.model``, or the robot).
-        trajectory: The desired motion.
-        start: Where the motion starts, joint positions [rad] or [m] (read-only).
-        bank: The fuzzy bank, in the robot's joint order.
-        design: The default design the bank came from (or filled the file's gaps), if any.
-        friction: The nominal friction (the model's: what friction compensation adds).
+        robot, friction: The nominal robot (the controllers' model: ``spec.model`` or the
+            robot) and its friction (what friction compensation adds).
+        trajectory, start: The desired motion and where it starts [rad] or [m] (read-only).
+        bank, design: The fuzzy bank (the robot's joint order) and its default design, if any.
         notes: What was assumed or changed, one sentence each.
         plant_robot, plant_friction: The robot the plant simulates (before the
             imperfections) and its friction; None: ``robot``, ``friction``.
-        mass_bound: The upper bound [kg] of an adaptive law's payload estimate: the heaviest
-            payload the motion carries at the payload frame inside 90 % of the torque limits
-            (:func:`sfc_pin.control.design.motion_payload`); inf for a law that estimates
-            nothing, or a motion without such a payload (the law's own default then).
+        mass_bound: The upper bound [kg] of an adaptive law's payload estimate
+            (:func:`sfc_pin.control.design.motion_payload`); inf: none (the law's default).
     """
 
     robot: Robot
@@ -67,9 +63,8 @@ class RobotContext:
 def resolve_motion(robot: Robot, spec: RunSpec, **design: Any
                    ) -> tuple[Trajectory, np.ndarray, BankDesign | None, tuple[str, ...]]:
     """``spec``'s motion over its duration [s], its start [rad] or [m], the default design
-    fitted to it (``default`` only) and its notes: ``default``, ``paper`` (eq. (9), 2
-    joints, from rest hanging) or a CSV of joints, waypoints or Cartesian poses.
-    ``design``: the keywords of :func:`sfc_pin.control.design.design_bank`."""
+    fitted to it (``default`` only) and its notes; ``design``: the keywords of
+    :func:`sfc_pin.control.design.design_bank`."""
     word, kind = spec.trajectory, spec.trajectory_kind
     traj: Trajectory
     notes: tuple[str, ...] = ()
@@ -104,15 +99,14 @@ def resolve_bank(robot: Robot, word: str, trajectory: Trajectory, duration: floa
                  design: BankDesign | None = None, **options: Any
                  ) -> tuple[SectorialFuzzyBank, BankDesign | None]:
     """The fuzzy bank named by ``word`` and the design behind it: ``design`` (the default
-    design over ``duration`` [s], or ``design`` when made), ``paper`` (Sec. 6, 2 joints) or
-    a TOML file of partitions (joints it leaves out take the default design)."""
+    design over ``duration`` [s], or ``design`` when made), ``paper`` or a TOML file
+    (joints it leaves out take the default design)."""
     if word == "paper":
         if robot.nv != 2:
             raise SettingsError(f"the paper's bank is for 2 joints; robot {robot.name!r} has "
                                 f"{robot.nv}", field="bank", value=word)
         return SectorialFuzzyBank.paper(names=robot.joint_names), None
-    made = design if design is not None else design_bank(robot, trajectory, duration,
-                                                         **options)
+    made = design if design is not None else design_bank(robot, trajectory, duration, **options)
     if word == "design":
         return made.bank, made
     from sfc_pin.fuzzy.config import load_bank_toml
@@ -122,8 +116,7 @@ def resolve_bank(robot: Robot, word: str, trajectory: Trajectory, duration: floa
 
 
 def check_stability(bank: SectorialFuzzyBank, source: str, allow: bool) -> None:
-    """Refuse a bank from ``source`` that fails the Sec. 4 conditions of the stability
-    proof, unless ``allow`` (then warn)."""
+    """Refuse a bank from ``source`` failing the stability conditions, unless ``allow`` (warn)."""
     from sfc_pin.fuzzy.sectorial import check_bank
 
     report = check_bank(bank)
@@ -143,9 +136,7 @@ ContextKey = tuple[object, ...]
 
 def _design_options(spec: RunSpec) -> dict[str, Any]:
     """The keywords of ``spec``'s default design (:func:`sfc_pin.control.design.design_bank`):
-    the payload [kg] it is sized for (None: the heaviest; 0 for a law that estimates it
-    online), its frame, the sensor's noise (None: exact) and whether light joints are
-    stiffened (for a law that estimates nothing: :func:`sfc_pin.control.design.stiff_omega`)."""
+    payload [kg] (0 for a law that estimates it), frame, noise, ``stiffen`` (laws that don't)."""
     estimating = spec.controller in ESTIMATING_LAWS
     return {"dt": spec.dt, "payload": 0.0 if spec.design_payload is None and estimating
             else spec.design_payload, "payload_frame": spec.imperfections.payload_frame,
@@ -159,8 +150,7 @@ def context_key(spec: RunSpec) -> ContextKey:
 
 
 def check_same_joints(robot: Robot, model: Robot) -> None:
-    """Refuse (SettingsError, ``field="model"``) a controller's ``model`` whose joints
-    (names, order, kinds) are not those of the simulated ``robot``."""
+    """Refuse (SettingsError, ``field="model"``) a ``model`` whose joints are not ``robot``'s."""
     ours = [(j.name, j.kind) for j in robot.joints]
     theirs = [(j.name, j.kind) for j in model.joints]
     if ours == theirs:
@@ -191,10 +181,9 @@ def load_model(spec: RunSpec) -> Robot | None:
 
 def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     """The robot (``robot`` when loaded, else loaded without geometry), motion and bank of
-    ``spec``, checked. With a ``spec.model`` the motion, design, bank and nominal friction
-    are the model's (:func:`check_same_joints`), the plant's the robot's. A bank file must
-    meet the stability conditions unless ``spec.allow_unstable``; a friction scale on a
-    robot without friction warns (``FrictionScaleWarning``)."""
+    ``spec``, checked; with a ``spec.model`` the motion, design, bank and nominal friction
+    are the model's, the plant's the robot's. A bank file must meet the stability
+    conditions unless ``spec.allow_unstable``."""
     if robot is None:
         from sfc_pin.model.loading import load_robot
 
@@ -214,8 +203,7 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
     trajectory, start, fitted, notes = resolve_motion(nominal, spec, **options)
     if spec.trajectory != "default":  # the default motion is made inside the limits
         check_limits(trajectory, nominal, spec.duration)
-    bank, design = resolve_bank(nominal, spec.bank, trajectory, spec.duration, fitted,
-                                **options)
+    bank, design = resolve_bank(nominal, spec.bank, trajectory, spec.duration, fitted, **options)
     if spec.bank not in ("design", "paper"):
         check_stability(bank, spec.bank, spec.allow_unstable)
     all_notes = (*notes, *(n for n in (design.notes if design else ()) if n not in notes))

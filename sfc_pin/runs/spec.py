@@ -41,8 +41,7 @@ def _fail(name: str, message: str, value: Any) -> SettingsError:
     return SettingsError(f"{name}: {message}, got {value!r}", field=name, value=value)
 
 
-def _check_text(name: str, value: Any, expected: str) -> None:
-    """Refuse a ``value`` that is not a non-empty string without NUL."""
+def _check_text(name: str, value: Any, expected: str) -> None:  # a non-empty string, no NUL
     if not isinstance(value, str) or not value or "\0" in value:
         raise _fail(name, expected, value)
 
@@ -56,13 +55,9 @@ def _plain(value: Any) -> Any:
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """Which robot: what :func:`sfc_pin.model.loading.load_robot` is given.
-
-    Attributes:
-        source: A URDF path, ``cicese_arm2`` or an example-robot-data name.
-        lock: Joints held fixed; None for the robot's default locks.
-        fixed_base: Weld a floating root to the world.
-    """
+    """Which robot, for :func:`sfc_pin.model.loading.load_robot`: ``source`` (a URDF path,
+    ``cicese_arm2`` or an example-robot-data name), ``lock`` (joints held fixed; None: the
+    robot's default locks), ``fixed_base`` (weld a floating root to the world)."""
 
     source: str
     lock: tuple[str, ...] | None = None
@@ -79,47 +74,33 @@ class RobotSpec:
 
 @dataclass(frozen=True)
 class RunSpec:
-    """A run, validated on construction (each field's error names the field).
+    """A run, validated on construction (each field's error names the field); the fields are
+    ``track``'s options (docs/command-line.md).
 
     Attributes:
-        robot: The robot and its locks: what the plant simulates.
-        model: The controller's model of it (URDF path or robot name with the robot's locks
-            and base, and its joints): the laws' dynamics, nominal friction, design and
-            motion. None: the robot itself.
-        controller: The law (:func:`sfc_pin.control.registry.controller_names`).
-        trajectory: ``default``, ``paper`` (eq. (9), 2 joints) or a CSV path of
-            ``t,<joint>,...`` [s], [rad] or [m].
-        trajectory_kind: How a CSV is read: ``joints`` (a spline), ``waypoints`` (ruckig's
-            jerk-limited segments) or ``cartesian`` (``t,x,y,z[,qw,qx,qy,qz]`` poses of
-            ``frame`` [s], [m]; pink's differential IK).
-        frame: The frame of a ``cartesian`` trajectory (its errors are reported too).
-        bank: ``design`` (the default design for the motion), ``paper`` (Sec. 6, 2 joints)
-            or a TOML path of partitions.
-        design_payload: The payload [kg] at the payload frame the default design's bounds
-            reject; None for the heaviest the motion carries within the torque limits (0
-            for the laws that estimate it online).
-        kp, kv: Gains of ``ctc`` [1/s^2], [1/s]: one for every joint or one per joint; empty
-            for the law's default.
+        robot, model: The robot the plant simulates, and the controllers' model of it (URDF
+            path or robot name, with the robot's locks and joints; None: the robot).
+        controller, plant: The law and the physics (names of their registries).
+        trajectory, trajectory_kind, frame: ``default``, ``paper`` (eq. (9)) or a CSV of
+            ``joints`` (``t,<joint>,...`` [s], [rad] or [m]), ``waypoints`` or ``cartesian``
+            poses of ``frame`` (``t,x,y,z[,qw,qx,qy,qz]`` [s], [m]).
+        bank: ``design`` (the default design), ``paper`` (Sec. 6, 2 joints) or a TOML path.
+        design_payload: The payload [kg] the default design's bounds reject; None for the
+            heaviest the motion carries (0 for the laws that estimate it online).
+        kp, kv: Gains of ``ctc`` [1/s^2], [1/s]: one, or one per joint; empty: the default.
         allow_unstable: Run a bank file that fails the stability conditions (warning).
-        plant: The simulated physics (:func:`sfc_pin.simulation.plants.plant_names`).
-        friction: Whether the plant has the robot's friction.
-        compensate_friction: Add the nominal friction at the desired velocity to the law's
-            torque (:mod:`sfc_pin.control.friction_compensation`).
+        friction, compensate_friction, limits: The plant's friction; the nominal friction
+            added to the law's torque; the plant's hard stops at the URDF's position limits.
         estimate_friction, estimate_com, estimate_inertia: What the adaptive laws estimate
-            besides the payload's mass: each joint's viscous and Coulomb friction, the
-            payload's centre of mass, its 10 inertial parameters (implies the centre of
-            mass); the last two are refused for the other laws.
-        limits: Whether the plant has hard stops at the URDF's joint position limits.
+            besides the payload's mass; the last two only for them.
         imperfections: What the real robot and its sensing differ by.
-        initial_error: Start error [rad] or [m]: empty for none, one value for every joint
-            with alternating sign (+, -, +, ...), or one per joint.
-        duration, dt: Length of the run and control sample period [s].
-        substeps: Plant integration steps per sample, 1 to 10,000, at most
-            :data:`~sfc_pin.simulation.budget.MAX_STEPS` in the whole run.
+        initial_error: Start error [rad] or [m]: none, one for every joint with alternating
+            sign (+, -, +, ...), or one per joint.
+        duration, dt, substeps: Length of the run and sample period [s]; plant steps per
+            sample (1 to 10,000; :data:`~sfc_pin.simulation.budget.MAX_STEPS` in the run).
         saturate: Clip the torques to the effort limits.
         transient: Start of the metrics' window [s]; None for the second half of the run.
-        tolerance, tolerance_m: RMS error a rotational [rad] or prismatic [m] joint may keep
-            and be ``ok``.
+        tolerance, tolerance_m: RMS error a rotational [rad] or prismatic [m] joint may keep.
     """
 
     robot: RobotSpec
@@ -185,14 +166,12 @@ class RunSpec:
         for name in ("kp", "kv"):
             put(name, numbers(name, getattr(self, name), low=0, above=True))
         if self.design_payload is not None:
-            put("design_payload", number("design_payload", self.design_payload, low=0,
-                                         unit="[kg]"))
+            put("design_payload", number("design_payload", self.design_payload, low=0, unit="[kg]"))
         check_gains(self.controller, self.kp or None, self.kv or None)
         put("initial_error", numbers("initial_error", self.initial_error))
         if not isinstance(self.imperfections, Imperfections):
             raise _fail("imperfections", "expected an Imperfections", self.imperfections)
-        settings = SimulationSettings(duration=self.duration, dt=self.dt,
-                                      saturate=self.saturate)
+        settings = SimulationSettings(duration=self.duration, dt=self.dt, saturate=self.saturate)
         put("duration", settings.duration)
         put("dt", settings.dt)
         put("_settings", settings)
@@ -228,9 +207,8 @@ class RunSpec:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
-        """The spec that :meth:`to_dict` wrote (also a campaign's ``[run]`` table): a field
-        left out takes its default (``imperfections`` field by field); unknown fields are
-        refused, an imperfection's error is named ``imperfections.FIELD``."""
+        """The spec :meth:`to_dict` wrote (or a campaign's ``[run]``): absent fields take their
+        defaults, unknown ones refused; an imperfection's error names ``imperfections.X``."""
         if not isinstance(data, Mapping):
             raise _fail("run", "expected a table of the run's fields", type(data).__name__)
         known = set(cls.__dataclass_fields__)

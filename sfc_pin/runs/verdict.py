@@ -32,11 +32,9 @@ class Verdict(str, Enum):
 
 @dataclass(frozen=True)
 class Reason:
-    """One criterion a run that is not ``ok`` meets: its ``kind`` (``ended_early``,
-    ``rms_error``, ``peak_error`` or ``saturated``), the ``verdict`` it gives, the run's
-    ``value`` (errors in tolerances, the saturated share from 0 to 1, 0 for an early end),
-    the ``limit`` beyond which it is met (same unit) and the (worst) ``joint``'s index for
-    an error (else None)."""
+    """One criterion a run that is not ``ok`` meets: ``kind`` (``ended_early``, ``rms_error``,
+    ``peak_error``, ``saturated``), the ``verdict`` it gives, the run's ``value`` and its
+    ``limit`` (in tolerances, or a share 0 to 1), the worst ``joint``'s index (or None)."""
 
     kind: str
     verdict: Verdict
@@ -54,17 +52,10 @@ class Reason:
 
 @dataclass(frozen=True)
 class Judgement:
-    """A verdict and what it rests on (arrays read-only).
-
-    Attributes:
-        tolerance: Each joint's tolerance on its error [rad] or [m].
-        ratio, peak_ratio: Each joint's RMS and largest error over its tolerance.
-        worst: Index of the joint with the largest ratio.
-        completed: Whether the run reached its end.
-        saturated: Share of the samples (0 to 1) at which some joint's torque passed its
-            limit.
-        reasons: The criteria the run meets (empty for ``ok``).
-    """
+    """A verdict and what it rests on (arrays read-only): each joint's ``tolerance`` [rad] or
+    [m], RMS and largest error over it (``ratio``, ``peak_ratio``), the ``worst`` joint's
+    index (largest ratio), whether the run ``completed``, the share (0 to 1) of samples at
+    which some joint's torque passed its limit (``saturated``) and the ``reasons``."""
 
     verdict: Verdict
     tolerance: np.ndarray
@@ -76,8 +67,7 @@ class Judgement:
     reasons: tuple[Reason, ...] = ()
 
     def to_dict(self, joint_names: tuple[str, ...], units: tuple[str, ...]) -> dict[str, object]:
-        """The JSON record: verdict, reasons, each joint's tolerance ([deg] or [m]) and its
-        RMS and largest error over it."""
+        """The JSON record: verdict, reasons, tolerances ([deg] or [m]), errors over them."""
         shown = [math.degrees(t) if u == "rad" else float(t)
                  for t, u in zip(self.tolerance, units, strict=True)]
 
@@ -98,8 +88,7 @@ class Judgement:
         return ", ".join(r.kind.replace("_", " ") for r in self.reasons)
 
     def summary(self) -> str:
-        """One line: the verdict, the worst RMS and largest errors in tolerances, the
-        saturated share, and their limits."""
+        """One line: verdict, worst RMS and largest errors, saturated share, and their limits."""
         rms = float(self.ratio.max(initial=0.0))
         peak = float(self.peak_ratio.max(initial=0.0))
         why = self.why
@@ -111,8 +100,8 @@ class Judgement:
 
     def warning(self, joint_names: tuple[str, ...], units: tuple[str, ...],
                 metrics: TrackingMetrics) -> str | None:
-        """One line when the verdict is not ``ok`` (None when it is): each reason, errors in
-        [deg] ([m] on a prismatic joint) over the window of ``metrics``."""
+        """One line when the verdict is not ``ok`` (else None): each reason, errors in [deg] or
+        [m] over the window of ``metrics``."""
         if self.verdict is Verdict.OK:
             return None
         window = f"over t >= {metrics.transient:.3g} s"
@@ -155,9 +144,7 @@ def judge(metrics: TrackingMetrics, units: tuple[str, ...], tolerance: float,
           tolerance_m: float, *, completed: bool = True) -> Judgement:
     """The verdict of a run's ``metrics``, with ``tolerance`` [rad] for rotational joints and
     ``tolerance_m`` [m] for prismatic ones (``units``: each joint's "rad" or "m"), by the
-    rule of docs/command-line.md: ``lost`` beyond :data:`LOST_FACTOR` tolerances of RMS error
-    or ended early; ``degraded`` beyond 1, a largest error beyond :data:`PEAK_FACTOR`, or
-    more than :data:`SATURATION_LIMIT` of the samples saturated; else ``ok``."""
+    rule of docs/command-line.md, Verdicts."""
     tol = np.array([tolerance if u == "rad" else tolerance_m for u in units], dtype=float)
     ratio = _ratio(np.asarray(metrics.rms_error, dtype=float), tol)
     peak = _ratio(np.asarray(metrics.max_error, dtype=float), tol)

@@ -1,7 +1,5 @@
-"""The picture of a fuzzy bank (``check --plot``): per joint a heat map of phi(e, e') on
-symmetric-log axes (why: docs/viewer.md#figures), the breakpoints dashed and, hatched, where
-a property of paper Sec. 3 or a condition of the Sec. 4 proof fails (:func:`check_bank`).
-"""
+"""The picture of a fuzzy bank (``check --plot``): per joint a heat map of phi(e, e'), its
+breakpoints and where a property or a stability condition fails (docs/viewer.md#figures)."""
 
 from __future__ import annotations
 
@@ -17,8 +15,7 @@ from sfc_pin.viz.plots import OUTSIDE, FigurePath, pyplot, save_figure
 
 __all__ = ["plot_bank"]
 
-#: Plot range beyond the outer breakpoints (factor).
-MARGIN = 1.4
+MARGIN = 1.4  #: plot range beyond the outer breakpoints (factor)
 _HATCHES = ("////", "\\\\\\\\", "xx", "..", "++", "oo")
 
 
@@ -48,10 +45,9 @@ def _draw(ax: Any, region: Region, scale: float, lim_e: float, lim_d: float,
 
 def plot_bank(bank: SectorialFuzzyBank, path: FigurePath = None, *,
               degrees: bool = True, prismatic: Collection[str] = ()) -> Any:
-    """The heat maps of every joint's phi of ``bank`` with breakpoints and failure regions: the
-    matplotlib figure, written to the PNG file ``path`` and closed (None: kept open).
-    ``degrees`` shows angles in [deg], [deg/s], [deg/s^2] (otherwise [rad], ...); the joints
-    named in ``prismatic`` are always in [m], [m/s], [m/s^2]."""
+    """The heat maps of every joint's phi of ``bank`` (the figure, written to the PNG ``path``
+    and closed; None: kept open), in [deg], [deg/s], [deg/s^2] if ``degrees`` (else [rad],
+    ...), the joints in ``prismatic`` in [m], [m/s], [m/s^2]."""
     plt = pyplot()
     report = check_bank(bank)
     n = bank.n

@@ -1,6 +1,5 @@
-"""Framing a motion: the box [m] its geometry fills, meshcat's camera placed to fit it
-(vertical field of view ``FOV`` [rad]), the background, and a floor grid under the box.
-"""
+"""Framing a motion: the box [m] its geometry fills, meshcat's camera fitted to it, the
+background and a floor grid (docs/viewer.md#framing)."""
 
 from __future__ import annotations
 
@@ -17,12 +16,9 @@ from sfc_pin.viz.parts import local_box, visual_model
 
 __all__ = ["BACKGROUND_RGB", "FLOOR_RGB", "FLOOR_ROOT", "FOV", "aim_camera", "bounds", "draw_floor"]
 
-FLOOR_ROOT = "floor"
-"""Scene node (under ``/meshcat``) of the floor grid."""
-BACKGROUND_RGB = ((0.98, 0.98, 0.98), (0.80, 0.80, 0.80))
-"""Top and bottom colours of the background gradient."""
-FLOOR_RGB = (0.55, 0.55, 0.58)
-"""Colour of the floor grid's lines."""
+FLOOR_ROOT = "floor"  #: scene node (under ``/meshcat``) of the floor grid
+BACKGROUND_RGB = ((0.98, 0.98, 0.98), (0.80, 0.80, 0.80))  #: the background's top, bottom
+FLOOR_RGB = (0.55, 0.55, 0.58)  #: colour of the floor grid's lines
 FOV = np.deg2rad(75.0)  # vertical field of view of meshcat's default camera [rad]
 _FILL = 0.95  # fraction of the half field of view the motion's bounding box may fill
 _FILL_HEIGHT = 0.74  # the same, vertically: bands at the top and bottom hold the captions
@@ -32,8 +28,7 @@ _ELEVATION = np.deg2rad(18.0)  # camera elevation above the horizontal [rad]
 
 def bounds(robot: Robot, configurations: Sequence[np.ndarray]) -> tuple[np.ndarray, ...]:
     """Corners (lower, upper) [m] of a box holding the geometry over ``configurations``, and
-    the vector [m] from the centre of the geometry fixed to the world to that of the moving
-    geometry at the first (zero when either is absent)."""
+    the vector [m] from the fixed geometry's centre to the moving one's at the first (or 0)."""
     geoms = visual_model(robot)
     data = (robot.model.createData(), geoms.createData())
     boxes = [local_box(obj) for obj in geoms.geometryObjects]
@@ -51,9 +46,8 @@ def bounds(robot: Robot, configurations: Sequence[np.ndarray]) -> tuple[np.ndarr
 
 
 def aim_camera(vis: Any, lo: np.ndarray, hi: np.ndarray, front: np.ndarray) -> None:
-    """Aim meshcat's camera at the box ``[lo, hi]`` [m] and fit the box in the view, from
-    the side that ``front`` [m] points to; the scene is shifted to centre the box (why:
-    docs/viewer.md#framing)."""
+    """Aim meshcat's camera at the box ``[lo, hi]`` [m] to fit it, from the side ``front``
+    [m] points to; the scene is shifted to centre the box (docs/viewer.md#framing)."""
     centre, extent = 0.5 * (lo + hi), hi - lo
     if extent[1] <= extent[0]:
         axis, side = np.array([0.0, -1.0, 0.0]), np.array([1.0, 0.0, 0.0])
@@ -87,8 +81,7 @@ def _nice_step(x: float) -> float:
 
 
 def draw_floor(vis: Any, lo: np.ndarray, hi: np.ndarray) -> None:
-    """A square grid of lines on the floor (``z = 0`` or below ``lo``) under the motion's box
-    ``[lo, hi]`` [m]."""
+    """A grid of lines on the floor (``z = 0`` or below) under the box ``[lo, hi]`` [m]."""
     mg = kit().mg
     span = float(max(hi[0] - lo[0], hi[1] - lo[1], 0.2))
     step = _nice_step(span / 6.0)

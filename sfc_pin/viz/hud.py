@@ -1,6 +1,5 @@
-"""What a view says in words: the caption (robot, controller, payload [kg]), the legend, and,
-live, those and the clock drawn as PNG panels in front of meshcat's camera (``HUD_ROOT``).
-"""
+"""What a view says in words: caption, legend and, live, those and the clock as PNG panels in
+front of meshcat's camera (docs/viewer.md#the-live-view)."""
 
 from __future__ import annotations
 
@@ -17,16 +16,14 @@ from sfc_pin.viz.paths import ACTUAL_PATH_RGB, DESIRED_PATH_RGB
 
 __all__ = ["HUD_ROOT", "LiveHud", "caption_text", "hud_image", "legend_entries"]
 
-HUD_ROOT = "/Cameras/default/rotated/<object>/sfc_hud"
-"""Scene node of the live view's caption, legend and clock: a child of the camera."""
+HUD_ROOT = "/Cameras/default/rotated/<object>/sfc_hud"  #: the live HUD's node, under the camera
 _HUD_DISTANCE = 0.1  # in front of the camera [m]: the HUD plane
 _HUD_PX = 2.0 * np.tan(FOV / 2.0) * _HUD_DISTANCE / 800.0  # HUD units per pixel at 800 px
 
 
 def caption_text(robot: str, controller: str | None = None,
                  payload: float | str | None = None) -> str:
-    """The caption of a view: the robot, the controller and the payload [kg] (or its
-    schedule, as ``--payload-schedule`` writes it), as far as known."""
+    """The caption of a view: robot, controller and payload [kg] (or its schedule ``T:KG,...``)."""
     parts = [str(robot)]
     if controller:
         parts.append(str(controller))
@@ -48,9 +45,8 @@ def legend_entries(frame: str | None, ghost: bool) -> list[tuple[str, str, tuple
 
 def hud_image(lines: Sequence[tuple[str, str, tuple[float, ...] | None]], font_size: int,
               width: int = 0) -> tuple[bytes, int, int]:
-    """A PNG panel of the live view, as wide as its text (at least ``width`` pixels): each
-    line is (kind, text, colour), kind ``title`` (bold), ``clock``, ``line`` (a swatch of a
-    path before the text) or ``ghost`` (a swatch of the ghost)."""
+    """A PNG panel (bytes, width, height [px]) at least ``width`` px wide of lines (kind, text,
+    colour), kind ``title`` or ``clock`` (bold), ``line`` or ``ghost`` (with a swatch)."""
     from PIL import Image, ImageDraw, ImageFont
 
     font: Any
@@ -87,9 +83,7 @@ def hud_image(lines: Sequence[tuple[str, str, tuple[float, ...] | None]], font_s
 
 
 class LiveHud:
-    """The live view's caption (``title``) at the top, ``legend`` (:func:`legend_entries`)
-    at the bottom and clock under the caption, as panels under ``HUD_ROOT``, each node's
-    ``text`` property holding its text, for a program reading the scene."""
+    """The live view's caption, legend and clock; each node's ``text`` property holds its text."""
 
     def __init__(self, vis: Any, title: str,
                  legend: Sequence[tuple[str, str, tuple[float, ...] | None]]) -> None:
@@ -104,8 +98,7 @@ class LiveHud:
         self._clock = ""
 
     def _panel(self, name: str, png: bytes, width: int, height: int, y: float, text: str) -> None:
-        """A camera-facing plane showing ``png`` at about one pixel per pixel, centred at
-        height ``y`` (HUD units, from the middle of the view), drawn over the scene."""
+        """A plane showing ``png`` (``width`` x ``height`` [px]) at height ``y`` [m], on top."""
         mg = kit().mg
         texture = mg.ImageTexture(mg.PngImage(png), minFilter=1006, magFilter=1006)  # linear
         material = mg.MeshBasicMaterial(map=texture, transparent=True, depthTest=False,

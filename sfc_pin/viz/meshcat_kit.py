@@ -1,7 +1,5 @@
-"""meshcat as the views use it: its modules, Pinocchio's meshcat visualizer, three classes
-added to meshcat's (docs/viewer.md#the-scene), a window recording a replay page's commands,
-colours and materials.
-"""
+"""meshcat as the views use it: its modules, three classes added to meshcat's
+(docs/viewer.md#the-scene), a window recording a replay's commands, colours and materials."""
 
 from __future__ import annotations
 
@@ -23,8 +21,7 @@ FRONT, BACK = 0, 1  # three.js's sides of a face
 
 @functools.cache
 def kit() -> Any:
-    """meshcat, Pinocchio's meshcat visualizer module and the three classes added to meshcat's,
-    defined on first use: meshcat is imported only when a scene is built."""
+    """meshcat, Pinocchio's meshcat visualizer and the three added classes, made on first use."""
     mods = meshcat_modules()  # MissingDependencyError without them
     import meshcat.animation as animation
     import meshcat.geometry as mg
@@ -43,9 +40,8 @@ def kit() -> Any:
             return data
 
     class Group(mg.Object):
-        """Meshes (and groups of them) as one meshcat object, each geometry and material
-        lowered once however many meshes draw it. ``children`` are groups or
-        (geometry, material, matrix, render order) of meshes."""
+        """Meshes as one object: ``children`` are groups or (geometry, material, matrix,
+        render order) of meshes, each geometry and material lowered once."""
 
         def __init__(self, children: Sequence[Any], name: str = "",
                      matrix: np.ndarray | None = None, visible: bool = True) -> None:
@@ -80,8 +76,7 @@ def kit() -> Any:
             return data
 
     class ChildTrack(animation.AnimationTrack):
-        """An animation track of a named child of the animated object (``r3.position``):
-        meshcat's tracks move the object itself (``.position``)."""
+        """An animation track of a named child of the animated object (``r3.position``)."""
 
         def lower(self) -> dict[str, Any]:
             return {**super().lower(), "name": self.name}
@@ -92,8 +87,7 @@ def kit() -> Any:
 
 
 class Recorder:
-    """A meshcat window keeping the commands sent to it, lowered, each uuid renamed to its
-    number in order of first use (docs/viewer.md#the-replay-page)."""
+    """A meshcat window keeping the commands sent to it (docs/viewer.md#the-replay-page)."""
 
     def __init__(self) -> None:
         self.commands: list[dict[str, Any]] = []
@@ -105,9 +99,8 @@ class Recorder:
         self.commands.append(self._renamed(lowered))
 
     def _renamed(self, data: Any, number: bool = False) -> Any:
-        """``data`` with every uuid, where it is named and where it is referred to, replaced
-        by its number; with ``number``, each uuid it names (a ``uuid`` entry of any of its
-        dicts) given the next number first, unless it has one."""
+        """``data`` with every uuid replaced by its number; with ``number``, each uuid it
+        names (a ``uuid`` entry) given the next number first, unless it has one."""
         if isinstance(data, dict):
             own = data.get("uuid")
             if number and isinstance(own, str) and own not in self._ids:
@@ -128,8 +121,7 @@ def hex_colour(rgb: npt.ArrayLike) -> int:
 
 
 def phong(rgba: Sequence[float], flat: bool, **extra: Any) -> Any:
-    """meshcat's Phong material of ``rgba`` (translucent below opacity 1); ``flat`` shades
-    a mesh sent without normals."""
+    """meshcat's Phong material of ``rgba``; ``flat`` shades a mesh sent without normals."""
     opacity = float(rgba[3]) if len(rgba) > 3 else 1.0
     return kit().mg.MeshPhongMaterial(color=hex_colour(rgba), opacity=opacity,
                                       specular=0x202020, shininess=30.0, flatShading=flat, **extra)

@@ -1,7 +1,5 @@
-"""A meshcat server process and its client, stopped however the program ends (``close()``, a
-``with`` block, interpreter exit, on Linux its parent's death); no signal handler is installed
-(docs/viewer.md#the-server). meshcat is imported only when :func:`meshcat_modules` runs.
-"""
+"""A meshcat server process and its client, stopped however the program ends
+(docs/viewer.md#the-server); meshcat is imported only when :func:`meshcat_modules` runs."""
 
 from __future__ import annotations
 
@@ -20,8 +18,7 @@ from sfc_pin.errors import MissingDependencyError, OutputError
 
 __all__ = ["STOP_TIMEOUT", "MeshcatServer", "meshcat_modules", "start_meshcat"]
 
-STOP_TIMEOUT = 5.0
-"""How long a server may take to exit after SIGTERM before it is killed [s]."""
+STOP_TIMEOUT = 5.0  #: how long a server may take to exit after SIGTERM before it is killed [s]
 
 
 def meshcat_modules() -> types.SimpleNamespace:
@@ -60,21 +57,18 @@ def _stop_process(proc: subprocess.Popen[bytes] | None, timeout: float = STOP_TI
         proc.wait()
         raise
     finally:
-        for pipe in (proc.stdin, proc.stdout, proc.stderr):
-            if pipe is not None:
-                with contextlib.suppress(OSError):
-                    pipe.close()
+        for pipe in filter(None, (proc.stdin, proc.stdout, proc.stderr)):
+            with contextlib.suppress(OSError):
+                pipe.close()
 
 
-def _stop_all_servers() -> None:
-    """Stop every server still running (at exit)."""
+def _stop_all_servers() -> None:  # at exit
     for server in list(_SERVERS):
         server.close()
 
 
 def _die_with_parent(parent: int) -> Any:
-    """A ``preexec_fn`` that makes the server get SIGTERM when the thread that started it
-    dies, and exit if ``parent`` is already gone; None off Linux."""
+    """A ``preexec_fn`` tying the server to its starting thread's life (None off Linux)."""
     if not sys.platform.startswith("linux"):
         return None
     import ctypes
@@ -90,8 +84,7 @@ def _die_with_parent(parent: int) -> Any:
 
 
 def _spawn_server() -> tuple[subprocess.Popen[bytes], str]:
-    """Start ``meshcat.servers.zmqserver`` as meshcat does, tied to this process's life;
-    returns the process and its zmq address."""
+    """Start ``meshcat.servers.zmqserver`` as meshcat does: the process, its zmq address."""
     from meshcat.servers.zmqserver import match_zmq_url
 
     proc = subprocess.Popen([sys.executable, "-u", "-m", "meshcat.servers.zmqserver"],
@@ -117,8 +110,7 @@ def _spawn_server() -> tuple[subprocess.Popen[bytes], str]:
 
 
 class MeshcatServer(contextlib.AbstractContextManager["MeshcatServer"]):
-    """A running meshcat server and its client ``vis`` (a ``meshcat.Visualizer`` rooted at
-    ``/meshcat``); a context manager."""
+    """A running meshcat server and its client ``vis`` (a ``meshcat.Visualizer``)."""
 
     def __init__(self, vis: Any) -> None:
         self.vis = vis
@@ -145,7 +137,7 @@ class MeshcatServer(contextlib.AbstractContextManager["MeshcatServer"]):
         return self._closed
 
     def close(self) -> None:
-        """Stop the server process (terminate, then kill after ``STOP_TIMEOUT``); idempotent."""
+        """Stop the server (terminate, kill after ``STOP_TIMEOUT`` [s]); idempotent."""
         if self._closed:
             return
         self._closed = True
@@ -172,8 +164,7 @@ class MeshcatServer(contextlib.AbstractContextManager["MeshcatServer"]):
 def _window(mods: Any, zmq_url: str, proc: subprocess.Popen[bytes]) -> Any:
     """``ViewerWindow(zmq_url, start_server=False)`` without the two lines it prints."""
     window = object.__new__(mods.meshcat.visualizer.ViewerWindow)
-    window.server_proc = proc
-    window.zmq_url = zmq_url
+    window.server_proc, window.zmq_url = proc, zmq_url
     window.connect_zmq()
     window.web_url = window.request_web_url()
     window.connect_zmq()  # meshcat reconnects after asking the URL: its receiver needs it
@@ -181,8 +172,7 @@ def _window(mods: Any, zmq_url: str, proc: subprocess.Popen[bytes]) -> Any:
 
 
 def start_meshcat() -> MeshcatServer:
-    """Start a meshcat server (a separate process) on free ports and connect a client to
-    it; use it as a context manager, or call ``close()``."""
+    """Start a meshcat server process on free ports and connect a client to it."""
     mods = meshcat_modules()
     proc, zmq_url = _spawn_server()
     try:

@@ -1,7 +1,5 @@
-"""The robot's parts as meshcat draws them: each visual geometry as meshcat geometry, the
-meshes and materials of the robot and of its ghost, each part's world placement (4x4) at a
-configuration; lengths in [m]. Why they look so: docs/viewer.md#the-robot-and-its-ghost.
-"""
+"""The robot's parts as meshcat draws them: geometry, the robot's and ghost's meshes, world
+placements; lengths in [m] (docs/viewer.md#the-robot-and-its-ghost)."""
 
 from __future__ import annotations
 
@@ -23,12 +21,9 @@ from sfc_pin.viz.meshcat_kit import BACK, FRONT, hex_colour, kit, phong
 __all__ = ["GHOST_EDGE_RGBA", "GHOST_OUTLINE", "GHOST_RGBA", "Part", "ghost_meshes", "local_box",
            "placements", "robot_meshes", "scaled", "visual_model", "visual_parts"]
 
-GHOST_RGBA = (0.12, 0.78, 0.28, 0.42)
-"""Colour and opacity of the ghost's skin, drawn over the robot where the two coincide."""
-GHOST_EDGE_RGBA = (0.0, 0.52, 0.12, 0.85)
-"""Colour and opacity of the ghost's outline (its enlarged back faces)."""
-GHOST_OUTLINE = 0.004
-"""How far the ghost's outline stands out of its shapes [fraction of the motion's size]."""
+GHOST_RGBA = (0.12, 0.78, 0.28, 0.42)  #: colour and opacity of the ghost's skin
+GHOST_EDGE_RGBA = (0.0, 0.52, 0.12, 0.85)  #: colour and opacity of the ghost's outline
+GHOST_OUTLINE = 0.004  #: how far the ghost's outline stands out [fraction of the motion's size]
 _MAX_COLOURS = 16  # colours a mesh may have; beyond, it takes its commonest colour
 _COLOURED_FORMATS = (".dae", ".obj")  # mesh files whose own colours are read (by trimesh)
 
@@ -52,9 +47,8 @@ class Part:
 
 def _file_triangles(obj: pin.GeometryObject,
                     reference: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """A mesh file's triangles with each face's RGBA colour [0-255], read by trimesh, or None
-    (the URDF gives the mesh a colour, or its box is not that of ``reference``, the triangles
-    Pinocchio loaded [m])."""
+    """A mesh file's triangles [m] and face RGBA [0-255] by trimesh, or None (the URDF gives a
+    colour, or the box is not that of ``reference`` [m]: docs/viewer.md)."""
     if obj.overrideMaterial or Path(obj.meshPath).suffix.lower() not in _COLOURED_FORMATS:
         return None
     trimesh_log = logging.getLogger("trimesh")
@@ -76,9 +70,8 @@ def _file_triangles(obj: pin.GeometryObject,
                 colours.append(np.asarray(visual.face_colors, dtype=np.uint8)[:, :4])
             else:  # a material's one colour
                 main = getattr(getattr(visual, "material", None), "main_color", None)
-                colours.append(np.tile(np.asarray([230, 230, 230, 255] if main is None
-                                                  else main, dtype=np.uint8)[:4],
-                                       (len(mesh.faces), 1)))
+                rgba = np.asarray([230, 230, 230, 255] if main is None else main, dtype=np.uint8)
+                colours.append(np.tile(rgba[:4], (len(mesh.faces), 1)))
         tolerance = 1e-3 * float(np.max(np.ptp(reference, axis=0))) + 1e-9
         if (np.max(np.abs(vertices.min(axis=0) - reference.min(axis=0))) > tolerance
                 or np.max(np.abs(vertices.max(axis=0) - reference.max(axis=0))) > tolerance):
@@ -123,7 +116,7 @@ def _mesh_part(index: int, obj: pin.GeometryObject) -> Part | None:
 
 
 def _primitive_part(index: int, obj: pin.GeometryObject) -> Part | None:
-    """A primitive shape (box, cylinder, sphere, capsule...) by Pinocchio's loadPrimitive."""
+    """A primitive shape (box, cylinder, sphere...) by Pinocchio's loadPrimitive."""
     mc = kit()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -131,13 +124,13 @@ def _primitive_part(index: int, obj: pin.GeometryObject) -> Part | None:
     if not isinstance(shape, mc.mg.Geometry):
         return None
     box = local_box(obj)
+    lo, hi = box.min(axis=0), box.max(axis=0)
     return Part(index=index, name=obj.name, moving=obj.parentJoint != 0,
                 pieces=[(shape, tuple(float(c) for c in obj.meshColor))],
                 flat=isinstance(shape, mc.mg.TriangularMeshGeometry),
                 scale=np.asarray(obj.meshScale, dtype=float).copy(),
                 intrinsic=np.asarray(shape.intrinsic_transform(), dtype=float),
-                centre=0.5 * (box.min(axis=0) + box.max(axis=0)),
-                extent=box.max(axis=0) - box.min(axis=0))
+                centre=0.5 * (lo + hi), extent=hi - lo)
 
 
 def local_box(obj: pin.GeometryObject) -> np.ndarray:
@@ -173,14 +166,12 @@ def visual_parts(robot: Robot) -> list[Part]:
 
 
 def robot_meshes(part: Part) -> list[tuple[Any, ...]]:
-    """The robot's meshes of a part: (geometry, material, matrix, render order) of each
-    of its colours."""
+    """A part's meshes on the robot: (geometry, material, matrix, render order) per colour."""
     return [(geometry, phong(rgba, part.flat), part.intrinsic, 0) for geometry, rgba in part.pieces]
 
 
 def ghost_meshes(part: Part, margin: float) -> list[tuple[Any, ...]]:
-    """The ghost's outline (the part grown by ``margin`` [m], back faces) and skin of a part,
-    as (geometry, material, matrix, render order)."""
+    """A part's ghost meshes as :func:`robot_meshes`: outline (grown by ``margin`` [m]), skin."""
     skin = phong(GHOST_RGBA, part.flat, emissive=hex_colour(np.asarray(GHOST_RGBA[:3]) * 0.35),
                  side=FRONT, depthWrite=False, polygonOffset=True, polygonOffsetFactor=2.0,
                  polygonOffsetUnits=4.0)

@@ -1,6 +1,5 @@
-"""The tip's paths: a frame's world positions [m] along a motion, the samples a polyline keeps
-to stay within a tolerance [m] of them, the tubes that draw them (docs/viewer.md#the-tips-paths).
-"""
+"""The tip's paths: a frame's world positions [m] along a motion, the polyline kept of them
+and the tubes that draw them (docs/viewer.md#the-tips-paths)."""
 
 from __future__ import annotations
 
@@ -15,12 +14,9 @@ from sfc_pin.viz.meshcat_kit import BACK, hex_colour, kit
 __all__ = ["ACTUAL_PATH_RGB", "DESIRED_PATH_RGB", "PATHS_ROOT", "draw_paths", "path_indices",
            "tip_positions"]
 
-PATHS_ROOT = "paths"
-"""Scene node (under ``/meshcat``) of the tip's paths: ``desired`` and ``actual``."""
-DESIRED_PATH_RGB = (0.0, 0.62, 0.2)
-"""Colour of the tip's desired path (the ghost's green, darker)."""
-ACTUAL_PATH_RGB = (0.86, 0.06, 0.64)
-"""Colour of the tip's actual path (magenta)."""
+PATHS_ROOT = "paths"  #: scene node (under ``/meshcat``) of the ``desired`` and ``actual`` paths
+DESIRED_PATH_RGB = (0.0, 0.62, 0.2)  #: colour of the desired path (the ghost's green, darker)
+ACTUAL_PATH_RGB = (0.86, 0.06, 0.64)  #: colour of the actual path (magenta)
 _PATH_TOLERANCE = 2e-4  # a path's polyline stays this close to every sample [fraction of size]
 _PATH_MAX_POINTS = 4000  # vertices of a path's polyline at most
 _PATH_RADIUS = 0.0035  # radius of a path's tube [fraction of the motion's size], >= 1.5 mm
@@ -29,8 +25,7 @@ _TUBE_SIDES = 6
 
 
 def tip_positions(robot: Robot, q: np.ndarray, frame: str | None = None) -> np.ndarray:
-    """World positions [m] of ``frame`` (default the robot's tip frame) at each row of ``q``,
-    by Pinocchio's forward kinematics; shape (T, 3)."""
+    """World positions [m] (T, 3) of ``frame`` (default the tip frame) at each row of ``q``."""
     model = robot.model
     fid = robot.frame_id(robot.tip_frame if frame is None else frame)
     data = model.createData()
@@ -74,8 +69,7 @@ def path_indices(points: np.ndarray, tolerance: float,
 
 def _tube(points: np.ndarray, radius: float,
           sides: int = _TUBE_SIDES) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (a ring of ``sides`` around each point, centred on it) and triangles of a
-    tube of ``radius`` [m] along a polyline: meshcat's lines are one pixel wide in WebGL."""
+    """Vertices [m] (``sides`` per point) and triangles of a tube of ``radius`` [m] on a path."""
     n = len(points)
     tangents = np.gradient(points, axis=0) if n > 1 else np.array([[1.0, 0.0, 0.0]])
     normals, binormals = np.empty((n, 3)), np.empty((n, 3))
@@ -103,12 +97,9 @@ def _tube(points: np.ndarray, radius: float,
 
 
 def draw_paths(vis: Any, actual: np.ndarray, desired: np.ndarray | None, size: float) -> None:
-    """Draw the tip's ``actual`` and ``desired`` paths (T, 3) [m] as tubes under
-    ``/meshcat/paths``, their width and their polylines' tolerance in proportion to the
-    motion's ``size`` [m]."""
+    """Draw the tip's ``actual`` and ``desired`` paths (T, 3) [m] as tubes, sized in
+    proportion to the motion's ``size`` [m] (why so: docs/viewer.md#the-tips-paths)."""
     radius = max(_PATH_RADIUS * size, 0.0015)
-    # the desired tube is the wider: where the robot tracks it, it edges the actual one;
-    # back faces only: a tube looks the same (unlit), and what runs inside it shows through
     for name, points, rgb, width in (("desired", desired, DESIRED_PATH_RGB, _DESIRED_WIDTH),
                                      ("actual", actual, ACTUAL_PATH_RGB, 1.0)):
         if points is not None:

@@ -1,8 +1,6 @@
-"""Figures of closed-loop runs (matplotlib, imported only here; extra ``viz``): angles in
-[deg], prismatic positions in [m], torques in [N m] (forces in [N]) with their limits, legends
-outside the axes. Each function returns its figure: given a ``path`` it writes the PNG there
-and closes it; without one the figure stays open (close it with ``pyplot().close(fig)``).
-"""
+"""Figures of closed-loop runs (matplotlib, extra ``viz``; docs/viewer.md#figures): angles in
+[deg], positions in [m], torques in [N m] or [N]. Each returns its figure: given a ``path``
+written there as a PNG and closed, else left open (``pyplot().close(fig)``)."""
 
 from __future__ import annotations
 
@@ -60,8 +58,7 @@ def _scale(result: SimulationResult) -> tuple[np.ndarray, list[str]]:
 
 def _torque_panel(ax: Any, result: SimulationResult, joint: int, limit_lw: float,
                   **label: Any) -> None:
-    """A joint's applied torque [N m] (force [N]) against time, its limit dashed both ways;
-    ``label``: the y label's text properties."""
+    """A joint's torque [N m] or [N] against time [s] with its limits; ``label``: y label's."""
     ax.plot(result.t, result.tau[:, joint], lw=0.8, color="C0", label="applied")
     limit = result.torque_limit[joint]
     if np.isfinite(limit):
@@ -72,8 +69,7 @@ def _torque_panel(ax: Any, result: SimulationResult, joint: int, limit_lw: float
 
 
 def save_figure(fig: Any, path: FigurePath, caption: str = "") -> Any:
-    """``fig`` with ``caption`` wrapped under it; with a ``path`` written there as a PNG
-    (atomically, usual permissions) and closed, written or not."""
+    """``fig`` with ``caption``; with a ``path`` written there atomically as a PNG and closed."""
     if caption:
         fig.supxlabel("\n".join(textwrap.wrap(caption, 120)), fontsize=8, x=0.01,
                       ha="left", color="0.25")
@@ -88,9 +84,8 @@ def save_figure(fig: Any, path: FigurePath, caption: str = "") -> Any:
 
 def plot_errors(result: SimulationResult, path: FigurePath = None, title: str = "",
                 transient: float | None = None) -> Any:
-    """All joints' position errors against time (the paper's Figs. 4 and 7): the whole run
-    above, and below the errors after ``transient`` [s] (default the second half) on their
-    own scale, where a fraction of a degree is visible."""
+    """All joints' position errors against time (the paper's Figs. 4 and 7): the whole run,
+    and below those after ``transient`` [s] (default the second half) on their own scale."""
     plt = pyplot()
     scale, units = _scale(result)
     start = 0.5 * (result.t[0] + result.t[-1]) if transient is None else float(transient)
@@ -132,10 +127,9 @@ LEVEL_SETS = 6
 
 
 class EnergyCoordinate:
-    """One joint's error as ``x(e) = sign(e) sqrt(2 P(e))`` [rad/s] or [m/s],
-    ``P(e) = int_0^e phi(xi, 0) d xi``, in whose plane (x, e') the joint's part of V of
-    eq. (5) has circles for level sets (docs/viewer.md#figures). A table of x over e,
-    reaching ``|x| >= reach`` on both sides, maps either way by interpolation."""
+    """One joint's error as ``x(e) = sign(e) sqrt(2 P(e))`` [rad/s] or [m/s], ``P(e) =
+    int_0^e phi(xi, 0) d xi``, where V's level sets are circles (docs/viewer.md#figures); a
+    table of x over e reaching ``|x| >= reach`` maps either way by interpolation."""
 
     def __init__(self, lyapunov: LyapunovFunction, joint: int, reach: float) -> None:
         self.lyapunov, self.joint = lyapunov, joint
@@ -198,9 +192,8 @@ def _energy_panel(ax: Any, result: SimulationResult, i: int, lyapunov: LyapunovF
 
 def plot_phase(result: SimulationResult, path: FigurePath = None, title: str = "",
                lyapunov: LyapunovFunction | None = None, caption: str = "") -> Any:
-    """Per joint, the error e against its rate e'; with ``lyapunov`` (a run where V of
-    eq. (5) is a Lyapunov function: the SFC on the ideal closed loop) in the plane (x, e') of
-    :class:`EnergyCoordinate`, with V's level sets as circles and e on the top axis."""
+    """Per joint, the error e against its rate e'; with ``lyapunov`` (the SFC on the ideal
+    closed loop) in the plane (x, e') of :class:`EnergyCoordinate`, V's level sets drawn."""
     plt = pyplot()
     scale, units = _scale(result)
     n = len(result.joint_names)
@@ -223,8 +216,7 @@ def plot_phase(result: SimulationResult, path: FigurePath = None, title: str = "
 
 def plot_lyapunov(results: Sequence[SimulationResult], lyapunov: LyapunovFunction,
                   path: FigurePath = None, title: str = "", caption: str = "") -> Any:
-    """V(e, e') of eq. (5) [rad^2/s^2] along each run, log scale: on the ideal closed loop
-    it never increases; with friction, clipping or other errors it need not."""
+    """V(e, e') of eq. (5) [rad^2/s^2] along each run, on a log scale."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 3.8), layout="constrained")
     for res in results:
@@ -240,11 +232,9 @@ def plot_lyapunov(results: Sequence[SimulationResult], lyapunov: LyapunovFunctio
 def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = None,
                     transient: float = 2.0, *, settled_from: float | None = None,
                     title: str = "") -> Any:
-    """Per joint (one panel each, linear axes) every run's RMS (filled) and largest (open)
-    position error over two windows, ``t >= transient`` [s] and the settled window
-    ``t >= settled_from`` (default half the run), one row per run, the values written
-    beside the dots; on the right, the share of the run's samples whose commanded torque
-    exceeds that joint's limit."""
+    """Per joint every run's RMS and largest position error over ``t >= transient`` [s] and
+    ``t >= settled_from`` [s] (default half the run), and the share of samples whose
+    commanded torque exceeds that joint's limit."""
     plt = pyplot()
     first = next(iter(runs.values()))
     scale, units = _scale(first)
@@ -292,29 +282,26 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = Non
 
 
 #: Imperfections' JSON keys, how a title names them and their unit.
-_IMPERFECTION_TEXT = {"payload_kg": ("payload", "kg"), "payload_frame": ("at", ""),
-                      "mass_scale": ("mass x", ""), "friction_scale": ("friction x", ""),
+_IMPERFECTION_TEXT = {"payload_kg": ("payload", "kg"), "mass_scale": ("mass x", ""),
+                      "friction_scale": ("friction x", ""), "velocity_estimator": ("velocity", ""),
                       "encoder_cpr": ("encoder", "counts/rev"),
-                      "velocity_estimator": ("velocity", ""),
                       "velocity_cutoff_hz": ("velocity filter", "Hz"),
                       "delay_samples": ("delay", "samples")}
 
 
 def describe_imperfections(record: Mapping[str, Any] | None) -> str:
-    """The imperfections of a JSON record (``Imperfections.to_dict()``) that differ from
-    none, in words: ``payload 0.5 kg at tool0, encoder 4096 counts/rev``, or ``no
-    imperfections``."""
+    """The imperfections of a JSON record (``Imperfections.to_dict()``) in words: ``payload
+    0.5 kg at tool0, encoder 4096 counts/rev``, or ``no imperfections``."""
     if not record:
         return "no imperfections"
     default = Imperfections().to_dict()
     parts = []
     for key, value in record.items():
-        if key == "payload_frame" or value == default.get(key) or value is None:
+        # the encoder's default filter and estimator are no news
+        if (key == "payload_frame" or value == default.get(key) or value is None
+                or (key == "velocity_cutoff_hz" and record.get("encoder_cpr") is not None)
+                or (key == "velocity_estimator" and value == DEFAULT_VELOCITY_ESTIMATOR)):
             continue
-        if key == "velocity_cutoff_hz" and record.get("encoder_cpr") is not None:
-            continue  # the encoder's default filter, not news
-        if key == "velocity_estimator" and value == DEFAULT_VELOCITY_ESTIMATOR:
-            continue  # the encoder's default estimator
         word, unit = _IMPERFECTION_TEXT.get(key, (key, ""))
         text = f"{word} {value:g}" if isinstance(value, (int, float)) else f"{word} {value}"
         if key == "payload_kg" and record.get("payload_frame"):
@@ -329,11 +316,9 @@ def plot_tracking(result: SimulationResult, path: FigurePath = None,
                   joints: Sequence[int] | None = None, *, title_details: str = "",
                   imperfections: Mapping[str, Any] | None = None,
                   window_start: float | None = None) -> Any:
-    """Per joint (one row each): desired and actual position, position error, and torque
-    with its limit. The title names the robot, the law and the plant, the ``imperfections``
-    (a JSON record, :func:`describe_imperfections`), ``title_details`` and the metrics' window
-    ``t >= window_start`` [s] (default the second half), shaded in the error panels, each with
-    its RMS error over it."""
+    """Per joint: desired and actual position, error and torque with its limit; the title
+    names robot, law, plant, ``imperfections`` (a JSON record), ``title_details`` and the
+    metrics' window ``t >= window_start`` [s] (default the second half)."""
     plt = pyplot()
     scale, units = _scale(result)
     idx = list(range(len(result.joint_names))) if joints is None else list(joints)

@@ -1,8 +1,5 @@
-"""What a meshcat view of a motion holds, and the two views that draw it: the live view
-(:class:`LiveScene`, driving a server's visualizer) and the replay page (:func:`replay_commands`,
-the same calls recorded, with the payload if any). Times in [s], lengths in [m], masses in [kg],
-configurations in the model's units; why meshes are sent by hand: docs/viewer.md#the-scene.
-"""
+"""What a meshcat view of a motion holds, drawn live (:class:`LiveScene`) or recorded for the
+replay page (:func:`replay_commands`); times [s], lengths [m], masses [kg] (docs/viewer.md)."""
 
 from __future__ import annotations
 
@@ -31,25 +28,20 @@ from sfc_pin.viz.paths import PATHS_ROOT, draw_paths, tip_positions
 __all__ = ["GHOST_ROOT", "PAYLOAD_RGB", "PAYLOAD_ROOT", "REPLAY_ROOT", "ROBOT_ROOT", "LiveScene",
            "PayloadBody", "caption_text", "draw_payload", "replay_commands"]
 
-ROBOT_ROOT = "robot"
-"""Scene node (under ``/meshcat``) of the robot in the live view."""
-GHOST_ROOT = "ghost"
-"""Scene node (under ``/meshcat``) of the ghost showing the desired configuration (live)."""
-REPLAY_ROOT = "robots"
-"""Scene node (under ``/meshcat``) of the replay page's one object holding both robots."""
-PAYLOAD_ROOT = "payload"
-"""Scene node (under ``/meshcat``) of the replay's payload body."""
-PAYLOAD_RGB = (0.96, 0.62, 0.04)
-"""Colour of the payload's body (amber), drawn while it is held."""
+# scene nodes, under ``/meshcat``
+ROBOT_ROOT = "robot"  #: the robot in the live view
+GHOST_ROOT = "ghost"  #: the ghost showing the desired configuration (live)
+REPLAY_ROOT = "robots"  #: the replay page's one object holding both robots
+PAYLOAD_ROOT = "payload"  #: the replay's payload body
+PAYLOAD_RGB = (0.96, 0.62, 0.04)  #: colour of the payload's body (amber), drawn while held
 _BOX_SAMPLES = 60  # configurations sampled to bound the motion
 _PAYLOAD_MARKER = 0.02  # radius of a point payload's marker [fraction of the motion's size]
 
 
 @dataclass(frozen=True)
 class PayloadBody:
-    """A payload as a replay draws it: a sphere about ``com`` [m] (x, y, z in ``frame``) of
-    ``radius`` [m] (0, a point mass: a marker of 2 % of the motion's size), shown at the
-    samples where ``mass`` [kg, one entry per sample] is positive."""
+    """A payload as a replay draws it: a sphere about ``com`` [m] (in ``frame``) of ``radius``
+    [m] (0: a marker), shown at the samples where ``mass`` [kg, one per sample] is positive."""
 
     frame: str
     com: tuple[float, float, float]
@@ -59,9 +51,8 @@ class PayloadBody:
 
 @dataclass
 class _Motion:
-    """What every view of a motion draws: the frame whose paths are drawn, the robot's parts,
-    those the ghost draws (the moving ones; none without a desired motion), how far the
-    ghost's outline stands out [m] and the diagonal of the motion's bounding box [m]."""
+    """What every view of a motion draws: the paths' frame, the robot's parts, the ghost's,
+    the ghost outline's ``margin`` [m] and the ``size`` of the motion's box (diagonal) [m]."""
 
     frame: str
     parts: list[Part]
@@ -93,9 +84,8 @@ def _draw_statics(vis: Any, robot: Robot, t: np.ndarray, q: np.ndarray,
 def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndarray | None,
                     frames: np.ndarray, fps: float, frame: str | None = None,
                     payload: PayloadBody | None = None) -> list[dict[str, Any]]:
-    """The meshcat commands of a replay page (lowered), the animation last: one keyframe per
-    entry of ``frames`` (sample indices) at the frame grid of ``fps`` [1/s], the last at the
-    last sample's time. The page's objects: docs/viewer.md#the-replay-page."""
+    """The meshcat commands of a replay page (lowered), one keyframe per sample index in
+    ``frames`` at ``fps`` [1/s] (docs/viewer.md#the-replay-page)."""
     mc = kit()
     recorder = Recorder()
     vis = mc.Visualizer(window=recorder)
@@ -129,8 +119,7 @@ def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndar
 
 def draw_payload(vis: Any, anim: Any, robot: Robot, q: np.ndarray, frames: np.ndarray,
                  times: np.ndarray, body: PayloadBody, size: float) -> None:
-    """The payload's sphere at ``/meshcat/payload``, moved with its frame and shown while
-    held by ``anim`` (keyframes at ``times`` [frames] of the samples ``frames``)."""
+    """The payload's sphere, moved and shown while held by ``anim`` at ``times`` [frames]."""
     model = robot.model
     fid = robot.frame_id(body.frame, moving=True, what="payload frame", field="payload_frame")
     data = model.createData()
@@ -150,9 +139,7 @@ def draw_payload(vis: Any, anim: Any, robot: Robot, q: np.ndarray, frames: np.nd
 
 
 class LiveScene:
-    """The scene of a motion loaded into a live meshcat view (replacing what a previous scene
-    loaded); :meth:`display` places the robots at a sample and shows its time (its nodes:
-    docs/viewer.md#the-live-view)."""
+    """A motion's scene in a live view, replacing the previous (docs/viewer.md#the-live-view)."""
 
     def __init__(self, vis: Any, robot: Robot, t: np.ndarray, q: np.ndarray,
                  q_ghost: np.ndarray | None, frame: str | None = None,

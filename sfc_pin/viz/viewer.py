@@ -1,8 +1,6 @@
-"""Show a robot's motion in meshcat: live in a browser (:func:`show_motion`) or as a
-self-contained HTML replay page (:func:`replay_html`), both drawing :mod:`sfc_pin.viz.scene`,
-whose constants and the server's are importable from here. meshcat (the ``viz`` extra) is
-imported only when a function runs. What the views draw and why: docs/viewer.md.
-"""
+"""Show a robot's motion in meshcat, live (:func:`show_motion`) or as a self-contained HTML
+replay page (:func:`replay_html`); the scene's and server's names are importable from here.
+meshcat (the ``viz`` extra) is imported only when a function runs (docs/viewer.md)."""
 
 from __future__ import annotations
 
@@ -41,8 +39,7 @@ __all__ = ["ACTUAL_PATH_RGB", "BACKGROUND_RGB", "DESIRED_PATH_RGB", "GHOST_OUTLI
            "hex_colour", "path_indices", "replay_html", "show_motion", "start_meshcat",
            "tip_positions", "write_replay_html"]
 
-LIVE_FPS = 30.0
-"""Frame rate of :func:`show_motion` [1/s]."""
+LIVE_FPS = 30.0  #: frame rate of :func:`show_motion` [1/s]
 
 
 def _motion(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
@@ -69,9 +66,8 @@ def _motion(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
 
 
 def _frame_samples(t: np.ndarray, fps: float) -> np.ndarray:
-    """Index of the sample shown at each frame of a replay at ``fps`` [1/s]: the last sample
-    at or before the frame's time (a sample a rounding error late counts as on time), and
-    the last sample after the last frame when it falls between two."""
+    """Index of the sample shown at each frame of a replay at ``fps`` [1/s]: the last at or
+    before the frame's time (a rounding error late is on time), then the last sample."""
     n = int(np.floor(float(t[-1] - t[0]) * fps + 1e-9)) + 1
     times = t[0] + np.arange(n) / fps
     late = 1e-9 * max(1.0, abs(float(t[0])), abs(float(t[-1])))
@@ -85,14 +81,11 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
                 q_ghost: npt.ArrayLike | None = None, speed: float = 1.0, *,
                 frame: str | None = None, controller: str | None = None,
                 payload: float | str | None = None) -> int:
-    """Play a motion live in ``server``'s scene (running, from :func:`start_meshcat`) at
-    ``speed`` times real time, replacing what a previous call loaded (what is drawn:
-    docs/viewer.md); open ``server.url`` to watch. ``t``: sample times [s], shape (T,),
-    non-decreasing; ``q`` and ``q_ghost`` (the desired motion, drawn as the ghost):
-    configurations (T, nq); ``frame``: the frame whose paths are drawn (default the tip
-    frame); ``controller`` and ``payload`` [kg] (or its schedule ``T:KG,...``): for the
-    caption. Returns the number of frames shown (about ``LIVE_FPS`` per wall-clock second).
-    """
+    """Play a motion live in ``server``'s scene at ``speed`` times real time (open
+    ``server.url`` to watch): ``t`` sample times [s] (T,), non-decreasing; ``q``, ``q_ghost``
+    (the desired one) configurations (T, nq); ``frame`` whose paths are drawn (default the
+    tip); ``controller`` and ``payload`` [kg] (or ``T:KG,...``) for the caption. Returns the
+    number of frames shown (about ``LIVE_FPS`` per second)."""
     if not isinstance(server, MeshcatServer) or server.closed:
         raise SettingsError(f"server must be a running MeshcatServer; got {server!r}",
                             field="server", value=server)
@@ -107,7 +100,6 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
     frames, tick = 1, 0
     while True:
         elapsed = time.perf_counter() - start
-        # the last sample at or before the playback time (the last once it is reached)
         i = int(np.searchsorted(ta, ta[0] + elapsed * speed, side="right")) - 1
         live.display(i)
         frames += 1
@@ -121,12 +113,9 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
                 q_ghost: npt.ArrayLike | None = None, fps: float = 30.0, *,
                 frame: str | None = None, controller: str | None = None,
                 payload: float | str | None = None, payload_body: PayloadBody | None = None) -> str:
-    """A self-contained HTML page (offline; about 1 MB for primitive shapes' 1 s, 4 MB for
-    the Panda's 10 s) replaying what :func:`show_motion` shows (same arguments), one sample
-    per frame at ``fps`` [1/s] (the first and the last always), playing in real time once
-    loaded; ``payload_body``: the payload drawn (a sphere at its frame, shown while held, its
-    mass given per sample of ``t``), None for none. The same arguments give the same bytes.
-    """
+    """A self-contained HTML page replaying what :func:`show_motion` shows (same arguments),
+    one sample per frame at ``fps`` [1/s]; ``payload_body``: the payload drawn (None: none).
+    The same arguments give the same bytes (docs/viewer.md#the-replay-page)."""
     if not (np.isfinite(fps) and fps > 0.0):
         raise SettingsError(f"fps must be a positive number [1/s]; got {fps!r}", field="fps",
                             value=fps)
@@ -153,7 +142,7 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
 
 @functools.cache
 def _viewer_js() -> str:
-    """meshcat's viewer script (three.js, msgpack, the scene tree), as its server serves it."""
+    """meshcat's viewer script, as its server serves it."""
     mods = meshcat_modules()
     path = Path(mods.meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
     try:
@@ -233,7 +222,6 @@ requestAnimationFrame(sfcTick);
 
 
 def write_replay_html(path: str | os.PathLike[str], *args: Any, **kwargs: Any) -> Path:
-    """Write :func:`replay_html` of ``args`` and ``kwargs`` to ``path`` atomically (a failure
-    leaves no file); returns the path written."""
+    """Write :func:`replay_html` of ``args`` and ``kwargs`` to ``path`` atomically; the path."""
     outputs.write_text(path, replay_html(*args, **kwargs))
     return Path(path)
