@@ -1,15 +1,12 @@
-/* Compiled hot path of sfc_pin: the fuzzy bank Phi, the two tracking laws' outer-loop
- * accelerations, the native plant's step and its closed loop with a law (plant_run), the torque
- * clip and the adaptive laws' estimator handle. Their NumPy twins, and the safety rules every
- * entry point keeps (arguments checked before any pointer into them is formed, what outlives a
- * call copied into a handle, sizes checked against overflow): docs/performance.md#the-compiled-
- * kernels. Units are the callers': [rad], [rad/s], [rad/s^2], [N m], [s]. */
+/* Compiled hot path of sfc_pin: the fuzzy bank Phi, the tracking laws' outer loops, the native
+ * plant's step and closed loop (plant_run), the torque clip and the adaptive laws' estimator.
+ * Twins and safety rules: docs/performance.md#the-compiled-kernels. Units are the callers':
+ * [rad], [rad/s], [rad/s^2], [N m], [s]. */
 #define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include <Python.h> /* also <string.h> */
 #include <structmember.h>
 #include <math.h>
 #include <stdarg.h>
-#include <string.h>
 
 /* sfc_pin.errors.SettingsError, looked up at module init. */
 static PyObject *SettingsError = NULL;
@@ -27,8 +24,7 @@ enum { E_BANK_NEW, E_BANK_EVAL, E_PHI, E_SFC_ACCEL, E_PD_ACCEL, E_PLANT_NEW, E_P
 static const char *const entry_names[N_ENTRIES] = {
     "bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel", "plant_new", "plant_step",
     "plant_reset", "clip", "estimator_new", "estimator_inputs", "estimator_step", "plant_run"};
-/* Completed calls of each entry point since import (what `calls()` reports); the last slot
- * counts the calls no entry reports. */
+/* Completed calls of each entry since import (calls()); the last slot: the uncounted calls. */
 static unsigned long long ncalls[N_ENTRIES + 1];
 
 /* ------------------------------------------------------------------------- errors */
@@ -64,7 +60,6 @@ static int fail_double(const char *fn, const char *arg, double x, const char *fm
     return fail_new(fn, arg, value, fmt, value);
 }
 
-/* The format when the outer loop's result at joint %zd is not finite. */
 #define NOT_FINITE "the acceleration of joint %zd is not finite: e, v, v_d or a_d holds NaN or inf"
 
 #ifndef Py_ALWAYS_INLINE /* Python < 3.11 */
@@ -75,10 +70,9 @@ static int fail_double(const char *fn, const char *arg, double x, const char *fm
 #else
 #define MAY_BE_UNUSED
 #endif
-/* Entry point `name` of the module (ENTRY: py_<name>) or of an Estimator (METHOD:
- * estimator_<name>), docstring <name>_doc: checks the count of arguments, counts completed calls
- * in ncalls[entry]; its body sees self, fn, args and `held`, the views it takes, released on
- * return. */
+/* Entry point py_<name> (ENTRY) or Estimator method estimator_<name> (METHOD), docstring
+ * <name>_doc: checks the count of arguments, counts completed calls in ncalls[entry]; its body
+ * sees self, fn, args and `held`, the views it takes, released on return. */
 #define CALLABLE(name, wrapper, label, Self, entry, expected, signature, doc)                     \
     static const char name##_doc[] = #name signature doc;                                         \
     static inline Py_ALWAYS_INLINE PyObject *name##_body(Self *self, const char *fn,              \
@@ -105,8 +99,7 @@ static int fail_double(const char *fn, const char *arg, double x, const char *fm
                            name##_doc}
 
 #define SIZE_MEMBER(type, name, doc) {#name, T_PYSSIZET, offsetof(type, name), READONLY, doc}
-/* The type sfc_pin._kernels.<Name> of Name##Object, freed by name##_dealloc; only <name>_new
- * makes its handles. */
+/* Type sfc_pin._kernels.<Name> of Name##Object, freed by name##_dealloc, made by <name>_new. */
 #define HANDLE_TYPE(Name, name, flags, doc, ...)                                                  \
     static PyTypeObject Name##Type = {                                                            \
         PyVarObject_HEAD_INIT(NULL, 0)                                                            \
@@ -130,8 +123,7 @@ static int get_input(const char *fn, const char *arg, PyObject *obj, double *out
 }
 
 /* A finite number, > 0 (positive) or >= 0. */
-static int get_double(const char *fn, const char *arg, PyObject *obj, int positive,
-                      double *out) {
+static int get_double(const char *fn, const char *arg, PyObject *obj, int positive, double *out) {
     if (get_input(fn, arg, obj, out) < 0) return -1;
     if (isfinite(*out) && *out >= 0 && !(positive && *out == 0)) return 0;
     return fail(fn, arg, obj, "expected a finite number %s 0.0, received %R", positive ? ">" : ">=",
@@ -152,11 +144,10 @@ static int get_index(const char *fn, const char *arg, PyObject *obj, Py_ssize_t 
     return 0;
 }
 
-/* What first_bad() asks of each value. */
 enum { FINITE = 1, NON_NEGATIVE = 2 };
 
-/* The index of the first of x[0..n-1] that is not as `want` asks (FINITE, NON_NEGATIVE: NaN
- * fails both), or -1. */
+/* The index of the first of x[0..n-1] that is not as `want` asks (FINITE, NON_NEGATIVE, or
+ * both; NaN fails both), or -1. */
 static Py_ssize_t first_bad(const double *x, Py_ssize_t n, int want) {
     for (Py_ssize_t i = 0; i < n; i++)
         if (((want & FINITE) && !isfinite(x[i])) || ((want & NON_NEGATIVE) && !(x[i] >= 0)))
@@ -183,29 +174,17 @@ static int holds_shape(const Py_buffer *view) {
     return view->len == 8 * count * cols;
 }
 
-static PyObject *shape_tuple(const Py_buffer *view) {
-    PyObject *t = PyTuple_New(view->ndim);
-    for (int k = 0; t != NULL && k < view->ndim; k++) {
-        PyObject *d = PyLong_FromSsize_t(view->shape[k]);
-        if (d == NULL) Py_CLEAR(t);
-        else PyTuple_SET_ITEM(t, k, d);
-    }
-    return t;
-}
-
 /* Acquire obj as a float64, C-contiguous array of `ndim` dimensions (1 or 2) and shape (d0[, d1]),
  * writable if asked; a negative d0 or d1 accepts any size there (the caller checks it). On
  * success the caller releases `view`. */
 static int get_array(const char *fn, const char *arg, PyObject *obj, int ndim, Py_ssize_t d0,
                      Py_ssize_t d1, int writable, Py_buffer *view) {
-    if (!PyObject_CheckBuffer(obj))
-        return fail(fn, arg, (PyObject *)Py_TYPE(obj), "expected a float64 array, received %s",
-                    Py_TYPE(obj)->tp_name);
-    if (PyObject_GetBuffer(obj, view, PyBUF_RECORDS_RO) < 0) {
+    int buffer = PyObject_CheckBuffer(obj);
+    if (!buffer || PyObject_GetBuffer(obj, view, PyBUF_RECORDS_RO) < 0) {
         PyErr_Clear();
-        return fail(fn, arg, (PyObject *)Py_TYPE(obj),
-                    "expected a float64 array, received a %s whose buffer cannot be read",
-                    Py_TYPE(obj)->tp_name);
+        return fail(fn, arg, (PyObject *)Py_TYPE(obj), buffer ? "expected a float64 array, "
+                    "received a %s whose buffer cannot be read" : "expected a float64 array, "
+                    "received %s", Py_TYPE(obj)->tp_name);
     }
     int rc = 0;
     if (!is_float64(view)) {
@@ -213,7 +192,9 @@ static int get_array(const char *fn, const char *arg, PyObject *obj, int ndim, P
         rc = fail_new(fn, arg, f, "expected float64 values, received format %R", f);
     } else if (view->ndim != ndim || view->shape[0] != (d0 < 0 ? view->shape[0] : d0) ||
                (ndim == 2 && view->shape[1] != (d1 < 0 ? view->shape[1] : d1))) {
-        PyObject *shape = shape_tuple(view);
+        PyObject *m = PyMemoryView_FromBuffer(view);
+        PyObject *shape = m == NULL ? NULL : PyObject_GetAttrString(m, "shape");
+        Py_XDECREF(m);
         if (d0 < 0 || (ndim == 2 && d1 < 0))
             rc = fail_new(fn, arg, shape, "expected a %d-D array, received shape %R", ndim, shape);
         else if (ndim == 1)
@@ -300,8 +281,7 @@ HANDLE_TYPE(Bank, bank, 0, "The copied, validated tables of n joints' phi (built
 /* Cell of x on increasing nodes[0..m-1], clamped to the outer nodes: index i of the left node
  * (the number of interior nodes below x) and weight w of the right one, as
  * sfc_pin.fuzzy.membership.NodeStack.cell computes them. */
-static inline void locate(const double *nodes, Py_ssize_t m, double x, Py_ssize_t *i,
-                          double *w) {
+static inline void locate(const double *nodes, Py_ssize_t m, double x, Py_ssize_t *i, double *w) {
     if (x <= nodes[0]) { *i = 0; *w = 0.0; return; }
     if (x >= nodes[m - 1]) { *i = m - 2; *w = 1.0; return; }
     Py_ssize_t k = 0;
@@ -379,7 +359,6 @@ done:
     return rc;
 }
 
-/* tables: a sequence of (nodes_e, nodes_r, table) per joint. */
 ENTRY(bank_new, E_BANK_NEW, 1, "(tables)",
       " -> Bank: copy per joint (nodes_e, nodes_r, table), checked.") {
     if (!PyList_Check(args[0]) && !PyTuple_Check(args[0]))
@@ -404,22 +383,19 @@ ENTRY(bank_new, E_BANK_NEW, 1, "(tables)",
     return (PyObject *)bank;
 }
 
-static int get_bank(const char *fn, PyObject *obj, BankObject **bank) {
-    if (!Py_IS_TYPE(obj, &BankType))
-        return fail(fn, "bank", (PyObject *)Py_TYPE(obj),
-                    "expected a Bank from bank_new, received %s", Py_TYPE(obj)->tp_name);
-    *bank = (BankObject *)obj;
-    return 0;
+static BankObject *get_bank(const char *fn, PyObject *obj) {
+    if (Py_IS_TYPE(obj, &BankType)) return (BankObject *)obj;
+    return fail(fn, "bank", (PyObject *)Py_TYPE(obj), "expected a Bank from bank_new, received %s",
+                Py_TYPE(obj)->tp_name), NULL;
 }
 
 ENTRY(bank_eval, E_BANK_EVAL, 4, "(bank, e, de, out)",
       " -> out: out_j = phi_j(e_j, de_j), shape (n,).") {
     static const char *const names[] = {"e", "de", "out"};
-    BankObject *bank = NULL;
-    Py_buffer *v;
-    if (get_bank(fn, args[0], &bank) < 0 ||
-        (v = take_vectors(held, fn, names, args + 1, 3, NULL, bank->n, 4u)) == NULL)
-        return NULL;
+    BankObject *bank = get_bank(fn, args[0]);
+    if (bank == NULL) return NULL;
+    Py_buffer *v = take_vectors(held, fn, names, args + 1, 3, NULL, bank->n, 4u);
+    if (v == NULL) return NULL;
     const double *e = DATA(v[0]), *de = DATA(v[1]);
     double *out = DATA(v[2]);
     for (Py_ssize_t j = 0; j < bank->n; j++) out[j] = joint_phi(&bank->joints[j], e[j], de[j]);
@@ -427,11 +403,10 @@ ENTRY(bank_eval, E_BANK_EVAL, 4, "(bank, e, de, out)",
 }
 
 ENTRY(phi, E_PHI, 4, "(bank, j, e, de)", " -> float: joint j's phi at scalars.") {
-    BankObject *bank = NULL;
+    BankObject *bank = get_bank(fn, args[0]);
     Py_ssize_t j;
     double e, de;
-    if (get_bank(fn, args[0], &bank) < 0 ||
-        get_index(fn, "j", args[1], 0, bank->n - 1, &j) < 0 ||
+    if (bank == NULL || get_index(fn, "j", args[1], 0, bank->n - 1, &j) < 0 ||
         get_input(fn, "e", args[2], &e) < 0 || get_input(fn, "de", args[3], &de) < 0)
         return NULL;
     return PyFloat_FromDouble(joint_phi(&bank->joints[j], e, de));
@@ -454,11 +429,10 @@ static Py_ssize_t sfc_outer(const BankObject *bank, double *out, const double *e
 ENTRY(sfc_accel, E_SFC_ACCEL, 6, "(bank, out, e, v, v_d, a_d)",
       " -> out = a_d + Phi(e, v_d - v).") {
     static const char *const names[] = {"out", "e", "v", "v_d", "a_d"};
-    BankObject *bank = NULL;
-    Py_buffer *b;
-    if (get_bank(fn, args[0], &bank) < 0 ||
-        (b = take_vectors(held, fn, names, args + 1, 5, NULL, bank->n, 1u)) == NULL)
-        return NULL;
+    BankObject *bank = get_bank(fn, args[0]);
+    if (bank == NULL) return NULL;
+    Py_buffer *b = take_vectors(held, fn, names, args + 1, 5, NULL, bank->n, 1u);
+    if (b == NULL) return NULL;
     Py_ssize_t bad = sfc_outer(bank, DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]));
     if (bad >= 0) return fail_new(fn, "out", PyLong_FromSsize_t(bad), NOT_FINITE, bad), NULL;
     return Py_NewRef(args[1]);
@@ -485,11 +459,9 @@ ENTRY(pd_accel, E_PD_ACCEL, 7, "(kp, kv, out, e, v, v_d, a_d)",
 
 /* --------------------------------------------------------------------- plant step */
 
-/* The rows of a plant's workspace, a (ROWS, n) NumPy array the handle creates and owns: the
- * RK4 stages' inputs handed to the acceleration callable (stage s in rows 3 s to 3 s + 2) and
- * the state after a step. Python sees them only as read-only row views (Plant.q and Plant.v
- * are QN and VN). E, VD, AD are the law's inputs in plant_run's closed loop, A its
- * acceleration when the law is a Bank. */
+/* Rows of a plant's (ROWS, n) workspace, owned by the handle, seen by Python as read-only row
+ * views (Plant.q, Plant.v: QN, VN): RK4 stage s's (q, v, tau) in rows 3 s to 3 s + 2, the state
+ * after a step, plant_run's law inputs E, VD, AD and its Bank's acceleration A. */
 enum { RQ, RV, RT1, RQ2, RV2, RT2, RQ3, RV3, RT3, RQ4, RV4, RT4, RQN, RVN, RE, RVD, RAD, RA,
        ROWS };
 
@@ -534,7 +506,6 @@ static void plant_dealloc(PlantObject *self) {
     PyObject_GC_Del(self);
 }
 
-/* The workspace row r's view, a read-only member `name`. */
 #define ROW_MEMBER(name, r, doc)                                                                  \
     {name, T_OBJECT, offsetof(PlantObject, rows) + (r) * sizeof(PyObject *), READONLY, doc}
 
@@ -649,13 +620,10 @@ static inline double row_dot(const double *g, const double *f, Py_ssize_t n, Py_
     return s;
 }
 
-/* g = M^-1 becomes P(X) M^-1 with X = h M^-1 D (D the viscous coefficients) and
- * P(X) = I - X/2 + X^2/6 - X^3/24: h P(X) M^-1 is the velocity change of an RK4 step under a
- * unit held torque with the viscous friction acting, so that the impulse is solved through the
- * damped dynamics the free step used (docs/performance.md#the-compiled-kernels). No-op without
- * viscous friction, and where that product is not positive definite (some eigenvalue of X
- * beyond RK4's stability interval, h lambda >= 2.78: the step itself is unstable, and g is left
- * as M^-1 for the run to report). */
+/* g = M^-1 becomes P(X) M^-1, X = h M^-1 D, P(X) = I - X/2 + X^2/6 - X^3/24 (the viscous
+ * friction in the impulse: docs/performance.md#the-compiled-kernels). No-op without viscous
+ * friction or where the product is not positive definite (h lambda >= 2.78 for some eigenvalue
+ * of X: the step itself is unstable; g is left as M^-1 for the run to report). */
 static void damp_delassus(PlantObject *p, double h, double *g) {
     Py_ssize_t n = p->n, nn = n * n;
     const double *fv = PRIV(p, PFV);
@@ -685,10 +653,9 @@ static void damp_delassus(PlantObject *p, double h, double *g) {
     memcpy(g, b, (size_t)nn * sizeof(double));
 }
 
-/* The dry friction of a step as an impulse, applied to VN and PDQ: per joint a friction in
- * [-neg, pos] (Stribeck bounds at the start velocity) that stops the joint if it can (stick),
- * else the bound (slip); coupled joints by projected Gauss-Seidel on h M^-1 (damped by
- * damp_delassus). A sticking joint ends exactly at rest, having moved h/2 v over the step. */
+/* The dry friction of a step as an impulse on VN and PDQ: per joint a friction in [-neg, pos]
+ * (Stribeck bounds at the start velocity) that stops it if it can (stick: at rest, having moved
+ * h/2 v), else the bound (slip); coupled by projected Gauss-Seidel on h M^-1 (damp_delassus). */
 static int impulse(PlantObject *p, double h) {
     Py_ssize_t n = p->n;
     const double *v0 = ROW(p, RV);
@@ -789,7 +756,6 @@ static int plant_init(PlantObject *p, const char *fn, PyObject *const *args, vie
     return 0;
 }
 
-/* The friction parameters (n,) finite >= 0, the callables and a new workspace. */
 ENTRY(plant_new, E_PLANT_NEW, 11, "(aba, minverse, model, data, viscous, coulomb, static_pos, "
       "static_neg, stribeck_velocity, iterations, tolerance)", " -> Plant.") {
     PlantObject *p = (PlantObject *)PyType_GenericAlloc(&PlantType, 0); /* zeroed, tracked */
@@ -797,14 +763,13 @@ ENTRY(plant_new, E_PLANT_NEW, 11, "(aba, minverse, model, data, viscous, coulomb
     return (PyObject *)p;
 }
 
-static int get_plant(const char *fn, PyObject *obj, PlantObject **plant) {
+static PlantObject *get_plant(const char *fn, PyObject *obj) {
     if (!Py_IS_TYPE(obj, &PlantType))
-        return fail(fn, "plant", (PyObject *)Py_TYPE(obj),
-                    "expected a Plant from plant_new, received %s", Py_TYPE(obj)->tp_name);
-    *plant = (PlantObject *)obj;
-    if ((*plant)->busy)
-        return fail(fn, "plant", obj, "a step of this plant is running (re-entrant call)");
-    return 0;
+        return fail(fn, "plant", (PyObject *)Py_TYPE(obj), "expected a Plant from plant_new, "
+                    "received %s", Py_TYPE(obj)->tp_name), NULL;
+    if (((PlantObject *)obj)->busy)
+        return fail(fn, "plant", obj, "a step of this plant is running (re-entrant call)"), NULL;
+    return (PlantObject *)obj;
 }
 
 static int step(PlantObject *p, double h) {
@@ -858,16 +823,15 @@ static double state_speed(const PlantObject *p) {
 ENTRY(plant_step, E_PLANT_STEP, 5, "(plant, q, v, tau, h)",
       " -> speed: one RK4 + dry-friction step.") {
     static const char *const names[] = {"q", "v", "tau"};
-    PlantObject *p = NULL;
+    PlantObject *p = get_plant(fn, args[0]);
     double h;
     Py_buffer *b;
-    if (get_plant(fn, args[0], &p) < 0 || get_double(fn, "h", args[4], 1, &h) < 0 ||
+    if (p == NULL || get_double(fn, "h", args[4], 1, &h) < 0 ||
         (b = take_vectors(held, fn, names, args + 1, 3, NULL, p->n, 0u)) == NULL)
         return NULL;
-    size_t bytes = (size_t)p->n * sizeof(double);
-    memmove(ROW(p, RQ), b[0].buf, bytes); /* q and v may be the plant's own rows */
-    memmove(ROW(p, RV), b[1].buf, bytes);
-    memmove(PRIV(p, PTAU0), b[2].buf, bytes);
+    memmove(ROW(p, RQ), b[0].buf, (size_t)b[0].len); /* q and v may be the plant's own rows */
+    memmove(ROW(p, RV), b[1].buf, (size_t)b[1].len);
+    memmove(PRIV(p, PTAU0), b[2].buf, (size_t)b[2].len);
     release(held); /* copied: nothing the callables do can touch them now */
     p->busy = 1;
     int rc = step(p, h);
@@ -876,8 +840,8 @@ ENTRY(plant_step, E_PLANT_STEP, 5, "(plant, q, v, tau, h)",
 }
 
 ENTRY(plant_reset, E_PLANT_RESET, 1, "(plant)", ": zero its counters.") {
-    PlantObject *p = NULL;
-    if (get_plant(fn, args[0], &p) < 0) return NULL;
+    PlantObject *p = get_plant(fn, args[0]);
+    if (p == NULL) return NULL;
     p->steps = p->impulse_steps = p->redone_steps = p->aba_calls = p->minverse_calls = 0;
     Py_RETURN_NONE;
 }
@@ -994,23 +958,16 @@ static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, do
     return state_speed(p) < max_speed ? 0 : 3;
 }
 
-/* From the state (q, v) of a Euclidean configuration. Per sample k: the state into record[0][k]
- * and record[1][k] (record: the (T, n) arrays q, v, asked and applied torque); the law's torque
- * rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d)), law = (outer, rnea, model, data) (outer a
- * callable, or a Bank: then sfc_accel's outer loop, its refusal status 1) and desired the (T, n)
- * arrays (q_d, v_d, a_d), into record[2][k], clipped to +-limit into record[3][k]; stop(k,
- * record[2][k]) when stop is not None; `steps` plant steps of h [s] under it, each ending at or
- * beyond bounds ((2, n): lower, upper; NaN where free; or None) handed to on_stop(q, v, last step)
- * -> (q, v); then max |v| against max_speed. k is the samples recorded; status 0 all ran, 1 sample
- * k was refused by the law (or its torque is NaN; nothing of it kept), 2 stop asked, 3 diverged
- * (max |v| >= max_speed, or not finite); speed that of plant_step for the state the loop ends
- * with. */
+/* From the state (q, v) of a Euclidean configuration, per sample k: the state, the law's torque
+ * rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d)) and its clip to +-limit recorded, the
+ * stop asked, `steps` steps of h [s] with the stops through on_stop; k the samples recorded,
+ * status as run_sample's (docs/performance.md#the-compiled-kernels). */
 ENTRY(plant_run, E_PLANT_RUN, 15, "(plant, q, v, law, desired, record, limit, bounds, start, "
       "end, steps, h, max_speed, on_stop, stop)",
       " -> (k, status, speed): the closed loop of samples start to end - 1.") {
     static const char *const names[] = {"q", "v"};
-    PlantObject *p = NULL;
-    if (get_plant(fn, args[0], &p) < 0) return NULL;
+    PlantObject *p = get_plant(fn, args[0]);
+    if (p == NULL) return NULL;
     PyObject *law = args[3];
     PyObject *outer = PyTuple_Check(law) && PyTuple_GET_SIZE(law) == 4 ? PyTuple_GET_ITEM(law, 0)
                                                                        : NULL;
@@ -1071,7 +1028,6 @@ ENTRY(plant_run, E_PLANT_RUN, 15, "(plant, q, v, law, desired, record, limit, bo
     return status < 0 ? NULL : Py_BuildValue("(nid)", k, status, state_speed(p));
 }
 
-/* calls() -> dict: completed calls of each entry point since import. */
 static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored)) {
     PyObject *d = PyDict_New();
     for (int k = 0; d != NULL && k < N_ENTRIES; k++) {
@@ -1084,11 +1040,9 @@ static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored
 
 /* ------------------------------------------------------------- adaptive estimator */
 
-/* An adaptive law's estimator: its parameters, copied once at estimator_new; the estimate theta,
- * the sliding variable s and ctc-adaptive's stacked RNEA inputs q4, v4, a4 are the caller's
- * arrays, whose buffers the handle holds (no resize, no free while it lives), so that a step
- * passes only the sample's arrays; the history of theta is the handle's own. The NumPy twins of
- * its arithmetic, and their definitions, are in control/payload_terms.py (named below). */
+/* An adaptive law's estimator: parameters copied at estimator_new; theta, s and ctc-adaptive's
+ * q4, v4, a4 the caller's arrays, their buffers held (no resize, no free while it lives); the
+ * history of theta its own. Twins: control/payload_terms.py (named below). */
 typedef struct {
     PyObject_HEAD
     Py_ssize_t n, nq, p, P, half, freeze, euclidean;
@@ -1158,12 +1112,11 @@ static inline double column(const EstimatorObject *est, int stacked, const doubl
     return 2.0 * (y[(1 + k) * n + i] + y[(est->half + 1 + k) * n + i]);
 }
 
-/* The adaptive laws' estimated terms: tau += Y theta, g = Y's, plus each joint's friction
- * torque and g entries at the desired velocity w (g's with s shrunk towards 0 by zone); then
- * estimator_record. sfc-adaptive (payload_step_numpy): s = clip(lam e + w - v, +-bound) into
- * the held s, y its regressor. ctc-adaptive (stacked, slotine_torque_numpy): tau = y the stacked
- * RNEA result, tau[:n] starting from 2 y's copy 0 less its copy half, s held from ctc_inputs.
- * Each joint's values are read before its tau is written (the arrays may alias). */
+/* tau += Y theta, g = Y's, plus each joint's friction terms at the desired velocity w (s shrunk
+ * by zone), then estimator_record. sfc-adaptive (payload_step_numpy): s = clip(lam e + w - v,
+ * +-bound), y its regressor. ctc-adaptive (stacked, slotine_torque_numpy): tau = y the stacked
+ * RNEA result, tau[:n] from 2 y's copy 0 less its copy half, s from ctc_inputs. A joint's values
+ * are read before its tau is written (the arrays may alias). */
 static inline Py_ALWAYS_INLINE PyObject *estimate(EstimatorObject *est, int stacked, double *tau,
                                                   const double *y, const double *e,
                                                   const double *v, const double *w) {
@@ -1221,8 +1174,7 @@ static void inputs_core(const EstimatorObject *est, const double *q, const doubl
             a4[(half + k) * n + i] = 0.0;
         }
     }
-    for (Py_ssize_t k = 0; k < 2 * half; k++)
-        memmove(q4 + k * nq, q, (size_t)nq * sizeof(double));
+    for (Py_ssize_t k = 0; k < 2 * half; k++) memmove(q4 + k * nq, q, (size_t)nq * sizeof(double));
 }
 
 /* SettingsError unless the estimator was built for ctc-adaptive's step (stacked) or not. */
@@ -1237,10 +1189,9 @@ METHOD(sfc_step, E_ESTIMATOR_STEP, 5, "(tau, y, e, v, v_d)",
        "projected update (False: not finite, nothing recorded).") {
     static const char *const names[] = {"tau", "y", "e", "v", "v_d"};
     Py_ssize_t n = self->n, sizes[5] = {n, self->p * n, n, n, n};
-    Py_buffer *b;
-    if (check_kind(fn, self, 0) < 0 ||
-        (b = take_vectors(held, fn, names, args, 5, sizes, 0, 1u)) == NULL)
-        return NULL;
+    if (check_kind(fn, self, 0) < 0) return NULL;
+    Py_buffer *b = take_vectors(held, fn, names, args, 5, sizes, 0, 1u);
+    if (b == NULL) return NULL;
     return estimate(self, 0, DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]));
 }
 
@@ -1248,10 +1199,9 @@ METHOD(ctc_inputs, E_ESTIMATOR_INPUTS, 5, "(q, d, v, v_d, a_d)",
        ": slotine_inputs_numpy's into the held q4, v4, a4 and s.") {
     static const char *const names[] = {"q", "d", "v", "v_d", "a_d"};
     Py_ssize_t n = self->n, sizes[5] = {self->nq, n, n, n, n};
-    Py_buffer *b;
-    if (check_kind(fn, self, 1) < 0 ||
-        (b = take_vectors(held, fn, names, args, 5, sizes, 0, 0u)) == NULL)
-        return NULL;
+    if (check_kind(fn, self, 1) < 0) return NULL;
+    Py_buffer *b = take_vectors(held, fn, names, args, 5, sizes, 0, 0u);
+    if (b == NULL) return NULL;
     inputs_core(self, DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]));
     Py_RETURN_NONE;
 }
@@ -1260,15 +1210,12 @@ METHOD(ctc_torque, E_ESTIMATOR_STEP, 2, "(r, v_d)",
        " -> bool: slotine_torque_numpy's terms into r[:n], then the update.") {
     static const char *const names[] = {"r", "v_d"};
     Py_ssize_t sizes[2] = {2 * self->half * self->n, self->n};
-    Py_buffer *b;
-    if (check_kind(fn, self, 1) < 0 ||
-        (b = take_vectors(held, fn, names, args, 2, sizes, 0, 1u)) == NULL)
-        return NULL;
+    if (check_kind(fn, self, 1) < 0) return NULL;
+    Py_buffer *b = take_vectors(held, fn, names, args, 2, sizes, 0, 1u);
+    if (b == NULL) return NULL;
     return estimate(self, 1, DATA(b[0]), DATA(b[0]), NULL, NULL, DATA(b[1]));
 }
 
-/* gain_dt = gains dt, the leak's share per sample, theta = theta0, the history and the
- * saturated count cleared. */
 METHOD(reset, E_UNCOUNTED, 2, "(dt, leak_dt)",
        ": gains times dt, theta = theta0, history cleared.") {
     double dt, leak;
@@ -1279,26 +1226,21 @@ METHOD(reset, E_UNCOUNTED, 2, "(dt, leak_dt)",
         if (!isfinite(self->gains[k] * dt))
             return fail_double(fn, "dt", dt, "expected gains times dt finite, received dt %R"),
                    NULL;
-    for (Py_ssize_t k = 0; k < self->P; k++) {
-        self->gain_dt[k] = self->gains[k] * dt;
-        DATA(self->theta)[k] = self->theta0[k];
-    }
+    for (Py_ssize_t k = 0; k < self->P; k++) self->gain_dt[k] = self->gains[k] * dt;
+    memcpy(DATA(self->theta), self->theta0, (size_t)self->P * sizeof(double));
     self->leak_dt = leak;
     self->samples = 0;
     self->saturated_samples = 0;
     Py_RETURN_NONE;
 }
 
-/* history() -> bytes: the estimate each recorded sample used, samples x P float64. */
 static PyObject *estimator_history(EstimatorObject *self, PyObject *Py_UNUSED(ignored)) {
     return PyBytes_FromStringAndSize((const char *)self->rows,
                                      (Py_ssize_t)sizeof(double) * self->samples * self->P);
 }
 
 static PyMethodDef estimator_methods[] = {
-    DEF(estimator_, sfc_step),
-    DEF(estimator_, ctc_inputs),
-    DEF(estimator_, ctc_torque),
+    DEF(estimator_, sfc_step), DEF(estimator_, ctc_inputs), DEF(estimator_, ctc_torque),
     DEF(estimator_, reset),
     {"history", (PyCFunction)estimator_history, METH_NOARGS,
      "history() -> bytes: samples x P float64, the estimate each sample used."},
@@ -1318,8 +1260,7 @@ HANDLE_TYPE(Estimator, estimator, 0, "An adaptive law's estimator (built by esti
             .tp_methods = estimator_methods, .tp_members = estimator_members);
 
 /* Fill the zeroed handle e from estimator_new's arguments; -1 with an error set. */
-static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *args,
-                          views *held) {
+static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *args, views *held) {
     static const char *const names[] = {"lam", "bound", "kd", "limit", "zone", "gains", "theta0",
                                         "lo", "hi"};
     static const int want[] = {FINITE, NON_NEGATIVE, FINITE, NON_NEGATIVE, NON_NEGATIVE,
@@ -1387,11 +1328,9 @@ static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *a
     return 0;
 }
 
-/* theta (P,) and s (n,) writable, held; lam, kd finite, bound, limit, zone >= 0 (inf allowed),
- * all (n,); gains finite >= 0, theta0, lo <= hi (P,), P = p or p + 2 n, p in [1, 10];
- * width > 0, radius >= 0 (inf: no moments; finite needs P >= 4), dead_zone >= 0 finite,
- * freeze and euclidean 0 or 1; q4, v4, a4 all None (sfc-adaptive) or writable arrays of
- * 2 (p + 1) nq, 2 (p + 1) n, 2 (p + 1) n values (ctc-adaptive; nq = n when euclidean). */
+/* theta (P,), P = p or p + 2 n, and s (n,) held; q4, v4, a4 all None (sfc-adaptive) or arrays
+ * of 2 (p + 1) nq, 2 (p + 1) n, 2 (p + 1) n values (ctc-adaptive; nq = n when euclidean); radius
+ * inf: no bound on the moments. The other checks: estimator_init. */
 ENTRY(estimator_new, E_ESTIMATOR_NEW, 20, "(theta, s, lam, bound, kd, limit, zone, gains, "
       "theta0, lo, hi, p, width, radius, dead_zone, freeze, euclidean, q4, v4, a4)",
       " -> Estimator.") {
@@ -1403,28 +1342,18 @@ ENTRY(estimator_new, E_ESTIMATOR_NEW, 20, "(theta, s, lam, bound, kd, limit, zon
 /* ------------------------------------------------------------------------- module */
 
 static PyMethodDef methods[] = {
-    DEF(py_, bank_new),
-    DEF(py_, bank_eval),
-    DEF(py_, phi),
-    DEF(py_, sfc_accel),
-    DEF(py_, pd_accel),
-    DEF(py_, plant_new),
-    DEF(py_, plant_step),
-    DEF(py_, plant_reset),
-    DEF(py_, plant_run),
-    DEF(py_, clip),
-    DEF(py_, estimator_new),
+    DEF(py_, bank_new), DEF(py_, bank_eval), DEF(py_, phi), DEF(py_, sfc_accel),
+    DEF(py_, pd_accel), DEF(py_, plant_new), DEF(py_, plant_step), DEF(py_, plant_reset),
+    DEF(py_, plant_run), DEF(py_, clip), DEF(py_, estimator_new),
     {"calls", (PyCFunction)py_calls, METH_NOARGS,
      "calls() -> dict: completed calls of each entry point since import."},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "_kernels",
-    "Compiled hot path of sfc_pin (fuzzy bank, tracking laws, plant step and closed loop, clip, "
-    "payload step).",
-    -1, methods,
-    NULL, NULL, NULL, NULL,
+    PyModuleDef_HEAD_INIT, .m_name = "_kernels", .m_size = -1, .m_methods = methods,
+    .m_doc = "Compiled hot path of sfc_pin (fuzzy bank, tracking laws, plant step and closed "
+             "loop, clip, payload step).",
 };
 
 PyMODINIT_FUNC PyInit__kernels(void) {
@@ -1432,17 +1361,13 @@ PyMODINIT_FUNC PyInit__kernels(void) {
     if (errors == NULL) return NULL;
     SettingsError = PyObject_GetAttrString(errors, "SettingsError");
     Py_DECREF(errors);
-    if (SettingsError == NULL) return NULL;
-    if (PyType_Ready(&BankType) < 0 || PyType_Ready(&PlantType) < 0 ||
-        PyType_Ready(&EstimatorType) < 0)
-        return NULL;
-    PyObject *m = PyModule_Create(&module);
+    PyObject *m = SettingsError == NULL ? NULL : PyModule_Create(&module);
     if (m == NULL) return NULL;
+    /* PyModule_AddType readies each type and names it after its tp_name's last part */
     if (PyModule_AddIntConstant(m, "MAX_JOINTS", MAX_JOINTS) < 0 ||
         PyModule_AddIntConstant(m, "MAX_ITERATIONS", MAX_ITERATIONS) < 0 ||
-        PyModule_AddObjectRef(m, "Bank", (PyObject *)&BankType) < 0 ||
-        PyModule_AddObjectRef(m, "Plant", (PyObject *)&PlantType) < 0 ||
-        PyModule_AddObjectRef(m, "Estimator", (PyObject *)&EstimatorType) < 0) {
+        PyModule_AddType(m, &BankType) < 0 || PyModule_AddType(m, &PlantType) < 0 ||
+        PyModule_AddType(m, &EstimatorType) < 0) {
         Py_DECREF(m);
         return NULL;
     }
