@@ -1,10 +1,4 @@
-"""How each sample's torque reaches the robot: late (jitter), or not at all (drops).
-
-Sample k's torque takes effect ``S w_k`` [s] after the sample (the torque before is held
-until then), or with probability P it is missed (the torque before, zero at first, is kept);
-``w_k`` and the drops' ``u_k`` come from ``default_rng((seed, 2))`` and ``((seed, 1))``, one
-uniform number per sample each. See docs/simulation.md.
-"""
+"""How each sample's torque reaches the robot: late (jitter) or not at all (docs/simulation.md)."""
 
 from __future__ import annotations
 
@@ -18,8 +12,7 @@ from sfc_pin.values import integer, is_number
 
 __all__ = ["DRAW_BLOCK", "Actuator", "check_jitter"]
 
-#: Uniform numbers drawn at a time per stream (the same sequence as one per sample).
-DRAW_BLOCK = 1024
+DRAW_BLOCK = 1024  #: Uniform numbers drawn at a time per stream (the same sequence).
 
 
 def _checked(label: str, field: str, value: Any, upper: float, bound: str) -> float:
@@ -38,16 +31,9 @@ def check_jitter(jitter: float, dt: float) -> None:
 
 
 class Actuator:
-    """Applies each sample's torque to the plant, late by a random delay, or not at all.
-
-    Args:
-        jitter: Largest delay S [s] of a sample's torque, >= 0 and below the sample period.
-        drop_rate: Probability P that a sample is missed, in [0, 1).
-        seed: Seed of the two random streams, an integer >= 0.
-
-    Attributes:
-        dropped: Samples missed since the last :meth:`reset`.
-    """
+    """Applies each sample's torque to the plant up to ``jitter`` [s] late (>= 0, below dt)
+    or, with probability ``drop_rate`` in [0, 1), not at all (the torque before, zero at first,
+    kept); ``seed`` (an integer >= 0) seeds both streams; :attr:`dropped` counts the misses."""
 
     def __init__(self, jitter: float = 0.0, drop_rate: float = 0.0, seed: int = 0) -> None:
         self.jitter = _checked("jitter [s]", "jitter", jitter, np.inf, "the sample period")
@@ -58,20 +44,17 @@ class Actuator:
         self._drops = self._delays = np.random.default_rng(0)
 
     def reset(self, nv: int, dt: float) -> None:
-        """Start a run of ``nv`` joints sampled every ``dt`` [s], no torque applied yet, the
-        streams from their seed; SettingsError when the jitter is not below ``dt``."""
+        """Start a run of ``nv`` joints, no torque yet, every ``dt`` [s] (> jitter, else error)."""
         check_jitter(self.jitter, dt)
         self._dt, self._held, self._i, self.dropped = float(dt), np.zeros(nv), DRAW_BLOCK, 0
         self._drops = np.random.default_rng((self.seed, 1))
         self._delays = np.random.default_rng((self.seed, 2))
 
     def advance(self, plant: Plant, tau: np.ndarray) -> None:
-        """Advance ``plant`` over one sample period under the sample's torque ``tau`` [N m]
-        (float64, size nv), late or missed as drawn; ``tau`` is overwritten with the torque
-        the sample ends with (the one held from before when the sample is missed)."""
+        """Advance ``plant`` one sample under ``tau`` [N m] (float64, size nv), late or missed as
+        drawn; ``tau`` becomes the torque the sample ends with (the held one when missed)."""
         if self._i == DRAW_BLOCK:
-            self._u = self._drops.random(DRAW_BLOCK)
-            self._w = self._delays.random(DRAW_BLOCK)
+            self._u, self._w = self._drops.random(DRAW_BLOCK), self._delays.random(DRAW_BLOCK)
             self._i = 0
         u, w = self._u[self._i], self._w[self._i]
         self._i += 1

@@ -1,5 +1,4 @@
-"""How much memory a run needs (it records every sample), checked before anything is
-allocated."""
+"""How much memory a run needs (it records every sample), checked before any allocation."""
 
 from __future__ import annotations
 
@@ -12,27 +11,21 @@ __all__ = ["BYTES_PER_VALUE", "MAX_SAMPLES", "MAX_STEPS", "MAX_SUBSTEPS", "avail
 
 #: Most control samples one run may have (a 5.5 h run at the default 1 ms period).
 MAX_SAMPLES = 20_000_000
-#: Most plant integration steps per control sample a run may ask for.
-MAX_SUBSTEPS = 10_000
-#: Most plant integration steps of one run (samples x substeps).
-MAX_STEPS = 200_000_000
-#: Size of one recorded value [bytes] (float64).
-BYTES_PER_VALUE = 8
-# Values held per sample: time; configurations (recorded, desired, metrics' copy: 3 nq);
-# per joint the recorded velocity, commanded and applied torque, desired q, v, a, and the
-# temporaries of evaluating a step-sine trajectory at all samples (about 24 nv in all).
+#: Most plant integration steps per control sample, and of one run (samples x substeps).
+MAX_SUBSTEPS, MAX_STEPS = 10_000, 200_000_000
+BYTES_PER_VALUE = 8  #: Size of one recorded value [bytes] (float64).
+# Values held per sample: time, 3 nq configurations (recorded, desired, metrics' copy) and
+# about 24 nv per joint (recorded, desired, torques, a step-sine trajectory's temporaries).
 _PER_CONFIG, _PER_JOINT = 3, 24
 
 
 def run_bytes(samples: int, nq: int, nv: int) -> int:
-    """Estimated peak memory of a run of ``samples`` control samples [bytes], for a robot
-    with ``nq`` configuration and ``nv`` velocity coordinates."""
+    """Estimated peak memory [bytes] of a run of ``samples`` samples, ``nq`` and ``nv`` wide."""
     return BYTES_PER_VALUE * samples * (1 + _PER_CONFIG * nq + _PER_JOINT * nv)
 
 
 def check_steps(samples: float, substeps: int) -> None:
-    """Raise :class:`SettingsError` when ``substeps`` is above :data:`MAX_SUBSTEPS` or a run
-    of ``samples`` (at most :data:`MAX_SAMPLES`) would take more than :data:`MAX_STEPS`."""
+    """SettingsError for ``substeps`` above MAX_SUBSTEPS, or ``samples`` x it above MAX_STEPS."""
     if substeps > MAX_SUBSTEPS:
         raise SettingsError(f"substeps: at most {MAX_SUBSTEPS:,}, got {substeps:,}",
                             field="substeps", value=substeps)
@@ -65,9 +58,8 @@ def _size(n: float) -> str:
 
 def check_run_size(samples: int, nq: int, nv: int, *, available: int | None = None,
                    duration: float | None = None, dt: float | None = None) -> int:
-    """The estimated bytes of a run (:func:`run_bytes`); raise :class:`SettingsError` above
-    :data:`MAX_SAMPLES` samples or ``available`` bytes (default :func:`available_memory`),
-    naming ``duration`` and ``dt`` [s] when given."""
+    """The estimated bytes of a run (:func:`run_bytes`); SettingsError above MAX_SAMPLES samples
+    or ``available`` bytes (default :func:`available_memory`), naming ``duration``, ``dt`` [s]."""
     need = run_bytes(samples, nq, nv)
     what = (f"a run of {duration:g} s at dt = {dt:g} s" if duration is not None and
             dt is not None else "a run")

@@ -1,8 +1,5 @@
-"""Pinocchio against MuJoCo (``sfc-pin crosscheck``): M(q), the bias ``C(q, v) v + g(q)`` and
-the forward dynamics (ABA against MuJoCo's ``qacc_smooth``) at seeded random states inside
-the joint limits, each as the largest ``max |x_mujoco - x_pinocchio| / max |x_pinocchio|``
-over the states. Tolerances: docs/simulation.md#the-cross-check.
-"""
+"""Pinocchio against MuJoCo (``sfc-pin crosscheck``): M(q), the bias and the forward dynamics at
+seeded random states in the joint limits. Tolerances: docs/simulation.md#the-cross-check."""
 
 from __future__ import annotations
 
@@ -19,35 +16,22 @@ from sfc_pin.values import integer
 __all__ = ["CONDITION_FACTOR", "MAX_CONDITION", "MAX_SAMPLES", "TOLERANCE", "CrosscheckReport",
            "crosscheck", "random_states"]
 
-#: Largest relative error at which the engines agree.
-TOLERANCE = 1e-8
-#: Constant of the forward-dynamics allowance ``CONDITION_FACTOR cond(M) eps``.
-CONDITION_FACTOR = 1000.0
+#: Largest relative error at which the engines agree; the constant of the forward-dynamics
+#: allowance ``CONDITION_FACTOR cond(M) eps``; the largest cond(M) compared.
+TOLERANCE, CONDITION_FACTOR, MAX_CONDITION = 1e-8, 1000.0, 1e10
 EPS = float(np.finfo(float).eps)
-#: Largest cond(M) at which the forward dynamics are compared.
-MAX_CONDITION = 1e10
-#: Ranges where the URDF gives no limit: +-position of revolute and continuous joints [rad]
-#: and of prismatic joints [m], +-speed [rad/s] or [m/s], +-torque [N m] or [N].
+#: Ranges without a URDF limit: +-angle [rad], travel [m], speed [rad/s] or [m/s], torque [N m].
 FREE_ANGLE, FREE_TRAVEL, FREE_SPEED, FREE_EFFORT = np.pi, 1.0, 1.0, 10.0
-#: Most random states a cross-check compares.
-MAX_SAMPLES = 1_000_000
+MAX_SAMPLES = 1_000_000  #: Most random states a cross-check compares.
 
 
 @dataclass(frozen=True)
 class CrosscheckReport:
-    """The largest relative errors between the engines over the samples.
-
-    Attributes:
-        robot, samples, seed: Robot name, number of random states and their seed.
-        mass_matrix, bias, forward_dynamics: Largest relative errors of M(q), of
-            C(q, v) v + g(q) and of the joint accelerations.
-        forward_dynamics_ok: Whether each state's acceleration error is within its
-            tolerance (the larger of TOLERANCE and CONDITION_FACTOR cond(M) eps).
-        condition: Largest condition number of M(q) over the states.
-        tolerance: Largest relative error at which the engines agree.
-        model_changes: The bodies the MuJoCo model raised to the inertia floor, on one line;
-            empty for none.
-    """
+    """The largest relative errors [1] between the engines on ``robot`` over ``samples`` random
+    states of ``seed``: of M(q) (``mass_matrix``), C(q, v) v + g(q) (``bias``) and the joint
+    accelerations (``forward_dynamics``; ``forward_dynamics_ok`` whether each state's is within
+    max(``tolerance``, CONDITION_FACTOR cond(M) eps)), with the largest cond(M) (``condition``)
+    and the bodies the MuJoCo model raised to the inertia floor, on one line (``model_changes``)."""
 
     robot: str
     samples: int
@@ -105,21 +89,18 @@ class CrosscheckReport:
 
 def random_states(robot: Robot, samples: int,
                   seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``samples`` seeded random states, uniform within the limits (the FREE_* ranges where
-    there are none): joint positions [rad] or [m], velocities [rad/s] and torques [N m],
-    each of shape (samples, nv)."""
+    """``samples`` seeded random states uniform within the limits (else the FREE_* ranges): joint
+    positions [rad] or [m], velocities [rad/s] and torques [N m], each (samples, nv)."""
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) \
             or not 1 <= samples <= MAX_SAMPLES:
         raise SettingsError(f"samples: expected an integer >= 1 and <= {MAX_SAMPLES:,}, got "
                             f"{samples!r}", field="samples", value=samples)
     n = int(samples)
     rng = np.random.default_rng(integer("seed", seed, low=0))
-    lo, hi, vmax = [], [], []
-    for j in robot.joints:
-        free = FREE_ANGLE if j.is_rotational else FREE_TRAVEL
-        lo.append(-free if j.lower is None else j.lower)
-        hi.append(free if j.upper is None else j.upper)
-        vmax.append(FREE_SPEED if j.velocity_limit is None else j.velocity_limit)
+    joints = [(j, FREE_ANGLE if j.is_rotational else FREE_TRAVEL) for j in robot.joints]
+    lo = [-free if j.lower is None else j.lower for j, free in joints]
+    hi = [free if j.upper is None else j.upper for j, free in joints]
+    vmax = [FREE_SPEED if j.velocity_limit is None else j.velocity_limit for j in robot.joints]
     effort = np.where(np.isfinite(robot.effort_limit), robot.effort_limit, FREE_EFFORT)
     positions = rng.uniform(lo, hi, (n, robot.nv))
     v = rng.uniform(-1.0, 1.0, (n, robot.nv)) * np.array(vmax)
@@ -135,31 +116,20 @@ def _relative(x: np.ndarray, ref: np.ndarray) -> float:
 
 def crosscheck(robot: Robot, samples: int = 100, seed: int = 0,
                tolerance: float = TOLERANCE) -> CrosscheckReport:
-    """Compare Pinocchio and MuJoCo on ``robot`` at ``samples`` random states.
-
-    Raises:
-        SettingsError: ``samples`` < 1 or ``seed`` < 0. MissingDependencyError: no MuJoCo.
-        RobotError: MuJoCo cannot compile the robot; M(q) is singular (as ``track``
-            refuses it), or cond(M) exceeds MAX_CONDITION at a state: too ill-conditioned to
-            compare (``field="inertia"``, ``value`` the joints moving almost no mass).
-    """
+    """Compare the engines on ``robot`` at ``samples`` random states; SettingsError for bad
+    ``samples`` or ``seed``, MissingDependencyError without MuJoCo, RobotError where MuJoCo cannot
+    compile it, M(q) is singular or cond(M) > MAX_CONDITION (``field="inertia"``, weak joints)."""
     from sfc_pin.model.mujoco_model import describe_changes, inertia_changes, mujoco, mujoco_model
 
     positions, velocities, torques = random_states(robot, samples, seed)
     robot.check_inertia()
     mj = mujoco_model(robot, None, warn=False)  # the changes are in the report
-    data = mujoco.MjData(mj)
-    model, pdata = robot.model, robot.model.createData()
-    m_mj = np.zeros((robot.nv, robot.nv))
-    worst = np.zeros(2)
-    fd_worst = condition = 0.0
-    fd_ok = True
-    worst_m = None
+    data, model, pdata = mujoco.MjData(mj), robot.model, robot.model.createData()
+    m_mj, worst, worst_m = np.zeros((robot.nv, robot.nv)), np.zeros(2), None
+    fd_worst, condition, fd_ok = 0.0, 0.0, True
     for theta, v, tau in zip(positions, velocities, torques, strict=True):
         q = robot.configuration(theta)
-        data.qpos[:] = theta
-        data.qvel[:] = v
-        data.ctrl[:] = tau
+        data.qpos[:], data.qvel[:], data.ctrl[:] = theta, v, tau
         mujoco.mj_forward(mj, data)
         mujoco.mj_fullM(mj, data, m_mj)
         m_pin = np.array(pin.crba(model, pdata, q))

@@ -1,6 +1,4 @@
-"""The imperfections of a real robot, as one value applied to the plant side of a run: they
-perturb only what the plant simulates and what the controller measures, never the nominal
-robot the controller is built on."""
+"""A real robot's imperfections: they perturb the plant and the measurement, never the model."""
 
 from __future__ import annotations
 
@@ -25,8 +23,7 @@ from sfc_pin.values import integer, is_number, number
 __all__ = ["MAX_PAYLOAD", "MAX_SCALE", "FrictionScaleWarning", "Imperfections"]
 
 
-#: Largest payload [kg], and the range of the mass and friction scales (beyond them the
-#: dynamics leave double precision).
+#: Largest payload [kg]; the mass scale's range (beyond, the dynamics leave double precision).
 MAX_PAYLOAD, MAX_SCALE = 1e5, 1e6
 
 
@@ -39,8 +36,7 @@ def _items(value: Any) -> tuple[Any, ...]:
 
 
 def _extra_friction(value: Any) -> tuple[float, float]:
-    """``extra_friction`` as (Coulomb [N m], viscous [N m s/rad]): one number is Coulomb
-    alone; each finite and >= 0."""
+    """``extra_friction`` as (Coulomb [N m], viscous [N m s/rad]), finite, >= 0."""
     items = _items(value)
     if not 1 <= len(items) <= 2:
         raise SettingsError(f"extra friction: expected COULOMB[,VISCOUS] (one or two numbers, "
@@ -66,29 +62,21 @@ class Imperfections:
     """What differs between the real robot and the controller's model.
 
     Attributes:
-        payload: Mass [kg] carried at ``payload_frame``, >= 0 (before any scheduled event).
-        payload_frame: Frame the payload is held at; None for the robot's tip frame
-            (:func:`sfc_pin.model.mismatch.tip_frame`).
-        payload_com: The payload's centre of mass in ``payload_frame`` [m] (x, y, z).
-        payload_radius: Radius [m] of the payload as a solid sphere, >= 0; 0 is a point mass.
-        payload_schedule: Payload events ``((t [s], mass [kg]), ...)``
-            (:mod:`sfc_pin.simulation.payload_schedule`); empty for a fixed payload.
-        mass_scale: Every link's mass and rotational inertia times this, > 0.
-        friction_scale: Every friction coefficient times this, >= 0.
-        extra_friction: Friction the model does not know, on every joint, added to the
-            plant's only (after the scale): (Coulomb [N m], viscous [N m s/rad]), each >= 0,
-            one number for Coulomb alone.
-        encoder: Encoder counts per revolution (an integer >= 2), or None for exact state.
-        velocity_cutoff: The difference estimator's velocity filter cut-off [Hz], > 0; None
-            for the default. Only with an encoder and that estimator.
-        velocity_estimator: ``kalman`` or ``difference``
-            (:data:`~sfc_pin.simulation.sensing.VELOCITY_ESTIMATORS`); None resolves, with an
-            encoder, to ``difference`` when ``velocity_cutoff`` is given, else ``kalman``.
-        delay: Measurement delay in samples, an integer >= 0 and at most
-            :data:`~sfc_pin.simulation.budget.MAX_SAMPLES`.
-        jitter: Each sample's torque takes effect up to this late [s], >= 0, below dt.
-        drop_rate: Probability that a sample is missed (the torque before is kept), in [0, 1).
-        seed: Seed of the jitter's and the drops' random draws, an integer >= 0.
+        payload, payload_frame: Mass [kg] >= 0 before any event, held at a frame (None: the tip).
+        payload_com, payload_radius: The payload's centre of mass in its frame (x, y, z) [m]
+            and radius as a solid sphere [m], >= 0 (0: a point mass).
+        payload_schedule: Payload events ``((t [s], mass [kg]), ...)``; empty: a fixed payload.
+        mass_scale, friction_scale: Every link's mass and rotational inertia times the first,
+            > 0; every friction coefficient times the second, >= 0.
+        extra_friction: Friction the model does not know, added on every joint of the plant
+            only (after the scale): (Coulomb [N m], viscous [N m s/rad]) >= 0, or Coulomb alone.
+        encoder, delay: Encoder counts per revolution (an integer >= 2; None for exact state);
+            measurement delay in samples (an integer from 0 to ``budget.MAX_SAMPLES``).
+        velocity_cutoff, velocity_estimator: With an encoder, the difference estimator's
+            filter cut-off [Hz] > 0 (None: the default) and ``kalman`` or ``difference`` (None:
+            ``difference`` when ``velocity_cutoff`` is given, else ``kalman``).
+        jitter, drop_rate, seed: Each sample's torque up to ``jitter`` [s] late (>= 0, below dt)
+            or, with probability ``drop_rate`` in [0, 1), missed; the draws' seed (integer >= 0).
     """
 
     payload: float = 0.0
@@ -125,18 +113,15 @@ class Imperfections:
         if self.encoder is not None:
             put("encoder", integer("encoder counts per revolution", self.encoder, low=2,
                                    field="encoder"))
+        for name, label in (("velocity_cutoff", "velocity cut-off"),
+                            ("velocity_estimator", "velocity estimator")):
+            if self.encoder is None and getattr(self, name) is not None:
+                raise SettingsError(f"{label}: only with an encoder (the ideal sensor measures "
+                                    "the true velocity)", field=name, value=getattr(self, name))
         if self.velocity_cutoff is not None:
-            if self.encoder is None:
-                raise SettingsError("velocity cut-off: only with an encoder (the ideal sensor "
-                                    "measures the true velocity)", field="velocity_cutoff",
-                                    value=self.velocity_cutoff)
             put("velocity_cutoff", number("velocity cut-off [Hz]", self.velocity_cutoff, low=0,
                                           above=True, field="velocity_cutoff"))
         estimator = self.velocity_estimator
-        if self.encoder is None and estimator is not None:
-            raise SettingsError("velocity estimator: only with an encoder (the ideal sensor "
-                                "measures the true velocity)", field="velocity_estimator",
-                                value=estimator)
         if self.encoder is not None:  # the estimator checked, None resolved to its default
             if estimator is None:
                 estimator = "difference" if self.velocity_cutoff is not None else \
@@ -162,14 +147,12 @@ class Imperfections:
         return schedules.mass_at(self.payload_schedule, 0.0, self.payload)
 
     def _payload_keywords(self, mass: float) -> dict[str, Any]:
-        """The body of a payload of ``mass`` [kg] as :func:`with_payload` takes it."""
+        """The body of a payload of ``mass`` [kg], as :func:`with_payload` keywords."""
         return {"com": self.payload_com, "inertia": None if self.payload_radius == 0.0
                 else mismatch.sphere_inertia(mass, self.payload_radius)}
 
     def payload_changes(self, robot: Robot) -> tuple[LinkInertiaChange, ...]:
-        """The events of ``payload_schedule`` after 0 s, as changes of the plant built from
-        :meth:`apply_to_robot` of ``robot`` (the carrying body, masses scaled, plus the
-        payload of the event's mass)."""
+        """The schedule's events after 0 s as changes of the plant of :meth:`apply_to_robot`."""
         later = [(t, m) for t, m in self.payload_schedule if t > 0]
         if not later:
             return ()
@@ -193,10 +176,8 @@ class Imperfections:
         return Actuator(self.jitter, self.drop_rate, self.seed) if active else None
 
     def apply_to_robot(self, robot: Robot) -> Robot:
-        """The plant's robot at the start of the run: ``robot`` with the masses scaled, then
-        the payload (:attr:`initial_payload`) added (the same object when neither applies,
-        a new one whenever there is a schedule). An unknown payload frame is refused even
-        for a zero payload."""
+        """The plant's robot at the start: ``robot`` with the masses scaled and the payload added
+        (itself when neither does, nor a schedule); an unknown payload frame is always refused."""
         out = robot
         if self.mass_scale != 1.0:
             out = mismatch.with_scaled_masses(out, self.mass_scale)
@@ -207,16 +188,14 @@ class Imperfections:
         return out
 
     def friction(self, robot: Robot, base: Friction | None = None) -> Friction:
-        """The plant's friction: ``base`` (default the robot's own, ``Friction.of``) with
-        every coefficient times ``friction_scale``, plus ``extra_friction`` on every joint."""
+        """The plant's friction: ``base`` (default the robot's) scaled, plus ``extra_friction``."""
         nominal = Friction.of(robot) if base is None else base
         if self.friction_scale != 1.0:
             nominal = nominal.scaled(self.friction_scale)
         return nominal.plus(*self.extra_friction) if self.adds_friction else nominal
 
     def check_friction_scale(self, robot: Robot, friction: Friction) -> None:
-        """Warn (:class:`FrictionScaleWarning`) when ``friction_scale`` is not 1 and
-        ``friction``, the robot's own, is zero on every joint."""
+        """Warn (:class:`FrictionScaleWarning`) of a ``friction_scale`` not 1 on zero friction."""
         if self.friction_scale != 1.0 and friction.is_zero:
             warnings.warn(f"--friction-scale {self.friction_scale:g} is a no-op: "
                           f"{robot.name}'s URDF has no friction; --extra-friction adds "
@@ -224,8 +203,7 @@ class Imperfections:
                           "extra_friction)", FrictionScaleWarning, stacklevel=3)
 
     def sensor(self, dt: float) -> sensing.Sensor:
-        """What the controller measures at sample period ``dt`` [s]: the true state, or the
-        encoder, each ``delay`` samples late."""
+        """What the controller measures at period ``dt`` [s], ``delay`` samples late."""
         inner: sensing.Sensor = sensing.IdealSensor()
         if self.encoder is not None:
             cutoff = self.velocity_cutoff
@@ -235,8 +213,7 @@ class Imperfections:
         return inner if self.delay == 0 else sensing.DelayedSensor(inner, self.delay)
 
     def to_dict(self, robot: Robot | None = None) -> dict[str, Any]:
-        """JSON form, every imperfection named with its unit; given the robot, the payload
-        frame is resolved (the tip frame when none was chosen)."""
+        """JSON form, keys with units; the payload frame resolved given the ``robot``."""
         frame = self.payload_frame
         if frame is None and robot is not None and (self.payload > 0 or self.payload_schedule):
             frame = mismatch.tip_frame(robot)

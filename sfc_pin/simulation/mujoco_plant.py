@@ -1,7 +1,5 @@
-"""The MuJoCo plant, an independent engine: the robot (possibly perturbed) as a MuJoCo model
-(:mod:`sfc_pin.model.mujoco_model`), each sample ``substeps`` MuJoCo steps under the held
-torque. Integrators, friction, inertia changes, soft limits: docs/simulation.md#the-mujoco-plant.
-"""
+"""The MuJoCo plant, an independent engine: the robot as a MuJoCo model, each sample
+``substeps`` MuJoCo steps under the held torque (docs/simulation.md#the-mujoco-plant)."""
 
 from __future__ import annotations
 
@@ -23,23 +21,16 @@ _BODY = ("body_mass", "body_ipos", "body_iquat", "body_inertia")
 
 
 class MujocoPlant(Plant):
-    """A plant simulated by MuJoCo.
-
-    Args:
-        robot: The plant's own model (it may differ from the controller's).
-        friction: Joint friction (viscous as damping, Coulomb as frictionloss); None for none.
-        substeps: MuJoCo steps per control sample, >= 1 (timestep ``dt / substeps`` [s]).
-        integrator: ``"rk4"`` or ``"implicitfast"`` (or ``"euler"``).
-        limits: MuJoCo joint limits (soft stops) at the finite URDF position limits.
-    """
+    """A plant simulated by MuJoCo: ``friction`` viscous as damping, Coulomb as frictionloss,
+    ``substeps`` steps of ``dt / substeps`` [s] per sample by the ``"rk4"``, ``"implicitfast"`` or
+    ``"euler"`` ``integrator``; with ``limits``, soft stops at the finite URDF position limits."""
 
     name = "mujoco"
 
     def __init__(self, robot: Robot, friction: Friction | None = None, *, substeps: int = 1,
                  integrator: str = "rk4", limits: bool = True) -> None:
         super().__init__(robot, friction, substeps=substeps, limits=limits)
-        self.integrator = integrator
-        self.friction = friction
+        self.integrator, self.friction = integrator, friction
         self.model = mujoco_model(robot, friction, integrator=integrator, limits=limits)
         self.data = mujoco.MjData(self.model)
         self._euclidean = robot.nq == robot.nv
@@ -48,8 +39,7 @@ class MujocoPlant(Plant):
         limited = np.flatnonzero(self.limited)
         self._stops = self._stop_bounds(limited) if limited.size else None
         self._floor: tuple[float, float] | None = None  # at the first inertia change
-        #: The built (mass, com, axes, moments) of each changed body, for :meth:`reset`.
-        self._built_bodies: dict[int, tuple[np.ndarray, ...]] = {}
+        self._built_bodies: dict[int, tuple[np.ndarray, ...]] = {}  # _BODY as built, for reset
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
         """:meth:`Plant.set_link_inertia`, above the inertia floor; :meth:`reset` undoes it."""
@@ -63,8 +53,7 @@ class MujocoPlant(Plant):
         self._set_body(body, *principal_inertial(inertia, self._floor))
 
     def _set_body(self, body: int, *values: float | np.ndarray) -> None:
-        """Give the compiled ``body`` the values of :data:`_BODY`: mass [kg], centre of mass
-        [m], principal axes (quaternion) and moments [kg m^2], then ``mj_setConst``."""
+        """Set ``body``'s :data:`_BODY` ([kg], [m], quaternion, [kg m^2]), then ``mj_setConst``."""
         for name, value in zip(_BODY, values, strict=True):
             getattr(self.model, name)[body] = value
         mujoco.mj_setConst(self.model, mujoco.MjData(self.model))
@@ -94,8 +83,7 @@ class MujocoPlant(Plant):
     def advance(self, tau: np.ndarray, dt: float) -> None:
         """:meth:`Plant.advance`, counting the joints the sample ends at or beyond a limit."""
         if dt != self._dt:
-            self.model.opt.timestep = dt / self.substeps
-            self._dt = dt
+            self.model.opt.timestep, self._dt = dt / self.substeps, dt
         np.copyto(self._ctrl, tau)
         mujoco.mj_step(self.model, self.data, self.substeps)
         self._steps += self.substeps
@@ -118,8 +106,7 @@ class MujocoPlant(Plant):
     @property
     def q(self) -> np.ndarray:
         """Current configuration (size nq; MuJoCo's ``qpos`` buffer without continuous joints)."""
-        qpos = self._qpos
-        return qpos if self._euclidean else self.robot.configuration(qpos)
+        return self._qpos if self._euclidean else self.robot.configuration(self._qpos)
 
     @property
     def v(self) -> np.ndarray:

@@ -1,8 +1,5 @@
-"""The native plant: Pinocchio's ABA, RK4 with stick/slip friction, rigid position stops.
-
-Each step is compiled (``sfc_pin.kernels``, no continuous joint) or in NumPy
-(:meth:`PinocchioPlant.reference_step`). Method: docs/simulation.md#the-native-plants-step.
-"""
+"""The native plant: Pinocchio's ABA, RK4 with stick/slip friction, rigid stops, each step
+compiled (no continuous joint) or in NumPy (docs/simulation.md#the-native-plants-step)."""
 from __future__ import annotations
 
 import dataclasses
@@ -23,30 +20,20 @@ from sfc_pin.simulation.plant import Plant, on_stop
 __all__ = ["MAX_VISCOUS_STEPS", "PGS_ITERATIONS", "PGS_TOLERANCE", "VISCOUS_STEP_LIMIT",
            "PinocchioPlant", "StiffFrictionWarning"]
 
-PGS_ITERATIONS = 30
-PGS_TOLERANCE = 1e-12  # [N m]
-#: Largest h lambda an RK4 step may take, lambda the largest eigenvalue of M^-1 D (D the
-#: viscous friction) [1/s] (half RK4's stability interval, 2.79).
-VISCOUS_STEP_LIMIT = 1.4
-#: Most RK4 steps per sample the viscous rule may ask for (beyond, the run may diverge).
-MAX_VISCOUS_STEPS = 64
+PGS_ITERATIONS, PGS_TOLERANCE = 30, 1e-12  # sweeps, [N m]
+#: Largest h lambda [1] an RK4 step may take, lambda [1/s] the largest eigenvalue of M^-1 D
+#: (D the viscous friction); the most RK4 steps per sample that rule may ask for.
+VISCOUS_STEP_LIMIT, MAX_VISCOUS_STEPS = 1.4, 64
+_Pair = tuple[np.ndarray, np.ndarray]  # (q, v [rad/s]), or _rk4's (dq, v)
 
 
 class StiffFrictionWarning(UserWarning):
-    """A light link's viscous friction needs more RK4 steps per sample than
-    :data:`MAX_VISCOUS_STEPS` (once per run; ``substeps`` takes as many as it needs)."""
+    """A light link's viscous friction needs over MAX_VISCOUS_STEPS RK4 steps per sample."""
 
 
 class PinocchioPlant(Plant):
-    """The native plant: Pinocchio's forward dynamics (ABA), RK4 and stick/slip friction.
-
-    Args:
-        robot: The plant's own model (it may differ from the controller's).
-        friction: Friction of its joints (``Friction.of(robot)``); None for none.
-        substeps: RK4 steps per control sample, >= 1; more where a light link's viscous
-            friction needs them (:meth:`steps_per_sample`).
-        limits: Rigid, inelastic stops at the joints' finite URDF position limits.
-    """
+    """The native plant: Pinocchio's ABA, RK4 and stick/slip ``friction`` (None for none), at least
+    ``substeps`` RK4 steps per sample and, with ``limits``, rigid inelastic stops at URDF limits."""
 
     name = "native"
 
@@ -57,18 +44,14 @@ class PinocchioPlant(Plant):
         self.friction = friction if friction is not None else Friction.none(robot.nv)
         self._q, self._v = robot.neutral(), np.zeros(robot.nv)
         self._fv = np.asarray(self.friction.viscous)
-        #: lambda of :meth:`steps_per_sample` [1/s] and the joint its mode moves most.
-        self._viscous_rate, self._viscous_joint = 0.0, 0
+        self._viscous_rate, self._viscous_joint = 0.0, 0  # :meth:`_rate`'s [1/s], joint
         self._steps_for: tuple[float, int] = (-1.0, 0)  # (dt [s], its steps per sample)
         self._warned_cap = self._in_loop = self._owns_model = False
-        self._dry = self.friction.has_dry
-        self._euclidean = robot.nq == robot.nv
+        self._dry, self._euclidean = self.friction.has_dry, robot.nq == robot.nv
         self._speed = 0.0  # largest |v| [rad/s] after the last step; inf if not finite
-        #: Counters of :meth:`stats`: the NumPy step's, and the steps whose stops took an M^-1.
         self._steps = self._impulse_steps = self._redone_steps = self._stop_impulses = 0
         self._handle = self._new_handle()  # the compiled step's, or None for the NumPy step
-        #: The compiled counters before :attr:`model` became the plant's own copy.
-        self._carried: dict[str, int] = {}
+        self._carried: dict[str, int] = {}  # compiled counters before the model was copied
         self._built_inertias: dict[int, pin.Inertia] = {}  # restored by :meth:`reset`
         #: The limited joints' velocity and configuration indices and bounds [rad] or [m].
         self._stop_v = np.flatnonzero(self.limited)
@@ -76,14 +59,13 @@ class PinocchioPlant(Plant):
         self._stop_q = np.array([robot.joints[j].idx_q for j in self._stop_v], dtype=int)
         self._stop_lower, self._stop_upper = self._lower[self._stop_v], self._upper[self._stop_v]
         self._bounds = self._stop_bounds(self._stop_q)
-        #: Rows (lower, upper) per coordinate, NaN where free, for :meth:`closed_loop`.
-        self._box: np.ndarray | None = None
+        self._box: np.ndarray | None = None  # rows (lower, upper) per coordinate, NaN: free
         if self._stops and self._euclidean:
             self._box = np.full((2, robot.nq), np.nan)
             self._box[:, self._stop_q] = self._stop_lower, self._stop_upper
 
     def _new_handle(self) -> Any:
-        """The compiled step's handle on :attr:`model`, or None for the NumPy step."""
+        """The compiled step's handle on :attr:`model`, or None."""
         fr = self.friction
         return native.plant_new(
             pin.aba, pin.computeMinverse, self.model, self.data, np.array(fr.viscous),
@@ -92,8 +74,8 @@ class PinocchioPlant(Plant):
         ) if native is not None and self._euclidean else None
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
-        """:meth:`Plant.set_link_inertia`, the counters kept, on the plant's own copy of the
-        model (:attr:`robot` then holds it); :meth:`reset` restores the built inertia."""
+        """:meth:`Plant.set_link_inertia` on the plant's own copy of the model (then in
+        :attr:`robot`), the counters kept; :meth:`reset` restores the built inertia."""
         self.check_link(joint, inertia)
         if not self._owns_model:
             self._carried = self._compiled_counts() if self._handle is not None else {}
@@ -134,8 +116,7 @@ class PinocchioPlant(Plant):
             native.plant_reset(self._handle)  # type: ignore[union-attr]
 
     def _rate(self, q: np.ndarray) -> tuple[float, int]:
-        """The largest eigenvalue of ``M(q)^-1 D`` [1/s], D the viscous friction (0 without
-        it), and the joint that mode moves most."""
+        """The largest eigenvalue of ``M(q)^-1 D`` [1/s] and the joint its mode moves most."""
         if not np.any(self._fv > 0):
             return 0.0, 0
         minv = np.triu(pin.computeMinverse(self.model, self.data, q))
@@ -165,7 +146,7 @@ class PinocchioPlant(Plant):
         return max(self.substeps, min(steps, MAX_VISCOUS_STEPS))
 
     def _steps_of(self, dt: float) -> int:
-        """:meth:`steps_per_sample` of ``dt`` [s], once per sample period."""
+        """:meth:`steps_per_sample` of ``dt`` [s], cached."""
         if dt != self._steps_for[0]:
             self._steps_for = (dt, self.steps_per_sample(dt))
         return self._steps_for[1]
@@ -185,9 +166,7 @@ class PinocchioPlant(Plant):
                     record: tuple[np.ndarray, ...], limit: np.ndarray, start: int, end: int,
                     dt: float, max_speed: float, stop: Callable[[int, np.ndarray], bool] | None
                     ) -> tuple[int, str | None] | None:
-        """:meth:`Plant.closed_loop` by the compiled ``plant_run`` (its stops through
-        :meth:`_stop`, :attr:`q` and :attr:`v` its state); None for the NumPy step and for a
-        subclass with its own :meth:`advance`."""
+        """:meth:`Plant.closed_loop` by ``plant_run``; None for the NumPy step or an own advance."""
         handle = self._handle
         if handle is None or type(self).advance is not PinocchioPlant.advance:
             return None
@@ -203,10 +182,8 @@ class PinocchioPlant(Plant):
             self._in_loop = False
         return k, (None, "refused", "stop", "diverged")[status]
 
-    def _stop_sample(self, q: np.ndarray, v: np.ndarray,
-                     last: bool) -> tuple[np.ndarray, np.ndarray]:
-        """(q, v) after the stops of a step; counted in :attr:`limit_hits` on a sample's
-        ``last`` step."""
+    def _stop_sample(self, q: np.ndarray, v: np.ndarray, last: bool) -> _Pair:
+        """(q, v) after a step's stops, counted in :attr:`limit_hits` on a ``last`` step."""
         q, v = self._stop(q, v)
         if last:
             x = q[self._stop_q]
@@ -227,9 +204,8 @@ class PinocchioPlant(Plant):
         return plant.max_speed(self._v) if self._in_loop else self._speed
 
     def stats(self) -> dict[str, int]:
-        """Since the last reset: ``steps``, ``impulse_steps`` (stick/slip through an M^-1),
-        ``redone_steps``, the steps' Pinocchio calls ``aba`` and ``computeMinverse`` and, with
-        stops, ``stop_impulses`` and ``limit_hits`` (summed over the joints)."""
+        """Since reset: ``steps``, ``impulse_steps`` (stick/slip by M^-1), ``redone_steps``, calls
+        ``aba`` and ``computeMinverse``; with stops, ``stop_impulses``, ``limit_hits`` (summed)."""
         stops = {"stop_impulses": self._stop_impulses,
                  "limit_hits": int(self._limit_hits.sum())} if self._stops else {}
         if self._handle is not None:
@@ -252,18 +228,15 @@ class PinocchioPlant(Plant):
     def _advance(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         return q + dq if self._euclidean else pin.integrate(self.model, q, dq)
 
-    def step(self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike,
-             h: float) -> tuple[np.ndarray, np.ndarray]:
-        """State (q, v) after ``h`` [s] under the held torque ``tau`` [N m] (new arrays): the
-        plant's step, then its stops (not counted in :attr:`limit_hits`)."""
+    def step(self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike, h: float) -> _Pair:
+        """New (q, v) after a step of ``h`` [s] under ``tau`` [N m], then the stops (uncounted)."""
         qa, va, ta = (np.ascontiguousarray(x, dtype=float) for x in (q, v, tau))
         q_new, v_new = (np.array(x) for x in self._free_step(qa, va, ta, h))
         if self._stops and on_stop(q_new, self._bounds):
             q_new, v_new = self._stop(q_new, v_new)
         return q_new, v_new
 
-    def _free_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                   h: float) -> tuple[np.ndarray, np.ndarray]:
+    def _free_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float) -> _Pair:
         """One step before the stops, compiled (the handle's rows) or NumPy."""
         handle = self._handle
         if handle is None:
@@ -271,8 +244,7 @@ class PinocchioPlant(Plant):
         self._speed = native.plant_step(handle, q, v, tau, h)  # type: ignore[union-attr]
         return handle.q, handle.v
 
-    def reference_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                       h: float) -> tuple[np.ndarray, np.ndarray]:
+    def reference_step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float) -> _Pair:
         """One step in NumPy: the compiled step's reference, and the continuous joints' path."""
         self._steps += 1
         sliding = self._dry and bool(np.all(v != 0))
@@ -294,22 +266,19 @@ class PinocchioPlant(Plant):
         self._speed = plant.max_speed(v_new) if np.all(np.isfinite(q_new)) else np.inf
         return q_new, v_new
 
-    def _stop(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The stops after a step that ended with joints at or beyond them: (q, v) as new
-        arrays, or the same ones when those joints rest or move away."""
+    def _stop(self, q: np.ndarray, v: np.ndarray) -> _Pair:
+        """(q, v) after the stops, new arrays, or the same when those joints rest or leave."""
         iq, lower, upper = self._stop_q, self._stop_lower, self._stop_upper
         x = q[iq]
         side = (x >= upper).astype(float) - (x <= lower)  # +1 upper stop, -1 lower, 0 free
         on = np.flatnonzero(side)
-        s = side[on]
-        joints = self._stop_v[on]
+        s, joints = side[on], self._stop_v[on]
         bound = np.where(s > 0, upper[on], lower[on])
         overshoot = s * (x[on] - bound)  # >= 0 [rad] or [m]
         outward = s * v[joints]  # > 0: moving out of the stop
-        if not (np.any(overshoot > 0) or np.any(outward > 0)):
-            return q, v  # resting on the stops or leaving them: nothing to do
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            return q, v  # a diverged state: left for the simulator to report
+        if not (np.any(overshoot > 0) or np.any(outward > 0)) \
+                or not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            return q, v  # resting on the stops or leaving them, or diverged (reported later)
         self._stop_impulses += 1
         minv = np.asarray(pin.computeMinverse(self.model, self.data, q))  # full in Python
         cols = minv[:, joints] * s  # M^-1 S: the motion of a unit inward impulse per stop
@@ -321,17 +290,14 @@ class PinocchioPlant(Plant):
         v_new[joints[impulse > 0]] = 0.0  # pushed by its stop: exactly at rest on it
         moved = shift > 0
         q_new[iq[on[moved]]] = bound[moved]  # projected onto its stop: exactly on it
-        # exactly within the limits, nothing moving out of a stop (round-off, and a joint the
-        # coupling pushed over a stop it was not on)
         x = q_new[iq]
-        q_new[iq] = np.minimum(np.maximum(x, lower), upper)
+        q_new[iq] = np.minimum(np.maximum(x, lower), upper)  # round-off, pushes by coupling
         w = v_new[self._stop_v]
         v_new[self._stop_v] = np.where(((x >= upper) & (w > 0)) | ((x <= lower) & (w < 0)), 0.0, w)
         self._speed = plant.max_speed(v_new)
         return q_new, v_new
 
-    def _rk4(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-             h: float) -> tuple[np.ndarray, np.ndarray]:
+    def _rk4(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float) -> _Pair:
         """RK4 of the smooth dynamics under a constant torque: (dq, v_new)."""
         a1 = self.acceleration(q, v, tau)
         v2 = v + 0.5 * h * a1
@@ -346,8 +312,7 @@ class PinocchioPlant(Plant):
 
     def _dry_friction_impulse(self, q: np.ndarray, v_start: np.ndarray, v_free: np.ndarray,
                               h: float) -> tuple[np.ndarray, np.ndarray | None]:
-        """Velocity change [rad/s] from dry friction over a step, and the mask of the joints
-        that stick (None when all slide)."""
+        """Dry friction's velocity change [rad/s] over a step, the sticking joints' mask or None."""
         pos, neg = self.friction.sliding_bound(v_start)
         f = np.where(v_free > 0, pos, np.where(v_free < 0, -neg, 0.0))
         minv = damped_delassus(pin.computeMinverse(self.model, self.data, q), self._fv, h)
@@ -364,11 +329,9 @@ class PinocchioPlant(Plant):
 
 
 def damped_delassus(minv: np.ndarray, viscous: np.ndarray, h: float) -> np.ndarray:
-    """``P(X) M^-1`` with ``X = h M^-1 D`` and ``P(X) = I - X/2 + X^2/6 - X^3/24``, for the
-    inverse inertia ``minv`` [1/(kg m^2)], the viscous coefficients ``viscous`` (D, [N m s/rad])
-    and the step ``h`` [s]: ``h P(X) M^-1`` is an RK4 step's velocity change [rad/s] under a
-    unit held torque with the viscous friction acting. ``minv`` itself without viscous
-    friction or when the product is not positive definite (``h lambda > 2.78``)."""
+    """``P(X) M^-1``, ``X = h M^-1 D``, ``P(X) = I - X/2 + X^2/6 - X^3/24``, for the inverse
+    inertia ``minv`` [1/(kg m^2)], viscous coefficients D [N m s/rad] and step ``h`` [s]; ``minv``
+    itself without D or where not positive definite (docs/simulation.md#the-native-plants-step)."""
     if not np.any(viscous):
         return minv
     x = h * minv * viscous[None, :]
@@ -383,8 +346,7 @@ def damped_delassus(minv: np.ndarray, viscous: np.ndarray, h: float) -> np.ndarr
 
 
 def _stop_lcp(a: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """The ``lam >= 0`` with ``u = w - a lam <= 0`` and ``lam . u = 0`` (``a`` symmetric
-    positive definite), by projected Gauss-Seidel."""
+    """The ``lam >= 0`` with ``u = w - a lam <= 0``, ``lam . u = 0`` (``a`` SPD), by PGS."""
     lam = np.zeros(w.size)
     if w.size == 1:
         lam[0] = max(w[0] / a[0, 0], 0.0)

@@ -1,7 +1,5 @@
-"""Payload events: from time ``t`` [s] on, the payload has ``mass`` [kg] (picked up, put
-down); the command line writes a schedule ``T:KG[,T:KG...]``. How the plants apply it:
-docs/simulation.md#payloads-a-body-and-events.
-"""
+"""Payload events: from time ``t`` [s] on, the payload has ``mass`` [kg], written
+``T:KG[,T:KG...]`` on the command line (docs/simulation.md#payloads-a-body-and-events)."""
 
 from __future__ import annotations
 
@@ -14,9 +12,8 @@ from sfc_pin.values import is_number
 __all__ = ["MAX_EVENTS", "PayloadSchedule", "check_schedule", "format_schedule",
            "mass_at", "parse_schedule"]
 
-#: A schedule: ``((t [s], mass [kg]), ...)``, times increasing.
+#: A schedule: ``((t [s], mass [kg]), ...)``, times increasing, at most MAX_EVENTS events.
 PayloadSchedule = tuple[tuple[float, float], ...]
-#: Most events a schedule may hold.
 MAX_EVENTS = 10_000
 
 
@@ -25,9 +22,8 @@ def _fail(message: str, value: Any) -> SettingsError:
 
 
 def check_schedule(value: Any, *, max_mass: float = math.inf) -> PayloadSchedule:
-    """``value`` (pairs ``(t [s], mass [kg])``, lists too) as a checked schedule: times
-    finite, >= 0 and increasing, masses finite, >= 0 and at most ``max_mass`` [kg]; else a
-    SettingsError on the first event that is not one (``field="payload_schedule"``)."""
+    """``value`` (pairs ``(t [s], mass [kg])``, lists too) as a schedule, times finite, >= 0
+    and increasing, masses finite, in [0, ``max_mass``] [kg]; else SettingsError."""
     if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
         raise _fail(f"expected a list of (time [s], mass [kg]) pairs, got {value!r}", value)
     if len(value) > MAX_EVENTS:
@@ -50,8 +46,7 @@ def check_schedule(value: Any, *, max_mass: float = math.inf) -> PayloadSchedule
 
 
 def parse_schedule(text: str, *, max_mass: float = math.inf) -> PayloadSchedule:
-    """The schedule written ``T:KG[,T:KG...]`` [s], [kg], checked as :func:`check_schedule`;
-    SettingsError for an event that is not ``T:KG`` with numbers."""
+    """The schedule written ``T:KG[,T:KG...]`` [s], [kg], checked as :func:`check_schedule`."""
     events = []
     for item in text.split(","):
         try:
@@ -69,6 +64,5 @@ def format_schedule(events: PayloadSchedule) -> str:
 
 
 def mass_at(events: PayloadSchedule, t: float, before: float) -> float:
-    """The payload's mass [kg] at time ``t`` [s]: the last event's at or before ``t``, or
-    ``before`` [kg] ahead of the first event."""
+    """The payload's mass [kg] at ``t`` [s]: the last event's by then, else ``before`` [kg]."""
     return next((m for when, m in reversed(events) if when <= t), before)

@@ -1,7 +1,5 @@
-"""The plant interface: a robot's physics and state, advanced one sample at a time under a
-held torque. ``q`` has size ``nq`` (a continuous joint is (cos, sin)), velocities size ``nv``.
-Stops and inertia changes: docs/simulation.md#the-plant-interface.
-"""
+"""The plant interface: a robot's state (``q`` of size nq, a continuous joint as (cos, sin), ``v``
+of nv) advanced a sample at a time under a held torque (docs/simulation.md#the-plant-interface)."""
 
 from __future__ import annotations
 
@@ -23,13 +21,8 @@ __all__ = ["LinkInertiaChange", "Plant", "max_speed", "on_stop"]
 
 @dataclass(frozen=True)
 class LinkInertiaChange:
-    """From ``time`` on, the body of Pinocchio joint ``joint`` has ``inertia``.
-
-    Attributes:
-        time: When [s]; applied at the first sample at or after it.
-        joint: The Pinocchio joint index (1 to ``model.njoints - 1``).
-        inertia: The body's new spatial inertia in the joint's frame ([kg], [m], [kg m^2]).
-    """
+    """From ``time`` [s] on (the first sample at or after it), Pinocchio joint ``joint``'s body
+    (1 to ``model.njoints - 1``) has the spatial ``inertia`` in its frame ([kg], [m], [kg m^2])."""
 
     time: float
     joint: int
@@ -37,19 +30,10 @@ class LinkInertiaChange:
 
 
 class Plant(ABC):
-    """A simulated robot advanced one control sample at a time under a held torque.
+    """A simulated robot advanced a sample at a time under a held torque: its own ``robot`` model,
+    joint ``friction`` (for the subclass), ``substeps`` per sample (an integer >= 1), ``limits``."""
 
-    Args:
-        robot: The plant's own model of the robot (its inertial parameters may differ from
-            the controller's), kept as :attr:`robot`.
-        friction: Its joints' friction, for the subclass; refused (SettingsError) unless of
-            the robot's joint count.
-        substeps: Integration steps per control sample, refused unless an integer >= 1.
-        limits: Stops at the joints' finite URDF position limits.
-    """
-
-    #: Short name of the implementation, recorded in results ("native", "mujoco").
-    name: str = "plant"
+    name: str = "plant"  #: Short name, recorded in results ("native", "mujoco").
 
     def __init__(self, robot: Robot, friction: Friction | None = None, *, substeps: int = 1,
                  limits: bool = False) -> None:
@@ -60,11 +44,10 @@ class Plant(ABC):
             raise SettingsError(f"friction has {friction.n} joints, the robot {robot.name!r} "
                                 f"has {robot.nv}", field="friction", value=friction.n)
         self.robot, self.substeps, self.limits = robot, int(substeps), bool(limits)
-        lower = np.array([-np.inf if j.lower is None else j.lower for j in robot.joints])
-        upper = np.array([np.inf if j.upper is None else j.upper for j in robot.joints])
-        free = ~(np.isfinite(lower) & np.isfinite(upper) & (lower < upper))
-        lower[free], upper[free] = -np.inf, np.inf
-        self._lower, self._upper = lower, upper
+        self._lower = np.array([j.lower for j in robot.joints], dtype=float)  # None: NaN, free
+        self._upper = np.array([j.upper for j in robot.joints], dtype=float)
+        free = ~(np.isfinite(self._lower) & np.isfinite(self._upper) & (self._lower < self._upper))
+        self._lower[free], self._upper[free] = -np.inf, np.inf
         self._limit_hits = np.zeros(robot.nv, dtype=np.int64)
 
     @property
@@ -79,8 +62,8 @@ class Plant(ABC):
 
     @property
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper position limits [rad] or [m] (size nv, new arrays): the URDF's
-        where finite with lower < upper, -inf and inf elsewhere (enforced or not)."""
+        """Lower and upper position limits [rad] or [m] (size nv, new arrays; enforced or not):
+        the URDF's where finite with lower < upper, else -inf and inf."""
         return self._lower.copy(), self._upper.copy()
 
     @property
@@ -89,16 +72,14 @@ class Plant(ABC):
         return np.isfinite(self._lower) & self.limits
 
     def _stop_bounds(self, index: np.ndarray) -> tuple[tuple[int, float, float], ...]:
-        """``(index, lower, upper)`` per :attr:`limited` joint, ``index`` its coordinate, in
-        plain numbers for :func:`on_stop`."""
+        """``(index, lower [rad] or [m], upper)`` per :attr:`limited` joint for :func:`on_stop`."""
         limited = self.limited
         return tuple(zip(index.astype(int).tolist(), self._lower[limited].tolist(),
                          self._upper[limited].tolist(), strict=True))
 
     @property
     def limit_hits(self) -> np.ndarray:
-        """Per joint (size nv, int, a copy): the samples since the last :meth:`reset` that
-        ended with the joint at or beyond a stop."""
+        """Per joint (a copy): the samples since :meth:`reset` that ended at or beyond a stop."""
         return self._limit_hits.copy()
 
     @property
@@ -108,8 +89,7 @@ class Plant(ABC):
 
     @abstractmethod
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
-        """Start from configuration ``q`` (size nq) and velocity ``v`` [rad/s] (size nv);
-        clears :attr:`limit_hits`."""
+        """Start from ``q`` (size nq) and ``v`` [rad/s] (size nv); clears :attr:`limit_hits`."""
 
     @abstractmethod
     def advance(self, tau: np.ndarray, dt: float) -> None:
@@ -130,16 +110,12 @@ class Plant(ABC):
                     record: tuple[np.ndarray, ...], limit: np.ndarray, start: int, end: int,
                     dt: float, max_speed: float, stop: Callable[[int, np.ndarray], bool] | None
                     ) -> tuple[int, str | None] | None:
-        """Samples ``start`` to ``end - 1`` of the closed loop in one compiled call, or None
-        when the plant has none (the simulator then advances it a sample at a time).
-
-        Per sample ``k``: q, v into ``record[0][k]``, ``record[1][k]``; the torque of ``law``
-        (:meth:`~sfc_pin.control.laws.TrackingController.euclidean_law`; ``desired`` is q_d,
-        v_d [rad/s], a_d [rad/s^2]) into ``record[2][k]``, clipped to ``+-limit`` [N m] into
-        ``record[3][k]``; ``stop(k, record[2][k])``; the plant advanced over ``dt`` [s].
-        Returns the samples recorded and why the loop ended early: None, ``"refused"`` (the
-        law refused sample k or its torque is NaN: nothing of it kept), ``"stop"`` or
-        ``"diverged"`` (a speed >= ``max_speed`` [rad/s] or a state not finite)."""
+        """Samples ``start`` to ``end - 1`` in one compiled call, or None when the plant has none
+        (docs/simulation.md#the-plant-interface). Per sample ``k``: q, v into ``record[0][k]``,
+        ``[1][k]``; ``law``'s torque (``desired``: q_d, v_d [rad/s], a_d [rad/s^2]) into
+        ``record[2][k]``, clipped to ``+-limit`` [N m] into ``[3][k]``; ``stop(k, record[2][k])``;
+        the plant advanced over ``dt`` [s]. Returns the samples recorded and None, ``"refused"``,
+        ``"stop"`` or ``"diverged"`` (a speed >= ``max_speed`` [rad/s] or a state not finite)."""
         return None
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
@@ -149,8 +125,7 @@ class Plant(ABC):
                             "run (a payload schedule)", field="payload_schedule", value=self.name)
 
     def check_link(self, joint: int, inertia: pin.Inertia) -> None:
-        """Refuse (SettingsError) a ``joint`` that is no moving joint of the model, or an
-        inertia that is not a :class:`pinocchio.Inertia` of finite mass >= 0."""
+        """SettingsError unless ``joint`` moves and ``inertia`` has finite mass >= 0 [kg]."""
         model = self.robot.model
         if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) \
                 or not 1 <= joint < model.njoints:
@@ -162,8 +137,7 @@ class Plant(ABC):
                                 f">= 0, got {inertia!r}", field="inertia", value=inertia)
 
     def checked_state(self, q: npt.ArrayLike, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """``q`` and ``v`` as new float arrays, for :meth:`reset`; SettingsError when not of
-        sizes nq and nv, or (with limits) as :meth:`check_limits`."""
+        """``q``, ``v`` [rad/s] as new arrays, of sizes nq, nv and (with limits) within them."""
         qa, va = np.array(q, dtype=float), np.array(v, dtype=float)
         if qa.shape != (self.robot.nq,) or va.shape != (self.robot.nv,):
             raise SettingsError(f"initial state: expected q of {self.robot.nq} and v of "
@@ -174,8 +148,7 @@ class Plant(ABC):
         return qa, va
 
     def check_limits(self, q: np.ndarray) -> None:
-        """Raise SettingsError when configuration ``q`` (size nq) puts a limited joint
-        outside its limits (a start on a stop is accepted)."""
+        """SettingsError when ``q`` (size nq) puts a limited joint beyond its limits."""
         for info, lo, hi in zip(self.robot.joints, self._lower, self._upper, strict=True):
             x = float(q[info.idx_q])
             if np.isfinite(lo) and not lo <= x <= hi and not np.isnan(x):
@@ -201,7 +174,7 @@ class Plant(ABC):
         return max_speed(self.v)
 
     def stats(self) -> Mapping[str, int]:
-        """Counters of the work done since the last :meth:`reset` (implementation-defined)."""
+        """Counters of the work done since the last :meth:`reset`."""
         return {}
 
 
@@ -211,9 +184,7 @@ def max_speed(v: np.ndarray) -> float:
 
 
 def on_stop(q: np.ndarray, bounds: tuple[tuple[int, float, float], ...]) -> bool:
-    """Whether some ``q[index]`` is at or beyond its ``lower`` or ``upper`` bound (``bounds``
-    from :meth:`Plant._stop_bounds`; NaN is not), in plain Python: cheaper than NumPy for few
-    joints."""
+    """Whether some ``q[i]`` (not NaN) is at or beyond its ``bounds``; plain Python: faster."""
     x = q.tolist()
     for i, lo, hi in bounds:
         xi = x[i]

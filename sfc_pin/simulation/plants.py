@@ -1,5 +1,4 @@
-"""The plants by name, as ``--plant`` and campaign files accept them (``native``,
-``mujoco``); engines that are optional extras are imported only when asked for."""
+"""The plants by name, as ``--plant`` and campaigns take them; optional engines imported lazily."""
 
 from __future__ import annotations
 
@@ -12,8 +11,7 @@ from sfc_pin.simulation.plant import Plant
 
 __all__ = ["PlantName", "make_plant", "plant_names"]
 
-#: The names of the plants.
-PlantName = Literal["native", "mujoco"]
+PlantName = Literal["native", "mujoco"]  #: The names of the plants.
 
 
 def plant_names() -> tuple[str, ...]:
@@ -23,13 +21,8 @@ def plant_names() -> tuple[str, ...]:
 
 def make_plant(name: str, robot: Robot, friction: Friction | None = None, *,
                substeps: int = 1, limits: bool = True) -> Plant:
-    """The plant called ``name`` (one of :func:`plant_names`) simulating ``robot`` (its own
-    model, possibly perturbed), with the other arguments as :class:`Plant` takes them.
-
-    Raises:
-        SettingsError: ``name`` is not a known plant.
-        MissingDependencyError: the plant's engine (an optional extra) is not installed.
-    """
+    """The plant ``name`` (:func:`plant_names`) of ``robot``, the rest as :class:`Plant` takes
+    them; SettingsError for an unknown name, MissingDependencyError for an engine not installed."""
     if name == "native":
         from sfc_pin.simulation.native_plant import PinocchioPlant
 

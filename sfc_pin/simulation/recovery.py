@@ -1,6 +1,5 @@
-"""How a run recovers from events (a payload picked up or put down): per event, the largest
-error until the next one and the time until the error is back within a bound for good
-(measured on a run's record; ``scripts/payload_events.py`` prints it)."""
+"""How a run recovers from events (a payload picked up or put down), measured on its record:
+per event, the largest error until the next and the time until it is within a bound for good."""
 
 from __future__ import annotations
 
@@ -19,14 +18,8 @@ __all__ = ["EventRecovery", "event_recovery"]
 
 @dataclass(frozen=True)
 class EventRecovery:
-    """The run's error after one event, until the next event (or the end of the run).
-
-    Attributes:
-        time: The event's time [s].
-        peak_error: The largest |error| of any joint in that span [rad] or [m].
-        recovery: The time from the event [s] after which every joint's |error| stays
-            below the bound up to the end of the span; None when the span ends above it.
-    """
+    """The error from the event at ``time`` [s] to the next: ``peak_error``, the largest |error|
+    [rad] or [m], and ``recovery``, the time [s] until all stay below the bound (None: never)."""
 
     time: float
     peak_error: float
@@ -35,17 +28,11 @@ class EventRecovery:
 
 def event_recovery(t: npt.ArrayLike, error: npt.ArrayLike, times: Sequence[float],
                    bound: float) -> tuple[EventRecovery, ...]:
-    """Per event time of ``times`` [s] (increasing), the recovery under ``bound`` ([rad] or
-    [m], > 0) of the run sampled at ``t`` [s] (increasing, shape (N,)) with position errors
-    ``error`` (shape (N, nv)), over the samples from the event to the next one.
-
-    Raises:
-        SettingsError: shapes that do not match, times not increasing, a bound not > 0.
-    """
-    ts = np.asarray(t, dtype=float)
-    e = np.abs(np.asarray(error, dtype=float))
-    if e.ndim == 1:
-        e = e[:, None]
+    """Per event time of ``times`` [s] (increasing), the recovery under ``bound`` ([rad] or [m],
+    > 0) of the run sampled at ``t`` [s] (increasing, (N,)) with position errors ``error`` (N, nv);
+    SettingsError for shapes that do not match, times not increasing or a bound not > 0."""
+    ts, e = np.asarray(t, dtype=float), np.abs(np.asarray(error, dtype=float))
+    e = e[:, None] if e.ndim == 1 else e
     if ts.ndim != 1 or e.shape[0] != ts.size:
         raise SettingsError(f"event recovery: expected errors of shape ({ts.size}, nv), got "
                             f"{e.shape}", field="error", value=e.shape)

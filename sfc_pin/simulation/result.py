@@ -24,23 +24,17 @@ class SimulationResult:
     ``[t[k], t[k] + dt)``. Arrays are read-only.
 
     Attributes:
-        t: Sample times [s], shape (T,).
+        t, dt: Sample times [s], shape (T,), and the control period [s].
         q, q_d_config: True and desired configurations, shape (T, nq).
-        positions, q_d: True and desired joint positions [rad] or [m], shape (T, nv).
+        positions, q_d, error: True and desired joint positions and the error q_d - q
+            (through ``pin.difference``) [rad] or [m], shape (T, nv).
         v, v_d: True and desired joint velocities [rad/s] or [m/s], shape (T, nv).
-        error: Position error q_d - q through ``pin.difference`` [rad] or [m], (T, nv).
-        tau_cmd, tau: Torques the controller asked for, and applied after saturation [N m]
-            or [N], shape (T, nv).
-        joint_names: Joint names, in column order.
-        units: Each joint's position unit, "rad" or "m".
-        torque_limit: Effort limits [N m] or [N]; inf where none.
-        dt: Control period [s].
-        controller: Name of the control law.
-        robot: Name of the robot.
-        plant: Name of the plant that simulated the run ("native", "mujoco").
+        tau_cmd, tau, torque_limit: Torques asked for and applied after saturation, (T, nv),
+            and the effort limits (inf where none) [N m] or [N].
+        joint_names, units: Joint names in column order; their position units, "rad" or "m".
+        controller, robot, plant: Names of the law, the robot and the plant ("native", ...).
         completed: False when the run stopped early (a stop condition or divergence).
-        joint_range: Each joint's position range [rad] or [m], the scale of the relative
-            error; NaN where unknown.
+        joint_range: Each joint's position range [rad] or [m] (NaN where unknown).
         plant_stats: The plant's counters over the run (read-only; :meth:`Plant.stats`).
     """
 
@@ -93,9 +87,7 @@ class SimulationResult:
         object.__setattr__(self, "plant_stats", MappingProxyType(dict(self.plant_stats)))
 
     def __reduce__(self) -> tuple[Any, tuple[()]]:
-        """Pickled as its fields (``plant_stats`` as a dict, which a mapping proxy cannot be),
-        rebuilt and checked by the constructor: a record crosses process pools, and so does a
-        SimulationError that carries one."""
+        """Pickled as its fields (``plant_stats`` a dict), rebuilt by the constructor: for pools."""
         values = {f.name: getattr(self, f.name) for f in fields(self)}
         values["plant_stats"] = dict(self.plant_stats)
         return functools.partial(type(self), **values), ()
@@ -109,32 +101,27 @@ class SimulationResult:
         """Per-joint metrics over ``t >= transient`` [s] (default: the second half)."""
         t = self.t
         start = 0.5 * (t[0] + t[-1]) if transient is None else float(transient)
-        window = t >= start
-        if not window.any():
-            window = np.ones_like(t, dtype=bool)
+        window = t >= start if np.any(t >= start) else np.ones_like(t, dtype=bool)
         e = self.error[window]
         rms = np.sqrt(np.mean(e**2, axis=0))
         span = np.asarray(self.joint_range)
         with np.errstate(divide="ignore", invalid="ignore"):
             relative = np.where(span > 0, rms / span, np.nan)
-        limit = self.torque_limit
-        over = np.abs(self.tau_cmd) > limit
-        return TrackingMetrics(transient=start, rms_error=rms, max_error=np.abs(e).max(axis=0),
-                               relative_rms_error=relative,
-                               peak_torque=np.abs(self.tau).max(axis=0), torque_limit=limit,
-                               saturated_fraction=np.mean(over, axis=0),
-                               saturated_any=float(np.mean(np.any(over, axis=1)))
-                               if over.size else 0.0)
+        over = np.abs(self.tau_cmd) > self.torque_limit
+        return TrackingMetrics(
+            transient=start, rms_error=rms, max_error=np.abs(e).max(axis=0),
+            relative_rms_error=relative, peak_torque=np.abs(self.tau).max(axis=0),
+            torque_limit=self.torque_limit, saturated_fraction=np.mean(over, axis=0),
+            saturated_any=float(np.mean(np.any(over, axis=1))) if over.size else 0.0)
 
     def save_npz(self, path: str | os.PathLike[str],
                  extra: Mapping[str, np.ndarray] | None = None) -> None:
-        """All arrays and names in a NumPy ``.npz`` file, written atomically, with the
-        ``extra`` arrays (e.g. an adaptive law's estimate per sample) beside them."""
+        """All arrays and names, and the ``extra`` arrays, in a ``.npz`` file written atomically."""
         arrays: dict[str, Any] = {name: getattr(self, name) for name in self._ARRAYS}
-        arrays |= dict(extra or {})
-        arrays.update(joint_names=np.array(self.joint_names), units=np.array(self.units),
-                      dt=self.dt, controller=self.controller, robot=self.robot,
-                      plant=self.plant, completed=self.completed)
+        arrays |= dict(extra or {}) | dict(
+            joint_names=np.array(self.joint_names), units=np.array(self.units), dt=self.dt,
+            controller=self.controller, robot=self.robot, plant=self.plant,
+            completed=self.completed)
         with outputs.atomic_path(path) as tmp, open(tmp, "wb") as f:
             np.savez(f, **arrays)
 
@@ -150,19 +137,10 @@ class SimulationResult:
 
 @dataclass(frozen=True)
 class TrackingMetrics:
-    """Tracking quality per joint, in each joint's unit.
-
-    Attributes:
-        transient: Start of the evaluation window [s].
-        rms_error, max_error: RMS and largest |position error| over the window [rad] or [m].
-        relative_rms_error: rms_error over the joint's position range; NaN where the range
-            is unknown (never inf).
-        peak_torque: Largest |applied torque| over the whole run [N m] or [N].
-        torque_limit: Effort limits [N m] or [N]; inf where none.
-        saturated_fraction: Per joint, the share of samples whose commanded torque exceeded
-            the limit.
-        saturated_any: The share of samples at which some joint's did.
-    """
+    """Tracking quality per joint from ``transient`` [s]: ``rms_error``, ``max_error`` of |position
+    error| [rad] or [m], ``relative_rms_error`` (over the joint's range [1]; NaN, never inf, where
+    unknown), ``peak_torque`` over the run, ``torque_limit`` (inf where none) [N m] or [N], and the
+    shares of samples asking more than the limit, per joint and on any (``saturated_*``)."""
 
     transient: float
     rms_error: np.ndarray
@@ -174,20 +152,16 @@ class TrackingMetrics:
     saturated_any: float = 0.0
 
     def to_dict(self, degrees: np.ndarray | None = None) -> dict[str, Any]:
-        """Plain lists; a joint without a limit has ``None``; ``degrees`` masks joints whose
-        errors are converted to degrees (keys then end in ``_deg``)."""
+        """Plain lists (None where not finite); errors in degrees where ``degrees`` (``*_deg``)."""
         def listed(x: np.ndarray) -> list[float | None]:
             return [float(v) if np.isfinite(v) else None for v in x]
 
-        if degrees is None:
-            arrays = {"rms_error": self.rms_error, "max_error": self.max_error}
-        else:
-            scale = np.where(degrees, 180.0 / np.pi, 1.0)
-            arrays = {"rms_error_deg": self.rms_error * scale,
-                      "max_error_deg": self.max_error * scale}
-        arrays |= {"relative_rms_error": self.relative_rms_error,
-                   "peak_torque": self.peak_torque, "torque_limit": self.torque_limit,
-                   "saturated_fraction": self.saturated_fraction}
+        scale = 1.0 if degrees is None else np.where(degrees, 180.0 / np.pi, 1.0)
+        unit = "" if degrees is None else "_deg"
+        arrays = {f"rms_error{unit}": self.rms_error * scale,
+                  f"max_error{unit}": self.max_error * scale,
+                  "relative_rms_error": self.relative_rms_error, "peak_torque": self.peak_torque,
+                  "torque_limit": self.torque_limit, "saturated_fraction": self.saturated_fraction}
         return {**{key: listed(x) for key, x in arrays.items()},
                 "saturated_any": float(self.saturated_any), "transient_s": self.transient}
 

@@ -19,30 +19,25 @@ __all__ = ["DEFAULT_VELOCITY_CUTOFF", "DEFAULT_VELOCITY_ESTIMATOR", "KALMAN_JERK
            "check_delay", "check_velocity_estimator", "kalman_bandwidth",
            "velocity_estimator_names"]
 
-#: Default cut-off of the filtered difference's velocity filter [Hz].
-DEFAULT_VELOCITY_CUTOFF = 200.0
-#: The encoder's state estimators: a Kalman filter per joint, a filtered backward difference.
-VELOCITY_ESTIMATORS = ("kalman", "difference")
-#: The estimator an encoder uses unless told otherwise.
-DEFAULT_VELOCITY_ESTIMATOR = "kalman"
-#: Spectral density of the white jerk the Kalman estimator assumes [rad^2/s^5], the same for
-#: every robot and encoder (200 rad/s bandwidth at 4096 counts and 1 ms).
+DEFAULT_VELOCITY_CUTOFF = 200.0  #: Default cut-off of the difference's velocity filter [Hz].
+#: The encoder's estimators (Kalman per joint, filtered backward difference); the default.
+VELOCITY_ESTIMATORS, DEFAULT_VELOCITY_ESTIMATOR = ("kalman", "difference"), "kalman"
+#: The Kalman estimator's white-jerk density [rad^2/s^5] (200 rad/s at 4096 counts, 1 ms).
 KALMAN_JERK_DENSITY = 1.25e4
+_Measurement = tuple[np.ndarray, np.ndarray]  # (positions [rad], velocities [rad/s])
 
 
 class Sensor(ABC):
     """A measurement model, stateful across the samples of one run."""
 
-    #: Whether the measurement is the true state.
-    ideal = False
+    ideal = False  #: Whether the measurement is the true state.
 
     @abstractmethod
     def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:
-        """Start a run at the given joint positions and velocities."""
+        """Start a run at the given joint positions [rad] and velocities [rad/s]."""
 
     @abstractmethod
-    def measure(self, positions: np.ndarray,
-                velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def measure(self, positions: np.ndarray, velocities: np.ndarray) -> _Measurement:
         """Measured (positions, velocities) from the true ones."""
 
     @property
@@ -59,8 +54,7 @@ class IdealSensor(Sensor):
     def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:
         """Nothing to reset."""
 
-    def measure(self, positions: np.ndarray,
-                velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def measure(self, positions: np.ndarray, velocities: np.ndarray) -> _Measurement:
         return positions, velocities
 
 
@@ -70,22 +64,19 @@ def velocity_estimator_names() -> tuple[str, ...]:
 
 
 def kalman_bandwidth(resolution: float, dt: float) -> float:
-    """The Kalman estimator's bandwidth ``omega_c = (S_j / r)^(1/6)`` [rad/s] for an encoder
-    of resolution [rad] sampled every ``dt`` [s]: ``r = resolution^2 dt / 12`` [rad^2 s],
-    ``S_j`` = :data:`KALMAN_JERK_DENSITY`."""
+    """The Kalman estimator's bandwidth ``(S_j / r)^(1/6)`` [rad/s], ``S_j`` KALMAN_JERK_DENSITY,
+    ``r = resolution^2 dt / 12`` [rad^2 s], for a ``resolution`` [rad] sampled every ``dt`` [s]."""
     return float((KALMAN_JERK_DENSITY / (resolution**2 * dt / 12.0)) ** (1.0 / 6.0))
 
 
 def _kalman(resolution: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(transition F, steady-state gain K, filtered covariance P) of the per-joint
-    constant-acceleration Kalman filter: state (position [rad], velocity [rad/s],
-    acceleration [rad/s^2]), the position measured with variance q^2 / 12."""
+    """(transition F, steady-state gain K, filtered covariance P) of the per-joint Kalman filter
+    on (position [rad], velocity [rad/s], acceleration [rad/s^2]), positions' variance q^2/12."""
     f = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-    t2, t3, t4, t5 = dt**2, dt**3, dt**4, dt**5
-    q = KALMAN_JERK_DENSITY * np.array(
-        [[t5 / 20, t4 / 8, t3 / 6], [t4 / 8, t3 / 3, t2 / 2], [t3 / 6, t2 / 2, dt]])
-    h = np.array([[1.0, 0.0, 0.0]])
-    r = np.array([[resolution**2 / 12.0]])
+    q = KALMAN_JERK_DENSITY * np.array([[dt**5 / 20, dt**4 / 8, dt**3 / 6],
+                                        [dt**4 / 8, dt**3 / 3, dt**2 / 2],
+                                        [dt**3 / 6, dt**2 / 2, dt]])
+    h, r = np.array([[1.0, 0.0, 0.0]]), np.array([[resolution**2 / 12.0]])
     predicted = scipy.linalg.solve_discrete_are(f.T, h.T, q, r)
     gain = predicted @ h.T / float((h @ predicted @ h.T + r)[0, 0])
     filtered = (np.eye(3) - gain @ h) @ predicted
@@ -94,19 +85,10 @@ def _kalman(resolution: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.nd
 
 @dataclass
 class EncoderSensor(Sensor):
-    """Positions rounded to ``q = 2 pi / counts_per_rev`` [rad], and an estimator's position
-    and velocity from them: ``"kalman"`` (a steady-state Kalman filter per joint on a
-    constant-acceleration model driven by white jerk) or ``"difference"`` (the backward
-    difference through a first-order filter). Tuning: docs/method.md#imperfections.
-
-    Args:
-        counts_per_rev: Encoder counts per revolution, an integer >= 2; a prismatic joint's
-            resolution is taken as ``2 pi / counts_per_rev`` [m] too.
-        dt: Sample period [s].
-        cutoff_hz: Cut-off of the difference's first-order velocity filter [Hz]; None for no
-            filter. Only with ``estimator="difference"``.
-        estimator: One of :data:`VELOCITY_ESTIMATORS`.
-    """
+    """Positions rounded to ``q = 2 pi / counts_per_rev`` [rad] or [m] (an integer >= 2) every
+    ``dt`` [s], and an estimator's from them: ``"kalman"`` (a steady-state Kalman filter per
+    joint on white jerk) or ``"difference"`` (the backward difference through a first-order
+    filter of cut-off ``cutoff_hz`` [Hz], None for none). Tuning: docs/method.md#imperfections."""
 
     counts_per_rev: int
     dt: float
@@ -134,32 +116,27 @@ class EncoderSensor(Sensor):
 
     @property
     def noise(self) -> SensorNoise:
-        """The steady-state error the quantisation leaves in the estimates: the Kalman
-        filter's covariance, or ``q / sqrt 12`` [rad] and ``(q / sqrt 12) (g / dt)
-        sqrt(2 / (2 - g))`` [rad/s] for the difference (``g`` its filter's gain)."""
+        """Quantisation's steady-state error [rad], [rad/s]: the Kalman covariance's or, ``g`` the
+        difference's filter gain, ``q / sqrt 12``, ``(q / sqrt 12) (g / dt) sqrt(2 / (2 - g))``."""
         q, dt = self.resolution, self.dt
         if self._kalman:
             return SensorNoise(q, dt, float(np.sqrt(self._covariance[0, 0])),
                                float(np.sqrt(self._covariance[1, 1])))
-        g = self._gain
-        sigma = q / np.sqrt(12.0)
+        g, sigma = self._gain, q / np.sqrt(12.0)
         return SensorNoise(q, dt, float(sigma), float(sigma * g / dt * np.sqrt(2.0 / (2.0 - g))))
 
     def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:
-        """Start from the quantised positions, with the estimate at the true velocity (and
-        zero acceleration)."""
+        """Start at the quantised positions [rad], true velocities [rad/s], zero acceleration."""
         self._last = self.quantise(positions)
         self._vel = np.array(velocities, dtype=float)
         self._state = np.stack([self._last, self._vel, np.zeros_like(self._vel)])
 
-    def measure(self, positions: np.ndarray,
-                velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def measure(self, positions: np.ndarray, velocities: np.ndarray) -> _Measurement:
         """The estimated positions [rad] and velocities [rad/s] (new arrays)."""
         p = self.quantise(positions)
         if self._kalman:
-            x = self._f @ self._state
+            self._state = x = self._f @ self._state
             x += self._k[:, None] * (p - x[0])
-            self._state = x
             return x[0].copy(), x[1].copy()
         raw = (p - self._last) / self.dt
         self._vel = self._vel + self._gain * (raw - self._vel)
@@ -185,17 +162,11 @@ def check_delay(samples: object) -> int:
 
 
 class DelayedSensor(Sensor):
-    """Another sensor's measurement, ``samples`` control samples late (the first one until
-    ``samples`` have been taken); :attr:`ideal` when no delay is added to an ideal sensor.
-
-    Args:
-        inner: The sensor whose measurements are delayed.
-        samples: Delay in control samples, an integer >= 0.
-    """
+    """The ``inner`` sensor's measurement, ``samples`` (an integer >= 0) samples late (the first
+    until then); :attr:`ideal` when no delay is added to an ideal sensor."""
 
     def __init__(self, inner: Sensor, samples: int) -> None:
-        self.inner = inner
-        self.samples = check_delay(samples)
+        self.inner, self.samples = inner, check_delay(samples)
         self.ideal = self.samples == 0 and inner.ideal
         self._queue: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=self.samples + 1)
 
@@ -204,8 +175,7 @@ class DelayedSensor(Sensor):
         self.inner.reset(positions, velocities)
         self._queue.clear()
 
-    def measure(self, positions: np.ndarray,
-                velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def measure(self, positions: np.ndarray, velocities: np.ndarray) -> _Measurement:
         """The inner sensor's measurement of ``samples`` samples ago (copies)."""
         p, v = self.inner.measure(positions, velocities)
         if self.samples == 0:

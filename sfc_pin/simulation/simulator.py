@@ -1,9 +1,5 @@
-"""Closed-loop simulation: sampled control, zero-order hold, saturation, any plant.
-
-At each sample ``t_k = k dt`` the sensor measures the plant and the controller's torque,
-clipped to the effort limits, is held over ``[t_k, t_k + dt)`` (or applied late or missed by
-an :class:`~sfc_pin.simulation.actuation.Actuator`).
-"""
+"""Closed-loop simulation: at each sample ``t_k = k dt`` [s] the sensor measures the plant and the
+torque, clipped to the effort limits, is held over ``[t_k, t_k + dt)`` (or is late or missed)."""
 
 from __future__ import annotations
 
@@ -28,29 +24,20 @@ from sfc_pin.values import is_number
 __all__ = ["DIVERGENCE_SPEED", "PROGRESS_EVERY", "Progress", "SimulationSettings",
            "StopCondition", "event_samples", "simulate", "stop_on_saturation"]
 
-#: A speed above which the state is taken to have diverged [rad/s] or [m/s].
-DIVERGENCE_SPEED = 1e4
+DIVERGENCE_SPEED = 1e4  #: A speed [rad/s] or [m/s] above which the state has diverged.
 
-#: ``stop(k, tau_cmd)``: whether to end the run after sample ``k``, given the torque [N m]
-#: the controller asked for (before clipping).
+#: ``stop(k, tau_cmd)``: whether to end the run after sample ``k`` (unclipped torque [N m]).
 StopCondition = Callable[[int, np.ndarray], bool]
 
-#: ``progress(done, total)``: samples simulated so far and in all; called every
-#: :data:`PROGRESS_EVERY` samples and once at the end.
+#: ``progress(done, total)`` [samples], called every ``PROGRESS_EVERY`` samples and at the end.
 Progress = Callable[[int, int], None]
-#: Samples between two progress calls.
 PROGRESS_EVERY = 256
 
 
 @dataclass(frozen=True)
 class SimulationSettings:
-    """How a run is sampled: plain values, validated on construction.
-
-    Attributes:
-        duration: Length of the run [s], > 0.
-        dt: Control sample period [s], 0 < dt <= duration; the torque is held between samples.
-        saturate: Clip torques to the effort limits.
-    """
+    """How a run is sampled, validated: ``duration`` [s] > 0, the control period ``dt`` [s]
+    (0 < dt <= duration; the torque held between samples), ``saturate`` to the effort limits."""
 
     duration: float = 10.0
     dt: float = 1e-3
@@ -77,8 +64,7 @@ class SimulationSettings:
 
 
 def stop_on_saturation(limit: npt.ArrayLike) -> StopCondition:
-    """A stop condition: end the run at the first sample whose commanded torque exceeds
-    ``limit`` [N m] on any joint (gain searches). Plain floats: cheaper than NumPy here."""
+    """Stop at the first sample asking more than ``limit`` [N m] of a joint (floats: no NumPy)."""
     lim = np.array(limit, dtype=float).tolist()
 
     def stop(k: int, tau_cmd: np.ndarray) -> bool:
@@ -91,15 +77,13 @@ def stop_on_saturation(limit: npt.ArrayLike) -> StopCondition:
 
 
 class _Run:
-    """The arrays and pieces of one run, set up (the plant, sensor, controller and actuator
-    reset) before its loop."""
+    """The arrays and pieces of one run, all reset before its loop."""
 
     def __init__(self, plant: Plant, controller: TrackingController, trajectory: Trajectory,
                  settings: SimulationSettings, q0: npt.ArrayLike | None,
                  v0: npt.ArrayLike | None, sensor: Sensor | None,
                  actuator: Actuator | None) -> None:
-        robot = plant.robot
-        n = robot.nv
+        robot, n = plant.robot, plant.robot.nv
         if controller.robot.nv != n or trajectory.nv != n:
             raise SettingsError(
                 f"plant has {n} joints, controller {controller.robot.nv}, trajectory "
@@ -107,9 +91,8 @@ class _Run:
         positions0 = np.array(trajectory(np.zeros(1)).q[0] if q0 is None else q0, dtype=float)
         v = np.zeros(n) if v0 is None else np.array(v0, dtype=float)
         if positions0.shape != (n,) or v.shape != (n,):
-            raise SettingsError(f"q0, v0: expected {n} values each, got shapes "
-                                f"{positions0.shape}, {v.shape}", field="q0",
-                                value=(positions0.shape, v.shape))
+            raise SettingsError(f"q0, v0: expected {n} values each, got shapes {positions0.shape}, "
+                                f"{v.shape}", field="q0", value=(positions0.shape, v.shape))
         if not (np.all(np.isfinite(positions0)) and np.all(np.isfinite(v))):
             raise SettingsError(f"q0, v0: expected finite values, got {positions0.tolist()}, "
                                 f"{v.tolist()}", field="q0",
@@ -123,14 +106,12 @@ class _Run:
         if actuator is not None:
             actuator.reset(n, settings.dt)
         self.plant, self.controller, self.actuator = plant, controller, actuator
-        steps = settings.samples
+        steps, self.dt = settings.samples, settings.dt
         check_run_size(steps, robot.nq, n, duration=settings.duration, dt=settings.dt)
-        self.dt = settings.dt
         self.t = np.arange(steps) * settings.dt
         self.desired = trajectory(self.t)
         self.qd_config = robot.configuration(self.desired.q)
-        #: The recorded q, v, asked torque and applied torque, one row per sample.
-        self.record = tuple(np.empty((steps, m)) for m in (robot.nq, n, n, n))
+        self.record = tuple(np.empty((steps, m)) for m in (robot.nq, n, n, n))  #: q, v, asked, tau
         self.limit = plant.effort_limit if settings.saturate else np.full(n, np.inf)
         #: q_d, v_d and a_d as C-contiguous arrays (samples, nv), for :meth:`Plant.closed_loop`.
         self.law_inputs = tuple(np.ascontiguousarray(x, dtype=float)
@@ -139,8 +120,7 @@ class _Run:
 
 def _samples(run: _Run, stop: StopCondition | None, progress: Progress | None, start: int,
              end: int) -> tuple[int, str | None, bool]:
-    """:func:`_loop`'s samples, by :meth:`Plant.closed_loop` between progress calls where
-    the plant and law allow it (docs/simulation.md#the-plant-interface)."""
+    """:func:`_loop`'s samples, by :meth:`Plant.closed_loop` where the plant and law allow it."""
     law = run.controller.euclidean_law() if run.sensor.ideal and run.actuator is None else None
     k = start
     while law is not None and k < end:
@@ -166,19 +146,16 @@ def _samples(run: _Run, stop: StopCondition | None, progress: Progress | None, s
 
 def _loop(run: _Run, stop: StopCondition | None, progress: Progress | None, start: int,
           end: int) -> tuple[int, str | None, bool]:
-    """Run the samples ``start`` to ``end - 1``; returns (samples recorded, why the run ended
-    early or None, whether it ended before ``end``)."""
-    plant, sensor, robot = run.plant, run.sensor, run.plant.robot
+    """Samples ``start`` to ``end - 1``: (samples recorded, why it ended early or None, early)."""
+    plant, sensor, robot, actuator = run.plant, run.sensor, run.plant.robot, run.actuator
     euclidean = robot.nq == robot.nv
     torque, advance, dt, limit = run.controller.torque, plant.advance, run.dt, run.limit
-    actuator = run.actuator
     rec_q, rec_v, rec_cmd, rec_tau = run.record
     rows = zip(run.qd_config[start:end], run.desired.v[start:end], run.desired.a[start:end],
                rec_tau[start:end], rec_cmd[start:end], strict=True)  # row views
     for k, (qd_k, vd_k, ad_k, tau, cmd) in enumerate(rows, start):
         q, v = plant.q, plant.v
-        rec_q[k] = q
-        rec_v[k] = v
+        rec_q[k], rec_v[k] = q, v
         if not sensor.ideal:
             pm, v = sensor.measure(q if euclidean else robot.joint_positions(q), v)
             q = pm if euclidean else robot.configuration(pm)
@@ -204,13 +181,8 @@ def _loop(run: _Run, stop: StopCondition | None, progress: Progress | None, star
 
 def event_samples(events: Sequence[LinkInertiaChange], dt: float,
                   samples: int) -> list[tuple[int, LinkInertiaChange]]:
-    """Each change of ``events`` with the sample it is applied before: the first ``k`` with
-    ``k dt`` [s] at or after its time (to 1e-9 of a sample), in time order; changes at or
-    after the run's ``samples`` are left out.
-
-    Raises:
-        SettingsError: a change whose time is not a finite number >= 0 [s].
-    """
+    """Each change of ``events`` in time order, with the first sample ``k`` at or after its time
+    (``k dt`` [s], to 1e-9 of a sample) below ``samples``; SettingsError unless finite, >= 0 [s]."""
     out = []
     for event in sorted(events, key=lambda e: e.time):
         if not (math.isfinite(event.time) and event.time >= 0):
@@ -228,7 +200,7 @@ def _fastest_joint(plant: Plant) -> int:
 
 
 def _divergence(plant: Plant, when: float) -> str:
-    """Why the run ended at ``when`` [s], its state diverged."""
+    """Why the run ended at ``when`` [s]: its state diverged."""
     j = _fastest_joint(plant)
     value = "non-finite" if not np.isfinite(plant.v[j]) else f"{plant.v[j]:.3g}"
     return (f"simulation diverged at t = {when:.4g} s: joint {plant.joint_names[j]!r} "
@@ -244,37 +216,34 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
     """Run the closed loop and return its record.
 
     Args:
-        plant: The simulated robot (its model may differ from the controller's).
-        controller: The control law, built on its own model of the robot.
-        trajectory: Desired joint motion.
+        plant, controller, trajectory: The simulated robot, the control law (built on its own
+            model of the robot) and the desired joint motion.
         settings: Sampling (defaults: 10 s at 1 ms with saturation).
-        q0: Initial joint positions [rad] or [m] (size nv); default ``trajectory(0).q``.
-        v0: Initial joint velocities [rad/s] (size nv); default zero.
-        sensor: What the controller measures (default: the true state). It is reset here.
-        actuator: How each sample's torque reaches the plant, late or missed (default: at
-            once). It is reset here; the result's ``tau`` is the torque each sample ends with.
+        q0, v0: Initial joint positions [rad] or [m] and velocities [rad/s] (size nv each);
+            defaults ``trajectory(0).q`` and zero.
+        sensor, actuator: What the controller measures (default: the true state) and how each
+            sample's torque reaches the plant, late or missed (default: at once); both reset
+            here. The result's ``tau`` is the torque each sample ends with.
         stop: Ends the run early (``completed`` False, no error) when it returns True.
         label: Name of the controller in the result; default its class name.
         progress: Called with (samples done, samples in all) as the run goes and at its end.
-        events: Changes of the plant's bodies during the run (payload events), each before
-            the first sample at or after its time (:func:`event_samples`); the controller
-            is not told.
+        events: Payload events, each applied before the first sample at or after its time
+            (:func:`event_samples`); the controller is not told.
 
     Raises:
-        SimulationError: The state became non-finite or diverged; ``.result`` holds the run
-            up to that sample.
+        SimulationError: The state became non-finite or diverged (``.result``: the run so far).
     """
     s = settings if settings is not None else SimulationSettings()
     run = _Run(plant, controller, trajectory, s, q0, v0, sensor, actuator)
-    start, early = 0, False
-    for k, event in event_samples(events, run.dt, len(run.t)):  # the inertia changed before k
-        k, failure, early = _samples(run, stop, progress, start, k)
-        if early:
+    start = 0
+    changes: list[tuple[int, LinkInertiaChange | None]] = [
+        *event_samples(events, run.dt, len(run.t)), (len(run.t), None)]
+    for end, event in changes:  # the inertia changed before sample end
+        k, failure, early = _samples(run, stop, progress, start, end)
+        if early or event is None:
             break
         run.plant.set_link_inertia(event.joint, event.inertia)
         start = k
-    if not early:
-        k, failure, _ = _samples(run, stop, progress, start, len(run.t))
     if progress is not None:
         progress(k, len(run.t))
     result = _record(run, k, label, completed=k == len(run.t) and failure is None)
