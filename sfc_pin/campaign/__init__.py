@@ -1,6 +1,5 @@
 """Robustness campaigns: paired Monte Carlo over robots, controllers and imperfections
-(docs/campaigns.md; the modules: docs/layout.md); ``sfc-pin campaign`` is
-:mod:`sfc_pin.app.commands.campaign`, :func:`run_campaign_folder` its Python form."""
+(docs/campaigns.md); :func:`run_campaign_folder` is ``sfc-pin campaign``'s Python form."""
 
 from __future__ import annotations
 

@@ -1,7 +1,4 @@
-"""Campaign benchmarks for ``sfc-pin bench``: the engines against each other in the same
-run (``campaign_parallel_efficiency``, ``dask_vs_process_wall_ratio``) and what the machine
-gives (``machine_parallel_efficiency``); what each measures: docs/campaigns.md#benchmarks.
-"""
+"""Campaign benchmarks for ``sfc-pin bench`` (docs/campaigns.md#benchmarks)."""
 
 from __future__ import annotations
 
@@ -17,9 +14,8 @@ from sfc_pin.campaign.spec import CampaignSpec, parse_campaign
 from sfc_pin.campaign.store import open_store
 from sfc_pin.errors import MissingDependencyError, SettingsError
 
-__all__ = ["BENCH_GOALS", "CAMPAIGN_REPEAT", "QUICK_RUN_DURATION", "QUICK_SPIN",
-           "bench_campaign", "campaign_benchmarks", "engine_wall",
-           "machine_parallel_efficiency"]
+__all__ = ["BENCH_GOALS", "CAMPAIGN_REPEAT", "QUICK_RUN_DURATION", "QUICK_SPIN", "bench_campaign",
+           "campaign_benchmarks", "engine_wall", "machine_parallel_efficiency"]
 
 #: Iterations of the bare CPU loop of :func:`machine_parallel_efficiency` (about 1 s).
 SPIN = 8_000_000
@@ -31,7 +27,7 @@ QUICK_RUN_DURATION = 0.25
 #: Timings of each engine (taken in turns) in the full benchmark.
 CAMPAIGN_REPEAT = 3
 
-#: The goals of the campaign issue, printed beside the measurements.
+#: The campaign measures' goals, printed beside the measurements.
 BENCH_GOALS = {"campaign_parallel_efficiency": ">= 0.8", "dask_vs_process_wall_ratio": "<= 1.3"}
 
 
@@ -72,8 +68,7 @@ def _spin(count: int) -> float:
 
 
 def machine_parallel_efficiency(jobs: int = 2, count: int = SPIN) -> float:
-    """One bare loop's wall time over the wall time of ``jobs`` of them in ``jobs``
-    processes at once (1.0: the machine gives ``jobs`` free cores)."""
+    """One bare loop's wall time over that of ``jobs`` of them in ``jobs`` processes at once."""
     one = _spin(count)
     context = multiprocessing.get_context(start_method())
     with context.Pool(jobs, initializer=worker_signals) as pool:  # ends them by SIGTERM
@@ -85,10 +80,7 @@ def machine_parallel_efficiency(jobs: int = 2, count: int = SPIN) -> float:
 
 
 def campaign_benchmarks(quick: bool = False, jobs: int = 2) -> dict[str, Any]:
-    """Both campaign measures (and the walls they come from [s]), the pool and the Dask
-    cluster timed in turns and their medians compared; ``quick``: 40 runs of
-    QUICK_RUN_DURATION instead of 400 of 2 s, one timing of each engine instead of
-    CAMPAIGN_REPEAT and a shorter machine probe (QUICK_SPIN)."""
+    """Both campaign measures and their walls [s]; ``quick``: 40 short runs, one timing each."""
     spec = bench_campaign(10, QUICK_RUN_DURATION) if quick else bench_campaign(100)
     repeat = 1 if quick else CAMPAIGN_REPEAT
     check_campaign(spec)  # prepares the robots, as the command does

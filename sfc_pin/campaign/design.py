@@ -1,7 +1,4 @@
-"""The paired design: the factor values of sample i from (seed, robot, i) only, one random
-stream per factor (docs/campaigns.md#the-paired-design); a factor not varied holds the value
-of the robot's run.
-"""
+"""The paired design: sample i's factors from (seed, robot, i) only (docs/campaigns.md)."""
 
 from __future__ import annotations
 
@@ -11,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from sfc_pin.campaign.spec import FACTORS, CampaignSpec, Factor, RobotEntry, friction_text
+from sfc_pin.campaign.spec import FACTORS, CampaignSpec, Factor, friction_text
 from sfc_pin.simulation.payload_schedule import format_schedule
 from sfc_pin.simulation.sensing import DEFAULT_VELOCITY_ESTIMATOR
 
@@ -20,13 +17,9 @@ __all__ = ["SampleFactors", "sample_factors"]
 
 @dataclass(frozen=True)
 class SampleFactors:
-    """The perturbation of one sample: the named factors as the fields of
-    :class:`~sfc_pin.campaign.row.CampaignRow` (payload [kg], initial_error [rad] or [m],
-    delay [samples], jitter [s]...) but None for ideal sensing, no payload events and the
-    robot's own model (``initial_error`` the largest of the run's when not varied); the
-    ``signs`` (+1 or -1) of the starting error per joint, shape (nv,); the ``actuator_seed``
-    (>= 0) of the jitter's and the drops' draws (every controller of a sample has it); the
-    ``varied`` fields that are not named factors, (name, value)."""
+    """One sample's factors, in :class:`~sfc_pin.campaign.row.CampaignRow`'s units (None: ideal
+    sensing, no events, the robot's model), the starting error's ``signs`` (+1 or -1, shape
+    (nv,)), the ``actuator_seed`` (>= 0) of the jitter and drops, the ``varied`` fields."""
 
     payload: float
     mass_scale: float
@@ -53,14 +46,10 @@ class SampleFactors:
         return self.initial_error * np.array(self.signs)
 
 
-def _key(text: str) -> int:
-    """A stable 32-bit key of a string (the same in every process and on every machine)."""
-    return zlib.crc32(text.encode("utf-8"))
-
-
 def _stream(seed: int, robot: str, sample: int, what: str) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence(
-        entropy=seed, spawn_key=(_key(robot), sample, _key(what))))
+    """The stream of ``what`` (strings keyed by CRC-32: the same in every process)."""
+    return np.random.default_rng(np.random.SeedSequence(entropy=seed, spawn_key=(
+        zlib.crc32(robot.encode("utf-8")), sample, zlib.crc32(what.encode("utf-8")))))
 
 
 def _draw(factor: Factor, rng: np.random.Generator) -> float | int | str | None:
@@ -72,22 +61,16 @@ def _draw(factor: Factor, rng: np.random.Generator) -> float | int | str | None:
     return factor.levels[int(rng.integers(len(factor.levels)))]
 
 
-def _nominal(entry: RobotEntry) -> dict[str, float | int | str | None]:
-    """The named factors' values in ``entry``'s run (what a factor not varied holds)."""
-    imp = entry.imperfections
-    schedule = format_schedule(imp.payload_schedule) if imp.payload_schedule else None
+def sample_factors(spec: CampaignSpec, robot: str, sample: int, nv: int) -> SampleFactors:
+    """The factors of sample ``sample`` (0-based) of ``robot`` (campaign name), of ``nv`` joints."""
+    entry = next(e for e in spec.robots if e.name == robot)
+    imp = entry.imperfections  # a factor not varied holds the value of the robot's run
     own = ("payload", "mass_scale", "friction_scale", "encoder", "delay", "jitter",
            "drop_rate", "velocity_estimator")
-    return {**{name: getattr(imp, name) for name in own}, "payload_schedule": schedule,
-            "initial_error": max((abs(x) for x in entry.run["initial_error"]), default=0.0),
-            "model": None, "extra_friction": friction_text(imp.extra_friction)}
-
-
-def sample_factors(spec: CampaignSpec, robot: str, sample: int, nv: int) -> SampleFactors:
-    """The factors of sample ``sample`` (0-based) of ``robot`` (campaign name), of ``nv`` joints
-    (levels and nominal values are already typed: RunSpec checked them)."""
-    entry = next(e for e in spec.robots if e.name == robot)
-    nominal = _nominal(entry)
+    nominal = {**{name: getattr(imp, name) for name in own}, "payload_schedule":
+               format_schedule(imp.payload_schedule) if imp.payload_schedule else None,
+               "initial_error": max((abs(x) for x in entry.run["initial_error"]), default=0.0),
+               "model": None, "extra_friction": friction_text(imp.extra_friction)}
     values: dict[str, Any] = {name: nominal.get(name) if (factor := spec.factor(name)) is None else
                               _draw(factor, _stream(spec.seed, robot, sample, name))
                               for name in (*FACTORS, *spec.varied_fields)}

@@ -1,7 +1,4 @@
-"""Where the runs execute: this process, a local process pool or a Dask cluster (how and
-why: docs/campaigns.md#engines), each batch's rows handed to a callback in the calling
-process (the rows depend on neither the engine nor the order); an interrupt stops the
-workers before it goes on."""
+"""Where the runs execute: this process, a process pool or a Dask cluster (docs/campaigns.md)."""
 
 from __future__ import annotations
 
@@ -17,7 +14,7 @@ import re
 import signal
 import socket
 import time
-from collections.abc import Callable, Coroutine, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
@@ -35,9 +32,9 @@ from sfc_pin.fork_server import STARTER_VARIABLE
 from sfc_pin.stops import held_stops
 from sfc_pin.values import integer
 
-__all__ = ["BATCHES_PER_WORKER", "DASK_RESUBMITS", "ENGINES", "FORK_SERVER_PRELOAD", "JOBS_PER_CPU",
-           "LOCAL_CLUSTER_CONFIG", "MAX_BATCH", "SCHEDULER_SCHEMES", "Engine", "RowSink",
-           "batches", "check_engine", "check_scheduler", "failed_row", "max_jobs",
+__all__ = ["BATCHES_PER_WORKER", "DASK_RESUBMITS", "ENGINES", "FORK_SERVER_PRELOAD",
+           "JOBS_PER_CPU", "LOCAL_CLUSTER_CONFIG", "MAX_BATCH", "SCHEDULER_SCHEMES", "Engine",
+           "RowSink", "batches", "check_engine", "check_scheduler", "failed_row", "max_jobs",
            "open_engine", "require_dask", "run_campaign", "start_method", "worker_signals"]
 
 #: The engine names ``--engine`` accepts.
@@ -52,13 +49,11 @@ JOBS_PER_CPU = 4
 CONNECT_TIMEOUT = 10.0
 #: Address schemes of a running Dask scheduler that the engine accepts.
 SCHEDULER_SCHEMES = ("tcp",)
-#: Seconds to wait for the first worker of a running cluster (or, after workers died, for
-#: one of them to run again).
+#: Seconds to wait for the first worker of a running cluster (or for one to run again).
 WORKER_TIMEOUT = 60.0
 #: Modules the fork server of the workers imports before it forks them.
 FORK_SERVER_PRELOAD = ("sfc_pin.fork_server",)
-#: Dask settings of the local cluster: periodic bookkeeping down or off (why:
-#: docs/campaigns.md#engines); each worker leaves Ctrl-C to the calling process.
+#: Dask settings of the local cluster (why: docs/campaigns.md#engines).
 LOCAL_CLUSTER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
@@ -75,8 +70,7 @@ Engine = Callable[[Sequence[RunKey], RowSink], None]
 
 
 def batches(keys: Sequence[RunKey], workers: int) -> list[list[RunKey]]:
-    """``keys`` cut into consecutive batches, each 1 / (BATCHES_PER_WORKER x ``workers``) of
-    the runs still to cut (at least one, at most MAX_BATCH): they shrink towards the end."""
+    """``keys`` in consecutive batches, shrinking towards the end (docs/campaigns.md#engines)."""
     parts: list[list[RunKey]] = []
     start, share = 0, BATCHES_PER_WORKER * max(workers, 1)
     while start < len(keys):
@@ -92,9 +86,7 @@ def max_jobs() -> int:
 
 
 def check_scheduler(scheduler: str) -> str:
-    """A running Dask scheduler's address as the client takes it, ``tcp://HOST:PORT`` (a
-    bare ``HOST:PORT`` is tcp); a SettingsError for another scheme (``tls://``, ``ucx://``,
-    ``ws://``, ``inproc://``...) or an address without a host and a port."""
+    """``scheduler`` as ``tcp://HOST:PORT`` (a bare ``HOST:PORT`` is tcp), else a SettingsError."""
     text = scheduler.strip() if isinstance(scheduler, str) else ""
     match = re.fullmatch(r"(?:([A-Za-z][A-Za-z0-9+.-]*)://)?(.*)", text)
     scheme, rest = ((match.group(1) or "tcp").lower(), match.group(2)) if match else ("", "")
@@ -113,9 +105,7 @@ def _scheduler_error(text: str, value: Any) -> SettingsError:
 
 
 def check_engine(engine: str, jobs: int, scheduler: str | None = None) -> str | None:
-    """Refuse an unknown ``engine``, ``jobs`` < 1 or above :func:`max_jobs`, or a
-    ``scheduler`` without Dask or not ``tcp://HOST:PORT``, by a SettingsError naming the
-    option; returns the scheduler's address (:func:`check_scheduler`) or None."""
+    """Refuse a bad ``engine``, ``jobs`` or ``scheduler``; the scheduler's address or None."""
     if engine not in ENGINES:
         raise SettingsError(f"--engine: unknown engine {engine!r}; engines are: "
                             f"{', '.join(ENGINES)}", field="engine", value=engine)
@@ -131,17 +121,14 @@ def check_engine(engine: str, jobs: int, scheduler: str | None = None) -> str | 
 
 
 def require_dask() -> None:
-    """Refuse the Dask engine, by a MissingDependencyError naming the extra ``cluster``,
-    unless ``dask[distributed]`` is installed (looked up, not imported)."""
+    """A MissingDependencyError (extra ``cluster``) unless ``dask[distributed]`` is installed."""
     if importlib.util.find_spec("distributed") is None:
         raise MissingDependencyError("dask[distributed]", "cluster")
 
 
 def run_campaign(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *,
-                 engine: str = "process", jobs: int = 1,
-                 scheduler: str | None = None) -> None:
-    """Run ``keys`` on ``engine`` with ``jobs`` workers, the rows to ``sink``; raises as
-    :func:`open_engine`, and a SettingsError for a scheduler that goes away."""
+                 engine: str = "process", jobs: int = 1, scheduler: str | None = None) -> None:
+    """Run ``keys`` on ``engine`` with ``jobs`` workers, the rows to ``sink``."""
     with open_engine(spec, engine=engine, jobs=jobs, scheduler=scheduler) as run:
         run(keys, sink)
 
@@ -149,9 +136,7 @@ def run_campaign(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *,
 @contextlib.contextmanager
 def open_engine(spec: CampaignSpec, *, engine: str = "process", jobs: int = 1,
                 scheduler: str | None = None) -> Iterator[Engine]:
-    """Start ``engine`` (a Dask cluster made or reached, the robots sent to its workers) and
-    yield the function that runs keys on it, stopped on leaving; before the block, raises a
-    SettingsError (:func:`check_engine`, a scheduler out of reach) or MissingDependencyError."""
+    """Start ``engine`` and yield the function that runs keys on it, stopped on leaving."""
     address = check_engine(engine, jobs, scheduler)
     if engine == "dask":
         with _dask(spec, jobs, address) as run:
@@ -167,18 +152,15 @@ def open_engine(spec: CampaignSpec, *, engine: str = "process", jobs: int = 1,
 
 
 def worker_signals() -> None:
-    """A worker's signals: SIGINT and SIGHUP left to the calling process, which stops the
-    workers; SIGTERM, with which it stops them, ends a worker at once and quietly."""
+    """A worker's signals: SIGINT and SIGHUP left to the caller, SIGTERM ends it at once."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if hasattr(signal, "SIGHUP"):
         signal.signal(signal.SIGHUP, signal.SIG_IGN)
 
 
-def failed_row(spec: CampaignSpec, key: RunKey, message: str,
-               wall: float = 0.0) -> CampaignRow:
-    """The ``failed`` row of a run whose worker died, with its planned factors (none when
-    they cannot be drawn) and ``wall`` its wall time [s]."""
+def failed_row(spec: CampaignSpec, key: RunKey, message: str, wall: float = 0.0) -> CampaignRow:
+    """The ``failed`` row of a run whose worker died (planned factors if drawable, ``wall`` [s])."""
     row = key.row("failed", message, wall)
     try:
         return row.with_factors(planned_factors(spec, key.robot, key.sample))
@@ -192,8 +174,7 @@ def _pool_worker_start(contexts: dict[Any, Any]) -> None:
 
 
 class _Lane:
-    """One worker process from the fork server (:func:`start_method`), one batch at a time:
-    a ``ProcessPoolExecutor`` of one worker, so that a worker that dies names its batch."""
+    """One worker process, one batch at a time (an executor of one: a dead worker names it)."""
 
     def __init__(self, spec: CampaignSpec, contexts: dict[Any, Any]) -> None:
         self.spec = spec
@@ -203,8 +184,7 @@ class _Lane:
         self.process: multiprocessing.process.BaseProcess | None = None
 
     def submit(self, batch: list[RunKey]) -> concurrent.futures.Future[list[CampaignRow]]:
-        """Run ``batch`` on the worker (the first call starts it, stops held meanwhile);
-        BrokenProcessPool if the worker died since its last batch."""
+        """Run ``batch`` (the first starts the worker); BrokenProcessPool if the worker died."""
         if self.process is not None:
             return self.executor.submit(run_batch, self.spec, batch)
         with held_stops():
@@ -214,10 +194,7 @@ class _Lane:
         return future
 
     def cause(self) -> str:
-        """Why the worker died (after a break), from its exit code, read once the executor's
-        own thread has joined the worker: a fork server's worker reports its exit code once,
-        on a pipe, and a second reader at the same time gets EOF, which multiprocessing
-        reports as status 255."""
+        """Why the worker died, from its exit code (read as docs/campaigns.md#engines says)."""
         exitcode = None
         if self.process is not None:
             self.executor.shutdown(wait=True, cancel_futures=True)
@@ -228,9 +205,8 @@ class _Lane:
             why = " (the out-of-memory killer, or another process, killed it)" \
                 if -exitcode == signal.SIGKILL else ""
             return f"its worker process died by signal {-exitcode} {name}{why}".replace("  ", " ")
-        if exitcode is not None:
-            return f"its worker process exited with status {exitcode}"
-        return "its worker process died"
+        return "its worker process died" if exitcode is None else \
+            f"its worker process exited with status {exitcode}"
 
     def stop(self) -> None:
         """End the worker at once (SIGTERM) and wait for it."""
@@ -245,10 +221,9 @@ POOL_BREAKS = 3
 
 
 def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *, jobs: int) -> None:
-    """Run ``keys`` on ``jobs`` worker processes; a new worker goes on from a dead one, whose
-    batch is run again a run at a time (a run whose worker dies again is a ``failed`` row)."""
+    """Run ``keys`` on ``jobs`` workers, a dead worker's batch again a run at a time."""
     contexts = prepared_contexts(spec)
-    # (batch, run alone), popped from the end: in order
+    # (batch, run alone), popped from the end
     queue: list[tuple[list[RunKey], bool]] = [(b, False) for b in reversed(batches(keys, jobs))]
     lanes: list[_Lane] = []
     running: dict[concurrent.futures.Future[list[CampaignRow]],
@@ -256,7 +231,6 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *, jobs: in
     breaks = 0
 
     def broke(lane: _Lane) -> _Lane:
-        """A new worker for ``lane``'s dead one; stops when workers keep dying idle."""
         nonlocal breaks
         breaks += 1
         if breaks >= POOL_BREAKS * max(len(lanes), 1):
@@ -310,11 +284,7 @@ def _pool(spec: CampaignSpec, keys: Sequence[RunKey], sink: RowSink, *, jobs: in
 
 
 def _probe_scheduler(address: str, timeout: float) -> None:
-    """Connect to ``address`` with ``distributed.comm.connect`` and close: the server must
-    answer Dask's handshake (why: docs/campaigns.md#engines). The connection has ``timeout``
-    [s] (Dask retries a refused one until then), the handshake as long again. A SettingsError
-    when the name does not resolve, nothing accepts in time, the server closes or says
-    nothing in time, or it does not speak Dask's protocol."""
+    """Refuse ``address`` unless it answers Dask's handshake in time (``timeout`` [s])."""
     from distributed.comm import CommClosedError, connect, resolve_address
 
     async def handshake() -> None:
@@ -324,7 +294,9 @@ def _probe_scheduler(address: str, timeout: float) -> None:
     where = f"cannot reach a Dask scheduler at {address}"
     try:
         resolve_address(address)  # a name that does not resolve: now, not after the retries
-        _run_async(handshake)
+        # in a thread of its own: this one may run a loop, as a notebook does
+        with concurrent.futures.ThreadPoolExecutor(1) as thread:
+            thread.submit(asyncio.run, handshake()).result()
     except (TimeoutError, asyncio.TimeoutError) as exc:  # connected, no handshake (3.10: two)
         raise _scheduler_error(f"{where}: no Dask handshake within {timeout:g} s (is it a "
                                "Dask scheduler?)", address) from exc
@@ -343,8 +315,7 @@ def _probe_scheduler(address: str, timeout: float) -> None:
 
 
 def _closed_by_peer(exc: BaseException | None) -> bool:
-    """Whether Dask's last failed attempt ``exc`` is a ``CommClosedError`` no refused
-    connection caused (the server closed it once connected)."""
+    """Whether ``exc`` is a ``CommClosedError`` no refused connection caused."""
     from distributed.comm import CommClosedError
 
     if not isinstance(exc, CommClosedError):
@@ -354,17 +325,6 @@ def _closed_by_peer(exc: BaseException | None) -> bool:
             return False
         exc = exc.__cause__ or exc.__context__
     return True
-
-
-def _run_async(main: Callable[[], Coroutine[Any, Any, None]]) -> None:
-    """Run the coroutine function ``main`` in a loop of its own, in a thread of its own (this
-    one may run a loop, as a notebook does)."""
-    with concurrent.futures.ThreadPoolExecutor(1) as thread:
-        thread.submit(asyncio.run, main()).result()
-
-
-def _scheduler_lost(client: Any) -> bool:
-    return str(getattr(client, "status", "")) not in ("running", "Status.running")
 
 
 @contextlib.contextmanager
@@ -379,7 +339,12 @@ def _dask(spec: CampaignSpec, jobs: int, address: str | None) -> Iterator[Engine
     except ImportError as exc:
         raise MissingDependencyError("dask[distributed]", "cluster") from exc
     cluster = None
-    quieted = _quiet_dask() if address is not None else []
+    # a running cluster's client-side loggers off (what goes wrong reaches the caller)
+    quieted = [] if address is None else [(logger, logger.disabled) for logger in map(
+        logging.getLogger, [n for n in logging.root.manager.loggerDict
+                            if n.split(".")[0] == "distributed"])]
+    for logger, _ in quieted:
+        logger.disabled = True
     try:
         if address is None:
             with dask.config.set({**LOCAL_CLUSTER_CONFIG,
@@ -402,7 +367,14 @@ def _dask(spec: CampaignSpec, jobs: int, address: str | None) -> Iterator[Engine
                 raise _scheduler_error(f"cannot reach a Dask scheduler at {address} within "
                                        f"{CONNECT_TIMEOUT:g} s: {exc}", address) from exc
         try:
-            workers = jobs if address is None else _cluster_workers(client, address)
+            workers = jobs
+            if address is not None:  # a running cluster's, once at least one has joined
+                try:
+                    client.wait_for_workers(1, timeout=WORKER_TIMEOUT)
+                except (TimeoutError, asyncio.TimeoutError) as exc:
+                    raise _scheduler_error(f"no Dask worker joined {address} within "
+                                           f"{WORKER_TIMEOUT:g} s", address) from exc
+                workers = max(1, len(client.scheduler_info().get("workers", {})))
             # the robots prepared here, sent once to every worker (no files needed there)
             [contexts] = client.scatter([prepared_contexts(spec)], broadcast=True)
             yield functools.partial(_dask_run, client, spec, contexts, workers=workers,
@@ -415,19 +387,6 @@ def _dask(spec: CampaignSpec, jobs: int, address: str | None) -> Iterator[Engine
             cluster.close()
         for logger, disabled in quieted:
             logger.disabled = disabled
-
-
-def _quiet_dask() -> list[tuple[logging.Logger, bool]]:
-    """Disable Dask's client-side loggers (errors reach the caller); returns each with its
-    former state."""
-    import distributed  # noqa: F401 - its loggers exist once it is imported
-
-    names = [n for n in logging.root.manager.loggerDict
-             if n == "distributed" or n.startswith("distributed.")]
-    loggers = [(logger, logger.disabled) for logger in map(logging.getLogger, names)]
-    for logger, _ in loggers:
-        logger.disabled = True
-    return loggers
 
 
 #: Resubmissions of a Dask task lost with a dead worker (or its robots) before it fails.
@@ -461,19 +420,19 @@ def _dask_run(client: Any, spec: CampaignSpec, contexts: Any, keys: Sequence[Run
                 rows = [failed_row(spec, key, f"the run's Dask worker died each time Dask "
                                               f"ran it: {exc}") for key in batch]
             except Exception as exc:
-                if scheduler is not None and _scheduler_lost(client):
+                lost = str(getattr(client, "status", "")) not in ("running", "Status.running")
+                if lost and scheduler is not None:
                     raise _scheduler_error(
                         f"the Dask scheduler at {scheduler} went away ({done} of the "
                         f"{len(keys)} runs to do were written); the rows written are kept and "
                         "--resume completes the campaign", scheduler) from exc
-                if _scheduler_lost(client):
+                if lost:
                     raise
                 # its worker, or the robots sent to the workers, went with a dead worker
                 count = tries[id(batch)] = tries.get(id(batch), 0) + 1
                 if count > DASK_RESUBMITS:
-                    rows = [failed_row(spec, key, f"the run's Dask task failed "
-                                                  f"{count} times: {type(exc).__name__}: "
-                                                  f"{exc}") for key in batch]
+                    rows = [failed_row(spec, key, f"the run's Dask task failed {count} times: "
+                                                  f"{type(exc).__name__}: {exc}") for key in batch]
                 else:
                     again = submit(batch)
                     futures[again] = batch
@@ -488,16 +447,13 @@ def _dask_run(client: Any, spec: CampaignSpec, contexts: Any, keys: Sequence[Run
 
 
 def start_method(*extra: str) -> str:
-    """Start the fork server the workers are forked from (once per process; it imports the
-    run code and ``extra``, SIGHUP blocked: docs/campaigns.md#engines); returns the workers'
-    start method ("spawn" where there is no fork server)."""
+    """Start the workers' fork server once (docs/campaigns.md#engines); the start method."""
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return "spawn"
     from multiprocessing import forkserver
 
     # the list takes effect only if this process has no fork server yet
-    multiprocessing.get_context("forkserver").set_forkserver_preload(
-        [*FORK_SERVER_PRELOAD, *extra])
+    multiprocessing.get_context("forkserver").set_forkserver_preload([*FORK_SERVER_PRELOAD, *extra])
     hup = {signal.SIGHUP} if hasattr(signal, "SIGHUP") else set()
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, hup)
     # the server ends when this process is gone, even while it imports (sfc_pin.fork_server)
@@ -512,14 +468,3 @@ def start_method(*extra: str) -> str:
         else:
             os.environ[STARTER_VARIABLE] = before
     return "forkserver"
-
-
-def _cluster_workers(client: object, scheduler: str) -> int:
-    """The number of workers of a running cluster, once at least one has joined."""
-    try:
-        client.wait_for_workers(1, timeout=WORKER_TIMEOUT)  # type: ignore[attr-defined]
-    except (TimeoutError, asyncio.TimeoutError) as exc:
-        raise _scheduler_error(f"no Dask worker joined {scheduler} within "
-                               f"{WORKER_TIMEOUT:g} s", scheduler) from exc
-    info = client.scheduler_info()  # type: ignore[attr-defined]
-    return max(1, len(info.get("workers", {})))

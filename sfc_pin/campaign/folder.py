@@ -1,6 +1,4 @@
-"""A whole campaign from Python, as ``sfc-pin campaign`` runs it: its runs into a folder,
-then its summary and figures (docs/campaigns.md#the-folder-and-resuming).
-"""
+"""A whole campaign from Python, as ``sfc-pin campaign`` runs it (docs/campaigns.md)."""
 
 from __future__ import annotations
 
@@ -17,20 +15,8 @@ from typing import Any
 
 from sfc_pin import outputs
 from sfc_pin.campaign.engines import check_engine, open_engine, require_dask
-from sfc_pin.campaign.row import (
-    CampaignRow,
-    FactorValue,
-    columns,
-    factor_values,
-    format_value,
-)
-from sfc_pin.campaign.run import (
-    check_campaign,
-    model_levels,
-    plan,
-    planned_factors,
-    robot_context,
-)
+from sfc_pin.campaign.row import CampaignRow, FactorValue, columns, factor_values, format_value
+from sfc_pin.campaign.run import check_campaign, model_levels, plan, planned_factors, robot_context
 from sfc_pin.campaign.spec import CampaignSpec
 from sfc_pin.campaign.store import RUNS_FILE, RowCheck, RunStore, lock_folder, open_store, read_rows
 from sfc_pin.campaign.summary import summarize, write_figures
@@ -46,18 +32,14 @@ __all__ = ["SUMMARY_FILE", "CampaignOutcome", "Progress", "campaign_record",
 #: The summary's file name in the campaign folder.
 SUMMARY_FILE = "summary.json"
 
-#: ``progress(done, total)``: runs done (kept ones included) of all; called before the first
-#: run and after each finished batch.
+#: ``progress(done, total)``: runs done (kept ones included) of all, at start and per batch.
 Progress = Callable[[int, int], None]
 
 
 @dataclass(frozen=True)
 class CampaignOutcome:
-    """A finished campaign: its ``folder``, every row of ``runs.csv`` as read back, the
-    ``summary`` (``summary.json``), the files ``written`` or completed (``runs.csv``,
-    ``summary.json``, figures), why there are no figures (no matplotlib, ``plots=False``) or
-    None, whether a torn last line of a resumed ``runs.csv`` was ``repaired`` (cut, its run
-    redone), and the ``resumed_runs`` kept from an earlier, interrupted execution."""
+    """A finished campaign: ``folder``, ``rows`` read back, ``summary``, files ``written``, why
+    ``figures_skipped`` or None, a torn line ``repaired``, and the ``resumed_runs`` kept."""
 
     folder: Path
     rows: list[CampaignRow]
@@ -68,27 +50,16 @@ class CampaignOutcome:
     resumed_runs: int
 
 
-def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
-                        engine: str = "process", jobs: int | None = None,
-                        scheduler: str | None = None, resume: bool = False,
+def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *, engine: str = "process",
+                        jobs: int | None = None, scheduler: str | None = None, resume: bool = False,
                         progress: Progress | None = None, plots: bool = True) -> CampaignOutcome:
-    """Run ``spec`` into the folder ``out`` (empty or absent unless ``resume``, which
-    completes the campaign it holds, its rows kept byte for byte) and write its summary and
-    (with ``plots``) figures. ``engine`` is ``"process"`` or ``"dask"`` (a running cluster at
-    ``scheduler``, ``tcp://HOST:PORT``, else a local one), with ``jobs`` workers (default the
-    machine's cores, at most :func:`~sfc_pin.campaign.engines.max_jobs`; a running cluster
-    has its own); ``progress`` is called with (runs done, runs in all) as rows arrive.
-
-    Raises:
-        SettingsError: A bad engine, ``jobs`` or scheduler, a robot or controller that
-            cannot run, a run that needs more memory than the machine has, a folder that is
-            not empty without ``resume``, another campaign's or changed input files, a folder
-            another campaign is writing, a local Dask cluster started from a script's top
-            level without a ``__main__`` guard.
-        MissingDependencyError: ``engine="dask"`` without ``dask[distributed]``.
-        OutputError: The folder cannot be written.
-        KeyboardInterrupt: Passed on once the workers are stopped; rows written are kept.
-    """
+    """Run ``spec`` into the folder ``out`` (empty or absent unless ``resume``) and write its
+    summary and (with ``plots``) figures, on ``engine`` (``scheduler``: a running Dask
+    cluster's ``tcp://HOST:PORT``) with ``jobs`` workers (default the cores), ``progress``
+    called with (runs done, runs in all). Raises a SettingsError for a bad option, robot, run
+    size or folder, a MissingDependencyError for Dask without ``dask[distributed]``, an
+    OutputError for a folder that cannot be written; a KeyboardInterrupt is passed on once
+    the workers are stopped (the rows written kept)."""
     jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     check_engine(engine, jobs, scheduler)
     if engine == "dask":
@@ -119,38 +90,29 @@ def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *,
                 run(pending, sink)
             finally:
                 store.close()
-        outcome = _finish(spec, folder, store.repaired, kept, plots)
+        rows = read_rows(folder / RUNS_FILE)  # the summary and figures of the complete file
+        summary = summarize(spec, rows)
+        written = [folder / RUNS_FILE, folder / SUMMARY_FILE]
+        skipped = None if plots else "not asked for"
+        with outputs.OutputSet() as staged:
+            staged.add(folder / SUMMARY_FILE, field="summary")
+            staged.write_json(folder / SUMMARY_FILE, summary)
+            try:
+                written += write_figures(spec, rows, folder, into=staged) if plots else []
+            except MissingDependencyError as exc:
+                skipped = str(exc)
     except BaseException:
         if store is not None and not resume and not store.done:
             store.remove_created()  # a start that failed leaves nothing behind
         lock.release(remove_created=True)  # folders it made, if empty
         raise
     lock.release()
-    return outcome
-
-
-def _finish(spec: CampaignSpec, folder: Path, repaired: bool, kept: int,
-            plots: bool) -> CampaignOutcome:
-    """The summary and (with ``plots``) figures of the complete ``runs.csv`` in ``folder``."""
-    rows = read_rows(folder / RUNS_FILE)
-    summary = summarize(spec, rows)
-    written = [folder / RUNS_FILE, folder / SUMMARY_FILE]
-    skipped = None if plots else "not asked for"
-    with outputs.OutputSet() as out:
-        out.add(folder / SUMMARY_FILE, field="summary")
-        out.write_json(folder / SUMMARY_FILE, summary)
-        try:
-            written += write_figures(spec, rows, folder, into=out) if plots else []
-        except MissingDependencyError as exc:
-            skipped = str(exc)
     return CampaignOutcome(folder=folder, rows=rows, summary=summary, written=written,
-                           figures_skipped=skipped, repaired=repaired, resumed_runs=kept)
+                           figures_skipped=skipped, repaired=store.repaired, resumed_runs=kept)
 
 
 def check_run_sizes(spec: CampaignSpec) -> None:
-    """Refuse, by a SettingsError naming the robot's duration and dt, a campaign whose runs
-    need more memory than the machine has (:func:`sfc_pin.simulation.budget.check_run_size`).
-    Needs the robots prepared (:func:`~sfc_pin.campaign.run.check_campaign`)."""
+    """Refuse a campaign whose runs need more memory than the machine has (robots prepared)."""
     for entry in spec.robots:
         robot = robot_context(spec, entry).robot
         duration, dt = entry.run["duration"], entry.run["dt"]
@@ -162,19 +124,15 @@ def check_run_sizes(spec: CampaignSpec) -> None:
 
 
 def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
-    """What ``DIR/campaign.json`` holds: the campaign (``spec.to_dict()``) and, by role
-    (docs/campaigns.md#the-folder-and-resuming), the path and SHA-256 of each input file.
-    Needs the robots prepared (:func:`~sfc_pin.campaign.run.check_campaign`)."""
+    """What ``DIR/campaign.json`` holds: the campaign and its input files' hashes (prepared)."""
     inputs: dict[str, dict[str, str]] = {}
     try:
         for entry in spec.robots:
-            context = robot_context(spec, entry)
-            files = [("robot", context.simulated.source, entry.source)]
             varied = spec.factor("model") is not None
-            for i, model in enumerate(model_levels(spec, entry)):
-                if model is not None:
-                    files.append((f"model level {i + 1} of" if varied else "model",
-                                  robot_context(spec, entry, model).robot.source, model))
+            files = [("robot", robot_context(spec, entry).simulated.source, entry.source)] + [
+                (f"model level {i + 1} of" if varied else "model",
+                 robot_context(spec, entry, model).robot.source, model)
+                for i, model in enumerate(model_levels(spec, entry)) if model is not None]
             for role, source, given in files:
                 if source and Path(source).is_file():
                     inputs[f"{role} {entry.name}"] = file_entry(source)
@@ -195,9 +153,7 @@ def campaign_record(spec: CampaignSpec) -> dict[str, Any]:
 
 
 def row_check(spec: CampaignSpec) -> RowCheck:
-    """A check of a kept row against the plan: robot, controller and sample those of its run
-    id, factors those of :func:`~sfc_pin.campaign.run.planned_factors` (or absent, in a
-    ``failed`` row). Needs the robots prepared."""
+    """A check of a kept row against its run id and planned factors (robots prepared)."""
 
     @functools.lru_cache(maxsize=100_000)
     def expected(robot: str, sample: int) -> dict[str, FactorValue]:
@@ -226,9 +182,7 @@ _GUARD_HINT = ("put the call under `if __name__ == \"__main__\":`, since each wo
 
 
 def _refuse_unguarded_main() -> None:
-    """Refuse, by a SettingsError saying where to put the guard, a local Dask cluster
-    started from a script's top level without a ``__main__`` guard (each worker would import
-    the script and start the campaign again), and its start inside such a worker."""
+    """Refuse a local Dask cluster started by a script's top level without a ``__main__`` guard."""
     if getattr(multiprocessing.current_process(), "_inheriting", False):
         raise SettingsError("engine='dask': the campaign is being started again while a "
                             f"worker process imports the main script; {_GUARD_HINT}",

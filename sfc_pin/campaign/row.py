@@ -1,6 +1,4 @@
-"""One line of ``runs.csv`` as a typed value (:class:`CampaignRow`), and its one text form
-(:meth:`CampaignRow.to_csv`, :meth:`CampaignRow.from_csv`: a row read back equals the row
-written)."""
+"""One line of ``runs.csv`` as a typed value (:class:`CampaignRow`) and its text form."""
 
 from __future__ import annotations
 
@@ -15,7 +13,7 @@ from sfc_pin.campaign.spec import FACTORS, ROBOT_ITSELF, RUN_FIELDS
 from sfc_pin.errors import SettingsError
 
 __all__ = ["COLUMNS", "IDEAL", "JUDGED", "NO_EVENTS", "STATUSES", "CampaignRow", "FactorValue",
-           "Status", "columns", "factor_text", "factor_value", "factor_values", "format_value"]
+           "Status", "columns", "factor_value", "factor_values", "format_value"]
 
 #: A run's verdict: judged (ok, degraded, lost), or ended without metrics.
 Status = Literal["ok", "degraded", "lost", "diverged", "failed"]
@@ -30,42 +28,28 @@ NO_EVENTS: Final = "none"
 #: What a row holds for a factor the sample does not have (None in the design).
 _ABSENT = {"encoder": IDEAL, "payload_schedule": NO_EVENTS, "model": ROBOT_ITSELF,
            "velocity_estimator": IDEAL}
-#: A factor value as a row holds it (None: not known, in a ``failed`` row, or no events
-#: in ``payload_schedule``; a schedule as text).
+#: A factor value as a row holds it (None: not known, in a ``failed`` row).
 FactorValue = float | int | str | None
 
 
 @dataclass(frozen=True, kw_only=True)
 class CampaignRow:
-    """The result of one run: a line of ``runs.csv``, fields in column order; a factor's
-    field is None when not known (a ``failed`` run).
+    """The result of one run, a line of ``runs.csv`` (docs/campaigns.md), fields in column
+    order; a factor None when not known (a ``failed`` run), a metric NaN where the run gave
+    none (``error_unit`` then empty).
 
     Attributes:
-        run_id: ``robot/controller/sample``, the sample zero-padded to 6 digits; robot,
-            controller, sample: the robot's campaign name, the law, the sample (0-based).
-        payload: At the payload frame [kg]; mass_scale, friction_scale: factors on every
-            body's mass and inertia, on every friction coefficient.
-        initial_error: Size of the starting error on every joint [rad] or [m].
-        encoder: Counts per revolution, :data:`IDEAL` for ideal sensing.
-        delay: Measurement delay [samples]; jitter: largest delay of a sample's torque [s];
-            drop_rate: probability that a sample's torque is missed.
-        payload_schedule: Events ``T:KG[,T:KG...]`` ([s]:[kg]), :data:`NO_EVENTS` for none.
-        model: The ``model`` factor's level (a robot name or an absolute URDF path), or
-            :data:`~sfc_pin.campaign.spec.ROBOT_ITSELF` (also when not varied: then the
-            robot's ``model`` key, if any, applies).
-        extra_friction: Friction the model does not know on every joint, ``C,V`` (Coulomb
-            [N m], viscous [N m s/rad]).
-        velocity_estimator: The encoder's velocity estimator, :data:`IDEAL` for ideal sensing.
+        run_id: ``robot/controller/sample`` (the sample, 0-based, zero-padded to 6 digits).
+        payload: [kg]; initial_error, rms_error, max_error: [rad] or [m] (the largest
+            joint's; ``error_unit``: the joints' units, sorted, joined by ``|``); delay:
+            [samples]; jitter, wall_s: [s] (wall_s to 0.1 ms); extra_friction: ``C,V``
+            (Coulomb [N m], viscous [N m s/rad]); payload_schedule: ``T:KG[,T:KG...]``
+            ([s]:[kg]) or :data:`NO_EVENTS`; encoder: counts per revolution or :data:`IDEAL`
+            (likewise velocity_estimator); model: a robot name, URDF path or ``robot``.
+        mass_scale, friction_scale, drop_rate, rms_error_rel (RMS error over the range),
+            peak_torque_ratio, saturated_fraction: ratios [1].
         status: The verdict (:data:`STATUSES`); message: why it is not ok, on one line.
-        rms_error_rel: The largest joint's RMS error over its position range; NaN where the
-            run gave none (likewise the metrics below; ``error_unit`` then empty).
-        rms_error, max_error: The largest joint's RMS and largest error [rad] or [m].
-        error_unit: The joints' units, sorted and joined by ``|`` (``rad``, ``m``, ``m|rad``).
-        peak_torque_ratio: The largest peak torque over its limit (joints with a finite one).
-        saturated_fraction: Fraction of the samples with a torque over its limit.
-        wall_s: Wall time of the run [s], kept to 0.1 ms (as written).
-        varied: The varied fields that are not named factors, (name, value) in the
-            campaign's order (their columns: :func:`columns`).
+        varied: The varied fields not named factors, (name, value) (columns: :func:`columns`).
     """
 
     run_id: str
@@ -119,8 +103,7 @@ class CampaignRow:
         return self.status in JUDGED
 
     def factor(self, name: str) -> FactorValue:
-        """The value of the factor ``name`` (of :data:`~sfc_pin.campaign.spec.FACTORS`, in its
-        unit there, or a varied field; None where the row has none)."""
+        """The value of the factor or varied field ``name`` (its unit: FACTORS), or None."""
         if name in RUN_FIELDS and name not in FACTORS:
             return dict(self.varied).get(name)
         if name not in FACTORS:
@@ -135,9 +118,7 @@ class CampaignRow:
         return replace(self, **values, varied=varied)
 
     def to_csv(self, names: Sequence[str] | None = None) -> dict[str, str]:
-        """The cells by column (``names``, default :data:`COLUMNS`; a campaign's:
-        :func:`columns`) as ``runs.csv`` holds them (:func:`format_value`; ``wall_s`` [s] to
-        4 decimals)."""
+        """The cells of the columns ``names`` (:data:`COLUMNS`); ``wall_s`` [s] to 0.1 ms."""
         cells = {c: format_value(self.factor(c) if c not in COLUMNS else getattr(self, c))
                  for c in (COLUMNS if names is None else names)}
         cells["wall_s"] = "" if math.isnan(self.wall_s) else f"{self.wall_s:.4f}"
@@ -145,9 +126,7 @@ class CampaignRow:
 
     @classmethod
     def from_csv(cls, cells: Mapping[str, str]) -> CampaignRow:
-        """The row whose cells (by column, as :meth:`to_csv` gives them) are ``cells``; a
-        SettingsError naming the column (``field``) missing or unknown, or a number, integer
-        or status that does not read."""
+        """The row of ``cells`` (as :meth:`to_csv` gives them); a SettingsError naming a column."""
         for column in COLUMNS:
             if cells.get(column) is None:
                 raise SettingsError(f"{column}: no such cell in the row", field=column)
@@ -205,8 +184,7 @@ def _field_cell(text: str) -> FactorValue:
 
 
 def format_value(value: float | int | str | None) -> str:
-    """A value as a cell holds it: a float's ``repr`` (the same text in every process), an
-    integer in decimal, true or false, a string as it is, None and NaN as ``""``."""
+    """A value as a cell holds it: a float's ``repr``, true or false, None and NaN as ``""``."""
     if value is None:
         return ""
     if isinstance(value, str):
@@ -220,16 +198,10 @@ def format_value(value: float | int | str | None) -> str:
 
 
 def factor_value(name: str, value: float | int | str | None) -> FactorValue:
-    """A factor value of the design (:mod:`~sfc_pin.campaign.design`, a level) as a row holds
-    it: None is :data:`IDEAL` for the encoder, :data:`NO_EVENTS` for the payload schedule."""
+    """A factor value of the design as a row holds it (None: :data:`IDEAL`, :data:`NO_EVENTS`)."""
     return _ABSENT.get(name) if value is None else value
 
 
 def factor_values(factors: SampleFactors) -> dict[str, FactorValue]:
     """A sample's factor values as a row holds them, by column (not the starting error's signs)."""
     return {name: factor_value(name, value) for name, value in factors.values().items()}
-
-
-def factor_text(name: str, value: float | int | str | None) -> str:
-    """A factor value of the design as a cell holds it (``ideal`` for no encoder)."""
-    return format_value(factor_value(name, value))

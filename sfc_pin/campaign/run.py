@@ -1,7 +1,4 @@
-"""One campaign run: (robot, controller, sample) -> one result row, whatever happens. The
-robot is prepared once per process (:func:`robot_context`); each run builds the sample's
-perturbed plant (:mod:`sfc_pin.campaign.design`), controller and sensor, and simulates.
-"""
+"""One campaign run: (robot, controller, sample) -> one result row, whatever happens."""
 
 from __future__ import annotations
 
@@ -44,8 +41,7 @@ class RunKey:
         """``robot/controller/sample`` with the sample zero-padded (sorts as the plan)."""
         return f"{self.robot}/{self.controller}/{self.sample:06d}"
 
-    def row(self, status: Status = "failed", message: str = "",
-            wall_s: float = 0.0) -> CampaignRow:
+    def row(self, status: Status = "failed", message: str = "", wall_s: float = 0.0) -> CampaignRow:
         """A row of this run without factors or metrics (``wall_s`` its wall time [s])."""
         return CampaignRow(run_id=self.run_id, robot=self.robot, controller=self.controller,
                            sample=self.sample, status=status, message=message, wall_s=wall_s)
@@ -58,23 +54,20 @@ def _entry(spec: CampaignSpec, robot: str) -> RobotEntry:
     return next(e for e in spec.robots if e.name == robot)
 
 
-def base_spec(spec: CampaignSpec, entry: RobotEntry,
-              controller: str | None = None) -> RunSpec:
+def base_spec(spec: CampaignSpec, entry: RobotEntry, controller: str | None = None) -> RunSpec:
     """The run of ``entry`` under ``controller`` (default the first) that its samples perturb."""
     return entry.spec(spec.controllers[0] if controller is None else controller)
 
 
 def model_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[str | None, ...]:
-    """The controllers' models of ``entry``'s runs: the ``model`` factor's levels (None: the
-    robot itself), or the entry's own model when not varied."""
+    """The controllers' models of ``entry``'s runs (None: the robot itself)."""
     factor = spec.factor("model")
     return (entry.model,) if factor is None else tuple(
         None if level is None else str(level) for level in factor.levels)
 
 
 def prepared_contexts(spec: CampaignSpec) -> dict[ContextKey, RobotContext]:
-    """Every robot of ``spec`` prepared (each model, controller and sensing), by key: what an
-    engine ships to its workers (picklable, some hundred kB per robot)."""
+    """Every robot of ``spec`` prepared, by key: what an engine ships to its workers."""
     return {context_key(_context_spec(spec, *level)): robot_context(spec, *level)
             for level in _context_levels(spec)}
 
@@ -88,15 +81,12 @@ def _context_levels(spec: CampaignSpec) -> Iterator[tuple[RobotEntry, str | None
 
 #: ``robot_context``'s default: the entry's own model.
 _ENTRY_MODEL = "\0entry"
-#: A sample's sensing as the default design sees it: (encoder counts per revolution,
-#: velocity estimator), (None, None) for ideal sensing.
+#: A sample's sensing: (encoder counts per revolution, velocity estimator), None for ideal.
 Sensing = tuple[int | None, str | None]
 
 
 def sensing_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[Sensing, ...]:
-    """The sensings ``entry``'s samples may have, each told to the default design: the
-    ``encoder`` and ``velocity_estimator`` levels, else the run's (an encoder's estimator
-    its default when neither gives one)."""
+    """The sensings ``entry``'s samples may have (an encoder's estimator its default if none)."""
     encoder, estimator = spec.factor("encoder"), spec.factor("velocity_estimator")
     own = entry.imperfections
     encoders = (own.encoder,) if encoder is None else encoder.levels
@@ -109,8 +99,7 @@ def sensing_levels(spec: CampaignSpec, entry: RobotEntry) -> tuple[Sensing, ...]
 
 def _context_spec(spec: CampaignSpec, entry: RobotEntry, model: str | None,
                   controller: str | None, sensing: Sensing) -> RunSpec:
-    """The run whose context (:func:`sfc_pin.runs.prepare.prepare`) ``entry``'s runs under
-    ``controller`` with the controllers' ``model`` and ``sensing`` share."""
+    """The run whose context ``entry``'s runs under ``controller``, ``model``, ``sensing`` share."""
     run = base_spec(spec, entry, controller)
     if model != _ENTRY_MODEL:
         run = run.with_changes(model=model)
@@ -120,13 +109,9 @@ def _context_spec(spec: CampaignSpec, entry: RobotEntry, model: str | None,
     return run
 
 
-def robot_context(spec: CampaignSpec, entry: RobotEntry,
-                  model: str | None = _ENTRY_MODEL,
-                  controller: str | None = None,
-                  sensing: Sensing = (None, None)) -> RobotContext:
-    """The prepared robot of ``entry`` (the controllers' ``model``, default the entry's) for
-    ``controller`` (default the first: :func:`sfc_pin.runs.prepare.design_payload`) and
-    ``sensing`` (default ideal), computed once per process (:func:`adopt_contexts`)."""
+def robot_context(spec: CampaignSpec, entry: RobotEntry, model: str | None = _ENTRY_MODEL,
+                  controller: str | None = None, sensing: Sensing = (None, None)) -> RobotContext:
+    """The prepared robot of ``entry`` for ``model``, ``controller``, ``sensing`` (cached)."""
     run = _context_spec(spec, entry, model, controller, sensing)
     key = context_key(run)
     if key not in _CONTEXTS:
@@ -135,8 +120,7 @@ def robot_context(spec: CampaignSpec, entry: RobotEntry,
 
 
 def check_campaign(spec: CampaignSpec) -> None:
-    """Refuse, before anything runs, robots that do not load and trajectories or banks that
-    do not fit; warn of keys that change nothing. Prepares every robot (cached)."""
+    """Refuse robots, trajectories or banks that do not fit; warn of keys that change nothing."""
     for level in _context_levels(spec):
         build(_context_spec(spec, *level), robot_context(spec, *level))
     for message in meaningless_keys(spec):
@@ -148,10 +132,7 @@ class CampaignWarning(UserWarning):
 
 
 def meaningless_keys(spec: CampaignSpec) -> list[str]:
-    """A sentence per key or factor that changes nothing: ``design_payload`` when no
-    controller runs a fuzzy bank, a ``velocity_estimator`` factor when no sample has an
-    encoder, a ``friction_scale`` factor or ``compensate_friction`` on a robot whose URDF (or
-    model's) has no friction. Needs the robots prepared (:func:`check_campaign`)."""
+    """A sentence per key or factor that changes nothing (docs/command-line.md); robots prepared."""
     out = []
     if all(c in BANKLESS_LAWS for c in spec.controllers):
         laws = ", ".join(spec.controllers) + (" uses" if len(spec.controllers) == 1 else " use")
@@ -160,8 +141,7 @@ def meaningless_keys(spec: CampaignSpec) -> list[str]:
                 for entry in spec.robots if entry.run["design_payload"] is not None]
     encoder, estimator = spec.factor("encoder"), spec.factor("velocity_estimator")
     if estimator is not None and (encoder is None or all(x is None for x in encoder.levels)):
-        out.append("vary.velocity_estimator is a no-op: no sample has an encoder "
-                   "(vary.encoder)")
+        out.append("vary.velocity_estimator is a no-op: no sample has an encoder (vary.encoder)")
     for entry in spec.robots:
         context = robot_context(spec, entry)
         if spec.factor("friction_scale") is not None and context.simulated_friction.is_zero:
@@ -191,16 +171,14 @@ def _judged(row: CampaignRow, outcome: RunOutcome) -> CampaignRow:
     finite = np.isfinite(limit)
     ratio = float(np.max(m.peak_torque[finite] / limit[finite])) if finite.any() else math.nan
     return replace(row, status=cast(Status, outcome.judgement.verdict.value),
-                   message=outcome.warning or "",
-                   rms_error_rel=float(np.max(m.relative_rms_error)),
+                   message=outcome.warning or "", rms_error_rel=float(np.max(m.relative_rms_error)),
                    rms_error=float(np.max(m.rms_error)), max_error=float(np.max(m.max_error)),
                    error_unit="|".join(sorted(set(result.units))), peak_torque_ratio=ratio,
                    saturated_fraction=float(m.saturated_any))
 
 
 def run_one(spec: CampaignSpec, key: RunKey) -> CampaignRow:
-    """The row of one run (``status`` its verdict, or diverged or failed; ``wall_s`` its
-    wall time [s]); a run that diverges or fails is a row, not an exception."""
+    """The row of one run (``wall_s`` [s]); a run that diverges or fails is a row, not an error."""
     began = time.perf_counter()
     row = key.row()
     try:
@@ -221,8 +199,7 @@ def run_one(spec: CampaignSpec, key: RunKey) -> CampaignRow:
 
 def sample_run(spec: CampaignSpec, entry: RobotEntry, factors: SampleFactors,
                controller: str) -> RunSpec:
-    """The run of ``controller`` on ``entry`` with the sample's ``factors`` in the varied
-    fields: what its row records."""
+    """The run of ``controller`` on ``entry`` with the sample's ``factors`` in the varied fields."""
     run = base_spec(spec, entry, controller)
     values = factors.values()
     imperfections: dict[str, Any] = {"seed": factors.actuator_seed}
@@ -241,8 +218,7 @@ def sample_run(spec: CampaignSpec, entry: RobotEntry, factors: SampleFactors,
             changes[name] = value
         elif name == "initial_error":
             changes[name] = tuple(factors.start_offset().tolist())
-    run = run.with_changes(imperfections=replace(run.imperfections, **imperfections),
-                           **changes)
+    run = run.with_changes(imperfections=replace(run.imperfections, **imperfections), **changes)
     for name, value in factors.varied:
         run = with_field(run, name, value)
     return run
@@ -256,8 +232,7 @@ def key_run(spec: CampaignSpec, key: RunKey) -> RunSpec:
 
 def run_batch(spec: CampaignSpec, keys: Sequence[RunKey],
               contexts: Mapping[ContextKey, RobotContext] | None = None) -> list[CampaignRow]:
-    """The rows of ``keys``' runs in order (an engine's task); ``contexts`` from
-    :func:`prepared_contexts` spare a worker preparing the robots."""
+    """The rows of ``keys``' runs in order; ``contexts`` spare a worker preparing the robots."""
     adopt_contexts(contexts or {})
     return [run_one(spec, key) for key in keys]
 

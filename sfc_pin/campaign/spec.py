@@ -1,9 +1,4 @@
-"""The campaign file (TOML, docs/campaigns.md): a base run ``[run]`` (a RunSpec, read by
-:meth:`RunSpec.from_dict` as ``--rerun`` reads one), the robots and controllers, and the
-factors ``[vary]`` varies. :func:`load_campaign` reads a file, :func:`parse_campaign` a parsed
-document, into a :class:`CampaignSpec`; what is refused raises a
-:class:`~sfc_pin.errors.SettingsError` naming the key.
-"""
+"""The campaign file (TOML, docs/campaigns.md) read into a CampaignSpec; refusals name the key."""
 
 from __future__ import annotations
 
@@ -35,9 +30,7 @@ __all__ = ["FACTORS", "MAX_CAMPAIGN_BYTES", "MAX_ROWS", "PLAIN", "ROBOT_ITSELF",
            "RUN_KEYS", "CampaignSpec", "Factor", "RobotEntry", "field_value", "friction_level",
            "friction_text", "load_campaign", "parse_campaign", "with_field"]
 
-#: The named factors a ``[vary]`` table may hold, in the order of the result columns, with
-#: their unit and what a value must be (each also a key of ``[run]``: its value where the
-#: campaign does not vary it). Any other key of ``[run]`` may be varied too.
+#: The named factors of ``[vary]`` in column order, with their unit and what a value must be.
 FACTORS: dict[str, str] = {
     "payload": "[kg] at the payload frame (payload_frame, default the tip frame), >= 0",
     "mass_scale": "factor on every body's mass and inertia, > 0",
@@ -45,14 +38,12 @@ FACTORS: dict[str, str] = {
     "initial_error": "[rad] or [m] per joint, random sign, >= 0",
     "encoder": "counts per revolution, integer levels >= 2 (or 'ideal')",
     "delay": "measurement delay [samples], integer levels >= 0",
-    "payload_schedule": "payload events at the payload frame, levels 'T:KG[,T:KG...]' "
-                        "[s]:[kg] (or 'none'); the payload factor holds before the first "
-                        "event",
+    "payload_schedule": "payload events at the payload frame, levels 'T:KG[,T:KG...]' [s]:[kg] "
+                        "(or 'none'); the payload factor holds before the first event",
     "model": "the controllers' model of the robot, levels of robot names or URDF paths "
              "(relative to the file), 'robot' for the robot itself",
-    "extra_friction": "friction the model does not know on every joint, levels 'C,V' "
-                      "(Coulomb [N m], viscous [N m s/rad]) or a Coulomb number (viscous 0), "
-                      "each >= 0",
+    "extra_friction": "friction the model does not know on every joint, levels 'C,V' (Coulomb "
+                      "[N m], viscous [N m s/rad]) or a Coulomb number (viscous 0), each >= 0",
     "jitter": "[s] each torque late by a random time up to it, >= 0 and below dt",
     "drop_rate": "probability that a sample's torque is missed, >= 0 and below 1",
     "velocity_estimator": "how an encoder's positions become the state, levels 'kalman' or "
@@ -87,11 +78,8 @@ FactorKind = Literal["range", "levels", "fixed"]
 
 @dataclass(frozen=True)
 class Factor:
-    """How one factor (of :data:`FACTORS`, or a field ``imperfections.FIELD`` of the run) is
-    drawn for each sample: ``range`` uniform on [``low``, ``high``] (the factor's unit),
-    ``levels`` one of ``levels`` (equally likely), ``fixed`` always ``levels[0]``. Levels are
-    as RunSpec holds them; None is ideal sensing in ``encoder``, no events in
-    ``payload_schedule`` (whose levels are canonical schedule text)."""
+    """How a factor is drawn per sample: ``range`` uniform on [``low``, ``high``] (its unit),
+    ``levels`` one of ``levels`` (as RunSpec holds them), ``fixed`` ``levels[0]``."""
 
     name: str
     kind: FactorKind
@@ -102,9 +90,7 @@ class Factor:
 
 @dataclass(frozen=True)
 class RobotEntry:
-    """One robot: ``name`` as the file gives it (its rows' label) and ``run``, the robot's run
-    as :meth:`RunSpec.to_dict` gives it without ``controller`` (``[run]`` with the robot's own
-    keys, paths absolute, every field present, ``kp`` and ``kv`` the ``ctc`` law's)."""
+    """One robot: ``name`` (its rows' label) and ``run``, its run as :meth:`RunSpec.to_dict`."""
 
     name: str
     run: dict[str, Any]
@@ -134,10 +120,8 @@ class RobotEntry:
 
 @dataclass(frozen=True)
 class CampaignSpec:
-    """A validated campaign: its ``name``, the ``seed`` (>= 0) of the paired design, ``runs``
-    Monte Carlo samples per robot (>= 1), the ``robots`` and ``controllers`` (registry names)
-    in file order, and the varied ``factors``: those of :data:`FACTORS` in its order, then
-    the run's varied fields in file order."""
+    """A validated campaign: ``name``, ``seed`` (>= 0), ``runs`` samples per robot (>= 1),
+    ``robots``, ``controllers`` and the varied ``factors`` (:data:`FACTORS` order first)."""
 
     name: str
     seed: int
@@ -170,7 +154,16 @@ class CampaignSpec:
         names = [r.name for r in self.robots]
         if len(set(names)) != len(names):
             raise _error("robots", f"names repeat in {names}", names)
-        _check_name(self.name)
+        name = self.name  # it names the folder out/<name>: one plain path component
+        if not isinstance(name, str) or not name:
+            raise _error("name", f"expected a non-empty string, got {name!r}", name)
+        bad = next((c for c in name if not c.isprintable()), None)
+        if bad is not None:
+            raise _error("name", f"expected printable characters, got {bad!r} in {name[:40]!r}",
+                         name)
+        if "/" in name or "\\" in name or name in (".", "..") or len(name.encode()) > 200:
+            raise _error("name", "expected a plain name (it names the folder out/<name>): no '/', "
+                         f"no '\\', not '.' or '..', at most 200 bytes; got {name[:60]!r}", name)
         rows = self.runs * len(self.robots) * len(self.controllers)
         if rows > MAX_ROWS:
             raise _error("runs", f"{self.runs:,} runs x {len(self.robots)} robot(s) x "
@@ -186,7 +179,6 @@ class CampaignSpec:
 
 
 def _check_controllers(controllers: tuple[str, ...]) -> None:
-    """Controllers are registry names, each once, at least one."""
     if not controllers:
         raise _error("controllers", "expected at least one controller")
     if len(set(controllers)) != len(controllers):
@@ -198,25 +190,10 @@ def _check_controllers(controllers: tuple[str, ...]) -> None:
                          f"{', '.join(known)}", name)
 
 
-def _check_name(name: Any) -> None:
-    """A campaign name names the folder ``out/<name>``: one plain path component."""
-    if not isinstance(name, str) or not name:
-        raise _error("name", f"expected a non-empty string, got {name!r}", name)
-    bad = next((c for c in name if not c.isprintable()), None)
-    if bad is not None:
-        raise _error("name", f"expected printable characters, got {bad!r} in {name[:40]!r}",
-                     name)
-    if "/" in name or "\\" in name or name in (".", "..") or len(name.encode()) > 200:
-        raise _error("name", "expected a plain name (it names the folder out/<name>): no '/', "
-                     f"no '\\', not '.' or '..', at most 200 bytes; got {name[:60]!r}", name)
-
-
 def load_campaign(path: str | os.PathLike[str]) -> CampaignSpec:
-    """Read and validate the campaign file ``path`` (at most :data:`MAX_CAMPAIGN_BYTES`);
-    its relative paths (robots, trajectory, bank, model) are taken from its folder."""
+    """Read and validate the campaign file ``path``; its relative paths are from its folder."""
     file = Path(path)
-    data = read_input(file, what="campaign file", limit=MAX_CAMPAIGN_BYTES,
-                      error=SettingsError)
+    data = read_input(file, what="campaign file", limit=MAX_CAMPAIGN_BYTES, error=SettingsError)
     try:
         document = tomllib.loads(data.decode("utf-8"))
     except tomllib.TOMLDecodeError as exc:
@@ -254,17 +231,13 @@ def parse_campaign(document: Mapping[str, Any], *, base: str | os.PathLike[str] 
 def _moved(key: str, where: str, form: str) -> str | None:
     """Where a key of the former flat form (``key`` in ``where``) now goes, or None."""
     name = _RENAMED.get(key, key)
-    if name in RUN_KEYS:
-        return f"{where}{key}: now {form.format(name)}"
-    if name in _IMPERFECTIONS:
-        return f"{where}{key}: now {form.format('imperfections.' + name)}"
-    return None
+    field = name if name in RUN_KEYS else "imperfections." + name if name in _IMPERFECTIONS \
+        else None
+    return None if field is None else f"{where}{key}: now {form.format(field)}"
 
 
 def _run_table(table: Any, folder: Path, where: str) -> dict[str, Any]:
-    """``table`` (``[run]`` or a robot's) with only RunSpec's keys, its relative paths
-    (trajectory, bank, model) made absolute against ``folder``; its values are RunSpec's to
-    check (:func:`_run_spec`)."""
+    """``table`` of RunSpec's keys only, relative paths made absolute against ``folder``."""
     if not isinstance(table, dict):
         raise _error(where, f"expected a table of the run's keys, got {_kind(table)}", table)
     unknown = sorted(set(table) - set(RUN_KEYS))
@@ -293,8 +266,7 @@ def _run_table(table: Any, folder: Path, where: str) -> dict[str, Any]:
 
 def _run_spec(run: Mapping[str, Any], name: str, robot: Mapping[str, Any], controller: str,
               where: str) -> RunSpec:
-    """``run`` as the RunSpec of ``controller`` on ``robot`` (``source`` default ``name``;
-    ``kp``, ``kv`` for ``ctc`` only), its error said of the key ``where.FIELD``."""
+    """``run`` as the RunSpec of ``controller`` on ``robot``, its error named ``where.FIELD``."""
     data = {**{k: v for k, v in run.items() if controller == "ctc" or k not in ("kp", "kv")},
             "robot": {"source": name, **robot}, "controller": controller}
     try:
@@ -335,8 +307,7 @@ def _robots(value: Any, folder: Path, run: dict[str, Any],
                                     field=f"{where}.{key}")
         robot = {"source": _robot_source(folder, name), "lock": options.get("lock"),
                  "fixed_base": options.get("fixed_base", False)}
-        own = _run_table({k: v for k, v in options.items() if k not in _ROBOT_KEYS},
-                         folder, where)
+        own = _run_table({k: v for k, v in options.items() if k not in _ROBOT_KEYS}, folder, where)
         _check_gains(own, where, controllers)
         merged = {**run, **own}
         if isinstance(run.get("imperfections"), dict) and \
@@ -358,8 +329,7 @@ def _check_gains(table: Mapping[str, Any], where: str, controllers: tuple[str, .
 
 
 def with_field(run: RunSpec, name: str, value: Any) -> RunSpec:
-    """``run`` with its field ``name`` (``imperfections.FIELD``) set to ``value``, validated
-    by RunSpec; ``kp`` and ``kv`` only for ``ctc``."""
+    """``run`` with its field ``name`` set to ``value``; ``kp`` and ``kv`` only for ``ctc``."""
     if name.startswith("imperfections."):
         imperfections = replace(run.imperfections, **{name.split(".", 1)[1]: value})
         return run.with_changes(imperfections=imperfections)
@@ -370,9 +340,8 @@ def with_field(run: RunSpec, name: str, value: Any) -> RunSpec:
 
 def field_value(run: RunSpec, name: str) -> Any:
     """The value of ``run``'s field ``name`` (``imperfections.FIELD``)."""
-    if name.startswith("imperfections."):
-        return getattr(run.imperfections, name.split(".", 1)[1])
-    return getattr(run, name)
+    owner = run.imperfections if name.startswith("imperfections.") else run
+    return getattr(owner, name.removeprefix("imperfections."))
 
 
 def _string_list(value: Any, key: str) -> list[str]:
@@ -399,16 +368,13 @@ def _robot_source(folder: Path, name: str) -> str:
 
 def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
              controllers: tuple[str, ...]) -> tuple[Factor, ...]:
-    """The factors of ``vary`` (named ones in :data:`FACTORS` order, then fields in file
-    order), each level checked by RunSpec on every robot's run under every controller."""
+    """The factors of ``vary``, each level checked by RunSpec on every robot and controller."""
     if not isinstance(vary, dict):
         raise _error("vary", f"expected a table, got {_kind(vary)}")
     flat: dict[str, Any] = {}
     for key, value in vary.items():
-        if key == "imperfections" and isinstance(value, dict):
-            flat.update({f"imperfections.{k}": v for k, v in value.items()})
-        else:
-            flat[key] = value
+        nested = key == "imperfections" and isinstance(value, dict)
+        flat.update({f"imperfections.{k}": v for k, v in value.items()} if nested else {key: value})
     for name in flat:
         where, short = f"vary.{name}", name.split(".", 1)[-1]
         if name not in FACTORS and name not in RUN_FIELDS:
@@ -417,8 +383,7 @@ def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
         if name != short and short in FACTORS:
             raise _error(where, f"a named factor; vary it as vary.{short}")
         if name == "imperfections.seed":
-            raise _error(where, "not a factor (each sample's own, drawn from the campaign's "
-                         "seed)")
+            raise _error(where, "not a factor (each sample's own, drawn from the campaign's seed)")
         why = "the robot is prepared with it: motion, bank, default design" \
             if name in _PREPARED else "a value per joint, or a table" \
             if name in (*_PER_JOINT, "imperfections") else None
@@ -453,9 +418,7 @@ def _factors(vary: Any, folder: Path, robots: tuple[RobotEntry, ...],
 
 
 def _factor(name: str, value: Any, check: Callable[[str, Any], Any], ranged: bool) -> Factor:
-    """``[low, high]`` or ``{low = , high = }`` a range (numbers, where ``ranged``); 3+
-    values, strings or ``{levels = [...]}`` levels; one value fixed. ``check(name, x)``
-    gives the level a value is."""
+    """The factor ``name`` of ``value`` (a range, levels or fixed), ``check`` giving each level."""
     where = f"vary.{name}"
     kind: FactorKind = "levels"
     if isinstance(value, dict):
@@ -488,8 +451,7 @@ def _factor(name: str, value: Any, check: Callable[[str, Any], Any], ranged: boo
         if low > high:
             raise _error(where, f"low > high in {value!r}", value)
         if low == high:
-            raise _error(where, f"empty range {value!r}; give one number for a fixed value",
-                         value)
+            raise _error(where, f"empty range {value!r}; give one number for a fixed value", value)
         return Factor(name, "range", low=float(low), high=float(high))
     if not isinstance(value, list) or not value:
         raise _error(where, f"expected a non-empty list of levels, got {value!r}", value)
@@ -500,14 +462,12 @@ def _factor(name: str, value: Any, check: Callable[[str, Any], Any], ranged: boo
 
 
 def friction_text(friction: tuple[float, float]) -> str:
-    """An extra friction (Coulomb [N m], viscous [N m s/rad]) as ``C,V`` with each number's
-    ``repr`` (``1.0,0.5``): how a level and a row hold it."""
+    """An extra friction (Coulomb [N m], viscous [N m s/rad]) as ``C,V`` of reprs (``1.0,0.5``)."""
     return f"{float(friction[0])!r},{float(friction[1])!r}"
 
 
 def friction_level(x: Any) -> tuple[float, float]:
-    """A level of ``extra_friction``, ``"C,V"`` (Coulomb [N m], viscous [N m s/rad]) or one
-    Coulomb number [N m] (viscous 0), checked as the run checks it."""
+    """A level of ``extra_friction``, ``"C,V"`` (Coulomb [N m], viscous [N m s/rad]) or ``C``."""
     where = "vary.extra_friction"
     try:
         values: Any = tuple(float(p) for p in x.split(",")) if isinstance(x, str) else x

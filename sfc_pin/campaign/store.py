@@ -1,6 +1,4 @@
-"""``DIR/runs.csv``, a line per run appended, flushed and synced as runs finish
-(:func:`open_store`), and the folder's lock (:func:`lock_folder`); how a killed campaign
-resumes: docs/campaigns.md#the-folder-and-resuming."""
+"""``DIR/runs.csv``, a synced line per run, and the folder's lock (docs/campaigns.md)."""
 
 from __future__ import annotations
 
@@ -55,16 +53,14 @@ def _synced(handle: IO[Any]) -> None:
 
 @dataclass
 class FolderLock:
-    """A campaign ``folder`` held by this process (:func:`lock_folder`); ``created``: the
-    folders made for it (it and missing parents, outermost last)."""
+    """A campaign ``folder`` held by this process; ``created`` the folders made for it."""
 
     folder: Path
     created: list[Path] = field(default_factory=list)
     _fd: int | None = None
 
     def release(self, *, remove_created: bool = False) -> None:
-        """Remove the lock file and let the folder go; with ``remove_created``, the folders
-        this lock created too, those that are empty."""
+        """Remove the lock file, and with ``remove_created`` the empty folders it made."""
         if self._fd is None:
             return
         with contextlib.suppress(OSError):
@@ -77,19 +73,8 @@ class FolderLock:
                     made.rmdir()
 
 
-def _holder(path: Path) -> str:
-    """What the lock file says of its holder ("process 1234"), or ""."""
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace").strip()
-    except OSError:
-        return ""
-    return f" (process {text})" if text.isdigit() else ""
-
-
 def lock_folder(folder: str | os.PathLike[str]) -> FolderLock:
-    """Make ``folder`` (created if missing) this process's until :meth:`FolderLock.release`;
-    a SettingsError when it is a file, cannot be made or locked, or another process (a
-    campaign running into it) holds it."""
+    """Make ``folder`` (created if missing) this process's until released, else a SettingsError."""
     out = Path(folder)
     _not_a_folder(out)
     created = [p for p in (out, *out.parents) if not p.exists()]
@@ -109,7 +94,11 @@ def lock_folder(folder: str | os.PathLike[str]) -> FolderLock:
             os.close(fd)
             if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
                 raise _out_error(f"--out: cannot lock {path}: {exc.strerror or exc}") from exc
-            raise _out_error(f"--out: {out} is in use by another campaign{_holder(path)}; wait "
+            holder = ""  # what the lock file says of its holder
+            with contextlib.suppress(OSError):
+                holder = path.read_text(encoding="utf-8", errors="replace").strip()
+            holder = f" (process {holder})" if holder.isdigit() else ""
+            raise _out_error(f"--out: {out} is in use by another campaign{holder}; wait "
                              "for it to end, or use another folder") from None
         with contextlib.suppress(FileNotFoundError):
             if os.fstat(fd).st_ino == os.stat(path).st_ino:
@@ -134,10 +123,7 @@ def _reading(path: Path, what: str) -> Iterator[None]:
 
 @dataclass
 class RunStore:
-    """The open ``runs.csv`` ``path`` of a campaign: ``done`` the run ids it holds,
-    ``repaired`` whether a torn last line was cut on opening, ``created`` the files this store
-    made (``campaign.json``, ``runs.csv``; removed by a campaign that fails before its first
-    row), ``columns`` the file's (:func:`~sfc_pin.campaign.row.columns`)."""
+    """The open ``runs.csv`` ``path``: ids ``done``, torn line ``repaired``, files ``created``."""
 
     path: Path
     done: set[str]
@@ -176,8 +162,7 @@ def _campaign_record(campaign: dict[str, Any]) -> str:
 
 
 def _check_record(out: Path, record: Path, campaign: dict[str, Any]) -> None:
-    """Refuse a folder whose ``campaign.json`` is not ``campaign``: another campaign, or this
-    one with changed input files (each named)."""
+    """Refuse a folder whose ``campaign.json`` is not ``campaign`` (a changed input named)."""
     with _reading(record, "a campaign record"):
         text = record.read_text(encoding="utf-8")
     try:
@@ -208,15 +193,10 @@ def _check_record(out: Path, record: Path, campaign: dict[str, Any]) -> None:
                      "from this file's); use another folder")
 
 
-def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any],
-               planned: Collection[str], *, resume: bool,
-               check_row: RowCheck | None = None,
+def open_store(folder: str | os.PathLike[str], campaign: dict[str, Any], planned: Collection[str],
+               *, resume: bool, check_row: RowCheck | None = None,
                columns: Sequence[str] = COLUMNS) -> RunStore:
-    """Open (or create) ``folder/runs.csv`` of the rows' ``columns`` for appending, recording
-    ``campaign`` (plain data) in ``campaign.json``; with ``resume``, the campaign the folder
-    holds goes on (``campaign`` must be the record, every kept line one of the ``planned``
-    run ids that ``check_row`` accepts), else the folder must be absent or empty (but for
-    its lock file). A SettingsError says which of these fails (the line named)."""
+    """Open (or create) ``folder/runs.csv`` and ``campaign.json``, a kept one checked on resume."""
     out = Path(folder)
     _not_a_folder(out)
     runs = out / RUNS_FILE
@@ -295,8 +275,7 @@ def _recover(runs: Path, columns: tuple[str, ...], planned: Collection[str],
 
 
 def read_rows(path: str | os.PathLike[str]) -> list[CampaignRow]:
-    """The complete rows of a ``runs.csv`` (a torn last line left out); a SettingsError
-    naming the line and column of a row whose cells do not read."""
+    """The complete rows of a ``runs.csv``; a SettingsError naming a bad row's line and column."""
     text = Path(path).read_text(encoding="utf-8")
     text = text[:text.rfind("\n") + 1]
     reader = csv.DictReader(io.StringIO(text))

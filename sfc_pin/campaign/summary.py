@@ -1,7 +1,4 @@
-"""What a campaign found: ``summary.json``, a terminal table (angles in degrees) and the
-figures (matplotlib imported only there), from the rows of ``runs.csv`` sorted by run id
-(the same whichever engine ran them).
-"""
+"""What a campaign found: ``summary.json``, a terminal table (angles in degrees) and figures."""
 
 from __future__ import annotations
 
@@ -17,14 +14,7 @@ from typing import Any
 import numpy as np
 
 from sfc_pin import outputs
-from sfc_pin.campaign.row import (
-    STATUSES,
-    CampaignRow,
-    FactorValue,
-    factor_text,
-    factor_value,
-    format_value,
-)
+from sfc_pin.campaign.row import STATUSES, CampaignRow, FactorValue, factor_value, format_value
 from sfc_pin.campaign.spec import CampaignSpec, Factor
 
 __all__ = ["format_table", "summarize", "write_figures"]
@@ -66,17 +56,15 @@ def _paired(rows: Sequence[CampaignRow], a: str, b: str) -> dict[str, Any]:
 
 
 def summarize(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, Any]:
-    """The campaign summary (plain data, JSON-ready): ``robots``, per robot and controller
-    the counts and statistics of :func:`_cell`; ``paired``, per robot each pair of
-    controllers compared sample by sample (``median_difference`` of rms_error_rel, a minus
-    b); ``by_level``, for each factor given as levels, the same statistics per level."""
+    """The campaign summary (JSON-ready): statistics per robot and controller, per pair of
+    controllers sample by sample (``median_difference``: a minus b) and per level."""
     ordered = sorted(rows, key=lambda r: r.run_id)
     robots, laws = [e.name for e in spec.robots], spec.controllers
     cells = {(robot, c): [r for r in ordered if r.robot == robot and r.controller == c]
              for robot in robots for c in laws}
 
     def by_level(name: str, levels: Sequence[Any]) -> dict[str, Any]:
-        return {robot: {c: {factor_text(name, level): _cell(
+        return {robot: {c: {format_value(factor_value(name, level)): _cell(
             [r for r in cells[robot, c] if r.factor(name) == factor_value(name, level)])
             for level in levels} for c in laws} for robot in robots}
 
@@ -136,9 +124,8 @@ def format_table(summary: dict[str, Any]) -> str:
 
 def _short(robot: str) -> str:
     """A robot's name for a title: a long one (a path) as a slug of its stem."""
-    if len(robot) < 30:
-        return robot
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(robot).stem if "/" in robot else robot)
+    return robot if len(robot) < 30 else re.sub(r"[^A-Za-z0-9_.-]+", "_",
+                                                Path(robot).stem if "/" in robot else robot)
 
 
 #: The factors on a figure's axis, in words and units.
@@ -151,8 +138,7 @@ _ERROR_LABEL = "RMS error / joint range (largest joint)"
 _MAX_GROUPS = 12
 #: Bins of a range factor when its share of the error's spread is estimated.
 _RANGE_BINS = 10
-#: How a judged run that is not plainly ok is marked on a box: status or "saturated" ->
-#: style (drawn under the boxes, which stay readable however many runs there are).
+#: How a judged run not plainly ok is marked beside a box (under it): status or "saturated".
 _MARKS: dict[str, dict[str, Any]] = {
     "saturated": {"marker": "^", "facecolors": "none", "edgecolors": "tab:red", "s": 20,
                   "linewidths": 0.8, "label": "saturated (some torque over its limit)"},
@@ -176,9 +162,7 @@ def _axis_label(name: str, rows: Sequence[CampaignRow]) -> str:
 
 
 def _level_groups(factor: Factor) -> tuple[list[str], dict[FactorValue, int]]:
-    """The group labels of ``factor``'s levels along an axis and each level's group: each
-    level its own, or, beyond :data:`_MAX_GROUPS` levels, consecutive numeric levels binned
-    (``lo-hi``) and any other value (``ideal``) its own group."""
+    """The group labels of ``factor``'s levels on an axis and each level's (binned beyond 12)."""
     unique = list(dict.fromkeys(factor_value(factor.name, v) for v in factor.levels))
     if len(unique) <= _MAX_GROUPS:
         return [format_value(t) for t in unique], {t: k for k, t in enumerate(unique)}
@@ -187,8 +171,7 @@ def _level_groups(factor: Factor) -> tuple[list[str], dict[FactorValue, int]]:
     others = [t for t in unique if not math.isfinite(values[t])]
     labels: list[str] = []
     index: dict[FactorValue, int] = {}
-    for chunk in np.array_split(np.array(numeric, dtype=object),
-                                max(1, _MAX_GROUPS - len(others))):
+    for chunk in np.array_split(np.array(numeric, dtype=object), max(1, _MAX_GROUPS - len(others))):
         if len(chunk):
             lo, hi = values[chunk[0]], values[chunk[-1]]
             index.update({t: len(labels) for t in chunk})
@@ -205,19 +188,6 @@ def _judged(rows: Sequence[CampaignRow]) -> list[CampaignRow]:
 
 def _saturated(row: CampaignRow) -> bool:
     return row.saturated_fraction > 0  # False for NaN
-
-
-def _mark_runs(ax: Any, x: Sequence[float], rows: Sequence[CampaignRow], spread: float) -> None:
-    """Markers per kind (:data:`_MARKS`) at the judged runs that saturated, degraded or were
-    lost, spread ``+-spread`` along x (deterministically) so that none hides another."""
-    y = [r.rms_error_rel for r in rows]
-    x = [v + spread * (((7919 * k) % 101) / 50.0 - 1.0) for k, v in enumerate(x)]
-    for kind, style in _MARKS.items():
-        pick = [k for k, r in enumerate(rows) if
-                (_saturated(r) if kind == "saturated" else r.status == kind)]
-        if pick:
-            ax.scatter([x[k] for k in pick], [y[k] for k in pick], zorder=1.5, alpha=0.7,
-                       **style)
 
 
 def _counts_text(rows: Sequence[CampaignRow]) -> str:
@@ -242,16 +212,13 @@ def _log_scale_if_positive(ax: Any, values: Sequence[float]) -> None:
 
 
 def _explained(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, float]:
-    """Per varied factor, the share (0 to 1) of the spread of log10 rms_error_rel (judged
-    runs) that it explains within each robot and controller: an adjusted correlation ratio
-    (definition: docs/campaigns.md#the-summary-and-figures)."""
+    """Per factor, its share of the error's spread (docs/campaigns.md#the-summary-and-figures)."""
     judged = [r for r in _judged(rows) if r.rms_error_rel > 0]
     varied = [f for f in spec.factors if f.kind != "fixed"]
     if len(judged) < 3:
         return {f.name: 0.0 for f in varied}
     y = np.log10([r.rms_error_rel for r in judged])
-    cells = np.unique([f"{r.robot}\0{r.controller}" for r in judged],
-                      return_inverse=True)[1]
+    cells = np.unique([f"{r.robot}\0{r.controller}" for r in judged], return_inverse=True)[1]
 
     def within(ids: np.ndarray) -> tuple[float, int]:
         """Sum of squares about the groups' means, and the number of groups."""
@@ -281,8 +248,7 @@ def _explained(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, flo
 
 
 def _subplots(rows: int, columns: int, width: float, height: float, **options: Any) -> Any:
-    """A figure of ``rows`` x ``columns`` panels (an array even of one), ``width`` x
-    ``height`` [in]."""
+    """A figure of ``rows`` x ``columns`` panels (an array), ``width`` x ``height`` [in]."""
     from sfc_pin.viz.plots import pyplot
 
     return pyplot().subplots(rows, columns, figsize=(width, height), squeeze=False,
@@ -290,10 +256,7 @@ def _subplots(rows: int, columns: int, width: float, height: float, **options: A
 
 
 def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
-    """``errors.png``: per robot (columns) and per factor given as levels (rows; one row
-    over all samples when there is none), a box of rms_error_rel per level and controller,
-    with the saturated, degraded and lost runs marked and the runs of each box that are
-    not plainly ok counted above it (diverged and failed runs have no error to draw)."""
+    """``errors.png``: boxes of rms_error_rel per robot, factor level and controller."""
     ordered = sorted(rows, key=lambda r: r.run_id)
     robots = [e.name for e in spec.robots]
     split: list[Factor | None] = [f for f in spec.factors if f.kind == "levels"] or [None]
@@ -316,8 +279,7 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
                     if g >= 0:
                         by[g].append(r)
                 colour = _LAW_COLOURS[k % len(_LAW_COLOURS)]
-                slots = [g + (k - 0.5 * (len(controllers) - 1)) * width
-                         for g in range(len(labels))]
+                slots = [g + (k - 0.5 * (len(controllers) - 1)) * width for g in range(len(labels))]
                 data = [[r.rms_error_rel for r in b if r.judged] for b in by]
                 values += [v for d in data for v in d]
                 ax.boxplot([d if d else [math.nan] for d in data],
@@ -337,7 +299,16 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
                                     textcoords="offset points", ha="center", va="top",
                                     fontsize=6, color="0.2")
                 ax.plot([], [], "s", color=colour, alpha=0.5, label=c)
-            _mark_runs(ax, marked_x, marked, 0.15 * width)
+            # the marks (_MARKS), spread along x (deterministically) so that none hides another
+            y = [r.rms_error_rel for r in marked]
+            marked_x = [v + 0.15 * width * (((7919 * k) % 101) / 50.0 - 1.0)
+                        for k, v in enumerate(marked_x)]
+            for kind, style in _MARKS.items():
+                pick = [k for k, r in enumerate(marked) if
+                        (_saturated(r) if kind == "saturated" else r.status == kind)]
+                if pick:
+                    ax.scatter([marked_x[k] for k in pick], [y[k] for k in pick], zorder=1.5,
+                               alpha=0.7, **style)
             _level_ticks(ax, labels)
             ax.set_xlim(-0.6, len(labels) - 0.4)
             _log_scale_if_positive(ax, values)
@@ -364,9 +335,7 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
 
 def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Factor,
                    shares: dict[str, float] | None = None) -> Any:
-    """``error_vs_<factor>.png``: per robot (rows) and controller (columns), rms_error_rel
-    of every judged run against ``factor``, coloured by the other factor that explains
-    most of the error's spread (:func:`_explained`), saturated and lost runs marked."""
+    """``error_vs_<factor>.png``: rms_error_rel against ``factor`` per robot and controller."""
     from matplotlib.colors import BoundaryNorm, Normalize
     from matplotlib.lines import Line2D
 
@@ -374,9 +343,8 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
     judged = _judged(rows)
     robots, controllers = [e.name for e in spec.robots], list(spec.controllers)
     labels, index = _level_groups(factor) if factor.kind == "levels" else ([], {})
-    categorical = factor.kind == "levels" and not (len(dict.fromkeys(index)) > _MAX_GROUPS
-                                                   and all(math.isfinite(_number(t))
-                                                           for t in index))
+    categorical = factor.kind == "levels" and not (
+        len(dict.fromkeys(index)) > _MAX_GROUPS and all(math.isfinite(_number(t)) for t in index))
     others = [f for f in spec.factors if f.kind != "fixed" and f.name != factor.name]
     colour = max(others, key=lambda f: shares.get(f.name, 0.0)) if others else None
     norm: Any = None
@@ -465,9 +433,7 @@ def _factor_figure(spec: CampaignSpec, rows: Sequence[CampaignRow], factor: Fact
 
 def write_figures(spec: CampaignSpec, rows: Sequence[CampaignRow], folder: str | Path, *,
                   into: outputs.OutputSet | None = None) -> list[Path]:
-    """Write ``errors.png`` (:func:`_errors_figure`) and ``error_vs_<factor>.png``
-    (:func:`_factor_figure`) per varied factor, staged in ``into`` (else written together: all
-    or none), each closed once drawn; returns the files."""
+    """Write ``errors.png`` and ``error_vs_<factor>.png``, staged in ``into``; the files."""
     if into is None:
         with outputs.OutputSet() as own:
             return write_figures(spec, rows, folder, into=own)

@@ -1,5 +1,4 @@
-"""The set-up of each worker of a local Dask cluster, run by Dask as the worker starts (a
-worker preload: :func:`dask_setup`)."""
+"""The set-up of each worker of a local Dask cluster (a worker preload: :func:`dask_setup`)."""
 
 from __future__ import annotations
 
@@ -9,6 +8,5 @@ __all__ = ["dask_setup"]
 
 
 def dask_setup(worker: object) -> None:
-    """Give the starting ``worker``'s process a pool worker's signals (Ctrl-C left to the
-    calling process, which stops the workers: :func:`~sfc_pin.campaign.engines.worker_signals`)."""
+    """Give the starting ``worker``'s process a pool worker's signals."""
     worker_signals()
