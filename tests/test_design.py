@@ -253,9 +253,9 @@ def test_noise_torque_grows_with_the_quantisation_and_is_zero_for_exact_sensing(
 @pytest.mark.slow
 def test_a_coarse_encoder_keeps_the_payload_bounds_within_their_headroom(tmp_path):
     """The UR5 with 5 kg at tool0 it is not told, through a 1024-count encoder: the default
-    design, told the sensor's noise, stays within its tolerance with at most 7 % of its
-    samples saturated (about 5 %, on either side of the verdict's 5 % as the floating-point
-    arithmetic of the machine rounds the counts), while the same design made as for exact
+    design, told the sensor's noise, stays within its tolerance with at most 3 % of its
+    samples saturated (0.8 %; 5.1 % and degraded before its near-origin frequency was held
+    below the velocity estimate's bandwidth), while the same design made as for exact
     sensing lets the noise saturate more than 20 %."""
     from sfc_pin.fuzzy.config import bank_to_toml
 
@@ -265,13 +265,56 @@ def test_a_coarse_encoder_keeps_the_payload_bounds_within_their_headroom(tmp_pat
     told = execute(spec)
     assert np.max(told.judgement.ratio) < 1.0
     assert np.max(told.judgement.peak_ratio) < 4.0
-    assert told.metrics.saturated_any < 0.07
+    assert told.metrics.saturated_any < 0.03
+    assert told.judgement.verdict.value == "ok"
     exact = design_bank(told.context.robot, told.context.trajectory, spec.duration,
                         payload_frame="tool0")
     bank = tmp_path / "exact.toml"
     bank.write_text(bank_to_toml(exact.bank))
     blind = execute(spec.with_changes(bank=str(bank)))
     assert blind.metrics.saturated_any > 0.2
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+@pytest.mark.parametrize("encoder", [4096, 1024])
+def test_the_near_origin_frequency_stays_below_the_velocity_estimates_bandwidth(name, encoder,
+                                                                               monkeypatch):
+    """Under an encoder's noise every joint's near-origin frequency, read from its bank as
+    sqrt(y1 / p1(error)) (Phi's slope in e at the origin), is at most ESTIMATOR_SHARE of the
+    estimate's bandwidth sigma_v / sigma_q; a joint the uncapped design leaves below the cap
+    keeps its frequency; at 1024 counts the cap binds below the base 60 rad/s, at 4096 only
+    on the light joints stiffened above it; inf without noise."""
+    import sfc_pin.control.design as design_module
+    from sfc_pin.simulation.sensing import EncoderSensor
+
+    robot = sfc_pin.load_robot(name, geometry=False)
+    noise = EncoderSensor(encoder, 1e-3).noise
+    cap = design_module.ESTIMATOR_SHARE * noise.velocity_std / noise.position_std
+
+    def omegas():
+        bank = default_motion(robot, 10.0, noise=noise).design.bank
+        return np.array([math.sqrt(p.output[0] / p.error[0]) for p in bank.partitions])
+
+    w = omegas()
+    monkeypatch.setattr(design_module, "ESTIMATOR_SHARE", math.inf)
+    free = omegas()
+    assert np.all(w <= cap * (1 + 1e-9))
+    np.testing.assert_allclose(w[free <= cap], free[free <= cap], rtol=1e-9)
+    assert np.any((free > cap) & (free <= 60.0 + 1e-9)) == (encoder == 1024)
+    assert design_module.estimator_omega(None) == math.inf
+
+
+@pytest.mark.slow
+def test_the_adaptive_sfc_holds_a_coarse_encoder_within_a_third_of_a_degree():
+    """The UR5 with 5 kg at tool0 it is not told, through a 1024-count encoder, under
+    sfc-adaptive: within 0.3 deg (worst joint's RMS over the second half) with at most 1 % of
+    its samples saturated (0.75 deg before its bank's frequency was capped, 0.19 deg after)."""
+    spec = RunSpec(robot=RobotSpec("ur5"), controller="sfc-adaptive",
+                   imperfections=Imperfections(payload=5.0, payload_frame="tool0",
+                                               encoder=1024))
+    outcome = execute(spec)
+    assert math.degrees(np.max(outcome.metrics.rms_error)) < 0.3
+    assert outcome.metrics.saturated_any <= 0.01
 
 
 def _motion_inertia(robot, motion, samples=50):

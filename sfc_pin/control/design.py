@@ -3,6 +3,7 @@ limits and the control period (docs/control.md#bank-design)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,9 @@ OMEGA_DT = 0.06
 MAX_OMEGA, MIN_OMEGA = 60.0, 10.0
 #: Largest omega dt of a light joint's stiffened gains (150 rad/s at 1 ms, spectral radius 0.89).
 STIFF_OMEGA_DT = 0.15
+#: The near-origin frequency's cap as a share of the velocity estimate's bandwidth [1]: a
+#: quarter, the estimate four times faster than the loop (docs/control.md#bank-design).
+ESTIMATOR_SHARE = 0.25
 #: The error [rad] at which near-origin feedback reaches the margin's share of the limit.
 STIFF_ERROR = np.radians(0.5)
 #: ... or this many quantisation steps of the sensor, when more (docs/control.md#bank-design).
@@ -134,6 +138,14 @@ def noise_torque(abs_m: np.ndarray, noise: SensorNoise | None, omega: float) -> 
     return NOISE_SIGMAS * sigma * np.max(np.diagonal(abs_m, axis1=1, axis2=2), axis=0)
 
 
+def estimator_omega(noise: SensorNoise | None) -> float:
+    """The near-origin frequency's cap [rad/s] under ``noise``: ESTIMATOR_SHARE of its
+    ``velocity_std / position_std``, the estimate's bandwidth; inf for exact sensing."""
+    if noise is None or not noise.position_std > 0:
+        return math.inf
+    return ESTIMATOR_SHARE * noise.velocity_std / noise.position_std
+
+
 def stiff_omega(abs_m: np.ndarray, limit: np.ndarray, margin: float, dt: float,
                 noise: SensorNoise | None, omega: float) -> np.ndarray:
     """Per joint, the near-origin natural frequency [rad/s], at least ``omega`` [rad/s], that
@@ -205,11 +217,11 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
                 stiffen: bool = True) -> BankDesign:
     """Default partitions for ``robot`` tracking ``trajectory`` over ``duration`` [s] at the
     control period ``dt`` [s] (docs/control.md#bank-design): near-origin ``omega`` [rad/s]
-    (None: ``OMEGA_DT / dt``, at most ``MAX_OMEGA``); the share ``margin`` of each limit; the
-    unknown ``payload`` [kg] at ``payload_frame`` (None: the tip) to reject (None:
-    :func:`carried_payload`); ``closing_share`` of the velocity limit (``closing_speed``
-    [rad/s] or [m/s] without one); the ``friction`` to note; the sensor's ``noise``;
-    ``stiffen`` for :func:`stiff_omega` (off with an explicit ``omega``)."""
+    (None: ``OMEGA_DT / dt``, at most ``MAX_OMEGA`` and :func:`estimator_omega`); the share
+    ``margin`` of each limit; the unknown ``payload`` [kg] at ``payload_frame`` (None: the tip)
+    to reject (None: :func:`carried_payload`); ``closing_share`` of the velocity limit
+    (``closing_speed`` [rad/s] or [m/s] without one); the ``friction`` to note; the sensor's
+    ``noise``; ``stiffen`` for :func:`stiff_omega` (off with an explicit ``omega``)."""
     if omega is not None:
         number("omega", omega, low=0, above=True, unit="[rad/s]")
     number("dt", dt, low=0, above=True, unit="[s]")
@@ -221,7 +233,8 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     number("closing_share", closing_share, low=0, above=True, high=1)
     number("closing_speed", closing_speed, low=0, above=True, unit="[rad/s] or [m/s]")
     n = robot.nv
-    w_top = min(MAX_OMEGA, OMEGA_DT / dt) if omega is None else float(omega)
+    w_top = min(MAX_OMEGA, OMEGA_DT / dt, estimator_omega(noise)) if omega is None \
+        else float(omega)
     t = np.linspace(0.0, duration, BOUND_SAMPLES)
     desired = trajectory(t)
     q = robot.configuration(desired.q)
@@ -295,8 +308,8 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         notes.append(f"the bounds are sized for an unknown payload of up to {payload:.3g} kg "
                      f"at {frame}, the heaviest the motion can carry inside "
                      f"{margin:.0%} of the torque limits")
-    w = stiff_omega(abs_m, limit, margin, dt, noise, w_top) if stiffen and omega is None \
-        else w_top * np.ones(n)
+    w = np.minimum(stiff_omega(abs_m, limit, margin, dt, noise, w_top), estimator_omega(noise)) \
+        if stiffen and omega is None else w_top * np.ones(n)
     w_cap = w.copy()
     raised = w > w_top * (1 + 1e-9)
     stiff = [f"{names[j]} ({w[j]:.3g} rad/s)" for j in np.flatnonzero(raised)]
