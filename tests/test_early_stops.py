@@ -101,3 +101,44 @@ def test_a_stop_while_the_hold_is_being_set_is_held():
                           timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["True", "True"]
+
+
+#: Runs the command line with ARGV as the console script does, then prints every module from
+#: outside the package that was first imported after the command's held imports.
+LATE = textwrap.dedent("""
+    import sys
+    import sfc_pin.app.cli as cli
+    late, held = [], cli.import_quietly
+
+    def note(event, args):
+        if event == "import" and args[0] not in sys.modules:
+            late.append(args[0])
+
+    def quietly(modules):
+        held(modules)
+        sys.addaudithook(note)
+
+    cli.import_quietly = quietly
+    status = cli.main(sys.argv[1:])
+    print("late:", *sorted({m for m in late if m.split(".")[0] != "sfc_pin"}))
+    sys.exit(status)
+""")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("argv", [
+    ["track", "ur5", "--duration", "0.2", "--quiet"],
+    ["track", "panda", "--duration", "0.2", "--quiet", "--plot", "track.png"],
+    ["reproduce", "--quiet", "--out", "paper"],
+])
+def test_a_command_imports_nothing_outside_the_package_once_its_stops_run(tmp_path, argv):
+    """After its held imports a command imports no module from outside the package: a stop
+    that lands while a compiled module starts (SciPy's, Pillow's) becomes that module's
+    ImportError ("initialization failed") and the command ended with status 1 and a
+    traceback instead of 130; so everything a run, its design and its figures import is
+    imported while stops are held (``RUNNING``, ``DRAWING``)."""
+    done = subprocess.run([sys.executable, "-c", LATE, *argv], capture_output=True, text=True,
+                          timeout=300, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    late = [line for line in done.stdout.splitlines() if line.startswith("late:")]
+    assert late == ["late:"], done.stdout

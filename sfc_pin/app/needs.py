@@ -5,11 +5,17 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["DRAWING", "OPTION_NEEDS", "needs"]
+__all__ = ["DRAWING", "OPTION_NEEDS", "RUNNING", "needs"]
 
-#: What drawing a figure imports, pyplot and the Agg backend included.
+#: What drawing a figure imports, pyplot and the Agg backend included, and what matplotlib
+#: imports only when it draws: contours, and Pillow's image formats when it saves.
 DRAWING = ("sfc_pin.viz.plots", "matplotlib", "matplotlib.pyplot",
-           "matplotlib.backends.backend_agg")
+           "matplotlib.backends.backend_agg", "contourpy", "PIL.BmpImagePlugin",
+           "PIL.GifImagePlugin", "PIL.JpegImagePlugin", "PIL.PngImagePlugin",
+           "PIL.PpmImagePlugin")
+#: What a run imports on its first call: robots by name, the default design's solvers and
+#: its one BLAS thread (a stop during a compiled module's start would become its ImportError).
+RUNNING = ("example_robot_data", "scipy.optimize", "threadpoolctl")
 
 #: Modules an option calls for when it is given (an option name, or ``name=value``).
 OPTION_NEEDS: dict[str, tuple[str, ...]] = {

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from sfc_pin.app.arguments import add_quiet, count
-from sfc_pin.app.needs import DRAWING
+from sfc_pin.app.needs import DRAWING, RUNNING
 from sfc_pin.errors import SettingsError
 from sfc_pin.stops import Terminated
 
@@ -46,7 +46,7 @@ def example_path(name: str) -> Path:
     return Path(str(resources.files("sfc_pin.campaign") / "examples" / f"{name}.toml"))
 
 
-NEEDS = ("sfc_pin.campaign.folder", "sfc_pin.campaign.summary", *DRAWING, "tqdm")
+NEEDS = ("sfc_pin.campaign.folder", "sfc_pin.campaign.summary", *DRAWING, *RUNNING, "tqdm")
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:

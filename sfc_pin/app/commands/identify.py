@@ -15,7 +15,7 @@ from sfc_pin.app.arguments import (
     positive,
     warn,
 )
-from sfc_pin.app.needs import DRAWING
+from sfc_pin.app.needs import DRAWING, RUNNING
 from sfc_pin.control.registry import controller_names
 from sfc_pin.errors import SettingsError
 
@@ -36,7 +36,7 @@ and report.json in --out, all or none.
 SHARED_OPTIONS = ("--encoder", "--extra-friction")
 
 NEEDS = ("sfc_pin.identify.pipeline", "sfc_pin.identify.files", "sfc_pin.identify.plot",
-         "sfc_pin.app.report", *DRAWING)
+         "sfc_pin.app.report", *DRAWING, *RUNNING)
 
 
 def add_parser(sub: Any) -> None:

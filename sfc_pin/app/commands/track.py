@@ -22,6 +22,7 @@ from sfc_pin.app.arguments import (
     wait_for_enter,
     warn,
 )
+from sfc_pin.app.needs import RUNNING
 from sfc_pin.control.registry import controller_names
 from sfc_pin.errors import SettingsError
 from sfc_pin.runs.spec import BANK_WORDS, DEFAULT_TOLERANCE, DEFAULT_TOLERANCE_M, RobotSpec, RunSpec
@@ -59,7 +60,7 @@ RUN_OPTIONS = ("lock", "fixed_base", "model", "trajectory", "waypoints", "cartes
 #: The largest ``--rerun`` file read [bytes] (a `track --json` record is a few tens of kB).
 MAX_RERUN_BYTES = 16 * 1024 * 1024
 
-NEEDS = ("sfc_pin.runs.execute", "sfc_pin.runs.prepare", "sfc_pin.app.report")
+NEEDS = ("sfc_pin.runs.execute", "sfc_pin.runs.prepare", "sfc_pin.app.report", *RUNNING)
 
 
 def add_parser(sub: Any) -> None:
