@@ -130,6 +130,7 @@ LATE = textwrap.dedent("""
     ["track", "ur5", "--duration", "0.2", "--quiet"],
     ["track", "panda", "--duration", "0.2", "--quiet", "--plot", "track.png"],
     ["reproduce", "--quiet", "--out", "paper"],
+    ["robots"],
 ])
 def test_a_command_imports_nothing_outside_the_package_once_its_stops_run(tmp_path, argv):
     """After its held imports a command imports no module from outside the package: a stop

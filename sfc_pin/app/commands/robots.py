@@ -11,7 +11,7 @@ from sfc_pin.errors import RobotError, SfcPinError
 
 __all__ = ["add_parser", "robot_rows", "run"]
 
-NEEDS = ("sfc_pin.model.loading", "sfc_pin.model.mismatch")
+NEEDS = ("sfc_pin.model.loading", "sfc_pin.model.mismatch", "example_robot_data")
 
 
 def add_parser(sub: Any) -> None:
