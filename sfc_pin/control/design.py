@@ -233,8 +233,8 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     number("closing_share", closing_share, low=0, above=True, high=1)
     number("closing_speed", closing_speed, low=0, above=True, unit="[rad/s] or [m/s]")
     n = robot.nv
-    w_top = min(MAX_OMEGA, OMEGA_DT / dt, estimator_omega(noise)) if omega is None \
-        else float(omega)
+    cap = estimator_omega(noise)
+    w_top = min(MAX_OMEGA, OMEGA_DT / dt, cap) if omega is None else float(omega)
     t = np.linspace(0.0, duration, BOUND_SAMPLES)
     desired = trajectory(t)
     q = robot.configuration(desired.q)
@@ -308,7 +308,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         notes.append(f"the bounds are sized for an unknown payload of up to {payload:.3g} kg "
                      f"at {frame}, the heaviest the motion can carry inside "
                      f"{margin:.0%} of the torque limits")
-    w = np.minimum(stiff_omega(abs_m, limit, margin, dt, noise, w_top), estimator_omega(noise)) \
+    w = np.minimum(stiff_omega(abs_m, limit, margin, dt, noise, w_top), cap) \
         if stiffen and omega is None else w_top * np.ones(n)
     w_cap = w.copy()
     raised = w > w_top * (1 + 1e-9)
