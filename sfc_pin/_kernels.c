@@ -1040,15 +1040,15 @@ static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored
 
 /* ------------------------------------------------------------- adaptive estimator */
 
-/* An adaptive law's estimator: parameters copied at estimator_new; theta, s and ctc-adaptive's
- * q4, v4, a4 the caller's arrays, their buffers held (no resize, no free while it lives); the
+/* An adaptive law's estimator: parameters copied at estimator_new; theta, s, bias and
+ * ctc-adaptive's q4, v4, a4 the caller's arrays, their buffers held (no resize, no free while it lives); the
  * history of theta its own. Twins: control/payload_terms.py (named below). */
 typedef struct {
     PyObject_HEAD
     Py_ssize_t n, nq, p, P, half, freeze, euclidean;
     int friction, stacked;
     double width, radius, dead_zone, leak_dt;
-    Py_buffer theta, s, q4, v4, a4;   /* held; q4, v4, a4 only when stacked */
+    Py_buffer theta, s, bias, q4, v4, a4; /* held; q4, v4, a4 only when stacked */
     double *mem;                      /* lam, bound, kd, limit, zone (n); gains, theta0, lo,
                                          hi, gain_dt, g (P) */
     double *lam, *bound, *kd, *limit, *zone, *gains, *gain_dt, *theta0, *lo, *hi, *g;
@@ -1057,20 +1057,20 @@ typedef struct {
 } EstimatorObject;
 
 static void estimator_dealloc(EstimatorObject *self) {
-    Py_buffer *held[] = {&self->theta, &self->s, &self->q4, &self->v4, &self->a4};
-    for (int k = 0; k < 5; k++) PyBuffer_Release(held[k]); /* a no-op when not held */
+    Py_buffer *held[] = {&self->theta, &self->s, &self->bias, &self->q4, &self->v4, &self->a4};
+    for (int k = 0; k < 6; k++) PyBuffer_Release(held[k]); /* a no-op when not held */
     PyMem_Free(self->mem);
     PyMem_Free(self->rows);
     PyObject_Free(self);
 }
 
-/* The adaptive laws' projected update (adapt_update_numpy) of theta. */
+/* The adaptive laws' projected update (adapt_update_numpy) of theta, on g less the bias. */
 static void adapt_core(EstimatorObject *est) {
     double *theta = DATA(est->theta), leak = est->leak_dt, radius = est->radius;
     const double *g = est->g, *gain = est->gain_dt, *theta0 = est->theta0, *lo = est->lo,
-                 *hi = est->hi;
+                 *hi = est->hi, *bias = DATA(est->bias);
     for (Py_ssize_t i = 0; i < est->P; i++) {
-        double x = theta[i] + (gain[i] * g[i] - leak * (theta[i] - theta0[i]));
+        double x = theta[i] + (gain[i] * (g[i] - bias[i]) - leak * (theta[i] - theta0[i]));
         theta[i] = x < lo[i] ? lo[i] : x > hi[i] ? hi[i] : x;
     }
     if (isfinite(radius)) {
@@ -1288,6 +1288,7 @@ static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *a
         return fail_new(fn, "theta", shape, "expected shape (%zd,), received shape %R", p + 2 * n,
                         shape);
     }
+    if (get_array(fn, "bias", args[20], 1, P, 0, 0, &e->bias) < 0) return -1;
     if (isfinite(e->radius) && P < 4)
         return fail(fn, "radius", args[13], "expected inf for a theta of %zd values, received %R",
                     P, args[13]);
@@ -1328,11 +1329,12 @@ static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *a
     return 0;
 }
 
-/* theta (P,), P = p or p + 2 n, and s (n,) held; q4, v4, a4 all None (sfc-adaptive) or arrays
+/* theta (P,), P = p or p + 2 n, s (n,) and bias (P,), subtracted from Y's s in the update,
+ * held; q4, v4, a4 all None (sfc-adaptive) or arrays
  * of 2 (p + 1) nq, 2 (p + 1) n, 2 (p + 1) n values (ctc-adaptive; nq = n when euclidean); radius
  * inf: no bound on the moments. The other checks: estimator_init. */
-ENTRY(estimator_new, E_ESTIMATOR_NEW, 20, "(theta, s, lam, bound, kd, limit, zone, gains, "
-      "theta0, lo, hi, p, width, radius, dead_zone, freeze, euclidean, q4, v4, a4)",
+ENTRY(estimator_new, E_ESTIMATOR_NEW, 21, "(theta, s, lam, bound, kd, limit, zone, gains, "
+      "theta0, lo, hi, p, width, radius, dead_zone, freeze, euclidean, q4, v4, a4, bias)",
       " -> Estimator.") {
     EstimatorObject *e = (EstimatorObject *)PyType_GenericAlloc(&EstimatorType, 0); /* zeroed */
     if (e != NULL && estimator_init(e, fn, args, held) < 0) Py_CLEAR(e);

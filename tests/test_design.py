@@ -304,11 +304,49 @@ def test_the_near_origin_frequency_stays_below_the_velocity_estimates_bandwidth(
     assert design_module.estimator_omega(None) == math.inf
 
 
+@pytest.mark.parametrize("encoder", [None, 4096, 1024])
+def test_under_an_encoder_no_outer_cell_is_steeper_than_the_inner_one(encoder):
+    """The UR10's default design: under an encoder every joint's output bound y2 is at most
+    RATE_SPREAD times its y1, so that Phi's slope in e' between the inner and the outer cell,
+    (y2 - y1) / (p2(rate) - p1(rate)), is at most the near-origin one, y1 / p1(rate); exact
+    sensing leaves its light wrists their headroom (wrist_3's y2 is then 48 times y1)."""
+    import sfc_pin.control.design as design_module
+    from sfc_pin.simulation.sensing import EncoderSensor
+
+    robot = sfc_pin.load_robot("ur10", geometry=False)
+    noise = None if encoder is None else EncoderSensor(encoder, 1e-3).noise
+    parts = default_motion(robot, 10.0, noise=noise).design.bank.partitions
+    ratio = np.array([p.output[1] / p.output[0] for p in parts])
+    slope = np.array([(p.output[1] - p.output[0]) / (p.error_rate[1] - p.error_rate[0])
+                      / (p.output[0] / p.error_rate[0]) for p in parts])
+    if encoder is None:
+        assert ratio.max() > 10
+    else:
+        assert np.all(ratio <= design_module.RATE_SPREAD * (1 + 1e-12))
+        assert np.all(slope <= 1 + 1e-9)
+
+
+@pytest.mark.slow
+def test_the_ur10s_last_wrist_holds_under_a_12_bit_encoder():
+    """The UR10 with 5 kg at tool0 it is not told, 4096 counts, the default SFC: wrist_3's
+    RMS error within its 5 deg tolerance and the run not lost (measured 3.4 deg, degraded at
+    6.4 deg on wrist_2: the payload's own error under gains the noise caps). With its whole
+    headroom as output bound wrist_3 chattered at 30 Hz between +-19 N m and lost the motion
+    (46 deg)."""
+    spec = RunSpec(robot=RobotSpec("ur10"), controller="sfc",
+                   imperfections=Imperfections(payload=5.0, payload_frame="tool0",
+                                               encoder=4096))
+    outcome = execute(spec)
+    assert math.degrees(outcome.metrics.rms_error[-1]) < 5.0
+    assert outcome.judgement.verdict.value != "lost"
+
+
 @pytest.mark.slow
 def test_the_adaptive_sfc_holds_a_coarse_encoder_within_a_third_of_a_degree():
     """The UR5 with 5 kg at tool0 it is not told, through a 1024-count encoder, under
     sfc-adaptive: within 0.3 deg (worst joint's RMS over the second half) with at most 1 % of
-    its samples saturated (0.75 deg before its bank's frequency was capped, 0.19 deg after)."""
+    its samples saturated (0.75 deg before its bank's frequency was capped, 0.19 deg after,
+    0.085 deg with the noise bias removed from its mass update)."""
     spec = RunSpec(robot=RobotSpec("ur5"), controller="sfc-adaptive",
                    imperfections=Imperfections(payload=5.0, payload_frame="tool0",
                                                encoder=1024))

@@ -507,7 +507,7 @@ def _estimator_args(rng, n, p, friction, stacked, euclidean=1):
             np.full(n, np.inf) if stacked else rng.uniform(0.5, 2, n), np.full(n, 3.0),
             rng.uniform(3, 8, n), rng.uniform(0, 0.3, n), rng.uniform(10, 200, P),
             np.r_[1.0, np.zeros(P - 1)], lo, hi, p, 0.05, 0.3 if p == 4 else np.inf, 0.2, 1,
-            euclidean, *stacks]
+            euclidean, *stacks, rng.uniform(-0.5, 0.5, P)]
 
 
 @pytest.mark.skipif(kernels.native is None, reason=kernels.describe())
@@ -543,7 +543,7 @@ def test_estimator_handle_is_its_numpy_twin(p, friction, stacked):
                 r = r0.copy()
                 ok = h.ctc_torque(r, v_d)
                 results.append((ok, r[:n].copy(), a[1].copy(), a[0].copy(), *(x.copy()
-                                for x in a[17:])))
+                                for x in a[17:20])))
             else:
                 tau = np.full(n, 3.0 * big)
                 ok = h.sfc_step(tau, y, e, v, v_d)
@@ -554,7 +554,7 @@ def test_estimator_handle_is_its_numpy_twin(p, friction, stacked):
         g = np.empty(args[0].size)
         if stacked:
             s = np.empty(n)
-            slotine_inputs_numpy(*(np.empty(x.size) for x in args[17:]), s, args[2], args[4], 1,
+            slotine_inputs_numpy(*(np.empty(x.size) for x in args[17:20]), s, args[2], args[4], 1,
                                  q, q + e, v, v_d, a_d)
             r = r0.copy()
             _, ss, clipped = slotine_torque_numpy(s, args[5], r, theta_ref, v_d, 0.05,
@@ -564,8 +564,8 @@ def test_estimator_handle_is_its_numpy_twin(p, friction, stacked):
             _, ss, clipped = payload_step_numpy(s, args[2], args[3], args[5], tau, y, e, v,
                                                     v_d, theta_ref, 0.05, args[6], g)
         if not clipped and ss >= 0.2**2:
-            adapt_update_numpy(theta_ref, g, args[7] * 1e-3, 1e-4, args[8], args[9], args[10],
-                               args[13])
+            adapt_update_numpy(theta_ref, g - args[20], args[7] * 1e-3, 1e-4, args[8], args[9],
+                               args[10], args[13])
         np.testing.assert_allclose(args[0], theta_ref, rtol=1e-12, atol=1e-14)
     history = [np.frombuffer(h.history()).reshape(-1, args[0].size) for h in handles]
     np.testing.assert_allclose(history[0], history[1], rtol=1e-13, atol=1e-13)

@@ -78,6 +78,22 @@ def test_kalman_velocity_error_on_a_sinusoid_is_within_its_bound():
                                   .velocity_std, rel=0.2)
 
 
+@pytest.mark.parametrize("counts", [4096, 1024])
+@pytest.mark.parametrize("estimator, cutoff", [("kalman", 200.0), ("difference", 200.0),
+                                               ("difference", None)])
+def test_the_errors_covariance_on_a_sinusoid_is_the_noises(counts, estimator, cutoff):
+    """On the 0.5 Hz sinusoid the position and velocity estimates' errors covary as the
+    sensor's noise says (``cross_covariance`` [rad^2/s]: the Kalman covariance's, or
+    ``g q^2 / (12 dt)`` for the filtered difference), within 30 % (measured 3 to 22 %)."""
+    t, p, v = _sinusoid()
+    sensor = EncoderSensor(counts, DT, cutoff_hz=cutoff, estimator=estimator)
+    pe, ve = _track(sensor, t, p, v)
+    settled = t[1:] > 1.0
+    measured = np.mean(((pe - p[1:]) * (ve - v[1:]))[settled])
+    assert sensor.noise.cross_covariance > 0
+    assert measured == pytest.approx(sensor.noise.cross_covariance, rel=0.3)
+
+
 def test_kalman_position_stays_within_the_quantisation_step():
     """The filtered position is never a whole count off, and its RMS error is below the
     rounding's q / sqrt 12."""

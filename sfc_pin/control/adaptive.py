@@ -27,6 +27,7 @@ from sfc_pin.control.parameter_estimate import (
     adaptation_gain,
     column_inertia,
     column_parameters,
+    noise_correlation,
     noise_dead_zone,
     noise_gain_factor,
     sliding_noise,
@@ -38,11 +39,11 @@ from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.robot import Robot
 from sfc_pin.values import flag
 
-__all__ = ["DEAD_ZONE_SIGMAS", "DEFAULT_ADAPTATION_RATE", "DEFAULT_KD", "DEFAULT_LAMBDA",
-           "DEFAULT_SFC_ADAPTATION_RATE", "LEAKAGE_SHARE", "NOISE_HALF_GAIN", "NOISE_HALF_RATE",
-           "AdaptiveComputedTorqueController", "AdaptiveSFCController", "adaptation_gain",
-           "estimate_regressor", "noise_dead_zone", "noise_gain_factor", "noise_rate_factor",
-           "payload_regressor", "sliding_noise"]
+__all__ = ["BIAS_SAMPLES", "DEAD_ZONE_SIGMAS", "DEFAULT_ADAPTATION_RATE", "DEFAULT_KD",
+           "DEFAULT_LAMBDA", "DEFAULT_SFC_ADAPTATION_RATE", "LEAKAGE_SHARE", "NOISE_HALF_GAIN",
+           "NOISE_HALF_RATE", "AdaptiveComputedTorqueController", "AdaptiveSFCController",
+           "adaptation_gain", "estimate_regressor", "noise_dead_zone", "noise_gain_factor",
+           "noise_rate_factor", "payload_regressor", "sliding_noise"]
 
 #: Default Lambda of ``ctc-adaptive`` [1/s] (with ``kd``, the ``ctc`` defaults' PD).
 DEFAULT_LAMBDA = DEFAULT_OMEGA
@@ -54,6 +55,8 @@ NOISE_HALF_RATE = 0.32
 DEFAULT_ADAPTATION_RATE = 12.0
 #: The same for ``sfc-adaptive`` [1/s] (its actual rate is lower: docs/control.md).
 DEFAULT_SFC_ADAPTATION_RATE = 6.0
+#: Samples between two evaluations of ``sfc-adaptive``'s noise bias (smooth in q).
+BIAS_SAMPLES = 10
 
 
 def noise_rate_factor(noise: SensorNoise | None, nv: int) -> float:
@@ -277,7 +280,7 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
                       np.array([pt.output[0] for pt in parts]))
         #: The start error's blend of the current run (None before its first sample).
         self.start_blend: StartBlend | None = None
-        self._sample = 0
+        self._sample = self._sample_count = 0
         kp, kv, _ = bank_gains(bank)
         self.lam = _gains("lam", 0.5 * kv if lam is None else lam, robot)
         self._init_estimate(robot, frame, gamma, kp / self.lam, DEFAULT_SFC_ADAPTATION_RATE,
@@ -296,6 +299,10 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         self._s_sat = np.empty(n)
         self._payload_terms = self._bind_estimator(self._s_sat, self.sliding_bound,
                                                    np.zeros(n)).sfc_step
+        #: Per joint ``E[da ds]`` [rad^2/s^3] of the noise whose bias the mass's update is rid
+        #: of (None: exact sensing, or more than the mass estimated: docs/control.md#noise-rules).
+        self.noise_correlation = noise_correlation(noise, kp, kv, self.lam) if p == 1 else None
+        self._bias_data = self._unit_model.createData()
 
     def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
                   v_d: npt.ArrayLike) -> np.ndarray:
@@ -305,7 +312,7 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
     def reset(self, dt: float) -> None:
         """Start a run sampled every ``dt`` [s]: the estimate and the start's blend anew."""
         super().reset(dt)
-        self.start_blend, self._sample = None, 0
+        self.start_blend, self._sample, self._sample_count = None, 0, 0
 
     def _reference(self, q: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                    a_d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -328,9 +335,19 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         tau = pin.rnea(self.model, self.data, q, v, a)
         if self._p == 1:  # the columns' RNEA, stacked (size p nv)
             y = pin.rnea(self._unit_model, self._unit_data, q, v, a)
+            if self.noise_correlation is not None and self._sample_count % BIAS_SAMPLES == 0:
+                self._bias[0] = self._mass_bias(q)
+            self._sample_count += 1
         else:
             qs, vs, as_ = self._tiled
             qs[:], vs[:], as_[:] = q, v, a
             y = pin.rnea(self._unit_model, self._unit_data, qs.reshape(-1), vs.reshape(-1),
                          as_.reshape(-1))
         return tau, self._payload_terms(tau, y, e, v, v_d)
+
+    def _mass_bias(self, q: np.ndarray) -> float:
+        """The mass's update bias at ``q`` [rad]: ``a`` and ``s`` take the same estimates'
+        noise, so ``E[Y' s]`` gains ``sum_j M1_jj E[da_j ds_j]`` [N m rad/s / kg], ``M1`` the
+        unit payload's mass matrix [kg m^2 / kg] (docs/control.md#noise-rules)."""
+        mass = pin.crba(self._unit_model, self._bias_data, q)
+        return float(np.diagonal(mass) @ self.noise_correlation)

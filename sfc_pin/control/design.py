@@ -331,6 +331,8 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     # a payload's demand raises y1 (within 0.8 y2), the closing speed with it
     y1 = np.maximum(2.0 * zeta * w * closing, np.minimum(held, INNER_OUTPUT_MAX * y2))
     closing = y1 / (2.0 * zeta * w)
+    if noise is not None:  # no outer cell steeper in e' than the inner one (bank-design)
+        y2 = np.minimum(y2, RATE_SPREAD * y1)
     p1_e = y1 / w**2
     radius = max(_sampled_pd_radius(wi**2, 2.0 * zi * wi, dt) for wi, zi in zip(w, zeta,
                                                                                   strict=True))

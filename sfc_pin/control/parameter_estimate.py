@@ -27,7 +27,7 @@ __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTIO
            "SFC_NOISE_GAIN_POWER", "SFC_NOISE_HALF_GAIN", "ParameterEstimate", "adaptation_gain",
            "column_parameters", "friction_bounds", "friction_dead_zone", "friction_gains",
            "friction_sign_width", "inertia_gain", "moment_gain", "moment_noise_factor",
-           "noise_dead_zone", "noise_gain_factor", "sliding_noise"]
+           "noise_correlation", "noise_dead_zone", "noise_gain_factor", "sliding_noise"]
 
 #: Standard deviations of the sliding variable's noise the automatic dead zone spans.
 DEAD_ZONE_SIGMAS = 1.0
@@ -178,6 +178,18 @@ def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike,
 def moment_noise_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
     """The moments' and inertia's factor on top of :func:`noise_gain_factor` (noise rules)."""
     return max(noise_gain_factor(noise, lam, MOMENT_NOISE_HALF, 2), MOMENT_NOISE_FLOOR)
+
+
+def noise_correlation(noise: SensorNoise | None, kp: npt.ArrayLike, kv: npt.ArrayLike,
+                      lam: npt.ArrayLike) -> np.ndarray | None:
+    """Per joint ``E[da_j ds_j]`` [rad^2/s^3] of the noise ``da = kp de + kv de'`` [rad/s^2]
+    an acceleration of gains ``kp`` [1/s^2], ``kv`` [1/s] takes from the estimates and that
+    ``ds = de' + lam de`` [rad/s] ``s`` takes (docs/control.md#noise-rules); None if exact."""
+    if noise is None:
+        return None
+    kp_, kv_, lam_ = (np.asarray(x, dtype=float) for x in (kp, kv, lam))
+    return (kv_ * noise.velocity_std**2 + kp_ * lam_ * noise.position_std**2
+            + (kp_ + kv_ * lam_) * noise.cross_covariance)
 
 
 def friction_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> np.ndarray:
@@ -338,6 +350,9 @@ class ParameterEstimator:
         self._lo, self._hi = np.array(lows), np.array(highs)
         self._theta0 = np.zeros(self.gains.size)
         self._theta0[0] = self.initial_mass
+        #: What the noise adds to the update's ``Y' s`` on average, taken from it (written in
+        #: place by a law whose regressor takes the noise; zeros otherwise).
+        self._bias = np.zeros(self.gains.size)
         #: The estimate the next sample uses (written in place by the estimator handle).
         self._theta = self._theta0.copy()
         self._com_lin = np.zeros(3)
@@ -358,7 +373,8 @@ class ParameterEstimator:
                 np.ascontiguousarray(kd, dtype=float), self._limit,
                 np.ascontiguousarray(self.friction_zone), self.gains, self._theta0,
                 self._lo, self._hi, self._p, self.friction_width, self.com_radius,
-                self.dead_zone, int(self.freeze_when_saturated), int(euclidean), *stacks)
+                self.dead_zone, int(self.freeze_when_saturated), int(euclidean), *stacks,
+                self._bias)
         self._estimator = (estimator_new if factory is None else factory)(*self._estimator_args)
         return self._estimator
 

@@ -116,14 +116,17 @@ class EncoderSensor(Sensor):
 
     @property
     def noise(self) -> SensorNoise:
-        """Quantisation's steady-state error [rad], [rad/s]: the Kalman covariance's or, ``g`` the
-        difference's filter gain, ``q / sqrt 12``, ``(q / sqrt 12) (g / dt) sqrt(2 / (2 - g))``."""
+        """Quantisation's steady-state error [rad], [rad/s], [rad^2/s]: the Kalman covariance's
+        or, ``g`` the difference's filter gain, ``sigma = q / sqrt 12``, ``sigma (g / dt)
+        sqrt(2 / (2 - g))`` and ``g sigma^2 / dt``."""
         q, dt = self.resolution, self.dt
         if self._kalman:
-            return SensorNoise(q, dt, float(np.sqrt(self._covariance[0, 0])),
-                               float(np.sqrt(self._covariance[1, 1])))
+            p = self._covariance
+            return SensorNoise(q, dt, float(np.sqrt(p[0, 0])), float(np.sqrt(p[1, 1])),
+                               float(p[0, 1]))
         g, sigma = self._gain, q / np.sqrt(12.0)
-        return SensorNoise(q, dt, float(sigma), float(sigma * g / dt * np.sqrt(2.0 / (2.0 - g))))
+        return SensorNoise(q, dt, float(sigma), float(sigma * g / dt * np.sqrt(2.0 / (2.0 - g))),
+                           float(g * sigma**2 / dt))
 
     def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:
         """Start at the quantised positions [rad], true velocities [rad/s], zero acceleration."""
