@@ -571,7 +571,9 @@ def test_signal_during_the_run_writes_nothing(tmp_path, sig):
 @pytest.mark.slow
 def test_sigterm_while_writing_figures_leaves_all_or_nothing(tmp_path):
     """SIGTERM once the comparison is printed (figures being written): either the whole
-    set of 8 figures and 2 summaries is there, or none of it, and no temporary file."""
+    set of 8 figures and 2 summaries is there, or none of it, and no temporary file; exit 0
+    only with the whole set. A stop that lands once the files are moving into place exits
+    143 with the whole set (the move is finished first), so 143 allows both."""
     proc = _signal_when(["reproduce", "--duration", "1", "--out", "paper", "--json",
                          "s.json"], tmp_path, "stdout", "wall time", signal.SIGTERM)
     assert proc.returncode in (0, 128 + signal.SIGTERM), proc.stderr
@@ -579,7 +581,7 @@ def test_sigterm_while_writing_figures_leaves_all_or_nothing(tmp_path):
     names = sorted(p.name for p in tmp_path.rglob("*") if p.is_file())
     full = sorted([*PAPER_FIGURES, "summary.json", "s.json"])
     assert names in ([], full), names
-    assert (names == full) == (proc.returncode == 0)
+    assert proc.returncode != 0 or names == full
     _no_temp_files(tmp_path)
 
 
