@@ -77,7 +77,9 @@ def test_the_ur10_holds_its_payload_at_4096_counts():
     """The UR10, sfc-adaptive, 10 s: ok, at most 1 % of samples saturated and the mass's
     second-half mean within 10 % of 5 kg (measured 0.044 deg, 4.78 kg). With the bias left
     in, the estimate climbed to its 14 kg bound within 2.5 s and the run was lost (246 deg,
-    72 % of samples saturated)."""
+    72 % of samples saturated). A marginal run: 0.9 to 1.1 times the bias hold it, 0.8 and
+    1.2 lose it (the elbow 9.7 deg off at 0.4 s while the mass is learnt, then an overshoot
+    to 8 kg saturating the wrists), so this test also watches the start's margin."""
     outcome = execute(_carried("ur10", "sfc-adaptive"))
     mass = outcome.payload_estimate
     assert mass is not None
