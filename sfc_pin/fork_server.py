@@ -4,6 +4,7 @@ returns. Why: docs/command-line.md#the-fork-servers-watch."""
 
 from __future__ import annotations
 
+import atexit
 import importlib
 import os
 import threading
@@ -33,6 +34,9 @@ def _watch() -> None:
 _watcher = threading.Thread(target=_watch, name="sfc-pin fork-server watch", daemon=True)
 if _starter:  # started by start_method (not imported by another program)
     _watcher.start()
+    # Once the starter has gone the server exits at once: an interpreter's tear-down of the run
+    # code takes longer than the starter's exit, and the server would outlive it.
+    atexit.register(os._exit, 0)
 try:
     for _name in RUN_CODE:
         importlib.import_module(_name)

@@ -42,3 +42,27 @@ def test_the_run_code_is_what_the_workers_run():
     assert engines.run_batch.__module__ in fork_server.RUN_CODE
     assert engines.FORK_SERVER_PRELOAD[0] == fork_server.__name__
     assert not fork_server._watcher.is_alive()  # imported here without a starter: no watch
+
+
+#: A child that registers an exit handler, then imports the fork server's first module.
+TEAR_DOWN = ("import atexit; atexit.register(print, 'torn down', flush=True); "
+             "import sfc_pin.fork_server; print('imported', flush=True)")
+
+
+@pytest.mark.parametrize("started", [True, False])
+def test_the_fork_server_skips_the_tear_down_only_when_a_starter_started_it(started):
+    """A server whose starter is alive (this test) imports the run code, then exits without
+    the interpreter's tear-down: exit handlers registered before it never run. Imported by
+    another program, the module leaves the exit as it is."""
+    import os
+
+    from sfc_pin.fork_server import STARTER_VARIABLE
+
+    env = {k: v for k, v in os.environ.items() if k != STARTER_VARIABLE}
+    if started:
+        env[STARTER_VARIABLE] = str(os.getpid())
+    proc = subprocess.run([sys.executable, "-c", TEAR_DOWN], capture_output=True, text=True,
+                          env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "imported" in proc.stdout
+    assert ("torn down" in proc.stdout) is not started
