@@ -1,9 +1,7 @@
 """sfc_pin: sectorial fuzzy motion-tracking control for any manipulator, on Pinocchio.
 
 The controller of Santibanez, Kelly & Llama, ``tau = M(q) [qdd_d + Phi(e, e')] + C q' + g``,
-for any fixed-base robot a URDF describes; SI units throughout ([rad], [m], [s], [N m]).
-The names below are the package's front, each loaded on first use (PEP 562: ``import
-sfc_pin`` imports neither NumPy nor Pinocchio); the rest live in the subpackages."""
+for any fixed-base robot, in SI units ([rad], [m], [s], [N m]); the names below load on use."""
 
 from __future__ import annotations
 

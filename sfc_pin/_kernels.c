@@ -1,22 +1,15 @@
-/* Compiled hot path of sfc_pin: the fuzzy bank Phi, the tracking laws' outer loops, the native
- * plant's step and closed loop (plant_run), the torque clip and the adaptive laws' estimator.
- * Twins and safety rules: docs/performance.md#the-compiled-kernels. Units are the callers':
- * [rad], [rad/s], [rad/s^2], [N m], [s]. */
+/* Compiled hot path of sfc_pin: the fuzzy bank Phi, the laws' outer loops, the native plant's
+ * step and closed loop, the torque clip and the adaptive laws' estimator, in the callers' units
+ * ([rad], [rad/s], [N m], [s]). Twins and rules: docs/performance.md#the-compiled-kernels. */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h> /* also <string.h> */
 #include <structmember.h>
 #include <math.h>
 #include <stdarg.h>
 
-/* sfc_pin.errors.SettingsError, looked up at module init. */
-static PyObject *SettingsError = NULL;
-
-/* A plant handle serves at most this many joints (its M^-1 buffer is n * n doubles). */
-#define MAX_JOINTS 4096
-/* Upper bound of the projected Gauss-Seidel iterations of the friction impulse. */
-#define MAX_ITERATIONS 1000000
-
-/* ------------------------------------------------------------------- call counters */
+static PyObject *SettingsError = NULL; /* from sfc_pin.errors, looked up at module init */
+#define MAX_JOINTS 4096 /* joints of a plant handle (its M^-1 buffer is n * n doubles) */
+#define MAX_ITERATIONS 1000000 /* sweeps of the friction impulse's projected Gauss-Seidel */
 
 enum { E_BANK_NEW, E_BANK_EVAL, E_PHI, E_SFC_ACCEL, E_PD_ACCEL, E_PLANT_NEW, E_PLANT_STEP,
        E_PLANT_RESET, E_CLIP, E_ESTIMATOR_NEW, E_ESTIMATOR_INPUTS, E_ESTIMATOR_STEP,
@@ -24,10 +17,7 @@ enum { E_BANK_NEW, E_BANK_EVAL, E_PHI, E_SFC_ACCEL, E_PD_ACCEL, E_PLANT_NEW, E_P
 static const char *const entry_names[N_ENTRIES] = {
     "bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel", "plant_new", "plant_step",
     "plant_reset", "clip", "estimator_new", "estimator_inputs", "estimator_step", "plant_run"};
-/* Completed calls of each entry since import (calls()); the last slot: the uncounted calls. */
-static unsigned long long ncalls[N_ENTRIES + 1];
-
-/* ------------------------------------------------------------------------- errors */
+static unsigned long long ncalls[N_ENTRIES + 1]; /* completed calls; the last slot: uncounted */
 
 /* Raise SettingsError("<fn>: <arg>: <message>", field=arg, value=value or None); returns -1.
  * With `steal` it takes value's reference (NULL: its creation failed, with an error set). */
@@ -43,24 +33,20 @@ static int fail_x(int steal, const char *fn, const char *arg, PyObject *value, c
                                                            value != NULL ? value : Py_None);
     PyObject *exc = kwargs == NULL ? NULL : PyObject_Call(SettingsError, args, kwargs);
     if (exc != NULL) PyErr_SetObject((PyObject *)Py_TYPE(exc), exc);
-    Py_XDECREF(detail);
-    Py_XDECREF(args);
-    Py_XDECREF(kwargs);
-    Py_XDECREF(exc);
-    if (steal) Py_XDECREF(value);
+    PyObject *refs[] = {detail, args, kwargs, exc, steal ? value : NULL};
+    for (int k = 0; k < 5; k++) Py_XDECREF(refs[k]);
     return -1;
 }
 
 #define fail(...) fail_x(0, __VA_ARGS__)
 #define fail_new(...) fail_x(1, __VA_ARGS__)
+#define NOT_FINITE "the acceleration of joint %zd is not finite: e, v, v_d or a_d holds NaN or inf"
 
 /* fail() with a float as the offending value (shown with %R in fmt). */
 static int fail_double(const char *fn, const char *arg, double x, const char *fmt) {
     PyObject *value = PyFloat_FromDouble(x);
     return fail_new(fn, arg, value, fmt, value);
 }
-
-#define NOT_FINITE "the acceleration of joint %zd is not finite: e, v, v_d or a_d holds NaN or inf"
 
 #ifndef Py_ALWAYS_INLINE /* Python < 3.11 */
 #define Py_ALWAYS_INLINE
@@ -70,9 +56,8 @@ static int fail_double(const char *fn, const char *arg, double x, const char *fm
 #else
 #define MAY_BE_UNUSED
 #endif
-/* Entry point py_<name> (ENTRY) or Estimator method estimator_<name> (METHOD), docstring
- * <name>_doc: checks the count of arguments, counts completed calls in ncalls[entry]; its body
- * sees self, fn, args and `held`, the views it takes, released on return. */
+/* Entry point py_<name> (ENTRY) or method estimator_<name> (METHOD), docstring <name>_doc: checks
+ * the count of arguments, counts completed calls; its body sees self, fn, args and `held`. */
 #define CALLABLE(name, wrapper, label, Self, entry, expected, signature, doc)                     \
     static const char name##_doc[] = #name signature doc;                                         \
     static inline Py_ALWAYS_INLINE PyObject *name##_body(Self *self, const char *fn,              \
@@ -97,7 +82,6 @@ static int fail_double(const char *fn, const char *arg, double x, const char *fm
 /* The method table's row of an ENTRY (prefix py_) or a METHOD (prefix estimator_). */
 #define DEF(prefix, name) {#name, (PyCFunction)(void (*)(void))(prefix##name), METH_FASTCALL, \
                            name##_doc}
-
 #define SIZE_MEMBER(type, name, doc) {#name, T_PYSSIZET, offsetof(type, name), READONLY, doc}
 /* Type sfc_pin._kernels.<Name> of Name##Object, freed by name##_dealloc, made by <name>_new. */
 #define HANDLE_TYPE(Name, name, flags, doc, ...)                                                  \
@@ -109,8 +93,6 @@ static int fail_double(const char *fn, const char *arg, double x, const char *fm
         .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_DISALLOW_INSTANTIATION | (flags),             \
         .tp_doc = doc,                                                                            \
         __VA_ARGS__}
-
-/* ------------------------------------------------------------------------- numbers */
 
 /* Any number as a float (ints accepted, bools refused; NaN and inf allowed). */
 static int get_input(const char *fn, const char *arg, PyObject *obj, double *out) {
@@ -146,16 +128,13 @@ static int get_index(const char *fn, const char *arg, PyObject *obj, Py_ssize_t 
 
 enum { FINITE = 1, NON_NEGATIVE = 2 };
 
-/* The index of the first of x[0..n-1] that is not as `want` asks (FINITE, NON_NEGATIVE, or
- * both; NaN fails both), or -1. */
+/* The index of the first x[i] not as `want` asks (NaN fails both), or -1. */
 static Py_ssize_t first_bad(const double *x, Py_ssize_t n, int want) {
     for (Py_ssize_t i = 0; i < n; i++)
         if (((want & FINITE) && !isfinite(x[i])) || ((want & NON_NEGATIVE) && !(x[i] >= 0)))
             return i;
     return -1;
 }
-
-/* -------------------------------------------------------------------------- arrays */
 
 /* Whether the buffer holds float64 values in the machine's byte order. */
 static int is_float64(const Py_buffer *view) {
@@ -174,9 +153,8 @@ static int holds_shape(const Py_buffer *view) {
     return view->len == 8 * count * cols;
 }
 
-/* Acquire obj as a float64, C-contiguous array of `ndim` dimensions (1 or 2) and shape (d0[, d1]),
- * writable if asked; a negative d0 or d1 accepts any size there (the caller checks it). On
- * success the caller releases `view`. */
+/* Acquire obj as a float64, C-contiguous array of shape (d0[, d1]) (a negative size: any),
+ * writable if asked; on success the caller releases `view`. */
 static int get_array(const char *fn, const char *arg, PyObject *obj, int ndim, Py_ssize_t d0,
                      Py_ssize_t d1, int writable, Py_buffer *view) {
     int buffer = PyObject_CheckBuffer(obj);
@@ -212,7 +190,6 @@ static int get_array(const char *fn, const char *arg, PyObject *obj, int ndim, P
 }
 
 #define DATA(view) ((double *)(view).buf)
-
 /* The arrays an entry point holds (at most plant_run's 11), released when it returns. */
 typedef struct {
     int count;
@@ -248,10 +225,7 @@ static inline Py_ALWAYS_INLINE Py_buffer *take_vectors(views *v, const char *fn,
     return first;
 }
 
-/* --------------------------------------------------------------------- fuzzy bank */
-
-/* One joint's phi: increasing nodes of the error (m1) and of its rate (m2), table m1 x m2, in
- * one allocation at nodes_e. */
+/* One joint's phi: nodes of the error (m1) and its rate (m2), table m1 x m2, all at nodes_e. */
 typedef struct {
     Py_ssize_t m1, m2;
     double *nodes_e, *nodes_r, *table;
@@ -278,9 +252,8 @@ static PyMemberDef bank_members[] = {
 HANDLE_TYPE(Bank, bank, 0, "The copied, validated tables of n joints' phi (built by bank_new).",
             .tp_members = bank_members);
 
-/* Cell of x on increasing nodes[0..m-1], clamped to the outer nodes: index i of the left node
- * (the number of interior nodes below x) and weight w of the right one, as
- * sfc_pin.fuzzy.membership.NodeStack.cell computes them. */
+/* Cell of x on nodes[0..m-1], clamped: index i of the left node and weight w of the right one,
+ * as sfc_pin.fuzzy.membership.NodeStack.cell computes them. */
 static inline void locate(const double *nodes, Py_ssize_t m, double x, Py_ssize_t *i, double *w) {
     if (x <= nodes[0]) { *i = 0; *w = 0.0; return; }
     if (x >= nodes[m - 1]) { *i = m - 2; *w = 1.0; return; }
@@ -303,57 +276,54 @@ static inline double joint_phi(const joint_table *t, double x, double y) {
     return (1.0 - u) * s0 + u * s1;
 }
 
+/* Joint j's (nodes_e, nodes_r, table) in `triple`, viewed in v, checked, copied into t. */
+static int copy_arrays(const char *fn, Py_ssize_t j, PyObject *item, PyObject *triple, views *v,
+                       joint_table *t) {
+    static const char *const names[] = {"nodes_e", "nodes_r", "table"};
+    PyObject *const *a = &PyTuple_GET_ITEM(triple, 0);
+    Py_buffer *b = v->b;
+    if (PyTuple_GET_SIZE(triple) != 3)
+        return fail(fn, "tables", item, "joint %zd: expected 3 arrays (nodes_e, nodes_r, table), "
+                    "received %zd", j, PyTuple_GET_SIZE(triple));
+    for (int k = 0; k < 2; k++)
+        if (take(v, fn, names[k], a[k], 1, -1, 0, 0) == NULL) return -1;
+    Py_ssize_t m1 = b[0].shape[0], m2 = b[1].shape[0];
+    if (m1 < 2 || m2 < 2) {
+        PyObject *sizes = Py_BuildValue("(nn)", m1, m2);
+        return fail_new(fn, "tables", sizes, "joint %zd: expected at least 2 nodes per input, "
+                        "received %R", j, sizes);
+    }
+    for (int k = 0; k < 2; k++)
+        for (Py_ssize_t i = 0; i < b[k].shape[0]; i++)
+            if (!isfinite(DATA(b[k])[i]) || (i > 0 && !(DATA(b[k])[i] > DATA(b[k])[i - 1])))
+                return fail(fn, names[k], a[k], isfinite(DATA(b[k])[i]) ? "expected strictly "
+                            "increasing nodes, received %R" : "expected finite nodes, received %R",
+                            a[k]);
+    if (take(v, fn, names[2], a[2], 2, m1, m2, 0) == NULL) return -1;
+    size_t bytes = (size_t)b[0].len + (size_t)b[1].len; /* each < PY_SSIZE_T_MAX */
+    if (first_bad(DATA(b[2]), m1 * m2, FINITE) >= 0) /* the buffer holds m1 * m2 values */
+        return fail(fn, "table", a[2], "joint %zd: expected finite values, received %R", j, a[2]);
+    if (bytes > (size_t)(PY_SSIZE_T_MAX - b[2].len))
+        return fail(fn, "tables", item, "the tables are too large");
+    if ((t->nodes_e = PyMem_Malloc(bytes + (size_t)b[2].len)) == NULL)
+        return PyErr_NoMemory(), -1;
+    t->m1 = m1;
+    t->m2 = m2;
+    t->nodes_r = (double *)memcpy(t->nodes_e, b[0].buf, (size_t)b[0].len) + m1;
+    t->table = (double *)memcpy(t->nodes_r, b[1].buf, (size_t)b[1].len) + m2;
+    memcpy(t->table, b[2].buf, (size_t)b[2].len);
+    return 0;
+}
+
 /* Joint j's (nodes_e, nodes_r, table) from item, checked, copied into t. */
 static int copy_joint(const char *fn, Py_ssize_t j, PyObject *item, joint_table *t) {
-    static const char *const names[] = {"nodes_e", "nodes_r", "table"};
     if (!PyList_Check(item) && !PyTuple_Check(item))
         return fail(fn, "tables", item, "joint %zd: expected (nodes_e, nodes_r, table), "
                     "received %s", j, Py_TYPE(item)->tp_name);
     PyObject *triple = PySequence_Tuple(item);
     if (triple == NULL) return -1;
-    PyObject *const *a = &PyTuple_GET_ITEM(triple, 0);
-    views v;
-    v.count = 0;
-    int rc = -1;
-    if (PyTuple_GET_SIZE(triple) != 3) {
-        fail(fn, "tables", item, "joint %zd: expected 3 arrays (nodes_e, nodes_r, table), "
-             "received %zd", j, PyTuple_GET_SIZE(triple));
-        goto done;
-    }
-    Py_buffer *b = v.b;
-    for (int k = 0; k < 2; k++)
-        if (take(&v, fn, names[k], a[k], 1, -1, 0, 0) == NULL) goto done;
-    Py_ssize_t m1 = b[0].shape[0], m2 = b[1].shape[0];
-    if (m1 < 2 || m2 < 2) {
-        PyObject *sizes = Py_BuildValue("(nn)", m1, m2);
-        fail_new(fn, "tables", sizes, "joint %zd: expected at least 2 nodes per input, "
-                 "received %R", j, sizes);
-        goto done;
-    }
-    for (int k = 0; k < 2; k++)
-        for (Py_ssize_t i = 0; i < b[k].shape[0]; i++)
-            if (!isfinite(DATA(b[k])[i]) || (i > 0 && !(DATA(b[k])[i] > DATA(b[k])[i - 1]))) {
-                fail(fn, names[k], a[k], isfinite(DATA(b[k])[i]) ? "expected strictly increasing "
-                     "nodes, received %R" : "expected finite nodes, received %R", a[k]);
-                goto done;
-            }
-    if (take(&v, fn, names[2], a[2], 2, m1, m2, 0) == NULL) goto done;
-    size_t bytes = (size_t)b[0].len + (size_t)b[1].len; /* each < PY_SSIZE_T_MAX */
-    if (first_bad(DATA(b[2]), m1 * m2, FINITE) >= 0) /* the buffer holds m1 * m2 values */
-        fail(fn, "table", a[2], "joint %zd: expected finite values, received %R", j, a[2]);
-    else if (bytes > (size_t)(PY_SSIZE_T_MAX - b[2].len))
-        fail(fn, "tables", item, "the tables are too large");
-    else if ((t->nodes_e = PyMem_Malloc(bytes + (size_t)b[2].len)) == NULL)
-        PyErr_NoMemory();
-    else {
-        t->m1 = m1;
-        t->m2 = m2;
-        t->nodes_r = (double *)memcpy(t->nodes_e, b[0].buf, (size_t)b[0].len) + m1;
-        t->table = (double *)memcpy(t->nodes_r, b[1].buf, (size_t)b[1].len) + m2;
-        memcpy(t->table, b[2].buf, (size_t)b[2].len);
-        rc = 0;
-    }
-done:
+    views v = {.count = 0};
+    int rc = copy_arrays(fn, j, item, triple, &v, t);
     release(&v);
     Py_DECREF(triple); /* the views held the arrays */
     return rc;
@@ -425,7 +395,6 @@ static Py_ssize_t sfc_outer(const BankObject *bank, double *out, const double *e
     return bad;
 }
 
-/* All of shape (n,). */
 ENTRY(sfc_accel, E_SFC_ACCEL, 6, "(bank, out, e, v, v_d, a_d)",
       " -> out = a_d + Phi(e, v_d - v).") {
     static const char *const names[] = {"out", "e", "v", "v_d", "a_d"};
@@ -438,7 +407,6 @@ ENTRY(sfc_accel, E_SFC_ACCEL, 6, "(bank, out, e, v, v_d, a_d)",
     return Py_NewRef(args[1]);
 }
 
-/* All of shape (n,). */
 ENTRY(pd_accel, E_PD_ACCEL, 7, "(kp, kv, out, e, v, v_d, a_d)",
       " -> out = a_d + kp e + kv (v_d - v).") {
     static const char *const names[] = {"kp", "kv", "out", "e", "v", "v_d", "a_d"};
@@ -457,16 +425,12 @@ ENTRY(pd_accel, E_PD_ACCEL, 7, "(kp, kv, out, e, v, v_d, a_d)",
     return Py_NewRef(args[2]);
 }
 
-/* --------------------------------------------------------------------- plant step */
-
-/* Rows of a plant's (ROWS, n) workspace, owned by the handle, seen by Python as read-only row
- * views (Plant.q, Plant.v: QN, VN): RK4 stage s's (q, v, tau) in rows 3 s to 3 s + 2, the state
- * after a step, plant_run's law inputs E, VD, AD and its Bank's acceleration A. */
+/* Rows of a plant's (ROWS, n) workspace, read-only row views in Python: RK4 stage s's (q, v, tau)
+ * in rows 3 s to 3 s + 2, the state after a step (Plant.q, Plant.v), plant_run's inputs E to A. */
 enum { RQ, RV, RT1, RQ2, RV2, RT2, RQ3, RV3, RT3, RQ4, RV4, RT4, RQN, RVN, RE, RVD, RAD, RA,
        ROWS };
 
-/* Private per-joint buffers, in units of n doubles, followed by the n x n M^-1 and three
- * n x n scratch matrices (its viscous damping, see damp_delassus). */
+/* Private buffers of n doubles each, then M^-1 and three scratch matrices (n x n each). */
 enum { PFV, PFC, PFSP, PFSN, PTAU0, PTAU, PA1, PA2, PA3, PA4, PDQ, PPOS, PNEG, PF, PDV, PVFREE,
        PRIVATE };
 
@@ -477,17 +441,14 @@ typedef struct {
     PyObject *model, *data;
     PyObject *work;           /* the workspace array; its buffer is held: no resize, no free */
     Py_buffer view;
-    int busy;                 /* a step is running (refuses re-entry from a callable) */
+    int busy, dry;            /* a step is running (no re-entry from a callable); dry friction */
     PyObject *rows[ROWS];     /* read-only views of the workspace rows */
     double *mem;              /* PRIVATE * n + 4 n * n doubles */
     double vs, tol;
-    Py_ssize_t iterations;
-    int dry;
-    Py_ssize_t steps, impulse_steps, redone_steps, aba_calls, minverse_calls;
+    Py_ssize_t iterations, steps, impulse_steps, redone_steps, aba_calls, minverse_calls;
 } PlantObject;
 
-/* The references a plant holds besides its rows. */
-#define PLANT_REFS(p) {(p)->aba, (p)->minverse, (p)->model, (p)->data, (p)->work}
+#define PLANT_REFS(p) {(p)->aba, (p)->minverse, (p)->model, (p)->data, (p)->work} /* not rows */
 
 static int plant_traverse(PlantObject *self, visitproc visit, void *arg) {
     PyObject *refs[] = PLANT_REFS(self);
@@ -532,14 +493,12 @@ HANDLE_TYPE(Plant, plant, Py_TPFLAGS_HAVE_GC,
 /* Stribeck bounds of the dry friction against + and - motion at speed v. */
 static inline void stribeck(const PlantObject *p, Py_ssize_t i, double v, double *pos,
                             double *neg) {
-    double r = v / p->vs, decay = exp(-r * r);
-    double fc = PRIV(p, PFC)[i];
+    double r = v / p->vs, decay = exp(-r * r), fc = PRIV(p, PFC)[i];
     *pos = fc + (PRIV(p, PFSP)[i] - fc) * decay;
     *neg = fc + (PRIV(p, PFSN)[i] - fc) * decay;
 }
 
-/* Copy callable(args)'s result, checked (float64, C-contiguous, shape (n,) or (n, n) for
- * ndim 1 or 2), into out; -1 with an error set, naming it `what` of fn. */
+/* Copy callable(args)'s result, checked as `what` of fn (shape (n,) or (n, n)), into out. */
 static int call_into(const char *fn, PyObject *callable, PyObject *const *args, size_t nargs,
                      const char *what, int ndim, Py_ssize_t n, double *out) {
     PyObject *r = PyObject_Vectorcall(callable, args, nargs, NULL);
@@ -620,10 +579,8 @@ static inline double row_dot(const double *g, const double *f, Py_ssize_t n, Py_
     return s;
 }
 
-/* g = M^-1 becomes P(X) M^-1, X = h M^-1 D, P(X) = I - X/2 + X^2/6 - X^3/24 (the viscous
- * friction in the impulse: docs/performance.md#the-compiled-kernels). No-op without viscous
- * friction or where the product is not positive definite (h lambda >= 2.78 for some eigenvalue
- * of X: the step itself is unstable; g is left as M^-1 for the run to report). */
+/* g = M^-1 becomes P(X) M^-1, X = h M^-1 D, P(X) = I - X/2 + X^2/6 - X^3/24, unless D = 0 or
+ * the product is not positive definite (docs/simulation.md#the-native-plants-step). */
 static void damp_delassus(PlantObject *p, double h, double *g) {
     Py_ssize_t n = p->n, nn = n * n;
     const double *fv = PRIV(p, PFV);
@@ -654,8 +611,7 @@ static void damp_delassus(PlantObject *p, double h, double *g) {
 }
 
 /* The dry friction of a step as an impulse on VN and PDQ: per joint a friction in [-neg, pos]
- * (Stribeck bounds at the start velocity) that stops it if it can (stick: at rest, having moved
- * h/2 v), else the bound (slip); coupled by projected Gauss-Seidel on h M^-1 (damp_delassus). */
+ * that stops it if it can (stick), else the bound (slip), by projected Gauss-Seidel. */
 static int impulse(PlantObject *p, double h) {
     Py_ssize_t n = p->n;
     const double *v0 = ROW(p, RV);
@@ -702,8 +658,7 @@ static int impulse(PlantObject *p, double h) {
     return 0;
 }
 
-/* Fill the zeroed handle p from plant_new's arguments, then create its workspace array (read-only
- * once its buffer is held) and the row views; -1 with an error set. */
+/* Fill the zeroed handle p from plant_new's arguments, with its workspace and row views. */
 static int plant_init(PlantObject *p, const char *fn, PyObject *const *args, views *held) {
     static const char *const names[] = {"viscous", "coulomb", "static_pos", "static_neg"};
     for (int k = 0; k < 2; k++)
@@ -725,11 +680,8 @@ static int plant_init(PlantObject *p, const char *fn, PyObject *const *args, vie
         if (first_bad(DATA(b[k]), n, FINITE | NON_NEGATIVE) >= 0)
             return fail(fn, names[k], args[4 + k], "expected finite values >= 0, received %R",
                         args[4 + k]);
-    p->aba = Py_NewRef(args[0]);
-    p->minverse = Py_NewRef(args[1]);
-    p->model = Py_NewRef(args[2]);
-    p->data = Py_NewRef(args[3]);
-    /* n <= MAX_JOINTS */
+    PyObject **refs[] = {&p->aba, &p->minverse, &p->model, &p->data};
+    for (int k = 0; k < 4; k++) *refs[k] = Py_NewRef(args[k]);
     if ((p->mem = PyMem_Calloc((size_t)(PRIVATE * n + 4 * n * n), sizeof(double))) == NULL)
         return PyErr_NoMemory(), -1;
     for (int k = 0; k < 4; k++) memcpy(PRIV(p, PFV + k), b[k].buf, (size_t)n * sizeof(double));
@@ -818,8 +770,7 @@ static double state_speed(const PlantObject *p) {
     return top;
 }
 
-/* A step of h [s] under the held torque tau; the state lands in plant.q, plant.v; speed is
- * max |v| after it, inf when not finite. */
+/* A step of h [s] under tau into plant.q, plant.v; speed: max |v| after it (inf: not finite). */
 ENTRY(plant_step, E_PLANT_STEP, 5, "(plant, q, v, tau, h)",
       " -> speed: one RK4 + dry-friction step.") {
     static const char *const names[] = {"q", "v", "tau"};
@@ -846,10 +797,7 @@ ENTRY(plant_reset, E_PLANT_RESET, 1, "(plant)", ": zero its counters.") {
     Py_RETURN_NONE;
 }
 
-/* ---------------------------------------------------------------------------- clip */
-
-/* The torque clip's verdict `state` (0 none clipped, 1 some, -1 a NaN: sticky) after the
- * value t against its limit lim >= 0. */
+/* The clip's verdict `state` (0 none clipped, 1 some, -1 a NaN: sticky) after t against lim. */
 static int clip_verdict(int state, double t, double lim) {
     if (isnan(t)) return -1;
     return state == 0 && (t > lim || t < -lim) ? 1 : state;
@@ -877,8 +825,6 @@ ENTRY(clip, E_CLIP, 4, "(out, cmd, x, limit)",
     if (result < 0) memmove(out, cmd, (size_t)n * sizeof(double));
     return PyLong_FromLong(result);
 }
-
-/* ----------------------------------------------------------------- closed loop */
 
 /* One sample k of plant_run: 0 done, 1 the law refused its inputs (or its torque is NaN),
  * 2 stop asked, 3 diverged, -1 an error set. */
@@ -941,8 +887,7 @@ static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, do
         PyObject *state = PyObject_Vectorcall(on_stop, stop_args, 3, NULL);
         if (state == NULL) return -1;
         static const char *const names[] = {"on_stop q", "on_stop v"};
-        views held;
-        held.count = 0;
+        views held = {.count = 0};
         Py_buffer *b = NULL;
         if (!PyTuple_Check(state) || PyTuple_GET_SIZE(state) != 2)
             fail("plant_run", "on_stop", state, "expected a (q, v) tuple, received %R", state);
@@ -958,10 +903,7 @@ static int run_sample(PlantObject *p, PyObject *const *law, double *const *d, do
     return state_speed(p) < max_speed ? 0 : 3;
 }
 
-/* From the state (q, v) of a Euclidean configuration, per sample k: the state, the law's torque
- * rnea(model, data, q, v, outer(q_d - q, v, v_d, a_d)) and its clip to +-limit recorded, the
- * stop asked, `steps` steps of h [s] with the stops through on_stop; k the samples recorded,
- * status as run_sample's (docs/performance.md#the-compiled-kernels). */
+/* The closed loop (docs/performance.md#the-compiled-kernels); status as run_sample's. */
 ENTRY(plant_run, E_PLANT_RUN, 15, "(plant, q, v, law, desired, record, limit, bounds, start, "
       "end, steps, h, max_speed, on_stop, stop)",
       " -> (k, status, speed): the closed loop of samples start to end - 1.") {
@@ -1038,21 +980,17 @@ static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored
     return d;
 }
 
-/* ------------------------------------------------------------- adaptive estimator */
-
-/* An adaptive law's estimator: parameters copied at estimator_new; theta, s, bias and
- * ctc-adaptive's q4, v4, a4 the caller's arrays, their buffers held (no resize, no free while it lives); the
- * history of theta its own. Twins: control/payload_terms.py (named below). */
+/* An adaptive law's estimator: parameters copied, the caller's theta, s, bias (and q4, v4, a4)
+ * held, the history of theta its own. Twins: control/payload_terms.py (named below). */
 typedef struct {
     PyObject_HEAD
     Py_ssize_t n, nq, p, P, half, freeze, euclidean;
     int friction, stacked;
     double width, radius, dead_zone, leak_dt;
     Py_buffer theta, s, bias, q4, v4, a4; /* held; q4, v4, a4 only when stacked */
-    double *mem;                      /* lam, bound, kd, limit, zone (n); gains, theta0, lo,
-                                         hi, gain_dt, g (P) */
+    double *mem; /* lam, bound, kd, limit, zone (n); gains, theta0, lo, hi, gain_dt, g (P) */
     double *lam, *bound, *kd, *limit, *zone, *gains, *gain_dt, *theta0, *lo, *hi, *g;
-    double *rows;                     /* samples x P */
+    double *rows; /* samples x P */
     Py_ssize_t samples, capacity, saturated_samples;
 } EstimatorObject;
 
@@ -1083,9 +1021,8 @@ static void adapt_core(EstimatorObject *est) {
     }
 }
 
-/* Record the estimate this sample used, then the projected update unless frozen (clipped
- * with freeze, or s's below the dead zone's square): True; False (nothing recorded) when the
- * sum of g, total, is not finite; NULL with MemoryError. */
+/* Record the estimate this sample used, then the update unless frozen (clipped with freeze, or
+ * s's below the dead zone's square): True; False (nothing recorded) when total is not finite. */
 static PyObject *estimator_record(EstimatorObject *e, double total, double ss, int clipped) {
     if (!isfinite(total)) Py_RETURN_FALSE;
     if (e->samples == e->capacity) {
@@ -1112,11 +1049,9 @@ static inline double column(const EstimatorObject *est, int stacked, const doubl
     return 2.0 * (y[(1 + k) * n + i] + y[(est->half + 1 + k) * n + i]);
 }
 
-/* tau += Y theta, g = Y's, plus each joint's friction terms at the desired velocity w (s shrunk
- * by zone), then estimator_record. sfc-adaptive (payload_step_numpy): s = clip(lam e + w - v,
- * +-bound), y its regressor. ctc-adaptive (stacked, slotine_torque_numpy): tau = y the stacked
- * RNEA result, tau[:n] from 2 y's copy 0 less its copy half, s from ctc_inputs. A joint's values
- * are read before its tau is written (the arrays may alias). */
+/* tau += Y theta, g = Y's, plus the friction terms at w (s shrunk by zone), then recorded.
+ * sfc-adaptive (payload_step_numpy): s = clip(lam e + w - v, +-bound); ctc-adaptive (stacked,
+ * slotine_torque_numpy): y = tau the stacked RNEA result. The arrays may alias. */
 static inline Py_ALWAYS_INLINE PyObject *estimate(EstimatorObject *est, int stacked, double *tau,
                                                   const double *y, const double *e,
                                                   const double *v, const double *w) {
@@ -1229,8 +1164,7 @@ METHOD(reset, E_UNCOUNTED, 2, "(dt, leak_dt)",
     for (Py_ssize_t k = 0; k < self->P; k++) self->gain_dt[k] = self->gains[k] * dt;
     memcpy(DATA(self->theta), self->theta0, (size_t)self->P * sizeof(double));
     self->leak_dt = leak;
-    self->samples = 0;
-    self->saturated_samples = 0;
+    self->samples = self->saturated_samples = 0;
     Py_RETURN_NONE;
 }
 
@@ -1329,10 +1263,8 @@ static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *a
     return 0;
 }
 
-/* theta (P,), P = p or p + 2 n, s (n,) and bias (P,), subtracted from Y's s in the update,
- * held; q4, v4, a4 all None (sfc-adaptive) or arrays
- * of 2 (p + 1) nq, 2 (p + 1) n, 2 (p + 1) n values (ctc-adaptive; nq = n when euclidean); radius
- * inf: no bound on the moments. The other checks: estimator_init. */
+/* theta (P,), P = p or p + 2 n, s (n,), bias (P,) held; q4, v4, a4 all None (sfc-adaptive) or
+ * of 2 (p + 1) times nq, n, n values (ctc-adaptive); radius inf: no bound on the moments. */
 ENTRY(estimator_new, E_ESTIMATOR_NEW, 21, "(theta, s, lam, bound, kd, limit, zone, gains, "
       "theta0, lo, hi, p, width, radius, dead_zone, freeze, euclidean, q4, v4, a4, bias)",
       " -> Estimator.") {
@@ -1340,8 +1272,6 @@ ENTRY(estimator_new, E_ESTIMATOR_NEW, 21, "(theta, s, lam, bound, kd, limit, zon
     if (e != NULL && estimator_init(e, fn, args, held) < 0) Py_CLEAR(e);
     return (PyObject *)e;
 }
-
-/* ------------------------------------------------------------------------- module */
 
 static PyMethodDef methods[] = {
     DEF(py_, bank_new), DEF(py_, bank_eval), DEF(py_, phi), DEF(py_, sfc_accel),
@@ -1365,7 +1295,6 @@ PyMODINIT_FUNC PyInit__kernels(void) {
     Py_DECREF(errors);
     PyObject *m = SettingsError == NULL ? NULL : PyModule_Create(&module);
     if (m == NULL) return NULL;
-    /* PyModule_AddType readies each type and names it after its tp_name's last part */
     if (PyModule_AddIntConstant(m, "MAX_JOINTS", MAX_JOINTS) < 0 ||
         PyModule_AddIntConstant(m, "MAX_ITERATIONS", MAX_ITERATIONS) < 0 ||
         PyModule_AddType(m, &BankType) < 0 || PyModule_AddType(m, &PlantType) < 0 ||

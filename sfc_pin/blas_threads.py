@@ -1,5 +1,4 @@
-"""One BLAS thread for the package's small dense problems (docs/command-line.md#one-blas-thread),
-through threadpoolctl when installed (the ``identify`` and ``test`` extras); same results."""
+"""One BLAS thread for small dense problems (threadpoolctl if installed; docs/command-line.md)."""
 
 from __future__ import annotations
 

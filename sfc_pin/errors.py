@@ -14,8 +14,7 @@ __all__ = ["FrameNotFound", "MissingDependencyError", "OutputError",
 class SfcPinError(Exception):
     """Base class of every sfc_pin error (``field`` names what is at fault, ``value`` holds it)."""
 
-    def __init__(self, message: str = "", *, field: str | None = None,
-                 value: Any = None) -> None:
+    def __init__(self, message: str = "", *, field: str | None = None, value: Any = None) -> None:
         super().__init__(message)
         self.field = field
         self.value = value

@@ -24,9 +24,8 @@ def file_kind(mode: int) -> str | None:
 
 def read_input(path: str | os.PathLike[str], *, what: str, limit: int,
                error: type[SfcPinError]) -> bytes:
-    """The bytes of the regular file ``path`` (``what`` it is: "URDF"), at most ``limit``
-    [bytes]; RobotFileNotFoundError when missing, ``error`` for any other file or failure.
-    The path is checked, opened without blocking and checked again on the descriptor."""
+    """The bytes of the regular file ``path`` (``what``: "URDF"), at most ``limit`` [bytes], read
+    without blocking; RobotFileNotFoundError when missing, ``error`` for any other failure."""
     where = os.fspath(path)
     try:
         kind = file_kind(os.stat(where).st_mode)

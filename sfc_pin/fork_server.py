@@ -1,6 +1,5 @@
-"""What the campaign's fork server imports first: the run code, while a thread ends the
-server once its starter (:data:`STARTER_VARIABLE`) is gone; the thread ends before the module
-returns. Why: docs/command-line.md#the-fork-servers-watch."""
+"""The campaign fork server's first import: the run code, while a thread ends the server once its
+starter is gone (docs/command-line.md#the-fork-servers-watch)."""
 
 from __future__ import annotations
 
@@ -34,9 +33,7 @@ def _watch() -> None:
 _watcher = threading.Thread(target=_watch, name="sfc-pin fork-server watch", daemon=True)
 if _starter:  # started by start_method (not imported by another program)
     _watcher.start()
-    # Once the starter has gone the server exits at once: an interpreter's tear-down of the run
-    # code takes longer than the starter's exit, and the server would outlive it.
-    atexit.register(os._exit, 0)
+    atexit.register(os._exit, 0)  # no tear-down once the starter is gone: it would outlive it
 try:
     for _name in RUN_CODE:
         importlib.import_module(_name)

@@ -1,6 +1,5 @@
-"""The compiled hot path (``sfc_pin._kernels``), chosen once at import: the C extension unless
-``SFC_PIN_PURE=1`` or it is not built. No per-call fallback; an argument the compiled code
-refuses raises SettingsError. The NumPy twins: docs/performance.md#the-compiled-kernels."""
+"""The hot path, chosen at import: the C extension ``sfc_pin._kernels`` unless ``SFC_PIN_PURE=1``
+or not built, else its NumPy twins (docs/performance.md#the-compiled-kernels)."""
 
 from __future__ import annotations
 

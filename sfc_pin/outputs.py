@@ -1,7 +1,5 @@
-"""Output files written as one transaction: all of a command's files, or none of them
-(docs/reliability.md, **Output files**). An :class:`OutputSet` checks every target first,
-stages each file under a temporary name and moves them all into place at the end; a failure
-or interrupt removes the staged files. JSON never holds NaN or Infinity (``null``)."""
+"""A command's output files as one transaction (:class:`OutputSet`): all in place, or none
+(docs/reliability.md, **Output files**). JSON never holds NaN or Infinity (``null``)."""
 
 from __future__ import annotations
 
@@ -36,12 +34,15 @@ class _Target:
     in_place: bool
 
 
-def check_target(path: PathLike, *, field: str = "output", make_parents: bool = False
-                 ) -> _Target:
+def check_target(path: PathLike, *, field: str = "output", make_parents: bool = False) -> _Target:
     """Check that ``path`` can receive an output file (``make_parents``: missing parents ok)."""
     text = os.fspath(path)
+
+    def refused(why: str) -> OutputError:
+        return OutputError(f"{field}: {why}", field=field, value=text)
+
     if not text:
-        raise OutputError(f"{field}: empty path", field=field, value=text)
+        raise refused("empty path")
     given = Path(text)
     real = Path(os.path.realpath(given))
     try:
@@ -51,32 +52,27 @@ def check_target(path: PathLike, *, field: str = "output", make_parents: bool = 
     except NotADirectoryError as exc:
         blocker = next((p for p in reversed(real.parents) if p.exists() and not p.is_dir()),
                        real.parent)
-        raise OutputError(f"{field}: cannot write {text}: {blocker} is not a folder",
-                          field=field, value=text) from exc
+        raise refused(f"cannot write {text}: {blocker} is not a folder") from exc
     except OSError as exc:
-        raise OutputError(f"{field}: cannot write {text}: {exc.strerror or exc}",
-                          field=field, value=text) from exc
+        raise refused(f"cannot write {text}: {exc.strerror or exc}") from exc
     if mode is not None:
         if stat.S_ISDIR(mode):
-            raise OutputError(f"{field}: {text} is a folder, expected a file name",
-                              field=field, value=text)
+            raise refused(f"{text} is a folder, expected a file name")
         if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
             return _Target(given, real, in_place=True)
         if not stat.S_ISREG(mode):
-            raise OutputError(f"{field}: {text} is neither a regular file, a character device "
-                              "nor a FIFO", field=field, value=text)
+            raise refused(f"{text} is neither a regular file, a character device nor a FIFO")
     folder = real.parent
     ancestor = next(p for p in (folder, *folder.parents) if p.exists())
     if not ancestor.is_dir() or (ancestor != folder and not make_parents):
         what = "does not exist" if ancestor.is_dir() else "is not a folder" \
             if ancestor == folder else f"is under {ancestor}, which is not a folder"
-        raise OutputError(f"{field}: cannot write {text}: the folder {folder} {what}",
-                          field=field, value=text)
+        raise refused(f"cannot write {text}: the folder {folder} {what}")
     try:  # a probe: a file can be made there
         fd, tmp = tempfile.mkstemp(prefix=".sfc-pin-probe.", dir=ancestor)
     except OSError as exc:
-        raise OutputError(f"{field}: cannot write {text}: no file can be created in "
-                          f"{ancestor} ({exc.strerror or exc})", field=field, value=text) from exc
+        raise refused(f"cannot write {text}: no file can be created in {ancestor} "
+                      f"({exc.strerror or exc})") from exc
     os.close(fd)
     os.unlink(tmp)
     return _Target(given, real, in_place=False)

@@ -1,7 +1,6 @@
-"""Stop signals of the command line: Ctrl-C (SIGINT), SIGTERM and SIGHUP. While a command
-imports what it will use (:func:`held_stops`) a stop is only noted, raised once the imports
-are over; otherwise a plain handler raises :class:`Terminated` (SIGTERM, SIGHUP) or
-KeyboardInterrupt in the main thread. Why: docs/command-line.md#held-imports."""
+"""The command line's stop signals (Ctrl-C, SIGTERM, SIGHUP): noted in :func:`held_stops` and
+raised at its end, else raised at once as :class:`Terminated` or KeyboardInterrupt
+(docs/command-line.md#held-imports)."""
 
 from __future__ import annotations
 
@@ -62,13 +61,11 @@ def _default(signum: int) -> bool:
 
 
 def hold_from_start() -> None:
-    """Hold the stop signals (still at their default action, main thread only) until the first
-    :func:`held_stops` block ends: the console script's first call."""
+    """Hold the default stop signals until the first :func:`held_stops` ends (main thread)."""
     global _holding, _from_start
     if threading.current_thread() is not threading.main_thread():
         return  # signals are the host's
-    # holding before the first handler is set: a stop while the others are set is noted
-    _holding = _from_start = True
+    _holding = _from_start = True  # before the first handler: a stop meanwhile is noted
     try:
         for signum in STOP_SIGNALS:
             if _default(signum):
@@ -79,20 +76,18 @@ def hold_from_start() -> None:
 
 @contextlib.contextmanager
 def handled_stops() -> Iterator[None]:
-    """Inside the block the stop signals still at their default action raise (main thread
-    only), the old handlers back after; a stop swallowed where it landed (a ``__del__``) is
-    raised again at the end, without Python's "Exception ignored" report."""
+    """Inside, stop signals at their default action raise (main thread only); a stop swallowed
+    where it landed (a ``__del__``) is raised again at the end, without "Exception ignored"."""
     global _raised
-    saved: dict[int, Any] = {}
     hook = sys.unraisablehook
     main = threading.current_thread() is threading.main_thread()
+    saved: dict[int, Any] = dict(_before_start) if main else {}
 
     def quiet(unraisable: Any) -> None:  # silent on the stop _on_stop raised
         if _raised is None or unraisable.exc_value is not _raised:
             hook(unraisable)
 
     if main:
-        saved.update(_before_start)
         _before_start.clear()
         for signum in STOP_SIGNALS:
             if signum not in saved and _default(signum):

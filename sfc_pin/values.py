@@ -1,7 +1,5 @@
-"""What a plain value given to the package must be, checked in one place: each function
-returns it as a ``float``, ``int`` or tuple of floats, or raises SettingsError
-``"{name}: expected {what}, got {value!r}"`` (``field`` default ``name``). Booleans are not
-numbers here. Units are the caller's: ``unit`` only names them (``"[s]"``)."""
+"""Plain values checked in one place: a ``float``, ``int`` or tuple of floats, else SettingsError
+``"{name}: expected {what}, got {value!r}"``; a bool is not a number; ``unit`` names units."""
 
 from __future__ import annotations
 
@@ -71,8 +69,7 @@ def flag(name: str, value: Any, *, numpy: bool = False) -> bool:
     return bool(value)
 
 
-def integer(name: str, value: Any, *, low: int | None = None,
-            field: str | None = None) -> int:
+def integer(name: str, value: Any, *, low: int | None = None, field: str | None = None) -> int:
     """``value`` as an int: a Python or NumPy integer (not a float), ``>= low``."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
             or (low is not None and value < low):

@@ -1,4 +1,3 @@
-"""The command line: subcommands, reports and benchmarks (the top layer: only ``__main__``
-imports it)."""
+"""The command line: subcommands, reports, benchmarks (top layer: only ``__main__`` imports it)."""
 
 __all__ = ["arguments", "bench", "bench_mujoco", "cli", "commands", "entry", "needs", "report"]

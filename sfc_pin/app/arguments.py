@@ -20,7 +20,6 @@ __all__ = ["IMPERFECTION_OPTIONS", "OUTPUT_SUFFIXES", "add_imperfections", "add_
            "add_robot", "add_timing", "converted", "count", "imperfections_from_args",
            "numbers", "output_set", "positive", "wait_for_enter", "warn"]
 
-#: What ``--quiet`` means on every command.
 QUIET_HELP = "print nothing but warnings and errors"
 
 
@@ -94,8 +93,7 @@ def add_timing(parser: argparse.ArgumentParser, *, defaults: bool = True) -> Non
 
 
 def wait_for_enter(prompt: str) -> None:
-    """Wait for a line (or end of input) on stdin, polling so that signals are handled at
-    once even when the kernel delivers them to another thread."""
+    """Wait for a line (or end of input) on stdin, polling: a signal to any thread acts at once."""
     print(prompt, end="", flush=True)
     stream = sys.stdin
     if stream is None or stream.closed:

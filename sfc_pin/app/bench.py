@@ -1,5 +1,4 @@
-"""Benchmarks behind ``sfc-pin bench``, as ratios to baselines measured in the same run
-(docs/performance.md); each timing repeated: median and minimum, in [us] or [s]."""
+"""``sfc-pin bench``: repeated timings [us] or [s], as ratios to baselines (docs/performance.md)."""
 
 from __future__ import annotations
 
@@ -35,7 +34,6 @@ __all__ = ["CHAIN_SIZES", "GOALS", "PLANT_CALLS", "Timing", "chain_urdf", "contr
 
 #: The Pinocchio functions whose calls the native plant counts in its stats.
 PLANT_CALLS = ("aba", "computeMinverse")
-#: Chain sizes of the scaling benchmark.
 CHAIN_SIZES = (2, 4, 8, 16, 32, 64)
 #: The performance goals, printed beside the measurements.
 GOALS = {"speedup_vs_simpful": ">= 1000", "cicese_step_ratio_vs_rnea": "<= 3",
@@ -65,8 +63,7 @@ def time_call(fn: Callable[[], Any], number: int, repeat: int) -> Timing:
 
 def time_against(fn: Callable[[], Any], base: Callable[[], Any], number: int,
                  repeat: int) -> tuple[Timing, Timing]:
-    """Per-call timings [s] of ``fn`` and ``base`` in alternating batches of ``number`` calls
-    (``repeat`` each): a change in the machine's speed affects both alike."""
+    """Per-call timings [s] of ``fn`` and ``base``, ``repeat`` alternating batches of ``number``."""
     pairs = [(timeit.timeit(fn, number=number) / number,
               timeit.timeit(base, number=number) / number) for _ in range(repeat)]
     fns, bases = zip(*pairs, strict=True)
@@ -142,10 +139,8 @@ def simulation(duration: float, repeat: int) -> dict[str, float]:
             "redone_steps": float(result.plant_stats["redone_steps"])}
 
 
-def _floor_loop(robot: Robot, samples: int, calls: Mapping[str, int], *,
-                difference: bool) -> float:
-    """Wall time [s] of a bare loop of the run's Pinocchio calls: per sample ``rnea`` (and
-    ``difference``), then the plant's calls its counters report (:data:`PLANT_CALLS`)."""
+def _floor_loop(robot: Robot, samples: int, calls: Mapping[str, int], *, difference: bool) -> float:
+    """Wall time [s] of a bare loop of the run's Pinocchio calls (``rnea``, :data:`PLANT_CALLS`)."""
     m, d = robot.model, robot.model.createData()
     q, v, q_d, _, a = _state(robot, 2)
     plant_calls = [(getattr(pin, name), count) for name, count in calls.items()
@@ -189,8 +184,7 @@ def scaling(number: int, repeat: int) -> list[dict[str, float]]:
 
 
 def identify_seconds(duration: float = 60.0) -> float:
-    """Wall time [s] of ``sfc_pin.identify`` on an NPZ log of ``duration`` [s] at 1 kHz (the
-    paper's arm, exact data of a seeded truth along a fixed Fourier series)."""
+    """Wall time [s] of ``sfc_pin.identify`` on a 1 kHz log of the paper's arm, ``duration`` [s]."""
     from sfc_pin.identify.acquisition import Measurement, record_truth
     from sfc_pin.identify.excitation import FourierExcitation
     from sfc_pin.identify.pipeline import identify
@@ -235,8 +229,7 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
                                                      "floor_s", "impulse_steps", "redone_steps")})
     try:
         s = simpful_speedup(max(20, number // 100), repeat)
-        out.update(speedup_vs_simpful=s["speedup"], phi_us=s["ours_us"],
-                   simpful_us=s["simpful_us"])
+        out.update(speedup_vs_simpful=s["speedup"], phi_us=s["ours_us"], simpful_us=s["simpful_us"])
     except ImportError:
         out["speedup_vs_simpful"] = None
     out["scaling"] = rows = scaling(number // 4, repeat)

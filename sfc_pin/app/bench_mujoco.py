@@ -1,5 +1,4 @@
-"""The MuJoCo plant's speed on the reference run against the native plant's, the runs
-interleaved so that the machine's load affects them alike; medians over the repeats."""
+"""The MuJoCo plant's speed on the reference run against the native plant's."""
 
 from __future__ import annotations
 
@@ -32,8 +31,7 @@ def reference_run(plant: Plant, settings: SimulationSettings) -> tuple[float, Si
 
 def mujoco_simulation(duration: float = 10.0, repeat: int = 3) -> dict[str, float]:
     """The reference run of ``duration`` [s] on each plant, ``repeat`` times: MuJoCo's (RK4)
-    realtime factor, the MuJoCo (RK4, implicitfast) to native wall-time ratios and the median
-    wall times [s]. MissingDependencyError without MuJoCo."""
+    realtime factor, its (RK4, implicitfast) wall-time ratios to native, the median walls [s]."""
     from sfc_pin.simulation.mujoco_plant import MujocoPlant
 
     robot = load_robot("cicese_arm2")

@@ -1,6 +1,5 @@
-"""The ``sfc-pin`` parser of every subcommand and :func:`main`, which runs the chosen one: bad
-input is one ``error:`` line, a warning one ``warning:`` line, a stop unwinds the command like
-Ctrl-C, a closed output pipe ends it quietly (docs/reliability.md)."""
+"""The ``sfc-pin`` parser and :func:`main`, which runs a subcommand: bad input is one ``error:``
+line, a warning one ``warning:`` line, a stop unwinds it like Ctrl-C (docs/reliability.md)."""
 
 from __future__ import annotations
 
@@ -19,9 +18,8 @@ from sfc_pin.stops import Terminated, handled_stops, held_stops, import_quietly
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_BROKEN_PIPE", "build_parser", "main", "version_text"]
 
-#: Exit status of a command refused for bad input (argparse's own).
+#: Exit statuses: bad input (argparse's), standard output closed by its reader (128 + SIGPIPE).
 EXIT_BAD_INPUT = 2
-#: Exit status when standard output was closed by its reader: 128 + SIGPIPE.
 EXIT_BROKEN_PIPE = 128 + 13
 
 
@@ -86,8 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             os.dup2(devnull, sys.stdout.fileno())
             os.close(devnull)
         return EXIT_BROKEN_PIPE
-    except (SfcPinError, OSError, MemoryError) as exc:
-        # OSError: a file the command reads or writes; MemoryError: more than the machine has
+    except (SfcPinError, OSError, MemoryError) as exc:  # a file; more than the machine has
         print(f"error: {_flat(str(exc)) or type(exc).__name__}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Terminated as exc:

@@ -1,6 +1,4 @@
-"""The ``sfc-pin`` console script and ``python -m sfc_pin``: stop signals held from the first
-line, before the command line's modules are imported (docs/command-line.md#held-imports).
-Importing :mod:`sfc_pin.app.cli` from a program holds nothing."""
+"""The console script: stop signals held from its first line (docs/command-line.md#held-imports)."""
 
 from sfc_pin.stops import hold_from_start
 

@@ -1,5 +1,4 @@
-"""What a command imports with stop signals held (docs/command-line.md#held-imports): its own
-modules (``NEEDS`` of its module) and those its options call for."""
+"""What a command imports with stops held: its ``NEEDS``, its options' (docs/command-line.md)."""
 
 from __future__ import annotations
 
@@ -7,14 +6,12 @@ import argparse
 
 __all__ = ["DRAWING", "OPTION_NEEDS", "RUNNING", "needs"]
 
-#: What drawing a figure imports, pyplot and the Agg backend included, and what matplotlib
-#: imports only when it draws: contours, and Pillow's image formats when it saves.
+#: What drawing a figure imports, what matplotlib loads only when it draws and saves included.
 DRAWING = ("sfc_pin.viz.plots", "matplotlib", "matplotlib.pyplot",
            "matplotlib.backends.backend_agg", "contourpy", "PIL.BmpImagePlugin",
            "PIL.GifImagePlugin", "PIL.JpegImagePlugin", "PIL.PngImagePlugin",
            "PIL.PpmImagePlugin")
-#: What a run imports on its first call: robots by name, the default design's solvers and
-#: its one BLAS thread (a stop during a compiled module's start would become its ImportError).
+#: What a run imports on its first call: robots by name, the default design's solvers, BLAS.
 RUNNING = ("example_robot_data", "scipy.optimize", "threadpoolctl")
 
 #: Modules an option calls for when it is given (an option name, or ``name=value``).

@@ -19,9 +19,8 @@ def _cell(value: float, width: int) -> str:
 
 
 def metrics_table(results: Sequence[SimulationResult], transient: float | None = None) -> str:
-    """The runs' metrics, a row per run and joint: RMS and largest error [deg] or [m], RMS
-    error / joint range, peak torque and limit [N m] or [N], saturated samples [%], from
-    ``transient`` [s]."""
+    """The runs' metrics from ``transient`` [s], a row per run and joint: RMS and largest error
+    [deg] or [m], RMS error / range, peak torque and limit [N m] or [N], saturated samples [%]."""
     first = results[0].metrics(transient)
     label = max(12, *(len(r.controller) + 2 for r in results))
     joint = max(7, *(len(j) + 2 for r in results for j in r.joint_names))
@@ -63,8 +62,7 @@ class StderrProgress:
         now = time.perf_counter()
         if done >= total:
             if self.shown:
-                print(f"\r  simulated in {now - self.start:.1f} s   ", file=sys.stderr,
-                      flush=True)
+                print(f"\r  simulated in {now - self.start:.1f} s   ", file=sys.stderr, flush=True)
             self.start, self.shown = now, False  # ready for the next run
             return
         if now - self.start > 1.0 and now - self.last > 0.5:

@@ -1,5 +1,4 @@
-"""Robustness campaigns: paired Monte Carlo over robots, controllers and imperfections
-(docs/campaigns.md); :func:`run_campaign_folder` is ``sfc-pin campaign``'s Python form."""
+"""Paired Monte Carlo campaigns over robots, controllers and imperfections (docs/campaigns.md)."""
 
 from __future__ import annotations
 

@@ -37,9 +37,8 @@ def bench_campaign(samples: int, duration: float = 2.0) -> CampaignSpec:
         "name": "bench", "seed": 1, "runs": samples, "robots": ["ur5", "panda"],
         "controllers": ["sfc", "ctc"],
         "run": {"duration": duration, "dt": 1e-3, "transient": duration / 4},
-        "vary": {"payload": [0.0, 1.0], "mass_scale": [0.9, 1.1],
-                 "extra_friction": [0.0, 0.5], "initial_error": [0.0, 0.05],
-                 "encoder": [4096, 16384, 65536]}})
+        "vary": {"payload": [0.0, 1.0], "mass_scale": [0.9, 1.1], "extra_friction": [0.0, 0.5],
+                 "initial_error": [0.0, 0.05], "encoder": [4096, 16384, 65536]}})
 
 
 def engine_wall(spec: CampaignSpec, engine: str, jobs: int) -> float:

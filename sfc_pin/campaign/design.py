@@ -17,9 +17,8 @@ __all__ = ["SampleFactors", "sample_factors"]
 
 @dataclass(frozen=True)
 class SampleFactors:
-    """One sample's factors, in :class:`~sfc_pin.campaign.row.CampaignRow`'s units (None: ideal
-    sensing, no events, the robot's model), the starting error's ``signs`` (+1 or -1, shape
-    (nv,)), the ``actuator_seed`` (>= 0) of the jitter and drops, the ``varied`` fields."""
+    """One sample's factors in :class:`~sfc_pin.campaign.row.CampaignRow`'s units (None: ideal
+    sensing, no events, the robot's model), start error ``signs`` (+1 or -1), seeds, ``varied``."""
 
     payload: float
     mass_scale: float

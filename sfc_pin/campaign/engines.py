@@ -37,7 +37,6 @@ __all__ = ["BATCHES_PER_WORKER", "DASK_RESUBMITS", "ENGINES", "FORK_SERVER_PRELO
            "RowSink", "batches", "check_engine", "check_scheduler", "failed_row", "max_jobs",
            "open_engine", "require_dask", "run_campaign", "start_method", "worker_signals"]
 
-#: The engine names ``--engine`` accepts.
 ENGINES = ("process", "dask")
 #: A batch holds 1 / (BATCHES_PER_WORKER x workers) of the runs still to cut.
 BATCHES_PER_WORKER = 2
@@ -47,7 +46,6 @@ MAX_BATCH = 32
 JOBS_PER_CPU = 4
 #: Seconds to wait for a Dask scheduler's connection, as long for its handshake, then the client's.
 CONNECT_TIMEOUT = 10.0
-#: Address schemes of a running Dask scheduler that the engine accepts.
 SCHEDULER_SCHEMES = ("tcp",)
 #: Seconds to wait for the first worker of a running cluster (or for one to run again).
 WORKER_TIMEOUT = 60.0
@@ -294,16 +292,14 @@ def _probe_scheduler(address: str, timeout: float) -> None:
     where = f"cannot reach a Dask scheduler at {address}"
     try:
         resolve_address(address)  # a name that does not resolve: now, not after the retries
-        # in a thread of its own: this one may run a loop, as a notebook does
-        with concurrent.futures.ThreadPoolExecutor(1) as thread:
+        with concurrent.futures.ThreadPoolExecutor(1) as thread:  # this one may run a loop
             thread.submit(asyncio.run, handshake()).result()
     except (TimeoutError, asyncio.TimeoutError) as exc:  # connected, no handshake (3.10: two)
         raise _scheduler_error(f"{where}: no Dask handshake within {timeout:g} s (is it a "
                                "Dask scheduler?)", address) from exc
     except socket.gaierror as exc:
         raise _scheduler_error(f"{where}: {exc.strerror or exc}", address) from exc
-    except OSError as exc:  # a CommClosedError, or Dask's once its retries ran out
-        # closed once connected (each time, in Dask's retries)
+    except OSError as exc:  # closed once connected, or Dask's retries ran out
         if isinstance(exc, CommClosedError) or _closed_by_peer(exc.__cause__):
             raise _scheduler_error(f"{where}: the server closed the connection without a "
                                    "Dask handshake", address) from exc
@@ -331,8 +327,7 @@ def _closed_by_peer(exc: BaseException | None) -> bool:
 def _dask(spec: CampaignSpec, jobs: int, address: str | None) -> Iterator[Engine]:
     """The Dask engine on a local cluster (``address`` None) or the scheduler at ``address``."""
     require_dask()
-    # started before Dask is imported here, so that its imports and this one overlap
-    method = start_method("distributed") if address is None else None
+    method = start_method("distributed") if address is None else None  # overlaps Dask's import
     try:
         import dask
         from dask.distributed import Client, LocalCluster
@@ -349,9 +344,7 @@ def _dask(spec: CampaignSpec, jobs: int, address: str | None) -> Iterator[Engine
         if address is None:
             with dask.config.set({**LOCAL_CLUSTER_CONFIG,
                                   "distributed.worker.multiprocessing-method": method}):
-                # no log lines: failures reach the caller as exceptions, and workers stopped
-                # on an interrupt are not worth them; no dashboard, the scheduler's HTTP
-                # routes on a free port (another cluster may hold 8787; Dask then warns)
+                # no log lines (failures reach the caller), no dashboard, HTTP on a free port
                 cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
                                        host="127.0.0.1", dashboard_address=None,
                                        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
@@ -375,7 +368,7 @@ def _dask(spec: CampaignSpec, jobs: int, address: str | None) -> Iterator[Engine
                     raise _scheduler_error(f"no Dask worker joined {address} within "
                                            f"{WORKER_TIMEOUT:g} s", address) from exc
                 workers = max(1, len(client.scheduler_info().get("workers", {})))
-            # the robots prepared here, sent once to every worker (no files needed there)
+            # the robots prepared here, sent once to every worker
             [contexts] = client.scatter([prepared_contexts(spec)], broadcast=True)
             yield functools.partial(_dask_run, client, spec, contexts, workers=workers,
                                     scheduler=address)
@@ -452,7 +445,7 @@ def start_method(*extra: str) -> str:
         return "spawn"
     from multiprocessing import forkserver
 
-    # the list takes effect only if this process has no fork server yet
+    # the preload takes effect only if this process has no fork server yet
     multiprocessing.get_context("forkserver").set_forkserver_preload([*FORK_SERVER_PRELOAD, *extra])
     hup = {signal.SIGHUP} if hasattr(signal, "SIGHUP") else set()
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, hup)

@@ -29,7 +29,6 @@ from sfc_pin.simulation.budget import check_run_size
 __all__ = ["SUMMARY_FILE", "CampaignOutcome", "Progress", "campaign_record",
            "check_run_sizes", "row_check", "run_campaign_folder"]
 
-#: The summary's file name in the campaign folder.
 SUMMARY_FILE = "summary.json"
 
 #: ``progress(done, total)``: runs done (kept ones included) of all, at start and per batch.
@@ -53,13 +52,11 @@ class CampaignOutcome:
 def run_campaign_folder(spec: CampaignSpec, out: str | os.PathLike[str], *, engine: str = "process",
                         jobs: int | None = None, scheduler: str | None = None, resume: bool = False,
                         progress: Progress | None = None, plots: bool = True) -> CampaignOutcome:
-    """Run ``spec`` into the folder ``out`` (empty or absent unless ``resume``) and write its
-    summary and (with ``plots``) figures, on ``engine`` (``scheduler``: a running Dask
-    cluster's ``tcp://HOST:PORT``) with ``jobs`` workers (default the cores), ``progress``
-    called with (runs done, runs in all). Raises a SettingsError for a bad option, robot, run
-    size or folder, a MissingDependencyError for Dask without ``dask[distributed]``, an
-    OutputError for a folder that cannot be written; a KeyboardInterrupt is passed on once
-    the workers are stopped (the rows written kept)."""
+    """Run ``spec`` into the folder ``out`` (empty or absent unless ``resume``) on ``engine``
+    with ``jobs`` workers (default: the cores) or at ``scheduler`` (``tcp://HOST:PORT``), then
+    write its summary and (``plots``) figures; ``progress(runs done, runs in all)``. Raises
+    SettingsError (a bad option, robot, run size or folder), MissingDependencyError (Dask) or
+    OutputError; a KeyboardInterrupt passes on once the workers stop (the rows kept)."""
     jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     check_engine(engine, jobs, scheduler)
     if engine == "dask":

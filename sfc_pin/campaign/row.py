@@ -17,7 +17,6 @@ __all__ = ["COLUMNS", "IDEAL", "JUDGED", "NO_EVENTS", "STATUSES", "CampaignRow",
 
 #: A run's verdict: judged (ok, degraded, lost), or ended without metrics.
 Status = Literal["ok", "degraded", "lost", "diverged", "failed"]
-#: The statuses a row may have.
 STATUSES: tuple[Status, ...] = get_args(Status)
 #: Statuses of runs that reached their end and were judged (their metrics exist).
 JUDGED: tuple[Status, ...] = ("ok", "degraded", "lost")
@@ -34,23 +33,12 @@ FactorValue = float | int | str | None
 
 @dataclass(frozen=True, kw_only=True)
 class CampaignRow:
-    """The result of one run, a line of ``runs.csv`` (docs/campaigns.md), fields in column
-    order; a factor None when not known (a ``failed`` run), a metric NaN where the run gave
-    none (``error_unit`` then empty).
-
-    Attributes:
-        run_id: ``robot/controller/sample`` (the sample, 0-based, zero-padded to 6 digits).
-        payload: [kg]; initial_error, rms_error, max_error: [rad] or [m] (the largest
-            joint's; ``error_unit``: the joints' units, sorted, joined by ``|``); delay:
-            [samples]; jitter, wall_s: [s] (wall_s to 0.1 ms); extra_friction: ``C,V``
-            (Coulomb [N m], viscous [N m s/rad]); payload_schedule: ``T:KG[,T:KG...]``
-            ([s]:[kg]) or :data:`NO_EVENTS`; encoder: counts per revolution or :data:`IDEAL`
-            (likewise velocity_estimator); model: a robot name, URDF path or ``robot``.
-        mass_scale, friction_scale, drop_rate, rms_error_rel (RMS error over the range),
-            peak_torque_ratio, saturated_fraction: ratios [1].
-        status: The verdict (:data:`STATUSES`); message: why it is not ok, on one line.
-        varied: The varied fields not named factors, (name, value) (columns: :func:`columns`).
-    """
+    """One run's result, a line of ``runs.csv`` (columns: docs/campaigns.md); a factor None
+    when not known (a ``failed`` run), a metric NaN where the run gave none. Units: payload
+    [kg]; initial_error, rms_error, max_error [rad] or [m] (``error_unit``); delay [samples];
+    jitter, wall_s [s]; extra_friction ``C,V`` ([N m], [N m s/rad]); payload_schedule
+    ``T:KG[,...]`` ([s]:[kg]) or :data:`NO_EVENTS`; encoder [counts/rev] or :data:`IDEAL`; the
+    scales and ratios [1]; ``varied``: (name, value) of the other varied fields."""
 
     run_id: str
     robot: str
@@ -161,7 +149,6 @@ class CampaignRow:
 
 #: The columns of ``runs.csv``, in order: the fields of :class:`CampaignRow`.
 COLUMNS: tuple[str, ...] = tuple(f.name for f in fields(CampaignRow) if f.name != "varied")
-#: Each column's field type, as annotated.
 _KINDS = {f.name: str(f.type) for f in fields(CampaignRow) if f.name in COLUMNS}
 
 

@@ -56,8 +56,7 @@ def _paired(rows: Sequence[CampaignRow], a: str, b: str) -> dict[str, Any]:
 
 
 def summarize(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> dict[str, Any]:
-    """The campaign summary (JSON-ready): statistics per robot and controller, per pair of
-    controllers sample by sample (``median_difference``: a minus b) and per level."""
+    """The summary (JSON-ready): per robot and controller, per pair (a minus b), per level."""
     ordered = sorted(rows, key=lambda r: r.run_id)
     robots, laws = [e.name for e in spec.robots], spec.controllers
     cells = {(robot, c): [r for r in ordered if r.robot == robot and r.controller == c]
@@ -141,11 +140,10 @@ _RANGE_BINS = 10
 #: How a judged run not plainly ok is marked beside a box (under it): status or "saturated".
 _MARKS: dict[str, dict[str, Any]] = {
     "saturated": {"marker": "^", "facecolors": "none", "edgecolors": "tab:red", "s": 20,
-                  "linewidths": 0.8, "label": "saturated (some torque over its limit)"},
+                  "label": "saturated (some torque over its limit)"},
     "degraded": {"marker": "s", "facecolors": "none", "edgecolors": "tab:orange", "s": 16,
-                 "linewidths": 0.8, "label": "degraded (error over the tolerance)"},
-    "lost": {"marker": "x", "c": "k", "s": 20, "linewidths": 0.8,
-             "label": "lost (error over 4 x the tolerance)"},
+                 "label": "degraded (error over the tolerance)"},
+    "lost": {"marker": "x", "c": "k", "s": 20, "label": "lost (error over 4 x the tolerance)"},
 }
 #: Colours of the controllers' boxes (none red, orange or black: the marks' colours).
 _LAW_COLOURS = ("tab:blue", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive",
@@ -308,7 +306,7 @@ def _errors_figure(spec: CampaignSpec, rows: Sequence[CampaignRow]) -> Any:
                         (_saturated(r) if kind == "saturated" else r.status == kind)]
                 if pick:
                     ax.scatter([marked_x[k] for k in pick], [y[k] for k in pick], zorder=1.5,
-                               alpha=0.7, **style)
+                               alpha=0.7, linewidths=0.8, **style)
             _level_ticks(ax, labels)
             ax.set_xlim(-0.6, len(labels) - 0.4)
             _log_scale_if_positive(ax, values)

@@ -25,14 +25,10 @@ else:  # pragma: no cover - exercised on Python 3.10 only
 __all__ = ["MAX_FIELD_LENGTH", "MAX_JOINTS", "MAX_MAGNITUDE", "MAX_TOML_BYTES", "bank_to_toml",
            "load_bank_toml", "toml_joint_names"]
 
-#: Largest bank file read [bytes].
-MAX_TOML_BYTES = 1024 * 1024
-#: Most joints one bank file may hold.
-MAX_JOINTS = 1024
-#: Most numbers in one field (breakpoints or output singletons) and rows in a rule table.
-MAX_FIELD_LENGTH = 64
-#: Largest |breakpoint| or |singleton| in its unit ([rad], [rad/s]...): the check would overflow.
-MAX_MAGNITUDE = 1e12
+MAX_TOML_BYTES = 1024 * 1024  #: Largest bank file read [bytes].
+MAX_JOINTS = 1024  #: Most joints one bank file may hold.
+MAX_FIELD_LENGTH = 64  #: Most numbers in one field, and rows or columns in a rule table.
+MAX_MAGNITUDE = 1e12  #: Largest |breakpoint| or |singleton| [its unit]; the check overflows beyond.
 
 _NUMBER_FIELDS = ("error", "error_rate", "output")
 _FIELDS = (*_NUMBER_FIELDS, "rules")

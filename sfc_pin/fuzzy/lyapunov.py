@@ -25,10 +25,6 @@ class LyapunovFunction:
             cum = np.concatenate([[0.0], np.cumsum(seg)])
             self._tables.append((nodes, values, cum - cum[len(part.error)]))
 
-    def potential(self, e: npt.ArrayLike) -> np.ndarray:
-        """``sum_i int_0^{e_i} phi_i(xi, 0) d xi`` per row of ``e`` ((n,) or (T, n))."""
-        return self.joint_potential(e).sum(axis=-1)
-
     def joint_potential(self, e: npt.ArrayLike) -> np.ndarray:
         """Each joint's ``int_0^{e_i} phi_i(xi, 0) d xi``, same shape as ``e``."""
         ea = np.asarray(e, dtype=float)
@@ -46,5 +42,6 @@ class LyapunovFunction:
         return out
 
     def __call__(self, e: npt.ArrayLike, de: npt.ArrayLike) -> np.ndarray:
-        """V(e, e') per row; e [rad] or [m], e' [rad/s] or [m/s]."""
-        return 0.5 * np.sum(np.asarray(de, dtype=float) ** 2, axis=-1) + self.potential(e)
+        """V(e, e') per row ((n,) or (T, n)); e [rad] or [m], e' [rad/s] or [m/s]."""
+        kinetic = 0.5 * np.sum(np.asarray(de, dtype=float) ** 2, axis=-1)
+        return kinetic + self.joint_potential(e).sum(axis=-1)

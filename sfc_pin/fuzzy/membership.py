@@ -23,8 +23,7 @@ class Cell(NamedTuple):
 
 def validate_breakpoints(values: Sequence[float] | ArrayLike, *, joint: str | None = None,
                          field: str = "breakpoints", symbol: str = "p") -> tuple[float, ...]:
-    """Return ``values`` as a tuple of floats, checked to be finite, > 0, strictly increasing;
-    ``symbol`` names them in messages (``p`` for breakpoints, ``y`` for singletons)."""
+    """``values`` as floats, finite, > 0, strictly increasing; ``symbol`` names them in messages."""
 
     def fail(message: str) -> SettingsError:
         return SettingsError(f"field {field!r}: {message}", joint=joint, field=field, value=values)
@@ -45,8 +44,7 @@ def validate_breakpoints(values: Sequence[float] | ArrayLike, *, joint: str | No
 
 
 def symmetric_nodes(breakpoints: Sequence[float] | ArrayLike) -> np.ndarray:
-    """Nodes ``[-pK, ..., -p1, 0, p1, ..., pK]`` of the partition with breakpoints ``p``, in
-    the breakpoints' units ([rad] or [m] for the error, per second for its rate)."""
+    """Nodes ``[-pK, ..., 0, ..., pK]`` of breakpoints ``p``, in their units ([rad], [rad/s])."""
     p = np.asarray(validate_breakpoints(breakpoints), dtype=float)
     return np.concatenate((-p[::-1], [0.0], p))
 
@@ -99,8 +97,7 @@ class NodeStack:
 
     def cell(self, x: ArrayLike) -> Cell:
         """Cell index and weight of ``x`` (shape (..., n), input k in column k) on each input's
-        nodes, clamped to the outer ones; the index counts the interior nodes strictly below x
-        (a padded row never selects its repeated last node): NaN gives index 0, weight NaN."""
+        nodes, clamped; the index counts interior nodes strictly below x (NaN: 0, weight NaN)."""
         xc = np.minimum(np.maximum(np.asarray(x, dtype=float), self._first), self._last)
         index = (xc[..., np.newaxis] > self._inner).sum(axis=-1)
         at = self._base + index

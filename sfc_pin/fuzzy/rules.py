@@ -68,14 +68,12 @@ def _validate_rules(rules: Any, n_rows: int, n_cols: int, n_levels: int,
 
 @dataclass(frozen=True)
 class JointPartition:
-    """One joint's partitions and rules (paper Sec. 5): breakpoints ``error`` [rad] ([m] if
-    prismatic) and ``error_rate`` [rad/s] ([m/s]), singletons ``output`` [rad/s^2] ([m/s^2]);
-    ``rules``: levels, rows the error sets -K1..K1, columns the rate sets -K2..K2."""
+    """One joint's partitions and rules (paper Sec. 5)."""
 
-    error: tuple[float, ...]
-    error_rate: tuple[float, ...]
-    output: tuple[float, ...]
-    rules: tuple[tuple[int, ...], ...] = TABLE_1
+    error: tuple[float, ...]  # breakpoints [rad] ([m] if prismatic)
+    error_rate: tuple[float, ...]  # breakpoints [rad/s] ([m/s])
+    output: tuple[float, ...]  # singletons [rad/s^2] ([m/s^2])
+    rules: tuple[tuple[int, ...], ...] = TABLE_1  # levels; rows: error sets, columns: rate sets
     name: str = ""
 
     def __post_init__(self) -> None:
@@ -105,20 +103,14 @@ class JointPartition:
         return symmetric_nodes(self.error_rate)
 
     @property
-    def singletons(self) -> np.ndarray:
-        """Output singletons ``[-yK, ..., -y1, 0, y1, ..., yK]`` [rad/s^2] or [m/s^2]."""
-        return symmetric_nodes(self.output)
-
-    @property
     def table(self) -> np.ndarray:
-        """Rule consequents as values, shape ``(N1, N2)`` [rad/s^2] or [m/s^2]."""
+        """Rule consequents, of singletons ``[-yK, ..., 0, ..., yK]``, shape (N1, N2) [rad/s^2]."""
         levels = np.asarray(self.rules, dtype=int)
-        return self.singletons[levels + len(self.output)]
+        return symmetric_nodes(self.output)[levels + len(self.output)]
 
 
 class RuleGrid:
-    """n joints' phi as bilinear interpolation of their singleton tables (eq. (8),
-    docs/method.md#the-method), in NumPy and in the compiled kernel; ``tables``: per joint
+    """n joints' phi, eq. (8), by bilinear interpolation in NumPy or compiled; ``tables``: per joint
     (error nodes (N1,) [rad], rate nodes (N2,) [rad/s], singletons (N1, N2) [rad/s^2])."""
 
     __slots__ = ("_base", "_compiled", "_error", "_flat", "_rate", "_stride", "_tables")
@@ -158,8 +150,7 @@ class RuleGrid:
 
 
 class SectorialFuzzyController:
-    """The map phi(x1, x2) of one joint, paper eq. (8): ``__call__`` as the interpolation of
-    :class:`RuleGrid`, :meth:`evaluate_eq8` literally."""
+    """One joint's phi(x1, x2), eq. (8), by :class:`RuleGrid` or :meth:`evaluate_eq8` literally."""
 
     __slots__ = ("_grid", "_nodes1", "_nodes2", "_partition", "_table")
 
@@ -208,8 +199,7 @@ class SectorialFuzzyController:
     def __call__(self, e: ArrayLike, de: ArrayLike) -> np.ndarray: ...
 
     def __call__(self, e: ArrayLike, de: ArrayLike) -> np.ndarray | float:
-        """phi(e, de) [rad/s^2] for error e [rad] and rate de [rad/s]: a float for two Python
-        (or NumPy float) scalars, otherwise an array of the broadcast shape."""
+        """phi(e, de) [rad/s^2] of error e [rad], rate de [rad/s]: float of scalars, else array."""
         if isinstance(e, (float, int)) and isinstance(de, (float, int)):
             handle = self._grid.compiled
             if handle is not None:

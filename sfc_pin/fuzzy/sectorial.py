@@ -116,11 +116,9 @@ def _merge_areas(grid: _Grid, labels: Mapping[tuple[int, int], Label]) -> list[R
         for key in runs:
             open_rects.setdefault(key, i)
     rects.sort()
-    return [
-        Region(e=(float(grid.a[i0]), float(grid.a[i1 + 1])),
-               de=(float(grid.b[j0]), float(grid.b[j1 + 1])), everywhere=label == "all")
-        for i0, i1, j0, j1, label in rects
-    ]
+    return [Region(e=(float(grid.a[i0]), float(grid.a[i1 + 1])),
+                   de=(float(grid.b[j0]), float(grid.b[j1 + 1])), everywhere=label == "all")
+            for i0, i1, j0, j1, label in rects]
 
 
 def _runs(indices: list[int]) -> list[tuple[int, int]]:
@@ -183,8 +181,7 @@ _P3: dict[str, tuple[str, str, Mode]] = {
 
 
 def _p3(grid: _Grid, axis: str) -> PropertyCheck:
-    """P3a (axis "e") or P3b (axis "de"), bound the largest |slope| and smallest_bound the
-    smallest valid constant."""
+    """P3a (axis "e") or P3b ("de"): ``bound`` the largest |slope|, ``smallest_bound`` the least."""
     name, statement, mode = _P3[axis]
     inner = grid.t[1:-1, 1:-1]
     nodes = grid.a[1:-1] if axis == "e" else grid.b[1:-1]

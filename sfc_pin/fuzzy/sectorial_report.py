@@ -17,17 +17,12 @@ from sfc_pin.errors import UnknownNameError
 __all__ = ["JointReport", "PropertyCheck", "Region", "SectorialReport", "StabilityCondition"]
 
 
-def _json_float(value: float) -> float | str:
-    return str(float(value)) if math.isinf(value) else float(value)
-
-
 @dataclass(frozen=True)
 class Region:
-    """Closed rectangle ``e in [e[0], e[1]]``, ``de in [de[0], de[1]]`` of a joint's plane,
-    in [rad] and [rad/s] (or [m] and [m/s]); sides may be infinite."""
+    """Closed rectangle ``e in [e[0], e[1]]``, ``de in [de[0], de[1]]``; sides may be infinite."""
 
-    e: tuple[float, float]
-    de: tuple[float, float]
+    e: tuple[float, float]  # [rad] or [m]
+    de: tuple[float, float]  # [rad/s] or [m/s]
     everywhere: bool  # True: the property fails at every point of the region; False: on a part
 
     @property
@@ -44,8 +39,9 @@ class Region:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form; infinite bounds as ``"-inf"`` / ``"inf"``."""
-        return {"e": [_json_float(v) for v in self.e], "de": [_json_float(v) for v in self.de],
-                "everywhere": self.everywhere, "kind": self.kind}
+        e, de = ([str(float(x)) if math.isinf(x) else float(x) for x in side]
+                 for side in (self.e, self.de))
+        return {"e": e, "de": de, "everywhere": self.everywhere, "kind": self.kind}
 
 
 @dataclass(frozen=True)
@@ -154,8 +150,7 @@ class SectorialReport:
                          "infinite bounds as '-inf'/'inf'"}
 
     def format(self, degrees: bool = True, prismatic: Collection[str] = ()) -> str:
-        """A readable report; e and de in [deg] and [deg/s] when ``degrees`` (except the
-        joints named in ``prismatic``, always in [m] and [m/s])."""
+        """A readable report; e, de in [deg], [deg/s] if ``degrees`` (``prismatic``: [m], [m/s])."""
         lines: list[str] = ["Sectorial properties of the fuzzy bank (paper Sec. 3 and 4)"]
         for joint in self.joints:
             in_degrees = degrees and joint.name not in prismatic

@@ -1,5 +1,4 @@
-"""Recordings made on a robot given as the truth: in closed loop, or from its inverse
-dynamics (docs/identify.md#data)."""
+"""Recordings of a truth robot: in closed loop or by inverse dynamics (docs/identify.md#data)."""
 
 from __future__ import annotations
 
@@ -42,9 +41,8 @@ class Measurement:
 def record_truth(truth: Robot, nominal: Robot, excitation: FourierExcitation,
                  duration: float, measurement: Measurement, *, seed: int = 0,
                  progress: Progress | None = None) -> Recording:
-    """A recording of ``truth`` following ``excitation`` for ``duration`` [s]: in closed loop with
-    ``nominal`` as the controller's model, or exact (``measurement.exact``); encoder positions (then
-    no velocities) when there is one; ``seed`` seeds the torque noise [N m]."""
+    """A recording of ``truth`` following ``excitation`` for ``duration`` [s], in closed loop on the
+    ``nominal`` model or exact; encoder positions (no velocities) if one; ``seed``: noise [N m]."""
     imp = measurement.imperfections
     if measurement.exact:
         t = np.arange(0.0, duration + measurement.dt / 2, measurement.dt)
@@ -58,7 +56,6 @@ def record_truth(truth: Robot, nominal: Robot, excitation: FourierExcitation,
     else:
         from sfc_pin.runs.execute import execute
         from sfc_pin.runs.spec import RobotSpec, RunSpec
-
         with tempfile.TemporaryDirectory(prefix="sfc-pin-identify.") as folder:
             path = os.path.join(folder, "excitation.csv")
             write_excitation_csv(excitation, nominal, duration, path)

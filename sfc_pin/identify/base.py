@@ -1,5 +1,4 @@
-"""Base parameters: the combinations of the full parameters that the torques determine
-(Gautier's numerical method: docs/identify.md#base-parameters)."""
+"""Base parameters: the combinations the torques determine (docs/identify.md#base-parameters)."""
 
 from __future__ import annotations
 
@@ -15,12 +14,9 @@ from sfc_pin.model.trajectory import DEFAULT_VELOCITY_LIMIT, position_range
 
 __all__ = ["RANK_TOLERANCE", "BaseParameters", "base_parameters", "random_states"]
 
-#: Relative size of a pivot of R below which a column counts as dependent.
-RANK_TOLERANCE = 1e-9
-#: Norm of a regressor column, relative to the largest, below which it is zero.
-ZERO_COLUMN = 1e-10
-#: States the regressor is stacked over, per full parameter.
-STATES_PER_PARAMETER = 4
+RANK_TOLERANCE = 1e-9  #: Relative size of a pivot of R below which a column is dependent.
+ZERO_COLUMN = 1e-10  #: Norm of a regressor column, relative to the largest, below which it is 0.
+STATES_PER_PARAMETER = 4  #: States the regressor is stacked over, per full parameter.
 
 
 @dataclass(frozen=True)
@@ -75,8 +71,7 @@ def base_parameters(robot: Robot, seed: int = 0,
     # a column of round-off alone is zero, not scaled up to look independent
     live = norms > ZERO_COLUMN * norms.max()
     scale = np.where(live, norms, 1.0)
-    _, r, pivots = scipy.linalg.qr(np.where(live, y / scale, 0.0), mode="economic",
-                                   pivoting=True)
+    _, r, pivots = scipy.linalg.qr(np.where(live, y / scale, 0.0), mode="economic", pivoting=True)
     diag = np.abs(np.diag(r))
     rank = int(np.sum(diag > tolerance * diag[0]))
     columns, dependent = pivots[:rank], pivots[rank:]
@@ -88,7 +83,6 @@ def base_parameters(robot: Robot, seed: int = 0,
                   for i, col in enumerate(columns))
     return BaseParameters(
         columns=columns, dependent=dependent, combination=k, names=names, tolerance=tolerance,
-        method=(f"QR with column pivoting of the regressor stacked over {samples} random "
-                f"states (columns scaled to unit norm, those below {ZERO_COLUMN:g} of the "
-                f"largest taken as zero), rank = pivots above {tolerance:g} times the "
-                "largest"))
+        method=(f"QR with column pivoting of the regressor stacked over {samples} random states "
+                f"(columns scaled to unit norm, those below {ZERO_COLUMN:g} of the largest taken "
+                f"as zero), rank = pivots above {tolerance:g} times the largest"))

@@ -1,5 +1,4 @@
-"""Physically consistent link parameters matching the fitted base parameters, by least squares on
-log-Cholesky parameters (method: docs/identify.md#physical-consistency)."""
+"""Consistent link parameters for the base parameters (docs/identify.md#physical-consistency)."""
 
 from __future__ import annotations
 
@@ -15,23 +14,17 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.identify.base import BaseParameters
 from sfc_pin.identify.regressor import ParameterLayout
 
-__all__ = ["PRIOR_SPREAD", "ConsistentFit", "consistent_parameters", "from_log_cholesky",
-           "is_consistent", "log_cholesky", "pseudo_inertia_eigenvalues"]
+__all__ = ["PRIOR_SPREAD", "ConsistentFit", "consistent_parameters", "is_consistent",
+           "log_cholesky", "pseudo_inertia_eigenvalues"]
 
-#: Spread of the prior toward the URDF in log-Cholesky coordinates (logs; [m] off the diagonal).
-PRIOR_SPREAD = 1.0
-#: Spread of the prior on friction [N m s/rad], [N m] and offsets [N m].
-FRICTION_SPREAD = 10.0
-#: Relative floor on the base parameters' standard deviations (noise-free data keep a weight).
-COVARIANCE_FLOOR = 1e-10
+PRIOR_SPREAD = 1.0  #: The prior's spread toward the URDF, log-Cholesky (logs; [m] off-diagonal).
+FRICTION_SPREAD = 10.0  #: The prior's spread on friction [N m s/rad], [N m] and offsets [N m].
+COVARIANCE_FLOOR = 1e-10  #: Base parameters' relative std floor (noise-free data keep a weight).
 #: The relative floors of the stages before the last (COVARIANCE_FLOOR), while above the data's.
 CONTINUATION = (1e-2, 1e-4, 1e-6, 1e-8)
-#: Most residual evaluations of one solve.
-MAX_EVALUATIONS = 400
-#: least_squares' tolerances (ftol, xtol, gtol).
-TOLERANCE = 1e-12
-#: Start of a body whose URDF values are inconsistent: mass [kg], rotational inertia [kg m^2].
-EMPTY_BODY = (1e-3, 1e-6)
+MAX_EVALUATIONS = 400  #: Most residual evaluations of one solve.
+TOLERANCE = 1e-12  #: least_squares' tolerances (ftol, xtol, gtol).
+EMPTY_BODY = (1e-3, 1e-6)  #: Start of a body inconsistent in the URDF: mass [kg], inertia [kg m^2].
 
 
 def pseudo_inertia_eigenvalues(dynamic: npt.ArrayLike) -> np.ndarray:
@@ -57,15 +50,8 @@ def log_cholesky(dynamic: npt.ArrayLike) -> np.ndarray:
                             field="inertia") from None
     u = flip @ lower @ flip  # upper triangular, J = U U^T
     e = u[3, 3]
-    return np.array([np.log(e), np.log(u[0, 0] / e), np.log(u[1, 1] / e),
-                     np.log(u[2, 2] / e), u[0, 1] / e, u[1, 2] / e, u[0, 2] / e,
-                     u[0, 3] / e, u[1, 3] / e, u[2, 3] / e])
-
-
-def from_log_cholesky(theta: npt.ArrayLike) -> np.ndarray:
-    """The ten inertial parameters of log-Cholesky parameters ``theta``."""
-    return np.asarray(pin.LogCholeskyParameters(np.asarray(theta, dtype=float))
-                      .toDynamicParameters())
+    return np.array([np.log(e), np.log(u[0, 0] / e), np.log(u[1, 1] / e), np.log(u[2, 2] / e),
+                     u[0, 1] / e, u[1, 2] / e, u[0, 2] / e, u[0, 3] / e, u[1, 3] / e, u[2, 3] / e])
 
 
 @dataclass(frozen=True)
@@ -78,9 +64,8 @@ class ConsistentFit:
     iterations: int  # evaluations least_squares made
 
 
-def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
-                          beta: npt.ArrayLike, covariance: npt.ArrayLike,
-                          nominal: npt.ArrayLike) -> ConsistentFit:
+def consistent_parameters(layout: ParameterLayout, base: BaseParameters, beta: npt.ArrayLike,
+                          covariance: npt.ArrayLike, nominal: npt.ArrayLike) -> ConsistentFit:
     """Consistent full parameters nearest ``beta`` (of ``covariance``), and ``nominal`` where the
     data leave them free, friction >= 0; SettingsError for shapes not of ``layout``, ``base``."""
     b, cov, nom = (np.asarray(x, dtype=float) for x in (beta, covariance, nominal))
@@ -96,12 +81,12 @@ def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
     lower[10 * nb:10 * nb + 2 * nb] = 0.0  # viscous and Coulomb friction >= 0
 
     def full(x: np.ndarray) -> np.ndarray:
-        inertial = [from_log_cholesky(x[10 * i:10 * i + 10]) for i in range(nb)]
+        inertial = [pin.LogCholeskyParameters(x[10 * i:10 * i + 10]).toDynamicParameters()
+                    for i in range(nb)]
         return np.concatenate([*inertial, x[10 * nb:]])
 
     def residual(x: np.ndarray) -> np.ndarray:
-        return np.concatenate([to_base @ full(x) - target,
-                               (x[:10 * nb] - theta0) / PRIOR_SPREAD,
+        return np.concatenate([to_base @ full(x) - target, (x[:10 * nb] - theta0) / PRIOR_SPREAD,
                                (x[10 * nb:] - x0[10 * nb:]) / FRICTION_SPREAD])
 
     def jacobian(x: np.ndarray) -> np.ndarray:
@@ -118,7 +103,6 @@ def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
     x, evaluations = x0, 0
     big = max(float(np.abs(b).max()), 1.0)
     for spread in (*CONTINUATION, COVARIANCE_FLOOR):
-        # the data's weight raised in stages, each from the last (docs/identify.md)
         floor = spread * np.maximum(np.abs(b), spread * big)
         w, u = np.linalg.eigh(0.5 * (cov + cov.T) + np.diag(floor**2))
         root = (u / np.sqrt(w)).T  # root^T root = (cov + floor^2)^-1
@@ -126,9 +110,8 @@ def consistent_parameters(layout: ParameterLayout, base: BaseParameters,
         solution = scipy.optimize.least_squares(residual, x, method="lm", **options)
         x, evaluations = solution.x, evaluations + int(solution.nfev)
         if np.any(x[10 * nb:12 * nb] < 0):  # friction >= 0: solve again within the bounds
-            solution = scipy.optimize.least_squares(residual, np.maximum(x, lower),
-                                                    bounds=(lower, np.inf), method="trf",
-                                                    **options)
+            solution = scipy.optimize.least_squares(
+                residual, np.maximum(x, lower), bounds=(lower, np.inf), method="trf", **options)
             x, evaluations = solution.x, evaluations + int(solution.nfev)
         if floor.max() ** 2 <= np.diag(cov).min():
             break  # the data's own spread is reached

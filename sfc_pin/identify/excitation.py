@@ -1,5 +1,4 @@
-"""Exciting trajectories: a finite Fourier series per joint, optimised for the regressor
-(Swevers et al., 1997). Design and checks: docs/identify.md#excitation."""
+"""Exciting trajectories: Fourier series tuned to the regressor (docs/identify.md#excitation)."""
 
 from __future__ import annotations
 
@@ -30,12 +29,9 @@ __all__ = ["DEFAULT_ACCELERATION_LIMIT", "Excitation", "ExcitationLimits",
 
 #: Acceleration limit assumed for a joint (URDFs give none) [rad/s^2] or [m/s^2].
 DEFAULT_ACCELERATION_LIMIT = {"rad": 8.0, "m": 2.0}
-#: Samples per period on which candidates are scaled to their limits.
-GRID = 1024
-#: Share of the scale that touches the limits on the grid that a candidate takes.
-GRID_SHARE = 0.99
-#: Sample period of the final check [s].
-CHECK_STEP = 1e-3
+GRID = 1024  #: Samples per period on which candidates are scaled to their limits.
+GRID_SHARE = 0.99  #: Share of the scale that touches the limits on the grid that a candidate takes.
+CHECK_STEP = 1e-3  #: Sample period of the final check [s].
 
 
 @dataclass(frozen=True)
@@ -59,8 +55,7 @@ class ExcitationLimits:
                                     value=getattr(self, name))
 
     def bounds(self, robot: Robot) -> dict[str, np.ndarray]:
-        """Per joint: ``lower``, ``upper`` positions [rad] or [m], ``velocity``,
-        ``acceleration`` and ``torque`` limits (inf where none)."""
+        """Per joint limits: ``lower``, ``upper`` [rad] or [m], velocity, acceleration, torque."""
         lo, hi = position_range(robot)
         pad = self.position_margin * (hi - lo)
         vmax = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit] for j in robot.joints])
@@ -160,8 +155,7 @@ class _Designer:
         return np.abs(tau).max(0) / self.bounds["torque"]
 
     def score(self, x: np.ndarray) -> float:
-        series = self.series(x)
-        y = self.regressor(series, self.score_times)
+        y = self.regressor(self.series(x), self.score_times)
         yb = y[:, self.base.columns]
         # cond(Y) = sqrt(cond(Y^T Y)), from the Gram's eigenvalues (cheaper than an SVD)
         w = np.linalg.eigvalsh(yb.T @ yb)
@@ -173,13 +167,11 @@ class _Designer:
 
 def design_excitation(robot: Robot, base: BaseParameters, *, period: float = 10.0,
                       harmonics: int = 5, seed: int = 0, restarts: int = 2,
-                      limits: ExcitationLimits | None = None,
-                      friction: Friction | None = None, evaluations: int = 500
-                      ) -> Excitation:
+                      limits: ExcitationLimits | None = None, friction: Friction | None = None,
+                      evaluations: int = 500) -> Excitation:
     """An excitation of ``harmonics`` (>= 2) per joint over ``period`` [s] conditioning ``base``'s
-    columns for the nominal ``robot`` (its ``friction``, default the URDF's) inside ``limits``:
-    ``restarts`` Powell searches of ``evaluations`` from starts seeded by ``seed``
-    (docs/identify.md#excitation); SettingsError when no scaling keeps the torques inside."""
+    columns for the nominal ``robot`` and ``friction`` (default the URDF's) inside ``limits``, by
+    ``restarts`` Powell searches of ``evaluations`` (``seed``); SettingsError: no scaling fits."""
     integer("harmonics", harmonics, low=2)
     number("period", period, low=0, above=True, unit="[s]")
     lim = limits if limits is not None else ExcitationLimits()
@@ -197,35 +189,30 @@ def design_excitation(robot: Robot, base: BaseParameters, *, period: float = 10.
     s = np.linalg.svd(y[:, base.columns], compute_uv=False)
     check_excitation(series, robot, lim, designer.nominal)
     return Excitation(trajectory=series, condition=float(s[0] / s[-1]),
-                      peak_torque_share=designer.torque_share(y) * lim.torque_share,
-                      limits=lim)
-
-
-def _scaled(series: FourierExcitation, factor: float) -> FourierExcitation:
-    return FourierExcitation(series.period, series.offset, factor * series.a,
-                             factor * series.b)
+                      peak_torque_share=designer.torque_share(y) * lim.torque_share, limits=lim)
 
 
 def _inside_torques(designer: _Designer, series: FourierExcitation) -> FourierExcitation:
-    """``series`` scaled about its offsets (bisection) until the nominal torques stay in their
-    share of the effort limits at 1 ms over a period."""
+    """``series`` scaled about its offsets (bisection) until its nominal torques fit at 1 ms."""
     times = np.arange(0.0, series.period, CHECK_STEP)
 
+    def scaled(factor: float) -> FourierExcitation:
+        return FourierExcitation(series.period, series.offset, factor * series.a, factor * series.b)
+
     def fits(factor: float) -> bool:
-        y = designer.regressor(_scaled(series, factor), times)
+        y = designer.regressor(scaled(factor), times)
         return bool(np.all(designer.torque_share(y) <= 1.0))
 
     if fits(1.0):
         return series
     lo, hi = 0.0, 1.0
     if not fits(lo):
-        raise SettingsError("the nominal model's torques at rest at the excitation's "
-                            "offsets exceed the allowed share of the effort limits",
-                            field="torque_share")
+        raise SettingsError("the nominal model's torques at rest at the excitation's offsets "
+                            "exceed the allowed share of the effort limits", field="torque_share")
     for _ in range(30):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if fits(mid) else (lo, mid)
-    return _scaled(series, lo)
+    return scaled(lo)
 
 
 def check_excitation(series: FourierExcitation, robot: Robot, limits: ExcitationLimits,

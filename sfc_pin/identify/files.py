@@ -18,8 +18,7 @@ from sfc_pin.outputs import OutputSet
 
 __all__ = ["FILES", "output_set", "report", "write_files"]
 
-#: The files written in the output folder.
-FILES = ("identified.urdf", "excitation.csv", "torques.png", "report.json")
+FILES = ("identified.urdf", "excitation.csv", "torques.png", "report.json")  #: The folder's files.
 
 
 def output_set(folder: str | os.PathLike[str], *, plot: bool = True,
@@ -40,8 +39,7 @@ def output_set(folder: str | os.PathLike[str], *, plot: bool = True,
 
 def write_files(result: Identification, out: OutputSet, folder: str | os.PathLike[str], *,
                 plot: bool = True) -> None:
-    """Stage every file of ``result`` in ``out`` (made by :func:`output_set`, with
-    ``excitation`` when ``result`` has one) and commit."""
+    """Stage every file of ``result`` in ``out`` (from :func:`output_set`) and commit."""
     path = Path(folder)
     with out:
         out.write_with(path / "identified.urdf",
@@ -52,7 +50,6 @@ def write_files(result: Identification, out: OutputSet, folder: str | os.PathLik
                 trajectory, result.robot, result.duration, tmp))
         if plot:
             from sfc_pin.identify.plot import plot_torques
-
             out.write_with(path / "torques.png", lambda tmp: plot_torques(result, tmp))
         out.write_json(path / "report.json", report(result))
 
@@ -83,38 +80,33 @@ def report(result: Identification) -> dict[str, Any]:
                   "coulomb": "N m", "mass": "kg", "length": "m", "inertia": "kg m^2"},
         "parameters": {"links": links, "viscous": per_joint(p[lay.viscous]),
                        "coulomb": per_joint(p[lay.coulomb]), "offset": per_joint(p[lay.offset])},
-        "standard_deviations": {kind: joint_std(kind)
-                                for kind in ("viscous", "coulomb", "offset")},
+        "standard_deviations": {kind: joint_std(kind) for kind in ("viscous", "coulomb", "offset")},
         "base_parameters": {
             "count": result.base.count, "method": result.base.method,
             "rank_tolerance": result.base.tolerance, "names": list(result.base.names),
             "values": fit.beta.tolist(), "standard_deviations": std.tolist(),
             "consistent_values": result.base.of(p).tolist()},
-        "fit": {"condition_number": fit.condition, "rows": fit.rows,
-                "samples": result.samples, "duration_s": result.duration,
-                "joint_residual_std": per_joint(fit.joint_std)},
+        "fit": {"condition_number": fit.condition, "rows": fit.rows, "samples": result.samples,
+                "duration_s": result.duration, "joint_residual_std": per_joint(fit.joint_std)},
         "physical_consistency": {
-            "method": "log-Cholesky parameters of every body (pseudo-inertia positive "
-                      "definite) by scipy.optimize.least_squares on the base parameters' "
-                      "misfit, weighted by their inverse covariance, with a weak prior "
-                      "toward the URDF",
+            "method": "log-Cholesky parameters of every body (pseudo-inertia positive definite) "
+                      "by scipy.optimize.least_squares on the base parameters' misfit, weighted by "
+                      "their inverse covariance, with a weak prior toward the URDF",
             "base_residual": result.consistent.base_residual,
             "min_pseudo_inertia_eigenvalue": result.consistent.min_eigenvalue},
         "validation": {
             "held_out": "a second excitation (seed + 1)" if result.held_out is not None
             else "the validation log, or the last quarter of the log",
-            "compared": "measured torques low-passed as the positions are, where the joint "
-                        "slides",
+            "compared": "measured torques low-passed as the positions are, where the joint slides",
             **{name: per_joint(getattr(validation, name))
                for name in ("rms_torque", "nominal_rms_torque", "relative_rms_torque",
                             "nominal_relative_rms_torque", "unfiltered_rms_torque")}},
         "seconds": result.seconds,
     }
-    if result.excitation is not None:
-        record["excitation"] = {**result.excitation.trajectory.to_dict(),
-                                "condition_number": result.excitation.condition,
-                                "peak_torque_share": result.excitation.peak_torque_share
-                                .tolist()}
+    if (excitation := result.excitation) is not None:
+        record["excitation"] = {**excitation.trajectory.to_dict(),
+                                "condition_number": excitation.condition,
+                                "peak_torque_share": excitation.peak_torque_share.tolist()}
     errors = result.base_error()
     if errors is not None:
         record["truth"] = {"base_parameter_relative_error_max": float(errors.max()),

@@ -1,5 +1,4 @@
-"""Weighted least squares of the base parameters on measured torques, on the rows where each
-joint slides (two steps: docs/identify.md#fit)."""
+"""Weighted least squares of the base parameters where the joints slide (docs/identify.md#fit)."""
 
 from __future__ import annotations
 
@@ -12,8 +11,7 @@ from sfc_pin.errors import SettingsError
 
 __all__ = ["STICTION_SPEED", "BaseFit", "fit_base"]
 
-#: Joint speed [rad/s] or [m/s] below which its rows are not fitted (docs/identify.md#fit).
-STICTION_SPEED = 0.05
+STICTION_SPEED = 0.05  #: Joint speed [rad/s] or [m/s] below which its rows are not fitted.
 
 
 @dataclass(frozen=True)
@@ -28,8 +26,7 @@ class BaseFit:
     condition: float  # condition number of the weighted base regressor
 
 
-def fit_base(y_base: npt.ArrayLike, tau: npt.ArrayLike, sliding: npt.ArrayLike,
-             nv: int) -> BaseFit:
+def fit_base(y_base: npt.ArrayLike, tau: npt.ArrayLike, sliding: npt.ArrayLike, nv: int) -> BaseFit:
     """Fit the base parameters to torques ``tau`` (T, nv) [N m] or [N] by the base regressor
     ``y_base`` (T nv, r) on the rows where ``sliding`` (T, nv) (:attr:`Samples.sliding`)."""
     y = np.asarray(y_base, dtype=float)
@@ -37,8 +34,7 @@ def fit_base(y_base: npt.ArrayLike, tau: npt.ArrayLike, sliding: npt.ArrayLike,
     keep = np.asarray(sliding, dtype=bool).reshape(-1)
     if y.shape[0] != t.size or keep.size != t.size:
         raise SettingsError(f"regressor rows {y.shape[0]}, torques {t.size}, velocities "
-                            f"{keep.size}: expected one row per joint and sample",
-                            field="tau")
+                            f"{keep.size}: expected one row per joint and sample", field="tau")
     joint = np.tile(np.arange(nv), t.size // nv)[keep]
     y, t = y[keep], t[keep]
     if y.shape[0] < y.shape[1]:

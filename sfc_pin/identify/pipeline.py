@@ -26,17 +26,13 @@ from sfc_pin.simulation.simulator import Progress
 
 __all__ = ["HELD_OUT_SHARE", "Identification", "Step", "Validation", "identify", "validate"]
 
-#: Share of a single log held out for validation (its end) when no validation log is given.
-HELD_OUT_SHARE = 0.25
-
-#: Told each step's name as it starts (a progress display).
-Step = Callable[[str], None]
+HELD_OUT_SHARE = 0.25  #: Share of a single log held out (its end) without a validation log.
+Step = Callable[[str], None]  #: Told each step's name as it starts (a progress display).
 
 
 @dataclass(frozen=True)
 class Validation:
-    """Measured and predicted torques [N m] or [N] on held-out samples (K of them), and
-    per joint RMS differences over the sliding samples."""
+    """Torques [N m] or [N] on K held-out samples, and per joint RMS differences where it slides."""
 
     t: np.ndarray  # times [s], shape (K,)
     measured: np.ndarray  # measured torques, shape (K, nv)
@@ -97,8 +93,7 @@ class Identification:
         return self.consistent.parameters
 
     def base_error(self) -> np.ndarray | None:
-        """Per base parameter ``|beta - beta_true| / max(|beta_true|, 1e-3 max |beta_true|)``;
-        None without a truth."""
+        """Per base parameter ``|beta - beta_true| / max(|beta_true|, 1e-3 max |beta_true|)``."""
         if self.truth is None:
             return None
         true = self.base.of(self.truth)
@@ -114,27 +109,19 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
              evaluations: int = 500, processing: ProcessingSettings | None = None,
              lock: tuple[str, ...] | None = None, fixed_base: bool = False,
              step: Step | None = None, progress: Progress | None = None) -> Identification:
-    """Identify ``robot``'s link inertias and joint friction.
-
-    Args:
-        robot: The nominal robot: a loaded :class:`Robot`, a URDF path or a robot name.
-        truth, log: One of: a URDF of the same joints to take data on, or a log (:func:`read_log`).
-        validation_log: A held-out recording for ``log`` (default its last quarter).
-        held_torques: The logs' torques are held over each sample (commanded), else sampled.
-        measurement: How data are taken on ``truth`` (default :class:`Measurement`).
-        duration: Length of the data on ``truth`` [s], and of the held-out run.
-        period, harmonics: The excitation's period [s] and harmonics per joint.
-        seed: Seed of the excitation (the held-out one has ``seed + 1``) and of the noise.
-        restarts, evaluations: Powell searches of each excitation, evaluations of each.
-        processing: Filtering and decimation (default :class:`ProcessingSettings`).
-        lock, fixed_base: If ``robot`` is loaded here: joints locked (None: default), root welded.
-        step, progress: Told each step's name as it starts; each run on ``truth`` as it goes.
-
-    SettingsError for neither or both of ``truth`` and ``log``, or a validation log without a
-    log; RobotError for a truth whose joints are not the robot's.
-    """
+    """Identify the link inertias and joint friction of the nominal ``robot`` (a loaded
+    :class:`Robot`, a URDF path or a robot name; if loaded here, ``lock`` its locked joints, None:
+    the default, and ``fixed_base`` its root welded) from data taken on ``truth``, a URDF of the
+    same joints, as ``measurement`` says (default :class:`Measurement`), ``duration`` [s] of them
+    and of the held-out run; or from a ``log`` (:func:`read_log`; ``held_torques``: held over each
+    sample, commanded, else sampled) and a ``validation_log`` (default its last quarter). Each
+    excitation has a ``period`` [s], ``harmonics`` per joint, ``restarts`` Powell searches of
+    ``evaluations`` each; ``seed`` seeds it (the held-out one ``seed + 1``) and the noise;
+    ``processing`` filters and decimates (default :class:`ProcessingSettings`); ``step`` is told
+    each step's name as it starts, ``progress`` each run on ``truth`` as it goes. SettingsError
+    for neither or both of ``truth`` and ``log``, or a validation log without a log; RobotError
+    for a truth whose joints are not the robot's."""
     from sfc_pin.model.loading import load_robot
-
     if (truth is None) == (log is None):
         raise SettingsError("identify: give a truth (to take data on) or a log, not both",
                             field="truth")
@@ -202,7 +189,6 @@ def identify(robot: str | os.PathLike[str] | Robot, *, truth: str | os.PathLike[
     return Identification(
         robot=nominal_robot, layout=layout, base=base, fit=fit, consistent=consistent,
         nominal=nominal, excitation=excitation, held_out=held_out, validation=validation,
-        duration=float(fitted.t[-1] - fitted.t[0]), samples=int(samples.t.size),
+        duration=float(fitted.t[-1] - fitted.t[0]), samples=int(samples.t.size), seconds=seconds,
         truth=None if truth_robot is None else nominal_parameters(
-            truth_robot, meas.imperfections.friction(truth_robot)),
-        seconds=seconds)
+            truth_robot, meas.imperfections.friction(truth_robot)))

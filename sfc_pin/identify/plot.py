@@ -1,5 +1,4 @@
-"""The figure of an identification: measured and predicted torques on held-out data
-(matplotlib, imported only here)."""
+"""An identification's figure: held-out torques, measured and predicted (imports matplotlib)."""
 
 from __future__ import annotations
 
@@ -12,8 +11,7 @@ __all__ = ["plot_torques"]
 
 
 def plot_torques(result: Identification, path: str | os.PathLike[str]) -> None:
-    """Write a PNG of every joint's measured torque and the identified and URDF models'
-    predictions on the held-out data [N m] against time [s]."""
+    """Write a PNG of each joint's measured and predicted held-out torques [N m] over time [s]."""
     plt = pyplot()
     v = result.validation
     nv = result.robot.nv

@@ -16,8 +16,7 @@ from sfc_pin.values import number
 
 __all__ = ["STICK_REACH", "ProcessingSettings", "Samples", "process"]
 
-#: How long around a slow sample its joint's rows are left out [periods of the cut-off].
-STICK_REACH = 2.0
+STICK_REACH = 2.0  #: Time around a slow sample its joint's rows are left out [cut-off periods].
 
 
 @dataclass(frozen=True)
@@ -68,8 +67,7 @@ def _midpoints(x: np.ndarray) -> np.ndarray:
 
 
 def process(recording: Recording, settings: ProcessingSettings | None = None) -> Samples:
-    """The fitting samples of ``recording``: low-passed, derived, held samples moved to their
-    middle, ends dropped, decimated; SettingsError when too short for the filter's ends."""
+    """``recording``'s fitting samples (docs/identify.md#processing); SettingsError if too short."""
     s = settings or ProcessingSettings()
     dt = recording.dt
     fs = 1.0 / dt

@@ -15,8 +15,7 @@ from sfc_pin.model.trajectory import _read_table
 
 __all__ = ["SAMPLING_TOLERANCE", "Recording", "read_log"]
 
-#: Largest relative spread of the sample period accepted in a recording.
-SAMPLING_TOLERANCE = 1e-6
+SAMPLING_TOLERANCE = 1e-6  #: Largest relative spread of a recording's sample period.
 
 
 @dataclass(frozen=True)
@@ -53,9 +52,8 @@ class Recording:
                                 field="t")
         step = np.diff(t)
         if np.any(step <= 0) or np.ptp(step) > SAMPLING_TOLERANCE * np.mean(step) + 1e-12:
-            raise SettingsError("recording t: expected evenly spaced, increasing times "
-                                f"(periods from {step.min():.6g} to {step.max():.6g} s)",
-                                field="t")
+            raise SettingsError("recording t: expected evenly spaced, increasing times (periods "
+                                f"from {step.min():.6g} to {step.max():.6g} s)", field="t")
         t.flags.writeable = False
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "joint_names", names)
@@ -76,10 +74,9 @@ class Recording:
 
 
 def read_log(path: str | os.PathLike[str], robot: Robot, *, held: bool = True) -> Recording:
-    """The recording in ``path`` in ``robot``'s joint order: ``track --npz``'s NPZ, or a CSV of
-    ``t``, per joint ``q_<joint>`` (or ``positions_<joint>``), ``tau_<joint>``, optional
-    ``v_<joint>``; ``held``: torques held over each sample (commanded), else sampled.
-    RobotFileNotFoundError without the file, SettingsError for a malformed one."""
+    """The recording in ``path``, ``robot``'s joint order: ``track --npz``'s NPZ or a CSV of ``t``,
+    ``q_<joint>`` (or ``positions_<joint>``), ``tau_<joint>``, optional ``v_<joint>``; ``held``:
+    torques held over each sample, else sampled. RobotFileNotFoundError, or SettingsError."""
     text = os.fspath(path)
     if not os.path.exists(text):
         raise RobotFileNotFoundError(text, "log file")

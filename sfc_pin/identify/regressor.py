@@ -13,8 +13,7 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.model.friction import Friction
 from sfc_pin.model.robot import Robot
 
-__all__ = ["INERTIAL_NAMES", "ParameterLayout", "inertial_parameters", "layout_of",
-           "nominal_parameters", "regressor"]
+__all__ = ["INERTIAL_NAMES", "ParameterLayout", "layout_of", "nominal_parameters", "regressor"]
 
 #: The ten inertial parameters of a body, in ``pin.Inertia.toDynamicParameters`` order.
 INERTIAL_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -69,23 +68,16 @@ def layout_of(robot: Robot) -> ParameterLayout:
     return ParameterLayout(joints=joints, names=tuple(names))
 
 
-def inertial_parameters(model: pin.Model) -> np.ndarray:
-    """The ten inertial parameters [kg], [kg m], [kg m^2] of every moving body, stacked."""
-    return np.concatenate([model.inertias[j].toDynamicParameters()
-                           for j in range(1, model.njoints)])
-
-
 def nominal_parameters(robot: Robot, friction: Friction | None = None) -> np.ndarray:
-    """The full parameter vector of ``robot`` as its URDF gives it: inertial parameters, then
-    viscous and Coulomb friction (``friction``, default the robot's own), then zero offsets."""
+    """The full parameters of ``robot`` as its URDF gives them: ten per moving body [kg], [kg m],
+    [kg m^2], viscous, Coulomb ``friction`` (default the robot's) [N m s/rad], [N m], offsets 0."""
     fr = Friction.of(robot) if friction is None else friction
-    return np.concatenate([inertial_parameters(robot.model), fr.viscous, fr.coulomb,
-                           np.zeros(robot.nv)])
+    bodies = [robot.model.inertias[j].toDynamicParameters() for j in range(1, robot.model.njoints)]
+    return np.concatenate([np.concatenate(bodies), fr.viscous, fr.coulomb, np.zeros(robot.nv)])
 
 
 def regressor(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
-              data: pin.Data | None = None, coulomb: npt.ArrayLike | None = None
-              ) -> np.ndarray:
+              data: pin.Data | None = None, coulomb: npt.ArrayLike | None = None) -> np.ndarray:
     """The stacked regressor (T nv, size), row ``k nv + i`` joint ``i`` at sample ``k``, of joint
     positions ``q`` [rad] or [m], velocities ``v`` [rad/s] and accelerations ``a`` [rad/s^2],
     each (T, nv); ``coulomb`` (T, nv) replaces the Coulomb columns ``sign(v)`` when given."""

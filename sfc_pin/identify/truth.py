@@ -13,7 +13,7 @@ from sfc_pin.identify.urdf import urdf_with_parameters
 from sfc_pin.model.robot import Robot
 from sfc_pin.values import number
 
-__all__ = ["TruthPerturbation", "perturbed_parameters", "truth_urdf"]
+__all__ = ["TruthPerturbation", "truth_urdf"]
 
 
 @dataclass(frozen=True)
@@ -39,10 +39,11 @@ class TruthPerturbation:
                                     f"{(lo, hi)!r}", field=name)
 
 
-def perturbed_parameters(robot: Robot, seed: int = 0,
-                         change: TruthPerturbation | None = None) -> np.ndarray:
-    """The full parameters (zero offsets) of a truth drawn from ``robot`` with ``seed``: bodies
-    and friction [N m], [N m s/rad] changed as ``change`` says (default TruthPerturbation())."""
+def truth_urdf(robot: Robot, seed: int = 0, change: TruthPerturbation | None = None
+               ) -> tuple[str, np.ndarray]:
+    """The URDF text of a truth drawn from ``robot`` with ``seed``, and its full parameters (zero
+    offsets): bodies and friction [N m], [N m s/rad] changed as ``change`` says (by default
+    TruthPerturbation())."""
     c = change if change is not None else TruthPerturbation()
     rng = np.random.default_rng(seed)
     layout = layout_of(robot)
@@ -64,11 +65,4 @@ def perturbed_parameters(robot: Robot, seed: int = 0,
         p[10 * (j - 1):10 * j] = pin.Inertia(mass, lever, about_com).toDynamicParameters()
     p[layout.coulomb] += rng.uniform(*c.coulomb, robot.nv)
     p[layout.viscous] += rng.uniform(*c.viscous, robot.nv)
-    return p
-
-
-def truth_urdf(robot: Robot, seed: int = 0, change: TruthPerturbation | None = None
-               ) -> tuple[str, np.ndarray]:
-    """The URDF text of a truth drawn from ``robot`` with ``seed``, and its full parameters."""
-    p = perturbed_parameters(robot, seed, change)
     return urdf_with_parameters(robot, p), p

@@ -16,8 +16,7 @@ from sfc_pin.model.robot import Robot
 
 __all__ = ["urdf_with_parameters", "write_urdf"]
 
-#: Joint types that move.
-MOVING = ("revolute", "continuous", "prismatic")
+MOVING = ("revolute", "continuous", "prismatic")  #: Joint types that move.
 
 
 def _number(x: float) -> str:
@@ -49,8 +48,7 @@ def _fixed_descendants(link: str, children: dict[str, list[tuple[ET.Element, str
 
 
 def _absolute_mesh(filename: str, folder: Path) -> str:
-    """``filename`` (relative, ``package://`` or ``file://``) as an absolute path when it
-    can be found from ``folder`` and its ancestors; unchanged otherwise."""
+    """``filename`` (relative, ``package://``, ``file://``) absolute if found from ``folder`` up."""
     if filename.startswith("file://"):
         return filename
     rest = filename.removeprefix("package://")
@@ -84,8 +82,7 @@ def urdf_with_parameters(robot: Robot, parameters: npt.ArrayLike) -> str:
     for joint in joints.values():
         parent, child = joint.find("parent"), joint.find("child")
         if parent is not None and child is not None:
-            children.setdefault(str(parent.get("link")), []).append((joint,
-                                                                     str(child.get("link"))))
+            children.setdefault(str(parent.get("link")), []).append((joint, str(child.get("link"))))
     moving = set(robot.joint_names)
     for name, joint in joints.items():
         if joint.get("type") in MOVING and name not in moving:
@@ -105,8 +102,7 @@ def urdf_with_parameters(robot: Robot, parameters: npt.ArrayLike) -> str:
                 links[fixed].remove(old)
         for old in joint.findall("dynamics"):
             joint.remove(old)
-        ET.SubElement(joint, "dynamics", damping=_number(viscous[i]),
-                      friction=_number(coulomb[i]))
+        ET.SubElement(joint, "dynamics", damping=_number(viscous[i]), friction=_number(coulomb[i]))
     for mesh in root.iter("mesh"):
         if mesh.get("filename"):
             mesh.set("filename", _absolute_mesh(str(mesh.get("filename")), source.parent))
@@ -114,6 +110,5 @@ def urdf_with_parameters(robot: Robot, parameters: npt.ArrayLike) -> str:
 
 
 def write_urdf(robot: Robot, parameters: npt.ArrayLike, path: str | os.PathLike[str]) -> None:
-    """Write :func:`urdf_with_parameters` to ``path`` (not atomic: give a staged path of an
-    :class:`~sfc_pin.outputs.OutputSet`)."""
+    """Write :func:`urdf_with_parameters` to ``path`` (not atomic: an OutputSet's staged path)."""
     Path(path).write_text(urdf_with_parameters(robot, parameters), encoding="utf-8")

@@ -1,5 +1,4 @@
-"""Frame paths turned into joint trajectories by Pink's differential IK (optional extra
-``motion``), and a frame's error along a joint path (docs/models.md#cartesian-paths)."""
+"""Frame paths as joint trajectories by Pink's IK (extra ``motion``; docs/models.md)."""
 
 from __future__ import annotations
 
@@ -48,13 +47,11 @@ _START_STEP = 0.01
 _POSTURE_GAIN = 0.01
 #: Tikhonov damping of Pink's QP [cost^2 / (rad/s)^2]; why: docs/models.md#cartesian-paths.
 _DAMPING = 1e-8
-
 Interpolation = Literal["spline", "rest"]
 
 
 class IkResidual(NamedTuple):
-    """Largest frame error of an IK joint path against its targets: ``position`` [m] and
-    ``orientation`` [rad] (None when no orientation was asked for)."""
+    """Largest IK frame error, ``position`` [m] and ``orientation`` [rad] (None without them)."""
 
     position: float
     orientation: float | None
@@ -62,10 +59,9 @@ class IkResidual(NamedTuple):
 
 def frame_errors(robot: Robot, frame: str, q_path: npt.ArrayLike, positions: npt.ArrayLike,
                  orientations: npt.ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray | None]:
-    """Per-sample error of the robot's ``frame`` along a joint path ``q_path`` [rad] or [m]
-    (T, nv), by forward kinematics, against target ``positions`` in the world [m] (T, 3) and
-    ``orientations`` ((T, 4) unit quaternions w, x, y, z, (T, 3, 3) matrices, or None): the
-    distance [m] (T,) and the angle [rad] (T,) from the targets (None without orientations)."""
+    """Per-sample error of ``frame`` along a joint path ``q_path`` [rad] or [m] (T, nv) from
+    world ``positions`` [m] (T, 3) and ``orientations`` ((T, 4) unit quaternions w, x, y, z,
+    (T, 3, 3) matrices, or None): distance [m] (T,) and angle [rad] (T,) or None."""
     fid = robot.frame_id(frame)
     q = np.atleast_2d(np.asarray(q_path, dtype=float))
     n = q.shape[0]
@@ -74,8 +70,7 @@ def frame_errors(robot: Robot, frame: str, q_path: npt.ArrayLike, positions: npt
     target = np.asarray(positions, dtype=float)
     if target.shape != (n, 3):
         raise SettingsError(f"positions: expected shape ({n}, 3), got {target.shape}")
-    model = robot.model
-    data = model.createData()
+    model, data = robot.model, robot.model.createData()
     p, r = np.empty((n, 3)), np.empty((n, 3, 3))
     for k, configuration in enumerate(robot.configuration(q)):
         pin.forwardKinematics(model, data, configuration)
@@ -112,27 +107,19 @@ def _import_pink() -> Any:
 
 
 class CartesianTrajectory(Trajectory):
-    """A joint trajectory making a robot frame follow poses given at times, by Pink's
-    differential IK at steps of at most ``ik_step`` (an :class:`ArrayTrajectory` through the
-    IK samples, held outside the poses' times); how: docs/models.md#cartesian-paths.
+    """A joint trajectory making the robot's ``frame`` (e.g. "panda_hand_tcp") follow poses at
+    ``times`` [s] (N,), N >= 2, increasing: world ``positions`` [m] (N, 3), ``orientations``
+    unit quaternions w, x, y, z (N, 4) or None, interpolated by ``"spline"`` (C2) or ``"rest"``
+    (minimum-jerk, at rest at each pose); by Pink's differential IK from ``q0`` [rad] or [m]
+    (within limits; default :func:`~sfc_pin.model.trajectory.default_start`) at steps of at most
+    ``ik_step`` [s], within ``tolerance`` [m] and ``orientation_tolerance`` [rad], with a posture
+    task of weight ``posture_cost`` relative to the frame task (0: none, the minimum-norm IK);
+    an :class:`ArrayTrajectory` through the IK samples, held outside the poses' times
+    (docs/models.md#cartesian-paths).
 
-    Args:
-        frame: Name of the robot's frame that follows the poses (e.g. "panda_hand_tcp").
-        times, positions, orientations: Times of the poses [s] (N,), N >= 2, increasing;
-            frame positions in the world [m] (N, 3); unit quaternions w, x, y, z (N, 4) or None.
-        q0: Joint positions [rad] or [m] the IK starts from (within limits); default
-            :func:`~sfc_pin.model.trajectory.default_start`.
-        interpolation: ``"spline"`` (C2) or ``"rest"`` (minimum-jerk, at rest at each pose).
-        ik_step, tolerance, orientation_tolerance: Largest IK step [s], position and
-            orientation residuals accepted [m], [rad].
-        posture_cost: Weight of a posture task towards the start posture, relative to the
-            frame task; 0 (default): none (minimum-norm IK).
-
-    Attributes:
-        ik_residual: :class:`IkResidual`, the largest errors over the IK samples.
-        t_ik, q_ik: IK sample times [s] (T,) and joint positions [rad] or [m] (T, nv).
-        t_start, t_end, build_time: First and last pose times, wall time of the IK [s].
-
+    Attributes: ``ik_residual`` (:class:`IkResidual`, the largest errors over the IK samples);
+    ``t_ik``, ``q_ik``, the IK samples' times [s] (T,) and joint positions [rad] or [m] (T, nv);
+    ``t_start``, ``t_end``, ``build_time``, the first and last pose times, the IK's wall time [s].
     Raises MissingDependencyError (extra ``motion``), FrameNotFound, or SettingsError: bad
     arrays, more than MAX_IK_STEPS IK steps, a pose out of reach (naming time, error, target).
     """
@@ -162,14 +149,14 @@ class CartesianTrajectory(Trajectory):
         if p.shape != (n, 3):
             raise SettingsError(f"positions: expected shape ({n}, 3) (x, y, z [m] per time), "
                                 f"got {p.shape}")
-        _finite(p, "positions", ["x", "y", "z"])
+        _finite(p, lambda k, c: f"positions: row {k}, {'xyz'[c]}")
         quats: np.ndarray | None = None
         if orientations is not None:
             given = _as_float(orientations, "orientations")
             if given.shape != (n, 4):
                 raise SettingsError(f"orientations: expected shape ({n}, 4) (quaternions "
                                     f"w, x, y, z), got {given.shape}")
-            _finite(given, "orientations", ["qw", "qx", "qy", "qz"])
+            _finite(given, lambda k, c: f"orientations: row {k}, q{'wxyz'[c]}")
             quats = given / _norms(given, lambda k: f"orientations: pose {k}: the quaternion "
                                    f"(w, x, y, z) = {given[k].tolist()}")[:, None]
         if interpolation not in ("spline", "rest"):
@@ -190,13 +177,11 @@ class CartesianTrajectory(Trajectory):
             self._rotations = rotations
             self._rotvecs = (None if rotations is None
                              else (rotations[:-1].inv() * rotations[1:]).as_rotvec())
-
         start = default_start(robot) if q0 is None else _as_float(q0, "q0")
         if start.shape != (robot.nv,):
             raise SettingsError(f"q0: expected {robot.nv} joint positions, got shape {start.shape}")
-        _finite(start[None], "q0", list(robot.joint_names))
+        _finite(start[None], lambda k, c: f"q0: row {k}, {robot.joint_names[c]}")
         _check_inside(robot, start[None], lambda k: "q0")
-
         # the IK grid: steps of at most ik_step falling on every given time
         steps = np.maximum(1, np.ceil(np.diff(t) / ik_step - 1e-9))
         if steps.sum() > MAX_IK_STEPS:
@@ -207,9 +192,7 @@ class CartesianTrajectory(Trajectory):
         grid = np.concatenate([np.linspace(t[k], t[k + 1], int(steps[k]) + 1)[:-1]
                                for k in range(n - 1)] + [t[-1:]])
         target_p, target_r = self._targets(grid)
-
         clock = time.perf_counter()
-        # a copy: Pink caches its limits on the model and finds frames by (unique) names
         model = with_unique_frame_names(robot.model)
         configuration = pink.Configuration(model, model.createData(), robot.configuration(start))
         turn = 1.0 if quats is not None else 0.0
@@ -255,7 +238,6 @@ class CartesianTrajectory(Trajectory):
             step(tasks, float(grid[k] - grid[k - 1]))
             configs[k] = configuration.q
         self.build_time = time.perf_counter() - clock
-
         q_path = robot.joint_positions(configs)
         continuous = np.array([j.kind == "continuous" for j in robot.joints])
         q_path[:, continuous] = np.unwrap(q_path[:, continuous], axis=0)
@@ -274,7 +256,7 @@ class CartesianTrajectory(Trajectory):
         self._joint = ArrayTrajectory(grid, q_path, names=robot.joint_names)
 
     def _targets(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """Target positions (T, 3) and rotation matrices (T, 3, 3) or None, held outside."""
+        """Target positions [m] (T, 3) and rotation matrices (T, 3, 3) or None, held outside."""
         from scipy.spatial.transform import Rotation
 
         tc = np.clip(t, self.t_start, self.t_end)
@@ -292,15 +274,13 @@ class CartesianTrajectory(Trajectory):
 
     def target(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray | None]:
         """The frame's target at times ``t`` [s]: positions [m] (T, 3) and unit quaternions
-        (w, x, y, z) (T, 4), or None without orientations; held outside the poses' times.
-        With :func:`frame_errors` this gives a run's tracking error in the task space."""
+        (w, x, y, z) (T, 4), or None without orientations; held outside the poses' times."""
         from scipy.spatial.transform import Rotation
 
         pos, rot = self._targets(np.atleast_1d(np.asarray(t, dtype=float)))
         if rot is None:
             return pos, None
-        xyzw = Rotation.from_matrix(rot).as_quat()
-        return pos, np.asarray(xyzw[:, [3, 0, 1, 2]])
+        return pos, np.asarray(Rotation.from_matrix(rot).as_quat()[:, [3, 0, 1, 2]])
 
     def __call__(self, t: npt.ArrayLike) -> DesiredMotion:
         return self._joint(t)
@@ -308,9 +288,8 @@ class CartesianTrajectory(Trajectory):
     @classmethod
     def from_csv(cls, path: str | os.PathLike[str], robot: Robot, frame: str,
                  **options: Any) -> CartesianTrajectory:
-        """Poses from a CSV file with the columns ``t,x,y,z`` (times [s], positions [m]) and
-        optionally ``qw,qx,qy,qz`` (a unit quaternion), in any order; ``options`` go to the
-        constructor. RobotFileNotFoundError, or SettingsError naming the line."""
+        """Poses from a CSV file of columns ``t,x,y,z`` ([s], [m]) and optionally ``qw,qx,qy,qz``
+        in any order; ``options`` go to the constructor; SettingsError names the line."""
         where = os.fspath(path)
         quaternion = ("qw", "qx", "qy", "qz")
         columns = _read_columns(where, "Cartesian path file", ("t", "x", "y", "z"),
@@ -356,11 +335,9 @@ def _refusal(robot: Robot, frame: str, grid: np.ndarray, q_path: np.ndarray,
 
 
 def _norms(quats: np.ndarray, which: Callable[[int], str]) -> np.ndarray:
-    """The norms of quaternions (N, 4); SettingsError, ``which(k)`` naming it, for the first
-    more than QUATERNION_SLACK from 1."""
+    """Norms of quaternions (N, 4); SettingsError (``which(k)``) past QUATERNION_SLACK from 1."""
     norms = np.linalg.norm(quats, axis=1)
-    bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_SLACK)
-    if bad.size:
+    if (bad := np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_SLACK)).size:
         k = int(bad[0])
         raise SettingsError(f"{which(k)} has norm {norms[k]:.6g}; expected a unit quaternion")
     return norms

@@ -1,5 +1,4 @@
-"""Frames by name, where URDF parsers give one name to several frames (docs/models.md#frames):
-:func:`frame_id` picks the link's frame, :func:`with_unique_frame_names` renames the others."""
+"""Frames by name where URDF parsers give one name to several frames (docs/models.md#frames)."""
 
 from __future__ import annotations
 
@@ -12,10 +11,8 @@ def frame_id(model: pin.Model, name: str) -> int:
     """The index of the frame named ``name`` in ``model``: the BODY frame among frames of
     that name, else the first of them; -1 when no frame has it (the caller names the error)."""
     matches = [i for i, f in enumerate(model.frames) if f.name == name]
-    if not matches:
-        return -1
     bodies = [i for i in matches if model.frames[i].type == pin.FrameType.BODY]
-    return (bodies or matches)[0]
+    return (bodies or matches or [-1])[0]
 
 
 def with_unique_frame_names(model: pin.Model) -> pin.Model:

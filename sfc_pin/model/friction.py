@@ -1,5 +1,4 @@
-"""Joint friction, the paper's "unmodelled dynamics": viscous, Coulomb and static, with a
-Stribeck curve (docs/models.md#friction)."""
+"""Joint friction: viscous, Coulomb and static with a Stribeck curve (docs/models.md#friction)."""
 
 from __future__ import annotations
 
@@ -21,13 +20,9 @@ _COEFFICIENTS = ("viscous", "coulomb", "static_pos", "static_neg")
 
 @dataclass(frozen=True)
 class Friction:
-    """Friction parameters of n joints.
-
-    Attributes:
-        viscous, coulomb: Viscous fv [N m s/rad] or [N s/m], Coulomb fc [N m] or [N].
-        static_pos, static_neg: Break-away friction fs against + and - motion [N m] or [N].
-        stribeck_velocity: Speed vs over which the friction falls from fs to fc [rad/s].
-    """
+    """Friction of n joints: ``viscous`` fv [N m s/rad] or [N s/m], ``coulomb`` fc [N m] or
+    [N], break-away ``static_pos``, ``static_neg`` fs against + and - motion [N m] or [N], and
+    the speed ``stribeck_velocity`` vs [rad/s] over which the friction falls from fs to fc."""
 
     viscous: tuple[float, ...]
     coulomb: tuple[float, ...]
@@ -39,12 +34,10 @@ class Friction:
         n = len(self.viscous)
         for name in _COEFFICIENTS:
             value = np.asarray(getattr(self, name), dtype=float)
-            if value.shape != (n,):
-                raise SettingsError(f"friction {name}: expected {n} values, got "
-                                    f"{value.tolist()}", field=name, value=value.tolist())
-            if not np.all(np.isfinite(value)) or np.any(value < 0):
-                raise SettingsError(f"friction {name}: expected finite values >= 0, got "
-                                    f"{value.tolist()}", field=name, value=value.tolist())
+            if value.shape != (n,) or not np.all(np.isfinite(value)) or np.any(value < 0):
+                want = f"{n} values" if value.shape != (n,) else "finite values >= 0"
+                raise SettingsError(f"friction {name}: expected {want}, got {value.tolist()}",
+                                    field=name, value=value.tolist())
             object.__setattr__(self, name, tuple(float(x) for x in value))
         if not self.stribeck_velocity > 0:
             raise SettingsError(f"friction stribeck_velocity: expected > 0, got "
@@ -69,8 +62,7 @@ class Friction:
 
     @classmethod
     def of(cls, robot: Robot) -> Friction:
-        """The robot's own friction: the URDF's viscous and Coulomb values and its sidecar's
-        break-away ones (Coulomb where it gives none)."""
+        """The robot's friction: URDF viscous and Coulomb, sidecar break-away (else Coulomb)."""
         joints = robot.joints
         return cls(tuple(j.damping for j in joints), tuple(j.friction for j in joints),
                    tuple(j.friction if j.static_pos is None else j.static_pos for j in joints),

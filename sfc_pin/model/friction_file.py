@@ -1,12 +1,10 @@
-"""The friction sidecar ``NAME.friction.toml`` beside ``NAME.urdf``: the break-away part of
-a robot's joint friction, read by :func:`sfc_pin.load_robot` (docs/models.md#friction)."""
+"""The friction sidecar ``NAME.friction.toml`` beside ``NAME.urdf`` (docs/models.md#friction)."""
 
 from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from sfc_pin.errors import SettingsError, UnknownNameError
 from sfc_pin.files import read_input
@@ -21,7 +19,6 @@ __all__ = ["DEFAULT_STRIBECK_VELOCITY", "StaticFriction", "read_static_friction"
 
 #: Largest friction sidecar read [bytes] (a few lines per joint).
 MAX_FRICTION_BYTES = 1 << 20
-
 #: Speed over which dry friction falls from its break-away to its Coulomb value [rad/s].
 DEFAULT_STRIBECK_VELOCITY = 0.05
 _JOINT_KEYS = ("static_pos", "static_neg")
@@ -29,8 +26,7 @@ _JOINT_KEYS = ("static_pos", "static_neg")
 
 @dataclass(frozen=True)
 class StaticFriction:
-    """Break-away friction of some ``joints``, name -> (static_pos, static_neg) [N m] or [N],
-    and the Stribeck speed ``stribeck_velocity`` [rad/s] or [m/s], > 0."""
+    """Break-away ``joints``, name -> (pos, neg) [N m] or [N]; ``stribeck_velocity`` [rad/s]."""
 
     joints: tuple[tuple[str, tuple[float, float]], ...]
     stribeck_velocity: float = DEFAULT_STRIBECK_VELOCITY
@@ -46,10 +42,6 @@ def sidecar_path(urdf: str | Path) -> Path:
     return path.with_name(f"{path.stem}.friction.toml")
 
 
-def _number(where: str, key: str, value: Any) -> float:
-    return number(f"{where}: {key}", value, low=0, field=key)
-
-
 def read_static_friction(path: str | Path, joint_names: list[str]) -> StaticFriction:
     """Parse and check a friction sidecar; ``joint_names`` are every joint of the URDF."""
     where = str(path)
@@ -60,12 +52,11 @@ def read_static_friction(path: str | Path, joint_names: list[str]) -> StaticFric
         raise SettingsError(f"{where}: invalid TOML: {exc}") from exc
     except (OSError, UnicodeDecodeError) as exc:
         raise SettingsError(f"{where}: cannot read the file: {exc}") from exc
-    unknown = sorted(set(document) - {"joints", "stribeck_velocity"})
-    if unknown:
+    if unknown := sorted(set(document) - {"joints", "stribeck_velocity"}):
         raise SettingsError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; "
                           "expected stribeck_velocity and [joints.NAME] tables")
     vs = document.get("stribeck_velocity", DEFAULT_STRIBECK_VELOCITY)
-    if _number(where, "stribeck_velocity", vs) <= 0:
+    if number(f"{where}: stribeck_velocity", vs, low=0, field="stribeck_velocity") <= 0:
         raise SettingsError(f"{where}: stribeck_velocity: expected > 0, got {vs!r}")
     tables = document.get("joints", {})
     if not isinstance(tables, dict):
@@ -79,6 +70,7 @@ def read_static_friction(path: str | Path, joint_names: list[str]) -> StaticFric
         if not isinstance(table, dict) or set(table) != set(_JOINT_KEYS):
             raise SettingsError(f"{where}: joints.{name}: expected exactly the keys "
                               f"{', '.join(_JOINT_KEYS)}")
-        pos, neg = (_number(where, f"joints.{name}.{key}", table[key]) for key in _JOINT_KEYS)
+        pos, neg = (number(f"{where}: joints.{name}.{key}", table[key], low=0,
+                           field=f"joints.{name}.{key}") for key in _JOINT_KEYS)
         joints.append((name, (pos, neg)))
     return StaticFriction(joints=tuple(joints), stribeck_velocity=float(vs))

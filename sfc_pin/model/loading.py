@@ -1,5 +1,4 @@
-"""Load a robot from a URDF file or an example-robot-data name into a :class:`Robot`, reading,
-parsing and checking the file once (docs/models.md#loading)."""
+"""Load a robot from a URDF file or an example-robot-data name (docs/models.md#loading)."""
 
 from __future__ import annotations
 
@@ -33,8 +32,6 @@ __all__ = ["ARM_URDF", "BUILTIN_ROBOTS", "DEFAULT_LOCKS", "MAX_URDF_BYTES", "Mim
 #: The paper's CICESE two-link arm, name "cicese_arm2" (package data, copied into wheels).
 ARM_URDF = Path(__file__).resolve().parents[1] / "data" / "urdf" / "cicese_arm2.urdf"
 BUILTIN_ROBOTS = {"cicese_arm2": ARM_URDF}
-
-
 _KINDS: dict[str, JointKind] = {
     "RX": "revolute", "RY": "revolute", "RZ": "revolute", "RevoluteUnaligned": "revolute",
     "RUBX": "continuous", "RUBY": "continuous", "RUBZ": "continuous",
@@ -44,6 +41,8 @@ _KINDS: dict[str, JointKind] = {
 _FLOATING = ("FreeFlyer", "Planar")
 #: Largest URDF file read [bytes].
 MAX_URDF_BYTES = 64 * 1024 * 1024
+#: Joints locked by default (grippers), per robot name, by load_robot and the command line.
+DEFAULT_LOCKS = {"panda": ("panda_finger_joint1", "panda_finger_joint2")}
 
 
 class MissingMeshWarning(UserWarning):
@@ -64,12 +63,6 @@ def example_robot_names() -> list[str]:
 def robot_names() -> list[str]:
     """Every name :func:`load_robot` accepts besides a path: built-in and example robots."""
     return sorted(BUILTIN_ROBOTS) + example_robot_names()
-
-
-#: Joints locked by default (grippers), per robot name, by load_robot and the command line.
-DEFAULT_LOCKS: dict[str, tuple[str, ...]] = {
-    "panda": ("panda_finger_joint1", "panda_finger_joint2"),
-}
 
 
 def default_locks(source: str | os.PathLike[str]) -> tuple[str, ...]:
@@ -93,29 +86,20 @@ def _names_a_file(text: str) -> bool:
 def load_robot(source: str | os.PathLike[str], *,
                lock_joints: Iterable[str] | Mapping[str, float] | None = None,
                fixed_base: bool = False, geometry: bool = True) -> Robot:
-    """Load a fixed-base robot.
-
-    Args:
-        source: A URDF path, ``"cicese_arm2"`` (the paper's arm), or an example-robot-data
-            name such as ``"panda"``.
-        lock_joints: Joints held fixed (removed); a mapping gives the position [rad] or [m]
-            of each, else zero. None: :data:`DEFAULT_LOCKS`; ``()`` locks nothing.
-        fixed_base: Weld a floating root to the world instead of refusing the robot.
-        geometry: Load the visual and collision geometry (most of the load time; without,
-            they are None).
-
-    Raises RobotFileNotFoundError, UnknownNameError (a robot name, a joint to lock), or
-    RobotError: a URDF that cannot be used, a floating base without ``fixed_base``
-    (``field="fixed_base"``), an unsupported joint type.
-    """
+    """Load a fixed-base robot from ``source``, a URDF path, ``"cicese_arm2"`` (the paper's arm)
+    or an example-robot-data name such as ``"panda"``, with ``lock_joints`` held fixed
+    (removed; a mapping gives the position [rad] or [m] of each, else zero; None:
+    :data:`DEFAULT_LOCKS`; ``()`` locks nothing), a floating root welded to the world if
+    ``fixed_base`` (else refused), the visual and collision geometry if ``geometry`` (most of
+    the load time; else None). Raises RobotFileNotFoundError, UnknownNameError (a robot name,
+    a joint to lock), or RobotError (a bad URDF, a floating base without ``fixed_base``, an
+    unsupported joint)."""
     text = os.fspath(source)
     if lock_joints is None:
         lock_joints = default_locks(text)
     # read once: an iterator given as lock_joints is used up by its first reading
     locks: Mapping[str, float] = (dict(lock_joints) if isinstance(lock_joints, Mapping)
                                   else dict.fromkeys(lock_joints, 0.0))
-    floating_root = False
-    srdf = None
     if text in BUILTIN_ROBOTS:
         text = str(BUILTIN_ROBOTS[text])
     if _names_a_file(text):
@@ -123,7 +107,7 @@ def load_robot(source: str | os.PathLike[str], *,
             raise RobotFileNotFoundError(text, "URDF file")
         path = Path(text).resolve()
         package_dirs = [str(path.parent), str(path.parent.parent)]
-        name = None
+        name, floating_root, srdf = None, False, None
     else:
         path, package_dirs, floating_root, srdf = _example_robot(text)
         name = text
@@ -147,8 +131,7 @@ def load_robot(source: str | os.PathLike[str], *,
     xml = _pinocchio_xml(path, root, package_dirs)
     with _pinocchio_errors(path):
         model = pin.buildModelFromXML(xml)
-    # inertias that break the triangle inequality: warned about for files only (docs/models.md)
-    check_model(path, model, warn_inertia=name is None)
+    check_model(path, model, warn_inertia=name is None)  # for files only (docs/models.md)
     visual, collision = pin.GeometryModel(), pin.GeometryModel()
     if geometry:
         meshes = _mesh_loader()
@@ -161,8 +144,7 @@ def load_robot(source: str | os.PathLike[str], *,
         with contextlib.suppress(RuntimeError, ValueError):
             pin.loadReferenceConfigurations(model, str(srdf[0]), False)
             posture = srdf[1] if srdf[1] in model.referenceConfigurations else None
-    free = [j for j in mimics if j in model.names and j not in locks]
-    if free:
+    if free := [j for j in mimics if j in model.names and j not in locks]:
         pairs = ", ".join(f"{j} (follows {mimics[j]})" for j in free)
         warnings.warn(f"robot {robot_name!r}: mimic joint(s) {pairs} locked at 0: mimic "
                       "coupling is not modelled", MimicJointWarning, stacklevel=2)
@@ -171,8 +153,7 @@ def load_robot(source: str | os.PathLike[str], *,
     model, visual, collision = _reduced(robot_name, model, visual, collision, locks, fixed_base)
     joints = _joint_infos(model)
     stribeck = Robot.stribeck_velocity
-    sidecar = sidecar_path(path)
-    if sidecar.is_file():
+    if (sidecar := sidecar_path(path)).is_file():
         static = read_static_friction(sidecar, full_names)
         joints = tuple(j if (f := static.of(j.name)) is None else
                        dataclasses.replace(j, static_pos=f[0], static_neg=f[1]) for j in joints)
@@ -180,16 +161,13 @@ def load_robot(source: str | os.PathLike[str], *,
     robot = Robot(name=robot_name, model=model, visual_model=visual if geometry else None,
                   collision_model=collision if geometry else None,
                   joints=joints, source=str(path), stribeck_velocity=stribeck)
-    if posture is None:
-        return robot
-    reference = robot.joint_positions(model.referenceConfigurations[posture])
-    return dataclasses.replace(robot, reference=reference)
+    return robot if posture is None else dataclasses.replace(
+        robot, reference=robot.joint_positions(model.referenceConfigurations[posture]))
 
 
 @contextlib.contextmanager
 def _pinocchio_errors(path: Path) -> Iterator[None]:
-    """What Pinocchio refuses in a checked URDF raised as one RobotError line with its message
-    (its ``message:`` part when it has one)."""
+    """What Pinocchio refuses raised as one RobotError line (its ``message:`` part if any)."""
     try:
         yield
     except (RuntimeError, ValueError) as exc:
@@ -213,8 +191,7 @@ def _mesh_loader() -> object | None:
 
 
 def _example_robot(name: str) -> tuple[Path, list[str], bool, tuple[Path, str] | None]:
-    """URDF path, package folders, whether the loader adds a free-flyer root, and the SRDF
-    with the name of its reference posture (or None)."""
+    """URDF path, package folders, whether a free-flyer root is added, (SRDF, posture) or None."""
     import example_robot_data
     from example_robot_data.utils import getModelPath
 
@@ -248,13 +225,11 @@ def _example_robot(name: str) -> tuple[Path, list[str], bool, tuple[Path, str] |
 
 
 def _pinocchio_xml(path: Path, root: ET.Element, package_dirs: list[str]) -> str:
-    """The checked tree (edited) as the text Pinocchio reads: mesh paths absolute, meshes not
-    found removed with a warning."""
+    """The checked tree as Pinocchio reads it: mesh paths absolute, missing meshes left out."""
     for link in root.findall("link"):
         for tag in ("visual", "collision"):
             for element in list(link.findall(tag)):
-                mesh = element.find("geometry/mesh")
-                if mesh is None:
+                if (mesh := element.find("geometry/mesh")) is None:
                     continue
                 filename = mesh.get("filename", "")
                 found = _resolve_mesh(filename, path.parent, package_dirs)
@@ -269,8 +244,7 @@ def _pinocchio_xml(path: Path, root: ET.Element, package_dirs: list[str]) -> str
 
 
 def _resolve_mesh(filename: str, base: Path, package_dirs: list[str]) -> str | None:
-    """Absolute path of a mesh file (links resolved), or None when it cannot be found;
-    ``os.path``, as a robot names thousands of meshes."""
+    """Absolute path of a mesh file (links resolved) or None; ``os.path``, fast on thousands."""
     if filename.startswith("package://"):
         rest = filename.removeprefix("package://")
         candidates = [os.path.join(d, rest) for d in package_dirs]
@@ -288,8 +262,7 @@ def _resolve_mesh(filename: str, base: Path, package_dirs: list[str]) -> str | N
 def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
              collision: pin.GeometryModel, locked: Mapping[str, float], fixed_base: bool
              ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
-    """The model and geometry with ``locked`` joints (position [rad or m]) and a floating root
-    (``fixed_base``) removed."""
+    """The model and geometry less ``locked`` joints (at [rad] or [m]) and a floating root."""
     names = list(model.names)[1:]
     for joint in locked:
         if joint not in names:
@@ -332,8 +305,7 @@ def _reduced(name: str, model: pin.Model, visual: pin.GeometryModel,
 
 
 def _joint_infos(model: pin.Model) -> tuple[JointInfo, ...]:
-    """Joint information from the model; limits not finite and positive (a position range
-    not finite and non-empty) are None."""
+    """Joint information; limits not finite and positive (ranges not finite, non-empty) are None."""
     def given(value: float) -> float | None:
         return float(value) if np.isfinite(value) and value > 0 else None
 

@@ -1,5 +1,4 @@
-"""Model mismatch: robots whose inertial parameters differ from a nominal one
-(docs/models.md#robots)."""
+"""Model mismatch: robots whose inertial parameters differ from a nominal one (docs/models.md)."""
 
 from __future__ import annotations
 
@@ -22,8 +21,7 @@ def tip_frame(robot: Robot) -> str:
 
 
 def sphere_inertia(mass: float, radius: float) -> np.ndarray:
-    """The principal moments ``2/5 m r^2`` [kg m^2] of a solid sphere of ``mass`` [kg] and
-    ``radius`` [m] about its centre."""
+    """Principal moments ``2/5 m r^2`` [kg m^2] of a solid sphere, ``mass`` [kg], ``radius`` [m]."""
     return np.full(3, 0.4 * float(mass) * float(radius) ** 2)
 
 
@@ -36,8 +34,7 @@ def _floats(value: npt.ArrayLike) -> np.ndarray:
 
 
 def _rotational(inertia: npt.ArrayLike) -> np.ndarray:
-    """``inertia`` [kg m^2], 3 principal moments or a rigid body's 3x3 matrix, as a 3x3
-    matrix."""
+    """``inertia`` [kg m^2], 3 principal moments or a rigid body's 3x3 matrix, as a matrix."""
     i = _floats(inertia)
     if i.shape == (3,):
         i = np.diag(i)
@@ -59,9 +56,8 @@ def _rotational(inertia: npt.ArrayLike) -> np.ndarray:
 def payload_inertia(robot: Robot, mass: float, frame: str | None = None, *,
                     com: npt.ArrayLike = (0.0, 0.0, 0.0),
                     inertia: npt.ArrayLike | None = None) -> tuple[int, pin.Inertia]:
-    """The joint carrying ``frame`` and the payload's spatial inertia in its frame (mass
-    [kg], centre of mass [m], rotational inertia [kg m^2]): what :func:`with_payload` adds
-    (same arguments)."""
+    """The joint carrying ``frame`` and the payload's spatial inertia in its frame (mass [kg],
+    centre of mass [m], rotational inertia [kg m^2]): what :func:`with_payload` adds."""
     number("payload mass", mass, low=0, unit="[kg]", field="payload")
     name = tip_frame(robot) if frame is None else frame
     fid = robot.frame_id(name, moving=True, what="payload frame", field="payload_frame")
@@ -80,17 +76,10 @@ def with_payload(robot: Robot, mass: float, frame: str | None = None,
                  offset: npt.ArrayLike | None = None, *, com: npt.ArrayLike | None = None,
                  inertia: npt.ArrayLike | None = None) -> Robot:
     """The robot carrying a payload of ``mass`` [kg] (finite, >= 0) at ``frame`` (default
-    :func:`tip_frame`): a point mass, or a rigid body with ``inertia``.
-
-    Args:
-        offset, com: Position of its centre of mass in that frame [m] (default its origin);
-            ``offset`` is the older name (give one of them).
-        inertia: Its rotational inertia about its centre of mass, in the frame's axes
-            [kg m^2]: 3 principal moments or a 3x3 matrix (e.g. :func:`sphere_inertia`).
-
-    Raises SettingsError for a bad mass, centre of mass or inertia, FrameNotFound for an
-    unknown frame.
-    """
+    :func:`tip_frame`), its centre of mass at ``com`` [m] in that frame (``offset``, the older
+    name; default the origin): a point mass, or a rigid body of rotational ``inertia`` about
+    that centre in the frame's axes [kg m^2], 3 principal moments or a 3x3 matrix (e.g.
+    :func:`sphere_inertia`). SettingsError for a bad mass, centre or inertia, FrameNotFound."""
     if offset is not None and com is not None:
         raise SettingsError("payload: give its centre of mass as com or offset, not both",
                             field="payload_com", value=(offset, com))
@@ -103,8 +92,7 @@ def with_payload(robot: Robot, mass: float, frame: str | None = None,
 
 
 def with_scaled_masses(robot: Robot, factor: float) -> Robot:
-    """The robot with every body's mass and rotational inertia times ``factor`` (finite,
-    > 0); centres of mass unchanged."""
+    """The robot with every body's mass and rotational inertia times ``factor`` (finite, > 0)."""
     number("mass scale", factor, low=0, above=True, field="mass_scale")
     model = pin.Model(robot.model)
     for jid in range(1, model.njoints):

@@ -1,5 +1,4 @@
-"""The MuJoCo model of a :class:`sfc_pin.Robot`, built with ``MjSpec`` from ``robot.model``: one
-body per joint, no geometry (what it holds and why: docs/models.md#the-mujoco-model)."""
+"""A robot's MuJoCo model: a body per joint, no geometry (docs/models.md#the-mujoco-model)."""
 
 from __future__ import annotations
 
@@ -36,7 +35,8 @@ LIMIT_SOLREF = FRICTION_SOLREF
 INERTIA_FLOOR = 1e-15
 #: Absolute lower bound of that floor [kg] and [kg m^2]: ten times MuJoCo's mjMINVAL.
 MINIMUM_INERTIA = 1e-14
-
+#: Robots (name, changes) whose changed MuJoCo model has been warned about in this process.
+_WARNED: set[tuple[str, tuple[InertiaChange, ...]]] = set()
 #: The integrators the plant offers, by name.
 INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4,
                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
@@ -49,9 +49,8 @@ class InertiaFloorWarning(UserWarning):
 
 @dataclass(frozen=True)
 class InertiaChange:
-    """A body (named ``body`` after its joint) whose ``quantity``, ``"mass"`` [kg] or
-    ``"principal moments"`` [kg m^2], the MuJoCo model raised from ``given`` (the smallest
-    moment) to ``used``, the floor."""
+    """A body (named after its joint) whose ``quantity``, ``"mass"`` [kg] or ``"principal
+    moments"`` [kg m^2], the MuJoCo model raised from ``given`` (the smallest) to ``used``."""
 
     body: str
     quantity: str
@@ -68,8 +67,7 @@ def inertia_floor(robot: Robot) -> tuple[float, float]:
 
 
 def inertia_changes(robot: Robot) -> tuple[InertiaChange, ...]:
-    """Where the MuJoCo model of ``robot`` differs from it: each body whose mass or smallest
-    principal moment is below the floor (see :data:`INERTIA_FLOOR`), in joint order."""
+    """Each body, in joint order, whose mass or smallest principal moment is below the floor."""
     model = robot.model
     if model.njoints < 2:
         return ()
@@ -86,8 +84,7 @@ def inertia_changes(robot: Robot) -> tuple[InertiaChange, ...]:
 
 
 def describe_changes(changes: tuple[InertiaChange, ...], most: int = 4) -> str:
-    """The first ``most`` changes on one line (``body 'elbow' mass 0 -> 2.4e-14 kg; ...``)
-    and how many more."""
+    """The first ``most`` changes on one line (``body 'elbow' mass 0 -> 2.4e-14 kg; ...``)."""
     units = {"mass": "kg", "principal moments": "kg m^2"}
     text = "; ".join(f"body {c.body!r} {c.quantity} {c.given:.3g} -> {c.used:.3g} "
                      f"{units[c.quantity]}" for c in changes[:most])
@@ -96,15 +93,10 @@ def describe_changes(changes: tuple[InertiaChange, ...], most: int = 4) -> str:
                    if more > 0 else "")
 
 
-#: Robots (name, changes) whose changed MuJoCo model has been warned about in this process.
-_WARNED: set[tuple[str, tuple[InertiaChange, ...]]] = set()
-
-
 def principal_inertial(inertia: pin.Inertia, floor: tuple[float, float]
                        ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
     """What a compiled MuJoCo body holds of ``inertia``: mass [kg], centre of mass [m],
-    principal axes (quaternion w, x, y, z) and moments [kg m^2], mass and moments raised to
-    ``floor`` (mass [kg], moment [kg m^2])."""
+    principal axes (quaternion w, x, y, z) and moments [kg m^2], raised to ``floor``."""
     rot = np.asarray(inertia.inertia, dtype=float)
     moments, axes = np.linalg.eigh(0.5 * (rot + rot.T))
     if np.linalg.det(axes) < 0:
@@ -116,16 +108,9 @@ def principal_inertial(inertia: pin.Inertia, floor: tuple[float, float]
 
 def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: float = 1e-3,
                 integrator: str = "rk4", limits: bool = True) -> mujoco.MjSpec:
-    """The MuJoCo specification of ``robot`` (docs/models.md#the-mujoco-model).
-
-    Args:
-        robot: The robot, possibly perturbed (its ``model.inertias`` are used as they are).
-        friction: Joint friction (viscous and Coulomb only), or None for none.
-        timestep, integrator: Integration step [s], > 0; one of :data:`INTEGRATORS`.
-        limits: Whether finite position limits become MuJoCo's ``range``.
-
-    Raises SettingsError for an unknown integrator, bad timestep, friction of the wrong size.
-    """
+    """The MuJoCo specification of ``robot`` (its ``model.inertias`` as they are) with ``friction``
+    (viscous and Coulomb; or None), ``timestep`` [s] > 0, ``integrator`` of :data:`INTEGRATORS`,
+    finite position limits as ``range`` if ``limits``; SettingsError for bad arguments."""
     if integrator not in INTEGRATORS:
         raise SettingsError(f"unknown integrator {integrator!r}; integrators are: "
                             f"{', '.join(INTEGRATORS)}", field="integrator", value=integrator)
@@ -141,7 +126,6 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
     spec.option.timestep = float(timestep)
     spec.option.integrator = INTEGRATORS[integrator]
     spec.option.gravity = np.asarray(model.gravity.linear, dtype=float)
-    # no contacts, no reset of a diverging state, no islands: docs/models.md#the-mujoco-model
     spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT
                                     | mujoco.mjtDisableBit.mjDSBL_AUTORESET
                                     | mujoco.mjtDisableBit.mjDSBL_ISLAND)
@@ -153,13 +137,10 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
         name = model.names[jid]
         placement = model.jointPlacements[jid]
         quat = pin.Quaternion(placement.rotation)
+        mass, lever, iquat, moments = principal_inertial(model.inertias[jid], floor)
         body = bodies[model.parents[jid]].add_body(
             name=name, pos=np.asarray(placement.translation, dtype=float),
-            quat=[quat.w, quat.x, quat.y, quat.z])
-        mass, lever, iquat, moments = principal_inertial(model.inertias[jid], floor)
-        body.explicitinertial = True
-        body.mass = mass
-        body.ipos = lever
+            quat=[quat.w, quat.x, quat.y, quat.z], explicitinertial=True, mass=mass, ipos=lever)
         if moments.min() > floor[1]:  # none floored: the full inertia
             rot = np.asarray(model.inertias[jid].inertia, dtype=float)
             body.fullinertia = [rot[0, 0], rot[1, 1], rot[2, 2], rot[0, 1], rot[0, 2], rot[1, 2]]
@@ -201,10 +182,8 @@ def mujoco_spec(robot: Robot, friction: Friction | None = None, *, timestep: flo
 
 def mujoco_model(robot: Robot, friction: Friction | None = None, *, timestep: float = 1e-3,
                  integrator: str = "rk4", limits: bool = True, warn: bool = True) -> mujoco.MjModel:
-    """The compiled MuJoCo model of ``robot`` (arguments of :func:`mujoco_spec`); with
-    ``warn``, an :class:`InertiaFloorWarning` once per robot and process names the floored
-    bodies. SettingsError as :func:`mujoco_spec`, RobotError (MuJoCo's reason) for a model
-    MuJoCo refuses."""
+    """The compiled MuJoCo model of ``robot`` (arguments of :func:`mujoco_spec`), with ``warn``
+    an :class:`InertiaFloorWarning` once per robot and process; RobotError if MuJoCo refuses."""
     spec = mujoco_spec(robot, friction, timestep=timestep, integrator=integrator, limits=limits)
     try:
         compiled = spec.compile()

@@ -1,5 +1,4 @@
-"""A fixed-base robot model on Pinocchio: joint information and the rigid-body terms
-(configurations of size ``nq``, velocities of size ``nv``: docs/models.md#robots)."""
+"""A fixed-base robot on Pinocchio: its joints and rigid-body terms (docs/models.md#robots)."""
 
 from __future__ import annotations
 
@@ -18,22 +17,17 @@ __all__ = ["SINGULAR_INERTIA", "JointInfo", "JointKind", "Robot"]
 
 #: Smallest eigenvalue of M(q) relative to its largest below which M counts as singular.
 SINGULAR_INERTIA = 1e-12
-
 JointKind = Literal["revolute", "prismatic", "continuous"]
 
 
 @dataclass(frozen=True)
 class JointInfo:
-    """One actuated joint of a robot.
-
-    Attributes:
-        name, kind: Joint name (as in the URDF); ``"revolute"``, ``"prismatic"``, ``"continuous"``.
-        idx_q, idx_v: First index of the joint in configurations; its index in velocities.
-        effort_limit, velocity_limit: [N m] or [N], [rad/s] or [m/s]; None if the URDF has none.
-        lower, upper: Position limits [rad] or [m]; None for a continuous or unlimited joint.
-        damping, friction: Viscous [N m s/rad] or [N s/m] and Coulomb [N m] or [N] friction.
-        static_pos, static_neg: Break-away friction against +, - motion [N m] or [N]; None: Coulomb.
-    """
+    """One actuated joint: ``name`` (as in the URDF), ``kind`` (:data:`JointKind`); first index
+    ``idx_q`` in configurations, ``idx_v`` in velocities; ``effort_limit`` [N m] or [N],
+    ``velocity_limit`` [rad/s] or [m/s] (None if the URDF has none); position limits ``lower``,
+    ``upper`` [rad] or [m] (None for a continuous or unlimited joint); viscous ``damping``
+    [N m s/rad] or [N s/m], Coulomb ``friction`` [N m] or [N]; break-away friction
+    against + and - motion ``static_pos``, ``static_neg`` [N m] or [N] (None: Coulomb)."""
 
     name: str
     kind: JointKind
@@ -61,17 +55,12 @@ class JointInfo:
 
 @dataclass(frozen=True, eq=False)
 class Robot:
-    """A fixed-base robot: Pinocchio model, geometry models and joint information; frozen,
-    its model shared, not copied (docs/models.md#robots).
-
-    Attributes:
-        name, source: Robot name (URDF ``<robot name>`` or example-robot-data); its URDF path.
-        model, visual_model, collision_model: Pinocchio model (one degree of freedom per
-            joint); geometry, or None.
-        joints: Actuated joints in velocity order.
-        reference: A reference posture [rad] or [m] (an example robot's SRDF one), or None.
-        stribeck_velocity: Speed [rad/s] or [m/s] over which dry friction falls to Coulomb.
-    """
+    """A fixed-base robot, frozen, its model shared, not copied (docs/models.md#robots):
+    ``name`` (URDF ``<robot name>`` or example-robot-data), ``source`` (its URDF path), the
+    Pinocchio ``model`` (one degree of freedom per joint), ``visual_model`` and
+    ``collision_model`` (or None), the actuated ``joints`` in velocity order, a ``reference``
+    posture [rad] or [m] (an example robot's SRDF one) or None, and ``stribeck_velocity``
+    [rad/s] or [m/s], over which dry friction falls to Coulomb."""
 
     name: str
     model: pin.Model
@@ -93,8 +82,7 @@ class Robot:
             reference.setflags(write=False)
             set_(self, "reference", reference)
         set_(self, "data", self.model.createData())
-        set_(self, "_continuous", np.array([j.kind == "continuous" for j in self.joints],
-                                           dtype=bool))
+        set_(self, "_continuous", np.array([j.kind == "continuous" for j in self.joints], bool))
         set_(self, "_idx_q", np.array([j.idx_q for j in self.joints], dtype=int))
 
     @property
@@ -119,8 +107,7 @@ class Robot:
 
     @cached_property
     def tip_frame(self) -> str:
-        """The robot's tip, the last frame of its longest chain (docs/models.md#robots);
-        SettingsError (field ``payload_frame``) for a robot without a moving joint."""
+        """The last frame of the longest chain (docs/models.md#robots); SettingsError if none."""
         model = self.model
         if model.njoints < 2:
             raise SettingsError(f"robot {self.name!r} has no moving joint to carry a payload",
@@ -133,17 +120,15 @@ class Robot:
         return str(model.frames[best].name)
 
     def frame_names(self, *, moving: bool = False) -> tuple[str, ...]:
-        """The names of the robot's frames, each once (``universe`` left out); with
-        ``moving``, only those carried by a moving joint (where a payload can sit)."""
+        """Frame names, once each, but ``universe``; ``moving``: those a moving joint carries."""
         frames = self.model.frames
         return tuple(dict.fromkeys(
             f.name for f in frames if (f.parentJoint > 0 if moving else f.name != "universe")))
 
     def frame_id(self, name: str, *, moving: bool = False, what: str = "frame",
                  field: str = "frame") -> int:
-        """The index of the frame ``name`` (:func:`sfc_pin.model.frames.frame_id`); with
-        ``moving``, one carried by a moving joint. FrameNotFound naming ``what`` (e.g.
-        ``"payload frame"``) and ``field``, listing the frames, where there is none."""
+        """The index of frame ``name`` (:func:`sfc_pin.model.frames.frame_id`), with ``moving``
+        one a moving joint carries; FrameNotFound naming ``what`` and ``field`` if none."""
         frames = self.frame_names(moving=moving)
         if not isinstance(name, str) or name not in frames:
             raise FrameNotFound(name, frames, robot=self.name, what=what, field=field)
@@ -199,8 +184,7 @@ class Robot:
     def check_inertia(self, q: npt.ArrayLike | None = None) -> None:
         """Raise RobotError (``field="inertia"``, ``value`` the joints, named) when M(q) is
         singular at configuration ``q`` (default neutral): some joints move no mass."""
-        qa = self.neutral() if q is None else np.asarray(q, dtype=float)
-        m = self.mass_matrix(qa)
+        m = self.mass_matrix(self.neutral() if q is None else np.asarray(q, dtype=float))
         if not np.all(np.isfinite(m)):
             raise RobotError(f"the inertia matrix of robot {self.name!r} is not finite: its "
                              "masses or inertias are beyond double precision",

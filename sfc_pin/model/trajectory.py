@@ -1,6 +1,4 @@
-"""Desired joint trajectories, vectorised over time [s]: positions [rad] or [m] (size nv),
-velocities, accelerations (docs/models.md#trajectories); waypoints and frame paths are in
-:mod:`sfc_pin.model.waypoints` and :mod:`sfc_pin.model.cartesian`."""
+"""Desired joint motions over time [s], in [rad] or [m] (docs/models.md#trajectories)."""
 
 from __future__ import annotations
 
@@ -25,6 +23,32 @@ __all__ = ["CHECK_MAX_SAMPLES", "CHECK_MIN_SAMPLES", "CHECK_STEP", "DEFAULT_VELO
            "UNLIMITED_RANGE", "VELOCITY_SHARE", "ArrayTrajectory", "CsvTrajectory",
            "DesiredMotion", "StepSineTrajectory", "Trajectory", "check_limits",
            "default_start", "default_trajectory", "paper_trajectory", "position_range"]
+
+#: Range assumed for a joint without position limits: [rad] for angles, [m] for sliders.
+UNLIMITED_RANGE = {"rad": math.pi, "m": 0.5}
+#: Fraction of the velocity limit the default sinusoid may use at its peak.
+VELOCITY_SHARE = 0.5
+#: Fraction of the velocity limit the rising step may use (with the sinusoid's offset).
+STEP_SHARE = 0.4
+#: Peak of d/dt (1 - exp(-alpha t^3)) over alpha^(1/3): 3 (2/3)^(2/3) exp(-2/3).
+STEP_RATE = 3.0 * (2.0 / 3.0) ** (2.0 / 3.0) * np.exp(-2.0 / 3.0)
+#: Velocity limit assumed when the URDF gives none [rad/s] or [m/s].
+DEFAULT_VELOCITY_LIMIT = {"rad": 2.0, "m": 0.5}
+#: Smallest time between two rows of a trajectory CSV [s] (closer: the spline overflows).
+MIN_TIME_STEP = 1e-6
+#: Largest time a trajectory CSV may give [s] (about 30 years).
+MAX_TIME = 1e9
+#: Largest trajectory CSV read [bytes].
+MAX_CSV_BYTES = 512 * 1024 * 1024
+#: A field a message may show, a short name or number (docs/models.md#trajectories).
+_SHOWN = re.compile(r"[A-Za-z0-9_.+-]{1,64}")
+#: Largest step between the samples :func:`check_limits` takes [s].
+CHECK_STEP = 1e-3
+#: Fewest samples :func:`check_limits` takes over a run.
+CHECK_MIN_SAMPLES = 2001
+#: Most samples :func:`check_limits` takes by default (beyond 5.5 h the step grows).
+CHECK_MAX_SAMPLES = 20_000_001
+_CHECK_CHUNK = 100_000
 
 
 @dataclass(frozen=True)
@@ -101,21 +125,8 @@ def paper_trajectory(omega: tuple[float, float] = (15.0, 3.5)) -> StepSineTrajec
                               omega=omega, alpha=(2.0, 1.8))
 
 
-#: Range assumed for a joint without position limits: [rad] for angles, [m] for sliders.
-UNLIMITED_RANGE = {"rad": math.pi, "m": 0.5}
-#: Fraction of the velocity limit the default sinusoid may use at its peak.
-VELOCITY_SHARE = 0.5
-#: Fraction of the velocity limit the rising step may use (with the sinusoid's offset).
-STEP_SHARE = 0.4
-#: Peak of d/dt (1 - exp(-alpha t^3)) over alpha^(1/3): 3 (2/3)^(2/3) exp(-2/3).
-STEP_RATE = 3.0 * (2.0 / 3.0) ** (2.0 / 3.0) * np.exp(-2.0 / 3.0)
-#: Velocity limit assumed when the URDF gives none [rad/s] or [m/s].
-DEFAULT_VELOCITY_LIMIT = {"rad": 2.0, "m": 0.5}
-
-
 def position_range(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper joint positions [rad] or [m] the default family stays in: the URDF
-    limits, or +/- UNLIMITED_RANGE for a joint without them."""
+    """Lower and upper positions [rad] or [m] of the default family: limits or UNLIMITED_RANGE."""
     lo = np.array([-UNLIMITED_RANGE[j.unit] if j.lower is None else j.lower for j in robot.joints])
     hi = np.array([UNLIMITED_RANGE[j.unit] if j.upper is None else j.upper for j in robot.joints])
     return lo, hi
@@ -161,35 +172,23 @@ def default_trajectory(robot: Robot, start: npt.ArrayLike | None = None, *, peri
     with np.errstate(divide="ignore"):
         omega = np.minimum(omega, np.where(amplitude > 0, VELOCITY_SHARE * vmax / amplitude,
                                            np.inf))
-        # max of s'(t) is STEP_RATE alpha^(1/3); keep s' (|step| + B) within STEP_SHARE vmax
         reach = np.abs(step) + amplitude
         rate = np.where(reach > 0, (STEP_SHARE * vmax / (STEP_RATE * reach)) ** 3, np.inf)
     return StepSineTrajectory(center=q0, step=step, amplitude=amplitude, omega=omega,
                               alpha=np.minimum(alpha, rate))
 
 
-#: Smallest time between two rows of a trajectory CSV [s] (closer: the spline overflows).
-MIN_TIME_STEP = 1e-6
-#: Largest time a trajectory CSV may give [s] (about 30 years).
-MAX_TIME = 1e9
-#: Largest trajectory CSV read [bytes].
-MAX_CSV_BYTES = 512 * 1024 * 1024
-
-
 def _outside(robot: Robot, q: np.ndarray) -> tuple[int, int] | None:
-    """(row, joint index) of the first position of ``q`` (T, nv) [rad] or [m] outside its
-    joint's limits, joint by joint; None when all are inside."""
+    """(row, joint) of the first position of ``q`` (T, nv) [rad] or [m] off its limits, or None."""
     for i, j in enumerate(robot.joints):
         if j.lower is not None and j.upper is not None:
-            out = np.flatnonzero((q[:, i] < j.lower) | (q[:, i] > j.upper))
-            if out.size:
+            if (out := np.flatnonzero((q[:, i] < j.lower) | (q[:, i] > j.upper))).size:
                 return int(out[0]), i
     return None
 
 
 def _check_inside(robot: Robot, q: np.ndarray, where: Callable[[int], str]) -> None:
-    """Raise SettingsError naming the first joint whose positions ``q`` (T, nv) [rad] or [m]
-    leave its limits; ``where(k)`` names row k ("waypoint 3", "traj.csv: line 5")."""
+    """SettingsError at a position of ``q`` (T, nv) [rad] or [m] off its limits (``where(k)``)."""
     if (found := _outside(robot, q)) is not None:
         k, i = found
         j = robot.joints[i]
@@ -198,20 +197,13 @@ def _check_inside(robot: Robot, q: np.ndarray, where: Callable[[int], str]) -> N
 
 
 class ArrayTrajectory(Trajectory):
-    """A joint motion sampled at times ``t``, interpolated between the samples: ``kind``
-    "cubic" (positions only, not-a-knot), "hermite" (with v) or "quintic" (with v and a), the
-    end positions held at rest outside ``t`` (docs/models.md#trajectories).
-
-    Args:
-        t: Times [s], shape (T,), T >= 2, strictly increasing (at least MIN_TIME_STEP
-            apart, within +/- MAX_TIME).
-        q, v, a: Joint positions [rad] or [m], velocities [rad/s] or [m/s] (or None) and
-            accelerations [rad/s^2] or [m/s^2] (or None; only with v), shape (T, nv).
-        names: Joint names, one per column, for the error messages (default "column i").
-
-    Raises SettingsError for a wrong shape, a non-finite value (naming the row from 0 and the
-    joint), times that do not increase strictly.
-    """
+    """A joint motion sampled at times ``t`` [s] (T,), T >= 2, strictly increasing (at least
+    MIN_TIME_STEP apart, within +/- MAX_TIME): positions ``q`` [rad] or [m], velocities ``v``
+    [rad/s] or [m/s] (or None), accelerations ``a`` [rad/s^2] or [m/s^2] (or None; only with
+    v), each (T, nv), interpolated by ``kind`` "cubic" (positions only, not-a-knot), "hermite"
+    (with v) or "quintic" (with v and a), the end positions held at rest outside ``t``
+    (docs/models.md#trajectories). ``names``: the columns' joints for the error messages
+    (default "column i"). SettingsError for a wrong shape, a non-finite value, bad times."""
 
     def __init__(self, t: npt.ArrayLike, q: npt.ArrayLike, v: npt.ArrayLike | None = None,
                  a: npt.ArrayLike | None = None, *,
@@ -245,8 +237,11 @@ class ArrayTrajectory(Trajectory):
                     raise SettingsError(f"{label}: expected shape {qq.shape} like q, got "
                                         f"{arr.shape}")
                 arrays[label] = arr
+        def cell(label: str) -> Callable[[int, int], str]:
+            return lambda k, c: f"{label}: row {k}, joint {self.names[c]!r}"
+
         for label, arr in arrays.items():
-            _finite(arr, label, [f"joint {n!r}" for n in self.names])
+            _finite(arr, cell(label))
         self.t = tt
         self.t_start, self.t_end = float(tt[0]), float(tt[-1])
         self._start, self._end = qq[0].copy(), qq[-1].copy()
@@ -273,9 +268,8 @@ class ArrayTrajectory(Trajectory):
 
 
 class CsvTrajectory(ArrayTrajectory):
-    """Joint positions from a CSV file ``t,<joint>,...`` (header ``t`` first, then every joint
-    of ``robot`` in any order; times [s], positions [rad] or [m] inside the limits) at
-    ``path``: an :class:`ArrayTrajectory` of positions only."""
+    """Joint positions [rad] or [m] inside the limits from the CSV file ``path``, columns ``t`` [s]
+    first, then every joint of ``robot`` in any order: an :class:`ArrayTrajectory`."""
 
     def __init__(self, path: str | os.PathLike[str], robot: Robot) -> None:
         self.path = os.fspath(path)
@@ -294,19 +288,17 @@ def _as_float(value: npt.ArrayLike, label: str) -> np.ndarray:
         raise SettingsError(f"{label}: expected numbers: {exc}") from exc
 
 
-def _finite(values: np.ndarray, label: str, columns: list[str]) -> None:
-    """Raise SettingsError naming the row and column of the first non-finite value."""
-    bad = np.argwhere(~np.isfinite(values))
-    if bad.size:
+def _finite(values: np.ndarray, where: Callable[[int, int], str]) -> None:
+    """Raise SettingsError at the first non-finite value, ``where(row, column)`` naming it."""
+    if (bad := np.argwhere(~np.isfinite(values))).size:
         k, c = (int(x) for x in bad[0])
-        raise SettingsError(f"{label}: row {k}, {columns[c]}: non-finite value {values[k, c]}")
+        raise SettingsError(f"{where(k, c)}: non-finite value {values[k, c]}")
 
 
 def _check_times(t: np.ndarray, where: Callable[[int], str], label: str = "time") -> None:
     """Raise SettingsError unless the times ``t`` are finite and increase strictly, at
     least MIN_TIME_STEP apart, within +/- MAX_TIME; ``where(k)`` names sample k ("line 3")."""
-    bad = np.flatnonzero(~np.isfinite(t))
-    if bad.size:
+    if (bad := np.flatnonzero(~np.isfinite(t))).size:
         raise SettingsError(f"{where(int(bad[0]))}: non-finite time {t[bad[0]]}")
     dt = np.diff(t)
     if np.any(dt <= 0):
@@ -324,10 +316,6 @@ def _check_times(t: np.ndarray, where: Callable[[int], str], label: str = "time"
                             f"+/- {MAX_TIME:g} s")
 
 
-#: A field a message may show, a short name or number (docs/models.md#trajectories).
-_SHOWN = re.compile(r"[A-Za-z0-9_.+-]{1,64}")
-
-
 def _shown(field: str, quote: bool = True) -> str:
     """``field`` (quoted) when it is a short name or number, else a description of it."""
     if not _SHOWN.fullmatch(field):
@@ -341,8 +329,7 @@ def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.
     path = os.fspath(path)
     raw = read_input(path, what=what, limit=MAX_CSV_BYTES, error=SettingsError)
     try:
-        # utf-8-sig: a byte-order mark, as spreadsheets write, is accepted and dropped
-        text = raw.decode("utf-8-sig")
+        text = raw.decode("utf-8-sig")  # a byte-order mark, as spreadsheets write, is dropped
         rows = [r for r in csv.reader(io.StringIO(text, newline=""))
                 if r and any(c.strip() for c in r)]
     except UnicodeDecodeError as exc:
@@ -368,11 +355,7 @@ def _read_table(path: str | os.PathLike[str], what: str) -> tuple[list[str], np.
             except ValueError:
                 raise SettingsError(f"{path}: line {k + 2}, column {_shown(header[c])}: "
                                     f"expected a number, got {_shown(cell.strip())}") from None
-    bad = np.argwhere(~np.isfinite(data))
-    if bad.size:
-        k, c = (int(x) for x in bad[0])
-        raise SettingsError(f"{path}: line {k + 2}, column {header[c]!r}: non-finite value "
-                            f"{data[k, c]}")
+    _finite(data, lambda k, c: f"{path}: line {k + 2}, column {header[c]!r}")
     return header, data
 
 
@@ -400,29 +383,15 @@ def _read_columns(path: str, what: str, expected: Sequence[str], known: str, *,
     return columns
 
 
-#: Largest step between the samples :func:`check_limits` takes [s].
-CHECK_STEP = 1e-3
-#: Fewest samples :func:`check_limits` takes over a run.
-CHECK_MIN_SAMPLES = 2001
-#: Most samples :func:`check_limits` takes by default (beyond 5.5 h the step grows).
-CHECK_MAX_SAMPLES = 20_000_001
-_CHECK_CHUNK = 100_000
-
-
 def check_limits(trajectory: Trajectory, robot: Robot, duration: float, *,
                  samples: int | None = None, acceleration_limit: npt.ArrayLike | None = None,
                  tolerance: float = 1e-9) -> None:
     """Check ``trajectory`` (nv joints like ``robot``) over ``0 <= t <= duration`` [s] against
-    the URDF's position and velocity limits (where given) and ``acceleration_limit``.
-
-    Args:
-        samples: Evenly spaced sample times, >= 2; None: a step of at most CHECK_STEP [s],
-            CHECK_MIN_SAMPLES to CHECK_MAX_SAMPLES of them.
-        acceleration_limit: [rad/s^2] or [m/s^2], a scalar or one per joint (inf: none).
-        tolerance: Beyond a limit is beyond it by more than ``tolerance`` max(1, |limit|).
-
-    Raises SettingsError at the first violation in time, naming the joint, the excursion's
-    peak, the limit and the times.
+    the URDF's position and velocity limits (where given) and ``acceleration_limit`` ([rad/s^2]
+    or [m/s^2], a scalar or one per joint; inf: none) at ``samples`` evenly spaced times, >= 2
+    (None: a step of at most CHECK_STEP [s], CHECK_MIN_SAMPLES to CHECK_MAX_SAMPLES of them);
+    beyond a limit is beyond it by more than ``tolerance`` max(1, |limit|). SettingsError at
+    the first violation in time, naming the joint, the excursion's peak, the limit, the times.
     """
     if trajectory.nv != robot.nv:
         raise SettingsError(f"the trajectory has {trajectory.nv} joints, robot "

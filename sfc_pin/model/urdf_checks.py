@@ -1,5 +1,4 @@
-"""URDF checks around Pinocchio's parser: on the XML tree (:func:`check_urdf`) and on the model
-(:func:`check_model`); why: docs/models.md#urdf-checks."""
+"""URDF checks of the XML tree and of Pinocchio's model (docs/models.md#urdf-checks)."""
 
 from __future__ import annotations
 
@@ -25,7 +24,6 @@ URDF_VERSIONS = ((1, 0), (1, 1), (1, 2))
 MAX_URDF_DEPTH = 32
 #: Most negative principal moment accepted (warned about) [kg m^2], also relative to the largest.
 INERTIA_TOLERANCE = 1e-6
-
 #: A number as urdfdom reads one (``std::istream >> double`` in the C locale, to the end).
 _NUMBER = re.compile(r"[ \t\n\v\f\r]*[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 _VERSION = re.compile(r"[ \t\n\v\f\r]*([0-9]+)\.([0-9]+)")
@@ -54,13 +52,11 @@ _REQUIRED = {"mass": ("value",), "inertia": _INERTIA, "box": ("size",),
 #: Where urdfdom reads those elements in a joint, by joint type (None: every type).
 _JOINT_ELEMENTS = {"origin": None, "axis": ("revolute", "continuous", "prismatic", "planar"),
                    **dict.fromkeys(("dynamics", "mimic", "safety_controller", "calibration"))}
-
 Version = tuple[int, int]
 
 
 class NonPhysicalInertiaWarning(UserWarning):
-    """A link inertia that no body can have (triangle inequality, a tiny negative moment),
-    kept because the mass matrix stays positive definite."""
+    """A link inertia no body can have (triangle inequality, tiny negative moment), kept."""
 
 
 class NoEffortLimitWarning(UserWarning):
@@ -68,12 +64,24 @@ class NoEffortLimitWarning(UserWarning):
 
 
 def check_urdf(path: Path, root: ET.Element) -> dict[str, str]:
-    """Refuse, in one RobotError, a parsed URDF ``root`` of file ``path`` that urdfdom would
-    report on standard error, or whose zero quaternion or links not below the root it would
-    load silently; returns its mimic joints, each with the joint it follows."""
+    """Refuse, in one RobotError, a parsed URDF ``root`` of ``path`` that urdfdom would report or
+    load wrongly (docs/models.md#urdf-checks); returns its mimic joints, with those they follow."""
     try:
-        _check_depth(root)
-        version = _check_robot(root)
+        level = [root]  # nesting deeper than MAX_URDF_DEPTH, walked level by level
+        for _ in range(MAX_URDF_DEPTH):
+            level = [child for element in level for child in element]
+        if level:
+            raise RobotError(f"elements nested more than {MAX_URDF_DEPTH} deep (at "
+                             f"<{level[0].tag}>); a URDF nests about 5 deep")
+        if root.get("name") is None:
+            raise RobotError("invalid URDF structure: a required attribute 'name' is missing "
+                             "from <robot>")
+        text = root.get("version")
+        match = _VERSION.fullmatch("1.0" if text is None else text)
+        version = (int(match[1]), int(match[2])) if match else (0, 0)
+        if version not in URDF_VERSIONS:
+            raise RobotError(f"<robot> version={text!r}: expected one of "
+                             f"{', '.join(f'{a}.{b}' for a, b in URDF_VERSIONS)}")
         materials = root.findall("material")
         for material in materials:
             _check_material(None, material)
@@ -131,8 +139,7 @@ def check_model(path: Path, model: pin.Model, warn_inertia: bool = True) -> None
 
 
 def _link_inertias(model: pin.Model) -> Iterator[tuple[str, pin.Inertia]]:
-    """Each link's inertia as the model holds it, named: links fixed to their parent first
-    (their frame keeps it as written), then each moving joint's body (merged by Pinocchio)."""
+    """Each link's inertia, named: fixed links (as written), then moving joints' bodies."""
     moving = []
     for frame in model.frames:
         if frame.type != pin.FrameType.BODY:
@@ -160,37 +167,9 @@ def _physical(name: str, inertia: pin.Inertia) -> bool:
     return bool(a >= -tol * 1e-6 and c <= a + b + tol * 1e-6)
 
 
-def _check_depth(root: ET.Element) -> None:
-    """Refuse elements nested deeper than MAX_URDF_DEPTH (walked level by level)."""
-    level = [root]
-    for _ in range(MAX_URDF_DEPTH):
-        level = [child for element in level for child in element]
-    if level:
-        raise RobotError(f"elements nested more than {MAX_URDF_DEPTH} deep (at "
-                         f"<{level[0].tag}>); a URDF nests about 5 deep")
-
-
-def _check_robot(root: ET.Element) -> Version:
-    """The ``<robot>`` element's name and version; returns the version."""
-    if root.get("name") is None:
-        raise RobotError("invalid URDF structure: a required attribute 'name' is missing from "
-                         "<robot>")
-    text = root.get("version")
-    if text is None:
-        return (1, 0)
-    match = _VERSION.fullmatch(text)
-    version = (int(match[1]), int(match[2])) if match else (0, 0)
-    if version not in URDF_VERSIONS:
-        raise RobotError(f"<robot> version={text!r}: expected one of "
-                         f"{', '.join(f'{a}.{b}' for a, b in URDF_VERSIONS)}")
-    return version
-
-
 def _numbers(where: str, element: ET.Element, attribute: str, count: int) -> np.ndarray | None:
-    """The ``count`` finite numbers (separated by spaces) of an attribute, or None when it is
-    absent; RobotError naming the element and attribute otherwise."""
-    text = element.get(attribute)
-    if text is None:
+    """The ``count`` finite numbers (separated by spaces) of an attribute, None if absent."""
+    if (text := element.get(attribute)) is None:
         return None
     pieces = [text] if count == 1 else [p for p in text.split(" ") if p]
     values = np.array([float(p) for p in pieces]) \
@@ -202,8 +181,7 @@ def _numbers(where: str, element: ET.Element, attribute: str, count: int) -> np.
 
 
 def _check_element(where: str, element: ET.Element, version: Version) -> dict[str, np.ndarray]:
-    """Check the attributes urdfdom requires of ``element`` and reads there (by tag and
-    version, an ``<origin>``'s quat_xyzw non-zero); returns the numbers given."""
+    """The numbers ``element`` gives, checked with the attributes urdfdom requires (by version)."""
     tag = element.tag
     for attribute in _REQUIRED.get(tag, ()):
         if element.get(attribute) is None:
@@ -240,8 +218,7 @@ def _check_link(link: ET.Element, version: Version) -> None:
 
 
 def _check_joint(joint: ET.Element, version: Version) -> None:
-    """A joint's elements: the numbers urdfdom reads, the attributes and elements it requires
-    (a ``<limit>``'s effort and velocity; URDF 1.2's limit rules)."""
+    """A joint's elements: the numbers urdfdom reads, the attributes and elements it requires."""
     where = f"joint {joint.get('name')!r}"
     kind = joint.get("type")
     for tag, kinds in _JOINT_ELEMENTS.items():
@@ -252,8 +229,7 @@ def _check_joint(joint: ET.Element, version: Version) -> None:
     if dynamics is not None and not {"damping", "friction"} & dynamics.attrib.keys():
         raise RobotError(f"{where} <dynamics> has neither damping nor friction; URDF requires "
                          "one of them")
-    limit = joint.find("limit")
-    if limit is None:
+    if (limit := joint.find("limit")) is None:
         if kind in ("revolute", "prismatic"):
             raise RobotError(f"{where} of type {kind} has no <limit>; URDF requires one "
                              "(lower, upper, effort, velocity)")
@@ -261,8 +237,7 @@ def _check_joint(joint: ET.Element, version: Version) -> None:
     if kind not in URDF_JOINT_TYPES:  # refused as such
         return
     values = _check_element(where, limit, version)
-    absent = [a for a in ("effort", "velocity") if a not in values]
-    if absent:
+    if absent := [a for a in ("effort", "velocity") if a not in values]:
         raise RobotError(f"{where} <limit> has no {' and no '.join(absent)} attribute; URDF "
                          "requires effort and velocity")
     if version < (1, 2):
@@ -288,8 +263,7 @@ def _names(elements: list[ET.Element], tag: str) -> list[str]:
             raise RobotError(f"invalid URDF structure: a required attribute 'name' is missing "
                              f"from <{tag}> number {number}")
         names.append(name)
-    dup = sorted(n for n, count in Counter(names).items() if count > 1)
-    if dup:
+    if dup := sorted(n for n, count in Counter(names).items() if count > 1):
         raise RobotError(f"duplicate {tag} names: {', '.join(dup)}")
     return names
 
@@ -316,8 +290,7 @@ def _check_geometry(where: str, element: ET.Element, version: Version) -> None:
     """A visual's or collision's ``<geometry>``: one known shape with its dimensions [m] (> 0
     from URDF 1.2 on); a ``<mesh>`` without a filename is left to the loader."""
     tag = element.tag
-    geometry = element.find("geometry")
-    if geometry is None:
+    if (geometry := element.find("geometry")) is None:
         raise RobotError(f"{where} <{tag}> has no <geometry>; URDF requires one")
     if len(geometry) == 0:
         raise RobotError(f"{where} <{tag}> <geometry> is empty; expected a box, cylinder, "
@@ -327,16 +300,14 @@ def _check_geometry(where: str, element: ET.Element, version: Version) -> None:
     if shape.tag not in known:
         raise RobotError(f"{where} <{tag}> has an unknown shape <{shape.tag}>; URDF "
                          f"{version[0]}.{version[1]} shapes are: {', '.join(known)}")
-    values = _check_element(where, shape, version)
-    for attribute, value in values.items():
+    for attribute, value in _check_element(where, shape, version).items():
         if shape.tag != "mesh" and version >= (1, 2) and not np.all(value > 0):
             raise RobotError(f"{where} <{shape.tag}> {attribute}={shape.get(attribute)!r}: "
                              "expected dimensions > 0 [m]")
 
 
 def _check_structure(root: ET.Element) -> None:
-    """Check the kinematic tree: links and joints named once, known joint types, existing
-    parent and child links, one root, every link below it."""
+    """The kinematic tree: links, joints named once, known types, their links, one root."""
     links = _names(root.findall("link"), "link")
     if not links:
         raise RobotError("the robot has no <link>")

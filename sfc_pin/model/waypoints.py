@@ -1,6 +1,4 @@
-"""Jerk-limited joint motions through waypoints: one Ruckig segment per pair of waypoints,
-sampled exactly; Ruckig is optional (``pip install 'sfc_pin[motion]'``). Why segments are
-chained: docs/models.md#waypoints."""
+"""Jerk-limited motions through waypoints by Ruckig (extra ``motion``; docs/models.md#waypoints)."""
 
 from __future__ import annotations
 
@@ -21,12 +19,12 @@ from sfc_pin.model.trajectory import (
     _as_float,
     _check_inside,
     _check_times,
+    _finite,
     _read_columns,
 )
 
-__all__ = ["DEFAULT_MAX_ACCELERATION", "DEFAULT_MAX_JERK", "DURATION_TOLERANCE",
-           "MAX_WAYPOINTS", "NegativeWaypointTimeWarning", "WaypointTrajectory",
-           "import_ruckig"]
+__all__ = ["DEFAULT_MAX_ACCELERATION", "DEFAULT_MAX_JERK", "DURATION_TOLERANCE", "MAX_WAYPOINTS",
+           "NegativeWaypointTimeWarning", "WaypointTrajectory", "import_ruckig"]
 
 #: Acceleration limit used when none is given: [rad/s^2] for angles, [m/s^2] for sliders.
 DEFAULT_MAX_ACCELERATION = {"rad": 2.0, "m": 1.0}
@@ -62,8 +60,7 @@ def _per_joint(value: npt.ArrayLike | None, default: npt.ArrayLike, label: str, 
     if arr.shape != (robot.nv,):
         raise SettingsError(f"{label}: expected a scalar or {robot.nv} values (one per "
                             f"joint), got shape {arr.shape}")
-    bad = np.flatnonzero(~np.isfinite(arr) | (arr <= 0))
-    if bad.size:
+    if (bad := np.flatnonzero(~np.isfinite(arr) | (arr <= 0))).size:
         i = int(bad[0])
         raise SettingsError(f"{label}: joint {robot.joint_names[i]!r}: expected a positive, "
                             f"finite limit [{robot.joints[i].unit}{per}], got {arr[i]}")
@@ -71,25 +68,16 @@ def _per_joint(value: npt.ArrayLike | None, default: npt.ArrayLike, label: str, 
 
 
 class WaypointTrajectory(Trajectory):
-    """A jerk-limited joint motion through waypoints, rest-to-rest by default (a straight line
-    in joint space where Ruckig can), time-optimal or timed by ``times``, the end waypoints
-    held at rest outside them; ``through``: docs/models.md#waypoints.
-
-    Args:
-        waypoints: Joint positions [rad] or [m] of ``robot``, (N, nv), N >= 2, within limits.
-        times: Time of each waypoint [s], (N,), strictly increasing; None: time-optimal from 0.
-        max_velocity, max_acceleration, max_jerk: Limits [rad/s], [rad/s^2], [rad/s^3] (or
-            [m/s]...), scalars or one per joint; default the URDF's velocity limit (at most
-            it; else DEFAULT_VELOCITY_LIMIT), DEFAULT_MAX_ACCELERATION, DEFAULT_MAX_JERK.
-        through: Pass the intermediate waypoints without stopping.
-        velocities: Velocity [rad/s] or [m/s] at each waypoint, (N, nv), zero at the ends,
-            within ``max_velocity``; overrides ``through``'s choice.
-
-    Attributes:
-        waypoint_times, t_start, t_end: Each waypoint's time (N,), the first, the last [s].
-        max_velocity, max_acceleration, max_jerk: The limits used, per joint.
-        via_velocities: Velocity at each waypoint [rad/s] or [m/s], (N, nv).
-
+    """A jerk-limited motion through ``waypoints``, joint positions [rad] or [m] of ``robot``
+    (N, nv), N >= 2, within limits, at ``times`` [s] (N,), strictly increasing (None:
+    time-optimal from 0), held at rest outside them; rest-to-rest (a straight line in joint
+    space where Ruckig can) unless ``through`` passes the intermediate waypoints or
+    ``velocities`` [rad/s] or [m/s] (N, nv), zero at the ends, within ``max_velocity``, are
+    given (docs/models.md#waypoints). The limits ``max_velocity``, ``max_acceleration``,
+    ``max_jerk`` [rad/s], [rad/s^2], [rad/s^3] (or [m/s]...), scalars or one per joint, default
+    to the URDF's velocity limit (at most it; else DEFAULT_VELOCITY_LIMIT),
+    DEFAULT_MAX_ACCELERATION, DEFAULT_MAX_JERK; they are kept, per joint, as attributes, with
+    ``waypoint_times``, ``t_start``, ``t_end`` [s] and ``via_velocities`` [rad/s] or [m/s].
     Raises MissingDependencyError without ruckig (extra ``motion``), SettingsError for bad
     waypoints or times (named), a segment too short for the limits, a motion beyond limits.
     """
@@ -113,16 +101,12 @@ class WaypointTrajectory(Trajectory):
             raise SettingsError(f"waypoints: expected shape (N, {nv}) with N >= 2 (one row "
                                 f"per waypoint, one column per joint of {robot.name!r}), "
                                 f"got {w.shape}")
-        bad = np.argwhere(~np.isfinite(w))
-        if bad.size:
-            k, i = (int(x) for x in bad[0])
-            raise SettingsError(f"waypoint {k}: joint {names[i]!r}: non-finite value {w[k, i]}")
+        _finite(w, lambda k, i: f"waypoint {k}: joint {names[i]!r}")
         _check_inside(robot, w, lambda k: f"waypoint {k}")
         urdf_v = np.array([j.velocity_limit or DEFAULT_VELOCITY_LIMIT[j.unit]
                            for j in robot.joints])
         vmax = _per_joint(max_velocity, urdf_v, "max_velocity", "/s", robot)
-        above = np.flatnonzero(vmax > urdf_v * (1 + 1e-12))
-        if above.size:
+        if (above := np.flatnonzero(vmax > urdf_v * (1 + 1e-12))).size:
             i = int(above[0])
             raise SettingsError(f"max_velocity: joint {names[i]!r}: {vmax[i]:.6g} "
                                 f"{units[i]}/s is beyond its velocity limit "
@@ -139,7 +123,6 @@ class WaypointTrajectory(Trajectory):
             _check_times(given, lambda k: f"times: waypoint {k}", "time")
         self.max_velocity, self.max_acceleration, self.max_jerk = vmax, amax, jmax
         self.waypoints = w
-
         segment = functools.partial(self._segment, ruckig, ruckig.Ruckig(nv))
         zero = np.zeros(nv)
         nseg = w.shape[0] - 1
@@ -151,8 +134,7 @@ class WaypointTrajectory(Trajectory):
             if via.shape != w.shape:
                 raise SettingsError(f"velocities: expected shape {w.shape} like the "
                                     f"waypoints, got {via.shape}")
-            bad = np.argwhere(~np.isfinite(via) | (np.abs(via) > vmax))
-            if bad.size:
+            if (bad := np.argwhere(~np.isfinite(via) | (np.abs(via) > vmax))).size:
                 k, i = (int(x) for x in bad[0])
                 raise SettingsError(f"velocities: waypoint {k}: joint {names[i]!r}: expected "
                                     f"a finite velocity within +/- {vmax[i]:.6g} "
@@ -170,7 +152,6 @@ class WaypointTrajectory(Trajectory):
             via[1:-1] = np.where(same, np.sign(d[1:]) * np.minimum(mean[:-1], mean[1:]), 0.0)
             via[1:-1] = np.clip(via[1:-1], -vmax, vmax)
         self.via_velocities = via
-
         segments = []
         plan: list[tuple[np.ndarray, np.ndarray, float | None]] = []  # segment inputs
         for k in range(nseg):
@@ -227,8 +208,7 @@ class WaypointTrajectory(Trajectory):
 
     def _segment(self, ruckig: Any, otg: Any, k: int, v0: np.ndarray, v1: np.ndarray,
                  minimum: float | None) -> Any:
-        """Ruckig's trajectory from waypoint k at velocity v0 to k + 1 at v1 [rad/s] or [m/s],
-        at zero acceleration, time-optimal or lasting ``minimum`` [s]."""
+        """Ruckig's segment k, velocity v0 to v1 [rad/s] or [m/s], fastest or ``minimum`` [s]."""
         nv, w = self.nv, self.waypoints
         inp = ruckig.InputParameter(nv)
         inp.current_position, inp.target_position = w[k].tolist(), w[k + 1].tolist()
@@ -256,10 +236,9 @@ class WaypointTrajectory(Trajectory):
     @classmethod
     def from_csv(cls, path: str | os.PathLike[str], robot: Robot,
                  **options: Any) -> WaypointTrajectory:
-        """Waypoints [rad] or [m] from a CSV file, one row each: a header of all the robot's
-        joints (any order) and optionally ``t``, waypoint times [s] (without: time-optimal
-        from t = 0); ``options`` go to the constructor. RobotFileNotFoundError, or
-        SettingsError naming the line (bad columns, fields, times; 2 to MAX_WAYPOINTS rows)."""
+        """Waypoints [rad] or [m] from a CSV file, a row each: a header of the robot's joints (any
+        order), optionally ``t``, times [s] (else time-optimal from 0); ``options`` go to the
+        constructor. SettingsError names the line (bad columns, fields, times, > MAX_WAYPOINTS)."""
         if "times" in options:
             raise SettingsError("from_csv: the times come from the file's 't' column")
         where = os.fspath(path)
@@ -271,8 +250,7 @@ class WaypointTrajectory(Trajectory):
             raise SettingsError(f"{where}: {rows:,} waypoints; at most {MAX_WAYPOINTS:,} are "
                                 "read (a motion sampled finer is a trajectory CSV, "
                                 "t,<joint>,...)", field="waypoints", value=rows)
-        times = columns.get("t")
-        if times is not None and times[0] < 0:
+        if (times := columns.get("t")) is not None and times[0] < 0:
             warnings.warn(f"{where}: {np.count_nonzero(times < 0)} waypoint time(s) below 0 s "
                           f"(line 2 at {times[0]:.6g} s): a run starts at 0 s, so the motion "
                           "before it is never run (the robot starts where the motion is at "

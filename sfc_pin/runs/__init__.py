@@ -1,4 +1,3 @@
-"""One run, described once: its description (:class:`~sfc_pin.runs.spec.RunSpec`), its
-preparation, its execution and its verdict."""
+"""One run: its :class:`~sfc_pin.runs.spec.RunSpec`, preparation, execution and verdict."""
 
 __all__ = ["execute", "gain_search", "inputs", "paper", "prepare", "spec", "verdict"]

@@ -1,5 +1,4 @@
-"""Running a :class:`~sfc_pin.runs.spec.RunSpec`: :func:`build` makes its pieces,
-:func:`execute` simulates and judges them, :meth:`RunOutcome.to_dict` is its JSON record."""
+"""Running a :class:`~sfc_pin.runs.spec.RunSpec`: :func:`build` its pieces, :func:`execute` it."""
 
 from __future__ import annotations
 
@@ -23,13 +22,11 @@ from sfc_pin.simulation.result import SimulationResult, TrackingMetrics
 from sfc_pin.simulation.sensing import Sensor
 from sfc_pin.simulation.simulator import Progress, simulate
 
-#: Share of a joint's effort limit below which a joint beyond tolerance had torque to spare.
-SPARE_TORQUE = 0.5
-
 __all__ = ["BANKLESS_LAWS", "BuiltRun", "RunOutcome", "build", "execute", "start_offset"]
 
-#: The laws :func:`build` makes without the fuzzy bank: a bank or a design payload changes
-#: nothing for them (``ctc-bounded`` and ``ctc-matched`` take the bank's gains and bound).
+#: Share of a joint's effort limit below which a joint beyond tolerance had torque to spare.
+SPARE_TORQUE = 0.5
+#: The laws :func:`build` makes without the fuzzy bank (a bank or design payload is a no-op).
 BANKLESS_LAWS: frozenset[str] = frozenset({"ctc", "ctc-adaptive"})
 
 
@@ -48,8 +45,7 @@ def start_offset(initial_error: tuple[float, ...], nv: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class BuiltRun:
-    """The pieces of one run for :func:`~sfc_pin.simulation.simulator.simulate`: law, plant,
-    sensor, start ``q0`` [rad] or [m], actuator (None: at once) and payload events."""
+    """A run's pieces: law, plant, sensor, start ``q0`` [rad] or [m], actuator, payload events."""
 
     controller: TrackingController
     plant: Plant
@@ -88,9 +84,8 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """A run (``spec`` on ``context``): its ``result``, ``metrics`` over ``t >=
-    spec.window_start`` [s], ``judgement``, ``controller`` as it ran and per joint the
-    samples that ended on a position stop (``limit_hits``)."""
+    """A run of ``spec`` on ``context``: ``result``, ``metrics`` from ``spec.window_start`` [s],
+    ``judgement``, ``controller`` and ``limit_hits`` (per joint, samples on a position stop)."""
 
     spec: RunSpec
     context: RobotContext
@@ -107,10 +102,8 @@ class RunOutcome:
         return None if history is None else np.asarray(history, dtype=float)
 
     def estimate_histories(self) -> dict[str, np.ndarray]:
-        """The adaptive law's estimates per sample, by NPZ name: ``payload_estimate_kg`` [kg],
-        where estimated ``com_estimate_m`` [m], ``inertia_estimate_kg_m2`` [kg m^2] (about
-        the estimated centre of mass) and ``friction_estimate`` (samples, 2, nv: viscous
-        [N m s/rad], Coulomb [N m]); empty for a law that estimates nothing."""
+        """The adaptive law's estimates per sample by NPZ name (or none): payload [kg], centre
+        of mass [m], inertia [kg m^2], friction (samples, 2, nv: [N m s/rad], [N m])."""
         attributes = {"payload_estimate_kg": "history", "com_estimate_m": "com_history",
                       "inertia_estimate_kg_m2": "inertia_history",
                       "friction_estimate": "friction_history"}
@@ -118,10 +111,8 @@ class RunOutcome:
                 if (history := getattr(self.controller, attribute, None)) is not None}
 
     def adaptive_record(self) -> dict[str, Any] | None:
-        """The JSON record of the adaptive law's estimates (None: estimates nothing):
-        ``parameter`` in words, ``frame``, ``initial_kg`` [kg], the final estimate
-        (``final_kg`` [kg], ``final_com_m`` [m], ``final_inertia_kg_m2`` [kg m^2],
-        ``friction`` [N m s/rad], [N m]), ``frozen_samples`` and ``start_blend_s`` [s]."""
+        """The adaptive law's estimates as JSON (or None): initial and final payload [kg],
+        final centre of mass [m], inertia [kg m^2], friction [N m s/rad], [N m], blend [s]."""
         mass = self.payload_estimate
         if mass is None:
             return None
@@ -142,9 +133,8 @@ class RunOutcome:
 
     @property
     def warning(self) -> str | None:
-        """One line saying why the verdict is not ``ok`` (None when it is), before the verdict
-        a hint to ``sfc-adaptive`` when a law that estimates nothing leaves a joint beyond
-        tolerance with its peak torque below :data:`SPARE_TORQUE` of its limit."""
+        """Why the verdict is not ``ok``, on one line (or None), with a hint to ``sfc-adaptive``
+        for a joint beyond tolerance using under :data:`SPARE_TORQUE` of its torque limit."""
         line = self.judgement.warning(self.result.joint_names, self.result.units, self.metrics)
         if line is None or self.spec.controller in ESTIMATING_LAWS:
             return line
@@ -191,8 +181,8 @@ class RunOutcome:
         return out
 
     def frame_record(self) -> dict[str, Any]:
-        """For a Cartesian motion, the frame's errors over the metrics' window: position RMS
-        and largest [mm], orientation RMS [deg] (or None), IK residual [mm]; else empty."""
+        """A Cartesian motion's frame errors over the window: position RMS and largest [mm],
+        orientation RMS [deg] (or None), IK residual [mm]; else empty."""
         from sfc_pin.model.cartesian import CartesianTrajectory, frame_errors
 
         traj, frame = self.context.trajectory, self.spec.frame
@@ -215,9 +205,8 @@ class RunOutcome:
 def execute(spec: RunSpec, *, context: RobotContext | None = None,
             progress: Progress | None = None,
             label: Callable[[RunSpec], str] | None = None) -> RunOutcome:
-    """Prepare (unless ``context`` is given), build, simulate and judge ``spec``; ``label``
-    names the controller (default its registry label). SimulationError (its ``.result`` up
-    to then) when the run diverges."""
+    """Prepare (unless ``context`` is given), build, simulate and judge ``spec``, ``label``
+    naming the controller (default: its registry's label); SimulationError if it diverges."""
     ctx = context if context is not None else prepare(spec)
     run = build(spec, ctx)
     name = label(spec) if label is not None else LAW_LABELS[spec.controller]
@@ -227,6 +216,5 @@ def execute(spec: RunSpec, *, context: RobotContext | None = None,
     metrics = result.metrics(spec.window_start)
     judgement = judge(metrics, result.units, spec.tolerance, spec.tolerance_m,
                       completed=result.completed)
-    return RunOutcome(spec=spec, context=ctx, result=result, metrics=metrics,
-                      judgement=judgement, controller=run.controller,
-                      limit_hits=run.plant.limit_hits)
+    return RunOutcome(spec=spec, context=ctx, result=result, metrics=metrics, judgement=judgement,
+                      controller=run.controller, limit_hits=run.plant.limit_hits)

@@ -1,5 +1,4 @@
-"""Gains for the fixed-gain computed-torque baseline under the paper's rule: no sample's
-commanded torque exceeds its limit. The searches: docs/real-conditions.md#gain-search."""
+"""Computed-torque gains with no sample's torque over its limit (docs/real-conditions.md)."""
 
 from __future__ import annotations
 
@@ -40,10 +39,8 @@ FIRST_STEP, MIN_STEP = 2.0, 1.05
 
 @dataclass(frozen=True)
 class GainSearch:
-    """The outcome of :func:`search_ctc_gains`: the gains found, ``kp`` [1/s^2] and ``kv``
-    [1/s] per joint, the largest critically damped ones, the objective at each (summed RMS
-    error over ``t >= transient`` [s], in [rad]), the ``runs`` made (a repeat counts again)
-    and the compass search's ``budget``."""
+    """:func:`search_ctc_gains`' gains per joint, ``kp`` [1/s^2], ``kv`` [1/s], found and critically
+    damped, their objectives (summed RMS error [rad] from ``transient`` [s]), runs, budget."""
 
     kp: np.ndarray
     kv: np.ndarray
@@ -63,8 +60,7 @@ class GainSearch:
                 "critical_objective_rad": self.critical_objective,
                 "transient_s": self.transient, "runs": self.runs, "budget": self.budget,
                 "rule": "no sample's commanded torque exceeds its limit",
-                "objective": "sum over joints of the RMS position error over t >= "
-                             "transient_s"}
+                "objective": "sum over joints of the RMS position error over t >= transient_s"}
 
 
 def ctc_run(robot: Robot, plant: Plant, trajectory: Trajectory, settings: SimulationSettings,
@@ -72,11 +68,9 @@ def ctc_run(robot: Robot, plant: Plant, trajectory: Trajectory, settings: Simula
             actuator: Actuator | None = None, stop: StopCondition | None = None,
             label: str = "computed torque", q0: np.ndarray | None = None,
             events: Sequence[LinkInertiaChange] = ()) -> SimulationResult:
-    """One computed-torque run on ``robot``'s model with gains kp [1/s^2], kv [1/s] from
-    ``q0`` [rad] or [m] (default the trajectory's start), the plant's ``events`` applied."""
+    """A computed-torque run, gains kp [1/s^2], kv [1/s], from ``q0`` [rad] or [m], ``events``."""
     return simulate(plant, ComputedTorqueController(robot, kp, kv), trajectory, settings,
-                    sensor=sensor, actuator=actuator, stop=stop, label=label, q0=q0,
-                    events=events)
+                    sensor=sensor, actuator=actuator, stop=stop, label=label, q0=q0, events=events)
 
 
 #: Samples between two checks of a compass run's error against the best so far.
@@ -86,8 +80,7 @@ _BOUND_MARGIN = 1e-9
 
 
 class _Counter:
-    """Feasibility-checked runs, counted, each gain set simulated once; a compass trial ends
-    early once its summed error exceeds the best (docs/real-conditions.md#gain-search)."""
+    """Feasibility-checked, counted runs, each gain set once; a trial ends early above the best."""
 
     def __init__(self, robot: Robot, plant: Plant, trajectory: Trajectory,
                  settings: SimulationSettings, transient: float | None = None,
@@ -140,8 +133,7 @@ class _Counter:
 
         return stop, cut
 
-    def __call__(self, kp: np.ndarray, kv: np.ndarray,
-                 bound: float = float("inf")) -> float | None:
+    def __call__(self, kp: np.ndarray, kv: np.ndarray, bound: float = float("inf")) -> float | None:
         """The run's summed RMS error over ``t >= transient`` [rad], None when a sample
         saturates, inf when it is above ``bound`` (the run then ends early)."""
         self.runs += 1
@@ -188,9 +180,8 @@ def critically_damped_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
                             settings: SimulationSettings, *,
                             sensor: Sensor | None = None, actuator: Actuator | None = None,
                             q0: np.ndarray | None = None) -> tuple[np.ndarray, int]:
-    """Largest natural frequencies w [rad/s] per joint with ``kp = w^2``, ``kv = 2 w``
-    keeping every commanded torque inside its limit over the run from ``q0`` [rad] or [m]
-    (default the trajectory's start); returns (w, runs)."""
+    """(w, runs): the largest w [rad/s] per joint, ``kp = w^2``, ``kv = 2 w``, keeping every
+    commanded torque in its limit over the run from ``q0`` [rad] or [m] (default: the start)."""
     run = _Counter(robot, plant, trajectory, settings, sensor=sensor, actuator=actuator, q0=q0)
     return _bisect_omega(run, robot.nv), run.runs
 
@@ -198,12 +189,10 @@ def critically_damped_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
 def search_ctc_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
                      settings: SimulationSettings, *, transient: float,
                      budget: int = DEFAULT_BUDGET, sensor: Sensor | None = None,
-                     actuator: Actuator | None = None,
-                     q0: np.ndarray | None = None,
+                     actuator: Actuator | None = None, q0: np.ndarray | None = None,
                      events: Sequence[LinkInertiaChange] = ()) -> GainSearch:
-    """Per-joint kp, kv minimising the RMS error after ``transient`` [s] with no sample
-    saturating, by a compass search from the critically damped gains within ``budget`` runs
-    (docs/real-conditions.md#gain-search), each from ``q0`` [rad] or [m] with ``events``."""
+    """Per-joint kp, kv minimising the RMS error after ``transient`` [s], no sample saturating:
+    a compass search from the critically damped gains in ``budget`` runs from ``q0`` [rad]/[m]."""
     run = _Counter(robot, plant, trajectory, settings, transient, sensor=sensor,
                    actuator=actuator, q0=q0, events=tuple(events))
     n = robot.nv
@@ -232,6 +221,5 @@ def search_ctc_gains(robot: Robot, plant: Plant, trajectory: Trajectory,
             step /= 2.0
     gains = np.exp(x)
     return GainSearch(kp=gains[:n], kv=gains[n:], critical_kp=critical[:n],
-                      critical_kv=critical[n:], objective=best,
-                      critical_objective=critical_value, transient=transient, runs=run.runs,
-                      budget=budget)
+                      critical_kv=critical[n:], objective=best, critical_objective=critical_value,
+                      transient=transient, runs=run.runs, budget=budget)

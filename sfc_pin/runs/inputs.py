@@ -1,5 +1,4 @@
-"""The files a run reads, by role (``trajectory``, ``bank``, ``robot``, ``robot friction``,
-``model``, ``model friction``): paths and SHA-256 (``track --json``; ``--rerun`` checks)."""
+"""A run's input files by role, with SHA-256: what ``track --json`` records, ``--rerun`` checks."""
 
 from __future__ import annotations
 
@@ -19,14 +18,12 @@ from sfc_pin.runs.spec import BANK_WORDS, TRAJECTORY_WORDS, RunSpec
 __all__ = ["MAX_HASHED_BYTES", "changed_inputs", "file_entry", "input_files", "record_inputs",
            "sha256"]
 
-#: The largest input file hashed [bytes]: the largest any reader of a run accepts (a motion
-#: CSV, :data:`sfc_pin.model.trajectory.MAX_CSV_BYTES`).
+#: The largest input file hashed [bytes]: the largest a run's readers accept (a motion CSV).
 MAX_HASHED_BYTES = MAX_CSV_BYTES
 
 
 def sha256(path: str | os.PathLike[str], what: str = "input file") -> str:
-    """The SHA-256 of the regular file ``path`` as hex digits (errors as
-    :func:`~sfc_pin.files.read_input`'s, ``what`` naming it, at :data:`MAX_HASHED_BYTES`)."""
+    """The SHA-256 (hex) of the regular file ``path`` (``what``), read by :func:`read_input`."""
     data = read_input(path, what=what, limit=MAX_HASHED_BYTES, error=SettingsError)
     return hashlib.sha256(data).hexdigest()
 
@@ -58,9 +55,8 @@ def record_inputs(spec: RunSpec) -> dict[str, dict[str, str]]:
 
 
 def changed_inputs(spec: RunSpec, recorded: Any, *, record: str) -> list[str]:
-    """The files ``spec`` reads whose path and SHA-256 are not those the ``recorded`` inputs
-    (:func:`record_inputs` as read back from the file ``record``) hold, each as ``"the ROLE
-    file PATH"``; a missing one raises RobotFileNotFoundError naming its role and ``record``."""
+    """The files ``spec`` reads that are not the ``recorded`` ones of the file ``record``, as
+    ``"the ROLE file PATH"``; RobotFileNotFoundError for a missing one."""
     entries = recorded if isinstance(recorded, Mapping) else {}
     changed = []
     for role, path in input_files(spec).items():

@@ -1,5 +1,4 @@
-"""The paper's experiment: the reference run on the CICESE arm, every law side by side
-(docs/method.md; the laws, windows and gains: docs/real-conditions.md#the-papers-experiment)."""
+"""The paper's experiment: every law on the CICESE arm (docs/real-conditions.md)."""
 
 from __future__ import annotations
 
@@ -29,8 +28,7 @@ __all__ = ["CONTROLLERS", "TRANSIENT", "ExperimentOutcome", "run_paper_experimen
 #: Errors are evaluated after this initial transient [s] (the reference setup).
 TRANSIENT = 2.0
 
-#: The laws of the comparison: JSON key (the law's registry name; ``ctc-critical`` is
-#: ``ctc`` at the critically damped gains) -> label in tables and figures.
+#: The laws compared, JSON key (``ctc-critical``: ``ctc`` at critically damped gains) -> label.
 CONTROLLERS: Mapping[str, str] = MappingProxyType({
     "sfc": "SFC (paper)", "ctc": "CTC searched", "ctc-critical": "CTC crit. damped",
     "ctc-bounded": "CTC bounded", "ctc-matched": "CTC matched"})
@@ -38,9 +36,8 @@ CONTROLLERS: Mapping[str, str] = MappingProxyType({
 
 @dataclass(frozen=True)
 class ExperimentOutcome:
-    """Every law's :class:`~sfc_pin.runs.execute.RunOutcome` over ``t >= TRANSIENT`` [s]
-    (``outcomes``, keyed as :data:`CONTROLLERS`), the gain ``search``, the SFC on the ideal
-    closed loop (where V of eq. (5) applies) and the experiment's ``wall_time`` [s]."""
+    """Every law's :class:`~sfc_pin.runs.execute.RunOutcome` from ``TRANSIENT`` [s], keyed as
+    :data:`CONTROLLERS`, the gain ``search``, the SFC's ideal closed loop, ``wall_time`` [s]."""
 
     outcomes: Mapping[str, RunOutcome]
     search: GainSearch
@@ -108,8 +105,8 @@ class ExperimentOutcome:
         return self.runs[name].metrics(self.settled_from)
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON summary: per law the ``track --json`` record, errors in [deg] over both
-        windows, gains kp [1/s^2], kv [1/s]; then windows [s], timing, search, imperfections."""
+        """The JSON summary: per law its ``track --json`` record, errors [deg] over both windows,
+        gains kp [1/s^2], kv [1/s]; windows [s], timing, search, imperfections."""
         deg = np.ones(self.sfc.error.shape[1], dtype=bool)
         errors = ("rms_error_deg", "max_error_deg")
         out: dict[str, Any] = {}
@@ -137,9 +134,8 @@ def run_paper_experiment(duration: float = 10.0, dt: float = 1e-3, *,
                          imperfections: Imperfections | None = None,
                          plant: PlantName = "native", budget: int = DEFAULT_BUDGET,
                          progress: Progress | None = None) -> ExperimentOutcome:
-    """Run the reference experiment for every law: runs of ``duration`` [s] sampled every
-    ``dt`` [s] on ``plant`` with ``imperfections``; ``budget``: the compass search's runs
-    (an integer >= 0); ``progress``: of the SFC run."""
+    """The reference experiment, runs of ``duration`` [s] sampled every ``dt`` [s] on ``plant``
+    with ``imperfections``; ``budget``: the compass search's runs; ``progress``: the SFC run's."""
     start = time.perf_counter()
     integer("gain search budget", budget, low=0, field="budget")
     imp = imperfections if imperfections is not None else Imperfections()

@@ -1,5 +1,4 @@
-"""What a run needs before its loop: the robot, its motion and its fuzzy bank, checked once
-(:func:`prepare`); a campaign shares one context per :func:`context_key`."""
+"""A run's robot, motion and fuzzy bank, checked once (:func:`prepare`, per :func:`context_key`)."""
 
 from __future__ import annotations
 
@@ -24,19 +23,10 @@ __all__ = ["ContextKey", "RobotContext", "check_same_joints", "context_key", "lo
 
 @dataclass(frozen=True)
 class RobotContext:
-    """What every run on one robot, motion and bank shares.
-
-    Attributes:
-        robot, friction: The nominal robot (the controllers' model: ``spec.model`` or the
-            robot) and its friction (what friction compensation adds).
-        trajectory, start: The desired motion and where it starts [rad] or [m] (read-only).
-        bank, design: The fuzzy bank (the robot's joint order) and its default design, if any.
-        notes: What was assumed or changed, one sentence each.
-        plant_robot, plant_friction: The robot the plant simulates (before the
-            imperfections) and its friction; None: ``robot``, ``friction``.
-        mass_bound: The upper bound [kg] of an adaptive law's payload estimate
-            (:func:`sfc_pin.control.design.motion_payload`); inf: none (the law's default).
-    """
+    """What the runs on one robot, motion and bank share: the laws' ``robot`` and ``friction``,
+    the ``trajectory`` and its ``start`` [rad] or [m] (read-only), the ``bank`` and its default
+    ``design``, ``notes``, the plant's ``plant_robot`` and ``plant_friction`` (None: the laws')
+    and ``mass_bound`` [kg], the bound of an adaptive law's payload estimate (inf: none)."""
 
     robot: Robot
     trajectory: Trajectory
@@ -63,8 +53,7 @@ class RobotContext:
 def resolve_motion(robot: Robot, spec: RunSpec, **design: Any
                    ) -> tuple[Trajectory, np.ndarray, BankDesign | None, tuple[str, ...]]:
     """``spec``'s motion over its duration [s], its start [rad] or [m], the default design
-    fitted to it (``default`` only) and its notes; ``design``: the keywords of
-    :func:`sfc_pin.control.design.design_bank`."""
+    fitted to it (``default`` only; ``design``: :func:`design_bank`'s keywords), its notes."""
     word, kind = spec.trajectory, spec.trajectory_kind
     traj: Trajectory
     notes: tuple[str, ...] = ()
@@ -98,9 +87,8 @@ def resolve_motion(robot: Robot, spec: RunSpec, **design: Any
 def resolve_bank(robot: Robot, word: str, trajectory: Trajectory, duration: float,
                  design: BankDesign | None = None, **options: Any
                  ) -> tuple[SectorialFuzzyBank, BankDesign | None]:
-    """The fuzzy bank named by ``word`` and the design behind it: ``design`` (the default
-    design over ``duration`` [s], or ``design`` when made), ``paper`` or a TOML file
-    (joints it leaves out take the default design)."""
+    """The bank ``word`` names and its design: ``design`` (the default design over ``duration``
+    [s], or ``design`` when made), ``paper``, or a TOML file (missing joints: the design's)."""
     if word == "paper":
         if robot.nv != 2:
             raise SettingsError(f"the paper's bank is for 2 joints; robot {robot.name!r} has "
@@ -135,8 +123,8 @@ ContextKey = tuple[object, ...]
 
 
 def _design_options(spec: RunSpec) -> dict[str, Any]:
-    """The keywords of ``spec``'s default design (:func:`sfc_pin.control.design.design_bank`):
-    payload [kg] (0 for a law that estimates it), frame, noise, ``stiffen`` (laws that don't)."""
+    """The keywords of ``spec``'s default design (:func:`design_bank`): payload [kg] (0 for a
+    law that estimates it), frame, noise, ``stiffen`` (laws that don't)."""
     estimating = spec.controller in ESTIMATING_LAWS
     return {"dt": spec.dt, "payload": 0.0 if spec.design_payload is None and estimating
             else spec.design_payload, "payload_frame": spec.imperfections.payload_frame,
@@ -180,10 +168,8 @@ def load_model(spec: RunSpec) -> Robot | None:
 
 
 def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
-    """The robot (``robot`` when loaded, else loaded without geometry), motion and bank of
-    ``spec``, checked; with a ``spec.model`` the motion, design, bank and nominal friction
-    are the model's, the plant's the robot's. A bank file must meet the stability
-    conditions unless ``spec.allow_unstable``."""
+    """The robot (``robot``, else loaded without geometry), motion and bank of ``spec``, checked
+    (a bank file's stability too); a ``spec.model`` is the laws', the robot the plant's."""
     if robot is None:
         from sfc_pin.model.loading import load_robot
 

@@ -1,5 +1,4 @@
-"""One run, described once: :class:`RunSpec`, what every command builds and
-:func:`sfc_pin.runs.execute.execute` runs; its JSON is :meth:`RunSpec.to_dict`."""
+"""One run, described once (:class:`RunSpec`): what every command builds and executes."""
 
 from __future__ import annotations
 
@@ -55,9 +54,8 @@ def _plain(value: Any) -> Any:
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """Which robot, for :func:`sfc_pin.model.loading.load_robot`: ``source`` (a URDF path,
-    ``cicese_arm2`` or an example-robot-data name), ``lock`` (joints held fixed; None: the
-    robot's default locks), ``fixed_base`` (weld a floating root to the world)."""
+    """Which robot: ``source`` (a URDF path, ``cicese_arm2`` or an example-robot-data name),
+    ``lock`` (joints held fixed; None: the default locks), ``fixed_base`` (weld a floating root)."""
 
     source: str
     lock: tuple[str, ...] | None = None
@@ -74,34 +72,13 @@ class RobotSpec:
 
 @dataclass(frozen=True)
 class RunSpec:
-    """A run, validated on construction (each field's error names the field); the fields are
-    ``track``'s options (docs/command-line.md).
-
-    Attributes:
-        robot, model: The robot the plant simulates, and the controllers' model of it (URDF
-            path or robot name, with the robot's locks and joints; None: the robot).
-        controller, plant: The law and the physics (names of their registries).
-        trajectory, trajectory_kind, frame: ``default``, ``paper`` (eq. (9)) or a CSV of
-            ``joints`` (``t,<joint>,...`` [s], [rad] or [m]), ``waypoints`` or ``cartesian``
-            poses of ``frame`` (``t,x,y,z[,qw,qx,qy,qz]`` [s], [m]).
-        bank: ``design`` (the default design), ``paper`` (Sec. 6, 2 joints) or a TOML path.
-        design_payload: The payload [kg] the default design's bounds reject; None for the
-            heaviest the motion carries (0 for the laws that estimate it online).
-        kp, kv: Gains of ``ctc`` [1/s^2], [1/s]: one, or one per joint; empty: the default.
-        allow_unstable: Run a bank file that fails the stability conditions (warning).
-        friction, compensate_friction, limits: The plant's friction; the nominal friction
-            added to the law's torque; the plant's hard stops at the URDF's position limits.
-        estimate_friction, estimate_com, estimate_inertia: What the adaptive laws estimate
-            besides the payload's mass; the last two only for them.
-        imperfections: What the real robot and its sensing differ by.
-        initial_error: Start error [rad] or [m]: none, one for every joint with alternating
-            sign (+, -, +, ...), or one per joint.
-        duration, dt, substeps: Length of the run and sample period [s]; plant steps per
-            sample (1 to 10,000; :data:`~sfc_pin.simulation.budget.MAX_STEPS` in the run).
-        saturate: Clip the torques to the effort limits.
-        transient: Start of the metrics' window [s]; None for the second half of the run.
-        tolerance, tolerance_m: RMS error a rotational [rad] or prismatic [m] joint may keep.
-    """
+    """A run, validated on construction (an error names its field); the fields are ``track``'s
+    options (docs/command-line.md): the plant simulates ``robot``, the laws use ``model`` (None:
+    the robot). Units: ``design_payload`` [kg] (None: the heaviest the motion carries); ``kp``,
+    ``kv`` [1/s^2], [1/s] (one, or one per joint; empty: the default); ``initial_error`` [rad]
+    or [m] (one, sign alternating, or one per joint); ``duration``, ``dt`` and ``transient`` [s]
+    (None: the second half); ``tolerance`` [rad] and ``tolerance_m`` [m], the RMS error a joint
+    may keep and be ``ok``; a trajectory CSV in [s] and [rad] or [m]."""
 
     robot: RobotSpec
     model: str | None = None
@@ -207,8 +184,7 @@ class RunSpec:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> RunSpec:
-        """The spec :meth:`to_dict` wrote (or a campaign's ``[run]``): absent fields take their
-        defaults, unknown ones refused; an imperfection's error names ``imperfections.X``."""
+        """The spec :meth:`to_dict` wrote (or a campaign's ``[run]``), absent fields at defaults."""
         if not isinstance(data, Mapping):
             raise _fail("run", "expected a table of the run's fields", type(data).__name__)
         known = set(cls.__dataclass_fields__)
@@ -221,21 +197,17 @@ class RunSpec:
         if not isinstance(robot, Mapping) or set(robot) - {"source", "lock", "fixed_base"}:
             raise _fail("robot", "expected a table of source, lock, fixed_base", robot)
         values["robot"] = RobotSpec(**robot)
-        values["imperfections"] = _imperfections(values.get("imperfections", {}))
+        table = values.get("imperfections", {})
+        if not isinstance(table, Mapping):
+            raise _fail("imperfections", "expected a table", table)
+        fields = Imperfections.__dataclass_fields__
+        unknown = sorted(set(table) - set(fields))
+        if unknown:
+            raise SettingsError(f"imperfections.{unknown[0]}: unknown field; fields are: "
+                                f"{', '.join(fields)}", field=f"imperfections.{unknown[0]}")
+        try:
+            values["imperfections"] = Imperfections(**table)
+        except SettingsError as exc:
+            where = f"imperfections.{exc.field}"
+            raise SettingsError(f"{where}: {exc}", field=where, value=exc.value) from None
         return cls(**values)
-
-
-def _imperfections(data: Any) -> Imperfections:
-    """The ``imperfections`` table of :meth:`RunSpec.from_dict` (fields absent: defaults)."""
-    if not isinstance(data, Mapping):
-        raise _fail("imperfections", "expected a table", data)
-    known = Imperfections.__dataclass_fields__
-    unknown = sorted(set(data) - set(known))
-    if unknown:
-        raise SettingsError(f"imperfections.{unknown[0]}: unknown field; fields are: "
-                            f"{', '.join(known)}", field=f"imperfections.{unknown[0]}")
-    try:
-        return Imperfections(**data)
-    except SettingsError as exc:
-        where = f"imperfections.{exc.field}"
-        raise SettingsError(f"{where}: {exc}", field=where, value=exc.value) from None

@@ -1,5 +1,4 @@
-"""The verdict of a run: ``ok``, ``degraded`` or ``lost``, against a stated tolerance (the
-rule: docs/command-line.md, Verdicts; :func:`judge`)."""
+"""A run's verdict, ``ok``, ``degraded`` or ``lost`` against a tolerance (docs/command-line.md)."""
 
 from __future__ import annotations
 
@@ -32,9 +31,8 @@ class Verdict(str, Enum):
 
 @dataclass(frozen=True)
 class Reason:
-    """One criterion a run that is not ``ok`` meets: ``kind`` (``ended_early``, ``rms_error``,
-    ``peak_error``, ``saturated``), the ``verdict`` it gives, the run's ``value`` and its
-    ``limit`` (in tolerances, or a share 0 to 1), the worst ``joint``'s index (or None)."""
+    """Why a run is not ``ok``: ``kind`` (``ended_early``, ``rms_error``, ``peak_error``,
+    ``saturated``), ``verdict``, ``value``, ``limit`` (tolerances, or a 0-1 share), ``joint``."""
 
     kind: str
     verdict: Verdict
@@ -52,10 +50,8 @@ class Reason:
 
 @dataclass(frozen=True)
 class Judgement:
-    """A verdict and what it rests on (arrays read-only): each joint's ``tolerance`` [rad] or
-    [m], RMS and largest error over it (``ratio``, ``peak_ratio``), the ``worst`` joint's
-    index (largest ratio), whether the run ``completed``, the share (0 to 1) of samples at
-    which some joint's torque passed its limit (``saturated``) and the ``reasons``."""
+    """A verdict and its grounds (arrays read-only): per joint ``tolerance`` [rad] or [m], RMS and
+    largest error over it, ``worst`` joint, ``completed``, ``saturated`` share 0-1, ``reasons``."""
 
     verdict: Verdict
     tolerance: np.ndarray
@@ -100,8 +96,7 @@ class Judgement:
 
     def warning(self, joint_names: tuple[str, ...], units: tuple[str, ...],
                 metrics: TrackingMetrics) -> str | None:
-        """One line when the verdict is not ``ok`` (else None): each reason, errors in [deg] or
-        [m] over the window of ``metrics``."""
+        """Each reason on one line, errors in [deg] or [m] over ``metrics``' window (ok: None)."""
         if self.verdict is Verdict.OK:
             return None
         window = f"over t >= {metrics.transient:.3g} s"
@@ -142,9 +137,8 @@ def _ratio(error: np.ndarray, tol: np.ndarray) -> np.ndarray:
 
 def judge(metrics: TrackingMetrics, units: tuple[str, ...], tolerance: float,
           tolerance_m: float, *, completed: bool = True) -> Judgement:
-    """The verdict of a run's ``metrics``, with ``tolerance`` [rad] for rotational joints and
-    ``tolerance_m`` [m] for prismatic ones (``units``: each joint's "rad" or "m"), by the
-    rule of docs/command-line.md, Verdicts."""
+    """The verdict of a run's ``metrics`` with ``tolerance`` [rad] for rotational joints and
+    ``tolerance_m`` [m] for prismatic ones (``units``: each joint's "rad" or "m")."""
     tol = np.array([tolerance if u == "rad" else tolerance_m for u in units], dtype=float)
     ratio = _ratio(np.asarray(metrics.rms_error, dtype=float), tol)
     peak = _ratio(np.asarray(metrics.max_error, dtype=float), tol)
@@ -167,6 +161,5 @@ def judge(metrics: TrackingMetrics, units: tuple[str, ...], tolerance: float,
     verdict = (Verdict.LOST if any(r.verdict is Verdict.LOST for r in reasons)
                else Verdict.DEGRADED if reasons else Verdict.OK)
     tol.flags.writeable = False
-    return Judgement(verdict=verdict, tolerance=tol, ratio=ratio, worst=worst,
-                     completed=completed, peak_ratio=peak, saturated=saturated,
-                     reasons=tuple(reasons))
+    return Judgement(verdict=verdict, tolerance=tol, ratio=ratio, worst=worst, completed=completed,
+                     peak_ratio=peak, saturated=saturated, reasons=tuple(reasons))

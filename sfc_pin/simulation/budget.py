@@ -7,21 +7,15 @@ import contextlib
 from sfc_pin.errors import SettingsError
 
 __all__ = ["BYTES_PER_VALUE", "MAX_SAMPLES", "MAX_STEPS", "MAX_SUBSTEPS", "available_memory",
-           "check_run_size", "check_steps", "run_bytes"]
+           "check_run_size", "check_steps"]
 
-#: Most control samples one run may have (a 5.5 h run at the default 1 ms period).
-MAX_SAMPLES = 20_000_000
+MAX_SAMPLES = 20_000_000  #: Most control samples of a run (5.5 h at the default 1 ms period).
 #: Most plant integration steps per control sample, and of one run (samples x substeps).
 MAX_SUBSTEPS, MAX_STEPS = 10_000, 200_000_000
 BYTES_PER_VALUE = 8  #: Size of one recorded value [bytes] (float64).
 # Values held per sample: time, 3 nq configurations (recorded, desired, metrics' copy) and
 # about 24 nv per joint (recorded, desired, torques, a step-sine trajectory's temporaries).
 _PER_CONFIG, _PER_JOINT = 3, 24
-
-
-def run_bytes(samples: int, nq: int, nv: int) -> int:
-    """Estimated peak memory [bytes] of a run of ``samples`` samples, ``nq`` and ``nv`` wide."""
-    return BYTES_PER_VALUE * samples * (1 + _PER_CONFIG * nq + _PER_JOINT * nv)
 
 
 def check_steps(samples: float, substeps: int) -> None:
@@ -58,9 +52,9 @@ def _size(n: float) -> str:
 
 def check_run_size(samples: int, nq: int, nv: int, *, available: int | None = None,
                    duration: float | None = None, dt: float | None = None) -> int:
-    """The estimated bytes of a run (:func:`run_bytes`); SettingsError above MAX_SAMPLES samples
-    or ``available`` bytes (default :func:`available_memory`), naming ``duration``, ``dt`` [s]."""
-    need = run_bytes(samples, nq, nv)
+    """Estimated peak memory [bytes] of ``samples`` samples ``nq``, ``nv`` wide; SettingsError above
+    MAX_SAMPLES or ``available`` bytes (``available_memory()``), naming ``duration``, ``dt`` [s]."""
+    need = BYTES_PER_VALUE * samples * (1 + _PER_CONFIG * nq + _PER_JOINT * nv)
     what = (f"a run of {duration:g} s at dt = {dt:g} s" if duration is not None and
             dt is not None else "a run")
     if samples > MAX_SAMPLES:

@@ -27,22 +27,18 @@ MAX_SAMPLES = 1_000_000  #: Most random states a cross-check compares.
 
 @dataclass(frozen=True)
 class CrosscheckReport:
-    """The largest relative errors [1] between the engines on ``robot`` over ``samples`` random
-    states of ``seed``: of M(q) (``mass_matrix``), C(q, v) v + g(q) (``bias``) and the joint
-    accelerations (``forward_dynamics``; ``forward_dynamics_ok`` whether each state's is within
-    max(``tolerance``, CONDITION_FACTOR cond(M) eps)), with the largest cond(M) (``condition``)
-    and the bodies the MuJoCo model raised to the inertia floor, on one line (``model_changes``)."""
+    """The engines' largest relative errors [1] on ``robot`` over ``samples`` random states."""
 
     robot: str
     samples: int
     seed: int
-    mass_matrix: float
-    bias: float
-    forward_dynamics: float
-    forward_dynamics_ok: bool
-    condition: float
+    mass_matrix: float  # of M(q)
+    bias: float  # of C(q, v) v + g(q)
+    forward_dynamics: float  # of the joint accelerations
+    forward_dynamics_ok: bool  # each state's within max(tolerance, CONDITION_FACTOR cond(M) eps)
+    condition: float  # the largest cond(M)
     tolerance: float = TOLERANCE
-    model_changes: str = ""
+    model_changes: str = ""  # the bodies MuJoCo's model raised to the inertia floor, one line
 
     @property
     def forward_dynamics_tolerance(self) -> float:
@@ -79,9 +75,8 @@ class CrosscheckReport:
                  self.forward_dynamics_ok)):
             lines.append(f"{label:32s} {err:14.3e} {bound:10.1e}" + ("" if ok else "  DISAGREE"))
         if fd_tol > self.tolerance:
-            lines.append(f"M(q) reaches cond {self.condition:.3g}: the forward-dynamics "
-                         f"tolerance of such states is {CONDITION_FACTOR:g} cond(M) eps "
-                         f"(up to {fd_tol:.1e})")
+            lines.append(f"M(q) reaches cond {self.condition:.3g}: the forward-dynamics tolerance "
+                         f"of such states is {CONDITION_FACTOR:g} cond(M) eps (up to {fd_tol:.1e})")
         lines.append("the engines agree" if self.ok else
                      "finding: the engines disagree beyond the tolerance")
         return "\n".join(lines)
@@ -120,7 +115,6 @@ def crosscheck(robot: Robot, samples: int = 100, seed: int = 0,
     ``samples`` or ``seed``, MissingDependencyError without MuJoCo, RobotError where MuJoCo cannot
     compile it, M(q) is singular or cond(M) > MAX_CONDITION (``field="inertia"``, weak joints)."""
     from sfc_pin.model.mujoco_model import describe_changes, inertia_changes, mujoco, mujoco_model
-
     positions, velocities, torques = random_states(robot, samples, seed)
     robot.check_inertia()
     mj = mujoco_model(robot, None, warn=False)  # the changes are in the report

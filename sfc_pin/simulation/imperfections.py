@@ -39,9 +39,8 @@ def _extra_friction(value: Any) -> tuple[float, float]:
     """``extra_friction`` as (Coulomb [N m], viscous [N m s/rad]), finite, >= 0."""
     items = _items(value)
     if not 1 <= len(items) <= 2:
-        raise SettingsError(f"extra friction: expected COULOMB[,VISCOUS] (one or two numbers, "
-                            f"N m and N m s/rad), got {value!r}", field="extra_friction",
-                            value=value)
+        raise SettingsError(f"extra friction: expected COULOMB[,VISCOUS] (one or two numbers, N m "
+                            f"and N m s/rad), got {value!r}", field="extra_friction", value=value)
     coulomb, viscous = (number(f"extra friction {name}", x, low=0, field="extra_friction")
                         for name, x in zip(("Coulomb [N m]", "viscous [N m s/rad]"),
                                            (*items, 0.0)[:2], strict=True))
@@ -59,41 +58,25 @@ def _com(value: Any) -> tuple[float, float, float]:
 
 @dataclass(frozen=True)
 class Imperfections:
-    """What differs between the real robot and the controller's model.
+    """What differs between the real robot and the controller's model."""
 
-    Attributes:
-        payload, payload_frame: Mass [kg] >= 0 before any event, held at a frame (None: the tip).
-        payload_com, payload_radius: The payload's centre of mass in its frame (x, y, z) [m]
-            and radius as a solid sphere [m], >= 0 (0: a point mass).
-        payload_schedule: Payload events ``((t [s], mass [kg]), ...)``; empty: a fixed payload.
-        mass_scale, friction_scale: Every link's mass and rotational inertia times the first,
-            > 0; every friction coefficient times the second, >= 0.
-        extra_friction: Friction the model does not know, added on every joint of the plant
-            only (after the scale): (Coulomb [N m], viscous [N m s/rad]) >= 0, or Coulomb alone.
-        encoder, delay: Encoder counts per revolution (an integer >= 2; None for exact state);
-            measurement delay in samples (an integer from 0 to ``budget.MAX_SAMPLES``).
-        velocity_cutoff, velocity_estimator: With an encoder, the difference estimator's
-            filter cut-off [Hz] > 0 (None: the default) and ``kalman`` or ``difference`` (None:
-            ``difference`` when ``velocity_cutoff`` is given, else ``kalman``).
-        jitter, drop_rate, seed: Each sample's torque up to ``jitter`` [s] late (>= 0, below dt)
-            or, with probability ``drop_rate`` in [0, 1), missed; the draws' seed (integer >= 0).
-    """
-
-    payload: float = 0.0
-    payload_frame: str | None = None
-    payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    payload_radius: float = 0.0
-    payload_schedule: schedules.PayloadSchedule = ()
-    mass_scale: float = 1.0
-    friction_scale: float = 1.0
+    payload: float = 0.0  # mass [kg] >= 0 before any event
+    payload_frame: str | None = None  # the frame holding it (None: the tip)
+    payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)  # its centre of mass there [m]
+    payload_radius: float = 0.0  # its radius as a solid sphere [m], >= 0 (0: a point mass)
+    payload_schedule: schedules.PayloadSchedule = ()  # events ((t [s], mass [kg]), ...)
+    mass_scale: float = 1.0  # every link's mass and rotational inertia times it, > 0
+    friction_scale: float = 1.0  # every friction coefficient times it, >= 0
+    #: The plant's own friction, every joint, after the scale: (Coulomb [N m], viscous [N m s/rad]).
     extra_friction: tuple[float, float] = (0.0, 0.0)
-    encoder: int | None = None
-    velocity_cutoff: float | None = None
+    encoder: int | None = None  # counts per revolution, an integer >= 2 (None: exact state)
+    velocity_cutoff: float | None = None  # the difference estimator's [Hz] > 0 (None: default)
+    #: kalman or difference (None: difference given a ``velocity_cutoff``, else kalman).
     velocity_estimator: str | None = None
-    delay: int = 0
-    jitter: float = 0.0
-    drop_rate: float = 0.0
-    seed: int = 0
+    delay: int = 0  # measurement delay in samples, from 0 to ``budget.MAX_SAMPLES``
+    jitter: float = 0.0  # each sample's torque up to this late [s] (>= 0, below dt)
+    drop_rate: float = 0.0  # or, with this probability in [0, 1), missed
+    seed: int = 0  # the draws' seed (an integer >= 0)
 
     def __post_init__(self) -> None:
         put = functools.partial(object.__setattr__, self)
@@ -141,11 +124,6 @@ class Imperfections:
         for name in ("jitter", "drop_rate", "seed"):
             put(name, getattr(checked, name))
 
-    @property
-    def initial_payload(self) -> float:
-        """The payload's mass [kg] at the start: the schedule's at 0 s, or ``payload``."""
-        return schedules.mass_at(self.payload_schedule, 0.0, self.payload)
-
     def _payload_keywords(self, mass: float) -> dict[str, Any]:
         """The body of a payload of ``mass`` [kg], as :func:`with_payload` keywords."""
         return {"com": self.payload_com, "inertia": None if self.payload_radius == 0.0
@@ -181,7 +159,7 @@ class Imperfections:
         out = robot
         if self.mass_scale != 1.0:
             out = mismatch.with_scaled_masses(out, self.mass_scale)
-        mass = self.initial_payload
+        mass = schedules.mass_at(self.payload_schedule, 0.0, self.payload)  # at the start [kg]
         if mass > 0 or self.payload_frame is not None or self.payload_schedule:
             out = mismatch.with_payload(out, mass, self.payload_frame,
                                         **self._payload_keywords(mass))

@@ -1,5 +1,4 @@
-"""The MuJoCo plant, an independent engine: the robot as a MuJoCo model, each sample
-``substeps`` MuJoCo steps under the held torque (docs/simulation.md#the-mujoco-plant)."""
+"""The MuJoCo plant: each sample ``substeps`` MuJoCo steps (docs/simulation.md#the-mujoco-plant)."""
 
 from __future__ import annotations
 
@@ -16,14 +15,12 @@ from sfc_pin.simulation.plant import Plant, on_stop
 
 __all__ = ["MujocoPlant"]
 
-#: The ``mjModel`` fields of a body's inertia: mass, centre of mass, principal axes, moments.
-_BODY = ("body_mass", "body_ipos", "body_iquat", "body_inertia")
+_BODY = ("body_mass", "body_ipos", "body_iquat", "body_inertia")  #: ``mjModel``'s inertia.
 
 
 class MujocoPlant(Plant):
-    """A plant simulated by MuJoCo: ``friction`` viscous as damping, Coulomb as frictionloss,
-    ``substeps`` steps of ``dt / substeps`` [s] per sample by the ``"rk4"``, ``"implicitfast"`` or
-    ``"euler"`` ``integrator``; with ``limits``, soft stops at the finite URDF position limits."""
+    """MuJoCo's plant: ``friction`` viscous as damping, Coulomb as frictionloss; ``substeps`` steps
+    of ``dt / substeps`` [s] a sample by ``integrator`` (rk4, implicitfast, euler), soft stops."""
 
     name = "mujoco"
 

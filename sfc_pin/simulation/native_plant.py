@@ -32,8 +32,7 @@ class StiffFrictionWarning(UserWarning):
 
 
 class PinocchioPlant(Plant):
-    """The native plant: Pinocchio's ABA, RK4 and stick/slip ``friction`` (None for none), at least
-    ``substeps`` RK4 steps per sample and, with ``limits``, rigid inelastic stops at URDF limits."""
+    """The native plant: ``friction`` (None: none), ``substeps`` RK4 steps or more, rigid stops."""
 
     name = "native"
 
@@ -74,8 +73,7 @@ class PinocchioPlant(Plant):
         ) if native is not None and self._euclidean else None
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
-        """:meth:`Plant.set_link_inertia` on the plant's own copy of the model (then in
-        :attr:`robot`), the counters kept; :meth:`reset` restores the built inertia."""
+        """:meth:`Plant.set_link_inertia` on its own copy of the model; :meth:`reset` undoes it."""
         self.check_link(joint, inertia)
         if not self._owns_model:
             self._carried = self._compiled_counts() if self._handle is not None else {}
@@ -329,9 +327,8 @@ class PinocchioPlant(Plant):
 
 
 def damped_delassus(minv: np.ndarray, viscous: np.ndarray, h: float) -> np.ndarray:
-    """``P(X) M^-1``, ``X = h M^-1 D``, ``P(X) = I - X/2 + X^2/6 - X^3/24``, for the inverse
-    inertia ``minv`` [1/(kg m^2)], viscous coefficients D [N m s/rad] and step ``h`` [s]; ``minv``
-    itself without D or where not positive definite (docs/simulation.md#the-native-plants-step)."""
+    """``P(X) M^-1``, ``X = h M^-1 D``, ``P(X) = I - X/2 + X^2/6 - X^3/24`` (``minv`` [1/(kg m^2)],
+    ``viscous`` D [N m s/rad], ``h`` [s]); ``minv`` itself without D or unless positive definite."""
     if not np.any(viscous):
         return minv
     x = h * minv * viscous[None, :]
@@ -363,7 +360,6 @@ def _pgs(a: np.ndarray, w: np.ndarray, x: np.ndarray, lower: np.ndarray, upper: 
     for _ in range(PGS_ITERATIONS):
         change = 0.0
         for i in range(w.size):
-            # entry i's solution with every other entry held
             xi = min(max((w[i] - (a[i] @ x - a[i, i] * x[i])) / a[i, i], lower[i]), upper[i])
             change = max(change, abs(xi - x[i]))
             x[i] = xi

@@ -21,17 +21,15 @@ __all__ = ["LinkInertiaChange", "Plant", "max_speed", "on_stop"]
 
 @dataclass(frozen=True)
 class LinkInertiaChange:
-    """From ``time`` [s] on (the first sample at or after it), Pinocchio joint ``joint``'s body
-    (1 to ``model.njoints - 1``) has the spatial ``inertia`` in its frame ([kg], [m], [kg m^2])."""
+    """A body's spatial inertia from ``time`` on (the first sample at or after it)."""
 
-    time: float
-    joint: int
-    inertia: pin.Inertia
+    time: float  # [s]
+    joint: int  # the Pinocchio joint whose body it is, 1 to ``model.njoints - 1``
+    inertia: pin.Inertia  # in the joint's frame ([kg], [m], [kg m^2])
 
 
 class Plant(ABC):
-    """A simulated robot advanced a sample at a time under a held torque: its own ``robot`` model,
-    joint ``friction`` (for the subclass), ``substeps`` per sample (an integer >= 1), ``limits``."""
+    """A simulated ``robot``: joint ``friction``, ``substeps`` >= 1 a sample, ``limits``: stops."""
 
     name: str = "plant"  #: Short name, recorded in results ("native", "mujoco").
 
@@ -62,8 +60,7 @@ class Plant(ABC):
 
     @property
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper position limits [rad] or [m] (size nv, new arrays; enforced or not):
-        the URDF's where finite with lower < upper, else -inf and inf."""
+        """Lower, upper limits [rad] or [m] (copies): the URDF's if finite, ordered, else +-inf."""
         return self._lower.copy(), self._upper.copy()
 
     @property
@@ -110,17 +107,13 @@ class Plant(ABC):
                     record: tuple[np.ndarray, ...], limit: np.ndarray, start: int, end: int,
                     dt: float, max_speed: float, stop: Callable[[int, np.ndarray], bool] | None
                     ) -> tuple[int, str | None] | None:
-        """Samples ``start`` to ``end - 1`` in one compiled call, or None when the plant has none
-        (docs/simulation.md#the-plant-interface). Per sample ``k``: q, v into ``record[0][k]``,
-        ``[1][k]``; ``law``'s torque (``desired``: q_d, v_d [rad/s], a_d [rad/s^2]) into
-        ``record[2][k]``, clipped to ``+-limit`` [N m] into ``[3][k]``; ``stop(k, record[2][k])``;
-        the plant advanced over ``dt`` [s]. Returns the samples recorded and None, ``"refused"``,
-        ``"stop"`` or ``"diverged"`` (a speed >= ``max_speed`` [rad/s] or a state not finite)."""
+        """Samples ``start`` to ``end - 1`` in one compiled call (None: the plant has none),
+        every ``dt`` [s], torques clipped to ``+-limit`` [N m]: the samples recorded and None,
+        "refused", "stop" or "diverged" (speed >= ``max_speed`` [rad/s]; docs/simulation.md)."""
         return None
 
     def set_link_inertia(self, joint: int, inertia: pin.Inertia) -> None:
-        """From now on, the body of Pinocchio joint ``joint`` has the spatial ``inertia``
-        (in the joint's frame); the state is kept. SettingsError where not supported."""
+        """Joint ``joint``'s body has the spatial ``inertia`` from now on, or SettingsError."""
         raise SettingsError(f"the {self.name} plant cannot change a body's inertia during a "
                             "run (a payload schedule)", field="payload_schedule", value=self.name)
 
@@ -143,20 +136,15 @@ class Plant(ABC):
             raise SettingsError(f"initial state: expected q of {self.robot.nq} and v of "
                                 f"{self.robot.nv} values, got shapes {qa.shape} and {va.shape}",
                                 field="state", value=(qa.shape, va.shape))
-        if self.limits:
-            self.check_limits(qa)
-        return qa, va
-
-    def check_limits(self, q: np.ndarray) -> None:
-        """SettingsError when ``q`` (size nq) puts a limited joint beyond its limits."""
         for info, lo, hi in zip(self.robot.joints, self._lower, self._upper, strict=True):
-            x = float(q[info.idx_q])
-            if np.isfinite(lo) and not lo <= x <= hi and not np.isnan(x):
+            x = float(qa[info.idx_q])
+            if self.limits and np.isfinite(lo) and not lo <= x <= hi and not np.isnan(x):
                 raise SettingsError(
                     f"initial state: joint {info.name!r} at {x:.6g} {info.unit} is outside "
                     f"its position limits [{lo:.6g}, {hi:.6g}] {info.unit} (the plant's "
                     "stops; a plant built with limits=False has none)", field="state",
                     value=(info.name, x, (float(lo), float(hi))))
+        return qa, va
 
     @property
     @abstractmethod

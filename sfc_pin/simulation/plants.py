@@ -25,11 +25,9 @@ def make_plant(name: str, robot: Robot, friction: Friction | None = None, *,
     them; SettingsError for an unknown name, MissingDependencyError for an engine not installed."""
     if name == "native":
         from sfc_pin.simulation.native_plant import PinocchioPlant
-
         return PinocchioPlant(robot, friction, substeps=substeps, limits=limits)
     if name == "mujoco":
         from sfc_pin.simulation.mujoco_plant import MujocoPlant  # MissingDependencyError
-
         return MujocoPlant(robot, friction, substeps=substeps, limits=limits)
     raise SettingsError(f"unknown plant {name!r}; plants are: {', '.join(plant_names())}",
                         field="plant", value=name)

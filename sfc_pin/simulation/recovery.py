@@ -1,5 +1,4 @@
-"""How a run recovers from events (a payload picked up or put down), measured on its record:
-per event, the largest error until the next and the time until it is within a bound for good."""
+"""How a run recovers from events (a payload picked up or put down), measured on its record."""
 
 from __future__ import annotations
 
@@ -18,19 +17,17 @@ __all__ = ["EventRecovery", "event_recovery"]
 
 @dataclass(frozen=True)
 class EventRecovery:
-    """The error from the event at ``time`` [s] to the next: ``peak_error``, the largest |error|
-    [rad] or [m], and ``recovery``, the time [s] until all stay below the bound (None: never)."""
+    """The error from the event at ``time`` [s] to the next."""
 
     time: float
-    peak_error: float
-    recovery: float | None
+    peak_error: float  # the largest |error| [rad] or [m]
+    recovery: float | None  # the time [s] until all stay below the bound (None: never)
 
 
 def event_recovery(t: npt.ArrayLike, error: npt.ArrayLike, times: Sequence[float],
                    bound: float) -> tuple[EventRecovery, ...]:
-    """Per event time of ``times`` [s] (increasing), the recovery under ``bound`` ([rad] or [m],
-    > 0) of the run sampled at ``t`` [s] (increasing, (N,)) with position errors ``error`` (N, nv);
-    SettingsError for shapes that do not match, times not increasing or a bound not > 0."""
+    """Per event time of ``times`` [s] (increasing), the recovery under ``bound`` [rad] or [m] (> 0)
+    of the run sampled at ``t`` [s] (N,) with errors ``error`` (N, nv); else SettingsError."""
     ts, e = np.asarray(t, dtype=float), np.abs(np.asarray(error, dtype=float))
     e = e[:, None] if e.ndim == 1 else e
     if ts.ndim != 1 or e.shape[0] != ts.size:

@@ -21,43 +21,28 @@ __all__ = ["SimulationResult", "TrackingMetrics"]
 @dataclass(frozen=True)
 class SimulationResult:
     """A closed-loop run: row k holds the state at ``t[k]`` and the torque held over
-    ``[t[k], t[k] + dt)``. Arrays are read-only.
+    ``[t[k], t[k] + dt)``; read-only arrays: ``t`` (T,), configurations (T, nq), others (T, nv)."""
 
-    Attributes:
-        t, dt: Sample times [s], shape (T,), and the control period [s].
-        q, q_d_config: True and desired configurations, shape (T, nq).
-        positions, q_d, error: True and desired joint positions and the error q_d - q
-            (through ``pin.difference``) [rad] or [m], shape (T, nv).
-        v, v_d: True and desired joint velocities [rad/s] or [m/s], shape (T, nv).
-        tau_cmd, tau, torque_limit: Torques asked for and applied after saturation, (T, nv),
-            and the effort limits (inf where none) [N m] or [N].
-        joint_names, units: Joint names in column order; their position units, "rad" or "m".
-        controller, robot, plant: Names of the law, the robot and the plant ("native", ...).
-        completed: False when the run stopped early (a stop condition or divergence).
-        joint_range: Each joint's position range [rad] or [m] (NaN where unknown).
-        plant_stats: The plant's counters over the run (read-only; :meth:`Plant.stats`).
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    positions: np.ndarray
-    v: np.ndarray
-    q_d: np.ndarray
-    q_d_config: np.ndarray
-    v_d: np.ndarray
-    error: np.ndarray
-    tau_cmd: np.ndarray
-    tau: np.ndarray
-    joint_names: tuple[str, ...]
-    units: tuple[str, ...]
-    torque_limit: np.ndarray
-    dt: float
-    controller: str
-    robot: str
-    plant: str = "native"
-    completed: bool = True
-    joint_range: np.ndarray | None = None
-    plant_stats: Mapping[str, int] = field(default_factory=dict)
+    t: np.ndarray  # sample times [s]
+    q: np.ndarray  # true configurations
+    positions: np.ndarray  # true joint positions [rad] or [m]
+    v: np.ndarray  # true joint velocities [rad/s] or [m/s]
+    q_d: np.ndarray  # desired joint positions [rad] or [m]
+    q_d_config: np.ndarray  # desired configurations
+    v_d: np.ndarray  # desired joint velocities [rad/s] or [m/s]
+    error: np.ndarray  # q_d - q (through ``pin.difference``) [rad] or [m]
+    tau_cmd: np.ndarray  # torques asked for [N m] or [N]
+    tau: np.ndarray  # torques applied, after saturation [N m] or [N]
+    joint_names: tuple[str, ...]  # in column order
+    units: tuple[str, ...]  # each joint's position unit, "rad" or "m"
+    torque_limit: np.ndarray  # (nv,) effort limits (inf where none) [N m] or [N]
+    dt: float  # control period [s]
+    controller: str  # the law's name
+    robot: str  # the robot's name
+    plant: str = "native"  # the plant's name ("native", "mujoco")
+    completed: bool = True  # False: the run stopped early (a stop condition or divergence)
+    joint_range: np.ndarray | None = None  # (nv,) position ranges [rad] or [m] (NaN: unknown)
+    plant_stats: Mapping[str, int] = field(default_factory=dict)  # the plant's counters, read-only
 
     _ARRAYS = ("t", "q", "positions", "v", "q_d", "q_d_config", "v_d", "error", "tau_cmd",
                "tau", "torque_limit", "joint_range")
@@ -137,19 +122,16 @@ class SimulationResult:
 
 @dataclass(frozen=True)
 class TrackingMetrics:
-    """Tracking quality per joint from ``transient`` [s]: ``rms_error``, ``max_error`` of |position
-    error| [rad] or [m], ``relative_rms_error`` (over the joint's range [1]; NaN, never inf, where
-    unknown), ``peak_torque`` over the run, ``torque_limit`` (inf where none) [N m] or [N], and the
-    shares of samples asking more than the limit, per joint and on any (``saturated_*``)."""
+    """Tracking quality per joint from ``transient`` [s]."""
 
     transient: float
-    rms_error: np.ndarray
-    max_error: np.ndarray
-    relative_rms_error: np.ndarray
-    peak_torque: np.ndarray
-    torque_limit: np.ndarray
-    saturated_fraction: np.ndarray
-    saturated_any: float = 0.0
+    rms_error: np.ndarray  # of the position error [rad] or [m]
+    max_error: np.ndarray  # of |position error| [rad] or [m]
+    relative_rms_error: np.ndarray  # over the joint's range [1] (NaN, never inf, where unknown)
+    peak_torque: np.ndarray  # over the run [N m] or [N]
+    torque_limit: np.ndarray  # inf where none [N m] or [N]
+    saturated_fraction: np.ndarray  # share of the samples asking more than the limit
+    saturated_any: float = 0.0  # share of the samples asking more on any joint
 
     def to_dict(self, degrees: np.ndarray | None = None) -> dict[str, Any]:
         """Plain lists (None where not finite); errors in degrees where ``degrees`` (``*_deg``)."""

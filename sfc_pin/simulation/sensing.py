@@ -22,8 +22,7 @@ __all__ = ["DEFAULT_VELOCITY_CUTOFF", "DEFAULT_VELOCITY_ESTIMATOR", "KALMAN_JERK
 DEFAULT_VELOCITY_CUTOFF = 200.0  #: Default cut-off of the difference's velocity filter [Hz].
 #: The encoder's estimators (Kalman per joint, filtered backward difference); the default.
 VELOCITY_ESTIMATORS, DEFAULT_VELOCITY_ESTIMATOR = ("kalman", "difference"), "kalman"
-#: The Kalman estimator's white-jerk density [rad^2/s^5] (200 rad/s at 4096 counts, 1 ms).
-KALMAN_JERK_DENSITY = 1.25e4
+KALMAN_JERK_DENSITY = 1.25e4  #: The Kalman estimator's white-jerk density [rad^2/s^5].
 _Measurement = tuple[np.ndarray, np.ndarray]  # (positions [rad], velocities [rad/s])
 
 
@@ -79,21 +78,17 @@ def _kalman(resolution: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.nd
     h, r = np.array([[1.0, 0.0, 0.0]]), np.array([[resolution**2 / 12.0]])
     predicted = scipy.linalg.solve_discrete_are(f.T, h.T, q, r)
     gain = predicted @ h.T / float((h @ predicted @ h.T + r)[0, 0])
-    filtered = (np.eye(3) - gain @ h) @ predicted
-    return f, gain[:, 0], filtered
+    return f, gain[:, 0], (np.eye(3) - gain @ h) @ predicted
 
 
 @dataclass
 class EncoderSensor(Sensor):
-    """Positions rounded to ``q = 2 pi / counts_per_rev`` [rad] or [m] (an integer >= 2) every
-    ``dt`` [s], and an estimator's from them: ``"kalman"`` (a steady-state Kalman filter per
-    joint on white jerk) or ``"difference"`` (the backward difference through a first-order
-    filter of cut-off ``cutoff_hz`` [Hz], None for none). Tuning: docs/method.md#imperfections."""
+    """An encoder's positions and an estimator's velocities (docs/method.md#imperfections)."""
 
-    counts_per_rev: int
-    dt: float
-    cutoff_hz: float | None = DEFAULT_VELOCITY_CUTOFF
-    estimator: str = DEFAULT_VELOCITY_ESTIMATOR
+    counts_per_rev: int  # an integer >= 2: positions rounded to q = 2 pi / it [rad] or [m]
+    dt: float  # sample period [s]
+    cutoff_hz: float | None = DEFAULT_VELOCITY_CUTOFF  # the difference's filter [Hz] (None: none)
+    estimator: str = DEFAULT_VELOCITY_ESTIMATOR  # "kalman" (per joint) or "difference"
 
     def __post_init__(self) -> None:
         integer("encoder counts per revolution", self.counts_per_rev, low=2, field="encoder")
@@ -116,9 +111,8 @@ class EncoderSensor(Sensor):
 
     @property
     def noise(self) -> SensorNoise:
-        """Quantisation's steady-state error [rad], [rad/s], [rad^2/s]: the Kalman covariance's
-        or, ``g`` the difference's filter gain, ``sigma = q / sqrt 12``, ``sigma (g / dt)
-        sqrt(2 / (2 - g))`` and ``g sigma^2 / dt``."""
+        """Quantisation error [rad], [rad/s], [rad^2/s]: the Kalman covariance's or, g the gain,
+        ``sigma = q / sqrt 12``, ``sigma (g / dt) sqrt(2 / (2 - g))`` and ``g sigma^2 / dt``."""
         q, dt = self.resolution, self.dt
         if self._kalman:
             p = self._covariance
@@ -165,8 +159,7 @@ def check_delay(samples: object) -> int:
 
 
 class DelayedSensor(Sensor):
-    """The ``inner`` sensor's measurement, ``samples`` (an integer >= 0) samples late (the first
-    until then); :attr:`ideal` when no delay is added to an ideal sensor."""
+    """The ``inner`` sensor's measurement ``samples`` (>= 0) samples late (the first until then)."""
 
     def __init__(self, inner: Sensor, samples: int) -> None:
         self.inner, self.samples = inner, check_delay(samples)

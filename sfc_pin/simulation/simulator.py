@@ -25,23 +25,19 @@ __all__ = ["DIVERGENCE_SPEED", "PROGRESS_EVERY", "Progress", "SimulationSettings
            "StopCondition", "event_samples", "simulate", "stop_on_saturation"]
 
 DIVERGENCE_SPEED = 1e4  #: A speed [rad/s] or [m/s] above which the state has diverged.
-
 #: ``stop(k, tau_cmd)``: whether to end the run after sample ``k`` (unclipped torque [N m]).
 StopCondition = Callable[[int, np.ndarray], bool]
-
-#: ``progress(done, total)`` [samples], called every ``PROGRESS_EVERY`` samples and at the end.
-Progress = Callable[[int, int], None]
+Progress = Callable[[int, int], None]  #: (done, total) [samples], every PROGRESS_EVERY and at end.
 PROGRESS_EVERY = 256
 
 
 @dataclass(frozen=True)
 class SimulationSettings:
-    """How a run is sampled, validated: ``duration`` [s] > 0, the control period ``dt`` [s]
-    (0 < dt <= duration; the torque held between samples), ``saturate`` to the effort limits."""
+    """How a run is sampled, validated."""
 
-    duration: float = 10.0
-    dt: float = 1e-3
-    saturate: bool = True
+    duration: float = 10.0  # [s] > 0
+    dt: float = 1e-3  # the control period [s], 0 < dt <= duration: the torque held between samples
+    saturate: bool = True  # to the effort limits
 
     def __post_init__(self) -> None:
         for name in ("duration", "dt"):
@@ -80,9 +76,8 @@ class _Run:
     """The arrays and pieces of one run, all reset before its loop."""
 
     def __init__(self, plant: Plant, controller: TrackingController, trajectory: Trajectory,
-                 settings: SimulationSettings, q0: npt.ArrayLike | None,
-                 v0: npt.ArrayLike | None, sensor: Sensor | None,
-                 actuator: Actuator | None) -> None:
+                 settings: SimulationSettings, q0: npt.ArrayLike | None, v0: npt.ArrayLike | None,
+                 sensor: Sensor | None, actuator: Actuator | None) -> None:
         robot, n = plant.robot, plant.robot.nv
         if controller.robot.nv != n or trajectory.nv != n:
             raise SettingsError(
@@ -213,26 +208,17 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
              actuator: Actuator | None = None, stop: StopCondition | None = None,
              label: str | None = None, progress: Progress | None = None,
              events: Sequence[LinkInertiaChange] = ()) -> SimulationResult:
-    """Run the closed loop and return its record.
-
-    Args:
-        plant, controller, trajectory: The simulated robot, the control law (built on its own
-            model of the robot) and the desired joint motion.
-        settings: Sampling (defaults: 10 s at 1 ms with saturation).
-        q0, v0: Initial joint positions [rad] or [m] and velocities [rad/s] (size nv each);
-            defaults ``trajectory(0).q`` and zero.
-        sensor, actuator: What the controller measures (default: the true state) and how each
-            sample's torque reaches the plant, late or missed (default: at once); both reset
-            here. The result's ``tau`` is the torque each sample ends with.
-        stop: Ends the run early (``completed`` False, no error) when it returns True.
-        label: Name of the controller in the result; default its class name.
-        progress: Called with (samples done, samples in all) as the run goes and at its end.
-        events: Payload events, each applied before the first sample at or after its time
-            (:func:`event_samples`); the controller is not told.
-
-    Raises:
-        SimulationError: The state became non-finite or diverged (``.result``: the run so far).
-    """
+    """Run ``controller`` (built on its own model of the robot) on ``plant`` along ``trajectory``
+    and return the record, sampled as ``settings`` say (default 10 s at 1 ms, saturated), from
+    joint positions ``q0`` [rad] or [m] and velocities ``v0`` [rad/s] (size nv each; default
+    ``trajectory(0).q`` and zero). ``sensor`` is what the controller measures (default the true
+    state), ``actuator`` how each sample's torque reaches the plant, late or missed (default at
+    once), both reset here; the result's ``tau`` is the torque each sample ends with. ``stop``
+    returning True ends the run early (``completed`` False, no error); ``label`` names the
+    controller in the result (default its class name); ``progress`` is told (samples done, samples
+    in all) as the run goes and at its end; ``events``, payload events, apply before the first
+    sample at or after their time (:func:`event_samples`), the controller not told.
+    SimulationError when the state becomes non-finite or diverges (``.result``: the run so far)."""
     s = settings if settings is not None else SimulationSettings()
     run = _Run(plant, controller, trajectory, s, q0, v0, sensor, actuator)
     start = 0
@@ -246,24 +232,20 @@ def simulate(plant: Plant, controller: TrackingController, trajectory: Trajector
         start = k
     if progress is not None:
         progress(k, len(run.t))
-    result = _record(run, k, label, completed=k == len(run.t) and failure is None)
-    if failure is not None:
-        raise SimulationError(failure, time=float(run.t[k - 1] + s.dt),
-                              joint=plant.joint_names[_fastest_joint(plant)], result=result)
-    return result
-
-
-def _record(run: _Run, k: int, label: str | None, completed: bool) -> SimulationResult:
     robot = run.plant.robot
     rec_q, rec_v, rec_cmd, rec_tau = run.record
     q, qd = rec_q[:k], run.qd_config[:k]
     error = qd - q if robot.nq == robot.nv else np.array(
         [robot.difference(a, b) for a, b in zip(q, qd, strict=True)]).reshape(k, robot.nv)
-    return SimulationResult(
+    result = SimulationResult(
         t=run.t[:k], q=q, positions=robot.joint_positions(q), v=rec_v[:k], q_d=run.desired.q[:k],
         q_d_config=qd, v_d=run.desired.v[:k], error=error, tau_cmd=rec_cmd[:k], tau=rec_tau[:k],
         joint_names=robot.joint_names, units=tuple(j.unit for j in robot.joints),
         torque_limit=robot.effort_limit, dt=run.dt,
-        controller=label or type(run.controller).__name__, robot=robot.name,
-        plant=run.plant.name, completed=completed, plant_stats=dict(run.plant.stats()),
+        controller=label or type(run.controller).__name__, robot=robot.name, plant=run.plant.name,
+        completed=k == len(run.t) and failure is None, plant_stats=dict(run.plant.stats()),
         joint_range=np.ptp(np.stack(position_range(robot)), axis=0))
+    if failure is not None:
+        raise SimulationError(failure, time=float(run.t[k - 1] + s.dt),
+                              joint=plant.joint_names[_fastest_joint(plant)], result=result)
+    return result

@@ -1,5 +1,4 @@
-"""What a person looks at: matplotlib figures and the meshcat views (imported only when used;
-extra ``viz``; docs/viewer.md)."""
+"""matplotlib figures and meshcat views, imported only when used (extra ``viz``; docs/viewer.md)."""
 
 __all__ = ["bank_plot", "framing", "hud", "meshcat_kit", "meshcat_server", "parts", "paths",
            "plots", "scene", "viewer"]

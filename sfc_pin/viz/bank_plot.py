@@ -1,5 +1,4 @@
-"""The picture of a fuzzy bank (``check --plot``): per joint a heat map of phi(e, e'), its
-breakpoints and where a property or a stability condition fails (docs/viewer.md#figures)."""
+"""``check --plot``: a bank's phi(e, e') per joint, where it fails (docs/viewer.md#figures)."""
 
 from __future__ import annotations
 
@@ -21,10 +20,8 @@ _HATCHES = ("////", "\\\\\\\\", "xx", "..", "++", "oo")
 
 def _axis(p: tuple[float, ...]) -> np.ndarray:
     """Sample points of one axis [rad] or [rad/s]: linear inside p1, geometric beyond."""
-    outer = MARGIN * p[-1]
-    inner = np.linspace(-p[0], p[0], 41)
-    far = np.geomspace(p[0], outer, 120)
-    return np.unique(np.concatenate([-far[::-1], inner, far]))
+    far = np.geomspace(p[0], MARGIN * p[-1], 120)
+    return np.unique(np.concatenate([-far[::-1], np.linspace(-p[0], p[0], 41), far]))
 
 
 def _draw(ax: Any, region: Region, scale: float, lim_e: float, lim_d: float,
@@ -45,9 +42,8 @@ def _draw(ax: Any, region: Region, scale: float, lim_e: float, lim_d: float,
 
 def plot_bank(bank: SectorialFuzzyBank, path: FigurePath = None, *,
               degrees: bool = True, prismatic: Collection[str] = ()) -> Any:
-    """The heat maps of every joint's phi of ``bank`` (the figure, written to the PNG ``path``
-    and closed; None: kept open), in [deg], [deg/s], [deg/s^2] if ``degrees`` (else [rad],
-    ...), the joints in ``prismatic`` in [m], [m/s], [m/s^2]."""
+    """The heat maps of each joint's phi of ``bank`` (written to the PNG ``path`` and closed, or
+    open) in [deg], [deg/s], [deg/s^2] if ``degrees`` (else [rad]...), ``prismatic`` ones in [m]."""
     plt = pyplot()
     report = check_bank(bank)
     n = bank.n

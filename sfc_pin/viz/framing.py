@@ -1,5 +1,4 @@
-"""Framing a motion: the box [m] its geometry fills, meshcat's camera fitted to it, the
-background and a floor grid (docs/viewer.md#framing)."""
+"""A motion's bounding box [m], the camera fitted to it, a floor grid (docs/viewer.md#framing)."""
 
 from __future__ import annotations
 
@@ -74,17 +73,13 @@ def aim_camera(vis: Any, lo: np.ndarray, hi: np.ndarray, front: np.ndarray) -> N
         "position", [float(eye[0]), float(eye[2]), float(-eye[1])])
 
 
-def _nice_step(x: float) -> float:
-    """The smallest of 1, 2, 5 times a power of ten that is at least ``x``."""
-    power = 10.0 ** np.floor(np.log10(x))
-    return float(next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= x * (1 - 1e-9)))
-
-
 def draw_floor(vis: Any, lo: np.ndarray, hi: np.ndarray) -> None:
     """A grid of lines on the floor (``z = 0`` or below) under the box ``[lo, hi]`` [m]."""
     mg = kit().mg
     span = float(max(hi[0] - lo[0], hi[1] - lo[1], 0.2))
-    step = _nice_step(span / 6.0)
+    x = span / 6.0  # the step: the smallest of 1, 2, 5 times a power of ten at least x
+    power = 10.0 ** np.floor(np.log10(x))
+    step = float(next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= x * (1 - 1e-9)))
     cx, cy = (float(c) for c in np.round(0.5 * (lo[:2] + hi[:2]) / step) * step)
     half = float(np.ceil(1.5 * span / step) * step)
     z = min(0.0, float(lo[2]))

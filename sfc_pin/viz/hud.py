@@ -1,5 +1,4 @@
-"""What a view says in words: caption, legend and, live, those and the clock as PNG panels in
-front of meshcat's camera (docs/viewer.md#the-live-view)."""
+"""A view's caption, legend and clock, live as PNG panels (docs/viewer.md#the-live-view)."""
 
 from __future__ import annotations
 
@@ -110,8 +109,7 @@ class LiveHud:
 
     def show_time(self, t: float) -> None:
         """Show the time ``t`` [s] on the clock (redrawn only when its text changes)."""
-        text = f"t = {t:.2f} s"
-        if text != self._clock:
+        if (text := f"t = {t:.2f} s") != self._clock:
             png, w, h = hud_image([("clock", text, None)], 20, width=150)
             self._panel("clock", png, w, h, self._clock_y, text)
             self._clock = text

@@ -1,5 +1,4 @@
-"""meshcat as the views use it: its modules, three classes added to meshcat's
-(docs/viewer.md#the-scene), a window recording a replay's commands, colours and materials."""
+"""meshcat for the views: three added classes, a recording window (docs/viewer.md#the-scene)."""
 
 from __future__ import annotations
 
@@ -40,8 +39,7 @@ def kit() -> Any:
             return data
 
     class Group(mg.Object):
-        """Meshes as one object: ``children`` are groups or (geometry, material, matrix,
-        render order) of meshes, each geometry and material lowered once."""
+        """Meshes as one object: ``children``, groups or (geometry, material, matrix, order)."""
 
         def __init__(self, children: Sequence[Any], name: str = "",
                      matrix: np.ndarray | None = None, visible: bool = True) -> None:

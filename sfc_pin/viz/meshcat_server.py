@@ -1,5 +1,4 @@
-"""A meshcat server process and its client, stopped however the program ends
-(docs/viewer.md#the-server); meshcat is imported only when :func:`meshcat_modules` runs."""
+"""A meshcat server and its client, stopped however the program ends (docs/viewer.md#the-server)."""
 
 from __future__ import annotations
 
@@ -19,6 +18,9 @@ from sfc_pin.errors import MissingDependencyError, OutputError
 __all__ = ["STOP_TIMEOUT", "MeshcatServer", "meshcat_modules", "start_meshcat"]
 
 STOP_TIMEOUT = 5.0  #: how long a server may take to exit after SIGTERM before it is killed [s]
+_SERVERS: weakref.WeakSet[MeshcatServer] = weakref.WeakSet()
+_lock = threading.RLock()  # re-entrant: __del__ may close a server inside
+_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
 
 
 def meshcat_modules() -> types.SimpleNamespace:
@@ -33,11 +35,6 @@ def meshcat_modules() -> types.SimpleNamespace:
     except ImportError as exc:
         raise MissingDependencyError("meshcat", extra="viz") from exc
     return types.SimpleNamespace(meshcat=meshcat, umsgpack=umsgpack, Visualizer=MeshcatVisualizer)
-
-
-_SERVERS: weakref.WeakSet[MeshcatServer] = weakref.WeakSet()
-_lock = threading.RLock()  # re-entrant: __del__ may close a server inside
-_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
 
 
 def _stop_process(proc: subprocess.Popen[bytes] | None, timeout: float = STOP_TIMEOUT) -> None:
@@ -157,26 +154,20 @@ class MeshcatServer(contextlib.AbstractContextManager["MeshcatServer"]):
             self.close()
 
     def __repr__(self) -> str:
-        state = "closed" if self._closed else self.url
-        return f"MeshcatServer({state}, pid={self.pid})"
-
-
-def _window(mods: Any, zmq_url: str, proc: subprocess.Popen[bytes]) -> Any:
-    """``ViewerWindow(zmq_url, start_server=False)`` without the two lines it prints."""
-    window = object.__new__(mods.meshcat.visualizer.ViewerWindow)
-    window.server_proc, window.zmq_url = proc, zmq_url
-    window.connect_zmq()
-    window.web_url = window.request_web_url()
-    window.connect_zmq()  # meshcat reconnects after asking the URL: its receiver needs it
-    return window
+        return f"MeshcatServer({'closed' if self.closed else self.url}, pid={self.pid})"
 
 
 def start_meshcat() -> MeshcatServer:
     """Start a meshcat server process on free ports and connect a client to it."""
     mods = meshcat_modules()
     proc, zmq_url = _spawn_server()
-    try:
-        vis = mods.meshcat.Visualizer(window=_window(mods, zmq_url, proc))
+    try:  # ViewerWindow(zmq_url, start_server=False) without the two lines it prints
+        window = object.__new__(mods.meshcat.visualizer.ViewerWindow)
+        window.server_proc, window.zmq_url = proc, zmq_url
+        window.connect_zmq()
+        window.web_url = window.request_web_url()
+        window.connect_zmq()  # meshcat reconnects after asking the URL: its receiver needs it
+        vis = mods.meshcat.Visualizer(window=window)
     except BaseException as exc:
         _stop_process(proc)
         if isinstance(exc, Exception):

@@ -1,5 +1,4 @@
-"""The robot's parts as meshcat draws them: geometry, the robot's and ghost's meshes, world
-placements; lengths in [m] (docs/viewer.md#the-robot-and-its-ghost)."""
+"""Robot and ghost meshes for meshcat, lengths in [m] (docs/viewer.md#the-robot-and-its-ghost)."""
 
 from __future__ import annotations
 
@@ -26,7 +25,6 @@ GHOST_EDGE_RGBA = (0.0, 0.52, 0.12, 0.85)  #: colour and opacity of the ghost's 
 GHOST_OUTLINE = 0.004  #: how far the ghost's outline stands out [fraction of the motion's size]
 _MAX_COLOURS = 16  # colours a mesh may have; beyond, it takes its commonest colour
 _COLOURED_FORMATS = (".dae", ".obj")  # mesh files whose own colours are read (by trimesh)
-
 _log = logging.getLogger(__name__)
 
 
@@ -92,8 +90,7 @@ def _mesh_part(index: int, obj: pin.GeometryObject) -> Part | None:
     scale = np.asarray(obj.meshScale, dtype=float)
     vertices = np.asarray(loaded.vertices, dtype=float) / np.where(scale == 0.0, 1.0, scale)
     faces = np.asarray(loaded.faces, dtype=np.int64)
-    file = _file_triangles(obj, vertices)
-    if file is not None:
+    if (file := _file_triangles(obj, vertices)) is not None:
         vertices, faces, face_rgba = file
     else:
         rgba = np.clip(np.round(np.asarray(obj.meshColor, dtype=float) * 255), 0, 255)

@@ -1,5 +1,4 @@
-"""The tip's paths: a frame's world positions [m] along a motion, the polyline kept of them
-and the tubes that draw them (docs/viewer.md#the-tips-paths)."""
+"""A frame's world path [m] along a motion, drawn as tubes (docs/viewer.md#the-tips-paths)."""
 
 from __future__ import annotations
 
@@ -26,9 +25,8 @@ _TUBE_SIDES = 6
 
 def tip_positions(robot: Robot, q: np.ndarray, frame: str | None = None) -> np.ndarray:
     """World positions [m] (T, 3) of ``frame`` (default the tip frame) at each row of ``q``."""
-    model = robot.model
+    model, data = robot.model, robot.model.createData()
     fid = robot.frame_id(robot.tip_frame if frame is None else frame)
-    data = model.createData()
     out = []
     for qk in np.asarray(q, dtype=float):
         pin.forwardKinematics(model, data, qk)
@@ -38,9 +36,8 @@ def tip_positions(robot: Robot, q: np.ndarray, frame: str | None = None) -> np.n
 
 def path_indices(points: np.ndarray, tolerance: float,
                  max_points: int = _PATH_MAX_POINTS) -> np.ndarray:
-    """Indices of the samples a polyline keeps so that every sample lies within ``tolerance``
-    [m] of it (Ramer-Douglas-Peucker, segment distances); the first and last always, at most
-    ``max_points`` (evenly spaced samples beyond)."""
+    """Indices of the samples a polyline keeps to pass within ``tolerance`` [m] of every sample
+    (Ramer-Douglas-Peucker), the first and last always, at most ``max_points`` (else evenly)."""
     n = len(points)
     if n <= 2:
         return np.arange(n)
@@ -97,14 +94,12 @@ def _tube(points: np.ndarray, radius: float,
 
 
 def draw_paths(vis: Any, actual: np.ndarray, desired: np.ndarray | None, size: float) -> None:
-    """Draw the tip's ``actual`` and ``desired`` paths (T, 3) [m] as tubes, sized in
-    proportion to the motion's ``size`` [m] (why so: docs/viewer.md#the-tips-paths)."""
-    radius = max(_PATH_RADIUS * size, 0.0015)
+    """The tip's ``actual`` and ``desired`` paths (T, 3) [m] as tubes sized by ``size`` [m]."""
     for name, points, rgb, width in (("desired", desired, DESIRED_PATH_RGB, _DESIRED_WIDTH),
                                      ("actual", actual, ACTUAL_PATH_RGB, 1.0)):
         if points is not None:
             vertices, faces = _tube(points[path_indices(points, _PATH_TOLERANCE * size)],
-                                    width * radius)
+                                    width * max(_PATH_RADIUS * size, 0.0015))
             vis[f"{PATHS_ROOT}/{name}"].set_object(
                 kit().IndexedMesh(vertices, faces),
                 kit().mg.MeshBasicMaterial(color=hex_colour(rgb), side=BACK))

@@ -1,6 +1,5 @@
-"""Figures of closed-loop runs (matplotlib, extra ``viz``; docs/viewer.md#figures): angles in
-[deg], positions in [m], torques in [N m] or [N]. Each returns its figure: given a ``path``
-written there as a PNG and closed, else left open (``pyplot().close(fig)``)."""
+"""Figures of closed-loop runs (extra ``viz``; docs/viewer.md#figures) in [deg], [m], [N m] or
+[N]; each returns its figure, written as a PNG to ``path`` and closed if one is given."""
 
 from __future__ import annotations
 
@@ -24,7 +23,14 @@ __all__ = ["EnergyCoordinate", "FigurePath", "describe_imperfections", "plain_lo
 
 #: Where a figure goes: a PNG file, or None to keep the figure open.
 FigurePath = str | os.PathLike[str] | None
-
+#: Level sets of V drawn per joint on the ideal phase portrait (equally spaced radii).
+LEVEL_SETS = 6
+#: Imperfections' JSON keys, how a title names them and their unit.
+_IMPERFECTION_TEXT = {"payload_kg": ("payload", "kg"), "mass_scale": ("mass x", ""),
+                      "friction_scale": ("friction x", ""), "velocity_estimator": ("velocity", ""),
+                      "encoder_cpr": ("encoder", "counts/rev"),
+                      "velocity_cutoff_hz": ("velocity filter", "Hz"),
+                      "delay_samples": ("delay", "samples")}
 #: Keyword arguments that put a legend to the right of its axes.
 OUTSIDE = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0, "fontsize": 8}
 
@@ -109,8 +115,7 @@ def plot_errors(result: SimulationResult, path: FigurePath = None, title: str = 
 def plot_torque(result: SimulationResult, joint: int, path: FigurePath = None,
                 title: str = "") -> Any:
     """One joint's applied torque against time with its limit (Figs. 5, 6, 8, 9)."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(8, 3.2), layout="constrained")
+    fig, ax = pyplot().subplots(figsize=(8, 3.2), layout="constrained")
     _torque_panel(ax, result, joint, 1.0)
     limit = result.torque_limit[joint]
     if np.isfinite(limit):
@@ -122,14 +127,9 @@ def plot_torque(result: SimulationResult, joint: int, path: FigurePath = None,
     return save_figure(fig, path)
 
 
-#: Level sets of V drawn per joint on the ideal phase portrait (equally spaced radii).
-LEVEL_SETS = 6
-
-
 class EnergyCoordinate:
-    """One joint's error as ``x(e) = sign(e) sqrt(2 P(e))`` [rad/s] or [m/s], ``P(e) =
-    int_0^e phi(xi, 0) d xi``, where V's level sets are circles (docs/viewer.md#figures); a
-    table of x over e reaching ``|x| >= reach`` maps either way by interpolation."""
+    """One joint's error as ``x(e) = sign(e) sqrt(2 P(e))`` [rad/s] or [m/s] (docs/viewer.md): a
+    table of x over e reaching ``|x| >= reach``, read either way by interpolation."""
 
     def __init__(self, lyapunov: LyapunovFunction, joint: int, reach: float) -> None:
         self.lyapunov, self.joint = lyapunov, joint
@@ -217,8 +217,7 @@ def plot_phase(result: SimulationResult, path: FigurePath = None, title: str = "
 def plot_lyapunov(results: Sequence[SimulationResult], lyapunov: LyapunovFunction,
                   path: FigurePath = None, title: str = "", caption: str = "") -> Any:
     """V(e, e') of eq. (5) [rad^2/s^2] along each run, on a log scale."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(8, 3.8), layout="constrained")
+    fig, ax = pyplot().subplots(figsize=(8, 3.8), layout="constrained")
     for res in results:
         v = lyapunov(res.error, res.error_rate)
         ax.semilogy(res.t, np.maximum(v, 1e-16), lw=0.9, label=res.controller)
@@ -232,9 +231,8 @@ def plot_lyapunov(results: Sequence[SimulationResult], lyapunov: LyapunovFunctio
 def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = None,
                     transient: float = 2.0, *, settled_from: float | None = None,
                     title: str = "") -> Any:
-    """Per joint every run's RMS and largest position error over ``t >= transient`` [s] and
-    ``t >= settled_from`` [s] (default half the run), and the share of samples whose
-    commanded torque exceeds that joint's limit."""
+    """Per joint every run's RMS and largest position error over ``t >= transient`` and ``t >=
+    settled_from`` [s] (default half the run), and its share of samples over the torque limit."""
     plt = pyplot()
     first = next(iter(runs.values()))
     scale, units = _scale(first)
@@ -281,17 +279,8 @@ def plot_comparison(runs: Mapping[str, SimulationResult], path: FigurePath = Non
     return save_figure(fig, path)
 
 
-#: Imperfections' JSON keys, how a title names them and their unit.
-_IMPERFECTION_TEXT = {"payload_kg": ("payload", "kg"), "mass_scale": ("mass x", ""),
-                      "friction_scale": ("friction x", ""), "velocity_estimator": ("velocity", ""),
-                      "encoder_cpr": ("encoder", "counts/rev"),
-                      "velocity_cutoff_hz": ("velocity filter", "Hz"),
-                      "delay_samples": ("delay", "samples")}
-
-
 def describe_imperfections(record: Mapping[str, Any] | None) -> str:
-    """The imperfections of a JSON record (``Imperfections.to_dict()``) in words: ``payload
-    0.5 kg at tool0, encoder 4096 counts/rev``, or ``no imperfections``."""
+    """A JSON record's imperfections in words (``payload 0.5 kg at tool0``, ...)."""
     if not record:
         return "no imperfections"
     default = Imperfections().to_dict()
@@ -316,9 +305,8 @@ def plot_tracking(result: SimulationResult, path: FigurePath = None,
                   joints: Sequence[int] | None = None, *, title_details: str = "",
                   imperfections: Mapping[str, Any] | None = None,
                   window_start: float | None = None) -> Any:
-    """Per joint: desired and actual position, error and torque with its limit; the title
-    names robot, law, plant, ``imperfections`` (a JSON record), ``title_details`` and the
-    metrics' window ``t >= window_start`` [s] (default the second half)."""
+    """Per joint: desired and actual position, error, torque and limit; the title names robot, law,
+    plant, ``imperfections`` (JSON), ``title_details``, the window ``t >= window_start`` [s]."""
     plt = pyplot()
     scale, units = _scale(result)
     idx = list(range(len(result.joint_names))) if joints is None else list(joints)

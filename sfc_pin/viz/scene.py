@@ -1,5 +1,4 @@
-"""What a meshcat view of a motion holds, drawn live (:class:`LiveScene`) or recorded for the
-replay page (:func:`replay_commands`); times [s], lengths [m], masses [kg] (docs/viewer.md)."""
+"""A motion's meshcat scene, live or for the replay page, in [s], [m], [kg] (docs/viewer.md)."""
 
 from __future__ import annotations
 
@@ -49,21 +48,9 @@ class PayloadBody:
     mass: np.ndarray
 
 
-@dataclass
-class _Motion:
-    """What every view of a motion draws: the paths' frame, the robot's parts, the ghost's,
-    the ghost outline's ``margin`` [m] and the ``size`` of the motion's box (diagonal) [m]."""
-
-    frame: str
-    parts: list[Part]
-    ghosts: list[Part]
-    margin: float
-    size: float
-
-
-def _draw_statics(vis: Any, robot: Robot, t: np.ndarray, q: np.ndarray,
-                  q_ghost: np.ndarray | None, frame: str | None) -> _Motion:
-    """Draw the camera, the floor and the paths of a motion in ``vis``; its parts."""
+def _draw_statics(vis: Any, robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndarray | None,
+                  frame: str | None) -> tuple[str, list[Part], list[Part], float]:
+    """Draw a motion's camera, floor and paths in ``vis``; its frame, parts, ghosts, size [m]."""
     frame = robot.tip_frame if frame is None else frame
     parts = visual_parts(robot)
     picks = np.unique(np.linspace(0, t.size - 1, min(t.size, _BOX_SAMPLES)).astype(int))
@@ -78,18 +65,18 @@ def _draw_statics(vis: Any, robot: Robot, t: np.ndarray, q: np.ndarray,
     draw_floor(vis, lo, hi)
     draw_paths(vis, actual, desired, size)
     ghosts = [p for p in parts if p.moving] if q_ghost is not None else []
-    return _Motion(frame=frame, parts=parts, ghosts=ghosts, margin=GHOST_OUTLINE * size, size=size)
+    return frame, parts, ghosts, size
 
 
 def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndarray | None,
                     frames: np.ndarray, fps: float, frame: str | None = None,
                     payload: PayloadBody | None = None) -> list[dict[str, Any]]:
-    """The meshcat commands of a replay page (lowered), one keyframe per sample index in
-    ``frames`` at ``fps`` [1/s] (docs/viewer.md#the-replay-page)."""
+    """The replay page's meshcat commands (lowered), a keyframe per ``frames`` at ``fps`` [1/s]."""
     mc = kit()
     recorder = Recorder()
     vis = mc.Visualizer(window=recorder)
-    motion = _draw_statics(vis, robot, t, q, q_ghost, frame)
+    _, parts, ghosts, size = _draw_statics(vis, robot, t, q, q_ghost, frame)
+    margin = GHOST_OUTLINE * size
     times = np.arange(len(frames), dtype=float)
     if len(frames) > 1:
         times[-1] = max((t[int(frames[-1])] - t[int(frames[0])]) * fps, times[-2])
@@ -97,13 +84,13 @@ def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndar
     anim = mc.animation.Animation(default_framerate=fps)
     clip = anim.at_frame(vis[REPLAY_ROOT], 0).get_clip()
     groups = []
-    for prefix, configurations, parts in (("r", q, motion.parts), ("g", q_ghost, motion.ghosts)):
-        if configurations is None or not parts:
+    for prefix, configurations, shown in (("r", q, parts), ("g", q_ghost, ghosts)):
+        if configurations is None or not shown:
             continue
-        poses = np.array([placements(robot, parts, configurations[int(i)], data) for i in frames])
-        for k, part in enumerate(parts):
+        poses = np.array([placements(robot, shown, configurations[int(i)], data) for i in frames])
+        for k, part in enumerate(shown):
             name = f"{prefix}{part.index}"
-            meshes = robot_meshes(part) if prefix == "r" else ghost_meshes(part, motion.margin)
+            meshes = robot_meshes(part) if prefix == "r" else ghost_meshes(part, margin)
             groups.append(mc.Group(meshes, name=name, matrix=scaled(poses[0, k], part)))
             for prop, kind, js in (("position", "vector3", mc.animation.js_position),
                                    ("quaternion", "quaternion", mc.animation.js_quaternion)):
@@ -112,7 +99,7 @@ def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndar
                     [[float(x) for x in js(m)] for m in poses[:, k]])
     vis[REPLAY_ROOT].set_object(mc.Group(groups, name=REPLAY_ROOT))
     if payload is not None:
-        draw_payload(vis, anim, robot, q, frames, times, payload, motion.size)
+        draw_payload(vis, anim, robot, q, frames, times, payload, size)
     vis.set_animation(anim, play=True, repetitions=1)
     return recorder.commands
 
@@ -120,9 +107,8 @@ def replay_commands(robot: Robot, t: np.ndarray, q: np.ndarray, q_ghost: np.ndar
 def draw_payload(vis: Any, anim: Any, robot: Robot, q: np.ndarray, frames: np.ndarray,
                  times: np.ndarray, body: PayloadBody, size: float) -> None:
     """The payload's sphere, moved and shown while held by ``anim`` at ``times`` [frames]."""
-    model = robot.model
+    model, data = robot.model, robot.model.createData()
     fid = robot.frame_id(body.frame, moving=True, what="payload frame", field="payload_frame")
-    data = model.createData()
     held = np.asarray(body.mass, dtype=float)[np.asarray(frames, dtype=int)] > 0.0
     node = vis[PAYLOAD_ROOT]
     radius = body.radius if body.radius > 0.0 else _PAYLOAD_MARKER * size
@@ -149,17 +135,16 @@ class LiveScene:
         for name in (ROBOT_ROOT, GHOST_ROOT, REPLAY_ROOT, PATHS_ROOT, FLOOR_ROOT, PAYLOAD_ROOT,
                      HUD_ROOT):
             vis[name].delete()
-        motion = _draw_statics(vis, robot, t, q, q_ghost, frame)
-        self.parts, self.ghosts = motion.parts, motion.ghosts
+        frame, self.parts, self.ghosts, size = _draw_statics(vis, robot, t, q, q_ghost, frame)
         self._data = (robot.model.createData(), visual_model(robot).createData())
         self.robot_nodes = [vis[f"{ROBOT_ROOT}/visuals/{p.name}"] for p in self.parts]
         self.ghost_nodes = [vis[f"{GHOST_ROOT}/visuals/{p.name}"] for p in self.ghosts]
         for node, part in zip(self.robot_nodes, self.parts, strict=True):
             node.set_object(kit().Group(robot_meshes(part)))
         for node, part in zip(self.ghost_nodes, self.ghosts, strict=True):
-            node.set_object(kit().Group(ghost_meshes(part, motion.margin)))
+            node.set_object(kit().Group(ghost_meshes(part, GHOST_OUTLINE * size)))
         title = caption if caption is not None else caption_text(robot.name)
-        self.hud = LiveHud(vis, title, legend_entries(motion.frame, q_ghost is not None))
+        self.hud = LiveHud(vis, title, legend_entries(frame, q_ghost is not None))
         self.display(0)
 
     def display(self, i: int) -> None:

@@ -1,6 +1,4 @@
-"""Show a robot's motion in meshcat, live (:func:`show_motion`) or as a self-contained HTML
-replay page (:func:`replay_html`); the scene's and server's names are importable from here.
-meshcat (the ``viz`` extra) is imported only when a function runs (docs/viewer.md)."""
+"""Show a motion in meshcat, live or as an HTML replay page (extra ``viz``; docs/viewer.md)."""
 
 from __future__ import annotations
 
@@ -81,11 +79,10 @@ def show_motion(server: MeshcatServer, robot: Robot, t: npt.ArrayLike, q: npt.Ar
                 q_ghost: npt.ArrayLike | None = None, speed: float = 1.0, *,
                 frame: str | None = None, controller: str | None = None,
                 payload: float | str | None = None) -> int:
-    """Play a motion live in ``server``'s scene at ``speed`` times real time (open
-    ``server.url`` to watch): ``t`` sample times [s] (T,), non-decreasing; ``q``, ``q_ghost``
-    (the desired one) configurations (T, nq); ``frame`` whose paths are drawn (default the
-    tip); ``controller`` and ``payload`` [kg] (or ``T:KG,...``) for the caption. Returns the
-    number of frames shown (about ``LIVE_FPS`` per second)."""
+    """Play a motion live in ``server``'s scene (at ``server.url``) at ``speed`` times real
+    time: ``t`` sample times [s] (T,), non-decreasing; ``q``, ``q_ghost`` (the desired one)
+    configurations (T, nq); ``frame`` whose paths are drawn (default the tip); ``controller``
+    and ``payload`` [kg] (or ``T:KG,...``) for the caption. Returns the number of frames shown."""
     if not isinstance(server, MeshcatServer) or server.closed:
         raise SettingsError(f"server must be a running MeshcatServer; got {server!r}",
                             field="server", value=server)
@@ -113,9 +110,8 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
                 q_ghost: npt.ArrayLike | None = None, fps: float = 30.0, *,
                 frame: str | None = None, controller: str | None = None,
                 payload: float | str | None = None, payload_body: PayloadBody | None = None) -> str:
-    """A self-contained HTML page replaying what :func:`show_motion` shows (same arguments),
-    one sample per frame at ``fps`` [1/s]; ``payload_body``: the payload drawn (None: none).
-    The same arguments give the same bytes (docs/viewer.md#the-replay-page)."""
+    """A self-contained HTML page replaying what :func:`show_motion` shows (same arguments), a
+    sample per frame at ``fps`` [1/s], ``payload_body`` drawn (or none); same input, same bytes."""
     if not (np.isfinite(fps) and fps > 0.0):
         raise SettingsError(f"fps must be a positive number [1/s]; got {fps!r}", field="fps",
                             value=fps)
@@ -143,8 +139,7 @@ def replay_html(robot: Robot, t: npt.ArrayLike, q: npt.ArrayLike,
 @functools.cache
 def _viewer_js() -> str:
     """meshcat's viewer script, as its server serves it."""
-    mods = meshcat_modules()
-    path = Path(mods.meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+    path = Path(meshcat_modules().meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
     try:
         return path.read_text(encoding="utf-8").replace("</script", "<\\/script")
     except OSError as exc:

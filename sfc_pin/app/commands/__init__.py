@@ -1,6 +1,5 @@
-"""The ``sfc-pin`` subcommands, one module each: ``add_parser(subparsers)`` declares it,
-``run(args) -> int`` runs it, and ``NEEDS`` names the modules ``run`` imports, optional ones
-included, imported before it runs (:mod:`sfc_pin.app.needs`)."""
+"""The ``sfc-pin`` subcommands, a module each: ``add_parser(subparsers)`` declares it,
+``run(args) -> int`` runs it, ``NEEDS`` names what it imports first (:mod:`sfc_pin.app.needs`)."""
 
 from sfc_pin.app.commands import (
     bench,

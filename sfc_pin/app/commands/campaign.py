@@ -63,8 +63,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--example", metavar="NAME",
                         help="a campaign shipped with the package instead of FILE "
                              f"({', '.join(example_names())})")
-    parser.add_argument("--out", metavar="DIR",
-                        help="output folder (default: out/<campaign name>)")
+    parser.add_argument("--out", metavar="DIR", help="output folder (default: out/<campaign name>)")
     parser.add_argument("--jobs", type=count, default=None, metavar="N",
                         help="worker processes (default: the machine's cores; at most "
                              f"{JOBS_PER_CPU} per core, "
@@ -108,8 +107,7 @@ class _Bar:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Execute ``sfc-pin campaign``; returns 0, or 128 + the signal number when stopped
-    (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP; rows kept)."""
+    """Execute ``sfc-pin campaign``: 0, or 128 + the signal number when stopped (rows kept)."""
     from sfc_pin.campaign.folder import run_campaign_folder
     from sfc_pin.campaign.run import plan
     from sfc_pin.campaign.spec import load_campaign

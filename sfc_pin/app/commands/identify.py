@@ -6,15 +6,8 @@ import argparse
 import sys
 from typing import Any
 
-from sfc_pin.app.arguments import (
-    IMPERFECTION_OPTIONS,
-    add_quiet,
-    add_robot,
-    count,
-    imperfections_from_args,
-    positive,
-    warn,
-)
+from sfc_pin.app import arguments
+from sfc_pin.app.arguments import warn
 from sfc_pin.app.needs import DRAWING, RUNNING
 from sfc_pin.control.registry import controller_names
 from sfc_pin.errors import SettingsError
@@ -49,7 +42,7 @@ def add_parser(sub: Any) -> None:
                     "log, fit the base parameters by weighted least squares, make every link "
                     "physically consistent, and validate the torque prediction on held-out data.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_robot(parser)
+    arguments.add_robot(parser)
     data = parser.add_argument_group("data", "give --truth or --log")
     data.add_argument("--truth", metavar="TRUTH.urdf",
                       help="a URDF of the robot's joints to take data on (the real robot)")
@@ -64,7 +57,7 @@ def add_parser(sub: Any) -> None:
                            "torque sensor), not commands held over each sample period")
     data.add_argument("--validate", metavar="FILE",
                       help="with --log, a held-out recording (default: the log's last quarter)")
-    for flag, metavar, text in IMPERFECTION_OPTIONS:  # track's own, on the truth
+    for flag, metavar, text in arguments.IMPERFECTION_OPTIONS:  # track's own, on the truth
         if flag in SHARED_OPTIONS:
             data.add_argument(flag, metavar=metavar, help=f"with --truth: {text}")
     data.add_argument("--torque-noise", type=float, default=0.0, metavar="NM",
@@ -75,23 +68,23 @@ def add_parser(sub: Any) -> None:
     data.add_argument("--seed", type=int, default=0, metavar="N",
                       help="seed of the excitation (the held-out one: N + 1) and the noise "
                            "(default 0)")
-    parser.add_argument("--duration", type=positive, default=20.0, metavar="S",
+    parser.add_argument("--duration", type=arguments.positive, default=20.0, metavar="S",
                         help="length of the data on the truth [s] (default 20; the "
                              "held-out run is as long)")
-    parser.add_argument("--period", type=positive, default=10.0, metavar="S",
+    parser.add_argument("--period", type=arguments.positive, default=10.0, metavar="S",
                         help="period of the excitation [s] (default 10)")
-    parser.add_argument("--harmonics", type=count, default=5, metavar="L",
+    parser.add_argument("--harmonics", type=arguments.count, default=5, metavar="L",
                         help="harmonics of the excitation per joint (default 5)")
-    parser.add_argument("--evaluations", type=count, default=500, metavar="N",
+    parser.add_argument("--evaluations", type=arguments.count, default=500, metavar="N",
                         help="objective evaluations per optimisation of the excitation "
                              "(default 500)")
-    parser.add_argument("--cutoff", type=positive, default=10.0, metavar="HZ",
+    parser.add_argument("--cutoff", type=arguments.positive, default=10.0, metavar="HZ",
                         help="cut-off of the zero-phase low-pass on positions and torques "
                              "[Hz] (default 10)")
     parser.add_argument("--out", metavar="DIR", default="out/identify",
                         help="output folder (default out/identify)")
     parser.add_argument("--no-plot", action="store_true", help="write no torques.png")
-    add_quiet(parser, "no progress and no table")
+    arguments.add_quiet(parser, "no progress and no table")
     parser.set_defaults(func=run, needs=NEEDS)
 
 
@@ -106,7 +99,7 @@ def _measurement(args: argparse.Namespace) -> Any:
     if args.truth is None and given:
         raise SettingsError(f"{', '.join(given)}: give them with --truth (a log brings its "
                             "own data)", field="truth")
-    return Measurement(imperfections=imperfections_from_args(args),
+    return Measurement(imperfections=arguments.imperfections_from_args(args),
                        torque_noise=args.torque_noise, controller=args.controller,
                        exact=args.exact)
 

@@ -7,13 +7,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-from sfc_pin.app.arguments import (
-    add_imperfections,
-    add_quiet,
-    add_timing,
-    imperfections_from_args,
-    warn,
-)
+from sfc_pin.app import arguments
+from sfc_pin.app.arguments import warn
 from sfc_pin.app.needs import DRAWING
 from sfc_pin.simulation.plants import plant_names
 
@@ -79,14 +74,14 @@ def add_parser(sub: Any) -> None:
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     rep.add_argument("--out", default="out/paper", metavar="DIR",
                      help="folder of the figures and summary.json (default: out/paper)")
-    add_timing(rep)
+    arguments.add_timing(rep)
     rep.add_argument("--json", metavar="PATH", help="also write the summary JSON here")
     rep.add_argument("--no-plots", action="store_true", help="write no figures")
-    add_quiet(rep)
+    arguments.add_quiet(rep)
     rep.add_argument("--plant", choices=plant_names(), default="native",
                      help="the simulated physics (default: native, Pinocchio; mujoco needs "
                           "the mujoco extra)")
-    add_imperfections(rep)
+    arguments.add_imperfections(rep)
     rep.set_defaults(func=run, needs=NEEDS)
 
 
@@ -118,8 +113,8 @@ def _figures(outcome: Any, paths: dict[str, Path]) -> None:
 
 
 def comparison_table(outcome: Any) -> str:
-    """The terminal report of the experiment's ``outcome``: every law's metrics from
-    TRANSIENT and from the settled window, gains [1/s^2], [1/s], bound [deg/s^2], verdicts."""
+    """The terminal report of ``outcome``: every law's metrics from TRANSIENT and from the
+    settled window, gains [1/s^2], [1/s], bound [deg/s^2], verdicts."""
     from sfc_pin.app.report import metrics_table
     from sfc_pin.runs.paper import CONTROLLERS, TRANSIENT
     from sfc_pin.runs.spec import DEFAULT_TOLERANCE
@@ -169,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
     summary_path = files.add(out_dir / "summary.json", field="--out", make_parents=True)
     if args.json is not None:
         files.add(args.json, field="--json")
-    imperfections = imperfections_from_args(args)
+    imperfections = arguments.imperfections_from_args(args)
     if imperfections.payload_frame is not None:  # an unknown frame, before any work
         from sfc_pin.model.loading import ARM_URDF, load_robot
 

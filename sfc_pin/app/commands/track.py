@@ -8,20 +8,8 @@ import math
 import os
 from typing import Any
 
-from sfc_pin.app.arguments import (
-    IMPERFECTION_OPTIONS,
-    add_imperfections,
-    add_quiet,
-    add_robot,
-    add_timing,
-    converted,
-    imperfections_from_args,
-    numbers,
-    output_set,
-    positive,
-    wait_for_enter,
-    warn,
-)
+from sfc_pin.app import arguments
+from sfc_pin.app.arguments import warn
 from sfc_pin.app.needs import RUNNING
 from sfc_pin.control.registry import controller_names
 from sfc_pin.errors import SettingsError
@@ -30,7 +18,7 @@ from sfc_pin.simulation.budget import MAX_SUBSTEPS
 from sfc_pin.simulation.plants import plant_names
 
 __all__ = ["MAX_RERUN_BYTES", "OUTPUT_OPTIONS", "RUN_OPTIONS", "add_parser",
-           "given_run_options", "meaningless_options", "run", "run_spec_from_args"]
+           "meaningless_options", "run", "run_spec_from_args"]
 
 EPILOG = """examples:
   sfc-pin track panda --html /tmp/panda.html         replay page of the Panda (fingers locked)
@@ -49,14 +37,13 @@ cicese_arm2, or an example-robot-data name (sfc-pin robots lists them).
 
 #: The options that name output files, all written together at the end of a run.
 OUTPUT_OPTIONS = ("json", "npz", "plot", "html")
-#: The options that describe the run (``--rerun`` takes them from its file), None or False
-#: when left out.
+#: The options that describe the run (``--rerun`` takes them from its file), None or False.
 RUN_OPTIONS = ("lock", "fixed_base", "model", "trajectory", "waypoints", "cartesian", "frame",
                "controller", "sfc", "design_payload", "allow_unstable", "kp", "kv", "plant",
                "duration", "dt", "no_friction", "compensate_friction", "no_limits",
                "no_estimate_friction", "estimate_com", "estimate_inertia", "substeps",
                "initial_error", "tolerance",
-               *(flag[2:].replace("-", "_") for flag, _, _ in IMPERFECTION_OPTIONS))
+               *(flag[2:].replace("-", "_") for flag, _, _ in arguments.IMPERFECTION_OPTIONS))
 #: The largest ``--rerun`` file read [bytes] (a `track --json` record is a few tens of kB).
 MAX_RERUN_BYTES = 16 * 1024 * 1024
 
@@ -72,7 +59,7 @@ def add_parser(sub: Any) -> None:
                     "and sampled control, print per-joint metrics, and show the motion in "
                     "meshcat or write a replay page, a plot, JSON or NPZ.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_robot(tr, optional=True)
+    arguments.add_robot(tr, optional=True)
     tr.add_argument("--rerun", metavar="RUN.json",
                     help="rerun the run a `track --json` file records (no ROBOT and no run "
                          "option; the output options apply); an input file missing or "
@@ -111,11 +98,11 @@ def add_parser(sub: Any) -> None:
     tr.add_argument("--allow-unstable", action="store_true",
                     help="run a --sfc bank failing the stability proof's conditions (sfc-pin "
                          "check shows where), refused otherwise")
-    tr.add_argument("--kp", type=positive, help="computed-torque kp [1/s^2]")
-    tr.add_argument("--kv", type=positive, help="computed-torque kv [1/s]")
+    tr.add_argument("--kp", type=arguments.positive, help="computed-torque kp [1/s^2]")
+    tr.add_argument("--kv", type=arguments.positive, help="computed-torque kv [1/s]")
     tr.add_argument("--plant", choices=plant_names(),
                     help="the simulated physics (default: native, Pinocchio)")
-    add_timing(tr, defaults=False)
+    arguments.add_timing(tr, defaults=False)
     tr.add_argument("--no-friction", action="store_true", help="a friction-free plant")
     tr.add_argument("--compensate-friction", action="store_true",
                     help="add the URDF's damping and friction at the desired velocity to the "
@@ -135,7 +122,7 @@ def add_parser(sub: Any) -> None:
                          "where a light link's damping needs them, up to 64)")
     tr.add_argument("--meshcat", action="store_true",
                     help="play the motion in meshcat (prints the URL; the desired one a ghost)")
-    tr.add_argument("--speed", type=positive, default=1.0,
+    tr.add_argument("--speed", type=arguments.positive, default=1.0,
                     help="playback speed for --meshcat (default 1 = real time)")
     tr.add_argument("--no-wait", action="store_true",
                     help="with --meshcat, stop the viewer right after playing")
@@ -147,27 +134,26 @@ def add_parser(sub: Any) -> None:
     tr.add_argument("--initial-error", type=_angles, metavar="RAD[,RAD...]",
                     help="start this far from the motion [rad] or [m]: one value for every "
                          "joint with alternating sign, or one per joint")
-    tr.add_argument("--tolerance", type=positive, metavar="DEG",
+    tr.add_argument("--tolerance", type=arguments.positive, metavar="DEG",
                     help="RMS error over the metrics' window of an 'ok' rotational joint "
                          "(beyond: 'degraded', beyond 4 times: 'lost'; prismatic joints: "
                          f"{DEFAULT_TOLERANCE_M:g} m) (default "
                          f"{math.degrees(DEFAULT_TOLERANCE):g})")
-    add_quiet(tr)
-    add_imperfections(tr)
+    arguments.add_quiet(tr)
+    arguments.add_imperfections(tr)
     tr.set_defaults(func=run, needs=NEEDS)
 
 
 def _angles(text: str) -> tuple[float, ...]:
     """argparse type: comma-separated finite numbers."""
-    values = converted(text, numbers, "numbers separated by commas")
+    values = arguments.converted(text, arguments.numbers, "numbers separated by commas")
     if not all(math.isfinite(x) for x in values):
         raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
     return values
 
 
 def _rerun_spec(path: str, accept_changed: bool) -> RunSpec:
-    """The run recorded in the JSON file ``path``, its input files checked against their
-    SHA-256 (a changed one refused, or warned of when ``accept_changed``)."""
+    """The run the JSON file ``path`` records, a changed input file refused (or warned of)."""
     from sfc_pin.files import read_input
     from sfc_pin.runs.inputs import changed_inputs
 
@@ -218,12 +204,6 @@ def _motion(args: argparse.Namespace) -> dict[str, Any]:
     return {"trajectory": path, "trajectory_kind": given[0], "frame": args.frame}
 
 
-def given_run_options(args: argparse.Namespace) -> list[str]:
-    """The run options (:data:`RUN_OPTIONS`) given in ``args``, as flags."""
-    return [f"--{name.replace('_', '-')}" for name in RUN_OPTIONS
-            if getattr(args, name) not in (None, False)]
-
-
 def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
     """The run ``track``'s options describe (or ``--rerun`` names), paths absolute."""
     from sfc_pin.model.loading import robot_file
@@ -232,7 +212,8 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
         if args.robot is not None:
             raise SettingsError("--rerun: the file names the robot; give no ROBOT with it",
                                 field="robot", value=args.robot)
-        given = given_run_options(args)
+        given = [f"--{name.replace('_', '-')}" for name in RUN_OPTIONS
+                 if getattr(args, name) not in (None, False)]
         if given:
             raise SettingsError(f"--rerun: the run is the one {args.rerun} records; give no "
                                 f"run option with it (given: {', '.join(given)}); output "
@@ -249,10 +230,9 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
     bank = args.sfc
     if bank is not None and bank not in BANK_WORDS:
         bank = os.path.abspath(bank)
-    fields = {"controller": args.controller, "bank": bank,
-              "design_payload": args.design_payload, "plant": args.plant,
-              "substeps": args.substeps, "duration": args.duration, "dt": args.dt,
-              "initial_error": args.initial_error,
+    fields = {"controller": args.controller, "bank": bank, "design_payload": args.design_payload,
+              "plant": args.plant, "substeps": args.substeps, "duration": args.duration,
+              "dt": args.dt, "initial_error": args.initial_error,
               "kp": None if args.kp is None else (args.kp,),
               "kv": None if args.kv is None else (args.kv,),
               "tolerance": None if args.tolerance is None else math.radians(args.tolerance)}
@@ -264,12 +244,12 @@ def run_spec_from_args(args: argparse.Namespace) -> RunSpec:
         allow_unstable=args.allow_unstable, friction=not args.no_friction,
         compensate_friction=args.compensate_friction, limits=not args.no_limits,
         estimate_friction=not args.no_estimate_friction, estimate_com=args.estimate_com,
-        estimate_inertia=args.estimate_inertia, imperfections=imperfections_from_args(args))
+        estimate_inertia=args.estimate_inertia,
+        imperfections=arguments.imperfections_from_args(args))
 
 
 def meaningless_options(spec: RunSpec, context: Any) -> list[str]:
-    """One sentence per option of ``spec`` that changes nothing or contradicts another on
-    the prepared ``context`` (a RobotContext; the list: docs/command-line.md)."""
+    """A sentence per option of ``spec`` that does nothing or contradicts another on ``context``."""
     from sfc_pin.control.registry import ESTIMATING_LAWS
     from sfc_pin.runs.execute import BANKLESS_LAWS
 
@@ -296,8 +276,7 @@ def meaningless_options(spec: RunSpec, context: Any) -> list[str]:
 
 
 def _payload_body(imp: Any, robot: Any, t: Any) -> Any:
-    """The payload the replay draws (None without one): its sphere [m] at its frame, its mass
-    [kg] at each time of ``t`` [s]."""
+    """The payload the replay draws (or None): its sphere [m], its mass [kg] at each ``t`` [s]."""
     if imp.payload <= 0.0 and not any(m > 0.0 for _, m in imp.payload_schedule):
         return None
     import numpy as np
@@ -320,7 +299,7 @@ def run(args: argparse.Namespace) -> int:
     from sfc_pin.runs.prepare import prepare
     from sfc_pin.simulation.payload_schedule import format_schedule
 
-    out = output_set(args, OUTPUT_OPTIONS)
+    out = arguments.output_set(args, OUTPUT_OPTIONS)
     viewer: Any = None
     plots: Any = None
     if args.meshcat or args.html:
@@ -382,5 +361,5 @@ def run(args: argparse.Namespace) -> int:
                                speed=args.speed, controller=result.controller,
                                payload=payload, frame=spec.frame)
             if not args.no_wait:
-                wait_for_enter("press Enter to stop the viewer ")
+                arguments.wait_for_enter("press Enter to stop the viewer ")
     return 0
