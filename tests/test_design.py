@@ -275,33 +275,56 @@ def test_a_coarse_encoder_keeps_the_payload_bounds_within_their_headroom(tmp_pat
     assert blind.metrics.saturated_any > 0.2
 
 
-@pytest.mark.parametrize("name", ["ur5", "panda"])
+@pytest.mark.parametrize("name", ["ur5", "panda", "ur10"])
 @pytest.mark.parametrize("encoder", [4096, 1024])
 def test_the_near_origin_frequency_stays_below_the_velocity_estimates_bandwidth(name, encoder,
                                                                                monkeypatch):
     """Under an encoder's noise every joint's near-origin frequency, read from its bank as
     sqrt(y1 / p1(error)) (Phi's slope in e at the origin), is at most ESTIMATOR_SHARE of the
-    estimate's bandwidth sigma_v / sigma_q; a joint the uncapped design leaves below the cap
-    keeps its frequency; at 1024 counts the cap binds below the base 60 rad/s, at 4096 only
-    on the light joints stiffened above it; inf without noise."""
+    estimate's bandwidth sigma_v / sigma_q, except a stiffened light joint whose inner cell
+    ends within RING_COUNTS quantisation steps: at most STIFF_ESTIMATOR_SHARE of it (the
+    UR5's and the Panda's last joints; none of the UR10's wrists, whose inner cells span
+    50-130 counts). A joint the uncapped design leaves below the quarter keeps its
+    frequency; at 1024 counts the quarter binds below the base 60 rad/s; inf without noise."""
     import sfc_pin.control.design as design_module
     from sfc_pin.simulation.sensing import EncoderSensor
 
     robot = sfc_pin.load_robot(name, geometry=False)
     noise = EncoderSensor(encoder, 1e-3).noise
-    cap = design_module.ESTIMATOR_SHARE * noise.velocity_std / noise.position_std
+    bandwidth = noise.velocity_std / noise.position_std
+    cap = design_module.ESTIMATOR_SHARE * bandwidth
 
-    def omegas():
-        bank = default_motion(robot, 10.0, noise=noise).design.bank
-        return np.array([math.sqrt(p.output[0] / p.error[0]) for p in bank.partitions])
+    def bank():
+        return default_motion(robot, 10.0, noise=noise).design.bank
 
-    w = omegas()
+    parts = bank().partitions
+    w = np.array([math.sqrt(p.output[0] / p.error[0]) for p in parts])
+    inner = np.array([p.error[0] for p in parts]) / noise.resolution  # [counts]
     monkeypatch.setattr(design_module, "ESTIMATOR_SHARE", math.inf)
-    free = omegas()
-    assert np.all(w <= cap * (1 + 1e-9))
+    monkeypatch.setattr(design_module, "STIFF_ESTIMATOR_SHARE", math.inf)
+    free = np.array([math.sqrt(p.output[0] / p.error[0]) for p in bank().partitions])
+    past = w > cap * (1 + 1e-9)
+    assert np.all(w <= design_module.STIFF_ESTIMATOR_SHARE * bandwidth * (1 + 1e-9))
+    assert np.all(inner[past] <= design_module.RING_COUNTS * (1 + 1e-9))
+    assert past.any() == (name != "ur10")  # the last joint of the UR5 and of the Panda
     np.testing.assert_allclose(w[free <= cap], free[free <= cap], rtol=1e-9)
     assert np.any((free > cap) & (free <= 60.0 + 1e-9)) == (encoder == 1024)
     assert design_module.estimator_omega(None) == math.inf
+
+
+@pytest.mark.parametrize(("name", "frame", "mass", "friction", "verdicts"),
+                         [("ur5", "tool0", 5.0, (3.0, 2.0), ("ok", "degraded")),
+                          ("panda", "panda_hand_tcp", 3.0, (1.0, 0.5), ("ok",))])
+def test_stiffened_joints_hold_unknown_friction_under_a_12_bit_encoder(name, frame, mass,
+                                                                       friction, verdicts):
+    """A 4096-count encoder, friction on every joint the model does not know and the payload
+    not told: the default SFC's verdict is among ``verdicts`` (the UR5 at 3 N m + 2 N m s/rad
+    measured degraded at 5.87 deg, the Panda at 1 N m + 0.5 N m s/rad ok at 1.18 deg). With
+    their stiffened last joints held to a quarter of the estimate's bandwidth the UR5 was lost
+    (42.5 deg) and the Panda degraded (6.39 deg)."""
+    spec = RunSpec(robot=RobotSpec(name), imperfections=Imperfections(
+        payload=mass, payload_frame=frame, encoder=4096, extra_friction=friction))
+    assert execute(spec).judgement.verdict.value in verdicts
 
 
 @pytest.mark.parametrize("encoder", [None, 4096, 1024])

@@ -42,6 +42,9 @@ STIFF_OMEGA_DT = 0.15
 #: The near-origin frequency's cap as a share of the velocity estimate's bandwidth [1]: a
 #: quarter, the estimate four times faster than the loop (docs/control.md#bank-design).
 ESTIMATOR_SHARE = 0.25
+#: The same for a light joint stiffened against unknown loads [1], when its inner cell ends
+#: within RING_COUNTS quantisation steps: beyond it the joint rings (docs/control.md#bank-design).
+STIFF_ESTIMATOR_SHARE, RING_COUNTS = 0.5, 32.0
 #: The error [rad] at which near-origin feedback reaches the margin's share of the limit.
 STIFF_ERROR = np.radians(0.5)
 #: ... or this many quantisation steps of the sensor, when more (docs/control.md#bank-design).
@@ -138,12 +141,29 @@ def noise_torque(abs_m: np.ndarray, noise: SensorNoise | None, omega: float) -> 
     return NOISE_SIGMAS * sigma * np.max(np.diagonal(abs_m, axis1=1, axis2=2), axis=0)
 
 
-def estimator_omega(noise: SensorNoise | None) -> float:
-    """The near-origin frequency's cap [rad/s] under ``noise``: ESTIMATOR_SHARE of its
-    ``velocity_std / position_std``, the estimate's bandwidth; inf for exact sensing."""
+def estimator_omega(noise: SensorNoise | None, share: float | None = None) -> float:
+    """The near-origin frequency's cap [rad/s] under ``noise``: ``share`` (None:
+    ESTIMATOR_SHARE) of its ``velocity_std / position_std`` [rad/s], the estimate's
+    bandwidth; inf for exact sensing."""
     if noise is None or not noise.position_std > 0:
         return math.inf
-    return ESTIMATOR_SHARE * noise.velocity_std / noise.position_std
+    return (ESTIMATOR_SHARE if share is None else share) * noise.velocity_std \
+        / noise.position_std
+
+
+def _inner_cell(w: np.ndarray, y2: np.ndarray, held: np.ndarray,
+                closing: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per joint the inner cell's (omega [rad/s], damping, closing speed [rad/s] or [m/s], y1
+    [rad/s^2]) from omega at most ``w``, the output bounds ``y2`` and the payload's demand
+    ``held`` [rad/s^2]: y1 = 2 zeta omega p1(rate) <= 0.8 y2, the closing speed gives way,
+    then zeta, then omega; the demand raises y1 (within 0.8 y2), the closing speed with it."""
+    room = INNER_OUTPUT_MAX * y2 / 2.0  # zeta omega p1(rate) at y1 = 0.8 y2
+    zeta = np.clip(room / (w * MIN_CLOSING), MIN_DAMPING, 1.0)
+    omega = np.minimum(np.where(room / (zeta * w) < MIN_CLOSING,
+                                np.maximum(room / (zeta * MIN_CLOSING), MIN_OMEGA), w), w)
+    closing = np.minimum(closing, room / (zeta * omega))
+    y1 = np.maximum(2.0 * zeta * omega * closing, np.minimum(held, INNER_OUTPUT_MAX * y2))
+    return omega, zeta, y1 / (2.0 * zeta * omega), y1
 
 
 def stiff_omega(abs_m: np.ndarray, limit: np.ndarray, margin: float, dt: float,
@@ -308,9 +328,15 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
         notes.append(f"the bounds are sized for an unknown payload of up to {payload:.3g} kg "
                      f"at {frame}, the heaviest the motion can carry inside "
                      f"{margin:.0%} of the torque limits")
-    w = np.minimum(stiff_omega(abs_m, limit, margin, dt, noise, w_top), cap) \
+    w = np.minimum(stiff_omega(abs_m, limit, margin, dt, noise, w_top),
+                   estimator_omega(noise, STIFF_ESTIMATOR_SHARE)) \
         if stiffen and omega is None else w_top * np.ones(n)
-    w_cap = w.copy()
+    closing = np.array([closing_share * j.velocity_limit if j.velocity_limit else closing_speed
+                        for j in robot.joints])  # [rad/s] or [m/s]
+    if noise is not None:  # past the quarter only a joint whose inner cell ends within counts
+        inner, _, _, y1 = _inner_cell(w, y2, held, closing)
+        wide = (w > cap * (1 + 1e-9)) & (y1 / inner**2 > RING_COUNTS * noise.resolution)
+        w = np.where(wide, cap, w)
     raised = w > w_top * (1 + 1e-9)
     stiff = [f"{names[j]} ({w[j]:.3g} rad/s)" for j in np.flatnonzero(raised)]
     if stiff:
@@ -319,18 +345,7 @@ def design_bank(robot: Robot, trajectory: Trajectory, duration: float, *,
     if noise is None and raised.any():  # exact sensing: each its own headroom as its bound
         own = np.where(raised & np.isfinite(alloc.headroom), alloc.headroom, 0.0)
         y2 = np.maximum(y2, own)
-    closing = np.array([closing_share * j.velocity_limit if j.velocity_limit else closing_speed
-                        for j in robot.joints])  # [rad/s] or [m/s]
-    # y1 = 2 zeta omega p1(rate) <= 0.8 y2: the closing speed gives way, then zeta, then omega
-    room = INNER_OUTPUT_MAX * y2 / 2.0  # zeta omega p1(rate) at y1 = 0.8 y2
-    zeta = np.clip(room / (w * MIN_CLOSING), MIN_DAMPING, 1.0)
-    w = np.where(room / (zeta * w) < MIN_CLOSING,
-                 np.maximum(room / (zeta * MIN_CLOSING), MIN_OMEGA), w)
-    w = np.minimum(w, w_cap)
-    closing = np.minimum(closing, room / (zeta * w))
-    # a payload's demand raises y1 (within 0.8 y2), the closing speed with it
-    y1 = np.maximum(2.0 * zeta * w * closing, np.minimum(held, INNER_OUTPUT_MAX * y2))
-    closing = y1 / (2.0 * zeta * w)
+    w, zeta, closing, y1 = _inner_cell(w, y2, held, closing)
     if noise is not None:  # no outer cell steeper in e' than the inner one (bank-design)
         y2 = np.minimum(y2, RATE_SPREAD * y1)
     p1_e = y1 / w**2
