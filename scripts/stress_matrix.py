@@ -5,11 +5,11 @@ encoder, delay and a wrong model, friction the model does not know, long runs, a
 picked up and put down, a payload whose centre of mass is off its frame, missed and late
 samples), for the default SFC, the adaptive SFC, computed torque and adaptive computed
 torque. Prints one Markdown row per case and robot: per law the worst joint's RMS error over
-the second half [deg], with its verdict when not ok and its saturated share when above 1 %;
-for the payload events the largest error after an event and the time until every joint is
-back under 0.5 deg. With --thresholds, prints instead, per robot and law, the first encoder
-resolution, drop rate and extra friction on the scanned ladders at which the run is no
-longer ok."""
+the second half [deg], with its verdict when not ok (and the swing before the window when
+that is why) and its saturated share when above 1 %; for the payload events the largest
+error after an event and the time until every joint is back under 0.5 deg. With
+--thresholds, prints instead, per robot and law, the first encoder resolution, drop rate and
+extra friction on the scanned ladders at which the run is no longer ok."""
 
 from __future__ import annotations
 
@@ -70,12 +70,16 @@ def spec_for(robot: str, law: str, runs: dict[str, Any], imperfect: dict[str, An
 
 
 def cell(outcome: RunOutcome) -> str:
-    """The worst joint's RMS error over the second half [deg], its verdict when not ok and
+    """The worst joint's RMS error over the second half [deg], its verdict when not ok (with
+    the largest swing before the window beyond the start's [deg] when that is a reason) and
     its saturated share when above 1 %; for a run with payload events, its largest error
     after an event [deg] and its slowest recovery [s]."""
     text = f"{math.degrees(float(outcome.metrics.rms_error.max())):.3g}"
     verdict = outcome.judgement.verdict.value
     notes = [] if verdict == "ok" else [verdict]
+    swing = outcome.metrics.transient_excess
+    if any(r.kind == "transient_error" for r in outcome.judgement.reasons) and swing is not None:
+        notes.append(f"swing {math.degrees(float(swing.max())):.3g}")
     saturated = outcome.metrics.saturated_any
     if saturated > 0.01:
         notes.append(f"{saturated:.0%} sat.")

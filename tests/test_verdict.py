@@ -4,6 +4,7 @@ and the reasons the JSON, the table line and the warning give."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from sfc_pin.runs.verdict import (
     judge,
 )
 from sfc_pin.simulation.imperfections import Imperfections
+from sfc_pin.simulation.payload_schedule import parse_schedule
 from sfc_pin.simulation.result import TrackingMetrics
 
 from .conftest import ARM_URDF
@@ -130,6 +132,53 @@ def test_peaking_run_is_degraded_for_its_peak_alone():
     assert outcome.warning is not None and outcome.warning.startswith(
         f"joint 'elbow' errs by up to {math.degrees(start):.3g} deg over t >= 0 s, beyond 4 "
         "times its tolerance")
+
+
+def test_a_swing_before_the_window_beyond_the_start_error_is_strict():
+    """The largest error before the window, beyond the first sample's, at exactly PEAK_FACTOR
+    tolerances is ok; just beyond, degraded for that joint, in the record too."""
+    def swinging(excess: float) -> TrackingMetrics:
+        return replace(_metrics([0.5 * TOL, 0.0], [TOL, 0.0]),
+                       transient_excess=np.array([0.0, excess]))
+
+    assert judge(swinging(PEAK_FACTOR * TOL), UNITS, TOL, 0.01).reasons == ()
+    j = judge(swinging(1.01 * PEAK_FACTOR * TOL), UNITS, TOL, 0.01)
+    assert j.verdict is Verdict.DEGRADED and _kinds(j) == [("transient_error", "degraded", 1)]
+    assert j.reasons[0].value == pytest.approx(1.01 * PEAK_FACTOR)
+    assert j.to_dict(NAMES, UNITS)["reasons"][0]["joint"] == "elbow"
+
+
+def test_a_run_that_swings_early_and_recovers_is_degraded():
+    """Computed torque picking up 2 kg at 0.2 s and putting it down at 0.6 s, without
+    knowing it: the elbow sags tens of degrees before the window (from 1 s) and tracks
+    within the tolerance over it, no sample saturated: degraded for the swing alone, its
+    size taken from the error samples before the window less the first; the JSON gives it
+    [rad]."""
+    imp = Imperfections(payload_schedule=parse_schedule("0:0,0.2:2,0.6:0"))
+    outcome = execute(RunSpec(robot=ARM, controller="ctc", kp=(100.0,), kv=(20.0,),
+                              friction=False, duration=2.0, imperfections=imp))
+    error, t, j = np.abs(outcome.result.error), outcome.result.t, outcome.judgement
+    before = error[t < 1.0]
+    swing = before.max(axis=0) - before[0]
+    assert swing[1] > PEAK_FACTOR * DEFAULT_TOLERANCE and j.ratio.max() < 1.0
+    assert j.saturated == 0.0 and j.peak_ratio.max() < PEAK_FACTOR
+    assert j.verdict is Verdict.DEGRADED and _kinds(j) == [("transient_error", "degraded", 1)]
+    assert j.reasons[0].value == pytest.approx(swing[1] / DEFAULT_TOLERANCE, rel=1e-12)
+    assert outcome.warning == (f"joint 'elbow' errs by up to {math.degrees(swing[1]):.3g} deg "
+                               "more than at the start before t = 1 s, beyond 4 times its "
+                               "tolerance of 5 deg (verdict degraded)")
+    assert outcome.to_dict()["transient_excess"] == pytest.approx(swing.tolist(), rel=1e-12)
+
+
+def test_a_start_error_that_decays_is_not_a_swing():
+    """Computed torque started 0.36 rad off on the elbow, lightly damped: every error before
+    the window stays within the start's, so its swing is zero (the shoulder's, from the
+    coupling, a thousandth of a tolerance) and the run ok."""
+    outcome = execute(RunSpec(robot=ARM, controller="ctc", kp=(400.0,), kv=(16.0,),
+                              friction=False, duration=2.0, initial_error=(0.0, 0.36)))
+    swing = outcome.metrics.transient_excess
+    assert swing is not None and swing[1] == 0.0 and swing[0] < 1e-3 * DEFAULT_TOLERANCE
+    assert outcome.judgement.verdict is Verdict.OK
 
 
 def test_track_prints_the_verdict_line_and_one_warning(capsys):

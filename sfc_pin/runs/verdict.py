@@ -15,7 +15,8 @@ __all__ = ["LOST_FACTOR", "PEAK_FACTOR", "SATURATION_LIMIT", "Judgement", "Reaso
 
 #: How many tolerances of RMS error make a run ``lost``.
 LOST_FACTOR = 4.0
-#: How many tolerances the largest error over the window may reach in an ``ok`` run.
+#: How many tolerances the largest error over the window may reach in an ``ok`` run, and the
+#: largest error before it beyond the start's.
 PEAK_FACTOR = LOST_FACTOR
 #: Largest share of samples (0 to 1) at which some joint's torque may pass its limit (ok).
 SATURATION_LIMIT = 0.05
@@ -32,7 +33,8 @@ class Verdict(str, Enum):
 @dataclass(frozen=True)
 class Reason:
     """Why a run is not ``ok``: ``kind`` (``ended_early``, ``rms_error``, ``peak_error``,
-    ``saturated``), ``verdict``, ``value``, ``limit`` (tolerances, or a 0-1 share), ``joint``."""
+    ``transient_error``, ``saturated``), ``verdict``, ``value``, ``limit`` (tolerances, or a
+    0-1 share), ``joint``."""
 
     kind: str
     verdict: Verdict
@@ -119,6 +121,12 @@ class Judgement:
                              f"{shown(j, metrics.max_error[j])}"
                              f"{'' if parts else ' ' + window}, beyond {PEAK_FACTOR:g} times "
                              f"its tolerance of {shown(j, self.tolerance[j])}")
+            elif r.kind == "transient_error" and j is not None \
+                    and metrics.transient_excess is not None:
+                parts.append(f"joint {joint_names[j]!r} errs by up to "
+                             f"{shown(j, metrics.transient_excess[j])} more than at the start "
+                             f"before t = {metrics.transient:.3g} s, beyond {PEAK_FACTOR:g} "
+                             f"times its tolerance of {shown(j, self.tolerance[j])}")
             elif r.kind == "saturated":
                 parts.append(f"{100 * r.value:.3g} % of samples saturated (a joint's torque "
                              f"clipped to its limit), beyond {100 * r.limit:g} %")
@@ -156,6 +164,11 @@ def judge(metrics: TrackingMetrics, units: tuple[str, ...], tolerance: float,
     if peak.size and peak[peak_worst] > PEAK_FACTOR:
         reasons.append(Reason("peak_error", Verdict.DEGRADED, float(peak[peak_worst]),
                               PEAK_FACTOR, peak_worst))
+    if metrics.transient_excess is not None and tol.size:  # the swing before the window
+        swing = _ratio(np.asarray(metrics.transient_excess, dtype=float), tol)
+        if swing[j := int(np.argmax(swing))] > PEAK_FACTOR:
+            reasons.append(Reason("transient_error", Verdict.DEGRADED, float(swing[j]),
+                                  PEAK_FACTOR, j))
     if saturated > SATURATION_LIMIT:
         reasons.append(Reason("saturated", Verdict.DEGRADED, saturated, SATURATION_LIMIT))
     verdict = (Verdict.LOST if any(r.verdict is Verdict.LOST for r in reasons)

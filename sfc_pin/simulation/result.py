@@ -93,11 +93,15 @@ class SimulationResult:
         with np.errstate(divide="ignore", invalid="ignore"):
             relative = np.where(span > 0, rms / span, np.nan)
         over = np.abs(self.tau_cmd) > self.torque_limit
+        before = np.abs(self.error[~window])
+        excess = np.maximum(before.max(axis=0) - before[0], 0.0) if before.size else \
+            np.zeros(self.error.shape[1])
         return TrackingMetrics(
             transient=start, rms_error=rms, max_error=np.abs(e).max(axis=0),
             relative_rms_error=relative, peak_torque=np.abs(self.tau).max(axis=0),
             torque_limit=self.torque_limit, saturated_fraction=np.mean(over, axis=0),
-            saturated_any=float(np.mean(np.any(over, axis=1))) if over.size else 0.0)
+            saturated_any=float(np.mean(np.any(over, axis=1))) if over.size else 0.0,
+            transient_excess=excess)
 
     def save_npz(self, path: str | os.PathLike[str],
                  extra: Mapping[str, np.ndarray] | None = None) -> None:
@@ -132,6 +136,9 @@ class TrackingMetrics:
     torque_limit: np.ndarray  # inf where none [N m] or [N]
     saturated_fraction: np.ndarray  # share of the samples asking more than the limit
     saturated_any: float = 0.0  # share of the samples asking more on any joint
+    #: The largest |error| before ``transient`` beyond the first sample's [rad] or [m] (None:
+    #: not measured).
+    transient_excess: np.ndarray | None = None
 
     def to_dict(self, degrees: np.ndarray | None = None) -> dict[str, Any]:
         """Plain lists (None where not finite); errors in degrees where ``degrees`` (``*_deg``)."""
@@ -144,6 +151,8 @@ class TrackingMetrics:
                   f"max_error{unit}": self.max_error * scale,
                   "relative_rms_error": self.relative_rms_error, "peak_torque": self.peak_torque,
                   "torque_limit": self.torque_limit, "saturated_fraction": self.saturated_fraction}
+        if self.transient_excess is not None:
+            arrays[f"transient_excess{unit}"] = self.transient_excess * scale
         return {**{key: listed(x) for key, x in arrays.items()},
                 "saturated_any": float(self.saturated_any), "transient_s": self.transient}
 
