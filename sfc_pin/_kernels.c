@@ -986,7 +986,7 @@ typedef struct {
     PyObject_HEAD
     Py_ssize_t n, nq, p, P, half, freeze, euclidean;
     int friction, stacked;
-    double width, radius, dead_zone, leak_dt;
+    double width, radius, dead_zone, leak_dt, boost, boost_decay; /* boost: theta[0]'s extra */
     Py_buffer theta, s, bias, q4, v4, a4; /* held; q4, v4, a4 only when stacked */
     double *mem; /* lam, bound, kd, limit, zone (n); gains, theta0, lo, hi, gain_dt, g (P) */
     double *lam, *bound, *kd, *limit, *zone, *gains, *gain_dt, *theta0, *lo, *hi, *g;
@@ -1008,7 +1008,8 @@ static void adapt_core(EstimatorObject *est) {
     const double *g = est->g, *gain = est->gain_dt, *theta0 = est->theta0, *lo = est->lo,
                  *hi = est->hi, *bias = DATA(est->bias);
     for (Py_ssize_t i = 0; i < est->P; i++) {
-        double x = theta[i] + (gain[i] * (g[i] - bias[i]) - leak * (theta[i] - theta0[i]));
+        double rate = i == 0 ? gain[0] * (1.0 + est->boost) : gain[i];
+        double x = theta[i] + (rate * (g[i] - bias[i]) - leak * (theta[i] - theta0[i]));
         theta[i] = x < lo[i] ? lo[i] : x > hi[i] ? hi[i] : x;
     }
     if (isfinite(radius)) {
@@ -1037,6 +1038,7 @@ static PyObject *estimator_record(EstimatorObject *e, double total, double ss, i
     e->samples++;
     if (e->freeze && clipped > 0) e->saturated_samples++;
     else if (e->dead_zone == 0.0 || ss >= e->dead_zone * e->dead_zone) adapt_core(e);
+    e->boost *= e->boost_decay;
     Py_RETURN_TRUE;
 }
 
@@ -1151,12 +1153,17 @@ METHOD(ctc_torque, E_ESTIMATOR_STEP, 2, "(r, v_d)",
     return estimate(self, 1, DATA(b[0]), DATA(b[0]), NULL, NULL, DATA(b[1]));
 }
 
-METHOD(reset, E_UNCOUNTED, 2, "(dt, leak_dt)",
-       ": gains times dt, theta = theta0, history cleared.") {
-    double dt, leak;
+METHOD(reset, E_UNCOUNTED, 4, "(dt, leak_dt, boost, decay)",
+       ": gains times dt, theta = theta0, history cleared; theta[0]'s gain times 1 + boost, "
+       "boost times decay after each sample.") {
+    double dt, leak, boost, decay;
     if (get_double(fn, "dt", args[0], 1, &dt) < 0 ||
-        get_double(fn, "leak_dt", args[1], 0, &leak) < 0)
+        get_double(fn, "leak_dt", args[1], 0, &leak) < 0 ||
+        get_double(fn, "boost", args[2], 0, &boost) < 0 ||
+        get_double(fn, "decay", args[3], 0, &decay) < 0)
         return NULL;
+    if (decay > 1.0)
+        return fail_double(fn, "decay", decay, "expected decay <= 1.0, received %R"), NULL;
     for (Py_ssize_t k = 0; k < self->P; k++)
         if (!isfinite(self->gains[k] * dt))
             return fail_double(fn, "dt", dt, "expected gains times dt finite, received dt %R"),
@@ -1164,6 +1171,8 @@ METHOD(reset, E_UNCOUNTED, 2, "(dt, leak_dt)",
     for (Py_ssize_t k = 0; k < self->P; k++) self->gain_dt[k] = self->gains[k] * dt;
     memcpy(DATA(self->theta), self->theta0, (size_t)self->P * sizeof(double));
     self->leak_dt = leak;
+    self->boost = boost;
+    self->boost_decay = decay;
     self->samples = self->saturated_samples = 0;
     Py_RETURN_NONE;
 }

@@ -202,7 +202,7 @@ def test_the_compiled_handle_takes_ten_columns(stacked):
     copy = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
     handles = [kernels.native.estimator_new(*args), EstimatorNumpy(*copy)]
     for h in handles:
-        h.reset(1e-3, 1e-4)
+        h.reset(1e-3, 1e-4, 0.0, 1.0)
     for _ in range(30):
         v, v_d, e, a_d = (rng.uniform(-1, 1, n) for _ in range(4))
         q, y = rng.uniform(-1, 1, n), rng.uniform(-2, 2, p * n)

@@ -267,7 +267,8 @@ def _case_builders():
         lambda r: r is True,
     )
     cases["Estimator.reset"] = (
-        [1e-3, 0.0], {0: _numbers(True), 1: _numbers(False)}, [(), (1e-3,)],
+        [1e-3, 0.0, 0.5, 0.9], {0: _numbers(True), 1: _numbers(False), 2: _numbers(False),
+                                3: [*_numbers(False), 1.5]}, [(), (1e-3, 0.0)],
         lambda r: r is None and est_sfc.samples == 0,
     )
     methods = {"Estimator.sfc_step": est_sfc.sfc_step, "Estimator.reset": est_sfc.reset,

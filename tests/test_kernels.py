@@ -519,7 +519,8 @@ def test_estimator_handle_is_its_numpy_twin(p, friction, stacked):
     s, torques (tau for sfc-adaptive, r[:n] for ctc-adaptive), estimates, history and frozen
     count along 40 random samples, some clipped (frozen) and some inside the dead zone; a
     non-finite sample records nothing; reset returns theta0 and clears the history; each
-    step equals the stateless kernels (payload_step or slotine_torque, then adapt_update)."""
+    step equals the stateless kernels (payload_step or slotine_torque, then adapt_update),
+    the mass's gain times 1 + 0.5 * 0.9^k at sample k (reset's boost and decay)."""
     rng = np.random.default_rng(11 + p + 2 * friction + 4 * stacked)
     n = 3
     args = _estimator_args(rng, n, p, friction, stacked)
@@ -527,8 +528,8 @@ def test_estimator_handle_is_its_numpy_twin(p, friction, stacked):
     handles = [kernels.native.estimator_new(*args), EstimatorNumpy(*copy)]
     own = [args, copy]
     for h in handles:
-        h.reset(1e-3, 1e-4)
-    theta_ref = args[0].copy()
+        h.reset(1e-3, 1e-4, 0.5, 0.9)
+    theta_ref, boost = args[0].copy(), 0.5
     for sample in range(40):
         scale = 0.01 if sample % 5 == 0 else 1.0  # inside the dead zone now and then
         v, v_d, e, a_d = (scale * rng.uniform(-1, 1, n) for _ in range(4))
@@ -563,9 +564,12 @@ def test_estimator_handle_is_its_numpy_twin(p, friction, stacked):
             tau, s = np.full(n, 3.0 * big), np.empty(n)
             _, ss, clipped = payload_step_numpy(s, args[2], args[3], args[5], tau, y, e, v,
                                                     v_d, theta_ref, 0.05, args[6], g)
-        if not clipped and ss >= 0.2**2:
-            adapt_update_numpy(theta_ref, g - args[20], args[7] * 1e-3, 1e-4, args[8], args[9],
+        if not clipped and ss >= 0.2**2:  # theta[0]'s gain times 1 + 0.5 * 0.9^sample
+            gain_dt = args[7] * 1e-3
+            gain_dt[0] *= 1.0 + boost
+            adapt_update_numpy(theta_ref, g - args[20], gain_dt, 1e-4, args[8], args[9],
                                args[10], args[13])
+        boost *= 0.9
         np.testing.assert_allclose(args[0], theta_ref, rtol=1e-12, atol=1e-14)
     history = [np.frombuffer(h.history()).reshape(-1, args[0].size) for h in handles]
     np.testing.assert_allclose(history[0], history[1], rtol=1e-13, atol=1e-13)
@@ -580,7 +584,7 @@ def test_estimator_handle_is_its_numpy_twin(p, friction, stacked):
         else:
             assert h.sfc_step(np.ones(n), y, bad, v, v_d) is False
         assert h.samples == 40
-        h.reset(1e-3, 0.0)
+        h.reset(1e-3, 0.0, 0.0, 1.0)
         assert h.samples == 0 and h.saturated_samples == 0
         np.testing.assert_array_equal(a[0], a[8])
 

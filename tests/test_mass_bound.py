@@ -72,15 +72,15 @@ def test_an_adaptive_run_bounds_its_estimate_by_the_motion(law):
 
 def test_the_bound_holds_the_panda_delayed_with_heavier_links():
     """The Panda with 3 kg, a 12-bit encoder, 2 samples of delay and links 20 % heavier under
-    sfc-adaptive: within its tolerances over the window, at most 1 % of samples saturated.
-    Without the bound the estimate took the heavier links for a payload of 5.3-6.3 kg, whose
-    wrist inertia (1.6 times the truth's) set panda_joint5 and 6 oscillating at 20-50 Hz: 7 %
-    saturated, degraded. (Its first 3 s swing panda_joint4 by tens of degrees, which the
-    verdict weighs apart: docs/real-conditions.md.)"""
+    sfc-adaptive: ok, at most 1 % of samples saturated. Without the bound the estimate took
+    the heavier links for a payload of 5.3-6.3 kg, whose wrist inertia (1.6 times the
+    truth's) set panda_joint5 and 6 oscillating at 20-50 Hz: 7 % saturated, degraded. Before
+    its mass gain started at the exact-sensing value, panda_joint4 swung by 51.9 deg in the
+    first 3 s (degraded for that swing)."""
     imp = Imperfections(payload=3.0, payload_frame="panda_hand_tcp", encoder=4096, delay=2,
                         mass_scale=1.2)
     outcome = execute(RunSpec(robot=RobotSpec("panda"), controller="sfc-adaptive",
                               imperfections=imp, duration=10.0))
-    assert {r.kind for r in outcome.judgement.reasons} <= {"transient_error"}
+    assert outcome.judgement.verdict.value == "ok"
     assert outcome.metrics.saturated_any <= 0.01
     assert outcome.controller.estimate <= outcome.controller.mass_bounds[1]

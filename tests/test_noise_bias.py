@@ -11,7 +11,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sfc_pin.control.adaptive import AdaptiveSFCController
+from sfc_pin.control.adaptive import (
+    DEFAULT_SFC_ADAPTATION_RATE,
+    AdaptiveComputedTorqueController,
+    AdaptiveSFCController,
+)
 from sfc_pin.control.design import default_motion
 from sfc_pin.model.loading import load_robot
 from sfc_pin.model.trajectory import default_start
@@ -75,7 +79,8 @@ def test_the_ur5s_mass_estimate_is_within_5_percent_at_4096_counts():
 @pytest.mark.slow
 def test_the_ur10_holds_its_payload_at_4096_counts():
     """The UR10, sfc-adaptive, 10 s: ok, at most 1 % of samples saturated and the mass's
-    second-half mean within 10 % of 5 kg (measured 0.044 deg, 4.78 kg). With the bias left
+    second-half mean within 10 % of 5 kg (measured 0.041 deg, 5.01 kg; 0.044 deg, 4.78 kg
+    before the mass gain's start at its noiseless value). With the bias left
     in, the estimate climbed to its 14 kg bound within 2.5 s and the run was lost (246 deg,
     72 % of samples saturated). A marginal run: 0.9 to 1.1 times the bias hold it, 0.8 and
     1.2 lose it (the elbow 9.7 deg off at 0.4 s while the mass is learnt, then an overshoot
@@ -86,3 +91,27 @@ def test_the_ur10_holds_its_payload_at_4096_counts():
     assert outcome.judgement.verdict.value == "ok"
     assert outcome.metrics.saturated_any <= 0.01
     assert np.mean(mass[mass.size // 2:]) == pytest.approx(5.0, rel=0.1)
+
+
+def test_the_adaptive_sfc_starts_its_mass_gain_at_the_exact_sensing_value():
+    """Under a 1024-count encoder the noise rules cut sfc-adaptive's mass gain to a few
+    percent; its start's extra share brings the first sample's gain back to the same bank's
+    gain without noise, decaying with the time constant 1 / rate; ``start_gain=False``, an
+    explicit gamma, exact sensing, a law estimating the centre of mass and ctc-adaptive
+    have none."""
+    robot = load_robot("ur5", geometry=False)
+    noise = EncoderSensor(1024, 1e-3).noise
+    bank = default_motion(robot, 10.0, noise=noise).design.bank
+    noisy = AdaptiveSFCController(robot, bank, frame="tool0", noise=noise)
+    exact = AdaptiveSFCController(robot, bank, frame="tool0")
+    assert noisy.gains[0] < 0.1 * exact.gains[0]
+    assert noisy.gains[0] * (1.0 + noisy.start_boost) == pytest.approx(exact.gains[0],
+                                                                        rel=1e-12)
+    assert noisy.start_time == pytest.approx(1.0 / DEFAULT_SFC_ADAPTATION_RATE)
+    for law in (exact, AdaptiveSFCController(robot, bank, frame="tool0", noise=noise,
+                                             start_gain=False),
+                AdaptiveSFCController(robot, bank, frame="tool0", noise=noise, gamma=1.0),
+                AdaptiveSFCController(robot, bank, frame="tool0", noise=noise,
+                                      estimate_com=True),
+                AdaptiveComputedTorqueController(robot, frame="tool0", noise=noise)):
+        assert law.start_boost == 0.0

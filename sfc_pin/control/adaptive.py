@@ -260,7 +260,9 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
     """The paper's law (2) on the model with an estimated payload and friction
     (``sfc-adaptive``; docs/control.md#sfc-adaptive). ``lam`` [1/s] None for half the bank's
     near-origin ``Kv``; the rest as :class:`AdaptiveComputedTorqueController`'s;
-    ``blend_start`` fades a start error out of the reference (:class:`StartBlend`)."""
+    ``blend_start`` fades a start error out of the reference (:class:`StartBlend`);
+    ``start_gain`` starts the automatic mass gain under noise at its exact-sensing value
+    (docs/control.md#noise-rules)."""
 
     name = "sfc-adaptive"
     label = "sectorial fuzzy, adaptive"
@@ -272,7 +274,7 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
                  leakage: float | None = None, noise: SensorNoise | None = None,
                  estimate_friction: bool = True, estimate_com: bool = False,
                  com_radius: float = DEFAULT_COM_RADIUS, estimate_inertia: bool = False,
-                 blend_start: bool = True) -> None:
+                 blend_start: bool = True, start_gain: bool = True) -> None:
         SFCTrackingController.__init__(self, robot, bank)
         self.blend_start = flag("blend_start", blend_start, numpy=True)
         parts = bank.partitions
@@ -286,7 +288,8 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         self._init_estimate(robot, frame, gamma, kp / self.lam, DEFAULT_SFC_ADAPTATION_RATE,
                             mass_bounds, initial_mass, freeze_when_saturated, dead_zone,
                             leakage, noise, estimate_friction, estimate_com, com_radius,
-                            (SFC_NOISE_HALF_GAIN, SFC_NOISE_GAIN_POWER), estimate_inertia)
+                            (SFC_NOISE_HALF_GAIN, SFC_NOISE_GAIN_POWER), estimate_inertia,
+                            start_gain)
         n, nq, p = robot.nv, robot.nq, self._p
         self._unit_model = _stacked(self.model, _column_models(robot, self._fid, self._columns()))
         self._unit_data = self._unit_model.createData()

@@ -24,10 +24,11 @@ __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTIO
            "FRICTION_SIGN_VELOCITY", "FRICTION_VELOCITY_SCALE", "FRICTION_ZONE_SIGMAS",
            "INERTIA_ACCELERATION_SCALE", "INERTIA_RATE_FACTOR", "LEAKAGE_SHARE",
            "MOMENT_NOISE_FLOOR", "MOMENT_NOISE_HALF", "MOMENT_RATE_FACTOR", "NOISE_HALF_GAIN",
-           "SFC_NOISE_GAIN_POWER", "SFC_NOISE_HALF_GAIN", "ParameterEstimate", "adaptation_gain",
-           "column_parameters", "friction_bounds", "friction_dead_zone", "friction_gains",
-           "friction_sign_width", "inertia_gain", "moment_gain", "moment_noise_factor",
-           "noise_correlation", "noise_dead_zone", "noise_gain_factor", "sliding_noise"]
+           "SFC_NOISE_GAIN_POWER", "SFC_NOISE_HALF_GAIN", "START_GAIN_TIME", "ParameterEstimate",
+           "adaptation_gain", "column_parameters", "friction_bounds", "friction_dead_zone",
+           "friction_gains", "friction_sign_width", "inertia_gain", "moment_gain",
+           "moment_noise_factor", "noise_correlation", "noise_dead_zone", "noise_gain_factor",
+           "sliding_noise"]
 
 #: Standard deviations of the sliding variable's noise the automatic dead zone spans.
 DEAD_ZONE_SIGMAS = 1.0
@@ -68,6 +69,9 @@ INERTIA_RATE_FACTOR = 1.0
 DEFAULT_COM_RADIUS = 0.3
 #: How far [m] the estimated centre of mass moves before the columns are linearised again.
 COM_RELINEARISE = 1e-3
+#: Under noise a law's automatic mass gain may start at its exact-sensing value and fall to
+#: the noise rules' with a time constant of this many times 1 / rate [s] (the start's gain).
+START_GAIN_TIME = 1.0
 
 #: Per kind of gain, the end of the message refusing a frame, its field and value.
 _UNSIZED = {"mass": ("move with the joints of robot {} (or the model has no gravity), so the "
@@ -285,7 +289,7 @@ class ParameterEstimator:
                        leakage: float | None, noise: SensorNoise | None, estimate_friction: bool,
                        estimate_com: bool, com_radius: float,
                        noise_gain: tuple[float, float] = (NOISE_HALF_GAIN, 1.0),
-                       estimate_inertia: bool = False) -> None:
+                       estimate_inertia: bool = False, start_gain: bool = False) -> None:
         self.frame = tip_frame(robot) if frame is None else frame
         self._fid = robot.frame_id(self.frame, moving=True, what="payload frame")
         if noise is not None and not isinstance(noise, SensorNoise):
@@ -300,8 +304,12 @@ class ParameterEstimator:
         self.noise = noise
         factor = noise_gain_factor(noise, self.lam, *noise_gain)
         moments = factor * moment_noise_factor(noise, self.lam)
+        #: The mass gain's extra share at the start [1] (0: none) and its time constant [s].
+        self.start_boost, self.start_time = 0.0, START_GAIN_TIME / rate
         if gamma is None:
             gamma = adaptation_gain(robot, self.frame, stiffness, rate) * factor
+            if flag("start_gain", start_gain, numpy=True) and not self.estimates_com:
+                self.start_boost = 1.0 / factor - 1.0  # the mass alone: docs/control.md
         self.gamma = number("gamma", gamma, low=0, unit="[kg s^2/m^2]")
         bounds = (0.0, float(sum(inertia.mass for inertia in robot.model.inertias))) \
             if mass_bounds is None else mass_bounds
@@ -393,7 +401,8 @@ class ParameterEstimator:
     def reset(self, dt: float) -> None:
         """Start a run sampled every ``dt`` [s] (> 0): the estimate and its history anew."""
         dt = number("reset: dt", dt, low=0, above=True, unit="[s]", field="dt")
-        self._estimator.reset(dt, self.leakage * dt)
+        self._estimator.reset(dt, self.leakage * dt, self.start_boost,
+                              math.exp(-dt / self.start_time))
         super().reset(dt)  # type: ignore[misc]  # the law's own (its dt)
         if self._p == 4 and np.any(self._com_lin):
             self._com_lin[:] = 0.0

@@ -319,6 +319,7 @@ class EstimatorNumpy:
         self._freeze, self._euclidean = bool(freeze), int(euclidean)
         # the update's own checks (gains, bounds, radius against P) on zero gains
         self._gain_dt, self._leak_dt, self._g = np.zeros(P), 0.0, np.zeros(P)
+        self._boost, self._decay = 0.0, 1.0
         adapt_update_numpy(theta.copy(), self._g, c["gains"], 0.0, c["theta0"], c["lo"],
                            c["hi"], self._radius)
         stacks = (q4, v4, a4)
@@ -340,15 +341,23 @@ class EstimatorNumpy:
         """Samples recorded since the last reset."""
         return len(self._rows)
 
-    def reset(self, dt: float, leak_dt: float) -> None:
-        """Gains times ``dt`` [s], leak ``leak_dt`` [1], ``theta = theta0``, counts cleared."""
+    def reset(self, dt: float, leak_dt: float, boost: float, decay: float) -> None:
+        """Gains times ``dt`` [s], leak ``leak_dt`` [1], ``theta = theta0``, counts cleared;
+        ``theta[0]``'s gain times ``1 + boost`` [1], ``boost`` times ``decay`` [1] (0 to 1)
+        after each recorded sample."""
         fn = "Estimator.reset"
         dt_ = _number(fn, "dt", dt, finite=True)
         leak = _number(fn, "leak_dt", leak_dt, finite=True)
         if not dt_ > 0 or leak < 0:
             raise SettingsError(f"{fn}: dt, leak_dt: expected dt > 0 and leak_dt >= 0, received "
                                 f"{dt!r}, {leak_dt!r}", field="dt", value=dt)
+        extra, fall = _number(fn, "boost", boost, True), _number(fn, "decay", decay, True)
+        _not_negative(fn, boost=extra, decay=fall)
+        if fall > 1.0:
+            raise SettingsError(f"{fn}: decay: expected decay <= 1.0, received {decay!r}",
+                                field="decay", value=decay)
         self._gain_dt = self._c["gains"] * dt_
+        self._boost, self._decay = extra, fall
         self._leak_dt = leak
         self._theta[:] = self._c["theta0"]
         self._rows = []
@@ -363,8 +372,11 @@ class EstimatorNumpy:
             self.saturated_samples += 1
         elif self._dead_zone == 0.0 or ss >= self._dead_zone**2:
             c = self._c
-            adapt_update_numpy(self._theta, self._g - self._bias, self._gain_dt, self._leak_dt,
+            gain_dt = self._gain_dt.copy()
+            gain_dt[0] *= 1.0 + self._boost
+            adapt_update_numpy(self._theta, self._g - self._bias, gain_dt, self._leak_dt,
                                c["theta0"], c["lo"], c["hi"], self._radius)
+        self._boost *= self._decay
         return True
 
     def _built_for(self, method: str, ctc: bool) -> None:
