@@ -153,7 +153,7 @@ def test_a_run_that_swings_early_and_recovers_is_degraded():
     knowing it: the elbow sags tens of degrees before the window (from 1 s) and tracks
     within the tolerance over it, no sample saturated: degraded for the swing alone, its
     size taken from the error samples before the window less the first; the JSON gives it
-    [rad]."""
+    ([rad], and in tolerances), and so does the verdict line."""
     imp = Imperfections(payload_schedule=parse_schedule("0:0,0.2:2,0.6:0"))
     outcome = execute(RunSpec(robot=ARM, controller="ctc", kp=(100.0,), kv=(20.0,),
                               friction=False, duration=2.0, imperfections=imp))
@@ -167,7 +167,11 @@ def test_a_run_that_swings_early_and_recovers_is_degraded():
     assert outcome.warning == (f"joint 'elbow' errs by up to {math.degrees(swing[1]):.3g} deg "
                                "more than at the start before t = 1 s, beyond 4 times its "
                                "tolerance of 5 deg (verdict degraded)")
-    assert outcome.to_dict()["transient_excess"] == pytest.approx(swing.tolist(), rel=1e-12)
+    record = outcome.to_dict()
+    assert record["transient_excess"] == pytest.approx(swing.tolist(), rel=1e-12)
+    assert record["swing_to_tolerance"]["elbow"] == pytest.approx(swing[1] / DEFAULT_TOLERANCE)
+    assert (f"worst swing before the window {swing[1] / DEFAULT_TOLERANCE:.3g} tolerances "
+            "(degraded beyond 4)") in j.summary()
 
 
 def test_a_start_error_that_decays_is_not_a_swing():

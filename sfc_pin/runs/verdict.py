@@ -63,6 +63,9 @@ class Judgement:
     peak_ratio: np.ndarray
     saturated: float
     reasons: tuple[Reason, ...] = ()
+    #: Per joint the swing before the window beyond the start's, in tolerances (None: none
+    #: measured).
+    swing_ratio: np.ndarray | None = None
 
     def to_dict(self, joint_names: tuple[str, ...], units: tuple[str, ...]) -> dict[str, object]:
         """The JSON record: verdict, reasons, tolerances ([deg] or [m]), errors over them."""
@@ -78,7 +81,9 @@ class Judgement:
                 "tolerance": dict(zip(joint_names, shown, strict=True)),
                 "tolerance_unit": {"rad": "deg", "m": "m"},
                 "error_to_tolerance": per_joint(self.ratio),
-                "peak_error_to_tolerance": per_joint(self.peak_ratio)}
+                "peak_error_to_tolerance": per_joint(self.peak_ratio),
+                "swing_to_tolerance": None if self.swing_ratio is None
+                else per_joint(self.swing_ratio)}
 
     @property
     def why(self) -> str:
@@ -90,11 +95,14 @@ class Judgement:
         rms = float(self.ratio.max(initial=0.0))
         peak = float(self.peak_ratio.max(initial=0.0))
         why = self.why
+        swing = "" if self.swing_ratio is None else (
+            f"worst swing before the window {float(self.swing_ratio.max(initial=0.0)):.3g} "
+            f"tolerances (degraded beyond {PEAK_FACTOR:g}), ")
         return (f"verdict {self.verdict.value}{f' ({why})' if why else ''}: worst RMS error "
                 f"{rms:.3g} tolerances (degraded beyond 1, lost beyond {LOST_FACTOR:g}), "
                 f"worst largest error {peak:.3g} tolerances (degraded beyond "
-                f"{PEAK_FACTOR:g}), saturated samples {100 * self.saturated:.3g} % (degraded "
-                f"beyond {100 * SATURATION_LIMIT:g} %)")
+                f"{PEAK_FACTOR:g}), {swing}saturated samples {100 * self.saturated:.3g} % "
+                f"(degraded beyond {100 * SATURATION_LIMIT:g} %)")
 
     def warning(self, joint_names: tuple[str, ...], units: tuple[str, ...],
                 metrics: TrackingMetrics) -> str | None:
@@ -164,15 +172,16 @@ def judge(metrics: TrackingMetrics, units: tuple[str, ...], tolerance: float,
     if peak.size and peak[peak_worst] > PEAK_FACTOR:
         reasons.append(Reason("peak_error", Verdict.DEGRADED, float(peak[peak_worst]),
                               PEAK_FACTOR, peak_worst))
-    if metrics.transient_excess is not None and tol.size:  # the swing before the window
-        swing = _ratio(np.asarray(metrics.transient_excess, dtype=float), tol)
-        if swing[j := int(np.argmax(swing))] > PEAK_FACTOR:
-            reasons.append(Reason("transient_error", Verdict.DEGRADED, float(swing[j]),
-                                  PEAK_FACTOR, j))
+    swing = None if metrics.transient_excess is None else \
+        _ratio(np.asarray(metrics.transient_excess, dtype=float), tol)
+    if swing is not None and swing.size and swing[j := int(np.argmax(swing))] > PEAK_FACTOR:
+        reasons.append(Reason("transient_error", Verdict.DEGRADED, float(swing[j]),
+                              PEAK_FACTOR, j))
     if saturated > SATURATION_LIMIT:
         reasons.append(Reason("saturated", Verdict.DEGRADED, saturated, SATURATION_LIMIT))
     verdict = (Verdict.LOST if any(r.verdict is Verdict.LOST for r in reasons)
                else Verdict.DEGRADED if reasons else Verdict.OK)
     tol.flags.writeable = False
     return Judgement(verdict=verdict, tolerance=tol, ratio=ratio, worst=worst, completed=completed,
-                     peak_ratio=peak, saturated=saturated, reasons=tuple(reasons))
+                     peak_ratio=peak, saturated=saturated, reasons=tuple(reasons),
+                     swing_ratio=swing)
