@@ -17,6 +17,7 @@ from sfc_pin.control.adaptive import (
     AdaptiveSFCController,
 )
 from sfc_pin.control.design import default_motion
+from sfc_pin.errors import SettingsError
 from sfc_pin.model.loading import load_robot
 from sfc_pin.model.trajectory import default_start
 from sfc_pin.runs.execute import execute
@@ -98,7 +99,7 @@ def test_the_adaptive_sfc_starts_its_mass_gain_at_the_exact_sensing_value():
     percent; its start's extra share brings the first sample's gain back to the same bank's
     gain without noise, decaying with the time constant 1 / rate; ``start_gain=False``, an
     explicit gamma, exact sensing, a law estimating the centre of mass and ctc-adaptive
-    have none."""
+    have none; a start_gain other than a boolean is refused."""
     robot = load_robot("ur5", geometry=False)
     noise = EncoderSensor(1024, 1e-3).noise
     bank = default_motion(robot, 10.0, noise=noise).design.bank
@@ -115,3 +116,5 @@ def test_the_adaptive_sfc_starts_its_mass_gain_at_the_exact_sensing_value():
                                       estimate_com=True),
                 AdaptiveComputedTorqueController(robot, frame="tool0", noise=noise)):
         assert law.start_boost == 0.0
+    with pytest.raises(SettingsError, match="start_gain"):
+        AdaptiveSFCController(robot, bank, frame="tool0", gamma=1.0, start_gain="yes")

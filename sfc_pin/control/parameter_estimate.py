@@ -306,10 +306,11 @@ class ParameterEstimator:
         moments = factor * moment_noise_factor(noise, self.lam)
         #: The mass gain's extra share at the start [1] (0: none) and its time constant [s].
         self.start_boost, self.start_time = 0.0, START_GAIN_TIME / rate
+        start_gain = flag("start_gain", start_gain, numpy=True)
         if gamma is None:
             gamma = adaptation_gain(robot, self.frame, stiffness, rate) * factor
-            if flag("start_gain", start_gain, numpy=True) and not self.estimates_com:
-                self.start_boost = 1.0 / factor - 1.0  # the mass alone: docs/control.md
+            if start_gain and not self.estimates_com:  # the mass alone: docs/control.md
+                self.start_boost = 1.0 / factor - 1.0
         self.gamma = number("gamma", gamma, low=0, unit="[kg s^2/m^2]")
         bounds = (0.0, float(sum(inertia.mass for inertia in robot.model.inertias))) \
             if mass_bounds is None else mass_bounds
