@@ -15,8 +15,12 @@ from sfc_pin.control.adaptive import (
     AdaptiveSFCController,
     estimate_regressor,
 )
+from sfc_pin.control.laws import SFCTrackingController
 from sfc_pin.control.parameter_estimate import (
     FRICTION_ZONE_SIGMAS,
+    column_basis,
+    column_inertia,
+    column_parameters,
     friction_bounds,
     friction_dead_zone,
 )
@@ -89,32 +93,71 @@ def test_regressor_is_the_derivative_of_the_perturbed_plant(name, frame):
         assert np.abs(fd - y[:, k]).max() < 1e-6 * max(1.0, np.abs(y[:, k]).max()), k
 
 
-def test_the_law_torque_follows_its_estimated_centre_of_mass():
-    """sfc-adaptive estimating the centre of mass, with the estimate set to the truth (and
-    relinearised), gives the torque of the SFC law on the robot carrying that point mass
-    (1e-9): the linearised columns are exact at their linearisation point."""
-    from sfc_pin.control.laws import SFCTrackingController
-
-    robot = _robot("ur5")
-    bank = SectorialFuzzyBank([JointPartition(error=(0.05, 1.0), error_rate=(0.5, 3.0),
+def _bank(robot):
+    return SectorialFuzzyBank([JointPartition(error=(0.05, 1.0), error_rate=(0.5, 3.0),
                                               output=(20.0, 50.0), name=j)
                                for j in robot.joint_names])
+
+
+@pytest.mark.parametrize("name, frame", [("ur5", "tool0"), ("panda", "panda_hand_tcp")])
+@pytest.mark.parametrize("law", ["sfc-adaptive", "ctc-adaptive"])
+def test_the_law_torque_follows_its_estimated_centre_of_mass(name, frame, law):
+    """Either law estimating the centre of mass, with the estimate set to the truth (and
+    relinearised), gives the torque of the robot carrying that point mass (1e-9): the SFC law
+    on it for sfc-adaptive, Slotine and Li's terms of it from CRBA and the Coriolis matrix
+    for ctc-adaptive. The linearised columns are exact at their linearisation point, through
+    sfc-adaptive's body regressor and ctc-adaptive's model stack alike, on a frame rotated
+    from its parent joint (the Panda's) too."""
+    from tests.test_inertia_estimate import _slotine_li
+
+    robot = _robot(name)
     mass, com = 3.0, np.array([0.02, 0.01, 0.08])
-    law = AdaptiveSFCController(robot, bank, frame="tool0", estimate_com=True,
-                                estimate_friction=False, gamma=0.0)
-    oracle = SFCTrackingController(with_payload(robot, mass, "tool0", com=com), bank)
+    carrying = with_payload(robot, mass, frame, com=com)
+    if law == "sfc-adaptive":
+        est = AdaptiveSFCController(robot, _bank(robot), frame=frame, estimate_com=True,
+                                    estimate_friction=False, gamma=0.0)
+        oracle = SFCTrackingController(carrying, _bank(robot))
+    else:
+        est = AdaptiveComputedTorqueController(robot, frame=frame, estimate_com=True,
+                                               estimate_friction=False, gamma=0.0)
     rng = np.random.default_rng(2)
     for _ in range(3):
-        law.reset(1e-3)  # the moments' gains are not 0: one sample moves them
-        law._theta[:4] = [mass, *(mass * com)]
-        law._relinearise()
+        est.reset(1e-3)  # the moments' gains are not 0: one sample moves them
+        est._theta[:4] = [mass, *(mass * com)]
+        est._relinearise()
+        assert np.allclose(est._com_lin, com, atol=1e-15)
         q = pin.randomConfiguration(robot.model)
-        q_d = q + rng.uniform(-0.02, 0.02, robot.nv)
+        q_d = pin.integrate(robot.model, q, rng.uniform(-0.02, 0.02, robot.nv))
         v, v_d, a_d = (rng.standard_normal(robot.nv) for _ in range(3))
-        ref = oracle.torque(q, v, q_d, v_d, a_d)
-        tau = law.torque(q, v, q_d, v_d, a_d)
+        if law == "sfc-adaptive":
+            ref = oracle.torque(q, v, q_d, v_d, a_d)
+        else:  # Slotine and Li's terms of the carrying robot, K_D s on the nominal inertia
+            e = pin.difference(robot.model, q, q_d)
+            s = v_d - v + est.lam * e
+            nominal = pin.crba(robot.model, robot.model.createData(), q)
+            nominal = np.triu(nominal) + np.triu(nominal, 1).T
+            ref = _slotine_li(carrying.model, q, v, v_d + est.lam * e,
+                              a_d + est.lam * (v_d - v)) + est.kd * (nominal @ s)
+        tau = est.torque(q, v, q_d, v_d, a_d)
         assert np.abs(tau - ref).max() < 1e-9 * max(1.0, np.abs(ref).max())
-        assert np.allclose(law.history, [mass])
+        assert np.allclose(est.history, [mass])
+
+
+@pytest.mark.parametrize("p", [1, 4, 10])
+def test_column_basis_is_the_columns_in_the_parent_joint_frame(p):
+    """column_basis's quadratic in c gives, at random centres of mass, the columns of
+    column_parameters as column_inertia puts them in the parent joint's frame (1e-12), on the
+    Panda's panda_hand_tcp (rotated and offset from its parent joint)."""
+    robot = _robot("panda")
+    fid = robot.frame_id("panda_hand_tcp", moving=True, what="payload frame")
+    basis = column_basis(robot, fid, p)
+    assert basis.shape == (13, p, 10)
+    rng = np.random.default_rng(5)
+    for c in rng.uniform(-0.3, 0.3, (4, 3)):
+        ref = np.array([column_inertia(robot, fid, row).toDynamicParameters()
+                        for row in column_parameters(c, p)])
+        z = np.concatenate(([1.0], c, np.outer(c, c).ravel()))
+        assert np.abs(np.tensordot(z, basis, 1) - ref).max() < 1e-12
 
 
 def test_friction_bounds_dead_zone_and_record():

@@ -290,11 +290,19 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
                             leakage, noise, estimate_friction, estimate_com, com_radius,
                             (SFC_NOISE_HALF_GAIN, SFC_NOISE_GAIN_POWER), estimate_inertia,
                             start_gain)
-        n, nq, p = robot.nv, robot.nq, self._p
-        self._unit_model = _stacked(self.model, _column_models(robot, self._fid, self._columns()))
-        self._unit_data = self._unit_model.createData()
-        self._column_slots = [(self._unit_model, 0, 1.0)]
-        self._tiled = (np.empty((p, nq)), np.empty((p, n)), np.empty((p, n)))
+        n, p = robot.nv, self._p
+        if p == 1:  # the unit mass's column: one RNEA of a model holding only it
+            self._unit_model = _stacked(self.model, _column_models(robot, self._fid,
+                                                                   self._columns()))
+            self._unit_data = self._unit_model.createData()
+            self._bias_data = self._unit_model.createData()
+            self._column_slots = [(self._unit_model, 0, 1.0)]
+        else:  # Y_k = J' B(v, a - g) pi_k at the parent joint (J, B of the nominal RNEA's state)
+            self._parent = self.model.frames[self._fid].parentJoint
+            self._jacobian_data = self.model.createData()
+            self._column_rows = self._rows = np.empty((p, INERTIA_COLUMNS))
+            self._columns_y = np.empty((p, n))
+            self._set_columns()
         #: The bound of sat(s) per joint [rad/s]: s at the corner of the innermost cell.
         self.sliding_bound = np.array([pt.error_rate[0] for pt in parts]) + self.lam * self._cell[0]
         self.sliding_bound.flags.writeable = False
@@ -305,7 +313,6 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         #: Per joint ``E[da ds]`` [rad^2/s^3] of the noise whose bias the mass's update is rid
         #: of (None: exact sensing, or more than the mass estimated: docs/control.md#noise-rules).
         self.noise_correlation = noise_correlation(noise, kp, kv, self.lam) if p == 1 else None
-        self._bias_data = self._unit_model.createData()
 
     def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
                   v_d: npt.ArrayLike) -> np.ndarray:
@@ -336,16 +343,15 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         e = pin.difference(self.model, q, q_d)
         a = self._outer(e, v, v_d, a_d)
         tau = pin.rnea(self.model, self.data, q, v, a)
-        if self._p == 1:  # the columns' RNEA, stacked (size p nv)
+        if self._p == 1:  # the unit mass's RNEA (size nv)
             y = pin.rnea(self._unit_model, self._unit_data, q, v, a)
             if self.noise_correlation is not None and self._sample_count % BIAS_SAMPLES == 0:
                 self._bias[0] = self._mass_bias(q)
             self._sample_count += 1
-        else:
-            qs, vs, as_ = self._tiled
-            qs[:], vs[:], as_[:] = q, v, a
-            y = pin.rnea(self._unit_model, self._unit_data, qs.reshape(-1), vs.reshape(-1),
-                         as_.reshape(-1))
+        else:  # the body regressor at the nominal RNEA's v and a - g, the parent's Jacobian
+            body = pin.jointBodyRegressor(self.model, self.data, self._parent)
+            jac = pin.computeJointJacobian(self.model, self._jacobian_data, q, self._parent)
+            y = np.dot(self._rows, body.T @ jac, out=self._columns_y).reshape(-1)
         return tau, self._payload_terms(tau, y, e, v, v_d)
 
     def _mass_bias(self, q: np.ndarray) -> float:

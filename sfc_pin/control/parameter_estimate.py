@@ -25,10 +25,10 @@ __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTIO
            "INERTIA_ACCELERATION_SCALE", "INERTIA_RATE_FACTOR", "LEAKAGE_SHARE",
            "MOMENT_NOISE_FLOOR", "MOMENT_NOISE_HALF", "MOMENT_RATE_FACTOR", "NOISE_HALF_GAIN",
            "SFC_NOISE_GAIN_POWER", "SFC_NOISE_HALF_GAIN", "START_GAIN_TIME", "ParameterEstimate",
-           "adaptation_gain", "column_parameters", "friction_bounds", "friction_dead_zone",
-           "friction_gains", "friction_sign_width", "inertia_gain", "moment_gain",
-           "moment_noise_factor", "noise_correlation", "noise_dead_zone", "noise_gain_factor",
-           "sliding_noise"]
+           "adaptation_gain", "column_basis", "column_parameters", "friction_bounds",
+           "friction_dead_zone", "friction_gains", "friction_sign_width", "inertia_gain",
+           "moment_gain", "moment_noise_factor", "noise_correlation", "noise_dead_zone",
+           "noise_gain_factor", "sliding_noise"]
 
 #: Standard deviations of the sliding variable's noise the automatic dead zone spans.
 DEAD_ZONE_SIGMAS = 1.0
@@ -248,6 +248,31 @@ def column_inertia(robot: Robot, fid: int, parameters: np.ndarray) -> pin.Inerti
     return frame.placement.act(pin.Inertia.FromDynamicParameters(np.asarray(parameters)))
 
 
+def column_basis(robot: Robot, fid: int, p: int) -> np.ndarray:
+    """The p columns' dynamic parameters in the parent joint's frame as a quadratic in the
+    linearisation ``c`` [m]: ``rows(c) = sum_k z_k basis[k]``, ``z = (1, c, vec(c c'))``,
+    shape (13, p, 10). Exact: :func:`column_parameters` is quadratic in ``c`` and
+    :func:`column_inertia` linear in the parameters, so the values at ``0``, ``±e_i`` and
+    ``e_i + e_j`` [m] determine it."""
+    def rows(c: np.ndarray) -> np.ndarray:
+        return np.array([column_inertia(robot, fid, params).toDynamicParameters()
+                         for params in column_parameters(c, p)])
+
+    eye = np.eye(3)
+    constant = rows(np.zeros(3))
+    plus, minus = [rows(e) for e in eye], [rows(-e) for e in eye]
+    linear = [(a - b) / 2 for a, b in zip(plus, minus, strict=True)]
+    quadratic = np.zeros((3, 3, p, 10))
+    for i in range(3):
+        quadratic[i, i] = (plus[i] + minus[i]) / 2 - constant
+    for i in range(3):
+        for j in range(i + 1, 3):
+            cross = rows(eye[i] + eye[j]) - constant - linear[i] - linear[j] \
+                - quadratic[i, i] - quadratic[j, j]
+            quadratic[i, j] = quadratic[j, i] = cross / 2
+    return np.concatenate([constant[None], np.array(linear), quadratic.reshape(9, p, 10)])
+
+
 @dataclass(frozen=True)
 class ParameterEstimate:
     """An adaptive law's estimate: the payload's ``frame``, ``mass`` [kg], ``com`` [m], ``inertia``
@@ -365,7 +390,12 @@ class ParameterEstimator:
         #: The estimate the next sample uses (written in place by the estimator handle).
         self._theta = self._theta0.copy()
         self._com_lin = np.zeros(3)
+        #: :func:`column_basis` of the payload's columns.
+        self._column_basis = column_basis(robot, self._fid, self._p)
         self._column_slots: list[tuple[pin.Model, int, float]] = []
+        #: The columns' dynamic parameters in the parent joint's frame, (p, 10), for a law that
+        #: takes them through the body regressor (None: the columns live in model stacks).
+        self._column_rows: np.ndarray | None = None
         self._estimator: Any = None
         self._estimator_args: tuple[Any, ...] = ()
 
@@ -392,12 +422,18 @@ class ParameterEstimator:
         return column_parameters(self._com_lin, self._p)
 
     def _set_columns(self) -> None:
-        """The payload's columns at the current linearisation into :attr:`_column_slots`."""
+        """The payload's columns at the current linearisation into :attr:`_column_slots` and
+        :attr:`_column_rows`."""
         parent = self.model.frames[self._fid].parentJoint
-        for k, params in enumerate(self._columns()):
+        c = self._com_lin
+        rows = np.tensordot(np.concatenate(([1.0], c, np.outer(c, c).ravel())),
+                            self._column_basis, 1)
+        if self._column_rows is not None:
+            self._column_rows[:] = rows
+        for k, row in enumerate(rows):
             for stack, first, scale in self._column_slots:
                 jid = (first + k) * (self.model.njoints - 1) + parent
-                stack.inertias[jid] = column_inertia(self.robot, self._fid, scale * params)
+                stack.inertias[jid] = pin.Inertia.FromDynamicParameters(scale * row)
 
     def reset(self, dt: float) -> None:
         """Start a run sampled every ``dt`` [s] (> 0): the estimate and its history anew."""
@@ -411,10 +447,15 @@ class ParameterEstimator:
 
     def _relinearise(self) -> None:
         """Linearise the columns again once the centre of mass moved :data:`COM_RELINEARISE`."""
-        m = self._theta[0]
-        c = self._theta[1:4] / m if m > 0 else np.zeros(3)
-        if float(np.sum((c - self._com_lin) ** 2)) > COM_RELINEARISE**2:
-            self._com_lin[:] = c
+        m, hx, hy, hz = self._theta[:4].tolist()  # Python floats: four values, no temporaries
+        if m > 0:  # |h - m c_l| against m times the distance: no division
+            cx, cy, cz = self._com_lin.tolist()
+            if (hx - m * cx) ** 2 + (hy - m * cy) ** 2 + (hz - m * cz) ** 2 \
+                    > (m * COM_RELINEARISE) ** 2:
+                self._com_lin[:] = self._theta[1:4] / m
+                self._set_columns()
+        elif float(self._com_lin @ self._com_lin) > COM_RELINEARISE**2:  # c taken as 0
+            self._com_lin[:] = 0.0
             self._set_columns()
 
     @property
