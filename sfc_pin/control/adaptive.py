@@ -301,7 +301,7 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
             self._parent = self.model.frames[self._fid].parentJoint
             self._jacobian_data = self.model.createData()
             self._column_rows = self._rows = np.empty((p, INERTIA_COLUMNS))
-            self._columns_y = np.empty((p, n))
+            self._rows_body, self._columns_y = np.empty((p, 6)), np.empty((p, n))
             self._set_columns()
         #: The bound of sat(s) per joint [rad/s]: s at the corner of the innermost cell.
         self.sliding_bound = np.array([pt.error_rate[0] for pt in parts]) + self.lam * self._cell[0]
@@ -351,7 +351,8 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         else:  # the body regressor at the nominal RNEA's v and a - g, the parent's Jacobian
             body = pin.jointBodyRegressor(self.model, self.data, self._parent)
             jac = pin.computeJointJacobian(self.model, self._jacobian_data, q, self._parent)
-            y = np.dot(self._rows, body.T @ jac, out=self._columns_y).reshape(-1)
+            y = np.dot(np.dot(self._rows, body.T, out=self._rows_body), jac,
+                       out=self._columns_y).reshape(-1)
         return tau, self._payload_terms(tau, y, e, v, v_d)
 
     def _mass_bias(self, q: np.ndarray) -> float:
