@@ -42,12 +42,14 @@ LAWS = {"sfc (design told)": ("sfc", True), "sfc (not told)": ("sfc", False),
 
 
 def row(robot: str, frame: str | None, payload: float, top: float, column: str,
-        duration: float, compensate: bool = False) -> str:
-    """The table row of one run (``compensate``: with the friction feed-forward)."""
+        duration: float, compensate: bool = False, estimate_com: bool = False) -> str:
+    """The table row of one run (``compensate``: with the friction feed-forward;
+    ``estimate_com``: the adaptive laws estimate the payload's centre of mass too)."""
     law, told = LAWS[column]
     spec = RunSpec(robot=RobotSpec(robot), controller=law,  # type: ignore[arg-type]
                    design_payload=top if told else None, duration=duration,
                    compensate_friction=compensate,
+                   estimate_com=estimate_com and law.endswith("-adaptive"),
                    imperfections=Imperfections(payload=payload, payload_frame=frame))
     try:
         outcome = execute(spec, context=prepare(spec))
@@ -69,6 +71,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="one robot, short runs")
     parser.add_argument("--compensate-friction", action="store_true",
                         help="add the robots' nominal friction to every law's torque")
+    parser.add_argument("--estimate-com", action="store_true",
+                        help="the adaptive laws estimate the payload's centre of mass too")
     parser.add_argument("--robots", nargs="+", choices=sorted(ROBOTS), metavar="ROBOT",
                         help="only these robots of the table")
     args = parser.parse_args(argv)
@@ -83,7 +87,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for payload in payloads:
             for column in LAWS:
                 print(row(robot, frame, payload, max(payloads), column, duration,
-                          args.compensate_friction), flush=True)
+                          args.compensate_friction, args.estimate_com), flush=True)
     return 0
 
 

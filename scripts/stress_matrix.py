@@ -9,7 +9,9 @@ the second half [deg], with its verdict when not ok (and the swing before the wi
 that is why) and its saturated share when above 1 %; for the payload events the largest
 error after an event and the time until every joint is back under 0.5 deg. With
 --thresholds, prints instead, per robot and law, the first encoder resolution, drop rate and
-extra friction on the scanned ladders at which the run is no longer ok."""
+extra friction on the scanned ladders at which the run is no longer ok. With --estimate-com,
+the adaptive laws also estimate the payload's centre of mass, and their cells give how far
+its estimate ends from the truth."""
 
 from __future__ import annotations
 
@@ -29,8 +31,9 @@ from sfc_pin.simulation.recovery import event_recovery
 
 #: robot -> (payload frame, payload [kg], payload schedule of the events case).
 ROBOTS = {"ur5": ("tool0", 5.0, "0:0,3:5,8:0"), "panda": ("panda_hand_tcp", 3.0, "0:0,3:3,8:0")}
-#: The laws compared, each with its defaults.
+#: The laws compared, each with its defaults; those that estimate the payload.
 LAWS = ("sfc", "sfc-adaptive", "ctc", "ctc-adaptive")
+ADAPTIVE = ("sfc-adaptive", "ctc-adaptive")
 #: The cases: name -> (run changes, imperfection changes); "{schedule}" is the robot's.
 CASES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "--encoder 4096": ({}, {"encoder": 4096}),
@@ -56,11 +59,14 @@ BOUND = math.radians(0.5)
 
 
 def spec_for(robot: str, law: str, runs: dict[str, Any], imperfect: dict[str, Any],
-             duration: float | None = None) -> RunSpec:
+             duration: float | None = None, estimate_com: bool = False) -> RunSpec:
     """The run of ``law`` on ``robot`` carrying its payload, changed by ``runs`` (RunSpec
-    fields) and ``imperfect`` (Imperfections fields); ``duration`` [s] overrides both."""
+    fields) and ``imperfect`` (Imperfections fields); ``duration`` [s] overrides both;
+    ``estimate_com`` asks an adaptive law for the centre of mass too."""
     frame, mass, schedule = ROBOTS[robot]
     imperfect = dict(imperfect)
+    if estimate_com and law in ADAPTIVE:
+        runs = {**runs, "estimate_com": True}
     if imperfect.get("payload_schedule") == "{schedule}":
         imperfect["payload_schedule"] = parse_schedule(schedule)
     base = Imperfections(payload=mass, payload_frame=frame)
@@ -83,6 +89,10 @@ def cell(outcome: RunOutcome) -> str:
     saturated = outcome.metrics.saturated_any
     if saturated > 0.01:
         notes.append(f"{saturated:.0%} sat.")
+    com = outcome.to_dict().get("adaptive", {}).get("final_com_m")
+    if com is not None:
+        truth = outcome.spec.imperfections.payload_com
+        notes.append(f"c {1e3 * float(np.linalg.norm(np.subtract(com, truth))):.2g} mm off")
     events = [t for t, _ in outcome.spec.imperfections.payload_schedule if t > 0]
     if events:
         result = outcome.result
@@ -94,40 +104,41 @@ def cell(outcome: RunOutcome) -> str:
     return text + (f" ({', '.join(notes)})" if notes else "")
 
 
-def matrix(robots: Sequence[str], cases: Sequence[str], duration: float | None) -> None:
+def matrix(robots: Sequence[str], cases: Sequence[str], duration: float | None,
+           estimate_com: bool = False) -> None:
     """Print the stress matrix's Markdown table."""
     print("| case | robot | " + " | ".join(f"`{law}`" for law in LAWS) + " |")
     print("|" + " --- |" * (2 + len(LAWS)))
     for case in cases:
         runs, imperfect = CASES[case]
         for robot in robots:
-            row = [cell(execute(spec_for(robot, law, runs, imperfect, duration)))
+            row = [cell(execute(spec_for(robot, law, runs, imperfect, duration, estimate_com)))
                    for law in LAWS]
             print(f"| `{case}` | {robot} | " + " | ".join(row) + " |", flush=True)
 
 
 def first_failure(robot: str, law: str, ladder: Sequence[Any], key: str,
-                  duration: float | None) -> str:
+                  duration: float | None, estimate_com: bool = False) -> str:
     """The first level of ``ladder`` for the imperfection ``key`` at which the run is not
     ``ok`` (its verdict in brackets), or '> last level'."""
     for level in ladder:
         value = (level, level / 2) if key == "extra_friction" else level
-        outcome = execute(spec_for(robot, law, {}, {key: value}, duration))
+        outcome = execute(spec_for(robot, law, {}, {key: value}, duration, estimate_com))
         verdict = outcome.judgement.verdict.value
         if verdict != "ok":
             return f"{level:g} ({verdict})"
     return f"> {ladder[-1]:g}"
 
 
-def thresholds(robots: Sequence[str], duration: float | None) -> None:
+def thresholds(robots: Sequence[str], duration: float | None, estimate_com: bool = False) -> None:
     """Print the thresholds table."""
     print("| robot | law | encoder [CPR] | drop rate | extra Coulomb friction [N m] |")
     print("| --- | --- | --- | --- | --- |")
     for robot in robots:
         for law in LAWS:
-            cells = [first_failure(robot, law, ENCODERS, "encoder", duration),
-                     first_failure(robot, law, DROP_RATES, "drop_rate", duration),
-                     first_failure(robot, law, FRICTIONS, "extra_friction", duration)]
+            cells = [first_failure(robot, law, ladder, key, duration, estimate_com)
+                     for ladder, key in ((ENCODERS, "encoder"), (DROP_RATES, "drop_rate"),
+                                         (FRICTIONS, "extra_friction"))]
             print(f"| {robot} | `{law}` | " + " | ".join(cells) + " |", flush=True)
 
 
@@ -139,6 +150,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         metavar="CASE", help="cases of the table (default: all)")
     parser.add_argument("--thresholds", action="store_true",
                         help="print the thresholds at which each law stops being ok instead")
+    parser.add_argument("--estimate-com", action="store_true",
+                        help="the adaptive laws estimate the payload's centre of mass too")
     parser.add_argument("--quick", action="store_true",
                         help="the UR5, two cases, 1 s runs (a check that the script runs)")
     args = parser.parse_args(argv)
@@ -148,9 +161,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.cases = ["--encoder 4096", "--drop-rate 0.01 --jitter 0.0003"]
     np.seterr(all="ignore")
     if args.thresholds:
-        thresholds(args.robots, duration)
+        thresholds(args.robots, duration, args.estimate_com)
     else:
-        matrix(args.robots, args.cases, duration)
+        matrix(args.robots, args.cases, duration, args.estimate_com)
     return 0
 
 

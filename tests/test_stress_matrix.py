@@ -51,3 +51,33 @@ def test_a_case_builds_the_run_it_names():
     friction = stress_matrix.spec_for("ur5", "ctc-adaptive",
                                       *stress_matrix.CASES["--extra-friction 3,2"])
     assert friction.imperfections.extra_friction == (3.0, 2.0)
+
+
+def test_estimate_com_reaches_the_adaptive_laws_and_their_cells():
+    """``spec_for(estimate_com=True)`` asks the adaptive laws alone for the centre of mass
+    (a law that estimates nothing would refuse it); an adaptive cell then ends with the
+    distance [mm] from its final estimate to the case's centre of mass, 10 cm off the frame
+    (1 s, ctc-adaptive, the UR5)."""
+    runs, imperfect = stress_matrix.CASES["--payload-com 0,0,0.1"]
+    assert stress_matrix.spec_for("ur5", "sfc", runs, imperfect, 1.0, True).estimate_com is False
+    spec = stress_matrix.spec_for("ur5", "ctc-adaptive", runs, imperfect, 1.0, True)
+    assert spec.estimate_com is True
+    outcome = execute(spec)
+    off = 1e3 * math.dist(outcome.to_dict()["adaptive"]["final_com_m"], (0.0, 0.0, 0.1))
+    assert off > 0.1  # 1 s does not settle it: the note has something to say
+    assert stress_matrix.cell(outcome).endswith(f"c {off:.2g} mm off)")
+    assert "mm off" not in stress_matrix.cell(execute(stress_matrix.spec_for(
+        "ur5", "ctc-adaptive", runs, imperfect, 1.0)))
+
+
+def test_hold_any_robot_asks_only_the_adaptive_laws_for_the_centre_of_mass():
+    """``hold_any_robot.row(estimate_com=True)``: the SFC's row is the row without it (the
+    flag does not reach a law that estimates nothing), the adaptive law's row differs
+    (1 s, the UR5 carrying 5 kg at tool0: 0.0118 against 0.0127 deg)."""
+    import hold_any_robot
+
+    rows = {(column, com): hold_any_robot.row("ur5", "tool0", 5.0, 5.0, column, 1.0,
+                                              estimate_com=com)
+            for column in ("sfc (not told)", "ctc-adaptive") for com in (False, True)}
+    assert rows[("sfc (not told)", True)] == rows[("sfc (not told)", False)]
+    assert rows[("ctc-adaptive", True)] != rows[("ctc-adaptive", False)]
