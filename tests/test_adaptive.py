@@ -164,6 +164,36 @@ def test_sfc_adaptive_with_the_payload_known_is_the_paper_law(name):
     assert ctrl.estimate == mass
 
 
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+@pytest.mark.parametrize("com", [False, True])
+def test_sfc_adaptive_torque_is_its_reference_regressor_times_the_estimate(name, com):
+    """sfc-adaptive's torque is the nominal RNEA at its fuzzy acceleration plus its NumPy
+    reference ``regressor`` (CRBA and Coriolis matrix of models holding a column each) times
+    the estimate, to 1e-9: random states, estimates with friction and, with the centre of mass,
+    2-5 cm off the frame (relinearised); with the centre of mass ``regressor`` needs a_d."""
+    robot = _robot(name)
+    bank = design_bank(robot, default_trajectory(robot), 10.0).bank
+    ctrl = AdaptiveSFCController(robot, bank, estimate_com=com, blend_start=False,
+                                 freeze_when_saturated=False)
+    rng = np.random.default_rng(4)
+    for q, v, q_d, v_d, a_d in _states(robot, seed=7):
+        ctrl.reset(1e-3)
+        theta = ctrl._theta
+        theta[:] = rng.uniform(0.0, 2.0, theta.size)
+        if com:
+            theta[1:4] = theta[0] * rng.uniform(0.02, 0.05, 3) * rng.choice([-1, 1], 3)
+            ctrl._relinearise()
+        before = theta.copy()
+        a = ctrl._outer(pin.difference(robot.model, q, q_d), v, v_d, a_d)
+        y = ctrl.regressor(q, v, a, v_d, a_d)
+        ref = pin.rnea(robot.model, robot.model.createData(), q, v, a) + y @ before
+        tau = ctrl.torque(q, v, q_d, v_d, a_d)
+        assert np.abs(tau - ref).max() < 1e-9 * max(1.0, np.abs(ref).max())
+    if com:
+        with pytest.raises(SettingsError, match="a_d"):
+            ctrl.regressor(q, v, a, v_d)
+
+
 @pytest.mark.parametrize("law", ["ctc-adaptive", "sfc-adaptive"])
 @pytest.mark.parametrize("name,mass", [("panda", 3.0), ("ur5", 5.0), ("arm", 1.0)])
 def test_estimate_converges_to_the_payload(name, mass, law):

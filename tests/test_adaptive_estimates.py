@@ -99,24 +99,36 @@ def _bank(robot):
                                for j in robot.joint_names])
 
 
+def _symmetric_crba(model: pin.Model):
+    """``q -> M(q)`` [kg m^2] of ``model`` (Pinocchio's CRBA, its upper triangle mirrored)."""
+    def mass(q):
+        m = pin.crba(model, model.createData(), q)
+        return np.triu(m) + np.triu(m, 1).T
+    return mass
+
+
 @pytest.mark.parametrize("name, frame", [("ur5", "tool0"), ("panda", "panda_hand_tcp")])
 @pytest.mark.parametrize("law", ["sfc-adaptive", "ctc-adaptive"])
 def test_the_law_torque_follows_its_estimated_centre_of_mass(name, frame, law):
     """Either law estimating the centre of mass, with the estimate set to the truth (and
-    relinearised), gives the torque of the robot carrying that point mass (1e-9): the SFC law
-    on it for sfc-adaptive, Slotine and Li's terms of it from CRBA and the Coriolis matrix
-    for ctc-adaptive. The linearised columns are exact at their linearisation point, through
-    sfc-adaptive's body regressor and ctc-adaptive's model stack alike, on a frame rotated
-    from its parent joint (the Panda's) too."""
+    relinearised), gives the torque built from the robot carrying that point mass (1e-9):
+    for sfc-adaptive the nominal RNEA of the fuzzy acceleration plus the carrying robot's
+    extra RNEA along the desired motion plus the mass times the unit mass's CRBA at the
+    frame's origin applied to Phi; for ctc-adaptive Slotine and Li's terms of the carrying
+    robot from CRBA and the Coriolis matrix. The linearised columns are exact at their
+    linearisation point, through sfc-adaptive's body regressor and ctc-adaptive's model
+    stack alike, on a frame rotated from its parent joint (the Panda's) too."""
     from tests.test_inertia_estimate import _slotine_li
 
     robot = _robot(name)
+    nominal = robot.model
     mass, com = 3.0, np.array([0.02, 0.01, 0.08])
     carrying = with_payload(robot, mass, frame, com=com)
     if law == "sfc-adaptive":
         est = AdaptiveSFCController(robot, _bank(robot), frame=frame, estimate_com=True,
                                     estimate_friction=False, gamma=0.0)
-        oracle = SFCTrackingController(carrying, _bank(robot))
+        fuzzy = SFCTrackingController(robot, _bank(robot))  # the same bank's Phi
+        unit = _symmetric_crba(with_payload(robot, 1.0, frame).model)
     else:
         est = AdaptiveComputedTorqueController(robot, frame=frame, estimate_com=True,
                                                estimate_friction=False, gamma=0.0)
@@ -129,15 +141,19 @@ def test_the_law_torque_follows_its_estimated_centre_of_mass(name, frame, law):
         q = pin.randomConfiguration(robot.model)
         q_d = pin.integrate(robot.model, q, rng.uniform(-0.02, 0.02, robot.nv))
         v, v_d, a_d = (rng.standard_normal(robot.nv) for _ in range(3))
+        e = pin.difference(robot.model, q, q_d)
         if law == "sfc-adaptive":
-            ref = oracle.torque(q, v, q_d, v_d, a_d)
+            a = fuzzy._outer(e, v, v_d, a_d)
+            feed = pin.rnea(carrying.model, carrying.model.createData(), q, v_d, a_d) \
+                - pin.rnea(nominal, nominal.createData(), q, v_d, a_d)
+            m_o = unit(q) - _symmetric_crba(nominal)(q)
+            ref = pin.rnea(nominal, nominal.createData(), q, v, a) + feed \
+                + mass * (m_o @ (a - a_d))
         else:  # Slotine and Li's terms of the carrying robot, K_D s on the nominal inertia
-            e = pin.difference(robot.model, q, q_d)
             s = v_d - v + est.lam * e
-            nominal = pin.crba(robot.model, robot.model.createData(), q)
-            nominal = np.triu(nominal) + np.triu(nominal, 1).T
             ref = _slotine_li(carrying.model, q, v, v_d + est.lam * e,
-                              a_d + est.lam * (v_d - v)) + est.kd * (nominal @ s)
+                              a_d + est.lam * (v_d - v)) \
+                + est.kd * (_symmetric_crba(nominal)(q) @ s)
         tau = est.torque(q, v, q_d, v_d, a_d)
         assert np.abs(tau - ref).max() < 1e-9 * max(1.0, np.abs(ref).max())
         assert np.allclose(est.history, [mass])

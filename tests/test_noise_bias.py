@@ -97,9 +97,9 @@ def test_the_ur10_holds_its_payload_at_4096_counts():
 def test_the_adaptive_sfc_starts_its_mass_gain_at_the_exact_sensing_value():
     """Under a 1024-count encoder the noise rules cut sfc-adaptive's mass gain to a few
     percent; its start's extra share brings the first sample's gain back to the same bank's
-    gain without noise, decaying with the time constant 1 / rate; ``start_gain=False``, an
-    explicit gamma, exact sensing, a law estimating the centre of mass and ctc-adaptive
-    have none; a start_gain other than a boolean is refused."""
+    gain without noise, decaying with the time constant 1 / rate, with the centre of mass
+    estimated too (the mass's gain alone); ``start_gain=False``, an explicit gamma, exact
+    sensing and ctc-adaptive have none; a start_gain other than a boolean is refused."""
     robot = load_robot("ur5", geometry=False)
     noise = EncoderSensor(1024, 1e-3).noise
     bank = default_motion(robot, 10.0, noise=noise).design.bank
@@ -109,11 +109,11 @@ def test_the_adaptive_sfc_starts_its_mass_gain_at_the_exact_sensing_value():
     assert noisy.gains[0] * (1.0 + noisy.start_boost) == pytest.approx(exact.gains[0],
                                                                         rel=1e-12)
     assert noisy.start_time == pytest.approx(1.0 / DEFAULT_SFC_ADAPTATION_RATE)
+    com = AdaptiveSFCController(robot, bank, frame="tool0", noise=noise, estimate_com=True)
+    assert com.start_boost == noisy.start_boost and com.gains[0] == noisy.gains[0]
     for law in (exact, AdaptiveSFCController(robot, bank, frame="tool0", noise=noise,
                                              start_gain=False),
                 AdaptiveSFCController(robot, bank, frame="tool0", noise=noise, gamma=1.0),
-                AdaptiveSFCController(robot, bank, frame="tool0", noise=noise,
-                                      estimate_com=True),
                 AdaptiveComputedTorqueController(robot, frame="tool0", noise=noise)):
         assert law.start_boost == 0.0
     with pytest.raises(SettingsError, match="start_gain"):

@@ -262,7 +262,9 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
     near-origin ``Kv``; the rest as :class:`AdaptiveComputedTorqueController`'s;
     ``blend_start`` fades a start error out of the reference (:class:`StartBlend`);
     ``start_gain`` starts the automatic mass gain under noise at its exact-sensing value
-    (docs/control.md#noise-rules)."""
+    (docs/control.md#noise-rules). With the centre of mass (or the 10 inertial parameters)
+    estimated, the payload's terms run along the desired motion and the fuzzy feedback acts
+    through the estimated mass at the frame's origin."""
 
     name = "sfc-adaptive"
     label = "sectorial fuzzy, adaptive"
@@ -291,16 +293,21 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
                             (SFC_NOISE_HALF_GAIN, SFC_NOISE_GAIN_POWER), estimate_inertia,
                             start_gain)
         n, p = robot.nv, self._p
-        if p == 1:  # the unit mass's column: one RNEA of a model holding only it
-            self._unit_model = _stacked(self.model, _column_models(robot, self._fid,
-                                                                   self._columns()))
-            self._unit_data = self._unit_model.createData()
-            self._bias_data = self._unit_model.createData()
+        #: The unit mass at the frame's origin: the mass's column (p = 1) and its noise bias.
+        self._unit_model = _stacked(self.model, _column_models(robot, self._fid,
+                                                               column_parameters((0, 0, 0), 1)))
+        self._unit_data = self._unit_model.createData()
+        self._bias_data = self._unit_model.createData()
+        if p == 1:
             self._column_slots = [(self._unit_model, 0, 1.0)]
-        else:  # Y_k = J' B(v, a - g) pi_k at the parent joint (J, B of the nominal RNEA's state)
+        else:  # the body regressor at the parent joint (docs/control.md#sfc-adaptive)
             self._parent = self.model.frames[self._fid].parentJoint
-            self._jacobian_data = self.model.createData()
+            self._jacobian_data, self._desired_data = (self.model.createData() for _ in range(2))
             self._column_rows = self._rows = np.empty((p, INERTIA_COLUMNS))
+            #: The unit mass at the origin as a spatial inertia in the parent joint's frame
+            #: [kg, kg m, kg m^2 per kg]: the feedback's inertia, M_o = J' I_o J.
+            self._origin_inertia = column_inertia(robot, self._fid, column_parameters(
+                (0, 0, 0), 1)[0]).matrix()
             self._rows_body, self._columns_y = np.empty((p, 6)), np.empty((p, n))
             self._set_columns()
         #: The bound of sat(s) per joint [rad/s]: s at the corner of the innermost cell.
@@ -311,13 +318,27 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         self._payload_terms = self._bind_estimator(self._s_sat, self.sliding_bound,
                                                    np.zeros(n)).sfc_step
         #: Per joint ``E[da ds]`` [rad^2/s^3] of the noise whose bias the mass's update is rid
-        #: of (None: exact sensing, or more than the mass estimated: docs/control.md#noise-rules).
-        self.noise_correlation = noise_correlation(noise, kp, kv, self.lam) if p == 1 else None
+        #: of (None: exact sensing; docs/control.md#noise-rules).
+        self.noise_correlation = noise_correlation(noise, kp, kv, self.lam)
 
     def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
-                  v_d: npt.ArrayLike) -> np.ndarray:
-        """The regressor as the law evaluates it, at ``(q, v, v, a)`` (:meth:`_regressor`)."""
-        return self._regressor(q, v, v, a, v_d)
+                  v_d: npt.ArrayLike, a_d: npt.ArrayLike | None = None) -> np.ndarray:
+        """The regressor as the law evaluates it (NumPy reference, :meth:`_regressor`): at
+        ``(q, v, v, a)`` for the mass alone; with more estimated, the payload's columns at
+        ``(q, v_d, v_d, a_d)`` [rad/s, rad/s^2] and the mass's also ``M_o(q) (a - a_d)``,
+        ``M_o`` the unit mass at the frame's origin (``a_d`` required)."""
+        if self._p == 1:
+            return self._regressor(q, v, v, a, v_d)
+        if a_d is None:
+            raise SettingsError("regressor: a_d: expected the desired acceleration [rad/s^2] "
+                                "with the centre of mass estimated, received None",
+                                field="a_d", value=None)
+        y = self._regressor(q, v_d, v_d, a_d, v_d)
+        rest, phi = np.zeros(self.robot.nv), np.asarray(a, dtype=float) - np.asarray(a_d)
+        unit = [estimate_regressor(self.robot, self.frame, q, rest, rest, x,
+                                   estimate_friction=False)[:, 0] for x in (phi, rest)]
+        y[:, 0] += unit[0] - unit[1]  # M_o phi: the gravity drops out
+        return y
 
     def reset(self, dt: float) -> None:
         """Start a run sampled every ``dt`` [s]: the estimate and the start's blend anew."""
@@ -345,15 +366,26 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         tau = pin.rnea(self.model, self.data, q, v, a)
         if self._p == 1:  # the unit mass's RNEA (size nv)
             y = pin.rnea(self._unit_model, self._unit_data, q, v, a)
-            if self.noise_correlation is not None and self._sample_count % BIAS_SAMPLES == 0:
-                self._bias[0] = self._mass_bias(q)
-            self._sample_count += 1
-        else:  # the body regressor at the nominal RNEA's v and a - g, the parent's Jacobian
-            body = pin.jointBodyRegressor(self.model, self.data, self._parent)
-            jac = pin.computeJointJacobian(self.model, self._jacobian_data, q, self._parent)
-            y = np.dot(np.dot(self._rows, body.T, out=self._rows_body), jac,
-                       out=self._columns_y).reshape(-1)
+        else:
+            y = self._body_columns(q, a, v_d, a_d)
+        if self.noise_correlation is not None and self._sample_count % BIAS_SAMPLES == 0:
+            self._bias[0] = self._mass_bias(q)
+        self._sample_count += 1
         return tau, self._payload_terms(tau, y, e, v, v_d)
+
+    def _body_columns(self, q: np.ndarray, a: np.ndarray, v_d: np.ndarray,
+                      a_d: np.ndarray) -> np.ndarray:
+        """The p payload columns, stacked (size p nv) [N m per parameter]: the feed-forward of
+        the desired motion, ``J' B(v_p, a_p - g) pi_k`` at ``(q, v_d, a_d)``, plus the feedback
+        ``Phi = a - a_d`` [rad/s^2] through the unit mass at the frame's origin, ``M_o Phi =
+        J' I_o J Phi`` (docs/control.md#sfc-adaptive)."""
+        model, parent = self.model, self._parent
+        pin.rnea(model, self._desired_data, q, v_d, a_d)
+        body = pin.jointBodyRegressor(model, self._desired_data, parent)
+        jac = pin.computeJointJacobian(model, self._jacobian_data, q, parent)
+        y = np.dot(np.dot(self._rows, body.T, out=self._rows_body), jac, out=self._columns_y)
+        y += jac.T @ (self._origin_inertia @ (jac @ (a - a_d)))  # every row: Y_k = y_k - y_0
+        return y.reshape(-1)
 
     def _mass_bias(self, q: np.ndarray) -> float:
         """The mass's update bias at ``q`` [rad]: ``a`` and ``s`` take the same estimates'

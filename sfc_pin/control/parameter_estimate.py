@@ -334,7 +334,7 @@ class ParameterEstimator:
         start_gain = flag("start_gain", start_gain, numpy=True)
         if gamma is None:
             gamma = adaptation_gain(robot, self.frame, stiffness, rate) * factor
-            if start_gain and not self.estimates_com:  # the mass alone: docs/control.md
+            if start_gain:  # the mass's gain alone: docs/control.md#noise-rules
                 self.start_boost = 1.0 / factor - 1.0
         self.gamma = number("gamma", gamma, low=0, unit="[kg s^2/m^2]")
         bounds = (0.0, float(sum(inertia.mass for inertia in robot.model.inertias))) \
