@@ -11,7 +11,7 @@ error after an event and the time until every joint is back under 0.5 deg. With
 --thresholds, prints instead, per robot and law, the first encoder resolution, drop rate and
 extra friction on the scanned ladders at which the run is no longer ok. With --estimate-com,
 the adaptive laws also estimate the payload's centre of mass, and their cells give how far
-its estimate ends from the truth."""
+its estimate ends from the truth (while a payload is held at the end)."""
 
 from __future__ import annotations
 
@@ -89,9 +89,11 @@ def cell(outcome: RunOutcome) -> str:
     saturated = outcome.metrics.saturated_any
     if saturated > 0.01:
         notes.append(f"{saturated:.0%} sat.")
+    imp = outcome.spec.imperfections
+    held = imp.payload_schedule[-1][1] if imp.payload_schedule else imp.payload  # at the end
     com = outcome.to_dict().get("adaptive", {}).get("final_com_m")
-    if com is not None:
-        truth = outcome.spec.imperfections.payload_com
+    if com is not None and held > 0:  # no payload, no centre of mass
+        truth = imp.payload_com
         notes.append(f"c {1e3 * float(np.linalg.norm(np.subtract(com, truth))):.2g} mm off")
     events = [t for t, _ in outcome.spec.imperfections.payload_schedule if t > 0]
     if events:

@@ -57,7 +57,8 @@ def test_estimate_com_reaches_the_adaptive_laws_and_their_cells():
     """``spec_for(estimate_com=True)`` asks the adaptive laws alone for the centre of mass
     (a law that estimates nothing would refuse it); an adaptive cell then ends with the
     distance [mm] from its final estimate to the case's centre of mass, 10 cm off the frame
-    (1 s, ctc-adaptive, the UR5)."""
+    (1 s, ctc-adaptive, the UR5), and has no such note when the run ends with no payload
+    held (the events case, 8.5 s)."""
     runs, imperfect = stress_matrix.CASES["--payload-com 0,0,0.1"]
     assert stress_matrix.spec_for("ur5", "sfc", runs, imperfect, 1.0, True).estimate_com is False
     spec = stress_matrix.spec_for("ur5", "ctc-adaptive", runs, imperfect, 1.0, True)
@@ -68,6 +69,9 @@ def test_estimate_com_reaches_the_adaptive_laws_and_their_cells():
     assert stress_matrix.cell(outcome).endswith(f"c {off:.2g} mm off)")
     assert "mm off" not in stress_matrix.cell(execute(stress_matrix.spec_for(
         "ur5", "ctc-adaptive", runs, imperfect, 1.0)))
+    runs, imperfect = stress_matrix.CASES["payload events, --duration 12"]  # put down at 8 s
+    assert "mm off" not in stress_matrix.cell(execute(stress_matrix.spec_for(
+        "ur5", "ctc-adaptive", runs, imperfect, 8.5, True)))
 
 
 def test_hold_any_robot_asks_only_the_adaptive_laws_for_the_centre_of_mass():
