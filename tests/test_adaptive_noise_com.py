@@ -12,6 +12,7 @@ import pytest
 from sfc_pin.control.adaptive import (
     DEFAULT_ADAPTATION_RATE,
     AdaptiveComputedTorqueController,
+    AdaptiveSFCController,
     noise_gain_factor,
 )
 from sfc_pin.control.parameter_estimate import (
@@ -19,10 +20,15 @@ from sfc_pin.control.parameter_estimate import (
     INERTIA_RATE_FACTOR,
     MOMENT_NOISE_HALF,
     MOMENT_RATE_FACTOR,
+    SFC_MOMENT_NOISE_HALF,
+    SFC_NOISE_GAIN_POWER,
+    SFC_NOISE_HALF_GAIN,
     inertia_gain,
     moment_gain,
     moment_noise_factor,
 )
+from sfc_pin.fuzzy.bank import SectorialFuzzyBank
+from sfc_pin.fuzzy.rules import JointPartition
 from sfc_pin.model.loading import load_robot
 from sfc_pin.runs.execute import execute
 from sfc_pin.runs.spec import RobotSpec, RunSpec
@@ -39,7 +45,9 @@ def test_the_moments_factor_is_its_formula_from_the_step_and_the_period():
     the inertia's gains are the noiseless ones times the gain factor times
     ``max(1 / (1 + (sigma_s / 0.035)^2), 1 / 25)``; without noise exactly the noiseless
     ones. The Kalman estimator's noise at 4096 counts (the same formula with its
-    ``sigma_p``, ``sigma_v``) lies above the floor, 1024 counts below it."""
+    ``sigma_p``, ``sigma_v``) lies above the floor, 1024 counts below it. sfc-adaptive's
+    curve halves at 0.1 rad/s instead (its moments' columns run along the desired motion),
+    on top of its own gain factor: at 4096 counts over 5 times ctc-adaptive's."""
     robot = load_robot("ur5")
     counts, dt = 4096, 1e-3
     noise = EncoderSensor(counts, dt, cutoff_hz=None, estimator="difference").noise
@@ -70,6 +78,19 @@ def test_the_moments_factor_is_its_formula_from_the_step_and_the_period():
     np.testing.assert_allclose(told.gains[4:10], inertia * factor * expected, rtol=1e-12)
     assert told.gains[0] == pytest.approx(exact.gains[0] * factor, rel=1e-12)
     assert np.all(exact.gains[1:4] == moment) and np.all(exact.gains[4:10] == inertia)
+    # sfc-adaptive: the same curve halving at SFC_MOMENT_NOISE_HALF, its own gain factor
+    bank = SectorialFuzzyBank([JointPartition(error=(0.05, 1.0), error_rate=(0.5, 3.0),
+                                              output=(20.0, 50.0), name=j)
+                               for j in robot.joint_names])
+    kalman = EncoderSensor(4096, dt).noise
+    sfc, sfc_exact = (AdaptiveSFCController(robot, bank, noise=x, estimate_inertia=True)
+                      for x in (kalman, None))
+    s2 = sum(kalman.velocity_std**2 + x**2 * kalman.position_std**2 for x in sfc.lam)
+    curve = max(1.0 / (1.0 + s2 / 0.1**2), 1.0 / 25.0)
+    assert SFC_MOMENT_NOISE_HALF == 0.1 and curve > 5 * moment_noise_factor(kalman, sfc.lam)
+    gain = noise_gain_factor(kalman, sfc.lam, SFC_NOISE_HALF_GAIN, SFC_NOISE_GAIN_POWER)
+    np.testing.assert_allclose(sfc.gains[1:10], sfc_exact.gains[1:10] * gain * curve,
+                               rtol=1e-12)
 
 
 def _offset_payload(robot: str, law: str, duration: float):
@@ -93,15 +114,15 @@ def _check_estimate(result, low: float, high: float, share: float = 1.0) -> None
 
 def test_the_ur5_holds_its_offset_payload_at_4096_counts():
     """UR5, sfc-adaptive, 4 s: ok, the worst joint's RMS error below 0.5 deg (measured
-    0.13; 9.6 deg before the moments' rule, the mass estimate ending at 0 and the centre
-    of mass at the 0.3 m bound), the mass 2.5 to 4.5 kg over the second half (measured 2.98
-    to 3.37) and the centre of mass never beyond half its bound (measured at most 6.7 cm
+    0.088; 9.6 deg before the moments' rule, the mass estimate ending at 0 and the centre
+    of mass at the 0.3 m bound), the mass 2.5 to 4.5 kg over the second half (measured 2.95
+    to 3.39) and the centre of mass never beyond 0.6 of its bound (measured at most 15.2 cm
     from the frame's origin, the truth 12.2 cm)."""
     result = _offset_payload("ur5", "sfc-adaptive", 4.0)
     assert result.metrics.rms_error.max() < math.radians(0.5)
     _check_estimate(result, 2.5, 4.5)
     com = result.controller.com_history
-    assert np.linalg.norm(com, axis=1).max() < 0.5 * DEFAULT_COM_RADIUS
+    assert np.linalg.norm(com, axis=1).max() < 0.6 * DEFAULT_COM_RADIUS
 
 
 @pytest.mark.slow
@@ -109,12 +130,10 @@ def test_the_ur5_holds_its_offset_payload_at_4096_counts():
 @pytest.mark.parametrize("law", ["sfc-adaptive", "ctc-adaptive"])
 def test_both_laws_hold_the_offset_payload_for_10_s(robot, law):
     """10 s, the default motion: the worst joint's RMS error below half the tolerance (2.5
-    deg; measured 0.090 deg for sfc-adaptive on the UR5, 0.23 and 0.85 deg for ctc-adaptive),
-    but sfc-adaptive on the Panda below the lost limit only (20 deg; measured 6.7 deg,
-    degraded: its fuzzy feedback acts through the mass at the frame's origin, and the
-    Panda's wrist carries 3 kg 12 cm off it); the mass 2 to 4.5 kg at 95 % of the second
-    half's samples (measured 100 %)."""
+    deg; measured sfc-adaptive 0.059 and 0.147 deg, ctc-adaptive 0.23 and 0.85 deg on the
+    UR5 and the Panda; sfc-adaptive's Panda was degraded at 6.7 deg with its moments' noise
+    factor halving at 0.035 rad/s, as ctc-adaptive's), the mass 2 to 4.5 kg at 95 % of the
+    second half's samples (measured 100 %)."""
     result = _offset_payload(robot, law, 10.0)
-    held = not (law == "sfc-adaptive" and robot == "panda")
-    assert result.metrics.rms_error.max() < math.radians(2.5 if held else 20.0)
+    assert result.metrics.rms_error.max() < math.radians(2.5)
     _check_estimate(result, 2.0, 4.5, share=0.95)

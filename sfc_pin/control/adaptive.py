@@ -21,6 +21,7 @@ from sfc_pin.control.parameter_estimate import (
     FRICTION_SIGN_VELOCITY,
     LEAKAGE_SHARE,
     NOISE_HALF_GAIN,
+    SFC_MOMENT_NOISE_HALF,
     SFC_NOISE_GAIN_POWER,
     SFC_NOISE_HALF_GAIN,
     ParameterEstimator,
@@ -291,7 +292,7 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
                             mass_bounds, initial_mass, freeze_when_saturated, dead_zone,
                             leakage, noise, estimate_friction, estimate_com, com_radius,
                             (SFC_NOISE_HALF_GAIN, SFC_NOISE_GAIN_POWER), estimate_inertia,
-                            start_gain)
+                            start_gain, SFC_MOMENT_NOISE_HALF)
         n, p = robot.nv, self._p
         #: The unit mass at the frame's origin: the mass's column (p = 1) and its noise bias.
         self._unit_model = _stacked(self.model, _column_models(robot, self._fid,

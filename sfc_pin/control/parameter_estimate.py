@@ -24,7 +24,8 @@ __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTIO
            "FRICTION_SIGN_VELOCITY", "FRICTION_VELOCITY_SCALE", "FRICTION_ZONE_SIGMAS",
            "INERTIA_ACCELERATION_SCALE", "INERTIA_RATE_FACTOR", "LEAKAGE_SHARE",
            "MOMENT_NOISE_FLOOR", "MOMENT_NOISE_HALF", "MOMENT_RATE_FACTOR", "NOISE_HALF_GAIN",
-           "SFC_NOISE_GAIN_POWER", "SFC_NOISE_HALF_GAIN", "START_GAIN_TIME", "ParameterEstimate",
+           "SFC_MOMENT_NOISE_HALF", "SFC_NOISE_GAIN_POWER", "SFC_NOISE_HALF_GAIN",
+           "START_GAIN_TIME", "ParameterEstimate",
            "adaptation_gain", "column_basis", "column_parameters", "friction_bounds",
            "friction_dead_zone", "friction_gains", "friction_sign_width", "inertia_gain",
            "moment_gain", "moment_noise_factor", "noise_correlation", "noise_dead_zone",
@@ -59,6 +60,8 @@ FRICTION_VELOCITY_SCALE = 1.0
 MOMENT_RATE_FACTOR = 5.0
 #: Sliding-variable noise [rad/s] halving the moments' and inertia's gains beyond the others'.
 MOMENT_NOISE_HALF = 0.035
+#: The same for sfc-adaptive [rad/s], whose moments' columns run along the desired motion.
+SFC_MOMENT_NOISE_HALF = 0.1
 #: That factor's floor: the moments then adapt at 1 / MOMENT_RATE_FACTOR of the law's rate.
 MOMENT_NOISE_FLOOR = 1.0 / MOMENT_RATE_FACTOR**2
 #: The frame's angular acceleration [rad/s^2] the rotational inertia's gains are sized for.
@@ -179,9 +182,12 @@ def noise_gain_factor(noise: SensorNoise | None, lam: npt.ArrayLike,
     return 1.0 / (1.0 + (sliding_noise(noise, lam) / half) ** power)
 
 
-def moment_noise_factor(noise: SensorNoise | None, lam: npt.ArrayLike) -> float:
-    """The moments' and inertia's factor on top of :func:`noise_gain_factor` (noise rules)."""
-    return max(noise_gain_factor(noise, lam, MOMENT_NOISE_HALF, 2), MOMENT_NOISE_FLOOR)
+def moment_noise_factor(noise: SensorNoise | None, lam: npt.ArrayLike,
+                        half: float = MOMENT_NOISE_HALF) -> float:
+    """The moments' and inertia's factor on top of :func:`noise_gain_factor`, ``1 / (1 +
+    (sigma_s / half)^2)`` but no less than :data:`MOMENT_NOISE_FLOOR`, ``half`` [rad/s]
+    (noise rules)."""
+    return max(noise_gain_factor(noise, lam, half, 2), MOMENT_NOISE_FLOOR)
 
 
 def noise_correlation(noise: SensorNoise | None, kp: npt.ArrayLike, kv: npt.ArrayLike,
@@ -314,7 +320,8 @@ class ParameterEstimator:
                        leakage: float | None, noise: SensorNoise | None, estimate_friction: bool,
                        estimate_com: bool, com_radius: float,
                        noise_gain: tuple[float, float] = (NOISE_HALF_GAIN, 1.0),
-                       estimate_inertia: bool = False, start_gain: bool = False) -> None:
+                       estimate_inertia: bool = False, start_gain: bool = False,
+                       moment_half: float = MOMENT_NOISE_HALF) -> None:
         self.frame = tip_frame(robot) if frame is None else frame
         self._fid = robot.frame_id(self.frame, moving=True, what="payload frame")
         if noise is not None and not isinstance(noise, SensorNoise):
@@ -328,7 +335,7 @@ class ParameterEstimator:
         #: The sensor noise the defaults were sized for (None: exact measurements).
         self.noise = noise
         factor = noise_gain_factor(noise, self.lam, *noise_gain)
-        moments = factor * moment_noise_factor(noise, self.lam)
+        moments = factor * moment_noise_factor(noise, self.lam, moment_half)
         #: The mass gain's extra share at the start [1] (0: none) and its time constant [s].
         self.start_boost, self.start_time = 0.0, START_GAIN_TIME / rate
         start_gain = flag("start_gain", start_gain, numpy=True)
