@@ -95,7 +95,7 @@ def cell(outcome: RunOutcome) -> str:
     if com is not None and held > 0:  # no payload, no centre of mass
         truth = imp.payload_com
         notes.append(f"c {1e3 * float(np.linalg.norm(np.subtract(com, truth))):.2g} mm off")
-    events = [t for t, _ in outcome.spec.imperfections.payload_schedule if t > 0]
+    events = [t for t, _ in imp.payload_schedule if t > 0]
     if events:
         result = outcome.result
         after = event_recovery(result.t, result.error, events, BOUND)

@@ -294,9 +294,9 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
                             (SFC_NOISE_HALF_GAIN, SFC_NOISE_GAIN_POWER), estimate_inertia,
                             start_gain, SFC_MOMENT_NOISE_HALF)
         n, p = robot.nv, self._p
-        #: The unit mass at the frame's origin: the mass's column (p = 1) and its noise bias.
-        self._unit_model = _stacked(self.model, _column_models(robot, self._fid,
-                                                               column_parameters((0, 0, 0), 1)))
+        origin = column_parameters((0, 0, 0), 1)  # the unit mass at the frame's origin
+        #: A model holding only that unit mass: the mass's column (p = 1) and its noise bias.
+        self._unit_model = _stacked(self.model, _column_models(robot, self._fid, origin))
         self._unit_data = self._unit_model.createData()
         self._bias_data = self._unit_model.createData()
         if p == 1:
@@ -307,8 +307,7 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
             self._column_rows = self._rows = np.empty((p, INERTIA_COLUMNS))
             #: The unit mass at the origin as a spatial inertia in the parent joint's frame
             #: [kg, kg m, kg m^2 per kg]: the feedback's inertia, M_o = J' I_o J.
-            self._origin_inertia = column_inertia(robot, self._fid, column_parameters(
-                (0, 0, 0), 1)[0]).matrix()
+            self._origin_inertia = column_inertia(robot, self._fid, origin[0]).matrix()
             self._rows_body, self._columns_y = np.empty((p, 6)), np.empty((p, n))
             self._set_columns()
         #: The bound of sat(s) per joint [rad/s]: s at the corner of the innermost cell.
