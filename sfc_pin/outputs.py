@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from sfc_pin.errors import OutputError
+from sfc_pin.stops import held_stops
 
 __all__ = ["OutputSet", "atomic_path", "check_target", "dumps_json", "json_safe", "write_json",
            "write_text", "write_with"]
@@ -68,13 +69,14 @@ def check_target(path: PathLike, *, field: str = "output", make_parents: bool = 
         what = "does not exist" if ancestor.is_dir() else "is not a folder" \
             if ancestor == folder else f"is under {ancestor}, which is not a folder"
         raise refused(f"cannot write {text}: the folder {folder} {what}")
-    try:  # a probe: a file can be made there
-        fd, tmp = tempfile.mkstemp(prefix=".sfc-pin-probe.", dir=ancestor)
-    except OSError as exc:
-        raise refused(f"cannot write {text}: no file can be created in {ancestor} "
-                      f"({exc.strerror or exc})") from exc
-    os.close(fd)
-    os.unlink(tmp)
+    with held_stops():  # a probe, made and removed whole: a file can be made there
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=".sfc-pin-probe.", dir=ancestor)
+        except OSError as exc:
+            raise refused(f"cannot write {text}: no file can be created in {ancestor} "
+                          f"({exc.strerror or exc})") from exc
+        os.close(fd)
+        os.unlink(tmp)
     return _Target(given, real, in_place=False)
 
 
@@ -116,7 +118,8 @@ class OutputSet:
             return self._staged[key]
         folder = key.parent
         if target.in_place:  # staged in a scratch folder, removed whole with what it holds
-            self._scratch = self._scratch or Path(tempfile.mkdtemp(prefix="sfc-pin-out."))
+            with held_stops():  # a stop between its making and its record would leave it
+                self._scratch = self._scratch or Path(tempfile.mkdtemp(prefix="sfc-pin-out."))
             folder = self._scratch
         elif not folder.is_dir():  # the missing folders are removed again by discard
             missing = [p for p in (folder, *folder.parents) if not p.exists()]
@@ -127,13 +130,15 @@ class OutputSet:
                                   f"{exc.strerror or exc}", field="output",
                                   value=str(target.path)) from exc
             self._created.extend(missing)
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{key.name}.", suffix=key.suffix, dir=folder)
-        except OSError as exc:
-            raise OutputError(f"cannot write {target.path}: {exc.strerror or exc}",
-                              field="output", value=str(target.path)) from exc
-        os.close(fd)
-        self._staged[key] = Path(tmp)
+        with held_stops():  # a stop between the file's making and its record would leave it
+            try:
+                fd, tmp = tempfile.mkstemp(prefix=f".{key.name}.", suffix=key.suffix,
+                                           dir=folder)
+            except OSError as exc:
+                raise OutputError(f"cannot write {target.path}: {exc.strerror or exc}",
+                                  field="output", value=str(target.path)) from exc
+            self._staged[key] = Path(tmp)
+            os.close(fd)
         return Path(tmp)
 
     def write_text(self, path: PathLike, text: str) -> None:

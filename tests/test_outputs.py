@@ -6,7 +6,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import stat
+import tempfile
 import threading
 
 import numpy as np
@@ -14,6 +16,7 @@ import pytest
 
 from sfc_pin import outputs
 from sfc_pin.errors import OutputError, SfcPinError
+from sfc_pin.stops import handled_stops
 
 
 def _leftovers(folder):
@@ -212,3 +215,27 @@ def test_json_never_nan_or_infinity(tmp_path):
     parsed = json.loads(text, parse_constant=strict)
     assert parsed == {"a": None, "b": [None, 1.0, None], "c": None, "d": [1.0, None],
                       "e": 3}
+
+
+@pytest.mark.parametrize("call", [1, 2])  # the folder's probe, then the staged file
+def test_a_stop_as_a_temporary_file_is_made_leaves_nothing(tmp_path, monkeypatch, call):
+    """Ctrl-C landing just after a temporary file is made, before it is removed or recorded
+    (the window a SIGTERM hit under load while `reproduce` wrote its figures): the stop is
+    held until the file is removed or recorded, so nothing is left in the folder."""
+    real, made = tempfile.mkstemp, []
+
+    def make_then_stop(*args, **kwargs):
+        made.append(real(*args, **kwargs))
+        if len(made) == call:
+            os.kill(os.getpid(), signal.SIGINT)  # its handler runs before this returns
+        return made[-1]
+
+    monkeypatch.setattr(tempfile, "mkstemp", make_then_stop)
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)  # as a command has it
+    try:
+        with pytest.raises(KeyboardInterrupt), handled_stops():
+            outputs.write_text(tmp_path / "a.txt", "never")
+    finally:
+        signal.signal(signal.SIGINT, before)
+    assert len(made) == call
+    assert list(tmp_path.iterdir()) == []
