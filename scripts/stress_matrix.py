@@ -11,7 +11,8 @@ error after an event and the time until every joint is back under 0.5 deg. With
 --thresholds, prints instead, per robot and law, the first encoder resolution, drop rate and
 extra friction on the scanned ladders at which the run is no longer ok. With --estimate-com,
 the adaptive laws also estimate the payload's centre of mass, and their cells give how far
-its estimate ends from the truth (while a payload is held at the end)."""
+its estimate ends from the truth (while a payload is held at the end). With
+--velocity-estimator NAME, the cases with an encoder use that estimator."""
 
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ from sfc_pin.runs.spec import RobotSpec, RunSpec
 from sfc_pin.simulation.imperfections import Imperfections
 from sfc_pin.simulation.payload_schedule import parse_schedule
 from sfc_pin.simulation.recovery import event_recovery
+from sfc_pin.simulation.sensing import velocity_estimator_names
 
 #: robot -> (payload frame, payload [kg], payload schedule of the events case).
 ROBOTS = {"ur5": ("tool0", 5.0, "0:0,3:5,8:0"), "panda": ("panda_hand_tcp", 3.0, "0:0,3:3,8:0")}
@@ -59,12 +61,16 @@ BOUND = math.radians(0.5)
 
 
 def spec_for(robot: str, law: str, runs: dict[str, Any], imperfect: dict[str, Any],
-             duration: float | None = None, estimate_com: bool = False) -> RunSpec:
+             duration: float | None = None, estimate_com: bool = False,
+             estimator: str | None = None) -> RunSpec:
     """The run of ``law`` on ``robot`` carrying its payload, changed by ``runs`` (RunSpec
     fields) and ``imperfect`` (Imperfections fields); ``duration`` [s] overrides both;
-    ``estimate_com`` asks an adaptive law for the centre of mass too."""
+    ``estimate_com`` asks an adaptive law for the centre of mass too; ``estimator`` is an
+    encoder's velocity estimator (None: the default)."""
     frame, mass, schedule = ROBOTS[robot]
     imperfect = dict(imperfect)
+    if estimator is not None and imperfect.get("encoder") is not None:
+        imperfect["velocity_estimator"] = estimator
     if estimate_com and law in ADAPTIVE:
         runs = {**runs, "estimate_com": True}
     if imperfect.get("payload_schedule") == "{schedule}":
@@ -107,38 +113,41 @@ def cell(outcome: RunOutcome) -> str:
 
 
 def matrix(robots: Sequence[str], cases: Sequence[str], duration: float | None,
-           estimate_com: bool = False) -> None:
+           estimate_com: bool = False, estimator: str | None = None) -> None:
     """Print the stress matrix's Markdown table."""
     print("| case | robot | " + " | ".join(f"`{law}`" for law in LAWS) + " |")
     print("|" + " --- |" * (2 + len(LAWS)))
     for case in cases:
         runs, imperfect = CASES[case]
         for robot in robots:
-            row = [cell(execute(spec_for(robot, law, runs, imperfect, duration, estimate_com)))
-                   for law in LAWS]
+            row = [cell(execute(spec_for(robot, law, runs, imperfect, duration, estimate_com,
+                                         estimator))) for law in LAWS]
             print(f"| `{case}` | {robot} | " + " | ".join(row) + " |", flush=True)
 
 
 def first_failure(robot: str, law: str, ladder: Sequence[Any], key: str,
-                  duration: float | None, estimate_com: bool = False) -> str:
+                  duration: float | None, estimate_com: bool = False,
+                  estimator: str | None = None) -> str:
     """The first level of ``ladder`` for the imperfection ``key`` at which the run is not
     ``ok`` (its verdict in brackets), or '> last level'."""
     for level in ladder:
         value = (level, level / 2) if key == "extra_friction" else level
-        outcome = execute(spec_for(robot, law, {}, {key: value}, duration, estimate_com))
+        outcome = execute(spec_for(robot, law, {}, {key: value}, duration, estimate_com,
+                                   estimator))
         verdict = outcome.judgement.verdict.value
         if verdict != "ok":
             return f"{level:g} ({verdict})"
     return f"> {ladder[-1]:g}"
 
 
-def thresholds(robots: Sequence[str], duration: float | None, estimate_com: bool = False) -> None:
+def thresholds(robots: Sequence[str], duration: float | None, estimate_com: bool = False,
+               estimator: str | None = None) -> None:
     """Print the thresholds table."""
     print("| robot | law | encoder [CPR] | drop rate | extra Coulomb friction [N m] |")
     print("| --- | --- | --- | --- | --- |")
     for robot in robots:
         for law in LAWS:
-            cells = [first_failure(robot, law, ladder, key, duration, estimate_com)
+            cells = [first_failure(robot, law, ladder, key, duration, estimate_com, estimator)
                      for ladder, key in ((ENCODERS, "encoder"), (DROP_RATES, "drop_rate"),
                                          (FRICTIONS, "extra_friction"))]
             print(f"| {robot} | `{law}` | " + " | ".join(cells) + " |", flush=True)
@@ -154,6 +163,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="print the thresholds at which each law stops being ok instead")
     parser.add_argument("--estimate-com", action="store_true",
                         help="the adaptive laws estimate the payload's centre of mass too")
+    parser.add_argument("--velocity-estimator", choices=velocity_estimator_names(),
+                        metavar="NAME", help="the encoder cases' velocity estimator: "
+                        + ", ".join(velocity_estimator_names()) + " (default: the package's)")
     parser.add_argument("--quick", action="store_true",
                         help="the UR5, two cases, 1 s runs (a check that the script runs)")
     args = parser.parse_args(argv)
@@ -163,9 +175,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.cases = ["--encoder 4096", "--drop-rate 0.01 --jitter 0.0003"]
     np.seterr(all="ignore")
     if args.thresholds:
-        thresholds(args.robots, duration, args.estimate_com)
+        thresholds(args.robots, duration, args.estimate_com, args.velocity_estimator)
     else:
-        matrix(args.robots, args.cases, duration, args.estimate_com)
+        matrix(args.robots, args.cases, duration, args.estimate_com, args.velocity_estimator)
     return 0
 
 

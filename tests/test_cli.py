@@ -381,7 +381,7 @@ def test_reproduce_bad_duration(tmp_path):
     (["--payload-frame", "gripper"], "payload frame 'gripper' not found"),
     (["--encoder", "0"], "integer >= 2"),
     (["--encoder", "4096", "--velocity-estimator", "median"],
-     "velocity estimator 'median' unknown; estimators are: kalman, difference"),
+     "velocity estimator 'median' unknown; estimators are: kalman, observer, difference"),
     (["--velocity-estimator", "kalman"], "estimator: only with an encoder"),
     (["--delay", "-3"], "delay"),
 ])

@@ -92,7 +92,7 @@ def test_unknown_frame_lists_the_frames(arm):
     ({"velocity_cutoff": 50.0}, SettingsError, "only with an encoder"),
     ({"velocity_estimator": "kalman"}, SettingsError, "estimator: only with an encoder"),
     ({"encoder": 1000, "velocity_estimator": "median"}, SettingsError,
-     "estimators are: kalman, difference"),
+     "estimators are: kalman, observer, difference"),
     ({"encoder": 1000, "velocity_estimator": "kalman", "velocity_cutoff": 50.0},
      SettingsError, "only with the difference estimator"),
     ({"delay": -1}, SettingsError, "delay"),

@@ -115,8 +115,8 @@ def test_a_factor_not_varied_records_the_key_in_its_row():
     ({"vary": {"drop_rate": [0.0, 1.0]}}, r"^vary\.drop_rate: drop rate: expected"),
     ({"vary": {"drop_rate": ["a", "b"]}}, r"^vary\.drop_rate: drop rate: expected"),
     ({"vary": {"velocity_estimator": ["kalman", "euler"]}},
-     r"^vary\.velocity_estimator: 'euler' is not a level: expected .*'kalman' or "
-     r"'difference'"),
+     r"^vary\.velocity_estimator: 'euler' is not a level: expected .*'kalman', "
+     r"'observer' or 'difference'"),
     ({"imperfections": {"extra_friction": "x"}}, r"^run\.imperfections\.extra_friction: "),
     ({"imperfections": {"jitter": 0.001}},
      r"^run\.imperfections\.jitter: jitter \[s\]: expected below"),

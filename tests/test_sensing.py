@@ -127,5 +127,5 @@ def test_difference_keeps_its_cutoff_and_the_delay_passes_the_noise():
 
 def test_unknown_estimator_is_refused():
     """A name that is no estimator is refused with the valid ones listed."""
-    with pytest.raises(SettingsError, match="estimators are: kalman, difference"):
+    with pytest.raises(SettingsError, match="estimators are: kalman, observer, difference"):
         EncoderSensor(CPR, DT, estimator="luenberger")

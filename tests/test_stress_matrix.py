@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sfc_pin.runs.execute import execute
@@ -51,6 +52,21 @@ def test_a_case_builds_the_run_it_names():
     friction = stress_matrix.spec_for("ur5", "ctc-adaptive",
                                       *stress_matrix.CASES["--extra-friction 3,2"])
     assert friction.imperfections.extra_friction == (3.0, 2.0)
+
+
+def test_the_estimator_reaches_only_the_encoder_cases():
+    """``spec_for(estimator="observer")`` sets the estimator of a case with an encoder (the
+    run then differs from the default one: 1 s, ctc-adaptive, the UR5 at 1024 counts) and
+    leaves a case without one as it is (ideal sensing takes no estimator)."""
+    runs, imperfect = stress_matrix.CASES["--encoder 1024"]
+    told = stress_matrix.spec_for("ur5", "ctc-adaptive", runs, imperfect, 1.0,
+                                  estimator="observer")
+    assert told.imperfections.velocity_estimator == "observer"
+    default = stress_matrix.spec_for("ur5", "ctc-adaptive", runs, imperfect, 1.0)
+    assert not np.array_equal(execute(told).result.tau, execute(default).result.tau)
+    runs, imperfect = stress_matrix.CASES["--extra-friction 1,0.5"]
+    ideal = stress_matrix.spec_for("ur5", "sfc", runs, imperfect, 1.0, estimator="observer")
+    assert ideal == stress_matrix.spec_for("ur5", "sfc", runs, imperfect, 1.0)
 
 
 def test_estimate_com_reaches_the_adaptive_laws_and_their_cells():

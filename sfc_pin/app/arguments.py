@@ -125,8 +125,10 @@ IMPERFECTION_OPTIONS = (
     ("--encoder", "CPR", "quantised positions, CPR counts per revolution (>= 2), and the "
                          "state estimated from them (--velocity-estimator)"),
     ("--velocity-estimator", "NAME", "how the encoder's positions become the measured state: "
-                                     "kalman (a Kalman filter per joint, the default) or "
-                                     "difference (a filtered backward difference)"),
+                                     "kalman (a Kalman filter per joint, the default), "
+                                     "observer (the same filter told the model's response "
+                                     "to the commanded torque) or difference (a filtered "
+                                     "backward difference)"),
     ("--velocity-cutoff", "HZ", "cut-off of the difference's velocity filter [Hz] (default "
                                 "200; implies --velocity-estimator difference)"),
     ("--delay", "N", "the controller sees each measurement N samples late (>= 0)"),

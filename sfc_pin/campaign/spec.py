@@ -46,8 +46,8 @@ FACTORS: dict[str, str] = {
                       "[N m], viscous [N m s/rad]) or a Coulomb number (viscous 0), each >= 0",
     "jitter": "[s] each torque late by a random time up to it, >= 0 and below dt",
     "drop_rate": "probability that a sample's torque is missed, >= 0 and below 1",
-    "velocity_estimator": "how an encoder's positions become the state, levels 'kalman' or "
-                          "'difference' (samples with ideal sensing have none)",
+    "velocity_estimator": "how an encoder's positions become the state, levels 'kalman', "
+                          "'observer' or 'difference' (samples with ideal sensing have none)",
 }
 #: The level of the ``model`` factor that is the robot itself.
 ROBOT_ITSELF = "robot"

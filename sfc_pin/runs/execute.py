@@ -63,7 +63,7 @@ def build(spec: RunSpec, context: RobotContext) -> BuiltRun:
     """The run of ``spec`` on the prepared ``context``."""
     robot = context.robot
     imp = spec.imperfections
-    sensor = imp.sensor(spec.dt)
+    sensor = imp.sensor(spec.dt, robot)
     controller = make_controller(
         spec.controller, robot, context.bank, kp=_gain(spec.kp), kv=_gain(spec.kv),
         frame=imp.payload_frame, compensate=context.friction if spec.compensate_friction else None,

@@ -180,14 +180,16 @@ class Imperfections:
                           "friction the model does not know (Imperfections.friction_scale, "
                           "extra_friction)", FrictionScaleWarning, stacklevel=3)
 
-    def sensor(self, dt: float) -> sensing.Sensor:
-        """What the controller measures at period ``dt`` [s], ``delay`` samples late."""
+    def sensor(self, dt: float, robot: Robot | None = None) -> sensing.Sensor:
+        """What the controller measures at period ``dt`` [s], ``delay`` samples late; the
+        Kalman estimator is told the commanded torque through ``robot``'s model when given."""
         inner: sensing.Sensor = sensing.IdealSensor()
         if self.encoder is not None:
             cutoff = self.velocity_cutoff
             inner = sensing.EncoderSensor(
                 counts_per_rev=self.encoder, dt=dt, estimator=str(self.velocity_estimator),
-                cutoff_hz=sensing.DEFAULT_VELOCITY_CUTOFF if cutoff is None else cutoff)
+                cutoff_hz=sensing.DEFAULT_VELOCITY_CUTOFF if cutoff is None else cutoff,
+                robot=robot)
         return inner if self.delay == 0 else sensing.DelayedSensor(inner, self.delay)
 
     def to_dict(self, robot: Robot | None = None) -> dict[str, Any]:

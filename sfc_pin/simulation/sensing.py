@@ -8,10 +8,12 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 import scipy.linalg
 
 from sfc_pin.control.noise import SensorNoise
 from sfc_pin.errors import SettingsError
+from sfc_pin.model.robot import Robot
 from sfc_pin.values import integer, number
 
 __all__ = ["DEFAULT_VELOCITY_CUTOFF", "DEFAULT_VELOCITY_ESTIMATOR", "KALMAN_JERK_DENSITY",
@@ -20,8 +22,10 @@ __all__ = ["DEFAULT_VELOCITY_CUTOFF", "DEFAULT_VELOCITY_ESTIMATOR", "KALMAN_JERK
            "velocity_estimator_names"]
 
 DEFAULT_VELOCITY_CUTOFF = 200.0  #: Default cut-off of the difference's velocity filter [Hz].
-#: The encoder's estimators (Kalman per joint, filtered backward difference); the default.
-VELOCITY_ESTIMATORS, DEFAULT_VELOCITY_ESTIMATOR = ("kalman", "difference"), "kalman"
+#: The encoder's estimators (Kalman per joint; the same filter told the robot model's response
+#: to the commanded torque; filtered backward difference); the default.
+VELOCITY_ESTIMATORS = ("kalman", "observer", "difference")
+DEFAULT_VELOCITY_ESTIMATOR = "kalman"
 KALMAN_JERK_DENSITY = 1.25e4  #: The Kalman estimator's white-jerk density [rad^2/s^5].
 _Measurement = tuple[np.ndarray, np.ndarray]  # (positions [rad], velocities [rad/s])
 
@@ -38,6 +42,10 @@ class Sensor(ABC):
     @abstractmethod
     def measure(self, positions: np.ndarray, velocities: np.ndarray) -> _Measurement:
         """Measured (positions, velocities) from the true ones."""
+
+    def command(self, torque: np.ndarray) -> None:
+        """The torque [N m] or [N] commanded after this sample's measurement (unused here)."""
+        del torque  # only a sensor that predicts the motion takes it
 
     @property
     def noise(self) -> SensorNoise | None:
@@ -83,12 +91,16 @@ def _kalman(resolution: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.nd
 
 @dataclass
 class EncoderSensor(Sensor):
-    """An encoder's positions and an estimator's velocities (docs/method.md#imperfections)."""
+    """An encoder's positions and an estimator's velocities (docs/method.md#imperfections).
+    The "observer" is the Kalman filter whose acceleration is ``robot``'s forward dynamics of
+    the commanded torque (:meth:`command`) plus its third state, the acceleration the model
+    does not explain; the "kalman" filter's third state is the whole acceleration."""
 
     counts_per_rev: int  # an integer >= 2: positions rounded to q = 2 pi / it [rad] or [m]
     dt: float  # sample period [s]
     cutoff_hz: float | None = DEFAULT_VELOCITY_CUTOFF  # the difference's filter [Hz] (None: none)
-    estimator: str = DEFAULT_VELOCITY_ESTIMATOR  # "kalman" (per joint) or "difference"
+    estimator: str = DEFAULT_VELOCITY_ESTIMATOR  # "kalman", "observer" or "difference"
+    robot: Robot | None = None  # the observer's model of the commanded torque (others: unused)
 
     def __post_init__(self) -> None:
         integer("encoder counts per revolution", self.counts_per_rev, low=2, field="encoder")
@@ -100,10 +112,15 @@ class EncoderSensor(Sensor):
         self.resolution = 2.0 * np.pi / int(self.counts_per_rev)
         tau = 0.0 if self.cutoff_hz is None else 1.0 / (2.0 * np.pi * self.cutoff_hz)
         self._gain = self.dt / (tau + self.dt)
-        self._kalman = self.estimator == "kalman"
+        self._kalman = self.estimator != "difference"
         if self._kalman:
             self._f, self._k, self._covariance = _kalman(self.resolution, self.dt)
-        self.reset(np.zeros(0), np.zeros(0))
+        #: The model the commanded torque goes through (None: not the observer).
+        self._model = self.robot if self.estimator == "observer" else None
+        if self._model is not None:
+            self._data = self._model.model.createData()
+        self._last = self._vel = self._input = np.zeros(0)
+        self._state = np.zeros((3, 0))
 
     def quantise(self, positions: np.ndarray) -> np.ndarray:
         """Positions rounded to the encoder's resolution [rad]."""
@@ -123,16 +140,34 @@ class EncoderSensor(Sensor):
                            float(g * sigma**2 / dt))
 
     def reset(self, positions: np.ndarray, velocities: np.ndarray) -> None:
-        """Start at the quantised positions [rad], true velocities [rad/s], zero acceleration."""
+        """Start at the quantised positions [rad], true velocities [rad/s], zero acceleration;
+        SettingsError for the observer without a robot (its noise alone needs none)."""
+        if self.estimator == "observer" and self._model is None:
+            raise SettingsError("velocity estimator 'observer': it needs the robot's model "
+                                "(robot=...)", field="velocity_estimator", value=self.estimator)
         self._last = self.quantise(positions)
         self._vel = np.array(velocities, dtype=float)
         self._state = np.stack([self._last, self._vel, np.zeros_like(self._vel)])
+        self._input = np.zeros_like(self._vel)  # the model's acceleration [rad/s^2]
+
+    def command(self, torque: np.ndarray) -> None:
+        """Take the ``torque`` [N m] commanded after the last measurement: the model's forward
+        dynamics at the estimate is the next prediction's acceleration [rad/s^2]."""
+        robot = self._model
+        if robot is None:
+            return
+        x = self._state
+        q = x[0] if robot.nq == robot.nv else robot.configuration(x[0])
+        self._input = pin.aba(robot.model, self._data, q, x[1], torque)
 
     def measure(self, positions: np.ndarray, velocities: np.ndarray) -> _Measurement:
         """The estimated positions [rad] and velocities [rad/s] (new arrays)."""
         p = self.quantise(positions)
         if self._kalman:
             self._state = x = self._f @ self._state
+            if self._model is not None:
+                x[0] += 0.5 * self.dt * self.dt * self._input
+                x[1] += self.dt * self._input
             x += self._k[:, None] * (p - x[0])
             return x[0].copy(), x[1].copy()
         raw = (p - self._last) / self.dt
@@ -178,6 +213,10 @@ class DelayedSensor(Sensor):
             return p, v
         self._queue.append((np.array(p, dtype=float), np.array(v, dtype=float)))
         return self._queue[0]
+
+    def command(self, torque: np.ndarray) -> None:
+        """Pass the commanded ``torque`` [N m] on to the inner sensor, which measures now."""
+        self.inner.command(torque)
 
     @property
     def noise(self) -> SensorNoise | None:

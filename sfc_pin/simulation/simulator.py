@@ -161,6 +161,8 @@ def _loop(run: _Run, stop: StopCondition | None, progress: Progress | None, star
                            f"{exc}", True)
         if _clip(tau, cmd, asked, limit) < 0:
             return k + 1, f"the commanded torque is not a number at t = {run.t[k]:.4g} s", True
+        if not sensor.ideal:
+            sensor.command(tau)
         if stop is not None and stop(k, cmd):
             return k + 1, None, True
         if actuator is None:
