@@ -6,7 +6,9 @@ picked up and put down, a payload whose centre of mass is off its frame, missed 
 samples), for the default SFC, the adaptive SFC, computed torque and adaptive computed
 torque. Prints one Markdown row per case and robot: per law the worst joint's RMS error over
 the second half [deg], with its verdict when not ok (and the swing before the window when
-that is why) and its saturated share when above 1 %; for the payload events the largest
+that is why), its saturated share when above 1 % and, for the adaptive laws, the estimates
+more than 5 % off the truth over the second half (the payload's mass "m", the worst
+joint's viscous "fv" and Coulomb "fc" friction); for the payload events the largest
 error after an event and the time until every joint is back under 0.5 deg. With
 --thresholds, prints instead, per robot and law, the first encoder resolution, drop rate and
 extra friction on the scanned ladders at which the run is no longer ok. With --estimate-com,
@@ -58,6 +60,8 @@ DROP_RATES = (0.01, 0.02, 0.05, 0.1, 0.2, 0.4)
 FRICTIONS = (0.5, 1.0, 2.0, 3.0, 5.0, 10.0, 20.0)
 #: Back on track after an event: every joint's error under this [rad] (0.5 deg).
 BOUND = math.radians(0.5)
+#: An estimate's cell note: its second half's mean further than this share from the truth.
+ESTIMATE_SHARE = 0.05
 
 
 def spec_for(robot: str, law: str, runs: dict[str, Any], imperfect: dict[str, Any],
@@ -81,11 +85,38 @@ def spec_for(robot: str, law: str, runs: dict[str, Any], imperfect: dict[str, An
     return spec if duration is None else spec.with_changes(duration=duration)
 
 
+def estimate_notes(outcome: RunOutcome) -> list[str]:
+    """What an adaptive law's estimates miss over the second half (their mean against the
+    truth), when more than ESTIMATE_SHARE: the payload's mass [%] (a run whose payload and
+    link masses do not change), and the worst joint's viscous and Coulomb friction [%] (a run
+    with extra friction: the truth is the model's friction plus it)."""
+    mass = outcome.payload_estimate
+    if mass is None:
+        return []
+    imp, start = outcome.spec.imperfections, int(np.searchsorted(outcome.result.t,
+                                                                  outcome.spec.window_start))
+    notes = []
+    if imp.payload > 0 and not imp.payload_schedule and imp.mass_scale == 1.0:
+        off = float(np.mean(mass[start:])) / imp.payload - 1.0
+        if abs(off) > ESTIMATE_SHARE:
+            notes.append(f"m {100 * off:+.0f} %")
+    friction = getattr(outcome.controller, "friction_history", None)
+    if friction is not None and any(imp.extra_friction):
+        model = outcome.context.friction
+        coulomb, viscous = imp.extra_friction
+        for k, (what, truth) in enumerate((("fv", np.add(model.viscous, viscous)),
+                                           ("fc", np.add(model.coulomb, coulomb)))):
+            off = np.abs(np.mean(friction[start:, k], axis=0) / truth - 1.0)
+            if np.max(off) > ESTIMATE_SHARE:
+                notes.append(f"{what} {100 * float(np.max(off)):.0f} % off")
+    return notes
+
+
 def cell(outcome: RunOutcome) -> str:
     """The worst joint's RMS error over the second half [deg], its verdict when not ok (with
-    the largest swing before the window beyond the start's [deg] when that is a reason) and
-    its saturated share when above 1 %; for a run with payload events, its largest error
-    after an event [deg] and its slowest recovery [s]."""
+    the largest swing before the window beyond the start's [deg] when that is a reason), its
+    saturated share when above 1 % and :func:`estimate_notes`; for a run with payload
+    events, its largest error after an event [deg] and its slowest recovery [s]."""
     text = f"{math.degrees(float(outcome.metrics.rms_error.max())):.3g}"
     verdict = outcome.judgement.verdict.value
     notes = [] if verdict == "ok" else [verdict]
@@ -95,6 +126,7 @@ def cell(outcome: RunOutcome) -> str:
     saturated = outcome.metrics.saturated_any
     if saturated > 0.01:
         notes.append(f"{saturated:.0%} sat.")
+    notes += estimate_notes(outcome)
     imp = outcome.spec.imperfections
     held = imp.payload_schedule[-1][1] if imp.payload_schedule else imp.payload  # at the end
     com = outcome.to_dict().get("adaptive", {}).get("final_com_m")

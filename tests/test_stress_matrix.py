@@ -69,6 +69,39 @@ def test_the_estimator_reaches_only_the_encoder_cases():
     assert ideal == stress_matrix.spec_for("ur5", "sfc", runs, imperfect, 1.0)
 
 
+def _estimated(spec, mass, friction):
+    """An outcome-like record of ``spec``: 10 s at 1 ms, the mass history [kg] and the
+    friction history (samples, 2, 6) [N m s/rad], [N m] given, the UR5 model's friction (none)."""
+    from types import SimpleNamespace
+
+    from sfc_pin.model.friction import Friction
+
+    t = np.arange(10000) * 1e-3
+    controller = SimpleNamespace(friction_history=friction)
+    return SimpleNamespace(spec=spec, result=SimpleNamespace(t=t), payload_estimate=mass,
+                           controller=controller,
+                           context=SimpleNamespace(friction=Friction.none(6)))
+
+
+def test_estimate_notes_weigh_the_second_half_against_the_truth():
+    """The mass note is the second half's mean against the payload (5 kg, 4 kg from 5 s on:
+    -20 %), none within 5 % and none when the links' masses are scaled; the friction notes
+    are the worst joint's share off the extra friction (1 N m, 0.5 N m s/rad: a viscous
+    estimate of 0.25 on one joint is 50 % off, Coulomb 0.97 everywhere 3 %, no note)."""
+    runs, imperfect = stress_matrix.CASES["--extra-friction 1,0.5"]
+    spec = stress_matrix.spec_for("ur5", "sfc-adaptive", runs, imperfect)
+    mass = np.where(np.arange(10000) < 5000, 5.0, 4.0)
+    friction = np.empty((10000, 2, 6))
+    friction[:, 0], friction[:, 1] = 0.5, 0.97
+    friction[5000:, 0, 2] = 0.25
+    assert stress_matrix.estimate_notes(_estimated(spec, mass, friction)) == \
+        ["m -20 %", "fv 50 % off"]
+    close = np.where(np.arange(10000) < 5000, 1.0, 5.2)
+    assert stress_matrix.estimate_notes(_estimated(spec, close, friction)) == ["fv 50 % off"]
+    scaled = stress_matrix.spec_for("ur5", "sfc-adaptive", {}, {"mass_scale": 1.2})
+    assert stress_matrix.estimate_notes(_estimated(scaled, mass, None)) == []
+
+
 def test_estimate_com_reaches_the_adaptive_laws_and_their_cells():
     """``spec_for(estimate_com=True)`` asks the adaptive laws alone for the centre of mass
     (a law that estimates nothing would refuse it); an adaptive cell then ends with the
