@@ -125,7 +125,7 @@ def cell(outcome: RunOutcome) -> str:
         notes.append(f"swing {math.degrees(float(swing.max())):.3g}")
     saturated = outcome.metrics.saturated_any
     if saturated > 0.01:
-        notes.append(f"{saturated:.0%} sat.")
+        notes.append(f"{100 * saturated:.3g} % sat.")
     notes += estimate_notes(outcome)
     imp = outcome.spec.imperfections
     held = imp.payload_schedule[-1][1] if imp.payload_schedule else imp.payload  # at the end
