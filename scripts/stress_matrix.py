@@ -89,7 +89,8 @@ def estimate_notes(outcome: RunOutcome) -> list[str]:
     """What an adaptive law's estimates miss over the second half (their mean against the
     truth), when more than ESTIMATE_SHARE: the payload's mass [%] (a run whose payload and
     link masses do not change), and the worst joint's viscous and Coulomb friction [%] (a run
-    with extra friction: the truth is the model's friction plus it)."""
+    with extra friction: the truth is the model's friction plus it; a joint whose truth is
+    none is left out)."""
     mass = outcome.payload_estimate
     if mass is None:
         return []
@@ -101,13 +102,14 @@ def estimate_notes(outcome: RunOutcome) -> list[str]:
         if abs(off) > ESTIMATE_SHARE:
             notes.append(f"m {100 * off:+.0f} %")
     friction = getattr(outcome.controller, "friction_history", None)
-    if friction is not None and any(imp.extra_friction):
+    if friction is not None and imp.adds_friction:
         model = outcome.context.friction
-        coulomb, viscous = imp.extra_friction
+        coulomb, viscous = imp.extra_friction_of(outcome.context.robot)
         for k, (what, truth) in enumerate((("fv", np.add(model.viscous, viscous)),
                                            ("fc", np.add(model.coulomb, coulomb)))):
-            off = np.abs(np.mean(friction[start:, k], axis=0) / truth - 1.0)
-            if np.max(off) > ESTIMATE_SHARE:
+            some = truth > 0
+            off = np.abs(np.mean(friction[start:, k][:, some], axis=0) / truth[some] - 1.0)
+            if off.size and np.max(off) > ESTIMATE_SHARE:
                 notes.append(f"{what} {100 * float(np.max(off)):.0f} % off")
     return notes
 

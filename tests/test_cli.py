@@ -175,6 +175,7 @@ def test_track_records_imperfections_and_runs_the_baselines(tmp_path):
                                      "payload_radius_m": 0.0, "payload_schedule": None,
                                      "mass_scale": 1.1, "friction_scale": 0.5,
                                      "extra_coulomb_nm": 1.0, "extra_viscous_nms": 0.5,
+                                     "extra_friction_joints": None,
                                      "encoder_cpr": 4096,
                                      "velocity_estimator": "difference",
                                      "velocity_cutoff_hz": 80.0,
@@ -827,7 +828,8 @@ def _track(capsys, *args: str) -> tuple[int, str, list[str]]:
     ("--extra-friction", "1,0.5,2",
      r"extra friction: expected COULOMB\[,VISCOUS\] \(one or two numbers"),
     ("--extra-friction", "1,x",
-     r"--extra-friction: expected COULOMB\[,VISCOUS\] in N m and N m s/rad, got '1,x'"),
+     r"--extra-friction: expected COULOMB\[,VISCOUS\] in N m and N m s/rad, or a "
+     r"FILE.toml, got '1,x'"),
     ("--jitter", "0.001", r"jitter \[s\]: expected below the sample period 0.001 s"),
     ("--jitter", "-0.0001", r"jitter \[s\]: expected a number >= 0"),
     ("--drop-rate", "1", r"drop rate: expected a number >= 0 and below 1, got 1.0"),

@@ -69,6 +69,10 @@ def test_the_estimator_reaches_only_the_encoder_cases():
     assert ideal == stress_matrix.spec_for("ur5", "sfc", runs, imperfect, 1.0)
 
 
+UR5_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
+              "wrist_2_joint", "wrist_3_joint"]
+
+
 def _estimated(spec, mass, friction):
     """An outcome-like record of ``spec``: 10 s at 1 ms, the mass history [kg] and the
     friction history (samples, 2, 6) [N m s/rad], [N m] given, the UR5 model's friction (none)."""
@@ -78,9 +82,10 @@ def _estimated(spec, mass, friction):
 
     t = np.arange(10000) * 1e-3
     controller = SimpleNamespace(friction_history=friction)
+    robot = SimpleNamespace(joint_names=UR5_JOINTS)
     return SimpleNamespace(spec=spec, result=SimpleNamespace(t=t), payload_estimate=mass,
                            controller=controller,
-                           context=SimpleNamespace(friction=Friction.none(6)))
+                           context=SimpleNamespace(friction=Friction.none(6), robot=robot))
 
 
 def test_estimate_notes_weigh_the_second_half_against_the_truth():
@@ -100,6 +105,25 @@ def test_estimate_notes_weigh_the_second_half_against_the_truth():
     assert stress_matrix.estimate_notes(_estimated(spec, close, friction)) == ["fv 50 % off"]
     scaled = stress_matrix.spec_for("ur5", "sfc-adaptive", {}, {"mass_scale": 1.2})
     assert stress_matrix.estimate_notes(_estimated(scaled, mass, None)) == []
+
+
+def test_estimate_notes_take_a_joints_own_extra_friction_as_its_truth():
+    """With the elbow's own extra friction (2 N m, 1 N m s/rad) in place of 1 N m, 0.5 N m
+    s/rad, estimates of 0.5 and 0.97 everywhere are 50 % and 51.5 % off there (the worst
+    joint); with that joint's friction alone, the joints without any are left out."""
+    runs, imperfect = stress_matrix.CASES["--extra-friction 1,0.5"]
+    own = {**imperfect, "extra_friction_joints": {"elbow_joint": [2.0, 1.0]}}
+    spec = stress_matrix.spec_for("ur5", "sfc-adaptive", runs, own)
+    friction = np.empty((10000, 2, 6))
+    friction[:, 0], friction[:, 1] = 0.5, 0.97
+    assert stress_matrix.estimate_notes(_estimated(spec, np.full(10000, 5.0), friction)) == \
+        ["fv 50 % off", "fc 52 % off"]
+    alone = stress_matrix.spec_for("ur5", "sfc-adaptive", {},
+                                   {"extra_friction_joints": {"elbow_joint": [2.0, 1.0]}})
+    assert stress_matrix.estimate_notes(_estimated(alone, np.full(10000, 5.0), friction)) == \
+        ["fv 50 % off", "fc 52 % off"]
+    friction[:, :, 2] = 1.0, 2.0  # the elbow right; every other joint 0.5 and 0.97 over none
+    assert stress_matrix.estimate_notes(_estimated(alone, np.full(10000, 5.0), friction)) == []
 
 
 def test_estimate_com_reaches_the_adaptive_laws_and_their_cells():

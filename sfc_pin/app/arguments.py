@@ -119,9 +119,10 @@ IMPERFECTION_OPTIONS = (
      "puts it down at 8 s; --payload before the first event); the controller is not told"),
     ("--mass-scale", "X", "every link's mass and rotational inertia times X (> 0)"),
     ("--friction-scale", "X", "every friction coefficient times X (>= 0)"),
-    ("--extra-friction", "COULOMB[,VISCOUS]",
+    ("--extra-friction", "COULOMB[,VISCOUS]|FILE.toml",
      "friction the model does not know on every joint, Coulomb [N m] and viscous [N m s/rad] (>= "
-     "0): the plant's alone, never the controller's or --compensate-friction's"),
+     "0), or per joint from a TOML file (coulomb, viscous and [joints.NAME] tables): the "
+     "plant's alone, never the controller's or --compensate-friction's"),
     ("--encoder", "CPR", "quantised positions, CPR counts per revolution (>= 2), and the "
                          "state estimated from them (--velocity-estimator)"),
     ("--velocity-estimator", "NAME", "how the encoder's positions become the measured state: "
@@ -158,7 +159,7 @@ _READ: dict[str, tuple[Callable[[str], Any], str]] = {
     "payload": (float, "a mass in kg"), "payload_com": (numbers, "X,Y,Z in m"),
     "payload_radius": (float, "a length in m"), "mass_scale": (float, "a number"),
     "friction_scale": (float, "a number"),
-    "extra_friction": (numbers, "COULOMB[,VISCOUS] in N m and N m s/rad"),
+    "extra_friction": (numbers, "COULOMB[,VISCOUS] in N m and N m s/rad, or a FILE.toml"),
     "encoder": (int, "a whole number of counts"), "velocity_cutoff": (float, "a frequency in Hz"),
     "delay": (int, "a whole number of samples"), "jitter": (float, "a time in s"),
     "drop_rate": (float, "a probability"), "seed": (int, "a whole number")}
@@ -166,6 +167,7 @@ _READ: dict[str, tuple[Callable[[str], Any], str]] = {
 
 def imperfections_from_args(args: argparse.Namespace) -> Imperfections:
     """The :class:`Imperfections` the options of :func:`add_imperfections` given name."""
+    from sfc_pin.simulation.extra_friction import is_friction_file, read_extra_friction
     from sfc_pin.simulation.imperfections import Imperfections
     from sfc_pin.simulation.payload_schedule import parse_schedule
 
@@ -176,6 +178,8 @@ def imperfections_from_args(args: argparse.Namespace) -> Imperfections:
         kind, what = _READ.get(name, (str, "a name"))
         if text is not None and name == "payload_schedule":
             given[name] = parse_schedule(text)
+        elif text is not None and name == "extra_friction" and is_friction_file(text):
+            given[name], given["extra_friction_joints"] = read_extra_friction(text)
         elif text is not None:
             try:
                 given[name] = kind(text)

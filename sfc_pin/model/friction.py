@@ -81,14 +81,24 @@ class Friction:
         """Whether no joint has any friction (viscous, Coulomb or break-away)."""
         return not (any(self.viscous) or self.has_dry)
 
-    def plus(self, coulomb: float, viscous: float) -> Friction:
-        """This friction plus, on every joint, ``coulomb`` [N m] or [N] of dry friction (on
-        Coulomb and break-away) and ``viscous`` [N m s/rad] or [N s/m]; both finite, >= 0."""
+    def plus(self, coulomb: npt.ArrayLike, viscous: npt.ArrayLike) -> Friction:
+        """This friction plus ``coulomb`` [N m] or [N] of dry friction (on Coulomb and
+        break-away) and ``viscous`` [N m s/rad] or [N s/m]: each one number for every joint or
+        one per joint, finite and >= 0."""
+        extra: dict[str, np.ndarray] = {}
         for name, x in (("coulomb", coulomb), ("viscous", viscous)):
-            number(f"extra {name} friction", x, low=0, field="extra_friction")
-        extra = dict(zip(_COEFFICIENTS, (viscous, coulomb, coulomb, coulomb), strict=True))
-        changes: dict[str, Any] = {name: tuple(x + more for x in getattr(self, name))
-                                   for name, more in extra.items()}
+            values = np.broadcast_to(np.asarray(x, dtype=float), (self.n,)) \
+                if np.ndim(x) == 0 else np.asarray(x, dtype=float)
+            if values.shape != (self.n,):
+                raise SettingsError(f"extra {name} friction: expected one value or {self.n}, "
+                                    f"got {values.tolist()}", field="extra_friction",
+                                    value=values.tolist())
+            for value in values:
+                number(f"extra {name} friction", float(value), low=0, field="extra_friction")
+            extra[name] = values
+        more = dict(zip(_COEFFICIENTS, (extra["viscous"], *[extra["coulomb"]] * 3), strict=True))
+        changes: dict[str, Any] = {name: tuple(float(x) for x in np.add(getattr(self, name), add))
+                                   for name, add in more.items()}
         return dataclasses.replace(self, **changes)
 
     def sliding_bound(self, v: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:

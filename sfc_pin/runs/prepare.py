@@ -177,6 +177,7 @@ def prepare(spec: RunSpec, robot: Robot | None = None) -> RobotContext:
                            fixed_base=spec.robot.fixed_base, geometry=False)
     robot.check_inertia()
     plant_friction = Friction.of(robot)
+    spec.imperfections.extra_friction_of(robot)  # an unknown joint refused before the design
     if spec.friction:
         spec.imperfections.check_friction_scale(robot, plant_friction)
     model = load_model(spec)

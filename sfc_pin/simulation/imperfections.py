@@ -17,6 +17,11 @@ from sfc_pin.simulation import payload_schedule as schedules
 from sfc_pin.simulation import sensing
 from sfc_pin.simulation.actuation import Actuator
 from sfc_pin.simulation.budget import MAX_SAMPLES
+from sfc_pin.simulation.extra_friction import (
+    JointFriction,
+    check_joint_friction,
+    extra_friction_vectors,
+)
 from sfc_pin.simulation.plant import LinkInertiaChange
 from sfc_pin.values import integer, is_number, number
 
@@ -69,6 +74,9 @@ class Imperfections:
     friction_scale: float = 1.0  # every friction coefficient times it, >= 0
     #: The plant's own friction, every joint, after the scale: (Coulomb [N m], viscous [N m s/rad]).
     extra_friction: tuple[float, float] = (0.0, 0.0)
+    #: Per named joint, its own extra friction in place of ``extra_friction``'s: rows (joint,
+    #: Coulomb [N m], viscous [N m s/rad]), or a mapping joint -> [C, V] (read as the rows).
+    extra_friction_joints: JointFriction = ()
     encoder: int | None = None  # counts per revolution, an integer >= 2 (None: exact state)
     velocity_cutoff: float | None = None  # the difference estimator's [Hz] > 0 (None: default)
     #: kalman or difference (None: difference given a ``velocity_cutoff``, else kalman).
@@ -85,6 +93,7 @@ class Imperfections:
                                        ("friction_scale", "friction scale", 0, None)):
             put(name, number(label, getattr(self, name), low=low, high=high, field=name))
         put("extra_friction", _extra_friction(self.extra_friction))
+        put("extra_friction_joints", check_joint_friction(self.extra_friction_joints))
         put("payload_com", _com(self.payload_com))
         put("payload_radius", number("payload radius [m]", self.payload_radius, low=0,
                                      high=MAX_PAYLOAD, field="payload_radius"))
@@ -145,8 +154,16 @@ class Imperfections:
 
     @property
     def adds_friction(self) -> bool:
-        """Whether the plant has friction the model does not know (``extra_friction``)."""
-        return any(self.extra_friction)
+        """Whether the plant has friction the model does not know (``extra_friction``, or a
+        joint's own in ``extra_friction_joints``)."""
+        return any(self.extra_friction) or any(c or v for _, c, v in self.extra_friction_joints)
+
+    def extra_friction_of(self, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+        """Per joint of ``robot``, the (Coulomb [N m], viscous [N m s/rad]) the plant adds to
+        its model's friction; UnknownNameError for a joint of ``extra_friction_joints`` that
+        ``robot`` does not have."""
+        return extra_friction_vectors(self.extra_friction, self.extra_friction_joints,
+                                      robot.joint_names)
 
     def actuator(self) -> Actuator | None:
         """How each sample's torque reaches the plant (late or missed); None: at once."""
@@ -166,11 +183,12 @@ class Imperfections:
         return out
 
     def friction(self, robot: Robot, base: Friction | None = None) -> Friction:
-        """The plant's friction: ``base`` (default the robot's) scaled, plus ``extra_friction``."""
+        """The plant's friction: ``base`` (default the robot's) scaled, plus the extra friction
+        (:meth:`extra_friction_of`)."""
         nominal = Friction.of(robot) if base is None else base
         if self.friction_scale != 1.0:
             nominal = nominal.scaled(self.friction_scale)
-        return nominal.plus(*self.extra_friction) if self.adds_friction else nominal
+        return nominal.plus(*self.extra_friction_of(robot)) if self.adds_friction else nominal
 
     def check_friction_scale(self, robot: Robot, friction: Friction) -> None:
         """Warn (:class:`FrictionScaleWarning`) of a ``friction_scale`` not 1 on zero friction."""
@@ -205,7 +223,10 @@ class Imperfections:
                 "payload_schedule": schedules.format_schedule(self.payload_schedule) or None,
                 "mass_scale": self.mass_scale, "friction_scale": self.friction_scale,
                 "extra_coulomb_nm": self.extra_friction[0],
-                "extra_viscous_nms": self.extra_friction[1], "encoder_cpr": self.encoder,
+                "extra_viscous_nms": self.extra_friction[1],
+                "extra_friction_joints": {name: {"coulomb_nm": c, "viscous_nms": v}
+                                          for name, c, v in self.extra_friction_joints} or None,
+                "encoder_cpr": self.encoder,
                 "velocity_estimator": self.velocity_estimator,
                 "velocity_cutoff_hz": cutoff, "delay_samples": self.delay,
                 "jitter_s": self.jitter, "drop_rate": self.drop_rate, "seed": self.seed}
