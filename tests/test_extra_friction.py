@@ -15,7 +15,7 @@ from sfc_pin.runs.spec import RobotSpec, RunSpec
 from sfc_pin.simulation.extra_friction import check_joint_friction, read_extra_friction
 from sfc_pin.simulation.imperfections import Imperfections
 
-from .conftest import ARM_URDF, sfc_pin_cli
+from .conftest import ARM_URDF, require, sfc_pin_cli
 
 #: The paper's arm's joints (tests/conftest.ARM_URDF).
 ARM_JOINTS = ("shoulder", "elbow")
@@ -112,12 +112,16 @@ def test_a_joint_the_robot_does_not_have_is_refused_with_the_joints(arm):
     assert info.value.known == list(ARM_JOINTS)
 
 
-def test_every_joint_named_alike_is_the_every_joint_option_and_reaches_the_plant():
-    """Naming every joint with (1 N m, 0.5 N m s/rad) runs exactly as ``extra_friction =
-    (1, 0.5)`` (the same torques, bit for bit); the elbow's own friction alone gives other
-    torques; a spec with the table reads back from its JSON as itself."""
+@pytest.mark.parametrize("plant", ["native", "mujoco"])
+def test_every_joint_named_alike_is_the_every_joint_option_and_reaches_the_plant(plant):
+    """On either plant, naming every joint with (1 N m, 0.5 N m s/rad) runs exactly as
+    ``extra_friction = (1, 0.5)`` (the same torques, bit for bit); the elbow's own friction
+    alone gives other torques; a spec with the table reads back from its JSON as itself."""
+    if plant == "mujoco":
+        require("mujoco")
+
     def run(**imperfections: object) -> np.ndarray:
-        spec = RunSpec(robot=RobotSpec(str(ARM_URDF)), controller="sfc-adaptive",
+        spec = RunSpec(robot=RobotSpec(str(ARM_URDF)), controller="sfc-adaptive", plant=plant,
                        duration=0.3, imperfections=Imperfections(**imperfections))
         assert RunSpec.from_dict(json.loads(json.dumps(spec.to_dict()))) == spec
         return execute(spec).result.tau
