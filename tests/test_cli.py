@@ -172,7 +172,8 @@ def test_track_records_imperfections_and_runs_the_baselines(tmp_path):
     data = json.loads(out.read_text())
     assert data["imperfections"] == {"payload_kg": 0.3, "payload_frame": "tool",
                                      "payload_com_m": [0.0, 0.0, 0.0],
-                                     "payload_radius_m": 0.0, "payload_schedule": None,
+                                     "payload_radius_m": 0.0, "payload_inertia_kg_m2": None,
+                                     "payload_schedule": None,
                                      "mass_scale": 1.1, "friction_scale": 0.5,
                                      "extra_coulomb_nm": 1.0, "extra_viscous_nms": 0.5,
                                      "extra_friction_joints": None,

@@ -225,7 +225,8 @@ def test_imperfection_sensor_and_record(arm):
     assert isinstance(sensor.inner, EncoderSensor) and sensor.inner.cutoff_hz == 80.0
     d = imp.to_dict(arm)
     assert d == {"payload_kg": 0.3, "payload_frame": "tool", "payload_com_m": [0.0, 0.0, 0.0],
-                 "payload_radius_m": 0.0, "payload_schedule": None, "mass_scale": 1.0,
+                 "payload_radius_m": 0.0, "payload_inertia_kg_m2": None,
+                 "payload_schedule": None, "mass_scale": 1.0,
                  "friction_scale": 1.0, "extra_coulomb_nm": 0.0, "extra_viscous_nms": 0.0,
                  "extra_friction_joints": None,
                  "encoder_cpr": 4096, "velocity_estimator": "difference",

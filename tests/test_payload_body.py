@@ -122,3 +122,77 @@ def test_payload_body_is_recorded_and_simulated(tmp_path, arm):
     _, dg = _body_terms(arm, q, "tool", 2.0, np.array([0.0, 0.0, 0.1]),
                         np.diag(sphere_inertia(2.0, 0.05)))
     assert np.allclose(plant.gravity(q) - arm.gravity(q), dg, atol=1e-10)
+
+
+#: A full rotational inertia about the centre of mass [kg m^2] (a rigid body's).
+GIVEN = (0.02, 0.015, 0.01, 0.001, 0.0, -0.002)
+
+
+def _matrix(values) -> np.ndarray:
+    ixx, iyy, izz, ixy, ixz, iyz = values
+    return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+
+
+def test_a_given_inertia_reaches_the_plant_and_scales_with_the_mass_held(ur5):
+    """``payload_inertia`` given at the heaviest mass (5 kg, from 3 s on): the plant's M(q)
+    at the start (2 kg) gains what the body's Jacobians give with 2/5 of the inertia, and
+    the event at 3 s puts in the body of 5 kg with the whole of it; 3 moments are the
+    diagonal's."""
+    from sfc_pin.simulation.imperfections import Imperfections
+
+    com = np.array([0.1, -0.02, 0.05])
+    imp = Imperfections(payload=2.0, payload_frame="tool0", payload_com=tuple(com),
+                        payload_inertia=GIVEN, payload_schedule=((3.0, 5.0),))
+    assert imp.payload_inertia == GIVEN and imp.heaviest_payload == 5.0
+    q = np.random.default_rng(5).uniform(-np.pi, np.pi, ur5.nv)
+    dm, _ = _body_terms(ur5, q, "tool0", 2.0, com, 0.4 * _matrix(GIVEN))
+    assert np.allclose(imp.apply_to_robot(ur5).mass_matrix(q) - ur5.mass_matrix(q), dm,
+                       atol=1e-12)
+    (change,) = imp.payload_changes(ur5)
+    _, body = payload_inertia(ur5, 5.0, "tool0", com=com, inertia=_matrix(GIVEN))
+    joint = ur5.model.frames[ur5.model.getFrameId("tool0")].parentJoint
+    assert np.allclose(change.inertia.toDynamicParameters(),
+                       (ur5.model.inertias[joint] + body).toDynamicParameters(), atol=1e-15)
+    three = Imperfections(payload=1.0, payload_inertia=GIVEN[:3])
+    assert three.payload_inertia == (*GIVEN[:3], 0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize(("options", "message"), [
+    ({"payload_inertia": (1.0, 1.0, 3.0)}, r"expected a rigid body's .* got 1, 1, 3, 0, 0, 0"),
+    ({"payload_inertia": (0.1, 0.1, 0.1, 0.2, 0.0, 0.0)}, r"expected a rigid body's"),
+    ({"payload_inertia": (0.1, np.nan, 0.1)}, r"expected a rigid body's"),
+    ({"payload_inertia": (0.1, 0.1)}, r"expected IXX,IYY,IZZ\[,IXY,IXZ,IYZ\]"),
+    ({"payload_inertia": (0.1, 0.1, 0.1), "payload_radius": 0.1}, r"not both"),
+    ({"payload_inertia": (0.1, 0.1, 0.1), "payload": 0.0}, r"no payload is held")])
+def test_a_given_inertia_no_body_has_is_refused(options, message):
+    """Moments breaking the triangle inequality, a matrix not positive semi-definite, NaN,
+    two values, a radius as well, no payload to hold: SettingsError naming the field."""
+    from sfc_pin.simulation.imperfections import Imperfections
+
+    with pytest.raises(SettingsError, match=message) as info:
+        Imperfections(**{"payload": 1.0, **options})
+    assert info.value.field == "payload_inertia"
+
+
+def test_track_records_a_given_inertia_and_refuses_a_bad_one(tmp_path):
+    """``--payload-inertia`` is in the JSON (the spec's and the record's, 6 values) and the
+    replay draws the sphere of the same trace; a bad one is one ``error:`` line, status 2."""
+    import json
+
+    from sfc_pin.simulation.imperfections import Imperfections
+
+    from .conftest import sfc_pin_cli
+    from .test_cli import assert_bad_input
+
+    record = tmp_path / "run.json"
+    proc = sfc_pin_cli("track", "cicese_arm2", "--payload", "2", "--payload-frame", "tool",
+                       "--payload-inertia", "0.02,0.015,0.01", "--duration", "0.05",
+                       "--quiet", "--json", str(record))
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(record.read_text())
+    assert data["imperfections"]["payload_inertia_kg_m2"] == [0.02, 0.015, 0.01, 0.0, 0.0, 0.0]
+    assert data["run"]["imperfections"]["payload_inertia"] == [0.02, 0.015, 0.01, 0.0, 0.0, 0.0]
+    size = Imperfections(payload=2.0, payload_inertia=(0.02, 0.015, 0.01)).payload_size
+    assert size == pytest.approx(np.sqrt(0.045 / 2.4), rel=1e-15)  # 2/5 m r^2 each: 1.2 m r^2
+    assert_bad_input(sfc_pin_cli("track", "ur5", "--payload", "1", "--payload-inertia", "1,1",
+                                 "--duration", "0.1"), r"payload inertia: expected IXX,IYY,IZZ")

@@ -114,6 +114,9 @@ IMPERFECTION_OPTIONS = (
                                "(default 0,0,0)"),
     ("--payload-radius", "M", "the payload is a solid sphere of this radius [m] (rotational "
                               "inertia 2/5 m r^2; default 0, a point mass)"),
+    ("--payload-inertia", "IXX,IYY,IZZ[,IXY,IXZ,IYZ]",
+     "or its rotational inertia about its centre of mass, payload frame axes [kg m^2], at its "
+     "largest mass (scaled with the mass held)"),
     ("--payload-schedule", "T:KG[,T:KG...]",
      "the payload's mass from each time on [s]:[kg] (0:0,3:5,8:0 picks up 5 kg at 3 s and "
      "puts it down at 8 s; --payload before the first event); the controller is not told"),
@@ -157,7 +160,9 @@ def numbers(text: str) -> tuple[float, ...]:
 #: How each imperfection option given is read, and what a bad one must be (else a name).
 _READ: dict[str, tuple[Callable[[str], Any], str]] = {
     "payload": (float, "a mass in kg"), "payload_com": (numbers, "X,Y,Z in m"),
-    "payload_radius": (float, "a length in m"), "mass_scale": (float, "a number"),
+    "payload_radius": (float, "a length in m"),
+    "payload_inertia": (numbers, "IXX,IYY,IZZ[,IXY,IXZ,IYZ] in kg m^2"),
+    "mass_scale": (float, "a number"),
     "friction_scale": (float, "a number"),
     "extra_friction": (numbers, "COULOMB[,VISCOUS] in N m and N m s/rad, or a FILE.toml"),
     "encoder": (int, "a whole number of counts"), "velocity_cutoff": (float, "a frequency in Hz"),

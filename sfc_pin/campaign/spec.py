@@ -71,7 +71,8 @@ _RENAMED = {"ctc_kp": "kp", "ctc_kv": "kv"}
 _PREPARED = ("trajectory", "trajectory_kind", "frame", "bank", "duration", "dt",
              "design_payload", "imperfections.payload_frame", "imperfections.velocity_cutoff")
 #: Fields of one value per joint, given in ``[run]`` (a factor's levels are single values).
-_PER_JOINT = ("kp", "kv", "imperfections.payload_com")
+_PER_JOINT = ("kp", "kv", "imperfections.payload_com", "imperfections.payload_inertia",
+              "imperfections.extra_friction_joints")
 
 FactorKind = Literal["range", "levels", "fixed"]
 

@@ -12,7 +12,8 @@ from sfc_pin.errors import SettingsError
 from sfc_pin.model.robot import Robot
 from sfc_pin.values import number
 
-__all__ = ["payload_inertia", "sphere_inertia", "tip_frame", "with_payload", "with_scaled_masses"]
+__all__ = ["payload_inertia", "rotational_matrix", "sphere_inertia", "tip_frame", "with_payload",
+           "with_scaled_masses"]
 
 
 def tip_frame(robot: Robot) -> str:
@@ -33,8 +34,10 @@ def _floats(value: npt.ArrayLike) -> np.ndarray:
         return np.full(0, np.nan)
 
 
-def _rotational(inertia: npt.ArrayLike) -> np.ndarray:
-    """``inertia`` [kg m^2], 3 principal moments or a rigid body's 3x3 matrix, as a matrix."""
+def rotational_matrix(inertia: npt.ArrayLike) -> np.ndarray:
+    """``inertia`` [kg m^2], 3 principal moments or a rigid body's 3x3 matrix, as a symmetric
+    matrix; SettingsError unless it is a rigid body's (positive semi-definite, its principal
+    moments obeying the triangle inequality)."""
     i = _floats(inertia)
     if i.shape == (3,):
         i = np.diag(i)
@@ -67,7 +70,7 @@ def payload_inertia(robot: Robot, mass: float, frame: str | None = None, *,
                             f"{com!r}", field="payload_com", value=com)
     placement = robot.model.frames[fid].placement
     r = np.asarray(placement.rotation)
-    rot = np.zeros((3, 3)) if inertia is None else r @ _rotational(inertia) @ r.T
+    rot = np.zeros((3, 3)) if inertia is None else r @ rotational_matrix(inertia) @ r.T
     return (int(robot.model.frames[fid].parentJoint),
             pin.Inertia(float(mass), placement.act(c), rot))
 

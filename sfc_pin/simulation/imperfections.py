@@ -52,6 +52,12 @@ def _extra_friction(value: Any) -> tuple[float, float]:
     return coulomb, viscous
 
 
+def _inertia_matrix(values: tuple[float, ...]) -> np.ndarray:
+    """(Ixx, Iyy, Izz, Ixy, Ixz, Iyz) [kg m^2] as a symmetric 3 x 3 matrix."""
+    ixx, iyy, izz, ixy, ixz, iyz = (float(x) for x in values)
+    return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+
+
 def _com(value: Any) -> tuple[float, float, float]:
     """``payload_com`` as three finite numbers [m]."""
     items = _items(value)
@@ -69,6 +75,9 @@ class Imperfections:
     payload_frame: str | None = None  # the frame holding it (None: the tip)
     payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)  # its centre of mass there [m]
     payload_radius: float = 0.0  # its radius as a solid sphere [m], >= 0 (0: a point mass)
+    #: Or its rotational inertia about its centre of mass, payload frame axes [kg m^2]: (Ixx,
+    #: Iyy, Izz[, Ixy, Ixz, Iyz]) at its largest mass, scaled with the mass held (None: none).
+    payload_inertia: tuple[float, ...] | None = None
     payload_schedule: schedules.PayloadSchedule = ()  # events ((t [s], mass [kg]), ...)
     mass_scale: float = 1.0  # every link's mass and rotational inertia times it, > 0
     friction_scale: float = 1.0  # every friction coefficient times it, >= 0
@@ -99,6 +108,8 @@ class Imperfections:
                                      high=MAX_PAYLOAD, field="payload_radius"))
         put("payload_schedule", schedules.check_schedule(self.payload_schedule,
                                                          max_mass=MAX_PAYLOAD))
+        if self.payload_inertia is not None:
+            put("payload_inertia", self._checked_inertia(self.payload_inertia))
         if self.payload_frame is not None and not isinstance(self.payload_frame, str):
             raise SettingsError(f"payload frame: expected a frame name, got {self.payload_frame!r}",
                                 field="payload_frame", value=self.payload_frame)
@@ -133,10 +144,56 @@ class Imperfections:
         for name in ("jitter", "drop_rate", "seed"):
             put(name, getattr(checked, name))
 
+    @property
+    def heaviest_payload(self) -> float:
+        """The largest payload mass [kg] of the run: ``payload`` or a scheduled mass."""
+        return max([self.payload, *(m for _, m in self.payload_schedule)])
+
+    def _checked_inertia(self, value: Any) -> tuple[float, ...]:
+        """``payload_inertia`` as 6 values (Ixx, Iyy, Izz, Ixy, Ixz, Iyz) [kg m^2], a rigid
+        body's, given without ``payload_radius`` and with a payload to hold."""
+        items = _items(value)
+        if len(items) not in (3, 6) or not all(is_number(x) for x in items):
+            raise SettingsError(f"payload inertia: expected IXX,IYY,IZZ[,IXY,IXZ,IYZ] (3 or 6 "
+                                f"numbers, kg m^2), got {value!r}", field="payload_inertia",
+                                value=value)
+        full = (*items, 0.0, 0.0, 0.0)[:6]
+        try:
+            matrix = mismatch.rotational_matrix(_inertia_matrix(full))
+        except SettingsError:
+            raise SettingsError(f"payload inertia: expected a rigid body's (finite, positive "
+                                f"semi-definite, each principal moment at most the sum of the "
+                                f"other two) [kg m^2], got {', '.join(f'{x:g}' for x in full)}",
+                                field="payload_inertia", value=value) from None
+        if self.payload_radius > 0:
+            raise SettingsError("payload inertia: give it or a payload radius (a solid sphere), "
+                                "not both", field="payload_inertia", value=value)
+        if not self.heaviest_payload > 0:
+            raise SettingsError("payload inertia: no payload is held (give a payload mass or a "
+                                "payload schedule)", field="payload_inertia", value=value)
+        return tuple(float(x) for x in (*np.diag(matrix), matrix[0, 1], matrix[0, 2],
+                                         matrix[1, 2]))
+
+    def payload_rotational(self, mass: float) -> np.ndarray | None:
+        """The payload's rotational inertia [kg m^2] (3 x 3, about its centre of mass, frame
+        axes) at ``mass`` [kg]: the given one times ``mass`` over the heaviest payload, the
+        solid sphere's, or None for a point mass."""
+        if self.payload_inertia is not None:
+            return _inertia_matrix(self.payload_inertia) * (mass / self.heaviest_payload)
+        return None if self.payload_radius == 0.0 else \
+            np.diag(mismatch.sphere_inertia(mass, self.payload_radius))
+
+    @property
+    def payload_size(self) -> float:
+        """The radius [m] a drawing gives the payload: ``payload_radius``, or for a given
+        inertia the solid sphere's of the same trace, ``sqrt(tr I / (1.2 m))``; 0: a point."""
+        if self.payload_inertia is None:
+            return self.payload_radius
+        return float(np.sqrt(sum(self.payload_inertia[:3]) / (1.2 * self.heaviest_payload)))
+
     def _payload_keywords(self, mass: float) -> dict[str, Any]:
         """The body of a payload of ``mass`` [kg], as :func:`with_payload` keywords."""
-        return {"com": self.payload_com, "inertia": None if self.payload_radius == 0.0
-                else mismatch.sphere_inertia(mass, self.payload_radius)}
+        return {"com": self.payload_com, "inertia": self.payload_rotational(mass)}
 
     def payload_changes(self, robot: Robot) -> tuple[LinkInertiaChange, ...]:
         """The schedule's events after 0 s as changes of the plant of :meth:`apply_to_robot`."""
@@ -220,6 +277,8 @@ class Imperfections:
             cutoff = sensing.DEFAULT_VELOCITY_CUTOFF
         return {"payload_kg": self.payload, "payload_frame": frame,
                 "payload_com_m": list(self.payload_com), "payload_radius_m": self.payload_radius,
+                "payload_inertia_kg_m2": None if self.payload_inertia is None
+                else list(self.payload_inertia),
                 "payload_schedule": schedules.format_schedule(self.payload_schedule) or None,
                 "mass_scale": self.mass_scale, "friction_scale": self.friction_scale,
                 "extra_coulomb_nm": self.extra_friction[0],

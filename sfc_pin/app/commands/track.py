@@ -287,7 +287,7 @@ def _payload_body(imp: Any, robot: Any, t: Any) -> Any:
 
     frame = tip_frame(robot) if imp.payload_frame is None else imp.payload_frame
     mass = np.array([mass_at(imp.payload_schedule, float(x), imp.payload) for x in t])
-    return PayloadBody(frame, tuple(imp.payload_com), float(imp.payload_radius), mass)
+    return PayloadBody(frame, tuple(imp.payload_com), imp.payload_size, mass)
 
 
 def run(args: argparse.Namespace) -> int:
