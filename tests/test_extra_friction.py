@@ -93,14 +93,21 @@ def test_a_bad_file_is_refused_naming_it(tmp_path, text, pattern):
     assert str(info.value).startswith(str(path))
 
 
-def test_a_missing_file_or_a_folder_is_refused(tmp_path):
-    """No such file: RobotFileNotFoundError; a folder: a SettingsError saying what it is."""
-    with pytest.raises(RobotFileNotFoundError):
+def test_a_missing_file_a_folder_or_a_fifo_is_refused(tmp_path):
+    """No such file: RobotFileNotFoundError; a folder or a FIFO (made here, never read, so
+    nothing waits for a writer): a SettingsError saying what it is."""
+    import os
+
+    with pytest.raises(RobotFileNotFoundError, match="TOML file of extra friction not found"):
         read_extra_friction(tmp_path / "none.toml")
     folder = tmp_path / "folder.toml"
     folder.mkdir()
-    with pytest.raises(SettingsError, match="not a regular file"):
-        read_extra_friction(folder)
+    fifo = tmp_path / "fifo.toml"
+    os.mkfifo(fifo)
+    for path, kind in ((folder, "a directory"), (fifo, "a FIFO")):
+        with pytest.raises(SettingsError, match=f"is {kind}, not a regular file; expected a "
+                                                "TOML file of extra friction"):
+            read_extra_friction(path)
 
 
 def test_a_joint_the_robot_does_not_have_is_refused_with_the_joints(arm):

@@ -106,7 +106,7 @@ def read_extra_friction(path: str | Path) -> tuple[tuple[float, float], JointFri
     of the same keys in their place (docs/real-conditions.md#friction-per-joint); SettingsError (or
     RobotFileNotFoundError for a missing file) naming the file."""
     where = str(path)
-    data = read_input(path, what="extra friction file", limit=MAX_FRICTION_FILE_BYTES,
+    data = read_input(path, what="TOML file of extra friction", limit=MAX_FRICTION_FILE_BYTES,
                       error=SettingsError)
     try:
         document = tomllib.loads(data.decode("utf-8"))
