@@ -28,7 +28,6 @@ from sfc_pin.control.parameter_estimate import (
     adaptation_gain,
     column_inertia,
     column_parameters,
-    noise_correlation,
     noise_dead_zone,
     noise_gain_factor,
     sliding_noise,
@@ -40,7 +39,7 @@ from sfc_pin.fuzzy.bank import SectorialFuzzyBank
 from sfc_pin.model.robot import Robot
 from sfc_pin.values import flag
 
-__all__ = ["BIAS_SAMPLES", "DEAD_ZONE_SIGMAS", "DEFAULT_ADAPTATION_RATE", "DEFAULT_KD",
+__all__ = ["DEAD_ZONE_SIGMAS", "DEFAULT_ADAPTATION_RATE", "DEFAULT_KD",
            "DEFAULT_LAMBDA", "DEFAULT_SFC_ADAPTATION_RATE", "LEAKAGE_SHARE", "NOISE_HALF_GAIN",
            "NOISE_HALF_RATE", "AdaptiveComputedTorqueController", "AdaptiveSFCController",
            "adaptation_gain", "estimate_regressor", "noise_dead_zone", "noise_gain_factor",
@@ -56,8 +55,6 @@ NOISE_HALF_RATE = 0.32
 DEFAULT_ADAPTATION_RATE = 12.0
 #: The same for ``sfc-adaptive`` [1/s] (its actual rate is lower: docs/control.md).
 DEFAULT_SFC_ADAPTATION_RATE = 6.0
-#: Samples between two evaluations of ``sfc-adaptive``'s noise bias (smooth in q).
-BIAS_SAMPLES = 10
 
 
 def noise_rate_factor(noise: SensorNoise | None, nv: int) -> float:
@@ -292,22 +289,26 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
                             mass_bounds, initial_mass, freeze_when_saturated, dead_zone,
                             leakage, noise, estimate_friction, estimate_com, com_radius,
                             (SFC_NOISE_HALF_GAIN, SFC_NOISE_GAIN_POWER), estimate_inertia,
-                            start_gain, SFC_MOMENT_NOISE_HALF)
+                            start_gain, SFC_MOMENT_NOISE_HALF, factored_leakage=True)
         n, p = robot.nv, self._p
         origin = column_parameters((0, 0, 0), 1)  # the unit mass at the frame's origin
-        #: A model holding only that unit mass: the mass's column (p = 1) and its noise bias.
+        #: A model holding only that unit mass: the mass's column (p = 1).
         self._unit_model = _stacked(self.model, _column_models(robot, self._fid, origin))
         self._unit_data = self._unit_model.createData()
-        self._bias_data = self._unit_model.createData()
+        #: Whether the update learns from the feedback's share of the mass's column: without
+        #: noise; under it the column's feedback share takes the estimates' noise, whose
+        #: product with ``s``'s drove the mass up (docs/control.md#noise-rules).
+        self.learns_feedback = noise is None
+        self._parent = self.model.frames[self._fid].parentJoint
+        self._jacobian_data = self.model.createData()
+        #: The unit mass at the origin as a spatial inertia in the parent joint's frame
+        #: [kg, kg m, kg m^2 per kg]: the feedback's inertia, M_o = J' I_o J.
+        self._origin_inertia = column_inertia(robot, self._fid, origin[0]).matrix()
         if p == 1:
             self._column_slots = [(self._unit_model, 0, 1.0)]
         else:  # the body regressor at the parent joint (docs/control.md#sfc-adaptive)
-            self._parent = self.model.frames[self._fid].parentJoint
-            self._jacobian_data, self._desired_data = (self.model.createData() for _ in range(2))
+            self._desired_data = self.model.createData()
             self._column_rows = self._rows = np.empty((p, INERTIA_COLUMNS))
-            #: The unit mass at the origin as a spatial inertia in the parent joint's frame
-            #: [kg, kg m, kg m^2 per kg]: the feedback's inertia, M_o = J' I_o J.
-            self._origin_inertia = column_inertia(robot, self._fid, origin[0]).matrix()
             self._rows_body, self._columns_y = np.empty((p, 6)), np.empty((p, n))
             self._set_columns()
         #: The bound of sat(s) per joint [rad/s]: s at the corner of the innermost cell.
@@ -317,9 +318,6 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         self._s_sat = np.empty(n)
         self._payload_terms = self._bind_estimator(self._s_sat, self.sliding_bound,
                                                    np.zeros(n)).sfc_step
-        #: Per joint ``E[da ds]`` [rad^2/s^3] of the noise whose bias the mass's update is rid
-        #: of (None: exact sensing; docs/control.md#noise-rules).
-        self.noise_correlation = noise_correlation(noise, kp, kv, self.lam)
 
     def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
                   v_d: npt.ArrayLike, a_d: npt.ArrayLike | None = None) -> np.ndarray:
@@ -364,32 +362,33 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         e = pin.difference(self.model, q, q_d)
         a = self._outer(e, v, v_d, a_d)
         tau = pin.rnea(self.model, self.data, q, v, a)
-        if self._p == 1:  # the unit mass's RNEA (size nv)
-            y = pin.rnea(self._unit_model, self._unit_data, q, v, a)
+        learns = self.learns_feedback
+        if self._p == 1:  # the unit mass's RNEA (size nv), at a_d when it must not learn Phi
+            y = pin.rnea(self._unit_model, self._unit_data, q, v, a if learns else a_d)
         else:
-            y = self._body_columns(q, a, v_d, a_d)
-        if self.noise_correlation is not None and self._sample_count % BIAS_SAMPLES == 0:
-            self._bias[0] = self._mass_bias(q)
+            y = self._body_columns(q, a, v_d, a_d, learns)
+        if not learns:  # the torque's share the update does not take: theta_m M_o Phi
+            tau += self._theta[0] * self._origin_feedback(q, a - a_d)
         self._sample_count += 1
         return tau, self._payload_terms(tau, y, e, v, v_d)
 
-    def _body_columns(self, q: np.ndarray, a: np.ndarray, v_d: np.ndarray,
-                      a_d: np.ndarray) -> np.ndarray:
+    def _origin_feedback(self, q: np.ndarray, phi: np.ndarray) -> np.ndarray:
+        """``M_o(q) phi = J' I_o J phi`` [N m per kg]: the acceleration ``phi`` [rad/s^2]
+        through the unit mass at the frame's origin, ``J`` the parent joint's Jacobian."""
+        jac = pin.computeJointJacobian(self.model, self._jacobian_data, q, self._parent)
+        return jac.T @ (self._origin_inertia @ (jac @ phi))
+
+    def _body_columns(self, q: np.ndarray, a: np.ndarray, v_d: np.ndarray, a_d: np.ndarray,
+                      feedback: bool = True) -> np.ndarray:
         """The p payload columns, stacked (size p nv) [N m per parameter]: the feed-forward of
-        the desired motion, ``J' B(v_p, a_p - g) pi_k`` at ``(q, v_d, a_d)``, plus the feedback
-        ``Phi = a - a_d`` [rad/s^2] through the unit mass at the frame's origin, ``M_o Phi =
-        J' I_o J Phi`` (docs/control.md#sfc-adaptive)."""
+        the desired motion, ``J' B(v_p, a_p - g) pi_k`` at ``(q, v_d, a_d)``, plus (with
+        ``feedback``) the feedback ``Phi = a - a_d`` [rad/s^2] through the unit mass at the
+        frame's origin, ``M_o Phi = J' I_o J Phi`` (docs/control.md#sfc-adaptive)."""
         model, parent = self.model, self._parent
         pin.rnea(model, self._desired_data, q, v_d, a_d)
         body = pin.jointBodyRegressor(model, self._desired_data, parent)
         jac = pin.computeJointJacobian(model, self._jacobian_data, q, parent)
         y = np.dot(np.dot(self._rows, body.T, out=self._rows_body), jac, out=self._columns_y)
-        y += jac.T @ (self._origin_inertia @ (jac @ (a - a_d)))  # every row: Y_k = y_k - y_0
+        if feedback:  # every row: Y_k = y_k - y_0
+            y += jac.T @ (self._origin_inertia @ (jac @ (a - a_d)))
         return y.reshape(-1)
-
-    def _mass_bias(self, q: np.ndarray) -> float:
-        """The mass's update bias at ``q`` [rad]: ``a`` and ``s`` take the same estimates'
-        noise, so ``E[Y' s]`` gains ``sum_j M1_jj E[da_j ds_j]`` [N m rad/s / kg], ``M1`` the
-        unit payload's mass matrix [kg m^2 / kg] (docs/control.md#noise-rules)."""
-        mass = pin.crba(self._unit_model, self._bias_data, q)
-        return float(np.diagonal(mass) @ self.noise_correlation)

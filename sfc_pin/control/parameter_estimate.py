@@ -25,10 +25,10 @@ __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTIO
            "INERTIA_ACCELERATION_SCALE", "INERTIA_RATE_FACTOR", "LEAKAGE_SHARE",
            "MOMENT_NOISE_FLOOR", "MOMENT_NOISE_HALF", "MOMENT_RATE_FACTOR", "NOISE_HALF_GAIN",
            "SFC_MOMENT_NOISE_HALF", "SFC_NOISE_GAIN_POWER", "SFC_NOISE_HALF_GAIN",
-           "START_GAIN_TIME", "ParameterEstimate",
+           "START_GAIN_FACTOR", "START_GAIN_TIME", "ParameterEstimate",
            "adaptation_gain", "column_basis", "column_parameters", "friction_bounds",
            "friction_dead_zone", "friction_gains", "friction_sign_width", "inertia_gain",
-           "moment_gain", "moment_noise_factor", "noise_correlation", "noise_dead_zone",
+           "moment_gain", "moment_noise_factor", "noise_dead_zone",
            "noise_gain_factor", "sliding_noise"]
 
 #: Standard deviations of the sliding variable's noise the automatic dead zone spans.
@@ -72,9 +72,10 @@ INERTIA_RATE_FACTOR = 1.0
 DEFAULT_COM_RADIUS = 0.3
 #: How far [m] the estimated centre of mass moves before the columns are linearised again.
 COM_RELINEARISE = 1e-3
-#: Under noise a law's automatic mass gain may start at its exact-sensing value and fall to
-#: the noise rules' with a time constant of this many times 1 / rate [s] (the start's gain).
-START_GAIN_TIME = 1.0
+#: Under noise a law's automatic mass gain may start at START_GAIN_FACTOR times its
+#: exact-sensing value and fall to the noise rules' with a time constant of START_GAIN_TIME
+#: times 1 / rate [s] (the start's gain, docs/control.md#noise-rules).
+START_GAIN_FACTOR, START_GAIN_TIME = 1.25, 3.0
 
 #: Per kind of gain, the end of the message refusing a frame, its field and value.
 _UNSIZED = {"mass": ("move with the joints of robot {} (or the model has no gravity), so the "
@@ -188,18 +189,6 @@ def moment_noise_factor(noise: SensorNoise | None, lam: npt.ArrayLike,
     (sigma_s / half)^2)`` but no less than :data:`MOMENT_NOISE_FLOOR`, ``half`` [rad/s]
     (noise rules)."""
     return max(noise_gain_factor(noise, lam, half, 2), MOMENT_NOISE_FLOOR)
-
-
-def noise_correlation(noise: SensorNoise | None, kp: npt.ArrayLike, kv: npt.ArrayLike,
-                      lam: npt.ArrayLike) -> np.ndarray | None:
-    """Per joint ``E[da_j ds_j]`` [rad^2/s^3] of the noise ``da = kp de + kv de'`` [rad/s^2]
-    an acceleration of gains ``kp`` [1/s^2], ``kv`` [1/s] takes from the estimates and that
-    ``ds = de' + lam de`` [rad/s] ``s`` takes (docs/control.md#noise-rules); None if exact."""
-    if noise is None:
-        return None
-    kp_, kv_, lam_ = (np.asarray(x, dtype=float) for x in (kp, kv, lam))
-    return (kv_ * noise.velocity_std**2 + kp_ * lam_ * noise.position_std**2
-            + (kp_ + kv_ * lam_) * noise.cross_covariance)
 
 
 def friction_dead_zone(noise: SensorNoise | None, lam: npt.ArrayLike) -> np.ndarray:
@@ -321,7 +310,8 @@ class ParameterEstimator:
                        estimate_com: bool, com_radius: float,
                        noise_gain: tuple[float, float] = (NOISE_HALF_GAIN, 1.0),
                        estimate_inertia: bool = False, start_gain: bool = False,
-                       moment_half: float = MOMENT_NOISE_HALF) -> None:
+                       moment_half: float = MOMENT_NOISE_HALF,
+                       factored_leakage: bool = False) -> None:
         self.frame = tip_frame(robot) if frame is None else frame
         self._fid = robot.frame_id(self.frame, moving=True, what="payload frame")
         if noise is not None and not isinstance(noise, SensorNoise):
@@ -341,8 +331,8 @@ class ParameterEstimator:
         start_gain = flag("start_gain", start_gain, numpy=True)
         if gamma is None:
             gamma = adaptation_gain(robot, self.frame, stiffness, rate) * factor
-            if start_gain:  # the mass's gain alone: docs/control.md#noise-rules
-                self.start_boost = 1.0 / factor - 1.0
+            if start_gain and noise is not None:  # the mass's gain alone: noise rules
+                self.start_boost = START_GAIN_FACTOR / factor - 1.0
         self.gamma = number("gamma", gamma, low=0, unit="[kg s^2/m^2]")
         bounds = (0.0, float(sum(inertia.mass for inertia in robot.model.inertias))) \
             if mass_bounds is None else mass_bounds
@@ -358,7 +348,8 @@ class ParameterEstimator:
         self.initial_mass = number("initial_mass", initial_mass, low=lo, high=hi, unit="[kg]")
         self.dead_zone = number("dead_zone", noise_dead_zone(noise, self.lam)
                                 if dead_zone is None else dead_zone, low=0, unit="[rad/s]")
-        self.leakage = number("leakage", (0.0 if noise is None else LEAKAGE_SHARE * rate)
+        share = LEAKAGE_SHARE * (factor if factored_leakage else 1.0)  # of the rate
+        self.leakage = number("leakage", (0.0 if noise is None else share * rate)
                               if leakage is None else leakage, low=0, unit="[1/s]")
         self.freeze_when_saturated = bool(freeze_when_saturated)
         self._limit = np.ascontiguousarray(robot.effort_limit, dtype=float)
