@@ -256,12 +256,13 @@ def test_a_coarse_encoder_keeps_the_payload_bounds_within_their_headroom(tmp_pat
     design, told the sensor's noise, stays within its tolerance with at most 3 % of its
     samples saturated (0.8 %; 5.1 % and degraded before its near-origin frequency was held
     below the velocity estimate's bandwidth), while the same design made as for exact
-    sensing lets the noise saturate more than 20 %."""
+    sensing lets the noise saturate more than 20 %. The state from the Kalman filter, whose
+    noise the design is told (the observer, told the torque, passes less: 3.5 % there)."""
     from sfc_pin.fuzzy.config import bank_to_toml
 
     spec = RunSpec(robot=RobotSpec("ur5"),
                    imperfections=Imperfections(payload=5.0, payload_frame="tool0",
-                                               encoder=1024))
+                                               encoder=1024, velocity_estimator="kalman"))
     told = execute(spec)
     assert np.max(told.judgement.ratio) < 1.0
     assert np.max(told.judgement.peak_ratio) < 4.0

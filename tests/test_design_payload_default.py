@@ -67,7 +67,7 @@ def test_each_sample_gets_the_design_track_gives_its_sensing():
     from sfc_pin.runs.prepare import context_key
 
     spec = parse_campaign({**DOC, "runs": 3, "vary": {"encoder": ["ideal", 1024]}})
-    assert sensing_levels(spec, spec.robots[0]) == ((None, None), (1024, "kalman"))
+    assert sensing_levels(spec, spec.robots[0]) == ((None, None), (1024, "observer"))
     shipped = prepared_contexts(spec)
     entry = spec.robots[0]
     seen = set()

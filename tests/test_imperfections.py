@@ -236,16 +236,18 @@ def test_imperfection_sensor_and_record(arm):
 
 
 def test_encoder_estimator_resolves_and_reaches_the_sensor_and_the_spec():
-    """An encoder alone estimates with the Kalman filter (no cut-off recorded); a cut-off
-    alone keeps the filtered difference; the choice reaches the sensor and survives the
-    RunSpec's JSON form."""
+    """An encoder alone estimates with the observer (no cut-off recorded); a cut-off alone
+    keeps the filtered difference; the choice reaches the sensor and survives the RunSpec's
+    JSON form."""
     from sfc_pin.runs.spec import RobotSpec, RunSpec
 
-    kalman = Imperfections(encoder=4096)
-    assert kalman.velocity_estimator == "kalman"
-    assert kalman.sensor(1e-3).estimator == "kalman"  # type: ignore[attr-defined]
-    record = kalman.to_dict()
-    assert record["velocity_estimator"] == "kalman" and record["velocity_cutoff_hz"] is None
+    observer = Imperfections(encoder=4096)
+    assert observer.velocity_estimator == "observer"
+    assert observer.sensor(1e-3).estimator == "observer"  # type: ignore[attr-defined]
+    assert Imperfections(encoder=4096, velocity_estimator="kalman").sensor(
+        1e-3).estimator == "kalman"  # type: ignore[attr-defined]
+    record = observer.to_dict()
+    assert record["velocity_estimator"] == "observer" and record["velocity_cutoff_hz"] is None
     assert Imperfections(encoder=4096, velocity_cutoff=50.0).velocity_estimator == "difference"
     difference = Imperfections(encoder=1024, velocity_estimator="difference")
     assert difference.to_dict()["velocity_cutoff_hz"] == 200.0

@@ -95,14 +95,14 @@ def test_keys_reach_every_run_and_a_robot_table_overrides_them():
 
 def test_a_factor_not_varied_records_the_key_in_its_row():
     """Without the factors, a row holds the robot's extra friction, jitter and drop rate,
-    and ``ideal`` for the estimator of a run without an encoder (``kalman`` with one)."""
+    and ``ideal`` for the estimator of a run without an encoder (``observer`` with one)."""
     spec = _spec({"extra_friction": [1.0, 0.25], "jitter": 0.0001},
                  vary={"encoder": ["ideal", 4096]})
     for sample in range(spec.runs):
         factors = sample_factors(spec, "cicese_arm2", sample, 2)
         assert (factors.extra_friction, factors.jitter, factors.drop_rate) == \
             ("1.0,0.25", 0.0001, 0.0)
-        assert factors.velocity_estimator == (None if factors.encoder is None else "kalman")
+        assert factors.velocity_estimator == (None if factors.encoder is None else "observer")
 
 
 @pytest.mark.parametrize(("top", "where"), [
@@ -190,4 +190,4 @@ def test_the_real_conditions_example_runs_shortened(tmp_path):
         assert r.payload == {"ur5": 5.0, "panda": 3.0}[r.robot]
         assert r.extra_friction in ("0.0,0.0", "1.0,0.5", "3.0,2.0")
         assert r.jitter == 0.0003 and r.drop_rate in (0.0, 0.01)
-        assert r.velocity_estimator == ("ideal" if r.encoder == "ideal" else "kalman")
+        assert r.velocity_estimator == ("ideal" if r.encoder == "ideal" else "observer")

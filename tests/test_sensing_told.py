@@ -78,7 +78,7 @@ def test_the_observer_errs_as_the_rounding_alone(arm):
     at least 1.5 times as much: the torque's jumps are the jerk it cannot follow."""
     t, q, v, tau = _forced_motion(arm)
     told = _estimates(EncoderSensor(CPR, DT, estimator="observer", robot=arm), q, v, tau)
-    kinematic = _estimates(EncoderSensor(CPR, DT, robot=arm), q, v, tau)
+    kinematic = _estimates(EncoderSensor(CPR, DT, estimator="kalman", robot=arm), q, v, tau)
     settled = t[1:] > 0.5
     rms_told = np.sqrt(np.mean((told - v[1:])[settled] ** 2, axis=0))  # per joint
     rms_kinematic = np.sqrt(np.mean((kinematic - v[1:])[settled] ** 2, axis=0))
@@ -92,13 +92,17 @@ def test_the_observer_errs_as_the_rounding_alone(arm):
 
 def test_only_the_observer_takes_the_torque(arm):
     """The Kalman filter ignores the torque, given a robot or not: their estimates are equal,
-    and the observer's differ; the observer without a robot is refused when a run starts."""
+    and the observer's differ; without an estimator named the sensor is the observer given a
+    robot and the Kalman filter without one; the observer without a robot is refused when a
+    run starts."""
     _, q, v, tau = _forced_motion(arm, 0.5)
     untold = _estimates(EncoderSensor(CPR, DT), q, v, tau)
-    kalman = _estimates(EncoderSensor(CPR, DT, robot=arm), q, v, tau)
+    kalman = _estimates(EncoderSensor(CPR, DT, estimator="kalman", robot=arm), q, v, tau)
     told = _estimates(EncoderSensor(CPR, DT, estimator="observer", robot=arm), q, v, tau)
     assert np.array_equal(untold, kalman)
     assert not np.allclose(told, untold, atol=1e-3)
+    assert np.array_equal(_estimates(EncoderSensor(CPR, DT, robot=arm), q, v, tau), told)
+    assert EncoderSensor(CPR, DT).estimator == "kalman"
     alone = EncoderSensor(CPR, DT, estimator="observer")
     assert alone.noise == EncoderSensor(CPR, DT).noise  # its noise needs no model
     with pytest.raises(SettingsError, match="needs the robot's model"):

@@ -55,17 +55,18 @@ def test_a_case_builds_the_run_it_names():
 
 
 def test_the_estimator_reaches_only_the_encoder_cases():
-    """``spec_for(estimator="observer")`` sets the estimator of a case with an encoder (the
-    run then differs from the default one: 1 s, ctc-adaptive, the UR5 at 1024 counts) and
-    leaves a case without one as it is (ideal sensing takes no estimator)."""
+    """``spec_for(estimator="kalman")`` sets the estimator of a case with an encoder (the
+    run then differs from the default one, the observer: 1 s, ctc-adaptive, the UR5 at 1024
+    counts) and leaves a case without one as it is (ideal sensing takes no estimator)."""
     runs, imperfect = stress_matrix.CASES["--encoder 1024"]
-    told = stress_matrix.spec_for("ur5", "ctc-adaptive", runs, imperfect, 1.0,
-                                  estimator="observer")
-    assert told.imperfections.velocity_estimator == "observer"
+    kalman = stress_matrix.spec_for("ur5", "ctc-adaptive", runs, imperfect, 1.0,
+                                    estimator="kalman")
+    assert kalman.imperfections.velocity_estimator == "kalman"
     default = stress_matrix.spec_for("ur5", "ctc-adaptive", runs, imperfect, 1.0)
-    assert not np.array_equal(execute(told).result.tau, execute(default).result.tau)
+    assert default.imperfections.velocity_estimator == "observer"
+    assert not np.array_equal(execute(kalman).result.tau, execute(default).result.tau)
     runs, imperfect = stress_matrix.CASES["--extra-friction 1,0.5"]
-    ideal = stress_matrix.spec_for("ur5", "sfc", runs, imperfect, 1.0, estimator="observer")
+    ideal = stress_matrix.spec_for("ur5", "sfc", runs, imperfect, 1.0, estimator="kalman")
     assert ideal == stress_matrix.spec_for("ur5", "sfc", runs, imperfect, 1.0)
 
 

@@ -23,9 +23,9 @@ __all__ = ["DEFAULT_VELOCITY_CUTOFF", "DEFAULT_VELOCITY_ESTIMATOR", "KALMAN_JERK
 
 DEFAULT_VELOCITY_CUTOFF = 200.0  #: Default cut-off of the difference's velocity filter [Hz].
 #: The encoder's estimators (Kalman per joint; the same filter told the robot model's response
-#: to the commanded torque; filtered backward difference); the default.
+#: to the commanded torque; filtered backward difference); a run's default.
 VELOCITY_ESTIMATORS = ("kalman", "observer", "difference")
-DEFAULT_VELOCITY_ESTIMATOR = "kalman"
+DEFAULT_VELOCITY_ESTIMATOR = "observer"
 KALMAN_JERK_DENSITY = 1.25e4  #: The Kalman estimator's white-jerk density [rad^2/s^5].
 _Measurement = tuple[np.ndarray, np.ndarray]  # (positions [rad], velocities [rad/s])
 
@@ -99,7 +99,8 @@ class EncoderSensor(Sensor):
     counts_per_rev: int  # an integer >= 2: positions rounded to q = 2 pi / it [rad] or [m]
     dt: float  # sample period [s]
     cutoff_hz: float | None = DEFAULT_VELOCITY_CUTOFF  # the difference's filter [Hz] (None: none)
-    estimator: str = DEFAULT_VELOCITY_ESTIMATOR  # "kalman", "observer" or "difference"
+    #: "kalman", "observer" or "difference" (None: the observer given a robot, else kalman).
+    estimator: str | None = None
     robot: Robot | None = None  # the observer's model of the commanded torque (others: unused)
 
     def __post_init__(self) -> None:
@@ -108,6 +109,8 @@ class EncoderSensor(Sensor):
         if self.cutoff_hz is not None:
             number("velocity cut-off", self.cutoff_hz, low=0, above=True, unit="[Hz]",
                    field="velocity_cutoff")
+        if self.estimator is None:
+            self.estimator = DEFAULT_VELOCITY_ESTIMATOR if self.robot is not None else "kalman"
         check_velocity_estimator(self.estimator)
         self.resolution = 2.0 * np.pi / int(self.counts_per_rev)
         tau = 0.0 if self.cutoff_hz is None else 1.0 / (2.0 * np.pi * self.cutoff_hz)
