@@ -129,10 +129,10 @@ IMPERFECTION_OPTIONS = (
     ("--encoder", "CPR", "quantised positions, CPR counts per revolution (>= 2), and the "
                          "state estimated from them (--velocity-estimator)"),
     ("--velocity-estimator", "NAME", "how the encoder's positions become the measured state: "
-                                     "kalman (a Kalman filter per joint, the default), "
-                                     "observer (the same filter told the model's response "
-                                     "to the commanded torque) or difference (a filtered "
-                                     "backward difference)"),
+                                     "observer (a Kalman filter per joint told the "
+                                     "model's response to the commanded torque, the "
+                                     "default), kalman (the same filter, not told) or "
+                                     "difference (a filtered backward difference)"),
     ("--velocity-cutoff", "HZ", "cut-off of the difference's velocity filter [Hz] (default "
                                 "200; implies --velocity-estimator difference)"),
     ("--delay", "N", "the controller sees each measurement N samples late (>= 0)"),
