@@ -1051,12 +1051,14 @@ static inline double column(const EstimatorObject *est, int stacked, const doubl
     return 2.0 * (y[(1 + k) * n + i] + y[(est->half + 1 + k) * n + i]);
 }
 
-/* tau += Y theta, g = Y's, plus the friction terms at w (s shrunk by zone), then recorded.
- * sfc-adaptive (payload_step_numpy): s = clip(lam e + w - v, +-bound); ctc-adaptive (stacked,
- * slotine_torque_numpy): y = tau the stacked RNEA result. The arrays may alias. */
+/* tau += Y theta, g = U's (U = Y when u is NULL, else the columns u, laid out as y), plus the
+ * friction terms at w (s shrunk by zone), then recorded. sfc-adaptive (payload_step_numpy): s =
+ * clip(lam e + w - v, +-bound); ctc-adaptive (stacked, slotine_torque_numpy): y = tau the
+ * stacked RNEA result. The arrays may alias. */
 static inline Py_ALWAYS_INLINE PyObject *estimate(EstimatorObject *est, int stacked, double *tau,
-                                                  const double *y, const double *e,
-                                                  const double *v, const double *w) {
+                                                  const double *y, const double *u,
+                                                  const double *e, const double *v,
+                                                  const double *w) {
     Py_ssize_t n = est->n, p = est->p, half = est->half;
     int clipped = 0;
     double width = est->width, *g = est->g, *s = DATA(est->s), ss = 0.0, total = 0.0;
@@ -1070,10 +1072,12 @@ static inline Py_ALWAYS_INLINE PyObject *estimate(EstimatorObject *est, int stac
             si = raw > bound[i] ? bound[i] : raw < -bound[i] ? -bound[i] : raw;
         }
         double y0 = column(est, stacked, y, 0, i);
+        double u0 = u != NULL ? column(est, stacked, u, 0, i) : y0;
         for (Py_ssize_t k = 0; k < p; k++) {
             double yk = k == 0 ? y0 : column(est, stacked, y, k, i) - y0;
+            double uk = u == NULL ? yk : k == 0 ? u0 : column(est, stacked, u, k, i) - u0;
             t += theta[k] * yk;
-            g[k] += yk * si;
+            g[k] += uk * si;
         }
         if (est->friction) {
             double sign = tanh(w[i] / width);
@@ -1129,7 +1133,19 @@ METHOD(sfc_step, E_ESTIMATOR_STEP, 5, "(tau, y, e, v, v_d)",
     if (check_kind(fn, self, 0) < 0) return NULL;
     Py_buffer *b = take_vectors(held, fn, names, args, 5, sizes, 0, 1u);
     if (b == NULL) return NULL;
-    return estimate(self, 0, DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]));
+    return estimate(self, 0, DATA(b[0]), DATA(b[1]), NULL, DATA(b[2]), DATA(b[3]), DATA(b[4]));
+}
+
+METHOD(sfc_step_split, E_ESTIMATOR_STEP, 6, "(tau, y, u, e, v, v_d)",
+       " -> bool: sfc_step's, the torque from the columns y and the update from the columns u "
+       "(the same layout), then the recorded, projected update.") {
+    static const char *const names[] = {"tau", "y", "u", "e", "v", "v_d"};
+    Py_ssize_t n = self->n, sizes[6] = {n, self->p * n, self->p * n, n, n, n};
+    if (check_kind(fn, self, 0) < 0) return NULL;
+    Py_buffer *b = take_vectors(held, fn, names, args, 6, sizes, 0, 1u);
+    if (b == NULL) return NULL;
+    return estimate(self, 0, DATA(b[0]), DATA(b[1]), DATA(b[2]), DATA(b[3]), DATA(b[4]),
+                    DATA(b[5]));
 }
 
 METHOD(ctc_inputs, E_ESTIMATOR_INPUTS, 5, "(q, d, v, v_d, a_d)",
@@ -1150,7 +1166,7 @@ METHOD(ctc_torque, E_ESTIMATOR_STEP, 2, "(r, v_d)",
     if (check_kind(fn, self, 1) < 0) return NULL;
     Py_buffer *b = take_vectors(held, fn, names, args, 2, sizes, 0, 1u);
     if (b == NULL) return NULL;
-    return estimate(self, 1, DATA(b[0]), DATA(b[0]), NULL, NULL, DATA(b[1]));
+    return estimate(self, 1, DATA(b[0]), DATA(b[0]), NULL, NULL, NULL, DATA(b[1]));
 }
 
 METHOD(reset, E_UNCOUNTED, 4, "(dt, leak_dt, boost, decay)",
@@ -1183,7 +1199,8 @@ static PyObject *estimator_history(EstimatorObject *self, PyObject *Py_UNUSED(ig
 }
 
 static PyMethodDef estimator_methods[] = {
-    DEF(estimator_, sfc_step), DEF(estimator_, ctc_inputs), DEF(estimator_, ctc_torque),
+    DEF(estimator_, sfc_step), DEF(estimator_, sfc_step_split), DEF(estimator_, ctc_inputs),
+    DEF(estimator_, ctc_torque),
     DEF(estimator_, reset),
     {"history", (PyCFunction)estimator_history, METH_NOARGS,
      "history() -> bytes: samples x P float64, the estimate each sample used."},

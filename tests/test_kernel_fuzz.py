@@ -254,6 +254,12 @@ def _case_builders():
         [(), (ones,), (ones, ones, ones, ones, ones, ones)],
         lambda r: r is True and est_sfc.samples >= 1,
     )
+    cases["Estimator.sfc_step_split"] = (
+        [np.zeros(N), ones, 2 * ones, ones, ones, 1.5 * ones],
+        {0: vout, 1: vin, 2: vin, 3: vin, 4: vin, 5: vin},
+        [(), (ones,), (ones, ones, ones, ones, ones, ones, ones)],
+        lambda r: r is True and est_sfc.samples >= 1,
+    )
     cases["Estimator.ctc_inputs"] = (
         [ones, 2 * ones, ones, 3 * ones, ones],
         {0: vin, 1: vin, 2: vin, 3: vin, 4: vin},
@@ -271,7 +277,9 @@ def _case_builders():
                                 3: [*_numbers(False), 1.5]}, [(), (1e-3, 0.0)],
         lambda r: r is None and est_sfc.samples == 0,
     )
-    methods = {"Estimator.sfc_step": est_sfc.sfc_step, "Estimator.reset": est_sfc.reset,
+    methods = {"Estimator.sfc_step": est_sfc.sfc_step,
+               "Estimator.sfc_step_split": est_sfc.sfc_step_split,
+               "Estimator.reset": est_sfc.reset,
                "Estimator.ctc_inputs": est_ctc.ctc_inputs,
                "Estimator.ctc_torque": est_ctc.ctc_torque}
     return K, cases, raises, methods
@@ -312,7 +320,8 @@ def run_batch(name: str) -> None:
 @pytest.mark.parametrize("name", ["bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",
                                   "plant_new", "plant_step", "plant_reset", "plant_run",
                                   "clip", "estimator_new", "Estimator.sfc_step",
-                                  "Estimator.ctc_inputs", "Estimator.ctc_torque",
+                                  "Estimator.sfc_step_split", "Estimator.ctc_inputs",
+                                  "Estimator.ctc_torque",
                                   "Estimator.reset"])
 def test_hostile_arguments_raise_kernel_error(name):
     """The batch's process survives, every hostile call raises SettingsError naming the entry
@@ -334,7 +343,8 @@ def test_every_entry_point_is_fuzzed():
 
     methods = {n for n in dir(K.Estimator) if not n.startswith("_")
                and callable(getattr(K.Estimator, n))}
-    assert methods - {"history"} == {"sfc_step", "ctc_inputs", "ctc_torque", "reset"}
+    assert methods - {"history"} == {"sfc_step", "sfc_step_split", "ctc_inputs", "ctc_torque",
+                                     "reset"}
 
     functions = {n for n in dir(K) if callable(getattr(K, n)) and not n[0].isupper()}
     assert functions - {"calls"} == {"bank_new", "bank_eval", "phi", "sfc_accel", "pd_accel",

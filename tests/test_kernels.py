@@ -589,6 +589,50 @@ def test_estimator_handle_is_its_numpy_twin(p, friction, stacked):
         np.testing.assert_array_equal(a[0], a[8])
 
 
+@pytest.mark.skipif(kernels.native is None, reason=kernels.describe())
+@pytest.mark.parametrize("p", [1, 4])
+@pytest.mark.parametrize("friction", [True, False])
+def test_the_split_step_takes_the_torque_from_y_and_the_update_from_u(p, friction):
+    """``sfc_step_split(tau, y, u, ...)``, compiled and NumPy alike (same torques, estimates,
+    history), gives the torque ``sfc_step`` gives from the columns y and the estimate
+    ``sfc_step`` gives from the columns u: along 30 random samples, some clipped (the check
+    on the whole torque) and some in the dead zone, against two handles stepped with y and
+    with u."""
+    rng = np.random.default_rng(5 + p + 2 * friction)
+    n = 3
+    args = _estimator_args(rng, n, p, friction, False)
+    made = [[a.copy() if isinstance(a, np.ndarray) else a for a in args] for _ in range(4)]
+    split = [kernels.native.estimator_new(*made[0]), EstimatorNumpy(*made[1])]
+    by_y, by_u = (kernels.native.estimator_new(*m) for m in made[2:])
+    for h in (*split, by_y, by_u):
+        h.reset(1e-3, 1e-4, 0.5, 0.9)
+    compared = 0
+    for sample in range(30):
+        scale = 0.01 if sample % 5 == 0 else 1.0
+        v, v_d, e = (scale * rng.uniform(-1, 1, n) for _ in range(3))
+        y, u = rng.uniform(-2, 2, p * n), rng.uniform(-2, 2, p * n)
+        start = 10.0 if sample % 7 == 0 else 0.5  # beyond every limit (3 to 8): clipped
+        taus = [np.full(n, start) for _ in range(4)]
+        theta_y = made[2][0].copy()  # the estimate by_y's step uses
+        oks = [h.sfc_step_split(taus[k], y, u, e, v, v_d) for k, h in enumerate(split)]
+        by_y.sfc_step(taus[2], y, e, v, v_d)
+        made[3][0][:] = theta_y  # by_u steps from the same estimate, with the columns u
+        by_u.sfc_step(taus[3], u, e, v, v_d)
+        assert oks == [True, True]
+        np.testing.assert_allclose(taus[0], taus[1], rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(taus[0], taus[2], rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(made[0][0], made[1][0], rtol=1e-13, atol=1e-13)
+        if not (np.abs(taus[0]) > args[5]).any() and not (np.abs(taus[3]) > args[5]).any():
+            # (the split step freezes on y's torque, by_u on its own)
+            np.testing.assert_allclose(made[0][0], made[3][0], rtol=1e-13, atol=1e-14)
+            compared += 1
+        made[2][0][:] = made[0][0]  # by_y follows the split estimate
+        made[3][0][:] = made[0][0]
+    assert compared >= 10  # most samples: the others clip or sit in the dead zone
+    history = [np.frombuffer(h.history()).reshape(-1, args[0].size) for h in split]
+    np.testing.assert_allclose(history[0], history[1], rtol=1e-13, atol=1e-13)
+
+
 @pytest.mark.parametrize("factory", [pytest.param(EstimatorNumpy, id="numpy")] + (
     [pytest.param(kernels.native.estimator_new, id="compiled")]
     if kernels.native is not None else []))

@@ -299,16 +299,16 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         #: noise; under it the column's feedback share takes the estimates' noise, whose
         #: product with ``s``'s drove the mass up (docs/control.md#noise-rules).
         self.learns_feedback = noise is None
-        self._parent = self.model.frames[self._fid].parentJoint
-        self._jacobian_data = self.model.createData()
-        #: The unit mass at the origin as a spatial inertia in the parent joint's frame
-        #: [kg, kg m, kg m^2 per kg]: the feedback's inertia, M_o = J' I_o J.
-        self._origin_inertia = column_inertia(robot, self._fid, origin[0]).matrix()
+        self._update_data = self._unit_model.createData()  # the update's column, at a_d
         if p == 1:
             self._column_slots = [(self._unit_model, 0, 1.0)]
         else:  # the body regressor at the parent joint (docs/control.md#sfc-adaptive)
-            self._desired_data = self.model.createData()
+            self._parent = self.model.frames[self._fid].parentJoint
+            self._jacobian_data, self._desired_data = (self.model.createData() for _ in range(2))
             self._column_rows = self._rows = np.empty((p, INERTIA_COLUMNS))
+            #: The unit mass at the origin as a spatial inertia in the parent joint's frame
+            #: [kg, kg m, kg m^2 per kg]: the feedback's inertia, M_o = J' I_o J.
+            self._origin_inertia = column_inertia(robot, self._fid, origin[0]).matrix()
             self._rows_body, self._columns_y = np.empty((p, 6)), np.empty((p, n))
             self._set_columns()
         #: The bound of sat(s) per joint [rad/s]: s at the corner of the innermost cell.
@@ -316,8 +316,8 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         self.sliding_bound.flags.writeable = False
         #: ``(tau, y, e, v, v_d) -> recorded``: sat(s), ``tau += Y theta`` and the update.
         self._s_sat = np.empty(n)
-        self._payload_terms = self._bind_estimator(self._s_sat, self.sliding_bound,
-                                                   np.zeros(n)).sfc_step
+        estimator = self._bind_estimator(self._s_sat, self.sliding_bound, np.zeros(n))
+        self._payload_terms, self._split_terms = estimator.sfc_step, estimator.sfc_step_split
 
     def regressor(self, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike,
                   v_d: npt.ArrayLike, a_d: npt.ArrayLike | None = None) -> np.ndarray:
@@ -362,33 +362,28 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         e = pin.difference(self.model, q, q_d)
         a = self._outer(e, v, v_d, a_d)
         tau = pin.rnea(self.model, self.data, q, v, a)
-        learns = self.learns_feedback
-        if self._p == 1:  # the unit mass's RNEA (size nv), at a_d when it must not learn Phi
-            y = pin.rnea(self._unit_model, self._unit_data, q, v, a if learns else a_d)
-        else:
-            y = self._body_columns(q, a, v_d, a_d, learns)
-        if not learns:  # the torque's share the update does not take: theta_m M_o Phi
-            tau += self._theta[0] * self._origin_feedback(q, a - a_d)
         self._sample_count += 1
-        return tau, self._payload_terms(tau, y, e, v, v_d)
+        if self._p == 1:  # the unit mass's RNEA (size nv)
+            y = pin.rnea(self._unit_model, self._unit_data, q, v, a)
+            if self.learns_feedback:
+                return tau, self._payload_terms(tau, y, e, v, v_d)
+            u = pin.rnea(self._unit_model, self._update_data, q, v, a_d)
+            return tau, self._split_terms(tau, y, u, e, v, v_d)
+        u, feedback = self._body_columns(q, a, v_d, a_d)
+        y = u + feedback  # every row: Y_k = y_k - y_0, the feedback in the mass's alone
+        if self.learns_feedback:
+            return tau, self._payload_terms(tau, y.reshape(-1), e, v, v_d)
+        return tau, self._split_terms(tau, y.reshape(-1), u.reshape(-1), e, v, v_d)
 
-    def _origin_feedback(self, q: np.ndarray, phi: np.ndarray) -> np.ndarray:
-        """``M_o(q) phi = J' I_o J phi`` [N m per kg]: the acceleration ``phi`` [rad/s^2]
-        through the unit mass at the frame's origin, ``J`` the parent joint's Jacobian."""
-        jac = pin.computeJointJacobian(self.model, self._jacobian_data, q, self._parent)
-        return jac.T @ (self._origin_inertia @ (jac @ phi))
-
-    def _body_columns(self, q: np.ndarray, a: np.ndarray, v_d: np.ndarray, a_d: np.ndarray,
-                      feedback: bool = True) -> np.ndarray:
-        """The p payload columns, stacked (size p nv) [N m per parameter]: the feed-forward of
-        the desired motion, ``J' B(v_p, a_p - g) pi_k`` at ``(q, v_d, a_d)``, plus (with
-        ``feedback``) the feedback ``Phi = a - a_d`` [rad/s^2] through the unit mass at the
-        frame's origin, ``M_o Phi = J' I_o J Phi`` (docs/control.md#sfc-adaptive)."""
+    def _body_columns(self, q: np.ndarray, a: np.ndarray, v_d: np.ndarray,
+                      a_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The p payload columns' feed-forward of the desired motion, rows ``J' B(v_p, a_p - g)
+        pi_k`` at ``(q, v_d, a_d)``, shape (p, nv) [N m per parameter], and the feedback ``Phi
+        = a - a_d`` [rad/s^2] through the unit mass at the frame's origin, ``M_o Phi = J' I_o
+        J Phi`` [N m per kg] (docs/control.md#sfc-adaptive)."""
         model, parent = self.model, self._parent
         pin.rnea(model, self._desired_data, q, v_d, a_d)
         body = pin.jointBodyRegressor(model, self._desired_data, parent)
         jac = pin.computeJointJacobian(model, self._jacobian_data, q, parent)
-        y = np.dot(np.dot(self._rows, body.T, out=self._rows_body), jac, out=self._columns_y)
-        if feedback:  # every row: Y_k = y_k - y_0
-            y += jac.T @ (self._origin_inertia @ (jac @ (a - a_d)))
-        return y.reshape(-1)
+        rows = np.dot(np.dot(self._rows, body.T, out=self._rows_body), jac, out=self._columns_y)
+        return rows, jac.T @ (self._origin_inertia @ (jac @ (a - a_d)))

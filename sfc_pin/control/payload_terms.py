@@ -91,14 +91,16 @@ def _width(function: str, width: Any) -> float:
 
 def _estimated_terms(tau: np.ndarray, g: np.ndarray, raw: list[np.ndarray], s: np.ndarray,
                      v: np.ndarray, theta: np.ndarray, width: float, zone: np.ndarray,
-                     friction: bool) -> float:
+                     friction: bool, raw_u: list[np.ndarray] | None = None) -> float:
     """``tau += Y theta`` [N m] (``Y_k = raw[k] - raw[0]``, the friction at ``v`` [rad/s]) and
-    ``g = Y' s`` (the friction's on ``s`` shrunk by ``zone``); returns the sum of ``g``."""
+    ``g = U' s`` (``U`` from ``raw_u`` alike, None: ``Y``; the friction's on ``s`` shrunk by
+    ``zone``); returns the sum of ``g``."""
     p = len(raw)
+    update = raw if raw_u is None else raw_u
     for k, col in enumerate(raw):
         col = col if k == 0 else col - raw[0]
         tau += theta[k] * col
-        g[k] = float(col @ s)
+        g[k] = float((update[k] if k == 0 else update[k] - update[0]) @ s)
     if friction:
         n = s.shape[0]
         sign = np.tanh(v / width)
@@ -112,11 +114,12 @@ def _estimated_terms(tau: np.ndarray, g: np.ndarray, raw: list[np.ndarray], s: n
 def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit: np.ndarray,
                        tau: np.ndarray, y: np.ndarray, e: np.ndarray, v: np.ndarray,
                        v_d: np.ndarray, theta: np.ndarray, width: float, zone: np.ndarray,
-                       g: np.ndarray) -> tuple[float, float, int]:
+                       g: np.ndarray, u: np.ndarray | None = None) -> tuple[float, float, int]:
     """A ``sfc-adaptive`` sample's estimated terms: ``s = clip(lam e + (v_d - v), -bound,
-    bound)`` [rad/s], ``tau += Y theta`` [N m] in place, ``g = Y' s``; returns ``(sum(g), s's,
-    clipped)``, the clip verdict of ``tau`` against ``limit`` [N m]. ``lam`` [1/s] finite;
-    ``bound``, ``zone``, ``width`` [rad/s] (docs/control.md#estimator-kernels)."""
+    bound)`` [rad/s], ``tau += Y theta`` [N m] in place, ``g = U' s`` (``U`` the columns ``u``,
+    laid out as ``y``; None: ``Y``); returns ``(sum(g), s's, clipped)``, the clip verdict of
+    ``tau`` against ``limit`` [N m]. ``lam`` [1/s] finite; ``bound``, ``zone``, ``width``
+    [rad/s] (docs/control.md#estimator-kernels)."""
     fn = "payload_step"
     n = _size(s)
     for name, x in (("s", s), ("lam", lam), ("bound", bound), ("limit", limit), ("tau", tau),
@@ -126,14 +129,17 @@ def payload_step_numpy(s: np.ndarray, lam: np.ndarray, bound: np.ndarray, limit:
     p = size // n if n > 0 and size > 0 and size % n == 0 else 0
     if p == 0:
         vector(fn, "y", y, n)  # words the refusal of a size that is no multiple of n
+    if u is not None:
+        vector(fn, "u", u, size)
     friction = _with_friction(fn, n, p, theta, g)
     _check(fn, lam=(lam, "finite"), bound=(bound, ">= 0"), limit=(limit, ">= 0"),
            zone=(zone, ">= 0"))
     w = _width(fn, width)
     raw = lam * e + (v_d - v)
     s[:] = np.where(raw > bound, bound, np.where(raw < -bound, -bound, raw))
-    total = _estimated_terms(tau, g, [y[k * n:(k + 1) * n] for k in range(p)], s, v_d, theta,
-                             w, zone, friction)
+    columns = [[x[k * n:(k + 1) * n] for k in range(p)] for x in (y, y if u is None else u)]
+    total = _estimated_terms(tau, g, columns[0], s, v_d, theta, w, zone, friction,
+                             None if u is None else columns[1])
     return total, float(s @ s), clip_verdict(tau, limit)
 
 
@@ -394,6 +400,15 @@ class EstimatorNumpy:
         return self._record(*payload_step_numpy(self._s, c["lam"], c["bound"], c["limit"], tau,
                                                 y, e, v, v_d, self._theta, self._width,
                                                 c["zone"], self._g))
+
+    def sfc_step_split(self, tau: np.ndarray, y: np.ndarray, u: np.ndarray, e: np.ndarray,
+                       v: np.ndarray, v_d: np.ndarray) -> bool:
+        """:meth:`sfc_step`, the torque from the columns ``y`` and the update from ``u``."""
+        self._built_for("sfc_step_split", ctc=False)
+        c = self._c
+        return self._record(*payload_step_numpy(self._s, c["lam"], c["bound"], c["limit"], tau,
+                                                y, e, v, v_d, self._theta, self._width,
+                                                c["zone"], self._g, u))
 
     def ctc_inputs(self, q: np.ndarray, d: np.ndarray, v: np.ndarray, v_d: np.ndarray,
                    a_d: np.ndarray) -> None:
