@@ -23,13 +23,17 @@ TIMES = ["cicese_step_us", "cicese_rnea_us", "panda_step_us", "panda_rnea_us", "
          "sim_floor_s", "phi_us", "simpful_us"]
 RATIOS = ["cicese_step_ratio_vs_rnea", "panda_step_ratio_vs_rnea", "sim_realtime_factor",
           "sim_floor_ratio", "speedup_vs_simpful", "panda_sfc_adaptive_step_ratio_vs_rnea",
-          "panda_ctc_adaptive_step_ratio_vs_rnea", "panda_design_s"]
+          "panda_ctc_adaptive_step_ratio_vs_rnea", "panda_sfc_adaptive_encoder_step_ratio_vs_rnea",
+          "panda_ctc_adaptive_encoder_step_ratio_vs_rnea", "panda_design_s"]
 #: Upper bounds no sane machine passes (a step is a few RNEA; a design takes seconds at
 #: most), as (low, high). The lows are 0: a ratio of two timings taken under load can fall
 #: below its physical floor (a step timed at 0.99 RNEA while the RNEA's timing was slowed).
 RANGES = {"cicese_step_ratio_vs_rnea": (0.0, 100.0), "panda_step_ratio_vs_rnea": (0.0, 100.0),
           "panda_sfc_adaptive_step_ratio_vs_rnea": (0.0, 200.0),
-          "panda_ctc_adaptive_step_ratio_vs_rnea": (0.0, 200.0), "panda_design_s": (0.0, 60.0),
+          "panda_ctc_adaptive_step_ratio_vs_rnea": (0.0, 200.0),
+          "panda_sfc_adaptive_encoder_step_ratio_vs_rnea": (0.0, 200.0),
+          "panda_ctc_adaptive_encoder_step_ratio_vs_rnea": (0.0, 200.0),
+          "panda_design_s": (0.0, 60.0),
           "sim_floor_ratio": (0.0, 100.0)}
 #: Parallel efficiencies, checked finite and positive only: a ratio of timings taken at
 #: different moments under load passes 1 (1.54 with a second process keeping a core busy).

@@ -17,6 +17,7 @@ import pinocchio as pin
 from sfc_pin.app.bench_mujoco import mujoco_simulation, reference_run
 from sfc_pin.campaign.bench import BENCH_GOALS, QUICK_RUN_DURATION, campaign_benchmarks
 from sfc_pin.control.design import default_motion
+from sfc_pin.control.noise import SensorNoise
 from sfc_pin.control.registry import make_controller
 from sfc_pin.errors import MissingDependencyError
 from sfc_pin.fuzzy.bank import SectorialFuzzyBank
@@ -26,6 +27,7 @@ from sfc_pin.model.friction import Friction
 from sfc_pin.model.loading import load_robot
 from sfc_pin.model.robot import Robot
 from sfc_pin.simulation.native_plant import PinocchioPlant
+from sfc_pin.simulation.sensing import EncoderSensor
 from sfc_pin.simulation.simulator import SimulationSettings
 
 __all__ = ["CHAIN_SIZES", "GOALS", "PLANT_CALLS", "Timing", "chain_urdf", "controller_step",
@@ -35,12 +37,16 @@ __all__ = ["CHAIN_SIZES", "GOALS", "PLANT_CALLS", "Timing", "chain_urdf", "contr
 #: The Pinocchio functions whose calls the native plant counts in its stats.
 PLANT_CALLS = ("aba", "computeMinverse")
 CHAIN_SIZES = (2, 4, 8, 16, 32, 64)
+#: The encoder whose noise the adaptive laws' second step benchmark is told [counts per rev].
+ENCODER_COUNTS = 4096
 #: The performance goals, printed beside the measurements.
 GOALS = {"speedup_vs_simpful": ">= 1000", "cicese_step_ratio_vs_rnea": "<= 3",
          "panda_step_ratio_vs_rnea": "<= 2.5", "sim_realtime_factor": ">= 50",
          "sim_floor_ratio": "<= 2", "mujoco_vs_native_wall_ratio": "<= 1",
          "panda_sfc_adaptive_step_ratio_vs_rnea": "<= 5",
-         "panda_ctc_adaptive_step_ratio_vs_rnea": "<= 5", "panda_design_s": "<= 1",
+         "panda_ctc_adaptive_step_ratio_vs_rnea": "<= 5",
+         "panda_sfc_adaptive_encoder_step_ratio_vs_rnea": "<= 5",
+         "panda_ctc_adaptive_encoder_step_ratio_vs_rnea": "<= 5", "panda_design_s": "<= 1",
          "identify_60s_s": "<= 10", **BENCH_GOALS}
 
 
@@ -85,9 +91,11 @@ def _uniform_bank(robot: Robot) -> SectorialFuzzyBank:
 
 
 def controller_step(robot: Robot, bank: SectorialFuzzyBank, number: int,
-                    repeat: int, law: str = "sfc") -> dict[str, float]:
-    """The step of the law ``law`` and a bare RNEA on ``robot`` [us], and their ratio."""
-    ctrl = make_controller(law, robot, bank)
+                    repeat: int, law: str = "sfc",
+                    noise: SensorNoise | None = None) -> dict[str, float]:
+    """The step of the law ``law`` (told a sensor's ``noise``, None: exact) and a bare RNEA on
+    ``robot`` [us], and their ratio."""
+    ctrl = make_controller(law, robot, bank, noise=noise)
     ctrl.reset(1e-3)
     q, v, q_d, v_d, a_d = _state(robot, 1)
     data = robot.model.createData()
@@ -219,9 +227,11 @@ def run_benchmarks(quick: bool = False) -> dict[str, Any]:
         r = controller_step(robot, bank, number, repeat)
         out.update({f"{name}_step_us": r["step_us"], f"{name}_rnea_us": r["rnea_us"],
                     f"{name}_step_ratio_vs_rnea": r["ratio"]})
+    encoder = EncoderSensor(ENCODER_COUNTS, 1e-3).noise
     for law in ("sfc-adaptive", "ctc-adaptive"):
-        r = controller_step(panda, _uniform_bank(panda), number, repeat, law)
-        out[f"panda_{law.replace('-', '_')}_step_ratio_vs_rnea"] = r["ratio"]
+        for key, noise in (("", None), ("_encoder", encoder)):
+            r = controller_step(panda, _uniform_bank(panda), number, repeat, law, noise)
+            out[f"panda_{law.replace('-', '_')}{key}_step_ratio_vs_rnea"] = r["ratio"]
     design = time_call(lambda: default_motion(panda, 10.0), 1, 1 if quick else 3)
     out["panda_design_s"] = design.median
     sim = simulation(2.0 if quick else 10.0, 1 if quick else 3)
@@ -249,7 +259,10 @@ def format_table(results: dict[str, Any]) -> str:
     """The benchmark results as a terminal table with the goals."""
     keys = ["speedup_vs_simpful", "cicese_step_us", "cicese_step_ratio_vs_rnea", "panda_step_us",
             "panda_step_ratio_vs_rnea", "panda_sfc_adaptive_step_ratio_vs_rnea",
-            "panda_ctc_adaptive_step_ratio_vs_rnea", "panda_design_s", "sim_realtime_factor",
+            "panda_ctc_adaptive_step_ratio_vs_rnea",
+            "panda_sfc_adaptive_encoder_step_ratio_vs_rnea",
+            "panda_ctc_adaptive_encoder_step_ratio_vs_rnea", "panda_design_s",
+            "sim_realtime_factor",
             "sim_floor_ratio", "mujoco_sim_realtime_factor", "mujoco_vs_native_wall_ratio",
             "mujoco_implicitfast_vs_native_wall_ratio", "campaign_parallel_efficiency",
             "machine_parallel_efficiency", "dask_vs_process_wall_ratio", "identify_60s_s"]
