@@ -32,7 +32,7 @@ __all__ = ["COM_RELINEARISE", "DEAD_ZONE_SIGMAS", "DEFAULT_COM_RADIUS", "FRICTIO
            "noise_gain_factor", "sliding_noise"]
 
 #: Standard deviations of the sliding variable's noise the automatic dead zone spans.
-DEAD_ZONE_SIGMAS = 1.0
+DEAD_ZONE_SIGMAS = 0.5
 #: Leakage rate [1/s] towards the initial estimate under noise, a share of the adaptation rate.
 LEAKAGE_SHARE = 0.01
 #: Sliding-variable noise [rad/s] that halves ctc-adaptive's automatic gains.
