@@ -72,7 +72,7 @@ def test_the_update_leaves_the_feedback_out_under_noise_and_the_torque_keeps_it(
 def test_no_payload_leaves_the_papers_arm_held_under_a_12_bit_encoder():
     """The paper's arm carrying nothing, sfc-adaptive, 4096 counts (the default estimator),
     10 s: ok, at most 1 % of samples saturated, the mass's second-half mean below 0.1 kg
-    (measured 0.0078 kg, none saturated; with the update along ``Y(a)`` and its noise bias
+    (measured 0.011 kg, none saturated; with the update along ``Y(a)`` and its noise bias
     removed by the open-loop model, through the Kalman filter, the estimate sat at its 1.2 kg
     bound, 55 % of samples saturated, degraded)."""
     outcome = execute(RunSpec(robot=RobotSpec("cicese_arm2"), controller="sfc-adaptive",
@@ -87,7 +87,7 @@ def test_no_payload_leaves_the_papers_arm_held_under_a_12_bit_encoder():
 @pytest.mark.parametrize("robot", ["ur10", "kinova"])
 def test_robots_without_a_payload_hold_under_a_12_bit_encoder(robot):
     """The UR10 and the Kinova carrying nothing, sfc-adaptive, 4096 counts, 10 s: ok, the
-    mass's second-half mean below 0.1 kg (measured 0.0062 and 0.006 kg; before, through the
+    mass's second-half mean below 0.1 kg (measured 0.0033 and 0.0059 kg; before, through the
     Kalman filter, lost at 245 and 166 deg, the estimate at 7.7 and 4.3 kg)."""
     outcome = execute(RunSpec(robot=RobotSpec(robot), controller="sfc-adaptive",
                               imperfections=Imperfections(encoder=4096)))
@@ -107,8 +107,8 @@ def _carried(robot: str, law: str) -> RunSpec:
 @pytest.mark.slow
 def test_the_ur5s_mass_estimate_is_within_5_percent_at_4096_counts():
     """The UR5, sfc-adaptive, 10 s: the mass estimate's mean over the second half within 5 %
-    of the 5 kg (measured 4.98 kg; 5.44 kg when the update took the feedback and its bias was
-    left in) and the worst joint's RMS error below 0.06 deg (measured 0.046; 0.072)."""
+    of the 5 kg (measured 4.94 kg; 5.44 kg when the update took the feedback and its bias was
+    left in) and the worst joint's RMS error below 0.06 deg (measured 0.031; 0.072)."""
     outcome = execute(_carried("ur5", "sfc-adaptive"))
     mass = outcome.payload_estimate
     assert mass is not None
@@ -119,7 +119,7 @@ def test_the_ur5s_mass_estimate_is_within_5_percent_at_4096_counts():
 @pytest.mark.slow
 def test_the_ur10_holds_its_payload_at_4096_counts():
     """The UR10, sfc-adaptive, 10 s: ok, at most 1 % of samples saturated and the mass's
-    second-half mean within 10 % of 5 kg (measured 0.096 deg, 4.80 kg). When the update took
+    second-half mean within 10 % of 5 kg (measured 0.085 deg, 4.70 kg). When the update took
     the feedback with its bias left in, the estimate climbed to its 14 kg bound within 2.5 s
     and the run was lost (246 deg, 72 % of samples saturated); with the bias removed by the
     open-loop model it held, but 0.8 or 1.2 times that bias lost it."""
