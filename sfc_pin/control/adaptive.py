@@ -282,7 +282,7 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
                       np.array([pt.output[0] for pt in parts]))
         #: The start error's blend of the current run (None before its first sample).
         self.start_blend: StartBlend | None = None
-        self._sample = self._sample_count = 0
+        self._sample = 0
         kp, kv, _ = bank_gains(bank)
         self.lam = _gains("lam", 0.5 * kv if lam is None else lam, robot)
         self._init_estimate(robot, frame, gamma, kp / self.lam, DEFAULT_SFC_ADAPTATION_RATE,
@@ -341,7 +341,7 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
     def reset(self, dt: float) -> None:
         """Start a run sampled every ``dt`` [s]: the estimate and the start's blend anew."""
         super().reset(dt)
-        self.start_blend, self._sample, self._sample_count = None, 0, 0
+        self.start_blend, self._sample = None, 0
 
     def _reference(self, q: np.ndarray, q_d: np.ndarray, v_d: np.ndarray,
                    a_d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -362,7 +362,6 @@ class AdaptiveSFCController(_AdaptiveLaw, SFCTrackingController):
         e = pin.difference(self.model, q, q_d)
         a = self._outer(e, v, v_d, a_d)
         tau = pin.rnea(self.model, self.data, q, v, a)
-        self._sample_count += 1
         if self._p == 1:  # the unit mass's RNEA (size nv)
             y = pin.rnea(self._unit_model, self._unit_data, q, v, a)
             if self.learns_feedback:
