@@ -980,14 +980,14 @@ static PyObject *py_calls(PyObject *Py_UNUSED(self), PyObject *Py_UNUSED(ignored
     return d;
 }
 
-/* An adaptive law's estimator: parameters copied, the caller's theta, s, bias (and q4, v4, a4)
+/* An adaptive law's estimator: parameters copied, the caller's theta and s (and q4, v4, a4)
  * held, the history of theta its own. Twins: control/payload_terms.py (named below). */
 typedef struct {
     PyObject_HEAD
     Py_ssize_t n, nq, p, P, half, freeze, euclidean;
     int friction, stacked;
     double width, radius, dead_zone, leak_dt, boost, boost_decay; /* boost: theta[0]'s extra */
-    Py_buffer theta, s, bias, q4, v4, a4; /* held; q4, v4, a4 only when stacked */
+    Py_buffer theta, s, q4, v4, a4; /* held; q4, v4, a4 only when stacked */
     double *mem; /* lam, bound, kd, limit, zone (n); gains, theta0, lo, hi, gain_dt, g (P) */
     double *lam, *bound, *kd, *limit, *zone, *gains, *gain_dt, *theta0, *lo, *hi, *g;
     double *rows; /* samples x P */
@@ -995,21 +995,21 @@ typedef struct {
 } EstimatorObject;
 
 static void estimator_dealloc(EstimatorObject *self) {
-    Py_buffer *held[] = {&self->theta, &self->s, &self->bias, &self->q4, &self->v4, &self->a4};
-    for (int k = 0; k < 6; k++) PyBuffer_Release(held[k]); /* a no-op when not held */
+    Py_buffer *held[] = {&self->theta, &self->s, &self->q4, &self->v4, &self->a4};
+    for (int k = 0; k < 5; k++) PyBuffer_Release(held[k]); /* a no-op when not held */
     PyMem_Free(self->mem);
     PyMem_Free(self->rows);
     PyObject_Free(self);
 }
 
-/* The adaptive laws' projected update (adapt_update_numpy) of theta, on g less the bias. */
+/* The adaptive laws' projected update (adapt_update_numpy) of theta, on g. */
 static void adapt_core(EstimatorObject *est) {
     double *theta = DATA(est->theta), leak = est->leak_dt, radius = est->radius;
     const double *g = est->g, *gain = est->gain_dt, *theta0 = est->theta0, *lo = est->lo,
-                 *hi = est->hi, *bias = DATA(est->bias);
+                 *hi = est->hi;
     for (Py_ssize_t i = 0; i < est->P; i++) {
         double rate = i == 0 ? gain[0] * (1.0 + est->boost) : gain[i];
-        double x = theta[i] + (rate * (g[i] - bias[i]) - leak * (theta[i] - theta0[i]));
+        double x = theta[i] + (rate * g[i] - leak * (theta[i] - theta0[i]));
         theta[i] = x < lo[i] ? lo[i] : x > hi[i] ? hi[i] : x;
     }
     if (isfinite(radius)) {
@@ -1248,7 +1248,6 @@ static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *a
         return fail_new(fn, "theta", shape, "expected shape (%zd,), received shape %R", p + 2 * n,
                         shape);
     }
-    if (get_array(fn, "bias", args[20], 1, P, 0, 0, &e->bias) < 0) return -1;
     if (isfinite(e->radius) && P < 4)
         return fail(fn, "radius", args[13], "expected inf for a theta of %zd values, received %R",
                     P, args[13]);
@@ -1289,10 +1288,10 @@ static int estimator_init(EstimatorObject *e, const char *fn, PyObject *const *a
     return 0;
 }
 
-/* theta (P,), P = p or p + 2 n, s (n,), bias (P,) held; q4, v4, a4 all None (sfc-adaptive) or
+/* theta (P,), P = p or p + 2 n, s (n,) held; q4, v4, a4 all None (sfc-adaptive) or
  * of 2 (p + 1) times nq, n, n values (ctc-adaptive); radius inf: no bound on the moments. */
-ENTRY(estimator_new, E_ESTIMATOR_NEW, 21, "(theta, s, lam, bound, kd, limit, zone, gains, "
-      "theta0, lo, hi, p, width, radius, dead_zone, freeze, euclidean, q4, v4, a4, bias)",
+ENTRY(estimator_new, E_ESTIMATOR_NEW, 20, "(theta, s, lam, bound, kd, limit, zone, gains, "
+      "theta0, lo, hi, p, width, radius, dead_zone, freeze, euclidean, q4, v4, a4)",
       " -> Estimator.") {
     EstimatorObject *e = (EstimatorObject *)PyType_GenericAlloc(&EstimatorType, 0); /* zeroed */
     if (e != NULL && estimator_init(e, fn, args, held) < 0) Py_CLEAR(e);

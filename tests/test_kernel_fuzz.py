@@ -226,10 +226,10 @@ def _case_builders():
     P = 1 + 2 * N  # a mass and each joint's friction
     est_args = [np.zeros(P), np.empty(N), ones, ones, ones, 10 * ones, np.zeros(N), np.ones(P),
                 np.zeros(P), np.zeros(P), np.full(P, 10.0), 1, 1.0, np.inf, 0.0, 1, 1, None,
-                None, None, np.zeros(P)]
+                None, None]
     stacks = (np.empty(4 * N), np.empty(4 * N), np.empty(4 * N))
     est_sfc = K.estimator_new(*est_args)
-    est_ctc = K.estimator_new(*est_args[:17], *stacks, est_args[20])
+    est_ctc = K.estimator_new(*est_args[:17], *stacks)
     vp = _vectors_in(P)
     cases["estimator_new"] = (
         est_args,
@@ -241,11 +241,11 @@ def _case_builders():
          12: _numbers(True), 13: [np.nan, -1.0, None, "1", True, 1j, [1.0]],
          14: _numbers(False), 15: _integers(0, 1), 16: _integers(0, 1),
          # q4 alone an array (v4, a4 None), or not an array of 4 N values
-         17: [stacks[0], *_vectors_in(4 * N)[1:]], 18: [stacks[1]], 19: [stacks[2]], 20: vp},
+         17: [stacks[0], *_vectors_in(4 * N)[1:]], 18: [stacks[1]], 19: [stacks[2]]},
         [(), (np.zeros(P),),
-         (*est_args[:17], np.empty(4 * N), np.empty(4 * N), np.empty(3 * N), est_args[20]),
-         (*est_args[:17], np.empty(4 * N + 1), np.empty(4 * N), np.empty(4 * N), est_args[20]),
-         (*est_args[:17], _read_only(4 * N), np.empty(4 * N), np.empty(4 * N), est_args[20])],
+         (*est_args[:17], np.empty(4 * N), np.empty(4 * N), np.empty(3 * N)),
+         (*est_args[:17], np.empty(4 * N + 1), np.empty(4 * N), np.empty(4 * N)),
+         (*est_args[:17], _read_only(4 * N), np.empty(4 * N), np.empty(4 * N))],
         lambda e: e.n == N and e.size == P and e.samples == 0,
     )
     cases["Estimator.sfc_step"] = (

@@ -507,7 +507,7 @@ def _estimator_args(rng, n, p, friction, stacked, euclidean=1):
             np.full(n, np.inf) if stacked else rng.uniform(0.5, 2, n), np.full(n, 3.0),
             rng.uniform(3, 8, n), rng.uniform(0, 0.3, n), rng.uniform(10, 200, P),
             np.r_[1.0, np.zeros(P - 1)], lo, hi, p, 0.05, 0.3 if p == 4 else np.inf, 0.2, 1,
-            euclidean, *stacks, rng.uniform(-0.5, 0.5, P)]
+            euclidean, *stacks]
 
 
 @pytest.mark.skipif(kernels.native is None, reason=kernels.describe())
@@ -567,7 +567,7 @@ def test_estimator_handle_is_its_numpy_twin(p, friction, stacked):
         if not clipped and ss >= 0.2**2:  # theta[0]'s gain times 1 + 0.5 * 0.9^sample
             gain_dt = args[7] * 1e-3
             gain_dt[0] *= 1.0 + boost
-            adapt_update_numpy(theta_ref, g - args[20], gain_dt, 1e-4, args[8], args[9],
+            adapt_update_numpy(theta_ref, g, gain_dt, 1e-4, args[8], args[9],
                                args[10], args[13])
         boost *= 0.9
         np.testing.assert_allclose(args[0], theta_ref, rtol=1e-12, atol=1e-14)

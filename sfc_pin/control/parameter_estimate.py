@@ -382,9 +382,6 @@ class ParameterEstimator:
         self._lo, self._hi = np.array(lows), np.array(highs)
         self._theta0 = np.zeros(self.gains.size)
         self._theta0[0] = self.initial_mass
-        #: What the noise adds to the update's ``Y' s`` on average, taken from it (written in
-        #: place by a law whose regressor takes the noise; zeros otherwise).
-        self._bias = np.zeros(self.gains.size)
         #: The estimate the next sample uses (written in place by the estimator handle).
         self._theta = self._theta0.copy()
         self._com_lin = np.zeros(3)
@@ -410,8 +407,7 @@ class ParameterEstimator:
                 np.ascontiguousarray(kd, dtype=float), self._limit,
                 np.ascontiguousarray(self.friction_zone), self.gains, self._theta0,
                 self._lo, self._hi, self._p, self.friction_width, self.com_radius,
-                self.dead_zone, int(self.freeze_when_saturated), int(euclidean), *stacks,
-                self._bias)
+                self.dead_zone, int(self.freeze_when_saturated), int(euclidean), *stacks)
         self._estimator = (estimator_new if factory is None else factory)(*self._estimator_args)
         return self._estimator
 

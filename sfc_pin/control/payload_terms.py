@@ -285,15 +285,13 @@ class EstimatorNumpy:
     ``s`` (n,) the caller's, written in place. ``lam``, ``kd`` [1/s], ``bound`` [rad/s],
     ``limit`` [N m], ``zone`` [rad/s], all (n,); ``gains``, ``theta0``, ``lo``, ``hi`` (P,);
     ``p`` in 1..10; ``width``, ``dead_zone`` [rad/s]; ``radius`` [m]; ``freeze``,
-    ``euclidean`` 0 or 1; ``q4``, ``v4``, ``a4`` ctc-adaptive's stacked RNEA inputs, or None;
-    ``bias`` (P,) the caller's, subtracted from ``Y' s`` in each update (units of ``Y' s``)."""
+    ``euclidean`` 0 or 1; ``q4``, ``v4``, ``a4`` ctc-adaptive's stacked RNEA inputs, or None."""
 
     def __init__(self, theta: np.ndarray, s: np.ndarray, lam: np.ndarray, bound: np.ndarray,
                  kd: np.ndarray, limit: np.ndarray, zone: np.ndarray, gains: np.ndarray,
                  theta0: np.ndarray, lo: np.ndarray, hi: np.ndarray, p: int, width: float,
                  radius: float, dead_zone: float, freeze: int, euclidean: int,
-                 q4: np.ndarray | None, v4: np.ndarray | None, a4: np.ndarray | None,
-                 bias: np.ndarray) -> None:
+                 q4: np.ndarray | None, v4: np.ndarray | None, a4: np.ndarray | None) -> None:
         fn = "estimator_new"
         n = _size(s)
         vector(fn, "s", s, n)
@@ -317,7 +315,6 @@ class EstimatorNumpy:
         _check(fn, lam=(c["lam"], "finite"), bound=(c["bound"], ">= 0"),
                kd=(c["kd"], "finite"), limit=(c["limit"], ">= 0"), zone=(c["zone"], ">= 0"))
         self._theta, self._s, self._c = theta, s, c
-        self._bias = vector(fn, "bias", bias, P)
         self._width = _width(fn, width)
         self._radius = _number(fn, "radius", radius, finite=False)
         self._dead_zone = _number(fn, "dead_zone", dead_zone, finite=True)
@@ -380,7 +377,7 @@ class EstimatorNumpy:
             c = self._c
             gain_dt = self._gain_dt.copy()
             gain_dt[0] *= 1.0 + self._boost
-            adapt_update_numpy(self._theta, self._g - self._bias, gain_dt, self._leak_dt,
+            adapt_update_numpy(self._theta, self._g, gain_dt, self._leak_dt,
                                c["theta0"], c["lo"], c["hi"], self._radius)
         self._boost *= self._decay
         return True
